@@ -1,0 +1,60 @@
+"""The generator: programs of the derivations -> CSE -> C and NumPy printers -> templates.
+
+>>> from derive.robot import load_robot
+>>> tree = generate_tree(load_robot())
+>>> sorted(tree.files)[:2]
+['__init__.py', 'c/h8_robot.c']
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..kinematics import kinematics_programs
+from ..robot import Robot
+from .render import GeneratedTree, render_tree
+
+__all__ = ["generate_tree", "write_tree", "check_tree", "GeneratedTree"]
+
+
+def generate_tree(robot: Robot, progress=None) -> GeneratedTree:
+    """Derive every program of ``robot`` and render the generated tree (relative paths)."""
+    say = progress or (lambda message: None)
+    start = time.perf_counter()
+    say("deriving kinematics")
+    programs = kinematics_programs(robot)
+    derive_seconds = time.perf_counter() - start
+    say(f"  {len(programs)} kinematic functions in {derive_seconds:.1f} s; CSE and rendering")
+    tree = render_tree(robot, programs, {"L0": robot.serial.L0})
+    tree.seconds["derive"] = derive_seconds
+    return tree
+
+
+def write_tree(tree: GeneratedTree, out: Path) -> list[str]:
+    """Write the tree under ``out``; return the relative paths that changed."""
+    changed = []
+    for relative, text in sorted(tree.files.items()):
+        path = out / relative
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if not path.exists() or path.read_text(encoding="utf-8") != text:
+            path.write_text(text, encoding="utf-8")
+            changed.append(relative)
+    return changed
+
+
+def check_tree(tree: GeneratedTree, out: Path) -> list[str]:
+    """Relative paths under ``out`` that differ from ``tree`` (missing, changed, or extra files
+    in the generated folders)."""
+    problems = []
+    for relative, text in sorted(tree.files.items()):
+        path = out / relative
+        if not path.exists():
+            problems.append(f"{relative}: missing")
+        elif path.read_text(encoding="utf-8") != text:
+            problems.append(f"{relative}: differs from what the derivations give")
+    if out.exists():
+        for path in sorted(out.rglob("*")):
+            relative = path.relative_to(out).as_posix()
+            if path.is_file() and "__pycache__" not in relative and relative not in tree.files:
+                problems.append(f"{relative}: not produced by the generator")
+    return problems

@@ -1,0 +1,152 @@
+"""Render programs through the Jinja2 templates into the generated tree.
+
+Templates receive plain data only (names, signatures, already printed lines of code); every
+decision is taken here. The output depends only on the robot file and the derivations: no
+time, no version, no absolute path, no set ordering.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from importlib import resources
+
+import jinja2
+import sympy as sp
+
+from ..program import STATUS, Program
+from ..robot import Robot
+from .emit import count_operations, lower
+from .printers import CPrinter, NumPyPrinter, c_lines, float_literal, numpy_lines
+
+__all__ = ["GeneratedTree", "render_tree", "environment"]
+
+
+def environment() -> jinja2.Environment:
+    """The Jinja environment: StrictUndefined, trim_blocks, lstrip_blocks, templates of
+    ``derive.templates`` (the project's templates/ folder)."""
+    root = resources.files("derive.templates")
+    return jinja2.Environment(loader=jinja2.FunctionLoader(
+        lambda name: root.joinpath(name).read_text(encoding="utf-8")),
+        undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
+        keep_trailing_newline=True, autoescape=False)
+
+
+@dataclass
+class GeneratedTree:
+    """files: relative path -> text; operations: function -> {mul, add, div, call};
+    seconds: derivation + generation wall time per stage (not written into any file)."""
+    files: dict[str, str]
+    operations: dict[str, dict[str, int]]
+    seconds: dict[str, float]
+
+
+def _c_function(program: Program, lowered, prefix: str) -> dict:
+    real = f"{prefix}real"
+    rename = {name: f"{name}_real" for name in program.int_inputs}
+    printer = CPrinter(rename)
+    status_names = {k: f"{prefix.upper()}E_{k}" for k in STATUS if k != "OK"}
+    params = []
+    for array in program.inputs:
+        params.append(f"const {real} {array.name}{_c_dims(array)}")
+    for name in program.int_inputs:
+        params.append(f"int {name}")
+    for array in program.outputs:
+        params.append(f"{real} {array.name}{_c_dims(array)}")
+    prologue = []
+    finite = [f"isfinite({a.name}[{k}])" for a in program.inputs for k in range(a.size)]
+    used = {str(s) for op in lowered for part in op[1:] if isinstance(part, sp.Basic)
+            for s in part.free_symbols}
+    for array in program.inputs:
+        for k in range(array.size):
+            if f"{array.name}_{k}" in used:
+                prologue.append(f"const {real} {array.name}_{k} = {array.name}[{k}];")
+    checks = []
+    for name in program.int_inputs:
+        checks.append(f"if ({name} != 1 && {name} != -1) return {status_names['BAD_ARGUMENT']};")
+        prologue.append(f"const {real} {name}_real = ({real}){name};")
+    checks.append("if (!(" + " && ".join(finite) + f")) return {status_names['NONFINITE']};")
+    outputs = {a.name: (a.shape, a.flat) for a in program.outputs}
+    body = c_lines(lowered, printer, outputs, status_names, real)
+    ops = count_operations(lowered)
+    return {
+        "name": f"{prefix}{program.name}",
+        "signature": f"int {prefix}{program.name}({', '.join(params)})",
+        "doc": program.doc,
+        "arrays": [(a.name, "x".join(map(str, a.shape)), a.doc) for a in program.inputs + program.outputs],
+        "int_inputs": program.int_inputs,
+        "returns": (f"{program.solutions} (the number of solutions) on success"
+                    if program.solutions else "0 on success"),
+        "success": str(program.solutions or 0),
+        "ops": f"{ops['mul']} mul, {ops['add']} add, {ops['div']} div, {ops['call']} calls",
+        "lines": checks + prologue + body,
+    }
+
+
+def _c_dims(array) -> str:
+    if array.flat or len(array.shape) == 1:
+        return f"[{array.size}]"
+    return "".join(f"[{n}]" for n in array.shape)
+
+
+def _numpy_function(program: Program, lowered) -> dict:
+    printer = NumPyPrinter()
+    fails = any(op[0] in ("sqrt", "require") for op in lowered) or bool(program.int_inputs)
+    outputs = {a.name: (a.shape, a.flat) for a in program.outputs}
+    ops = count_operations(lowered)
+    returns = [a.name for a in program.outputs] + (["status"] if fails else [])
+    return {
+        "name": program.name,
+        "params": [a.name for a in program.inputs] + [f"{n}=1" for n in program.int_inputs],
+        "doc": program.doc,
+        "inputs": [(a.name, a.size, "x".join(map(str, a.shape)), a.doc) for a in program.inputs],
+        "int_inputs": program.int_inputs,
+        "outputs": [(a.name, a.size, repr(tuple(a.shape)), "x".join(map(str, a.shape)), a.doc)
+                    for a in program.outputs],
+        "returns": ", ".join(returns),
+        "return_expr": ", ".join([f"{a.name}.reshape(batch + {tuple(a.shape)!r})" for a in program.outputs]
+                                 + (["status"] if fails else [])),
+        "fails": fails,
+        "ops": f"{ops['mul']} mul, {ops['add']} add, {ops['div']} div, {ops['call']} calls",
+        "lines": numpy_lines(lowered, printer, outputs),
+    }
+
+
+def _banner(robot: Robot, template: str) -> list[str]:
+    return [
+        "Generated by hybrid8 (derive/) -- do not edit by hand; regenerate with `hybrid8 generate`.",
+        f"Robot: {robot.name}, robot file {robot.source} (sha256 {robot.sha256[:16]}).",
+        f"Template: templates/{template}.",
+    ]
+
+
+def render_tree(robot: Robot, programs: list[Program], glue: dict) -> GeneratedTree:
+    """The whole generated tree for ``programs`` of ``robot``.
+
+    ``glue`` holds the printed constants that the hand-written composition functions of the
+    templates need (e.g. ``L0``)."""
+    env = environment()
+    seconds: dict[str, float] = {}
+    start = time.perf_counter()
+    lowered = {p.name: lower(p) for p in programs}
+    seconds["cse"] = time.perf_counter() - start
+    start = time.perf_counter()
+    prefix = robot.prefix
+    c_functions = [_c_function(p, lowered[p.name], prefix) for p in programs]
+    py_functions = [_numpy_function(p, lowered[p.name]) for p in programs]
+    operations = {p.name: dict(count_operations(lowered[p.name])) for p in programs}
+    status = [(f"{prefix.upper()}E_{k}", v) for k, v in STATUS.items() if k != "OK"]
+    header = f"{prefix}robot.h"
+    common = {"prefix": prefix, "PREFIX": prefix.upper(), "robot": robot.name,
+              "status": status, "status_py": list(STATUS.items()), "header": header,
+              "glue": {k: float_literal(v) for k, v in glue.items()}}
+    files = {}
+    for template, path, functions in [
+            ("c/robot.h.jinja", f"c/{header}", c_functions),
+            ("c/robot.c.jinja", f"c/{prefix}robot.c", c_functions),
+            ("python/kinematics.py.jinja", "python/kinematics.py", py_functions),
+            ("python/__init__.py.jinja", "python/__init__.py", py_functions),
+            ("python/package_init.py.jinja", "__init__.py", py_functions)]:
+        files[path] = env.get_template(template).render(
+            banner=_banner(robot, template), functions=functions, **common)
+    seconds["render"] = time.perf_counter() - start
+    return GeneratedTree(files=files, operations=operations, seconds=seconds)

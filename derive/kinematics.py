@@ -1,0 +1,156 @@
+"""All kinematic programs of one robot, geometry folded into exact constants.
+
+Each builder returns a :class:`derive.program.Program`; :func:`kinematics_programs` lists them
+in the order the generated files present them.
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from .parallel import ParallelRobot
+from .program import Array, Let, Output, Program
+from .robot import Robot
+from .serial import SerialArm
+from .serial_ik import serial_ik5_program
+from .trig import cos_sin_symbols, to_cos_sin
+
+__all__ = ["exact", "arm_of", "parallel_of", "kinematics_programs"]
+
+
+def exact(value: float) -> sp.Rational:
+    """The decimal number as typed in the robot file, as an exact rational."""
+    return sp.Rational(repr(float(value)))
+
+
+def arm_of(robot: Robot) -> SerialArm:
+    """The robot's arm with its lengths folded in."""
+    s = robot.serial
+    return SerialArm(exact(s.L1), exact(s.L2), exact(s.L3))
+
+
+def parallel_of(robot: Robot) -> ParallelRobot:
+    """The robot's parallel part with its geometry folded in (beta exact in degrees)."""
+    p = robot.parallel
+    beta = [sp.rad(sp.nsimplify(exact(x))) for x in p.beta]
+    return ParallelRobot(exact(p.a), exact(p.b), exact(p.r), exact(p.h), beta)
+
+
+def _trig_steps(angles, prefix: str, steps: list):
+    """cos/sin of each angle once (shared sin/cos), as Let steps; returns (cos, sin) symbols."""
+    cos, sin = cos_sin_symbols(prefix, len(angles))
+    for a, c, s in zip(angles, cos, sin):
+        steps.append(Let(c, sp.cos(a)))
+        steps.append(Let(s, sp.sin(a)))
+    return cos, sin
+
+
+def serial_fk_program(arm: SerialArm) -> Program:
+    theta = Array("theta", (5,), "joint angles theta1..theta5, rad")
+    program = Program("serial_fk", "Tool pose T_06 in the arm's base frame (paper eqs. 2-4); "
+                      "the tool axis is the first column", [theta],
+                      [Array("T", (4, 4), "homogeneous tool pose, row-major")])
+    cos, sin = _trig_steps(theta.symbols(), "theta", program.steps)
+    pose = to_cos_sin(arm.tool_pose, arm.theta, cos, sin)
+    for k in range(16):
+        program.steps.append(Output("T", k, pose[k]))
+    return program
+
+
+def serial_jacobian_program(arm: SerialArm) -> Program:
+    theta = Array("theta", (5,), "joint angles, rad")
+    program = Program("serial_jacobian", "Geometric Jacobian of the tool point: rows 0-2 linear "
+                      "velocity, rows 3-5 angular velocity, base axes", [theta],
+                      [Array("J", (6, 5), "Jacobian, row-major, m/rad and 1")])
+    cos, sin = _trig_steps(theta.symbols(), "theta", program.steps)
+    jac = to_cos_sin(arm.jacobian, arm.theta, cos, sin)
+    for k in range(30):
+        program.steps.append(Output("J", k, jac[k]))
+    return program
+
+
+def serial_singularity_program(arm: SerialArm) -> Program:
+    """measures[0] = det(dW/d(theta1..3)) / (L1 L2 (L1 + L2)) (zero at shoulder and elbow
+    singularities; W the wrist centre), measures[1] = cos(theta5) (zero when the tool axis lies
+    along joint 4's axis: the wrist singularity)."""
+    theta = Array("theta", (5,), "joint angles, rad")
+    program = Program("serial_singularity", serial_singularity_program.__doc__.split("\n")[0]
+                      + " (see the docs)", [theta],
+                      [Array("measures", (2,), "position and wrist singularity measures, 1")])
+    wrist = arm.frames[4][:3, 3]
+    det = sp.factor(sp.trigsimp(wrist.jacobian(sp.Matrix(arm.theta[:3])).det()))
+    cos, sin = _trig_steps(theta.symbols(), "theta", program.steps)
+    scale = arm.L1 * arm.L2 * (arm.L1 + arm.L2)
+    program.steps.append(Output("measures", 0, to_cos_sin(sp.expand_trig(det / scale), arm.theta, cos, sin)))
+    program.steps.append(Output("measures", 1, cos[4]))
+    return program
+
+
+def parallel_ik_program(par: ParallelRobot) -> Program:
+    p = Array("p", (3,), "platform position (X_p, Y_p, Z_p), m")
+    program = Program("parallel_ik", "Actuator angles for a platform position: all 8 "
+                      "combinations, leg i's branch = bit i of the index (branch 0: elbow below "
+                      "the line from the base joint to the platform joint)", [p],
+                      [Array("phi", (8, 3), "actuator angles per combination, rad", flat=False)],
+                      solutions=8)
+    legs = par.ik_steps(p.symbols(), program.steps)
+    for combo in range(8):
+        for i in range(3):
+            c, s = legs[i][(combo >> i) & 1]
+            program.steps.append(Output("phi", 3 * combo + i, sp.atan2(s, c)))
+    return program
+
+
+def parallel_fk_program(par: ParallelRobot) -> Program:
+    phi = Array("phi", (3,), "actuator angles, rad")
+    program = Program("parallel_fk", "Platform position for actuator angles (intersection of "
+                      "three spheres); mode +1 gives the larger Z_p", [phi],
+                      [Array("p", (3,), "platform position, m")], int_inputs=["mode"])
+    platform = par.fk_steps(phi.symbols(), sp.Symbol("mode", real=True), program.steps)
+    par.output_platform(platform, program.steps)
+    return program
+
+
+def parallel_jacobian_program(par: ParallelRobot) -> Program:
+    phi = Array("phi", (3,), "actuator angles, rad")
+    program = Program("parallel_jacobian", "Velocity Jacobian dp/dphi of the parallel robot at "
+                      "(phi, mode) and two singularity measures in [-1, 1] (0 = singular): "
+                      "det(dGamma/dp)/(2b)^3 (direct) and prod(dGamma_i/dphi_i/(2ab)) (inverse)",
+                      [phi], [Array("J", (3, 3), "dp/dphi, row-major, m/rad"),
+                              Array("measures", (2,), "direct and inverse singularity measures")],
+                      int_inputs=["mode"])
+    platform = par.fk_steps(phi.symbols(), sp.Symbol("mode", real=True), program.steps)
+    jac, measures = par.jacobian_steps(phi.symbols(), platform, program.steps)
+    for k in range(9):
+        program.steps.append(Output("J", k, jac[k]))
+    for k in range(2):
+        program.steps.append(Output("measures", k, measures[k]))
+    return program
+
+
+def fk_program(par: ParallelRobot, arm: SerialArm, L0) -> Program:
+    phi = Array("phi", (3,), "actuator angles, rad")
+    theta = Array("theta", (5,), "arm joint angles, rad")
+    program = Program("fk", "Hybrid forward kinematics (paper eq. 3): platform position and the "
+                      "tool pose in the ground frame", [phi, theta],
+                      [Array("p", (3,), "platform position, m"),
+                       Array("T", (4, 4), "tool pose in the ground frame, row-major")],
+                      int_inputs=["mode"])
+    platform = par.fk_steps(phi.symbols(), sp.Symbol("mode", real=True), program.steps)
+    par.output_platform(platform, program.steps)
+    cos, sin = _trig_steps(theta.symbols(), "theta", program.steps)
+    base = sp.eye(4)
+    base[0, 3], base[1, 3], base[2, 3] = platform[0], platform[1], platform[2] + L0
+    pose = base * to_cos_sin(arm.tool_pose, arm.theta, cos, sin)
+    for k in range(16):
+        program.steps.append(Output("T", k, pose[k]))
+    return program
+
+
+def kinematics_programs(robot: Robot) -> list[Program]:
+    """(10,) programs: serial FK, Jacobian, singularity, IK (5-D, and with frames for the 6-D
+    task), parallel FK, IK, Jacobian, hybrid FK."""
+    arm, par = arm_of(robot), parallel_of(robot)
+    return [serial_fk_program(arm), serial_jacobian_program(arm), serial_singularity_program(arm),
+            serial_ik5_program(arm), serial_ik5_program(arm, with_frames=True),
+            parallel_fk_program(par), parallel_ik_program(par), parallel_jacobian_program(par),
+            fk_program(par, arm, exact(robot.serial.L0))]

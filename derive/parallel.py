@@ -1,0 +1,192 @@
+"""Tsai's 3-DOF translational parallel robot (paper §II, eq. 37), symbolic.
+
+Leg i sits at angle beta_i on the base. Its input joint A_i = r u_i (u_i = (cos beta_i,
+sin beta_i, 0)); the input link of length a turns by phi_i from the base plane, so the elbow is
+B_i = A_i + a (cos phi_i u_i + sin phi_i z); the parallelogram rods of length b join B_i to the
+platform joint C_i = p + h u_i, the platform keeping its orientation. Constraint (eq. 37):
+
+    Gamma_i = |C_i - B_i|^2 - b^2 = 0.
+
+Inverse kinematics (p given): Gamma_i is linear in (cos phi_i, sin phi_i),
+A cos phi + B sin phi = C, two branches per leg: branch 0 = g - d (the elbow below the line
+A_i C_i), branch 1 = g + d (above it); all 8 combinations, leg i's branch = bit i.
+
+Forward kinematics (phi given): the intersection of three spheres of radius b about
+S_i = B_i - h u_i. Gamma_1 - Gamma_2 and Gamma_1 - Gamma_3 are linear in p and give X and Y as
+linear functions of Z; Gamma_1 then is a quadratic in Z. Mode +1 takes the larger root.
+
+>>> robot = ParallelRobot()
+>>> sp.expand(robot.constraints[0] - robot.paper_constraint(0))
+0
+"""
+from __future__ import annotations
+
+from functools import cached_property
+
+import sympy as sp
+
+from .program import Let, Output, Require, Sqrt
+from .trig import solve_cos_sin, trig_linear_coefficients
+
+__all__ = ["ParallelRobot", "LEGS"]
+
+LEGS = 3
+
+
+class ParallelRobot:
+    """Symbolic parallel robot. Geometry a, b, r, h and beta (radians, (3,)) are symbols by
+    default, or numbers to fold in. ``phi`` (3,) and ``p`` (3,) are the symbols of the
+    actuated angles and of the platform position (X_p, Y_p, Z_p)."""
+
+    def __init__(self, a=None, b=None, r=None, h=None, beta=None):
+        pos = dict(positive=True)
+        self.a = sp.Symbol("a", **pos) if a is None else sp.sympify(a)
+        self.b = sp.Symbol("b", **pos) if b is None else sp.sympify(b)
+        self.r = sp.Symbol("r", **pos) if r is None else sp.sympify(r)
+        self.h = sp.Symbol("h", **pos) if h is None else sp.sympify(h)
+        self.beta = (sp.symbols("beta1:4", real=True) if beta is None
+                     else tuple(sp.sympify(x) for x in beta))
+        self.phi = sp.symbols("phi1:4", real=True)
+        self.p = sp.Matrix(sp.symbols("X_p Y_p Z_p", real=True))
+
+    def radial(self, i: int) -> sp.Matrix:
+        """(3,) u_i, the unit radial direction of leg i."""
+        return sp.Matrix([sp.cos(self.beta[i]), sp.sin(self.beta[i]), 0])
+
+    def elbow(self, i: int) -> sp.Matrix:
+        """(3,) B_i in the ground frame."""
+        u = self.radial(i)
+        return self.r * u + self.a * (sp.cos(self.phi[i]) * u + sp.sin(self.phi[i]) * sp.Matrix([0, 0, 1]))
+
+    def platform_joint(self, i: int) -> sp.Matrix:
+        """(3,) C_i in the ground frame."""
+        return self.p + self.h * self.radial(i)
+
+    @cached_property
+    def constraints(self) -> list[sp.Expr]:
+        """(3,) Gamma_i(phi, p) = |C_i - B_i|^2 - b^2 (eq. 37)."""
+        out = []
+        for i in range(LEGS):
+            d = self.platform_joint(i) - self.elbow(i)
+            out.append((d.T * d)[0] - self.b**2)
+        return out
+
+    def paper_constraint(self, i: int) -> sp.Expr:
+        """Eq. 37 as printed in the paper (for comparison only)."""
+        X, Y, Z = self.p
+        cb, sb = sp.cos(self.beta[i]), sp.sin(self.beta[i])
+        a, r, h, f = self.a, self.r, self.h, self.phi[i]
+        return ((X + h * cb - r * cb - a * cb * sp.cos(f))**2
+                + (Y + h * sb - r * sb - a * sb * sp.cos(f))**2
+                + (Z - a * sp.sin(f))**2 - self.b**2)
+
+    @cached_property
+    def jacobian_p(self) -> sp.Matrix:
+        """(3, 3) dGamma/dp."""
+        return sp.Matrix(self.constraints).jacobian(self.p)
+
+    @cached_property
+    def jacobian_phi(self) -> sp.Matrix:
+        """(3, 3) dGamma/dphi, diagonal; simplified (the a^2 sin cos terms cancel)."""
+        jac = sp.Matrix(self.constraints).jacobian(sp.Matrix(self.phi))
+        return jac.applyfunc(lambda e: sp.factor(sp.trigsimp(sp.expand(e))))
+
+    # --- the steps that generated code runs -----------------------------------------------
+
+    def ik_steps(self, platform, steps: list):
+        """Append IK steps for ``platform`` (3,) expressions; return (3,) legs of two branches
+        [(cos, sin), (cos, sin)]."""
+        legs = []
+        sub = dict(zip(self.p, platform))
+        c, s = sp.symbols("c_phi s_phi", real=True)
+        for i in range(LEGS):
+            gamma = self.constraints[i].xreplace(sub)
+            gamma = sp.expand(gamma.xreplace({sp.cos(self.phi[i]): c, sp.sin(self.phi[i]): s}))
+            gamma = sp.expand(gamma.subs(c**2, 1 - s**2))   # cos^2 + sin^2 = 1
+            poly = sp.Poly(gamma, c, s)
+            gamma = sum(sp.trigsimp(k) * c**m[0] * s**m[1] for m, k in poly.terms())
+            A, B, C = trig_linear_coefficients(gamma, c, s)   # now linear in (c, s)
+            # Gamma = C0 - A' c - B' s: the sign that makes branch 0 the elbow below A_i C_i.
+            legs.append(solve_cos_sin(-A, -B, -C, f"phi{i + 1}", steps))
+        return legs
+
+    def fk_steps(self, phi, mode, steps: list):
+        """Append FK steps for actuated angles ``phi`` (3,) symbols and ``mode`` (+1 / -1, a
+        symbol); return (3,) symbols of the platform position."""
+        cos = [sp.Symbol(f"cos_phi{i + 1}", real=True) for i in range(LEGS)]
+        sin = [sp.Symbol(f"sin_phi{i + 1}", real=True) for i in range(LEGS)]
+        for i in range(LEGS):
+            steps.append(Let(cos[i], sp.cos(phi[i])))
+            steps.append(Let(sin[i], sp.sin(phi[i])))
+        trig = {}
+        for i in range(LEGS):
+            trig[sp.cos(self.phi[i])] = cos[i]
+            trig[sp.sin(self.phi[i])] = sin[i]
+        pythagoras = {cos[i]**2: 1 - sin[i]**2 for i in range(LEGS)}
+        gammas = [sp.expand(sp.expand(g.xreplace(trig)).xreplace(pythagoras))
+                  for g in self.constraints]
+        X, Y, Z = self.p
+        linear = [sp.expand(gammas[0] - gammas[k]) for k in (1, 2)]
+        for eq in linear:
+            assert sp.Poly(eq, X, Y, Z).total_degree() <= 1, "sphere differences must be linear"
+        m = [[eq.coeff(X), eq.coeff(Y)] for eq in linear]
+        zc = [eq.coeff(Z) for eq in linear]
+        k0 = [-sp.expand(eq - m[i][0] * X - m[i][1] * Y - zc[i] * Z) for i, eq in enumerate(linear)]
+        det = sp.Symbol("det_xy", real=True)
+        steps.append(Let(det, m[0][0] * m[1][1] - m[0][1] * m[1][0]))
+        steps.append(Require(det, "SINGULAR"))
+        inv = sp.Symbol("inv_det_xy", real=True)
+        steps.append(Let(inv, 1 / det))
+        # m [X, Y] = k0 - zc Z  ->  X = x0 + x1 Z, Y = y0 + y1 Z.
+        x0, x1, y0, y1 = sp.symbols("x0_fk x1_fk y0_fk y1_fk", real=True)
+        steps.append(Let(x0, (k0[0] * m[1][1] - m[0][1] * k0[1]) * inv))
+        steps.append(Let(x1, (-zc[0] * m[1][1] + m[0][1] * zc[1]) * inv))
+        steps.append(Let(y0, (m[0][0] * k0[1] - k0[0] * m[1][0]) * inv))
+        steps.append(Let(y1, (-m[0][0] * zc[1] + zc[0] * m[1][0]) * inv))
+        quadratic = sp.Poly(sp.expand(gammas[0].xreplace({X: x0 + x1 * Z, Y: y0 + y1 * Z})), Z)
+        qa, qb, qc = [quadratic.coeff_monomial(Z**k) for k in (2, 1, 0)]
+        qa_s, qb_s, qc_s = sp.symbols("quad_a quad_b quad_c", real=True)
+        steps.append(Let(qa_s, qa))
+        steps.append(Let(qb_s, qb))
+        steps.append(Let(qc_s, qc))
+        root = sp.Symbol("root_fk", real=True)
+        steps.append(Sqrt(root, qb_s**2 - 4 * qa_s * qc_s, qb_s**2, "UNREACHABLE"))
+        pz = sp.Symbol("platform_z", real=True)
+        px, py = sp.symbols("platform_x platform_y", real=True)
+        # Roots without cancellation: q = -(b + sign(b) root) / 2, z = q / a and c / q.
+        # Mode +1 takes the larger, -1 the smaller: mean +- half the distance.
+        half = sp.Symbol("quad_q", real=True)
+        steps.append(Let(half, -(qb_s + sp.sign(qb_s) * root) / 2))
+        steps.append(Require(half, "SINGULAR"))
+        z_one, z_two = sp.symbols("root_z1 root_z2", real=True)
+        steps.append(Let(z_one, half / qa_s))
+        steps.append(Let(z_two, qc_s / half))
+        steps.append(Let(pz, (z_one + z_two) / 2 + mode * sp.Abs(z_one - z_two) / 2))
+        steps.append(Let(px, x0 + x1 * pz))
+        steps.append(Let(py, y0 + y1 * pz))
+        return [px, py, pz]
+
+    def jacobian_steps(self, phi, platform, steps: list):
+        """Append the steps of dp/dphi = -(dGamma/dp)^-1 dGamma/dphi at (phi, platform); return
+        ((3, 3) Jacobian expressions, (2,) singularity measures).
+
+        measures[0] = det(dGamma/dp) / (2 b)^3, in [-1, 1], zero at a direct (forward)
+        singularity; measures[1] = prod_i (dGamma_i/dphi_i) / (2 a b), in [-1, 1], zero at an
+        inverse singularity (an input link along its rods)."""
+        sub = dict(zip(self.p, platform))
+        sub.update(zip(self.phi, phi))
+        jp = self.jacobian_p.xreplace(sub)
+        jphi = self.jacobian_phi.xreplace(sub)
+        det = sp.Symbol("det_jacobian_p", real=True)
+        steps.append(Let(det, sp.expand(jp.det(method="berkowitz"))))
+        steps.append(Require(det, "SINGULAR"))
+        inv = sp.Symbol("inv_det_jacobian_p", real=True)
+        steps.append(Let(inv, 1 / det))
+        jac = (-jp.adjugate() * jphi * inv)
+        measures = [det / (2 * self.b)**3,
+                    sp.Mul(*[jphi[i, i] / (2 * self.a * self.b) for i in range(LEGS)])]
+        return jac, measures
+
+    def output_platform(self, platform, steps: list, array="p"):
+        for k in range(3):
+            steps.append(Output(array, k, platform[k]))

@@ -1,0 +1,187 @@
+"""A derived function as a straight-line program: the form in which derivations hand results
+to the generator.
+
+A :class:`Program` has named real input arrays, named real output arrays and a list of steps.
+Each step defines new scalar symbols from SymPy expressions of earlier ones:
+
+- :class:`Let`: ``symbol = expr``;
+- :class:`Sqrt`: ``symbol = sqrt(arg)`` where ``arg >= -tol * scale`` is required (round-off
+  below zero is clamped to 0; beyond the tolerance the function fails with ``status``);
+- :class:`Normalize`: ``(cos, sin) = (x, y) / |(x, y)|``, or ``(1, 0)`` when ``|(x, y)|`` is
+  below a tiny threshold (the angle is then free: a singular configuration);
+- :class:`Require`: fail with ``status`` unless ``|expr| > tiny`` (a division that follows);
+- :class:`Output`: one element of an output array.
+
+Programs carry no numbers of their own beyond the folded geometry: the generator prints them as
+C or NumPy, after common-subexpression elimination. :func:`evaluate` runs a program on one
+numeric input with plain Python floats, for tests and for the command line's SymPy path.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+__all__ = ["Array", "Let", "Sqrt", "Normalize", "Require", "Output", "Program", "STATUS",
+           "evaluate", "ProgramFailure"]
+
+#: Status codes shared by the C, the NumPy and the evaluator (0 = ok, negative = error).
+STATUS = {
+    "OK": 0,
+    "NONFINITE": -1,      # an input is NaN or infinite
+    "UNREACHABLE": -2,    # the target lies outside the workspace (a square root of < 0)
+    "SINGULAR": -3,       # a singular configuration: a division by ~0 would follow
+    "BAD_ARGUMENT": -4,   # an argument outside its domain (mode not +-1, zero axis, ...)
+    "NOT_5DOF": -5,       # a 6-D pose that the 5-DOF arm cannot reach exactly
+}
+
+
+@dataclass(frozen=True)
+class Array:
+    """A named real array of the function's signature: ``shape`` and the flat, row-major list of
+    the SymPy symbols standing for its elements (inputs) or a placeholder (outputs)."""
+    name: str
+    shape: tuple[int, ...]
+    doc: str = ""
+    flat: bool = True   # C: a flat row-major array (T[16]); False: a 2-D array (phi[8][3])
+
+    @property
+    def size(self) -> int:
+        return math.prod(self.shape)
+
+    def symbols(self) -> list[sp.Symbol]:
+        """(size,) real symbols named ``{name}_{k}`` for the flat index k."""
+        return [sp.Symbol(f"{self.name}_{k}", real=True) for k in range(self.size)]
+
+    def matrix(self) -> sp.Matrix:
+        """The symbols as a matrix of ``shape`` (a column for 1-D arrays)."""
+        rows = self.shape[0]
+        cols = self.size // rows
+        return sp.Matrix(rows, cols, self.symbols())
+
+
+@dataclass(frozen=True)
+class Let:
+    symbol: sp.Symbol
+    expr: sp.Expr
+
+
+@dataclass(frozen=True)
+class Sqrt:
+    symbol: sp.Symbol
+    arg: sp.Expr
+    scale: sp.Expr
+    status: str = "UNREACHABLE"
+
+
+@dataclass(frozen=True)
+class Normalize:
+    cos: sp.Symbol
+    sin: sp.Symbol
+    x: sp.Expr
+    y: sp.Expr
+
+
+@dataclass(frozen=True)
+class Require:
+    expr: sp.Expr
+    status: str = "SINGULAR"
+
+
+@dataclass(frozen=True)
+class Output:
+    array: str
+    index: int
+    expr: sp.Expr
+
+
+@dataclass
+class Program:
+    """One generated function.
+
+    name: the function's name without prefix; doc: one paragraph for the header and docstring;
+    inputs / outputs: the signature (real arrays); int_inputs: names of integer arguments that
+    must be +1 or -1 (available in expressions as the real symbol of the same name);
+    steps: the body; solutions: for IK, the number of solution slots (returned on success).
+    """
+    name: str
+    doc: str
+    inputs: list[Array]
+    outputs: list[Array]
+    steps: list = field(default_factory=list)
+    int_inputs: list[str] = field(default_factory=list)
+    solutions: int | None = None
+
+    def output_array(self, name: str) -> Array:
+        return next(a for a in self.outputs if a.name == name)
+
+
+class ProgramFailure(Exception):
+    """Raised by :func:`evaluate` when a program fails; ``status`` names the reason."""
+
+    def __init__(self, status: str):
+        super().__init__(status)
+        self.status = status
+
+
+SQRT_TOLERANCE = 1e-10   # relative: arg >= -SQRT_TOLERANCE * scale is clamped to 0
+TINY = 1e-12             # below this a normalisation is singular
+
+
+def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
+    """Run ``program`` on one numeric input (plain floats, high precision via SymPy's evalf is
+    not used: this mirrors the generated code). Returns the flat outputs by name.
+
+    Raises ProgramFailure(status) where the generated code returns an error.
+    """
+    values: dict[sp.Symbol, float] = {}
+    for array in program.inputs:
+        flat = [float(v) for v in _flatten(inputs[array.name])]
+        if len(flat) != array.size:
+            raise ValueError(f"{array.name}: expected {array.size} numbers, got {len(flat)}")
+        if not all(math.isfinite(v) for v in flat):
+            raise ProgramFailure("NONFINITE")
+        values.update(zip(array.symbols(), flat))
+    for name in program.int_inputs:
+        if inputs[name] not in (1, -1):
+            raise ProgramFailure("BAD_ARGUMENT")
+        values[sp.Symbol(name, real=True)] = float(inputs[name])
+    outputs = {a.name: [math.nan] * a.size for a in program.outputs}
+
+    def num(expr):
+        expr = sp.sympify(expr)
+        if not expr.free_symbols:
+            return float(expr)
+        args = sorted(expr.free_symbols, key=str)
+        function = sp.lambdify(args, expr, [{"sign": lambda x: 1.0 if x >= 0 else -1.0}, "math"])
+        return float(function(*[values[a] for a in args]))
+
+    for step in program.steps:
+        if isinstance(step, Let):
+            values[step.symbol] = num(step.expr)
+        elif isinstance(step, Sqrt):
+            arg = num(step.arg)
+            if arg < -SQRT_TOLERANCE * num(step.scale):
+                raise ProgramFailure(step.status)
+            values[step.symbol] = math.sqrt(max(arg, 0.0))
+        elif isinstance(step, Normalize):
+            x, y = num(step.x), num(step.y)
+            n = math.hypot(x, y)
+            values[step.cos], values[step.sin] = (x / n, y / n) if n > TINY else (1.0, 0.0)
+        elif isinstance(step, Require):
+            if not abs(num(step.expr)) > TINY:
+                raise ProgramFailure(step.status)
+        elif isinstance(step, Output):
+            outputs[step.array][step.index] = num(step.expr)
+    return outputs
+
+
+def _flatten(value):
+    if isinstance(value, (list, tuple)):
+        for item in value:
+            yield from _flatten(item)
+    elif hasattr(value, "tolist"):
+        yield from _flatten(value.tolist())
+    else:
+        yield value

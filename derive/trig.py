@@ -1,0 +1,93 @@
+"""Small symbolic tools shared by the derivations: equations linear in (cos x, sin x), and the
+replacement of sin/cos of joint angles by plain symbols.
+
+The one transcendental equation kind that the kinematics of this robot needs is
+
+    A cos(x) + B sin(x) = C.
+
+Write (A, B) = R (cos g, sin g); then cos(x - g) = C / R and x = g -+ d with d = acos(C / R) in
+[0, pi]. Branch 0 is x = g - d, branch 1 is x = g + d; with D = sqrt(R^2 - C^2):
+
+    branch 0: cos x = (A C + B D) / R^2,  sin x = (B C - A D) / R^2
+    branch 1: cos x = (A C - B D) / R^2,  sin x = (B C + A D) / R^2
+
+>>> import sympy as sp
+>>> c, s, k = sp.symbols("c s k")
+>>> trig_linear_coefficients(3*c - 2*s*k + 5, c, s)
+(3, -2*k, -5)
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from .program import Let, Normalize, Require, Sqrt
+
+__all__ = ["trig_linear_coefficients", "solve_cos_sin", "cos_sin_symbols", "to_cos_sin"]
+
+
+def trig_linear_coefficients(expr: sp.Expr, c: sp.Symbol, s: sp.Symbol):
+    """(A, B, C) such that ``expr == A c + B s - C``; raises ValueError if expr is not linear
+    in c and s."""
+    poly = sp.Poly(sp.expand(expr), c, s)
+    if poly.total_degree() > 1:
+        raise ValueError(f"not linear in {c}, {s}: {expr}")
+    coeff = dict(poly.terms())
+    a = coeff.get((1, 0), sp.S.Zero)
+    b = coeff.get((0, 1), sp.S.Zero)
+    k = coeff.get((0, 0), sp.S.Zero)
+    return a, b, -k
+
+
+def solve_cos_sin(A, B, C, name: str, steps: list, status: str = "UNREACHABLE"):
+    """Append to ``steps`` the solution of ``A cos x + B sin x = C``; return the two branches
+    ``[(cos0, sin0), (cos1, sin1)]`` as expressions (see the module docstring).
+
+    Special forms are recognised so that no work is done on known zeros: C = 0 (the angle of a
+    direction; singular when A = B = 0, then x = 0 is returned as representative) and A = 0 or
+    B = 0 with a constant other coefficient (a plain sine or cosine equation).
+    """
+    A, B, C = sp.sympify(A), sp.sympify(B), sp.sympify(C)
+    if C == 0:
+        # x = g -+ pi/2: branch 0 = (B, -A)/R, branch 1 = -(B, -A)/R.
+        cos0, sin0 = sp.Symbol(f"cos_{name}", real=True), sp.Symbol(f"sin_{name}", real=True)
+        steps.append(Normalize(cos0, sin0, B, -A))
+        return [(cos0, sin0), (-cos0, -sin0)]
+    root = sp.Symbol(f"root_{name}", real=True)
+    if A == 0 and (B.is_number or B.is_positive):
+        steps.append(Sqrt(root, B**2 - C**2, B**2, status))
+        branches = [(root / B, C / B), (-root / B, C / B)]
+    elif B == 0 and (A.is_number or A.is_positive):
+        steps.append(Sqrt(root, A**2 - C**2, A**2, status))
+        branches = [(C / A, -root / A), (C / A, root / A)]
+    else:
+        r2 = sp.Symbol(f"r2_{name}", real=True)
+        inv = sp.Symbol(f"inv_r2_{name}", real=True)
+        steps.append(Let(r2, A**2 + B**2))
+        steps.append(Require(r2, "SINGULAR"))
+        steps.append(Sqrt(root, r2 - C**2, r2, status))
+        steps.append(Let(inv, 1 / r2))
+        branches = [((A * C + B * root) * inv, (B * C - A * root) * inv),
+                    ((A * C - B * root) * inv, (B * C + A * root) * inv)]
+    out = []
+    for k, (c, s) in enumerate(branches):
+        cs = sp.Symbol(f"cos_{name}_{k}", real=True), sp.Symbol(f"sin_{name}_{k}", real=True)
+        steps.append(Let(cs[0], c))
+        steps.append(Let(cs[1], s))
+        out.append(cs)
+    return out
+
+
+def cos_sin_symbols(prefix: str, count: int):
+    """Two lists of ``count`` real symbols: cos_{prefix}{i}, sin_{prefix}{i} for i = 1..count."""
+    cos = [sp.Symbol(f"cos_{prefix}{i + 1}", real=True) for i in range(count)]
+    sin = [sp.Symbol(f"sin_{prefix}{i + 1}", real=True) for i in range(count)]
+    return cos, sin
+
+
+def to_cos_sin(expr, angles, cos, sin):
+    """Replace cos(angle_i), sin(angle_i) in ``expr`` (expression or matrix) by symbols."""
+    mapping = {}
+    for angle, c, s in zip(angles, cos, sin):
+        mapping[sp.cos(angle)] = c
+        mapping[sp.sin(angle)] = s
+    return expr.xreplace(mapping)
