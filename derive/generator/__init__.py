@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ..dynamics import dynamics_programs
 from ..kinematics import kinematics_programs
 from ..robot import Robot
 from .render import GeneratedTree, render_tree
@@ -22,10 +23,14 @@ def generate_tree(robot: Robot, progress=None) -> GeneratedTree:
     say = progress or (lambda message: None)
     start = time.perf_counter()
     say("deriving kinematics")
-    programs = kinematics_programs(robot)
+    groups = {"kinematics": kinematics_programs(robot)}
+    say(f"  {len(groups['kinematics'])} kinematic functions in {time.perf_counter() - start:.1f} s")
+    say("deriving dynamics")
+    groups["dynamics"] = dynamics_programs(robot)
     derive_seconds = time.perf_counter() - start
-    say(f"  {len(programs)} kinematic functions in {derive_seconds:.1f} s; CSE and rendering")
-    tree = render_tree(robot, programs, {"L0": robot.serial.L0})
+    say(f"  {len(groups['dynamics'])} dynamics functions; {derive_seconds:.1f} s in all; "
+        "CSE and rendering")
+    tree = render_tree(robot, groups, {"L0": robot.serial.L0})
     tree.seconds["derive"] = derive_seconds
     return tree
 

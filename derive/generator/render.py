@@ -119,11 +119,15 @@ def _banner(robot: Robot, template: str) -> list[str]:
     ]
 
 
-def render_tree(robot: Robot, programs: list[Program], glue: dict) -> GeneratedTree:
-    """The whole generated tree for ``programs`` of ``robot``.
+def render_tree(robot: Robot, groups: dict[str, list[Program]], glue: dict) -> GeneratedTree:
+    """The whole generated tree for the programs of ``robot``.
 
-    ``glue`` holds the printed constants that the hand-written composition functions of the
-    templates need (e.g. ``L0``)."""
+    ``groups``: module name ("kinematics", "dynamics") -> programs; each group becomes one
+    NumPy module, all of them one C header and source. ``glue`` holds the printed constants that
+    the hand-written composition functions of the templates need (e.g. ``L0``)."""
+    if isinstance(groups, list):
+        groups = {"kinematics": groups}
+    programs = [p for group in groups.values() for p in group]
     env = environment()
     seconds: dict[str, float] = {}
     start = time.perf_counter()
@@ -132,7 +136,8 @@ def render_tree(robot: Robot, programs: list[Program], glue: dict) -> GeneratedT
     start = time.perf_counter()
     prefix = robot.prefix
     c_functions = [_c_function(p, lowered[p.name], prefix) for p in programs]
-    py_functions = [_numpy_function(p, lowered[p.name]) for p in programs]
+    py_functions = {kind: [_numpy_function(p, lowered[p.name]) for p in group]
+                    for kind, group in groups.items()}
     operations = {p.name: dict(count_operations(lowered[p.name])) for p in programs}
     status = [(f"{prefix.upper()}E_{k}", v) for k, v in STATUS.items() if k != "OK"]
     header = f"{prefix}robot.h"
@@ -143,9 +148,10 @@ def render_tree(robot: Robot, programs: list[Program], glue: dict) -> GeneratedT
     for template, path, functions in [
             ("c/robot.h.jinja", f"c/{header}", c_functions),
             ("c/robot.c.jinja", f"c/{prefix}robot.c", c_functions),
-            ("python/kinematics.py.jinja", "python/kinematics.py", py_functions),
-            ("python/__init__.py.jinja", "python/__init__.py", py_functions),
-            ("python/package_init.py.jinja", "__init__.py", py_functions)]:
+            ("python/kinematics.py.jinja", "python/kinematics.py", py_functions["kinematics"]),
+            ("python/dynamics.py.jinja", "python/dynamics.py", py_functions.get("dynamics", [])),
+            ("python/__init__.py.jinja", "python/__init__.py", []),
+            ("python/package_init.py.jinja", "__init__.py", [])]:
         files[path] = env.get_template(template).render(
             banner=_banner(robot, template), functions=functions, **common)
     seconds["render"] = time.perf_counter() - start

@@ -33,7 +33,8 @@ def numpy_module(robot: Robot, kind: str = "kinematics", programs=None) -> types
         module = importlib.import_module(f"generated.python.{kind}")
     else:
         from . import generate_tree
-        tree = generate_tree(robot) if programs is None else render_tree(robot, programs, {"L0": robot.serial.L0})
+        tree = (generate_tree(robot) if programs is None
+                else render_tree(robot, {"kinematics": [], kind: programs}, {"L0": robot.serial.L0}))
         module = module_from_source(kind, tree.files[f"python/{kind}.py"])
     _cache[key] = module
     return module

@@ -2,6 +2,6 @@
 # Robot: paper, robot file <default> (sha256 c8823c9782037738).
 # Template: templates/python/__init__.py.jinja.
 """Generated NumPy modules of robot "paper" (import only numpy)."""
-from . import kinematics
+from . import dynamics, kinematics
 
-__all__ = ["kinematics"]
+__all__ = ["dynamics", "kinematics"]
