@@ -1,12 +1,54 @@
-"""All dynamics programs of one robot (filled in by derive/rnea.py and derive/lagrange.py)."""
+"""All dynamics programs of one robot: the arm by Newton-Euler (derive/rnea.py), the parallel
+robot by Lagrange with multipliers (derive/lagrange.py), and the coupled hybrid inverse
+dynamics ``id`` that composes them.
+
+Coupling (paper §V): the platform only translates, so the arm sees its base accelerate by the
+platform acceleration ddp (which follows from the actuator motion), and the parallel robot
+sees the force that the arm exerts on the platform, ``f_base[:3]``, as its external platform
+force F_P. The arm's moment on the platform ``f_base[3:]`` does no work on a translating
+platform; the parallelograms carry it and it changes no actuator torque of the (ideal, lumped)
+model. The step lists of the two parts are composed into one program; their intermediate
+symbols carry distinct prefixes (``pm_`` platform motion, ``rn_`` Newton-Euler, ``pid_``
+Lagrange).
+"""
 from __future__ import annotations
 
-from .program import Program
+from .lagrange import (_mode, lumped_model, motion_steps, parallel_energy_program,
+                       parallel_id_program, parallel_id_steps, platform_motion_program)
+from .program import Array, Output, Program
+from .rnea import ArmDynamics, rnea_steps, serial_energy_program, serial_rnea_program
 from .robot import Robot
 
-__all__ = ["dynamics_programs"]
+__all__ = ["dynamics_programs", "id_program"]
+
+
+def id_program(robot: Robot) -> Program:
+    """The hybrid robot's inverse dynamics: q = (phi1..3, theta1..5) -> tau = (Q1..3, tau1..5)."""
+    q = Array("q", (8,), "actuated joints phi1..phi3, theta1..theta5, rad")
+    dq = Array("dq", (8,), "joint rates, rad/s")
+    ddq = Array("ddq", (8,), "joint accelerations, rad/s^2")
+    f_tool = Array("f_tool", (6,), "force (N) then moment (N m) applied to the tool by the "
+                   "environment, tool axes, moment about the tool point")
+    program = Program(
+        "id", "Inverse dynamics of the hybrid robot (paper §V): the platform motion from the "
+        "actuators, the arm by Newton-Euler on the accelerating platform, the parallel robot by "
+        "Lagrange with the arm's force on the platform; gravity of the robot file folded in",
+        [q, dq, ddq, f_tool], [Array("tau", (8,), "actuator torques Q1..Q3, tau1..tau5, N m")])
+    qs, dqs, ddqs = q.symbols(), dq.symbols(), ddq.symbols()
+    model = lumped_model(robot)
+    steps = program.steps
+    motion = motion_steps(model, _mode(robot), qs[:3], dqs[:3], ddqs[:3], steps, prefix="pm_")
+    tau_arm, f_base = rnea_steps(ArmDynamics(robot), qs[3:], dqs[3:], ddqs[3:], motion.ddp,
+                                 f_tool.symbols(), steps, prefix="rn_")
+    Q, _ = parallel_id_steps(model, motion, f_base[:3], steps, prefix="pid_")
+    for k, expr in enumerate(list(Q) + list(tau_arm)):
+        steps.append(Output("tau", k, expr))
+    return program
 
 
 def dynamics_programs(robot: Robot) -> list[Program]:
-    """Programs of the inverse dynamics (none yet)."""
-    return []
+    """(6,) programs: serial_rnea, serial_energy, platform_motion, parallel_id,
+    parallel_energy, id."""
+    return [serial_rnea_program(robot), serial_energy_program(robot),
+            platform_motion_program(robot), parallel_id_program(robot),
+            parallel_energy_program(robot), id_program(robot)]

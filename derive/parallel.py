@@ -25,7 +25,7 @@ from functools import cached_property
 
 import sympy as sp
 
-from .program import Let, Output, Require, Sqrt
+from .program import Check, Let, Output, Require, Sqrt
 from .trig import solve_cos_sin, trig_linear_coefficients
 
 __all__ = ["ParallelRobot", "LEGS"]
@@ -164,7 +164,30 @@ class ParallelRobot:
         steps.append(Let(pz, (z_one + z_two) / 2 + mode * sp.Abs(z_one - z_two) / 2))
         steps.append(Let(px, x0 + x1 * pz))
         steps.append(Let(py, y0 + y1 * pz))
-        return [px, py, pz]
+        # One Newton step on Gamma(p) = 0 removes the round-off that the elimination amplifies
+        # near a direct singularity (where the two assembly modes meet).
+        at = {X: px, Y: py, Z: pz}
+        residual = [sp.Symbol(f"closure_{i + 1}", real=True) for i in range(LEGS)]
+        for i in range(LEGS):
+            steps.append(Let(residual[i], gammas[i].xreplace(at)))
+        # The step must be a correction of round-off size (under 10 micrometres): a larger one
+        # means the elimination lost the solution next to a direct singularity, where the two
+        # assembly modes meet; then the function fails SINGULAR instead of returning it.
+        jp = sp.Matrix(gammas).jacobian(self.p).xreplace(at)
+        det_jp = sp.Symbol("det_newton", real=True)
+        steps.append(Let(det_jp, sp.expand(jp.det(method="berkowitz"))))
+        steps.append(Require(det_jp, "SINGULAR"))
+        adjugate_step = jp.adjugate() * sp.Matrix(residual)
+        step = [sp.Symbol(f"newton_step_{axis}", real=True) for axis in "xyz"]
+        inv_det = sp.Symbol("inv_det_newton", real=True)
+        steps.append(Let(inv_det, 1 / det_jp))
+        for k in range(3):
+            steps.append(Let(step[k], adjugate_step[k] * inv_det))
+        steps.append(Check(sum(d**2 for d in step) < sp.Rational(1, 10**10), "SINGULAR"))
+        refined = [sp.Symbol(f"platform_{axis}_refined", real=True) for axis in "xyz"]
+        for k in range(3):
+            steps.append(Let(refined[k], [px, py, pz][k] - step[k]))
+        return refined
 
     def jacobian_steps(self, phi, platform, steps: list):
         """Append the steps of dp/dphi = -(dGamma/dp)^-1 dGamma/dphi at (phi, platform); return

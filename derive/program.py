@@ -10,6 +10,7 @@ Each step defines new scalar symbols from SymPy expressions of earlier ones:
 - :class:`Normalize`: ``(cos, sin) = (x, y) / |(x, y)|``, or ``(1, 0)`` when ``|(x, y)|`` is
   below a tiny threshold (the angle is then free: a singular configuration);
 - :class:`Require`: fail with ``status`` unless ``|expr| > tiny`` (a division that follows);
+- :class:`Check`: fail with ``status`` unless a condition holds (a result verified);
 - :class:`Output`: one element of an output array.
 
 Programs carry no numbers of their own beyond the folded geometry: the generator prints them as
@@ -23,7 +24,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-__all__ = ["Array", "Let", "Sqrt", "Normalize", "Require", "Output", "Program", "STATUS",
+__all__ = ["Array", "Let", "Sqrt", "Normalize", "Require", "Check", "Output", "Program", "STATUS",
            "evaluate", "ProgramFailure"]
 
 #: Status codes shared by the C, the NumPy and the evaluator (0 = ok, negative = error).
@@ -86,6 +87,13 @@ class Normalize:
 @dataclass(frozen=True)
 class Require:
     expr: sp.Expr
+    status: str = "SINGULAR"
+
+
+@dataclass(frozen=True)
+class Check:
+    """Fail with ``status`` unless ``condition`` (a SymPy relational) holds; NaN fails."""
+    condition: sp.Basic
     status: str = "SINGULAR"
 
 
@@ -171,6 +179,10 @@ def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
             values[step.cos], values[step.sin] = (x / n, y / n) if n > TINY else (1.0, 0.0)
         elif isinstance(step, Require):
             if not abs(num(step.expr)) > TINY:
+                raise ProgramFailure(step.status)
+        elif isinstance(step, Check):
+            args = sorted(step.condition.free_symbols, key=str)
+            if not bool(sp.lambdify(args, step.condition, "math")(*[values[a] for a in args])):
                 raise ProgramFailure(step.status)
         elif isinstance(step, Output):
             outputs[step.array][step.index] = num(step.expr)

@@ -7,6 +7,7 @@ expression in it, and returns the flat list of operations that a printer turns i
 - ``("sqrt", symbol, arg, scale, status)`` a checked square root
 - ``("normalize", cos, sin, x, y)``       a unit direction (1, 0 when singular)
 - ``("require", expr, status)``           a non-zero check
+- ``("check", condition, status)``        a condition that must hold
 - ``("output", array, index, expr)``      one output element
 
 CSE temporaries are emitted on demand, just before the first operation that needs them, so a
@@ -19,7 +20,7 @@ from collections import Counter
 
 import sympy as sp
 
-from ..program import Let, Normalize, Output, Program, Require, Sqrt
+from ..program import Check, Let, Normalize, Output, Program, Require, Sqrt
 
 __all__ = ["lower", "count_operations"]
 
@@ -33,6 +34,8 @@ def _expressions(step):
         return [step.x, step.y]
     if isinstance(step, Require):
         return [step.expr]
+    if isinstance(step, Check):
+        return [step.condition]
     if isinstance(step, Output):
         return [step.expr]
     raise TypeError(step)
@@ -78,6 +81,8 @@ def lower(program: Program, temp_prefix: str = "t") -> list[tuple]:
             ops.append(("normalize", step.cos, step.sin, parts[0], parts[1]))
         elif isinstance(step, Require):
             ops.append(("require", parts[0], step.status))
+        elif isinstance(step, Check):
+            ops.append(("check", parts[0], step.status))
         else:
             ops.append(("output", step.array, step.index, parts[0]))
     return _live(ops)
@@ -95,7 +100,7 @@ def _live(ops: list[tuple]) -> list[tuple]:
             continue
         kept.append(op)
         exprs = {"let": op[2:3], "sqrt": op[2:4], "normalize": op[3:5], "require": op[1:2],
-                 "output": op[3:4]}[kind]
+                 "check": op[1:2], "output": op[3:4]}[kind]
         for expr in exprs:
             used |= sp.sympify(expr).free_symbols
     return kept[::-1]
@@ -159,7 +164,7 @@ def count_operations(ops: list[tuple]) -> Counter:
             tally["add"] += 1
             tally["div"] += 2
             tally["call"] += 1
-        elif kind == "require":
+        elif kind in ("require", "check"):
             _count(op[1], tally)
         elif kind == "output":
             _count(op[3], tally)

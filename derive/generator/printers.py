@@ -85,13 +85,22 @@ class CPrinter(_PowerMixin, C99CodePrinter):
 
     _print_sin = _print_cos = _print_atan2 = _print_Abs = _print_sign = _print_Function
 
-    def _print_Mul(self, expr):
-        # -1 * x prints as -x; otherwise the default, which keeps the division structure.
-        return super()._print_Mul(expr)
+    def _print_Piecewise(self, expr):
+        (value, condition), (otherwise, default) = expr.args
+        if default is not sp.true:
+            raise ValueError(f"unsupported Piecewise {expr}")
+        return f"(({self._print(condition)}) ? ({self._print(value)}) : ({self._print(otherwise)}))"
 
 
 class NumPyPrinter(_PowerMixin, PythonCodePrinter):
     """NumPy printer for the generated analysis modules."""
+
+    def _print_Piecewise(self, expr):
+        (value, condition), (otherwise, default) = expr.args
+        if default is not sp.true:
+            raise ValueError(f"unsupported Piecewise {expr}")
+        return (f"np.where({self._print(condition)}, {self._print(value)}, "
+                f"{self._print(otherwise)})")
 
     sqrt_name = "np.sqrt"
     _functions = {"sin": "np.sin", "cos": "np.cos", "atan2": "np.arctan2", "sqrt": "np.sqrt",
@@ -162,6 +171,8 @@ def c_lines(ops, printer: CPrinter, outputs: dict, status_names: dict, real: str
         elif kind == "require":
             lines.append(f"if (!(H8_FABS({printer._print(op[1])}) > H8_TINY)) "
                          f"return {status_names[op[2]]};")
+        elif kind == "check":
+            lines.append(f"if (!({printer._print(op[1])})) return {status_names[op[2]]};")
         elif kind == "output":
             shapes = {k: v[0] for k, v in outputs.items()}
             target = _element(shapes, op[1], op[2], outputs[op[1]][1])
@@ -188,6 +199,8 @@ def numpy_lines(ops, printer: NumPyPrinter, outputs: dict) -> list[str]:
             lines.append(f"{c}, {s} = _normalize({printer._print(op[3])}, {printer._print(op[4])})")
         elif kind == "require":
             lines.append(f"_fail(status, ~(np.abs({printer._print(op[1])}) > TINY), {op[2]})")
+        elif kind == "check":
+            lines.append(f"_fail(status, ~({printer._print(op[1])}), {op[2]})")
         elif kind == "output":
             lines.append(f"{op[1]}[..., {op[2]}] = {printer._print(op[3])}")
     return lines

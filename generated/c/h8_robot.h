@@ -81,7 +81,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
  *   p [3]: platform position, m
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success.
- * Cost: 48 mul, 32 add, 3 div, 10 calls.
+ * Cost: 223 mul, 153 add, 4 div, 10 calls.
  */
 int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3]);
 
@@ -99,7 +99,7 @@ int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3]);
  *   measures [2]: direct and inverse singularity measures
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success.
- * Cost: 231 mul, 137 add, 6 div, 10 calls.
+ * Cost: 405 mul, 258 add, 7 div, 10 calls.
  */
 int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real measures[2]);
 
@@ -110,7 +110,7 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
  *   T [4x4]: tool pose in the ground frame, row-major
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success.
- * Cost: 125 mul, 83 add, 3 div, 20 calls.
+ * Cost: 300 mul, 204 add, 4 div, 20 calls.
  */
 int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], h8_real T[16]);
 
