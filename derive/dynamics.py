@@ -2,7 +2,7 @@
 robot by Lagrange with multipliers (derive/lagrange.py), and the coupled hybrid inverse
 dynamics ``id`` that composes them.
 
-Coupling (paper §V): the platform only translates, so the arm sees its base accelerate by the
+Coupling (paper section V): the platform only translates, so the arm sees its base accelerate by the
 platform acceleration ddp (which follows from the actuator motion), and the parallel robot
 sees the force that the arm exerts on the platform, ``f_base[:3]``, as its external platform
 force F_P. The arm's moment on the platform ``f_base[3:]`` does no work on a translating
@@ -30,7 +30,7 @@ def id_program(robot: Robot) -> Program:
     f_tool = Array("f_tool", (6,), "force (N) then moment (N m) applied to the tool by the "
                    "environment, tool axes, moment about the tool point")
     program = Program(
-        "id", "Inverse dynamics of the hybrid robot (paper §V): the platform motion from the "
+        "id", "Inverse dynamics of the hybrid robot (paper section V): the platform motion from the "
         "actuators, the arm by Newton-Euler on the accelerating platform, the parallel robot by "
         "Lagrange with the arm's force on the platform; gravity of the robot file folded in",
         [q, dq, ddq, f_tool], [Array("tau", (8,), "actuator torques Q1..Q3, tau1..tau5, N m")])

@@ -44,13 +44,41 @@ def _trig_steps(angles, prefix: str, steps: list):
     return cos, sin
 
 
+def _named(value, name: str, steps: list):
+    """``value`` itself if it is trivial (a number or a symbol, possibly negated), else a new
+    Let symbol: known zeros and ones stay known, so no work is done on them."""
+    value = sp.expand(value)
+    if value.is_number or value.is_Symbol or (-value).is_Symbol:
+        return value
+    symbol = sp.Symbol(name, real=True)
+    steps.append(Let(symbol, value))
+    return symbol
+
+
+def frame_chain(arm: SerialArm, cos, sin, steps: list, prefix: str = "frame"):
+    """Append the outward product of the link transforms as Let steps (structure-aware: each
+    entry is one product of the previous frame with a link transform full of known zeros).
+    Returns (rotations, origins): (7,) of (3, 3) and (7,) of (3,) matrices of expressions for
+    frames 0..6 in the arm's base frame."""
+    rotations = [sp.eye(3)]
+    origins = [sp.zeros(3, 1)]
+    for i, link in enumerate(arm.link_transforms, start=1):
+        link = to_cos_sin(link, arm.theta, cos, sin)
+        rotation = rotations[-1] * link[:3, :3]
+        origin = origins[-1] + rotations[-1] * link[:3, 3]
+        rotations.append(sp.Matrix(3, 3, lambda r, c: _named(rotation[r, c], f"{prefix}{i}_r{r}{c}", steps)))
+        origins.append(sp.Matrix(3, 1, lambda r, c: _named(origin[r], f"{prefix}{i}_o{r}", steps)))
+    return rotations, origins
+
+
 def serial_fk_program(arm: SerialArm) -> Program:
     theta = Array("theta", (5,), "joint angles theta1..theta5, rad")
     program = Program("serial_fk", "Tool pose T_06 in the arm's base frame (paper eqs. 2-4); "
                       "the tool axis is the first column", [theta],
                       [Array("T", (4, 4), "homogeneous tool pose, row-major")])
     cos, sin = _trig_steps(theta.symbols(), "theta", program.steps)
-    pose = to_cos_sin(arm.tool_pose, arm.theta, cos, sin)
+    rotations, origins = frame_chain(arm, cos, sin, program.steps)
+    pose = sp.Matrix.vstack(sp.Matrix.hstack(rotations[6], origins[6]), sp.Matrix([[0, 0, 0, 1]]))
     for k in range(16):
         program.steps.append(Output("T", k, pose[k]))
     return program
@@ -62,7 +90,13 @@ def serial_jacobian_program(arm: SerialArm) -> Program:
                       "velocity, rows 3-5 angular velocity, base axes", [theta],
                       [Array("J", (6, 5), "Jacobian, row-major, m/rad and 1")])
     cos, sin = _trig_steps(theta.symbols(), "theta", program.steps)
-    jac = to_cos_sin(arm.jacobian, arm.theta, cos, sin)
+    rotations, origins = frame_chain(arm, cos, sin, program.steps)
+    # Column i: (z_i x (o_6 - o_i), z_i), z_i the third column of R_0i.
+    columns = []
+    for i in range(1, 6):
+        z = rotations[i][:, 2]
+        columns.append(sp.Matrix.vstack(z.cross(origins[6] - origins[i]), z))
+    jac = sp.Matrix.hstack(*columns)
     for k in range(30):
         program.steps.append(Output("J", k, jac[k]))
     return program
@@ -138,9 +172,9 @@ def fk_program(par: ParallelRobot, arm: SerialArm, L0) -> Program:
     platform = par.fk_steps(phi.symbols(), sp.Symbol("mode", real=True), program.steps)
     par.output_platform(platform, program.steps)
     cos, sin = _trig_steps(theta.symbols(), "theta", program.steps)
-    base = sp.eye(4)
-    base[0, 3], base[1, 3], base[2, 3] = platform[0], platform[1], platform[2] + L0
-    pose = base * to_cos_sin(arm.tool_pose, arm.theta, cos, sin)
+    rotations, origins = frame_chain(arm, cos, sin, program.steps)
+    offset = sp.Matrix([platform[0], platform[1], platform[2] + L0])
+    pose = sp.Matrix.vstack(sp.Matrix.hstack(rotations[6], origins[6] + offset), sp.Matrix([[0, 0, 0, 1]]))
     for k in range(16):
         program.steps.append(Output("T", k, pose[k]))
     return program

@@ -46,6 +46,7 @@ class Array:
     shape: tuple[int, ...]
     doc: str = ""
     flat: bool = True   # C: a flat row-major array (T[16]); False: a 2-D array (phi[8][3])
+    optional: bool = False  # input: NULL / None means zeros; output: NULL skips it (C)
 
     @property
     def size(self) -> int:
@@ -133,6 +134,12 @@ class ProgramFailure(Exception):
         self.status = status
 
 
+_EVALUATION = {
+    "sign": lambda x: 1.0 if x >= 0 else -1.0,
+    "angle_plus_pi": lambda x: x - math.pi if x > 0 else x + math.pi,
+    "pi_minus_angle": lambda x: math.pi - x if x >= 0 else -math.pi - x,
+}
+
 SQRT_TOLERANCE = 1e-10   # relative: arg >= -SQRT_TOLERANCE * scale is clamped to 0
 TINY = 1e-12             # below this a normalisation is singular
 
@@ -162,7 +169,7 @@ def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
         if not expr.free_symbols:
             return float(expr)
         args = sorted(expr.free_symbols, key=str)
-        function = sp.lambdify(args, expr, [{"sign": lambda x: 1.0 if x >= 0 else -1.0}, "math"])
+        function = sp.lambdify(args, expr, [_EVALUATION, "math"])
         return float(function(*[values[a] for a in args]))
 
     for step in program.steps:

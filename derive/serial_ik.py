@@ -26,7 +26,8 @@ import sympy as sp
 
 from .program import Array, Let, Normalize, Output, Program, Require, Sqrt
 from .serial import SerialArm
-from .trig import cos_sin_symbols, solve_cos_sin, to_cos_sin, trig_linear_coefficients
+from .trig import (angle_plus_pi, cos_sin_symbols, pi_minus_angle, solve_cos_sin, to_cos_sin,
+                   trig_linear_coefficients)
 
 __all__ = ["serial_ik5_program", "BRANCHES5"]
 
@@ -35,6 +36,23 @@ BRANCHES5 = 8
 
 def _branch_name(index: int) -> str:
     return f"b{index}"
+
+
+def _angle(c, s, known: dict):
+    """atan2(s, c), or, when (c, s) is (-c0, -s0) or (-c0, s0) of an angle already computed,
+    that angle + pi or pi - that angle (no second atan2: the identity pays)."""
+    for (c0, s0), angle in known.items():
+        if c == c0 and s == s0:
+            return angle
+        if sp.expand(c + c0) == 0 and sp.expand(s + s0) == 0:
+            return angle_plus_pi(angle)
+        if sp.expand(c + c0) == 0 and sp.expand(s - s0) == 0:
+            return pi_minus_angle(angle)
+        if c == c0 and sp.expand(s + s0) == 0:
+            return -angle
+    angle = sp.atan2(s, c)
+    known[(c, s)] = angle
+    return angle
 
 
 def derive_ik5(arm: SerialArm, point, axis, steps: list, with_frames=False):
@@ -78,6 +96,7 @@ def derive_ik5(arm: SerialArm, point, axis, steps: list, with_frames=False):
     A3, B3, C3 = -A3, -B3, -C3
     elbow = solve_cos_sin(A3, B3, C3, "theta3", steps)
 
+    angles: dict = {}
     thetas = [None] * BRANCHES5
     zaxes = [None] * BRANCHES5
     frame1_model = to_cos_sin(arm.wrist_in_frame1, theta, cos, sin)
@@ -123,11 +142,17 @@ def derive_ik5(arm: SerialArm, point, axis, steps: list, with_frames=False):
                 # theta4: x5 rows 0 and 2 are (cos4, sin4) times cos5.
                 num_c = sp.expand(x5[0]).coeff(cos[3]).xreplace({cos[4]: c5, sin[4]: s5})
                 num_s = sp.expand(x5[2]).coeff(sin[3]).xreplace({cos[4]: c5, sin[4]: s5})
-                c4 = sp.Symbol(f"cos_theta4_{_branch_name(index)}", real=True)
-                s4 = sp.Symbol(f"sin_theta4_{_branch_name(index)}", real=True)
-                steps.append(Normalize(c4, s4, v[0] * num_c, v[2] * num_s))
-                thetas[index] = (sp.atan2(s1, c1), sp.atan2(s2, c2), sp.atan2(s3, c3),
-                                 sp.atan2(s4, c4), sp.atan2(s5, c5))
+                if wr == 0:
+                    c4 = sp.Symbol(f"cos_theta4_{_branch_name(index)}", real=True)
+                    s4 = sp.Symbol(f"sin_theta4_{_branch_name(index)}", real=True)
+                    steps.append(Normalize(c4, s4, v[0] * num_c, v[2] * num_s))
+                    first = (c4, s4, num_c, num_s)
+                else:
+                    # The other wrist branch flips cos5, hence the direction (cos4, sin4).
+                    assert sp.expand(num_c + first[2]) == 0 and sp.expand(num_s + first[3]) == 0
+                    c4, s4 = -first[0], -first[1]
+                thetas[index] = tuple(_angle(c, s_, angles) for c, s_ in
+                                      ((c1, s1), (c2, s2), (c3, s3), (c4, s4), (c5, s5)))
                 if with_frames:
                     z5 = r03 * r35[:, 2].xreplace({cos[3]: c4, sin[3]: s4})
                     zaxes[index] = list(z5)

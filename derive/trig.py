@@ -22,7 +22,18 @@ import sympy as sp
 
 from .program import Let, Normalize, Require, Sqrt
 
-__all__ = ["trig_linear_coefficients", "solve_cos_sin", "cos_sin_symbols", "to_cos_sin"]
+__all__ = ["trig_linear_coefficients", "solve_cos_sin", "cos_sin_symbols", "to_cos_sin",
+           "angle_plus_pi", "pi_minus_angle"]
+
+
+class angle_plus_pi(sp.Function):
+    """x + pi wrapped into (-pi, pi]: atan2(-s, -c) from atan2(s, c) without a second atan2."""
+    nargs = 1
+
+
+class pi_minus_angle(sp.Function):
+    """pi - x wrapped into (-pi, pi]: atan2(s, -c) from atan2(s, c) without a second atan2."""
+    nargs = 1
 
 
 def trig_linear_coefficients(expr: sp.Expr, c: sp.Symbol, s: sp.Symbol):
@@ -53,28 +64,30 @@ def solve_cos_sin(A, B, C, name: str, steps: list, status: str = "UNREACHABLE"):
         steps.append(Normalize(cos0, sin0, B, -A))
         return [(cos0, sin0), (-cos0, -sin0)]
     root = sp.Symbol(f"root_{name}", real=True)
-    if A == 0 and (B.is_number or B.is_positive):
-        steps.append(Sqrt(root, B**2 - C**2, B**2, status))
-        branches = [(root / B, C / B), (-root / B, C / B)]
-    elif B == 0 and (A.is_number or A.is_positive):
-        steps.append(Sqrt(root, A**2 - C**2, A**2, status))
-        branches = [(C / A, -root / A), (C / A, root / A)]
-    else:
-        r2 = sp.Symbol(f"r2_{name}", real=True)
-        inv = sp.Symbol(f"inv_r2_{name}", real=True)
-        steps.append(Let(r2, A**2 + B**2))
-        steps.append(Require(r2, "SINGULAR"))
-        steps.append(Sqrt(root, r2 - C**2, r2, status))
-        steps.append(Let(inv, 1 / r2))
-        branches = [((A * C + B * root) * inv, (B * C - A * root) * inv),
-                    ((A * C - B * root) * inv, (B * C + A * root) * inv)]
-    out = []
-    for k, (c, s) in enumerate(branches):
+
+    def named(k, c, s):
         cs = sp.Symbol(f"cos_{name}_{k}", real=True), sp.Symbol(f"sin_{name}_{k}", real=True)
         steps.append(Let(cs[0], c))
         steps.append(Let(cs[1], s))
-        out.append(cs)
-    return out
+        return cs
+
+    if A == 0 and (B.is_number or B.is_positive):
+        # Branches (+-D/B, C/B): the second mirrors the first (cos flips, sin stays).
+        steps.append(Sqrt(root, B**2 - C**2, B**2, status))
+        c0, s0 = named(0, root / B, C / B)
+        return [(c0, s0), (-c0, s0)]
+    if B == 0 and (A.is_number or A.is_positive):
+        steps.append(Sqrt(root, A**2 - C**2, A**2, status))
+        c0, s0 = named(0, C / A, -root / A)
+        return [(c0, s0), (c0, -s0)]
+    r2 = sp.Symbol(f"r2_{name}", real=True)
+    inv = sp.Symbol(f"inv_r2_{name}", real=True)
+    steps.append(Let(r2, A**2 + B**2))
+    steps.append(Require(r2, "SINGULAR"))
+    steps.append(Sqrt(root, r2 - C**2, r2, status))
+    steps.append(Let(inv, 1 / r2))
+    return [named(0, (A * C + B * root) * inv, (B * C - A * root) * inv),
+            named(1, (A * C - B * root) * inv, (B * C + A * root) * inv)]
 
 
 def cos_sin_symbols(prefix: str, count: int):

@@ -27,7 +27,6 @@
 # (marked *deg*), metres. The tool axis is the tool frame's **x** axis.
 
 # %%
-import math
 import re
 import time
 from io import BytesIO
@@ -41,7 +40,7 @@ import sympy as sp
 from IPython.display import Image, Markdown, Math, display
 
 from derive.dh import modified_dh, translation
-from derive.example import PAPER_TABLE_II, rebuild_example
+from derive.example import rebuild_example
 from derive.generator.runtime import numpy_module
 from derive.kinematics import arm_of, kinematics_programs, parallel_of
 from derive.parallel import ParallelRobot
@@ -84,6 +83,13 @@ def _pretty(name: str) -> str:
         (r"^r2_(\w+?)(\d)$", lambda m: rf"R^{{2}}_{{\{m[1]}_{m[2]}}}"),
         (r"^(cos|sin)_x_(\d)$", lambda m: rf"\{m[1]} x^{{[{m[2]}]}}"),
         (r"^root_x$", lambda m: "D"),
+        (r"^quad_([abc])$", lambda m: f"q_{m[1]}"),
+        (r"^([xy])([01])_fk$", lambda m: f"{m[1]}_{m[2]}"),
+        (r"^root_fk$", lambda m: r"D_{\mathrm{fk}}"),
+        (r"^root_z([12])$", lambda m: f"z_{m[1]}"),
+        (r"^quad_q$", lambda m: "q"),
+        (r"^platform_([xyz])$", lambda m: f"{m[1].upper()}_p"),
+        (r"^mode$", lambda m: r"\mathrm{mode}"),
         (r"^r2_x$", lambda m: "R^2"),
         (r"^inv_r2_x$", lambda m: "R^{-2}"),
     ]
@@ -191,16 +197,17 @@ W_sym = arm.frames[4][:3, 3]
 x6 = T06[:3, 0]
 show("W", short(W_sym.applyfunc(sp.trigsimp), arm.theta))
 show(r"\hat x_6", short(x6.applyfunc(sp.trigsimp), arm.theta))
-show("L_3", arm.tool_offset, "(arm.tool_offset, read off T_56)")
-CHECKS["tool point = W + L3 x6"] = sp.expand(T06[:3, 3] - (W_sym + arm.tool_offset * x6)) == sp.zeros(3, 1)
+show(r"\text{tool offset}", arm.tool_offset, "(read off the pure translation T56)")
+CHECKS["tool point = W + L3 x6"] = (
+    sp.expand(T06[:3, 3] - (W_sym + arm.tool_offset * x6)) == sp.zeros(3, 1))
 print("P - (W + L3 x6) expands to zero:", CHECKS["tool point = W + L3 x6"])
 
 # %% [markdown]
 # **Paper eq. 3.** The platform only translates, so the tool pose in the ground frame is
-# ${}^{\tilde 0}T_6 = \mathrm{Trans}(X_p, Y_p, Z_p + L_0)\;{}^0T_6$. Its rotation is the arm's and its
-# position is $P + (X_p, Y_p, Z_p + L_0)$, which is the structure of eq. 3. Eq. 3 prints
-# $r_{12}$ in row 2, column 1, where $r_{21}$ belongs. Eq. 4 prints $r_{21}$ there, and the two
-# elements differ in general, as the numbers at the paper's example show:
+# ${}^{\tilde 0}T_6 = \mathrm{Trans}(X_p, Y_p, Z_p + L_0)\;{}^0T_6$. Its rotation is the
+# arm's and its position is $P + (X_p, Y_p, Z_p + L_0)$, which is the structure of eq. 3.
+# Eq. 3 prints $r_{12}$ in row 2, column 1, where $r_{21}$ belongs. Eq. 4 prints $r_{21}$
+# there, and the two elements differ in general, as the numbers at the paper's example show:
 
 # %%
 Xp, Yp, Zp, L0 = sp.symbols("X_p Y_p Z_p L_0", real=True)
@@ -235,10 +242,16 @@ print(f"max |T_sympy - T_generated| = {diff:.1e}")
 # %% [markdown]
 # The geometric Jacobian (`SerialArm.jacobian`, 6×5: linear velocity of the tool point on
 # rows 1–3, angular velocity on rows 4–6) has column $i$ equal to
-# $(\hat z_i \times (P - o_i),\ \hat z_i)$. For example, joint 5 contributes:
+# $(\hat z_i \times (P - o_i),\ \hat z_i)$. Joint 1 turns about the base z axis, so its column is
+# $(-P_y, P_x, 0, 0, 0, 1)$:
 
 # %%
-show(r"J_{:,5}", short(arm.jacobian[:, 4].applyfunc(sp.trigsimp), arm.theta))
+Px_, Py_ = T06[0, 3], T06[1, 3]
+CHECKS["Jacobian column 1 = (-P_y, P_x, 0, 0, 0, 1)"] = (
+    arm.jacobian[:, 0] - sp.Matrix([-Py_, Px_, 0, 0, 0, 1])).applyfunc(sp.expand) == sp.zeros(6, 1)
+display(Math(r"J_{:,1} = \left(-P_y,\ P_x,\ 0,\ 0,\ 0,\ 1\right)^T \quad\text{"
+             + ("holds" if CHECKS["Jacobian column 1 = (-P_y, P_x, 0, 0, 0, 1)"] else "FAILS")
+             + r" identically}"))
 # The generated serial_jacobian against central differences of the generated serial_fk.
 rng = np.random.default_rng(8)
 theta_r = rng.uniform(-2.0, 2.0, 5)
@@ -302,7 +315,7 @@ show_steps(ik_steps, r"(cos|sin)_theta1(_\d)?")
 # $|W|^2 = L_1^2 + L_2^2 + 2L_1L_2\sin\theta_3$ from `wrist_in_frame1`:
 
 # %%
-t1, t2, t3, t4, t5 = arm.theta
+t3 = arm.theta[2]
 reach = sp.trigsimp(sp.expand(sum(e**2 for e in arm.wrist_in_frame1)))
 claim = arm.L1**2 + arm.L2**2 + 2 * arm.L1 * arm.L2 * sp.sin(t3)
 show(r"|W|^2", reach)
@@ -327,13 +340,13 @@ show_steps(ik_steps, r"root_theta3|(cos|sin)_theta3_\d")
 c2, s2 = sp.symbols("c_2 s_2")
 rows = [sp.expand(short(arm.wrist_in_frame1[k], arm.theta)) for k in (0, 2)]
 M = sp.Matrix([[r.coeff(c2), r.coeff(s2)] for r in rows])
-rhs = sp.Matrix([sp.Symbol(r"c_1 W_x + s_1 W_y"), sp.Symbol("W_z")])
-display(Math(rf"{L(M)} \begin{{pmatrix}} c_2 \\ s_2 \end{{pmatrix}} = {L(rhs)}"))
+display(Math(rf"{L(M)} \begin{{pmatrix}} c_2 \\ s_2 \end{{pmatrix}} = "
+             r"\begin{pmatrix} c_1 W_x + s_1 W_y \\ W_z \end{pmatrix}"))
 detM = sp.expand(M.det())
 c3s, s3s = sp.Symbol("c_3"), sp.Symbol("s_3")
 CHECKS["det of the theta2 system = |W|^2"] = sp.expand(
     detM.subs(c3s**2, 1 - s3s**2) - short(claim, arm.theta)) == 0
-display(Math(rf"\det = {L(detM)} = |W|^2"))
+display(Math(rf"\det = {L(detM)} = L_1^2 + L_2^2 + 2 L_1 L_2 s_3 = |W|^2"))
 
 # %% [markdown]
 # The determinant is $|W|^2$, which is already known, so Cramer's rule costs nothing extra.
@@ -352,7 +365,7 @@ show_steps(ik_steps, r"det_theta2_s0e1|(cos|sin)_theta2_s0e1")
 # %%
 R35 = (arm.link_transforms[3] * arm.link_transforms[4])[:3, :3]
 show(r"R_{35}", short(R35, arm.theta))
-show(r"R_{35}\,\hat e_x", short(R35[:, 0], arm.theta), "= (c4 c5, -s5, s4 c5)")
+show(r"R_{35}\,\hat e_x", short(R35[:, 0], arm.theta))
 
 # %% [markdown]
 # Its $y$ row, $-\sin\theta_5 = v_y$, gives two wrist branches (branch 0: $\cos\theta_5 \ge 0$).
@@ -360,7 +373,8 @@ show(r"R_{35}\,\hat e_x", short(R35[:, 0], arm.theta), "= (c4 c5, -s5, s4 c5)")
 # Again for shoulder 0, elbow 1:
 
 # %%
-show_steps(ik_steps, r"axis3_\d_s0e1|root_theta5_s0e1|(cos|sin)_theta5_s0e1_\d|(cos|sin)_theta4_b[26]")
+show_steps(ik_steps, r"axis3_\d_s0e1|root_theta5_s0e1|(cos|sin)_theta5_s0e1_\d"
+                     r"|(cos|sin)_theta4_b[26]")
 display(Math(r"\theta^{[2]} = " + L(sp.Matrix(ik_thetas[2]).T)))
 
 # %% [markdown]
@@ -431,8 +445,10 @@ print(f"{program.name}: {len(program.steps)} steps; max |evaluate - generated| =
 
 # %%
 md_table(["program", "inputs", "outputs", "steps", "solutions"],
-         [[f"`{pr.name}`", ", ".join([f"{a.name}{list(a.shape)}" for a in pr.inputs] + pr.int_inputs),
-           ", ".join(f"{a.name}{list(a.shape)}" for a in pr.outputs), len(pr.steps), pr.solutions or ""]
+         [[f"`{pr.name}`",
+           ", ".join([f"{a.name}{list(a.shape)}" for a in pr.inputs] + pr.int_inputs),
+           ", ".join(f"{a.name}{list(a.shape)}" for a in pr.outputs),
+           len(pr.steps), pr.solutions or ""]
           for pr in kinematics_programs(robot)])
 
 # %% [markdown]
@@ -463,7 +479,13 @@ gamma = sp.expand(par.constraints[0].xreplace({sp.cos(par.phi[0]): c, sp.sin(par
 gamma = sp.expand(gamma.subs(c**2, 1 - s**2))
 gamma = sum(sp.trigsimp(k) * c**m[0] * s**m[1] for m, k in sp.Poly(gamma, c, s).terms())
 A, B, C = trig_linear_coefficients(-gamma, c, s)
-display(Math(rf"A = {L(sp.factor(A))},\quad B = {L(B)},\quad C = {L(sp.factor(C))}"))
+u1 = par.radial(0)
+offset = par.p + (par.h - par.r) * u1
+C_claim = (offset.T * offset)[0] + par.a**2 - par.b**2
+CHECKS["parallel IK: C = |p + (h - r) u|^2 + a^2 - b^2"] = sp.simplify(C - C_claim) == 0
+A_shown = sp.Mul(2, par.a, sp.expand(A / (2 * par.a)), evaluate=False)
+display(Math(rf"A = {L(A_shown)},\qquad B = {L(B)},\qquad "
+             rf"C = \left|p + (h - r)\,u_1\right|^2 + a^2 - b^2 = {L(C)}"))
 pik_steps = []
 legs = par.ik_steps(list(par.p), pik_steps)
 r2_step = next(st for st in pik_steps if isinstance(st, Let) and st.symbol.name == "r2_phi1")
@@ -530,8 +552,11 @@ for k in (1, 2):
 folded = parallel_of(robot)                  # the paper's geometry, folded in exactly
 fk_steps = []
 folded.fk_steps(list(folded.phi), sp.Symbol("mode", real=True), fk_steps)
-print(f"parallel FK: {len(fk_steps)} steps; the quadratic and its roots:")
-show_steps(fk_steps, r"quad_[abc]|root_fk|platform_z")
+print(f"parallel FK: {len(fk_steps)} steps. X_p = x0 + x1 Z_p, Y_p = y0 + y1 Z_p from the two "
+      "linear equations; Gamma_1 then is q_a Z^2 + q_b Z + q_c = 0:")
+show_steps(fk_steps, r"quad_[abc]|root_fk|quad_q|root_z[12]|platform_[xyz]")
+if any(n.startswith("closure_") for st in fk_steps for n in step_names(st)):
+    print("(the derivation then refines (X_p, Y_p, Z_p) with one Newton step on Gamma(p) = 0)")
 
 # %% [markdown]
 # Both assembly modes at the example's $\phi$. The constraints are evaluated with `lambdify`
@@ -557,19 +582,23 @@ for mode in (1, -1):
 
 # %%
 show(r"\frac{\partial \Gamma_1}{\partial p}", par.jacobian_p[0, :])
-show(r"\frac{\partial \Gamma_1}{\partial \phi_1}", par.jacobian_phi[0, 0])
 X, Y, Z = par.p
 paper_bracket = [2 * par.a * ((X * sp.cos(par.beta[i]) + Y * sp.sin(par.beta[i]) + par.h - par.r)
                               * sp.sin(par.phi[i]) - Z * sp.cos(par.phi[i])) for i in range(3)]
+show(r"\frac{\partial \Gamma_1}{\partial \phi_1}", par.jacobian_phi[0, 0])
+show(r"\phantom{\frac{\partial \Gamma_1}{\partial \phi_1}}", paper_bracket[0],
+     "(the bracket of eq. 50)")
 CHECKS["dGamma/dphi = eqs. 50-52 brackets"] = all(
     sp.expand(par.jacobian_phi[i, i] - paper_bracket[i]) == 0 for i in range(3))
-print("dGamma_i/dphi_i = 2a[(X_p c(beta_i) + Y_p s(beta_i) + h - r) s(phi_i) - Z_p c(phi_i)], eqs. 50-52:", CHECKS["dGamma/dphi = eqs. 50-52 brackets"])
+print("dGamma_i/dphi_i equals the bracket of eqs. 50-52 for i = 1, 2, 3:",
+      CHECKS["dGamma/dphi = eqs. 50-52 brackets"])
 Jp, measures, status = kin.parallel_jacobian(DIRECT_PHI, 1)
 fd = np.zeros((3, 3))
 for j in range(3):
     d = np.zeros(3)
     d[j] = 1e-6
-    fd[:, j] = (kin.parallel_fk(DIRECT_PHI + d, 1)[0] - kin.parallel_fk(DIRECT_PHI - d, 1)[0]) / 2e-6
+    plus, minus = kin.parallel_fk(DIRECT_PHI + d, 1)[0], kin.parallel_fk(DIRECT_PHI - d, 1)[0]
+    fd[:, j] = (plus - minus) / 2e-6
 CHECKS["parallel Jacobian = finite differences"] = np.abs(Jp - fd).max() < 1e-7
 print("dp/dphi at the example (m/rad):\n", Jp, f"\nmax |J - finite differences| = "
       f"{np.abs(Jp - fd).max():.1e}; singularity measures (direct, inverse) = {measures}")
@@ -584,8 +613,10 @@ print("dp/dphi at the example (m/rad):\n", Jp, f"\nmax |J - finite differences| 
 
 # %%
 example = rebuild_example(robot, kin)
-md_table(["row", "φ11, φ12, φ13 (deg)", "θ1..θ5 (deg)", "status", "residual", "platform error (m)"],
-         [[i, ", ".join(f"{v:g}" for v in row["paper"][:3]), ", ".join(f"{v:g}" for v in row["paper"][3:]),
+md_table(["row", "φ11, φ12, φ13 (deg)", "θ1..θ5 (deg)", "status", "residual",
+          "platform error (m)"],
+         [[i, ", ".join(f"{v:g}" for v in row["paper"][:3]),
+           ", ".join(f"{v:g}" for v in row["paper"][3:]),
            row["status"], f"{row['residual']:.2e}", f"{row['platform_error']:.2e}"]
           for i, row in enumerate(example["rows"], start=1)])
 display(Markdown("**Likely cause, per row:**\n\n" + "\n".join(
@@ -598,8 +629,9 @@ print(f"the toolkit's own solutions of the example: {len(solutions)} "
       f"(8 leg combinations x {len({sol['branch']['arm'] for sol in solutions})} arm branches that "
       f"reach the pose), worst FK residual {worst:.1e}")
 for sol in solutions[:2]:
-    print("  legs", sol["branch"]["legs"], "arm branch", sol["branch"]["arm"], ": phi =",
-          ", ".join(f"{v:.4f}" for v in sol["phi"]), " theta =", ", ".join(f"{v:.4f}" for v in sol["theta"]))
+    print(f"  legs {sol['branch']['legs']}, arm branch {sol['branch']['arm']}: phi = "
+          + ", ".join(f"{v:.4f}" for v in sol["phi"]) + " deg, theta = "
+          + ", ".join(f"{v:.4f}" for v in sol["theta"]) + " deg")
 
 # %% [markdown]
 # Only row 2, the direct data, is reproduced. Rows 1 and 3 use arm positions that cannot reach
@@ -613,25 +645,34 @@ for sol in solutions[:2]:
 # %% [markdown]
 # ## 5. Workspace and singularities of the parallel robot; IK round-trip accuracy
 #
-# Left: a horizontal slice of the workspace at the example's platform height. It uses leg
-# combination 0 (the example's), with the robot file's actuator limits, and keeps only points
-# where FK mode +1 returns the same platform. The colour is the direct singularity measure
-# $\det(\partial\Gamma/\partial p)/(2b)^3$; its zero line is where the two assembly modes meet.
-# Right: the FK∘IK round trip over random configurations for the arm (8 branches each) and the
-# parallel robot (8 combinations each).
+# The first two panels show the platform positions that leg combination 0 (the example's)
+# reaches within the robot file's actuator limits, in two slices through the example's
+# platform: vertical at $Y_p = Y_p^{ex}$ and horizontal at $Z_p = Z_p^{ex}$. The colour is
+# the direct singularity measure $\det(\partial\Gamma/\partial p)/(2b)^3$ of the generated
+# `parallel_jacobian`. It is zero where the two assembly modes meet, and the black line
+# marks that zero. Every point shown is one that FK mode +1 maps back to itself. The third
+# panel shows the FK∘IK round trip over random configurations within the joint limits: the
+# arm with 8 branches each, the parallel robot with 8 leg combinations each.
 
 # %%
-grid = np.linspace(-1.3, 1.3, 241)
-GX, GY = np.meshgrid(grid, grid)
-slice_p = np.stack([GX, GY, np.full_like(GX, p_ex[2])], axis=-1)
-phi_grid, st_ik = kin.parallel_ik(slice_p)
-phi0 = phi_grid[..., 0, :]
-limits = np.radians(np.array(robot.parallel.phi_limits))
-back, st_fk = kin.parallel_fk(phi0, 1)
-inside = ((st_ik == 0) & np.all((phi0 >= limits[:, 0]) & (phi0 <= limits[:, 1]), axis=-1)
-          & (np.linalg.norm(back - slice_p, axis=-1) < 1e-9))
-_, meas_grid, _ = kin.parallel_jacobian(phi0, 1)
-direct_measure = np.where(inside, meas_grid[..., 0], np.nan)
+def workspace(points):
+    """Direct singularity measure where leg combination 0 reaches ``points`` (..., 3), else NaN."""
+    phi_all, st_ik = kin.parallel_ik(points)
+    phi0 = phi_all[..., 0, :]
+    limits = np.radians(np.array(robot.parallel.phi_limits))
+    back, _ = kin.parallel_fk(phi0, 1)
+    inside = ((st_ik == 0) & np.all((phi0 >= limits[:, 0]) & (phi0 <= limits[:, 1]), axis=-1)
+              & (np.linalg.norm(back - points, axis=-1) < 1e-9))
+    _, measures, _ = kin.parallel_jacobian(phi0, 1)
+    return np.ma.masked_invalid(np.where(inside, measures[..., 0], np.nan))
+
+
+u_grid = np.linspace(-1.4, 1.4, 201)
+z_grid = np.linspace(-0.4, 2.3, 201)
+VX, VZ = np.meshgrid(u_grid, z_grid)
+vertical = workspace(np.stack([VX, np.full_like(VX, p_ex[1]), VZ], axis=-1))
+HX, HY = np.meshgrid(u_grid, u_grid)
+horizontal = workspace(np.stack([HX, HY, np.full_like(HX, p_ex[2])], axis=-1))
 
 # Random round trips (joint limits of the robot file).
 rng = np.random.default_rng(2024)
@@ -649,32 +690,41 @@ phi_rand, st_pi = kin.parallel_ik(p_ok)
 parallel_err = np.minimum(*[np.linalg.norm(kin.parallel_fk(phi_rand, m)[0] - p_ok[:, None], axis=-1)
                             for m in (1, -1)])
 
-fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 4.6), constrained_layout=True)
-lim = np.nanmax(np.abs(direct_measure))
-image = ax0.pcolormesh(GX, GY, direct_measure, cmap="RdBu", vmin=-lim, vmax=lim, shading="auto")
-ax0.contour(GX, GY, np.nan_to_num(direct_measure, nan=lim), levels=[0.0], colors="k", linewidths=1)
-ax0.plot(*p_ex[:2], "k*", ms=12, label="the paper's example")
+fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), constrained_layout=True)
+panels = [(axes[0], VX, VZ, vertical, "$X_p$ (m)", "$Z_p$ (m)", (p_ex[0], p_ex[2]),
+           f"vertical slice $Y_p$ = {p_ex[1]:.3f} m"),
+          (axes[1], HX, HY, horizontal, "$X_p$ (m)", "$Y_p$ (m)", (p_ex[0], p_ex[1]),
+           f"horizontal slice $Z_p$ = {p_ex[2]:.3f} m")]
+for ax, GA, GB, values, xlabel, ylabel, star, title in panels:
+    image = ax.pcolormesh(GA, GB, values, cmap="RdBu", vmin=-1, vmax=1, shading="auto")
+    if values.min() < 0 < values.max():
+        ax.contour(GA, GB, values, levels=[0.0], colors="k", linewidths=1.2)
+    ax.plot(*star, "k*", ms=12, label="the paper's example")
+    ax.set(aspect="equal", xlabel=xlabel, ylabel=ylabel, title=title + " (legs' branch 0, mode +1)")
+    ax.title.set_fontsize(9)
+    ax.legend(loc="lower left", fontsize=8)
+axes[0].axhline(p_ex[2], color="0.5", lw=0.8, ls="--")
+axes[1].axhline(p_ex[1], color="0.5", lw=0.8, ls="--")
 for beta in np.radians(robot.parallel.beta):
-    ax0.plot([0, 1.25 * np.cos(beta)], [0, 1.25 * np.sin(beta)], color="0.6", lw=0.8, ls="--")
-ax0.set(aspect="equal", xlabel="$X_p$ (m)", ylabel="$Y_p$ (m)",
-        title=f"workspace at $Z_p$ = {p_ex[2]:.3f} m (legs' branch 0, mode +1)")
-ax0.legend(loc="lower left", fontsize=8)
-fig.colorbar(image, ax=ax0, label=r"direct singularity measure $\det(\partial\Gamma/\partial p)/(2b)^3$")
+    axes[1].plot([0, 1.3 * np.cos(beta)], [0, 1.3 * np.sin(beta)], color="0.6", lw=0.8, ls=":")
+fig.colorbar(image, ax=axes[:2], shrink=0.85,
+             label=r"direct singularity measure $\det(\partial\Gamma/\partial p)/(2b)^3$")
 bins = np.linspace(-17, -8, 37)
-ax1.hist(np.log10(np.maximum(serial_err.ravel(), 1e-17)), bins=bins, alpha=0.7,
-         label=f"arm: {serial_err.size} IK branches")
-ax1.hist(np.log10(np.maximum(parallel_err.ravel(), 1e-17)), bins=bins, alpha=0.7,
-         label=f"parallel: {parallel_err.size} IK combinations")
-ax1.axvline(-9, color="k", ls="--", lw=1)
-ax1.set(xlabel="log10 FK∘IK error (m; arm: max of point and axis error)", ylabel="count",
-        title="round trip over random configurations")
-ax1.legend(fontsize=8)
+axes[2].hist(np.log10(np.maximum(serial_err.ravel(), 1e-17)), bins=bins, alpha=0.7,
+             label=f"arm: {serial_err.size} IK branches (point, axis)")
+axes[2].hist(np.log10(np.maximum(parallel_err.ravel(), 1e-17)), bins=bins, alpha=0.7,
+             label=f"parallel: {parallel_err.size} IK combinations")
+axes[2].axvline(-9, color="k", ls="--", lw=1, label="assertion threshold 1e-9")
+axes[2].set(xlabel="log10 of the FK∘IK error (m; exact zeros at -17)", ylabel="count",
+            title=f"round trip over {N} random configurations")
+axes[2].legend(fontsize=8)
 buffer = BytesIO()
-fig.savefig(buffer, format="png", dpi=90)
+fig.savefig(buffer, format="png", dpi=80)
 plt.close(fig)
 display(Image(data=buffer.getvalue()))
-print(f"reachable slice points: {inside.sum()} of {inside.size}; "
-      f"worst round trip: arm {serial_err.max():.1e}, parallel {parallel_err.max():.1e}")
+print(f"worst round trip: arm {serial_err.max():.1e} m, parallel {parallel_err.max():.1e} m; "
+      f"direct measure in the slices: {min(vertical.min(), horizontal.min()):+.2f} .. "
+      f"{max(vertical.max(), horizontal.max()):+.2f}")
 
 # %% [markdown]
 # ## 6. Assertions

@@ -41,8 +41,9 @@ def _expressions(step):
     raise TypeError(step)
 
 
-def lower(program: Program, temp_prefix: str = "t") -> list[tuple]:
-    """The program's operations after CSE, in emission order (see the module docstring)."""
+def lower(program: Program, temp_prefix: str = "t", cse: bool = True) -> list[tuple]:
+    """The program's operations after CSE, in emission order (see the module docstring).
+    ``cse=False`` skips the elimination (for operation counts before CSE)."""
     steps = sorted(program.steps, key=lambda s: isinstance(s, Output))  # stable: outputs last
     exprs = []
     for step in steps:
@@ -50,7 +51,10 @@ def lower(program: Program, temp_prefix: str = "t") -> list[tuple]:
     taken = {str(s) for e in exprs for s in e.free_symbols}
     names = (sp.Symbol(f"{temp_prefix}{k}", real=True) for k in range(10**7)
              if f"{temp_prefix}{k}" not in taken)
-    replacements, reduced = sp.cse(exprs, symbols=names, optimizations="basic")
+    if cse:
+        replacements, reduced = sp.cse(exprs, symbols=names, optimizations="basic")
+    else:
+        replacements, reduced = [], exprs
     definition = dict(replacements)
     order = {sym: k for k, (sym, _) in enumerate(replacements)}
     emitted: set = set()

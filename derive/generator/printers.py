@@ -53,7 +53,8 @@ class CPrinter(_PowerMixin, C99CodePrinter):
 
     sqrt_name = "H8_SQRT"
     _functions = {"sin": "H8_SIN", "cos": "H8_COS", "atan2": "H8_ATAN2", "sqrt": "H8_SQRT",
-                  "Abs": "H8_FABS", "sign": "H8_SIGN"}
+                  "Abs": "H8_FABS", "sign": "H8_SIGN", "angle_plus_pi": "H8_PLUS_PI",
+                  "pi_minus_angle": "H8_PI_MINUS"}
 
     def __init__(self, rename: dict | None = None):
         super().__init__({"strict": True})
@@ -84,6 +85,7 @@ class CPrinter(_PowerMixin, C99CodePrinter):
         return f"{self._functions[name]}({', '.join(self._print(a) for a in expr.args)})"
 
     _print_sin = _print_cos = _print_atan2 = _print_Abs = _print_sign = _print_Function
+    _print_angle_plus_pi = _print_pi_minus_angle = _print_Function
 
     def _print_Piecewise(self, expr):
         (value, condition), (otherwise, default) = expr.args
@@ -104,7 +106,8 @@ class NumPyPrinter(_PowerMixin, PythonCodePrinter):
 
     sqrt_name = "np.sqrt"
     _functions = {"sin": "np.sin", "cos": "np.cos", "atan2": "np.arctan2", "sqrt": "np.sqrt",
-                  "Abs": "np.abs", "sign": "_sign"}
+                  "Abs": "np.abs", "sign": "_sign", "angle_plus_pi": "_plus_pi",
+                  "pi_minus_angle": "_pi_minus"}
 
     def __init__(self, rename: dict | None = None):
         super().__init__({"fully_qualified_modules": False})
@@ -135,6 +138,7 @@ class NumPyPrinter(_PowerMixin, PythonCodePrinter):
         return f"{self._functions[name]}({', '.join(self._print(a) for a in expr.args)})"
 
     _print_sin = _print_cos = _print_atan2 = _print_Abs = _print_sign = _print_Function
+    _print_angle_plus_pi = _print_pi_minus_angle = _print_Function
 
 
 def _element(array_shapes: dict, name: str, index: int, flat: bool) -> str:

@@ -53,13 +53,18 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
     for array in program.outputs:
         params.append(f"{real} {array.name}{_c_dims(array)}")
     prologue = []
-    finite = [f"isfinite({a.name}[{k}])" for a in program.inputs for k in range(a.size)]
+    finite = []
+    for a in program.inputs:
+        each = " && ".join(f"isfinite({a.name}[{k}])" for k in range(a.size))
+        finite.append(f"({a.name} == NULL || ({each}))" if a.optional else each)
     used = {str(s) for op in lowered for part in op[1:] if isinstance(part, sp.Basic)
             for s in part.free_symbols}
     for array in program.inputs:
         for k in range(array.size):
             if f"{array.name}_{k}" in used:
-                prologue.append(f"const {real} {array.name}_{k} = {array.name}[{k}];")
+                value = (f"({array.name} != NULL) ? {array.name}[{k}] : H8_R(0.0)" if array.optional
+                         else f"{array.name}[{k}]")
+                prologue.append(f"const {real} {array.name}_{k} = {value};")
     checks = []
     for name in program.int_inputs:
         checks.append(f"if ({name} != 1 && {name} != -1) return {status_names['BAD_ARGUMENT']};")
@@ -67,6 +72,10 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
     checks.append("if (!(" + " && ".join(finite) + f")) return {status_names['NONFINITE']};")
     outputs = {a.name: (a.shape, a.flat) for a in program.outputs}
     body = c_lines(lowered, printer, outputs, status_names, real)
+    for array in program.outputs:
+        if array.optional:
+            body = [f"if ({array.name} != NULL) {line}" if line.startswith(f"{array.name}[") else line
+                    for line in body]
     ops = count_operations(lowered)
     return {
         "name": f"{prefix}{program.name}",
@@ -96,7 +105,9 @@ def _numpy_function(program: Program, lowered) -> dict:
     returns = [a.name for a in program.outputs] + (["status"] if fails else [])
     return {
         "name": program.name,
-        "params": [a.name for a in program.inputs] + [f"{n}=1" for n in program.int_inputs],
+        "params": ([a.name for a in program.inputs if not a.optional] + [f"{n}=1" for n in program.int_inputs]
+                   + [f"{a.name}=None" for a in program.inputs if a.optional]),
+        "optional": [(a.name, a.size) for a in program.inputs if a.optional],
         "doc": program.doc,
         "inputs": [(a.name, a.size, "x".join(map(str, a.shape)), a.doc) for a in program.inputs],
         "int_inputs": program.int_inputs,

@@ -37,7 +37,7 @@ typedef double h8_real;
  *   theta [5]: joint angles theta1..theta5, rad
  *   T [4x4]: homogeneous tool pose, row-major
  * Returns 0 on success.
- * Cost: 83 mul, 47 add, 0 div, 10 calls.
+ * Cost: 47 mul, 22 add, 0 div, 10 calls.
  */
 int h8_serial_fk(const h8_real theta[5], h8_real T[16]);
 
@@ -45,7 +45,7 @@ int h8_serial_fk(const h8_real theta[5], h8_real T[16]);
  *   theta [5]: joint angles, rad
  *   J [6x5]: Jacobian, row-major, m/rad and 1
  * Returns 0 on success.
- * Cost: 233 mul, 79 add, 0 div, 10 calls.
+ * Cost: 61 mul, 33 add, 0 div, 10 calls.
  */
 int h8_serial_jacobian(const h8_real theta[5], h8_real J[30]);
 
@@ -62,7 +62,7 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2]);
  *   axis [3]: tool axis (tool frame x axis), base axes; normalised inside
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
  * Returns 8 (the number of solutions) on success.
- * Cost: 129 mul, 60 add, 23 div, 39 calls.
+ * Cost: 105 mul, 50 add, 15 div, 35 calls.
  */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5]);
 
@@ -72,7 +72,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
  *   zaxis [8x3]: tool frame z axis of each branch, base axes
  * Returns 8 (the number of solutions) on success.
- * Cost: 177 mul, 76 add, 23 div, 39 calls.
+ * Cost: 130 mul, 58 add, 15 div, 35 calls.
  */
 int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5], h8_real zaxis[8][3]);
 
@@ -110,9 +110,77 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
  *   T [4x4]: tool pose in the ground frame, row-major
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success.
- * Cost: 300 mul, 204 add, 4 div, 20 calls.
+ * Cost: 270 mul, 179 add, 4 div, 20 calls.
  */
 int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], h8_real T[16]);
+
+/* h8_serial_rnea: Inverse dynamics of the arm on the translating platform by iterative Newton-Euler (paper eqs. 30-34), gravity of the robot file folded in: joint torques and the wrench the arm exerts on the platform.
+ *   theta [5]: joint angles theta1..theta5, rad
+ *   dtheta [5]: joint rates, rad/s
+ *   ddtheta [5]: joint accelerations, rad/s^2
+ *   base_acc [3]: platform (arm base) linear acceleration, base axes, m/s^2
+ *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point
+ *   tau [5]: joint torques, N m
+ *   f_base [6]: force (N) then moment (N m) the arm exerts on the platform, at the arm-base origin, base axes
+ * Returns 0 on success.
+ * Cost: 234 mul, 162 add, 0 div, 10 calls.
+ */
+int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5], const h8_real base_acc[3], const h8_real f_tool[6], h8_real tau[5], h8_real f_base[6]);
+
+/* h8_serial_energy: Kinetic and potential energy of the arm on the translating platform; potential -sum m_i g . c_i with the COMs c_i in the ground frame (zero at the ground origin).
+ *   theta [5]: joint angles, rad
+ *   dtheta [5]: joint rates, rad/s
+ *   base_pos [3]: platform position p in the ground frame (the arm base is L0 above it), m
+ *   base_vel [3]: platform velocity, ground axes, m/s
+ *   energy [2]: kinetic, potential energy, J
+ * Returns 0 on success.
+ * Cost: 117 mul, 70 add, 0 div, 10 calls.
+ */
+int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_real base_pos[3], const h8_real base_vel[3], h8_real energy[2]);
+
+/* h8_platform_motion: Platform position, velocity and acceleration from the actuator motion (the robot file's assembly mode): FK, dp = J dphi, and ddp from the twice differentiated loop closures.
+ *   phi [3]: actuator angles, rad
+ *   dphi [3]: actuator rates, rad/s
+ *   ddphi [3]: actuator accelerations, rad/s^2
+ *   p [3]: platform position, m
+ *   dp [3]: platform velocity, m/s
+ *   ddp [3]: platform acceleration, m/s^2
+ * Returns 0 on success.
+ * Cost: 425 mul, 249 add, 5 div, 10 calls.
+ */
+int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3], h8_real p[3], h8_real dp[3], h8_real ddp[3]);
+
+/* h8_parallel_id: Inverse dynamics of the parallel robot by Lagrange's equations with multipliers (paper eqs. 35-52, lumped model, gravity folded in): actuator torques and the multipliers of the loop closures.
+ *   phi [3]: actuator angles, rad
+ *   dphi [3]: actuator rates, rad/s
+ *   ddphi [3]: actuator accelerations, rad/s^2
+ *   f_platform [3]: external force on the platform (e.g. by the arm), ground axes, N
+ *   Q [3]: actuator torques, N m
+ *   lam [3]: Lagrange multipliers of Gamma_i (eq. 35), N/m
+ * Returns 0 on success.
+ * Cost: 492 mul, 289 add, 5 div, 10 calls.
+ */
+int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3], const h8_real f_platform[3], h8_real Q[3], h8_real lam[3]);
+
+/* h8_parallel_energy: Kinetic and potential energy of the parallel robot's lumped model (potential -sum m g . x, zero at the base centre).
+ *   phi [3]: actuator angles, rad
+ *   dphi [3]: actuator rates, rad/s
+ *   energy [2]: kinetic, potential energy, J
+ * Returns 0 on success.
+ * Cost: 319 mul, 201 add, 5 div, 10 calls.
+ */
+int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real energy[2]);
+
+/* h8_id: Inverse dynamics of the hybrid robot (paper section V): the platform motion from the actuators, the arm by Newton-Euler on the accelerating platform, the parallel robot by Lagrange with the arm's force on the platform; gravity of the robot file folded in.
+ *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
+ *   dq [8]: joint rates, rad/s
+ *   ddq [8]: joint accelerations, rad/s^2
+ *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point
+ *   tau [8]: actuator torques Q1..Q3, tau1..tau5, N m
+ * Returns 0 on success.
+ * Cost: 744 mul, 456 add, 5 div, 20 calls.
+ */
+int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h8_real f_tool[6], h8_real tau[8]);
 
 /* h8_serial_ik6: inverse kinematics of the arm for a full tool pose T[16] (arm-base
  * frame). The 5-DOF arm reaches a pose only when it is consistent with the arm; the solutions

@@ -18,7 +18,7 @@ NOT_5DOF = -5
 SQRT_TOL = 1e-10
 TINY = 1e-12
 
-__all__ = []
+__all__ = ["serial_rnea", "serial_energy", "platform_motion", "parallel_id", "parallel_energy", "id", ]
 
 
 def _inputs(*pairs):
@@ -53,3 +53,1334 @@ def _mode(mode, batch, status):
     mode = np.broadcast_to(np.asarray(mode), batch)
     _fail(status, (mode != 1) & (mode != -1), BAD_ARGUMENT)
     return np.where(mode == -1, -1.0, 1.0)
+
+
+def _plus_pi(x):
+    return np.where(x > 0.0, x - np.pi, x + np.pi)
+
+
+def _pi_minus(x):
+    return np.where(x >= 0.0, np.pi - x, -np.pi - x)
+
+
+def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool):
+    """Inverse dynamics of the arm on the translating platform by iterative Newton-Euler (paper eqs. 30-34), gravity of the robot file folded in: joint torques and the wrench the arm exerts on the platform.
+
+    theta: (..., 5) joint angles theta1..theta5, rad
+    dtheta: (..., 5) joint rates, rad/s
+    ddtheta: (..., 5) joint accelerations, rad/s^2
+    base_acc: (..., 3) platform (arm base) linear acceleration, base axes, m/s^2
+    f_tool: (..., 6) force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point
+    Returns tau, f_base:
+    tau: (..., 5) joint torques, N m
+    f_base: (..., 6) force (N) then moment (N m) the arm exerts on the platform, at the arm-base origin, base axes
+    Cost per evaluation: 234 mul, 162 add, 0 div, 10 calls.
+    """
+    (theta, dtheta, ddtheta, base_acc, f_tool, ), batch, status = _inputs(("theta", theta, 5), ("dtheta", dtheta, 5), ("ddtheta", ddtheta, 5), ("base_acc", base_acc, 3), ("f_tool", f_tool, 6), )
+    theta_0 = theta[..., 0]
+    theta_1 = theta[..., 1]
+    theta_2 = theta[..., 2]
+    theta_3 = theta[..., 3]
+    theta_4 = theta[..., 4]
+    dtheta_0 = dtheta[..., 0]
+    dtheta_1 = dtheta[..., 1]
+    dtheta_2 = dtheta[..., 2]
+    dtheta_3 = dtheta[..., 3]
+    dtheta_4 = dtheta[..., 4]
+    ddtheta_0 = ddtheta[..., 0]
+    ddtheta_1 = ddtheta[..., 1]
+    ddtheta_2 = ddtheta[..., 2]
+    ddtheta_3 = ddtheta[..., 3]
+    ddtheta_4 = ddtheta[..., 4]
+    base_acc_0 = base_acc[..., 0]
+    base_acc_1 = base_acc[..., 1]
+    base_acc_2 = base_acc[..., 2]
+    f_tool_0 = f_tool[..., 0]
+    f_tool_1 = f_tool[..., 1]
+    f_tool_2 = f_tool[..., 2]
+    f_tool_3 = f_tool[..., 3]
+    f_tool_4 = f_tool[..., 4]
+    f_tool_5 = f_tool[..., 5]
+    tau = np.empty(batch + (5,))
+    f_base = np.empty(batch + (6,))
+    with np.errstate(all="ignore"):
+        cos_rn_theta1 = np.cos(theta_0)
+        sin_rn_theta1 = np.sin(theta_0)
+        cos_rn_theta2 = np.cos(theta_1)
+        sin_rn_theta2 = np.sin(theta_1)
+        cos_rn_theta3 = np.cos(theta_2)
+        sin_rn_theta3 = np.sin(theta_2)
+        cos_rn_theta4 = np.cos(theta_3)
+        sin_rn_theta4 = np.sin(theta_3)
+        cos_rn_theta5 = np.cos(theta_4)
+        sin_rn_theta5 = np.sin(theta_4)
+        rn_dv0_z = base_acc_2 + 9.81
+        rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
+        rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
+        rn_F1_x = 2.0*rn_dv1_x
+        rn_F1_y = 2.0*rn_dv1_y
+        rn_F1_z = 2.0*rn_dv0_z
+        rn_N1_z = (0.0036)*ddtheta_0
+        rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
+        rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
+        t0 = dtheta_0*sin_rn_theta2
+        rn_w2_x = t0
+        t1 = cos_rn_theta2*dtheta_0
+        rn_w2_y = t1
+        rn_dw2_x = ddtheta_0*sin_rn_theta2 + dtheta_1*t1
+        rn_dw2_y = cos_rn_theta2*ddtheta_0 - dtheta_1*t0
+        t2 = (dtheta_1*dtheta_1)
+        t3 = (rn_w2_y*rn_w2_y)
+        rn_dvc2_x = rn_dv2_x - 0.155*t2 - 0.155*t3
+        rn_dvc2_y = (0.155)*ddtheta_1 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+        rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+        rn_F2_x = (1.6)*rn_dvc2_x
+        rn_F2_y = (1.6)*rn_dvc2_y
+        rn_F2_z = (1.6)*rn_dvc2_z
+        rn_N2_x = (0.001)*rn_dw2_x
+        t4 = 25.0*rn_w2_x
+        rn_N2_y = -0.0005*dtheta_1*t4 + (0.0135)*rn_dw2_y
+        rn_N2_z = (0.0135)*ddtheta_1 + (0.0005)*rn_w2_y*t4
+        t5 = (0.31)*sin_rn_theta3
+        t6 = rn_w2_y*sin_rn_theta3
+        t7 = (0.31)*cos_rn_theta3
+        rn_dv3_x = cos_rn_theta3*rn_dv2_x + ddtheta_1*t5 + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t6 - t2*t7 - t3*t7
+        t8 = cos_rn_theta3*rn_w2_x
+        rn_dv3_y = cos_rn_theta3*rn_dv2_y + ddtheta_1*t7 - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t8 + t2*t5 + t3*t5
+        rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+        rn_w3_x = t6 + t8
+        t9 = cos_rn_theta3*rn_w2_y
+        t10 = rn_w2_x*sin_rn_theta3
+        rn_w3_y = -t10 + t9
+        rn_w3_z = dtheta_1 + dtheta_2
+        rn_dw3_x = cos_rn_theta3*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3
+        rn_dw3_y = cos_rn_theta3*rn_dw2_y - dtheta_2*t6 - dtheta_2*t8 - rn_dw2_x*sin_rn_theta3
+        rn_dw3_z = ddtheta_1 + ddtheta_2
+        t11 = (0.185)*rn_w3_y
+        rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t11
+        t12 = (rn_w3_x*rn_w3_x)
+        t13 = (rn_w3_z*rn_w3_z)
+        rn_dvc3_y = rn_dv3_y + (0.185)*t12 + (0.185)*t13
+        rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t11
+        rn_F3_x = (1.4)*rn_dvc3_x
+        rn_F3_y = (1.4)*rn_dvc3_y
+        rn_F3_z = (1.4)*rn_dvc3_z
+        t14 = 52.0*rn_w3_y
+        rn_N3_x = (0.0165)*rn_dw3_x + (0.0003)*rn_w3_z*t14
+        rn_N3_y = (0.0009)*rn_dw3_y
+        rn_N3_z = (0.0165)*rn_dw3_z - 0.0003*rn_w3_x*t14
+        t15 = rn_dw3_x*sin_rn_theta4
+        t16 = cos_rn_theta4*rn_w3_x
+        t17 = (0.37)*rn_w3_y
+        t18 = rn_w3_z*sin_rn_theta4
+        rn_dv4_x = cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4 - 0.37*t15 - t16*t17 - t17*t18
+        t19 = cos_rn_theta4*rn_dw3_x
+        t20 = rn_dw3_z*sin_rn_theta4
+        t21 = cos_rn_theta4*rn_w3_z
+        rn_dv4_y = cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4 + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t17*t21 - 0.37*t19 - 0.37*t20
+        rn_dv4_z = -rn_dv3_y - 0.37*t12 - 0.37*t13
+        rn_w4_x = t16 + t18
+        t22 = rn_w3_x*sin_rn_theta4
+        rn_w4_y = t21 - t22
+        rn_w4_z = dtheta_3 - rn_w3_y
+        rn_dw4_x = dtheta_3*t21 - dtheta_3*t22 + t19 + t20
+        rn_dw4_y = cos_rn_theta4*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18 - t15
+        rn_dw4_z = ddtheta_3 - rn_dw3_y
+        t23 = rn_w4_x*rn_w4_z
+        rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + (0.02)*t23
+        t24 = rn_w4_y*rn_w4_z
+        rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + (0.02)*t24
+        rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+        rn_F4_x = (0.8)*rn_dvc4_x
+        rn_F4_y = (0.8)*rn_dvc4_y
+        rn_F4_z = (0.8)*rn_dvc4_z
+        rn_N4_x = (0.0009)*rn_dw4_x - 0.0003*t24
+        rn_N4_y = (0.0009)*rn_dw4_y + (0.0003)*t23
+        rn_N4_z = (0.0006)*rn_dw4_z
+        rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
+        rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
+        t25 = cos_rn_theta5*rn_w4_x
+        t26 = rn_w4_z*sin_rn_theta5
+        rn_w5_x = t25 + t26
+        t27 = cos_rn_theta5*rn_w4_z
+        t28 = rn_w4_x*sin_rn_theta5
+        rn_w5_y = t27 - t28
+        rn_w5_z = dtheta_4 - rn_w4_y
+        rn_dw5_x = cos_rn_theta5*rn_dw4_x + dtheta_4*t27 - dtheta_4*t28 + rn_dw4_z*sin_rn_theta5
+        rn_dw5_y = cos_rn_theta5*rn_dw4_z - dtheta_4*t25 - dtheta_4*t26 - rn_dw4_x*sin_rn_theta5
+        rn_dw5_z = ddtheta_4 - rn_dw4_y
+        rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+        rn_dvc5_y = rn_dv5_y + (0.07)*rn_dw5_z + (0.07)*rn_w5_x*rn_w5_y
+        rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+        rn_F5_x = (0.6)*rn_dvc5_x
+        rn_F5_y = (0.6)*rn_dvc5_y
+        rn_F5_z = (0.6)*rn_dvc5_z
+        rn_N5_x = (0.0002)*rn_dw5_x
+        t29 = 9.0*rn_w5_x
+        rn_N5_y = (0.0011)*rn_dw5_y - 0.0001*rn_w5_z*t29
+        rn_N5_z = (0.0011)*rn_dw5_z + (0.0001)*rn_w5_y*t29
+        rn_f5_x = -f_tool_0 + rn_F5_x
+        rn_f5_y = -f_tool_1 + rn_F5_y
+        rn_f5_z = -f_tool_2 + rn_F5_z
+        rn_n5_x = -f_tool_3 + rn_N5_x
+        rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+        rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+        rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
+        rn_f4_y = rn_F4_y - rn_f5_z
+        rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
+        rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+        rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+        rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
+        t30 = cos_rn_theta4*rn_f4_x
+        t31 = rn_f4_y*sin_rn_theta4
+        rn_f3_x = rn_F3_x + t30 - t31
+        rn_f3_y = rn_F3_y - rn_f4_z
+        t32 = cos_rn_theta4*rn_f4_y
+        t33 = rn_f4_x*sin_rn_theta4
+        rn_f3_z = rn_F3_z + t32 + t33
+        rn_n3_x = cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t32 - 0.37*t33
+        rn_n3_y = rn_N3_y - rn_n4_z
+        rn_n3_z = cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4 + (0.37)*t30 - 0.37*t31
+        rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+        t34 = cos_rn_theta3*rn_f3_y
+        t35 = rn_f3_x*sin_rn_theta3
+        rn_f2_y = rn_F2_y + t34 + t35
+        rn_f2_z = rn_F2_z + rn_f3_z
+        rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+        rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
+        rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t34 + (0.31)*t35
+        rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+        rn_f1_y = rn_F1_y - rn_f2_z
+        rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+        rn_n1_x = cos_rn_theta2*rn_n2_x + (0.025)*rn_F1_y - rn_n2_y*sin_rn_theta2
+        rn_n1_y = -0.025*rn_F1_x - rn_n2_z
+        rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
+        tau[..., 0] = rn_n1_z
+        tau[..., 1] = rn_n2_z
+        tau[..., 2] = rn_n3_z
+        tau[..., 3] = rn_n4_z
+        tau[..., 4] = rn_n5_z
+        f_base[..., 0] = -cos_rn_theta1*rn_f1_x + rn_f1_y*sin_rn_theta1
+        f_base[..., 1] = -cos_rn_theta1*rn_f1_y - rn_f1_x*sin_rn_theta1
+        f_base[..., 2] = -rn_f1_z
+        f_base[..., 3] = -cos_rn_theta1*rn_n1_x + rn_n1_y*sin_rn_theta1
+        f_base[..., 4] = -cos_rn_theta1*rn_n1_y - rn_n1_x*sin_rn_theta1
+        f_base[..., 5] = -rn_n1_z
+    tau[status != OK] = np.nan
+    f_base[status != OK] = np.nan
+    return tau.reshape(batch + (5,)), f_base.reshape(batch + (6,))
+
+
+
+def serial_energy(theta, dtheta, base_pos, base_vel):
+    """Kinetic and potential energy of the arm on the translating platform; potential -sum m_i g . c_i with the COMs c_i in the ground frame (zero at the ground origin).
+
+    theta: (..., 5) joint angles, rad
+    dtheta: (..., 5) joint rates, rad/s
+    base_pos: (..., 3) platform position p in the ground frame (the arm base is L0 above it), m
+    base_vel: (..., 3) platform velocity, ground axes, m/s
+    Returns energy:
+    energy: (..., 2) kinetic, potential energy, J
+    Cost per evaluation: 117 mul, 70 add, 0 div, 10 calls.
+    """
+    (theta, dtheta, base_pos, base_vel, ), batch, status = _inputs(("theta", theta, 5), ("dtheta", dtheta, 5), ("base_pos", base_pos, 3), ("base_vel", base_vel, 3), )
+    theta_0 = theta[..., 0]
+    theta_1 = theta[..., 1]
+    theta_2 = theta[..., 2]
+    theta_3 = theta[..., 3]
+    theta_4 = theta[..., 4]
+    dtheta_0 = dtheta[..., 0]
+    dtheta_1 = dtheta[..., 1]
+    dtheta_2 = dtheta[..., 2]
+    dtheta_3 = dtheta[..., 3]
+    dtheta_4 = dtheta[..., 4]
+    base_pos_0 = base_pos[..., 0]
+    base_pos_1 = base_pos[..., 1]
+    base_pos_2 = base_pos[..., 2]
+    base_vel_0 = base_vel[..., 0]
+    base_vel_1 = base_vel[..., 1]
+    base_vel_2 = base_vel[..., 2]
+    energy = np.empty(batch + (2,))
+    with np.errstate(all="ignore"):
+        cos_en_theta1 = np.cos(theta_0)
+        sin_en_theta1 = np.sin(theta_0)
+        cos_en_theta2 = np.cos(theta_1)
+        sin_en_theta2 = np.sin(theta_1)
+        cos_en_theta3 = np.cos(theta_2)
+        sin_en_theta3 = np.sin(theta_2)
+        cos_en_theta4 = np.cos(theta_3)
+        sin_en_theta4 = np.sin(theta_3)
+        cos_en_theta5 = np.cos(theta_4)
+        sin_en_theta5 = np.sin(theta_4)
+        en_v1_x = base_vel_0*cos_en_theta1 + base_vel_1*sin_en_theta1
+        en_v1_y = -base_vel_0*sin_en_theta1 + base_vel_1*cos_en_theta1
+        en_v2_x = base_vel_2*sin_en_theta2 + cos_en_theta2*en_v1_x
+        en_v2_y = base_vel_2*cos_en_theta2 - en_v1_x*sin_en_theta2
+        en_w2_x = dtheta_0*sin_en_theta2
+        en_w2_y = cos_en_theta2*dtheta_0
+        en_vc2_y = (0.155)*dtheta_1 + en_v2_y
+        en_vc2_z = -en_v1_y - 0.155*en_w2_y
+        t0 = (0.31)*dtheta_1
+        en_v3_x = cos_en_theta3*en_v2_x + en_v2_y*sin_en_theta3 + sin_en_theta3*t0
+        en_v3_y = cos_en_theta3*en_v2_y + cos_en_theta3*t0 - en_v2_x*sin_en_theta3
+        en_v3_z = -en_v1_y - 0.31*en_w2_y
+        en_w3_x = cos_en_theta3*en_w2_x + en_w2_y*sin_en_theta3
+        en_w3_y = cos_en_theta3*en_w2_y - en_w2_x*sin_en_theta3
+        en_w3_z = dtheta_1 + dtheta_2
+        en_o3_z = (0.31)*sin_en_theta2
+        en_R3_r2_x = cos_en_theta2*sin_en_theta3 + cos_en_theta3*sin_en_theta2
+        en_R3_r2_y = cos_en_theta2*cos_en_theta3 - sin_en_theta2*sin_en_theta3
+        en_vc3_x = en_v3_x + (0.185)*en_w3_z
+        en_vc3_z = en_v3_z - 0.185*en_w3_x
+        t1 = cos_en_theta4*en_w3_z
+        t2 = en_w3_x*sin_en_theta4
+        en_v4_x = cos_en_theta4*en_v3_x + en_v3_z*sin_en_theta4 + (0.37)*t1 - 0.37*t2
+        t3 = cos_en_theta4*en_w3_x
+        t4 = en_w3_z*sin_en_theta4
+        en_v4_y = cos_en_theta4*en_v3_z - en_v3_x*sin_en_theta4 - 0.37*t3 - 0.37*t4
+        en_w4_x = t3 + t4
+        en_w4_y = t1 - t2
+        en_w4_z = dtheta_3 - en_w3_y
+        en_o4_z = -0.37*en_R3_r2_y + en_o3_z
+        en_R4_r2_x = cos_en_theta4*en_R3_r2_x
+        en_vc4_x = en_v4_x + (0.02)*en_w4_y
+        en_vc4_y = en_v4_y - 0.02*en_w4_x
+        en_v5_x = cos_en_theta5*en_v4_x - en_v3_y*sin_en_theta5
+        en_v5_y = -cos_en_theta5*en_v3_y - en_v4_x*sin_en_theta5
+        en_w5_x = cos_en_theta5*en_w4_x + en_w4_z*sin_en_theta5
+        en_w5_y = cos_en_theta5*en_w4_z - en_w4_x*sin_en_theta5
+        en_w5_z = dtheta_4 - en_w4_y
+        en_R5_r2_x = cos_en_theta5*en_R4_r2_x - en_R3_r2_y*sin_en_theta5
+        en_vc5_y = en_v5_y + (0.07)*en_w5_z
+        en_vc5_z = -en_v4_y - 0.07*en_w5_y
+        energy[..., 0] = (base_vel_2*base_vel_2) + (0.0018)*(dtheta_0*dtheta_0) + (0.00675)*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y) + (0.8)*(en_v2_x*en_v2_x) + (1.1)*(en_v3_y*en_v3_y) + (0.3)*(en_v5_x*en_v5_x) + (0.8)*(en_vc2_y*en_vc2_y) + (0.8)*(en_vc2_z*en_vc2_z) + (0.7)*(en_vc3_x*en_vc3_x) + (0.7)*(en_vc3_z*en_vc3_z) + (0.4)*(en_vc4_x*en_vc4_x) + (0.4)*(en_vc4_y*en_vc4_y) + (0.3)*(en_vc5_y*en_vc5_y) + (0.3)*(en_vc5_z*en_vc5_z) + (0.0005)*(en_w2_x*en_w2_x) + (0.00675)*(en_w2_y*en_w2_y) + (0.00825)*(en_w3_x*en_w3_x) + (0.00045)*(en_w3_y*en_w3_y) + (0.00825)*(en_w3_z*en_w3_z) + (0.00045)*(en_w4_x*en_w4_x) + (0.00045)*(en_w4_y*en_w4_y) + (0.0003)*(en_w4_z*en_w4_z) + (0.0001)*(en_w5_x*en_w5_x) + (0.00055)*(en_w5_y*en_w5_y) + (0.00055)*(en_w5_z*en_w5_z)
+        energy[..., 1] = (0.00981)*(6400.0*base_pos_2 - 275.0*en_R3_r2_y + 42.0*en_R5_r2_x + 1400.0*en_o3_z + 1400.0*en_o4_z + 248.0*sin_en_theta2 + 270.0)
+    energy[status != OK] = np.nan
+    return energy.reshape(batch + (2,))
+
+
+
+def platform_motion(phi, dphi, ddphi):
+    """Platform position, velocity and acceleration from the actuator motion (the robot file's assembly mode): FK, dp = J dphi, and ddp from the twice differentiated loop closures.
+
+    phi: (..., 3) actuator angles, rad
+    dphi: (..., 3) actuator rates, rad/s
+    ddphi: (..., 3) actuator accelerations, rad/s^2
+    Returns p, dp, ddp, status:
+    p: (..., 3) platform position, m
+    dp: (..., 3) platform velocity, m/s
+    ddp: (..., 3) platform acceleration, m/s^2
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 425 mul, 249 add, 5 div, 10 calls.
+    """
+    (phi, dphi, ddphi, ), batch, status = _inputs(("phi", phi, 3), ("dphi", dphi, 3), ("ddphi", ddphi, 3), )
+    phi_0 = phi[..., 0]
+    phi_1 = phi[..., 1]
+    phi_2 = phi[..., 2]
+    dphi_0 = dphi[..., 0]
+    dphi_1 = dphi[..., 1]
+    dphi_2 = dphi[..., 2]
+    ddphi_0 = ddphi[..., 0]
+    ddphi_1 = ddphi[..., 1]
+    ddphi_2 = ddphi[..., 2]
+    p = np.empty(batch + (3,))
+    dp = np.empty(batch + (3,))
+    ddp = np.empty(batch + (3,))
+    with np.errstate(all="ignore"):
+        cos_phi1 = np.cos(phi_0)
+        sin_phi1 = np.sin(phi_0)
+        cos_phi2 = np.cos(phi_1)
+        sin_phi2 = np.sin(phi_1)
+        cos_phi3 = np.cos(phi_2)
+        sin_phi3 = np.sin(phi_2)
+        t0 = np.sqrt(3.0)
+        t1 = 100.0*cos_phi2
+        t2 = t1 + 9.0
+        t3 = 100.0*cos_phi3
+        t4 = 200.0*cos_phi1
+        t5 = t4 + 27.0
+        t6 = t3 + t5
+        t7 = t3 + 9.0
+        t8 = t1 + t5
+        det_xy = (0.0001)*t0*(t2*t6 + t7*t8)
+        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+        inv_det_xy = (1.0/(det_xy))
+        t9 = cos_phi1 - cos_phi2
+        t10 = cos_phi1 - cos_phi3
+        t11 = (0.0018)*inv_det_xy
+        x0_fk = t0*t11*(t10*t2 + t7*t9)
+        t12 = -sin_phi3
+        t13 = sin_phi1 + t12
+        t14 = -sin_phi2
+        t15 = sin_phi1 + t14
+        t16 = (0.02)*inv_det_xy
+        x1_fk = -t0*t16*(t13*t2 + t15*t7)
+        y0_fk = -t11*(-t10*t8 + t6*t9)
+        y1_fk = t16*(-t13*t8 + t15*t6)
+        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+        t17 = 2.0*sin_phi1
+        t18 = 2.0*cos_phi1
+        quad_b = -t17 - t18*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+        t19 = 0.0735 - 0.18*cos_phi1
+        quad_c = -t18*x0_fk - t19 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+        t20 = (quad_b*quad_b)
+        root_fk_arg = -4.0*quad_a*quad_c + t20
+        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t20)), UNREACHABLE)
+        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
+        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+        root_z1 = quad_q/quad_a
+        root_z2 = quad_c/quad_q
+        platform_z = (0.5)*(root_z1 + root_z2 + np.abs(root_z1 - root_z2))
+        platform_x = platform_z*x1_fk + x0_fk
+        platform_y = platform_z*y1_fk + y0_fk
+        t21 = (platform_x*platform_x)
+        t22 = (platform_y*platform_y)
+        t23 = (platform_z*platform_z)
+        closure_1 = -platform_x*t18 - 0.18*platform_x - platform_z*t17 - t19 + t21 + t22 + t23
+        t24 = (0.18)*cos_phi2
+        t25 = cos_phi2*platform_x
+        t26 = 2.0*platform_z
+        t27 = (0.09)*t0
+        t28 = platform_y*t27
+        t29 = cos_phi2*t0
+        t30 = (0.09)*platform_x + t21 + t22 + t23 - 0.0735
+        closure_2 = -platform_y*t29 - sin_phi2*t26 + t24 + t25 - t28 + t30
+        t31 = (0.18)*cos_phi3
+        t32 = cos_phi3*platform_x
+        t33 = cos_phi3*t0
+        closure_3 = platform_y*t33 - sin_phi3*t26 + t28 + t30 + t31 + t32
+        t34 = cos_phi1*platform_y
+        t35 = 4.0*platform_y
+        t36 = (0.0324)*t0
+        t37 = cos_phi1*t0
+        t38 = (0.36)*t37
+        t39 = (0.36)*t29
+        t40 = (0.36)*t33
+        t41 = platform_x*t0
+        t42 = 4.0*t29
+        t43 = cos_phi1*t33
+        t44 = 4.0*sin_phi1*t0
+        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t0 + 4.0*cos_phi1*cos_phi3*platform_z*t0 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t0 - cos_phi1*sin_phi3*t42 + 4.0*cos_phi2*cos_phi3*platform_z*t0 + 4.0*cos_phi2*platform_x*sin_phi3*t0 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t0 - cos_phi2*sin_phi1*t35 + 4.0*cos_phi3*platform_x*sin_phi2*t0 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t0 - cos_phi3*sin_phi1*t42 - cos_phi3*sin_phi2*t35 + (0.36)*platform_x*sin_phi2*t0 + (0.36)*platform_x*sin_phi3*t0 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t0 - sin_phi1*t36 - sin_phi1*t39 - sin_phi1*t40 - 0.72*sin_phi1*t41 - 8.0*sin_phi2*t34 - sin_phi2*t36 - sin_phi2*t38 - sin_phi2*t40 - 4.0*sin_phi2*t43 - sin_phi3*t36 - sin_phi3*t38 - sin_phi3*t39 - t25*t44 - t32*t44
+        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+        inv_det_newton = (1.0/(det_newton))
+        t45 = 200.0*platform_y
+        t46 = sin_phi1*t45
+        t47 = sin_phi3*t45
+        t48 = sin_phi1*t3
+        t49 = platform_z*t0
+        t50 = t3*t49
+        t51 = 9.0*sin_phi1
+        t52 = -t0*t51 + 9.0*t49
+        t53 = sin_phi2*t45
+        t54 = sin_phi1*t1
+        t55 = t1*t49
+        t56 = 9.0*sin_phi2
+        t57 = 9.0*sin_phi3
+        t58 = sin_phi3*t1
+        t59 = sin_phi2*t3
+        t60 = (0.02)*inv_det_newton
+        newton_step_x = t60*(closure_1*(t0*t56 + t0*t57 + t0*t58 + t0*t59 - t47 - 18.0*t49 - t50 + t53 - t55) + closure_2*(-t0*t48 - t46 + t47 + t50 + t52) + closure_3*(-t0*t54 + t46 + t52 - t53 + t55))
+        t61 = platform_z*t1
+        t62 = 200.0*platform_x
+        t63 = sin_phi2*t62
+        t64 = -platform_z*t3 - sin_phi3*t62
+        t65 = -platform_z*t4 - 27.0*platform_z + sin_phi1*t62 + t51
+        newton_step_y = -t60*(closure_1*(t56 - t57 - t58 + t59 + t61 + t63 + t64) - closure_2*(sin_phi3*t4 + 18.0*sin_phi3 + t48 + t64 + t65) + closure_3*(sin_phi2*t4 + 18.0*sin_phi2 + t54 - t61 - t63 + t65))
+        t66 = 900.0*t41
+        t67 = 900.0*t37
+        t68 = 10000.0*platform_y
+        t69 = cos_phi3*t68
+        t70 = 10000.0*t0
+        t71 = t32*t70
+        t72 = 81.0*t0
+        t73 = 900.0*t33 + t72
+        t74 = 2700.0*platform_y + 20000.0*t34
+        t75 = 900.0*t29
+        t76 = 10000.0*t29
+        t77 = cos_phi2*t68 + t25*t70
+        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi3*t76 + 1800.0*t41 - t69 + t71 + t73 + t75 + t77) + closure_2*(10000.0*t43 - t66 + t67 + t69 - t71 + t73 + t74) - closure_3*(-cos_phi1*t76 + t66 - t67 - t72 + t74 - t75 + t77))
+        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+        platform_x_refined = -newton_step_x + platform_x
+        platform_y_refined = -newton_step_y + platform_y
+        platform_z_refined = -newton_step_z + platform_z
+        pm_jp00 = 2.0*platform_x_refined - t18 - 0.18
+        t78 = 2.0*platform_y_refined
+        pm_jp01 = t78
+        pm_jp02 = 2.0*(platform_z_refined - sin_phi1)
+        t79 = 2.0*platform_x_refined + 0.09
+        pm_jp10 = cos_phi2 + t79
+        pm_jp11 = 2.0*platform_y_refined - t27 - t29
+        pm_jp12 = 2.0*platform_z_refined + 2.0*t14
+        pm_jp20 = cos_phi3 + t79
+        pm_jp21 = t27 + t33 + t78
+        pm_jp22 = 2.0*platform_z_refined + 2.0*t12
+        pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t18 - 0.18*sin_phi1
+        t80 = 2.0*platform_z_refined
+        pm_jphi1 = -cos_phi2*t80 - platform_x_refined*sin_phi2 + platform_y_refined*sin_phi2*t0 - 0.18*sin_phi2
+        pm_jphi2 = -cos_phi3*t80 - platform_x_refined*sin_phi3 - platform_y_refined*sin_phi3*t0 - 0.18*sin_phi3
+        t81 = pm_jp11*pm_jp22
+        t82 = pm_jp01*pm_jp12
+        t83 = pm_jp02*pm_jp21
+        pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t81 - pm_jp01*pm_jp10*pm_jp22 - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t83 + pm_jp20*t82
+        _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
+        pm_inv_det_jp = (1.0/(pm_det_jp))
+        t84 = dphi_0*pm_jphi0
+        t85 = dphi_1*pm_jphi1
+        t86 = dphi_2*pm_jphi2
+        pm_dp0 = pm_inv_det_jp*(dphi_0*pm_jp12*pm_jp21*pm_jphi0 + dphi_1*pm_jp01*pm_jp22*pm_jphi1 + dphi_2*pm_jp02*pm_jp11*pm_jphi2 - t81*t84 - t82*t86 - t83*t85)
+        t87 = pm_jp10*t84
+        t88 = pm_jp20*t85
+        t89 = pm_jp00*t86
+        pm_dp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*t85 - pm_jp02*pm_jp10*t86 + pm_jp02*t88 - pm_jp12*pm_jp20*t84 + pm_jp12*t89 + pm_jp22*t87)
+        pm_dp2 = pm_inv_det_jp*(dphi_0*pm_jp11*pm_jp20*pm_jphi0 + dphi_1*pm_jp00*pm_jp21*pm_jphi1 + dphi_2*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t88 - pm_jp11*t89 - pm_jp21*t87)
+        t90 = (dphi_0*dphi_0)
+        t91 = 4.0*dphi_0
+        t92 = (pm_dp0*pm_dp0)
+        t93 = (pm_dp1*pm_dp1)
+        t94 = (pm_dp2*pm_dp2)
+        t95 = 2.0*t92 + 2.0*t93 + 2.0*t94
+        pm_vp0 = -cos_phi1*pm_dp2*t91 - 0.18*cos_phi1*t90 + platform_x_refined*t18*t90 + platform_z_refined*t17*t90 + pm_dp0*sin_phi1*t91 + t95
+        t96 = (dphi_1*dphi_1)
+        t97 = 4.0*pm_dp2
+        t98 = 2.0*pm_dp0
+        t99 = dphi_1*sin_phi2
+        t100 = 2.0*pm_dp1*t0
+        pm_vp1 = -cos_phi2*dphi_1*t97 - cos_phi2*platform_x_refined*t96 + platform_y_refined*t29*t96 + sin_phi2*t80*t96 + t100*t99 - t24*t96 + t95 - t98*t99
+        t101 = dphi_2*sin_phi3
+        t102 = (dphi_2*dphi_2)
+        pm_vp2 = -cos_phi3*dphi_2*t97 - cos_phi3*platform_x_refined*t102 - platform_y_refined*t102*t33 + 2.0*platform_z_refined*sin_phi3*t102 - t100*t101 - t101*t98 - t102*t31 + 2.0*t92 + 2.0*t93 + 2.0*t94
+        t103 = ddphi_0*pm_jphi0
+        t104 = ddphi_1*pm_jphi1
+        t105 = ddphi_2*pm_jphi2
+        pm_ddp0 = pm_inv_det_jp*(ddphi_0*pm_jp12*pm_jp21*pm_jphi0 + ddphi_1*pm_jp01*pm_jp22*pm_jphi1 + ddphi_2*pm_jp02*pm_jp11*pm_jphi2 + pm_jp01*pm_jp22*pm_vp1 + pm_jp02*pm_jp11*pm_vp2 + pm_jp12*pm_jp21*pm_vp0 - pm_vp0*t81 - pm_vp1*t83 - pm_vp2*t82 - t103*t81 - t104*t83 - t105*t82)
+        t106 = pm_jp00*pm_vp2
+        t107 = pm_jp20*pm_vp1
+        t108 = pm_jp10*pm_vp0
+        t109 = pm_jp10*t103
+        t110 = pm_jp20*t104
+        t111 = pm_jp00*t105
+        pm_ddp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*pm_vp1 - pm_jp00*pm_jp22*t104 - pm_jp02*pm_jp10*pm_vp2 - pm_jp02*pm_jp10*t105 + pm_jp02*t107 + pm_jp02*t110 - pm_jp12*pm_jp20*pm_vp0 - pm_jp12*pm_jp20*t103 + pm_jp12*t106 + pm_jp12*t111 + pm_jp22*t108 + pm_jp22*t109)
+        pm_ddp2 = pm_inv_det_jp*(ddphi_0*pm_jp11*pm_jp20*pm_jphi0 + ddphi_1*pm_jp00*pm_jp21*pm_jphi1 + ddphi_2*pm_jp01*pm_jp10*pm_jphi2 + pm_jp00*pm_jp21*pm_vp1 + pm_jp01*pm_jp10*pm_vp2 - pm_jp01*t107 - pm_jp01*t110 + pm_jp11*pm_jp20*pm_vp0 - pm_jp11*t106 - pm_jp11*t111 - pm_jp21*t108 - pm_jp21*t109)
+        p[..., 0] = platform_x_refined
+        p[..., 1] = platform_y_refined
+        p[..., 2] = platform_z_refined
+        dp[..., 0] = pm_dp0
+        dp[..., 1] = pm_dp1
+        dp[..., 2] = pm_dp2
+        ddp[..., 0] = pm_ddp0
+        ddp[..., 1] = pm_ddp1
+        ddp[..., 2] = pm_ddp2
+    p[status != OK] = np.nan
+    dp[status != OK] = np.nan
+    ddp[status != OK] = np.nan
+    return p.reshape(batch + (3,)), dp.reshape(batch + (3,)), ddp.reshape(batch + (3,)), status
+
+
+
+def parallel_id(phi, dphi, ddphi, f_platform):
+    """Inverse dynamics of the parallel robot by Lagrange's equations with multipliers (paper eqs. 35-52, lumped model, gravity folded in): actuator torques and the multipliers of the loop closures.
+
+    phi: (..., 3) actuator angles, rad
+    dphi: (..., 3) actuator rates, rad/s
+    ddphi: (..., 3) actuator accelerations, rad/s^2
+    f_platform: (..., 3) external force on the platform (e.g. by the arm), ground axes, N
+    Returns Q, lam, status:
+    Q: (..., 3) actuator torques, N m
+    lam: (..., 3) Lagrange multipliers of Gamma_i (eq. 35), N/m
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 492 mul, 289 add, 5 div, 10 calls.
+    """
+    (phi, dphi, ddphi, f_platform, ), batch, status = _inputs(("phi", phi, 3), ("dphi", dphi, 3), ("ddphi", ddphi, 3), ("f_platform", f_platform, 3), )
+    phi_0 = phi[..., 0]
+    phi_1 = phi[..., 1]
+    phi_2 = phi[..., 2]
+    dphi_0 = dphi[..., 0]
+    dphi_1 = dphi[..., 1]
+    dphi_2 = dphi[..., 2]
+    ddphi_0 = ddphi[..., 0]
+    ddphi_1 = ddphi[..., 1]
+    ddphi_2 = ddphi[..., 2]
+    f_platform_0 = f_platform[..., 0]
+    f_platform_1 = f_platform[..., 1]
+    f_platform_2 = f_platform[..., 2]
+    Q = np.empty(batch + (3,))
+    lam = np.empty(batch + (3,))
+    with np.errstate(all="ignore"):
+        cos_phi1 = np.cos(phi_0)
+        sin_phi1 = np.sin(phi_0)
+        cos_phi2 = np.cos(phi_1)
+        sin_phi2 = np.sin(phi_1)
+        cos_phi3 = np.cos(phi_2)
+        sin_phi3 = np.sin(phi_2)
+        t0 = np.sqrt(3.0)
+        t1 = 100.0*cos_phi2
+        t2 = t1 + 9.0
+        t3 = 100.0*cos_phi3
+        t4 = 200.0*cos_phi1
+        t5 = t4 + 27.0
+        t6 = t3 + t5
+        t7 = t3 + 9.0
+        t8 = t1 + t5
+        det_xy = (0.0001)*t0*(t2*t6 + t7*t8)
+        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+        inv_det_xy = (1.0/(det_xy))
+        t9 = cos_phi1 - cos_phi2
+        t10 = cos_phi1 - cos_phi3
+        t11 = (0.0018)*inv_det_xy
+        x0_fk = t0*t11*(t10*t2 + t7*t9)
+        t12 = -sin_phi3
+        t13 = sin_phi1 + t12
+        t14 = -sin_phi2
+        t15 = sin_phi1 + t14
+        t16 = (0.02)*inv_det_xy
+        x1_fk = -t0*t16*(t13*t2 + t15*t7)
+        y0_fk = -t11*(-t10*t8 + t6*t9)
+        y1_fk = t16*(-t13*t8 + t15*t6)
+        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+        t17 = 2.0*sin_phi1
+        t18 = 2.0*cos_phi1
+        quad_b = -t17 - t18*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+        t19 = 0.0735 - 0.18*cos_phi1
+        quad_c = -t18*x0_fk - t19 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+        t20 = (quad_b*quad_b)
+        root_fk_arg = -4.0*quad_a*quad_c + t20
+        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t20)), UNREACHABLE)
+        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
+        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+        root_z1 = quad_q/quad_a
+        root_z2 = quad_c/quad_q
+        platform_z = (0.5)*(root_z1 + root_z2 + np.abs(root_z1 - root_z2))
+        platform_x = platform_z*x1_fk + x0_fk
+        platform_y = platform_z*y1_fk + y0_fk
+        t21 = (platform_x*platform_x)
+        t22 = (platform_y*platform_y)
+        t23 = (platform_z*platform_z)
+        closure_1 = -platform_x*t18 - 0.18*platform_x - platform_z*t17 - t19 + t21 + t22 + t23
+        t24 = (0.18)*cos_phi2
+        t25 = cos_phi2*platform_x
+        t26 = 2.0*platform_z
+        t27 = (0.09)*t0
+        t28 = platform_y*t27
+        t29 = cos_phi2*t0
+        t30 = (0.09)*platform_x + t21 + t22 + t23 - 0.0735
+        closure_2 = -platform_y*t29 - sin_phi2*t26 + t24 + t25 - t28 + t30
+        t31 = (0.18)*cos_phi3
+        t32 = cos_phi3*platform_x
+        t33 = cos_phi3*t0
+        closure_3 = platform_y*t33 - sin_phi3*t26 + t28 + t30 + t31 + t32
+        t34 = cos_phi1*platform_y
+        t35 = 4.0*platform_y
+        t36 = (0.0324)*t0
+        t37 = cos_phi1*t0
+        t38 = (0.36)*t37
+        t39 = (0.36)*t29
+        t40 = (0.36)*t33
+        t41 = platform_x*t0
+        t42 = 4.0*t29
+        t43 = cos_phi1*t33
+        t44 = 4.0*sin_phi1*t0
+        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t0 + 4.0*cos_phi1*cos_phi3*platform_z*t0 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t0 - cos_phi1*sin_phi3*t42 + 4.0*cos_phi2*cos_phi3*platform_z*t0 + 4.0*cos_phi2*platform_x*sin_phi3*t0 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t0 - cos_phi2*sin_phi1*t35 + 4.0*cos_phi3*platform_x*sin_phi2*t0 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t0 - cos_phi3*sin_phi1*t42 - cos_phi3*sin_phi2*t35 + (0.36)*platform_x*sin_phi2*t0 + (0.36)*platform_x*sin_phi3*t0 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t0 - sin_phi1*t36 - sin_phi1*t39 - sin_phi1*t40 - 0.72*sin_phi1*t41 - 8.0*sin_phi2*t34 - sin_phi2*t36 - sin_phi2*t38 - sin_phi2*t40 - 4.0*sin_phi2*t43 - sin_phi3*t36 - sin_phi3*t38 - sin_phi3*t39 - t25*t44 - t32*t44
+        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+        inv_det_newton = (1.0/(det_newton))
+        t45 = 200.0*platform_y
+        t46 = sin_phi1*t45
+        t47 = sin_phi3*t45
+        t48 = sin_phi1*t3
+        t49 = platform_z*t0
+        t50 = t3*t49
+        t51 = 9.0*sin_phi1
+        t52 = -t0*t51 + 9.0*t49
+        t53 = sin_phi2*t45
+        t54 = sin_phi1*t1
+        t55 = t1*t49
+        t56 = 9.0*sin_phi2
+        t57 = 9.0*sin_phi3
+        t58 = sin_phi3*t1
+        t59 = sin_phi2*t3
+        t60 = (0.02)*inv_det_newton
+        newton_step_x = t60*(closure_1*(t0*t56 + t0*t57 + t0*t58 + t0*t59 - t47 - 18.0*t49 - t50 + t53 - t55) + closure_2*(-t0*t48 - t46 + t47 + t50 + t52) + closure_3*(-t0*t54 + t46 + t52 - t53 + t55))
+        t61 = platform_z*t1
+        t62 = 200.0*platform_x
+        t63 = sin_phi2*t62
+        t64 = -platform_z*t3 - sin_phi3*t62
+        t65 = -platform_z*t4 - 27.0*platform_z + sin_phi1*t62 + t51
+        newton_step_y = -t60*(closure_1*(t56 - t57 - t58 + t59 + t61 + t63 + t64) - closure_2*(sin_phi3*t4 + 18.0*sin_phi3 + t48 + t64 + t65) + closure_3*(sin_phi2*t4 + 18.0*sin_phi2 + t54 - t61 - t63 + t65))
+        t66 = 900.0*t41
+        t67 = 900.0*t37
+        t68 = 10000.0*platform_y
+        t69 = cos_phi3*t68
+        t70 = 10000.0*t0
+        t71 = t32*t70
+        t72 = 81.0*t0
+        t73 = 900.0*t33 + t72
+        t74 = 2700.0*platform_y + 20000.0*t34
+        t75 = 900.0*t29
+        t76 = 10000.0*t29
+        t77 = cos_phi2*t68 + t25*t70
+        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi3*t76 + 1800.0*t41 - t69 + t71 + t73 + t75 + t77) + closure_2*(10000.0*t43 - t66 + t67 + t69 - t71 + t73 + t74) - closure_3*(-cos_phi1*t76 + t66 - t67 - t72 + t74 - t75 + t77))
+        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+        platform_x_refined = -newton_step_x + platform_x
+        platform_y_refined = -newton_step_y + platform_y
+        platform_z_refined = -newton_step_z + platform_z
+        pm_jp00 = 2.0*platform_x_refined - t18 - 0.18
+        t78 = 2.0*platform_y_refined
+        pm_jp01 = t78
+        pm_jp02 = 2.0*(platform_z_refined - sin_phi1)
+        t79 = 2.0*platform_x_refined + 0.09
+        pm_jp10 = cos_phi2 + t79
+        pm_jp11 = 2.0*platform_y_refined - t27 - t29
+        pm_jp12 = 2.0*platform_z_refined + 2.0*t14
+        pm_jp20 = cos_phi3 + t79
+        pm_jp21 = t27 + t33 + t78
+        pm_jp22 = 2.0*platform_z_refined + 2.0*t12
+        pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t18 - 0.18*sin_phi1
+        t80 = 2.0*platform_z_refined
+        pm_jphi1 = -cos_phi2*t80 - platform_x_refined*sin_phi2 + platform_y_refined*sin_phi2*t0 - 0.18*sin_phi2
+        pm_jphi2 = -cos_phi3*t80 - platform_x_refined*sin_phi3 - platform_y_refined*sin_phi3*t0 - 0.18*sin_phi3
+        t81 = pm_jp11*pm_jp22
+        t82 = pm_jp01*pm_jp12
+        t83 = pm_jp02*pm_jp21
+        t84 = pm_jp12*pm_jp21
+        t85 = pm_jp01*pm_jp22
+        t86 = pm_jp02*pm_jp11
+        pm_det_jp = pm_jp00*t81 - pm_jp00*t84 + pm_jp10*t83 - pm_jp10*t85 + pm_jp20*t82 - pm_jp20*t86
+        _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
+        pm_inv_det_jp = (1.0/(pm_det_jp))
+        t87 = dphi_0*pm_jphi0
+        t88 = dphi_1*pm_jphi1
+        t89 = dphi_2*pm_jphi2
+        pm_dp0 = pm_inv_det_jp*(dphi_0*pm_jp12*pm_jp21*pm_jphi0 + dphi_1*pm_jp01*pm_jp22*pm_jphi1 + dphi_2*pm_jp02*pm_jp11*pm_jphi2 - t81*t87 - t82*t89 - t83*t88)
+        t90 = pm_jp10*pm_jp22
+        t91 = pm_jp02*pm_jp20
+        t92 = pm_jp00*pm_jp12
+        t93 = pm_jp12*pm_jp20
+        t94 = pm_jp00*pm_jp22
+        t95 = pm_jp02*pm_jp10
+        pm_dp1 = pm_inv_det_jp*(t87*t90 - t87*t93 + t88*t91 - t88*t94 + t89*t92 - t89*t95)
+        t96 = pm_jp10*pm_jp21
+        t97 = pm_jp01*pm_jp20
+        t98 = pm_jp00*pm_jp11
+        pm_dp2 = pm_inv_det_jp*(dphi_0*pm_jp11*pm_jp20*pm_jphi0 + dphi_1*pm_jp00*pm_jp21*pm_jphi1 + dphi_2*pm_jp01*pm_jp10*pm_jphi2 - t87*t96 - t88*t97 - t89*t98)
+        t99 = (dphi_0*dphi_0)
+        t100 = 4.0*dphi_0
+        t101 = (pm_dp0*pm_dp0)
+        t102 = (pm_dp1*pm_dp1)
+        t103 = (pm_dp2*pm_dp2)
+        t104 = 2.0*t101 + 2.0*t102 + 2.0*t103
+        pm_vp0 = -cos_phi1*pm_dp2*t100 - 0.18*cos_phi1*t99 + platform_x_refined*t18*t99 + platform_z_refined*t17*t99 + pm_dp0*sin_phi1*t100 + t104
+        t105 = (dphi_1*dphi_1)
+        t106 = 4.0*pm_dp2
+        t107 = 2.0*pm_dp0
+        t108 = dphi_1*sin_phi2
+        t109 = 2.0*pm_dp1*t0
+        pm_vp1 = -cos_phi2*dphi_1*t106 - cos_phi2*platform_x_refined*t105 + platform_y_refined*t105*t29 + sin_phi2*t105*t80 + t104 - t105*t24 - t107*t108 + t108*t109
+        t110 = dphi_2*sin_phi3
+        t111 = (dphi_2*dphi_2)
+        pm_vp2 = -cos_phi3*dphi_2*t106 - cos_phi3*platform_x_refined*t111 - platform_y_refined*t111*t33 + 2.0*platform_z_refined*sin_phi3*t111 + 2.0*t101 + 2.0*t102 + 2.0*t103 - t107*t110 - t109*t110 - t111*t31
+        t112 = ddphi_0*pm_jphi0
+        t113 = ddphi_1*pm_jphi1
+        t114 = ddphi_2*pm_jphi2
+        pm_ddp0 = pm_inv_det_jp*(ddphi_0*pm_jp12*pm_jp21*pm_jphi0 + ddphi_1*pm_jp01*pm_jp22*pm_jphi1 + ddphi_2*pm_jp02*pm_jp11*pm_jphi2 + pm_jp01*pm_jp22*pm_vp1 + pm_jp02*pm_jp11*pm_vp2 + pm_jp12*pm_jp21*pm_vp0 - pm_vp0*t81 - pm_vp1*t83 - pm_vp2*t82 - t112*t81 - t113*t83 - t114*t82)
+        t115 = pm_jp00*pm_vp2
+        t116 = pm_jp20*pm_vp1
+        t117 = pm_jp10*pm_vp0
+        pm_ddp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*pm_vp1 - pm_jp02*pm_jp10*pm_vp2 + pm_jp02*t116 - pm_jp12*pm_jp20*pm_vp0 + pm_jp12*t115 + pm_jp22*t117 + t112*t90 - t112*t93 + t113*t91 - t113*t94 + t114*t92 - t114*t95)
+        pm_ddp2 = pm_inv_det_jp*(ddphi_0*pm_jp11*pm_jp20*pm_jphi0 + ddphi_1*pm_jp00*pm_jp21*pm_jphi1 + ddphi_2*pm_jp01*pm_jp10*pm_jphi2 + pm_jp00*pm_jp21*pm_vp1 + pm_jp01*pm_jp10*pm_vp2 - pm_jp01*t116 + pm_jp11*pm_jp20*pm_vp0 - pm_jp11*t115 - pm_jp21*t117 - t112*t96 - t113*t97 - t114*t98)
+        pid_lhs0 = (0.00016666666666666666)*(38259.0*cos_phi1 + 3100.0*ddphi_0)
+        pid_lhs1 = (0.00016666666666666666)*(38259.0*cos_phi2 + 3100.0*ddphi_1)
+        pid_lhs2 = (0.00016666666666666666)*(38259.0*cos_phi3 + 3100.0*ddphi_2)
+        pid_lhs3 = (3.75)*pm_ddp0
+        pid_lhs4 = (3.75)*pm_ddp1
+        pid_lhs5 = (0.0375)*(100.0*pm_ddp2 + 981.0)
+        pid_lam0 = pm_inv_det_jp*(f_platform_0*pm_jp12*pm_jp21 - f_platform_0*t81 + f_platform_1*pm_jp10*pm_jp22 - f_platform_1*t93 + f_platform_2*pm_jp11*pm_jp20 - f_platform_2*t96 + pid_lhs3*pm_jp11*pm_jp22 - pid_lhs3*t84 + pid_lhs4*pm_jp12*pm_jp20 - pid_lhs4*t90 + pid_lhs5*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*pm_jp20)
+        t118 = pm_jp00*pm_jp21
+        pid_lam1 = pm_inv_det_jp*(-f_platform_0*t83 + f_platform_0*t85 + f_platform_1*t91 - f_platform_1*t94 + f_platform_2*t118 - f_platform_2*t97 + pid_lhs3*t83 - pid_lhs3*t85 - pid_lhs4*t91 + pid_lhs4*t94 - pid_lhs5*t118 + pid_lhs5*t97)
+        pid_lam2 = pm_inv_det_jp*(f_platform_0*pm_jp02*pm_jp11 - f_platform_0*t82 + f_platform_1*pm_jp00*pm_jp12 - f_platform_1*t95 + f_platform_2*pm_jp01*pm_jp10 - f_platform_2*t98 + pid_lhs3*pm_jp01*pm_jp12 - pid_lhs3*t86 + pid_lhs4*pm_jp02*pm_jp10 - pid_lhs4*t92 + pid_lhs5*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*pm_jp10)
+        Q[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
+        Q[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
+        Q[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
+        lam[..., 0] = pid_lam0
+        lam[..., 1] = pid_lam1
+        lam[..., 2] = pid_lam2
+    Q[status != OK] = np.nan
+    lam[status != OK] = np.nan
+    return Q.reshape(batch + (3,)), lam.reshape(batch + (3,)), status
+
+
+
+def parallel_energy(phi, dphi):
+    """Kinetic and potential energy of the parallel robot's lumped model (potential -sum m g . x, zero at the base centre).
+
+    phi: (..., 3) actuator angles, rad
+    dphi: (..., 3) actuator rates, rad/s
+    Returns energy, status:
+    energy: (..., 2) kinetic, potential energy, J
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 319 mul, 201 add, 5 div, 10 calls.
+    """
+    (phi, dphi, ), batch, status = _inputs(("phi", phi, 3), ("dphi", dphi, 3), )
+    phi_0 = phi[..., 0]
+    phi_1 = phi[..., 1]
+    phi_2 = phi[..., 2]
+    dphi_0 = dphi[..., 0]
+    dphi_1 = dphi[..., 1]
+    dphi_2 = dphi[..., 2]
+    energy = np.empty(batch + (2,))
+    with np.errstate(all="ignore"):
+        cos_phi1 = np.cos(phi_0)
+        sin_phi1 = np.sin(phi_0)
+        cos_phi2 = np.cos(phi_1)
+        sin_phi2 = np.sin(phi_1)
+        cos_phi3 = np.cos(phi_2)
+        sin_phi3 = np.sin(phi_2)
+        t0 = np.sqrt(3.0)
+        t1 = 100.0*cos_phi2
+        t2 = t1 + 9.0
+        t3 = 100.0*cos_phi3
+        t4 = 200.0*cos_phi1
+        t5 = t4 + 27.0
+        t6 = t3 + t5
+        t7 = t3 + 9.0
+        t8 = t1 + t5
+        det_xy = (0.0001)*t0*(t2*t6 + t7*t8)
+        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+        inv_det_xy = (1.0/(det_xy))
+        t9 = cos_phi1 - cos_phi2
+        t10 = cos_phi1 - cos_phi3
+        t11 = (0.0018)*inv_det_xy
+        x0_fk = t0*t11*(t10*t2 + t7*t9)
+        t12 = -sin_phi3
+        t13 = sin_phi1 + t12
+        t14 = -sin_phi2
+        t15 = sin_phi1 + t14
+        t16 = (0.02)*inv_det_xy
+        x1_fk = -t0*t16*(t13*t2 + t15*t7)
+        y0_fk = -t11*(-t10*t8 + t6*t9)
+        y1_fk = t16*(-t13*t8 + t15*t6)
+        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+        t17 = 2.0*sin_phi1
+        t18 = 2.0*cos_phi1
+        quad_b = -t17 - t18*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+        t19 = 0.0735 - 0.18*cos_phi1
+        quad_c = -t18*x0_fk - t19 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+        t20 = (quad_b*quad_b)
+        root_fk_arg = -4.0*quad_a*quad_c + t20
+        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t20)), UNREACHABLE)
+        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
+        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+        root_z1 = quad_q/quad_a
+        root_z2 = quad_c/quad_q
+        platform_z = (0.5)*(root_z1 + root_z2 + np.abs(root_z1 - root_z2))
+        platform_x = platform_z*x1_fk + x0_fk
+        platform_y = platform_z*y1_fk + y0_fk
+        t21 = (platform_x*platform_x)
+        t22 = (platform_y*platform_y)
+        t23 = (platform_z*platform_z)
+        closure_1 = -platform_x*t18 - 0.18*platform_x - platform_z*t17 - t19 + t21 + t22 + t23
+        t24 = cos_phi2*platform_x
+        t25 = 2.0*platform_z
+        t26 = (0.09)*t0
+        t27 = platform_y*t26
+        t28 = cos_phi2*t0
+        t29 = (0.09)*platform_x + t21 + t22 + t23 - 0.0735
+        closure_2 = (0.18)*cos_phi2 - platform_y*t28 - sin_phi2*t25 + t24 - t27 + t29
+        t30 = cos_phi3*platform_x
+        t31 = cos_phi3*t0
+        closure_3 = (0.18)*cos_phi3 + platform_y*t31 - sin_phi3*t25 + t27 + t29 + t30
+        t32 = cos_phi1*platform_y
+        t33 = 4.0*platform_y
+        t34 = (0.0324)*t0
+        t35 = cos_phi1*t0
+        t36 = (0.36)*t35
+        t37 = (0.36)*t28
+        t38 = (0.36)*t31
+        t39 = platform_x*t0
+        t40 = 4.0*t28
+        t41 = cos_phi1*t31
+        t42 = 4.0*sin_phi1*t0
+        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t0 + 4.0*cos_phi1*cos_phi3*platform_z*t0 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t0 - cos_phi1*sin_phi3*t40 + 4.0*cos_phi2*cos_phi3*platform_z*t0 + 4.0*cos_phi2*platform_x*sin_phi3*t0 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t0 - cos_phi2*sin_phi1*t33 + 4.0*cos_phi3*platform_x*sin_phi2*t0 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t0 - cos_phi3*sin_phi1*t40 - cos_phi3*sin_phi2*t33 + (0.36)*platform_x*sin_phi2*t0 + (0.36)*platform_x*sin_phi3*t0 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t0 - sin_phi1*t34 - sin_phi1*t37 - sin_phi1*t38 - 0.72*sin_phi1*t39 - 8.0*sin_phi2*t32 - sin_phi2*t34 - sin_phi2*t36 - sin_phi2*t38 - 4.0*sin_phi2*t41 - sin_phi3*t34 - sin_phi3*t36 - sin_phi3*t37 - t24*t42 - t30*t42
+        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+        inv_det_newton = (1.0/(det_newton))
+        t43 = 200.0*platform_y
+        t44 = sin_phi1*t43
+        t45 = sin_phi3*t43
+        t46 = sin_phi1*t3
+        t47 = platform_z*t0
+        t48 = t3*t47
+        t49 = 9.0*sin_phi1
+        t50 = -t0*t49 + 9.0*t47
+        t51 = sin_phi2*t43
+        t52 = sin_phi1*t1
+        t53 = t1*t47
+        t54 = 9.0*sin_phi2
+        t55 = 9.0*sin_phi3
+        t56 = sin_phi3*t1
+        t57 = sin_phi2*t3
+        t58 = (0.02)*inv_det_newton
+        newton_step_x = t58*(closure_1*(t0*t54 + t0*t55 + t0*t56 + t0*t57 - t45 - 18.0*t47 - t48 + t51 - t53) + closure_2*(-t0*t46 - t44 + t45 + t48 + t50) + closure_3*(-t0*t52 + t44 + t50 - t51 + t53))
+        t59 = platform_z*t1
+        t60 = 200.0*platform_x
+        t61 = sin_phi2*t60
+        t62 = -platform_z*t3 - sin_phi3*t60
+        t63 = -platform_z*t4 - 27.0*platform_z + sin_phi1*t60 + t49
+        newton_step_y = -t58*(closure_1*(t54 - t55 - t56 + t57 + t59 + t61 + t62) - closure_2*(sin_phi3*t4 + 18.0*sin_phi3 + t46 + t62 + t63) + closure_3*(sin_phi2*t4 + 18.0*sin_phi2 + t52 - t59 - t61 + t63))
+        t64 = 900.0*t39
+        t65 = 900.0*t35
+        t66 = 10000.0*platform_y
+        t67 = cos_phi3*t66
+        t68 = 10000.0*t0
+        t69 = t30*t68
+        t70 = 81.0*t0
+        t71 = 900.0*t31 + t70
+        t72 = 2700.0*platform_y + 20000.0*t32
+        t73 = 900.0*t28
+        t74 = 10000.0*t28
+        t75 = cos_phi2*t66 + t24*t68
+        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi3*t74 + 1800.0*t39 - t67 + t69 + t71 + t73 + t75) + closure_2*(10000.0*t41 - t64 + t65 + t67 - t69 + t71 + t72) - closure_3*(-cos_phi1*t74 + t64 - t65 - t70 + t72 - t73 + t75))
+        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+        platform_x_refined = -newton_step_x + platform_x
+        platform_y_refined = -newton_step_y + platform_y
+        platform_z_refined = -newton_step_z + platform_z
+        pm_jp00 = 2.0*platform_x_refined - t18 - 0.18
+        t76 = 2.0*platform_y_refined
+        pm_jp01 = t76
+        pm_jp02 = 2.0*(platform_z_refined - sin_phi1)
+        t77 = 2.0*platform_x_refined + 0.09
+        pm_jp10 = cos_phi2 + t77
+        pm_jp11 = 2.0*platform_y_refined - t26 - t28
+        pm_jp12 = 2.0*platform_z_refined + 2.0*t14
+        pm_jp20 = cos_phi3 + t77
+        pm_jp21 = t26 + t31 + t76
+        pm_jp22 = 2.0*platform_z_refined + 2.0*t12
+        pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t18 - 0.18*sin_phi1
+        t78 = 2.0*platform_z_refined
+        pm_jphi1 = -cos_phi2*t78 - platform_x_refined*sin_phi2 + platform_y_refined*sin_phi2*t0 - 0.18*sin_phi2
+        pm_jphi2 = -cos_phi3*t78 - platform_x_refined*sin_phi3 - platform_y_refined*sin_phi3*t0 - 0.18*sin_phi3
+        t79 = pm_jp11*pm_jp22
+        t80 = pm_jp01*pm_jp12
+        t81 = pm_jp02*pm_jp21
+        pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t79 - pm_jp01*pm_jp10*pm_jp22 - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t81 + pm_jp20*t80
+        _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
+        pm_inv_det_jp = (1.0/(pm_det_jp))
+        t82 = dphi_0*pm_jphi0
+        t83 = dphi_1*pm_jphi1
+        t84 = dphi_2*pm_jphi2
+        pm_dp0 = pm_inv_det_jp*(dphi_0*pm_jp12*pm_jp21*pm_jphi0 + dphi_1*pm_jp01*pm_jp22*pm_jphi1 + dphi_2*pm_jp02*pm_jp11*pm_jphi2 - t79*t82 - t80*t84 - t81*t83)
+        t85 = pm_jp10*t82
+        t86 = pm_jp20*t83
+        t87 = pm_jp00*t84
+        pm_dp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t84 + pm_jp02*t86 - pm_jp12*pm_jp20*t82 + pm_jp12*t87 + pm_jp22*t85)
+        pm_dp2 = pm_inv_det_jp*(dphi_0*pm_jp11*pm_jp20*pm_jphi0 + dphi_1*pm_jp00*pm_jp21*pm_jphi1 + dphi_2*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t86 - pm_jp11*t87 - pm_jp21*t85)
+        energy[..., 0] = (0.008333333333333333)*(31.0*(dphi_0*dphi_0) + 31.0*(dphi_1*dphi_1) + 31.0*(dphi_2*dphi_2) + 225.0*(pm_dp0*pm_dp0) + 225.0*(pm_dp1*pm_dp1) + 225.0*(pm_dp2*pm_dp2))
+        energy[..., 1] = (0.4905)*(75.0*platform_z_refined + 13.0*sin_phi1 + 13.0*sin_phi2 + 13.0*sin_phi3)
+    energy[status != OK] = np.nan
+    return energy.reshape(batch + (2,)), status
+
+
+
+def id(q, dq, ddq, f_tool):
+    """Inverse dynamics of the hybrid robot (paper section V): the platform motion from the actuators, the arm by Newton-Euler on the accelerating platform, the parallel robot by Lagrange with the arm's force on the platform; gravity of the robot file folded in.
+
+    q: (..., 8) actuated joints phi1..phi3, theta1..theta5, rad
+    dq: (..., 8) joint rates, rad/s
+    ddq: (..., 8) joint accelerations, rad/s^2
+    f_tool: (..., 6) force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point
+    Returns tau, status:
+    tau: (..., 8) actuator torques Q1..Q3, tau1..tau5, N m
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 744 mul, 456 add, 5 div, 20 calls.
+    """
+    (q, dq, ddq, f_tool, ), batch, status = _inputs(("q", q, 8), ("dq", dq, 8), ("ddq", ddq, 8), ("f_tool", f_tool, 6), )
+    q_0 = q[..., 0]
+    q_1 = q[..., 1]
+    q_2 = q[..., 2]
+    q_3 = q[..., 3]
+    q_4 = q[..., 4]
+    q_5 = q[..., 5]
+    q_6 = q[..., 6]
+    q_7 = q[..., 7]
+    dq_0 = dq[..., 0]
+    dq_1 = dq[..., 1]
+    dq_2 = dq[..., 2]
+    dq_3 = dq[..., 3]
+    dq_4 = dq[..., 4]
+    dq_5 = dq[..., 5]
+    dq_6 = dq[..., 6]
+    dq_7 = dq[..., 7]
+    ddq_0 = ddq[..., 0]
+    ddq_1 = ddq[..., 1]
+    ddq_2 = ddq[..., 2]
+    ddq_3 = ddq[..., 3]
+    ddq_4 = ddq[..., 4]
+    ddq_5 = ddq[..., 5]
+    ddq_6 = ddq[..., 6]
+    ddq_7 = ddq[..., 7]
+    f_tool_0 = f_tool[..., 0]
+    f_tool_1 = f_tool[..., 1]
+    f_tool_2 = f_tool[..., 2]
+    f_tool_3 = f_tool[..., 3]
+    f_tool_4 = f_tool[..., 4]
+    f_tool_5 = f_tool[..., 5]
+    tau = np.empty(batch + (8,))
+    with np.errstate(all="ignore"):
+        cos_phi1 = np.cos(q_0)
+        sin_phi1 = np.sin(q_0)
+        cos_phi2 = np.cos(q_1)
+        sin_phi2 = np.sin(q_1)
+        cos_phi3 = np.cos(q_2)
+        sin_phi3 = np.sin(q_2)
+        t0 = np.sqrt(3.0)
+        t1 = 100.0*cos_phi2
+        t2 = t1 + 9.0
+        t3 = 100.0*cos_phi3
+        t4 = 200.0*cos_phi1
+        t5 = t4 + 27.0
+        t6 = t3 + t5
+        t7 = t3 + 9.0
+        t8 = t1 + t5
+        det_xy = (0.0001)*t0*(t2*t6 + t7*t8)
+        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+        inv_det_xy = (1.0/(det_xy))
+        t9 = cos_phi1 - cos_phi2
+        t10 = cos_phi1 - cos_phi3
+        t11 = (0.0018)*inv_det_xy
+        x0_fk = t0*t11*(t10*t2 + t7*t9)
+        t12 = -sin_phi3
+        t13 = sin_phi1 + t12
+        t14 = -sin_phi2
+        t15 = sin_phi1 + t14
+        t16 = (0.02)*inv_det_xy
+        x1_fk = -t0*t16*(t13*t2 + t15*t7)
+        y0_fk = -t11*(-t10*t8 + t6*t9)
+        y1_fk = t16*(-t13*t8 + t15*t6)
+        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+        t17 = 2.0*sin_phi1
+        t18 = 2.0*cos_phi1
+        quad_b = -t17 - t18*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+        t19 = 0.0735 - 0.18*cos_phi1
+        quad_c = -t18*x0_fk - t19 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+        t20 = (quad_b*quad_b)
+        root_fk_arg = -4.0*quad_a*quad_c + t20
+        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t20)), UNREACHABLE)
+        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
+        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+        root_z1 = quad_q/quad_a
+        root_z2 = quad_c/quad_q
+        platform_z = (0.5)*(root_z1 + root_z2 + np.abs(root_z1 - root_z2))
+        platform_x = platform_z*x1_fk + x0_fk
+        platform_y = platform_z*y1_fk + y0_fk
+        t21 = (platform_x*platform_x)
+        t22 = (platform_y*platform_y)
+        t23 = (platform_z*platform_z)
+        closure_1 = -platform_x*t18 - 0.18*platform_x - platform_z*t17 - t19 + t21 + t22 + t23
+        t24 = (0.18)*cos_phi2
+        t25 = cos_phi2*platform_x
+        t26 = 2.0*platform_z
+        t27 = (0.09)*t0
+        t28 = platform_y*t27
+        t29 = cos_phi2*t0
+        t30 = (0.09)*platform_x + t21 + t22 + t23 - 0.0735
+        closure_2 = -platform_y*t29 - sin_phi2*t26 + t24 + t25 - t28 + t30
+        t31 = (0.18)*cos_phi3
+        t32 = cos_phi3*platform_x
+        t33 = cos_phi3*t0
+        closure_3 = platform_y*t33 - sin_phi3*t26 + t28 + t30 + t31 + t32
+        t34 = cos_phi1*platform_y
+        t35 = 4.0*platform_y
+        t36 = (0.0324)*t0
+        t37 = cos_phi1*t0
+        t38 = (0.36)*t37
+        t39 = (0.36)*t29
+        t40 = (0.36)*t33
+        t41 = platform_x*t0
+        t42 = 4.0*t29
+        t43 = cos_phi1*t33
+        t44 = 4.0*sin_phi1*t0
+        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t0 + 4.0*cos_phi1*cos_phi3*platform_z*t0 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t0 - cos_phi1*sin_phi3*t42 + 4.0*cos_phi2*cos_phi3*platform_z*t0 + 4.0*cos_phi2*platform_x*sin_phi3*t0 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t0 - cos_phi2*sin_phi1*t35 + 4.0*cos_phi3*platform_x*sin_phi2*t0 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t0 - cos_phi3*sin_phi1*t42 - cos_phi3*sin_phi2*t35 + (0.36)*platform_x*sin_phi2*t0 + (0.36)*platform_x*sin_phi3*t0 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t0 - sin_phi1*t36 - sin_phi1*t39 - sin_phi1*t40 - 0.72*sin_phi1*t41 - 8.0*sin_phi2*t34 - sin_phi2*t36 - sin_phi2*t38 - sin_phi2*t40 - 4.0*sin_phi2*t43 - sin_phi3*t36 - sin_phi3*t38 - sin_phi3*t39 - t25*t44 - t32*t44
+        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+        inv_det_newton = (1.0/(det_newton))
+        t45 = 200.0*platform_y
+        t46 = sin_phi1*t45
+        t47 = sin_phi3*t45
+        t48 = sin_phi1*t3
+        t49 = platform_z*t0
+        t50 = t3*t49
+        t51 = 9.0*sin_phi1
+        t52 = -t0*t51 + 9.0*t49
+        t53 = sin_phi2*t45
+        t54 = sin_phi1*t1
+        t55 = t1*t49
+        t56 = 9.0*sin_phi2
+        t57 = 9.0*sin_phi3
+        t58 = sin_phi3*t1
+        t59 = sin_phi2*t3
+        t60 = (0.02)*inv_det_newton
+        newton_step_x = t60*(closure_1*(t0*t56 + t0*t57 + t0*t58 + t0*t59 - t47 - 18.0*t49 - t50 + t53 - t55) + closure_2*(-t0*t48 - t46 + t47 + t50 + t52) + closure_3*(-t0*t54 + t46 + t52 - t53 + t55))
+        t61 = platform_z*t1
+        t62 = 200.0*platform_x
+        t63 = sin_phi2*t62
+        t64 = -platform_z*t3 - sin_phi3*t62
+        t65 = -platform_z*t4 - 27.0*platform_z + sin_phi1*t62 + t51
+        newton_step_y = -t60*(closure_1*(t56 - t57 - t58 + t59 + t61 + t63 + t64) - closure_2*(sin_phi3*t4 + 18.0*sin_phi3 + t48 + t64 + t65) + closure_3*(sin_phi2*t4 + 18.0*sin_phi2 + t54 - t61 - t63 + t65))
+        t66 = 900.0*t41
+        t67 = 900.0*t37
+        t68 = 10000.0*platform_y
+        t69 = cos_phi3*t68
+        t70 = 10000.0*t0
+        t71 = t32*t70
+        t72 = 81.0*t0
+        t73 = 900.0*t33 + t72
+        t74 = 2700.0*platform_y + 20000.0*t34
+        t75 = 900.0*t29
+        t76 = 10000.0*t29
+        t77 = cos_phi2*t68 + t25*t70
+        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi3*t76 + 1800.0*t41 - t69 + t71 + t73 + t75 + t77) + closure_2*(10000.0*t43 - t66 + t67 + t69 - t71 + t73 + t74) - closure_3*(-cos_phi1*t76 + t66 - t67 - t72 + t74 - t75 + t77))
+        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+        platform_x_refined = -newton_step_x + platform_x
+        platform_y_refined = -newton_step_y + platform_y
+        platform_z_refined = -newton_step_z + platform_z
+        pm_jp00 = 2.0*platform_x_refined - t18 - 0.18
+        t78 = 2.0*platform_y_refined
+        pm_jp01 = t78
+        pm_jp02 = 2.0*(platform_z_refined - sin_phi1)
+        t79 = 2.0*platform_x_refined + 0.09
+        pm_jp10 = cos_phi2 + t79
+        pm_jp11 = 2.0*platform_y_refined - t27 - t29
+        pm_jp12 = 2.0*platform_z_refined + 2.0*t14
+        pm_jp20 = cos_phi3 + t79
+        pm_jp21 = t27 + t33 + t78
+        pm_jp22 = 2.0*platform_z_refined + 2.0*t12
+        pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t18 - 0.18*sin_phi1
+        t80 = 2.0*platform_z_refined
+        pm_jphi1 = -cos_phi2*t80 - platform_x_refined*sin_phi2 + platform_y_refined*sin_phi2*t0 - 0.18*sin_phi2
+        pm_jphi2 = -cos_phi3*t80 - platform_x_refined*sin_phi3 - platform_y_refined*sin_phi3*t0 - 0.18*sin_phi3
+        t81 = pm_jp11*pm_jp22
+        t82 = pm_jp01*pm_jp12
+        t83 = pm_jp02*pm_jp21
+        t84 = pm_jp12*pm_jp21
+        t85 = pm_jp01*pm_jp22
+        t86 = pm_jp02*pm_jp11
+        pm_det_jp = pm_jp00*t81 - pm_jp00*t84 + pm_jp10*t83 - pm_jp10*t85 + pm_jp20*t82 - pm_jp20*t86
+        _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
+        pm_inv_det_jp = (1.0/(pm_det_jp))
+        t87 = dq_0*pm_jphi0
+        t88 = dq_1*pm_jphi1
+        t89 = dq_2*pm_jphi2
+        pm_dp0 = pm_inv_det_jp*(dq_0*pm_jp12*pm_jp21*pm_jphi0 + dq_1*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_jp02*pm_jp11*pm_jphi2 - t81*t87 - t82*t89 - t83*t88)
+        t90 = pm_jp10*pm_jp22
+        t91 = pm_jp02*pm_jp20
+        t92 = pm_jp00*pm_jp12
+        t93 = pm_jp12*pm_jp20
+        t94 = pm_jp00*pm_jp22
+        t95 = pm_jp02*pm_jp10
+        pm_dp1 = pm_inv_det_jp*(t87*t90 - t87*t93 + t88*t91 - t88*t94 + t89*t92 - t89*t95)
+        t96 = pm_jp10*pm_jp21
+        t97 = pm_jp01*pm_jp20
+        t98 = pm_jp00*pm_jp11
+        pm_dp2 = pm_inv_det_jp*(dq_0*pm_jp11*pm_jp20*pm_jphi0 + dq_1*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_jp01*pm_jp10*pm_jphi2 - t87*t96 - t88*t97 - t89*t98)
+        t99 = (dq_0*dq_0)
+        t100 = 4.0*dq_0
+        t101 = (pm_dp0*pm_dp0)
+        t102 = (pm_dp1*pm_dp1)
+        t103 = (pm_dp2*pm_dp2)
+        t104 = 2.0*t101 + 2.0*t102 + 2.0*t103
+        pm_vp0 = -cos_phi1*pm_dp2*t100 - 0.18*cos_phi1*t99 + platform_x_refined*t18*t99 + platform_z_refined*t17*t99 + pm_dp0*sin_phi1*t100 + t104
+        t105 = (dq_1*dq_1)
+        t106 = 4.0*pm_dp2
+        t107 = 2.0*pm_dp0
+        t108 = dq_1*sin_phi2
+        t109 = 2.0*pm_dp1*t0
+        pm_vp1 = -cos_phi2*dq_1*t106 - cos_phi2*platform_x_refined*t105 + platform_y_refined*t105*t29 + sin_phi2*t105*t80 + t104 - t105*t24 - t107*t108 + t108*t109
+        t110 = dq_2*sin_phi3
+        t111 = (dq_2*dq_2)
+        pm_vp2 = -cos_phi3*dq_2*t106 - cos_phi3*platform_x_refined*t111 - platform_y_refined*t111*t33 + 2.0*platform_z_refined*sin_phi3*t111 + 2.0*t101 + 2.0*t102 + 2.0*t103 - t107*t110 - t109*t110 - t111*t31
+        t112 = ddq_0*pm_jphi0
+        t113 = ddq_1*pm_jphi1
+        t114 = ddq_2*pm_jphi2
+        pm_ddp0 = pm_inv_det_jp*(ddq_0*pm_jp12*pm_jp21*pm_jphi0 + ddq_1*pm_jp01*pm_jp22*pm_jphi1 + ddq_2*pm_jp02*pm_jp11*pm_jphi2 + pm_jp01*pm_jp22*pm_vp1 + pm_jp02*pm_jp11*pm_vp2 + pm_jp12*pm_jp21*pm_vp0 - pm_vp0*t81 - pm_vp1*t83 - pm_vp2*t82 - t112*t81 - t113*t83 - t114*t82)
+        t115 = pm_jp00*pm_vp2
+        t116 = pm_jp20*pm_vp1
+        t117 = pm_jp10*pm_vp0
+        pm_ddp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*pm_vp1 - pm_jp02*pm_jp10*pm_vp2 + pm_jp02*t116 - pm_jp12*pm_jp20*pm_vp0 + pm_jp12*t115 + pm_jp22*t117 + t112*t90 - t112*t93 + t113*t91 - t113*t94 + t114*t92 - t114*t95)
+        pm_ddp2 = pm_inv_det_jp*(ddq_0*pm_jp11*pm_jp20*pm_jphi0 + ddq_1*pm_jp00*pm_jp21*pm_jphi1 + ddq_2*pm_jp01*pm_jp10*pm_jphi2 + pm_jp00*pm_jp21*pm_vp1 + pm_jp01*pm_jp10*pm_vp2 - pm_jp01*t116 + pm_jp11*pm_jp20*pm_vp0 - pm_jp11*t115 - pm_jp21*t117 - t112*t96 - t113*t97 - t114*t98)
+        cos_rn_theta1 = np.cos(q_3)
+        sin_rn_theta1 = np.sin(q_3)
+        cos_rn_theta2 = np.cos(q_4)
+        sin_rn_theta2 = np.sin(q_4)
+        cos_rn_theta3 = np.cos(q_5)
+        sin_rn_theta3 = np.sin(q_5)
+        cos_rn_theta4 = np.cos(q_6)
+        sin_rn_theta4 = np.sin(q_6)
+        cos_rn_theta5 = np.cos(q_7)
+        sin_rn_theta5 = np.sin(q_7)
+        rn_dv0_z = pm_ddp2 + 9.81
+        rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
+        rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1
+        rn_F1_x = 2.0*rn_dv1_x
+        rn_F1_y = 2.0*rn_dv1_y
+        rn_F1_z = 2.0*rn_dv0_z
+        rn_N1_z = (0.0036)*ddq_3
+        rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
+        rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
+        t118 = dq_3*sin_rn_theta2
+        rn_w2_x = t118
+        t119 = cos_rn_theta2*dq_3
+        rn_w2_y = t119
+        rn_dw2_x = ddq_3*sin_rn_theta2 + dq_4*t119
+        rn_dw2_y = cos_rn_theta2*ddq_3 - dq_4*t118
+        t120 = (dq_4*dq_4)
+        t121 = (rn_w2_y*rn_w2_y)
+        rn_dvc2_x = rn_dv2_x - 0.155*t120 - 0.155*t121
+        rn_dvc2_y = (0.155)*ddq_4 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+        rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+        rn_F2_x = (1.6)*rn_dvc2_x
+        rn_F2_y = (1.6)*rn_dvc2_y
+        rn_F2_z = (1.6)*rn_dvc2_z
+        rn_N2_x = (0.001)*rn_dw2_x
+        t122 = 25.0*rn_w2_x
+        rn_N2_y = -0.0005*dq_4*t122 + (0.0135)*rn_dw2_y
+        rn_N2_z = (0.0135)*ddq_4 + (0.0005)*rn_w2_y*t122
+        t123 = (0.31)*sin_rn_theta3
+        t124 = rn_w2_y*sin_rn_theta3
+        t125 = (0.31)*cos_rn_theta3
+        rn_dv3_x = cos_rn_theta3*rn_dv2_x + ddq_4*t123 + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t124 - t120*t125 - t121*t125
+        t126 = cos_rn_theta3*rn_w2_x
+        rn_dv3_y = cos_rn_theta3*rn_dv2_y + ddq_4*t125 - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t126 + t120*t123 + t121*t123
+        rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+        rn_w3_x = t124 + t126
+        t127 = cos_rn_theta3*rn_w2_y
+        t128 = rn_w2_x*sin_rn_theta3
+        rn_w3_y = t127 - t128
+        rn_w3_z = dq_4 + dq_5
+        rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t127 - dq_5*t128 + rn_dw2_y*sin_rn_theta3
+        rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t124 - dq_5*t126 - rn_dw2_x*sin_rn_theta3
+        rn_dw3_z = ddq_4 + ddq_5
+        t129 = (0.185)*rn_w3_y
+        rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t129
+        t130 = (rn_w3_x*rn_w3_x)
+        t131 = (rn_w3_z*rn_w3_z)
+        rn_dvc3_y = rn_dv3_y + (0.185)*t130 + (0.185)*t131
+        rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t129
+        rn_F3_x = (1.4)*rn_dvc3_x
+        rn_F3_y = (1.4)*rn_dvc3_y
+        rn_F3_z = (1.4)*rn_dvc3_z
+        t132 = 52.0*rn_w3_y
+        rn_N3_x = (0.0165)*rn_dw3_x + (0.0003)*rn_w3_z*t132
+        rn_N3_y = (0.0009)*rn_dw3_y
+        rn_N3_z = (0.0165)*rn_dw3_z - 0.0003*rn_w3_x*t132
+        t133 = rn_dw3_x*sin_rn_theta4
+        t134 = cos_rn_theta4*rn_w3_x
+        t135 = (0.37)*rn_w3_y
+        t136 = rn_w3_z*sin_rn_theta4
+        rn_dv4_x = cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4 - 0.37*t133 - t134*t135 - t135*t136
+        t137 = cos_rn_theta4*rn_dw3_x
+        t138 = rn_dw3_z*sin_rn_theta4
+        t139 = cos_rn_theta4*rn_w3_z
+        rn_dv4_y = cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4 + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t135*t139 - 0.37*t137 - 0.37*t138
+        rn_dv4_z = -rn_dv3_y - 0.37*t130 - 0.37*t131
+        rn_w4_x = t134 + t136
+        t140 = rn_w3_x*sin_rn_theta4
+        rn_w4_y = t139 - t140
+        rn_w4_z = dq_6 - rn_w3_y
+        rn_dw4_x = dq_6*t139 - dq_6*t140 + t137 + t138
+        rn_dw4_y = cos_rn_theta4*rn_dw3_z - dq_6*t134 - dq_6*t136 - t133
+        rn_dw4_z = ddq_6 - rn_dw3_y
+        t141 = rn_w4_x*rn_w4_z
+        rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + (0.02)*t141
+        t142 = rn_w4_y*rn_w4_z
+        rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + (0.02)*t142
+        rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+        rn_F4_x = (0.8)*rn_dvc4_x
+        rn_F4_y = (0.8)*rn_dvc4_y
+        rn_F4_z = (0.8)*rn_dvc4_z
+        rn_N4_x = (0.0009)*rn_dw4_x - 0.0003*t142
+        rn_N4_y = (0.0009)*rn_dw4_y + (0.0003)*t141
+        rn_N4_z = (0.0006)*rn_dw4_z
+        rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
+        rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
+        t143 = cos_rn_theta5*rn_w4_x
+        t144 = rn_w4_z*sin_rn_theta5
+        rn_w5_x = t143 + t144
+        t145 = cos_rn_theta5*rn_w4_z
+        t146 = rn_w4_x*sin_rn_theta5
+        rn_w5_y = t145 - t146
+        rn_w5_z = dq_7 - rn_w4_y
+        rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t145 - dq_7*t146 + rn_dw4_z*sin_rn_theta5
+        rn_dw5_y = cos_rn_theta5*rn_dw4_z - dq_7*t143 - dq_7*t144 - rn_dw4_x*sin_rn_theta5
+        rn_dw5_z = ddq_7 - rn_dw4_y
+        rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+        rn_dvc5_y = rn_dv5_y + (0.07)*rn_dw5_z + (0.07)*rn_w5_x*rn_w5_y
+        rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+        rn_F5_x = (0.6)*rn_dvc5_x
+        rn_F5_y = (0.6)*rn_dvc5_y
+        rn_F5_z = (0.6)*rn_dvc5_z
+        rn_N5_x = (0.0002)*rn_dw5_x
+        t147 = 9.0*rn_w5_x
+        rn_N5_y = (0.0011)*rn_dw5_y - 0.0001*rn_w5_z*t147
+        rn_N5_z = (0.0011)*rn_dw5_z + (0.0001)*rn_w5_y*t147
+        rn_f5_x = -f_tool_0 + rn_F5_x
+        rn_f5_y = -f_tool_1 + rn_F5_y
+        rn_f5_z = -f_tool_2 + rn_F5_z
+        rn_n5_x = -f_tool_3 + rn_N5_x
+        rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+        rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+        rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
+        rn_f4_y = rn_F4_y - rn_f5_z
+        rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
+        rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+        rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+        rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
+        t148 = cos_rn_theta4*rn_f4_x
+        t149 = rn_f4_y*sin_rn_theta4
+        rn_f3_x = rn_F3_x + t148 - t149
+        rn_f3_y = rn_F3_y - rn_f4_z
+        t150 = cos_rn_theta4*rn_f4_y
+        t151 = rn_f4_x*sin_rn_theta4
+        rn_f3_z = rn_F3_z + t150 + t151
+        rn_n3_x = cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t150 - 0.37*t151
+        rn_n3_y = rn_N3_y - rn_n4_z
+        rn_n3_z = cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4 + (0.37)*t148 - 0.37*t149
+        rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+        t152 = cos_rn_theta3*rn_f3_y
+        t153 = rn_f3_x*sin_rn_theta3
+        rn_f2_y = rn_F2_y + t152 + t153
+        rn_f2_z = rn_F2_z + rn_f3_z
+        rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+        rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
+        rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t152 + (0.31)*t153
+        rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+        rn_f1_y = rn_F1_y - rn_f2_z
+        rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+        rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
+        pid_lhs0 = (0.00016666666666666666)*(38259.0*cos_phi1 + 3100.0*ddq_0)
+        pid_lhs1 = (0.00016666666666666666)*(38259.0*cos_phi2 + 3100.0*ddq_1)
+        pid_lhs2 = (0.00016666666666666666)*(38259.0*cos_phi3 + 3100.0*ddq_2)
+        pid_lhs3 = (3.75)*pm_ddp0
+        pid_lhs4 = (3.75)*pm_ddp1
+        pid_lhs5 = (0.0375)*(100.0*pm_ddp2 + 981.0)
+        t154 = pid_lhs4*pm_jp22
+        t155 = pm_jp11*pm_jp20
+        t156 = cos_rn_theta1*rn_f1_y
+        t157 = cos_rn_theta1*rn_f1_x
+        t158 = rn_f1_x*sin_rn_theta1
+        t159 = rn_f1_y*sin_rn_theta1
+        pid_lam0 = pm_inv_det_jp*(cos_rn_theta1*pm_jp11*pm_jp22*rn_f1_x + cos_rn_theta1*pm_jp12*pm_jp20*rn_f1_y + pid_lhs3*pm_jp11*pm_jp22 - pid_lhs3*t84 + pid_lhs4*pm_jp12*pm_jp20 + pid_lhs5*pm_jp10*pm_jp21 - pid_lhs5*t155 + pm_jp10*pm_jp21*rn_f1_z - pm_jp10*t154 + pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1 + pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - rn_f1_z*t155 - t156*t90 - t157*t84 - t158*t90 - t159*t81)
+        t160 = pm_jp00*pm_jp21
+        pid_lam1 = pm_inv_det_jp*(pid_lhs3*t83 - pid_lhs3*t85 - pid_lhs4*pm_jp02*pm_jp20 - pid_lhs5*t160 + pid_lhs5*t97 + pm_jp00*t154 - rn_f1_z*t160 + rn_f1_z*t97 - t156*t91 + t156*t94 + t157*t83 - t157*t85 - t158*t91 + t158*t94 - t159*t83 + t159*t85)
+        t161 = pm_jp01*pm_jp10
+        pid_lam2 = pm_inv_det_jp*(cos_rn_theta1*pm_jp01*pm_jp12*rn_f1_x + cos_rn_theta1*pm_jp02*pm_jp10*rn_f1_y + pid_lhs3*pm_jp01*pm_jp12 - pid_lhs3*t86 + pid_lhs4*pm_jp02*pm_jp10 - pid_lhs4*t92 + pid_lhs5*pm_jp00*pm_jp11 - pid_lhs5*t161 + pm_jp00*pm_jp11*rn_f1_z + pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1 + pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - rn_f1_z*t161 - t156*t92 - t157*t86 - t158*t92 - t159*t82)
+        tau[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
+        tau[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
+        tau[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
+        tau[..., 3] = rn_n1_z
+        tau[..., 4] = rn_n2_z
+        tau[..., 5] = rn_n3_z
+        tau[..., 6] = rn_n4_z
+        tau[..., 7] = rn_n5_z
+    tau[status != OK] = np.nan
+    return tau.reshape(batch + (8,)), status
+
