@@ -28,7 +28,8 @@ def id_program(robot: Robot) -> Program:
     dq = Array("dq", (8,), "joint rates, rad/s")
     ddq = Array("ddq", (8,), "joint accelerations, rad/s^2")
     f_tool = Array("f_tool", (6,), "force (N) then moment (N m) applied to the tool by the "
-                   "environment, tool axes, moment about the tool point")
+                   "environment, tool axes, moment about the tool point; NULL / None = none",
+                   optional=True)
     program = Program(
         "id", "Inverse dynamics of the hybrid robot (paper section V): the platform motion from the "
         "actuators, the arm by Newton-Euler on the accelerating platform, the parallel robot by "

@@ -107,8 +107,10 @@ def serial_singularity_program(arm: SerialArm) -> Program:
     singularities; W the wrist centre), measures[1] = cos(theta5) (zero when the tool axis lies
     along joint 4's axis: the wrist singularity)."""
     theta = Array("theta", (5,), "joint angles, rad")
-    program = Program("serial_singularity", serial_singularity_program.__doc__.split("\n")[0]
-                      + " (see the docs)", [theta],
+    program = Program("serial_singularity", "Singularity measures of the arm: measures[0] = "
+                      "det(dW/d(theta1..3)) / (L1 L2 (L1 + L2)), W the wrist centre (zero at shoulder "
+                      "and elbow singularities); measures[1] = cos(theta5) (zero when the tool axis "
+                      "lies along joint 4's axis)", [theta],
                       [Array("measures", (2,), "position and wrist singularity measures, 1")])
     wrist = arm.frames[4][:3, 3]
     det = sp.factor(sp.trigsimp(wrist.jacobian(sp.Matrix(arm.theta[:3])).det()))

@@ -196,11 +196,17 @@ def _emit(steps, name, expr):
 
 
 class Motion:
-    """The symbols of the platform motion emitted by :func:`motion_steps`: p, dp, ddp (3,),
-    ``sub`` the substitution of the model's q, dq, ddq (and cos/sin of phi) by step symbols."""
+    """The symbols of the platform motion emitted by :func:`motion_steps`.
 
-    def __init__(self, p, dp, ddp, sub):
-        self.p, self.dp, self.ddp, self.sub = p, dp, ddp, sub
+    p, dp, ddp: (3,) platform position, velocity, acceleration (ddp None if not asked for);
+    jp (3, 3) dGamma/dp and jphi (3,) the diagonal of dGamma/dphi, as step symbols; adj the
+    adjugate of jp and inv = 1 / det(jp); trig: cos/sin of the model's phi -> step symbols;
+    sub: the model's q, dq, ddq -> step symbols."""
+
+    def __init__(self, p, dp, ddp, jp, jphi, adj, inv, trig, sub):
+        self.p, self.dp, self.ddp = p, dp, ddp
+        self.jp, self.jphi, self.adj, self.inv = jp, jphi, adj, inv
+        self.trig, self.sub = trig, sub
 
 
 def motion_steps(model: LumpedModel, mode, phi, dphi, ddphi, steps: list, prefix: str = "pm_",
@@ -240,10 +246,7 @@ def motion_steps(model: LumpedModel, mode, phi, dphi, ddphi, steps: list, prefix
         ddp = [_emit(steps, f"{prefix}ddp{k}", -(adj[k, :] * rhs)[0] * inv) for k in range(3)]
         sub.update(zip(model.ddq[:3], ddphi))
         sub.update(zip(model.ddq[3:], ddp))
-    motion = Motion(platform, dp, ddp, sub)
-    motion.jp, motion.jphi, motion.adj, motion.inv = jp, jphi, adj, inv
-    motion.trig = trig
-    return motion
+    return Motion(platform, dp, ddp, jp, jphi, adj, inv, trig, sub)
 
 
 def parallel_id_steps(model: LumpedModel, motion: Motion, f_platform, steps: list,

@@ -150,7 +150,7 @@ class ParallelRobot:
         steps.append(Let(qb_s, qb))
         steps.append(Let(qc_s, qc))
         root = sp.Symbol("root_fk", real=True)
-        steps.append(Sqrt(root, qb_s**2 - 4 * qa_s * qc_s, qb_s**2, "UNREACHABLE"))
+        steps.append(Sqrt(root, qb_s**2 - 4 * qa_s * qc_s, qb_s**2 + 4 * sp.Abs(qa_s * qc_s), "UNREACHABLE"))
         pz = sp.Symbol("platform_z", real=True)
         px, py = sp.symbols("platform_x platform_y", real=True)
         # Roots without cancellation: q = -(b + sign(b) root) / 2, z = q / a and c / q.

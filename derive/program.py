@@ -204,3 +204,67 @@ def _flatten(value):
         yield from _flatten(value.tolist())
     else:
         yield value
+
+
+class SharedSteps(list):
+    """A step list that recognises a value it already has, up to sign.
+
+    ``sympy.cse`` shares identical subexpressions but not ``x`` and ``-x``. Branches of the
+    inverse kinematics are full of such pairs (the flipped shoulder negates cos and sin of
+    theta1, the shoulder flip with the other elbow gives cos theta2 -> -cos theta2, ...). A
+    ``Let`` whose expanded expression equals +-(an earlier one) becomes an alias, as does a
+    ``Sqrt`` of an argument already taken and a ``Normalize`` of +-(x, y) already normalised;
+    later steps see the alias substituted. :meth:`resolve` applies the aliases to any
+    expression built from the symbols of skipped steps.
+    """
+
+    def __init__(self):
+        super().__init__()
+        self.aliases: dict = {}
+        self._lets: dict = {}
+        self._roots: dict = {}
+        self._directions: dict = {}
+
+    def resolve(self, expr):
+        return sp.sympify(expr).xreplace(self.aliases) if self.aliases else sp.sympify(expr)
+
+    def append(self, step):
+        if isinstance(step, Let):
+            expr = sp.expand(self.resolve(step.expr))
+            if expr in self._lets:
+                self.aliases[step.symbol] = self._lets[expr]
+                return
+            negated = sp.expand(-expr)
+            if negated in self._lets:
+                self.aliases[step.symbol] = -self._lets[negated]
+                return
+            self._lets[expr] = step.symbol
+            super().append(Let(step.symbol, expr))
+        elif isinstance(step, Sqrt):
+            arg = sp.expand(self.resolve(step.arg))
+            if arg in self._roots:
+                self.aliases[step.symbol] = self._roots[arg]
+                return
+            self._roots[arg] = step.symbol
+            super().append(Sqrt(step.symbol, arg, self.resolve(step.scale), step.status))
+        elif isinstance(step, Normalize):
+            x, y = sp.expand(self.resolve(step.x)), sp.expand(self.resolve(step.y))
+            for sign in (1, -1):
+                key = (sp.expand(sign * x), sp.expand(sign * y))
+                if key in self._directions:
+                    c, s = self._directions[key]
+                    self.aliases[step.cos], self.aliases[step.sin] = sign * c, sign * s
+                    return
+            self._directions[(x, y)] = (step.cos, step.sin)
+            super().append(Normalize(step.cos, step.sin, x, y))
+        elif isinstance(step, Require):
+            expr = sp.expand(self.resolve(step.expr))
+            if any(isinstance(s, Require) and (s.expr == expr or s.expr == sp.expand(-expr)) for s in self):
+                return
+            super().append(Require(expr, step.status))
+        elif isinstance(step, Check):
+            super().append(Check(self.resolve(step.condition), step.status))
+        elif isinstance(step, Output):
+            super().append(Output(step.array, step.index, self.resolve(step.expr)))
+        else:
+            super().append(step)

@@ -38,6 +38,11 @@ Every vector of every link becomes three ``Let`` steps (symbols ``rn_w3_x`` ...)
 expressions stay small: products of one rotation (entries cos/sin of one joint) and a vector of
 symbols. Nothing is simplified; the generator's CSE works over the whole program.
 
+Notes on the paper's printing of eqs. 30-34 (typography, no change of content): eq. 32 writes
+the rotation as ``^{i+1}R``, meaning Craig's ``^i_{i+1}R`` (frame i+1 into frame i, the R
+above); eq. 33 writes ``^iN`` for ``^iN_i``. §V says the base's "position, velocity and
+acceleration" enter; on a translating base only its acceleration does (and gravity).
+
 The energy program (:func:`serial_energy_program`) gives the arm's kinetic energy
 ``sum_i 1/2 m_i |v_Ci|^2 + 1/2 w_i . I_Ci w_i`` (with the platform velocity ``base_vel``) and the
 potential energy ``-sum_i m_i g . c_i`` with ``c_i`` the COM in the ground frame
@@ -139,7 +144,6 @@ def rnea_steps(model: ArmDynamics, theta, dtheta, ddtheta, base_acc, f_tool, ste
     dw = sp.zeros(3, 1)
     dv = emit.vector("dv0", sp.Matrix(base_acc) - model.gravity)
     forces, moments = [], []
-    ws, dws = [], []
     for i in range(JOINTS):
         R, P = frames[i]
         Rt = R.T
@@ -153,8 +157,6 @@ def rnea_steps(model: ArmDynamics, theta, dtheta, ddtheta, base_acc, f_tool, ste
         dvc = emit.vector(f"dvc{j}", dw.cross(pc) + w.cross(w.cross(pc)) + dv)
         forces.append(emit.vector(f"F{j}", mass * dvc))
         moments.append(emit.vector(f"N{j}", inertia * dw + w.cross(inertia * w)))
-        ws.append(w)
-        dws.append(dw)
     if f_tool is None:
         f, n = sp.zeros(3, 1), sp.zeros(3, 1)
     else:
@@ -215,7 +217,8 @@ def serial_rnea_program(robot: Robot) -> Program:
     ddtheta = Array("ddtheta", (5,), "joint accelerations, rad/s^2")
     base_acc = Array("base_acc", (3,), "platform (arm base) linear acceleration, base axes, m/s^2")
     f_tool = Array("f_tool", (6,), "force (N) then moment (N m) applied to the tool by the "
-                   "environment, tool axes, moment about the tool point")
+                   "environment, tool axes, moment about the tool point; NULL / None = none",
+                   optional=True)
     program = Program(
         "serial_rnea", "Inverse dynamics of the arm on the translating platform by iterative "
         "Newton-Euler (paper eqs. 30-34), gravity of the robot file folded in: joint torques and "
@@ -223,7 +226,7 @@ def serial_rnea_program(robot: Robot) -> Program:
         [theta, dtheta, ddtheta, base_acc, f_tool],
         [Array("tau", (5,), "joint torques, N m"),
          Array("f_base", (6,), "force (N) then moment (N m) the arm exerts on the platform, at "
-               "the arm-base origin, base axes")])
+               "the arm-base origin, base axes; C: NULL skips it", optional=True)])
     tau, f_base = rnea_steps(model, theta.symbols(), dtheta.symbols(), ddtheta.symbols(),
                              base_acc.symbols(), f_tool.symbols(), program.steps)
     for k in range(5):

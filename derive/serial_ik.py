@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .program import Array, Let, Normalize, Output, Program, Require, Sqrt
+from .program import Array, Let, Normalize, Output, Program, Require, SharedSteps, Sqrt
 from .serial import SerialArm
 from .trig import (angle_plus_pi, cos_sin_symbols, pi_minus_angle, solve_cos_sin, to_cos_sin,
                    trig_linear_coefficients)
@@ -151,11 +151,12 @@ def derive_ik5(arm: SerialArm, point, axis, steps: list, with_frames=False):
                     # The other wrist branch flips cos5, hence the direction (cos4, sin4).
                     assert sp.expand(num_c + first[2]) == 0 and sp.expand(num_s + first[3]) == 0
                     c4, s4 = -first[0], -first[1]
-                thetas[index] = tuple(_angle(c, s_, angles) for c, s_ in
+                resolve = steps.resolve if isinstance(steps, SharedSteps) else sp.sympify
+                thetas[index] = tuple(_angle(resolve(c), resolve(s_), angles) for c, s_ in
                                       ((c1, s1), (c2, s2), (c3, s3), (c4, s4), (c5, s5)))
                 if with_frames:
                     z5 = r03 * r35[:, 2].xreplace({cos[3]: c4, sin[3]: s4})
-                    zaxes[index] = list(z5)
+                    zaxes[index] = [resolve(z) for z in z5]
     return thetas, zaxes
 
 
@@ -176,6 +177,7 @@ def serial_ik5_program(arm: SerialArm, with_frames=False) -> Program:
              "(shoulder front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 / < 0)"
              + ("; also each branch's tool z axis (used by the 6-D task)" if with_frames else "")),
         inputs=[point, axis], outputs=outputs, solutions=8)
+    program.steps = SharedSteps()
     thetas, zaxes = derive_ik5(arm, point.symbols(), axis.symbols(), program.steps, with_frames)
     for b, angles in enumerate(thetas):
         for j, angle in enumerate(angles):

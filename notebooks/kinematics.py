@@ -104,7 +104,21 @@ def L(expr) -> str:
     """LaTeX of an expression with the derivation's symbols pretty-printed."""
     expr = sp.sympify(expr)
     names = {s: _pretty(s.name) for s in expr.free_symbols if isinstance(s, sp.Symbol)}
-    return sp.latex(expr, symbol_names=names)
+    return sp.latex(expr, symbol_names=names).replace(r"\operatorname{atan}_{2}", r"\operatorname{atan2}")
+
+
+def show_angles(index_and_joint):
+    """Display the angle expressions that derive_ik5 returned for (branch, joint) pairs, with
+    its shortcuts angle_plus_pi(x) = x + pi and pi_minus_angle(x) = pi - x (wrapped to
+    (-pi, pi]) written out."""
+    def written_out(e):
+        return e.replace(
+            lambda f: getattr(f.func, "__name__", "") in ("angle_plus_pi", "pi_minus_angle"),
+            lambda f: (sp.Add(f.args[0], sp.pi, evaluate=False) if f.func.__name__ == "angle_plus_pi"
+                       else sp.Add(sp.pi, -f.args[0], evaluate=False)))
+    for branch, joint in index_and_joint:
+        display(Math(rf"\theta_{joint + 1}\ \text{{(branch {branch})}} = "
+                     + L(written_out(sp.sympify(ik_thetas[branch][joint])))))
 
 
 def short(expr, theta):
@@ -309,6 +323,7 @@ display(Math(rf"\left(\mathrm{{Rot}}_z(\theta_1)^T W\right)_y = {L(frame1_y)} = 
 
 # %%
 show_steps(ik_steps, r"(cos|sin)_theta1(_\d)?")
+show_angles([(0, 0), (1, 0)])
 
 # %% [markdown]
 # **Step 3: $\theta_3$.** $|W|^2$ depends only on $\theta_3$. SymPy proves
@@ -325,11 +340,12 @@ print("|W|^2 - (L1^2 + L2^2 + 2 L1 L2 sin theta3) simplifies to 0:",
 
 # %% [markdown]
 # Here $B = 2L_1L_2$ and $A = 0$, so the derivation takes the plain-sine form. The two elbow
-# branches differ in the sign of $\cos\theta_3$ (branch 0: $\cos\theta_3 \ge 0$). This is the
-# paper's eq. 13, $S_3 = K$, with eqs. 14–15:
+# branches differ in the sign of $\cos\theta_3$ (elbow 0: $\cos\theta_3 \ge 0$, in branch 0;
+# elbow 1 in branch 2). This is the paper's eq. 13, $S_3 = K$, with eqs. 14–15:
 
 # %%
 show_steps(ik_steps, r"root_theta3|(cos|sin)_theta3_\d")
+show_angles([(0, 2), (2, 2)])
 
 # %% [markdown]
 # **Step 4: $\theta_2$.** With $\theta_1, \theta_3$ known, the $x$ and $z$ rows of
@@ -357,6 +373,7 @@ display(Math(rf"\det = {L(detM)} = L_1^2 + L_2^2 + 2 L_1 L_2 s_3 = |W|^2"))
 
 # %%
 show_steps(ik_steps, r"det_theta2_s0e1|(cos|sin)_theta2_s0e1")
+show_angles([(2, 1)])
 
 # %% [markdown]
 # **Step 5: $\theta_4, \theta_5$.** The tool axis expressed in frame 3, $v = R_{03}^T\,\hat u$,
@@ -369,13 +386,14 @@ show(r"R_{35}\,\hat e_x", short(R35[:, 0], arm.theta))
 
 # %% [markdown]
 # Its $y$ row, $-\sin\theta_5 = v_y$, gives two wrist branches (branch 0: $\cos\theta_5 \ge 0$).
-# The $x$ and $z$ rows give $(\cos\theta_4, \sin\theta_4) \propto \cos\theta_5\,(v_x, v_z)$.
-# Again for shoulder 0, elbow 1:
+# The $x$ and $z$ rows give $(\cos\theta_4, \sin\theta_4) \propto \cos\theta_5\,(v_x, v_z)$,
+# so the other wrist branch, which flips $\cos\theta_5$, has $\theta_4 + \pi$. Again for
+# shoulder 0, elbow 1 (branches 2 and 6):
 
 # %%
 show_steps(ik_steps, r"axis3_\d_s0e1|root_theta5_s0e1|(cos|sin)_theta5_s0e1_\d"
                      r"|(cos|sin)_theta4_b[26]")
-display(Math(r"\theta^{[2]} = " + L(sp.Matrix(ik_thetas[2]).T)))
+show_angles([(2, 3), (2, 4), (6, 3), (6, 4)])
 
 # %% [markdown]
 # Each of the 4 arm positions (shoulder × elbow) has 2 wrist solutions, so the 5-D task has
@@ -421,6 +439,14 @@ print("serial_ik6: candidates (one per arm position) from branches", branch6,
       "\n            reach the full pose:", valid6, " distance to a reachable pose:", distance6)
 CHECKS["example: 5-D task, 8 exact branches"] = max(point_err.max(), axis_err.max()) < 1e-12
 CHECKS["example: only 2 of the 4 arm positions reach the 6-D pose"] = int(valid6.sum()) == 2
+# The twins share the elbow point (origin of frame 3) and the forearm line (+-y3, base axes).
+frame3 = sp.lambdify([arm.theta], arm_of(robot).frames[3][:3, 1:], "numpy")   # [y3 | z3 | o3]
+(y3_a, _, elbow_a), (y3_b, _, elbow_b) = [np.array(frame3(theta8[b]), dtype=float).T
+                                          for b in (1, 2)]
+print(f"branches 1 and 2: elbow points {np.linalg.norm(elbow_a - elbow_b):.1e} m apart, "
+      f"|y3 x y3'| = {np.linalg.norm(np.cross(y3_a, y3_b)):.1e}")
+CHECKS["example: the shoulder-flip twins share elbow and forearm line"] = (
+    np.linalg.norm(elbow_a - elbow_b) < 1e-12 and np.linalg.norm(np.cross(y3_a, y3_b)) < 1e-12)
 
 # %% [markdown]
 # Both wrist branches of an arm position place the tool point and axis exactly. Only two arm

@@ -158,12 +158,15 @@ def build_library(real: str = "double", extra_flags=(), *, cc: str | None = None
 class CParam:
     """One parameter of a prototype. ``kind``: "in" (const array or pointer), "out" (non-const
     array or pointer) or "scalar" (by value); ``base``: "real" or "int"; ``shape``: the C array
-    dimensions (``()`` for scalars and plain pointers, which point to one element)."""
+    dimensions (``()`` for scalars and plain pointers, which point to one element);
+    ``nullable``: the header comment above the prototype says this pointer may be NULL
+    (``name [..]: ... NULL ...`` or ``name (may be NULL)``)."""
     name: str
     kind: str
     base: str
     shape: tuple[int, ...]
     pointer: bool = False
+    nullable: bool = False
 
     @property
     def size(self) -> int:
@@ -193,6 +196,15 @@ _PARAM = re.compile(r"^(const\s+)?(\w+)\s*(\*?)\s*(\w+)\s*((?:\[\s*\d+\s*\])*)$"
 _DOC_SHAPE = re.compile(r"^\s*\*\s+(\w+)\s+\[(\d+(?:x\d+)*)\]:", re.M)
 
 
+def _documented_nullable(comment: str, name: str) -> bool:
+    for line in comment.splitlines():
+        m = re.match(r"^\s*\*\s+(\w+)\s+\[[\dx]+\]:(.*)$", line)
+        if m and m.group(1) == name and re.search(r"\bNULL\b", m.group(2)):
+            return True
+    flat = " ".join(comment.split())
+    return bool(re.search(rf"(?<![\w]){re.escape(name)}(?:\[\w+\])?\s*\(may be NULL\)", flat))
+
+
 def real_prefix(header_text: str) -> str:
     """The symbol prefix (``h8_``) from ``typedef double <prefix>real;``."""
     m = re.search(r"typedef\s+double\s+(\w*)real\s*;", header_text)
@@ -214,9 +226,10 @@ def parse_header(text: str) -> dict[str, CFunction]:
     prefix = real_prefix(text)
     real = f"{prefix}real"
     functions = {}
+    comments = [(c.start(), c.end()) for c in re.finditer(r"/\*.*?\*/", text, re.S)]
     for m in _PROTO.finditer(text):
         comment, cname, args = m.group(1) or "", m.group(2), m.group(3)
-        if not cname.startswith(prefix):
+        if not cname.startswith(prefix) or any(a <= m.start(2) < b for a, b in comments):
             continue
         # only the comment directly above (the regex may have swallowed earlier text)
         comment = comment[comment.rfind("/*"):]
@@ -241,6 +254,9 @@ def parse_header(text: str) -> dict[str, CFunction]:
             else:
                 kind = "scalar"
             params.append(CParam(name, kind, base, shape, bool(star)))
+        params = [CParam(p.name, p.kind, p.base, p.shape, p.pointer,
+                         p.kind != "scalar" and _documented_nullable(comment, p.name))
+                  for p in params]
         shapes = {p.name: p.shape for p in params}
         for dm in _DOC_SHAPE.finditer(comment):
             name, dims = dm.group(1), tuple(int(d) for d in dm.group(2).split("x"))

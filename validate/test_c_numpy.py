@@ -133,6 +133,19 @@ def sample_inputs(fn: cbuild.CFunction, rng, n):
     return values
 
 
+def valid_inputs(name, rng, n):
+    """Inputs for which the function succeeds (mostly): sample_inputs for generated functions,
+    FK-made tasks for the hand-written compositions."""
+    if name not in HANDWRITTEN:
+        return sample_inputs(HEADER_FUNCTIONS[name], rng, n)
+    _, _, T = arm_tasks(rng, n)
+    p, Tg = _hybrid_tasks(rng, 4 * n)
+    return {"serial_ik6_ex": [T.reshape(n, 16), np.full(n, 1e-9)],
+            "serial_ik6": [T.reshape(n, 16)],
+            "ik5": [p[:n], Tg[:n, :3, 3], Tg[:n, :3, 0]],
+            "ik6": [p[:n], Tg[:n].reshape(n, 16)]}[name]
+
+
 def numpy_call(name, c_inputs, fn: cbuild.CFunction):
     """Call the NumPy function of the same name with the C inputs (NumPy's order: arrays, then
     int inputs); return (outputs, status or None)."""
@@ -190,14 +203,7 @@ def test_nonfinite_inputs(lib, name):
     NumPy, unless the function never reads that element (then both still agree)."""
     fn = HEADER_FUNCTIONS[name]
     rng = _rng("nonfinite" + name)
-    base = sample_inputs(fn, rng, 1)
-    if name in HANDWRITTEN:
-        _, _, T = arm_tasks(rng, 1)
-        p, Tg = _hybrid_tasks(rng, 4)
-        base = {"serial_ik6_ex": [T.reshape(1, 16), np.array([1e-9])],
-                "serial_ik6": [T.reshape(1, 16)],
-                "ik5": [p[:1], Tg[:1, :3, 3], Tg[:1, :3, 0]],
-                "ik6": [p[:1], Tg[:1].reshape(1, 16)]}[name]
+    base = valid_inputs(name, rng, 1)
     nonfinite = lib.status["H8_E_NONFINITE"]
     cases = []
     for k, p in enumerate(fn.inputs):
@@ -341,13 +347,15 @@ def test_serial_ik5_singular_configurations(lib):
             cases.append((f"theta{j + 1}={np.degrees(value):+.0f}{eps:+.0e}",
                           T[:, :3, 3], T[:, :3, 0]))
     # wrist centre exactly on the joint-1 (z) axis
-    z = rng.uniform(-0.6, 0.6, n)
+    z = rng.uniform(0.1, 0.6, n) * np.where(rng.random(n) < 0.5, -1, 1)   # |L2 - L1| < |z| < L1 + L2
     for axis in ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]):
         a = np.tile(axis, (n, 1))
-        point = np.column_stack([0.14 * a[:, 0], 0.14 * a[:, 1], z + 0.14 * a[:, 2]])
+        L3 = ROBOT.serial.L3
+        point = np.column_stack([L3 * a[:, 0], L3 * a[:, 1], z + L3 * a[:, 2]])
         cases.append((f"wrist_on_axis{axis}", point, a))
     for label, point, axis in cases:
-        _check_serial_ik5(lib, point, axis, "serial_ik5.singular")
+        status = _check_serial_ik5(lib, point, axis, "serial_ik5.singular")
+        assert np.all(status == 8), (label, np.unique(status))
 
 
 def test_serial_ik5_frames_zaxis_is_fk(lib):
@@ -400,7 +408,7 @@ def test_parallel_singular_inputs(lib):
     grid = np.stack(np.meshgrid(angles, angles, angles), axis=-1).reshape(-1, 3)
     for mode in (1, -1):
         m = np.full(len(grid), mode)
-        s, _ = check_against_numpy(lib, "parallel_fk", [grid, m], "parallel_fk.grid")
+        check_against_numpy(lib, "parallel_fk", [grid, m], "parallel_fk.grid")
         check_against_numpy(lib, "parallel_jacobian", [grid, m], "parallel_jacobian.grid")
     p = np.array([[0.0, 0.0, z] for z in (0.0, 1e-3, 0.5, 1.0, 1.5, 1.8, 2.03, 2.04, 2.1)])
     check_against_numpy(lib, "parallel_ik", [p], "parallel_ik.axis")
@@ -503,8 +511,8 @@ def test_serial_ik6_not_5dof(lib):
     rng = _rng("ik6n")
     _, _, T = arm_tasks(rng, N)
     alpha = rng.uniform(1e-3, np.pi, N) * np.where(rng.random(N) < 0.5, -1, 1)
-    status, out = _check_serial_ik6(lib, _rotate_about_x(T, alpha), kin.IK6_TOL,
-                                    "serial_ik6.rotated")
+    status, _ = _check_serial_ik6(lib, _rotate_about_x(T, alpha), kin.IK6_TOL,
+                                  "serial_ik6.rotated")
     assert np.mean(status == lib.status["H8_E_NOT_5DOF"]) > 0.9
     small = _rotate_about_x(T, rng.uniform(-1e-5, 1e-5, N))
     status, _ = _check_serial_ik6(lib, small, 1e-4, "serial_ik6.tol")
@@ -598,6 +606,33 @@ def test_ik6(lib):
     assert np.sum(status == lib.status["H8_E_NOT_5DOF"]) >= n // 10
     assert np.sum(status == lib.status["H8_E_UNREACHABLE"]) >= n // 10
     assert np.sum(status > 0) > n // 2
+
+
+NULLABLE = [(name, p.name) for name, fn in sorted(HEADER_FUNCTIONS.items())
+            for p in fn.params if p.nullable]
+
+
+@pytest.mark.parametrize("name,param", NULLABLE)
+def test_null_pointers(lib, name, param):
+    """Pointers the header documents as optional: NULL for an output skips it and changes no
+    other output; NULL for an input means zeros ("none")."""
+    fn = HEADER_FUNCTIONS[name]
+    prm = next(p for p in fn.params if p.name == param)
+    inputs = valid_inputs(name, _rng("null" + name + param), 50)
+    status, full = getattr(lib, name)(*inputs)
+    assert np.any(status >= 0)
+    if prm.kind == "out":
+        s2, part = getattr(lib, name)(*inputs, **{param: None})
+        assert part[param] is None
+    else:
+        k = [p.name for p in fn.inputs].index(param)
+        s2, part = getattr(lib, name)(*[None if j == k else v for j, v in enumerate(inputs)])
+        zeros = [np.zeros_like(v) if j == k else v for j, v in enumerate(inputs)]
+        status, full = getattr(lib, name)(*zeros)
+    np.testing.assert_array_equal(s2, status)
+    for key, value in part.items():
+        if value is not None:
+            np.testing.assert_array_equal(value, full[key], err_msg=f"{name}.{key}")
 
 
 def test_every_header_function_is_covered():

@@ -15,12 +15,18 @@
   in double on the same float-rounded inputs and checks
 
   * statuses equal;
-  * error bounds, with |c - n| scaled by max(1, max |n| of that output array) and angles
-    compared modulo 2 pi:  FLOAT_BOUND_VALUE = 2e-5 on poses, positions, Jacobians and other
-    values (measured max about 2e-6), FLOAT_BOUND_ANGLE = 2e-4 rad on IK angles (measured max
-    about 2e-5 rad), away from singularities: |cos theta3|, |cos theta5| >= 0.2 on all eight
-    arm branches, wrist at least 0.1 m from the joint-1 axis, parallel singularity measures
-    >= 0.05. (Float round-off is 6e-8; the margins are the conditioning of the IK.)
+  * error bounds, the error being max |float - double| / max(1, max |double| of that output
+    array), angles modulo 2 pi (so: absolute for O(1) quantities, relative beyond), away from
+    singularities (|cos theta3|, |cos theta5| >= 0.2 on all eight arm branches, wrist centre
+    >= 0.1 m from the joint-1 axis, both parallel singularity measures >= 0.05):
+
+      IK angles (serial, parallel, hybrid)          1e-5 rad   (measured max 1.3e-6)
+      FK poses T, platform positions p              1e-5       (measured max 8.9e-7)
+      other kinematics (Jacobians, measures, ...)   5e-5       (measured max 5.6e-6)
+      dynamics (torques, multipliers, energies)     3e-4       (measured max 4.3e-5)
+
+    measured over 4 seeds x 150 cases per function; float round-off is 6e-8, the rest is the
+    conditioning (the parallel part's Jacobian inverse, twice for accelerations);
   * the stack measured on the target by painting (including newlib's libm) <= 1024 bytes.
 
 The measured numbers are printed (``pytest -s``).
@@ -49,8 +55,14 @@ HARNESS = cbuild.ROOT / "validate" / "cortex_m"
 CM4_FLAGS = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2"]
 CM3_FLAGS = ["-mcpu=cortex-m3", "-mthumb", "-mfloat-abi=soft", "-O2"]
 STACK_LIMIT = 1024
-FLOAT_BOUND_VALUE = 2e-5
-FLOAT_BOUND_ANGLE = 2e-4
+#: float error bounds (see the module docstring); measured maxima over 4 x 150 cases per
+#: function in brackets
+FLOAT_BOUND_ANGLE = 1e-5      # IK angles, rad                       [1.3e-6]
+FLOAT_BOUND_POSITION = 1e-5   # FK poses and platform positions      [8.9e-7]
+FLOAT_BOUND_KINEMATICS = 5e-5 # Jacobians, measures, other kinematics [5.6e-6]
+FLOAT_BOUND_DYNAMICS = 3e-4   # torques, forces, energies, rates     [4.3e-5]
+POSITION_OUTPUTS = {("serial_fk", "T"), ("fk", "p"), ("fk", "T"), ("parallel_fk", "p"),
+                    ("platform_motion", "p")}
 FLOAT_IK6_TOL = 1e-4          # H8_IK6_TOL of the float build (checked against the source)
 QEMU_TIMEOUT = 30.0
 CASES = 40                    # random well-conditioned cases per function
@@ -62,7 +74,8 @@ HANDWRITTEN = {"serial_ik6_ex", "serial_ik6", "ik5", "ik6"}
 ANGLE_OUTPUTS = {("serial_ik5", "theta"), ("serial_ik5_frames", "theta"),
                  ("parallel_ik", "phi"), ("serial_ik6_ex", "theta"), ("serial_ik6", "theta"),
                  ("ik5", "phi"), ("ik5", "theta"), ("ik6", "phi"), ("ik6", "theta")}
-LIMITS = np.radians(np.array(load_robot().joint_limits_deg))
+ROBOT = load_robot()
+LIMITS = np.radians(np.array(ROBOT.joint_limits_deg))
 NUMPY_MODULES = [kin] + [m for m in (importlib.import_module("generated.python.dynamics"),)
                          if getattr(m, "__all__", None)]
 
@@ -183,7 +196,7 @@ def well_conditioned_arm(rng, n):
         theta = _joints(rng, 4 * n)[:, 3:]
         T = kin.serial_fk(theta)
         branches, status = kin.serial_ik5(T[:, :3, 3], T[:, :3, 0])
-        wrist = T[:, :3, 3] - 0.14 * T[:, :3, 0]   # L3 = 0.14 (checked by FK below)
+        wrist = T[:, :3, 3] - ROBOT.serial.L3 * T[:, :3, 0]
         ok = ((status == 0)
               & np.all(np.abs(np.cos(branches[..., 2])) >= 0.2, axis=-1)
               & np.all(np.abs(np.cos(branches[..., 4])) >= 0.2, axis=-1)
@@ -431,6 +444,16 @@ def _compacted(name, row):
     return len(rows), out
 
 
+def _bound(name, key):
+    if (name, key) in ANGLE_OUTPUTS:
+        return FLOAT_BOUND_ANGLE
+    if (name, key) in POSITION_OUTPUTS:
+        return FLOAT_BOUND_POSITION
+    if name in kin.__all__:
+        return FLOAT_BOUND_KINEMATICS
+    return FLOAT_BOUND_DYNAMICS        # dynamics, and functions added later
+
+
 def _error(c, n, angle):
     c = np.asarray(c, dtype=float).reshape(np.shape(n))
     n = np.asarray(n, dtype=float)
@@ -490,7 +513,7 @@ def test_qemu_float_accuracy(tmp_path):
                 angle = (name, key) in ANGLE_OUTPUTS
                 err = _error(cv, nv, angle)
                 worst[key] = max(worst.get(key, 0.0), err)
-                bound = FLOAT_BOUND_ANGLE if angle else FLOAT_BOUND_VALUE
+                bound = _bound(name, key)
                 if not err <= bound:
                     failures.append(f"{name}[{i}].{key}: float error {err:.3g} > {bound:g}")
         report.append((name, worst, stack.get(name)))

@@ -3,7 +3,8 @@
 - Power balance of the whole robot along random smooth trajectories of all eight joints:
   sum_j tau_j dq_j (+ the tool wrench's power) = d/dt (parallel + arm energy), the arm's
   potential in the ground frame (its base rides on the platform), the energy differentiated by
-  8th-order central differences. Measured: residual / max power <= 2e-10 (seed 30).
+  8th-order central differences. Measured: residual / max power 3.3e-12 (seed 30), 2.1e-12 with
+  a tool wrench (seed 31).
 - ``id`` equals the composition of its parts: serial_rnea with base_acc = the platform
   acceleration of platform_motion, then parallel_id with F_P = the arm's force on the platform.
 - The arm part of ``id`` against Pinocchio's RNEA on the platform's motion.
@@ -177,5 +178,7 @@ def test_sympy_evaluation_of_every_dynamics_program_matches_numpy(setup):
     for program in programs:
         out = evaluate(program, **args[program.name])
         generated = getattr(dyn, program.name)(*args[program.name].values())
+        if not isinstance(generated, tuple):
+            generated = (generated,)
         for array, value in zip(program.outputs, generated):
             assert np.allclose(out[array.name], value, rtol=1e-12, atol=1e-12), program.name

@@ -12,8 +12,10 @@ Checks, none of which reuses the derivation's own numbers:
     as printed are wrong, and the tests show the equations they would give;
 (e) platform_motion against finite differences of the platform position along trajectories.
 
-Measured (seeds below): (a) power residual / max power <= 3e-10, (c) Q and lambda agree to
-about 1e-14 relative, (e) dp to 1e-10 and ddp to 1e-8 relative (finite-difference limited).
+Measured (seeds below): (a) power residual / max power 9.0e-12 (finite-difference limited),
+(c) Q 1.9e-15 and lambda 2.2e-15 relative, (e) dp 8.7e-13 and ddp 7.0e-10 relative to
+finite differences (their truncation and round-off), and 1e-11 / 1e-10 to the independent
+closed-form motion.
 """
 from __future__ import annotations
 

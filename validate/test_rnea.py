@@ -3,8 +3,9 @@ independent Pinocchio model (validate/reference_pinocchio.py), on the translatin
 with and without a tool wrench; for the paper robot and for a robot with products of inertia,
 COM offsets in every direction, other lengths and a tilted gravity vector.
 
-Measured (seed 0, 300 states per case): largest relative disagreement with Pinocchio about
-3e-15 for tau and f_base, 2e-15 for the energies (tolerance 1e-9).
+Measured (seed 0, 300 states per case, both robots, with and without tool wrench): largest
+relative disagreement with Pinocchio 2.2e-15 for tau, 9.3e-16 for f_base, 9.5e-16 for the
+energies (tolerance 1e-9; relative = |difference| / max(1, max |Pinocchio's|) per state).
 """
 from __future__ import annotations
 
@@ -121,9 +122,12 @@ def test_serial_rnea_matches_pinocchio(text, with_tool):
     rng = np.random.default_rng(0)
     n = 300
     theta, dtheta, ddtheta, base_acc, f_tool = random_states(robot, rng, n)
-    if not with_tool:
-        f_tool = np.zeros_like(f_tool)
-    tau, f_base = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool)
+    if with_tool:
+        tau, f_base = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool)
+    else:                                   # f_tool is optional: None = no wrench
+        tau, f_base = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc)
+        tau_0, f_0 = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, np.zeros(6))
+        assert np.array_equal(tau, tau_0) and np.array_equal(f_base, f_0)
     assert tau.shape == (n, 5) and f_base.shape == (n, 6)
     tau_ref, f_ref = np.empty((n, 5)), np.empty((n, 6))
     base_pos = rng.uniform(-0.5, 0.5, size=(n, 3))     # any: only the acceleration matters

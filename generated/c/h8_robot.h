@@ -49,7 +49,7 @@ int h8_serial_fk(const h8_real theta[5], h8_real T[16]);
  */
 int h8_serial_jacobian(const h8_real theta[5], h8_real J[30]);
 
-/* h8_serial_singularity: measures[0] = det(dW/d(theta1..3)) / (L1 L2 (L1 + L2)) (zero at shoulder and elbow (see the docs).
+/* h8_serial_singularity: Singularity measures of the arm: measures[0] = det(dW/d(theta1..3)) / (L1 L2 (L1 + L2)), W the wrist centre (zero at shoulder and elbow singularities); measures[1] = cos(theta5) (zero when the tool axis lies along joint 4's axis).
  *   theta [5]: joint angles, rad
  *   measures [2]: position and wrist singularity measures, 1
  * Returns 0 on success.
@@ -62,7 +62,7 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2]);
  *   axis [3]: tool axis (tool frame x axis), base axes; normalised inside
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
  * Returns 8 (the number of solutions) on success.
- * Cost: 105 mul, 50 add, 15 div, 35 calls.
+ * Cost: 98 mul, 47 add, 8 div, 23 calls.
  */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5]);
 
@@ -72,7 +72,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
  *   zaxis [8x3]: tool frame z axis of each branch, base axes
  * Returns 8 (the number of solutions) on success.
- * Cost: 130 mul, 58 add, 15 div, 35 calls.
+ * Cost: 107 mul, 55 add, 8 div, 23 calls.
  */
 int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5], h8_real zaxis[8][3]);
 
@@ -119,9 +119,9 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
  *   dtheta [5]: joint rates, rad/s
  *   ddtheta [5]: joint accelerations, rad/s^2
  *   base_acc [3]: platform (arm base) linear acceleration, base axes, m/s^2
- *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point
+ *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point; NULL / None = none
  *   tau [5]: joint torques, N m
- *   f_base [6]: force (N) then moment (N m) the arm exerts on the platform, at the arm-base origin, base axes
+ *   f_base [6]: force (N) then moment (N m) the arm exerts on the platform, at the arm-base origin, base axes; C: NULL skips it
  * Returns 0 on success.
  * Cost: 234 mul, 162 add, 0 div, 10 calls.
  */
@@ -175,7 +175,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
  *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
  *   dq [8]: joint rates, rad/s
  *   ddq [8]: joint accelerations, rad/s^2
- *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point
+ *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point; NULL / None = none
  *   tau [8]: actuator torques Q1..Q3, tau1..tau5, N m
  * Returns 0 on success.
  * Cost: 744 mul, 456 add, 5 div, 20 calls.

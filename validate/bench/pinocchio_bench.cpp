@@ -8,15 +8,13 @@
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
-#include <pinocchio/multibody/data.hpp>
-#include <pinocchio/multibody/model.hpp>
-#include <pinocchio/spatial/explog.hpp>
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/spatial.hpp>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <functional>
 #include <map>
 #include <random>
 #include <string>
@@ -63,11 +61,6 @@ static pin::Model build_model() {
 
 using Clock = std::chrono::steady_clock;
 static volatile double sink = 0.0;
-
-struct Case {
-  std::string name;
-  std::function<void(int)> run;  // one call on state k
-};
 
 int main(int argc, char **argv) {
   const int states = 256, batch = 4096, repetitions = argc > 1 ? std::atoi(argv[1]) : 41;
@@ -137,42 +130,45 @@ int main(int argc, char **argv) {
   };
 
   h8_real out16[16], out30[30], tau5[5], fbase[6], sol8[8][5], sol4[4][5];
-  std::vector<Case> cases = {
-      {"fk/hybrid8", [&](int k) { h8_serial_fk(theta[k].data(), out16); sink = sink + out16[3]; }},
-      {"fk/pinocchio", [&](int k) {
-         pin::forwardKinematics(model, data, q[k]);
-         pin::updateFramePlacement(model, data, tool);
-         sink = sink + data.oMf[tool].translation()[0];
-       }},
-      {"jacobian/hybrid8", [&](int k) { h8_serial_jacobian(theta[k].data(), out30); sink = sink + out30[7]; }},
-      {"jacobian/pinocchio", [&](int k) {
-         static pin::Data::Matrix6x J(6, 8);
-         pin::computeFrameJacobian(model, data, q[k], tool, pin::LOCAL_WORLD_ALIGNED, J);
-         sink = sink + J(0, 4);
-       }},
-      {"rnea/hybrid8", [&](int k) {
-         h8_serial_rnea(theta[k].data(), dtheta[k].data(), ddtheta[k].data(), base_acc[k].data(), NULL, tau5, fbase);
-         sink = sink + tau5[1] + fbase[2];
-       }},
-      {"rnea/pinocchio", [&](int k) { sink = sink + pin::rnea(model, data, q[k], v[k], a[k])[4]; }},
-      {"ik5_all8/hybrid8", [&](int k) { h8_serial_ik5(point[k].data(), axis[k].data(), sol8); sink = sink + sol8[3][1]; }},
-      {"ik6/hybrid8", [&](int k) { h8_serial_ik6(pose[k].data(), sol4); sink = sink + sol4[0][1]; }},
-      {"ik_dls_one_branch/pinocchio", dls},
-  };
+  const h8_real no_wrench[6] = {0, 0, 0, 0, 0, 0};
+  // Each case is timed through a template (no std::function): the call is inlined into the
+  // timing loop on both sides, so the harness adds the same few instructions to each.
   std::map<std::string, std::vector<double>> ns;
+  std::vector<std::string> order;
+  auto time_case = [&](const std::string &name, int calls, auto &&call) {
+    if (ns.find(name) == ns.end()) order.push_back(name);
+    const auto t0 = Clock::now();
+    for (int i = 0; i < calls; ++i) call(i & (states - 1));
+    const auto t1 = Clock::now();
+    ns[name].push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / calls);
+  };
+  static pin::Data::Matrix6x J(6, 8);
+  J.setZero();
   for (int r = 0; r < repetitions; ++r) {
-    for (auto &c : cases) {
-      const int calls = c.name.find("dls") != std::string::npos ? states : batch;
-      const auto t0 = Clock::now();
-      for (int i = 0; i < calls; ++i) c.run(i % states);
-      const auto t1 = Clock::now();
-      ns[c.name].push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / calls);
-    }
+    time_case("fk/hybrid8", batch, [&](int k) { h8_serial_fk(theta[k].data(), out16); sink = sink + out16[3]; });
+    time_case("fk/pinocchio", batch, [&](int k) {
+      pin::forwardKinematics(model, data, q[k]);
+      pin::updateFramePlacement(model, data, tool);
+      sink = sink + data.oMf[tool].translation()[0];
+    });
+    time_case("jacobian/hybrid8", batch, [&](int k) { h8_serial_jacobian(theta[k].data(), out30); sink = sink + out30[7]; });
+    time_case("jacobian/pinocchio", batch, [&](int k) {
+      pin::computeFrameJacobian(model, data, q[k], tool, pin::LOCAL_WORLD_ALIGNED, J);
+      sink = sink + J(0, 4);
+    });
+    time_case("rnea/hybrid8", batch, [&](int k) {
+      h8_serial_rnea(theta[k].data(), dtheta[k].data(), ddtheta[k].data(), base_acc[k].data(), no_wrench, tau5, fbase);
+      sink = sink + tau5[1] + fbase[2];
+    });
+    time_case("rnea/pinocchio", batch, [&](int k) { sink = sink + pin::rnea(model, data, q[k], v[k], a[k])[4]; });
+    time_case("ik5_all8/hybrid8", batch, [&](int k) { h8_serial_ik5(point[k].data(), axis[k].data(), sol8); sink = sink + sol8[3][1]; });
+    time_case("ik6/hybrid8", batch, [&](int k) { h8_serial_ik6(pose[k].data(), sol4); sink = sink + sol4[0][1]; });
+    time_case("ik_dls_one_branch/pinocchio", states, dls);
   }
-  for (auto &c : cases) {
-    auto &x = ns[c.name];
+  for (auto &name : order) {
+    auto &x = ns[name];
     std::sort(x.begin(), x.end());
-    std::printf("%s %.2f %.2f %.2f\n", c.name.c_str(), x[x.size() / 2], x[x.size() / 4], x[3 * x.size() / 4]);
+    std::printf("%s %.2f %.2f %.2f\n", name.c_str(), x[x.size() / 2], x[x.size() / 4], x[3 * x.size() / 4]);
   }
   std::printf("dls_mean_iterations %.2f\n", double(dls_iterations) / (repetitions * states));
   std::printf("dls_failures %d\n", dls_failures);

@@ -20,7 +20,6 @@ import re
 import subprocess
 import sys
 import sysconfig
-import tempfile
 import time
 from pathlib import Path
 
@@ -48,8 +47,8 @@ def model_header(robot) -> str:
              "static const double MASS[5] = {" + ", ".join(repr(l.mass) for l in s.links) + "};",
              "static const double COM[5][3] = {" + ", ".join("{%r, %r, %r}" % l.com for l in s.links) + "};",
              "static const double INERTIA[5][6] = {" + ", ".join("{" + ", ".join(map(repr, l.inertia)) + "}" for l in s.links) + "};",
-             "static const double LIMIT_LO[5] = {" + ", ".join(repr(np.radians(l.limits[0])) for l in s.links) + "};",
-             "static const double LIMIT_HI[5] = {" + ", ".join(repr(np.radians(l.limits[1])) for l in s.links) + "};"]
+             "static const double LIMIT_LO[5] = {" + ", ".join(repr(float(np.radians(l.limits[0]))) for l in s.links) + "};",
+             "static const double LIMIT_HI[5] = {" + ", ".join(repr(float(np.radians(l.limits[1]))) for l in s.links) + "};"]
     return "\n".join(lines) + "\n"
 
 
@@ -85,12 +84,14 @@ def run_pinocchio_bench(robot, work: Path, repetitions: int) -> dict:
 C_FLOAT_BENCH = r"""
 #include <stdio.h>
 #include <time.h>
+#include <stdlib.h>
 #include "h8_robot.h"
 static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec * 1e9 + t.tv_nsec; }
 static int cmp(const void *a, const void *b) { double x = *(const double *)a, y = *(const double *)b; return (x > y) - (x < y); }
 volatile h8_real sink;
 int main(void) {
     enum { N = 256, B = 4096, R = 31 };
+    static const h8_real zero6[6] = {0, 0, 0, 0, 0, 0};
     static h8_real th[N][5], dth[N][5], ddth[N][5], acc[N][3], pt[N][3], ax[N][3], T[16], J[30], tau[5], fb[6], sol[8][5];
     unsigned s = 12345u;
     for (int k = 0; k < N; ++k) {
@@ -103,7 +104,7 @@ int main(void) {
     for (int r = 0; r < R; ++r) {
         double t0 = now(); for (int i = 0; i < B; ++i) { h8_serial_fk(th[i % N], T); sink = T[3]; }
         double t1 = now(); for (int i = 0; i < B; ++i) { h8_serial_jacobian(th[i % N], J); sink = J[3]; }
-        double t2 = now(); for (int i = 0; i < B; ++i) { h8_serial_rnea(th[i % N], dth[i % N], ddth[i % N], acc[i % N], NULL, tau, fb); sink = tau[1]; }
+        double t2 = now(); for (int i = 0; i < B; ++i) { h8_serial_rnea(th[i % N], dth[i % N], ddth[i % N], acc[i % N], zero6, tau, fb); sink = tau[1]; }
         double t3 = now(); for (int i = 0; i < B; ++i) { h8_serial_ik5(pt[i % N], ax[i % N], sol); sink = sol[1][1]; }
         double t4 = now();
         t[0][r] = (t1 - t0) / B; t[1][r] = (t2 - t1) / B; t[2][r] = (t3 - t2) / B; t[3][r] = (t4 - t3) / B;
@@ -146,7 +147,7 @@ def run_numpy(robot, count: int) -> dict:
     rates["ik5_all8/numpy"] = count / (time.perf_counter() - start)
     zeros = np.zeros((count, 3))
     start = time.perf_counter()
-    dyn.serial_rnea(theta, theta, theta, zeros)
+    dyn.serial_rnea(theta, theta, theta, zeros, np.zeros((count, 6)))
     rates["rnea/numpy"] = count / (time.perf_counter() - start)
     loop = 20000
     p0 = np.zeros(3)
@@ -212,12 +213,12 @@ def main() -> int:
     args = parser.parse_args()
     from derive.robot import load_robot
     robot = load_robot()
-    with tempfile.TemporaryDirectory() as tmp:
-        work = Path(tmp)
-        print("Pinocchio side by side ...", file=sys.stderr)
-        pin_results = run_pinocchio_bench(robot, work, args.repetitions)
-        print("float against double ...", file=sys.stderr)
-        float_results = run_float_double(work)
+    work = ROOT / "build" / "bench"          # kept between runs (git-ignored) for inspection
+    work.mkdir(parents=True, exist_ok=True)
+    print("Pinocchio side by side ...", file=sys.stderr)
+    pin_results = run_pinocchio_bench(robot, work, args.repetitions)
+    print("float against double ...", file=sys.stderr)
+    float_results = run_float_double(work)
     print("NumPy throughput ...", file=sys.stderr)
     numpy_rates = run_numpy(robot, args.numpy_count)
     print("operation counts ...", file=sys.stderr)
