@@ -6,10 +6,10 @@
 # `apt-get update`, then `apt-get install`. Runs as root, or through sudo when available.
 set -eu
 
-PACKAGES="gcc clang gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm"
+PACKAGES="gcc g++ clang cmake gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm"
 
 have_all() {
-    for tool in gcc clang arm-none-eabi-gcc arm-none-eabi-nm qemu-system-arm; do
+    for tool in gcc g++ clang cmake arm-none-eabi-gcc arm-none-eabi-nm qemu-system-arm; do
         command -v "$tool" >/dev/null 2>&1 || return 1
     done
     # newlib: the hard-float Cortex-M4 multilib's libc and libm

@@ -23,6 +23,7 @@ STATUS_TEXT = {
     STATUS["SINGULAR"]: "singular configuration",
     STATUS["BAD_ARGUMENT"]: "an argument is outside its domain (zero axis, mode not +-1)",
     STATUS["NOT_5DOF"]: "the pose is not reachable by the 5-DOF arm",
+    STATUS["OVERFLOW"]: "a result is not finite (rates, accelerations or forces too large)",
 }
 
 
@@ -229,6 +230,15 @@ def cmd_example(args) -> int:
     return 0
 
 
+def cmd_id(args) -> int:
+    from .trajectory import TrajectoryError, command_id
+    robot = _robot(args)
+    try:
+        return command_id(robot, args)
+    except TrajectoryError as error:
+        raise UsageError(f"id: {error}") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hybrid8", description="Symbolic derivation and code generation for "
                      "the 8-DOF hybrid manipulator (3-DOF parallel + 5-DOF serial).")
@@ -262,6 +272,14 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--within-limits", action="store_true", help="keep only solutions inside the joint limits")
     k.add_argument("--json", action="store_true")
     k.set_defaults(run=cmd_ik)
+
+    d = with_robot(sub.add_parser("id", help="inverse dynamics along a trajectory (CSV in, CSV out)"))
+    d.add_argument("trajectory", metavar="TRAJECTORY.csv",
+                   help="columns t (s), phi1..phi3, theta1..theta5 (rad); optional dphi*, ddphi*, dtheta*, ddtheta*")
+    d.add_argument("-o", "--output", metavar="TORQUES.csv", help="output CSV (default: standard output)")
+    d.add_argument("--plot", metavar="FIG.png", help="write a PNG plot of torques and powers")
+    d.add_argument("--quiet", action="store_true", help="no progress bar")
+    d.set_defaults(run=cmd_id)
 
     e = with_robot(sub.add_parser("example", help="the paper's numerical example (§IV, Table II) rebuilt"))
     e.add_argument("--json", action="store_true")

@@ -50,6 +50,11 @@ def id_program(robot: Robot) -> Program:
 def dynamics_programs(robot: Robot) -> list[Program]:
     """(6,) programs: serial_rnea, serial_energy, platform_motion, parallel_id,
     parallel_energy, id."""
-    return [serial_rnea_program(robot), serial_energy_program(robot),
-            platform_motion_program(robot), parallel_id_program(robot),
-            parallel_energy_program(robot), id_program(robot)]
+    programs = [serial_rnea_program(robot), serial_energy_program(robot),
+                platform_motion_program(robot), parallel_id_program(robot),
+                parallel_energy_program(robot), id_program(robot)]
+    for program in programs:
+        # Rates, accelerations and forces are unbounded: overflow fails instead of returning
+        # an infinite torque.
+        program.check_outputs = True
+    return programs

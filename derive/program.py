@@ -35,6 +35,7 @@ STATUS = {
     "SINGULAR": -3,       # a singular configuration: a division by ~0 would follow
     "BAD_ARGUMENT": -4,   # an argument outside its domain (mode not +-1, zero axis, ...)
     "NOT_5DOF": -5,       # a 6-D pose that the 5-DOF arm cannot reach exactly
+    "OVERFLOW": -6,       # finite inputs so large that a result is not finite
 }
 
 
@@ -121,6 +122,7 @@ class Program:
     steps: list = field(default_factory=list)
     int_inputs: list[str] = field(default_factory=list)
     solutions: int | None = None
+    check_outputs: bool = False   # fail OVERFLOW rather than return a non-finite result
 
     def output_array(self, name: str) -> Array:
         return next(a for a in self.outputs if a.name == name)
@@ -193,6 +195,8 @@ def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
                 raise ProgramFailure(step.status)
         elif isinstance(step, Output):
             outputs[step.array][step.index] = num(step.expr)
+    if program.check_outputs and not all(math.isfinite(v) for a in outputs.values() for v in a):
+        raise ProgramFailure("OVERFLOW")
     return outputs
 
 

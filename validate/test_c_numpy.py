@@ -217,9 +217,7 @@ def test_nonfinite_inputs(lib, name):
                 cases.append((p.name, e, bad, values))
     for pname, e, bad, values in cases:
         status, out = getattr(lib, name)(*values)
-        if e in _Z_COLUMN.get((name, pname), ()):
-            assert status == nonfinite, f"{name}: {pname}[{e}] = {bad} gives status {status}"
-        elif name in HANDWRITTEN:
+        if name in HANDWRITTEN:
             expected = _handwritten_numpy_status(name, values)
             assert _numpy_status(status) == expected, (
                 f"{name}: {pname}[{e}] = {bad}: C status {status}, NumPy {expected}")
@@ -251,18 +249,6 @@ def _handwritten_numpy_status(name, values):
     return int(status) if status != 0 else (0 if valid.any() else kin.NOT_5DOF)
 
 
-# A NaN in T's z column: C h8_serial_ik6 returns H8_E_NONFINITE, NumPy serial_ik6 returns
-# status 0 with no valid row and distance NaN. The C is right (an unusable input is reported);
-# the fix belongs to the NumPy template (check T[..., :3, 2] in serial_ik6).
-_Z_NAN_XFAIL = pytest.mark.xfail(
-    strict=True, reason="NumPy serial_ik6 ignores a non-finite z column of T or tol (status 0, "
-    "distance NaN); C reports H8_E_NONFINITE -- fix in templates/python")
-#: (function, input) -> elements of that known difference (see test_serial_ik6_nonfinite_z):
-#: T's z column, and the tolerance
-_Z_COLUMN = {("serial_ik6_ex", "T"): (2, 6, 10), ("serial_ik6", "T"): (2, 6, 10),
-             ("ik6", "T"): (2, 6, 10), ("serial_ik6_ex", "tol"): (0,)}
-
-
 @pytest.mark.parametrize("name", [n for n in sorted(HEADER_FUNCTIONS)
                                   if any(p.kind == "scalar" and p.base == "int"
                                          for p in HEADER_FUNCTIONS[n].inputs)])
@@ -281,10 +267,8 @@ def test_bad_mode(lib, name):
         assert n_status is not None and n_status[0] == kin.BAD_ARGUMENT
 
 
-@pytest.mark.xfail(strict=True, reason="precedence: C checks mode before finiteness "
-                   "(H8_E_BAD_ARGUMENT), NumPy finiteness first (NONFINITE); the order of the "
-                   "checks is set in derive/generator/render.py (_c_function)")
 def test_bad_mode_and_nonfinite_precedence(lib):
+    """NaN and a bad mode together: both report NONFINITE first."""
     status, _ = lib.parallel_fk([np.nan, 0.0, 0.0], 0)
     _, n_status = kin.parallel_fk([np.nan, 0.0, 0.0], 0)
     assert status == n_status
@@ -534,7 +518,6 @@ def test_serial_ik6_unreachable_and_singular(lib):
 
 
 @pytest.mark.parametrize("name", ["serial_ik6_ex", "serial_ik6", "ik6", "tol"])
-@_Z_NAN_XFAIL
 def test_serial_ik6_nonfinite_z_column(lib, name):
     if name == "tol":
         T = arm_tasks(_rng("znan"), 1)[2].reshape(16)

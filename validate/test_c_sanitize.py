@@ -440,7 +440,7 @@ def _violations(cases, stdout):
 
 
 #: the dynamics group (torques, energies, platform rates): results scale with the rates and
-#: forces, so a finite but huge input overflows to Inf/NaN with status 0 (see the xfail)
+#: forces, so a finite but huge input would overflow; these functions fail H8_E_OVERFLOW
 DYNAMICS = set(getattr(__import__("generated.python.dynamics", fromlist=["__all__"]),
                        "__all__", ()))
 
@@ -463,8 +463,7 @@ def test_sanitizers(cc, tmp_path_factory):
         f"sanitizer report ({cc}):\n{report[-4000:]}"
     assert "DONE" in stdout, f"driver did not finish (exit {returncode}):\n{report[-2000:]}"
     ordinary, huge = _violations(cases, stdout)
-    huge_other = [v for v in huge if v.split()[1] not in DYNAMICS]
-    bad = ordinary + huge_other
+    bad = ordinary + huge
     assert not bad, f"{len(bad)} contract violations ({cc}):\n" + "\n".join(bad[:40])
     assert returncode in (0, 1), f"driver exit {returncode}\n{report[-2000:]}"
     assert set(seen) == set(FUNCTIONS), f"not called: {set(FUNCTIONS) - set(seen)}"
@@ -474,10 +473,6 @@ def test_sanitizers(cc, tmp_path_factory):
         assert STATUS[f"{PREFIX.upper()}E_NONFINITE"] in seen[name], f"{name}: NaN not rejected"
 
 
-@pytest.mark.xfail(strict=True, reason="dynamics functions return 0 with Inf/NaN outputs for "
-                   "finite but huge rates or forces (1e300, DBL_MAX overflow); a design "
-                   "decision for the generator (reject, or check the outputs before writing "
-                   "them), not undefined behaviour")
 def test_dynamics_overflow(tmp_path_factory):
     cc = next((c for c in ("gcc", "clang") if not cbuild.missing(c)), None)
     if cc is None:

@@ -149,10 +149,13 @@ def _element(array_shapes: dict, name: str, index: int, flat: bool) -> str:
     return f"{name}[{index // cols}][{index % cols}]"
 
 
-def c_lines(ops, printer: CPrinter, outputs: dict, status_names: dict, real: str) -> list[str]:
+def c_lines(ops, printer: CPrinter, outputs: dict, status_names: dict, real: str,
+            check_outputs: bool = False) -> list[str]:
     """C statements for lowered ``ops``. ``outputs``: name -> (shape, flat); ``real``: the
-    real type's name."""
+    real type's name; ``check_outputs``: compute the outputs into locals, return OVERFLOW if any
+    is not finite, and only then write them."""
     lines = []
+    pending = []
     for op in ops:
         kind = op[0]
         if kind == "let":
@@ -180,7 +183,16 @@ def c_lines(ops, printer: CPrinter, outputs: dict, status_names: dict, real: str
         elif kind == "output":
             shapes = {k: v[0] for k, v in outputs.items()}
             target = _element(shapes, op[1], op[2], outputs[op[1]][1])
-            lines.append(f"{target} = {printer._print(op[3])};")
+            if check_outputs:
+                local = f"out_{op[1]}_{op[2]}"
+                lines.append(f"const {real} {local} = {printer._print(op[3])};")
+                pending.append((target, local))
+            else:
+                lines.append(f"{target} = {printer._print(op[3])};")
+    if pending:
+        lines.append("if (!(" + " && ".join(f"isfinite({local})" for _, local in pending)
+                     + f")) return {status_names['OVERFLOW']};")
+        lines.extend(f"{target} = {local};" for target, local in pending)
     return lines
 
 
@@ -208,3 +220,8 @@ def numpy_lines(ops, printer: NumPyPrinter, outputs: dict) -> list[str]:
         elif kind == "output":
             lines.append(f"{op[1]}[..., {op[2]}] = {printer._print(op[3])}")
     return lines
+
+
+def numpy_overflow_lines(outputs) -> list[str]:
+    """Lines that fail OVERFLOW where an output is not finite (see ``Program.check_outputs``)."""
+    return [f"_fail(status, ~np.isfinite({name}).all(axis=-1), OVERFLOW)" for name in outputs]

@@ -16,7 +16,7 @@ import sympy as sp
 from ..program import STATUS, Program
 from ..robot import Robot
 from .emit import count_operations, lower
-from .printers import CPrinter, NumPyPrinter, c_lines, float_literal, numpy_lines
+from .printers import CPrinter, NumPyPrinter, c_lines, float_literal, numpy_lines, numpy_overflow_lines
 
 __all__ = ["GeneratedTree", "render_tree", "environment"]
 
@@ -65,13 +65,12 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
                 value = (f"({array.name} != NULL) ? {array.name}[{k}] : H8_R(0.0)" if array.optional
                          else f"{array.name}[{k}]")
                 prologue.append(f"const {real} {array.name}_{k} = {value};")
-    checks = []
+    checks = ["if (!(" + " && ".join(finite) + f")) return {status_names['NONFINITE']};"]
     for name in program.int_inputs:
         checks.append(f"if ({name} != 1 && {name} != -1) return {status_names['BAD_ARGUMENT']};")
         prologue.append(f"const {real} {name}_real = ({real}){name};")
-    checks.append("if (!(" + " && ".join(finite) + f")) return {status_names['NONFINITE']};")
     outputs = {a.name: (a.shape, a.flat) for a in program.outputs}
-    body = c_lines(lowered, printer, outputs, status_names, real)
+    body = c_lines(lowered, printer, outputs, status_names, real, program.check_outputs)
     for array in program.outputs:
         if array.optional:
             body = [f"if ({array.name} != NULL) {line}" if line.startswith(f"{array.name}[") else line
@@ -99,7 +98,8 @@ def _c_dims(array) -> str:
 
 def _numpy_function(program: Program, lowered) -> dict:
     printer = NumPyPrinter()
-    fails = any(op[0] in ("sqrt", "require") for op in lowered) or bool(program.int_inputs)
+    fails = (any(op[0] in ("sqrt", "require", "check") for op in lowered) or bool(program.int_inputs)
+             or program.check_outputs)
     outputs = {a.name: (a.shape, a.flat) for a in program.outputs}
     ops = count_operations(lowered)
     returns = [a.name for a in program.outputs] + (["status"] if fails else [])
@@ -118,7 +118,8 @@ def _numpy_function(program: Program, lowered) -> dict:
                                  + (["status"] if fails else [])),
         "fails": fails,
         "ops": f"{ops['mul']} mul, {ops['add']} add, {ops['div']} div, {ops['call']} calls",
-        "lines": numpy_lines(lowered, printer, outputs),
+        "lines": numpy_lines(lowered, printer, outputs)
+        + (numpy_overflow_lines(outputs) if program.check_outputs else []),
     }
 
 
@@ -159,6 +160,7 @@ def render_tree(robot: Robot, groups: dict[str, list[Program]], glue: dict) -> G
     for template, path, functions in [
             ("c/robot.h.jinja", f"c/{header}", c_functions),
             ("c/robot.c.jinja", f"c/{prefix}robot.c", c_functions),
+            ("cmake/CMakeLists.txt.jinja", "c/CMakeLists.txt", []),
             ("python/kinematics.py.jinja", "python/kinematics.py", py_functions["kinematics"]),
             ("python/dynamics.py.jinja", "python/dynamics.py", py_functions.get("dynamics", [])),
             ("python/__init__.py.jinja", "python/__init__.py", []),

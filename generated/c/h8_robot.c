@@ -554,8 +554,8 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
 /* h8_parallel_fk: 223 mul, 153 add, 4 div, 10 calls. */
 int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
 {
-    if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) return H8_E_NONFINITE;
+    if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
     const h8_real phi_0 = phi[0];
     const h8_real phi_1 = phi[1];
     const h8_real phi_2 = phi[2];
@@ -783,8 +783,8 @@ int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3])
 /* h8_parallel_jacobian: 405 mul, 258 add, 7 div, 10 calls. */
 int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real measures[2])
 {
-    if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) return H8_E_NONFINITE;
+    if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
     const h8_real phi_0 = phi[0];
     const h8_real phi_1 = phi[1];
     const h8_real phi_2 = phi[2];
@@ -985,8 +985,8 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
 /* h8_fk: 270 mul, 179 add, 4 div, 20 calls. */
 int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], h8_real T[16])
 {
-    if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]))) return H8_E_NONFINITE;
+    if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
     const h8_real phi_0 = phi[0];
     const h8_real phi_1 = phi[1];
     const h8_real phi_2 = phi[2];
@@ -1352,17 +1352,29 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     const h8_real rn_n1_x = cos_rn_theta2*rn_n2_x + (H8_R(0.025))*rn_F1_y - rn_n2_y*sin_rn_theta2;
     const h8_real rn_n1_y = -H8_R(0.025)*rn_F1_x - rn_n2_z;
     const h8_real rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2;
-    tau[0] = rn_n1_z;
-    tau[1] = rn_n2_z;
-    tau[2] = rn_n3_z;
-    tau[3] = rn_n4_z;
-    tau[4] = rn_n5_z;
-    if (f_base != NULL) f_base[0] = -cos_rn_theta1*rn_f1_x + rn_f1_y*sin_rn_theta1;
-    if (f_base != NULL) f_base[1] = -cos_rn_theta1*rn_f1_y - rn_f1_x*sin_rn_theta1;
-    if (f_base != NULL) f_base[2] = -rn_f1_z;
-    if (f_base != NULL) f_base[3] = -cos_rn_theta1*rn_n1_x + rn_n1_y*sin_rn_theta1;
-    if (f_base != NULL) f_base[4] = -cos_rn_theta1*rn_n1_y - rn_n1_x*sin_rn_theta1;
-    if (f_base != NULL) f_base[5] = -rn_n1_z;
+    const h8_real out_tau_0 = rn_n1_z;
+    const h8_real out_tau_1 = rn_n2_z;
+    const h8_real out_tau_2 = rn_n3_z;
+    const h8_real out_tau_3 = rn_n4_z;
+    const h8_real out_tau_4 = rn_n5_z;
+    const h8_real out_f_base_0 = -cos_rn_theta1*rn_f1_x + rn_f1_y*sin_rn_theta1;
+    const h8_real out_f_base_1 = -cos_rn_theta1*rn_f1_y - rn_f1_x*sin_rn_theta1;
+    const h8_real out_f_base_2 = -rn_f1_z;
+    const h8_real out_f_base_3 = -cos_rn_theta1*rn_n1_x + rn_n1_y*sin_rn_theta1;
+    const h8_real out_f_base_4 = -cos_rn_theta1*rn_n1_y - rn_n1_x*sin_rn_theta1;
+    const h8_real out_f_base_5 = -rn_n1_z;
+    if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3) && isfinite(out_tau_4) && isfinite(out_f_base_0) && isfinite(out_f_base_1) && isfinite(out_f_base_2) && isfinite(out_f_base_3) && isfinite(out_f_base_4) && isfinite(out_f_base_5))) return H8_E_OVERFLOW;
+    tau[0] = out_tau_0;
+    tau[1] = out_tau_1;
+    tau[2] = out_tau_2;
+    tau[3] = out_tau_3;
+    tau[4] = out_tau_4;
+    if (f_base != NULL) f_base[0] = out_f_base_0;
+    if (f_base != NULL) f_base[1] = out_f_base_1;
+    if (f_base != NULL) f_base[2] = out_f_base_2;
+    if (f_base != NULL) f_base[3] = out_f_base_3;
+    if (f_base != NULL) f_base[4] = out_f_base_4;
+    if (f_base != NULL) f_base[5] = out_f_base_5;
     return 0;
 }
 
@@ -1435,8 +1447,11 @@ int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_r
     const h8_real en_R5_r2_x = cos_en_theta5*en_R4_r2_x - en_R3_r2_y*sin_en_theta5;
     const h8_real en_vc5_y = en_v5_y + (H8_R(0.07))*en_w5_z;
     const h8_real en_vc5_z = -en_v4_y - H8_R(0.07)*en_w5_y;
-    energy[0] = (base_vel_2*base_vel_2) + (H8_R(0.0018))*(dtheta_0*dtheta_0) + (H8_R(0.00675))*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y) + (H8_R(0.8))*(en_v2_x*en_v2_x) + (H8_R(1.1))*(en_v3_y*en_v3_y) + (H8_R(0.3))*(en_v5_x*en_v5_x) + (H8_R(0.8))*(en_vc2_y*en_vc2_y) + (H8_R(0.8))*(en_vc2_z*en_vc2_z) + (H8_R(0.7))*(en_vc3_x*en_vc3_x) + (H8_R(0.7))*(en_vc3_z*en_vc3_z) + (H8_R(0.4))*(en_vc4_x*en_vc4_x) + (H8_R(0.4))*(en_vc4_y*en_vc4_y) + (H8_R(0.3))*(en_vc5_y*en_vc5_y) + (H8_R(0.3))*(en_vc5_z*en_vc5_z) + (H8_R(0.0005))*(en_w2_x*en_w2_x) + (H8_R(0.00675))*(en_w2_y*en_w2_y) + (H8_R(0.00825))*(en_w3_x*en_w3_x) + (H8_R(0.00045))*(en_w3_y*en_w3_y) + (H8_R(0.00825))*(en_w3_z*en_w3_z) + (H8_R(0.00045))*(en_w4_x*en_w4_x) + (H8_R(0.00045))*(en_w4_y*en_w4_y) + (H8_R(0.0003))*(en_w4_z*en_w4_z) + (H8_R(0.0001))*(en_w5_x*en_w5_x) + (H8_R(0.00055))*(en_w5_y*en_w5_y) + (H8_R(0.00055))*(en_w5_z*en_w5_z);
-    energy[1] = (H8_R(0.00981))*(H8_R(6400.0)*base_pos_2 - H8_R(275.0)*en_R3_r2_y + H8_R(42.0)*en_R5_r2_x + H8_R(1400.0)*en_o3_z + H8_R(1400.0)*en_o4_z + H8_R(248.0)*sin_en_theta2 + H8_R(270.0));
+    const h8_real out_energy_0 = (base_vel_2*base_vel_2) + (H8_R(0.0018))*(dtheta_0*dtheta_0) + (H8_R(0.00675))*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y) + (H8_R(0.8))*(en_v2_x*en_v2_x) + (H8_R(1.1))*(en_v3_y*en_v3_y) + (H8_R(0.3))*(en_v5_x*en_v5_x) + (H8_R(0.8))*(en_vc2_y*en_vc2_y) + (H8_R(0.8))*(en_vc2_z*en_vc2_z) + (H8_R(0.7))*(en_vc3_x*en_vc3_x) + (H8_R(0.7))*(en_vc3_z*en_vc3_z) + (H8_R(0.4))*(en_vc4_x*en_vc4_x) + (H8_R(0.4))*(en_vc4_y*en_vc4_y) + (H8_R(0.3))*(en_vc5_y*en_vc5_y) + (H8_R(0.3))*(en_vc5_z*en_vc5_z) + (H8_R(0.0005))*(en_w2_x*en_w2_x) + (H8_R(0.00675))*(en_w2_y*en_w2_y) + (H8_R(0.00825))*(en_w3_x*en_w3_x) + (H8_R(0.00045))*(en_w3_y*en_w3_y) + (H8_R(0.00825))*(en_w3_z*en_w3_z) + (H8_R(0.00045))*(en_w4_x*en_w4_x) + (H8_R(0.00045))*(en_w4_y*en_w4_y) + (H8_R(0.0003))*(en_w4_z*en_w4_z) + (H8_R(0.0001))*(en_w5_x*en_w5_x) + (H8_R(0.00055))*(en_w5_y*en_w5_y) + (H8_R(0.00055))*(en_w5_z*en_w5_z);
+    const h8_real out_energy_1 = (H8_R(0.00981))*(H8_R(6400.0)*base_pos_2 - H8_R(275.0)*en_R3_r2_y + H8_R(42.0)*en_R5_r2_x + H8_R(1400.0)*en_o3_z + H8_R(1400.0)*en_o4_z + H8_R(248.0)*sin_en_theta2 + H8_R(270.0));
+    if (!(isfinite(out_energy_0) && isfinite(out_energy_1))) return H8_E_OVERFLOW;
+    energy[0] = out_energy_0;
+    energy[1] = out_energy_1;
     return 0;
 }
 
@@ -1629,15 +1644,25 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     const h8_real t112 = pm_jp00*t106;
     const h8_real pm_ddp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*pm_vp1 - pm_jp00*pm_jp22*t105 - pm_jp02*pm_jp10*pm_vp2 - pm_jp02*pm_jp10*t106 + pm_jp02*t108 + pm_jp02*t111 - pm_jp12*pm_jp20*pm_vp0 - pm_jp12*pm_jp20*t104 + pm_jp12*t107 + pm_jp12*t112 + pm_jp22*t109 + pm_jp22*t110);
     const h8_real pm_ddp2 = pm_inv_det_jp*(ddphi_0*pm_jp11*pm_jp20*pm_jphi0 + ddphi_1*pm_jp00*pm_jp21*pm_jphi1 + ddphi_2*pm_jp01*pm_jp10*pm_jphi2 + pm_jp00*pm_jp21*pm_vp1 + pm_jp01*pm_jp10*pm_vp2 - pm_jp01*t108 - pm_jp01*t111 + pm_jp11*pm_jp20*pm_vp0 - pm_jp11*t107 - pm_jp11*t112 - pm_jp21*t109 - pm_jp21*t110);
-    p[0] = platform_x_refined;
-    p[1] = platform_y_refined;
-    p[2] = platform_z_refined;
-    dp[0] = pm_dp0;
-    dp[1] = pm_dp1;
-    dp[2] = pm_dp2;
-    ddp[0] = pm_ddp0;
-    ddp[1] = pm_ddp1;
-    ddp[2] = pm_ddp2;
+    const h8_real out_p_0 = platform_x_refined;
+    const h8_real out_p_1 = platform_y_refined;
+    const h8_real out_p_2 = platform_z_refined;
+    const h8_real out_dp_0 = pm_dp0;
+    const h8_real out_dp_1 = pm_dp1;
+    const h8_real out_dp_2 = pm_dp2;
+    const h8_real out_ddp_0 = pm_ddp0;
+    const h8_real out_ddp_1 = pm_ddp1;
+    const h8_real out_ddp_2 = pm_ddp2;
+    if (!(isfinite(out_p_0) && isfinite(out_p_1) && isfinite(out_p_2) && isfinite(out_dp_0) && isfinite(out_dp_1) && isfinite(out_dp_2) && isfinite(out_ddp_0) && isfinite(out_ddp_1) && isfinite(out_ddp_2))) return H8_E_OVERFLOW;
+    p[0] = out_p_0;
+    p[1] = out_p_1;
+    p[2] = out_p_2;
+    dp[0] = out_dp_0;
+    dp[1] = out_dp_1;
+    dp[2] = out_dp_2;
+    ddp[0] = out_ddp_0;
+    ddp[1] = out_ddp_1;
+    ddp[2] = out_ddp_2;
     return 0;
 }
 
@@ -1849,12 +1874,19 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     const h8_real t119 = pm_jp00*pm_jp21;
     const h8_real pid_lam1 = pm_inv_det_jp*(-f_platform_0*t84 + f_platform_0*t86 + f_platform_1*t92 - f_platform_1*t95 + f_platform_2*t119 - f_platform_2*t98 + pid_lhs3*t84 - pid_lhs3*t86 - pid_lhs4*t92 + pid_lhs4*t95 - pid_lhs5*t119 + pid_lhs5*t98);
     const h8_real pid_lam2 = pm_inv_det_jp*(f_platform_0*pm_jp02*pm_jp11 - f_platform_0*t83 + f_platform_1*pm_jp00*pm_jp12 - f_platform_1*t96 + f_platform_2*pm_jp01*pm_jp10 - f_platform_2*t99 + pid_lhs3*pm_jp01*pm_jp12 - pid_lhs3*t87 + pid_lhs4*pm_jp02*pm_jp10 - pid_lhs4*t93 + pid_lhs5*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*pm_jp10);
-    Q[0] = -pid_lam0*pm_jphi0 + pid_lhs0;
-    Q[1] = -pid_lam1*pm_jphi1 + pid_lhs1;
-    Q[2] = -pid_lam2*pm_jphi2 + pid_lhs2;
-    lam[0] = pid_lam0;
-    lam[1] = pid_lam1;
-    lam[2] = pid_lam2;
+    const h8_real out_Q_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
+    const h8_real out_Q_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
+    const h8_real out_Q_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+    const h8_real out_lam_0 = pid_lam0;
+    const h8_real out_lam_1 = pid_lam1;
+    const h8_real out_lam_2 = pid_lam2;
+    if (!(isfinite(out_Q_0) && isfinite(out_Q_1) && isfinite(out_Q_2) && isfinite(out_lam_0) && isfinite(out_lam_1) && isfinite(out_lam_2))) return H8_E_OVERFLOW;
+    Q[0] = out_Q_0;
+    Q[1] = out_Q_1;
+    Q[2] = out_Q_2;
+    lam[0] = out_lam_0;
+    lam[1] = out_lam_1;
+    lam[2] = out_lam_2;
     return 0;
 }
 
@@ -2014,8 +2046,11 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     const h8_real t88 = pm_jp00*t85;
     const h8_real pm_dp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*t84 - pm_jp02*pm_jp10*t85 + pm_jp02*t87 - pm_jp12*pm_jp20*t83 + pm_jp12*t88 + pm_jp22*t86);
     const h8_real pm_dp2 = pm_inv_det_jp*(dphi_0*pm_jp11*pm_jp20*pm_jphi0 + dphi_1*pm_jp00*pm_jp21*pm_jphi1 + dphi_2*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t87 - pm_jp11*t88 - pm_jp21*t86);
-    energy[0] = (H8_R(0.008333333333333333))*(H8_R(31.0)*(dphi_0*dphi_0) + H8_R(31.0)*(dphi_1*dphi_1) + H8_R(31.0)*(dphi_2*dphi_2) + H8_R(225.0)*(pm_dp0*pm_dp0) + H8_R(225.0)*(pm_dp1*pm_dp1) + H8_R(225.0)*(pm_dp2*pm_dp2));
-    energy[1] = (H8_R(0.4905))*(H8_R(75.0)*platform_z_refined + H8_R(13.0)*sin_phi1 + H8_R(13.0)*sin_phi2 + H8_R(13.0)*sin_phi3);
+    const h8_real out_energy_0 = (H8_R(0.008333333333333333))*(H8_R(31.0)*(dphi_0*dphi_0) + H8_R(31.0)*(dphi_1*dphi_1) + H8_R(31.0)*(dphi_2*dphi_2) + H8_R(225.0)*(pm_dp0*pm_dp0) + H8_R(225.0)*(pm_dp1*pm_dp1) + H8_R(225.0)*(pm_dp2*pm_dp2));
+    const h8_real out_energy_1 = (H8_R(0.4905))*(H8_R(75.0)*platform_z_refined + H8_R(13.0)*sin_phi1 + H8_R(13.0)*sin_phi2 + H8_R(13.0)*sin_phi3);
+    if (!(isfinite(out_energy_0) && isfinite(out_energy_1))) return H8_E_OVERFLOW;
+    energy[0] = out_energy_0;
+    energy[1] = out_energy_1;
     return 0;
 }
 
@@ -2401,14 +2436,23 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real pid_lam1 = pm_inv_det_jp*(pid_lhs3*t84 - pid_lhs3*t86 - pid_lhs4*pm_jp02*pm_jp20 - pid_lhs5*t161 + pid_lhs5*t98 + pm_jp00*t155 - rn_f1_z*t161 + rn_f1_z*t98 - t157*t92 + t157*t95 + t158*t84 - t158*t86 - t159*t92 + t159*t95 - t160*t84 + t160*t86);
     const h8_real t162 = pm_jp01*pm_jp10;
     const h8_real pid_lam2 = pm_inv_det_jp*(cos_rn_theta1*pm_jp01*pm_jp12*rn_f1_x + cos_rn_theta1*pm_jp02*pm_jp10*rn_f1_y + pid_lhs3*pm_jp01*pm_jp12 - pid_lhs3*t87 + pid_lhs4*pm_jp02*pm_jp10 - pid_lhs4*t93 + pid_lhs5*pm_jp00*pm_jp11 - pid_lhs5*t162 + pm_jp00*pm_jp11*rn_f1_z + pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1 + pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - rn_f1_z*t162 - t157*t93 - t158*t87 - t159*t93 - t160*t83);
-    tau[0] = -pid_lam0*pm_jphi0 + pid_lhs0;
-    tau[1] = -pid_lam1*pm_jphi1 + pid_lhs1;
-    tau[2] = -pid_lam2*pm_jphi2 + pid_lhs2;
-    tau[3] = rn_n1_z;
-    tau[4] = rn_n2_z;
-    tau[5] = rn_n3_z;
-    tau[6] = rn_n4_z;
-    tau[7] = rn_n5_z;
+    const h8_real out_tau_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
+    const h8_real out_tau_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
+    const h8_real out_tau_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+    const h8_real out_tau_3 = rn_n1_z;
+    const h8_real out_tau_4 = rn_n2_z;
+    const h8_real out_tau_5 = rn_n3_z;
+    const h8_real out_tau_6 = rn_n4_z;
+    const h8_real out_tau_7 = rn_n5_z;
+    if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3) && isfinite(out_tau_4) && isfinite(out_tau_5) && isfinite(out_tau_6) && isfinite(out_tau_7))) return H8_E_OVERFLOW;
+    tau[0] = out_tau_0;
+    tau[1] = out_tau_1;
+    tau[2] = out_tau_2;
+    tau[3] = out_tau_3;
+    tau[4] = out_tau_4;
+    tau[5] = out_tau_5;
+    tau[6] = out_tau_6;
+    tau[7] = out_tau_7;
     return 0;
 }
 

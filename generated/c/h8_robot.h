@@ -32,6 +32,7 @@ typedef double h8_real;
 #define H8_E_SINGULAR (-3)
 #define H8_E_BAD_ARGUMENT (-4)
 #define H8_E_NOT_5DOF (-5)
+#define H8_E_OVERFLOW (-6)
 
 /* h8_serial_fk: Tool pose T_06 in the arm's base frame (paper eqs. 2-4); the tool axis is the first column.
  *   theta [5]: joint angles theta1..theta5, rad

@@ -15,6 +15,7 @@ UNREACHABLE = -2
 SINGULAR = -3
 BAD_ARGUMENT = -4
 NOT_5DOF = -5
+OVERFLOW = -6
 SQRT_TOL = 1e-10
 TINY = 1e-12
 
@@ -71,9 +72,10 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
     ddtheta: (..., 5) joint accelerations, rad/s^2
     base_acc: (..., 3) platform (arm base) linear acceleration, base axes, m/s^2
     f_tool: (..., 6) force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point; NULL / None = none
-    Returns tau, f_base:
+    Returns tau, f_base, status:
     tau: (..., 5) joint torques, N m
     f_base: (..., 6) force (N) then moment (N m) the arm exerts on the platform, at the arm-base origin, base axes; C: NULL skips it
+    status: (...,) int8, 0 where the result exists
     Cost per evaluation: 234 mul, 162 add, 0 div, 10 calls.
     """
     if f_tool is None:
@@ -268,9 +270,11 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
         f_base[..., 3] = -cos_rn_theta1*rn_n1_x + rn_n1_y*sin_rn_theta1
         f_base[..., 4] = -cos_rn_theta1*rn_n1_y - rn_n1_x*sin_rn_theta1
         f_base[..., 5] = -rn_n1_z
+        _fail(status, ~np.isfinite(tau).all(axis=-1), OVERFLOW)
+        _fail(status, ~np.isfinite(f_base).all(axis=-1), OVERFLOW)
     tau[status != OK] = np.nan
     f_base[status != OK] = np.nan
-    return tau.reshape(batch + (5,)), f_base.reshape(batch + (6,))
+    return tau.reshape(batch + (5,)), f_base.reshape(batch + (6,)), status
 
 
 
@@ -281,8 +285,9 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
     dtheta: (..., 5) joint rates, rad/s
     base_pos: (..., 3) platform position p in the ground frame (the arm base is L0 above it), m
     base_vel: (..., 3) platform velocity, ground axes, m/s
-    Returns energy:
+    Returns energy, status:
     energy: (..., 2) kinetic, potential energy, J
+    status: (...,) int8, 0 where the result exists
     Cost per evaluation: 117 mul, 70 add, 0 div, 10 calls.
     """
     (theta, dtheta, base_pos, base_vel, ), batch, status = _inputs(("theta", theta, 5), ("dtheta", dtheta, 5), ("base_pos", base_pos, 3), ("base_vel", base_vel, 3), )
@@ -357,8 +362,9 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
         en_vc5_z = -en_v4_y - 0.07*en_w5_y
         energy[..., 0] = (base_vel_2*base_vel_2) + (0.0018)*(dtheta_0*dtheta_0) + (0.00675)*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y) + (0.8)*(en_v2_x*en_v2_x) + (1.1)*(en_v3_y*en_v3_y) + (0.3)*(en_v5_x*en_v5_x) + (0.8)*(en_vc2_y*en_vc2_y) + (0.8)*(en_vc2_z*en_vc2_z) + (0.7)*(en_vc3_x*en_vc3_x) + (0.7)*(en_vc3_z*en_vc3_z) + (0.4)*(en_vc4_x*en_vc4_x) + (0.4)*(en_vc4_y*en_vc4_y) + (0.3)*(en_vc5_y*en_vc5_y) + (0.3)*(en_vc5_z*en_vc5_z) + (0.0005)*(en_w2_x*en_w2_x) + (0.00675)*(en_w2_y*en_w2_y) + (0.00825)*(en_w3_x*en_w3_x) + (0.00045)*(en_w3_y*en_w3_y) + (0.00825)*(en_w3_z*en_w3_z) + (0.00045)*(en_w4_x*en_w4_x) + (0.00045)*(en_w4_y*en_w4_y) + (0.0003)*(en_w4_z*en_w4_z) + (0.0001)*(en_w5_x*en_w5_x) + (0.00055)*(en_w5_y*en_w5_y) + (0.00055)*(en_w5_z*en_w5_z)
         energy[..., 1] = (0.00981)*(6400.0*base_pos_2 - 275.0*en_R3_r2_y + 42.0*en_R5_r2_x + 1400.0*en_o3_z + 1400.0*en_o4_z + 248.0*sin_en_theta2 + 270.0)
+        _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
     energy[status != OK] = np.nan
-    return energy.reshape(batch + (2,))
+    return energy.reshape(batch + (2,)), status
 
 
 
@@ -574,6 +580,9 @@ def platform_motion(phi, dphi, ddphi):
         ddp[..., 0] = pm_ddp0
         ddp[..., 1] = pm_ddp1
         ddp[..., 2] = pm_ddp2
+        _fail(status, ~np.isfinite(p).all(axis=-1), OVERFLOW)
+        _fail(status, ~np.isfinite(dp).all(axis=-1), OVERFLOW)
+        _fail(status, ~np.isfinite(ddp).all(axis=-1), OVERFLOW)
     p[status != OK] = np.nan
     dp[status != OK] = np.nan
     ddp[status != OK] = np.nan
@@ -808,6 +817,8 @@ def parallel_id(phi, dphi, ddphi, f_platform):
         lam[..., 0] = pid_lam0
         lam[..., 1] = pid_lam1
         lam[..., 2] = pid_lam2
+        _fail(status, ~np.isfinite(Q).all(axis=-1), OVERFLOW)
+        _fail(status, ~np.isfinite(lam).all(axis=-1), OVERFLOW)
     Q[status != OK] = np.nan
     lam[status != OK] = np.nan
     return Q.reshape(batch + (3,)), lam.reshape(batch + (3,)), status
@@ -981,6 +992,7 @@ def parallel_energy(phi, dphi):
         pm_dp2 = pm_inv_det_jp*(dphi_0*pm_jp11*pm_jp20*pm_jphi0 + dphi_1*pm_jp00*pm_jp21*pm_jphi1 + dphi_2*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t87 - pm_jp11*t88 - pm_jp21*t86)
         energy[..., 0] = (0.008333333333333333)*(31.0*(dphi_0*dphi_0) + 31.0*(dphi_1*dphi_1) + 31.0*(dphi_2*dphi_2) + 225.0*(pm_dp0*pm_dp0) + 225.0*(pm_dp1*pm_dp1) + 225.0*(pm_dp2*pm_dp2))
         energy[..., 1] = (0.4905)*(75.0*platform_z_refined + 13.0*sin_phi1 + 13.0*sin_phi2 + 13.0*sin_phi3)
+        _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
     energy[status != OK] = np.nan
     return energy.reshape(batch + (2,)), status
 
@@ -1389,6 +1401,7 @@ def id(q, dq, ddq, f_tool=None):
         tau[..., 5] = rn_n3_z
         tau[..., 6] = rn_n4_z
         tau[..., 7] = rn_n5_z
+        _fail(status, ~np.isfinite(tau).all(axis=-1), OVERFLOW)
     tau[status != OK] = np.nan
     return tau.reshape(batch + (8,)), status
 

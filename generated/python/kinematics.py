@@ -16,6 +16,7 @@ UNREACHABLE = -2
 SINGULAR = -3
 BAD_ARGUMENT = -4
 NOT_5DOF = -5
+OVERFLOW = -6
 SQRT_TOL = 1e-10
 TINY = 1e-12
 IK6_TOL = 1e-9
@@ -1275,6 +1276,8 @@ def serial_ik6(T, tol=IK6_TOL):
     if T.shape[-2:] != (4, 4):
         raise ValueError(f"T must have shape (..., 4, 4), got {T.shape}")
     all_theta, zaxis, status = serial_ik5_frames(T[..., :3, 3], T[..., :3, 0])
+    finite = np.isfinite(T[..., :3, 2]).all(axis=-1) & np.isfinite(tol)
+    status = np.where((status == OK) & ~finite, NONFINITE, status).astype(np.int8)
     z = T[..., None, :3, 2]
     angle = np.arctan2(np.linalg.norm(np.cross(zaxis, z), axis=-1), np.sum(zaxis * z, axis=-1))
     pick = np.where(angle[..., 4:] < angle[..., :4], 1, 0)

@@ -1,0 +1,27 @@
+"""generated/c/CMakeLists.txt: a firmware project includes the library in one line; the README's
+C example builds against it (double and float) and runs."""
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake is not installed")
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_readme_example_builds_with_cmake(tmp_path, real):
+    readme = (ROOT / "README.md").read_text()
+    example = re.search(r"```c\n(#include \"h8_robot.h\".*?)```", readme, re.S).group(1)
+    (tmp_path / "main.c").write_text(example + "\nint main(void) { return plan() == 8 ? 0 : 1; }\n")
+    (tmp_path / "CMakeLists.txt").write_text(
+        "cmake_minimum_required(VERSION 3.13)\nproject(user C)\n"
+        f"add_subdirectory({(ROOT / 'generated' / 'c').as_posix()} hybrid8)\n"
+        "add_executable(user main.c)\ntarget_link_libraries(user PRIVATE h8_robot)\n")
+    flag = "-DH8_FLOAT=ON" if real == "float" else "-DH8_FLOAT=OFF"
+    subprocess.run(["cmake", "-S", str(tmp_path), "-B", str(tmp_path / "build"), flag,
+                    "-DCMAKE_C_FLAGS=-Wall -Wextra -Werror -pedantic"], check=True, capture_output=True)
+    subprocess.run(["cmake", "--build", str(tmp_path / "build")], check=True, capture_output=True)
+    assert subprocess.run([str(tmp_path / "build" / "user")]).returncode == 0
