@@ -68,7 +68,7 @@ def total_energy(dyn, q, dq):
     assert (status == 0).all()
     parallel, status = dyn.parallel_energy(q[..., :3], dq[..., :3])
     assert (status == 0).all()
-    arm = dyn.serial_energy(q[..., 3:], dq[..., 3:], p, dp)
+    arm, _ = dyn.serial_energy(q[..., 3:], dq[..., 3:], p, dp)
     return parallel.sum(-1) + arm.sum(-1)
 
 
@@ -128,7 +128,7 @@ def test_id_is_the_composition_of_its_parts(setup):
         tau, status = dyn.id(q, dq, ddq, f_tool)
         assert (status == 0).all()
         _, _, ddp, _ = dyn.platform_motion(q[:, :3], dq[:, :3], ddq[:, :3])
-        tau_arm, f_base = dyn.serial_rnea(q[:, 3:], dq[:, 3:], ddq[:, 3:], ddp, f_tool)
+        tau_arm, f_base, _ = dyn.serial_rnea(q[:, 3:], dq[:, 3:], ddq[:, 3:], ddp, f_tool)
         Q, _, _ = dyn.parallel_id(q[:, :3], dq[:, :3], ddq[:, :3], f_base[:, :3])
         assert np.allclose(tau[:, :3], Q, rtol=1e-12, atol=1e-10)
         assert np.allclose(tau[:, 3:], tau_arm, rtol=1e-12, atol=1e-12)

@@ -123,10 +123,10 @@ def test_serial_rnea_matches_pinocchio(text, with_tool):
     n = 300
     theta, dtheta, ddtheta, base_acc, f_tool = random_states(robot, rng, n)
     if with_tool:
-        tau, f_base = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool)
+        tau, f_base, status = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool)
     else:                                   # f_tool is optional: None = no wrench
-        tau, f_base = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc)
-        tau_0, f_0 = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, np.zeros(6))
+        tau, f_base, status = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc)
+        tau_0, f_0, _ = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, np.zeros(6))
         assert np.array_equal(tau, tau_0) and np.array_equal(f_base, f_0)
     assert tau.shape == (n, 5) and f_base.shape == (n, 6)
     tau_ref, f_ref = np.empty((n, 5)), np.empty((n, 6))
@@ -150,7 +150,8 @@ def test_serial_energy_matches_pinocchio(text):
     theta, dtheta, _, _, _ = random_states(robot, rng, n)
     base_pos = rng.uniform(-0.5, 0.5, size=(n, 3)) + [0, 0, 1.5]
     base_vel = rng.uniform(-1.0, 1.0, size=(n, 3))
-    energy = dyn.serial_energy(theta, dtheta, base_pos, base_vel)
+    energy, status = dyn.serial_energy(theta, dtheta, base_pos, base_vel)
+    assert (status == 0).all()
     expected = np.array([ref.energy(base_pos[k], base_vel[k], theta[k], dtheta[k])
                          for k in range(n)])
     err = relative(energy, expected)
@@ -166,7 +167,7 @@ def test_static_arm_weighs_on_the_platform():
     rng = np.random.default_rng(2)
     theta = random_states(robot, rng, 50)[0]
     zero = np.zeros((50, 5))
-    _, f_base = dyn.serial_rnea(theta, zero, zero, np.zeros(3), np.zeros(6))
+    _, f_base, _ = dyn.serial_rnea(theta, zero, zero, np.zeros(3), np.zeros(6))
     total = sum(link.mass for link in robot.serial.links)
     g = np.array(robot.gravity)
     assert np.allclose(f_base[:, :3], total * g, atol=1e-12)
@@ -180,8 +181,8 @@ def test_tool_wrench_enters_as_jacobian_transpose():
     dyn = dynamics_module(None)
     rng = np.random.default_rng(3)
     theta, dtheta, ddtheta, base_acc, f_tool = random_states(robot, rng, 40)
-    tau_f, _ = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool)
-    tau_0, _ = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, np.zeros(6))
+    tau_f, _, _ = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool)
+    tau_0, _, _ = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, np.zeros(6))
     for k in range(len(theta)):
         rot = ref.serial_tool_pose(theta[k])[:3, :3]
         wrench = np.concatenate([rot @ f_tool[k, :3], rot @ f_tool[k, 3:]])
@@ -197,7 +198,7 @@ def test_sympy_evaluation_matches_generated_numpy():
     theta, dtheta, ddtheta, base_acc, f_tool = (x[0] for x in random_states(robot, rng, 1))
     out = evaluate(serial_rnea_program(robot), theta=theta, dtheta=dtheta, ddtheta=ddtheta,
                    base_acc=base_acc, f_tool=f_tool)
-    tau, f_base = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool)
+    tau, f_base, status = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool)
     assert np.allclose(out["tau"], tau, rtol=1e-12, atol=1e-12)
     assert np.allclose(out["f_base"], f_base, rtol=1e-12, atol=1e-12)
 
@@ -207,11 +208,12 @@ def test_batched_over_leading_dimensions():
     dyn = dynamics_module(None)
     rng = np.random.default_rng(5)
     states = random_states(robot, rng, 12)
-    tau, f_base = dyn.serial_rnea(*(x.reshape(3, 4, -1) for x in states))
-    flat_tau, flat_f = dyn.serial_rnea(*states)
+    tau, f_base, _ = dyn.serial_rnea(*(x.reshape(3, 4, -1) for x in states))
+    flat_tau, flat_f, _ = dyn.serial_rnea(*states)
     assert tau.shape == (3, 4, 5) and f_base.shape == (3, 4, 6)
     assert np.array_equal(tau.reshape(12, 5), flat_tau)
     bad = [x.copy() for x in states]
     bad[0][3, 2] = np.nan
-    tau_bad, _ = dyn.serial_rnea(*bad)
+    tau_bad, _, status_bad = dyn.serial_rnea(*bad)
     assert np.isnan(tau_bad[3]).all() and np.isfinite(np.delete(tau_bad, 3, axis=0)).all()
+    assert status_bad[3] == -1 and (np.delete(status_bad, 3) == 0).all()
