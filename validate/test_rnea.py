@@ -217,3 +217,12 @@ def test_batched_over_leading_dimensions():
     tau_bad, _, status_bad = dyn.serial_rnea(*bad)
     assert np.isnan(tau_bad[3]).all() and np.isfinite(np.delete(tau_bad, 3, axis=0)).all()
     assert status_bad[3] == -1 and (np.delete(status_bad, 3) == 0).all()
+
+
+def test_huge_rates_fail_overflow_instead_of_returning_infinity():
+    dyn = dynamics_module(None)
+    theta = np.zeros(5)
+    tau, f_base, status = dyn.serial_rnea(theta, np.full(5, 1e200), theta, np.zeros(3))
+    assert status == -6 and np.isnan(tau).all() and np.isnan(f_base).all()
+    tau, status = dyn.id(np.radians([70, 85, 65, 45, 50, 160, 60, 35]), np.full(8, 1e200), np.zeros(8))
+    assert status == -6

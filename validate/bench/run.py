@@ -175,7 +175,7 @@ def operation_counts(robot) -> dict:
 
 
 def table(robot, pin_results, float_results, numpy_rates, counts) -> str:
-    lines = ["<!-- bench:start (written by validate/bench/run.py --write-readme) -->",
+    lines = ["<!-- bench:start -->",
              f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
              f"compiler: {pin_results.get('compiler', '?')}; flags `{' '.join(FLAGS)}` for both sides "
              f"(Pinocchio also `{' '.join(EIGEN_DEFINES)}`). Median ns per call (interquartile range) "
