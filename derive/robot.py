@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
+
 __all__ = ["RobotFileError", "Robot", "ParallelGeometry", "SerialGeometry", "SerialLink",
            "load_robot", "default_robot_text"]
 
@@ -165,20 +167,18 @@ def _limits(reader: _Reader, key: str, value, default) -> tuple[float, float]:
 
 
 def _check_inertia(reader: _Reader, key: str, inertia: tuple[float, ...]) -> None:
+    """Positive definite, and the principal moments satisfy the triangle inequality
+    (I1 + I2 >= I3 and permutations: a real body's second moments)."""
     ixx, iyy, izz, ixy, ixz, iyz = inertia
-    tensor = [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]
-    # Sylvester's criterion on the leading minors: positive definite.
-    m1 = ixx
-    m2 = ixx * iyy - ixy * ixy
-    m3 = (ixx * (iyy * izz - iyz * iyz) - ixy * (ixy * izz - iyz * ixz)
-          + ixz * (ixy * iyz - iyy * ixz))
-    if not (m1 > 0 and m2 > 0 and m3 > 0):
-        raise reader.fail(key, f"inertia tensor must be positive definite, got {list(inertia)}")
-    del tensor
-    # Principal moments satisfy the triangle inequality; for the diagonal this is necessary.
-    if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:
-        raise reader.fail(key, "inertia violates the triangle inequality "
-                               f"(Ixx + Iyy >= Izz and permutations), got {list(inertia)}")
+    tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    moments = np.linalg.eigvalsh(tensor)
+    if not moments[0] > 0:
+        raise reader.fail(key, f"inertia tensor must be positive definite, got {list(inertia)} "
+                               f"(principal moments {moments.tolist()})")
+    slack = 1e-12 * moments[-1]
+    if moments[0] + moments[1] < moments[2] - slack:
+        raise reader.fail(key, "inertia violates the triangle inequality of the principal "
+                               f"moments {moments.tolist()} (I1 + I2 >= I3), got {list(inertia)}")
 
 
 def _check_assembly(reader: _Reader, par: ParallelGeometry) -> None:

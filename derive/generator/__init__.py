@@ -2,8 +2,8 @@
 
 >>> from derive.robot import load_robot
 >>> tree = generate_tree(load_robot())
->>> sorted(tree.files)[:2]
-['__init__.py', 'c/h8_robot.c']
+>>> sorted(tree.files)[:3]
+['__init__.py', 'c/CMakeLists.txt', 'c/h8_robot.c']
 """
 from __future__ import annotations
 
