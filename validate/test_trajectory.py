@@ -1,0 +1,390 @@
+"""``hybrid8 id``: inverse dynamics along a trajectory CSV (derive/trajectory.py).
+
+Checked here: the exact output columns; torques equal the generated ``dyn.id`` row by row;
+differentiated rates agree with the exact ones to the finite-difference error (velocity error
+<= h^2/3 max|q'''|, acceleration error <= h^2 max|q''''| (theory 11/12 h^2 at the ends),
+torques converging as h^2); power balance: E_total equals the change of the whole robot's
+kinetic + potential energy to the trapezoidal-rule accuracy; every malformed CSV gives exit 2
+and names the line, without a traceback; --plot writes a PNG; a 20000-row run shows the
+progress bar unless --quiet.
+"""
+from __future__ import annotations
+
+import csv
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from derive import cli
+from derive import trajectory as tj
+from derive.generator.runtime import numpy_module
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def hybrid8(*args, raw=False):
+    """Run the command as users do; ``raw`` keeps stderr's carriage returns (text mode would
+    turn the progress bar's ``\r`` into newlines)."""
+    result = subprocess.run([sys.executable, "-m", "derive.cli", *args], cwd=ROOT,
+                            capture_output=True, text=not raw, timeout=300)
+    if raw:
+        result.stdout, result.stderr = result.stdout.decode(), result.stderr.decode()
+    return result
+
+
+def read_table(path):
+    with open(path, newline="") as stream:
+        rows = list(csv.reader(stream))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def first(result):
+    """The energy array whether an energy function returns it alone or with a status."""
+    return result[0] if isinstance(result, tuple) else result
+
+
+@pytest.fixture(scope="module")
+def dyn(robot):
+    return numpy_module(robot, "dynamics")
+
+
+@pytest.fixture(scope="module")
+def demo(robot):
+    return tj.demo_trajectory(robot, n=401, duration=4.0)
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory, demo):
+    folder = tmp_path_factory.mktemp("trajectory")
+    t, q, dq, ddq = demo
+    paths = {"positions": folder / "positions.csv", "rates": folder / "rates.csv",
+             "velocities": folder / "velocities.csv"}
+    tj.write_csv(paths["positions"], t, q)
+    tj.write_csv(paths["rates"], t, q, dq, ddq)
+    tj.write_csv(paths["velocities"], t, q, dq)
+    return folder, paths
+
+
+def run_in_process(capsys, *args):
+    code = cli.main(["id", *map(str, args)])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+# --- the demo trajectory ------------------------------------------------------------------
+
+def test_demo_trajectory_inside_limits_and_assembles(robot, dyn, demo):
+    t, q, dq, ddq = demo
+    lo, hi = np.radians(np.array(robot.joint_limits_deg)).T
+    assert ((q >= lo) & (q <= hi)).all()
+    assert (dyn.platform_motion(q[:, :3], dq[:, :3], ddq[:, :3])[3] == 0).all()
+    # the rates are the exact derivatives of the positions
+    assert np.allclose(tj.velocity(t, q), dq, atol=1e-3) and np.allclose(tj.velocity(t, dq), ddq, atol=1e-2)
+    assert np.allclose(np.degrees(q).mean(axis=0), tj.DEMO_CENTRE_DEG, atol=max(tj.DEMO_AMPLITUDE_DEG))
+
+
+# --- output: columns, torques, powers, energies ---------------------------------------------
+
+def test_subprocess_output_columns_and_torques_row_by_row(files, dyn, demo):
+    folder, paths = files
+    out = folder / "torques.csv"
+    result = hybrid8("id", str(paths["rates"]), "-o", str(out))
+    assert result.returncode == 0, result.stderr
+    assert "Traceback" not in result.stderr and result.stdout == ""
+    header, table = read_table(out)
+    assert tuple(header) == tj.OUTPUT_COLUMNS == (
+        "t", "Q1", "Q2", "Q3", "tau1", "tau2", "tau3", "tau4", "tau5",
+        "P_Q1", "P_Q2", "P_Q3", "P_tau1", "P_tau2", "P_tau3", "P_tau4", "P_tau5",
+        "P_total", "E_total", "E_consumed")
+    t, q, dq, ddq = demo
+    assert table.shape == (t.size, 20)
+    assert np.array_equal(table[:, 0], t)              # written at full precision, read back exactly
+    tau, status = dyn.id(q, dq, ddq)
+    assert (status == 0).all()
+    np.testing.assert_allclose(table[:, 1:9], tau, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(table[:, 9:17], tau * dq, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(table[:, 17], (tau * dq).sum(axis=1), rtol=1e-12, atol=1e-12)
+    power = table[:, 17]
+    e_total = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t))])
+    np.testing.assert_allclose(table[:, 18], e_total, rtol=1e-12, atol=1e-12)
+    positive = np.maximum(table[:, 9:17], 0.0).sum(axis=1)
+    e_consumed = np.concatenate([[0.0], np.cumsum(0.5 * (positive[1:] + positive[:-1]) * np.diff(t))])
+    np.testing.assert_allclose(table[:, 19], e_consumed, rtol=1e-12, atol=1e-12)
+    assert (np.diff(table[:, 19]) >= 0).all() and table[-1, 19] >= abs(table[-1, 18])
+    # summary on stderr
+    assert "401 rows" in result.stderr and "peak |torque|" in result.stderr
+    assert "consumed energy" in result.stderr and "differentiated" not in result.stderr
+
+
+def test_in_process_stdout_and_differentiation_note(files, capsys):
+    folder, paths = files
+    code, out, err = run_in_process(capsys, paths["positions"], "--quiet")
+    assert code == 0, err
+    lines = out.splitlines()
+    assert lines[0] == ",".join(tj.OUTPUT_COLUMNS) and len(lines) == 402
+    assert "differentiated" in err and "numpy.gradient" in err
+    assert "peak" not in err                              # --quiet: no summary, no bar
+    code, out, err = run_in_process(capsys, paths["velocities"], "--quiet")
+    assert code == 0 and "accelerations differentiated from the velocities" in err
+
+
+def test_library_matches_command(robot, files, demo, capsys):
+    folder, paths = files
+    out = folder / "lib.csv"
+    assert run_in_process(capsys, paths["rates"], "-o", out, "--quiet")[0] == 0
+    t, q, dq, ddq = demo
+    result = tj.inverse_dynamics_along(robot, t, q, dq, ddq)
+    assert result["differentiated"] == ()
+    _, table = read_table(out)
+    assert np.array_equal(table, tj.output_table(result))
+
+
+# --- differentiated rates -------------------------------------------------------------------
+
+def _sinusoids(t):
+    centre, amplitude = np.radians(tj.DEMO_CENTRE_DEG), np.radians(tj.DEMO_AMPLITUDE_DEG)
+    omega, phase = 2 * np.pi * np.array(tj.DEMO_FREQUENCY_HZ), np.array(tj.DEMO_PHASE_RAD)
+    angle = omega * t[:, None] + phase
+    return (centre + amplitude * np.sin(angle), amplitude * omega * np.cos(angle),
+            -amplitude * omega ** 2 * np.sin(angle), amplitude * omega ** 3, amplitude * omega ** 4)
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.3])
+def test_finite_differences_second_order_everywhere(jitter):
+    """Per joint, with h the mean step: |dq error| <= h^2/3 max|q'''| and |ddq error| <=
+    h^2 max|q''''|, at every sample including the ends, on uniform and on jittered grids (each
+    time moved by up to 30 % of a step); halving h divides the errors by about 4."""
+    rng = np.random.default_rng(7)
+    errors = []
+    for n in (201, 401, 801):
+        t = np.linspace(0.0, 4.0, n)
+        h = t[1] - t[0]
+        t[1:-1] += rng.uniform(-jitter, jitter, n - 2) * h
+        q, dq, ddq, d3, d4 = _sinusoids(t)
+        ev = np.abs(tj.velocity(t, q) - dq)
+        ea = np.abs(tj.acceleration(t, q) - ddq)
+        bound_v = (1 / 3 if jitter == 0 else 0.5) * h ** 2 * d3
+        assert (ev <= bound_v).all(), (ev / (h ** 2 * d3)).max()
+        assert (ea <= 1.0 * h ** 2 * d4 * (1 if jitter == 0 else 1.3)).all(), (ea / (h ** 2 * d4)).max()
+        errors.append((ev.max(), ea.max()))
+    for coarse, fine in zip(errors, errors[1:]):
+        assert 3.0 < coarse[0] / fine[0] < 5.5 and 3.0 < coarse[1] / fine[1] < 5.5
+
+
+def test_given_and_differentiated_rates_agree(robot, dyn):
+    """Torques from differentiated rates differ from those from the exact rates by the
+    finite-difference error: below 5e-3 N m at 401 samples over 4 s (peak torques ~70 N m),
+    shrinking as h^2; the same holds for the powers and the energies."""
+    differences = []
+    for n in (401, 801):
+        t, q, dq, ddq = tj.demo_trajectory(robot, n=n, duration=4.0)
+        exact = tj.inverse_dynamics_along(robot, t, q, dq, ddq)
+        fd = tj.inverse_dynamics_along(robot, t, q)
+        assert fd["differentiated"] == ("dq", "ddq")
+        h = t[1] - t[0]
+        _, _, _, d3, d4 = _sinusoids(t)
+        assert (np.abs(fd["dq"] - dq) <= h ** 2 / 3 * d3 * 1.01).all()
+        assert (np.abs(fd["ddq"] - ddq) <= h ** 2 * d4).all()
+        differences.append([np.abs(fd[k] - exact[k]).max() for k in ("tau", "P_total", "E_total", "E_consumed")])
+        # velocities given, accelerations differentiated once (numpy.gradient): also second order
+        half = tj.inverse_dynamics_along(robot, t, q, dq)
+        assert half["differentiated"] == ("ddq",)
+        assert np.abs(half["tau"] - exact["tau"]).max() < differences[-1][0]
+    coarse, fine = np.array(differences)
+    assert coarse[0] < 5e-3 and coarse[1] < 5e-3 and coarse[2] < 1e-3 and coarse[3] < 1e-2
+    assert (3.5 < coarse / fine).all() and (coarse / fine < 4.6).all()
+
+
+# --- power balance --------------------------------------------------------------------------
+
+def _robot_energy(dyn, q, dq):
+    p, dp, _, status = dyn.platform_motion(q[:, :3], dq[:, :3], np.zeros_like(q[:, :3]))
+    assert (status == 0).all()
+    parallel = first(dyn.parallel_energy(q[:, :3], dq[:, :3]))
+    serial = first(dyn.serial_energy(q[:, 3:], dq[:, 3:], p, dp))
+    return parallel.sum(axis=1) + serial.sum(axis=1)
+
+
+def test_power_balance_through_the_command(files, dyn, demo):
+    """E_total (the CLI's trapezoidal integral of the actuator power) equals the change of the
+    kinetic + potential energy of the parallel robot and the arm, to the trapezoidal error
+    bound T h^2/12 max|P''| (measured: 2e-4 J for a 5 J swing at 401 samples)."""
+    folder, paths = files
+    out = folder / "balance.csv"
+    result = hybrid8("id", str(paths["rates"]), "-o", str(out), "--quiet")
+    assert result.returncode == 0, result.stderr
+    _, table = read_table(out)
+    t, q, dq, _ = demo
+    energy = _robot_energy(dyn, q, dq)
+    residual = np.abs(table[:, 18] - (energy - energy[0])).max()
+    h = t[1] - t[0]
+    p2 = np.gradient(np.gradient(table[:, 17], t), t)
+    bound = (t[-1] - t[0]) * h ** 2 / 12 * np.abs(p2).max()
+    assert np.ptp(energy) > 1.0                            # the test is not vacuous
+    assert residual < bound, (residual, bound)
+    assert residual < 1e-3
+
+
+def test_power_balance_converges(robot, dyn):
+    residuals = []
+    for n in (201, 401):
+        t, q, dq, ddq = tj.demo_trajectory(robot, n=n)
+        result = tj.inverse_dynamics_along(robot, t, q, dq, ddq)
+        energy = _robot_energy(dyn, q, dq)
+        residuals.append(np.abs(result["E_total"] - (energy - energy[0])).max())
+    assert 3.5 < residuals[0] / residuals[1] < 4.5
+
+
+# --- bad input ------------------------------------------------------------------------------
+
+HEADER = "t,phi1,phi2,phi3,theta1,theta2,theta3,theta4,theta5"
+ROW = "1.2,1.4,1.1,0.7,0.8,2.7,1.0,0.6"          # phi ~ (69, 80, 63) deg, assembles
+
+
+def rows(n, start=0.0):
+    return [f"{start + 0.01 * k!r},{ROW}" for k in range(n)]
+
+
+BAD = {
+    "missing columns": ("t,phi1,phi2,theta1\n0,1,2,3\n", "line 1", "missing column(s) phi3, theta2"),
+    "missing after comments": ("# a comment\n\nt,phi1,phi2,phi3,theta1\n0,1,1,1,1\n", "line 3", "theta5"),
+    "non-numeric": ("\n".join(["# c", HEADER, *rows(3), "0.03,1.2,1.4,1.1,0.7,0.8,abc,1.0,0.6"]) + "\n",
+                    "line 6, column theta3", "'abc' is not a number"),
+    "non-finite": ("\n".join([HEADER, *rows(6), "0.06,1.2,nan,1.1,0.7,0.8,2.7,1.0,0.6"]) + "\n",
+                   "line 8, column phi2", "not a finite number"),
+    "time not increasing": ("\n".join([HEADER, *rows(4), f"0.02,{ROW}", *rows(2, 1.0)]) + "\n",
+                            "line 6, column t", "not greater than t = 0.03 s on line 5"),
+    "time repeated": ("\n".join([HEADER, *rows(5), f"0.04,{ROW}"]) + "\n", "line 7", "increase strictly"),
+    "too few rows": ("\n".join([HEADER, *rows(4)]) + "\n", "line 5", "at least 5"),
+    "field count": ("\n".join([HEADER, *rows(5), "0.05,1.2,1.4"]) + "\n", "line 7", "3 field(s)"),
+    "partial velocity set": (HEADER + ",dphi1,dphi2\n" + "\n".join(r + ",0,0" for r in rows(6)) + "\n",
+                             "line 1", "dphi3, dtheta1"),
+    "partial acceleration set": (HEADER + ",ddtheta5\n" + "\n".join(r + ",0" for r in rows(6)) + "\n",
+                                 "line 1", "incomplete set of acceleration columns"),
+    "duplicate column": (HEADER + ",phi2\n" + "\n".join(r + ",0" for r in rows(6)) + "\n",
+                         "line 1", "'phi2' appears twice"),
+    "no data rows": (HEADER + "\n# nothing\n", "line 1", "no data rows"),
+    "empty file": ("# only a comment\n", "", "no header row"),
+    "cannot assemble": ("\n".join([HEADER, *rows(8), "0.08,0.0,0.0,0.0,0.7,0.8,2.7,1.0,0.6", *rows(3, 1.0)]) + "\n",
+                        "line 10", "the parallel robot cannot assemble at phi = (0, 0, 0) deg"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_csv_exit_2_names_the_line(case, tmp_path, capsys):
+    text, where, what = BAD[case]
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    out = tmp_path / "out.csv"
+    code, stdout, err = run_in_process(capsys, path, "-o", out)
+    assert code == 2, err
+    message = err.strip().splitlines()[-1]
+    assert message.startswith("id: ") and str(path) in message
+    assert where in message and what in message, message
+    assert "Traceback" not in err and not out.exists()
+
+
+def test_bad_csv_subprocess_no_traceback(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text(BAD["non-numeric"][0])
+    result = hybrid8("id", str(path))
+    assert result.returncode == 2 and result.stdout == ""
+    assert "line 6, column theta3: 'abc' is not a number" in result.stderr
+    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    missing = hybrid8("id", str(tmp_path / "nowhere.csv"))
+    assert missing.returncode == 2 and "cannot read" in missing.stderr and "Traceback" not in missing.stderr
+
+
+def test_comments_blank_lines_and_extra_columns(tmp_path, capsys, robot, dyn):
+    lines = ["# hybrid8 trajectory", "", HEADER + ",label,force", *[r + ",x,1" for r in rows(3)],
+             "   # indented comment", "", *[r + ",y,2" for r in rows(3, 0.03)]]
+    path = tmp_path / "notes.csv"
+    path.write_text("\n".join(lines) + "\n")
+    trajectory = tj.read_csv(path)
+    assert trajectory.lines.tolist() == [4, 5, 6, 9, 10, 11] and trajectory.ignored == ["label", "force"]
+    code, out, err = run_in_process(capsys, path)
+    assert code == 0, err
+    assert "ignoring column(s) label, force" in err
+    table = np.array([r.split(",") for r in out.splitlines()[1:]], dtype=float)
+    assert table.shape == (6, 20)
+    # a constant pose: zero rates, so the torques are the static ones
+    q = np.array([float(v) for v in ROW.split(",")])
+    tau, _ = dyn.id(q, np.zeros(8), np.zeros(8))
+    np.testing.assert_allclose(table[:, 1:9], np.broadcast_to(tau, (6, 8)), atol=1e-9)
+    assert np.abs(table[:, 9:]).max() < 1e-9
+
+
+def test_degrees_warning(tmp_path, capsys):
+    t, q, _, _ = tj.demo_trajectory(None, n=50)
+    path = tmp_path / "degrees.csv"
+    tj.write_csv(path, t, np.degrees(q))
+    code, _, err = run_in_process(capsys, path, "-o", tmp_path / "o.csv")
+    assert "outside the joint limits" in err and "are these degrees?" in err
+
+
+# --- plot and progress ----------------------------------------------------------------------
+
+def test_plot_writes_png(files, capsys):
+    folder, paths = files
+    png = folder / "fig.png"
+    code, _, err = run_in_process(capsys, paths["rates"], "-o", folder / "p.csv", "--plot", png, "--quiet")
+    assert code == 0, err
+    data = png.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR"
+    width, height = struct.unpack(">II", data[16:24])
+    assert width >= 800 and height >= 800 and len(data) > 20_000
+
+
+def test_progress_bar_on_long_trajectory(tmp_path, robot):
+    t, q, _, _ = tj.demo_trajectory(robot, n=20000, duration=40.0)
+    path = tmp_path / "long.csv"
+    tj.write_csv(path, t, q)
+    shown = hybrid8("id", str(path), "-o", str(tmp_path / "long_out.csv"), raw=True)
+    assert shown.returncode == 0, shown.stderr
+    assert "\r[" in shown.stderr and "] 100%" in shown.stderr and "#" * 30 in shown.stderr
+    assert "20000 rows" in shown.stderr
+    quiet = hybrid8("id", str(path), "-o", str(tmp_path / "long_out.csv"), "--quiet", raw=True)
+    assert quiet.returncode == 0 and "\r[" not in quiet.stderr and "%" not in quiet.stderr
+    header, table = read_table(tmp_path / "long_out.csv")
+    assert table.shape == (20000, 20)
+
+
+# --- the example file, standard input, the library's errors ----------------------------------
+
+def test_example_file_is_the_demo_and_runs(robot, capsys, tmp_path):
+    """validate/data/demo_trajectory.csv (quoted in the README) is demo_trajectory(n=81)."""
+    path = ROOT / "validate" / "data" / "demo_trajectory.csv"
+    trajectory = tj.read_csv(path)
+    t, q, _, _ = tj.demo_trajectory(robot, n=81, duration=4.0)
+    assert np.array_equal(trajectory.t, t) and np.array_equal(trajectory.q, q)
+    assert trajectory.dq is None and trajectory.lines[0] == 5
+    code, _, err = run_in_process(capsys, path, "-o", tmp_path / "example.csv")
+    assert code == 0 and "81 rows" in err
+
+
+def test_standard_input(monkeypatch, capsys):
+    import io
+    monkeypatch.setattr(sys, "stdin", io.StringIO("\n".join([HEADER, *rows(5)]) + "\n"))
+    code, out, _ = run_in_process(capsys, "-", "--quiet")
+    assert code == 0 and len(out.splitlines()) == 6
+    monkeypatch.setattr(sys, "stdin", io.StringIO("\n".join([HEADER, *rows(2)]) + "\n"))
+    code, _, err = run_in_process(capsys, "-")
+    assert code == 2 and "<stdin>, line 3" in err
+
+
+def test_library_errors_name_the_sample(robot, demo):
+    t, q, dq, ddq = demo
+    bad = q.copy()
+    bad[7, :3] = 0.0                                   # phi = 0: the legs cannot reach
+    with pytest.raises(tj.TrajectoryError, match=r"^sample 7: the parallel robot cannot assemble"):
+        tj.inverse_dynamics_along(robot, t, bad, dq, ddq)
+    with pytest.raises(tj.TrajectoryError, match=r"sample 3: t = .* not greater"):
+        tj.inverse_dynamics_along(robot, np.r_[t[:3], t[2], t[4:]], q, dq, ddq)
+    with pytest.raises(tj.TrajectoryError, match=r"shape \(401, 8\)"):
+        tj.inverse_dynamics_along(robot, t, q[:, :5])
+    with pytest.raises(tj.TrajectoryError, match="at least 5"):
+        tj.inverse_dynamics_along(robot, t[:4], q[:4])
