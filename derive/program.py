@@ -38,6 +38,18 @@ STATUS = {
     "OVERFLOW": -6,       # finite inputs so large that a result is not finite
 }
 
+#: One line per status, for headers and messages.
+STATUS_MEANING = {
+    "OK": "success",
+    "NONFINITE": "an input is NaN or infinite",
+    "UNREACHABLE": "the target lies outside the workspace (a square root of a negative number "
+                   "beyond the tolerance)",
+    "SINGULAR": "a singular configuration: a division by about zero would follow",
+    "BAD_ARGUMENT": "an argument outside its domain (mode not +-1, zero tool axis)",
+    "NOT_5DOF": "a 6-D pose that the 5-DOF arm cannot reach exactly",
+    "OVERFLOW": "finite inputs so large that a result would not be finite",
+}
+
 
 @dataclass(frozen=True)
 class Array:

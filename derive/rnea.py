@@ -34,7 +34,8 @@ moment about the tool point). The arm exerts on the platform minus what the plat
 exerts on link 1: ``f_base = -(R_01 f_1, R_01 n_1 + P_01 x R_01 f_1)``, force and moment about
 the arm-base origin, base axes.
 
-Every vector of every link becomes three ``Let`` steps (symbols ``rn_w3_x`` ...), so the
+Every non-trivial component of every link's vectors becomes a ``Let`` step (symbols
+``rn_w3_x`` ...; zeros and single symbols are passed through), so the
 expressions stay small: products of one rotation (entries cos/sin of one joint) and a vector of
 symbols. Nothing is simplified; the generator's CSE works over the whole program.
 

@@ -6,6 +6,7 @@ time, no version, no absolute path, no set ordering.
 """
 from __future__ import annotations
 
+import textwrap
 import time
 from dataclasses import dataclass
 from importlib import resources
@@ -13,7 +14,7 @@ from importlib import resources
 import jinja2
 import sympy as sp
 
-from ..program import STATUS, Program
+from ..program import STATUS, STATUS_MEANING, Program
 from ..robot import Robot
 from .emit import count_operations, lower
 from .printers import CPrinter, NumPyPrinter, c_lines, float_literal, numpy_lines, numpy_overflow_lines
@@ -76,8 +77,17 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
             body = [f"if ({array.name} != NULL) {line}" if line.startswith(f"{array.name}[") else line
                     for line in body]
     ops = count_operations(lowered)
+    failures = ["NONFINITE"] + (["BAD_ARGUMENT"] if program.int_inputs else [])
+    for op in lowered:
+        status = {"sqrt": op[-1], "require": op[-1], "check": op[-1]}.get(op[0])
+        if status and status not in failures:
+            failures.append(status)
+    if program.check_outputs:
+        failures.append("OVERFLOW")
     return {
         "name": f"{prefix}{program.name}",
+        "doc_lines": textwrap.wrap(f"{prefix}{program.name}: {program.doc}.", 92),
+        "failures": ", ".join(status_names[k] for k in failures),
         "signature": f"int {prefix}{program.name}({', '.join(params)})",
         "doc": program.doc,
         "arrays": [(a.name, "x".join(map(str, a.shape)), a.doc) for a in program.inputs + program.outputs],
@@ -151,7 +161,7 @@ def render_tree(robot: Robot, groups: dict[str, list[Program]], glue: dict) -> G
     py_functions = {kind: [_numpy_function(p, lowered[p.name]) for p in group]
                     for kind, group in groups.items()}
     operations = {p.name: dict(count_operations(lowered[p.name])) for p in programs}
-    status = [(f"{prefix.upper()}E_{k}", v) for k, v in STATUS.items() if k != "OK"]
+    status = [(f"{prefix.upper()}E_{k}", v, STATUS_MEANING[k]) for k, v in STATUS.items() if k != "OK"]
     header = f"{prefix}robot.h"
     common = {"prefix": prefix, "PREFIX": prefix.upper(), "robot": robot.name,
               "status": status, "status_py": list(STATUS.items()), "header": header,

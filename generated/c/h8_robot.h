@@ -27,95 +27,120 @@ typedef double h8_real;
 
 /* Status codes. */
 #define H8_OK 0
-#define H8_E_NONFINITE (-1)
-#define H8_E_UNREACHABLE (-2)
-#define H8_E_SINGULAR (-3)
-#define H8_E_BAD_ARGUMENT (-4)
-#define H8_E_NOT_5DOF (-5)
-#define H8_E_OVERFLOW (-6)
+#define H8_E_NONFINITE (-1) /* an input is NaN or infinite */
+#define H8_E_UNREACHABLE (-2) /* the target lies outside the workspace (a square root of a negative number beyond the tolerance) */
+#define H8_E_SINGULAR (-3) /* a singular configuration: a division by about zero would follow */
+#define H8_E_BAD_ARGUMENT (-4) /* an argument outside its domain (mode not +-1, zero tool axis) */
+#define H8_E_NOT_5DOF (-5) /* a 6-D pose that the 5-DOF arm cannot reach exactly */
+#define H8_E_OVERFLOW (-6) /* finite inputs so large that a result would not be finite */
 
-/* h8_serial_fk: Tool pose T_06 in the arm's base frame (paper eqs. 2-4); the tool axis is the first column.
+/* h8_serial_fk: Tool pose T_06 in the arm's base frame (paper eqs. 2-4); the tool axis is the
+ * first column.
+ *
  *   theta [5]: joint angles theta1..theta5, rad
  *   T [4x4]: homogeneous tool pose, row-major
- * Returns 0 on success.
+ * Returns 0 on success; fails with H8_E_NONFINITE.
  * Cost: 47 mul, 22 add, 0 div, 10 calls.
  */
 int h8_serial_fk(const h8_real theta[5], h8_real T[16]);
 
-/* h8_serial_jacobian: Geometric Jacobian of the tool point: rows 0-2 linear velocity, rows 3-5 angular velocity, base axes.
+/* h8_serial_jacobian: Geometric Jacobian of the tool point: rows 0-2 linear velocity, rows 3-5
+ * angular velocity, base axes.
+ *
  *   theta [5]: joint angles, rad
  *   J [6x5]: Jacobian, row-major, m/rad and 1
- * Returns 0 on success.
+ * Returns 0 on success; fails with H8_E_NONFINITE.
  * Cost: 61 mul, 33 add, 0 div, 10 calls.
  */
 int h8_serial_jacobian(const h8_real theta[5], h8_real J[30]);
 
-/* h8_serial_singularity: Singularity measures of the arm: measures[0] = det(dW/d(theta1..3)) / (L1 L2 (L1 + L2)), W the wrist centre (zero at shoulder and elbow singularities); measures[1] = cos(theta5) (zero when the tool axis lies along joint 4's axis).
+/* h8_serial_singularity: Singularity measures of the arm: measures[0] = det(dW/d(theta1..3)) /
+ * (L1 L2 (L1 + L2)), W the wrist centre (zero at shoulder and elbow singularities);
+ * measures[1] = cos(theta5) (zero when the tool axis lies along joint 4's axis).
+ *
  *   theta [5]: joint angles, rad
  *   measures [2]: position and wrist singularity measures, 1
- * Returns 0 on success.
+ * Returns 0 on success; fails with H8_E_NONFINITE.
  * Cost: 7 mul, 2 add, 0 div, 5 calls.
  */
 int h8_serial_singularity(const h8_real theta[5], h8_real measures[2]);
 
-/* h8_serial_ik5: Inverse kinematics of the arm for a tool point and tool axis: all eight branches (shoulder front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 / < 0).
+/* h8_serial_ik5: Inverse kinematics of the arm for a tool point and tool axis: all eight
+ * branches (shoulder front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 / < 0).
+ *
  *   point [3]: tool point in the arm's base frame, m
  *   axis [3]: tool axis (tool frame x axis), base axes; normalised inside
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
- * Returns 8 (the number of solutions) on success.
+ * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR.
  * Cost: 98 mul, 47 add, 8 div, 23 calls.
  */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5]);
 
-/* h8_serial_ik5_frames: Inverse kinematics of the arm for a tool point and tool axis: all eight branches (shoulder front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 / < 0); also each branch's tool z axis (used by the 6-D task).
+/* h8_serial_ik5_frames: Inverse kinematics of the arm for a tool point and tool axis: all
+ * eight branches (shoulder front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 /
+ * < 0); also each branch's tool z axis (used by the 6-D task).
+ *
  *   point [3]: tool point in the arm's base frame, m
  *   axis [3]: tool axis (tool frame x axis), base axes; normalised inside
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
  *   zaxis [8x3]: tool frame z axis of each branch, base axes
- * Returns 8 (the number of solutions) on success.
+ * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR.
  * Cost: 107 mul, 55 add, 8 div, 23 calls.
  */
 int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5], h8_real zaxis[8][3]);
 
-/* h8_parallel_fk: Platform position for actuator angles (intersection of three spheres); mode +1 gives the larger Z_p.
+/* h8_parallel_fk: Platform position for actuator angles (intersection of three spheres); mode
+ * +1 gives the larger Z_p.
+ *
  *   phi [3]: actuator angles, rad
  *   p [3]: platform position, m
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
- * Returns 0 on success.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR, H8_E_UNREACHABLE.
  * Cost: 223 mul, 153 add, 4 div, 10 calls.
  */
 int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3]);
 
-/* h8_parallel_ik: Actuator angles for a platform position: all 8 combinations, leg i's branch = bit i of the index (branch 0: elbow below the line from the base joint to the platform joint).
+/* h8_parallel_ik: Actuator angles for a platform position: all 8 combinations, leg i's branch
+ * = bit i of the index (branch 0: elbow below the line from the base joint to the platform
+ * joint).
+ *
  *   p [3]: platform position (X_p, Y_p, Z_p), m
  *   phi [8x3]: actuator angles per combination, rad
- * Returns 8 (the number of solutions) on success.
+ * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE.
  * Cost: 60 mul, 29 add, 3 div, 10 calls.
  */
 int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3]);
 
-/* h8_parallel_jacobian: Velocity Jacobian dp/dphi of the parallel robot at (phi, mode) and two singularity measures in [-1, 1] (0 = singular): det(dGamma/dp)/(2b)^3 (direct) and prod(dGamma_i/dphi_i/(2ab)) (inverse).
+/* h8_parallel_jacobian: Velocity Jacobian dp/dphi of the parallel robot at (phi, mode) and two
+ * singularity measures in [-1, 1] (0 = singular): det(dGamma/dp)/(2b)^3 (direct) and
+ * prod(dGamma_i/dphi_i/(2ab)) (inverse).
+ *
  *   phi [3]: actuator angles, rad
  *   J [3x3]: dp/dphi, row-major, m/rad
  *   measures [2]: direct and inverse singularity measures
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
- * Returns 0 on success.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR, H8_E_UNREACHABLE.
  * Cost: 405 mul, 258 add, 7 div, 10 calls.
  */
 int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real measures[2]);
 
-/* h8_fk: Hybrid forward kinematics (paper eq. 3): platform position and the tool pose in the ground frame.
+/* h8_fk: Hybrid forward kinematics (paper eq. 3): platform position and the tool pose in the
+ * ground frame.
+ *
  *   phi [3]: actuator angles, rad
  *   theta [5]: arm joint angles, rad
  *   p [3]: platform position, m
  *   T [4x4]: tool pose in the ground frame, row-major
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
- * Returns 0 on success.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR, H8_E_UNREACHABLE.
  * Cost: 270 mul, 179 add, 4 div, 20 calls.
  */
 int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], h8_real T[16]);
 
-/* h8_serial_rnea: Inverse dynamics of the arm on the translating platform by iterative Newton-Euler (paper eqs. 30-34), gravity of the robot file folded in: joint torques and the wrench the arm exerts on the platform.
+/* h8_serial_rnea: Inverse dynamics of the arm on the translating platform by iterative Newton-
+ * Euler (paper eqs. 30-34), gravity of the robot file folded in: joint torques and the wrench
+ * the arm exerts on the platform.
+ *
  *   theta [5]: joint angles theta1..theta5, rad
  *   dtheta [5]: joint rates, rad/s
  *   ddtheta [5]: joint accelerations, rad/s^2
@@ -123,62 +148,76 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
  *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point; NULL / None = none
  *   tau [5]: joint torques, N m
  *   f_base [6]: force (N) then moment (N m) the arm exerts on the platform, at the arm-base origin, base axes; C: NULL skips it
- * Returns 0 on success.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
  * Cost: 234 mul, 162 add, 0 div, 10 calls.
  */
 int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5], const h8_real base_acc[3], const h8_real f_tool[6], h8_real tau[5], h8_real f_base[6]);
 
-/* h8_serial_energy: Kinetic and potential energy of the arm on the translating platform; potential -sum m_i g . c_i with the COMs c_i in the ground frame (zero at the ground origin).
+/* h8_serial_energy: Kinetic and potential energy of the arm on the translating platform;
+ * potential -sum m_i g . c_i with the COMs c_i in the ground frame (zero at the ground
+ * origin).
+ *
  *   theta [5]: joint angles, rad
  *   dtheta [5]: joint rates, rad/s
  *   base_pos [3]: platform position p in the ground frame (the arm base is L0 above it), m
  *   base_vel [3]: platform velocity, ground axes, m/s
  *   energy [2]: kinetic, potential energy, J
- * Returns 0 on success.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
  * Cost: 117 mul, 70 add, 0 div, 10 calls.
  */
 int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_real base_pos[3], const h8_real base_vel[3], h8_real energy[2]);
 
-/* h8_platform_motion: Platform position, velocity and acceleration from the actuator motion (the robot file's assembly mode): FK, dp = J dphi, and ddp from the twice differentiated loop closures.
+/* h8_platform_motion: Platform position, velocity and acceleration from the actuator motion
+ * (the robot file's assembly mode): FK, dp = J dphi, and ddp from the twice differentiated
+ * loop closures.
+ *
  *   phi [3]: actuator angles, rad
  *   dphi [3]: actuator rates, rad/s
  *   ddphi [3]: actuator accelerations, rad/s^2
  *   p [3]: platform position, m
  *   dp [3]: platform velocity, m/s
  *   ddp [3]: platform acceleration, m/s^2
- * Returns 0 on success.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
  * Cost: 425 mul, 249 add, 5 div, 10 calls.
  */
 int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3], h8_real p[3], h8_real dp[3], h8_real ddp[3]);
 
-/* h8_parallel_id: Inverse dynamics of the parallel robot by Lagrange's equations with multipliers (paper eqs. 35-52, lumped model, gravity folded in): actuator torques and the multipliers of the loop closures.
+/* h8_parallel_id: Inverse dynamics of the parallel robot by Lagrange's equations with
+ * multipliers (paper eqs. 35-52, lumped model, gravity folded in): actuator torques and the
+ * multipliers of the loop closures.
+ *
  *   phi [3]: actuator angles, rad
  *   dphi [3]: actuator rates, rad/s
  *   ddphi [3]: actuator accelerations, rad/s^2
  *   f_platform [3]: external force on the platform (e.g. by the arm), ground axes, N
  *   Q [3]: actuator torques, N m
  *   lam [3]: Lagrange multipliers of Gamma_i (eq. 35), N/m
- * Returns 0 on success.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
  * Cost: 492 mul, 289 add, 5 div, 10 calls.
  */
 int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3], const h8_real f_platform[3], h8_real Q[3], h8_real lam[3]);
 
-/* h8_parallel_energy: Kinetic and potential energy of the parallel robot's lumped model (potential -sum m g . x, zero at the base centre).
+/* h8_parallel_energy: Kinetic and potential energy of the parallel robot's lumped model
+ * (potential -sum m g . x, zero at the base centre).
+ *
  *   phi [3]: actuator angles, rad
  *   dphi [3]: actuator rates, rad/s
  *   energy [2]: kinetic, potential energy, J
- * Returns 0 on success.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
  * Cost: 319 mul, 201 add, 5 div, 10 calls.
  */
 int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real energy[2]);
 
-/* h8_id: Inverse dynamics of the hybrid robot (paper section V): the platform motion from the actuators, the arm by Newton-Euler on the accelerating platform, the parallel robot by Lagrange with the arm's force on the platform; gravity of the robot file folded in.
+/* h8_id: Inverse dynamics of the hybrid robot (paper section V): the platform motion from the
+ * actuators, the arm by Newton-Euler on the accelerating platform, the parallel robot by
+ * Lagrange with the arm's force on the platform; gravity of the robot file folded in.
+ *
  *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
  *   dq [8]: joint rates, rad/s
  *   ddq [8]: joint accelerations, rad/s^2
  *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point; NULL / None = none
  *   tau [8]: actuator torques Q1..Q3, tau1..tau5, N m
- * Returns 0 on success.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
  * Cost: 744 mul, 456 add, 5 div, 20 calls.
  */
 int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h8_real f_tool[6], h8_real tau[8]);
