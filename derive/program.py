@@ -230,7 +230,8 @@ class SharedSteps(list):
     theta1, the shoulder flip with the other elbow gives cos theta2 -> -cos theta2, ...). A
     ``Let`` whose expanded expression equals +-(an earlier one) becomes an alias, as does a
     ``Sqrt`` of an argument already taken and a ``Normalize`` of +-(x, y) already normalised;
-    later steps see the alias substituted. :meth:`resolve` applies the aliases to any
+    a ``Let`` of a number or a lone symbol is no step at all. Later steps see the alias
+    substituted, so known zeros propagate. :meth:`resolve` applies the aliases to any
     expression built from the symbols of skipped steps.
     """
 
@@ -247,6 +248,9 @@ class SharedSteps(list):
     def append(self, step):
         if isinstance(step, Let):
             expr = sp.expand(self.resolve(step.expr))
+            if expr.is_number or expr.is_Symbol or (-expr).is_Symbol:
+                self.aliases[step.symbol] = expr       # a known value: no step, no work
+                return
             if expr in self._lets:
                 self.aliases[step.symbol] = self._lets[expr]
                 return

@@ -283,10 +283,8 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     const h8_real root_theta5_s0e0_arg = H8_R(1.0) - (axis3_1_s0e0*axis3_1_s0e0);
     if (!(root_theta5_s0e0_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
     const h8_real root_theta5_s0e0 = (root_theta5_s0e0_arg > H8_R(0.0)) ? H8_SQRT(root_theta5_s0e0_arg) : H8_R(0.0);
-    const h8_real cos_theta5_s0e0_0 = root_theta5_s0e0;
-    const h8_real sin_theta5_s0e0_0 = -axis3_1_s0e0;
-    const h8_real cos_theta4_b0_x = axis3_0_s0e0*cos_theta5_s0e0_0;
-    const h8_real cos_theta4_b0_y = axis3_2_s0e0*cos_theta5_s0e0_0;
+    const h8_real cos_theta4_b0_x = axis3_0_s0e0*root_theta5_s0e0;
+    const h8_real cos_theta4_b0_y = axis3_2_s0e0*root_theta5_s0e0;
     const h8_real cos_theta4_b0_n = H8_SQRT(cos_theta4_b0_x*cos_theta4_b0_x + cos_theta4_b0_y*cos_theta4_b0_y);
     const int cos_theta4_b0_free = !(cos_theta4_b0_n > H8_TINY);
     const h8_real cos_theta4_b0 = cos_theta4_b0_free ? H8_R(1.0) : cos_theta4_b0_x/cos_theta4_b0_n;
@@ -302,10 +300,8 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     const h8_real root_theta5_s0e1_arg = H8_R(1.0) - (axis3_1_s0e1*axis3_1_s0e1);
     if (!(root_theta5_s0e1_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
     const h8_real root_theta5_s0e1 = (root_theta5_s0e1_arg > H8_R(0.0)) ? H8_SQRT(root_theta5_s0e1_arg) : H8_R(0.0);
-    const h8_real cos_theta5_s0e1_0 = root_theta5_s0e1;
-    const h8_real sin_theta5_s0e1_0 = -axis3_1_s0e1;
-    const h8_real cos_theta4_b2_x = axis3_0_s0e1*cos_theta5_s0e1_0;
-    const h8_real cos_theta4_b2_y = axis3_2_s0e0*cos_theta5_s0e1_0;
+    const h8_real cos_theta4_b2_x = axis3_0_s0e1*root_theta5_s0e1;
+    const h8_real cos_theta4_b2_y = axis3_2_s0e0*root_theta5_s0e1;
     const h8_real cos_theta4_b2_n = H8_SQRT(cos_theta4_b2_x*cos_theta4_b2_x + cos_theta4_b2_y*cos_theta4_b2_y);
     const int cos_theta4_b2_free = !(cos_theta4_b2_n > H8_TINY);
     const h8_real cos_theta4_b2 = cos_theta4_b2_free ? H8_R(1.0) : cos_theta4_b2_x/cos_theta4_b2_n;
@@ -318,7 +314,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     theta[0][2] = t23;
     const h8_real t24 = H8_ATAN2(sin_theta4_b0, cos_theta4_b0);
     theta[0][3] = t24;
-    const h8_real t25 = H8_ATAN2(sin_theta5_s0e0_0, cos_theta5_s0e0_0);
+    const h8_real t25 = H8_ATAN2(-axis3_1_s0e0, root_theta5_s0e0);
     theta[0][4] = t25;
     const h8_real t26 = H8_PLUS_PI(t21);
     theta[1][0] = t26;
@@ -329,7 +325,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     const h8_real t29 = H8_ATAN2(sin_theta4_b2, cos_theta4_b2);
     const h8_real t30 = H8_PLUS_PI(t29);
     theta[1][3] = t30;
-    const h8_real t31 = H8_ATAN2(sin_theta5_s0e1_0, cos_theta5_s0e1_0);
+    const h8_real t31 = H8_ATAN2(-axis3_1_s0e1, root_theta5_s0e1);
     theta[1][4] = t31;
     theta[2][0] = t21;
     theta[2][1] = t27;
@@ -427,10 +423,8 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real root_theta5_s0e0_arg = H8_R(1.0) - (axis3_1_s0e0*axis3_1_s0e0);
     if (!(root_theta5_s0e0_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
     const h8_real root_theta5_s0e0 = (root_theta5_s0e0_arg > H8_R(0.0)) ? H8_SQRT(root_theta5_s0e0_arg) : H8_R(0.0);
-    const h8_real cos_theta5_s0e0_0 = root_theta5_s0e0;
-    const h8_real sin_theta5_s0e0_0 = -axis3_1_s0e0;
-    const h8_real cos_theta4_b0_x = axis3_0_s0e0*cos_theta5_s0e0_0;
-    const h8_real cos_theta4_b0_y = axis3_2_s0e0*cos_theta5_s0e0_0;
+    const h8_real cos_theta4_b0_x = axis3_0_s0e0*root_theta5_s0e0;
+    const h8_real cos_theta4_b0_y = axis3_2_s0e0*root_theta5_s0e0;
     const h8_real cos_theta4_b0_n = H8_SQRT(cos_theta4_b0_x*cos_theta4_b0_x + cos_theta4_b0_y*cos_theta4_b0_y);
     const int cos_theta4_b0_free = !(cos_theta4_b0_n > H8_TINY);
     const h8_real cos_theta4_b0 = cos_theta4_b0_free ? H8_R(1.0) : cos_theta4_b0_x/cos_theta4_b0_n;
@@ -446,10 +440,8 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real root_theta5_s0e1_arg = H8_R(1.0) - (axis3_1_s0e1*axis3_1_s0e1);
     if (!(root_theta5_s0e1_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
     const h8_real root_theta5_s0e1 = (root_theta5_s0e1_arg > H8_R(0.0)) ? H8_SQRT(root_theta5_s0e1_arg) : H8_R(0.0);
-    const h8_real cos_theta5_s0e1_0 = root_theta5_s0e1;
-    const h8_real sin_theta5_s0e1_0 = -axis3_1_s0e1;
-    const h8_real cos_theta4_b2_x = axis3_0_s0e1*cos_theta5_s0e1_0;
-    const h8_real cos_theta4_b2_y = axis3_2_s0e0*cos_theta5_s0e1_0;
+    const h8_real cos_theta4_b2_x = axis3_0_s0e1*root_theta5_s0e1;
+    const h8_real cos_theta4_b2_y = axis3_2_s0e0*root_theta5_s0e1;
     const h8_real cos_theta4_b2_n = H8_SQRT(cos_theta4_b2_x*cos_theta4_b2_x + cos_theta4_b2_y*cos_theta4_b2_y);
     const int cos_theta4_b2_free = !(cos_theta4_b2_n > H8_TINY);
     const h8_real cos_theta4_b2 = cos_theta4_b2_free ? H8_R(1.0) : cos_theta4_b2_x/cos_theta4_b2_n;
@@ -462,7 +454,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     theta[0][2] = t22;
     const h8_real t23 = H8_ATAN2(sin_theta4_b0, cos_theta4_b0);
     theta[0][3] = t23;
-    const h8_real t24 = H8_ATAN2(sin_theta5_s0e0_0, cos_theta5_s0e0_0);
+    const h8_real t24 = H8_ATAN2(-axis3_1_s0e0, root_theta5_s0e0);
     theta[0][4] = t24;
     const h8_real t25 = H8_PLUS_PI(t20);
     theta[1][0] = t25;
@@ -473,7 +465,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real t28 = H8_ATAN2(sin_theta4_b2, cos_theta4_b2);
     const h8_real t29 = H8_PLUS_PI(t28);
     theta[1][3] = t29;
-    const h8_real t30 = H8_ATAN2(sin_theta5_s0e1_0, cos_theta5_s0e1_0);
+    const h8_real t30 = H8_ATAN2(-axis3_1_s0e1, root_theta5_s0e1);
     theta[1][4] = t30;
     theta[2][0] = t20;
     theta[2][1] = t26;

@@ -333,9 +333,7 @@ def serial_ik5(point, axis):
         root_theta5_s0e0_arg = 1.0 - (axis3_1_s0e0*axis3_1_s0e0)
         _fail(status, ~(root_theta5_s0e0_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
         root_theta5_s0e0 = np.sqrt(np.maximum(root_theta5_s0e0_arg, 0.0))
-        cos_theta5_s0e0_0 = root_theta5_s0e0
-        sin_theta5_s0e0_0 = -axis3_1_s0e0
-        cos_theta4_b0, sin_theta4_b0 = _normalize(axis3_0_s0e0*cos_theta5_s0e0_0, axis3_2_s0e0*cos_theta5_s0e0_0)
+        cos_theta4_b0, sin_theta4_b0 = _normalize(axis3_0_s0e0*root_theta5_s0e0, axis3_2_s0e0*root_theta5_s0e0)
         cos_theta2_s0e1 = t7*(t2 + t6)
         sin_theta2_s0e1 = t7*(37.0*sin_theta3_0*wrist_2 - t9 + 31.0*wrist_2)
         t17 = sin_theta2_s0e1*unit_axis_2
@@ -347,9 +345,7 @@ def serial_ik5(point, axis):
         root_theta5_s0e1_arg = 1.0 - (axis3_1_s0e1*axis3_1_s0e1)
         _fail(status, ~(root_theta5_s0e1_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
         root_theta5_s0e1 = np.sqrt(np.maximum(root_theta5_s0e1_arg, 0.0))
-        cos_theta5_s0e1_0 = root_theta5_s0e1
-        sin_theta5_s0e1_0 = -axis3_1_s0e1
-        cos_theta4_b2, sin_theta4_b2 = _normalize(axis3_0_s0e1*cos_theta5_s0e1_0, axis3_2_s0e0*cos_theta5_s0e1_0)
+        cos_theta4_b2, sin_theta4_b2 = _normalize(axis3_0_s0e1*root_theta5_s0e1, axis3_2_s0e0*root_theta5_s0e1)
         t21 = np.arctan2(sin_theta1, cos_theta1)
         theta[..., 0] = t21
         t22 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
@@ -358,7 +354,7 @@ def serial_ik5(point, axis):
         theta[..., 2] = t23
         t24 = np.arctan2(sin_theta4_b0, cos_theta4_b0)
         theta[..., 3] = t24
-        t25 = np.arctan2(sin_theta5_s0e0_0, cos_theta5_s0e0_0)
+        t25 = np.arctan2(-axis3_1_s0e0, root_theta5_s0e0)
         theta[..., 4] = t25
         t26 = _plus_pi(t21)
         theta[..., 5] = t26
@@ -369,7 +365,7 @@ def serial_ik5(point, axis):
         t29 = np.arctan2(sin_theta4_b2, cos_theta4_b2)
         t30 = _plus_pi(t29)
         theta[..., 8] = t30
-        t31 = np.arctan2(sin_theta5_s0e1_0, cos_theta5_s0e1_0)
+        t31 = np.arctan2(-axis3_1_s0e1, root_theta5_s0e1)
         theta[..., 9] = t31
         theta[..., 10] = t21
         theta[..., 11] = t27
@@ -475,9 +471,7 @@ def serial_ik5_frames(point, axis):
         root_theta5_s0e0_arg = 1.0 - (axis3_1_s0e0*axis3_1_s0e0)
         _fail(status, ~(root_theta5_s0e0_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
         root_theta5_s0e0 = np.sqrt(np.maximum(root_theta5_s0e0_arg, 0.0))
-        cos_theta5_s0e0_0 = root_theta5_s0e0
-        sin_theta5_s0e0_0 = -axis3_1_s0e0
-        cos_theta4_b0, sin_theta4_b0 = _normalize(axis3_0_s0e0*cos_theta5_s0e0_0, axis3_2_s0e0*cos_theta5_s0e0_0)
+        cos_theta4_b0, sin_theta4_b0 = _normalize(axis3_0_s0e0*root_theta5_s0e0, axis3_2_s0e0*root_theta5_s0e0)
         cos_theta2_s0e1 = t7*(t2 + t6)
         sin_theta2_s0e1 = t7*(37.0*sin_theta3_0*wrist_2 - t9 + 31.0*wrist_2)
         t16 = cos_theta3_0*sin_theta2_s0e1
@@ -489,9 +483,7 @@ def serial_ik5_frames(point, axis):
         root_theta5_s0e1_arg = 1.0 - (axis3_1_s0e1*axis3_1_s0e1)
         _fail(status, ~(root_theta5_s0e1_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
         root_theta5_s0e1 = np.sqrt(np.maximum(root_theta5_s0e1_arg, 0.0))
-        cos_theta5_s0e1_0 = root_theta5_s0e1
-        sin_theta5_s0e1_0 = -axis3_1_s0e1
-        cos_theta4_b2, sin_theta4_b2 = _normalize(axis3_0_s0e1*cos_theta5_s0e1_0, axis3_2_s0e0*cos_theta5_s0e1_0)
+        cos_theta4_b2, sin_theta4_b2 = _normalize(axis3_0_s0e1*root_theta5_s0e1, axis3_2_s0e0*root_theta5_s0e1)
         t20 = np.arctan2(sin_theta1, cos_theta1)
         theta[..., 0] = t20
         t21 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
@@ -500,7 +492,7 @@ def serial_ik5_frames(point, axis):
         theta[..., 2] = t22
         t23 = np.arctan2(sin_theta4_b0, cos_theta4_b0)
         theta[..., 3] = t23
-        t24 = np.arctan2(sin_theta5_s0e0_0, cos_theta5_s0e0_0)
+        t24 = np.arctan2(-axis3_1_s0e0, root_theta5_s0e0)
         theta[..., 4] = t24
         t25 = _plus_pi(t20)
         theta[..., 5] = t25
@@ -511,7 +503,7 @@ def serial_ik5_frames(point, axis):
         t28 = np.arctan2(sin_theta4_b2, cos_theta4_b2)
         t29 = _plus_pi(t28)
         theta[..., 8] = t29
-        t30 = np.arctan2(sin_theta5_s0e1_0, cos_theta5_s0e1_0)
+        t30 = np.arctan2(-axis3_1_s0e1, root_theta5_s0e1)
         theta[..., 9] = t30
         theta[..., 10] = t20
         theta[..., 11] = t26

@@ -135,7 +135,16 @@ int main(int argc, char **argv) {
   // timing loop on both sides, so the harness adds the same few instructions to each.
   std::map<std::string, std::vector<double>> ns;
   std::vector<std::string> order;
+  // Counting mode (argv: 0 NAME CALLS): run only case NAME, CALLS times, untimed, for
+  // `valgrind --tool=callgrind` instruction counts (repeatable where timings are noisy).
+  const std::string only = argc > 3 ? argv[2] : "";
+  const int only_calls = argc > 3 ? std::atoi(argv[3]) : 0;
   auto time_case = [&](const std::string &name, int calls, auto &&call) {
+    if (!only.empty()) {
+      if (name == only)
+        for (int i = 0; i < only_calls; ++i) call(i & (states - 1));
+      return;
+    }
     if (ns.find(name) == ns.end()) order.push_back(name);
     const auto t0 = Clock::now();
     for (int i = 0; i < calls; ++i) call(i & (states - 1));
@@ -144,7 +153,7 @@ int main(int argc, char **argv) {
   };
   static pin::Data::Matrix6x J(6, 8);
   J.setZero();
-  for (int r = 0; r < repetitions; ++r) {
+  for (int r = 0; r < (only.empty() ? repetitions : 1); ++r) {
     time_case("fk/hybrid8", batch, [&](int k) { h8_serial_fk(theta[k].data(), out16); sink = sink + out16[3]; });
     time_case("fk/pinocchio", batch, [&](int k) {
       pin::forwardKinematics(model, data, q[k]);

@@ -19,6 +19,7 @@ import platform
 import re
 import subprocess
 import sys
+import shutil
 import sysconfig
 import time
 from pathlib import Path
@@ -29,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "validate"))
 
 FLAGS = ["-O3", "-march=native"]
+COUNT_FLAGS = ["-O3", "-march=x86-64-v3"]
 # The pin wheel's library is built for baseline x86-64: keep Eigen's alignment at 16 bytes.
 EIGEN_DEFINES = ["-DEIGEN_MAX_ALIGN_BYTES=16", "-DEIGEN_MAX_STATIC_ALIGN_BYTES=16",
                  "-DEIGEN_MALLOC_ALREADY_ALIGNED=1"]
@@ -59,17 +61,24 @@ def cmeel_prefix() -> Path:
 def run_pinocchio_bench(robot, work: Path, repetitions: int) -> dict:
     prefix = cmeel_prefix()
     (work / "bench_model.h").write_text(model_header(robot))
-    c_obj = work / "h8_robot.o"
-    subprocess.run(["gcc", "-std=c99", *FLAGS, "-c", str(ROOT / "generated/c/h8_robot.c"), "-o", str(c_obj)], check=True)
-    exe = work / "pinocchio_bench"
     includes = [f"-I{prefix / 'include'}", f"-I{prefix / 'include/eigen3'}", f"-I{ROOT / 'generated/c'}", f"-I{work}"]
-    command = ["g++", "-std=c++17", *FLAGS, *EIGEN_DEFINES, *PIN_DEFINES, *includes,
-               str(ROOT / "validate/bench/pinocchio_bench.cpp"), str(c_obj), f"-L{prefix / 'lib'}",
-               "-lpinocchio_default", f"-Wl,-rpath,{prefix / 'lib'}", "-o", str(exe)]
-    start = time.perf_counter()
-    subprocess.run(command, check=True)
-    print(f"  built the Pinocchio benchmark in {time.perf_counter() - start:.0f} s", file=sys.stderr)
+
+    def build(name, flags):
+        c_obj = work / f"h8_robot_{name}.o"
+        subprocess.run(["gcc", "-std=c99", *flags, "-c", str(ROOT / "generated/c/h8_robot.c"), "-o", str(c_obj)], check=True)
+        exe = work / f"pinocchio_bench_{name}"
+        start = time.perf_counter()
+        subprocess.run(["g++", "-std=c++17", *flags, *EIGEN_DEFINES, *PIN_DEFINES, *includes,
+                        str(ROOT / "validate/bench/pinocchio_bench.cpp"), str(c_obj), f"-L{prefix / 'lib'}",
+                        "-lpinocchio_default", f"-Wl,-rpath,{prefix / 'lib'}", "-o", str(exe)], check=True)
+        print(f"  built the Pinocchio benchmark ({' '.join(flags)}) in {time.perf_counter() - start:.0f} s",
+              file=sys.stderr)
+        return exe
+
+    exe = build("native", FLAGS)
     out = subprocess.run([str(exe), str(repetitions)], check=True, capture_output=True, text=True).stdout
+    # valgrind does not decode AVX-512: instruction counts come from an AVX2 (x86-64-v3) build.
+    instructions = instruction_counts(build("v3", COUNT_FLAGS)) if shutil.which("valgrind") else {}
     results = {}
     for line in out.splitlines():
         parts = line.split()
@@ -78,7 +87,28 @@ def run_pinocchio_bench(robot, work: Path, repetitions: int) -> dict:
         elif len(parts) == 2:
             results[parts[0]] = float(parts[1])
     results["compiler"] = subprocess.run(["g++", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    results["instructions"] = instructions
     return results
+
+
+CASES = ["fk/hybrid8", "fk/pinocchio", "jacobian/hybrid8", "jacobian/pinocchio", "rnea/hybrid8",
+         "rnea/pinocchio", "ik5_all8/hybrid8", "ik6/hybrid8", "ik_dls_one_branch/pinocchio"]
+
+
+def instruction_counts(exe: Path, calls: int = 512) -> dict:
+    """Instructions per call of each case under callgrind: (Ir(calls) - Ir(0)) / calls."""
+    def total(name, n):
+        out = exe.parent / "callgrind.out"
+        result = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
+                                 str(exe), "0", name, str(n)], capture_output=True, text=True)
+        match = re.search(r"Collected : (\d+)", result.stderr)
+        return int(match.group(1))
+    counts = {}
+    base = total("none", 0)
+    for name in CASES:
+        n = calls // 16 if "dls" in name else calls
+        counts[name] = (total(name, n) - base) / n
+    return counts
 
 
 C_FLOAT_BENCH = r"""
@@ -189,6 +219,16 @@ def table(robot, pin_results, float_results, numpy_rates, counts) -> str:
         a, b = pin_results[ours], pin_results[theirs]
         lines.append(f"| {label} | {a[0]:.1f} ({a[1]:.1f}–{a[2]:.1f}) | {b[0]:.1f} ({b[1]:.1f}–{b[2]:.1f}) | "
                      f"{b[0] / a[0]:.1f}x |")
+    instr = pin_results.get("instructions", {})
+    if instr:
+        lines += ["", "Instructions per call (valgrind callgrind on a `-O3 -march=x86-64-v3` build of the same "
+                  "harness; repeatable where the timings above are not):", "",
+                  "| function | hybrid8 C | Pinocchio C++ | ratio |", "|---|---|---|---|"]
+        for ours, theirs, label in (("fk/hybrid8", "fk/pinocchio", "tool forward kinematics"),
+                                    ("jacobian/hybrid8", "jacobian/pinocchio", "6x5 Jacobian"),
+                                    ("rnea/hybrid8", "rnea/pinocchio", "inverse dynamics (RNEA, base motion)"),
+                                    ("ik5_all8/hybrid8", "ik_dls_one_branch/pinocchio", "IK all 8 branches vs DLS one branch")):
+            lines.append(f"| {label} | {instr[ours]:.0f} | {instr[theirs]:.0f} | {instr[theirs] / instr[ours]:.1f}x |")
     lines += ["", f"DLS IK: {pin_results.get('dls_mean_iterations', 0):.1f} iterations on average from a start "
               f"0.2 rad off, tolerance 1e-10 on log6; {int(pin_results.get('dls_failures', 0))} did not converge.", "",
               "| function | double (ns) | float (ns) |", "|---|---|---|"]
