@@ -88,10 +88,16 @@ class ArmDynamics:
 class _Emitter:
     """Appends Let steps for vectors; atoms (numbers, symbols) and +-symbol are passed through."""
 
-    def __init__(self, steps: list, prefix: str):
-        self.steps, self.prefix = steps, prefix
+    def __init__(self, steps: list, prefix: str, record: dict | None = None):
+        self.steps, self.prefix, self.record = steps, prefix, record
 
     def vector(self, name: str, exprs) -> sp.Matrix:
+        result = self._vector(name, exprs)
+        if self.record is not None:
+            self.record[name] = result
+        return result
+
+    def _vector(self, name: str, exprs) -> sp.Matrix:
         out = []
         for k, expr in enumerate(exprs):
             expr = sp.expand(expr)
@@ -130,14 +136,16 @@ def _trig(theta, prefix: str, steps: list):
 
 
 def rnea_steps(model: ArmDynamics, theta, dtheta, ddtheta, base_acc, f_tool, steps: list,
-               prefix: str = "rn_"):
+               prefix: str = "rn_", record: dict | None = None):
     """Append the Newton-Euler steps; return ((5,) tau, (6,) f_base) expressions.
 
     theta, dtheta, ddtheta: (5,) expressions (usually input symbols); base_acc: (3,) platform
     acceleration, base axes; f_tool: (6,) force then moment applied to the tool by the
     environment (tool axes, about the tool point) or None for none. Symbols are prefixed with
-    ``prefix`` so that several step lists compose into one program."""
-    emit = _Emitter(steps, prefix)
+    ``prefix`` so that several step lists compose into one program. ``record``, if given, receives
+    every vector as built, by its derivation name (dv0, w1, dw1, dv1, dvc1, F1, N1, ..., f1, n1):
+    each component a step symbol, or the symbol or zero passed through without a step."""
+    emit = _Emitter(steps, prefix, record)
     cos, sin = _trig(theta, prefix, steps)
     frames = _link_frames(model.arm, cos, sin)
     z = sp.Matrix([0, 0, 1])

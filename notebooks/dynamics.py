@@ -49,7 +49,6 @@ import sympy as sp
 from IPython.display import Image, Markdown, Math, display
 
 import derive
-import derive.rnea as rnea_module
 from derive.dynamics import dynamics_programs
 from derive.generator.emit import count_operations, lower
 from derive.generator.runtime import numpy_module
@@ -191,26 +190,13 @@ symbolic_arm = SimpleNamespace(arm=arm_sym, masses=m_sym, coms=com_sym,
                                inertias=[inertia_symbols(i) for i in range(1, 6)],
                                gravity=g_sym)       # the attributes rnea_steps reads
 rn_steps = []
-# rnea_steps builds every vector through one small helper (derive.rnea._Emitter.vector), which
-# writes a Let step per component and passes single symbols and zeros through. We wrap it for
-# this one call so that it also *records* the vectors it returns, under the derivation's
-# names (dv0, w1, dw1, dv1, dvc1, F1, N1, ..., f1, n1); the steps themselves are unchanged.
+# rnea_steps writes a Let step per non-trivial component and passes single symbols and zeros
+# through; with ``record`` it also hands back every vector it built, under the derivation's
+# names (dv0, w1, dw1, dv1, dvc1, F1, N1, ..., f1, n1).
 built_vectors = {}
-_vector = rnea_module._Emitter.vector
-
-
-def _recording_vector(self, name, exprs):
-    built_vectors[name] = result = _vector(self, name, exprs)
-    return result
-
-
-rnea_module._Emitter.vector = _recording_vector
-try:
-    tau_sym, f_base_sym = rnea_steps(symbolic_arm, theta_in.symbols(), dtheta_in.symbols(),
-                                     ddtheta_in.symbols(), base_acc_in.symbols(), None, rn_steps,
-                                     prefix="")
-finally:
-    rnea_module._Emitter.vector = _vector
+tau_sym, f_base_sym = rnea_steps(symbolic_arm, theta_in.symbols(), dtheta_in.symbols(),
+                                 ddtheta_in.symbols(), base_acc_in.symbols(), None, rn_steps,
+                                 prefix="", record=built_vectors)
 lets = [st for st in rn_steps if isinstance(st, Let)]
 values = {st.symbol: st.expr for st in lets if not st.symbol.name.startswith(("cos", "sin"))}
 
