@@ -14,6 +14,7 @@ ratios of medians measured side by side are what to quote. Needs g++, the ``pin`
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import platform
 import re
@@ -64,19 +65,31 @@ def run_pinocchio_bench(robot, work: Path, repetitions: int) -> dict:
     includes = [f"-I{prefix / 'include'}", f"-I{prefix / 'include/eigen3'}", f"-I{ROOT / 'generated/c'}", f"-I{work}"]
 
     def build(name, flags):
+        exe = work / f"pinocchio_bench_{name}"
+        key = hashlib.sha256("\0".join([" ".join(flags), (work / "bench_model.h").read_text(),
+                                         (ROOT / "generated/c/h8_robot.c").read_text(),
+                                         (ROOT / "generated/c/h8_robot.h").read_text(),
+                                         (ROOT / "validate/bench/pinocchio_bench.cpp").read_text()]).encode()).hexdigest()
+        stamp = work / f"pinocchio_bench_{name}.sha256"
+        if exe.exists() and stamp.exists() and stamp.read_text() == key:
+            return exe                      # same sources, same flags: reuse the build
         c_obj = work / f"h8_robot_{name}.o"
         subprocess.run(["gcc", "-std=c99", *flags, "-c", str(ROOT / "generated/c/h8_robot.c"), "-o", str(c_obj)], check=True)
-        exe = work / f"pinocchio_bench_{name}"
         start = time.perf_counter()
         subprocess.run(["g++", "-std=c++17", *flags, *EIGEN_DEFINES, *PIN_DEFINES, *includes,
                         str(ROOT / "validate/bench/pinocchio_bench.cpp"), str(c_obj), f"-L{prefix / 'lib'}",
                         "-lpinocchio_default", f"-Wl,-rpath,{prefix / 'lib'}", "-o", str(exe)], check=True)
         print(f"  built the Pinocchio benchmark ({' '.join(flags)}) in {time.perf_counter() - start:.0f} s",
               file=sys.stderr)
+        stamp.write_text(key)
         return exe
 
     exe = build("native", FLAGS)
-    out = subprocess.run([str(exe), str(repetitions)], check=True, capture_output=True, text=True).stdout
+    # Pinned to one core: on this 2-core virtual machine migrations between cores are the main
+    # source of noise (unpinned medians varied by 3x between runs; pinned, by a few per cent).
+    pin_core = ["taskset", "-c", "1"] if shutil.which("taskset") and (os.cpu_count() or 1) > 1 else []
+    out = subprocess.run([*pin_core, str(exe), str(repetitions)], check=True, capture_output=True,
+                         text=True).stdout
     # valgrind does not decode AVX-512: instruction counts come from an AVX2 (x86-64-v3) build.
     instructions = instruction_counts(build("v3", COUNT_FLAGS)) if shutil.which("valgrind") else {}
     results = {}
@@ -153,7 +166,8 @@ def run_float_double(work: Path) -> dict:
         exe = work / f"c_bench_{label}"
         subprocess.run(["gcc", "-std=gnu99", *FLAGS, *defines, f"-I{ROOT / 'generated/c'}", str(work / "c_bench.c"),
                         str(ROOT / "generated/c/h8_robot.c"), "-lm", "-o", str(exe)], check=True)
-        out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+        pin_core = ["taskset", "-c", "1"] if shutil.which("taskset") and (os.cpu_count() or 1) > 1 else []
+        out = subprocess.run([*pin_core, str(exe)], check=True, capture_output=True, text=True).stdout
         results[label] = {line.split()[0]: float(line.split()[1]) for line in out.splitlines()}
     return results
 
@@ -208,8 +222,8 @@ def table(robot, pin_results, float_results, numpy_rates, counts) -> str:
     lines = ["<!-- bench:start -->",
              f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
              f"compiler: {pin_results.get('compiler', '?')}; flags `{' '.join(FLAGS)}` for both sides "
-             f"(Pinocchio also `{' '.join(EIGEN_DEFINES)}`). Median ns per call (interquartile range) "
-             "of interleaved repetitions in one run.", "",
+             f"(Pinocchio also `{' '.join(EIGEN_DEFINES)}`); pinned to one core with `taskset`. Median ns "
+             "per call (interquartile range) of interleaved repetitions in one run.", "",
              "| function | hybrid8 C (ns) | Pinocchio C++ (ns) | ratio |", "|---|---|---|---|"]
     for ours, theirs, label in (("fk/hybrid8", "fk/pinocchio", "tool forward kinematics"),
                                 ("jacobian/hybrid8", "jacobian/pinocchio", "6x5 Jacobian"),
