@@ -14,7 +14,15 @@ from .serial import SerialArm
 from .serial_ik import serial_ik5_program
 from .trig import cos_sin_symbols, to_cos_sin
 
-__all__ = ["exact", "arm_of", "parallel_of", "kinematics_programs"]
+__all__ = ["exact", "arm_of", "parallel_of", "kinematics_programs", "geometry_programs",
+           "GEOMETRY"]
+
+#: The geometry a calibrated unit may change at run time: (name, robot-file key, doc).
+GEOMETRY = [("L0", "serial.L0", "platform centre to arm base, along z, m"),
+            ("L1", "serial.L1", "upper arm, m"), ("L2", "serial.L2", "forearm, m"),
+            ("L3", "serial.L3", "wrist centre to tool point, m"),
+            ("a", "parallel.a", "input link length, m"), ("b", "parallel.b", "rod length, m"),
+            ("r", "parallel.r", "base radius, m"), ("h", "parallel.h", "platform radius, m")]
 
 
 def exact(value: float) -> sp.Rational:
@@ -190,3 +198,21 @@ def kinematics_programs(robot: Robot) -> list[Program]:
             serial_ik5_program(arm), serial_ik5_program(arm, with_frames=True),
             parallel_fk_program(par), parallel_ik_program(par), parallel_jacobian_program(par),
             fk_program(par, arm, exact(robot.serial.L0))]
+
+
+def geometry_programs(robot: Robot) -> list[Program]:
+    """The kinematic programs again, with the lengths of :data:`GEOMETRY` kept as symbols, for
+    units calibrated one by one: the C reads them from a ``const`` struct at run time. The leg
+    angles beta stay folded (they fix the structure). Names end in ``_g``."""
+    p = robot.parallel
+    beta = [sp.rad(sp.nsimplify(exact(x))) for x in p.beta]
+    arm, par = SerialArm(), ParallelRobot(beta=beta)
+    L0 = sp.Symbol("L0", nonnegative=True)
+    programs = [serial_fk_program(arm), serial_jacobian_program(arm), serial_ik5_program(arm),
+                parallel_fk_program(par), parallel_ik_program(par),
+                parallel_jacobian_program(par), fk_program(par, arm, L0)]
+    for program in programs:
+        program.name += "_g"
+        program.parameters = [(name, doc) for name, _, doc in GEOMETRY]
+        program.doc += "; geometry read from *geometry at run time"
+    return programs

@@ -135,6 +135,7 @@ class Program:
     int_inputs: list[str] = field(default_factory=list)
     solutions: int | None = None
     check_outputs: bool = False   # fail OVERFLOW rather than return a non-finite result
+    parameters: list[tuple[str, str]] = field(default_factory=list)  # runtime geometry (C)
 
     def output_array(self, name: str) -> Array:
         return next(a for a in self.outputs if a.name == name)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import platform
 import re
+from pathlib import Path
 import subprocess
 
 import pytest
@@ -109,17 +110,18 @@ def test_float_build_is_single_precision(tmp_path):
     # 2. undefined symbols of the object (-O0: no libcall folding hides anything; -O2: the
     #    compiler may turn sinf+cosf into sincosf, which is fine)
     for opt in ("-O0", "-O2"):
-        obj = tmp_path / f"float{opt}.o"
-        cbuild.compile_c([cc, "-std=c99", opt, FLOAT_DEFINE, f"-I{cbuild.C_DIR}", "-c",
-                          *SOURCES, "-o", obj])
-        bad = sorted(s for s in _undefined(obj) if s not in COMPILER_SUPPORT
-                     and not (s.endswith("f") and s[:-1] in MATH))
-        if bad:
-            problems.append(f"float object {opt} needs non-float symbols: {bad}")
+        for src in SOURCES:
+            obj = tmp_path / f"float{opt}-{Path(src).stem}.o"
+            cbuild.compile_c([cc, "-std=c99", opt, FLOAT_DEFINE, f"-I{cbuild.C_DIR}", "-c",
+                              src, "-o", obj])
+            bad = sorted(s for s in _undefined(obj) if s not in COMPILER_SUPPORT
+                         and not (s.endswith("f") and s[:-1] in MATH))
+            if bad:
+                problems.append(f"float object {opt} of {src} needs non-float symbols: {bad}")
     # 3. x86-64: no double-precision SSE instruction in the float assembly
     if platform.machine() in ("x86_64", "AMD64"):
-        asm = cbuild.compile_c([cc, "-std=c99", "-O2", FLOAT_DEFINE, f"-I{cbuild.C_DIR}", "-S",
-                                "-o", "-", *SOURCES]).stdout
+        asm = "".join(cbuild.compile_c([cc, "-std=c99", "-O2", FLOAT_DEFINE, f"-I{cbuild.C_DIR}",
+                                        "-S", "-o", "-", src]).stdout for src in SOURCES)
         dp = sorted(set(re.findall(r"^\s+(v?(?:add|sub|mul|div|sqrt|min|max|u?comi|cvtss2|"
                                    r"cvtsi2|movap|fmadd\w*)sd)\b", asm, re.M)))
         if dp:
@@ -131,7 +133,9 @@ def test_double_build_symbols(tmp_path):
     cc = cbuild.default_cc()
     _need(cc)
     _need("nm")
-    obj = tmp_path / "double.o"
-    cbuild.compile_c([cc, "-std=c99", "-O2", f"-I{cbuild.C_DIR}", "-c", *SOURCES, "-o", obj])
-    bad = sorted(s for s in _undefined(obj) if s not in COMPILER_SUPPORT and s not in MATH)
-    assert not bad, f"the generated C needs more than <math.h>: {bad}"
+    for src in SOURCES:
+        obj = tmp_path / f"double-{Path(src).stem}.o"
+        cbuild.compile_c([cc, "-std=c99", "-O2", f"-I{cbuild.C_DIR}", "-c", src, "-o", obj])
+        bad = sorted(s for s in _undefined(obj) if s not in COMPILER_SUPPORT and s not in MATH
+                     and not s.startswith(PREFIX))   # the geometry file may call the folded API
+        assert not bad, f"{src} needs more than <math.h>: {bad}"

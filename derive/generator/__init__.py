@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from ..dynamics import dynamics_programs
-from ..kinematics import kinematics_programs
+from ..kinematics import geometry_programs, kinematics_programs
 from ..robot import Robot
 from .render import GeneratedTree, render_tree
 
@@ -27,9 +27,10 @@ def generate_tree(robot: Robot, progress=None) -> GeneratedTree:
     say(f"  {len(groups['kinematics'])} kinematic functions in {time.perf_counter() - start:.1f} s")
     say("deriving dynamics")
     groups["dynamics"] = dynamics_programs(robot)
+    groups["geometry"] = geometry_programs(robot)
     derive_seconds = time.perf_counter() - start
-    say(f"  {len(groups['dynamics'])} dynamics functions; {derive_seconds:.1f} s in all; "
-        "CSE and rendering")
+    say(f"  {len(groups['dynamics'])} dynamics functions, {len(groups['geometry'])} with runtime "
+        f"geometry; {derive_seconds:.1f} s in all; CSE and rendering")
     tree = render_tree(robot, groups, {"L0": robot.serial.L0})
     tree.seconds["derive"] = derive_seconds
     return tree

@@ -14,6 +14,7 @@ from importlib import resources
 import jinja2
 import sympy as sp
 
+from ..kinematics import GEOMETRY
 from ..program import STATUS, STATUS_MEANING, Program
 from ..robot import Robot
 from .emit import count_operations, lower
@@ -44,9 +45,10 @@ class GeneratedTree:
 def _c_function(program: Program, lowered, prefix: str) -> dict:
     real = f"{prefix}real"
     rename = {name: f"{name}_real" for name in program.int_inputs}
+    rename.update({name: f"geometry_{name}" for name, _ in program.parameters})
     printer = CPrinter(rename)
     status_names = {k: f"{prefix.upper()}E_{k}" for k in STATUS if k != "OK"}
-    params = []
+    params = [f"const {prefix}geometry *geometry"] if program.parameters else []
     for array in program.inputs:
         params.append(f"const {real} {array.name}{_c_dims(array)}")
     for name in program.int_inputs:
@@ -66,7 +68,18 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
                 value = (f"({array.name} != NULL) ? {array.name}[{k}] : H8_R(0.0)" if array.optional
                          else f"{array.name}[{k}]")
                 prologue.append(f"const {real} {array.name}_{k} = {value};")
-    checks = ["if (!(" + " && ".join(finite) + f")) return {status_names['NONFINITE']};"]
+    checks = []
+    if program.parameters:
+        # The geometry: present, finite, lengths positive (L0 may be zero).
+        checks.append(f"if (geometry == NULL) return {status_names['BAD_ARGUMENT']};")
+        finite = [f"isfinite(geometry->{name})" for name, _ in program.parameters] + finite
+        positive = " && ".join(f"geometry->{name} {'>=' if name == 'L0' else '>'} H8_R(0.0)"
+                               for name, _ in program.parameters)
+        prologue[:0] = [f"const {real} geometry_{name} = geometry->{name};"
+                        for name, _ in program.parameters if f"{name}" in used]
+    checks.append("if (!(" + " && ".join(finite) + f")) return {status_names['NONFINITE']};")
+    if program.parameters:
+        checks.append(f"if (!({positive})) return {status_names['BAD_ARGUMENT']};")
     for name in program.int_inputs:
         checks.append(f"if ({name} != 1 && {name} != -1) return {status_names['BAD_ARGUMENT']};")
         prologue.append(f"const {real} {name}_real = ({real}){name};")
@@ -77,7 +90,7 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
             body = [f"if ({array.name} != NULL) {line}" if line.startswith(f"{array.name}[") else line
                     for line in body]
     ops = count_operations(lowered)
-    failures = ["NONFINITE"] + (["BAD_ARGUMENT"] if program.int_inputs else [])
+    failures = ["NONFINITE"] + (["BAD_ARGUMENT"] if program.int_inputs or program.parameters else [])
     for op in lowered:
         status = {"sqrt": op[-1], "require": op[-1], "check": op[-1]}.get(op[0])
         if status and status not in failures:
@@ -157,19 +170,26 @@ def render_tree(robot: Robot, groups: dict[str, list[Program]], glue: dict) -> G
     seconds["cse"] = time.perf_counter() - start
     start = time.perf_counter()
     prefix = robot.prefix
-    c_functions = [_c_function(p, lowered[p.name], prefix) for p in programs]
+    c_functions = [_c_function(p, lowered[p.name], prefix) for p in programs if not p.parameters]
+    geometry_functions = [_c_function(p, lowered[p.name], prefix) for p in programs if p.parameters]
     py_functions = {kind: [_numpy_function(p, lowered[p.name]) for p in group]
-                    for kind, group in groups.items()}
+                    for kind, group in groups.items() if kind != "geometry"}
     operations = {p.name: dict(count_operations(lowered[p.name])) for p in programs}
     status = [(f"{prefix.upper()}E_{k}", v, STATUS_MEANING[k]) for k, v in STATUS.items() if k != "OK"]
     header = f"{prefix}robot.h"
-    common = {"prefix": prefix, "PREFIX": prefix.upper(), "robot": robot.name,
+    geometry_header = f"{prefix}robot_geometry.h"
+    geometry = [(name, float_literal(getattr(robot.serial if key.startswith("serial") else robot.parallel,
+                                             key.split(".")[1])), doc) for name, key, doc in GEOMETRY]
+    common = {"prefix": prefix, "PREFIX": prefix.upper(), "robot": robot.name, "geometry": geometry,
               "status": status, "status_py": list(STATUS.items()), "header": header,
+              "geometry_header": geometry_header,
               "glue": {k: float_literal(v) for k, v in glue.items()}}
     files = {}
     for template, path, functions in [
             ("c/robot.h.jinja", f"c/{header}", c_functions),
             ("c/robot.c.jinja", f"c/{prefix}robot.c", c_functions),
+            ("c/robot_geometry.h.jinja", f"c/{prefix}robot_geometry.h", geometry_functions),
+            ("c/robot_geometry.c.jinja", f"c/{prefix}robot_geometry.c", geometry_functions),
             ("cmake/CMakeLists.txt.jinja", "c/CMakeLists.txt", []),
             ("python/kinematics.py.jinja", "python/kinematics.py", py_functions["kinematics"]),
             ("python/dynamics.py.jinja", "python/dynamics.py", py_functions.get("dynamics", [])),

@@ -12,7 +12,7 @@ project(h8_robot LANGUAGES C)
 
 option(H8_FLOAT "build h8_robot with float instead of double" OFF)
 
-add_library(h8_robot STATIC h8_robot.c)
+add_library(h8_robot STATIC h8_robot.c h8_robot_geometry.c)
 target_include_directories(h8_robot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(h8_robot PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 if(H8_FLOAT)

@@ -8,6 +8,7 @@
 #include <math.h>
 #include <stddef.h>
 
+/* Internal macros of the generated sources (not part of the API). */
 /* Branch angles from one atan2: x + pi and pi - x, wrapped into (-pi, pi]. */
 #define H8_PI H8_R(3.14159265358979323846)
 #define H8_PLUS_PI(x) ((x) > H8_R(0.0) ? (x) - H8_PI : (x) + H8_PI)
