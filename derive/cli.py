@@ -50,7 +50,11 @@ def _finite(name: str, values) -> list[float]:
 
 
 def _robot(args):
-    return load_robot(args.robot) if args.robot else load_robot()
+    robot = load_robot(args.robot) if args.robot else load_robot()
+    if args.robot and robot.sha256 != load_robot().sha256:
+        print(f"hybrid8: deriving the code of robot '{robot.name}' ({robot.source}) in memory, "
+              "a few seconds", file=sys.stderr)
+    return robot
 
 
 def _kinematics(robot):

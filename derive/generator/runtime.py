@@ -32,9 +32,12 @@ def numpy_module(robot: Robot, kind: str = "kinematics", programs=None) -> types
         import importlib
         module = importlib.import_module(f"generated.python.{kind}")
     else:
-        from . import generate_tree
-        tree = (generate_tree(robot) if programs is None
-                else render_tree(robot, {"kinematics": [], kind: programs}, {"L0": robot.serial.L0}))
+        if programs is None:                 # derive only the group asked for
+            from ..dynamics import dynamics_programs
+            from ..kinematics import kinematics_programs
+            programs = {"kinematics": kinematics_programs, "dynamics": dynamics_programs}[kind](robot)
+        groups = {"kinematics": [], kind: programs}
+        tree = render_tree(robot, groups, {"L0": robot.serial.L0})
         module = module_from_source(kind, tree.files[f"python/{kind}.py"])
     _cache[key] = module
     return module
