@@ -43,7 +43,24 @@ def _expressions(step):
 
 def lower(program: Program, temp_prefix: str = "t", cse: bool = True) -> list[tuple]:
     """The program's operations after CSE, in emission order (see the module docstring).
-    ``cse=False`` skips the elimination (for operation counts before CSE)."""
+    ``cse=False`` skips the elimination (for operation counts before CSE). SymPy's CSE with and
+    without its "basic" pre-optimisations wins on different programs: both are tried and the
+    one with fewer operations is kept (the first on a tie, so the choice is deterministic)."""
+    if not cse:
+        return _lower(program, temp_prefix, "no cse")
+    best = None
+    for mode in ("basic", "plain"):
+        ops = _lower(program, temp_prefix, mode)
+        tally = count_operations(ops)
+        cost = tally["mul"] + tally["add"] + tally["div"] + tally["call"]
+        if best is None or cost < best[0]:
+            best = (cost, ops)
+    return best[1]
+
+
+def _lower(program: Program, temp_prefix: str, mode: str) -> list[tuple]:
+    """``mode``: "basic" (sympy.cse with its basic optimisations), "plain" (without), or
+    "no cse"."""
     steps = sorted(program.steps, key=lambda s: isinstance(s, Output))  # stable: outputs last
     exprs = []
     for step in steps:
@@ -51,10 +68,11 @@ def lower(program: Program, temp_prefix: str = "t", cse: bool = True) -> list[tu
     taken = {str(s) for e in exprs for s in e.free_symbols}
     names = (sp.Symbol(f"{temp_prefix}{k}", real=True) for k in range(10**7)
              if f"{temp_prefix}{k}" not in taken)
-    if cse:
-        replacements, reduced = sp.cse(exprs, symbols=names, optimizations="basic")
-    else:
+    if mode == "no cse":
         replacements, reduced = [], exprs
+    else:
+        replacements, reduced = sp.cse(exprs, symbols=names,
+                                       optimizations="basic" if mode == "basic" else None)
     definition = dict(replacements)
     order = {sym: k for k, (sym, _) in enumerate(replacements)}
     emitted: set = set()

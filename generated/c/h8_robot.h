@@ -72,7 +72,7 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2]);
  *   axis [3]: tool axis (tool frame x axis), base axes; normalised inside
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR.
- * Cost: 98 mul, 47 add, 8 div, 23 calls.
+ * Cost: 96 mul, 47 add, 8 div, 23 calls.
  */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5]);
 
@@ -107,7 +107,7 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3]);
  *   p [3]: platform position (X_p, Y_p, Z_p), m
  *   phi [8x3]: actuator angles per combination, rad
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE.
- * Cost: 60 mul, 29 add, 3 div, 10 calls.
+ * Cost: 43 mul, 29 add, 3 div, 10 calls.
  */
 int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3]);
 
@@ -149,7 +149,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
  *   tau [5]: joint torques, N m
  *   f_base [6]: force (N) then moment (N m) the arm exerts on the platform, at the arm-base origin, base axes; C: NULL skips it
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
- * Cost: 234 mul, 162 add, 0 div, 10 calls.
+ * Cost: 228 mul, 162 add, 0 div, 10 calls.
  */
 int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5], const h8_real base_acc[3], const h8_real f_tool[6], h8_real tau[5], h8_real f_base[6]);
 
@@ -163,7 +163,7 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
  *   base_vel [3]: platform velocity, ground axes, m/s
  *   energy [2]: kinetic, potential energy, J
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
- * Cost: 117 mul, 70 add, 0 div, 10 calls.
+ * Cost: 116 mul, 70 add, 0 div, 10 calls.
  */
 int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_real base_pos[3], const h8_real base_vel[3], h8_real energy[2]);
 

@@ -76,7 +76,7 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
     tau: (..., 5) joint torques, N m
     f_base: (..., 6) force (N) then moment (N m) the arm exerts on the platform, at the arm-base origin, base axes; C: NULL skips it
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 234 mul, 162 add, 0 div, 10 calls.
+    Cost per evaluation: 228 mul, 162 add, 0 div, 10 calls.
     """
     if f_tool is None:
         f_tool = np.zeros(6)
@@ -142,9 +142,9 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
         rn_F2_y = (1.6)*rn_dvc2_y
         rn_F2_z = (1.6)*rn_dvc2_z
         rn_N2_x = (0.001)*rn_dw2_x
-        t4 = 25.0*rn_w2_x
-        rn_N2_y = -0.0005*dtheta_1*t4 + (0.0135)*rn_dw2_y
-        rn_N2_z = (0.0135)*ddtheta_1 + (0.0005)*rn_w2_y*t4
+        t4 = (0.0125)*rn_w2_x
+        rn_N2_y = -dtheta_1*t4 + (0.0135)*rn_dw2_y
+        rn_N2_z = (0.0135)*ddtheta_1 + rn_w2_y*t4
         t5 = (0.31)*sin_rn_theta3
         t6 = rn_w2_y*sin_rn_theta3
         t7 = (0.31)*cos_rn_theta3
@@ -169,10 +169,10 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
         rn_F3_x = (1.4)*rn_dvc3_x
         rn_F3_y = (1.4)*rn_dvc3_y
         rn_F3_z = (1.4)*rn_dvc3_z
-        t14 = 52.0*rn_w3_y
-        rn_N3_x = (0.0165)*rn_dw3_x + (0.0003)*rn_w3_z*t14
+        t14 = (0.0156)*rn_w3_y
+        rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t14
         rn_N3_y = (0.0009)*rn_dw3_y
-        rn_N3_z = (0.0165)*rn_dw3_z - 0.0003*rn_w3_x*t14
+        rn_N3_z = (0.0165)*rn_dw3_z - rn_w3_x*t14
         t15 = rn_dw3_x*sin_rn_theta4
         t16 = cos_rn_theta4*rn_w3_x
         t17 = (0.37)*rn_w3_y
@@ -190,16 +190,16 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
         rn_dw4_x = dtheta_3*t21 - dtheta_3*t22 + t19 + t20
         rn_dw4_y = cos_rn_theta4*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18 - t15
         rn_dw4_z = ddtheta_3 - rn_dw3_y
-        t23 = rn_w4_x*rn_w4_z
-        rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + (0.02)*t23
-        t24 = rn_w4_y*rn_w4_z
-        rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + (0.02)*t24
+        t23 = (0.02)*rn_w4_z
+        rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t23
+        rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t23
         rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
         rn_F4_x = (0.8)*rn_dvc4_x
         rn_F4_y = (0.8)*rn_dvc4_y
         rn_F4_z = (0.8)*rn_dvc4_z
-        rn_N4_x = (0.0009)*rn_dw4_x - 0.0003*t24
-        rn_N4_y = (0.0009)*rn_dw4_y + (0.0003)*t23
+        t24 = (0.0003)*rn_w4_z
+        rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t24
+        rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t24
         rn_N4_z = (0.0006)*rn_dw4_z
         rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
         rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
@@ -220,9 +220,9 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
         rn_F5_y = (0.6)*rn_dvc5_y
         rn_F5_z = (0.6)*rn_dvc5_z
         rn_N5_x = (0.0002)*rn_dw5_x
-        t29 = 9.0*rn_w5_x
-        rn_N5_y = (0.0011)*rn_dw5_y - 0.0001*rn_w5_z*t29
-        rn_N5_z = (0.0011)*rn_dw5_z + (0.0001)*rn_w5_y*t29
+        t29 = (0.0009)*rn_w5_x
+        rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t29
+        rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t29
         rn_f5_x = -f_tool_0 + rn_F5_x
         rn_f5_y = -f_tool_1 + rn_F5_y
         rn_f5_z = -f_tool_2 + rn_F5_z
@@ -288,7 +288,7 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
     Returns energy, status:
     energy: (..., 2) kinetic, potential energy, J
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 117 mul, 70 add, 0 div, 10 calls.
+    Cost per evaluation: 116 mul, 70 add, 0 div, 10 calls.
     """
     (theta, dtheta, base_pos, base_vel, ), batch, status = _inputs(("theta", theta, 5), ("dtheta", dtheta, 5), ("base_pos", base_pos, 3), ("base_vel", base_vel, 3), )
     theta_0 = theta[..., 0]
@@ -361,7 +361,7 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
         en_vc5_y = en_v5_y + (0.07)*en_w5_z
         en_vc5_z = -en_v4_y - 0.07*en_w5_y
         energy[..., 0] = (base_vel_2*base_vel_2) + (0.0018)*(dtheta_0*dtheta_0) + (0.00675)*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y) + (0.8)*(en_v2_x*en_v2_x) + (1.1)*(en_v3_y*en_v3_y) + (0.3)*(en_v5_x*en_v5_x) + (0.8)*(en_vc2_y*en_vc2_y) + (0.8)*(en_vc2_z*en_vc2_z) + (0.7)*(en_vc3_x*en_vc3_x) + (0.7)*(en_vc3_z*en_vc3_z) + (0.4)*(en_vc4_x*en_vc4_x) + (0.4)*(en_vc4_y*en_vc4_y) + (0.3)*(en_vc5_y*en_vc5_y) + (0.3)*(en_vc5_z*en_vc5_z) + (0.0005)*(en_w2_x*en_w2_x) + (0.00675)*(en_w2_y*en_w2_y) + (0.00825)*(en_w3_x*en_w3_x) + (0.00045)*(en_w3_y*en_w3_y) + (0.00825)*(en_w3_z*en_w3_z) + (0.00045)*(en_w4_x*en_w4_x) + (0.00045)*(en_w4_y*en_w4_y) + (0.0003)*(en_w4_z*en_w4_z) + (0.0001)*(en_w5_x*en_w5_x) + (0.00055)*(en_w5_y*en_w5_y) + (0.00055)*(en_w5_z*en_w5_z)
-        energy[..., 1] = (0.00981)*(6400.0*base_pos_2 - 275.0*en_R3_r2_y + 42.0*en_R5_r2_x + 1400.0*en_o3_z + 1400.0*en_o4_z + 248.0*sin_en_theta2 + 270.0)
+        energy[..., 1] = (62.784)*base_pos_2 - 2.69775*en_R3_r2_y + (0.41202)*en_R5_r2_x + (13.734)*en_o3_z + (13.734)*en_o4_z + (2.43288)*sin_en_theta2 + 2.6487
         _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
     energy[status != OK] = np.nan
     return energy.reshape(batch + (2,)), status
