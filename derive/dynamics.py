@@ -16,7 +16,7 @@ from __future__ import annotations
 from .lagrange import (_mode, lumped_model, motion_steps, parallel_energy_program,
                        parallel_id_program, parallel_id_steps, platform_motion_program)
 from .program import Array, Output, Program
-from .rnea import ArmDynamics, rnea_steps, serial_energy_program, serial_rnea_program
+from .rnea import TOOL_WRENCH, ArmDynamics, rnea_steps, serial_energy_program, serial_rnea_program
 from .robot import Robot
 
 __all__ = ["dynamics_programs", "id_program"]
@@ -27,9 +27,7 @@ def id_program(robot: Robot) -> Program:
     q = Array("q", (8,), "actuated joints phi1..phi3, theta1..theta5, rad")
     dq = Array("dq", (8,), "joint rates, rad/s")
     ddq = Array("ddq", (8,), "joint accelerations, rad/s^2")
-    f_tool = Array("f_tool", (6,), "force (N) then moment (N m) applied to the tool by the "
-                   "environment, tool axes, moment about the tool point; NULL / None = none",
-                   optional=True)
+    f_tool = TOOL_WRENCH
     program = Program(
         "id", "Inverse dynamics of the hybrid robot (paper section V): the platform motion from the "
         "actuators, the arm by Newton-Euler on the accelerating platform, the parallel robot by "

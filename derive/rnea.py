@@ -219,15 +219,19 @@ def energy_steps(model: ArmDynamics, theta, dtheta, base_pos, base_vel, steps: l
     return sp.expand(kinetic), sp.expand(potential)
 
 
+#: The tool wrench argument of the arm's and the hybrid robot's inverse dynamics.
+TOOL_WRENCH = Array("f_tool", (6,), "force (N) then moment (N m) applied to the tool by the "
+                    "environment, tool axes, moment about the tool point; NULL / None = none",
+                    optional=True)
+
+
 def serial_rnea_program(robot: Robot) -> Program:
     model = ArmDynamics(robot)
     theta = Array("theta", (5,), "joint angles theta1..theta5, rad")
     dtheta = Array("dtheta", (5,), "joint rates, rad/s")
     ddtheta = Array("ddtheta", (5,), "joint accelerations, rad/s^2")
     base_acc = Array("base_acc", (3,), "platform (arm base) linear acceleration, base axes, m/s^2")
-    f_tool = Array("f_tool", (6,), "force (N) then moment (N m) applied to the tool by the "
-                   "environment, tool axes, moment about the tool point; NULL / None = none",
-                   optional=True)
+    f_tool = TOOL_WRENCH
     program = Program(
         "serial_rnea", "Inverse dynamics of the arm on the translating platform by iterative "
         "Newton-Euler (paper eqs. 30-34), gravity of the robot file folded in: joint torques and "
