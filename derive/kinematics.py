@@ -1,6 +1,6 @@
 """All kinematic programs of one robot, geometry folded into exact constants.
 
-Each builder returns a :class:`derive.program.Program`; :func:`kinematics_programs` lists them
+Each builder returns a :class:`hybrid8.program.Program`; :func:`kinematics_programs` lists them
 in the order the generated files present them.
 """
 from __future__ import annotations

@@ -3,7 +3,7 @@ eqs. 35-52), derived symbolically from the lumped model's energies.
 
 Generalised coordinates (eq. 36): q = (phi_1, phi_2, phi_3, X_p, Y_p, Z_p), tied by the three
 loop closures Gamma_i(phi_i, p) = |C_i - B_i|^2 - b^2 = 0 of eq. 37
-(:attr:`derive.parallel.ParallelRobot.constraints`). Eq. 35:
+(:attr:`hybrid8.parallel.ParallelRobot.constraints`). Eq. 35:
 
     d/dt dL/d(dq_j) - dL/dq_j = Q_j + sum_i lambda_i dGamma_i/dq_j,      j = 1..6,
 

@@ -1,7 +1,7 @@
 """The 5R arm's inverse dynamics by the iterative Newton-Euler method (paper eqs. 30-34; Craig,
 "Introduction to Robotics", ch. 6), derived symbolically, on a translating base.
 
-Frames are the modified-DH frames of :class:`derive.serial.SerialArm` (frame 0 = the arm base,
+Frames are the modified-DH frames of :class:`hybrid8.serial.SerialArm` (frame 0 = the arm base,
 the platform frame moved by L0 along z; frame 6 = the tool). Link i's mass m_i, centre of mass
 ``P_Ci`` and inertia ``I_Ci`` (about the centre of mass) are given in frame i by the robot file;
 the off-diagonal entries are used as tensor entries (``I[0][1] = Ixy``).

@@ -9,7 +9,7 @@ plain frozen dataclasses of floats, or raises :class:`RobotFileError` naming the
 >>> load_robot(text='[robot]\\nname = "x"\\n')
 Traceback (most recent call last):
 ...
-derive.robot.RobotFileError: robot file <text>: [robot] gravity: missing key
+hybrid8.robot.RobotFileError: robot file <text>: [parallel]: missing table
 """
 from __future__ import annotations
 
@@ -23,11 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .robot_schema import OPTIONAL_TABLES, SCHEMA, TABLES, Key, key_of
+
 __all__ = ["RobotFileError", "Robot", "ParallelGeometry", "SerialGeometry", "SerialLink",
            "load_robot", "default_robot_text"]
 
-IDENTIFIER = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
-PREFIX = re.compile(r"^[a-z][a-z0-9]{0,15}_$")
+IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,31}")
+PREFIX = re.compile(r"[a-z][a-z0-9]{0,14}_")
 
 
 class RobotFileError(ValueError):
@@ -97,91 +99,120 @@ class Robot:
 
 def default_robot_text() -> str:
     """The embedded default robot file (the paper's robot), as text."""
-    return resources.files("derive").joinpath("default_robot.toml").read_text(encoding="utf-8")
+    return resources.files("hybrid8").joinpath("default_robot.toml").read_text(encoding="utf-8")
 
 
-class _Reader:
-    """Typed access to one TOML table with errors that name the key."""
-
-    def __init__(self, source: str, table: dict, path: str):
-        self.source, self.table, self.path = source, table, path
-
-    def fail(self, key: str, message: str) -> RobotFileError:
-        where = f"[{self.path}] {key}" if self.path else key
-        return RobotFileError(f"robot file {self.source}: {where}: {message}")
-
-    def get(self, key: str, default=None, required=True):
-        if key not in self.table:
-            if required:
-                raise self.fail(key, "missing key")
-            return default
-        return self.table[key]
-
-    def number(self, key: str, *, positive=False, nonnegative=False, default=None) -> float:
-        value = self.get(key, default, required=default is None)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(key, f"must be a number, got {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise self.fail(key, f"must be finite, got {value!r}")
-        if positive and value <= 0:
-            raise self.fail(key, f"must be positive, got {value!r}")
-        if nonnegative and value < 0:
-            raise self.fail(key, f"must not be negative, got {value!r}")
-        return value
-
-    def vector(self, key: str, length: int, default=None) -> tuple[float, ...]:
-        value = self.get(key, default, required=default is None)
-        if not isinstance(value, list) or len(value) != length:
-            raise self.fail(key, f"must be a list of {length} numbers, got {value!r}")
-        out = []
-        for index, item in enumerate(value):
-            if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
-                raise self.fail(f"{key}[{index}]", f"must be a finite number, got {item!r}")
-            out.append(float(item))
-        return tuple(out)
-
-    def sub(self, key: str, required=True) -> "_Reader":
-        value = self.get(key, {}, required=required)
-        if not isinstance(value, dict):
-            raise self.fail(key, "must be a table")
-        return _Reader(self.source, value, f"{self.path}.{key}" if self.path else key)
-
-    def unknown(self, allowed: set[str]) -> None:
-        for key in self.table:
-            if key not in allowed:
-                raise self.fail(key, f"unknown key (allowed: {', '.join(sorted(allowed))})")
+def _fail(source: str, where: str, key: str, message: str) -> RobotFileError:
+    return RobotFileError(f"robot file {source}: [{where}] {key}: {message}")
 
 
-def _limits(reader: _Reader, key: str, value, default) -> tuple[float, float]:
-    if value is None:
-        value = default
-    if not (isinstance(value, list) and len(value) == 2
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                    for v in value)):
-        raise reader.fail(key, f"must be [lo, hi] in degrees, got {value!r}")
-    lo, hi = float(value[0]), float(value[1])
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _numbers(source, where, key: Key, value, length: int, label: str) -> tuple[float, ...]:
+    """``length`` finite numbers within the key's bounds (one number: length 0)."""
+    items = [value] if length == 0 else value
+    if length and (not isinstance(value, list) or len(value) != length):
+        raise _fail(source, where, label, f"must be a list of {length} numbers, got {value!r}")
+    out = []
+    for index, item in enumerate(items):
+        name = label if length == 0 else f"{label}[{index}]"
+        if not _is_number(item):
+            raise _fail(source, where, name, f"must be a number, got {item!r}")
+        item = float(item)
+        if not math.isfinite(item):
+            raise _fail(source, where, name, f"must be finite, got {item!r}")
+        if key.bounds is not None:
+            lo, hi = key.bounds
+            if key.kind == "number" and lo > 0 and item <= 0:
+                raise _fail(source, where, name, f"must be positive, got {item!r}")
+            if not lo <= item <= hi:
+                raise _fail(source, where, name, f"must lie in [{lo:g}, {hi:g}] {key.unit}, "
+                                                 f"got {item!r}")
+        out.append(item)
+    return tuple(out)
+
+
+def _limits_pair(source, where, key: Key, value, label: str) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise _fail(source, where, label, f"must be [lo, hi] in degrees, got {value!r}")
+    lo, hi = _numbers(source, where, key, value, 2, label)
     if not lo < hi:
-        raise reader.fail(key, f"lower limit must be below the upper one, got {value!r}")
+        raise _fail(source, where, label, f"lower limit must be below the upper one, got {value!r}")
     return lo, hi
 
 
-def _check_inertia(reader: _Reader, key: str, inertia: tuple[float, ...]) -> None:
+def _value(source: str, where: str, key: Key, value):
+    """One key's value, validated against its schema entry."""
+    name = key.name
+    if key.kind == "number":
+        return _numbers(source, where, key, value, 0, name)[0]
+    if key.kind == "vector":
+        return _numbers(source, where, key, value, key.length, name)
+    if key.kind == "limits":
+        return _limits_pair(source, where, key, value, name)
+    if key.kind == "limits3":
+        if not isinstance(value, list) or len(value) != 3:
+            raise _fail(source, where, name, f"must be three [lo, hi] pairs, got {value!r}")
+        return tuple(_limits_pair(source, where, key, v, f"{name}[{i}]") for i, v in enumerate(value))
+    if key.kind == "mode":
+        if isinstance(value, bool) or value not in (1, -1):
+            raise _fail(source, where, name, f"must be 1 (larger Z_p) or -1, got {value!r}")
+        return int(value)
+    if key.kind == "identifier":
+        if not isinstance(value, str) or not IDENTIFIER.fullmatch(value):
+            raise _fail(source, where, name, "must be an identifier (letters, digits, _; at most 32 "
+                                             f"characters, starting with a letter), got {value!r}")
+        return value
+    if key.kind == "prefix":
+        if not isinstance(value, str) or not PREFIX.fullmatch(value):
+            raise _fail(source, where, name, "must be lower-case letters and digits ending in '_' "
+                                             f"(at most 16 characters, e.g. 'h8_'), got {value!r}")
+        return value
+    if key.kind == "text":
+        if not isinstance(value, str):
+            raise _fail(source, where, name, f"must be a string, got {value!r}")
+        return value
+    raise AssertionError(key.kind)
+
+
+def _table(source: str, table: str, raw, where: str) -> dict:
+    """Every key of one table, validated; absent keys take their documented default."""
+    if not isinstance(raw, dict):
+        raise RobotFileError(f"robot file {source}: [{where}]: must be a table")
+    keys = {key.name: key for key in SCHEMA if key.table == table}
+    for name in raw:
+        if name not in keys:
+            raise _fail(source, where, name, f"unknown key (allowed: {', '.join(sorted(keys))})")
+    values = {}
+    for name, key in keys.items():
+        if name in raw:
+            values[name] = _value(source, where, key, raw[name])
+        elif key.required:
+            raise _fail(source, where, name, f"missing key ({key.meaning.split(';')[0]}"
+                                             f"{', ' + key.unit if key.unit else ''})")
+        else:
+            values[name] = key.default
+    return values
+
+
+def _check_inertia(source: str, where: str, inertia: tuple[float, ...]) -> None:
     """Positive definite, and the principal moments satisfy the triangle inequality
     (I1 + I2 >= I3 and permutations: a real body's second moments)."""
     ixx, iyy, izz, ixy, ixz, iyz = inertia
     tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
     moments = np.linalg.eigvalsh(tensor)
-    if not moments[0] > 0:
-        raise reader.fail(key, f"inertia tensor must be positive definite, got {list(inertia)} "
-                               f"(principal moments {moments.tolist()})")
+    if not moments[0] > 1e-12 * max(abs(moments[-1]), 1e-300):
+        raise _fail(source, where, "inertia", f"inertia tensor must be positive definite, got "
+                                              f"{list(inertia)} (principal moments {moments.tolist()})")
     slack = 1e-12 * moments[-1]
     if moments[0] + moments[1] < moments[2] - slack:
-        raise reader.fail(key, "inertia violates the triangle inequality of the principal "
-                               f"moments {moments.tolist()} (I1 + I2 >= I3), got {list(inertia)}")
+        raise _fail(source, where, "inertia", "inertia violates the triangle inequality of the "
+                    f"principal moments {moments.tolist()} (I1 + I2 >= I3), got {list(inertia)}")
 
 
-def _check_assembly(reader: _Reader, par: ParallelGeometry) -> None:
+def _check_assembly(source: str, par: ParallelGeometry) -> None:
     """The three rod spheres must meet for some actuator angle inside the limits.
 
     With equal actuator angles phi the sphere centres B_i - h u_i lie on a circle of radius
@@ -190,36 +221,44 @@ def _check_assembly(reader: _Reader, par: ParallelGeometry) -> None:
     lo = max(lim[0] for lim in par.phi_limits)
     hi = min(lim[1] for lim in par.phi_limits)
     if lo > hi:
-        raise reader.fail("phi_limits", "the legs' limits share no common angle")
+        raise _fail(source, "parallel", "phi_limits", "the legs' limits share no common angle")
     best = math.inf
     steps = 720
     for k in range(steps + 1):
         phi = math.radians(lo + (hi - lo) * k / steps)
         best = min(best, abs(par.r - par.h + par.a * math.cos(phi)))
     if best > par.b:
-        raise reader.fail("b", f"the parallel robot cannot assemble: rods of length b = {par.b} m "
-                               f"cannot reach the platform (the rod sphere centres are at least "
-                               f"{best:.4g} m from the axis for phi within the limits)")
+        raise _fail(source, "parallel", "b", f"the parallel robot cannot assemble: rods of length "
+                    f"b = {par.b} m cannot reach the platform (the rod sphere centres are at least "
+                    f"{best:.4g} m from the axis for phi within the limits)")
     betas = [math.radians(x) for x in par.beta]
     for i in range(3):
         for j in range(i + 1, 3):
             if abs(math.sin((betas[i] - betas[j]) / 2)) < 1e-6:
-                raise reader.fail("beta", f"legs {i + 1} and {j + 1} sit at the same angle")
+                raise _fail(source, "parallel", "beta", f"legs {i + 1} and {j + 1} sit at the same angle")
 
 
 def load_robot(path: str | Path | None = None, *, text: str | None = None,
                prefix: str | None = None) -> Robot:
     """Load and validate a robot file; no argument gives the embedded default (the paper's).
 
-    Raises RobotFileError (a ValueError) with a message naming the file and the key.
+    Every key is checked against :data:`hybrid8.robot_schema.SCHEMA`: a missing required key,
+    an unknown key, a wrong type or a value out of range raises RobotFileError (a ValueError)
+    with one line naming the file and the key.
     """
     if path is not None and text is None:
+        if str(path) == "":
+            raise RobotFileError("robot file: the path is empty")
         path = Path(path)
+        source = re.sub(r"[^A-Za-z0-9_.-]", "_", path.name)
         try:
-            text = path.read_text(encoding="utf-8")
+            raw = path.read_bytes()
         except OSError as error:
             raise RobotFileError(f"robot file {path}: cannot read it ({error.strerror})") from None
-        source = re.sub(r"[^A-Za-z0-9_.-]", "_", path.name)
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as error:
+            raise RobotFileError(f"robot file {path}: not UTF-8 text (byte {error.start})") from None
     elif text is None:
         text = default_robot_text()
         source = "<default>"
@@ -229,67 +268,42 @@ def load_robot(path: str | Path | None = None, *, text: str | None = None,
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise RobotFileError(f"robot file {source}: not valid TOML: {error}") from None
-    top = _Reader(source, data, "")
-    top.unknown({"robot", "parallel", "serial", "codegen"})
+    for name in data:
+        if name not in TABLES or name == "serial.link":
+            raise RobotFileError(f"robot file {source}: [{name}]: unknown table (allowed: "
+                                 "robot, parallel, serial, codegen)")
+    for name in TABLES:
+        if name != "serial.link" and name not in data and name not in OPTIONAL_TABLES:
+            raise RobotFileError(f"robot file {source}: [{name}]: missing table")
+    rob = _table(source, "robot", data["robot"], "robot")
+    pr = _table(source, "parallel", data["parallel"], "parallel")
+    par = ParallelGeometry(a=pr["a"], b=pr["b"], r=pr["r"], h=pr["h"], beta=tuple(pr["beta"]),
+                           mode=pr["mode"], phi_limits=tuple(tuple(x) for x in pr["phi_limits"]),
+                           m_p=pr["m_p"], m_a=pr["m_a"], m_b=pr["m_b"])
+    _check_assembly(source, par)
 
-    rob = top.sub("robot")
-    rob.unknown({"name", "gravity", "description"})
-    name = rob.get("name")
-    if not isinstance(name, str) or not IDENTIFIER.match(name):
-        raise rob.fail("name", "must be an identifier (letters, digits, _; at most 32 "
-                               f"characters, starting with a letter), got {name!r}")
-    gravity = rob.vector("gravity", 3)
-
-    pr = top.sub("parallel")
-    pr.unknown({"a", "b", "r", "h", "beta", "mode", "phi_limits", "m_p", "m_a", "m_b"})
-    mode = pr.get("mode", 1, required=False)
-    if mode not in (1, -1) or isinstance(mode, bool):
-        raise pr.fail("mode", f"must be 1 (larger Z_p) or -1, got {mode!r}")
-    phi_limits_raw = pr.get("phi_limits", [[-60.0, 150.0]] * 3, required=False)
-    if not isinstance(phi_limits_raw, list) or len(phi_limits_raw) != 3:
-        raise pr.fail("phi_limits", f"must be three [lo, hi] pairs, got {phi_limits_raw!r}")
-    par = ParallelGeometry(
-        a=pr.number("a", positive=True), b=pr.number("b", positive=True),
-        r=pr.number("r", positive=True), h=pr.number("h", positive=True),
-        beta=pr.vector("beta", 3, default=[0.0, 120.0, 240.0]), mode=int(mode),
-        phi_limits=tuple(_limits(pr, f"phi_limits[{i}]", v, None) for i, v in enumerate(phi_limits_raw)),
-        m_p=pr.number("m_p", positive=True, default=3.0),
-        m_a=pr.number("m_a", positive=True, default=0.8),
-        m_b=pr.number("m_b", positive=True, default=0.25),
-    )
-    _check_assembly(pr, par)
-
-    sr = top.sub("serial")
-    sr.unknown({"L0", "L1", "L2", "L3", "link"})
-    links_raw = sr.get("link", None, required=False)
-    links = []
+    serial_raw = data["serial"]
+    if not isinstance(serial_raw, dict):
+        raise RobotFileError(f"robot file {source}: [serial]: must be a table")
+    serial_raw = dict(serial_raw)
+    links_raw = serial_raw.pop("link", None)
+    sr = _table(source, "serial", serial_raw, "serial")
     if links_raw is None:
-        links_raw = [{} for _ in range(5)]
+        raise _fail(source, "serial", "link", "missing: five [[serial.link]] tables, link 1 first")
     if not isinstance(links_raw, list) or len(links_raw) != 5:
-        raise sr.fail("link", f"must be five [[serial.link]] tables, got "
-                              f"{len(links_raw) if isinstance(links_raw, list) else links_raw!r}")
+        raise _fail(source, "serial", "link", "must be five [[serial.link]] tables, got "
+                    f"{len(links_raw) if isinstance(links_raw, list) else links_raw!r}")
+    links = []
     for index, raw in enumerate(links_raw):
-        if not isinstance(raw, dict):
-            raise sr.fail(f"link[{index}]", "must be a table")
-        lr = _Reader(source, raw, f"serial.link #{index + 1}")
-        lr.unknown({"mass", "com", "inertia", "limits", "description"})
-        inertia = lr.vector("inertia", 6, default=[1e-3, 1e-3, 1e-3, 0.0, 0.0, 0.0])
-        _check_inertia(lr, "inertia", inertia)
-        links.append(SerialLink(
-            mass=lr.number("mass", positive=True, default=1.0),
-            com=lr.vector("com", 3, default=[0.0, 0.0, 0.0]),
-            inertia=inertia,
-            limits=_limits(lr, "limits", raw.get("limits"), [-180.0, 180.0]),
-        ))
-    serial = SerialGeometry(L0=sr.number("L0", nonnegative=True), L1=sr.number("L1", positive=True),
-                            L2=sr.number("L2", positive=True), L3=sr.number("L3", positive=True),
-                            links=tuple(links))
+        where = f"serial.link #{index + 1}"
+        lr = _table(source, "serial.link", raw, where)
+        _check_inertia(source, where, lr["inertia"])
+        links.append(SerialLink(mass=lr["mass"], com=lr["com"], inertia=lr["inertia"],
+                                limits=lr["limits"]))
+    serial = SerialGeometry(L0=sr["L0"], L1=sr["L1"], L2=sr["L2"], L3=sr["L3"], links=tuple(links))
 
-    cg = top.sub("codegen", required=False)
-    cg.unknown({"prefix"})
-    chosen = prefix if prefix is not None else cg.get("prefix", "h8_", required=False)
-    if not isinstance(chosen, str) or not PREFIX.match(chosen):
-        raise cg.fail("prefix", "must be lower-case letters and digits ending in '_' "
-                                f"(at most 16 characters, e.g. 'h8_'), got {chosen!r}")
-    return Robot(name=name, gravity=gravity, parallel=par, serial=serial, prefix=chosen,
-                 source=source, sha256=hashlib.sha256(text.encode("utf-8")).hexdigest())
+    cg = _table(source, "codegen", data.get("codegen", {}), "codegen")
+    chosen = cg["prefix"] if prefix is None else _value(source, "codegen", key_of("codegen", "prefix"),
+                                                        prefix)
+    return Robot(name=rob["name"], gravity=rob["gravity"], parallel=par, serial=serial,
+                 prefix=chosen, source=source, sha256=hashlib.sha256(text.encode("utf-8")).hexdigest())

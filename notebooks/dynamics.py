@@ -19,14 +19,14 @@
 # treated by iterative Newton–Euler on its translating base (eqs. 30–34). The Tsai parallel
 # robot is treated by Lagrange's equations with multipliers on a lumped model (eqs. 35–52).
 # The two parts are coupled through the platform. The notebook derives nothing itself. Every
-# equation shown comes from the project's derivations (`derive.rnea`, `derive.lagrange`,
-# `derive.dynamics`, `derive.parallel`), and every number comes from the generated NumPy module
+# equation shown comes from the project's derivations (`hybrid8.rnea`, `hybrid8.lagrange`,
+# `hybrid8.dynamics`, `hybrid8.parallel`), and every number comes from the generated NumPy module
 # (`generated/python/dynamics.py`), the same code that users import. The notebook shows the
 # equations, compares them with the paper's printed equations (SymPy proves which printed forms
 # are wrong), and checks the numbers along a demonstration trajectory. The checks are a power
 # balance and an independent Pinocchio model of the arm.
 #
-# Conventions (`DESIGN.md`): modified (Craig) DH, radians in code, degrees only in tables
+# Conventions (`docs/conventions.md`): modified (Craig) DH, radians in code, degrees only in tables
 # (marked *deg*), SI units. Actuated joints $q = (\phi_1, \phi_2, \phi_3, \theta_1..\theta_5)$,
 # torques $\tau = (Q_1, Q_2, Q_3, \tau_1..\tau_5)$. The masses and inertias are the documented
 # assumptions of the default robot file, because the paper gives none.
@@ -48,17 +48,17 @@ import numpy as np
 import sympy as sp
 from IPython.display import Image, Markdown, Math, display
 
-import derive
-from derive.dynamics import dynamics_programs
-from derive.generator.emit import count_operations, lower
-from derive.generator.runtime import numpy_module
-from derive.kinematics import exact
-from derive.lagrange import LumpedModel, lumped_model
-from derive.parallel import ParallelRobot
-from derive.program import Array, Let, Output, Program, evaluate
-from derive.rnea import ArmDynamics, rnea_steps
-from derive.robot import default_robot_text, load_robot
-from derive.serial import SerialArm
+import hybrid8
+from hybrid8.dynamics import dynamics_programs
+from hybrid8.generator.emit import count_operations, lower
+from hybrid8.generator.runtime import numpy_module
+from hybrid8.kinematics import exact
+from hybrid8.lagrange import LumpedModel, lumped_model
+from hybrid8.parallel import ParallelRobot
+from hybrid8.program import Array, Let, Output, Program, evaluate
+from hybrid8.rnea import ArmDynamics, rnea_steps
+from hybrid8.robot import default_robot_text, load_robot
+from hybrid8.serial import SerialArm
 
 START = time.perf_counter()
 robot = load_robot()                      # the paper's robot (embedded default robot file)
@@ -783,7 +783,7 @@ print(f"peak power {np.abs(power).max():.2f} W; max |residual| = {np.abs(residua
 # not change, which confirms §1: only $\ddot p$ (and gravity) matter.
 
 # %%
-VALIDATE = Path(derive.__file__).resolve().parents[1] / "validate"
+VALIDATE = Path(hybrid8.__file__).resolve().parents[1] / "validate"
 if str(VALIDATE) not in sys.path:
     sys.path.insert(0, str(VALIDATE))
 from reference_pinocchio import build  # noqa: E402
@@ -811,7 +811,7 @@ md_table(["compared with Pinocchio (401 states)", "max relative difference"],
           ["Pinocchio itself: p, dp shifted, same ddp", f"{err_shift:.1e}"]])
 
 # %% [markdown]
-# The programs can also be run step by step with `derive.program.evaluate` (plain floats, the
+# The programs can also be run step by step with `hybrid8.program.evaluate` (plain floats, the
 # command line's SymPy path), with no generated code involved. At one state of the trajectory
 # the result must equal the generated NumPy:
 

@@ -17,13 +17,13 @@
 # This notebook walks through the kinematics of the robot in Mohammadipanah & Zohoor, *Design
 # and Analysis of a Novel 8-DOF Hybrid Manipulator* (§II–IV, Tables I–II): a Tsai 3-DOF
 # translational parallel robot carrying a 5R arm. It derives nothing itself. Every equation
-# shown comes from the project's derivations (`derive.serial`, `derive.serial_ik`,
-# `derive.parallel`, `derive.trig`), and every number comes from the generated NumPy module
+# shown comes from the project's derivations (`hybrid8.serial`, `hybrid8.serial_ik`,
+# `hybrid8.parallel`, `hybrid8.trig`), and every number comes from the generated NumPy module
 # (`generated/python/kinematics.py`), the same code that users import. The notebook shows
 # the equations, proves the identities the derivation relies on, compares them with the
 # paper's equations, and checks the paper's numerical example.
 #
-# Conventions (`DESIGN.md`): modified (Craig) DH, radians in code, degrees only in tables
+# Conventions (`docs/conventions.md`): modified (Craig) DH, radians in code, degrees only in tables
 # (marked *deg*), metres. The tool axis is the tool frame's **x** axis.
 
 # %%
@@ -39,16 +39,16 @@ import numpy as np
 import sympy as sp
 from IPython.display import Image, Markdown, Math, display
 
-from derive.dh import modified_dh, translation
-from derive.example import rebuild_example
-from derive.generator.runtime import numpy_module
-from derive.kinematics import arm_of, kinematics_programs, parallel_of
-from derive.parallel import ParallelRobot
-from derive.program import Let, Normalize, Require, Sqrt, evaluate
-from derive.robot import load_robot
-from derive.serial import SerialArm
-from derive.serial_ik import derive_ik5, serial_ik5_program
-from derive.trig import solve_cos_sin, trig_linear_coefficients
+from hybrid8.dh import modified_dh, translation
+from hybrid8.app.example import rebuild_example
+from hybrid8.generator.runtime import numpy_module
+from hybrid8.kinematics import arm_of, kinematics_programs, parallel_of
+from hybrid8.parallel import ParallelRobot
+from hybrid8.program import Let, Normalize, Require, Sqrt, evaluate
+from hybrid8.robot import load_robot
+from hybrid8.serial import SerialArm
+from hybrid8.serial_ik import derive_ik5, serial_ik5_program
+from hybrid8.trig import solve_cos_sin, trig_linear_coefficients
 
 START = time.perf_counter()
 robot = load_robot()                 # the paper's robot (embedded default robot file)
@@ -454,7 +454,7 @@ CHECKS["example: the shoulder-flip twins share elbow and forearm line"] = (
 # z axis. The other two miss it by about 51°, so the paper's claim of four exact solutions of
 # the serial IK does not hold (see §4).
 #
-# The derivation is also a straight-line program (`serial_ik5_program`). `derive.program.evaluate`
+# The derivation is also a straight-line program (`serial_ik5_program`). `hybrid8.program.evaluate`
 # runs it with plain floats, and it agrees with the generated NumPy:
 
 # %%

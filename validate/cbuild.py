@@ -45,7 +45,7 @@ C_DIR = ROOT / "generated" / "c"
 HEADER = C_DIR / "h8_robot.h"
 SOURCES = tuple(sorted(C_DIR.glob("*.c")))
 
-#: The warning set of the firmware build (DESIGN.md "Generated C"): must compile clean.
+#: The warning set of the firmware build (docs/c_api.md): must compile clean.
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow",
                 "-Wconversion", "-Wdouble-promotion", "-Wcast-qual", "-Wstrict-prototypes",
                 "-Wmissing-prototypes")

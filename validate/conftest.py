@@ -7,7 +7,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from derive.robot import default_robot_text, load_robot
+from hybrid8.robot import default_robot_text, load_robot
 
 
 @pytest.fixture(scope="session")
@@ -22,7 +22,7 @@ def robot_dict():
 
 @pytest.fixture(scope="session")
 def kin():
-    import generated.python.kinematics as kinematics
+    from hybrid8.generated import kinematics as kinematics
     return kinematics
 
 

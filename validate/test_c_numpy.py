@@ -32,8 +32,8 @@ try:  # works with or without validate/__init__.py
 except ImportError:  # pragma: no cover
     import cbuild
 
-import generated.python.kinematics as kin
-from derive.robot import load_robot
+from hybrid8.generated import kinematics as kin
+from hybrid8.robot import load_robot
 
 if cbuild.missing(cbuild.default_cc()):
     pytest.skip(f"no C compiler ({cbuild.default_cc()!r} not on PATH)", allow_module_level=True)
@@ -42,7 +42,7 @@ TOL = 1e-10
 N = 300
 ROBOT = load_robot()
 LIMITS = np.radians(np.array(ROBOT.joint_limits_deg))          # (8, 2): phi1..3, theta1..5
-NUMPY_MODULES = [kin] + [m for m in (importlib.import_module("generated.python.dynamics"),)
+NUMPY_MODULES = [kin] + [m for m in (importlib.import_module("hybrid8.generated.dynamics"),)
                          if getattr(m, "__all__", None)]
 HEADER_FUNCTIONS = cbuild.parse_header(cbuild.HEADER.read_text())
 #: hand-written compositions in the C template (tested below, not by the generic test)
@@ -151,7 +151,7 @@ def numpy_call(name, c_inputs, fn: cbuild.CFunction):
     int inputs); return (outputs, status or None)."""
     module = next((m for m in NUMPY_MODULES if name in getattr(m, "__all__", ())), None)
     if module is None:
-        pytest.skip(f"{name}: no NumPy counterpart in generated.python")
+        pytest.skip(f"{name}: no NumPy counterpart in hybrid8.generated")
     arrays = [v for p, v in zip(fn.inputs, c_inputs) if p.kind != "scalar"]
     ints = [v for p, v in zip(fn.inputs, c_inputs) if p.kind == "scalar"]
     result = getattr(module, name)(*arrays, *ints)

@@ -38,8 +38,8 @@ try:  # works with or without validate/__init__.py
 except ImportError:  # pragma: no cover
     import cbuild
 
-import generated.python.kinematics as kin
-from derive.robot import load_robot
+from hybrid8.generated import kinematics as kin
+from hybrid8.robot import load_robot
 
 SAN_FLAGS = ["-fsanitize=address,undefined,float-cast-overflow", "-fno-sanitize-recover=all",
              "-fno-omit-frame-pointer", "-g", "-O1"]
@@ -441,7 +441,7 @@ def _violations(cases, stdout):
 
 #: the dynamics group (torques, energies, platform rates): results scale with the rates and
 #: forces, so a finite but huge input would overflow; these functions fail H8_E_OVERFLOW
-DYNAMICS = set(getattr(__import__("generated.python.dynamics", fromlist=["__all__"]),
+DYNAMICS = set(getattr(__import__("hybrid8.generated.dynamics", fromlist=["__all__"]),
                        "__all__", ()))
 
 

@@ -15,7 +15,7 @@ def num(value):
 
 
 def hybrid8(*args):
-    return subprocess.run([sys.executable, "-m", "derive.cli", *args], cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "hybrid8", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=300)
 
 

@@ -45,8 +45,8 @@ try:  # works with or without validate/__init__.py
 except ImportError:  # pragma: no cover
     import cbuild
 
-import generated.python.kinematics as kin
-from derive.robot import load_robot
+from hybrid8.generated import kinematics as kin
+from hybrid8.robot import load_robot
 
 ARM_CC = "arm-none-eabi-gcc"
 ARM_NM = "arm-none-eabi-nm"
@@ -76,7 +76,7 @@ ANGLE_OUTPUTS = {("serial_ik5", "theta"), ("serial_ik5_frames", "theta"),
                  ("ik5", "phi"), ("ik5", "theta"), ("ik6", "phi"), ("ik6", "theta")}
 ROBOT = load_robot()
 LIMITS = np.radians(np.array(ROBOT.joint_limits_deg))
-NUMPY_MODULES = [kin] + [m for m in (importlib.import_module("generated.python.dynamics"),)
+NUMPY_MODULES = [kin] + [m for m in (importlib.import_module("hybrid8.generated.dynamics"),)
                          if getattr(m, "__all__", None)]
 
 if cbuild.missing(ARM_CC):

@@ -16,7 +16,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from derive.robot import default_robot_text, load_robot
+from hybrid8.robot import default_robot_text, load_robot
 from test_parallel_dynamics import D1, OFFSETS, good_trajectories
 from test_rnea import dynamics_module
 
@@ -158,8 +158,8 @@ def test_id_fails_cleanly():
 def test_sympy_evaluation_of_every_dynamics_program_matches_numpy(setup):
     """The programs evaluated step by step (the command line's SymPy path) equal the generated
     NumPy at one state."""
-    from derive.dynamics import dynamics_programs
-    from derive.program import evaluate
+    from hybrid8.dynamics import dynamics_programs
+    from hybrid8.program import evaluate
     robot, dyn = setup
     rng = np.random.default_rng(34)
     at = whole_trajectories(robot, dyn, rng, 1, np.linspace(0, 1, 3))[0]

@@ -4,8 +4,8 @@ import importlib
 
 import pytest
 
-MODULES = ["derive.robot", "derive.dh", "derive.trig", "derive.serial", "derive.parallel",
-           "derive.generator"]
+MODULES = ["hybrid8", "hybrid8.robot", "hybrid8.robot_schema", "hybrid8.dh", "hybrid8.trig", "hybrid8.serial", "hybrid8.parallel",
+           "hybrid8.generator"]
 
 
 @pytest.mark.parametrize("name", MODULES)

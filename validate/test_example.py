@@ -1,7 +1,7 @@
 """The paper's numerical example (§IV, Table II), rebuilt and judged row by row."""
 import numpy as np
 
-from derive.example import PAPER_TABLE_II, REPRODUCED_TOL, rebuild_example
+from hybrid8.app.example import PAPER_TABLE_II, REPRODUCED_TOL, rebuild_example
 
 
 def test_direct_data_row_is_reproduced_and_every_row_has_a_verdict(robot, kin):

@@ -8,9 +8,9 @@ import pytest
 
 import cbuild
 from conftest import random_phi, random_theta
-from derive.generator.runtime import numpy_module
-from derive.kinematics import GEOMETRY
-from derive.robot import default_robot_text, load_robot
+from hybrid8.generator.runtime import numpy_module
+from hybrid8.kinematics import GEOMETRY
+from hybrid8.robot import default_robot_text, load_robot
 
 pytestmark = pytest.mark.skipif(bool(cbuild.missing(cbuild.default_cc())), reason="no C compiler")
 NAMES = [name for name, _, _ in GEOMETRY]

@@ -23,9 +23,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from derive.lagrange import LumpedModel
-from derive.parallel import ParallelRobot
-from derive.robot import load_robot
+from hybrid8.lagrange import LumpedModel
+from hybrid8.parallel import ParallelRobot
+from hybrid8.robot import load_robot
 from test_rnea import dynamics_module
 
 # 8th-order central differences: first and second derivative weights for offsets -4..4.

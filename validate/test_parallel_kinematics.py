@@ -4,8 +4,8 @@ import numpy as np
 import sympy as sp
 
 from conftest import random_phi
-from derive.parallel import ParallelRobot
-from derive.program import STATUS
+from hybrid8.parallel import ParallelRobot
+from hybrid8.program import STATUS
 
 
 def closure(robot, phi, p):

@@ -15,11 +15,11 @@ import tomllib
 import numpy as np
 import pytest
 
-from derive.dynamics import dynamics_programs
-from derive.generator import runtime
-from derive.program import evaluate
-from derive.rnea import serial_rnea_program
-from derive.robot import default_robot_text, load_robot
+from hybrid8.dynamics import dynamics_programs
+from hybrid8.generator import runtime
+from hybrid8.program import evaluate
+from hybrid8.rnea import serial_rnea_program
+from hybrid8.robot import default_robot_text, load_robot
 
 reference_pinocchio = pytest.importorskip("reference_pinocchio")
 

@@ -1,7 +1,7 @@
 """Robot files: the default loads; every kind of bad input gives one clear error naming the key."""
 import pytest
 
-from derive.robot import RobotFileError, default_robot_text, load_robot
+from hybrid8.robot import RobotFileError, default_robot_text, load_robot
 
 
 def edited(old, new):

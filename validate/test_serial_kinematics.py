@@ -6,9 +6,9 @@ import sympy as sp
 from hypothesis import given, settings, strategies as st
 
 from conftest import random_theta
-from derive.kinematics import arm_of, kinematics_programs
-from derive.program import STATUS, evaluate
-from derive.serial import SerialArm
+from hybrid8.kinematics import arm_of, kinematics_programs
+from hybrid8.program import STATUS, evaluate
+from hybrid8.serial import SerialArm
 
 TOL = 1e-9
 

@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from derive import cli
-from derive import trajectory as tj
-from derive.generator.runtime import numpy_module
+from hybrid8.app import cli
+from hybrid8.app import trajectory as tj
+from hybrid8.generator.runtime import numpy_module
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def hybrid8(*args, raw=False):
     """Run the command as users do; ``raw`` keeps stderr's carriage returns (text mode would
     turn the progress bar's ``\r`` into newlines)."""
-    result = subprocess.run([sys.executable, "-m", "derive.cli", *args], cwd=ROOT,
+    result = subprocess.run([sys.executable, "-m", "hybrid8", *args], cwd=ROOT,
                             capture_output=True, text=not raw, timeout=300)
     if raw:
         result.stdout, result.stderr = result.stdout.decode(), result.stderr.decode()

@@ -1,6 +1,6 @@
 """Common-subexpression elimination over a whole program, and the order of emission.
 
-:func:`lower` takes a :class:`derive.program.Program`, runs ``sympy.cse`` once over every
+:func:`lower` takes a :class:`hybrid8.program.Program`, runs ``sympy.cse`` once over every
 expression in it, and returns the flat list of operations that a printer turns into code:
 
 - ``("let", symbol, expr)``               a constant local

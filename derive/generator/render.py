@@ -25,8 +25,8 @@ __all__ = ["GeneratedTree", "render_tree", "environment"]
 
 def environment() -> jinja2.Environment:
     """The Jinja environment: StrictUndefined, trim_blocks, lstrip_blocks, templates of
-    ``derive.templates`` (the project's templates/ folder)."""
-    root = resources.files("derive.templates")
+    ``hybrid8.templates`` (the project's templates/ folder)."""
+    root = resources.files("hybrid8.templates")
     return jinja2.Environment(loader=jinja2.FunctionLoader(
         lambda name: root.joinpath(name).read_text(encoding="utf-8")),
         undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
@@ -193,8 +193,7 @@ def render_tree(robot: Robot, groups: dict[str, list[Program]], glue: dict) -> G
             ("cmake/CMakeLists.txt.jinja", "c/CMakeLists.txt", []),
             ("python/kinematics.py.jinja", "python/kinematics.py", py_functions["kinematics"]),
             ("python/dynamics.py.jinja", "python/dynamics.py", py_functions.get("dynamics", [])),
-            ("python/__init__.py.jinja", "python/__init__.py", []),
-            ("python/package_init.py.jinja", "__init__.py", [])]:
+            ("python/__init__.py.jinja", "python/__init__.py", [])]:
         files[path] = env.get_template(template).render(
             banner=_banner(robot, template), functions=functions, **common)
     seconds["render"] = time.perf_counter() - start

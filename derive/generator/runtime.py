@@ -30,7 +30,7 @@ def numpy_module(robot: Robot, kind: str = "kinematics", programs=None) -> types
         return _cache[key]
     if programs is None and robot.sha256 == load_robot().sha256:
         import importlib
-        module = importlib.import_module(f"generated.python.{kind}")
+        module = importlib.import_module(f"hybrid8.generated.{kind}")
     else:
         if programs is None:                 # derive only the group asked for
             from ..dynamics import dynamics_programs

@@ -173,11 +173,11 @@ def run_float_double(work: Path) -> dict:
 
 
 def run_numpy(robot, count: int) -> dict:
-    import generated.python.dynamics as dyn
-    import generated.python.kinematics as kin
+    from hybrid8.generated import dynamics as dyn
+    from hybrid8.generated import kinematics as kin
     import tomllib
     from conftest import random_theta
-    from derive.robot import default_robot_text
+    from hybrid8.robot import default_robot_text
     import reference_pinocchio
     reference = reference_pinocchio.build(tomllib.loads(default_robot_text()))
     rng = np.random.default_rng(0)
@@ -207,9 +207,9 @@ def run_numpy(robot, count: int) -> dict:
 
 
 def operation_counts(robot) -> dict:
-    from derive.dynamics import dynamics_programs
-    from derive.generator.emit import count_operations, lower
-    from derive.kinematics import kinematics_programs
+    from hybrid8.dynamics import dynamics_programs
+    from hybrid8.generator.emit import count_operations, lower
+    from hybrid8.kinematics import kinematics_programs
     counts = {}
     for program in kinematics_programs(robot) + dynamics_programs(robot):
         before = count_operations(lower(program, cse=False))
@@ -265,7 +265,7 @@ def main() -> int:
     parser.add_argument("--repetitions", type=int, default=41)
     parser.add_argument("--numpy-count", type=int, default=1_000_000)
     args = parser.parse_args()
-    from derive.robot import load_robot
+    from hybrid8.robot import load_robot
     robot = load_robot()
     work = ROOT / "build" / "bench"          # kept between runs (git-ignored) for inspection
     work.mkdir(parents=True, exist_ok=True)

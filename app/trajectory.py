@@ -203,7 +203,7 @@ def inverse_dynamics_along(robot, t, q, dq=None, ddq=None, *, lines=None, progre
                            chunk: int = CHUNK_ROWS, source: str | None = None) -> dict:
     """Actuator torques, powers and energies along a sampled trajectory.
 
-    robot: a :class:`derive.robot.Robot` (its generated NumPy dynamics are used);
+    robot: a :class:`hybrid8.robot.Robot` (its generated NumPy dynamics are used);
     t: (n,) strictly increasing times, s; q: (n, 8) phi1..3, theta1..5, rad;
     dq, ddq: (n, 8) rates in rad/s and rad/s^2, or None to differentiate (see the module
     docstring: velocities by ``numpy.gradient``, accelerations from the given velocities by
@@ -218,7 +218,7 @@ def inverse_dynamics_along(robot, t, q, dq=None, ddq=None, *, lines=None, progre
     tuple naming what was computed here ("dq", "ddq"). Raises :class:`TrajectoryError` when
     the input is malformed or the dynamics have no result at a sample (naming the first one).
     """
-    from .generator.runtime import numpy_module
+    from ..generator.runtime import numpy_module
 
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size == 0:
@@ -461,7 +461,7 @@ def demo_trajectory(robot=None, n: int = 401, duration: float = 4.0):
     dq = amplitude * omega * np.cos(angle)
     ddq = -amplitude * omega ** 2 * np.sin(angle)
     if robot is not None:
-        from .generator.runtime import numpy_module
+        from ..generator.runtime import numpy_module
         lo, hi = np.radians(np.array(robot.joint_limits_deg)).T
         if ((q < lo) | (q > hi)).any():
             raise ValueError("demo_trajectory: outside the joint limits of this robot file")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .robot import Robot
+from ..robot import Robot
 
 __all__ = ["DIRECT_PHI", "DIRECT_THETA", "PAPER_TABLE_II", "rebuild_example", "REPRODUCED_TOL"]
 

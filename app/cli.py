@@ -6,14 +6,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from .program import STATUS
-from .robot import RobotFileError, default_robot_text, load_robot
+from .. import __version__
+from ..program import STATUS
+from ..robot import RobotFileError, default_robot_text, load_robot
 
 __all__ = ["main"]
 
@@ -50,15 +52,15 @@ def _finite(name: str, values) -> list[float]:
 
 
 def _robot(args):
-    robot = load_robot(args.robot) if args.robot else load_robot()
-    if args.robot and robot.sha256 != load_robot().sha256:
+    robot = load_robot(args.robot) if args.robot is not None else load_robot()
+    if args.robot is not None and robot.sha256 != load_robot().sha256:
         print(f"hybrid8: deriving the code of robot '{robot.name}' ({robot.source}) in memory, "
               "a few seconds", file=sys.stderr)
     return robot
 
 
 def _kinematics(robot):
-    from .generator.runtime import numpy_module
+    from ..generator.runtime import numpy_module
     return numpy_module(robot, "kinematics")
 
 
@@ -82,13 +84,25 @@ def cmd_robot(args) -> int:
     return 0
 
 
+def default_out(robot_file) -> Path:
+    """Where ``generate`` writes without ``--out``: ``./generated`` for the embedded robot,
+    ``./generated_<file stem>`` for a robot file, so that another robot never lands on the
+    embedded robot's committed code."""
+    if robot_file is None:
+        return Path("generated")
+    stem = re.sub(r"[^A-Za-z0-9_.-]", "_", Path(robot_file).stem) or "robot"
+    return Path(f"generated_{stem}")
+
+
 def cmd_generate(args) -> int:
-    from .generator import check_tree, generate_tree, write_tree
-    robot = load_robot(args.robot, prefix=args.prefix) if args.robot else load_robot(prefix=args.prefix)
-    out = Path(args.out)
+    from ..generator import OutputError, check_tree, generate_tree, write_tree
+    robot = load_robot(args.robot, prefix=args.prefix) if args.robot is not None else load_robot(prefix=args.prefix)
+    if args.out is not None and args.out == "":
+        raise UsageError("generate: --out: the path is empty")
+    out = Path(args.out) if args.out is not None else default_out(args.robot)
     start = time.perf_counter()
     say = (lambda m: print(m, file=sys.stderr)) if not args.quiet else (lambda m: None)
-    say(f"hybrid8 generate: robot '{robot.name}' from {robot.source}")
+    say(f"hybrid8 generate: robot '{robot.name}' from {robot.source} into {out}")
     tree = generate_tree(robot, progress=say)
     elapsed = time.perf_counter() - start
     if args.check:
@@ -97,11 +111,15 @@ def cmd_generate(args) -> int:
             for p in problems:
                 print(f"{out}/{p}", file=sys.stderr)
             print(f"hybrid8 generate --check: {out} is not what the derivations give "
-                  f"({len(problems)} file(s)); run `hybrid8 generate`", file=sys.stderr)
+                  f"({len(problems)} file(s)); run `hybrid8 generate` with the same options",
+                  file=sys.stderr)
             return 1
         say(f"generate --check: {out} is up to date ({len(tree.files)} files, {elapsed:.1f} s)")
         return 0
-    changed = write_tree(tree, out)
+    try:
+        changed = write_tree(tree, out, robot, force=args.force)
+    except OutputError as error:
+        raise UsageError(f"generate: {error}") from None
     say("operation counts (mul, add, div, calls) of the generated functions:")
     for name, ops in tree.operations.items():
         say(f"  {name:24s} {ops['mul']:5d} {ops['add']:5d} {ops['div']:4d} {ops['call']:4d}")
@@ -246,6 +264,7 @@ def cmd_id(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hybrid8", description="Symbolic derivation and code generation for "
                      "the 8-DOF hybrid manipulator (3-DOF parallel + 5-DOF serial).")
+    parser.add_argument("--version", action="version", version=f"hybrid8 {__version__}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
 
     def with_robot(p):
@@ -253,10 +272,18 @@ def build_parser() -> argparse.ArgumentParser:
         return p
 
     g = with_robot(sub.add_parser("generate", help="regenerate the C and NumPy code"))
-    g.add_argument("--out", default="generated", metavar="DIR", help="output tree (default: ./generated)")
-    g.add_argument("--check", action="store_true", help="exit 1 if DIR is not what the derivations give")
-    g.add_argument("--prefix", default=None, help="C symbol prefix (default h8_ or [codegen] prefix)")
-    g.add_argument("--quiet", action="store_true", help="no progress output")
+    g.add_argument("--out", default=None, metavar="DIR",
+                   help="output tree (default: ./generated for the embedded robot, "
+                        "./generated_<stem> for --robot <stem>.toml)")
+    g.add_argument("--check", action="store_true",
+                   help="write nothing; exit 1 if DIR is not byte-identical to what the "
+                        "derivations give (extra files count)")
+    g.add_argument("--force", action="store_true",
+                   help="replace DIR even if it holds code of another robot file or files "
+                        "hybrid8 did not generate")
+    g.add_argument("--prefix", default=None, metavar="P",
+                   help="C symbol prefix, e.g. arm_ (default: [codegen] prefix, else h8_)")
+    g.add_argument("--quiet", action="store_true", help="no progress output on stderr")
     g.set_defaults(run=cmd_generate)
 
     sub.add_parser("robot", help="print the embedded default robot file").set_defaults(run=cmd_robot)
