@@ -51,6 +51,21 @@
 #endif
 #endif
 
+/* h8_sincos_n: c[i] = cos(x[i]), s[i] = sin(x[i]) for i = 0..n-1 (radians).
+ * x, c and s must not overlap. (Plain libm loop.) */
+#if defined(__GNUC__) || defined(__clang__)
+static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
+    __attribute__((unused));
+#endif
+static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        c[i] = H8_COS(x[i]);
+        s[i] = H8_SIN(x[i]);
+    }
+}
+
 int h8_geometry_default(h8_geometry *geometry)
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
