@@ -79,6 +79,11 @@ def test_geometry_recipe_writes_beside_and_never_over_another_robot(tmp_path):
     forced = run("generate", "--robot", "mine.toml", "--out", "generated", "--force", "--quiet",
                  cwd=tmp_path)
     assert forced.returncode == 0 and "0.33" in (embedded / "c" / "h8_robot.c").read_text()
+    # an edited version of the same robot file is regenerated in place
+    (tmp_path / "mine.toml").write_text(robot.replace("L1 = 0.310", "L1 = 0.340"))
+    again = run("generate", "--robot", "mine.toml", "--quiet", cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert "0.34" in (tmp_path / "generated_mine" / "c" / "h8_robot.c").read_text()
 
 
 def test_files_hybrid8_did_not_write_are_not_overwritten(tmp_path):
