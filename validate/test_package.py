@@ -113,3 +113,19 @@ def test_no_tracked_file_names_a_path_outside_the_repository():
                  and (ROOT / name).is_file()
                  and pattern.search((ROOT / name).read_text(encoding="utf-8", errors="replace"))]
     assert offenders == []
+
+
+def test_wheel_holds_one_top_level_package_and_the_generated_c(tmp_path):
+    """`pip wheel .`: the only top-level package is hybrid8; the C, templates and the robot file
+    travel with it."""
+    import zipfile
+    result = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w",
+                             str(tmp_path), str(ROOT)], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    (wheel,) = tmp_path.glob("hybrid8-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    assert {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")} == {"hybrid8"}
+    for needed in ["hybrid8/c/h8_robot.h", "hybrid8/c/h8_robot.c", "hybrid8/c/CMakeLists.txt",
+                   "hybrid8/generated/kinematics.py", "hybrid8/default_robot.toml",
+                   "hybrid8/templates/c/robot.c.jinja", "hybrid8/app/cli.py", "hybrid8/__main__.py"]:
+        assert needed in names, needed
