@@ -108,9 +108,10 @@ def test_no_tracked_file_names_a_path_outside_the_repository():
     files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True).stdout.split()
     if not files:
         pytest.skip("not a git checkout")
-    pattern = re.compile(r"\.\./shared|/work/|DESIGN\.md")
-    offenders = [name for name in files if name != "validate/test_package.py"
-                 and (ROOT / name).is_file()
+    # spelt in pieces so that this file does not match itself
+    pattern = re.compile("|".join([r"\.\./" + "shared", "/" + "work/", "/" + "tmp/[a-z]",
+                                   "DESIGN" + r"\.md"]))
+    offenders = [name for name in files if (ROOT / name).is_file()
                  and pattern.search((ROOT / name).read_text(encoding="utf-8", errors="replace"))]
     assert offenders == []
 
