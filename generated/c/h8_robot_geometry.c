@@ -9,6 +9,13 @@
 #include <stddef.h>
 
 /* Internal macros of the generated sources (not part of the API). */
+/* The status checks need IEEE semantics: NaN must compare unequal and isfinite must work. */
+#if defined(__FAST_MATH__)
+#error "hybrid8: do not compile the generated C with -ffast-math/-Ofast: its NaN/Inf status checks need IEEE arithmetic"
+#endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "hybrid8: do not compile the generated C with -ffinite-math-only: its NaN/Inf status checks need IEEE arithmetic"
+#endif
 /* Branch angles from one atan2: x + pi and pi - x, wrapped into (-pi, pi]. */
 #define H8_PI H8_R(3.14159265358979323846)
 #define H8_PLUS_PI(x) ((x) > H8_R(0.0) ? (x) - H8_PI : (x) + H8_PI)
@@ -51,8 +58,66 @@
 #endif
 #endif
 
-/* h8_sincos_n: c[i] = cos(x[i]), s[i] = sin(x[i]) for i = 0..n-1 (radians).
- * x, c and s must not overlap. (Plain libm loop.) */
+
+/* Fused multiply-add in the trigonometric kernel: define H8_USE_FMA (off by default) on
+ * targets with a hardware FMA (x86-64 with -mfma, AArch64, Cortex-M4F/M7 in float); elsewhere
+ * fma() would be a slow software routine. H8_MLA(a, b, c) = a*b + c. */
+#ifdef H8_USE_FMA
+#ifdef H8_FLOAT
+#define H8_MLA(a, b, c) fmaf((a), (b), (c))
+#else
+#define H8_MLA(a, b, c) fma((a), (b), (c))
+#endif
+#else
+#define H8_MLA(a, b, c) ((a)*(b) + (c))
+#endif
+
+/* h8_sincos_n: c[i] = cos(x[i]), s[i] = sin(x[i]) for i = 0..n-1 (radians); x, c and s must
+ * not overlap. When every |x[i]| <= H8_SINCOS_BOUND (1e5 in double, 6000 in float) a branch-free
+ * loop that compilers vectorise computes them: x = k pi/2 + y with k = round(2x/pi) and
+ * y = x - k (P1 + P2 + P3 [+ P4]) carried as a double-length pair (Cody-Waite: pi/2 split into
+ * pieces of 33, 33, 53 bits in double, 12, 12, 12, 24 bits in float, so that every k Pi is
+ * exact), then minimax polynomials on |y| <= pi/4 (fdlibm's __kernel_sin/__kernel_cos in
+ * double, Cephes' sinf/cosf in float) and the quadrant k mod 4 by selects. Otherwise (a large
+ * or non-finite entry) every entry goes to libm. Define H8_SINCOS_LIBM to always use libm
+ * (then C equals NumPy bitwise where libm agrees). Accuracy: docs/c_runtime.md. */
+#ifdef H8_FLOAT
+#define H8_SINCOS_BOUND H8_R(6000.0)
+#define H8_SINCOS_BLOCK 8
+#define H8_ROUND_MAGIC H8_R(0x1.8p23)           /* 1.5 * 2^23: x + M - M = round(x), |x| < 2^22 */
+#define H8_TWO_OVER_PI H8_R(0x1.45f306p-1)
+#define H8_PIO2_1 H8_R(0x1.922p+0)              /* pi/2 = P1 + P2 + P3 + P4 + O(2^-68) */
+#define H8_PIO2_2 H8_R(-0x1.2aep-18)
+#define H8_PIO2_3 H8_R(-0x1.deap-31)
+#define H8_PIO2_4 H8_R(0x1.184698p-44)
+#define H8_S1 H8_R(-1.6666654611e-1)            /* Cephes sinf, |y| <= pi/4 */
+#define H8_S2 H8_R(8.3321608736e-3)
+#define H8_S3 H8_R(-1.9515295891e-4)
+#define H8_C1 H8_R(4.166664568298827e-2)        /* Cephes cosf, |y| <= pi/4 */
+#define H8_C2 H8_R(-1.388731625493765e-3)
+#define H8_C3 H8_R(2.443315711809948e-5)
+#else
+#define H8_SINCOS_BOUND H8_R(1e5)
+#define H8_SINCOS_BLOCK 4
+#define H8_ROUND_MAGIC H8_R(0x1.8p52)           /* 1.5 * 2^52: x + M - M = round(x), |x| < 2^51 */
+#define H8_TWO_OVER_PI H8_R(0x1.45f306dc9c883p-1)
+#define H8_PIO2_1 H8_R(0x1.921fb544p+0)         /* fdlibm pio2_1, pio2_2, pio2_2t: */
+#define H8_PIO2_2 H8_R(0x1.0b4611a6p-34)        /* pi/2 = P1 + P2 + P3 + O(2^-122) */
+#define H8_PIO2_3 H8_R(0x1.3198a2e037073p-69)
+#define H8_S1 H8_R(-1.66666666666666324348e-01) /* fdlibm __kernel_sin, |y| <= pi/4 */
+#define H8_S2 H8_R(8.33333333332248946124e-03)
+#define H8_S3 H8_R(-1.98412698298579493134e-04)
+#define H8_S4 H8_R(2.75573137070700676789e-06)
+#define H8_S5 H8_R(-2.50507602534068634195e-08)
+#define H8_S6 H8_R(1.58969099521155010221e-10)
+#define H8_C1 H8_R(4.16666666666666019037e-02)  /* fdlibm __kernel_cos, |y| <= pi/4 */
+#define H8_C2 H8_R(-1.38888888888741095749e-03)
+#define H8_C3 H8_R(2.48015872894767294178e-05)
+#define H8_C4 H8_R(-2.75573143513906633035e-07)
+#define H8_C5 H8_R(2.08757232129817482790e-09)
+#define H8_C6 H8_R(-1.13596475577881948265e-11)
+#endif
+
 #if defined(__GNUC__) || defined(__clang__)
 static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
     __attribute__((unused));
@@ -60,6 +125,73 @@ static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
 static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
 {
     int i;
+#ifndef H8_SINCOS_LIBM
+    int outside = 0;
+    for (i = 0; i < n; ++i) outside |= !(H8_FABS(x[i]) <= H8_SINCOS_BOUND);
+    if (!outside) {
+        /* blocks of H8_SINCOS_BLOCK in local arrays: a fixed trip count and no aliasing, so that
+         * the loop vectorises even under gcc -O2's very-cheap cost model */
+        int base, j;
+        for (base = 0; base < n; base += H8_SINCOS_BLOCK) {
+            h8_real xb[H8_SINCOS_BLOCK], cb[H8_SINCOS_BLOCK], sb[H8_SINCOS_BLOCK];
+            const int m = n - base < H8_SINCOS_BLOCK ? n - base : H8_SINCOS_BLOCK;
+            for (j = 0; j < H8_SINCOS_BLOCK; ++j) xb[j] = j < m ? x[base + j] : H8_R(0.0);
+            for (j = 0; j < H8_SINCOS_BLOCK; ++j) {
+                const h8_real xi = xb[j];
+                const h8_real k = (xi*H8_TWO_OVER_PI + H8_ROUND_MAGIC) - H8_ROUND_MAGIC;
+                /* quadrant: q = k - 4 round(k/4) in {-2, -1, 0, 1, 2}, i.e. k mod 4 */
+                const h8_real q = k - H8_R(4.0)*((k*H8_R(0.25) + H8_ROUND_MAGIC) - H8_ROUND_MAGIC);
+                /* y = yh + yl = x - k pi/2: r exact (k P1 exact, Sterbenz); two_sum for the rest */
+                const h8_real r = xi - k*H8_PIO2_1;
+                const h8_real w2 = k*H8_PIO2_2;
+                const h8_real y2 = r - w2;
+                const h8_real b2 = y2 - r;
+                const h8_real e2 = (r - (y2 - b2)) - (w2 + b2);
+#ifdef H8_FLOAT
+                const h8_real w3 = k*H8_PIO2_3;
+                const h8_real y3 = y2 - w3;
+                const h8_real b3 = y3 - y2;
+                const h8_real e3 = (y2 - (y3 - b3)) - (w3 + b3);
+                const h8_real e = (e2 + e3) - k*H8_PIO2_4;
+#else
+                const h8_real y3 = y2;
+                const h8_real e = e2 - k*H8_PIO2_3;
+#endif
+                const h8_real yh = y3 + e;
+                const h8_real yl = e - (yh - y3);
+                const h8_real z = yh*yh;
+                const h8_real hz = H8_R(0.5)*z;
+                const h8_real one_hz = H8_R(1.0) - hz;
+#ifdef H8_FLOAT
+                const h8_real ps = H8_MLA(H8_MLA(H8_S3, z, H8_S2), z, H8_S1);
+                const h8_real pc = H8_MLA(H8_MLA(H8_C3, z, H8_C2), z, H8_C1);
+                const h8_real sy = yh + (H8_MLA(yh*z, ps, yl) - hz*yl);
+                const h8_real cy = one_hz + (((H8_R(1.0) - one_hz) - hz) + H8_MLA(z*z, pc, -yh*yl));
+#else
+                /* fdlibm: sin = yh - ((z (yl/2 - v r) - yl) - v S1), cos = 1 - z/2 + (z r' - yh yl) */
+                const h8_real w = z*z;
+                const h8_real v = z*yh;
+                const h8_real rs = H8_MLA(z*w, H8_MLA(z, H8_S6, H8_S5), H8_MLA(z, H8_MLA(z, H8_S4, H8_S3), H8_S2));
+                const h8_real rc = H8_MLA(z, H8_MLA(z, H8_MLA(z, H8_C3, H8_C2), H8_C1),
+                                         w*w*H8_MLA(z, H8_MLA(z, H8_C6, H8_C5), H8_C4));
+                const h8_real sy = yh - ((z*(H8_R(0.5)*yl - v*rs) - yl) - v*H8_S1);
+                const h8_real cy = one_hz + (((H8_R(1.0) - one_hz) - hz) + (z*rc - yh*yl));
+#endif
+                /* q = 0: (s, c) = (sy, cy); 1: (cy, -sy); 2 or -2: (-sy, -cy); -1: (-cy, sy) */
+                const int odd = q*q == H8_R(1.0);
+                const h8_real sa = odd ? cy : sy;
+                const h8_real ca = odd ? sy : cy;
+                sb[j] = (q < H8_R(-0.5) || q > H8_R(1.5)) ? -sa : sa;
+                cb[j] = (q > H8_R(0.5) || q < H8_R(-1.5)) ? -ca : ca;
+            }
+            for (j = 0; j < m; ++j) {
+                c[base + j] = cb[j];
+                s[base + j] = sb[j];
+            }
+        }
+        return;
+    }
+#endif
     for (i = 0; i < n; ++i) {
         c[i] = H8_COS(x[i]);
         s[i] = H8_SIN(x[i]);
