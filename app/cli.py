@@ -4,8 +4,10 @@ on stderr and a non-zero exit, never a traceback."""
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import math
+import os
 import re
 import sys
 import time
@@ -33,7 +35,22 @@ class UsageError(Exception):
     """A problem with what the user typed; printed as one line, exit status 2."""
 
 
+#: what counts as a number, not an option, after an option taking values: -1, -1.5, -.5, -1e-3,
+#: -1E+3, -inf, -nan (argparse's own pattern misses exponents)
+NEGATIVE_NUMBER = re.compile(r"^-(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|infinity|nan)$",
+                             re.IGNORECASE)
+
+#: default of ``ik --tol``: orthonormality of the pose's rotation (max |singular value - 1|) and
+#: the rotation (rad) about the tool axis by which a pose may miss the 5-DOF arm's reachable
+#: set; large enough for the 6-decimal pose that ``fk`` prints (rounding: <= 1.5e-6)
+POSE_TOL = 1e-5
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
+
     def error(self, message):
         raise UsageError(f"{self.prog}: {message}")
 
@@ -42,8 +59,8 @@ def _finite(name: str, values) -> list[float]:
     out = []
     for v in values:
         try:
-            x = float(v)
-        except ValueError:
+            x = float(v.replace("_", "x") if isinstance(v, str) else v)
+        except (ValueError, TypeError):
             raise UsageError(f"{name}: {v!r} is not a number") from None
         if not math.isfinite(x):
             raise UsageError(f"{name}: {v!r} is not a finite number")
@@ -57,6 +74,12 @@ def _robot(args):
         print(f"hybrid8: deriving the code of robot '{robot.name}' ({robot.source}) in memory, "
               "a few seconds", file=sys.stderr)
     return robot
+
+
+def _robot_json(robot) -> dict:
+    """The robot that a JSON result is about: name, robot file (display name) and the first 16
+    hex digits of its SHA-256."""
+    return {"name": robot.name, "file": robot.source, "sha256": robot.sha256[:16]}
 
 
 def _kinematics(robot):
@@ -75,6 +98,31 @@ def _within(robot, q_deg) -> bool:
 
 def _wrap(values):
     return [(v + 180.0) % 360.0 - 180.0 for v in values]
+
+
+def _tolerance(value) -> float:
+    tol = _finite("--tol", [value])[0]
+    if not 0.0 < tol <= 0.1:
+        raise UsageError(f"--tol: {value!r} must be in (0, 0.1]")
+    return tol
+
+
+def _proper_pose(pose, tol: float):
+    """The 4x4 pose with its rotation replaced by the nearest rotation matrix (polar factor),
+    after checking that it is one to ``tol``: last row 0 0 0 1, every singular value of the
+    rotation within tol of 1 and det > 0 (a reflection is refused)."""
+    if np.abs(pose[3] - [0.0, 0.0, 0.0, 1.0]).max() > tol:
+        raise UsageError("--pose: the last row must be 0 0 0 1 (a homogeneous rigid transform)")
+    u, sigma, vt = np.linalg.svd(pose[:3, :3])
+    if np.abs(sigma - 1.0).max() > tol:
+        raise UsageError(f"--pose: the rotation is not orthonormal to --tol {tol:g} (singular values "
+                         + ", ".join(f"{v:.9g}" for v in sigma) + ")")
+    if np.linalg.det(pose[:3, :3]) <= 0.0:
+        raise UsageError("--pose: the rotation has determinant -1 (a reflection, not a rotation)")
+    proper = pose.copy()
+    proper[:3, :3] = u @ vt
+    proper[3] = [0.0, 0.0, 0.0, 1.0]
+    return proper
 
 
 # --- commands ---------------------------------------------------------------------------------
@@ -139,8 +187,9 @@ def cmd_fk(args) -> int:
         raise UsageError(f"fk: {STATUS_TEXT.get(int(status), int(status))} "
                          "(the parallel robot cannot assemble at these angles)")
     if args.json:
-        print(json.dumps({"units": {"platform": "m", "T": "m (rotation dimensionless)",
-                                    "phi": "deg", "theta": "deg"},
+        print(json.dumps({"robot": _robot_json(robot),
+                          "units": {"platform": "m", "T": "m (rotation dimensionless)",
+                                    "phi": "deg", "theta": "deg", "mode": "1 = larger Z_p, -1 = smaller"},
                           "mode": args.mode, "phi": phi, "theta": theta,
                           "platform": p.tolist(), "T": T.tolist()}, indent=2))
         return 0
@@ -156,12 +205,10 @@ def cmd_ik(args) -> int:
     robot = _robot(args)
     kin = _kinematics(robot)
     platform = np.array(_finite("--platform", args.platform))
+    tol = _tolerance(args.tol)
     if args.pose is not None:
-        pose = np.array(_finite("--pose", args.pose)).reshape(4, 4)
-        if not np.allclose(pose[3], [0, 0, 0, 1]) or not np.allclose(pose[:3, :3] @ pose[:3, :3].T, np.eye(3), atol=1e-6):
-            raise UsageError("--pose: not a homogeneous rigid transform (rotation not orthonormal "
-                             "to 1e-6, or last row not 0 0 0 1)")
-        phis, thetas, valid, branch, distance, status = kin.ik6(platform, pose)
+        pose = _proper_pose(np.array(_finite("--pose", args.pose)).reshape(4, 4), tol)
+        phis, thetas, valid, branch, distance, status = kin.ik6(platform, pose, tol)
         rows = [(k, thetas[k], int(branch[k])) for k in range(4) if valid[k]]
         target_point, target_axis = pose[:3, 3], pose[:3, 0]
         if status == 0 and not rows:
@@ -174,8 +221,10 @@ def cmd_ik(args) -> int:
             raise UsageError("ik: give --pose (16 numbers) or both --point and --axis")
         target_point = np.array(_finite("--point", args.point))
         target_axis = np.array(_finite("--axis", args.axis))
-        if np.linalg.norm(target_axis) < 1e-12:
+        scale = np.abs(target_axis).max()
+        if not scale > 0.0:
             raise UsageError("--axis: the tool axis must not be zero")
+        target_axis = target_axis / scale
         target_axis = target_axis / np.linalg.norm(target_axis)
         pose = None
         phis, thetas, status = kin.ik5(platform, target_point, target_axis)
@@ -205,8 +254,11 @@ def cmd_ik(args) -> int:
                 continue
             solutions.append(solution)
     if args.json:
-        print(json.dumps({"units": {"phi": "deg", "theta": "deg", "residual": "m and 1 (max abs "
-                                    "FK error of position and axis/rotation entries)"},
+        print(json.dumps({"robot": _robot_json(robot),
+                          "units": {"phi": "deg", "theta": "deg", "platform": "m", "point": "m",
+                                    "residual": "m and 1 (max abs FK error of position and "
+                                    "axis/rotation entries)", "tol": "1 and rad"},
+                          "tol": tol,
                           "task": "6-D pose" if pose is not None else "5-D point + axis",
                           "solutions": solutions}, indent=2))
         return 0
@@ -229,6 +281,7 @@ def cmd_example(args) -> int:
     result = rebuild_example(robot, _kinematics(robot))
     if args.json:
         result = dict(result)
+        result["robot"] = _robot_json(robot)
         result["units"] = {"angles": "deg", "platform": "m", "T": "m", "residual": "max of m and rad",
                            "platform_error": "m"}
         print(json.dumps(result, indent=2))
@@ -256,7 +309,7 @@ def cmd_id(args) -> int:
     from .trajectory import TrajectoryError, command_id
     robot = _robot(args)
     try:
-        return command_id(robot, args)
+        return command_id(robot, args, stdout=_REAL_STDOUT[-1] if _REAL_STDOUT else None)
     except TrajectoryError as error:
         raise UsageError(f"id: {error}") from None
 
@@ -301,6 +354,10 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--point", nargs=3, metavar=("X", "Y", "Z"), help="tool point (ground frame)")
     k.add_argument("--axis", nargs=3, metavar=("UX", "UY", "UZ"), help="tool axis (ground frame)")
     k.add_argument("--within-limits", action="store_true", help="keep only solutions inside the joint limits")
+    k.add_argument("--tol", default=POSE_TOL, metavar="TOL",
+                   help=f"--pose: orthonormality of the rotation (max |singular value - 1|) and the "
+                        f"rotation (rad) about the tool axis by which the pose may miss the arm's "
+                        f"reachable set (default {POSE_TOL:g}, accepts the pose fk prints)")
     k.add_argument("--json", action="store_true")
     k.set_defaults(run=cmd_ik)
 
@@ -309,25 +366,80 @@ def build_parser() -> argparse.ArgumentParser:
                    help="columns t (s), phi1..phi3, theta1..theta5 (rad); optional dphi*, ddphi*, dtheta*, ddtheta*")
     d.add_argument("-o", "--output", metavar="TORQUES.csv", help="output CSV (default: standard output)")
     d.add_argument("--plot", metavar="FIG.png", help="write a PNG plot of torques and powers")
+    d.add_argument("--mode", type=int, choices=(1, -1), default=None,
+                   help="assembly mode at the first row (default: the robot file's); then "
+                        "followed by continuity")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(run=cmd_id)
 
     e = with_robot(sub.add_parser("example", help="the paper's numerical example (§IV, Table II) rebuilt"))
     e.add_argument("--json", action="store_true")
     e.set_defaults(run=cmd_example)
+
+    from .workspace import add_parser as add_workspace_parser
+    add_workspace_parser(sub, with_robot)
+    from .plan import add_parser as add_plan_parser
+    add_plan_parser(sub, with_robot)
+    from .energy import add_parser as add_energy_parser
+    add_energy_parser(sub, with_robot)
     return parser
 
 
-def main(argv=None) -> int:
-    parser = build_parser()
+#: the real standard output while a command runs (its text is collected, then written once)
+_REAL_STDOUT: list = []
+
+
+def _write_stdout(stream, text: str) -> str | None:
+    """Write ``text`` to ``stream`` at once; None, or the reason it could not be written."""
+    from ..generator.files import describe
     try:
-        args = parser.parse_args(argv)
-        if not getattr(args, "command", None):
-            parser.print_help()
-            return 2
-        if args.command == "ik" and args.pose is not None and (args.point or args.axis):
-            raise UsageError("ik: give either --pose or --point/--axis, not both")
-        return args.run(args)
+        stream.write(text)
+        stream.flush()
+        return None
+    except BrokenPipeError:
+        return "the reader closed the pipe"
+    except OSError as error:
+        return describe(error)
+
+
+def _silence_stdout():
+    """After a failed write: point file descriptor 1 at /dev/null so that the interpreter's
+    final flush does not print a second error."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError, io.UnsupportedOperation):
+        pass
+
+
+def _run(parser, argv) -> int:
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 2
+    if args.command == "ik" and args.pose is not None and (args.point or args.axis):
+        raise UsageError("ik: give either --pose or --point/--axis, not both")
+    return args.run(args)
+
+
+def main(argv=None) -> int:
+    """Run the command line; returns the exit status (0 ok, 1 ``generate --check`` found a
+    difference, 2 an error reported in one line on stderr, 130 interrupted). Whatever a command
+    prints on standard output is collected and written once at the end, so an error leaves
+    nothing half-printed; a failing write (a full disk, a closed pipe) is an error too."""
+    parser = build_parser()
+    real = sys.stdout
+    buffer = io.StringIO()
+    _REAL_STDOUT.append(real)
+    sys.stdout = buffer
+    code = 2
+    try:
+        try:
+            code = _run(parser, argv)
+        finally:
+            sys.stdout = real
+            _REAL_STDOUT.pop()
     except UsageError as error:
         print(error, file=sys.stderr)
         return 2
@@ -335,10 +447,29 @@ def main(argv=None) -> int:
         print(f"hybrid8: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("hybrid8: interrupted", file=sys.stderr)
+        print("hybrid8: interrupted; nothing was written", file=sys.stderr)
         return 130
-    except BrokenPipeError:
-        return 0
+    except OSError as error:                         # a file-system error no command named
+        from ..generator.files import describe
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"hybrid8: {where}{describe(error)}", file=sys.stderr)
+        return 2
+    except SystemExit as exit_:                      # --help, --version
+        text = buffer.getvalue()
+        problem = _write_stdout(real, text) if text else None
+        if problem:
+            print(f"hybrid8: cannot write to standard output ({problem})", file=sys.stderr)
+            _silence_stdout()
+            return 2
+        return exit_.code if isinstance(exit_.code, int) else 0
+    text = buffer.getvalue()
+    if text:
+        problem = _write_stdout(real, text)
+        if problem:
+            print(f"hybrid8: cannot write to standard output ({problem})", file=sys.stderr)
+            _silence_stdout()
+            return 2
+    return code
 
 
 if __name__ == "__main__":
