@@ -5,7 +5,7 @@ float, plus any extra flags), caches it in a temporary directory keyed by a hash
 the compiler and the flags, and returns a :class:`CLibrary` whose attributes are thin ctypes
 wrappers, one per function of the header::
 
-    lib = load()                           # double; load("float") for -DH8_FLOAT
+    lib = load()                           # double; load("float") for -DH8_FLOAT (symbols _f32)
     status, out = lib.serial_fk(theta)     # theta: (5,) or (..., 5)
     out["T"]                               # (16,) or (..., 16), the C shape; see CFunction.shapes
 
@@ -38,7 +38,7 @@ import numpy as np
 
 __all__ = ["ROOT", "C_DIR", "HEADER", "SOURCES", "STRICT_FLAGS", "CompileError", "CParam",
            "CFunction", "CLibrary", "which", "missing", "parse_header", "compile_c",
-           "build_library", "load", "cache_dir", "status_names", "real_prefix"]
+           "build_library", "load", "cache_dir", "status_names", "real_prefix", "symbol_suffix"]
 
 ROOT = Path(__file__).resolve().parents[1]
 C_DIR = ROOT / "generated" / "c"
@@ -213,6 +213,18 @@ def real_prefix(header_text: str) -> str:
     return m.group(1)
 
 
+def symbol_suffix(header_text: str, real: str) -> str:
+    """The suffix of the symbols behind the public names in a ``real`` build: ``"_f32"`` for
+    float (``#define <PREFIX>SYMBOL_SUFFIX "_f32"`` in the header's float branch), ``""`` for
+    double."""
+    if real == "double":
+        return ""
+    m = re.search(r'#define\s+\w*SYMBOL_SUFFIX\s+"(\w+)"', header_text)
+    if not m:
+        raise ValueError("header has no float SYMBOL_SUFFIX")
+    return m.group(1)
+
+
 def status_names(header_text: str) -> dict[str, int]:
     """``#define <PREFIX>E_NAME (-k)`` and ``<PREFIX>OK`` of the header: name -> value."""
     return {m.group(1): int(m.group(2)) for m in
@@ -283,7 +295,7 @@ class _Wrapper:
 
     def __init__(self, lib: "CLibrary", fn: CFunction):
         self.lib, self.fn = lib, fn
-        self.cfunc = getattr(lib.dll, fn.cname)
+        self.cfunc = getattr(lib.dll, fn.cname + lib.symbol_suffix)
         self.cfunc.restype = ctypes.c_int
         real_c = ctypes.c_float if lib.real == "float" else ctypes.c_double
         self.cfunc.argtypes = [
@@ -394,6 +406,7 @@ class CLibrary:
         self.dtype = np.float32 if real == "float" else np.float64
         text = Path(header).read_text()
         self.prefix = real_prefix(text)
+        self.symbol_suffix = symbol_suffix(text, real)
         self.functions = parse_header(text)
         self.status = status_names(text)
         self.dll = ctypes.CDLL(str(self.path))

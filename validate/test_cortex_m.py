@@ -69,6 +69,8 @@ CASES = 40                    # random well-conditioned cases per function
 
 HEADER_TEXT = cbuild.HEADER.read_text()
 PREFIX = cbuild.real_prefix(HEADER_TEXT)
+#: the float build's symbols carry this suffix behind the public names (header's ABI macros)
+SUFFIX = cbuild.symbol_suffix(HEADER_TEXT, "float")
 FUNCTIONS = cbuild.parse_header(HEADER_TEXT)
 HANDWRITTEN = {"serial_ik6_ex", "serial_ik6", "ik5", "ik6"}
 ANGLE_OUTPUTS = {("serial_ik5", "theta"), ("serial_ik5_frames", "theta"),
@@ -127,7 +129,8 @@ def test_stack_usage(cm4_object):
     out, _ = cm4_object
     frames = _stack_frames(out)
     ours = {k: v for k, v in frames.items() if k.startswith(PREFIX)}
-    assert set(f.cname for f in FUNCTIONS.values()) <= set(ours), "functions missing in .su"
+    assert set(f.cname + SUFFIX for f in FUNCTIONS.values()) <= set(ours), \
+        "functions missing in .su"
     edges = _call_graph(out)
 
     def chain(name, seen=()):
@@ -173,7 +176,7 @@ def test_code_size(cm4_object):
     for name, size in sorted(sizes.items(), key=lambda kv: -kv[1]):
         print(f"{name:28s} {size:7d}")
     print(f"{'total':28s} {sum(sizes.values()):7d}; undefined: {sorted(undefined)}")
-    missing_fns = {f.cname for f in FUNCTIONS.values()} - set(sizes)
+    missing_fns = {f.cname + SUFFIX for f in FUNCTIONS.values()} - set(sizes)
     assert not missing_fns, f"no code for {missing_fns}"
     soft_double = sorted(s for s in undefined if s.startswith("__aeabi_d") or s.endswith("df3")
                          or s.endswith("df2") or s in ("__aeabi_f2d", "__aeabi_d2f"))

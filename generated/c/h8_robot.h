@@ -25,6 +25,36 @@ typedef float h8_real;
 typedef double h8_real;
 #endif
 
+/* Precision ABI: a library built with H8_FLOAT and a caller built without it (or the
+ * reverse) must not link, since they disagree on h8_real. So in the float build every
+ * public function's symbol carries the suffix _f32 behind the public name (h8_fk is the
+ * symbol h8_fk_f32); the double build keeps the plain names. Source code uses the
+ * public names in both; only FFI users (ctypes, ...) of a float build see the suffix. */
+#ifdef H8_FLOAT
+#define H8_SYMBOL_SUFFIX "_f32"
+#define h8_serial_fk h8_serial_fk_f32
+#define h8_serial_jacobian h8_serial_jacobian_f32
+#define h8_serial_singularity h8_serial_singularity_f32
+#define h8_serial_ik5 h8_serial_ik5_f32
+#define h8_serial_ik5_frames h8_serial_ik5_frames_f32
+#define h8_parallel_fk h8_parallel_fk_f32
+#define h8_parallel_ik h8_parallel_ik_f32
+#define h8_parallel_jacobian h8_parallel_jacobian_f32
+#define h8_fk h8_fk_f32
+#define h8_serial_rnea h8_serial_rnea_f32
+#define h8_serial_energy h8_serial_energy_f32
+#define h8_platform_motion h8_platform_motion_f32
+#define h8_parallel_id h8_parallel_id_f32
+#define h8_parallel_energy h8_parallel_energy_f32
+#define h8_id h8_id_f32
+#define h8_serial_ik6_ex h8_serial_ik6_ex_f32
+#define h8_serial_ik6 h8_serial_ik6_f32
+#define h8_ik5 h8_ik5_f32
+#define h8_ik6 h8_ik6_f32
+#else
+#define H8_SYMBOL_SUFFIX ""
+#endif
+
 /* Status codes. */
 #define H8_OK 0
 #define H8_E_NONFINITE (-1) /* an input is NaN or infinite */

@@ -14,6 +14,18 @@
 
 #include "h8_robot.h"
 
+/* Float build: symbols carry the suffix _f32 behind the public names (see h8_robot.h). */
+#ifdef H8_FLOAT
+#define h8_geometry_default h8_geometry_default_f32
+#define h8_serial_fk_g h8_serial_fk_g_f32
+#define h8_serial_jacobian_g h8_serial_jacobian_g_f32
+#define h8_serial_ik5_g h8_serial_ik5_g_f32
+#define h8_parallel_fk_g h8_parallel_fk_g_f32
+#define h8_parallel_ik_g h8_parallel_ik_g_f32
+#define h8_parallel_jacobian_g h8_parallel_jacobian_g_f32
+#define h8_fk_g h8_fk_g_f32
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif
