@@ -454,6 +454,12 @@ def main(argv=None) -> int:
         where = f"{error.filename}: " if error.filename else ""
         print(f"hybrid8: {where}{describe(error)}", file=sys.stderr)
         return 2
+    except Exception as error:                       # a bug: still one line, exit 3
+        if os.environ.get("HYBRID8_DEBUG"):
+            raise
+        print(f"hybrid8: internal error ({type(error).__name__}: {error}); please report it "
+              "(HYBRID8_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 3
     except SystemExit as exit_:                      # --help, --version
         text = buffer.getvalue()
         problem = _write_stdout(real, text) if text else None

@@ -1,6 +1,6 @@
 """``hybrid8 id``: inverse dynamics along a trajectory CSV (derive/trajectory.py).
 
-Checked here: the exact output columns; torques equal the generated ``dyn.id`` row by row;
+Checked here: the exact output columns; torques equal the generated ``dyn.inverse_dynamics`` row by row;
 differentiated rates agree with the exact ones to the finite-difference error (velocity error
 <= h^2/3 max|q'''|, acceleration error <= h^2 max|q''''| (theory 11/12 h^2 at the ends),
 torques converging as h^2); power balance: E_total equals the change of the whole robot's
@@ -103,7 +103,7 @@ def test_subprocess_output_columns_and_torques_row_by_row(files, dyn, demo):
     t, q, dq, ddq = demo
     assert table.shape == (t.size, 20)
     assert np.array_equal(table[:, 0], t)              # written at full precision, read back exactly
-    tau, status = dyn.id(q, dq, ddq)
+    tau, status = dyn.inverse_dynamics(q, dq, ddq)
     assert (status == 0).all()
     np.testing.assert_allclose(table[:, 1:9], tau, rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(table[:, 9:17], tau * dq, rtol=1e-13, atol=1e-13)
@@ -313,7 +313,7 @@ def test_comments_blank_lines_and_extra_columns(tmp_path, capsys, robot, dyn):
     assert table.shape == (6, 20)
     # a constant pose: zero rates, so the torques are the static ones
     q = np.array([float(v) for v in ROW.split(",")])
-    tau, _ = dyn.id(q, np.zeros(8), np.zeros(8))
+    tau, _ = dyn.inverse_dynamics(q, np.zeros(8), np.zeros(8))
     np.testing.assert_allclose(table[:, 1:9], np.broadcast_to(tau, (6, 8)), atol=1e-9)
     assert np.abs(table[:, 9:]).max() < 1e-9
 
@@ -388,3 +388,183 @@ def test_library_errors_name_the_sample(robot, demo):
         tj.inverse_dynamics_along(robot, t, q[:, :5])
     with pytest.raises(tj.TrajectoryError, match="at least 5"):
         tj.inverse_dynamics_along(robot, t[:4], q[:4])
+
+
+# --- branch tracking, singularities, jumps (issue 8 item 2) --------------------------------
+
+#: an actuator sweep along which the FK label "+1 = larger Z_p" swaps (at row 54 of 401): the
+#: untracked platform moves 1.68 m between two samples there
+SWAP_FROM_DEG, SWAP_TO_DEG = (138.9, 116.84, 96.24), (110.76, 112.23, -6.71)
+ARM_DEG = (45.0, 50.0, 160.0, 60.0, 35.0)
+
+
+def sweep(phi_a, phi_b, n=401, duration=4.0):
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    phi = np.radians(phi_a) + s * (np.radians(phi_b) - np.radians(phi_a))
+    return np.linspace(0.0, duration, n), np.hstack([phi, np.tile(np.radians(ARM_DEG), (n, 1))])
+
+
+def nearest_branch(kin, phi, mode0):
+    """The tracked label by the other rule the issue names: at each row the FK solution nearest
+    to the previous row's platform position (an independent formulation of continuity)."""
+    plus, s1 = kin.parallel_fk(phi, 1)
+    minus, s2 = kin.parallel_fk(phi, -1)
+    assert (s1 == 0).all() and (s2 == 0).all()
+    labels, p = [mode0], (plus if mode0 == 1 else minus)[0]
+    for k in range(1, len(phi)):
+        pick = 1 if np.linalg.norm(plus[k] - p) <= np.linalg.norm(minus[k] - p) else -1
+        labels.append(pick)
+        p = plus[k] if pick == 1 else minus[k]
+    return np.array(labels), np.where(np.array(labels)[:, None] == 1, plus, minus)
+
+
+def test_branch_tracked_through_the_label_swap(robot, kin):
+    t, q = sweep(SWAP_FROM_DEG, SWAP_TO_DEG)
+    plus, _ = kin.parallel_fk(q[:, :3], 1)
+    assert np.linalg.norm(np.diff(plus, axis=0), axis=1).max() > 1.0      # the untracked label jumps
+    result = tj.inverse_dynamics_along(robot, t, q)
+    labels, platform = nearest_branch(kin, q[:, :3], robot.parallel.mode)
+    assert np.array_equal(result["mode"], labels)
+    assert set(labels.tolist()) == {1, -1}                                  # the label did swap
+    assert np.linalg.norm(np.diff(platform, axis=0), axis=1).max() < 0.05   # 401 samples, ~1 m path
+    # at every row the torques are those of the dynamics of the tracked label
+    flipped = numpy_module(tj._flipped(robot), "dynamics")
+    own = numpy_module(robot, "dynamics")
+    for label, dyn in ((1, own), (-1, flipped)):
+        rows = result["mode"] == label
+        solve = tj._solver(dyn)
+        tau, status = solve(result["q"][rows], result["dq"][rows], result["ddq"][rows])
+        assert (status == 0).all()
+        assert np.array_equal(tau, result["tau"][rows])
+    # continuity of the torques: the largest step between samples shrinks with the step (no jump)
+    steps = []
+    for n in (401, 1601):
+        t, q = sweep(SWAP_FROM_DEG, SWAP_TO_DEG, n=n)
+        steps.append(np.abs(np.diff(tj.inverse_dynamics_along(robot, t, q)["tau"], axis=0)).max())
+    assert steps[1] < steps[0] / 3.0
+
+
+def test_mode_option_starts_on_the_other_branch(robot, kin, tmp_path, capsys):
+    t, q, dq, ddq = tj.demo_trajectory(robot, n=81)
+    result = tj.inverse_dynamics_along(robot, t, q, dq, ddq, mode=-1)
+    assert (result["mode"] == -1).all()
+    tau, status = tj._solver(numpy_module(tj._flipped(robot), "dynamics"))(q, dq, ddq)
+    assert (status == 0).all() and np.array_equal(tau, result["tau"])
+    path = tmp_path / "demo.csv"
+    tj.write_csv(path, t, q, dq, ddq)
+    code, out, err = run_in_process(capsys, path, "--mode", "-1", "--quiet")
+    assert code == 0, err
+    assert np.array_equal(np.array([r.split(",") for r in out.splitlines()[1:]], dtype=float)[:, 1:9], tau)
+
+
+def _fold(kin, phi0, direction):
+    """The direct singularity (the two assembly modes meet, the workspace boundary) on the ray
+    phi0 + s direction, by bisection between reachable and unreachable."""
+    lo, hi = 0.0, 1.0
+    assert kin.parallel_fk(phi0 + hi * direction, 1)[1] != 0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if kin.parallel_fk(phi0 + mid * direction, 1)[1] == 0 else (lo, mid)
+    return phi0 + lo * direction
+
+
+def test_through_a_direct_singularity_is_refused(robot, kin):
+    phi0 = np.radians([70.0, 85.0, 65.0])
+    direction = np.radians([-91.0, -67.6, -39.3])
+    fold = _fold(kin, phi0, direction)
+    _, m, st = kin.parallel_jacobian(fold, 1)
+    assert st != 0 or abs(m[0]) < 1e-3                       # it is a direct singularity
+    arm = np.tile(np.radians(ARM_DEG), (1, 1))
+    for n in (200, 201):                                       # straddling it, and a sample on it
+        s = np.linspace(-1.0, 1.0, n)[:, None]
+        phi = fold + (phi0 - fold) * np.abs(s)                 # to the singularity and back
+        q = np.hstack([phi, np.repeat(arm, n, axis=0)])
+        t = np.linspace(0.0, 2.0, n)
+        with pytest.raises(tj.TrajectoryError, match=r"^sample (99|100|101): .*direct singularity"):
+            tj.inverse_dynamics_along(robot, t, q)
+    # leaving the workspace through it: refused at the first row outside
+    s = np.linspace(0.0, 1.2, 121)[:, None]
+    q = np.hstack([phi0 + s * (fold - phi0), np.repeat(arm, 121, axis=0)])
+    with pytest.raises(tj.TrajectoryError, match=r"direct singularity|leaves the workspace"):
+        tj.inverse_dynamics_along(robot, np.linspace(0.0, 1.2, 121), q)
+    # a smooth near miss, resolved by the sampling, is computed
+    s = np.linspace(-1.0, 1.0, 400)[:, None]
+    phi = fold + (phi0 - fold) * np.sqrt(s ** 2 + 0.3 ** 2)
+    q = np.hstack([phi, np.repeat(arm, 400, axis=0)])
+    result = tj.inverse_dynamics_along(robot, np.linspace(0.0, 2.0, 400), q)
+    assert np.isfinite(result["tau"]).all() and len(set(result["mode"].tolist())) == 1
+
+
+def test_joint_jumps_are_refused_with_both_lines(robot, tmp_path, capsys):
+    t, q, _, _ = tj.demo_trajectory(robot, n=81)
+    wrapped = q.copy()
+    wrapped[40:, 6] -= 2 * np.pi                                # theta4 wrapped at row 40
+    path = tmp_path / "wrapped.csv"
+    tj.write_csv(path, t, wrapped)
+    out = tmp_path / "out.csv"
+    code, stdout, err = run_in_process(capsys, path, "-o", out)
+    assert code == 2 and stdout == "" and not out.exists()
+    message = err.strip().splitlines()[-1]
+    assert "line 42: theta4 jumps by -3" in message and "from line 41" in message
+    assert "unwrap" in message and "Traceback" not in err
+    spike = q.copy()
+    spike[30, 0] += 0.2                                          # a single bad sample of phi1
+    with pytest.raises(tj.TrajectoryError, match=r"^sample 30: phi1 jumps by 11.1394 deg from sample 29 and by -11.8051 deg to sample 31"):
+        tj.inverse_dynamics_along(robot, t, spike)
+
+
+@pytest.mark.parametrize("chunk", [1, 5, 64, 10_000])
+def test_blocks_do_not_change_the_result(robot, chunk):
+    """Streaming in blocks (overlapping by the stencils' reach, integrals and the branch carried)
+    gives bit-identical results, also through the label swap."""
+    t, q = sweep(SWAP_FROM_DEG, SWAP_TO_DEG, n=301)
+    whole = tj.inverse_dynamics_along(robot, t, q, chunk=10 ** 6)
+    part = tj.inverse_dynamics_along(robot, t, q, chunk=chunk)
+    for key in ("dq", "ddq", "tau", "power", "E_total", "E_consumed", "E_consumed_joint", "mode"):
+        assert np.array_equal(whole[key], part[key]), key
+
+
+# --- outputs complete or absent (issue 8 item 3) ---------------------------------------------
+
+def test_failures_leave_no_file_and_keep_the_old_one(files, tmp_path, capsys, monkeypatch):
+    folder, paths = files
+    out = tmp_path / "keep.csv"
+    out.write_text("old\n")
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join([HEADER, *rows(20), "0.2,1.2,1.4,1.1,0.7,0.8,x,1.0,0.6"]) + "\n")
+    code, _, err = run_in_process(capsys, bad, "-o", out)
+    assert code == 2 and out.read_text() == "old\n"
+    # a failing --plot (its folder does not exist): -o not written either
+    code, _, err = run_in_process(capsys, paths["rates"], "-o", out, "--plot", tmp_path / "no" / "f.png")
+    assert code == 2 and "f.png" in err and out.read_text() == "old\n"
+    # empty paths, a directory, the same file twice
+    for args, message in ((["-o", ""], "-o: the path is empty"), (["--plot", ""], "--plot: the path is empty"),
+                          (["-o", tmp_path], "is a directory"),
+                          (["-o", out, "--plot", out], "name the same file")):
+        code, _, err = run_in_process(capsys, paths["rates"], *args)
+        assert code == 2 and message in err, err
+    # an interrupt in the middle: nothing written, no temporary left
+    calls = {"n": 0}
+    real = tj._Engine.feed
+
+    def interrupted(self, *a, **k):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(tj._Engine, "feed", interrupted)
+    monkeypatch.setattr(tj, "CHUNK_ROWS", 50)
+    code, stdout, err = run_in_process(capsys, paths["rates"], "-o", out)
+    assert code == 130 and stdout == "" and out.read_text() == "old\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv", "keep.csv"]
+
+
+def test_stdout_written_once_after_success(files, capsys):
+    folder, paths = files
+    bad = folder / "late_error.csv"
+    t, q, dq, ddq = tj.demo_trajectory(None, n=30000, duration=300.0)
+    q[-1, :3] = 0.0                                              # the last row cannot assemble
+    tj.write_csv(bad, t, q, dq, ddq)
+    code, out, err = run_in_process(capsys, bad, "--quiet")
+    assert code == 2 and out == "" and "line 30001" in err
