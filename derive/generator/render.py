@@ -15,12 +15,17 @@ import jinja2
 import sympy as sp
 
 from ..kinematics import GEOMETRY
+from ..robot_schema import key_of
 from ..program import STATUS, STATUS_MEANING, Program
 from ..robot import Robot
 from .emit import count_operations, lower
 from .printers import CPrinter, NumPyPrinter, c_lines, float_literal, numpy_lines, numpy_overflow_lines
 
 __all__ = ["GeneratedTree", "render_tree", "environment"]
+
+
+#: (lo, hi) of each run-time length, from the robot-file schema (the C refuses others).
+GEOMETRY_BOUNDS = {name: key_of(*key.split(".")).bounds for name, key, _ in GEOMETRY}
 
 
 def environment() -> jinja2.Environment:
@@ -70,11 +75,13 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
                 prologue.append(f"const {real} {array.name}_{k} = {value};")
     checks = []
     if program.parameters:
-        # The geometry: present, finite, lengths positive (L0 may be zero).
+        # The geometry: present, finite, lengths within the robot file's bounds (schema).
         checks.append(f"if (geometry == NULL) return {status_names['BAD_ARGUMENT']};")
         finite = [f"isfinite(geometry->{name})" for name, _ in program.parameters] + finite
-        positive = " && ".join(f"geometry->{name} {'>=' if name == 'L0' else '>'} H8_R(0.0)"
-                               for name, _ in program.parameters)
+        positive = " && ".join(
+            f"geometry->{name} >= H8_R({float_literal(GEOMETRY_BOUNDS[name][0])}) && "
+            f"geometry->{name} <= H8_R({float_literal(GEOMETRY_BOUNDS[name][1])})"
+            for name, _ in program.parameters)
         prologue[:0] = [f"const {real} geometry_{name} = geometry->{name};"
                         for name, _ in program.parameters if f"{name}" in used]
     checks.append("if (!(" + " && ".join(finite) + f")) return {status_names['NONFINITE']};")

@@ -217,7 +217,7 @@ int h8_serial_fk_g(const h8_geometry *geometry, const h8_real theta[5], h8_real 
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
     if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L1 > H8_R(0.0) && geometry->L2 > H8_R(0.0) && geometry->L3 > H8_R(0.0) && geometry->a > H8_R(0.0) && geometry->b > H8_R(0.0) && geometry->r > H8_R(0.0) && geometry->h > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_L1 = geometry->L1;
     const h8_real geometry_L2 = geometry->L2;
     const h8_real geometry_L3 = geometry->L3;
@@ -291,7 +291,7 @@ int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
     if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L1 > H8_R(0.0) && geometry->L2 > H8_R(0.0) && geometry->L3 > H8_R(0.0) && geometry->a > H8_R(0.0) && geometry->b > H8_R(0.0) && geometry->r > H8_R(0.0) && geometry->h > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_L1 = geometry->L1;
     const h8_real geometry_L2 = geometry->L2;
     const h8_real geometry_L3 = geometry->L3;
@@ -384,7 +384,7 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
     if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(point[0]) && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0]) && isfinite(axis[1]) && isfinite(axis[2]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L1 > H8_R(0.0) && geometry->L2 > H8_R(0.0) && geometry->L3 > H8_R(0.0) && geometry->a > H8_R(0.0) && geometry->b > H8_R(0.0) && geometry->r > H8_R(0.0) && geometry->h > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_L1 = geometry->L1;
     const h8_real geometry_L2 = geometry->L2;
     const h8_real geometry_L3 = geometry->L3;
@@ -540,7 +540,7 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
     if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L1 > H8_R(0.0) && geometry->L2 > H8_R(0.0) && geometry->L3 > H8_R(0.0) && geometry->a > H8_R(0.0) && geometry->b > H8_R(0.0) && geometry->r > H8_R(0.0) && geometry->h > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_a = geometry->a;
     const h8_real geometry_b = geometry->b;
@@ -709,7 +709,7 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
     if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(p[0]) && isfinite(p[1]) && isfinite(p[2]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L1 > H8_R(0.0) && geometry->L2 > H8_R(0.0) && geometry->L3 > H8_R(0.0) && geometry->a > H8_R(0.0) && geometry->b > H8_R(0.0) && geometry->r > H8_R(0.0) && geometry->h > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_a = geometry->a;
     const h8_real geometry_b = geometry->b;
     const h8_real geometry_r = geometry->r;
@@ -817,7 +817,7 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
     if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L1 > H8_R(0.0) && geometry->L2 > H8_R(0.0) && geometry->L3 > H8_R(0.0) && geometry->a > H8_R(0.0) && geometry->b > H8_R(0.0) && geometry->r > H8_R(0.0) && geometry->h > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_a = geometry->a;
     const h8_real geometry_b = geometry->b;
@@ -1079,7 +1079,7 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
     if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L1 > H8_R(0.0) && geometry->L2 > H8_R(0.0) && geometry->L3 > H8_R(0.0) && geometry->a > H8_R(0.0) && geometry->b > H8_R(0.0) && geometry->r > H8_R(0.0) && geometry->h > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_L0 = geometry->L0;
     const h8_real geometry_L1 = geometry->L1;

@@ -6,8 +6,12 @@
  * The kinematics of robot "paper" with its lengths read at run time from a const
  * h8_geometry struct, for units calibrated one by one (the leg angles beta stay folded:
  * they fix the structure). Same conventions, status codes and branch order as h8_robot.h;
- * each function is its folded twin plus a first argument `geometry`: NULL, a non-finite entry or
- * a non-positive length (L0 may be 0) gives H8_E_BAD_ARGUMENT / H8_E_NONFINITE.
+ * each function is its folded twin plus a first argument `geometry`: NULL gives
+ * H8_E_BAD_ARGUMENT, a non-finite entry H8_E_NONFINITE, a length outside the robot file's
+ * bounds H8_E_BAD_ARGUMENT: L1, L2, L3, a, b, r, h in [1e-3, 100] m, L0 in [0, 100] m. Within
+ * them every success returns finite outputs that satisfy the kinematics to about
+ * eps (10 + q^2), q the ratio of the largest to the smallest length of the arm (L1..L3) or of
+ * the parallel robot (a, b, r, h): round-off for q <= 100 (docs/c_runtime.md).
  */
 #ifndef H8_ROBOT_GEOMETRY_H
 #define H8_ROBOT_GEOMETRY_H
