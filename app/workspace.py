@@ -345,9 +345,10 @@ def minkowski(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     i + j is set when a[i] and b[j] are), by an FFT convolution of the indicators."""
     shape = [na + nb - 1 for na, nb in zip(a.shape, b.shape)]
     fast = [int(_fft_size(n)) for n in shape]
-    fa = np.fft.rfftn(a.astype(np.float64), fast)
-    fb = np.fft.rfftn(b.astype(np.float64), fast)
-    counts = np.fft.irfftn(fa * fb, fast)[tuple(slice(0, n) for n in shape)]
+    axes = (0, 1, 2)
+    fa = np.fft.rfftn(a.astype(np.float64), fast, axes=axes)
+    fb = np.fft.rfftn(b.astype(np.float64), fast, axes=axes)
+    counts = np.fft.irfftn(fa * fb, fast, axes=axes)[tuple(slice(0, n) for n in shape)]
     return counts > 0.5
 
 
