@@ -381,7 +381,7 @@ def sensitivity(scenario, run, *, progress=None) -> list[dict]:
         s, _, _ = plan_robot(run["serial"], scenario, "serial", f, run["serial_platforms"])
         th, ts, sv = _totals(_energies(run["hybrid"], h), _energies(run["serial"], s))
         rows.append({"assumption": f"process speed x{f:g} (weld speed x{f:g}, transfer time "
-                     f"/{f:g})", "hybrid_J": th, "serial_J": ts, "saving": sv})
+                     f"x{1 / f:g})", "hybrid_J": th, "serial_J": ts, "saving": sv})
     return rows
 
 

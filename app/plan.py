@@ -59,7 +59,9 @@ LIMIT_SCALE_DEG = 20.0
 MEASURE_SCALE = 0.2
 S_TIE = 0.05
 GRID_M = 0.1
-SEARCH_SAMPLES = 150
+SEARCH_SAMPLES = 150         #: samples per seam in the search (then every sample is checked)
+SCREEN_SAMPLES = 16          #: samples per seam when screening many candidates
+SCREEN_KEEP = 150            #: candidates kept after screening
 REACH_FRACTION = 0.995
 
 
@@ -250,25 +252,29 @@ def _static_torque_rms(robot, dyn, theta):
     return np.sqrt(np.mean(tau ** 2, axis=(-2, -1)))
 
 
-def _subsample(n):
-    return np.unique(np.linspace(0, n - 1, min(n, SEARCH_SAMPLES)).round().astype(int))
+def _subsample(n, samples=SEARCH_SAMPLES):
+    """Indices of about ``samples`` samples spread evenly over n, both ends included."""
+    return np.unique(np.linspace(0, n - 1, min(n, samples)).round().astype(int))
 
 
-def _evaluate(robot, kin, dyn, seams, platform_of, candidates, jump, full=False):
-    """Evaluate candidates (C, 3) over seams. platform_of(seam, idx, candidates) -> (C, m, 3).
-    Returns per candidate: S (C,), tau_rms (C,), legs (C,), branches (C, n_seams), failure
-    info (sample index reached, seam number, reason text) of each candidate, and the tracks."""
+def _evaluate(robot, kin, dyn, seams, platform_of, candidates, jump, full=False,
+              samples=SEARCH_SAMPLES):
+    """Evaluate candidates (C, 3) over seams; platform_of(seam, idx, candidates) gives the
+    platform paths (C, m, 3) at the sample indices idx. Returns feasible (C,), S (C,; -1 where
+    infeasible), tau_rms (C,) N m, the leg combination (C,), the arm start branch per seam
+    (C, n_seams), the failure of each infeasible candidate ((seam index, sample, reason) or
+    None) and the tracks per seam (idx, P, phi, theta)."""
     C = len(candidates)
     S = np.full(C, np.inf)
     sq = np.zeros(C)
     count = 0
     branches = np.zeros((C, len(seams)), dtype=int)
     feasible = np.ones(C, dtype=bool)
-    failure = [None] * C            # (progress, seam index, sample, text)
+    failure = [None] * C            # (seam index, sample, reason)
     tracks = []
     leg_choice = np.zeros(C, dtype=int)
     for s_i, seam in enumerate(seams):
-        idx = np.arange(len(seam.t)) if full else _subsample(len(seam.t))
+        idx = np.arange(len(seam.t)) if full else _subsample(len(seam.t), samples)
         P = platform_of(seam, idx, candidates)                      # (C, m, 3)
         if P.shape[1] > 1 and np.array_equal(P, np.broadcast_to(P[:, :1], P.shape)):
             phi, leg_ok, leg_score, leg_first, leg_reason = _legs(robot, kin, P[:, :1])
@@ -286,7 +292,7 @@ def _evaluate(robot, kin, dyn, seams, platform_of, candidates, jump, full=False)
         best_arm = np.where(arm_score >= arm_score.max(1, keepdims=True) - S_TIE, tau, np.inf).argmin(1)
         branches[:, s_i] = best_arm
         if s_i == 0:                 # one leg combination for all seams (parked: one position)
-            leg_choice = leg_score.argmax(1)
+            leg_choice = np.where(leg_ok.any(1), leg_score.argmax(1), leg_first.argmax(1))
         lc = leg_choice
         legs_fine = leg_ok[np.arange(C), lc]
         arm_fine = arm_ok.any(1)
@@ -320,7 +326,15 @@ def _grid(lo, hi, step):
 
 
 def _search(robot, kin, dyn, seams, platform_of, candidates, step):
-    """Coarse evaluation, then a local refinement around the best; candidates ranked."""
+    """Screening of many candidates on :data:`SCREEN_SAMPLES` samples (no jump check), the
+    best :data:`SCREEN_KEEP` evaluated on :data:`SEARCH_SAMPLES`, then a local refinement
+    around the best. Returns the candidates, their results and the chosen index (or None)."""
+    if len(candidates) > SCREEN_KEEP:
+        res = _evaluate(robot, kin, dyn, seams, platform_of, candidates, np.inf,
+                        samples=SCREEN_SAMPLES)
+        if not res[0].any():
+            return candidates, res, None
+        candidates = candidates[_ranked(res)[:SCREEN_KEEP]]
     res = _evaluate(robot, kin, dyn, seams, platform_of, candidates, SEARCH_JUMP_RAD)
     best = _choose(res[0], res[1], res[2])
     if best is None:
@@ -341,7 +355,7 @@ def _refusal(seams, failure, strategy, extra=""):
                      f"searched{extra}")
 
 
-def _finish(robot, kin, dyn, seams, platform_of, c, candidates, strategy, kept_S, kept_tau):
+def _finish(robot, kin, dyn, seams, platform_of, c, candidates, strategy):
     """Full-resolution track of candidate c; the plans of the seams, with rates and checks."""
     res = _evaluate(robot, kin, dyn, seams, platform_of, candidates[c:c + 1], JUMP_RAD, full=True)
     feasible, S, tau, legs, branches, failure, tracks = res
@@ -350,7 +364,7 @@ def _finish(robot, kin, dyn, seams, platform_of, c, candidates, strategy, kept_S
     plans = []
     for s_i, seam in enumerate(seams):
         idx, P, phi, theta = tracks[s_i]
-        phi = phi[0, :, legs[0]] if P.shape[1] == len(idx) else None
+        phi = phi[0, :, legs[0]]
         theta = theta[0, branches[0, s_i]]
         P = P[0]
         plans.append(_rates_and_check(robot, kin, seam, P, phi, theta, strategy))
@@ -450,9 +464,8 @@ def plan_parked(robot, kin, dyn, seams, platform=None):
                             "around its shoulder); use --strategy moving")
         cands = cands[ok]
         chosen = None
-    two = platform_of
     if chosen is None:
-        cands, res, chosen = _search(robot, kin, dyn, seams, two, cands, GRID_M)
+        cands, res, chosen = _search(robot, kin, dyn, seams, platform_of, cands, GRID_M)
         if chosen is None:
             raise _refusal(seams, res[5], "parked", "; no single platform position does the "
                            "whole seam: use --strategy moving")
@@ -461,7 +474,7 @@ def plan_parked(robot, kin, dyn, seams, platform=None):
         order = [0]
     last = None
     for c in order[:8]:
-        plans, last = _finish(robot, kin, dyn, seams, two, c, cands, "parked", None, None)
+        plans, last = _finish(robot, kin, dyn, seams, platform_of, c, cands, "parked")
         if plans is not None:
             return plans
     raise _refusal(seams, [last], "parked")
@@ -475,7 +488,9 @@ def _ranked(res):
 
 
 def plan_moving(robot, kin, dyn, seam):
-    """Platform follows the tool point: p(t) = x(t) - d, d searched by the objective."""
+    """Plan ``seam`` with the platform following the tool point, p(t) = x(t) - d: the tool
+    point stays at d - (0, 0, L0) in the arm's base frame; the offset d (3,) m is searched by
+    the objective (module docstring). Returns the :class:`Plan`."""
     def platform_of(s, idx, cand):
         return s.point[idx][None, :, :] - cand[:, None, :]
 
@@ -496,7 +511,7 @@ def plan_moving(robot, kin, dyn, seam):
         raise _refusal([seam], res[5], "moving")
     last = None
     for c in _ranked(res)[:8]:
-        plans, last = _finish(robot, kin, dyn, [seam], platform_of, c, cands, "moving", None, None)
+        plans, last = _finish(robot, kin, dyn, [seam], platform_of, c, cands, "moving")
         if plans is not None:
             return plans[0]
     raise _refusal([seam], [last], "moving")

@@ -31,18 +31,19 @@ def saved(tmp_path_factory):
     import subprocess
     import sys
     done = subprocess.run([sys.executable, "-m", "hybrid8", "energy", str(SCENARIO), "--json",
-                           "--no-sensitivity", "--save", str(folder), "--plot",
+                           "--save", str(folder), "--plot",
                            str(folder / "energy.png")], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     return folder, json.loads(done.stdout)
 
 
-def consumed_independently(robot_file: Path, csv: Path, platform_guess):
-    """Consumed energy (J) of one saved step, without hybrid8's dynamics."""
+def consumed_independently(robot_file: Path, csv: Path, platform_guess, robot_dict=None):
+    """Consumed energy (J) of one saved step without hybrid8's dynamics, and the joint powers
+    (n, 8) W and times (n,). ``robot_dict`` replaces the file's contents for Pinocchio."""
     import reference_pinocchio
     from test_parallel_dynamics import Legs
     robot = load_robot(robot_file)
-    ref = reference_pinocchio.build(tomllib.loads(robot_file.read_text()))
+    ref = reference_pinocchio.build(robot_dict or tomllib.loads(robot_file.read_text()))
     legs = Legs(robot)
     tr = read_csv(csv)
     n = len(tr.t)
@@ -59,8 +60,13 @@ def consumed_independently(robot_file: Path, csv: Path, platform_guess):
         # flipped); it loads the parallel robot's platform
         Q, _ = legs.newton_euler(phi, dphi, ddphi, f_base[:3], p)
         tau[k] = np.concatenate([Q, tau_arm])
-    power = np.maximum(tau * tr.dq, 0.0)
-    return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(tr.t)[:, None])), tau
+    power = tau * tr.dq
+    positive = np.maximum(power, 0.0)
+    return float(np.sum(0.5 * (positive[1:] + positive[:-1]) * np.diff(tr.t)[:, None])), power, tr.t
+
+
+def trapezoid(y, t):
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
 
 
 def test_table_and_json(saved):
@@ -98,6 +104,7 @@ def test_energies_recomputed_from_saved_files(saved, kind):
     assert len(steps) == 12
     platforms = data["hybrid_platforms"] if kind == "hybrid" else [data["serial_platform"]] * 2
     worst = 0.0
+    regen = 0.0
     previous = None
     for i, csv in enumerate(steps):
         tr = read_csv(csv)
@@ -107,10 +114,33 @@ def test_energies_recomputed_from_saved_files(saved, kind):
         if kind == "serial":
             assert np.abs(tr.dq[:, :3]).max() == 0.0, "the serial robot's platform never moves"
         guess = platforms[0] if i <= 5 else platforms[1]     # steps 1-6 start in area A
-        energy, _ = consumed_independently(robot_file, csv, guess)
+        energy, power, t = consumed_independently(robot_file, csv, guess)
+        regen += trapezoid(np.maximum(power.sum(axis=1), 0.0), t)
         expected = data["steps"][i][f"{kind}_J"]
         worst = max(worst, abs(energy - expected) / max(1.0, abs(expected)))
     assert worst < 1e-9, worst
+    # the sensitivity row with regenerative braking (shared bus: max of the summed power)
+    row = next(r for r in data["sensitivity"] if r["assumption"].startswith("regenerative"))
+    assert abs(row[f"{kind}_J"] - regen) < 1e-9 * max(1.0, regen), (row, regen)
+
+
+@pytest.mark.parametrize("k", [1.0, 3.0])
+def test_mass_rule_rows_recomputed(saved, k):
+    """The comparator with masses x s^k instead of s^k0: Pinocchio on a robot dict scaled in
+    the test (links 1-4: mass and inertia x s^(k - k0), the com already scaled by s)."""
+    folder, data = saved
+    sc = tomllib.loads(SCENARIO.read_text())["comparator"]
+    s, k0 = sc["length_scale"], sc["mass_exponent"]
+    robot_file = folder / "serial" / "robot.toml"
+    robot_dict = tomllib.loads(robot_file.read_text())
+    for link in robot_dict["serial"]["link"][:4]:
+        link["mass"] *= s ** (k - k0)
+        link["inertia"] = [v * s ** (k - k0) for v in link["inertia"]]
+    total = sum(consumed_independently(robot_file, csv, data["serial_platform"], robot_dict)[0]
+                for csv in sorted((folder / "serial").glob("step_*.csv")))
+    row = next(r for r in data["sensitivity"] if r["assumption"].startswith(f"comparator masses x s^{k:g}"))
+    assert abs(row["serial_J"] - total) < 1e-9 * total, (row, total)
+    assert row["hybrid_J"] == data["total"]["hybrid_J"]
 
 
 def test_saved_files_are_hybrid8_id_input(saved, capsys):
