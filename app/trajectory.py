@@ -116,6 +116,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import errno
 import io
 import itertools
 import math
@@ -1051,6 +1052,11 @@ class _Limits:
         self.note(text)
 
 
+def _describe(error: OSError) -> str:
+    from ..generator.files import describe
+    return "file too large" if error.errno == errno.EFBIG else describe(error)
+
+
 def _temporary_beside(path, what):
     """A temporary file in the destination's folder (after checking the destination):
     (file object, temporary path, destination)."""
@@ -1059,6 +1065,9 @@ def _temporary_beside(path, what):
         destination = check_destination(path, what)
     except OutputError as error:
         raise TrajectoryError(str(error)) from None
+    if destination.exists() and not destination.is_file():
+        raise TrajectoryError(f"{what} {destination}: not a regular file (a device, pipe or "
+                              "socket is not replaced; give a file path)")
     folder = destination.parent if str(destination.parent) else Path(".")
     try:
         descriptor, temporary = tempfile.mkstemp(prefix=f".{destination.name}.", suffix=".part",
@@ -1179,6 +1188,9 @@ def command_id(robot, args, stdout=None) -> int:
             consume(engine.finish())
             release()
             bar(1.0)
+        except OSError as error:            # writing the spool or the temporary file
+            where = f"-o {output}" if output else "standard output (its temporary spool)"
+            raise TrajectoryError(f"{where}: cannot write it ({_describe(error)})") from None
         finally:
             bar.close()
         figure = None
@@ -1201,7 +1213,7 @@ def command_id(robot, args, stdout=None) -> int:
             if plot:
                 os.chmod(plot_temporary, 0o644)
         except OSError as error:
-            raise TrajectoryError(f"cannot write the output ({describe(error)})") from None
+            raise TrajectoryError(f"cannot write the output ({_describe(error)})") from None
         for temporary, destination in temporaries:
             try:
                 os.replace(temporary, destination)
