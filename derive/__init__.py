@@ -16,7 +16,16 @@ from __future__ import annotations
 from pathlib import Path
 
 __version__ = "0.2.0"
-__all__ = ["__version__", "c_sources", "load_numpy"]
+__all__ = ["__version__", "c_sources", "load_numpy", "compiled"]
+
+
+def __getattr__(name: str):
+    """``hybrid8.compiled`` (the compiled batch path, hybrid8.app.compiled), imported lazily so
+    that importing hybrid8 stays cheap."""
+    if name == "compiled":
+        from .app import compiled
+        return compiled
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def c_sources() -> Path:

@@ -1,0 +1,610 @@
+"""The generated C as a compiled batch path from NumPy: ``from hybrid8 import compiled``.
+
+    from hybrid8 import compiled
+    T = compiled.kinematics.serial_fk(theta)              # theta (..., 5) -> T (..., 4, 4)
+    tau, f_base, status = compiled.dynamics.serial_rnea(theta, dtheta, ddtheta, base_acc)
+    mine = compiled.load("mine.toml")                     # another robot file
+    p, T, status = mine.kinematics.fk(phi, theta)
+
+``compiled.kinematics`` and ``compiled.dynamics`` have the functions, arguments, returns,
+shapes, broadcasting and statuses of ``hybrid8.generated.kinematics`` and ``.dynamics``
+(outputs NaN where ``status != 0``); the loop over the states runs in C. Each generated
+function ``NAME`` of the C library gets a batch entry point ``{prefix}batch_NAME``
+(:mod:`hybrid8.generator.batch`, rendered from the programs' metadata through
+``templates/c/robot_batch.c.jinja``); the inputs are read in place from the NumPy arrays
+(any row and element strides, broadcast rows included; a copy is made only for a wrong dtype,
+a misaligned array or a broadcast that no single stride describes), the outputs are written
+straight into the returned arrays. The public functions that the templates compose by hand in
+Python (``serial_ik6``, ``ik5``, ``ik6`` today) are the generated NumPy functions themselves,
+run with the compiled functions in place of the NumPy ones they call; any of them that becomes
+a program gets a C batch entry point without a change here.
+
+Why ctypes: it is in the standard library, so the only build dependency is a C compiler (no
+cffi, no Python headers, no build of an extension module per Python version); the library is
+plain C with a C ABI, and one call crosses into C per batch, so ctypes' per-call overhead (a
+few microseconds) is paid once per batch, not per state. ctypes releases the GIL during the
+call.
+
+The build: on first use (or first ``load`` of a robot file) the C sources, the batch source
+and the argument metadata (``signatures.json``) are written to a temporary folder in the cache
+and compiled there into one shared library (``-O3 -march=native -fno-tree-slp-vectorize
+-std=c99 -ffp-contract=off``: no fused multiply-add, so that the results are bitwise those of
+the scalar C functions built anywhere without FMA; see DEFAULT_FLAGS);
+the folder is renamed into place when complete, so an interrupted or concurrent build never
+leaves a half-built library. The cache folder is ``$HYBRID8_CACHE``, else
+``$XDG_CACHE_HOME/hybrid8``, else ``~/.cache/hybrid8``; an entry is keyed by the SHA-256 of the
+C sources (for the embedded robot the committed ``generated/c`` files; for a robot file its
+text and the derivation sources that turn it into C), the batch generator and template, the
+compiler's identity, the flags and the CPU. ``$CC`` chooses the compiler (default: the first of
+``cc``, ``gcc``, ``clang`` on PATH), ``$HYBRID8_CFLAGS`` replaces the optimisation flags
+(default as above, or ``-O3`` where the compiler refuses ``-march=native``).
+Building takes a few seconds for the embedded robot (its programs are derived once to render
+the batch source, about 4 s, then a 1-2 s compile) and 10-20 s for another robot file
+(derivation, CSE and the compile); progress is printed on stderr. Later uses load the cached library in
+milliseconds.
+
+Where no C compiler exists, using ``compiled.kinematics`` (or ``load``) raises
+:class:`CompilerError` with a one-line message; the pure NumPy modules
+``hybrid8.generated.kinematics`` / ``.dynamics`` (and ``hybrid8.load_numpy``) remain the
+fallback and give the same results.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import math
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import types
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["CompilerError", "CompiledRobot", "load", "cache_folder", "compiler",
+           "kinematics", "dynamics"]
+
+#: Must equal hybrid8.generator.batch.ABI_VERSION (checked against the library at load).
+ABI_VERSION = 1
+#: The optimisation flags unless $HYBRID8_CFLAGS says otherwise: the library is built on the
+#: machine that runs it (the cache key includes the CPU), so it may use all of its vector unit;
+#: -O3 alone where the compiler refuses these. No SLP vectorisation: GCC 12 forms fused
+#: multiply-add/subtract pairs (vfmaddsub) there in spite of -ffp-contract=off, which changed
+#: parallel_fk in the last bits against the scalar C; without it the results are bitwise those
+#: of the scalar functions, at the same speed (measured: FK 12.3 vs 12.3 M/s, RNEA 8.7 vs 8.7).
+DEFAULT_FLAGS = ("-O3", "-march=native", "-fno-tree-slp-vectorize")
+PORTABLE_FLAGS = ("-O3",)
+#: Flags that fix the meaning of the code: C99, no FMA contraction, a position-independent
+#: shared library exporting only the batch entry points.
+FIXED_FLAGS = ("-std=c99", "-ffp-contract=off", "-fPIC", "-shared", "-fvisibility=hidden",
+               "-Werror=implicit-function-declaration")
+LIBRARY = "libhybrid8_batch.so"
+MODULES = ("kinematics", "dynamics")
+
+
+class CompilerError(RuntimeError):
+    """No C compiler, or the build failed; the message is one line (the compiler's full
+    output, where there is one, is in ``build-error.log`` of the cache folder)."""
+
+
+@dataclass
+class CompiledRobot:
+    """The compiled modules of one robot: ``kinematics`` and ``dynamics`` (module objects with
+    the functions of the generated NumPy modules), ``robot`` (:class:`hybrid8.robot.Robot`)
+    and ``folder`` (the cache folder holding the library, its sources and signatures)."""
+    robot: object
+    kinematics: types.ModuleType
+    dynamics: types.ModuleType
+    folder: Path
+
+
+# --------------------------------------------------------------------------- configuration
+
+def cache_folder() -> Path:
+    """``$HYBRID8_CACHE``, else ``$XDG_CACHE_HOME/hybrid8``, else ``~/.cache/hybrid8``."""
+    if os.environ.get("HYBRID8_CACHE"):
+        return Path(os.environ["HYBRID8_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "hybrid8"
+
+
+def compiler() -> tuple[str, str]:
+    """(path, identity) of the C compiler: ``$CC`` (may carry flags), else the first of cc,
+    gcc, clang on PATH; identity is the first line of ``--version``. Raises CompilerError
+    when there is none."""
+    return _compiler(os.environ.get("CC", ""))
+
+
+@lru_cache(maxsize=None)
+def _compiler(cc: str) -> tuple[str, str]:
+    fallback = ("hybrid8.compiled: no C compiler found ({looked}); install one (gcc or clang) "
+                "or set CC, or use the pure NumPy modules hybrid8.generated.kinematics and "
+                "hybrid8.generated.dynamics, which give the same results")
+    command = shlex.split(cc) if cc else None
+    if command:
+        path = shutil.which(command[0])
+        if path is None:
+            raise CompilerError(fallback.format(looked=f"CC={cc!r} is not on PATH"))
+    else:
+        path = next((p for p in map(shutil.which, ("cc", "gcc", "clang")) if p), None)
+        if path is None:
+            raise CompilerError(fallback.format(looked="cc, gcc, clang are not on PATH; CC is unset"))
+        command = [path]
+    try:
+        done = subprocess.run(command + ["--version"], capture_output=True, text=True, timeout=60)
+        identity = (done.stdout.strip().splitlines() or [""])[0]
+    except (OSError, subprocess.SubprocessError) as error:
+        raise CompilerError(f"hybrid8.compiled: the C compiler {command[0]} does not run "
+                            f"({error}); set CC to a working one") from None
+    return shlex.join(command), identity
+
+
+def _flags() -> list[str]:
+    extra = os.environ.get("HYBRID8_CFLAGS")
+    if extra is not None:
+        chosen = shlex.split(extra)
+    else:
+        chosen = list(DEFAULT_FLAGS if _accepts_native(*compiler()) else PORTABLE_FLAGS)
+    return chosen + list(FIXED_FLAGS)
+
+
+@lru_cache(maxsize=None)
+def _accepts_native(cc: str, identity: str) -> bool:
+    """Whether the compiler accepts DEFAULT_FLAGS (compiling a one-line file)."""
+    try:
+        done = subprocess.run(shlex.split(cc) + list(DEFAULT_FLAGS) + ["-x", "c", "-c", "-o",
+                                                                       os.devnull, "-"],
+                              input="int h8_probe;\n", capture_output=True, text=True, timeout=60)
+        return done.returncode == 0
+    except (OSError, subprocess.SubprocessError):
+        return False
+
+
+@lru_cache(maxsize=None)
+def _cpu() -> str:
+    """The CPU the library is built for (-march=native): model and feature flags."""
+    import platform
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as stream:
+            lines = [line for line in stream if line.startswith(("model name", "flags", "Features",
+                                                                 "CPU part"))]
+        return "".join(sorted(set(lines)))
+    except OSError:
+        return f"{platform.machine()} {platform.processor()}"
+
+
+def _say(message: str) -> None:
+    print(f"hybrid8.compiled: {message}", file=sys.stderr, flush=True)
+
+
+# --------------------------------------------------------------------------- cache keys
+
+def _batch_generator_text() -> bytes:
+    """The batch generator and its template: part of every cache key (the Python side checks
+    the library's calling convention, ABI_VERSION, when it opens it)."""
+    import importlib.util
+    # The generator package's folder without importing it (its __init__ imports SymPy).
+    folders = importlib.util.find_spec("hybrid8.generator").submodule_search_locations
+    parts = [(Path(list(folders)[0]) / "batch.py").read_bytes(),
+             resources.files("hybrid8.templates").joinpath("c/robot_batch.c.jinja").read_bytes()]
+    return b"\0".join(parts)
+
+
+def _derivation_text() -> bytes:
+    """Every source that turns a robot file into C and NumPy: the package's .py files and the
+    templates (a robot file's cache key; the committed C stands for them otherwise)."""
+    import hybrid8
+    roots = [Path(hybrid8.__file__).parent, Path(str(resources.files("hybrid8.templates")))]
+    digest = hashlib.sha256()
+    for root in roots:
+        for path in sorted(root.rglob("*")):
+            if path.suffix in (".py", ".jinja", ".toml") and "__pycache__" not in path.parts:
+                digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+                digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest().encode()
+
+
+def _key(*parts: bytes) -> str:
+    cc, identity = compiler()
+    digest = hashlib.sha256()
+    for part in (*parts, _batch_generator_text(), cc.encode(), identity.encode(),
+                 " ".join(_flags()).encode(), _cpu().encode(), str(ABI_VERSION).encode()):
+        digest.update(hashlib.sha256(part).digest())
+    return digest.hexdigest()[:20]
+
+
+# --------------------------------------------------------------------------- building
+
+def _build(folder: Path, files: dict[str, str], source: str) -> None:
+    """Write ``files`` into a temporary folder beside ``folder``, compile ``source`` there into
+    the library, and rename the folder to ``folder`` (a concurrent build that got there first
+    wins; ours is then discarded)."""
+    cc, _ = compiler()
+    root = folder.parent
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        temporary = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".part", dir=root))
+    except OSError as error:
+        raise CompilerError(f"hybrid8.compiled: cannot create the cache folder {root} "
+                            f"({error.strerror}); set HYBRID8_CACHE to a writable folder") from None
+    try:
+        for name, text in files.items():
+            (temporary / name).write_text(text, encoding="utf-8")
+        command = shlex.split(cc) + _flags() + ["-I", str(temporary), "-o",
+                                                  str(temporary / LIBRARY), str(temporary / source),
+                                                  "-lm"]
+        start = time.perf_counter()
+        try:
+            done = subprocess.run(command, capture_output=True, text=True, timeout=600)
+        except (OSError, subprocess.SubprocessError) as error:
+            raise CompilerError(f"hybrid8.compiled: {shlex.join(command[:1])} failed to run "
+                                f"({error})") from None
+        if done.returncode != 0:
+            log = root / "build-error.log"
+            output = (done.stderr or done.stdout).strip()
+            try:
+                log.write_text(shlex.join(command) + "\n" + output + "\n", encoding="utf-8")
+            except OSError:
+                pass
+            first = next((line for line in output.splitlines() if "error" in line),
+                         output.splitlines()[0] if output else "no output")
+            raise CompilerError(f"hybrid8.compiled: compiling the batch library failed "
+                                f"(exit {done.returncode}): {first.strip()} (full output: {log})")
+        _say(f"compiled in {time.perf_counter() - start:.1f} s")
+        try:
+            os.rename(temporary, folder)
+        except OSError:
+            if not (folder / LIBRARY).is_file():
+                raise
+    except OSError as error:
+        raise CompilerError(f"hybrid8.compiled: cannot write the build in {root} "
+                            f"({error.strerror}); set HYBRID8_CACHE to a writable folder") from None
+    finally:
+        if temporary.exists():
+            shutil.rmtree(temporary, ignore_errors=True)
+
+
+def _programs(robot) -> dict:
+    from ..dynamics import dynamics_programs
+    from ..kinematics import kinematics_programs
+    return {"kinematics": kinematics_programs(robot), "dynamics": dynamics_programs(robot)}
+
+
+def _declared(header: str, prefix: str, program) -> bool:
+    """Whether ``header`` declares the program's C function with its parameters' names in
+    order (inputs, integer inputs, outputs)."""
+    import re
+    from ..generator.batch import c_function
+    match = re.search(rf"\bint\s+{re.escape(prefix + c_function(program))}\s*\(([^()]*)\)\s*;", header)
+    if match is None:
+        return False
+    names = [re.findall(r"\w+", part.split("[")[0])[-1] for part in match.group(1).split(",")]
+    wanted = ([a.name for a in program.inputs] + list(program.int_inputs)
+              + [a.name for a in program.outputs])
+    return names == wanted
+
+
+def _embedded_build(robot, folder: Path, header: str, source: str) -> None:
+    from ..generator.batch import render_batch
+    _say(f"building the compiled library of robot {robot.name} once (cached in {folder.parent})")
+    start = time.perf_counter()
+    # Only the programs whose C prototype in the committed header has the program's parameter
+    # names in order (the committed tree is what the derivations give, `generate --check`;
+    # this keeps a tree that is being changed buildable: the others stay NumPy).
+    programs, stale = {}, []
+    for kind, group in _programs(robot).items():
+        declared = [_declared(header, robot.prefix, p) for p in group]
+        programs[kind] = [p for p, ok in zip(group, declared) if ok]
+        stale += [p.name for p, ok in zip(group, declared) if not ok]
+    if stale:
+        _say(f"generated/c does not match the derivations for {', '.join(stale)} (run "
+             "`hybrid8 generate`); those stay NumPy")
+    batch, signatures = render_batch(robot, programs)
+    _say(f"derived the batch entry points in {time.perf_counter() - start:.1f} s; compiling")
+    prefix = robot.prefix
+    _build(folder, {f"{prefix}robot.h": header, f"{prefix}robot.c": source,
+                    f"{prefix}robot_batch.c": batch,
+                    "signatures.json": json.dumps(signatures, indent=1) + "\n"},
+           f"{prefix}robot_batch.c")
+
+
+def _robot_file_build(robot, folder: Path) -> None:
+    from ..generator.batch import render_batch
+    from ..generator.render import render_tree
+    _say(f"building the compiled library of robot {robot.name} ({robot.source}) once "
+         f"(cached in {folder.parent}); deriving")
+    start = time.perf_counter()
+    programs = _programs(robot)
+    _say(f"derived in {time.perf_counter() - start:.1f} s; CSE and rendering")
+    tree = render_tree(robot, programs, {"L0": robot.serial.L0})
+    batch, signatures = render_batch(robot, programs)
+    _say(f"rendered in {time.perf_counter() - start:.1f} s; compiling")
+    prefix = robot.prefix
+    files = {f"{prefix}robot.h": tree.files[f"c/{prefix}robot.h"],
+             f"{prefix}robot.c": tree.files[f"c/{prefix}robot.c"],
+             f"{prefix}robot_batch.c": batch,
+             "signatures.json": json.dumps(signatures, indent=1) + "\n"}
+    for kind in MODULES:
+        files[f"{kind}.py"] = tree.files[f"python/{kind}.py"]
+    _build(folder, files, f"{prefix}robot_batch.c")
+
+
+# --------------------------------------------------------------------------- calling
+
+_MISSING = object()
+
+
+_CHAR = ctypes.c_char
+
+
+def _pointer(array: np.ndarray) -> int:
+    """The address of the array's first element (through the buffer protocol where the array
+    allows it, which is several times faster than ``array.ctypes.data``)."""
+    try:
+        return ctypes.addressof(_CHAR.from_buffer(array))
+    except (TypeError, ValueError, BufferError):
+        return array.ctypes.data
+
+
+#: The integer input (mode) +1, -1 and invalid (0, which the C refuses) as one broadcast value.
+_MODES = {1: np.ones(1, dtype=np.intc), -1: -np.ones(1, dtype=np.intc)}
+
+
+def _rows(value: np.ndarray, batch: tuple, n: int, size: int) -> np.ndarray:
+    """``value`` (..., size) float64 as an (n, size) array with element-multiple strides,
+    a view wherever NumPy can give one."""
+    if value.shape[:-1] != batch:
+        value = np.broadcast_to(value, batch + (size,))
+    rows = value.reshape(n, size)
+    if (rows.strides[0] % 8 or rows.strides[1] % 8 or _pointer(rows) % 8) and n:
+        rows = np.ascontiguousarray(rows)
+    return rows
+
+
+def _entry_point(cfunction, entry: dict, numpy_function=None):
+    """The NumPy-compatible Python function of one batch entry point (signature metadata from
+    :func:`hybrid8.generator.batch.batch_signatures`)."""
+    import inspect
+    inputs = [(name, int(size), bool(optional)) for name, size, optional in entry["inputs"]]
+    ints = list(entry["int_inputs"])
+    outputs = [(name, tuple(shape), math.prod(shape)) for name, shape in entry["outputs"]]
+    with_status = bool(entry["status"])
+    order = ([k for k, item in enumerate(inputs) if not item[2]], [k for k, item in enumerate(inputs) if item[2]])
+    names = [inputs[k][0] for k in order[0]] + ints + [inputs[k][0] for k in order[1]]
+    defaults = {name: 1 for name in ints} | {inputs[k][0]: None for k in order[1]}
+    position = {name: k for k, name in enumerate(names)}
+    function_name = entry["name"]
+    argtypes = [ctypes.c_ssize_t] + [ctypes.c_void_p, ctypes.c_ssize_t, ctypes.c_ssize_t] * len(inputs)
+    argtypes += [ctypes.c_void_p, ctypes.c_ssize_t] * len(ints)
+    argtypes += [ctypes.c_void_p] * (len(outputs) + 1)
+    cfunction.argtypes = argtypes
+    cfunction.restype = None
+
+    def refuse(args, kwargs):
+        """Arguments the fast path does not take: the NumPy function raises its own error
+        (the same exception and message by construction); should it accept them after all, its
+        result is returned (the same values)."""
+        if numpy_function is None:
+            raise TypeError(f"{function_name}: invalid arguments")
+        return numpy_function(*args, **kwargs)
+
+    def function(*args, **kwargs):
+        if len(args) > len(names):
+            return refuse(args, kwargs)
+        values = list(args) + [_MISSING] * (len(names) - len(args))
+        for key, value in kwargs.items():
+            k = position.get(key)
+            if k is None or values[k] is not _MISSING:
+                return refuse(args, kwargs)
+            values[k] = value
+        for k, name in enumerate(names):
+            if values[k] is _MISSING:
+                if name not in defaults:
+                    return refuse(args, kwargs)
+                values[k] = defaults[name]
+        arrays = []
+        for name, size, optional in inputs:
+            value = values[position[name]]
+            if value is None and optional:
+                arrays.append(None)
+                continue
+            if type(value) is not np.ndarray or value.dtype != np.float64:
+                if isinstance(value, np.ma.MaskedArray):
+                    return refuse(args, kwargs)
+                try:
+                    value = np.asarray(value)
+                except ValueError:
+                    return refuse(args, kwargs)
+                if value.dtype.kind not in "fiu":
+                    return refuse(args, kwargs)
+                value = value.astype(np.float64, copy=False)
+            if value.ndim == 0 or value.shape[-1] != size:
+                return refuse(args, kwargs)
+            arrays.append(value)
+        shapes = [a.shape[:-1] for a in arrays if a is not None]
+        batch = shapes[0]
+        if any(shape != batch for shape in shapes):
+            try:
+                batch = np.broadcast_shapes(*shapes)
+            except ValueError:
+                return refuse(args, kwargs)
+        n = math.prod(batch)
+        call = [n]
+        keep = []
+        for (name, size, _), array in zip(inputs, arrays):
+            if array is None:
+                call += [None, 0, 0]
+                continue
+            rows = _rows(array, batch, n, size)
+            keep.append(rows)
+            call += [_pointer(rows), rows.strides[0] // 8, rows.strides[1] // 8]
+        for name in ints:
+            mode = values[position[name]]
+            if type(mode) is int and mode in _MODES:          # the common scalar case
+                call += [_pointer(_MODES[mode]), 0]
+                continue
+            if isinstance(mode, np.ma.MaskedArray):
+                return refuse(args, kwargs)
+            mode = np.asarray(mode)
+            if mode.dtype.kind not in "fiu":
+                return refuse(args, kwargs)
+            code = np.where(mode == 1, 1, np.where(mode == -1, -1, 0)).astype(np.intc)
+            try:
+                code = np.broadcast_to(code, batch).reshape(n)
+            except ValueError:
+                return refuse(args, kwargs)
+            keep.append(code)
+            call += [_pointer(code), code.strides[0] // code.itemsize if n else 0]
+        results = [np.empty((n, size)) for _, _, size in outputs]
+        status = np.empty(n, dtype=np.int8)
+        call += [_pointer(r) for r in results] + [_pointer(status)]
+        if n:
+            cfunction(*call)
+        shaped = [r.reshape(batch + shape) for r, (_, shape, _) in zip(results, outputs)]
+        if with_status:
+            return (*shaped, status.reshape(batch))
+        return shaped[0] if len(shaped) == 1 else tuple(shaped)
+
+    function.__name__ = function.__qualname__ = function_name
+    parameters = [inspect.Parameter(name, inspect.Parameter.POSITIONAL_OR_KEYWORD,
+                                    default=defaults.get(name, inspect.Parameter.empty))
+                  for name in names]
+    function.__signature__ = inspect.Signature(parameters)
+    doc = getattr(numpy_function, "__doc__", None) or f"{function_name} (see hybrid8.generated)."
+    function.__doc__ = doc.rstrip() + "\n\n    Compiled: the loop over the states runs in C.\n"
+    return function
+
+
+def _module(name: str, numpy_module: types.ModuleType, compiled: dict) -> types.ModuleType:
+    """A module with the public functions of ``numpy_module``: the compiled ones where a batch
+    entry point exists, the others (hand-composed in the NumPy template) rebound onto a copy of
+    the NumPy module's namespace in which the compiled functions replace the NumPy ones."""
+    namespace = dict(vars(numpy_module))
+    namespace.update(compiled)
+    module = types.ModuleType(f"hybrid8.compiled.{name}", (numpy_module.__doc__ or "").split("\n")[0]
+                              + "\n\nCompiled (hybrid8.compiled): the same functions, looped in C.")
+    public = list(getattr(numpy_module, "__all__", []))
+    # an alias in the NumPy module (one function under two names) is compiled under both
+    by_object = {id(getattr(numpy_module, name)): function for name, function in compiled.items()
+                 if hasattr(numpy_module, name)}
+    for attribute, value in vars(numpy_module).items():
+        if attribute.isupper():                       # status codes, tolerances, L0
+            setattr(module, attribute, value)
+    for attribute in public:
+        if attribute in compiled:
+            value = compiled[attribute]
+        elif id(getattr(numpy_module, attribute)) in by_object:
+            value = by_object[id(getattr(numpy_module, attribute))]
+            namespace[attribute] = value
+        else:
+            original = getattr(numpy_module, attribute)
+            value = types.FunctionType(original.__code__, namespace, original.__name__,
+                                       original.__defaults__, original.__closure__)
+            value.__kwdefaults__ = original.__kwdefaults__
+            value.__doc__ = original.__doc__
+            value.__qualname__ = original.__qualname__
+            namespace[attribute] = value
+        setattr(module, attribute, value)
+    module.__all__ = public
+    module.numpy_module = numpy_module
+    module.compiled = dict(compiled)        # every batch entry point by its program's name
+    return module
+
+
+def _open(folder: Path, robot, numpy_modules: dict) -> CompiledRobot:
+    try:
+        signatures = json.loads((folder / "signatures.json").read_text(encoding="utf-8"))
+        library = ctypes.CDLL(str(folder / LIBRARY))
+    except (OSError, ValueError) as error:
+        raise CompilerError(f"hybrid8.compiled: cannot load the cached library in {folder} "
+                            f"({error}); delete that folder to rebuild it") from None
+    prefix = signatures["prefix"]
+    abi = library[f"{prefix}batch_abi"]
+    abi.restype, abi.argtypes = ctypes.c_int, []
+    if signatures.get("abi") != ABI_VERSION or abi() != ABI_VERSION:
+        raise CompilerError(f"hybrid8.compiled: {folder} holds a library of another calling "
+                            "convention; delete that folder to rebuild it")
+    compiled: dict[str, dict] = {kind: {} for kind in MODULES}
+    for entry in signatures["functions"]:
+        kind = entry["module"]
+        numpy_function = getattr(numpy_modules[kind], entry["name"], None)
+        compiled[kind][entry["name"]] = _entry_point(library[entry["symbol"]], entry, numpy_function)
+    modules = {kind: _module(kind, numpy_modules[kind], compiled[kind]) for kind in MODULES}
+    for module in modules.values():
+        module.library = library
+    return CompiledRobot(robot=robot, folder=folder, **modules)
+
+
+def _source_module(name: str, path: Path) -> types.ModuleType:
+    module = types.ModuleType(name)
+    exec(compile(path.read_text(encoding="utf-8"), str(path), "exec"), module.__dict__)
+    return module
+
+
+# --------------------------------------------------------------------------- public API
+
+_loaded: dict[str, CompiledRobot] = {}
+
+
+def load(robot_file=None) -> CompiledRobot:
+    """The compiled modules of a robot file (None: the embedded robot), built on first use
+    and cached (see the module docstring). Returns a :class:`CompiledRobot` with
+    ``kinematics`` and ``dynamics``.
+
+    Raises :class:`hybrid8.robot.RobotFileError` for a bad robot file, :class:`CompilerError`
+    (one line) where no C compiler exists or the build fails."""
+    from ..robot import load_robot
+    robot = load_robot(robot_file) if robot_file is not None else load_robot()
+    default = load_robot()
+    if robot.sha256 == default.sha256:
+        return _load_embedded(default)
+    key = f"{robot.sha256}:{os.environ.get('HYBRID8_CACHE', '')}"
+    if key in _loaded:
+        return _loaded[key]
+    folder = cache_folder() / f"{robot.name}-{_key(robot.sha256.encode(), _derivation_text())}"
+    if not (folder / LIBRARY).is_file():
+        _robot_file_build(robot, folder)
+    numpy_modules = {kind: _source_module(kind, folder / f"{kind}.py") for kind in MODULES}
+    _loaded[key] = _open(folder, robot, numpy_modules)
+    return _loaded[key]
+
+
+def _load_embedded(robot) -> CompiledRobot:
+    import importlib
+
+    import hybrid8
+    key = f"<embedded>:{os.environ.get('HYBRID8_CACHE', '')}"
+    if key in _loaded:
+        return _loaded[key]
+    c_dir = hybrid8.c_sources()
+    prefix = robot.prefix
+    header = (c_dir / f"{prefix}robot.h").read_text(encoding="utf-8")
+    source = (c_dir / f"{prefix}robot.c").read_text(encoding="utf-8")
+    folder = cache_folder() / f"{robot.name}-{_key(header.encode(), source.encode())}"
+    if not (folder / LIBRARY).is_file():
+        _embedded_build(robot, folder, header, source)
+    numpy_modules = {kind: importlib.import_module(f"hybrid8.generated.{kind}") for kind in MODULES}
+    _loaded[key] = _open(folder, robot, numpy_modules)
+    return _loaded[key]
+
+
+def __getattr__(name: str):
+    """``kinematics`` and ``dynamics`` of the embedded robot, built on first access."""
+    if name in MODULES:
+        value = getattr(_load_embedded_default(), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _load_embedded_default() -> CompiledRobot:
+    from ..robot import load_robot
+    return _load_embedded(load_robot())
