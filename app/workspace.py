@@ -400,8 +400,11 @@ def _arm_part(robot, kin, h, threshold, say):
     volume = arm.volume()
     error = _estimate(volume, _sublattice_volumes(arm.mask, h)) + gain
     fraction = float(arm.singular.sum() / max(arm.mask.sum(), 1))
+    fractions = np.array([arm.singular[i::2, j::2, k::2].sum() / max(arm.mask[i::2, j::2, k::2].sum(), 1)
+                          for i, j, k in _OFFSETS])
+    fraction_error = _estimate(fraction, fractions)
     say(f"workspace: arm of '{robot.name}': {volume:.4f} m^3 ({time.perf_counter() - t0:.1f} s)")
-    return arm, volume, error, gain, fraction
+    return arm, volume, error, gain, fraction, fraction_error
 
 
 def _bar(say, what):
@@ -430,7 +433,8 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
     ``arm_singular_fraction``,
     ``by_leg_branches`` (8 entries: ``legs`` (3 bits), ``admissible_m3``, ``singular_fraction``),
     ``error_estimate_m3`` (``platform``, ``arm``, ``hybrid``, ``hybrid_nonsingular``),
-    ``singular_fraction_error`` (same estimator), ``arm_axis_gain_m3``, ``coarse_m3`` (the 8
+    ``singular_fraction_error`` and ``arm_singular_fraction_error`` (same estimator),
+    ``arm_axis_gain_m3``, ``coarse_m3`` (the 8
     sub-lattice volumes at 2 h per set), ``lattice`` (points per set), ``method`` (text per
     quantity) and, with ``compare``, ``compare`` (``robot``, ``arm_m3``, ``arm_singular_fraction``,
     ``error_estimate_m3``) and ``hybrid_over_compare`` (hybrid_m3 / the comparator's arm_m3).
@@ -458,7 +462,8 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
     singular_fraction = float(platform.singular.sum() / max(n_platform, 1))
     say(f"workspace: platform {platform_volume:.4f} m^3, singular fraction {singular_fraction:.4f} "
         f"({time.perf_counter() - t0:.1f} s)")
-    arm, arm_volume, arm_error, gain, arm_singular_fraction = _arm_part(robot, kin, h, threshold, say)
+    arm, arm_volume, arm_error, gain, arm_singular_fraction, arm_fraction_error = _arm_part(
+        robot, kin, h, threshold, say)
 
     t0 = time.perf_counter()
     hybrid = hybrid_set(robot, platform, arm)
@@ -477,7 +482,7 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
 
     result = WorkspaceResult()
     result.update({
-        "robot": robot.name,
+        "robot": {"name": robot.name, "file": robot.source, "sha256": robot.sha256[:16]},
         "units": {"volumes": "m^3", "resolution_m": "m", "singular_threshold": "1 (|measure|)",
                   "fractions": "1 (of the platform or arm volume)"},
         "resolution_m": h,
@@ -500,6 +505,7 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
             "hybrid": _estimate(hybrid_volume, coarse["hybrid"]),
             "hybrid_nonsingular": _estimate(hybrid_regular_volume, coarse["hybrid_nonsingular"])},
         "singular_fraction_error": _estimate(singular_fraction, fractions),
+        "arm_singular_fraction_error": arm_fraction_error,
         "arm_axis_gain_m3": gain,
         "coarse_m3": {key: value.tolist() for key, value in coarse.items()},
         "lattice": {"platform": n_platform, "arm": int(arm.mask.sum()),
@@ -523,9 +529,12 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
     grids = {"platform": platform, "arm": arm, "hybrid": hybrid}
     if compare is not None:
         kin_c = _kinematics(compare)
-        arm_c, volume_c, error_c, gain_c, fraction_c = _arm_part(compare, kin_c, h, threshold, say)
-        result["compare"] = {"robot": compare.name, "arm_m3": volume_c,
+        arm_c, volume_c, error_c, gain_c, fraction_c, fraction_error_c = _arm_part(
+            compare, kin_c, h, threshold, say)
+        result["compare"] = {"robot": {"name": compare.name, "file": compare.source,
+                                       "sha256": compare.sha256[:16]}, "arm_m3": volume_c,
                              "arm_singular_fraction": fraction_c,
+                             "arm_singular_fraction_error": fraction_error_c,
                              "error_estimate_m3": error_c, "arm_axis_gain_m3": gain_c,
                              "method": "the comparator's arm set in its base frame, as arm; its "
                                        "platform does not move, so this is its whole workspace"}
@@ -575,7 +584,7 @@ def plot_workspace(robot, result, path, compare=None) -> None:
             ("arm", "arm tool points (arm base frame)", "no well-conditioned solution"),
             ("hybrid", "hybrid tool points (ground frame)", "only via singular platform")]
     if "compare_arm" in grids:
-        name = compare.name if compare is not None else result.get("compare", {}).get("robot", "comparator")
+        name = compare.name if compare is not None else result["compare"]["robot"]["name"]
         rows.append(("compare_arm", f"comparator '{name}' tool points", "no well-conditioned solution"))
     colours = ListedColormap(["white", "#9ecae1", "#de2d26"])
     fig, axes = plt.subplots(len(rows), 2, figsize=(11, 4.6 * len(rows)), constrained_layout=True)
@@ -679,13 +688,17 @@ def cmd_workspace(args) -> int:
     print(f"  platform positions     {result['platform_m3']:9.4f} +- {err['platform']:.4f}")
     print(f"  arm tool points        {result['arm_m3']:9.4f} +- {err['arm']:.4f}  (arm base frame)")
     print(f"  hybrid tool points     {result['hybrid_m3']:9.4f} +- {err['hybrid']:.4f}")
+    print(f"    extrapolated         {result['hybrid_extrapolated_m3']:9.4f}  (2 V(h) - V(2h); the "
+          "lattice sum is low to first order in h)")
     print(f"    via non-singular p   {result['hybrid_nonsingular_m3']:9.4f} +- {err['hybrid_nonsingular']:.4f}")
     print(f"  singular fraction      {result['singular_fraction']:9.4f} +- "
           f"{result['singular_fraction_error']:.4f}  of the platform volume "
           f"(|direct measure| < {threshold:g} for every admissible leg-branch combination)")
-    print(f"  arm singular fraction  {result['arm_singular_fraction']:9.4f}")
+    print(f"  arm singular fraction  {result['arm_singular_fraction']:9.4f} +- "
+          f"{result['arm_singular_fraction_error']:.4f}  of the arm volume (no admissible solution "
+          f"found with both |serial_singularity| measures >= {threshold:g})")
     if "compare" in result:
         c = result["compare"]
-        print(f"  comparator '{c['robot']}' arm {c['arm_m3']:9.4f} +- {c['error_estimate_m3']:.4f}; "
+        print(f"  comparator '{c['robot']['name']}' arm {c['arm_m3']:9.4f} +- {c['error_estimate_m3']:.4f}; "
               f"hybrid / comparator = {result['hybrid_over_compare']:.3f}")
     return 0

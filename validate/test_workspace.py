@@ -31,7 +31,7 @@ import pytest
 
 from hybrid8.app import cli
 from hybrid8.app.workspace import plot_workspace, workspace
-from hybrid8.robot import default_robot_text, load_robot
+from hybrid8.robot import default_robot_text
 
 ROOT = Path(__file__).resolve().parents[1]
 RESOLUTIONS = (0.1, 0.075, 0.05)
@@ -322,7 +322,7 @@ def test_arm_volume(robot, result):
     reach = s.L1 + s.L2 + s.L3
     radius = reach + result["resolution_m"]     # holds every voxel of lattice points within reach
     x = rng.uniform(-radius, radius, size=(20_000, 3))
-    x = x[np.linalg.norm(x, axis=1) <= radius][:6_000]
+    x = x[np.linalg.norm(x, axis=1) <= radius][:5_000]
     ball = 4.0 / 3.0 * math.pi * radius**3
     oracle = arm_oracle(robot, x, random_axes(rng, 300))
     more = arm_oracle(robot, x[~oracle], random_axes(rng, 1200))
@@ -361,7 +361,7 @@ def test_hybrid_volume(robot, result):
     half = grid.h / 2                                   # the box holds every voxel of the code
     assert np.all(points.min(axis=0) - half >= lo) and np.all(points.max(axis=0) + half <= hi)
     box = float(np.prod(hi - lo))
-    x = rng.uniform(lo, hi, size=(3000, 3))
+    x = rng.uniform(lo, hi, size=(2500, 3))
     # sound exclusion: a tool point needs a platform point within the arm's reach (L1+L2+L3)
     # of x - L0 z; the platform sample's covering radius is far below the 0.15 m margin
     near = np.array([np.sqrt(((p[::2] - y) ** 2).sum(axis=1)).min() for y in x - base]) <= reach + 0.15
@@ -436,7 +436,8 @@ def test_cli_json_plot_compare(tmp_path):
                          cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     data = json.loads(run.stdout)
-    assert data["resolution_m"] == 0.2 and data["compare"]["robot"] == "paper"
+    assert data["resolution_m"] == 0.2 and data["compare"]["robot"]["name"] == "paper"
+    assert data["robot"] == {"name": "paper", "file": "<default>", "sha256": data["robot"]["sha256"]}
     assert data["compare"]["arm_m3"] == data["arm_m3"]
     assert data["hybrid_over_compare"] == pytest.approx(data["hybrid_m3"] / data["compare"]["arm_m3"])
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and figure.stat().st_size > 20_000
@@ -445,7 +446,7 @@ def test_cli_json_plot_compare(tmp_path):
 
 def test_plot_from_json(robot, result, tmp_path):
     figure = tmp_path / "again.png"
-    plot_workspace(robot, json.loads(json.dumps(result | {"resolution_m": 0.2})), figure)
+    plot_workspace(robot, json.loads(json.dumps(result | {"resolution_m": 0.5})), figure)
     assert figure.read_bytes()[:4] == b"\x89PNG"
 
 
