@@ -173,6 +173,14 @@ for key in ("platform_m3", "arm_m3", "hybrid_m3", "singular_fraction", "singular
     print(f"{key:20s} {ws[key]}")
 print(f"comparator arm workspace: {ws['compare']['arm_m3']} m^3; hybrid / comparator = "
       f"{ws['hybrid_over_compare']:.2f}")
+# Is the direct singular set really inside, or only close? The fraction below a threshold
+# shrinks in proportion to the threshold when the measure crosses zero on a surface inside the
+# set (a zero-level surface of a smooth function), and vanishes at a finite threshold if not.
+fractions = {th: workspace(run["hybrid"], resolution_m=0.1, singular_threshold=th)["singular_fraction"]
+             for th in (0.1, 0.03, 0.01)}
+for th, f in fractions.items():
+    print(f"direct measure below {th:5.2f}: {100 * f:5.2f} % of the platform workspace "
+          f"(fraction / threshold = {f / th:.2f})")
 import tempfile
 with tempfile.TemporaryDirectory() as folder:
     path = Path(folder) / "workspace.png"
@@ -187,6 +195,8 @@ with tempfile.TemporaryDirectory() as folder:
 
 # %%
 saving = data["saving"]
+ratios = ", ".join(f"{f / th:.2f}" for th, f in fractions.items())
+crosses = fractions[0.01] > 0 and fractions[0.01] / 0.01 > 0.3 * fractions[0.1] / 0.1
 sens = {r["assumption"]: r["saving"] for r in rows}
 regen = next(r["saving"] for r in rows if r["assumption"].startswith("regenerative"))
 transfers_h = sum(s["hybrid_J"] for s in data["steps"] if s["kind"] == "transfer")
@@ -198,8 +208,13 @@ print(f"1. Wide workspace: the hybrid's tool reaches {ws['hybrid_m3']:.1f} m^3, 
       + f" (volumes at {ws['resolution_m']} m resolution).")
 print(f"2. Singularity-free workspace: {100 * ws['singular_fraction']:.1f} % of the platform "
       f"workspace has a direct singularity measure below {ws['singular_threshold']}. "
-      + ("DOES NOT HOLD as stated: the direct singular set lies inside the reachable set; "
-         "plans must avoid it (plan refuses it)." if ws["singular_fraction"] > 0 else "HOLDS."))
+      + (f"Below 0.01 it is still {100 * fractions[0.01]:.1f} %: the fraction falls roughly in "
+         f"proportion to the threshold (fraction / threshold {ratios}), so the measure crosses "
+         "zero on a surface inside the platform workspace. DOES NOT HOLD as stated: the "
+         "parallel robot has direct "
+         "singularities inside its workspace, and plans must keep clear of them (hybrid8 plan "
+         "refuses samples with |measure| < 0.02)." if crosses else
+         "No singular surface is resolved inside at this resolution."))
 print(f"3. 46 % energy saving: in the welds alone the hybrid uses {welds_h:.1f} J against "
       f"{welds_s:.1f} J ({100 * (1 - welds_h / welds_s):.0f} % less), the paper's mechanism. "
       f"But its two transfers cost {transfers_h:.1f} J: the parallel actuators carry large static "
@@ -218,3 +233,4 @@ assert np.isclose(data["total"]["hybrid_J"], sum(s["hybrid_J"] for s in data["st
 assert np.isclose(data["saving"], 100 * (1 - data["total"]["hybrid_J"] / data["total"]["serial_J"]))
 assert welds_h < welds_s, "the arm alone welds with less energy than the larger serial arm"
 assert ws["hybrid_m3"] > ws["compare"]["arm_m3"]
+assert fractions[0.01] <= fractions[0.03] <= fractions[0.1]
