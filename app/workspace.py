@@ -699,6 +699,7 @@ def cmd_workspace(args) -> int:
           f"found with both |serial_singularity| measures >= {threshold:g})")
     if "compare" in result:
         c = result["compare"]
-        print(f"  comparator '{c['robot']['name']}' arm {c['arm_m3']:9.4f} +- {c['error_estimate_m3']:.4f}; "
-              f"hybrid / comparator = {result['hybrid_over_compare']:.3f}")
+        print(f"  comparator arm         {c['arm_m3']:9.4f} +- {c['error_estimate_m3']:.4f}  "
+              f"('{c['robot']['name']}', fixed base; hybrid / comparator = "
+              f"{result['hybrid_over_compare']:.3f})")
     return 0
