@@ -566,7 +566,8 @@ def _centroid(grid: VoxelSet) -> np.ndarray:
 def plot_workspace(robot, result, path, compare=None) -> None:
     """Write a PNG to ``path``: for the platform, arm and hybrid sets (and the comparator's arm
     when ``compare`` is a Robot or ``result`` holds it) a vertical slice (x-z at y = 0) and a
-    horizontal slice (x-y through the set's centroid), the singular subsets marked in red.
+    horizontal slice (x-y through the set's centroid; for the platform, the height with the most
+    singular points), the singular subsets marked in red.
     ``result`` is what :func:`workspace` returned (or its JSON: then the grids are recomputed).
     Raises WorkspaceError when matplotlib is missing or the file cannot be written."""
     try:
@@ -592,6 +593,9 @@ def plot_workspace(robot, result, path, compare=None) -> None:
     for row, (key, title, marked) in enumerate(rows):
         grid = grids[key]
         centre = _centroid(grid)
+        if key == "platform" and grid.singular is not None and grid.singular.any():
+            counts = grid.singular.sum(axis=(0, 1))         # the horizontal slice that shows
+            centre[2] = grid.axes()[2][int(np.argmax(counts))]   # the most of the singular set
         for col, (axis, value, labels) in enumerate(((1, 0.0, ("x (m)", "z (m)")),
                                                       (2, centre[2], ("x (m)", "y (m)")))):
             at, mask, singular, (u, v) = _slice(grid, axis, value)
