@@ -142,12 +142,37 @@ def default_out(robot_file) -> Path:
     return Path(f"generated_{stem}")
 
 
+def _writable_folder(out: Path) -> None:
+    """Refuse, before the derivation (seconds), an output folder that cannot be written: a
+    file, a path under a file, a folder where no file can be created (permission, read-only
+    file system). The writing itself stays atomic (``hybrid8.generator.files``)."""
+    import tempfile
+    from ..generator.files import describe
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"generate: --out {out}: not a directory")
+    ancestor = out
+    while not ancestor.exists():
+        if ancestor.parent == ancestor:
+            break
+        ancestor = ancestor.parent
+    if ancestor.exists() and not ancestor.is_dir():
+        raise UsageError(f"generate: --out {out}: {ancestor} is not a directory")
+    try:
+        descriptor, probe = tempfile.mkstemp(prefix=".hybrid8-probe-", dir=ancestor)
+        os.close(descriptor)
+        os.unlink(probe)
+    except OSError as error:
+        raise UsageError(f"generate: --out {out}: cannot write in {ancestor} ({describe(error)})") from None
+
+
 def cmd_generate(args) -> int:
     from ..generator import OutputError, check_tree, generate_tree, write_tree
     robot = load_robot(args.robot, prefix=args.prefix) if args.robot is not None else load_robot(prefix=args.prefix)
     if args.out is not None and args.out == "":
         raise UsageError("generate: --out: the path is empty")
     out = Path(args.out) if args.out is not None else default_out(args.robot)
+    if not args.check:
+        _writable_folder(out)
     start = time.perf_counter()
     say = (lambda m: print(m, file=sys.stderr)) if not args.quiet else (lambda m: None)
     say(f"hybrid8 generate: robot '{robot.name}' from {robot.source} into {out}")

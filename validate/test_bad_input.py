@@ -316,6 +316,10 @@ CLI_CASES = [
     ("generate-robot-empty", ["generate", "--robot", ""], 2, "the path is empty", None, ()),
     ("generate-robot-missing", ["generate", "--robot", "nowhere.toml"], 2, "nowhere.toml", None, ()),
     ("generate-unknown", ["generate", "--outdir", "x"], 2, "unrecognized arguments", None, ()),
+    ("generate-out-file", ["generate", "--out", "file.txt"], 2, "file.txt: not a directory", None, ()),
+    ("generate-out-under-file", ["generate", "--out", "file.txt/sub"], 2, "is not a directory", None, ()),
+    ("generate-out-not-permitted", ["generate", "--out", "/sys/hybrid8-out"], 2, "cannot write in /sys",
+     None, ()),
     # --- id
     ("id-missing-file", ["id", "nowhere.csv"], 2, "cannot read nowhere.csv", None, ()),
     ("id-empty-path", ["id", ""], 2, "the trajectory path is empty", None, ()),

@@ -236,6 +236,8 @@ def driver_source() -> str:
     for name in names:
         fn = FUZZ_FUNCTIONS[name]
         body = [f"static int run_{name}(char *cur, long line, unsigned null_mask)", "{"]
+        if not fn.inputs:
+            body.append("    (void)cur;")
         args, frees, checks = [], [], []
         for k, p in enumerate(fn.params):
             var = f"a_{p.name}"
@@ -273,9 +275,22 @@ def driver_source() -> str:
                     on_failure = int((name, p.name) in WRITTEN_ON_FAILURE)
                     checks.append(f'    check_real("{name}", line, status, "{p.name}", {var}, '
                                   f"{rows}, {cols}, {on_failure});")
+        body.append("    const long before = violations;")
         body.append(f"    const int status = {fn.cname}({', '.join(args)});")
         body.append(f'    check_status("{name}", line, status);')
-        body += checks + frees + ["    return status;", "}", ""]
+        dump = ["    if (violations > before) {   /* print the inputs: the case can be replayed */",
+                f'        printf("INPUT {name} line %ld null_mask %u", line, null_mask);']
+        for p in fn.params:
+            if p.kind == "scalar":
+                fmt = "%d" if p.base == "int" else "%a"
+                cast = "" if p.base == "int" else "(double)"
+                dump.append(f'        printf(" {p.name}={fmt}", {cast}a_{p.name});')
+            elif p.kind == "in":
+                dump.append(f"        if (a_{p.name}) {{ size_t i; printf(\" {p.name}=\"); "
+                            f"for (i = 0; i < {p.size}; ++i) printf(\"%a%s\", (double)a_{p.name}[i], "
+                            f"i + 1 < {p.size} ? \",\" : \"\"); }}")
+        dump += ['        printf("\\n");', "    }"]
+        body += checks + dump + frees + ["    return status;", "}", ""]
         out += body
     nullable = {name: sum(1 << k for k, p in enumerate(FUZZ_FUNCTIONS[name].params) if p.nullable)
                 for name in names}
