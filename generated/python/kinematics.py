@@ -25,14 +25,36 @@ L0 = 0.05
 __all__ = ["serial_fk", "serial_jacobian", "serial_singularity", "serial_ik5", "serial_ik5_frames", "parallel_fk", "parallel_ik", "parallel_jacobian", "fk", "serial_ik6", "ik5", "ik6"]
 
 
+def _real_array(name, value):
+    """``value`` as a float64 array; TypeError naming ``name`` for values that are not real
+    numbers (str, bytes, bool, complex, object, datetime, masked arrays), ValueError for ragged
+    nesting."""
+    if isinstance(value, np.ma.MaskedArray):
+        raise TypeError(f"{name}: masked arrays are not accepted (fill or compress them first)")
+    try:
+        array = np.asarray(value)
+    except ValueError as error:
+        raise ValueError(f"{name}: not a rectangular array of numbers ({error})") from None
+    kind = array.dtype.kind
+    if kind == "f" or kind in "iu":
+        return array.astype(np.float64, copy=False)
+    what = {"b": "bool", "c": "complex", "U": "str", "S": "bytes", "O": "object", "M": "datetime",
+            "m": "timedelta", "V": "structured"}.get(kind, str(array.dtype))
+    raise TypeError(f"{name} must hold real numbers (float or int), got {what} values")
+
+
 def _inputs(*pairs):
     arrays = []
     for name, value, size in pairs:
-        array = np.asarray(value, dtype=np.float64)
+        array = _real_array(name, value)
         if array.ndim == 0 or array.shape[-1] != size:
             raise ValueError(f"{name} must have shape (..., {size}), got {array.shape}")
         arrays.append(array)
-    batch = np.broadcast_shapes(*[a.shape[:-1] for a in arrays])
+    try:
+        batch = np.broadcast_shapes(*[a.shape[:-1] for a in arrays])
+    except ValueError:
+        shapes = ", ".join(f"{name} {a.shape}" for (name, _, _), a in zip(pairs, arrays))
+        raise ValueError(f"the batch (leading) shapes do not broadcast: {shapes}") from None
     arrays = [np.broadcast_to(a, batch + a.shape[-1:]) for a in arrays]
     status = np.where(np.all([np.isfinite(a).all(axis=-1) for a in arrays], axis=0), OK, NONFINITE)
     return arrays, batch, status.astype(np.int8).reshape(batch)
@@ -54,7 +76,15 @@ def _sign(x):
 
 
 def _mode(mode, batch, status):
-    mode = np.broadcast_to(np.asarray(mode), batch)
+    if isinstance(mode, np.ma.MaskedArray):
+        raise TypeError("mode: masked arrays are not accepted")
+    mode = np.asarray(mode)
+    if mode.dtype.kind not in "iuf":
+        raise TypeError(f"mode must be +1 or -1 (int), got {mode.dtype} values")
+    try:
+        mode = np.broadcast_to(mode, batch)
+    except ValueError:
+        raise ValueError(f"mode: shape {mode.shape} does not broadcast to the batch shape {batch}") from None
     _fail(status, (mode != 1) & (mode != -1), BAD_ARGUMENT)
     return np.where(mode == -1, -1.0, 1.0)
 
