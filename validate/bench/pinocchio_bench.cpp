@@ -1,186 +1,254 @@
-// Side-by-side benchmark: hybrid8's generated C against Pinocchio's C++ on the same arm,
-// built from the same robot file (the arm's base as three prismatic joints, as in
-// validate/reference_pinocchio.py). The model numbers come from bench_model.h, written by
-// validate/bench/run.py from the robot TOML. Timings: median over interleaved repetitions of
-// the ns per call, each repetition a batch over a set of random states.
-#include <pinocchio/algorithm/frames.hpp>
-#include <pinocchio/algorithm/jacobian.hpp>
-#include <pinocchio/algorithm/joint-configuration.hpp>
-#include <pinocchio/algorithm/kinematics.hpp>
-#include <pinocchio/algorithm/rnea.hpp>
-#include <pinocchio/multibody.hpp>
-#include <pinocchio/spatial.hpp>
+// Side-by-side benchmark: hybrid8's generated C against Pinocchio's C++ on the same arm, both
+// from the same robot file (bench_model.h, written by validate/bench/run.py). The Pinocchio side
+// is pinocchio_side.cpp (models, interface pin_side.h); this file holds the states, the hybrid8
+// side (only the public h8_* functions of h8_robot.h are called), the agreement check and the
+// timing. No Pinocchio or Eigen header is included here.
+//
+// The program first checks that both sides compute the same numbers (prints "agree NAME ERR";
+// FK and Jacobian: max abs difference; RNEA: max abs difference over max |value|), then times
+// each case in short interleaved batches of equal duration (about BATCH_NS of thread CPU time
+// each, calibrated per case), the order of the cases shuffled in every round, until SECONDS
+// of wall time have passed (a loaded machine gives fewer rounds, not a longer run).
+//
+// Usage:  pinocchio_bench SECONDS [BATCH_NS]   timed run: one line per case
+//             "case NAME BATCHES CALLS_PER_BATCH MEDIAN Q1 Q3 MIN MAX" (ns per call), then
+//             "ratio NAME MEDIAN Q1 Q3" of Pinocchio's time over ours within each round
+//         pinocchio_bench count NAME CALLS      run NAME CALLS times, untimed (for callgrind)
+#include <time.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <map>
+#include <cstdlib>
+#include <cstring>
 #include <random>
 #include <string>
 #include <vector>
 
 extern "C" {
 #include "h8_robot.h"
+#include "pin_side.h"
 }
 #include "bench_model.h"
 
-namespace pin = pinocchio;
+static double clock_ns(clockid_t clock) {
+  struct timespec t;
+  clock_gettime(clock, &t);
+  return 1e9 * double(t.tv_sec) + double(t.tv_nsec);
+}
+static double thread_ns() { return clock_ns(CLOCK_THREAD_CPUTIME_ID); }  // what a batch costs
+static double wall_ns() { return clock_ns(CLOCK_MONOTONIC); }           // how long the run lasts
 
-static pin::SE3 dh_placement(double alpha, double a, double d) {
-  Eigen::Matrix3d rx = Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  Eigen::Vector3d t = Eigen::Vector3d(a, 0, 0) + rx * Eigen::Vector3d(0, 0, d);
-  return pin::SE3(rx, t);
+enum { STATES = 256 };  // a power of two: the state index is i & (STATES - 1)
+
+// States: joint angles uniform over +-180 deg; rates, accelerations and the platform's
+// acceleration uniform over +-2 rad/s, +-5 rad/s^2, +-3 m/s^2.
+static double theta[STATES][5], dtheta[STATES][5], ddtheta[STATES][5];
+static double base_pos[STATES][3], base_vel[STATES][3], base_acc[STATES][3];
+static double point[STATES][3], axis[STATES][3];                   // arm task, arm base frame
+static double hp[STATES][3], hpoint[STATES][3], haxis[STATES][3];  // hybrid task, ground frame
+
+static double h8_fk_batch(int calls) {
+  double T[16], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    h8_serial_fk(theta[i & (STATES - 1)], T);
+    sink += T[3];
+  }
+  return sink;
 }
 
-static pin::Model build_model() {
-  pin::Model model;
-  model.gravity.linear(Eigen::Vector3d(GRAVITY[0], GRAVITY[1], GRAVITY[2]));
-  pin::JointIndex parent = 0;
-  const char *names[3] = {"px", "py", "pz"};
-  for (int k = 0; k < 3; ++k) {
-    Eigen::Vector3d axis = Eigen::Vector3d::Zero();
-    axis[k] = 1.0;
-    parent = model.addJoint(parent, pin::JointModelPrismaticUnaligned(axis), pin::SE3::Identity(), names[k]);
-    model.appendBodyToJoint(parent, pin::Inertia::Zero(), pin::SE3::Identity());
+static double h8_jacobian_batch(int calls) {
+  double J[30], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    h8_serial_jacobian(theta[i & (STATES - 1)], J);
+    sink += J[7];
   }
-  for (int i = 0; i < 5; ++i) {
-    pin::SE3 placement = dh_placement(DH[i][0], DH[i][1], DH[i][2]);
-    if (i == 0) placement.translation()[2] += L0;
-    parent = model.addJoint(parent, pin::JointModelRZ(), placement, "j" + std::to_string(i + 1));
-    Eigen::Matrix3d inertia;
-    inertia << INERTIA[i][0], INERTIA[i][3], INERTIA[i][4], INERTIA[i][3], INERTIA[i][1], INERTIA[i][5],
-        INERTIA[i][4], INERTIA[i][5], INERTIA[i][2];
-    model.appendBodyToJoint(parent, pin::Inertia(MASS[i], Eigen::Vector3d(COM[i][0], COM[i][1], COM[i][2]), inertia),
-                            pin::SE3::Identity());
-  }
-  model.addFrame(pin::Frame("tool", parent, 0, pin::SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(L3, 0, 0)),
-                            pin::OP_FRAME));
-  return model;
+  return sink;
 }
 
-using Clock = std::chrono::steady_clock;
-static volatile double sink = 0.0;
+static double h8_rnea_batch(int calls) {
+  double tau[5], f_base[6], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    const int k = i & (STATES - 1);
+    h8_serial_rnea(theta[k], dtheta[k], ddtheta[k], base_acc[k], NULL, tau, f_base);
+    sink += tau[1] + f_base[2];
+  }
+  return sink;
+}
+
+static double h8_ik5_8_batch(int calls) {
+  double sol[8][5], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    const int k = i & (STATES - 1);
+    h8_serial_ik5(point[k], axis[k], sol);
+    sink += sol[3][1];
+  }
+  return sink;
+}
+
+static double h8_ik5_64_batch(int calls) {
+  double legs[8][3], arm[8][5], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    const int k = i & (STATES - 1);
+    h8_ik5(hp[k], hpoint[k], haxis[k], legs, arm);
+    sink += arm[5][2] + legs[6][1];
+  }
+  return sink;
+}
+
+static double none_batch(int) { return 0; }
+
+struct Case {
+  const char *name;
+  double (*batch)(int calls);
+};
+
+static const Case CASES[] = {
+    {"fk/hybrid8", h8_fk_batch},           {"fk/pinocchio", pin_fk_batch},
+    {"jacobian/hybrid8", h8_jacobian_batch}, {"jacobian/pinocchio", pin_jacobian_batch},
+    {"rnea/hybrid8", h8_rnea_batch},       {"rnea/pinocchio", pin_rnea_batch},
+    {"ik5_8/hybrid8", h8_ik5_8_batch},     {"ik5_64/hybrid8", h8_ik5_64_batch},
+    {"none", none_batch},
+};
+static const size_t N_CASES = sizeof(CASES) / sizeof(CASES[0]) - 1;  // "none": counting only
+
+static double quantile(std::vector<double> x, double q) {
+  std::sort(x.begin(), x.end());
+  const double pos = q * double(x.size() - 1);
+  const size_t lo = size_t(pos);
+  const size_t hi = std::min(lo + 1, x.size() - 1);
+  return x[lo] + (pos - double(lo)) * (x[hi] - x[lo]);
+}
+
+static int make_states(std::mt19937_64 &rng) {
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (int k = 0; k < STATES; ++k) {
+    for (int j = 0; j < 5; ++j) {
+      theta[k][j] = M_PI * unit(rng);
+      dtheta[k][j] = 2.0 * unit(rng);
+      ddtheta[k][j] = 5.0 * unit(rng);
+    }
+    for (int j = 0; j < 3; ++j) {
+      base_pos[k][j] = 0.3 * unit(rng);  // the platform's position and velocity change no torque
+      base_vel[k][j] = unit(rng);
+      base_acc[k][j] = 3.0 * unit(rng);
+    }
+    double T[16];
+    if (h8_serial_fk(theta[k], T) != 0) return 3;
+    for (int j = 0; j < 3; ++j) {
+      point[k][j] = T[4 * j + 3];
+      axis[k][j] = T[4 * j];
+    }
+    // Hybrid task: actuator angles uniform within their limits until the robot assembles.
+    for (int attempt = 0;; ++attempt) {
+      if (attempt > 1000) return 3;
+      double phi[3], p[3];
+      for (int j = 0; j < 3; ++j) phi[j] = PHI_LO[j] + (PHI_HI[j] - PHI_LO[j]) * 0.5 * (unit(rng) + 1.0);
+      if (h8_fk(phi, theta[k], MODE, p, T) != 0) continue;
+      for (int j = 0; j < 3; ++j) {
+        hp[k][j] = p[j];
+        hpoint[k][j] = T[4 * j + 3];
+        haxis[k][j] = T[4 * j];
+      }
+      double legs[8][3], arm[8][5];
+      if (h8_ik5(hp[k], hpoint[k], haxis[k], legs, arm) == 8) break;
+    }
+  }
+  pin_setup(STATES, &theta[0][0], &dtheta[0][0], &ddtheta[0][0], &base_pos[0][0], &base_vel[0][0], &base_acc[0][0]);
+  return 0;
+}
+
+static void agreement() {
+  double fk_err = 0, jac_err = 0, tau_err = 0, force_err = 0, tau_scale = 0, force_scale = 0;
+  for (int k = 0; k < STATES; ++k) {
+    double T[16], Tp[16], J[30], Jp[30], tau[5], fb[6], t8[8];
+    h8_serial_fk(theta[k], T);
+    pin_fk(k, Tp);
+    for (int i = 0; i < 16; ++i) fk_err = std::max(fk_err, std::fabs(T[i] - Tp[i]));
+    h8_serial_jacobian(theta[k], J);
+    pin_jacobian(k, Jp);
+    for (int i = 0; i < 30; ++i) jac_err = std::max(jac_err, std::fabs(J[i] - Jp[i]));
+    h8_serial_rnea(theta[k], dtheta[k], ddtheta[k], base_acc[k], NULL, tau, fb);
+    pin_rnea(k, t8);
+    for (int j = 0; j < 5; ++j) {
+      tau_err = std::max(tau_err, std::fabs(t8[3 + j] - tau[j]));
+      tau_scale = std::max(tau_scale, std::fabs(tau[j]));
+    }
+    for (int j = 0; j < 3; ++j) {
+      force_err = std::max(force_err, std::fabs(t8[j] + fb[j]));
+      force_scale = std::max(force_scale, std::fabs(fb[j]));
+    }
+  }
+  std::printf("agree fk %.3g\nagree jacobian %.3g\nagree rnea_tau %.3g\nagree rnea_force %.3g\n", fk_err, jac_err,
+              tau_err / tau_scale, force_err / force_scale);
+}
 
 int main(int argc, char **argv) {
-  const int states = 256, batch = 4096, repetitions = argc > 1 ? std::atoi(argv[1]) : 41;
-  pin::Model model = build_model();
-  pin::Data data(model);
-  const pin::FrameIndex tool = model.getFrameId("tool");
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  std::vector<Eigen::VectorXd> q(states), v(states), a(states);
-  std::vector<std::array<double, 5>> theta(states), dtheta(states), ddtheta(states);
-  std::vector<std::array<double, 3>> base_acc(states), point(states), axis(states);
-  std::vector<std::array<double, 16>> pose(states);
-  for (int k = 0; k < states; ++k) {
-    q[k] = Eigen::VectorXd(8);
-    v[k] = Eigen::VectorXd(8);
-    a[k] = Eigen::VectorXd(8);
-    for (int j = 0; j < 8; ++j) {
-      q[k][j] = j < 3 ? 0.3 * unit(rng) : LIMIT_LO[j - 3] + (LIMIT_HI[j - 3] - LIMIT_LO[j - 3]) * 0.5 * (unit(rng) + 1);
-      v[k][j] = unit(rng);
-      a[k][j] = 2.0 * unit(rng);
-    }
-    for (int j = 0; j < 5; ++j) {
-      theta[k][j] = q[k][3 + j];
-      dtheta[k][j] = v[k][3 + j];
-      ddtheta[k][j] = a[k][3 + j];
-    }
-    for (int j = 0; j < 3; ++j) base_acc[k][j] = a[k][j];
-    h8_serial_fk(theta[k].data(), pose[k].data());
-    for (int j = 0; j < 3; ++j) {
-      point[k][j] = pose[k][4 * j + 3];
-      axis[k][j] = pose[k][4 * j];
-    }
+  const bool counting = argc > 1 && std::strcmp(argv[1], "count") == 0;
+  if (argc < 2 || (counting && argc < 4)) {
+    std::fprintf(stderr, "usage: %s SECONDS [BATCH_NS] | count NAME CALLS\n", argv[0]);
+    return 2;
   }
-  // Numerical IK (damped least squares on Pinocchio, one branch) from a perturbed start.
-  std::vector<Eigen::VectorXd> start(states);
-  for (int k = 0; k < states; ++k) {
-    start[k] = q[k];
-    for (int j = 3; j < 8; ++j) start[k][j] += 0.2 * unit(rng);
+  std::mt19937_64 rng(20261215);
+  if (make_states(rng) != 0) {
+    std::fprintf(stderr, "%s: could not build the benchmark states\n", argv[0]);
+    return 3;
   }
-  int dls_iterations = 0, dls_failures = 0;
-  auto dls = [&](int k) {
-    Eigen::VectorXd qk = start[k];
-    pin::SE3 target(Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c) target.rotation()(r, c) = pose[k][4 * r + c];
-      target.translation()[r] = pose[k][4 * r + 3] + q[k][r] + (r == 2 ? L0 : 0.0);
-    }
-    pin::Data::Matrix6x J(6, 8);
-    J.setZero();
-    int it = 0;
-    for (; it < 100; ++it) {
-      pin::forwardKinematics(model, data, qk);
-      pin::updateFramePlacement(model, data, tool);
-      const pin::SE3 error = data.oMf[tool].actInv(target);
-      const Eigen::Matrix<double, 6, 1> e = pin::log6(error).toVector();
-      if (e.norm() < 1e-10) break;
-      pin::computeFrameJacobian(model, data, qk, tool, pin::LOCAL, J);
-      Eigen::Matrix<double, 6, 5> Jr = J.rightCols<5>();
-      Eigen::Matrix<double, 6, 6> JJt = Jr * Jr.transpose();
-      JJt.diagonal().array() += 1e-10;
-      Eigen::Matrix<double, 5, 1> dq = Jr.transpose() * JJt.ldlt().solve(e);
-      qk.tail<5>() += dq;
-    }
-    dls_iterations += it;
-    if (it == 100) ++dls_failures;
-    sink = sink + qk[3];
-  };
+  volatile double sink = 0;
+  if (counting) {
+    for (const Case &c : CASES)
+      if (std::strcmp(c.name, argv[2]) == 0) sink = sink + c.batch(std::atoi(argv[3]));
+    return 0;
+  }
+  std::printf("build %s\n", pin_build());
+  agreement();
 
-  h8_real out16[16], out30[30], tau5[5], fbase[6], sol8[8][5], sol4[4][5];
-  const h8_real no_wrench[6] = {0, 0, 0, 0, 0, 0};
-  // Each case is timed through a template (no std::function): the call is inlined into the
-  // timing loop on both sides, so the harness adds the same few instructions to each.
-  std::map<std::string, std::vector<double>> ns;
-  std::vector<std::string> order;
-  // Counting mode (argv: 0 NAME CALLS): run only case NAME, CALLS times, untimed, for
-  // `valgrind --tool=callgrind` instruction counts (repeatable where timings are noisy).
-  const std::string only = argc > 3 ? argv[2] : "";
-  const int only_calls = argc > 3 ? std::atoi(argv[3]) : 0;
-  auto time_case = [&](const std::string &name, int calls, auto &&call) {
-    if (!only.empty()) {
-      if (name == only)
-        for (int i = 0; i < only_calls; ++i) call(i & (states - 1));
-      return;
+  const double seconds = std::atof(argv[1]);
+  const double batch_ns = argc > 2 ? std::atof(argv[2]) : 2e6;
+  // Calibration: calls per batch so that each batch takes about batch_ns of CPU time.
+  std::vector<int> calls(N_CASES);
+  for (size_t c = 0; c < N_CASES; ++c) {
+    int n = 16;
+    double dt = 0;
+    for (;;) {
+      const double t0 = thread_ns();
+      sink = sink + CASES[c].batch(n);
+      dt = thread_ns() - t0;
+      if (dt > 0.25 * batch_ns || n > (1 << 26)) break;
+      n *= 2;
     }
-    if (ns.find(name) == ns.end()) order.push_back(name);
-    const auto t0 = Clock::now();
-    for (int i = 0; i < calls; ++i) call(i & (states - 1));
-    const auto t1 = Clock::now();
-    ns[name].push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / calls);
-  };
-  static pin::Data::Matrix6x J(6, 8);
-  J.setZero();
-  for (int r = 0; r < (only.empty() ? repetitions : 1); ++r) {
-    time_case("fk/hybrid8", batch, [&](int k) { h8_serial_fk(theta[k].data(), out16); sink = sink + out16[3]; });
-    time_case("fk/pinocchio", batch, [&](int k) {
-      pin::forwardKinematics(model, data, q[k]);
-      pin::updateFramePlacement(model, data, tool);
-      sink = sink + data.oMf[tool].translation()[0];
-    });
-    time_case("jacobian/hybrid8", batch, [&](int k) { h8_serial_jacobian(theta[k].data(), out30); sink = sink + out30[7]; });
-    time_case("jacobian/pinocchio", batch, [&](int k) {
-      pin::computeFrameJacobian(model, data, q[k], tool, pin::LOCAL_WORLD_ALIGNED, J);
-      sink = sink + J(0, 4);
-    });
-    time_case("rnea/hybrid8", batch, [&](int k) {
-      h8_serial_rnea(theta[k].data(), dtheta[k].data(), ddtheta[k].data(), base_acc[k].data(), no_wrench, tau5, fbase);
-      sink = sink + tau5[1] + fbase[2];
-    });
-    time_case("rnea/pinocchio", batch, [&](int k) { sink = sink + pin::rnea(model, data, q[k], v[k], a[k])[4]; });
-    time_case("ik5_all8/hybrid8", batch, [&](int k) { h8_serial_ik5(point[k].data(), axis[k].data(), sol8); sink = sink + sol8[3][1]; });
-    time_case("ik6/hybrid8", batch, [&](int k) { h8_serial_ik6(pose[k].data(), sol4); sink = sink + sol4[0][1]; });
-    time_case("ik_dls_one_branch/pinocchio", states, dls);
+    calls[c] = std::max(1, int(std::lround(batch_ns * n / dt)));
   }
-  for (auto &name : order) {
-    auto &x = ns[name];
-    std::sort(x.begin(), x.end());
-    std::printf("%s %.2f %.2f %.2f\n", name.c_str(), x[x.size() / 2], x[x.size() / 4], x[3 * x.size() / 4]);
+  std::vector<std::vector<double>> ns(N_CASES);
+  std::vector<size_t> order(N_CASES);
+  for (size_t c = 0; c < N_CASES; ++c) order[c] = c;
+  const double start = wall_ns();
+  while (wall_ns() - start < seconds * 1e9) {
+    std::shuffle(order.begin(), order.end(), rng);
+    for (size_t c : order) {
+      const double t0 = thread_ns();
+      sink = sink + CASES[c].batch(calls[c]);
+      ns[c].push_back((thread_ns() - t0) / calls[c]);
+    }
   }
-  std::printf("dls_mean_iterations %.2f\n", double(dls_iterations) / (repetitions * states));
-  std::printf("dls_failures %d\n", dls_failures);
+  for (size_t c = 0; c < N_CASES; ++c) {
+    const auto &x = ns[c];
+    std::printf("case %s %zu %d %.3f %.3f %.3f %.3f %.3f\n", CASES[c].name, x.size(), calls[c], quantile(x, 0.5),
+                quantile(x, 0.25), quantile(x, 0.75), quantile(x, 0.0), quantile(x, 1.0));
+  }
+  // Ratios within each round (the two sides' batches of one round ran within a few ms).
+  for (size_t p = 0; p < N_CASES; ++p) {
+    const std::string name = CASES[p].name;
+    const size_t slash = name.find("/pinocchio");
+    if (slash == std::string::npos) continue;
+    for (size_t h = 0; h < N_CASES; ++h)
+      if (name.substr(0, slash) + "/hybrid8" == CASES[h].name) {
+        std::vector<double> ratio(ns[p].size());
+        for (size_t r = 0; r < ratio.size(); ++r) ratio[r] = ns[p][r] / ns[h][r];
+        std::printf("ratio %s %.4f %.4f %.4f\n", name.substr(0, slash).c_str(), quantile(ratio, 0.5),
+                    quantile(ratio, 0.25), quantile(ratio, 0.75));
+      }
+  }
   std::printf("sink %g\n", double(sink));
   return 0;
 }
