@@ -62,7 +62,8 @@ import sympy as sp
 
 from .kinematics import exact, parallel_of
 from .parallel import LEGS, ParallelRobot
-from .program import Array, Let, Output, Program, Require
+from .builder import Builder
+from .program import Array, Program
 from .robot import Robot
 
 __all__ = ["LumpedModel", "lumped_model", "motion_steps", "parallel_id_steps",
@@ -172,29 +173,6 @@ def lumped_model(robot: Robot) -> LumpedModel:
                        [exact(x) for x in robot.gravity])
 
 
-def _trig_map(model: LumpedModel, steps: list, phi) -> dict:
-    """cos/sin of the model's phi -> the Let symbols that fk_steps emitted for ``phi``."""
-    mapping = {}
-    for step in steps:
-        if isinstance(step, Let):
-            for i in range(LEGS):
-                if step.expr == sp.cos(phi[i]):
-                    mapping[sp.cos(model.par.phi[i])] = step.symbol
-                elif step.expr == sp.sin(phi[i]):
-                    mapping[sp.sin(model.par.phi[i])] = step.symbol
-    assert len(mapping) == 2 * LEGS, "fk_steps must emit cos/sin of each phi"
-    return mapping
-
-
-def _emit(steps, name, expr):
-    expr = sp.expand(expr)
-    if expr.is_Atom or (-expr).is_Atom:
-        return expr
-    symbol = sp.Symbol(name, real=True)
-    steps.append(Let(symbol, expr))
-    return symbol
-
-
 class Motion:
     """The symbols of the platform motion emitted by :func:`motion_steps`.
 
@@ -209,13 +187,18 @@ class Motion:
         self.trig, self.sub = trig, sub
 
 
-def motion_steps(model: LumpedModel, mode, phi, dphi, ddphi, steps: list, prefix: str = "pm_",
+def motion_steps(model: LumpedModel, mode, phi, dphi, ddphi, steps, prefix: str = "pm_",
                  accelerations: bool = True) -> Motion:
     """Append the steps of the platform position, velocity and (optionally) acceleration for
-    actuated angles ``phi``, rates ``dphi``, accelerations ``ddphi`` ((3,) expressions)."""
+    actuated angles ``phi``, rates ``dphi``, accelerations ``ddphi`` ((3,) expressions) to
+    ``steps`` (a :class:`hybrid8.builder.Builder` or a step list). The forward kinematics'
+    symbols (``cos_phi1``, ``det_xy``, ...) carry no prefix, the motion's carry ``prefix``."""
     par = model.par
-    platform = par.fk_steps(list(phi), mode, steps)
-    trig = _trig_map(model, steps, phi)
+    fk = Builder.of(steps, "")
+    cos_sin = fk.cos_sin("phi", phi)
+    platform = par.fk_steps(list(phi), mode, fk, cos_sin)
+    trig = par.trig(*cos_sin)
+    emit = fk.with_prefix(prefix)
     sub = dict(trig)
     sub.update(zip(par.phi, phi))
     sub.update(zip(par.p, platform))
@@ -223,17 +206,15 @@ def motion_steps(model: LumpedModel, mode, phi, dphi, ddphi, steps: list, prefix
     def fold(expr):
         return sp.expand(sp.expand(expr).xreplace(trig).xreplace(sub))
 
-    jp = sp.Matrix(3, 3, lambda i, j: _emit(steps, f"{prefix}jp{i}{j}", fold(par.jacobian_p[i, j])))
-    jphi = [_emit(steps, f"{prefix}jphi{i}", fold(par.jacobian_phi[i, i])) for i in range(LEGS)]
-    det = sp.Symbol(f"{prefix}det_jp", real=True)
-    steps.append(Let(det, sp.expand(jp.det(method="berkowitz"))))
-    steps.append(Require(det, "SINGULAR"))
-    inv = sp.Symbol(f"{prefix}inv_det_jp", real=True)
-    steps.append(Let(inv, 1 / det))
+    jp = emit.matrix("jp", par.jacobian_p.applyfunc(fold))
+    jphi = [emit.name(f"jphi{i}", fold(par.jacobian_phi[i, i])) for i in range(LEGS)]
+    det = emit.let("det_jp", sp.expand(jp.det(method="berkowitz")))
+    emit.require(det, "SINGULAR")
+    inv = emit.let("inv_det_jp", 1 / det)
     adj = jp.adjugate()
     # dp = -(Jp^-1) Jphi dphi
     rhs = sp.Matrix([jphi[i] * dphi[i] for i in range(LEGS)])
-    dp = [_emit(steps, f"{prefix}dp{k}", -(adj[k, :] * rhs)[0] * inv) for k in range(3)]
+    dp = [emit.name(f"dp{k}", -(adj[k, :] * rhs)[0] * inv) for k in range(3)]
     sub.update(zip(model.dq[:3], dphi))
     sub.update(zip(model.dq[3:], dp))
     ddp = None
@@ -241,26 +222,28 @@ def motion_steps(model: LumpedModel, mode, phi, dphi, ddphi, steps: list, prefix
         rhs = []
         for i in range(LEGS):
             c = model.velocity_products[i].xreplace(trig).xreplace(sub)
-            rhs.append(jphi[i] * ddphi[i] + _emit(steps, f"{prefix}vp{i}", c))
+            rhs.append(jphi[i] * ddphi[i] + emit.name(f"vp{i}", c))
         rhs = sp.Matrix(rhs)
-        ddp = [_emit(steps, f"{prefix}ddp{k}", -(adj[k, :] * rhs)[0] * inv) for k in range(3)]
+        ddp = [emit.name(f"ddp{k}", -(adj[k, :] * rhs)[0] * inv) for k in range(3)]
         sub.update(zip(model.ddq[:3], ddphi))
         sub.update(zip(model.ddq[3:], ddp))
     return Motion(platform, dp, ddp, jp, jphi, adj, inv, trig, sub)
 
 
-def parallel_id_steps(model: LumpedModel, motion: Motion, f_platform, steps: list,
+def parallel_id_steps(model: LumpedModel, motion: Motion, f_platform, steps,
                       prefix: str = "pid_"):
-    """Append the solution of eq. 35 for (lambda, Q); return ((3,) Q, (3,) lambda)."""
+    """Append the solution of eq. 35 for (lambda, Q) to ``steps`` (a builder or a step list);
+    return ((3,) Q, (3,) lambda)."""
+    emit = Builder.of(steps, prefix)
+
     def fold(expr):
         return sp.expand(sp.expand(expr).xreplace(motion.trig).xreplace(motion.sub))
 
-    lhs = [_emit(steps, f"{prefix}lhs{j}", fold(model.lhs[j])) for j in range(6)]
+    lhs = [emit.name(f"lhs{j}", fold(model.lhs[j])) for j in range(6)]
     # (dGamma/dp)^T lambda = E_p - F_P  ->  lambda = (Jp^T)^-1 (E_p - F_P) = adj(Jp)^T (...) / det
     residual = sp.Matrix([lhs[3 + k] - f_platform[k] for k in range(3)])
     adj_t = motion.adj.T
-    lam = [_emit(steps, f"{prefix}lam{i}", (adj_t[i, :] * residual)[0] * motion.inv)
-           for i in range(LEGS)]
+    lam = [emit.name(f"lam{i}", (adj_t[i, :] * residual)[0] * motion.inv) for i in range(LEGS)]
     Q = [sp.expand(lhs[i] - lam[i] * motion.jphi[i]) for i in range(LEGS)]
     return Q, lam
 
@@ -281,11 +264,11 @@ def platform_motion_program(robot: Robot) -> Program:
         [phi, dphi, ddphi],
         [Array("p", (3,), "platform position, m"), Array("dp", (3,), "platform velocity, m/s"),
          Array("ddp", (3,), "platform acceleration, m/s^2")])
+    build = Builder(program.steps)
     motion = motion_steps(model, _mode(robot), phi.symbols(), dphi.symbols(), ddphi.symbols(),
-                          program.steps)
+                          build)
     for name, values in (("p", motion.p), ("dp", motion.dp), ("ddp", motion.ddp)):
-        for k in range(3):
-            program.steps.append(Output(name, k, values[k]))
+        build.output(name, values)
     return program
 
 
@@ -303,13 +286,12 @@ def parallel_id_program(robot: Robot) -> Program:
         [phi, dphi, ddphi, f_platform],
         [Array("Q", (3,), "actuator torques, N m"),
          Array("lam", (3,), "Lagrange multipliers of Gamma_i (eq. 35), N/m")])
+    build = Builder(program.steps)
     motion = motion_steps(model, _mode(robot), phi.symbols(), dphi.symbols(), ddphi.symbols(),
-                          program.steps)
-    Q, lam = parallel_id_steps(model, motion, f_platform.symbols(), program.steps)
-    for k in range(3):
-        program.steps.append(Output("Q", k, Q[k]))
-    for k in range(3):
-        program.steps.append(Output("lam", k, lam[k]))
+                          build)
+    Q, lam = parallel_id_steps(model, motion, f_platform.symbols(), build)
+    build.output("Q", Q)
+    build.output("lam", lam)
     return program
 
 
@@ -321,12 +303,12 @@ def parallel_energy_program(robot: Robot) -> Program:
         "parallel_energy", "Kinetic and potential energy of the parallel robot's lumped model "
         "(potential -sum m g . x, zero at the base centre)", [phi, dphi],
         [Array("energy", (2,), "kinetic, potential energy, J")])
-    motion = motion_steps(model, _mode(robot), phi.symbols(), dphi.symbols(), None,
-                          program.steps, accelerations=False)
+    build = Builder(program.steps)
+    motion = motion_steps(model, _mode(robot), phi.symbols(), dphi.symbols(), None, build,
+                          accelerations=False)
 
     def fold(expr):
         return sp.expand(sp.expand(expr).xreplace(motion.trig).xreplace(motion.sub))
 
-    program.steps.append(Output("energy", 0, fold(model.kinetic)))
-    program.steps.append(Output("energy", 1, fold(model.potential)))
+    build.output("energy", [fold(model.kinetic), fold(model.potential)])
     return program

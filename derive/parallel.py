@@ -25,7 +25,7 @@ from functools import cached_property
 
 import sympy as sp
 
-from .program import Check, Let, Output, Require, Sqrt
+from .builder import Builder
 from .trig import solve_cos_sin, trig_linear_coefficients
 
 __all__ = ["ParallelRobot", "LEGS"]
@@ -93,9 +93,11 @@ class ParallelRobot:
 
     # --- the steps that generated code runs -----------------------------------------------
 
-    def ik_steps(self, platform, steps: list):
-        """Append IK steps for ``platform`` (3,) expressions; return (3,) legs of two branches
+    def ik_steps(self, platform, steps):
+        """Append IK steps for ``platform`` (3,) expressions to ``steps`` (a
+        :class:`hybrid8.builder.Builder` or a step list); return (3,) legs of two branches
         [(cos, sin), (cos, sin)]."""
+        build = Builder.of(steps)
         legs = []
         sub = dict(zip(self.p, platform))
         c, s = sp.symbols("c_phi s_phi", real=True)
@@ -107,23 +109,27 @@ class ParallelRobot:
             gamma = sum(sp.trigsimp(k) * c**m[0] * s**m[1] for m, k in poly.terms())
             A, B, C = trig_linear_coefficients(gamma, c, s)   # now linear in (c, s)
             # Gamma = C0 - A' c - B' s: the sign that makes branch 0 the elbow below A_i C_i.
-            legs.append(solve_cos_sin(-A, -B, -C, f"phi{i + 1}", steps))
+            legs.append(solve_cos_sin(-A, -B, -C, f"phi{i + 1}", build))
         return legs
 
-    def fk_steps(self, phi, mode, steps: list):
+    def trig(self, cos, sin) -> dict:
+        """{cos(phi_i): cos[i], sin(phi_i): sin[i]}: this robot's angle symbols' cos and sin
+        replaced by step symbols (``cos``, ``sin``: (3,) each)."""
+        mapping = {}
+        for i in range(LEGS):
+            mapping[sp.cos(self.phi[i])] = cos[i]
+            mapping[sp.sin(self.phi[i])] = sin[i]
+        return mapping
+
+    def fk_steps(self, phi, mode, steps, trig=None):
         """Append FK steps for actuated angles ``phi`` (3,) symbols and ``mode`` (+1 / -1, a
-        symbol); return (3,) symbols of the platform position."""
-        cos = [sp.Symbol(f"cos_phi{i + 1}", real=True) for i in range(LEGS)]
-        sin = [sp.Symbol(f"sin_phi{i + 1}", real=True) for i in range(LEGS)]
-        for i in range(LEGS):
-            steps.append(Let(cos[i], sp.cos(phi[i])))
-            steps.append(Let(sin[i], sp.sin(phi[i])))
-        trig = {}
-        for i in range(LEGS):
-            trig[sp.cos(self.phi[i])] = cos[i]
-            trig[sp.sin(self.phi[i])] = sin[i]
+        symbol) to ``steps`` (a :class:`hybrid8.builder.Builder` or a step list); return (3,)
+        symbols of the platform position. ``trig``: the (cos, sin) symbols of ``phi`` if the
+        caller has them already, else one :class:`CosSin` step defines ``cos_phi1``...."""
+        build = Builder.of(steps)
+        cos, sin = trig if trig is not None else build.cos_sin("phi", phi)
         pythagoras = {cos[i]**2: 1 - sin[i]**2 for i in range(LEGS)}
-        gammas = [sp.expand(sp.expand(g.xreplace(trig)).xreplace(pythagoras))
+        gammas = [sp.expand(sp.expand(g.xreplace(self.trig(cos, sin))).xreplace(pythagoras))
                   for g in self.constraints]
         X, Y, Z = self.p
         linear = [sp.expand(gammas[0] - gammas[k]) for k in (1, 2)]
@@ -132,84 +138,69 @@ class ParallelRobot:
         m = [[eq.coeff(X), eq.coeff(Y)] for eq in linear]
         zc = [eq.coeff(Z) for eq in linear]
         k0 = [-sp.expand(eq - m[i][0] * X - m[i][1] * Y - zc[i] * Z) for i, eq in enumerate(linear)]
-        det = sp.Symbol("det_xy", real=True)
-        steps.append(Let(det, m[0][0] * m[1][1] - m[0][1] * m[1][0]))
-        steps.append(Require(det, "SINGULAR"))
-        inv = sp.Symbol("inv_det_xy", real=True)
-        steps.append(Let(inv, 1 / det))
+        det = build.let("det_xy", m[0][0] * m[1][1] - m[0][1] * m[1][0])
+        build.require(det, "SINGULAR")
+        inv = build.let("inv_det_xy", 1 / det)
         # m [X, Y] = k0 - zc Z  ->  X = x0 + x1 Z, Y = y0 + y1 Z.
-        x0, x1, y0, y1 = sp.symbols("x0_fk x1_fk y0_fk y1_fk", real=True)
-        steps.append(Let(x0, (k0[0] * m[1][1] - m[0][1] * k0[1]) * inv))
-        steps.append(Let(x1, (-zc[0] * m[1][1] + m[0][1] * zc[1]) * inv))
-        steps.append(Let(y0, (m[0][0] * k0[1] - k0[0] * m[1][0]) * inv))
-        steps.append(Let(y1, (-m[0][0] * zc[1] + zc[0] * m[1][0]) * inv))
+        x0 = build.let("x0_fk", (k0[0] * m[1][1] - m[0][1] * k0[1]) * inv)
+        x1 = build.let("x1_fk", (-zc[0] * m[1][1] + m[0][1] * zc[1]) * inv)
+        y0 = build.let("y0_fk", (m[0][0] * k0[1] - k0[0] * m[1][0]) * inv)
+        y1 = build.let("y1_fk", (-m[0][0] * zc[1] + zc[0] * m[1][0]) * inv)
         quadratic = sp.Poly(sp.expand(gammas[0].xreplace({X: x0 + x1 * Z, Y: y0 + y1 * Z})), Z)
         qa, qb, qc = [quadratic.coeff_monomial(Z**k) for k in (2, 1, 0)]
-        qa_s, qb_s, qc_s = sp.symbols("quad_a quad_b quad_c", real=True)
-        steps.append(Let(qa_s, qa))
-        steps.append(Let(qb_s, qb))
-        steps.append(Let(qc_s, qc))
-        root = sp.Symbol("root_fk", real=True)
-        steps.append(Sqrt(root, qb_s**2 - 4 * qa_s * qc_s, qb_s**2 + 4 * sp.Abs(qa_s * qc_s), "UNREACHABLE"))
-        pz = sp.Symbol("platform_z", real=True)
-        px, py = sp.symbols("platform_x platform_y", real=True)
+        qa_s, qb_s, qc_s = build.let("quad_a", qa), build.let("quad_b", qb), build.let("quad_c", qc)
+        root = build.sqrt("root_fk", qb_s**2 - 4 * qa_s * qc_s, qb_s**2 + 4 * sp.Abs(qa_s * qc_s),
+                          "UNREACHABLE")
         # Roots without cancellation: q = -(b + sign(b) root) / 2, z = q / a and c / q.
         # Mode +1 takes the larger, -1 the smaller: mean +- half the distance.
-        half = sp.Symbol("quad_q", real=True)
-        steps.append(Let(half, -(qb_s + sp.sign(qb_s) * root) / 2))
-        steps.append(Require(half, "SINGULAR"))
-        z_one, z_two = sp.symbols("root_z1 root_z2", real=True)
-        steps.append(Let(z_one, half / qa_s))
-        steps.append(Let(z_two, qc_s / half))
-        steps.append(Let(pz, (z_one + z_two) / 2 + mode * sp.Abs(z_one - z_two) / 2))
-        steps.append(Let(px, x0 + x1 * pz))
-        steps.append(Let(py, y0 + y1 * pz))
+        half = build.let("quad_q", -(qb_s + sp.sign(qb_s) * root) / 2)
+        build.require(half, "SINGULAR")
+        z_one = build.let("root_z1", half / qa_s)
+        z_two = build.let("root_z2", qc_s / half)
+        pz = build.let("platform_z", (z_one + z_two) / 2 + mode * sp.Abs(z_one - z_two) / 2)
+        px = build.let("platform_x", x0 + x1 * pz)
+        py = build.let("platform_y", y0 + y1 * pz)
         # One Newton step on Gamma(p) = 0 removes the round-off that the elimination amplifies
         # near a direct singularity (where the two assembly modes meet).
         at = {X: px, Y: py, Z: pz}
-        residual = [sp.Symbol(f"closure_{i + 1}", real=True) for i in range(LEGS)]
-        for i in range(LEGS):
-            steps.append(Let(residual[i], gammas[i].xreplace(at)))
+        residual = [build.let(f"closure_{i + 1}", gammas[i].xreplace(at)) for i in range(LEGS)]
         # The step must be a correction of round-off size (under 10 micrometres): a larger one
         # means the elimination lost the solution next to a direct singularity, where the two
         # assembly modes meet; then the function fails SINGULAR instead of returning it.
         jp = sp.Matrix(gammas).jacobian(self.p).xreplace(at)
-        det_jp = sp.Symbol("det_newton", real=True)
-        steps.append(Let(det_jp, sp.expand(jp.det(method="berkowitz"))))
-        steps.append(Require(det_jp, "SINGULAR"))
+        det_jp = build.let("det_newton", sp.expand(jp.det(method="berkowitz")))
+        build.require(det_jp, "SINGULAR")
         adjugate_step = jp.adjugate() * sp.Matrix(residual)
-        step = [sp.Symbol(f"newton_step_{axis}", real=True) for axis in "xyz"]
-        inv_det = sp.Symbol("inv_det_newton", real=True)
-        steps.append(Let(inv_det, 1 / det_jp))
-        for k in range(3):
-            steps.append(Let(step[k], adjugate_step[k] * inv_det))
-        steps.append(Check(sum(d**2 for d in step) < sp.Rational(1, 10**10), "SINGULAR"))
-        refined = [sp.Symbol(f"platform_{axis}_refined", real=True) for axis in "xyz"]
-        for k in range(3):
-            steps.append(Let(refined[k], [px, py, pz][k] - step[k]))
-        return refined
+        inv_det = build.let("inv_det_newton", 1 / det_jp)
+        step = [build.let(f"newton_step_{axis}", adjugate_step[k] * inv_det)
+                for k, axis in enumerate("xyz")]
+        build.check(sum(d**2 for d in step) < sp.Rational(1, 10**10), "SINGULAR")
+        return [build.let(f"platform_{axis}_refined", [px, py, pz][k] - step[k])
+                for k, axis in enumerate("xyz")]
 
-    def jacobian_steps(self, phi, platform, steps: list):
+    def jacobian_steps(self, phi, platform, steps, trig=None):
         """Append the steps of dp/dphi = -(dGamma/dp)^-1 dGamma/dphi at (phi, platform); return
-        ((3, 3) Jacobian expressions, (2,) singularity measures).
+        ((3, 3) Jacobian expressions, (2,) singularity measures). ``trig``: the (cos, sin)
+        symbols of ``phi`` (as :meth:`fk_steps`), else cos and sin are left as calls.
 
         measures[0] = det(dGamma/dp) / (2 b)^3, in [-1, 1], zero at a direct (forward)
         singularity; measures[1] = prod_i (dGamma_i/dphi_i) / (2 a b), in [-1, 1], zero at an
         inverse singularity (an input link along its rods)."""
+        build = Builder.of(steps)
         sub = dict(zip(self.p, platform))
         sub.update(zip(self.phi, phi))
-        jp = self.jacobian_p.xreplace(sub)
-        jphi = self.jacobian_phi.xreplace(sub)
-        det = sp.Symbol("det_jacobian_p", real=True)
-        steps.append(Let(det, sp.expand(jp.det(method="berkowitz"))))
-        steps.append(Require(det, "SINGULAR"))
-        inv = sp.Symbol("inv_det_jacobian_p", real=True)
-        steps.append(Let(inv, 1 / det))
+        jp, jphi = self.jacobian_p, self.jacobian_phi
+        if trig is not None:
+            jp, jphi = jp.xreplace(self.trig(*trig)), jphi.xreplace(self.trig(*trig))
+        jp, jphi = jp.xreplace(sub), jphi.xreplace(sub)
+        det = build.let("det_jacobian_p", sp.expand(jp.det(method="berkowitz")))
+        build.require(det, "SINGULAR")
+        inv = build.let("inv_det_jacobian_p", 1 / det)
         jac = (-jp.adjugate() * jphi * inv)
         measures = [det / (2 * self.b)**3,
                     sp.Mul(*[jphi[i, i] / (2 * self.a * self.b) for i in range(LEGS)])]
         return jac, measures
 
-    def output_platform(self, platform, steps: list, array="p"):
-        for k in range(3):
-            steps.append(Output(array, k, platform[k]))
+    def output_platform(self, platform, steps, array="p"):
+        """Output steps: ``array`` (3,) = ``platform``."""
+        Builder.of(steps).output(array, platform)

@@ -5,6 +5,7 @@ A :class:`Program` has named real input arrays, named real output arrays and a l
 Each step defines new scalar symbols from SymPy expressions of earlier ones:
 
 - :class:`Let`: ``symbol = expr``;
+- :class:`CosSin`: cos and sin of several angles at once (one vector call in C);
 - :class:`Sqrt`: ``symbol = sqrt(arg)`` where ``arg >= -tol * scale`` is required (round-off
   below zero is clamped to 0; beyond the tolerance the function fails with ``status``);
 - :class:`Normalize`: ``(cos, sin) = (x, y) / |(x, y)|``, or ``(1, 0)`` when ``|(x, y)|`` is
@@ -16,6 +17,11 @@ Each step defines new scalar symbols from SymPy expressions of earlier ones:
 Programs carry no numbers of their own beyond the folded geometry: the generator prints them as
 C or NumPy, after common-subexpression elimination. :func:`evaluate` runs a program on one
 numeric input with plain Python floats, for tests and for the command line's SymPy path.
+Derivations build steps through :class:`hybrid8.builder.Builder`.
+
+The status codes (:data:`STATUS`, their texts :data:`STATUS_MEANING` by name and
+:data:`STATUS_TEXT` by value) and the tolerances (:data:`TOLERANCES`) are defined here once:
+the generated C and NumPy, the evaluator and the command line all read them.
 """
 from __future__ import annotations
 
@@ -24,8 +30,9 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-__all__ = ["Array", "Let", "Sqrt", "Normalize", "Require", "Check", "Output", "Program", "STATUS",
-           "evaluate", "ProgramFailure"]
+__all__ = ["Array", "Step", "Let", "CosSin", "Sqrt", "Normalize", "Require", "Check", "Output",
+           "Program", "STATUS", "STATUS_MEANING", "STATUS_TEXT", "TOLERANCES", "Tolerance",
+           "SQRT_TOLERANCE", "TINY", "IK6_TOLERANCE", "evaluate", "ProgramFailure", "SharedSteps"]
 
 #: Status codes shared by the C, the NumPy and the evaluator (0 = ok, negative = error).
 STATUS = {
@@ -48,6 +55,29 @@ STATUS_MEANING = {
     "BAD_ARGUMENT": "an argument outside its domain (mode not +-1, zero tool axis)",
     "NOT_5DOF": "a 6-D pose that the 5-DOF arm cannot reach exactly",
     "OVERFLOW": "finite inputs so large that a result would not be finite",
+}
+
+#: The same texts by status value (what a C or NumPy function returns), 0 included.
+STATUS_TEXT = {STATUS[name]: text for name, text in STATUS_MEANING.items()}
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """A tolerance of the generated code: its value in double and in single precision (the C's
+    ``{PREFIX}FLOAT`` build; the NumPy is double only) and what it bounds."""
+    double: float
+    single: float
+    doc: str
+
+
+#: The tolerances, by the name the generated code gives them (C: ``{PREFIX}{name}``, overridable
+#: with -D; NumPy: a module constant).
+TOLERANCES = {
+    "SQRT_TOL": Tolerance(1e-10, 1e-5, "relative: a square-root argument >= -SQRT_TOL * scale is "
+                          "round-off and clamped to 0, below it the target is unreachable"),
+    "TINY": Tolerance(1e-12, 1e-9, "a divisor or a direction's length not above TINY is singular"),
+    "IK6_TOL": Tolerance(1e-9, 1e-4, "serial_ik6: largest tool z-axis mismatch (rad) of a pose "
+                         "that counts as reachable"),
 }
 
 
@@ -76,53 +106,157 @@ class Array:
         return sp.Matrix(rows, cols, self.symbols())
 
 
+class Step:
+    """A step of a program. Every step knows the SymPy expressions it reads
+    (:attr:`expressions`), the symbols it defines (:attr:`defines`) and how to rebuild itself
+    with other expressions in their place (:meth:`rebuilt`): the generator's lowering (CSE) and
+    liveness work on any step through these three, and the printers dispatch on the type."""
+
+    @property
+    def expressions(self) -> tuple:
+        raise NotImplementedError
+
+    @property
+    def defines(self) -> tuple:
+        return ()
+
+    def rebuilt(self, expressions) -> "Step":
+        raise NotImplementedError
+
+
 @dataclass(frozen=True)
-class Let:
+class Let(Step):
+    """``symbol = expr``."""
     symbol: sp.Symbol
     expr: sp.Expr
 
+    @property
+    def expressions(self):
+        return (self.expr,)
+
+    @property
+    def defines(self):
+        return (self.symbol,)
+
+    def rebuilt(self, expressions):
+        return Let(self.symbol, *expressions)
+
 
 @dataclass(frozen=True)
-class Sqrt:
+class CosSin(Step):
+    """``cos[k], sin[k] = cos(angles[k]), sin(angles[k])`` for all k at once (C: one call of the
+    vector kernel ``{prefix}sincos_n``; NumPy: ``np.cos``, ``np.sin``). ``name`` names the pair of
+    arrays in C (``cos_{name}``, ``sin_{name}``); angles in radians."""
+    name: str
+    angles: tuple
+    cos: tuple
+    sin: tuple
+
+    def __post_init__(self):
+        if not len(self.angles) == len(self.cos) == len(self.sin):
+            raise ValueError(f"CosSin {self.name}: angles, cos and sin differ in length")
+
+    @property
+    def expressions(self):
+        return tuple(self.angles)
+
+    @property
+    def defines(self):
+        return tuple(self.cos) + tuple(self.sin)
+
+    def rebuilt(self, expressions):
+        return CosSin(self.name, tuple(expressions), self.cos, self.sin)
+
+
+@dataclass(frozen=True)
+class Sqrt(Step):
+    """``symbol = sqrt(arg)``, failing ``status`` unless ``arg >= -SQRT_TOL * scale``."""
     symbol: sp.Symbol
     arg: sp.Expr
     scale: sp.Expr
     status: str = "UNREACHABLE"
 
+    @property
+    def expressions(self):
+        return (self.arg, self.scale)
+
+    @property
+    def defines(self):
+        return (self.symbol,)
+
+    def rebuilt(self, expressions):
+        return Sqrt(self.symbol, *expressions, self.status)
+
 
 @dataclass(frozen=True)
-class Normalize:
+class Normalize(Step):
+    """``(cos, sin) = (x, y) / |(x, y)|``, or ``(1, 0)`` where ``|(x, y)| <= TINY``."""
     cos: sp.Symbol
     sin: sp.Symbol
     x: sp.Expr
     y: sp.Expr
 
+    @property
+    def expressions(self):
+        return (self.x, self.y)
+
+    @property
+    def defines(self):
+        return (self.cos, self.sin)
+
+    def rebuilt(self, expressions):
+        return Normalize(self.cos, self.sin, *expressions)
+
 
 @dataclass(frozen=True)
-class Require:
+class Require(Step):
+    """Fail with ``status`` unless ``|expr| > TINY`` (a division by ``expr`` follows)."""
     expr: sp.Expr
     status: str = "SINGULAR"
 
+    @property
+    def expressions(self):
+        return (self.expr,)
+
+    def rebuilt(self, expressions):
+        return Require(*expressions, self.status)
+
 
 @dataclass(frozen=True)
-class Check:
+class Check(Step):
     """Fail with ``status`` unless ``condition`` (a SymPy relational) holds; NaN fails."""
     condition: sp.Basic
     status: str = "SINGULAR"
 
+    @property
+    def expressions(self):
+        return (self.condition,)
+
+    def rebuilt(self, expressions):
+        return Check(*expressions, self.status)
+
 
 @dataclass(frozen=True)
-class Output:
+class Output(Step):
+    """Element ``index`` (flat, row-major) of the output array ``array`` is ``expr``."""
     array: str
     index: int
     expr: sp.Expr
+
+    @property
+    def expressions(self):
+        return (self.expr,)
+
+    def rebuilt(self, expressions):
+        return Output(self.array, self.index, *expressions)
 
 
 @dataclass
 class Program:
     """One generated function.
 
-    name: the function's name without prefix; doc: one paragraph for the header and docstring;
+    name: the function's name (NumPy; C without prefix unless ``c_name`` says otherwise);
+    doc: one paragraph for the header and docstring;
     inputs / outputs: the signature (real arrays); int_inputs: names of integer arguments that
     must be +1 or -1 (available in expressions as the real symbol of the same name);
     steps: the body; solutions: for IK, the number of solution slots (returned on success).
@@ -136,6 +270,12 @@ class Program:
     solutions: int | None = None
     check_outputs: bool = False   # fail OVERFLOW rather than return a non-finite result
     parameters: list[tuple[str, str]] = field(default_factory=list)  # runtime geometry (C)
+    c_name: str | None = None     # the C function's name without prefix, if not ``name``
+
+    @property
+    def c_function(self) -> str:
+        """The C function's name without prefix."""
+        return self.c_name or self.name
 
     def output_array(self, name: str) -> Array:
         return next(a for a in self.outputs if a.name == name)
@@ -155,8 +295,9 @@ _EVALUATION = {
     "pi_minus_angle": lambda x: math.pi - x if x >= 0 else -math.pi - x,
 }
 
-SQRT_TOLERANCE = 1e-10   # relative: arg >= -SQRT_TOLERANCE * scale is clamped to 0
-TINY = 1e-12             # below this a normalisation is singular
+SQRT_TOLERANCE = TOLERANCES["SQRT_TOL"].double   # relative: arg >= -tol * scale is clamped to 0
+TINY = TOLERANCES["TINY"].double                   # below this a division is singular
+IK6_TOLERANCE = TOLERANCES["IK6_TOL"].double
 
 
 def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
@@ -190,6 +331,10 @@ def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
     for step in program.steps:
         if isinstance(step, Let):
             values[step.symbol] = num(step.expr)
+        elif isinstance(step, CosSin):
+            for angle, c, s in zip(step.angles, step.cos, step.sin):
+                x = num(angle)
+                values[c], values[s] = math.cos(x), math.sin(x)
         elif isinstance(step, Sqrt):
             arg = num(step.arg)
             if arg < -SQRT_TOLERANCE * num(step.scale):
@@ -208,6 +353,8 @@ def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
                 raise ProgramFailure(step.status)
         elif isinstance(step, Output):
             outputs[step.array][step.index] = num(step.expr)
+        else:
+            raise TypeError(f"{program.name}: unknown step {step!r}")
     if program.check_outputs and not all(math.isfinite(v) for a in outputs.values() for v in a):
         raise ProgramFailure("OVERFLOW")
     return outputs
@@ -280,9 +427,12 @@ class SharedSteps(list):
             super().append(Normalize(step.cos, step.sin, x, y))
         elif isinstance(step, Require):
             expr = sp.expand(self.resolve(step.expr))
-            if any(isinstance(s, Require) and (s.expr == expr or s.expr == sp.expand(-expr)) for s in self):
+            if any(isinstance(s, Require) and (s.expr == expr or s.expr == sp.expand(-expr))
+                   for s in self):
                 return
             super().append(Require(expr, step.status))
+        elif isinstance(step, CosSin):
+            super().append(step.rebuilt([self.resolve(a) for a in step.angles]))
         elif isinstance(step, Check):
             super().append(Check(self.resolve(step.condition), step.status))
         elif isinstance(step, Output):

@@ -55,10 +55,11 @@ from __future__ import annotations
 import sympy as sp
 
 from .kinematics import arm_of, exact
-from .program import Array, Let, Output, Program
+from .builder import Builder
+from .program import Array, Program
 from .robot import Robot
 from .serial import JOINTS, SerialArm
-from .trig import cos_sin_symbols, to_cos_sin
+from .trig import to_cos_sin
 
 __all__ = ["ArmDynamics", "rnea_steps", "energy_steps", "serial_rnea_program",
            "serial_energy_program"]
@@ -85,39 +86,6 @@ class ArmDynamics:
         self.L0 = exact(robot.serial.L0)
 
 
-class _Emitter:
-    """Appends Let steps for vectors; atoms (numbers, symbols) and +-symbol are passed through."""
-
-    def __init__(self, steps: list, prefix: str, record: dict | None = None):
-        self.steps, self.prefix, self.record = steps, prefix, record
-
-    def vector(self, name: str, exprs) -> sp.Matrix:
-        result = self._vector(name, exprs)
-        if self.record is not None:
-            self.record[name] = result
-        return result
-
-    def _vector(self, name: str, exprs) -> sp.Matrix:
-        out = []
-        for k, expr in enumerate(exprs):
-            expr = sp.expand(expr)
-            if expr.is_Atom or (-expr).is_Atom:
-                out.append(expr)
-                continue
-            symbol = sp.Symbol(f"{self.prefix}{name}_{_AXES[k]}", real=True)
-            self.steps.append(Let(symbol, expr))
-            out.append(symbol)
-        return sp.Matrix(out)
-
-    def scalar(self, name: str, expr) -> sp.Expr:
-        expr = sp.expand(expr)
-        if expr.is_Atom or (-expr).is_Atom:
-            return expr
-        symbol = sp.Symbol(f"{self.prefix}{name}", real=True)
-        self.steps.append(Let(symbol, expr))
-        return symbol
-
-
 def _link_frames(arm: SerialArm, cos, sin):
     """(6,) of (R (3, 3), P (3, 1)) of T_{i-1,i}, i = 1..6, in cos/sin symbols."""
     out = []
@@ -127,26 +95,21 @@ def _link_frames(arm: SerialArm, cos, sin):
     return out
 
 
-def _trig(theta, prefix: str, steps: list):
-    cos, sin = cos_sin_symbols(f"{prefix}theta", JOINTS)
-    for angle, c, s in zip(theta, cos, sin):
-        steps.append(Let(c, sp.cos(angle)))
-        steps.append(Let(s, sp.sin(angle)))
-    return cos, sin
-
-
-def rnea_steps(model: ArmDynamics, theta, dtheta, ddtheta, base_acc, f_tool, steps: list,
+def rnea_steps(model: ArmDynamics, theta, dtheta, ddtheta, base_acc, f_tool, steps,
                prefix: str = "rn_", record: dict | None = None):
     """Append the Newton-Euler steps; return ((5,) tau, (6,) f_base) expressions.
 
     theta, dtheta, ddtheta: (5,) expressions (usually input symbols); base_acc: (3,) platform
     acceleration, base axes; f_tool: (6,) force then moment applied to the tool by the
-    environment (tool axes, about the tool point) or None for none. Symbols are prefixed with
-    ``prefix`` so that several step lists compose into one program. ``record``, if given, receives
+    environment (tool axes, about the tool point) or None for none. ``steps``: a
+    :class:`hybrid8.builder.Builder` or a step list. Symbols are prefixed with ``prefix`` so
+    that several step lists compose into one program. ``record``, if given, receives
     every vector as built, by its derivation name (dv0, w1, dw1, dv1, dvc1, F1, N1, ..., f1, n1):
     each component a step symbol, or the symbol or zero passed through without a step."""
-    emit = _Emitter(steps, prefix, record)
-    cos, sin = _trig(theta, prefix, steps)
+    emit = Builder.of(steps).with_prefix(prefix)
+    if record is not None:
+        emit.record = record
+    cos, sin = emit.cos_sin("theta", theta)
     frames = _link_frames(model.arm, cos, sin)
     z = sp.Matrix([0, 0, 1])
     w = sp.zeros(3, 1)
@@ -188,12 +151,12 @@ def rnea_steps(model: ArmDynamics, theta, dtheta, ddtheta, base_acc, f_tool, ste
     return tau, f_base
 
 
-def energy_steps(model: ArmDynamics, theta, dtheta, base_pos, base_vel, steps: list,
+def energy_steps(model: ArmDynamics, theta, dtheta, base_pos, base_vel, steps,
                  prefix: str = "en_"):
     """Append the steps of the arm's energy; return (kinetic, potential) expressions (see the
     module docstring for the potential's reference)."""
-    emit = _Emitter(steps, prefix)
-    cos, sin = _trig(theta, prefix, steps)
+    emit = Builder.of(steps).with_prefix(prefix)
+    cos, sin = emit.cos_sin("theta", theta)
     frames = _link_frames(model.arm, cos, sin)
     z = sp.Matrix([0, 0, 1])
     w = sp.zeros(3, 1)
@@ -240,12 +203,11 @@ def serial_rnea_program(robot: Robot) -> Program:
         [Array("tau", (5,), "joint torques, N m"),
          Array("f_base", (6,), "force (N) then moment (N m) the arm exerts on the platform, at "
                "the arm-base origin, base axes; C: NULL skips it", optional=True)])
+    build = Builder(program.steps)
     tau, f_base = rnea_steps(model, theta.symbols(), dtheta.symbols(), ddtheta.symbols(),
-                             base_acc.symbols(), f_tool.symbols(), program.steps)
-    for k in range(5):
-        program.steps.append(Output("tau", k, tau[k]))
-    for k in range(6):
-        program.steps.append(Output("f_base", k, f_base[k]))
+                             base_acc.symbols(), f_tool.symbols(), build)
+    build.output("tau", tau)
+    build.output("f_base", f_base)
     return program
 
 
@@ -261,8 +223,8 @@ def serial_energy_program(robot: Robot) -> Program:
         "potential -sum m_i g . c_i with the COMs c_i in the ground frame (zero at the ground "
         "origin)", [theta, dtheta, base_pos, base_vel],
         [Array("energy", (2,), "kinetic, potential energy, J")])
+    build = Builder(program.steps)
     kinetic, potential = energy_steps(model, theta.symbols(), dtheta.symbols(),
-                                      base_pos.symbols(), base_vel.symbols(), program.steps)
-    program.steps.append(Output("energy", 0, kinetic))
-    program.steps.append(Output("energy", 1, potential))
+                                      base_pos.symbols(), base_vel.symbols(), build)
+    build.output("energy", [kinetic, potential])
     return program

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .program import Let, Normalize, Require, Sqrt
+from .builder import Builder
 
 __all__ = ["trig_linear_coefficients", "solve_cos_sin", "cos_sin_symbols", "to_cos_sin",
            "angle_plus_pi", "pi_minus_angle"]
@@ -49,49 +49,45 @@ def trig_linear_coefficients(expr: sp.Expr, c: sp.Symbol, s: sp.Symbol):
     return a, b, -k
 
 
-def solve_cos_sin(A, B, C, name: str, steps: list, status: str = "UNREACHABLE"):
-    """Append to ``steps`` the solution of ``A cos x + B sin x = C``; return the two branches
+def solve_cos_sin(A, B, C, name: str, steps, status: str = "UNREACHABLE"):
+    """Append the solution of ``A cos x + B sin x = C`` to ``steps`` (a
+    :class:`hybrid8.builder.Builder` or a step list); return the two branches
     ``[(cos0, sin0), (cos1, sin1)]`` as expressions (see the module docstring).
 
     Special forms are recognised so that no work is done on known zeros: C = 0 (the angle of a
     direction; singular when A = B = 0, then x = 0 is returned as representative) and A = 0 or
     B = 0 with a constant other coefficient (a plain sine or cosine equation).
     """
+    build = Builder.of(steps)
     A, B, C = sp.sympify(A), sp.sympify(B), sp.sympify(C)
     if C == 0:
         # x = g -+ pi/2: branch 0 = (B, -A)/R, branch 1 = -(B, -A)/R.
-        cos0, sin0 = sp.Symbol(f"cos_{name}", real=True), sp.Symbol(f"sin_{name}", real=True)
-        steps.append(Normalize(cos0, sin0, B, -A))
+        cos0, sin0 = build.normalize(name, B, -A)
         return [(cos0, sin0), (-cos0, -sin0)]
-    root = sp.Symbol(f"root_{name}", real=True)
 
     def named(k, c, s):
-        cs = sp.Symbol(f"cos_{name}_{k}", real=True), sp.Symbol(f"sin_{name}_{k}", real=True)
-        steps.append(Let(cs[0], c))
-        steps.append(Let(cs[1], s))
-        return cs
+        return build.let(f"cos_{name}_{k}", c), build.let(f"sin_{name}_{k}", s)
 
     if A == 0 and (B.is_number or B.is_positive):
         # Branches (+-D/B, C/B): the second mirrors the first (cos flips, sin stays).
-        steps.append(Sqrt(root, B**2 - C**2, B**2, status))
+        root = build.sqrt(f"root_{name}", B**2 - C**2, B**2, status)
         c0, s0 = named(0, root / B, C / B)
         return [(c0, s0), (-c0, s0)]
     if B == 0 and (A.is_number or A.is_positive):
-        steps.append(Sqrt(root, A**2 - C**2, A**2, status))
+        root = build.sqrt(f"root_{name}", A**2 - C**2, A**2, status)
         c0, s0 = named(0, C / A, -root / A)
         return [(c0, s0), (c0, -s0)]
-    r2 = sp.Symbol(f"r2_{name}", real=True)
-    inv = sp.Symbol(f"inv_r2_{name}", real=True)
-    steps.append(Let(r2, A**2 + B**2))
-    steps.append(Require(r2, "SINGULAR"))
-    steps.append(Sqrt(root, r2 - C**2, r2, status))
-    steps.append(Let(inv, 1 / r2))
+    r2 = build.let(f"r2_{name}", A**2 + B**2)
+    build.require(r2, "SINGULAR")
+    root = build.sqrt(f"root_{name}", r2 - C**2, r2, status)
+    inv = build.let(f"inv_r2_{name}", 1 / r2)
     return [named(0, (A * C + B * root) * inv, (B * C - A * root) * inv),
             named(1, (A * C - B * root) * inv, (B * C + A * root) * inv)]
 
 
 def cos_sin_symbols(prefix: str, count: int):
-    """Two lists of ``count`` real symbols: cos_{prefix}{i}, sin_{prefix}{i} for i = 1..count."""
+    """The symbols that :meth:`hybrid8.builder.Builder.cos_sin` defines, without a step (for
+    derivations that solve for cos and sin). Two lists of ``count`` real symbols: cos_{prefix}{i}, sin_{prefix}{i} for i = 1..count."""
     cos = [sp.Symbol(f"cos_{prefix}{i + 1}", real=True) for i in range(count)]
     sin = [sp.Symbol(f"sin_{prefix}{i + 1}", real=True) for i in range(count)]
     return cos, sin

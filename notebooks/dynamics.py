@@ -334,7 +334,8 @@ print(f"max |evaluate(symbolic steps, robot numbers) - generated serial_rnea| = 
 # %% [markdown]
 # **Where the platform's acceleration comes from.** The actuators drive $\phi$, and the
 # platform follows from the loop closures $\Gamma_i(\phi, p) = 0$. Differentiating them once
-# and twice gives `motion_steps` (used by `platform_motion`, `parallel_id` and `id`):
+# and twice gives `motion_steps` (used by `platform_motion`, `parallel_id` and
+# `inverse_dynamics`):
 #
 # $$\frac{\partial\Gamma}{\partial p}\dot p = -\frac{\partial\Gamma}{\partial\phi}\dot\phi,
 # \qquad \frac{\partial\Gamma}{\partial p}\ddot p = -\Big(\frac{\partial\Gamma}{\partial\phi}
@@ -588,7 +589,7 @@ print("eqs. 47-52 as printed = the derived equations:",
 # %% [markdown]
 # ## 3. Coupling: the arm's base force is the platform's external force
 #
-# `id_program` (`derive/dynamics.py`) composes the two parts into one program.
+# `inverse_dynamics_program` (`derive/dynamics.py`) composes the two parts into one program.
 # `motion_steps` gives the platform's $p, \dot p, \ddot p$ from the actuator motion. Then
 # `rnea_steps` runs with `base_acc` $= \ddot p$, and `parallel_id_steps` runs with the
 # external platform force
@@ -604,7 +605,8 @@ print("eqs. 47-52 as printed = the derived equations:",
 # $\theta = (45°, 50°, 160°, 60°, 35°)$). (a) At rest, $F_P$ is the arm's weight,
 # $(\sum_i m_i)\,g$. (b) The platform force reaches the actuators as $-J^T F_P$ (virtual work;
 # $J = dp/d\phi$ from the generated kinematics), which is independent of the Lagrange solution.
-# (c) In a moving state, `id` is `serial_rnea` followed by `parallel_id` with that force.
+# (c) In a moving state, `inverse_dynamics` is `serial_rnea` followed by `parallel_id` with
+# that force.
 
 # %%
 PHI0 = np.radians([70.0, 85.0, 65.0])                     # the paper's example (§IV)
@@ -626,14 +628,14 @@ print(f"(b) Q with the arm {Q_arm} N m, without {Q_bare} N m; "
 q_mid = np.concatenate([PHI0, THETA0])
 dq_mid = rng.uniform(-0.5, 0.5, 8)
 ddq_mid = rng.uniform(-1.0, 1.0, 8)
-tau_id, st4 = dyn.id(q_mid, dq_mid, ddq_mid)
+tau_id, st4 = dyn.inverse_dynamics(q_mid, dq_mid, ddq_mid)
 _, _, ddp_mid, st5 = dyn.platform_motion(q_mid[:3], dq_mid[:3], ddq_mid[:3])
 tau_arm_mid, f_base_mid, st7 = dyn.serial_rnea(q_mid[3:], dq_mid[3:], ddq_mid[3:], ddp_mid)
 Q_mid, _, st6 = dyn.parallel_id(q_mid[:3], dq_mid[:3], ddq_mid[:3], f_base_mid[:3])
 gap_c = np.abs(tau_id - np.concatenate([Q_mid, tau_arm_mid])).max()
-CHECKS["(c) id = serial_rnea then parallel_id(F_P = f_base[:3])"] = (
+CHECKS["(c) inverse_dynamics = serial_rnea then parallel_id(F_P = f_base[:3])"] = (
     st4 == st5 == st6 == st7 == 0 and gap_c < 1e-10)
-print(f"(c) max |id - composition| = {gap_c:.1e}")
+print(f"(c) max |inverse_dynamics - composition| = {gap_c:.1e}")
 
 # %% [markdown]
 # ## 4. Numbers along a demonstration trajectory
@@ -674,7 +676,7 @@ print(f"platform travel: {np.ptp(p, axis=0)} m, peak |ddp| = "
       f"(direct, inverse) = {np.abs(measures).min(axis=0)}")
 
 # %% [markdown]
-# **The eight actuator torques** from the generated `id` (the paper's Figs. 4–8 for
+# **The eight actuator torques** from the generated `inverse_dynamics` (the paper's Figs. 4–8 for
 # $\tau_1..\tau_5$ and Figs. 9–11 for the parallel actuators, which the paper calls $Q_4..Q_6$).
 # The paper's trajectory and masses are not published, so the curves cannot be compared with
 # its figures. Dashed lines show what the coupling adds. For the arm it is the same motion on a
@@ -683,17 +685,17 @@ print(f"platform travel: {np.ptp(p, axis=0)} m, peak |ddp| = "
 
 # %%
 t0 = time.perf_counter()
-tau, id_status = dyn.id(q, dq, ddq)
+tau, id_status = dyn.inverse_dynamics(q, dq, ddq)
 id_time = time.perf_counter() - t0
 tau_fixed_base, _, _ = dyn.serial_rnea(q[:, 3:], dq[:, 3:], ddq[:, 3:], np.zeros(3))
 Q_no_arm, _, _ = dyn.parallel_id(q[:, :3], dq[:, :3], ddq[:, :3], np.zeros(3))
-CHECKS["id status 0 along the trajectory"] = bool(np.all(id_status == 0))
+CHECKS["inverse_dynamics status 0 along the trajectory"] = bool(np.all(id_status == 0))
 labels = ([f"$Q_{i + 1}$ (paper $Q_{i + 4}$, Fig. {i + 9})" for i in range(3)]
           + [rf"$\tau_{i + 1}$ (Fig. {i + 4})" for i in range(5)])
 reference_curves = list(Q_no_arm.T) + list(tau_fixed_base.T)
 fig, axes = plt.subplots(2, 4, figsize=(15, 6.2), sharex=True, constrained_layout=True)
 for k, ax in enumerate(axes.ravel()):
-    ax.plot(times, tau[:, k], lw=1.6, label="hybrid robot (id)")
+    ax.plot(times, tau[:, k], lw=1.6, label="hybrid robot (inverse_dynamics)")
     ax.plot(times, reference_curves[k], "--", lw=1.0, color="0.4",
             label="without the arm's force" if k < 3 else "arm on a fixed base")
     ax.set_title(labels[k], fontsize=10)
@@ -801,12 +803,12 @@ for k in range(len(times)):
                                   ddq[k, 3:])
     err_shift = max(err_shift, np.abs(moved_tau - ref_tau).max() / scale_tau)
 CHECKS["Pinocchio: serial_rnea tau, relative < 1e-9"] = err_tau < 1e-9
-CHECKS["Pinocchio: arm part of id, relative < 1e-9"] = err_id < 1e-9
+CHECKS["Pinocchio: arm part of inverse_dynamics, relative < 1e-9"] = err_id < 1e-9
 CHECKS["Pinocchio: f_base (wrench on the platform), relative < 1e-9"] = err_f < 1e-9
 CHECKS["Pinocchio: platform position and velocity change no torque"] = err_shift < 1e-12
 md_table(["compared with Pinocchio (401 states)", "max relative difference"],
          [["`serial_rnea` τ (base_acc = platform ddp)", f"{err_tau:.1e}"],
-          ["`id` τ1..τ5", f"{err_id:.1e}"],
+          ["`inverse_dynamics` τ1..τ5", f"{err_id:.1e}"],
           ["`serial_rnea` f_base (force, moment on the platform)", f"{err_f:.1e}"],
           ["Pinocchio itself: p, dp shifted, same ddp", f"{err_shift:.1e}"]])
 
@@ -817,11 +819,11 @@ md_table(["compared with Pinocchio (401 states)", "max relative difference"],
 
 # %%
 programs = dynamics_programs(robot)
-id_prog = next(pr for pr in programs if pr.name == "id")
+id_prog = next(pr for pr in programs if pr.name == "inverse_dynamics")
 k = 137
 out = evaluate(id_prog, q=q[k], dq=dq[k], ddq=ddq[k], f_tool=np.zeros(6))
 gap_eval = np.abs(np.array(out["tau"]) - tau[k]).max()
-CHECKS["evaluate(id program) = generated id"] = gap_eval < 1e-10
+CHECKS["evaluate(inverse_dynamics program) = generated inverse_dynamics"] = gap_eval < 1e-10
 print(f"t = {times[k]:.2f} s: tau = {np.array(out['tau'])} N m; max |evaluate - generated| = "
       f"{gap_eval:.1e}")
 
@@ -846,7 +848,7 @@ numpy_args = {"serial_rnea": (q[:, 3:], dq[:, 3:], ddq[:, 3:], ddp),
               "platform_motion": (q[:, :3], dq[:, :3], ddq[:, :3]),
               "parallel_id": (q[:, :3], dq[:, :3], ddq[:, :3], f_base[:, :3]),
               "parallel_energy": (q[:, :3], dq[:, :3]),
-              "id": (q, dq, ddq)}
+              "inverse_dynamics": (q, dq, ddq)}
 rows = []
 costs_match = True
 for pr in programs:
@@ -869,12 +871,13 @@ md_table(["program", "steps", "before CSE: mul / add / div / call",
 CHECKS["operation counts = the generated docstrings"] = costs_match
 mul = {name: cost[0] for name, cost in generated_costs.items()}
 chain = mul["platform_motion"] + mul["serial_rnea"] + mul["parallel_id"]
-print(f"id: {mul['id']} mul. The chain a caller would otherwise run (platform_motion for ddp, "
+print(f"inverse_dynamics: {mul['inverse_dynamics']} mul. The chain a caller would otherwise run "
+      f"(platform_motion for ddp, "
       f"serial_rnea, parallel_id, which recomputes the motion): {chain} mul; serial_rnea + "
       f"parallel_id alone: {mul['serial_rnea'] + mul['parallel_id']} mul")
 
 # %% [markdown]
-# The whole-robot `id` computes the platform motion once and hands its $\ddot p$ to the arm and
+# The whole-robot `inverse_dynamics` computes the platform motion once and hands its $\ddot p$ to the arm and
 # its Jacobians to the Lagrange rows. So it costs about as much as `serial_rnea` and
 # `parallel_id` together, and much less than the chain of separate calls.
 #

@@ -59,6 +59,14 @@ def lib():
     return cbuild.load("double")
 
 
+@pytest.fixture(scope="module")
+def libm_lib():
+    """The library with libm's sin and cos instead of the vector kernel (H8_SINCOS_LIBM): the
+    same IEEE operations as the NumPy, for comparisons so ill-conditioned that the kernel's
+    last-bit differences from libm would show (next to a singularity)."""
+    return cbuild.load("double", ("-DH8_SINCOS_LIBM",))
+
+
 def _rng(name: str) -> np.random.Generator:
     """A generator seeded from the test's name: reproducible, independent per test."""
     return np.random.default_rng(list(name.encode()))
@@ -146,9 +154,14 @@ def valid_inputs(name, rng, n):
             "ik6": [p[:n], Tg[:n].reshape(n, 16)]}[name]
 
 
+#: C functions whose NumPy counterpart has another name (NumPy does not shadow builtins).
+NUMPY_NAMES = {"id": "inverse_dynamics"}
+
+
 def numpy_call(name, c_inputs, fn: cbuild.CFunction):
     """Call the NumPy function of the same name with the C inputs (NumPy's order: arrays, then
     int inputs); return (outputs, status or None)."""
+    name = NUMPY_NAMES.get(name, name)
     module = next((m for m in NUMPY_MODULES if name in getattr(m, "__all__", ())), None)
     if module is None:
         pytest.skip(f"{name}: no NumPy counterpart in hybrid8.generated")
@@ -398,10 +411,13 @@ def test_parallel_singular_inputs(lib):
     check_against_numpy(lib, "parallel_ik", [p], "parallel_ik.axis")
 
 
-def test_parallel_direct_singularity(lib):
+def test_parallel_direct_singularity(libm_lib):
     """Bisect (on NumPy's direct singularity measure) between reachable phi of opposite sign
     down to the singular surface: there both report H8_E_SINGULAR, and near it (the last
-    brackets) the same statuses and results."""
+    brackets) the same statuses and results. J grows as 1 / det(dGamma/dp) there, so a
+    last-bit difference in a cosine is amplified up to 1e-4: compared with libm's sin/cos in
+    the C (the NumPy's arithmetic exactly)."""
+    lib = libm_lib
     rng = _rng("psing")
     singular = []
     for mode in (1, -1):

@@ -79,7 +79,7 @@ def test_whole_robot_power_balance(setup):
     worst = 0.0
     for at in whole_trajectories(robot, dyn, rng, 5, times):
         q, dq, ddq = at(times)
-        tau, status = dyn.id(q, dq, ddq, np.zeros(6))
+        tau, status = dyn.inverse_dynamics(q, dq, ddq, np.zeros(6))
         assert (status == 0).all()
         power = np.sum(tau * dq, axis=-1)
         step = 1e-3
@@ -100,7 +100,7 @@ def test_whole_robot_power_balance_with_tool_wrench(setup, reference):
     for at in whole_trajectories(robot, dyn, rng, 3, times):
         q, dq, ddq = at(times)
         wrench = np.concatenate([rng.uniform(-30, 30, 3), rng.uniform(-3, 3, 3)])
-        tau, status = dyn.id(q, dq, ddq, wrench)
+        tau, status = dyn.inverse_dynamics(q, dq, ddq, wrench)
         assert (status == 0).all()
         _, dp, _, _ = dyn.platform_motion(q[:, :3], dq[:, :3], ddq[:, :3])
         tool_power = np.empty(len(times))
@@ -125,7 +125,7 @@ def test_id_is_the_composition_of_its_parts(setup):
     for at in whole_trajectories(robot, dyn, rng, 3, times):
         q, dq, ddq = at(times)
         f_tool = np.concatenate([rng.uniform(-50, 50, (30, 3)), rng.uniform(-5, 5, (30, 3))], 1)
-        tau, status = dyn.id(q, dq, ddq, f_tool)
+        tau, status = dyn.inverse_dynamics(q, dq, ddq, f_tool)
         assert (status == 0).all()
         _, _, ddp, _ = dyn.platform_motion(q[:, :3], dq[:, :3], ddq[:, :3])
         tau_arm, f_base, _ = dyn.serial_rnea(q[:, 3:], dq[:, 3:], ddq[:, 3:], ddp, f_tool)
@@ -139,7 +139,7 @@ def test_arm_part_matches_pinocchio_on_the_moving_platform(setup, reference):
     rng = np.random.default_rng(33)
     at = whole_trajectories(robot, dyn, rng, 1, np.linspace(0, 1, 15))[0]
     q, dq, ddq = at(np.linspace(0, 1, 15))
-    tau, _ = dyn.id(q, dq, ddq, np.zeros(6))
+    tau, _ = dyn.inverse_dynamics(q, dq, ddq, np.zeros(6))
     p, dp, ddp, _ = dyn.platform_motion(q[:, :3], dq[:, :3], ddq[:, :3])
     for k in range(len(q)):
         tau_ref, _ = reference.rnea(p[k], dp[k], ddp[k], q[k, 3:], dq[k, 3:], ddq[k, 3:])
@@ -151,7 +151,7 @@ def test_id_fails_cleanly():
     q = np.zeros((2, 8))
     q[0, :3] = np.radians(60.0)
     q[1, 2] = np.inf
-    tau, status = dyn.id(q, np.zeros(8), np.zeros(8), np.zeros(6))
+    tau, status = dyn.inverse_dynamics(q, np.zeros(8), np.zeros(8), np.zeros(6))
     assert status[1] == -1 and np.isnan(tau[1]).all()
 
 
@@ -172,7 +172,7 @@ def test_sympy_evaluation_of_every_dynamics_program_matches_numpy(setup):
             "platform_motion": dict(phi=q[:3], dphi=dq[:3], ddphi=ddq[:3]),
             "parallel_id": dict(phi=q[:3], dphi=dq[:3], ddphi=ddq[:3], f_platform=wrench[:3]),
             "parallel_energy": dict(phi=q[:3], dphi=dq[:3]),
-            "id": dict(q=q, dq=dq, ddq=ddq, f_tool=wrench)}
+            "inverse_dynamics": dict(q=q, dq=dq, ddq=ddq, f_tool=wrench)}
     programs = dynamics_programs(robot)
     assert [p.name for p in programs] == list(args)
     for program in programs:

@@ -86,9 +86,6 @@ def dynamics_module(text: str | None = None):
     """The generated NumPy dynamics module of the robot (default: the paper's), rendered in
     memory from the derivations through the generator (exactly the committed code)."""
     robot = load_robot(text=text) if text is not None else load_robot()
-    key = f"{robot.sha256}:dynamics"
-    if not hasattr(runtime._cache.get(key), "id"):   # not a stale committed module
-        runtime._cache.pop(key, None)
     return runtime.numpy_module(robot, "dynamics", programs=dynamics_programs(robot))
 
 
@@ -224,5 +221,5 @@ def test_huge_rates_fail_overflow_instead_of_returning_infinity():
     theta = np.zeros(5)
     tau, f_base, status = dyn.serial_rnea(theta, np.full(5, 1e200), theta, np.zeros(3))
     assert status == -6 and np.isnan(tau).all() and np.isnan(f_base).all()
-    tau, status = dyn.id(np.radians([70, 85, 65, 45, 50, 160, 60, 35]), np.full(8, 1e200), np.zeros(8))
+    tau, status = dyn.inverse_dynamics(np.radians([70, 85, 65, 45, 50, 160, 60, 35]), np.full(8, 1e200), np.zeros(8))
     assert status == -6

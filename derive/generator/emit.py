@@ -1,18 +1,19 @@
-"""Common-subexpression elimination over a whole program, and the order of emission.
+"""Lowering: constants folded, one common-subexpression elimination over a whole program, the
+order of emission, and the operation count.
 
-:func:`lower` takes a :class:`hybrid8.program.Program`, runs ``sympy.cse`` once over every
-expression in it, and returns the flat list of operations that a printer turns into code:
+:func:`lower` takes a :class:`hybrid8.program.Program` and returns its steps after CSE, in the
+order a printer emits them: the same typed steps of :mod:`hybrid8.program` (``Let``,
+``CosSin``, ``Sqrt``, ``Normalize``, ``Require``, ``Check``, ``Output``) with reduced
+expressions, and a ``Let`` for each CSE temporary (``t0``, ``t1``, ...).
 
-- ``("let", symbol, expr)``               a constant local
-- ``("sqrt", symbol, arg, scale, status)`` a checked square root
-- ``("normalize", cos, sin, x, y)``       a unit direction (1, 0 when singular)
-- ``("require", expr, status)``           a non-zero check
-- ``("check", condition, status)``        a condition that must hold
-- ``("output", array, index, expr)``      one output element
-
-CSE temporaries are emitted on demand, just before the first operation that needs them, so a
-temporary that depends on a checked square root comes after its check, and every check comes
-before the outputs (outputs are written only once nothing can fail any more).
+- Numeric subexpressions that are not rational (``sqrt(3)``, ``cos(pi/6)``, ``pi``) are folded
+  into one high-precision ``Float`` before CSE (:func:`fold_constants`): printed as one literal,
+  rounded once, never counted as a call.
+- CSE temporaries are emitted on demand, just before the first step that needs them, so a
+  temporary that depends on a checked square root comes after its check, and every check comes
+  before the outputs (outputs are written only once nothing can fail any more).
+- Steps whose results nothing uses are dropped (:func:`live`); a ``CosSin`` keeps only the
+  angles whose cos or sin is used.
 """
 from __future__ import annotations
 
@@ -20,63 +21,63 @@ from collections import Counter
 
 import sympy as sp
 
-from ..program import Check, Let, Normalize, Output, Program, Require, Sqrt
+from ..program import Check, CosSin, Let, Normalize, Output, Program, Require, Sqrt, Step
 
-__all__ = ["lower", "count_operations"]
+__all__ = ["lower", "live", "fold_constants", "count_operations", "operation_cost",
+           "CSE_OPTIMIZATIONS"]
 
+#: The ``optimizations`` argument of ``sympy.cse`` (None: its plain algorithm). Measured on the
+#: 22 functions of the paper robot (see docs/generator.md): the "basic" pre-optimisations won
+#: on some functions by a few operations and lost on others, 0.3 % of all operations together,
+#: at twice the time, so one plain CSE per function is run.
+CSE_OPTIMIZATIONS = None
 
-def _expressions(step):
-    if isinstance(step, Let):
-        return [step.expr]
-    if isinstance(step, Sqrt):
-        return [step.arg, step.scale]
-    if isinstance(step, Normalize):
-        return [step.x, step.y]
-    if isinstance(step, Require):
-        return [step.expr]
-    if isinstance(step, Check):
-        return [step.condition]
-    if isinstance(step, Output):
-        return [step.expr]
-    raise TypeError(step)
+#: Significant digits of a folded constant (more than a double holds: rounded once, on printing).
+FOLD_DIGITS = 30
 
 
-def lower(program: Program, temp_prefix: str = "t", cse: bool = True) -> list[tuple]:
-    """The program's operations after CSE, in emission order (see the module docstring).
-    ``cse=False`` skips the elimination (for operation counts before CSE). SymPy's CSE with and
-    without its "basic" pre-optimisations wins on different programs: both are tried and the
-    one with fewer operations is kept (the first on a tie, so the choice is deterministic)."""
-    if not cse:
-        return _lower(program, temp_prefix, "no cse")
-    best = None
-    for mode in ("basic", "plain"):
-        ops = _lower(program, temp_prefix, mode)
-        tally = count_operations(ops)
-        cost = tally["mul"] + tally["add"] + tally["div"] + tally["call"]
-        if best is None or cost < best[0]:
-            best = (cost, ops)
-    return best[1]
+def fold_constants(expr):
+    """``expr`` with each maximal numeric subexpression that is not a rational number replaced
+    by a ``Float`` of :data:`FOLD_DIGITS` digits (rationals stay exact: the printers round them
+    once). Raises ValueError for a constant that is not a finite real number."""
+    expr = sp.sympify(expr)
+    if expr.is_Atom:
+        return _folded(expr) if expr.is_number and not expr.is_Rational else expr
+    found = {}
+    walk = sp.preorder_traversal(expr)
+    for node in walk:
+        if node.is_number:
+            walk.skip()
+            if not (node.is_Rational or node.is_Float):
+                found[node] = _folded(node)
+    return expr.xreplace(found) if found else expr
 
 
-def _lower(program: Program, temp_prefix: str, mode: str) -> list[tuple]:
-    """``mode``: "basic" (sympy.cse with its basic optimisations), "plain" (without), or
-    "no cse"."""
+def _folded(number):
+    value = sp.Float(sp.N(number, FOLD_DIGITS), FOLD_DIGITS)
+    if not (value.is_real and value.is_finite):
+        raise ValueError(f"constant {number} is not a finite real number")
+    return value
+
+
+def lower(program: Program, temp_prefix: str = "t", cse: bool = True) -> list[Step]:
+    """The program's steps after constant folding and CSE, in emission order (see the module
+    docstring). ``cse=False`` skips the elimination (for operation counts before CSE)."""
     steps = sorted(program.steps, key=lambda s: isinstance(s, Output))  # stable: outputs last
     exprs = []
     for step in steps:
-        exprs.extend(sp.sympify(e) for e in _expressions(step))
+        exprs.extend(fold_constants(e) for e in step.expressions)
+    if not cse:
+        return live([step.rebuilt(exprs[k:k + len(step.expressions)])
+                     for k, step in zip(_offsets(steps), steps)])
     taken = {str(s) for e in exprs for s in e.free_symbols}
     names = (sp.Symbol(f"{temp_prefix}{k}", real=True) for k in range(10**7)
              if f"{temp_prefix}{k}" not in taken)
-    if mode == "no cse":
-        replacements, reduced = [], exprs
-    else:
-        replacements, reduced = sp.cse(exprs, symbols=names,
-                                       optimizations="basic" if mode == "basic" else None)
+    replacements, reduced = sp.cse(exprs, symbols=names, optimizations=CSE_OPTIMIZATIONS)
     definition = dict(replacements)
     order = {sym: k for k, (sym, _) in enumerate(replacements)}
     emitted: set = set()
-    ops: list[tuple] = []
+    lowered: list[Step] = []
 
     def need(expr):
         pending = sorted((s for s in expr.free_symbols if s in definition and s not in emitted),
@@ -86,44 +87,41 @@ def _lower(program: Program, temp_prefix: str, mode: str) -> list[tuple]:
                 continue
             need(definition[sym])
             emitted.add(sym)
-            ops.append(("let", sym, definition[sym]))
+            lowered.append(Let(sym, definition[sym]))
 
-    position = 0
-    for step in steps:
-        count = len(_expressions(step))
-        parts = reduced[position:position + count]
-        position += count
+    for start, step in zip(_offsets(steps), steps):
+        parts = reduced[start:start + len(step.expressions)]
         for part in parts:
             need(part)
-        if isinstance(step, Let):
-            ops.append(("let", step.symbol, parts[0]))
-        elif isinstance(step, Sqrt):
-            ops.append(("sqrt", step.symbol, parts[0], parts[1], step.status))
-        elif isinstance(step, Normalize):
-            ops.append(("normalize", step.cos, step.sin, parts[0], parts[1]))
-        elif isinstance(step, Require):
-            ops.append(("require", parts[0], step.status))
-        elif isinstance(step, Check):
-            ops.append(("check", parts[0], step.status))
-        else:
-            ops.append(("output", step.array, step.index, parts[0]))
-    return _live(ops)
+        lowered.append(step.rebuilt(parts))
+    return live(lowered)
 
 
-def _live(ops: list[tuple]) -> list[tuple]:
-    """Drop lets and normalisations whose results nothing uses (checks always stay)."""
+def _offsets(steps):
+    start = 0
+    for step in steps:
+        yield start
+        start += len(step.expressions)
+
+
+def live(steps: list[Step]) -> list[Step]:
+    """Drop the steps whose results nothing uses (checks and outputs always stay); a CosSin
+    keeps the angles whose cos or sin is used, in their order."""
     used: set = set()
     kept = []
-    for op in reversed(ops):
-        kind = op[0]
-        if kind == "let" and op[1] not in used:
+    for step in reversed(steps):
+        if isinstance(step, CosSin):
+            keep = [k for k in range(len(step.angles))
+                    if step.cos[k] in used or step.sin[k] in used]
+            if not keep:
+                continue
+            if len(keep) < len(step.angles):
+                step = CosSin(step.name, tuple(step.angles[k] for k in keep),
+                              tuple(step.cos[k] for k in keep), tuple(step.sin[k] for k in keep))
+        elif step.defines and not any(symbol in used for symbol in step.defines):
             continue
-        if kind == "normalize" and op[1] not in used and op[2] not in used:
-            continue
-        kept.append(op)
-        exprs = {"let": op[2:3], "sqrt": op[2:4], "normalize": op[3:5], "require": op[1:2],
-                 "check": op[1:2], "output": op[3:4]}[kind]
-        for expr in exprs:
+        kept.append(step)
+        for expr in step.expressions:
             used |= sp.sympify(expr).free_symbols
     return kept[::-1]
 
@@ -168,26 +166,35 @@ def _count(expr, tally: Counter) -> None:
         _count(arg, tally)
 
 
-def count_operations(ops: list[tuple]) -> Counter:
-    """Multiplications, additions, divisions and function calls of the lowered program; each
-    checked square root and normalisation counts as the calls and operations it prints to."""
+def count_operations(steps: list[Step]) -> Counter:
+    """Multiplications, additions, divisions and function calls of lowered steps (``Counter``
+    with keys mul, add, div, call). A checked square root counts its call, a normalisation the
+    2 mul, 1 add, 2 div and 1 call it prints to, a CosSin one cos and one sin call per angle;
+    the comparisons of checks are not counted."""
     tally: Counter = Counter(mul=0, add=0, div=0, call=0)
-    for op in ops:
-        kind = op[0]
-        if kind == "let":
-            _count(op[2], tally)
-        elif kind == "sqrt":
-            _count(op[2], tally)
+    for step in steps:
+        if isinstance(step, Let):
+            _count(step.expr, tally)
+        elif isinstance(step, CosSin):
+            for angle in step.angles:
+                _count(angle, tally)
+            tally["call"] += 2 * len(step.angles)
+        elif isinstance(step, Sqrt):
+            _count(step.arg, tally)
             tally["call"] += 1
-        elif kind == "normalize":
-            _count(op[3], tally)
-            _count(op[4], tally)
-            tally["mul"] += 2
-            tally["add"] += 1
-            tally["div"] += 2
-            tally["call"] += 1
-        elif kind in ("require", "check"):
-            _count(op[1], tally)
-        elif kind == "output":
-            _count(op[3], tally)
+        elif isinstance(step, Normalize):
+            _count(step.x, tally)
+            _count(step.y, tally)
+            tally.update(mul=2, add=1, div=2, call=1)
+        elif isinstance(step, (Require, Check)):
+            _count(step.expressions[0], tally)
+        elif isinstance(step, Output):
+            _count(step.expr, tally)
+        else:
+            raise TypeError(f"unknown step {step!r}")
     return tally
+
+
+def operation_cost(tally) -> int:
+    """One number for a tally: mul + add + div + call."""
+    return tally["mul"] + tally["add"] + tally["div"] + tally["call"]

@@ -16,12 +16,14 @@ import sympy as sp
 
 from ..kinematics import GEOMETRY
 from ..robot_schema import key_of
-from ..program import STATUS, STATUS_MEANING, Program
+from ..program import (STATUS, STATUS_MEANING, TOLERANCES, Check, CosSin, Program, Require,
+                       Sqrt)
 from ..robot import Robot
 from .emit import count_operations, lower
-from .printers import CPrinter, NumPyPrinter, c_lines, float_literal, numpy_lines, numpy_overflow_lines
+from .printers import (LINE_WIDTH, CPrinter, NumPyPrinter, _input_slice, c_cos_sin_names,
+                       c_lines, float_literal, numpy_lines, numpy_overflow_lines, wrap)
 
-__all__ = ["GeneratedTree", "render_tree", "environment"]
+__all__ = ["GeneratedTree", "render_tree", "render_printed", "print_program", "environment"]
 
 
 #: (lo, hi) of each run-time length, from the robot-file schema (the C refuses others).
@@ -47,76 +49,127 @@ class GeneratedTree:
     seconds: dict[str, float]
 
 
+def _wrap_all(lines, indent: int, python: bool = False) -> list[str]:
+    return [part for line in lines for part in wrap(line, indent, python=python)]
+
+
+def _wrap_text(text: str, first: str, rest: str, width: int = LINE_WIDTH) -> str:
+    """``text`` wrapped to ``width`` when placed after ``first`` (a template's text before it
+    on the line); continuation lines start with ``rest``. Returns the text with newlines."""
+    lines = textwrap.wrap(text, width, initial_indent=first, subsequent_indent=rest,
+                          break_on_hyphens=False, break_long_words=False)
+    return "\n".join(lines)[len(first):] if lines else ""
+
+
+def _c_signature(name: str, params: list[str]) -> str:
+    """``int name(params)``, broken after commas (aligned under the first parameter) when it is
+    longer than a line."""
+    head = f"int {name}("
+    line = head + ", ".join(params) + ")"
+    if len(line) <= LINE_WIDTH:
+        return line
+    lines, current = [], head
+    for k, param in enumerate(params):
+        piece = param + (", " if k < len(params) - 1 else ")")
+        if len(current) + len(piece.rstrip()) > LINE_WIDTH and current.strip() != head.strip():
+            lines.append(current.rstrip())
+            current = " " * len(head)
+        current += piece
+    lines.append(current)
+    return "\n".join(lines)
+
+
+def _ops_text(ops) -> str:
+    return f"{ops['mul']} mul, {ops['add']} add, {ops['div']} div, {ops['call']} calls"
+
+
+def _failures(program: Program, lowered) -> list[str]:
+    """The statuses the function can fail with, in the order the code checks them."""
+    failures = ["NONFINITE"] + (["BAD_ARGUMENT"] if program.int_inputs or program.parameters
+                                else [])
+    for step in lowered:
+        if isinstance(step, (Sqrt, Require, Check)) and step.status not in failures:
+            failures.append(step.status)
+    if program.check_outputs:
+        failures.append("OVERFLOW")
+    return failures
+
+
 def _c_function(program: Program, lowered, prefix: str) -> dict:
+    """The C function's texts for the templates (everything printed and wrapped here)."""
     real = f"{prefix}real"
-    rename = {name: f"{name}_real" for name in program.int_inputs}
-    rename.update({name: f"geometry_{name}" for name, _ in program.parameters})
-    printer = CPrinter(rename)
-    status_names = {k: f"{prefix.upper()}E_{k}" for k in STATUS if k != "OK"}
+    macro = prefix.upper()
+    name = f"{prefix}{program.c_function}"
+    rename = {n: f"{n}_real" for n in program.int_inputs}
+    rename.update({n: f"geometry_{n}" for n, _ in program.parameters})
+    for step in lowered:
+        if isinstance(step, CosSin):
+            rename.update(c_cos_sin_names(step))
+    printer = CPrinter(rename, macro)
+    status_names = {k: f"{macro}E_{k}" for k in STATUS if k != "OK"}
     params = [f"const {prefix}geometry *geometry"] if program.parameters else []
     for array in program.inputs:
         params.append(f"const {real} {array.name}{_c_dims(array)}")
-    for name in program.int_inputs:
-        params.append(f"int {name}")
+    for n in program.int_inputs:
+        params.append(f"int {n}")
     for array in program.outputs:
         params.append(f"{real} {array.name}{_c_dims(array)}")
+    inputs = {a.name: (a.size, a.optional) for a in program.inputs}
+    used = set()
+    for step in lowered:
+        if isinstance(step, CosSin) and _input_slice(step.angles, inputs) is not None:
+            continue          # the kernel reads the input array itself
+        for expr in step.expressions:
+            used |= {str(sym) for sym in sp.sympify(expr).free_symbols}
     prologue = []
     finite = []
     for a in program.inputs:
         each = " && ".join(f"isfinite({a.name}[{k}])" for k in range(a.size))
         finite.append(f"({a.name} == NULL || ({each}))" if a.optional else each)
-    used = {str(s) for op in lowered for part in op[1:] if isinstance(part, sp.Basic)
-            for s in part.free_symbols}
     for array in program.inputs:
         for k in range(array.size):
             if f"{array.name}_{k}" in used:
-                value = (f"({array.name} != NULL) ? {array.name}[{k}] : H8_R(0.0)" if array.optional
-                         else f"{array.name}[{k}]")
+                value = (f"({array.name} != NULL) ? {array.name}[{k}] : {macro}R(0.0)"
+                         if array.optional else f"{array.name}[{k}]")
                 prologue.append(f"const {real} {array.name}_{k} = {value};")
     checks = []
     if program.parameters:
         # The geometry: present, finite, lengths within the robot file's bounds (schema).
         checks.append(f"if (geometry == NULL) return {status_names['BAD_ARGUMENT']};")
-        finite = [f"isfinite(geometry->{name})" for name, _ in program.parameters] + finite
+        finite = [f"isfinite(geometry->{n})" for n, _ in program.parameters] + finite
         positive = " && ".join(
-            f"geometry->{name} >= H8_R({float_literal(GEOMETRY_BOUNDS[name][0])}) && "
-            f"geometry->{name} <= H8_R({float_literal(GEOMETRY_BOUNDS[name][1])})"
-            for name, _ in program.parameters)
-        prologue[:0] = [f"const {real} geometry_{name} = geometry->{name};"
-                        for name, _ in program.parameters if f"{name}" in used]
+            f"geometry->{n} >= {macro}R({float_literal(GEOMETRY_BOUNDS[n][0])}) && "
+            f"geometry->{n} <= {macro}R({float_literal(GEOMETRY_BOUNDS[n][1])})"
+            for n, _ in program.parameters)
+        prologue[:0] = [f"const {real} geometry_{n} = geometry->{n};"
+                        for n, _ in program.parameters if n in used]
     checks.append("if (!(" + " && ".join(finite) + f")) return {status_names['NONFINITE']};")
     if program.parameters:
         checks.append(f"if (!({positive})) return {status_names['BAD_ARGUMENT']};")
-    for name in program.int_inputs:
-        checks.append(f"if ({name} != 1 && {name} != -1) return {status_names['BAD_ARGUMENT']};")
-        prologue.append(f"const {real} {name}_real = ({real}){name};")
-    outputs = {a.name: (a.shape, a.flat) for a in program.outputs}
-    body = c_lines(lowered, printer, outputs, status_names, real, program.check_outputs)
-    for array in program.outputs:
-        if array.optional:
-            body = [f"if ({array.name} != NULL) {line}" if line.startswith(f"{array.name}[") else line
-                    for line in body]
-    ops = count_operations(lowered)
-    failures = ["NONFINITE"] + (["BAD_ARGUMENT"] if program.int_inputs or program.parameters else [])
-    for op in lowered:
-        status = {"sqrt": op[-1], "require": op[-1], "check": op[-1]}.get(op[0])
-        if status and status not in failures:
-            failures.append(status)
-    if program.check_outputs:
-        failures.append("OVERFLOW")
+    for n in program.int_inputs:
+        checks.append(f"if ({n} != 1 && {n} != -1) return {status_names['BAD_ARGUMENT']};")
+        prologue.append(f"const {real} {n}_real = ({real}){n};")
+    outputs = {a.name: (a.shape, a.flat, a.optional) for a in program.outputs}
+    body = c_lines(lowered, printer, outputs, status_names, real, program.check_outputs, inputs)
+    ops = _ops_text(count_operations(lowered))
+    returns = (f"{program.solutions} (the number of solutions) on success"
+               if program.solutions else "0 on success")
     return {
-        "name": f"{prefix}{program.name}",
-        "doc_lines": textwrap.wrap(f"{prefix}{program.name}: {program.doc}.", 92),
-        "failures": ", ".join(status_names[k] for k in failures),
-        "signature": f"int {prefix}{program.name}({', '.join(params)})",
+        "name": name,
+        "doc_lines": textwrap.wrap(f"{name}: {program.doc}.", 92),
+        "failures": _wrap_text(", ".join(status_names[k] for k in _failures(program, lowered)),
+                               f" * Returns {returns}; fails with ", " *   ", LINE_WIDTH - 1),
+        "signature": _c_signature(name, params),
         "doc": program.doc,
-        "arrays": [(a.name, "x".join(map(str, a.shape)), a.doc) for a in program.inputs + program.outputs],
+        "arrays": [(a.name, "x".join(map(str, a.shape)),
+                    _wrap_text(a.doc, f" *   {a.name} [{'x'.join(map(str, a.shape))}]: ",
+                               " *       "))
+                   for a in program.inputs + program.outputs],
         "int_inputs": program.int_inputs,
-        "returns": (f"{program.solutions} (the number of solutions) on success"
-                    if program.solutions else "0 on success"),
+        "returns": returns,
         "success": str(program.solutions or 0),
-        "ops": f"{ops['mul']} mul, {ops['add']} add, {ops['div']} div, {ops['call']} calls",
-        "lines": checks + prologue + body,
+        "ops": ops,
+        "lines": _wrap_all(checks + prologue + body, 4),
     }
 
 
@@ -127,30 +180,51 @@ def _c_dims(array) -> str:
 
 
 def _numpy_function(program: Program, lowered) -> dict:
+    """The NumPy function's texts for the templates."""
     printer = NumPyPrinter()
-    fails = (any(op[0] in ("sqrt", "require", "check") for op in lowered) or bool(program.int_inputs)
-             or program.check_outputs)
-    outputs = {a.name: (a.shape, a.flat) for a in program.outputs}
-    ops = count_operations(lowered)
+    fails = (any(isinstance(step, (Sqrt, Require, Check)) for step in lowered)
+             or bool(program.int_inputs) or program.check_outputs)
+    outputs = {a.name: (a.shape, a.flat, a.optional) for a in program.outputs}
     returns = [a.name for a in program.outputs] + (["status"] if fails else [])
+    inputs = [a for a in program.inputs]
     return {
         "name": program.name,
-        "params": ([a.name for a in program.inputs if not a.optional] + [f"{n}=1" for n in program.int_inputs]
-                   + [f"{a.name}=None" for a in program.inputs if a.optional]),
-        "optional": [(a.name, a.size) for a in program.inputs if a.optional],
-        "doc": program.doc,
-        "inputs": [(a.name, a.size, "x".join(map(str, a.shape)), a.doc) for a in program.inputs],
+        "params": ([a.name for a in inputs if not a.optional]
+                   + [f"{n}=1" for n in program.int_inputs]
+                   + [f"{a.name}=None" for a in inputs if a.optional]),
+        "optional": [(a.name, a.size) for a in inputs if a.optional],
+        "doc": _wrap_text(program.doc + ".", '    """', "    ")[:-1],
+        "inputs": [(a.name, a.size, "x".join(map(str, a.shape)),
+                    _wrap_text(a.doc, f"    {a.name}: (..., {a.size}) ", "        "))
+                   for a in inputs],
         "int_inputs": program.int_inputs,
-        "outputs": [(a.name, a.size, repr(tuple(a.shape)), "x".join(map(str, a.shape)), a.doc)
+        "outputs": [(a.name, a.size, repr(tuple(a.shape)), "x".join(map(str, a.shape)),
+                     _wrap_text(a.doc, f"    {a.name}: (..., {'x'.join(map(str, a.shape))}) ",
+                                "        "))
                     for a in program.outputs],
         "returns": ", ".join(returns),
-        "return_expr": ", ".join([f"{a.name}.reshape(batch + {tuple(a.shape)!r})" for a in program.outputs]
-                                 + (["status"] if fails else [])),
+        "return_expr": ", ".join([f"{a.name}.reshape(batch + {tuple(a.shape)!r})"
+                                  for a in program.outputs] + (["status"] if fails else [])),
         "fails": fails,
-        "ops": f"{ops['mul']} mul, {ops['add']} add, {ops['div']} div, {ops['call']} calls",
-        "lines": numpy_lines(lowered, printer, outputs)
-        + (numpy_overflow_lines(outputs) if program.check_outputs else []),
+        "unpack": wrap(f"({', '.join(a.name for a in inputs)},), batch, status = _inputs("
+                       + ", ".join(f'("{a.name}", {a.name}, {a.size})' for a in inputs) + ")",
+                       4, python=True),
+        "ops": _ops_text(count_operations(lowered)),
+        "lines": _wrap_all(numpy_lines(lowered, printer, outputs)
+                           + (numpy_overflow_lines(outputs) if program.check_outputs else []),
+                           8, python=True),
     }
+
+
+def print_program(program: Program, prefix: str) -> dict:
+    """One program lowered (CSE) and printed: ``{"name", "runtime_geometry", "c", "numpy",
+    "operations"}``, plain data (the C and NumPy texts for the templates, the operation
+    count), so that programs can be printed in worker processes."""
+    lowered = lower(program)
+    return {"name": program.name, "runtime_geometry": bool(program.parameters),
+            "c": _c_function(program, lowered, prefix),
+            "numpy": None if program.parameters else _numpy_function(program, lowered),
+            "operations": dict(count_operations(lowered))}
 
 
 def _banner(robot: Robot, template: str) -> list[str]:
@@ -164,44 +238,58 @@ def _banner(robot: Robot, template: str) -> list[str]:
 def render_tree(robot: Robot, groups: dict[str, list[Program]], glue: dict) -> GeneratedTree:
     """The whole generated tree for the programs of ``robot``.
 
-    ``groups``: module name ("kinematics", "dynamics") -> programs; each group becomes one
-    NumPy module, all of them one C header and source. ``glue`` holds the printed constants that
-    the hand-written composition functions of the templates need (e.g. ``L0``)."""
+    ``groups``: module name ("kinematics", "dynamics", "geometry") -> programs; each group but
+    "geometry" becomes one NumPy module, all of them one C header and source ("geometry": the
+    runtime-geometry pair). ``glue`` holds the constants that the hand-written composition
+    functions of the templates need (e.g. ``L0``)."""
     if isinstance(groups, list):
         groups = {"kinematics": groups}
-    programs = [p for group in groups.values() for p in group]
+    start = time.perf_counter()
+    printed = {kind: [print_program(p, robot.prefix) for p in group]
+               for kind, group in groups.items()}
+    tree = render_printed(robot, printed, glue)
+    tree.seconds["cse"] = time.perf_counter() - start - tree.seconds["render"]
+    return tree
+
+
+def render_printed(robot: Robot, printed: dict[str, list[dict]], glue: dict) -> GeneratedTree:
+    """The generated tree from programs already printed by :func:`print_program` (by group, as
+    :func:`render_tree`)."""
+    start = time.perf_counter()
     env = environment()
-    seconds: dict[str, float] = {}
-    start = time.perf_counter()
-    lowered = {p.name: lower(p) for p in programs}
-    seconds["cse"] = time.perf_counter() - start
-    start = time.perf_counter()
+    functions = [f for group in printed.values() for f in group]
     prefix = robot.prefix
-    c_functions = [_c_function(p, lowered[p.name], prefix) for p in programs if not p.parameters]
-    geometry_functions = [_c_function(p, lowered[p.name], prefix) for p in programs if p.parameters]
-    py_functions = {kind: [_numpy_function(p, lowered[p.name]) for p in group]
-                    for kind, group in groups.items() if kind != "geometry"}
-    operations = {p.name: dict(count_operations(lowered[p.name])) for p in programs}
-    status = [(f"{prefix.upper()}E_{k}", v, STATUS_MEANING[k]) for k, v in STATUS.items() if k != "OK"]
+    macro = prefix.upper()
+    c_functions = [f["c"] for f in functions if not f["runtime_geometry"]]
+    geometry_functions = [f["c"] for f in functions if f["runtime_geometry"]]
+    py_functions = {kind: [f["numpy"] for f in group if f["numpy"] is not None]
+                    for kind, group in printed.items() if kind != "geometry"}
+    operations = {f["name"]: f["operations"] for f in functions}
+    status = [(f"{macro}E_{k}", v, _wrap_text(STATUS_MEANING[k] + " */",
+                                              f"#define {macro}E_{k} ({v}) /* ", "   ")[:-3])
+              for k, v in STATUS.items() if k != "OK"]
     header = f"{prefix}robot.h"
     geometry_header = f"{prefix}robot_geometry.h"
     geometry = [(name, float_literal(getattr(robot.serial if key.startswith("serial") else robot.parallel,
                                              key.split(".")[1])), doc) for name, key, doc in GEOMETRY]
-    common = {"prefix": prefix, "PREFIX": prefix.upper(), "robot": robot.name, "geometry": geometry,
+    common = {"prefix": prefix, "PREFIX": macro, "robot": robot.name, "geometry": geometry,
               "status": status, "status_py": list(STATUS.items()), "header": header,
               "geometry_header": geometry_header,
+              "tolerances": [(name, float_literal(t.double), float_literal(t.single), t.doc)
+                             for name, t in TOLERANCES.items()],
+              "tolerances_py": [(name, float_literal(t.double)) for name, t in TOLERANCES.items()],
               "glue": {k: float_literal(v) for k, v in glue.items()}}
     files = {}
-    for template, path, functions in [
+    for template, path, group in [
             ("c/robot.h.jinja", f"c/{header}", c_functions),
             ("c/robot.c.jinja", f"c/{prefix}robot.c", c_functions),
             ("c/robot_geometry.h.jinja", f"c/{prefix}robot_geometry.h", geometry_functions),
             ("c/robot_geometry.c.jinja", f"c/{prefix}robot_geometry.c", geometry_functions),
             ("cmake/CMakeLists.txt.jinja", "c/CMakeLists.txt", []),
-            ("python/kinematics.py.jinja", "python/kinematics.py", py_functions["kinematics"]),
+            ("python/kinematics.py.jinja", "python/kinematics.py", py_functions.get("kinematics", [])),
             ("python/dynamics.py.jinja", "python/dynamics.py", py_functions.get("dynamics", [])),
             ("python/__init__.py.jinja", "python/__init__.py", [])]:
         files[path] = env.get_template(template).render(
-            banner=_banner(robot, template), functions=functions, **common)
-    seconds["render"] = time.perf_counter() - start
-    return GeneratedTree(files=files, operations=operations, seconds=seconds)
+            banner=_banner(robot, template), functions=group, **common)
+    return GeneratedTree(files=files, operations=operations,
+                         seconds={"render": time.perf_counter() - start})

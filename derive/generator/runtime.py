@@ -6,6 +6,7 @@ the fly, through exactly the printers and templates that write generated/.
 """
 from __future__ import annotations
 
+import importlib
 import types
 
 from ..robot import Robot, load_robot
@@ -13,7 +14,7 @@ from .render import render_tree
 
 __all__ = ["numpy_module", "module_from_source"]
 
-_cache: dict[str, types.ModuleType] = {}
+_modules: dict[tuple[str, str], types.ModuleType] = {}   # (robot sha256, kind) -> module
 
 
 def module_from_source(name: str, source: str) -> types.ModuleType:
@@ -24,20 +25,27 @@ def module_from_source(name: str, source: str) -> types.ModuleType:
 
 
 def numpy_module(robot: Robot, kind: str = "kinematics", programs=None) -> types.ModuleType:
-    """The generated NumPy module ``kind`` of ``robot`` ("kinematics", or "dynamics")."""
-    key = f"{robot.sha256}:{kind}"
-    if key in _cache:
-        return _cache[key]
-    if programs is None and robot.sha256 == load_robot().sha256:
-        import importlib
-        module = importlib.import_module(f"hybrid8.generated.{kind}")
-    else:
-        if programs is None:                 # derive only the group asked for
+    """The generated NumPy module ``kind`` ("kinematics" or "dynamics") of ``robot``.
+
+    Without ``programs``: the committed module for the embedded robot, else the robot's
+    programs derived and rendered in memory (once per robot file and kind; later calls return
+    the same module). With ``programs`` (a list of :class:`hybrid8.program.Program`): exactly
+    those rendered, every time (nothing is cached: for tests of the generator itself)."""
+    if programs is not None:
+        return _render(robot, kind, programs)
+    key = (robot.sha256, kind)
+    if key not in _modules:
+        if robot.sha256 == load_robot().sha256:
+            _modules[key] = importlib.import_module(f"hybrid8.generated.{kind}")
+        else:                                   # derive only the group asked for
             from ..dynamics import dynamics_programs
             from ..kinematics import kinematics_programs
-            programs = {"kinematics": kinematics_programs, "dynamics": dynamics_programs}[kind](robot)
-        groups = {"kinematics": [], kind: programs}
-        tree = render_tree(robot, groups, {"L0": robot.serial.L0})
-        module = module_from_source(kind, tree.files[f"python/{kind}.py"])
-    _cache[key] = module
-    return module
+            derive = {"kinematics": kinematics_programs, "dynamics": dynamics_programs}[kind]
+            _modules[key] = _render(robot, kind, derive(robot))
+    return _modules[key]
+
+
+def _render(robot: Robot, kind: str, programs) -> types.ModuleType:
+    groups = {"kinematics": [], kind: programs}
+    tree = render_tree(robot, groups, {"L0": robot.serial.L0})
+    return module_from_source(kind, tree.files[f"python/{kind}.py"])

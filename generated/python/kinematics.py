@@ -19,10 +19,21 @@ NOT_5DOF = -5
 OVERFLOW = -6
 SQRT_TOL = 1e-10
 TINY = 1e-12
-IK6_TOL = 1e-9
+IK6_TOL = 1e-09
 L0 = 0.05
 
-__all__ = ["serial_fk", "serial_jacobian", "serial_singularity", "serial_ik5", "serial_ik5_frames", "parallel_fk", "parallel_ik", "parallel_jacobian", "fk", "serial_ik6", "ik5", "ik6"]
+__all__ = [
+    "serial_fk",
+    "serial_jacobian",
+    "serial_singularity",
+    "serial_ik5",
+    "serial_ik5_frames",
+    "parallel_fk",
+    "parallel_ik",
+    "parallel_jacobian",
+    "fk",
+    "serial_ik6", "ik5", "ik6"
+]
 
 
 def _real_array(name, value):
@@ -105,7 +116,7 @@ def serial_fk(theta):
     T: (..., 4x4) homogeneous tool pose, row-major
     Cost per evaluation: 47 mul, 22 add, 0 div, 10 calls.
     """
-    (theta, ), batch, status = _inputs(("theta", theta, 5), )
+    (theta,), batch, status = _inputs(("theta", theta, 5))
     theta_0 = theta[..., 0]
     theta_1 = theta[..., 1]
     theta_2 = theta[..., 2]
@@ -176,14 +187,15 @@ def serial_fk(theta):
 
 
 def serial_jacobian(theta):
-    """Geometric Jacobian of the tool point: rows 0-2 linear velocity, rows 3-5 angular velocity, base axes.
+    """Geometric Jacobian of the tool point: rows 0-2 linear velocity, rows 3-5 angular velocity,
+    base axes.
 
     theta: (..., 5) joint angles, rad
     Returns J:
     J: (..., 6x5) Jacobian, row-major, m/rad and 1
     Cost per evaluation: 61 mul, 33 add, 0 div, 10 calls.
     """
-    (theta, ), batch, status = _inputs(("theta", theta, 5), )
+    (theta,), batch, status = _inputs(("theta", theta, 5))
     theta_0 = theta[..., 0]
     theta_1 = theta[..., 1]
     theta_2 = theta[..., 2]
@@ -233,24 +245,24 @@ def serial_jacobian(theta):
         J[..., 0] = t0
         J[..., 1] = -cos_theta1*frame6_o2
         t1 = -frame6_o2
-        t2 = frame3_o2 + t1
-        J[..., 2] = cos_theta1*t2
-        t3 = frame4_o2 + t1
-        t4 = frame4_o1 + t0
-        J[..., 3] = frame3_r11*t3 - frame3_r21*t4
-        J[..., 4] = frame4_r11*t3 - frame4_r21*t4
+        t2 = -frame3_o2 - t1
+        J[..., 2] = -cos_theta1*t2
+        t3 = -frame4_o2 - t1
+        t4 = -frame4_o1 - t0
+        J[..., 3] = -frame3_r11*t3 + frame3_r21*t4
+        J[..., 4] = -frame4_r11*t3 + frame4_r21*t4
         J[..., 5] = frame6_o0
         J[..., 6] = -frame6_o2*sin_theta1
-        J[..., 7] = sin_theta1*t2
+        J[..., 7] = -sin_theta1*t2
         t5 = -frame6_o0
-        t6 = frame4_o0 + t5
-        J[..., 8] = -frame3_r01*t3 + frame3_r21*t6
-        J[..., 9] = -frame4_r01*t3 + frame4_r21*t6
+        t6 = -frame4_o0 - t5
+        J[..., 8] = frame3_r01*t3 - frame3_r21*t6
+        J[..., 9] = frame4_r01*t3 - frame4_r21*t6
         J[..., 10] = 0.0
         J[..., 11] = cos_theta1*frame6_o0 + frame6_o1*sin_theta1
-        J[..., 12] = -cos_theta1*(frame3_o0 + t5) - sin_theta1*(frame3_o1 + t0)
-        J[..., 13] = frame3_r01*t4 - frame3_r11*t6
-        J[..., 14] = frame4_r01*t4 - frame4_r11*t6
+        J[..., 12] = cos_theta1*(-frame3_o0 - t5) + sin_theta1*(-frame3_o1 - t0)
+        J[..., 13] = -frame3_r01*t4 + frame3_r11*t6
+        J[..., 14] = -frame4_r01*t4 + frame4_r11*t6
         J[..., 15] = 0.0
         J[..., 16] = sin_theta1
         J[..., 17] = sin_theta1
@@ -273,14 +285,16 @@ def serial_jacobian(theta):
 
 
 def serial_singularity(theta):
-    """Singularity measures of the arm: measures[0] = det(dW/d(theta1..3)) / (L1 L2 (L1 + L2)), W the wrist centre (zero at shoulder and elbow singularities); measures[1] = cos(theta5) (zero when the tool axis lies along joint 4's axis).
+    """Singularity measures of the arm: measures[0] = det(dW/d(theta1..3)) / (L1 L2 (L1 + L2)), W
+    the wrist centre (zero at shoulder and elbow singularities); measures[1] = cos(theta5) (zero
+    when the tool axis lies along joint 4's axis).
 
     theta: (..., 5) joint angles, rad
     Returns measures:
     measures: (..., 2) position and wrist singularity measures, 1
-    Cost per evaluation: 7 mul, 2 add, 0 div, 5 calls.
+    Cost per evaluation: 7 mul, 2 add, 0 div, 6 calls.
     """
-    (theta, ), batch, status = _inputs(("theta", theta, 5), )
+    (theta,), batch, status = _inputs(("theta", theta, 5))
     theta_0 = theta[..., 0]
     theta_1 = theta[..., 1]
     theta_2 = theta[..., 2]
@@ -293,7 +307,9 @@ def serial_singularity(theta):
         cos_theta3 = np.cos(theta_2)
         sin_theta3 = np.sin(theta_2)
         cos_theta5 = np.cos(theta_4)
-        measures[..., 0] = (0.014705882352941176)*cos_theta3*(37.0*cos_theta2*sin_theta3 + 31.0*cos_theta2 + 37.0*cos_theta3*sin_theta2)
+        sin_theta5 = np.sin(theta_4)
+        measures[..., 0] = ((0.014705882352941176)*cos_theta3*(37.0*cos_theta2*sin_theta3
+            + 31.0*cos_theta2 + 37.0*cos_theta3*sin_theta2))
         measures[..., 1] = cos_theta5
     measures[status != OK] = np.nan
     return measures.reshape(batch + (2,))
@@ -301,7 +317,8 @@ def serial_singularity(theta):
 
 
 def serial_ik5(point, axis):
-    """Inverse kinematics of the arm for a tool point and tool axis: all eight branches (shoulder front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 / < 0).
+    """Inverse kinematics of the arm for a tool point and tool axis: all eight branches (shoulder
+    front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 / < 0).
 
     point: (..., 3) tool point in the arm's base frame, m
     axis: (..., 3) tool axis (tool frame x axis), base axes; normalised inside
@@ -310,7 +327,7 @@ def serial_ik5(point, axis):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 96 mul, 47 add, 8 div, 23 calls.
     """
-    (point, axis, ), batch, status = _inputs(("point", point, 3), ("axis", axis, 3), )
+    (point, axis,), batch, status = _inputs(("point", point, 3), ("axis", axis, 3))
     point_0 = point[..., 0]
     point_1 = point[..., 1]
     point_2 = point[..., 2]
@@ -358,27 +375,35 @@ def serial_ik5(point, axis):
         t15 = cos_theta1*unit_axis_0
         t16 = sin_theta1*unit_axis_1
         t17 = sin_theta2_s0e0*sin_theta3_0
-        axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t13 + t14*t15 + t14*t16 - t15*t17 - t16*t17
+        axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t13 + t14*t15
+            + t14*t16 - t15*t17 - t16*t17)
         t18 = cos_theta2_s0e0*sin_theta3_0
         t19 = cos_theta3_0*sin_theta2_s0e0
-        axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t13 - t15*t18 - t15*t19 - t16*t18 - t16*t19
+        axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t13 - t15*t18
+            - t15*t19 - t16*t18 - t16*t19)
         axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
         root_theta5_s0e0_arg = 1.0 - (axis3_1_s0e0*axis3_1_s0e0)
         _fail(status, ~(root_theta5_s0e0_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
         root_theta5_s0e0 = np.sqrt(np.maximum(root_theta5_s0e0_arg, 0.0))
-        cos_theta4_b0, sin_theta4_b0 = _normalize(axis3_0_s0e0*root_theta5_s0e0, axis3_2_s0e0*root_theta5_s0e0)
+        cos_theta4_b0, sin_theta4_b0 = _normalize(axis3_0_s0e0*root_theta5_s0e0,
+            axis3_2_s0e0*root_theta5_s0e0)
         cos_theta2_s0e1 = t10 + t4
         sin_theta2_s0e1 = (0.37)*sin_theta3_0*t1*wrist_2 + (0.31)*t1*wrist_2 - t12
         t20 = sin_theta2_s0e1*unit_axis_2
         t21 = cos_theta2_s0e1*cos_theta3_0
         t22 = sin_theta2_s0e1*sin_theta3_0
-        axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t20 - t15*t21 - t15*t22 - t16*t21 - t16*t22
+        axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t20 - t15*t21
+            - t15*t22 - t16*t21 - t16*t22)
         t23 = cos_theta2_s0e1*sin_theta3_0
-        axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2 + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t20 - t15*t23 - t16*t23
+        axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+            - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+            + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t20 - t15*t23
+            - t16*t23)
         root_theta5_s0e1_arg = 1.0 - (axis3_1_s0e1*axis3_1_s0e1)
         _fail(status, ~(root_theta5_s0e1_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
         root_theta5_s0e1 = np.sqrt(np.maximum(root_theta5_s0e1_arg, 0.0))
-        cos_theta4_b2, sin_theta4_b2 = _normalize(axis3_0_s0e1*root_theta5_s0e1, axis3_2_s0e0*root_theta5_s0e1)
+        cos_theta4_b2, sin_theta4_b2 = _normalize(axis3_0_s0e1*root_theta5_s0e1,
+            axis3_2_s0e0*root_theta5_s0e1)
         t24 = np.arctan2(sin_theta1, cos_theta1)
         theta[..., 0] = t24
         t25 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
@@ -441,7 +466,9 @@ def serial_ik5(point, axis):
 
 
 def serial_ik5_frames(point, axis):
-    """Inverse kinematics of the arm for a tool point and tool axis: all eight branches (shoulder front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 / < 0); also each branch's tool z axis (used by the 6-D task).
+    """Inverse kinematics of the arm for a tool point and tool axis: all eight branches (shoulder
+    front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 / < 0); also each branch's tool
+    z axis (used by the 6-D task).
 
     point: (..., 3) tool point in the arm's base frame, m
     axis: (..., 3) tool axis (tool frame x axis), base axes; normalised inside
@@ -449,9 +476,9 @@ def serial_ik5_frames(point, axis):
     theta: (..., 8x5) joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
     zaxis: (..., 8x3) tool frame z axis of each branch, base axes
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 107 mul, 55 add, 8 div, 23 calls.
+    Cost per evaluation: 120 mul, 61 add, 8 div, 23 calls.
     """
-    (point, axis, ), batch, status = _inputs(("point", point, 3), ("axis", axis, 3), )
+    (point, axis,), batch, status = _inputs(("point", point, 3), ("axis", axis, 3))
     point_0 = point[..., 0]
     point_1 = point[..., 1]
     point_2 = point[..., 2]
@@ -478,139 +505,167 @@ def serial_ik5_frames(point, axis):
         _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
         root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
         cos_theta3_0 = (4.3591979075850045)*root_theta3
-        sin_theta3_0 = (0.004359197907585004)*(1000.0*wrist_sq - 233.0)
-        det_theta2_s0e0 = (0.0002)*(1147.0*sin_theta3_0 + 1165.0)
+        sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+        det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
         _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
-        t1 = 37.0*wrist_2
-        t2 = cos_theta3_0*t1
-        t3 = cos_theta1*wrist_0
-        t4 = sin_theta1*wrist_1
-        t5 = 37.0*sin_theta3_0
-        t6 = t3*t5 + 31.0*t3 + t4*t5 + 31.0*t4
-        t7 = (0.01)/det_theta2_s0e0
-        cos_theta2_s0e0 = t7*(-t2 + t6)
-        t8 = 37.0*cos_theta3_0
-        t9 = t3*t8 + t4*t8
-        sin_theta2_s0e0 = t7*(sin_theta3_0*t1 + t9 + 31.0*wrist_2)
-        t10 = cos_theta2_s0e0*sin_theta3_0
-        t11 = cos_theta3_0*sin_theta2_s0e0
-        t12 = cos_theta2_s0e0*cos_theta3_0
-        t13 = cos_theta1*unit_axis_0
-        t14 = sin_theta1*unit_axis_1
-        t15 = sin_theta2_s0e0*sin_theta3_0
-        axis3_0_s0e0 = t10*unit_axis_2 + t11*unit_axis_2 + t12*t13 + t12*t14 - t13*t15 - t14*t15
-        axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - t10*t13 - t10*t14 - t11*t13 - t11*t14 - t15*unit_axis_2
+        t1 = (1.0/(det_theta2_s0e0))
+        t2 = t1*wrist_2
+        t3 = (0.37)*t2
+        t4 = cos_theta3_0*t3
+        t5 = (0.31)*t1
+        t6 = cos_theta1*wrist_0
+        t7 = sin_theta1*wrist_1
+        t8 = (0.37)*t1
+        t9 = sin_theta3_0*t8
+        t10 = t5*t6 + t5*t7 + t6*t9 + t7*t9
+        cos_theta2_s0e0 = t10 - t4
+        t11 = cos_theta3_0*t8
+        t12 = t11*t6 + t11*t7
+        sin_theta2_s0e0 = sin_theta3_0*t3 + t12 + (0.31)*t2
+        t13 = cos_theta2_s0e0*sin_theta3_0
+        t14 = cos_theta3_0*sin_theta2_s0e0
+        t15 = cos_theta2_s0e0*cos_theta3_0
+        t16 = cos_theta1*t15
+        t17 = sin_theta1*t15
+        t18 = sin_theta2_s0e0*sin_theta3_0
+        t19 = cos_theta1*t18
+        t20 = sin_theta1*t18
+        axis3_0_s0e0 = (t13*unit_axis_2 + t14*unit_axis_2 + t16*unit_axis_0 + t17*unit_axis_1
+            - t19*unit_axis_0 - t20*unit_axis_1)
+        t21 = sin_theta3_0*unit_axis_2
+        t22 = cos_theta1*unit_axis_0
+        t23 = sin_theta1*unit_axis_1
+        axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta2_s0e0*t21 - t13*t22
+            - t13*t23 - t14*t22 - t14*t23)
         axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
         root_theta5_s0e0_arg = 1.0 - (axis3_1_s0e0*axis3_1_s0e0)
         _fail(status, ~(root_theta5_s0e0_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
         root_theta5_s0e0 = np.sqrt(np.maximum(root_theta5_s0e0_arg, 0.0))
-        cos_theta4_b0, sin_theta4_b0 = _normalize(axis3_0_s0e0*root_theta5_s0e0, axis3_2_s0e0*root_theta5_s0e0)
-        cos_theta2_s0e1 = t7*(t2 + t6)
-        sin_theta2_s0e1 = t7*(37.0*sin_theta3_0*wrist_2 - t9 + 31.0*wrist_2)
-        t16 = cos_theta3_0*sin_theta2_s0e1
-        t17 = cos_theta2_s0e1*cos_theta3_0
-        t18 = sin_theta2_s0e1*sin_theta3_0
-        axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - t13*t17 - t13*t18 - t14*t17 - t14*t18 - t16*unit_axis_2
-        t19 = cos_theta2_s0e1*sin_theta3_0
-        axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0 + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - t13*t19 - t14*t19 - t17*unit_axis_2 - t18*unit_axis_2
+        cos_theta4_b0, sin_theta4_b0 = _normalize(axis3_0_s0e0*root_theta5_s0e0,
+            axis3_2_s0e0*root_theta5_s0e0)
+        cos_theta2_s0e1 = t10 + t4
+        sin_theta2_s0e1 = (0.37)*sin_theta3_0*t1*wrist_2 + (0.31)*t1*wrist_2 - t12
+        t24 = cos_theta2_s0e1*cos_theta3_0
+        t25 = cos_theta1*t24
+        t26 = sin_theta2_s0e1*sin_theta3_0
+        t27 = cos_theta1*t26
+        t28 = sin_theta1*t24
+        t29 = sin_theta1*t26
+        axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2
+            - cos_theta3_0*sin_theta2_s0e1*unit_axis_2 - t25*unit_axis_0 - t27*unit_axis_0
+            - t28*unit_axis_1 - t29*unit_axis_1)
+        t30 = cos_theta2_s0e1*sin_theta3_0
+        axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+            - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+            + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t21 - t22*t30
+            - t23*t30)
         root_theta5_s0e1_arg = 1.0 - (axis3_1_s0e1*axis3_1_s0e1)
         _fail(status, ~(root_theta5_s0e1_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
         root_theta5_s0e1 = np.sqrt(np.maximum(root_theta5_s0e1_arg, 0.0))
-        cos_theta4_b2, sin_theta4_b2 = _normalize(axis3_0_s0e1*root_theta5_s0e1, axis3_2_s0e0*root_theta5_s0e1)
-        t20 = np.arctan2(sin_theta1, cos_theta1)
-        theta[..., 0] = t20
-        t21 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
-        theta[..., 1] = t21
-        t22 = np.arctan2(sin_theta3_0, cos_theta3_0)
-        theta[..., 2] = t22
-        t23 = np.arctan2(sin_theta4_b0, cos_theta4_b0)
-        theta[..., 3] = t23
-        t24 = np.arctan2(-axis3_1_s0e0, root_theta5_s0e0)
-        theta[..., 4] = t24
-        t25 = _plus_pi(t20)
-        theta[..., 5] = t25
-        t26 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
-        t27 = _pi_minus(t26)
-        theta[..., 6] = t27
-        theta[..., 7] = t22
-        t28 = np.arctan2(sin_theta4_b2, cos_theta4_b2)
-        t29 = _plus_pi(t28)
-        theta[..., 8] = t29
-        t30 = np.arctan2(-axis3_1_s0e1, root_theta5_s0e1)
-        theta[..., 9] = t30
-        theta[..., 10] = t20
-        theta[..., 11] = t26
-        t31 = _pi_minus(t22)
-        theta[..., 12] = t31
-        theta[..., 13] = t28
-        theta[..., 14] = t30
-        theta[..., 15] = t25
-        t32 = _pi_minus(t21)
-        theta[..., 16] = t32
-        theta[..., 17] = t31
-        t33 = _plus_pi(t23)
-        theta[..., 18] = t33
-        theta[..., 19] = t24
-        theta[..., 20] = t20
-        theta[..., 21] = t21
-        theta[..., 22] = t22
-        theta[..., 23] = t33
-        t34 = _pi_minus(t24)
-        theta[..., 24] = t34
-        theta[..., 25] = t25
-        theta[..., 26] = t27
-        theta[..., 27] = t22
-        theta[..., 28] = t28
-        t35 = _pi_minus(t30)
-        theta[..., 29] = t35
-        theta[..., 30] = t20
-        theta[..., 31] = t26
-        theta[..., 32] = t31
-        theta[..., 33] = t29
-        theta[..., 34] = t35
-        theta[..., 35] = t25
-        theta[..., 36] = t32
-        theta[..., 37] = t31
-        theta[..., 38] = t23
-        theta[..., 39] = t34
-        t36 = sin_theta4_b0*(t12 - t15)
-        t37 = cos_theta1*t36 - cos_theta4_b0*sin_theta1
-        zaxis[..., 0] = t37
-        t38 = cos_theta1*cos_theta4_b0 + sin_theta1*t36
-        zaxis[..., 1] = t38
-        t39 = sin_theta4_b0*(t10 + t11)
-        zaxis[..., 2] = t39
-        t40 = sin_theta4_b2*(t17 + t18)
-        t41 = cos_theta1*t40 + cos_theta4_b2*sin_theta1
-        t42 = -t41
-        zaxis[..., 3] = t42
-        t43 = cos_theta1*cos_theta4_b2 - sin_theta1*t40
-        zaxis[..., 4] = t43
-        t44 = sin_theta4_b2*(-t16 + t19)
-        zaxis[..., 5] = t44
-        zaxis[..., 6] = t42
-        zaxis[..., 7] = t43
-        zaxis[..., 8] = t44
-        zaxis[..., 9] = t37
-        zaxis[..., 10] = t38
-        zaxis[..., 11] = t39
-        t45 = -t37
-        zaxis[..., 12] = t45
-        t46 = -t38
-        zaxis[..., 13] = t46
-        t47 = -t39
-        zaxis[..., 14] = t47
-        zaxis[..., 15] = t41
-        t48 = -t43
-        zaxis[..., 16] = t48
-        t49 = -t44
-        zaxis[..., 17] = t49
-        zaxis[..., 18] = t41
-        zaxis[..., 19] = t48
-        zaxis[..., 20] = t49
-        zaxis[..., 21] = t45
-        zaxis[..., 22] = t46
-        zaxis[..., 23] = t47
+        cos_theta4_b2, sin_theta4_b2 = _normalize(axis3_0_s0e1*root_theta5_s0e1,
+            axis3_2_s0e0*root_theta5_s0e1)
+        t31 = np.arctan2(sin_theta1, cos_theta1)
+        theta[..., 0] = t31
+        t32 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
+        theta[..., 1] = t32
+        t33 = np.arctan2(sin_theta3_0, cos_theta3_0)
+        theta[..., 2] = t33
+        t34 = np.arctan2(sin_theta4_b0, cos_theta4_b0)
+        theta[..., 3] = t34
+        t35 = np.arctan2(-axis3_1_s0e0, root_theta5_s0e0)
+        theta[..., 4] = t35
+        t36 = _plus_pi(t31)
+        theta[..., 5] = t36
+        t37 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
+        t38 = _pi_minus(t37)
+        theta[..., 6] = t38
+        theta[..., 7] = t33
+        t39 = np.arctan2(sin_theta4_b2, cos_theta4_b2)
+        t40 = _plus_pi(t39)
+        theta[..., 8] = t40
+        t41 = np.arctan2(-axis3_1_s0e1, root_theta5_s0e1)
+        theta[..., 9] = t41
+        theta[..., 10] = t31
+        theta[..., 11] = t37
+        t42 = _pi_minus(t33)
+        theta[..., 12] = t42
+        theta[..., 13] = t39
+        theta[..., 14] = t41
+        theta[..., 15] = t36
+        t43 = _pi_minus(t32)
+        theta[..., 16] = t43
+        theta[..., 17] = t42
+        t44 = _plus_pi(t34)
+        theta[..., 18] = t44
+        theta[..., 19] = t35
+        theta[..., 20] = t31
+        theta[..., 21] = t32
+        theta[..., 22] = t33
+        theta[..., 23] = t44
+        t45 = _pi_minus(t35)
+        theta[..., 24] = t45
+        theta[..., 25] = t36
+        theta[..., 26] = t38
+        theta[..., 27] = t33
+        theta[..., 28] = t39
+        t46 = _pi_minus(t41)
+        theta[..., 29] = t46
+        theta[..., 30] = t31
+        theta[..., 31] = t37
+        theta[..., 32] = t42
+        theta[..., 33] = t40
+        theta[..., 34] = t46
+        theta[..., 35] = t36
+        theta[..., 36] = t43
+        theta[..., 37] = t42
+        theta[..., 38] = t34
+        theta[..., 39] = t45
+        t47 = cos_theta4_b0*sin_theta1
+        t48 = t16 - t19
+        t49 = -sin_theta4_b0*t48 + t47
+        zaxis[..., 0] = -t49
+        t50 = cos_theta1*cos_theta4_b0
+        t51 = t17 - t20
+        t52 = sin_theta4_b0*t51 + t50
+        zaxis[..., 1] = t52
+        t53 = t13 + t14
+        t54 = sin_theta4_b0*t53
+        zaxis[..., 2] = t54
+        t55 = cos_theta4_b2*sin_theta1
+        t56 = t25 + t27
+        t57 = sin_theta4_b2*t56 + t55
+        zaxis[..., 3] = -t57
+        t58 = cos_theta1*cos_theta4_b2
+        t59 = t28 + t29
+        t60 = -sin_theta4_b2*t59 + t58
+        zaxis[..., 4] = t60
+        t61 = -cos_theta3_0*sin_theta2_s0e1 + t30
+        t62 = -sin_theta4_b2*t61
+        zaxis[..., 5] = -t62
+        t63 = sin_theta4_b2*t56 + t55
+        zaxis[..., 6] = -t63
+        t64 = -sin_theta4_b2*t59 + t58
+        zaxis[..., 7] = t64
+        t65 = sin_theta4_b2*t61
+        zaxis[..., 8] = t65
+        t66 = -sin_theta4_b0*t48 + t47
+        zaxis[..., 9] = -t66
+        t67 = sin_theta4_b0*t51 + t50
+        zaxis[..., 10] = t67
+        t68 = -sin_theta4_b0*t53
+        zaxis[..., 11] = -t68
+        zaxis[..., 12] = t49
+        zaxis[..., 13] = -t52
+        zaxis[..., 14] = -t54
+        zaxis[..., 15] = t57
+        zaxis[..., 16] = -t60
+        zaxis[..., 17] = t62
+        zaxis[..., 18] = t63
+        zaxis[..., 19] = -t64
+        zaxis[..., 20] = -t65
+        zaxis[..., 21] = t66
+        zaxis[..., 22] = -t67
+        zaxis[..., 23] = t68
     theta[status != OK] = np.nan
     zaxis[status != OK] = np.nan
     return theta.reshape(batch + (8, 5)), zaxis.reshape(batch + (8, 3)), status
@@ -618,16 +673,17 @@ def serial_ik5_frames(point, axis):
 
 
 def parallel_fk(phi, mode=1):
-    """Platform position for actuator angles (intersection of three spheres); mode +1 gives the larger Z_p.
+    """Platform position for actuator angles (intersection of three spheres); mode +1 gives the
+    larger Z_p.
 
     phi: (..., 3) actuator angles, rad
     mode: +1 or -1 (array or scalar), assembly mode: +1 = the larger Z_p
     Returns p, status:
     p: (..., 3) platform position, m
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 223 mul, 153 add, 4 div, 10 calls.
+    Cost per evaluation: 221 mul, 153 add, 5 div, 9 calls.
     """
-    (phi, ), batch, status = _inputs(("phi", phi, 3), )
+    (phi,), batch, status = _inputs(("phi", phi, 3))
     mode = _mode(mode, batch, status)
     phi_0 = phi[..., 0]
     phi_1 = phi[..., 1]
@@ -640,111 +696,116 @@ def parallel_fk(phi, mode=1):
         sin_phi2 = np.sin(phi_1)
         cos_phi3 = np.cos(phi_2)
         sin_phi3 = np.sin(phi_2)
-        t0 = np.sqrt(3.0)
-        t1 = 100.0*cos_phi2
-        t2 = t1 + 9.0
-        t3 = 100.0*cos_phi3
-        t4 = 200.0*cos_phi1
-        t5 = t4 + 27.0
-        t6 = t3 + t5
-        t7 = t3 + 9.0
-        t8 = t1 + t5
-        det_xy = (0.0001)*t0*(t2*t6 + t7*t8)
+        t0 = 1.7320508075688772*cos_phi2
+        t1 = t0 + 0.15588457268119896
+        t2 = 2.0*cos_phi1
+        t3 = t2 + 0.27
+        t4 = -cos_phi3 - t3
+        t5 = 1.7320508075688772*cos_phi3
+        t6 = -t5 - 0.15588457268119896
+        t7 = cos_phi2 + t3
+        t8 = -t7
+        det_xy = -t1*t4 + t6*t8
         _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
         inv_det_xy = (1.0/(det_xy))
-        t9 = cos_phi1 - cos_phi2
-        t10 = cos_phi1 - cos_phi3
-        t11 = (0.0018)*inv_det_xy
-        x0_fk = t0*t11*(t10*t2 + t7*t9)
-        t12 = sin_phi1 - sin_phi3
-        t13 = sin_phi1 - sin_phi2
-        t14 = (0.02)*inv_det_xy
-        x1_fk = -t0*t14*(t12*t2 + t13*t7)
-        y0_fk = -t11*(-t10*t8 + t6*t9)
-        y1_fk = t14*(-t12*t8 + t13*t6)
+        t9 = (0.18)*cos_phi1
+        t10 = (0.18)*cos_phi2 - t9
+        t11 = (0.18)*cos_phi3 - t9
+        x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
+        t12 = 2.0*sin_phi1
+        t13 = 2.0*sin_phi3 - t12
+        t14 = 2.0*sin_phi2
+        t15 = t12 - t14
+        x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+        y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+        y1_fk = inv_det_xy*(t13*t7 - t15*t4)
         quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        t15 = 2.0*sin_phi1
-        quad_b = -2.0*cos_phi1*x1_fk - t15 + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t16 = 2.0*cos_phi1
-        t17 = 0.0735 - 0.18*cos_phi1
-        quad_c = -t16*x0_fk - t17 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t18 = quad_a*quad_c
-        t19 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t18 + t19
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t19 + 4.0*np.abs(t18))), UNREACHABLE)
+        quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+        t16 = 0.0735 - t9
+        quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+        t17 = quad_a*quad_c
+        t18 = (quad_b*quad_b)
+        root_fk_arg = -4.0*t17 + t18
+        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
         root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
+        quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
         _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
         root_z1 = quad_q/quad_a
         root_z2 = quad_c/quad_q
-        platform_z = (0.5)*(mode*np.abs(root_z1 - root_z2) + root_z1 + root_z2)
+        platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
         platform_x = platform_z*x1_fk + x0_fk
         platform_y = platform_z*y1_fk + y0_fk
-        t20 = (platform_x*platform_x)
-        t21 = (platform_y*platform_y)
-        t22 = (platform_z*platform_z)
-        closure_1 = -platform_x*t16 - 0.18*platform_x - platform_z*t15 - t17 + t20 + t21 + t22
+        t19 = (platform_x*platform_x)
+        t20 = (platform_y*platform_y)
+        t21 = (platform_z*platform_z)
+        closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+        t22 = 0.15588457268119896*platform_y
         t23 = cos_phi2*platform_x
-        t24 = 2.0*platform_z
-        t25 = platform_y*t0
-        t26 = (0.09)*t25
-        t27 = (0.09)*platform_x + t20 + t21 + t22 - 0.0735
-        closure_2 = -cos_phi2*t25 + (0.18)*cos_phi2 - sin_phi2*t24 + t23 - t26 + t27
-        t28 = cos_phi3*platform_x
-        closure_3 = cos_phi3*t25 + (0.18)*cos_phi3 - sin_phi3*t24 + t26 + t27 + t28
-        t29 = cos_phi1*platform_y
-        t30 = 4.0*platform_y
-        t31 = cos_phi2*sin_phi1
-        t32 = (0.0324)*t0
-        t33 = (0.36)*t0
-        t34 = cos_phi1*t33
-        t35 = cos_phi2*sin_phi3
-        t36 = cos_phi3*t33
-        t37 = platform_x*t0
-        t38 = 4.0*t0
-        t39 = cos_phi1*t38
-        t40 = sin_phi1*t38
-        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t0 + 4.0*cos_phi1*cos_phi3*platform_z*t0 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t0 + 4.0*cos_phi2*cos_phi3*platform_z*t0 + 4.0*cos_phi2*platform_x*sin_phi3*t0 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t0 + 4.0*cos_phi3*platform_x*sin_phi2*t0 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t0 - cos_phi3*sin_phi2*t30 - cos_phi3*sin_phi2*t39 - cos_phi3*t31*t38 + (0.36)*platform_x*sin_phi2*t0 + (0.36)*platform_x*sin_phi3*t0 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t0 - sin_phi1*t32 - sin_phi1*t36 - 0.72*sin_phi1*t37 - 8.0*sin_phi2*t29 - sin_phi2*t32 - sin_phi2*t34 - sin_phi2*t36 - sin_phi3*t32 - sin_phi3*t34 - t23*t40 - t28*t40 - t30*t31 - t31*t33 - t33*t35 - t35*t39
+        t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+        closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+        t25 = cos_phi3*platform_x
+        closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
+        t26 = 0.6235382907247958*cos_phi1
+        t27 = 0.6235382907247958*cos_phi2
+        t28 = 0.6235382907247958*cos_phi3
+        t29 = platform_x*sin_phi1
+        t30 = 6.928203230275509*cos_phi2
+        t31 = cos_phi1*sin_phi2
+        t32 = 4.0*platform_y
+        t33 = sin_phi1*t32
+        t34 = sin_phi2*t32
+        det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+            + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+            + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
+            + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+            + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+            + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
+            + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+            + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
+            - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34 + 0.6235382907247958*platform_x*sin_phi2
+            + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+            + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31 + 0.16835533849569487*platform_z
+            - 6.928203230275509*sin_phi1*t23 - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27
+            - sin_phi1*t28 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
+            - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
+            - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
         _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
         inv_det_newton = (1.0/(det_newton))
-        t41 = 200.0*platform_y
-        t42 = sin_phi1*t41
-        t43 = sin_phi3*t41
-        t44 = sin_phi1*t3
-        t45 = platform_z*t0
-        t46 = t3*t45
-        t47 = 9.0*sin_phi1
-        t48 = -t0*t47 + 9.0*t45
-        t49 = sin_phi2*t41
-        t50 = sin_phi1*t1
-        t51 = t1*t45
-        t52 = 9.0*sin_phi2
-        t53 = 9.0*sin_phi3
-        t54 = sin_phi3*t1
-        t55 = sin_phi2*t3
-        t56 = (0.02)*inv_det_newton
-        newton_step_x = t56*(closure_1*(t0*t52 + t0*t53 + t0*t54 + t0*t55 - t43 - 18.0*t45 - t46 + t49 - t51) + closure_2*(-t0*t44 - t42 + t43 + t46 + t48) + closure_3*(-t0*t50 + t42 + t48 - t49 + t51))
-        t57 = platform_z*t1
-        t58 = 200.0*platform_x
-        t59 = sin_phi2*t58
-        t60 = -platform_z*t3 - sin_phi3*t58
-        t61 = -platform_z*t4 - 27.0*platform_z + sin_phi1*t58 + t47
-        newton_step_y = -t56*(closure_1*(t52 - t53 - t54 + t55 + t57 + t59 + t60) - closure_2*(sin_phi3*t4 + 18.0*sin_phi3 + t44 + t60 + t61) + closure_3*(sin_phi2*t4 + 18.0*sin_phi2 + t50 - t57 - t59 + t61))
-        t62 = 900.0*t0
-        t63 = platform_x*t62
-        t64 = cos_phi1*t62
-        t65 = 10000.0*platform_y
-        t66 = cos_phi3*t65
-        t67 = 10000.0*t0
-        t68 = t28*t67
-        t69 = cos_phi1*t67
-        t70 = 81.0*t0
-        t71 = cos_phi3*t62 + t70
-        t72 = 2700.0*platform_y + 20000.0*t29
-        t73 = cos_phi2*t62
-        t74 = cos_phi2*t65 + t23*t67
-        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi2*cos_phi3*t67 + 1800.0*t37 - t66 + t68 + t71 + t73 + t74) + closure_2*(cos_phi3*t69 - t63 + t64 + t66 - t68 + t71 + t72) - closure_3*(-cos_phi2*t69 + t63 - t64 - t70 + t72 - t73 + t74))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+        t35 = sin_phi3*t32
+        t36 = 3.4641016151377544*cos_phi3
+        t37 = platform_z*t36
+        t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+        t39 = 3.4641016151377544*cos_phi2
+        t40 = platform_z*t39
+        newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t36
+            + 0.3117691453623979*sin_phi2 + sin_phi3*t39 + 0.3117691453623979*sin_phi3 + t34 - t35
+            - t37 - t40) + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
+            + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
+        t41 = 2.0*platform_z
+        t42 = cos_phi2*t41
+        t43 = 4.0*platform_x
+        t44 = sin_phi2*t43
+        t45 = -cos_phi3*t41 - sin_phi3*t43
+        t46 = 4.0*cos_phi1
+        t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
+        newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14
+            - 0.18*sin_phi2 + (0.18)*sin_phi3 - t42 - t44 - t45)
+            + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
+            + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
+        t48 = 0.3117691453623979*platform_x
+        t49 = 2.0*platform_y
+        t50 = cos_phi3*t49
+        t51 = 3.4641016151377544*t25
+        t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+        t53 = cos_phi1*t32 + (0.54)*platform_y
+        t54 = cos_phi2*t49 + 3.4641016151377544*t23
+        newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
+            + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
+            + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52 + t53)
+            + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+            + 0.3117691453623979*cos_phi2 - t48 - t53 - t54 + 0.02805922308261581)))
+        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+            + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
         platform_x_refined = -newton_step_x + platform_x
         platform_y_refined = -newton_step_y + platform_y
         platform_z_refined = -newton_step_z + platform_z
@@ -757,15 +818,16 @@ def parallel_fk(phi, mode=1):
 
 
 def parallel_ik(p):
-    """Actuator angles for a platform position: all 8 combinations, leg i's branch = bit i of the index (branch 0: elbow below the line from the base joint to the platform joint).
+    """Actuator angles for a platform position: all 8 combinations, leg i's branch = bit i of the
+    index (branch 0: elbow below the line from the base joint to the platform joint).
 
     p: (..., 3) platform position (X_p, Y_p, Z_p), m
     Returns phi, status:
     phi: (..., 8x3) actuator angles per combination, rad
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 43 mul, 29 add, 3 div, 10 calls.
+    Cost per evaluation: 43 mul, 29 add, 3 div, 9 calls.
     """
-    (p, ), batch, status = _inputs(("p", p, 3), )
+    (p,), batch, status = _inputs(("p", p, 3))
     p_0 = p[..., 0]
     p_1 = p[..., 1]
     p_2 = p[..., 2]
@@ -790,12 +852,12 @@ def parallel_ik(p):
         sin_phi1_0 = inv_r2_phi1*(-t7 + t8)
         cos_phi1_1 = inv_r2_phi1*(t2*t4 - t6)
         sin_phi1_1 = inv_r2_phi1*(t7 + t8)
-        t9 = np.sqrt(3.0)*p_1
+        t9 = 1.7320508075688772*p_1
         t10 = p_0 + 0.18
         t11 = -t10 + t9
         r2_phi2 = t1 + (t11*t11)
         _fail(status, ~(np.abs(r2_phi2) > TINY), SINGULAR)
-        t12 = (0.09)*t9
+        t12 = 0.15588457268119896*p_1
         t13 = (0.09)*p_0 + t3
         t14 = -t12 + t13
         root_phi2_arg = r2_phi2 - (t14*t14)
@@ -860,7 +922,9 @@ def parallel_ik(p):
 
 
 def parallel_jacobian(phi, mode=1):
-    """Velocity Jacobian dp/dphi of the parallel robot at (phi, mode) and two singularity measures in [-1, 1] (0 = singular): det(dGamma/dp)/(2b)^3 (direct) and prod(dGamma_i/dphi_i/(2ab)) (inverse).
+    """Velocity Jacobian dp/dphi of the parallel robot at (phi, mode) and two singularity measures
+    in [-1, 1] (0 = singular): det(dGamma/dp)/(2b)^3 (direct) and prod(dGamma_i/dphi_i/(2ab))
+    (inverse).
 
     phi: (..., 3) actuator angles, rad
     mode: +1 or -1 (array or scalar), assembly mode: +1 = the larger Z_p
@@ -868,9 +932,9 @@ def parallel_jacobian(phi, mode=1):
     J: (..., 3x3) dp/dphi, row-major, m/rad
     measures: (..., 2) direct and inverse singularity measures
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 405 mul, 258 add, 7 div, 10 calls.
+    Cost per evaluation: 316 mul, 230 add, 6 div, 9 calls.
     """
-    (phi, ), batch, status = _inputs(("phi", phi, 3), )
+    (phi,), batch, status = _inputs(("phi", phi, 3))
     mode = _mode(mode, batch, status)
     phi_0 = phi[..., 0]
     phi_1 = phi[..., 1]
@@ -878,196 +942,198 @@ def parallel_jacobian(phi, mode=1):
     J = np.empty(batch + (9,))
     measures = np.empty(batch + (2,))
     with np.errstate(all="ignore"):
-        t0 = np.cos(phi_0)
-        cos_phi1 = t0
-        t1 = np.sin(phi_0)
-        sin_phi1 = t1
-        t2 = np.cos(phi_1)
-        cos_phi2 = t2
-        t3 = np.sin(phi_1)
-        sin_phi2 = t3
-        t4 = np.cos(phi_2)
-        cos_phi3 = t4
-        t5 = np.sin(phi_2)
-        sin_phi3 = t5
-        t6 = np.sqrt(3.0)
-        t7 = 100.0*cos_phi2
-        t8 = t7 + 9.0
-        t9 = 100.0*cos_phi3
-        t10 = 200.0*cos_phi1
-        t11 = t10 + 27.0
-        t12 = t11 + t9
-        t13 = t9 + 9.0
-        t14 = t11 + t7
-        det_xy = (0.0001)*t6*(t12*t8 + t13*t14)
+        cos_phi1 = np.cos(phi_0)
+        sin_phi1 = np.sin(phi_0)
+        cos_phi2 = np.cos(phi_1)
+        sin_phi2 = np.sin(phi_1)
+        cos_phi3 = np.cos(phi_2)
+        sin_phi3 = np.sin(phi_2)
+        t0 = 1.7320508075688772*cos_phi2
+        t1 = t0 + 0.15588457268119896
+        t2 = 2.0*cos_phi1
+        t3 = t2 + 0.27
+        t4 = -cos_phi3 - t3
+        t5 = 1.7320508075688772*cos_phi3
+        t6 = -t5 - 0.15588457268119896
+        t7 = cos_phi2 + t3
+        t8 = -t7
+        det_xy = -t1*t4 + t6*t8
         _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
         inv_det_xy = (1.0/(det_xy))
-        t15 = cos_phi1 - cos_phi2
-        t16 = cos_phi1 - cos_phi3
-        t17 = (0.0018)*inv_det_xy
-        x0_fk = t17*t6*(t13*t15 + t16*t8)
-        t18 = sin_phi1 - sin_phi3
-        t19 = sin_phi1 - sin_phi2
-        t20 = (0.02)*inv_det_xy
-        x1_fk = -t20*t6*(t13*t19 + t18*t8)
-        y0_fk = -t17*(t12*t15 - t14*t16)
-        y1_fk = t20*(t12*t19 - t14*t18)
+        t9 = (0.18)*cos_phi1
+        t10 = (0.18)*cos_phi2 - t9
+        t11 = (0.18)*cos_phi3 - t9
+        x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
+        t12 = 2.0*sin_phi1
+        t13 = 2.0*sin_phi3 - t12
+        t14 = 2.0*sin_phi2
+        t15 = t12 - t14
+        x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+        y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+        y1_fk = inv_det_xy*(t13*t7 - t15*t4)
         quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        t21 = 2.0*sin_phi1
-        quad_b = -2.0*cos_phi1*x1_fk - t21 + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t22 = 2.0*cos_phi1
-        t23 = 0.0735 - 0.18*cos_phi1
-        quad_c = -t22*x0_fk - t23 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t24 = quad_a*quad_c
-        t25 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t24 + t25
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t25 + 4.0*np.abs(t24))), UNREACHABLE)
+        quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+        t16 = 0.0735 - t9
+        quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+        t17 = quad_a*quad_c
+        t18 = (quad_b*quad_b)
+        root_fk_arg = -4.0*t17 + t18
+        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
         root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
+        quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
         _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
         root_z1 = quad_q/quad_a
         root_z2 = quad_c/quad_q
-        platform_z = (0.5)*(mode*np.abs(root_z1 - root_z2) + root_z1 + root_z2)
+        platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
         platform_x = platform_z*x1_fk + x0_fk
         platform_y = platform_z*y1_fk + y0_fk
-        t26 = (platform_x*platform_x)
-        t27 = (platform_y*platform_y)
-        t28 = (platform_z*platform_z)
-        closure_1 = -platform_x*t22 - 0.18*platform_x - platform_z*t21 - t23 + t26 + t27 + t28
-        t29 = cos_phi2*platform_x
-        t30 = 2.0*platform_z
-        t31 = platform_y*t6
-        t32 = (0.09)*t31
-        t33 = (0.09)*platform_x + t26 + t27 + t28 - 0.0735
-        closure_2 = -cos_phi2*t31 + (0.18)*cos_phi2 - sin_phi2*t30 + t29 - t32 + t33
-        t34 = cos_phi3*platform_x
-        closure_3 = cos_phi3*t31 + (0.18)*cos_phi3 - sin_phi3*t30 + t32 + t33 + t34
-        t35 = cos_phi1*platform_y
-        t36 = 4.0*platform_y
-        t37 = cos_phi2*sin_phi1
-        t38 = (0.0324)*t6
-        t39 = (0.36)*t6
-        t40 = cos_phi1*t39
-        t41 = cos_phi2*sin_phi3
-        t42 = cos_phi3*t39
-        t43 = platform_x*t6
-        t44 = 4.0*t6
-        t45 = cos_phi1*t44
-        t46 = sin_phi1*t44
-        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t6 + 4.0*cos_phi1*cos_phi3*platform_z*t6 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t6 + 4.0*cos_phi2*cos_phi3*platform_z*t6 + 4.0*cos_phi2*platform_x*sin_phi3*t6 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t6 + 4.0*cos_phi3*platform_x*sin_phi2*t6 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t6 - cos_phi3*sin_phi2*t36 - cos_phi3*sin_phi2*t45 - cos_phi3*t37*t44 + (0.36)*platform_x*sin_phi2*t6 + (0.36)*platform_x*sin_phi3*t6 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t6 - sin_phi1*t38 - sin_phi1*t42 - 0.72*sin_phi1*t43 - 8.0*sin_phi2*t35 - sin_phi2*t38 - sin_phi2*t40 - sin_phi2*t42 - sin_phi3*t38 - sin_phi3*t40 - t29*t46 - t34*t46 - t36*t37 - t37*t39 - t39*t41 - t41*t45
+        t19 = (platform_x*platform_x)
+        t20 = (platform_y*platform_y)
+        t21 = (platform_z*platform_z)
+        closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+        t22 = 0.15588457268119896*platform_y
+        t23 = cos_phi2*platform_x
+        t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+        closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+        t25 = cos_phi3*platform_x
+        t26 = 2.0*sin_phi3
+        closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t26 + t22 + t24 + t25
+        t27 = platform_x*sin_phi1
+        t28 = 4.0*platform_y
+        t29 = sin_phi1*t28
+        t30 = sin_phi2*t28
+        t31 = cos_phi1*sin_phi2
+        t32 = 0.6235382907247958*cos_phi1
+        t33 = 0.6235382907247958*cos_phi2
+        t34 = 0.6235382907247958*cos_phi3
+        t35 = 6.928203230275509*cos_phi2
+        t36 = 6.928203230275509*cos_phi3
+        t37 = (cos_phi1*sin_phi3*t35 + cos_phi3*sin_phi1*t35 + sin_phi1*t33 + sin_phi1*t34
+            + 0.05611844616523162*sin_phi1 + sin_phi2*t32 + sin_phi2*t34
+            + 0.05611844616523162*sin_phi2 + sin_phi3*t32 + sin_phi3*t33
+            + 0.05611844616523162*sin_phi3 + t31*t36)
+        det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+            + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+            + 1.2470765814495917*cos_phi1*platform_z
+            + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+            + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+            + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t29
+            + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+            + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*t30
+            + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+            - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
+            + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
+            - 6.928203230275509*sin_phi1*t25 - 1.2470765814495917*t27 - t37)
         _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
         inv_det_newton = (1.0/(det_newton))
-        t47 = 200.0*platform_y
-        t48 = sin_phi1*t47
-        t49 = sin_phi3*t47
-        t50 = sin_phi1*t9
-        t51 = platform_z*t6
-        t52 = t51*t9
-        t53 = 9.0*sin_phi1
-        t54 = 9.0*t51 - t53*t6
-        t55 = sin_phi2*t47
-        t56 = sin_phi1*t7
-        t57 = t51*t7
-        t58 = 9.0*sin_phi2
-        t59 = 9.0*sin_phi3
-        t60 = sin_phi3*t7
-        t61 = sin_phi2*t9
-        t62 = (0.02)*inv_det_newton
-        newton_step_x = t62*(closure_1*(-t49 - 18.0*t51 - t52 + t55 - t57 + t58*t6 + t59*t6 + t6*t60 + t6*t61) + closure_2*(-t48 + t49 - t50*t6 + t52 + t54) + closure_3*(t48 + t54 - t55 - t56*t6 + t57))
-        t63 = platform_z*t7
-        t64 = 200.0*platform_x
-        t65 = sin_phi2*t64
-        t66 = -platform_z*t9 - sin_phi3*t64
-        t67 = -platform_z*t10 - 27.0*platform_z + sin_phi1*t64 + t53
-        newton_step_y = -t62*(closure_1*(t58 - t59 - t60 + t61 + t63 + t65 + t66) - closure_2*(sin_phi3*t10 + 18.0*sin_phi3 + t50 + t66 + t67) + closure_3*(sin_phi2*t10 + 18.0*sin_phi2 + t56 - t63 - t65 + t67))
-        t68 = 900.0*t6
-        t69 = platform_x*t68
-        t70 = cos_phi1*t68
-        t71 = 10000.0*platform_y
-        t72 = cos_phi3*t71
-        t73 = 10000.0*t6
-        t74 = t34*t73
-        t75 = cos_phi1*t73
-        t76 = 81.0*t6
-        t77 = cos_phi3*t68 + t76
-        t78 = 2700.0*platform_y + 20000.0*t35
-        t79 = cos_phi2*t68
-        t80 = cos_phi2*t71 + t29*t73
-        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi2*cos_phi3*t73 + 1800.0*t43 - t72 + t74 + t77 + t79 + t80) + closure_2*(cos_phi3*t75 - t69 + t70 + t72 - t74 + t77 + t78) - closure_3*(-cos_phi2*t75 + t69 - t70 - t76 + t78 - t79 + t80))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+        t38 = sin_phi3*t28
+        t39 = 3.4641016151377544*cos_phi3
+        t40 = platform_z*t39
+        t41 = -sin_phi1*t39
+        t42 = -0.3117691453623979*sin_phi1
+        t43 = 0.3117691453623979*platform_z + t42
+        t44 = 3.4641016151377544*cos_phi2
+        t45 = platform_z*t44
+        t46 = -sin_phi1*t44
+        t47 = (sin_phi2*t39 + 0.3117691453623979*sin_phi2 + sin_phi3*t44
+            + 0.3117691453623979*sin_phi3)
+        newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t30 - t38 - t40
+            - t45 + t47) + closure_2*(-t29 + t38 + t40 + t41 + t43)
+            + closure_3*(t29 - t30 + t43 + t45 + t46)))
+        t48 = (0.18)*sin_phi2
+        t49 = 2.0*platform_z
+        t50 = cos_phi2*t49
+        t51 = 4.0*platform_x
+        t52 = sin_phi2*t51
+        t53 = -cos_phi3*t49 - sin_phi3*t51
+        t54 = (0.18)*sin_phi3
+        t55 = -cos_phi2*t26 + cos_phi3*t14 - t54
+        t56 = (0.18)*sin_phi1
+        t57 = 4.0*cos_phi1
+        t58 = -platform_z*t57 - 0.54*platform_z + 4.0*t27 + t56
+        t59 = cos_phi3*t12 + sin_phi3*t57 + (0.36)*sin_phi3
+        t60 = cos_phi2*t12 + sin_phi2*t57 + (0.36)*sin_phi2
+        newton_step_y = (inv_det_newton*(closure_1*(-t48 - t50 - t52 - t53 - t55)
+            + closure_2*(t53 + t58 + t59) + closure_3*(t50 + t52 - t58 - t60)))
+        t61 = 0.3117691453623979*platform_x
+        t62 = 2.0*platform_y
+        t63 = cos_phi3*t62
+        t64 = 3.4641016151377544*t25
+        t65 = cos_phi1*t28 + (0.54)*platform_y
+        t66 = 0.3117691453623979*cos_phi1
+        t67 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+        t68 = cos_phi1*t39 + t66 + t67
+        t69 = cos_phi2*t62 + 3.4641016151377544*t23
+        t70 = 0.3117691453623979*cos_phi2
+        t71 = -cos_phi1*t44 - t66 - t70 - 0.02805922308261581
+        t72 = cos_phi3*t44 + t67 + t70
+        newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t63 + t64 + t69
+            + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68) + closure_3*(-t61 - t65 - t69 - t71)))
+        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+            + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
         platform_x_refined = -newton_step_x + platform_x
         platform_y_refined = -newton_step_y + platform_y
         platform_z_refined = -newton_step_z + platform_z
-        t81 = 4.0*platform_y_refined
-        t82 = t1*t81
-        t83 = t3*t81
-        t84 = platform_x_refined*t1
-        t85 = t1*t39
-        t86 = (0.36)*t3
-        t87 = t0*t6
-        t88 = t4*t6
-        t89 = (0.36)*t5
-        t90 = t2*t6
-        t91 = 4.0*t84
-        t92 = 4.0*t0
-        t93 = t3*t92
-        t94 = t5*t92
-        det_jacobian_p = 4.0*platform_x_refined*t2*t5*t6 + 4.0*platform_x_refined*t3*t4*t6 + (0.36)*platform_x_refined*t3*t6 + (0.36)*platform_x_refined*t5*t6 - 8.0*platform_y_refined*t0*t3 + 8.0*platform_y_refined*t0*t5 + 4.0*platform_y_refined*t1*t4 + 4.0*platform_y_refined*t2*t5 - 1.08*platform_y_refined*t3 + (1.08)*platform_y_refined*t5 + 4.0*platform_z_refined*t0*t2*t6 + 4.0*platform_z_refined*t0*t4*t6 + (0.72)*platform_z_refined*t0*t6 + 4.0*platform_z_refined*t2*t4*t6 + (0.72)*platform_z_refined*t2*t6 + (0.72)*platform_z_refined*t4*t6 + (0.0972)*platform_z_refined*t6 - t1*t38 - 4.0*t1*t4*t90 - t2*t82 - t2*t85 - t3*t38 - t38*t5 - t4*t83 - t4*t85 - 0.72*t6*t84 - t86*t87 - t86*t88 - t87*t89 - t88*t91 - t88*t93 - t89*t90 - t90*t91 - t90*t94
+        t73 = platform_x_refined*sin_phi1
+        t74 = 4.0*platform_y_refined
+        t75 = sin_phi1*t74
+        t76 = sin_phi2*t74
+        det_jacobian_p = (6.928203230275509*cos_phi1*cos_phi2*platform_z_refined
+            + 6.928203230275509*cos_phi1*cos_phi3*platform_z_refined
+            + 8.0*cos_phi1*platform_y_refined*sin_phi3
+            + 1.2470765814495917*cos_phi1*platform_z_refined
+            + 6.928203230275509*cos_phi2*cos_phi3*platform_z_refined
+            + 6.928203230275509*cos_phi2*platform_x_refined*sin_phi3
+            + 4.0*cos_phi2*platform_y_refined*sin_phi3
+            + 1.2470765814495917*cos_phi2*platform_z_refined - cos_phi2*t75
+            + 6.928203230275509*cos_phi3*platform_x_refined*sin_phi2
+            + 4.0*cos_phi3*platform_y_refined*sin_phi1
+            + 1.2470765814495917*cos_phi3*platform_z_refined - cos_phi3*t76
+            + 0.6235382907247958*platform_x_refined*sin_phi2
+            + 0.6235382907247958*platform_x_refined*sin_phi3 - 1.08*platform_y_refined*sin_phi2
+            + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t31
+            + 0.16835533849569487*platform_z_refined - t35*t73 - t36*t73 - t37
+            - 1.2470765814495917*t73)
         _fail(status, ~(np.abs(det_jacobian_p) > TINY), SINGULAR)
         inv_det_jacobian_p = (1.0/(det_jacobian_p))
-        t95 = platform_z_refined*t6
-        t96 = (0.18)*t3
-        t97 = (0.18)*t5
-        t98 = 2.0*t2
-        t99 = t95*t98
-        t100 = t5*t98
-        t101 = 2.0*t4
-        t102 = t101*t3
-        t103 = -t101*t95 - t5*t81
-        t104 = (0.18)*t1
-        t105 = 2.0*t1
-        t106 = 2.0*platform_z_refined
-        t107 = inv_det_jacobian_p*(-platform_x_refined*t105 + t0*t106 + t104)
-        J[..., 0] = t107*(t100*t6 + t102*t6 + t103 + t6*t96 + t6*t97 + t83 - 0.36*t95 - t99)
-        t108 = (0.18)*t95
-        t109 = t104*t6
-        t110 = t105*t4
-        t111 = platform_x_refined*t3
-        t112 = platform_y_refined*t6
-        t113 = t112*t3
-        t114 = t106*t2
-        t115 = t114 + t96
-        t116 = inv_det_jacobian_p*(t111 - t113 + t115)
-        J[..., 1] = -t116*(t103 - t108 + t109 + t110*t6 + t82)
-        t117 = t105*t2
-        t118 = platform_x_refined*t5
-        t119 = t106*t4
-        t120 = t112*t5
-        t121 = inv_det_jacobian_p*(t118 + t119 + t120 + t97)
-        J[..., 2] = t121*(t108 - t109 - t117*t6 + t82 - t83 + t99)
-        t122 = 4.0*t111
-        t123 = -4.0*t118 - t119
-        J[..., 3] = -t107*(-t100 + t102 + t115 + t122 + t123 - t97)
-        t124 = -platform_z_refined*t92 - 0.54*platform_z_refined + t104 + t91
-        J[..., 4] = t116*(t110 + t123 + t124 + t89 + t94)
-        J[..., 5] = -t121*(-t114 + t117 - t122 + t124 + t86 + t93)
-        t125 = platform_y_refined*t101
-        t126 = platform_x_refined*t6
-        t127 = (0.18)*t6
-        t128 = t127*t2
-        t129 = t101*t126
-        t130 = (0.0162)*t6
-        t131 = t127*t4 + t130
-        t132 = platform_y_refined*t98 + t126*t98
-        J[..., 6] = t107*(-t125 + (0.36)*t126 + t128 + t129 + t131 + t132 + t88*t98)
-        t133 = (0.18)*t126
-        t134 = t0*t127
-        t135 = (0.54)*platform_y_refined + t0*t81
-        J[..., 7] = t116*(t101*t87 + t125 - t129 + t131 - t133 + t134 + t135)
-        J[..., 8] = -t121*(-t128 - t130 + t132 + t133 - t134 + t135 - t87*t98)
+        t77 = sin_phi3*t74
+        t78 = platform_z_refined*t44
+        t79 = platform_z_refined*t39
+        t80 = inv_det_jacobian_p*(2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t56)
+        J[..., 0] = t80*(0.6235382907247958*platform_z_refined - t47 - t76 + t77 + t78 + t79)
+        t81 = 0.3117691453623979*platform_z_refined + t42
+        t82 = platform_x_refined*sin_phi2
+        t83 = 2.0*platform_z_refined
+        t84 = cos_phi2*t83
+        t85 = t48 + t84
+        t86 = inv_det_jacobian_p*(1.7320508075688772*platform_y_refined*sin_phi2 - t82 - t85)
+        J[..., 1] = t86*(-t41 + t75 - t77 - t79 - t81)
+        t87 = platform_x_refined*sin_phi3
+        t88 = cos_phi3*t83
+        t89 = inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t54 - t87 - t88)
+        J[..., 2] = t89*(-t46 - t75 + t76 - t78 - t81)
+        t90 = 4.0*t82
+        t91 = -4.0*t87 - t88
+        J[..., 3] = t80*(t55 + t85 + t90 + t91)
+        t92 = -platform_z_refined*t57 - 0.54*platform_z_refined + t56 + 4.0*t73
+        J[..., 4] = t86*(-t59 - t91 - t92)
+        J[..., 5] = t89*(t60 - t84 - t90 + t92)
+        t93 = 2.0*platform_y_refined
+        t94 = cos_phi3*t93
+        t95 = platform_x_refined*t39
+        t96 = cos_phi2*t93 + platform_x_refined*t44
+        J[..., 6] = t80*(-0.6235382907247958*platform_x_refined - t72 + t94 - t95 - t96)
+        t97 = platform_y_refined*t57 + (0.54)*platform_y_refined
+        J[..., 7] = t86*(0.3117691453623979*platform_x_refined - t68 - t94 + t95 - t97)
+        J[..., 8] = t89*(0.3117691453623979*platform_x_refined + t71 + t96 + t97)
         measures[..., 0] = (0.11112454483386436)*det_jacobian_p
-        t136 = 100.0*platform_z_refined
-        measures[..., 1] = -8.889963586709149e-07*(t0*t136 + 9.0*t1 - 100.0*t84)*(50.0*t111 - 50.0*t113 + t136*t2 + 9.0*t3)*(50.0*t118 + 50.0*t120 + t136*t4 + 9.0*t5)
+        t98 = (0.9615384615384616)*platform_z_refined
+        measures[..., 1] = ((-cos_phi1*t98 + (0.9615384615384616)*platform_x_refined*sin_phi1
+            - 0.08653846153846154*sin_phi1)*(-cos_phi2*t98
+            + 0.8327167344081141*platform_y_refined*sin_phi2 - 0.08653846153846154*sin_phi2
+            - 0.4807692307692308*t82)*(-cos_phi3*t98
+            - 0.8327167344081141*platform_y_refined*sin_phi3 - 0.08653846153846154*sin_phi3
+            - 0.4807692307692308*t87))
     J[status != OK] = np.nan
     measures[status != OK] = np.nan
     return J.reshape(batch + (3, 3)), measures.reshape(batch + (2,)), status
@@ -1075,7 +1141,8 @@ def parallel_jacobian(phi, mode=1):
 
 
 def fk(phi, theta, mode=1):
-    """Hybrid forward kinematics (paper eq. 3): platform position and the tool pose in the ground frame.
+    """Hybrid forward kinematics (paper eq. 3): platform position and the tool pose in the ground
+    frame.
 
     phi: (..., 3) actuator angles, rad
     theta: (..., 5) arm joint angles, rad
@@ -1084,9 +1151,9 @@ def fk(phi, theta, mode=1):
     p: (..., 3) platform position, m
     T: (..., 4x4) tool pose in the ground frame, row-major
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 270 mul, 179 add, 4 div, 20 calls.
+    Cost per evaluation: 268 mul, 179 add, 5 div, 19 calls.
     """
-    (phi, theta, ), batch, status = _inputs(("phi", phi, 3), ("theta", theta, 5), )
+    (phi, theta,), batch, status = _inputs(("phi", phi, 3), ("theta", theta, 5))
     mode = _mode(mode, batch, status)
     phi_0 = phi[..., 0]
     phi_1 = phi[..., 1]
@@ -1105,111 +1172,116 @@ def fk(phi, theta, mode=1):
         sin_phi2 = np.sin(phi_1)
         cos_phi3 = np.cos(phi_2)
         sin_phi3 = np.sin(phi_2)
-        t0 = np.sqrt(3.0)
-        t1 = 100.0*cos_phi2
-        t2 = t1 + 9.0
-        t3 = 100.0*cos_phi3
-        t4 = 200.0*cos_phi1
-        t5 = t4 + 27.0
-        t6 = t3 + t5
-        t7 = t3 + 9.0
-        t8 = t1 + t5
-        det_xy = (0.0001)*t0*(t2*t6 + t7*t8)
+        t0 = 1.7320508075688772*cos_phi2
+        t1 = t0 + 0.15588457268119896
+        t2 = 2.0*cos_phi1
+        t3 = t2 + 0.27
+        t4 = -cos_phi3 - t3
+        t5 = 1.7320508075688772*cos_phi3
+        t6 = -t5 - 0.15588457268119896
+        t7 = cos_phi2 + t3
+        t8 = -t7
+        det_xy = -t1*t4 + t6*t8
         _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
         inv_det_xy = (1.0/(det_xy))
-        t9 = cos_phi1 - cos_phi2
-        t10 = cos_phi1 - cos_phi3
-        t11 = (0.0018)*inv_det_xy
-        x0_fk = t0*t11*(t10*t2 + t7*t9)
-        t12 = sin_phi1 - sin_phi3
-        t13 = sin_phi1 - sin_phi2
-        t14 = (0.02)*inv_det_xy
-        x1_fk = -t0*t14*(t12*t2 + t13*t7)
-        y0_fk = -t11*(-t10*t8 + t6*t9)
-        y1_fk = t14*(-t12*t8 + t13*t6)
+        t9 = (0.18)*cos_phi1
+        t10 = (0.18)*cos_phi2 - t9
+        t11 = (0.18)*cos_phi3 - t9
+        x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
+        t12 = 2.0*sin_phi1
+        t13 = 2.0*sin_phi3 - t12
+        t14 = 2.0*sin_phi2
+        t15 = t12 - t14
+        x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+        y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+        y1_fk = inv_det_xy*(t13*t7 - t15*t4)
         quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        t15 = 2.0*sin_phi1
-        quad_b = -2.0*cos_phi1*x1_fk - t15 + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t16 = 2.0*cos_phi1
-        t17 = 0.0735 - 0.18*cos_phi1
-        quad_c = -t16*x0_fk - t17 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t18 = quad_a*quad_c
-        t19 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t18 + t19
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t19 + 4.0*np.abs(t18))), UNREACHABLE)
+        quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+        t16 = 0.0735 - t9
+        quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+        t17 = quad_a*quad_c
+        t18 = (quad_b*quad_b)
+        root_fk_arg = -4.0*t17 + t18
+        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
         root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
+        quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
         _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
         root_z1 = quad_q/quad_a
         root_z2 = quad_c/quad_q
-        platform_z = (0.5)*(mode*np.abs(root_z1 - root_z2) + root_z1 + root_z2)
+        platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
         platform_x = platform_z*x1_fk + x0_fk
         platform_y = platform_z*y1_fk + y0_fk
-        t20 = (platform_x*platform_x)
-        t21 = (platform_y*platform_y)
-        t22 = (platform_z*platform_z)
-        closure_1 = -platform_x*t16 - 0.18*platform_x - platform_z*t15 - t17 + t20 + t21 + t22
+        t19 = (platform_x*platform_x)
+        t20 = (platform_y*platform_y)
+        t21 = (platform_z*platform_z)
+        closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+        t22 = 0.15588457268119896*platform_y
         t23 = cos_phi2*platform_x
-        t24 = 2.0*platform_z
-        t25 = platform_y*t0
-        t26 = (0.09)*t25
-        t27 = (0.09)*platform_x + t20 + t21 + t22 - 0.0735
-        closure_2 = -cos_phi2*t25 + (0.18)*cos_phi2 - sin_phi2*t24 + t23 - t26 + t27
-        t28 = cos_phi3*platform_x
-        closure_3 = cos_phi3*t25 + (0.18)*cos_phi3 - sin_phi3*t24 + t26 + t27 + t28
-        t29 = cos_phi1*platform_y
-        t30 = 4.0*platform_y
-        t31 = cos_phi2*sin_phi1
-        t32 = (0.0324)*t0
-        t33 = (0.36)*t0
-        t34 = cos_phi1*t33
-        t35 = cos_phi2*sin_phi3
-        t36 = cos_phi3*t33
-        t37 = platform_x*t0
-        t38 = 4.0*t0
-        t39 = cos_phi1*t38
-        t40 = sin_phi1*t38
-        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t0 + 4.0*cos_phi1*cos_phi3*platform_z*t0 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t0 + 4.0*cos_phi2*cos_phi3*platform_z*t0 + 4.0*cos_phi2*platform_x*sin_phi3*t0 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t0 + 4.0*cos_phi3*platform_x*sin_phi2*t0 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t0 - cos_phi3*sin_phi2*t30 - cos_phi3*sin_phi2*t39 - cos_phi3*t31*t38 + (0.36)*platform_x*sin_phi2*t0 + (0.36)*platform_x*sin_phi3*t0 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t0 - sin_phi1*t32 - sin_phi1*t36 - 0.72*sin_phi1*t37 - 8.0*sin_phi2*t29 - sin_phi2*t32 - sin_phi2*t34 - sin_phi2*t36 - sin_phi3*t32 - sin_phi3*t34 - t23*t40 - t28*t40 - t30*t31 - t31*t33 - t33*t35 - t35*t39
+        t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+        closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+        t25 = cos_phi3*platform_x
+        closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
+        t26 = 0.6235382907247958*cos_phi1
+        t27 = 0.6235382907247958*cos_phi2
+        t28 = 0.6235382907247958*cos_phi3
+        t29 = platform_x*sin_phi1
+        t30 = 6.928203230275509*cos_phi2
+        t31 = cos_phi1*sin_phi2
+        t32 = 4.0*platform_y
+        t33 = sin_phi1*t32
+        t34 = sin_phi2*t32
+        det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+            + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+            + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
+            + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+            + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+            + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
+            + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+            + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
+            - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34 + 0.6235382907247958*platform_x*sin_phi2
+            + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+            + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31 + 0.16835533849569487*platform_z
+            - 6.928203230275509*sin_phi1*t23 - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27
+            - sin_phi1*t28 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
+            - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
+            - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
         _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
         inv_det_newton = (1.0/(det_newton))
-        t41 = 200.0*platform_y
-        t42 = sin_phi1*t41
-        t43 = sin_phi3*t41
-        t44 = sin_phi1*t3
-        t45 = platform_z*t0
-        t46 = t3*t45
-        t47 = 9.0*sin_phi1
-        t48 = -t0*t47 + 9.0*t45
-        t49 = sin_phi2*t41
-        t50 = sin_phi1*t1
-        t51 = t1*t45
-        t52 = 9.0*sin_phi2
-        t53 = 9.0*sin_phi3
-        t54 = sin_phi3*t1
-        t55 = sin_phi2*t3
-        t56 = (0.02)*inv_det_newton
-        newton_step_x = t56*(closure_1*(t0*t52 + t0*t53 + t0*t54 + t0*t55 - t43 - 18.0*t45 - t46 + t49 - t51) + closure_2*(-t0*t44 - t42 + t43 + t46 + t48) + closure_3*(-t0*t50 + t42 + t48 - t49 + t51))
-        t57 = platform_z*t1
-        t58 = 200.0*platform_x
-        t59 = sin_phi2*t58
-        t60 = -platform_z*t3 - sin_phi3*t58
-        t61 = -platform_z*t4 - 27.0*platform_z + sin_phi1*t58 + t47
-        newton_step_y = -t56*(closure_1*(t52 - t53 - t54 + t55 + t57 + t59 + t60) - closure_2*(sin_phi3*t4 + 18.0*sin_phi3 + t44 + t60 + t61) + closure_3*(sin_phi2*t4 + 18.0*sin_phi2 + t50 - t57 - t59 + t61))
-        t62 = 900.0*t0
-        t63 = platform_x*t62
-        t64 = cos_phi1*t62
-        t65 = 10000.0*platform_y
-        t66 = cos_phi3*t65
-        t67 = 10000.0*t0
-        t68 = t28*t67
-        t69 = cos_phi1*t67
-        t70 = 81.0*t0
-        t71 = cos_phi3*t62 + t70
-        t72 = 2700.0*platform_y + 20000.0*t29
-        t73 = cos_phi2*t62
-        t74 = cos_phi2*t65 + t23*t67
-        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi2*cos_phi3*t67 + 1800.0*t37 - t66 + t68 + t71 + t73 + t74) + closure_2*(cos_phi3*t69 - t63 + t64 + t66 - t68 + t71 + t72) - closure_3*(-cos_phi2*t69 + t63 - t64 - t70 + t72 - t73 + t74))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+        t35 = sin_phi3*t32
+        t36 = 3.4641016151377544*cos_phi3
+        t37 = platform_z*t36
+        t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+        t39 = 3.4641016151377544*cos_phi2
+        t40 = platform_z*t39
+        newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t36
+            + 0.3117691453623979*sin_phi2 + sin_phi3*t39 + 0.3117691453623979*sin_phi3 + t34 - t35
+            - t37 - t40) + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
+            + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
+        t41 = 2.0*platform_z
+        t42 = cos_phi2*t41
+        t43 = 4.0*platform_x
+        t44 = sin_phi2*t43
+        t45 = -cos_phi3*t41 - sin_phi3*t43
+        t46 = 4.0*cos_phi1
+        t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
+        newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14
+            - 0.18*sin_phi2 + (0.18)*sin_phi3 - t42 - t44 - t45)
+            + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
+            + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
+        t48 = 0.3117691453623979*platform_x
+        t49 = 2.0*platform_y
+        t50 = cos_phi3*t49
+        t51 = 3.4641016151377544*t25
+        t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+        t53 = cos_phi1*t32 + (0.54)*platform_y
+        t54 = cos_phi2*t49 + 3.4641016151377544*t23
+        newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
+            + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
+            + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52 + t53)
+            + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+            + 0.3117691453623979*cos_phi2 - t48 - t53 - t54 + 0.02805922308261581)))
+        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+            + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
         platform_x_refined = -newton_step_x + platform_x
         platform_y_refined = -newton_step_y + platform_y
         platform_z_refined = -newton_step_z + platform_z
