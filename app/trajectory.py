@@ -450,6 +450,8 @@ class _Engine:
             return None
         d = np.diff(q, axis=0)                     # d[k - 1] = q[k] - q[k - 1]
         size = np.abs(d)
+        if not (size > JUMP_MIN_RAD).any():        # the usual case: no step large enough
+            return None
         none = np.full((1, q.shape[1]), -np.inf)
         padded = np.vstack([none, none, size, none, none])     # padded[k + 1] = |d_k|
         k = np.arange(lo, b)
