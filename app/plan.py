@@ -150,12 +150,23 @@ def _rates(seam: Seam):
     return dx, ddx, du
 
 
-def _refusal(seams, failure, strategy, extra=""):
-    got = [f for f in failure if f is not None]
-    s_i, k, text = max(got, key=lambda f: (f[0], f[1]))
-    return PlanError(f"{strategy}: {seams[s_i].where(k)}: {text}, for every "
-                     f"{'platform position' if strategy == 'parked' else 'platform offset'} "
-                     f"searched{extra}")
+def _refusal(seams, failure, strategy, extra="", recheck=None):
+    """The PlanError for the candidate that got furthest (seam, then sample). ``recheck``:
+    (robot, kin, dyn, platform_of, candidates) to track that candidate at every sample, so
+    that the sample named is its first failing one, not the first of the sub-sampled search."""
+    got = sorted(((f, c) for c, f in enumerate(failure) if f is not None),
+                 key=lambda fc: (fc[0][0], fc[0][1]), reverse=True)
+    s_i, k, text = got[0][0]
+    if recheck is not None:          # the 8 furthest candidates, every sample
+        robot, kin, dyn, platform_of, candidates = recheck
+        top = np.array([c for _, c in got[:8]])
+        full = [f for f in evaluate(robot, kin, dyn, seams, platform_of, candidates[top],
+                                    JUMP_RAD, full=True)[5] if f is not None]
+        if full:
+            s_i, k, text = max(full, key=lambda f: (f[0], f[1]))
+    thing = "platform position" if strategy == "parked" else "platform offset"
+    return PlanError(f"{strategy}: no {thing} searched does the whole seam; the best fails at "
+                     f"{seams[s_i].where(k)}: {text}{extra}")
 
 
 def _finish(robot, kin, dyn, seams, platform_of, c, candidates, strategy):
@@ -270,17 +281,19 @@ def plan_parked(robot, kin, dyn, seams, platform=None):
     if chosen is None:
         cands, res, chosen = search(robot, kin, dyn, seams, platform_of, cands, GRID_M)
         if chosen is None:
-            raise _refusal(seams, res[5], "parked", "; no single platform position does the "
-                           "whole seam: use --strategy moving")
+            raise _refusal(seams, res[5], "parked", "; use --strategy moving if the seam is "
+                           "too long for one position",
+                           recheck=(robot, kin, dyn, platform_of, cands))
         order = ranked(res)
     else:
         order = [0]
-    last = None
+    failures = []
     for c in order[:8]:
-        plans, last = _finish(robot, kin, dyn, seams, platform_of, c, cands, "parked")
+        plans, failure = _finish(robot, kin, dyn, seams, platform_of, c, cands, "parked")
         if plans is not None:
             return plans
-    raise _refusal(seams, [last], "parked")
+        failures.append(failure)
+    raise _refusal(seams, failures, "parked")
 
 
 def plan_moving(robot, kin, dyn, seam):
@@ -304,13 +317,14 @@ def plan_moving(robot, kin, dyn, seam):
                         "point in the arm's frame")
     cands, res, chosen = search(robot, kin, dyn, [seam], platform_of, cands, GRID_M)
     if chosen is None:
-        raise _refusal([seam], res[5], "moving")
-    last = None
+        raise _refusal([seam], res[5], "moving", recheck=(robot, kin, dyn, platform_of, cands))
+    failures = []
     for c in ranked(res)[:8]:
-        plans, last = _finish(robot, kin, dyn, [seam], platform_of, c, cands, "moving")
+        plans, failure = _finish(robot, kin, dyn, [seam], platform_of, c, cands, "moving")
         if plans is not None:
             return plans[0]
-    raise _refusal([seam], [last], "moving")
+        failures.append(failure)
+    raise _refusal([seam], failures, "moving")
 
 
 def plan(robot, seam, strategy="parked", kin=None, dyn=None) -> Plan:
