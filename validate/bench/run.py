@@ -63,6 +63,7 @@ BOOST_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZ
 WHEEL_DEFINES = ["-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", "-DEIGEN_MAX_ALIGN_BYTES=16",
                  "-DEIGEN_MAX_STATIC_ALIGN_BYTES=16", "-DEIGEN_MALLOC_ALREADY_ALIGNED=1"]
 CHUNK = 8192                              # rows per lambdify call
+C_DIR: Path | None = None                 # --c-dir: another folder of generated C (h8_ prefix)
 
 #: (case, label, target kind, target value) of the C table; kinds: "ratio" (>= x against
 #: Pinocchio's median), "ns" (<= ns per call).
@@ -160,12 +161,12 @@ def pinocchio_object(name: str, flags: list[str], wheel: bool, include: Path) ->
     return obj
 
 
-def build_harness(name: str, flags: list[str], wheel: bool, include: Path) -> Path:
+def build_harness(name: str, flags: list[str], wheel: bool, include: Path, c_extra: list[str]) -> Path:
     """The benchmark executable: the generated C (gcc) and the harness (g++), both with
     ``flags`` (seconds; redone every run so the generated C measured is the tree's), linked with
     Pinocchio's side (cached) and, for ``wheel``, the wheel's library."""
     import hybrid8
-    c_dir = hybrid8.c_sources()
+    c_dir = C_DIR or hybrid8.c_sources()
     pin_obj = pinocchio_object(name, flags, wheel, include)
     lib = include.parent / "lib"
     link = [f"-L{lib}", "-lpinocchio_default", f"-Wl,-rpath,{lib}"] if wheel else []
@@ -174,7 +175,7 @@ def build_harness(name: str, flags: list[str], wheel: bool, include: Path) -> Pa
     with open(exe.with_suffix(".log"), "w") as log:
         for source in sorted(c_dir.glob("*.c")):
             obj = WORK / f"{source.stem}_{name}.o"
-            run_logged(["gcc", "-std=c99", *flags, f"-I{c_dir}", "-c", str(source), "-o", str(obj)], log,
+            run_logged(["gcc", "-std=c99", *flags, *c_extra, f"-I{c_dir}", "-c", str(source), "-o", str(obj)], log,
                        f"compiling {source.name}")
             objects.append(str(obj))
         run_logged(["g++", "-std=c++17", *flags, f"-I{c_dir}", f"-I{HERE}", f"-I{WORK}", str(HARNESS), *objects,
@@ -485,12 +486,16 @@ def table(info: dict, header_run: dict, wheel_run: dict | None, numpy: dict | No
     lines = [f"# Benchmark results ({info['date']})", "",
              f"- machine: {info['machine']}; pinned to CPU {info['core']} (`taskset`, the idler of the allowed "
              f"CPUs); load average (1 min) {info['load'][0]:.1f} at the start, {info['load'][1]:.1f} at the end",
-             f"- compiler: `{info['gcc']}` (C) and `{info['gxx']}` (C++); flags `{' '.join(FLAGS)}` on both sides",
+             f"- compiler: `{info['gcc']}` (C, `-std=c99`) and `{info['gxx']}` (C++, `-std=c++17`); flags "
+             f"`{' '.join(info['flags'])}` on both sides" + (" (GCC's defaults then contract a*b+c into FMA in the C++ "
+             "but not in ISO C: Pinocchio gets fused multiply-adds, the generated C does not, its `H8_USE_FMA` "
+             "option aside)" if "-ffp-contract" not in " ".join(info['flags']) else "")
+             + (f"; the generated C also `{' '.join(info['c_extra'])}`" if info['c_extra'] else ""),
              f"- Pinocchio {info['pinocchio']} from the `pin` wheel's headers, Eigen {info['eigen']} (`cmeel-eigen`), "
              f"Boost defines of Pinocchio's CMake export `{' '.join(BOOST_DEFINES)}`; no "
              f"`PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION`; executable links {', '.join(info['needed']) or '?'} "
              "(no Pinocchio library)",
-             f"- tree: {info['git']}; Python {platform.python_version()}, NumPy {np.__version__}, SymPy {info['sympy']}",
+             f"- tree: {info['git']}" + (f", generated C from `{C_DIR}`" if C_DIR else "") + f"; Python {platform.python_version()}, NumPy {np.__version__}, SymPy {info['sympy']}",
              f"- C: ns per call, median (quartiles; min–max) over {info['batches']} interleaved batches of about "
              f"2 ms of thread CPU time per case ({info['seconds']:g} s of wall time for this build); 256 random states, joint "
              "angles over ±180°", ""]
@@ -575,6 +580,11 @@ def main(argv=None) -> int:
                                      "from its headers, NumPy against lambdify; writes validate/bench/RESULTS.md")
     parser.add_argument("--seconds", type=float, default=30.0,
                         help="wall seconds of the headers-only C run (the wheel run gets half); default 30")
+    parser.add_argument("--flags", help=f"compiler flags of both sides instead of '{' '.join(FLAGS)}' "
+                        "(Pinocchio is then compiled again, once)")
+    parser.add_argument("--c-flags", help="extra flags for the generated C only, e.g. -DH8_USE_FMA (stated in the table)")
+    parser.add_argument("--c-dir", help="benchmark this folder of generated C (prefix h8_, the embedded robot) "
+                        "instead of the tree's, e.g. an older commit's for before/after figures")
     parser.add_argument("--numpy-count", type=int, default=1_000_000, help="configurations per NumPy run")
     parser.add_argument("--repeats", type=int, default=3, help="NumPy runs per figure (median)")
     parser.add_argument("--no-wheel", action="store_true", help="skip the wheel-library build")
@@ -608,30 +618,38 @@ def run(args) -> int:
     include = cmeel_include()
     WORK.mkdir(parents=True, exist_ok=True)
     (WORK / "bench_model.h").write_text(model_header(load_robot()))
-    builds = [("headers", FLAGS, False)]
+    global C_DIR
+    if args.c_dir:
+        C_DIR = Path(args.c_dir).resolve()
+        if not (C_DIR / "h8_robot.h").is_file():
+            raise BenchError(f"--c-dir {args.c_dir}: no h8_robot.h there")
+    flags = args.flags.split() if args.flags else FLAGS
+    c_extra = args.c_flags.split() if args.c_flags else []
+    tag = "" if flags == FLAGS else "_" + hashlib.sha256(" ".join(flags).encode()).hexdigest()[:8]
+    builds = [("headers" + tag, flags, False)]
     if not args.no_wheel:
-        builds.append(("wheel", FLAGS, True))
+        builds.append(("wheel" + tag, flags, True))
     if args.instructions:
         builds.append(("headers_v3", COUNT_FLAGS, False))
     progress("building the C harnesses (Pinocchio's side cached when nothing changed) ...")
     with ThreadPoolExecutor(max_workers=2) as pool:
-        exes = dict(zip([b[0] for b in builds], pool.map(lambda b: build_harness(b[0], b[1], b[2], include), builds)))
-    needed = needed_libraries(exes["headers"])
-    if any("pinocchio" in lib for lib in needed) or pinocchio_imports(exes["headers"])[1]:
+        exes = dict(zip([b[0] for b in builds], pool.map(lambda b: build_harness(b[0], b[1], b[2], include, c_extra), builds)))
+    needed = needed_libraries(exes["headers" + tag])
+    if any("pinocchio" in lib for lib in needed) or pinocchio_imports(exes["headers" + tag])[1]:
         raise BenchError(f"the headers-only harness links a Pinocchio library: {needed}, "
-                         f"{pinocchio_imports(exes['headers'])}")
-    wheel_imports = pinocchio_imports(exes["wheel"]) if "wheel" in exes else ([], 0)
+                         f"{pinocchio_imports(exes['headers' + tag])}")
+    wheel_imports = pinocchio_imports(exes["wheel" + tag]) if "wheel" + tag in exes else ([], 0)
     core = quietest_core()
     progress(f"timing C, Pinocchio from headers, {args.seconds:g} s on CPU {core} ...")
-    header_run = run_harness(exes["headers"], core, args.seconds)
+    header_run = run_harness(exes["headers" + tag], core, args.seconds)
     if header_run["build"] != "headers":
-        raise BenchError(f"{exes['headers'].name} reports a {header_run['build']} build")
+        raise BenchError(f"{exes['headers' + tag].name} reports a {header_run['build']} build")
     wheel_run = None
     if not args.no_wheel:
         progress(f"timing C, Pinocchio wheel library, {args.seconds / 2:g} s ...")
-        wheel_run = run_harness(exes["wheel"], core, args.seconds / 2)
+        wheel_run = run_harness(exes["wheel" + tag], core, args.seconds / 2)
         if wheel_run["build"] != "wheel library" or not wheel_imports[0]:
-            raise BenchError(f"{exes['wheel'].name}: not a wheel-library build ({wheel_run['build']}, "
+            raise BenchError(f"{exes['wheel' + tag].name}: not a wheel-library build ({wheel_run['build']}, "
                              f"imports {wheel_imports})")
     counts = None
     if args.instructions:
@@ -651,7 +669,7 @@ def run(args) -> int:
             "eigen": header_version(include / "eigen3/Eigen/src/Core/util/Macros.h",
                                     ["EIGEN_WORLD_VERSION", "EIGEN_MAJOR_VERSION", "EIGEN_MINOR_VERSION"]),
             "needed": needed, "wheel_imports": wheel_imports, "git": git_state(), "sympy": sympy.__version__, "seconds": args.seconds,
-            "load": (load_start, os.getloadavg()[0]),
+            "flags": flags, "c_extra": c_extra, "load": (load_start, os.getloadavg()[0]),
             "batches": min(c["batches"] for c in header_run["cases"].values())}
     text = table(info, header_run, wheel_run, numpy, counts)
     text += f"\nThe whole run took {time.perf_counter() - began:.0f} s (`python3 validate/bench/run.py`).\n"
