@@ -536,7 +536,12 @@ def _open(folder: Path, robot, numpy_modules: dict) -> CompiledRobot:
     for entry in signatures["functions"]:
         kind = entry["module"]
         numpy_function = getattr(numpy_modules[kind], entry["name"], None)
-        compiled[kind][entry["name"]] = _entry_point(library[entry["symbol"]], entry, numpy_function)
+        try:
+            cfunction = library[entry["symbol"]]
+        except AttributeError:
+            raise CompilerError(f"hybrid8.compiled: the library in {folder} lacks "
+                                f"{entry['symbol']}; delete that folder to rebuild it") from None
+        compiled[kind][entry["name"]] = _entry_point(cfunction, entry, numpy_function)
     modules = {kind: _module(kind, numpy_modules[kind], compiled[kind]) for kind in MODULES}
     for module in modules.values():
         module.library = library
@@ -603,6 +608,10 @@ def __getattr__(name: str):
         globals()[name] = value
         return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(MODULES))
 
 
 def _load_embedded_default() -> CompiledRobot:
