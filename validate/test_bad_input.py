@@ -638,3 +638,22 @@ def test_table_size():
              + len(NUMPY_TYPE_CASES) + len(NUMPY_VALUE_CASES) + len(FAILING_ROWS) + len(C_CASES))
     print(f"\n{kinds} kinds of bad or borderline input")
     assert kinds >= 150
+
+
+#: found by the long fuzz run (seed 7, 2e7 calls; docs/robustness.md): the wrist centre a
+#: denormal distance from joint 1's axis (shoulder singularity) gives status 0 with NaN angles,
+#: in C and NumPy alike. Item 1 of issue 8 (exact IK at singularities) owns the fix; strict, so
+#: that the marker must go when it is fixed.
+SHOULDER_DENORMAL = [
+    ("ik5-denormal-wrist-offset", [-0.0, -1.9244608137e-314, 0.5644797475052201], [5e-324, -0.0, 0.6829208313752899]),
+    ("ik5-denormal-huge-axis", [0.0, 5e-324, -0.46123753713487536], [0.8445358220263528, 1e-150, 1.7976931348623157e308]),
+]
+
+
+@pytest.mark.xfail(strict=True, reason="IK at the shoulder singularity with a denormal offset: "
+                   "status 0 with NaN (issue 8 item 1)")
+@pytest.mark.parametrize("case", SHOULDER_DENORMAL, ids=[c[0] for c in SHOULDER_DENORMAL])
+def test_numpy_ik5_success_means_finite(case):
+    _, point, axis = case
+    theta, status = kin.serial_ik5(np.array(point), np.array(axis))
+    assert status != 0 or np.isfinite(theta).all()
