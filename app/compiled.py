@@ -46,7 +46,7 @@ milliseconds.
 Where no C compiler exists, using ``compiled.kinematics`` (or ``load``) raises
 :class:`CompilerError` with a one-line message; the pure NumPy modules
 ``hybrid8.generated.kinematics`` / ``.dynamics`` (and ``hybrid8.load_numpy``) remain the
-fallback and give the same results.
+fallback, with the same functions and results equal to round-off.
 """
 from __future__ import annotations
 
@@ -127,7 +127,7 @@ def compiler() -> tuple[str, str]:
 def _compiler(cc: str) -> tuple[str, str]:
     fallback = ("hybrid8.compiled: no C compiler found ({looked}); install one (gcc or clang) "
                 "or set CC, or use the pure NumPy modules hybrid8.generated.kinematics and "
-                "hybrid8.generated.dynamics, which give the same results")
+                "hybrid8.generated.dynamics (the same functions, results equal to round-off)")
     command = shlex.split(cc) if cc else None
     if command:
         path = shutil.which(command[0])
@@ -617,3 +617,24 @@ def __dir__():
 def _load_embedded_default() -> CompiledRobot:
     from ..robot import load_robot
     return _load_embedded(load_robot())
+
+
+def main(argv=None) -> int:
+    """``python3 -m hybrid8.app.compiled [ROBOT_FILE]``: build (or find) the compiled library of
+    the embedded robot or of ROBOT_FILE and print its cache folder; one-line errors, status 2."""
+    from ..robot import RobotFileError
+    args = sys.argv[1:] if argv is None else list(argv)
+    if len(args) > 1 or any(a.startswith("-") for a in args):
+        print("usage: python3 -m hybrid8.app.compiled [ROBOT_FILE]", file=sys.stderr)
+        return 2
+    try:
+        built = load(args[0] if args else None)
+    except (CompilerError, RobotFileError) as error:
+        print(error, file=sys.stderr)
+        return 2
+    print(built.folder)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

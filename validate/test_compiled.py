@@ -244,7 +244,7 @@ def test_matches_numpy(default, module, name):
         print(f"{name}: statuses {dict(zip(*np.unique(status, return_counts=True)))}")
 
 
-def test_every_function_is_there(default):
+def test_every_function_is_there(default, compiled):
     """The compiled modules have exactly the NumPy modules' public names, with the same
     signatures; the programs' functions are batch entry points (not the NumPy code)."""
     signatures = json.loads((default.folder / "signatures.json").read_text())
@@ -267,6 +267,8 @@ def test_every_function_is_there(default):
                 for callee in called:
                     assert function.__globals__[callee] is getattr(compiled_module, callee), (name, callee)
     assert {"serial_fk", "serial_rnea", "parallel_fk"} <= entry_names
+    from hybrid8.generator.batch import ABI_VERSION
+    assert signatures["abi"] == ABI_VERSION == compiled.ABI_VERSION
 
 
 # --------------------------------------------------------------------------- against scalar C
@@ -478,3 +480,19 @@ def test_no_compiler(tmp_path):
     assert len(message.splitlines()) == 1
     assert "no C compiler" in message and "hybrid8.generated.kinematics" in message
     assert not any(tmp_path.iterdir())
+
+
+def test_prebuild_command(default, cache, tmp_path):
+    """``python3 -m hybrid8.app.compiled [ROBOT_FILE]`` prints the cache folder (here: the
+    existing build); a bad robot file is one line on stderr and status 2."""
+    done = subprocess.run([sys.executable, "-m", "hybrid8.app.compiled"], capture_output=True,
+                          text=True, timeout=120, env={**os.environ, "HYBRID8_CACHE": str(cache)})
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == str(default.folder)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[robot]\nname = 3\n")
+    done = subprocess.run([sys.executable, "-m", "hybrid8.app.compiled", str(bad)],
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "HYBRID8_CACHE": str(cache)})
+    assert done.returncode == 2 and done.stdout == ""
+    assert len(done.stderr.strip().splitlines()) == 1 and "bad.toml" in done.stderr
