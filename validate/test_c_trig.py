@@ -239,13 +239,13 @@ def test_independent_of_length_and_position(real):
 
 
 def _kernel_loop_lines(text: str) -> set[int]:
-    """Line numbers of the kernel's inner `for (j = 0; j < H8_SINCOS_BLOCK; ++j) {` loop."""
+    """Line numbers of the kernel's inner `for (j = 0; j < <PREFIX>SINCOS_BLOCK; ++j) {` loop."""
     start = text.index(f"static void {PREFIX}sincos_n(int n, const {PREFIX}real *x, "
                        f"{PREFIX}real *c, {PREFIX}real *s)\n{{")
     lines = text[:start].count("\n")
     body = text[start:].split("\n")
     return {lines + i + 1 for i, line in enumerate(body[:120])
-            if re.match(r"\s*for \(j = 0; j < H8_SINCOS_BLOCK; \+\+j\) \{$", line)}
+            if re.match(rf"\s*for \(j = 0; j < {PREFIX.upper()}SINCOS_BLOCK; \+\+j\) \{{$", line)}
 
 
 @pytest.mark.parametrize("real", ["double", "float"])
