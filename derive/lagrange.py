@@ -56,6 +56,7 @@ Q-indexing of item 3).
 """
 from __future__ import annotations
 
+import functools
 from functools import cached_property
 
 import sympy as sp
@@ -166,8 +167,11 @@ class LumpedModel:
         return out
 
 
+@functools.lru_cache(maxsize=8)
 def lumped_model(robot: Robot) -> LumpedModel:
-    """The model of ``robot``: geometry, masses and gravity folded in as exact numbers."""
+    """The model of ``robot``: geometry, masses and gravity folded in as exact numbers. One
+    model per robot (cached: its energies, integrals and simplifications are derived once for
+    all the programs that use it; the model is never modified)."""
     p = robot.parallel
     return LumpedModel(parallel_of(robot), exact(p.m_p), exact(p.m_a), exact(p.m_b),
                        [exact(x) for x in robot.gravity])

@@ -21,6 +21,7 @@ linear functions of Z; Gamma_1 then is a quadratic in Z. Mode +1 takes the large
 """
 from __future__ import annotations
 
+import functools
 from functools import cached_property
 
 import sympy as sp
@@ -31,6 +32,13 @@ from .trig import solve_cos_sin, trig_linear_coefficients
 __all__ = ["ParallelRobot", "LEGS"]
 
 LEGS = 3
+
+
+@functools.lru_cache(maxsize=16)
+def _jacobian_phi(a, b, r, h, beta) -> sp.Matrix:
+    robot = ParallelRobot(a, b, r, h, beta)
+    jac = sp.Matrix(robot.constraints).jacobian(sp.Matrix(robot.phi))
+    return sp.ImmutableMatrix(jac.applyfunc(lambda e: sp.factor(sp.trigsimp(sp.expand(e)))))
 
 
 class ParallelRobot:
@@ -87,9 +95,9 @@ class ParallelRobot:
 
     @cached_property
     def jacobian_phi(self) -> sp.Matrix:
-        """(3, 3) dGamma/dphi, diagonal; simplified (the a^2 sin cos terms cancel)."""
-        jac = sp.Matrix(self.constraints).jacobian(sp.Matrix(self.phi))
-        return jac.applyfunc(lambda e: sp.factor(sp.trigsimp(sp.expand(e))))
+        """(3, 3) dGamma/dphi, diagonal; simplified (the a^2 sin cos terms cancel). Derived once
+        per geometry (robots with the same a, b, r, h, beta share it)."""
+        return _jacobian_phi(self.a, self.b, self.r, self.h, self.beta)
 
     # --- the steps that generated code runs -----------------------------------------------
 

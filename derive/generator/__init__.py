@@ -7,6 +7,9 @@
 """
 from __future__ import annotations
 
+import concurrent.futures
+import multiprocessing
+import os
 import re
 import time
 from pathlib import Path
@@ -15,27 +18,66 @@ from ..dynamics import dynamics_programs
 from ..kinematics import geometry_programs, kinematics_programs
 from ..robot import Robot
 from .files import OutputError, write_files
-from .render import GeneratedTree, render_tree
+from .render import GeneratedTree, print_program, render_printed, render_tree
 
 __all__ = ["generate_tree", "write_tree", "check_tree", "generated_origin", "GeneratedTree",
            "OutputError"]
 
 
-def generate_tree(robot: Robot, progress=None) -> GeneratedTree:
-    """Derive every program of ``robot`` and render the generated tree (relative paths)."""
+#: The program groups of a robot and the derivation of each, in the order they are rendered.
+GROUPS = {"kinematics": kinematics_programs, "dynamics": dynamics_programs,
+          "geometry": geometry_programs}
+
+
+def _derive_and_print(kind: str, robot: Robot) -> tuple[str, list[dict], float, float, float]:
+    """Derive the programs of group ``kind`` and print them (CSE, C and NumPy texts): the unit
+    of work of :func:`generate_tree`, run in a worker process. Returns (kind, printed
+    functions, derivation seconds, CSE and printing seconds, CPU seconds of both)."""
+    start, cpu = time.perf_counter(), time.process_time()
+    programs = GROUPS[kind](robot)
+    derived = time.perf_counter()
+    printed = [print_program(program, robot.prefix) for program in programs]
+    return (kind, printed, derived - start, time.perf_counter() - derived,
+            time.process_time() - cpu)
+
+
+def generate_tree(robot: Robot, progress=None, jobs: int | None = None) -> GeneratedTree:
+    """Derive every program of ``robot`` and render the generated tree (relative paths).
+
+    The three groups (kinematics, dynamics, runtime-geometry kinematics) are derived and
+    printed independently, in ``jobs`` worker processes (default: 2, or 1 where the machine
+    has one core or cannot fork); each worker's result depends only on the robot, so the tree
+    is the same for any ``jobs``. ``progress``: called with one line per finished stage."""
     say = progress or (lambda message: None)
     start = time.perf_counter()
-    say("deriving kinematics")
-    groups = {"kinematics": kinematics_programs(robot)}
-    say(f"  {len(groups['kinematics'])} kinematic functions in {time.perf_counter() - start:.1f} s")
-    say("deriving dynamics")
-    groups["dynamics"] = dynamics_programs(robot)
-    groups["geometry"] = geometry_programs(robot)
-    derive_seconds = time.perf_counter() - start
-    say(f"  {len(groups['dynamics'])} dynamics functions, {len(groups['geometry'])} with runtime "
-        f"geometry; {derive_seconds:.1f} s in all; CSE and rendering")
-    tree = render_tree(robot, groups, {"L0": robot.serial.L0})
-    tree.seconds["derive"] = derive_seconds
+    if jobs is None:
+        jobs = min(2, os.cpu_count() or 1)
+    if jobs > 1 and "fork" not in multiprocessing.get_all_start_methods():
+        jobs = 1
+    order = ["dynamics", "kinematics", "geometry"]          # the longest first
+    say(f"deriving and printing {', '.join(order)}"
+        + (f" in {jobs} processes" if jobs > 1 else ""))
+    results = {}
+
+    def done(kind, printed, derive_seconds, print_seconds, cpu_seconds):
+        results[kind] = (printed, derive_seconds, print_seconds)
+        say(f"  {kind}: {len(printed)} functions, derived in {derive_seconds:.1f} s, CSE and "
+            f"printing {print_seconds:.1f} s ({cpu_seconds:.1f} s CPU)")
+
+    if jobs > 1:
+        context = multiprocessing.get_context("fork")
+        with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=context) as pool:
+            futures = [pool.submit(_derive_and_print, kind, robot) for kind in order]
+            for future in concurrent.futures.as_completed(futures):
+                done(*future.result())
+    else:
+        for kind in order:
+            done(*_derive_and_print(kind, robot))
+    printed = {kind: results[kind][0] for kind in GROUPS}
+    tree = render_printed(robot, printed, {"L0": robot.serial.L0})
+    tree.seconds["derive"] = sum(r[1] for r in results.values())
+    tree.seconds["cse"] = sum(r[2] for r in results.values())
+    tree.seconds["wall"] = time.perf_counter() - start
     return tree
 
 

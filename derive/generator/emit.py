@@ -27,9 +27,10 @@ __all__ = ["lower", "live", "fold_constants", "count_operations", "operation_cos
            "CSE_OPTIMIZATIONS"]
 
 #: The ``optimizations`` argument of ``sympy.cse`` (None: its plain algorithm). Measured on the
-#: 22 functions of the paper robot (see docs/generator.md): the "basic" pre-optimisations won
-#: on some functions by a few operations and lost on others, 0.3 % of all operations together,
-#: at twice the time, so one plain CSE per function is run.
+#: 22 functions of the paper robot: one plain CSE per function gives 8538 operations in all in
+#: 1.5 s; "basic" 8493 (-0.5 %) in 3.5 s; the better of both per function 8417 (-1.4 %) in 5 s.
+#: Plain is as good or better on the functions that matter for speed (serial_fk 79 = 79,
+#: serial_ik5 174 < 176, serial_rnea 400 < 406), so one plain CSE per function is run.
 CSE_OPTIMIZATIONS = None
 
 #: Significant digits of a folded constant (more than a double holds: rounded once, on printing).
