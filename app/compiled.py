@@ -19,6 +19,10 @@ Python (``serial_ik6``, ``ik5``, ``ik6`` today) are the generated NumPy function
 run with the compiled functions in place of the NumPy ones they call; any of them that becomes
 a program gets a C batch entry point without a change here.
 
+Threads: ``$HYBRID8_THREADS`` = k > 1 splits batches of at least 2 x 16384 states into k
+contiguous chunks run on k threads (the C runs without the GIL); the results are the same
+bitwise. The default is 1 (one core).
+
 Why ctypes: it is in the standard library, so the only build dependency is a C compiler (no
 cffi, no Python headers, no build of an extension module per Python version); the library is
 plain C with a C ABI, and one call crosses into C per batch, so ctypes' per-call overhead (a
@@ -69,7 +73,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CompilerError", "CompiledRobot", "load", "cache_folder", "compiler",
+__all__ = ["CompilerError", "CompiledRobot", "load", "cache_folder", "compiler", "threads",
            "kinematics", "dynamics"]
 
 #: Must equal hybrid8.generator.batch.ABI_VERSION (checked against the library at load).
@@ -369,6 +373,47 @@ def _rows(value: np.ndarray, batch: tuple, n: int, size: int) -> np.ndarray:
     return rows
 
 
+def threads() -> int:
+    """The number of threads a batch is split over: ``$HYBRID8_THREADS`` (default 1; the C
+    runs without the GIL, so each thread uses a core). Batches below 2 x 16384 states run on
+    the calling thread."""
+    try:
+        return max(1, int(os.environ.get("HYBRID8_THREADS", "1")))
+    except ValueError:
+        return 1
+
+
+_MIN_CHUNK = 16384
+_pool = (None, 0)      # (ThreadPoolExecutor, its number of workers)
+
+
+def _run(cfunction, call: list, n: int, layout: list) -> None:
+    """Call the batch entry point on all n states: at once, or in contiguous chunks on
+    ``threads()`` threads (each chunk's pointers advanced by its first state)."""
+    count = min(threads(), n // _MIN_CHUNK)
+    if count <= 1:
+        cfunction(*call)
+        return
+    global _pool
+    import concurrent.futures
+    if _pool[1] < count:
+        _pool = (concurrent.futures.ThreadPoolExecutor(max_workers=count), count)
+    bounds = [n * k // count for k in range(count + 1)]
+    jobs = []
+    for start, stop in zip(bounds[:-1], bounds[1:]):
+        part = [stop - start]
+        for value, how in zip(call[1:], layout):
+            if how is None or value is None:
+                part.append(value)
+            elif how[0] == "strided":
+                part.append(value + start * call[how[1]] * how[2])
+            else:
+                part.append(value + start * how[1])
+        jobs.append(_pool[0].submit(cfunction, *part))
+    for job in jobs:
+        job.result()
+
+
 def _entry_point(cfunction, entry: dict, numpy_function=None):
     """The NumPy-compatible Python function of one batch entry point (signature metadata from
     :func:`hybrid8.generator.batch.batch_signatures`)."""
@@ -387,6 +432,15 @@ def _entry_point(cfunction, entry: dict, numpy_function=None):
     argtypes += [ctypes.c_void_p] * (len(outputs) + 1)
     cfunction.argtypes = argtypes
     cfunction.restype = None
+    #: per argument after n: which strides argument gives its per-state step (index into call),
+    #: the item size, or a fixed per-state size (outputs, status); None for the strides themselves
+    layout = []
+    for k in range(len(inputs)):
+        layout += [("strided", 2 + 3 * k, 8), None, None]
+    base = 1 + 3 * len(inputs)
+    for k in range(len(ints)):
+        layout += [("strided", base + 2 * k + 1, np.dtype(np.intc).itemsize), None]
+    layout += [("fixed", 8 * size) for _, _, size in outputs] + [("fixed", 1)]
 
     def refuse(args, kwargs):
         """Arguments the fast path does not take: the NumPy function raises its own error
@@ -467,7 +521,7 @@ def _entry_point(cfunction, entry: dict, numpy_function=None):
         status = np.empty(n, dtype=np.int8)
         call += [_pointer(r) for r in results] + [_pointer(status)]
         if n:
-            cfunction(*call)
+            _run(cfunction, call, n, layout)
         shaped = [r.reshape(batch + shape) for r, (_, shape, _) in zip(results, outputs)]
         if with_status:
             return (*shaped, status.reshape(batch))

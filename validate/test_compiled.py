@@ -382,6 +382,28 @@ def test_views_and_dtypes(default, compiled):
                                            wide[:, 2:7] * 0.5, wide[:, :3]))
 
 
+def test_threads(default):
+    """HYBRID8_THREADS=3 splits a batch into chunks on three threads: the same results bitwise
+    (strided, broadcast and mode-array inputs included)."""
+    kin, dyn = default.kinematics, default.dynamics
+    rng = _rng("threads")
+    n = 50_001
+    q = joints(rng, n)
+    mode = rng.choice([1, -1, 0], n)
+    calls = {"serial_fk": lambda: kin.serial_fk(q[:, 3:]),
+             "parallel_fk": lambda: kin.parallel_fk(q[:, :3], mode),
+             "serial_rnea": lambda: dyn.serial_rnea(q[:, 3:], q[::-1, 3:], np.ones(5), [0.0, 0.0, 1.0],
+                                                    f_tool=q[:, :6])}
+    single = {name: _tuple(call()) for name, call in calls.items()}
+    os.environ["HYBRID8_THREADS"] = "3"
+    try:
+        for name, call in calls.items():
+            for got, want in zip(_tuple(call()), single[name]):
+                np.testing.assert_array_equal(got, want, err_msg=name)
+    finally:
+        del os.environ["HYBRID8_THREADS"]
+
+
 # --------------------------------------------------------------------------- another robot
 
 #: The C symbol prefix of the second robot. "second_" exposes a generator bug at the time of
