@@ -1,5 +1,6 @@
 """generated/c/CMakeLists.txt: a firmware project includes the library in one line; the README's
-C example builds against it (double and float) and runs."""
+C example builds against it (double, float, double with H8_USE_FMA=ON) and runs; a project
+compiled with -ffast-math fails to build the library (the #error guard)."""
 import re
 import shutil
 import subprocess
@@ -10,9 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake is not installed")
-@pytest.mark.parametrize("real", ["double", "float"])
-def test_readme_example_builds_with_cmake(tmp_path, real):
+def _project(tmp_path):
     readme = (ROOT / "README.md").read_text()
     example = re.search(r"```c\n(#include \"h8_robot.h\".*?)```", readme, re.S).group(1)
     (tmp_path / "main.c").write_text(example + "\nint main(void) { return plan() == 8 ? 0 : 1; }\n")
@@ -20,8 +19,25 @@ def test_readme_example_builds_with_cmake(tmp_path, real):
         "cmake_minimum_required(VERSION 3.13)\nproject(user C)\n"
         f"add_subdirectory({(ROOT / 'generated' / 'c').as_posix()} hybrid8)\n"
         "add_executable(user main.c)\ntarget_link_libraries(user PRIVATE h8_robot)\n")
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake is not installed")
+def test_fast_math_project_does_not_build(tmp_path):
+    _project(tmp_path)
+    subprocess.run(["cmake", "-S", str(tmp_path), "-B", str(tmp_path / "build"),
+                    "-DCMAKE_C_FLAGS=-O2 -ffast-math"], check=True, capture_output=True)
+    proc = subprocess.run(["cmake", "--build", str(tmp_path / "build")], capture_output=True,
+                          text=True)
+    assert proc.returncode != 0 and "IEEE" in proc.stdout + proc.stderr
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake is not installed")
+@pytest.mark.parametrize("real,fma", [("double", False), ("float", False), ("double", True)])
+def test_readme_example_builds_with_cmake(tmp_path, real, fma):
+    _project(tmp_path)
     flag = "-DH8_FLOAT=ON" if real == "float" else "-DH8_FLOAT=OFF"
-    subprocess.run(["cmake", "-S", str(tmp_path), "-B", str(tmp_path / "build"), flag,
+    fma_flag = "-DH8_USE_FMA=ON" if fma else "-DH8_USE_FMA=OFF"
+    subprocess.run(["cmake", "-S", str(tmp_path), "-B", str(tmp_path / "build"), flag, fma_flag,
                     "-DCMAKE_C_FLAGS=-Wall -Wextra -Werror -pedantic"], check=True, capture_output=True)
     subprocess.run(["cmake", "--build", str(tmp_path / "build")], check=True, capture_output=True)
     assert subprocess.run([str(tmp_path / "build" / "user")]).returncode == 0

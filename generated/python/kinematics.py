@@ -106,6 +106,8 @@ def _plus_pi(x):
 
 def _pi_minus(x):
     return np.where(x >= 0.0, np.pi - x, -np.pi - x)
+#: rows per chunk of the batch: the temporaries of one chunk (8 bytes x _CHUNK each) stay in cache
+_CHUNK = 4096
 
 
 def serial_fk(theta):
@@ -117,71 +119,94 @@ def serial_fk(theta):
     Cost per evaluation: 47 mul, 22 add, 0 div, 10 calls.
     """
     (theta,), batch, status = _inputs(("theta", theta, 5))
-    theta_0 = theta[..., 0]
-    theta_1 = theta[..., 1]
-    theta_2 = theta[..., 2]
-    theta_3 = theta[..., 3]
-    theta_4 = theta[..., 4]
-    T = np.empty(batch + (16,))
-    with np.errstate(all="ignore"):
-        cos_theta1 = np.cos(theta_0)
-        sin_theta1 = np.sin(theta_0)
-        cos_theta2 = np.cos(theta_1)
-        sin_theta2 = np.sin(theta_1)
-        cos_theta3 = np.cos(theta_2)
-        sin_theta3 = np.sin(theta_2)
-        cos_theta4 = np.cos(theta_3)
-        sin_theta4 = np.sin(theta_3)
-        cos_theta5 = np.cos(theta_4)
-        sin_theta5 = np.sin(theta_4)
-        frame2_r00 = cos_theta1*cos_theta2
-        frame2_r01 = -cos_theta1*sin_theta2
-        frame2_r10 = cos_theta2*sin_theta1
-        frame2_r11 = -sin_theta1*sin_theta2
-        frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
-        frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
-        frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
-        frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
-        frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
-        frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
-        frame3_o0 = (0.31)*frame2_r00
-        frame3_o1 = (0.31)*frame2_r10
-        frame3_o2 = (0.31)*sin_theta2
-        frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
-        frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
-        frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
-        frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
-        frame4_r20 = cos_theta4*frame3_r20
-        frame4_r21 = -frame3_r20*sin_theta4
-        frame4_o0 = frame3_o0 - 0.37*frame3_r01
-        frame4_o1 = frame3_o1 - 0.37*frame3_r11
-        frame4_o2 = frame3_o2 - 0.37*frame3_r21
-        frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
-        frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5
-        frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
-        frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5
-        frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
-        frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5
-        frame6_o0 = frame4_o0 + (0.14)*frame5_r00
-        frame6_o1 = frame4_o1 + (0.14)*frame5_r10
-        frame6_o2 = frame4_o2 + (0.14)*frame5_r20
-        T[..., 0] = frame5_r00
-        T[..., 1] = frame5_r01
-        T[..., 2] = -frame4_r01
-        T[..., 3] = frame6_o0
-        T[..., 4] = frame5_r10
-        T[..., 5] = frame5_r11
-        T[..., 6] = -frame4_r11
-        T[..., 7] = frame6_o1
-        T[..., 8] = frame5_r20
-        T[..., 9] = frame5_r21
-        T[..., 10] = -frame4_r21
-        T[..., 11] = frame6_o2
-        T[..., 12] = 0.0
-        T[..., 13] = 0.0
-        T[..., 14] = 0.0
-        T[..., 15] = 1.0
-    T[status != OK] = np.nan
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK)))
+    T_all = np.empty((size, 16))
+    T_work = np.empty((16, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            theta = theta_work[:, :stop - start]
+            np.copyto(theta, theta_all[start:stop].T)
+            T = T_work[:, :stop - start].T
+        else:
+            theta = theta_all[start]
+            T = T_all[start]
+        theta_0 = theta[0]
+        theta_1 = theta[1]
+        theta_2 = theta[2]
+        theta_3 = theta[3]
+        theta_4 = theta[4]
+        with np.errstate(all="ignore"):
+            cos_theta1 = np.cos(theta_0)
+            sin_theta1 = np.sin(theta_0)
+            cos_theta2 = np.cos(theta_1)
+            sin_theta2 = np.sin(theta_1)
+            cos_theta3 = np.cos(theta_2)
+            sin_theta3 = np.sin(theta_2)
+            cos_theta4 = np.cos(theta_3)
+            sin_theta4 = np.sin(theta_3)
+            cos_theta5 = np.cos(theta_4)
+            sin_theta5 = np.sin(theta_4)
+            frame2_r00 = cos_theta1*cos_theta2
+            frame2_r01 = -cos_theta1*sin_theta2
+            frame2_r10 = cos_theta2*sin_theta1
+            frame2_r11 = -sin_theta1*sin_theta2
+            frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
+            frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
+            frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
+            frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
+            frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
+            frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
+            frame3_o0 = (0.31)*frame2_r00
+            frame3_o1 = (0.31)*frame2_r10
+            frame3_o2 = (0.31)*sin_theta2
+            frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
+            frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
+            frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+            frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
+            frame4_r20 = cos_theta4*frame3_r20
+            frame4_r21 = -frame3_r20*sin_theta4
+            frame4_o0 = frame3_o0 - 0.37*frame3_r01
+            frame4_o1 = frame3_o1 - 0.37*frame3_r11
+            frame4_o2 = frame3_o2 - 0.37*frame3_r21
+            frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
+            frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5
+            frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
+            frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5
+            frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
+            frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5
+            frame6_o0 = frame4_o0 + (0.14)*frame5_r00
+            frame6_o1 = frame4_o1 + (0.14)*frame5_r10
+            frame6_o2 = frame4_o2 + (0.14)*frame5_r20
+            T[..., 0] = frame5_r00
+            T[..., 1] = frame5_r01
+            T[..., 2] = -frame4_r01
+            T[..., 3] = frame6_o0
+            T[..., 4] = frame5_r10
+            T[..., 5] = frame5_r11
+            T[..., 6] = -frame4_r11
+            T[..., 7] = frame6_o1
+            T[..., 8] = frame5_r20
+            T[..., 9] = frame5_r21
+            T[..., 10] = -frame4_r21
+            T[..., 11] = frame6_o2
+            T[..., 12] = 0.0
+            T[..., 13] = 0.0
+            T[..., 14] = 0.0
+            T[..., 15] = 1.0
+        if stop - start > 1:
+            T_all[start:stop] = T
+    failed = status_all != OK
+    if failed.any():
+        T_all[failed] = np.nan
+    T = T_all
+    status = status_all.reshape(batch)
     return T.reshape(batch + (4, 4))
 
 
@@ -196,90 +221,113 @@ def serial_jacobian(theta):
     Cost per evaluation: 61 mul, 33 add, 0 div, 10 calls.
     """
     (theta,), batch, status = _inputs(("theta", theta, 5))
-    theta_0 = theta[..., 0]
-    theta_1 = theta[..., 1]
-    theta_2 = theta[..., 2]
-    theta_3 = theta[..., 3]
-    theta_4 = theta[..., 4]
-    J = np.empty(batch + (30,))
-    with np.errstate(all="ignore"):
-        cos_theta1 = np.cos(theta_0)
-        sin_theta1 = np.sin(theta_0)
-        cos_theta2 = np.cos(theta_1)
-        sin_theta2 = np.sin(theta_1)
-        cos_theta3 = np.cos(theta_2)
-        sin_theta3 = np.sin(theta_2)
-        cos_theta4 = np.cos(theta_3)
-        sin_theta4 = np.sin(theta_3)
-        cos_theta5 = np.cos(theta_4)
-        sin_theta5 = np.sin(theta_4)
-        frame2_r00 = cos_theta1*cos_theta2
-        frame2_r01 = -cos_theta1*sin_theta2
-        frame2_r10 = cos_theta2*sin_theta1
-        frame2_r11 = -sin_theta1*sin_theta2
-        frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
-        frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
-        frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
-        frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
-        frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
-        frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
-        frame3_o0 = (0.31)*frame2_r00
-        frame3_o1 = (0.31)*frame2_r10
-        frame3_o2 = (0.31)*sin_theta2
-        frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
-        frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
-        frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
-        frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
-        frame4_r20 = cos_theta4*frame3_r20
-        frame4_r21 = -frame3_r20*sin_theta4
-        frame4_o0 = frame3_o0 - 0.37*frame3_r01
-        frame4_o1 = frame3_o1 - 0.37*frame3_r11
-        frame4_o2 = frame3_o2 - 0.37*frame3_r21
-        frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
-        frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
-        frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
-        frame6_o0 = frame4_o0 + (0.14)*frame5_r00
-        frame6_o1 = frame4_o1 + (0.14)*frame5_r10
-        frame6_o2 = frame4_o2 + (0.14)*frame5_r20
-        t0 = -frame6_o1
-        J[..., 0] = t0
-        J[..., 1] = -cos_theta1*frame6_o2
-        t1 = -frame6_o2
-        t2 = -frame3_o2 - t1
-        J[..., 2] = -cos_theta1*t2
-        t3 = -frame4_o2 - t1
-        t4 = -frame4_o1 - t0
-        J[..., 3] = -frame3_r11*t3 + frame3_r21*t4
-        J[..., 4] = -frame4_r11*t3 + frame4_r21*t4
-        J[..., 5] = frame6_o0
-        J[..., 6] = -frame6_o2*sin_theta1
-        J[..., 7] = -sin_theta1*t2
-        t5 = -frame6_o0
-        t6 = -frame4_o0 - t5
-        J[..., 8] = frame3_r01*t3 - frame3_r21*t6
-        J[..., 9] = frame4_r01*t3 - frame4_r21*t6
-        J[..., 10] = 0.0
-        J[..., 11] = cos_theta1*frame6_o0 + frame6_o1*sin_theta1
-        J[..., 12] = cos_theta1*(-frame3_o0 - t5) + sin_theta1*(-frame3_o1 - t0)
-        J[..., 13] = -frame3_r01*t4 + frame3_r11*t6
-        J[..., 14] = -frame4_r01*t4 + frame4_r11*t6
-        J[..., 15] = 0.0
-        J[..., 16] = sin_theta1
-        J[..., 17] = sin_theta1
-        J[..., 18] = -frame3_r01
-        J[..., 19] = -frame4_r01
-        J[..., 20] = 0.0
-        t7 = -cos_theta1
-        J[..., 21] = t7
-        J[..., 22] = t7
-        J[..., 23] = -frame3_r11
-        J[..., 24] = -frame4_r11
-        J[..., 25] = 1.0
-        J[..., 26] = 0.0
-        J[..., 27] = 0.0
-        J[..., 28] = -frame3_r21
-        J[..., 29] = -frame4_r21
-    J[status != OK] = np.nan
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK)))
+    J_all = np.empty((size, 30))
+    J_work = np.empty((30, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            theta = theta_work[:, :stop - start]
+            np.copyto(theta, theta_all[start:stop].T)
+            J = J_work[:, :stop - start].T
+        else:
+            theta = theta_all[start]
+            J = J_all[start]
+        theta_0 = theta[0]
+        theta_1 = theta[1]
+        theta_2 = theta[2]
+        theta_3 = theta[3]
+        theta_4 = theta[4]
+        with np.errstate(all="ignore"):
+            cos_theta1 = np.cos(theta_0)
+            sin_theta1 = np.sin(theta_0)
+            cos_theta2 = np.cos(theta_1)
+            sin_theta2 = np.sin(theta_1)
+            cos_theta3 = np.cos(theta_2)
+            sin_theta3 = np.sin(theta_2)
+            cos_theta4 = np.cos(theta_3)
+            sin_theta4 = np.sin(theta_3)
+            cos_theta5 = np.cos(theta_4)
+            sin_theta5 = np.sin(theta_4)
+            frame2_r00 = cos_theta1*cos_theta2
+            frame2_r01 = -cos_theta1*sin_theta2
+            frame2_r10 = cos_theta2*sin_theta1
+            frame2_r11 = -sin_theta1*sin_theta2
+            frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
+            frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
+            frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
+            frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
+            frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
+            frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
+            frame3_o0 = (0.31)*frame2_r00
+            frame3_o1 = (0.31)*frame2_r10
+            frame3_o2 = (0.31)*sin_theta2
+            frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
+            frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
+            frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+            frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
+            frame4_r20 = cos_theta4*frame3_r20
+            frame4_r21 = -frame3_r20*sin_theta4
+            frame4_o0 = frame3_o0 - 0.37*frame3_r01
+            frame4_o1 = frame3_o1 - 0.37*frame3_r11
+            frame4_o2 = frame3_o2 - 0.37*frame3_r21
+            frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
+            frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
+            frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
+            frame6_o0 = frame4_o0 + (0.14)*frame5_r00
+            frame6_o1 = frame4_o1 + (0.14)*frame5_r10
+            frame6_o2 = frame4_o2 + (0.14)*frame5_r20
+            t0 = -frame6_o1
+            J[..., 0] = t0
+            J[..., 1] = -cos_theta1*frame6_o2
+            t1 = -frame6_o2
+            t2 = -frame3_o2 - t1
+            J[..., 2] = -cos_theta1*t2
+            t3 = -frame4_o2 - t1
+            t4 = -frame4_o1 - t0
+            J[..., 3] = -frame3_r11*t3 + frame3_r21*t4
+            J[..., 4] = -frame4_r11*t3 + frame4_r21*t4
+            J[..., 5] = frame6_o0
+            J[..., 6] = -frame6_o2*sin_theta1
+            J[..., 7] = -sin_theta1*t2
+            t5 = -frame6_o0
+            t6 = -frame4_o0 - t5
+            J[..., 8] = frame3_r01*t3 - frame3_r21*t6
+            J[..., 9] = frame4_r01*t3 - frame4_r21*t6
+            J[..., 10] = 0.0
+            J[..., 11] = cos_theta1*frame6_o0 + frame6_o1*sin_theta1
+            J[..., 12] = cos_theta1*(-frame3_o0 - t5) + sin_theta1*(-frame3_o1 - t0)
+            J[..., 13] = -frame3_r01*t4 + frame3_r11*t6
+            J[..., 14] = -frame4_r01*t4 + frame4_r11*t6
+            J[..., 15] = 0.0
+            J[..., 16] = sin_theta1
+            J[..., 17] = sin_theta1
+            J[..., 18] = -frame3_r01
+            J[..., 19] = -frame4_r01
+            J[..., 20] = 0.0
+            t7 = -cos_theta1
+            J[..., 21] = t7
+            J[..., 22] = t7
+            J[..., 23] = -frame3_r11
+            J[..., 24] = -frame4_r11
+            J[..., 25] = 1.0
+            J[..., 26] = 0.0
+            J[..., 27] = 0.0
+            J[..., 28] = -frame3_r21
+            J[..., 29] = -frame4_r21
+        if stop - start > 1:
+            J_all[start:stop] = J
+    failed = status_all != OK
+    if failed.any():
+        J_all[failed] = np.nan
+    J = J_all
+    status = status_all.reshape(batch)
     return J.reshape(batch + (6, 5))
 
 
@@ -295,23 +343,46 @@ def serial_singularity(theta):
     Cost per evaluation: 7 mul, 2 add, 0 div, 6 calls.
     """
     (theta,), batch, status = _inputs(("theta", theta, 5))
-    theta_0 = theta[..., 0]
-    theta_1 = theta[..., 1]
-    theta_2 = theta[..., 2]
-    theta_3 = theta[..., 3]
-    theta_4 = theta[..., 4]
-    measures = np.empty(batch + (2,))
-    with np.errstate(all="ignore"):
-        cos_theta2 = np.cos(theta_1)
-        sin_theta2 = np.sin(theta_1)
-        cos_theta3 = np.cos(theta_2)
-        sin_theta3 = np.sin(theta_2)
-        cos_theta5 = np.cos(theta_4)
-        sin_theta5 = np.sin(theta_4)
-        measures[..., 0] = ((0.014705882352941176)*cos_theta3*(37.0*cos_theta2*sin_theta3
-            + 31.0*cos_theta2 + 37.0*cos_theta3*sin_theta2))
-        measures[..., 1] = cos_theta5
-    measures[status != OK] = np.nan
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK)))
+    measures_all = np.empty((size, 2))
+    measures_work = np.empty((2, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            theta = theta_work[:, :stop - start]
+            np.copyto(theta, theta_all[start:stop].T)
+            measures = measures_work[:, :stop - start].T
+        else:
+            theta = theta_all[start]
+            measures = measures_all[start]
+        theta_0 = theta[0]
+        theta_1 = theta[1]
+        theta_2 = theta[2]
+        theta_3 = theta[3]
+        theta_4 = theta[4]
+        with np.errstate(all="ignore"):
+            cos_theta2 = np.cos(theta_1)
+            sin_theta2 = np.sin(theta_1)
+            cos_theta3 = np.cos(theta_2)
+            sin_theta3 = np.sin(theta_2)
+            cos_theta5 = np.cos(theta_4)
+            sin_theta5 = np.sin(theta_4)
+            measures[..., 0] = ((0.014705882352941176)*cos_theta3*(37.0*cos_theta2*sin_theta3
+                + 31.0*cos_theta2 + 37.0*cos_theta3*sin_theta2))
+            measures[..., 1] = cos_theta5
+        if stop - start > 1:
+            measures_all[start:stop] = measures
+    failed = status_all != OK
+    if failed.any():
+        measures_all[failed] = np.nan
+    measures = measures_all
+    status = status_all.reshape(batch)
     return measures.reshape(batch + (2,))
 
 
@@ -328,139 +399,167 @@ def serial_ik5(point, axis):
     Cost per evaluation: 96 mul, 47 add, 8 div, 23 calls.
     """
     (point, axis,), batch, status = _inputs(("point", point, 3), ("axis", axis, 3))
-    point_0 = point[..., 0]
-    point_1 = point[..., 1]
-    point_2 = point[..., 2]
-    axis_0 = axis[..., 0]
-    axis_1 = axis[..., 1]
-    axis_2 = axis[..., 2]
-    theta = np.empty(batch + (40,))
-    with np.errstate(all="ignore"):
-        axis_norm_arg = (axis_0*axis_0) + (axis_1*axis_1) + (axis_2*axis_2)
-        _fail(status, ~(axis_norm_arg >= -SQRT_TOL*(1.0)), BAD_ARGUMENT)
-        axis_norm = np.sqrt(np.maximum(axis_norm_arg, 0.0))
-        _fail(status, ~(np.abs(axis_norm) > TINY), BAD_ARGUMENT)
-        t0 = (1.0/(axis_norm))
-        unit_axis_0 = axis_0*t0
-        unit_axis_1 = axis_1*t0
-        unit_axis_2 = axis_2*t0
-        wrist_0 = point_0 - 0.14*unit_axis_0
-        wrist_1 = point_1 - 0.14*unit_axis_1
-        wrist_2 = point_2 - 0.14*unit_axis_2
-        cos_theta1, sin_theta1 = _normalize(wrist_0, wrist_1)
-        wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-        root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
-        _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
-        root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
-        cos_theta3_0 = (4.3591979075850045)*root_theta3
-        sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
-        det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
-        _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
-        t1 = (1.0/(det_theta2_s0e0))
-        t2 = t1*wrist_2
-        t3 = (0.37)*t2
-        t4 = cos_theta3_0*t3
-        t5 = (0.31)*t1
-        t6 = cos_theta1*wrist_0
-        t7 = sin_theta1*wrist_1
-        t8 = (0.37)*t1
-        t9 = sin_theta3_0*t8
-        t10 = t5*t6 + t5*t7 + t6*t9 + t7*t9
-        cos_theta2_s0e0 = t10 - t4
-        t11 = cos_theta3_0*t8
-        t12 = t11*t6 + t11*t7
-        sin_theta2_s0e0 = sin_theta3_0*t3 + t12 + (0.31)*t2
-        t13 = sin_theta2_s0e0*unit_axis_2
-        t14 = cos_theta2_s0e0*cos_theta3_0
-        t15 = cos_theta1*unit_axis_0
-        t16 = sin_theta1*unit_axis_1
-        t17 = sin_theta2_s0e0*sin_theta3_0
-        axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t13 + t14*t15
-            + t14*t16 - t15*t17 - t16*t17)
-        t18 = cos_theta2_s0e0*sin_theta3_0
-        t19 = cos_theta3_0*sin_theta2_s0e0
-        axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t13 - t15*t18
-            - t15*t19 - t16*t18 - t16*t19)
-        axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
-        root_theta5_s0e0_arg = 1.0 - (axis3_1_s0e0*axis3_1_s0e0)
-        _fail(status, ~(root_theta5_s0e0_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
-        root_theta5_s0e0 = np.sqrt(np.maximum(root_theta5_s0e0_arg, 0.0))
-        cos_theta4_b0, sin_theta4_b0 = _normalize(axis3_0_s0e0*root_theta5_s0e0,
-            axis3_2_s0e0*root_theta5_s0e0)
-        cos_theta2_s0e1 = t10 + t4
-        sin_theta2_s0e1 = (0.37)*sin_theta3_0*t1*wrist_2 + (0.31)*t1*wrist_2 - t12
-        t20 = sin_theta2_s0e1*unit_axis_2
-        t21 = cos_theta2_s0e1*cos_theta3_0
-        t22 = sin_theta2_s0e1*sin_theta3_0
-        axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t20 - t15*t21
-            - t15*t22 - t16*t21 - t16*t22)
-        t23 = cos_theta2_s0e1*sin_theta3_0
-        axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
-            - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-            + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t20 - t15*t23
-            - t16*t23)
-        root_theta5_s0e1_arg = 1.0 - (axis3_1_s0e1*axis3_1_s0e1)
-        _fail(status, ~(root_theta5_s0e1_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
-        root_theta5_s0e1 = np.sqrt(np.maximum(root_theta5_s0e1_arg, 0.0))
-        cos_theta4_b2, sin_theta4_b2 = _normalize(axis3_0_s0e1*root_theta5_s0e1,
-            axis3_2_s0e0*root_theta5_s0e1)
-        t24 = np.arctan2(sin_theta1, cos_theta1)
-        theta[..., 0] = t24
-        t25 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
-        theta[..., 1] = t25
-        t26 = np.arctan2(sin_theta3_0, cos_theta3_0)
-        theta[..., 2] = t26
-        t27 = np.arctan2(sin_theta4_b0, cos_theta4_b0)
-        theta[..., 3] = t27
-        t28 = np.arctan2(-axis3_1_s0e0, root_theta5_s0e0)
-        theta[..., 4] = t28
-        t29 = _plus_pi(t24)
-        theta[..., 5] = t29
-        t30 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
-        t31 = _pi_minus(t30)
-        theta[..., 6] = t31
-        theta[..., 7] = t26
-        t32 = np.arctan2(sin_theta4_b2, cos_theta4_b2)
-        t33 = _plus_pi(t32)
-        theta[..., 8] = t33
-        t34 = np.arctan2(-axis3_1_s0e1, root_theta5_s0e1)
-        theta[..., 9] = t34
-        theta[..., 10] = t24
-        theta[..., 11] = t30
-        t35 = _pi_minus(t26)
-        theta[..., 12] = t35
-        theta[..., 13] = t32
-        theta[..., 14] = t34
-        theta[..., 15] = t29
-        t36 = _pi_minus(t25)
-        theta[..., 16] = t36
-        theta[..., 17] = t35
-        t37 = _plus_pi(t27)
-        theta[..., 18] = t37
-        theta[..., 19] = t28
-        theta[..., 20] = t24
-        theta[..., 21] = t25
-        theta[..., 22] = t26
-        theta[..., 23] = t37
-        t38 = _pi_minus(t28)
-        theta[..., 24] = t38
-        theta[..., 25] = t29
-        theta[..., 26] = t31
-        theta[..., 27] = t26
-        theta[..., 28] = t32
-        t39 = _pi_minus(t34)
-        theta[..., 29] = t39
-        theta[..., 30] = t24
-        theta[..., 31] = t30
-        theta[..., 32] = t35
-        theta[..., 33] = t33
-        theta[..., 34] = t39
-        theta[..., 35] = t29
-        theta[..., 36] = t36
-        theta[..., 37] = t35
-        theta[..., 38] = t27
-        theta[..., 39] = t38
-    theta[status != OK] = np.nan
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    point_all = point.reshape(size, 3)
+    point_work = np.empty((3, min(size, _CHUNK)))
+    axis_all = axis.reshape(size, 3)
+    axis_work = np.empty((3, min(size, _CHUNK)))
+    theta_all = np.empty((size, 40))
+    theta_work = np.empty((40, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            point = point_work[:, :stop - start]
+            np.copyto(point, point_all[start:stop].T)
+            axis = axis_work[:, :stop - start]
+            np.copyto(axis, axis_all[start:stop].T)
+            theta = theta_work[:, :stop - start].T
+        else:
+            point = point_all[start]
+            axis = axis_all[start]
+            theta = theta_all[start]
+        point_0 = point[0]
+        point_1 = point[1]
+        point_2 = point[2]
+        axis_0 = axis[0]
+        axis_1 = axis[1]
+        axis_2 = axis[2]
+        with np.errstate(all="ignore"):
+            axis_norm_arg = (axis_0*axis_0) + (axis_1*axis_1) + (axis_2*axis_2)
+            _fail(status, ~(axis_norm_arg >= -SQRT_TOL*(1.0)), BAD_ARGUMENT)
+            axis_norm = np.sqrt(np.maximum(axis_norm_arg, 0.0))
+            _fail(status, ~(np.abs(axis_norm) > TINY), BAD_ARGUMENT)
+            t0 = (1.0/(axis_norm))
+            unit_axis_0 = axis_0*t0
+            unit_axis_1 = axis_1*t0
+            unit_axis_2 = axis_2*t0
+            wrist_0 = point_0 - 0.14*unit_axis_0
+            wrist_1 = point_1 - 0.14*unit_axis_1
+            wrist_2 = point_2 - 0.14*unit_axis_2
+            cos_theta1, sin_theta1 = _normalize(wrist_0, wrist_1)
+            wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
+            root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+            _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
+            root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
+            cos_theta3_0 = (4.3591979075850045)*root_theta3
+            sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
+            t1 = (1.0/(det_theta2_s0e0))
+            t2 = t1*wrist_2
+            t3 = (0.37)*t2
+            t4 = cos_theta3_0*t3
+            t5 = (0.31)*t1
+            t6 = cos_theta1*wrist_0
+            t7 = sin_theta1*wrist_1
+            t8 = (0.37)*t1
+            t9 = sin_theta3_0*t8
+            t10 = t5*t6 + t5*t7 + t6*t9 + t7*t9
+            cos_theta2_s0e0 = t10 - t4
+            t11 = cos_theta3_0*t8
+            t12 = t11*t6 + t11*t7
+            sin_theta2_s0e0 = sin_theta3_0*t3 + t12 + (0.31)*t2
+            t13 = sin_theta2_s0e0*unit_axis_2
+            t14 = cos_theta2_s0e0*cos_theta3_0
+            t15 = cos_theta1*unit_axis_0
+            t16 = sin_theta1*unit_axis_1
+            t17 = sin_theta2_s0e0*sin_theta3_0
+            axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t13 + t14*t15
+                + t14*t16 - t15*t17 - t16*t17)
+            t18 = cos_theta2_s0e0*sin_theta3_0
+            t19 = cos_theta3_0*sin_theta2_s0e0
+            axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t13 - t15*t18
+                - t15*t19 - t16*t18 - t16*t19)
+            axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+            root_theta5_s0e0_arg = 1.0 - (axis3_1_s0e0*axis3_1_s0e0)
+            _fail(status, ~(root_theta5_s0e0_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
+            root_theta5_s0e0 = np.sqrt(np.maximum(root_theta5_s0e0_arg, 0.0))
+            cos_theta4_b0, sin_theta4_b0 = _normalize(axis3_0_s0e0*root_theta5_s0e0,
+                axis3_2_s0e0*root_theta5_s0e0)
+            cos_theta2_s0e1 = t10 + t4
+            sin_theta2_s0e1 = (0.37)*sin_theta3_0*t1*wrist_2 + (0.31)*t1*wrist_2 - t12
+            t20 = sin_theta2_s0e1*unit_axis_2
+            t21 = cos_theta2_s0e1*cos_theta3_0
+            t22 = sin_theta2_s0e1*sin_theta3_0
+            axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t20 - t15*t21
+                - t15*t22 - t16*t21 - t16*t22)
+            t23 = cos_theta2_s0e1*sin_theta3_0
+            axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+                - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t20 - t15*t23
+                - t16*t23)
+            root_theta5_s0e1_arg = 1.0 - (axis3_1_s0e1*axis3_1_s0e1)
+            _fail(status, ~(root_theta5_s0e1_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
+            root_theta5_s0e1 = np.sqrt(np.maximum(root_theta5_s0e1_arg, 0.0))
+            cos_theta4_b2, sin_theta4_b2 = _normalize(axis3_0_s0e1*root_theta5_s0e1,
+                axis3_2_s0e0*root_theta5_s0e1)
+            t24 = np.arctan2(sin_theta1, cos_theta1)
+            theta[..., 0] = t24
+            t25 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
+            theta[..., 1] = t25
+            t26 = np.arctan2(sin_theta3_0, cos_theta3_0)
+            theta[..., 2] = t26
+            t27 = np.arctan2(sin_theta4_b0, cos_theta4_b0)
+            theta[..., 3] = t27
+            t28 = np.arctan2(-axis3_1_s0e0, root_theta5_s0e0)
+            theta[..., 4] = t28
+            t29 = _plus_pi(t24)
+            theta[..., 5] = t29
+            t30 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
+            t31 = _pi_minus(t30)
+            theta[..., 6] = t31
+            theta[..., 7] = t26
+            t32 = np.arctan2(sin_theta4_b2, cos_theta4_b2)
+            t33 = _plus_pi(t32)
+            theta[..., 8] = t33
+            t34 = np.arctan2(-axis3_1_s0e1, root_theta5_s0e1)
+            theta[..., 9] = t34
+            theta[..., 10] = t24
+            theta[..., 11] = t30
+            t35 = _pi_minus(t26)
+            theta[..., 12] = t35
+            theta[..., 13] = t32
+            theta[..., 14] = t34
+            theta[..., 15] = t29
+            t36 = _pi_minus(t25)
+            theta[..., 16] = t36
+            theta[..., 17] = t35
+            t37 = _plus_pi(t27)
+            theta[..., 18] = t37
+            theta[..., 19] = t28
+            theta[..., 20] = t24
+            theta[..., 21] = t25
+            theta[..., 22] = t26
+            theta[..., 23] = t37
+            t38 = _pi_minus(t28)
+            theta[..., 24] = t38
+            theta[..., 25] = t29
+            theta[..., 26] = t31
+            theta[..., 27] = t26
+            theta[..., 28] = t32
+            t39 = _pi_minus(t34)
+            theta[..., 29] = t39
+            theta[..., 30] = t24
+            theta[..., 31] = t30
+            theta[..., 32] = t35
+            theta[..., 33] = t33
+            theta[..., 34] = t39
+            theta[..., 35] = t29
+            theta[..., 36] = t36
+            theta[..., 37] = t35
+            theta[..., 38] = t27
+            theta[..., 39] = t38
+        if stop - start > 1:
+            theta_all[start:stop] = theta
+    failed = status_all != OK
+    if failed.any():
+        theta_all[failed] = np.nan
+    theta = theta_all
+    status = status_all.reshape(batch)
     return theta.reshape(batch + (8, 5)), status
 
 
@@ -479,195 +578,228 @@ def serial_ik5_frames(point, axis):
     Cost per evaluation: 120 mul, 61 add, 8 div, 23 calls.
     """
     (point, axis,), batch, status = _inputs(("point", point, 3), ("axis", axis, 3))
-    point_0 = point[..., 0]
-    point_1 = point[..., 1]
-    point_2 = point[..., 2]
-    axis_0 = axis[..., 0]
-    axis_1 = axis[..., 1]
-    axis_2 = axis[..., 2]
-    theta = np.empty(batch + (40,))
-    zaxis = np.empty(batch + (24,))
-    with np.errstate(all="ignore"):
-        axis_norm_arg = (axis_0*axis_0) + (axis_1*axis_1) + (axis_2*axis_2)
-        _fail(status, ~(axis_norm_arg >= -SQRT_TOL*(1.0)), BAD_ARGUMENT)
-        axis_norm = np.sqrt(np.maximum(axis_norm_arg, 0.0))
-        _fail(status, ~(np.abs(axis_norm) > TINY), BAD_ARGUMENT)
-        t0 = (1.0/(axis_norm))
-        unit_axis_0 = axis_0*t0
-        unit_axis_1 = axis_1*t0
-        unit_axis_2 = axis_2*t0
-        wrist_0 = point_0 - 0.14*unit_axis_0
-        wrist_1 = point_1 - 0.14*unit_axis_1
-        wrist_2 = point_2 - 0.14*unit_axis_2
-        cos_theta1, sin_theta1 = _normalize(wrist_0, wrist_1)
-        wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-        root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
-        _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
-        root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
-        cos_theta3_0 = (4.3591979075850045)*root_theta3
-        sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
-        det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
-        _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
-        t1 = (1.0/(det_theta2_s0e0))
-        t2 = t1*wrist_2
-        t3 = (0.37)*t2
-        t4 = cos_theta3_0*t3
-        t5 = (0.31)*t1
-        t6 = cos_theta1*wrist_0
-        t7 = sin_theta1*wrist_1
-        t8 = (0.37)*t1
-        t9 = sin_theta3_0*t8
-        t10 = t5*t6 + t5*t7 + t6*t9 + t7*t9
-        cos_theta2_s0e0 = t10 - t4
-        t11 = cos_theta3_0*t8
-        t12 = t11*t6 + t11*t7
-        sin_theta2_s0e0 = sin_theta3_0*t3 + t12 + (0.31)*t2
-        t13 = cos_theta2_s0e0*sin_theta3_0
-        t14 = cos_theta3_0*sin_theta2_s0e0
-        t15 = cos_theta2_s0e0*cos_theta3_0
-        t16 = cos_theta1*t15
-        t17 = sin_theta1*t15
-        t18 = sin_theta2_s0e0*sin_theta3_0
-        t19 = cos_theta1*t18
-        t20 = sin_theta1*t18
-        axis3_0_s0e0 = (t13*unit_axis_2 + t14*unit_axis_2 + t16*unit_axis_0 + t17*unit_axis_1
-            - t19*unit_axis_0 - t20*unit_axis_1)
-        t21 = sin_theta3_0*unit_axis_2
-        t22 = cos_theta1*unit_axis_0
-        t23 = sin_theta1*unit_axis_1
-        axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta2_s0e0*t21 - t13*t22
-            - t13*t23 - t14*t22 - t14*t23)
-        axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
-        root_theta5_s0e0_arg = 1.0 - (axis3_1_s0e0*axis3_1_s0e0)
-        _fail(status, ~(root_theta5_s0e0_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
-        root_theta5_s0e0 = np.sqrt(np.maximum(root_theta5_s0e0_arg, 0.0))
-        cos_theta4_b0, sin_theta4_b0 = _normalize(axis3_0_s0e0*root_theta5_s0e0,
-            axis3_2_s0e0*root_theta5_s0e0)
-        cos_theta2_s0e1 = t10 + t4
-        sin_theta2_s0e1 = (0.37)*sin_theta3_0*t1*wrist_2 + (0.31)*t1*wrist_2 - t12
-        t24 = cos_theta2_s0e1*cos_theta3_0
-        t25 = cos_theta1*t24
-        t26 = sin_theta2_s0e1*sin_theta3_0
-        t27 = cos_theta1*t26
-        t28 = sin_theta1*t24
-        t29 = sin_theta1*t26
-        axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2
-            - cos_theta3_0*sin_theta2_s0e1*unit_axis_2 - t25*unit_axis_0 - t27*unit_axis_0
-            - t28*unit_axis_1 - t29*unit_axis_1)
-        t30 = cos_theta2_s0e1*sin_theta3_0
-        axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
-            - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-            + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t21 - t22*t30
-            - t23*t30)
-        root_theta5_s0e1_arg = 1.0 - (axis3_1_s0e1*axis3_1_s0e1)
-        _fail(status, ~(root_theta5_s0e1_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
-        root_theta5_s0e1 = np.sqrt(np.maximum(root_theta5_s0e1_arg, 0.0))
-        cos_theta4_b2, sin_theta4_b2 = _normalize(axis3_0_s0e1*root_theta5_s0e1,
-            axis3_2_s0e0*root_theta5_s0e1)
-        t31 = np.arctan2(sin_theta1, cos_theta1)
-        theta[..., 0] = t31
-        t32 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
-        theta[..., 1] = t32
-        t33 = np.arctan2(sin_theta3_0, cos_theta3_0)
-        theta[..., 2] = t33
-        t34 = np.arctan2(sin_theta4_b0, cos_theta4_b0)
-        theta[..., 3] = t34
-        t35 = np.arctan2(-axis3_1_s0e0, root_theta5_s0e0)
-        theta[..., 4] = t35
-        t36 = _plus_pi(t31)
-        theta[..., 5] = t36
-        t37 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
-        t38 = _pi_minus(t37)
-        theta[..., 6] = t38
-        theta[..., 7] = t33
-        t39 = np.arctan2(sin_theta4_b2, cos_theta4_b2)
-        t40 = _plus_pi(t39)
-        theta[..., 8] = t40
-        t41 = np.arctan2(-axis3_1_s0e1, root_theta5_s0e1)
-        theta[..., 9] = t41
-        theta[..., 10] = t31
-        theta[..., 11] = t37
-        t42 = _pi_minus(t33)
-        theta[..., 12] = t42
-        theta[..., 13] = t39
-        theta[..., 14] = t41
-        theta[..., 15] = t36
-        t43 = _pi_minus(t32)
-        theta[..., 16] = t43
-        theta[..., 17] = t42
-        t44 = _plus_pi(t34)
-        theta[..., 18] = t44
-        theta[..., 19] = t35
-        theta[..., 20] = t31
-        theta[..., 21] = t32
-        theta[..., 22] = t33
-        theta[..., 23] = t44
-        t45 = _pi_minus(t35)
-        theta[..., 24] = t45
-        theta[..., 25] = t36
-        theta[..., 26] = t38
-        theta[..., 27] = t33
-        theta[..., 28] = t39
-        t46 = _pi_minus(t41)
-        theta[..., 29] = t46
-        theta[..., 30] = t31
-        theta[..., 31] = t37
-        theta[..., 32] = t42
-        theta[..., 33] = t40
-        theta[..., 34] = t46
-        theta[..., 35] = t36
-        theta[..., 36] = t43
-        theta[..., 37] = t42
-        theta[..., 38] = t34
-        theta[..., 39] = t45
-        t47 = cos_theta4_b0*sin_theta1
-        t48 = t16 - t19
-        t49 = -sin_theta4_b0*t48 + t47
-        zaxis[..., 0] = -t49
-        t50 = cos_theta1*cos_theta4_b0
-        t51 = t17 - t20
-        t52 = sin_theta4_b0*t51 + t50
-        zaxis[..., 1] = t52
-        t53 = t13 + t14
-        t54 = sin_theta4_b0*t53
-        zaxis[..., 2] = t54
-        t55 = cos_theta4_b2*sin_theta1
-        t56 = t25 + t27
-        t57 = sin_theta4_b2*t56 + t55
-        zaxis[..., 3] = -t57
-        t58 = cos_theta1*cos_theta4_b2
-        t59 = t28 + t29
-        t60 = -sin_theta4_b2*t59 + t58
-        zaxis[..., 4] = t60
-        t61 = -cos_theta3_0*sin_theta2_s0e1 + t30
-        t62 = -sin_theta4_b2*t61
-        zaxis[..., 5] = -t62
-        t63 = sin_theta4_b2*t56 + t55
-        zaxis[..., 6] = -t63
-        t64 = -sin_theta4_b2*t59 + t58
-        zaxis[..., 7] = t64
-        t65 = sin_theta4_b2*t61
-        zaxis[..., 8] = t65
-        t66 = -sin_theta4_b0*t48 + t47
-        zaxis[..., 9] = -t66
-        t67 = sin_theta4_b0*t51 + t50
-        zaxis[..., 10] = t67
-        t68 = -sin_theta4_b0*t53
-        zaxis[..., 11] = -t68
-        zaxis[..., 12] = t49
-        zaxis[..., 13] = -t52
-        zaxis[..., 14] = -t54
-        zaxis[..., 15] = t57
-        zaxis[..., 16] = -t60
-        zaxis[..., 17] = t62
-        zaxis[..., 18] = t63
-        zaxis[..., 19] = -t64
-        zaxis[..., 20] = -t65
-        zaxis[..., 21] = t66
-        zaxis[..., 22] = -t67
-        zaxis[..., 23] = t68
-    theta[status != OK] = np.nan
-    zaxis[status != OK] = np.nan
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    point_all = point.reshape(size, 3)
+    point_work = np.empty((3, min(size, _CHUNK)))
+    axis_all = axis.reshape(size, 3)
+    axis_work = np.empty((3, min(size, _CHUNK)))
+    theta_all = np.empty((size, 40))
+    theta_work = np.empty((40, min(size, _CHUNK)))
+    zaxis_all = np.empty((size, 24))
+    zaxis_work = np.empty((24, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            point = point_work[:, :stop - start]
+            np.copyto(point, point_all[start:stop].T)
+            axis = axis_work[:, :stop - start]
+            np.copyto(axis, axis_all[start:stop].T)
+            theta = theta_work[:, :stop - start].T
+            zaxis = zaxis_work[:, :stop - start].T
+        else:
+            point = point_all[start]
+            axis = axis_all[start]
+            theta = theta_all[start]
+            zaxis = zaxis_all[start]
+        point_0 = point[0]
+        point_1 = point[1]
+        point_2 = point[2]
+        axis_0 = axis[0]
+        axis_1 = axis[1]
+        axis_2 = axis[2]
+        with np.errstate(all="ignore"):
+            axis_norm_arg = (axis_0*axis_0) + (axis_1*axis_1) + (axis_2*axis_2)
+            _fail(status, ~(axis_norm_arg >= -SQRT_TOL*(1.0)), BAD_ARGUMENT)
+            axis_norm = np.sqrt(np.maximum(axis_norm_arg, 0.0))
+            _fail(status, ~(np.abs(axis_norm) > TINY), BAD_ARGUMENT)
+            t0 = (1.0/(axis_norm))
+            unit_axis_0 = axis_0*t0
+            unit_axis_1 = axis_1*t0
+            unit_axis_2 = axis_2*t0
+            wrist_0 = point_0 - 0.14*unit_axis_0
+            wrist_1 = point_1 - 0.14*unit_axis_1
+            wrist_2 = point_2 - 0.14*unit_axis_2
+            cos_theta1, sin_theta1 = _normalize(wrist_0, wrist_1)
+            wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
+            root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+            _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
+            root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
+            cos_theta3_0 = (4.3591979075850045)*root_theta3
+            sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
+            t1 = (1.0/(det_theta2_s0e0))
+            t2 = t1*wrist_2
+            t3 = (0.37)*t2
+            t4 = cos_theta3_0*t3
+            t5 = (0.31)*t1
+            t6 = cos_theta1*wrist_0
+            t7 = sin_theta1*wrist_1
+            t8 = (0.37)*t1
+            t9 = sin_theta3_0*t8
+            t10 = t5*t6 + t5*t7 + t6*t9 + t7*t9
+            cos_theta2_s0e0 = t10 - t4
+            t11 = cos_theta3_0*t8
+            t12 = t11*t6 + t11*t7
+            sin_theta2_s0e0 = sin_theta3_0*t3 + t12 + (0.31)*t2
+            t13 = cos_theta2_s0e0*sin_theta3_0
+            t14 = cos_theta3_0*sin_theta2_s0e0
+            t15 = cos_theta2_s0e0*cos_theta3_0
+            t16 = cos_theta1*t15
+            t17 = sin_theta1*t15
+            t18 = sin_theta2_s0e0*sin_theta3_0
+            t19 = cos_theta1*t18
+            t20 = sin_theta1*t18
+            axis3_0_s0e0 = (t13*unit_axis_2 + t14*unit_axis_2 + t16*unit_axis_0 + t17*unit_axis_1
+                - t19*unit_axis_0 - t20*unit_axis_1)
+            t21 = sin_theta3_0*unit_axis_2
+            t22 = cos_theta1*unit_axis_0
+            t23 = sin_theta1*unit_axis_1
+            axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta2_s0e0*t21 - t13*t22
+                - t13*t23 - t14*t22 - t14*t23)
+            axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+            root_theta5_s0e0_arg = 1.0 - (axis3_1_s0e0*axis3_1_s0e0)
+            _fail(status, ~(root_theta5_s0e0_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
+            root_theta5_s0e0 = np.sqrt(np.maximum(root_theta5_s0e0_arg, 0.0))
+            cos_theta4_b0, sin_theta4_b0 = _normalize(axis3_0_s0e0*root_theta5_s0e0,
+                axis3_2_s0e0*root_theta5_s0e0)
+            cos_theta2_s0e1 = t10 + t4
+            sin_theta2_s0e1 = (0.37)*sin_theta3_0*t1*wrist_2 + (0.31)*t1*wrist_2 - t12
+            t24 = cos_theta2_s0e1*cos_theta3_0
+            t25 = cos_theta1*t24
+            t26 = sin_theta2_s0e1*sin_theta3_0
+            t27 = cos_theta1*t26
+            t28 = sin_theta1*t24
+            t29 = sin_theta1*t26
+            axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2
+                - cos_theta3_0*sin_theta2_s0e1*unit_axis_2 - t25*unit_axis_0 - t27*unit_axis_0
+                - t28*unit_axis_1 - t29*unit_axis_1)
+            t30 = cos_theta2_s0e1*sin_theta3_0
+            axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+                - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t21 - t22*t30
+                - t23*t30)
+            root_theta5_s0e1_arg = 1.0 - (axis3_1_s0e1*axis3_1_s0e1)
+            _fail(status, ~(root_theta5_s0e1_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
+            root_theta5_s0e1 = np.sqrt(np.maximum(root_theta5_s0e1_arg, 0.0))
+            cos_theta4_b2, sin_theta4_b2 = _normalize(axis3_0_s0e1*root_theta5_s0e1,
+                axis3_2_s0e0*root_theta5_s0e1)
+            t31 = np.arctan2(sin_theta1, cos_theta1)
+            theta[..., 0] = t31
+            t32 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
+            theta[..., 1] = t32
+            t33 = np.arctan2(sin_theta3_0, cos_theta3_0)
+            theta[..., 2] = t33
+            t34 = np.arctan2(sin_theta4_b0, cos_theta4_b0)
+            theta[..., 3] = t34
+            t35 = np.arctan2(-axis3_1_s0e0, root_theta5_s0e0)
+            theta[..., 4] = t35
+            t36 = _plus_pi(t31)
+            theta[..., 5] = t36
+            t37 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
+            t38 = _pi_minus(t37)
+            theta[..., 6] = t38
+            theta[..., 7] = t33
+            t39 = np.arctan2(sin_theta4_b2, cos_theta4_b2)
+            t40 = _plus_pi(t39)
+            theta[..., 8] = t40
+            t41 = np.arctan2(-axis3_1_s0e1, root_theta5_s0e1)
+            theta[..., 9] = t41
+            theta[..., 10] = t31
+            theta[..., 11] = t37
+            t42 = _pi_minus(t33)
+            theta[..., 12] = t42
+            theta[..., 13] = t39
+            theta[..., 14] = t41
+            theta[..., 15] = t36
+            t43 = _pi_minus(t32)
+            theta[..., 16] = t43
+            theta[..., 17] = t42
+            t44 = _plus_pi(t34)
+            theta[..., 18] = t44
+            theta[..., 19] = t35
+            theta[..., 20] = t31
+            theta[..., 21] = t32
+            theta[..., 22] = t33
+            theta[..., 23] = t44
+            t45 = _pi_minus(t35)
+            theta[..., 24] = t45
+            theta[..., 25] = t36
+            theta[..., 26] = t38
+            theta[..., 27] = t33
+            theta[..., 28] = t39
+            t46 = _pi_minus(t41)
+            theta[..., 29] = t46
+            theta[..., 30] = t31
+            theta[..., 31] = t37
+            theta[..., 32] = t42
+            theta[..., 33] = t40
+            theta[..., 34] = t46
+            theta[..., 35] = t36
+            theta[..., 36] = t43
+            theta[..., 37] = t42
+            theta[..., 38] = t34
+            theta[..., 39] = t45
+            t47 = cos_theta4_b0*sin_theta1
+            t48 = t16 - t19
+            t49 = -sin_theta4_b0*t48 + t47
+            zaxis[..., 0] = -t49
+            t50 = cos_theta1*cos_theta4_b0
+            t51 = t17 - t20
+            t52 = sin_theta4_b0*t51 + t50
+            zaxis[..., 1] = t52
+            t53 = t13 + t14
+            t54 = sin_theta4_b0*t53
+            zaxis[..., 2] = t54
+            t55 = cos_theta4_b2*sin_theta1
+            t56 = t25 + t27
+            t57 = sin_theta4_b2*t56 + t55
+            zaxis[..., 3] = -t57
+            t58 = cos_theta1*cos_theta4_b2
+            t59 = t28 + t29
+            t60 = -sin_theta4_b2*t59 + t58
+            zaxis[..., 4] = t60
+            t61 = -cos_theta3_0*sin_theta2_s0e1 + t30
+            t62 = -sin_theta4_b2*t61
+            zaxis[..., 5] = -t62
+            t63 = sin_theta4_b2*t56 + t55
+            zaxis[..., 6] = -t63
+            t64 = -sin_theta4_b2*t59 + t58
+            zaxis[..., 7] = t64
+            t65 = sin_theta4_b2*t61
+            zaxis[..., 8] = t65
+            t66 = -sin_theta4_b0*t48 + t47
+            zaxis[..., 9] = -t66
+            t67 = sin_theta4_b0*t51 + t50
+            zaxis[..., 10] = t67
+            t68 = -sin_theta4_b0*t53
+            zaxis[..., 11] = -t68
+            zaxis[..., 12] = t49
+            zaxis[..., 13] = -t52
+            zaxis[..., 14] = -t54
+            zaxis[..., 15] = t57
+            zaxis[..., 16] = -t60
+            zaxis[..., 17] = t62
+            zaxis[..., 18] = t63
+            zaxis[..., 19] = -t64
+            zaxis[..., 20] = -t65
+            zaxis[..., 21] = t66
+            zaxis[..., 22] = -t67
+            zaxis[..., 23] = t68
+        if stop - start > 1:
+            theta_all[start:stop] = theta
+            zaxis_all[start:stop] = zaxis
+    failed = status_all != OK
+    if failed.any():
+        theta_all[failed] = np.nan
+        zaxis_all[failed] = np.nan
+    theta = theta_all
+    zaxis = zaxis_all
+    status = status_all.reshape(batch)
     return theta.reshape(batch + (8, 5)), zaxis.reshape(batch + (8, 3)), status
 
 
@@ -685,134 +817,160 @@ def parallel_fk(phi, mode=1):
     """
     (phi,), batch, status = _inputs(("phi", phi, 3))
     mode = _mode(mode, batch, status)
-    phi_0 = phi[..., 0]
-    phi_1 = phi[..., 1]
-    phi_2 = phi[..., 2]
-    p = np.empty(batch + (3,))
-    with np.errstate(all="ignore"):
-        cos_phi1 = np.cos(phi_0)
-        sin_phi1 = np.sin(phi_0)
-        cos_phi2 = np.cos(phi_1)
-        sin_phi2 = np.sin(phi_1)
-        cos_phi3 = np.cos(phi_2)
-        sin_phi3 = np.sin(phi_2)
-        t0 = 1.7320508075688772*cos_phi2
-        t1 = t0 + 0.15588457268119896
-        t2 = 2.0*cos_phi1
-        t3 = t2 + 0.27
-        t4 = -cos_phi3 - t3
-        t5 = 1.7320508075688772*cos_phi3
-        t6 = -t5 - 0.15588457268119896
-        t7 = cos_phi2 + t3
-        t8 = -t7
-        det_xy = -t1*t4 + t6*t8
-        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
-        inv_det_xy = (1.0/(det_xy))
-        t9 = (0.18)*cos_phi1
-        t10 = (0.18)*cos_phi2 - t9
-        t11 = (0.18)*cos_phi3 - t9
-        x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
-        t12 = 2.0*sin_phi1
-        t13 = 2.0*sin_phi3 - t12
-        t14 = 2.0*sin_phi2
-        t15 = t12 - t14
-        x1_fk = inv_det_xy*(t1*t13 + t15*t6)
-        y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
-        y1_fk = inv_det_xy*(t13*t7 - t15*t4)
-        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t16 = 0.0735 - t9
-        quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t17 = quad_a*quad_c
-        t18 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t17 + t18
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
-        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
-        root_z1 = quad_q/quad_a
-        root_z2 = quad_c/quad_q
-        platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
-        platform_x = platform_z*x1_fk + x0_fk
-        platform_y = platform_z*y1_fk + y0_fk
-        t19 = (platform_x*platform_x)
-        t20 = (platform_y*platform_y)
-        t21 = (platform_z*platform_z)
-        closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
-        t22 = 0.15588457268119896*platform_y
-        t23 = cos_phi2*platform_x
-        t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
-        closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
-        t25 = cos_phi3*platform_x
-        closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
-        t26 = 0.6235382907247958*cos_phi1
-        t27 = 0.6235382907247958*cos_phi2
-        t28 = 0.6235382907247958*cos_phi3
-        t29 = platform_x*sin_phi1
-        t30 = 6.928203230275509*cos_phi2
-        t31 = cos_phi1*sin_phi2
-        t32 = 4.0*platform_y
-        t33 = sin_phi1*t32
-        t34 = sin_phi2*t32
-        det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-            + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-            + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
-            + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-            + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-            + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
-            + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-            + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
-            - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34 + 0.6235382907247958*platform_x*sin_phi2
-            + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-            + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31 + 0.16835533849569487*platform_z
-            - 6.928203230275509*sin_phi1*t23 - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27
-            - sin_phi1*t28 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
-            - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
-            - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
-        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
-        inv_det_newton = (1.0/(det_newton))
-        t35 = sin_phi3*t32
-        t36 = 3.4641016151377544*cos_phi3
-        t37 = platform_z*t36
-        t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-        t39 = 3.4641016151377544*cos_phi2
-        t40 = platform_z*t39
-        newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t36
-            + 0.3117691453623979*sin_phi2 + sin_phi3*t39 + 0.3117691453623979*sin_phi3 + t34 - t35
-            - t37 - t40) + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
-            + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
-        t41 = 2.0*platform_z
-        t42 = cos_phi2*t41
-        t43 = 4.0*platform_x
-        t44 = sin_phi2*t43
-        t45 = -cos_phi3*t41 - sin_phi3*t43
-        t46 = 4.0*cos_phi1
-        t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
-        newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14
-            - 0.18*sin_phi2 + (0.18)*sin_phi3 - t42 - t44 - t45)
-            + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
-            + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
-        t48 = 0.3117691453623979*platform_x
-        t49 = 2.0*platform_y
-        t50 = cos_phi3*t49
-        t51 = 3.4641016151377544*t25
-        t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-        t53 = cos_phi1*t32 + (0.54)*platform_y
-        t54 = cos_phi2*t49 + 3.4641016151377544*t23
-        newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
-            + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
-            + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52 + t53)
-            + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-            + 0.3117691453623979*cos_phi2 - t48 - t53 - t54 + 0.02805922308261581)))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-            + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
-        platform_x_refined = -newton_step_x + platform_x
-        platform_y_refined = -newton_step_y + platform_y
-        platform_z_refined = -newton_step_z + platform_z
-        p[..., 0] = platform_x_refined
-        p[..., 1] = platform_y_refined
-        p[..., 2] = platform_z_refined
-    p[status != OK] = np.nan
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    mode_all = np.reshape(mode, size)
+    phi_all = phi.reshape(size, 3)
+    phi_work = np.empty((3, min(size, _CHUNK)))
+    p_all = np.empty((size, 3))
+    p_work = np.empty((3, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            mode = mode_all[start:stop]
+            phi = phi_work[:, :stop - start]
+            np.copyto(phi, phi_all[start:stop].T)
+            p = p_work[:, :stop - start].T
+        else:
+            mode = mode_all[start]
+            phi = phi_all[start]
+            p = p_all[start]
+        phi_0 = phi[0]
+        phi_1 = phi[1]
+        phi_2 = phi[2]
+        with np.errstate(all="ignore"):
+            cos_phi1 = np.cos(phi_0)
+            sin_phi1 = np.sin(phi_0)
+            cos_phi2 = np.cos(phi_1)
+            sin_phi2 = np.sin(phi_1)
+            cos_phi3 = np.cos(phi_2)
+            sin_phi3 = np.sin(phi_2)
+            t0 = 1.7320508075688772*cos_phi2
+            t1 = t0 + 0.15588457268119896
+            t2 = 2.0*cos_phi1
+            t3 = t2 + 0.27
+            t4 = -cos_phi3 - t3
+            t5 = 1.7320508075688772*cos_phi3
+            t6 = -t5 - 0.15588457268119896
+            t7 = cos_phi2 + t3
+            t8 = -t7
+            det_xy = -t1*t4 + t6*t8
+            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            inv_det_xy = (1.0/(det_xy))
+            t9 = (0.18)*cos_phi1
+            t10 = (0.18)*cos_phi2 - t9
+            t11 = (0.18)*cos_phi3 - t9
+            x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
+            t12 = 2.0*sin_phi1
+            t13 = 2.0*sin_phi3 - t12
+            t14 = 2.0*sin_phi2
+            t15 = t12 - t14
+            x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+            y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+            y1_fk = inv_det_xy*(t13*t7 - t15*t4)
+            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+            quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+            t16 = 0.0735 - t9
+            quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+            t17 = quad_a*quad_c
+            t18 = (quad_b*quad_b)
+            root_fk_arg = -4.0*t17 + t18
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            root_z1 = quad_q/quad_a
+            root_z2 = quad_c/quad_q
+            platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
+            platform_x = platform_z*x1_fk + x0_fk
+            platform_y = platform_z*y1_fk + y0_fk
+            t19 = (platform_x*platform_x)
+            t20 = (platform_y*platform_y)
+            t21 = (platform_z*platform_z)
+            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+            t22 = 0.15588457268119896*platform_y
+            t23 = cos_phi2*platform_x
+            t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+            closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+            t25 = cos_phi3*platform_x
+            closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
+            t26 = 0.6235382907247958*cos_phi1
+            t27 = 0.6235382907247958*cos_phi2
+            t28 = 0.6235382907247958*cos_phi3
+            t29 = platform_x*sin_phi1
+            t30 = 6.928203230275509*cos_phi2
+            t31 = cos_phi1*sin_phi2
+            t32 = 4.0*platform_y
+            t33 = sin_phi1*t32
+            t34 = sin_phi2*t32
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
+                - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34 + 0.6235382907247958*platform_x*sin_phi2
+                + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+                + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31 + 0.16835533849569487*platform_z
+                - 6.928203230275509*sin_phi1*t23 - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27
+                - sin_phi1*t28 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
+                - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
+                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
+            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            t35 = sin_phi3*t32
+            t36 = 3.4641016151377544*cos_phi3
+            t37 = platform_z*t36
+            t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t39 = 3.4641016151377544*cos_phi2
+            t40 = platform_z*t39
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t36
+                + 0.3117691453623979*sin_phi2 + sin_phi3*t39 + 0.3117691453623979*sin_phi3 + t34 - t35
+                - t37 - t40) + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
+                + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
+            t41 = 2.0*platform_z
+            t42 = cos_phi2*t41
+            t43 = 4.0*platform_x
+            t44 = sin_phi2*t43
+            t45 = -cos_phi3*t41 - sin_phi3*t43
+            t46 = 4.0*cos_phi1
+            t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14
+                - 0.18*sin_phi2 + (0.18)*sin_phi3 - t42 - t44 - t45)
+                + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
+                + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
+            t48 = 0.3117691453623979*platform_x
+            t49 = 2.0*platform_y
+            t50 = cos_phi3*t49
+            t51 = 3.4641016151377544*t25
+            t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t53 = cos_phi1*t32 + (0.54)*platform_y
+            t54 = cos_phi2*t49 + 3.4641016151377544*t23
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
+                + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
+                + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52 + t53)
+                + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+                + 0.3117691453623979*cos_phi2 - t48 - t53 - t54 + 0.02805922308261581)))
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            p[..., 0] = platform_x_refined
+            p[..., 1] = platform_y_refined
+            p[..., 2] = platform_z_refined
+        if stop - start > 1:
+            p_all[start:stop] = p
+    failed = status_all != OK
+    if failed.any():
+        p_all[failed] = np.nan
+    p = p_all
+    status = status_all.reshape(batch)
     return p.reshape(batch + (3,)), status
 
 
@@ -828,95 +986,118 @@ def parallel_ik(p):
     Cost per evaluation: 43 mul, 29 add, 3 div, 9 calls.
     """
     (p,), batch, status = _inputs(("p", p, 3))
-    p_0 = p[..., 0]
-    p_1 = p[..., 1]
-    p_2 = p[..., 2]
-    phi = np.empty(batch + (24,))
-    with np.errstate(all="ignore"):
-        t0 = (p_2*p_2)
-        t1 = 4.0*t0
-        t2 = 2.0*p_0 - 0.18
-        r2_phi1 = t1 + (t2*t2)
-        _fail(status, ~(np.abs(r2_phi1) > TINY), SINGULAR)
-        t3 = (p_0*p_0) + (p_1*p_1) + t0 - 0.0735
-        t4 = -0.18*p_0 + t3
-        root_phi1_arg = r2_phi1 - (t4*t4)
-        _fail(status, ~(root_phi1_arg >= -SQRT_TOL*(r2_phi1)), UNREACHABLE)
-        root_phi1 = np.sqrt(np.maximum(root_phi1_arg, 0.0))
-        inv_r2_phi1 = (1.0/(r2_phi1))
-        t5 = 2.0*p_2
-        t6 = root_phi1*t5
-        cos_phi1_0 = inv_r2_phi1*(t2*t4 + t6)
-        t7 = root_phi1*t2
-        t8 = t4*t5
-        sin_phi1_0 = inv_r2_phi1*(-t7 + t8)
-        cos_phi1_1 = inv_r2_phi1*(t2*t4 - t6)
-        sin_phi1_1 = inv_r2_phi1*(t7 + t8)
-        t9 = 1.7320508075688772*p_1
-        t10 = p_0 + 0.18
-        t11 = -t10 + t9
-        r2_phi2 = t1 + (t11*t11)
-        _fail(status, ~(np.abs(r2_phi2) > TINY), SINGULAR)
-        t12 = 0.15588457268119896*p_1
-        t13 = (0.09)*p_0 + t3
-        t14 = -t12 + t13
-        root_phi2_arg = r2_phi2 - (t14*t14)
-        _fail(status, ~(root_phi2_arg >= -SQRT_TOL*(r2_phi2)), UNREACHABLE)
-        root_phi2 = np.sqrt(np.maximum(root_phi2_arg, 0.0))
-        inv_r2_phi2 = (1.0/(r2_phi2))
-        t15 = root_phi2*t5
-        cos_phi2_0 = inv_r2_phi2*(t11*t14 + t15)
-        t16 = root_phi2*t11
-        t17 = t14*t5
-        sin_phi2_0 = inv_r2_phi2*(-t16 + t17)
-        cos_phi2_1 = inv_r2_phi2*(t11*t14 - t15)
-        sin_phi2_1 = inv_r2_phi2*(t16 + t17)
-        t18 = -t10 - t9
-        r2_phi3 = t1 + (t18*t18)
-        _fail(status, ~(np.abs(r2_phi3) > TINY), SINGULAR)
-        t19 = t12 + t13
-        root_phi3_arg = r2_phi3 - (t19*t19)
-        _fail(status, ~(root_phi3_arg >= -SQRT_TOL*(r2_phi3)), UNREACHABLE)
-        root_phi3 = np.sqrt(np.maximum(root_phi3_arg, 0.0))
-        inv_r2_phi3 = (1.0/(r2_phi3))
-        t20 = root_phi3*t5
-        cos_phi3_0 = inv_r2_phi3*(t18*t19 + t20)
-        t21 = root_phi3*t18
-        t22 = t19*t5
-        sin_phi3_0 = inv_r2_phi3*(-t21 + t22)
-        cos_phi3_1 = inv_r2_phi3*(t18*t19 - t20)
-        sin_phi3_1 = inv_r2_phi3*(t21 + t22)
-        t23 = np.arctan2(sin_phi1_0, cos_phi1_0)
-        phi[..., 0] = t23
-        t24 = np.arctan2(sin_phi2_0, cos_phi2_0)
-        phi[..., 1] = t24
-        t25 = np.arctan2(sin_phi3_0, cos_phi3_0)
-        phi[..., 2] = t25
-        t26 = np.arctan2(sin_phi1_1, cos_phi1_1)
-        phi[..., 3] = t26
-        phi[..., 4] = t24
-        phi[..., 5] = t25
-        phi[..., 6] = t23
-        t27 = np.arctan2(sin_phi2_1, cos_phi2_1)
-        phi[..., 7] = t27
-        phi[..., 8] = t25
-        phi[..., 9] = t26
-        phi[..., 10] = t27
-        phi[..., 11] = t25
-        phi[..., 12] = t23
-        phi[..., 13] = t24
-        t28 = np.arctan2(sin_phi3_1, cos_phi3_1)
-        phi[..., 14] = t28
-        phi[..., 15] = t26
-        phi[..., 16] = t24
-        phi[..., 17] = t28
-        phi[..., 18] = t23
-        phi[..., 19] = t27
-        phi[..., 20] = t28
-        phi[..., 21] = t26
-        phi[..., 22] = t27
-        phi[..., 23] = t28
-    phi[status != OK] = np.nan
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    p_all = p.reshape(size, 3)
+    p_work = np.empty((3, min(size, _CHUNK)))
+    phi_all = np.empty((size, 24))
+    phi_work = np.empty((24, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            p = p_work[:, :stop - start]
+            np.copyto(p, p_all[start:stop].T)
+            phi = phi_work[:, :stop - start].T
+        else:
+            p = p_all[start]
+            phi = phi_all[start]
+        p_0 = p[0]
+        p_1 = p[1]
+        p_2 = p[2]
+        with np.errstate(all="ignore"):
+            t0 = (p_2*p_2)
+            t1 = 4.0*t0
+            t2 = 2.0*p_0 - 0.18
+            r2_phi1 = t1 + (t2*t2)
+            _fail(status, ~(np.abs(r2_phi1) > TINY), SINGULAR)
+            t3 = (p_0*p_0) + (p_1*p_1) + t0 - 0.0735
+            t4 = -0.18*p_0 + t3
+            root_phi1_arg = r2_phi1 - (t4*t4)
+            _fail(status, ~(root_phi1_arg >= -SQRT_TOL*(r2_phi1)), UNREACHABLE)
+            root_phi1 = np.sqrt(np.maximum(root_phi1_arg, 0.0))
+            inv_r2_phi1 = (1.0/(r2_phi1))
+            t5 = 2.0*p_2
+            t6 = root_phi1*t5
+            cos_phi1_0 = inv_r2_phi1*(t2*t4 + t6)
+            t7 = root_phi1*t2
+            t8 = t4*t5
+            sin_phi1_0 = inv_r2_phi1*(-t7 + t8)
+            cos_phi1_1 = inv_r2_phi1*(t2*t4 - t6)
+            sin_phi1_1 = inv_r2_phi1*(t7 + t8)
+            t9 = 1.7320508075688772*p_1
+            t10 = p_0 + 0.18
+            t11 = -t10 + t9
+            r2_phi2 = t1 + (t11*t11)
+            _fail(status, ~(np.abs(r2_phi2) > TINY), SINGULAR)
+            t12 = 0.15588457268119896*p_1
+            t13 = (0.09)*p_0 + t3
+            t14 = -t12 + t13
+            root_phi2_arg = r2_phi2 - (t14*t14)
+            _fail(status, ~(root_phi2_arg >= -SQRT_TOL*(r2_phi2)), UNREACHABLE)
+            root_phi2 = np.sqrt(np.maximum(root_phi2_arg, 0.0))
+            inv_r2_phi2 = (1.0/(r2_phi2))
+            t15 = root_phi2*t5
+            cos_phi2_0 = inv_r2_phi2*(t11*t14 + t15)
+            t16 = root_phi2*t11
+            t17 = t14*t5
+            sin_phi2_0 = inv_r2_phi2*(-t16 + t17)
+            cos_phi2_1 = inv_r2_phi2*(t11*t14 - t15)
+            sin_phi2_1 = inv_r2_phi2*(t16 + t17)
+            t18 = -t10 - t9
+            r2_phi3 = t1 + (t18*t18)
+            _fail(status, ~(np.abs(r2_phi3) > TINY), SINGULAR)
+            t19 = t12 + t13
+            root_phi3_arg = r2_phi3 - (t19*t19)
+            _fail(status, ~(root_phi3_arg >= -SQRT_TOL*(r2_phi3)), UNREACHABLE)
+            root_phi3 = np.sqrt(np.maximum(root_phi3_arg, 0.0))
+            inv_r2_phi3 = (1.0/(r2_phi3))
+            t20 = root_phi3*t5
+            cos_phi3_0 = inv_r2_phi3*(t18*t19 + t20)
+            t21 = root_phi3*t18
+            t22 = t19*t5
+            sin_phi3_0 = inv_r2_phi3*(-t21 + t22)
+            cos_phi3_1 = inv_r2_phi3*(t18*t19 - t20)
+            sin_phi3_1 = inv_r2_phi3*(t21 + t22)
+            t23 = np.arctan2(sin_phi1_0, cos_phi1_0)
+            phi[..., 0] = t23
+            t24 = np.arctan2(sin_phi2_0, cos_phi2_0)
+            phi[..., 1] = t24
+            t25 = np.arctan2(sin_phi3_0, cos_phi3_0)
+            phi[..., 2] = t25
+            t26 = np.arctan2(sin_phi1_1, cos_phi1_1)
+            phi[..., 3] = t26
+            phi[..., 4] = t24
+            phi[..., 5] = t25
+            phi[..., 6] = t23
+            t27 = np.arctan2(sin_phi2_1, cos_phi2_1)
+            phi[..., 7] = t27
+            phi[..., 8] = t25
+            phi[..., 9] = t26
+            phi[..., 10] = t27
+            phi[..., 11] = t25
+            phi[..., 12] = t23
+            phi[..., 13] = t24
+            t28 = np.arctan2(sin_phi3_1, cos_phi3_1)
+            phi[..., 14] = t28
+            phi[..., 15] = t26
+            phi[..., 16] = t24
+            phi[..., 17] = t28
+            phi[..., 18] = t23
+            phi[..., 19] = t27
+            phi[..., 20] = t28
+            phi[..., 21] = t26
+            phi[..., 22] = t27
+            phi[..., 23] = t28
+        if stop - start > 1:
+            phi_all[start:stop] = phi
+    failed = status_all != OK
+    if failed.any():
+        phi_all[failed] = np.nan
+    phi = phi_all
+    status = status_all.reshape(batch)
     return phi.reshape(batch + (8, 3)), status
 
 
@@ -936,206 +1117,237 @@ def parallel_jacobian(phi, mode=1):
     """
     (phi,), batch, status = _inputs(("phi", phi, 3))
     mode = _mode(mode, batch, status)
-    phi_0 = phi[..., 0]
-    phi_1 = phi[..., 1]
-    phi_2 = phi[..., 2]
-    J = np.empty(batch + (9,))
-    measures = np.empty(batch + (2,))
-    with np.errstate(all="ignore"):
-        cos_phi1 = np.cos(phi_0)
-        sin_phi1 = np.sin(phi_0)
-        cos_phi2 = np.cos(phi_1)
-        sin_phi2 = np.sin(phi_1)
-        cos_phi3 = np.cos(phi_2)
-        sin_phi3 = np.sin(phi_2)
-        t0 = 1.7320508075688772*cos_phi2
-        t1 = t0 + 0.15588457268119896
-        t2 = 2.0*cos_phi1
-        t3 = t2 + 0.27
-        t4 = -cos_phi3 - t3
-        t5 = 1.7320508075688772*cos_phi3
-        t6 = -t5 - 0.15588457268119896
-        t7 = cos_phi2 + t3
-        t8 = -t7
-        det_xy = -t1*t4 + t6*t8
-        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
-        inv_det_xy = (1.0/(det_xy))
-        t9 = (0.18)*cos_phi1
-        t10 = (0.18)*cos_phi2 - t9
-        t11 = (0.18)*cos_phi3 - t9
-        x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
-        t12 = 2.0*sin_phi1
-        t13 = 2.0*sin_phi3 - t12
-        t14 = 2.0*sin_phi2
-        t15 = t12 - t14
-        x1_fk = inv_det_xy*(t1*t13 + t15*t6)
-        y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
-        y1_fk = inv_det_xy*(t13*t7 - t15*t4)
-        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t16 = 0.0735 - t9
-        quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t17 = quad_a*quad_c
-        t18 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t17 + t18
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
-        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
-        root_z1 = quad_q/quad_a
-        root_z2 = quad_c/quad_q
-        platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
-        platform_x = platform_z*x1_fk + x0_fk
-        platform_y = platform_z*y1_fk + y0_fk
-        t19 = (platform_x*platform_x)
-        t20 = (platform_y*platform_y)
-        t21 = (platform_z*platform_z)
-        closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
-        t22 = 0.15588457268119896*platform_y
-        t23 = cos_phi2*platform_x
-        t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
-        closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
-        t25 = cos_phi3*platform_x
-        t26 = 2.0*sin_phi3
-        closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t26 + t22 + t24 + t25
-        t27 = platform_x*sin_phi1
-        t28 = 4.0*platform_y
-        t29 = sin_phi1*t28
-        t30 = sin_phi2*t28
-        t31 = cos_phi1*sin_phi2
-        t32 = 0.6235382907247958*cos_phi1
-        t33 = 0.6235382907247958*cos_phi2
-        t34 = 0.6235382907247958*cos_phi3
-        t35 = 6.928203230275509*cos_phi2
-        t36 = 6.928203230275509*cos_phi3
-        t37 = (cos_phi1*sin_phi3*t35 + cos_phi3*sin_phi1*t35 + sin_phi1*t33 + sin_phi1*t34
-            + 0.05611844616523162*sin_phi1 + sin_phi2*t32 + sin_phi2*t34
-            + 0.05611844616523162*sin_phi2 + sin_phi3*t32 + sin_phi3*t33
-            + 0.05611844616523162*sin_phi3 + t31*t36)
-        det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-            + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-            + 1.2470765814495917*cos_phi1*platform_z
-            + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-            + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-            + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t29
-            + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-            + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*t30
-            + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-            - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
-            + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
-            - 6.928203230275509*sin_phi1*t25 - 1.2470765814495917*t27 - t37)
-        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
-        inv_det_newton = (1.0/(det_newton))
-        t38 = sin_phi3*t28
-        t39 = 3.4641016151377544*cos_phi3
-        t40 = platform_z*t39
-        t41 = -sin_phi1*t39
-        t42 = -0.3117691453623979*sin_phi1
-        t43 = 0.3117691453623979*platform_z + t42
-        t44 = 3.4641016151377544*cos_phi2
-        t45 = platform_z*t44
-        t46 = -sin_phi1*t44
-        t47 = (sin_phi2*t39 + 0.3117691453623979*sin_phi2 + sin_phi3*t44
-            + 0.3117691453623979*sin_phi3)
-        newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t30 - t38 - t40
-            - t45 + t47) + closure_2*(-t29 + t38 + t40 + t41 + t43)
-            + closure_3*(t29 - t30 + t43 + t45 + t46)))
-        t48 = (0.18)*sin_phi2
-        t49 = 2.0*platform_z
-        t50 = cos_phi2*t49
-        t51 = 4.0*platform_x
-        t52 = sin_phi2*t51
-        t53 = -cos_phi3*t49 - sin_phi3*t51
-        t54 = (0.18)*sin_phi3
-        t55 = -cos_phi2*t26 + cos_phi3*t14 - t54
-        t56 = (0.18)*sin_phi1
-        t57 = 4.0*cos_phi1
-        t58 = -platform_z*t57 - 0.54*platform_z + 4.0*t27 + t56
-        t59 = cos_phi3*t12 + sin_phi3*t57 + (0.36)*sin_phi3
-        t60 = cos_phi2*t12 + sin_phi2*t57 + (0.36)*sin_phi2
-        newton_step_y = (inv_det_newton*(closure_1*(-t48 - t50 - t52 - t53 - t55)
-            + closure_2*(t53 + t58 + t59) + closure_3*(t50 + t52 - t58 - t60)))
-        t61 = 0.3117691453623979*platform_x
-        t62 = 2.0*platform_y
-        t63 = cos_phi3*t62
-        t64 = 3.4641016151377544*t25
-        t65 = cos_phi1*t28 + (0.54)*platform_y
-        t66 = 0.3117691453623979*cos_phi1
-        t67 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-        t68 = cos_phi1*t39 + t66 + t67
-        t69 = cos_phi2*t62 + 3.4641016151377544*t23
-        t70 = 0.3117691453623979*cos_phi2
-        t71 = -cos_phi1*t44 - t66 - t70 - 0.02805922308261581
-        t72 = cos_phi3*t44 + t67 + t70
-        newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t63 + t64 + t69
-            + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68) + closure_3*(-t61 - t65 - t69 - t71)))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-            + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
-        platform_x_refined = -newton_step_x + platform_x
-        platform_y_refined = -newton_step_y + platform_y
-        platform_z_refined = -newton_step_z + platform_z
-        t73 = platform_x_refined*sin_phi1
-        t74 = 4.0*platform_y_refined
-        t75 = sin_phi1*t74
-        t76 = sin_phi2*t74
-        det_jacobian_p = (6.928203230275509*cos_phi1*cos_phi2*platform_z_refined
-            + 6.928203230275509*cos_phi1*cos_phi3*platform_z_refined
-            + 8.0*cos_phi1*platform_y_refined*sin_phi3
-            + 1.2470765814495917*cos_phi1*platform_z_refined
-            + 6.928203230275509*cos_phi2*cos_phi3*platform_z_refined
-            + 6.928203230275509*cos_phi2*platform_x_refined*sin_phi3
-            + 4.0*cos_phi2*platform_y_refined*sin_phi3
-            + 1.2470765814495917*cos_phi2*platform_z_refined - cos_phi2*t75
-            + 6.928203230275509*cos_phi3*platform_x_refined*sin_phi2
-            + 4.0*cos_phi3*platform_y_refined*sin_phi1
-            + 1.2470765814495917*cos_phi3*platform_z_refined - cos_phi3*t76
-            + 0.6235382907247958*platform_x_refined*sin_phi2
-            + 0.6235382907247958*platform_x_refined*sin_phi3 - 1.08*platform_y_refined*sin_phi2
-            + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t31
-            + 0.16835533849569487*platform_z_refined - t35*t73 - t36*t73 - t37
-            - 1.2470765814495917*t73)
-        _fail(status, ~(np.abs(det_jacobian_p) > TINY), SINGULAR)
-        inv_det_jacobian_p = (1.0/(det_jacobian_p))
-        t77 = sin_phi3*t74
-        t78 = platform_z_refined*t44
-        t79 = platform_z_refined*t39
-        t80 = inv_det_jacobian_p*(2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t56)
-        J[..., 0] = t80*(0.6235382907247958*platform_z_refined - t47 - t76 + t77 + t78 + t79)
-        t81 = 0.3117691453623979*platform_z_refined + t42
-        t82 = platform_x_refined*sin_phi2
-        t83 = 2.0*platform_z_refined
-        t84 = cos_phi2*t83
-        t85 = t48 + t84
-        t86 = inv_det_jacobian_p*(1.7320508075688772*platform_y_refined*sin_phi2 - t82 - t85)
-        J[..., 1] = t86*(-t41 + t75 - t77 - t79 - t81)
-        t87 = platform_x_refined*sin_phi3
-        t88 = cos_phi3*t83
-        t89 = inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t54 - t87 - t88)
-        J[..., 2] = t89*(-t46 - t75 + t76 - t78 - t81)
-        t90 = 4.0*t82
-        t91 = -4.0*t87 - t88
-        J[..., 3] = t80*(t55 + t85 + t90 + t91)
-        t92 = -platform_z_refined*t57 - 0.54*platform_z_refined + t56 + 4.0*t73
-        J[..., 4] = t86*(-t59 - t91 - t92)
-        J[..., 5] = t89*(t60 - t84 - t90 + t92)
-        t93 = 2.0*platform_y_refined
-        t94 = cos_phi3*t93
-        t95 = platform_x_refined*t39
-        t96 = cos_phi2*t93 + platform_x_refined*t44
-        J[..., 6] = t80*(-0.6235382907247958*platform_x_refined - t72 + t94 - t95 - t96)
-        t97 = platform_y_refined*t57 + (0.54)*platform_y_refined
-        J[..., 7] = t86*(0.3117691453623979*platform_x_refined - t68 - t94 + t95 - t97)
-        J[..., 8] = t89*(0.3117691453623979*platform_x_refined + t71 + t96 + t97)
-        measures[..., 0] = (0.11112454483386436)*det_jacobian_p
-        t98 = (0.9615384615384616)*platform_z_refined
-        measures[..., 1] = ((-cos_phi1*t98 + (0.9615384615384616)*platform_x_refined*sin_phi1
-            - 0.08653846153846154*sin_phi1)*(-cos_phi2*t98
-            + 0.8327167344081141*platform_y_refined*sin_phi2 - 0.08653846153846154*sin_phi2
-            - 0.4807692307692308*t82)*(-cos_phi3*t98
-            - 0.8327167344081141*platform_y_refined*sin_phi3 - 0.08653846153846154*sin_phi3
-            - 0.4807692307692308*t87))
-    J[status != OK] = np.nan
-    measures[status != OK] = np.nan
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    mode_all = np.reshape(mode, size)
+    phi_all = phi.reshape(size, 3)
+    phi_work = np.empty((3, min(size, _CHUNK)))
+    J_all = np.empty((size, 9))
+    J_work = np.empty((9, min(size, _CHUNK)))
+    measures_all = np.empty((size, 2))
+    measures_work = np.empty((2, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            mode = mode_all[start:stop]
+            phi = phi_work[:, :stop - start]
+            np.copyto(phi, phi_all[start:stop].T)
+            J = J_work[:, :stop - start].T
+            measures = measures_work[:, :stop - start].T
+        else:
+            mode = mode_all[start]
+            phi = phi_all[start]
+            J = J_all[start]
+            measures = measures_all[start]
+        phi_0 = phi[0]
+        phi_1 = phi[1]
+        phi_2 = phi[2]
+        with np.errstate(all="ignore"):
+            cos_phi1 = np.cos(phi_0)
+            sin_phi1 = np.sin(phi_0)
+            cos_phi2 = np.cos(phi_1)
+            sin_phi2 = np.sin(phi_1)
+            cos_phi3 = np.cos(phi_2)
+            sin_phi3 = np.sin(phi_2)
+            t0 = 1.7320508075688772*cos_phi2
+            t1 = t0 + 0.15588457268119896
+            t2 = 2.0*cos_phi1
+            t3 = t2 + 0.27
+            t4 = -cos_phi3 - t3
+            t5 = 1.7320508075688772*cos_phi3
+            t6 = -t5 - 0.15588457268119896
+            t7 = cos_phi2 + t3
+            t8 = -t7
+            det_xy = -t1*t4 + t6*t8
+            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            inv_det_xy = (1.0/(det_xy))
+            t9 = (0.18)*cos_phi1
+            t10 = (0.18)*cos_phi2 - t9
+            t11 = (0.18)*cos_phi3 - t9
+            x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
+            t12 = 2.0*sin_phi1
+            t13 = 2.0*sin_phi3 - t12
+            t14 = 2.0*sin_phi2
+            t15 = t12 - t14
+            x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+            y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+            y1_fk = inv_det_xy*(t13*t7 - t15*t4)
+            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+            quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+            t16 = 0.0735 - t9
+            quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+            t17 = quad_a*quad_c
+            t18 = (quad_b*quad_b)
+            root_fk_arg = -4.0*t17 + t18
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            root_z1 = quad_q/quad_a
+            root_z2 = quad_c/quad_q
+            platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
+            platform_x = platform_z*x1_fk + x0_fk
+            platform_y = platform_z*y1_fk + y0_fk
+            t19 = (platform_x*platform_x)
+            t20 = (platform_y*platform_y)
+            t21 = (platform_z*platform_z)
+            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+            t22 = 0.15588457268119896*platform_y
+            t23 = cos_phi2*platform_x
+            t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+            closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+            t25 = cos_phi3*platform_x
+            t26 = 2.0*sin_phi3
+            closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t26 + t22 + t24 + t25
+            t27 = platform_x*sin_phi1
+            t28 = 4.0*platform_y
+            t29 = sin_phi1*t28
+            t30 = sin_phi2*t28
+            t31 = cos_phi1*sin_phi2
+            t32 = 0.6235382907247958*cos_phi1
+            t33 = 0.6235382907247958*cos_phi2
+            t34 = 0.6235382907247958*cos_phi3
+            t35 = 6.928203230275509*cos_phi2
+            t36 = 6.928203230275509*cos_phi3
+            t37 = (cos_phi1*sin_phi3*t35 + cos_phi3*sin_phi1*t35 + sin_phi1*t33 + sin_phi1*t34
+                + 0.05611844616523162*sin_phi1 + sin_phi2*t32 + sin_phi2*t34
+                + 0.05611844616523162*sin_phi2 + sin_phi3*t32 + sin_phi3*t33
+                + 0.05611844616523162*sin_phi3 + t31*t36)
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t29
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*t30
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
+                - 6.928203230275509*sin_phi1*t25 - 1.2470765814495917*t27 - t37)
+            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            t38 = sin_phi3*t28
+            t39 = 3.4641016151377544*cos_phi3
+            t40 = platform_z*t39
+            t41 = -sin_phi1*t39
+            t42 = -0.3117691453623979*sin_phi1
+            t43 = 0.3117691453623979*platform_z + t42
+            t44 = 3.4641016151377544*cos_phi2
+            t45 = platform_z*t44
+            t46 = -sin_phi1*t44
+            t47 = (sin_phi2*t39 + 0.3117691453623979*sin_phi2 + sin_phi3*t44
+                + 0.3117691453623979*sin_phi3)
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t30 - t38 - t40
+                - t45 + t47) + closure_2*(-t29 + t38 + t40 + t41 + t43)
+                + closure_3*(t29 - t30 + t43 + t45 + t46)))
+            t48 = (0.18)*sin_phi2
+            t49 = 2.0*platform_z
+            t50 = cos_phi2*t49
+            t51 = 4.0*platform_x
+            t52 = sin_phi2*t51
+            t53 = -cos_phi3*t49 - sin_phi3*t51
+            t54 = (0.18)*sin_phi3
+            t55 = -cos_phi2*t26 + cos_phi3*t14 - t54
+            t56 = (0.18)*sin_phi1
+            t57 = 4.0*cos_phi1
+            t58 = -platform_z*t57 - 0.54*platform_z + 4.0*t27 + t56
+            t59 = cos_phi3*t12 + sin_phi3*t57 + (0.36)*sin_phi3
+            t60 = cos_phi2*t12 + sin_phi2*t57 + (0.36)*sin_phi2
+            newton_step_y = (inv_det_newton*(closure_1*(-t48 - t50 - t52 - t53 - t55)
+                + closure_2*(t53 + t58 + t59) + closure_3*(t50 + t52 - t58 - t60)))
+            t61 = 0.3117691453623979*platform_x
+            t62 = 2.0*platform_y
+            t63 = cos_phi3*t62
+            t64 = 3.4641016151377544*t25
+            t65 = cos_phi1*t28 + (0.54)*platform_y
+            t66 = 0.3117691453623979*cos_phi1
+            t67 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t68 = cos_phi1*t39 + t66 + t67
+            t69 = cos_phi2*t62 + 3.4641016151377544*t23
+            t70 = 0.3117691453623979*cos_phi2
+            t71 = -cos_phi1*t44 - t66 - t70 - 0.02805922308261581
+            t72 = cos_phi3*t44 + t67 + t70
+            newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t63 + t64 + t69
+                + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68) + closure_3*(-t61 - t65 - t69 - t71)))
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            t73 = platform_x_refined*sin_phi1
+            t74 = 4.0*platform_y_refined
+            t75 = sin_phi1*t74
+            t76 = sin_phi2*t74
+            det_jacobian_p = (6.928203230275509*cos_phi1*cos_phi2*platform_z_refined
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z_refined
+                + 8.0*cos_phi1*platform_y_refined*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z_refined
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z_refined
+                + 6.928203230275509*cos_phi2*platform_x_refined*sin_phi3
+                + 4.0*cos_phi2*platform_y_refined*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z_refined - cos_phi2*t75
+                + 6.928203230275509*cos_phi3*platform_x_refined*sin_phi2
+                + 4.0*cos_phi3*platform_y_refined*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z_refined - cos_phi3*t76
+                + 0.6235382907247958*platform_x_refined*sin_phi2
+                + 0.6235382907247958*platform_x_refined*sin_phi3 - 1.08*platform_y_refined*sin_phi2
+                + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t31
+                + 0.16835533849569487*platform_z_refined - t35*t73 - t36*t73 - t37
+                - 1.2470765814495917*t73)
+            _fail(status, ~(np.abs(det_jacobian_p) > TINY), SINGULAR)
+            inv_det_jacobian_p = (1.0/(det_jacobian_p))
+            t77 = sin_phi3*t74
+            t78 = platform_z_refined*t44
+            t79 = platform_z_refined*t39
+            t80 = inv_det_jacobian_p*(2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t56)
+            J[..., 0] = t80*(0.6235382907247958*platform_z_refined - t47 - t76 + t77 + t78 + t79)
+            t81 = 0.3117691453623979*platform_z_refined + t42
+            t82 = platform_x_refined*sin_phi2
+            t83 = 2.0*platform_z_refined
+            t84 = cos_phi2*t83
+            t85 = t48 + t84
+            t86 = inv_det_jacobian_p*(1.7320508075688772*platform_y_refined*sin_phi2 - t82 - t85)
+            J[..., 1] = t86*(-t41 + t75 - t77 - t79 - t81)
+            t87 = platform_x_refined*sin_phi3
+            t88 = cos_phi3*t83
+            t89 = inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t54 - t87 - t88)
+            J[..., 2] = t89*(-t46 - t75 + t76 - t78 - t81)
+            t90 = 4.0*t82
+            t91 = -4.0*t87 - t88
+            J[..., 3] = t80*(t55 + t85 + t90 + t91)
+            t92 = -platform_z_refined*t57 - 0.54*platform_z_refined + t56 + 4.0*t73
+            J[..., 4] = t86*(-t59 - t91 - t92)
+            J[..., 5] = t89*(t60 - t84 - t90 + t92)
+            t93 = 2.0*platform_y_refined
+            t94 = cos_phi3*t93
+            t95 = platform_x_refined*t39
+            t96 = cos_phi2*t93 + platform_x_refined*t44
+            J[..., 6] = t80*(-0.6235382907247958*platform_x_refined - t72 + t94 - t95 - t96)
+            t97 = platform_y_refined*t57 + (0.54)*platform_y_refined
+            J[..., 7] = t86*(0.3117691453623979*platform_x_refined - t68 - t94 + t95 - t97)
+            J[..., 8] = t89*(0.3117691453623979*platform_x_refined + t71 + t96 + t97)
+            measures[..., 0] = (0.11112454483386436)*det_jacobian_p
+            t98 = (0.9615384615384616)*platform_z_refined
+            measures[..., 1] = ((-cos_phi1*t98 + (0.9615384615384616)*platform_x_refined*sin_phi1
+                - 0.08653846153846154*sin_phi1)*(-cos_phi2*t98
+                + 0.8327167344081141*platform_y_refined*sin_phi2 - 0.08653846153846154*sin_phi2
+                - 0.4807692307692308*t82)*(-cos_phi3*t98
+                - 0.8327167344081141*platform_y_refined*sin_phi3 - 0.08653846153846154*sin_phi3
+                - 0.4807692307692308*t87))
+        if stop - start > 1:
+            J_all[start:stop] = J
+            measures_all[start:stop] = measures
+    failed = status_all != OK
+    if failed.any():
+        J_all[failed] = np.nan
+        measures_all[failed] = np.nan
+    J = J_all
+    measures = measures_all
+    status = status_all.reshape(batch)
     return J.reshape(batch + (3, 3)), measures.reshape(batch + (2,)), status
 
 
@@ -1155,198 +1367,234 @@ def fk(phi, theta, mode=1):
     """
     (phi, theta,), batch, status = _inputs(("phi", phi, 3), ("theta", theta, 5))
     mode = _mode(mode, batch, status)
-    phi_0 = phi[..., 0]
-    phi_1 = phi[..., 1]
-    phi_2 = phi[..., 2]
-    theta_0 = theta[..., 0]
-    theta_1 = theta[..., 1]
-    theta_2 = theta[..., 2]
-    theta_3 = theta[..., 3]
-    theta_4 = theta[..., 4]
-    p = np.empty(batch + (3,))
-    T = np.empty(batch + (16,))
-    with np.errstate(all="ignore"):
-        cos_phi1 = np.cos(phi_0)
-        sin_phi1 = np.sin(phi_0)
-        cos_phi2 = np.cos(phi_1)
-        sin_phi2 = np.sin(phi_1)
-        cos_phi3 = np.cos(phi_2)
-        sin_phi3 = np.sin(phi_2)
-        t0 = 1.7320508075688772*cos_phi2
-        t1 = t0 + 0.15588457268119896
-        t2 = 2.0*cos_phi1
-        t3 = t2 + 0.27
-        t4 = -cos_phi3 - t3
-        t5 = 1.7320508075688772*cos_phi3
-        t6 = -t5 - 0.15588457268119896
-        t7 = cos_phi2 + t3
-        t8 = -t7
-        det_xy = -t1*t4 + t6*t8
-        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
-        inv_det_xy = (1.0/(det_xy))
-        t9 = (0.18)*cos_phi1
-        t10 = (0.18)*cos_phi2 - t9
-        t11 = (0.18)*cos_phi3 - t9
-        x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
-        t12 = 2.0*sin_phi1
-        t13 = 2.0*sin_phi3 - t12
-        t14 = 2.0*sin_phi2
-        t15 = t12 - t14
-        x1_fk = inv_det_xy*(t1*t13 + t15*t6)
-        y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
-        y1_fk = inv_det_xy*(t13*t7 - t15*t4)
-        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t16 = 0.0735 - t9
-        quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t17 = quad_a*quad_c
-        t18 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t17 + t18
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
-        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
-        root_z1 = quad_q/quad_a
-        root_z2 = quad_c/quad_q
-        platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
-        platform_x = platform_z*x1_fk + x0_fk
-        platform_y = platform_z*y1_fk + y0_fk
-        t19 = (platform_x*platform_x)
-        t20 = (platform_y*platform_y)
-        t21 = (platform_z*platform_z)
-        closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
-        t22 = 0.15588457268119896*platform_y
-        t23 = cos_phi2*platform_x
-        t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
-        closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
-        t25 = cos_phi3*platform_x
-        closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
-        t26 = 0.6235382907247958*cos_phi1
-        t27 = 0.6235382907247958*cos_phi2
-        t28 = 0.6235382907247958*cos_phi3
-        t29 = platform_x*sin_phi1
-        t30 = 6.928203230275509*cos_phi2
-        t31 = cos_phi1*sin_phi2
-        t32 = 4.0*platform_y
-        t33 = sin_phi1*t32
-        t34 = sin_phi2*t32
-        det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-            + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-            + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
-            + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-            + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-            + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
-            + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-            + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
-            - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34 + 0.6235382907247958*platform_x*sin_phi2
-            + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-            + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31 + 0.16835533849569487*platform_z
-            - 6.928203230275509*sin_phi1*t23 - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27
-            - sin_phi1*t28 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
-            - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
-            - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
-        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
-        inv_det_newton = (1.0/(det_newton))
-        t35 = sin_phi3*t32
-        t36 = 3.4641016151377544*cos_phi3
-        t37 = platform_z*t36
-        t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-        t39 = 3.4641016151377544*cos_phi2
-        t40 = platform_z*t39
-        newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t36
-            + 0.3117691453623979*sin_phi2 + sin_phi3*t39 + 0.3117691453623979*sin_phi3 + t34 - t35
-            - t37 - t40) + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
-            + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
-        t41 = 2.0*platform_z
-        t42 = cos_phi2*t41
-        t43 = 4.0*platform_x
-        t44 = sin_phi2*t43
-        t45 = -cos_phi3*t41 - sin_phi3*t43
-        t46 = 4.0*cos_phi1
-        t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
-        newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14
-            - 0.18*sin_phi2 + (0.18)*sin_phi3 - t42 - t44 - t45)
-            + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
-            + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
-        t48 = 0.3117691453623979*platform_x
-        t49 = 2.0*platform_y
-        t50 = cos_phi3*t49
-        t51 = 3.4641016151377544*t25
-        t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-        t53 = cos_phi1*t32 + (0.54)*platform_y
-        t54 = cos_phi2*t49 + 3.4641016151377544*t23
-        newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
-            + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
-            + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52 + t53)
-            + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-            + 0.3117691453623979*cos_phi2 - t48 - t53 - t54 + 0.02805922308261581)))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-            + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
-        platform_x_refined = -newton_step_x + platform_x
-        platform_y_refined = -newton_step_y + platform_y
-        platform_z_refined = -newton_step_z + platform_z
-        cos_theta1 = np.cos(theta_0)
-        sin_theta1 = np.sin(theta_0)
-        cos_theta2 = np.cos(theta_1)
-        sin_theta2 = np.sin(theta_1)
-        cos_theta3 = np.cos(theta_2)
-        sin_theta3 = np.sin(theta_2)
-        cos_theta4 = np.cos(theta_3)
-        sin_theta4 = np.sin(theta_3)
-        cos_theta5 = np.cos(theta_4)
-        sin_theta5 = np.sin(theta_4)
-        frame2_r00 = cos_theta1*cos_theta2
-        frame2_r01 = -cos_theta1*sin_theta2
-        frame2_r10 = cos_theta2*sin_theta1
-        frame2_r11 = -sin_theta1*sin_theta2
-        frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
-        frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
-        frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
-        frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
-        frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
-        frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
-        frame3_o0 = (0.31)*frame2_r00
-        frame3_o1 = (0.31)*frame2_r10
-        frame3_o2 = (0.31)*sin_theta2
-        frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
-        frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
-        frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
-        frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
-        frame4_r20 = cos_theta4*frame3_r20
-        frame4_r21 = -frame3_r20*sin_theta4
-        frame4_o0 = frame3_o0 - 0.37*frame3_r01
-        frame4_o1 = frame3_o1 - 0.37*frame3_r11
-        frame4_o2 = frame3_o2 - 0.37*frame3_r21
-        frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
-        frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5
-        frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
-        frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5
-        frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
-        frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5
-        frame6_o0 = frame4_o0 + (0.14)*frame5_r00
-        frame6_o1 = frame4_o1 + (0.14)*frame5_r10
-        frame6_o2 = frame4_o2 + (0.14)*frame5_r20
-        p[..., 0] = platform_x_refined
-        p[..., 1] = platform_y_refined
-        p[..., 2] = platform_z_refined
-        T[..., 0] = frame5_r00
-        T[..., 1] = frame5_r01
-        T[..., 2] = -frame4_r01
-        T[..., 3] = frame6_o0 + platform_x_refined
-        T[..., 4] = frame5_r10
-        T[..., 5] = frame5_r11
-        T[..., 6] = -frame4_r11
-        T[..., 7] = frame6_o1 + platform_y_refined
-        T[..., 8] = frame5_r20
-        T[..., 9] = frame5_r21
-        T[..., 10] = -frame4_r21
-        T[..., 11] = frame6_o2 + platform_z_refined + 0.05
-        T[..., 12] = 0.0
-        T[..., 13] = 0.0
-        T[..., 14] = 0.0
-        T[..., 15] = 1.0
-    p[status != OK] = np.nan
-    T[status != OK] = np.nan
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    mode_all = np.reshape(mode, size)
+    phi_all = phi.reshape(size, 3)
+    phi_work = np.empty((3, min(size, _CHUNK)))
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK)))
+    p_all = np.empty((size, 3))
+    p_work = np.empty((3, min(size, _CHUNK)))
+    T_all = np.empty((size, 16))
+    T_work = np.empty((16, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            mode = mode_all[start:stop]
+            phi = phi_work[:, :stop - start]
+            np.copyto(phi, phi_all[start:stop].T)
+            theta = theta_work[:, :stop - start]
+            np.copyto(theta, theta_all[start:stop].T)
+            p = p_work[:, :stop - start].T
+            T = T_work[:, :stop - start].T
+        else:
+            mode = mode_all[start]
+            phi = phi_all[start]
+            theta = theta_all[start]
+            p = p_all[start]
+            T = T_all[start]
+        phi_0 = phi[0]
+        phi_1 = phi[1]
+        phi_2 = phi[2]
+        theta_0 = theta[0]
+        theta_1 = theta[1]
+        theta_2 = theta[2]
+        theta_3 = theta[3]
+        theta_4 = theta[4]
+        with np.errstate(all="ignore"):
+            cos_phi1 = np.cos(phi_0)
+            sin_phi1 = np.sin(phi_0)
+            cos_phi2 = np.cos(phi_1)
+            sin_phi2 = np.sin(phi_1)
+            cos_phi3 = np.cos(phi_2)
+            sin_phi3 = np.sin(phi_2)
+            t0 = 1.7320508075688772*cos_phi2
+            t1 = t0 + 0.15588457268119896
+            t2 = 2.0*cos_phi1
+            t3 = t2 + 0.27
+            t4 = -cos_phi3 - t3
+            t5 = 1.7320508075688772*cos_phi3
+            t6 = -t5 - 0.15588457268119896
+            t7 = cos_phi2 + t3
+            t8 = -t7
+            det_xy = -t1*t4 + t6*t8
+            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            inv_det_xy = (1.0/(det_xy))
+            t9 = (0.18)*cos_phi1
+            t10 = (0.18)*cos_phi2 - t9
+            t11 = (0.18)*cos_phi3 - t9
+            x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
+            t12 = 2.0*sin_phi1
+            t13 = 2.0*sin_phi3 - t12
+            t14 = 2.0*sin_phi2
+            t15 = t12 - t14
+            x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+            y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+            y1_fk = inv_det_xy*(t13*t7 - t15*t4)
+            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+            quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+            t16 = 0.0735 - t9
+            quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+            t17 = quad_a*quad_c
+            t18 = (quad_b*quad_b)
+            root_fk_arg = -4.0*t17 + t18
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            root_z1 = quad_q/quad_a
+            root_z2 = quad_c/quad_q
+            platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
+            platform_x = platform_z*x1_fk + x0_fk
+            platform_y = platform_z*y1_fk + y0_fk
+            t19 = (platform_x*platform_x)
+            t20 = (platform_y*platform_y)
+            t21 = (platform_z*platform_z)
+            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+            t22 = 0.15588457268119896*platform_y
+            t23 = cos_phi2*platform_x
+            t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+            closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+            t25 = cos_phi3*platform_x
+            closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
+            t26 = 0.6235382907247958*cos_phi1
+            t27 = 0.6235382907247958*cos_phi2
+            t28 = 0.6235382907247958*cos_phi3
+            t29 = platform_x*sin_phi1
+            t30 = 6.928203230275509*cos_phi2
+            t31 = cos_phi1*sin_phi2
+            t32 = 4.0*platform_y
+            t33 = sin_phi1*t32
+            t34 = sin_phi2*t32
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
+                - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34 + 0.6235382907247958*platform_x*sin_phi2
+                + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+                + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31 + 0.16835533849569487*platform_z
+                - 6.928203230275509*sin_phi1*t23 - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27
+                - sin_phi1*t28 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
+                - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
+                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
+            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            t35 = sin_phi3*t32
+            t36 = 3.4641016151377544*cos_phi3
+            t37 = platform_z*t36
+            t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t39 = 3.4641016151377544*cos_phi2
+            t40 = platform_z*t39
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t36
+                + 0.3117691453623979*sin_phi2 + sin_phi3*t39 + 0.3117691453623979*sin_phi3 + t34 - t35
+                - t37 - t40) + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
+                + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
+            t41 = 2.0*platform_z
+            t42 = cos_phi2*t41
+            t43 = 4.0*platform_x
+            t44 = sin_phi2*t43
+            t45 = -cos_phi3*t41 - sin_phi3*t43
+            t46 = 4.0*cos_phi1
+            t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14
+                - 0.18*sin_phi2 + (0.18)*sin_phi3 - t42 - t44 - t45)
+                + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
+                + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
+            t48 = 0.3117691453623979*platform_x
+            t49 = 2.0*platform_y
+            t50 = cos_phi3*t49
+            t51 = 3.4641016151377544*t25
+            t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t53 = cos_phi1*t32 + (0.54)*platform_y
+            t54 = cos_phi2*t49 + 3.4641016151377544*t23
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
+                + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
+                + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52 + t53)
+                + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+                + 0.3117691453623979*cos_phi2 - t48 - t53 - t54 + 0.02805922308261581)))
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            cos_theta1 = np.cos(theta_0)
+            sin_theta1 = np.sin(theta_0)
+            cos_theta2 = np.cos(theta_1)
+            sin_theta2 = np.sin(theta_1)
+            cos_theta3 = np.cos(theta_2)
+            sin_theta3 = np.sin(theta_2)
+            cos_theta4 = np.cos(theta_3)
+            sin_theta4 = np.sin(theta_3)
+            cos_theta5 = np.cos(theta_4)
+            sin_theta5 = np.sin(theta_4)
+            frame2_r00 = cos_theta1*cos_theta2
+            frame2_r01 = -cos_theta1*sin_theta2
+            frame2_r10 = cos_theta2*sin_theta1
+            frame2_r11 = -sin_theta1*sin_theta2
+            frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
+            frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
+            frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
+            frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
+            frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
+            frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
+            frame3_o0 = (0.31)*frame2_r00
+            frame3_o1 = (0.31)*frame2_r10
+            frame3_o2 = (0.31)*sin_theta2
+            frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
+            frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
+            frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+            frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
+            frame4_r20 = cos_theta4*frame3_r20
+            frame4_r21 = -frame3_r20*sin_theta4
+            frame4_o0 = frame3_o0 - 0.37*frame3_r01
+            frame4_o1 = frame3_o1 - 0.37*frame3_r11
+            frame4_o2 = frame3_o2 - 0.37*frame3_r21
+            frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
+            frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5
+            frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
+            frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5
+            frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
+            frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5
+            frame6_o0 = frame4_o0 + (0.14)*frame5_r00
+            frame6_o1 = frame4_o1 + (0.14)*frame5_r10
+            frame6_o2 = frame4_o2 + (0.14)*frame5_r20
+            p[..., 0] = platform_x_refined
+            p[..., 1] = platform_y_refined
+            p[..., 2] = platform_z_refined
+            T[..., 0] = frame5_r00
+            T[..., 1] = frame5_r01
+            T[..., 2] = -frame4_r01
+            T[..., 3] = frame6_o0 + platform_x_refined
+            T[..., 4] = frame5_r10
+            T[..., 5] = frame5_r11
+            T[..., 6] = -frame4_r11
+            T[..., 7] = frame6_o1 + platform_y_refined
+            T[..., 8] = frame5_r20
+            T[..., 9] = frame5_r21
+            T[..., 10] = -frame4_r21
+            T[..., 11] = frame6_o2 + platform_z_refined + 0.05
+            T[..., 12] = 0.0
+            T[..., 13] = 0.0
+            T[..., 14] = 0.0
+            T[..., 15] = 1.0
+        if stop - start > 1:
+            p_all[start:stop] = p
+            T_all[start:stop] = T
+    failed = status_all != OK
+    if failed.any():
+        p_all[failed] = np.nan
+        T_all[failed] = np.nan
+    p = p_all
+    T = T_all
+    status = status_all.reshape(batch)
     return p.reshape(batch + (3,)), T.reshape(batch + (4, 4)), status
 
 
