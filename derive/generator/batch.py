@@ -65,8 +65,9 @@ def returns_status(program: Program) -> bool:
 def batch_signatures(groups: dict[str, list[Program]], prefix: str) -> dict:
     """The batch entry points as plain data: ``{"abi": ABI_VERSION, "prefix": prefix,
     "functions": [...]}``, one entry per program (runtime-geometry programs excluded), each
-    ``{"module", "name" (NumPy), "c_name", "symbol", "inputs": [[name, size, optional]], "int_inputs": [name],
-    "outputs": [[name, shape]], "status": bool}`` in the order of the C arguments."""
+    ``{"module", "name" (NumPy), "c_name", "symbol", "inputs": [[name, size, optional]],
+    "int_inputs": [name], "outputs": [[name, shape]], "status": bool}`` in the order of the C
+    arguments."""
     functions = []
     for module, programs in groups.items():
         for program in programs:
@@ -111,8 +112,10 @@ def _function(entry: dict, prefix: str) -> dict:
         size = math.prod(shape)
         params.append(f"{real} *{name}")
         row = f"{name} + i * {size}"
-        # shape: [size] for a flat C parameter (T[16]), [rows, cols] for a 2-D one (phi[8][3])
-        arguments.append(row if len(shape) == 1 else f"({real} (*)[{shape[1]}])({row})")
+        # shape: [size] for a flat C parameter (T[16]), the dimensions for a nested one
+        # (phi[8][3] takes a pointer to rows of 3)
+        inner = "".join(f"[{d}]" for d in shape[1:])
+        arguments.append(row if len(shape) == 1 else f"({real} (*){inner})({row})")
         fill.append(f"for (k = 0; k < {size}; ++k) {name}[i * {size} + k] = ({real})NAN;")
     params.append("signed char *status")
     lines.append(f"const int result = {prefix}{entry['c_name']}({', '.join(arguments)});")
@@ -136,9 +139,9 @@ def render_batch(robot: Robot, groups: dict[str, list[Program]]) -> tuple[str, d
     functions = []
     for entry in signatures["functions"]:
         program = flat[entry["name"]]
-        # A 2-D C parameter (phi[8][3]) takes a pointer to rows; a flat one (T[16]) a pointer.
+        # A nested C parameter (phi[8][3]) takes a pointer to rows; a flat one (T[16]) a pointer.
         entry_c = dict(entry)
-        entry_c["outputs"] = [[a.name, list(a.shape) if (not a.flat and len(a.shape) == 2)
+        entry_c["outputs"] = [[a.name, list(a.shape) if (not a.flat and len(a.shape) >= 2)
                                else [a.size]] for a in program.outputs]
         functions.append(_function(entry_c, prefix))
     text = environment().get_template(TEMPLATE).render(
