@@ -49,6 +49,12 @@ class GeneratedTree:
     seconds: dict[str, float]
 
 
+#: Columns at which the templates place a function's body lines (c/robot.c.jinja,
+#: python/_functions.py.jinja): the printed lines are wrapped to fit LINE_WIDTH there.
+C_BODY_INDENT = 4
+NUMPY_BODY_INDENT = 12
+
+
 def _wrap_all(lines, indent: int, python: bool = False) -> list[str]:
     return [part for line in lines for part in wrap(line, indent, python=python)]
 
@@ -169,7 +175,7 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
         "returns": returns,
         "success": str(program.solutions or 0),
         "ops": ops,
-        "lines": _wrap_all(checks + prologue + body, 4),
+        "lines": _wrap_all(checks + prologue + body, C_BODY_INDENT),
     }
 
 
@@ -212,7 +218,7 @@ def _numpy_function(program: Program, lowered) -> dict:
         "ops": _ops_text(count_operations(lowered)),
         "lines": _wrap_all(numpy_lines(lowered, printer, outputs)
                            + (numpy_overflow_lines(outputs) if program.check_outputs else []),
-                           8, python=True),
+                           NUMPY_BODY_INDENT, python=True),
     }
 
 

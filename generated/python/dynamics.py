@@ -265,8 +265,8 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             t16 = cos_rn_theta4*rn_w3_x
             t17 = (0.37)*rn_w3_y
             t18 = rn_w3_z*sin_rn_theta4
-            rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4
-                - 0.37*t15 - t16*t17 - t17*t18)
+            rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z
+                + rn_dv3_z*sin_rn_theta4 - 0.37*t15 - t16*t17 - t17*t18)
             t19 = cos_rn_theta4*rn_dw3_x
             t20 = rn_dw3_z*sin_rn_theta4
             t21 = cos_rn_theta4*rn_w3_z
@@ -503,9 +503,9 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
                 + (0.3)*(en_vc5_y*en_vc5_y) + (0.3)*(en_vc5_z*en_vc5_z) + (0.0005)*(en_w2_x*en_w2_x)
                 + (0.00675)*(en_w2_y*en_w2_y) + (0.00825)*(en_w3_x*en_w3_x)
                 + (0.00045)*(en_w3_y*en_w3_y) + (0.00825)*(en_w3_z*en_w3_z)
-                + (0.00045)*(en_w4_x*en_w4_x) + (0.00045)*(en_w4_y*en_w4_y) + (0.0003)*(en_w4_z*en_w4_z)
-                + (0.0001)*(en_w5_x*en_w5_x) + (0.00055)*(en_w5_y*en_w5_y)
-                + (0.00055)*(en_w5_z*en_w5_z))
+                + (0.00045)*(en_w4_x*en_w4_x) + (0.00045)*(en_w4_y*en_w4_y)
+                + (0.0003)*(en_w4_z*en_w4_z) + (0.0001)*(en_w5_x*en_w5_x)
+                + (0.00055)*(en_w5_y*en_w5_y) + (0.00055)*(en_w5_z*en_w5_z))
             energy[..., 1] = ((62.784)*base_pos_2 - 2.69775*en_R3_r2_y + (0.41202)*en_R5_r2_x
                 + (13.734)*en_o3_z + (13.734)*en_o4_z + (2.43288)*sin_en_theta2 + 2.6487)
             _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
@@ -660,11 +660,12 @@ def platform_motion(phi, dphi, ddphi):
                 + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
                 + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
-                - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40 + 0.6235382907247958*platform_x*sin_phi2
-                + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-                + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37 + 0.16835533849569487*platform_z
-                - 6.928203230275509*sin_phi1*t28 - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33
-                - sin_phi1*t34 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
+                - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t28
+                - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33 - sin_phi1*t34
+                - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
             _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
@@ -675,9 +676,10 @@ def platform_motion(phi, dphi, ddphi):
             t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t45 = 3.4641016151377544*cos_phi2
             t46 = platform_z*t45
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t42
-                + 0.3117691453623979*sin_phi2 + sin_phi3*t45 + 0.3117691453623979*sin_phi3 + t40 - t41
-                - t43 - t46) + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t42 + 0.3117691453623979*sin_phi2 + sin_phi3*t45
+                + 0.3117691453623979*sin_phi3 + t40 - t41 - t43 - t46)
+                + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
                 + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
             t47 = (0.18)*sin_phi2
             t48 = (0.18)*sin_phi3
@@ -689,9 +691,10 @@ def platform_motion(phi, dphi, ddphi):
             t54 = 4.0*cos_phi1
             t55 = (0.18)*sin_phi1
             t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47 + t48
-                - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3 + t53
-                + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52 - t56)))
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47
+                + t48 - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3
+                + t53 + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52
+                - t56)))
             t57 = 0.3117691453623979*platform_x
             t58 = 2.0*platform_y
             t59 = cos_phi3*t58
@@ -701,9 +704,10 @@ def platform_motion(phi, dphi, ddphi):
             t63 = cos_phi2*t58 + 3.4641016151377544*t28
             newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
                 + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
-                + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61 + t62)
-                + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-                + 0.3117691453623979*cos_phi2 - t57 - t62 - t63 + 0.02805922308261581)))
+                + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61
+                + t62) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
+                + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -762,12 +766,12 @@ def platform_motion(phi, dphi, ddphi):
             t85 = 4.0*pm_dp2
             t86 = 3.4641016151377544*pm_dp1
             pm_vp1 = (-cos_phi2*dphi_1*t85 - cos_phi2*platform_x_refined*t84 - dphi_1*pm_dp0*t17
-                + dphi_1*sin_phi2*t86 + platform_y_refined*t0*t84 + platform_z_refined*t17*t84 - t26*t84
-                + t83)
+                + dphi_1*sin_phi2*t86 + platform_y_refined*t0*t84 + platform_z_refined*t17*t84
+                - t26*t84 + t83)
             t87 = (dphi_2*dphi_2)
             pm_vp2 = (-cos_phi3*dphi_2*t85 - cos_phi3*platform_x_refined*t87 - dphi_2*pm_dp0*t14
-                - dphi_2*sin_phi3*t86 - platform_y_refined*t5*t87 + 2.0*platform_z_refined*sin_phi3*t87
-                - t30*t87 + 2.0*t80 + 2.0*t81 + 2.0*t82)
+                - dphi_2*sin_phi3*t86 - platform_y_refined*t5*t87
+                + 2.0*platform_z_refined*sin_phi3*t87 - t30*t87 + 2.0*t80 + 2.0*t81 + 2.0*t82)
             t88 = pm_inv_det_jp*pm_vp2
             t89 = pm_inv_det_jp*pm_vp1
             t90 = pm_inv_det_jp*pm_vp0
@@ -776,9 +780,10 @@ def platform_motion(phi, dphi, ddphi):
             t93 = ddphi_2*t74
             pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-                + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t67*t90
-                - t67*t91 - t68*t88 - t68*t93 - t69*t89 - t69*t92)
+                + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+                + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t67*t90 - t67*t91 - t68*t88 - t68*t93
+                - t69*t89 - t69*t92)
             t94 = pm_jp00*t88
             t95 = pm_jp20*t89
             t96 = pm_jp10*t90
@@ -790,9 +795,10 @@ def platform_motion(phi, dphi, ddphi):
                 - pm_jp12*pm_jp20*t91 + pm_jp12*t94 + pm_jp12*t99 + pm_jp22*t96 + pm_jp22*t97)
             pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-                + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0
-                - pm_jp01*t95 - pm_jp01*t98 - pm_jp11*t94 - pm_jp11*t99 - pm_jp21*t96 - pm_jp21*t97)
+                + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+                + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t95 - pm_jp01*t98 - pm_jp11*t94
+                - pm_jp11*t99 - pm_jp21*t96 - pm_jp21*t97)
             p[..., 0] = platform_x_refined
             p[..., 1] = platform_y_refined
             p[..., 2] = platform_z_refined
@@ -967,11 +973,12 @@ def parallel_id(phi, dphi, ddphi, f_platform):
                 + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
                 + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
-                - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40 + 0.6235382907247958*platform_x*sin_phi2
-                + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-                + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37 + 0.16835533849569487*platform_z
-                - 6.928203230275509*sin_phi1*t28 - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33
-                - sin_phi1*t34 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
+                - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t28
+                - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33 - sin_phi1*t34
+                - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
             _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
@@ -982,9 +989,10 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t45 = 3.4641016151377544*cos_phi2
             t46 = platform_z*t45
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t42
-                + 0.3117691453623979*sin_phi2 + sin_phi3*t45 + 0.3117691453623979*sin_phi3 + t40 - t41
-                - t43 - t46) + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t42 + 0.3117691453623979*sin_phi2 + sin_phi3*t45
+                + 0.3117691453623979*sin_phi3 + t40 - t41 - t43 - t46)
+                + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
                 + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
             t47 = (0.18)*sin_phi2
             t48 = (0.18)*sin_phi3
@@ -996,9 +1004,10 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t54 = 4.0*cos_phi1
             t55 = (0.18)*sin_phi1
             t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47 + t48
-                - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3 + t53
-                + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52 - t56)))
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47
+                + t48 - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3
+                + t53 + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52
+                - t56)))
             t57 = 0.3117691453623979*platform_x
             t58 = 2.0*platform_y
             t59 = cos_phi3*t58
@@ -1008,9 +1017,10 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t63 = cos_phi2*t58 + 3.4641016151377544*t28
             newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
                 + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
-                + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61 + t62)
-                + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-                + 0.3117691453623979*cos_phi2 - t57 - t62 - t63 + 0.02805922308261581)))
+                + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61
+                + t62) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
+                + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -1077,12 +1087,12 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t94 = 4.0*pm_dp2
             t95 = 3.4641016151377544*pm_dp1
             pm_vp1 = (-cos_phi2*dphi_1*t94 - cos_phi2*platform_x_refined*t93 - dphi_1*pm_dp0*t17
-                + dphi_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93 - t26*t93
-                + t92)
+                + dphi_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93
+                - t26*t93 + t92)
             t96 = (dphi_2*dphi_2)
             pm_vp2 = (-cos_phi3*dphi_2*t94 - cos_phi3*platform_x_refined*t96 - dphi_2*pm_dp0*t14
-                - dphi_2*sin_phi3*t95 - platform_y_refined*t5*t96 + 2.0*platform_z_refined*sin_phi3*t96
-                - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
+                - dphi_2*sin_phi3*t95 - platform_y_refined*t5*t96
+                + 2.0*platform_z_refined*sin_phi3*t96 - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
             t97 = pm_inv_det_jp*pm_vp2
             t98 = pm_inv_det_jp*pm_vp1
             t99 = pm_inv_det_jp*pm_vp0
@@ -1091,21 +1101,22 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t102 = ddphi_2*pm_jphi2
             pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-                + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
-                - pm_inv_det_jp*t100*t67 - pm_inv_det_jp*t101*t69 - pm_inv_det_jp*t102*t68 - t67*t99
-                - t68*t97 - t69*t98)
+                + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+                + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - pm_inv_det_jp*t100*t67
+                - pm_inv_det_jp*t101*t69 - pm_inv_det_jp*t102*t68 - t67*t99 - t68*t97 - t69*t98)
             t103 = pm_jp00*t97
             t104 = pm_jp20*t98
             t105 = pm_jp10*t99
-            pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104 - pm_jp12*pm_jp20*t99
-                + pm_jp12*t103 + pm_jp22*t105 + t100*t77 - t100*t82 + t101*t79 - t101*t83 + t102*t81
-                - t102*t84)
+            pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104
+                - pm_jp12*pm_jp20*t99 + pm_jp12*t103 + pm_jp22*t105 + t100*t77 - t100*t82 + t101*t79
+                - t101*t83 + t102*t81 - t102*t84)
             pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-                + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0
-                - pm_jp01*t104 - pm_jp11*t103 - pm_jp21*t105 - t100*t85 - t101*t86 - t102*t87)
+                + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+                + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104 - pm_jp11*t103 - pm_jp21*t105
+                - t100*t85 - t101*t86 - t102*t87)
             pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddphi_0
             pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddphi_1
             pid_lhs2 = (6.3765)*cos_phi3 + (0.5166666666666667)*ddphi_2
@@ -1270,11 +1281,12 @@ def parallel_energy(phi, dphi):
                 + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t37
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
                 + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t34
-                - 6.928203230275509*cos_phi3*t35 - cos_phi3*t38 + 0.6235382907247958*platform_x*sin_phi2
-                + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-                + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t35 + 0.16835533849569487*platform_z
-                - 6.928203230275509*sin_phi1*t27 - 6.928203230275509*sin_phi1*t29 - sin_phi1*t31
-                - sin_phi1*t32 - 0.05611844616523162*sin_phi1 - sin_phi2*t30 - sin_phi2*t32
+                - 6.928203230275509*cos_phi3*t35 - cos_phi3*t38
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t35
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t27
+                - 6.928203230275509*sin_phi1*t29 - sin_phi1*t31 - sin_phi1*t32
+                - 0.05611844616523162*sin_phi1 - sin_phi2*t30 - sin_phi2*t32
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t30 - sin_phi3*t31
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t33)
             _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
@@ -1285,9 +1297,10 @@ def parallel_energy(phi, dphi):
             t42 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t43 = 3.4641016151377544*cos_phi2
             t44 = platform_z*t43
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t40
-                + 0.3117691453623979*sin_phi2 + sin_phi3*t43 + 0.3117691453623979*sin_phi3 + t38 - t39
-                - t41 - t44) + closure_2*(-sin_phi1*t40 - t37 + t39 + t41 + t42)
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t40 + 0.3117691453623979*sin_phi2 + sin_phi3*t43
+                + 0.3117691453623979*sin_phi3 + t38 - t39 - t41 - t44)
+                + closure_2*(-sin_phi1*t40 - t37 + t39 + t41 + t42)
                 + closure_3*(-sin_phi1*t43 + t37 - t38 + t42 + t44)))
             t45 = (0.18)*sin_phi2
             t46 = (0.18)*sin_phi3
@@ -1299,9 +1312,10 @@ def parallel_energy(phi, dphi):
             t52 = 4.0*cos_phi1
             t53 = (0.18)*sin_phi1
             t54 = -platform_z*t52 - 0.54*platform_z + 4.0*t33 + t53
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t45 + t46
-                - t48 - t50 - t51) + closure_2*(cos_phi3*t13 + sin_phi3*t52 + (0.36)*sin_phi3 + t51
-                + t54) + closure_3*(-cos_phi2*t13 - sin_phi2*t52 - 0.36*sin_phi2 + t48 + t50 - t54)))
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t45
+                + t46 - t48 - t50 - t51) + closure_2*(cos_phi3*t13 + sin_phi3*t52 + (0.36)*sin_phi3
+                + t51 + t54) + closure_3*(-cos_phi2*t13 - sin_phi2*t52 - 0.36*sin_phi2 + t48 + t50
+                - t54)))
             t55 = 0.3117691453623979*platform_x
             t56 = 2.0*platform_y
             t57 = cos_phi3*t56
@@ -1311,9 +1325,10 @@ def parallel_energy(phi, dphi):
             t61 = cos_phi2*t56 + 3.4641016151377544*t27
             newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t43
                 + 0.6235382907247958*platform_x - t57 + t58 + t59 + t61)
-                + closure_2*(cos_phi1*t40 + 0.3117691453623979*cos_phi1 - t55 + t57 - t58 + t59 + t60)
-                + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-                + 0.3117691453623979*cos_phi2 - t55 - t60 - t61 + 0.02805922308261581)))
+                + closure_2*(cos_phi1*t40 + 0.3117691453623979*cos_phi1 - t55 + t57 - t58 + t59
+                + t60) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t55 - t60 - t61
+                + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -1536,11 +1551,12 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
                 + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
-                - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40 + 0.6235382907247958*platform_x*sin_phi2
-                + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-                + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37 + 0.16835533849569487*platform_z
-                - 6.928203230275509*sin_phi1*t28 - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33
-                - sin_phi1*t34 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
+                - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t28
+                - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33 - sin_phi1*t34
+                - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
             _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
@@ -1551,9 +1567,10 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t45 = 3.4641016151377544*cos_phi2
             t46 = platform_z*t45
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t42
-                + 0.3117691453623979*sin_phi2 + sin_phi3*t45 + 0.3117691453623979*sin_phi3 + t40 - t41
-                - t43 - t46) + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t42 + 0.3117691453623979*sin_phi2 + sin_phi3*t45
+                + 0.3117691453623979*sin_phi3 + t40 - t41 - t43 - t46)
+                + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
                 + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
             t47 = (0.18)*sin_phi2
             t48 = (0.18)*sin_phi3
@@ -1565,9 +1582,10 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t54 = 4.0*cos_phi1
             t55 = (0.18)*sin_phi1
             t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47 + t48
-                - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3 + t53
-                + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52 - t56)))
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47
+                + t48 - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3
+                + t53 + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52
+                - t56)))
             t57 = 0.3117691453623979*platform_x
             t58 = 2.0*platform_y
             t59 = cos_phi3*t58
@@ -1577,9 +1595,10 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t63 = cos_phi2*t58 + 3.4641016151377544*t28
             newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
                 + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
-                + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61 + t62)
-                + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-                + 0.3117691453623979*cos_phi2 - t57 - t62 - t63 + 0.02805922308261581)))
+                + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61
+                + t62) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
+                + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -1645,12 +1664,12 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t94 = 4.0*pm_dp2
             t95 = 3.4641016151377544*pm_dp1
             pm_vp1 = (-cos_phi2*dq_1*t94 - cos_phi2*platform_x_refined*t93 - dq_1*pm_dp0*t17
-                + dq_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93 - t26*t93
-                + t92)
+                + dq_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93
+                - t26*t93 + t92)
             t96 = (dq_2*dq_2)
             pm_vp2 = (-cos_phi3*dq_2*t94 - cos_phi3*platform_x_refined*t96 - dq_2*pm_dp0*t14
-                - dq_2*sin_phi3*t95 - platform_y_refined*t5*t96 + 2.0*platform_z_refined*sin_phi3*t96
-                - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
+                - dq_2*sin_phi3*t95 - platform_y_refined*t5*t96
+                + 2.0*platform_z_refined*sin_phi3*t96 - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
             t97 = pm_inv_det_jp*pm_vp2
             t98 = pm_inv_det_jp*pm_vp1
             t99 = pm_inv_det_jp*pm_vp0
@@ -1659,20 +1678,22 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t102 = ddq_2*t77
             pm_ddp0 = (ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-                + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t100*t67
-                - t101*t69 - t102*t68 - t67*t99 - t68*t97 - t69*t98)
+                + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+                + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t100*t67 - t101*t69 - t102*t68 - t67*t99
+                - t68*t97 - t69*t98)
             t103 = pm_jp00*t97
             t104 = pm_jp20*t98
             t105 = pm_jp10*t99
-            pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104 - pm_jp12*pm_jp20*t99
-                + pm_jp12*t103 + pm_jp22*t105 + t100*t79 - t100*t82 + t101*t80 - t101*t83 + t102*t81
-                - t102*t84)
+            pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104
+                - pm_jp12*pm_jp20*t99 + pm_jp12*t103 + pm_jp22*t105 + t100*t79 - t100*t82 + t101*t80
+                - t101*t83 + t102*t81 - t102*t84)
             pm_ddp2 = (ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-                + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0
-                - pm_jp01*t104 - pm_jp11*t103 - pm_jp21*t105 - t100*t85 - t101*t86 - t102*t87)
+                + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+                + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104 - pm_jp11*t103 - pm_jp21*t105
+                - t100*t85 - t101*t86 - t102*t87)
             cos_rn_theta1 = np.cos(q_3)
             sin_rn_theta1 = np.sin(q_3)
             cos_rn_theta2 = np.cos(q_4)
@@ -1744,8 +1765,8 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t122 = cos_rn_theta4*rn_w3_x
             t123 = (0.37)*rn_w3_y
             t124 = rn_w3_z*sin_rn_theta4
-            rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4
-                - 0.37*t121 - t122*t123 - t123*t124)
+            rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z
+                + rn_dv3_z*sin_rn_theta4 - 0.37*t121 - t122*t123 - t123*t124)
             t125 = cos_rn_theta4*rn_dw3_x
             t126 = rn_dw3_z*sin_rn_theta4
             t127 = cos_rn_theta4*rn_w3_z
@@ -1855,17 +1876,17 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_jp10*t144 - t142*t70
                 - t145*t146 - t146*t147 - t149*t79 - t150*t70 - t152*t79 - t153*t67)
             t154 = pm_jp00*pm_jp21
-            pid_lam1 = (pm_jp00*t144 - pm_jp02*pm_jp20*t143 + t142*t69 - t142*t71 - t145*t154 + t145*t86
-                - t147*t154 + t147*t86 - t149*t80 + t149*t83 + t150*t69 - t150*t71 - t152*t80 + t152*t83
-                - t153*t69 + t153*t71)
+            pid_lam1 = (pm_jp00*t144 - pm_jp02*pm_jp20*t143 + t142*t69 - t142*t71 - t145*t154
+                + t145*t86 - t147*t154 + t147*t86 - t149*t80 + t149*t83 + t150*t69 - t150*t71
+                - t152*t80 + t152*t83 - t153*t69 + t153*t71)
             t155 = pm_jp01*pm_jp10
             pid_lam2 = (cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
                 + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
                 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
                 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
                 + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1
-                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - t142*t72 - t143*t81 - t145*t155
-                - t147*t155 - t149*t81 - t150*t72 - t152*t81 - t153*t68)
+                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - t142*t72 - t143*t81
+                - t145*t155 - t147*t155 - t149*t81 - t150*t72 - t152*t81 - t153*t68)
             tau[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
             tau[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
             tau[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2

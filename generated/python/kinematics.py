@@ -681,8 +681,8 @@ def serial_ik5_frames(point, axis):
             t30 = cos_theta2_s0e1*sin_theta3_0
             axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
                 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t21 - t22*t30
-                - t23*t30)
+                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t21
+                - t22*t30 - t23*t30)
             root_theta5_s0e1_arg = 1.0 - (axis3_1_s0e1*axis3_1_s0e1)
             _fail(status, ~(root_theta5_s0e1_arg >= -SQRT_TOL*(1.0)), UNREACHABLE)
             root_theta5_s0e1 = np.sqrt(np.maximum(root_theta5_s0e1_arg, 0.0))
@@ -914,11 +914,12 @@ def parallel_fk(phi, mode=1):
                 + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
                 + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
-                - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34 + 0.6235382907247958*platform_x*sin_phi2
-                + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-                + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31 + 0.16835533849569487*platform_z
-                - 6.928203230275509*sin_phi1*t23 - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27
-                - sin_phi1*t28 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
+                - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
+                - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27 - sin_phi1*t28
+                - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
             _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
@@ -929,9 +930,10 @@ def parallel_fk(phi, mode=1):
             t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t39 = 3.4641016151377544*cos_phi2
             t40 = platform_z*t39
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t36
-                + 0.3117691453623979*sin_phi2 + sin_phi3*t39 + 0.3117691453623979*sin_phi3 + t34 - t35
-                - t37 - t40) + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t36 + 0.3117691453623979*sin_phi2 + sin_phi3*t39
+                + 0.3117691453623979*sin_phi3 + t34 - t35 - t37 - t40)
+                + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
                 + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
             t41 = 2.0*platform_z
             t42 = cos_phi2*t41
@@ -953,9 +955,10 @@ def parallel_fk(phi, mode=1):
             t54 = cos_phi2*t49 + 3.4641016151377544*t23
             newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
                 + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
-                + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52 + t53)
-                + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-                + 0.3117691453623979*cos_phi2 - t48 - t53 - t54 + 0.02805922308261581)))
+                + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52
+                + t53) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t48 - t53 - t54
+                + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -1241,8 +1244,8 @@ def parallel_jacobian(phi, mode=1):
             t46 = -sin_phi1*t44
             t47 = (sin_phi2*t39 + 0.3117691453623979*sin_phi2 + sin_phi3*t44
                 + 0.3117691453623979*sin_phi3)
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t30 - t38 - t40
-                - t45 + t47) + closure_2*(-t29 + t38 + t40 + t41 + t43)
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t30 - t38
+                - t40 - t45 + t47) + closure_2*(-t29 + t38 + t40 + t41 + t43)
                 + closure_3*(t29 - t30 + t43 + t45 + t46)))
             t48 = (0.18)*sin_phi2
             t49 = 2.0*platform_z
@@ -1271,8 +1274,9 @@ def parallel_jacobian(phi, mode=1):
             t70 = 0.3117691453623979*cos_phi2
             t71 = -cos_phi1*t44 - t66 - t70 - 0.02805922308261581
             t72 = cos_phi3*t44 + t67 + t70
-            newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t63 + t64 + t69
-                + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68) + closure_3*(-t61 - t65 - t69 - t71)))
+            newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t63 + t64
+                + t69 + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68)
+                + closure_3*(-t61 - t65 - t69 - t71)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -1314,7 +1318,8 @@ def parallel_jacobian(phi, mode=1):
             J[..., 1] = t86*(-t41 + t75 - t77 - t79 - t81)
             t87 = platform_x_refined*sin_phi3
             t88 = cos_phi3*t83
-            t89 = inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t54 - t87 - t88)
+            t89 = (inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t54 - t87
+                - t88))
             J[..., 2] = t89*(-t46 - t75 + t76 - t78 - t81)
             t90 = 4.0*t82
             t91 = -4.0*t87 - t88
@@ -1478,11 +1483,12 @@ def fk(phi, theta, mode=1):
                 + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
                 + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
-                - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34 + 0.6235382907247958*platform_x*sin_phi2
-                + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-                + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31 + 0.16835533849569487*platform_z
-                - 6.928203230275509*sin_phi1*t23 - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27
-                - sin_phi1*t28 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
+                - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
+                - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27 - sin_phi1*t28
+                - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
             _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
@@ -1493,9 +1499,10 @@ def fk(phi, theta, mode=1):
             t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t39 = 3.4641016151377544*cos_phi2
             t40 = platform_z*t39
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t36
-                + 0.3117691453623979*sin_phi2 + sin_phi3*t39 + 0.3117691453623979*sin_phi3 + t34 - t35
-                - t37 - t40) + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t36 + 0.3117691453623979*sin_phi2 + sin_phi3*t39
+                + 0.3117691453623979*sin_phi3 + t34 - t35 - t37 - t40)
+                + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
                 + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
             t41 = 2.0*platform_z
             t42 = cos_phi2*t41
@@ -1517,9 +1524,10 @@ def fk(phi, theta, mode=1):
             t54 = cos_phi2*t49 + 3.4641016151377544*t23
             newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
                 + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
-                + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52 + t53)
-                + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-                + 0.3117691453623979*cos_phi2 - t48 - t53 - t54 + 0.02805922308261581)))
+                + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52
+                + t53) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t48 - t53 - t54
+                + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
