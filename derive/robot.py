@@ -256,7 +256,7 @@ def load_robot(path: str | Path | None = None, *, text: str | None = None,
         except OSError as error:
             raise RobotFileError(f"robot file {path}: cannot read it ({error.strerror})") from None
         try:
-            text = raw.decode("utf-8")
+            text = raw.decode("utf-8-sig")          # a byte-order mark is accepted
         except UnicodeDecodeError as error:
             raise RobotFileError(f"robot file {path}: not UTF-8 text (byte {error.start})") from None
     elif text is None:
