@@ -406,18 +406,16 @@ def test_threads(default):
 
 # --------------------------------------------------------------------------- another robot
 
-#: The C symbol prefix of the second robot. "second_" exposes a generator bug at the time of
-#: writing (the printers write SECOND_R(...) but the C template defines only H8_R: the C of a
-#: non-default prefix does not compile; `hybrid8 generate --robot F --out D` with
-#: `prefix = "second_"`, then `cc -c D/c/second_robot.c`), so the default prefix is used here.
-PREFIX = "h8_"
+#: The C symbol prefix of the second robot: not the default, so that the batch source, the
+#: symbols and the wrappers are checked to follow the robot file's prefix.
+PREFIX = "second_"
 SECOND_ROBOT = {'L1 = 0.310': 'L1 = 0.330', 'a = 1.0 ': 'a = 0.9 ', 'mass = 1.6': 'mass = 1.9',
                 'm_p = 3.0': 'm_p = 3.5', 'prefix = "h8_"': f'prefix = "{PREFIX}"',
                 'name = "paper"': 'name = "second"'}
 
 
 def test_second_robot_file(compiled, tmp_path):
-    """A robot file with other lengths, masses (and C prefix, PREFIX): built on request by load(), its
+    """A robot file with other lengths, masses and C prefix: built on request by load(), its
     compiled functions equal its NumPy functions and differ from the embedded robot's."""
     text = default_robot_text()
     for old, new in SECOND_ROBOT.items():
