@@ -44,8 +44,8 @@ compiler's identity, the flags and the CPU. ``$CC`` chooses the compiler (defaul
 (default as above, or ``-O3`` where the compiler refuses ``-march=native``).
 Building takes a few seconds for the embedded robot (its programs are derived once to render
 the batch source, about 4 s, then a 1-2 s compile) and 10-20 s for another robot file
-(derivation, CSE and the compile); progress is printed on stderr. Later uses load the cached library in
-milliseconds.
+(derivation, CSE and the compile); progress is printed on stderr. Later uses load the cached
+library in milliseconds, without importing SymPy.
 
 Where no C compiler exists, using ``compiled.kinematics`` (or ``load``) raises
 :class:`CompilerError` with a one-line message; the pure NumPy modules

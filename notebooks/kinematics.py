@@ -317,12 +317,15 @@ display(Math(rf"\left(\mathrm{{Rot}}_z(\theta_1)^T W\right)_y = {L(frame1_y)} = 
 
 # %% [markdown]
 # This is the paper's eq. 8, $-S_1\tilde P_x + C_1\tilde P_y = 0$. It is an equation
-# $A\cos\theta_1 + B\sin\theta_1 = C$ with $C = 0$, so `solve_cos_sin` returns the direction of
-# $(W_x, W_y)$ and its opposite. Branch 0 puts the wrist in front of the shoulder; branch 1 is
-# $\theta_1 + \pi$ (eqs. 9–10):
+# $A\cos\theta_1 + B\sin\theta_1 = C$ with $C = 0$: $(\cos\theta_1, \sin\theta_1)$ is the
+# direction of $(W_x, W_y)$ or its opposite. Branch 0 puts the wrist in front of the shoulder;
+# branch 1 is $\theta_1 + \pi$ (eqs. 9–10). `direction` divides $(W_x, W_y)$ by
+# $(|W_x| + |W_y|)/2$ before squaring, so the direction is exact however close the wrist centre
+# comes to joint 1's axis; exactly on it ($W_x = W_y = 0$) the singular rule gives
+# $\theta_1 = 0$ (branch 0) and $\pi$ (branch 1), and every solution is still exact:
 
 # %%
-show_steps(ik_steps, r"(cos|sin)_theta1(_\d)?")
+show_steps(ik_steps, r"theta1_(scale|inv_scale|xs|ys|norm)|(cos|sin)_theta1")
 show_angles([(0, 0), (1, 0)])
 
 # %% [markdown]
@@ -385,20 +388,27 @@ show(r"R_{35}", short(R35, arm.theta))
 show(r"R_{35}\,\hat e_x", short(R35[:, 0], arm.theta))
 
 # %% [markdown]
-# Its $y$ row, $-\sin\theta_5 = v_y$, gives two wrist branches (branch 0: $\cos\theta_5 \ge 0$).
-# The $x$ and $z$ rows give $(\cos\theta_4, \sin\theta_4) \propto \cos\theta_5\,(v_x, v_z)$,
-# so the other wrist branch, which flips $\cos\theta_5$, has $\theta_4 + \pi$. Again for
+# Its $y$ row gives $\sin\theta_5 = -v_y$; the $x$ and $z$ rows are
+# $\cos\theta_5\,(\cos\theta_4, \sin\theta_4) = (v_x, v_z)$. So wrist branch 0
+# ($\cos\theta_5 \ge 0$) has $\cos\theta_5 = |(v_x, v_z)|$ and
+# $\theta_4 = \mathrm{atan2}(v_z, v_x)$; the other wrist branch flips $\cos\theta_5$, hence
+# $\theta_4 + \pi$ and $\pi - \theta_5$. Taking $\cos\theta_5$ from $|(v_x, v_z)|$ rather
+# than $\sqrt{1 - v_y^2}$ keeps the reconstructed axis exact next to the wrist singularity
+# ($\cos\theta_5 \to 0$, where $\sqrt{1 - v_y^2}$ has an error of $\sqrt{\epsilon}$). When
+# $(v_x, v_z) = 0$ exactly, $\theta_4$ is free: 0 in wrist branch 0, $\pi$ in branch 1. Again for
 # shoulder 0, elbow 1 (branches 2 and 6):
 
 # %%
-show_steps(ik_steps, r"axis3_\d_s0e1|root_theta5_s0e1|(cos|sin)_theta5_s0e1_\d"
-                     r"|(cos|sin)_theta4_b[26]")
+show_steps(ik_steps, r"axis3_\d_s0e1|cos_theta5_s0e1")
 show_angles([(2, 3), (2, 4), (6, 3), (6, 4)])
 
 # %% [markdown]
 # Each of the 4 arm positions (shoulder × elbow) has 2 wrist solutions, so the 5-D task has
-# **8 solutions**. Where joint 1's axis passes through the wrist centre, or the tool axis lies
-# along joint 4's axis ($\cos\theta_5 = 0$), the free angle is returned as 0.
+# **8 solutions**, exact at and near every singularity (validate/test_ik_singular.py sweeps
+# targets towards each one, 1e-12 rad away and exactly at it: errors below 1e-14). Where joint
+# 1's axis passes through the wrist centre, or the tool axis lies along joint 4's axis
+# ($\cos\theta_5 = 0$), the free angle is 0 in branch 0 of its pair and $\pi$ in branch 1; at
+# the stretched or folded elbow the two elbow branches coincide.
 #
 # **Comparison with the paper (eqs. 8–29).** Steps 1–4 match eqs. 5–21 in content. For
 # $\theta_4, \theta_5$ the paper also uses the tool's **z** axis: eqs. 22–23 take $\theta_4$
@@ -454,6 +464,32 @@ CHECKS["example: the shoulder-flip twins share elbow and forearm line"] = (
 # z axis. The other two miss it by about 51°, so the paper's claim of four exact solutions of
 # the serial IK does not hold (see §4).
 #
+# **The 6-D task** (`serial_ik6`, from the generated `serial_ik6_branches`) uses the whole
+# rotation, as the paper's eqs. 22–28 do: per arm position, $R_{35} = R_{03}^T R$ gives
+# $\theta_4 = \mathrm{atan2}(r_{13}, -r_{33})$ from its z column and
+# $\theta_5 = \mathrm{atan2}(-r_{21}, -r_{22})$ from its y row, so the 6-D task has no wrist
+# singularity. Next to the stretched or folded elbow the tool point alone gives $\theta_3$ only
+# to $\sqrt{\epsilon}$ (an orientation error of about 1e-8), and on joint 1's axis it gives no
+# $\theta_1$ at all; the pose's orientation fixes both ($z \cdot y_3 = 0$ is linear in
+# $(\cos\theta_{23}, \sin\theta_{23})$, $z \cdot z_4 = 0$ in $(\cos\theta_1, \sin\theta_1)$).
+# The derivation adds the two estimates as direction vectors weighted by their conditioning
+# ($|\cos\theta_3|$ against $|\sin\theta_4|$; the wrist centre's distance from the axis
+# against the orientation equation's discriminant), so the better one wins without a switch. A
+# row counts as a solution when its *deviation* (the tool z axis's component along joint 4's
+# axis plus the wrist-centre mismatch over $L_1$) is at most the tolerance. At the stretched
+# elbow of the example's arm:
+
+# %%
+stretched = np.array(DIRECT_THETA, dtype=float)
+stretched[2] = np.pi / 2                                    # theta3 = 90 deg: elbow stretched
+T_stretched = kin.serial_fk(stretched)
+theta_s, valid_s, branch_s, _, status_s = kin.serial_ik6(T_stretched)
+errors = np.abs(kin.serial_fk(theta_s[valid_s]) - T_stretched).max(axis=(-1, -2))
+print(f"stretched elbow: {int(valid_s.sum())} rows reach the pose (the elbow branches coincide), "
+      f"largest FK error {errors.max():.1e}")
+CHECKS["6-D task exact at the stretched elbow"] = bool(valid_s.any()) and errors.max() < 1e-14
+
+# %% [markdown]
 # The derivation is also a straight-line program (`serial_ik5_program`). `hybrid8.program.evaluate`
 # runs it with plain floats, and it agrees with the generated NumPy:
 

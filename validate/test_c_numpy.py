@@ -14,9 +14,10 @@ targets (H8_E_UNREACHABLE), bad modes (H8_E_BAD_ARGUMENT) and singular configura
 - ``test_serial_ik5_*`` / ``test_parallel_*``: every IK branch, reachable targets from FK,
   unreachable ones, singular configurations (theta3, theta5 = +-90 deg, wrist on the joint-1
   axis), zero axis;
-- ``test_serial_ik6*`` / ``test_ik5`` / ``test_ik6``: the hand-written C compositions against
-  NumPy (C compacts the valid rows of the fixed NumPy slots; ``h8_serial_ik6_ex`` gives the
-  branch indices and the distance to a reachable pose).
+- ``test_serial_ik6*`` / ``test_ik5`` / ``test_ik6``: the 6-D selection (C compacts the valid
+  rows of the fixed NumPy slots of the generated ``serial_ik6_branches``, in position-branch
+  order; ``h8_serial_ik6_ex`` gives the branch indices and the distance to a reachable pose)
+  and the hybrid compositions against NumPy. Singular sweeps: validate/test_ik_singular.py.
 
 The largest difference per function is printed (``pytest -s``) and collected in ``MEASURED``.
 """
@@ -45,8 +46,9 @@ LIMITS = np.radians(np.array(ROBOT.joint_limits_deg))          # (8, 2): phi1..3
 NUMPY_MODULES = [kin] + [m for m in (importlib.import_module("hybrid8.generated.dynamics"),)
                          if getattr(m, "__all__", None)]
 HEADER_FUNCTIONS = cbuild.parse_header(cbuild.HEADER.read_text())
-#: hand-written compositions in the C template (tested below, not by the generic test)
-HANDWRITTEN = {"serial_ik6_ex", "serial_ik6", "ik5", "ik6"}
+#: the selection of exact 6-D rows in the C template (tested below, not by the generic test;
+#: their mathematics is the generated serial_ik6_branches, which the generic test covers)
+HANDWRITTEN = {"serial_ik6_ex", "serial_ik6", "ik6"}
 #: outputs that are angles (compared modulo 2 pi)
 ANGLE_OUTPUTS = {("serial_ik5", "theta"), ("serial_ik5_frames", "theta"),
                  ("parallel_ik", "phi"), ("serial_ik6_ex", "theta"), ("serial_ik6", "theta"),
@@ -150,18 +152,12 @@ def valid_inputs(name, rng, n):
     p, Tg = _hybrid_tasks(rng, 4 * n)
     return {"serial_ik6_ex": [T.reshape(n, 16), np.full(n, 1e-9)],
             "serial_ik6": [T.reshape(n, 16)],
-            "ik5": [p[:n], Tg[:n, :3, 3], Tg[:n, :3, 0]],
             "ik6": [p[:n], Tg[:n].reshape(n, 16)]}[name]
-
-
-#: C functions whose NumPy counterpart has another name (NumPy does not shadow builtins).
-NUMPY_NAMES = {"id": "inverse_dynamics"}
 
 
 def numpy_call(name, c_inputs, fn: cbuild.CFunction):
     """Call the NumPy function of the same name with the C inputs (NumPy's order: arrays, then
     int inputs); return (outputs, status or None)."""
-    name = NUMPY_NAMES.get(name, name)
     module = next((m for m in NUMPY_MODULES if name in getattr(m, "__all__", ())), None)
     if module is None:
         pytest.skip(f"{name}: no NumPy counterpart in hybrid8.generated")
@@ -256,8 +252,6 @@ def _handwritten_numpy_status(name, values):
         tol = values[1] if name == "serial_ik6_ex" else kin.IK6_TOL
         _, valid, _, _, status = kin.serial_ik6(T, tol)
         return int(status) if status != 0 else (0 if valid.any() else kin.NOT_5DOF)
-    if name == "ik5":
-        return int(kin.ik5(*values)[-1])
     _, _, valid, _, _, status = kin.ik6(values[0], np.asarray(values[1]).reshape(4, 4))
     return int(status) if status != 0 else (0 if valid.any() else kin.NOT_5DOF)
 
@@ -467,8 +461,8 @@ def _rotate_about_x(T, alpha):
 
 
 def _check_serial_ik6(lib, T, tol, label):
-    """C h8_serial_ik6_ex (compacted rows, branch indices, distance) against NumPy
-    serial_ik6 (fixed slots per position branch with a valid mask)."""
+    """C h8_serial_ik6_ex (the valid rows compacted in position-branch order, branch indices,
+    distance) against NumPy serial_ik6 (fixed slots per position branch with a valid mask)."""
     n = len(T)
     status, out = lib.serial_ik6_ex(T.reshape(n, 16), np.full(n, tol))
     theta_n, valid, branch_n, distance_n, status_n = kin.serial_ik6(T, tol)
@@ -477,9 +471,8 @@ def _check_serial_ik6(lib, T, tol, label):
         if status_n[i] != 0:
             assert status[i] == status_n[i], (label, i, status[i], status_n[i])
             continue
-        order = np.argsort(branch_n[i][valid[i]])
-        rows = theta_n[i][valid[i]][order]
-        branches = branch_n[i][valid[i]][order]
+        rows = theta_n[i][valid[i]]
+        branches = branch_n[i][valid[i]]
         if len(rows) == 0:
             assert status[i] == not5, (label, i, status[i])
             compare(f"{label}.distance", out["distance"][i], distance_n[i], angle=True)
@@ -594,8 +587,7 @@ def test_ik6(lib):
         if status_n[i] != 0:
             assert status[i] == status_n[i]
             continue
-        order = np.argsort(branch_n[i][valid[i]])
-        rows = theta_n[i][valid[i]][order]
+        rows = theta_n[i][valid[i]]
         if len(rows) == 0:
             assert status[i] == lib.status["H8_E_NOT_5DOF"]
             continue
