@@ -98,7 +98,7 @@
 #define H8_C3 H8_R(2.443315711809948e-5)
 #else
 #define H8_SINCOS_BOUND H8_R(1e5)
-#define H8_SINCOS_BLOCK 4
+#define H8_SINCOS_BLOCK 8
 #define H8_ROUND_MAGIC H8_R(0x1.8p52)           /* 1.5 * 2^52: x + M - M = round(x), |x| < 2^51 */
 #define H8_TWO_OVER_PI H8_R(0x1.45f306dc9c883p-1)
 #define H8_PIO2_1 H8_R(0x1.921fb544p+0)         /* fdlibm pio2_1, pio2_2, pio2_2t: */
@@ -118,9 +118,11 @@
 #define H8_C6 H8_R(-1.13596475577881948265e-11)
 #endif
 
+/* Inlined into every caller (gcc, clang): with n a constant there, the block loop is resolved at
+ * compile time (measured: 5 angles in 22 ns instead of 62 ns at -O3 -march=native). */
 #if defined(__GNUC__) || defined(__clang__)
-static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
-    __attribute__((unused));
+static inline void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
+    __attribute__((unused, always_inline));
 #endif
 static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
 {
@@ -201,50 +203,38 @@ static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
 /* h8_serial_fk: 47 mul, 22 add, 0 div, 10 calls. */
 int h8_serial_fk(const h8_real theta[5], h8_real T[16])
 {
-    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]))) return H8_E_NONFINITE;
-    const h8_real theta_0 = theta[0];
-    const h8_real theta_1 = theta[1];
-    const h8_real theta_2 = theta[2];
-    const h8_real theta_3 = theta[3];
-    const h8_real theta_4 = theta[4];
-    const h8_real cos_theta1 = H8_COS(theta_0);
-    const h8_real sin_theta1 = H8_SIN(theta_0);
-    const h8_real cos_theta2 = H8_COS(theta_1);
-    const h8_real sin_theta2 = H8_SIN(theta_1);
-    const h8_real cos_theta3 = H8_COS(theta_2);
-    const h8_real sin_theta3 = H8_SIN(theta_2);
-    const h8_real cos_theta4 = H8_COS(theta_3);
-    const h8_real sin_theta4 = H8_SIN(theta_3);
-    const h8_real cos_theta5 = H8_COS(theta_4);
-    const h8_real sin_theta5 = H8_SIN(theta_4);
-    const h8_real frame2_r00 = cos_theta1*cos_theta2;
-    const h8_real frame2_r01 = -cos_theta1*sin_theta2;
-    const h8_real frame2_r10 = cos_theta2*sin_theta1;
-    const h8_real frame2_r11 = -sin_theta1*sin_theta2;
-    const h8_real frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3;
-    const h8_real frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3;
-    const h8_real frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3;
-    const h8_real frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3;
-    const h8_real frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2;
-    const h8_real frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3;
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]))) return H8_E_NONFINITE;
+    h8_real cos_theta[5], sin_theta[5];
+    h8_sincos_n(5, theta, cos_theta, sin_theta);
+    const h8_real frame2_r00 = cos_theta[0]*cos_theta[1];
+    const h8_real frame2_r01 = -cos_theta[0]*sin_theta[1];
+    const h8_real frame2_r10 = cos_theta[1]*sin_theta[0];
+    const h8_real frame2_r11 = -sin_theta[0]*sin_theta[1];
+    const h8_real frame3_r00 = cos_theta[2]*frame2_r00 + frame2_r01*sin_theta[2];
+    const h8_real frame3_r01 = cos_theta[2]*frame2_r01 - frame2_r00*sin_theta[2];
+    const h8_real frame3_r10 = cos_theta[2]*frame2_r10 + frame2_r11*sin_theta[2];
+    const h8_real frame3_r11 = cos_theta[2]*frame2_r11 - frame2_r10*sin_theta[2];
+    const h8_real frame3_r20 = cos_theta[1]*sin_theta[2] + cos_theta[2]*sin_theta[1];
+    const h8_real frame3_r21 = cos_theta[1]*cos_theta[2] - sin_theta[1]*sin_theta[2];
     const h8_real frame3_o0 = (H8_R(0.31))*frame2_r00;
     const h8_real frame3_o1 = (H8_R(0.31))*frame2_r10;
-    const h8_real frame3_o2 = (H8_R(0.31))*sin_theta2;
-    const h8_real frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4;
-    const h8_real frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4;
-    const h8_real frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10;
-    const h8_real frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4;
-    const h8_real frame4_r20 = cos_theta4*frame3_r20;
-    const h8_real frame4_r21 = -frame3_r20*sin_theta4;
+    const h8_real frame3_o2 = (H8_R(0.31))*sin_theta[1];
+    const h8_real frame4_r00 = cos_theta[3]*frame3_r00 + sin_theta[0]*sin_theta[3];
+    const h8_real frame4_r01 = cos_theta[3]*sin_theta[0] - frame3_r00*sin_theta[3];
+    const h8_real frame4_r10 = -cos_theta[0]*sin_theta[3] + cos_theta[3]*frame3_r10;
+    const h8_real frame4_r11 = -cos_theta[0]*cos_theta[3] - frame3_r10*sin_theta[3];
+    const h8_real frame4_r20 = cos_theta[3]*frame3_r20;
+    const h8_real frame4_r21 = -frame3_r20*sin_theta[3];
     const h8_real frame4_o0 = frame3_o0 - H8_R(0.37)*frame3_r01;
     const h8_real frame4_o1 = frame3_o1 - H8_R(0.37)*frame3_r11;
     const h8_real frame4_o2 = frame3_o2 - H8_R(0.37)*frame3_r21;
-    const h8_real frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5;
-    const h8_real frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5;
-    const h8_real frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5;
-    const h8_real frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5;
-    const h8_real frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5;
-    const h8_real frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5;
+    const h8_real frame5_r00 = cos_theta[4]*frame4_r00 - frame3_r01*sin_theta[4];
+    const h8_real frame5_r01 = -cos_theta[4]*frame3_r01 - frame4_r00*sin_theta[4];
+    const h8_real frame5_r10 = cos_theta[4]*frame4_r10 - frame3_r11*sin_theta[4];
+    const h8_real frame5_r11 = -cos_theta[4]*frame3_r11 - frame4_r10*sin_theta[4];
+    const h8_real frame5_r20 = cos_theta[4]*frame4_r20 - frame3_r21*sin_theta[4];
+    const h8_real frame5_r21 = -cos_theta[4]*frame3_r21 - frame4_r20*sin_theta[4];
     const h8_real frame6_o0 = frame4_o0 + (H8_R(0.14))*frame5_r00;
     const h8_real frame6_o1 = frame4_o1 + (H8_R(0.14))*frame5_r10;
     const h8_real frame6_o2 = frame4_o2 + (H8_R(0.14))*frame5_r20;
@@ -270,79 +260,67 @@ int h8_serial_fk(const h8_real theta[5], h8_real T[16])
 /* h8_serial_jacobian: 61 mul, 33 add, 0 div, 10 calls. */
 int h8_serial_jacobian(const h8_real theta[5], h8_real J[30])
 {
-    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]))) return H8_E_NONFINITE;
-    const h8_real theta_0 = theta[0];
-    const h8_real theta_1 = theta[1];
-    const h8_real theta_2 = theta[2];
-    const h8_real theta_3 = theta[3];
-    const h8_real theta_4 = theta[4];
-    const h8_real cos_theta1 = H8_COS(theta_0);
-    const h8_real sin_theta1 = H8_SIN(theta_0);
-    const h8_real cos_theta2 = H8_COS(theta_1);
-    const h8_real sin_theta2 = H8_SIN(theta_1);
-    const h8_real cos_theta3 = H8_COS(theta_2);
-    const h8_real sin_theta3 = H8_SIN(theta_2);
-    const h8_real cos_theta4 = H8_COS(theta_3);
-    const h8_real sin_theta4 = H8_SIN(theta_3);
-    const h8_real cos_theta5 = H8_COS(theta_4);
-    const h8_real sin_theta5 = H8_SIN(theta_4);
-    const h8_real frame2_r00 = cos_theta1*cos_theta2;
-    const h8_real frame2_r01 = -cos_theta1*sin_theta2;
-    const h8_real frame2_r10 = cos_theta2*sin_theta1;
-    const h8_real frame2_r11 = -sin_theta1*sin_theta2;
-    const h8_real frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3;
-    const h8_real frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3;
-    const h8_real frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3;
-    const h8_real frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3;
-    const h8_real frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2;
-    const h8_real frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3;
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]))) return H8_E_NONFINITE;
+    h8_real cos_theta[5], sin_theta[5];
+    h8_sincos_n(5, theta, cos_theta, sin_theta);
+    const h8_real frame2_r00 = cos_theta[0]*cos_theta[1];
+    const h8_real frame2_r01 = -cos_theta[0]*sin_theta[1];
+    const h8_real frame2_r10 = cos_theta[1]*sin_theta[0];
+    const h8_real frame2_r11 = -sin_theta[0]*sin_theta[1];
+    const h8_real frame3_r00 = cos_theta[2]*frame2_r00 + frame2_r01*sin_theta[2];
+    const h8_real frame3_r01 = cos_theta[2]*frame2_r01 - frame2_r00*sin_theta[2];
+    const h8_real frame3_r10 = cos_theta[2]*frame2_r10 + frame2_r11*sin_theta[2];
+    const h8_real frame3_r11 = cos_theta[2]*frame2_r11 - frame2_r10*sin_theta[2];
+    const h8_real frame3_r20 = cos_theta[1]*sin_theta[2] + cos_theta[2]*sin_theta[1];
+    const h8_real frame3_r21 = cos_theta[1]*cos_theta[2] - sin_theta[1]*sin_theta[2];
     const h8_real frame3_o0 = (H8_R(0.31))*frame2_r00;
     const h8_real frame3_o1 = (H8_R(0.31))*frame2_r10;
-    const h8_real frame3_o2 = (H8_R(0.31))*sin_theta2;
-    const h8_real frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4;
-    const h8_real frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4;
-    const h8_real frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10;
-    const h8_real frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4;
-    const h8_real frame4_r20 = cos_theta4*frame3_r20;
-    const h8_real frame4_r21 = -frame3_r20*sin_theta4;
+    const h8_real frame3_o2 = (H8_R(0.31))*sin_theta[1];
+    const h8_real frame4_r00 = cos_theta[3]*frame3_r00 + sin_theta[0]*sin_theta[3];
+    const h8_real frame4_r01 = cos_theta[3]*sin_theta[0] - frame3_r00*sin_theta[3];
+    const h8_real frame4_r10 = -cos_theta[0]*sin_theta[3] + cos_theta[3]*frame3_r10;
+    const h8_real frame4_r11 = -cos_theta[0]*cos_theta[3] - frame3_r10*sin_theta[3];
+    const h8_real frame4_r20 = cos_theta[3]*frame3_r20;
+    const h8_real frame4_r21 = -frame3_r20*sin_theta[3];
     const h8_real frame4_o0 = frame3_o0 - H8_R(0.37)*frame3_r01;
     const h8_real frame4_o1 = frame3_o1 - H8_R(0.37)*frame3_r11;
     const h8_real frame4_o2 = frame3_o2 - H8_R(0.37)*frame3_r21;
-    const h8_real frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5;
-    const h8_real frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5;
-    const h8_real frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5;
+    const h8_real frame5_r00 = cos_theta[4]*frame4_r00 - frame3_r01*sin_theta[4];
+    const h8_real frame5_r10 = cos_theta[4]*frame4_r10 - frame3_r11*sin_theta[4];
+    const h8_real frame5_r20 = cos_theta[4]*frame4_r20 - frame3_r21*sin_theta[4];
     const h8_real frame6_o0 = frame4_o0 + (H8_R(0.14))*frame5_r00;
     const h8_real frame6_o1 = frame4_o1 + (H8_R(0.14))*frame5_r10;
     const h8_real frame6_o2 = frame4_o2 + (H8_R(0.14))*frame5_r20;
     const h8_real t0 = -frame6_o1;
     J[0] = t0;
-    J[1] = -cos_theta1*frame6_o2;
+    J[1] = -cos_theta[0]*frame6_o2;
     const h8_real t1 = -frame6_o2;
-    const h8_real t2 = frame3_o2 + t1;
-    J[2] = cos_theta1*t2;
-    const h8_real t3 = frame4_o2 + t1;
-    const h8_real t4 = frame4_o1 + t0;
-    J[3] = frame3_r11*t3 - frame3_r21*t4;
-    J[4] = frame4_r11*t3 - frame4_r21*t4;
+    const h8_real t2 = -frame3_o2 - t1;
+    J[2] = -cos_theta[0]*t2;
+    const h8_real t3 = -frame4_o2 - t1;
+    const h8_real t4 = -frame4_o1 - t0;
+    J[3] = -frame3_r11*t3 + frame3_r21*t4;
+    J[4] = -frame4_r11*t3 + frame4_r21*t4;
     J[5] = frame6_o0;
-    J[6] = -frame6_o2*sin_theta1;
-    J[7] = sin_theta1*t2;
+    J[6] = -frame6_o2*sin_theta[0];
+    J[7] = -sin_theta[0]*t2;
     const h8_real t5 = -frame6_o0;
-    const h8_real t6 = frame4_o0 + t5;
-    J[8] = -frame3_r01*t3 + frame3_r21*t6;
-    J[9] = -frame4_r01*t3 + frame4_r21*t6;
+    const h8_real t6 = -frame4_o0 - t5;
+    J[8] = frame3_r01*t3 - frame3_r21*t6;
+    J[9] = frame4_r01*t3 - frame4_r21*t6;
     J[10] = H8_R(0.0);
-    J[11] = cos_theta1*frame6_o0 + frame6_o1*sin_theta1;
-    J[12] = -cos_theta1*(frame3_o0 + t5) - sin_theta1*(frame3_o1 + t0);
-    J[13] = frame3_r01*t4 - frame3_r11*t6;
-    J[14] = frame4_r01*t4 - frame4_r11*t6;
+    J[11] = cos_theta[0]*frame6_o0 + frame6_o1*sin_theta[0];
+    J[12] = cos_theta[0]*(-frame3_o0 - t5) + sin_theta[0]*(-frame3_o1 - t0);
+    J[13] = -frame3_r01*t4 + frame3_r11*t6;
+    J[14] = -frame4_r01*t4 + frame4_r11*t6;
     J[15] = H8_R(0.0);
-    J[16] = sin_theta1;
-    J[17] = sin_theta1;
+    J[16] = sin_theta[0];
+    J[17] = sin_theta[0];
     J[18] = -frame3_r01;
     J[19] = -frame4_r01;
     J[20] = H8_R(0.0);
-    const h8_real t7 = -cos_theta1;
+    const h8_real t7 = -cos_theta[0];
     J[21] = t7;
     J[22] = t7;
     J[23] = -frame3_r11;
@@ -355,839 +333,525 @@ int h8_serial_jacobian(const h8_real theta[5], h8_real J[30])
     return 0;
 }
 
-/* h8_serial_singularity: 7 mul, 2 add, 0 div, 5 calls. */
+/* h8_serial_singularity: 7 mul, 2 add, 0 div, 6 calls. */
 int h8_serial_singularity(const h8_real theta[5], h8_real measures[2])
 {
-    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]))) return H8_E_NONFINITE;
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]))) return H8_E_NONFINITE;
     const h8_real theta_1 = theta[1];
     const h8_real theta_2 = theta[2];
     const h8_real theta_4 = theta[4];
-    const h8_real cos_theta2 = H8_COS(theta_1);
-    const h8_real sin_theta2 = H8_SIN(theta_1);
-    const h8_real cos_theta3 = H8_COS(theta_2);
-    const h8_real sin_theta3 = H8_SIN(theta_2);
-    const h8_real cos_theta5 = H8_COS(theta_4);
-    measures[0] = (H8_R(0.014705882352941176))*cos_theta3*(H8_R(37.0)*cos_theta2*sin_theta3 + H8_R(31.0)*cos_theta2 + H8_R(37.0)*cos_theta3*sin_theta2);
-    measures[1] = cos_theta5;
+    const h8_real angles_theta[3] = {theta_1, theta_2, theta_4};
+    h8_real cos_theta[3], sin_theta[3];
+    h8_sincos_n(3, angles_theta, cos_theta, sin_theta);
+    measures[0] = (H8_R(0.014705882352941176))*cos_theta[1]*(H8_R(37.0)*cos_theta[0]*sin_theta[1]
+        + H8_R(31.0)*cos_theta[0] + H8_R(37.0)*cos_theta[1]*sin_theta[0]);
+    measures[1] = cos_theta[2];
     return 0;
 }
 
-/* h8_serial_ik5: 102 mul, 48 add, 5 div, 38 calls. */
+/* h8_serial_ik5: 96 mul, 47 add, 8 div, 23 calls. */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5])
 {
-    if (!(isfinite(point[0]) && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0]) && isfinite(axis[1]) && isfinite(axis[2]))) return H8_E_NONFINITE;
+    if (!(isfinite(point[0]) && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0])
+        && isfinite(axis[1]) && isfinite(axis[2]))) return H8_E_NONFINITE;
     const h8_real point_0 = point[0];
     const h8_real point_1 = point[1];
     const h8_real point_2 = point[2];
     const h8_real axis_0 = axis[0];
     const h8_real axis_1 = axis[1];
     const h8_real axis_2 = axis[2];
-    const h8_real axis_quarter_0 = (H8_R(0.25))*H8_FABS(axis_0);
-    const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
-    const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
-    const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
-    const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
-    const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
-    const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
-    const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
-    const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1) + (axis_scaled_2*axis_scaled_2));
-    const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
-    const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
-    const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
-    const h8_real unit_axis_2 = axis_inv_norm*axis_scaled_2;
+    const h8_real axis_norm_arg = (axis_0*axis_0) + (axis_1*axis_1) + (axis_2*axis_2);
+    if (!(axis_norm_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_BAD_ARGUMENT;
+    const h8_real axis_norm = (axis_norm_arg > H8_R(0.0)) ? H8_SQRT(axis_norm_arg) : H8_R(0.0);
+    if (!(H8_FABS(axis_norm) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    const h8_real t0 = (H8_R(1.0)/(axis_norm));
+    const h8_real unit_axis_0 = axis_0*t0;
+    const h8_real unit_axis_1 = axis_1*t0;
+    const h8_real unit_axis_2 = axis_2*t0;
     const h8_real wrist_0 = point_0 - H8_R(0.14)*unit_axis_0;
     const h8_real wrist_1 = point_1 - H8_R(0.14)*unit_axis_1;
     const h8_real wrist_2 = point_2 - H8_R(0.14)*unit_axis_2;
-    const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
-    const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
-    const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
-    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
-    const h8_real theta1_xs = theta1_inv_scale*wrist_0;
-    const h8_real theta1_ys = theta1_inv_scale*wrist_1;
-    const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
-    const h8_real t0 = (H8_R(1.0)/(theta1_norm));
-    const int t1 = theta1_scale > H8_R(0.0);
-    const h8_real cos_theta1 = ((t1) ? (t0*theta1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1 = ((t1) ? (t0*theta1_ys) : (H8_R(0.0)));
+    const h8_real cos_theta1_x = wrist_0;
+    const h8_real cos_theta1_y = wrist_1;
+    const h8_real cos_theta1_n = H8_SQRT(cos_theta1_x*cos_theta1_x + cos_theta1_y*cos_theta1_y);
+    const int cos_theta1_free = !(cos_theta1_n > H8_TINY);
+    const h8_real cos_theta1 = cos_theta1_free ? H8_R(1.0) : cos_theta1_x/cos_theta1_n;
+    const h8_real sin_theta1 = cos_theta1_free ? H8_R(0.0) : cos_theta1_y/cos_theta1_n;
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
-    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq + H8_R(-0.00166464);
+    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
+        + H8_R(-0.00166464);
     if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(0.05262436)))) return H8_E_UNREACHABLE;
-    const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg) : H8_R(0.0);
+    const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg)
+        : H8_R(0.0);
     const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
     const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
     const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
     if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t2 = (H8_R(1.0)/(det_theta2_s0e0));
-    const h8_real t3 = t2*wrist_2;
-    const h8_real t4 = (H8_R(0.37))*t3;
-    const h8_real t5 = cos_theta3_0*t4;
-    const h8_real t6 = (H8_R(0.31))*t2;
-    const h8_real t7 = cos_theta1*wrist_0;
-    const h8_real t8 = sin_theta1*wrist_1;
-    const h8_real t9 = (H8_R(0.37))*t2;
-    const h8_real t10 = sin_theta3_0*t9;
-    const h8_real t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8;
-    const h8_real cos_theta2_s0e0 = t11 - t5;
-    const h8_real t12 = cos_theta3_0*t9;
-    const h8_real t13 = t12*t7 + t12*t8;
-    const h8_real sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (H8_R(0.31))*t3;
-    const h8_real cos_theta2_s0e1 = t11 + t5;
-    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t2*wrist_2 - t13 + (H8_R(0.31))*t2*wrist_2;
-    const h8_real t14 = sin_theta2_s0e0*unit_axis_2;
-    const h8_real t15 = cos_theta2_s0e0*cos_theta3_0;
-    const h8_real t16 = cos_theta1*unit_axis_0;
-    const h8_real t17 = sin_theta1*unit_axis_1;
-    const h8_real t18 = sin_theta2_s0e0*sin_theta3_0;
-    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t14 + t15*t16 + t15*t17 - t16*t18 - t17*t18;
-    const h8_real t19 = cos_theta2_s0e0*sin_theta3_0;
-    const h8_real t20 = cos_theta3_0*sin_theta2_s0e0;
-    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t14 - t16*t19 - t16*t20 - t17*t19 - t17*t20;
+    const h8_real t1 = (H8_R(1.0)/(det_theta2_s0e0));
+    const h8_real t2 = t1*wrist_2;
+    const h8_real t3 = (H8_R(0.37))*t2;
+    const h8_real t4 = cos_theta3_0*t3;
+    const h8_real t5 = (H8_R(0.31))*t1;
+    const h8_real t6 = cos_theta1*wrist_0;
+    const h8_real t7 = sin_theta1*wrist_1;
+    const h8_real t8 = (H8_R(0.37))*t1;
+    const h8_real t9 = sin_theta3_0*t8;
+    const h8_real t10 = t5*t6 + t5*t7 + t6*t9 + t7*t9;
+    const h8_real cos_theta2_s0e0 = t10 - t4;
+    const h8_real t11 = cos_theta3_0*t8;
+    const h8_real t12 = t11*t6 + t11*t7;
+    const h8_real sin_theta2_s0e0 = sin_theta3_0*t3 + t12 + (H8_R(0.31))*t2;
+    const h8_real t13 = sin_theta2_s0e0*unit_axis_2;
+    const h8_real t14 = cos_theta2_s0e0*cos_theta3_0;
+    const h8_real t15 = cos_theta1*unit_axis_0;
+    const h8_real t16 = sin_theta1*unit_axis_1;
+    const h8_real t17 = sin_theta2_s0e0*sin_theta3_0;
+    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t13
+        + t14*t15 + t14*t16 - t15*t17 - t16*t17;
+    const h8_real t18 = cos_theta2_s0e0*sin_theta3_0;
+    const h8_real t19 = cos_theta3_0*sin_theta2_s0e0;
+    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t13
+        - t15*t18 - t15*t19 - t16*t18 - t16*t19;
     const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
-    const h8_real t21 = (axis3_2_s0e0*axis3_2_s0e0);
-    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t21);
-    const h8_real t22 = sin_theta2_s0e1*unit_axis_2;
-    const h8_real t23 = cos_theta2_s0e1*cos_theta3_0;
-    const h8_real t24 = sin_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t22 - t16*t23 - t16*t24 - t17*t23 - t17*t24;
-    const h8_real t25 = cos_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2 + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t22 - t16*t25 - t17*t25;
-    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t21);
-    const h8_real t26 = H8_ATAN2(sin_theta1, cos_theta1);
-    theta[0][0] = t26;
-    const h8_real t27 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
-    theta[0][1] = t27;
-    const h8_real t28 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
-    theta[0][2] = t28;
-    const h8_real t29 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e0);
-    const int t30 = cos_theta5_s0e0 > H8_R(0.0);
-    theta[0][3] = ((t30) ? (t29) : (H8_R(0.0)));
-    const h8_real t31 = H8_ATAN2(-axis3_1_s0e0, cos_theta5_s0e0);
-    theta[0][4] = t31;
-    const h8_real t32 = H8_PLUS_PI(t26);
-    theta[1][0] = t32;
-    const h8_real t33 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
-    const h8_real t34 = H8_PI_MINUS(t33);
-    theta[1][1] = t34;
-    theta[1][2] = t28;
-    const h8_real t35 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e1);
-    const h8_real t36 = H8_PLUS_PI(t35);
-    const int t37 = cos_theta5_s0e1 > H8_R(0.0);
-    theta[1][3] = ((t37) ? (t36) : (H8_R(0.0)));
-    const h8_real t38 = H8_ATAN2(-axis3_1_s0e1, cos_theta5_s0e1);
-    theta[1][4] = t38;
-    theta[2][0] = t26;
-    theta[2][1] = t33;
-    const h8_real t39 = H8_PI_MINUS(t28);
-    theta[2][2] = t39;
-    theta[2][3] = ((t37) ? (t35) : (H8_R(0.0)));
-    theta[2][4] = t38;
-    theta[3][0] = t32;
-    const h8_real t40 = H8_PI_MINUS(t27);
-    theta[3][1] = t40;
-    theta[3][2] = t39;
-    const h8_real t41 = H8_PLUS_PI(t29);
-    theta[3][3] = ((t30) ? (t41) : (H8_R(0.0)));
-    theta[3][4] = t31;
-    theta[4][0] = t26;
-    theta[4][1] = t27;
-    theta[4][2] = t28;
-    theta[4][3] = ((t30) ? (t41) : (H8_R(3.141592653589793)));
-    const h8_real t42 = H8_PI_MINUS(t31);
-    theta[4][4] = t42;
-    theta[5][0] = t32;
-    theta[5][1] = t34;
-    theta[5][2] = t28;
-    theta[5][3] = ((t37) ? (H8_PLUS_PI(t36)) : (H8_R(3.141592653589793)));
-    const h8_real t43 = H8_PI_MINUS(t38);
-    theta[5][4] = t43;
-    theta[6][0] = t26;
-    theta[6][1] = t33;
-    theta[6][2] = t39;
-    theta[6][3] = ((t37) ? (t36) : (H8_R(3.141592653589793)));
-    theta[6][4] = t43;
-    theta[7][0] = t32;
-    theta[7][1] = t40;
-    theta[7][2] = t39;
-    theta[7][3] = ((t30) ? (H8_PLUS_PI(t41)) : (H8_R(3.141592653589793)));
-    theta[7][4] = t42;
+    const h8_real root_theta5_s0e0_arg = H8_R(1.0) - (axis3_1_s0e0*axis3_1_s0e0);
+    if (!(root_theta5_s0e0_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
+    const h8_real root_theta5_s0e0 = (root_theta5_s0e0_arg > H8_R(0.0))
+        ? H8_SQRT(root_theta5_s0e0_arg) : H8_R(0.0);
+    const h8_real cos_theta4_b0_x = axis3_0_s0e0*root_theta5_s0e0;
+    const h8_real cos_theta4_b0_y = axis3_2_s0e0*root_theta5_s0e0;
+    const h8_real cos_theta4_b0_n = H8_SQRT(cos_theta4_b0_x*cos_theta4_b0_x
+        + cos_theta4_b0_y*cos_theta4_b0_y);
+    const int cos_theta4_b0_free = !(cos_theta4_b0_n > H8_TINY);
+    const h8_real cos_theta4_b0 = cos_theta4_b0_free ? H8_R(1.0) : cos_theta4_b0_x/cos_theta4_b0_n;
+    const h8_real sin_theta4_b0 = cos_theta4_b0_free ? H8_R(0.0) : cos_theta4_b0_y/cos_theta4_b0_n;
+    const h8_real cos_theta2_s0e1 = t10 + t4;
+    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t1*wrist_2 + (H8_R(0.31))*t1*wrist_2
+        - t12;
+    const h8_real t20 = sin_theta2_s0e1*unit_axis_2;
+    const h8_real t21 = cos_theta2_s0e1*cos_theta3_0;
+    const h8_real t22 = sin_theta2_s0e1*sin_theta3_0;
+    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t20
+        - t15*t21 - t15*t22 - t16*t21 - t16*t22;
+    const h8_real t23 = cos_theta2_s0e1*sin_theta3_0;
+    const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t20 - t15*t23
+        - t16*t23;
+    const h8_real root_theta5_s0e1_arg = H8_R(1.0) - (axis3_1_s0e1*axis3_1_s0e1);
+    if (!(root_theta5_s0e1_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
+    const h8_real root_theta5_s0e1 = (root_theta5_s0e1_arg > H8_R(0.0))
+        ? H8_SQRT(root_theta5_s0e1_arg) : H8_R(0.0);
+    const h8_real cos_theta4_b2_x = axis3_0_s0e1*root_theta5_s0e1;
+    const h8_real cos_theta4_b2_y = axis3_2_s0e0*root_theta5_s0e1;
+    const h8_real cos_theta4_b2_n = H8_SQRT(cos_theta4_b2_x*cos_theta4_b2_x
+        + cos_theta4_b2_y*cos_theta4_b2_y);
+    const int cos_theta4_b2_free = !(cos_theta4_b2_n > H8_TINY);
+    const h8_real cos_theta4_b2 = cos_theta4_b2_free ? H8_R(1.0) : cos_theta4_b2_x/cos_theta4_b2_n;
+    const h8_real sin_theta4_b2 = cos_theta4_b2_free ? H8_R(0.0) : cos_theta4_b2_y/cos_theta4_b2_n;
+    const h8_real t24 = H8_ATAN2(sin_theta1, cos_theta1);
+    theta[0][0] = t24;
+    const h8_real t25 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
+    theta[0][1] = t25;
+    const h8_real t26 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
+    theta[0][2] = t26;
+    const h8_real t27 = H8_ATAN2(sin_theta4_b0, cos_theta4_b0);
+    theta[0][3] = t27;
+    const h8_real t28 = H8_ATAN2(-axis3_1_s0e0, root_theta5_s0e0);
+    theta[0][4] = t28;
+    const h8_real t29 = H8_PLUS_PI(t24);
+    theta[1][0] = t29;
+    const h8_real t30 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
+    const h8_real t31 = H8_PI_MINUS(t30);
+    theta[1][1] = t31;
+    theta[1][2] = t26;
+    const h8_real t32 = H8_ATAN2(sin_theta4_b2, cos_theta4_b2);
+    const h8_real t33 = H8_PLUS_PI(t32);
+    theta[1][3] = t33;
+    const h8_real t34 = H8_ATAN2(-axis3_1_s0e1, root_theta5_s0e1);
+    theta[1][4] = t34;
+    theta[2][0] = t24;
+    theta[2][1] = t30;
+    const h8_real t35 = H8_PI_MINUS(t26);
+    theta[2][2] = t35;
+    theta[2][3] = t32;
+    theta[2][4] = t34;
+    theta[3][0] = t29;
+    const h8_real t36 = H8_PI_MINUS(t25);
+    theta[3][1] = t36;
+    theta[3][2] = t35;
+    const h8_real t37 = H8_PLUS_PI(t27);
+    theta[3][3] = t37;
+    theta[3][4] = t28;
+    theta[4][0] = t24;
+    theta[4][1] = t25;
+    theta[4][2] = t26;
+    theta[4][3] = t37;
+    const h8_real t38 = H8_PI_MINUS(t28);
+    theta[4][4] = t38;
+    theta[5][0] = t29;
+    theta[5][1] = t31;
+    theta[5][2] = t26;
+    theta[5][3] = t32;
+    const h8_real t39 = H8_PI_MINUS(t34);
+    theta[5][4] = t39;
+    theta[6][0] = t24;
+    theta[6][1] = t30;
+    theta[6][2] = t35;
+    theta[6][3] = t33;
+    theta[6][4] = t39;
+    theta[7][0] = t29;
+    theta[7][1] = t36;
+    theta[7][2] = t35;
+    theta[7][3] = t27;
+    theta[7][4] = t38;
     return 8;
 }
 
-/* h8_serial_ik5_frames: 130 mul, 60 add, 7 div, 46 calls. */
-int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5], h8_real zaxis[8][3])
+/* h8_serial_ik5_frames: 120 mul, 61 add, 8 div, 23 calls. */
+int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5],
+                         h8_real zaxis[8][3])
 {
-    if (!(isfinite(point[0]) && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0]) && isfinite(axis[1]) && isfinite(axis[2]))) return H8_E_NONFINITE;
+    if (!(isfinite(point[0]) && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0])
+        && isfinite(axis[1]) && isfinite(axis[2]))) return H8_E_NONFINITE;
     const h8_real point_0 = point[0];
     const h8_real point_1 = point[1];
     const h8_real point_2 = point[2];
     const h8_real axis_0 = axis[0];
     const h8_real axis_1 = axis[1];
     const h8_real axis_2 = axis[2];
-    const h8_real axis_quarter_0 = (H8_R(0.25))*H8_FABS(axis_0);
-    const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
-    const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
-    const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
-    const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
-    const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
-    const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
-    const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
-    const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1) + (axis_scaled_2*axis_scaled_2));
-    const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
-    const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
-    const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
-    const h8_real unit_axis_2 = axis_inv_norm*axis_scaled_2;
+    const h8_real axis_norm_arg = (axis_0*axis_0) + (axis_1*axis_1) + (axis_2*axis_2);
+    if (!(axis_norm_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_BAD_ARGUMENT;
+    const h8_real axis_norm = (axis_norm_arg > H8_R(0.0)) ? H8_SQRT(axis_norm_arg) : H8_R(0.0);
+    if (!(H8_FABS(axis_norm) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    const h8_real t0 = (H8_R(1.0)/(axis_norm));
+    const h8_real unit_axis_0 = axis_0*t0;
+    const h8_real unit_axis_1 = axis_1*t0;
+    const h8_real unit_axis_2 = axis_2*t0;
     const h8_real wrist_0 = point_0 - H8_R(0.14)*unit_axis_0;
     const h8_real wrist_1 = point_1 - H8_R(0.14)*unit_axis_1;
     const h8_real wrist_2 = point_2 - H8_R(0.14)*unit_axis_2;
-    const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
-    const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
-    const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
-    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
-    const h8_real theta1_xs = theta1_inv_scale*wrist_0;
-    const h8_real theta1_ys = theta1_inv_scale*wrist_1;
-    const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
-    const h8_real t0 = (H8_R(1.0)/(theta1_norm));
-    const int t1 = theta1_scale > H8_R(0.0);
-    const h8_real cos_theta1 = ((t1) ? (t0*theta1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1 = ((t1) ? (t0*theta1_ys) : (H8_R(0.0)));
+    const h8_real cos_theta1_x = wrist_0;
+    const h8_real cos_theta1_y = wrist_1;
+    const h8_real cos_theta1_n = H8_SQRT(cos_theta1_x*cos_theta1_x + cos_theta1_y*cos_theta1_y);
+    const int cos_theta1_free = !(cos_theta1_n > H8_TINY);
+    const h8_real cos_theta1 = cos_theta1_free ? H8_R(1.0) : cos_theta1_x/cos_theta1_n;
+    const h8_real sin_theta1 = cos_theta1_free ? H8_R(0.0) : cos_theta1_y/cos_theta1_n;
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
-    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq + H8_R(-0.00166464);
+    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
+        + H8_R(-0.00166464);
     if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(0.05262436)))) return H8_E_UNREACHABLE;
-    const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg) : H8_R(0.0);
+    const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg)
+        : H8_R(0.0);
     const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
-    const h8_real sin_theta3_0 = (H8_R(0.004359197907585004))*(H8_R(1000.0)*wrist_sq + H8_R(-233.0));
-    const h8_real det_theta2_s0e0 = (H8_R(0.0002))*(H8_R(1147.0)*sin_theta3_0 + H8_R(1165.0));
+    const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
+    const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
     if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t2 = H8_R(37.0)*wrist_2;
-    const h8_real t3 = cos_theta3_0*t2;
-    const h8_real t4 = cos_theta1*wrist_0;
-    const h8_real t5 = sin_theta1*wrist_1;
-    const h8_real t6 = H8_R(37.0)*sin_theta3_0;
-    const h8_real t7 = t4*t6 + H8_R(31.0)*t4 + t5*t6 + H8_R(31.0)*t5;
-    const h8_real t8 = (H8_R(0.01))/det_theta2_s0e0;
-    const h8_real cos_theta2_s0e0 = t8*(-t3 + t7);
-    const h8_real t9 = H8_R(37.0)*cos_theta3_0;
-    const h8_real t10 = t4*t9 + t5*t9;
-    const h8_real sin_theta2_s0e0 = t8*(sin_theta3_0*t2 + t10 + H8_R(31.0)*wrist_2);
-    const h8_real cos_theta2_s0e1 = t8*(t3 + t7);
-    const h8_real sin_theta2_s0e1 = t8*(H8_R(37.0)*sin_theta3_0*wrist_2 - t10 + H8_R(31.0)*wrist_2);
-    const h8_real t11 = cos_theta2_s0e0*sin_theta3_0;
-    const h8_real t12 = cos_theta3_0*sin_theta2_s0e0;
-    const h8_real t13 = cos_theta2_s0e0*cos_theta3_0;
-    const h8_real t14 = cos_theta1*unit_axis_0;
-    const h8_real t15 = sin_theta1*unit_axis_1;
-    const h8_real t16 = sin_theta2_s0e0*sin_theta3_0;
-    const h8_real axis3_0_s0e0 = t11*unit_axis_2 + t12*unit_axis_2 + t13*t14 + t13*t15 - t14*t16 - t15*t16;
-    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - t11*t14 - t11*t15 - t12*t14 - t12*t15 - t16*unit_axis_2;
+    const h8_real t1 = (H8_R(1.0)/(det_theta2_s0e0));
+    const h8_real t2 = t1*wrist_2;
+    const h8_real t3 = (H8_R(0.37))*t2;
+    const h8_real t4 = cos_theta3_0*t3;
+    const h8_real t5 = (H8_R(0.31))*t1;
+    const h8_real t6 = cos_theta1*wrist_0;
+    const h8_real t7 = sin_theta1*wrist_1;
+    const h8_real t8 = (H8_R(0.37))*t1;
+    const h8_real t9 = sin_theta3_0*t8;
+    const h8_real t10 = t5*t6 + t5*t7 + t6*t9 + t7*t9;
+    const h8_real cos_theta2_s0e0 = t10 - t4;
+    const h8_real t11 = cos_theta3_0*t8;
+    const h8_real t12 = t11*t6 + t11*t7;
+    const h8_real sin_theta2_s0e0 = sin_theta3_0*t3 + t12 + (H8_R(0.31))*t2;
+    const h8_real t13 = cos_theta2_s0e0*sin_theta3_0;
+    const h8_real t14 = cos_theta3_0*sin_theta2_s0e0;
+    const h8_real t15 = cos_theta2_s0e0*cos_theta3_0;
+    const h8_real t16 = cos_theta1*t15;
+    const h8_real t17 = sin_theta1*t15;
+    const h8_real t18 = sin_theta2_s0e0*sin_theta3_0;
+    const h8_real t19 = cos_theta1*t18;
+    const h8_real t20 = sin_theta1*t18;
+    const h8_real axis3_0_s0e0 = t13*unit_axis_2 + t14*unit_axis_2 + t16*unit_axis_0
+        + t17*unit_axis_1 - t19*unit_axis_0 - t20*unit_axis_1;
+    const h8_real t21 = sin_theta3_0*unit_axis_2;
+    const h8_real t22 = cos_theta1*unit_axis_0;
+    const h8_real t23 = sin_theta1*unit_axis_1;
+    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta2_s0e0*t21
+        - t13*t22 - t13*t23 - t14*t22 - t14*t23;
     const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
-    const h8_real t17 = (axis3_2_s0e0*axis3_2_s0e0);
-    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t17);
-    const h8_real t18 = (H8_R(1.0)/(cos_theta5_s0e0));
-    const h8_real t19 = axis3_0_s0e0*t18;
-    const int t20 = cos_theta5_s0e0 > H8_R(0.0);
-    const h8_real cos_theta4_s0e0 = ((t20) ? (t19) : (H8_R(1.0)));
-    const h8_real t21 = axis3_2_s0e0*t18;
-    const h8_real sin_theta4_s0e0 = ((t20) ? (t21) : (H8_R(0.0)));
-    const h8_real t22 = cos_theta3_0*sin_theta2_s0e1;
-    const h8_real t23 = cos_theta2_s0e1*cos_theta3_0;
-    const h8_real t24 = sin_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - t14*t23 - t14*t24 - t15*t23 - t15*t24 - t22*unit_axis_2;
-    const h8_real t25 = cos_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0 + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - t14*t25 - t15*t25 - t23*unit_axis_2 - t24*unit_axis_2;
-    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t17);
-    const h8_real t26 = (H8_R(1.0)/(cos_theta5_s0e1));
-    const h8_real t27 = axis3_0_s0e1*t26;
-    const int t28 = cos_theta5_s0e1 > H8_R(0.0);
-    const h8_real cos_theta4_s0e1 = ((t28) ? (t27) : (H8_R(1.0)));
-    const h8_real t29 = axis3_2_s0e0*t26;
-    const h8_real sin_theta4_s0e1 = ((t28) ? (t29) : (H8_R(0.0)));
-    const h8_real cos_theta4_s1e0 = ((t28) ? (-t27) : (H8_R(1.0)));
-    const h8_real sin_theta4_s1e0 = ((t28) ? (-t29) : (H8_R(0.0)));
-    const h8_real cos_theta4_s1e1 = ((t20) ? (-t19) : (H8_R(1.0)));
-    const h8_real sin_theta4_s1e1 = ((t20) ? (-t21) : (H8_R(0.0)));
-    const h8_real t30 = H8_ATAN2(sin_theta1, cos_theta1);
-    theta[0][0] = t30;
-    const h8_real t31 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
-    theta[0][1] = t31;
-    const h8_real t32 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
-    theta[0][2] = t32;
-    const h8_real t33 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e0);
-    theta[0][3] = ((t20) ? (t33) : (H8_R(0.0)));
-    const h8_real t34 = H8_ATAN2(-axis3_1_s0e0, cos_theta5_s0e0);
-    theta[0][4] = t34;
-    const h8_real t35 = H8_PLUS_PI(t30);
-    theta[1][0] = t35;
-    const h8_real t36 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
-    const h8_real t37 = H8_PI_MINUS(t36);
-    theta[1][1] = t37;
-    theta[1][2] = t32;
-    const h8_real t38 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e1);
-    const h8_real t39 = H8_PLUS_PI(t38);
-    theta[1][3] = ((t28) ? (t39) : (H8_R(0.0)));
-    const h8_real t40 = H8_ATAN2(-axis3_1_s0e1, cos_theta5_s0e1);
-    theta[1][4] = t40;
-    theta[2][0] = t30;
-    theta[2][1] = t36;
-    const h8_real t41 = H8_PI_MINUS(t32);
-    theta[2][2] = t41;
-    theta[2][3] = ((t28) ? (t38) : (H8_R(0.0)));
-    theta[2][4] = t40;
-    theta[3][0] = t35;
-    const h8_real t42 = H8_PI_MINUS(t31);
-    theta[3][1] = t42;
-    theta[3][2] = t41;
-    const h8_real t43 = H8_PLUS_PI(t33);
-    theta[3][3] = ((t20) ? (t43) : (H8_R(0.0)));
-    theta[3][4] = t34;
-    theta[4][0] = t30;
-    theta[4][1] = t31;
-    theta[4][2] = t32;
-    theta[4][3] = ((t20) ? (t43) : (H8_R(3.141592653589793)));
-    const h8_real t44 = H8_PI_MINUS(t34);
-    theta[4][4] = t44;
-    theta[5][0] = t35;
-    theta[5][1] = t37;
-    theta[5][2] = t32;
-    theta[5][3] = ((t28) ? (H8_PLUS_PI(t39)) : (H8_R(3.141592653589793)));
-    const h8_real t45 = H8_PI_MINUS(t40);
-    theta[5][4] = t45;
-    theta[6][0] = t30;
-    theta[6][1] = t36;
-    theta[6][2] = t41;
-    theta[6][3] = ((t28) ? (t39) : (H8_R(3.141592653589793)));
-    theta[6][4] = t45;
-    theta[7][0] = t35;
-    theta[7][1] = t42;
-    theta[7][2] = t41;
-    theta[7][3] = ((t20) ? (H8_PLUS_PI(t43)) : (H8_R(3.141592653589793)));
-    theta[7][4] = t44;
-    const h8_real t46 = t13 - t16;
-    const h8_real t47 = sin_theta4_s0e0*t46;
-    const h8_real t48 = cos_theta1*t47 - cos_theta4_s0e0*sin_theta1;
-    zaxis[0][0] = t48;
-    const h8_real t49 = cos_theta1*cos_theta4_s0e0 + sin_theta1*t47;
-    zaxis[0][1] = t49;
-    const h8_real t50 = t11 + t12;
-    const h8_real t51 = sin_theta4_s0e0*t50;
-    zaxis[0][2] = t51;
-    const h8_real t52 = t23 + t24;
-    const h8_real t53 = cos_theta1*sin_theta4_s1e0*t52 + cos_theta4_s1e0*sin_theta1;
-    zaxis[1][0] = t53;
-    const h8_real t54 = cos_theta1*cos_theta4_s1e0 - sin_theta1*sin_theta4_s1e0*t52;
-    zaxis[1][1] = -t54;
-    const h8_real t55 = -t22 + t25;
-    const h8_real t56 = sin_theta4_s1e0*t55;
-    zaxis[1][2] = -t56;
-    const h8_real t57 = sin_theta4_s0e1*t52;
-    const h8_real t58 = cos_theta1*t57 + cos_theta4_s0e1*sin_theta1;
-    zaxis[2][0] = -t58;
-    const h8_real t59 = cos_theta1*cos_theta4_s0e1 - sin_theta1*t57;
-    zaxis[2][1] = t59;
-    const h8_real t60 = sin_theta4_s0e1*t55;
-    zaxis[2][2] = t60;
-    const h8_real t61 = sin_theta4_s1e1*t46;
-    const h8_real t62 = cos_theta1*t61 - cos_theta4_s1e1*sin_theta1;
-    zaxis[3][0] = -t62;
-    const h8_real t63 = cos_theta1*cos_theta4_s1e1 + sin_theta1*t61;
-    zaxis[3][1] = -t63;
-    const h8_real t64 = sin_theta4_s1e1*t50;
-    zaxis[3][2] = -t64;
-    zaxis[4][0] = -t48;
-    zaxis[4][1] = -t49;
-    zaxis[4][2] = -t51;
-    zaxis[5][0] = -t53;
-    zaxis[5][1] = t54;
-    zaxis[5][2] = t56;
-    zaxis[6][0] = t58;
-    zaxis[6][1] = -t59;
-    zaxis[6][2] = -t60;
-    zaxis[7][0] = t62;
-    zaxis[7][1] = t63;
-    zaxis[7][2] = t64;
+    const h8_real root_theta5_s0e0_arg = H8_R(1.0) - (axis3_1_s0e0*axis3_1_s0e0);
+    if (!(root_theta5_s0e0_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
+    const h8_real root_theta5_s0e0 = (root_theta5_s0e0_arg > H8_R(0.0))
+        ? H8_SQRT(root_theta5_s0e0_arg) : H8_R(0.0);
+    const h8_real cos_theta4_b0_x = axis3_0_s0e0*root_theta5_s0e0;
+    const h8_real cos_theta4_b0_y = axis3_2_s0e0*root_theta5_s0e0;
+    const h8_real cos_theta4_b0_n = H8_SQRT(cos_theta4_b0_x*cos_theta4_b0_x
+        + cos_theta4_b0_y*cos_theta4_b0_y);
+    const int cos_theta4_b0_free = !(cos_theta4_b0_n > H8_TINY);
+    const h8_real cos_theta4_b0 = cos_theta4_b0_free ? H8_R(1.0) : cos_theta4_b0_x/cos_theta4_b0_n;
+    const h8_real sin_theta4_b0 = cos_theta4_b0_free ? H8_R(0.0) : cos_theta4_b0_y/cos_theta4_b0_n;
+    const h8_real cos_theta2_s0e1 = t10 + t4;
+    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t1*wrist_2 + (H8_R(0.31))*t1*wrist_2
+        - t12;
+    const h8_real t24 = cos_theta2_s0e1*cos_theta3_0;
+    const h8_real t25 = cos_theta1*t24;
+    const h8_real t26 = sin_theta2_s0e1*sin_theta3_0;
+    const h8_real t27 = cos_theta1*t26;
+    const h8_real t28 = sin_theta1*t24;
+    const h8_real t29 = sin_theta1*t26;
+    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2
+        - cos_theta3_0*sin_theta2_s0e1*unit_axis_2 - t25*unit_axis_0 - t27*unit_axis_0
+        - t28*unit_axis_1 - t29*unit_axis_1;
+    const h8_real t30 = cos_theta2_s0e1*sin_theta3_0;
+    const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t21 - t22*t30
+        - t23*t30;
+    const h8_real root_theta5_s0e1_arg = H8_R(1.0) - (axis3_1_s0e1*axis3_1_s0e1);
+    if (!(root_theta5_s0e1_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
+    const h8_real root_theta5_s0e1 = (root_theta5_s0e1_arg > H8_R(0.0))
+        ? H8_SQRT(root_theta5_s0e1_arg) : H8_R(0.0);
+    const h8_real cos_theta4_b2_x = axis3_0_s0e1*root_theta5_s0e1;
+    const h8_real cos_theta4_b2_y = axis3_2_s0e0*root_theta5_s0e1;
+    const h8_real cos_theta4_b2_n = H8_SQRT(cos_theta4_b2_x*cos_theta4_b2_x
+        + cos_theta4_b2_y*cos_theta4_b2_y);
+    const int cos_theta4_b2_free = !(cos_theta4_b2_n > H8_TINY);
+    const h8_real cos_theta4_b2 = cos_theta4_b2_free ? H8_R(1.0) : cos_theta4_b2_x/cos_theta4_b2_n;
+    const h8_real sin_theta4_b2 = cos_theta4_b2_free ? H8_R(0.0) : cos_theta4_b2_y/cos_theta4_b2_n;
+    const h8_real t31 = H8_ATAN2(sin_theta1, cos_theta1);
+    theta[0][0] = t31;
+    const h8_real t32 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
+    theta[0][1] = t32;
+    const h8_real t33 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
+    theta[0][2] = t33;
+    const h8_real t34 = H8_ATAN2(sin_theta4_b0, cos_theta4_b0);
+    theta[0][3] = t34;
+    const h8_real t35 = H8_ATAN2(-axis3_1_s0e0, root_theta5_s0e0);
+    theta[0][4] = t35;
+    const h8_real t36 = H8_PLUS_PI(t31);
+    theta[1][0] = t36;
+    const h8_real t37 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
+    const h8_real t38 = H8_PI_MINUS(t37);
+    theta[1][1] = t38;
+    theta[1][2] = t33;
+    const h8_real t39 = H8_ATAN2(sin_theta4_b2, cos_theta4_b2);
+    const h8_real t40 = H8_PLUS_PI(t39);
+    theta[1][3] = t40;
+    const h8_real t41 = H8_ATAN2(-axis3_1_s0e1, root_theta5_s0e1);
+    theta[1][4] = t41;
+    theta[2][0] = t31;
+    theta[2][1] = t37;
+    const h8_real t42 = H8_PI_MINUS(t33);
+    theta[2][2] = t42;
+    theta[2][3] = t39;
+    theta[2][4] = t41;
+    theta[3][0] = t36;
+    const h8_real t43 = H8_PI_MINUS(t32);
+    theta[3][1] = t43;
+    theta[3][2] = t42;
+    const h8_real t44 = H8_PLUS_PI(t34);
+    theta[3][3] = t44;
+    theta[3][4] = t35;
+    theta[4][0] = t31;
+    theta[4][1] = t32;
+    theta[4][2] = t33;
+    theta[4][3] = t44;
+    const h8_real t45 = H8_PI_MINUS(t35);
+    theta[4][4] = t45;
+    theta[5][0] = t36;
+    theta[5][1] = t38;
+    theta[5][2] = t33;
+    theta[5][3] = t39;
+    const h8_real t46 = H8_PI_MINUS(t41);
+    theta[5][4] = t46;
+    theta[6][0] = t31;
+    theta[6][1] = t37;
+    theta[6][2] = t42;
+    theta[6][3] = t40;
+    theta[6][4] = t46;
+    theta[7][0] = t36;
+    theta[7][1] = t43;
+    theta[7][2] = t42;
+    theta[7][3] = t34;
+    theta[7][4] = t45;
+    const h8_real t47 = cos_theta4_b0*sin_theta1;
+    const h8_real t48 = t16 - t19;
+    const h8_real t49 = -sin_theta4_b0*t48 + t47;
+    zaxis[0][0] = -t49;
+    const h8_real t50 = cos_theta1*cos_theta4_b0;
+    const h8_real t51 = t17 - t20;
+    const h8_real t52 = sin_theta4_b0*t51 + t50;
+    zaxis[0][1] = t52;
+    const h8_real t53 = t13 + t14;
+    const h8_real t54 = sin_theta4_b0*t53;
+    zaxis[0][2] = t54;
+    const h8_real t55 = cos_theta4_b2*sin_theta1;
+    const h8_real t56 = t25 + t27;
+    const h8_real t57 = sin_theta4_b2*t56 + t55;
+    zaxis[1][0] = -t57;
+    const h8_real t58 = cos_theta1*cos_theta4_b2;
+    const h8_real t59 = t28 + t29;
+    const h8_real t60 = -sin_theta4_b2*t59 + t58;
+    zaxis[1][1] = t60;
+    const h8_real t61 = -cos_theta3_0*sin_theta2_s0e1 + t30;
+    const h8_real t62 = -sin_theta4_b2*t61;
+    zaxis[1][2] = -t62;
+    const h8_real t63 = sin_theta4_b2*t56 + t55;
+    zaxis[2][0] = -t63;
+    const h8_real t64 = -sin_theta4_b2*t59 + t58;
+    zaxis[2][1] = t64;
+    const h8_real t65 = sin_theta4_b2*t61;
+    zaxis[2][2] = t65;
+    const h8_real t66 = -sin_theta4_b0*t48 + t47;
+    zaxis[3][0] = -t66;
+    const h8_real t67 = sin_theta4_b0*t51 + t50;
+    zaxis[3][1] = t67;
+    const h8_real t68 = -sin_theta4_b0*t53;
+    zaxis[3][2] = -t68;
+    zaxis[4][0] = t49;
+    zaxis[4][1] = -t52;
+    zaxis[4][2] = -t54;
+    zaxis[5][0] = t57;
+    zaxis[5][1] = -t60;
+    zaxis[5][2] = t62;
+    zaxis[6][0] = t63;
+    zaxis[6][1] = -t64;
+    zaxis[6][2] = -t65;
+    zaxis[7][0] = t66;
+    zaxis[7][1] = -t67;
+    zaxis[7][2] = t68;
     return 8;
 }
 
-/* h8_serial_ik6_branches: 374 mul, 185 add, 31 div, 135 calls. */
-int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4], h8_real deviation[4], h8_real distance[4])
-{
-    if (!(isfinite(T[0]) && isfinite(T[1]) && isfinite(T[2]) && isfinite(T[3]) && isfinite(T[4]) && isfinite(T[5]) && isfinite(T[6]) && isfinite(T[7]) && isfinite(T[8]) && isfinite(T[9]) && isfinite(T[10]) && isfinite(T[11]) && isfinite(T[12]) && isfinite(T[13]) && isfinite(T[14]) && isfinite(T[15]))) return H8_E_NONFINITE;
-    const h8_real T_0 = T[0];
-    const h8_real T_1 = T[1];
-    const h8_real T_2 = T[2];
-    const h8_real T_3 = T[3];
-    const h8_real T_4 = T[4];
-    const h8_real T_5 = T[5];
-    const h8_real T_6 = T[6];
-    const h8_real T_7 = T[7];
-    const h8_real T_8 = T[8];
-    const h8_real T_9 = T[9];
-    const h8_real T_10 = T[10];
-    const h8_real T_11 = T[11];
-    const h8_real axis_quarter_0 = (H8_R(0.25))*H8_FABS(T_0);
-    const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(T_4);
-    const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(T_8);
-    const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
-    const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
-    const h8_real axis_scaled_0 = T_0*axis_inv_scale;
-    const h8_real axis_scaled_1 = T_4*axis_inv_scale;
-    const h8_real axis_scaled_2 = T_8*axis_inv_scale;
-    const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1) + (axis_scaled_2*axis_scaled_2));
-    const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
-    const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
-    const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
-    const h8_real unit_axis_2 = axis_inv_norm*axis_scaled_2;
-    const h8_real wrist_0 = T_3 - H8_R(0.14)*unit_axis_0;
-    const h8_real wrist_1 = T_7 - H8_R(0.14)*unit_axis_1;
-    const h8_real wrist_2 = T_11 - H8_R(0.14)*unit_axis_2;
-    const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
-    const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
-    const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
-    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
-    const h8_real theta1_xs = theta1_inv_scale*wrist_0;
-    const h8_real theta1_ys = theta1_inv_scale*wrist_1;
-    const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
-    const h8_real t0 = (H8_R(1.0)/(theta1_norm));
-    const int t1 = theta1_scale > H8_R(0.0);
-    const h8_real cos_theta1 = ((t1) ? (t0*theta1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1 = ((t1) ? (t0*theta1_ys) : (H8_R(0.0)));
-    const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
-    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq + H8_R(-0.00166464);
-    if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(0.05262436)))) return H8_E_UNREACHABLE;
-    const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg) : H8_R(0.0);
-    const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
-    const h8_real sin_theta3_0 = (H8_R(0.004359197907585004))*(H8_R(1000.0)*wrist_sq + H8_R(-233.0));
-    const h8_real det_theta2_s0e0 = (H8_R(0.0002))*(H8_R(1147.0)*sin_theta3_0 + H8_R(1165.0));
-    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t2 = H8_R(37.0)*wrist_2;
-    const h8_real t3 = cos_theta3_0*t2;
-    const h8_real t4 = cos_theta1*wrist_0;
-    const h8_real t5 = sin_theta1*wrist_1;
-    const h8_real t6 = H8_R(37.0)*sin_theta3_0;
-    const h8_real t7 = t4*t6 + H8_R(31.0)*t4 + t5*t6 + H8_R(31.0)*t5;
-    const h8_real t8 = (H8_R(0.01))/det_theta2_s0e0;
-    const h8_real cos_theta2_s0e0 = t8*(-t3 + t7);
-    const h8_real t9 = H8_R(37.0)*cos_theta3_0;
-    const h8_real t10 = t4*t9 + t5*t9;
-    const h8_real sin_theta2_s0e0 = t8*(sin_theta3_0*t2 + t10 + H8_R(31.0)*wrist_2);
-    const h8_real cos_theta2_s0e1 = t8*(t3 + t7);
-    const h8_real sin_theta2_s0e1 = t8*(H8_R(37.0)*sin_theta3_0*wrist_2 - t10 + H8_R(31.0)*wrist_2);
-    const h8_real cos_theta23p_s0e0 = cos_theta2_s0e0*cos_theta3_0 - sin_theta2_s0e0*sin_theta3_0;
-    const h8_real sin_theta23p_s0e0 = cos_theta2_s0e0*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e0;
-    const h8_real t11 = (T_2*T_2) + (T_6*T_6);
-    const h8_real r2_shoulder_s0e0 = (sin_theta23p_s0e0*sin_theta23p_s0e0)*t11;
-    const h8_real t12 = (T_10*T_10);
-    const h8_real disc_shoulder_s0e0 = -(cos_theta23p_s0e0*cos_theta23p_s0e0)*t12 + r2_shoulder_s0e0;
-    const h8_real root_shoulder_s0e0 = ((disc_shoulder_s0e0 > H8_R(0.0)) ? (H8_SQRT(disc_shoulder_s0e0)) : (H8_R(0.0)));
-    const h8_real t13 = H8_FABS(cos_theta3_0);
-    const h8_real weight_shoulder_s0e0 = ((r2_shoulder_s0e0 > H8_R(0.0)) ? (root_shoulder_s0e0*t13/r2_shoulder_s0e0) : (H8_R(0.0)));
-    const h8_real t14 = T_6*root_shoulder_s0e0;
-    const h8_real t15 = T_10*cos_theta23p_s0e0;
-    const h8_real t16 = T_2*t15;
-    const h8_real t17 = sin_theta23p_s0e0*weight_shoulder_s0e0;
-    const h8_real shoulder_root0_x_s0e0 = t17*(t14 + t16);
-    const h8_real shoulder_root1_x_s0e0 = t17*(-t14 + t16);
-    const h8_real t18 = T_2*root_shoulder_s0e0;
-    const h8_real t19 = T_6*t15;
-    const h8_real shoulder_root0_y_s0e0 = t17*(-t18 + t19);
-    const h8_real shoulder_root1_y_s0e0 = t17*(t18 + t19);
-    const int t20 = cos_theta1*shoulder_root0_x_s0e0 + shoulder_root0_y_s0e0*sin_theta1 >= cos_theta1*shoulder_root1_x_s0e0 + shoulder_root1_y_s0e0*sin_theta1;
-    const h8_real t21 = (H8_R(2.220446049250313e-16))*cos_theta1 + (H8_R(1.4705882352941178))*wrist_0;
-    const h8_real t22 = t21 + ((t20) ? (shoulder_root0_x_s0e0) : (shoulder_root1_x_s0e0));
-    const h8_real theta1r_s0e0_half_0 = (H8_R(0.5))*H8_FABS(t22);
-    const h8_real t23 = (H8_R(2.220446049250313e-16))*sin_theta1 + (H8_R(1.4705882352941178))*wrist_1;
-    const h8_real t24 = t23 + ((t20) ? (shoulder_root0_y_s0e0) : (shoulder_root1_y_s0e0));
-    const h8_real theta1r_s0e0_half_1 = (H8_R(0.5))*H8_FABS(t24);
-    const h8_real theta1r_s0e0_scale = theta1r_s0e0_half_0 + theta1r_s0e0_half_1;
-    const h8_real theta1r_s0e0_inv_scale = (H8_R(1.0)/(theta1r_s0e0_scale));
-    const h8_real theta1r_s0e0_xs = t22*theta1r_s0e0_inv_scale;
-    const h8_real theta1r_s0e0_ys = t24*theta1r_s0e0_inv_scale;
-    const h8_real theta1r_s0e0_norm = H8_SQRT((theta1r_s0e0_xs*theta1r_s0e0_xs) + (theta1r_s0e0_ys*theta1r_s0e0_ys));
-    const h8_real t25 = (H8_R(1.0)/(theta1r_s0e0_norm));
-    const int t26 = theta1r_s0e0_scale > H8_R(0.0);
-    const h8_real cos_theta1r_s0e0 = ((t26) ? (t25*theta1r_s0e0_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1r_s0e0 = ((t26) ? (t25*theta1r_s0e0_ys) : (H8_R(0.0)));
-    const h8_real t27 = T_2*cos_theta1r_s0e0;
-    const h8_real t28 = T_6*sin_theta1r_s0e0;
-    const h8_real orient23_x_s0e0 = -t27 - t28;
-    const h8_real t29 = T_10*sin_theta23p_s0e0;
-    const h8_real t30 = ((cos_theta23p_s0e0*orient23_x_s0e0 - t29 >= H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(-1.0)));
-    const h8_real t31 = cos_theta23p_s0e0*t13 + (H8_R(1.4901161193847656e-08))*cos_theta23p_s0e0;
-    const h8_real t32 = orient23_x_s0e0*t30 + t31;
-    const h8_real theta23r_s0e0_half_0 = (H8_R(0.5))*H8_FABS(t32);
-    const h8_real t33 = sin_theta23p_s0e0*t13 + (H8_R(1.4901161193847656e-08))*sin_theta23p_s0e0;
-    const h8_real t34 = -T_10*t30 + t33;
-    const h8_real theta23r_s0e0_half_1 = (H8_R(0.5))*H8_FABS(t34);
-    const h8_real theta23r_s0e0_scale = theta23r_s0e0_half_0 + theta23r_s0e0_half_1;
-    const h8_real theta23r_s0e0_inv_scale = (H8_R(1.0)/(theta23r_s0e0_scale));
-    const h8_real theta23r_s0e0_xs = t32*theta23r_s0e0_inv_scale;
-    const h8_real theta23r_s0e0_ys = t34*theta23r_s0e0_inv_scale;
-    const h8_real theta23r_s0e0_norm = H8_SQRT((theta23r_s0e0_xs*theta23r_s0e0_xs) + (theta23r_s0e0_ys*theta23r_s0e0_ys));
-    const h8_real t35 = (H8_R(1.0)/(theta23r_s0e0_norm));
-    const int t36 = theta23r_s0e0_scale > H8_R(0.0);
-    const h8_real cos_theta23r_s0e0 = ((t36) ? (t35*theta23r_s0e0_xs) : (H8_R(1.0)));
-    const h8_real sin_theta23r_s0e0 = ((t36) ? (t35*theta23r_s0e0_ys) : (H8_R(0.0)));
-    const h8_real elbow_x_s0e0 = cos_theta1r_s0e0*wrist_0 + sin_theta1r_s0e0*wrist_1 - H8_R(0.37)*sin_theta23r_s0e0;
-    const h8_real elbow_z_s0e0 = (H8_R(0.37))*cos_theta23r_s0e0 + wrist_2;
-    const h8_real theta2r_s0e0_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s0e0);
-    const h8_real theta2r_s0e0_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s0e0);
-    const h8_real theta2r_s0e0_scale = theta2r_s0e0_half_0 + theta2r_s0e0_half_1;
-    const h8_real theta2r_s0e0_inv_scale = (H8_R(1.0)/(theta2r_s0e0_scale));
-    const h8_real theta2r_s0e0_xs = elbow_x_s0e0*theta2r_s0e0_inv_scale;
-    const h8_real theta2r_s0e0_ys = elbow_z_s0e0*theta2r_s0e0_inv_scale;
-    const h8_real theta2r_s0e0_norm = H8_SQRT((theta2r_s0e0_xs*theta2r_s0e0_xs) + (theta2r_s0e0_ys*theta2r_s0e0_ys));
-    const h8_real t37 = (H8_R(1.0)/(theta2r_s0e0_norm));
-    const int t38 = theta2r_s0e0_scale > H8_R(0.0);
-    const h8_real cos_theta2r_s0e0 = ((t38) ? (t37*theta2r_s0e0_xs) : (H8_R(1.0)));
-    const h8_real sin_theta2r_s0e0 = ((t38) ? (t37*theta2r_s0e0_ys) : (H8_R(0.0)));
-    const h8_real cos_theta3r_s0e0 = cos_theta23r_s0e0*cos_theta2r_s0e0 + sin_theta23r_s0e0*sin_theta2r_s0e0;
-    const h8_real sin_theta3r_s0e0 = -cos_theta23r_s0e0*sin_theta2r_s0e0 + cos_theta2r_s0e0*sin_theta23r_s0e0;
-    const h8_real r35_02_s0e0 = T_10*sin_theta23r_s0e0 + cos_theta23r_s0e0*t27 + cos_theta23r_s0e0*t28;
-    const h8_real r35_22_s0e0 = T_2*sin_theta1r_s0e0 - T_6*cos_theta1r_s0e0;
-    const h8_real t39 = cos_theta1r_s0e0*sin_theta23r_s0e0;
-    const h8_real t40 = sin_theta1r_s0e0*sin_theta23r_s0e0;
-    const h8_real r35_10_s0e0 = cos_theta23r_s0e0*unit_axis_2 - t39*unit_axis_0 - t40*unit_axis_1;
-    const h8_real r35_11_s0e0 = -T_1*t39 - T_5*t40 + T_9*cos_theta23r_s0e0;
-    const h8_real r35_12_s0e0 = T_10*cos_theta23r_s0e0 - sin_theta23r_s0e0*t27 - sin_theta23r_s0e0*t28;
-    const h8_real cos_theta23p_s1e0 = -cos_theta2_s0e1*cos_theta3_0 - sin_theta2_s0e1*sin_theta3_0;
-    const h8_real sin_theta23p_s1e0 = -cos_theta2_s0e1*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e1;
-    const h8_real r2_shoulder_s1e0 = (sin_theta23p_s1e0*sin_theta23p_s1e0)*t11;
-    const h8_real disc_shoulder_s1e0 = -(cos_theta23p_s1e0*cos_theta23p_s1e0)*t12 + r2_shoulder_s1e0;
-    const h8_real root_shoulder_s1e0 = ((disc_shoulder_s1e0 > H8_R(0.0)) ? (H8_SQRT(disc_shoulder_s1e0)) : (H8_R(0.0)));
-    const h8_real weight_shoulder_s1e0 = ((r2_shoulder_s1e0 > H8_R(0.0)) ? (root_shoulder_s1e0*t13/r2_shoulder_s1e0) : (H8_R(0.0)));
-    const h8_real t41 = T_6*root_shoulder_s1e0;
-    const h8_real t42 = T_10*cos_theta23p_s1e0;
-    const h8_real t43 = T_2*t42;
-    const h8_real t44 = sin_theta23p_s1e0*weight_shoulder_s1e0;
-    const h8_real shoulder_root0_x_s1e0 = t44*(t41 + t43);
-    const h8_real shoulder_root1_x_s1e0 = t44*(-t41 + t43);
-    const h8_real t45 = T_2*root_shoulder_s1e0;
-    const h8_real t46 = T_6*t42;
-    const h8_real shoulder_root0_y_s1e0 = t44*(-t45 + t46);
-    const h8_real shoulder_root1_y_s1e0 = t44*(t45 + t46);
-    const int t47 = cos_theta1*shoulder_root0_x_s1e0 + shoulder_root0_y_s1e0*sin_theta1 <= cos_theta1*shoulder_root1_x_s1e0 + shoulder_root1_y_s1e0*sin_theta1;
-    const h8_real t48 = t21 - ((t47) ? (shoulder_root0_x_s1e0) : (shoulder_root1_x_s1e0));
-    const h8_real theta1r_s1e0_half_0 = (H8_R(0.5))*H8_FABS(t48);
-    const h8_real t49 = t23 - ((t47) ? (shoulder_root0_y_s1e0) : (shoulder_root1_y_s1e0));
-    const h8_real theta1r_s1e0_half_1 = (H8_R(0.5))*H8_FABS(t49);
-    const h8_real theta1r_s1e0_scale = theta1r_s1e0_half_0 + theta1r_s1e0_half_1;
-    const h8_real theta1r_s1e0_inv_scale = (H8_R(1.0)/(theta1r_s1e0_scale));
-    const h8_real theta1r_s1e0_xs = -t48*theta1r_s1e0_inv_scale;
-    const h8_real theta1r_s1e0_ys = -t49*theta1r_s1e0_inv_scale;
-    const h8_real theta1r_s1e0_norm = H8_SQRT((theta1r_s1e0_xs*theta1r_s1e0_xs) + (theta1r_s1e0_ys*theta1r_s1e0_ys));
-    const h8_real t50 = (H8_R(1.0)/(theta1r_s1e0_norm));
-    const int t51 = theta1r_s1e0_scale > H8_R(0.0);
-    const h8_real cos_theta1r_s1e0 = ((t51) ? (t50*theta1r_s1e0_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1r_s1e0 = ((t51) ? (t50*theta1r_s1e0_ys) : (H8_R(0.0)));
-    const h8_real t52 = T_2*cos_theta1r_s1e0;
-    const h8_real t53 = T_6*sin_theta1r_s1e0;
-    const h8_real orient23_x_s1e0 = -t52 - t53;
-    const h8_real t54 = T_10*sin_theta23p_s1e0;
-    const h8_real t55 = ((cos_theta23p_s1e0*orient23_x_s1e0 - t54 >= H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(-1.0)));
-    const h8_real t56 = cos_theta23p_s1e0*t13 + (H8_R(1.4901161193847656e-08))*cos_theta23p_s1e0;
-    const h8_real t57 = orient23_x_s1e0*t55 + t56;
-    const h8_real theta23r_s1e0_half_0 = (H8_R(0.5))*H8_FABS(t57);
-    const h8_real t58 = sin_theta23p_s1e0*t13 + (H8_R(1.4901161193847656e-08))*sin_theta23p_s1e0;
-    const h8_real t59 = -T_10*t55 + t58;
-    const h8_real theta23r_s1e0_half_1 = (H8_R(0.5))*H8_FABS(t59);
-    const h8_real theta23r_s1e0_scale = theta23r_s1e0_half_0 + theta23r_s1e0_half_1;
-    const h8_real theta23r_s1e0_inv_scale = (H8_R(1.0)/(theta23r_s1e0_scale));
-    const h8_real theta23r_s1e0_xs = t57*theta23r_s1e0_inv_scale;
-    const h8_real theta23r_s1e0_ys = t59*theta23r_s1e0_inv_scale;
-    const h8_real theta23r_s1e0_norm = H8_SQRT((theta23r_s1e0_xs*theta23r_s1e0_xs) + (theta23r_s1e0_ys*theta23r_s1e0_ys));
-    const h8_real t60 = (H8_R(1.0)/(theta23r_s1e0_norm));
-    const int t61 = theta23r_s1e0_scale > H8_R(0.0);
-    const h8_real cos_theta23r_s1e0 = ((t61) ? (t60*theta23r_s1e0_xs) : (H8_R(1.0)));
-    const h8_real sin_theta23r_s1e0 = ((t61) ? (t60*theta23r_s1e0_ys) : (H8_R(0.0)));
-    const h8_real elbow_x_s1e0 = cos_theta1r_s1e0*wrist_0 + sin_theta1r_s1e0*wrist_1 - H8_R(0.37)*sin_theta23r_s1e0;
-    const h8_real elbow_z_s1e0 = (H8_R(0.37))*cos_theta23r_s1e0 + wrist_2;
-    const h8_real theta2r_s1e0_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s1e0);
-    const h8_real theta2r_s1e0_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s1e0);
-    const h8_real theta2r_s1e0_scale = theta2r_s1e0_half_0 + theta2r_s1e0_half_1;
-    const h8_real theta2r_s1e0_inv_scale = (H8_R(1.0)/(theta2r_s1e0_scale));
-    const h8_real theta2r_s1e0_xs = elbow_x_s1e0*theta2r_s1e0_inv_scale;
-    const h8_real theta2r_s1e0_ys = elbow_z_s1e0*theta2r_s1e0_inv_scale;
-    const h8_real theta2r_s1e0_norm = H8_SQRT((theta2r_s1e0_xs*theta2r_s1e0_xs) + (theta2r_s1e0_ys*theta2r_s1e0_ys));
-    const h8_real t62 = (H8_R(1.0)/(theta2r_s1e0_norm));
-    const int t63 = theta2r_s1e0_scale > H8_R(0.0);
-    const h8_real cos_theta2r_s1e0 = ((t63) ? (t62*theta2r_s1e0_xs) : (H8_R(1.0)));
-    const h8_real sin_theta2r_s1e0 = ((t63) ? (t62*theta2r_s1e0_ys) : (H8_R(0.0)));
-    const h8_real cos_theta3r_s1e0 = cos_theta23r_s1e0*cos_theta2r_s1e0 + sin_theta23r_s1e0*sin_theta2r_s1e0;
-    const h8_real sin_theta3r_s1e0 = -cos_theta23r_s1e0*sin_theta2r_s1e0 + cos_theta2r_s1e0*sin_theta23r_s1e0;
-    const h8_real r35_02_s1e0 = T_10*sin_theta23r_s1e0 + cos_theta23r_s1e0*t52 + cos_theta23r_s1e0*t53;
-    const h8_real r35_22_s1e0 = T_2*sin_theta1r_s1e0 - T_6*cos_theta1r_s1e0;
-    const h8_real t64 = cos_theta1r_s1e0*sin_theta23r_s1e0;
-    const h8_real t65 = sin_theta1r_s1e0*sin_theta23r_s1e0;
-    const h8_real r35_10_s1e0 = cos_theta23r_s1e0*unit_axis_2 - t64*unit_axis_0 - t65*unit_axis_1;
-    const h8_real r35_11_s1e0 = -T_1*t64 - T_5*t65 + T_9*cos_theta23r_s1e0;
-    const h8_real r35_12_s1e0 = T_10*cos_theta23r_s1e0 - sin_theta23r_s1e0*t52 - sin_theta23r_s1e0*t53;
-    const h8_real t66 = t21 + ((t47) ? (-shoulder_root0_x_s1e0) : (-shoulder_root1_x_s1e0));
-    const h8_real theta1r_s0e1_half_0 = (H8_R(0.5))*H8_FABS(t66);
-    const h8_real t67 = t23 + ((t47) ? (-shoulder_root0_y_s1e0) : (-shoulder_root1_y_s1e0));
-    const h8_real theta1r_s0e1_half_1 = (H8_R(0.5))*H8_FABS(t67);
-    const h8_real theta1r_s0e1_scale = theta1r_s0e1_half_0 + theta1r_s0e1_half_1;
-    const h8_real theta1r_s0e1_inv_scale = (H8_R(1.0)/(theta1r_s0e1_scale));
-    const h8_real theta1r_s0e1_xs = t66*theta1r_s0e1_inv_scale;
-    const h8_real theta1r_s0e1_ys = t67*theta1r_s0e1_inv_scale;
-    const h8_real theta1r_s0e1_norm = H8_SQRT((theta1r_s0e1_xs*theta1r_s0e1_xs) + (theta1r_s0e1_ys*theta1r_s0e1_ys));
-    const h8_real t68 = (H8_R(1.0)/(theta1r_s0e1_norm));
-    const int t69 = theta1r_s0e1_scale > H8_R(0.0);
-    const h8_real cos_theta1r_s0e1 = ((t69) ? (t68*theta1r_s0e1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1r_s0e1 = ((t69) ? (t68*theta1r_s0e1_ys) : (H8_R(0.0)));
-    const h8_real t70 = T_2*cos_theta1r_s0e1;
-    const h8_real t71 = T_6*sin_theta1r_s0e1;
-    const h8_real orient23_x_s0e1 = -t70 - t71;
-    const h8_real t72 = ((cos_theta23p_s1e0*orient23_x_s0e1 + t54 >= H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(-1.0)));
-    const h8_real t73 = orient23_x_s0e1*t72 + t56;
-    const h8_real theta23r_s0e1_half_0 = (H8_R(0.5))*H8_FABS(t73);
-    const h8_real t74 = T_10*t72 + t58;
-    const h8_real theta23r_s0e1_half_1 = (H8_R(0.5))*H8_FABS(t74);
-    const h8_real theta23r_s0e1_scale = theta23r_s0e1_half_0 + theta23r_s0e1_half_1;
-    const h8_real theta23r_s0e1_inv_scale = (H8_R(1.0)/(theta23r_s0e1_scale));
-    const h8_real theta23r_s0e1_xs = t73*theta23r_s0e1_inv_scale;
-    const h8_real theta23r_s0e1_ys = -t74*theta23r_s0e1_inv_scale;
-    const h8_real theta23r_s0e1_norm = H8_SQRT((theta23r_s0e1_xs*theta23r_s0e1_xs) + (theta23r_s0e1_ys*theta23r_s0e1_ys));
-    const h8_real t75 = (H8_R(1.0)/(theta23r_s0e1_norm));
-    const int t76 = theta23r_s0e1_scale > H8_R(0.0);
-    const h8_real cos_theta23r_s0e1 = ((t76) ? (t75*theta23r_s0e1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta23r_s0e1 = ((t76) ? (t75*theta23r_s0e1_ys) : (H8_R(0.0)));
-    const h8_real elbow_x_s0e1 = cos_theta1r_s0e1*wrist_0 + sin_theta1r_s0e1*wrist_1 - H8_R(0.37)*sin_theta23r_s0e1;
-    const h8_real elbow_z_s0e1 = (H8_R(0.37))*cos_theta23r_s0e1 + wrist_2;
-    const h8_real theta2r_s0e1_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s0e1);
-    const h8_real theta2r_s0e1_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s0e1);
-    const h8_real theta2r_s0e1_scale = theta2r_s0e1_half_0 + theta2r_s0e1_half_1;
-    const h8_real theta2r_s0e1_inv_scale = (H8_R(1.0)/(theta2r_s0e1_scale));
-    const h8_real theta2r_s0e1_xs = elbow_x_s0e1*theta2r_s0e1_inv_scale;
-    const h8_real theta2r_s0e1_ys = elbow_z_s0e1*theta2r_s0e1_inv_scale;
-    const h8_real theta2r_s0e1_norm = H8_SQRT((theta2r_s0e1_xs*theta2r_s0e1_xs) + (theta2r_s0e1_ys*theta2r_s0e1_ys));
-    const h8_real t77 = (H8_R(1.0)/(theta2r_s0e1_norm));
-    const int t78 = theta2r_s0e1_scale > H8_R(0.0);
-    const h8_real cos_theta2r_s0e1 = ((t78) ? (t77*theta2r_s0e1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta2r_s0e1 = ((t78) ? (t77*theta2r_s0e1_ys) : (H8_R(0.0)));
-    const h8_real cos_theta3r_s0e1 = cos_theta23r_s0e1*cos_theta2r_s0e1 + sin_theta23r_s0e1*sin_theta2r_s0e1;
-    const h8_real sin_theta3r_s0e1 = -cos_theta23r_s0e1*sin_theta2r_s0e1 + cos_theta2r_s0e1*sin_theta23r_s0e1;
-    const h8_real r35_02_s0e1 = T_10*sin_theta23r_s0e1 + cos_theta23r_s0e1*t70 + cos_theta23r_s0e1*t71;
-    const h8_real r35_22_s0e1 = T_2*sin_theta1r_s0e1 - T_6*cos_theta1r_s0e1;
-    const h8_real t79 = cos_theta1r_s0e1*sin_theta23r_s0e1;
-    const h8_real t80 = sin_theta1r_s0e1*sin_theta23r_s0e1;
-    const h8_real r35_10_s0e1 = cos_theta23r_s0e1*unit_axis_2 - t79*unit_axis_0 - t80*unit_axis_1;
-    const h8_real r35_11_s0e1 = -T_1*t79 - T_5*t80 + T_9*cos_theta23r_s0e1;
-    const h8_real r35_12_s0e1 = T_10*cos_theta23r_s0e1 - sin_theta23r_s0e1*t70 - sin_theta23r_s0e1*t71;
-    const h8_real t81 = t21 - ((t20) ? (-shoulder_root0_x_s0e0) : (-shoulder_root1_x_s0e0));
-    const h8_real theta1r_s1e1_half_0 = (H8_R(0.5))*H8_FABS(t81);
-    const h8_real t82 = t23 - ((t20) ? (-shoulder_root0_y_s0e0) : (-shoulder_root1_y_s0e0));
-    const h8_real theta1r_s1e1_half_1 = (H8_R(0.5))*H8_FABS(t82);
-    const h8_real theta1r_s1e1_scale = theta1r_s1e1_half_0 + theta1r_s1e1_half_1;
-    const h8_real theta1r_s1e1_inv_scale = (H8_R(1.0)/(theta1r_s1e1_scale));
-    const h8_real theta1r_s1e1_xs = -t81*theta1r_s1e1_inv_scale;
-    const h8_real theta1r_s1e1_ys = -t82*theta1r_s1e1_inv_scale;
-    const h8_real theta1r_s1e1_norm = H8_SQRT((theta1r_s1e1_xs*theta1r_s1e1_xs) + (theta1r_s1e1_ys*theta1r_s1e1_ys));
-    const h8_real t83 = (H8_R(1.0)/(theta1r_s1e1_norm));
-    const int t84 = theta1r_s1e1_scale > H8_R(0.0);
-    const h8_real cos_theta1r_s1e1 = ((t84) ? (t83*theta1r_s1e1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1r_s1e1 = ((t84) ? (t83*theta1r_s1e1_ys) : (H8_R(0.0)));
-    const h8_real t85 = T_2*cos_theta1r_s1e1;
-    const h8_real t86 = T_6*sin_theta1r_s1e1;
-    const h8_real orient23_x_s1e1 = -t85 - t86;
-    const h8_real t87 = ((cos_theta23p_s0e0*orient23_x_s1e1 + t29 >= H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(-1.0)));
-    const h8_real t88 = orient23_x_s1e1*t87 + t31;
-    const h8_real theta23r_s1e1_half_0 = (H8_R(0.5))*H8_FABS(t88);
-    const h8_real t89 = T_10*t87 + t33;
-    const h8_real theta23r_s1e1_half_1 = (H8_R(0.5))*H8_FABS(t89);
-    const h8_real theta23r_s1e1_scale = theta23r_s1e1_half_0 + theta23r_s1e1_half_1;
-    const h8_real theta23r_s1e1_inv_scale = (H8_R(1.0)/(theta23r_s1e1_scale));
-    const h8_real theta23r_s1e1_xs = t88*theta23r_s1e1_inv_scale;
-    const h8_real theta23r_s1e1_ys = -t89*theta23r_s1e1_inv_scale;
-    const h8_real theta23r_s1e1_norm = H8_SQRT((theta23r_s1e1_xs*theta23r_s1e1_xs) + (theta23r_s1e1_ys*theta23r_s1e1_ys));
-    const h8_real t90 = (H8_R(1.0)/(theta23r_s1e1_norm));
-    const int t91 = theta23r_s1e1_scale > H8_R(0.0);
-    const h8_real cos_theta23r_s1e1 = ((t91) ? (t90*theta23r_s1e1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta23r_s1e1 = ((t91) ? (t90*theta23r_s1e1_ys) : (H8_R(0.0)));
-    const h8_real elbow_x_s1e1 = cos_theta1r_s1e1*wrist_0 + sin_theta1r_s1e1*wrist_1 - H8_R(0.37)*sin_theta23r_s1e1;
-    const h8_real elbow_z_s1e1 = (H8_R(0.37))*cos_theta23r_s1e1 + wrist_2;
-    const h8_real theta2r_s1e1_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s1e1);
-    const h8_real theta2r_s1e1_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s1e1);
-    const h8_real theta2r_s1e1_scale = theta2r_s1e1_half_0 + theta2r_s1e1_half_1;
-    const h8_real theta2r_s1e1_inv_scale = (H8_R(1.0)/(theta2r_s1e1_scale));
-    const h8_real theta2r_s1e1_xs = elbow_x_s1e1*theta2r_s1e1_inv_scale;
-    const h8_real theta2r_s1e1_ys = elbow_z_s1e1*theta2r_s1e1_inv_scale;
-    const h8_real theta2r_s1e1_norm = H8_SQRT((theta2r_s1e1_xs*theta2r_s1e1_xs) + (theta2r_s1e1_ys*theta2r_s1e1_ys));
-    const h8_real t92 = (H8_R(1.0)/(theta2r_s1e1_norm));
-    const int t93 = theta2r_s1e1_scale > H8_R(0.0);
-    const h8_real cos_theta2r_s1e1 = ((t93) ? (t92*theta2r_s1e1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta2r_s1e1 = ((t93) ? (t92*theta2r_s1e1_ys) : (H8_R(0.0)));
-    const h8_real cos_theta3r_s1e1 = cos_theta23r_s1e1*cos_theta2r_s1e1 + sin_theta23r_s1e1*sin_theta2r_s1e1;
-    const h8_real sin_theta3r_s1e1 = -cos_theta23r_s1e1*sin_theta2r_s1e1 + cos_theta2r_s1e1*sin_theta23r_s1e1;
-    const h8_real r35_02_s1e1 = T_10*sin_theta23r_s1e1 + cos_theta23r_s1e1*t85 + cos_theta23r_s1e1*t86;
-    const h8_real r35_22_s1e1 = T_2*sin_theta1r_s1e1 - T_6*cos_theta1r_s1e1;
-    const h8_real t94 = cos_theta1r_s1e1*sin_theta23r_s1e1;
-    const h8_real t95 = sin_theta1r_s1e1*sin_theta23r_s1e1;
-    const h8_real r35_10_s1e1 = cos_theta23r_s1e1*unit_axis_2 - t94*unit_axis_0 - t95*unit_axis_1;
-    const h8_real r35_11_s1e1 = -T_1*t94 - T_5*t95 + T_9*cos_theta23r_s1e1;
-    const h8_real r35_12_s1e1 = T_10*cos_theta23r_s1e1 - sin_theta23r_s1e1*t85 - sin_theta23r_s1e1*t86;
-    theta[0][0] = H8_ATAN2(sin_theta1r_s0e0, cos_theta1r_s0e0);
-    theta[0][1] = H8_ATAN2(sin_theta2r_s0e0, cos_theta2r_s0e0);
-    theta[0][2] = H8_ATAN2(sin_theta3r_s0e0, cos_theta3r_s0e0);
-    theta[0][3] = H8_ATAN2(r35_02_s0e0, -r35_22_s0e0);
-    theta[0][4] = H8_ATAN2(-r35_10_s0e0, -r35_11_s0e0);
-    branch[0] = H8_R(4.0)*((r35_11_s0e0 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)));
-    deviation[0] = H8_FABS(r35_12_s0e0) + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s0e0*wrist_1 - sin_theta1r_s0e0*wrist_0) + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s0e0*elbow_x_s0e0) + (elbow_z_s0e0*elbow_z_s0e0)) + H8_R(-0.31));
-    const h8_real t96 = cos_theta1*sin_theta23p_s0e0;
-    const h8_real t97 = sin_theta1*sin_theta23p_s0e0;
-    const h8_real t98 = H8_ATAN2(H8_FABS(T_2*t96 + T_6*t97 - t15), H8_FABS(T_1*t96 + T_5*t97 - T_9*cos_theta23p_s0e0));
-    distance[0] = t98;
-    theta[1][0] = H8_ATAN2(sin_theta1r_s1e0, cos_theta1r_s1e0);
-    theta[1][1] = H8_ATAN2(sin_theta2r_s1e0, cos_theta2r_s1e0);
-    theta[1][2] = H8_ATAN2(sin_theta3r_s1e0, cos_theta3r_s1e0);
-    theta[1][3] = H8_ATAN2(r35_02_s1e0, -r35_22_s1e0);
-    theta[1][4] = H8_ATAN2(-r35_10_s1e0, -r35_11_s1e0);
-    branch[1] = H8_R(4.0)*((r35_11_s1e0 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0))) + H8_R(1.0);
-    deviation[1] = H8_FABS(r35_12_s1e0) + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s1e0*wrist_1 - sin_theta1r_s1e0*wrist_0) + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s1e0*elbow_x_s1e0) + (elbow_z_s1e0*elbow_z_s1e0)) + H8_R(-0.31));
-    const h8_real t99 = cos_theta1*sin_theta23p_s1e0;
-    const h8_real t100 = sin_theta1*sin_theta23p_s1e0;
-    const h8_real t101 = H8_ATAN2(H8_FABS(T_2*t99 + T_6*t100 + t42), H8_FABS(T_1*t99 + T_5*t100 + T_9*cos_theta23p_s1e0));
-    distance[1] = t101;
-    theta[2][0] = H8_ATAN2(sin_theta1r_s0e1, cos_theta1r_s0e1);
-    theta[2][1] = H8_ATAN2(sin_theta2r_s0e1, cos_theta2r_s0e1);
-    theta[2][2] = H8_ATAN2(sin_theta3r_s0e1, cos_theta3r_s0e1);
-    theta[2][3] = H8_ATAN2(r35_02_s0e1, -r35_22_s0e1);
-    theta[2][4] = H8_ATAN2(-r35_10_s0e1, -r35_11_s0e1);
-    branch[2] = H8_R(2.0)*(H8_R(2.0)*((r35_11_s0e1 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0))) + H8_R(1.0));
-    deviation[2] = H8_FABS(r35_12_s0e1) + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s0e1*wrist_1 - sin_theta1r_s0e1*wrist_0) + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s0e1*elbow_x_s0e1) + (elbow_z_s0e1*elbow_z_s0e1)) + H8_R(-0.31));
-    distance[2] = t101;
-    theta[3][0] = H8_ATAN2(sin_theta1r_s1e1, cos_theta1r_s1e1);
-    theta[3][1] = H8_ATAN2(sin_theta2r_s1e1, cos_theta2r_s1e1);
-    theta[3][2] = H8_ATAN2(sin_theta3r_s1e1, cos_theta3r_s1e1);
-    theta[3][3] = H8_ATAN2(r35_02_s1e1, -r35_22_s1e1);
-    theta[3][4] = H8_ATAN2(-r35_10_s1e1, -r35_11_s1e1);
-    branch[3] = H8_R(4.0)*((r35_11_s1e1 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0))) + H8_R(3.0);
-    deviation[3] = H8_FABS(r35_12_s1e1) + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s1e1*wrist_1 - sin_theta1r_s1e1*wrist_0) + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s1e1*elbow_x_s1e1) + (elbow_z_s1e1*elbow_z_s1e1)) + H8_R(-0.31));
-    distance[3] = t98;
-    return 4;
-}
-
-/* h8_parallel_fk: 223 mul, 153 add, 4 div, 10 calls. */
+/* h8_parallel_fk: 221 mul, 153 add, 5 div, 9 calls. */
 int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
 {
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) return H8_E_NONFINITE;
     if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
-    const h8_real phi_0 = phi[0];
-    const h8_real phi_1 = phi[1];
-    const h8_real phi_2 = phi[2];
     const h8_real mode_real = (h8_real)mode;
-    const h8_real cos_phi1 = H8_COS(phi_0);
-    const h8_real sin_phi1 = H8_SIN(phi_0);
-    const h8_real cos_phi2 = H8_COS(phi_1);
-    const h8_real sin_phi2 = H8_SIN(phi_1);
-    const h8_real cos_phi3 = H8_COS(phi_2);
-    const h8_real sin_phi3 = H8_SIN(phi_2);
-    const h8_real t0 = H8_SQRT(H8_R(3.0));
-    const h8_real t1 = H8_R(100.0)*cos_phi2;
-    const h8_real t2 = t1 + H8_R(9.0);
-    const h8_real t3 = H8_R(100.0)*cos_phi3;
-    const h8_real t4 = H8_R(200.0)*cos_phi1;
-    const h8_real t5 = t4 + H8_R(27.0);
-    const h8_real t6 = t3 + t5;
-    const h8_real t7 = t3 + H8_R(9.0);
-    const h8_real t8 = t1 + t5;
-    const h8_real det_xy = (H8_R(0.0001))*t0*(t2*t6 + t7*t8);
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, phi, cos_phi, sin_phi);
+    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t1 = t0 + H8_R(0.15588457268119896);
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = t2 + H8_R(0.27);
+    const h8_real t4 = -cos_phi[2] - t3;
+    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real t6 = -t5 + H8_R(-0.15588457268119896);
+    const h8_real t7 = cos_phi[1] + t3;
+    const h8_real t8 = -t7;
+    const h8_real det_xy = -t1*t4 + t6*t8;
     if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t9 = cos_phi1 - cos_phi2;
-    const h8_real t10 = cos_phi1 - cos_phi3;
-    const h8_real t11 = (H8_R(0.0018))*inv_det_xy;
-    const h8_real x0_fk = t0*t11*(t10*t2 + t7*t9);
-    const h8_real t12 = sin_phi1 - sin_phi3;
-    const h8_real t13 = sin_phi1 - sin_phi2;
-    const h8_real t14 = (H8_R(0.02))*inv_det_xy;
-    const h8_real x1_fk = -t0*t14*(t12*t2 + t13*t7);
-    const h8_real y0_fk = -t11*(-t10*t8 + t6*t9);
-    const h8_real y1_fk = t14*(-t12*t8 + t13*t6);
+    const h8_real t9 = (H8_R(0.18))*cos_phi[0];
+    const h8_real t10 = (H8_R(0.18))*cos_phi[1] - t9;
+    const h8_real t11 = (H8_R(0.18))*cos_phi[2] - t9;
+    const h8_real x0_fk = inv_det_xy*(-t1*t11 + t10*t6);
+    const h8_real t12 = H8_R(2.0)*sin_phi[0];
+    const h8_real t13 = H8_R(2.0)*sin_phi[2] - t12;
+    const h8_real t14 = H8_R(2.0)*sin_phi[1];
+    const h8_real t15 = t12 - t14;
+    const h8_real x1_fk = inv_det_xy*(t1*t13 + t15*t6);
+    const h8_real y0_fk = inv_det_xy*(-t10*t4 + t11*t8);
+    const h8_real y1_fk = inv_det_xy*(t13*t7 - t15*t4);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real t15 = H8_R(2.0)*sin_phi1;
-    const h8_real quad_b = -H8_R(2.0)*cos_phi1*x1_fk - t15 + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t16 = H8_R(2.0)*cos_phi1;
-    const h8_real t17 = H8_R(0.0735) - H8_R(0.18)*cos_phi1;
-    const h8_real quad_c = -t16*x0_fk - t17 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t18 = quad_a*quad_c;
-    const h8_real t19 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t18 + t19;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t19 + H8_R(4.0)*H8_FABS(t18)))) return H8_E_UNREACHABLE;
+    const h8_real quad_b = -t12 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
+        + H8_R(2.0)*y0_fk*y1_fk;
+    const h8_real t16 = H8_R(0.0735) - t9;
+    const h8_real quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
+    const h8_real t17 = quad_a*quad_c;
+    const h8_real t18 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t17 + t18;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t18 + H8_R(4.0)*H8_FABS(t17)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*(quad_b + root_fk*H8_SIGN(quad_b));
+    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
     if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*(mode_real*H8_FABS(root_z1 - root_z2) + root_z1 + root_z2);
+    const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
+        + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t20 = (platform_x*platform_x);
-    const h8_real t21 = (platform_y*platform_y);
-    const h8_real t22 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t16 - H8_R(0.18)*platform_x - platform_z*t15 - t17 + t20 + t21 + t22;
-    const h8_real t23 = cos_phi2*platform_x;
-    const h8_real t24 = H8_R(2.0)*platform_z;
-    const h8_real t25 = platform_y*t0;
-    const h8_real t26 = (H8_R(0.09))*t25;
-    const h8_real t27 = (H8_R(0.09))*platform_x + t20 + t21 + t22 + H8_R(-0.0735);
-    const h8_real closure_2 = -cos_phi2*t25 + (H8_R(0.18))*cos_phi2 - sin_phi2*t24 + t23 - t26 + t27;
-    const h8_real t28 = cos_phi3*platform_x;
-    const h8_real closure_3 = cos_phi3*t25 + (H8_R(0.18))*cos_phi3 - sin_phi3*t24 + t26 + t27 + t28;
-    const h8_real t29 = cos_phi1*platform_y;
-    const h8_real t30 = H8_R(4.0)*platform_y;
-    const h8_real t31 = cos_phi2*sin_phi1;
-    const h8_real t32 = (H8_R(0.0324))*t0;
-    const h8_real t33 = (H8_R(0.36))*t0;
-    const h8_real t34 = cos_phi1*t33;
-    const h8_real t35 = cos_phi2*sin_phi3;
-    const h8_real t36 = cos_phi3*t33;
-    const h8_real t37 = platform_x*t0;
-    const h8_real t38 = H8_R(4.0)*t0;
-    const h8_real t39 = cos_phi1*t38;
-    const h8_real t40 = sin_phi1*t38;
-    const h8_real det_newton = H8_R(4.0)*cos_phi1*cos_phi2*platform_z*t0 + H8_R(4.0)*cos_phi1*cos_phi3*platform_z*t0 + H8_R(8.0)*cos_phi1*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi1*platform_z*t0 + H8_R(4.0)*cos_phi2*cos_phi3*platform_z*t0 + H8_R(4.0)*cos_phi2*platform_x*sin_phi3*t0 + H8_R(4.0)*cos_phi2*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi2*platform_z*t0 + H8_R(4.0)*cos_phi3*platform_x*sin_phi2*t0 + H8_R(4.0)*cos_phi3*platform_y*sin_phi1 + (H8_R(0.72))*cos_phi3*platform_z*t0 - cos_phi3*sin_phi2*t30 - cos_phi3*sin_phi2*t39 - cos_phi3*t31*t38 + (H8_R(0.36))*platform_x*sin_phi2*t0 + (H8_R(0.36))*platform_x*sin_phi3*t0 - H8_R(1.08)*platform_y*sin_phi2 + (H8_R(1.08))*platform_y*sin_phi3 + (H8_R(0.0972))*platform_z*t0 - sin_phi1*t32 - sin_phi1*t36 - H8_R(0.72)*sin_phi1*t37 - H8_R(8.0)*sin_phi2*t29 - sin_phi2*t32 - sin_phi2*t34 - sin_phi2*t36 - sin_phi3*t32 - sin_phi3*t34 - t23*t40 - t28*t40 - t30*t31 - t31*t33 - t33*t35 - t35*t39;
+    const h8_real t19 = (platform_x*platform_x);
+    const h8_real t20 = (platform_y*platform_y);
+    const h8_real t21 = (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t12 - t16 + t19
+        + t20 + t21;
+    const h8_real t22 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t23 = cos_phi[1]*platform_x;
+    const h8_real t24 = (H8_R(0.09))*platform_x + t19 + t20 + t21 + H8_R(-0.0735);
+    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t0 - platform_z*t14 - t22 + t23
+        + t24;
+    const h8_real t25 = cos_phi[2]*platform_x;
+    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t5
+        - H8_R(2.0)*platform_z*sin_phi[2] + t22 + t24 + t25;
+    const h8_real t26 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t27 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t28 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t29 = platform_x*sin_phi[0];
+    const h8_real t30 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t31 = cos_phi[0]*sin_phi[1];
+    const h8_real t32 = H8_R(4.0)*platform_y;
+    const h8_real t33 = sin_phi[0]*t32;
+    const h8_real t34 = sin_phi[1]*t32;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t30
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t33
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t30
+        - H8_R(6.928203230275509)*cos_phi[2]*t31 - cos_phi[2]*t34
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t31
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t23
+        - H8_R(6.928203230275509)*sin_phi[0]*t25 - sin_phi[0]*t27 - sin_phi[0]*t28
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t26 - sin_phi[1]*t28
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t26 - sin_phi[2]*t27
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t29;
     if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t41 = H8_R(200.0)*platform_y;
-    const h8_real t42 = sin_phi1*t41;
-    const h8_real t43 = sin_phi3*t41;
-    const h8_real t44 = sin_phi1*t3;
-    const h8_real t45 = platform_z*t0;
-    const h8_real t46 = t3*t45;
-    const h8_real t47 = H8_R(9.0)*sin_phi1;
-    const h8_real t48 = -t0*t47 + H8_R(9.0)*t45;
-    const h8_real t49 = sin_phi2*t41;
-    const h8_real t50 = sin_phi1*t1;
-    const h8_real t51 = t1*t45;
-    const h8_real t52 = H8_R(9.0)*sin_phi2;
-    const h8_real t53 = H8_R(9.0)*sin_phi3;
-    const h8_real t54 = sin_phi3*t1;
-    const h8_real t55 = sin_phi2*t3;
-    const h8_real t56 = (H8_R(0.02))*inv_det_newton;
-    const h8_real newton_step_x = t56*(closure_1*(t0*t52 + t0*t53 + t0*t54 + t0*t55 - t43 - H8_R(18.0)*t45 - t46 + t49 - t51) + closure_2*(-t0*t44 - t42 + t43 + t46 + t48) + closure_3*(-t0*t50 + t42 + t48 - t49 + t51));
-    const h8_real t57 = platform_z*t1;
-    const h8_real t58 = H8_R(200.0)*platform_x;
-    const h8_real t59 = sin_phi2*t58;
-    const h8_real t60 = -platform_z*t3 - sin_phi3*t58;
-    const h8_real t61 = -platform_z*t4 - H8_R(27.0)*platform_z + sin_phi1*t58 + t47;
-    const h8_real newton_step_y = -t56*(closure_1*(t52 - t53 - t54 + t55 + t57 + t59 + t60) - closure_2*(sin_phi3*t4 + H8_R(18.0)*sin_phi3 + t44 + t60 + t61) + closure_3*(sin_phi2*t4 + H8_R(18.0)*sin_phi2 + t50 - t57 - t59 + t61));
-    const h8_real t62 = H8_R(900.0)*t0;
-    const h8_real t63 = platform_x*t62;
-    const h8_real t64 = cos_phi1*t62;
-    const h8_real t65 = H8_R(10000.0)*platform_y;
-    const h8_real t66 = cos_phi3*t65;
-    const h8_real t67 = H8_R(10000.0)*t0;
-    const h8_real t68 = t28*t67;
-    const h8_real t69 = cos_phi1*t67;
-    const h8_real t70 = H8_R(81.0)*t0;
-    const h8_real t71 = cos_phi3*t62 + t70;
-    const h8_real t72 = H8_R(2700.0)*platform_y + H8_R(20000.0)*t29;
-    const h8_real t73 = cos_phi2*t62;
-    const h8_real t74 = cos_phi2*t65 + t23*t67;
-    const h8_real newton_step_z = (H8_R(0.0002))*inv_det_newton*(closure_1*(cos_phi2*cos_phi3*t67 + H8_R(1800.0)*t37 - t66 + t68 + t71 + t73 + t74) + closure_2*(cos_phi3*t69 - t63 + t64 + t66 - t68 + t71 + t72) - closure_3*(-cos_phi2*t69 + t63 - t64 - t70 + t72 - t73 + t74));
-    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+    const h8_real t35 = sin_phi[2]*t32;
+    const h8_real t36 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t37 = platform_z*t36;
+    const h8_real t38 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t39 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t40 = platform_z*t39;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t36 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t39
+        + H8_R(0.3117691453623979)*sin_phi[2] + t34 - t35 - t37 - t40)
+        + closure_2*(-sin_phi[0]*t36 - t33 + t35 + t37 + t38)
+        + closure_3*(-sin_phi[0]*t39 + t33 - t34 + t38 + t40));
+    const h8_real t41 = H8_R(2.0)*platform_z;
+    const h8_real t42 = cos_phi[1]*t41;
+    const h8_real t43 = H8_R(4.0)*platform_x;
+    const h8_real t44 = sin_phi[1]*t43;
+    const h8_real t45 = -cos_phi[2]*t41 - sin_phi[2]*t43;
+    const h8_real t46 = H8_R(4.0)*cos_phi[0];
+    const h8_real t47 = -platform_z*t46 - H8_R(0.54)*platform_z + (H8_R(0.18))*sin_phi[0]
+        + H8_R(4.0)*t29;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t14 - H8_R(0.18)*sin_phi[1] + (H8_R(0.18))*sin_phi[2] - t42 - t44 - t45)
+        + closure_2*(cos_phi[2]*t12 + sin_phi[2]*t46 + (H8_R(0.36))*sin_phi[2] + t45 + t47)
+        + closure_3*(-cos_phi[1]*t12 - sin_phi[1]*t46 - H8_R(0.36)*sin_phi[1] + t42 + t44 - t47));
+    const h8_real t48 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t49 = H8_R(2.0)*platform_y;
+    const h8_real t50 = cos_phi[2]*t49;
+    const h8_real t51 = H8_R(3.4641016151377544)*t25;
+    const h8_real t52 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t53 = cos_phi[0]*t32 + (H8_R(0.54))*platform_y;
+    const h8_real t54 = cos_phi[1]*t49 + H8_R(3.4641016151377544)*t23;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t39 + H8_R(0.6235382907247958)*platform_x - t50 + t51 + t52 + t54)
+        + closure_2*(cos_phi[0]*t36 + H8_R(0.3117691453623979)*cos_phi[0] - t48 + t50 - t51 + t52
+        + t53) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t48 - t53
+        - t54 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -1197,7 +861,7 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
     return 0;
 }
 
-/* h8_parallel_ik: 43 mul, 29 add, 3 div, 10 calls. */
+/* h8_parallel_ik: 43 mul, 29 add, 3 div, 9 calls. */
 int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3])
 {
     if (!(isfinite(p[0]) && isfinite(p[1]) && isfinite(p[2]))) return H8_E_NONFINITE;
@@ -1223,12 +887,12 @@ int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3])
     const h8_real sin_phi1_0 = inv_r2_phi1*(-t7 + t8);
     const h8_real cos_phi1_1 = inv_r2_phi1*(t2*t4 - t6);
     const h8_real sin_phi1_1 = inv_r2_phi1*(t7 + t8);
-    const h8_real t9 = H8_SQRT(H8_R(3.0))*p_1;
+    const h8_real t9 = H8_R(1.7320508075688772)*p_1;
     const h8_real t10 = p_0 + H8_R(0.18);
     const h8_real t11 = -t10 + t9;
     const h8_real r2_phi2 = t1 + (t11*t11);
     if (!(H8_FABS(r2_phi2) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t12 = (H8_R(0.09))*t9;
+    const h8_real t12 = H8_R(0.15588457268119896)*p_1;
     const h8_real t13 = (H8_R(0.09))*p_0 + t3;
     const h8_real t14 = -t12 + t13;
     const h8_real root_phi2_arg = r2_phi2 - (t14*t14);
@@ -1290,374 +954,383 @@ int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3])
     return 8;
 }
 
-/* h8_parallel_jacobian: 405 mul, 258 add, 7 div, 10 calls. */
+/* h8_parallel_jacobian: 316 mul, 230 add, 6 div, 9 calls. */
 int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real measures[2])
 {
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) return H8_E_NONFINITE;
     if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
-    const h8_real phi_0 = phi[0];
-    const h8_real phi_1 = phi[1];
-    const h8_real phi_2 = phi[2];
     const h8_real mode_real = (h8_real)mode;
-    const h8_real t0 = H8_COS(phi_0);
-    const h8_real cos_phi1 = t0;
-    const h8_real t1 = H8_SIN(phi_0);
-    const h8_real sin_phi1 = t1;
-    const h8_real t2 = H8_COS(phi_1);
-    const h8_real cos_phi2 = t2;
-    const h8_real t3 = H8_SIN(phi_1);
-    const h8_real sin_phi2 = t3;
-    const h8_real t4 = H8_COS(phi_2);
-    const h8_real cos_phi3 = t4;
-    const h8_real t5 = H8_SIN(phi_2);
-    const h8_real sin_phi3 = t5;
-    const h8_real t6 = H8_SQRT(H8_R(3.0));
-    const h8_real t7 = H8_R(100.0)*cos_phi2;
-    const h8_real t8 = t7 + H8_R(9.0);
-    const h8_real t9 = H8_R(100.0)*cos_phi3;
-    const h8_real t10 = H8_R(200.0)*cos_phi1;
-    const h8_real t11 = t10 + H8_R(27.0);
-    const h8_real t12 = t11 + t9;
-    const h8_real t13 = t9 + H8_R(9.0);
-    const h8_real t14 = t11 + t7;
-    const h8_real det_xy = (H8_R(0.0001))*t6*(t12*t8 + t13*t14);
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, phi, cos_phi, sin_phi);
+    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t1 = t0 + H8_R(0.15588457268119896);
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = t2 + H8_R(0.27);
+    const h8_real t4 = -cos_phi[2] - t3;
+    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real t6 = -t5 + H8_R(-0.15588457268119896);
+    const h8_real t7 = cos_phi[1] + t3;
+    const h8_real t8 = -t7;
+    const h8_real det_xy = -t1*t4 + t6*t8;
     if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t15 = cos_phi1 - cos_phi2;
-    const h8_real t16 = cos_phi1 - cos_phi3;
-    const h8_real t17 = (H8_R(0.0018))*inv_det_xy;
-    const h8_real x0_fk = t17*t6*(t13*t15 + t16*t8);
-    const h8_real t18 = sin_phi1 - sin_phi3;
-    const h8_real t19 = sin_phi1 - sin_phi2;
-    const h8_real t20 = (H8_R(0.02))*inv_det_xy;
-    const h8_real x1_fk = -t20*t6*(t13*t19 + t18*t8);
-    const h8_real y0_fk = -t17*(t12*t15 - t14*t16);
-    const h8_real y1_fk = t20*(t12*t19 - t14*t18);
+    const h8_real t9 = (H8_R(0.18))*cos_phi[0];
+    const h8_real t10 = (H8_R(0.18))*cos_phi[1] - t9;
+    const h8_real t11 = (H8_R(0.18))*cos_phi[2] - t9;
+    const h8_real x0_fk = inv_det_xy*(-t1*t11 + t10*t6);
+    const h8_real t12 = H8_R(2.0)*sin_phi[0];
+    const h8_real t13 = H8_R(2.0)*sin_phi[2] - t12;
+    const h8_real t14 = H8_R(2.0)*sin_phi[1];
+    const h8_real t15 = t12 - t14;
+    const h8_real x1_fk = inv_det_xy*(t1*t13 + t15*t6);
+    const h8_real y0_fk = inv_det_xy*(-t10*t4 + t11*t8);
+    const h8_real y1_fk = inv_det_xy*(t13*t7 - t15*t4);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real t21 = H8_R(2.0)*sin_phi1;
-    const h8_real quad_b = -H8_R(2.0)*cos_phi1*x1_fk - t21 + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t22 = H8_R(2.0)*cos_phi1;
-    const h8_real t23 = H8_R(0.0735) - H8_R(0.18)*cos_phi1;
-    const h8_real quad_c = -t22*x0_fk - t23 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t24 = quad_a*quad_c;
-    const h8_real t25 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t24 + t25;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t25 + H8_R(4.0)*H8_FABS(t24)))) return H8_E_UNREACHABLE;
+    const h8_real quad_b = -t12 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
+        + H8_R(2.0)*y0_fk*y1_fk;
+    const h8_real t16 = H8_R(0.0735) - t9;
+    const h8_real quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
+    const h8_real t17 = quad_a*quad_c;
+    const h8_real t18 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t17 + t18;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t18 + H8_R(4.0)*H8_FABS(t17)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*(quad_b + root_fk*H8_SIGN(quad_b));
+    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
     if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*(mode_real*H8_FABS(root_z1 - root_z2) + root_z1 + root_z2);
+    const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
+        + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t26 = (platform_x*platform_x);
-    const h8_real t27 = (platform_y*platform_y);
-    const h8_real t28 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t22 - H8_R(0.18)*platform_x - platform_z*t21 - t23 + t26 + t27 + t28;
-    const h8_real t29 = cos_phi2*platform_x;
-    const h8_real t30 = H8_R(2.0)*platform_z;
-    const h8_real t31 = platform_y*t6;
-    const h8_real t32 = (H8_R(0.09))*t31;
-    const h8_real t33 = (H8_R(0.09))*platform_x + t26 + t27 + t28 + H8_R(-0.0735);
-    const h8_real closure_2 = -cos_phi2*t31 + (H8_R(0.18))*cos_phi2 - sin_phi2*t30 + t29 - t32 + t33;
-    const h8_real t34 = cos_phi3*platform_x;
-    const h8_real closure_3 = cos_phi3*t31 + (H8_R(0.18))*cos_phi3 - sin_phi3*t30 + t32 + t33 + t34;
-    const h8_real t35 = cos_phi1*platform_y;
-    const h8_real t36 = H8_R(4.0)*platform_y;
-    const h8_real t37 = cos_phi2*sin_phi1;
-    const h8_real t38 = (H8_R(0.0324))*t6;
-    const h8_real t39 = (H8_R(0.36))*t6;
-    const h8_real t40 = cos_phi1*t39;
-    const h8_real t41 = cos_phi2*sin_phi3;
-    const h8_real t42 = cos_phi3*t39;
-    const h8_real t43 = platform_x*t6;
-    const h8_real t44 = H8_R(4.0)*t6;
-    const h8_real t45 = cos_phi1*t44;
-    const h8_real t46 = sin_phi1*t44;
-    const h8_real det_newton = H8_R(4.0)*cos_phi1*cos_phi2*platform_z*t6 + H8_R(4.0)*cos_phi1*cos_phi3*platform_z*t6 + H8_R(8.0)*cos_phi1*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi1*platform_z*t6 + H8_R(4.0)*cos_phi2*cos_phi3*platform_z*t6 + H8_R(4.0)*cos_phi2*platform_x*sin_phi3*t6 + H8_R(4.0)*cos_phi2*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi2*platform_z*t6 + H8_R(4.0)*cos_phi3*platform_x*sin_phi2*t6 + H8_R(4.0)*cos_phi3*platform_y*sin_phi1 + (H8_R(0.72))*cos_phi3*platform_z*t6 - cos_phi3*sin_phi2*t36 - cos_phi3*sin_phi2*t45 - cos_phi3*t37*t44 + (H8_R(0.36))*platform_x*sin_phi2*t6 + (H8_R(0.36))*platform_x*sin_phi3*t6 - H8_R(1.08)*platform_y*sin_phi2 + (H8_R(1.08))*platform_y*sin_phi3 + (H8_R(0.0972))*platform_z*t6 - sin_phi1*t38 - sin_phi1*t42 - H8_R(0.72)*sin_phi1*t43 - H8_R(8.0)*sin_phi2*t35 - sin_phi2*t38 - sin_phi2*t40 - sin_phi2*t42 - sin_phi3*t38 - sin_phi3*t40 - t29*t46 - t34*t46 - t36*t37 - t37*t39 - t39*t41 - t41*t45;
+    const h8_real t19 = (platform_x*platform_x);
+    const h8_real t20 = (platform_y*platform_y);
+    const h8_real t21 = (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t12 - t16 + t19
+        + t20 + t21;
+    const h8_real t22 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t23 = cos_phi[1]*platform_x;
+    const h8_real t24 = (H8_R(0.09))*platform_x + t19 + t20 + t21 + H8_R(-0.0735);
+    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t0 - platform_z*t14 - t22 + t23
+        + t24;
+    const h8_real t25 = cos_phi[2]*platform_x;
+    const h8_real t26 = H8_R(2.0)*sin_phi[2];
+    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t5 - platform_z*t26 + t22 + t24
+        + t25;
+    const h8_real t27 = platform_x*sin_phi[0];
+    const h8_real t28 = H8_R(4.0)*platform_y;
+    const h8_real t29 = sin_phi[0]*t28;
+    const h8_real t30 = sin_phi[1]*t28;
+    const h8_real t31 = cos_phi[0]*sin_phi[1];
+    const h8_real t32 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t33 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t34 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t35 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t36 = H8_R(6.928203230275509)*cos_phi[2];
+    const h8_real t37 = cos_phi[0]*sin_phi[2]*t35 + cos_phi[2]*sin_phi[0]*t35 + sin_phi[0]*t33
+        + sin_phi[0]*t34 + H8_R(0.05611844616523162)*sin_phi[0] + sin_phi[1]*t32 + sin_phi[1]*t34
+        + H8_R(0.05611844616523162)*sin_phi[1] + sin_phi[2]*t32 + sin_phi[2]*t33
+        + H8_R(0.05611844616523162)*sin_phi[2] + t31*t36;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t29
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*t30
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t31
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t23
+        - H8_R(6.928203230275509)*sin_phi[0]*t25 - H8_R(1.2470765814495917)*t27 - t37;
     if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t47 = H8_R(200.0)*platform_y;
-    const h8_real t48 = sin_phi1*t47;
-    const h8_real t49 = sin_phi3*t47;
-    const h8_real t50 = sin_phi1*t9;
-    const h8_real t51 = platform_z*t6;
-    const h8_real t52 = t51*t9;
-    const h8_real t53 = H8_R(9.0)*sin_phi1;
-    const h8_real t54 = H8_R(9.0)*t51 - t53*t6;
-    const h8_real t55 = sin_phi2*t47;
-    const h8_real t56 = sin_phi1*t7;
-    const h8_real t57 = t51*t7;
-    const h8_real t58 = H8_R(9.0)*sin_phi2;
-    const h8_real t59 = H8_R(9.0)*sin_phi3;
-    const h8_real t60 = sin_phi3*t7;
-    const h8_real t61 = sin_phi2*t9;
-    const h8_real t62 = (H8_R(0.02))*inv_det_newton;
-    const h8_real newton_step_x = t62*(closure_1*(-t49 - H8_R(18.0)*t51 - t52 + t55 - t57 + t58*t6 + t59*t6 + t6*t60 + t6*t61) + closure_2*(-t48 + t49 - t50*t6 + t52 + t54) + closure_3*(t48 + t54 - t55 - t56*t6 + t57));
-    const h8_real t63 = platform_z*t7;
-    const h8_real t64 = H8_R(200.0)*platform_x;
-    const h8_real t65 = sin_phi2*t64;
-    const h8_real t66 = -platform_z*t9 - sin_phi3*t64;
-    const h8_real t67 = -platform_z*t10 - H8_R(27.0)*platform_z + sin_phi1*t64 + t53;
-    const h8_real newton_step_y = -t62*(closure_1*(t58 - t59 - t60 + t61 + t63 + t65 + t66) - closure_2*(sin_phi3*t10 + H8_R(18.0)*sin_phi3 + t50 + t66 + t67) + closure_3*(sin_phi2*t10 + H8_R(18.0)*sin_phi2 + t56 - t63 - t65 + t67));
-    const h8_real t68 = H8_R(900.0)*t6;
-    const h8_real t69 = platform_x*t68;
-    const h8_real t70 = cos_phi1*t68;
-    const h8_real t71 = H8_R(10000.0)*platform_y;
-    const h8_real t72 = cos_phi3*t71;
-    const h8_real t73 = H8_R(10000.0)*t6;
-    const h8_real t74 = t34*t73;
-    const h8_real t75 = cos_phi1*t73;
-    const h8_real t76 = H8_R(81.0)*t6;
-    const h8_real t77 = cos_phi3*t68 + t76;
-    const h8_real t78 = H8_R(2700.0)*platform_y + H8_R(20000.0)*t35;
-    const h8_real t79 = cos_phi2*t68;
-    const h8_real t80 = cos_phi2*t71 + t29*t73;
-    const h8_real newton_step_z = (H8_R(0.0002))*inv_det_newton*(closure_1*(cos_phi2*cos_phi3*t73 + H8_R(1800.0)*t43 - t72 + t74 + t77 + t79 + t80) + closure_2*(cos_phi3*t75 - t69 + t70 + t72 - t74 + t77 + t78) - closure_3*(-cos_phi2*t75 + t69 - t70 - t76 + t78 - t79 + t80));
-    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+    const h8_real t38 = sin_phi[2]*t28;
+    const h8_real t39 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t40 = platform_z*t39;
+    const h8_real t41 = -sin_phi[0]*t39;
+    const h8_real t42 = -H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t43 = H8_R(0.3117691453623979)*platform_z + t42;
+    const h8_real t44 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t45 = platform_z*t44;
+    const h8_real t46 = -sin_phi[0]*t44;
+    const h8_real t47 = sin_phi[1]*t39 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t44
+        + H8_R(0.3117691453623979)*sin_phi[2];
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + t30 - t38 - t40 - t45 + t47) + closure_2*(-t29 + t38 + t40 + t41 + t43)
+        + closure_3*(t29 - t30 + t43 + t45 + t46));
+    const h8_real t48 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t49 = H8_R(2.0)*platform_z;
+    const h8_real t50 = cos_phi[1]*t49;
+    const h8_real t51 = H8_R(4.0)*platform_x;
+    const h8_real t52 = sin_phi[1]*t51;
+    const h8_real t53 = -cos_phi[2]*t49 - sin_phi[2]*t51;
+    const h8_real t54 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t55 = -cos_phi[1]*t26 + cos_phi[2]*t14 - t54;
+    const h8_real t56 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t57 = H8_R(4.0)*cos_phi[0];
+    const h8_real t58 = -platform_z*t57 - H8_R(0.54)*platform_z + H8_R(4.0)*t27 + t56;
+    const h8_real t59 = cos_phi[2]*t12 + sin_phi[2]*t57 + (H8_R(0.36))*sin_phi[2];
+    const h8_real t60 = cos_phi[1]*t12 + sin_phi[1]*t57 + (H8_R(0.36))*sin_phi[1];
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(-t48 - t50 - t52 - t53 - t55)
+        + closure_2*(t53 + t58 + t59) + closure_3*(t50 + t52 - t58 - t60));
+    const h8_real t61 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t62 = H8_R(2.0)*platform_y;
+    const h8_real t63 = cos_phi[2]*t62;
+    const h8_real t64 = H8_R(3.4641016151377544)*t25;
+    const h8_real t65 = cos_phi[0]*t28 + (H8_R(0.54))*platform_y;
+    const h8_real t66 = H8_R(0.3117691453623979)*cos_phi[0];
+    const h8_real t67 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t68 = cos_phi[0]*t39 + t66 + t67;
+    const h8_real t69 = cos_phi[1]*t62 + H8_R(3.4641016151377544)*t23;
+    const h8_real t70 = H8_R(0.3117691453623979)*cos_phi[1];
+    const h8_real t71 = -cos_phi[0]*t44 - t66 - t70 + H8_R(-0.02805922308261581);
+    const h8_real t72 = cos_phi[2]*t44 + t67 + t70;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.6235382907247958)*platform_x
+        - t63 + t64 + t69 + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68)
+        + closure_3*(-t61 - t65 - t69 - t71));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real t81 = H8_R(4.0)*platform_y_refined;
-    const h8_real t82 = t1*t81;
-    const h8_real t83 = t3*t81;
-    const h8_real t84 = platform_x_refined*t1;
-    const h8_real t85 = t1*t39;
-    const h8_real t86 = (H8_R(0.36))*t3;
-    const h8_real t87 = t0*t6;
-    const h8_real t88 = t4*t6;
-    const h8_real t89 = (H8_R(0.36))*t5;
-    const h8_real t90 = t2*t6;
-    const h8_real t91 = H8_R(4.0)*t84;
-    const h8_real t92 = H8_R(4.0)*t0;
-    const h8_real t93 = t3*t92;
-    const h8_real t94 = t5*t92;
-    const h8_real det_jacobian_p = H8_R(4.0)*platform_x_refined*t2*t5*t6 + H8_R(4.0)*platform_x_refined*t3*t4*t6 + (H8_R(0.36))*platform_x_refined*t3*t6 + (H8_R(0.36))*platform_x_refined*t5*t6 - H8_R(8.0)*platform_y_refined*t0*t3 + H8_R(8.0)*platform_y_refined*t0*t5 + H8_R(4.0)*platform_y_refined*t1*t4 + H8_R(4.0)*platform_y_refined*t2*t5 - H8_R(1.08)*platform_y_refined*t3 + (H8_R(1.08))*platform_y_refined*t5 + H8_R(4.0)*platform_z_refined*t0*t2*t6 + H8_R(4.0)*platform_z_refined*t0*t4*t6 + (H8_R(0.72))*platform_z_refined*t0*t6 + H8_R(4.0)*platform_z_refined*t2*t4*t6 + (H8_R(0.72))*platform_z_refined*t2*t6 + (H8_R(0.72))*platform_z_refined*t4*t6 + (H8_R(0.0972))*platform_z_refined*t6 - t1*t38 - H8_R(4.0)*t1*t4*t90 - t2*t82 - t2*t85 - t3*t38 - t38*t5 - t4*t83 - t4*t85 - H8_R(0.72)*t6*t84 - t86*t87 - t86*t88 - t87*t89 - t88*t91 - t88*t93 - t89*t90 - t90*t91 - t90*t94;
+    const h8_real t73 = platform_x_refined*sin_phi[0];
+    const h8_real t74 = H8_R(4.0)*platform_y_refined;
+    const h8_real t75 = sin_phi[0]*t74;
+    const h8_real t76 = sin_phi[1]*t74;
+    const h8_real det_jacobian_p = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z_refined
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z_refined
+        + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z_refined
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z_refined
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x_refined*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z_refined - cos_phi[1]*t75
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x_refined*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z_refined - cos_phi[2]*t76
+        + H8_R(0.6235382907247958)*platform_x_refined*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x_refined*sin_phi[2]
+        - H8_R(1.08)*platform_y_refined*sin_phi[1] + (H8_R(1.08))*platform_y_refined*sin_phi[2]
+        - H8_R(8.0)*platform_y_refined*t31 + H8_R(0.16835533849569487)*platform_z_refined - t35*t73
+        - t36*t73 - t37 - H8_R(1.2470765814495917)*t73;
     if (!(H8_FABS(det_jacobian_p) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_jacobian_p = (H8_R(1.0)/(det_jacobian_p));
-    const h8_real t95 = platform_z_refined*t6;
-    const h8_real t96 = (H8_R(0.18))*t3;
-    const h8_real t97 = (H8_R(0.18))*t5;
-    const h8_real t98 = H8_R(2.0)*t2;
-    const h8_real t99 = t95*t98;
-    const h8_real t100 = t5*t98;
-    const h8_real t101 = H8_R(2.0)*t4;
-    const h8_real t102 = t101*t3;
-    const h8_real t103 = -t101*t95 - t5*t81;
-    const h8_real t104 = (H8_R(0.18))*t1;
-    const h8_real t105 = H8_R(2.0)*t1;
-    const h8_real t106 = H8_R(2.0)*platform_z_refined;
-    const h8_real t107 = inv_det_jacobian_p*(-platform_x_refined*t105 + t0*t106 + t104);
-    J[0] = t107*(t100*t6 + t102*t6 + t103 + t6*t96 + t6*t97 + t83 - H8_R(0.36)*t95 - t99);
-    const h8_real t108 = (H8_R(0.18))*t95;
-    const h8_real t109 = t104*t6;
-    const h8_real t110 = t105*t4;
-    const h8_real t111 = platform_x_refined*t3;
-    const h8_real t112 = platform_y_refined*t6;
-    const h8_real t113 = t112*t3;
-    const h8_real t114 = t106*t2;
-    const h8_real t115 = t114 + t96;
-    const h8_real t116 = inv_det_jacobian_p*(t111 - t113 + t115);
-    J[1] = -t116*(t103 - t108 + t109 + t110*t6 + t82);
-    const h8_real t117 = t105*t2;
-    const h8_real t118 = platform_x_refined*t5;
-    const h8_real t119 = t106*t4;
-    const h8_real t120 = t112*t5;
-    const h8_real t121 = inv_det_jacobian_p*(t118 + t119 + t120 + t97);
-    J[2] = t121*(t108 - t109 - t117*t6 + t82 - t83 + t99);
-    const h8_real t122 = H8_R(4.0)*t111;
-    const h8_real t123 = -H8_R(4.0)*t118 - t119;
-    J[3] = -t107*(-t100 + t102 + t115 + t122 + t123 - t97);
-    const h8_real t124 = -platform_z_refined*t92 - H8_R(0.54)*platform_z_refined + t104 + t91;
-    J[4] = t116*(t110 + t123 + t124 + t89 + t94);
-    J[5] = -t121*(-t114 + t117 - t122 + t124 + t86 + t93);
-    const h8_real t125 = platform_y_refined*t101;
-    const h8_real t126 = platform_x_refined*t6;
-    const h8_real t127 = (H8_R(0.18))*t6;
-    const h8_real t128 = t127*t2;
-    const h8_real t129 = t101*t126;
-    const h8_real t130 = (H8_R(0.0162))*t6;
-    const h8_real t131 = t127*t4 + t130;
-    const h8_real t132 = platform_y_refined*t98 + t126*t98;
-    J[6] = t107*(-t125 + (H8_R(0.36))*t126 + t128 + t129 + t131 + t132 + t88*t98);
-    const h8_real t133 = (H8_R(0.18))*t126;
-    const h8_real t134 = t0*t127;
-    const h8_real t135 = (H8_R(0.54))*platform_y_refined + t0*t81;
-    J[7] = t116*(t101*t87 + t125 - t129 + t131 - t133 + t134 + t135);
-    J[8] = -t121*(-t128 - t130 + t132 + t133 - t134 + t135 - t87*t98);
+    const h8_real t77 = sin_phi[2]*t74;
+    const h8_real t78 = platform_z_refined*t44;
+    const h8_real t79 = platform_z_refined*t39;
+    const h8_real t80 = inv_det_jacobian_p*(H8_R(2.0)*platform_x_refined*sin_phi[0]
+        - platform_z_refined*t2 - t56);
+    J[0] = t80*(H8_R(0.6235382907247958)*platform_z_refined - t47 - t76 + t77 + t78 + t79);
+    const h8_real t81 = H8_R(0.3117691453623979)*platform_z_refined + t42;
+    const h8_real t82 = platform_x_refined*sin_phi[1];
+    const h8_real t83 = H8_R(2.0)*platform_z_refined;
+    const h8_real t84 = cos_phi[1]*t83;
+    const h8_real t85 = t48 + t84;
+    const h8_real t86 = inv_det_jacobian_p*(H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1]
+        - t82 - t85);
+    J[1] = t86*(-t41 + t75 - t77 - t79 - t81);
+    const h8_real t87 = platform_x_refined*sin_phi[2];
+    const h8_real t88 = cos_phi[2]*t83;
+    const h8_real t89 = inv_det_jacobian_p*(-H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2]
+        - t54 - t87 - t88);
+    J[2] = t89*(-t46 - t75 + t76 - t78 - t81);
+    const h8_real t90 = H8_R(4.0)*t82;
+    const h8_real t91 = -H8_R(4.0)*t87 - t88;
+    J[3] = t80*(t55 + t85 + t90 + t91);
+    const h8_real t92 = -platform_z_refined*t57 - H8_R(0.54)*platform_z_refined + t56
+        + H8_R(4.0)*t73;
+    J[4] = t86*(-t59 - t91 - t92);
+    J[5] = t89*(t60 - t84 - t90 + t92);
+    const h8_real t93 = H8_R(2.0)*platform_y_refined;
+    const h8_real t94 = cos_phi[2]*t93;
+    const h8_real t95 = platform_x_refined*t39;
+    const h8_real t96 = cos_phi[1]*t93 + platform_x_refined*t44;
+    J[6] = t80*(-H8_R(0.6235382907247958)*platform_x_refined - t72 + t94 - t95 - t96);
+    const h8_real t97 = platform_y_refined*t57 + (H8_R(0.54))*platform_y_refined;
+    J[7] = t86*(H8_R(0.3117691453623979)*platform_x_refined - t68 - t94 + t95 - t97);
+    J[8] = t89*(H8_R(0.3117691453623979)*platform_x_refined + t71 + t96 + t97);
     measures[0] = (H8_R(0.11112454483386436))*det_jacobian_p;
-    const h8_real t136 = H8_R(100.0)*platform_z_refined;
-    measures[1] = -H8_R(8.889963586709149e-07)*(t0*t136 + H8_R(9.0)*t1 - H8_R(100.0)*t84)*(H8_R(50.0)*t111 - H8_R(50.0)*t113 + t136*t2 + H8_R(9.0)*t3)*(H8_R(50.0)*t118 + H8_R(50.0)*t120 + t136*t4 + H8_R(9.0)*t5);
+    const h8_real t98 = (H8_R(0.9615384615384616))*platform_z_refined;
+    measures[1] = (-cos_phi[0]*t98 + (H8_R(0.9615384615384616))*platform_x_refined*sin_phi[0]
+        - H8_R(0.08653846153846154)*sin_phi[0])*(-cos_phi[1]*t98
+        + H8_R(0.8327167344081141)*platform_y_refined*sin_phi[1]
+        - H8_R(0.08653846153846154)*sin_phi[1] - H8_R(0.4807692307692308)*t82)*(-cos_phi[2]*t98
+        - H8_R(0.8327167344081141)*platform_y_refined*sin_phi[2]
+        - H8_R(0.08653846153846154)*sin_phi[2] - H8_R(0.4807692307692308)*t87);
     return 0;
 }
 
-/* h8_fk: 270 mul, 179 add, 4 div, 20 calls. */
+/* h8_fk: 268 mul, 179 add, 5 div, 19 calls. */
 int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], h8_real T[16])
 {
-    if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]))) return H8_E_NONFINITE;
+    if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(theta[0])
+        && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]))) return H8_E_NONFINITE;
     if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
-    const h8_real phi_0 = phi[0];
-    const h8_real phi_1 = phi[1];
-    const h8_real phi_2 = phi[2];
-    const h8_real theta_0 = theta[0];
-    const h8_real theta_1 = theta[1];
-    const h8_real theta_2 = theta[2];
-    const h8_real theta_3 = theta[3];
-    const h8_real theta_4 = theta[4];
     const h8_real mode_real = (h8_real)mode;
-    const h8_real cos_phi1 = H8_COS(phi_0);
-    const h8_real sin_phi1 = H8_SIN(phi_0);
-    const h8_real cos_phi2 = H8_COS(phi_1);
-    const h8_real sin_phi2 = H8_SIN(phi_1);
-    const h8_real cos_phi3 = H8_COS(phi_2);
-    const h8_real sin_phi3 = H8_SIN(phi_2);
-    const h8_real t0 = H8_SQRT(H8_R(3.0));
-    const h8_real t1 = H8_R(100.0)*cos_phi2;
-    const h8_real t2 = t1 + H8_R(9.0);
-    const h8_real t3 = H8_R(100.0)*cos_phi3;
-    const h8_real t4 = H8_R(200.0)*cos_phi1;
-    const h8_real t5 = t4 + H8_R(27.0);
-    const h8_real t6 = t3 + t5;
-    const h8_real t7 = t3 + H8_R(9.0);
-    const h8_real t8 = t1 + t5;
-    const h8_real det_xy = (H8_R(0.0001))*t0*(t2*t6 + t7*t8);
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, phi, cos_phi, sin_phi);
+    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t1 = t0 + H8_R(0.15588457268119896);
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = t2 + H8_R(0.27);
+    const h8_real t4 = -cos_phi[2] - t3;
+    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real t6 = -t5 + H8_R(-0.15588457268119896);
+    const h8_real t7 = cos_phi[1] + t3;
+    const h8_real t8 = -t7;
+    const h8_real det_xy = -t1*t4 + t6*t8;
     if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t9 = cos_phi1 - cos_phi2;
-    const h8_real t10 = cos_phi1 - cos_phi3;
-    const h8_real t11 = (H8_R(0.0018))*inv_det_xy;
-    const h8_real x0_fk = t0*t11*(t10*t2 + t7*t9);
-    const h8_real t12 = sin_phi1 - sin_phi3;
-    const h8_real t13 = sin_phi1 - sin_phi2;
-    const h8_real t14 = (H8_R(0.02))*inv_det_xy;
-    const h8_real x1_fk = -t0*t14*(t12*t2 + t13*t7);
-    const h8_real y0_fk = -t11*(-t10*t8 + t6*t9);
-    const h8_real y1_fk = t14*(-t12*t8 + t13*t6);
+    const h8_real t9 = (H8_R(0.18))*cos_phi[0];
+    const h8_real t10 = (H8_R(0.18))*cos_phi[1] - t9;
+    const h8_real t11 = (H8_R(0.18))*cos_phi[2] - t9;
+    const h8_real x0_fk = inv_det_xy*(-t1*t11 + t10*t6);
+    const h8_real t12 = H8_R(2.0)*sin_phi[0];
+    const h8_real t13 = H8_R(2.0)*sin_phi[2] - t12;
+    const h8_real t14 = H8_R(2.0)*sin_phi[1];
+    const h8_real t15 = t12 - t14;
+    const h8_real x1_fk = inv_det_xy*(t1*t13 + t15*t6);
+    const h8_real y0_fk = inv_det_xy*(-t10*t4 + t11*t8);
+    const h8_real y1_fk = inv_det_xy*(t13*t7 - t15*t4);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real t15 = H8_R(2.0)*sin_phi1;
-    const h8_real quad_b = -H8_R(2.0)*cos_phi1*x1_fk - t15 + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t16 = H8_R(2.0)*cos_phi1;
-    const h8_real t17 = H8_R(0.0735) - H8_R(0.18)*cos_phi1;
-    const h8_real quad_c = -t16*x0_fk - t17 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t18 = quad_a*quad_c;
-    const h8_real t19 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t18 + t19;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t19 + H8_R(4.0)*H8_FABS(t18)))) return H8_E_UNREACHABLE;
+    const h8_real quad_b = -t12 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
+        + H8_R(2.0)*y0_fk*y1_fk;
+    const h8_real t16 = H8_R(0.0735) - t9;
+    const h8_real quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
+    const h8_real t17 = quad_a*quad_c;
+    const h8_real t18 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t17 + t18;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t18 + H8_R(4.0)*H8_FABS(t17)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*(quad_b + root_fk*H8_SIGN(quad_b));
+    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
     if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*(mode_real*H8_FABS(root_z1 - root_z2) + root_z1 + root_z2);
+    const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
+        + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t20 = (platform_x*platform_x);
-    const h8_real t21 = (platform_y*platform_y);
-    const h8_real t22 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t16 - H8_R(0.18)*platform_x - platform_z*t15 - t17 + t20 + t21 + t22;
-    const h8_real t23 = cos_phi2*platform_x;
-    const h8_real t24 = H8_R(2.0)*platform_z;
-    const h8_real t25 = platform_y*t0;
-    const h8_real t26 = (H8_R(0.09))*t25;
-    const h8_real t27 = (H8_R(0.09))*platform_x + t20 + t21 + t22 + H8_R(-0.0735);
-    const h8_real closure_2 = -cos_phi2*t25 + (H8_R(0.18))*cos_phi2 - sin_phi2*t24 + t23 - t26 + t27;
-    const h8_real t28 = cos_phi3*platform_x;
-    const h8_real closure_3 = cos_phi3*t25 + (H8_R(0.18))*cos_phi3 - sin_phi3*t24 + t26 + t27 + t28;
-    const h8_real t29 = cos_phi1*platform_y;
-    const h8_real t30 = H8_R(4.0)*platform_y;
-    const h8_real t31 = cos_phi2*sin_phi1;
-    const h8_real t32 = (H8_R(0.0324))*t0;
-    const h8_real t33 = (H8_R(0.36))*t0;
-    const h8_real t34 = cos_phi1*t33;
-    const h8_real t35 = cos_phi2*sin_phi3;
-    const h8_real t36 = cos_phi3*t33;
-    const h8_real t37 = platform_x*t0;
-    const h8_real t38 = H8_R(4.0)*t0;
-    const h8_real t39 = cos_phi1*t38;
-    const h8_real t40 = sin_phi1*t38;
-    const h8_real det_newton = H8_R(4.0)*cos_phi1*cos_phi2*platform_z*t0 + H8_R(4.0)*cos_phi1*cos_phi3*platform_z*t0 + H8_R(8.0)*cos_phi1*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi1*platform_z*t0 + H8_R(4.0)*cos_phi2*cos_phi3*platform_z*t0 + H8_R(4.0)*cos_phi2*platform_x*sin_phi3*t0 + H8_R(4.0)*cos_phi2*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi2*platform_z*t0 + H8_R(4.0)*cos_phi3*platform_x*sin_phi2*t0 + H8_R(4.0)*cos_phi3*platform_y*sin_phi1 + (H8_R(0.72))*cos_phi3*platform_z*t0 - cos_phi3*sin_phi2*t30 - cos_phi3*sin_phi2*t39 - cos_phi3*t31*t38 + (H8_R(0.36))*platform_x*sin_phi2*t0 + (H8_R(0.36))*platform_x*sin_phi3*t0 - H8_R(1.08)*platform_y*sin_phi2 + (H8_R(1.08))*platform_y*sin_phi3 + (H8_R(0.0972))*platform_z*t0 - sin_phi1*t32 - sin_phi1*t36 - H8_R(0.72)*sin_phi1*t37 - H8_R(8.0)*sin_phi2*t29 - sin_phi2*t32 - sin_phi2*t34 - sin_phi2*t36 - sin_phi3*t32 - sin_phi3*t34 - t23*t40 - t28*t40 - t30*t31 - t31*t33 - t33*t35 - t35*t39;
+    const h8_real t19 = (platform_x*platform_x);
+    const h8_real t20 = (platform_y*platform_y);
+    const h8_real t21 = (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t12 - t16 + t19
+        + t20 + t21;
+    const h8_real t22 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t23 = cos_phi[1]*platform_x;
+    const h8_real t24 = (H8_R(0.09))*platform_x + t19 + t20 + t21 + H8_R(-0.0735);
+    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t0 - platform_z*t14 - t22 + t23
+        + t24;
+    const h8_real t25 = cos_phi[2]*platform_x;
+    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t5
+        - H8_R(2.0)*platform_z*sin_phi[2] + t22 + t24 + t25;
+    const h8_real t26 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t27 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t28 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t29 = platform_x*sin_phi[0];
+    const h8_real t30 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t31 = cos_phi[0]*sin_phi[1];
+    const h8_real t32 = H8_R(4.0)*platform_y;
+    const h8_real t33 = sin_phi[0]*t32;
+    const h8_real t34 = sin_phi[1]*t32;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t30
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t33
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t30
+        - H8_R(6.928203230275509)*cos_phi[2]*t31 - cos_phi[2]*t34
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t31
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t23
+        - H8_R(6.928203230275509)*sin_phi[0]*t25 - sin_phi[0]*t27 - sin_phi[0]*t28
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t26 - sin_phi[1]*t28
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t26 - sin_phi[2]*t27
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t29;
     if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t41 = H8_R(200.0)*platform_y;
-    const h8_real t42 = sin_phi1*t41;
-    const h8_real t43 = sin_phi3*t41;
-    const h8_real t44 = sin_phi1*t3;
-    const h8_real t45 = platform_z*t0;
-    const h8_real t46 = t3*t45;
-    const h8_real t47 = H8_R(9.0)*sin_phi1;
-    const h8_real t48 = -t0*t47 + H8_R(9.0)*t45;
-    const h8_real t49 = sin_phi2*t41;
-    const h8_real t50 = sin_phi1*t1;
-    const h8_real t51 = t1*t45;
-    const h8_real t52 = H8_R(9.0)*sin_phi2;
-    const h8_real t53 = H8_R(9.0)*sin_phi3;
-    const h8_real t54 = sin_phi3*t1;
-    const h8_real t55 = sin_phi2*t3;
-    const h8_real t56 = (H8_R(0.02))*inv_det_newton;
-    const h8_real newton_step_x = t56*(closure_1*(t0*t52 + t0*t53 + t0*t54 + t0*t55 - t43 - H8_R(18.0)*t45 - t46 + t49 - t51) + closure_2*(-t0*t44 - t42 + t43 + t46 + t48) + closure_3*(-t0*t50 + t42 + t48 - t49 + t51));
-    const h8_real t57 = platform_z*t1;
-    const h8_real t58 = H8_R(200.0)*platform_x;
-    const h8_real t59 = sin_phi2*t58;
-    const h8_real t60 = -platform_z*t3 - sin_phi3*t58;
-    const h8_real t61 = -platform_z*t4 - H8_R(27.0)*platform_z + sin_phi1*t58 + t47;
-    const h8_real newton_step_y = -t56*(closure_1*(t52 - t53 - t54 + t55 + t57 + t59 + t60) - closure_2*(sin_phi3*t4 + H8_R(18.0)*sin_phi3 + t44 + t60 + t61) + closure_3*(sin_phi2*t4 + H8_R(18.0)*sin_phi2 + t50 - t57 - t59 + t61));
-    const h8_real t62 = H8_R(900.0)*t0;
-    const h8_real t63 = platform_x*t62;
-    const h8_real t64 = cos_phi1*t62;
-    const h8_real t65 = H8_R(10000.0)*platform_y;
-    const h8_real t66 = cos_phi3*t65;
-    const h8_real t67 = H8_R(10000.0)*t0;
-    const h8_real t68 = t28*t67;
-    const h8_real t69 = cos_phi1*t67;
-    const h8_real t70 = H8_R(81.0)*t0;
-    const h8_real t71 = cos_phi3*t62 + t70;
-    const h8_real t72 = H8_R(2700.0)*platform_y + H8_R(20000.0)*t29;
-    const h8_real t73 = cos_phi2*t62;
-    const h8_real t74 = cos_phi2*t65 + t23*t67;
-    const h8_real newton_step_z = (H8_R(0.0002))*inv_det_newton*(closure_1*(cos_phi2*cos_phi3*t67 + H8_R(1800.0)*t37 - t66 + t68 + t71 + t73 + t74) + closure_2*(cos_phi3*t69 - t63 + t64 + t66 - t68 + t71 + t72) - closure_3*(-cos_phi2*t69 + t63 - t64 - t70 + t72 - t73 + t74));
-    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+    const h8_real t35 = sin_phi[2]*t32;
+    const h8_real t36 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t37 = platform_z*t36;
+    const h8_real t38 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t39 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t40 = platform_z*t39;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t36 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t39
+        + H8_R(0.3117691453623979)*sin_phi[2] + t34 - t35 - t37 - t40)
+        + closure_2*(-sin_phi[0]*t36 - t33 + t35 + t37 + t38)
+        + closure_3*(-sin_phi[0]*t39 + t33 - t34 + t38 + t40));
+    const h8_real t41 = H8_R(2.0)*platform_z;
+    const h8_real t42 = cos_phi[1]*t41;
+    const h8_real t43 = H8_R(4.0)*platform_x;
+    const h8_real t44 = sin_phi[1]*t43;
+    const h8_real t45 = -cos_phi[2]*t41 - sin_phi[2]*t43;
+    const h8_real t46 = H8_R(4.0)*cos_phi[0];
+    const h8_real t47 = -platform_z*t46 - H8_R(0.54)*platform_z + (H8_R(0.18))*sin_phi[0]
+        + H8_R(4.0)*t29;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t14 - H8_R(0.18)*sin_phi[1] + (H8_R(0.18))*sin_phi[2] - t42 - t44 - t45)
+        + closure_2*(cos_phi[2]*t12 + sin_phi[2]*t46 + (H8_R(0.36))*sin_phi[2] + t45 + t47)
+        + closure_3*(-cos_phi[1]*t12 - sin_phi[1]*t46 - H8_R(0.36)*sin_phi[1] + t42 + t44 - t47));
+    const h8_real t48 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t49 = H8_R(2.0)*platform_y;
+    const h8_real t50 = cos_phi[2]*t49;
+    const h8_real t51 = H8_R(3.4641016151377544)*t25;
+    const h8_real t52 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t53 = cos_phi[0]*t32 + (H8_R(0.54))*platform_y;
+    const h8_real t54 = cos_phi[1]*t49 + H8_R(3.4641016151377544)*t23;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t39 + H8_R(0.6235382907247958)*platform_x - t50 + t51 + t52 + t54)
+        + closure_2*(cos_phi[0]*t36 + H8_R(0.3117691453623979)*cos_phi[0] - t48 + t50 - t51 + t52
+        + t53) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t48 - t53
+        - t54 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real cos_theta1 = H8_COS(theta_0);
-    const h8_real sin_theta1 = H8_SIN(theta_0);
-    const h8_real cos_theta2 = H8_COS(theta_1);
-    const h8_real sin_theta2 = H8_SIN(theta_1);
-    const h8_real cos_theta3 = H8_COS(theta_2);
-    const h8_real sin_theta3 = H8_SIN(theta_2);
-    const h8_real cos_theta4 = H8_COS(theta_3);
-    const h8_real sin_theta4 = H8_SIN(theta_3);
-    const h8_real cos_theta5 = H8_COS(theta_4);
-    const h8_real sin_theta5 = H8_SIN(theta_4);
-    const h8_real frame2_r00 = cos_theta1*cos_theta2;
-    const h8_real frame2_r01 = -cos_theta1*sin_theta2;
-    const h8_real frame2_r10 = cos_theta2*sin_theta1;
-    const h8_real frame2_r11 = -sin_theta1*sin_theta2;
-    const h8_real frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3;
-    const h8_real frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3;
-    const h8_real frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3;
-    const h8_real frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3;
-    const h8_real frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2;
-    const h8_real frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3;
+    h8_real cos_theta[5], sin_theta[5];
+    h8_sincos_n(5, theta, cos_theta, sin_theta);
+    const h8_real frame2_r00 = cos_theta[0]*cos_theta[1];
+    const h8_real frame2_r01 = -cos_theta[0]*sin_theta[1];
+    const h8_real frame2_r10 = cos_theta[1]*sin_theta[0];
+    const h8_real frame2_r11 = -sin_theta[0]*sin_theta[1];
+    const h8_real frame3_r00 = cos_theta[2]*frame2_r00 + frame2_r01*sin_theta[2];
+    const h8_real frame3_r01 = cos_theta[2]*frame2_r01 - frame2_r00*sin_theta[2];
+    const h8_real frame3_r10 = cos_theta[2]*frame2_r10 + frame2_r11*sin_theta[2];
+    const h8_real frame3_r11 = cos_theta[2]*frame2_r11 - frame2_r10*sin_theta[2];
+    const h8_real frame3_r20 = cos_theta[1]*sin_theta[2] + cos_theta[2]*sin_theta[1];
+    const h8_real frame3_r21 = cos_theta[1]*cos_theta[2] - sin_theta[1]*sin_theta[2];
     const h8_real frame3_o0 = (H8_R(0.31))*frame2_r00;
     const h8_real frame3_o1 = (H8_R(0.31))*frame2_r10;
-    const h8_real frame3_o2 = (H8_R(0.31))*sin_theta2;
-    const h8_real frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4;
-    const h8_real frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4;
-    const h8_real frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10;
-    const h8_real frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4;
-    const h8_real frame4_r20 = cos_theta4*frame3_r20;
-    const h8_real frame4_r21 = -frame3_r20*sin_theta4;
+    const h8_real frame3_o2 = (H8_R(0.31))*sin_theta[1];
+    const h8_real frame4_r00 = cos_theta[3]*frame3_r00 + sin_theta[0]*sin_theta[3];
+    const h8_real frame4_r01 = cos_theta[3]*sin_theta[0] - frame3_r00*sin_theta[3];
+    const h8_real frame4_r10 = -cos_theta[0]*sin_theta[3] + cos_theta[3]*frame3_r10;
+    const h8_real frame4_r11 = -cos_theta[0]*cos_theta[3] - frame3_r10*sin_theta[3];
+    const h8_real frame4_r20 = cos_theta[3]*frame3_r20;
+    const h8_real frame4_r21 = -frame3_r20*sin_theta[3];
     const h8_real frame4_o0 = frame3_o0 - H8_R(0.37)*frame3_r01;
     const h8_real frame4_o1 = frame3_o1 - H8_R(0.37)*frame3_r11;
     const h8_real frame4_o2 = frame3_o2 - H8_R(0.37)*frame3_r21;
-    const h8_real frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5;
-    const h8_real frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5;
-    const h8_real frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5;
-    const h8_real frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5;
-    const h8_real frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5;
-    const h8_real frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5;
+    const h8_real frame5_r00 = cos_theta[4]*frame4_r00 - frame3_r01*sin_theta[4];
+    const h8_real frame5_r01 = -cos_theta[4]*frame3_r01 - frame4_r00*sin_theta[4];
+    const h8_real frame5_r10 = cos_theta[4]*frame4_r10 - frame3_r11*sin_theta[4];
+    const h8_real frame5_r11 = -cos_theta[4]*frame3_r11 - frame4_r10*sin_theta[4];
+    const h8_real frame5_r20 = cos_theta[4]*frame4_r20 - frame3_r21*sin_theta[4];
+    const h8_real frame5_r21 = -cos_theta[4]*frame3_r21 - frame4_r20*sin_theta[4];
     const h8_real frame6_o0 = frame4_o0 + (H8_R(0.14))*frame5_r00;
     const h8_real frame6_o1 = frame4_o1 + (H8_R(0.14))*frame5_r10;
     const h8_real frame6_o2 = frame4_o2 + (H8_R(0.14))*frame5_r20;
@@ -1683,273 +1356,19 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     return 0;
 }
 
-/* h8_ik5: 217 mul, 153 add, 9 div, 48 calls. */
-int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3], h8_real theta[8][5])
-{
-    if (!(isfinite(p[0]) && isfinite(p[1]) && isfinite(p[2]) && isfinite(point[0]) && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0]) && isfinite(axis[1]) && isfinite(axis[2]))) return H8_E_NONFINITE;
-    const h8_real p_0 = p[0];
-    const h8_real p_1 = p[1];
-    const h8_real p_2 = p[2];
-    const h8_real point_0 = point[0];
-    const h8_real point_1 = point[1];
-    const h8_real point_2 = point[2];
-    const h8_real axis_0 = axis[0];
-    const h8_real axis_1 = axis[1];
-    const h8_real axis_2 = axis[2];
-    const h8_real t0 = (p_0*p_0);
-    const h8_real t1 = (p_2*p_2);
-    const h8_real t2 = H8_R(4.0)*t1 + H8_R(0.0324);
-    const h8_real r2_phi1 = -H8_R(0.72)*p_0 + H8_R(4.0)*t0 + t2;
-    if (!(H8_FABS(r2_phi1) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t3 = (p_1*p_1);
-    const h8_real t4 = (p_0*p_0*p_0);
-    const h8_real t5 = H8_R(2.0)*t0;
-    const h8_real t6 = H8_R(2.0)*t3;
-    const h8_real t7 = (p_0*p_0*p_0*p_0) + (p_1*p_1*p_1*p_1) + (p_2*p_2*p_2*p_2) + t1*t5 + t1*t6 - H8_R(0.147)*t1 + t3*t5 + H8_R(0.00540225);
-    const h8_real root_phi1_arg = (H8_R(0.36))*p_0*t1 + (H8_R(0.36))*p_0*t3 - H8_R(0.02646)*p_0 + r2_phi1 + (H8_R(0.1146))*t0 + (H8_R(0.147))*t3 + (H8_R(0.36))*t4 - t7;
-    if (!(root_phi1_arg >= -H8_SQRT_TOL*(r2_phi1))) return H8_E_UNREACHABLE;
-    const h8_real root_phi1 = (root_phi1_arg > H8_R(0.0)) ? H8_SQRT(root_phi1_arg) : H8_R(0.0);
-    const h8_real inv_r2_phi1 = (H8_R(1.0)/(r2_phi1));
-    const h8_real t8 = (H8_R(0.1146))*p_0;
-    const h8_real t9 = H8_R(2.0)*root_phi1;
-    const h8_real t10 = p_2*t9;
-    const h8_real t11 = (H8_R(0.54))*t0;
-    const h8_real t12 = (H8_R(0.18))*t3;
-    const h8_real t13 = (H8_R(0.18))*t1;
-    const h8_real t14 = p_0*t3;
-    const h8_real t15 = p_0*t1;
-    const h8_real cos_phi1_0 = inv_r2_phi1*(t10 - t11 - t12 - t13 + H8_R(2.0)*t14 + H8_R(2.0)*t15 + H8_R(2.0)*t4 - t8 + H8_R(0.01323));
-    const h8_real t16 = (H8_R(0.18))*root_phi1;
-    const h8_real t17 = p_0*t9;
-    const h8_real t18 = (H8_R(0.36))*p_0;
-    const h8_real t19 = H8_R(2.0)*(p_2*p_2*p_2) + p_2*t5 + p_2*t6 - H8_R(0.147)*p_2;
-    const h8_real t20 = -p_2*t18 + t19;
-    const h8_real sin_phi1_0 = inv_r2_phi1*(t16 - t17 + t20);
-    const h8_real t21 = t13 + H8_R(-0.01323);
-    const h8_real cos_phi1_1 = inv_r2_phi1*(H8_R(2.0)*p_0*t1 + H8_R(2.0)*p_0*t3 - t10 - t11 - t12 - t21 + H8_R(2.0)*t4 - t8);
-    const h8_real sin_phi1_1 = inv_r2_phi1*(-t16 + t17 + t20);
-    const h8_real t22 = H8_SQRT(H8_R(3.0));
-    const h8_real t23 = p_1*t22;
-    const h8_real t24 = (H8_R(0.36))*t23;
-    const h8_real t25 = p_0*t23;
-    const h8_real t26 = H8_R(2.0)*t25;
-    const h8_real t27 = t0 + t18 + t2 + H8_R(3.0)*t3;
-    const h8_real r2_phi2 = -t24 - t26 + t27;
-    if (!(H8_FABS(r2_phi2) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t28 = (p_1*p_1*p_1)*t22;
-    const h8_real t29 = (H8_R(0.18))*t28;
-    const h8_real t30 = (H8_R(0.01323))*t23;
-    const h8_real t31 = (H8_R(0.0162))*t25;
-    const h8_real t32 = t0*t23;
-    const h8_real t33 = (H8_R(0.18))*t32;
-    const h8_real t34 = t13*t23;
-    const h8_real t35 = p_0*t12 + p_0*t13 - H8_R(0.01323)*p_0 - H8_R(0.1389)*t0 - H8_R(0.1227)*t3 + (H8_R(0.18))*t4 + t7;
-    const h8_real root_phi2_arg = r2_phi2 + t29 - t30 + t31 + t33 + t34 - t35;
-    if (!(root_phi2_arg >= -H8_SQRT_TOL*(r2_phi2))) return H8_E_UNREACHABLE;
-    const h8_real root_phi2 = (root_phi2_arg > H8_R(0.0)) ? H8_SQRT(root_phi2_arg) : H8_R(0.0);
-    const h8_real inv_r2_phi2 = (H8_R(1.0)/(r2_phi2));
-    const h8_real t36 = H8_R(2.0)*p_2;
-    const h8_real t37 = root_phi2*t36;
-    const h8_real t38 = (H8_R(0.0573))*t23;
-    const h8_real t39 = t1*t23;
-    const h8_real t40 = (H8_R(0.18))*p_0;
-    const h8_real t41 = t23*t40;
-    const h8_real t42 = -H8_R(0.0573)*p_0 + (H8_R(0.27))*t0 + t14 + t15 + t21 + (H8_R(0.45))*t3 + t4;
-    const h8_real t43 = -t28 - t32 + t38 - t39 - t41 + t42;
-    const h8_real cos_phi2_0 = inv_r2_phi2*(t37 - t43);
-    const h8_real t44 = (H8_R(0.18))*root_phi2;
-    const h8_real t45 = p_0*root_phi2;
-    const h8_real t46 = root_phi2*t23;
-    const h8_real t47 = (H8_R(0.18))*p_2*t23;
-    const h8_real t48 = p_2*t40 + t19;
-    const h8_real t49 = -t47 + t48;
-    const h8_real sin_phi2_0 = inv_r2_phi2*(t44 + t45 - t46 + t49);
-    const h8_real cos_phi2_1 = inv_r2_phi2*(-t37 - t43);
-    const h8_real sin_phi2_1 = inv_r2_phi2*(-t44 - t45 + t46 + t49);
-    const h8_real r2_phi3 = t24 + t26 + t27;
-    if (!(H8_FABS(r2_phi3) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real root_phi3_arg = r2_phi3 - t29 + t30 - t31 - t33 - t34 - t35;
-    if (!(root_phi3_arg >= -H8_SQRT_TOL*(r2_phi3))) return H8_E_UNREACHABLE;
-    const h8_real root_phi3 = (root_phi3_arg > H8_R(0.0)) ? H8_SQRT(root_phi3_arg) : H8_R(0.0);
-    const h8_real inv_r2_phi3 = (H8_R(1.0)/(r2_phi3));
-    const h8_real t50 = root_phi3*t36;
-    const h8_real t51 = t28 + t32 - t38 + t39 + t41 + t42;
-    const h8_real cos_phi3_0 = inv_r2_phi3*(t50 - t51);
-    const h8_real t52 = (H8_R(0.18))*root_phi3;
-    const h8_real t53 = p_0*root_phi3;
-    const h8_real t54 = root_phi3*t23;
-    const h8_real t55 = t47 + t48;
-    const h8_real sin_phi3_0 = inv_r2_phi3*(t52 + t53 + t54 + t55);
-    const h8_real cos_phi3_1 = inv_r2_phi3*(-t50 - t51);
-    const h8_real sin_phi3_1 = inv_r2_phi3*(-t52 - t53 - t54 + t55);
-    const h8_real axis_quarter_0 = (H8_R(0.25))*H8_FABS(axis_0);
-    const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
-    const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
-    const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
-    const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
-    const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
-    const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
-    const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
-    const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1) + (axis_scaled_2*axis_scaled_2));
-    const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
-    const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
-    const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
-    const h8_real unit_axis_2 = axis_inv_norm*axis_scaled_2;
-    const h8_real wrist_0 = -p_0 + point_0 - H8_R(0.14)*unit_axis_0;
-    const h8_real wrist_1 = -p_1 + point_1 - H8_R(0.14)*unit_axis_1;
-    const h8_real wrist_2 = -p_2 + point_2 - H8_R(0.14)*unit_axis_2 + H8_R(-0.05);
-    const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
-    const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
-    const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
-    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
-    const h8_real theta1_xs = theta1_inv_scale*wrist_0;
-    const h8_real theta1_ys = theta1_inv_scale*wrist_1;
-    const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
-    const h8_real t56 = (H8_R(1.0)/(theta1_norm));
-    const int t57 = theta1_scale > H8_R(0.0);
-    const h8_real cos_theta1 = ((t57) ? (t56*theta1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1 = ((t57) ? (t56*theta1_ys) : (H8_R(0.0)));
-    const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
-    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq + H8_R(-0.00166464);
-    if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(0.05262436)))) return H8_E_UNREACHABLE;
-    const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg) : H8_R(0.0);
-    const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
-    const h8_real sin_theta3_0 = (H8_R(0.004359197907585004))*(H8_R(1000.0)*wrist_sq + H8_R(-233.0));
-    const h8_real det_theta2_s0e0 = (H8_R(0.0002))*(H8_R(1147.0)*sin_theta3_0 + H8_R(1165.0));
-    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t58 = H8_R(37.0)*wrist_2;
-    const h8_real t59 = cos_theta3_0*t58;
-    const h8_real t60 = cos_theta1*wrist_0;
-    const h8_real t61 = sin_theta1*wrist_1;
-    const h8_real t62 = H8_R(37.0)*sin_theta3_0;
-    const h8_real t63 = t60*t62 + H8_R(31.0)*t60 + t61*t62 + H8_R(31.0)*t61;
-    const h8_real t64 = (H8_R(0.01))/det_theta2_s0e0;
-    const h8_real cos_theta2_s0e0 = t64*(-t59 + t63);
-    const h8_real t65 = H8_R(37.0)*cos_theta3_0;
-    const h8_real t66 = t60*t65 + t61*t65;
-    const h8_real sin_theta2_s0e0 = t64*(sin_theta3_0*t58 + t66 + H8_R(31.0)*wrist_2);
-    const h8_real cos_theta2_s0e1 = t64*(t59 + t63);
-    const h8_real sin_theta2_s0e1 = t64*(H8_R(37.0)*sin_theta3_0*wrist_2 - t66 + H8_R(31.0)*wrist_2);
-    const h8_real t67 = sin_theta2_s0e0*unit_axis_2;
-    const h8_real t68 = cos_theta2_s0e0*cos_theta3_0;
-    const h8_real t69 = cos_theta1*unit_axis_0;
-    const h8_real t70 = sin_theta1*unit_axis_1;
-    const h8_real t71 = sin_theta2_s0e0*sin_theta3_0;
-    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t67 + t68*t69 + t68*t70 - t69*t71 - t70*t71;
-    const h8_real t72 = cos_theta2_s0e0*sin_theta3_0;
-    const h8_real t73 = cos_theta3_0*sin_theta2_s0e0;
-    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t67 - t69*t72 - t69*t73 - t70*t72 - t70*t73;
-    const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
-    const h8_real t74 = (axis3_2_s0e0*axis3_2_s0e0);
-    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t74);
-    const h8_real t75 = sin_theta2_s0e1*unit_axis_2;
-    const h8_real t76 = cos_theta2_s0e1*cos_theta3_0;
-    const h8_real t77 = sin_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t75 - t69*t76 - t69*t77 - t70*t76 - t70*t77;
-    const h8_real t78 = cos_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2 + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t75 - t69*t78 - t70*t78;
-    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t74);
-    const h8_real t79 = H8_ATAN2(sin_phi1_0, cos_phi1_0);
-    phi[0][0] = t79;
-    const h8_real t80 = H8_ATAN2(sin_phi2_0, cos_phi2_0);
-    phi[0][1] = t80;
-    const h8_real t81 = H8_ATAN2(sin_phi3_0, cos_phi3_0);
-    phi[0][2] = t81;
-    const h8_real t82 = H8_ATAN2(sin_phi1_1, cos_phi1_1);
-    phi[1][0] = t82;
-    phi[1][1] = t80;
-    phi[1][2] = t81;
-    phi[2][0] = t79;
-    const h8_real t83 = H8_ATAN2(sin_phi2_1, cos_phi2_1);
-    phi[2][1] = t83;
-    phi[2][2] = t81;
-    phi[3][0] = t82;
-    phi[3][1] = t83;
-    phi[3][2] = t81;
-    phi[4][0] = t79;
-    phi[4][1] = t80;
-    const h8_real t84 = H8_ATAN2(sin_phi3_1, cos_phi3_1);
-    phi[4][2] = t84;
-    phi[5][0] = t82;
-    phi[5][1] = t80;
-    phi[5][2] = t84;
-    phi[6][0] = t79;
-    phi[6][1] = t83;
-    phi[6][2] = t84;
-    phi[7][0] = t82;
-    phi[7][1] = t83;
-    phi[7][2] = t84;
-    const h8_real t85 = H8_ATAN2(sin_theta1, cos_theta1);
-    theta[0][0] = t85;
-    const h8_real t86 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
-    theta[0][1] = t86;
-    const h8_real t87 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
-    theta[0][2] = t87;
-    const h8_real t88 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e0);
-    const int t89 = cos_theta5_s0e0 > H8_R(0.0);
-    theta[0][3] = ((t89) ? (t88) : (H8_R(0.0)));
-    const h8_real t90 = H8_ATAN2(-axis3_1_s0e0, cos_theta5_s0e0);
-    theta[0][4] = t90;
-    const h8_real t91 = H8_PLUS_PI(t85);
-    theta[1][0] = t91;
-    const h8_real t92 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
-    const h8_real t93 = H8_PI_MINUS(t92);
-    theta[1][1] = t93;
-    theta[1][2] = t87;
-    const h8_real t94 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e1);
-    const h8_real t95 = H8_PLUS_PI(t94);
-    const int t96 = cos_theta5_s0e1 > H8_R(0.0);
-    theta[1][3] = ((t96) ? (t95) : (H8_R(0.0)));
-    const h8_real t97 = H8_ATAN2(-axis3_1_s0e1, cos_theta5_s0e1);
-    theta[1][4] = t97;
-    theta[2][0] = t85;
-    theta[2][1] = t92;
-    const h8_real t98 = H8_PI_MINUS(t87);
-    theta[2][2] = t98;
-    theta[2][3] = ((t96) ? (t94) : (H8_R(0.0)));
-    theta[2][4] = t97;
-    theta[3][0] = t91;
-    const h8_real t99 = H8_PI_MINUS(t86);
-    theta[3][1] = t99;
-    theta[3][2] = t98;
-    const h8_real t100 = H8_PLUS_PI(t88);
-    theta[3][3] = ((t89) ? (t100) : (H8_R(0.0)));
-    theta[3][4] = t90;
-    theta[4][0] = t85;
-    theta[4][1] = t86;
-    theta[4][2] = t87;
-    theta[4][3] = ((t89) ? (t100) : (H8_R(3.141592653589793)));
-    const h8_real t101 = H8_PI_MINUS(t90);
-    theta[4][4] = t101;
-    theta[5][0] = t91;
-    theta[5][1] = t93;
-    theta[5][2] = t87;
-    theta[5][3] = ((t96) ? (H8_PLUS_PI(t95)) : (H8_R(3.141592653589793)));
-    const h8_real t102 = H8_PI_MINUS(t97);
-    theta[5][4] = t102;
-    theta[6][0] = t85;
-    theta[6][1] = t92;
-    theta[6][2] = t98;
-    theta[6][3] = ((t96) ? (t95) : (H8_R(3.141592653589793)));
-    theta[6][4] = t102;
-    theta[7][0] = t91;
-    theta[7][1] = t99;
-    theta[7][2] = t98;
-    theta[7][3] = ((t89) ? (H8_PLUS_PI(t100)) : (H8_R(3.141592653589793)));
-    theta[7][4] = t101;
-    return 8;
-}
-
 /* h8_serial_rnea: 228 mul, 162 add, 0 div, 10 calls. */
-int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5], const h8_real base_acc[3], const h8_real f_tool[6], h8_real tau[5], h8_real f_base[6])
+int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5],
+                   const h8_real base_acc[3], const h8_real f_tool[6], h8_real tau[5],
+                   h8_real f_base[6])
 {
-    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]) && isfinite(dtheta[0]) && isfinite(dtheta[1]) && isfinite(dtheta[2]) && isfinite(dtheta[3]) && isfinite(dtheta[4]) && isfinite(ddtheta[0]) && isfinite(ddtheta[1]) && isfinite(ddtheta[2]) && isfinite(ddtheta[3]) && isfinite(ddtheta[4]) && isfinite(base_acc[0]) && isfinite(base_acc[1]) && isfinite(base_acc[2]) && (f_tool == NULL || (isfinite(f_tool[0]) && isfinite(f_tool[1]) && isfinite(f_tool[2]) && isfinite(f_tool[3]) && isfinite(f_tool[4]) && isfinite(f_tool[5]))))) return H8_E_NONFINITE;
-    const h8_real theta_0 = theta[0];
-    const h8_real theta_1 = theta[1];
-    const h8_real theta_2 = theta[2];
-    const h8_real theta_3 = theta[3];
-    const h8_real theta_4 = theta[4];
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]) && isfinite(dtheta[0]) && isfinite(dtheta[1]) && isfinite(dtheta[2])
+        && isfinite(dtheta[3]) && isfinite(dtheta[4]) && isfinite(ddtheta[0])
+        && isfinite(ddtheta[1]) && isfinite(ddtheta[2]) && isfinite(ddtheta[3])
+        && isfinite(ddtheta[4]) && isfinite(base_acc[0]) && isfinite(base_acc[1])
+        && isfinite(base_acc[2]) && (f_tool == NULL
+        || (isfinite(f_tool[0]) && isfinite(f_tool[1]) && isfinite(f_tool[2]) && isfinite(f_tool[3])
+        && isfinite(f_tool[4]) && isfinite(f_tool[5]))))) return H8_E_NONFINITE;
     const h8_real dtheta_0 = dtheta[0];
     const h8_real dtheta_1 = dtheta[1];
     const h8_real dtheta_2 = dtheta[2];
@@ -1969,31 +1388,23 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     const h8_real f_tool_3 = (f_tool != NULL) ? f_tool[3] : H8_R(0.0);
     const h8_real f_tool_4 = (f_tool != NULL) ? f_tool[4] : H8_R(0.0);
     const h8_real f_tool_5 = (f_tool != NULL) ? f_tool[5] : H8_R(0.0);
-    const h8_real cos_rn_theta1 = H8_COS(theta_0);
-    const h8_real sin_rn_theta1 = H8_SIN(theta_0);
-    const h8_real cos_rn_theta2 = H8_COS(theta_1);
-    const h8_real sin_rn_theta2 = H8_SIN(theta_1);
-    const h8_real cos_rn_theta3 = H8_COS(theta_2);
-    const h8_real sin_rn_theta3 = H8_SIN(theta_2);
-    const h8_real cos_rn_theta4 = H8_COS(theta_3);
-    const h8_real sin_rn_theta4 = H8_SIN(theta_3);
-    const h8_real cos_rn_theta5 = H8_COS(theta_4);
-    const h8_real sin_rn_theta5 = H8_SIN(theta_4);
+    h8_real cos_rn_theta[5], sin_rn_theta[5];
+    h8_sincos_n(5, theta, cos_rn_theta, sin_rn_theta);
     const h8_real rn_dv0_z = base_acc_2 + H8_R(9.81);
-    const h8_real rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1;
-    const h8_real rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1;
+    const h8_real rn_dv1_x = base_acc_0*cos_rn_theta[0] + base_acc_1*sin_rn_theta[0];
+    const h8_real rn_dv1_y = -base_acc_0*sin_rn_theta[0] + base_acc_1*cos_rn_theta[0];
     const h8_real rn_F1_x = H8_R(2.0)*rn_dv1_x;
     const h8_real rn_F1_y = H8_R(2.0)*rn_dv1_y;
     const h8_real rn_F1_z = H8_R(2.0)*rn_dv0_z;
     const h8_real rn_N1_z = (H8_R(0.0036))*ddtheta_0;
-    const h8_real rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2;
-    const h8_real rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2;
-    const h8_real t0 = dtheta_0*sin_rn_theta2;
+    const h8_real rn_dv2_x = cos_rn_theta[1]*rn_dv1_x + rn_dv0_z*sin_rn_theta[1];
+    const h8_real rn_dv2_y = cos_rn_theta[1]*rn_dv0_z - rn_dv1_x*sin_rn_theta[1];
+    const h8_real t0 = dtheta_0*sin_rn_theta[1];
     const h8_real rn_w2_x = t0;
-    const h8_real t1 = cos_rn_theta2*dtheta_0;
+    const h8_real t1 = cos_rn_theta[1]*dtheta_0;
     const h8_real rn_w2_y = t1;
-    const h8_real rn_dw2_x = ddtheta_0*sin_rn_theta2 + dtheta_1*t1;
-    const h8_real rn_dw2_y = cos_rn_theta2*ddtheta_0 - dtheta_1*t0;
+    const h8_real rn_dw2_x = ddtheta_0*sin_rn_theta[1] + dtheta_1*t1;
+    const h8_real rn_dw2_y = cos_rn_theta[1]*ddtheta_0 - dtheta_1*t0;
     const h8_real t2 = (dtheta_1*dtheta_1);
     const h8_real t3 = (rn_w2_y*rn_w2_y);
     const h8_real rn_dvc2_x = rn_dv2_x - H8_R(0.155)*t2 - H8_R(0.155)*t3;
@@ -2006,20 +1417,24 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     const h8_real t4 = (H8_R(0.0125))*rn_w2_x;
     const h8_real rn_N2_y = -dtheta_1*t4 + (H8_R(0.0135))*rn_dw2_y;
     const h8_real rn_N2_z = (H8_R(0.0135))*ddtheta_1 + rn_w2_y*t4;
-    const h8_real t5 = (H8_R(0.31))*sin_rn_theta3;
-    const h8_real t6 = rn_w2_y*sin_rn_theta3;
-    const h8_real t7 = (H8_R(0.31))*cos_rn_theta3;
-    const h8_real rn_dv3_x = cos_rn_theta3*rn_dv2_x + ddtheta_1*t5 + rn_dv2_y*sin_rn_theta3 + (H8_R(0.31))*rn_w2_x*t6 - t2*t7 - t3*t7;
-    const h8_real t8 = cos_rn_theta3*rn_w2_x;
-    const h8_real rn_dv3_y = cos_rn_theta3*rn_dv2_y + ddtheta_1*t7 - rn_dv2_x*sin_rn_theta3 + (H8_R(0.31))*rn_w2_y*t8 + t2*t5 + t3*t5;
+    const h8_real t5 = (H8_R(0.31))*sin_rn_theta[2];
+    const h8_real t6 = rn_w2_y*sin_rn_theta[2];
+    const h8_real t7 = (H8_R(0.31))*cos_rn_theta[2];
+    const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + ddtheta_1*t5 + rn_dv2_y*sin_rn_theta[2]
+        + (H8_R(0.31))*rn_w2_x*t6 - t2*t7 - t3*t7;
+    const h8_real t8 = cos_rn_theta[2]*rn_w2_x;
+    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y + ddtheta_1*t7 - rn_dv2_x*sin_rn_theta[2]
+        + (H8_R(0.31))*rn_w2_y*t8 + t2*t5 + t3*t5;
     const h8_real rn_dv3_z = (H8_R(0.31))*dtheta_1*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
     const h8_real rn_w3_x = t6 + t8;
-    const h8_real t9 = cos_rn_theta3*rn_w2_y;
-    const h8_real t10 = rn_w2_x*sin_rn_theta3;
+    const h8_real t9 = cos_rn_theta[2]*rn_w2_y;
+    const h8_real t10 = rn_w2_x*sin_rn_theta[2];
     const h8_real rn_w3_y = -t10 + t9;
     const h8_real rn_w3_z = dtheta_1 + dtheta_2;
-    const h8_real rn_dw3_x = cos_rn_theta3*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3;
-    const h8_real rn_dw3_y = cos_rn_theta3*rn_dw2_y - dtheta_2*t6 - dtheta_2*t8 - rn_dw2_x*sin_rn_theta3;
+    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9
+        + rn_dw2_y*sin_rn_theta[2];
+    const h8_real rn_dw3_y = cos_rn_theta[2]*rn_dw2_y - dtheta_2*t6 - dtheta_2*t8
+        - rn_dw2_x*sin_rn_theta[2];
     const h8_real rn_dw3_z = ddtheta_1 + ddtheta_2;
     const h8_real t11 = (H8_R(0.185))*rn_w3_y;
     const h8_real rn_dvc3_x = rn_dv3_x + (H8_R(0.185))*rn_dw3_z - rn_w3_x*t11;
@@ -2034,27 +1449,30 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     const h8_real rn_N3_x = (H8_R(0.0165))*rn_dw3_x + rn_w3_z*t14;
     const h8_real rn_N3_y = (H8_R(0.0009))*rn_dw3_y;
     const h8_real rn_N3_z = (H8_R(0.0165))*rn_dw3_z - rn_w3_x*t14;
-    const h8_real t15 = rn_dw3_x*sin_rn_theta4;
-    const h8_real t16 = cos_rn_theta4*rn_w3_x;
+    const h8_real t15 = rn_dw3_x*sin_rn_theta[3];
+    const h8_real t16 = cos_rn_theta[3]*rn_w3_x;
     const h8_real t17 = (H8_R(0.37))*rn_w3_y;
-    const h8_real t18 = rn_w3_z*sin_rn_theta4;
-    const h8_real rn_dv4_x = cos_rn_theta4*rn_dv3_x + (H8_R(0.37))*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4 - H8_R(0.37)*t15 - t16*t17 - t17*t18;
-    const h8_real t19 = cos_rn_theta4*rn_dw3_x;
-    const h8_real t20 = rn_dw3_z*sin_rn_theta4;
-    const h8_real t21 = cos_rn_theta4*rn_w3_z;
-    const h8_real rn_dv4_y = cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4 + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta4 - t17*t21 - H8_R(0.37)*t19 - H8_R(0.37)*t20;
+    const h8_real t18 = rn_w3_z*sin_rn_theta[3];
+    const h8_real rn_dv4_x = cos_rn_theta[3]*rn_dv3_x + (H8_R(0.37))*cos_rn_theta[3]*rn_dw3_z
+        + rn_dv3_z*sin_rn_theta[3] - H8_R(0.37)*t15 - t16*t17 - t17*t18;
+    const h8_real t19 = cos_rn_theta[3]*rn_dw3_x;
+    const h8_real t20 = rn_dw3_z*sin_rn_theta[3];
+    const h8_real t21 = cos_rn_theta[3]*rn_w3_z;
+    const h8_real rn_dv4_y = cos_rn_theta[3]*rn_dv3_z - rn_dv3_x*sin_rn_theta[3]
+        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3] - t17*t21 - H8_R(0.37)*t19 - H8_R(0.37)*t20;
     const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t12 - H8_R(0.37)*t13;
     const h8_real rn_w4_x = t16 + t18;
-    const h8_real t22 = rn_w3_x*sin_rn_theta4;
+    const h8_real t22 = rn_w3_x*sin_rn_theta[3];
     const h8_real rn_w4_y = t21 - t22;
     const h8_real rn_w4_z = dtheta_3 - rn_w3_y;
     const h8_real rn_dw4_x = dtheta_3*t21 - dtheta_3*t22 + t19 + t20;
-    const h8_real rn_dw4_y = cos_rn_theta4*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18 - t15;
+    const h8_real rn_dw4_y = cos_rn_theta[3]*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18 - t15;
     const h8_real rn_dw4_z = ddtheta_3 - rn_dw3_y;
     const h8_real t23 = (H8_R(0.02))*rn_w4_z;
     const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t23;
     const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + rn_w4_y*t23;
-    const h8_real rn_dvc4_z = rn_dv4_z - H8_R(0.02)*(rn_w4_x*rn_w4_x) - H8_R(0.02)*(rn_w4_y*rn_w4_y);
+    const h8_real rn_dvc4_z = rn_dv4_z - H8_R(0.02)*(rn_w4_x*rn_w4_x)
+        - H8_R(0.02)*(rn_w4_y*rn_w4_y);
     const h8_real rn_F4_x = (H8_R(0.8))*rn_dvc4_x;
     const h8_real rn_F4_y = (H8_R(0.8))*rn_dvc4_y;
     const h8_real rn_F4_z = (H8_R(0.8))*rn_dvc4_z;
@@ -2062,19 +1480,22 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     const h8_real rn_N4_x = (H8_R(0.0009))*rn_dw4_x - rn_w4_y*t24;
     const h8_real rn_N4_y = (H8_R(0.0009))*rn_dw4_y + rn_w4_x*t24;
     const h8_real rn_N4_z = (H8_R(0.0006))*rn_dw4_z;
-    const h8_real rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5;
-    const h8_real rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5;
-    const h8_real t25 = cos_rn_theta5*rn_w4_x;
-    const h8_real t26 = rn_w4_z*sin_rn_theta5;
+    const h8_real rn_dv5_x = cos_rn_theta[4]*rn_dv4_x + rn_dv4_z*sin_rn_theta[4];
+    const h8_real rn_dv5_y = cos_rn_theta[4]*rn_dv4_z - rn_dv4_x*sin_rn_theta[4];
+    const h8_real t25 = cos_rn_theta[4]*rn_w4_x;
+    const h8_real t26 = rn_w4_z*sin_rn_theta[4];
     const h8_real rn_w5_x = t25 + t26;
-    const h8_real t27 = cos_rn_theta5*rn_w4_z;
-    const h8_real t28 = rn_w4_x*sin_rn_theta5;
+    const h8_real t27 = cos_rn_theta[4]*rn_w4_z;
+    const h8_real t28 = rn_w4_x*sin_rn_theta[4];
     const h8_real rn_w5_y = t27 - t28;
     const h8_real rn_w5_z = dtheta_4 - rn_w4_y;
-    const h8_real rn_dw5_x = cos_rn_theta5*rn_dw4_x + dtheta_4*t27 - dtheta_4*t28 + rn_dw4_z*sin_rn_theta5;
-    const h8_real rn_dw5_y = cos_rn_theta5*rn_dw4_z - dtheta_4*t25 - dtheta_4*t26 - rn_dw4_x*sin_rn_theta5;
+    const h8_real rn_dw5_x = cos_rn_theta[4]*rn_dw4_x + dtheta_4*t27 - dtheta_4*t28
+        + rn_dw4_z*sin_rn_theta[4];
+    const h8_real rn_dw5_y = cos_rn_theta[4]*rn_dw4_z - dtheta_4*t25 - dtheta_4*t26
+        - rn_dw4_x*sin_rn_theta[4];
     const h8_real rn_dw5_z = ddtheta_4 - rn_dw4_y;
-    const h8_real rn_dvc5_x = rn_dv5_x - H8_R(0.07)*(rn_w5_y*rn_w5_y) - H8_R(0.07)*(rn_w5_z*rn_w5_z);
+    const h8_real rn_dvc5_x = rn_dv5_x - H8_R(0.07)*(rn_w5_y*rn_w5_y)
+        - H8_R(0.07)*(rn_w5_z*rn_w5_z);
     const h8_real rn_dvc5_y = rn_dv5_y + (H8_R(0.07))*rn_dw5_z + (H8_R(0.07))*rn_w5_x*rn_w5_y;
     const h8_real rn_dvc5_z = -rn_dv4_y - H8_R(0.07)*rn_dw5_y + (H8_R(0.07))*rn_w5_x*rn_w5_z;
     const h8_real rn_F5_x = (H8_R(0.6))*rn_dvc5_x;
@@ -2090,48 +1511,57 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     const h8_real rn_n5_x = -f_tool_3 + rn_N5_x;
     const h8_real rn_n5_y = (H8_R(0.14))*f_tool_2 - f_tool_4 - H8_R(0.07)*rn_F5_z + rn_N5_y;
     const h8_real rn_n5_z = -H8_R(0.14)*f_tool_1 - f_tool_5 + (H8_R(0.07))*rn_F5_y + rn_N5_z;
-    const h8_real rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5;
+    const h8_real rn_f4_x = cos_rn_theta[4]*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta[4];
     const h8_real rn_f4_y = rn_F4_y - rn_f5_z;
-    const h8_real rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5;
-    const h8_real rn_n4_x = cos_rn_theta5*rn_n5_x - H8_R(0.02)*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5;
+    const h8_real rn_f4_z = cos_rn_theta[4]*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta[4];
+    const h8_real rn_n4_x = cos_rn_theta[4]*rn_n5_x - H8_R(0.02)*rn_F4_y + rn_N4_x
+        - rn_n5_y*sin_rn_theta[4];
     const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
-    const h8_real rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5;
-    const h8_real t30 = cos_rn_theta4*rn_f4_x;
-    const h8_real t31 = rn_f4_y*sin_rn_theta4;
+    const h8_real rn_n4_z = cos_rn_theta[4]*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta[4];
+    const h8_real t30 = cos_rn_theta[3]*rn_f4_x;
+    const h8_real t31 = rn_f4_y*sin_rn_theta[3];
     const h8_real rn_f3_x = rn_F3_x + t30 - t31;
     const h8_real rn_f3_y = rn_F3_y - rn_f4_z;
-    const h8_real t32 = cos_rn_theta4*rn_f4_y;
-    const h8_real t33 = rn_f4_x*sin_rn_theta4;
+    const h8_real t32 = cos_rn_theta[3]*rn_f4_y;
+    const h8_real t33 = rn_f4_x*sin_rn_theta[3];
     const h8_real rn_f3_z = rn_F3_z + t32 + t33;
-    const h8_real rn_n3_x = cos_rn_theta4*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - H8_R(0.37)*t32 - H8_R(0.37)*t33;
+    const h8_real rn_n3_x = cos_rn_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
+        - rn_n4_y*sin_rn_theta[3] - H8_R(0.37)*t32 - H8_R(0.37)*t33;
     const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
-    const h8_real rn_n3_z = cos_rn_theta4*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4 + (H8_R(0.37))*t30 - H8_R(0.37)*t31;
-    const h8_real rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3;
-    const h8_real t34 = cos_rn_theta3*rn_f3_y;
-    const h8_real t35 = rn_f3_x*sin_rn_theta3;
+    const h8_real rn_n3_z = cos_rn_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
+        + rn_n4_x*sin_rn_theta[3] + (H8_R(0.37))*t30 - H8_R(0.37)*t31;
+    const h8_real rn_f2_x = cos_rn_theta[2]*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta[2];
+    const h8_real t34 = cos_rn_theta[2]*rn_f3_y;
+    const h8_real t35 = rn_f3_x*sin_rn_theta[2];
     const h8_real rn_f2_y = rn_F2_y + t34 + t35;
     const h8_real rn_f2_z = rn_F2_z + rn_f3_z;
-    const h8_real rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3;
-    const h8_real rn_n2_y = cos_rn_theta3*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta3;
-    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t34 + (H8_R(0.31))*t35;
-    const h8_real rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2;
+    const h8_real rn_n2_x = cos_rn_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta[2];
+    const h8_real rn_n2_y = cos_rn_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
+        - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[2];
+    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t34
+        + (H8_R(0.31))*t35;
+    const h8_real rn_f1_x = cos_rn_theta[1]*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta[1];
     const h8_real rn_f1_y = rn_F1_y - rn_f2_z;
-    const h8_real rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2;
-    const h8_real rn_n1_x = cos_rn_theta2*rn_n2_x + (H8_R(0.025))*rn_F1_y - rn_n2_y*sin_rn_theta2;
+    const h8_real rn_f1_z = cos_rn_theta[1]*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta[1];
+    const h8_real rn_n1_x = cos_rn_theta[1]*rn_n2_x + (H8_R(0.025))*rn_F1_y
+        - rn_n2_y*sin_rn_theta[1];
     const h8_real rn_n1_y = -H8_R(0.025)*rn_F1_x - rn_n2_z;
-    const h8_real rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2;
+    const h8_real rn_n1_z = cos_rn_theta[1]*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta[1];
     const h8_real out_tau_0 = rn_n1_z;
     const h8_real out_tau_1 = rn_n2_z;
     const h8_real out_tau_2 = rn_n3_z;
     const h8_real out_tau_3 = rn_n4_z;
     const h8_real out_tau_4 = rn_n5_z;
-    const h8_real out_f_base_0 = -cos_rn_theta1*rn_f1_x + rn_f1_y*sin_rn_theta1;
-    const h8_real out_f_base_1 = -cos_rn_theta1*rn_f1_y - rn_f1_x*sin_rn_theta1;
+    const h8_real out_f_base_0 = -cos_rn_theta[0]*rn_f1_x + rn_f1_y*sin_rn_theta[0];
+    const h8_real out_f_base_1 = -cos_rn_theta[0]*rn_f1_y - rn_f1_x*sin_rn_theta[0];
     const h8_real out_f_base_2 = -rn_f1_z;
-    const h8_real out_f_base_3 = -cos_rn_theta1*rn_n1_x + rn_n1_y*sin_rn_theta1;
-    const h8_real out_f_base_4 = -cos_rn_theta1*rn_n1_y - rn_n1_x*sin_rn_theta1;
+    const h8_real out_f_base_3 = -cos_rn_theta[0]*rn_n1_x + rn_n1_y*sin_rn_theta[0];
+    const h8_real out_f_base_4 = -cos_rn_theta[0]*rn_n1_y - rn_n1_x*sin_rn_theta[0];
     const h8_real out_f_base_5 = -rn_n1_z;
-    if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3) && isfinite(out_tau_4) && isfinite(out_f_base_0) && isfinite(out_f_base_1) && isfinite(out_f_base_2) && isfinite(out_f_base_3) && isfinite(out_f_base_4) && isfinite(out_f_base_5))) return H8_E_OVERFLOW;
+    if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3)
+        && isfinite(out_tau_4) && isfinite(out_f_base_0) && isfinite(out_f_base_1)
+        && isfinite(out_f_base_2) && isfinite(out_f_base_3) && isfinite(out_f_base_4)
+        && isfinite(out_f_base_5))) return H8_E_OVERFLOW;
     tau[0] = out_tau_0;
     tau[1] = out_tau_1;
     tau[2] = out_tau_2;
@@ -2147,14 +1577,14 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
 }
 
 /* h8_serial_energy: 116 mul, 70 add, 0 div, 10 calls. */
-int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_real base_pos[3], const h8_real base_vel[3], h8_real energy[2])
+int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_real base_pos[3],
+                     const h8_real base_vel[3], h8_real energy[2])
 {
-    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]) && isfinite(dtheta[0]) && isfinite(dtheta[1]) && isfinite(dtheta[2]) && isfinite(dtheta[3]) && isfinite(dtheta[4]) && isfinite(base_pos[0]) && isfinite(base_pos[1]) && isfinite(base_pos[2]) && isfinite(base_vel[0]) && isfinite(base_vel[1]) && isfinite(base_vel[2]))) return H8_E_NONFINITE;
-    const h8_real theta_0 = theta[0];
-    const h8_real theta_1 = theta[1];
-    const h8_real theta_2 = theta[2];
-    const h8_real theta_3 = theta[3];
-    const h8_real theta_4 = theta[4];
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]) && isfinite(dtheta[0]) && isfinite(dtheta[1]) && isfinite(dtheta[2])
+        && isfinite(dtheta[3]) && isfinite(dtheta[4]) && isfinite(base_pos[0])
+        && isfinite(base_pos[1]) && isfinite(base_pos[2]) && isfinite(base_vel[0])
+        && isfinite(base_vel[1]) && isfinite(base_vel[2]))) return H8_E_NONFINITE;
     const h8_real dtheta_0 = dtheta[0];
     const h8_real dtheta_1 = dtheta[1];
     const h8_real dtheta_2 = dtheta[2];
@@ -2164,254 +1594,304 @@ int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_r
     const h8_real base_vel_0 = base_vel[0];
     const h8_real base_vel_1 = base_vel[1];
     const h8_real base_vel_2 = base_vel[2];
-    const h8_real cos_en_theta1 = H8_COS(theta_0);
-    const h8_real sin_en_theta1 = H8_SIN(theta_0);
-    const h8_real cos_en_theta2 = H8_COS(theta_1);
-    const h8_real sin_en_theta2 = H8_SIN(theta_1);
-    const h8_real cos_en_theta3 = H8_COS(theta_2);
-    const h8_real sin_en_theta3 = H8_SIN(theta_2);
-    const h8_real cos_en_theta4 = H8_COS(theta_3);
-    const h8_real sin_en_theta4 = H8_SIN(theta_3);
-    const h8_real cos_en_theta5 = H8_COS(theta_4);
-    const h8_real sin_en_theta5 = H8_SIN(theta_4);
-    const h8_real en_v1_x = base_vel_0*cos_en_theta1 + base_vel_1*sin_en_theta1;
-    const h8_real en_v1_y = -base_vel_0*sin_en_theta1 + base_vel_1*cos_en_theta1;
-    const h8_real en_v2_x = base_vel_2*sin_en_theta2 + cos_en_theta2*en_v1_x;
-    const h8_real en_v2_y = base_vel_2*cos_en_theta2 - en_v1_x*sin_en_theta2;
-    const h8_real en_w2_x = dtheta_0*sin_en_theta2;
-    const h8_real en_w2_y = cos_en_theta2*dtheta_0;
+    h8_real cos_en_theta[5], sin_en_theta[5];
+    h8_sincos_n(5, theta, cos_en_theta, sin_en_theta);
+    const h8_real en_v1_x = base_vel_0*cos_en_theta[0] + base_vel_1*sin_en_theta[0];
+    const h8_real en_v1_y = -base_vel_0*sin_en_theta[0] + base_vel_1*cos_en_theta[0];
+    const h8_real en_v2_x = base_vel_2*sin_en_theta[1] + cos_en_theta[1]*en_v1_x;
+    const h8_real en_v2_y = base_vel_2*cos_en_theta[1] - en_v1_x*sin_en_theta[1];
+    const h8_real en_w2_x = dtheta_0*sin_en_theta[1];
+    const h8_real en_w2_y = cos_en_theta[1]*dtheta_0;
     const h8_real en_vc2_y = (H8_R(0.155))*dtheta_1 + en_v2_y;
     const h8_real en_vc2_z = -en_v1_y - H8_R(0.155)*en_w2_y;
     const h8_real t0 = (H8_R(0.31))*dtheta_1;
-    const h8_real en_v3_x = cos_en_theta3*en_v2_x + en_v2_y*sin_en_theta3 + sin_en_theta3*t0;
-    const h8_real en_v3_y = cos_en_theta3*en_v2_y + cos_en_theta3*t0 - en_v2_x*sin_en_theta3;
+    const h8_real en_v3_x = cos_en_theta[2]*en_v2_x + en_v2_y*sin_en_theta[2] + sin_en_theta[2]*t0;
+    const h8_real en_v3_y = cos_en_theta[2]*en_v2_y + cos_en_theta[2]*t0 - en_v2_x*sin_en_theta[2];
     const h8_real en_v3_z = -en_v1_y - H8_R(0.31)*en_w2_y;
-    const h8_real en_w3_x = cos_en_theta3*en_w2_x + en_w2_y*sin_en_theta3;
-    const h8_real en_w3_y = cos_en_theta3*en_w2_y - en_w2_x*sin_en_theta3;
+    const h8_real en_w3_x = cos_en_theta[2]*en_w2_x + en_w2_y*sin_en_theta[2];
+    const h8_real en_w3_y = cos_en_theta[2]*en_w2_y - en_w2_x*sin_en_theta[2];
     const h8_real en_w3_z = dtheta_1 + dtheta_2;
-    const h8_real en_o3_z = (H8_R(0.31))*sin_en_theta2;
-    const h8_real en_R3_r2_x = cos_en_theta2*sin_en_theta3 + cos_en_theta3*sin_en_theta2;
-    const h8_real en_R3_r2_y = cos_en_theta2*cos_en_theta3 - sin_en_theta2*sin_en_theta3;
+    const h8_real en_o3_z = (H8_R(0.31))*sin_en_theta[1];
+    const h8_real en_R3_r2_x = cos_en_theta[1]*sin_en_theta[2] + cos_en_theta[2]*sin_en_theta[1];
+    const h8_real en_R3_r2_y = cos_en_theta[1]*cos_en_theta[2] - sin_en_theta[1]*sin_en_theta[2];
     const h8_real en_vc3_x = en_v3_x + (H8_R(0.185))*en_w3_z;
     const h8_real en_vc3_z = en_v3_z - H8_R(0.185)*en_w3_x;
-    const h8_real t1 = cos_en_theta4*en_w3_z;
-    const h8_real t2 = en_w3_x*sin_en_theta4;
-    const h8_real en_v4_x = cos_en_theta4*en_v3_x + en_v3_z*sin_en_theta4 + (H8_R(0.37))*t1 - H8_R(0.37)*t2;
-    const h8_real t3 = cos_en_theta4*en_w3_x;
-    const h8_real t4 = en_w3_z*sin_en_theta4;
-    const h8_real en_v4_y = cos_en_theta4*en_v3_z - en_v3_x*sin_en_theta4 - H8_R(0.37)*t3 - H8_R(0.37)*t4;
+    const h8_real t1 = cos_en_theta[3]*en_w3_z;
+    const h8_real t2 = en_w3_x*sin_en_theta[3];
+    const h8_real en_v4_x = cos_en_theta[3]*en_v3_x + en_v3_z*sin_en_theta[3] + (H8_R(0.37))*t1
+        - H8_R(0.37)*t2;
+    const h8_real t3 = cos_en_theta[3]*en_w3_x;
+    const h8_real t4 = en_w3_z*sin_en_theta[3];
+    const h8_real en_v4_y = cos_en_theta[3]*en_v3_z - en_v3_x*sin_en_theta[3] - H8_R(0.37)*t3
+        - H8_R(0.37)*t4;
     const h8_real en_w4_x = t3 + t4;
     const h8_real en_w4_y = t1 - t2;
     const h8_real en_w4_z = dtheta_3 - en_w3_y;
     const h8_real en_o4_z = -H8_R(0.37)*en_R3_r2_y + en_o3_z;
-    const h8_real en_R4_r2_x = cos_en_theta4*en_R3_r2_x;
+    const h8_real en_R4_r2_x = cos_en_theta[3]*en_R3_r2_x;
     const h8_real en_vc4_x = en_v4_x + (H8_R(0.02))*en_w4_y;
     const h8_real en_vc4_y = en_v4_y - H8_R(0.02)*en_w4_x;
-    const h8_real en_v5_x = cos_en_theta5*en_v4_x - en_v3_y*sin_en_theta5;
-    const h8_real en_v5_y = -cos_en_theta5*en_v3_y - en_v4_x*sin_en_theta5;
-    const h8_real en_w5_x = cos_en_theta5*en_w4_x + en_w4_z*sin_en_theta5;
-    const h8_real en_w5_y = cos_en_theta5*en_w4_z - en_w4_x*sin_en_theta5;
+    const h8_real en_v5_x = cos_en_theta[4]*en_v4_x - en_v3_y*sin_en_theta[4];
+    const h8_real en_v5_y = -cos_en_theta[4]*en_v3_y - en_v4_x*sin_en_theta[4];
+    const h8_real en_w5_x = cos_en_theta[4]*en_w4_x + en_w4_z*sin_en_theta[4];
+    const h8_real en_w5_y = cos_en_theta[4]*en_w4_z - en_w4_x*sin_en_theta[4];
     const h8_real en_w5_z = dtheta_4 - en_w4_y;
-    const h8_real en_R5_r2_x = cos_en_theta5*en_R4_r2_x - en_R3_r2_y*sin_en_theta5;
+    const h8_real en_R5_r2_x = cos_en_theta[4]*en_R4_r2_x - en_R3_r2_y*sin_en_theta[4];
     const h8_real en_vc5_y = en_v5_y + (H8_R(0.07))*en_w5_z;
     const h8_real en_vc5_z = -en_v4_y - H8_R(0.07)*en_w5_y;
-    const h8_real out_energy_0 = (base_vel_2*base_vel_2) + (H8_R(0.0018))*(dtheta_0*dtheta_0) + (H8_R(0.00675))*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y) + (H8_R(0.8))*(en_v2_x*en_v2_x) + (H8_R(1.1))*(en_v3_y*en_v3_y) + (H8_R(0.3))*(en_v5_x*en_v5_x) + (H8_R(0.8))*(en_vc2_y*en_vc2_y) + (H8_R(0.8))*(en_vc2_z*en_vc2_z) + (H8_R(0.7))*(en_vc3_x*en_vc3_x) + (H8_R(0.7))*(en_vc3_z*en_vc3_z) + (H8_R(0.4))*(en_vc4_x*en_vc4_x) + (H8_R(0.4))*(en_vc4_y*en_vc4_y) + (H8_R(0.3))*(en_vc5_y*en_vc5_y) + (H8_R(0.3))*(en_vc5_z*en_vc5_z) + (H8_R(0.0005))*(en_w2_x*en_w2_x) + (H8_R(0.00675))*(en_w2_y*en_w2_y) + (H8_R(0.00825))*(en_w3_x*en_w3_x) + (H8_R(0.00045))*(en_w3_y*en_w3_y) + (H8_R(0.00825))*(en_w3_z*en_w3_z) + (H8_R(0.00045))*(en_w4_x*en_w4_x) + (H8_R(0.00045))*(en_w4_y*en_w4_y) + (H8_R(0.0003))*(en_w4_z*en_w4_z) + (H8_R(0.0001))*(en_w5_x*en_w5_x) + (H8_R(0.00055))*(en_w5_y*en_w5_y) + (H8_R(0.00055))*(en_w5_z*en_w5_z);
-    const h8_real out_energy_1 = (H8_R(62.784))*base_pos_2 - H8_R(2.69775)*en_R3_r2_y + (H8_R(0.41202))*en_R5_r2_x + (H8_R(13.734))*en_o3_z + (H8_R(13.734))*en_o4_z + (H8_R(2.43288))*sin_en_theta2 + H8_R(2.6487);
+    const h8_real out_energy_0 = (base_vel_2*base_vel_2) + (H8_R(0.0018))*(dtheta_0*dtheta_0)
+        + (H8_R(0.00675))*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y)
+        + (H8_R(0.8))*(en_v2_x*en_v2_x) + (H8_R(1.1))*(en_v3_y*en_v3_y)
+        + (H8_R(0.3))*(en_v5_x*en_v5_x) + (H8_R(0.8))*(en_vc2_y*en_vc2_y)
+        + (H8_R(0.8))*(en_vc2_z*en_vc2_z) + (H8_R(0.7))*(en_vc3_x*en_vc3_x)
+        + (H8_R(0.7))*(en_vc3_z*en_vc3_z) + (H8_R(0.4))*(en_vc4_x*en_vc4_x)
+        + (H8_R(0.4))*(en_vc4_y*en_vc4_y) + (H8_R(0.3))*(en_vc5_y*en_vc5_y)
+        + (H8_R(0.3))*(en_vc5_z*en_vc5_z) + (H8_R(0.0005))*(en_w2_x*en_w2_x)
+        + (H8_R(0.00675))*(en_w2_y*en_w2_y) + (H8_R(0.00825))*(en_w3_x*en_w3_x)
+        + (H8_R(0.00045))*(en_w3_y*en_w3_y) + (H8_R(0.00825))*(en_w3_z*en_w3_z)
+        + (H8_R(0.00045))*(en_w4_x*en_w4_x) + (H8_R(0.00045))*(en_w4_y*en_w4_y)
+        + (H8_R(0.0003))*(en_w4_z*en_w4_z) + (H8_R(0.0001))*(en_w5_x*en_w5_x)
+        + (H8_R(0.00055))*(en_w5_y*en_w5_y) + (H8_R(0.00055))*(en_w5_z*en_w5_z);
+    const h8_real out_energy_1 = (H8_R(62.784))*base_pos_2 - H8_R(2.69775)*en_R3_r2_y
+        + (H8_R(0.41202))*en_R5_r2_x + (H8_R(13.734))*en_o3_z + (H8_R(13.734))*en_o4_z
+        + (H8_R(2.43288))*sin_en_theta[1] + H8_R(2.6487);
     if (!(isfinite(out_energy_0) && isfinite(out_energy_1))) return H8_E_OVERFLOW;
     energy[0] = out_energy_0;
     energy[1] = out_energy_1;
     return 0;
 }
 
-/* h8_platform_motion: 425 mul, 249 add, 5 div, 10 calls. */
-int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3], h8_real p[3], h8_real dp[3], h8_real ddp[3])
+/* h8_platform_motion: 424 mul, 247 add, 6 div, 9 calls. */
+int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3],
+                       h8_real p[3], h8_real dp[3], h8_real ddp[3])
 {
-    if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(dphi[0]) && isfinite(dphi[1]) && isfinite(dphi[2]) && isfinite(ddphi[0]) && isfinite(ddphi[1]) && isfinite(ddphi[2]))) return H8_E_NONFINITE;
-    const h8_real phi_0 = phi[0];
-    const h8_real phi_1 = phi[1];
-    const h8_real phi_2 = phi[2];
+    if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(dphi[0])
+        && isfinite(dphi[1]) && isfinite(dphi[2]) && isfinite(ddphi[0]) && isfinite(ddphi[1])
+        && isfinite(ddphi[2]))) return H8_E_NONFINITE;
     const h8_real dphi_0 = dphi[0];
     const h8_real dphi_1 = dphi[1];
     const h8_real dphi_2 = dphi[2];
     const h8_real ddphi_0 = ddphi[0];
     const h8_real ddphi_1 = ddphi[1];
     const h8_real ddphi_2 = ddphi[2];
-    const h8_real cos_phi1 = H8_COS(phi_0);
-    const h8_real sin_phi1 = H8_SIN(phi_0);
-    const h8_real cos_phi2 = H8_COS(phi_1);
-    const h8_real sin_phi2 = H8_SIN(phi_1);
-    const h8_real cos_phi3 = H8_COS(phi_2);
-    const h8_real sin_phi3 = H8_SIN(phi_2);
-    const h8_real t0 = H8_SQRT(H8_R(3.0));
-    const h8_real t1 = H8_R(100.0)*cos_phi2;
-    const h8_real t2 = t1 + H8_R(9.0);
-    const h8_real t3 = H8_R(100.0)*cos_phi3;
-    const h8_real t4 = H8_R(200.0)*cos_phi1;
-    const h8_real t5 = t4 + H8_R(27.0);
-    const h8_real t6 = t3 + t5;
-    const h8_real t7 = t3 + H8_R(9.0);
-    const h8_real t8 = t1 + t5;
-    const h8_real det_xy = (H8_R(0.0001))*t0*(t2*t6 + t7*t8);
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, phi, cos_phi, sin_phi);
+    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t1 = t0 + H8_R(0.15588457268119896);
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = t2 + H8_R(0.27);
+    const h8_real t4 = -cos_phi[2] - t3;
+    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real t6 = t5 + H8_R(0.15588457268119896);
+    const h8_real t7 = -t6;
+    const h8_real t8 = cos_phi[1] + t3;
+    const h8_real t9 = -t8;
+    const h8_real det_xy = -t1*t4 + t7*t9;
     if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t9 = cos_phi1 - cos_phi2;
-    const h8_real t10 = cos_phi1 - cos_phi3;
-    const h8_real t11 = (H8_R(0.0018))*inv_det_xy;
-    const h8_real x0_fk = t0*t11*(t10*t2 + t7*t9);
-    const h8_real t12 = -sin_phi3;
-    const h8_real t13 = sin_phi1 + t12;
-    const h8_real t14 = -sin_phi2;
-    const h8_real t15 = sin_phi1 + t14;
-    const h8_real t16 = (H8_R(0.02))*inv_det_xy;
-    const h8_real x1_fk = -t0*t16*(t13*t2 + t15*t7);
-    const h8_real y0_fk = -t11*(-t10*t8 + t6*t9);
-    const h8_real y1_fk = t16*(-t13*t8 + t15*t6);
+    const h8_real t10 = (H8_R(0.18))*cos_phi[0];
+    const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
+    const h8_real t12 = (H8_R(0.18))*cos_phi[2] - t10;
+    const h8_real x0_fk = inv_det_xy*(-t1*t12 + t11*t7);
+    const h8_real t13 = H8_R(2.0)*sin_phi[0];
+    const h8_real t14 = H8_R(2.0)*sin_phi[2];
+    const h8_real t15 = -t14;
+    const h8_real t16 = -t13 - t15;
+    const h8_real t17 = H8_R(2.0)*sin_phi[1];
+    const h8_real t18 = -t17;
+    const h8_real t19 = t13 + t18;
+    const h8_real x1_fk = inv_det_xy*(t1*t16 + t19*t7);
+    const h8_real y0_fk = inv_det_xy*(-t11*t4 + t12*t9);
+    const h8_real y1_fk = inv_det_xy*(t16*t8 - t19*t4);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real t17 = H8_R(2.0)*sin_phi1;
-    const h8_real t18 = H8_R(2.0)*cos_phi1;
-    const h8_real quad_b = -t17 - t18*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t19 = H8_R(0.0735) - H8_R(0.18)*cos_phi1;
-    const h8_real quad_c = -t18*x0_fk - t19 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t20 = quad_a*quad_c;
-    const h8_real t21 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t20 + t21;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t21 + H8_R(4.0)*H8_FABS(t20)))) return H8_E_UNREACHABLE;
+    const h8_real quad_b = -t13 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
+        + H8_R(2.0)*y0_fk*y1_fk;
+    const h8_real t20 = H8_R(0.0735) - t10;
+    const h8_real quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
+    const h8_real t21 = quad_a*quad_c;
+    const h8_real t22 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t21 + t22;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*(quad_b + root_fk*H8_SIGN(quad_b));
+    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
     if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*(root_z1 + root_z2 + H8_FABS(root_z1 - root_z2));
+    const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
+        + (H8_R(0.5))*H8_FABS(root_z1 - root_z2);
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t22 = (platform_x*platform_x);
-    const h8_real t23 = (platform_y*platform_y);
-    const h8_real t24 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t18 - H8_R(0.18)*platform_x - platform_z*t17 - t19 + t22 + t23 + t24;
-    const h8_real t25 = (H8_R(0.18))*cos_phi2;
-    const h8_real t26 = cos_phi2*platform_x;
-    const h8_real t27 = H8_R(2.0)*platform_z;
-    const h8_real t28 = (H8_R(0.09))*t0;
-    const h8_real t29 = platform_y*t28;
-    const h8_real t30 = cos_phi2*t0;
-    const h8_real t31 = (H8_R(0.09))*platform_x + t22 + t23 + t24 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t30 - sin_phi2*t27 + t25 + t26 - t29 + t31;
-    const h8_real t32 = (H8_R(0.18))*cos_phi3;
-    const h8_real t33 = cos_phi3*platform_x;
-    const h8_real t34 = cos_phi3*t0;
-    const h8_real closure_3 = platform_y*t34 - sin_phi3*t27 + t29 + t31 + t32 + t33;
-    const h8_real t35 = cos_phi1*platform_y;
-    const h8_real t36 = H8_R(4.0)*platform_y;
-    const h8_real t37 = (H8_R(0.0324))*t0;
-    const h8_real t38 = cos_phi1*t0;
-    const h8_real t39 = (H8_R(0.36))*t38;
-    const h8_real t40 = (H8_R(0.36))*t30;
-    const h8_real t41 = (H8_R(0.36))*t34;
-    const h8_real t42 = platform_x*t0;
-    const h8_real t43 = H8_R(4.0)*t30;
-    const h8_real t44 = cos_phi1*t34;
-    const h8_real t45 = H8_R(4.0)*sin_phi1*t0;
-    const h8_real det_newton = H8_R(4.0)*cos_phi1*cos_phi2*platform_z*t0 + H8_R(4.0)*cos_phi1*cos_phi3*platform_z*t0 + H8_R(8.0)*cos_phi1*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi1*platform_z*t0 - cos_phi1*sin_phi3*t43 + H8_R(4.0)*cos_phi2*cos_phi3*platform_z*t0 + H8_R(4.0)*cos_phi2*platform_x*sin_phi3*t0 + H8_R(4.0)*cos_phi2*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi2*platform_z*t0 - cos_phi2*sin_phi1*t36 + H8_R(4.0)*cos_phi3*platform_x*sin_phi2*t0 + H8_R(4.0)*cos_phi3*platform_y*sin_phi1 + (H8_R(0.72))*cos_phi3*platform_z*t0 - cos_phi3*sin_phi1*t43 - cos_phi3*sin_phi2*t36 + (H8_R(0.36))*platform_x*sin_phi2*t0 + (H8_R(0.36))*platform_x*sin_phi3*t0 - H8_R(1.08)*platform_y*sin_phi2 + (H8_R(1.08))*platform_y*sin_phi3 + (H8_R(0.0972))*platform_z*t0 - sin_phi1*t37 - sin_phi1*t40 - sin_phi1*t41 - H8_R(0.72)*sin_phi1*t42 - H8_R(8.0)*sin_phi2*t35 - sin_phi2*t37 - sin_phi2*t39 - sin_phi2*t41 - H8_R(4.0)*sin_phi2*t44 - sin_phi3*t37 - sin_phi3*t39 - sin_phi3*t40 - t26*t45 - t33*t45;
+    const h8_real t23 = (platform_x*platform_x);
+    const h8_real t24 = (platform_y*platform_y);
+    const h8_real t25 = (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t13 - t20 + t23
+        + t24 + t25;
+    const h8_real t26 = (H8_R(0.18))*cos_phi[1];
+    const h8_real t27 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t28 = cos_phi[1]*platform_x;
+    const h8_real t29 = (H8_R(0.09))*platform_x + t23 + t24 + t25 + H8_R(-0.0735);
+    const h8_real closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29;
+    const h8_real t30 = (H8_R(0.18))*cos_phi[2];
+    const h8_real t31 = cos_phi[2]*platform_x;
+    const h8_real closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31;
+    const h8_real t32 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t33 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t34 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t35 = platform_x*sin_phi[0];
+    const h8_real t36 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t37 = cos_phi[0]*sin_phi[1];
+    const h8_real t38 = H8_R(4.0)*platform_y;
+    const h8_real t39 = sin_phi[0]*t38;
+    const h8_real t40 = sin_phi[1]*t38;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t36
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t39
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t36
+        - H8_R(6.928203230275509)*cos_phi[2]*t37 - cos_phi[2]*t40
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t37
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t28
+        - H8_R(6.928203230275509)*sin_phi[0]*t31 - sin_phi[0]*t33 - sin_phi[0]*t34
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t32 - sin_phi[1]*t34
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t32 - sin_phi[2]*t33
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t35;
     if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t46 = H8_R(200.0)*platform_y;
-    const h8_real t47 = sin_phi1*t46;
-    const h8_real t48 = sin_phi3*t46;
-    const h8_real t49 = sin_phi1*t3;
-    const h8_real t50 = platform_z*t0;
-    const h8_real t51 = t3*t50;
-    const h8_real t52 = H8_R(9.0)*sin_phi1;
-    const h8_real t53 = -t0*t52 + H8_R(9.0)*t50;
-    const h8_real t54 = sin_phi2*t46;
-    const h8_real t55 = sin_phi1*t1;
-    const h8_real t56 = t1*t50;
-    const h8_real t57 = H8_R(9.0)*sin_phi2;
-    const h8_real t58 = H8_R(9.0)*sin_phi3;
-    const h8_real t59 = sin_phi3*t1;
-    const h8_real t60 = sin_phi2*t3;
-    const h8_real t61 = (H8_R(0.02))*inv_det_newton;
-    const h8_real newton_step_x = t61*(closure_1*(t0*t57 + t0*t58 + t0*t59 + t0*t60 - t48 - H8_R(18.0)*t50 - t51 + t54 - t56) + closure_2*(-t0*t49 - t47 + t48 + t51 + t53) + closure_3*(-t0*t55 + t47 + t53 - t54 + t56));
-    const h8_real t62 = platform_z*t1;
-    const h8_real t63 = H8_R(200.0)*platform_x;
-    const h8_real t64 = sin_phi2*t63;
-    const h8_real t65 = -platform_z*t3 - sin_phi3*t63;
-    const h8_real t66 = -platform_z*t4 - H8_R(27.0)*platform_z + sin_phi1*t63 + t52;
-    const h8_real newton_step_y = -t61*(closure_1*(t57 - t58 - t59 + t60 + t62 + t64 + t65) - closure_2*(sin_phi3*t4 + H8_R(18.0)*sin_phi3 + t49 + t65 + t66) + closure_3*(sin_phi2*t4 + H8_R(18.0)*sin_phi2 + t55 - t62 - t64 + t66));
-    const h8_real t67 = H8_R(900.0)*t42;
-    const h8_real t68 = H8_R(900.0)*t38;
-    const h8_real t69 = H8_R(10000.0)*platform_y;
-    const h8_real t70 = cos_phi3*t69;
-    const h8_real t71 = H8_R(10000.0)*t0;
-    const h8_real t72 = t33*t71;
-    const h8_real t73 = H8_R(81.0)*t0;
-    const h8_real t74 = H8_R(900.0)*t34 + t73;
-    const h8_real t75 = H8_R(2700.0)*platform_y + H8_R(20000.0)*t35;
-    const h8_real t76 = H8_R(900.0)*t30;
-    const h8_real t77 = H8_R(10000.0)*t30;
-    const h8_real t78 = cos_phi2*t69 + t26*t71;
-    const h8_real newton_step_z = (H8_R(0.0002))*inv_det_newton*(closure_1*(cos_phi3*t77 + H8_R(1800.0)*t42 - t70 + t72 + t74 + t76 + t78) + closure_2*(H8_R(10000.0)*t44 - t67 + t68 + t70 - t72 + t74 + t75) - closure_3*(-cos_phi1*t77 + t67 - t68 - t73 + t75 - t76 + t78));
-    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+    const h8_real t41 = sin_phi[2]*t38;
+    const h8_real t42 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t43 = platform_z*t42;
+    const h8_real t44 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t45 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t46 = platform_z*t45;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t42 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t45
+        + H8_R(0.3117691453623979)*sin_phi[2] + t40 - t41 - t43 - t46)
+        + closure_2*(-sin_phi[0]*t42 - t39 + t41 + t43 + t44)
+        + closure_3*(-sin_phi[0]*t45 + t39 - t40 + t44 + t46));
+    const h8_real t47 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t48 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t49 = H8_R(2.0)*platform_z;
+    const h8_real t50 = cos_phi[1]*t49;
+    const h8_real t51 = H8_R(4.0)*platform_x;
+    const h8_real t52 = sin_phi[1]*t51;
+    const h8_real t53 = -cos_phi[2]*t49 - sin_phi[2]*t51;
+    const h8_real t54 = H8_R(4.0)*cos_phi[0];
+    const h8_real t55 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t56 = -platform_z*t54 - H8_R(0.54)*platform_z + H8_R(4.0)*t35 + t55;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t17 - t47 + t48 - t50 - t52 - t53)
+        + closure_2*(cos_phi[2]*t13 + sin_phi[2]*t54 + (H8_R(0.36))*sin_phi[2] + t53 + t56)
+        + closure_3*(-cos_phi[1]*t13 - sin_phi[1]*t54 - H8_R(0.36)*sin_phi[1] + t50 + t52 - t56));
+    const h8_real t57 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t58 = H8_R(2.0)*platform_y;
+    const h8_real t59 = cos_phi[2]*t58;
+    const h8_real t60 = H8_R(3.4641016151377544)*t31;
+    const h8_real t61 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t62 = cos_phi[0]*t38 + (H8_R(0.54))*platform_y;
+    const h8_real t63 = cos_phi[1]*t58 + H8_R(3.4641016151377544)*t28;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t45 + H8_R(0.6235382907247958)*platform_x - t59 + t60 + t61 + t63)
+        + closure_2*(cos_phi[0]*t42 + H8_R(0.3117691453623979)*cos_phi[0] - t57 + t59 - t60 + t61
+        + t62) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t57 - t62
+        - t63 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t18 + H8_R(-0.18);
-    const h8_real t79 = H8_R(2.0)*platform_y_refined;
-    const h8_real pm_jp01 = t79;
-    const h8_real pm_jp02 = H8_R(2.0)*(platform_z_refined - sin_phi1);
-    const h8_real t80 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
-    const h8_real pm_jp10 = cos_phi2 + t80;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t28 - t30;
-    const h8_real pm_jp12 = H8_R(2.0)*platform_z_refined + H8_R(2.0)*t14;
-    const h8_real pm_jp20 = cos_phi3 + t80;
-    const h8_real pm_jp21 = t28 + t34 + t79;
-    const h8_real pm_jp22 = H8_R(2.0)*platform_z_refined + H8_R(2.0)*t12;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi1 - platform_z_refined*t18 - H8_R(0.18)*sin_phi1;
-    const h8_real t81 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jphi1 = -cos_phi2*t81 - platform_x_refined*sin_phi2 + platform_y_refined*sin_phi2*t0 - H8_R(0.18)*sin_phi2;
-    const h8_real pm_jphi2 = -cos_phi3*t81 - platform_x_refined*sin_phi3 - platform_y_refined*sin_phi3*t0 - H8_R(0.18)*sin_phi3;
-    const h8_real t82 = pm_jp11*pm_jp22;
-    const h8_real t83 = pm_jp01*pm_jp12;
-    const h8_real t84 = pm_jp02*pm_jp21;
-    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t82 - pm_jp01*pm_jp10*pm_jp22 - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t84 + pm_jp20*t83;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t64 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t64;
+    const h8_real t65 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t13 + t65;
+    const h8_real t66 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t66;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t1;
+    const h8_real pm_jp12 = t18 + t65;
+    const h8_real pm_jp20 = cos_phi[2] + t66;
+    const h8_real pm_jp21 = t6 + t64;
+    const h8_real pm_jp22 = t15 + t65;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t55;
+    const h8_real pm_jphi1 = -cos_phi[1]*t65 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t47;
+    const h8_real pm_jphi2 = -cos_phi[2]*t65 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t48;
+    const h8_real t67 = pm_jp11*pm_jp22;
+    const h8_real t68 = pm_jp01*pm_jp12;
+    const h8_real t69 = pm_jp02*pm_jp21;
+    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t67 - pm_jp01*pm_jp10*pm_jp22
+        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t69 + pm_jp20*t68;
     if (!(H8_FABS(pm_det_jp) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
-    const h8_real t85 = dphi_0*pm_jphi0;
-    const h8_real t86 = dphi_1*pm_jphi1;
-    const h8_real t87 = dphi_2*pm_jphi2;
-    const h8_real pm_dp0 = pm_inv_det_jp*(dphi_0*pm_jp12*pm_jp21*pm_jphi0 + dphi_1*pm_jp01*pm_jp22*pm_jphi1 + dphi_2*pm_jp02*pm_jp11*pm_jphi2 - t82*t85 - t83*t87 - t84*t86);
-    const h8_real t88 = pm_jp10*t85;
-    const h8_real t89 = pm_jp20*t86;
-    const h8_real t90 = pm_jp00*t87;
-    const h8_real pm_dp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*t86 - pm_jp02*pm_jp10*t87 + pm_jp02*t89 - pm_jp12*pm_jp20*t85 + pm_jp12*t90 + pm_jp22*t88);
-    const h8_real pm_dp2 = pm_inv_det_jp*(dphi_0*pm_jp11*pm_jp20*pm_jphi0 + dphi_1*pm_jp00*pm_jp21*pm_jphi1 + dphi_2*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t89 - pm_jp11*t90 - pm_jp21*t88);
-    const h8_real t91 = (dphi_0*dphi_0);
-    const h8_real t92 = H8_R(4.0)*dphi_0;
-    const h8_real t93 = (pm_dp0*pm_dp0);
-    const h8_real t94 = (pm_dp1*pm_dp1);
-    const h8_real t95 = (pm_dp2*pm_dp2);
-    const h8_real t96 = H8_R(2.0)*t93 + H8_R(2.0)*t94 + H8_R(2.0)*t95;
-    const h8_real pm_vp0 = -cos_phi1*pm_dp2*t92 - H8_R(0.18)*cos_phi1*t91 + platform_x_refined*t18*t91 + platform_z_refined*t17*t91 + pm_dp0*sin_phi1*t92 + t96;
-    const h8_real t97 = (dphi_1*dphi_1);
-    const h8_real t98 = H8_R(4.0)*pm_dp2;
-    const h8_real t99 = H8_R(2.0)*pm_dp0;
-    const h8_real t100 = dphi_1*sin_phi2;
-    const h8_real t101 = H8_R(2.0)*pm_dp1*t0;
-    const h8_real pm_vp1 = -cos_phi2*dphi_1*t98 - cos_phi2*platform_x_refined*t97 + platform_y_refined*t30*t97 + sin_phi2*t81*t97 + t100*t101 - t100*t99 - t25*t97 + t96;
-    const h8_real t102 = dphi_2*sin_phi3;
-    const h8_real t103 = (dphi_2*dphi_2);
-    const h8_real pm_vp2 = -cos_phi3*dphi_2*t98 - cos_phi3*platform_x_refined*t103 - platform_y_refined*t103*t34 + H8_R(2.0)*platform_z_refined*sin_phi3*t103 - t101*t102 - t102*t99 - t103*t32 + H8_R(2.0)*t93 + H8_R(2.0)*t94 + H8_R(2.0)*t95;
-    const h8_real t104 = ddphi_0*pm_jphi0;
-    const h8_real t105 = ddphi_1*pm_jphi1;
-    const h8_real t106 = ddphi_2*pm_jphi2;
-    const h8_real pm_ddp0 = pm_inv_det_jp*(ddphi_0*pm_jp12*pm_jp21*pm_jphi0 + ddphi_1*pm_jp01*pm_jp22*pm_jphi1 + ddphi_2*pm_jp02*pm_jp11*pm_jphi2 + pm_jp01*pm_jp22*pm_vp1 + pm_jp02*pm_jp11*pm_vp2 + pm_jp12*pm_jp21*pm_vp0 - pm_vp0*t82 - pm_vp1*t84 - pm_vp2*t83 - t104*t82 - t105*t84 - t106*t83);
-    const h8_real t107 = pm_jp00*pm_vp2;
-    const h8_real t108 = pm_jp20*pm_vp1;
-    const h8_real t109 = pm_jp10*pm_vp0;
-    const h8_real t110 = pm_jp10*t104;
-    const h8_real t111 = pm_jp20*t105;
-    const h8_real t112 = pm_jp00*t106;
-    const h8_real pm_ddp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*pm_vp1 - pm_jp00*pm_jp22*t105 - pm_jp02*pm_jp10*pm_vp2 - pm_jp02*pm_jp10*t106 + pm_jp02*t108 + pm_jp02*t111 - pm_jp12*pm_jp20*pm_vp0 - pm_jp12*pm_jp20*t104 + pm_jp12*t107 + pm_jp12*t112 + pm_jp22*t109 + pm_jp22*t110);
-    const h8_real pm_ddp2 = pm_inv_det_jp*(ddphi_0*pm_jp11*pm_jp20*pm_jphi0 + ddphi_1*pm_jp00*pm_jp21*pm_jphi1 + ddphi_2*pm_jp01*pm_jp10*pm_jphi2 + pm_jp00*pm_jp21*pm_vp1 + pm_jp01*pm_jp10*pm_vp2 - pm_jp01*t108 - pm_jp01*t111 + pm_jp11*pm_jp20*pm_vp0 - pm_jp11*t107 - pm_jp11*t112 - pm_jp21*t109 - pm_jp21*t110);
+    const h8_real t70 = pm_inv_det_jp*pm_jphi0;
+    const h8_real t71 = dphi_0*t70;
+    const h8_real t72 = pm_inv_det_jp*pm_jphi1;
+    const h8_real t73 = dphi_1*t72;
+    const h8_real t74 = pm_inv_det_jp*pm_jphi2;
+    const h8_real t75 = dphi_2*t74;
+    const h8_real pm_dp0 = dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t67*t71 - t68*t75 - t69*t73;
+    const h8_real t76 = pm_jp10*t71;
+    const h8_real t77 = pm_jp20*t73;
+    const h8_real t78 = pm_jp00*t75;
+    const h8_real pm_dp1 = -pm_jp00*pm_jp22*t73 - pm_jp02*pm_jp10*t75 + pm_jp02*t77
+        - pm_jp12*pm_jp20*t71 + pm_jp12*t78 + pm_jp22*t76;
+    const h8_real pm_dp2 = dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t77 - pm_jp11*t78 - pm_jp21*t76;
+    const h8_real t79 = (dphi_0*dphi_0);
+    const h8_real t80 = (pm_dp0*pm_dp0);
+    const h8_real t81 = (pm_dp1*pm_dp1);
+    const h8_real t82 = (pm_dp2*pm_dp2);
+    const h8_real t83 = H8_R(2.0)*t80 + H8_R(2.0)*t81 + H8_R(2.0)*t82;
+    const h8_real pm_vp0 = H8_R(4.0)*dphi_0*pm_dp0*sin_phi[0] - dphi_0*pm_dp2*t54
+        + platform_x_refined*t2*t79 + platform_z_refined*t13*t79 - t10*t79 + t83;
+    const h8_real t84 = (dphi_1*dphi_1);
+    const h8_real t85 = H8_R(4.0)*pm_dp2;
+    const h8_real t86 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dphi_1*t85 - cos_phi[1]*platform_x_refined*t84
+        - dphi_1*pm_dp0*t17 + dphi_1*sin_phi[1]*t86 + platform_y_refined*t0*t84
+        + platform_z_refined*t17*t84 - t26*t84 + t83;
+    const h8_real t87 = (dphi_2*dphi_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dphi_2*t85 - cos_phi[2]*platform_x_refined*t87
+        - dphi_2*pm_dp0*t14 - dphi_2*sin_phi[2]*t86 - platform_y_refined*t5*t87
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t87 - t30*t87 + H8_R(2.0)*t80 + H8_R(2.0)*t81
+        + H8_R(2.0)*t82;
+    const h8_real t88 = pm_inv_det_jp*pm_vp2;
+    const h8_real t89 = pm_inv_det_jp*pm_vp1;
+    const h8_real t90 = pm_inv_det_jp*pm_vp0;
+    const h8_real t91 = ddphi_0*t70;
+    const h8_real t92 = ddphi_1*t72;
+    const h8_real t93 = ddphi_2*t74;
+    const h8_real pm_ddp0 = ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t67*t90
+        - t67*t91 - t68*t88 - t68*t93 - t69*t89 - t69*t92;
+    const h8_real t94 = pm_jp00*t88;
+    const h8_real t95 = pm_jp20*t89;
+    const h8_real t96 = pm_jp10*t90;
+    const h8_real t97 = pm_jp10*t91;
+    const h8_real t98 = pm_jp20*t92;
+    const h8_real t99 = pm_jp00*t93;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t89 - pm_jp00*pm_jp22*t92 - pm_jp02*pm_jp10*t88
+        - pm_jp02*pm_jp10*t93 + pm_jp02*t95 + pm_jp02*t98 - pm_jp12*pm_jp20*t90
+        - pm_jp12*pm_jp20*t91 + pm_jp12*t94 + pm_jp12*t99 + pm_jp22*t96 + pm_jp22*t97;
+    const h8_real pm_ddp2 = ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t95
+        - pm_jp01*t98 - pm_jp11*t94 - pm_jp11*t99 - pm_jp21*t96 - pm_jp21*t97;
     const h8_real out_p_0 = platform_x_refined;
     const h8_real out_p_1 = platform_y_refined;
     const h8_real out_p_2 = platform_z_refined;
@@ -2421,7 +1901,9 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     const h8_real out_ddp_0 = pm_ddp0;
     const h8_real out_ddp_1 = pm_ddp1;
     const h8_real out_ddp_2 = pm_ddp2;
-    if (!(isfinite(out_p_0) && isfinite(out_p_1) && isfinite(out_p_2) && isfinite(out_dp_0) && isfinite(out_dp_1) && isfinite(out_dp_2) && isfinite(out_ddp_0) && isfinite(out_ddp_1) && isfinite(out_ddp_2))) return H8_E_OVERFLOW;
+    if (!(isfinite(out_p_0) && isfinite(out_p_1) && isfinite(out_p_2) && isfinite(out_dp_0)
+        && isfinite(out_dp_1) && isfinite(out_dp_2) && isfinite(out_ddp_0) && isfinite(out_ddp_1)
+        && isfinite(out_ddp_2))) return H8_E_OVERFLOW;
     p[0] = out_p_0;
     p[1] = out_p_1;
     p[2] = out_p_2;
@@ -2434,13 +1916,14 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     return 0;
 }
 
-/* h8_parallel_id: 492 mul, 289 add, 5 div, 10 calls. */
-int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3], const h8_real f_platform[3], h8_real Q[3], h8_real lam[3])
+/* h8_parallel_id: 504 mul, 287 add, 6 div, 9 calls. */
+int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3],
+                   const h8_real f_platform[3], h8_real Q[3], h8_real lam[3])
 {
-    if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(dphi[0]) && isfinite(dphi[1]) && isfinite(dphi[2]) && isfinite(ddphi[0]) && isfinite(ddphi[1]) && isfinite(ddphi[2]) && isfinite(f_platform[0]) && isfinite(f_platform[1]) && isfinite(f_platform[2]))) return H8_E_NONFINITE;
-    const h8_real phi_0 = phi[0];
-    const h8_real phi_1 = phi[1];
-    const h8_real phi_2 = phi[2];
+    if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(dphi[0])
+        && isfinite(dphi[1]) && isfinite(dphi[2]) && isfinite(ddphi[0]) && isfinite(ddphi[1])
+        && isfinite(ddphi[2]) && isfinite(f_platform[0]) && isfinite(f_platform[1])
+        && isfinite(f_platform[2]))) return H8_E_NONFINITE;
     const h8_real dphi_0 = dphi[0];
     const h8_real dphi_1 = dphi[1];
     const h8_real dphi_2 = dphi[2];
@@ -2450,205 +1933,263 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     const h8_real f_platform_0 = f_platform[0];
     const h8_real f_platform_1 = f_platform[1];
     const h8_real f_platform_2 = f_platform[2];
-    const h8_real cos_phi1 = H8_COS(phi_0);
-    const h8_real sin_phi1 = H8_SIN(phi_0);
-    const h8_real cos_phi2 = H8_COS(phi_1);
-    const h8_real sin_phi2 = H8_SIN(phi_1);
-    const h8_real cos_phi3 = H8_COS(phi_2);
-    const h8_real sin_phi3 = H8_SIN(phi_2);
-    const h8_real t0 = H8_SQRT(H8_R(3.0));
-    const h8_real t1 = H8_R(100.0)*cos_phi2;
-    const h8_real t2 = t1 + H8_R(9.0);
-    const h8_real t3 = H8_R(100.0)*cos_phi3;
-    const h8_real t4 = H8_R(200.0)*cos_phi1;
-    const h8_real t5 = t4 + H8_R(27.0);
-    const h8_real t6 = t3 + t5;
-    const h8_real t7 = t3 + H8_R(9.0);
-    const h8_real t8 = t1 + t5;
-    const h8_real det_xy = (H8_R(0.0001))*t0*(t2*t6 + t7*t8);
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, phi, cos_phi, sin_phi);
+    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t1 = t0 + H8_R(0.15588457268119896);
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = t2 + H8_R(0.27);
+    const h8_real t4 = -cos_phi[2] - t3;
+    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real t6 = t5 + H8_R(0.15588457268119896);
+    const h8_real t7 = -t6;
+    const h8_real t8 = cos_phi[1] + t3;
+    const h8_real t9 = -t8;
+    const h8_real det_xy = -t1*t4 + t7*t9;
     if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t9 = cos_phi1 - cos_phi2;
-    const h8_real t10 = cos_phi1 - cos_phi3;
-    const h8_real t11 = (H8_R(0.0018))*inv_det_xy;
-    const h8_real x0_fk = t0*t11*(t10*t2 + t7*t9);
-    const h8_real t12 = -sin_phi3;
-    const h8_real t13 = sin_phi1 + t12;
-    const h8_real t14 = -sin_phi2;
-    const h8_real t15 = sin_phi1 + t14;
-    const h8_real t16 = (H8_R(0.02))*inv_det_xy;
-    const h8_real x1_fk = -t0*t16*(t13*t2 + t15*t7);
-    const h8_real y0_fk = -t11*(-t10*t8 + t6*t9);
-    const h8_real y1_fk = t16*(-t13*t8 + t15*t6);
+    const h8_real t10 = (H8_R(0.18))*cos_phi[0];
+    const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
+    const h8_real t12 = (H8_R(0.18))*cos_phi[2] - t10;
+    const h8_real x0_fk = inv_det_xy*(-t1*t12 + t11*t7);
+    const h8_real t13 = H8_R(2.0)*sin_phi[0];
+    const h8_real t14 = H8_R(2.0)*sin_phi[2];
+    const h8_real t15 = -t14;
+    const h8_real t16 = -t13 - t15;
+    const h8_real t17 = H8_R(2.0)*sin_phi[1];
+    const h8_real t18 = -t17;
+    const h8_real t19 = t13 + t18;
+    const h8_real x1_fk = inv_det_xy*(t1*t16 + t19*t7);
+    const h8_real y0_fk = inv_det_xy*(-t11*t4 + t12*t9);
+    const h8_real y1_fk = inv_det_xy*(t16*t8 - t19*t4);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real t17 = H8_R(2.0)*sin_phi1;
-    const h8_real t18 = H8_R(2.0)*cos_phi1;
-    const h8_real quad_b = -t17 - t18*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t19 = H8_R(0.0735) - H8_R(0.18)*cos_phi1;
-    const h8_real quad_c = -t18*x0_fk - t19 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t20 = quad_a*quad_c;
-    const h8_real t21 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t20 + t21;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t21 + H8_R(4.0)*H8_FABS(t20)))) return H8_E_UNREACHABLE;
+    const h8_real quad_b = -t13 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
+        + H8_R(2.0)*y0_fk*y1_fk;
+    const h8_real t20 = H8_R(0.0735) - t10;
+    const h8_real quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
+    const h8_real t21 = quad_a*quad_c;
+    const h8_real t22 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t21 + t22;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*(quad_b + root_fk*H8_SIGN(quad_b));
+    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
     if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*(root_z1 + root_z2 + H8_FABS(root_z1 - root_z2));
+    const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
+        + (H8_R(0.5))*H8_FABS(root_z1 - root_z2);
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t22 = (platform_x*platform_x);
-    const h8_real t23 = (platform_y*platform_y);
-    const h8_real t24 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t18 - H8_R(0.18)*platform_x - platform_z*t17 - t19 + t22 + t23 + t24;
-    const h8_real t25 = (H8_R(0.18))*cos_phi2;
-    const h8_real t26 = cos_phi2*platform_x;
-    const h8_real t27 = H8_R(2.0)*platform_z;
-    const h8_real t28 = (H8_R(0.09))*t0;
-    const h8_real t29 = platform_y*t28;
-    const h8_real t30 = cos_phi2*t0;
-    const h8_real t31 = (H8_R(0.09))*platform_x + t22 + t23 + t24 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t30 - sin_phi2*t27 + t25 + t26 - t29 + t31;
-    const h8_real t32 = (H8_R(0.18))*cos_phi3;
-    const h8_real t33 = cos_phi3*platform_x;
-    const h8_real t34 = cos_phi3*t0;
-    const h8_real closure_3 = platform_y*t34 - sin_phi3*t27 + t29 + t31 + t32 + t33;
-    const h8_real t35 = cos_phi1*platform_y;
-    const h8_real t36 = H8_R(4.0)*platform_y;
-    const h8_real t37 = (H8_R(0.0324))*t0;
-    const h8_real t38 = cos_phi1*t0;
-    const h8_real t39 = (H8_R(0.36))*t38;
-    const h8_real t40 = (H8_R(0.36))*t30;
-    const h8_real t41 = (H8_R(0.36))*t34;
-    const h8_real t42 = platform_x*t0;
-    const h8_real t43 = H8_R(4.0)*t30;
-    const h8_real t44 = cos_phi1*t34;
-    const h8_real t45 = H8_R(4.0)*sin_phi1*t0;
-    const h8_real det_newton = H8_R(4.0)*cos_phi1*cos_phi2*platform_z*t0 + H8_R(4.0)*cos_phi1*cos_phi3*platform_z*t0 + H8_R(8.0)*cos_phi1*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi1*platform_z*t0 - cos_phi1*sin_phi3*t43 + H8_R(4.0)*cos_phi2*cos_phi3*platform_z*t0 + H8_R(4.0)*cos_phi2*platform_x*sin_phi3*t0 + H8_R(4.0)*cos_phi2*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi2*platform_z*t0 - cos_phi2*sin_phi1*t36 + H8_R(4.0)*cos_phi3*platform_x*sin_phi2*t0 + H8_R(4.0)*cos_phi3*platform_y*sin_phi1 + (H8_R(0.72))*cos_phi3*platform_z*t0 - cos_phi3*sin_phi1*t43 - cos_phi3*sin_phi2*t36 + (H8_R(0.36))*platform_x*sin_phi2*t0 + (H8_R(0.36))*platform_x*sin_phi3*t0 - H8_R(1.08)*platform_y*sin_phi2 + (H8_R(1.08))*platform_y*sin_phi3 + (H8_R(0.0972))*platform_z*t0 - sin_phi1*t37 - sin_phi1*t40 - sin_phi1*t41 - H8_R(0.72)*sin_phi1*t42 - H8_R(8.0)*sin_phi2*t35 - sin_phi2*t37 - sin_phi2*t39 - sin_phi2*t41 - H8_R(4.0)*sin_phi2*t44 - sin_phi3*t37 - sin_phi3*t39 - sin_phi3*t40 - t26*t45 - t33*t45;
+    const h8_real t23 = (platform_x*platform_x);
+    const h8_real t24 = (platform_y*platform_y);
+    const h8_real t25 = (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t13 - t20 + t23
+        + t24 + t25;
+    const h8_real t26 = (H8_R(0.18))*cos_phi[1];
+    const h8_real t27 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t28 = cos_phi[1]*platform_x;
+    const h8_real t29 = (H8_R(0.09))*platform_x + t23 + t24 + t25 + H8_R(-0.0735);
+    const h8_real closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29;
+    const h8_real t30 = (H8_R(0.18))*cos_phi[2];
+    const h8_real t31 = cos_phi[2]*platform_x;
+    const h8_real closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31;
+    const h8_real t32 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t33 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t34 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t35 = platform_x*sin_phi[0];
+    const h8_real t36 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t37 = cos_phi[0]*sin_phi[1];
+    const h8_real t38 = H8_R(4.0)*platform_y;
+    const h8_real t39 = sin_phi[0]*t38;
+    const h8_real t40 = sin_phi[1]*t38;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t36
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t39
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t36
+        - H8_R(6.928203230275509)*cos_phi[2]*t37 - cos_phi[2]*t40
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t37
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t28
+        - H8_R(6.928203230275509)*sin_phi[0]*t31 - sin_phi[0]*t33 - sin_phi[0]*t34
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t32 - sin_phi[1]*t34
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t32 - sin_phi[2]*t33
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t35;
     if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t46 = H8_R(200.0)*platform_y;
-    const h8_real t47 = sin_phi1*t46;
-    const h8_real t48 = sin_phi3*t46;
-    const h8_real t49 = sin_phi1*t3;
-    const h8_real t50 = platform_z*t0;
-    const h8_real t51 = t3*t50;
-    const h8_real t52 = H8_R(9.0)*sin_phi1;
-    const h8_real t53 = -t0*t52 + H8_R(9.0)*t50;
-    const h8_real t54 = sin_phi2*t46;
-    const h8_real t55 = sin_phi1*t1;
-    const h8_real t56 = t1*t50;
-    const h8_real t57 = H8_R(9.0)*sin_phi2;
-    const h8_real t58 = H8_R(9.0)*sin_phi3;
-    const h8_real t59 = sin_phi3*t1;
-    const h8_real t60 = sin_phi2*t3;
-    const h8_real t61 = (H8_R(0.02))*inv_det_newton;
-    const h8_real newton_step_x = t61*(closure_1*(t0*t57 + t0*t58 + t0*t59 + t0*t60 - t48 - H8_R(18.0)*t50 - t51 + t54 - t56) + closure_2*(-t0*t49 - t47 + t48 + t51 + t53) + closure_3*(-t0*t55 + t47 + t53 - t54 + t56));
-    const h8_real t62 = platform_z*t1;
-    const h8_real t63 = H8_R(200.0)*platform_x;
-    const h8_real t64 = sin_phi2*t63;
-    const h8_real t65 = -platform_z*t3 - sin_phi3*t63;
-    const h8_real t66 = -platform_z*t4 - H8_R(27.0)*platform_z + sin_phi1*t63 + t52;
-    const h8_real newton_step_y = -t61*(closure_1*(t57 - t58 - t59 + t60 + t62 + t64 + t65) - closure_2*(sin_phi3*t4 + H8_R(18.0)*sin_phi3 + t49 + t65 + t66) + closure_3*(sin_phi2*t4 + H8_R(18.0)*sin_phi2 + t55 - t62 - t64 + t66));
-    const h8_real t67 = H8_R(900.0)*t42;
-    const h8_real t68 = H8_R(900.0)*t38;
-    const h8_real t69 = H8_R(10000.0)*platform_y;
-    const h8_real t70 = cos_phi3*t69;
-    const h8_real t71 = H8_R(10000.0)*t0;
-    const h8_real t72 = t33*t71;
-    const h8_real t73 = H8_R(81.0)*t0;
-    const h8_real t74 = H8_R(900.0)*t34 + t73;
-    const h8_real t75 = H8_R(2700.0)*platform_y + H8_R(20000.0)*t35;
-    const h8_real t76 = H8_R(900.0)*t30;
-    const h8_real t77 = H8_R(10000.0)*t30;
-    const h8_real t78 = cos_phi2*t69 + t26*t71;
-    const h8_real newton_step_z = (H8_R(0.0002))*inv_det_newton*(closure_1*(cos_phi3*t77 + H8_R(1800.0)*t42 - t70 + t72 + t74 + t76 + t78) + closure_2*(H8_R(10000.0)*t44 - t67 + t68 + t70 - t72 + t74 + t75) - closure_3*(-cos_phi1*t77 + t67 - t68 - t73 + t75 - t76 + t78));
-    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+    const h8_real t41 = sin_phi[2]*t38;
+    const h8_real t42 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t43 = platform_z*t42;
+    const h8_real t44 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t45 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t46 = platform_z*t45;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t42 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t45
+        + H8_R(0.3117691453623979)*sin_phi[2] + t40 - t41 - t43 - t46)
+        + closure_2*(-sin_phi[0]*t42 - t39 + t41 + t43 + t44)
+        + closure_3*(-sin_phi[0]*t45 + t39 - t40 + t44 + t46));
+    const h8_real t47 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t48 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t49 = H8_R(2.0)*platform_z;
+    const h8_real t50 = cos_phi[1]*t49;
+    const h8_real t51 = H8_R(4.0)*platform_x;
+    const h8_real t52 = sin_phi[1]*t51;
+    const h8_real t53 = -cos_phi[2]*t49 - sin_phi[2]*t51;
+    const h8_real t54 = H8_R(4.0)*cos_phi[0];
+    const h8_real t55 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t56 = -platform_z*t54 - H8_R(0.54)*platform_z + H8_R(4.0)*t35 + t55;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t17 - t47 + t48 - t50 - t52 - t53)
+        + closure_2*(cos_phi[2]*t13 + sin_phi[2]*t54 + (H8_R(0.36))*sin_phi[2] + t53 + t56)
+        + closure_3*(-cos_phi[1]*t13 - sin_phi[1]*t54 - H8_R(0.36)*sin_phi[1] + t50 + t52 - t56));
+    const h8_real t57 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t58 = H8_R(2.0)*platform_y;
+    const h8_real t59 = cos_phi[2]*t58;
+    const h8_real t60 = H8_R(3.4641016151377544)*t31;
+    const h8_real t61 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t62 = cos_phi[0]*t38 + (H8_R(0.54))*platform_y;
+    const h8_real t63 = cos_phi[1]*t58 + H8_R(3.4641016151377544)*t28;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t45 + H8_R(0.6235382907247958)*platform_x - t59 + t60 + t61 + t63)
+        + closure_2*(cos_phi[0]*t42 + H8_R(0.3117691453623979)*cos_phi[0] - t57 + t59 - t60 + t61
+        + t62) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t57 - t62
+        - t63 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t18 + H8_R(-0.18);
-    const h8_real t79 = H8_R(2.0)*platform_y_refined;
-    const h8_real pm_jp01 = t79;
-    const h8_real pm_jp02 = H8_R(2.0)*(platform_z_refined - sin_phi1);
-    const h8_real t80 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
-    const h8_real pm_jp10 = cos_phi2 + t80;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t28 - t30;
-    const h8_real pm_jp12 = H8_R(2.0)*platform_z_refined + H8_R(2.0)*t14;
-    const h8_real pm_jp20 = cos_phi3 + t80;
-    const h8_real pm_jp21 = t28 + t34 + t79;
-    const h8_real pm_jp22 = H8_R(2.0)*platform_z_refined + H8_R(2.0)*t12;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi1 - platform_z_refined*t18 - H8_R(0.18)*sin_phi1;
-    const h8_real t81 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jphi1 = -cos_phi2*t81 - platform_x_refined*sin_phi2 + platform_y_refined*sin_phi2*t0 - H8_R(0.18)*sin_phi2;
-    const h8_real pm_jphi2 = -cos_phi3*t81 - platform_x_refined*sin_phi3 - platform_y_refined*sin_phi3*t0 - H8_R(0.18)*sin_phi3;
-    const h8_real t82 = pm_jp11*pm_jp22;
-    const h8_real t83 = pm_jp01*pm_jp12;
-    const h8_real t84 = pm_jp02*pm_jp21;
-    const h8_real t85 = pm_jp12*pm_jp21;
-    const h8_real t86 = pm_jp01*pm_jp22;
-    const h8_real t87 = pm_jp02*pm_jp11;
-    const h8_real pm_det_jp = pm_jp00*t82 - pm_jp00*t85 + pm_jp10*t84 - pm_jp10*t86 + pm_jp20*t83 - pm_jp20*t87;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t64 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t64;
+    const h8_real t65 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t13 + t65;
+    const h8_real t66 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t66;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t1;
+    const h8_real pm_jp12 = t18 + t65;
+    const h8_real pm_jp20 = cos_phi[2] + t66;
+    const h8_real pm_jp21 = t6 + t64;
+    const h8_real pm_jp22 = t15 + t65;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t55;
+    const h8_real pm_jphi1 = -cos_phi[1]*t65 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t47;
+    const h8_real pm_jphi2 = -cos_phi[2]*t65 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t48;
+    const h8_real t67 = pm_jp11*pm_jp22;
+    const h8_real t68 = pm_jp01*pm_jp12;
+    const h8_real t69 = pm_jp02*pm_jp21;
+    const h8_real t70 = pm_jp12*pm_jp21;
+    const h8_real t71 = pm_jp01*pm_jp22;
+    const h8_real t72 = pm_jp02*pm_jp11;
+    const h8_real pm_det_jp = pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68
+        - pm_jp20*t72;
     if (!(H8_FABS(pm_det_jp) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
-    const h8_real t88 = dphi_0*pm_jphi0;
-    const h8_real t89 = dphi_1*pm_jphi1;
-    const h8_real t90 = dphi_2*pm_jphi2;
-    const h8_real pm_dp0 = pm_inv_det_jp*(dphi_0*pm_jp12*pm_jp21*pm_jphi0 + dphi_1*pm_jp01*pm_jp22*pm_jphi1 + dphi_2*pm_jp02*pm_jp11*pm_jphi2 - t82*t88 - t83*t90 - t84*t89);
-    const h8_real t91 = pm_jp10*pm_jp22;
-    const h8_real t92 = pm_jp02*pm_jp20;
-    const h8_real t93 = pm_jp00*pm_jp12;
-    const h8_real t94 = pm_jp12*pm_jp20;
-    const h8_real t95 = pm_jp00*pm_jp22;
-    const h8_real t96 = pm_jp02*pm_jp10;
-    const h8_real pm_dp1 = pm_inv_det_jp*(t88*t91 - t88*t94 + t89*t92 - t89*t95 + t90*t93 - t90*t96);
-    const h8_real t97 = pm_jp10*pm_jp21;
-    const h8_real t98 = pm_jp01*pm_jp20;
-    const h8_real t99 = pm_jp00*pm_jp11;
-    const h8_real pm_dp2 = pm_inv_det_jp*(dphi_0*pm_jp11*pm_jp20*pm_jphi0 + dphi_1*pm_jp00*pm_jp21*pm_jphi1 + dphi_2*pm_jp01*pm_jp10*pm_jphi2 - t88*t97 - t89*t98 - t90*t99);
-    const h8_real t100 = (dphi_0*dphi_0);
-    const h8_real t101 = H8_R(4.0)*dphi_0;
-    const h8_real t102 = (pm_dp0*pm_dp0);
-    const h8_real t103 = (pm_dp1*pm_dp1);
-    const h8_real t104 = (pm_dp2*pm_dp2);
-    const h8_real t105 = H8_R(2.0)*t102 + H8_R(2.0)*t103 + H8_R(2.0)*t104;
-    const h8_real pm_vp0 = -cos_phi1*pm_dp2*t101 - H8_R(0.18)*cos_phi1*t100 + platform_x_refined*t100*t18 + platform_z_refined*t100*t17 + pm_dp0*sin_phi1*t101 + t105;
-    const h8_real t106 = (dphi_1*dphi_1);
-    const h8_real t107 = H8_R(4.0)*pm_dp2;
-    const h8_real t108 = H8_R(2.0)*pm_dp0;
-    const h8_real t109 = dphi_1*sin_phi2;
-    const h8_real t110 = H8_R(2.0)*pm_dp1*t0;
-    const h8_real pm_vp1 = -cos_phi2*dphi_1*t107 - cos_phi2*platform_x_refined*t106 + platform_y_refined*t106*t30 + sin_phi2*t106*t81 + t105 - t106*t25 - t108*t109 + t109*t110;
-    const h8_real t111 = dphi_2*sin_phi3;
-    const h8_real t112 = (dphi_2*dphi_2);
-    const h8_real pm_vp2 = -cos_phi3*dphi_2*t107 - cos_phi3*platform_x_refined*t112 - platform_y_refined*t112*t34 + H8_R(2.0)*platform_z_refined*sin_phi3*t112 + H8_R(2.0)*t102 + H8_R(2.0)*t103 + H8_R(2.0)*t104 - t108*t111 - t110*t111 - t112*t32;
-    const h8_real t113 = ddphi_0*pm_jphi0;
-    const h8_real t114 = ddphi_1*pm_jphi1;
-    const h8_real t115 = ddphi_2*pm_jphi2;
-    const h8_real pm_ddp0 = pm_inv_det_jp*(ddphi_0*pm_jp12*pm_jp21*pm_jphi0 + ddphi_1*pm_jp01*pm_jp22*pm_jphi1 + ddphi_2*pm_jp02*pm_jp11*pm_jphi2 + pm_jp01*pm_jp22*pm_vp1 + pm_jp02*pm_jp11*pm_vp2 + pm_jp12*pm_jp21*pm_vp0 - pm_vp0*t82 - pm_vp1*t84 - pm_vp2*t83 - t113*t82 - t114*t84 - t115*t83);
-    const h8_real t116 = pm_jp00*pm_vp2;
-    const h8_real t117 = pm_jp20*pm_vp1;
-    const h8_real t118 = pm_jp10*pm_vp0;
-    const h8_real pm_ddp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*pm_vp1 - pm_jp02*pm_jp10*pm_vp2 + pm_jp02*t117 - pm_jp12*pm_jp20*pm_vp0 + pm_jp12*t116 + pm_jp22*t118 + t113*t91 - t113*t94 + t114*t92 - t114*t95 + t115*t93 - t115*t96);
-    const h8_real pm_ddp2 = pm_inv_det_jp*(ddphi_0*pm_jp11*pm_jp20*pm_jphi0 + ddphi_1*pm_jp00*pm_jp21*pm_jphi1 + ddphi_2*pm_jp01*pm_jp10*pm_jphi2 + pm_jp00*pm_jp21*pm_vp1 + pm_jp01*pm_jp10*pm_vp2 - pm_jp01*t117 + pm_jp11*pm_jp20*pm_vp0 - pm_jp11*t116 - pm_jp21*t118 - t113*t97 - t114*t98 - t115*t99);
-    const h8_real pid_lhs0 = (H8_R(0.00016666666666666666))*(H8_R(38259.0)*cos_phi1 + H8_R(3100.0)*ddphi_0);
-    const h8_real pid_lhs1 = (H8_R(0.00016666666666666666))*(H8_R(38259.0)*cos_phi2 + H8_R(3100.0)*ddphi_1);
-    const h8_real pid_lhs2 = (H8_R(0.00016666666666666666))*(H8_R(38259.0)*cos_phi3 + H8_R(3100.0)*ddphi_2);
+    const h8_real t73 = dphi_0*pm_jphi0;
+    const h8_real t74 = dphi_1*pm_jphi1;
+    const h8_real t75 = dphi_2*pm_jphi2;
+    const h8_real pm_dp0 = dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t67*t73
+        - pm_inv_det_jp*t68*t75 - pm_inv_det_jp*t69*t74;
+    const h8_real t76 = pm_inv_det_jp*pm_jp10;
+    const h8_real t77 = pm_jp22*t76;
+    const h8_real t78 = pm_inv_det_jp*pm_jp20;
+    const h8_real t79 = pm_jp02*t78;
+    const h8_real t80 = pm_inv_det_jp*pm_jp00;
+    const h8_real t81 = pm_jp12*t80;
+    const h8_real t82 = pm_jp12*t78;
+    const h8_real t83 = pm_jp22*t80;
+    const h8_real t84 = pm_jp02*t76;
+    const h8_real pm_dp1 = t73*t77 - t73*t82 + t74*t79 - t74*t83 + t75*t81 - t75*t84;
+    const h8_real t85 = pm_jp21*t76;
+    const h8_real t86 = pm_jp01*t78;
+    const h8_real t87 = pm_jp11*t80;
+    const h8_real pm_dp2 = dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t73*t85 - t74*t86 - t75*t87;
+    const h8_real t88 = (dphi_0*dphi_0);
+    const h8_real t89 = (pm_dp0*pm_dp0);
+    const h8_real t90 = (pm_dp1*pm_dp1);
+    const h8_real t91 = (pm_dp2*pm_dp2);
+    const h8_real t92 = H8_R(2.0)*t89 + H8_R(2.0)*t90 + H8_R(2.0)*t91;
+    const h8_real pm_vp0 = H8_R(4.0)*dphi_0*pm_dp0*sin_phi[0] - dphi_0*pm_dp2*t54
+        + platform_x_refined*t2*t88 + platform_z_refined*t13*t88 - t10*t88 + t92;
+    const h8_real t93 = (dphi_1*dphi_1);
+    const h8_real t94 = H8_R(4.0)*pm_dp2;
+    const h8_real t95 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dphi_1*t94 - cos_phi[1]*platform_x_refined*t93
+        - dphi_1*pm_dp0*t17 + dphi_1*sin_phi[1]*t95 + platform_y_refined*t0*t93
+        + platform_z_refined*t17*t93 - t26*t93 + t92;
+    const h8_real t96 = (dphi_2*dphi_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dphi_2*t94 - cos_phi[2]*platform_x_refined*t96
+        - dphi_2*pm_dp0*t14 - dphi_2*sin_phi[2]*t95 - platform_y_refined*t5*t96
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t96 - t30*t96 + H8_R(2.0)*t89 + H8_R(2.0)*t90
+        + H8_R(2.0)*t91;
+    const h8_real t97 = pm_inv_det_jp*pm_vp2;
+    const h8_real t98 = pm_inv_det_jp*pm_vp1;
+    const h8_real t99 = pm_inv_det_jp*pm_vp0;
+    const h8_real t100 = ddphi_0*pm_jphi0;
+    const h8_real t101 = ddphi_1*pm_jphi1;
+    const h8_real t102 = ddphi_2*pm_jphi2;
+    const h8_real pm_ddp0 = ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
+        - pm_inv_det_jp*t100*t67 - pm_inv_det_jp*t101*t69 - pm_inv_det_jp*t102*t68 - t67*t99
+        - t68*t97 - t69*t98;
+    const h8_real t103 = pm_jp00*t97;
+    const h8_real t104 = pm_jp20*t98;
+    const h8_real t105 = pm_jp10*t99;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104
+        - pm_jp12*pm_jp20*t99 + pm_jp12*t103 + pm_jp22*t105 + t100*t77 - t100*t82 + t101*t79
+        - t101*t83 + t102*t81 - t102*t84;
+    const h8_real pm_ddp2 = ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104
+        - pm_jp11*t103 - pm_jp21*t105 - t100*t85 - t101*t86 - t102*t87;
+    const h8_real pid_lhs0 = (H8_R(6.3765))*cos_phi[0] + (H8_R(0.5166666666666667))*ddphi_0;
+    const h8_real pid_lhs1 = (H8_R(6.3765))*cos_phi[1] + (H8_R(0.5166666666666667))*ddphi_1;
+    const h8_real pid_lhs2 = (H8_R(6.3765))*cos_phi[2] + (H8_R(0.5166666666666667))*ddphi_2;
     const h8_real pid_lhs3 = (H8_R(3.75))*pm_ddp0;
     const h8_real pid_lhs4 = (H8_R(3.75))*pm_ddp1;
-    const h8_real pid_lhs5 = (H8_R(0.0375))*(H8_R(100.0)*pm_ddp2 + H8_R(981.0));
-    const h8_real pid_lam0 = pm_inv_det_jp*(f_platform_0*pm_jp12*pm_jp21 - f_platform_0*t82 + f_platform_1*pm_jp10*pm_jp22 - f_platform_1*t94 + f_platform_2*pm_jp11*pm_jp20 - f_platform_2*t97 + pid_lhs3*pm_jp11*pm_jp22 - pid_lhs3*t85 + pid_lhs4*pm_jp12*pm_jp20 - pid_lhs4*t91 + pid_lhs5*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*pm_jp20);
-    const h8_real t119 = pm_jp00*pm_jp21;
-    const h8_real pid_lam1 = pm_inv_det_jp*(-f_platform_0*t84 + f_platform_0*t86 + f_platform_1*t92 - f_platform_1*t95 + f_platform_2*t119 - f_platform_2*t98 + pid_lhs3*t84 - pid_lhs3*t86 - pid_lhs4*t92 + pid_lhs4*t95 - pid_lhs5*t119 + pid_lhs5*t98);
-    const h8_real pid_lam2 = pm_inv_det_jp*(f_platform_0*pm_jp02*pm_jp11 - f_platform_0*t83 + f_platform_1*pm_jp00*pm_jp12 - f_platform_1*t96 + f_platform_2*pm_jp01*pm_jp10 - f_platform_2*t99 + pid_lhs3*pm_jp01*pm_jp12 - pid_lhs3*t87 + pid_lhs4*pm_jp02*pm_jp10 - pid_lhs4*t93 + pid_lhs5*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*pm_jp10);
+    const h8_real pid_lhs5 = (H8_R(3.75))*pm_ddp2 + H8_R(36.7875);
+    const h8_real t106 = f_platform_0*pm_inv_det_jp;
+    const h8_real t107 = pid_lhs3*pm_inv_det_jp;
+    const h8_real pid_lam0 = f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
+        + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 - f_platform_1*t82
+        + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20 - f_platform_2*t85
+        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+        - pid_lhs4*t77 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t78 - t106*t67
+        - t107*t70;
+    const h8_real t108 = pm_jp21*t80;
+    const h8_real pid_lam1 = f_platform_1*t79 - f_platform_1*t83 + f_platform_2*t108
+        - f_platform_2*t86 - pid_lhs4*t79 + pid_lhs4*t83 - pid_lhs5*t108 + pid_lhs5*t86 - t106*t69
+        + t106*t71 + t107*t69 - t107*t71;
+    const h8_real pid_lam2 = f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
+        + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t84
+        + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t87
+        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+        - pid_lhs4*t81 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t76 - t106*t68
+        - t107*t72;
     const h8_real out_Q_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
     const h8_real out_Q_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
     const h8_real out_Q_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
     const h8_real out_lam_0 = pid_lam0;
     const h8_real out_lam_1 = pid_lam1;
     const h8_real out_lam_2 = pid_lam2;
-    if (!(isfinite(out_Q_0) && isfinite(out_Q_1) && isfinite(out_Q_2) && isfinite(out_lam_0) && isfinite(out_lam_1) && isfinite(out_lam_2))) return H8_E_OVERFLOW;
+    if (!(isfinite(out_Q_0) && isfinite(out_Q_1) && isfinite(out_Q_2) && isfinite(out_lam_0)
+        && isfinite(out_lam_1) && isfinite(out_lam_2))) return H8_E_OVERFLOW;
     Q[0] = out_Q_0;
     Q[1] = out_Q_1;
     Q[2] = out_Q_2;
@@ -2658,182 +2199,211 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     return 0;
 }
 
-/* h8_parallel_energy: 319 mul, 201 add, 5 div, 10 calls. */
+/* h8_parallel_energy: 305 mul, 199 add, 6 div, 9 calls. */
 int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real energy[2])
 {
-    if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(dphi[0]) && isfinite(dphi[1]) && isfinite(dphi[2]))) return H8_E_NONFINITE;
-    const h8_real phi_0 = phi[0];
-    const h8_real phi_1 = phi[1];
-    const h8_real phi_2 = phi[2];
+    if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(dphi[0])
+        && isfinite(dphi[1]) && isfinite(dphi[2]))) return H8_E_NONFINITE;
     const h8_real dphi_0 = dphi[0];
     const h8_real dphi_1 = dphi[1];
     const h8_real dphi_2 = dphi[2];
-    const h8_real cos_phi1 = H8_COS(phi_0);
-    const h8_real sin_phi1 = H8_SIN(phi_0);
-    const h8_real cos_phi2 = H8_COS(phi_1);
-    const h8_real sin_phi2 = H8_SIN(phi_1);
-    const h8_real cos_phi3 = H8_COS(phi_2);
-    const h8_real sin_phi3 = H8_SIN(phi_2);
-    const h8_real t0 = H8_SQRT(H8_R(3.0));
-    const h8_real t1 = H8_R(100.0)*cos_phi2;
-    const h8_real t2 = t1 + H8_R(9.0);
-    const h8_real t3 = H8_R(100.0)*cos_phi3;
-    const h8_real t4 = H8_R(200.0)*cos_phi1;
-    const h8_real t5 = t4 + H8_R(27.0);
-    const h8_real t6 = t3 + t5;
-    const h8_real t7 = t3 + H8_R(9.0);
-    const h8_real t8 = t1 + t5;
-    const h8_real det_xy = (H8_R(0.0001))*t0*(t2*t6 + t7*t8);
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, phi, cos_phi, sin_phi);
+    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t1 = t0 + H8_R(0.15588457268119896);
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = t2 + H8_R(0.27);
+    const h8_real t4 = -cos_phi[2] - t3;
+    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real t6 = t5 + H8_R(0.15588457268119896);
+    const h8_real t7 = -t6;
+    const h8_real t8 = cos_phi[1] + t3;
+    const h8_real t9 = -t8;
+    const h8_real det_xy = -t1*t4 + t7*t9;
     if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t9 = cos_phi1 - cos_phi2;
-    const h8_real t10 = cos_phi1 - cos_phi3;
-    const h8_real t11 = (H8_R(0.0018))*inv_det_xy;
-    const h8_real x0_fk = t0*t11*(t10*t2 + t7*t9);
-    const h8_real t12 = -sin_phi3;
-    const h8_real t13 = sin_phi1 + t12;
-    const h8_real t14 = -sin_phi2;
-    const h8_real t15 = sin_phi1 + t14;
-    const h8_real t16 = (H8_R(0.02))*inv_det_xy;
-    const h8_real x1_fk = -t0*t16*(t13*t2 + t15*t7);
-    const h8_real y0_fk = -t11*(-t10*t8 + t6*t9);
-    const h8_real y1_fk = t16*(-t13*t8 + t15*t6);
+    const h8_real t10 = (H8_R(0.18))*cos_phi[0];
+    const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
+    const h8_real t12 = (H8_R(0.18))*cos_phi[2] - t10;
+    const h8_real x0_fk = inv_det_xy*(-t1*t12 + t11*t7);
+    const h8_real t13 = H8_R(2.0)*sin_phi[0];
+    const h8_real t14 = H8_R(2.0)*sin_phi[2];
+    const h8_real t15 = -t14;
+    const h8_real t16 = -t13 - t15;
+    const h8_real t17 = H8_R(2.0)*sin_phi[1];
+    const h8_real t18 = -t17;
+    const h8_real t19 = t13 + t18;
+    const h8_real x1_fk = inv_det_xy*(t1*t16 + t19*t7);
+    const h8_real y0_fk = inv_det_xy*(-t11*t4 + t12*t9);
+    const h8_real y1_fk = inv_det_xy*(t16*t8 - t19*t4);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real t17 = H8_R(2.0)*sin_phi1;
-    const h8_real t18 = H8_R(2.0)*cos_phi1;
-    const h8_real quad_b = -t17 - t18*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t19 = H8_R(0.0735) - H8_R(0.18)*cos_phi1;
-    const h8_real quad_c = -t18*x0_fk - t19 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t20 = quad_a*quad_c;
-    const h8_real t21 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t20 + t21;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t21 + H8_R(4.0)*H8_FABS(t20)))) return H8_E_UNREACHABLE;
+    const h8_real quad_b = -t13 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
+        + H8_R(2.0)*y0_fk*y1_fk;
+    const h8_real t20 = H8_R(0.0735) - t10;
+    const h8_real quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
+    const h8_real t21 = quad_a*quad_c;
+    const h8_real t22 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t21 + t22;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*(quad_b + root_fk*H8_SIGN(quad_b));
+    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
     if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*(root_z1 + root_z2 + H8_FABS(root_z1 - root_z2));
+    const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
+        + (H8_R(0.5))*H8_FABS(root_z1 - root_z2);
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t22 = (platform_x*platform_x);
-    const h8_real t23 = (platform_y*platform_y);
-    const h8_real t24 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t18 - H8_R(0.18)*platform_x - platform_z*t17 - t19 + t22 + t23 + t24;
-    const h8_real t25 = cos_phi2*platform_x;
-    const h8_real t26 = H8_R(2.0)*platform_z;
-    const h8_real t27 = (H8_R(0.09))*t0;
-    const h8_real t28 = platform_y*t27;
-    const h8_real t29 = cos_phi2*t0;
-    const h8_real t30 = (H8_R(0.09))*platform_x + t22 + t23 + t24 + H8_R(-0.0735);
-    const h8_real closure_2 = (H8_R(0.18))*cos_phi2 - platform_y*t29 - sin_phi2*t26 + t25 - t28 + t30;
-    const h8_real t31 = cos_phi3*platform_x;
-    const h8_real t32 = cos_phi3*t0;
-    const h8_real closure_3 = (H8_R(0.18))*cos_phi3 + platform_y*t32 - sin_phi3*t26 + t28 + t30 + t31;
-    const h8_real t33 = cos_phi1*platform_y;
-    const h8_real t34 = H8_R(4.0)*platform_y;
-    const h8_real t35 = (H8_R(0.0324))*t0;
-    const h8_real t36 = cos_phi1*t0;
-    const h8_real t37 = (H8_R(0.36))*t36;
-    const h8_real t38 = (H8_R(0.36))*t29;
-    const h8_real t39 = (H8_R(0.36))*t32;
-    const h8_real t40 = platform_x*t0;
-    const h8_real t41 = H8_R(4.0)*t29;
-    const h8_real t42 = cos_phi1*t32;
-    const h8_real t43 = H8_R(4.0)*sin_phi1*t0;
-    const h8_real det_newton = H8_R(4.0)*cos_phi1*cos_phi2*platform_z*t0 + H8_R(4.0)*cos_phi1*cos_phi3*platform_z*t0 + H8_R(8.0)*cos_phi1*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi1*platform_z*t0 - cos_phi1*sin_phi3*t41 + H8_R(4.0)*cos_phi2*cos_phi3*platform_z*t0 + H8_R(4.0)*cos_phi2*platform_x*sin_phi3*t0 + H8_R(4.0)*cos_phi2*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi2*platform_z*t0 - cos_phi2*sin_phi1*t34 + H8_R(4.0)*cos_phi3*platform_x*sin_phi2*t0 + H8_R(4.0)*cos_phi3*platform_y*sin_phi1 + (H8_R(0.72))*cos_phi3*platform_z*t0 - cos_phi3*sin_phi1*t41 - cos_phi3*sin_phi2*t34 + (H8_R(0.36))*platform_x*sin_phi2*t0 + (H8_R(0.36))*platform_x*sin_phi3*t0 - H8_R(1.08)*platform_y*sin_phi2 + (H8_R(1.08))*platform_y*sin_phi3 + (H8_R(0.0972))*platform_z*t0 - sin_phi1*t35 - sin_phi1*t38 - sin_phi1*t39 - H8_R(0.72)*sin_phi1*t40 - H8_R(8.0)*sin_phi2*t33 - sin_phi2*t35 - sin_phi2*t37 - sin_phi2*t39 - H8_R(4.0)*sin_phi2*t42 - sin_phi3*t35 - sin_phi3*t37 - sin_phi3*t38 - t25*t43 - t31*t43;
+    const h8_real t23 = (platform_x*platform_x);
+    const h8_real t24 = (platform_y*platform_y);
+    const h8_real t25 = (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t13 - t20 + t23
+        + t24 + t25;
+    const h8_real t26 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t27 = cos_phi[1]*platform_x;
+    const h8_real t28 = (H8_R(0.09))*platform_x + t23 + t24 + t25 + H8_R(-0.0735);
+    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t0 - platform_z*t17 - t26 + t27
+        + t28;
+    const h8_real t29 = cos_phi[2]*platform_x;
+    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t5 - platform_z*t14 + t26 + t28
+        + t29;
+    const h8_real t30 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t31 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t32 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t33 = platform_x*sin_phi[0];
+    const h8_real t34 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t35 = cos_phi[0]*sin_phi[1];
+    const h8_real t36 = H8_R(4.0)*platform_y;
+    const h8_real t37 = sin_phi[0]*t36;
+    const h8_real t38 = sin_phi[1]*t36;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t34
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t37
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t34
+        - H8_R(6.928203230275509)*cos_phi[2]*t35 - cos_phi[2]*t38
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t35
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t27
+        - H8_R(6.928203230275509)*sin_phi[0]*t29 - sin_phi[0]*t31 - sin_phi[0]*t32
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t30 - sin_phi[1]*t32
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t30 - sin_phi[2]*t31
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t33;
     if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t44 = H8_R(200.0)*platform_y;
-    const h8_real t45 = sin_phi1*t44;
-    const h8_real t46 = sin_phi3*t44;
-    const h8_real t47 = sin_phi1*t3;
-    const h8_real t48 = platform_z*t0;
-    const h8_real t49 = t3*t48;
-    const h8_real t50 = H8_R(9.0)*sin_phi1;
-    const h8_real t51 = -t0*t50 + H8_R(9.0)*t48;
-    const h8_real t52 = sin_phi2*t44;
-    const h8_real t53 = sin_phi1*t1;
-    const h8_real t54 = t1*t48;
-    const h8_real t55 = H8_R(9.0)*sin_phi2;
-    const h8_real t56 = H8_R(9.0)*sin_phi3;
-    const h8_real t57 = sin_phi3*t1;
-    const h8_real t58 = sin_phi2*t3;
-    const h8_real t59 = (H8_R(0.02))*inv_det_newton;
-    const h8_real newton_step_x = t59*(closure_1*(t0*t55 + t0*t56 + t0*t57 + t0*t58 - t46 - H8_R(18.0)*t48 - t49 + t52 - t54) + closure_2*(-t0*t47 - t45 + t46 + t49 + t51) + closure_3*(-t0*t53 + t45 + t51 - t52 + t54));
-    const h8_real t60 = platform_z*t1;
-    const h8_real t61 = H8_R(200.0)*platform_x;
-    const h8_real t62 = sin_phi2*t61;
-    const h8_real t63 = -platform_z*t3 - sin_phi3*t61;
-    const h8_real t64 = -platform_z*t4 - H8_R(27.0)*platform_z + sin_phi1*t61 + t50;
-    const h8_real newton_step_y = -t59*(closure_1*(t55 - t56 - t57 + t58 + t60 + t62 + t63) - closure_2*(sin_phi3*t4 + H8_R(18.0)*sin_phi3 + t47 + t63 + t64) + closure_3*(sin_phi2*t4 + H8_R(18.0)*sin_phi2 + t53 - t60 - t62 + t64));
-    const h8_real t65 = H8_R(900.0)*t40;
-    const h8_real t66 = H8_R(900.0)*t36;
-    const h8_real t67 = H8_R(10000.0)*platform_y;
-    const h8_real t68 = cos_phi3*t67;
-    const h8_real t69 = H8_R(10000.0)*t0;
-    const h8_real t70 = t31*t69;
-    const h8_real t71 = H8_R(81.0)*t0;
-    const h8_real t72 = H8_R(900.0)*t32 + t71;
-    const h8_real t73 = H8_R(2700.0)*platform_y + H8_R(20000.0)*t33;
-    const h8_real t74 = H8_R(900.0)*t29;
-    const h8_real t75 = H8_R(10000.0)*t29;
-    const h8_real t76 = cos_phi2*t67 + t25*t69;
-    const h8_real newton_step_z = (H8_R(0.0002))*inv_det_newton*(closure_1*(cos_phi3*t75 + H8_R(1800.0)*t40 - t68 + t70 + t72 + t74 + t76) + closure_2*(H8_R(10000.0)*t42 - t65 + t66 + t68 - t70 + t72 + t73) - closure_3*(-cos_phi1*t75 + t65 - t66 - t71 + t73 - t74 + t76));
-    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+    const h8_real t39 = sin_phi[2]*t36;
+    const h8_real t40 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t41 = platform_z*t40;
+    const h8_real t42 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t43 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t44 = platform_z*t43;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t40 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t43
+        + H8_R(0.3117691453623979)*sin_phi[2] + t38 - t39 - t41 - t44)
+        + closure_2*(-sin_phi[0]*t40 - t37 + t39 + t41 + t42)
+        + closure_3*(-sin_phi[0]*t43 + t37 - t38 + t42 + t44));
+    const h8_real t45 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t46 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t47 = H8_R(2.0)*platform_z;
+    const h8_real t48 = cos_phi[1]*t47;
+    const h8_real t49 = H8_R(4.0)*platform_x;
+    const h8_real t50 = sin_phi[1]*t49;
+    const h8_real t51 = -cos_phi[2]*t47 - sin_phi[2]*t49;
+    const h8_real t52 = H8_R(4.0)*cos_phi[0];
+    const h8_real t53 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t54 = -platform_z*t52 - H8_R(0.54)*platform_z + H8_R(4.0)*t33 + t53;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t17 - t45 + t46 - t48 - t50 - t51)
+        + closure_2*(cos_phi[2]*t13 + sin_phi[2]*t52 + (H8_R(0.36))*sin_phi[2] + t51 + t54)
+        + closure_3*(-cos_phi[1]*t13 - sin_phi[1]*t52 - H8_R(0.36)*sin_phi[1] + t48 + t50 - t54));
+    const h8_real t55 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t56 = H8_R(2.0)*platform_y;
+    const h8_real t57 = cos_phi[2]*t56;
+    const h8_real t58 = H8_R(3.4641016151377544)*t29;
+    const h8_real t59 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t60 = cos_phi[0]*t36 + (H8_R(0.54))*platform_y;
+    const h8_real t61 = cos_phi[1]*t56 + H8_R(3.4641016151377544)*t27;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t43 + H8_R(0.6235382907247958)*platform_x - t57 + t58 + t59 + t61)
+        + closure_2*(cos_phi[0]*t40 + H8_R(0.3117691453623979)*cos_phi[0] - t55 + t57 - t58 + t59
+        + t60) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t55 - t60
+        - t61 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t18 + H8_R(-0.18);
-    const h8_real t77 = H8_R(2.0)*platform_y_refined;
-    const h8_real pm_jp01 = t77;
-    const h8_real pm_jp02 = H8_R(2.0)*(platform_z_refined - sin_phi1);
-    const h8_real t78 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
-    const h8_real pm_jp10 = cos_phi2 + t78;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t27 - t29;
-    const h8_real pm_jp12 = H8_R(2.0)*platform_z_refined + H8_R(2.0)*t14;
-    const h8_real pm_jp20 = cos_phi3 + t78;
-    const h8_real pm_jp21 = t27 + t32 + t77;
-    const h8_real pm_jp22 = H8_R(2.0)*platform_z_refined + H8_R(2.0)*t12;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi1 - platform_z_refined*t18 - H8_R(0.18)*sin_phi1;
-    const h8_real t79 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jphi1 = -cos_phi2*t79 - platform_x_refined*sin_phi2 + platform_y_refined*sin_phi2*t0 - H8_R(0.18)*sin_phi2;
-    const h8_real pm_jphi2 = -cos_phi3*t79 - platform_x_refined*sin_phi3 - platform_y_refined*sin_phi3*t0 - H8_R(0.18)*sin_phi3;
-    const h8_real t80 = pm_jp11*pm_jp22;
-    const h8_real t81 = pm_jp01*pm_jp12;
-    const h8_real t82 = pm_jp02*pm_jp21;
-    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t80 - pm_jp01*pm_jp10*pm_jp22 - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t82 + pm_jp20*t81;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t62 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t62;
+    const h8_real t63 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t13 + t63;
+    const h8_real t64 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t64;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t1;
+    const h8_real pm_jp12 = t18 + t63;
+    const h8_real pm_jp20 = cos_phi[2] + t64;
+    const h8_real pm_jp21 = t6 + t62;
+    const h8_real pm_jp22 = t15 + t63;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t53;
+    const h8_real pm_jphi1 = -cos_phi[1]*t63 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t45;
+    const h8_real pm_jphi2 = -cos_phi[2]*t63 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t46;
+    const h8_real t65 = pm_jp11*pm_jp22;
+    const h8_real t66 = pm_jp01*pm_jp12;
+    const h8_real t67 = pm_jp02*pm_jp21;
+    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t65 - pm_jp01*pm_jp10*pm_jp22
+        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t67 + pm_jp20*t66;
     if (!(H8_FABS(pm_det_jp) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
-    const h8_real t83 = dphi_0*pm_jphi0;
-    const h8_real t84 = dphi_1*pm_jphi1;
-    const h8_real t85 = dphi_2*pm_jphi2;
-    const h8_real pm_dp0 = pm_inv_det_jp*(dphi_0*pm_jp12*pm_jp21*pm_jphi0 + dphi_1*pm_jp01*pm_jp22*pm_jphi1 + dphi_2*pm_jp02*pm_jp11*pm_jphi2 - t80*t83 - t81*t85 - t82*t84);
-    const h8_real t86 = pm_jp10*t83;
-    const h8_real t87 = pm_jp20*t84;
-    const h8_real t88 = pm_jp00*t85;
-    const h8_real pm_dp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*t84 - pm_jp02*pm_jp10*t85 + pm_jp02*t87 - pm_jp12*pm_jp20*t83 + pm_jp12*t88 + pm_jp22*t86);
-    const h8_real pm_dp2 = pm_inv_det_jp*(dphi_0*pm_jp11*pm_jp20*pm_jphi0 + dphi_1*pm_jp00*pm_jp21*pm_jphi1 + dphi_2*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t87 - pm_jp11*t88 - pm_jp21*t86);
-    const h8_real out_energy_0 = (H8_R(0.008333333333333333))*(H8_R(31.0)*(dphi_0*dphi_0) + H8_R(31.0)*(dphi_1*dphi_1) + H8_R(31.0)*(dphi_2*dphi_2) + H8_R(225.0)*(pm_dp0*pm_dp0) + H8_R(225.0)*(pm_dp1*pm_dp1) + H8_R(225.0)*(pm_dp2*pm_dp2));
-    const h8_real out_energy_1 = (H8_R(0.4905))*(H8_R(75.0)*platform_z_refined + H8_R(13.0)*sin_phi1 + H8_R(13.0)*sin_phi2 + H8_R(13.0)*sin_phi3);
+    const h8_real t68 = dphi_0*pm_inv_det_jp*pm_jphi0;
+    const h8_real t69 = dphi_1*pm_inv_det_jp*pm_jphi1;
+    const h8_real t70 = dphi_2*pm_inv_det_jp*pm_jphi2;
+    const h8_real pm_dp0 = dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t65*t68 - t66*t70 - t67*t69;
+    const h8_real t71 = pm_jp10*t68;
+    const h8_real t72 = pm_jp20*t69;
+    const h8_real t73 = pm_jp00*t70;
+    const h8_real pm_dp1 = -pm_jp00*pm_jp22*t69 - pm_jp02*pm_jp10*t70 + pm_jp02*t72
+        - pm_jp12*pm_jp20*t68 + pm_jp12*t73 + pm_jp22*t71;
+    const h8_real pm_dp2 = dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t72 - pm_jp11*t73 - pm_jp21*t71;
+    const h8_real out_energy_0 = (H8_R(0.25833333333333336))*(dphi_0*dphi_0)
+        + (H8_R(0.25833333333333336))*(dphi_1*dphi_1) + (H8_R(0.25833333333333336))*(dphi_2*dphi_2)
+        + (H8_R(1.875))*(pm_dp0*pm_dp0) + (H8_R(1.875))*(pm_dp1*pm_dp1)
+        + (H8_R(1.875))*(pm_dp2*pm_dp2);
+    const h8_real out_energy_1 = (H8_R(36.7875))*platform_z_refined + (H8_R(6.3765))*sin_phi[0]
+        + (H8_R(6.3765))*sin_phi[1] + (H8_R(6.3765))*sin_phi[2];
     if (!(isfinite(out_energy_0) && isfinite(out_energy_1))) return H8_E_OVERFLOW;
     energy[0] = out_energy_0;
     energy[1] = out_energy_1;
     return 0;
 }
 
-/* h8_id: 744 mul, 456 add, 5 div, 20 calls. */
-int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h8_real f_tool[6], h8_real tau[8])
+/* h8_id: 752 mul, 454 add, 6 div, 19 calls. */
+int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h8_real f_tool[6],
+          h8_real tau[8])
 {
-    if (!(isfinite(q[0]) && isfinite(q[1]) && isfinite(q[2]) && isfinite(q[3]) && isfinite(q[4]) && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]) && isfinite(dq[0]) && isfinite(dq[1]) && isfinite(dq[2]) && isfinite(dq[3]) && isfinite(dq[4]) && isfinite(dq[5]) && isfinite(dq[6]) && isfinite(dq[7]) && isfinite(ddq[0]) && isfinite(ddq[1]) && isfinite(ddq[2]) && isfinite(ddq[3]) && isfinite(ddq[4]) && isfinite(ddq[5]) && isfinite(ddq[6]) && isfinite(ddq[7]) && (f_tool == NULL || (isfinite(f_tool[0]) && isfinite(f_tool[1]) && isfinite(f_tool[2]) && isfinite(f_tool[3]) && isfinite(f_tool[4]) && isfinite(f_tool[5]))))) return H8_E_NONFINITE;
-    const h8_real q_0 = q[0];
-    const h8_real q_1 = q[1];
-    const h8_real q_2 = q[2];
-    const h8_real q_3 = q[3];
-    const h8_real q_4 = q[4];
-    const h8_real q_5 = q[5];
-    const h8_real q_6 = q[6];
-    const h8_real q_7 = q[7];
+    if (!(isfinite(q[0]) && isfinite(q[1]) && isfinite(q[2]) && isfinite(q[3]) && isfinite(q[4])
+        && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]) && isfinite(dq[0]) && isfinite(dq[1])
+        && isfinite(dq[2]) && isfinite(dq[3]) && isfinite(dq[4]) && isfinite(dq[5])
+        && isfinite(dq[6]) && isfinite(dq[7]) && isfinite(ddq[0]) && isfinite(ddq[1])
+        && isfinite(ddq[2]) && isfinite(ddq[3]) && isfinite(ddq[4]) && isfinite(ddq[5])
+        && isfinite(ddq[6]) && isfinite(ddq[7])
+        && (f_tool == NULL || (isfinite(f_tool[0]) && isfinite(f_tool[1]) && isfinite(f_tool[2])
+        && isfinite(f_tool[3]) && isfinite(f_tool[4])
+        && isfinite(f_tool[5]))))) return H8_E_NONFINITE;
     const h8_real dq_0 = dq[0];
     const h8_real dq_1 = dq[1];
     const h8_real dq_2 = dq[2];
@@ -2856,354 +2426,423 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real f_tool_3 = (f_tool != NULL) ? f_tool[3] : H8_R(0.0);
     const h8_real f_tool_4 = (f_tool != NULL) ? f_tool[4] : H8_R(0.0);
     const h8_real f_tool_5 = (f_tool != NULL) ? f_tool[5] : H8_R(0.0);
-    const h8_real cos_phi1 = H8_COS(q_0);
-    const h8_real sin_phi1 = H8_SIN(q_0);
-    const h8_real cos_phi2 = H8_COS(q_1);
-    const h8_real sin_phi2 = H8_SIN(q_1);
-    const h8_real cos_phi3 = H8_COS(q_2);
-    const h8_real sin_phi3 = H8_SIN(q_2);
-    const h8_real t0 = H8_SQRT(H8_R(3.0));
-    const h8_real t1 = H8_R(100.0)*cos_phi2;
-    const h8_real t2 = t1 + H8_R(9.0);
-    const h8_real t3 = H8_R(100.0)*cos_phi3;
-    const h8_real t4 = H8_R(200.0)*cos_phi1;
-    const h8_real t5 = t4 + H8_R(27.0);
-    const h8_real t6 = t3 + t5;
-    const h8_real t7 = t3 + H8_R(9.0);
-    const h8_real t8 = t1 + t5;
-    const h8_real det_xy = (H8_R(0.0001))*t0*(t2*t6 + t7*t8);
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, q, cos_phi, sin_phi);
+    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t1 = t0 + H8_R(0.15588457268119896);
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = t2 + H8_R(0.27);
+    const h8_real t4 = -cos_phi[2] - t3;
+    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real t6 = t5 + H8_R(0.15588457268119896);
+    const h8_real t7 = -t6;
+    const h8_real t8 = cos_phi[1] + t3;
+    const h8_real t9 = -t8;
+    const h8_real det_xy = -t1*t4 + t7*t9;
     if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t9 = cos_phi1 - cos_phi2;
-    const h8_real t10 = cos_phi1 - cos_phi3;
-    const h8_real t11 = (H8_R(0.0018))*inv_det_xy;
-    const h8_real x0_fk = t0*t11*(t10*t2 + t7*t9);
-    const h8_real t12 = -sin_phi3;
-    const h8_real t13 = sin_phi1 + t12;
-    const h8_real t14 = -sin_phi2;
-    const h8_real t15 = sin_phi1 + t14;
-    const h8_real t16 = (H8_R(0.02))*inv_det_xy;
-    const h8_real x1_fk = -t0*t16*(t13*t2 + t15*t7);
-    const h8_real y0_fk = -t11*(-t10*t8 + t6*t9);
-    const h8_real y1_fk = t16*(-t13*t8 + t15*t6);
+    const h8_real t10 = (H8_R(0.18))*cos_phi[0];
+    const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
+    const h8_real t12 = (H8_R(0.18))*cos_phi[2] - t10;
+    const h8_real x0_fk = inv_det_xy*(-t1*t12 + t11*t7);
+    const h8_real t13 = H8_R(2.0)*sin_phi[0];
+    const h8_real t14 = H8_R(2.0)*sin_phi[2];
+    const h8_real t15 = -t14;
+    const h8_real t16 = -t13 - t15;
+    const h8_real t17 = H8_R(2.0)*sin_phi[1];
+    const h8_real t18 = -t17;
+    const h8_real t19 = t13 + t18;
+    const h8_real x1_fk = inv_det_xy*(t1*t16 + t19*t7);
+    const h8_real y0_fk = inv_det_xy*(-t11*t4 + t12*t9);
+    const h8_real y1_fk = inv_det_xy*(t16*t8 - t19*t4);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real t17 = H8_R(2.0)*sin_phi1;
-    const h8_real t18 = H8_R(2.0)*cos_phi1;
-    const h8_real quad_b = -t17 - t18*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t19 = H8_R(0.0735) - H8_R(0.18)*cos_phi1;
-    const h8_real quad_c = -t18*x0_fk - t19 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t20 = quad_a*quad_c;
-    const h8_real t21 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t20 + t21;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t21 + H8_R(4.0)*H8_FABS(t20)))) return H8_E_UNREACHABLE;
+    const h8_real quad_b = -t13 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
+        + H8_R(2.0)*y0_fk*y1_fk;
+    const h8_real t20 = H8_R(0.0735) - t10;
+    const h8_real quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
+    const h8_real t21 = quad_a*quad_c;
+    const h8_real t22 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t21 + t22;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*(quad_b + root_fk*H8_SIGN(quad_b));
+    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
     if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*(root_z1 + root_z2 + H8_FABS(root_z1 - root_z2));
+    const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
+        + (H8_R(0.5))*H8_FABS(root_z1 - root_z2);
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t22 = (platform_x*platform_x);
-    const h8_real t23 = (platform_y*platform_y);
-    const h8_real t24 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t18 - H8_R(0.18)*platform_x - platform_z*t17 - t19 + t22 + t23 + t24;
-    const h8_real t25 = (H8_R(0.18))*cos_phi2;
-    const h8_real t26 = cos_phi2*platform_x;
-    const h8_real t27 = H8_R(2.0)*platform_z;
-    const h8_real t28 = (H8_R(0.09))*t0;
-    const h8_real t29 = platform_y*t28;
-    const h8_real t30 = cos_phi2*t0;
-    const h8_real t31 = (H8_R(0.09))*platform_x + t22 + t23 + t24 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t30 - sin_phi2*t27 + t25 + t26 - t29 + t31;
-    const h8_real t32 = (H8_R(0.18))*cos_phi3;
-    const h8_real t33 = cos_phi3*platform_x;
-    const h8_real t34 = cos_phi3*t0;
-    const h8_real closure_3 = platform_y*t34 - sin_phi3*t27 + t29 + t31 + t32 + t33;
-    const h8_real t35 = cos_phi1*platform_y;
-    const h8_real t36 = H8_R(4.0)*platform_y;
-    const h8_real t37 = (H8_R(0.0324))*t0;
-    const h8_real t38 = cos_phi1*t0;
-    const h8_real t39 = (H8_R(0.36))*t38;
-    const h8_real t40 = (H8_R(0.36))*t30;
-    const h8_real t41 = (H8_R(0.36))*t34;
-    const h8_real t42 = platform_x*t0;
-    const h8_real t43 = H8_R(4.0)*t30;
-    const h8_real t44 = cos_phi1*t34;
-    const h8_real t45 = H8_R(4.0)*sin_phi1*t0;
-    const h8_real det_newton = H8_R(4.0)*cos_phi1*cos_phi2*platform_z*t0 + H8_R(4.0)*cos_phi1*cos_phi3*platform_z*t0 + H8_R(8.0)*cos_phi1*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi1*platform_z*t0 - cos_phi1*sin_phi3*t43 + H8_R(4.0)*cos_phi2*cos_phi3*platform_z*t0 + H8_R(4.0)*cos_phi2*platform_x*sin_phi3*t0 + H8_R(4.0)*cos_phi2*platform_y*sin_phi3 + (H8_R(0.72))*cos_phi2*platform_z*t0 - cos_phi2*sin_phi1*t36 + H8_R(4.0)*cos_phi3*platform_x*sin_phi2*t0 + H8_R(4.0)*cos_phi3*platform_y*sin_phi1 + (H8_R(0.72))*cos_phi3*platform_z*t0 - cos_phi3*sin_phi1*t43 - cos_phi3*sin_phi2*t36 + (H8_R(0.36))*platform_x*sin_phi2*t0 + (H8_R(0.36))*platform_x*sin_phi3*t0 - H8_R(1.08)*platform_y*sin_phi2 + (H8_R(1.08))*platform_y*sin_phi3 + (H8_R(0.0972))*platform_z*t0 - sin_phi1*t37 - sin_phi1*t40 - sin_phi1*t41 - H8_R(0.72)*sin_phi1*t42 - H8_R(8.0)*sin_phi2*t35 - sin_phi2*t37 - sin_phi2*t39 - sin_phi2*t41 - H8_R(4.0)*sin_phi2*t44 - sin_phi3*t37 - sin_phi3*t39 - sin_phi3*t40 - t26*t45 - t33*t45;
+    const h8_real t23 = (platform_x*platform_x);
+    const h8_real t24 = (platform_y*platform_y);
+    const h8_real t25 = (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t13 - t20 + t23
+        + t24 + t25;
+    const h8_real t26 = (H8_R(0.18))*cos_phi[1];
+    const h8_real t27 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t28 = cos_phi[1]*platform_x;
+    const h8_real t29 = (H8_R(0.09))*platform_x + t23 + t24 + t25 + H8_R(-0.0735);
+    const h8_real closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29;
+    const h8_real t30 = (H8_R(0.18))*cos_phi[2];
+    const h8_real t31 = cos_phi[2]*platform_x;
+    const h8_real closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31;
+    const h8_real t32 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t33 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t34 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t35 = platform_x*sin_phi[0];
+    const h8_real t36 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t37 = cos_phi[0]*sin_phi[1];
+    const h8_real t38 = H8_R(4.0)*platform_y;
+    const h8_real t39 = sin_phi[0]*t38;
+    const h8_real t40 = sin_phi[1]*t38;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t36
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t39
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t36
+        - H8_R(6.928203230275509)*cos_phi[2]*t37 - cos_phi[2]*t40
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t37
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t28
+        - H8_R(6.928203230275509)*sin_phi[0]*t31 - sin_phi[0]*t33 - sin_phi[0]*t34
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t32 - sin_phi[1]*t34
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t32 - sin_phi[2]*t33
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t35;
     if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t46 = H8_R(200.0)*platform_y;
-    const h8_real t47 = sin_phi1*t46;
-    const h8_real t48 = sin_phi3*t46;
-    const h8_real t49 = sin_phi1*t3;
-    const h8_real t50 = platform_z*t0;
-    const h8_real t51 = t3*t50;
-    const h8_real t52 = H8_R(9.0)*sin_phi1;
-    const h8_real t53 = -t0*t52 + H8_R(9.0)*t50;
-    const h8_real t54 = sin_phi2*t46;
-    const h8_real t55 = sin_phi1*t1;
-    const h8_real t56 = t1*t50;
-    const h8_real t57 = H8_R(9.0)*sin_phi2;
-    const h8_real t58 = H8_R(9.0)*sin_phi3;
-    const h8_real t59 = sin_phi3*t1;
-    const h8_real t60 = sin_phi2*t3;
-    const h8_real t61 = (H8_R(0.02))*inv_det_newton;
-    const h8_real newton_step_x = t61*(closure_1*(t0*t57 + t0*t58 + t0*t59 + t0*t60 - t48 - H8_R(18.0)*t50 - t51 + t54 - t56) + closure_2*(-t0*t49 - t47 + t48 + t51 + t53) + closure_3*(-t0*t55 + t47 + t53 - t54 + t56));
-    const h8_real t62 = platform_z*t1;
-    const h8_real t63 = H8_R(200.0)*platform_x;
-    const h8_real t64 = sin_phi2*t63;
-    const h8_real t65 = -platform_z*t3 - sin_phi3*t63;
-    const h8_real t66 = -platform_z*t4 - H8_R(27.0)*platform_z + sin_phi1*t63 + t52;
-    const h8_real newton_step_y = -t61*(closure_1*(t57 - t58 - t59 + t60 + t62 + t64 + t65) - closure_2*(sin_phi3*t4 + H8_R(18.0)*sin_phi3 + t49 + t65 + t66) + closure_3*(sin_phi2*t4 + H8_R(18.0)*sin_phi2 + t55 - t62 - t64 + t66));
-    const h8_real t67 = H8_R(900.0)*t42;
-    const h8_real t68 = H8_R(900.0)*t38;
-    const h8_real t69 = H8_R(10000.0)*platform_y;
-    const h8_real t70 = cos_phi3*t69;
-    const h8_real t71 = H8_R(10000.0)*t0;
-    const h8_real t72 = t33*t71;
-    const h8_real t73 = H8_R(81.0)*t0;
-    const h8_real t74 = H8_R(900.0)*t34 + t73;
-    const h8_real t75 = H8_R(2700.0)*platform_y + H8_R(20000.0)*t35;
-    const h8_real t76 = H8_R(900.0)*t30;
-    const h8_real t77 = H8_R(10000.0)*t30;
-    const h8_real t78 = cos_phi2*t69 + t26*t71;
-    const h8_real newton_step_z = (H8_R(0.0002))*inv_det_newton*(closure_1*(cos_phi3*t77 + H8_R(1800.0)*t42 - t70 + t72 + t74 + t76 + t78) + closure_2*(H8_R(10000.0)*t44 - t67 + t68 + t70 - t72 + t74 + t75) - closure_3*(-cos_phi1*t77 + t67 - t68 - t73 + t75 - t76 + t78));
-    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+    const h8_real t41 = sin_phi[2]*t38;
+    const h8_real t42 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t43 = platform_z*t42;
+    const h8_real t44 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t45 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t46 = platform_z*t45;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t42 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t45
+        + H8_R(0.3117691453623979)*sin_phi[2] + t40 - t41 - t43 - t46)
+        + closure_2*(-sin_phi[0]*t42 - t39 + t41 + t43 + t44)
+        + closure_3*(-sin_phi[0]*t45 + t39 - t40 + t44 + t46));
+    const h8_real t47 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t48 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t49 = H8_R(2.0)*platform_z;
+    const h8_real t50 = cos_phi[1]*t49;
+    const h8_real t51 = H8_R(4.0)*platform_x;
+    const h8_real t52 = sin_phi[1]*t51;
+    const h8_real t53 = -cos_phi[2]*t49 - sin_phi[2]*t51;
+    const h8_real t54 = H8_R(4.0)*cos_phi[0];
+    const h8_real t55 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t56 = -platform_z*t54 - H8_R(0.54)*platform_z + H8_R(4.0)*t35 + t55;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t17 - t47 + t48 - t50 - t52 - t53)
+        + closure_2*(cos_phi[2]*t13 + sin_phi[2]*t54 + (H8_R(0.36))*sin_phi[2] + t53 + t56)
+        + closure_3*(-cos_phi[1]*t13 - sin_phi[1]*t54 - H8_R(0.36)*sin_phi[1] + t50 + t52 - t56));
+    const h8_real t57 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t58 = H8_R(2.0)*platform_y;
+    const h8_real t59 = cos_phi[2]*t58;
+    const h8_real t60 = H8_R(3.4641016151377544)*t31;
+    const h8_real t61 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t62 = cos_phi[0]*t38 + (H8_R(0.54))*platform_y;
+    const h8_real t63 = cos_phi[1]*t58 + H8_R(3.4641016151377544)*t28;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t45 + H8_R(0.6235382907247958)*platform_x - t59 + t60 + t61 + t63)
+        + closure_2*(cos_phi[0]*t42 + H8_R(0.3117691453623979)*cos_phi[0] - t57 + t59 - t60 + t61
+        + t62) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t57 - t62
+        - t63 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t18 + H8_R(-0.18);
-    const h8_real t79 = H8_R(2.0)*platform_y_refined;
-    const h8_real pm_jp01 = t79;
-    const h8_real pm_jp02 = H8_R(2.0)*(platform_z_refined - sin_phi1);
-    const h8_real t80 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
-    const h8_real pm_jp10 = cos_phi2 + t80;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t28 - t30;
-    const h8_real pm_jp12 = H8_R(2.0)*platform_z_refined + H8_R(2.0)*t14;
-    const h8_real pm_jp20 = cos_phi3 + t80;
-    const h8_real pm_jp21 = t28 + t34 + t79;
-    const h8_real pm_jp22 = H8_R(2.0)*platform_z_refined + H8_R(2.0)*t12;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi1 - platform_z_refined*t18 - H8_R(0.18)*sin_phi1;
-    const h8_real t81 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jphi1 = -cos_phi2*t81 - platform_x_refined*sin_phi2 + platform_y_refined*sin_phi2*t0 - H8_R(0.18)*sin_phi2;
-    const h8_real pm_jphi2 = -cos_phi3*t81 - platform_x_refined*sin_phi3 - platform_y_refined*sin_phi3*t0 - H8_R(0.18)*sin_phi3;
-    const h8_real t82 = pm_jp11*pm_jp22;
-    const h8_real t83 = pm_jp01*pm_jp12;
-    const h8_real t84 = pm_jp02*pm_jp21;
-    const h8_real t85 = pm_jp12*pm_jp21;
-    const h8_real t86 = pm_jp01*pm_jp22;
-    const h8_real t87 = pm_jp02*pm_jp11;
-    const h8_real pm_det_jp = pm_jp00*t82 - pm_jp00*t85 + pm_jp10*t84 - pm_jp10*t86 + pm_jp20*t83 - pm_jp20*t87;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t64 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t64;
+    const h8_real t65 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t13 + t65;
+    const h8_real t66 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t66;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t1;
+    const h8_real pm_jp12 = t18 + t65;
+    const h8_real pm_jp20 = cos_phi[2] + t66;
+    const h8_real pm_jp21 = t6 + t64;
+    const h8_real pm_jp22 = t15 + t65;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t55;
+    const h8_real pm_jphi1 = -cos_phi[1]*t65 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t47;
+    const h8_real pm_jphi2 = -cos_phi[2]*t65 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t48;
+    const h8_real t67 = pm_jp11*pm_jp22;
+    const h8_real t68 = pm_jp01*pm_jp12;
+    const h8_real t69 = pm_jp02*pm_jp21;
+    const h8_real t70 = pm_jp12*pm_jp21;
+    const h8_real t71 = pm_jp01*pm_jp22;
+    const h8_real t72 = pm_jp02*pm_jp11;
+    const h8_real pm_det_jp = pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68
+        - pm_jp20*t72;
     if (!(H8_FABS(pm_det_jp) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
-    const h8_real t88 = dq_0*pm_jphi0;
-    const h8_real t89 = dq_1*pm_jphi1;
-    const h8_real t90 = dq_2*pm_jphi2;
-    const h8_real pm_dp0 = pm_inv_det_jp*(dq_0*pm_jp12*pm_jp21*pm_jphi0 + dq_1*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_jp02*pm_jp11*pm_jphi2 - t82*t88 - t83*t90 - t84*t89);
-    const h8_real t91 = pm_jp10*pm_jp22;
-    const h8_real t92 = pm_jp02*pm_jp20;
-    const h8_real t93 = pm_jp00*pm_jp12;
-    const h8_real t94 = pm_jp12*pm_jp20;
-    const h8_real t95 = pm_jp00*pm_jp22;
-    const h8_real t96 = pm_jp02*pm_jp10;
-    const h8_real pm_dp1 = pm_inv_det_jp*(t88*t91 - t88*t94 + t89*t92 - t89*t95 + t90*t93 - t90*t96);
-    const h8_real t97 = pm_jp10*pm_jp21;
-    const h8_real t98 = pm_jp01*pm_jp20;
-    const h8_real t99 = pm_jp00*pm_jp11;
-    const h8_real pm_dp2 = pm_inv_det_jp*(dq_0*pm_jp11*pm_jp20*pm_jphi0 + dq_1*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_jp01*pm_jp10*pm_jphi2 - t88*t97 - t89*t98 - t90*t99);
-    const h8_real t100 = (dq_0*dq_0);
-    const h8_real t101 = H8_R(4.0)*dq_0;
-    const h8_real t102 = (pm_dp0*pm_dp0);
-    const h8_real t103 = (pm_dp1*pm_dp1);
-    const h8_real t104 = (pm_dp2*pm_dp2);
-    const h8_real t105 = H8_R(2.0)*t102 + H8_R(2.0)*t103 + H8_R(2.0)*t104;
-    const h8_real pm_vp0 = -cos_phi1*pm_dp2*t101 - H8_R(0.18)*cos_phi1*t100 + platform_x_refined*t100*t18 + platform_z_refined*t100*t17 + pm_dp0*sin_phi1*t101 + t105;
-    const h8_real t106 = (dq_1*dq_1);
-    const h8_real t107 = H8_R(4.0)*pm_dp2;
-    const h8_real t108 = H8_R(2.0)*pm_dp0;
-    const h8_real t109 = dq_1*sin_phi2;
-    const h8_real t110 = H8_R(2.0)*pm_dp1*t0;
-    const h8_real pm_vp1 = -cos_phi2*dq_1*t107 - cos_phi2*platform_x_refined*t106 + platform_y_refined*t106*t30 + sin_phi2*t106*t81 + t105 - t106*t25 - t108*t109 + t109*t110;
-    const h8_real t111 = dq_2*sin_phi3;
-    const h8_real t112 = (dq_2*dq_2);
-    const h8_real pm_vp2 = -cos_phi3*dq_2*t107 - cos_phi3*platform_x_refined*t112 - platform_y_refined*t112*t34 + H8_R(2.0)*platform_z_refined*sin_phi3*t112 + H8_R(2.0)*t102 + H8_R(2.0)*t103 + H8_R(2.0)*t104 - t108*t111 - t110*t111 - t112*t32;
-    const h8_real t113 = ddq_0*pm_jphi0;
-    const h8_real t114 = ddq_1*pm_jphi1;
-    const h8_real t115 = ddq_2*pm_jphi2;
-    const h8_real pm_ddp0 = pm_inv_det_jp*(ddq_0*pm_jp12*pm_jp21*pm_jphi0 + ddq_1*pm_jp01*pm_jp22*pm_jphi1 + ddq_2*pm_jp02*pm_jp11*pm_jphi2 + pm_jp01*pm_jp22*pm_vp1 + pm_jp02*pm_jp11*pm_vp2 + pm_jp12*pm_jp21*pm_vp0 - pm_vp0*t82 - pm_vp1*t84 - pm_vp2*t83 - t113*t82 - t114*t84 - t115*t83);
-    const h8_real t116 = pm_jp00*pm_vp2;
-    const h8_real t117 = pm_jp20*pm_vp1;
-    const h8_real t118 = pm_jp10*pm_vp0;
-    const h8_real pm_ddp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*pm_vp1 - pm_jp02*pm_jp10*pm_vp2 + pm_jp02*t117 - pm_jp12*pm_jp20*pm_vp0 + pm_jp12*t116 + pm_jp22*t118 + t113*t91 - t113*t94 + t114*t92 - t114*t95 + t115*t93 - t115*t96);
-    const h8_real pm_ddp2 = pm_inv_det_jp*(ddq_0*pm_jp11*pm_jp20*pm_jphi0 + ddq_1*pm_jp00*pm_jp21*pm_jphi1 + ddq_2*pm_jp01*pm_jp10*pm_jphi2 + pm_jp00*pm_jp21*pm_vp1 + pm_jp01*pm_jp10*pm_vp2 - pm_jp01*t117 + pm_jp11*pm_jp20*pm_vp0 - pm_jp11*t116 - pm_jp21*t118 - t113*t97 - t114*t98 - t115*t99);
-    const h8_real cos_rn_theta1 = H8_COS(q_3);
-    const h8_real sin_rn_theta1 = H8_SIN(q_3);
-    const h8_real cos_rn_theta2 = H8_COS(q_4);
-    const h8_real sin_rn_theta2 = H8_SIN(q_4);
-    const h8_real cos_rn_theta3 = H8_COS(q_5);
-    const h8_real sin_rn_theta3 = H8_SIN(q_5);
-    const h8_real cos_rn_theta4 = H8_COS(q_6);
-    const h8_real sin_rn_theta4 = H8_SIN(q_6);
-    const h8_real cos_rn_theta5 = H8_COS(q_7);
-    const h8_real sin_rn_theta5 = H8_SIN(q_7);
+    const h8_real t73 = pm_inv_det_jp*pm_jphi0;
+    const h8_real t74 = dq_0*t73;
+    const h8_real t75 = pm_inv_det_jp*pm_jphi1;
+    const h8_real t76 = dq_1*t75;
+    const h8_real t77 = pm_inv_det_jp*pm_jphi2;
+    const h8_real t78 = dq_2*t77;
+    const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+        - t67*t74 - t68*t78 - t69*t76;
+    const h8_real t79 = pm_jp10*pm_jp22;
+    const h8_real t80 = pm_jp02*pm_jp20;
+    const h8_real t81 = pm_jp00*pm_jp12;
+    const h8_real t82 = pm_jp12*pm_jp20;
+    const h8_real t83 = pm_jp00*pm_jp22;
+    const h8_real t84 = pm_jp02*pm_jp10;
+    const h8_real pm_dp1 = t74*t79 - t74*t82 + t76*t80 - t76*t83 + t78*t81 - t78*t84;
+    const h8_real t85 = pm_jp10*pm_jp21;
+    const h8_real t86 = pm_jp01*pm_jp20;
+    const h8_real t87 = pm_jp00*pm_jp11;
+    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+        - t74*t85 - t76*t86 - t78*t87;
+    const h8_real t88 = (dq_0*dq_0);
+    const h8_real t89 = (pm_dp0*pm_dp0);
+    const h8_real t90 = (pm_dp1*pm_dp1);
+    const h8_real t91 = (pm_dp2*pm_dp2);
+    const h8_real t92 = H8_R(2.0)*t89 + H8_R(2.0)*t90 + H8_R(2.0)*t91;
+    const h8_real pm_vp0 = H8_R(4.0)*dq_0*pm_dp0*sin_phi[0] - dq_0*pm_dp2*t54
+        + platform_x_refined*t2*t88 + platform_z_refined*t13*t88 - t10*t88 + t92;
+    const h8_real t93 = (dq_1*dq_1);
+    const h8_real t94 = H8_R(4.0)*pm_dp2;
+    const h8_real t95 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t94 - cos_phi[1]*platform_x_refined*t93
+        - dq_1*pm_dp0*t17 + dq_1*sin_phi[1]*t95 + platform_y_refined*t0*t93
+        + platform_z_refined*t17*t93 - t26*t93 + t92;
+    const h8_real t96 = (dq_2*dq_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t94 - cos_phi[2]*platform_x_refined*t96
+        - dq_2*pm_dp0*t14 - dq_2*sin_phi[2]*t95 - platform_y_refined*t5*t96
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t96 - t30*t96 + H8_R(2.0)*t89 + H8_R(2.0)*t90
+        + H8_R(2.0)*t91;
+    const h8_real t97 = pm_inv_det_jp*pm_vp2;
+    const h8_real t98 = pm_inv_det_jp*pm_vp1;
+    const h8_real t99 = pm_inv_det_jp*pm_vp0;
+    const h8_real t100 = ddq_0*t73;
+    const h8_real t101 = ddq_1*t75;
+    const h8_real t102 = ddq_2*t77;
+    const h8_real pm_ddp0 = ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t100*t67
+        - t101*t69 - t102*t68 - t67*t99 - t68*t97 - t69*t98;
+    const h8_real t103 = pm_jp00*t97;
+    const h8_real t104 = pm_jp20*t98;
+    const h8_real t105 = pm_jp10*t99;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104
+        - pm_jp12*pm_jp20*t99 + pm_jp12*t103 + pm_jp22*t105 + t100*t79 - t100*t82 + t101*t80
+        - t101*t83 + t102*t81 - t102*t84;
+    const h8_real pm_ddp2 = ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104
+        - pm_jp11*t103 - pm_jp21*t105 - t100*t85 - t101*t86 - t102*t87;
+    h8_real cos_rn_theta[5], sin_rn_theta[5];
+    h8_sincos_n(5, q + 3, cos_rn_theta, sin_rn_theta);
     const h8_real rn_dv0_z = pm_ddp2 + H8_R(9.81);
-    const h8_real rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1;
-    const h8_real rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1;
+    const h8_real rn_dv1_x = cos_rn_theta[0]*pm_ddp0 + pm_ddp1*sin_rn_theta[0];
+    const h8_real rn_dv1_y = cos_rn_theta[0]*pm_ddp1 - pm_ddp0*sin_rn_theta[0];
     const h8_real rn_F1_x = H8_R(2.0)*rn_dv1_x;
     const h8_real rn_F1_y = H8_R(2.0)*rn_dv1_y;
     const h8_real rn_F1_z = H8_R(2.0)*rn_dv0_z;
     const h8_real rn_N1_z = (H8_R(0.0036))*ddq_3;
-    const h8_real rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2;
-    const h8_real rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2;
-    const h8_real t119 = dq_3*sin_rn_theta2;
-    const h8_real rn_w2_x = t119;
-    const h8_real t120 = cos_rn_theta2*dq_3;
-    const h8_real rn_w2_y = t120;
-    const h8_real rn_dw2_x = ddq_3*sin_rn_theta2 + dq_4*t120;
-    const h8_real rn_dw2_y = cos_rn_theta2*ddq_3 - dq_4*t119;
-    const h8_real t121 = (dq_4*dq_4);
-    const h8_real t122 = (rn_w2_y*rn_w2_y);
-    const h8_real rn_dvc2_x = rn_dv2_x - H8_R(0.155)*t121 - H8_R(0.155)*t122;
+    const h8_real rn_dv2_x = cos_rn_theta[1]*rn_dv1_x + rn_dv0_z*sin_rn_theta[1];
+    const h8_real rn_dv2_y = cos_rn_theta[1]*rn_dv0_z - rn_dv1_x*sin_rn_theta[1];
+    const h8_real t106 = dq_3*sin_rn_theta[1];
+    const h8_real rn_w2_x = t106;
+    const h8_real t107 = cos_rn_theta[1]*dq_3;
+    const h8_real rn_w2_y = t107;
+    const h8_real rn_dw2_x = ddq_3*sin_rn_theta[1] + dq_4*t107;
+    const h8_real rn_dw2_y = cos_rn_theta[1]*ddq_3 - dq_4*t106;
+    const h8_real t108 = (dq_4*dq_4);
+    const h8_real t109 = (rn_w2_y*rn_w2_y);
+    const h8_real rn_dvc2_x = rn_dv2_x - H8_R(0.155)*t108 - H8_R(0.155)*t109;
     const h8_real rn_dvc2_y = (H8_R(0.155))*ddq_4 + rn_dv2_y + (H8_R(0.155))*rn_w2_x*rn_w2_y;
     const h8_real rn_dvc2_z = (H8_R(0.155))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.155)*rn_dw2_y;
     const h8_real rn_F2_x = (H8_R(1.6))*rn_dvc2_x;
     const h8_real rn_F2_y = (H8_R(1.6))*rn_dvc2_y;
     const h8_real rn_F2_z = (H8_R(1.6))*rn_dvc2_z;
     const h8_real rn_N2_x = (H8_R(0.001))*rn_dw2_x;
-    const h8_real t123 = H8_R(25.0)*rn_w2_x;
-    const h8_real rn_N2_y = -H8_R(0.0005)*dq_4*t123 + (H8_R(0.0135))*rn_dw2_y;
-    const h8_real rn_N2_z = (H8_R(0.0135))*ddq_4 + (H8_R(0.0005))*rn_w2_y*t123;
-    const h8_real t124 = (H8_R(0.31))*sin_rn_theta3;
-    const h8_real t125 = rn_w2_y*sin_rn_theta3;
-    const h8_real t126 = (H8_R(0.31))*cos_rn_theta3;
-    const h8_real rn_dv3_x = cos_rn_theta3*rn_dv2_x + ddq_4*t124 + rn_dv2_y*sin_rn_theta3 + (H8_R(0.31))*rn_w2_x*t125 - t121*t126 - t122*t126;
-    const h8_real t127 = cos_rn_theta3*rn_w2_x;
-    const h8_real rn_dv3_y = cos_rn_theta3*rn_dv2_y + ddq_4*t126 - rn_dv2_x*sin_rn_theta3 + (H8_R(0.31))*rn_w2_y*t127 + t121*t124 + t122*t124;
+    const h8_real t110 = (H8_R(0.0125))*rn_w2_x;
+    const h8_real rn_N2_y = -dq_4*t110 + (H8_R(0.0135))*rn_dw2_y;
+    const h8_real rn_N2_z = (H8_R(0.0135))*ddq_4 + rn_w2_y*t110;
+    const h8_real t111 = (H8_R(0.31))*sin_rn_theta[2];
+    const h8_real t112 = rn_w2_y*sin_rn_theta[2];
+    const h8_real t113 = (H8_R(0.31))*cos_rn_theta[2];
+    const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + ddq_4*t111 + rn_dv2_y*sin_rn_theta[2]
+        + (H8_R(0.31))*rn_w2_x*t112 - t108*t113 - t109*t113;
+    const h8_real t114 = cos_rn_theta[2]*rn_w2_x;
+    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y + ddq_4*t113 - rn_dv2_x*sin_rn_theta[2]
+        + (H8_R(0.31))*rn_w2_y*t114 + t108*t111 + t109*t111;
     const h8_real rn_dv3_z = (H8_R(0.31))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
-    const h8_real rn_w3_x = t125 + t127;
-    const h8_real t128 = cos_rn_theta3*rn_w2_y;
-    const h8_real t129 = rn_w2_x*sin_rn_theta3;
-    const h8_real rn_w3_y = t128 - t129;
+    const h8_real rn_w3_x = t112 + t114;
+    const h8_real t115 = cos_rn_theta[2]*rn_w2_y;
+    const h8_real t116 = rn_w2_x*sin_rn_theta[2];
+    const h8_real rn_w3_y = t115 - t116;
     const h8_real rn_w3_z = dq_4 + dq_5;
-    const h8_real rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t128 - dq_5*t129 + rn_dw2_y*sin_rn_theta3;
-    const h8_real rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t125 - dq_5*t127 - rn_dw2_x*sin_rn_theta3;
+    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x + dq_5*t115 - dq_5*t116
+        + rn_dw2_y*sin_rn_theta[2];
+    const h8_real rn_dw3_y = cos_rn_theta[2]*rn_dw2_y - dq_5*t112 - dq_5*t114
+        - rn_dw2_x*sin_rn_theta[2];
     const h8_real rn_dw3_z = ddq_4 + ddq_5;
-    const h8_real t130 = (H8_R(0.185))*rn_w3_y;
-    const h8_real rn_dvc3_x = rn_dv3_x + (H8_R(0.185))*rn_dw3_z - rn_w3_x*t130;
-    const h8_real t131 = (rn_w3_x*rn_w3_x);
-    const h8_real t132 = (rn_w3_z*rn_w3_z);
-    const h8_real rn_dvc3_y = rn_dv3_y + (H8_R(0.185))*t131 + (H8_R(0.185))*t132;
-    const h8_real rn_dvc3_z = rn_dv3_z - H8_R(0.185)*rn_dw3_x - rn_w3_z*t130;
+    const h8_real t117 = (H8_R(0.185))*rn_w3_y;
+    const h8_real rn_dvc3_x = rn_dv3_x + (H8_R(0.185))*rn_dw3_z - rn_w3_x*t117;
+    const h8_real t118 = (rn_w3_x*rn_w3_x);
+    const h8_real t119 = (rn_w3_z*rn_w3_z);
+    const h8_real rn_dvc3_y = rn_dv3_y + (H8_R(0.185))*t118 + (H8_R(0.185))*t119;
+    const h8_real rn_dvc3_z = rn_dv3_z - H8_R(0.185)*rn_dw3_x - rn_w3_z*t117;
     const h8_real rn_F3_x = (H8_R(1.4))*rn_dvc3_x;
     const h8_real rn_F3_y = (H8_R(1.4))*rn_dvc3_y;
     const h8_real rn_F3_z = (H8_R(1.4))*rn_dvc3_z;
-    const h8_real t133 = H8_R(52.0)*rn_w3_y;
-    const h8_real rn_N3_x = (H8_R(0.0165))*rn_dw3_x + (H8_R(0.0003))*rn_w3_z*t133;
+    const h8_real t120 = (H8_R(0.0156))*rn_w3_y;
+    const h8_real rn_N3_x = (H8_R(0.0165))*rn_dw3_x + rn_w3_z*t120;
     const h8_real rn_N3_y = (H8_R(0.0009))*rn_dw3_y;
-    const h8_real rn_N3_z = (H8_R(0.0165))*rn_dw3_z - H8_R(0.0003)*rn_w3_x*t133;
-    const h8_real t134 = rn_dw3_x*sin_rn_theta4;
-    const h8_real t135 = cos_rn_theta4*rn_w3_x;
-    const h8_real t136 = (H8_R(0.37))*rn_w3_y;
-    const h8_real t137 = rn_w3_z*sin_rn_theta4;
-    const h8_real rn_dv4_x = cos_rn_theta4*rn_dv3_x + (H8_R(0.37))*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4 - H8_R(0.37)*t134 - t135*t136 - t136*t137;
-    const h8_real t138 = cos_rn_theta4*rn_dw3_x;
-    const h8_real t139 = rn_dw3_z*sin_rn_theta4;
-    const h8_real t140 = cos_rn_theta4*rn_w3_z;
-    const h8_real rn_dv4_y = cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4 + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta4 - t136*t140 - H8_R(0.37)*t138 - H8_R(0.37)*t139;
-    const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t131 - H8_R(0.37)*t132;
-    const h8_real rn_w4_x = t135 + t137;
-    const h8_real t141 = rn_w3_x*sin_rn_theta4;
-    const h8_real rn_w4_y = t140 - t141;
+    const h8_real rn_N3_z = (H8_R(0.0165))*rn_dw3_z - rn_w3_x*t120;
+    const h8_real t121 = rn_dw3_x*sin_rn_theta[3];
+    const h8_real t122 = cos_rn_theta[3]*rn_w3_x;
+    const h8_real t123 = (H8_R(0.37))*rn_w3_y;
+    const h8_real t124 = rn_w3_z*sin_rn_theta[3];
+    const h8_real rn_dv4_x = cos_rn_theta[3]*rn_dv3_x + (H8_R(0.37))*cos_rn_theta[3]*rn_dw3_z
+        + rn_dv3_z*sin_rn_theta[3] - H8_R(0.37)*t121 - t122*t123 - t123*t124;
+    const h8_real t125 = cos_rn_theta[3]*rn_dw3_x;
+    const h8_real t126 = rn_dw3_z*sin_rn_theta[3];
+    const h8_real t127 = cos_rn_theta[3]*rn_w3_z;
+    const h8_real rn_dv4_y = cos_rn_theta[3]*rn_dv3_z - rn_dv3_x*sin_rn_theta[3]
+        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3] - t123*t127 - H8_R(0.37)*t125
+        - H8_R(0.37)*t126;
+    const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t118 - H8_R(0.37)*t119;
+    const h8_real rn_w4_x = t122 + t124;
+    const h8_real t128 = rn_w3_x*sin_rn_theta[3];
+    const h8_real rn_w4_y = t127 - t128;
     const h8_real rn_w4_z = dq_6 - rn_w3_y;
-    const h8_real rn_dw4_x = dq_6*t140 - dq_6*t141 + t138 + t139;
-    const h8_real rn_dw4_y = cos_rn_theta4*rn_dw3_z - dq_6*t135 - dq_6*t137 - t134;
+    const h8_real rn_dw4_x = dq_6*t127 - dq_6*t128 + t125 + t126;
+    const h8_real rn_dw4_y = cos_rn_theta[3]*rn_dw3_z - dq_6*t122 - dq_6*t124 - t121;
     const h8_real rn_dw4_z = ddq_6 - rn_dw3_y;
-    const h8_real t142 = rn_w4_x*rn_w4_z;
-    const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + (H8_R(0.02))*t142;
-    const h8_real t143 = rn_w4_y*rn_w4_z;
-    const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + (H8_R(0.02))*t143;
-    const h8_real rn_dvc4_z = rn_dv4_z - H8_R(0.02)*(rn_w4_x*rn_w4_x) - H8_R(0.02)*(rn_w4_y*rn_w4_y);
+    const h8_real t129 = (H8_R(0.02))*rn_w4_z;
+    const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t129;
+    const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + rn_w4_y*t129;
+    const h8_real rn_dvc4_z = rn_dv4_z - H8_R(0.02)*(rn_w4_x*rn_w4_x)
+        - H8_R(0.02)*(rn_w4_y*rn_w4_y);
     const h8_real rn_F4_x = (H8_R(0.8))*rn_dvc4_x;
     const h8_real rn_F4_y = (H8_R(0.8))*rn_dvc4_y;
     const h8_real rn_F4_z = (H8_R(0.8))*rn_dvc4_z;
-    const h8_real rn_N4_x = (H8_R(0.0009))*rn_dw4_x - H8_R(0.0003)*t143;
-    const h8_real rn_N4_y = (H8_R(0.0009))*rn_dw4_y + (H8_R(0.0003))*t142;
+    const h8_real t130 = (H8_R(0.0003))*rn_w4_z;
+    const h8_real rn_N4_x = (H8_R(0.0009))*rn_dw4_x - rn_w4_y*t130;
+    const h8_real rn_N4_y = (H8_R(0.0009))*rn_dw4_y + rn_w4_x*t130;
     const h8_real rn_N4_z = (H8_R(0.0006))*rn_dw4_z;
-    const h8_real rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5;
-    const h8_real rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5;
-    const h8_real t144 = cos_rn_theta5*rn_w4_x;
-    const h8_real t145 = rn_w4_z*sin_rn_theta5;
-    const h8_real rn_w5_x = t144 + t145;
-    const h8_real t146 = cos_rn_theta5*rn_w4_z;
-    const h8_real t147 = rn_w4_x*sin_rn_theta5;
-    const h8_real rn_w5_y = t146 - t147;
+    const h8_real rn_dv5_x = cos_rn_theta[4]*rn_dv4_x + rn_dv4_z*sin_rn_theta[4];
+    const h8_real rn_dv5_y = cos_rn_theta[4]*rn_dv4_z - rn_dv4_x*sin_rn_theta[4];
+    const h8_real t131 = cos_rn_theta[4]*rn_w4_x;
+    const h8_real t132 = rn_w4_z*sin_rn_theta[4];
+    const h8_real rn_w5_x = t131 + t132;
+    const h8_real t133 = cos_rn_theta[4]*rn_w4_z;
+    const h8_real t134 = rn_w4_x*sin_rn_theta[4];
+    const h8_real rn_w5_y = t133 - t134;
     const h8_real rn_w5_z = dq_7 - rn_w4_y;
-    const h8_real rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t146 - dq_7*t147 + rn_dw4_z*sin_rn_theta5;
-    const h8_real rn_dw5_y = cos_rn_theta5*rn_dw4_z - dq_7*t144 - dq_7*t145 - rn_dw4_x*sin_rn_theta5;
+    const h8_real rn_dw5_x = cos_rn_theta[4]*rn_dw4_x + dq_7*t133 - dq_7*t134
+        + rn_dw4_z*sin_rn_theta[4];
+    const h8_real rn_dw5_y = cos_rn_theta[4]*rn_dw4_z - dq_7*t131 - dq_7*t132
+        - rn_dw4_x*sin_rn_theta[4];
     const h8_real rn_dw5_z = ddq_7 - rn_dw4_y;
-    const h8_real rn_dvc5_x = rn_dv5_x - H8_R(0.07)*(rn_w5_y*rn_w5_y) - H8_R(0.07)*(rn_w5_z*rn_w5_z);
+    const h8_real rn_dvc5_x = rn_dv5_x - H8_R(0.07)*(rn_w5_y*rn_w5_y)
+        - H8_R(0.07)*(rn_w5_z*rn_w5_z);
     const h8_real rn_dvc5_y = rn_dv5_y + (H8_R(0.07))*rn_dw5_z + (H8_R(0.07))*rn_w5_x*rn_w5_y;
     const h8_real rn_dvc5_z = -rn_dv4_y - H8_R(0.07)*rn_dw5_y + (H8_R(0.07))*rn_w5_x*rn_w5_z;
     const h8_real rn_F5_x = (H8_R(0.6))*rn_dvc5_x;
     const h8_real rn_F5_y = (H8_R(0.6))*rn_dvc5_y;
     const h8_real rn_F5_z = (H8_R(0.6))*rn_dvc5_z;
     const h8_real rn_N5_x = (H8_R(0.0002))*rn_dw5_x;
-    const h8_real t148 = H8_R(9.0)*rn_w5_x;
-    const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - H8_R(0.0001)*rn_w5_z*t148;
-    const h8_real rn_N5_z = (H8_R(0.0011))*rn_dw5_z + (H8_R(0.0001))*rn_w5_y*t148;
+    const h8_real t135 = (H8_R(0.0009))*rn_w5_x;
+    const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - rn_w5_z*t135;
+    const h8_real rn_N5_z = (H8_R(0.0011))*rn_dw5_z + rn_w5_y*t135;
     const h8_real rn_f5_x = -f_tool_0 + rn_F5_x;
     const h8_real rn_f5_y = -f_tool_1 + rn_F5_y;
     const h8_real rn_f5_z = -f_tool_2 + rn_F5_z;
     const h8_real rn_n5_x = -f_tool_3 + rn_N5_x;
     const h8_real rn_n5_y = (H8_R(0.14))*f_tool_2 - f_tool_4 - H8_R(0.07)*rn_F5_z + rn_N5_y;
     const h8_real rn_n5_z = -H8_R(0.14)*f_tool_1 - f_tool_5 + (H8_R(0.07))*rn_F5_y + rn_N5_z;
-    const h8_real rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5;
+    const h8_real rn_f4_x = cos_rn_theta[4]*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta[4];
     const h8_real rn_f4_y = rn_F4_y - rn_f5_z;
-    const h8_real rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5;
-    const h8_real rn_n4_x = cos_rn_theta5*rn_n5_x - H8_R(0.02)*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5;
+    const h8_real rn_f4_z = cos_rn_theta[4]*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta[4];
+    const h8_real rn_n4_x = cos_rn_theta[4]*rn_n5_x - H8_R(0.02)*rn_F4_y + rn_N4_x
+        - rn_n5_y*sin_rn_theta[4];
     const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
-    const h8_real rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5;
-    const h8_real t149 = cos_rn_theta4*rn_f4_x;
-    const h8_real t150 = rn_f4_y*sin_rn_theta4;
-    const h8_real rn_f3_x = rn_F3_x + t149 - t150;
+    const h8_real rn_n4_z = cos_rn_theta[4]*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta[4];
+    const h8_real t136 = cos_rn_theta[3]*rn_f4_x;
+    const h8_real t137 = rn_f4_y*sin_rn_theta[3];
+    const h8_real rn_f3_x = rn_F3_x + t136 - t137;
     const h8_real rn_f3_y = rn_F3_y - rn_f4_z;
-    const h8_real t151 = cos_rn_theta4*rn_f4_y;
-    const h8_real t152 = rn_f4_x*sin_rn_theta4;
-    const h8_real rn_f3_z = rn_F3_z + t151 + t152;
-    const h8_real rn_n3_x = cos_rn_theta4*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - H8_R(0.37)*t151 - H8_R(0.37)*t152;
+    const h8_real t138 = cos_rn_theta[3]*rn_f4_y;
+    const h8_real t139 = rn_f4_x*sin_rn_theta[3];
+    const h8_real rn_f3_z = rn_F3_z + t138 + t139;
+    const h8_real rn_n3_x = cos_rn_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
+        - rn_n4_y*sin_rn_theta[3] - H8_R(0.37)*t138 - H8_R(0.37)*t139;
     const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
-    const h8_real rn_n3_z = cos_rn_theta4*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4 + (H8_R(0.37))*t149 - H8_R(0.37)*t150;
-    const h8_real rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3;
-    const h8_real t153 = cos_rn_theta3*rn_f3_y;
-    const h8_real t154 = rn_f3_x*sin_rn_theta3;
-    const h8_real rn_f2_y = rn_F2_y + t153 + t154;
+    const h8_real rn_n3_z = cos_rn_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
+        + rn_n4_x*sin_rn_theta[3] + (H8_R(0.37))*t136 - H8_R(0.37)*t137;
+    const h8_real rn_f2_x = cos_rn_theta[2]*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta[2];
+    const h8_real t140 = cos_rn_theta[2]*rn_f3_y;
+    const h8_real t141 = rn_f3_x*sin_rn_theta[2];
+    const h8_real rn_f2_y = rn_F2_y + t140 + t141;
     const h8_real rn_f2_z = rn_F2_z + rn_f3_z;
-    const h8_real rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3;
-    const h8_real rn_n2_y = cos_rn_theta3*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta3;
-    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t153 + (H8_R(0.31))*t154;
-    const h8_real rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2;
+    const h8_real rn_n2_x = cos_rn_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta[2];
+    const h8_real rn_n2_y = cos_rn_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
+        - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[2];
+    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t140
+        + (H8_R(0.31))*t141;
+    const h8_real rn_f1_x = cos_rn_theta[1]*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta[1];
     const h8_real rn_f1_y = rn_F1_y - rn_f2_z;
-    const h8_real rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2;
-    const h8_real rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2;
-    const h8_real pid_lhs0 = (H8_R(0.00016666666666666666))*(H8_R(38259.0)*cos_phi1 + H8_R(3100.0)*ddq_0);
-    const h8_real pid_lhs1 = (H8_R(0.00016666666666666666))*(H8_R(38259.0)*cos_phi2 + H8_R(3100.0)*ddq_1);
-    const h8_real pid_lhs2 = (H8_R(0.00016666666666666666))*(H8_R(38259.0)*cos_phi3 + H8_R(3100.0)*ddq_2);
+    const h8_real rn_f1_z = cos_rn_theta[1]*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta[1];
+    const h8_real rn_n1_z = cos_rn_theta[1]*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta[1];
+    const h8_real pid_lhs0 = (H8_R(6.3765))*cos_phi[0] + (H8_R(0.5166666666666667))*ddq_0;
+    const h8_real pid_lhs1 = (H8_R(6.3765))*cos_phi[1] + (H8_R(0.5166666666666667))*ddq_1;
+    const h8_real pid_lhs2 = (H8_R(6.3765))*cos_phi[2] + (H8_R(0.5166666666666667))*ddq_2;
     const h8_real pid_lhs3 = (H8_R(3.75))*pm_ddp0;
     const h8_real pid_lhs4 = (H8_R(3.75))*pm_ddp1;
-    const h8_real pid_lhs5 = (H8_R(0.0375))*(H8_R(100.0)*pm_ddp2 + H8_R(981.0));
-    const h8_real t155 = pid_lhs4*pm_jp22;
-    const h8_real t156 = pm_jp11*pm_jp20;
-    const h8_real t157 = cos_rn_theta1*rn_f1_y;
-    const h8_real t158 = cos_rn_theta1*rn_f1_x;
-    const h8_real t159 = rn_f1_x*sin_rn_theta1;
-    const h8_real t160 = rn_f1_y*sin_rn_theta1;
-    const h8_real pid_lam0 = pm_inv_det_jp*(cos_rn_theta1*pm_jp11*pm_jp22*rn_f1_x + cos_rn_theta1*pm_jp12*pm_jp20*rn_f1_y + pid_lhs3*pm_jp11*pm_jp22 - pid_lhs3*t85 + pid_lhs4*pm_jp12*pm_jp20 + pid_lhs5*pm_jp10*pm_jp21 - pid_lhs5*t156 + pm_jp10*pm_jp21*rn_f1_z - pm_jp10*t155 + pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1 + pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - rn_f1_z*t156 - t157*t91 - t158*t85 - t159*t91 - t160*t82);
-    const h8_real t161 = pm_jp00*pm_jp21;
-    const h8_real pid_lam1 = pm_inv_det_jp*(pid_lhs3*t84 - pid_lhs3*t86 - pid_lhs4*pm_jp02*pm_jp20 - pid_lhs5*t161 + pid_lhs5*t98 + pm_jp00*t155 - rn_f1_z*t161 + rn_f1_z*t98 - t157*t92 + t157*t95 + t158*t84 - t158*t86 - t159*t92 + t159*t95 - t160*t84 + t160*t86);
-    const h8_real t162 = pm_jp01*pm_jp10;
-    const h8_real pid_lam2 = pm_inv_det_jp*(cos_rn_theta1*pm_jp01*pm_jp12*rn_f1_x + cos_rn_theta1*pm_jp02*pm_jp10*rn_f1_y + pid_lhs3*pm_jp01*pm_jp12 - pid_lhs3*t87 + pid_lhs4*pm_jp02*pm_jp10 - pid_lhs4*t93 + pid_lhs5*pm_jp00*pm_jp11 - pid_lhs5*t162 + pm_jp00*pm_jp11*rn_f1_z + pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1 + pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - rn_f1_z*t162 - t157*t93 - t158*t87 - t159*t93 - t160*t83);
+    const h8_real pid_lhs5 = (H8_R(3.75))*pm_ddp2 + H8_R(36.7875);
+    const h8_real t142 = pid_lhs3*pm_inv_det_jp;
+    const h8_real t143 = pid_lhs4*pm_inv_det_jp;
+    const h8_real t144 = pm_jp22*t143;
+    const h8_real t145 = pid_lhs5*pm_inv_det_jp;
+    const h8_real t146 = pm_jp11*pm_jp20;
+    const h8_real t147 = pm_inv_det_jp*rn_f1_z;
+    const h8_real t148 = cos_rn_theta[0]*pm_inv_det_jp;
+    const h8_real t149 = rn_f1_y*t148;
+    const h8_real t150 = rn_f1_x*t148;
+    const h8_real t151 = pm_inv_det_jp*sin_rn_theta[0];
+    const h8_real t152 = rn_f1_x*t151;
+    const h8_real t153 = rn_f1_y*t151;
+    const h8_real pid_lam0 = cos_rn_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+        + cos_rn_theta[0]*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+        + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta[0]
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta[0] - pm_jp10*t144 - t142*t70
+        - t145*t146 - t146*t147 - t149*t79 - t150*t70 - t152*t79 - t153*t67;
+    const h8_real t154 = pm_jp00*pm_jp21;
+    const h8_real pid_lam1 = pm_jp00*t144 - pm_jp02*pm_jp20*t143 + t142*t69 - t142*t71 - t145*t154
+        + t145*t86 - t147*t154 + t147*t86 - t149*t80 + t149*t83 + t150*t69 - t150*t71 - t152*t80
+        + t152*t83 - t153*t69 + t153*t71;
+    const h8_real t155 = pm_jp01*pm_jp10;
+    const h8_real pid_lam2 = cos_rn_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+        + cos_rn_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+        + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta[0]
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta[0] - t142*t72 - t143*t81 - t145*t155
+        - t147*t155 - t149*t81 - t150*t72 - t152*t81 - t153*t68;
     const h8_real out_tau_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
     const h8_real out_tau_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
     const h8_real out_tau_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
@@ -3212,7 +2851,9 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real out_tau_5 = rn_n3_z;
     const h8_real out_tau_6 = rn_n4_z;
     const h8_real out_tau_7 = rn_n5_z;
-    if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3) && isfinite(out_tau_4) && isfinite(out_tau_5) && isfinite(out_tau_6) && isfinite(out_tau_7))) return H8_E_OVERFLOW;
+    if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3)
+        && isfinite(out_tau_4) && isfinite(out_tau_5) && isfinite(out_tau_6)
+        && isfinite(out_tau_7))) return H8_E_OVERFLOW;
     tau[0] = out_tau_0;
     tau[1] = out_tau_1;
     tau[2] = out_tau_2;
@@ -3224,25 +2865,30 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     return 0;
 }
 
-/* The selection of the exact rows of h8_serial_ik6_branches (deviation <= tol), in
- * position-branch order: no arithmetic beyond comparisons and copies (all of the mathematics is
- * in the generated h8_serial_ik6_branches). */
 int h8_serial_ik6_ex(const h8_real T[16], h8_real tol, h8_real theta[4][5],
                    int branch[4], h8_real *distance)
 {
-    h8_real all[4][5], index[4], deviation[4], away[4];
-    h8_real best;
+    const h8_real point[3] = {T[3], T[7], T[11]};
+    const h8_real axis[3] = {T[0], T[4], T[8]};
+    const h8_real z[3] = {T[2], T[6], T[10]};
+    h8_real all[8][5];
+    h8_real zaxis[8][3];
+    h8_real best = H8_R(4.0);
     int count = 0;
-    int k, j;
-    const int status = h8_serial_ik6_branches(T, all, index, deviation, away);
+    int b, j;
+    const int status = h8_serial_ik5_frames(point, axis, all, zaxis);
     if (status < 0) return status;
-    if (!isfinite(tol)) return H8_E_NONFINITE;
-    best = away[0];
-    for (k = 0; k < 4; ++k) {
-        if (away[k] < best) best = away[k];
-        if (deviation[k] <= tol) {
-            for (j = 0; j < 5; ++j) theta[count][j] = all[k][j];
-            if (branch != NULL) branch[count] = (int)index[k];
+    if (!(isfinite(z[0]) && isfinite(z[1]) && isfinite(z[2]) && isfinite(tol))) return H8_E_NONFINITE;
+    for (b = 0; b < 8; ++b) {
+        const h8_real cx = zaxis[b][1]*z[2] - zaxis[b][2]*z[1];
+        const h8_real cy = zaxis[b][2]*z[0] - zaxis[b][0]*z[2];
+        const h8_real cz = zaxis[b][0]*z[1] - zaxis[b][1]*z[0];
+        const h8_real dot = zaxis[b][0]*z[0] + zaxis[b][1]*z[1] + zaxis[b][2]*z[2];
+        const h8_real angle = H8_ATAN2(H8_SQRT(cx*cx + cy*cy + cz*cz), dot);
+        if (angle < best) best = angle;
+        if (angle <= tol && count < 4) {
+            for (j = 0; j < 5; ++j) theta[count][j] = all[b][j];
+            if (branch != NULL) branch[count] = b;
             ++count;
         }
     }
@@ -3255,11 +2901,27 @@ int h8_serial_ik6(const h8_real T[16], h8_real theta[4][5])
     return h8_serial_ik6_ex(T, H8_IK6_TOL, theta, NULL, NULL);
 }
 
+int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3],
+            h8_real phi[8][3], h8_real theta[8][5])
+{
+    /* The arm's base is the platform moved by L0 along z (paper eq. 3). */
+    const h8_real local[3] = {point[0] - p[0], point[1] - p[1], point[2] - p[2] - H8_R(0.05)};
+    h8_real phi_local[8][3];
+    int i, j;
+    const int status = h8_parallel_ik(p, phi_local);
+    if (status < 0) return status;
+    {
+        const int arm = h8_serial_ik5(local, axis, theta);
+        if (arm < 0) return arm;
+    }
+    for (i = 0; i < 8; ++i)
+        for (j = 0; j < 3; ++j) phi[i][j] = phi_local[i][j];
+    return 8;
+}
+
 int h8_ik6(const h8_real p[3], const h8_real T[16], h8_real phi[8][3],
             h8_real theta[4][5])
 {
-    /* The pose in the arm's base frame: T with the platform position and L0 taken off its
-     * translation (paper eq. 3), as h8_ik5 does (generated). */
     h8_real local[16];
     h8_real phi_local[8][3];
     int i, j, arm;

@@ -98,7 +98,7 @@
 #define H8_C3 H8_R(2.443315711809948e-5)
 #else
 #define H8_SINCOS_BOUND H8_R(1e5)
-#define H8_SINCOS_BLOCK 4
+#define H8_SINCOS_BLOCK 8
 #define H8_ROUND_MAGIC H8_R(0x1.8p52)           /* 1.5 * 2^52: x + M - M = round(x), |x| < 2^51 */
 #define H8_TWO_OVER_PI H8_R(0x1.45f306dc9c883p-1)
 #define H8_PIO2_1 H8_R(0x1.921fb544p+0)         /* fdlibm pio2_1, pio2_2, pio2_2t: */
@@ -118,9 +118,11 @@
 #define H8_C6 H8_R(-1.13596475577881948265e-11)
 #endif
 
+/* Inlined into every caller (gcc, clang): with n a constant there, the block loop is resolved at
+ * compile time (measured: 5 angles in 22 ns instead of 62 ns at -O3 -march=native). */
 #if defined(__GNUC__) || defined(__clang__)
-static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
-    __attribute__((unused));
+static inline void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
+    __attribute__((unused, always_inline));
 #endif
 static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
 {
@@ -216,54 +218,50 @@ int h8_geometry_default(h8_geometry *geometry)
 int h8_serial_fk_g(const h8_geometry *geometry, const h8_real theta[5], h8_real T[16])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
-    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
+    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2)
+        && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b)
+        && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(theta[0])
+        && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]))) return H8_E_NONFINITE;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001)
+        && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0)
+        && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001)
+        && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0)
+        && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001)
+        && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_L1 = geometry->L1;
     const h8_real geometry_L2 = geometry->L2;
     const h8_real geometry_L3 = geometry->L3;
-    const h8_real theta_0 = theta[0];
-    const h8_real theta_1 = theta[1];
-    const h8_real theta_2 = theta[2];
-    const h8_real theta_3 = theta[3];
-    const h8_real theta_4 = theta[4];
-    const h8_real cos_theta1 = H8_COS(theta_0);
-    const h8_real sin_theta1 = H8_SIN(theta_0);
-    const h8_real cos_theta2 = H8_COS(theta_1);
-    const h8_real sin_theta2 = H8_SIN(theta_1);
-    const h8_real cos_theta3 = H8_COS(theta_2);
-    const h8_real sin_theta3 = H8_SIN(theta_2);
-    const h8_real cos_theta4 = H8_COS(theta_3);
-    const h8_real sin_theta4 = H8_SIN(theta_3);
-    const h8_real cos_theta5 = H8_COS(theta_4);
-    const h8_real sin_theta5 = H8_SIN(theta_4);
-    const h8_real frame2_r00 = cos_theta1*cos_theta2;
-    const h8_real frame2_r01 = -cos_theta1*sin_theta2;
-    const h8_real frame2_r10 = cos_theta2*sin_theta1;
-    const h8_real frame2_r11 = -sin_theta1*sin_theta2;
-    const h8_real frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3;
-    const h8_real frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3;
-    const h8_real frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3;
-    const h8_real frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3;
-    const h8_real frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2;
-    const h8_real frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3;
+    h8_real cos_theta[5], sin_theta[5];
+    h8_sincos_n(5, theta, cos_theta, sin_theta);
+    const h8_real frame2_r00 = cos_theta[0]*cos_theta[1];
+    const h8_real frame2_r01 = -cos_theta[0]*sin_theta[1];
+    const h8_real frame2_r10 = cos_theta[1]*sin_theta[0];
+    const h8_real frame2_r11 = -sin_theta[0]*sin_theta[1];
+    const h8_real frame3_r00 = cos_theta[2]*frame2_r00 + frame2_r01*sin_theta[2];
+    const h8_real frame3_r01 = cos_theta[2]*frame2_r01 - frame2_r00*sin_theta[2];
+    const h8_real frame3_r10 = cos_theta[2]*frame2_r10 + frame2_r11*sin_theta[2];
+    const h8_real frame3_r11 = cos_theta[2]*frame2_r11 - frame2_r10*sin_theta[2];
+    const h8_real frame3_r20 = cos_theta[1]*sin_theta[2] + cos_theta[2]*sin_theta[1];
+    const h8_real frame3_r21 = cos_theta[1]*cos_theta[2] - sin_theta[1]*sin_theta[2];
     const h8_real frame3_o0 = geometry_L1*frame2_r00;
     const h8_real frame3_o1 = geometry_L1*frame2_r10;
-    const h8_real frame3_o2 = geometry_L1*sin_theta2;
-    const h8_real frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4;
-    const h8_real frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4;
-    const h8_real frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10;
-    const h8_real frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4;
-    const h8_real frame4_r20 = cos_theta4*frame3_r20;
-    const h8_real frame4_r21 = -frame3_r20*sin_theta4;
+    const h8_real frame3_o2 = geometry_L1*sin_theta[1];
+    const h8_real frame4_r00 = cos_theta[3]*frame3_r00 + sin_theta[0]*sin_theta[3];
+    const h8_real frame4_r01 = cos_theta[3]*sin_theta[0] - frame3_r00*sin_theta[3];
+    const h8_real frame4_r10 = -cos_theta[0]*sin_theta[3] + cos_theta[3]*frame3_r10;
+    const h8_real frame4_r11 = -cos_theta[0]*cos_theta[3] - frame3_r10*sin_theta[3];
+    const h8_real frame4_r20 = cos_theta[3]*frame3_r20;
+    const h8_real frame4_r21 = -frame3_r20*sin_theta[3];
     const h8_real frame4_o0 = -geometry_L2*frame3_r01 + frame3_o0;
     const h8_real frame4_o1 = -geometry_L2*frame3_r11 + frame3_o1;
     const h8_real frame4_o2 = -geometry_L2*frame3_r21 + frame3_o2;
-    const h8_real frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5;
-    const h8_real frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5;
-    const h8_real frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5;
-    const h8_real frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5;
-    const h8_real frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5;
-    const h8_real frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5;
+    const h8_real frame5_r00 = cos_theta[4]*frame4_r00 - frame3_r01*sin_theta[4];
+    const h8_real frame5_r01 = -cos_theta[4]*frame3_r01 - frame4_r00*sin_theta[4];
+    const h8_real frame5_r10 = cos_theta[4]*frame4_r10 - frame3_r11*sin_theta[4];
+    const h8_real frame5_r11 = -cos_theta[4]*frame3_r11 - frame4_r10*sin_theta[4];
+    const h8_real frame5_r20 = cos_theta[4]*frame4_r20 - frame3_r21*sin_theta[4];
+    const h8_real frame5_r21 = -cos_theta[4]*frame3_r21 - frame4_r20*sin_theta[4];
     const h8_real frame6_o0 = geometry_L3*frame5_r00 + frame4_o0;
     const h8_real frame6_o1 = geometry_L3*frame5_r10 + frame4_o1;
     const h8_real frame6_o2 = geometry_L3*frame5_r20 + frame4_o2;
@@ -290,83 +288,79 @@ int h8_serial_fk_g(const h8_geometry *geometry, const h8_real theta[5], h8_real 
 int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8_real J[30])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
-    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
+    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2)
+        && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b)
+        && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(theta[0])
+        && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]))) return H8_E_NONFINITE;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001)
+        && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0)
+        && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001)
+        && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0)
+        && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001)
+        && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_L1 = geometry->L1;
     const h8_real geometry_L2 = geometry->L2;
     const h8_real geometry_L3 = geometry->L3;
-    const h8_real theta_0 = theta[0];
-    const h8_real theta_1 = theta[1];
-    const h8_real theta_2 = theta[2];
-    const h8_real theta_3 = theta[3];
-    const h8_real theta_4 = theta[4];
-    const h8_real cos_theta1 = H8_COS(theta_0);
-    const h8_real sin_theta1 = H8_SIN(theta_0);
-    const h8_real cos_theta2 = H8_COS(theta_1);
-    const h8_real sin_theta2 = H8_SIN(theta_1);
-    const h8_real cos_theta3 = H8_COS(theta_2);
-    const h8_real sin_theta3 = H8_SIN(theta_2);
-    const h8_real cos_theta4 = H8_COS(theta_3);
-    const h8_real sin_theta4 = H8_SIN(theta_3);
-    const h8_real cos_theta5 = H8_COS(theta_4);
-    const h8_real sin_theta5 = H8_SIN(theta_4);
-    const h8_real frame2_r00 = cos_theta1*cos_theta2;
-    const h8_real frame2_r01 = -cos_theta1*sin_theta2;
-    const h8_real frame2_r10 = cos_theta2*sin_theta1;
-    const h8_real frame2_r11 = -sin_theta1*sin_theta2;
-    const h8_real frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3;
-    const h8_real frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3;
-    const h8_real frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3;
-    const h8_real frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3;
-    const h8_real frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2;
-    const h8_real frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3;
+    h8_real cos_theta[5], sin_theta[5];
+    h8_sincos_n(5, theta, cos_theta, sin_theta);
+    const h8_real frame2_r00 = cos_theta[0]*cos_theta[1];
+    const h8_real frame2_r01 = -cos_theta[0]*sin_theta[1];
+    const h8_real frame2_r10 = cos_theta[1]*sin_theta[0];
+    const h8_real frame2_r11 = -sin_theta[0]*sin_theta[1];
+    const h8_real frame3_r00 = cos_theta[2]*frame2_r00 + frame2_r01*sin_theta[2];
+    const h8_real frame3_r01 = cos_theta[2]*frame2_r01 - frame2_r00*sin_theta[2];
+    const h8_real frame3_r10 = cos_theta[2]*frame2_r10 + frame2_r11*sin_theta[2];
+    const h8_real frame3_r11 = cos_theta[2]*frame2_r11 - frame2_r10*sin_theta[2];
+    const h8_real frame3_r20 = cos_theta[1]*sin_theta[2] + cos_theta[2]*sin_theta[1];
+    const h8_real frame3_r21 = cos_theta[1]*cos_theta[2] - sin_theta[1]*sin_theta[2];
     const h8_real frame3_o0 = geometry_L1*frame2_r00;
     const h8_real frame3_o1 = geometry_L1*frame2_r10;
-    const h8_real frame3_o2 = geometry_L1*sin_theta2;
-    const h8_real frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4;
-    const h8_real frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4;
-    const h8_real frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10;
-    const h8_real frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4;
-    const h8_real frame4_r20 = cos_theta4*frame3_r20;
-    const h8_real frame4_r21 = -frame3_r20*sin_theta4;
+    const h8_real frame3_o2 = geometry_L1*sin_theta[1];
+    const h8_real frame4_r00 = cos_theta[3]*frame3_r00 + sin_theta[0]*sin_theta[3];
+    const h8_real frame4_r01 = cos_theta[3]*sin_theta[0] - frame3_r00*sin_theta[3];
+    const h8_real frame4_r10 = -cos_theta[0]*sin_theta[3] + cos_theta[3]*frame3_r10;
+    const h8_real frame4_r11 = -cos_theta[0]*cos_theta[3] - frame3_r10*sin_theta[3];
+    const h8_real frame4_r20 = cos_theta[3]*frame3_r20;
+    const h8_real frame4_r21 = -frame3_r20*sin_theta[3];
     const h8_real frame4_o0 = -geometry_L2*frame3_r01 + frame3_o0;
     const h8_real frame4_o1 = -geometry_L2*frame3_r11 + frame3_o1;
     const h8_real frame4_o2 = -geometry_L2*frame3_r21 + frame3_o2;
-    const h8_real frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5;
-    const h8_real frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5;
-    const h8_real frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5;
+    const h8_real frame5_r00 = cos_theta[4]*frame4_r00 - frame3_r01*sin_theta[4];
+    const h8_real frame5_r10 = cos_theta[4]*frame4_r10 - frame3_r11*sin_theta[4];
+    const h8_real frame5_r20 = cos_theta[4]*frame4_r20 - frame3_r21*sin_theta[4];
     const h8_real frame6_o0 = geometry_L3*frame5_r00 + frame4_o0;
     const h8_real frame6_o1 = geometry_L3*frame5_r10 + frame4_o1;
     const h8_real frame6_o2 = geometry_L3*frame5_r20 + frame4_o2;
     const h8_real t0 = -frame6_o1;
     J[0] = t0;
-    J[1] = -cos_theta1*frame6_o2;
+    J[1] = -cos_theta[0]*frame6_o2;
     const h8_real t1 = -frame6_o2;
-    const h8_real t2 = frame3_o2 + t1;
-    J[2] = cos_theta1*t2;
-    const h8_real t3 = frame4_o2 + t1;
-    const h8_real t4 = frame4_o1 + t0;
-    J[3] = frame3_r11*t3 - frame3_r21*t4;
-    J[4] = frame4_r11*t3 - frame4_r21*t4;
+    const h8_real t2 = -frame3_o2 - t1;
+    J[2] = -cos_theta[0]*t2;
+    const h8_real t3 = -frame4_o2 - t1;
+    const h8_real t4 = -frame4_o1 - t0;
+    J[3] = -frame3_r11*t3 + frame3_r21*t4;
+    J[4] = -frame4_r11*t3 + frame4_r21*t4;
     J[5] = frame6_o0;
-    J[6] = -frame6_o2*sin_theta1;
-    J[7] = sin_theta1*t2;
+    J[6] = -frame6_o2*sin_theta[0];
+    J[7] = -sin_theta[0]*t2;
     const h8_real t5 = -frame6_o0;
-    const h8_real t6 = frame4_o0 + t5;
-    J[8] = -frame3_r01*t3 + frame3_r21*t6;
-    J[9] = -frame4_r01*t3 + frame4_r21*t6;
+    const h8_real t6 = -frame4_o0 - t5;
+    J[8] = frame3_r01*t3 - frame3_r21*t6;
+    J[9] = frame4_r01*t3 - frame4_r21*t6;
     J[10] = H8_R(0.0);
-    J[11] = cos_theta1*frame6_o0 + frame6_o1*sin_theta1;
-    J[12] = -cos_theta1*(frame3_o0 + t5) - sin_theta1*(frame3_o1 + t0);
-    J[13] = frame3_r01*t4 - frame3_r11*t6;
-    J[14] = frame4_r01*t4 - frame4_r11*t6;
+    J[11] = cos_theta[0]*frame6_o0 + frame6_o1*sin_theta[0];
+    J[12] = cos_theta[0]*(-frame3_o0 - t5) + sin_theta[0]*(-frame3_o1 - t0);
+    J[13] = -frame3_r01*t4 + frame3_r11*t6;
+    J[14] = -frame4_r01*t4 + frame4_r11*t6;
     J[15] = H8_R(0.0);
-    J[16] = sin_theta1;
-    J[17] = sin_theta1;
+    J[16] = sin_theta[0];
+    J[17] = sin_theta[0];
     J[18] = -frame3_r01;
     J[19] = -frame4_r01;
     J[20] = H8_R(0.0);
-    const h8_real t7 = -cos_theta1;
+    const h8_real t7 = -cos_theta[0];
     J[21] = t7;
     J[22] = t7;
     J[23] = -frame3_r11;
@@ -379,12 +373,22 @@ int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8
     return 0;
 }
 
-/* h8_serial_ik5_g: 118 mul, 53 add, 7 div, 38 calls. */
-int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h8_real axis[3], h8_real theta[8][5])
+/* h8_serial_ik5_g: 112 mul, 52 add, 10 div, 23 calls. */
+int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h8_real axis[3],
+                    h8_real theta[8][5])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
-    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(point[0]) && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0]) && isfinite(axis[1]) && isfinite(axis[2]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
+    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2)
+        && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b)
+        && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(point[0])
+        && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0]) && isfinite(axis[1])
+        && isfinite(axis[2]))) return H8_E_NONFINITE;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001)
+        && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0)
+        && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001)
+        && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0)
+        && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001)
+        && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_L1 = geometry->L1;
     const h8_real geometry_L2 = geometry->L2;
     const h8_real geometry_L3 = geometry->L3;
@@ -394,305 +398,366 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
     const h8_real axis_0 = axis[0];
     const h8_real axis_1 = axis[1];
     const h8_real axis_2 = axis[2];
-    const h8_real axis_quarter_0 = (H8_R(0.25))*H8_FABS(axis_0);
-    const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
-    const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
-    const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
-    const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
-    const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
-    const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
-    const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
-    const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1) + (axis_scaled_2*axis_scaled_2));
-    const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
-    const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
-    const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
-    const h8_real unit_axis_2 = axis_inv_norm*axis_scaled_2;
+    const h8_real axis_norm_arg = (axis_0*axis_0) + (axis_1*axis_1) + (axis_2*axis_2);
+    if (!(axis_norm_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_BAD_ARGUMENT;
+    const h8_real axis_norm = (axis_norm_arg > H8_R(0.0)) ? H8_SQRT(axis_norm_arg) : H8_R(0.0);
+    if (!(H8_FABS(axis_norm) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    const h8_real t0 = (H8_R(1.0)/(axis_norm));
+    const h8_real unit_axis_0 = axis_0*t0;
+    const h8_real unit_axis_1 = axis_1*t0;
+    const h8_real unit_axis_2 = axis_2*t0;
     const h8_real wrist_0 = -geometry_L3*unit_axis_0 + point_0;
     const h8_real wrist_1 = -geometry_L3*unit_axis_1 + point_1;
     const h8_real wrist_2 = -geometry_L3*unit_axis_2 + point_2;
-    const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
-    const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
-    const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
-    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
-    const h8_real theta1_xs = theta1_inv_scale*wrist_0;
-    const h8_real theta1_ys = theta1_inv_scale*wrist_1;
-    const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
-    const h8_real t0 = (H8_R(1.0)/(theta1_norm));
-    const int t1 = theta1_scale > H8_R(0.0);
-    const h8_real cos_theta1 = ((t1) ? (t0*theta1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1 = ((t1) ? (t0*theta1_ys) : (H8_R(0.0)));
+    const h8_real cos_theta1_x = wrist_0;
+    const h8_real cos_theta1_y = wrist_1;
+    const h8_real cos_theta1_n = H8_SQRT(cos_theta1_x*cos_theta1_x + cos_theta1_y*cos_theta1_y);
+    const int cos_theta1_free = !(cos_theta1_n > H8_TINY);
+    const h8_real cos_theta1 = cos_theta1_free ? H8_R(1.0) : cos_theta1_x/cos_theta1_n;
+    const h8_real sin_theta1 = cos_theta1_free ? H8_R(0.0) : cos_theta1_y/cos_theta1_n;
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
-    const h8_real t2 = (geometry_L1*geometry_L1);
-    const h8_real t3 = (geometry_L2*geometry_L2);
-    const h8_real root_theta3_arg = -(geometry_L1*geometry_L1*geometry_L1*geometry_L1) - (geometry_L2*geometry_L2*geometry_L2*geometry_L2) + H8_R(2.0)*t2*t3 + H8_R(2.0)*t2*wrist_sq + H8_R(2.0)*t3*wrist_sq - (wrist_sq*wrist_sq);
-    if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(4.0)*t2*t3))) return H8_E_UNREACHABLE;
-    const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg) : H8_R(0.0);
-    const h8_real t4 = (H8_R(1.0)/(geometry_L1));
-    const h8_real t5 = (H8_R(1.0)/(geometry_L2));
-    const h8_real t6 = (H8_R(0.5))*t5;
-    const h8_real cos_theta3_0 = root_theta3*t4*t6;
-    const h8_real sin_theta3_0 = -geometry_L1*t6 - H8_R(0.5)*geometry_L2*t4 + (H8_R(0.5))*t4*t5*wrist_sq;
-    const h8_real t7 = geometry_L2*sin_theta3_0;
-    const h8_real det_theta2_s0e0 = H8_R(2.0)*geometry_L1*t7 + t2 + t3;
+    const h8_real t1 = (geometry_L1*geometry_L1);
+    const h8_real t2 = (geometry_L2*geometry_L2);
+    const h8_real root_theta3_arg = -(geometry_L1*geometry_L1*geometry_L1*geometry_L1)
+        - (geometry_L2*geometry_L2*geometry_L2*geometry_L2) + H8_R(2.0)*t1*t2
+        + H8_R(2.0)*t1*wrist_sq + H8_R(2.0)*t2*wrist_sq - (wrist_sq*wrist_sq);
+    if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(4.0)*t1*t2))) return H8_E_UNREACHABLE;
+    const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg)
+        : H8_R(0.0);
+    const h8_real t3 = (H8_R(1.0)/(geometry_L1));
+    const h8_real t4 = (H8_R(1.0)/(geometry_L2));
+    const h8_real t5 = (H8_R(0.5))*t4;
+    const h8_real cos_theta3_0 = root_theta3*t3*t5;
+    const h8_real sin_theta3_0 = -geometry_L1*t5 - H8_R(0.5)*geometry_L2*t3
+        + (H8_R(0.5))*t3*t4*wrist_sq;
+    const h8_real t6 = geometry_L2*sin_theta3_0;
+    const h8_real det_theta2_s0e0 = H8_R(2.0)*geometry_L1*t6 + t1 + t2;
     if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t8 = (H8_R(1.0)/(det_theta2_s0e0));
-    const h8_real t9 = t8*wrist_2;
-    const h8_real t10 = geometry_L2*cos_theta3_0;
-    const h8_real t11 = t10*t9;
-    const h8_real t12 = geometry_L1*t8;
-    const h8_real t13 = cos_theta1*wrist_0;
-    const h8_real t14 = sin_theta1*wrist_1;
-    const h8_real t15 = t7*t8;
-    const h8_real t16 = t12*t13 + t12*t14 + t13*t15 + t14*t15;
-    const h8_real cos_theta2_s0e0 = -t11 + t16;
-    const h8_real t17 = t10*t8;
-    const h8_real t18 = t13*t17;
-    const h8_real t19 = t14*t17;
-    const h8_real t20 = t12*wrist_2 + t7*t9;
-    const h8_real sin_theta2_s0e0 = t18 + t19 + t20;
-    const h8_real cos_theta2_s0e1 = t11 + t16;
-    const h8_real sin_theta2_s0e1 = -t18 - t19 + t20;
-    const h8_real t21 = sin_theta2_s0e0*unit_axis_2;
-    const h8_real t22 = cos_theta2_s0e0*cos_theta3_0;
-    const h8_real t23 = cos_theta1*unit_axis_0;
-    const h8_real t24 = sin_theta1*unit_axis_1;
-    const h8_real t25 = sin_theta2_s0e0*sin_theta3_0;
-    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t21 + t22*t23 + t22*t24 - t23*t25 - t24*t25;
-    const h8_real t26 = cos_theta2_s0e0*sin_theta3_0;
-    const h8_real t27 = cos_theta3_0*sin_theta2_s0e0;
-    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t21 - t23*t26 - t23*t27 - t24*t26 - t24*t27;
+    const h8_real t7 = (H8_R(1.0)/(det_theta2_s0e0));
+    const h8_real t8 = t7*wrist_2;
+    const h8_real t9 = geometry_L2*cos_theta3_0;
+    const h8_real t10 = t8*t9;
+    const h8_real t11 = geometry_L1*t7;
+    const h8_real t12 = cos_theta1*wrist_0;
+    const h8_real t13 = sin_theta1*wrist_1;
+    const h8_real t14 = t6*t7;
+    const h8_real t15 = t11*t12 + t11*t13 + t12*t14 + t13*t14;
+    const h8_real cos_theta2_s0e0 = -t10 + t15;
+    const h8_real t16 = t7*t9;
+    const h8_real t17 = t12*t16;
+    const h8_real t18 = t13*t16;
+    const h8_real t19 = t11*wrist_2 + t6*t8;
+    const h8_real sin_theta2_s0e0 = t17 + t18 + t19;
+    const h8_real t20 = sin_theta2_s0e0*unit_axis_2;
+    const h8_real t21 = cos_theta2_s0e0*cos_theta3_0;
+    const h8_real t22 = cos_theta1*unit_axis_0;
+    const h8_real t23 = sin_theta1*unit_axis_1;
+    const h8_real t24 = sin_theta2_s0e0*sin_theta3_0;
+    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t20
+        + t21*t22 + t21*t23 - t22*t24 - t23*t24;
+    const h8_real t25 = cos_theta2_s0e0*sin_theta3_0;
+    const h8_real t26 = cos_theta3_0*sin_theta2_s0e0;
+    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t20
+        - t22*t25 - t22*t26 - t23*t25 - t23*t26;
     const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
-    const h8_real t28 = (axis3_2_s0e0*axis3_2_s0e0);
-    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t28);
-    const h8_real t29 = sin_theta2_s0e1*unit_axis_2;
-    const h8_real t30 = cos_theta2_s0e1*cos_theta3_0;
-    const h8_real t31 = sin_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t29 - t23*t30 - t23*t31 - t24*t30 - t24*t31;
-    const h8_real t32 = cos_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2 + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t29 - t23*t32 - t24*t32;
-    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t28);
-    const h8_real t33 = H8_ATAN2(sin_theta1, cos_theta1);
-    theta[0][0] = t33;
-    const h8_real t34 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
-    theta[0][1] = t34;
-    const h8_real t35 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
-    theta[0][2] = t35;
-    const h8_real t36 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e0);
-    const int t37 = cos_theta5_s0e0 > H8_R(0.0);
-    theta[0][3] = ((t37) ? (t36) : (H8_R(0.0)));
-    const h8_real t38 = H8_ATAN2(-axis3_1_s0e0, cos_theta5_s0e0);
-    theta[0][4] = t38;
-    const h8_real t39 = H8_PLUS_PI(t33);
-    theta[1][0] = t39;
-    const h8_real t40 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
-    const h8_real t41 = H8_PI_MINUS(t40);
-    theta[1][1] = t41;
-    theta[1][2] = t35;
-    const h8_real t42 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e1);
-    const h8_real t43 = H8_PLUS_PI(t42);
-    const int t44 = cos_theta5_s0e1 > H8_R(0.0);
-    theta[1][3] = ((t44) ? (t43) : (H8_R(0.0)));
-    const h8_real t45 = H8_ATAN2(-axis3_1_s0e1, cos_theta5_s0e1);
-    theta[1][4] = t45;
-    theta[2][0] = t33;
-    theta[2][1] = t40;
-    const h8_real t46 = H8_PI_MINUS(t35);
-    theta[2][2] = t46;
-    theta[2][3] = ((t44) ? (t42) : (H8_R(0.0)));
-    theta[2][4] = t45;
-    theta[3][0] = t39;
-    const h8_real t47 = H8_PI_MINUS(t34);
-    theta[3][1] = t47;
-    theta[3][2] = t46;
-    const h8_real t48 = H8_PLUS_PI(t36);
-    theta[3][3] = ((t37) ? (t48) : (H8_R(0.0)));
-    theta[3][4] = t38;
-    theta[4][0] = t33;
-    theta[4][1] = t34;
-    theta[4][2] = t35;
-    theta[4][3] = ((t37) ? (t48) : (H8_R(3.141592653589793)));
-    const h8_real t49 = H8_PI_MINUS(t38);
-    theta[4][4] = t49;
-    theta[5][0] = t39;
-    theta[5][1] = t41;
-    theta[5][2] = t35;
-    theta[5][3] = ((t44) ? (H8_PLUS_PI(t43)) : (H8_R(3.141592653589793)));
-    const h8_real t50 = H8_PI_MINUS(t45);
-    theta[5][4] = t50;
-    theta[6][0] = t33;
-    theta[6][1] = t40;
-    theta[6][2] = t46;
-    theta[6][3] = ((t44) ? (t43) : (H8_R(3.141592653589793)));
-    theta[6][4] = t50;
-    theta[7][0] = t39;
-    theta[7][1] = t47;
-    theta[7][2] = t46;
-    theta[7][3] = ((t37) ? (H8_PLUS_PI(t48)) : (H8_R(3.141592653589793)));
-    theta[7][4] = t49;
+    const h8_real root_theta5_s0e0_arg = H8_R(1.0) - (axis3_1_s0e0*axis3_1_s0e0);
+    if (!(root_theta5_s0e0_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
+    const h8_real root_theta5_s0e0 = (root_theta5_s0e0_arg > H8_R(0.0))
+        ? H8_SQRT(root_theta5_s0e0_arg) : H8_R(0.0);
+    const h8_real cos_theta4_b0_x = axis3_0_s0e0*root_theta5_s0e0;
+    const h8_real cos_theta4_b0_y = axis3_2_s0e0*root_theta5_s0e0;
+    const h8_real cos_theta4_b0_n = H8_SQRT(cos_theta4_b0_x*cos_theta4_b0_x
+        + cos_theta4_b0_y*cos_theta4_b0_y);
+    const int cos_theta4_b0_free = !(cos_theta4_b0_n > H8_TINY);
+    const h8_real cos_theta4_b0 = cos_theta4_b0_free ? H8_R(1.0) : cos_theta4_b0_x/cos_theta4_b0_n;
+    const h8_real sin_theta4_b0 = cos_theta4_b0_free ? H8_R(0.0) : cos_theta4_b0_y/cos_theta4_b0_n;
+    const h8_real cos_theta2_s0e1 = t10 + t15;
+    const h8_real sin_theta2_s0e1 = -t17 - t18 + t19;
+    const h8_real t27 = sin_theta2_s0e1*unit_axis_2;
+    const h8_real t28 = cos_theta2_s0e1*cos_theta3_0;
+    const h8_real t29 = sin_theta2_s0e1*sin_theta3_0;
+    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t27
+        - t22*t28 - t22*t29 - t23*t28 - t23*t29;
+    const h8_real t30 = cos_theta2_s0e1*sin_theta3_0;
+    const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t27 - t22*t30
+        - t23*t30;
+    const h8_real root_theta5_s0e1_arg = H8_R(1.0) - (axis3_1_s0e1*axis3_1_s0e1);
+    if (!(root_theta5_s0e1_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
+    const h8_real root_theta5_s0e1 = (root_theta5_s0e1_arg > H8_R(0.0))
+        ? H8_SQRT(root_theta5_s0e1_arg) : H8_R(0.0);
+    const h8_real cos_theta4_b2_x = axis3_0_s0e1*root_theta5_s0e1;
+    const h8_real cos_theta4_b2_y = axis3_2_s0e0*root_theta5_s0e1;
+    const h8_real cos_theta4_b2_n = H8_SQRT(cos_theta4_b2_x*cos_theta4_b2_x
+        + cos_theta4_b2_y*cos_theta4_b2_y);
+    const int cos_theta4_b2_free = !(cos_theta4_b2_n > H8_TINY);
+    const h8_real cos_theta4_b2 = cos_theta4_b2_free ? H8_R(1.0) : cos_theta4_b2_x/cos_theta4_b2_n;
+    const h8_real sin_theta4_b2 = cos_theta4_b2_free ? H8_R(0.0) : cos_theta4_b2_y/cos_theta4_b2_n;
+    const h8_real t31 = H8_ATAN2(sin_theta1, cos_theta1);
+    theta[0][0] = t31;
+    const h8_real t32 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
+    theta[0][1] = t32;
+    const h8_real t33 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
+    theta[0][2] = t33;
+    const h8_real t34 = H8_ATAN2(sin_theta4_b0, cos_theta4_b0);
+    theta[0][3] = t34;
+    const h8_real t35 = H8_ATAN2(-axis3_1_s0e0, root_theta5_s0e0);
+    theta[0][4] = t35;
+    const h8_real t36 = H8_PLUS_PI(t31);
+    theta[1][0] = t36;
+    const h8_real t37 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
+    const h8_real t38 = H8_PI_MINUS(t37);
+    theta[1][1] = t38;
+    theta[1][2] = t33;
+    const h8_real t39 = H8_ATAN2(sin_theta4_b2, cos_theta4_b2);
+    const h8_real t40 = H8_PLUS_PI(t39);
+    theta[1][3] = t40;
+    const h8_real t41 = H8_ATAN2(-axis3_1_s0e1, root_theta5_s0e1);
+    theta[1][4] = t41;
+    theta[2][0] = t31;
+    theta[2][1] = t37;
+    const h8_real t42 = H8_PI_MINUS(t33);
+    theta[2][2] = t42;
+    theta[2][3] = t39;
+    theta[2][4] = t41;
+    theta[3][0] = t36;
+    const h8_real t43 = H8_PI_MINUS(t32);
+    theta[3][1] = t43;
+    theta[3][2] = t42;
+    const h8_real t44 = H8_PLUS_PI(t34);
+    theta[3][3] = t44;
+    theta[3][4] = t35;
+    theta[4][0] = t31;
+    theta[4][1] = t32;
+    theta[4][2] = t33;
+    theta[4][3] = t44;
+    const h8_real t45 = H8_PI_MINUS(t35);
+    theta[4][4] = t45;
+    theta[5][0] = t36;
+    theta[5][1] = t38;
+    theta[5][2] = t33;
+    theta[5][3] = t39;
+    const h8_real t46 = H8_PI_MINUS(t41);
+    theta[5][4] = t46;
+    theta[6][0] = t31;
+    theta[6][1] = t37;
+    theta[6][2] = t42;
+    theta[6][3] = t40;
+    theta[6][4] = t46;
+    theta[7][0] = t36;
+    theta[7][1] = t43;
+    theta[7][2] = t42;
+    theta[7][3] = t34;
+    theta[7][4] = t45;
     return 8;
 }
 
-/* h8_parallel_fk_g: 389 mul, 214 add, 4 div, 10 calls. */
+/* h8_parallel_fk_g: 372 mul, 211 add, 4 div, 9 calls. */
 int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode, h8_real p[3])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
-    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
+    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2)
+        && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b)
+        && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(phi[0]) && isfinite(phi[1])
+        && isfinite(phi[2]))) return H8_E_NONFINITE;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001)
+        && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0)
+        && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001)
+        && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0)
+        && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001)
+        && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_a = geometry->a;
     const h8_real geometry_b = geometry->b;
     const h8_real geometry_r = geometry->r;
     const h8_real geometry_h = geometry->h;
-    const h8_real phi_0 = phi[0];
-    const h8_real phi_1 = phi[1];
-    const h8_real phi_2 = phi[2];
     const h8_real mode_real = (h8_real)mode;
-    const h8_real cos_phi1 = H8_COS(phi_0);
-    const h8_real sin_phi1 = H8_SIN(phi_0);
-    const h8_real cos_phi2 = H8_COS(phi_1);
-    const h8_real sin_phi2 = H8_SIN(phi_1);
-    const h8_real cos_phi3 = H8_COS(phi_2);
-    const h8_real sin_phi3 = H8_SIN(phi_2);
-    const h8_real t0 = H8_SQRT(H8_R(3.0));
-    const h8_real t1 = geometry_a*cos_phi2;
-    const h8_real t2 = -geometry_h + geometry_r;
-    const h8_real t3 = t1 + t2;
-    const h8_real t4 = geometry_a*cos_phi3;
-    const h8_real t5 = H8_R(3.0)*geometry_h;
-    const h8_real t6 = H8_R(3.0)*geometry_r;
-    const h8_real t7 = geometry_a*cos_phi1;
-    const h8_real t8 = H8_R(2.0)*t7;
-    const h8_real t9 = -t5 + t6 + t8;
-    const h8_real t10 = t4 + t9;
-    const h8_real t11 = t2 + t4;
-    const h8_real t12 = t1 + t9;
-    const h8_real det_xy = t0*(t10*t3 + t11*t12);
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, phi, cos_phi, sin_phi);
+    const h8_real t0 = geometry_a*cos_phi[1];
+    const h8_real t1 = H8_R(1.7320508075688772)*t0;
+    const h8_real t2 = H8_R(1.7320508075688772)*geometry_r;
+    const h8_real t3 = H8_R(1.7320508075688772)*geometry_h;
+    const h8_real t4 = t2 - t3;
+    const h8_real t5 = t1 + t4;
+    const h8_real t6 = geometry_a*cos_phi[2];
+    const h8_real t7 = H8_R(2.0)*geometry_a;
+    const h8_real t8 = cos_phi[0]*t7;
+    const h8_real t9 = -H8_R(3.0)*geometry_h + H8_R(3.0)*geometry_r + t8;
+    const h8_real t10 = -t6 - t9;
+    const h8_real t11 = H8_R(1.7320508075688772)*t6;
+    const h8_real t12 = -t11 - t4;
+    const h8_real t13 = t0 + t9;
+    const h8_real t14 = -t13;
+    const h8_real det_xy = -t10*t5 + t12*t14;
     if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t13 = cos_phi3*geometry_r;
-    const h8_real t14 = cos_phi1*geometry_h;
-    const h8_real t15 = cos_phi1*geometry_r;
-    const h8_real t16 = t14 - t15;
-    const h8_real t17 = -cos_phi3*geometry_h + t13 + t16;
-    const h8_real t18 = cos_phi2*geometry_r;
-    const h8_real t19 = -cos_phi2*geometry_h + t16 + t18;
-    const h8_real t20 = H8_R(2.0)*geometry_a;
-    const h8_real t21 = inv_det_xy*t20;
-    const h8_real t22 = t0*t21;
-    const h8_real x0_fk = -t22*(t11*t19 + t17*t3);
-    const h8_real t23 = sin_phi1 - sin_phi2;
-    const h8_real t24 = sin_phi1 - sin_phi3;
-    const h8_real x1_fk = -t22*(t11*t23 + t24*t3);
-    const h8_real y0_fk = -t21*(-t10*t19 + t12*t17);
-    const h8_real y1_fk = t21*(t10*t23 - t12*t24);
+    const h8_real t15 = geometry_r*t8;
+    const h8_real t16 = geometry_h*t8;
+    const h8_real t17 = -t15 + t16;
+    const h8_real t18 = H8_R(2.0)*geometry_h;
+    const h8_real t19 = H8_R(2.0)*geometry_r;
+    const h8_real t20 = -t18*t6 + t19*t6;
+    const h8_real t21 = t17 + t20;
+    const h8_real t22 = -t0*t18 + t0*t19;
+    const h8_real t23 = t17 + t22;
+    const h8_real x0_fk = inv_det_xy*(t12*t23 - t21*t5);
+    const h8_real t24 = sin_phi[0]*t7;
+    const h8_real t25 = H8_R(2.0)*geometry_a*sin_phi[2] - t24;
+    const h8_real t26 = sin_phi[1]*t7;
+    const h8_real t27 = t24 - t26;
+    const h8_real x1_fk = inv_det_xy*(t12*t27 + t25*t5);
+    const h8_real y0_fk = inv_det_xy*(-t10*t23 + t14*t21);
+    const h8_real y1_fk = inv_det_xy*(-t10*t27 + t13*t25);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real t25 = geometry_a*sin_phi1;
-    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - H8_R(2.0)*t25 - H8_R(2.0)*t7*x1_fk + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t26 = H8_R(2.0)*geometry_r;
-    const h8_real t27 = H8_R(2.0)*geometry_h;
-    const h8_real t28 = t14*t20;
-    const h8_real t29 = (geometry_a*geometry_a);
-    const h8_real t30 = (geometry_h*geometry_h);
-    const h8_real t31 = (geometry_r*geometry_r);
-    const h8_real t32 = geometry_h*t26;
-    const h8_real t33 = -(geometry_b*geometry_b) + t29 + t30 + t31 - t32;
-    const h8_real t34 = t15*t20 - t28 + t33;
-    const h8_real quad_c = -t26*x0_fk + t27*x0_fk + t34 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
-    const h8_real t35 = quad_a*quad_c;
-    const h8_real t36 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t35 + t36;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t36 + H8_R(4.0)*H8_FABS(t35)))) return H8_E_UNREACHABLE;
+    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t24 - t8*x1_fk
+        + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
+    const h8_real t28 = (geometry_a*geometry_a);
+    const h8_real t29 = (geometry_h*geometry_h);
+    const h8_real t30 = (geometry_r*geometry_r);
+    const h8_real t31 = -(geometry_b*geometry_b) - geometry_h*t19 + t28 + t29 + t30;
+    const h8_real t32 = t15 - t16 + t31;
+    const h8_real quad_c = t18*x0_fk - t19*x0_fk + t32 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
+    const h8_real t33 = quad_a*quad_c;
+    const h8_real t34 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t33 + t34;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t34 + H8_R(4.0)*H8_FABS(t33)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*(quad_b + root_fk*H8_SIGN(quad_b));
+    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
     if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*(mode_real*H8_FABS(root_z1 - root_z2) + root_z1 + root_z2);
+    const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
+        + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t37 = platform_x*geometry_r;
-    const h8_real t38 = H8_R(2.0)*t37;
-    const h8_real t39 = geometry_h*platform_x;
-    const h8_real t40 = H8_R(2.0)*t39;
-    const h8_real t41 = H8_R(2.0)*t25;
-    const h8_real t42 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t8 - platform_z*t41 + t34 - t38 + t40 + t42;
-    const h8_real t43 = platform_x*t1;
-    const h8_real t44 = platform_y*t0;
-    const h8_real t45 = geometry_h*t44;
-    const h8_real t46 = geometry_r*t44;
-    const h8_real t47 = t1*t27;
-    const h8_real t48 = platform_z*t20;
-    const h8_real t49 = t33 + t37 - t39 + t42;
-    const h8_real closure_2 = -sin_phi2*t48 + t1*t26 - t1*t44 + t43 + t45 - t46 - t47 + t49;
-    const h8_real t50 = platform_x*t4;
-    const h8_real t51 = t27*t4;
-    const h8_real closure_3 = -sin_phi3*t48 + t26*t4 + t4*t44 - t45 + t46 + t49 + t50 - t51;
-    const h8_real t52 = platform_y*t5;
-    const h8_real t53 = geometry_a*sin_phi3;
-    const h8_real t54 = platform_y*t6;
-    const h8_real t55 = geometry_a*sin_phi2;
-    const h8_real t56 = sin_phi1*t29;
-    const h8_real t57 = cos_phi2*t56;
-    const h8_real t58 = platform_y*t29;
-    const h8_real t59 = cos_phi3*sin_phi2;
-    const h8_real t60 = platform_z*t0;
-    const h8_real t61 = geometry_h*t60;
-    const h8_real t62 = H8_R(2.0)*cos_phi1;
-    const h8_real t63 = t0*t39;
-    const h8_real t64 = t0*t30;
-    const h8_real t65 = t0*t31;
-    const h8_real t66 = t0*t38;
-    const h8_real t67 = t0*t29;
-    const h8_real t68 = sin_phi2*t67;
-    const h8_real t69 = sin_phi3*t67;
-    const h8_real t70 = t0*t57;
-    const h8_real t71 = t0*t56;
-    const h8_real t72 = cos_phi3*t56;
-    const h8_real t73 = t0*t72;
-    const h8_real t74 = cos_phi2*sin_phi3;
-    const h8_real t75 = (geometry_a*geometry_a*geometry_a)*t0;
-    const h8_real t76 = cos_phi1*t75;
-    const h8_real det_newton = H8_R(8.0)*geometry_a*cos_phi1*platform_z*geometry_r*t0 + H8_R(8.0)*geometry_a*cos_phi2*platform_z*geometry_r*t0 + H8_R(8.0)*geometry_a*cos_phi3*platform_z*geometry_r*t0 + H8_R(8.0)*geometry_a*geometry_h*platform_x*sin_phi1*t0 + H8_R(12.0)*geometry_a*geometry_h*platform_y*sin_phi2 + H8_R(8.0)*geometry_a*geometry_h*geometry_r*sin_phi1*t0 + H8_R(8.0)*geometry_a*geometry_h*geometry_r*sin_phi2*t0 + H8_R(8.0)*geometry_a*geometry_h*geometry_r*sin_phi3*t0 + H8_R(4.0)*geometry_a*platform_x*geometry_r*sin_phi2*t0 + H8_R(4.0)*geometry_a*platform_x*geometry_r*sin_phi3*t0 + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi3 + H8_R(4.0)*cos_phi1*cos_phi2*platform_z*t0*t29 + H8_R(4.0)*cos_phi1*cos_phi3*platform_z*t0*t29 + H8_R(4.0)*cos_phi1*geometry_h*sin_phi2*t0*t29 + H8_R(4.0)*cos_phi1*geometry_h*sin_phi3*t0*t29 + H8_R(8.0)*cos_phi1*platform_y*sin_phi3*t29 + H8_R(4.0)*cos_phi2*cos_phi3*platform_z*t0*t29 - H8_R(4.0)*cos_phi2*cos_phi3*sin_phi1*t75 + H8_R(4.0)*cos_phi2*geometry_h*sin_phi1*t0*t29 + H8_R(4.0)*cos_phi2*geometry_h*sin_phi3*t0*t29 + H8_R(4.0)*cos_phi2*platform_x*sin_phi3*t0*t29 + H8_R(4.0)*cos_phi2*platform_y*sin_phi3*t29 + H8_R(4.0)*cos_phi3*geometry_h*sin_phi1*t0*t29 + H8_R(4.0)*cos_phi3*geometry_h*sin_phi2*t0*t29 + H8_R(4.0)*cos_phi3*platform_x*sin_phi2*t0*t29 + H8_R(4.0)*cos_phi3*platform_y*sin_phi1*t29 - H8_R(4.0)*platform_x*t70 - H8_R(4.0)*platform_x*t73 - H8_R(4.0)*platform_y*t57 + H8_R(12.0)*platform_z*t0*t30 + H8_R(12.0)*platform_z*t0*t31 - H8_R(24.0)*geometry_r*t61 - H8_R(4.0)*sin_phi2*t58*t62 - H8_R(4.0)*t13*t68 - H8_R(4.0)*t13*t71 - H8_R(4.0)*t15*t68 - H8_R(4.0)*t15*t69 - H8_R(4.0)*t18*t69 - H8_R(4.0)*t18*t71 - H8_R(4.0)*t25*t64 - H8_R(4.0)*t25*t65 - H8_R(4.0)*t25*t66 - H8_R(4.0)*t28*t60 - H8_R(4.0)*t47*t60 - H8_R(4.0)*t51*t60 - H8_R(4.0)*t52*t53 - H8_R(4.0)*t53*t63 - H8_R(4.0)*t53*t64 - H8_R(4.0)*t53*t65 - H8_R(4.0)*t54*t55 - H8_R(4.0)*t55*t63 - H8_R(4.0)*t55*t64 - H8_R(4.0)*t55*t65 - H8_R(4.0)*t58*t59 - H8_R(4.0)*t59*t76 - H8_R(4.0)*t74*t76;
+    const h8_real t35 = platform_x*geometry_r;
+    const h8_real t36 = geometry_h*platform_x;
+    const h8_real t37 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t8 - platform_z*t24 + t32 - H8_R(2.0)*t35 + H8_R(2.0)*t36
+        + t37;
+    const h8_real t38 = platform_y*t3;
+    const h8_real t39 = platform_y*t2;
+    const h8_real t40 = platform_x*t0;
+    const h8_real t41 = t31 + t35 - t36 + t37;
+    const h8_real closure_2 = -platform_y*t1 - platform_z*t26 + t22 + t38 - t39 + t40 + t41;
+    const h8_real t42 = platform_x*t6;
+    const h8_real t43 = sin_phi[2]*t7;
+    const h8_real closure_3 = platform_y*t11 - platform_z*t43 + t20 - t38 + t39 + t41 + t42;
+    const h8_real t44 = geometry_h*geometry_r;
+    const h8_real t45 = geometry_a*platform_z;
+    const h8_real t46 = H8_R(13.856406460551018)*geometry_h;
+    const h8_real t47 = platform_z*t46;
+    const h8_real t48 = H8_R(6.928203230275509)*t36;
+    const h8_real t49 = geometry_a*sin_phi[1];
+    const h8_real t50 = geometry_a*sin_phi[2];
+    const h8_real t51 = geometry_a*sin_phi[0];
+    const h8_real t52 = H8_R(12.0)*platform_y;
+    const h8_real t53 = H8_R(6.928203230275509)*geometry_a;
+    const h8_real t54 = sin_phi[0]*t53;
+    const h8_real t55 = sin_phi[1]*t53;
+    const h8_real t56 = sin_phi[2]*t53;
+    const h8_real t57 = cos_phi[0]*t28;
+    const h8_real t58 = sin_phi[1]*t57;
+    const h8_real t59 = H8_R(6.928203230275509)*geometry_r;
+    const h8_real t60 = cos_phi[1]*sin_phi[0];
+    const h8_real t61 = H8_R(6.928203230275509)*platform_x*t28;
+    const h8_real t62 = t28*t59;
+    const h8_real t63 = cos_phi[1]*sin_phi[2];
+    const h8_real t64 = cos_phi[2]*sin_phi[0];
+    const h8_real t65 = cos_phi[2]*sin_phi[1];
+    const h8_real t66 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
+    const h8_real t67 = cos_phi[0]*t66;
+    const h8_real t68 = H8_R(4.0)*platform_y;
+    const h8_real t69 = t28*t68;
+    const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
+        + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
+        + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
+        + H8_R(13.856406460551018)*geometry_a*geometry_h*platform_x*sin_phi[0]
+        + H8_R(12.0)*geometry_a*geometry_h*platform_y*sin_phi[1]
+        + H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[0]
+        + H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[1]
+        + H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[2]
+        + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
+        + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
+        + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t28
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t28
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t28
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t28
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t28 - cos_phi[0]*t45*t46
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t28
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t28
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t28
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t28
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t28
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t28
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t28
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t28
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t28 - cos_phi[2]*t60*t66 - geometry_h*t50*t52
+        - H8_R(8.0)*platform_y*t58 + H8_R(20.784609690826528)*platform_z*t29
+        + H8_R(20.784609690826528)*platform_z*t30 - H8_R(41.569219381653056)*platform_z*t44
+        - geometry_r*t49*t52 - sin_phi[2]*t57*t59 - t0*t47 - t28*t59*t63 - t29*t54 - t29*t55
+        - t29*t56 - t30*t54 - t30*t55 - t30*t56 - H8_R(13.856406460551018)*t35*t51 - t47*t6
+        - t48*t49 - t48*t50 - t58*t59 - t60*t61 - t60*t62 - t60*t69 - t61*t64 - t62*t64 - t62*t65
+        - t63*t67 - t65*t67 - t65*t69;
     if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t77 = platform_y*t41;
-    const h8_real t78 = platform_y*t20;
-    const h8_real t79 = -sin_phi3*t78 - t4*t60;
-    const h8_real t80 = geometry_r*t25;
-    const h8_real t81 = geometry_h*t25;
-    const h8_real t82 = -geometry_r*t60 + t0*t80 - t0*t81 + t61;
-    const h8_real t83 = sin_phi2*t78 - t1*t60;
-    const h8_real t84 = geometry_r*sin_phi2;
-    const h8_real t85 = geometry_a*t0;
-    const h8_real t86 = geometry_r*sin_phi3;
-    const h8_real t87 = geometry_h*sin_phi2;
-    const h8_real t88 = geometry_h*sin_phi3;
-    const h8_real t89 = H8_R(2.0)*inv_det_newton;
-    const h8_real newton_step_x = -t89*(-closure_1*(-t26*t60 + t27*t60 + t59*t67 + t67*t74 + t79 + t83 + t84*t85 + t85*t86 - t85*t87 - t85*t88) + closure_2*(t73 + t77 + t79 + t82) + closure_3*(t70 - t77 + t82 + t83));
-    const h8_real t90 = H8_R(2.0)*platform_x;
-    const h8_real t91 = sin_phi2*t90;
-    const h8_real t92 = sin_phi3*t90;
-    const h8_real t93 = t29*t62;
-    const h8_real t94 = platform_z*t5 - platform_z*t6 - platform_z*t8 + t25*t90 + t80 - t81;
-    const h8_real newton_step_y = t89*(geometry_a*closure_1*(-cos_phi2*platform_z + cos_phi3*platform_z - sin_phi2*t4 + sin_phi3*t1 - t84 + t86 + t87 - t88 - t91 + t92) + closure_2*(-geometry_a*t92 - platform_z*t4 + sin_phi3*t93 + t20*t86 - t20*t88 + t72 + t94) - closure_3*(-geometry_a*t91 - platform_z*t1 + sin_phi2*t93 + t20*t84 - t20*t87 + t57 + t94));
-    const h8_real t95 = platform_y*t4;
-    const h8_real t96 = cos_phi3*t67;
-    const h8_real t97 = geometry_r*t0;
-    const h8_real t98 = t1*t97;
-    const h8_real t99 = t0*t50;
-    const h8_real t100 = geometry_h*t0;
-    const h8_real t101 = t1*t100;
-    const h8_real t102 = platform_y*t1 + t0*t43;
-    const h8_real t103 = t0*t32;
-    const h8_real t104 = -t100*t4 - t103 + t4*t97 + t64 + t65;
-    const h8_real t105 = t0*t37;
-    const h8_real t106 = t15*t85;
-    const h8_real t107 = t14*t85;
-    const h8_real t108 = platform_y*t8 - t52 + t54;
-    const h8_real newton_step_z = t89*(closure_1*(cos_phi2*t96 - t0*t40 - t101 + t102 + t104 + t66 - t95 + t98 + t99) + closure_2*(cos_phi1*t96 + t104 - t105 + t106 - t107 + t108 + t63 + t95 - t99) - closure_3*(-cos_phi1*cos_phi2*t67 + t101 + t102 + t103 + t105 - t106 + t107 + t108 - t63 - t64 - t65 - t98));
-    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+    const h8_real t70 = t51*t68;
+    const h8_real t71 = H8_R(3.4641016151377544)*t28;
+    const h8_real t72 = cos_phi[2]*t71;
+    const h8_real t73 = H8_R(3.4641016151377544)*platform_z;
+    const h8_real t74 = -t50*t68 - t6*t73;
+    const h8_real t75 = H8_R(3.4641016151377544)*geometry_r;
+    const h8_real t76 = -H8_R(3.4641016151377544)*geometry_a*geometry_h*sin_phi[0] + geometry_h*t73
+        - H8_R(3.4641016151377544)*platform_z*geometry_r + t51*t75;
+    const h8_real t77 = -t0*t73 + t49*t68;
+    const h8_real t78 = H8_R(6.928203230275509)*platform_z;
+    const h8_real t79 = H8_R(3.4641016151377544)*geometry_h;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t78 - geometry_r*t78
+        + sin_phi[1]*t72 + t49*t75 - t49*t79 + t50*t75 - t50*t79 + t63*t71 + t74 + t77)
+        + closure_2*(-sin_phi[0]*t72 - t70 - t74 - t76) + closure_3*(-t60*t71 + t70 - t76 - t77));
+    const h8_real t80 = H8_R(2.0)*t28;
+    const h8_real t81 = H8_R(2.0)*platform_z;
+    const h8_real t82 = t6*t81;
+    const h8_real t83 = H8_R(4.0)*platform_x;
+    const h8_real t84 = t50*t83;
+    const h8_real t85 = -t0*t81 - t49*t83;
+    const h8_real t86 = H8_R(4.0)*t50;
+    const h8_real t87 = H8_R(4.0)*cos_phi[0];
+    const h8_real t88 = t28*t87;
+    const h8_real t89 = H8_R(6.0)*platform_z;
+    const h8_real t90 = -geometry_h*t24 + geometry_h*t89 + geometry_r*t24 - geometry_r*t89 - t45*t87
+        + t51*t83;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t26 - geometry_h*t43
+        - geometry_r*t26 + geometry_r*t43 + t63*t80 - t65*t80 + t82 + t84 + t85)
+        + closure_2*(-geometry_h*t86 + geometry_r*t86 + sin_phi[2]*t88 + t64*t80 - t82 - t84 + t90)
+        + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t49
+        - sin_phi[1]*t88 - t60*t80 - t85 - t90));
+    const h8_real t91 = H8_R(2.0)*platform_y;
+    const h8_real t92 = t6*t91;
+    const h8_real t93 = H8_R(3.4641016151377544)*t42;
+    const h8_real t94 = t0*t79;
+    const h8_real t95 = t0*t91 + H8_R(3.4641016151377544)*t40;
+    const h8_real t96 = H8_R(6.928203230275509)*t44;
+    const h8_real t97 = H8_R(3.4641016151377544)*t29 + H8_R(3.4641016151377544)*t30 + t6*t75
+        - t6*t79 - t96;
+    const h8_real t98 = H8_R(3.4641016151377544)*t35;
+    const h8_real t99 = geometry_a*cos_phi[0];
+    const h8_real t100 = t79*t99;
+    const h8_real t101 = H8_R(6.0)*platform_y;
+    const h8_real t102 = -geometry_h*t101 + geometry_r*t101 + t68*t99;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(cos_phi[1]*t72 + t0*t75
+        + H8_R(6.928203230275509)*t35 - t48 - t92 + t93 - t94 + t95 + t97)
+        + closure_2*(cos_phi[0]*t72 - t100 + t102 + H8_R(3.4641016151377544)*t36 + t75*t99 + t92
+        - t93 + t97 - t98) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
+        + H8_R(3.4641016151377544)*geometry_a*cos_phi[1]*geometry_r
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t28
+        + H8_R(3.4641016151377544)*geometry_h*platform_x - t100 - t102
+        + H8_R(3.4641016151377544)*t29 + H8_R(3.4641016151377544)*t30 - t94 - t95 - t96 - t98));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -702,12 +767,20 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     return 0;
 }
 
-/* h8_parallel_ik_g: 57 mul, 41 add, 3 div, 10 calls. */
+/* h8_parallel_ik_g: 60 mul, 40 add, 3 div, 9 calls. */
 int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real phi[8][3])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
-    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(p[0]) && isfinite(p[1]) && isfinite(p[2]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
+    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2)
+        && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b)
+        && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(p[0]) && isfinite(p[1])
+        && isfinite(p[2]))) return H8_E_NONFINITE;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001)
+        && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0)
+        && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001)
+        && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0)
+        && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001)
+        && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_a = geometry->a;
     const h8_real geometry_b = geometry->b;
     const h8_real geometry_r = geometry->r;
@@ -717,367 +790,419 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
     const h8_real p_2 = p[2];
     const h8_real t0 = (geometry_a*geometry_a);
     const h8_real t1 = (p_2*p_2);
-    const h8_real t2 = geometry_h + p_0 - geometry_r;
-    const h8_real r2_phi1 = H8_R(4.0)*t0*(t1 + (t2*t2));
+    const h8_real t2 = H8_R(4.0)*t0*t1;
+    const h8_real t3 = geometry_a*p_0;
+    const h8_real t4 = H8_R(2.0)*geometry_a;
+    const h8_real t5 = geometry_r*t4;
+    const h8_real t6 = geometry_h*t4 - t5;
+    const h8_real t7 = H8_R(2.0)*t3 + t6;
+    const h8_real r2_phi1 = t2 + (t7*t7);
     if (!(H8_FABS(r2_phi1) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t3 = H8_R(2.0)*geometry_r;
-    const h8_real t4 = H8_R(2.0)*geometry_h;
-    const h8_real t5 = -(geometry_b*geometry_b) + (geometry_h*geometry_h) - geometry_h*t3 + (p_0*p_0) + (p_1*p_1) + (geometry_r*geometry_r) + t0 + t1;
-    const h8_real t6 = -p_0*t3 + p_0*t4 + t5;
-    const h8_real root_phi1_arg = r2_phi1 - (t6*t6);
+    const h8_real t8 = p_0*geometry_r;
+    const h8_real t9 = geometry_h*p_0;
+    const h8_real t10 = -(geometry_b*geometry_b) + (geometry_h*geometry_h)
+        - H8_R(2.0)*geometry_h*geometry_r + (p_0*p_0) + (p_1*p_1) + (geometry_r*geometry_r) + t0
+        + t1;
+    const h8_real t11 = t10 - H8_R(2.0)*t8 + H8_R(2.0)*t9;
+    const h8_real root_phi1_arg = r2_phi1 - (t11*t11);
     if (!(root_phi1_arg >= -H8_SQRT_TOL*(r2_phi1))) return H8_E_UNREACHABLE;
     const h8_real root_phi1 = (root_phi1_arg > H8_R(0.0)) ? H8_SQRT(root_phi1_arg) : H8_R(0.0);
     const h8_real inv_r2_phi1 = (H8_R(1.0)/(r2_phi1));
-    const h8_real t7 = p_2*root_phi1;
-    const h8_real t8 = t2*t6;
-    const h8_real t9 = H8_R(2.0)*geometry_a*inv_r2_phi1;
-    const h8_real cos_phi1_0 = t9*(t7 + t8);
-    const h8_real t10 = root_phi1*t2;
-    const h8_real t11 = p_2*t6;
-    const h8_real sin_phi1_0 = t9*(-t10 + t11);
-    const h8_real cos_phi1_1 = -t9*(t7 - t8);
-    const h8_real sin_phi1_1 = t9*(t10 + t11);
-    const h8_real t12 = H8_R(4.0)*t1;
-    const h8_real t13 = H8_SQRT(H8_R(3.0))*p_1;
-    const h8_real t14 = -p_0 + t13 - t3 + t4;
-    const h8_real r2_phi2 = t0*(t12 + (t14*t14));
+    const h8_real t12 = p_2*t4;
+    const h8_real t13 = root_phi1*t12;
+    const h8_real cos_phi1_0 = inv_r2_phi1*(t11*t7 + t13);
+    const h8_real t14 = root_phi1*t7;
+    const h8_real t15 = t11*t12;
+    const h8_real sin_phi1_0 = inv_r2_phi1*(-t14 + t15);
+    const h8_real cos_phi1_1 = inv_r2_phi1*(t11*t7 - t13);
+    const h8_real sin_phi1_1 = inv_r2_phi1*(t14 + t15);
+    const h8_real t16 = H8_R(1.7320508075688772)*p_1;
+    const h8_real t17 = geometry_a*t16;
+    const h8_real t18 = t17 - t3 + t6;
+    const h8_real r2_phi2 = (t18*t18) + t2;
     if (!(H8_FABS(r2_phi2) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t15 = geometry_h*t13;
-    const h8_real t16 = geometry_r*t13;
-    const h8_real t17 = -geometry_h*p_0 + p_0*geometry_r + t5;
-    const h8_real t18 = t15 - t16 + t17;
-    const h8_real root_phi2_arg = r2_phi2 - (t18*t18);
+    const h8_real t19 = geometry_h*t16;
+    const h8_real t20 = geometry_r*t16;
+    const h8_real t21 = t10 + t8 - t9;
+    const h8_real t22 = t19 - t20 + t21;
+    const h8_real root_phi2_arg = r2_phi2 - (t22*t22);
     if (!(root_phi2_arg >= -H8_SQRT_TOL*(r2_phi2))) return H8_E_UNREACHABLE;
     const h8_real root_phi2 = (root_phi2_arg > H8_R(0.0)) ? H8_SQRT(root_phi2_arg) : H8_R(0.0);
     const h8_real inv_r2_phi2 = (H8_R(1.0)/(r2_phi2));
-    const h8_real t19 = H8_R(2.0)*p_2;
-    const h8_real t20 = root_phi2*t19;
-    const h8_real t21 = t14*t18;
-    const h8_real t22 = geometry_a*inv_r2_phi2;
-    const h8_real cos_phi2_0 = t22*(t20 + t21);
-    const h8_real t23 = root_phi2*t14;
-    const h8_real t24 = t18*t19;
-    const h8_real sin_phi2_0 = t22*(-t23 + t24);
-    const h8_real cos_phi2_1 = -t22*(t20 - t21);
-    const h8_real sin_phi2_1 = t22*(t23 + t24);
-    const h8_real t25 = p_0 + t13 + t3 - t4;
-    const h8_real r2_phi3 = t0*(t12 + (t25*t25));
+    const h8_real t23 = root_phi2*t12;
+    const h8_real cos_phi2_0 = inv_r2_phi2*(t18*t22 + t23);
+    const h8_real t24 = root_phi2*t18;
+    const h8_real t25 = t12*t22;
+    const h8_real sin_phi2_0 = inv_r2_phi2*(-t24 + t25);
+    const h8_real cos_phi2_1 = inv_r2_phi2*(t18*t22 - t23);
+    const h8_real sin_phi2_1 = inv_r2_phi2*(t24 + t25);
+    const h8_real t26 = H8_R(2.0)*geometry_a*geometry_h - t17 - t3 - t5;
+    const h8_real r2_phi3 = t2 + (t26*t26);
     if (!(H8_FABS(r2_phi3) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t26 = -t15 + t16 + t17;
-    const h8_real root_phi3_arg = r2_phi3 - (t26*t26);
+    const h8_real t27 = -t19 + t20 + t21;
+    const h8_real root_phi3_arg = r2_phi3 - (t27*t27);
     if (!(root_phi3_arg >= -H8_SQRT_TOL*(r2_phi3))) return H8_E_UNREACHABLE;
     const h8_real root_phi3 = (root_phi3_arg > H8_R(0.0)) ? H8_SQRT(root_phi3_arg) : H8_R(0.0);
     const h8_real inv_r2_phi3 = (H8_R(1.0)/(r2_phi3));
-    const h8_real t27 = root_phi3*t19;
-    const h8_real t28 = t25*t26;
-    const h8_real t29 = geometry_a*inv_r2_phi3;
-    const h8_real cos_phi3_0 = t29*(t27 - t28);
-    const h8_real t30 = root_phi3*t25;
-    const h8_real t31 = t19*t26;
-    const h8_real sin_phi3_0 = t29*(t30 + t31);
-    const h8_real cos_phi3_1 = -t29*(t27 + t28);
-    const h8_real sin_phi3_1 = t29*(-t30 + t31);
-    const h8_real t32 = H8_ATAN2(sin_phi1_0, cos_phi1_0);
-    phi[0][0] = t32;
-    const h8_real t33 = H8_ATAN2(sin_phi2_0, cos_phi2_0);
-    phi[0][1] = t33;
-    const h8_real t34 = H8_ATAN2(sin_phi3_0, cos_phi3_0);
-    phi[0][2] = t34;
-    const h8_real t35 = H8_ATAN2(sin_phi1_1, cos_phi1_1);
-    phi[1][0] = t35;
-    phi[1][1] = t33;
-    phi[1][2] = t34;
-    phi[2][0] = t32;
-    const h8_real t36 = H8_ATAN2(sin_phi2_1, cos_phi2_1);
-    phi[2][1] = t36;
-    phi[2][2] = t34;
-    phi[3][0] = t35;
-    phi[3][1] = t36;
-    phi[3][2] = t34;
-    phi[4][0] = t32;
-    phi[4][1] = t33;
-    const h8_real t37 = H8_ATAN2(sin_phi3_1, cos_phi3_1);
-    phi[4][2] = t37;
-    phi[5][0] = t35;
-    phi[5][1] = t33;
-    phi[5][2] = t37;
-    phi[6][0] = t32;
-    phi[6][1] = t36;
-    phi[6][2] = t37;
-    phi[7][0] = t35;
-    phi[7][1] = t36;
-    phi[7][2] = t37;
+    const h8_real t28 = root_phi3*t12;
+    const h8_real cos_phi3_0 = inv_r2_phi3*(t26*t27 + t28);
+    const h8_real t29 = root_phi3*t26;
+    const h8_real t30 = t12*t27;
+    const h8_real sin_phi3_0 = inv_r2_phi3*(-t29 + t30);
+    const h8_real cos_phi3_1 = inv_r2_phi3*(t26*t27 - t28);
+    const h8_real sin_phi3_1 = inv_r2_phi3*(t29 + t30);
+    const h8_real t31 = H8_ATAN2(sin_phi1_0, cos_phi1_0);
+    phi[0][0] = t31;
+    const h8_real t32 = H8_ATAN2(sin_phi2_0, cos_phi2_0);
+    phi[0][1] = t32;
+    const h8_real t33 = H8_ATAN2(sin_phi3_0, cos_phi3_0);
+    phi[0][2] = t33;
+    const h8_real t34 = H8_ATAN2(sin_phi1_1, cos_phi1_1);
+    phi[1][0] = t34;
+    phi[1][1] = t32;
+    phi[1][2] = t33;
+    phi[2][0] = t31;
+    const h8_real t35 = H8_ATAN2(sin_phi2_1, cos_phi2_1);
+    phi[2][1] = t35;
+    phi[2][2] = t33;
+    phi[3][0] = t34;
+    phi[3][1] = t35;
+    phi[3][2] = t33;
+    phi[4][0] = t31;
+    phi[4][1] = t32;
+    const h8_real t36 = H8_ATAN2(sin_phi3_1, cos_phi3_1);
+    phi[4][2] = t36;
+    phi[5][0] = t34;
+    phi[5][1] = t32;
+    phi[5][2] = t36;
+    phi[6][0] = t31;
+    phi[6][1] = t35;
+    phi[6][2] = t36;
+    phi[7][0] = t34;
+    phi[7][1] = t35;
+    phi[7][2] = t36;
     return 8;
 }
 
-/* h8_parallel_jacobian_g: 704 mul, 356 add, 6 div, 10 calls. */
-int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], int mode, h8_real J[9], h8_real measures[2])
+/* h8_parallel_jacobian_g: 532 mul, 298 add, 6 div, 9 calls. */
+int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], int mode,
+                           h8_real J[9], h8_real measures[2])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
-    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
+    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2)
+        && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b)
+        && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(phi[0]) && isfinite(phi[1])
+        && isfinite(phi[2]))) return H8_E_NONFINITE;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001)
+        && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0)
+        && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001)
+        && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0)
+        && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001)
+        && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_a = geometry->a;
     const h8_real geometry_b = geometry->b;
     const h8_real geometry_r = geometry->r;
     const h8_real geometry_h = geometry->h;
-    const h8_real phi_0 = phi[0];
-    const h8_real phi_1 = phi[1];
-    const h8_real phi_2 = phi[2];
     const h8_real mode_real = (h8_real)mode;
-    const h8_real t0 = H8_COS(phi_0);
-    const h8_real cos_phi1 = t0;
-    const h8_real t1 = H8_SIN(phi_0);
-    const h8_real sin_phi1 = t1;
-    const h8_real t2 = H8_COS(phi_1);
-    const h8_real cos_phi2 = t2;
-    const h8_real t3 = H8_SIN(phi_1);
-    const h8_real sin_phi2 = t3;
-    const h8_real t4 = H8_COS(phi_2);
-    const h8_real cos_phi3 = t4;
-    const h8_real t5 = H8_SIN(phi_2);
-    const h8_real sin_phi3 = t5;
-    const h8_real t6 = H8_SQRT(H8_R(3.0));
-    const h8_real t7 = geometry_a*cos_phi2;
-    const h8_real t8 = -geometry_h + geometry_r;
-    const h8_real t9 = t7 + t8;
-    const h8_real t10 = geometry_a*cos_phi3;
-    const h8_real t11 = H8_R(3.0)*geometry_h;
-    const h8_real t12 = H8_R(3.0)*geometry_r;
-    const h8_real t13 = geometry_a*cos_phi1;
-    const h8_real t14 = H8_R(2.0)*t13;
-    const h8_real t15 = -t11 + t12 + t14;
-    const h8_real t16 = t10 + t15;
-    const h8_real t17 = t10 + t8;
-    const h8_real t18 = t15 + t7;
-    const h8_real det_xy = t6*(t16*t9 + t17*t18);
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, phi, cos_phi, sin_phi);
+    const h8_real t0 = geometry_a*cos_phi[1];
+    const h8_real t1 = H8_R(1.7320508075688772)*t0;
+    const h8_real t2 = H8_R(1.7320508075688772)*geometry_r;
+    const h8_real t3 = H8_R(1.7320508075688772)*geometry_h;
+    const h8_real t4 = t2 - t3;
+    const h8_real t5 = t1 + t4;
+    const h8_real t6 = geometry_a*cos_phi[2];
+    const h8_real t7 = H8_R(2.0)*geometry_a;
+    const h8_real t8 = cos_phi[0]*t7;
+    const h8_real t9 = -H8_R(3.0)*geometry_h + H8_R(3.0)*geometry_r + t8;
+    const h8_real t10 = -t6 - t9;
+    const h8_real t11 = H8_R(1.7320508075688772)*t6;
+    const h8_real t12 = -t11 - t4;
+    const h8_real t13 = t0 + t9;
+    const h8_real t14 = -t13;
+    const h8_real det_xy = -t10*t5 + t12*t14;
     if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t19 = cos_phi3*geometry_r;
-    const h8_real t20 = cos_phi1*geometry_h;
-    const h8_real t21 = cos_phi1*geometry_r;
-    const h8_real t22 = t20 - t21;
-    const h8_real t23 = -cos_phi3*geometry_h + t19 + t22;
-    const h8_real t24 = cos_phi2*geometry_r;
-    const h8_real t25 = -cos_phi2*geometry_h + t22 + t24;
-    const h8_real t26 = H8_R(2.0)*geometry_a;
-    const h8_real t27 = inv_det_xy*t26;
-    const h8_real t28 = t27*t6;
-    const h8_real x0_fk = -t28*(t17*t25 + t23*t9);
-    const h8_real t29 = sin_phi1 - sin_phi2;
-    const h8_real t30 = sin_phi1 - sin_phi3;
-    const h8_real x1_fk = -t28*(t17*t29 + t30*t9);
-    const h8_real y0_fk = -t27*(-t16*t25 + t18*t23);
-    const h8_real y1_fk = t27*(t16*t29 - t18*t30);
+    const h8_real t15 = geometry_r*t8;
+    const h8_real t16 = geometry_h*t8;
+    const h8_real t17 = -t15 + t16;
+    const h8_real t18 = H8_R(2.0)*geometry_h;
+    const h8_real t19 = H8_R(2.0)*geometry_r;
+    const h8_real t20 = -t18*t6 + t19*t6;
+    const h8_real t21 = t17 + t20;
+    const h8_real t22 = -t0*t18 + t0*t19;
+    const h8_real t23 = t17 + t22;
+    const h8_real x0_fk = inv_det_xy*(t12*t23 - t21*t5);
+    const h8_real t24 = sin_phi[0]*t7;
+    const h8_real t25 = H8_R(2.0)*geometry_a*sin_phi[2] - t24;
+    const h8_real t26 = sin_phi[1]*t7;
+    const h8_real t27 = t24 - t26;
+    const h8_real x1_fk = inv_det_xy*(t12*t27 + t25*t5);
+    const h8_real y0_fk = inv_det_xy*(-t10*t23 + t14*t21);
+    const h8_real y1_fk = inv_det_xy*(-t10*t27 + t13*t25);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real t31 = geometry_a*sin_phi1;
-    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - H8_R(2.0)*t13*x1_fk - H8_R(2.0)*t31 + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t32 = H8_R(2.0)*geometry_r;
-    const h8_real t33 = H8_R(2.0)*geometry_h;
-    const h8_real t34 = t20*t26;
-    const h8_real t35 = (geometry_a*geometry_a);
-    const h8_real t36 = (geometry_h*geometry_h);
-    const h8_real t37 = (geometry_r*geometry_r);
-    const h8_real t38 = geometry_h*t32;
-    const h8_real t39 = -(geometry_b*geometry_b) + t35 + t36 + t37 - t38;
-    const h8_real t40 = t21*t26 - t34 + t39;
-    const h8_real quad_c = -t14*x0_fk - t32*x0_fk + t33*x0_fk + t40 + (x0_fk*x0_fk) + (y0_fk*y0_fk);
-    const h8_real t41 = quad_a*quad_c;
-    const h8_real t42 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t41 + t42;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t42 + H8_R(4.0)*H8_FABS(t41)))) return H8_E_UNREACHABLE;
+    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t24 - t8*x1_fk
+        + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
+    const h8_real t28 = (geometry_a*geometry_a);
+    const h8_real t29 = (geometry_h*geometry_h);
+    const h8_real t30 = (geometry_r*geometry_r);
+    const h8_real t31 = -(geometry_b*geometry_b) - geometry_h*t19 + t28 + t29 + t30;
+    const h8_real t32 = t15 - t16 + t31;
+    const h8_real quad_c = t18*x0_fk - t19*x0_fk + t32 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
+    const h8_real t33 = quad_a*quad_c;
+    const h8_real t34 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t33 + t34;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t34 + H8_R(4.0)*H8_FABS(t33)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*(quad_b + root_fk*H8_SIGN(quad_b));
+    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
     if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*(mode_real*H8_FABS(root_z1 - root_z2) + root_z1 + root_z2);
+    const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
+        + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t43 = platform_x*geometry_r;
-    const h8_real t44 = H8_R(2.0)*t43;
-    const h8_real t45 = geometry_h*platform_x;
-    const h8_real t46 = H8_R(2.0)*t45;
-    const h8_real t47 = H8_R(2.0)*t31;
-    const h8_real t48 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t14 - platform_z*t47 + t40 - t44 + t46 + t48;
-    const h8_real t49 = platform_x*t7;
-    const h8_real t50 = platform_y*t6;
-    const h8_real t51 = geometry_h*t50;
-    const h8_real t52 = geometry_r*t50;
-    const h8_real t53 = t33*t7;
-    const h8_real t54 = platform_z*t26;
-    const h8_real t55 = t39 + t43 - t45 + t48;
-    const h8_real closure_2 = -sin_phi2*t54 + t32*t7 + t49 - t50*t7 + t51 - t52 - t53 + t55;
-    const h8_real t56 = platform_x*t10;
-    const h8_real t57 = t10*t33;
-    const h8_real closure_3 = -sin_phi3*t54 + t10*t32 + t10*t50 - t51 + t52 + t55 + t56 - t57;
-    const h8_real t58 = platform_y*t11;
-    const h8_real t59 = geometry_a*sin_phi3;
-    const h8_real t60 = platform_y*t12;
-    const h8_real t61 = geometry_a*sin_phi2;
-    const h8_real t62 = sin_phi1*t35;
-    const h8_real t63 = cos_phi2*t62;
-    const h8_real t64 = platform_y*t35;
-    const h8_real t65 = cos_phi3*sin_phi2;
-    const h8_real t66 = platform_z*t6;
-    const h8_real t67 = geometry_h*t66;
-    const h8_real t68 = H8_R(6.0)*geometry_r;
-    const h8_real t69 = t45*t6;
-    const h8_real t70 = t36*t6;
-    const h8_real t71 = t37*t6;
-    const h8_real t72 = t44*t6;
-    const h8_real t73 = t35*t6;
-    const h8_real t74 = sin_phi2*t73;
-    const h8_real t75 = sin_phi3*t73;
-    const h8_real t76 = t6*t63;
-    const h8_real t77 = t6*t62;
-    const h8_real t78 = cos_phi3*t62;
-    const h8_real t79 = t6*t78;
-    const h8_real t80 = cos_phi2*sin_phi3;
-    const h8_real t81 = (geometry_a*geometry_a*geometry_a)*t6;
-    const h8_real t82 = cos_phi1*t81;
-    const h8_real det_newton = H8_R(8.0)*geometry_a*cos_phi1*platform_z*geometry_r*t6 + H8_R(8.0)*geometry_a*cos_phi2*platform_z*geometry_r*t6 + H8_R(8.0)*geometry_a*cos_phi3*platform_z*geometry_r*t6 + H8_R(8.0)*geometry_a*geometry_h*platform_x*sin_phi1*t6 + H8_R(12.0)*geometry_a*geometry_h*platform_y*sin_phi2 + H8_R(8.0)*geometry_a*geometry_h*geometry_r*sin_phi1*t6 + H8_R(8.0)*geometry_a*geometry_h*geometry_r*sin_phi2*t6 + H8_R(8.0)*geometry_a*geometry_h*geometry_r*sin_phi3*t6 + H8_R(4.0)*geometry_a*platform_x*geometry_r*sin_phi2*t6 + H8_R(4.0)*geometry_a*platform_x*geometry_r*sin_phi3*t6 + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi3 + H8_R(4.0)*cos_phi1*cos_phi2*platform_z*t35*t6 + H8_R(4.0)*cos_phi1*cos_phi3*platform_z*t35*t6 + H8_R(4.0)*cos_phi1*geometry_h*sin_phi2*t35*t6 + H8_R(4.0)*cos_phi1*geometry_h*sin_phi3*t35*t6 + H8_R(8.0)*cos_phi1*platform_y*sin_phi3*t35 - H8_R(8.0)*cos_phi1*sin_phi2*t64 + H8_R(4.0)*cos_phi2*cos_phi3*platform_z*t35*t6 - H8_R(4.0)*cos_phi2*cos_phi3*sin_phi1*t81 + H8_R(4.0)*cos_phi2*geometry_h*sin_phi1*t35*t6 + H8_R(4.0)*cos_phi2*geometry_h*sin_phi3*t35*t6 + H8_R(4.0)*cos_phi2*platform_x*sin_phi3*t35*t6 + H8_R(4.0)*cos_phi2*platform_y*sin_phi3*t35 + H8_R(4.0)*cos_phi3*geometry_h*sin_phi1*t35*t6 + H8_R(4.0)*cos_phi3*geometry_h*sin_phi2*t35*t6 + H8_R(4.0)*cos_phi3*platform_x*sin_phi2*t35*t6 + H8_R(4.0)*cos_phi3*platform_y*sin_phi1*t35 - H8_R(4.0)*platform_x*t76 - H8_R(4.0)*platform_x*t79 - H8_R(4.0)*platform_y*t63 + H8_R(12.0)*platform_z*t36*t6 + H8_R(12.0)*platform_z*t37*t6 - H8_R(4.0)*t19*t74 - H8_R(4.0)*t19*t77 - H8_R(4.0)*t21*t74 - H8_R(4.0)*t21*t75 - H8_R(4.0)*t24*t75 - H8_R(4.0)*t24*t77 - H8_R(4.0)*t31*t70 - H8_R(4.0)*t31*t71 - H8_R(4.0)*t31*t72 - H8_R(4.0)*t34*t66 - H8_R(4.0)*t53*t66 - H8_R(4.0)*t57*t66 - H8_R(4.0)*t58*t59 - H8_R(4.0)*t59*t69 - H8_R(4.0)*t59*t70 - H8_R(4.0)*t59*t71 - H8_R(4.0)*t60*t61 - H8_R(4.0)*t61*t69 - H8_R(4.0)*t61*t70 - H8_R(4.0)*t61*t71 - H8_R(4.0)*t64*t65 - H8_R(4.0)*t65*t82 - H8_R(4.0)*t67*t68 - H8_R(4.0)*t80*t82;
+    const h8_real t35 = platform_x*geometry_r;
+    const h8_real t36 = geometry_h*platform_x;
+    const h8_real t37 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t8 - platform_z*t24 + t32 - H8_R(2.0)*t35 + H8_R(2.0)*t36
+        + t37;
+    const h8_real t38 = platform_y*t3;
+    const h8_real t39 = platform_y*t2;
+    const h8_real t40 = platform_x*t0;
+    const h8_real t41 = t31 + t35 - t36 + t37;
+    const h8_real closure_2 = -platform_y*t1 - platform_z*t26 + t22 + t38 - t39 + t40 + t41;
+    const h8_real t42 = platform_x*t6;
+    const h8_real t43 = sin_phi[2]*t7;
+    const h8_real closure_3 = platform_y*t11 - platform_z*t43 + t20 - t38 + t39 + t41 + t42;
+    const h8_real t44 = H8_R(41.569219381653056)*geometry_r;
+    const h8_real t45 = geometry_h*platform_z;
+    const h8_real t46 = cos_phi[1]*sin_phi[0];
+    const h8_real t47 = H8_R(4.0)*platform_y;
+    const h8_real t48 = t28*t47;
+    const h8_real t49 = cos_phi[2]*sin_phi[1];
+    const h8_real t50 = cos_phi[0]*t28;
+    const h8_real t51 = sin_phi[1]*t50;
+    const h8_real t52 = H8_R(12.0)*platform_y;
+    const h8_real t53 = geometry_a*sin_phi[1];
+    const h8_real t54 = geometry_r*t53;
+    const h8_real t55 = geometry_a*sin_phi[2];
+    const h8_real t56 = H8_R(6.928203230275509)*t28;
+    const h8_real t57 = platform_x*t56;
+    const h8_real t58 = cos_phi[2]*sin_phi[0];
+    const h8_real t59 = H8_R(6.928203230275509)*t36;
+    const h8_real t60 = geometry_a*cos_phi[0];
+    const h8_real t61 = H8_R(13.856406460551018)*t45;
+    const h8_real t62 = geometry_a*sin_phi[0];
+    const h8_real t63 = H8_R(6.928203230275509)*geometry_a;
+    const h8_real t64 = sin_phi[0]*t63;
+    const h8_real t65 = sin_phi[1]*t63;
+    const h8_real t66 = sin_phi[2]*t63;
+    const h8_real t67 = cos_phi[1]*sin_phi[2];
+    const h8_real t68 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
+    const h8_real t69 = cos_phi[0]*t68;
+    const h8_real t70 = H8_R(6.928203230275509)*geometry_r;
+    const h8_real t71 = geometry_r*sin_phi[0];
+    const h8_real t72 = t56*t71;
+    const h8_real t73 = t28*t70;
+    const h8_real t74 = -H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[0]
+        - H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[1]
+        - H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[2]
+        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t28
+        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t28
+        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t28
+        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t28 + cos_phi[1]*t72
+        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t28
+        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t28 + cos_phi[2]*t46*t68
+        + cos_phi[2]*t72 + sin_phi[2]*t50*t70 + t29*t64 + t29*t65 + t29*t66 + t30*t64 + t30*t65
+        + t30*t66 + t49*t69 + t49*t73 + t51*t70 + t67*t69 + t67*t73;
+    const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
+        + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
+        + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
+        + H8_R(13.856406460551018)*geometry_a*geometry_h*platform_x*sin_phi[0]
+        + H8_R(12.0)*geometry_a*geometry_h*platform_y*sin_phi[1]
+        + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
+        + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
+        + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t28
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t28
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t28
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t28
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t28
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t28
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t28
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t28 - geometry_h*t52*t55
+        - H8_R(8.0)*platform_y*t51 + H8_R(20.784609690826528)*platform_z*t29
+        + H8_R(20.784609690826528)*platform_z*t30 - t0*t61 - H8_R(13.856406460551018)*t35*t62
+        - t44*t45 - H8_R(13.856406460551018)*t45*t60 - t46*t48 - t46*t57 - t48*t49 - t52*t54
+        - t53*t59 - t55*t59 - t57*t58 - t6*t61 - t74;
     if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t83 = platform_y*t47;
-    const h8_real t84 = platform_y*t26;
-    const h8_real t85 = -sin_phi3*t84 - t10*t66;
-    const h8_real t86 = geometry_r*t31;
-    const h8_real t87 = geometry_h*t31;
-    const h8_real t88 = -geometry_r*t66 + t6*t86 - t6*t87 + t67;
-    const h8_real t89 = sin_phi2*t84 - t66*t7;
-    const h8_real t90 = geometry_r*sin_phi2;
-    const h8_real t91 = geometry_a*t6;
-    const h8_real t92 = geometry_r*sin_phi3;
-    const h8_real t93 = geometry_h*sin_phi2;
-    const h8_real t94 = geometry_h*sin_phi3;
-    const h8_real t95 = H8_R(2.0)*inv_det_newton;
-    const h8_real newton_step_x = -t95*(-closure_1*(-t32*t66 + t33*t66 + t65*t73 + t73*t80 + t85 + t89 + t90*t91 + t91*t92 - t91*t93 - t91*t94) + closure_2*(t79 + t83 + t85 + t88) + closure_3*(t76 - t83 + t88 + t89));
-    const h8_real t96 = H8_R(2.0)*platform_x;
-    const h8_real t97 = sin_phi2*t96;
-    const h8_real t98 = sin_phi3*t96;
-    const h8_real t99 = H8_R(2.0)*t35;
-    const h8_real t100 = cos_phi1*t99;
-    const h8_real t101 = platform_z*t11 - platform_z*t12 - platform_z*t14 + t31*t96 + t86 - t87;
-    const h8_real newton_step_y = t95*(geometry_a*closure_1*(-cos_phi2*platform_z + cos_phi3*platform_z - sin_phi2*t10 + sin_phi3*t7 - t90 + t92 + t93 - t94 - t97 + t98) + closure_2*(-geometry_a*t98 - platform_z*t10 + sin_phi3*t100 + t101 + t26*t92 - t26*t94 + t78) - closure_3*(-geometry_a*t97 - platform_z*t7 + sin_phi2*t100 + t101 + t26*t90 - t26*t93 + t63));
-    const h8_real t102 = platform_y*t10;
-    const h8_real t103 = cos_phi3*t73;
-    const h8_real t104 = geometry_r*t6;
-    const h8_real t105 = t104*t7;
-    const h8_real t106 = t56*t6;
-    const h8_real t107 = geometry_h*t6;
-    const h8_real t108 = t107*t7;
-    const h8_real t109 = platform_y*t7 + t49*t6;
-    const h8_real t110 = t38*t6;
-    const h8_real t111 = -t110 + t70 + t71;
-    const h8_real t112 = t10*t104 - t10*t107 + t111;
-    const h8_real t113 = t43*t6;
-    const h8_real t114 = t21*t91;
-    const h8_real t115 = t20*t91;
-    const h8_real t116 = platform_y*t14 - t58 + t60;
-    const h8_real t117 = t110 - t70 - t71;
-    const h8_real newton_step_z = t95*(closure_1*(cos_phi2*t103 - t102 + t105 + t106 - t108 + t109 + t112 - t46*t6 + t72) + closure_2*(cos_phi1*t103 + t102 - t106 + t112 - t113 + t114 - t115 + t116 + t69) - closure_3*(-cos_phi1*cos_phi2*t73 - t105 + t108 + t109 + t113 - t114 + t115 + t116 + t117 - t69));
-    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+    const h8_real t75 = t47*t62;
+    const h8_real t76 = H8_R(3.4641016151377544)*platform_z;
+    const h8_real t77 = -t47*t55 - t6*t76;
+    const h8_real t78 = H8_R(3.4641016151377544)*t28;
+    const h8_real t79 = cos_phi[2]*t78;
+    const h8_real t80 = H8_R(3.4641016151377544)*geometry_a;
+    const h8_real t81 = geometry_h*sin_phi[0];
+    const h8_real t82 = t71*t80 - t80*t81;
+    const h8_real t83 = sin_phi[0]*t79 + t82;
+    const h8_real t84 = geometry_h*t76 - H8_R(3.4641016151377544)*platform_z*geometry_r;
+    const h8_real t85 = t46*t78 + t82;
+    const h8_real t86 = -t0*t76 + t47*t53;
+    const h8_real t87 = H8_R(6.928203230275509)*platform_z;
+    const h8_real t88 = H8_R(3.4641016151377544)*geometry_r;
+    const h8_real t89 = H8_R(3.4641016151377544)*geometry_h;
+    const h8_real t90 = sin_phi[1]*t79 + t53*t88 - t53*t89 + t55*t88 - t55*t89 + t67*t78;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t87 - geometry_r*t87 + t77
+        + t86 + t90) + closure_2*(-t75 - t77 - t83 - t84) + closure_3*(t75 - t84 - t85 - t86));
+    const h8_real t91 = H8_R(2.0)*platform_z;
+    const h8_real t92 = t6*t91;
+    const h8_real t93 = H8_R(4.0)*platform_x;
+    const h8_real t94 = t55*t93;
+    const h8_real t95 = -t0*t91 - t53*t93;
+    const h8_real t96 = H8_R(2.0)*t28;
+    const h8_real t97 = geometry_h*t26 - geometry_h*t43 - geometry_r*t26 + geometry_r*t43 - t49*t96
+        + t67*t96;
+    const h8_real t98 = H8_R(6.0)*platform_z;
+    const h8_real t99 = H8_R(4.0)*cos_phi[0];
+    const h8_real t100 = geometry_a*t99;
+    const h8_real t101 = t7*t71 - t7*t81;
+    const h8_real t102 = geometry_h*t98 - platform_z*t100 - geometry_r*t98 + t101 + t62*t93;
+    const h8_real t103 = H8_R(4.0)*t55;
+    const h8_real t104 = t28*t99;
+    const h8_real t105 = -geometry_h*t103 + geometry_r*t103 + sin_phi[2]*t104 + t58*t96;
+    const h8_real t106 = H8_R(4.0)*t53;
+    const h8_real t107 = -geometry_h*t106 + geometry_r*t106 + sin_phi[1]*t104 + t46*t96;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t92 + t94 + t95 + t97)
+        + closure_2*(t102 + t105 - t92 - t94) + closure_3*(-t102 - t107 - t95));
+    const h8_real t108 = H8_R(2.0)*platform_y;
+    const h8_real t109 = t108*t6;
+    const h8_real t110 = H8_R(3.4641016151377544)*t42;
+    const h8_real t111 = t0*t108 + H8_R(3.4641016151377544)*t40;
+    const h8_real t112 = t0*t88;
+    const h8_real t113 = t0*t89;
+    const h8_real t114 = H8_R(3.4641016151377544)*t29;
+    const h8_real t115 = H8_R(3.4641016151377544)*t30;
+    const h8_real t116 = geometry_h*t70;
+    const h8_real t117 = t114 + t115 - t116 + t6*t88 - t6*t89;
+    const h8_real t118 = cos_phi[1]*t79 + t112 - t113 + t117;
+    const h8_real t119 = H8_R(3.4641016151377544)*t35;
+    const h8_real t120 = H8_R(6.0)*platform_y;
+    const h8_real t121 = -geometry_h*t120 + geometry_r*t120 + t47*t60;
+    const h8_real t122 = t60*t88;
+    const h8_real t123 = t60*t89;
+    const h8_real t124 = cos_phi[0]*t79 + t117 + t122 - t123;
+    const h8_real t125 = -cos_phi[0]*cos_phi[1]*t78 - t112 + t113 - t114 - t115 + t116 - t122
+        + t123;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(-t109 + t110 + t111 + t118
+        + H8_R(6.928203230275509)*t35 - t59)
+        + closure_2*(t109 - t110 - t119 + t121 + t124 + H8_R(3.4641016151377544)*t36)
+        + closure_3*(H8_R(3.4641016151377544)*geometry_h*platform_x - t111 - t119 - t121 - t125));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real t118 = platform_y_refined*t11;
-    const h8_real t119 = platform_y_refined*t12;
-    const h8_real t120 = platform_z_refined*t6;
-    const h8_real t121 = geometry_h*t120;
-    const h8_real t122 = t1*t35;
-    const h8_real t123 = t122*t2;
-    const h8_real t124 = t3*t4;
-    const h8_real t125 = platform_x_refined*t3;
-    const h8_real t126 = geometry_h*t91;
-    const h8_real t127 = platform_x_refined*t5;
-    const h8_real t128 = geometry_a*t70;
-    const h8_real t129 = geometry_a*t71;
-    const h8_real t130 = t0*t99;
-    const h8_real t131 = t130*t3;
-    const h8_real t132 = platform_z_refined*t0;
-    const h8_real t133 = platform_z_refined*t2;
-    const h8_real t134 = geometry_a*t133;
-    const h8_real t135 = t134*t6;
-    const h8_real t136 = platform_z_refined*t4;
-    const h8_real t137 = geometry_a*t136;
-    const h8_real t138 = t137*t6;
-    const h8_real t139 = platform_x_refined*t1;
-    const h8_real t140 = t2*t73;
-    const h8_real t141 = t4*t73;
-    const h8_real t142 = geometry_r*t1;
-    const h8_real t143 = geometry_r*t3;
-    const h8_real t144 = t0*t73;
-    const h8_real t145 = geometry_r*t5;
-    const h8_real t146 = t0*t81;
-    const h8_real t147 = t2*t5;
-    const h8_real det_jacobian_p = H8_R(8.0)*geometry_a*geometry_h*platform_x_refined*t1*t6 + H8_R(12.0)*geometry_a*geometry_h*platform_y_refined*t3 + H8_R(8.0)*geometry_a*geometry_h*geometry_r*t1*t6 + H8_R(8.0)*geometry_a*geometry_h*geometry_r*t3*t6 + H8_R(8.0)*geometry_a*geometry_h*geometry_r*t5*t6 + H8_R(4.0)*geometry_a*platform_x_refined*geometry_r*t3*t6 + H8_R(4.0)*geometry_a*platform_x_refined*geometry_r*t5*t6 + H8_R(12.0)*geometry_a*platform_y_refined*geometry_r*t5 + H8_R(8.0)*geometry_a*platform_z_refined*geometry_r*t0*t6 + H8_R(8.0)*geometry_a*platform_z_refined*geometry_r*t2*t6 + H8_R(8.0)*geometry_a*platform_z_refined*geometry_r*t4*t6 - H8_R(4.0)*geometry_a*t118*t5 - H8_R(4.0)*geometry_a*t119*t3 + H8_R(4.0)*geometry_h*t0*t3*t35*t6 + H8_R(4.0)*geometry_h*t0*t35*t5*t6 + H8_R(4.0)*geometry_h*t1*t2*t35*t6 + H8_R(4.0)*geometry_h*t1*t35*t4*t6 + H8_R(4.0)*geometry_h*t2*t35*t5*t6 + H8_R(4.0)*geometry_h*t3*t35*t4*t6 + H8_R(4.0)*platform_x_refined*t2*t35*t5*t6 + H8_R(4.0)*platform_x_refined*t3*t35*t4*t6 + H8_R(8.0)*platform_y_refined*t0*t35*t5 + H8_R(4.0)*platform_y_refined*t1*t35*t4 - H8_R(4.0)*platform_y_refined*t123 - H8_R(4.0)*platform_y_refined*t124*t35 - H8_R(4.0)*platform_y_refined*t131 + H8_R(4.0)*platform_y_refined*t2*t35*t5 + H8_R(4.0)*platform_z_refined*t0*t2*t35*t6 + H8_R(4.0)*platform_z_refined*t0*t35*t4*t6 + H8_R(4.0)*platform_z_refined*t2*t35*t4*t6 + H8_R(12.0)*platform_z_refined*t36*t6 + H8_R(12.0)*platform_z_refined*t37*t6 - H8_R(4.0)*t1*t128 - H8_R(4.0)*t1*t129 - H8_R(4.0)*t1*t2*t4*t81 - H8_R(4.0)*t121*t68 - H8_R(4.0)*t124*t146 - H8_R(4.0)*t125*t126 - H8_R(4.0)*t126*t127 - H8_R(4.0)*t128*t3 - H8_R(4.0)*t128*t5 - H8_R(4.0)*t129*t3 - H8_R(4.0)*t129*t5 - H8_R(4.0)*t132*t33*t91 - H8_R(4.0)*t135*t33 - H8_R(4.0)*t138*t33 - H8_R(4.0)*t139*t140 - H8_R(4.0)*t139*t141 - H8_R(4.0)*t139*t32*t91 - H8_R(4.0)*t140*t142 - H8_R(4.0)*t140*t145 - H8_R(4.0)*t141*t142 - H8_R(4.0)*t141*t143 - H8_R(4.0)*t143*t144 - H8_R(4.0)*t144*t145 - H8_R(4.0)*t146*t147;
+    const h8_real t126 = geometry_h*platform_z_refined;
+    const h8_real t127 = H8_R(4.0)*platform_y_refined;
+    const h8_real t128 = t127*t28;
+    const h8_real t129 = H8_R(12.0)*platform_y_refined;
+    const h8_real t130 = platform_x_refined*sin_phi[0];
+    const h8_real t131 = platform_x_refined*sin_phi[1];
+    const h8_real t132 = geometry_h*t63;
+    const h8_real t133 = platform_x_refined*sin_phi[2];
+    const h8_real t134 = cos_phi[0]*platform_z_refined;
+    const h8_real t135 = H8_R(13.856406460551018)*t126;
+    const h8_real det_jacobian_p = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*
+        platform_z_refined*geometry_r
+        + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z_refined*geometry_r
+        + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z_refined*geometry_r
+        + H8_R(13.856406460551018)*geometry_a*geometry_h*platform_x_refined*sin_phi[0]
+        + H8_R(12.0)*geometry_a*geometry_h*platform_y_refined*sin_phi[1]
+        - H8_R(13.856406460551018)*geometry_a*geometry_h*t134
+        + H8_R(6.928203230275509)*geometry_a*platform_x_refined*geometry_r*sin_phi[1]
+        + H8_R(6.928203230275509)*geometry_a*platform_x_refined*geometry_r*sin_phi[2]
+        - H8_R(13.856406460551018)*geometry_a*platform_x_refined*t71
+        + H8_R(12.0)*geometry_a*platform_y_refined*geometry_r*sin_phi[2]
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z_refined*t28
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z_refined*t28
+        + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]*t28
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z_refined*t28
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x_refined*sin_phi[2]*t28
+        + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]*t28 - cos_phi[1]*t130*t56
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x_refined*sin_phi[1]*t28
+        + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]*t28 - cos_phi[2]*t130*t56
+        - geometry_h*t129*t55 - H8_R(8.0)*platform_y_refined*t51
+        + H8_R(20.784609690826528)*platform_z_refined*t29
+        + H8_R(20.784609690826528)*platform_z_refined*t30 - t0*t135 - t126*t44 - t128*t46 - t128*t49
+        - t129*t54 - t131*t132 - t132*t133 - t135*t6 - t74;
     if (!(H8_FABS(det_jacobian_p) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_jacobian_p = (H8_R(1.0)/(det_jacobian_p));
-    const h8_real t148 = geometry_h*t3;
-    const h8_real t149 = geometry_h*t5;
-    const h8_real t150 = platform_y_refined*t26;
-    const h8_real t151 = -t138 - t150*t5;
-    const h8_real t152 = -t135 + t150*t3;
-    const h8_real t153 = geometry_h*t1;
-    const h8_real t154 = -t132 + t139 - t142 + t153;
-    const h8_real t155 = H8_R(4.0)*inv_det_jacobian_p*t154;
-    const h8_real t156 = geometry_a*t155;
-    J[0] = -t156*(-t120*t32 + t120*t33 + t124*t73 + t143*t91 + t145*t91 + t147*t73 - t148*t91 - t149*t91 + t151 + t152);
-    const h8_real t157 = t1*t150;
-    const h8_real t158 = t122*t4;
-    const h8_real t159 = geometry_a*t142;
-    const h8_real t160 = geometry_a*t153;
-    const h8_real t161 = -geometry_r*t120 + t121 + t159*t6 - t160*t6;
-    const h8_real t162 = H8_R(2.0)*t148;
-    const h8_real t163 = H8_R(2.0)*t143;
-    const h8_real t164 = platform_y_refined*t6;
-    const h8_real t165 = t125 + H8_R(2.0)*t133 - t162 + t163 - t164*t3;
-    const h8_real t166 = inv_det_jacobian_p*t26;
-    const h8_real t167 = t165*t166;
-    J[1] = -t167*(t151 + t157 + t158*t6 + t161);
-    const h8_real t168 = H8_R(2.0)*t149;
-    const h8_real t169 = H8_R(2.0)*t145;
-    const h8_real t170 = t127 + H8_R(2.0)*t136 + t164*t5 - t168 + t169;
-    const h8_real t171 = t166*t170;
-    J[2] = -t171*(t123*t6 + t152 - t157 + t161);
-    const h8_real t172 = H8_R(2.0)*t125;
-    const h8_real t173 = H8_R(2.0)*t127;
-    const h8_real t174 = geometry_a*t4;
-    const h8_real t175 = geometry_a*t2;
-    J[3] = t155*t35*(t133 - t136 + t143 - t145 - t148 + t149 + t172 - t173 + t174*t3 - t175*t5);
-    const h8_real t176 = platform_z_refined*t11 - platform_z_refined*t12 - t132*t26 + t139*t26 + t159 - t160;
-    J[4] = t167*(-geometry_a*t168 + geometry_a*t169 - geometry_a*t173 + t130*t5 - t137 + t158 + t176);
-    J[5] = -t171*(-geometry_a*t162 + geometry_a*t163 - geometry_a*t172 + t123 + t131 - t134 + t176);
-    const h8_real t177 = platform_y_refined*t174;
-    const h8_real t178 = platform_x_refined*t6;
-    const h8_real t179 = t174*t178;
-    const h8_real t180 = t104*t175;
-    const h8_real t181 = t107*t175;
-    const h8_real t182 = platform_y_refined*t175 + t175*t178;
-    const h8_real t183 = t104*t174 - t107*t174 + t111;
-    J[6] = -t156*(t141*t2 - t177 + t178*t32 - t178*t33 + t179 + t180 - t181 + t182 + t183);
-    const h8_real t184 = geometry_h*t178;
-    const h8_real t185 = geometry_r*t178;
-    const h8_real t186 = t0*t91;
-    const h8_real t187 = geometry_r*t186;
-    const h8_real t188 = geometry_h*t186;
-    const h8_real t189 = t0*t150 - t118 + t119;
-    J[7] = t167*(t0*t141 + t177 - t179 + t183 + t184 - t185 + t187 - t188 + t189);
-    J[8] = -t171*(-t0*t140 + t117 - t180 + t181 + t182 - t184 + t185 - t187 + t188 + t189);
-    const h8_real t190 = (H8_R(1.0)/(geometry_b*geometry_b*geometry_b));
-    measures[0] = (H8_R(0.125))*det_jacobian_p*t190;
-    measures[1] = (H8_R(0.25))*t154*t165*t170*t190;
+    const h8_real t136 = H8_R(3.4641016151377544)*platform_z_refined;
+    const h8_real t137 = -platform_y_refined*t103 - t136*t6;
+    const h8_real t138 = platform_y_refined*t106 - t0*t136;
+    const h8_real t139 = -t130 + t134 + t71 - t81;
+    const h8_real t140 = inv_det_jacobian_p*t139*t7;
+    J[0] = -t140*(H8_R(6.928203230275509)*platform_z_refined*geometry_r
+        - H8_R(6.928203230275509)*t126 - t137 - t138 - t90);
+    const h8_real t141 = t127*t62;
+    const h8_real t142 = platform_z_refined*geometry_r;
+    const h8_real t143 = H8_R(3.4641016151377544)*t126 - H8_R(3.4641016151377544)*t142;
+    const h8_real t144 = H8_R(1.7320508075688772)*platform_y_refined;
+    const h8_real t145 = H8_R(2.0)*platform_z_refined;
+    const h8_real t146 = cos_phi[1]*t145 - sin_phi[1]*t144 - sin_phi[1]*t18 + sin_phi[1]*t19 + t131;
+    const h8_real t147 = geometry_a*inv_det_jacobian_p;
+    const h8_real t148 = t146*t147;
+    J[1] = -t148*(t137 + t141 + t143 + t83);
+    const h8_real t149 = cos_phi[2]*t145 + sin_phi[2]*t144 - sin_phi[2]*t18 + sin_phi[2]*t19 + t133;
+    const h8_real t150 = t147*t149;
+    J[2] = -t150*(t138 - t141 + t143 + t85);
+    const h8_real t151 = t145*t6;
+    const h8_real t152 = H8_R(4.0)*geometry_a;
+    const h8_real t153 = t133*t152;
+    const h8_real t154 = -t0*t145 - t131*t152;
+    J[3] = -t140*(-t151 - t153 - t154 - t97);
+    const h8_real t155 = t101 + H8_R(6.0)*t126 + t130*t152 - t134*t152 - H8_R(6.0)*t142;
+    J[4] = -t148*(-t105 + t151 + t153 - t155);
+    J[5] = -t150*(t107 + t154 + t155);
+    const h8_real t156 = H8_R(2.0)*platform_y_refined;
+    const h8_real t157 = t156*t6;
+    const h8_real t158 = H8_R(3.4641016151377544)*platform_x_refined;
+    const h8_real t159 = t158*t6;
+    const h8_real t160 = t0*t156 + t0*t158;
+    J[6] = -t140*(H8_R(6.928203230275509)*geometry_h*platform_x_refined - platform_x_refined*t70
+        - t118 + t157 - t159 - t160);
+    const h8_real t161 = H8_R(3.4641016151377544)*geometry_h*platform_x_refined;
+    const h8_real t162 = H8_R(6.0)*platform_y_refined;
+    const h8_real t163 = -geometry_h*t162 + platform_y_refined*t100 + geometry_r*t162;
+    J[7] = -t148*(H8_R(3.4641016151377544)*platform_x_refined*geometry_r - t124 - t157 + t159 - t161
+        - t163);
+    J[8] = -t150*(platform_x_refined*t88 + t125 + t160 - t161 + t163);
+    const h8_real t164 = (H8_R(1.0)/(geometry_b*geometry_b*geometry_b));
+    measures[0] = (H8_R(0.125))*det_jacobian_p*t164;
+    measures[1] = -H8_R(0.25)*t139*t146*t149*t164;
     return 0;
 }
 
-/* h8_fk_g: 436 mul, 240 add, 4 div, 20 calls. */
-int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], h8_real T[16])
+/* h8_fk_g: 419 mul, 237 add, 4 div, 19 calls. */
+int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real theta[5], int mode,
+            h8_real p[3], h8_real T[16])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
-    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2) && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b) && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3]) && isfinite(theta[4]))) return H8_E_NONFINITE;
-    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001) && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0) && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001) && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0) && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001) && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
+    if (!(isfinite(geometry->L0) && isfinite(geometry->L1) && isfinite(geometry->L2)
+        && isfinite(geometry->L3) && isfinite(geometry->a) && isfinite(geometry->b)
+        && isfinite(geometry->r) && isfinite(geometry->h) && isfinite(phi[0]) && isfinite(phi[1])
+        && isfinite(phi[2]) && isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2])
+        && isfinite(theta[3]) && isfinite(theta[4]))) return H8_E_NONFINITE;
+    if (!(geometry->L0 >= H8_R(0.0) && geometry->L0 <= H8_R(100.0) && geometry->L1 >= H8_R(0.001)
+        && geometry->L1 <= H8_R(100.0) && geometry->L2 >= H8_R(0.001) && geometry->L2 <= H8_R(100.0)
+        && geometry->L3 >= H8_R(0.001) && geometry->L3 <= H8_R(100.0) && geometry->a >= H8_R(0.001)
+        && geometry->a <= H8_R(100.0) && geometry->b >= H8_R(0.001) && geometry->b <= H8_R(100.0)
+        && geometry->r >= H8_R(0.001) && geometry->r <= H8_R(100.0) && geometry->h >= H8_R(0.001)
+        && geometry->h <= H8_R(100.0))) return H8_E_BAD_ARGUMENT;
     if (mode != 1 && mode != -1) return H8_E_BAD_ARGUMENT;
     const h8_real geometry_L0 = geometry->L0;
     const h8_real geometry_L1 = geometry->L1;
@@ -1087,201 +1212,225 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real geometry_b = geometry->b;
     const h8_real geometry_r = geometry->r;
     const h8_real geometry_h = geometry->h;
-    const h8_real phi_0 = phi[0];
-    const h8_real phi_1 = phi[1];
-    const h8_real phi_2 = phi[2];
-    const h8_real theta_0 = theta[0];
-    const h8_real theta_1 = theta[1];
-    const h8_real theta_2 = theta[2];
-    const h8_real theta_3 = theta[3];
-    const h8_real theta_4 = theta[4];
     const h8_real mode_real = (h8_real)mode;
-    const h8_real cos_phi1 = H8_COS(phi_0);
-    const h8_real sin_phi1 = H8_SIN(phi_0);
-    const h8_real cos_phi2 = H8_COS(phi_1);
-    const h8_real sin_phi2 = H8_SIN(phi_1);
-    const h8_real cos_phi3 = H8_COS(phi_2);
-    const h8_real sin_phi3 = H8_SIN(phi_2);
-    const h8_real t0 = H8_SQRT(H8_R(3.0));
-    const h8_real t1 = geometry_a*cos_phi2;
-    const h8_real t2 = -geometry_h + geometry_r;
-    const h8_real t3 = t1 + t2;
-    const h8_real t4 = geometry_a*cos_phi3;
-    const h8_real t5 = H8_R(3.0)*geometry_h;
-    const h8_real t6 = H8_R(3.0)*geometry_r;
-    const h8_real t7 = geometry_a*cos_phi1;
-    const h8_real t8 = H8_R(2.0)*t7;
-    const h8_real t9 = -t5 + t6 + t8;
-    const h8_real t10 = t4 + t9;
-    const h8_real t11 = t2 + t4;
-    const h8_real t12 = t1 + t9;
-    const h8_real det_xy = t0*(t10*t3 + t11*t12);
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, phi, cos_phi, sin_phi);
+    const h8_real t0 = geometry_a*cos_phi[1];
+    const h8_real t1 = H8_R(1.7320508075688772)*t0;
+    const h8_real t2 = H8_R(1.7320508075688772)*geometry_r;
+    const h8_real t3 = H8_R(1.7320508075688772)*geometry_h;
+    const h8_real t4 = t2 - t3;
+    const h8_real t5 = t1 + t4;
+    const h8_real t6 = geometry_a*cos_phi[2];
+    const h8_real t7 = H8_R(2.0)*geometry_a;
+    const h8_real t8 = cos_phi[0]*t7;
+    const h8_real t9 = -H8_R(3.0)*geometry_h + H8_R(3.0)*geometry_r + t8;
+    const h8_real t10 = -t6 - t9;
+    const h8_real t11 = H8_R(1.7320508075688772)*t6;
+    const h8_real t12 = -t11 - t4;
+    const h8_real t13 = t0 + t9;
+    const h8_real t14 = -t13;
+    const h8_real det_xy = -t10*t5 + t12*t14;
     if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t13 = cos_phi3*geometry_r;
-    const h8_real t14 = cos_phi1*geometry_h;
-    const h8_real t15 = cos_phi1*geometry_r;
-    const h8_real t16 = t14 - t15;
-    const h8_real t17 = -cos_phi3*geometry_h + t13 + t16;
-    const h8_real t18 = cos_phi2*geometry_r;
-    const h8_real t19 = -cos_phi2*geometry_h + t16 + t18;
-    const h8_real t20 = H8_R(2.0)*geometry_a;
-    const h8_real t21 = inv_det_xy*t20;
-    const h8_real t22 = t0*t21;
-    const h8_real x0_fk = -t22*(t11*t19 + t17*t3);
-    const h8_real t23 = sin_phi1 - sin_phi2;
-    const h8_real t24 = sin_phi1 - sin_phi3;
-    const h8_real x1_fk = -t22*(t11*t23 + t24*t3);
-    const h8_real y0_fk = -t21*(-t10*t19 + t12*t17);
-    const h8_real y1_fk = t21*(t10*t23 - t12*t24);
+    const h8_real t15 = geometry_r*t8;
+    const h8_real t16 = geometry_h*t8;
+    const h8_real t17 = -t15 + t16;
+    const h8_real t18 = H8_R(2.0)*geometry_h;
+    const h8_real t19 = H8_R(2.0)*geometry_r;
+    const h8_real t20 = -t18*t6 + t19*t6;
+    const h8_real t21 = t17 + t20;
+    const h8_real t22 = -t0*t18 + t0*t19;
+    const h8_real t23 = t17 + t22;
+    const h8_real x0_fk = inv_det_xy*(t12*t23 - t21*t5);
+    const h8_real t24 = sin_phi[0]*t7;
+    const h8_real t25 = H8_R(2.0)*geometry_a*sin_phi[2] - t24;
+    const h8_real t26 = sin_phi[1]*t7;
+    const h8_real t27 = t24 - t26;
+    const h8_real x1_fk = inv_det_xy*(t12*t27 + t25*t5);
+    const h8_real y0_fk = inv_det_xy*(-t10*t23 + t14*t21);
+    const h8_real y1_fk = inv_det_xy*(-t10*t27 + t13*t25);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real t25 = geometry_a*sin_phi1;
-    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - H8_R(2.0)*t25 - H8_R(2.0)*t7*x1_fk + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t26 = H8_R(2.0)*geometry_r;
-    const h8_real t27 = H8_R(2.0)*geometry_h;
-    const h8_real t28 = t14*t20;
-    const h8_real t29 = (geometry_a*geometry_a);
-    const h8_real t30 = (geometry_h*geometry_h);
-    const h8_real t31 = (geometry_r*geometry_r);
-    const h8_real t32 = geometry_h*t26;
-    const h8_real t33 = -(geometry_b*geometry_b) + t29 + t30 + t31 - t32;
-    const h8_real t34 = t15*t20 - t28 + t33;
-    const h8_real quad_c = -t26*x0_fk + t27*x0_fk + t34 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
-    const h8_real t35 = quad_a*quad_c;
-    const h8_real t36 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t35 + t36;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t36 + H8_R(4.0)*H8_FABS(t35)))) return H8_E_UNREACHABLE;
+    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t24 - t8*x1_fk
+        + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
+    const h8_real t28 = (geometry_a*geometry_a);
+    const h8_real t29 = (geometry_h*geometry_h);
+    const h8_real t30 = (geometry_r*geometry_r);
+    const h8_real t31 = -(geometry_b*geometry_b) - geometry_h*t19 + t28 + t29 + t30;
+    const h8_real t32 = t15 - t16 + t31;
+    const h8_real quad_c = t18*x0_fk - t19*x0_fk + t32 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
+    const h8_real t33 = quad_a*quad_c;
+    const h8_real t34 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t33 + t34;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t34 + H8_R(4.0)*H8_FABS(t33)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*(quad_b + root_fk*H8_SIGN(quad_b));
+    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
     if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*(mode_real*H8_FABS(root_z1 - root_z2) + root_z1 + root_z2);
+    const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
+        + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t37 = platform_x*geometry_r;
-    const h8_real t38 = H8_R(2.0)*t37;
-    const h8_real t39 = geometry_h*platform_x;
-    const h8_real t40 = H8_R(2.0)*t39;
-    const h8_real t41 = H8_R(2.0)*t25;
-    const h8_real t42 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t8 - platform_z*t41 + t34 - t38 + t40 + t42;
-    const h8_real t43 = platform_x*t1;
-    const h8_real t44 = platform_y*t0;
-    const h8_real t45 = geometry_h*t44;
-    const h8_real t46 = geometry_r*t44;
-    const h8_real t47 = t1*t27;
-    const h8_real t48 = platform_z*t20;
-    const h8_real t49 = t33 + t37 - t39 + t42;
-    const h8_real closure_2 = -sin_phi2*t48 + t1*t26 - t1*t44 + t43 + t45 - t46 - t47 + t49;
-    const h8_real t50 = platform_x*t4;
-    const h8_real t51 = t27*t4;
-    const h8_real closure_3 = -sin_phi3*t48 + t26*t4 + t4*t44 - t45 + t46 + t49 + t50 - t51;
-    const h8_real t52 = platform_y*t5;
-    const h8_real t53 = geometry_a*sin_phi3;
-    const h8_real t54 = platform_y*t6;
-    const h8_real t55 = geometry_a*sin_phi2;
-    const h8_real t56 = sin_phi1*t29;
-    const h8_real t57 = cos_phi2*t56;
-    const h8_real t58 = platform_y*t29;
-    const h8_real t59 = cos_phi3*sin_phi2;
-    const h8_real t60 = platform_z*t0;
-    const h8_real t61 = geometry_h*t60;
-    const h8_real t62 = H8_R(2.0)*cos_phi1;
-    const h8_real t63 = t0*t39;
-    const h8_real t64 = t0*t30;
-    const h8_real t65 = t0*t31;
-    const h8_real t66 = t0*t38;
-    const h8_real t67 = t0*t29;
-    const h8_real t68 = sin_phi2*t67;
-    const h8_real t69 = sin_phi3*t67;
-    const h8_real t70 = t0*t57;
-    const h8_real t71 = t0*t56;
-    const h8_real t72 = cos_phi3*t56;
-    const h8_real t73 = t0*t72;
-    const h8_real t74 = cos_phi2*sin_phi3;
-    const h8_real t75 = (geometry_a*geometry_a*geometry_a)*t0;
-    const h8_real t76 = cos_phi1*t75;
-    const h8_real det_newton = H8_R(8.0)*geometry_a*cos_phi1*platform_z*geometry_r*t0 + H8_R(8.0)*geometry_a*cos_phi2*platform_z*geometry_r*t0 + H8_R(8.0)*geometry_a*cos_phi3*platform_z*geometry_r*t0 + H8_R(8.0)*geometry_a*geometry_h*platform_x*sin_phi1*t0 + H8_R(12.0)*geometry_a*geometry_h*platform_y*sin_phi2 + H8_R(8.0)*geometry_a*geometry_h*geometry_r*sin_phi1*t0 + H8_R(8.0)*geometry_a*geometry_h*geometry_r*sin_phi2*t0 + H8_R(8.0)*geometry_a*geometry_h*geometry_r*sin_phi3*t0 + H8_R(4.0)*geometry_a*platform_x*geometry_r*sin_phi2*t0 + H8_R(4.0)*geometry_a*platform_x*geometry_r*sin_phi3*t0 + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi3 + H8_R(4.0)*cos_phi1*cos_phi2*platform_z*t0*t29 + H8_R(4.0)*cos_phi1*cos_phi3*platform_z*t0*t29 + H8_R(4.0)*cos_phi1*geometry_h*sin_phi2*t0*t29 + H8_R(4.0)*cos_phi1*geometry_h*sin_phi3*t0*t29 + H8_R(8.0)*cos_phi1*platform_y*sin_phi3*t29 + H8_R(4.0)*cos_phi2*cos_phi3*platform_z*t0*t29 - H8_R(4.0)*cos_phi2*cos_phi3*sin_phi1*t75 + H8_R(4.0)*cos_phi2*geometry_h*sin_phi1*t0*t29 + H8_R(4.0)*cos_phi2*geometry_h*sin_phi3*t0*t29 + H8_R(4.0)*cos_phi2*platform_x*sin_phi3*t0*t29 + H8_R(4.0)*cos_phi2*platform_y*sin_phi3*t29 + H8_R(4.0)*cos_phi3*geometry_h*sin_phi1*t0*t29 + H8_R(4.0)*cos_phi3*geometry_h*sin_phi2*t0*t29 + H8_R(4.0)*cos_phi3*platform_x*sin_phi2*t0*t29 + H8_R(4.0)*cos_phi3*platform_y*sin_phi1*t29 - H8_R(4.0)*platform_x*t70 - H8_R(4.0)*platform_x*t73 - H8_R(4.0)*platform_y*t57 + H8_R(12.0)*platform_z*t0*t30 + H8_R(12.0)*platform_z*t0*t31 - H8_R(24.0)*geometry_r*t61 - H8_R(4.0)*sin_phi2*t58*t62 - H8_R(4.0)*t13*t68 - H8_R(4.0)*t13*t71 - H8_R(4.0)*t15*t68 - H8_R(4.0)*t15*t69 - H8_R(4.0)*t18*t69 - H8_R(4.0)*t18*t71 - H8_R(4.0)*t25*t64 - H8_R(4.0)*t25*t65 - H8_R(4.0)*t25*t66 - H8_R(4.0)*t28*t60 - H8_R(4.0)*t47*t60 - H8_R(4.0)*t51*t60 - H8_R(4.0)*t52*t53 - H8_R(4.0)*t53*t63 - H8_R(4.0)*t53*t64 - H8_R(4.0)*t53*t65 - H8_R(4.0)*t54*t55 - H8_R(4.0)*t55*t63 - H8_R(4.0)*t55*t64 - H8_R(4.0)*t55*t65 - H8_R(4.0)*t58*t59 - H8_R(4.0)*t59*t76 - H8_R(4.0)*t74*t76;
+    const h8_real t35 = platform_x*geometry_r;
+    const h8_real t36 = geometry_h*platform_x;
+    const h8_real t37 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t8 - platform_z*t24 + t32 - H8_R(2.0)*t35 + H8_R(2.0)*t36
+        + t37;
+    const h8_real t38 = platform_y*t3;
+    const h8_real t39 = platform_y*t2;
+    const h8_real t40 = platform_x*t0;
+    const h8_real t41 = t31 + t35 - t36 + t37;
+    const h8_real closure_2 = -platform_y*t1 - platform_z*t26 + t22 + t38 - t39 + t40 + t41;
+    const h8_real t42 = platform_x*t6;
+    const h8_real t43 = sin_phi[2]*t7;
+    const h8_real closure_3 = platform_y*t11 - platform_z*t43 + t20 - t38 + t39 + t41 + t42;
+    const h8_real t44 = geometry_h*geometry_r;
+    const h8_real t45 = geometry_a*platform_z;
+    const h8_real t46 = H8_R(13.856406460551018)*geometry_h;
+    const h8_real t47 = platform_z*t46;
+    const h8_real t48 = H8_R(6.928203230275509)*t36;
+    const h8_real t49 = geometry_a*sin_phi[1];
+    const h8_real t50 = geometry_a*sin_phi[2];
+    const h8_real t51 = geometry_a*sin_phi[0];
+    const h8_real t52 = H8_R(12.0)*platform_y;
+    const h8_real t53 = H8_R(6.928203230275509)*geometry_a;
+    const h8_real t54 = sin_phi[0]*t53;
+    const h8_real t55 = sin_phi[1]*t53;
+    const h8_real t56 = sin_phi[2]*t53;
+    const h8_real t57 = cos_phi[0]*t28;
+    const h8_real t58 = sin_phi[1]*t57;
+    const h8_real t59 = H8_R(6.928203230275509)*geometry_r;
+    const h8_real t60 = cos_phi[1]*sin_phi[0];
+    const h8_real t61 = H8_R(6.928203230275509)*platform_x*t28;
+    const h8_real t62 = t28*t59;
+    const h8_real t63 = cos_phi[1]*sin_phi[2];
+    const h8_real t64 = cos_phi[2]*sin_phi[0];
+    const h8_real t65 = cos_phi[2]*sin_phi[1];
+    const h8_real t66 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
+    const h8_real t67 = cos_phi[0]*t66;
+    const h8_real t68 = H8_R(4.0)*platform_y;
+    const h8_real t69 = t28*t68;
+    const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
+        + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
+        + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
+        + H8_R(13.856406460551018)*geometry_a*geometry_h*platform_x*sin_phi[0]
+        + H8_R(12.0)*geometry_a*geometry_h*platform_y*sin_phi[1]
+        + H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[0]
+        + H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[1]
+        + H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[2]
+        + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
+        + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
+        + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t28
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t28
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t28
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t28
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t28 - cos_phi[0]*t45*t46
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t28
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t28
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t28
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t28
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t28
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t28
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t28
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t28
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t28 - cos_phi[2]*t60*t66 - geometry_h*t50*t52
+        - H8_R(8.0)*platform_y*t58 + H8_R(20.784609690826528)*platform_z*t29
+        + H8_R(20.784609690826528)*platform_z*t30 - H8_R(41.569219381653056)*platform_z*t44
+        - geometry_r*t49*t52 - sin_phi[2]*t57*t59 - t0*t47 - t28*t59*t63 - t29*t54 - t29*t55
+        - t29*t56 - t30*t54 - t30*t55 - t30*t56 - H8_R(13.856406460551018)*t35*t51 - t47*t6
+        - t48*t49 - t48*t50 - t58*t59 - t60*t61 - t60*t62 - t60*t69 - t61*t64 - t62*t64 - t62*t65
+        - t63*t67 - t65*t67 - t65*t69;
     if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t77 = platform_y*t41;
-    const h8_real t78 = platform_y*t20;
-    const h8_real t79 = -sin_phi3*t78 - t4*t60;
-    const h8_real t80 = geometry_r*t25;
-    const h8_real t81 = geometry_h*t25;
-    const h8_real t82 = -geometry_r*t60 + t0*t80 - t0*t81 + t61;
-    const h8_real t83 = sin_phi2*t78 - t1*t60;
-    const h8_real t84 = geometry_r*sin_phi2;
-    const h8_real t85 = geometry_a*t0;
-    const h8_real t86 = geometry_r*sin_phi3;
-    const h8_real t87 = geometry_h*sin_phi2;
-    const h8_real t88 = geometry_h*sin_phi3;
-    const h8_real t89 = H8_R(2.0)*inv_det_newton;
-    const h8_real newton_step_x = -t89*(-closure_1*(-t26*t60 + t27*t60 + t59*t67 + t67*t74 + t79 + t83 + t84*t85 + t85*t86 - t85*t87 - t85*t88) + closure_2*(t73 + t77 + t79 + t82) + closure_3*(t70 - t77 + t82 + t83));
-    const h8_real t90 = H8_R(2.0)*platform_x;
-    const h8_real t91 = sin_phi2*t90;
-    const h8_real t92 = sin_phi3*t90;
-    const h8_real t93 = t29*t62;
-    const h8_real t94 = platform_z*t5 - platform_z*t6 - platform_z*t8 + t25*t90 + t80 - t81;
-    const h8_real newton_step_y = t89*(geometry_a*closure_1*(-cos_phi2*platform_z + cos_phi3*platform_z - sin_phi2*t4 + sin_phi3*t1 - t84 + t86 + t87 - t88 - t91 + t92) + closure_2*(-geometry_a*t92 - platform_z*t4 + sin_phi3*t93 + t20*t86 - t20*t88 + t72 + t94) - closure_3*(-geometry_a*t91 - platform_z*t1 + sin_phi2*t93 + t20*t84 - t20*t87 + t57 + t94));
-    const h8_real t95 = platform_y*t4;
-    const h8_real t96 = cos_phi3*t67;
-    const h8_real t97 = geometry_r*t0;
-    const h8_real t98 = t1*t97;
-    const h8_real t99 = t0*t50;
-    const h8_real t100 = geometry_h*t0;
-    const h8_real t101 = t1*t100;
-    const h8_real t102 = platform_y*t1 + t0*t43;
-    const h8_real t103 = t0*t32;
-    const h8_real t104 = -t100*t4 - t103 + t4*t97 + t64 + t65;
-    const h8_real t105 = t0*t37;
-    const h8_real t106 = t15*t85;
-    const h8_real t107 = t14*t85;
-    const h8_real t108 = platform_y*t8 - t52 + t54;
-    const h8_real newton_step_z = t89*(closure_1*(cos_phi2*t96 - t0*t40 - t101 + t102 + t104 + t66 - t95 + t98 + t99) + closure_2*(cos_phi1*t96 + t104 - t105 + t106 - t107 + t108 + t63 + t95 - t99) - closure_3*(-cos_phi1*cos_phi2*t67 + t101 + t102 + t103 + t105 - t106 + t107 + t108 - t63 - t64 - t65 - t98));
-    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+    const h8_real t70 = t51*t68;
+    const h8_real t71 = H8_R(3.4641016151377544)*t28;
+    const h8_real t72 = cos_phi[2]*t71;
+    const h8_real t73 = H8_R(3.4641016151377544)*platform_z;
+    const h8_real t74 = -t50*t68 - t6*t73;
+    const h8_real t75 = H8_R(3.4641016151377544)*geometry_r;
+    const h8_real t76 = -H8_R(3.4641016151377544)*geometry_a*geometry_h*sin_phi[0] + geometry_h*t73
+        - H8_R(3.4641016151377544)*platform_z*geometry_r + t51*t75;
+    const h8_real t77 = -t0*t73 + t49*t68;
+    const h8_real t78 = H8_R(6.928203230275509)*platform_z;
+    const h8_real t79 = H8_R(3.4641016151377544)*geometry_h;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t78 - geometry_r*t78
+        + sin_phi[1]*t72 + t49*t75 - t49*t79 + t50*t75 - t50*t79 + t63*t71 + t74 + t77)
+        + closure_2*(-sin_phi[0]*t72 - t70 - t74 - t76) + closure_3*(-t60*t71 + t70 - t76 - t77));
+    const h8_real t80 = H8_R(2.0)*t28;
+    const h8_real t81 = H8_R(2.0)*platform_z;
+    const h8_real t82 = t6*t81;
+    const h8_real t83 = H8_R(4.0)*platform_x;
+    const h8_real t84 = t50*t83;
+    const h8_real t85 = -t0*t81 - t49*t83;
+    const h8_real t86 = H8_R(4.0)*t50;
+    const h8_real t87 = H8_R(4.0)*cos_phi[0];
+    const h8_real t88 = t28*t87;
+    const h8_real t89 = H8_R(6.0)*platform_z;
+    const h8_real t90 = -geometry_h*t24 + geometry_h*t89 + geometry_r*t24 - geometry_r*t89 - t45*t87
+        + t51*t83;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t26 - geometry_h*t43
+        - geometry_r*t26 + geometry_r*t43 + t63*t80 - t65*t80 + t82 + t84 + t85)
+        + closure_2*(-geometry_h*t86 + geometry_r*t86 + sin_phi[2]*t88 + t64*t80 - t82 - t84 + t90)
+        + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t49
+        - sin_phi[1]*t88 - t60*t80 - t85 - t90));
+    const h8_real t91 = H8_R(2.0)*platform_y;
+    const h8_real t92 = t6*t91;
+    const h8_real t93 = H8_R(3.4641016151377544)*t42;
+    const h8_real t94 = t0*t79;
+    const h8_real t95 = t0*t91 + H8_R(3.4641016151377544)*t40;
+    const h8_real t96 = H8_R(6.928203230275509)*t44;
+    const h8_real t97 = H8_R(3.4641016151377544)*t29 + H8_R(3.4641016151377544)*t30 + t6*t75
+        - t6*t79 - t96;
+    const h8_real t98 = H8_R(3.4641016151377544)*t35;
+    const h8_real t99 = geometry_a*cos_phi[0];
+    const h8_real t100 = t79*t99;
+    const h8_real t101 = H8_R(6.0)*platform_y;
+    const h8_real t102 = -geometry_h*t101 + geometry_r*t101 + t68*t99;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(cos_phi[1]*t72 + t0*t75
+        + H8_R(6.928203230275509)*t35 - t48 - t92 + t93 - t94 + t95 + t97)
+        + closure_2*(cos_phi[0]*t72 - t100 + t102 + H8_R(3.4641016151377544)*t36 + t75*t99 + t92
+        - t93 + t97 - t98) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
+        + H8_R(3.4641016151377544)*geometry_a*cos_phi[1]*geometry_r
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t28
+        + H8_R(3.4641016151377544)*geometry_h*platform_x - t100 - t102
+        + H8_R(3.4641016151377544)*t29 + H8_R(3.4641016151377544)*t30 - t94 - t95 - t96 - t98));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real cos_theta1 = H8_COS(theta_0);
-    const h8_real sin_theta1 = H8_SIN(theta_0);
-    const h8_real cos_theta2 = H8_COS(theta_1);
-    const h8_real sin_theta2 = H8_SIN(theta_1);
-    const h8_real cos_theta3 = H8_COS(theta_2);
-    const h8_real sin_theta3 = H8_SIN(theta_2);
-    const h8_real cos_theta4 = H8_COS(theta_3);
-    const h8_real sin_theta4 = H8_SIN(theta_3);
-    const h8_real cos_theta5 = H8_COS(theta_4);
-    const h8_real sin_theta5 = H8_SIN(theta_4);
-    const h8_real frame2_r00 = cos_theta1*cos_theta2;
-    const h8_real frame2_r01 = -cos_theta1*sin_theta2;
-    const h8_real frame2_r10 = cos_theta2*sin_theta1;
-    const h8_real frame2_r11 = -sin_theta1*sin_theta2;
-    const h8_real frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3;
-    const h8_real frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3;
-    const h8_real frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3;
-    const h8_real frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3;
-    const h8_real frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2;
-    const h8_real frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3;
+    h8_real cos_theta[5], sin_theta[5];
+    h8_sincos_n(5, theta, cos_theta, sin_theta);
+    const h8_real frame2_r00 = cos_theta[0]*cos_theta[1];
+    const h8_real frame2_r01 = -cos_theta[0]*sin_theta[1];
+    const h8_real frame2_r10 = cos_theta[1]*sin_theta[0];
+    const h8_real frame2_r11 = -sin_theta[0]*sin_theta[1];
+    const h8_real frame3_r00 = cos_theta[2]*frame2_r00 + frame2_r01*sin_theta[2];
+    const h8_real frame3_r01 = cos_theta[2]*frame2_r01 - frame2_r00*sin_theta[2];
+    const h8_real frame3_r10 = cos_theta[2]*frame2_r10 + frame2_r11*sin_theta[2];
+    const h8_real frame3_r11 = cos_theta[2]*frame2_r11 - frame2_r10*sin_theta[2];
+    const h8_real frame3_r20 = cos_theta[1]*sin_theta[2] + cos_theta[2]*sin_theta[1];
+    const h8_real frame3_r21 = cos_theta[1]*cos_theta[2] - sin_theta[1]*sin_theta[2];
     const h8_real frame3_o0 = geometry_L1*frame2_r00;
     const h8_real frame3_o1 = geometry_L1*frame2_r10;
-    const h8_real frame3_o2 = geometry_L1*sin_theta2;
-    const h8_real frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4;
-    const h8_real frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4;
-    const h8_real frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10;
-    const h8_real frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4;
-    const h8_real frame4_r20 = cos_theta4*frame3_r20;
-    const h8_real frame4_r21 = -frame3_r20*sin_theta4;
+    const h8_real frame3_o2 = geometry_L1*sin_theta[1];
+    const h8_real frame4_r00 = cos_theta[3]*frame3_r00 + sin_theta[0]*sin_theta[3];
+    const h8_real frame4_r01 = cos_theta[3]*sin_theta[0] - frame3_r00*sin_theta[3];
+    const h8_real frame4_r10 = -cos_theta[0]*sin_theta[3] + cos_theta[3]*frame3_r10;
+    const h8_real frame4_r11 = -cos_theta[0]*cos_theta[3] - frame3_r10*sin_theta[3];
+    const h8_real frame4_r20 = cos_theta[3]*frame3_r20;
+    const h8_real frame4_r21 = -frame3_r20*sin_theta[3];
     const h8_real frame4_o0 = -geometry_L2*frame3_r01 + frame3_o0;
     const h8_real frame4_o1 = -geometry_L2*frame3_r11 + frame3_o1;
     const h8_real frame4_o2 = -geometry_L2*frame3_r21 + frame3_o2;
-    const h8_real frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5;
-    const h8_real frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5;
-    const h8_real frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5;
-    const h8_real frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5;
-    const h8_real frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5;
-    const h8_real frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5;
+    const h8_real frame5_r00 = cos_theta[4]*frame4_r00 - frame3_r01*sin_theta[4];
+    const h8_real frame5_r01 = -cos_theta[4]*frame3_r01 - frame4_r00*sin_theta[4];
+    const h8_real frame5_r10 = cos_theta[4]*frame4_r10 - frame3_r11*sin_theta[4];
+    const h8_real frame5_r11 = -cos_theta[4]*frame3_r11 - frame4_r10*sin_theta[4];
+    const h8_real frame5_r20 = cos_theta[4]*frame4_r20 - frame3_r21*sin_theta[4];
+    const h8_real frame5_r21 = -cos_theta[4]*frame3_r21 - frame4_r20*sin_theta[4];
     const h8_real frame6_o0 = geometry_L3*frame5_r00 + frame4_o0;
     const h8_real frame6_o1 = geometry_L3*frame5_r10 + frame4_o1;
     const h8_real frame6_o2 = geometry_L3*frame5_r20 + frame4_o2;
