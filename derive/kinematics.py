@@ -8,11 +8,12 @@ from __future__ import annotations
 import sympy as sp
 
 from .parallel import ParallelRobot
-from .program import Array, Let, Output, Program, SharedSteps
+from .builder import Builder
+from .program import Array, Output, Program, SharedSteps
 from .robot import Robot
 from .serial import SerialArm
 from .serial_ik import derive_ik5, serial_ik5_program, serial_ik6_branches_program
-from .trig import cos_sin_symbols, to_cos_sin
+from .trig import to_cos_sin
 
 __all__ = ["exact", "arm_of", "parallel_of", "kinematics_programs", "geometry_programs",
            "GEOMETRY"]
@@ -43,39 +44,21 @@ def parallel_of(robot: Robot) -> ParallelRobot:
     return ParallelRobot(exact(p.a), exact(p.b), exact(p.r), exact(p.h), beta)
 
 
-def _trig_steps(angles, prefix: str, steps: list):
-    """cos/sin of each angle once (shared sin/cos), as Let steps; returns (cos, sin) symbols."""
-    cos, sin = cos_sin_symbols(prefix, len(angles))
-    for a, c, s in zip(angles, cos, sin):
-        steps.append(Let(c, sp.cos(a)))
-        steps.append(Let(s, sp.sin(a)))
-    return cos, sin
-
-
-def _named(value, name: str, steps: list):
-    """``value`` itself if it is trivial (a number or a symbol, possibly negated), else a new
-    Let symbol: known zeros and ones stay known, so no work is done on them."""
-    value = sp.expand(value)
-    if value.is_number or value.is_Symbol or (-value).is_Symbol:
-        return value
-    symbol = sp.Symbol(name, real=True)
-    steps.append(Let(symbol, value))
-    return symbol
-
-
-def frame_chain(arm: SerialArm, cos, sin, steps: list, prefix: str = "frame"):
-    """Append the outward product of the link transforms as Let steps (structure-aware: each
-    entry is one product of the previous frame with a link transform full of known zeros).
+def frame_chain(arm: SerialArm, cos, sin, steps, prefix: str = "frame"):
+    """Append the outward product of the link transforms to ``steps`` (a
+    :class:`hybrid8.builder.Builder` or a step list; structure-aware: each entry is one product
+    of the previous frame with a link transform full of known zeros, named unless trivial).
     Returns (rotations, origins): (7,) of (3, 3) and (7,) of (3,) matrices of expressions for
     frames 0..6 in the arm's base frame."""
+    build = Builder.of(steps)
     rotations = [sp.eye(3)]
     origins = [sp.zeros(3, 1)]
     for i, link in enumerate(arm.link_transforms, start=1):
         link = to_cos_sin(link, arm.theta, cos, sin)
         rotation = rotations[-1] * link[:3, :3]
         origin = origins[-1] + rotations[-1] * link[:3, 3]
-        rotations.append(sp.Matrix(3, 3, lambda r, c: _named(rotation[r, c], f"{prefix}{i}_r{r}{c}", steps)))
-        origins.append(sp.Matrix(3, 1, lambda r, c: _named(origin[r], f"{prefix}{i}_o{r}", steps)))
+        rotations.append(build.matrix(f"{prefix}{i}_r", rotation))
+        origins.append(build.vector(f"{prefix}{i}_o", origin, suffixes="012", sep=""))
     return rotations, origins
 
 
@@ -84,11 +67,11 @@ def serial_fk_program(arm: SerialArm) -> Program:
     program = Program("serial_fk", "Tool pose T_06 in the arm's base frame (paper eqs. 2-4); "
                       "the tool axis is the first column", [theta],
                       [Array("T", (4, 4), "homogeneous tool pose, row-major")])
-    cos, sin = _trig_steps(theta.symbols(), "theta", program.steps)
-    rotations, origins = frame_chain(arm, cos, sin, program.steps)
+    build = Builder(program.steps)
+    cos, sin = build.cos_sin("theta", theta.symbols())
+    rotations, origins = frame_chain(arm, cos, sin, build)
     pose = sp.Matrix.vstack(sp.Matrix.hstack(rotations[6], origins[6]), sp.Matrix([[0, 0, 0, 1]]))
-    for k in range(16):
-        program.steps.append(Output("T", k, pose[k]))
+    build.output("T", pose)
     return program
 
 
@@ -97,16 +80,15 @@ def serial_jacobian_program(arm: SerialArm) -> Program:
     program = Program("serial_jacobian", "Geometric Jacobian of the tool point: rows 0-2 linear "
                       "velocity, rows 3-5 angular velocity, base axes", [theta],
                       [Array("J", (6, 5), "Jacobian, row-major, m/rad and 1")])
-    cos, sin = _trig_steps(theta.symbols(), "theta", program.steps)
-    rotations, origins = frame_chain(arm, cos, sin, program.steps)
+    build = Builder(program.steps)
+    cos, sin = build.cos_sin("theta", theta.symbols())
+    rotations, origins = frame_chain(arm, cos, sin, build)
     # Column i: (z_i x (o_6 - o_i), z_i), z_i the third column of R_0i.
     columns = []
     for i in range(1, 6):
         z = rotations[i][:, 2]
         columns.append(sp.Matrix.vstack(z.cross(origins[6] - origins[i]), z))
-    jac = sp.Matrix.hstack(*columns)
-    for k in range(30):
-        program.steps.append(Output("J", k, jac[k]))
+    build.output("J", sp.Matrix.hstack(*columns))
     return program
 
 
@@ -122,10 +104,10 @@ def serial_singularity_program(arm: SerialArm) -> Program:
                       [Array("measures", (2,), "position and wrist singularity measures, 1")])
     wrist = arm.frames[4][:3, 3]
     det = sp.factor(sp.trigsimp(wrist.jacobian(sp.Matrix(arm.theta[:3])).det()))
-    cos, sin = _trig_steps(theta.symbols(), "theta", program.steps)
+    build = Builder(program.steps)
+    cos, sin = build.cos_sin("theta", theta.symbols())
     scale = arm.L1 * arm.L2 * (arm.L1 + arm.L2)
-    program.steps.append(Output("measures", 0, to_cos_sin(sp.expand_trig(det / scale), arm.theta, cos, sin)))
-    program.steps.append(Output("measures", 1, cos[4]))
+    build.output("measures", [to_cos_sin(sp.expand_trig(det / scale), arm.theta, cos, sin), cos[4]])
     return program
 
 
@@ -136,11 +118,10 @@ def parallel_ik_program(par: ParallelRobot) -> Program:
                       "the line from the base joint to the platform joint)", [p],
                       [Array("phi", (8, 3), "actuator angles per combination, rad", flat=False)],
                       solutions=8)
-    legs = par.ik_steps(p.symbols(), program.steps)
-    for combo in range(8):
-        for i in range(3):
-            c, s = legs[i][(combo >> i) & 1]
-            program.steps.append(Output("phi", 3 * combo + i, sp.atan2(s, c)))
+    build = Builder(program.steps)
+    legs = par.ik_steps(p.symbols(), build)
+    build.output("phi", [sp.atan2(s, c) for combo in range(8)
+                         for c, s in (legs[i][(combo >> i) & 1] for i in range(3))])
     return program
 
 
@@ -149,8 +130,9 @@ def parallel_fk_program(par: ParallelRobot) -> Program:
     program = Program("parallel_fk", "Platform position for actuator angles (intersection of "
                       "three spheres); mode +1 gives the larger Z_p", [phi],
                       [Array("p", (3,), "platform position, m")], int_inputs=["mode"])
-    platform = par.fk_steps(phi.symbols(), sp.Symbol("mode", real=True), program.steps)
-    par.output_platform(platform, program.steps)
+    build = Builder(program.steps)
+    platform = par.fk_steps(phi.symbols(), sp.Symbol("mode", real=True), build)
+    build.output("p", platform)
     return program
 
 
@@ -162,12 +144,12 @@ def parallel_jacobian_program(par: ParallelRobot) -> Program:
                       [phi], [Array("J", (3, 3), "dp/dphi, row-major, m/rad"),
                               Array("measures", (2,), "direct and inverse singularity measures")],
                       int_inputs=["mode"])
-    platform = par.fk_steps(phi.symbols(), sp.Symbol("mode", real=True), program.steps)
-    jac, measures = par.jacobian_steps(phi.symbols(), platform, program.steps)
-    for k in range(9):
-        program.steps.append(Output("J", k, jac[k]))
-    for k in range(2):
-        program.steps.append(Output("measures", k, measures[k]))
+    build = Builder(program.steps)
+    trig = build.cos_sin("phi", phi.symbols())
+    platform = par.fk_steps(phi.symbols(), sp.Symbol("mode", real=True), build, trig)
+    jac, measures = par.jacobian_steps(phi.symbols(), platform, build, trig)
+    build.output("J", jac)
+    build.output("measures", measures)
     return program
 
 
@@ -179,14 +161,15 @@ def fk_program(par: ParallelRobot, arm: SerialArm, L0) -> Program:
                       [Array("p", (3,), "platform position, m"),
                        Array("T", (4, 4), "tool pose in the ground frame, row-major")],
                       int_inputs=["mode"])
-    platform = par.fk_steps(phi.symbols(), sp.Symbol("mode", real=True), program.steps)
-    par.output_platform(platform, program.steps)
-    cos, sin = _trig_steps(theta.symbols(), "theta", program.steps)
-    rotations, origins = frame_chain(arm, cos, sin, program.steps)
+    build = Builder(program.steps)
+    platform = par.fk_steps(phi.symbols(), sp.Symbol("mode", real=True), build)
+    build.output("p", platform)
+    cos, sin = build.cos_sin("theta", theta.symbols())
+    rotations, origins = frame_chain(arm, cos, sin, build)
     offset = sp.Matrix([platform[0], platform[1], platform[2] + L0])
-    pose = sp.Matrix.vstack(sp.Matrix.hstack(rotations[6], origins[6] + offset), sp.Matrix([[0, 0, 0, 1]]))
-    for k in range(16):
-        program.steps.append(Output("T", k, pose[k]))
+    pose = sp.Matrix.vstack(sp.Matrix.hstack(rotations[6], origins[6] + offset),
+                            sp.Matrix([[0, 0, 0, 1]]))
+    build.output("T", pose)
     return program
 
 

@@ -155,9 +155,14 @@ def valid_inputs(name, rng, n):
             "ik6": [p[:n], Tg[:n].reshape(n, 16)]}[name]
 
 
+#: C functions whose NumPy counterpart has another name (NumPy does not shadow builtins).
+NUMPY_NAMES = {"id": "inverse_dynamics"}
+
+
 def numpy_call(name, c_inputs, fn: cbuild.CFunction):
     """Call the NumPy function of the same name with the C inputs (NumPy's order: arrays, then
     int inputs); return (outputs, status or None)."""
+    name = NUMPY_NAMES.get(name, name)
     module = next((m for m in NUMPY_MODULES if name in getattr(m, "__all__", ())), None)
     if module is None:
         pytest.skip(f"{name}: no NumPy counterpart in hybrid8.generated")

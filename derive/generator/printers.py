@@ -1,9 +1,15 @@
-"""Expression printers for C99 and NumPy, and the lowering of operations to lines of code.
+"""Expression printers for C99 and NumPy, the printing of lowered steps as statements, and the
+wrapping of long statements.
 
-C: numbers go through ``H8_R(x)`` (a ``double`` literal, or ``float`` with ``H8_FLOAT``), math
-functions through ``H8_SIN`` etc. (``sin`` or ``sinf``), so nothing is silently computed in the
-other precision. Small integer powers become products; no ``pow`` is ever printed.
+C: numbers go through ``{M}R(x)`` (a ``double`` literal, or ``float`` with ``{M}FLOAT``), math
+functions through ``{M}SIN`` etc. (``sin`` or ``sinf``), so nothing is silently computed in the
+other precision; ``{M}`` is the macro prefix (the upper-case symbol prefix, ``H8_`` by
+default). Small integer powers become products; no ``pow`` is ever printed.
 NumPy: ``np.`` functions on arrays; the same powers rule.
+
+:func:`c_lines` and :func:`numpy_lines` dispatch on the step types of :mod:`hybrid8.program`;
+:func:`wrap` breaks a statement longer than the line width at the operator of least
+parenthesis depth.
 """
 from __future__ import annotations
 
@@ -11,7 +17,13 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.pycode import PythonCodePrinter
 
-__all__ = ["CPrinter", "NumPyPrinter", "c_lines", "numpy_lines", "float_literal"]
+from ..program import Check, CosSin, Let, Normalize, Output, Require, Sqrt
+
+__all__ = ["CPrinter", "NumPyPrinter", "c_lines", "numpy_lines", "numpy_overflow_lines",
+           "float_literal", "wrap", "LINE_WIDTH"]
+
+#: Longest line of any generated file.
+LINE_WIDTH = 100
 
 
 def float_literal(value) -> str:
@@ -25,7 +37,8 @@ def float_literal(value) -> str:
 
 
 class _PowerMixin:
-    """Integer and half-integer powers as products, divisions and square roots."""
+    """Integer and half-integer powers as products, divisions and square roots; numbers
+    through :meth:`_number`."""
 
     sqrt_name = "sqrt"
 
@@ -47,22 +60,6 @@ class _PowerMixin:
                 return f"({self._number(1)}/(" + "*".join([b] * (-n)) + "))"
         raise ValueError(f"unsupported power {expr}")
 
-
-class CPrinter(_PowerMixin, C99CodePrinter):
-    """C99 printer for the generated firmware code (see the module docstring)."""
-
-    sqrt_name = "H8_SQRT"
-    _functions = {"sin": "H8_SIN", "cos": "H8_COS", "atan2": "H8_ATAN2", "sqrt": "H8_SQRT",
-                  "Abs": "H8_FABS", "sign": "H8_SIGN", "angle_plus_pi": "H8_PLUS_PI",
-                  "pi_minus_angle": "H8_PI_MINUS"}
-
-    def __init__(self, rename: dict | None = None):
-        super().__init__({"strict": True})
-        self.rename = rename or {}
-
-    def _number(self, value) -> str:
-        return f"H8_R({float_literal(value)})"
-
     def _print_Symbol(self, expr):
         return self.rename.get(expr.name, expr.name)
 
@@ -78,14 +75,42 @@ class CPrinter(_PowerMixin, C99CodePrinter):
     def _print_NumberSymbol(self, expr):
         return self._number(float(expr))
 
+    def _print(self, expr, **kwargs):
+        # Every applied function through the table (exp, log, tan, ... are refused: no libm name
+        # that would compute in double in a float build, no math.* call on arrays).
+        if isinstance(expr, sp.Function) and not isinstance(expr, sp.Piecewise):
+            return self._print_Function(expr)
+        return super()._print(expr, **kwargs)
+
     def _print_Function(self, expr):
         name = type(expr).__name__
-        if name not in self._functions:
-            raise ValueError(f"function {name} has no C mapping")
-        return f"{self._functions[name]}({', '.join(self._print(a) for a in expr.args)})"
+        if name not in self.functions:
+            raise ValueError(f"function {name} has no {self.language} mapping")
+        return f"{self.functions[name]}({', '.join(self._print(a) for a in expr.args)})"
 
     _print_sin = _print_cos = _print_atan2 = _print_Abs = _print_sign = _print_Function
     _print_angle_plus_pi = _print_pi_minus_angle = _print_Function
+
+
+class CPrinter(_PowerMixin, C99CodePrinter):
+    """C99 printer for the generated firmware code (see the module docstring).
+
+    rename: symbol name -> printed name; macro: the macro prefix (``H8_``)."""
+
+    language = "C"
+
+    def __init__(self, rename: dict | None = None, macro: str = "H8_"):
+        super().__init__({"strict": True})
+        self.rename = rename or {}
+        self.macro = macro
+        self.sqrt_name = f"{macro}SQRT"
+        self.functions = {name: f"{macro}{suffix}" for name, suffix in (
+            ("sin", "SIN"), ("cos", "COS"), ("atan2", "ATAN2"), ("sqrt", "SQRT"),
+            ("Abs", "FABS"), ("sign", "SIGN"), ("angle_plus_pi", "PLUS_PI"),
+            ("pi_minus_angle", "PI_MINUS"))}
+
+    def _number(self, value) -> str:
+        return f"{self.macro}R({float_literal(value)})"
 
     def _print_Piecewise(self, expr):
         (value, condition), (otherwise, default) = expr.args
@@ -97,17 +122,11 @@ class CPrinter(_PowerMixin, C99CodePrinter):
 class NumPyPrinter(_PowerMixin, PythonCodePrinter):
     """NumPy printer for the generated analysis modules."""
 
-    def _print_Piecewise(self, expr):
-        (value, condition), (otherwise, default) = expr.args
-        if default is not sp.true:
-            raise ValueError(f"unsupported Piecewise {expr}")
-        return (f"np.where({self._print(condition)}, {self._print(value)}, "
-                f"{self._print(otherwise)})")
-
+    language = "NumPy"
     sqrt_name = "np.sqrt"
-    _functions = {"sin": "np.sin", "cos": "np.cos", "atan2": "np.arctan2", "sqrt": "np.sqrt",
-                  "Abs": "np.abs", "sign": "_sign", "angle_plus_pi": "_plus_pi",
-                  "pi_minus_angle": "_pi_minus"}
+    functions = {"sin": "np.sin", "cos": "np.cos", "atan2": "np.arctan2", "sqrt": "np.sqrt",
+                 "Abs": "np.abs", "sign": "_sign", "angle_plus_pi": "_plus_pi",
+                 "pi_minus_angle": "_pi_minus"}
 
     def __init__(self, rename: dict | None = None):
         super().__init__({"fully_qualified_modules": False})
@@ -116,82 +135,158 @@ class NumPyPrinter(_PowerMixin, PythonCodePrinter):
     def _number(self, value) -> str:
         return float_literal(value)
 
-    def _print_Symbol(self, expr):
-        return self.rename.get(expr.name, expr.name)
-
-    def _print_Integer(self, expr):
-        return self._number(int(expr))
-
-    def _print_Rational(self, expr):
-        return self._number(float(expr))
-
-    def _print_Float(self, expr):
-        return self._number(float(expr))
-
-    def _print_NumberSymbol(self, expr):
-        return self._number(float(expr))
-
-    def _print_Function(self, expr):
-        name = type(expr).__name__
-        if name not in self._functions:
-            raise ValueError(f"function {name} has no NumPy mapping")
-        return f"{self._functions[name]}({', '.join(self._print(a) for a in expr.args)})"
-
-    _print_sin = _print_cos = _print_atan2 = _print_Abs = _print_sign = _print_Function
-    _print_angle_plus_pi = _print_pi_minus_angle = _print_Function
+    def _print_Piecewise(self, expr):
+        (value, condition), (otherwise, default) = expr.args
+        if default is not sp.true:
+            raise ValueError(f"unsupported Piecewise {expr}")
+        return (f"np.where({self._print(condition)}, {self._print(value)}, "
+                f"{self._print(otherwise)})")
 
 
-def _element(array_shapes: dict, name: str, index: int, flat: bool) -> str:
-    shape = array_shapes[name]
+# --- wrapping ----------------------------------------------------------------------------
+
+_OPENING, _CLOSING = "([{", ")]}"
+# Break before these (a space precedes them in printed code) ...
+_BEFORE = (" + ", " - ", " && ", " || ", " ? ", " : ", " < ", " > ", " <= ", " >= ", " == ")
+
+
+def _candidates(text: str) -> list[tuple[int, int]]:
+    """(position, depth) where ``text`` may be broken: before a binary operator (the space in
+    front of it is dropped), after ", ", and after "*" or "/" as a last resort (depth + 1000).
+    The depth counts the brackets open at the position."""
+    out = []
+    depth = 0
+    for i, char in enumerate(text):
+        if char in _OPENING:
+            depth += 1
+        elif char in _CLOSING:
+            depth -= 1
+        elif char == " ":
+            if text.startswith(_BEFORE, i):
+                out.append((i, depth))
+            elif i > 0 and text[i - 1] == ",":
+                out.append((i, depth))
+        elif char in "*/" and 0 < i < len(text) - 1 and text[i + 1] not in "*/ ":
+            out.append((i + 1, depth + 1000))
+    return out
+
+
+def wrap(statement: str, indent: int, width: int = LINE_WIDTH, python: bool = False) -> list[str]:
+    """``statement`` (one line, without its indentation) as lines that fit ``width`` once
+    indented by ``indent`` spaces: broken at the operator of least bracket depth in the right
+    two thirds of the room (after a product's ``*`` only where there is no operator),
+    continuation lines indented 4 more. ``python``: breaks only inside brackets (implicit line
+    joining), an assignment's right-hand side put in parentheses when it has a break point
+    outside brackets. A statement without a break point stays one line."""
+    room = width - indent
+    if len(statement) <= room:
+        return [statement]
+    if python:
+        head, sep, tail = statement.partition(" = ")
+        if sep and "(" not in head and any(d % 1000 == 0 for _, d in _candidates(tail)):
+            statement = f"{head} = ({tail})"
+    candidates = [(p, d) for p, d in _candidates(statement)
+                  if not (python and d % 1000 == 0)]
+    lines = []
+    start = 0                      # where the current line begins in ``statement``
+    while True:
+        first = start == 0
+        limit = start + (room if first else room - 4)
+        if len(statement) <= limit:
+            break
+        points = [(p, d) for p, d in candidates if start < p <= limit]
+        if not points:
+            break
+        operators = [(p, d) for p, d in points if d < 1000]
+        right = [(p, d) for p, d in operators if p >= start + room // 3]
+        position, _ = min(right or operators or points, key=lambda pd: (pd[1], -pd[0]))
+        lines.append(statement[start:position].rstrip())
+        start = position + (1 if statement[position] == " " else 0)
+    lines.append(statement[start:])
+    return [line if k == 0 else "    " + line for k, line in enumerate(lines)]
+
+
+# --- statements ----------------------------------------------------------------------------
+
+def _element(shape: tuple, name: str, index: int, flat: bool) -> str:
     if flat or len(shape) == 1:
         return f"{name}[{index}]"
     cols = shape[-1]
     return f"{name}[{index // cols}][{index % cols}]"
 
 
-def c_lines(ops, printer: CPrinter, outputs: dict, status_names: dict, real: str,
-            check_outputs: bool = False) -> list[str]:
-    """C statements for lowered ``ops``. ``outputs``: name -> (shape, flat); ``real``: the
-    real type's name; ``check_outputs``: compute the outputs into locals, return OVERFLOW if any
-    is not finite, and only then write them."""
+def c_cos_sin_names(step: CosSin) -> dict[str, str]:
+    """The C names of a CosSin step's symbols: elements of the arrays ``cos_{name}`` and
+    ``sin_{name}`` (printer renames)."""
+    names = {}
+    for k, (c, s) in enumerate(zip(step.cos, step.sin)):
+        names[c.name] = f"cos_{step.name}[{k}]"
+        names[s.name] = f"sin_{step.name}[{k}]"
+    return names
+
+
+def c_lines(steps, printer: CPrinter, outputs: dict, status_names: dict, real: str,
+            check_outputs: bool = False, inputs: dict | None = None) -> list[str]:
+    """C statements (unwrapped, unindented) for lowered ``steps``.
+
+    outputs: name -> (shape, flat, optional); status_names: status -> C macro; real: the real
+    type's name; check_outputs: compute the outputs into locals, return OVERFLOW if any is not
+    finite, and only then write them; inputs: name -> (size, optional) of the input arrays,
+    so that a CosSin of consecutive elements of a required input passes the array itself to
+    the vector kernel ``{prefix}sincos_n`` (else the angles are gathered into a local array).
+    The printer's renames must already hold :func:`c_cos_sin_names` of every CosSin."""
+    inputs = inputs or {}
+    macro = printer.macro
+    prefix = macro.lower()
+    p = printer._print
     lines = []
     pending = []
-    for op in ops:
-        kind = op[0]
-        if kind == "let":
-            boolean = (isinstance(op[2], sp.logic.boolalg.Boolean)         # a CSE'd condition
-                       and not isinstance(op[2], sp.Expr))
-            lines.append(f"const {'int' if boolean else real} {printer._print(op[1])} = "
-                         f"{printer._print(op[2])};")
-        elif kind == "sqrt":
-            name = printer._print(op[1])
-            lines.append(f"const {real} {name}_arg = {printer._print(op[2])};")
-            lines.append(f"if (!({name}_arg >= -H8_SQRT_TOL*({printer._print(op[3])}))) "
-                         f"return {status_names[op[4]]};")
-            lines.append(f"const {real} {name} = ({name}_arg > H8_R(0.0)) ? "
-                         f"H8_SQRT({name}_arg) : H8_R(0.0);")
-        elif kind == "normalize":
-            c, s = printer._print(op[1]), printer._print(op[2])
-            lines.append(f"const {real} {c}_x = {printer._print(op[3])};")
-            lines.append(f"const {real} {c}_y = {printer._print(op[4])};")
-            lines.append(f"const {real} {c}_n = H8_SQRT({c}_x*{c}_x + {c}_y*{c}_y);")
-            lines.append(f"const int {c}_free = !({c}_n > H8_TINY);")
-            lines.append(f"const {real} {c} = {c}_free ? H8_R(1.0) : {c}_x/{c}_n;")
-            lines.append(f"const {real} {s} = {c}_free ? H8_R(0.0) : {c}_y/{c}_n;")
-        elif kind == "require":
-            lines.append(f"if (!(H8_FABS({printer._print(op[1])}) > H8_TINY)) "
-                         f"return {status_names[op[2]]};")
-        elif kind == "check":
-            lines.append(f"if (!({printer._print(op[1])})) return {status_names[op[2]]};")
-        elif kind == "output":
-            shapes = {k: v[0] for k, v in outputs.items()}
-            target = _element(shapes, op[1], op[2], outputs[op[1]][1])
+    for step in steps:
+        if isinstance(step, Let):
+            boolean = (isinstance(step.expr, sp.logic.boolalg.Boolean)      # a CSE'd condition
+                       and not isinstance(step.expr, sp.Expr))
+            lines.append(f"const {'int' if boolean else real} {p(step.symbol)} = {p(step.expr)};")
+        elif isinstance(step, CosSin):
+            n = len(step.angles)
+            source = _input_slice(step.angles, inputs)
+            if source is None:
+                source = f"angles_{step.name}"
+                lines.append(f"const {real} {source}[{n}] = "
+                             f"{{{', '.join(p(a) for a in step.angles)}}};")
+            lines.append(f"{real} cos_{step.name}[{n}], sin_{step.name}[{n}];")
+            lines.append(f"{prefix}sincos_n({n}, {source}, cos_{step.name}, sin_{step.name});")
+        elif isinstance(step, Sqrt):
+            name = p(step.symbol)
+            lines.append(f"const {real} {name}_arg = {p(step.arg)};")
+            lines.append(f"if (!({name}_arg >= -{macro}SQRT_TOL*({p(step.scale)}))) "
+                         f"return {status_names[step.status]};")
+            lines.append(f"const {real} {name} = ({name}_arg > {macro}R(0.0)) ? "
+                         f"{macro}SQRT({name}_arg) : {macro}R(0.0);")
+        elif isinstance(step, Normalize):
+            c, s = p(step.cos), p(step.sin)
+            lines.append(f"const {real} {c}_x = {p(step.x)};")
+            lines.append(f"const {real} {c}_y = {p(step.y)};")
+            lines.append(f"const {real} {c}_n = {macro}SQRT({c}_x*{c}_x + {c}_y*{c}_y);")
+            lines.append(f"const int {c}_free = !({c}_n > {macro}TINY);")
+            lines.append(f"const {real} {c} = {c}_free ? {macro}R(1.0) : {c}_x/{c}_n;")
+            lines.append(f"const {real} {s} = {c}_free ? {macro}R(0.0) : {c}_y/{c}_n;")
+        elif isinstance(step, Require):
+            lines.append(f"if (!({macro}FABS({p(step.expr)}) > {macro}TINY)) "
+                         f"return {status_names[step.status]};")
+        elif isinstance(step, Check):
+            lines.append(f"if (!({p(step.condition)})) return {status_names[step.status]};")
+        elif isinstance(step, Output):
+            shape, flat, optional = outputs[step.array]
+            target = _element(shape, step.array, step.index, flat)
+            guard = f"if ({step.array} != NULL) " if optional else ""
             if check_outputs:
-                local = f"out_{op[1]}_{op[2]}"
-                lines.append(f"const {real} {local} = {printer._print(op[3])};")
-                pending.append((target, local))
+                local = f"out_{step.array}_{step.index}"
+                lines.append(f"const {real} {local} = {p(step.expr)};")
+                pending.append((f"{guard}{target}", local))
             else:
-                lines.append(f"{target} = {printer._print(op[3])};")
+                lines.append(f"{guard}{target} = {p(step.expr)};")
+        else:
+            raise TypeError(f"unknown step {step!r}")
     if pending:
         lines.append("if (!(" + " && ".join(f"isfinite({local})" for _, local in pending)
                      + f")) return {status_names['OVERFLOW']};")
@@ -199,29 +294,51 @@ def c_lines(ops, printer: CPrinter, outputs: dict, status_names: dict, real: str
     return lines
 
 
-def numpy_lines(ops, printer: NumPyPrinter, outputs: dict) -> list[str]:
-    """Python statements for lowered ``ops``: arrays over the batch, ``status`` updated in place
-    (first failure wins), outputs written into preallocated ``(batch..., size)`` arrays."""
+def _input_slice(angles, inputs: dict) -> str | None:
+    """``name`` or ``name + k0`` when ``angles`` are the consecutive elements k0.. of a required
+    input array ``name`` (symbols ``name_k``), else None."""
+    if not all(isinstance(a, sp.Symbol) for a in angles):
+        return None
+    array, _, first = angles[0].name.rpartition("_")
+    if array not in inputs or not first.isdigit() or inputs[array][1]:
+        return None
+    k0 = int(first)
+    if k0 + len(angles) > inputs[array][0]:
+        return None
+    if [a.name for a in angles] != [f"{array}_{k0 + k}" for k in range(len(angles))]:
+        return None
+    return array if k0 == 0 else f"{array} + {k0}"
+
+
+def numpy_lines(steps, printer: NumPyPrinter, outputs: dict) -> list[str]:
+    """Python statements (unwrapped, unindented) for lowered ``steps``: arrays over the batch,
+    ``status`` updated in place (first failure wins), outputs written into preallocated
+    ``(batch..., size)`` arrays. ``outputs``: name -> (shape, flat, optional)."""
+    p = printer._print
     lines = []
-    for op in ops:
-        kind = op[0]
-        if kind == "let":
-            lines.append(f"{printer._print(op[1])} = {printer._print(op[2])}")
-        elif kind == "sqrt":
-            name = printer._print(op[1])
-            lines.append(f"{name}_arg = {printer._print(op[2])}")
-            lines.append(f"_fail(status, ~({name}_arg >= -SQRT_TOL*({printer._print(op[3])})), "
-                         f"{op[4]})")
+    for step in steps:
+        if isinstance(step, Let):
+            lines.append(f"{p(step.symbol)} = {p(step.expr)}")
+        elif isinstance(step, CosSin):
+            for angle, c, s in zip(step.angles, step.cos, step.sin):
+                lines.append(f"{p(c)} = np.cos({p(angle)})")
+                lines.append(f"{p(s)} = np.sin({p(angle)})")
+        elif isinstance(step, Sqrt):
+            name = p(step.symbol)
+            lines.append(f"{name}_arg = {p(step.arg)}")
+            lines.append(f"_fail(status, ~({name}_arg >= -SQRT_TOL*({p(step.scale)})), "
+                         f"{step.status})")
             lines.append(f"{name} = np.sqrt(np.maximum({name}_arg, 0.0))")
-        elif kind == "normalize":
-            c, s = printer._print(op[1]), printer._print(op[2])
-            lines.append(f"{c}, {s} = _normalize({printer._print(op[3])}, {printer._print(op[4])})")
-        elif kind == "require":
-            lines.append(f"_fail(status, ~(np.abs({printer._print(op[1])}) > TINY), {op[2]})")
-        elif kind == "check":
-            lines.append(f"_fail(status, ~({printer._print(op[1])}), {op[2]})")
-        elif kind == "output":
-            lines.append(f"{op[1]}[..., {op[2]}] = {printer._print(op[3])}")
+        elif isinstance(step, Normalize):
+            lines.append(f"{p(step.cos)}, {p(step.sin)} = _normalize({p(step.x)}, {p(step.y)})")
+        elif isinstance(step, Require):
+            lines.append(f"_fail(status, ~(np.abs({p(step.expr)}) > TINY), {step.status})")
+        elif isinstance(step, Check):
+            lines.append(f"_fail(status, ~({p(step.condition)}), {step.status})")
+        elif isinstance(step, Output):
+            lines.append(f"{step.array}[..., {step.index}] = {p(step.expr)}")
+        else:
+            raise TypeError(f"unknown step {step!r}")
     return lines
 
 

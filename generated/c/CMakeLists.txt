@@ -6,17 +6,23 @@
 #     add_subdirectory(path/to/generated/c hybrid8)
 #     target_link_libraries(my_firmware PRIVATE h8_robot)
 # Single precision: set H8_FLOAT=ON (adds the H8_FLOAT definition for the library and
-# everything that links it, so header and source agree on the real type).
+# everything that links it, so header and source agree on the real type; the float build's
+# symbols carry the suffix _f32, so a mismatch fails to link). H8_USE_FMA=ON makes the
+# library's sin/cos kernel use fma()/fmaf(): only for targets with a hardware FMA.
 cmake_minimum_required(VERSION 3.13)
 project(h8_robot LANGUAGES C)
 
 option(H8_FLOAT "build h8_robot with float instead of double" OFF)
+option(H8_USE_FMA "fused multiply-add in h8_robot's sin/cos kernel (hardware FMA only)" OFF)
 
 add_library(h8_robot STATIC h8_robot.c h8_robot_geometry.c)
 target_include_directories(h8_robot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(h8_robot PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 if(H8_FLOAT)
   target_compile_definitions(h8_robot PUBLIC H8_FLOAT)
+endif()
+if(H8_USE_FMA)
+  target_compile_definitions(h8_robot PRIVATE H8_USE_FMA)
 endif()
 find_library(H8_MATH m)
 if(H8_MATH)

@@ -98,7 +98,7 @@
 #define H8_C3 H8_R(2.443315711809948e-5)
 #else
 #define H8_SINCOS_BOUND H8_R(1e5)
-#define H8_SINCOS_BLOCK 8
+#define H8_SINCOS_BLOCK 4
 #define H8_ROUND_MAGIC H8_R(0x1.8p52)           /* 1.5 * 2^52: x + M - M = round(x), |x| < 2^51 */
 #define H8_TWO_OVER_PI H8_R(0x1.45f306dc9c883p-1)
 #define H8_PIO2_1 H8_R(0x1.921fb544p+0)         /* fdlibm pio2_1, pio2_2, pio2_2t: */
@@ -118,11 +118,9 @@
 #define H8_C6 H8_R(-1.13596475577881948265e-11)
 #endif
 
-/* Inlined into every caller (gcc, clang): with n a constant there, the block loop is resolved at
- * compile time (measured: 5 angles in 22 ns instead of 62 ns at -O3 -march=native). */
 #if defined(__GNUC__) || defined(__clang__)
-static inline void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
-    __attribute__((unused, always_inline));
+static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
+    __attribute__((unused));
 #endif
 static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
 {
@@ -350,7 +348,7 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2])
     return 0;
 }
 
-/* h8_serial_ik5: 96 mul, 47 add, 8 div, 23 calls. */
+/* h8_serial_ik5: 102 mul, 48 add, 5 div, 38 calls. */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5])
 {
     if (!(isfinite(point[0]) && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0])
@@ -361,23 +359,35 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     const h8_real axis_0 = axis[0];
     const h8_real axis_1 = axis[1];
     const h8_real axis_2 = axis[2];
-    const h8_real axis_norm_arg = (axis_0*axis_0) + (axis_1*axis_1) + (axis_2*axis_2);
-    if (!(axis_norm_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_BAD_ARGUMENT;
-    const h8_real axis_norm = (axis_norm_arg > H8_R(0.0)) ? H8_SQRT(axis_norm_arg) : H8_R(0.0);
-    if (!(H8_FABS(axis_norm) > H8_TINY)) return H8_E_BAD_ARGUMENT;
-    const h8_real t0 = (H8_R(1.0)/(axis_norm));
-    const h8_real unit_axis_0 = axis_0*t0;
-    const h8_real unit_axis_1 = axis_1*t0;
-    const h8_real unit_axis_2 = axis_2*t0;
+    const h8_real axis_quarter_0 = (H8_R(0.25))*H8_FABS(axis_0);
+    const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
+    const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
+    const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
+    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
+    const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
+    const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
+    const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
+    const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+        + (axis_scaled_2*axis_scaled_2));
+    const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
+    const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
+    const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
+    const h8_real unit_axis_2 = axis_inv_norm*axis_scaled_2;
     const h8_real wrist_0 = point_0 - H8_R(0.14)*unit_axis_0;
     const h8_real wrist_1 = point_1 - H8_R(0.14)*unit_axis_1;
     const h8_real wrist_2 = point_2 - H8_R(0.14)*unit_axis_2;
-    const h8_real cos_theta1_x = wrist_0;
-    const h8_real cos_theta1_y = wrist_1;
-    const h8_real cos_theta1_n = H8_SQRT(cos_theta1_x*cos_theta1_x + cos_theta1_y*cos_theta1_y);
-    const int cos_theta1_free = !(cos_theta1_n > H8_TINY);
-    const h8_real cos_theta1 = cos_theta1_free ? H8_R(1.0) : cos_theta1_x/cos_theta1_n;
-    const h8_real sin_theta1 = cos_theta1_free ? H8_R(0.0) : cos_theta1_y/cos_theta1_n;
+    const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
+    const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
+    const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
+    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
+    const h8_real theta1_xs = theta1_inv_scale*wrist_0;
+    const h8_real theta1_ys = theta1_inv_scale*wrist_1;
+    const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
+    const h8_real t0 = (H8_R(1.0)/(theta1_norm));
+    const int t1 = theta1_scale > H8_R(0.0);
+    const h8_real cos_theta1 = ((t1) ? (t0*theta1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1 = ((t1) ? (t0*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
     const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
         + H8_R(-0.00166464);
@@ -388,127 +398,110 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
     const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
     if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t1 = (H8_R(1.0)/(det_theta2_s0e0));
-    const h8_real t2 = t1*wrist_2;
-    const h8_real t3 = (H8_R(0.37))*t2;
-    const h8_real t4 = cos_theta3_0*t3;
-    const h8_real t5 = (H8_R(0.31))*t1;
-    const h8_real t6 = cos_theta1*wrist_0;
-    const h8_real t7 = sin_theta1*wrist_1;
-    const h8_real t8 = (H8_R(0.37))*t1;
-    const h8_real t9 = sin_theta3_0*t8;
-    const h8_real t10 = t5*t6 + t5*t7 + t6*t9 + t7*t9;
-    const h8_real cos_theta2_s0e0 = t10 - t4;
-    const h8_real t11 = cos_theta3_0*t8;
-    const h8_real t12 = t11*t6 + t11*t7;
-    const h8_real sin_theta2_s0e0 = sin_theta3_0*t3 + t12 + (H8_R(0.31))*t2;
-    const h8_real t13 = sin_theta2_s0e0*unit_axis_2;
-    const h8_real t14 = cos_theta2_s0e0*cos_theta3_0;
-    const h8_real t15 = cos_theta1*unit_axis_0;
-    const h8_real t16 = sin_theta1*unit_axis_1;
-    const h8_real t17 = sin_theta2_s0e0*sin_theta3_0;
-    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t13
-        + t14*t15 + t14*t16 - t15*t17 - t16*t17;
-    const h8_real t18 = cos_theta2_s0e0*sin_theta3_0;
-    const h8_real t19 = cos_theta3_0*sin_theta2_s0e0;
-    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t13
-        - t15*t18 - t15*t19 - t16*t18 - t16*t19;
+    const h8_real t2 = (H8_R(1.0)/(det_theta2_s0e0));
+    const h8_real t3 = t2*wrist_2;
+    const h8_real t4 = (H8_R(0.37))*t3;
+    const h8_real t5 = cos_theta3_0*t4;
+    const h8_real t6 = (H8_R(0.31))*t2;
+    const h8_real t7 = cos_theta1*wrist_0;
+    const h8_real t8 = sin_theta1*wrist_1;
+    const h8_real t9 = (H8_R(0.37))*t2;
+    const h8_real t10 = sin_theta3_0*t9;
+    const h8_real t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8;
+    const h8_real cos_theta2_s0e0 = t11 - t5;
+    const h8_real t12 = cos_theta3_0*t9;
+    const h8_real t13 = t12*t7 + t12*t8;
+    const h8_real sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (H8_R(0.31))*t3;
+    const h8_real cos_theta2_s0e1 = t11 + t5;
+    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t2*wrist_2 - t13
+        + (H8_R(0.31))*t2*wrist_2;
+    const h8_real t14 = sin_theta2_s0e0*unit_axis_2;
+    const h8_real t15 = cos_theta2_s0e0*cos_theta3_0;
+    const h8_real t16 = cos_theta1*unit_axis_0;
+    const h8_real t17 = sin_theta1*unit_axis_1;
+    const h8_real t18 = sin_theta2_s0e0*sin_theta3_0;
+    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t14
+        + t15*t16 + t15*t17 - t16*t18 - t17*t18;
+    const h8_real t19 = cos_theta2_s0e0*sin_theta3_0;
+    const h8_real t20 = cos_theta3_0*sin_theta2_s0e0;
+    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t14
+        - t16*t19 - t16*t20 - t17*t19 - t17*t20;
     const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
-    const h8_real root_theta5_s0e0_arg = H8_R(1.0) - (axis3_1_s0e0*axis3_1_s0e0);
-    if (!(root_theta5_s0e0_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
-    const h8_real root_theta5_s0e0 = (root_theta5_s0e0_arg > H8_R(0.0))
-        ? H8_SQRT(root_theta5_s0e0_arg) : H8_R(0.0);
-    const h8_real cos_theta4_b0_x = axis3_0_s0e0*root_theta5_s0e0;
-    const h8_real cos_theta4_b0_y = axis3_2_s0e0*root_theta5_s0e0;
-    const h8_real cos_theta4_b0_n = H8_SQRT(cos_theta4_b0_x*cos_theta4_b0_x
-        + cos_theta4_b0_y*cos_theta4_b0_y);
-    const int cos_theta4_b0_free = !(cos_theta4_b0_n > H8_TINY);
-    const h8_real cos_theta4_b0 = cos_theta4_b0_free ? H8_R(1.0) : cos_theta4_b0_x/cos_theta4_b0_n;
-    const h8_real sin_theta4_b0 = cos_theta4_b0_free ? H8_R(0.0) : cos_theta4_b0_y/cos_theta4_b0_n;
-    const h8_real cos_theta2_s0e1 = t10 + t4;
-    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t1*wrist_2 + (H8_R(0.31))*t1*wrist_2
-        - t12;
-    const h8_real t20 = sin_theta2_s0e1*unit_axis_2;
-    const h8_real t21 = cos_theta2_s0e1*cos_theta3_0;
-    const h8_real t22 = sin_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t20
-        - t15*t21 - t15*t22 - t16*t21 - t16*t22;
-    const h8_real t23 = cos_theta2_s0e1*sin_theta3_0;
+    const h8_real t21 = (axis3_2_s0e0*axis3_2_s0e0);
+    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t21);
+    const h8_real t22 = sin_theta2_s0e1*unit_axis_2;
+    const h8_real t23 = cos_theta2_s0e1*cos_theta3_0;
+    const h8_real t24 = sin_theta2_s0e1*sin_theta3_0;
+    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t22
+        - t16*t23 - t16*t24 - t17*t23 - t17*t24;
+    const h8_real t25 = cos_theta2_s0e1*sin_theta3_0;
     const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
         - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t20 - t15*t23
-        - t16*t23;
-    const h8_real root_theta5_s0e1_arg = H8_R(1.0) - (axis3_1_s0e1*axis3_1_s0e1);
-    if (!(root_theta5_s0e1_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
-    const h8_real root_theta5_s0e1 = (root_theta5_s0e1_arg > H8_R(0.0))
-        ? H8_SQRT(root_theta5_s0e1_arg) : H8_R(0.0);
-    const h8_real cos_theta4_b2_x = axis3_0_s0e1*root_theta5_s0e1;
-    const h8_real cos_theta4_b2_y = axis3_2_s0e0*root_theta5_s0e1;
-    const h8_real cos_theta4_b2_n = H8_SQRT(cos_theta4_b2_x*cos_theta4_b2_x
-        + cos_theta4_b2_y*cos_theta4_b2_y);
-    const int cos_theta4_b2_free = !(cos_theta4_b2_n > H8_TINY);
-    const h8_real cos_theta4_b2 = cos_theta4_b2_free ? H8_R(1.0) : cos_theta4_b2_x/cos_theta4_b2_n;
-    const h8_real sin_theta4_b2 = cos_theta4_b2_free ? H8_R(0.0) : cos_theta4_b2_y/cos_theta4_b2_n;
-    const h8_real t24 = H8_ATAN2(sin_theta1, cos_theta1);
-    theta[0][0] = t24;
-    const h8_real t25 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
-    theta[0][1] = t25;
-    const h8_real t26 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
-    theta[0][2] = t26;
-    const h8_real t27 = H8_ATAN2(sin_theta4_b0, cos_theta4_b0);
-    theta[0][3] = t27;
-    const h8_real t28 = H8_ATAN2(-axis3_1_s0e0, root_theta5_s0e0);
-    theta[0][4] = t28;
-    const h8_real t29 = H8_PLUS_PI(t24);
-    theta[1][0] = t29;
-    const h8_real t30 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
-    const h8_real t31 = H8_PI_MINUS(t30);
-    theta[1][1] = t31;
-    theta[1][2] = t26;
-    const h8_real t32 = H8_ATAN2(sin_theta4_b2, cos_theta4_b2);
-    const h8_real t33 = H8_PLUS_PI(t32);
-    theta[1][3] = t33;
-    const h8_real t34 = H8_ATAN2(-axis3_1_s0e1, root_theta5_s0e1);
-    theta[1][4] = t34;
-    theta[2][0] = t24;
-    theta[2][1] = t30;
-    const h8_real t35 = H8_PI_MINUS(t26);
-    theta[2][2] = t35;
-    theta[2][3] = t32;
-    theta[2][4] = t34;
-    theta[3][0] = t29;
-    const h8_real t36 = H8_PI_MINUS(t25);
-    theta[3][1] = t36;
-    theta[3][2] = t35;
-    const h8_real t37 = H8_PLUS_PI(t27);
-    theta[3][3] = t37;
-    theta[3][4] = t28;
-    theta[4][0] = t24;
-    theta[4][1] = t25;
-    theta[4][2] = t26;
-    theta[4][3] = t37;
-    const h8_real t38 = H8_PI_MINUS(t28);
-    theta[4][4] = t38;
-    theta[5][0] = t29;
-    theta[5][1] = t31;
-    theta[5][2] = t26;
-    theta[5][3] = t32;
-    const h8_real t39 = H8_PI_MINUS(t34);
-    theta[5][4] = t39;
-    theta[6][0] = t24;
-    theta[6][1] = t30;
-    theta[6][2] = t35;
-    theta[6][3] = t33;
-    theta[6][4] = t39;
-    theta[7][0] = t29;
-    theta[7][1] = t36;
-    theta[7][2] = t35;
-    theta[7][3] = t27;
-    theta[7][4] = t38;
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t22 - t16*t25
+        - t17*t25;
+    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t21);
+    const h8_real t26 = H8_ATAN2(sin_theta1, cos_theta1);
+    theta[0][0] = t26;
+    const h8_real t27 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
+    theta[0][1] = t27;
+    const h8_real t28 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
+    theta[0][2] = t28;
+    const h8_real t29 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e0);
+    const int t30 = cos_theta5_s0e0 > H8_R(0.0);
+    theta[0][3] = ((t30) ? (t29) : (H8_R(0.0)));
+    const h8_real t31 = H8_ATAN2(-axis3_1_s0e0, cos_theta5_s0e0);
+    theta[0][4] = t31;
+    const h8_real t32 = H8_PLUS_PI(t26);
+    theta[1][0] = t32;
+    const h8_real t33 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
+    const h8_real t34 = H8_PI_MINUS(t33);
+    theta[1][1] = t34;
+    theta[1][2] = t28;
+    const h8_real t35 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e1);
+    const h8_real t36 = H8_PLUS_PI(t35);
+    const int t37 = cos_theta5_s0e1 > H8_R(0.0);
+    theta[1][3] = ((t37) ? (t36) : (H8_R(0.0)));
+    const h8_real t38 = H8_ATAN2(-axis3_1_s0e1, cos_theta5_s0e1);
+    theta[1][4] = t38;
+    theta[2][0] = t26;
+    theta[2][1] = t33;
+    const h8_real t39 = H8_PI_MINUS(t28);
+    theta[2][2] = t39;
+    theta[2][3] = ((t37) ? (t35) : (H8_R(0.0)));
+    theta[2][4] = t38;
+    theta[3][0] = t32;
+    const h8_real t40 = H8_PI_MINUS(t27);
+    theta[3][1] = t40;
+    theta[3][2] = t39;
+    const h8_real t41 = H8_PLUS_PI(t29);
+    theta[3][3] = ((t30) ? (t41) : (H8_R(0.0)));
+    theta[3][4] = t31;
+    theta[4][0] = t26;
+    theta[4][1] = t27;
+    theta[4][2] = t28;
+    theta[4][3] = ((t30) ? (t41) : (H8_R(3.141592653589793)));
+    const h8_real t42 = H8_PI_MINUS(t31);
+    theta[4][4] = t42;
+    theta[5][0] = t32;
+    theta[5][1] = t34;
+    theta[5][2] = t28;
+    theta[5][3] = ((t37) ? (H8_PLUS_PI(t36)) : (H8_R(3.141592653589793)));
+    const h8_real t43 = H8_PI_MINUS(t38);
+    theta[5][4] = t43;
+    theta[6][0] = t26;
+    theta[6][1] = t33;
+    theta[6][2] = t39;
+    theta[6][3] = ((t37) ? (t36) : (H8_R(3.141592653589793)));
+    theta[6][4] = t43;
+    theta[7][0] = t32;
+    theta[7][1] = t40;
+    theta[7][2] = t39;
+    theta[7][3] = ((t30) ? (H8_PLUS_PI(t41)) : (H8_R(3.141592653589793)));
+    theta[7][4] = t42;
     return 8;
 }
 
-/* h8_serial_ik5_frames: 120 mul, 61 add, 8 div, 23 calls. */
+/* h8_serial_ik5_frames: 134 mul, 62 add, 7 div, 46 calls. */
 int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5],
                          h8_real zaxis[8][3])
 {
@@ -520,23 +513,35 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real axis_0 = axis[0];
     const h8_real axis_1 = axis[1];
     const h8_real axis_2 = axis[2];
-    const h8_real axis_norm_arg = (axis_0*axis_0) + (axis_1*axis_1) + (axis_2*axis_2);
-    if (!(axis_norm_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_BAD_ARGUMENT;
-    const h8_real axis_norm = (axis_norm_arg > H8_R(0.0)) ? H8_SQRT(axis_norm_arg) : H8_R(0.0);
-    if (!(H8_FABS(axis_norm) > H8_TINY)) return H8_E_BAD_ARGUMENT;
-    const h8_real t0 = (H8_R(1.0)/(axis_norm));
-    const h8_real unit_axis_0 = axis_0*t0;
-    const h8_real unit_axis_1 = axis_1*t0;
-    const h8_real unit_axis_2 = axis_2*t0;
+    const h8_real axis_quarter_0 = (H8_R(0.25))*H8_FABS(axis_0);
+    const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
+    const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
+    const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
+    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
+    const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
+    const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
+    const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
+    const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+        + (axis_scaled_2*axis_scaled_2));
+    const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
+    const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
+    const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
+    const h8_real unit_axis_2 = axis_inv_norm*axis_scaled_2;
     const h8_real wrist_0 = point_0 - H8_R(0.14)*unit_axis_0;
     const h8_real wrist_1 = point_1 - H8_R(0.14)*unit_axis_1;
     const h8_real wrist_2 = point_2 - H8_R(0.14)*unit_axis_2;
-    const h8_real cos_theta1_x = wrist_0;
-    const h8_real cos_theta1_y = wrist_1;
-    const h8_real cos_theta1_n = H8_SQRT(cos_theta1_x*cos_theta1_x + cos_theta1_y*cos_theta1_y);
-    const int cos_theta1_free = !(cos_theta1_n > H8_TINY);
-    const h8_real cos_theta1 = cos_theta1_free ? H8_R(1.0) : cos_theta1_x/cos_theta1_n;
-    const h8_real sin_theta1 = cos_theta1_free ? H8_R(0.0) : cos_theta1_y/cos_theta1_n;
+    const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
+    const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
+    const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
+    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
+    const h8_real theta1_xs = theta1_inv_scale*wrist_0;
+    const h8_real theta1_ys = theta1_inv_scale*wrist_1;
+    const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
+    const h8_real t0 = (H8_R(1.0)/(theta1_norm));
+    const int t1 = theta1_scale > H8_R(0.0);
+    const h8_real cos_theta1 = ((t1) ? (t0*theta1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1 = ((t1) ? (t0*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
     const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
         + H8_R(-0.00166464);
@@ -547,178 +552,634 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
     const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
     if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t1 = (H8_R(1.0)/(det_theta2_s0e0));
-    const h8_real t2 = t1*wrist_2;
-    const h8_real t3 = (H8_R(0.37))*t2;
-    const h8_real t4 = cos_theta3_0*t3;
-    const h8_real t5 = (H8_R(0.31))*t1;
-    const h8_real t6 = cos_theta1*wrist_0;
-    const h8_real t7 = sin_theta1*wrist_1;
-    const h8_real t8 = (H8_R(0.37))*t1;
-    const h8_real t9 = sin_theta3_0*t8;
-    const h8_real t10 = t5*t6 + t5*t7 + t6*t9 + t7*t9;
-    const h8_real cos_theta2_s0e0 = t10 - t4;
-    const h8_real t11 = cos_theta3_0*t8;
-    const h8_real t12 = t11*t6 + t11*t7;
-    const h8_real sin_theta2_s0e0 = sin_theta3_0*t3 + t12 + (H8_R(0.31))*t2;
-    const h8_real t13 = cos_theta2_s0e0*sin_theta3_0;
-    const h8_real t14 = cos_theta3_0*sin_theta2_s0e0;
-    const h8_real t15 = cos_theta2_s0e0*cos_theta3_0;
-    const h8_real t16 = cos_theta1*t15;
-    const h8_real t17 = sin_theta1*t15;
-    const h8_real t18 = sin_theta2_s0e0*sin_theta3_0;
-    const h8_real t19 = cos_theta1*t18;
-    const h8_real t20 = sin_theta1*t18;
-    const h8_real axis3_0_s0e0 = t13*unit_axis_2 + t14*unit_axis_2 + t16*unit_axis_0
-        + t17*unit_axis_1 - t19*unit_axis_0 - t20*unit_axis_1;
-    const h8_real t21 = sin_theta3_0*unit_axis_2;
-    const h8_real t22 = cos_theta1*unit_axis_0;
-    const h8_real t23 = sin_theta1*unit_axis_1;
-    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta2_s0e0*t21
-        - t13*t22 - t13*t23 - t14*t22 - t14*t23;
+    const h8_real t2 = (H8_R(1.0)/(det_theta2_s0e0));
+    const h8_real t3 = t2*wrist_2;
+    const h8_real t4 = (H8_R(0.37))*t3;
+    const h8_real t5 = cos_theta3_0*t4;
+    const h8_real t6 = (H8_R(0.31))*t2;
+    const h8_real t7 = cos_theta1*wrist_0;
+    const h8_real t8 = sin_theta1*wrist_1;
+    const h8_real t9 = (H8_R(0.37))*t2;
+    const h8_real t10 = sin_theta3_0*t9;
+    const h8_real t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8;
+    const h8_real cos_theta2_s0e0 = t11 - t5;
+    const h8_real t12 = cos_theta3_0*t9;
+    const h8_real t13 = t12*t7 + t12*t8;
+    const h8_real sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (H8_R(0.31))*t3;
+    const h8_real cos_theta2_s0e1 = t11 + t5;
+    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t2*wrist_2 - t13
+        + (H8_R(0.31))*t2*wrist_2;
+    const h8_real t14 = cos_theta2_s0e0*sin_theta3_0;
+    const h8_real t15 = cos_theta3_0*sin_theta2_s0e0;
+    const h8_real t16 = cos_theta2_s0e0*cos_theta3_0;
+    const h8_real t17 = cos_theta1*t16;
+    const h8_real t18 = sin_theta1*t16;
+    const h8_real t19 = sin_theta2_s0e0*sin_theta3_0;
+    const h8_real t20 = cos_theta1*t19;
+    const h8_real t21 = sin_theta1*t19;
+    const h8_real axis3_0_s0e0 = t14*unit_axis_2 + t15*unit_axis_2 + t17*unit_axis_0
+        + t18*unit_axis_1 - t20*unit_axis_0 - t21*unit_axis_1;
+    const h8_real t22 = sin_theta3_0*unit_axis_2;
+    const h8_real t23 = cos_theta1*unit_axis_0;
+    const h8_real t24 = sin_theta1*unit_axis_1;
+    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta2_s0e0*t22
+        - t14*t23 - t14*t24 - t15*t23 - t15*t24;
     const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
-    const h8_real root_theta5_s0e0_arg = H8_R(1.0) - (axis3_1_s0e0*axis3_1_s0e0);
-    if (!(root_theta5_s0e0_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
-    const h8_real root_theta5_s0e0 = (root_theta5_s0e0_arg > H8_R(0.0))
-        ? H8_SQRT(root_theta5_s0e0_arg) : H8_R(0.0);
-    const h8_real cos_theta4_b0_x = axis3_0_s0e0*root_theta5_s0e0;
-    const h8_real cos_theta4_b0_y = axis3_2_s0e0*root_theta5_s0e0;
-    const h8_real cos_theta4_b0_n = H8_SQRT(cos_theta4_b0_x*cos_theta4_b0_x
-        + cos_theta4_b0_y*cos_theta4_b0_y);
-    const int cos_theta4_b0_free = !(cos_theta4_b0_n > H8_TINY);
-    const h8_real cos_theta4_b0 = cos_theta4_b0_free ? H8_R(1.0) : cos_theta4_b0_x/cos_theta4_b0_n;
-    const h8_real sin_theta4_b0 = cos_theta4_b0_free ? H8_R(0.0) : cos_theta4_b0_y/cos_theta4_b0_n;
-    const h8_real cos_theta2_s0e1 = t10 + t4;
-    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t1*wrist_2 + (H8_R(0.31))*t1*wrist_2
-        - t12;
-    const h8_real t24 = cos_theta2_s0e1*cos_theta3_0;
-    const h8_real t25 = cos_theta1*t24;
-    const h8_real t26 = sin_theta2_s0e1*sin_theta3_0;
-    const h8_real t27 = cos_theta1*t26;
-    const h8_real t28 = sin_theta1*t24;
-    const h8_real t29 = sin_theta1*t26;
+    const h8_real t25 = (axis3_2_s0e0*axis3_2_s0e0);
+    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t25);
+    const h8_real t26 = (H8_R(1.0)/(cos_theta5_s0e0));
+    const h8_real t27 = axis3_0_s0e0*t26;
+    const int t28 = cos_theta5_s0e0 > H8_R(0.0);
+    const h8_real cos_theta4_s0e0 = ((t28) ? (t27) : (H8_R(1.0)));
+    const h8_real t29 = axis3_2_s0e0*t26;
+    const h8_real sin_theta4_s0e0 = ((t28) ? (t29) : (H8_R(0.0)));
+    const h8_real t30 = cos_theta2_s0e1*cos_theta3_0;
+    const h8_real t31 = cos_theta1*t30;
+    const h8_real t32 = sin_theta2_s0e1*sin_theta3_0;
+    const h8_real t33 = cos_theta1*t32;
+    const h8_real t34 = sin_theta1*t30;
+    const h8_real t35 = sin_theta1*t32;
     const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2
-        - cos_theta3_0*sin_theta2_s0e1*unit_axis_2 - t25*unit_axis_0 - t27*unit_axis_0
-        - t28*unit_axis_1 - t29*unit_axis_1;
-    const h8_real t30 = cos_theta2_s0e1*sin_theta3_0;
+        - cos_theta3_0*sin_theta2_s0e1*unit_axis_2 - t31*unit_axis_0 - t33*unit_axis_0
+        - t34*unit_axis_1 - t35*unit_axis_1;
+    const h8_real t36 = cos_theta2_s0e1*sin_theta3_0;
     const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
         - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t21 - t22*t30
-        - t23*t30;
-    const h8_real root_theta5_s0e1_arg = H8_R(1.0) - (axis3_1_s0e1*axis3_1_s0e1);
-    if (!(root_theta5_s0e1_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
-    const h8_real root_theta5_s0e1 = (root_theta5_s0e1_arg > H8_R(0.0))
-        ? H8_SQRT(root_theta5_s0e1_arg) : H8_R(0.0);
-    const h8_real cos_theta4_b2_x = axis3_0_s0e1*root_theta5_s0e1;
-    const h8_real cos_theta4_b2_y = axis3_2_s0e0*root_theta5_s0e1;
-    const h8_real cos_theta4_b2_n = H8_SQRT(cos_theta4_b2_x*cos_theta4_b2_x
-        + cos_theta4_b2_y*cos_theta4_b2_y);
-    const int cos_theta4_b2_free = !(cos_theta4_b2_n > H8_TINY);
-    const h8_real cos_theta4_b2 = cos_theta4_b2_free ? H8_R(1.0) : cos_theta4_b2_x/cos_theta4_b2_n;
-    const h8_real sin_theta4_b2 = cos_theta4_b2_free ? H8_R(0.0) : cos_theta4_b2_y/cos_theta4_b2_n;
-    const h8_real t31 = H8_ATAN2(sin_theta1, cos_theta1);
-    theta[0][0] = t31;
-    const h8_real t32 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
-    theta[0][1] = t32;
-    const h8_real t33 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
-    theta[0][2] = t33;
-    const h8_real t34 = H8_ATAN2(sin_theta4_b0, cos_theta4_b0);
-    theta[0][3] = t34;
-    const h8_real t35 = H8_ATAN2(-axis3_1_s0e0, root_theta5_s0e0);
-    theta[0][4] = t35;
-    const h8_real t36 = H8_PLUS_PI(t31);
-    theta[1][0] = t36;
-    const h8_real t37 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
-    const h8_real t38 = H8_PI_MINUS(t37);
-    theta[1][1] = t38;
-    theta[1][2] = t33;
-    const h8_real t39 = H8_ATAN2(sin_theta4_b2, cos_theta4_b2);
-    const h8_real t40 = H8_PLUS_PI(t39);
-    theta[1][3] = t40;
-    const h8_real t41 = H8_ATAN2(-axis3_1_s0e1, root_theta5_s0e1);
-    theta[1][4] = t41;
-    theta[2][0] = t31;
-    theta[2][1] = t37;
-    const h8_real t42 = H8_PI_MINUS(t33);
-    theta[2][2] = t42;
-    theta[2][3] = t39;
-    theta[2][4] = t41;
-    theta[3][0] = t36;
-    const h8_real t43 = H8_PI_MINUS(t32);
-    theta[3][1] = t43;
-    theta[3][2] = t42;
-    const h8_real t44 = H8_PLUS_PI(t34);
-    theta[3][3] = t44;
-    theta[3][4] = t35;
-    theta[4][0] = t31;
-    theta[4][1] = t32;
-    theta[4][2] = t33;
-    theta[4][3] = t44;
-    const h8_real t45 = H8_PI_MINUS(t35);
-    theta[4][4] = t45;
-    theta[5][0] = t36;
-    theta[5][1] = t38;
-    theta[5][2] = t33;
-    theta[5][3] = t39;
-    const h8_real t46 = H8_PI_MINUS(t41);
-    theta[5][4] = t46;
-    theta[6][0] = t31;
-    theta[6][1] = t37;
-    theta[6][2] = t42;
-    theta[6][3] = t40;
-    theta[6][4] = t46;
-    theta[7][0] = t36;
-    theta[7][1] = t43;
-    theta[7][2] = t42;
-    theta[7][3] = t34;
-    theta[7][4] = t45;
-    const h8_real t47 = cos_theta4_b0*sin_theta1;
-    const h8_real t48 = t16 - t19;
-    const h8_real t49 = -sin_theta4_b0*t48 + t47;
-    zaxis[0][0] = -t49;
-    const h8_real t50 = cos_theta1*cos_theta4_b0;
-    const h8_real t51 = t17 - t20;
-    const h8_real t52 = sin_theta4_b0*t51 + t50;
-    zaxis[0][1] = t52;
-    const h8_real t53 = t13 + t14;
-    const h8_real t54 = sin_theta4_b0*t53;
-    zaxis[0][2] = t54;
-    const h8_real t55 = cos_theta4_b2*sin_theta1;
-    const h8_real t56 = t25 + t27;
-    const h8_real t57 = sin_theta4_b2*t56 + t55;
-    zaxis[1][0] = -t57;
-    const h8_real t58 = cos_theta1*cos_theta4_b2;
-    const h8_real t59 = t28 + t29;
-    const h8_real t60 = -sin_theta4_b2*t59 + t58;
-    zaxis[1][1] = t60;
-    const h8_real t61 = -cos_theta3_0*sin_theta2_s0e1 + t30;
-    const h8_real t62 = -sin_theta4_b2*t61;
-    zaxis[1][2] = -t62;
-    const h8_real t63 = sin_theta4_b2*t56 + t55;
-    zaxis[2][0] = -t63;
-    const h8_real t64 = -sin_theta4_b2*t59 + t58;
-    zaxis[2][1] = t64;
-    const h8_real t65 = sin_theta4_b2*t61;
-    zaxis[2][2] = t65;
-    const h8_real t66 = -sin_theta4_b0*t48 + t47;
-    zaxis[3][0] = -t66;
-    const h8_real t67 = sin_theta4_b0*t51 + t50;
-    zaxis[3][1] = t67;
-    const h8_real t68 = -sin_theta4_b0*t53;
-    zaxis[3][2] = -t68;
-    zaxis[4][0] = t49;
-    zaxis[4][1] = -t52;
-    zaxis[4][2] = -t54;
-    zaxis[5][0] = t57;
-    zaxis[5][1] = -t60;
-    zaxis[5][2] = t62;
-    zaxis[6][0] = t63;
-    zaxis[6][1] = -t64;
-    zaxis[6][2] = -t65;
-    zaxis[7][0] = t66;
-    zaxis[7][1] = -t67;
-    zaxis[7][2] = t68;
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t22 - t23*t36
+        - t24*t36;
+    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t25);
+    const h8_real t37 = (H8_R(1.0)/(cos_theta5_s0e1));
+    const h8_real t38 = axis3_0_s0e1*t37;
+    const int t39 = cos_theta5_s0e1 > H8_R(0.0);
+    const h8_real cos_theta4_s0e1 = ((t39) ? (t38) : (H8_R(1.0)));
+    const h8_real t40 = axis3_2_s0e0*t37;
+    const h8_real sin_theta4_s0e1 = ((t39) ? (t40) : (H8_R(0.0)));
+    const h8_real cos_theta4_s1e0 = ((t39) ? (-t38) : (H8_R(1.0)));
+    const h8_real sin_theta4_s1e0 = ((t39) ? (-t40) : (H8_R(0.0)));
+    const h8_real cos_theta4_s1e1 = ((t28) ? (-t27) : (H8_R(1.0)));
+    const h8_real sin_theta4_s1e1 = ((t28) ? (-t29) : (H8_R(0.0)));
+    const h8_real t41 = H8_ATAN2(sin_theta1, cos_theta1);
+    theta[0][0] = t41;
+    const h8_real t42 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
+    theta[0][1] = t42;
+    const h8_real t43 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
+    theta[0][2] = t43;
+    const h8_real t44 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e0);
+    theta[0][3] = ((t28) ? (t44) : (H8_R(0.0)));
+    const h8_real t45 = H8_ATAN2(-axis3_1_s0e0, cos_theta5_s0e0);
+    theta[0][4] = t45;
+    const h8_real t46 = H8_PLUS_PI(t41);
+    theta[1][0] = t46;
+    const h8_real t47 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
+    const h8_real t48 = H8_PI_MINUS(t47);
+    theta[1][1] = t48;
+    theta[1][2] = t43;
+    const h8_real t49 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e1);
+    const h8_real t50 = H8_PLUS_PI(t49);
+    theta[1][3] = ((t39) ? (t50) : (H8_R(0.0)));
+    const h8_real t51 = H8_ATAN2(-axis3_1_s0e1, cos_theta5_s0e1);
+    theta[1][4] = t51;
+    theta[2][0] = t41;
+    theta[2][1] = t47;
+    const h8_real t52 = H8_PI_MINUS(t43);
+    theta[2][2] = t52;
+    theta[2][3] = ((t39) ? (t49) : (H8_R(0.0)));
+    theta[2][4] = t51;
+    theta[3][0] = t46;
+    const h8_real t53 = H8_PI_MINUS(t42);
+    theta[3][1] = t53;
+    theta[3][2] = t52;
+    const h8_real t54 = H8_PLUS_PI(t44);
+    theta[3][3] = ((t28) ? (t54) : (H8_R(0.0)));
+    theta[3][4] = t45;
+    theta[4][0] = t41;
+    theta[4][1] = t42;
+    theta[4][2] = t43;
+    theta[4][3] = ((t28) ? (t54) : (H8_R(3.141592653589793)));
+    const h8_real t55 = H8_PI_MINUS(t45);
+    theta[4][4] = t55;
+    theta[5][0] = t46;
+    theta[5][1] = t48;
+    theta[5][2] = t43;
+    theta[5][3] = ((t39) ? (H8_PLUS_PI(t50)) : (H8_R(3.141592653589793)));
+    const h8_real t56 = H8_PI_MINUS(t51);
+    theta[5][4] = t56;
+    theta[6][0] = t41;
+    theta[6][1] = t47;
+    theta[6][2] = t52;
+    theta[6][3] = ((t39) ? (t50) : (H8_R(3.141592653589793)));
+    theta[6][4] = t56;
+    theta[7][0] = t46;
+    theta[7][1] = t53;
+    theta[7][2] = t52;
+    theta[7][3] = ((t28) ? (H8_PLUS_PI(t54)) : (H8_R(3.141592653589793)));
+    theta[7][4] = t55;
+    const h8_real t57 = t17 - t20;
+    const h8_real t58 = cos_theta4_s0e0*sin_theta1 - sin_theta4_s0e0*t57;
+    zaxis[0][0] = -t58;
+    const h8_real t59 = t18 - t21;
+    const h8_real t60 = cos_theta1*cos_theta4_s0e0 + sin_theta4_s0e0*t59;
+    zaxis[0][1] = t60;
+    const h8_real t61 = t14 + t15;
+    const h8_real t62 = sin_theta4_s0e0*t61;
+    zaxis[0][2] = t62;
+    const h8_real t63 = t31 + t33;
+    const h8_real t64 = cos_theta4_s1e0*sin_theta1 + sin_theta4_s1e0*t63;
+    zaxis[1][0] = t64;
+    const h8_real t65 = t34 + t35;
+    const h8_real t66 = cos_theta1*cos_theta4_s1e0 - sin_theta4_s1e0*t65;
+    zaxis[1][1] = -t66;
+    const h8_real t67 = -cos_theta3_0*sin_theta2_s0e1 + t36;
+    const h8_real t68 = -sin_theta4_s1e0*t67;
+    zaxis[1][2] = t68;
+    const h8_real t69 = cos_theta4_s0e1*sin_theta1 + sin_theta4_s0e1*t63;
+    zaxis[2][0] = -t69;
+    const h8_real t70 = cos_theta1*cos_theta4_s0e1 - sin_theta4_s0e1*t65;
+    zaxis[2][1] = t70;
+    const h8_real t71 = sin_theta4_s0e1*t67;
+    zaxis[2][2] = t71;
+    const h8_real t72 = cos_theta4_s1e1*sin_theta1 - sin_theta4_s1e1*t57;
+    zaxis[3][0] = t72;
+    const h8_real t73 = cos_theta1*cos_theta4_s1e1 + sin_theta4_s1e1*t59;
+    zaxis[3][1] = -t73;
+    const h8_real t74 = -sin_theta4_s1e1*t61;
+    zaxis[3][2] = t74;
+    zaxis[4][0] = t58;
+    zaxis[4][1] = -t60;
+    zaxis[4][2] = -t62;
+    zaxis[5][0] = -t64;
+    zaxis[5][1] = t66;
+    zaxis[5][2] = -t68;
+    zaxis[6][0] = t69;
+    zaxis[6][1] = -t70;
+    zaxis[6][2] = -t71;
+    zaxis[7][0] = -t72;
+    zaxis[7][1] = t73;
+    zaxis[7][2] = -t74;
     return 8;
+}
+
+/* h8_serial_ik6_branches: 403 mul, 218 add, 31 div, 135 calls. */
+int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4],
+                           h8_real deviation[4], h8_real distance[4])
+{
+    if (!(isfinite(T[0]) && isfinite(T[1]) && isfinite(T[2]) && isfinite(T[3]) && isfinite(T[4])
+        && isfinite(T[5]) && isfinite(T[6]) && isfinite(T[7]) && isfinite(T[8]) && isfinite(T[9])
+        && isfinite(T[10]) && isfinite(T[11]) && isfinite(T[12]) && isfinite(T[13])
+        && isfinite(T[14]) && isfinite(T[15]))) return H8_E_NONFINITE;
+    const h8_real T_0 = T[0];
+    const h8_real T_1 = T[1];
+    const h8_real T_2 = T[2];
+    const h8_real T_3 = T[3];
+    const h8_real T_4 = T[4];
+    const h8_real T_5 = T[5];
+    const h8_real T_6 = T[6];
+    const h8_real T_7 = T[7];
+    const h8_real T_8 = T[8];
+    const h8_real T_9 = T[9];
+    const h8_real T_10 = T[10];
+    const h8_real T_11 = T[11];
+    const h8_real axis_quarter_0 = (H8_R(0.25))*H8_FABS(T_0);
+    const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(T_4);
+    const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(T_8);
+    const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
+    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
+    const h8_real axis_scaled_0 = T_0*axis_inv_scale;
+    const h8_real axis_scaled_1 = T_4*axis_inv_scale;
+    const h8_real axis_scaled_2 = T_8*axis_inv_scale;
+    const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+        + (axis_scaled_2*axis_scaled_2));
+    const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
+    const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
+    const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
+    const h8_real unit_axis_2 = axis_inv_norm*axis_scaled_2;
+    const h8_real wrist_0 = T_3 - H8_R(0.14)*unit_axis_0;
+    const h8_real wrist_1 = T_7 - H8_R(0.14)*unit_axis_1;
+    const h8_real wrist_2 = T_11 - H8_R(0.14)*unit_axis_2;
+    const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
+    const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
+    const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
+    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
+    const h8_real theta1_xs = theta1_inv_scale*wrist_0;
+    const h8_real theta1_ys = theta1_inv_scale*wrist_1;
+    const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
+    const h8_real t0 = (H8_R(1.0)/(theta1_norm));
+    const int t1 = theta1_scale > H8_R(0.0);
+    const h8_real cos_theta1 = ((t1) ? (t0*theta1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1 = ((t1) ? (t0*theta1_ys) : (H8_R(0.0)));
+    const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
+    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
+        + H8_R(-0.00166464);
+    if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(0.05262436)))) return H8_E_UNREACHABLE;
+    const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg)
+        : H8_R(0.0);
+    const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
+    const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
+    const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
+    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
+    const h8_real t2 = (H8_R(1.0)/(det_theta2_s0e0));
+    const h8_real t3 = t2*wrist_2;
+    const h8_real t4 = (H8_R(0.37))*t3;
+    const h8_real t5 = cos_theta3_0*t4;
+    const h8_real t6 = (H8_R(0.31))*t2;
+    const h8_real t7 = cos_theta1*wrist_0;
+    const h8_real t8 = sin_theta1*wrist_1;
+    const h8_real t9 = (H8_R(0.37))*t2;
+    const h8_real t10 = sin_theta3_0*t9;
+    const h8_real t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8;
+    const h8_real cos_theta2_s0e0 = t11 - t5;
+    const h8_real t12 = cos_theta3_0*t9;
+    const h8_real t13 = t12*t7 + t12*t8;
+    const h8_real sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (H8_R(0.31))*t3;
+    const h8_real cos_theta2_s0e1 = t11 + t5;
+    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t2*wrist_2 - t13
+        + (H8_R(0.31))*t2*wrist_2;
+    const h8_real cos_theta23p_s0e0 = cos_theta2_s0e0*cos_theta3_0 - sin_theta2_s0e0*sin_theta3_0;
+    const h8_real sin_theta23p_s0e0 = cos_theta2_s0e0*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e0;
+    const h8_real t14 = (T_2*T_2);
+    const h8_real t15 = (sin_theta23p_s0e0*sin_theta23p_s0e0);
+    const h8_real t16 = (T_6*T_6);
+    const h8_real r2_shoulder_s0e0 = t14*t15 + t15*t16;
+    const h8_real t17 = (T_10*T_10);
+    const h8_real disc_shoulder_s0e0 = -(cos_theta23p_s0e0*cos_theta23p_s0e0)*t17
+        + r2_shoulder_s0e0;
+    const h8_real root_shoulder_s0e0 = ((disc_shoulder_s0e0 > H8_R(0.0))
+        ? (H8_SQRT(disc_shoulder_s0e0)) : (H8_R(0.0)));
+    const h8_real t18 = H8_FABS(cos_theta3_0);
+    const h8_real weight_shoulder_s0e0 = ((r2_shoulder_s0e0 > H8_R(0.0))
+        ? (root_shoulder_s0e0*t18/r2_shoulder_s0e0) : (H8_R(0.0)));
+    const h8_real t19 = T_6*weight_shoulder_s0e0;
+    const h8_real t20 = root_shoulder_s0e0*sin_theta23p_s0e0;
+    const h8_real t21 = t19*t20;
+    const h8_real t22 = T_2*weight_shoulder_s0e0;
+    const h8_real t23 = T_10*sin_theta23p_s0e0;
+    const h8_real t24 = cos_theta23p_s0e0*t23;
+    const h8_real t25 = t22*t24;
+    const h8_real shoulder_root0_x_s0e0 = t21 + t25;
+    const h8_real shoulder_root1_x_s0e0 = -t21 + t25;
+    const h8_real t26 = t20*t22;
+    const h8_real t27 = t19*t24;
+    const h8_real shoulder_root0_y_s0e0 = -t26 + t27;
+    const h8_real shoulder_root1_y_s0e0 = t26 + t27;
+    const int t28 = cos_theta1*shoulder_root0_x_s0e0 + shoulder_root0_y_s0e0*sin_theta1
+        >= cos_theta1*shoulder_root1_x_s0e0 + shoulder_root1_y_s0e0*sin_theta1;
+    const h8_real t29 = ((t28) ? (shoulder_root0_x_s0e0) : (shoulder_root1_x_s0e0));
+    const h8_real t30 = (H8_R(2.220446049250313e-16))*cos_theta1;
+    const h8_real t31 = (H8_R(1.4705882352941178))*wrist_0;
+    const h8_real t32 = t30 + t31;
+    const h8_real theta1r_s0e0_half_0 = (H8_R(0.5))*H8_FABS(t29 + t32);
+    const h8_real t33 = ((t28) ? (shoulder_root0_y_s0e0) : (shoulder_root1_y_s0e0));
+    const h8_real t34 = (H8_R(2.220446049250313e-16))*sin_theta1;
+    const h8_real t35 = (H8_R(1.4705882352941178))*wrist_1;
+    const h8_real t36 = t34 + t35;
+    const h8_real theta1r_s0e0_half_1 = (H8_R(0.5))*H8_FABS(t33 + t36);
+    const h8_real theta1r_s0e0_scale = theta1r_s0e0_half_0 + theta1r_s0e0_half_1;
+    const h8_real theta1r_s0e0_inv_scale = (H8_R(1.0)/(theta1r_s0e0_scale));
+    const h8_real theta1r_s0e0_xs = t29*theta1r_s0e0_inv_scale + t30*theta1r_s0e0_inv_scale
+        + t31*theta1r_s0e0_inv_scale;
+    const h8_real theta1r_s0e0_ys = t33*theta1r_s0e0_inv_scale + t34*theta1r_s0e0_inv_scale
+        + t35*theta1r_s0e0_inv_scale;
+    const h8_real theta1r_s0e0_norm = H8_SQRT((theta1r_s0e0_xs*theta1r_s0e0_xs)
+        + (theta1r_s0e0_ys*theta1r_s0e0_ys));
+    const h8_real t37 = (H8_R(1.0)/(theta1r_s0e0_norm));
+    const int t38 = theta1r_s0e0_scale > H8_R(0.0);
+    const h8_real cos_theta1r_s0e0 = ((t38) ? (t37*theta1r_s0e0_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1r_s0e0 = ((t38) ? (t37*theta1r_s0e0_ys) : (H8_R(0.0)));
+    const h8_real t39 = T_2*cos_theta1r_s0e0;
+    const h8_real t40 = T_6*sin_theta1r_s0e0;
+    const h8_real orient23_x_s0e0 = -t39 - t40;
+    const h8_real t41 = ((cos_theta23p_s0e0*orient23_x_s0e0 - t23 >= H8_R(0.0)) ? (H8_R(1.0))
+        : (H8_R(-1.0)));
+    const h8_real t42 = orient23_x_s0e0*t41;
+    const h8_real t43 = (H8_R(1.4901161193847656e-08))*cos_theta23p_s0e0;
+    const h8_real t44 = cos_theta23p_s0e0*t18;
+    const h8_real t45 = t43 + t44;
+    const h8_real theta23r_s0e0_half_0 = (H8_R(0.5))*H8_FABS(t42 + t45);
+    const h8_real t46 = T_10*t41;
+    const h8_real t47 = (H8_R(1.4901161193847656e-08))*sin_theta23p_s0e0;
+    const h8_real t48 = sin_theta23p_s0e0*t18;
+    const h8_real t49 = t47 + t48;
+    const h8_real theta23r_s0e0_half_1 = (H8_R(0.5))*H8_FABS(t46 - t49);
+    const h8_real theta23r_s0e0_scale = theta23r_s0e0_half_0 + theta23r_s0e0_half_1;
+    const h8_real theta23r_s0e0_inv_scale = (H8_R(1.0)/(theta23r_s0e0_scale));
+    const h8_real theta23r_s0e0_xs = t42*theta23r_s0e0_inv_scale + t43*theta23r_s0e0_inv_scale
+        + t44*theta23r_s0e0_inv_scale;
+    const h8_real theta23r_s0e0_ys = -t46*theta23r_s0e0_inv_scale + t47*theta23r_s0e0_inv_scale
+        + t48*theta23r_s0e0_inv_scale;
+    const h8_real theta23r_s0e0_norm = H8_SQRT((theta23r_s0e0_xs*theta23r_s0e0_xs)
+        + (theta23r_s0e0_ys*theta23r_s0e0_ys));
+    const h8_real t50 = (H8_R(1.0)/(theta23r_s0e0_norm));
+    const int t51 = theta23r_s0e0_scale > H8_R(0.0);
+    const h8_real cos_theta23r_s0e0 = ((t51) ? (t50*theta23r_s0e0_xs) : (H8_R(1.0)));
+    const h8_real sin_theta23r_s0e0 = ((t51) ? (t50*theta23r_s0e0_ys) : (H8_R(0.0)));
+    const h8_real elbow_x_s0e0 = cos_theta1r_s0e0*wrist_0 + sin_theta1r_s0e0*wrist_1
+        - H8_R(0.37)*sin_theta23r_s0e0;
+    const h8_real elbow_z_s0e0 = (H8_R(0.37))*cos_theta23r_s0e0 + wrist_2;
+    const h8_real theta2r_s0e0_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s0e0);
+    const h8_real theta2r_s0e0_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s0e0);
+    const h8_real theta2r_s0e0_scale = theta2r_s0e0_half_0 + theta2r_s0e0_half_1;
+    const h8_real theta2r_s0e0_inv_scale = (H8_R(1.0)/(theta2r_s0e0_scale));
+    const h8_real theta2r_s0e0_xs = elbow_x_s0e0*theta2r_s0e0_inv_scale;
+    const h8_real theta2r_s0e0_ys = elbow_z_s0e0*theta2r_s0e0_inv_scale;
+    const h8_real theta2r_s0e0_norm = H8_SQRT((theta2r_s0e0_xs*theta2r_s0e0_xs)
+        + (theta2r_s0e0_ys*theta2r_s0e0_ys));
+    const h8_real t52 = (H8_R(1.0)/(theta2r_s0e0_norm));
+    const int t53 = theta2r_s0e0_scale > H8_R(0.0);
+    const h8_real cos_theta2r_s0e0 = ((t53) ? (t52*theta2r_s0e0_xs) : (H8_R(1.0)));
+    const h8_real sin_theta2r_s0e0 = ((t53) ? (t52*theta2r_s0e0_ys) : (H8_R(0.0)));
+    const h8_real cos_theta3r_s0e0 = cos_theta23r_s0e0*cos_theta2r_s0e0
+        + sin_theta23r_s0e0*sin_theta2r_s0e0;
+    const h8_real sin_theta3r_s0e0 = -cos_theta23r_s0e0*sin_theta2r_s0e0
+        + cos_theta2r_s0e0*sin_theta23r_s0e0;
+    const h8_real r35_02_s0e0 = T_10*sin_theta23r_s0e0 + cos_theta23r_s0e0*t39
+        + cos_theta23r_s0e0*t40;
+    const h8_real r35_22_s0e0 = T_2*sin_theta1r_s0e0 - T_6*cos_theta1r_s0e0;
+    const h8_real t54 = cos_theta1r_s0e0*sin_theta23r_s0e0;
+    const h8_real t55 = sin_theta1r_s0e0*sin_theta23r_s0e0;
+    const h8_real r35_10_s0e0 = cos_theta23r_s0e0*unit_axis_2 - t54*unit_axis_0 - t55*unit_axis_1;
+    const h8_real r35_11_s0e0 = -T_1*t54 - T_5*t55 + T_9*cos_theta23r_s0e0;
+    const h8_real r35_12_s0e0 = T_10*cos_theta23r_s0e0 - sin_theta23r_s0e0*t39
+        - sin_theta23r_s0e0*t40;
+    const h8_real cos_theta23p_s1e0 = -cos_theta2_s0e1*cos_theta3_0 - sin_theta2_s0e1*sin_theta3_0;
+    const h8_real sin_theta23p_s1e0 = -cos_theta2_s0e1*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e1;
+    const h8_real t56 = (sin_theta23p_s1e0*sin_theta23p_s1e0);
+    const h8_real r2_shoulder_s1e0 = t14*t56 + t16*t56;
+    const h8_real disc_shoulder_s1e0 = -(cos_theta23p_s1e0*cos_theta23p_s1e0)*t17
+        + r2_shoulder_s1e0;
+    const h8_real root_shoulder_s1e0 = ((disc_shoulder_s1e0 > H8_R(0.0))
+        ? (H8_SQRT(disc_shoulder_s1e0)) : (H8_R(0.0)));
+    const h8_real weight_shoulder_s1e0 = ((r2_shoulder_s1e0 > H8_R(0.0))
+        ? (root_shoulder_s1e0*t18/r2_shoulder_s1e0) : (H8_R(0.0)));
+    const h8_real t57 = T_6*weight_shoulder_s1e0;
+    const h8_real t58 = root_shoulder_s1e0*sin_theta23p_s1e0;
+    const h8_real t59 = t57*t58;
+    const h8_real t60 = T_2*weight_shoulder_s1e0;
+    const h8_real t61 = T_10*sin_theta23p_s1e0;
+    const h8_real t62 = cos_theta23p_s1e0*t61;
+    const h8_real t63 = t60*t62;
+    const h8_real shoulder_root0_x_s1e0 = t59 + t63;
+    const h8_real shoulder_root1_x_s1e0 = -t59 + t63;
+    const h8_real t64 = t58*t60;
+    const h8_real t65 = t57*t62;
+    const h8_real shoulder_root0_y_s1e0 = -t64 + t65;
+    const h8_real shoulder_root1_y_s1e0 = t64 + t65;
+    const int t66 = cos_theta1*shoulder_root0_x_s1e0 + shoulder_root0_y_s1e0*sin_theta1
+        <= cos_theta1*shoulder_root1_x_s1e0 + shoulder_root1_y_s1e0*sin_theta1;
+    const h8_real t67 = ((t66) ? (shoulder_root0_x_s1e0) : (shoulder_root1_x_s1e0));
+    const h8_real theta1r_s1e0_half_0 = (H8_R(0.5))*H8_FABS(t32 - t67);
+    const h8_real t68 = ((t66) ? (shoulder_root0_y_s1e0) : (shoulder_root1_y_s1e0));
+    const h8_real theta1r_s1e0_half_1 = (H8_R(0.5))*H8_FABS(t36 - t68);
+    const h8_real theta1r_s1e0_scale = theta1r_s1e0_half_0 + theta1r_s1e0_half_1;
+    const h8_real theta1r_s1e0_inv_scale = (H8_R(1.0)/(theta1r_s1e0_scale));
+    const h8_real theta1r_s1e0_xs = -t30*theta1r_s1e0_inv_scale - t31*theta1r_s1e0_inv_scale
+        + t67*theta1r_s1e0_inv_scale;
+    const h8_real theta1r_s1e0_ys = -t34*theta1r_s1e0_inv_scale - t35*theta1r_s1e0_inv_scale
+        + t68*theta1r_s1e0_inv_scale;
+    const h8_real theta1r_s1e0_norm = H8_SQRT((theta1r_s1e0_xs*theta1r_s1e0_xs)
+        + (theta1r_s1e0_ys*theta1r_s1e0_ys));
+    const h8_real t69 = (H8_R(1.0)/(theta1r_s1e0_norm));
+    const int t70 = theta1r_s1e0_scale > H8_R(0.0);
+    const h8_real cos_theta1r_s1e0 = ((t70) ? (t69*theta1r_s1e0_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1r_s1e0 = ((t70) ? (t69*theta1r_s1e0_ys) : (H8_R(0.0)));
+    const h8_real t71 = T_2*cos_theta1r_s1e0;
+    const h8_real t72 = T_6*sin_theta1r_s1e0;
+    const h8_real orient23_x_s1e0 = -t71 - t72;
+    const h8_real t73 = ((cos_theta23p_s1e0*orient23_x_s1e0 - t61 >= H8_R(0.0)) ? (H8_R(1.0))
+        : (H8_R(-1.0)));
+    const h8_real t74 = orient23_x_s1e0*t73;
+    const h8_real t75 = (H8_R(1.4901161193847656e-08))*cos_theta23p_s1e0;
+    const h8_real t76 = cos_theta23p_s1e0*t18;
+    const h8_real t77 = t75 + t76;
+    const h8_real theta23r_s1e0_half_0 = (H8_R(0.5))*H8_FABS(t74 + t77);
+    const h8_real t78 = T_10*t73;
+    const h8_real t79 = (H8_R(1.4901161193847656e-08))*sin_theta23p_s1e0;
+    const h8_real t80 = sin_theta23p_s1e0*t18;
+    const h8_real t81 = t79 + t80;
+    const h8_real theta23r_s1e0_half_1 = (H8_R(0.5))*H8_FABS(t78 - t81);
+    const h8_real theta23r_s1e0_scale = theta23r_s1e0_half_0 + theta23r_s1e0_half_1;
+    const h8_real theta23r_s1e0_inv_scale = (H8_R(1.0)/(theta23r_s1e0_scale));
+    const h8_real theta23r_s1e0_xs = t74*theta23r_s1e0_inv_scale + t75*theta23r_s1e0_inv_scale
+        + t76*theta23r_s1e0_inv_scale;
+    const h8_real theta23r_s1e0_ys = -t78*theta23r_s1e0_inv_scale + t79*theta23r_s1e0_inv_scale
+        + t80*theta23r_s1e0_inv_scale;
+    const h8_real theta23r_s1e0_norm = H8_SQRT((theta23r_s1e0_xs*theta23r_s1e0_xs)
+        + (theta23r_s1e0_ys*theta23r_s1e0_ys));
+    const h8_real t82 = (H8_R(1.0)/(theta23r_s1e0_norm));
+    const int t83 = theta23r_s1e0_scale > H8_R(0.0);
+    const h8_real cos_theta23r_s1e0 = ((t83) ? (t82*theta23r_s1e0_xs) : (H8_R(1.0)));
+    const h8_real sin_theta23r_s1e0 = ((t83) ? (t82*theta23r_s1e0_ys) : (H8_R(0.0)));
+    const h8_real elbow_x_s1e0 = cos_theta1r_s1e0*wrist_0 + sin_theta1r_s1e0*wrist_1
+        - H8_R(0.37)*sin_theta23r_s1e0;
+    const h8_real elbow_z_s1e0 = (H8_R(0.37))*cos_theta23r_s1e0 + wrist_2;
+    const h8_real theta2r_s1e0_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s1e0);
+    const h8_real theta2r_s1e0_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s1e0);
+    const h8_real theta2r_s1e0_scale = theta2r_s1e0_half_0 + theta2r_s1e0_half_1;
+    const h8_real theta2r_s1e0_inv_scale = (H8_R(1.0)/(theta2r_s1e0_scale));
+    const h8_real theta2r_s1e0_xs = elbow_x_s1e0*theta2r_s1e0_inv_scale;
+    const h8_real theta2r_s1e0_ys = elbow_z_s1e0*theta2r_s1e0_inv_scale;
+    const h8_real theta2r_s1e0_norm = H8_SQRT((theta2r_s1e0_xs*theta2r_s1e0_xs)
+        + (theta2r_s1e0_ys*theta2r_s1e0_ys));
+    const h8_real t84 = (H8_R(1.0)/(theta2r_s1e0_norm));
+    const int t85 = theta2r_s1e0_scale > H8_R(0.0);
+    const h8_real cos_theta2r_s1e0 = ((t85) ? (t84*theta2r_s1e0_xs) : (H8_R(1.0)));
+    const h8_real sin_theta2r_s1e0 = ((t85) ? (t84*theta2r_s1e0_ys) : (H8_R(0.0)));
+    const h8_real cos_theta3r_s1e0 = cos_theta23r_s1e0*cos_theta2r_s1e0
+        + sin_theta23r_s1e0*sin_theta2r_s1e0;
+    const h8_real sin_theta3r_s1e0 = -cos_theta23r_s1e0*sin_theta2r_s1e0
+        + cos_theta2r_s1e0*sin_theta23r_s1e0;
+    const h8_real r35_02_s1e0 = T_10*sin_theta23r_s1e0 + cos_theta23r_s1e0*t71
+        + cos_theta23r_s1e0*t72;
+    const h8_real r35_22_s1e0 = T_2*sin_theta1r_s1e0 - T_6*cos_theta1r_s1e0;
+    const h8_real t86 = cos_theta1r_s1e0*sin_theta23r_s1e0;
+    const h8_real t87 = sin_theta1r_s1e0*sin_theta23r_s1e0;
+    const h8_real r35_10_s1e0 = cos_theta23r_s1e0*unit_axis_2 - t86*unit_axis_0 - t87*unit_axis_1;
+    const h8_real r35_11_s1e0 = -T_1*t86 - T_5*t87 + T_9*cos_theta23r_s1e0;
+    const h8_real r35_12_s1e0 = T_10*cos_theta23r_s1e0 - sin_theta23r_s1e0*t71
+        - sin_theta23r_s1e0*t72;
+    const h8_real t88 = ((t66) ? (-shoulder_root0_x_s1e0) : (-shoulder_root1_x_s1e0));
+    const h8_real theta1r_s0e1_half_0 = (H8_R(0.5))*H8_FABS(t32 + t88);
+    const h8_real t89 = ((t66) ? (-shoulder_root0_y_s1e0) : (-shoulder_root1_y_s1e0));
+    const h8_real theta1r_s0e1_half_1 = (H8_R(0.5))*H8_FABS(t36 + t89);
+    const h8_real theta1r_s0e1_scale = theta1r_s0e1_half_0 + theta1r_s0e1_half_1;
+    const h8_real theta1r_s0e1_inv_scale = (H8_R(1.0)/(theta1r_s0e1_scale));
+    const h8_real theta1r_s0e1_xs = t30*theta1r_s0e1_inv_scale + t31*theta1r_s0e1_inv_scale
+        + t88*theta1r_s0e1_inv_scale;
+    const h8_real theta1r_s0e1_ys = t34*theta1r_s0e1_inv_scale + t35*theta1r_s0e1_inv_scale
+        + t89*theta1r_s0e1_inv_scale;
+    const h8_real theta1r_s0e1_norm = H8_SQRT((theta1r_s0e1_xs*theta1r_s0e1_xs)
+        + (theta1r_s0e1_ys*theta1r_s0e1_ys));
+    const h8_real t90 = (H8_R(1.0)/(theta1r_s0e1_norm));
+    const int t91 = theta1r_s0e1_scale > H8_R(0.0);
+    const h8_real cos_theta1r_s0e1 = ((t91) ? (t90*theta1r_s0e1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1r_s0e1 = ((t91) ? (t90*theta1r_s0e1_ys) : (H8_R(0.0)));
+    const h8_real t92 = T_2*cos_theta1r_s0e1;
+    const h8_real t93 = T_6*sin_theta1r_s0e1;
+    const h8_real orient23_x_s0e1 = -t92 - t93;
+    const h8_real t94 = ((cos_theta23p_s1e0*orient23_x_s0e1 + t61 >= H8_R(0.0)) ? (H8_R(1.0))
+        : (H8_R(-1.0)));
+    const h8_real t95 = orient23_x_s0e1*t94;
+    const h8_real theta23r_s0e1_half_0 = (H8_R(0.5))*H8_FABS(t77 + t95);
+    const h8_real t96 = T_10*t94;
+    const h8_real theta23r_s0e1_half_1 = (H8_R(0.5))*H8_FABS(t81 + t96);
+    const h8_real theta23r_s0e1_scale = theta23r_s0e1_half_0 + theta23r_s0e1_half_1;
+    const h8_real theta23r_s0e1_inv_scale = (H8_R(1.0)/(theta23r_s0e1_scale));
+    const h8_real theta23r_s0e1_xs = t75*theta23r_s0e1_inv_scale + t76*theta23r_s0e1_inv_scale
+        + t95*theta23r_s0e1_inv_scale;
+    const h8_real theta23r_s0e1_ys = -t79*theta23r_s0e1_inv_scale - t80*theta23r_s0e1_inv_scale
+        - t96*theta23r_s0e1_inv_scale;
+    const h8_real theta23r_s0e1_norm = H8_SQRT((theta23r_s0e1_xs*theta23r_s0e1_xs)
+        + (theta23r_s0e1_ys*theta23r_s0e1_ys));
+    const h8_real t97 = (H8_R(1.0)/(theta23r_s0e1_norm));
+    const int t98 = theta23r_s0e1_scale > H8_R(0.0);
+    const h8_real cos_theta23r_s0e1 = ((t98) ? (t97*theta23r_s0e1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta23r_s0e1 = ((t98) ? (t97*theta23r_s0e1_ys) : (H8_R(0.0)));
+    const h8_real elbow_x_s0e1 = cos_theta1r_s0e1*wrist_0 + sin_theta1r_s0e1*wrist_1
+        - H8_R(0.37)*sin_theta23r_s0e1;
+    const h8_real elbow_z_s0e1 = (H8_R(0.37))*cos_theta23r_s0e1 + wrist_2;
+    const h8_real theta2r_s0e1_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s0e1);
+    const h8_real theta2r_s0e1_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s0e1);
+    const h8_real theta2r_s0e1_scale = theta2r_s0e1_half_0 + theta2r_s0e1_half_1;
+    const h8_real theta2r_s0e1_inv_scale = (H8_R(1.0)/(theta2r_s0e1_scale));
+    const h8_real theta2r_s0e1_xs = elbow_x_s0e1*theta2r_s0e1_inv_scale;
+    const h8_real theta2r_s0e1_ys = elbow_z_s0e1*theta2r_s0e1_inv_scale;
+    const h8_real theta2r_s0e1_norm = H8_SQRT((theta2r_s0e1_xs*theta2r_s0e1_xs)
+        + (theta2r_s0e1_ys*theta2r_s0e1_ys));
+    const h8_real t99 = (H8_R(1.0)/(theta2r_s0e1_norm));
+    const int t100 = theta2r_s0e1_scale > H8_R(0.0);
+    const h8_real cos_theta2r_s0e1 = ((t100) ? (t99*theta2r_s0e1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta2r_s0e1 = ((t100) ? (t99*theta2r_s0e1_ys) : (H8_R(0.0)));
+    const h8_real cos_theta3r_s0e1 = cos_theta23r_s0e1*cos_theta2r_s0e1
+        + sin_theta23r_s0e1*sin_theta2r_s0e1;
+    const h8_real sin_theta3r_s0e1 = -cos_theta23r_s0e1*sin_theta2r_s0e1
+        + cos_theta2r_s0e1*sin_theta23r_s0e1;
+    const h8_real r35_02_s0e1 = T_10*sin_theta23r_s0e1 + cos_theta23r_s0e1*t92
+        + cos_theta23r_s0e1*t93;
+    const h8_real r35_22_s0e1 = T_2*sin_theta1r_s0e1 - T_6*cos_theta1r_s0e1;
+    const h8_real t101 = cos_theta1r_s0e1*sin_theta23r_s0e1;
+    const h8_real t102 = sin_theta1r_s0e1*sin_theta23r_s0e1;
+    const h8_real r35_10_s0e1 = cos_theta23r_s0e1*unit_axis_2 - t101*unit_axis_0 - t102*unit_axis_1;
+    const h8_real r35_11_s0e1 = -T_1*t101 - T_5*t102 + T_9*cos_theta23r_s0e1;
+    const h8_real r35_12_s0e1 = T_10*cos_theta23r_s0e1 - sin_theta23r_s0e1*t92
+        - sin_theta23r_s0e1*t93;
+    const h8_real t103 = ((t28) ? (-shoulder_root0_x_s0e0) : (-shoulder_root1_x_s0e0));
+    const h8_real theta1r_s1e1_half_0 = (H8_R(0.5))*H8_FABS(t103 - t32);
+    const h8_real t104 = ((t28) ? (-shoulder_root0_y_s0e0) : (-shoulder_root1_y_s0e0));
+    const h8_real theta1r_s1e1_half_1 = (H8_R(0.5))*H8_FABS(t104 - t36);
+    const h8_real theta1r_s1e1_scale = theta1r_s1e1_half_0 + theta1r_s1e1_half_1;
+    const h8_real theta1r_s1e1_inv_scale = (H8_R(1.0)/(theta1r_s1e1_scale));
+    const h8_real theta1r_s1e1_xs = t103*theta1r_s1e1_inv_scale - t30*theta1r_s1e1_inv_scale
+        - t31*theta1r_s1e1_inv_scale;
+    const h8_real theta1r_s1e1_ys = t104*theta1r_s1e1_inv_scale - t34*theta1r_s1e1_inv_scale
+        - t35*theta1r_s1e1_inv_scale;
+    const h8_real theta1r_s1e1_norm = H8_SQRT((theta1r_s1e1_xs*theta1r_s1e1_xs)
+        + (theta1r_s1e1_ys*theta1r_s1e1_ys));
+    const h8_real t105 = (H8_R(1.0)/(theta1r_s1e1_norm));
+    const int t106 = theta1r_s1e1_scale > H8_R(0.0);
+    const h8_real cos_theta1r_s1e1 = ((t106) ? (t105*theta1r_s1e1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1r_s1e1 = ((t106) ? (t105*theta1r_s1e1_ys) : (H8_R(0.0)));
+    const h8_real t107 = T_2*cos_theta1r_s1e1;
+    const h8_real t108 = T_6*sin_theta1r_s1e1;
+    const h8_real orient23_x_s1e1 = -t107 - t108;
+    const h8_real t109 = ((cos_theta23p_s0e0*orient23_x_s1e1 + t23 >= H8_R(0.0)) ? (H8_R(1.0))
+        : (H8_R(-1.0)));
+    const h8_real t110 = orient23_x_s1e1*t109;
+    const h8_real theta23r_s1e1_half_0 = (H8_R(0.5))*H8_FABS(t110 + t45);
+    const h8_real t111 = T_10*t109;
+    const h8_real theta23r_s1e1_half_1 = (H8_R(0.5))*H8_FABS(t111 + t49);
+    const h8_real theta23r_s1e1_scale = theta23r_s1e1_half_0 + theta23r_s1e1_half_1;
+    const h8_real theta23r_s1e1_inv_scale = (H8_R(1.0)/(theta23r_s1e1_scale));
+    const h8_real theta23r_s1e1_xs = t110*theta23r_s1e1_inv_scale + t43*theta23r_s1e1_inv_scale
+        + t44*theta23r_s1e1_inv_scale;
+    const h8_real theta23r_s1e1_ys = -t111*theta23r_s1e1_inv_scale - t47*theta23r_s1e1_inv_scale
+        - t48*theta23r_s1e1_inv_scale;
+    const h8_real theta23r_s1e1_norm = H8_SQRT((theta23r_s1e1_xs*theta23r_s1e1_xs)
+        + (theta23r_s1e1_ys*theta23r_s1e1_ys));
+    const h8_real t112 = (H8_R(1.0)/(theta23r_s1e1_norm));
+    const int t113 = theta23r_s1e1_scale > H8_R(0.0);
+    const h8_real cos_theta23r_s1e1 = ((t113) ? (t112*theta23r_s1e1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta23r_s1e1 = ((t113) ? (t112*theta23r_s1e1_ys) : (H8_R(0.0)));
+    const h8_real elbow_x_s1e1 = cos_theta1r_s1e1*wrist_0 + sin_theta1r_s1e1*wrist_1
+        - H8_R(0.37)*sin_theta23r_s1e1;
+    const h8_real elbow_z_s1e1 = (H8_R(0.37))*cos_theta23r_s1e1 + wrist_2;
+    const h8_real theta2r_s1e1_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s1e1);
+    const h8_real theta2r_s1e1_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s1e1);
+    const h8_real theta2r_s1e1_scale = theta2r_s1e1_half_0 + theta2r_s1e1_half_1;
+    const h8_real theta2r_s1e1_inv_scale = (H8_R(1.0)/(theta2r_s1e1_scale));
+    const h8_real theta2r_s1e1_xs = elbow_x_s1e1*theta2r_s1e1_inv_scale;
+    const h8_real theta2r_s1e1_ys = elbow_z_s1e1*theta2r_s1e1_inv_scale;
+    const h8_real theta2r_s1e1_norm = H8_SQRT((theta2r_s1e1_xs*theta2r_s1e1_xs)
+        + (theta2r_s1e1_ys*theta2r_s1e1_ys));
+    const h8_real t114 = (H8_R(1.0)/(theta2r_s1e1_norm));
+    const int t115 = theta2r_s1e1_scale > H8_R(0.0);
+    const h8_real cos_theta2r_s1e1 = ((t115) ? (t114*theta2r_s1e1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta2r_s1e1 = ((t115) ? (t114*theta2r_s1e1_ys) : (H8_R(0.0)));
+    const h8_real cos_theta3r_s1e1 = cos_theta23r_s1e1*cos_theta2r_s1e1
+        + sin_theta23r_s1e1*sin_theta2r_s1e1;
+    const h8_real sin_theta3r_s1e1 = -cos_theta23r_s1e1*sin_theta2r_s1e1
+        + cos_theta2r_s1e1*sin_theta23r_s1e1;
+    const h8_real r35_02_s1e1 = T_10*sin_theta23r_s1e1 + cos_theta23r_s1e1*t107
+        + cos_theta23r_s1e1*t108;
+    const h8_real r35_22_s1e1 = T_2*sin_theta1r_s1e1 - T_6*cos_theta1r_s1e1;
+    const h8_real t116 = cos_theta1r_s1e1*sin_theta23r_s1e1;
+    const h8_real t117 = sin_theta1r_s1e1*sin_theta23r_s1e1;
+    const h8_real r35_10_s1e1 = cos_theta23r_s1e1*unit_axis_2 - t116*unit_axis_0 - t117*unit_axis_1;
+    const h8_real r35_11_s1e1 = -T_1*t116 - T_5*t117 + T_9*cos_theta23r_s1e1;
+    const h8_real r35_12_s1e1 = T_10*cos_theta23r_s1e1 - sin_theta23r_s1e1*t107
+        - sin_theta23r_s1e1*t108;
+    theta[0][0] = H8_ATAN2(sin_theta1r_s0e0, cos_theta1r_s0e0);
+    theta[0][1] = H8_ATAN2(sin_theta2r_s0e0, cos_theta2r_s0e0);
+    theta[0][2] = H8_ATAN2(sin_theta3r_s0e0, cos_theta3r_s0e0);
+    theta[0][3] = H8_ATAN2(r35_02_s0e0, -r35_22_s0e0);
+    theta[0][4] = H8_ATAN2(-r35_10_s0e0, -r35_11_s0e0);
+    branch[0] = H8_R(4.0)*((r35_11_s0e0 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)));
+    deviation[0] = H8_FABS(r35_12_s0e0)
+        + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s0e0*wrist_1 - sin_theta1r_s0e0*wrist_0)
+        + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s0e0*elbow_x_s0e0)
+        + (elbow_z_s0e0*elbow_z_s0e0)) + H8_R(-0.31));
+    const h8_real t118 = cos_theta1*sin_theta23p_s0e0;
+    const h8_real t119 = sin_theta1*sin_theta23p_s0e0;
+    const h8_real t120 = H8_ATAN2(H8_FABS(-T_10*cos_theta23p_s0e0 + T_2*t118 + T_6*t119),
+        H8_FABS(T_1*t118 + T_5*t119 - T_9*cos_theta23p_s0e0));
+    distance[0] = t120;
+    theta[1][0] = H8_ATAN2(sin_theta1r_s1e0, cos_theta1r_s1e0);
+    theta[1][1] = H8_ATAN2(sin_theta2r_s1e0, cos_theta2r_s1e0);
+    theta[1][2] = H8_ATAN2(sin_theta3r_s1e0, cos_theta3r_s1e0);
+    theta[1][3] = H8_ATAN2(r35_02_s1e0, -r35_22_s1e0);
+    theta[1][4] = H8_ATAN2(-r35_10_s1e0, -r35_11_s1e0);
+    branch[1] = H8_R(4.0)*((r35_11_s1e0 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0))) + H8_R(1.0);
+    deviation[1] = H8_FABS(r35_12_s1e0)
+        + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s1e0*wrist_1 - sin_theta1r_s1e0*wrist_0)
+        + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s1e0*elbow_x_s1e0)
+        + (elbow_z_s1e0*elbow_z_s1e0)) + H8_R(-0.31));
+    const h8_real t121 = cos_theta1*sin_theta23p_s1e0;
+    const h8_real t122 = sin_theta1*sin_theta23p_s1e0;
+    const h8_real t123 = H8_ATAN2(H8_FABS(T_10*cos_theta23p_s1e0 + T_2*t121 + T_6*t122),
+        H8_FABS(T_1*t121 + T_5*t122 + T_9*cos_theta23p_s1e0));
+    distance[1] = t123;
+    theta[2][0] = H8_ATAN2(sin_theta1r_s0e1, cos_theta1r_s0e1);
+    theta[2][1] = H8_ATAN2(sin_theta2r_s0e1, cos_theta2r_s0e1);
+    theta[2][2] = H8_ATAN2(sin_theta3r_s0e1, cos_theta3r_s0e1);
+    theta[2][3] = H8_ATAN2(r35_02_s0e1, -r35_22_s0e1);
+    theta[2][4] = H8_ATAN2(-r35_10_s0e1, -r35_11_s0e1);
+    branch[2] = H8_R(4.0)*((r35_11_s0e1 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0))) + H8_R(2.0);
+    deviation[2] = H8_FABS(r35_12_s0e1)
+        + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s0e1*wrist_1 - sin_theta1r_s0e1*wrist_0)
+        + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s0e1*elbow_x_s0e1)
+        + (elbow_z_s0e1*elbow_z_s0e1)) + H8_R(-0.31));
+    distance[2] = t123;
+    theta[3][0] = H8_ATAN2(sin_theta1r_s1e1, cos_theta1r_s1e1);
+    theta[3][1] = H8_ATAN2(sin_theta2r_s1e1, cos_theta2r_s1e1);
+    theta[3][2] = H8_ATAN2(sin_theta3r_s1e1, cos_theta3r_s1e1);
+    theta[3][3] = H8_ATAN2(r35_02_s1e1, -r35_22_s1e1);
+    theta[3][4] = H8_ATAN2(-r35_10_s1e1, -r35_11_s1e1);
+    branch[3] = H8_R(4.0)*((r35_11_s1e1 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0))) + H8_R(3.0);
+    deviation[3] = H8_FABS(r35_12_s1e1)
+        + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s1e1*wrist_1 - sin_theta1r_s1e1*wrist_0)
+        + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s1e1*elbow_x_s1e1)
+        + (elbow_z_s1e1*elbow_z_s1e1)) + H8_R(-0.31));
+    distance[3] = t120;
+    return 4;
 }
 
 /* h8_parallel_fk: 221 mul, 153 add, 5 div, 9 calls. */
@@ -1354,6 +1815,298 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     T[14] = H8_R(0.0);
     T[15] = H8_R(1.0);
     return 0;
+}
+
+/* h8_ik5: 262 mul, 168 add, 8 div, 47 calls. */
+int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3],
+           h8_real theta[8][5])
+{
+    if (!(isfinite(p[0]) && isfinite(p[1]) && isfinite(p[2]) && isfinite(point[0])
+        && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0]) && isfinite(axis[1])
+        && isfinite(axis[2]))) return H8_E_NONFINITE;
+    const h8_real p_0 = p[0];
+    const h8_real p_1 = p[1];
+    const h8_real p_2 = p[2];
+    const h8_real point_0 = point[0];
+    const h8_real point_1 = point[1];
+    const h8_real point_2 = point[2];
+    const h8_real axis_0 = axis[0];
+    const h8_real axis_1 = axis[1];
+    const h8_real axis_2 = axis[2];
+    const h8_real t0 = (p_0*p_0);
+    const h8_real t1 = (p_2*p_2);
+    const h8_real t2 = H8_R(4.0)*t1 + H8_R(0.0324);
+    const h8_real r2_phi1 = -H8_R(0.72)*p_0 + H8_R(4.0)*t0 + t2;
+    if (!(H8_FABS(r2_phi1) > H8_TINY)) return H8_E_SINGULAR;
+    const h8_real t3 = (p_1*p_1);
+    const h8_real t4 = (p_0*p_0*p_0);
+    const h8_real t5 = H8_R(2.0)*t0;
+    const h8_real t6 = H8_R(2.0)*t3;
+    const h8_real t7 = (p_0*p_0*p_0*p_0) + (p_1*p_1*p_1*p_1) + (p_2*p_2*p_2*p_2) + t1*t5 + t1*t6
+        - H8_R(0.147)*t1 + t3*t5 + H8_R(0.00540225);
+    const h8_real root_phi1_arg = (H8_R(0.36))*p_0*t1 + (H8_R(0.36))*p_0*t3 - H8_R(0.02646)*p_0
+        + r2_phi1 + (H8_R(0.1146))*t0 + (H8_R(0.147))*t3 + (H8_R(0.36))*t4 - t7;
+    if (!(root_phi1_arg >= -H8_SQRT_TOL*(r2_phi1))) return H8_E_UNREACHABLE;
+    const h8_real root_phi1 = (root_phi1_arg > H8_R(0.0)) ? H8_SQRT(root_phi1_arg) : H8_R(0.0);
+    const h8_real inv_r2_phi1 = (H8_R(1.0)/(r2_phi1));
+    const h8_real t8 = inv_r2_phi1*p_0;
+    const h8_real t9 = (H8_R(0.1146))*t8;
+    const h8_real t10 = H8_R(2.0)*inv_r2_phi1;
+    const h8_real t11 = p_2*root_phi1*t10;
+    const h8_real t12 = (H8_R(0.54))*inv_r2_phi1*t0;
+    const h8_real t13 = (H8_R(0.18))*inv_r2_phi1;
+    const h8_real t14 = t13*t3;
+    const h8_real t15 = t1*t13;
+    const h8_real t16 = p_0*t10;
+    const h8_real cos_phi1_0 = (H8_R(0.01323))*inv_r2_phi1 + t1*t16 + t10*t4 + t11 - t12 - t14 - t15
+        + t6*t8 - t9;
+    const h8_real t17 = root_phi1*t13;
+    const h8_real t18 = root_phi1*t16;
+    const h8_real t19 = (p_2*p_2*p_2);
+    const h8_real t20 = (H8_R(0.147))*p_2;
+    const h8_real t21 = inv_r2_phi1*p_2;
+    const h8_real t22 = (H8_R(0.36))*p_0;
+    const h8_real t23 = -inv_r2_phi1*t20 + t10*t19 - t21*t22 + t21*t5 + t21*t6;
+    const h8_real sin_phi1_0 = t17 - t18 + t23;
+    const h8_real cos_phi1_1 = H8_R(2.0)*inv_r2_phi1*p_0*t1 + H8_R(2.0)*inv_r2_phi1*p_0*t3
+        + H8_R(2.0)*inv_r2_phi1*t4 + (H8_R(0.01323))*inv_r2_phi1 - t11 - t12 - t14 - t15 - t9;
+    const h8_real sin_phi1_1 = -t17 + t18 + t23;
+    const h8_real t24 = H8_R(0.6235382907247958)*p_1;
+    const h8_real t25 = p_0*p_1;
+    const h8_real t26 = H8_R(3.4641016151377544)*t25;
+    const h8_real t27 = t0 + t2 + t22 + H8_R(3.0)*t3;
+    const h8_real r2_phi2 = -t24 - t26 + t27;
+    if (!(H8_FABS(r2_phi2) > H8_TINY)) return H8_E_SINGULAR;
+    const h8_real t28 = H8_R(0.022915032184136246)*p_1;
+    const h8_real t29 = (p_1*p_1*p_1);
+    const h8_real t30 = H8_R(0.3117691453623979)*t29;
+    const h8_real t31 = H8_R(0.3117691453623979)*p_1;
+    const h8_real t32 = t0*t31;
+    const h8_real t33 = t1*t31;
+    const h8_real t34 = H8_R(0.02805922308261581)*t25;
+    const h8_real t35 = (H8_R(0.18))*p_0;
+    const h8_real t36 = -H8_R(0.01323)*p_0 - H8_R(0.1389)*t0 + t1*t35 + t3*t35 - H8_R(0.1227)*t3
+        + (H8_R(0.18))*t4 + t7;
+    const h8_real root_phi2_arg = r2_phi2 - t28 + t30 + t32 + t33 + t34 - t36;
+    if (!(root_phi2_arg >= -H8_SQRT_TOL*(r2_phi2))) return H8_E_UNREACHABLE;
+    const h8_real root_phi2 = (root_phi2_arg > H8_R(0.0)) ? H8_SQRT(root_phi2_arg) : H8_R(0.0);
+    const h8_real inv_r2_phi2 = (H8_R(1.0)/(r2_phi2));
+    const h8_real t37 = inv_r2_phi2*root_phi2;
+    const h8_real t38 = H8_R(2.0)*p_2;
+    const h8_real t39 = t37*t38;
+    const h8_real t40 = inv_r2_phi2*t3;
+    const h8_real t41 = inv_r2_phi2*t1;
+    const h8_real t42 = (H8_R(0.27))*t0;
+    const h8_real t43 = -H8_R(0.3117691453623979)*inv_r2_phi2*p_0*p_1 - H8_R(0.0573)*inv_r2_phi2*p_0
+        - H8_R(1.7320508075688772)*inv_r2_phi2*p_1*t0 - H8_R(1.7320508075688772)*inv_r2_phi2*p_1*t1
+        + H8_R(0.09924651127369667)*inv_r2_phi2*p_1 - H8_R(1.7320508075688772)*inv_r2_phi2*t29
+        + inv_r2_phi2*t4 + inv_r2_phi2*t42 - H8_R(0.01323)*inv_r2_phi2 + p_0*t40 + p_0*t41
+        + (H8_R(0.45))*t40 + (H8_R(0.18))*t41;
+    const h8_real cos_phi2_0 = t39 - t43;
+    const h8_real t44 = (H8_R(0.18))*t37;
+    const h8_real t45 = inv_r2_phi2*p_0*root_phi2;
+    const h8_real t46 = H8_R(1.7320508075688772)*p_1;
+    const h8_real t47 = t37*t46;
+    const h8_real t48 = H8_R(2.0)*t19;
+    const h8_real t49 = inv_r2_phi2*p_2;
+    const h8_real t50 = -inv_r2_phi2*t20 + inv_r2_phi2*t48 - t31*t49 + t35*t49 + t49*t5 + t49*t6;
+    const h8_real sin_phi2_0 = t44 + t45 - t47 + t50;
+    const h8_real cos_phi2_1 = -t39 - t43;
+    const h8_real sin_phi2_1 = -t44 - t45 + t47 + t50;
+    const h8_real r2_phi3 = t24 + t26 + t27;
+    if (!(H8_FABS(r2_phi3) > H8_TINY)) return H8_E_SINGULAR;
+    const h8_real root_phi3_arg = r2_phi3 + t28 - t30 - t32 - t33 - t34 - t36;
+    if (!(root_phi3_arg >= -H8_SQRT_TOL*(r2_phi3))) return H8_E_UNREACHABLE;
+    const h8_real root_phi3 = (root_phi3_arg > H8_R(0.0)) ? H8_SQRT(root_phi3_arg) : H8_R(0.0);
+    const h8_real inv_r2_phi3 = (H8_R(1.0)/(r2_phi3));
+    const h8_real t51 = inv_r2_phi3*root_phi3;
+    const h8_real t52 = t38*t51;
+    const h8_real t53 = inv_r2_phi3*t3;
+    const h8_real t54 = inv_r2_phi3*t1;
+    const h8_real t55 = -H8_R(0.0573)*inv_r2_phi3*p_0 - H8_R(0.09924651127369667)*inv_r2_phi3*p_1
+        + inv_r2_phi3*t0*t46 + H8_R(0.3117691453623979)*inv_r2_phi3*t25
+        + H8_R(1.7320508075688772)*inv_r2_phi3*t29 + inv_r2_phi3*t4 + inv_r2_phi3*t42
+        - H8_R(0.01323)*inv_r2_phi3 + p_0*t53 + p_0*t54 + t46*t54 + (H8_R(0.45))*t53
+        + (H8_R(0.18))*t54;
+    const h8_real cos_phi3_0 = t52 - t55;
+    const h8_real t56 = (H8_R(0.18))*t51;
+    const h8_real t57 = inv_r2_phi3*p_0*root_phi3;
+    const h8_real t58 = t46*t51;
+    const h8_real t59 = inv_r2_phi3*p_2;
+    const h8_real t60 = -inv_r2_phi3*t20 + inv_r2_phi3*t48 + t31*t59 + t35*t59 + t5*t59 + t59*t6;
+    const h8_real sin_phi3_0 = t56 + t57 + t58 + t60;
+    const h8_real cos_phi3_1 = -t52 - t55;
+    const h8_real sin_phi3_1 = -t56 - t57 - t58 + t60;
+    const h8_real axis_quarter_0 = (H8_R(0.25))*H8_FABS(axis_0);
+    const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
+    const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
+    const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
+    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
+    const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
+    const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
+    const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
+    const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+        + (axis_scaled_2*axis_scaled_2));
+    const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
+    const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
+    const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
+    const h8_real unit_axis_2 = axis_inv_norm*axis_scaled_2;
+    const h8_real wrist_0 = -p_0 + point_0 - H8_R(0.14)*unit_axis_0;
+    const h8_real wrist_1 = -p_1 + point_1 - H8_R(0.14)*unit_axis_1;
+    const h8_real wrist_2 = -p_2 + point_2 - H8_R(0.14)*unit_axis_2 + H8_R(-0.05);
+    const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
+    const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
+    const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
+    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
+    const h8_real theta1_xs = theta1_inv_scale*wrist_0;
+    const h8_real theta1_ys = theta1_inv_scale*wrist_1;
+    const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
+    const h8_real t61 = (H8_R(1.0)/(theta1_norm));
+    const int t62 = theta1_scale > H8_R(0.0);
+    const h8_real cos_theta1 = ((t62) ? (t61*theta1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1 = ((t62) ? (t61*theta1_ys) : (H8_R(0.0)));
+    const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
+    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
+        + H8_R(-0.00166464);
+    if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(0.05262436)))) return H8_E_UNREACHABLE;
+    const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg)
+        : H8_R(0.0);
+    const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
+    const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
+    const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
+    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
+    const h8_real t63 = (H8_R(1.0)/(det_theta2_s0e0));
+    const h8_real t64 = t63*wrist_2;
+    const h8_real t65 = (H8_R(0.37))*t64;
+    const h8_real t66 = cos_theta3_0*t65;
+    const h8_real t67 = (H8_R(0.31))*t63;
+    const h8_real t68 = cos_theta1*wrist_0;
+    const h8_real t69 = sin_theta1*wrist_1;
+    const h8_real t70 = (H8_R(0.37))*t63;
+    const h8_real t71 = sin_theta3_0*t70;
+    const h8_real t72 = t67*t68 + t67*t69 + t68*t71 + t69*t71;
+    const h8_real cos_theta2_s0e0 = -t66 + t72;
+    const h8_real t73 = cos_theta3_0*t70;
+    const h8_real t74 = t68*t73 + t69*t73;
+    const h8_real sin_theta2_s0e0 = sin_theta3_0*t65 + (H8_R(0.31))*t64 + t74;
+    const h8_real cos_theta2_s0e1 = t66 + t72;
+    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t63*wrist_2 + (H8_R(0.31))*t63*wrist_2
+        - t74;
+    const h8_real t75 = sin_theta2_s0e0*unit_axis_2;
+    const h8_real t76 = cos_theta2_s0e0*cos_theta3_0;
+    const h8_real t77 = cos_theta1*unit_axis_0;
+    const h8_real t78 = sin_theta1*unit_axis_1;
+    const h8_real t79 = sin_theta2_s0e0*sin_theta3_0;
+    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t75
+        + t76*t77 + t76*t78 - t77*t79 - t78*t79;
+    const h8_real t80 = cos_theta2_s0e0*sin_theta3_0;
+    const h8_real t81 = cos_theta3_0*sin_theta2_s0e0;
+    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t75
+        - t77*t80 - t77*t81 - t78*t80 - t78*t81;
+    const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
+    const h8_real t82 = (axis3_2_s0e0*axis3_2_s0e0);
+    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t82);
+    const h8_real t83 = sin_theta2_s0e1*unit_axis_2;
+    const h8_real t84 = cos_theta2_s0e1*cos_theta3_0;
+    const h8_real t85 = sin_theta2_s0e1*sin_theta3_0;
+    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t83
+        - t77*t84 - t77*t85 - t78*t84 - t78*t85;
+    const h8_real t86 = cos_theta2_s0e1*sin_theta3_0;
+    const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t83 - t77*t86
+        - t78*t86;
+    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t82);
+    const h8_real t87 = H8_ATAN2(sin_phi1_0, cos_phi1_0);
+    phi[0][0] = t87;
+    const h8_real t88 = H8_ATAN2(sin_phi2_0, cos_phi2_0);
+    phi[0][1] = t88;
+    const h8_real t89 = H8_ATAN2(sin_phi3_0, cos_phi3_0);
+    phi[0][2] = t89;
+    const h8_real t90 = H8_ATAN2(sin_phi1_1, cos_phi1_1);
+    phi[1][0] = t90;
+    phi[1][1] = t88;
+    phi[1][2] = t89;
+    phi[2][0] = t87;
+    const h8_real t91 = H8_ATAN2(sin_phi2_1, cos_phi2_1);
+    phi[2][1] = t91;
+    phi[2][2] = t89;
+    phi[3][0] = t90;
+    phi[3][1] = t91;
+    phi[3][2] = t89;
+    phi[4][0] = t87;
+    phi[4][1] = t88;
+    const h8_real t92 = H8_ATAN2(sin_phi3_1, cos_phi3_1);
+    phi[4][2] = t92;
+    phi[5][0] = t90;
+    phi[5][1] = t88;
+    phi[5][2] = t92;
+    phi[6][0] = t87;
+    phi[6][1] = t91;
+    phi[6][2] = t92;
+    phi[7][0] = t90;
+    phi[7][1] = t91;
+    phi[7][2] = t92;
+    const h8_real t93 = H8_ATAN2(sin_theta1, cos_theta1);
+    theta[0][0] = t93;
+    const h8_real t94 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
+    theta[0][1] = t94;
+    const h8_real t95 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
+    theta[0][2] = t95;
+    const h8_real t96 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e0);
+    const int t97 = cos_theta5_s0e0 > H8_R(0.0);
+    theta[0][3] = ((t97) ? (t96) : (H8_R(0.0)));
+    const h8_real t98 = H8_ATAN2(-axis3_1_s0e0, cos_theta5_s0e0);
+    theta[0][4] = t98;
+    const h8_real t99 = H8_PLUS_PI(t93);
+    theta[1][0] = t99;
+    const h8_real t100 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
+    const h8_real t101 = H8_PI_MINUS(t100);
+    theta[1][1] = t101;
+    theta[1][2] = t95;
+    const h8_real t102 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e1);
+    const h8_real t103 = H8_PLUS_PI(t102);
+    const int t104 = cos_theta5_s0e1 > H8_R(0.0);
+    theta[1][3] = ((t104) ? (t103) : (H8_R(0.0)));
+    const h8_real t105 = H8_ATAN2(-axis3_1_s0e1, cos_theta5_s0e1);
+    theta[1][4] = t105;
+    theta[2][0] = t93;
+    theta[2][1] = t100;
+    const h8_real t106 = H8_PI_MINUS(t95);
+    theta[2][2] = t106;
+    theta[2][3] = ((t104) ? (t102) : (H8_R(0.0)));
+    theta[2][4] = t105;
+    theta[3][0] = t99;
+    const h8_real t107 = H8_PI_MINUS(t94);
+    theta[3][1] = t107;
+    theta[3][2] = t106;
+    const h8_real t108 = H8_PLUS_PI(t96);
+    theta[3][3] = ((t97) ? (t108) : (H8_R(0.0)));
+    theta[3][4] = t98;
+    theta[4][0] = t93;
+    theta[4][1] = t94;
+    theta[4][2] = t95;
+    theta[4][3] = ((t97) ? (t108) : (H8_R(3.141592653589793)));
+    const h8_real t109 = H8_PI_MINUS(t98);
+    theta[4][4] = t109;
+    theta[5][0] = t99;
+    theta[5][1] = t101;
+    theta[5][2] = t95;
+    theta[5][3] = ((t104) ? (H8_PLUS_PI(t103)) : (H8_R(3.141592653589793)));
+    const h8_real t110 = H8_PI_MINUS(t105);
+    theta[5][4] = t110;
+    theta[6][0] = t93;
+    theta[6][1] = t100;
+    theta[6][2] = t106;
+    theta[6][3] = ((t104) ? (t103) : (H8_R(3.141592653589793)));
+    theta[6][4] = t110;
+    theta[7][0] = t99;
+    theta[7][1] = t107;
+    theta[7][2] = t106;
+    theta[7][3] = ((t97) ? (H8_PLUS_PI(t108)) : (H8_R(3.141592653589793)));
+    theta[7][4] = t109;
+    return 8;
 }
 
 /* h8_serial_rnea: 228 mul, 162 add, 0 div, 10 calls. */
@@ -2865,30 +3618,25 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     return 0;
 }
 
+/* The selection of the exact rows of h8_serial_ik6_branches (deviation <= tol), in
+ * position-branch order: no arithmetic beyond comparisons and copies (all of the mathematics is
+ * in the generated h8_serial_ik6_branches). */
 int h8_serial_ik6_ex(const h8_real T[16], h8_real tol, h8_real theta[4][5],
                    int branch[4], h8_real *distance)
 {
-    const h8_real point[3] = {T[3], T[7], T[11]};
-    const h8_real axis[3] = {T[0], T[4], T[8]};
-    const h8_real z[3] = {T[2], T[6], T[10]};
-    h8_real all[8][5];
-    h8_real zaxis[8][3];
-    h8_real best = H8_R(4.0);
+    h8_real all[4][5], index[4], deviation[4], away[4];
+    h8_real best;
     int count = 0;
-    int b, j;
-    const int status = h8_serial_ik5_frames(point, axis, all, zaxis);
+    int k, j;
+    const int status = h8_serial_ik6_branches(T, all, index, deviation, away);
     if (status < 0) return status;
-    if (!(isfinite(z[0]) && isfinite(z[1]) && isfinite(z[2]) && isfinite(tol))) return H8_E_NONFINITE;
-    for (b = 0; b < 8; ++b) {
-        const h8_real cx = zaxis[b][1]*z[2] - zaxis[b][2]*z[1];
-        const h8_real cy = zaxis[b][2]*z[0] - zaxis[b][0]*z[2];
-        const h8_real cz = zaxis[b][0]*z[1] - zaxis[b][1]*z[0];
-        const h8_real dot = zaxis[b][0]*z[0] + zaxis[b][1]*z[1] + zaxis[b][2]*z[2];
-        const h8_real angle = H8_ATAN2(H8_SQRT(cx*cx + cy*cy + cz*cz), dot);
-        if (angle < best) best = angle;
-        if (angle <= tol && count < 4) {
-            for (j = 0; j < 5; ++j) theta[count][j] = all[b][j];
-            if (branch != NULL) branch[count] = b;
+    if (!isfinite(tol)) return H8_E_NONFINITE;
+    best = away[0];
+    for (k = 0; k < 4; ++k) {
+        if (away[k] < best) best = away[k];
+        if (deviation[k] <= tol) {
+            for (j = 0; j < 5; ++j) theta[count][j] = all[k][j];
+            if (branch != NULL) branch[count] = (int)index[k];
             ++count;
         }
     }
@@ -2901,27 +3649,11 @@ int h8_serial_ik6(const h8_real T[16], h8_real theta[4][5])
     return h8_serial_ik6_ex(T, H8_IK6_TOL, theta, NULL, NULL);
 }
 
-int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3],
-            h8_real phi[8][3], h8_real theta[8][5])
-{
-    /* The arm's base is the platform moved by L0 along z (paper eq. 3). */
-    const h8_real local[3] = {point[0] - p[0], point[1] - p[1], point[2] - p[2] - H8_R(0.05)};
-    h8_real phi_local[8][3];
-    int i, j;
-    const int status = h8_parallel_ik(p, phi_local);
-    if (status < 0) return status;
-    {
-        const int arm = h8_serial_ik5(local, axis, theta);
-        if (arm < 0) return arm;
-    }
-    for (i = 0; i < 8; ++i)
-        for (j = 0; j < 3; ++j) phi[i][j] = phi_local[i][j];
-    return 8;
-}
-
 int h8_ik6(const h8_real p[3], const h8_real T[16], h8_real phi[8][3],
             h8_real theta[4][5])
 {
+    /* The pose in the arm's base frame: T with the platform position and L0 taken off its
+     * translation (paper eq. 3), as h8_ik5 does (generated). */
     h8_real local[16];
     h8_real phi_local[8][3];
     int i, j, arm;

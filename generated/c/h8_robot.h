@@ -59,7 +59,8 @@ typedef double h8_real;
 /* Status codes. */
 #define H8_OK 0
 #define H8_E_NONFINITE (-1) /* an input is NaN or infinite */
-#define H8_E_UNREACHABLE (-2) /* the target lies outside the workspace (a square root of a negative number beyond the tolerance) */
+#define H8_E_UNREACHABLE (-2) /* the target lies outside the workspace (a square root of a negative
+   number beyond the tolerance) */
 #define H8_E_SINGULAR (-3) /* a singular configuration: a division by about zero would follow */
 #define H8_E_BAD_ARGUMENT (-4) /* an argument outside its domain (mode not +-1, zero tool axis) */
 #define H8_E_NOT_5DOF (-5) /* a 6-D pose that the 5-DOF arm cannot reach exactly */
@@ -92,7 +93,7 @@ int h8_serial_jacobian(const h8_real theta[5], h8_real J[30]);
  *   theta [5]: joint angles, rad
  *   measures [2]: position and wrist singularity measures, 1
  * Returns 0 on success; fails with H8_E_NONFINITE.
- * Cost: 7 mul, 2 add, 0 div, 5 calls.
+ * Cost: 7 mul, 2 add, 0 div, 6 calls.
  */
 int h8_serial_singularity(const h8_real theta[5], h8_real measures[2]);
 
@@ -103,7 +104,8 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2]);
  *   point [3]: tool point in the arm's base frame, m
  *   axis [3]: tool axis (tool frame x axis), base axes; any length, normalised inside
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
- * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR.
+ * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
+ *   H8_E_UNREACHABLE, H8_E_SINGULAR.
  * Cost: 102 mul, 48 add, 5 div, 38 calls.
  */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5]);
@@ -117,10 +119,12 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
  *   axis [3]: tool axis (tool frame x axis), base axes; any length, normalised inside
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
  *   zaxis [8x3]: tool frame z axis of each branch, base axes
- * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR.
- * Cost: 130 mul, 60 add, 7 div, 46 calls.
+ * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
+ *   H8_E_UNREACHABLE, H8_E_SINGULAR.
+ * Cost: 134 mul, 62 add, 7 div, 46 calls.
  */
-int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5], h8_real zaxis[8][3]);
+int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5],
+                         h8_real zaxis[8][3]);
 
 /* h8_serial_ik6_branches: Inverse kinematics of the arm for a full tool pose, one candidate
  * per position branch k = shoulder + 2 elbow: theta[k] is exact when deviation[k] is round-off
@@ -131,12 +135,16 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
  *   T [4x4]: tool pose in the arm's base frame, row-major
  *   theta [4x5]: joint angles per position branch, rad
  *   branch [4]: serial_ik5 branch index of each row (0..7)
- *   deviation [4]: |z . y3| + (|W . y1| + elbow closing error) / L1 of the row's solution, 1 (0 = T reproduced)
- *   distance [4]: rotation about the tool axis to the nearest reachable pose with the same tool point and axis, rad
- * Returns 4 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR.
- * Cost: 374 mul, 185 add, 31 div, 135 calls.
+ *   deviation [4]: |z . y3| + (|W . y1| + elbow closing error) / L1 of the row's solution, 1 (0 = T
+ *       reproduced)
+ *   distance [4]: rotation about the tool axis to the nearest reachable pose with the same tool
+ *       point and axis, rad
+ * Returns 4 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
+ *   H8_E_UNREACHABLE, H8_E_SINGULAR.
+ * Cost: 403 mul, 218 add, 31 div, 135 calls.
  */
-int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4], h8_real deviation[4], h8_real distance[4]);
+int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4],
+                           h8_real deviation[4], h8_real distance[4]);
 
 /* h8_parallel_fk: Platform position for actuator angles (intersection of three spheres); mode
  * +1 gives the larger Z_p.
@@ -144,8 +152,9 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
  *   phi [3]: actuator angles, rad
  *   p [3]: platform position, m
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
- * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR, H8_E_UNREACHABLE.
- * Cost: 223 mul, 153 add, 4 div, 10 calls.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
+ *   H8_E_UNREACHABLE.
+ * Cost: 221 mul, 153 add, 5 div, 9 calls.
  */
 int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3]);
 
@@ -155,8 +164,9 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3]);
  *
  *   p [3]: platform position (X_p, Y_p, Z_p), m
  *   phi [8x3]: actuator angles per combination, rad
- * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE.
- * Cost: 43 mul, 29 add, 3 div, 10 calls.
+ * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR,
+ *   H8_E_UNREACHABLE.
+ * Cost: 43 mul, 29 add, 3 div, 9 calls.
  */
 int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3]);
 
@@ -168,8 +178,9 @@ int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3]);
  *   J [3x3]: dp/dphi, row-major, m/rad
  *   measures [2]: direct and inverse singularity measures
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
- * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR, H8_E_UNREACHABLE.
- * Cost: 405 mul, 258 add, 7 div, 10 calls.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
+ *   H8_E_UNREACHABLE.
+ * Cost: 316 mul, 230 add, 6 div, 9 calls.
  */
 int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real measures[2]);
 
@@ -181,8 +192,9 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
  *   p [3]: platform position, m
  *   T [4x4]: tool pose in the ground frame, row-major
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
- * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR, H8_E_UNREACHABLE.
- * Cost: 270 mul, 179 add, 4 div, 20 calls.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
+ *   H8_E_UNREACHABLE.
+ * Cost: 268 mul, 179 add, 5 div, 19 calls.
  */
 int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], h8_real T[16]);
 
@@ -195,10 +207,12 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
  *   axis [3]: tool axis (tool frame x axis), ground axes; any length
  *   phi [8x3]: actuator angles per leg combination, rad
  *   theta [8x5]: arm angles per arm branch, rad
- * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_BAD_ARGUMENT.
- * Cost: 217 mul, 153 add, 9 div, 48 calls.
+ * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR,
+ *   H8_E_UNREACHABLE, H8_E_BAD_ARGUMENT.
+ * Cost: 262 mul, 168 add, 8 div, 47 calls.
  */
-int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3], h8_real theta[8][5]);
+int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3],
+           h8_real theta[8][5]);
 
 /* h8_serial_rnea: Inverse dynamics of the arm on the translating platform by iterative Newton-
  * Euler (paper eqs. 30-34), gravity of the robot file folded in: joint torques and the wrench
@@ -208,13 +222,17 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
  *   dtheta [5]: joint rates, rad/s
  *   ddtheta [5]: joint accelerations, rad/s^2
  *   base_acc [3]: platform (arm base) linear acceleration, base axes, m/s^2
- *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point; NULL / None = none
+ *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes,
+ *       moment about the tool point; NULL / None = none
  *   tau [5]: joint torques, N m
- *   f_base [6]: force (N) then moment (N m) the arm exerts on the platform, at the arm-base origin, base axes; C: NULL skips it
+ *   f_base [6]: force (N) then moment (N m) the arm exerts on the platform, at the arm-base origin,
+ *       base axes; C: NULL skips it
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
  * Cost: 228 mul, 162 add, 0 div, 10 calls.
  */
-int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5], const h8_real base_acc[3], const h8_real f_tool[6], h8_real tau[5], h8_real f_base[6]);
+int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5],
+                   const h8_real base_acc[3], const h8_real f_tool[6], h8_real tau[5],
+                   h8_real f_base[6]);
 
 /* h8_serial_energy: Kinetic and potential energy of the arm on the translating platform;
  * potential -sum m_i g . c_i with the COMs c_i in the ground frame (zero at the ground
@@ -228,7 +246,8 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
  * Cost: 116 mul, 70 add, 0 div, 10 calls.
  */
-int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_real base_pos[3], const h8_real base_vel[3], h8_real energy[2]);
+int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_real base_pos[3],
+                     const h8_real base_vel[3], h8_real energy[2]);
 
 /* h8_platform_motion: Platform position, velocity and acceleration from the actuator motion
  * (the robot file's assembly mode): FK, dp = J dphi, and ddp from the twice differentiated
@@ -241,9 +260,10 @@ int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_r
  *   dp [3]: platform velocity, m/s
  *   ddp [3]: platform acceleration, m/s^2
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 425 mul, 249 add, 5 div, 10 calls.
+ * Cost: 424 mul, 247 add, 6 div, 9 calls.
  */
-int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3], h8_real p[3], h8_real dp[3], h8_real ddp[3]);
+int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3],
+                       h8_real p[3], h8_real dp[3], h8_real ddp[3]);
 
 /* h8_parallel_id: Inverse dynamics of the parallel robot by Lagrange's equations with
  * multipliers (paper eqs. 35-52, lumped model, gravity folded in): actuator torques and the
@@ -256,9 +276,10 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
  *   Q [3]: actuator torques, N m
  *   lam [3]: Lagrange multipliers of Gamma_i (eq. 35), N/m
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 492 mul, 289 add, 5 div, 10 calls.
+ * Cost: 504 mul, 287 add, 6 div, 9 calls.
  */
-int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3], const h8_real f_platform[3], h8_real Q[3], h8_real lam[3]);
+int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3],
+                   const h8_real f_platform[3], h8_real Q[3], h8_real lam[3]);
 
 /* h8_parallel_energy: Kinetic and potential energy of the parallel robot's lumped model
  * (potential -sum m g . x, zero at the base centre).
@@ -267,7 +288,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
  *   dphi [3]: actuator rates, rad/s
  *   energy [2]: kinetic, potential energy, J
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 319 mul, 201 add, 5 div, 10 calls.
+ * Cost: 305 mul, 199 add, 6 div, 9 calls.
  */
 int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real energy[2]);
 
@@ -278,12 +299,14 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
  *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
  *   dq [8]: joint rates, rad/s
  *   ddq [8]: joint accelerations, rad/s^2
- *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point; NULL / None = none
+ *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes,
+ *       moment about the tool point; NULL / None = none
  *   tau [8]: actuator torques Q1..Q3, tau1..tau5, N m
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 744 mul, 456 add, 5 div, 20 calls.
+ * Cost: 752 mul, 454 add, 6 div, 19 calls.
  */
-int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h8_real f_tool[6], h8_real tau[8]);
+int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h8_real f_tool[6],
+          h8_real tau[8]);
 
 /* h8_serial_ik6_ex: inverse kinematics of the arm for a full tool pose T[16] (arm-base
  * frame), exact at and near every singularity. The 5-DOF arm reaches a pose only when its tool

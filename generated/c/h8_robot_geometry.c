@@ -98,7 +98,7 @@
 #define H8_C3 H8_R(2.443315711809948e-5)
 #else
 #define H8_SINCOS_BOUND H8_R(1e5)
-#define H8_SINCOS_BLOCK 8
+#define H8_SINCOS_BLOCK 4
 #define H8_ROUND_MAGIC H8_R(0x1.8p52)           /* 1.5 * 2^52: x + M - M = round(x), |x| < 2^51 */
 #define H8_TWO_OVER_PI H8_R(0x1.45f306dc9c883p-1)
 #define H8_PIO2_1 H8_R(0x1.921fb544p+0)         /* fdlibm pio2_1, pio2_2, pio2_2t: */
@@ -118,11 +118,9 @@
 #define H8_C6 H8_R(-1.13596475577881948265e-11)
 #endif
 
-/* Inlined into every caller (gcc, clang): with n a constant there, the block loop is resolved at
- * compile time (measured: 5 angles in 22 ns instead of 62 ns at -O3 -march=native). */
 #if defined(__GNUC__) || defined(__clang__)
-static inline void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
-    __attribute__((unused, always_inline));
+static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
+    __attribute__((unused));
 #endif
 static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
 {
@@ -373,7 +371,7 @@ int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8
     return 0;
 }
 
-/* h8_serial_ik5_g: 112 mul, 52 add, 10 div, 23 calls. */
+/* h8_serial_ik5_g: 118 mul, 53 add, 7 div, 38 calls. */
 int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h8_real axis[3],
                     h8_real theta[8][5])
 {
@@ -398,158 +396,153 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
     const h8_real axis_0 = axis[0];
     const h8_real axis_1 = axis[1];
     const h8_real axis_2 = axis[2];
-    const h8_real axis_norm_arg = (axis_0*axis_0) + (axis_1*axis_1) + (axis_2*axis_2);
-    if (!(axis_norm_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_BAD_ARGUMENT;
-    const h8_real axis_norm = (axis_norm_arg > H8_R(0.0)) ? H8_SQRT(axis_norm_arg) : H8_R(0.0);
-    if (!(H8_FABS(axis_norm) > H8_TINY)) return H8_E_BAD_ARGUMENT;
-    const h8_real t0 = (H8_R(1.0)/(axis_norm));
-    const h8_real unit_axis_0 = axis_0*t0;
-    const h8_real unit_axis_1 = axis_1*t0;
-    const h8_real unit_axis_2 = axis_2*t0;
+    const h8_real axis_quarter_0 = (H8_R(0.25))*H8_FABS(axis_0);
+    const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
+    const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
+    const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
+    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
+    const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
+    const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
+    const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
+    const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+        + (axis_scaled_2*axis_scaled_2));
+    const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
+    const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
+    const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
+    const h8_real unit_axis_2 = axis_inv_norm*axis_scaled_2;
     const h8_real wrist_0 = -geometry_L3*unit_axis_0 + point_0;
     const h8_real wrist_1 = -geometry_L3*unit_axis_1 + point_1;
     const h8_real wrist_2 = -geometry_L3*unit_axis_2 + point_2;
-    const h8_real cos_theta1_x = wrist_0;
-    const h8_real cos_theta1_y = wrist_1;
-    const h8_real cos_theta1_n = H8_SQRT(cos_theta1_x*cos_theta1_x + cos_theta1_y*cos_theta1_y);
-    const int cos_theta1_free = !(cos_theta1_n > H8_TINY);
-    const h8_real cos_theta1 = cos_theta1_free ? H8_R(1.0) : cos_theta1_x/cos_theta1_n;
-    const h8_real sin_theta1 = cos_theta1_free ? H8_R(0.0) : cos_theta1_y/cos_theta1_n;
+    const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
+    const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
+    const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
+    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
+    const h8_real theta1_xs = theta1_inv_scale*wrist_0;
+    const h8_real theta1_ys = theta1_inv_scale*wrist_1;
+    const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
+    const h8_real t0 = (H8_R(1.0)/(theta1_norm));
+    const int t1 = theta1_scale > H8_R(0.0);
+    const h8_real cos_theta1 = ((t1) ? (t0*theta1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1 = ((t1) ? (t0*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
-    const h8_real t1 = (geometry_L1*geometry_L1);
-    const h8_real t2 = (geometry_L2*geometry_L2);
+    const h8_real t2 = (geometry_L1*geometry_L1);
+    const h8_real t3 = (geometry_L2*geometry_L2);
     const h8_real root_theta3_arg = -(geometry_L1*geometry_L1*geometry_L1*geometry_L1)
-        - (geometry_L2*geometry_L2*geometry_L2*geometry_L2) + H8_R(2.0)*t1*t2
-        + H8_R(2.0)*t1*wrist_sq + H8_R(2.0)*t2*wrist_sq - (wrist_sq*wrist_sq);
-    if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(4.0)*t1*t2))) return H8_E_UNREACHABLE;
+        - (geometry_L2*geometry_L2*geometry_L2*geometry_L2) + H8_R(2.0)*t2*t3
+        + H8_R(2.0)*t2*wrist_sq + H8_R(2.0)*t3*wrist_sq - (wrist_sq*wrist_sq);
+    if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(4.0)*t2*t3))) return H8_E_UNREACHABLE;
     const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg)
         : H8_R(0.0);
-    const h8_real t3 = (H8_R(1.0)/(geometry_L1));
-    const h8_real t4 = (H8_R(1.0)/(geometry_L2));
-    const h8_real t5 = (H8_R(0.5))*t4;
-    const h8_real cos_theta3_0 = root_theta3*t3*t5;
-    const h8_real sin_theta3_0 = -geometry_L1*t5 - H8_R(0.5)*geometry_L2*t3
-        + (H8_R(0.5))*t3*t4*wrist_sq;
-    const h8_real t6 = geometry_L2*sin_theta3_0;
-    const h8_real det_theta2_s0e0 = H8_R(2.0)*geometry_L1*t6 + t1 + t2;
+    const h8_real t4 = (H8_R(1.0)/(geometry_L1));
+    const h8_real t5 = (H8_R(1.0)/(geometry_L2));
+    const h8_real t6 = (H8_R(0.5))*t5;
+    const h8_real cos_theta3_0 = root_theta3*t4*t6;
+    const h8_real sin_theta3_0 = -geometry_L1*t6 - H8_R(0.5)*geometry_L2*t4
+        + (H8_R(0.5))*t4*t5*wrist_sq;
+    const h8_real t7 = geometry_L2*sin_theta3_0;
+    const h8_real det_theta2_s0e0 = H8_R(2.0)*geometry_L1*t7 + t2 + t3;
     if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t7 = (H8_R(1.0)/(det_theta2_s0e0));
-    const h8_real t8 = t7*wrist_2;
-    const h8_real t9 = geometry_L2*cos_theta3_0;
-    const h8_real t10 = t8*t9;
-    const h8_real t11 = geometry_L1*t7;
-    const h8_real t12 = cos_theta1*wrist_0;
-    const h8_real t13 = sin_theta1*wrist_1;
-    const h8_real t14 = t6*t7;
-    const h8_real t15 = t11*t12 + t11*t13 + t12*t14 + t13*t14;
-    const h8_real cos_theta2_s0e0 = -t10 + t15;
-    const h8_real t16 = t7*t9;
-    const h8_real t17 = t12*t16;
-    const h8_real t18 = t13*t16;
-    const h8_real t19 = t11*wrist_2 + t6*t8;
-    const h8_real sin_theta2_s0e0 = t17 + t18 + t19;
-    const h8_real t20 = sin_theta2_s0e0*unit_axis_2;
-    const h8_real t21 = cos_theta2_s0e0*cos_theta3_0;
-    const h8_real t22 = cos_theta1*unit_axis_0;
-    const h8_real t23 = sin_theta1*unit_axis_1;
-    const h8_real t24 = sin_theta2_s0e0*sin_theta3_0;
-    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t20
-        + t21*t22 + t21*t23 - t22*t24 - t23*t24;
-    const h8_real t25 = cos_theta2_s0e0*sin_theta3_0;
-    const h8_real t26 = cos_theta3_0*sin_theta2_s0e0;
-    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t20
-        - t22*t25 - t22*t26 - t23*t25 - t23*t26;
+    const h8_real t8 = (H8_R(1.0)/(det_theta2_s0e0));
+    const h8_real t9 = t8*wrist_2;
+    const h8_real t10 = geometry_L2*cos_theta3_0;
+    const h8_real t11 = t10*t9;
+    const h8_real t12 = geometry_L1*t8;
+    const h8_real t13 = cos_theta1*wrist_0;
+    const h8_real t14 = sin_theta1*wrist_1;
+    const h8_real t15 = t7*t8;
+    const h8_real t16 = t12*t13 + t12*t14 + t13*t15 + t14*t15;
+    const h8_real cos_theta2_s0e0 = -t11 + t16;
+    const h8_real t17 = t10*t8;
+    const h8_real t18 = t13*t17;
+    const h8_real t19 = t14*t17;
+    const h8_real t20 = t12*wrist_2 + t7*t9;
+    const h8_real sin_theta2_s0e0 = t18 + t19 + t20;
+    const h8_real cos_theta2_s0e1 = t11 + t16;
+    const h8_real sin_theta2_s0e1 = -t18 - t19 + t20;
+    const h8_real t21 = sin_theta2_s0e0*unit_axis_2;
+    const h8_real t22 = cos_theta2_s0e0*cos_theta3_0;
+    const h8_real t23 = cos_theta1*unit_axis_0;
+    const h8_real t24 = sin_theta1*unit_axis_1;
+    const h8_real t25 = sin_theta2_s0e0*sin_theta3_0;
+    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t21
+        + t22*t23 + t22*t24 - t23*t25 - t24*t25;
+    const h8_real t26 = cos_theta2_s0e0*sin_theta3_0;
+    const h8_real t27 = cos_theta3_0*sin_theta2_s0e0;
+    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t21
+        - t23*t26 - t23*t27 - t24*t26 - t24*t27;
     const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
-    const h8_real root_theta5_s0e0_arg = H8_R(1.0) - (axis3_1_s0e0*axis3_1_s0e0);
-    if (!(root_theta5_s0e0_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
-    const h8_real root_theta5_s0e0 = (root_theta5_s0e0_arg > H8_R(0.0))
-        ? H8_SQRT(root_theta5_s0e0_arg) : H8_R(0.0);
-    const h8_real cos_theta4_b0_x = axis3_0_s0e0*root_theta5_s0e0;
-    const h8_real cos_theta4_b0_y = axis3_2_s0e0*root_theta5_s0e0;
-    const h8_real cos_theta4_b0_n = H8_SQRT(cos_theta4_b0_x*cos_theta4_b0_x
-        + cos_theta4_b0_y*cos_theta4_b0_y);
-    const int cos_theta4_b0_free = !(cos_theta4_b0_n > H8_TINY);
-    const h8_real cos_theta4_b0 = cos_theta4_b0_free ? H8_R(1.0) : cos_theta4_b0_x/cos_theta4_b0_n;
-    const h8_real sin_theta4_b0 = cos_theta4_b0_free ? H8_R(0.0) : cos_theta4_b0_y/cos_theta4_b0_n;
-    const h8_real cos_theta2_s0e1 = t10 + t15;
-    const h8_real sin_theta2_s0e1 = -t17 - t18 + t19;
-    const h8_real t27 = sin_theta2_s0e1*unit_axis_2;
-    const h8_real t28 = cos_theta2_s0e1*cos_theta3_0;
-    const h8_real t29 = sin_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t27
-        - t22*t28 - t22*t29 - t23*t28 - t23*t29;
-    const h8_real t30 = cos_theta2_s0e1*sin_theta3_0;
+    const h8_real t28 = (axis3_2_s0e0*axis3_2_s0e0);
+    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t28);
+    const h8_real t29 = sin_theta2_s0e1*unit_axis_2;
+    const h8_real t30 = cos_theta2_s0e1*cos_theta3_0;
+    const h8_real t31 = sin_theta2_s0e1*sin_theta3_0;
+    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t29
+        - t23*t30 - t23*t31 - t24*t30 - t24*t31;
+    const h8_real t32 = cos_theta2_s0e1*sin_theta3_0;
     const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
         - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t27 - t22*t30
-        - t23*t30;
-    const h8_real root_theta5_s0e1_arg = H8_R(1.0) - (axis3_1_s0e1*axis3_1_s0e1);
-    if (!(root_theta5_s0e1_arg >= -H8_SQRT_TOL*(H8_R(1.0)))) return H8_E_UNREACHABLE;
-    const h8_real root_theta5_s0e1 = (root_theta5_s0e1_arg > H8_R(0.0))
-        ? H8_SQRT(root_theta5_s0e1_arg) : H8_R(0.0);
-    const h8_real cos_theta4_b2_x = axis3_0_s0e1*root_theta5_s0e1;
-    const h8_real cos_theta4_b2_y = axis3_2_s0e0*root_theta5_s0e1;
-    const h8_real cos_theta4_b2_n = H8_SQRT(cos_theta4_b2_x*cos_theta4_b2_x
-        + cos_theta4_b2_y*cos_theta4_b2_y);
-    const int cos_theta4_b2_free = !(cos_theta4_b2_n > H8_TINY);
-    const h8_real cos_theta4_b2 = cos_theta4_b2_free ? H8_R(1.0) : cos_theta4_b2_x/cos_theta4_b2_n;
-    const h8_real sin_theta4_b2 = cos_theta4_b2_free ? H8_R(0.0) : cos_theta4_b2_y/cos_theta4_b2_n;
-    const h8_real t31 = H8_ATAN2(sin_theta1, cos_theta1);
-    theta[0][0] = t31;
-    const h8_real t32 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
-    theta[0][1] = t32;
-    const h8_real t33 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
-    theta[0][2] = t33;
-    const h8_real t34 = H8_ATAN2(sin_theta4_b0, cos_theta4_b0);
-    theta[0][3] = t34;
-    const h8_real t35 = H8_ATAN2(-axis3_1_s0e0, root_theta5_s0e0);
-    theta[0][4] = t35;
-    const h8_real t36 = H8_PLUS_PI(t31);
-    theta[1][0] = t36;
-    const h8_real t37 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
-    const h8_real t38 = H8_PI_MINUS(t37);
-    theta[1][1] = t38;
-    theta[1][2] = t33;
-    const h8_real t39 = H8_ATAN2(sin_theta4_b2, cos_theta4_b2);
-    const h8_real t40 = H8_PLUS_PI(t39);
-    theta[1][3] = t40;
-    const h8_real t41 = H8_ATAN2(-axis3_1_s0e1, root_theta5_s0e1);
-    theta[1][4] = t41;
-    theta[2][0] = t31;
-    theta[2][1] = t37;
-    const h8_real t42 = H8_PI_MINUS(t33);
-    theta[2][2] = t42;
-    theta[2][3] = t39;
-    theta[2][4] = t41;
-    theta[3][0] = t36;
-    const h8_real t43 = H8_PI_MINUS(t32);
-    theta[3][1] = t43;
-    theta[3][2] = t42;
-    const h8_real t44 = H8_PLUS_PI(t34);
-    theta[3][3] = t44;
-    theta[3][4] = t35;
-    theta[4][0] = t31;
-    theta[4][1] = t32;
-    theta[4][2] = t33;
-    theta[4][3] = t44;
-    const h8_real t45 = H8_PI_MINUS(t35);
-    theta[4][4] = t45;
-    theta[5][0] = t36;
-    theta[5][1] = t38;
-    theta[5][2] = t33;
-    theta[5][3] = t39;
-    const h8_real t46 = H8_PI_MINUS(t41);
-    theta[5][4] = t46;
-    theta[6][0] = t31;
-    theta[6][1] = t37;
-    theta[6][2] = t42;
-    theta[6][3] = t40;
-    theta[6][4] = t46;
-    theta[7][0] = t36;
-    theta[7][1] = t43;
-    theta[7][2] = t42;
-    theta[7][3] = t34;
-    theta[7][4] = t45;
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t29 - t23*t32
+        - t24*t32;
+    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t28);
+    const h8_real t33 = H8_ATAN2(sin_theta1, cos_theta1);
+    theta[0][0] = t33;
+    const h8_real t34 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
+    theta[0][1] = t34;
+    const h8_real t35 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
+    theta[0][2] = t35;
+    const h8_real t36 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e0);
+    const int t37 = cos_theta5_s0e0 > H8_R(0.0);
+    theta[0][3] = ((t37) ? (t36) : (H8_R(0.0)));
+    const h8_real t38 = H8_ATAN2(-axis3_1_s0e0, cos_theta5_s0e0);
+    theta[0][4] = t38;
+    const h8_real t39 = H8_PLUS_PI(t33);
+    theta[1][0] = t39;
+    const h8_real t40 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
+    const h8_real t41 = H8_PI_MINUS(t40);
+    theta[1][1] = t41;
+    theta[1][2] = t35;
+    const h8_real t42 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e1);
+    const h8_real t43 = H8_PLUS_PI(t42);
+    const int t44 = cos_theta5_s0e1 > H8_R(0.0);
+    theta[1][3] = ((t44) ? (t43) : (H8_R(0.0)));
+    const h8_real t45 = H8_ATAN2(-axis3_1_s0e1, cos_theta5_s0e1);
+    theta[1][4] = t45;
+    theta[2][0] = t33;
+    theta[2][1] = t40;
+    const h8_real t46 = H8_PI_MINUS(t35);
+    theta[2][2] = t46;
+    theta[2][3] = ((t44) ? (t42) : (H8_R(0.0)));
+    theta[2][4] = t45;
+    theta[3][0] = t39;
+    const h8_real t47 = H8_PI_MINUS(t34);
+    theta[3][1] = t47;
+    theta[3][2] = t46;
+    const h8_real t48 = H8_PLUS_PI(t36);
+    theta[3][3] = ((t37) ? (t48) : (H8_R(0.0)));
+    theta[3][4] = t38;
+    theta[4][0] = t33;
+    theta[4][1] = t34;
+    theta[4][2] = t35;
+    theta[4][3] = ((t37) ? (t48) : (H8_R(3.141592653589793)));
+    const h8_real t49 = H8_PI_MINUS(t38);
+    theta[4][4] = t49;
+    theta[5][0] = t39;
+    theta[5][1] = t41;
+    theta[5][2] = t35;
+    theta[5][3] = ((t44) ? (H8_PLUS_PI(t43)) : (H8_R(3.141592653589793)));
+    const h8_real t50 = H8_PI_MINUS(t45);
+    theta[5][4] = t50;
+    theta[6][0] = t33;
+    theta[6][1] = t40;
+    theta[6][2] = t46;
+    theta[6][3] = ((t44) ? (t43) : (H8_R(3.141592653589793)));
+    theta[6][4] = t50;
+    theta[7][0] = t39;
+    theta[7][1] = t47;
+    theta[7][2] = t46;
+    theta[7][3] = ((t37) ? (H8_PLUS_PI(t48)) : (H8_R(3.141592653589793)));
+    theta[7][4] = t49;
     return 8;
 }
 

@@ -78,10 +78,12 @@ int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8
  *   point [3]: tool point in the arm's base frame, m
  *   axis [3]: tool axis (tool frame x axis), base axes; any length, normalised inside
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
- * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR.
+ * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
+ *   H8_E_UNREACHABLE, H8_E_SINGULAR.
  * Cost: 118 mul, 53 add, 7 div, 38 calls.
  */
-int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h8_real axis[3], h8_real theta[8][5]);
+int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h8_real axis[3],
+                    h8_real theta[8][5]);
 
 /* h8_parallel_fk_g: Platform position for actuator angles (intersection of three spheres);
  * mode +1 gives the larger Z_p; geometry read from *geometry at run time.
@@ -89,8 +91,9 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
  *   phi [3]: actuator angles, rad
  *   p [3]: platform position, m
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
- * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR, H8_E_UNREACHABLE.
- * Cost: 389 mul, 214 add, 4 div, 10 calls.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
+ *   H8_E_UNREACHABLE.
+ * Cost: 372 mul, 211 add, 4 div, 9 calls.
  */
 int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode, h8_real p[3]);
 
@@ -100,8 +103,9 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
  *
  *   p [3]: platform position (X_p, Y_p, Z_p), m
  *   phi [8x3]: actuator angles per combination, rad
- * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR, H8_E_UNREACHABLE.
- * Cost: 57 mul, 41 add, 3 div, 10 calls.
+ * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
+ *   H8_E_SINGULAR, H8_E_UNREACHABLE.
+ * Cost: 60 mul, 40 add, 3 div, 9 calls.
  */
 int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real phi[8][3]);
 
@@ -113,10 +117,12 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
  *   J [3x3]: dp/dphi, row-major, m/rad
  *   measures [2]: direct and inverse singularity measures
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
- * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR, H8_E_UNREACHABLE.
- * Cost: 704 mul, 356 add, 6 div, 10 calls.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
+ *   H8_E_UNREACHABLE.
+ * Cost: 532 mul, 298 add, 6 div, 9 calls.
  */
-int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], int mode, h8_real J[9], h8_real measures[2]);
+int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], int mode,
+                           h8_real J[9], h8_real measures[2]);
 
 /* h8_fk_g: Hybrid forward kinematics (paper eq. 3): platform position and the tool pose in the
  * ground frame; geometry read from *geometry at run time.
@@ -126,10 +132,12 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
  *   p [3]: platform position, m
  *   T [4x4]: tool pose in the ground frame, row-major
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
- * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR, H8_E_UNREACHABLE.
- * Cost: 436 mul, 240 add, 4 div, 20 calls.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
+ *   H8_E_UNREACHABLE.
+ * Cost: 419 mul, 237 add, 4 div, 19 calls.
  */
-int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], h8_real T[16]);
+int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real theta[5], int mode,
+            h8_real p[3], h8_real T[16]);
 
 #ifdef __cplusplus
 }

@@ -18,8 +18,16 @@ NOT_5DOF = -5
 OVERFLOW = -6
 SQRT_TOL = 1e-10
 TINY = 1e-12
+IK6_TOL = 1e-09
 
-__all__ = ["serial_rnea", "serial_energy", "platform_motion", "parallel_id", "parallel_energy", "id", ]
+__all__ = [
+    "serial_rnea",
+    "serial_energy",
+    "platform_motion",
+    "parallel_id",
+    "parallel_energy",
+    "inverse_dynamics",
+]
 
 
 def _real_array(name, value):
@@ -92,224 +100,288 @@ def _plus_pi(x):
 
 def _pi_minus(x):
     return np.where(x >= 0.0, np.pi - x, -np.pi - x)
+#: rows per chunk of the batch: the temporaries of one chunk (8 bytes x _CHUNK each) stay in cache
+_CHUNK = 4096
 
 
 def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
-    """Inverse dynamics of the arm on the translating platform by iterative Newton-Euler (paper eqs. 30-34), gravity of the robot file folded in: joint torques and the wrench the arm exerts on the platform.
+    """Inverse dynamics of the arm on the translating platform by iterative Newton-Euler (paper eqs.
+    30-34), gravity of the robot file folded in: joint torques and the wrench the arm exerts on the
+    platform.
 
     theta: (..., 5) joint angles theta1..theta5, rad
     dtheta: (..., 5) joint rates, rad/s
     ddtheta: (..., 5) joint accelerations, rad/s^2
     base_acc: (..., 3) platform (arm base) linear acceleration, base axes, m/s^2
-    f_tool: (..., 6) force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point; NULL / None = none
+    f_tool: (..., 6) force (N) then moment (N m) applied to the tool by the environment, tool axes,
+        moment about the tool point; NULL / None = none
     Returns tau, f_base, status:
     tau: (..., 5) joint torques, N m
-    f_base: (..., 6) force (N) then moment (N m) the arm exerts on the platform, at the arm-base origin, base axes; C: NULL skips it
+    f_base: (..., 6) force (N) then moment (N m) the arm exerts on the platform, at the arm-base
+        origin, base axes; C: NULL skips it
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 228 mul, 162 add, 0 div, 10 calls.
     """
     if f_tool is None:
         f_tool = np.zeros(6)
-    (theta, dtheta, ddtheta, base_acc, f_tool, ), batch, status = _inputs(("theta", theta, 5), ("dtheta", dtheta, 5), ("ddtheta", ddtheta, 5), ("base_acc", base_acc, 3), ("f_tool", f_tool, 6), )
-    theta_0 = theta[..., 0]
-    theta_1 = theta[..., 1]
-    theta_2 = theta[..., 2]
-    theta_3 = theta[..., 3]
-    theta_4 = theta[..., 4]
-    dtheta_0 = dtheta[..., 0]
-    dtheta_1 = dtheta[..., 1]
-    dtheta_2 = dtheta[..., 2]
-    dtheta_3 = dtheta[..., 3]
-    dtheta_4 = dtheta[..., 4]
-    ddtheta_0 = ddtheta[..., 0]
-    ddtheta_1 = ddtheta[..., 1]
-    ddtheta_2 = ddtheta[..., 2]
-    ddtheta_3 = ddtheta[..., 3]
-    ddtheta_4 = ddtheta[..., 4]
-    base_acc_0 = base_acc[..., 0]
-    base_acc_1 = base_acc[..., 1]
-    base_acc_2 = base_acc[..., 2]
-    f_tool_0 = f_tool[..., 0]
-    f_tool_1 = f_tool[..., 1]
-    f_tool_2 = f_tool[..., 2]
-    f_tool_3 = f_tool[..., 3]
-    f_tool_4 = f_tool[..., 4]
-    f_tool_5 = f_tool[..., 5]
-    tau = np.empty(batch + (5,))
-    f_base = np.empty(batch + (6,))
-    with np.errstate(all="ignore"):
-        cos_rn_theta1 = np.cos(theta_0)
-        sin_rn_theta1 = np.sin(theta_0)
-        cos_rn_theta2 = np.cos(theta_1)
-        sin_rn_theta2 = np.sin(theta_1)
-        cos_rn_theta3 = np.cos(theta_2)
-        sin_rn_theta3 = np.sin(theta_2)
-        cos_rn_theta4 = np.cos(theta_3)
-        sin_rn_theta4 = np.sin(theta_3)
-        cos_rn_theta5 = np.cos(theta_4)
-        sin_rn_theta5 = np.sin(theta_4)
-        rn_dv0_z = base_acc_2 + 9.81
-        rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
-        rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
-        rn_F1_x = 2.0*rn_dv1_x
-        rn_F1_y = 2.0*rn_dv1_y
-        rn_F1_z = 2.0*rn_dv0_z
-        rn_N1_z = (0.0036)*ddtheta_0
-        rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
-        rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
-        t0 = dtheta_0*sin_rn_theta2
-        rn_w2_x = t0
-        t1 = cos_rn_theta2*dtheta_0
-        rn_w2_y = t1
-        rn_dw2_x = ddtheta_0*sin_rn_theta2 + dtheta_1*t1
-        rn_dw2_y = cos_rn_theta2*ddtheta_0 - dtheta_1*t0
-        t2 = (dtheta_1*dtheta_1)
-        t3 = (rn_w2_y*rn_w2_y)
-        rn_dvc2_x = rn_dv2_x - 0.155*t2 - 0.155*t3
-        rn_dvc2_y = (0.155)*ddtheta_1 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-        rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
-        rn_F2_x = (1.6)*rn_dvc2_x
-        rn_F2_y = (1.6)*rn_dvc2_y
-        rn_F2_z = (1.6)*rn_dvc2_z
-        rn_N2_x = (0.001)*rn_dw2_x
-        t4 = (0.0125)*rn_w2_x
-        rn_N2_y = -dtheta_1*t4 + (0.0135)*rn_dw2_y
-        rn_N2_z = (0.0135)*ddtheta_1 + rn_w2_y*t4
-        t5 = (0.31)*sin_rn_theta3
-        t6 = rn_w2_y*sin_rn_theta3
-        t7 = (0.31)*cos_rn_theta3
-        rn_dv3_x = cos_rn_theta3*rn_dv2_x + ddtheta_1*t5 + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t6 - t2*t7 - t3*t7
-        t8 = cos_rn_theta3*rn_w2_x
-        rn_dv3_y = cos_rn_theta3*rn_dv2_y + ddtheta_1*t7 - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t8 + t2*t5 + t3*t5
-        rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
-        rn_w3_x = t6 + t8
-        t9 = cos_rn_theta3*rn_w2_y
-        t10 = rn_w2_x*sin_rn_theta3
-        rn_w3_y = -t10 + t9
-        rn_w3_z = dtheta_1 + dtheta_2
-        rn_dw3_x = cos_rn_theta3*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3
-        rn_dw3_y = cos_rn_theta3*rn_dw2_y - dtheta_2*t6 - dtheta_2*t8 - rn_dw2_x*sin_rn_theta3
-        rn_dw3_z = ddtheta_1 + ddtheta_2
-        t11 = (0.185)*rn_w3_y
-        rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t11
-        t12 = (rn_w3_x*rn_w3_x)
-        t13 = (rn_w3_z*rn_w3_z)
-        rn_dvc3_y = rn_dv3_y + (0.185)*t12 + (0.185)*t13
-        rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t11
-        rn_F3_x = (1.4)*rn_dvc3_x
-        rn_F3_y = (1.4)*rn_dvc3_y
-        rn_F3_z = (1.4)*rn_dvc3_z
-        t14 = (0.0156)*rn_w3_y
-        rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t14
-        rn_N3_y = (0.0009)*rn_dw3_y
-        rn_N3_z = (0.0165)*rn_dw3_z - rn_w3_x*t14
-        t15 = rn_dw3_x*sin_rn_theta4
-        t16 = cos_rn_theta4*rn_w3_x
-        t17 = (0.37)*rn_w3_y
-        t18 = rn_w3_z*sin_rn_theta4
-        rn_dv4_x = cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4 - 0.37*t15 - t16*t17 - t17*t18
-        t19 = cos_rn_theta4*rn_dw3_x
-        t20 = rn_dw3_z*sin_rn_theta4
-        t21 = cos_rn_theta4*rn_w3_z
-        rn_dv4_y = cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4 + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t17*t21 - 0.37*t19 - 0.37*t20
-        rn_dv4_z = -rn_dv3_y - 0.37*t12 - 0.37*t13
-        rn_w4_x = t16 + t18
-        t22 = rn_w3_x*sin_rn_theta4
-        rn_w4_y = t21 - t22
-        rn_w4_z = dtheta_3 - rn_w3_y
-        rn_dw4_x = dtheta_3*t21 - dtheta_3*t22 + t19 + t20
-        rn_dw4_y = cos_rn_theta4*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18 - t15
-        rn_dw4_z = ddtheta_3 - rn_dw3_y
-        t23 = (0.02)*rn_w4_z
-        rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t23
-        rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t23
-        rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
-        rn_F4_x = (0.8)*rn_dvc4_x
-        rn_F4_y = (0.8)*rn_dvc4_y
-        rn_F4_z = (0.8)*rn_dvc4_z
-        t24 = (0.0003)*rn_w4_z
-        rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t24
-        rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t24
-        rn_N4_z = (0.0006)*rn_dw4_z
-        rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
-        rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
-        t25 = cos_rn_theta5*rn_w4_x
-        t26 = rn_w4_z*sin_rn_theta5
-        rn_w5_x = t25 + t26
-        t27 = cos_rn_theta5*rn_w4_z
-        t28 = rn_w4_x*sin_rn_theta5
-        rn_w5_y = t27 - t28
-        rn_w5_z = dtheta_4 - rn_w4_y
-        rn_dw5_x = cos_rn_theta5*rn_dw4_x + dtheta_4*t27 - dtheta_4*t28 + rn_dw4_z*sin_rn_theta5
-        rn_dw5_y = cos_rn_theta5*rn_dw4_z - dtheta_4*t25 - dtheta_4*t26 - rn_dw4_x*sin_rn_theta5
-        rn_dw5_z = ddtheta_4 - rn_dw4_y
-        rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
-        rn_dvc5_y = rn_dv5_y + (0.07)*rn_dw5_z + (0.07)*rn_w5_x*rn_w5_y
-        rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
-        rn_F5_x = (0.6)*rn_dvc5_x
-        rn_F5_y = (0.6)*rn_dvc5_y
-        rn_F5_z = (0.6)*rn_dvc5_z
-        rn_N5_x = (0.0002)*rn_dw5_x
-        t29 = (0.0009)*rn_w5_x
-        rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t29
-        rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t29
-        rn_f5_x = -f_tool_0 + rn_F5_x
-        rn_f5_y = -f_tool_1 + rn_F5_y
-        rn_f5_z = -f_tool_2 + rn_F5_z
-        rn_n5_x = -f_tool_3 + rn_N5_x
-        rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
-        rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
-        rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
-        rn_f4_y = rn_F4_y - rn_f5_z
-        rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
-        rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
-        rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
-        rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
-        t30 = cos_rn_theta4*rn_f4_x
-        t31 = rn_f4_y*sin_rn_theta4
-        rn_f3_x = rn_F3_x + t30 - t31
-        rn_f3_y = rn_F3_y - rn_f4_z
-        t32 = cos_rn_theta4*rn_f4_y
-        t33 = rn_f4_x*sin_rn_theta4
-        rn_f3_z = rn_F3_z + t32 + t33
-        rn_n3_x = cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t32 - 0.37*t33
-        rn_n3_y = rn_N3_y - rn_n4_z
-        rn_n3_z = cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4 + (0.37)*t30 - 0.37*t31
-        rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
-        t34 = cos_rn_theta3*rn_f3_y
-        t35 = rn_f3_x*sin_rn_theta3
-        rn_f2_y = rn_F2_y + t34 + t35
-        rn_f2_z = rn_F2_z + rn_f3_z
-        rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
-        rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
-        rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t34 + (0.31)*t35
-        rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
-        rn_f1_y = rn_F1_y - rn_f2_z
-        rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
-        rn_n1_x = cos_rn_theta2*rn_n2_x + (0.025)*rn_F1_y - rn_n2_y*sin_rn_theta2
-        rn_n1_y = -0.025*rn_F1_x - rn_n2_z
-        rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
-        tau[..., 0] = rn_n1_z
-        tau[..., 1] = rn_n2_z
-        tau[..., 2] = rn_n3_z
-        tau[..., 3] = rn_n4_z
-        tau[..., 4] = rn_n5_z
-        f_base[..., 0] = -cos_rn_theta1*rn_f1_x + rn_f1_y*sin_rn_theta1
-        f_base[..., 1] = -cos_rn_theta1*rn_f1_y - rn_f1_x*sin_rn_theta1
-        f_base[..., 2] = -rn_f1_z
-        f_base[..., 3] = -cos_rn_theta1*rn_n1_x + rn_n1_y*sin_rn_theta1
-        f_base[..., 4] = -cos_rn_theta1*rn_n1_y - rn_n1_x*sin_rn_theta1
-        f_base[..., 5] = -rn_n1_z
-        _fail(status, ~np.isfinite(tau).all(axis=-1), OVERFLOW)
-        _fail(status, ~np.isfinite(f_base).all(axis=-1), OVERFLOW)
-    tau[status != OK] = np.nan
-    f_base[status != OK] = np.nan
+    (theta, dtheta, ddtheta, base_acc, f_tool,), batch, status = _inputs(("theta", theta, 5),
+        ("dtheta", dtheta, 5), ("ddtheta", ddtheta, 5), ("base_acc", base_acc, 3),
+        ("f_tool", f_tool, 6))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK)))
+    dtheta_all = dtheta.reshape(size, 5)
+    dtheta_work = np.empty((5, min(size, _CHUNK)))
+    ddtheta_all = ddtheta.reshape(size, 5)
+    ddtheta_work = np.empty((5, min(size, _CHUNK)))
+    base_acc_all = base_acc.reshape(size, 3)
+    base_acc_work = np.empty((3, min(size, _CHUNK)))
+    f_tool_all = f_tool.reshape(size, 6)
+    f_tool_work = np.empty((6, min(size, _CHUNK)))
+    tau_all = np.empty((size, 5))
+    tau_work = np.empty((5, min(size, _CHUNK)))
+    f_base_all = np.empty((size, 6))
+    f_base_work = np.empty((6, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            theta = theta_work[:, :stop - start]
+            np.copyto(theta, theta_all[start:stop].T)
+            dtheta = dtheta_work[:, :stop - start]
+            np.copyto(dtheta, dtheta_all[start:stop].T)
+            ddtheta = ddtheta_work[:, :stop - start]
+            np.copyto(ddtheta, ddtheta_all[start:stop].T)
+            base_acc = base_acc_work[:, :stop - start]
+            np.copyto(base_acc, base_acc_all[start:stop].T)
+            f_tool = f_tool_work[:, :stop - start]
+            np.copyto(f_tool, f_tool_all[start:stop].T)
+            tau = tau_work[:, :stop - start].T
+            f_base = f_base_work[:, :stop - start].T
+        else:
+            theta = theta_all[start]
+            dtheta = dtheta_all[start]
+            ddtheta = ddtheta_all[start]
+            base_acc = base_acc_all[start]
+            f_tool = f_tool_all[start]
+            tau = tau_all[start]
+            f_base = f_base_all[start]
+        theta_0 = theta[0]
+        theta_1 = theta[1]
+        theta_2 = theta[2]
+        theta_3 = theta[3]
+        theta_4 = theta[4]
+        dtheta_0 = dtheta[0]
+        dtheta_1 = dtheta[1]
+        dtheta_2 = dtheta[2]
+        dtheta_3 = dtheta[3]
+        dtheta_4 = dtheta[4]
+        ddtheta_0 = ddtheta[0]
+        ddtheta_1 = ddtheta[1]
+        ddtheta_2 = ddtheta[2]
+        ddtheta_3 = ddtheta[3]
+        ddtheta_4 = ddtheta[4]
+        base_acc_0 = base_acc[0]
+        base_acc_1 = base_acc[1]
+        base_acc_2 = base_acc[2]
+        f_tool_0 = f_tool[0]
+        f_tool_1 = f_tool[1]
+        f_tool_2 = f_tool[2]
+        f_tool_3 = f_tool[3]
+        f_tool_4 = f_tool[4]
+        f_tool_5 = f_tool[5]
+        with np.errstate(all="ignore"):
+            cos_rn_theta1 = np.cos(theta_0)
+            sin_rn_theta1 = np.sin(theta_0)
+            cos_rn_theta2 = np.cos(theta_1)
+            sin_rn_theta2 = np.sin(theta_1)
+            cos_rn_theta3 = np.cos(theta_2)
+            sin_rn_theta3 = np.sin(theta_2)
+            cos_rn_theta4 = np.cos(theta_3)
+            sin_rn_theta4 = np.sin(theta_3)
+            cos_rn_theta5 = np.cos(theta_4)
+            sin_rn_theta5 = np.sin(theta_4)
+            rn_dv0_z = base_acc_2 + 9.81
+            rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
+            rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
+            rn_F1_x = 2.0*rn_dv1_x
+            rn_F1_y = 2.0*rn_dv1_y
+            rn_F1_z = 2.0*rn_dv0_z
+            rn_N1_z = (0.0036)*ddtheta_0
+            rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
+            rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
+            t0 = dtheta_0*sin_rn_theta2
+            rn_w2_x = t0
+            t1 = cos_rn_theta2*dtheta_0
+            rn_w2_y = t1
+            rn_dw2_x = ddtheta_0*sin_rn_theta2 + dtheta_1*t1
+            rn_dw2_y = cos_rn_theta2*ddtheta_0 - dtheta_1*t0
+            t2 = (dtheta_1*dtheta_1)
+            t3 = (rn_w2_y*rn_w2_y)
+            rn_dvc2_x = rn_dv2_x - 0.155*t2 - 0.155*t3
+            rn_dvc2_y = (0.155)*ddtheta_1 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+            rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+            rn_F2_x = (1.6)*rn_dvc2_x
+            rn_F2_y = (1.6)*rn_dvc2_y
+            rn_F2_z = (1.6)*rn_dvc2_z
+            rn_N2_x = (0.001)*rn_dw2_x
+            t4 = (0.0125)*rn_w2_x
+            rn_N2_y = -dtheta_1*t4 + (0.0135)*rn_dw2_y
+            rn_N2_z = (0.0135)*ddtheta_1 + rn_w2_y*t4
+            t5 = (0.31)*sin_rn_theta3
+            t6 = rn_w2_y*sin_rn_theta3
+            t7 = (0.31)*cos_rn_theta3
+            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddtheta_1*t5 + rn_dv2_y*sin_rn_theta3
+                + (0.31)*rn_w2_x*t6 - t2*t7 - t3*t7)
+            t8 = cos_rn_theta3*rn_w2_x
+            rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddtheta_1*t7 - rn_dv2_x*sin_rn_theta3
+                + (0.31)*rn_w2_y*t8 + t2*t5 + t3*t5)
+            rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            rn_w3_x = t6 + t8
+            t9 = cos_rn_theta3*rn_w2_y
+            t10 = rn_w2_x*sin_rn_theta3
+            rn_w3_y = -t10 + t9
+            rn_w3_z = dtheta_1 + dtheta_2
+            rn_dw3_x = cos_rn_theta3*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3
+            rn_dw3_y = cos_rn_theta3*rn_dw2_y - dtheta_2*t6 - dtheta_2*t8 - rn_dw2_x*sin_rn_theta3
+            rn_dw3_z = ddtheta_1 + ddtheta_2
+            t11 = (0.185)*rn_w3_y
+            rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t11
+            t12 = (rn_w3_x*rn_w3_x)
+            t13 = (rn_w3_z*rn_w3_z)
+            rn_dvc3_y = rn_dv3_y + (0.185)*t12 + (0.185)*t13
+            rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t11
+            rn_F3_x = (1.4)*rn_dvc3_x
+            rn_F3_y = (1.4)*rn_dvc3_y
+            rn_F3_z = (1.4)*rn_dvc3_z
+            t14 = (0.0156)*rn_w3_y
+            rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t14
+            rn_N3_y = (0.0009)*rn_dw3_y
+            rn_N3_z = (0.0165)*rn_dw3_z - rn_w3_x*t14
+            t15 = rn_dw3_x*sin_rn_theta4
+            t16 = cos_rn_theta4*rn_w3_x
+            t17 = (0.37)*rn_w3_y
+            t18 = rn_w3_z*sin_rn_theta4
+            rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z
+                + rn_dv3_z*sin_rn_theta4 - 0.37*t15 - t16*t17 - t17*t18)
+            t19 = cos_rn_theta4*rn_dw3_x
+            t20 = rn_dw3_z*sin_rn_theta4
+            t21 = cos_rn_theta4*rn_w3_z
+            rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
+                + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t17*t21 - 0.37*t19 - 0.37*t20)
+            rn_dv4_z = -rn_dv3_y - 0.37*t12 - 0.37*t13
+            rn_w4_x = t16 + t18
+            t22 = rn_w3_x*sin_rn_theta4
+            rn_w4_y = t21 - t22
+            rn_w4_z = dtheta_3 - rn_w3_y
+            rn_dw4_x = dtheta_3*t21 - dtheta_3*t22 + t19 + t20
+            rn_dw4_y = cos_rn_theta4*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18 - t15
+            rn_dw4_z = ddtheta_3 - rn_dw3_y
+            t23 = (0.02)*rn_w4_z
+            rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t23
+            rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t23
+            rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+            rn_F4_x = (0.8)*rn_dvc4_x
+            rn_F4_y = (0.8)*rn_dvc4_y
+            rn_F4_z = (0.8)*rn_dvc4_z
+            t24 = (0.0003)*rn_w4_z
+            rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t24
+            rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t24
+            rn_N4_z = (0.0006)*rn_dw4_z
+            rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
+            rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
+            t25 = cos_rn_theta5*rn_w4_x
+            t26 = rn_w4_z*sin_rn_theta5
+            rn_w5_x = t25 + t26
+            t27 = cos_rn_theta5*rn_w4_z
+            t28 = rn_w4_x*sin_rn_theta5
+            rn_w5_y = t27 - t28
+            rn_w5_z = dtheta_4 - rn_w4_y
+            rn_dw5_x = cos_rn_theta5*rn_dw4_x + dtheta_4*t27 - dtheta_4*t28 + rn_dw4_z*sin_rn_theta5
+            rn_dw5_y = cos_rn_theta5*rn_dw4_z - dtheta_4*t25 - dtheta_4*t26 - rn_dw4_x*sin_rn_theta5
+            rn_dw5_z = ddtheta_4 - rn_dw4_y
+            rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+            rn_dvc5_y = rn_dv5_y + (0.07)*rn_dw5_z + (0.07)*rn_w5_x*rn_w5_y
+            rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+            rn_F5_x = (0.6)*rn_dvc5_x
+            rn_F5_y = (0.6)*rn_dvc5_y
+            rn_F5_z = (0.6)*rn_dvc5_z
+            rn_N5_x = (0.0002)*rn_dw5_x
+            t29 = (0.0009)*rn_w5_x
+            rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t29
+            rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t29
+            rn_f5_x = -f_tool_0 + rn_F5_x
+            rn_f5_y = -f_tool_1 + rn_F5_y
+            rn_f5_z = -f_tool_2 + rn_F5_z
+            rn_n5_x = -f_tool_3 + rn_N5_x
+            rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+            rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+            rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
+            rn_f4_y = rn_F4_y - rn_f5_z
+            rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
+            rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+            rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
+            t30 = cos_rn_theta4*rn_f4_x
+            t31 = rn_f4_y*sin_rn_theta4
+            rn_f3_x = rn_F3_x + t30 - t31
+            rn_f3_y = rn_F3_y - rn_f4_z
+            t32 = cos_rn_theta4*rn_f4_y
+            t33 = rn_f4_x*sin_rn_theta4
+            rn_f3_z = rn_F3_z + t32 + t33
+            rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4
+                - 0.37*t32 - 0.37*t33)
+            rn_n3_y = rn_N3_y - rn_n4_z
+            rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
+                + (0.37)*t30 - 0.37*t31)
+            rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+            t34 = cos_rn_theta3*rn_f3_y
+            t35 = rn_f3_x*sin_rn_theta3
+            rn_f2_y = rn_F2_y + t34 + t35
+            rn_f2_z = rn_F2_z + rn_f3_z
+            rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+            rn_n2_y = (cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
+                + rn_n3_x*sin_rn_theta3)
+            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t34 + (0.31)*t35
+            rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+            rn_f1_y = rn_F1_y - rn_f2_z
+            rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+            rn_n1_x = cos_rn_theta2*rn_n2_x + (0.025)*rn_F1_y - rn_n2_y*sin_rn_theta2
+            rn_n1_y = -0.025*rn_F1_x - rn_n2_z
+            rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
+            tau[..., 0] = rn_n1_z
+            tau[..., 1] = rn_n2_z
+            tau[..., 2] = rn_n3_z
+            tau[..., 3] = rn_n4_z
+            tau[..., 4] = rn_n5_z
+            f_base[..., 0] = -cos_rn_theta1*rn_f1_x + rn_f1_y*sin_rn_theta1
+            f_base[..., 1] = -cos_rn_theta1*rn_f1_y - rn_f1_x*sin_rn_theta1
+            f_base[..., 2] = -rn_f1_z
+            f_base[..., 3] = -cos_rn_theta1*rn_n1_x + rn_n1_y*sin_rn_theta1
+            f_base[..., 4] = -cos_rn_theta1*rn_n1_y - rn_n1_x*sin_rn_theta1
+            f_base[..., 5] = -rn_n1_z
+            _fail(status, ~np.isfinite(tau).all(axis=-1), OVERFLOW)
+            _fail(status, ~np.isfinite(f_base).all(axis=-1), OVERFLOW)
+        if stop - start > 1:
+            tau_all[start:stop] = tau
+            f_base_all[start:stop] = f_base
+    failed = status_all != OK
+    if failed.any():
+        tau_all[failed] = np.nan
+        f_base_all[failed] = np.nan
+    tau = tau_all
+    f_base = f_base_all
+    status = status_all.reshape(batch)
     return tau.reshape(batch + (5,)), f_base.reshape(batch + (6,)), status
 
 
 
 def serial_energy(theta, dtheta, base_pos, base_vel):
-    """Kinetic and potential energy of the arm on the translating platform; potential -sum m_i g . c_i with the COMs c_i in the ground frame (zero at the ground origin).
+    """Kinetic and potential energy of the arm on the translating platform; potential -sum m_i g .
+    c_i with the COMs c_i in the ground frame (zero at the ground origin).
 
     theta: (..., 5) joint angles, rad
     dtheta: (..., 5) joint rates, rad/s
@@ -320,86 +392,137 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 116 mul, 70 add, 0 div, 10 calls.
     """
-    (theta, dtheta, base_pos, base_vel, ), batch, status = _inputs(("theta", theta, 5), ("dtheta", dtheta, 5), ("base_pos", base_pos, 3), ("base_vel", base_vel, 3), )
-    theta_0 = theta[..., 0]
-    theta_1 = theta[..., 1]
-    theta_2 = theta[..., 2]
-    theta_3 = theta[..., 3]
-    theta_4 = theta[..., 4]
-    dtheta_0 = dtheta[..., 0]
-    dtheta_1 = dtheta[..., 1]
-    dtheta_2 = dtheta[..., 2]
-    dtheta_3 = dtheta[..., 3]
-    dtheta_4 = dtheta[..., 4]
-    base_pos_0 = base_pos[..., 0]
-    base_pos_1 = base_pos[..., 1]
-    base_pos_2 = base_pos[..., 2]
-    base_vel_0 = base_vel[..., 0]
-    base_vel_1 = base_vel[..., 1]
-    base_vel_2 = base_vel[..., 2]
-    energy = np.empty(batch + (2,))
-    with np.errstate(all="ignore"):
-        cos_en_theta1 = np.cos(theta_0)
-        sin_en_theta1 = np.sin(theta_0)
-        cos_en_theta2 = np.cos(theta_1)
-        sin_en_theta2 = np.sin(theta_1)
-        cos_en_theta3 = np.cos(theta_2)
-        sin_en_theta3 = np.sin(theta_2)
-        cos_en_theta4 = np.cos(theta_3)
-        sin_en_theta4 = np.sin(theta_3)
-        cos_en_theta5 = np.cos(theta_4)
-        sin_en_theta5 = np.sin(theta_4)
-        en_v1_x = base_vel_0*cos_en_theta1 + base_vel_1*sin_en_theta1
-        en_v1_y = -base_vel_0*sin_en_theta1 + base_vel_1*cos_en_theta1
-        en_v2_x = base_vel_2*sin_en_theta2 + cos_en_theta2*en_v1_x
-        en_v2_y = base_vel_2*cos_en_theta2 - en_v1_x*sin_en_theta2
-        en_w2_x = dtheta_0*sin_en_theta2
-        en_w2_y = cos_en_theta2*dtheta_0
-        en_vc2_y = (0.155)*dtheta_1 + en_v2_y
-        en_vc2_z = -en_v1_y - 0.155*en_w2_y
-        t0 = (0.31)*dtheta_1
-        en_v3_x = cos_en_theta3*en_v2_x + en_v2_y*sin_en_theta3 + sin_en_theta3*t0
-        en_v3_y = cos_en_theta3*en_v2_y + cos_en_theta3*t0 - en_v2_x*sin_en_theta3
-        en_v3_z = -en_v1_y - 0.31*en_w2_y
-        en_w3_x = cos_en_theta3*en_w2_x + en_w2_y*sin_en_theta3
-        en_w3_y = cos_en_theta3*en_w2_y - en_w2_x*sin_en_theta3
-        en_w3_z = dtheta_1 + dtheta_2
-        en_o3_z = (0.31)*sin_en_theta2
-        en_R3_r2_x = cos_en_theta2*sin_en_theta3 + cos_en_theta3*sin_en_theta2
-        en_R3_r2_y = cos_en_theta2*cos_en_theta3 - sin_en_theta2*sin_en_theta3
-        en_vc3_x = en_v3_x + (0.185)*en_w3_z
-        en_vc3_z = en_v3_z - 0.185*en_w3_x
-        t1 = cos_en_theta4*en_w3_z
-        t2 = en_w3_x*sin_en_theta4
-        en_v4_x = cos_en_theta4*en_v3_x + en_v3_z*sin_en_theta4 + (0.37)*t1 - 0.37*t2
-        t3 = cos_en_theta4*en_w3_x
-        t4 = en_w3_z*sin_en_theta4
-        en_v4_y = cos_en_theta4*en_v3_z - en_v3_x*sin_en_theta4 - 0.37*t3 - 0.37*t4
-        en_w4_x = t3 + t4
-        en_w4_y = t1 - t2
-        en_w4_z = dtheta_3 - en_w3_y
-        en_o4_z = -0.37*en_R3_r2_y + en_o3_z
-        en_R4_r2_x = cos_en_theta4*en_R3_r2_x
-        en_vc4_x = en_v4_x + (0.02)*en_w4_y
-        en_vc4_y = en_v4_y - 0.02*en_w4_x
-        en_v5_x = cos_en_theta5*en_v4_x - en_v3_y*sin_en_theta5
-        en_v5_y = -cos_en_theta5*en_v3_y - en_v4_x*sin_en_theta5
-        en_w5_x = cos_en_theta5*en_w4_x + en_w4_z*sin_en_theta5
-        en_w5_y = cos_en_theta5*en_w4_z - en_w4_x*sin_en_theta5
-        en_w5_z = dtheta_4 - en_w4_y
-        en_R5_r2_x = cos_en_theta5*en_R4_r2_x - en_R3_r2_y*sin_en_theta5
-        en_vc5_y = en_v5_y + (0.07)*en_w5_z
-        en_vc5_z = -en_v4_y - 0.07*en_w5_y
-        energy[..., 0] = (base_vel_2*base_vel_2) + (0.0018)*(dtheta_0*dtheta_0) + (0.00675)*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y) + (0.8)*(en_v2_x*en_v2_x) + (1.1)*(en_v3_y*en_v3_y) + (0.3)*(en_v5_x*en_v5_x) + (0.8)*(en_vc2_y*en_vc2_y) + (0.8)*(en_vc2_z*en_vc2_z) + (0.7)*(en_vc3_x*en_vc3_x) + (0.7)*(en_vc3_z*en_vc3_z) + (0.4)*(en_vc4_x*en_vc4_x) + (0.4)*(en_vc4_y*en_vc4_y) + (0.3)*(en_vc5_y*en_vc5_y) + (0.3)*(en_vc5_z*en_vc5_z) + (0.0005)*(en_w2_x*en_w2_x) + (0.00675)*(en_w2_y*en_w2_y) + (0.00825)*(en_w3_x*en_w3_x) + (0.00045)*(en_w3_y*en_w3_y) + (0.00825)*(en_w3_z*en_w3_z) + (0.00045)*(en_w4_x*en_w4_x) + (0.00045)*(en_w4_y*en_w4_y) + (0.0003)*(en_w4_z*en_w4_z) + (0.0001)*(en_w5_x*en_w5_x) + (0.00055)*(en_w5_y*en_w5_y) + (0.00055)*(en_w5_z*en_w5_z)
-        energy[..., 1] = (62.784)*base_pos_2 - 2.69775*en_R3_r2_y + (0.41202)*en_R5_r2_x + (13.734)*en_o3_z + (13.734)*en_o4_z + (2.43288)*sin_en_theta2 + 2.6487
-        _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
-    energy[status != OK] = np.nan
+    (theta, dtheta, base_pos, base_vel,), batch, status = _inputs(("theta", theta, 5),
+        ("dtheta", dtheta, 5), ("base_pos", base_pos, 3), ("base_vel", base_vel, 3))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK)))
+    dtheta_all = dtheta.reshape(size, 5)
+    dtheta_work = np.empty((5, min(size, _CHUNK)))
+    base_pos_all = base_pos.reshape(size, 3)
+    base_pos_work = np.empty((3, min(size, _CHUNK)))
+    base_vel_all = base_vel.reshape(size, 3)
+    base_vel_work = np.empty((3, min(size, _CHUNK)))
+    energy_all = np.empty((size, 2))
+    energy_work = np.empty((2, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            theta = theta_work[:, :stop - start]
+            np.copyto(theta, theta_all[start:stop].T)
+            dtheta = dtheta_work[:, :stop - start]
+            np.copyto(dtheta, dtheta_all[start:stop].T)
+            base_pos = base_pos_work[:, :stop - start]
+            np.copyto(base_pos, base_pos_all[start:stop].T)
+            base_vel = base_vel_work[:, :stop - start]
+            np.copyto(base_vel, base_vel_all[start:stop].T)
+            energy = energy_work[:, :stop - start].T
+        else:
+            theta = theta_all[start]
+            dtheta = dtheta_all[start]
+            base_pos = base_pos_all[start]
+            base_vel = base_vel_all[start]
+            energy = energy_all[start]
+        theta_0 = theta[0]
+        theta_1 = theta[1]
+        theta_2 = theta[2]
+        theta_3 = theta[3]
+        theta_4 = theta[4]
+        dtheta_0 = dtheta[0]
+        dtheta_1 = dtheta[1]
+        dtheta_2 = dtheta[2]
+        dtheta_3 = dtheta[3]
+        dtheta_4 = dtheta[4]
+        base_pos_0 = base_pos[0]
+        base_pos_1 = base_pos[1]
+        base_pos_2 = base_pos[2]
+        base_vel_0 = base_vel[0]
+        base_vel_1 = base_vel[1]
+        base_vel_2 = base_vel[2]
+        with np.errstate(all="ignore"):
+            cos_en_theta1 = np.cos(theta_0)
+            sin_en_theta1 = np.sin(theta_0)
+            cos_en_theta2 = np.cos(theta_1)
+            sin_en_theta2 = np.sin(theta_1)
+            cos_en_theta3 = np.cos(theta_2)
+            sin_en_theta3 = np.sin(theta_2)
+            cos_en_theta4 = np.cos(theta_3)
+            sin_en_theta4 = np.sin(theta_3)
+            cos_en_theta5 = np.cos(theta_4)
+            sin_en_theta5 = np.sin(theta_4)
+            en_v1_x = base_vel_0*cos_en_theta1 + base_vel_1*sin_en_theta1
+            en_v1_y = -base_vel_0*sin_en_theta1 + base_vel_1*cos_en_theta1
+            en_v2_x = base_vel_2*sin_en_theta2 + cos_en_theta2*en_v1_x
+            en_v2_y = base_vel_2*cos_en_theta2 - en_v1_x*sin_en_theta2
+            en_w2_x = dtheta_0*sin_en_theta2
+            en_w2_y = cos_en_theta2*dtheta_0
+            en_vc2_y = (0.155)*dtheta_1 + en_v2_y
+            en_vc2_z = -en_v1_y - 0.155*en_w2_y
+            t0 = (0.31)*dtheta_1
+            en_v3_x = cos_en_theta3*en_v2_x + en_v2_y*sin_en_theta3 + sin_en_theta3*t0
+            en_v3_y = cos_en_theta3*en_v2_y + cos_en_theta3*t0 - en_v2_x*sin_en_theta3
+            en_v3_z = -en_v1_y - 0.31*en_w2_y
+            en_w3_x = cos_en_theta3*en_w2_x + en_w2_y*sin_en_theta3
+            en_w3_y = cos_en_theta3*en_w2_y - en_w2_x*sin_en_theta3
+            en_w3_z = dtheta_1 + dtheta_2
+            en_o3_z = (0.31)*sin_en_theta2
+            en_R3_r2_x = cos_en_theta2*sin_en_theta3 + cos_en_theta3*sin_en_theta2
+            en_R3_r2_y = cos_en_theta2*cos_en_theta3 - sin_en_theta2*sin_en_theta3
+            en_vc3_x = en_v3_x + (0.185)*en_w3_z
+            en_vc3_z = en_v3_z - 0.185*en_w3_x
+            t1 = cos_en_theta4*en_w3_z
+            t2 = en_w3_x*sin_en_theta4
+            en_v4_x = cos_en_theta4*en_v3_x + en_v3_z*sin_en_theta4 + (0.37)*t1 - 0.37*t2
+            t3 = cos_en_theta4*en_w3_x
+            t4 = en_w3_z*sin_en_theta4
+            en_v4_y = cos_en_theta4*en_v3_z - en_v3_x*sin_en_theta4 - 0.37*t3 - 0.37*t4
+            en_w4_x = t3 + t4
+            en_w4_y = t1 - t2
+            en_w4_z = dtheta_3 - en_w3_y
+            en_o4_z = -0.37*en_R3_r2_y + en_o3_z
+            en_R4_r2_x = cos_en_theta4*en_R3_r2_x
+            en_vc4_x = en_v4_x + (0.02)*en_w4_y
+            en_vc4_y = en_v4_y - 0.02*en_w4_x
+            en_v5_x = cos_en_theta5*en_v4_x - en_v3_y*sin_en_theta5
+            en_v5_y = -cos_en_theta5*en_v3_y - en_v4_x*sin_en_theta5
+            en_w5_x = cos_en_theta5*en_w4_x + en_w4_z*sin_en_theta5
+            en_w5_y = cos_en_theta5*en_w4_z - en_w4_x*sin_en_theta5
+            en_w5_z = dtheta_4 - en_w4_y
+            en_R5_r2_x = cos_en_theta5*en_R4_r2_x - en_R3_r2_y*sin_en_theta5
+            en_vc5_y = en_v5_y + (0.07)*en_w5_z
+            en_vc5_z = -en_v4_y - 0.07*en_w5_y
+            energy[..., 0] = ((base_vel_2*base_vel_2) + (0.0018)*(dtheta_0*dtheta_0)
+                + (0.00675)*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y)
+                + (0.8)*(en_v2_x*en_v2_x) + (1.1)*(en_v3_y*en_v3_y) + (0.3)*(en_v5_x*en_v5_x)
+                + (0.8)*(en_vc2_y*en_vc2_y) + (0.8)*(en_vc2_z*en_vc2_z) + (0.7)*(en_vc3_x*en_vc3_x)
+                + (0.7)*(en_vc3_z*en_vc3_z) + (0.4)*(en_vc4_x*en_vc4_x) + (0.4)*(en_vc4_y*en_vc4_y)
+                + (0.3)*(en_vc5_y*en_vc5_y) + (0.3)*(en_vc5_z*en_vc5_z) + (0.0005)*(en_w2_x*en_w2_x)
+                + (0.00675)*(en_w2_y*en_w2_y) + (0.00825)*(en_w3_x*en_w3_x)
+                + (0.00045)*(en_w3_y*en_w3_y) + (0.00825)*(en_w3_z*en_w3_z)
+                + (0.00045)*(en_w4_x*en_w4_x) + (0.00045)*(en_w4_y*en_w4_y)
+                + (0.0003)*(en_w4_z*en_w4_z) + (0.0001)*(en_w5_x*en_w5_x)
+                + (0.00055)*(en_w5_y*en_w5_y) + (0.00055)*(en_w5_z*en_w5_z))
+            energy[..., 1] = ((62.784)*base_pos_2 - 2.69775*en_R3_r2_y + (0.41202)*en_R5_r2_x
+                + (13.734)*en_o3_z + (13.734)*en_o4_z + (2.43288)*sin_en_theta2 + 2.6487)
+            _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
+        if stop - start > 1:
+            energy_all[start:stop] = energy
+    failed = status_all != OK
+    if failed.any():
+        energy_all[failed] = np.nan
+    energy = energy_all
+    status = status_all.reshape(batch)
     return energy.reshape(batch + (2,)), status
 
 
 
 def platform_motion(phi, dphi, ddphi):
-    """Platform position, velocity and acceleration from the actuator motion (the robot file's assembly mode): FK, dp = J dphi, and ddp from the twice differentiated loop closures.
+    """Platform position, velocity and acceleration from the actuator motion (the robot file's
+    assembly mode): FK, dp = J dphi, and ddp from the twice differentiated loop closures.
 
     phi: (..., 3) actuator angles, rad
     dphi: (..., 3) actuator rates, rad/s
@@ -409,219 +532,306 @@ def platform_motion(phi, dphi, ddphi):
     dp: (..., 3) platform velocity, m/s
     ddp: (..., 3) platform acceleration, m/s^2
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 425 mul, 249 add, 5 div, 10 calls.
+    Cost per evaluation: 424 mul, 247 add, 6 div, 9 calls.
     """
-    (phi, dphi, ddphi, ), batch, status = _inputs(("phi", phi, 3), ("dphi", dphi, 3), ("ddphi", ddphi, 3), )
-    phi_0 = phi[..., 0]
-    phi_1 = phi[..., 1]
-    phi_2 = phi[..., 2]
-    dphi_0 = dphi[..., 0]
-    dphi_1 = dphi[..., 1]
-    dphi_2 = dphi[..., 2]
-    ddphi_0 = ddphi[..., 0]
-    ddphi_1 = ddphi[..., 1]
-    ddphi_2 = ddphi[..., 2]
-    p = np.empty(batch + (3,))
-    dp = np.empty(batch + (3,))
-    ddp = np.empty(batch + (3,))
-    with np.errstate(all="ignore"):
-        cos_phi1 = np.cos(phi_0)
-        sin_phi1 = np.sin(phi_0)
-        cos_phi2 = np.cos(phi_1)
-        sin_phi2 = np.sin(phi_1)
-        cos_phi3 = np.cos(phi_2)
-        sin_phi3 = np.sin(phi_2)
-        t0 = np.sqrt(3.0)
-        t1 = 100.0*cos_phi2
-        t2 = t1 + 9.0
-        t3 = 100.0*cos_phi3
-        t4 = 200.0*cos_phi1
-        t5 = t4 + 27.0
-        t6 = t3 + t5
-        t7 = t3 + 9.0
-        t8 = t1 + t5
-        det_xy = (0.0001)*t0*(t2*t6 + t7*t8)
-        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
-        inv_det_xy = (1.0/(det_xy))
-        t9 = cos_phi1 - cos_phi2
-        t10 = cos_phi1 - cos_phi3
-        t11 = (0.0018)*inv_det_xy
-        x0_fk = t0*t11*(t10*t2 + t7*t9)
-        t12 = -sin_phi3
-        t13 = sin_phi1 + t12
-        t14 = -sin_phi2
-        t15 = sin_phi1 + t14
-        t16 = (0.02)*inv_det_xy
-        x1_fk = -t0*t16*(t13*t2 + t15*t7)
-        y0_fk = -t11*(-t10*t8 + t6*t9)
-        y1_fk = t16*(-t13*t8 + t15*t6)
-        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        t17 = 2.0*sin_phi1
-        t18 = 2.0*cos_phi1
-        quad_b = -t17 - t18*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t19 = 0.0735 - 0.18*cos_phi1
-        quad_c = -t18*x0_fk - t19 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t20 = quad_a*quad_c
-        t21 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t20 + t21
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t21 + 4.0*np.abs(t20))), UNREACHABLE)
-        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
-        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
-        root_z1 = quad_q/quad_a
-        root_z2 = quad_c/quad_q
-        platform_z = (0.5)*(root_z1 + root_z2 + np.abs(root_z1 - root_z2))
-        platform_x = platform_z*x1_fk + x0_fk
-        platform_y = platform_z*y1_fk + y0_fk
-        t22 = (platform_x*platform_x)
-        t23 = (platform_y*platform_y)
-        t24 = (platform_z*platform_z)
-        closure_1 = -platform_x*t18 - 0.18*platform_x - platform_z*t17 - t19 + t22 + t23 + t24
-        t25 = (0.18)*cos_phi2
-        t26 = cos_phi2*platform_x
-        t27 = 2.0*platform_z
-        t28 = (0.09)*t0
-        t29 = platform_y*t28
-        t30 = cos_phi2*t0
-        t31 = (0.09)*platform_x + t22 + t23 + t24 - 0.0735
-        closure_2 = -platform_y*t30 - sin_phi2*t27 + t25 + t26 - t29 + t31
-        t32 = (0.18)*cos_phi3
-        t33 = cos_phi3*platform_x
-        t34 = cos_phi3*t0
-        closure_3 = platform_y*t34 - sin_phi3*t27 + t29 + t31 + t32 + t33
-        t35 = cos_phi1*platform_y
-        t36 = 4.0*platform_y
-        t37 = (0.0324)*t0
-        t38 = cos_phi1*t0
-        t39 = (0.36)*t38
-        t40 = (0.36)*t30
-        t41 = (0.36)*t34
-        t42 = platform_x*t0
-        t43 = 4.0*t30
-        t44 = cos_phi1*t34
-        t45 = 4.0*sin_phi1*t0
-        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t0 + 4.0*cos_phi1*cos_phi3*platform_z*t0 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t0 - cos_phi1*sin_phi3*t43 + 4.0*cos_phi2*cos_phi3*platform_z*t0 + 4.0*cos_phi2*platform_x*sin_phi3*t0 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t0 - cos_phi2*sin_phi1*t36 + 4.0*cos_phi3*platform_x*sin_phi2*t0 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t0 - cos_phi3*sin_phi1*t43 - cos_phi3*sin_phi2*t36 + (0.36)*platform_x*sin_phi2*t0 + (0.36)*platform_x*sin_phi3*t0 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t0 - sin_phi1*t37 - sin_phi1*t40 - sin_phi1*t41 - 0.72*sin_phi1*t42 - 8.0*sin_phi2*t35 - sin_phi2*t37 - sin_phi2*t39 - sin_phi2*t41 - 4.0*sin_phi2*t44 - sin_phi3*t37 - sin_phi3*t39 - sin_phi3*t40 - t26*t45 - t33*t45
-        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
-        inv_det_newton = (1.0/(det_newton))
-        t46 = 200.0*platform_y
-        t47 = sin_phi1*t46
-        t48 = sin_phi3*t46
-        t49 = sin_phi1*t3
-        t50 = platform_z*t0
-        t51 = t3*t50
-        t52 = 9.0*sin_phi1
-        t53 = -t0*t52 + 9.0*t50
-        t54 = sin_phi2*t46
-        t55 = sin_phi1*t1
-        t56 = t1*t50
-        t57 = 9.0*sin_phi2
-        t58 = 9.0*sin_phi3
-        t59 = sin_phi3*t1
-        t60 = sin_phi2*t3
-        t61 = (0.02)*inv_det_newton
-        newton_step_x = t61*(closure_1*(t0*t57 + t0*t58 + t0*t59 + t0*t60 - t48 - 18.0*t50 - t51 + t54 - t56) + closure_2*(-t0*t49 - t47 + t48 + t51 + t53) + closure_3*(-t0*t55 + t47 + t53 - t54 + t56))
-        t62 = platform_z*t1
-        t63 = 200.0*platform_x
-        t64 = sin_phi2*t63
-        t65 = -platform_z*t3 - sin_phi3*t63
-        t66 = -platform_z*t4 - 27.0*platform_z + sin_phi1*t63 + t52
-        newton_step_y = -t61*(closure_1*(t57 - t58 - t59 + t60 + t62 + t64 + t65) - closure_2*(sin_phi3*t4 + 18.0*sin_phi3 + t49 + t65 + t66) + closure_3*(sin_phi2*t4 + 18.0*sin_phi2 + t55 - t62 - t64 + t66))
-        t67 = 900.0*t42
-        t68 = 900.0*t38
-        t69 = 10000.0*platform_y
-        t70 = cos_phi3*t69
-        t71 = 10000.0*t0
-        t72 = t33*t71
-        t73 = 81.0*t0
-        t74 = 900.0*t34 + t73
-        t75 = 2700.0*platform_y + 20000.0*t35
-        t76 = 900.0*t30
-        t77 = 10000.0*t30
-        t78 = cos_phi2*t69 + t26*t71
-        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi3*t77 + 1800.0*t42 - t70 + t72 + t74 + t76 + t78) + closure_2*(10000.0*t44 - t67 + t68 + t70 - t72 + t74 + t75) - closure_3*(-cos_phi1*t77 + t67 - t68 - t73 + t75 - t76 + t78))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
-        platform_x_refined = -newton_step_x + platform_x
-        platform_y_refined = -newton_step_y + platform_y
-        platform_z_refined = -newton_step_z + platform_z
-        pm_jp00 = 2.0*platform_x_refined - t18 - 0.18
-        t79 = 2.0*platform_y_refined
-        pm_jp01 = t79
-        pm_jp02 = 2.0*(platform_z_refined - sin_phi1)
-        t80 = 2.0*platform_x_refined + 0.09
-        pm_jp10 = cos_phi2 + t80
-        pm_jp11 = 2.0*platform_y_refined - t28 - t30
-        pm_jp12 = 2.0*platform_z_refined + 2.0*t14
-        pm_jp20 = cos_phi3 + t80
-        pm_jp21 = t28 + t34 + t79
-        pm_jp22 = 2.0*platform_z_refined + 2.0*t12
-        pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t18 - 0.18*sin_phi1
-        t81 = 2.0*platform_z_refined
-        pm_jphi1 = -cos_phi2*t81 - platform_x_refined*sin_phi2 + platform_y_refined*sin_phi2*t0 - 0.18*sin_phi2
-        pm_jphi2 = -cos_phi3*t81 - platform_x_refined*sin_phi3 - platform_y_refined*sin_phi3*t0 - 0.18*sin_phi3
-        t82 = pm_jp11*pm_jp22
-        t83 = pm_jp01*pm_jp12
-        t84 = pm_jp02*pm_jp21
-        pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t82 - pm_jp01*pm_jp10*pm_jp22 - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t84 + pm_jp20*t83
-        _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
-        pm_inv_det_jp = (1.0/(pm_det_jp))
-        t85 = dphi_0*pm_jphi0
-        t86 = dphi_1*pm_jphi1
-        t87 = dphi_2*pm_jphi2
-        pm_dp0 = pm_inv_det_jp*(dphi_0*pm_jp12*pm_jp21*pm_jphi0 + dphi_1*pm_jp01*pm_jp22*pm_jphi1 + dphi_2*pm_jp02*pm_jp11*pm_jphi2 - t82*t85 - t83*t87 - t84*t86)
-        t88 = pm_jp10*t85
-        t89 = pm_jp20*t86
-        t90 = pm_jp00*t87
-        pm_dp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*t86 - pm_jp02*pm_jp10*t87 + pm_jp02*t89 - pm_jp12*pm_jp20*t85 + pm_jp12*t90 + pm_jp22*t88)
-        pm_dp2 = pm_inv_det_jp*(dphi_0*pm_jp11*pm_jp20*pm_jphi0 + dphi_1*pm_jp00*pm_jp21*pm_jphi1 + dphi_2*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t89 - pm_jp11*t90 - pm_jp21*t88)
-        t91 = (dphi_0*dphi_0)
-        t92 = 4.0*dphi_0
-        t93 = (pm_dp0*pm_dp0)
-        t94 = (pm_dp1*pm_dp1)
-        t95 = (pm_dp2*pm_dp2)
-        t96 = 2.0*t93 + 2.0*t94 + 2.0*t95
-        pm_vp0 = -cos_phi1*pm_dp2*t92 - 0.18*cos_phi1*t91 + platform_x_refined*t18*t91 + platform_z_refined*t17*t91 + pm_dp0*sin_phi1*t92 + t96
-        t97 = (dphi_1*dphi_1)
-        t98 = 4.0*pm_dp2
-        t99 = 2.0*pm_dp0
-        t100 = dphi_1*sin_phi2
-        t101 = 2.0*pm_dp1*t0
-        pm_vp1 = -cos_phi2*dphi_1*t98 - cos_phi2*platform_x_refined*t97 + platform_y_refined*t30*t97 + sin_phi2*t81*t97 + t100*t101 - t100*t99 - t25*t97 + t96
-        t102 = dphi_2*sin_phi3
-        t103 = (dphi_2*dphi_2)
-        pm_vp2 = -cos_phi3*dphi_2*t98 - cos_phi3*platform_x_refined*t103 - platform_y_refined*t103*t34 + 2.0*platform_z_refined*sin_phi3*t103 - t101*t102 - t102*t99 - t103*t32 + 2.0*t93 + 2.0*t94 + 2.0*t95
-        t104 = ddphi_0*pm_jphi0
-        t105 = ddphi_1*pm_jphi1
-        t106 = ddphi_2*pm_jphi2
-        pm_ddp0 = pm_inv_det_jp*(ddphi_0*pm_jp12*pm_jp21*pm_jphi0 + ddphi_1*pm_jp01*pm_jp22*pm_jphi1 + ddphi_2*pm_jp02*pm_jp11*pm_jphi2 + pm_jp01*pm_jp22*pm_vp1 + pm_jp02*pm_jp11*pm_vp2 + pm_jp12*pm_jp21*pm_vp0 - pm_vp0*t82 - pm_vp1*t84 - pm_vp2*t83 - t104*t82 - t105*t84 - t106*t83)
-        t107 = pm_jp00*pm_vp2
-        t108 = pm_jp20*pm_vp1
-        t109 = pm_jp10*pm_vp0
-        t110 = pm_jp10*t104
-        t111 = pm_jp20*t105
-        t112 = pm_jp00*t106
-        pm_ddp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*pm_vp1 - pm_jp00*pm_jp22*t105 - pm_jp02*pm_jp10*pm_vp2 - pm_jp02*pm_jp10*t106 + pm_jp02*t108 + pm_jp02*t111 - pm_jp12*pm_jp20*pm_vp0 - pm_jp12*pm_jp20*t104 + pm_jp12*t107 + pm_jp12*t112 + pm_jp22*t109 + pm_jp22*t110)
-        pm_ddp2 = pm_inv_det_jp*(ddphi_0*pm_jp11*pm_jp20*pm_jphi0 + ddphi_1*pm_jp00*pm_jp21*pm_jphi1 + ddphi_2*pm_jp01*pm_jp10*pm_jphi2 + pm_jp00*pm_jp21*pm_vp1 + pm_jp01*pm_jp10*pm_vp2 - pm_jp01*t108 - pm_jp01*t111 + pm_jp11*pm_jp20*pm_vp0 - pm_jp11*t107 - pm_jp11*t112 - pm_jp21*t109 - pm_jp21*t110)
-        p[..., 0] = platform_x_refined
-        p[..., 1] = platform_y_refined
-        p[..., 2] = platform_z_refined
-        dp[..., 0] = pm_dp0
-        dp[..., 1] = pm_dp1
-        dp[..., 2] = pm_dp2
-        ddp[..., 0] = pm_ddp0
-        ddp[..., 1] = pm_ddp1
-        ddp[..., 2] = pm_ddp2
-        _fail(status, ~np.isfinite(p).all(axis=-1), OVERFLOW)
-        _fail(status, ~np.isfinite(dp).all(axis=-1), OVERFLOW)
-        _fail(status, ~np.isfinite(ddp).all(axis=-1), OVERFLOW)
-    p[status != OK] = np.nan
-    dp[status != OK] = np.nan
-    ddp[status != OK] = np.nan
+    (phi, dphi, ddphi,), batch, status = _inputs(("phi", phi, 3), ("dphi", dphi, 3),
+        ("ddphi", ddphi, 3))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    phi_all = phi.reshape(size, 3)
+    phi_work = np.empty((3, min(size, _CHUNK)))
+    dphi_all = dphi.reshape(size, 3)
+    dphi_work = np.empty((3, min(size, _CHUNK)))
+    ddphi_all = ddphi.reshape(size, 3)
+    ddphi_work = np.empty((3, min(size, _CHUNK)))
+    p_all = np.empty((size, 3))
+    p_work = np.empty((3, min(size, _CHUNK)))
+    dp_all = np.empty((size, 3))
+    dp_work = np.empty((3, min(size, _CHUNK)))
+    ddp_all = np.empty((size, 3))
+    ddp_work = np.empty((3, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            phi = phi_work[:, :stop - start]
+            np.copyto(phi, phi_all[start:stop].T)
+            dphi = dphi_work[:, :stop - start]
+            np.copyto(dphi, dphi_all[start:stop].T)
+            ddphi = ddphi_work[:, :stop - start]
+            np.copyto(ddphi, ddphi_all[start:stop].T)
+            p = p_work[:, :stop - start].T
+            dp = dp_work[:, :stop - start].T
+            ddp = ddp_work[:, :stop - start].T
+        else:
+            phi = phi_all[start]
+            dphi = dphi_all[start]
+            ddphi = ddphi_all[start]
+            p = p_all[start]
+            dp = dp_all[start]
+            ddp = ddp_all[start]
+        phi_0 = phi[0]
+        phi_1 = phi[1]
+        phi_2 = phi[2]
+        dphi_0 = dphi[0]
+        dphi_1 = dphi[1]
+        dphi_2 = dphi[2]
+        ddphi_0 = ddphi[0]
+        ddphi_1 = ddphi[1]
+        ddphi_2 = ddphi[2]
+        with np.errstate(all="ignore"):
+            cos_phi1 = np.cos(phi_0)
+            sin_phi1 = np.sin(phi_0)
+            cos_phi2 = np.cos(phi_1)
+            sin_phi2 = np.sin(phi_1)
+            cos_phi3 = np.cos(phi_2)
+            sin_phi3 = np.sin(phi_2)
+            t0 = 1.7320508075688772*cos_phi2
+            t1 = t0 + 0.15588457268119896
+            t2 = 2.0*cos_phi1
+            t3 = t2 + 0.27
+            t4 = -cos_phi3 - t3
+            t5 = 1.7320508075688772*cos_phi3
+            t6 = t5 + 0.15588457268119896
+            t7 = -t6
+            t8 = cos_phi2 + t3
+            t9 = -t8
+            det_xy = -t1*t4 + t7*t9
+            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            inv_det_xy = (1.0/(det_xy))
+            t10 = (0.18)*cos_phi1
+            t11 = (0.18)*cos_phi2 - t10
+            t12 = (0.18)*cos_phi3 - t10
+            x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
+            t13 = 2.0*sin_phi1
+            t14 = 2.0*sin_phi3
+            t15 = -t14
+            t16 = -t13 - t15
+            t17 = 2.0*sin_phi2
+            t18 = -t17
+            t19 = t13 + t18
+            x1_fk = inv_det_xy*(t1*t16 + t19*t7)
+            y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
+            y1_fk = inv_det_xy*(t16*t8 - t19*t4)
+            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+            quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+            t20 = 0.0735 - t10
+            quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+            t21 = quad_a*quad_c
+            t22 = (quad_b*quad_b)
+            root_fk_arg = -4.0*t21 + t22
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            root_z1 = quad_q/quad_a
+            root_z2 = quad_c/quad_q
+            platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
+            platform_x = platform_z*x1_fk + x0_fk
+            platform_y = platform_z*y1_fk + y0_fk
+            t23 = (platform_x*platform_x)
+            t24 = (platform_y*platform_y)
+            t25 = (platform_z*platform_z)
+            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
+            t26 = (0.18)*cos_phi2
+            t27 = 0.15588457268119896*platform_y
+            t28 = cos_phi2*platform_x
+            t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
+            closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
+            t30 = (0.18)*cos_phi3
+            t31 = cos_phi3*platform_x
+            closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
+            t32 = 0.6235382907247958*cos_phi1
+            t33 = 0.6235382907247958*cos_phi2
+            t34 = 0.6235382907247958*cos_phi3
+            t35 = platform_x*sin_phi1
+            t36 = 6.928203230275509*cos_phi2
+            t37 = cos_phi1*sin_phi2
+            t38 = 4.0*platform_y
+            t39 = sin_phi1*t38
+            t40 = sin_phi2*t38
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t36
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
+                - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t28
+                - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33 - sin_phi1*t34
+                - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
+                - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
+                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
+            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            t41 = sin_phi3*t38
+            t42 = 3.4641016151377544*cos_phi3
+            t43 = platform_z*t42
+            t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t45 = 3.4641016151377544*cos_phi2
+            t46 = platform_z*t45
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t42 + 0.3117691453623979*sin_phi2 + sin_phi3*t45
+                + 0.3117691453623979*sin_phi3 + t40 - t41 - t43 - t46)
+                + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
+                + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
+            t47 = (0.18)*sin_phi2
+            t48 = (0.18)*sin_phi3
+            t49 = 2.0*platform_z
+            t50 = cos_phi2*t49
+            t51 = 4.0*platform_x
+            t52 = sin_phi2*t51
+            t53 = -cos_phi3*t49 - sin_phi3*t51
+            t54 = 4.0*cos_phi1
+            t55 = (0.18)*sin_phi1
+            t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47
+                + t48 - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3
+                + t53 + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52
+                - t56)))
+            t57 = 0.3117691453623979*platform_x
+            t58 = 2.0*platform_y
+            t59 = cos_phi3*t58
+            t60 = 3.4641016151377544*t31
+            t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t62 = cos_phi1*t38 + (0.54)*platform_y
+            t63 = cos_phi2*t58 + 3.4641016151377544*t28
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
+                + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
+                + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61
+                + t62) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
+                + 0.02805922308261581)))
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            t64 = 2.0*platform_y_refined
+            pm_jp01 = t64
+            t65 = 2.0*platform_z_refined
+            pm_jp02 = -t13 + t65
+            t66 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t66
+            pm_jp11 = 2.0*platform_y_refined - t1
+            pm_jp12 = t18 + t65
+            pm_jp20 = cos_phi3 + t66
+            pm_jp21 = t6 + t64
+            pm_jp22 = t15 + t65
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
+            pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
+            pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
+            t67 = pm_jp11*pm_jp22
+            t68 = pm_jp01*pm_jp12
+            t69 = pm_jp02*pm_jp21
+            pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t67 - pm_jp01*pm_jp10*pm_jp22
+                - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t69 + pm_jp20*t68)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
+            pm_inv_det_jp = (1.0/(pm_det_jp))
+            t70 = pm_inv_det_jp*pm_jphi0
+            t71 = dphi_0*t70
+            t72 = pm_inv_det_jp*pm_jphi1
+            t73 = dphi_1*t72
+            t74 = pm_inv_det_jp*pm_jphi2
+            t75 = dphi_2*t74
+            pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t67*t71 - t68*t75 - t69*t73)
+            t76 = pm_jp10*t71
+            t77 = pm_jp20*t73
+            t78 = pm_jp00*t75
+            pm_dp1 = (-pm_jp00*pm_jp22*t73 - pm_jp02*pm_jp10*t75 + pm_jp02*t77 - pm_jp12*pm_jp20*t71
+                + pm_jp12*t78 + pm_jp22*t76)
+            pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t77 - pm_jp11*t78
+                - pm_jp21*t76)
+            t79 = (dphi_0*dphi_0)
+            t80 = (pm_dp0*pm_dp0)
+            t81 = (pm_dp1*pm_dp1)
+            t82 = (pm_dp2*pm_dp2)
+            t83 = 2.0*t80 + 2.0*t81 + 2.0*t82
+            pm_vp0 = (4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t54 + platform_x_refined*t2*t79
+                + platform_z_refined*t13*t79 - t10*t79 + t83)
+            t84 = (dphi_1*dphi_1)
+            t85 = 4.0*pm_dp2
+            t86 = 3.4641016151377544*pm_dp1
+            pm_vp1 = (-cos_phi2*dphi_1*t85 - cos_phi2*platform_x_refined*t84 - dphi_1*pm_dp0*t17
+                + dphi_1*sin_phi2*t86 + platform_y_refined*t0*t84 + platform_z_refined*t17*t84
+                - t26*t84 + t83)
+            t87 = (dphi_2*dphi_2)
+            pm_vp2 = (-cos_phi3*dphi_2*t85 - cos_phi3*platform_x_refined*t87 - dphi_2*pm_dp0*t14
+                - dphi_2*sin_phi3*t86 - platform_y_refined*t5*t87
+                + 2.0*platform_z_refined*sin_phi3*t87 - t30*t87 + 2.0*t80 + 2.0*t81 + 2.0*t82)
+            t88 = pm_inv_det_jp*pm_vp2
+            t89 = pm_inv_det_jp*pm_vp1
+            t90 = pm_inv_det_jp*pm_vp0
+            t91 = ddphi_0*t70
+            t92 = ddphi_1*t72
+            t93 = ddphi_2*t74
+            pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+                + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t67*t90 - t67*t91 - t68*t88 - t68*t93
+                - t69*t89 - t69*t92)
+            t94 = pm_jp00*t88
+            t95 = pm_jp20*t89
+            t96 = pm_jp10*t90
+            t97 = pm_jp10*t91
+            t98 = pm_jp20*t92
+            t99 = pm_jp00*t93
+            pm_ddp1 = (-pm_jp00*pm_jp22*t89 - pm_jp00*pm_jp22*t92 - pm_jp02*pm_jp10*t88
+                - pm_jp02*pm_jp10*t93 + pm_jp02*t95 + pm_jp02*t98 - pm_jp12*pm_jp20*t90
+                - pm_jp12*pm_jp20*t91 + pm_jp12*t94 + pm_jp12*t99 + pm_jp22*t96 + pm_jp22*t97)
+            pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+                + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t95 - pm_jp01*t98 - pm_jp11*t94
+                - pm_jp11*t99 - pm_jp21*t96 - pm_jp21*t97)
+            p[..., 0] = platform_x_refined
+            p[..., 1] = platform_y_refined
+            p[..., 2] = platform_z_refined
+            dp[..., 0] = pm_dp0
+            dp[..., 1] = pm_dp1
+            dp[..., 2] = pm_dp2
+            ddp[..., 0] = pm_ddp0
+            ddp[..., 1] = pm_ddp1
+            ddp[..., 2] = pm_ddp2
+            _fail(status, ~np.isfinite(p).all(axis=-1), OVERFLOW)
+            _fail(status, ~np.isfinite(dp).all(axis=-1), OVERFLOW)
+            _fail(status, ~np.isfinite(ddp).all(axis=-1), OVERFLOW)
+        if stop - start > 1:
+            p_all[start:stop] = p
+            dp_all[start:stop] = dp
+            ddp_all[start:stop] = ddp
+    failed = status_all != OK
+    if failed.any():
+        p_all[failed] = np.nan
+        dp_all[failed] = np.nan
+        ddp_all[failed] = np.nan
+    p = p_all
+    dp = dp_all
+    ddp = ddp_all
+    status = status_all.reshape(batch)
     return p.reshape(batch + (3,)), dp.reshape(batch + (3,)), ddp.reshape(batch + (3,)), status
 
 
 
 def parallel_id(phi, dphi, ddphi, f_platform):
-    """Inverse dynamics of the parallel robot by Lagrange's equations with multipliers (paper eqs. 35-52, lumped model, gravity folded in): actuator torques and the multipliers of the loop closures.
+    """Inverse dynamics of the parallel robot by Lagrange's equations with multipliers (paper eqs.
+    35-52, lumped model, gravity folded in): actuator torques and the multipliers of the loop
+    closures.
 
     phi: (..., 3) actuator angles, rad
     dphi: (..., 3) actuator rates, rad/s
@@ -631,807 +841,1067 @@ def parallel_id(phi, dphi, ddphi, f_platform):
     Q: (..., 3) actuator torques, N m
     lam: (..., 3) Lagrange multipliers of Gamma_i (eq. 35), N/m
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 492 mul, 289 add, 5 div, 10 calls.
+    Cost per evaluation: 504 mul, 287 add, 6 div, 9 calls.
     """
-    (phi, dphi, ddphi, f_platform, ), batch, status = _inputs(("phi", phi, 3), ("dphi", dphi, 3), ("ddphi", ddphi, 3), ("f_platform", f_platform, 3), )
-    phi_0 = phi[..., 0]
-    phi_1 = phi[..., 1]
-    phi_2 = phi[..., 2]
-    dphi_0 = dphi[..., 0]
-    dphi_1 = dphi[..., 1]
-    dphi_2 = dphi[..., 2]
-    ddphi_0 = ddphi[..., 0]
-    ddphi_1 = ddphi[..., 1]
-    ddphi_2 = ddphi[..., 2]
-    f_platform_0 = f_platform[..., 0]
-    f_platform_1 = f_platform[..., 1]
-    f_platform_2 = f_platform[..., 2]
-    Q = np.empty(batch + (3,))
-    lam = np.empty(batch + (3,))
-    with np.errstate(all="ignore"):
-        cos_phi1 = np.cos(phi_0)
-        sin_phi1 = np.sin(phi_0)
-        cos_phi2 = np.cos(phi_1)
-        sin_phi2 = np.sin(phi_1)
-        cos_phi3 = np.cos(phi_2)
-        sin_phi3 = np.sin(phi_2)
-        t0 = np.sqrt(3.0)
-        t1 = 100.0*cos_phi2
-        t2 = t1 + 9.0
-        t3 = 100.0*cos_phi3
-        t4 = 200.0*cos_phi1
-        t5 = t4 + 27.0
-        t6 = t3 + t5
-        t7 = t3 + 9.0
-        t8 = t1 + t5
-        det_xy = (0.0001)*t0*(t2*t6 + t7*t8)
-        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
-        inv_det_xy = (1.0/(det_xy))
-        t9 = cos_phi1 - cos_phi2
-        t10 = cos_phi1 - cos_phi3
-        t11 = (0.0018)*inv_det_xy
-        x0_fk = t0*t11*(t10*t2 + t7*t9)
-        t12 = -sin_phi3
-        t13 = sin_phi1 + t12
-        t14 = -sin_phi2
-        t15 = sin_phi1 + t14
-        t16 = (0.02)*inv_det_xy
-        x1_fk = -t0*t16*(t13*t2 + t15*t7)
-        y0_fk = -t11*(-t10*t8 + t6*t9)
-        y1_fk = t16*(-t13*t8 + t15*t6)
-        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        t17 = 2.0*sin_phi1
-        t18 = 2.0*cos_phi1
-        quad_b = -t17 - t18*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t19 = 0.0735 - 0.18*cos_phi1
-        quad_c = -t18*x0_fk - t19 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t20 = quad_a*quad_c
-        t21 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t20 + t21
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t21 + 4.0*np.abs(t20))), UNREACHABLE)
-        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
-        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
-        root_z1 = quad_q/quad_a
-        root_z2 = quad_c/quad_q
-        platform_z = (0.5)*(root_z1 + root_z2 + np.abs(root_z1 - root_z2))
-        platform_x = platform_z*x1_fk + x0_fk
-        platform_y = platform_z*y1_fk + y0_fk
-        t22 = (platform_x*platform_x)
-        t23 = (platform_y*platform_y)
-        t24 = (platform_z*platform_z)
-        closure_1 = -platform_x*t18 - 0.18*platform_x - platform_z*t17 - t19 + t22 + t23 + t24
-        t25 = (0.18)*cos_phi2
-        t26 = cos_phi2*platform_x
-        t27 = 2.0*platform_z
-        t28 = (0.09)*t0
-        t29 = platform_y*t28
-        t30 = cos_phi2*t0
-        t31 = (0.09)*platform_x + t22 + t23 + t24 - 0.0735
-        closure_2 = -platform_y*t30 - sin_phi2*t27 + t25 + t26 - t29 + t31
-        t32 = (0.18)*cos_phi3
-        t33 = cos_phi3*platform_x
-        t34 = cos_phi3*t0
-        closure_3 = platform_y*t34 - sin_phi3*t27 + t29 + t31 + t32 + t33
-        t35 = cos_phi1*platform_y
-        t36 = 4.0*platform_y
-        t37 = (0.0324)*t0
-        t38 = cos_phi1*t0
-        t39 = (0.36)*t38
-        t40 = (0.36)*t30
-        t41 = (0.36)*t34
-        t42 = platform_x*t0
-        t43 = 4.0*t30
-        t44 = cos_phi1*t34
-        t45 = 4.0*sin_phi1*t0
-        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t0 + 4.0*cos_phi1*cos_phi3*platform_z*t0 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t0 - cos_phi1*sin_phi3*t43 + 4.0*cos_phi2*cos_phi3*platform_z*t0 + 4.0*cos_phi2*platform_x*sin_phi3*t0 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t0 - cos_phi2*sin_phi1*t36 + 4.0*cos_phi3*platform_x*sin_phi2*t0 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t0 - cos_phi3*sin_phi1*t43 - cos_phi3*sin_phi2*t36 + (0.36)*platform_x*sin_phi2*t0 + (0.36)*platform_x*sin_phi3*t0 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t0 - sin_phi1*t37 - sin_phi1*t40 - sin_phi1*t41 - 0.72*sin_phi1*t42 - 8.0*sin_phi2*t35 - sin_phi2*t37 - sin_phi2*t39 - sin_phi2*t41 - 4.0*sin_phi2*t44 - sin_phi3*t37 - sin_phi3*t39 - sin_phi3*t40 - t26*t45 - t33*t45
-        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
-        inv_det_newton = (1.0/(det_newton))
-        t46 = 200.0*platform_y
-        t47 = sin_phi1*t46
-        t48 = sin_phi3*t46
-        t49 = sin_phi1*t3
-        t50 = platform_z*t0
-        t51 = t3*t50
-        t52 = 9.0*sin_phi1
-        t53 = -t0*t52 + 9.0*t50
-        t54 = sin_phi2*t46
-        t55 = sin_phi1*t1
-        t56 = t1*t50
-        t57 = 9.0*sin_phi2
-        t58 = 9.0*sin_phi3
-        t59 = sin_phi3*t1
-        t60 = sin_phi2*t3
-        t61 = (0.02)*inv_det_newton
-        newton_step_x = t61*(closure_1*(t0*t57 + t0*t58 + t0*t59 + t0*t60 - t48 - 18.0*t50 - t51 + t54 - t56) + closure_2*(-t0*t49 - t47 + t48 + t51 + t53) + closure_3*(-t0*t55 + t47 + t53 - t54 + t56))
-        t62 = platform_z*t1
-        t63 = 200.0*platform_x
-        t64 = sin_phi2*t63
-        t65 = -platform_z*t3 - sin_phi3*t63
-        t66 = -platform_z*t4 - 27.0*platform_z + sin_phi1*t63 + t52
-        newton_step_y = -t61*(closure_1*(t57 - t58 - t59 + t60 + t62 + t64 + t65) - closure_2*(sin_phi3*t4 + 18.0*sin_phi3 + t49 + t65 + t66) + closure_3*(sin_phi2*t4 + 18.0*sin_phi2 + t55 - t62 - t64 + t66))
-        t67 = 900.0*t42
-        t68 = 900.0*t38
-        t69 = 10000.0*platform_y
-        t70 = cos_phi3*t69
-        t71 = 10000.0*t0
-        t72 = t33*t71
-        t73 = 81.0*t0
-        t74 = 900.0*t34 + t73
-        t75 = 2700.0*platform_y + 20000.0*t35
-        t76 = 900.0*t30
-        t77 = 10000.0*t30
-        t78 = cos_phi2*t69 + t26*t71
-        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi3*t77 + 1800.0*t42 - t70 + t72 + t74 + t76 + t78) + closure_2*(10000.0*t44 - t67 + t68 + t70 - t72 + t74 + t75) - closure_3*(-cos_phi1*t77 + t67 - t68 - t73 + t75 - t76 + t78))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
-        platform_x_refined = -newton_step_x + platform_x
-        platform_y_refined = -newton_step_y + platform_y
-        platform_z_refined = -newton_step_z + platform_z
-        pm_jp00 = 2.0*platform_x_refined - t18 - 0.18
-        t79 = 2.0*platform_y_refined
-        pm_jp01 = t79
-        pm_jp02 = 2.0*(platform_z_refined - sin_phi1)
-        t80 = 2.0*platform_x_refined + 0.09
-        pm_jp10 = cos_phi2 + t80
-        pm_jp11 = 2.0*platform_y_refined - t28 - t30
-        pm_jp12 = 2.0*platform_z_refined + 2.0*t14
-        pm_jp20 = cos_phi3 + t80
-        pm_jp21 = t28 + t34 + t79
-        pm_jp22 = 2.0*platform_z_refined + 2.0*t12
-        pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t18 - 0.18*sin_phi1
-        t81 = 2.0*platform_z_refined
-        pm_jphi1 = -cos_phi2*t81 - platform_x_refined*sin_phi2 + platform_y_refined*sin_phi2*t0 - 0.18*sin_phi2
-        pm_jphi2 = -cos_phi3*t81 - platform_x_refined*sin_phi3 - platform_y_refined*sin_phi3*t0 - 0.18*sin_phi3
-        t82 = pm_jp11*pm_jp22
-        t83 = pm_jp01*pm_jp12
-        t84 = pm_jp02*pm_jp21
-        t85 = pm_jp12*pm_jp21
-        t86 = pm_jp01*pm_jp22
-        t87 = pm_jp02*pm_jp11
-        pm_det_jp = pm_jp00*t82 - pm_jp00*t85 + pm_jp10*t84 - pm_jp10*t86 + pm_jp20*t83 - pm_jp20*t87
-        _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
-        pm_inv_det_jp = (1.0/(pm_det_jp))
-        t88 = dphi_0*pm_jphi0
-        t89 = dphi_1*pm_jphi1
-        t90 = dphi_2*pm_jphi2
-        pm_dp0 = pm_inv_det_jp*(dphi_0*pm_jp12*pm_jp21*pm_jphi0 + dphi_1*pm_jp01*pm_jp22*pm_jphi1 + dphi_2*pm_jp02*pm_jp11*pm_jphi2 - t82*t88 - t83*t90 - t84*t89)
-        t91 = pm_jp10*pm_jp22
-        t92 = pm_jp02*pm_jp20
-        t93 = pm_jp00*pm_jp12
-        t94 = pm_jp12*pm_jp20
-        t95 = pm_jp00*pm_jp22
-        t96 = pm_jp02*pm_jp10
-        pm_dp1 = pm_inv_det_jp*(t88*t91 - t88*t94 + t89*t92 - t89*t95 + t90*t93 - t90*t96)
-        t97 = pm_jp10*pm_jp21
-        t98 = pm_jp01*pm_jp20
-        t99 = pm_jp00*pm_jp11
-        pm_dp2 = pm_inv_det_jp*(dphi_0*pm_jp11*pm_jp20*pm_jphi0 + dphi_1*pm_jp00*pm_jp21*pm_jphi1 + dphi_2*pm_jp01*pm_jp10*pm_jphi2 - t88*t97 - t89*t98 - t90*t99)
-        t100 = (dphi_0*dphi_0)
-        t101 = 4.0*dphi_0
-        t102 = (pm_dp0*pm_dp0)
-        t103 = (pm_dp1*pm_dp1)
-        t104 = (pm_dp2*pm_dp2)
-        t105 = 2.0*t102 + 2.0*t103 + 2.0*t104
-        pm_vp0 = -cos_phi1*pm_dp2*t101 - 0.18*cos_phi1*t100 + platform_x_refined*t100*t18 + platform_z_refined*t100*t17 + pm_dp0*sin_phi1*t101 + t105
-        t106 = (dphi_1*dphi_1)
-        t107 = 4.0*pm_dp2
-        t108 = 2.0*pm_dp0
-        t109 = dphi_1*sin_phi2
-        t110 = 2.0*pm_dp1*t0
-        pm_vp1 = -cos_phi2*dphi_1*t107 - cos_phi2*platform_x_refined*t106 + platform_y_refined*t106*t30 + sin_phi2*t106*t81 + t105 - t106*t25 - t108*t109 + t109*t110
-        t111 = dphi_2*sin_phi3
-        t112 = (dphi_2*dphi_2)
-        pm_vp2 = -cos_phi3*dphi_2*t107 - cos_phi3*platform_x_refined*t112 - platform_y_refined*t112*t34 + 2.0*platform_z_refined*sin_phi3*t112 + 2.0*t102 + 2.0*t103 + 2.0*t104 - t108*t111 - t110*t111 - t112*t32
-        t113 = ddphi_0*pm_jphi0
-        t114 = ddphi_1*pm_jphi1
-        t115 = ddphi_2*pm_jphi2
-        pm_ddp0 = pm_inv_det_jp*(ddphi_0*pm_jp12*pm_jp21*pm_jphi0 + ddphi_1*pm_jp01*pm_jp22*pm_jphi1 + ddphi_2*pm_jp02*pm_jp11*pm_jphi2 + pm_jp01*pm_jp22*pm_vp1 + pm_jp02*pm_jp11*pm_vp2 + pm_jp12*pm_jp21*pm_vp0 - pm_vp0*t82 - pm_vp1*t84 - pm_vp2*t83 - t113*t82 - t114*t84 - t115*t83)
-        t116 = pm_jp00*pm_vp2
-        t117 = pm_jp20*pm_vp1
-        t118 = pm_jp10*pm_vp0
-        pm_ddp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*pm_vp1 - pm_jp02*pm_jp10*pm_vp2 + pm_jp02*t117 - pm_jp12*pm_jp20*pm_vp0 + pm_jp12*t116 + pm_jp22*t118 + t113*t91 - t113*t94 + t114*t92 - t114*t95 + t115*t93 - t115*t96)
-        pm_ddp2 = pm_inv_det_jp*(ddphi_0*pm_jp11*pm_jp20*pm_jphi0 + ddphi_1*pm_jp00*pm_jp21*pm_jphi1 + ddphi_2*pm_jp01*pm_jp10*pm_jphi2 + pm_jp00*pm_jp21*pm_vp1 + pm_jp01*pm_jp10*pm_vp2 - pm_jp01*t117 + pm_jp11*pm_jp20*pm_vp0 - pm_jp11*t116 - pm_jp21*t118 - t113*t97 - t114*t98 - t115*t99)
-        pid_lhs0 = (0.00016666666666666666)*(38259.0*cos_phi1 + 3100.0*ddphi_0)
-        pid_lhs1 = (0.00016666666666666666)*(38259.0*cos_phi2 + 3100.0*ddphi_1)
-        pid_lhs2 = (0.00016666666666666666)*(38259.0*cos_phi3 + 3100.0*ddphi_2)
-        pid_lhs3 = (3.75)*pm_ddp0
-        pid_lhs4 = (3.75)*pm_ddp1
-        pid_lhs5 = (0.0375)*(100.0*pm_ddp2 + 981.0)
-        pid_lam0 = pm_inv_det_jp*(f_platform_0*pm_jp12*pm_jp21 - f_platform_0*t82 + f_platform_1*pm_jp10*pm_jp22 - f_platform_1*t94 + f_platform_2*pm_jp11*pm_jp20 - f_platform_2*t97 + pid_lhs3*pm_jp11*pm_jp22 - pid_lhs3*t85 + pid_lhs4*pm_jp12*pm_jp20 - pid_lhs4*t91 + pid_lhs5*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*pm_jp20)
-        t119 = pm_jp00*pm_jp21
-        pid_lam1 = pm_inv_det_jp*(-f_platform_0*t84 + f_platform_0*t86 + f_platform_1*t92 - f_platform_1*t95 + f_platform_2*t119 - f_platform_2*t98 + pid_lhs3*t84 - pid_lhs3*t86 - pid_lhs4*t92 + pid_lhs4*t95 - pid_lhs5*t119 + pid_lhs5*t98)
-        pid_lam2 = pm_inv_det_jp*(f_platform_0*pm_jp02*pm_jp11 - f_platform_0*t83 + f_platform_1*pm_jp00*pm_jp12 - f_platform_1*t96 + f_platform_2*pm_jp01*pm_jp10 - f_platform_2*t99 + pid_lhs3*pm_jp01*pm_jp12 - pid_lhs3*t87 + pid_lhs4*pm_jp02*pm_jp10 - pid_lhs4*t93 + pid_lhs5*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*pm_jp10)
-        Q[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
-        Q[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
-        Q[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
-        lam[..., 0] = pid_lam0
-        lam[..., 1] = pid_lam1
-        lam[..., 2] = pid_lam2
-        _fail(status, ~np.isfinite(Q).all(axis=-1), OVERFLOW)
-        _fail(status, ~np.isfinite(lam).all(axis=-1), OVERFLOW)
-    Q[status != OK] = np.nan
-    lam[status != OK] = np.nan
+    (phi, dphi, ddphi, f_platform,), batch, status = _inputs(("phi", phi, 3), ("dphi", dphi, 3),
+        ("ddphi", ddphi, 3), ("f_platform", f_platform, 3))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    phi_all = phi.reshape(size, 3)
+    phi_work = np.empty((3, min(size, _CHUNK)))
+    dphi_all = dphi.reshape(size, 3)
+    dphi_work = np.empty((3, min(size, _CHUNK)))
+    ddphi_all = ddphi.reshape(size, 3)
+    ddphi_work = np.empty((3, min(size, _CHUNK)))
+    f_platform_all = f_platform.reshape(size, 3)
+    f_platform_work = np.empty((3, min(size, _CHUNK)))
+    Q_all = np.empty((size, 3))
+    Q_work = np.empty((3, min(size, _CHUNK)))
+    lam_all = np.empty((size, 3))
+    lam_work = np.empty((3, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            phi = phi_work[:, :stop - start]
+            np.copyto(phi, phi_all[start:stop].T)
+            dphi = dphi_work[:, :stop - start]
+            np.copyto(dphi, dphi_all[start:stop].T)
+            ddphi = ddphi_work[:, :stop - start]
+            np.copyto(ddphi, ddphi_all[start:stop].T)
+            f_platform = f_platform_work[:, :stop - start]
+            np.copyto(f_platform, f_platform_all[start:stop].T)
+            Q = Q_work[:, :stop - start].T
+            lam = lam_work[:, :stop - start].T
+        else:
+            phi = phi_all[start]
+            dphi = dphi_all[start]
+            ddphi = ddphi_all[start]
+            f_platform = f_platform_all[start]
+            Q = Q_all[start]
+            lam = lam_all[start]
+        phi_0 = phi[0]
+        phi_1 = phi[1]
+        phi_2 = phi[2]
+        dphi_0 = dphi[0]
+        dphi_1 = dphi[1]
+        dphi_2 = dphi[2]
+        ddphi_0 = ddphi[0]
+        ddphi_1 = ddphi[1]
+        ddphi_2 = ddphi[2]
+        f_platform_0 = f_platform[0]
+        f_platform_1 = f_platform[1]
+        f_platform_2 = f_platform[2]
+        with np.errstate(all="ignore"):
+            cos_phi1 = np.cos(phi_0)
+            sin_phi1 = np.sin(phi_0)
+            cos_phi2 = np.cos(phi_1)
+            sin_phi2 = np.sin(phi_1)
+            cos_phi3 = np.cos(phi_2)
+            sin_phi3 = np.sin(phi_2)
+            t0 = 1.7320508075688772*cos_phi2
+            t1 = t0 + 0.15588457268119896
+            t2 = 2.0*cos_phi1
+            t3 = t2 + 0.27
+            t4 = -cos_phi3 - t3
+            t5 = 1.7320508075688772*cos_phi3
+            t6 = t5 + 0.15588457268119896
+            t7 = -t6
+            t8 = cos_phi2 + t3
+            t9 = -t8
+            det_xy = -t1*t4 + t7*t9
+            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            inv_det_xy = (1.0/(det_xy))
+            t10 = (0.18)*cos_phi1
+            t11 = (0.18)*cos_phi2 - t10
+            t12 = (0.18)*cos_phi3 - t10
+            x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
+            t13 = 2.0*sin_phi1
+            t14 = 2.0*sin_phi3
+            t15 = -t14
+            t16 = -t13 - t15
+            t17 = 2.0*sin_phi2
+            t18 = -t17
+            t19 = t13 + t18
+            x1_fk = inv_det_xy*(t1*t16 + t19*t7)
+            y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
+            y1_fk = inv_det_xy*(t16*t8 - t19*t4)
+            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+            quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+            t20 = 0.0735 - t10
+            quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+            t21 = quad_a*quad_c
+            t22 = (quad_b*quad_b)
+            root_fk_arg = -4.0*t21 + t22
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            root_z1 = quad_q/quad_a
+            root_z2 = quad_c/quad_q
+            platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
+            platform_x = platform_z*x1_fk + x0_fk
+            platform_y = platform_z*y1_fk + y0_fk
+            t23 = (platform_x*platform_x)
+            t24 = (platform_y*platform_y)
+            t25 = (platform_z*platform_z)
+            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
+            t26 = (0.18)*cos_phi2
+            t27 = 0.15588457268119896*platform_y
+            t28 = cos_phi2*platform_x
+            t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
+            closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
+            t30 = (0.18)*cos_phi3
+            t31 = cos_phi3*platform_x
+            closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
+            t32 = 0.6235382907247958*cos_phi1
+            t33 = 0.6235382907247958*cos_phi2
+            t34 = 0.6235382907247958*cos_phi3
+            t35 = platform_x*sin_phi1
+            t36 = 6.928203230275509*cos_phi2
+            t37 = cos_phi1*sin_phi2
+            t38 = 4.0*platform_y
+            t39 = sin_phi1*t38
+            t40 = sin_phi2*t38
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t36
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
+                - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t28
+                - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33 - sin_phi1*t34
+                - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
+                - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
+                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
+            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            t41 = sin_phi3*t38
+            t42 = 3.4641016151377544*cos_phi3
+            t43 = platform_z*t42
+            t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t45 = 3.4641016151377544*cos_phi2
+            t46 = platform_z*t45
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t42 + 0.3117691453623979*sin_phi2 + sin_phi3*t45
+                + 0.3117691453623979*sin_phi3 + t40 - t41 - t43 - t46)
+                + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
+                + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
+            t47 = (0.18)*sin_phi2
+            t48 = (0.18)*sin_phi3
+            t49 = 2.0*platform_z
+            t50 = cos_phi2*t49
+            t51 = 4.0*platform_x
+            t52 = sin_phi2*t51
+            t53 = -cos_phi3*t49 - sin_phi3*t51
+            t54 = 4.0*cos_phi1
+            t55 = (0.18)*sin_phi1
+            t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47
+                + t48 - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3
+                + t53 + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52
+                - t56)))
+            t57 = 0.3117691453623979*platform_x
+            t58 = 2.0*platform_y
+            t59 = cos_phi3*t58
+            t60 = 3.4641016151377544*t31
+            t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t62 = cos_phi1*t38 + (0.54)*platform_y
+            t63 = cos_phi2*t58 + 3.4641016151377544*t28
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
+                + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
+                + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61
+                + t62) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
+                + 0.02805922308261581)))
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            t64 = 2.0*platform_y_refined
+            pm_jp01 = t64
+            t65 = 2.0*platform_z_refined
+            pm_jp02 = -t13 + t65
+            t66 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t66
+            pm_jp11 = 2.0*platform_y_refined - t1
+            pm_jp12 = t18 + t65
+            pm_jp20 = cos_phi3 + t66
+            pm_jp21 = t6 + t64
+            pm_jp22 = t15 + t65
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
+            pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
+            pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
+            t67 = pm_jp11*pm_jp22
+            t68 = pm_jp01*pm_jp12
+            t69 = pm_jp02*pm_jp21
+            t70 = pm_jp12*pm_jp21
+            t71 = pm_jp01*pm_jp22
+            t72 = pm_jp02*pm_jp11
+            pm_det_jp = (pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68
+                - pm_jp20*t72)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
+            pm_inv_det_jp = (1.0/(pm_det_jp))
+            t73 = dphi_0*pm_jphi0
+            t74 = dphi_1*pm_jphi1
+            t75 = dphi_2*pm_jphi2
+            pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t67*t73
+                - pm_inv_det_jp*t68*t75 - pm_inv_det_jp*t69*t74)
+            t76 = pm_inv_det_jp*pm_jp10
+            t77 = pm_jp22*t76
+            t78 = pm_inv_det_jp*pm_jp20
+            t79 = pm_jp02*t78
+            t80 = pm_inv_det_jp*pm_jp00
+            t81 = pm_jp12*t80
+            t82 = pm_jp12*t78
+            t83 = pm_jp22*t80
+            t84 = pm_jp02*t76
+            pm_dp1 = t73*t77 - t73*t82 + t74*t79 - t74*t83 + t75*t81 - t75*t84
+            t85 = pm_jp21*t76
+            t86 = pm_jp01*t78
+            t87 = pm_jp11*t80
+            pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t73*t85 - t74*t86 - t75*t87)
+            t88 = (dphi_0*dphi_0)
+            t89 = (pm_dp0*pm_dp0)
+            t90 = (pm_dp1*pm_dp1)
+            t91 = (pm_dp2*pm_dp2)
+            t92 = 2.0*t89 + 2.0*t90 + 2.0*t91
+            pm_vp0 = (4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t54 + platform_x_refined*t2*t88
+                + platform_z_refined*t13*t88 - t10*t88 + t92)
+            t93 = (dphi_1*dphi_1)
+            t94 = 4.0*pm_dp2
+            t95 = 3.4641016151377544*pm_dp1
+            pm_vp1 = (-cos_phi2*dphi_1*t94 - cos_phi2*platform_x_refined*t93 - dphi_1*pm_dp0*t17
+                + dphi_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93
+                - t26*t93 + t92)
+            t96 = (dphi_2*dphi_2)
+            pm_vp2 = (-cos_phi3*dphi_2*t94 - cos_phi3*platform_x_refined*t96 - dphi_2*pm_dp0*t14
+                - dphi_2*sin_phi3*t95 - platform_y_refined*t5*t96
+                + 2.0*platform_z_refined*sin_phi3*t96 - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
+            t97 = pm_inv_det_jp*pm_vp2
+            t98 = pm_inv_det_jp*pm_vp1
+            t99 = pm_inv_det_jp*pm_vp0
+            t100 = ddphi_0*pm_jphi0
+            t101 = ddphi_1*pm_jphi1
+            t102 = ddphi_2*pm_jphi2
+            pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+                + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - pm_inv_det_jp*t100*t67
+                - pm_inv_det_jp*t101*t69 - pm_inv_det_jp*t102*t68 - t67*t99 - t68*t97 - t69*t98)
+            t103 = pm_jp00*t97
+            t104 = pm_jp20*t98
+            t105 = pm_jp10*t99
+            pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104
+                - pm_jp12*pm_jp20*t99 + pm_jp12*t103 + pm_jp22*t105 + t100*t77 - t100*t82 + t101*t79
+                - t101*t83 + t102*t81 - t102*t84)
+            pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+                + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104 - pm_jp11*t103 - pm_jp21*t105
+                - t100*t85 - t101*t86 - t102*t87)
+            pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddphi_0
+            pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddphi_1
+            pid_lhs2 = (6.3765)*cos_phi3 + (0.5166666666666667)*ddphi_2
+            pid_lhs3 = (3.75)*pm_ddp0
+            pid_lhs4 = (3.75)*pm_ddp1
+            pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+            t106 = f_platform_0*pm_inv_det_jp
+            t107 = pid_lhs3*pm_inv_det_jp
+            pid_lam0 = (f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
+                + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 - f_platform_1*t82
+                + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20 - f_platform_2*t85
+                + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+                - pid_lhs4*t77 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t78
+                - t106*t67 - t107*t70)
+            t108 = pm_jp21*t80
+            pid_lam1 = (f_platform_1*t79 - f_platform_1*t83 + f_platform_2*t108 - f_platform_2*t86
+                - pid_lhs4*t79 + pid_lhs4*t83 - pid_lhs5*t108 + pid_lhs5*t86 - t106*t69 + t106*t71
+                + t107*t69 - t107*t71)
+            pid_lam2 = (f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
+                + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t84
+                + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t87
+                + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+                - pid_lhs4*t81 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t76
+                - t106*t68 - t107*t72)
+            Q[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
+            Q[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
+            Q[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
+            lam[..., 0] = pid_lam0
+            lam[..., 1] = pid_lam1
+            lam[..., 2] = pid_lam2
+            _fail(status, ~np.isfinite(Q).all(axis=-1), OVERFLOW)
+            _fail(status, ~np.isfinite(lam).all(axis=-1), OVERFLOW)
+        if stop - start > 1:
+            Q_all[start:stop] = Q
+            lam_all[start:stop] = lam
+    failed = status_all != OK
+    if failed.any():
+        Q_all[failed] = np.nan
+        lam_all[failed] = np.nan
+    Q = Q_all
+    lam = lam_all
+    status = status_all.reshape(batch)
     return Q.reshape(batch + (3,)), lam.reshape(batch + (3,)), status
 
 
 
 def parallel_energy(phi, dphi):
-    """Kinetic and potential energy of the parallel robot's lumped model (potential -sum m g . x, zero at the base centre).
+    """Kinetic and potential energy of the parallel robot's lumped model (potential -sum m g . x,
+    zero at the base centre).
 
     phi: (..., 3) actuator angles, rad
     dphi: (..., 3) actuator rates, rad/s
     Returns energy, status:
     energy: (..., 2) kinetic, potential energy, J
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 319 mul, 201 add, 5 div, 10 calls.
+    Cost per evaluation: 305 mul, 199 add, 6 div, 9 calls.
     """
-    (phi, dphi, ), batch, status = _inputs(("phi", phi, 3), ("dphi", dphi, 3), )
-    phi_0 = phi[..., 0]
-    phi_1 = phi[..., 1]
-    phi_2 = phi[..., 2]
-    dphi_0 = dphi[..., 0]
-    dphi_1 = dphi[..., 1]
-    dphi_2 = dphi[..., 2]
-    energy = np.empty(batch + (2,))
-    with np.errstate(all="ignore"):
-        cos_phi1 = np.cos(phi_0)
-        sin_phi1 = np.sin(phi_0)
-        cos_phi2 = np.cos(phi_1)
-        sin_phi2 = np.sin(phi_1)
-        cos_phi3 = np.cos(phi_2)
-        sin_phi3 = np.sin(phi_2)
-        t0 = np.sqrt(3.0)
-        t1 = 100.0*cos_phi2
-        t2 = t1 + 9.0
-        t3 = 100.0*cos_phi3
-        t4 = 200.0*cos_phi1
-        t5 = t4 + 27.0
-        t6 = t3 + t5
-        t7 = t3 + 9.0
-        t8 = t1 + t5
-        det_xy = (0.0001)*t0*(t2*t6 + t7*t8)
-        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
-        inv_det_xy = (1.0/(det_xy))
-        t9 = cos_phi1 - cos_phi2
-        t10 = cos_phi1 - cos_phi3
-        t11 = (0.0018)*inv_det_xy
-        x0_fk = t0*t11*(t10*t2 + t7*t9)
-        t12 = -sin_phi3
-        t13 = sin_phi1 + t12
-        t14 = -sin_phi2
-        t15 = sin_phi1 + t14
-        t16 = (0.02)*inv_det_xy
-        x1_fk = -t0*t16*(t13*t2 + t15*t7)
-        y0_fk = -t11*(-t10*t8 + t6*t9)
-        y1_fk = t16*(-t13*t8 + t15*t6)
-        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        t17 = 2.0*sin_phi1
-        t18 = 2.0*cos_phi1
-        quad_b = -t17 - t18*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t19 = 0.0735 - 0.18*cos_phi1
-        quad_c = -t18*x0_fk - t19 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t20 = quad_a*quad_c
-        t21 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t20 + t21
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t21 + 4.0*np.abs(t20))), UNREACHABLE)
-        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
-        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
-        root_z1 = quad_q/quad_a
-        root_z2 = quad_c/quad_q
-        platform_z = (0.5)*(root_z1 + root_z2 + np.abs(root_z1 - root_z2))
-        platform_x = platform_z*x1_fk + x0_fk
-        platform_y = platform_z*y1_fk + y0_fk
-        t22 = (platform_x*platform_x)
-        t23 = (platform_y*platform_y)
-        t24 = (platform_z*platform_z)
-        closure_1 = -platform_x*t18 - 0.18*platform_x - platform_z*t17 - t19 + t22 + t23 + t24
-        t25 = cos_phi2*platform_x
-        t26 = 2.0*platform_z
-        t27 = (0.09)*t0
-        t28 = platform_y*t27
-        t29 = cos_phi2*t0
-        t30 = (0.09)*platform_x + t22 + t23 + t24 - 0.0735
-        closure_2 = (0.18)*cos_phi2 - platform_y*t29 - sin_phi2*t26 + t25 - t28 + t30
-        t31 = cos_phi3*platform_x
-        t32 = cos_phi3*t0
-        closure_3 = (0.18)*cos_phi3 + platform_y*t32 - sin_phi3*t26 + t28 + t30 + t31
-        t33 = cos_phi1*platform_y
-        t34 = 4.0*platform_y
-        t35 = (0.0324)*t0
-        t36 = cos_phi1*t0
-        t37 = (0.36)*t36
-        t38 = (0.36)*t29
-        t39 = (0.36)*t32
-        t40 = platform_x*t0
-        t41 = 4.0*t29
-        t42 = cos_phi1*t32
-        t43 = 4.0*sin_phi1*t0
-        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t0 + 4.0*cos_phi1*cos_phi3*platform_z*t0 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t0 - cos_phi1*sin_phi3*t41 + 4.0*cos_phi2*cos_phi3*platform_z*t0 + 4.0*cos_phi2*platform_x*sin_phi3*t0 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t0 - cos_phi2*sin_phi1*t34 + 4.0*cos_phi3*platform_x*sin_phi2*t0 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t0 - cos_phi3*sin_phi1*t41 - cos_phi3*sin_phi2*t34 + (0.36)*platform_x*sin_phi2*t0 + (0.36)*platform_x*sin_phi3*t0 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t0 - sin_phi1*t35 - sin_phi1*t38 - sin_phi1*t39 - 0.72*sin_phi1*t40 - 8.0*sin_phi2*t33 - sin_phi2*t35 - sin_phi2*t37 - sin_phi2*t39 - 4.0*sin_phi2*t42 - sin_phi3*t35 - sin_phi3*t37 - sin_phi3*t38 - t25*t43 - t31*t43
-        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
-        inv_det_newton = (1.0/(det_newton))
-        t44 = 200.0*platform_y
-        t45 = sin_phi1*t44
-        t46 = sin_phi3*t44
-        t47 = sin_phi1*t3
-        t48 = platform_z*t0
-        t49 = t3*t48
-        t50 = 9.0*sin_phi1
-        t51 = -t0*t50 + 9.0*t48
-        t52 = sin_phi2*t44
-        t53 = sin_phi1*t1
-        t54 = t1*t48
-        t55 = 9.0*sin_phi2
-        t56 = 9.0*sin_phi3
-        t57 = sin_phi3*t1
-        t58 = sin_phi2*t3
-        t59 = (0.02)*inv_det_newton
-        newton_step_x = t59*(closure_1*(t0*t55 + t0*t56 + t0*t57 + t0*t58 - t46 - 18.0*t48 - t49 + t52 - t54) + closure_2*(-t0*t47 - t45 + t46 + t49 + t51) + closure_3*(-t0*t53 + t45 + t51 - t52 + t54))
-        t60 = platform_z*t1
-        t61 = 200.0*platform_x
-        t62 = sin_phi2*t61
-        t63 = -platform_z*t3 - sin_phi3*t61
-        t64 = -platform_z*t4 - 27.0*platform_z + sin_phi1*t61 + t50
-        newton_step_y = -t59*(closure_1*(t55 - t56 - t57 + t58 + t60 + t62 + t63) - closure_2*(sin_phi3*t4 + 18.0*sin_phi3 + t47 + t63 + t64) + closure_3*(sin_phi2*t4 + 18.0*sin_phi2 + t53 - t60 - t62 + t64))
-        t65 = 900.0*t40
-        t66 = 900.0*t36
-        t67 = 10000.0*platform_y
-        t68 = cos_phi3*t67
-        t69 = 10000.0*t0
-        t70 = t31*t69
-        t71 = 81.0*t0
-        t72 = 900.0*t32 + t71
-        t73 = 2700.0*platform_y + 20000.0*t33
-        t74 = 900.0*t29
-        t75 = 10000.0*t29
-        t76 = cos_phi2*t67 + t25*t69
-        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi3*t75 + 1800.0*t40 - t68 + t70 + t72 + t74 + t76) + closure_2*(10000.0*t42 - t65 + t66 + t68 - t70 + t72 + t73) - closure_3*(-cos_phi1*t75 + t65 - t66 - t71 + t73 - t74 + t76))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
-        platform_x_refined = -newton_step_x + platform_x
-        platform_y_refined = -newton_step_y + platform_y
-        platform_z_refined = -newton_step_z + platform_z
-        pm_jp00 = 2.0*platform_x_refined - t18 - 0.18
-        t77 = 2.0*platform_y_refined
-        pm_jp01 = t77
-        pm_jp02 = 2.0*(platform_z_refined - sin_phi1)
-        t78 = 2.0*platform_x_refined + 0.09
-        pm_jp10 = cos_phi2 + t78
-        pm_jp11 = 2.0*platform_y_refined - t27 - t29
-        pm_jp12 = 2.0*platform_z_refined + 2.0*t14
-        pm_jp20 = cos_phi3 + t78
-        pm_jp21 = t27 + t32 + t77
-        pm_jp22 = 2.0*platform_z_refined + 2.0*t12
-        pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t18 - 0.18*sin_phi1
-        t79 = 2.0*platform_z_refined
-        pm_jphi1 = -cos_phi2*t79 - platform_x_refined*sin_phi2 + platform_y_refined*sin_phi2*t0 - 0.18*sin_phi2
-        pm_jphi2 = -cos_phi3*t79 - platform_x_refined*sin_phi3 - platform_y_refined*sin_phi3*t0 - 0.18*sin_phi3
-        t80 = pm_jp11*pm_jp22
-        t81 = pm_jp01*pm_jp12
-        t82 = pm_jp02*pm_jp21
-        pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t80 - pm_jp01*pm_jp10*pm_jp22 - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t82 + pm_jp20*t81
-        _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
-        pm_inv_det_jp = (1.0/(pm_det_jp))
-        t83 = dphi_0*pm_jphi0
-        t84 = dphi_1*pm_jphi1
-        t85 = dphi_2*pm_jphi2
-        pm_dp0 = pm_inv_det_jp*(dphi_0*pm_jp12*pm_jp21*pm_jphi0 + dphi_1*pm_jp01*pm_jp22*pm_jphi1 + dphi_2*pm_jp02*pm_jp11*pm_jphi2 - t80*t83 - t81*t85 - t82*t84)
-        t86 = pm_jp10*t83
-        t87 = pm_jp20*t84
-        t88 = pm_jp00*t85
-        pm_dp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*t84 - pm_jp02*pm_jp10*t85 + pm_jp02*t87 - pm_jp12*pm_jp20*t83 + pm_jp12*t88 + pm_jp22*t86)
-        pm_dp2 = pm_inv_det_jp*(dphi_0*pm_jp11*pm_jp20*pm_jphi0 + dphi_1*pm_jp00*pm_jp21*pm_jphi1 + dphi_2*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t87 - pm_jp11*t88 - pm_jp21*t86)
-        energy[..., 0] = (0.008333333333333333)*(31.0*(dphi_0*dphi_0) + 31.0*(dphi_1*dphi_1) + 31.0*(dphi_2*dphi_2) + 225.0*(pm_dp0*pm_dp0) + 225.0*(pm_dp1*pm_dp1) + 225.0*(pm_dp2*pm_dp2))
-        energy[..., 1] = (0.4905)*(75.0*platform_z_refined + 13.0*sin_phi1 + 13.0*sin_phi2 + 13.0*sin_phi3)
-        _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
-    energy[status != OK] = np.nan
+    (phi, dphi,), batch, status = _inputs(("phi", phi, 3), ("dphi", dphi, 3))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    phi_all = phi.reshape(size, 3)
+    phi_work = np.empty((3, min(size, _CHUNK)))
+    dphi_all = dphi.reshape(size, 3)
+    dphi_work = np.empty((3, min(size, _CHUNK)))
+    energy_all = np.empty((size, 2))
+    energy_work = np.empty((2, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            phi = phi_work[:, :stop - start]
+            np.copyto(phi, phi_all[start:stop].T)
+            dphi = dphi_work[:, :stop - start]
+            np.copyto(dphi, dphi_all[start:stop].T)
+            energy = energy_work[:, :stop - start].T
+        else:
+            phi = phi_all[start]
+            dphi = dphi_all[start]
+            energy = energy_all[start]
+        phi_0 = phi[0]
+        phi_1 = phi[1]
+        phi_2 = phi[2]
+        dphi_0 = dphi[0]
+        dphi_1 = dphi[1]
+        dphi_2 = dphi[2]
+        with np.errstate(all="ignore"):
+            cos_phi1 = np.cos(phi_0)
+            sin_phi1 = np.sin(phi_0)
+            cos_phi2 = np.cos(phi_1)
+            sin_phi2 = np.sin(phi_1)
+            cos_phi3 = np.cos(phi_2)
+            sin_phi3 = np.sin(phi_2)
+            t0 = 1.7320508075688772*cos_phi2
+            t1 = t0 + 0.15588457268119896
+            t2 = 2.0*cos_phi1
+            t3 = t2 + 0.27
+            t4 = -cos_phi3 - t3
+            t5 = 1.7320508075688772*cos_phi3
+            t6 = t5 + 0.15588457268119896
+            t7 = -t6
+            t8 = cos_phi2 + t3
+            t9 = -t8
+            det_xy = -t1*t4 + t7*t9
+            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            inv_det_xy = (1.0/(det_xy))
+            t10 = (0.18)*cos_phi1
+            t11 = (0.18)*cos_phi2 - t10
+            t12 = (0.18)*cos_phi3 - t10
+            x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
+            t13 = 2.0*sin_phi1
+            t14 = 2.0*sin_phi3
+            t15 = -t14
+            t16 = -t13 - t15
+            t17 = 2.0*sin_phi2
+            t18 = -t17
+            t19 = t13 + t18
+            x1_fk = inv_det_xy*(t1*t16 + t19*t7)
+            y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
+            y1_fk = inv_det_xy*(t16*t8 - t19*t4)
+            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+            quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+            t20 = 0.0735 - t10
+            quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+            t21 = quad_a*quad_c
+            t22 = (quad_b*quad_b)
+            root_fk_arg = -4.0*t21 + t22
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            root_z1 = quad_q/quad_a
+            root_z2 = quad_c/quad_q
+            platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
+            platform_x = platform_z*x1_fk + x0_fk
+            platform_y = platform_z*y1_fk + y0_fk
+            t23 = (platform_x*platform_x)
+            t24 = (platform_y*platform_y)
+            t25 = (platform_z*platform_z)
+            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
+            t26 = 0.15588457268119896*platform_y
+            t27 = cos_phi2*platform_x
+            t28 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
+            closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t17 - t26 + t27 + t28
+            t29 = cos_phi3*platform_x
+            closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t14 + t26 + t28 + t29
+            t30 = 0.6235382907247958*cos_phi1
+            t31 = 0.6235382907247958*cos_phi2
+            t32 = 0.6235382907247958*cos_phi3
+            t33 = platform_x*sin_phi1
+            t34 = 6.928203230275509*cos_phi2
+            t35 = cos_phi1*sin_phi2
+            t36 = 4.0*platform_y
+            t37 = sin_phi1*t36
+            t38 = sin_phi2*t36
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t34
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t37
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t34
+                - 6.928203230275509*cos_phi3*t35 - cos_phi3*t38
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t35
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t27
+                - 6.928203230275509*sin_phi1*t29 - sin_phi1*t31 - sin_phi1*t32
+                - 0.05611844616523162*sin_phi1 - sin_phi2*t30 - sin_phi2*t32
+                - 0.05611844616523162*sin_phi2 - sin_phi3*t30 - sin_phi3*t31
+                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t33)
+            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            t39 = sin_phi3*t36
+            t40 = 3.4641016151377544*cos_phi3
+            t41 = platform_z*t40
+            t42 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t43 = 3.4641016151377544*cos_phi2
+            t44 = platform_z*t43
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t40 + 0.3117691453623979*sin_phi2 + sin_phi3*t43
+                + 0.3117691453623979*sin_phi3 + t38 - t39 - t41 - t44)
+                + closure_2*(-sin_phi1*t40 - t37 + t39 + t41 + t42)
+                + closure_3*(-sin_phi1*t43 + t37 - t38 + t42 + t44)))
+            t45 = (0.18)*sin_phi2
+            t46 = (0.18)*sin_phi3
+            t47 = 2.0*platform_z
+            t48 = cos_phi2*t47
+            t49 = 4.0*platform_x
+            t50 = sin_phi2*t49
+            t51 = -cos_phi3*t47 - sin_phi3*t49
+            t52 = 4.0*cos_phi1
+            t53 = (0.18)*sin_phi1
+            t54 = -platform_z*t52 - 0.54*platform_z + 4.0*t33 + t53
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t45
+                + t46 - t48 - t50 - t51) + closure_2*(cos_phi3*t13 + sin_phi3*t52 + (0.36)*sin_phi3
+                + t51 + t54) + closure_3*(-cos_phi2*t13 - sin_phi2*t52 - 0.36*sin_phi2 + t48 + t50
+                - t54)))
+            t55 = 0.3117691453623979*platform_x
+            t56 = 2.0*platform_y
+            t57 = cos_phi3*t56
+            t58 = 3.4641016151377544*t29
+            t59 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t60 = cos_phi1*t36 + (0.54)*platform_y
+            t61 = cos_phi2*t56 + 3.4641016151377544*t27
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t43
+                + 0.6235382907247958*platform_x - t57 + t58 + t59 + t61)
+                + closure_2*(cos_phi1*t40 + 0.3117691453623979*cos_phi1 - t55 + t57 - t58 + t59
+                + t60) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t55 - t60 - t61
+                + 0.02805922308261581)))
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            t62 = 2.0*platform_y_refined
+            pm_jp01 = t62
+            t63 = 2.0*platform_z_refined
+            pm_jp02 = -t13 + t63
+            t64 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t64
+            pm_jp11 = 2.0*platform_y_refined - t1
+            pm_jp12 = t18 + t63
+            pm_jp20 = cos_phi3 + t64
+            pm_jp21 = t6 + t62
+            pm_jp22 = t15 + t63
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t53
+            pm_jphi1 = (-cos_phi2*t63 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t45)
+            pm_jphi2 = (-cos_phi3*t63 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t46)
+            t65 = pm_jp11*pm_jp22
+            t66 = pm_jp01*pm_jp12
+            t67 = pm_jp02*pm_jp21
+            pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t65 - pm_jp01*pm_jp10*pm_jp22
+                - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t67 + pm_jp20*t66)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
+            pm_inv_det_jp = (1.0/(pm_det_jp))
+            t68 = dphi_0*pm_inv_det_jp*pm_jphi0
+            t69 = dphi_1*pm_inv_det_jp*pm_jphi1
+            t70 = dphi_2*pm_inv_det_jp*pm_jphi2
+            pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t65*t68 - t66*t70 - t67*t69)
+            t71 = pm_jp10*t68
+            t72 = pm_jp20*t69
+            t73 = pm_jp00*t70
+            pm_dp1 = (-pm_jp00*pm_jp22*t69 - pm_jp02*pm_jp10*t70 + pm_jp02*t72 - pm_jp12*pm_jp20*t68
+                + pm_jp12*t73 + pm_jp22*t71)
+            pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t72 - pm_jp11*t73
+                - pm_jp21*t71)
+            energy[..., 0] = ((0.25833333333333336)*(dphi_0*dphi_0)
+                + (0.25833333333333336)*(dphi_1*dphi_1) + (0.25833333333333336)*(dphi_2*dphi_2)
+                + (1.875)*(pm_dp0*pm_dp0) + (1.875)*(pm_dp1*pm_dp1) + (1.875)*(pm_dp2*pm_dp2))
+            energy[..., 1] = ((36.7875)*platform_z_refined + (6.3765)*sin_phi1 + (6.3765)*sin_phi2
+                + (6.3765)*sin_phi3)
+            _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
+        if stop - start > 1:
+            energy_all[start:stop] = energy
+    failed = status_all != OK
+    if failed.any():
+        energy_all[failed] = np.nan
+    energy = energy_all
+    status = status_all.reshape(batch)
     return energy.reshape(batch + (2,)), status
 
 
 
-def id(q, dq, ddq, f_tool=None):
-    """Inverse dynamics of the hybrid robot (paper section V): the platform motion from the actuators, the arm by Newton-Euler on the accelerating platform, the parallel robot by Lagrange with the arm's force on the platform; gravity of the robot file folded in.
+def inverse_dynamics(q, dq, ddq, f_tool=None):
+    """Inverse dynamics of the hybrid robot (paper section V): the platform motion from the
+    actuators, the arm by Newton-Euler on the accelerating platform, the parallel robot by Lagrange
+    with the arm's force on the platform; gravity of the robot file folded in.
 
     q: (..., 8) actuated joints phi1..phi3, theta1..theta5, rad
     dq: (..., 8) joint rates, rad/s
     ddq: (..., 8) joint accelerations, rad/s^2
-    f_tool: (..., 6) force (N) then moment (N m) applied to the tool by the environment, tool axes, moment about the tool point; NULL / None = none
+    f_tool: (..., 6) force (N) then moment (N m) applied to the tool by the environment, tool axes,
+        moment about the tool point; NULL / None = none
     Returns tau, status:
     tau: (..., 8) actuator torques Q1..Q3, tau1..tau5, N m
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 744 mul, 456 add, 5 div, 20 calls.
+    Cost per evaluation: 752 mul, 454 add, 6 div, 19 calls.
     """
     if f_tool is None:
         f_tool = np.zeros(6)
-    (q, dq, ddq, f_tool, ), batch, status = _inputs(("q", q, 8), ("dq", dq, 8), ("ddq", ddq, 8), ("f_tool", f_tool, 6), )
-    q_0 = q[..., 0]
-    q_1 = q[..., 1]
-    q_2 = q[..., 2]
-    q_3 = q[..., 3]
-    q_4 = q[..., 4]
-    q_5 = q[..., 5]
-    q_6 = q[..., 6]
-    q_7 = q[..., 7]
-    dq_0 = dq[..., 0]
-    dq_1 = dq[..., 1]
-    dq_2 = dq[..., 2]
-    dq_3 = dq[..., 3]
-    dq_4 = dq[..., 4]
-    dq_5 = dq[..., 5]
-    dq_6 = dq[..., 6]
-    dq_7 = dq[..., 7]
-    ddq_0 = ddq[..., 0]
-    ddq_1 = ddq[..., 1]
-    ddq_2 = ddq[..., 2]
-    ddq_3 = ddq[..., 3]
-    ddq_4 = ddq[..., 4]
-    ddq_5 = ddq[..., 5]
-    ddq_6 = ddq[..., 6]
-    ddq_7 = ddq[..., 7]
-    f_tool_0 = f_tool[..., 0]
-    f_tool_1 = f_tool[..., 1]
-    f_tool_2 = f_tool[..., 2]
-    f_tool_3 = f_tool[..., 3]
-    f_tool_4 = f_tool[..., 4]
-    f_tool_5 = f_tool[..., 5]
-    tau = np.empty(batch + (8,))
-    with np.errstate(all="ignore"):
-        cos_phi1 = np.cos(q_0)
-        sin_phi1 = np.sin(q_0)
-        cos_phi2 = np.cos(q_1)
-        sin_phi2 = np.sin(q_1)
-        cos_phi3 = np.cos(q_2)
-        sin_phi3 = np.sin(q_2)
-        t0 = np.sqrt(3.0)
-        t1 = 100.0*cos_phi2
-        t2 = t1 + 9.0
-        t3 = 100.0*cos_phi3
-        t4 = 200.0*cos_phi1
-        t5 = t4 + 27.0
-        t6 = t3 + t5
-        t7 = t3 + 9.0
-        t8 = t1 + t5
-        det_xy = (0.0001)*t0*(t2*t6 + t7*t8)
-        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
-        inv_det_xy = (1.0/(det_xy))
-        t9 = cos_phi1 - cos_phi2
-        t10 = cos_phi1 - cos_phi3
-        t11 = (0.0018)*inv_det_xy
-        x0_fk = t0*t11*(t10*t2 + t7*t9)
-        t12 = -sin_phi3
-        t13 = sin_phi1 + t12
-        t14 = -sin_phi2
-        t15 = sin_phi1 + t14
-        t16 = (0.02)*inv_det_xy
-        x1_fk = -t0*t16*(t13*t2 + t15*t7)
-        y0_fk = -t11*(-t10*t8 + t6*t9)
-        y1_fk = t16*(-t13*t8 + t15*t6)
-        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        t17 = 2.0*sin_phi1
-        t18 = 2.0*cos_phi1
-        quad_b = -t17 - t18*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t19 = 0.0735 - 0.18*cos_phi1
-        quad_c = -t18*x0_fk - t19 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t20 = quad_a*quad_c
-        t21 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t20 + t21
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t21 + 4.0*np.abs(t20))), UNREACHABLE)
-        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
-        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
-        root_z1 = quad_q/quad_a
-        root_z2 = quad_c/quad_q
-        platform_z = (0.5)*(root_z1 + root_z2 + np.abs(root_z1 - root_z2))
-        platform_x = platform_z*x1_fk + x0_fk
-        platform_y = platform_z*y1_fk + y0_fk
-        t22 = (platform_x*platform_x)
-        t23 = (platform_y*platform_y)
-        t24 = (platform_z*platform_z)
-        closure_1 = -platform_x*t18 - 0.18*platform_x - platform_z*t17 - t19 + t22 + t23 + t24
-        t25 = (0.18)*cos_phi2
-        t26 = cos_phi2*platform_x
-        t27 = 2.0*platform_z
-        t28 = (0.09)*t0
-        t29 = platform_y*t28
-        t30 = cos_phi2*t0
-        t31 = (0.09)*platform_x + t22 + t23 + t24 - 0.0735
-        closure_2 = -platform_y*t30 - sin_phi2*t27 + t25 + t26 - t29 + t31
-        t32 = (0.18)*cos_phi3
-        t33 = cos_phi3*platform_x
-        t34 = cos_phi3*t0
-        closure_3 = platform_y*t34 - sin_phi3*t27 + t29 + t31 + t32 + t33
-        t35 = cos_phi1*platform_y
-        t36 = 4.0*platform_y
-        t37 = (0.0324)*t0
-        t38 = cos_phi1*t0
-        t39 = (0.36)*t38
-        t40 = (0.36)*t30
-        t41 = (0.36)*t34
-        t42 = platform_x*t0
-        t43 = 4.0*t30
-        t44 = cos_phi1*t34
-        t45 = 4.0*sin_phi1*t0
-        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t0 + 4.0*cos_phi1*cos_phi3*platform_z*t0 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t0 - cos_phi1*sin_phi3*t43 + 4.0*cos_phi2*cos_phi3*platform_z*t0 + 4.0*cos_phi2*platform_x*sin_phi3*t0 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t0 - cos_phi2*sin_phi1*t36 + 4.0*cos_phi3*platform_x*sin_phi2*t0 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t0 - cos_phi3*sin_phi1*t43 - cos_phi3*sin_phi2*t36 + (0.36)*platform_x*sin_phi2*t0 + (0.36)*platform_x*sin_phi3*t0 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t0 - sin_phi1*t37 - sin_phi1*t40 - sin_phi1*t41 - 0.72*sin_phi1*t42 - 8.0*sin_phi2*t35 - sin_phi2*t37 - sin_phi2*t39 - sin_phi2*t41 - 4.0*sin_phi2*t44 - sin_phi3*t37 - sin_phi3*t39 - sin_phi3*t40 - t26*t45 - t33*t45
-        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
-        inv_det_newton = (1.0/(det_newton))
-        t46 = 200.0*platform_y
-        t47 = sin_phi1*t46
-        t48 = sin_phi3*t46
-        t49 = sin_phi1*t3
-        t50 = platform_z*t0
-        t51 = t3*t50
-        t52 = 9.0*sin_phi1
-        t53 = -t0*t52 + 9.0*t50
-        t54 = sin_phi2*t46
-        t55 = sin_phi1*t1
-        t56 = t1*t50
-        t57 = 9.0*sin_phi2
-        t58 = 9.0*sin_phi3
-        t59 = sin_phi3*t1
-        t60 = sin_phi2*t3
-        t61 = (0.02)*inv_det_newton
-        newton_step_x = t61*(closure_1*(t0*t57 + t0*t58 + t0*t59 + t0*t60 - t48 - 18.0*t50 - t51 + t54 - t56) + closure_2*(-t0*t49 - t47 + t48 + t51 + t53) + closure_3*(-t0*t55 + t47 + t53 - t54 + t56))
-        t62 = platform_z*t1
-        t63 = 200.0*platform_x
-        t64 = sin_phi2*t63
-        t65 = -platform_z*t3 - sin_phi3*t63
-        t66 = -platform_z*t4 - 27.0*platform_z + sin_phi1*t63 + t52
-        newton_step_y = -t61*(closure_1*(t57 - t58 - t59 + t60 + t62 + t64 + t65) - closure_2*(sin_phi3*t4 + 18.0*sin_phi3 + t49 + t65 + t66) + closure_3*(sin_phi2*t4 + 18.0*sin_phi2 + t55 - t62 - t64 + t66))
-        t67 = 900.0*t42
-        t68 = 900.0*t38
-        t69 = 10000.0*platform_y
-        t70 = cos_phi3*t69
-        t71 = 10000.0*t0
-        t72 = t33*t71
-        t73 = 81.0*t0
-        t74 = 900.0*t34 + t73
-        t75 = 2700.0*platform_y + 20000.0*t35
-        t76 = 900.0*t30
-        t77 = 10000.0*t30
-        t78 = cos_phi2*t69 + t26*t71
-        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi3*t77 + 1800.0*t42 - t70 + t72 + t74 + t76 + t78) + closure_2*(10000.0*t44 - t67 + t68 + t70 - t72 + t74 + t75) - closure_3*(-cos_phi1*t77 + t67 - t68 - t73 + t75 - t76 + t78))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
-        platform_x_refined = -newton_step_x + platform_x
-        platform_y_refined = -newton_step_y + platform_y
-        platform_z_refined = -newton_step_z + platform_z
-        pm_jp00 = 2.0*platform_x_refined - t18 - 0.18
-        t79 = 2.0*platform_y_refined
-        pm_jp01 = t79
-        pm_jp02 = 2.0*(platform_z_refined - sin_phi1)
-        t80 = 2.0*platform_x_refined + 0.09
-        pm_jp10 = cos_phi2 + t80
-        pm_jp11 = 2.0*platform_y_refined - t28 - t30
-        pm_jp12 = 2.0*platform_z_refined + 2.0*t14
-        pm_jp20 = cos_phi3 + t80
-        pm_jp21 = t28 + t34 + t79
-        pm_jp22 = 2.0*platform_z_refined + 2.0*t12
-        pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t18 - 0.18*sin_phi1
-        t81 = 2.0*platform_z_refined
-        pm_jphi1 = -cos_phi2*t81 - platform_x_refined*sin_phi2 + platform_y_refined*sin_phi2*t0 - 0.18*sin_phi2
-        pm_jphi2 = -cos_phi3*t81 - platform_x_refined*sin_phi3 - platform_y_refined*sin_phi3*t0 - 0.18*sin_phi3
-        t82 = pm_jp11*pm_jp22
-        t83 = pm_jp01*pm_jp12
-        t84 = pm_jp02*pm_jp21
-        t85 = pm_jp12*pm_jp21
-        t86 = pm_jp01*pm_jp22
-        t87 = pm_jp02*pm_jp11
-        pm_det_jp = pm_jp00*t82 - pm_jp00*t85 + pm_jp10*t84 - pm_jp10*t86 + pm_jp20*t83 - pm_jp20*t87
-        _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
-        pm_inv_det_jp = (1.0/(pm_det_jp))
-        t88 = dq_0*pm_jphi0
-        t89 = dq_1*pm_jphi1
-        t90 = dq_2*pm_jphi2
-        pm_dp0 = pm_inv_det_jp*(dq_0*pm_jp12*pm_jp21*pm_jphi0 + dq_1*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_jp02*pm_jp11*pm_jphi2 - t82*t88 - t83*t90 - t84*t89)
-        t91 = pm_jp10*pm_jp22
-        t92 = pm_jp02*pm_jp20
-        t93 = pm_jp00*pm_jp12
-        t94 = pm_jp12*pm_jp20
-        t95 = pm_jp00*pm_jp22
-        t96 = pm_jp02*pm_jp10
-        pm_dp1 = pm_inv_det_jp*(t88*t91 - t88*t94 + t89*t92 - t89*t95 + t90*t93 - t90*t96)
-        t97 = pm_jp10*pm_jp21
-        t98 = pm_jp01*pm_jp20
-        t99 = pm_jp00*pm_jp11
-        pm_dp2 = pm_inv_det_jp*(dq_0*pm_jp11*pm_jp20*pm_jphi0 + dq_1*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_jp01*pm_jp10*pm_jphi2 - t88*t97 - t89*t98 - t90*t99)
-        t100 = (dq_0*dq_0)
-        t101 = 4.0*dq_0
-        t102 = (pm_dp0*pm_dp0)
-        t103 = (pm_dp1*pm_dp1)
-        t104 = (pm_dp2*pm_dp2)
-        t105 = 2.0*t102 + 2.0*t103 + 2.0*t104
-        pm_vp0 = -cos_phi1*pm_dp2*t101 - 0.18*cos_phi1*t100 + platform_x_refined*t100*t18 + platform_z_refined*t100*t17 + pm_dp0*sin_phi1*t101 + t105
-        t106 = (dq_1*dq_1)
-        t107 = 4.0*pm_dp2
-        t108 = 2.0*pm_dp0
-        t109 = dq_1*sin_phi2
-        t110 = 2.0*pm_dp1*t0
-        pm_vp1 = -cos_phi2*dq_1*t107 - cos_phi2*platform_x_refined*t106 + platform_y_refined*t106*t30 + sin_phi2*t106*t81 + t105 - t106*t25 - t108*t109 + t109*t110
-        t111 = dq_2*sin_phi3
-        t112 = (dq_2*dq_2)
-        pm_vp2 = -cos_phi3*dq_2*t107 - cos_phi3*platform_x_refined*t112 - platform_y_refined*t112*t34 + 2.0*platform_z_refined*sin_phi3*t112 + 2.0*t102 + 2.0*t103 + 2.0*t104 - t108*t111 - t110*t111 - t112*t32
-        t113 = ddq_0*pm_jphi0
-        t114 = ddq_1*pm_jphi1
-        t115 = ddq_2*pm_jphi2
-        pm_ddp0 = pm_inv_det_jp*(ddq_0*pm_jp12*pm_jp21*pm_jphi0 + ddq_1*pm_jp01*pm_jp22*pm_jphi1 + ddq_2*pm_jp02*pm_jp11*pm_jphi2 + pm_jp01*pm_jp22*pm_vp1 + pm_jp02*pm_jp11*pm_vp2 + pm_jp12*pm_jp21*pm_vp0 - pm_vp0*t82 - pm_vp1*t84 - pm_vp2*t83 - t113*t82 - t114*t84 - t115*t83)
-        t116 = pm_jp00*pm_vp2
-        t117 = pm_jp20*pm_vp1
-        t118 = pm_jp10*pm_vp0
-        pm_ddp1 = pm_inv_det_jp*(-pm_jp00*pm_jp22*pm_vp1 - pm_jp02*pm_jp10*pm_vp2 + pm_jp02*t117 - pm_jp12*pm_jp20*pm_vp0 + pm_jp12*t116 + pm_jp22*t118 + t113*t91 - t113*t94 + t114*t92 - t114*t95 + t115*t93 - t115*t96)
-        pm_ddp2 = pm_inv_det_jp*(ddq_0*pm_jp11*pm_jp20*pm_jphi0 + ddq_1*pm_jp00*pm_jp21*pm_jphi1 + ddq_2*pm_jp01*pm_jp10*pm_jphi2 + pm_jp00*pm_jp21*pm_vp1 + pm_jp01*pm_jp10*pm_vp2 - pm_jp01*t117 + pm_jp11*pm_jp20*pm_vp0 - pm_jp11*t116 - pm_jp21*t118 - t113*t97 - t114*t98 - t115*t99)
-        cos_rn_theta1 = np.cos(q_3)
-        sin_rn_theta1 = np.sin(q_3)
-        cos_rn_theta2 = np.cos(q_4)
-        sin_rn_theta2 = np.sin(q_4)
-        cos_rn_theta3 = np.cos(q_5)
-        sin_rn_theta3 = np.sin(q_5)
-        cos_rn_theta4 = np.cos(q_6)
-        sin_rn_theta4 = np.sin(q_6)
-        cos_rn_theta5 = np.cos(q_7)
-        sin_rn_theta5 = np.sin(q_7)
-        rn_dv0_z = pm_ddp2 + 9.81
-        rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
-        rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1
-        rn_F1_x = 2.0*rn_dv1_x
-        rn_F1_y = 2.0*rn_dv1_y
-        rn_F1_z = 2.0*rn_dv0_z
-        rn_N1_z = (0.0036)*ddq_3
-        rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
-        rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
-        t119 = dq_3*sin_rn_theta2
-        rn_w2_x = t119
-        t120 = cos_rn_theta2*dq_3
-        rn_w2_y = t120
-        rn_dw2_x = ddq_3*sin_rn_theta2 + dq_4*t120
-        rn_dw2_y = cos_rn_theta2*ddq_3 - dq_4*t119
-        t121 = (dq_4*dq_4)
-        t122 = (rn_w2_y*rn_w2_y)
-        rn_dvc2_x = rn_dv2_x - 0.155*t121 - 0.155*t122
-        rn_dvc2_y = (0.155)*ddq_4 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-        rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
-        rn_F2_x = (1.6)*rn_dvc2_x
-        rn_F2_y = (1.6)*rn_dvc2_y
-        rn_F2_z = (1.6)*rn_dvc2_z
-        rn_N2_x = (0.001)*rn_dw2_x
-        t123 = 25.0*rn_w2_x
-        rn_N2_y = -0.0005*dq_4*t123 + (0.0135)*rn_dw2_y
-        rn_N2_z = (0.0135)*ddq_4 + (0.0005)*rn_w2_y*t123
-        t124 = (0.31)*sin_rn_theta3
-        t125 = rn_w2_y*sin_rn_theta3
-        t126 = (0.31)*cos_rn_theta3
-        rn_dv3_x = cos_rn_theta3*rn_dv2_x + ddq_4*t124 + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t125 - t121*t126 - t122*t126
-        t127 = cos_rn_theta3*rn_w2_x
-        rn_dv3_y = cos_rn_theta3*rn_dv2_y + ddq_4*t126 - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t127 + t121*t124 + t122*t124
-        rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
-        rn_w3_x = t125 + t127
-        t128 = cos_rn_theta3*rn_w2_y
-        t129 = rn_w2_x*sin_rn_theta3
-        rn_w3_y = t128 - t129
-        rn_w3_z = dq_4 + dq_5
-        rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t128 - dq_5*t129 + rn_dw2_y*sin_rn_theta3
-        rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t125 - dq_5*t127 - rn_dw2_x*sin_rn_theta3
-        rn_dw3_z = ddq_4 + ddq_5
-        t130 = (0.185)*rn_w3_y
-        rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t130
-        t131 = (rn_w3_x*rn_w3_x)
-        t132 = (rn_w3_z*rn_w3_z)
-        rn_dvc3_y = rn_dv3_y + (0.185)*t131 + (0.185)*t132
-        rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t130
-        rn_F3_x = (1.4)*rn_dvc3_x
-        rn_F3_y = (1.4)*rn_dvc3_y
-        rn_F3_z = (1.4)*rn_dvc3_z
-        t133 = 52.0*rn_w3_y
-        rn_N3_x = (0.0165)*rn_dw3_x + (0.0003)*rn_w3_z*t133
-        rn_N3_y = (0.0009)*rn_dw3_y
-        rn_N3_z = (0.0165)*rn_dw3_z - 0.0003*rn_w3_x*t133
-        t134 = rn_dw3_x*sin_rn_theta4
-        t135 = cos_rn_theta4*rn_w3_x
-        t136 = (0.37)*rn_w3_y
-        t137 = rn_w3_z*sin_rn_theta4
-        rn_dv4_x = cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4 - 0.37*t134 - t135*t136 - t136*t137
-        t138 = cos_rn_theta4*rn_dw3_x
-        t139 = rn_dw3_z*sin_rn_theta4
-        t140 = cos_rn_theta4*rn_w3_z
-        rn_dv4_y = cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4 + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t136*t140 - 0.37*t138 - 0.37*t139
-        rn_dv4_z = -rn_dv3_y - 0.37*t131 - 0.37*t132
-        rn_w4_x = t135 + t137
-        t141 = rn_w3_x*sin_rn_theta4
-        rn_w4_y = t140 - t141
-        rn_w4_z = dq_6 - rn_w3_y
-        rn_dw4_x = dq_6*t140 - dq_6*t141 + t138 + t139
-        rn_dw4_y = cos_rn_theta4*rn_dw3_z - dq_6*t135 - dq_6*t137 - t134
-        rn_dw4_z = ddq_6 - rn_dw3_y
-        t142 = rn_w4_x*rn_w4_z
-        rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + (0.02)*t142
-        t143 = rn_w4_y*rn_w4_z
-        rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + (0.02)*t143
-        rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
-        rn_F4_x = (0.8)*rn_dvc4_x
-        rn_F4_y = (0.8)*rn_dvc4_y
-        rn_F4_z = (0.8)*rn_dvc4_z
-        rn_N4_x = (0.0009)*rn_dw4_x - 0.0003*t143
-        rn_N4_y = (0.0009)*rn_dw4_y + (0.0003)*t142
-        rn_N4_z = (0.0006)*rn_dw4_z
-        rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
-        rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
-        t144 = cos_rn_theta5*rn_w4_x
-        t145 = rn_w4_z*sin_rn_theta5
-        rn_w5_x = t144 + t145
-        t146 = cos_rn_theta5*rn_w4_z
-        t147 = rn_w4_x*sin_rn_theta5
-        rn_w5_y = t146 - t147
-        rn_w5_z = dq_7 - rn_w4_y
-        rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t146 - dq_7*t147 + rn_dw4_z*sin_rn_theta5
-        rn_dw5_y = cos_rn_theta5*rn_dw4_z - dq_7*t144 - dq_7*t145 - rn_dw4_x*sin_rn_theta5
-        rn_dw5_z = ddq_7 - rn_dw4_y
-        rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
-        rn_dvc5_y = rn_dv5_y + (0.07)*rn_dw5_z + (0.07)*rn_w5_x*rn_w5_y
-        rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
-        rn_F5_x = (0.6)*rn_dvc5_x
-        rn_F5_y = (0.6)*rn_dvc5_y
-        rn_F5_z = (0.6)*rn_dvc5_z
-        rn_N5_x = (0.0002)*rn_dw5_x
-        t148 = 9.0*rn_w5_x
-        rn_N5_y = (0.0011)*rn_dw5_y - 0.0001*rn_w5_z*t148
-        rn_N5_z = (0.0011)*rn_dw5_z + (0.0001)*rn_w5_y*t148
-        rn_f5_x = -f_tool_0 + rn_F5_x
-        rn_f5_y = -f_tool_1 + rn_F5_y
-        rn_f5_z = -f_tool_2 + rn_F5_z
-        rn_n5_x = -f_tool_3 + rn_N5_x
-        rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
-        rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
-        rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
-        rn_f4_y = rn_F4_y - rn_f5_z
-        rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
-        rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
-        rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
-        rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
-        t149 = cos_rn_theta4*rn_f4_x
-        t150 = rn_f4_y*sin_rn_theta4
-        rn_f3_x = rn_F3_x + t149 - t150
-        rn_f3_y = rn_F3_y - rn_f4_z
-        t151 = cos_rn_theta4*rn_f4_y
-        t152 = rn_f4_x*sin_rn_theta4
-        rn_f3_z = rn_F3_z + t151 + t152
-        rn_n3_x = cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t151 - 0.37*t152
-        rn_n3_y = rn_N3_y - rn_n4_z
-        rn_n3_z = cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4 + (0.37)*t149 - 0.37*t150
-        rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
-        t153 = cos_rn_theta3*rn_f3_y
-        t154 = rn_f3_x*sin_rn_theta3
-        rn_f2_y = rn_F2_y + t153 + t154
-        rn_f2_z = rn_F2_z + rn_f3_z
-        rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
-        rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
-        rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t153 + (0.31)*t154
-        rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
-        rn_f1_y = rn_F1_y - rn_f2_z
-        rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
-        rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
-        pid_lhs0 = (0.00016666666666666666)*(38259.0*cos_phi1 + 3100.0*ddq_0)
-        pid_lhs1 = (0.00016666666666666666)*(38259.0*cos_phi2 + 3100.0*ddq_1)
-        pid_lhs2 = (0.00016666666666666666)*(38259.0*cos_phi3 + 3100.0*ddq_2)
-        pid_lhs3 = (3.75)*pm_ddp0
-        pid_lhs4 = (3.75)*pm_ddp1
-        pid_lhs5 = (0.0375)*(100.0*pm_ddp2 + 981.0)
-        t155 = pid_lhs4*pm_jp22
-        t156 = pm_jp11*pm_jp20
-        t157 = cos_rn_theta1*rn_f1_y
-        t158 = cos_rn_theta1*rn_f1_x
-        t159 = rn_f1_x*sin_rn_theta1
-        t160 = rn_f1_y*sin_rn_theta1
-        pid_lam0 = pm_inv_det_jp*(cos_rn_theta1*pm_jp11*pm_jp22*rn_f1_x + cos_rn_theta1*pm_jp12*pm_jp20*rn_f1_y + pid_lhs3*pm_jp11*pm_jp22 - pid_lhs3*t85 + pid_lhs4*pm_jp12*pm_jp20 + pid_lhs5*pm_jp10*pm_jp21 - pid_lhs5*t156 + pm_jp10*pm_jp21*rn_f1_z - pm_jp10*t155 + pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1 + pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - rn_f1_z*t156 - t157*t91 - t158*t85 - t159*t91 - t160*t82)
-        t161 = pm_jp00*pm_jp21
-        pid_lam1 = pm_inv_det_jp*(pid_lhs3*t84 - pid_lhs3*t86 - pid_lhs4*pm_jp02*pm_jp20 - pid_lhs5*t161 + pid_lhs5*t98 + pm_jp00*t155 - rn_f1_z*t161 + rn_f1_z*t98 - t157*t92 + t157*t95 + t158*t84 - t158*t86 - t159*t92 + t159*t95 - t160*t84 + t160*t86)
-        t162 = pm_jp01*pm_jp10
-        pid_lam2 = pm_inv_det_jp*(cos_rn_theta1*pm_jp01*pm_jp12*rn_f1_x + cos_rn_theta1*pm_jp02*pm_jp10*rn_f1_y + pid_lhs3*pm_jp01*pm_jp12 - pid_lhs3*t87 + pid_lhs4*pm_jp02*pm_jp10 - pid_lhs4*t93 + pid_lhs5*pm_jp00*pm_jp11 - pid_lhs5*t162 + pm_jp00*pm_jp11*rn_f1_z + pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1 + pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - rn_f1_z*t162 - t157*t93 - t158*t87 - t159*t93 - t160*t83)
-        tau[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
-        tau[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
-        tau[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
-        tau[..., 3] = rn_n1_z
-        tau[..., 4] = rn_n2_z
-        tau[..., 5] = rn_n3_z
-        tau[..., 6] = rn_n4_z
-        tau[..., 7] = rn_n5_z
-        _fail(status, ~np.isfinite(tau).all(axis=-1), OVERFLOW)
-    tau[status != OK] = np.nan
+    (q, dq, ddq, f_tool,), batch, status = _inputs(("q", q, 8), ("dq", dq, 8), ("ddq", ddq, 8),
+        ("f_tool", f_tool, 6))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    q_all = q.reshape(size, 8)
+    q_work = np.empty((8, min(size, _CHUNK)))
+    dq_all = dq.reshape(size, 8)
+    dq_work = np.empty((8, min(size, _CHUNK)))
+    ddq_all = ddq.reshape(size, 8)
+    ddq_work = np.empty((8, min(size, _CHUNK)))
+    f_tool_all = f_tool.reshape(size, 6)
+    f_tool_work = np.empty((6, min(size, _CHUNK)))
+    tau_all = np.empty((size, 8))
+    tau_work = np.empty((8, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            q = q_work[:, :stop - start]
+            np.copyto(q, q_all[start:stop].T)
+            dq = dq_work[:, :stop - start]
+            np.copyto(dq, dq_all[start:stop].T)
+            ddq = ddq_work[:, :stop - start]
+            np.copyto(ddq, ddq_all[start:stop].T)
+            f_tool = f_tool_work[:, :stop - start]
+            np.copyto(f_tool, f_tool_all[start:stop].T)
+            tau = tau_work[:, :stop - start].T
+        else:
+            q = q_all[start]
+            dq = dq_all[start]
+            ddq = ddq_all[start]
+            f_tool = f_tool_all[start]
+            tau = tau_all[start]
+        q_0 = q[0]
+        q_1 = q[1]
+        q_2 = q[2]
+        q_3 = q[3]
+        q_4 = q[4]
+        q_5 = q[5]
+        q_6 = q[6]
+        q_7 = q[7]
+        dq_0 = dq[0]
+        dq_1 = dq[1]
+        dq_2 = dq[2]
+        dq_3 = dq[3]
+        dq_4 = dq[4]
+        dq_5 = dq[5]
+        dq_6 = dq[6]
+        dq_7 = dq[7]
+        ddq_0 = ddq[0]
+        ddq_1 = ddq[1]
+        ddq_2 = ddq[2]
+        ddq_3 = ddq[3]
+        ddq_4 = ddq[4]
+        ddq_5 = ddq[5]
+        ddq_6 = ddq[6]
+        ddq_7 = ddq[7]
+        f_tool_0 = f_tool[0]
+        f_tool_1 = f_tool[1]
+        f_tool_2 = f_tool[2]
+        f_tool_3 = f_tool[3]
+        f_tool_4 = f_tool[4]
+        f_tool_5 = f_tool[5]
+        with np.errstate(all="ignore"):
+            cos_phi1 = np.cos(q_0)
+            sin_phi1 = np.sin(q_0)
+            cos_phi2 = np.cos(q_1)
+            sin_phi2 = np.sin(q_1)
+            cos_phi3 = np.cos(q_2)
+            sin_phi3 = np.sin(q_2)
+            t0 = 1.7320508075688772*cos_phi2
+            t1 = t0 + 0.15588457268119896
+            t2 = 2.0*cos_phi1
+            t3 = t2 + 0.27
+            t4 = -cos_phi3 - t3
+            t5 = 1.7320508075688772*cos_phi3
+            t6 = t5 + 0.15588457268119896
+            t7 = -t6
+            t8 = cos_phi2 + t3
+            t9 = -t8
+            det_xy = -t1*t4 + t7*t9
+            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            inv_det_xy = (1.0/(det_xy))
+            t10 = (0.18)*cos_phi1
+            t11 = (0.18)*cos_phi2 - t10
+            t12 = (0.18)*cos_phi3 - t10
+            x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
+            t13 = 2.0*sin_phi1
+            t14 = 2.0*sin_phi3
+            t15 = -t14
+            t16 = -t13 - t15
+            t17 = 2.0*sin_phi2
+            t18 = -t17
+            t19 = t13 + t18
+            x1_fk = inv_det_xy*(t1*t16 + t19*t7)
+            y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
+            y1_fk = inv_det_xy*(t16*t8 - t19*t4)
+            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+            quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+            t20 = 0.0735 - t10
+            quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+            t21 = quad_a*quad_c
+            t22 = (quad_b*quad_b)
+            root_fk_arg = -4.0*t21 + t22
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            root_z1 = quad_q/quad_a
+            root_z2 = quad_c/quad_q
+            platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
+            platform_x = platform_z*x1_fk + x0_fk
+            platform_y = platform_z*y1_fk + y0_fk
+            t23 = (platform_x*platform_x)
+            t24 = (platform_y*platform_y)
+            t25 = (platform_z*platform_z)
+            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
+            t26 = (0.18)*cos_phi2
+            t27 = 0.15588457268119896*platform_y
+            t28 = cos_phi2*platform_x
+            t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
+            closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
+            t30 = (0.18)*cos_phi3
+            t31 = cos_phi3*platform_x
+            closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
+            t32 = 0.6235382907247958*cos_phi1
+            t33 = 0.6235382907247958*cos_phi2
+            t34 = 0.6235382907247958*cos_phi3
+            t35 = platform_x*sin_phi1
+            t36 = 6.928203230275509*cos_phi2
+            t37 = cos_phi1*sin_phi2
+            t38 = 4.0*platform_y
+            t39 = sin_phi1*t38
+            t40 = sin_phi2*t38
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t36
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
+                - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t28
+                - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33 - sin_phi1*t34
+                - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
+                - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
+                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
+            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            t41 = sin_phi3*t38
+            t42 = 3.4641016151377544*cos_phi3
+            t43 = platform_z*t42
+            t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t45 = 3.4641016151377544*cos_phi2
+            t46 = platform_z*t45
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t42 + 0.3117691453623979*sin_phi2 + sin_phi3*t45
+                + 0.3117691453623979*sin_phi3 + t40 - t41 - t43 - t46)
+                + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
+                + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
+            t47 = (0.18)*sin_phi2
+            t48 = (0.18)*sin_phi3
+            t49 = 2.0*platform_z
+            t50 = cos_phi2*t49
+            t51 = 4.0*platform_x
+            t52 = sin_phi2*t51
+            t53 = -cos_phi3*t49 - sin_phi3*t51
+            t54 = 4.0*cos_phi1
+            t55 = (0.18)*sin_phi1
+            t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47
+                + t48 - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3
+                + t53 + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52
+                - t56)))
+            t57 = 0.3117691453623979*platform_x
+            t58 = 2.0*platform_y
+            t59 = cos_phi3*t58
+            t60 = 3.4641016151377544*t31
+            t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t62 = cos_phi1*t38 + (0.54)*platform_y
+            t63 = cos_phi2*t58 + 3.4641016151377544*t28
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
+                + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
+                + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61
+                + t62) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
+                + 0.02805922308261581)))
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            t64 = 2.0*platform_y_refined
+            pm_jp01 = t64
+            t65 = 2.0*platform_z_refined
+            pm_jp02 = -t13 + t65
+            t66 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t66
+            pm_jp11 = 2.0*platform_y_refined - t1
+            pm_jp12 = t18 + t65
+            pm_jp20 = cos_phi3 + t66
+            pm_jp21 = t6 + t64
+            pm_jp22 = t15 + t65
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
+            pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
+            pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
+            t67 = pm_jp11*pm_jp22
+            t68 = pm_jp01*pm_jp12
+            t69 = pm_jp02*pm_jp21
+            t70 = pm_jp12*pm_jp21
+            t71 = pm_jp01*pm_jp22
+            t72 = pm_jp02*pm_jp11
+            pm_det_jp = (pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68
+                - pm_jp20*t72)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
+            pm_inv_det_jp = (1.0/(pm_det_jp))
+            t73 = pm_inv_det_jp*pm_jphi0
+            t74 = dq_0*t73
+            t75 = pm_inv_det_jp*pm_jphi1
+            t76 = dq_1*t75
+            t77 = pm_inv_det_jp*pm_jphi2
+            t78 = dq_2*t77
+            pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t67*t74 - t68*t78 - t69*t76)
+            t79 = pm_jp10*pm_jp22
+            t80 = pm_jp02*pm_jp20
+            t81 = pm_jp00*pm_jp12
+            t82 = pm_jp12*pm_jp20
+            t83 = pm_jp00*pm_jp22
+            t84 = pm_jp02*pm_jp10
+            pm_dp1 = t74*t79 - t74*t82 + t76*t80 - t76*t83 + t78*t81 - t78*t84
+            t85 = pm_jp10*pm_jp21
+            t86 = pm_jp01*pm_jp20
+            t87 = pm_jp00*pm_jp11
+            pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t74*t85 - t76*t86 - t78*t87)
+            t88 = (dq_0*dq_0)
+            t89 = (pm_dp0*pm_dp0)
+            t90 = (pm_dp1*pm_dp1)
+            t91 = (pm_dp2*pm_dp2)
+            t92 = 2.0*t89 + 2.0*t90 + 2.0*t91
+            pm_vp0 = (4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t54 + platform_x_refined*t2*t88
+                + platform_z_refined*t13*t88 - t10*t88 + t92)
+            t93 = (dq_1*dq_1)
+            t94 = 4.0*pm_dp2
+            t95 = 3.4641016151377544*pm_dp1
+            pm_vp1 = (-cos_phi2*dq_1*t94 - cos_phi2*platform_x_refined*t93 - dq_1*pm_dp0*t17
+                + dq_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93
+                - t26*t93 + t92)
+            t96 = (dq_2*dq_2)
+            pm_vp2 = (-cos_phi3*dq_2*t94 - cos_phi3*platform_x_refined*t96 - dq_2*pm_dp0*t14
+                - dq_2*sin_phi3*t95 - platform_y_refined*t5*t96
+                + 2.0*platform_z_refined*sin_phi3*t96 - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
+            t97 = pm_inv_det_jp*pm_vp2
+            t98 = pm_inv_det_jp*pm_vp1
+            t99 = pm_inv_det_jp*pm_vp0
+            t100 = ddq_0*t73
+            t101 = ddq_1*t75
+            t102 = ddq_2*t77
+            pm_ddp0 = (ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+                + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t100*t67 - t101*t69 - t102*t68 - t67*t99
+                - t68*t97 - t69*t98)
+            t103 = pm_jp00*t97
+            t104 = pm_jp20*t98
+            t105 = pm_jp10*t99
+            pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104
+                - pm_jp12*pm_jp20*t99 + pm_jp12*t103 + pm_jp22*t105 + t100*t79 - t100*t82 + t101*t80
+                - t101*t83 + t102*t81 - t102*t84)
+            pm_ddp2 = (ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+                + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104 - pm_jp11*t103 - pm_jp21*t105
+                - t100*t85 - t101*t86 - t102*t87)
+            cos_rn_theta1 = np.cos(q_3)
+            sin_rn_theta1 = np.sin(q_3)
+            cos_rn_theta2 = np.cos(q_4)
+            sin_rn_theta2 = np.sin(q_4)
+            cos_rn_theta3 = np.cos(q_5)
+            sin_rn_theta3 = np.sin(q_5)
+            cos_rn_theta4 = np.cos(q_6)
+            sin_rn_theta4 = np.sin(q_6)
+            cos_rn_theta5 = np.cos(q_7)
+            sin_rn_theta5 = np.sin(q_7)
+            rn_dv0_z = pm_ddp2 + 9.81
+            rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
+            rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1
+            rn_F1_x = 2.0*rn_dv1_x
+            rn_F1_y = 2.0*rn_dv1_y
+            rn_F1_z = 2.0*rn_dv0_z
+            rn_N1_z = (0.0036)*ddq_3
+            rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
+            rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
+            t106 = dq_3*sin_rn_theta2
+            rn_w2_x = t106
+            t107 = cos_rn_theta2*dq_3
+            rn_w2_y = t107
+            rn_dw2_x = ddq_3*sin_rn_theta2 + dq_4*t107
+            rn_dw2_y = cos_rn_theta2*ddq_3 - dq_4*t106
+            t108 = (dq_4*dq_4)
+            t109 = (rn_w2_y*rn_w2_y)
+            rn_dvc2_x = rn_dv2_x - 0.155*t108 - 0.155*t109
+            rn_dvc2_y = (0.155)*ddq_4 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+            rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+            rn_F2_x = (1.6)*rn_dvc2_x
+            rn_F2_y = (1.6)*rn_dvc2_y
+            rn_F2_z = (1.6)*rn_dvc2_z
+            rn_N2_x = (0.001)*rn_dw2_x
+            t110 = (0.0125)*rn_w2_x
+            rn_N2_y = -dq_4*t110 + (0.0135)*rn_dw2_y
+            rn_N2_z = (0.0135)*ddq_4 + rn_w2_y*t110
+            t111 = (0.31)*sin_rn_theta3
+            t112 = rn_w2_y*sin_rn_theta3
+            t113 = (0.31)*cos_rn_theta3
+            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddq_4*t111 + rn_dv2_y*sin_rn_theta3
+                + (0.31)*rn_w2_x*t112 - t108*t113 - t109*t113)
+            t114 = cos_rn_theta3*rn_w2_x
+            rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddq_4*t113 - rn_dv2_x*sin_rn_theta3
+                + (0.31)*rn_w2_y*t114 + t108*t111 + t109*t111)
+            rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            rn_w3_x = t112 + t114
+            t115 = cos_rn_theta3*rn_w2_y
+            t116 = rn_w2_x*sin_rn_theta3
+            rn_w3_y = t115 - t116
+            rn_w3_z = dq_4 + dq_5
+            rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t115 - dq_5*t116 + rn_dw2_y*sin_rn_theta3
+            rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t112 - dq_5*t114 - rn_dw2_x*sin_rn_theta3
+            rn_dw3_z = ddq_4 + ddq_5
+            t117 = (0.185)*rn_w3_y
+            rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t117
+            t118 = (rn_w3_x*rn_w3_x)
+            t119 = (rn_w3_z*rn_w3_z)
+            rn_dvc3_y = rn_dv3_y + (0.185)*t118 + (0.185)*t119
+            rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t117
+            rn_F3_x = (1.4)*rn_dvc3_x
+            rn_F3_y = (1.4)*rn_dvc3_y
+            rn_F3_z = (1.4)*rn_dvc3_z
+            t120 = (0.0156)*rn_w3_y
+            rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t120
+            rn_N3_y = (0.0009)*rn_dw3_y
+            rn_N3_z = (0.0165)*rn_dw3_z - rn_w3_x*t120
+            t121 = rn_dw3_x*sin_rn_theta4
+            t122 = cos_rn_theta4*rn_w3_x
+            t123 = (0.37)*rn_w3_y
+            t124 = rn_w3_z*sin_rn_theta4
+            rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z
+                + rn_dv3_z*sin_rn_theta4 - 0.37*t121 - t122*t123 - t123*t124)
+            t125 = cos_rn_theta4*rn_dw3_x
+            t126 = rn_dw3_z*sin_rn_theta4
+            t127 = cos_rn_theta4*rn_w3_z
+            rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
+                + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t123*t127 - 0.37*t125 - 0.37*t126)
+            rn_dv4_z = -rn_dv3_y - 0.37*t118 - 0.37*t119
+            rn_w4_x = t122 + t124
+            t128 = rn_w3_x*sin_rn_theta4
+            rn_w4_y = t127 - t128
+            rn_w4_z = dq_6 - rn_w3_y
+            rn_dw4_x = dq_6*t127 - dq_6*t128 + t125 + t126
+            rn_dw4_y = cos_rn_theta4*rn_dw3_z - dq_6*t122 - dq_6*t124 - t121
+            rn_dw4_z = ddq_6 - rn_dw3_y
+            t129 = (0.02)*rn_w4_z
+            rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t129
+            rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t129
+            rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+            rn_F4_x = (0.8)*rn_dvc4_x
+            rn_F4_y = (0.8)*rn_dvc4_y
+            rn_F4_z = (0.8)*rn_dvc4_z
+            t130 = (0.0003)*rn_w4_z
+            rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t130
+            rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t130
+            rn_N4_z = (0.0006)*rn_dw4_z
+            rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
+            rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
+            t131 = cos_rn_theta5*rn_w4_x
+            t132 = rn_w4_z*sin_rn_theta5
+            rn_w5_x = t131 + t132
+            t133 = cos_rn_theta5*rn_w4_z
+            t134 = rn_w4_x*sin_rn_theta5
+            rn_w5_y = t133 - t134
+            rn_w5_z = dq_7 - rn_w4_y
+            rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t133 - dq_7*t134 + rn_dw4_z*sin_rn_theta5
+            rn_dw5_y = cos_rn_theta5*rn_dw4_z - dq_7*t131 - dq_7*t132 - rn_dw4_x*sin_rn_theta5
+            rn_dw5_z = ddq_7 - rn_dw4_y
+            rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+            rn_dvc5_y = rn_dv5_y + (0.07)*rn_dw5_z + (0.07)*rn_w5_x*rn_w5_y
+            rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+            rn_F5_x = (0.6)*rn_dvc5_x
+            rn_F5_y = (0.6)*rn_dvc5_y
+            rn_F5_z = (0.6)*rn_dvc5_z
+            rn_N5_x = (0.0002)*rn_dw5_x
+            t135 = (0.0009)*rn_w5_x
+            rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t135
+            rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t135
+            rn_f5_x = -f_tool_0 + rn_F5_x
+            rn_f5_y = -f_tool_1 + rn_F5_y
+            rn_f5_z = -f_tool_2 + rn_F5_z
+            rn_n5_x = -f_tool_3 + rn_N5_x
+            rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+            rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+            rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
+            rn_f4_y = rn_F4_y - rn_f5_z
+            rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
+            rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+            rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
+            t136 = cos_rn_theta4*rn_f4_x
+            t137 = rn_f4_y*sin_rn_theta4
+            rn_f3_x = rn_F3_x + t136 - t137
+            rn_f3_y = rn_F3_y - rn_f4_z
+            t138 = cos_rn_theta4*rn_f4_y
+            t139 = rn_f4_x*sin_rn_theta4
+            rn_f3_z = rn_F3_z + t138 + t139
+            rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4
+                - 0.37*t138 - 0.37*t139)
+            rn_n3_y = rn_N3_y - rn_n4_z
+            rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
+                + (0.37)*t136 - 0.37*t137)
+            rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+            t140 = cos_rn_theta3*rn_f3_y
+            t141 = rn_f3_x*sin_rn_theta3
+            rn_f2_y = rn_F2_y + t140 + t141
+            rn_f2_z = rn_F2_z + rn_f3_z
+            rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+            rn_n2_y = (cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
+                + rn_n3_x*sin_rn_theta3)
+            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t140 + (0.31)*t141
+            rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+            rn_f1_y = rn_F1_y - rn_f2_z
+            rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+            rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
+            pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddq_0
+            pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddq_1
+            pid_lhs2 = (6.3765)*cos_phi3 + (0.5166666666666667)*ddq_2
+            pid_lhs3 = (3.75)*pm_ddp0
+            pid_lhs4 = (3.75)*pm_ddp1
+            pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+            t142 = pid_lhs3*pm_inv_det_jp
+            t143 = pid_lhs4*pm_inv_det_jp
+            t144 = pm_jp22*t143
+            t145 = pid_lhs5*pm_inv_det_jp
+            t146 = pm_jp11*pm_jp20
+            t147 = pm_inv_det_jp*rn_f1_z
+            t148 = cos_rn_theta1*pm_inv_det_jp
+            t149 = rn_f1_y*t148
+            t150 = rn_f1_x*t148
+            t151 = pm_inv_det_jp*sin_rn_theta1
+            t152 = rn_f1_x*t151
+            t153 = rn_f1_y*t151
+            pid_lam0 = (cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+                + cos_rn_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
+                + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+                + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+                + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1
+                + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_jp10*t144 - t142*t70
+                - t145*t146 - t146*t147 - t149*t79 - t150*t70 - t152*t79 - t153*t67)
+            t154 = pm_jp00*pm_jp21
+            pid_lam1 = (pm_jp00*t144 - pm_jp02*pm_jp20*t143 + t142*t69 - t142*t71 - t145*t154
+                + t145*t86 - t147*t154 + t147*t86 - t149*t80 + t149*t83 + t150*t69 - t150*t71
+                - t152*t80 + t152*t83 - t153*t69 + t153*t71)
+            t155 = pm_jp01*pm_jp10
+            pid_lam2 = (cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+                + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
+                + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+                + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+                + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1
+                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - t142*t72 - t143*t81
+                - t145*t155 - t147*t155 - t149*t81 - t150*t72 - t152*t81 - t153*t68)
+            tau[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
+            tau[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
+            tau[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
+            tau[..., 3] = rn_n1_z
+            tau[..., 4] = rn_n2_z
+            tau[..., 5] = rn_n3_z
+            tau[..., 6] = rn_n4_z
+            tau[..., 7] = rn_n5_z
+            _fail(status, ~np.isfinite(tau).all(axis=-1), OVERFLOW)
+        if stop - start > 1:
+            tau_all[start:stop] = tau
+    failed = status_all != OK
+    if failed.any():
+        tau_all[failed] = np.nan
+    tau = tau_all
+    status = status_all.reshape(batch)
     return tau.reshape(batch + (8,)), status
 

@@ -19,10 +19,23 @@ NOT_5DOF = -5
 OVERFLOW = -6
 SQRT_TOL = 1e-10
 TINY = 1e-12
-IK6_TOL = 1e-9
+IK6_TOL = 1e-09
 L0 = 0.05
 
-__all__ = ["serial_fk", "serial_jacobian", "serial_singularity", "serial_ik5", "serial_ik5_frames", "serial_ik6_branches", "parallel_fk", "parallel_ik", "parallel_jacobian", "fk", "ik5", "serial_ik6", "ik6"]
+__all__ = [
+    "serial_fk",
+    "serial_jacobian",
+    "serial_singularity",
+    "serial_ik5",
+    "serial_ik5_frames",
+    "serial_ik6_branches",
+    "parallel_fk",
+    "parallel_ik",
+    "parallel_jacobian",
+    "fk",
+    "ik5",
+    "serial_ik6", "ik6",
+]
 
 
 def _real_array(name, value):
@@ -95,6 +108,8 @@ def _plus_pi(x):
 
 def _pi_minus(x):
     return np.where(x >= 0.0, np.pi - x, -np.pi - x)
+#: rows per chunk of the batch: the temporaries of one chunk (8 bytes x _CHUNK each) stay in cache
+_CHUNK = 4096
 
 
 def serial_fk(theta):
@@ -105,203 +120,279 @@ def serial_fk(theta):
     T: (..., 4x4) homogeneous tool pose, row-major
     Cost per evaluation: 47 mul, 22 add, 0 div, 10 calls.
     """
-    (theta, ), batch, status = _inputs(("theta", theta, 5), )
-    theta_0 = theta[..., 0]
-    theta_1 = theta[..., 1]
-    theta_2 = theta[..., 2]
-    theta_3 = theta[..., 3]
-    theta_4 = theta[..., 4]
-    T = np.empty(batch + (16,))
-    with np.errstate(all="ignore"):
-        cos_theta1 = np.cos(theta_0)
-        sin_theta1 = np.sin(theta_0)
-        cos_theta2 = np.cos(theta_1)
-        sin_theta2 = np.sin(theta_1)
-        cos_theta3 = np.cos(theta_2)
-        sin_theta3 = np.sin(theta_2)
-        cos_theta4 = np.cos(theta_3)
-        sin_theta4 = np.sin(theta_3)
-        cos_theta5 = np.cos(theta_4)
-        sin_theta5 = np.sin(theta_4)
-        frame2_r00 = cos_theta1*cos_theta2
-        frame2_r01 = -cos_theta1*sin_theta2
-        frame2_r10 = cos_theta2*sin_theta1
-        frame2_r11 = -sin_theta1*sin_theta2
-        frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
-        frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
-        frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
-        frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
-        frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
-        frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
-        frame3_o0 = (0.31)*frame2_r00
-        frame3_o1 = (0.31)*frame2_r10
-        frame3_o2 = (0.31)*sin_theta2
-        frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
-        frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
-        frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
-        frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
-        frame4_r20 = cos_theta4*frame3_r20
-        frame4_r21 = -frame3_r20*sin_theta4
-        frame4_o0 = frame3_o0 - 0.37*frame3_r01
-        frame4_o1 = frame3_o1 - 0.37*frame3_r11
-        frame4_o2 = frame3_o2 - 0.37*frame3_r21
-        frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
-        frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5
-        frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
-        frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5
-        frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
-        frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5
-        frame6_o0 = frame4_o0 + (0.14)*frame5_r00
-        frame6_o1 = frame4_o1 + (0.14)*frame5_r10
-        frame6_o2 = frame4_o2 + (0.14)*frame5_r20
-        T[..., 0] = frame5_r00
-        T[..., 1] = frame5_r01
-        T[..., 2] = -frame4_r01
-        T[..., 3] = frame6_o0
-        T[..., 4] = frame5_r10
-        T[..., 5] = frame5_r11
-        T[..., 6] = -frame4_r11
-        T[..., 7] = frame6_o1
-        T[..., 8] = frame5_r20
-        T[..., 9] = frame5_r21
-        T[..., 10] = -frame4_r21
-        T[..., 11] = frame6_o2
-        T[..., 12] = 0.0
-        T[..., 13] = 0.0
-        T[..., 14] = 0.0
-        T[..., 15] = 1.0
-    T[status != OK] = np.nan
+    (theta,), batch, status = _inputs(("theta", theta, 5))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK)))
+    T_all = np.empty((size, 16))
+    T_work = np.empty((16, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            theta = theta_work[:, :stop - start]
+            np.copyto(theta, theta_all[start:stop].T)
+            T = T_work[:, :stop - start].T
+        else:
+            theta = theta_all[start]
+            T = T_all[start]
+        theta_0 = theta[0]
+        theta_1 = theta[1]
+        theta_2 = theta[2]
+        theta_3 = theta[3]
+        theta_4 = theta[4]
+        with np.errstate(all="ignore"):
+            cos_theta1 = np.cos(theta_0)
+            sin_theta1 = np.sin(theta_0)
+            cos_theta2 = np.cos(theta_1)
+            sin_theta2 = np.sin(theta_1)
+            cos_theta3 = np.cos(theta_2)
+            sin_theta3 = np.sin(theta_2)
+            cos_theta4 = np.cos(theta_3)
+            sin_theta4 = np.sin(theta_3)
+            cos_theta5 = np.cos(theta_4)
+            sin_theta5 = np.sin(theta_4)
+            frame2_r00 = cos_theta1*cos_theta2
+            frame2_r01 = -cos_theta1*sin_theta2
+            frame2_r10 = cos_theta2*sin_theta1
+            frame2_r11 = -sin_theta1*sin_theta2
+            frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
+            frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
+            frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
+            frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
+            frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
+            frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
+            frame3_o0 = (0.31)*frame2_r00
+            frame3_o1 = (0.31)*frame2_r10
+            frame3_o2 = (0.31)*sin_theta2
+            frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
+            frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
+            frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+            frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
+            frame4_r20 = cos_theta4*frame3_r20
+            frame4_r21 = -frame3_r20*sin_theta4
+            frame4_o0 = frame3_o0 - 0.37*frame3_r01
+            frame4_o1 = frame3_o1 - 0.37*frame3_r11
+            frame4_o2 = frame3_o2 - 0.37*frame3_r21
+            frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
+            frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5
+            frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
+            frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5
+            frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
+            frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5
+            frame6_o0 = frame4_o0 + (0.14)*frame5_r00
+            frame6_o1 = frame4_o1 + (0.14)*frame5_r10
+            frame6_o2 = frame4_o2 + (0.14)*frame5_r20
+            T[..., 0] = frame5_r00
+            T[..., 1] = frame5_r01
+            T[..., 2] = -frame4_r01
+            T[..., 3] = frame6_o0
+            T[..., 4] = frame5_r10
+            T[..., 5] = frame5_r11
+            T[..., 6] = -frame4_r11
+            T[..., 7] = frame6_o1
+            T[..., 8] = frame5_r20
+            T[..., 9] = frame5_r21
+            T[..., 10] = -frame4_r21
+            T[..., 11] = frame6_o2
+            T[..., 12] = 0.0
+            T[..., 13] = 0.0
+            T[..., 14] = 0.0
+            T[..., 15] = 1.0
+        if stop - start > 1:
+            T_all[start:stop] = T
+    failed = status_all != OK
+    if failed.any():
+        T_all[failed] = np.nan
+    T = T_all
+    status = status_all.reshape(batch)
     return T.reshape(batch + (4, 4))
 
 
 
 def serial_jacobian(theta):
-    """Geometric Jacobian of the tool point: rows 0-2 linear velocity, rows 3-5 angular velocity, base axes.
+    """Geometric Jacobian of the tool point: rows 0-2 linear velocity, rows 3-5 angular velocity,
+    base axes.
 
     theta: (..., 5) joint angles, rad
     Returns J:
     J: (..., 6x5) Jacobian, row-major, m/rad and 1
     Cost per evaluation: 61 mul, 33 add, 0 div, 10 calls.
     """
-    (theta, ), batch, status = _inputs(("theta", theta, 5), )
-    theta_0 = theta[..., 0]
-    theta_1 = theta[..., 1]
-    theta_2 = theta[..., 2]
-    theta_3 = theta[..., 3]
-    theta_4 = theta[..., 4]
-    J = np.empty(batch + (30,))
-    with np.errstate(all="ignore"):
-        cos_theta1 = np.cos(theta_0)
-        sin_theta1 = np.sin(theta_0)
-        cos_theta2 = np.cos(theta_1)
-        sin_theta2 = np.sin(theta_1)
-        cos_theta3 = np.cos(theta_2)
-        sin_theta3 = np.sin(theta_2)
-        cos_theta4 = np.cos(theta_3)
-        sin_theta4 = np.sin(theta_3)
-        cos_theta5 = np.cos(theta_4)
-        sin_theta5 = np.sin(theta_4)
-        frame2_r00 = cos_theta1*cos_theta2
-        frame2_r01 = -cos_theta1*sin_theta2
-        frame2_r10 = cos_theta2*sin_theta1
-        frame2_r11 = -sin_theta1*sin_theta2
-        frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
-        frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
-        frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
-        frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
-        frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
-        frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
-        frame3_o0 = (0.31)*frame2_r00
-        frame3_o1 = (0.31)*frame2_r10
-        frame3_o2 = (0.31)*sin_theta2
-        frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
-        frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
-        frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
-        frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
-        frame4_r20 = cos_theta4*frame3_r20
-        frame4_r21 = -frame3_r20*sin_theta4
-        frame4_o0 = frame3_o0 - 0.37*frame3_r01
-        frame4_o1 = frame3_o1 - 0.37*frame3_r11
-        frame4_o2 = frame3_o2 - 0.37*frame3_r21
-        frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
-        frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
-        frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
-        frame6_o0 = frame4_o0 + (0.14)*frame5_r00
-        frame6_o1 = frame4_o1 + (0.14)*frame5_r10
-        frame6_o2 = frame4_o2 + (0.14)*frame5_r20
-        t0 = -frame6_o1
-        J[..., 0] = t0
-        J[..., 1] = -cos_theta1*frame6_o2
-        t1 = -frame6_o2
-        t2 = frame3_o2 + t1
-        J[..., 2] = cos_theta1*t2
-        t3 = frame4_o2 + t1
-        t4 = frame4_o1 + t0
-        J[..., 3] = frame3_r11*t3 - frame3_r21*t4
-        J[..., 4] = frame4_r11*t3 - frame4_r21*t4
-        J[..., 5] = frame6_o0
-        J[..., 6] = -frame6_o2*sin_theta1
-        J[..., 7] = sin_theta1*t2
-        t5 = -frame6_o0
-        t6 = frame4_o0 + t5
-        J[..., 8] = -frame3_r01*t3 + frame3_r21*t6
-        J[..., 9] = -frame4_r01*t3 + frame4_r21*t6
-        J[..., 10] = 0.0
-        J[..., 11] = cos_theta1*frame6_o0 + frame6_o1*sin_theta1
-        J[..., 12] = -cos_theta1*(frame3_o0 + t5) - sin_theta1*(frame3_o1 + t0)
-        J[..., 13] = frame3_r01*t4 - frame3_r11*t6
-        J[..., 14] = frame4_r01*t4 - frame4_r11*t6
-        J[..., 15] = 0.0
-        J[..., 16] = sin_theta1
-        J[..., 17] = sin_theta1
-        J[..., 18] = -frame3_r01
-        J[..., 19] = -frame4_r01
-        J[..., 20] = 0.0
-        t7 = -cos_theta1
-        J[..., 21] = t7
-        J[..., 22] = t7
-        J[..., 23] = -frame3_r11
-        J[..., 24] = -frame4_r11
-        J[..., 25] = 1.0
-        J[..., 26] = 0.0
-        J[..., 27] = 0.0
-        J[..., 28] = -frame3_r21
-        J[..., 29] = -frame4_r21
-    J[status != OK] = np.nan
+    (theta,), batch, status = _inputs(("theta", theta, 5))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK)))
+    J_all = np.empty((size, 30))
+    J_work = np.empty((30, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            theta = theta_work[:, :stop - start]
+            np.copyto(theta, theta_all[start:stop].T)
+            J = J_work[:, :stop - start].T
+        else:
+            theta = theta_all[start]
+            J = J_all[start]
+        theta_0 = theta[0]
+        theta_1 = theta[1]
+        theta_2 = theta[2]
+        theta_3 = theta[3]
+        theta_4 = theta[4]
+        with np.errstate(all="ignore"):
+            cos_theta1 = np.cos(theta_0)
+            sin_theta1 = np.sin(theta_0)
+            cos_theta2 = np.cos(theta_1)
+            sin_theta2 = np.sin(theta_1)
+            cos_theta3 = np.cos(theta_2)
+            sin_theta3 = np.sin(theta_2)
+            cos_theta4 = np.cos(theta_3)
+            sin_theta4 = np.sin(theta_3)
+            cos_theta5 = np.cos(theta_4)
+            sin_theta5 = np.sin(theta_4)
+            frame2_r00 = cos_theta1*cos_theta2
+            frame2_r01 = -cos_theta1*sin_theta2
+            frame2_r10 = cos_theta2*sin_theta1
+            frame2_r11 = -sin_theta1*sin_theta2
+            frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
+            frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
+            frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
+            frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
+            frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
+            frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
+            frame3_o0 = (0.31)*frame2_r00
+            frame3_o1 = (0.31)*frame2_r10
+            frame3_o2 = (0.31)*sin_theta2
+            frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
+            frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
+            frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+            frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
+            frame4_r20 = cos_theta4*frame3_r20
+            frame4_r21 = -frame3_r20*sin_theta4
+            frame4_o0 = frame3_o0 - 0.37*frame3_r01
+            frame4_o1 = frame3_o1 - 0.37*frame3_r11
+            frame4_o2 = frame3_o2 - 0.37*frame3_r21
+            frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
+            frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
+            frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
+            frame6_o0 = frame4_o0 + (0.14)*frame5_r00
+            frame6_o1 = frame4_o1 + (0.14)*frame5_r10
+            frame6_o2 = frame4_o2 + (0.14)*frame5_r20
+            t0 = -frame6_o1
+            J[..., 0] = t0
+            J[..., 1] = -cos_theta1*frame6_o2
+            t1 = -frame6_o2
+            t2 = -frame3_o2 - t1
+            J[..., 2] = -cos_theta1*t2
+            t3 = -frame4_o2 - t1
+            t4 = -frame4_o1 - t0
+            J[..., 3] = -frame3_r11*t3 + frame3_r21*t4
+            J[..., 4] = -frame4_r11*t3 + frame4_r21*t4
+            J[..., 5] = frame6_o0
+            J[..., 6] = -frame6_o2*sin_theta1
+            J[..., 7] = -sin_theta1*t2
+            t5 = -frame6_o0
+            t6 = -frame4_o0 - t5
+            J[..., 8] = frame3_r01*t3 - frame3_r21*t6
+            J[..., 9] = frame4_r01*t3 - frame4_r21*t6
+            J[..., 10] = 0.0
+            J[..., 11] = cos_theta1*frame6_o0 + frame6_o1*sin_theta1
+            J[..., 12] = cos_theta1*(-frame3_o0 - t5) + sin_theta1*(-frame3_o1 - t0)
+            J[..., 13] = -frame3_r01*t4 + frame3_r11*t6
+            J[..., 14] = -frame4_r01*t4 + frame4_r11*t6
+            J[..., 15] = 0.0
+            J[..., 16] = sin_theta1
+            J[..., 17] = sin_theta1
+            J[..., 18] = -frame3_r01
+            J[..., 19] = -frame4_r01
+            J[..., 20] = 0.0
+            t7 = -cos_theta1
+            J[..., 21] = t7
+            J[..., 22] = t7
+            J[..., 23] = -frame3_r11
+            J[..., 24] = -frame4_r11
+            J[..., 25] = 1.0
+            J[..., 26] = 0.0
+            J[..., 27] = 0.0
+            J[..., 28] = -frame3_r21
+            J[..., 29] = -frame4_r21
+        if stop - start > 1:
+            J_all[start:stop] = J
+    failed = status_all != OK
+    if failed.any():
+        J_all[failed] = np.nan
+    J = J_all
+    status = status_all.reshape(batch)
     return J.reshape(batch + (6, 5))
 
 
 
 def serial_singularity(theta):
-    """Singularity measures of the arm: measures[0] = det(dW/d(theta1..3)) / (L1 L2 (L1 + L2)), W the wrist centre (zero at shoulder and elbow singularities); measures[1] = cos(theta5) (zero when the tool axis lies along joint 4's axis).
+    """Singularity measures of the arm: measures[0] = det(dW/d(theta1..3)) / (L1 L2 (L1 + L2)), W
+    the wrist centre (zero at shoulder and elbow singularities); measures[1] = cos(theta5) (zero
+    when the tool axis lies along joint 4's axis).
 
     theta: (..., 5) joint angles, rad
     Returns measures:
     measures: (..., 2) position and wrist singularity measures, 1
-    Cost per evaluation: 7 mul, 2 add, 0 div, 5 calls.
+    Cost per evaluation: 7 mul, 2 add, 0 div, 6 calls.
     """
-    (theta, ), batch, status = _inputs(("theta", theta, 5), )
-    theta_0 = theta[..., 0]
-    theta_1 = theta[..., 1]
-    theta_2 = theta[..., 2]
-    theta_3 = theta[..., 3]
-    theta_4 = theta[..., 4]
-    measures = np.empty(batch + (2,))
-    with np.errstate(all="ignore"):
-        cos_theta2 = np.cos(theta_1)
-        sin_theta2 = np.sin(theta_1)
-        cos_theta3 = np.cos(theta_2)
-        sin_theta3 = np.sin(theta_2)
-        cos_theta5 = np.cos(theta_4)
-        measures[..., 0] = (0.014705882352941176)*cos_theta3*(37.0*cos_theta2*sin_theta3 + 31.0*cos_theta2 + 37.0*cos_theta3*sin_theta2)
-        measures[..., 1] = cos_theta5
-    measures[status != OK] = np.nan
+    (theta,), batch, status = _inputs(("theta", theta, 5))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK)))
+    measures_all = np.empty((size, 2))
+    measures_work = np.empty((2, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            theta = theta_work[:, :stop - start]
+            np.copyto(theta, theta_all[start:stop].T)
+            measures = measures_work[:, :stop - start].T
+        else:
+            theta = theta_all[start]
+            measures = measures_all[start]
+        theta_0 = theta[0]
+        theta_1 = theta[1]
+        theta_2 = theta[2]
+        theta_3 = theta[3]
+        theta_4 = theta[4]
+        with np.errstate(all="ignore"):
+            cos_theta2 = np.cos(theta_1)
+            sin_theta2 = np.sin(theta_1)
+            cos_theta3 = np.cos(theta_2)
+            sin_theta3 = np.sin(theta_2)
+            cos_theta5 = np.cos(theta_4)
+            sin_theta5 = np.sin(theta_4)
+            measures[..., 0] = ((0.014705882352941176)*cos_theta3*(37.0*cos_theta2*sin_theta3
+                + 31.0*cos_theta2 + 37.0*cos_theta3*sin_theta2))
+            measures[..., 1] = cos_theta5
+        if stop - start > 1:
+            measures_all[start:stop] = measures
+    failed = status_all != OK
+    if failed.any():
+        measures_all[failed] = np.nan
+    measures = measures_all
+    status = status_all.reshape(batch)
     return measures.reshape(batch + (2,))
 
 
 
 def serial_ik5(point, axis):
-    """Inverse kinematics of the arm for a tool point and tool axis: all eight branches (shoulder front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 / < 0), exact at singularities (a free angle is 0 in branch 0 of its pair, pi in branch 1).
+    """Inverse kinematics of the arm for a tool point and tool axis: all eight branches (shoulder
+    front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 / < 0), exact at singularities
+    (a free angle is 0 in branch 0 of its pair, pi in branch 1).
 
     point: (..., 3) tool point in the arm's base frame, m
     axis: (..., 3) tool axis (tool frame x axis), base axes; any length, normalised inside
@@ -310,151 +401,188 @@ def serial_ik5(point, axis):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 102 mul, 48 add, 5 div, 38 calls.
     """
-    (point, axis, ), batch, status = _inputs(("point", point, 3), ("axis", axis, 3), )
-    point_0 = point[..., 0]
-    point_1 = point[..., 1]
-    point_2 = point[..., 2]
-    axis_0 = axis[..., 0]
-    axis_1 = axis[..., 1]
-    axis_2 = axis[..., 2]
-    theta = np.empty(batch + (40,))
-    with np.errstate(all="ignore"):
-        axis_quarter_0 = (0.25)*np.abs(axis_0)
-        axis_quarter_1 = (0.25)*np.abs(axis_1)
-        axis_quarter_2 = (0.25)*np.abs(axis_2)
-        axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
-        _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
-        axis_inv_scale = (1.0/(axis_scale))
-        axis_scaled_0 = axis_0*axis_inv_scale
-        axis_scaled_1 = axis_1*axis_inv_scale
-        axis_scaled_2 = axis_2*axis_inv_scale
-        axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1) + (axis_scaled_2*axis_scaled_2))
-        axis_inv_norm = (1.0/(axis_norm))
-        unit_axis_0 = axis_inv_norm*axis_scaled_0
-        unit_axis_1 = axis_inv_norm*axis_scaled_1
-        unit_axis_2 = axis_inv_norm*axis_scaled_2
-        wrist_0 = point_0 - 0.14*unit_axis_0
-        wrist_1 = point_1 - 0.14*unit_axis_1
-        wrist_2 = point_2 - 0.14*unit_axis_2
-        theta1_half_0 = (0.5)*np.abs(wrist_0)
-        theta1_half_1 = (0.5)*np.abs(wrist_1)
-        theta1_scale = theta1_half_0 + theta1_half_1
-        theta1_inv_scale = (1.0/(theta1_scale))
-        theta1_xs = theta1_inv_scale*wrist_0
-        theta1_ys = theta1_inv_scale*wrist_1
-        theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
-        t0 = (1.0/(theta1_norm))
-        t1 = (theta1_scale > 0.0)
-        cos_theta1 = np.where(t1, t0*theta1_xs, 1.0)
-        sin_theta1 = np.where(t1, t0*theta1_ys, 0.0)
-        wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-        root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
-        _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
-        root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
-        cos_theta3_0 = (4.3591979075850045)*root_theta3
-        sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
-        det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
-        _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
-        t2 = (1.0/(det_theta2_s0e0))
-        t3 = t2*wrist_2
-        t4 = (0.37)*t3
-        t5 = cos_theta3_0*t4
-        t6 = (0.31)*t2
-        t7 = cos_theta1*wrist_0
-        t8 = sin_theta1*wrist_1
-        t9 = (0.37)*t2
-        t10 = sin_theta3_0*t9
-        t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8
-        cos_theta2_s0e0 = t11 - t5
-        t12 = cos_theta3_0*t9
-        t13 = t12*t7 + t12*t8
-        sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
-        cos_theta2_s0e1 = t11 + t5
-        sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
-        t14 = sin_theta2_s0e0*unit_axis_2
-        t15 = cos_theta2_s0e0*cos_theta3_0
-        t16 = cos_theta1*unit_axis_0
-        t17 = sin_theta1*unit_axis_1
-        t18 = sin_theta2_s0e0*sin_theta3_0
-        axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t14 + t15*t16 + t15*t17 - t16*t18 - t17*t18
-        t19 = cos_theta2_s0e0*sin_theta3_0
-        t20 = cos_theta3_0*sin_theta2_s0e0
-        axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t14 - t16*t19 - t16*t20 - t17*t19 - t17*t20
-        axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
-        t21 = (axis3_2_s0e0*axis3_2_s0e0)
-        cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t21)
-        t22 = sin_theta2_s0e1*unit_axis_2
-        t23 = cos_theta2_s0e1*cos_theta3_0
-        t24 = sin_theta2_s0e1*sin_theta3_0
-        axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t22 - t16*t23 - t16*t24 - t17*t23 - t17*t24
-        t25 = cos_theta2_s0e1*sin_theta3_0
-        axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2 + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t22 - t16*t25 - t17*t25
-        cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t21)
-        t26 = np.arctan2(sin_theta1, cos_theta1)
-        theta[..., 0] = t26
-        t27 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
-        theta[..., 1] = t27
-        t28 = np.arctan2(sin_theta3_0, cos_theta3_0)
-        theta[..., 2] = t28
-        t29 = np.arctan2(axis3_2_s0e0, axis3_0_s0e0)
-        t30 = (cos_theta5_s0e0 > 0.0)
-        theta[..., 3] = np.where(t30, t29, 0.0)
-        t31 = np.arctan2(-axis3_1_s0e0, cos_theta5_s0e0)
-        theta[..., 4] = t31
-        t32 = _plus_pi(t26)
-        theta[..., 5] = t32
-        t33 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
-        t34 = _pi_minus(t33)
-        theta[..., 6] = t34
-        theta[..., 7] = t28
-        t35 = np.arctan2(axis3_2_s0e0, axis3_0_s0e1)
-        t36 = _plus_pi(t35)
-        t37 = (cos_theta5_s0e1 > 0.0)
-        theta[..., 8] = np.where(t37, t36, 0.0)
-        t38 = np.arctan2(-axis3_1_s0e1, cos_theta5_s0e1)
-        theta[..., 9] = t38
-        theta[..., 10] = t26
-        theta[..., 11] = t33
-        t39 = _pi_minus(t28)
-        theta[..., 12] = t39
-        theta[..., 13] = np.where(t37, t35, 0.0)
-        theta[..., 14] = t38
-        theta[..., 15] = t32
-        t40 = _pi_minus(t27)
-        theta[..., 16] = t40
-        theta[..., 17] = t39
-        t41 = _plus_pi(t29)
-        theta[..., 18] = np.where(t30, t41, 0.0)
-        theta[..., 19] = t31
-        theta[..., 20] = t26
-        theta[..., 21] = t27
-        theta[..., 22] = t28
-        theta[..., 23] = np.where(t30, t41, 3.141592653589793)
-        t42 = _pi_minus(t31)
-        theta[..., 24] = t42
-        theta[..., 25] = t32
-        theta[..., 26] = t34
-        theta[..., 27] = t28
-        theta[..., 28] = np.where(t37, _plus_pi(t36), 3.141592653589793)
-        t43 = _pi_minus(t38)
-        theta[..., 29] = t43
-        theta[..., 30] = t26
-        theta[..., 31] = t33
-        theta[..., 32] = t39
-        theta[..., 33] = np.where(t37, t36, 3.141592653589793)
-        theta[..., 34] = t43
-        theta[..., 35] = t32
-        theta[..., 36] = t40
-        theta[..., 37] = t39
-        theta[..., 38] = np.where(t30, _plus_pi(t41), 3.141592653589793)
-        theta[..., 39] = t42
-    theta[status != OK] = np.nan
+    (point, axis,), batch, status = _inputs(("point", point, 3), ("axis", axis, 3))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    point_all = point.reshape(size, 3)
+    point_work = np.empty((3, min(size, _CHUNK)))
+    axis_all = axis.reshape(size, 3)
+    axis_work = np.empty((3, min(size, _CHUNK)))
+    theta_all = np.empty((size, 40))
+    theta_work = np.empty((40, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            point = point_work[:, :stop - start]
+            np.copyto(point, point_all[start:stop].T)
+            axis = axis_work[:, :stop - start]
+            np.copyto(axis, axis_all[start:stop].T)
+            theta = theta_work[:, :stop - start].T
+        else:
+            point = point_all[start]
+            axis = axis_all[start]
+            theta = theta_all[start]
+        point_0 = point[0]
+        point_1 = point[1]
+        point_2 = point[2]
+        axis_0 = axis[0]
+        axis_1 = axis[1]
+        axis_2 = axis[2]
+        with np.errstate(all="ignore"):
+            axis_quarter_0 = (0.25)*np.abs(axis_0)
+            axis_quarter_1 = (0.25)*np.abs(axis_1)
+            axis_quarter_2 = (0.25)*np.abs(axis_2)
+            axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
+            _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
+            axis_inv_scale = (1.0/(axis_scale))
+            axis_scaled_0 = axis_0*axis_inv_scale
+            axis_scaled_1 = axis_1*axis_inv_scale
+            axis_scaled_2 = axis_2*axis_inv_scale
+            axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+                + (axis_scaled_2*axis_scaled_2))
+            axis_inv_norm = (1.0/(axis_norm))
+            unit_axis_0 = axis_inv_norm*axis_scaled_0
+            unit_axis_1 = axis_inv_norm*axis_scaled_1
+            unit_axis_2 = axis_inv_norm*axis_scaled_2
+            wrist_0 = point_0 - 0.14*unit_axis_0
+            wrist_1 = point_1 - 0.14*unit_axis_1
+            wrist_2 = point_2 - 0.14*unit_axis_2
+            theta1_half_0 = (0.5)*np.abs(wrist_0)
+            theta1_half_1 = (0.5)*np.abs(wrist_1)
+            theta1_scale = theta1_half_0 + theta1_half_1
+            theta1_inv_scale = (1.0/(theta1_scale))
+            theta1_xs = theta1_inv_scale*wrist_0
+            theta1_ys = theta1_inv_scale*wrist_1
+            theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
+            t0 = (1.0/(theta1_norm))
+            t1 = (theta1_scale > 0.0)
+            cos_theta1 = np.where(t1, t0*theta1_xs, 1.0)
+            sin_theta1 = np.where(t1, t0*theta1_ys, 0.0)
+            wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
+            root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+            _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
+            root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
+            cos_theta3_0 = (4.3591979075850045)*root_theta3
+            sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
+            t2 = (1.0/(det_theta2_s0e0))
+            t3 = t2*wrist_2
+            t4 = (0.37)*t3
+            t5 = cos_theta3_0*t4
+            t6 = (0.31)*t2
+            t7 = cos_theta1*wrist_0
+            t8 = sin_theta1*wrist_1
+            t9 = (0.37)*t2
+            t10 = sin_theta3_0*t9
+            t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8
+            cos_theta2_s0e0 = t11 - t5
+            t12 = cos_theta3_0*t9
+            t13 = t12*t7 + t12*t8
+            sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+            cos_theta2_s0e1 = t11 + t5
+            sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+            t14 = sin_theta2_s0e0*unit_axis_2
+            t15 = cos_theta2_s0e0*cos_theta3_0
+            t16 = cos_theta1*unit_axis_0
+            t17 = sin_theta1*unit_axis_1
+            t18 = sin_theta2_s0e0*sin_theta3_0
+            axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t14 + t15*t16
+                + t15*t17 - t16*t18 - t17*t18)
+            t19 = cos_theta2_s0e0*sin_theta3_0
+            t20 = cos_theta3_0*sin_theta2_s0e0
+            axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t14 - t16*t19
+                - t16*t20 - t17*t19 - t17*t20)
+            axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+            t21 = (axis3_2_s0e0*axis3_2_s0e0)
+            cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t21)
+            t22 = sin_theta2_s0e1*unit_axis_2
+            t23 = cos_theta2_s0e1*cos_theta3_0
+            t24 = sin_theta2_s0e1*sin_theta3_0
+            axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t22 - t16*t23
+                - t16*t24 - t17*t23 - t17*t24)
+            t25 = cos_theta2_s0e1*sin_theta3_0
+            axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+                - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t22 - t16*t25
+                - t17*t25)
+            cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t21)
+            t26 = np.arctan2(sin_theta1, cos_theta1)
+            theta[..., 0] = t26
+            t27 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
+            theta[..., 1] = t27
+            t28 = np.arctan2(sin_theta3_0, cos_theta3_0)
+            theta[..., 2] = t28
+            t29 = np.arctan2(axis3_2_s0e0, axis3_0_s0e0)
+            t30 = (cos_theta5_s0e0 > 0.0)
+            theta[..., 3] = np.where(t30, t29, 0.0)
+            t31 = np.arctan2(-axis3_1_s0e0, cos_theta5_s0e0)
+            theta[..., 4] = t31
+            t32 = _plus_pi(t26)
+            theta[..., 5] = t32
+            t33 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
+            t34 = _pi_minus(t33)
+            theta[..., 6] = t34
+            theta[..., 7] = t28
+            t35 = np.arctan2(axis3_2_s0e0, axis3_0_s0e1)
+            t36 = _plus_pi(t35)
+            t37 = (cos_theta5_s0e1 > 0.0)
+            theta[..., 8] = np.where(t37, t36, 0.0)
+            t38 = np.arctan2(-axis3_1_s0e1, cos_theta5_s0e1)
+            theta[..., 9] = t38
+            theta[..., 10] = t26
+            theta[..., 11] = t33
+            t39 = _pi_minus(t28)
+            theta[..., 12] = t39
+            theta[..., 13] = np.where(t37, t35, 0.0)
+            theta[..., 14] = t38
+            theta[..., 15] = t32
+            t40 = _pi_minus(t27)
+            theta[..., 16] = t40
+            theta[..., 17] = t39
+            t41 = _plus_pi(t29)
+            theta[..., 18] = np.where(t30, t41, 0.0)
+            theta[..., 19] = t31
+            theta[..., 20] = t26
+            theta[..., 21] = t27
+            theta[..., 22] = t28
+            theta[..., 23] = np.where(t30, t41, 3.141592653589793)
+            t42 = _pi_minus(t31)
+            theta[..., 24] = t42
+            theta[..., 25] = t32
+            theta[..., 26] = t34
+            theta[..., 27] = t28
+            theta[..., 28] = np.where(t37, _plus_pi(t36), 3.141592653589793)
+            t43 = _pi_minus(t38)
+            theta[..., 29] = t43
+            theta[..., 30] = t26
+            theta[..., 31] = t33
+            theta[..., 32] = t39
+            theta[..., 33] = np.where(t37, t36, 3.141592653589793)
+            theta[..., 34] = t43
+            theta[..., 35] = t32
+            theta[..., 36] = t40
+            theta[..., 37] = t39
+            theta[..., 38] = np.where(t30, _plus_pi(t41), 3.141592653589793)
+            theta[..., 39] = t42
+        if stop - start > 1:
+            theta_all[start:stop] = theta
+    failed = status_all != OK
+    if failed.any():
+        theta_all[failed] = np.nan
+    theta = theta_all
+    status = status_all.reshape(batch)
     return theta.reshape(batch + (8, 5)), status
 
 
 
 def serial_ik5_frames(point, axis):
-    """Inverse kinematics of the arm for a tool point and tool axis: all eight branches (shoulder front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 / < 0), exact at singularities (a free angle is 0 in branch 0 of its pair, pi in branch 1); also each branch's tool z axis.
+    """Inverse kinematics of the arm for a tool point and tool axis: all eight branches (shoulder
+    front/back, elbow cos(theta3) >= 0 / < 0, wrist cos(theta5) >= 0 / < 0), exact at singularities
+    (a free angle is 0 in branch 0 of its pair, pi in branch 1); also each branch's tool z axis.
 
     point: (..., 3) tool point in the arm's base frame, m
     axis: (..., 3) tool axis (tool frame x axis), base axes; any length, normalised inside
@@ -462,832 +590,1071 @@ def serial_ik5_frames(point, axis):
     theta: (..., 8x5) joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
     zaxis: (..., 8x3) tool frame z axis of each branch, base axes
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 130 mul, 60 add, 7 div, 46 calls.
+    Cost per evaluation: 134 mul, 62 add, 7 div, 46 calls.
     """
-    (point, axis, ), batch, status = _inputs(("point", point, 3), ("axis", axis, 3), )
-    point_0 = point[..., 0]
-    point_1 = point[..., 1]
-    point_2 = point[..., 2]
-    axis_0 = axis[..., 0]
-    axis_1 = axis[..., 1]
-    axis_2 = axis[..., 2]
-    theta = np.empty(batch + (40,))
-    zaxis = np.empty(batch + (24,))
-    with np.errstate(all="ignore"):
-        axis_quarter_0 = (0.25)*np.abs(axis_0)
-        axis_quarter_1 = (0.25)*np.abs(axis_1)
-        axis_quarter_2 = (0.25)*np.abs(axis_2)
-        axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
-        _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
-        axis_inv_scale = (1.0/(axis_scale))
-        axis_scaled_0 = axis_0*axis_inv_scale
-        axis_scaled_1 = axis_1*axis_inv_scale
-        axis_scaled_2 = axis_2*axis_inv_scale
-        axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1) + (axis_scaled_2*axis_scaled_2))
-        axis_inv_norm = (1.0/(axis_norm))
-        unit_axis_0 = axis_inv_norm*axis_scaled_0
-        unit_axis_1 = axis_inv_norm*axis_scaled_1
-        unit_axis_2 = axis_inv_norm*axis_scaled_2
-        wrist_0 = point_0 - 0.14*unit_axis_0
-        wrist_1 = point_1 - 0.14*unit_axis_1
-        wrist_2 = point_2 - 0.14*unit_axis_2
-        theta1_half_0 = (0.5)*np.abs(wrist_0)
-        theta1_half_1 = (0.5)*np.abs(wrist_1)
-        theta1_scale = theta1_half_0 + theta1_half_1
-        theta1_inv_scale = (1.0/(theta1_scale))
-        theta1_xs = theta1_inv_scale*wrist_0
-        theta1_ys = theta1_inv_scale*wrist_1
-        theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
-        t0 = (1.0/(theta1_norm))
-        t1 = (theta1_scale > 0.0)
-        cos_theta1 = np.where(t1, t0*theta1_xs, 1.0)
-        sin_theta1 = np.where(t1, t0*theta1_ys, 0.0)
-        wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-        root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
-        _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
-        root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
-        cos_theta3_0 = (4.3591979075850045)*root_theta3
-        sin_theta3_0 = (0.004359197907585004)*(1000.0*wrist_sq - 233.0)
-        det_theta2_s0e0 = (0.0002)*(1147.0*sin_theta3_0 + 1165.0)
-        _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
-        t2 = 37.0*wrist_2
-        t3 = cos_theta3_0*t2
-        t4 = cos_theta1*wrist_0
-        t5 = sin_theta1*wrist_1
-        t6 = 37.0*sin_theta3_0
-        t7 = t4*t6 + 31.0*t4 + t5*t6 + 31.0*t5
-        t8 = (0.01)/det_theta2_s0e0
-        cos_theta2_s0e0 = t8*(-t3 + t7)
-        t9 = 37.0*cos_theta3_0
-        t10 = t4*t9 + t5*t9
-        sin_theta2_s0e0 = t8*(sin_theta3_0*t2 + t10 + 31.0*wrist_2)
-        cos_theta2_s0e1 = t8*(t3 + t7)
-        sin_theta2_s0e1 = t8*(37.0*sin_theta3_0*wrist_2 - t10 + 31.0*wrist_2)
-        t11 = cos_theta2_s0e0*sin_theta3_0
-        t12 = cos_theta3_0*sin_theta2_s0e0
-        t13 = cos_theta2_s0e0*cos_theta3_0
-        t14 = cos_theta1*unit_axis_0
-        t15 = sin_theta1*unit_axis_1
-        t16 = sin_theta2_s0e0*sin_theta3_0
-        axis3_0_s0e0 = t11*unit_axis_2 + t12*unit_axis_2 + t13*t14 + t13*t15 - t14*t16 - t15*t16
-        axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - t11*t14 - t11*t15 - t12*t14 - t12*t15 - t16*unit_axis_2
-        axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
-        t17 = (axis3_2_s0e0*axis3_2_s0e0)
-        cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t17)
-        t18 = (1.0/(cos_theta5_s0e0))
-        t19 = axis3_0_s0e0*t18
-        t20 = (cos_theta5_s0e0 > 0.0)
-        cos_theta4_s0e0 = np.where(t20, t19, 1.0)
-        t21 = axis3_2_s0e0*t18
-        sin_theta4_s0e0 = np.where(t20, t21, 0.0)
-        t22 = cos_theta3_0*sin_theta2_s0e1
-        t23 = cos_theta2_s0e1*cos_theta3_0
-        t24 = sin_theta2_s0e1*sin_theta3_0
-        axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - t14*t23 - t14*t24 - t15*t23 - t15*t24 - t22*unit_axis_2
-        t25 = cos_theta2_s0e1*sin_theta3_0
-        axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0 + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - t14*t25 - t15*t25 - t23*unit_axis_2 - t24*unit_axis_2
-        cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t17)
-        t26 = (1.0/(cos_theta5_s0e1))
-        t27 = axis3_0_s0e1*t26
-        t28 = (cos_theta5_s0e1 > 0.0)
-        cos_theta4_s0e1 = np.where(t28, t27, 1.0)
-        t29 = axis3_2_s0e0*t26
-        sin_theta4_s0e1 = np.where(t28, t29, 0.0)
-        cos_theta4_s1e0 = np.where(t28, -t27, 1.0)
-        sin_theta4_s1e0 = np.where(t28, -t29, 0.0)
-        cos_theta4_s1e1 = np.where(t20, -t19, 1.0)
-        sin_theta4_s1e1 = np.where(t20, -t21, 0.0)
-        t30 = np.arctan2(sin_theta1, cos_theta1)
-        theta[..., 0] = t30
-        t31 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
-        theta[..., 1] = t31
-        t32 = np.arctan2(sin_theta3_0, cos_theta3_0)
-        theta[..., 2] = t32
-        t33 = np.arctan2(axis3_2_s0e0, axis3_0_s0e0)
-        theta[..., 3] = np.where(t20, t33, 0.0)
-        t34 = np.arctan2(-axis3_1_s0e0, cos_theta5_s0e0)
-        theta[..., 4] = t34
-        t35 = _plus_pi(t30)
-        theta[..., 5] = t35
-        t36 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
-        t37 = _pi_minus(t36)
-        theta[..., 6] = t37
-        theta[..., 7] = t32
-        t38 = np.arctan2(axis3_2_s0e0, axis3_0_s0e1)
-        t39 = _plus_pi(t38)
-        theta[..., 8] = np.where(t28, t39, 0.0)
-        t40 = np.arctan2(-axis3_1_s0e1, cos_theta5_s0e1)
-        theta[..., 9] = t40
-        theta[..., 10] = t30
-        theta[..., 11] = t36
-        t41 = _pi_minus(t32)
-        theta[..., 12] = t41
-        theta[..., 13] = np.where(t28, t38, 0.0)
-        theta[..., 14] = t40
-        theta[..., 15] = t35
-        t42 = _pi_minus(t31)
-        theta[..., 16] = t42
-        theta[..., 17] = t41
-        t43 = _plus_pi(t33)
-        theta[..., 18] = np.where(t20, t43, 0.0)
-        theta[..., 19] = t34
-        theta[..., 20] = t30
-        theta[..., 21] = t31
-        theta[..., 22] = t32
-        theta[..., 23] = np.where(t20, t43, 3.141592653589793)
-        t44 = _pi_minus(t34)
-        theta[..., 24] = t44
-        theta[..., 25] = t35
-        theta[..., 26] = t37
-        theta[..., 27] = t32
-        theta[..., 28] = np.where(t28, _plus_pi(t39), 3.141592653589793)
-        t45 = _pi_minus(t40)
-        theta[..., 29] = t45
-        theta[..., 30] = t30
-        theta[..., 31] = t36
-        theta[..., 32] = t41
-        theta[..., 33] = np.where(t28, t39, 3.141592653589793)
-        theta[..., 34] = t45
-        theta[..., 35] = t35
-        theta[..., 36] = t42
-        theta[..., 37] = t41
-        theta[..., 38] = np.where(t20, _plus_pi(t43), 3.141592653589793)
-        theta[..., 39] = t44
-        t46 = t13 - t16
-        t47 = sin_theta4_s0e0*t46
-        t48 = cos_theta1*t47 - cos_theta4_s0e0*sin_theta1
-        zaxis[..., 0] = t48
-        t49 = cos_theta1*cos_theta4_s0e0 + sin_theta1*t47
-        zaxis[..., 1] = t49
-        t50 = t11 + t12
-        t51 = sin_theta4_s0e0*t50
-        zaxis[..., 2] = t51
-        t52 = t23 + t24
-        t53 = cos_theta1*sin_theta4_s1e0*t52 + cos_theta4_s1e0*sin_theta1
-        zaxis[..., 3] = t53
-        t54 = cos_theta1*cos_theta4_s1e0 - sin_theta1*sin_theta4_s1e0*t52
-        zaxis[..., 4] = -t54
-        t55 = -t22 + t25
-        t56 = sin_theta4_s1e0*t55
-        zaxis[..., 5] = -t56
-        t57 = sin_theta4_s0e1*t52
-        t58 = cos_theta1*t57 + cos_theta4_s0e1*sin_theta1
-        zaxis[..., 6] = -t58
-        t59 = cos_theta1*cos_theta4_s0e1 - sin_theta1*t57
-        zaxis[..., 7] = t59
-        t60 = sin_theta4_s0e1*t55
-        zaxis[..., 8] = t60
-        t61 = sin_theta4_s1e1*t46
-        t62 = cos_theta1*t61 - cos_theta4_s1e1*sin_theta1
-        zaxis[..., 9] = -t62
-        t63 = cos_theta1*cos_theta4_s1e1 + sin_theta1*t61
-        zaxis[..., 10] = -t63
-        t64 = sin_theta4_s1e1*t50
-        zaxis[..., 11] = -t64
-        zaxis[..., 12] = -t48
-        zaxis[..., 13] = -t49
-        zaxis[..., 14] = -t51
-        zaxis[..., 15] = -t53
-        zaxis[..., 16] = t54
-        zaxis[..., 17] = t56
-        zaxis[..., 18] = t58
-        zaxis[..., 19] = -t59
-        zaxis[..., 20] = -t60
-        zaxis[..., 21] = t62
-        zaxis[..., 22] = t63
-        zaxis[..., 23] = t64
-    theta[status != OK] = np.nan
-    zaxis[status != OK] = np.nan
+    (point, axis,), batch, status = _inputs(("point", point, 3), ("axis", axis, 3))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    point_all = point.reshape(size, 3)
+    point_work = np.empty((3, min(size, _CHUNK)))
+    axis_all = axis.reshape(size, 3)
+    axis_work = np.empty((3, min(size, _CHUNK)))
+    theta_all = np.empty((size, 40))
+    theta_work = np.empty((40, min(size, _CHUNK)))
+    zaxis_all = np.empty((size, 24))
+    zaxis_work = np.empty((24, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            point = point_work[:, :stop - start]
+            np.copyto(point, point_all[start:stop].T)
+            axis = axis_work[:, :stop - start]
+            np.copyto(axis, axis_all[start:stop].T)
+            theta = theta_work[:, :stop - start].T
+            zaxis = zaxis_work[:, :stop - start].T
+        else:
+            point = point_all[start]
+            axis = axis_all[start]
+            theta = theta_all[start]
+            zaxis = zaxis_all[start]
+        point_0 = point[0]
+        point_1 = point[1]
+        point_2 = point[2]
+        axis_0 = axis[0]
+        axis_1 = axis[1]
+        axis_2 = axis[2]
+        with np.errstate(all="ignore"):
+            axis_quarter_0 = (0.25)*np.abs(axis_0)
+            axis_quarter_1 = (0.25)*np.abs(axis_1)
+            axis_quarter_2 = (0.25)*np.abs(axis_2)
+            axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
+            _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
+            axis_inv_scale = (1.0/(axis_scale))
+            axis_scaled_0 = axis_0*axis_inv_scale
+            axis_scaled_1 = axis_1*axis_inv_scale
+            axis_scaled_2 = axis_2*axis_inv_scale
+            axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+                + (axis_scaled_2*axis_scaled_2))
+            axis_inv_norm = (1.0/(axis_norm))
+            unit_axis_0 = axis_inv_norm*axis_scaled_0
+            unit_axis_1 = axis_inv_norm*axis_scaled_1
+            unit_axis_2 = axis_inv_norm*axis_scaled_2
+            wrist_0 = point_0 - 0.14*unit_axis_0
+            wrist_1 = point_1 - 0.14*unit_axis_1
+            wrist_2 = point_2 - 0.14*unit_axis_2
+            theta1_half_0 = (0.5)*np.abs(wrist_0)
+            theta1_half_1 = (0.5)*np.abs(wrist_1)
+            theta1_scale = theta1_half_0 + theta1_half_1
+            theta1_inv_scale = (1.0/(theta1_scale))
+            theta1_xs = theta1_inv_scale*wrist_0
+            theta1_ys = theta1_inv_scale*wrist_1
+            theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
+            t0 = (1.0/(theta1_norm))
+            t1 = (theta1_scale > 0.0)
+            cos_theta1 = np.where(t1, t0*theta1_xs, 1.0)
+            sin_theta1 = np.where(t1, t0*theta1_ys, 0.0)
+            wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
+            root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+            _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
+            root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
+            cos_theta3_0 = (4.3591979075850045)*root_theta3
+            sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
+            t2 = (1.0/(det_theta2_s0e0))
+            t3 = t2*wrist_2
+            t4 = (0.37)*t3
+            t5 = cos_theta3_0*t4
+            t6 = (0.31)*t2
+            t7 = cos_theta1*wrist_0
+            t8 = sin_theta1*wrist_1
+            t9 = (0.37)*t2
+            t10 = sin_theta3_0*t9
+            t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8
+            cos_theta2_s0e0 = t11 - t5
+            t12 = cos_theta3_0*t9
+            t13 = t12*t7 + t12*t8
+            sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+            cos_theta2_s0e1 = t11 + t5
+            sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+            t14 = cos_theta2_s0e0*sin_theta3_0
+            t15 = cos_theta3_0*sin_theta2_s0e0
+            t16 = cos_theta2_s0e0*cos_theta3_0
+            t17 = cos_theta1*t16
+            t18 = sin_theta1*t16
+            t19 = sin_theta2_s0e0*sin_theta3_0
+            t20 = cos_theta1*t19
+            t21 = sin_theta1*t19
+            axis3_0_s0e0 = (t14*unit_axis_2 + t15*unit_axis_2 + t17*unit_axis_0 + t18*unit_axis_1
+                - t20*unit_axis_0 - t21*unit_axis_1)
+            t22 = sin_theta3_0*unit_axis_2
+            t23 = cos_theta1*unit_axis_0
+            t24 = sin_theta1*unit_axis_1
+            axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta2_s0e0*t22 - t14*t23
+                - t14*t24 - t15*t23 - t15*t24)
+            axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+            t25 = (axis3_2_s0e0*axis3_2_s0e0)
+            cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t25)
+            t26 = (1.0/(cos_theta5_s0e0))
+            t27 = axis3_0_s0e0*t26
+            t28 = (cos_theta5_s0e0 > 0.0)
+            cos_theta4_s0e0 = np.where(t28, t27, 1.0)
+            t29 = axis3_2_s0e0*t26
+            sin_theta4_s0e0 = np.where(t28, t29, 0.0)
+            t30 = cos_theta2_s0e1*cos_theta3_0
+            t31 = cos_theta1*t30
+            t32 = sin_theta2_s0e1*sin_theta3_0
+            t33 = cos_theta1*t32
+            t34 = sin_theta1*t30
+            t35 = sin_theta1*t32
+            axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2
+                - cos_theta3_0*sin_theta2_s0e1*unit_axis_2 - t31*unit_axis_0 - t33*unit_axis_0
+                - t34*unit_axis_1 - t35*unit_axis_1)
+            t36 = cos_theta2_s0e1*sin_theta3_0
+            axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+                - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t22
+                - t23*t36 - t24*t36)
+            cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t25)
+            t37 = (1.0/(cos_theta5_s0e1))
+            t38 = axis3_0_s0e1*t37
+            t39 = (cos_theta5_s0e1 > 0.0)
+            cos_theta4_s0e1 = np.where(t39, t38, 1.0)
+            t40 = axis3_2_s0e0*t37
+            sin_theta4_s0e1 = np.where(t39, t40, 0.0)
+            cos_theta4_s1e0 = np.where(t39, -t38, 1.0)
+            sin_theta4_s1e0 = np.where(t39, -t40, 0.0)
+            cos_theta4_s1e1 = np.where(t28, -t27, 1.0)
+            sin_theta4_s1e1 = np.where(t28, -t29, 0.0)
+            t41 = np.arctan2(sin_theta1, cos_theta1)
+            theta[..., 0] = t41
+            t42 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
+            theta[..., 1] = t42
+            t43 = np.arctan2(sin_theta3_0, cos_theta3_0)
+            theta[..., 2] = t43
+            t44 = np.arctan2(axis3_2_s0e0, axis3_0_s0e0)
+            theta[..., 3] = np.where(t28, t44, 0.0)
+            t45 = np.arctan2(-axis3_1_s0e0, cos_theta5_s0e0)
+            theta[..., 4] = t45
+            t46 = _plus_pi(t41)
+            theta[..., 5] = t46
+            t47 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
+            t48 = _pi_minus(t47)
+            theta[..., 6] = t48
+            theta[..., 7] = t43
+            t49 = np.arctan2(axis3_2_s0e0, axis3_0_s0e1)
+            t50 = _plus_pi(t49)
+            theta[..., 8] = np.where(t39, t50, 0.0)
+            t51 = np.arctan2(-axis3_1_s0e1, cos_theta5_s0e1)
+            theta[..., 9] = t51
+            theta[..., 10] = t41
+            theta[..., 11] = t47
+            t52 = _pi_minus(t43)
+            theta[..., 12] = t52
+            theta[..., 13] = np.where(t39, t49, 0.0)
+            theta[..., 14] = t51
+            theta[..., 15] = t46
+            t53 = _pi_minus(t42)
+            theta[..., 16] = t53
+            theta[..., 17] = t52
+            t54 = _plus_pi(t44)
+            theta[..., 18] = np.where(t28, t54, 0.0)
+            theta[..., 19] = t45
+            theta[..., 20] = t41
+            theta[..., 21] = t42
+            theta[..., 22] = t43
+            theta[..., 23] = np.where(t28, t54, 3.141592653589793)
+            t55 = _pi_minus(t45)
+            theta[..., 24] = t55
+            theta[..., 25] = t46
+            theta[..., 26] = t48
+            theta[..., 27] = t43
+            theta[..., 28] = np.where(t39, _plus_pi(t50), 3.141592653589793)
+            t56 = _pi_minus(t51)
+            theta[..., 29] = t56
+            theta[..., 30] = t41
+            theta[..., 31] = t47
+            theta[..., 32] = t52
+            theta[..., 33] = np.where(t39, t50, 3.141592653589793)
+            theta[..., 34] = t56
+            theta[..., 35] = t46
+            theta[..., 36] = t53
+            theta[..., 37] = t52
+            theta[..., 38] = np.where(t28, _plus_pi(t54), 3.141592653589793)
+            theta[..., 39] = t55
+            t57 = t17 - t20
+            t58 = cos_theta4_s0e0*sin_theta1 - sin_theta4_s0e0*t57
+            zaxis[..., 0] = -t58
+            t59 = t18 - t21
+            t60 = cos_theta1*cos_theta4_s0e0 + sin_theta4_s0e0*t59
+            zaxis[..., 1] = t60
+            t61 = t14 + t15
+            t62 = sin_theta4_s0e0*t61
+            zaxis[..., 2] = t62
+            t63 = t31 + t33
+            t64 = cos_theta4_s1e0*sin_theta1 + sin_theta4_s1e0*t63
+            zaxis[..., 3] = t64
+            t65 = t34 + t35
+            t66 = cos_theta1*cos_theta4_s1e0 - sin_theta4_s1e0*t65
+            zaxis[..., 4] = -t66
+            t67 = -cos_theta3_0*sin_theta2_s0e1 + t36
+            t68 = -sin_theta4_s1e0*t67
+            zaxis[..., 5] = t68
+            t69 = cos_theta4_s0e1*sin_theta1 + sin_theta4_s0e1*t63
+            zaxis[..., 6] = -t69
+            t70 = cos_theta1*cos_theta4_s0e1 - sin_theta4_s0e1*t65
+            zaxis[..., 7] = t70
+            t71 = sin_theta4_s0e1*t67
+            zaxis[..., 8] = t71
+            t72 = cos_theta4_s1e1*sin_theta1 - sin_theta4_s1e1*t57
+            zaxis[..., 9] = t72
+            t73 = cos_theta1*cos_theta4_s1e1 + sin_theta4_s1e1*t59
+            zaxis[..., 10] = -t73
+            t74 = -sin_theta4_s1e1*t61
+            zaxis[..., 11] = t74
+            zaxis[..., 12] = t58
+            zaxis[..., 13] = -t60
+            zaxis[..., 14] = -t62
+            zaxis[..., 15] = -t64
+            zaxis[..., 16] = t66
+            zaxis[..., 17] = -t68
+            zaxis[..., 18] = t69
+            zaxis[..., 19] = -t70
+            zaxis[..., 20] = -t71
+            zaxis[..., 21] = -t72
+            zaxis[..., 22] = t73
+            zaxis[..., 23] = -t74
+        if stop - start > 1:
+            theta_all[start:stop] = theta
+            zaxis_all[start:stop] = zaxis
+    failed = status_all != OK
+    if failed.any():
+        theta_all[failed] = np.nan
+        zaxis_all[failed] = np.nan
+    theta = theta_all
+    zaxis = zaxis_all
+    status = status_all.reshape(batch)
     return theta.reshape(batch + (8, 5)), zaxis.reshape(batch + (8, 3)), status
 
 
 
 def serial_ik6_branches(T):
-    """Inverse kinematics of the arm for a full tool pose, one candidate per position branch k = shoulder + 2 elbow: theta[k] is exact when deviation[k] is round-off (the pose is reachable through that branch), exact also at every singularity; branch[k] is its serial_ik5 index k + 4 wrist; distance[k] is the rotation about the tool axis from T to the nearest pose with the same tool point and axis that branch k reaches.
+    """Inverse kinematics of the arm for a full tool pose, one candidate per position branch k =
+    shoulder + 2 elbow: theta[k] is exact when deviation[k] is round-off (the pose is reachable
+    through that branch), exact also at every singularity; branch[k] is its serial_ik5 index k + 4
+    wrist; distance[k] is the rotation about the tool axis from T to the nearest pose with the same
+    tool point and axis that branch k reaches.
 
     T: (..., 16) tool pose in the arm's base frame, row-major
     Returns theta, branch, deviation, distance, status:
     theta: (..., 4x5) joint angles per position branch, rad
     branch: (..., 4) serial_ik5 branch index of each row (0..7)
-    deviation: (..., 4) |z . y3| + (|W . y1| + elbow closing error) / L1 of the row's solution, 1 (0 = T reproduced)
-    distance: (..., 4) rotation about the tool axis to the nearest reachable pose with the same tool point and axis, rad
+    deviation: (..., 4) |z . y3| + (|W . y1| + elbow closing error) / L1 of the row's solution, 1 (0
+        = T reproduced)
+    distance: (..., 4) rotation about the tool axis to the nearest reachable pose with the same tool
+        point and axis, rad
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 374 mul, 185 add, 31 div, 135 calls.
+    Cost per evaluation: 403 mul, 218 add, 31 div, 135 calls.
     """
-    (T, ), batch, status = _inputs(("T", T, 16), )
-    T_0 = T[..., 0]
-    T_1 = T[..., 1]
-    T_2 = T[..., 2]
-    T_3 = T[..., 3]
-    T_4 = T[..., 4]
-    T_5 = T[..., 5]
-    T_6 = T[..., 6]
-    T_7 = T[..., 7]
-    T_8 = T[..., 8]
-    T_9 = T[..., 9]
-    T_10 = T[..., 10]
-    T_11 = T[..., 11]
-    T_12 = T[..., 12]
-    T_13 = T[..., 13]
-    T_14 = T[..., 14]
-    T_15 = T[..., 15]
-    theta = np.empty(batch + (20,))
-    branch = np.empty(batch + (4,))
-    deviation = np.empty(batch + (4,))
-    distance = np.empty(batch + (4,))
-    with np.errstate(all="ignore"):
-        axis_quarter_0 = (0.25)*np.abs(T_0)
-        axis_quarter_1 = (0.25)*np.abs(T_4)
-        axis_quarter_2 = (0.25)*np.abs(T_8)
-        axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
-        _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
-        axis_inv_scale = (1.0/(axis_scale))
-        axis_scaled_0 = T_0*axis_inv_scale
-        axis_scaled_1 = T_4*axis_inv_scale
-        axis_scaled_2 = T_8*axis_inv_scale
-        axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1) + (axis_scaled_2*axis_scaled_2))
-        axis_inv_norm = (1.0/(axis_norm))
-        unit_axis_0 = axis_inv_norm*axis_scaled_0
-        unit_axis_1 = axis_inv_norm*axis_scaled_1
-        unit_axis_2 = axis_inv_norm*axis_scaled_2
-        wrist_0 = T_3 - 0.14*unit_axis_0
-        wrist_1 = T_7 - 0.14*unit_axis_1
-        wrist_2 = T_11 - 0.14*unit_axis_2
-        theta1_half_0 = (0.5)*np.abs(wrist_0)
-        theta1_half_1 = (0.5)*np.abs(wrist_1)
-        theta1_scale = theta1_half_0 + theta1_half_1
-        theta1_inv_scale = (1.0/(theta1_scale))
-        theta1_xs = theta1_inv_scale*wrist_0
-        theta1_ys = theta1_inv_scale*wrist_1
-        theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
-        t0 = (1.0/(theta1_norm))
-        t1 = (theta1_scale > 0.0)
-        cos_theta1 = np.where(t1, t0*theta1_xs, 1.0)
-        sin_theta1 = np.where(t1, t0*theta1_ys, 0.0)
-        wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-        root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
-        _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
-        root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
-        cos_theta3_0 = (4.3591979075850045)*root_theta3
-        sin_theta3_0 = (0.004359197907585004)*(1000.0*wrist_sq - 233.0)
-        det_theta2_s0e0 = (0.0002)*(1147.0*sin_theta3_0 + 1165.0)
-        _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
-        t2 = 37.0*wrist_2
-        t3 = cos_theta3_0*t2
-        t4 = cos_theta1*wrist_0
-        t5 = sin_theta1*wrist_1
-        t6 = 37.0*sin_theta3_0
-        t7 = t4*t6 + 31.0*t4 + t5*t6 + 31.0*t5
-        t8 = (0.01)/det_theta2_s0e0
-        cos_theta2_s0e0 = t8*(-t3 + t7)
-        t9 = 37.0*cos_theta3_0
-        t10 = t4*t9 + t5*t9
-        sin_theta2_s0e0 = t8*(sin_theta3_0*t2 + t10 + 31.0*wrist_2)
-        cos_theta2_s0e1 = t8*(t3 + t7)
-        sin_theta2_s0e1 = t8*(37.0*sin_theta3_0*wrist_2 - t10 + 31.0*wrist_2)
-        cos_theta23p_s0e0 = cos_theta2_s0e0*cos_theta3_0 - sin_theta2_s0e0*sin_theta3_0
-        sin_theta23p_s0e0 = cos_theta2_s0e0*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e0
-        t11 = (T_2*T_2) + (T_6*T_6)
-        r2_shoulder_s0e0 = (sin_theta23p_s0e0*sin_theta23p_s0e0)*t11
-        t12 = (T_10*T_10)
-        disc_shoulder_s0e0 = -(cos_theta23p_s0e0*cos_theta23p_s0e0)*t12 + r2_shoulder_s0e0
-        root_shoulder_s0e0 = np.where((disc_shoulder_s0e0 > 0.0), np.sqrt(disc_shoulder_s0e0), 0.0)
-        t13 = np.abs(cos_theta3_0)
-        weight_shoulder_s0e0 = np.where((r2_shoulder_s0e0 > 0.0), root_shoulder_s0e0*t13/r2_shoulder_s0e0, 0.0)
-        t14 = T_6*root_shoulder_s0e0
-        t15 = T_10*cos_theta23p_s0e0
-        t16 = T_2*t15
-        t17 = sin_theta23p_s0e0*weight_shoulder_s0e0
-        shoulder_root0_x_s0e0 = t17*(t14 + t16)
-        shoulder_root1_x_s0e0 = t17*(-t14 + t16)
-        t18 = T_2*root_shoulder_s0e0
-        t19 = T_6*t15
-        shoulder_root0_y_s0e0 = t17*(-t18 + t19)
-        shoulder_root1_y_s0e0 = t17*(t18 + t19)
-        t20 = (cos_theta1*shoulder_root0_x_s0e0 + shoulder_root0_y_s0e0*sin_theta1 >= cos_theta1*shoulder_root1_x_s0e0 + shoulder_root1_y_s0e0*sin_theta1)
-        t21 = (2.220446049250313e-16)*cos_theta1 + (1.4705882352941178)*wrist_0
-        t22 = t21 + np.where(t20, shoulder_root0_x_s0e0, shoulder_root1_x_s0e0)
-        theta1r_s0e0_half_0 = (0.5)*np.abs(t22)
-        t23 = (2.220446049250313e-16)*sin_theta1 + (1.4705882352941178)*wrist_1
-        t24 = t23 + np.where(t20, shoulder_root0_y_s0e0, shoulder_root1_y_s0e0)
-        theta1r_s0e0_half_1 = (0.5)*np.abs(t24)
-        theta1r_s0e0_scale = theta1r_s0e0_half_0 + theta1r_s0e0_half_1
-        theta1r_s0e0_inv_scale = (1.0/(theta1r_s0e0_scale))
-        theta1r_s0e0_xs = t22*theta1r_s0e0_inv_scale
-        theta1r_s0e0_ys = t24*theta1r_s0e0_inv_scale
-        theta1r_s0e0_norm = np.sqrt((theta1r_s0e0_xs*theta1r_s0e0_xs) + (theta1r_s0e0_ys*theta1r_s0e0_ys))
-        t25 = (1.0/(theta1r_s0e0_norm))
-        t26 = (theta1r_s0e0_scale > 0.0)
-        cos_theta1r_s0e0 = np.where(t26, t25*theta1r_s0e0_xs, 1.0)
-        sin_theta1r_s0e0 = np.where(t26, t25*theta1r_s0e0_ys, 0.0)
-        t27 = T_2*cos_theta1r_s0e0
-        t28 = T_6*sin_theta1r_s0e0
-        orient23_x_s0e0 = -t27 - t28
-        t29 = T_10*sin_theta23p_s0e0
-        t30 = np.where((cos_theta23p_s0e0*orient23_x_s0e0 - t29 >= 0.0), 1.0, -1.0)
-        t31 = cos_theta23p_s0e0*t13 + (1.4901161193847656e-08)*cos_theta23p_s0e0
-        t32 = orient23_x_s0e0*t30 + t31
-        theta23r_s0e0_half_0 = (0.5)*np.abs(t32)
-        t33 = sin_theta23p_s0e0*t13 + (1.4901161193847656e-08)*sin_theta23p_s0e0
-        t34 = -T_10*t30 + t33
-        theta23r_s0e0_half_1 = (0.5)*np.abs(t34)
-        theta23r_s0e0_scale = theta23r_s0e0_half_0 + theta23r_s0e0_half_1
-        theta23r_s0e0_inv_scale = (1.0/(theta23r_s0e0_scale))
-        theta23r_s0e0_xs = t32*theta23r_s0e0_inv_scale
-        theta23r_s0e0_ys = t34*theta23r_s0e0_inv_scale
-        theta23r_s0e0_norm = np.sqrt((theta23r_s0e0_xs*theta23r_s0e0_xs) + (theta23r_s0e0_ys*theta23r_s0e0_ys))
-        t35 = (1.0/(theta23r_s0e0_norm))
-        t36 = (theta23r_s0e0_scale > 0.0)
-        cos_theta23r_s0e0 = np.where(t36, t35*theta23r_s0e0_xs, 1.0)
-        sin_theta23r_s0e0 = np.where(t36, t35*theta23r_s0e0_ys, 0.0)
-        elbow_x_s0e0 = cos_theta1r_s0e0*wrist_0 + sin_theta1r_s0e0*wrist_1 - 0.37*sin_theta23r_s0e0
-        elbow_z_s0e0 = (0.37)*cos_theta23r_s0e0 + wrist_2
-        theta2r_s0e0_half_0 = (0.5)*np.abs(elbow_x_s0e0)
-        theta2r_s0e0_half_1 = (0.5)*np.abs(elbow_z_s0e0)
-        theta2r_s0e0_scale = theta2r_s0e0_half_0 + theta2r_s0e0_half_1
-        theta2r_s0e0_inv_scale = (1.0/(theta2r_s0e0_scale))
-        theta2r_s0e0_xs = elbow_x_s0e0*theta2r_s0e0_inv_scale
-        theta2r_s0e0_ys = elbow_z_s0e0*theta2r_s0e0_inv_scale
-        theta2r_s0e0_norm = np.sqrt((theta2r_s0e0_xs*theta2r_s0e0_xs) + (theta2r_s0e0_ys*theta2r_s0e0_ys))
-        t37 = (1.0/(theta2r_s0e0_norm))
-        t38 = (theta2r_s0e0_scale > 0.0)
-        cos_theta2r_s0e0 = np.where(t38, t37*theta2r_s0e0_xs, 1.0)
-        sin_theta2r_s0e0 = np.where(t38, t37*theta2r_s0e0_ys, 0.0)
-        cos_theta3r_s0e0 = cos_theta23r_s0e0*cos_theta2r_s0e0 + sin_theta23r_s0e0*sin_theta2r_s0e0
-        sin_theta3r_s0e0 = -cos_theta23r_s0e0*sin_theta2r_s0e0 + cos_theta2r_s0e0*sin_theta23r_s0e0
-        r35_02_s0e0 = T_10*sin_theta23r_s0e0 + cos_theta23r_s0e0*t27 + cos_theta23r_s0e0*t28
-        r35_22_s0e0 = T_2*sin_theta1r_s0e0 - T_6*cos_theta1r_s0e0
-        t39 = cos_theta1r_s0e0*sin_theta23r_s0e0
-        t40 = sin_theta1r_s0e0*sin_theta23r_s0e0
-        r35_10_s0e0 = cos_theta23r_s0e0*unit_axis_2 - t39*unit_axis_0 - t40*unit_axis_1
-        r35_11_s0e0 = -T_1*t39 - T_5*t40 + T_9*cos_theta23r_s0e0
-        r35_12_s0e0 = T_10*cos_theta23r_s0e0 - sin_theta23r_s0e0*t27 - sin_theta23r_s0e0*t28
-        cos_theta23p_s1e0 = -cos_theta2_s0e1*cos_theta3_0 - sin_theta2_s0e1*sin_theta3_0
-        sin_theta23p_s1e0 = -cos_theta2_s0e1*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e1
-        r2_shoulder_s1e0 = (sin_theta23p_s1e0*sin_theta23p_s1e0)*t11
-        disc_shoulder_s1e0 = -(cos_theta23p_s1e0*cos_theta23p_s1e0)*t12 + r2_shoulder_s1e0
-        root_shoulder_s1e0 = np.where((disc_shoulder_s1e0 > 0.0), np.sqrt(disc_shoulder_s1e0), 0.0)
-        weight_shoulder_s1e0 = np.where((r2_shoulder_s1e0 > 0.0), root_shoulder_s1e0*t13/r2_shoulder_s1e0, 0.0)
-        t41 = T_6*root_shoulder_s1e0
-        t42 = T_10*cos_theta23p_s1e0
-        t43 = T_2*t42
-        t44 = sin_theta23p_s1e0*weight_shoulder_s1e0
-        shoulder_root0_x_s1e0 = t44*(t41 + t43)
-        shoulder_root1_x_s1e0 = t44*(-t41 + t43)
-        t45 = T_2*root_shoulder_s1e0
-        t46 = T_6*t42
-        shoulder_root0_y_s1e0 = t44*(-t45 + t46)
-        shoulder_root1_y_s1e0 = t44*(t45 + t46)
-        t47 = (cos_theta1*shoulder_root0_x_s1e0 + shoulder_root0_y_s1e0*sin_theta1 <= cos_theta1*shoulder_root1_x_s1e0 + shoulder_root1_y_s1e0*sin_theta1)
-        t48 = t21 - np.where(t47, shoulder_root0_x_s1e0, shoulder_root1_x_s1e0)
-        theta1r_s1e0_half_0 = (0.5)*np.abs(t48)
-        t49 = t23 - np.where(t47, shoulder_root0_y_s1e0, shoulder_root1_y_s1e0)
-        theta1r_s1e0_half_1 = (0.5)*np.abs(t49)
-        theta1r_s1e0_scale = theta1r_s1e0_half_0 + theta1r_s1e0_half_1
-        theta1r_s1e0_inv_scale = (1.0/(theta1r_s1e0_scale))
-        theta1r_s1e0_xs = -t48*theta1r_s1e0_inv_scale
-        theta1r_s1e0_ys = -t49*theta1r_s1e0_inv_scale
-        theta1r_s1e0_norm = np.sqrt((theta1r_s1e0_xs*theta1r_s1e0_xs) + (theta1r_s1e0_ys*theta1r_s1e0_ys))
-        t50 = (1.0/(theta1r_s1e0_norm))
-        t51 = (theta1r_s1e0_scale > 0.0)
-        cos_theta1r_s1e0 = np.where(t51, t50*theta1r_s1e0_xs, 1.0)
-        sin_theta1r_s1e0 = np.where(t51, t50*theta1r_s1e0_ys, 0.0)
-        t52 = T_2*cos_theta1r_s1e0
-        t53 = T_6*sin_theta1r_s1e0
-        orient23_x_s1e0 = -t52 - t53
-        t54 = T_10*sin_theta23p_s1e0
-        t55 = np.where((cos_theta23p_s1e0*orient23_x_s1e0 - t54 >= 0.0), 1.0, -1.0)
-        t56 = cos_theta23p_s1e0*t13 + (1.4901161193847656e-08)*cos_theta23p_s1e0
-        t57 = orient23_x_s1e0*t55 + t56
-        theta23r_s1e0_half_0 = (0.5)*np.abs(t57)
-        t58 = sin_theta23p_s1e0*t13 + (1.4901161193847656e-08)*sin_theta23p_s1e0
-        t59 = -T_10*t55 + t58
-        theta23r_s1e0_half_1 = (0.5)*np.abs(t59)
-        theta23r_s1e0_scale = theta23r_s1e0_half_0 + theta23r_s1e0_half_1
-        theta23r_s1e0_inv_scale = (1.0/(theta23r_s1e0_scale))
-        theta23r_s1e0_xs = t57*theta23r_s1e0_inv_scale
-        theta23r_s1e0_ys = t59*theta23r_s1e0_inv_scale
-        theta23r_s1e0_norm = np.sqrt((theta23r_s1e0_xs*theta23r_s1e0_xs) + (theta23r_s1e0_ys*theta23r_s1e0_ys))
-        t60 = (1.0/(theta23r_s1e0_norm))
-        t61 = (theta23r_s1e0_scale > 0.0)
-        cos_theta23r_s1e0 = np.where(t61, t60*theta23r_s1e0_xs, 1.0)
-        sin_theta23r_s1e0 = np.where(t61, t60*theta23r_s1e0_ys, 0.0)
-        elbow_x_s1e0 = cos_theta1r_s1e0*wrist_0 + sin_theta1r_s1e0*wrist_1 - 0.37*sin_theta23r_s1e0
-        elbow_z_s1e0 = (0.37)*cos_theta23r_s1e0 + wrist_2
-        theta2r_s1e0_half_0 = (0.5)*np.abs(elbow_x_s1e0)
-        theta2r_s1e0_half_1 = (0.5)*np.abs(elbow_z_s1e0)
-        theta2r_s1e0_scale = theta2r_s1e0_half_0 + theta2r_s1e0_half_1
-        theta2r_s1e0_inv_scale = (1.0/(theta2r_s1e0_scale))
-        theta2r_s1e0_xs = elbow_x_s1e0*theta2r_s1e0_inv_scale
-        theta2r_s1e0_ys = elbow_z_s1e0*theta2r_s1e0_inv_scale
-        theta2r_s1e0_norm = np.sqrt((theta2r_s1e0_xs*theta2r_s1e0_xs) + (theta2r_s1e0_ys*theta2r_s1e0_ys))
-        t62 = (1.0/(theta2r_s1e0_norm))
-        t63 = (theta2r_s1e0_scale > 0.0)
-        cos_theta2r_s1e0 = np.where(t63, t62*theta2r_s1e0_xs, 1.0)
-        sin_theta2r_s1e0 = np.where(t63, t62*theta2r_s1e0_ys, 0.0)
-        cos_theta3r_s1e0 = cos_theta23r_s1e0*cos_theta2r_s1e0 + sin_theta23r_s1e0*sin_theta2r_s1e0
-        sin_theta3r_s1e0 = -cos_theta23r_s1e0*sin_theta2r_s1e0 + cos_theta2r_s1e0*sin_theta23r_s1e0
-        r35_02_s1e0 = T_10*sin_theta23r_s1e0 + cos_theta23r_s1e0*t52 + cos_theta23r_s1e0*t53
-        r35_22_s1e0 = T_2*sin_theta1r_s1e0 - T_6*cos_theta1r_s1e0
-        t64 = cos_theta1r_s1e0*sin_theta23r_s1e0
-        t65 = sin_theta1r_s1e0*sin_theta23r_s1e0
-        r35_10_s1e0 = cos_theta23r_s1e0*unit_axis_2 - t64*unit_axis_0 - t65*unit_axis_1
-        r35_11_s1e0 = -T_1*t64 - T_5*t65 + T_9*cos_theta23r_s1e0
-        r35_12_s1e0 = T_10*cos_theta23r_s1e0 - sin_theta23r_s1e0*t52 - sin_theta23r_s1e0*t53
-        t66 = t21 + np.where(t47, -shoulder_root0_x_s1e0, -shoulder_root1_x_s1e0)
-        theta1r_s0e1_half_0 = (0.5)*np.abs(t66)
-        t67 = t23 + np.where(t47, -shoulder_root0_y_s1e0, -shoulder_root1_y_s1e0)
-        theta1r_s0e1_half_1 = (0.5)*np.abs(t67)
-        theta1r_s0e1_scale = theta1r_s0e1_half_0 + theta1r_s0e1_half_1
-        theta1r_s0e1_inv_scale = (1.0/(theta1r_s0e1_scale))
-        theta1r_s0e1_xs = t66*theta1r_s0e1_inv_scale
-        theta1r_s0e1_ys = t67*theta1r_s0e1_inv_scale
-        theta1r_s0e1_norm = np.sqrt((theta1r_s0e1_xs*theta1r_s0e1_xs) + (theta1r_s0e1_ys*theta1r_s0e1_ys))
-        t68 = (1.0/(theta1r_s0e1_norm))
-        t69 = (theta1r_s0e1_scale > 0.0)
-        cos_theta1r_s0e1 = np.where(t69, t68*theta1r_s0e1_xs, 1.0)
-        sin_theta1r_s0e1 = np.where(t69, t68*theta1r_s0e1_ys, 0.0)
-        t70 = T_2*cos_theta1r_s0e1
-        t71 = T_6*sin_theta1r_s0e1
-        orient23_x_s0e1 = -t70 - t71
-        t72 = np.where((cos_theta23p_s1e0*orient23_x_s0e1 + t54 >= 0.0), 1.0, -1.0)
-        t73 = orient23_x_s0e1*t72 + t56
-        theta23r_s0e1_half_0 = (0.5)*np.abs(t73)
-        t74 = T_10*t72 + t58
-        theta23r_s0e1_half_1 = (0.5)*np.abs(t74)
-        theta23r_s0e1_scale = theta23r_s0e1_half_0 + theta23r_s0e1_half_1
-        theta23r_s0e1_inv_scale = (1.0/(theta23r_s0e1_scale))
-        theta23r_s0e1_xs = t73*theta23r_s0e1_inv_scale
-        theta23r_s0e1_ys = -t74*theta23r_s0e1_inv_scale
-        theta23r_s0e1_norm = np.sqrt((theta23r_s0e1_xs*theta23r_s0e1_xs) + (theta23r_s0e1_ys*theta23r_s0e1_ys))
-        t75 = (1.0/(theta23r_s0e1_norm))
-        t76 = (theta23r_s0e1_scale > 0.0)
-        cos_theta23r_s0e1 = np.where(t76, t75*theta23r_s0e1_xs, 1.0)
-        sin_theta23r_s0e1 = np.where(t76, t75*theta23r_s0e1_ys, 0.0)
-        elbow_x_s0e1 = cos_theta1r_s0e1*wrist_0 + sin_theta1r_s0e1*wrist_1 - 0.37*sin_theta23r_s0e1
-        elbow_z_s0e1 = (0.37)*cos_theta23r_s0e1 + wrist_2
-        theta2r_s0e1_half_0 = (0.5)*np.abs(elbow_x_s0e1)
-        theta2r_s0e1_half_1 = (0.5)*np.abs(elbow_z_s0e1)
-        theta2r_s0e1_scale = theta2r_s0e1_half_0 + theta2r_s0e1_half_1
-        theta2r_s0e1_inv_scale = (1.0/(theta2r_s0e1_scale))
-        theta2r_s0e1_xs = elbow_x_s0e1*theta2r_s0e1_inv_scale
-        theta2r_s0e1_ys = elbow_z_s0e1*theta2r_s0e1_inv_scale
-        theta2r_s0e1_norm = np.sqrt((theta2r_s0e1_xs*theta2r_s0e1_xs) + (theta2r_s0e1_ys*theta2r_s0e1_ys))
-        t77 = (1.0/(theta2r_s0e1_norm))
-        t78 = (theta2r_s0e1_scale > 0.0)
-        cos_theta2r_s0e1 = np.where(t78, t77*theta2r_s0e1_xs, 1.0)
-        sin_theta2r_s0e1 = np.where(t78, t77*theta2r_s0e1_ys, 0.0)
-        cos_theta3r_s0e1 = cos_theta23r_s0e1*cos_theta2r_s0e1 + sin_theta23r_s0e1*sin_theta2r_s0e1
-        sin_theta3r_s0e1 = -cos_theta23r_s0e1*sin_theta2r_s0e1 + cos_theta2r_s0e1*sin_theta23r_s0e1
-        r35_02_s0e1 = T_10*sin_theta23r_s0e1 + cos_theta23r_s0e1*t70 + cos_theta23r_s0e1*t71
-        r35_22_s0e1 = T_2*sin_theta1r_s0e1 - T_6*cos_theta1r_s0e1
-        t79 = cos_theta1r_s0e1*sin_theta23r_s0e1
-        t80 = sin_theta1r_s0e1*sin_theta23r_s0e1
-        r35_10_s0e1 = cos_theta23r_s0e1*unit_axis_2 - t79*unit_axis_0 - t80*unit_axis_1
-        r35_11_s0e1 = -T_1*t79 - T_5*t80 + T_9*cos_theta23r_s0e1
-        r35_12_s0e1 = T_10*cos_theta23r_s0e1 - sin_theta23r_s0e1*t70 - sin_theta23r_s0e1*t71
-        t81 = t21 - np.where(t20, -shoulder_root0_x_s0e0, -shoulder_root1_x_s0e0)
-        theta1r_s1e1_half_0 = (0.5)*np.abs(t81)
-        t82 = t23 - np.where(t20, -shoulder_root0_y_s0e0, -shoulder_root1_y_s0e0)
-        theta1r_s1e1_half_1 = (0.5)*np.abs(t82)
-        theta1r_s1e1_scale = theta1r_s1e1_half_0 + theta1r_s1e1_half_1
-        theta1r_s1e1_inv_scale = (1.0/(theta1r_s1e1_scale))
-        theta1r_s1e1_xs = -t81*theta1r_s1e1_inv_scale
-        theta1r_s1e1_ys = -t82*theta1r_s1e1_inv_scale
-        theta1r_s1e1_norm = np.sqrt((theta1r_s1e1_xs*theta1r_s1e1_xs) + (theta1r_s1e1_ys*theta1r_s1e1_ys))
-        t83 = (1.0/(theta1r_s1e1_norm))
-        t84 = (theta1r_s1e1_scale > 0.0)
-        cos_theta1r_s1e1 = np.where(t84, t83*theta1r_s1e1_xs, 1.0)
-        sin_theta1r_s1e1 = np.where(t84, t83*theta1r_s1e1_ys, 0.0)
-        t85 = T_2*cos_theta1r_s1e1
-        t86 = T_6*sin_theta1r_s1e1
-        orient23_x_s1e1 = -t85 - t86
-        t87 = np.where((cos_theta23p_s0e0*orient23_x_s1e1 + t29 >= 0.0), 1.0, -1.0)
-        t88 = orient23_x_s1e1*t87 + t31
-        theta23r_s1e1_half_0 = (0.5)*np.abs(t88)
-        t89 = T_10*t87 + t33
-        theta23r_s1e1_half_1 = (0.5)*np.abs(t89)
-        theta23r_s1e1_scale = theta23r_s1e1_half_0 + theta23r_s1e1_half_1
-        theta23r_s1e1_inv_scale = (1.0/(theta23r_s1e1_scale))
-        theta23r_s1e1_xs = t88*theta23r_s1e1_inv_scale
-        theta23r_s1e1_ys = -t89*theta23r_s1e1_inv_scale
-        theta23r_s1e1_norm = np.sqrt((theta23r_s1e1_xs*theta23r_s1e1_xs) + (theta23r_s1e1_ys*theta23r_s1e1_ys))
-        t90 = (1.0/(theta23r_s1e1_norm))
-        t91 = (theta23r_s1e1_scale > 0.0)
-        cos_theta23r_s1e1 = np.where(t91, t90*theta23r_s1e1_xs, 1.0)
-        sin_theta23r_s1e1 = np.where(t91, t90*theta23r_s1e1_ys, 0.0)
-        elbow_x_s1e1 = cos_theta1r_s1e1*wrist_0 + sin_theta1r_s1e1*wrist_1 - 0.37*sin_theta23r_s1e1
-        elbow_z_s1e1 = (0.37)*cos_theta23r_s1e1 + wrist_2
-        theta2r_s1e1_half_0 = (0.5)*np.abs(elbow_x_s1e1)
-        theta2r_s1e1_half_1 = (0.5)*np.abs(elbow_z_s1e1)
-        theta2r_s1e1_scale = theta2r_s1e1_half_0 + theta2r_s1e1_half_1
-        theta2r_s1e1_inv_scale = (1.0/(theta2r_s1e1_scale))
-        theta2r_s1e1_xs = elbow_x_s1e1*theta2r_s1e1_inv_scale
-        theta2r_s1e1_ys = elbow_z_s1e1*theta2r_s1e1_inv_scale
-        theta2r_s1e1_norm = np.sqrt((theta2r_s1e1_xs*theta2r_s1e1_xs) + (theta2r_s1e1_ys*theta2r_s1e1_ys))
-        t92 = (1.0/(theta2r_s1e1_norm))
-        t93 = (theta2r_s1e1_scale > 0.0)
-        cos_theta2r_s1e1 = np.where(t93, t92*theta2r_s1e1_xs, 1.0)
-        sin_theta2r_s1e1 = np.where(t93, t92*theta2r_s1e1_ys, 0.0)
-        cos_theta3r_s1e1 = cos_theta23r_s1e1*cos_theta2r_s1e1 + sin_theta23r_s1e1*sin_theta2r_s1e1
-        sin_theta3r_s1e1 = -cos_theta23r_s1e1*sin_theta2r_s1e1 + cos_theta2r_s1e1*sin_theta23r_s1e1
-        r35_02_s1e1 = T_10*sin_theta23r_s1e1 + cos_theta23r_s1e1*t85 + cos_theta23r_s1e1*t86
-        r35_22_s1e1 = T_2*sin_theta1r_s1e1 - T_6*cos_theta1r_s1e1
-        t94 = cos_theta1r_s1e1*sin_theta23r_s1e1
-        t95 = sin_theta1r_s1e1*sin_theta23r_s1e1
-        r35_10_s1e1 = cos_theta23r_s1e1*unit_axis_2 - t94*unit_axis_0 - t95*unit_axis_1
-        r35_11_s1e1 = -T_1*t94 - T_5*t95 + T_9*cos_theta23r_s1e1
-        r35_12_s1e1 = T_10*cos_theta23r_s1e1 - sin_theta23r_s1e1*t85 - sin_theta23r_s1e1*t86
-        theta[..., 0] = np.arctan2(sin_theta1r_s0e0, cos_theta1r_s0e0)
-        theta[..., 1] = np.arctan2(sin_theta2r_s0e0, cos_theta2r_s0e0)
-        theta[..., 2] = np.arctan2(sin_theta3r_s0e0, cos_theta3r_s0e0)
-        theta[..., 3] = np.arctan2(r35_02_s0e0, -r35_22_s0e0)
-        theta[..., 4] = np.arctan2(-r35_10_s0e0, -r35_11_s0e0)
-        branch[..., 0] = 4.0*np.where((r35_11_s0e0 > 0.0), 1.0, 0.0)
-        deviation[..., 0] = np.abs(r35_12_s0e0) + (3.225806451612903)*np.abs(cos_theta1r_s0e0*wrist_1 - sin_theta1r_s0e0*wrist_0) + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s0e0*elbow_x_s0e0) + (elbow_z_s0e0*elbow_z_s0e0)) - 0.31)
-        t96 = cos_theta1*sin_theta23p_s0e0
-        t97 = sin_theta1*sin_theta23p_s0e0
-        t98 = np.arctan2(np.abs(T_2*t96 + T_6*t97 - t15), np.abs(T_1*t96 + T_5*t97 - T_9*cos_theta23p_s0e0))
-        distance[..., 0] = t98
-        theta[..., 5] = np.arctan2(sin_theta1r_s1e0, cos_theta1r_s1e0)
-        theta[..., 6] = np.arctan2(sin_theta2r_s1e0, cos_theta2r_s1e0)
-        theta[..., 7] = np.arctan2(sin_theta3r_s1e0, cos_theta3r_s1e0)
-        theta[..., 8] = np.arctan2(r35_02_s1e0, -r35_22_s1e0)
-        theta[..., 9] = np.arctan2(-r35_10_s1e0, -r35_11_s1e0)
-        branch[..., 1] = 4.0*np.where((r35_11_s1e0 > 0.0), 1.0, 0.0) + 1.0
-        deviation[..., 1] = np.abs(r35_12_s1e0) + (3.225806451612903)*np.abs(cos_theta1r_s1e0*wrist_1 - sin_theta1r_s1e0*wrist_0) + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s1e0*elbow_x_s1e0) + (elbow_z_s1e0*elbow_z_s1e0)) - 0.31)
-        t99 = cos_theta1*sin_theta23p_s1e0
-        t100 = sin_theta1*sin_theta23p_s1e0
-        t101 = np.arctan2(np.abs(T_2*t99 + T_6*t100 + t42), np.abs(T_1*t99 + T_5*t100 + T_9*cos_theta23p_s1e0))
-        distance[..., 1] = t101
-        theta[..., 10] = np.arctan2(sin_theta1r_s0e1, cos_theta1r_s0e1)
-        theta[..., 11] = np.arctan2(sin_theta2r_s0e1, cos_theta2r_s0e1)
-        theta[..., 12] = np.arctan2(sin_theta3r_s0e1, cos_theta3r_s0e1)
-        theta[..., 13] = np.arctan2(r35_02_s0e1, -r35_22_s0e1)
-        theta[..., 14] = np.arctan2(-r35_10_s0e1, -r35_11_s0e1)
-        branch[..., 2] = 2.0*(2.0*np.where((r35_11_s0e1 > 0.0), 1.0, 0.0) + 1.0)
-        deviation[..., 2] = np.abs(r35_12_s0e1) + (3.225806451612903)*np.abs(cos_theta1r_s0e1*wrist_1 - sin_theta1r_s0e1*wrist_0) + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s0e1*elbow_x_s0e1) + (elbow_z_s0e1*elbow_z_s0e1)) - 0.31)
-        distance[..., 2] = t101
-        theta[..., 15] = np.arctan2(sin_theta1r_s1e1, cos_theta1r_s1e1)
-        theta[..., 16] = np.arctan2(sin_theta2r_s1e1, cos_theta2r_s1e1)
-        theta[..., 17] = np.arctan2(sin_theta3r_s1e1, cos_theta3r_s1e1)
-        theta[..., 18] = np.arctan2(r35_02_s1e1, -r35_22_s1e1)
-        theta[..., 19] = np.arctan2(-r35_10_s1e1, -r35_11_s1e1)
-        branch[..., 3] = 4.0*np.where((r35_11_s1e1 > 0.0), 1.0, 0.0) + 3.0
-        deviation[..., 3] = np.abs(r35_12_s1e1) + (3.225806451612903)*np.abs(cos_theta1r_s1e1*wrist_1 - sin_theta1r_s1e1*wrist_0) + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s1e1*elbow_x_s1e1) + (elbow_z_s1e1*elbow_z_s1e1)) - 0.31)
-        distance[..., 3] = t98
-    theta[status != OK] = np.nan
-    branch[status != OK] = np.nan
-    deviation[status != OK] = np.nan
-    distance[status != OK] = np.nan
+    (T,), batch, status = _inputs(("T", T, 16))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    T_all = T.reshape(size, 16)
+    T_work = np.empty((16, min(size, _CHUNK)))
+    theta_all = np.empty((size, 20))
+    theta_work = np.empty((20, min(size, _CHUNK)))
+    branch_all = np.empty((size, 4))
+    branch_work = np.empty((4, min(size, _CHUNK)))
+    deviation_all = np.empty((size, 4))
+    deviation_work = np.empty((4, min(size, _CHUNK)))
+    distance_all = np.empty((size, 4))
+    distance_work = np.empty((4, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            T = T_work[:, :stop - start]
+            np.copyto(T, T_all[start:stop].T)
+            theta = theta_work[:, :stop - start].T
+            branch = branch_work[:, :stop - start].T
+            deviation = deviation_work[:, :stop - start].T
+            distance = distance_work[:, :stop - start].T
+        else:
+            T = T_all[start]
+            theta = theta_all[start]
+            branch = branch_all[start]
+            deviation = deviation_all[start]
+            distance = distance_all[start]
+        T_0 = T[0]
+        T_1 = T[1]
+        T_2 = T[2]
+        T_3 = T[3]
+        T_4 = T[4]
+        T_5 = T[5]
+        T_6 = T[6]
+        T_7 = T[7]
+        T_8 = T[8]
+        T_9 = T[9]
+        T_10 = T[10]
+        T_11 = T[11]
+        T_12 = T[12]
+        T_13 = T[13]
+        T_14 = T[14]
+        T_15 = T[15]
+        with np.errstate(all="ignore"):
+            axis_quarter_0 = (0.25)*np.abs(T_0)
+            axis_quarter_1 = (0.25)*np.abs(T_4)
+            axis_quarter_2 = (0.25)*np.abs(T_8)
+            axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
+            _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
+            axis_inv_scale = (1.0/(axis_scale))
+            axis_scaled_0 = T_0*axis_inv_scale
+            axis_scaled_1 = T_4*axis_inv_scale
+            axis_scaled_2 = T_8*axis_inv_scale
+            axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+                + (axis_scaled_2*axis_scaled_2))
+            axis_inv_norm = (1.0/(axis_norm))
+            unit_axis_0 = axis_inv_norm*axis_scaled_0
+            unit_axis_1 = axis_inv_norm*axis_scaled_1
+            unit_axis_2 = axis_inv_norm*axis_scaled_2
+            wrist_0 = T_3 - 0.14*unit_axis_0
+            wrist_1 = T_7 - 0.14*unit_axis_1
+            wrist_2 = T_11 - 0.14*unit_axis_2
+            theta1_half_0 = (0.5)*np.abs(wrist_0)
+            theta1_half_1 = (0.5)*np.abs(wrist_1)
+            theta1_scale = theta1_half_0 + theta1_half_1
+            theta1_inv_scale = (1.0/(theta1_scale))
+            theta1_xs = theta1_inv_scale*wrist_0
+            theta1_ys = theta1_inv_scale*wrist_1
+            theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
+            t0 = (1.0/(theta1_norm))
+            t1 = (theta1_scale > 0.0)
+            cos_theta1 = np.where(t1, t0*theta1_xs, 1.0)
+            sin_theta1 = np.where(t1, t0*theta1_ys, 0.0)
+            wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
+            root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+            _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
+            root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
+            cos_theta3_0 = (4.3591979075850045)*root_theta3
+            sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
+            t2 = (1.0/(det_theta2_s0e0))
+            t3 = t2*wrist_2
+            t4 = (0.37)*t3
+            t5 = cos_theta3_0*t4
+            t6 = (0.31)*t2
+            t7 = cos_theta1*wrist_0
+            t8 = sin_theta1*wrist_1
+            t9 = (0.37)*t2
+            t10 = sin_theta3_0*t9
+            t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8
+            cos_theta2_s0e0 = t11 - t5
+            t12 = cos_theta3_0*t9
+            t13 = t12*t7 + t12*t8
+            sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+            cos_theta2_s0e1 = t11 + t5
+            sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+            cos_theta23p_s0e0 = cos_theta2_s0e0*cos_theta3_0 - sin_theta2_s0e0*sin_theta3_0
+            sin_theta23p_s0e0 = cos_theta2_s0e0*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e0
+            t14 = (T_2*T_2)
+            t15 = (sin_theta23p_s0e0*sin_theta23p_s0e0)
+            t16 = (T_6*T_6)
+            r2_shoulder_s0e0 = t14*t15 + t15*t16
+            t17 = (T_10*T_10)
+            disc_shoulder_s0e0 = -(cos_theta23p_s0e0*cos_theta23p_s0e0)*t17 + r2_shoulder_s0e0
+            root_shoulder_s0e0 = np.where((disc_shoulder_s0e0 > 0.0), np.sqrt(disc_shoulder_s0e0),
+                0.0)
+            t18 = np.abs(cos_theta3_0)
+            weight_shoulder_s0e0 = np.where((r2_shoulder_s0e0 > 0.0),
+                root_shoulder_s0e0*t18/r2_shoulder_s0e0, 0.0)
+            t19 = T_6*weight_shoulder_s0e0
+            t20 = root_shoulder_s0e0*sin_theta23p_s0e0
+            t21 = t19*t20
+            t22 = T_2*weight_shoulder_s0e0
+            t23 = T_10*sin_theta23p_s0e0
+            t24 = cos_theta23p_s0e0*t23
+            t25 = t22*t24
+            shoulder_root0_x_s0e0 = t21 + t25
+            shoulder_root1_x_s0e0 = -t21 + t25
+            t26 = t20*t22
+            t27 = t19*t24
+            shoulder_root0_y_s0e0 = -t26 + t27
+            shoulder_root1_y_s0e0 = t26 + t27
+            t28 = (cos_theta1*shoulder_root0_x_s0e0 + shoulder_root0_y_s0e0*sin_theta1
+                >= cos_theta1*shoulder_root1_x_s0e0 + shoulder_root1_y_s0e0*sin_theta1)
+            t29 = np.where(t28, shoulder_root0_x_s0e0, shoulder_root1_x_s0e0)
+            t30 = (2.220446049250313e-16)*cos_theta1
+            t31 = (1.4705882352941178)*wrist_0
+            t32 = t30 + t31
+            theta1r_s0e0_half_0 = (0.5)*np.abs(t29 + t32)
+            t33 = np.where(t28, shoulder_root0_y_s0e0, shoulder_root1_y_s0e0)
+            t34 = (2.220446049250313e-16)*sin_theta1
+            t35 = (1.4705882352941178)*wrist_1
+            t36 = t34 + t35
+            theta1r_s0e0_half_1 = (0.5)*np.abs(t33 + t36)
+            theta1r_s0e0_scale = theta1r_s0e0_half_0 + theta1r_s0e0_half_1
+            theta1r_s0e0_inv_scale = (1.0/(theta1r_s0e0_scale))
+            theta1r_s0e0_xs = (t29*theta1r_s0e0_inv_scale + t30*theta1r_s0e0_inv_scale
+                + t31*theta1r_s0e0_inv_scale)
+            theta1r_s0e0_ys = (t33*theta1r_s0e0_inv_scale + t34*theta1r_s0e0_inv_scale
+                + t35*theta1r_s0e0_inv_scale)
+            theta1r_s0e0_norm = np.sqrt((theta1r_s0e0_xs*theta1r_s0e0_xs)
+                + (theta1r_s0e0_ys*theta1r_s0e0_ys))
+            t37 = (1.0/(theta1r_s0e0_norm))
+            t38 = (theta1r_s0e0_scale > 0.0)
+            cos_theta1r_s0e0 = np.where(t38, t37*theta1r_s0e0_xs, 1.0)
+            sin_theta1r_s0e0 = np.where(t38, t37*theta1r_s0e0_ys, 0.0)
+            t39 = T_2*cos_theta1r_s0e0
+            t40 = T_6*sin_theta1r_s0e0
+            orient23_x_s0e0 = -t39 - t40
+            t41 = np.where((cos_theta23p_s0e0*orient23_x_s0e0 - t23 >= 0.0), 1.0, -1.0)
+            t42 = orient23_x_s0e0*t41
+            t43 = (1.4901161193847656e-08)*cos_theta23p_s0e0
+            t44 = cos_theta23p_s0e0*t18
+            t45 = t43 + t44
+            theta23r_s0e0_half_0 = (0.5)*np.abs(t42 + t45)
+            t46 = T_10*t41
+            t47 = (1.4901161193847656e-08)*sin_theta23p_s0e0
+            t48 = sin_theta23p_s0e0*t18
+            t49 = t47 + t48
+            theta23r_s0e0_half_1 = (0.5)*np.abs(t46 - t49)
+            theta23r_s0e0_scale = theta23r_s0e0_half_0 + theta23r_s0e0_half_1
+            theta23r_s0e0_inv_scale = (1.0/(theta23r_s0e0_scale))
+            theta23r_s0e0_xs = (t42*theta23r_s0e0_inv_scale + t43*theta23r_s0e0_inv_scale
+                + t44*theta23r_s0e0_inv_scale)
+            theta23r_s0e0_ys = (-t46*theta23r_s0e0_inv_scale + t47*theta23r_s0e0_inv_scale
+                + t48*theta23r_s0e0_inv_scale)
+            theta23r_s0e0_norm = np.sqrt((theta23r_s0e0_xs*theta23r_s0e0_xs)
+                + (theta23r_s0e0_ys*theta23r_s0e0_ys))
+            t50 = (1.0/(theta23r_s0e0_norm))
+            t51 = (theta23r_s0e0_scale > 0.0)
+            cos_theta23r_s0e0 = np.where(t51, t50*theta23r_s0e0_xs, 1.0)
+            sin_theta23r_s0e0 = np.where(t51, t50*theta23r_s0e0_ys, 0.0)
+            elbow_x_s0e0 = (cos_theta1r_s0e0*wrist_0 + sin_theta1r_s0e0*wrist_1
+                - 0.37*sin_theta23r_s0e0)
+            elbow_z_s0e0 = (0.37)*cos_theta23r_s0e0 + wrist_2
+            theta2r_s0e0_half_0 = (0.5)*np.abs(elbow_x_s0e0)
+            theta2r_s0e0_half_1 = (0.5)*np.abs(elbow_z_s0e0)
+            theta2r_s0e0_scale = theta2r_s0e0_half_0 + theta2r_s0e0_half_1
+            theta2r_s0e0_inv_scale = (1.0/(theta2r_s0e0_scale))
+            theta2r_s0e0_xs = elbow_x_s0e0*theta2r_s0e0_inv_scale
+            theta2r_s0e0_ys = elbow_z_s0e0*theta2r_s0e0_inv_scale
+            theta2r_s0e0_norm = np.sqrt((theta2r_s0e0_xs*theta2r_s0e0_xs)
+                + (theta2r_s0e0_ys*theta2r_s0e0_ys))
+            t52 = (1.0/(theta2r_s0e0_norm))
+            t53 = (theta2r_s0e0_scale > 0.0)
+            cos_theta2r_s0e0 = np.where(t53, t52*theta2r_s0e0_xs, 1.0)
+            sin_theta2r_s0e0 = np.where(t53, t52*theta2r_s0e0_ys, 0.0)
+            cos_theta3r_s0e0 = (cos_theta23r_s0e0*cos_theta2r_s0e0
+                + sin_theta23r_s0e0*sin_theta2r_s0e0)
+            sin_theta3r_s0e0 = (-cos_theta23r_s0e0*sin_theta2r_s0e0
+                + cos_theta2r_s0e0*sin_theta23r_s0e0)
+            r35_02_s0e0 = T_10*sin_theta23r_s0e0 + cos_theta23r_s0e0*t39 + cos_theta23r_s0e0*t40
+            r35_22_s0e0 = T_2*sin_theta1r_s0e0 - T_6*cos_theta1r_s0e0
+            t54 = cos_theta1r_s0e0*sin_theta23r_s0e0
+            t55 = sin_theta1r_s0e0*sin_theta23r_s0e0
+            r35_10_s0e0 = cos_theta23r_s0e0*unit_axis_2 - t54*unit_axis_0 - t55*unit_axis_1
+            r35_11_s0e0 = -T_1*t54 - T_5*t55 + T_9*cos_theta23r_s0e0
+            r35_12_s0e0 = T_10*cos_theta23r_s0e0 - sin_theta23r_s0e0*t39 - sin_theta23r_s0e0*t40
+            cos_theta23p_s1e0 = -cos_theta2_s0e1*cos_theta3_0 - sin_theta2_s0e1*sin_theta3_0
+            sin_theta23p_s1e0 = -cos_theta2_s0e1*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e1
+            t56 = (sin_theta23p_s1e0*sin_theta23p_s1e0)
+            r2_shoulder_s1e0 = t14*t56 + t16*t56
+            disc_shoulder_s1e0 = -(cos_theta23p_s1e0*cos_theta23p_s1e0)*t17 + r2_shoulder_s1e0
+            root_shoulder_s1e0 = np.where((disc_shoulder_s1e0 > 0.0), np.sqrt(disc_shoulder_s1e0),
+                0.0)
+            weight_shoulder_s1e0 = np.where((r2_shoulder_s1e0 > 0.0),
+                root_shoulder_s1e0*t18/r2_shoulder_s1e0, 0.0)
+            t57 = T_6*weight_shoulder_s1e0
+            t58 = root_shoulder_s1e0*sin_theta23p_s1e0
+            t59 = t57*t58
+            t60 = T_2*weight_shoulder_s1e0
+            t61 = T_10*sin_theta23p_s1e0
+            t62 = cos_theta23p_s1e0*t61
+            t63 = t60*t62
+            shoulder_root0_x_s1e0 = t59 + t63
+            shoulder_root1_x_s1e0 = -t59 + t63
+            t64 = t58*t60
+            t65 = t57*t62
+            shoulder_root0_y_s1e0 = -t64 + t65
+            shoulder_root1_y_s1e0 = t64 + t65
+            t66 = (cos_theta1*shoulder_root0_x_s1e0 + shoulder_root0_y_s1e0*sin_theta1
+                <= cos_theta1*shoulder_root1_x_s1e0 + shoulder_root1_y_s1e0*sin_theta1)
+            t67 = np.where(t66, shoulder_root0_x_s1e0, shoulder_root1_x_s1e0)
+            theta1r_s1e0_half_0 = (0.5)*np.abs(t32 - t67)
+            t68 = np.where(t66, shoulder_root0_y_s1e0, shoulder_root1_y_s1e0)
+            theta1r_s1e0_half_1 = (0.5)*np.abs(t36 - t68)
+            theta1r_s1e0_scale = theta1r_s1e0_half_0 + theta1r_s1e0_half_1
+            theta1r_s1e0_inv_scale = (1.0/(theta1r_s1e0_scale))
+            theta1r_s1e0_xs = (-t30*theta1r_s1e0_inv_scale - t31*theta1r_s1e0_inv_scale
+                + t67*theta1r_s1e0_inv_scale)
+            theta1r_s1e0_ys = (-t34*theta1r_s1e0_inv_scale - t35*theta1r_s1e0_inv_scale
+                + t68*theta1r_s1e0_inv_scale)
+            theta1r_s1e0_norm = np.sqrt((theta1r_s1e0_xs*theta1r_s1e0_xs)
+                + (theta1r_s1e0_ys*theta1r_s1e0_ys))
+            t69 = (1.0/(theta1r_s1e0_norm))
+            t70 = (theta1r_s1e0_scale > 0.0)
+            cos_theta1r_s1e0 = np.where(t70, t69*theta1r_s1e0_xs, 1.0)
+            sin_theta1r_s1e0 = np.where(t70, t69*theta1r_s1e0_ys, 0.0)
+            t71 = T_2*cos_theta1r_s1e0
+            t72 = T_6*sin_theta1r_s1e0
+            orient23_x_s1e0 = -t71 - t72
+            t73 = np.where((cos_theta23p_s1e0*orient23_x_s1e0 - t61 >= 0.0), 1.0, -1.0)
+            t74 = orient23_x_s1e0*t73
+            t75 = (1.4901161193847656e-08)*cos_theta23p_s1e0
+            t76 = cos_theta23p_s1e0*t18
+            t77 = t75 + t76
+            theta23r_s1e0_half_0 = (0.5)*np.abs(t74 + t77)
+            t78 = T_10*t73
+            t79 = (1.4901161193847656e-08)*sin_theta23p_s1e0
+            t80 = sin_theta23p_s1e0*t18
+            t81 = t79 + t80
+            theta23r_s1e0_half_1 = (0.5)*np.abs(t78 - t81)
+            theta23r_s1e0_scale = theta23r_s1e0_half_0 + theta23r_s1e0_half_1
+            theta23r_s1e0_inv_scale = (1.0/(theta23r_s1e0_scale))
+            theta23r_s1e0_xs = (t74*theta23r_s1e0_inv_scale + t75*theta23r_s1e0_inv_scale
+                + t76*theta23r_s1e0_inv_scale)
+            theta23r_s1e0_ys = (-t78*theta23r_s1e0_inv_scale + t79*theta23r_s1e0_inv_scale
+                + t80*theta23r_s1e0_inv_scale)
+            theta23r_s1e0_norm = np.sqrt((theta23r_s1e0_xs*theta23r_s1e0_xs)
+                + (theta23r_s1e0_ys*theta23r_s1e0_ys))
+            t82 = (1.0/(theta23r_s1e0_norm))
+            t83 = (theta23r_s1e0_scale > 0.0)
+            cos_theta23r_s1e0 = np.where(t83, t82*theta23r_s1e0_xs, 1.0)
+            sin_theta23r_s1e0 = np.where(t83, t82*theta23r_s1e0_ys, 0.0)
+            elbow_x_s1e0 = (cos_theta1r_s1e0*wrist_0 + sin_theta1r_s1e0*wrist_1
+                - 0.37*sin_theta23r_s1e0)
+            elbow_z_s1e0 = (0.37)*cos_theta23r_s1e0 + wrist_2
+            theta2r_s1e0_half_0 = (0.5)*np.abs(elbow_x_s1e0)
+            theta2r_s1e0_half_1 = (0.5)*np.abs(elbow_z_s1e0)
+            theta2r_s1e0_scale = theta2r_s1e0_half_0 + theta2r_s1e0_half_1
+            theta2r_s1e0_inv_scale = (1.0/(theta2r_s1e0_scale))
+            theta2r_s1e0_xs = elbow_x_s1e0*theta2r_s1e0_inv_scale
+            theta2r_s1e0_ys = elbow_z_s1e0*theta2r_s1e0_inv_scale
+            theta2r_s1e0_norm = np.sqrt((theta2r_s1e0_xs*theta2r_s1e0_xs)
+                + (theta2r_s1e0_ys*theta2r_s1e0_ys))
+            t84 = (1.0/(theta2r_s1e0_norm))
+            t85 = (theta2r_s1e0_scale > 0.0)
+            cos_theta2r_s1e0 = np.where(t85, t84*theta2r_s1e0_xs, 1.0)
+            sin_theta2r_s1e0 = np.where(t85, t84*theta2r_s1e0_ys, 0.0)
+            cos_theta3r_s1e0 = (cos_theta23r_s1e0*cos_theta2r_s1e0
+                + sin_theta23r_s1e0*sin_theta2r_s1e0)
+            sin_theta3r_s1e0 = (-cos_theta23r_s1e0*sin_theta2r_s1e0
+                + cos_theta2r_s1e0*sin_theta23r_s1e0)
+            r35_02_s1e0 = T_10*sin_theta23r_s1e0 + cos_theta23r_s1e0*t71 + cos_theta23r_s1e0*t72
+            r35_22_s1e0 = T_2*sin_theta1r_s1e0 - T_6*cos_theta1r_s1e0
+            t86 = cos_theta1r_s1e0*sin_theta23r_s1e0
+            t87 = sin_theta1r_s1e0*sin_theta23r_s1e0
+            r35_10_s1e0 = cos_theta23r_s1e0*unit_axis_2 - t86*unit_axis_0 - t87*unit_axis_1
+            r35_11_s1e0 = -T_1*t86 - T_5*t87 + T_9*cos_theta23r_s1e0
+            r35_12_s1e0 = T_10*cos_theta23r_s1e0 - sin_theta23r_s1e0*t71 - sin_theta23r_s1e0*t72
+            t88 = np.where(t66, -shoulder_root0_x_s1e0, -shoulder_root1_x_s1e0)
+            theta1r_s0e1_half_0 = (0.5)*np.abs(t32 + t88)
+            t89 = np.where(t66, -shoulder_root0_y_s1e0, -shoulder_root1_y_s1e0)
+            theta1r_s0e1_half_1 = (0.5)*np.abs(t36 + t89)
+            theta1r_s0e1_scale = theta1r_s0e1_half_0 + theta1r_s0e1_half_1
+            theta1r_s0e1_inv_scale = (1.0/(theta1r_s0e1_scale))
+            theta1r_s0e1_xs = (t30*theta1r_s0e1_inv_scale + t31*theta1r_s0e1_inv_scale
+                + t88*theta1r_s0e1_inv_scale)
+            theta1r_s0e1_ys = (t34*theta1r_s0e1_inv_scale + t35*theta1r_s0e1_inv_scale
+                + t89*theta1r_s0e1_inv_scale)
+            theta1r_s0e1_norm = np.sqrt((theta1r_s0e1_xs*theta1r_s0e1_xs)
+                + (theta1r_s0e1_ys*theta1r_s0e1_ys))
+            t90 = (1.0/(theta1r_s0e1_norm))
+            t91 = (theta1r_s0e1_scale > 0.0)
+            cos_theta1r_s0e1 = np.where(t91, t90*theta1r_s0e1_xs, 1.0)
+            sin_theta1r_s0e1 = np.where(t91, t90*theta1r_s0e1_ys, 0.0)
+            t92 = T_2*cos_theta1r_s0e1
+            t93 = T_6*sin_theta1r_s0e1
+            orient23_x_s0e1 = -t92 - t93
+            t94 = np.where((cos_theta23p_s1e0*orient23_x_s0e1 + t61 >= 0.0), 1.0, -1.0)
+            t95 = orient23_x_s0e1*t94
+            theta23r_s0e1_half_0 = (0.5)*np.abs(t77 + t95)
+            t96 = T_10*t94
+            theta23r_s0e1_half_1 = (0.5)*np.abs(t81 + t96)
+            theta23r_s0e1_scale = theta23r_s0e1_half_0 + theta23r_s0e1_half_1
+            theta23r_s0e1_inv_scale = (1.0/(theta23r_s0e1_scale))
+            theta23r_s0e1_xs = (t75*theta23r_s0e1_inv_scale + t76*theta23r_s0e1_inv_scale
+                + t95*theta23r_s0e1_inv_scale)
+            theta23r_s0e1_ys = (-t79*theta23r_s0e1_inv_scale - t80*theta23r_s0e1_inv_scale
+                - t96*theta23r_s0e1_inv_scale)
+            theta23r_s0e1_norm = np.sqrt((theta23r_s0e1_xs*theta23r_s0e1_xs)
+                + (theta23r_s0e1_ys*theta23r_s0e1_ys))
+            t97 = (1.0/(theta23r_s0e1_norm))
+            t98 = (theta23r_s0e1_scale > 0.0)
+            cos_theta23r_s0e1 = np.where(t98, t97*theta23r_s0e1_xs, 1.0)
+            sin_theta23r_s0e1 = np.where(t98, t97*theta23r_s0e1_ys, 0.0)
+            elbow_x_s0e1 = (cos_theta1r_s0e1*wrist_0 + sin_theta1r_s0e1*wrist_1
+                - 0.37*sin_theta23r_s0e1)
+            elbow_z_s0e1 = (0.37)*cos_theta23r_s0e1 + wrist_2
+            theta2r_s0e1_half_0 = (0.5)*np.abs(elbow_x_s0e1)
+            theta2r_s0e1_half_1 = (0.5)*np.abs(elbow_z_s0e1)
+            theta2r_s0e1_scale = theta2r_s0e1_half_0 + theta2r_s0e1_half_1
+            theta2r_s0e1_inv_scale = (1.0/(theta2r_s0e1_scale))
+            theta2r_s0e1_xs = elbow_x_s0e1*theta2r_s0e1_inv_scale
+            theta2r_s0e1_ys = elbow_z_s0e1*theta2r_s0e1_inv_scale
+            theta2r_s0e1_norm = np.sqrt((theta2r_s0e1_xs*theta2r_s0e1_xs)
+                + (theta2r_s0e1_ys*theta2r_s0e1_ys))
+            t99 = (1.0/(theta2r_s0e1_norm))
+            t100 = (theta2r_s0e1_scale > 0.0)
+            cos_theta2r_s0e1 = np.where(t100, t99*theta2r_s0e1_xs, 1.0)
+            sin_theta2r_s0e1 = np.where(t100, t99*theta2r_s0e1_ys, 0.0)
+            cos_theta3r_s0e1 = (cos_theta23r_s0e1*cos_theta2r_s0e1
+                + sin_theta23r_s0e1*sin_theta2r_s0e1)
+            sin_theta3r_s0e1 = (-cos_theta23r_s0e1*sin_theta2r_s0e1
+                + cos_theta2r_s0e1*sin_theta23r_s0e1)
+            r35_02_s0e1 = T_10*sin_theta23r_s0e1 + cos_theta23r_s0e1*t92 + cos_theta23r_s0e1*t93
+            r35_22_s0e1 = T_2*sin_theta1r_s0e1 - T_6*cos_theta1r_s0e1
+            t101 = cos_theta1r_s0e1*sin_theta23r_s0e1
+            t102 = sin_theta1r_s0e1*sin_theta23r_s0e1
+            r35_10_s0e1 = cos_theta23r_s0e1*unit_axis_2 - t101*unit_axis_0 - t102*unit_axis_1
+            r35_11_s0e1 = -T_1*t101 - T_5*t102 + T_9*cos_theta23r_s0e1
+            r35_12_s0e1 = T_10*cos_theta23r_s0e1 - sin_theta23r_s0e1*t92 - sin_theta23r_s0e1*t93
+            t103 = np.where(t28, -shoulder_root0_x_s0e0, -shoulder_root1_x_s0e0)
+            theta1r_s1e1_half_0 = (0.5)*np.abs(t103 - t32)
+            t104 = np.where(t28, -shoulder_root0_y_s0e0, -shoulder_root1_y_s0e0)
+            theta1r_s1e1_half_1 = (0.5)*np.abs(t104 - t36)
+            theta1r_s1e1_scale = theta1r_s1e1_half_0 + theta1r_s1e1_half_1
+            theta1r_s1e1_inv_scale = (1.0/(theta1r_s1e1_scale))
+            theta1r_s1e1_xs = (t103*theta1r_s1e1_inv_scale - t30*theta1r_s1e1_inv_scale
+                - t31*theta1r_s1e1_inv_scale)
+            theta1r_s1e1_ys = (t104*theta1r_s1e1_inv_scale - t34*theta1r_s1e1_inv_scale
+                - t35*theta1r_s1e1_inv_scale)
+            theta1r_s1e1_norm = np.sqrt((theta1r_s1e1_xs*theta1r_s1e1_xs)
+                + (theta1r_s1e1_ys*theta1r_s1e1_ys))
+            t105 = (1.0/(theta1r_s1e1_norm))
+            t106 = (theta1r_s1e1_scale > 0.0)
+            cos_theta1r_s1e1 = np.where(t106, t105*theta1r_s1e1_xs, 1.0)
+            sin_theta1r_s1e1 = np.where(t106, t105*theta1r_s1e1_ys, 0.0)
+            t107 = T_2*cos_theta1r_s1e1
+            t108 = T_6*sin_theta1r_s1e1
+            orient23_x_s1e1 = -t107 - t108
+            t109 = np.where((cos_theta23p_s0e0*orient23_x_s1e1 + t23 >= 0.0), 1.0, -1.0)
+            t110 = orient23_x_s1e1*t109
+            theta23r_s1e1_half_0 = (0.5)*np.abs(t110 + t45)
+            t111 = T_10*t109
+            theta23r_s1e1_half_1 = (0.5)*np.abs(t111 + t49)
+            theta23r_s1e1_scale = theta23r_s1e1_half_0 + theta23r_s1e1_half_1
+            theta23r_s1e1_inv_scale = (1.0/(theta23r_s1e1_scale))
+            theta23r_s1e1_xs = (t110*theta23r_s1e1_inv_scale + t43*theta23r_s1e1_inv_scale
+                + t44*theta23r_s1e1_inv_scale)
+            theta23r_s1e1_ys = (-t111*theta23r_s1e1_inv_scale - t47*theta23r_s1e1_inv_scale
+                - t48*theta23r_s1e1_inv_scale)
+            theta23r_s1e1_norm = np.sqrt((theta23r_s1e1_xs*theta23r_s1e1_xs)
+                + (theta23r_s1e1_ys*theta23r_s1e1_ys))
+            t112 = (1.0/(theta23r_s1e1_norm))
+            t113 = (theta23r_s1e1_scale > 0.0)
+            cos_theta23r_s1e1 = np.where(t113, t112*theta23r_s1e1_xs, 1.0)
+            sin_theta23r_s1e1 = np.where(t113, t112*theta23r_s1e1_ys, 0.0)
+            elbow_x_s1e1 = (cos_theta1r_s1e1*wrist_0 + sin_theta1r_s1e1*wrist_1
+                - 0.37*sin_theta23r_s1e1)
+            elbow_z_s1e1 = (0.37)*cos_theta23r_s1e1 + wrist_2
+            theta2r_s1e1_half_0 = (0.5)*np.abs(elbow_x_s1e1)
+            theta2r_s1e1_half_1 = (0.5)*np.abs(elbow_z_s1e1)
+            theta2r_s1e1_scale = theta2r_s1e1_half_0 + theta2r_s1e1_half_1
+            theta2r_s1e1_inv_scale = (1.0/(theta2r_s1e1_scale))
+            theta2r_s1e1_xs = elbow_x_s1e1*theta2r_s1e1_inv_scale
+            theta2r_s1e1_ys = elbow_z_s1e1*theta2r_s1e1_inv_scale
+            theta2r_s1e1_norm = np.sqrt((theta2r_s1e1_xs*theta2r_s1e1_xs)
+                + (theta2r_s1e1_ys*theta2r_s1e1_ys))
+            t114 = (1.0/(theta2r_s1e1_norm))
+            t115 = (theta2r_s1e1_scale > 0.0)
+            cos_theta2r_s1e1 = np.where(t115, t114*theta2r_s1e1_xs, 1.0)
+            sin_theta2r_s1e1 = np.where(t115, t114*theta2r_s1e1_ys, 0.0)
+            cos_theta3r_s1e1 = (cos_theta23r_s1e1*cos_theta2r_s1e1
+                + sin_theta23r_s1e1*sin_theta2r_s1e1)
+            sin_theta3r_s1e1 = (-cos_theta23r_s1e1*sin_theta2r_s1e1
+                + cos_theta2r_s1e1*sin_theta23r_s1e1)
+            r35_02_s1e1 = T_10*sin_theta23r_s1e1 + cos_theta23r_s1e1*t107 + cos_theta23r_s1e1*t108
+            r35_22_s1e1 = T_2*sin_theta1r_s1e1 - T_6*cos_theta1r_s1e1
+            t116 = cos_theta1r_s1e1*sin_theta23r_s1e1
+            t117 = sin_theta1r_s1e1*sin_theta23r_s1e1
+            r35_10_s1e1 = cos_theta23r_s1e1*unit_axis_2 - t116*unit_axis_0 - t117*unit_axis_1
+            r35_11_s1e1 = -T_1*t116 - T_5*t117 + T_9*cos_theta23r_s1e1
+            r35_12_s1e1 = T_10*cos_theta23r_s1e1 - sin_theta23r_s1e1*t107 - sin_theta23r_s1e1*t108
+            theta[..., 0] = np.arctan2(sin_theta1r_s0e0, cos_theta1r_s0e0)
+            theta[..., 1] = np.arctan2(sin_theta2r_s0e0, cos_theta2r_s0e0)
+            theta[..., 2] = np.arctan2(sin_theta3r_s0e0, cos_theta3r_s0e0)
+            theta[..., 3] = np.arctan2(r35_02_s0e0, -r35_22_s0e0)
+            theta[..., 4] = np.arctan2(-r35_10_s0e0, -r35_11_s0e0)
+            branch[..., 0] = 4.0*np.where((r35_11_s0e0 > 0.0), 1.0, 0.0)
+            deviation[..., 0] = (np.abs(r35_12_s0e0)
+                + (3.225806451612903)*np.abs(cos_theta1r_s0e0*wrist_1 - sin_theta1r_s0e0*wrist_0)
+                + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s0e0*elbow_x_s0e0)
+                + (elbow_z_s0e0*elbow_z_s0e0)) - 0.31))
+            t118 = cos_theta1*sin_theta23p_s0e0
+            t119 = sin_theta1*sin_theta23p_s0e0
+            t120 = np.arctan2(np.abs(-T_10*cos_theta23p_s0e0 + T_2*t118 + T_6*t119),
+                np.abs(T_1*t118 + T_5*t119 - T_9*cos_theta23p_s0e0))
+            distance[..., 0] = t120
+            theta[..., 5] = np.arctan2(sin_theta1r_s1e0, cos_theta1r_s1e0)
+            theta[..., 6] = np.arctan2(sin_theta2r_s1e0, cos_theta2r_s1e0)
+            theta[..., 7] = np.arctan2(sin_theta3r_s1e0, cos_theta3r_s1e0)
+            theta[..., 8] = np.arctan2(r35_02_s1e0, -r35_22_s1e0)
+            theta[..., 9] = np.arctan2(-r35_10_s1e0, -r35_11_s1e0)
+            branch[..., 1] = 4.0*np.where((r35_11_s1e0 > 0.0), 1.0, 0.0) + 1.0
+            deviation[..., 1] = (np.abs(r35_12_s1e0)
+                + (3.225806451612903)*np.abs(cos_theta1r_s1e0*wrist_1 - sin_theta1r_s1e0*wrist_0)
+                + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s1e0*elbow_x_s1e0)
+                + (elbow_z_s1e0*elbow_z_s1e0)) - 0.31))
+            t121 = cos_theta1*sin_theta23p_s1e0
+            t122 = sin_theta1*sin_theta23p_s1e0
+            t123 = np.arctan2(np.abs(T_10*cos_theta23p_s1e0 + T_2*t121 + T_6*t122),
+                np.abs(T_1*t121 + T_5*t122 + T_9*cos_theta23p_s1e0))
+            distance[..., 1] = t123
+            theta[..., 10] = np.arctan2(sin_theta1r_s0e1, cos_theta1r_s0e1)
+            theta[..., 11] = np.arctan2(sin_theta2r_s0e1, cos_theta2r_s0e1)
+            theta[..., 12] = np.arctan2(sin_theta3r_s0e1, cos_theta3r_s0e1)
+            theta[..., 13] = np.arctan2(r35_02_s0e1, -r35_22_s0e1)
+            theta[..., 14] = np.arctan2(-r35_10_s0e1, -r35_11_s0e1)
+            branch[..., 2] = 4.0*np.where((r35_11_s0e1 > 0.0), 1.0, 0.0) + 2.0
+            deviation[..., 2] = (np.abs(r35_12_s0e1)
+                + (3.225806451612903)*np.abs(cos_theta1r_s0e1*wrist_1 - sin_theta1r_s0e1*wrist_0)
+                + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s0e1*elbow_x_s0e1)
+                + (elbow_z_s0e1*elbow_z_s0e1)) - 0.31))
+            distance[..., 2] = t123
+            theta[..., 15] = np.arctan2(sin_theta1r_s1e1, cos_theta1r_s1e1)
+            theta[..., 16] = np.arctan2(sin_theta2r_s1e1, cos_theta2r_s1e1)
+            theta[..., 17] = np.arctan2(sin_theta3r_s1e1, cos_theta3r_s1e1)
+            theta[..., 18] = np.arctan2(r35_02_s1e1, -r35_22_s1e1)
+            theta[..., 19] = np.arctan2(-r35_10_s1e1, -r35_11_s1e1)
+            branch[..., 3] = 4.0*np.where((r35_11_s1e1 > 0.0), 1.0, 0.0) + 3.0
+            deviation[..., 3] = (np.abs(r35_12_s1e1)
+                + (3.225806451612903)*np.abs(cos_theta1r_s1e1*wrist_1 - sin_theta1r_s1e1*wrist_0)
+                + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s1e1*elbow_x_s1e1)
+                + (elbow_z_s1e1*elbow_z_s1e1)) - 0.31))
+            distance[..., 3] = t120
+        if stop - start > 1:
+            theta_all[start:stop] = theta
+            branch_all[start:stop] = branch
+            deviation_all[start:stop] = deviation
+            distance_all[start:stop] = distance
+    failed = status_all != OK
+    if failed.any():
+        theta_all[failed] = np.nan
+        branch_all[failed] = np.nan
+        deviation_all[failed] = np.nan
+        distance_all[failed] = np.nan
+    theta = theta_all
+    branch = branch_all
+    deviation = deviation_all
+    distance = distance_all
+    status = status_all.reshape(batch)
     return theta.reshape(batch + (4, 5)), branch.reshape(batch + (4,)), deviation.reshape(batch + (4,)), distance.reshape(batch + (4,)), status
 
 
 
 def parallel_fk(phi, mode=1):
-    """Platform position for actuator angles (intersection of three spheres); mode +1 gives the larger Z_p.
+    """Platform position for actuator angles (intersection of three spheres); mode +1 gives the
+    larger Z_p.
 
     phi: (..., 3) actuator angles, rad
     mode: +1 or -1 (array or scalar), assembly mode: +1 = the larger Z_p
     Returns p, status:
     p: (..., 3) platform position, m
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 223 mul, 153 add, 4 div, 10 calls.
+    Cost per evaluation: 221 mul, 153 add, 5 div, 9 calls.
     """
-    (phi, ), batch, status = _inputs(("phi", phi, 3), )
+    (phi,), batch, status = _inputs(("phi", phi, 3))
     mode = _mode(mode, batch, status)
-    phi_0 = phi[..., 0]
-    phi_1 = phi[..., 1]
-    phi_2 = phi[..., 2]
-    p = np.empty(batch + (3,))
-    with np.errstate(all="ignore"):
-        cos_phi1 = np.cos(phi_0)
-        sin_phi1 = np.sin(phi_0)
-        cos_phi2 = np.cos(phi_1)
-        sin_phi2 = np.sin(phi_1)
-        cos_phi3 = np.cos(phi_2)
-        sin_phi3 = np.sin(phi_2)
-        t0 = np.sqrt(3.0)
-        t1 = 100.0*cos_phi2
-        t2 = t1 + 9.0
-        t3 = 100.0*cos_phi3
-        t4 = 200.0*cos_phi1
-        t5 = t4 + 27.0
-        t6 = t3 + t5
-        t7 = t3 + 9.0
-        t8 = t1 + t5
-        det_xy = (0.0001)*t0*(t2*t6 + t7*t8)
-        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
-        inv_det_xy = (1.0/(det_xy))
-        t9 = cos_phi1 - cos_phi2
-        t10 = cos_phi1 - cos_phi3
-        t11 = (0.0018)*inv_det_xy
-        x0_fk = t0*t11*(t10*t2 + t7*t9)
-        t12 = sin_phi1 - sin_phi3
-        t13 = sin_phi1 - sin_phi2
-        t14 = (0.02)*inv_det_xy
-        x1_fk = -t0*t14*(t12*t2 + t13*t7)
-        y0_fk = -t11*(-t10*t8 + t6*t9)
-        y1_fk = t14*(-t12*t8 + t13*t6)
-        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        t15 = 2.0*sin_phi1
-        quad_b = -2.0*cos_phi1*x1_fk - t15 + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t16 = 2.0*cos_phi1
-        t17 = 0.0735 - 0.18*cos_phi1
-        quad_c = -t16*x0_fk - t17 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t18 = quad_a*quad_c
-        t19 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t18 + t19
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t19 + 4.0*np.abs(t18))), UNREACHABLE)
-        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
-        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
-        root_z1 = quad_q/quad_a
-        root_z2 = quad_c/quad_q
-        platform_z = (0.5)*(mode*np.abs(root_z1 - root_z2) + root_z1 + root_z2)
-        platform_x = platform_z*x1_fk + x0_fk
-        platform_y = platform_z*y1_fk + y0_fk
-        t20 = (platform_x*platform_x)
-        t21 = (platform_y*platform_y)
-        t22 = (platform_z*platform_z)
-        closure_1 = -platform_x*t16 - 0.18*platform_x - platform_z*t15 - t17 + t20 + t21 + t22
-        t23 = cos_phi2*platform_x
-        t24 = 2.0*platform_z
-        t25 = platform_y*t0
-        t26 = (0.09)*t25
-        t27 = (0.09)*platform_x + t20 + t21 + t22 - 0.0735
-        closure_2 = -cos_phi2*t25 + (0.18)*cos_phi2 - sin_phi2*t24 + t23 - t26 + t27
-        t28 = cos_phi3*platform_x
-        closure_3 = cos_phi3*t25 + (0.18)*cos_phi3 - sin_phi3*t24 + t26 + t27 + t28
-        t29 = cos_phi1*platform_y
-        t30 = 4.0*platform_y
-        t31 = cos_phi2*sin_phi1
-        t32 = (0.0324)*t0
-        t33 = (0.36)*t0
-        t34 = cos_phi1*t33
-        t35 = cos_phi2*sin_phi3
-        t36 = cos_phi3*t33
-        t37 = platform_x*t0
-        t38 = 4.0*t0
-        t39 = cos_phi1*t38
-        t40 = sin_phi1*t38
-        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t0 + 4.0*cos_phi1*cos_phi3*platform_z*t0 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t0 + 4.0*cos_phi2*cos_phi3*platform_z*t0 + 4.0*cos_phi2*platform_x*sin_phi3*t0 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t0 + 4.0*cos_phi3*platform_x*sin_phi2*t0 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t0 - cos_phi3*sin_phi2*t30 - cos_phi3*sin_phi2*t39 - cos_phi3*t31*t38 + (0.36)*platform_x*sin_phi2*t0 + (0.36)*platform_x*sin_phi3*t0 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t0 - sin_phi1*t32 - sin_phi1*t36 - 0.72*sin_phi1*t37 - 8.0*sin_phi2*t29 - sin_phi2*t32 - sin_phi2*t34 - sin_phi2*t36 - sin_phi3*t32 - sin_phi3*t34 - t23*t40 - t28*t40 - t30*t31 - t31*t33 - t33*t35 - t35*t39
-        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
-        inv_det_newton = (1.0/(det_newton))
-        t41 = 200.0*platform_y
-        t42 = sin_phi1*t41
-        t43 = sin_phi3*t41
-        t44 = sin_phi1*t3
-        t45 = platform_z*t0
-        t46 = t3*t45
-        t47 = 9.0*sin_phi1
-        t48 = -t0*t47 + 9.0*t45
-        t49 = sin_phi2*t41
-        t50 = sin_phi1*t1
-        t51 = t1*t45
-        t52 = 9.0*sin_phi2
-        t53 = 9.0*sin_phi3
-        t54 = sin_phi3*t1
-        t55 = sin_phi2*t3
-        t56 = (0.02)*inv_det_newton
-        newton_step_x = t56*(closure_1*(t0*t52 + t0*t53 + t0*t54 + t0*t55 - t43 - 18.0*t45 - t46 + t49 - t51) + closure_2*(-t0*t44 - t42 + t43 + t46 + t48) + closure_3*(-t0*t50 + t42 + t48 - t49 + t51))
-        t57 = platform_z*t1
-        t58 = 200.0*platform_x
-        t59 = sin_phi2*t58
-        t60 = -platform_z*t3 - sin_phi3*t58
-        t61 = -platform_z*t4 - 27.0*platform_z + sin_phi1*t58 + t47
-        newton_step_y = -t56*(closure_1*(t52 - t53 - t54 + t55 + t57 + t59 + t60) - closure_2*(sin_phi3*t4 + 18.0*sin_phi3 + t44 + t60 + t61) + closure_3*(sin_phi2*t4 + 18.0*sin_phi2 + t50 - t57 - t59 + t61))
-        t62 = 900.0*t0
-        t63 = platform_x*t62
-        t64 = cos_phi1*t62
-        t65 = 10000.0*platform_y
-        t66 = cos_phi3*t65
-        t67 = 10000.0*t0
-        t68 = t28*t67
-        t69 = cos_phi1*t67
-        t70 = 81.0*t0
-        t71 = cos_phi3*t62 + t70
-        t72 = 2700.0*platform_y + 20000.0*t29
-        t73 = cos_phi2*t62
-        t74 = cos_phi2*t65 + t23*t67
-        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi2*cos_phi3*t67 + 1800.0*t37 - t66 + t68 + t71 + t73 + t74) + closure_2*(cos_phi3*t69 - t63 + t64 + t66 - t68 + t71 + t72) - closure_3*(-cos_phi2*t69 + t63 - t64 - t70 + t72 - t73 + t74))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
-        platform_x_refined = -newton_step_x + platform_x
-        platform_y_refined = -newton_step_y + platform_y
-        platform_z_refined = -newton_step_z + platform_z
-        p[..., 0] = platform_x_refined
-        p[..., 1] = platform_y_refined
-        p[..., 2] = platform_z_refined
-    p[status != OK] = np.nan
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    mode_all = np.reshape(mode, size)
+    phi_all = phi.reshape(size, 3)
+    phi_work = np.empty((3, min(size, _CHUNK)))
+    p_all = np.empty((size, 3))
+    p_work = np.empty((3, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            mode = mode_all[start:stop]
+            phi = phi_work[:, :stop - start]
+            np.copyto(phi, phi_all[start:stop].T)
+            p = p_work[:, :stop - start].T
+        else:
+            mode = mode_all[start]
+            phi = phi_all[start]
+            p = p_all[start]
+        phi_0 = phi[0]
+        phi_1 = phi[1]
+        phi_2 = phi[2]
+        with np.errstate(all="ignore"):
+            cos_phi1 = np.cos(phi_0)
+            sin_phi1 = np.sin(phi_0)
+            cos_phi2 = np.cos(phi_1)
+            sin_phi2 = np.sin(phi_1)
+            cos_phi3 = np.cos(phi_2)
+            sin_phi3 = np.sin(phi_2)
+            t0 = 1.7320508075688772*cos_phi2
+            t1 = t0 + 0.15588457268119896
+            t2 = 2.0*cos_phi1
+            t3 = t2 + 0.27
+            t4 = -cos_phi3 - t3
+            t5 = 1.7320508075688772*cos_phi3
+            t6 = -t5 - 0.15588457268119896
+            t7 = cos_phi2 + t3
+            t8 = -t7
+            det_xy = -t1*t4 + t6*t8
+            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            inv_det_xy = (1.0/(det_xy))
+            t9 = (0.18)*cos_phi1
+            t10 = (0.18)*cos_phi2 - t9
+            t11 = (0.18)*cos_phi3 - t9
+            x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
+            t12 = 2.0*sin_phi1
+            t13 = 2.0*sin_phi3 - t12
+            t14 = 2.0*sin_phi2
+            t15 = t12 - t14
+            x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+            y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+            y1_fk = inv_det_xy*(t13*t7 - t15*t4)
+            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+            quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+            t16 = 0.0735 - t9
+            quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+            t17 = quad_a*quad_c
+            t18 = (quad_b*quad_b)
+            root_fk_arg = -4.0*t17 + t18
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            root_z1 = quad_q/quad_a
+            root_z2 = quad_c/quad_q
+            platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
+            platform_x = platform_z*x1_fk + x0_fk
+            platform_y = platform_z*y1_fk + y0_fk
+            t19 = (platform_x*platform_x)
+            t20 = (platform_y*platform_y)
+            t21 = (platform_z*platform_z)
+            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+            t22 = 0.15588457268119896*platform_y
+            t23 = cos_phi2*platform_x
+            t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+            closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+            t25 = cos_phi3*platform_x
+            closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
+            t26 = 0.6235382907247958*cos_phi1
+            t27 = 0.6235382907247958*cos_phi2
+            t28 = 0.6235382907247958*cos_phi3
+            t29 = platform_x*sin_phi1
+            t30 = 6.928203230275509*cos_phi2
+            t31 = cos_phi1*sin_phi2
+            t32 = 4.0*platform_y
+            t33 = sin_phi1*t32
+            t34 = sin_phi2*t32
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
+                - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
+                - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27 - sin_phi1*t28
+                - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
+                - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
+                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
+            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            t35 = sin_phi3*t32
+            t36 = 3.4641016151377544*cos_phi3
+            t37 = platform_z*t36
+            t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t39 = 3.4641016151377544*cos_phi2
+            t40 = platform_z*t39
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t36 + 0.3117691453623979*sin_phi2 + sin_phi3*t39
+                + 0.3117691453623979*sin_phi3 + t34 - t35 - t37 - t40)
+                + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
+                + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
+            t41 = 2.0*platform_z
+            t42 = cos_phi2*t41
+            t43 = 4.0*platform_x
+            t44 = sin_phi2*t43
+            t45 = -cos_phi3*t41 - sin_phi3*t43
+            t46 = 4.0*cos_phi1
+            t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14
+                - 0.18*sin_phi2 + (0.18)*sin_phi3 - t42 - t44 - t45)
+                + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
+                + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
+            t48 = 0.3117691453623979*platform_x
+            t49 = 2.0*platform_y
+            t50 = cos_phi3*t49
+            t51 = 3.4641016151377544*t25
+            t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t53 = cos_phi1*t32 + (0.54)*platform_y
+            t54 = cos_phi2*t49 + 3.4641016151377544*t23
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
+                + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
+                + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52
+                + t53) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t48 - t53 - t54
+                + 0.02805922308261581)))
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            p[..., 0] = platform_x_refined
+            p[..., 1] = platform_y_refined
+            p[..., 2] = platform_z_refined
+        if stop - start > 1:
+            p_all[start:stop] = p
+    failed = status_all != OK
+    if failed.any():
+        p_all[failed] = np.nan
+    p = p_all
+    status = status_all.reshape(batch)
     return p.reshape(batch + (3,)), status
 
 
 
 def parallel_ik(p):
-    """Actuator angles for a platform position: all 8 combinations, leg i's branch = bit i of the index (branch 0: elbow below the line from the base joint to the platform joint).
+    """Actuator angles for a platform position: all 8 combinations, leg i's branch = bit i of the
+    index (branch 0: elbow below the line from the base joint to the platform joint).
 
     p: (..., 3) platform position (X_p, Y_p, Z_p), m
     Returns phi, status:
     phi: (..., 8x3) actuator angles per combination, rad
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 43 mul, 29 add, 3 div, 10 calls.
+    Cost per evaluation: 43 mul, 29 add, 3 div, 9 calls.
     """
-    (p, ), batch, status = _inputs(("p", p, 3), )
-    p_0 = p[..., 0]
-    p_1 = p[..., 1]
-    p_2 = p[..., 2]
-    phi = np.empty(batch + (24,))
-    with np.errstate(all="ignore"):
-        t0 = (p_2*p_2)
-        t1 = 4.0*t0
-        t2 = 2.0*p_0 - 0.18
-        r2_phi1 = t1 + (t2*t2)
-        _fail(status, ~(np.abs(r2_phi1) > TINY), SINGULAR)
-        t3 = (p_0*p_0) + (p_1*p_1) + t0 - 0.0735
-        t4 = -0.18*p_0 + t3
-        root_phi1_arg = r2_phi1 - (t4*t4)
-        _fail(status, ~(root_phi1_arg >= -SQRT_TOL*(r2_phi1)), UNREACHABLE)
-        root_phi1 = np.sqrt(np.maximum(root_phi1_arg, 0.0))
-        inv_r2_phi1 = (1.0/(r2_phi1))
-        t5 = 2.0*p_2
-        t6 = root_phi1*t5
-        cos_phi1_0 = inv_r2_phi1*(t2*t4 + t6)
-        t7 = root_phi1*t2
-        t8 = t4*t5
-        sin_phi1_0 = inv_r2_phi1*(-t7 + t8)
-        cos_phi1_1 = inv_r2_phi1*(t2*t4 - t6)
-        sin_phi1_1 = inv_r2_phi1*(t7 + t8)
-        t9 = np.sqrt(3.0)*p_1
-        t10 = p_0 + 0.18
-        t11 = -t10 + t9
-        r2_phi2 = t1 + (t11*t11)
-        _fail(status, ~(np.abs(r2_phi2) > TINY), SINGULAR)
-        t12 = (0.09)*t9
-        t13 = (0.09)*p_0 + t3
-        t14 = -t12 + t13
-        root_phi2_arg = r2_phi2 - (t14*t14)
-        _fail(status, ~(root_phi2_arg >= -SQRT_TOL*(r2_phi2)), UNREACHABLE)
-        root_phi2 = np.sqrt(np.maximum(root_phi2_arg, 0.0))
-        inv_r2_phi2 = (1.0/(r2_phi2))
-        t15 = root_phi2*t5
-        cos_phi2_0 = inv_r2_phi2*(t11*t14 + t15)
-        t16 = root_phi2*t11
-        t17 = t14*t5
-        sin_phi2_0 = inv_r2_phi2*(-t16 + t17)
-        cos_phi2_1 = inv_r2_phi2*(t11*t14 - t15)
-        sin_phi2_1 = inv_r2_phi2*(t16 + t17)
-        t18 = -t10 - t9
-        r2_phi3 = t1 + (t18*t18)
-        _fail(status, ~(np.abs(r2_phi3) > TINY), SINGULAR)
-        t19 = t12 + t13
-        root_phi3_arg = r2_phi3 - (t19*t19)
-        _fail(status, ~(root_phi3_arg >= -SQRT_TOL*(r2_phi3)), UNREACHABLE)
-        root_phi3 = np.sqrt(np.maximum(root_phi3_arg, 0.0))
-        inv_r2_phi3 = (1.0/(r2_phi3))
-        t20 = root_phi3*t5
-        cos_phi3_0 = inv_r2_phi3*(t18*t19 + t20)
-        t21 = root_phi3*t18
-        t22 = t19*t5
-        sin_phi3_0 = inv_r2_phi3*(-t21 + t22)
-        cos_phi3_1 = inv_r2_phi3*(t18*t19 - t20)
-        sin_phi3_1 = inv_r2_phi3*(t21 + t22)
-        t23 = np.arctan2(sin_phi1_0, cos_phi1_0)
-        phi[..., 0] = t23
-        t24 = np.arctan2(sin_phi2_0, cos_phi2_0)
-        phi[..., 1] = t24
-        t25 = np.arctan2(sin_phi3_0, cos_phi3_0)
-        phi[..., 2] = t25
-        t26 = np.arctan2(sin_phi1_1, cos_phi1_1)
-        phi[..., 3] = t26
-        phi[..., 4] = t24
-        phi[..., 5] = t25
-        phi[..., 6] = t23
-        t27 = np.arctan2(sin_phi2_1, cos_phi2_1)
-        phi[..., 7] = t27
-        phi[..., 8] = t25
-        phi[..., 9] = t26
-        phi[..., 10] = t27
-        phi[..., 11] = t25
-        phi[..., 12] = t23
-        phi[..., 13] = t24
-        t28 = np.arctan2(sin_phi3_1, cos_phi3_1)
-        phi[..., 14] = t28
-        phi[..., 15] = t26
-        phi[..., 16] = t24
-        phi[..., 17] = t28
-        phi[..., 18] = t23
-        phi[..., 19] = t27
-        phi[..., 20] = t28
-        phi[..., 21] = t26
-        phi[..., 22] = t27
-        phi[..., 23] = t28
-    phi[status != OK] = np.nan
+    (p,), batch, status = _inputs(("p", p, 3))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    p_all = p.reshape(size, 3)
+    p_work = np.empty((3, min(size, _CHUNK)))
+    phi_all = np.empty((size, 24))
+    phi_work = np.empty((24, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            p = p_work[:, :stop - start]
+            np.copyto(p, p_all[start:stop].T)
+            phi = phi_work[:, :stop - start].T
+        else:
+            p = p_all[start]
+            phi = phi_all[start]
+        p_0 = p[0]
+        p_1 = p[1]
+        p_2 = p[2]
+        with np.errstate(all="ignore"):
+            t0 = (p_2*p_2)
+            t1 = 4.0*t0
+            t2 = 2.0*p_0 - 0.18
+            r2_phi1 = t1 + (t2*t2)
+            _fail(status, ~(np.abs(r2_phi1) > TINY), SINGULAR)
+            t3 = (p_0*p_0) + (p_1*p_1) + t0 - 0.0735
+            t4 = -0.18*p_0 + t3
+            root_phi1_arg = r2_phi1 - (t4*t4)
+            _fail(status, ~(root_phi1_arg >= -SQRT_TOL*(r2_phi1)), UNREACHABLE)
+            root_phi1 = np.sqrt(np.maximum(root_phi1_arg, 0.0))
+            inv_r2_phi1 = (1.0/(r2_phi1))
+            t5 = 2.0*p_2
+            t6 = root_phi1*t5
+            cos_phi1_0 = inv_r2_phi1*(t2*t4 + t6)
+            t7 = root_phi1*t2
+            t8 = t4*t5
+            sin_phi1_0 = inv_r2_phi1*(-t7 + t8)
+            cos_phi1_1 = inv_r2_phi1*(t2*t4 - t6)
+            sin_phi1_1 = inv_r2_phi1*(t7 + t8)
+            t9 = 1.7320508075688772*p_1
+            t10 = p_0 + 0.18
+            t11 = -t10 + t9
+            r2_phi2 = t1 + (t11*t11)
+            _fail(status, ~(np.abs(r2_phi2) > TINY), SINGULAR)
+            t12 = 0.15588457268119896*p_1
+            t13 = (0.09)*p_0 + t3
+            t14 = -t12 + t13
+            root_phi2_arg = r2_phi2 - (t14*t14)
+            _fail(status, ~(root_phi2_arg >= -SQRT_TOL*(r2_phi2)), UNREACHABLE)
+            root_phi2 = np.sqrt(np.maximum(root_phi2_arg, 0.0))
+            inv_r2_phi2 = (1.0/(r2_phi2))
+            t15 = root_phi2*t5
+            cos_phi2_0 = inv_r2_phi2*(t11*t14 + t15)
+            t16 = root_phi2*t11
+            t17 = t14*t5
+            sin_phi2_0 = inv_r2_phi2*(-t16 + t17)
+            cos_phi2_1 = inv_r2_phi2*(t11*t14 - t15)
+            sin_phi2_1 = inv_r2_phi2*(t16 + t17)
+            t18 = -t10 - t9
+            r2_phi3 = t1 + (t18*t18)
+            _fail(status, ~(np.abs(r2_phi3) > TINY), SINGULAR)
+            t19 = t12 + t13
+            root_phi3_arg = r2_phi3 - (t19*t19)
+            _fail(status, ~(root_phi3_arg >= -SQRT_TOL*(r2_phi3)), UNREACHABLE)
+            root_phi3 = np.sqrt(np.maximum(root_phi3_arg, 0.0))
+            inv_r2_phi3 = (1.0/(r2_phi3))
+            t20 = root_phi3*t5
+            cos_phi3_0 = inv_r2_phi3*(t18*t19 + t20)
+            t21 = root_phi3*t18
+            t22 = t19*t5
+            sin_phi3_0 = inv_r2_phi3*(-t21 + t22)
+            cos_phi3_1 = inv_r2_phi3*(t18*t19 - t20)
+            sin_phi3_1 = inv_r2_phi3*(t21 + t22)
+            t23 = np.arctan2(sin_phi1_0, cos_phi1_0)
+            phi[..., 0] = t23
+            t24 = np.arctan2(sin_phi2_0, cos_phi2_0)
+            phi[..., 1] = t24
+            t25 = np.arctan2(sin_phi3_0, cos_phi3_0)
+            phi[..., 2] = t25
+            t26 = np.arctan2(sin_phi1_1, cos_phi1_1)
+            phi[..., 3] = t26
+            phi[..., 4] = t24
+            phi[..., 5] = t25
+            phi[..., 6] = t23
+            t27 = np.arctan2(sin_phi2_1, cos_phi2_1)
+            phi[..., 7] = t27
+            phi[..., 8] = t25
+            phi[..., 9] = t26
+            phi[..., 10] = t27
+            phi[..., 11] = t25
+            phi[..., 12] = t23
+            phi[..., 13] = t24
+            t28 = np.arctan2(sin_phi3_1, cos_phi3_1)
+            phi[..., 14] = t28
+            phi[..., 15] = t26
+            phi[..., 16] = t24
+            phi[..., 17] = t28
+            phi[..., 18] = t23
+            phi[..., 19] = t27
+            phi[..., 20] = t28
+            phi[..., 21] = t26
+            phi[..., 22] = t27
+            phi[..., 23] = t28
+        if stop - start > 1:
+            phi_all[start:stop] = phi
+    failed = status_all != OK
+    if failed.any():
+        phi_all[failed] = np.nan
+    phi = phi_all
+    status = status_all.reshape(batch)
     return phi.reshape(batch + (8, 3)), status
 
 
 
 def parallel_jacobian(phi, mode=1):
-    """Velocity Jacobian dp/dphi of the parallel robot at (phi, mode) and two singularity measures in [-1, 1] (0 = singular): det(dGamma/dp)/(2b)^3 (direct) and prod(dGamma_i/dphi_i/(2ab)) (inverse).
+    """Velocity Jacobian dp/dphi of the parallel robot at (phi, mode) and two singularity measures
+    in [-1, 1] (0 = singular): det(dGamma/dp)/(2b)^3 (direct) and prod(dGamma_i/dphi_i/(2ab))
+    (inverse).
 
     phi: (..., 3) actuator angles, rad
     mode: +1 or -1 (array or scalar), assembly mode: +1 = the larger Z_p
@@ -1295,214 +1662,250 @@ def parallel_jacobian(phi, mode=1):
     J: (..., 3x3) dp/dphi, row-major, m/rad
     measures: (..., 2) direct and inverse singularity measures
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 405 mul, 258 add, 7 div, 10 calls.
+    Cost per evaluation: 316 mul, 230 add, 6 div, 9 calls.
     """
-    (phi, ), batch, status = _inputs(("phi", phi, 3), )
+    (phi,), batch, status = _inputs(("phi", phi, 3))
     mode = _mode(mode, batch, status)
-    phi_0 = phi[..., 0]
-    phi_1 = phi[..., 1]
-    phi_2 = phi[..., 2]
-    J = np.empty(batch + (9,))
-    measures = np.empty(batch + (2,))
-    with np.errstate(all="ignore"):
-        t0 = np.cos(phi_0)
-        cos_phi1 = t0
-        t1 = np.sin(phi_0)
-        sin_phi1 = t1
-        t2 = np.cos(phi_1)
-        cos_phi2 = t2
-        t3 = np.sin(phi_1)
-        sin_phi2 = t3
-        t4 = np.cos(phi_2)
-        cos_phi3 = t4
-        t5 = np.sin(phi_2)
-        sin_phi3 = t5
-        t6 = np.sqrt(3.0)
-        t7 = 100.0*cos_phi2
-        t8 = t7 + 9.0
-        t9 = 100.0*cos_phi3
-        t10 = 200.0*cos_phi1
-        t11 = t10 + 27.0
-        t12 = t11 + t9
-        t13 = t9 + 9.0
-        t14 = t11 + t7
-        det_xy = (0.0001)*t6*(t12*t8 + t13*t14)
-        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
-        inv_det_xy = (1.0/(det_xy))
-        t15 = cos_phi1 - cos_phi2
-        t16 = cos_phi1 - cos_phi3
-        t17 = (0.0018)*inv_det_xy
-        x0_fk = t17*t6*(t13*t15 + t16*t8)
-        t18 = sin_phi1 - sin_phi3
-        t19 = sin_phi1 - sin_phi2
-        t20 = (0.02)*inv_det_xy
-        x1_fk = -t20*t6*(t13*t19 + t18*t8)
-        y0_fk = -t17*(t12*t15 - t14*t16)
-        y1_fk = t20*(t12*t19 - t14*t18)
-        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        t21 = 2.0*sin_phi1
-        quad_b = -2.0*cos_phi1*x1_fk - t21 + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t22 = 2.0*cos_phi1
-        t23 = 0.0735 - 0.18*cos_phi1
-        quad_c = -t22*x0_fk - t23 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t24 = quad_a*quad_c
-        t25 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t24 + t25
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t25 + 4.0*np.abs(t24))), UNREACHABLE)
-        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
-        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
-        root_z1 = quad_q/quad_a
-        root_z2 = quad_c/quad_q
-        platform_z = (0.5)*(mode*np.abs(root_z1 - root_z2) + root_z1 + root_z2)
-        platform_x = platform_z*x1_fk + x0_fk
-        platform_y = platform_z*y1_fk + y0_fk
-        t26 = (platform_x*platform_x)
-        t27 = (platform_y*platform_y)
-        t28 = (platform_z*platform_z)
-        closure_1 = -platform_x*t22 - 0.18*platform_x - platform_z*t21 - t23 + t26 + t27 + t28
-        t29 = cos_phi2*platform_x
-        t30 = 2.0*platform_z
-        t31 = platform_y*t6
-        t32 = (0.09)*t31
-        t33 = (0.09)*platform_x + t26 + t27 + t28 - 0.0735
-        closure_2 = -cos_phi2*t31 + (0.18)*cos_phi2 - sin_phi2*t30 + t29 - t32 + t33
-        t34 = cos_phi3*platform_x
-        closure_3 = cos_phi3*t31 + (0.18)*cos_phi3 - sin_phi3*t30 + t32 + t33 + t34
-        t35 = cos_phi1*platform_y
-        t36 = 4.0*platform_y
-        t37 = cos_phi2*sin_phi1
-        t38 = (0.0324)*t6
-        t39 = (0.36)*t6
-        t40 = cos_phi1*t39
-        t41 = cos_phi2*sin_phi3
-        t42 = cos_phi3*t39
-        t43 = platform_x*t6
-        t44 = 4.0*t6
-        t45 = cos_phi1*t44
-        t46 = sin_phi1*t44
-        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t6 + 4.0*cos_phi1*cos_phi3*platform_z*t6 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t6 + 4.0*cos_phi2*cos_phi3*platform_z*t6 + 4.0*cos_phi2*platform_x*sin_phi3*t6 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t6 + 4.0*cos_phi3*platform_x*sin_phi2*t6 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t6 - cos_phi3*sin_phi2*t36 - cos_phi3*sin_phi2*t45 - cos_phi3*t37*t44 + (0.36)*platform_x*sin_phi2*t6 + (0.36)*platform_x*sin_phi3*t6 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t6 - sin_phi1*t38 - sin_phi1*t42 - 0.72*sin_phi1*t43 - 8.0*sin_phi2*t35 - sin_phi2*t38 - sin_phi2*t40 - sin_phi2*t42 - sin_phi3*t38 - sin_phi3*t40 - t29*t46 - t34*t46 - t36*t37 - t37*t39 - t39*t41 - t41*t45
-        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
-        inv_det_newton = (1.0/(det_newton))
-        t47 = 200.0*platform_y
-        t48 = sin_phi1*t47
-        t49 = sin_phi3*t47
-        t50 = sin_phi1*t9
-        t51 = platform_z*t6
-        t52 = t51*t9
-        t53 = 9.0*sin_phi1
-        t54 = 9.0*t51 - t53*t6
-        t55 = sin_phi2*t47
-        t56 = sin_phi1*t7
-        t57 = t51*t7
-        t58 = 9.0*sin_phi2
-        t59 = 9.0*sin_phi3
-        t60 = sin_phi3*t7
-        t61 = sin_phi2*t9
-        t62 = (0.02)*inv_det_newton
-        newton_step_x = t62*(closure_1*(-t49 - 18.0*t51 - t52 + t55 - t57 + t58*t6 + t59*t6 + t6*t60 + t6*t61) + closure_2*(-t48 + t49 - t50*t6 + t52 + t54) + closure_3*(t48 + t54 - t55 - t56*t6 + t57))
-        t63 = platform_z*t7
-        t64 = 200.0*platform_x
-        t65 = sin_phi2*t64
-        t66 = -platform_z*t9 - sin_phi3*t64
-        t67 = -platform_z*t10 - 27.0*platform_z + sin_phi1*t64 + t53
-        newton_step_y = -t62*(closure_1*(t58 - t59 - t60 + t61 + t63 + t65 + t66) - closure_2*(sin_phi3*t10 + 18.0*sin_phi3 + t50 + t66 + t67) + closure_3*(sin_phi2*t10 + 18.0*sin_phi2 + t56 - t63 - t65 + t67))
-        t68 = 900.0*t6
-        t69 = platform_x*t68
-        t70 = cos_phi1*t68
-        t71 = 10000.0*platform_y
-        t72 = cos_phi3*t71
-        t73 = 10000.0*t6
-        t74 = t34*t73
-        t75 = cos_phi1*t73
-        t76 = 81.0*t6
-        t77 = cos_phi3*t68 + t76
-        t78 = 2700.0*platform_y + 20000.0*t35
-        t79 = cos_phi2*t68
-        t80 = cos_phi2*t71 + t29*t73
-        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi2*cos_phi3*t73 + 1800.0*t43 - t72 + t74 + t77 + t79 + t80) + closure_2*(cos_phi3*t75 - t69 + t70 + t72 - t74 + t77 + t78) - closure_3*(-cos_phi2*t75 + t69 - t70 - t76 + t78 - t79 + t80))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
-        platform_x_refined = -newton_step_x + platform_x
-        platform_y_refined = -newton_step_y + platform_y
-        platform_z_refined = -newton_step_z + platform_z
-        t81 = 4.0*platform_y_refined
-        t82 = t1*t81
-        t83 = t3*t81
-        t84 = platform_x_refined*t1
-        t85 = t1*t39
-        t86 = (0.36)*t3
-        t87 = t0*t6
-        t88 = t4*t6
-        t89 = (0.36)*t5
-        t90 = t2*t6
-        t91 = 4.0*t84
-        t92 = 4.0*t0
-        t93 = t3*t92
-        t94 = t5*t92
-        det_jacobian_p = 4.0*platform_x_refined*t2*t5*t6 + 4.0*platform_x_refined*t3*t4*t6 + (0.36)*platform_x_refined*t3*t6 + (0.36)*platform_x_refined*t5*t6 - 8.0*platform_y_refined*t0*t3 + 8.0*platform_y_refined*t0*t5 + 4.0*platform_y_refined*t1*t4 + 4.0*platform_y_refined*t2*t5 - 1.08*platform_y_refined*t3 + (1.08)*platform_y_refined*t5 + 4.0*platform_z_refined*t0*t2*t6 + 4.0*platform_z_refined*t0*t4*t6 + (0.72)*platform_z_refined*t0*t6 + 4.0*platform_z_refined*t2*t4*t6 + (0.72)*platform_z_refined*t2*t6 + (0.72)*platform_z_refined*t4*t6 + (0.0972)*platform_z_refined*t6 - t1*t38 - 4.0*t1*t4*t90 - t2*t82 - t2*t85 - t3*t38 - t38*t5 - t4*t83 - t4*t85 - 0.72*t6*t84 - t86*t87 - t86*t88 - t87*t89 - t88*t91 - t88*t93 - t89*t90 - t90*t91 - t90*t94
-        _fail(status, ~(np.abs(det_jacobian_p) > TINY), SINGULAR)
-        inv_det_jacobian_p = (1.0/(det_jacobian_p))
-        t95 = platform_z_refined*t6
-        t96 = (0.18)*t3
-        t97 = (0.18)*t5
-        t98 = 2.0*t2
-        t99 = t95*t98
-        t100 = t5*t98
-        t101 = 2.0*t4
-        t102 = t101*t3
-        t103 = -t101*t95 - t5*t81
-        t104 = (0.18)*t1
-        t105 = 2.0*t1
-        t106 = 2.0*platform_z_refined
-        t107 = inv_det_jacobian_p*(-platform_x_refined*t105 + t0*t106 + t104)
-        J[..., 0] = t107*(t100*t6 + t102*t6 + t103 + t6*t96 + t6*t97 + t83 - 0.36*t95 - t99)
-        t108 = (0.18)*t95
-        t109 = t104*t6
-        t110 = t105*t4
-        t111 = platform_x_refined*t3
-        t112 = platform_y_refined*t6
-        t113 = t112*t3
-        t114 = t106*t2
-        t115 = t114 + t96
-        t116 = inv_det_jacobian_p*(t111 - t113 + t115)
-        J[..., 1] = -t116*(t103 - t108 + t109 + t110*t6 + t82)
-        t117 = t105*t2
-        t118 = platform_x_refined*t5
-        t119 = t106*t4
-        t120 = t112*t5
-        t121 = inv_det_jacobian_p*(t118 + t119 + t120 + t97)
-        J[..., 2] = t121*(t108 - t109 - t117*t6 + t82 - t83 + t99)
-        t122 = 4.0*t111
-        t123 = -4.0*t118 - t119
-        J[..., 3] = -t107*(-t100 + t102 + t115 + t122 + t123 - t97)
-        t124 = -platform_z_refined*t92 - 0.54*platform_z_refined + t104 + t91
-        J[..., 4] = t116*(t110 + t123 + t124 + t89 + t94)
-        J[..., 5] = -t121*(-t114 + t117 - t122 + t124 + t86 + t93)
-        t125 = platform_y_refined*t101
-        t126 = platform_x_refined*t6
-        t127 = (0.18)*t6
-        t128 = t127*t2
-        t129 = t101*t126
-        t130 = (0.0162)*t6
-        t131 = t127*t4 + t130
-        t132 = platform_y_refined*t98 + t126*t98
-        J[..., 6] = t107*(-t125 + (0.36)*t126 + t128 + t129 + t131 + t132 + t88*t98)
-        t133 = (0.18)*t126
-        t134 = t0*t127
-        t135 = (0.54)*platform_y_refined + t0*t81
-        J[..., 7] = t116*(t101*t87 + t125 - t129 + t131 - t133 + t134 + t135)
-        J[..., 8] = -t121*(-t128 - t130 + t132 + t133 - t134 + t135 - t87*t98)
-        measures[..., 0] = (0.11112454483386436)*det_jacobian_p
-        t136 = 100.0*platform_z_refined
-        measures[..., 1] = -8.889963586709149e-07*(t0*t136 + 9.0*t1 - 100.0*t84)*(50.0*t111 - 50.0*t113 + t136*t2 + 9.0*t3)*(50.0*t118 + 50.0*t120 + t136*t4 + 9.0*t5)
-    J[status != OK] = np.nan
-    measures[status != OK] = np.nan
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    mode_all = np.reshape(mode, size)
+    phi_all = phi.reshape(size, 3)
+    phi_work = np.empty((3, min(size, _CHUNK)))
+    J_all = np.empty((size, 9))
+    J_work = np.empty((9, min(size, _CHUNK)))
+    measures_all = np.empty((size, 2))
+    measures_work = np.empty((2, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            mode = mode_all[start:stop]
+            phi = phi_work[:, :stop - start]
+            np.copyto(phi, phi_all[start:stop].T)
+            J = J_work[:, :stop - start].T
+            measures = measures_work[:, :stop - start].T
+        else:
+            mode = mode_all[start]
+            phi = phi_all[start]
+            J = J_all[start]
+            measures = measures_all[start]
+        phi_0 = phi[0]
+        phi_1 = phi[1]
+        phi_2 = phi[2]
+        with np.errstate(all="ignore"):
+            cos_phi1 = np.cos(phi_0)
+            sin_phi1 = np.sin(phi_0)
+            cos_phi2 = np.cos(phi_1)
+            sin_phi2 = np.sin(phi_1)
+            cos_phi3 = np.cos(phi_2)
+            sin_phi3 = np.sin(phi_2)
+            t0 = 1.7320508075688772*cos_phi2
+            t1 = t0 + 0.15588457268119896
+            t2 = 2.0*cos_phi1
+            t3 = t2 + 0.27
+            t4 = -cos_phi3 - t3
+            t5 = 1.7320508075688772*cos_phi3
+            t6 = -t5 - 0.15588457268119896
+            t7 = cos_phi2 + t3
+            t8 = -t7
+            det_xy = -t1*t4 + t6*t8
+            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            inv_det_xy = (1.0/(det_xy))
+            t9 = (0.18)*cos_phi1
+            t10 = (0.18)*cos_phi2 - t9
+            t11 = (0.18)*cos_phi3 - t9
+            x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
+            t12 = 2.0*sin_phi1
+            t13 = 2.0*sin_phi3 - t12
+            t14 = 2.0*sin_phi2
+            t15 = t12 - t14
+            x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+            y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+            y1_fk = inv_det_xy*(t13*t7 - t15*t4)
+            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+            quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+            t16 = 0.0735 - t9
+            quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+            t17 = quad_a*quad_c
+            t18 = (quad_b*quad_b)
+            root_fk_arg = -4.0*t17 + t18
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            root_z1 = quad_q/quad_a
+            root_z2 = quad_c/quad_q
+            platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
+            platform_x = platform_z*x1_fk + x0_fk
+            platform_y = platform_z*y1_fk + y0_fk
+            t19 = (platform_x*platform_x)
+            t20 = (platform_y*platform_y)
+            t21 = (platform_z*platform_z)
+            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+            t22 = 0.15588457268119896*platform_y
+            t23 = cos_phi2*platform_x
+            t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+            closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+            t25 = cos_phi3*platform_x
+            t26 = 2.0*sin_phi3
+            closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t26 + t22 + t24 + t25
+            t27 = platform_x*sin_phi1
+            t28 = 4.0*platform_y
+            t29 = sin_phi1*t28
+            t30 = sin_phi2*t28
+            t31 = cos_phi1*sin_phi2
+            t32 = 0.6235382907247958*cos_phi1
+            t33 = 0.6235382907247958*cos_phi2
+            t34 = 0.6235382907247958*cos_phi3
+            t35 = 6.928203230275509*cos_phi2
+            t36 = 6.928203230275509*cos_phi3
+            t37 = (cos_phi1*sin_phi3*t35 + cos_phi3*sin_phi1*t35 + sin_phi1*t33 + sin_phi1*t34
+                + 0.05611844616523162*sin_phi1 + sin_phi2*t32 + sin_phi2*t34
+                + 0.05611844616523162*sin_phi2 + sin_phi3*t32 + sin_phi3*t33
+                + 0.05611844616523162*sin_phi3 + t31*t36)
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t29
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*t30
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
+                - 6.928203230275509*sin_phi1*t25 - 1.2470765814495917*t27 - t37)
+            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            t38 = sin_phi3*t28
+            t39 = 3.4641016151377544*cos_phi3
+            t40 = platform_z*t39
+            t41 = -sin_phi1*t39
+            t42 = -0.3117691453623979*sin_phi1
+            t43 = 0.3117691453623979*platform_z + t42
+            t44 = 3.4641016151377544*cos_phi2
+            t45 = platform_z*t44
+            t46 = -sin_phi1*t44
+            t47 = (sin_phi2*t39 + 0.3117691453623979*sin_phi2 + sin_phi3*t44
+                + 0.3117691453623979*sin_phi3)
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t30 - t38
+                - t40 - t45 + t47) + closure_2*(-t29 + t38 + t40 + t41 + t43)
+                + closure_3*(t29 - t30 + t43 + t45 + t46)))
+            t48 = (0.18)*sin_phi2
+            t49 = 2.0*platform_z
+            t50 = cos_phi2*t49
+            t51 = 4.0*platform_x
+            t52 = sin_phi2*t51
+            t53 = -cos_phi3*t49 - sin_phi3*t51
+            t54 = (0.18)*sin_phi3
+            t55 = -cos_phi2*t26 + cos_phi3*t14 - t54
+            t56 = (0.18)*sin_phi1
+            t57 = 4.0*cos_phi1
+            t58 = -platform_z*t57 - 0.54*platform_z + 4.0*t27 + t56
+            t59 = cos_phi3*t12 + sin_phi3*t57 + (0.36)*sin_phi3
+            t60 = cos_phi2*t12 + sin_phi2*t57 + (0.36)*sin_phi2
+            newton_step_y = (inv_det_newton*(closure_1*(-t48 - t50 - t52 - t53 - t55)
+                + closure_2*(t53 + t58 + t59) + closure_3*(t50 + t52 - t58 - t60)))
+            t61 = 0.3117691453623979*platform_x
+            t62 = 2.0*platform_y
+            t63 = cos_phi3*t62
+            t64 = 3.4641016151377544*t25
+            t65 = cos_phi1*t28 + (0.54)*platform_y
+            t66 = 0.3117691453623979*cos_phi1
+            t67 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t68 = cos_phi1*t39 + t66 + t67
+            t69 = cos_phi2*t62 + 3.4641016151377544*t23
+            t70 = 0.3117691453623979*cos_phi2
+            t71 = -cos_phi1*t44 - t66 - t70 - 0.02805922308261581
+            t72 = cos_phi3*t44 + t67 + t70
+            newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t63 + t64
+                + t69 + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68)
+                + closure_3*(-t61 - t65 - t69 - t71)))
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            t73 = platform_x_refined*sin_phi1
+            t74 = 4.0*platform_y_refined
+            t75 = sin_phi1*t74
+            t76 = sin_phi2*t74
+            det_jacobian_p = (6.928203230275509*cos_phi1*cos_phi2*platform_z_refined
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z_refined
+                + 8.0*cos_phi1*platform_y_refined*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z_refined
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z_refined
+                + 6.928203230275509*cos_phi2*platform_x_refined*sin_phi3
+                + 4.0*cos_phi2*platform_y_refined*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z_refined - cos_phi2*t75
+                + 6.928203230275509*cos_phi3*platform_x_refined*sin_phi2
+                + 4.0*cos_phi3*platform_y_refined*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z_refined - cos_phi3*t76
+                + 0.6235382907247958*platform_x_refined*sin_phi2
+                + 0.6235382907247958*platform_x_refined*sin_phi3 - 1.08*platform_y_refined*sin_phi2
+                + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t31
+                + 0.16835533849569487*platform_z_refined - t35*t73 - t36*t73 - t37
+                - 1.2470765814495917*t73)
+            _fail(status, ~(np.abs(det_jacobian_p) > TINY), SINGULAR)
+            inv_det_jacobian_p = (1.0/(det_jacobian_p))
+            t77 = sin_phi3*t74
+            t78 = platform_z_refined*t44
+            t79 = platform_z_refined*t39
+            t80 = inv_det_jacobian_p*(2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t56)
+            J[..., 0] = t80*(0.6235382907247958*platform_z_refined - t47 - t76 + t77 + t78 + t79)
+            t81 = 0.3117691453623979*platform_z_refined + t42
+            t82 = platform_x_refined*sin_phi2
+            t83 = 2.0*platform_z_refined
+            t84 = cos_phi2*t83
+            t85 = t48 + t84
+            t86 = inv_det_jacobian_p*(1.7320508075688772*platform_y_refined*sin_phi2 - t82 - t85)
+            J[..., 1] = t86*(-t41 + t75 - t77 - t79 - t81)
+            t87 = platform_x_refined*sin_phi3
+            t88 = cos_phi3*t83
+            t89 = (inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t54 - t87
+                - t88))
+            J[..., 2] = t89*(-t46 - t75 + t76 - t78 - t81)
+            t90 = 4.0*t82
+            t91 = -4.0*t87 - t88
+            J[..., 3] = t80*(t55 + t85 + t90 + t91)
+            t92 = -platform_z_refined*t57 - 0.54*platform_z_refined + t56 + 4.0*t73
+            J[..., 4] = t86*(-t59 - t91 - t92)
+            J[..., 5] = t89*(t60 - t84 - t90 + t92)
+            t93 = 2.0*platform_y_refined
+            t94 = cos_phi3*t93
+            t95 = platform_x_refined*t39
+            t96 = cos_phi2*t93 + platform_x_refined*t44
+            J[..., 6] = t80*(-0.6235382907247958*platform_x_refined - t72 + t94 - t95 - t96)
+            t97 = platform_y_refined*t57 + (0.54)*platform_y_refined
+            J[..., 7] = t86*(0.3117691453623979*platform_x_refined - t68 - t94 + t95 - t97)
+            J[..., 8] = t89*(0.3117691453623979*platform_x_refined + t71 + t96 + t97)
+            measures[..., 0] = (0.11112454483386436)*det_jacobian_p
+            t98 = (0.9615384615384616)*platform_z_refined
+            measures[..., 1] = ((-cos_phi1*t98 + (0.9615384615384616)*platform_x_refined*sin_phi1
+                - 0.08653846153846154*sin_phi1)*(-cos_phi2*t98
+                + 0.8327167344081141*platform_y_refined*sin_phi2 - 0.08653846153846154*sin_phi2
+                - 0.4807692307692308*t82)*(-cos_phi3*t98
+                - 0.8327167344081141*platform_y_refined*sin_phi3 - 0.08653846153846154*sin_phi3
+                - 0.4807692307692308*t87))
+        if stop - start > 1:
+            J_all[start:stop] = J
+            measures_all[start:stop] = measures
+    failed = status_all != OK
+    if failed.any():
+        J_all[failed] = np.nan
+        measures_all[failed] = np.nan
+    J = J_all
+    measures = measures_all
+    status = status_all.reshape(batch)
     return J.reshape(batch + (3, 3)), measures.reshape(batch + (2,)), status
 
 
 
 def fk(phi, theta, mode=1):
-    """Hybrid forward kinematics (paper eq. 3): platform position and the tool pose in the ground frame.
+    """Hybrid forward kinematics (paper eq. 3): platform position and the tool pose in the ground
+    frame.
 
     phi: (..., 3) actuator angles, rad
     theta: (..., 5) arm joint angles, rad
@@ -1511,203 +1914,249 @@ def fk(phi, theta, mode=1):
     p: (..., 3) platform position, m
     T: (..., 4x4) tool pose in the ground frame, row-major
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 270 mul, 179 add, 4 div, 20 calls.
+    Cost per evaluation: 268 mul, 179 add, 5 div, 19 calls.
     """
-    (phi, theta, ), batch, status = _inputs(("phi", phi, 3), ("theta", theta, 5), )
+    (phi, theta,), batch, status = _inputs(("phi", phi, 3), ("theta", theta, 5))
     mode = _mode(mode, batch, status)
-    phi_0 = phi[..., 0]
-    phi_1 = phi[..., 1]
-    phi_2 = phi[..., 2]
-    theta_0 = theta[..., 0]
-    theta_1 = theta[..., 1]
-    theta_2 = theta[..., 2]
-    theta_3 = theta[..., 3]
-    theta_4 = theta[..., 4]
-    p = np.empty(batch + (3,))
-    T = np.empty(batch + (16,))
-    with np.errstate(all="ignore"):
-        cos_phi1 = np.cos(phi_0)
-        sin_phi1 = np.sin(phi_0)
-        cos_phi2 = np.cos(phi_1)
-        sin_phi2 = np.sin(phi_1)
-        cos_phi3 = np.cos(phi_2)
-        sin_phi3 = np.sin(phi_2)
-        t0 = np.sqrt(3.0)
-        t1 = 100.0*cos_phi2
-        t2 = t1 + 9.0
-        t3 = 100.0*cos_phi3
-        t4 = 200.0*cos_phi1
-        t5 = t4 + 27.0
-        t6 = t3 + t5
-        t7 = t3 + 9.0
-        t8 = t1 + t5
-        det_xy = (0.0001)*t0*(t2*t6 + t7*t8)
-        _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
-        inv_det_xy = (1.0/(det_xy))
-        t9 = cos_phi1 - cos_phi2
-        t10 = cos_phi1 - cos_phi3
-        t11 = (0.0018)*inv_det_xy
-        x0_fk = t0*t11*(t10*t2 + t7*t9)
-        t12 = sin_phi1 - sin_phi3
-        t13 = sin_phi1 - sin_phi2
-        t14 = (0.02)*inv_det_xy
-        x1_fk = -t0*t14*(t12*t2 + t13*t7)
-        y0_fk = -t11*(-t10*t8 + t6*t9)
-        y1_fk = t14*(-t12*t8 + t13*t6)
-        quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-        t15 = 2.0*sin_phi1
-        quad_b = -2.0*cos_phi1*x1_fk - t15 + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-        t16 = 2.0*cos_phi1
-        t17 = 0.0735 - 0.18*cos_phi1
-        quad_c = -t16*x0_fk - t17 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-        t18 = quad_a*quad_c
-        t19 = (quad_b*quad_b)
-        root_fk_arg = -4.0*t18 + t19
-        _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t19 + 4.0*np.abs(t18))), UNREACHABLE)
-        root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-        quad_q = -0.5*(quad_b + root_fk*_sign(quad_b))
-        _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
-        root_z1 = quad_q/quad_a
-        root_z2 = quad_c/quad_q
-        platform_z = (0.5)*(mode*np.abs(root_z1 - root_z2) + root_z1 + root_z2)
-        platform_x = platform_z*x1_fk + x0_fk
-        platform_y = platform_z*y1_fk + y0_fk
-        t20 = (platform_x*platform_x)
-        t21 = (platform_y*platform_y)
-        t22 = (platform_z*platform_z)
-        closure_1 = -platform_x*t16 - 0.18*platform_x - platform_z*t15 - t17 + t20 + t21 + t22
-        t23 = cos_phi2*platform_x
-        t24 = 2.0*platform_z
-        t25 = platform_y*t0
-        t26 = (0.09)*t25
-        t27 = (0.09)*platform_x + t20 + t21 + t22 - 0.0735
-        closure_2 = -cos_phi2*t25 + (0.18)*cos_phi2 - sin_phi2*t24 + t23 - t26 + t27
-        t28 = cos_phi3*platform_x
-        closure_3 = cos_phi3*t25 + (0.18)*cos_phi3 - sin_phi3*t24 + t26 + t27 + t28
-        t29 = cos_phi1*platform_y
-        t30 = 4.0*platform_y
-        t31 = cos_phi2*sin_phi1
-        t32 = (0.0324)*t0
-        t33 = (0.36)*t0
-        t34 = cos_phi1*t33
-        t35 = cos_phi2*sin_phi3
-        t36 = cos_phi3*t33
-        t37 = platform_x*t0
-        t38 = 4.0*t0
-        t39 = cos_phi1*t38
-        t40 = sin_phi1*t38
-        det_newton = 4.0*cos_phi1*cos_phi2*platform_z*t0 + 4.0*cos_phi1*cos_phi3*platform_z*t0 + 8.0*cos_phi1*platform_y*sin_phi3 + (0.72)*cos_phi1*platform_z*t0 + 4.0*cos_phi2*cos_phi3*platform_z*t0 + 4.0*cos_phi2*platform_x*sin_phi3*t0 + 4.0*cos_phi2*platform_y*sin_phi3 + (0.72)*cos_phi2*platform_z*t0 + 4.0*cos_phi3*platform_x*sin_phi2*t0 + 4.0*cos_phi3*platform_y*sin_phi1 + (0.72)*cos_phi3*platform_z*t0 - cos_phi3*sin_phi2*t30 - cos_phi3*sin_phi2*t39 - cos_phi3*t31*t38 + (0.36)*platform_x*sin_phi2*t0 + (0.36)*platform_x*sin_phi3*t0 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 + (0.0972)*platform_z*t0 - sin_phi1*t32 - sin_phi1*t36 - 0.72*sin_phi1*t37 - 8.0*sin_phi2*t29 - sin_phi2*t32 - sin_phi2*t34 - sin_phi2*t36 - sin_phi3*t32 - sin_phi3*t34 - t23*t40 - t28*t40 - t30*t31 - t31*t33 - t33*t35 - t35*t39
-        _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
-        inv_det_newton = (1.0/(det_newton))
-        t41 = 200.0*platform_y
-        t42 = sin_phi1*t41
-        t43 = sin_phi3*t41
-        t44 = sin_phi1*t3
-        t45 = platform_z*t0
-        t46 = t3*t45
-        t47 = 9.0*sin_phi1
-        t48 = -t0*t47 + 9.0*t45
-        t49 = sin_phi2*t41
-        t50 = sin_phi1*t1
-        t51 = t1*t45
-        t52 = 9.0*sin_phi2
-        t53 = 9.0*sin_phi3
-        t54 = sin_phi3*t1
-        t55 = sin_phi2*t3
-        t56 = (0.02)*inv_det_newton
-        newton_step_x = t56*(closure_1*(t0*t52 + t0*t53 + t0*t54 + t0*t55 - t43 - 18.0*t45 - t46 + t49 - t51) + closure_2*(-t0*t44 - t42 + t43 + t46 + t48) + closure_3*(-t0*t50 + t42 + t48 - t49 + t51))
-        t57 = platform_z*t1
-        t58 = 200.0*platform_x
-        t59 = sin_phi2*t58
-        t60 = -platform_z*t3 - sin_phi3*t58
-        t61 = -platform_z*t4 - 27.0*platform_z + sin_phi1*t58 + t47
-        newton_step_y = -t56*(closure_1*(t52 - t53 - t54 + t55 + t57 + t59 + t60) - closure_2*(sin_phi3*t4 + 18.0*sin_phi3 + t44 + t60 + t61) + closure_3*(sin_phi2*t4 + 18.0*sin_phi2 + t50 - t57 - t59 + t61))
-        t62 = 900.0*t0
-        t63 = platform_x*t62
-        t64 = cos_phi1*t62
-        t65 = 10000.0*platform_y
-        t66 = cos_phi3*t65
-        t67 = 10000.0*t0
-        t68 = t28*t67
-        t69 = cos_phi1*t67
-        t70 = 81.0*t0
-        t71 = cos_phi3*t62 + t70
-        t72 = 2700.0*platform_y + 20000.0*t29
-        t73 = cos_phi2*t62
-        t74 = cos_phi2*t65 + t23*t67
-        newton_step_z = (0.0002)*inv_det_newton*(closure_1*(cos_phi2*cos_phi3*t67 + 1800.0*t37 - t66 + t68 + t71 + t73 + t74) + closure_2*(cos_phi3*t69 - t63 + t64 + t66 - t68 + t71 + t72) - closure_3*(-cos_phi2*t69 + t63 - t64 - t70 + t72 - t73 + t74))
-        _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y) + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
-        platform_x_refined = -newton_step_x + platform_x
-        platform_y_refined = -newton_step_y + platform_y
-        platform_z_refined = -newton_step_z + platform_z
-        cos_theta1 = np.cos(theta_0)
-        sin_theta1 = np.sin(theta_0)
-        cos_theta2 = np.cos(theta_1)
-        sin_theta2 = np.sin(theta_1)
-        cos_theta3 = np.cos(theta_2)
-        sin_theta3 = np.sin(theta_2)
-        cos_theta4 = np.cos(theta_3)
-        sin_theta4 = np.sin(theta_3)
-        cos_theta5 = np.cos(theta_4)
-        sin_theta5 = np.sin(theta_4)
-        frame2_r00 = cos_theta1*cos_theta2
-        frame2_r01 = -cos_theta1*sin_theta2
-        frame2_r10 = cos_theta2*sin_theta1
-        frame2_r11 = -sin_theta1*sin_theta2
-        frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
-        frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
-        frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
-        frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
-        frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
-        frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
-        frame3_o0 = (0.31)*frame2_r00
-        frame3_o1 = (0.31)*frame2_r10
-        frame3_o2 = (0.31)*sin_theta2
-        frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
-        frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
-        frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
-        frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
-        frame4_r20 = cos_theta4*frame3_r20
-        frame4_r21 = -frame3_r20*sin_theta4
-        frame4_o0 = frame3_o0 - 0.37*frame3_r01
-        frame4_o1 = frame3_o1 - 0.37*frame3_r11
-        frame4_o2 = frame3_o2 - 0.37*frame3_r21
-        frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
-        frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5
-        frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
-        frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5
-        frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
-        frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5
-        frame6_o0 = frame4_o0 + (0.14)*frame5_r00
-        frame6_o1 = frame4_o1 + (0.14)*frame5_r10
-        frame6_o2 = frame4_o2 + (0.14)*frame5_r20
-        p[..., 0] = platform_x_refined
-        p[..., 1] = platform_y_refined
-        p[..., 2] = platform_z_refined
-        T[..., 0] = frame5_r00
-        T[..., 1] = frame5_r01
-        T[..., 2] = -frame4_r01
-        T[..., 3] = frame6_o0 + platform_x_refined
-        T[..., 4] = frame5_r10
-        T[..., 5] = frame5_r11
-        T[..., 6] = -frame4_r11
-        T[..., 7] = frame6_o1 + platform_y_refined
-        T[..., 8] = frame5_r20
-        T[..., 9] = frame5_r21
-        T[..., 10] = -frame4_r21
-        T[..., 11] = frame6_o2 + platform_z_refined + 0.05
-        T[..., 12] = 0.0
-        T[..., 13] = 0.0
-        T[..., 14] = 0.0
-        T[..., 15] = 1.0
-    p[status != OK] = np.nan
-    T[status != OK] = np.nan
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    mode_all = np.reshape(mode, size)
+    phi_all = phi.reshape(size, 3)
+    phi_work = np.empty((3, min(size, _CHUNK)))
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK)))
+    p_all = np.empty((size, 3))
+    p_work = np.empty((3, min(size, _CHUNK)))
+    T_all = np.empty((size, 16))
+    T_work = np.empty((16, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            mode = mode_all[start:stop]
+            phi = phi_work[:, :stop - start]
+            np.copyto(phi, phi_all[start:stop].T)
+            theta = theta_work[:, :stop - start]
+            np.copyto(theta, theta_all[start:stop].T)
+            p = p_work[:, :stop - start].T
+            T = T_work[:, :stop - start].T
+        else:
+            mode = mode_all[start]
+            phi = phi_all[start]
+            theta = theta_all[start]
+            p = p_all[start]
+            T = T_all[start]
+        phi_0 = phi[0]
+        phi_1 = phi[1]
+        phi_2 = phi[2]
+        theta_0 = theta[0]
+        theta_1 = theta[1]
+        theta_2 = theta[2]
+        theta_3 = theta[3]
+        theta_4 = theta[4]
+        with np.errstate(all="ignore"):
+            cos_phi1 = np.cos(phi_0)
+            sin_phi1 = np.sin(phi_0)
+            cos_phi2 = np.cos(phi_1)
+            sin_phi2 = np.sin(phi_1)
+            cos_phi3 = np.cos(phi_2)
+            sin_phi3 = np.sin(phi_2)
+            t0 = 1.7320508075688772*cos_phi2
+            t1 = t0 + 0.15588457268119896
+            t2 = 2.0*cos_phi1
+            t3 = t2 + 0.27
+            t4 = -cos_phi3 - t3
+            t5 = 1.7320508075688772*cos_phi3
+            t6 = -t5 - 0.15588457268119896
+            t7 = cos_phi2 + t3
+            t8 = -t7
+            det_xy = -t1*t4 + t6*t8
+            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            inv_det_xy = (1.0/(det_xy))
+            t9 = (0.18)*cos_phi1
+            t10 = (0.18)*cos_phi2 - t9
+            t11 = (0.18)*cos_phi3 - t9
+            x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
+            t12 = 2.0*sin_phi1
+            t13 = 2.0*sin_phi3 - t12
+            t14 = 2.0*sin_phi2
+            t15 = t12 - t14
+            x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+            y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+            y1_fk = inv_det_xy*(t13*t7 - t15*t4)
+            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+            quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+            t16 = 0.0735 - t9
+            quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+            t17 = quad_a*quad_c
+            t18 = (quad_b*quad_b)
+            root_fk_arg = -4.0*t17 + t18
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            root_z1 = quad_q/quad_a
+            root_z2 = quad_c/quad_q
+            platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
+            platform_x = platform_z*x1_fk + x0_fk
+            platform_y = platform_z*y1_fk + y0_fk
+            t19 = (platform_x*platform_x)
+            t20 = (platform_y*platform_y)
+            t21 = (platform_z*platform_z)
+            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+            t22 = 0.15588457268119896*platform_y
+            t23 = cos_phi2*platform_x
+            t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+            closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+            t25 = cos_phi3*platform_x
+            closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
+            t26 = 0.6235382907247958*cos_phi1
+            t27 = 0.6235382907247958*cos_phi2
+            t28 = 0.6235382907247958*cos_phi3
+            t29 = platform_x*sin_phi1
+            t30 = 6.928203230275509*cos_phi2
+            t31 = cos_phi1*sin_phi2
+            t32 = 4.0*platform_y
+            t33 = sin_phi1*t32
+            t34 = sin_phi2*t32
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
+                - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
+                - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27 - sin_phi1*t28
+                - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
+                - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
+                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
+            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            t35 = sin_phi3*t32
+            t36 = 3.4641016151377544*cos_phi3
+            t37 = platform_z*t36
+            t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t39 = 3.4641016151377544*cos_phi2
+            t40 = platform_z*t39
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t36 + 0.3117691453623979*sin_phi2 + sin_phi3*t39
+                + 0.3117691453623979*sin_phi3 + t34 - t35 - t37 - t40)
+                + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
+                + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
+            t41 = 2.0*platform_z
+            t42 = cos_phi2*t41
+            t43 = 4.0*platform_x
+            t44 = sin_phi2*t43
+            t45 = -cos_phi3*t41 - sin_phi3*t43
+            t46 = 4.0*cos_phi1
+            t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14
+                - 0.18*sin_phi2 + (0.18)*sin_phi3 - t42 - t44 - t45)
+                + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
+                + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
+            t48 = 0.3117691453623979*platform_x
+            t49 = 2.0*platform_y
+            t50 = cos_phi3*t49
+            t51 = 3.4641016151377544*t25
+            t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t53 = cos_phi1*t32 + (0.54)*platform_y
+            t54 = cos_phi2*t49 + 3.4641016151377544*t23
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
+                + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
+                + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52
+                + t53) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t48 - t53 - t54
+                + 0.02805922308261581)))
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            cos_theta1 = np.cos(theta_0)
+            sin_theta1 = np.sin(theta_0)
+            cos_theta2 = np.cos(theta_1)
+            sin_theta2 = np.sin(theta_1)
+            cos_theta3 = np.cos(theta_2)
+            sin_theta3 = np.sin(theta_2)
+            cos_theta4 = np.cos(theta_3)
+            sin_theta4 = np.sin(theta_3)
+            cos_theta5 = np.cos(theta_4)
+            sin_theta5 = np.sin(theta_4)
+            frame2_r00 = cos_theta1*cos_theta2
+            frame2_r01 = -cos_theta1*sin_theta2
+            frame2_r10 = cos_theta2*sin_theta1
+            frame2_r11 = -sin_theta1*sin_theta2
+            frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
+            frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
+            frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
+            frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
+            frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
+            frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
+            frame3_o0 = (0.31)*frame2_r00
+            frame3_o1 = (0.31)*frame2_r10
+            frame3_o2 = (0.31)*sin_theta2
+            frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
+            frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
+            frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+            frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
+            frame4_r20 = cos_theta4*frame3_r20
+            frame4_r21 = -frame3_r20*sin_theta4
+            frame4_o0 = frame3_o0 - 0.37*frame3_r01
+            frame4_o1 = frame3_o1 - 0.37*frame3_r11
+            frame4_o2 = frame3_o2 - 0.37*frame3_r21
+            frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
+            frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5
+            frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
+            frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5
+            frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
+            frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5
+            frame6_o0 = frame4_o0 + (0.14)*frame5_r00
+            frame6_o1 = frame4_o1 + (0.14)*frame5_r10
+            frame6_o2 = frame4_o2 + (0.14)*frame5_r20
+            p[..., 0] = platform_x_refined
+            p[..., 1] = platform_y_refined
+            p[..., 2] = platform_z_refined
+            T[..., 0] = frame5_r00
+            T[..., 1] = frame5_r01
+            T[..., 2] = -frame4_r01
+            T[..., 3] = frame6_o0 + platform_x_refined
+            T[..., 4] = frame5_r10
+            T[..., 5] = frame5_r11
+            T[..., 6] = -frame4_r11
+            T[..., 7] = frame6_o1 + platform_y_refined
+            T[..., 8] = frame5_r20
+            T[..., 9] = frame5_r21
+            T[..., 10] = -frame4_r21
+            T[..., 11] = frame6_o2 + platform_z_refined + 0.05
+            T[..., 12] = 0.0
+            T[..., 13] = 0.0
+            T[..., 14] = 0.0
+            T[..., 15] = 1.0
+        if stop - start > 1:
+            p_all[start:stop] = p
+            T_all[start:stop] = T
+    failed = status_all != OK
+    if failed.any():
+        p_all[failed] = np.nan
+        T_all[failed] = np.nan
+    p = p_all
+    T = T_all
+    status = status_all.reshape(batch)
     return p.reshape(batch + (3,)), T.reshape(batch + (4, 4)), status
 
 
 
 def ik5(p, point, axis):
-    """Hybrid inverse kinematics for a platform position p and a 5-D task (tool point, tool axis; ground frame): phi as parallel_ik, theta as serial_ik5 (every pair phi[i], theta[j] is a solution).
+    """Hybrid inverse kinematics for a platform position p and a 5-D task (tool point, tool axis;
+    ground frame): phi as parallel_ik, theta as serial_ik5 (every pair phi[i], theta[j] is a
+    solution).
 
     p: (..., 3) platform position (ground frame), m
     point: (..., 3) tool point, ground frame, m
@@ -1716,265 +2165,329 @@ def ik5(p, point, axis):
     phi: (..., 8x3) actuator angles per leg combination, rad
     theta: (..., 8x5) arm angles per arm branch, rad
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 217 mul, 153 add, 9 div, 48 calls.
+    Cost per evaluation: 262 mul, 168 add, 8 div, 47 calls.
     """
-    (p, point, axis, ), batch, status = _inputs(("p", p, 3), ("point", point, 3), ("axis", axis, 3), )
-    p_0 = p[..., 0]
-    p_1 = p[..., 1]
-    p_2 = p[..., 2]
-    point_0 = point[..., 0]
-    point_1 = point[..., 1]
-    point_2 = point[..., 2]
-    axis_0 = axis[..., 0]
-    axis_1 = axis[..., 1]
-    axis_2 = axis[..., 2]
-    phi = np.empty(batch + (24,))
-    theta = np.empty(batch + (40,))
-    with np.errstate(all="ignore"):
-        t0 = (p_0*p_0)
-        t1 = (p_2*p_2)
-        t2 = 4.0*t1 + 0.0324
-        r2_phi1 = -0.72*p_0 + 4.0*t0 + t2
-        _fail(status, ~(np.abs(r2_phi1) > TINY), SINGULAR)
-        t3 = (p_1*p_1)
-        t4 = (p_0*p_0*p_0)
-        t5 = 2.0*t0
-        t6 = 2.0*t3
-        t7 = (p_0*p_0*p_0*p_0) + (p_1*p_1*p_1*p_1) + (p_2*p_2*p_2*p_2) + t1*t5 + t1*t6 - 0.147*t1 + t3*t5 + 0.00540225
-        root_phi1_arg = (0.36)*p_0*t1 + (0.36)*p_0*t3 - 0.02646*p_0 + r2_phi1 + (0.1146)*t0 + (0.147)*t3 + (0.36)*t4 - t7
-        _fail(status, ~(root_phi1_arg >= -SQRT_TOL*(r2_phi1)), UNREACHABLE)
-        root_phi1 = np.sqrt(np.maximum(root_phi1_arg, 0.0))
-        inv_r2_phi1 = (1.0/(r2_phi1))
-        t8 = (0.1146)*p_0
-        t9 = 2.0*root_phi1
-        t10 = p_2*t9
-        t11 = (0.54)*t0
-        t12 = (0.18)*t3
-        t13 = (0.18)*t1
-        t14 = p_0*t3
-        t15 = p_0*t1
-        cos_phi1_0 = inv_r2_phi1*(t10 - t11 - t12 - t13 + 2.0*t14 + 2.0*t15 + 2.0*t4 - t8 + 0.01323)
-        t16 = (0.18)*root_phi1
-        t17 = p_0*t9
-        t18 = (0.36)*p_0
-        t19 = 2.0*(p_2*p_2*p_2) + p_2*t5 + p_2*t6 - 0.147*p_2
-        t20 = -p_2*t18 + t19
-        sin_phi1_0 = inv_r2_phi1*(t16 - t17 + t20)
-        t21 = t13 - 0.01323
-        cos_phi1_1 = inv_r2_phi1*(2.0*p_0*t1 + 2.0*p_0*t3 - t10 - t11 - t12 - t21 + 2.0*t4 - t8)
-        sin_phi1_1 = inv_r2_phi1*(-t16 + t17 + t20)
-        t22 = np.sqrt(3.0)
-        t23 = p_1*t22
-        t24 = (0.36)*t23
-        t25 = p_0*t23
-        t26 = 2.0*t25
-        t27 = t0 + t18 + t2 + 3.0*t3
-        r2_phi2 = -t24 - t26 + t27
-        _fail(status, ~(np.abs(r2_phi2) > TINY), SINGULAR)
-        t28 = (p_1*p_1*p_1)*t22
-        t29 = (0.18)*t28
-        t30 = (0.01323)*t23
-        t31 = (0.0162)*t25
-        t32 = t0*t23
-        t33 = (0.18)*t32
-        t34 = t13*t23
-        t35 = p_0*t12 + p_0*t13 - 0.01323*p_0 - 0.1389*t0 - 0.1227*t3 + (0.18)*t4 + t7
-        root_phi2_arg = r2_phi2 + t29 - t30 + t31 + t33 + t34 - t35
-        _fail(status, ~(root_phi2_arg >= -SQRT_TOL*(r2_phi2)), UNREACHABLE)
-        root_phi2 = np.sqrt(np.maximum(root_phi2_arg, 0.0))
-        inv_r2_phi2 = (1.0/(r2_phi2))
-        t36 = 2.0*p_2
-        t37 = root_phi2*t36
-        t38 = (0.0573)*t23
-        t39 = t1*t23
-        t40 = (0.18)*p_0
-        t41 = t23*t40
-        t42 = -0.0573*p_0 + (0.27)*t0 + t14 + t15 + t21 + (0.45)*t3 + t4
-        t43 = -t28 - t32 + t38 - t39 - t41 + t42
-        cos_phi2_0 = inv_r2_phi2*(t37 - t43)
-        t44 = (0.18)*root_phi2
-        t45 = p_0*root_phi2
-        t46 = root_phi2*t23
-        t47 = (0.18)*p_2*t23
-        t48 = p_2*t40 + t19
-        t49 = -t47 + t48
-        sin_phi2_0 = inv_r2_phi2*(t44 + t45 - t46 + t49)
-        cos_phi2_1 = inv_r2_phi2*(-t37 - t43)
-        sin_phi2_1 = inv_r2_phi2*(-t44 - t45 + t46 + t49)
-        r2_phi3 = t24 + t26 + t27
-        _fail(status, ~(np.abs(r2_phi3) > TINY), SINGULAR)
-        root_phi3_arg = r2_phi3 - t29 + t30 - t31 - t33 - t34 - t35
-        _fail(status, ~(root_phi3_arg >= -SQRT_TOL*(r2_phi3)), UNREACHABLE)
-        root_phi3 = np.sqrt(np.maximum(root_phi3_arg, 0.0))
-        inv_r2_phi3 = (1.0/(r2_phi3))
-        t50 = root_phi3*t36
-        t51 = t28 + t32 - t38 + t39 + t41 + t42
-        cos_phi3_0 = inv_r2_phi3*(t50 - t51)
-        t52 = (0.18)*root_phi3
-        t53 = p_0*root_phi3
-        t54 = root_phi3*t23
-        t55 = t47 + t48
-        sin_phi3_0 = inv_r2_phi3*(t52 + t53 + t54 + t55)
-        cos_phi3_1 = inv_r2_phi3*(-t50 - t51)
-        sin_phi3_1 = inv_r2_phi3*(-t52 - t53 - t54 + t55)
-        axis_quarter_0 = (0.25)*np.abs(axis_0)
-        axis_quarter_1 = (0.25)*np.abs(axis_1)
-        axis_quarter_2 = (0.25)*np.abs(axis_2)
-        axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
-        _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
-        axis_inv_scale = (1.0/(axis_scale))
-        axis_scaled_0 = axis_0*axis_inv_scale
-        axis_scaled_1 = axis_1*axis_inv_scale
-        axis_scaled_2 = axis_2*axis_inv_scale
-        axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1) + (axis_scaled_2*axis_scaled_2))
-        axis_inv_norm = (1.0/(axis_norm))
-        unit_axis_0 = axis_inv_norm*axis_scaled_0
-        unit_axis_1 = axis_inv_norm*axis_scaled_1
-        unit_axis_2 = axis_inv_norm*axis_scaled_2
-        wrist_0 = -p_0 + point_0 - 0.14*unit_axis_0
-        wrist_1 = -p_1 + point_1 - 0.14*unit_axis_1
-        wrist_2 = -p_2 + point_2 - 0.14*unit_axis_2 - 0.05
-        theta1_half_0 = (0.5)*np.abs(wrist_0)
-        theta1_half_1 = (0.5)*np.abs(wrist_1)
-        theta1_scale = theta1_half_0 + theta1_half_1
-        theta1_inv_scale = (1.0/(theta1_scale))
-        theta1_xs = theta1_inv_scale*wrist_0
-        theta1_ys = theta1_inv_scale*wrist_1
-        theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
-        t56 = (1.0/(theta1_norm))
-        t57 = (theta1_scale > 0.0)
-        cos_theta1 = np.where(t57, t56*theta1_xs, 1.0)
-        sin_theta1 = np.where(t57, t56*theta1_ys, 0.0)
-        wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-        root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
-        _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
-        root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
-        cos_theta3_0 = (4.3591979075850045)*root_theta3
-        sin_theta3_0 = (0.004359197907585004)*(1000.0*wrist_sq - 233.0)
-        det_theta2_s0e0 = (0.0002)*(1147.0*sin_theta3_0 + 1165.0)
-        _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
-        t58 = 37.0*wrist_2
-        t59 = cos_theta3_0*t58
-        t60 = cos_theta1*wrist_0
-        t61 = sin_theta1*wrist_1
-        t62 = 37.0*sin_theta3_0
-        t63 = t60*t62 + 31.0*t60 + t61*t62 + 31.0*t61
-        t64 = (0.01)/det_theta2_s0e0
-        cos_theta2_s0e0 = t64*(-t59 + t63)
-        t65 = 37.0*cos_theta3_0
-        t66 = t60*t65 + t61*t65
-        sin_theta2_s0e0 = t64*(sin_theta3_0*t58 + t66 + 31.0*wrist_2)
-        cos_theta2_s0e1 = t64*(t59 + t63)
-        sin_theta2_s0e1 = t64*(37.0*sin_theta3_0*wrist_2 - t66 + 31.0*wrist_2)
-        t67 = sin_theta2_s0e0*unit_axis_2
-        t68 = cos_theta2_s0e0*cos_theta3_0
-        t69 = cos_theta1*unit_axis_0
-        t70 = sin_theta1*unit_axis_1
-        t71 = sin_theta2_s0e0*sin_theta3_0
-        axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t67 + t68*t69 + t68*t70 - t69*t71 - t70*t71
-        t72 = cos_theta2_s0e0*sin_theta3_0
-        t73 = cos_theta3_0*sin_theta2_s0e0
-        axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t67 - t69*t72 - t69*t73 - t70*t72 - t70*t73
-        axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
-        t74 = (axis3_2_s0e0*axis3_2_s0e0)
-        cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t74)
-        t75 = sin_theta2_s0e1*unit_axis_2
-        t76 = cos_theta2_s0e1*cos_theta3_0
-        t77 = sin_theta2_s0e1*sin_theta3_0
-        axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t75 - t69*t76 - t69*t77 - t70*t76 - t70*t77
-        t78 = cos_theta2_s0e1*sin_theta3_0
-        axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2 + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t75 - t69*t78 - t70*t78
-        cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t74)
-        t79 = np.arctan2(sin_phi1_0, cos_phi1_0)
-        phi[..., 0] = t79
-        t80 = np.arctan2(sin_phi2_0, cos_phi2_0)
-        phi[..., 1] = t80
-        t81 = np.arctan2(sin_phi3_0, cos_phi3_0)
-        phi[..., 2] = t81
-        t82 = np.arctan2(sin_phi1_1, cos_phi1_1)
-        phi[..., 3] = t82
-        phi[..., 4] = t80
-        phi[..., 5] = t81
-        phi[..., 6] = t79
-        t83 = np.arctan2(sin_phi2_1, cos_phi2_1)
-        phi[..., 7] = t83
-        phi[..., 8] = t81
-        phi[..., 9] = t82
-        phi[..., 10] = t83
-        phi[..., 11] = t81
-        phi[..., 12] = t79
-        phi[..., 13] = t80
-        t84 = np.arctan2(sin_phi3_1, cos_phi3_1)
-        phi[..., 14] = t84
-        phi[..., 15] = t82
-        phi[..., 16] = t80
-        phi[..., 17] = t84
-        phi[..., 18] = t79
-        phi[..., 19] = t83
-        phi[..., 20] = t84
-        phi[..., 21] = t82
-        phi[..., 22] = t83
-        phi[..., 23] = t84
-        t85 = np.arctan2(sin_theta1, cos_theta1)
-        theta[..., 0] = t85
-        t86 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
-        theta[..., 1] = t86
-        t87 = np.arctan2(sin_theta3_0, cos_theta3_0)
-        theta[..., 2] = t87
-        t88 = np.arctan2(axis3_2_s0e0, axis3_0_s0e0)
-        t89 = (cos_theta5_s0e0 > 0.0)
-        theta[..., 3] = np.where(t89, t88, 0.0)
-        t90 = np.arctan2(-axis3_1_s0e0, cos_theta5_s0e0)
-        theta[..., 4] = t90
-        t91 = _plus_pi(t85)
-        theta[..., 5] = t91
-        t92 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
-        t93 = _pi_minus(t92)
-        theta[..., 6] = t93
-        theta[..., 7] = t87
-        t94 = np.arctan2(axis3_2_s0e0, axis3_0_s0e1)
-        t95 = _plus_pi(t94)
-        t96 = (cos_theta5_s0e1 > 0.0)
-        theta[..., 8] = np.where(t96, t95, 0.0)
-        t97 = np.arctan2(-axis3_1_s0e1, cos_theta5_s0e1)
-        theta[..., 9] = t97
-        theta[..., 10] = t85
-        theta[..., 11] = t92
-        t98 = _pi_minus(t87)
-        theta[..., 12] = t98
-        theta[..., 13] = np.where(t96, t94, 0.0)
-        theta[..., 14] = t97
-        theta[..., 15] = t91
-        t99 = _pi_minus(t86)
-        theta[..., 16] = t99
-        theta[..., 17] = t98
-        t100 = _plus_pi(t88)
-        theta[..., 18] = np.where(t89, t100, 0.0)
-        theta[..., 19] = t90
-        theta[..., 20] = t85
-        theta[..., 21] = t86
-        theta[..., 22] = t87
-        theta[..., 23] = np.where(t89, t100, 3.141592653589793)
-        t101 = _pi_minus(t90)
-        theta[..., 24] = t101
-        theta[..., 25] = t91
-        theta[..., 26] = t93
-        theta[..., 27] = t87
-        theta[..., 28] = np.where(t96, _plus_pi(t95), 3.141592653589793)
-        t102 = _pi_minus(t97)
-        theta[..., 29] = t102
-        theta[..., 30] = t85
-        theta[..., 31] = t92
-        theta[..., 32] = t98
-        theta[..., 33] = np.where(t96, t95, 3.141592653589793)
-        theta[..., 34] = t102
-        theta[..., 35] = t91
-        theta[..., 36] = t99
-        theta[..., 37] = t98
-        theta[..., 38] = np.where(t89, _plus_pi(t100), 3.141592653589793)
-        theta[..., 39] = t101
-    phi[status != OK] = np.nan
-    theta[status != OK] = np.nan
+    (p, point, axis,), batch, status = _inputs(("p", p, 3), ("point", point, 3), ("axis", axis, 3))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    p_all = p.reshape(size, 3)
+    p_work = np.empty((3, min(size, _CHUNK)))
+    point_all = point.reshape(size, 3)
+    point_work = np.empty((3, min(size, _CHUNK)))
+    axis_all = axis.reshape(size, 3)
+    axis_work = np.empty((3, min(size, _CHUNK)))
+    phi_all = np.empty((size, 24))
+    phi_work = np.empty((24, min(size, _CHUNK)))
+    theta_all = np.empty((size, 40))
+    theta_work = np.empty((40, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            p = p_work[:, :stop - start]
+            np.copyto(p, p_all[start:stop].T)
+            point = point_work[:, :stop - start]
+            np.copyto(point, point_all[start:stop].T)
+            axis = axis_work[:, :stop - start]
+            np.copyto(axis, axis_all[start:stop].T)
+            phi = phi_work[:, :stop - start].T
+            theta = theta_work[:, :stop - start].T
+        else:
+            p = p_all[start]
+            point = point_all[start]
+            axis = axis_all[start]
+            phi = phi_all[start]
+            theta = theta_all[start]
+        p_0 = p[0]
+        p_1 = p[1]
+        p_2 = p[2]
+        point_0 = point[0]
+        point_1 = point[1]
+        point_2 = point[2]
+        axis_0 = axis[0]
+        axis_1 = axis[1]
+        axis_2 = axis[2]
+        with np.errstate(all="ignore"):
+            t0 = (p_0*p_0)
+            t1 = (p_2*p_2)
+            t2 = 4.0*t1 + 0.0324
+            r2_phi1 = -0.72*p_0 + 4.0*t0 + t2
+            _fail(status, ~(np.abs(r2_phi1) > TINY), SINGULAR)
+            t3 = (p_1*p_1)
+            t4 = (p_0*p_0*p_0)
+            t5 = 2.0*t0
+            t6 = 2.0*t3
+            t7 = ((p_0*p_0*p_0*p_0) + (p_1*p_1*p_1*p_1) + (p_2*p_2*p_2*p_2) + t1*t5 + t1*t6
+                - 0.147*t1 + t3*t5 + 0.00540225)
+            root_phi1_arg = ((0.36)*p_0*t1 + (0.36)*p_0*t3 - 0.02646*p_0 + r2_phi1 + (0.1146)*t0
+                + (0.147)*t3 + (0.36)*t4 - t7)
+            _fail(status, ~(root_phi1_arg >= -SQRT_TOL*(r2_phi1)), UNREACHABLE)
+            root_phi1 = np.sqrt(np.maximum(root_phi1_arg, 0.0))
+            inv_r2_phi1 = (1.0/(r2_phi1))
+            t8 = inv_r2_phi1*p_0
+            t9 = (0.1146)*t8
+            t10 = 2.0*inv_r2_phi1
+            t11 = p_2*root_phi1*t10
+            t12 = (0.54)*inv_r2_phi1*t0
+            t13 = (0.18)*inv_r2_phi1
+            t14 = t13*t3
+            t15 = t1*t13
+            t16 = p_0*t10
+            cos_phi1_0 = ((0.01323)*inv_r2_phi1 + t1*t16 + t10*t4 + t11 - t12 - t14 - t15 + t6*t8
+                - t9)
+            t17 = root_phi1*t13
+            t18 = root_phi1*t16
+            t19 = (p_2*p_2*p_2)
+            t20 = (0.147)*p_2
+            t21 = inv_r2_phi1*p_2
+            t22 = (0.36)*p_0
+            t23 = -inv_r2_phi1*t20 + t10*t19 - t21*t22 + t21*t5 + t21*t6
+            sin_phi1_0 = t17 - t18 + t23
+            cos_phi1_1 = (2.0*inv_r2_phi1*p_0*t1 + 2.0*inv_r2_phi1*p_0*t3 + 2.0*inv_r2_phi1*t4
+                + (0.01323)*inv_r2_phi1 - t11 - t12 - t14 - t15 - t9)
+            sin_phi1_1 = -t17 + t18 + t23
+            t24 = 0.6235382907247958*p_1
+            t25 = p_0*p_1
+            t26 = 3.4641016151377544*t25
+            t27 = t0 + t2 + t22 + 3.0*t3
+            r2_phi2 = -t24 - t26 + t27
+            _fail(status, ~(np.abs(r2_phi2) > TINY), SINGULAR)
+            t28 = 0.022915032184136246*p_1
+            t29 = (p_1*p_1*p_1)
+            t30 = 0.3117691453623979*t29
+            t31 = 0.3117691453623979*p_1
+            t32 = t0*t31
+            t33 = t1*t31
+            t34 = 0.02805922308261581*t25
+            t35 = (0.18)*p_0
+            t36 = -0.01323*p_0 - 0.1389*t0 + t1*t35 + t3*t35 - 0.1227*t3 + (0.18)*t4 + t7
+            root_phi2_arg = r2_phi2 - t28 + t30 + t32 + t33 + t34 - t36
+            _fail(status, ~(root_phi2_arg >= -SQRT_TOL*(r2_phi2)), UNREACHABLE)
+            root_phi2 = np.sqrt(np.maximum(root_phi2_arg, 0.0))
+            inv_r2_phi2 = (1.0/(r2_phi2))
+            t37 = inv_r2_phi2*root_phi2
+            t38 = 2.0*p_2
+            t39 = t37*t38
+            t40 = inv_r2_phi2*t3
+            t41 = inv_r2_phi2*t1
+            t42 = (0.27)*t0
+            t43 = (-0.3117691453623979*inv_r2_phi2*p_0*p_1 - 0.0573*inv_r2_phi2*p_0
+                - 1.7320508075688772*inv_r2_phi2*p_1*t0 - 1.7320508075688772*inv_r2_phi2*p_1*t1
+                + 0.09924651127369667*inv_r2_phi2*p_1 - 1.7320508075688772*inv_r2_phi2*t29
+                + inv_r2_phi2*t4 + inv_r2_phi2*t42 - 0.01323*inv_r2_phi2 + p_0*t40 + p_0*t41
+                + (0.45)*t40 + (0.18)*t41)
+            cos_phi2_0 = t39 - t43
+            t44 = (0.18)*t37
+            t45 = inv_r2_phi2*p_0*root_phi2
+            t46 = 1.7320508075688772*p_1
+            t47 = t37*t46
+            t48 = 2.0*t19
+            t49 = inv_r2_phi2*p_2
+            t50 = -inv_r2_phi2*t20 + inv_r2_phi2*t48 - t31*t49 + t35*t49 + t49*t5 + t49*t6
+            sin_phi2_0 = t44 + t45 - t47 + t50
+            cos_phi2_1 = -t39 - t43
+            sin_phi2_1 = -t44 - t45 + t47 + t50
+            r2_phi3 = t24 + t26 + t27
+            _fail(status, ~(np.abs(r2_phi3) > TINY), SINGULAR)
+            root_phi3_arg = r2_phi3 + t28 - t30 - t32 - t33 - t34 - t36
+            _fail(status, ~(root_phi3_arg >= -SQRT_TOL*(r2_phi3)), UNREACHABLE)
+            root_phi3 = np.sqrt(np.maximum(root_phi3_arg, 0.0))
+            inv_r2_phi3 = (1.0/(r2_phi3))
+            t51 = inv_r2_phi3*root_phi3
+            t52 = t38*t51
+            t53 = inv_r2_phi3*t3
+            t54 = inv_r2_phi3*t1
+            t55 = (-0.0573*inv_r2_phi3*p_0 - 0.09924651127369667*inv_r2_phi3*p_1
+                + inv_r2_phi3*t0*t46 + 0.3117691453623979*inv_r2_phi3*t25
+                + 1.7320508075688772*inv_r2_phi3*t29 + inv_r2_phi3*t4 + inv_r2_phi3*t42
+                - 0.01323*inv_r2_phi3 + p_0*t53 + p_0*t54 + t46*t54 + (0.45)*t53 + (0.18)*t54)
+            cos_phi3_0 = t52 - t55
+            t56 = (0.18)*t51
+            t57 = inv_r2_phi3*p_0*root_phi3
+            t58 = t46*t51
+            t59 = inv_r2_phi3*p_2
+            t60 = -inv_r2_phi3*t20 + inv_r2_phi3*t48 + t31*t59 + t35*t59 + t5*t59 + t59*t6
+            sin_phi3_0 = t56 + t57 + t58 + t60
+            cos_phi3_1 = -t52 - t55
+            sin_phi3_1 = -t56 - t57 - t58 + t60
+            axis_quarter_0 = (0.25)*np.abs(axis_0)
+            axis_quarter_1 = (0.25)*np.abs(axis_1)
+            axis_quarter_2 = (0.25)*np.abs(axis_2)
+            axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
+            _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
+            axis_inv_scale = (1.0/(axis_scale))
+            axis_scaled_0 = axis_0*axis_inv_scale
+            axis_scaled_1 = axis_1*axis_inv_scale
+            axis_scaled_2 = axis_2*axis_inv_scale
+            axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+                + (axis_scaled_2*axis_scaled_2))
+            axis_inv_norm = (1.0/(axis_norm))
+            unit_axis_0 = axis_inv_norm*axis_scaled_0
+            unit_axis_1 = axis_inv_norm*axis_scaled_1
+            unit_axis_2 = axis_inv_norm*axis_scaled_2
+            wrist_0 = -p_0 + point_0 - 0.14*unit_axis_0
+            wrist_1 = -p_1 + point_1 - 0.14*unit_axis_1
+            wrist_2 = -p_2 + point_2 - 0.14*unit_axis_2 - 0.05
+            theta1_half_0 = (0.5)*np.abs(wrist_0)
+            theta1_half_1 = (0.5)*np.abs(wrist_1)
+            theta1_scale = theta1_half_0 + theta1_half_1
+            theta1_inv_scale = (1.0/(theta1_scale))
+            theta1_xs = theta1_inv_scale*wrist_0
+            theta1_ys = theta1_inv_scale*wrist_1
+            theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
+            t61 = (1.0/(theta1_norm))
+            t62 = (theta1_scale > 0.0)
+            cos_theta1 = np.where(t62, t61*theta1_xs, 1.0)
+            sin_theta1 = np.where(t62, t61*theta1_ys, 0.0)
+            wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
+            root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+            _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
+            root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
+            cos_theta3_0 = (4.3591979075850045)*root_theta3
+            sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
+            t63 = (1.0/(det_theta2_s0e0))
+            t64 = t63*wrist_2
+            t65 = (0.37)*t64
+            t66 = cos_theta3_0*t65
+            t67 = (0.31)*t63
+            t68 = cos_theta1*wrist_0
+            t69 = sin_theta1*wrist_1
+            t70 = (0.37)*t63
+            t71 = sin_theta3_0*t70
+            t72 = t67*t68 + t67*t69 + t68*t71 + t69*t71
+            cos_theta2_s0e0 = -t66 + t72
+            t73 = cos_theta3_0*t70
+            t74 = t68*t73 + t69*t73
+            sin_theta2_s0e0 = sin_theta3_0*t65 + (0.31)*t64 + t74
+            cos_theta2_s0e1 = t66 + t72
+            sin_theta2_s0e1 = (0.37)*sin_theta3_0*t63*wrist_2 + (0.31)*t63*wrist_2 - t74
+            t75 = sin_theta2_s0e0*unit_axis_2
+            t76 = cos_theta2_s0e0*cos_theta3_0
+            t77 = cos_theta1*unit_axis_0
+            t78 = sin_theta1*unit_axis_1
+            t79 = sin_theta2_s0e0*sin_theta3_0
+            axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t75 + t76*t77
+                + t76*t78 - t77*t79 - t78*t79)
+            t80 = cos_theta2_s0e0*sin_theta3_0
+            t81 = cos_theta3_0*sin_theta2_s0e0
+            axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t75 - t77*t80
+                - t77*t81 - t78*t80 - t78*t81)
+            axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+            t82 = (axis3_2_s0e0*axis3_2_s0e0)
+            cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t82)
+            t83 = sin_theta2_s0e1*unit_axis_2
+            t84 = cos_theta2_s0e1*cos_theta3_0
+            t85 = sin_theta2_s0e1*sin_theta3_0
+            axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t83 - t77*t84
+                - t77*t85 - t78*t84 - t78*t85)
+            t86 = cos_theta2_s0e1*sin_theta3_0
+            axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+                - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t83 - t77*t86
+                - t78*t86)
+            cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t82)
+            t87 = np.arctan2(sin_phi1_0, cos_phi1_0)
+            phi[..., 0] = t87
+            t88 = np.arctan2(sin_phi2_0, cos_phi2_0)
+            phi[..., 1] = t88
+            t89 = np.arctan2(sin_phi3_0, cos_phi3_0)
+            phi[..., 2] = t89
+            t90 = np.arctan2(sin_phi1_1, cos_phi1_1)
+            phi[..., 3] = t90
+            phi[..., 4] = t88
+            phi[..., 5] = t89
+            phi[..., 6] = t87
+            t91 = np.arctan2(sin_phi2_1, cos_phi2_1)
+            phi[..., 7] = t91
+            phi[..., 8] = t89
+            phi[..., 9] = t90
+            phi[..., 10] = t91
+            phi[..., 11] = t89
+            phi[..., 12] = t87
+            phi[..., 13] = t88
+            t92 = np.arctan2(sin_phi3_1, cos_phi3_1)
+            phi[..., 14] = t92
+            phi[..., 15] = t90
+            phi[..., 16] = t88
+            phi[..., 17] = t92
+            phi[..., 18] = t87
+            phi[..., 19] = t91
+            phi[..., 20] = t92
+            phi[..., 21] = t90
+            phi[..., 22] = t91
+            phi[..., 23] = t92
+            t93 = np.arctan2(sin_theta1, cos_theta1)
+            theta[..., 0] = t93
+            t94 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
+            theta[..., 1] = t94
+            t95 = np.arctan2(sin_theta3_0, cos_theta3_0)
+            theta[..., 2] = t95
+            t96 = np.arctan2(axis3_2_s0e0, axis3_0_s0e0)
+            t97 = (cos_theta5_s0e0 > 0.0)
+            theta[..., 3] = np.where(t97, t96, 0.0)
+            t98 = np.arctan2(-axis3_1_s0e0, cos_theta5_s0e0)
+            theta[..., 4] = t98
+            t99 = _plus_pi(t93)
+            theta[..., 5] = t99
+            t100 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
+            t101 = _pi_minus(t100)
+            theta[..., 6] = t101
+            theta[..., 7] = t95
+            t102 = np.arctan2(axis3_2_s0e0, axis3_0_s0e1)
+            t103 = _plus_pi(t102)
+            t104 = (cos_theta5_s0e1 > 0.0)
+            theta[..., 8] = np.where(t104, t103, 0.0)
+            t105 = np.arctan2(-axis3_1_s0e1, cos_theta5_s0e1)
+            theta[..., 9] = t105
+            theta[..., 10] = t93
+            theta[..., 11] = t100
+            t106 = _pi_minus(t95)
+            theta[..., 12] = t106
+            theta[..., 13] = np.where(t104, t102, 0.0)
+            theta[..., 14] = t105
+            theta[..., 15] = t99
+            t107 = _pi_minus(t94)
+            theta[..., 16] = t107
+            theta[..., 17] = t106
+            t108 = _plus_pi(t96)
+            theta[..., 18] = np.where(t97, t108, 0.0)
+            theta[..., 19] = t98
+            theta[..., 20] = t93
+            theta[..., 21] = t94
+            theta[..., 22] = t95
+            theta[..., 23] = np.where(t97, t108, 3.141592653589793)
+            t109 = _pi_minus(t98)
+            theta[..., 24] = t109
+            theta[..., 25] = t99
+            theta[..., 26] = t101
+            theta[..., 27] = t95
+            theta[..., 28] = np.where(t104, _plus_pi(t103), 3.141592653589793)
+            t110 = _pi_minus(t105)
+            theta[..., 29] = t110
+            theta[..., 30] = t93
+            theta[..., 31] = t100
+            theta[..., 32] = t106
+            theta[..., 33] = np.where(t104, t103, 3.141592653589793)
+            theta[..., 34] = t110
+            theta[..., 35] = t99
+            theta[..., 36] = t107
+            theta[..., 37] = t106
+            theta[..., 38] = np.where(t97, _plus_pi(t108), 3.141592653589793)
+            theta[..., 39] = t109
+        if stop - start > 1:
+            phi_all[start:stop] = phi
+            theta_all[start:stop] = theta
+    failed = status_all != OK
+    if failed.any():
+        phi_all[failed] = np.nan
+        theta_all[failed] = np.nan
+    phi = phi_all
+    theta = theta_all
+    status = status_all.reshape(batch)
     return phi.reshape(batch + (8, 3)), theta.reshape(batch + (8, 5)), status
 
 
