@@ -1,6 +1,6 @@
 """The fair benchmark, run on demand (not part of the test suite):
 
-    python3 validate/bench/run.py            # about 3 minutes from cold, 2 with cached builds
+    python3 validate/bench/run.py     # about 2 minutes; the first run compiles Pinocchio (1-5 more)
 
 Prints a Markdown table (machine, compiler, flags, every figure of issue 9 with its target and
 pass/miss) and writes it to ``validate/bench/RESULTS.md``. See ``docs/performance.md``.
@@ -9,7 +9,7 @@ pass/miss) and writes it to ``validate/bench/RESULTS.md``. See ``docs/performanc
    ``cmeel.prefix/include`` with ``cmeel-eigen``'s Eigen) by the same compiler with the same
    flags, without ``PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION`` (so no ``extern template``
    declaration sends a call to the wheel's precompiled library) and linked against no Pinocchio
-   library (checked: the executable's ``NEEDED`` entries). Pinocchio's fastest joint models
+   library (checked: ``NEEDED`` entries, undefined symbols). Pinocchio's fastest joint models
    (``JointModelRZ``; ``JointModelPX/PY/PZ`` for the base), the arm's DH frames as fixed
    placements: FK and the Jacobian on the 5-joint arm, RNEA on the arm behind three prismatic
    joints. The harness first checks that both sides compute the same numbers.
@@ -65,8 +65,8 @@ WHEEL_DEFINES = ["-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", "-DEIGEN_MAX_ALIGN
 CHUNK = 8192                              # rows per lambdify call
 C_DIR: Path | None = None                 # --c-dir: another folder of generated C (h8_ prefix)
 
-#: (case, label, target kind, target value) of the C table; kinds: "ratio" (>= x against
-#: Pinocchio's median), "ns" (<= ns per call).
+#: (case, label, target kind, target value) of the C table; kinds: "ratio" (>= x: Pinocchio's
+#: time over ours, median over the rounds), "ns" (<= ns per call, median over the batches).
 C_FIGURES = [("fk", "tool FK (5-joint arm)", "ratio", 6.0),
              ("jacobian", "6x5 Jacobian (5-joint arm)", "ratio", 6.0),
              ("rnea", "RNEA (arm behind 3 prismatic joints)", "ratio", 12.0),
@@ -672,7 +672,9 @@ def run(args) -> int:
             "flags": flags, "c_extra": c_extra, "load": (load_start, os.getloadavg()[0]),
             "batches": min(c["batches"] for c in header_run["cases"].values())}
     text = table(info, header_run, wheel_run, numpy, counts)
-    text += f"\nThe whole run took {time.perf_counter() - began:.0f} s (`python3 validate/bench/run.py`).\n"
+    command = " ".join(["python3 validate/bench/run.py", *sys.argv[1:]]) if Path(sys.argv[0]).name == "run.py" \
+        else "python3 validate/bench/run.py"
+    text += f"\nThe whole run took {time.perf_counter() - began:.0f} s (`{command}`).\n"
     print(text)
     if not args.no_write:
         from hybrid8.generator.files import atomic_write
