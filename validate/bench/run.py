@@ -414,6 +414,8 @@ def run_numpy(count: int, repeats: int, latency_calls: int = 300) -> dict:
             runs[("compiled", "rnea")] = lambda: cd.serial_rnea(theta, dtheta, ddtheta, base_acc)
             c_fk = ck.serial_fk(theta[:m])
             agree["compiled fk"] = float(np.abs(np.asarray(c_fk) - kin.serial_fk(theta[:m])).max())
+            c_tau = cd.serial_rnea(theta[:m], dtheta[:m], ddtheta[:m], base_acc[:m])[0]
+            agree["compiled rnea"] = float(np.abs(np.asarray(c_tau) - tau_g).max() / np.abs(tau_g).max())
         except Exception as error:        # report, do not hide: the table says why
             compiled_note = f"`hybrid8.compiled` present but failed: {type(error).__name__}: {error}"[:300]
     else:
@@ -432,6 +434,10 @@ def run_numpy(count: int, repeats: int, latency_calls: int = 300) -> dict:
     # One configuration per call (1-D inputs), median over batches of calls.
     single = {"fk": lambda: kin.serial_fk(theta[0]), "ik5_8": lambda: kin.serial_ik5(point[0], axis[0]),
               "rnea": lambda: dyn.serial_rnea(theta[0], dtheta[0], ddtheta[0], base_acc[0])}
+    if ("compiled", "fk") in runs:
+        single.update({"compiled fk": lambda: ck.serial_fk(theta[0]),
+                       "compiled ik5_8": lambda: ck.serial_ik5(point[0], axis[0]),
+                       "compiled rnea": lambda: cd.serial_rnea(theta[0], dtheta[0], ddtheta[0], base_acc[0])})
     latency = {}
     for name, call in single.items():
         call()
@@ -556,6 +562,10 @@ def table(info: dict, header_run: dict, wheel_run: dict | None, numpy: dict | No
             med, lo, hi = numpy["latency"][case]
             lines.append(f"| {label} | {med * 1e6:.1f} ({lo * 1e6:.1f}–{hi * 1e6:.1f}) | ≤ 15 µs | "
                          f"{verdict(med <= 15e-6)} |")
+        for case, label in (("fk", "tool FK"), ("ik5_8", "IK, all 8 branches"), ("rnea", "RNEA")):
+            if f"compiled {case}" in numpy["latency"]:
+                med, lo, hi = numpy["latency"][f"compiled {case}"]
+                lines.append(f"| {label}, `hybrid8.compiled` | {med * 1e6:.1f} ({lo * 1e6:.1f}–{hi * 1e6:.1f}) | — | |")
         a = numpy["agree"]
         lines += ["", f"lambdify and the generated NumPy agree on the first chunk: FK {a['fk']:.1e}, IK angles "
                   f"{a['ik5_8']:.1e} rad, RNEA {a['rnea']:.1e} (relative). lambdify gets no input checks and no "
@@ -569,7 +579,8 @@ def table(info: dict, header_run: dict, wheel_run: dict | None, numpy: dict | No
                 lines.append(f"| {label} | {mcell(v)} | " + (f"≥ {target / 1e6:g} M/s | "
                              f"{verdict(np.median(v) >= target)} |" if target else "— | |"))
             if "compiled fk" in a:
-                lines += ["", f"`compiled.kinematics.serial_fk` against `hybrid8.generated`: {a['compiled fk']:.1e}."]
+                lines += ["", f"Against `hybrid8.generated` on the first chunk: FK {a['compiled fk']:.1e}, RNEA tau "
+                          f"{a['compiled rnea']:.1e} (relative)."]
         else:
             lines.append(f"Not measured: {numpy['compiled_note']}.")
     return "\n".join(lines) + "\n"
