@@ -76,8 +76,8 @@ TOLERANCES = {
     "SQRT_TOL": Tolerance(1e-10, 1e-5, "relative: a square-root argument >= -SQRT_TOL * scale is "
                           "round-off and clamped to 0, below it the target is unreachable"),
     "TINY": Tolerance(1e-12, 1e-9, "a divisor or a direction's length not above TINY is singular"),
-    "IK6_TOL": Tolerance(1e-9, 1e-4, "serial_ik6: largest tool z-axis mismatch (rad) of a pose "
-                         "that counts as reachable"),
+    "IK6_TOL": Tolerance(1e-9, 1e-4, "serial_ik6: largest deviation (dimensionless, "
+                         "docs/ik.md) of a row that counts as a solution"),
 }
 
 
