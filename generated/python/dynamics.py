@@ -169,30 +169,11 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             f_tool = f_tool_all[start]
             tau = tau_all[start]
             f_base = f_base_all[start]
-        theta_0 = theta[0]
-        theta_1 = theta[1]
-        theta_2 = theta[2]
-        theta_3 = theta[3]
-        theta_4 = theta[4]
-        dtheta_0 = dtheta[0]
-        dtheta_1 = dtheta[1]
-        dtheta_2 = dtheta[2]
-        dtheta_3 = dtheta[3]
-        dtheta_4 = dtheta[4]
-        ddtheta_0 = ddtheta[0]
-        ddtheta_1 = ddtheta[1]
-        ddtheta_2 = ddtheta[2]
-        ddtheta_3 = ddtheta[3]
-        ddtheta_4 = ddtheta[4]
-        base_acc_0 = base_acc[0]
-        base_acc_1 = base_acc[1]
-        base_acc_2 = base_acc[2]
-        f_tool_0 = f_tool[0]
-        f_tool_1 = f_tool[1]
-        f_tool_2 = f_tool[2]
-        f_tool_3 = f_tool[3]
-        f_tool_4 = f_tool[4]
-        f_tool_5 = f_tool[5]
+        theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+        dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
+        ddtheta_0, ddtheta_1, ddtheta_2, ddtheta_3, ddtheta_4, = ddtheta
+        base_acc_0, base_acc_1, base_acc_2, = base_acc
+        f_tool_0, f_tool_1, f_tool_2, f_tool_3, f_tool_4, f_tool_5, = f_tool
         with np.errstate(all="ignore"):
             cos_rn_theta1 = np.cos(theta_0)
             sin_rn_theta1 = np.sin(theta_0)
@@ -368,8 +349,8 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
         if stop - start > 1:
             tau_all[start:stop] = tau
             f_base_all[start:stop] = f_base
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         tau_all[failed] = np.nan
         f_base_all[failed] = np.nan
     tau = tau_all
@@ -427,22 +408,10 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
             base_pos = base_pos_all[start]
             base_vel = base_vel_all[start]
             energy = energy_all[start]
-        theta_0 = theta[0]
-        theta_1 = theta[1]
-        theta_2 = theta[2]
-        theta_3 = theta[3]
-        theta_4 = theta[4]
-        dtheta_0 = dtheta[0]
-        dtheta_1 = dtheta[1]
-        dtheta_2 = dtheta[2]
-        dtheta_3 = dtheta[3]
-        dtheta_4 = dtheta[4]
-        base_pos_0 = base_pos[0]
-        base_pos_1 = base_pos[1]
-        base_pos_2 = base_pos[2]
-        base_vel_0 = base_vel[0]
-        base_vel_1 = base_vel[1]
-        base_vel_2 = base_vel[2]
+        theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+        dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
+        base_pos_0, base_pos_1, base_pos_2, = base_pos
+        base_vel_0, base_vel_1, base_vel_2, = base_vel
         with np.errstate(all="ignore"):
             cos_en_theta1 = np.cos(theta_0)
             sin_en_theta1 = np.sin(theta_0)
@@ -511,8 +480,8 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
             _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
         if stop - start > 1:
             energy_all[start:stop] = energy
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         energy_all[failed] = np.nan
     energy = energy_all
     status = status_all.reshape(batch)
@@ -572,15 +541,9 @@ def platform_motion(phi, dphi, ddphi):
             p = p_all[start]
             dp = dp_all[start]
             ddp = ddp_all[start]
-        phi_0 = phi[0]
-        phi_1 = phi[1]
-        phi_2 = phi[2]
-        dphi_0 = dphi[0]
-        dphi_1 = dphi[1]
-        dphi_2 = dphi[2]
-        ddphi_0 = ddphi[0]
-        ddphi_1 = ddphi[1]
-        ddphi_2 = ddphi[2]
+        phi_0, phi_1, phi_2, = phi
+        dphi_0, dphi_1, dphi_2, = dphi
+        ddphi_0, ddphi_1, ddphi_2, = ddphi
         with np.errstate(all="ignore"):
             cos_phi1 = np.cos(phi_0)
             sin_phi1 = np.sin(phi_0)
@@ -815,8 +778,8 @@ def platform_motion(phi, dphi, ddphi):
             p_all[start:stop] = p
             dp_all[start:stop] = dp
             ddp_all[start:stop] = ddp
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         p_all[failed] = np.nan
         dp_all[failed] = np.nan
         ddp_all[failed] = np.nan
@@ -882,18 +845,10 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             f_platform = f_platform_all[start]
             Q = Q_all[start]
             lam = lam_all[start]
-        phi_0 = phi[0]
-        phi_1 = phi[1]
-        phi_2 = phi[2]
-        dphi_0 = dphi[0]
-        dphi_1 = dphi[1]
-        dphi_2 = dphi[2]
-        ddphi_0 = ddphi[0]
-        ddphi_1 = ddphi[1]
-        ddphi_2 = ddphi[2]
-        f_platform_0 = f_platform[0]
-        f_platform_1 = f_platform[1]
-        f_platform_2 = f_platform[2]
+        phi_0, phi_1, phi_2, = phi
+        dphi_0, dphi_1, dphi_2, = dphi
+        ddphi_0, ddphi_1, ddphi_2, = ddphi
+        f_platform_0, f_platform_1, f_platform_2, = f_platform
         with np.errstate(all="ignore"):
             cos_phi1 = np.cos(phi_0)
             sin_phi1 = np.sin(phi_0)
@@ -1152,8 +1107,8 @@ def parallel_id(phi, dphi, ddphi, f_platform):
         if stop - start > 1:
             Q_all[start:stop] = Q
             lam_all[start:stop] = lam
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         Q_all[failed] = np.nan
         lam_all[failed] = np.nan
     Q = Q_all
@@ -1198,12 +1153,8 @@ def parallel_energy(phi, dphi):
             phi = phi_all[start]
             dphi = dphi_all[start]
             energy = energy_all[start]
-        phi_0 = phi[0]
-        phi_1 = phi[1]
-        phi_2 = phi[2]
-        dphi_0 = dphi[0]
-        dphi_1 = dphi[1]
-        dphi_2 = dphi[2]
+        phi_0, phi_1, phi_2, = phi
+        dphi_0, dphi_1, dphi_2, = dphi
         with np.errstate(all="ignore"):
             cos_phi1 = np.cos(phi_0)
             sin_phi1 = np.sin(phi_0)
@@ -1381,8 +1332,8 @@ def parallel_energy(phi, dphi):
             _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
         if stop - start > 1:
             energy_all[start:stop] = energy
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         energy_all[failed] = np.nan
     energy = energy_all
     status = status_all.reshape(batch)
@@ -1442,36 +1393,10 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             ddq = ddq_all[start]
             f_tool = f_tool_all[start]
             tau = tau_all[start]
-        q_0 = q[0]
-        q_1 = q[1]
-        q_2 = q[2]
-        q_3 = q[3]
-        q_4 = q[4]
-        q_5 = q[5]
-        q_6 = q[6]
-        q_7 = q[7]
-        dq_0 = dq[0]
-        dq_1 = dq[1]
-        dq_2 = dq[2]
-        dq_3 = dq[3]
-        dq_4 = dq[4]
-        dq_5 = dq[5]
-        dq_6 = dq[6]
-        dq_7 = dq[7]
-        ddq_0 = ddq[0]
-        ddq_1 = ddq[1]
-        ddq_2 = ddq[2]
-        ddq_3 = ddq[3]
-        ddq_4 = ddq[4]
-        ddq_5 = ddq[5]
-        ddq_6 = ddq[6]
-        ddq_7 = ddq[7]
-        f_tool_0 = f_tool[0]
-        f_tool_1 = f_tool[1]
-        f_tool_2 = f_tool[2]
-        f_tool_3 = f_tool[3]
-        f_tool_4 = f_tool[4]
-        f_tool_5 = f_tool[5]
+        q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
+        dq_0, dq_1, dq_2, dq_3, dq_4, dq_5, dq_6, dq_7, = dq
+        ddq_0, ddq_1, ddq_2, ddq_3, ddq_4, ddq_5, ddq_6, ddq_7, = ddq
+        f_tool_0, f_tool_1, f_tool_2, f_tool_3, f_tool_4, f_tool_5, = f_tool
         with np.errstate(all="ignore"):
             cos_phi1 = np.cos(q_0)
             sin_phi1 = np.sin(q_0)
@@ -1898,8 +1823,8 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             _fail(status, ~np.isfinite(tau).all(axis=-1), OVERFLOW)
         if stop - start > 1:
             tau_all[start:stop] = tau
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         tau_all[failed] = np.nan
     tau = tau_all
     status = status_all.reshape(batch)

@@ -139,11 +139,7 @@ def serial_fk(theta):
         else:
             theta = theta_all[start]
             T = T_all[start]
-        theta_0 = theta[0]
-        theta_1 = theta[1]
-        theta_2 = theta[2]
-        theta_3 = theta[3]
-        theta_4 = theta[4]
+        theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         with np.errstate(all="ignore"):
             cos_theta1 = np.cos(theta_0)
             sin_theta1 = np.sin(theta_0)
@@ -204,8 +200,8 @@ def serial_fk(theta):
             T[..., 15] = 1.0
         if stop - start > 1:
             T_all[start:stop] = T
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         T_all[failed] = np.nan
     T = T_all
     status = status_all.reshape(batch)
@@ -241,11 +237,7 @@ def serial_jacobian(theta):
         else:
             theta = theta_all[start]
             J = J_all[start]
-        theta_0 = theta[0]
-        theta_1 = theta[1]
-        theta_2 = theta[2]
-        theta_3 = theta[3]
-        theta_4 = theta[4]
+        theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         with np.errstate(all="ignore"):
             cos_theta1 = np.cos(theta_0)
             sin_theta1 = np.sin(theta_0)
@@ -325,8 +317,8 @@ def serial_jacobian(theta):
             J[..., 29] = -frame4_r21
         if stop - start > 1:
             J_all[start:stop] = J
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         J_all[failed] = np.nan
     J = J_all
     status = status_all.reshape(batch)
@@ -363,11 +355,7 @@ def serial_singularity(theta):
         else:
             theta = theta_all[start]
             measures = measures_all[start]
-        theta_0 = theta[0]
-        theta_1 = theta[1]
-        theta_2 = theta[2]
-        theta_3 = theta[3]
-        theta_4 = theta[4]
+        theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         with np.errstate(all="ignore"):
             cos_theta2 = np.cos(theta_1)
             sin_theta2 = np.sin(theta_1)
@@ -380,8 +368,8 @@ def serial_singularity(theta):
             measures[..., 1] = cos_theta5
         if stop - start > 1:
             measures_all[start:stop] = measures
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         measures_all[failed] = np.nan
     measures = measures_all
     status = status_all.reshape(batch)
@@ -425,12 +413,8 @@ def serial_ik5(point, axis):
             point = point_all[start]
             axis = axis_all[start]
             theta = theta_all[start]
-        point_0 = point[0]
-        point_1 = point[1]
-        point_2 = point[2]
-        axis_0 = axis[0]
-        axis_1 = axis[1]
-        axis_2 = axis[2]
+        point_0, point_1, point_2, = point
+        axis_0, axis_1, axis_2, = axis
         with np.errstate(all="ignore"):
             axis_quarter_0 = (0.25)*np.abs(axis_0)
             axis_quarter_1 = (0.25)*np.abs(axis_1)
@@ -570,8 +554,8 @@ def serial_ik5(point, axis):
             theta[..., 39] = t42
         if stop - start > 1:
             theta_all[start:stop] = theta
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         theta_all[failed] = np.nan
     theta = theta_all
     status = status_all.reshape(batch)
@@ -620,12 +604,8 @@ def serial_ik5_frames(point, axis):
             axis = axis_all[start]
             theta = theta_all[start]
             zaxis = zaxis_all[start]
-        point_0 = point[0]
-        point_1 = point[1]
-        point_2 = point[2]
-        axis_0 = axis[0]
-        axis_1 = axis[1]
-        axis_2 = axis[2]
+        point_0, point_1, point_2, = point
+        axis_0, axis_1, axis_2, = axis
         with np.errstate(all="ignore"):
             axis_quarter_0 = (0.25)*np.abs(axis_0)
             axis_quarter_1 = (0.25)*np.abs(axis_1)
@@ -830,8 +810,8 @@ def serial_ik5_frames(point, axis):
         if stop - start > 1:
             theta_all[start:stop] = theta
             zaxis_all[start:stop] = zaxis
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         theta_all[failed] = np.nan
         zaxis_all[failed] = np.nan
     theta = theta_all
@@ -890,22 +870,7 @@ def serial_ik6_branches(T):
             branch = branch_all[start]
             deviation = deviation_all[start]
             distance = distance_all[start]
-        T_0 = T[0]
-        T_1 = T[1]
-        T_2 = T[2]
-        T_3 = T[3]
-        T_4 = T[4]
-        T_5 = T[5]
-        T_6 = T[6]
-        T_7 = T[7]
-        T_8 = T[8]
-        T_9 = T[9]
-        T_10 = T[10]
-        T_11 = T[11]
-        T_12 = T[12]
-        T_13 = T[13]
-        T_14 = T[14]
-        T_15 = T[15]
+        T_0, T_1, T_2, T_3, T_4, T_5, T_6, T_7, T_8, T_9, T_10, T_11, T_12, T_13, T_14, T_15, = T
         with np.errstate(all="ignore"):
             axis_quarter_0 = (0.25)*np.abs(T_0)
             axis_quarter_1 = (0.25)*np.abs(T_4)
@@ -1335,8 +1300,8 @@ def serial_ik6_branches(T):
             branch_all[start:stop] = branch
             deviation_all[start:stop] = deviation
             distance_all[start:stop] = distance
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         theta_all[failed] = np.nan
         branch_all[failed] = np.nan
         deviation_all[failed] = np.nan
@@ -1384,9 +1349,7 @@ def parallel_fk(phi, mode=1):
             mode = mode_all[start]
             phi = phi_all[start]
             p = p_all[start]
-        phi_0 = phi[0]
-        phi_1 = phi[1]
-        phi_2 = phi[2]
+        phi_0, phi_1, phi_2, = phi
         with np.errstate(all="ignore"):
             cos_phi1 = np.cos(phi_0)
             sin_phi1 = np.sin(phi_0)
@@ -1515,8 +1478,8 @@ def parallel_fk(phi, mode=1):
             p[..., 2] = platform_z_refined
         if stop - start > 1:
             p_all[start:stop] = p
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         p_all[failed] = np.nan
     p = p_all
     status = status_all.reshape(batch)
@@ -1553,9 +1516,7 @@ def parallel_ik(p):
         else:
             p = p_all[start]
             phi = phi_all[start]
-        p_0 = p[0]
-        p_1 = p[1]
-        p_2 = p[2]
+        p_0, p_1, p_2, = p
         with np.errstate(all="ignore"):
             t0 = (p_2*p_2)
             t1 = 4.0*t0
@@ -1642,8 +1603,8 @@ def parallel_ik(p):
             phi[..., 23] = t28
         if stop - start > 1:
             phi_all[start:stop] = phi
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         phi_all[failed] = np.nan
     phi = phi_all
     status = status_all.reshape(batch)
@@ -1691,9 +1652,7 @@ def parallel_jacobian(phi, mode=1):
             phi = phi_all[start]
             J = J_all[start]
             measures = measures_all[start]
-        phi_0 = phi[0]
-        phi_1 = phi[1]
-        phi_2 = phi[2]
+        phi_0, phi_1, phi_2, = phi
         with np.errstate(all="ignore"):
             cos_phi1 = np.cos(phi_0)
             sin_phi1 = np.sin(phi_0)
@@ -1892,8 +1851,8 @@ def parallel_jacobian(phi, mode=1):
         if stop - start > 1:
             J_all[start:stop] = J
             measures_all[start:stop] = measures
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         J_all[failed] = np.nan
         measures_all[failed] = np.nan
     J = J_all
@@ -1948,14 +1907,8 @@ def fk(phi, theta, mode=1):
             theta = theta_all[start]
             p = p_all[start]
             T = T_all[start]
-        phi_0 = phi[0]
-        phi_1 = phi[1]
-        phi_2 = phi[2]
-        theta_0 = theta[0]
-        theta_1 = theta[1]
-        theta_2 = theta[2]
-        theta_3 = theta[3]
-        theta_4 = theta[4]
+        phi_0, phi_1, phi_2, = phi
+        theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         with np.errstate(all="ignore"):
             cos_phi1 = np.cos(phi_0)
             sin_phi1 = np.sin(phi_0)
@@ -2142,8 +2095,8 @@ def fk(phi, theta, mode=1):
         if stop - start > 1:
             p_all[start:stop] = p
             T_all[start:stop] = T
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         p_all[failed] = np.nan
         T_all[failed] = np.nan
     p = p_all
@@ -2200,15 +2153,9 @@ def ik5(p, point, axis):
             axis = axis_all[start]
             phi = phi_all[start]
             theta = theta_all[start]
-        p_0 = p[0]
-        p_1 = p[1]
-        p_2 = p[2]
-        point_0 = point[0]
-        point_1 = point[1]
-        point_2 = point[2]
-        axis_0 = axis[0]
-        axis_1 = axis[1]
-        axis_2 = axis[2]
+        p_0, p_1, p_2, = p
+        point_0, point_1, point_2, = point
+        axis_0, axis_1, axis_2, = axis
         with np.errstate(all="ignore"):
             t0 = (p_0*p_0)
             t1 = (p_2*p_2)
@@ -2481,8 +2428,8 @@ def ik5(p, point, axis):
         if stop - start > 1:
             phi_all[start:stop] = phi
             theta_all[start:stop] = theta
-    failed = status_all != OK
-    if failed.any():
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
         phi_all[failed] = np.nan
         theta_all[failed] = np.nan
     phi = phi_all
