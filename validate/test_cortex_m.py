@@ -25,8 +25,10 @@
       other kinematics (Jacobians, measures, ...)   5e-5       (measured max 5.6e-6)
       dynamics (torques, multipliers, energies)     3e-4       (measured max 4.3e-5)
 
-    measured over 4 seeds x 150 cases per function; float round-off is 6e-8, the rest is the
-    conditioning (the parallel part's Jacobian inverse, twice for accelerations);
+    measured over 4 seeds x 150 cases per function with libm's sinf/cosf; with the generated
+    sincos_n kernel (docs/c_runtime.md), 40 cases: 5.3e-7, 4.3e-7, 2.1e-6, 7.1e-6. Float
+    round-off is 6e-8, the rest is the conditioning (the parallel part's Jacobian inverse,
+    twice for accelerations);
   * the stack measured on the target by painting (including newlib's libm) <= 1024 bytes.
 
 The measured numbers are printed (``pytest -s``).
