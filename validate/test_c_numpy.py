@@ -165,7 +165,7 @@ def numpy_call(name, c_inputs, fn: cbuild.CFunction):
     name = NUMPY_NAMES.get(name, name)
     module = next((m for m in NUMPY_MODULES if name in getattr(m, "__all__", ())), None)
     if module is None:
-        pytest.skip(f"{name}: no NumPy counterpart in hybrid8.generated")
+        pytest.fail(f"{name}: no NumPy counterpart in hybrid8.generated")
     arrays = [v for p, v in zip(fn.inputs, c_inputs) if p.kind != "scalar"]
     ints = [v for p, v in zip(fn.inputs, c_inputs) if p.kind == "scalar"]
     result = getattr(module, name)(*arrays, *ints)

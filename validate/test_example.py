@@ -34,5 +34,7 @@ def test_direct_data_pose(robot, kin):
     """The pose of the direct data, independently: the numpy DH product of the reference."""
     result = rebuild_example(robot, kin)
     T = np.array(result["T"])
-    assert np.allclose(T @ np.linalg.inv(T), np.eye(4))
+    # a rigid transform (T @ inv(T) = I would hold for any invertible T)
+    assert np.allclose(T[:3, :3].T @ T[:3, :3], np.eye(3), atol=1e-12)
+    assert np.array_equal(T[3], [0.0, 0.0, 0.0, 1.0])
     assert abs(np.linalg.det(T[:3, :3]) - 1) < 1e-12

@@ -1,6 +1,7 @@
 """Generation: generated/ is what the derivations give; output is deterministic; --out writes
 exactly the tree; a geometry change changes the code; names reaching C are validated."""
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -22,10 +23,12 @@ def test_generate_check_is_clean():
 
 
 def test_output_is_deterministic_across_hash_seeds(tmp_path):
+    """Two hash seeds, and one process against two worker processes: the same bytes, and the
+    committed tree."""
     trees = []
-    for seed in ("1", "12345"):
+    for seed, jobs in (("1", "1"), ("12345", "2")):
         out = tmp_path / f"seed{seed}"
-        env = dict(os.environ, PYTHONHASHSEED=seed)
+        env = dict(os.environ, PYTHONHASHSEED=seed, HYBRID8_JOBS=jobs)
         result = run("generate", "--out", str(out), "--quiet", env=env)
         assert result.returncode == 0, result.stderr
         trees.append({p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()})
@@ -105,6 +108,13 @@ def test_new_prefix_removes_the_stale_files_of_the_old_one(tmp_path):
 
 
 def test_prefix_changes_every_public_symbol():
+    """Every C identifier and macro carries the prefix (functions, types, statuses, tolerances,
+    the internal math macros): no h8_ or H8_ is left in any C file."""
     tree = generate_tree(load_robot(prefix="arm_"))
     header = tree.files["c/arm_robot.h"]
-    assert "int arm_serial_fk(" in header and "h8_" not in header.replace("H8_", "")
+    assert "int arm_serial_fk(" in header and "ARM_E_SINGULAR" in header
+    source = tree.files["c/arm_robot.c"]
+    assert "ARM_SQRT_TOL" in source and "ARM_TINY" in source and "arm_sincos_n(" in source
+    for path, text in tree.files.items():
+        if path.startswith("c/"):
+            assert not re.search(r"\b(h8|H8)_", text), (path, re.search(r".*\b(h8|H8)_.*", text)[0])

@@ -51,7 +51,7 @@ def generate_tree(robot: Robot, progress=None, jobs: int | None = None) -> Gener
     say = progress or (lambda message: None)
     start = time.perf_counter()
     if jobs is None:
-        jobs = min(2, os.cpu_count() or 1)
+        jobs = int(os.environ.get("HYBRID8_JOBS") or min(2, os.cpu_count() or 1))
     if jobs > 1 and "fork" not in multiprocessing.get_all_start_methods():
         jobs = 1
     order = ["dynamics", "kinematics", "geometry"]          # the longest first

@@ -55,8 +55,11 @@ def fold_constants(expr):
 
 
 def _folded(number):
-    value = sp.Float(sp.N(number, FOLD_DIGITS), FOLD_DIGITS)
-    if not (value.is_real and value.is_finite):
+    try:
+        value = sp.Float(sp.N(number, FOLD_DIGITS), FOLD_DIGITS)
+    except (TypeError, ValueError):       # zoo, nan, a complex number
+        value = None
+    if value is None or not (value.is_real and value.is_finite):
         raise ValueError(f"constant {number} is not a finite real number")
     return value
 
