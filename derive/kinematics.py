@@ -103,7 +103,10 @@ def serial_singularity_program(arm: SerialArm) -> Program:
                       "lies along joint 4's axis)", [theta],
                       [Array("measures", (2,), "position and wrist singularity measures, 1")])
     wrist = arm.frames[4][:3, 3]
-    det = sp.factor(sp.trigsimp(wrist.jacobian(sp.Matrix(arm.theta[:3])).det()))
+    # W = RotZ(theta1) w(theta2, theta3): the three columns of dW/d(theta1..3) turn alike with
+    # theta1, so the determinant does not depend on it; theta1 = 0 makes trigsimp 4x cheaper.
+    jacobian = wrist.jacobian(sp.Matrix(arm.theta[:3])).subs(arm.theta[0], 0)
+    det = sp.factor(sp.trigsimp(jacobian.det()))
     build = Builder(program.steps)
     cos, sin = build.cos_sin("theta", theta.symbols())
     scale = arm.L1 * arm.L2 * (arm.L1 + arm.L2)
