@@ -55,7 +55,7 @@ from hybrid8.generator.runtime import numpy_module
 from hybrid8.kinematics import exact
 from hybrid8.lagrange import LumpedModel, lumped_model
 from hybrid8.parallel import ParallelRobot
-from hybrid8.program import Array, Let, Output, Program, evaluate
+from hybrid8.program import Array, CosSin, Let, Output, Program, evaluate
 from hybrid8.rnea import ArmDynamics, rnea_steps
 from hybrid8.robot import default_robot_text, load_robot
 from hybrid8.serial import SerialArm
@@ -198,6 +198,7 @@ tau_sym, f_base_sym = rnea_steps(symbolic_arm, theta_in.symbols(), dtheta_in.sym
                                  ddtheta_in.symbols(), base_acc_in.symbols(), None, rn_steps,
                                  prefix="", record=built_vectors)
 lets = [st for st in rn_steps if isinstance(st, Let)]
+trig_steps = [st for st in rn_steps if isinstance(st, CosSin)]   # cos/sin of the joint angles
 values = {st.symbol: st.expr for st in lets if not st.symbol.name.startswith(("cos", "sin"))}
 
 
@@ -222,8 +223,8 @@ def show_vectors(names):
         show(VECTOR_NAMES[kind] % link, built(name))
 
 
-print(f"{len(lets)} steps ({sum(st.symbol.name.startswith(('cos', 'sin')) for st in lets)} "
-      "of them cos/sin of the joint angles)")
+print(f"{len(lets)} Let steps, after {len(trig_steps)} CosSin step for the cos and sin of the "
+      f"{len(trig_steps[0].angles)} joint angles")
 show_vectors(["dv0"])
 
 # %% [markdown]
@@ -317,7 +318,7 @@ for i in range(5):
     numbers.update(zip(symbolic_arm.inertias[i], folded_arm.inertias[i]))
 check_program = Program("serial_rnea_symbolic", "", [theta_in, dtheta_in, ddtheta_in, base_acc_in],
                         [Array("tau", (5,)), Array("f_base", (6,))])
-check_program.steps = [Let(st.symbol, st.expr.xreplace(numbers)) for st in lets]
+check_program.steps = trig_steps + [Let(st.symbol, st.expr.xreplace(numbers)) for st in lets]
 check_program.steps += [Output("tau", k, e.xreplace(numbers)) for k, e in enumerate(tau_sym)]
 check_program.steps += [Output("f_base", k, sp.sympify(e).xreplace(numbers))
                         for k, e in enumerate(f_base_sym)]
