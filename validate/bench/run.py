@@ -597,7 +597,7 @@ def main(argv=None) -> int:
     parser.add_argument("--c-dir", help="benchmark this folder of generated C (prefix h8_, the embedded robot) "
                         "instead of the tree's, e.g. an older commit's for before/after figures")
     parser.add_argument("--numpy-count", type=int, default=1_000_000, help="configurations per NumPy run")
-    parser.add_argument("--repeats", type=int, default=3, help="NumPy runs per figure (median)")
+    parser.add_argument("--repeats", type=int, default=5, help="NumPy runs per figure (median); default 5")
     parser.add_argument("--no-wheel", action="store_true", help="skip the wheel-library build")
     parser.add_argument("--no-numpy", action="store_true", help="skip the NumPy side")
     parser.add_argument("--instructions", action="store_true", help="add callgrind instruction counts")
