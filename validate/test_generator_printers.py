@@ -209,3 +209,16 @@ def test_generated_tree_uses_the_tables_and_the_prefix():
         for name in ("SQRT_TOL", "TINY"):
             assert getattr(module, name) == TOLERANCES[name].double
     assert kinematics.IK6_TOL == TOLERANCES["IK6_TOL"].double
+
+
+def test_no_generated_line_is_over_100_characters():
+    """The committed generated tree (C, CMake and NumPy), every line."""
+    from pathlib import Path
+
+    import hybrid8
+    from hybrid8 import generated
+    files = sorted(hybrid8.c_sources().iterdir()) + sorted(Path(generated.__file__).parent.glob("*.py"))
+    assert len(files) >= 8
+    for path in files:
+        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+            assert len(line) <= LINE_WIDTH, f"{path.name}:{number}: {len(line)} characters"

@@ -67,6 +67,16 @@ def _wrap_text(text: str, first: str, rest: str, width: int = LINE_WIDTH) -> str
     return "\n".join(lines)[len(first):] if lines else ""
 
 
+def _return_expr(parts: list[str]) -> str:
+    """What follows ``    return `` in the NumPy template: the values, in parentheses and
+    broken over lines (indented 8) when the line would be too long."""
+    text = ", ".join(parts)
+    if 11 + len(text) <= LINE_WIDTH:
+        return text
+    lines = wrap(f"({text})", 11, python=True)
+    return "\n".join([lines[0]] + [" " * 8 + line.lstrip() for line in lines[1:]])
+
+
 def _c_signature(name: str, params: list[str]) -> str:
     """``int name(params)``, broken after commas (aligned under the first parameter) when it is
     longer than a line."""
@@ -209,8 +219,8 @@ def _numpy_function(program: Program, lowered) -> dict:
                                 "        "))
                     for a in program.outputs],
         "returns": ", ".join(returns),
-        "return_expr": ", ".join([f"{a.name}.reshape(batch + {tuple(a.shape)!r})"
-                                  for a in program.outputs] + (["status"] if fails else [])),
+        "return_expr": _return_expr([f"{a.name}.reshape(batch + {tuple(a.shape)!r})"
+                                     for a in program.outputs] + (["status"] if fails else [])),
         "fails": fails,
         "unpack": wrap(f"({', '.join(a.name for a in inputs)},), batch, status = _inputs("
                        + ", ".join(f'("{a.name}", {a.name}, {a.size})' for a in inputs) + ")",

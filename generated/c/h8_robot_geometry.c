@@ -11,10 +11,12 @@
 /* Internal macros of the generated sources (not part of the API). */
 /* The status checks need IEEE semantics: NaN must compare unequal and isfinite must work. */
 #if defined(__FAST_MATH__)
-#error "hybrid8: do not compile the generated C with -ffast-math/-Ofast: its NaN/Inf status checks need IEEE arithmetic"
+#error "hybrid8: do not compile the generated C with -ffast-math/-Ofast: " \
+       "its NaN/Inf status checks need IEEE arithmetic"
 #endif
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
-#error "hybrid8: do not compile the generated C with -ffinite-math-only: its NaN/Inf status checks need IEEE arithmetic"
+#error "hybrid8: do not compile the generated C with -ffinite-math-only: " \
+       "its NaN/Inf status checks need IEEE arithmetic"
 #endif
 /* Branch angles from one atan2: x + pi and pi - x, wrapped into (-pi, pi]. */
 #define H8_PI H8_R(3.14159265358979323846)
@@ -170,10 +172,12 @@ static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
                 const h8_real sy = yh + (H8_MLA(yh*z, ps, yl) - hz*yl);
                 const h8_real cy = one_hz + (((H8_R(1.0) - one_hz) - hz) + H8_MLA(z*z, pc, -yh*yl));
 #else
-                /* fdlibm: sin = yh - ((z (yl/2 - v r) - yl) - v S1), cos = 1 - z/2 + (z r' - yh yl) */
+                /* fdlibm: sin = yh - ((z (yl/2 - v r) - yl) - v S1),
+                 *         cos = 1 - z/2 + (z r' - yh yl) */
                 const h8_real w = z*z;
                 const h8_real v = z*yh;
-                const h8_real rs = H8_MLA(z*w, H8_MLA(z, H8_S6, H8_S5), H8_MLA(z, H8_MLA(z, H8_S4, H8_S3), H8_S2));
+                const h8_real rs = H8_MLA(z*w, H8_MLA(z, H8_S6, H8_S5),
+                                         H8_MLA(z, H8_MLA(z, H8_S4, H8_S3), H8_S2));
                 const h8_real rc = H8_MLA(z, H8_MLA(z, H8_MLA(z, H8_C3, H8_C2), H8_C1),
                                          w*w*H8_MLA(z, H8_MLA(z, H8_C6, H8_C5), H8_C4));
                 const h8_real sy = yh - ((z*(H8_R(0.5)*yl - v*rs) - yl) - v*H8_S1);

@@ -89,7 +89,8 @@ def _mode(mode, batch, status):
     try:
         mode = np.broadcast_to(mode, batch)
     except ValueError:
-        raise ValueError(f"mode: shape {mode.shape} does not broadcast to the batch shape {batch}") from None
+        raise ValueError(f"mode: shape {mode.shape} does not broadcast to the batch shape "
+                         f"{batch}") from None
     _fail(status, (mode != 1) & (mode != -1), BAD_ARGUMENT)
     return np.where(mode == -1, -1.0, 1.0)
 

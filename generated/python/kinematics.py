@@ -97,7 +97,8 @@ def _mode(mode, batch, status):
     try:
         mode = np.broadcast_to(mode, batch)
     except ValueError:
-        raise ValueError(f"mode: shape {mode.shape} does not broadcast to the batch shape {batch}") from None
+        raise ValueError(f"mode: shape {mode.shape} does not broadcast to the batch shape "
+                         f"{batch}") from None
     _fail(status, (mode != 1) & (mode != -1), BAD_ARGUMENT)
     return np.where(mode == -1, -1.0, 1.0)
 
@@ -1311,7 +1312,8 @@ def serial_ik6_branches(T):
     deviation = deviation_all
     distance = distance_all
     status = status_all.reshape(batch)
-    return theta.reshape(batch + (4, 5)), branch.reshape(batch + (4,)), deviation.reshape(batch + (4,)), distance.reshape(batch + (4,)), status
+    return (theta.reshape(batch + (4, 5)), branch.reshape(batch + (4,)),
+        deviation.reshape(batch + (4,)), distance.reshape(batch + (4,)), status)
 
 
 
