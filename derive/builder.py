@@ -87,7 +87,8 @@ class Builder:
         exprs = list(exprs)
         if len(exprs) > len(suffixes):
             raise ValueError(f"{name}: {len(exprs)} components, {len(suffixes)} suffixes")
-        result = sp.Matrix([self.name(f"{name}{sep}{suffix}", e) for e, suffix in zip(exprs, suffixes)])
+        result = sp.Matrix([self.name(f"{name}{sep}{suffix}", e)
+                            for e, suffix in zip(exprs, suffixes)])
         if self.record is not None:
             self.record[name] = result
         return result

@@ -37,5 +37,6 @@ def translation(x=0, y=0, z=0) -> sp.Matrix:
 
 
 def modified_dh(alpha, a, d, theta) -> sp.Matrix:
-    """(4, 4) transform from frame i-1 to frame i for the row (alpha_{i-1}, a_{i-1}, d_i, theta_i)."""
+    """(4, 4) transform from frame i-1 to frame i for the row
+    (alpha_{i-1}, a_{i-1}, d_i, theta_i)."""
     return rot_x(alpha) * translation(x=a) * rot_z(theta) * translation(z=d)

@@ -31,7 +31,8 @@ def inverse_dynamics_program(robot: Robot) -> Program:
     ddq = Array("ddq", (8,), "joint accelerations, rad/s^2")
     f_tool = TOOL_WRENCH
     program = Program(
-        "inverse_dynamics", "Inverse dynamics of the hybrid robot (paper section V): the platform motion from the "
+        "inverse_dynamics",
+        "Inverse dynamics of the hybrid robot (paper section V): the platform motion from the "
         "actuators, the arm by Newton-Euler on the accelerating platform, the parallel robot by "
         "Lagrange with the arm's force on the platform; gravity of the robot file folded in",
         [q, dq, ddq, f_tool], [Array("tau", (8,), "actuator torques Q1..Q3, tau1..tau5, N m")],

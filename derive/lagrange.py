@@ -89,7 +89,8 @@ class LumpedModel:
         self.gravity = (sp.Matrix([0, 0, -sp.Symbol("g", **pos)]) if gravity is None
                         else sp.Matrix(gravity))
         self.q = list(par.phi) + list(par.p)
-        self.dq = list(sp.symbols("dphi1:4", real=True)) + list(sp.symbols("dX_p dY_p dZ_p", real=True))
+        self.dq = (list(sp.symbols("dphi1:4", real=True))
+                   + list(sp.symbols("dX_p dY_p dZ_p", real=True)))
         self.ddq = (list(sp.symbols("ddphi1:4", real=True))
                     + list(sp.symbols("ddX_p ddY_p ddZ_p", real=True)))
 

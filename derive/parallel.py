@@ -64,7 +64,8 @@ class ParallelRobot:
     def elbow(self, i: int) -> sp.Matrix:
         """(3,) B_i in the ground frame."""
         u = self.radial(i)
-        return self.r * u + self.a * (sp.cos(self.phi[i]) * u + sp.sin(self.phi[i]) * sp.Matrix([0, 0, 1]))
+        up = sp.Matrix([0, 0, 1])
+        return self.r * u + self.a * (sp.cos(self.phi[i]) * u + sp.sin(self.phi[i]) * up)
 
     def platform_joint(self, i: int) -> sp.Matrix:
         """(3,) C_i in the ground frame."""

@@ -20,7 +20,7 @@ from sympy.printing.pycode import PythonCodePrinter
 from ..program import Check, CosSin, Let, Normalize, Output, Require, Sqrt
 
 __all__ = ["CPrinter", "NumPyPrinter", "c_lines", "numpy_lines", "numpy_overflow_lines",
-           "float_literal", "wrap", "LINE_WIDTH"]
+           "float_literal", "wrap", "c_cos_sin_names", "input_slice", "LINE_WIDTH"]
 
 #: Longest line of any generated file.
 LINE_WIDTH = 100
@@ -248,7 +248,7 @@ def c_lines(steps, printer: CPrinter, outputs: dict, status_names: dict, real: s
             lines.append(f"const {'int' if boolean else real} {p(step.symbol)} = {p(step.expr)};")
         elif isinstance(step, CosSin):
             n = len(step.angles)
-            source = _input_slice(step.angles, inputs)
+            source = input_slice(step.angles, inputs)
             if source is None:
                 source = f"angles_{step.name}"
                 lines.append(f"const {real} {source}[{n}] = "
@@ -294,7 +294,7 @@ def c_lines(steps, printer: CPrinter, outputs: dict, status_names: dict, real: s
     return lines
 
 
-def _input_slice(angles, inputs: dict) -> str | None:
+def input_slice(angles, inputs: dict) -> str | None:
     """``name`` or ``name + k0`` when ``angles`` are the consecutive elements k0.. of a required
     input array ``name`` (symbols ``name_k``), else None."""
     if not all(isinstance(a, sp.Symbol) for a in angles):
