@@ -11,6 +11,7 @@ import concurrent.futures
 import multiprocessing
 import os
 import re
+import threading
 import time
 from pathlib import Path
 
@@ -52,8 +53,9 @@ def generate_tree(robot: Robot, progress=None, jobs: int | None = None) -> Gener
     start = time.perf_counter()
     if jobs is None:
         jobs = int(os.environ.get("HYBRID8_JOBS") or min(2, os.cpu_count() or 1))
-    if jobs > 1 and "fork" not in multiprocessing.get_all_start_methods():
-        jobs = 1
+    if jobs > 1 and ("fork" not in multiprocessing.get_all_start_methods()
+                     or threading.active_count() > 1):
+        jobs = 1             # no fork without fork, nor from a process running other threads
     order = ["dynamics", "kinematics", "geometry"]          # the longest first
     say(f"deriving and printing {', '.join(order)}"
         + (f" in {jobs} processes" if jobs > 1 else ""))
