@@ -410,6 +410,7 @@ def parse_output(output):
 # --------------------------------------------------------------------------- reference
 
 def _numpy(name, row, fn):
+    name = {"id": "inverse_dynamics"}.get(name, name)      # the NumPy name of h8_id
     module = next((m for m in NUMPY_MODULES if name in getattr(m, "__all__", ())), None)
     if module is None:
         return None
@@ -491,8 +492,7 @@ def test_qemu_float_accuracy(tmp_path):
                 c_status = status
             else:                                     # NumPy-style: 0 or negative code
                 ref_all = _numpy(name, row, fn)
-                if ref_all is None:
-                    continue
+                assert ref_all is not None, f"{name}: no NumPy counterpart to compare the float C with"
                 ref = {p.name: v for p, v in zip(fn.outputs, ref_all[0])}
                 ref_status = ref_all[1]
                 c_status = 0 if status >= 0 else status
