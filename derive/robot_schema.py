@@ -75,7 +75,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("parallel", "mode", "mode", "", "assembly mode: 1 = larger platform height Z_p, "
         "-1 = smaller", default=1),
     Key("parallel", "phi_limits", "limits3", "deg", "actuator travel per leg, [lo, hi] each "
-        "(default chosen: both leg branches of the paper's example, 70–127°, fit)", ANGLE,
+        "(default chosen: both leg branches of the paper's example, 65–124°, fit)", ANGLE,
         default=((-60.0, 150.0),) * 3),
     Key("parallel", "m_p", "number", "kg", "platform mass (the paper's lumped model)", MASS),
     Key("parallel", "m_a", "number", "kg", "one input link, a uniform rod", MASS),
