@@ -16,19 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..program import STATUS
+from ..program import STATUS_TEXT
 from ..robot import RobotFileError, default_robot_text, load_robot
 
 __all__ = ["main"]
 
-STATUS_TEXT = {
-    STATUS["NONFINITE"]: "an input is not a finite number",
-    STATUS["UNREACHABLE"]: "the target is outside the workspace",
-    STATUS["SINGULAR"]: "singular configuration",
-    STATUS["BAD_ARGUMENT"]: "an argument is outside its domain (zero axis, mode not +-1)",
-    STATUS["NOT_5DOF"]: "the pose is not reachable by the 5-DOF arm",
-    STATUS["OVERFLOW"]: "a result is not finite (rates, accelerations or forces too large)",
-}
 
 
 class UsageError(Exception):

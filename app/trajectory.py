@@ -273,8 +273,8 @@ def _flipped(robot):
 
 def _solver(dyn):
     """The coupled inverse dynamics of a generated dynamics module, (q, dq, ddq) -> (tau,
-    status): ``inverse_dynamics`` (``id`` in modules generated before that name)."""
-    return getattr(dyn, "inverse_dynamics", None) or getattr(dyn, "id")
+    status)."""
+    return dyn.inverse_dynamics
 
 
 class _Engine:

@@ -87,20 +87,29 @@ def _resolve(steps, expr):
     return steps.resolve(expr) if isinstance(steps, SharedSteps) else sp.sympify(expr)
 
 
+#: Directions (x, y) with (|x| + |y|) / 2 at or below this are taken as zero (the singular rule).
+DIRECTION_FLOOR = sp.Integer(2) ** -100
+
+
 def direction(x, y, name: str, steps):
     """Append the unit direction of (x, y) to ``steps``; returns (cos, sin) symbols.
 
     (x, y) is first divided by (|x| + |y|) / 2 (so that squaring can neither overflow nor lose
-    digits to underflow), then normalised: exact for any finite (x, y) other than (0, 0), for which the
-    singular rule gives (1, 0). Unlike :class:`hybrid8.program.Normalize` there is no threshold:
-    a direction of length 1e-300 is still a direction."""
+    digits to underflow), then normalised: exact for any finite (x, y) with (|x| + |y|) / 2 above
+    DIRECTION_FLOOR (2^-100); at or below it the singular rule gives (1, 0), which moves a
+    result by less than 1e-30."""
     halves = [_let(steps, f"{name}_half_{k}", sp.Abs(v) / 2) for k, v in enumerate((x, y))]
     scale = _let(steps, f"{name}_scale", halves[0] + halves[1])           # cannot overflow
-    inv = _let(steps, f"{name}_inv_scale", 1 / scale)
+    # A scale below DIRECTION_FLOOR (2^-100, about 7.9e-31, normal in float and double) counts
+    # as zero: its reciprocal could overflow (a subnormal wrist offset gave NaN with status 0),
+    # and taking the singular direction instead moves the result by less than 1e-30.
+    safe = _let(steps, f"{name}_scale_safe",
+                sp.Piecewise((scale, sp.Gt(scale, DIRECTION_FLOOR)), (DIRECTION_FLOOR, True)))
+    inv = _let(steps, f"{name}_inv_scale", 1 / safe)
     xs = _let(steps, f"{name}_xs", x * inv)
     ys = _let(steps, f"{name}_ys", y * inv)
     norm = _let(steps, f"{name}_norm", sp.sqrt(xs**2 + ys**2))
-    free = sp.Gt(scale, 0)
+    free = sp.Gt(scale, DIRECTION_FLOOR)
     c = _let(steps, f"cos_{name}", sp.Piecewise((xs / norm, free), (1, True)))
     s = _let(steps, f"sin_{name}", sp.Piecewise((ys / norm, free), (0, True)))
     return c, s

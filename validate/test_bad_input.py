@@ -641,19 +641,22 @@ def test_table_size():
 
 
 #: found by the long fuzz run (seed 7, 2e7 calls; docs/robustness.md): the wrist centre a
-#: denormal distance from joint 1's axis (shoulder singularity) gives status 0 with NaN angles,
-#: in C and NumPy alike. Item 1 of issue 8 (exact IK at singularities) owns the fix; strict, so
-#: that the marker must go when it is fixed.
+#: subnormal distance from joint 1's axis (shoulder singularity) gave status 0 with NaN angles,
+#: in C and NumPy alike (the reciprocal of a subnormal scale overflowed). Now such a direction
+#: counts as the singular one (hybrid8.serial_ik.DIRECTION_FLOOR) and the solutions are exact.
 SHOULDER_DENORMAL = [
     ("ik5-denormal-wrist-offset", [-0.0, -1.9244608137e-314, 0.5644797475052201], [5e-324, -0.0, 0.6829208313752899]),
     ("ik5-denormal-huge-axis", [0.0, 5e-324, -0.46123753713487536], [0.8445358220263528, 1e-150, 1.7976931348623157e308]),
 ]
 
 
-@pytest.mark.xfail(strict=True, reason="IK at the shoulder singularity with a denormal offset: "
-                   "status 0 with NaN (issue 8 item 1)")
 @pytest.mark.parametrize("case", SHOULDER_DENORMAL, ids=[c[0] for c in SHOULDER_DENORMAL])
-def test_numpy_ik5_success_means_finite(case):
+def test_numpy_ik5_at_a_subnormal_shoulder_offset_is_exact(case):
     _, point, axis = case
-    theta, status = kin.serial_ik5(np.array(point), np.array(axis))
-    assert status != 0 or np.isfinite(theta).all()
+    point, axis = np.array(point), np.array(axis)
+    theta, status = kin.serial_ik5(point, axis)
+    assert status == 0 and np.isfinite(theta).all()
+    T = kin.serial_fk(theta)
+    unit = axis / np.abs(axis).max() / np.linalg.norm(axis / np.abs(axis).max())
+    assert np.abs(T[:, :3, 3] - point).max() < 1e-14
+    assert np.abs(T[:, :3, 0] - unit).max() < 1e-14

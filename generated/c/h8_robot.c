@@ -354,7 +354,7 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2])
     return 0;
 }
 
-/* h8_serial_ik5: 102 mul, 48 add, 5 div, 38 calls. */
+/* h8_serial_ik5: 102 mul, 48 add, 5 div, 39 calls. */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5])
 {
     if (!(isfinite(point[0]) && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0])
@@ -386,14 +386,15 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
     const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
     const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
-    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
+    const int t0 = theta1_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta1_scale_safe = ((t0) ? (theta1_scale) : (H8_R(7.888609052210118e-31)));
+    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale_safe));
     const h8_real theta1_xs = theta1_inv_scale*wrist_0;
     const h8_real theta1_ys = theta1_inv_scale*wrist_1;
     const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
-    const h8_real t0 = (H8_R(1.0)/(theta1_norm));
-    const int t1 = theta1_scale > H8_R(0.0);
-    const h8_real cos_theta1 = ((t1) ? (t0*theta1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1 = ((t1) ? (t0*theta1_ys) : (H8_R(0.0)));
+    const h8_real t1 = (H8_R(1.0)/(theta1_norm));
+    const h8_real cos_theta1 = ((t0) ? (t1*theta1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1 = ((t0) ? (t1*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
     const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
         + H8_R(-0.00166464);
@@ -507,7 +508,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     return 8;
 }
 
-/* h8_serial_ik5_frames: 134 mul, 62 add, 7 div, 46 calls. */
+/* h8_serial_ik5_frames: 134 mul, 62 add, 7 div, 47 calls. */
 int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5],
                          h8_real zaxis[8][3])
 {
@@ -540,14 +541,15 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
     const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
     const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
-    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
+    const int t0 = theta1_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta1_scale_safe = ((t0) ? (theta1_scale) : (H8_R(7.888609052210118e-31)));
+    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale_safe));
     const h8_real theta1_xs = theta1_inv_scale*wrist_0;
     const h8_real theta1_ys = theta1_inv_scale*wrist_1;
     const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
-    const h8_real t0 = (H8_R(1.0)/(theta1_norm));
-    const int t1 = theta1_scale > H8_R(0.0);
-    const h8_real cos_theta1 = ((t1) ? (t0*theta1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1 = ((t1) ? (t0*theta1_ys) : (H8_R(0.0)));
+    const h8_real t1 = (H8_R(1.0)/(theta1_norm));
+    const h8_real cos_theta1 = ((t0) ? (t1*theta1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1 = ((t0) ? (t1*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
     const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
         + H8_R(-0.00166464);
@@ -725,7 +727,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     return 8;
 }
 
-/* h8_serial_ik6_branches: 403 mul, 218 add, 31 div, 135 calls. */
+/* h8_serial_ik6_branches: 403 mul, 218 add, 31 div, 148 calls. */
 int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4],
                            h8_real deviation[4], h8_real distance[4])
 {
@@ -766,14 +768,15 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
     const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
     const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
-    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
+    const int t0 = theta1_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta1_scale_safe = ((t0) ? (theta1_scale) : (H8_R(7.888609052210118e-31)));
+    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale_safe));
     const h8_real theta1_xs = theta1_inv_scale*wrist_0;
     const h8_real theta1_ys = theta1_inv_scale*wrist_1;
     const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
-    const h8_real t0 = (H8_R(1.0)/(theta1_norm));
-    const int t1 = theta1_scale > H8_R(0.0);
-    const h8_real cos_theta1 = ((t1) ? (t0*theta1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1 = ((t1) ? (t0*theta1_ys) : (H8_R(0.0)));
+    const h8_real t1 = (H8_R(1.0)/(theta1_norm));
+    const h8_real cos_theta1 = ((t0) ? (t1*theta1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1 = ((t0) ? (t1*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
     const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
         + H8_R(-0.00166464);
@@ -841,17 +844,19 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t36 = t34 + t35;
     const h8_real theta1r_s0e0_half_1 = (H8_R(0.5))*H8_FABS(t33 + t36);
     const h8_real theta1r_s0e0_scale = theta1r_s0e0_half_0 + theta1r_s0e0_half_1;
-    const h8_real theta1r_s0e0_inv_scale = (H8_R(1.0)/(theta1r_s0e0_scale));
+    const int t37 = theta1r_s0e0_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta1r_s0e0_scale_safe = ((t37) ? (theta1r_s0e0_scale)
+        : (H8_R(7.888609052210118e-31)));
+    const h8_real theta1r_s0e0_inv_scale = (H8_R(1.0)/(theta1r_s0e0_scale_safe));
     const h8_real theta1r_s0e0_xs = t29*theta1r_s0e0_inv_scale + t30*theta1r_s0e0_inv_scale
         + t31*theta1r_s0e0_inv_scale;
     const h8_real theta1r_s0e0_ys = t33*theta1r_s0e0_inv_scale + t34*theta1r_s0e0_inv_scale
         + t35*theta1r_s0e0_inv_scale;
     const h8_real theta1r_s0e0_norm = H8_SQRT((theta1r_s0e0_xs*theta1r_s0e0_xs)
         + (theta1r_s0e0_ys*theta1r_s0e0_ys));
-    const h8_real t37 = (H8_R(1.0)/(theta1r_s0e0_norm));
-    const int t38 = theta1r_s0e0_scale > H8_R(0.0);
-    const h8_real cos_theta1r_s0e0 = ((t38) ? (t37*theta1r_s0e0_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1r_s0e0 = ((t38) ? (t37*theta1r_s0e0_ys) : (H8_R(0.0)));
+    const h8_real t38 = (H8_R(1.0)/(theta1r_s0e0_norm));
+    const h8_real cos_theta1r_s0e0 = ((t37) ? (t38*theta1r_s0e0_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1r_s0e0 = ((t37) ? (t38*theta1r_s0e0_ys) : (H8_R(0.0)));
     const h8_real t39 = T_2*cos_theta1r_s0e0;
     const h8_real t40 = T_6*sin_theta1r_s0e0;
     const h8_real orient23_x_s0e0 = -t39 - t40;
@@ -868,32 +873,36 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t49 = t47 + t48;
     const h8_real theta23r_s0e0_half_1 = (H8_R(0.5))*H8_FABS(t46 - t49);
     const h8_real theta23r_s0e0_scale = theta23r_s0e0_half_0 + theta23r_s0e0_half_1;
-    const h8_real theta23r_s0e0_inv_scale = (H8_R(1.0)/(theta23r_s0e0_scale));
+    const int t50 = theta23r_s0e0_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta23r_s0e0_scale_safe = ((t50) ? (theta23r_s0e0_scale)
+        : (H8_R(7.888609052210118e-31)));
+    const h8_real theta23r_s0e0_inv_scale = (H8_R(1.0)/(theta23r_s0e0_scale_safe));
     const h8_real theta23r_s0e0_xs = t42*theta23r_s0e0_inv_scale + t43*theta23r_s0e0_inv_scale
         + t44*theta23r_s0e0_inv_scale;
     const h8_real theta23r_s0e0_ys = -t46*theta23r_s0e0_inv_scale + t47*theta23r_s0e0_inv_scale
         + t48*theta23r_s0e0_inv_scale;
     const h8_real theta23r_s0e0_norm = H8_SQRT((theta23r_s0e0_xs*theta23r_s0e0_xs)
         + (theta23r_s0e0_ys*theta23r_s0e0_ys));
-    const h8_real t50 = (H8_R(1.0)/(theta23r_s0e0_norm));
-    const int t51 = theta23r_s0e0_scale > H8_R(0.0);
-    const h8_real cos_theta23r_s0e0 = ((t51) ? (t50*theta23r_s0e0_xs) : (H8_R(1.0)));
-    const h8_real sin_theta23r_s0e0 = ((t51) ? (t50*theta23r_s0e0_ys) : (H8_R(0.0)));
+    const h8_real t51 = (H8_R(1.0)/(theta23r_s0e0_norm));
+    const h8_real cos_theta23r_s0e0 = ((t50) ? (t51*theta23r_s0e0_xs) : (H8_R(1.0)));
+    const h8_real sin_theta23r_s0e0 = ((t50) ? (t51*theta23r_s0e0_ys) : (H8_R(0.0)));
     const h8_real elbow_x_s0e0 = cos_theta1r_s0e0*wrist_0 + sin_theta1r_s0e0*wrist_1
         - H8_R(0.37)*sin_theta23r_s0e0;
     const h8_real elbow_z_s0e0 = (H8_R(0.37))*cos_theta23r_s0e0 + wrist_2;
     const h8_real theta2r_s0e0_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s0e0);
     const h8_real theta2r_s0e0_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s0e0);
     const h8_real theta2r_s0e0_scale = theta2r_s0e0_half_0 + theta2r_s0e0_half_1;
-    const h8_real theta2r_s0e0_inv_scale = (H8_R(1.0)/(theta2r_s0e0_scale));
+    const int t52 = theta2r_s0e0_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta2r_s0e0_scale_safe = ((t52) ? (theta2r_s0e0_scale)
+        : (H8_R(7.888609052210118e-31)));
+    const h8_real theta2r_s0e0_inv_scale = (H8_R(1.0)/(theta2r_s0e0_scale_safe));
     const h8_real theta2r_s0e0_xs = elbow_x_s0e0*theta2r_s0e0_inv_scale;
     const h8_real theta2r_s0e0_ys = elbow_z_s0e0*theta2r_s0e0_inv_scale;
     const h8_real theta2r_s0e0_norm = H8_SQRT((theta2r_s0e0_xs*theta2r_s0e0_xs)
         + (theta2r_s0e0_ys*theta2r_s0e0_ys));
-    const h8_real t52 = (H8_R(1.0)/(theta2r_s0e0_norm));
-    const int t53 = theta2r_s0e0_scale > H8_R(0.0);
-    const h8_real cos_theta2r_s0e0 = ((t53) ? (t52*theta2r_s0e0_xs) : (H8_R(1.0)));
-    const h8_real sin_theta2r_s0e0 = ((t53) ? (t52*theta2r_s0e0_ys) : (H8_R(0.0)));
+    const h8_real t53 = (H8_R(1.0)/(theta2r_s0e0_norm));
+    const h8_real cos_theta2r_s0e0 = ((t52) ? (t53*theta2r_s0e0_xs) : (H8_R(1.0)));
+    const h8_real sin_theta2r_s0e0 = ((t52) ? (t53*theta2r_s0e0_ys) : (H8_R(0.0)));
     const h8_real cos_theta3r_s0e0 = cos_theta23r_s0e0*cos_theta2r_s0e0
         + sin_theta23r_s0e0*sin_theta2r_s0e0;
     const h8_real sin_theta3r_s0e0 = -cos_theta23r_s0e0*sin_theta2r_s0e0
@@ -937,17 +946,19 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t68 = ((t66) ? (shoulder_root0_y_s1e0) : (shoulder_root1_y_s1e0));
     const h8_real theta1r_s1e0_half_1 = (H8_R(0.5))*H8_FABS(t36 - t68);
     const h8_real theta1r_s1e0_scale = theta1r_s1e0_half_0 + theta1r_s1e0_half_1;
-    const h8_real theta1r_s1e0_inv_scale = (H8_R(1.0)/(theta1r_s1e0_scale));
+    const int t69 = theta1r_s1e0_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta1r_s1e0_scale_safe = ((t69) ? (theta1r_s1e0_scale)
+        : (H8_R(7.888609052210118e-31)));
+    const h8_real theta1r_s1e0_inv_scale = (H8_R(1.0)/(theta1r_s1e0_scale_safe));
     const h8_real theta1r_s1e0_xs = -t30*theta1r_s1e0_inv_scale - t31*theta1r_s1e0_inv_scale
         + t67*theta1r_s1e0_inv_scale;
     const h8_real theta1r_s1e0_ys = -t34*theta1r_s1e0_inv_scale - t35*theta1r_s1e0_inv_scale
         + t68*theta1r_s1e0_inv_scale;
     const h8_real theta1r_s1e0_norm = H8_SQRT((theta1r_s1e0_xs*theta1r_s1e0_xs)
         + (theta1r_s1e0_ys*theta1r_s1e0_ys));
-    const h8_real t69 = (H8_R(1.0)/(theta1r_s1e0_norm));
-    const int t70 = theta1r_s1e0_scale > H8_R(0.0);
-    const h8_real cos_theta1r_s1e0 = ((t70) ? (t69*theta1r_s1e0_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1r_s1e0 = ((t70) ? (t69*theta1r_s1e0_ys) : (H8_R(0.0)));
+    const h8_real t70 = (H8_R(1.0)/(theta1r_s1e0_norm));
+    const h8_real cos_theta1r_s1e0 = ((t69) ? (t70*theta1r_s1e0_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1r_s1e0 = ((t69) ? (t70*theta1r_s1e0_ys) : (H8_R(0.0)));
     const h8_real t71 = T_2*cos_theta1r_s1e0;
     const h8_real t72 = T_6*sin_theta1r_s1e0;
     const h8_real orient23_x_s1e0 = -t71 - t72;
@@ -964,32 +975,36 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t81 = t79 + t80;
     const h8_real theta23r_s1e0_half_1 = (H8_R(0.5))*H8_FABS(t78 - t81);
     const h8_real theta23r_s1e0_scale = theta23r_s1e0_half_0 + theta23r_s1e0_half_1;
-    const h8_real theta23r_s1e0_inv_scale = (H8_R(1.0)/(theta23r_s1e0_scale));
+    const int t82 = theta23r_s1e0_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta23r_s1e0_scale_safe = ((t82) ? (theta23r_s1e0_scale)
+        : (H8_R(7.888609052210118e-31)));
+    const h8_real theta23r_s1e0_inv_scale = (H8_R(1.0)/(theta23r_s1e0_scale_safe));
     const h8_real theta23r_s1e0_xs = t74*theta23r_s1e0_inv_scale + t75*theta23r_s1e0_inv_scale
         + t76*theta23r_s1e0_inv_scale;
     const h8_real theta23r_s1e0_ys = -t78*theta23r_s1e0_inv_scale + t79*theta23r_s1e0_inv_scale
         + t80*theta23r_s1e0_inv_scale;
     const h8_real theta23r_s1e0_norm = H8_SQRT((theta23r_s1e0_xs*theta23r_s1e0_xs)
         + (theta23r_s1e0_ys*theta23r_s1e0_ys));
-    const h8_real t82 = (H8_R(1.0)/(theta23r_s1e0_norm));
-    const int t83 = theta23r_s1e0_scale > H8_R(0.0);
-    const h8_real cos_theta23r_s1e0 = ((t83) ? (t82*theta23r_s1e0_xs) : (H8_R(1.0)));
-    const h8_real sin_theta23r_s1e0 = ((t83) ? (t82*theta23r_s1e0_ys) : (H8_R(0.0)));
+    const h8_real t83 = (H8_R(1.0)/(theta23r_s1e0_norm));
+    const h8_real cos_theta23r_s1e0 = ((t82) ? (t83*theta23r_s1e0_xs) : (H8_R(1.0)));
+    const h8_real sin_theta23r_s1e0 = ((t82) ? (t83*theta23r_s1e0_ys) : (H8_R(0.0)));
     const h8_real elbow_x_s1e0 = cos_theta1r_s1e0*wrist_0 + sin_theta1r_s1e0*wrist_1
         - H8_R(0.37)*sin_theta23r_s1e0;
     const h8_real elbow_z_s1e0 = (H8_R(0.37))*cos_theta23r_s1e0 + wrist_2;
     const h8_real theta2r_s1e0_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s1e0);
     const h8_real theta2r_s1e0_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s1e0);
     const h8_real theta2r_s1e0_scale = theta2r_s1e0_half_0 + theta2r_s1e0_half_1;
-    const h8_real theta2r_s1e0_inv_scale = (H8_R(1.0)/(theta2r_s1e0_scale));
+    const int t84 = theta2r_s1e0_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta2r_s1e0_scale_safe = ((t84) ? (theta2r_s1e0_scale)
+        : (H8_R(7.888609052210118e-31)));
+    const h8_real theta2r_s1e0_inv_scale = (H8_R(1.0)/(theta2r_s1e0_scale_safe));
     const h8_real theta2r_s1e0_xs = elbow_x_s1e0*theta2r_s1e0_inv_scale;
     const h8_real theta2r_s1e0_ys = elbow_z_s1e0*theta2r_s1e0_inv_scale;
     const h8_real theta2r_s1e0_norm = H8_SQRT((theta2r_s1e0_xs*theta2r_s1e0_xs)
         + (theta2r_s1e0_ys*theta2r_s1e0_ys));
-    const h8_real t84 = (H8_R(1.0)/(theta2r_s1e0_norm));
-    const int t85 = theta2r_s1e0_scale > H8_R(0.0);
-    const h8_real cos_theta2r_s1e0 = ((t85) ? (t84*theta2r_s1e0_xs) : (H8_R(1.0)));
-    const h8_real sin_theta2r_s1e0 = ((t85) ? (t84*theta2r_s1e0_ys) : (H8_R(0.0)));
+    const h8_real t85 = (H8_R(1.0)/(theta2r_s1e0_norm));
+    const h8_real cos_theta2r_s1e0 = ((t84) ? (t85*theta2r_s1e0_xs) : (H8_R(1.0)));
+    const h8_real sin_theta2r_s1e0 = ((t84) ? (t85*theta2r_s1e0_ys) : (H8_R(0.0)));
     const h8_real cos_theta3r_s1e0 = cos_theta23r_s1e0*cos_theta2r_s1e0
         + sin_theta23r_s1e0*sin_theta2r_s1e0;
     const h8_real sin_theta3r_s1e0 = -cos_theta23r_s1e0*sin_theta2r_s1e0
@@ -1008,17 +1023,19 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t89 = ((t66) ? (-shoulder_root0_y_s1e0) : (-shoulder_root1_y_s1e0));
     const h8_real theta1r_s0e1_half_1 = (H8_R(0.5))*H8_FABS(t36 + t89);
     const h8_real theta1r_s0e1_scale = theta1r_s0e1_half_0 + theta1r_s0e1_half_1;
-    const h8_real theta1r_s0e1_inv_scale = (H8_R(1.0)/(theta1r_s0e1_scale));
+    const int t90 = theta1r_s0e1_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta1r_s0e1_scale_safe = ((t90) ? (theta1r_s0e1_scale)
+        : (H8_R(7.888609052210118e-31)));
+    const h8_real theta1r_s0e1_inv_scale = (H8_R(1.0)/(theta1r_s0e1_scale_safe));
     const h8_real theta1r_s0e1_xs = t30*theta1r_s0e1_inv_scale + t31*theta1r_s0e1_inv_scale
         + t88*theta1r_s0e1_inv_scale;
     const h8_real theta1r_s0e1_ys = t34*theta1r_s0e1_inv_scale + t35*theta1r_s0e1_inv_scale
         + t89*theta1r_s0e1_inv_scale;
     const h8_real theta1r_s0e1_norm = H8_SQRT((theta1r_s0e1_xs*theta1r_s0e1_xs)
         + (theta1r_s0e1_ys*theta1r_s0e1_ys));
-    const h8_real t90 = (H8_R(1.0)/(theta1r_s0e1_norm));
-    const int t91 = theta1r_s0e1_scale > H8_R(0.0);
-    const h8_real cos_theta1r_s0e1 = ((t91) ? (t90*theta1r_s0e1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1r_s0e1 = ((t91) ? (t90*theta1r_s0e1_ys) : (H8_R(0.0)));
+    const h8_real t91 = (H8_R(1.0)/(theta1r_s0e1_norm));
+    const h8_real cos_theta1r_s0e1 = ((t90) ? (t91*theta1r_s0e1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1r_s0e1 = ((t90) ? (t91*theta1r_s0e1_ys) : (H8_R(0.0)));
     const h8_real t92 = T_2*cos_theta1r_s0e1;
     const h8_real t93 = T_6*sin_theta1r_s0e1;
     const h8_real orient23_x_s0e1 = -t92 - t93;
@@ -1029,32 +1046,36 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t96 = T_10*t94;
     const h8_real theta23r_s0e1_half_1 = (H8_R(0.5))*H8_FABS(t81 + t96);
     const h8_real theta23r_s0e1_scale = theta23r_s0e1_half_0 + theta23r_s0e1_half_1;
-    const h8_real theta23r_s0e1_inv_scale = (H8_R(1.0)/(theta23r_s0e1_scale));
+    const int t97 = theta23r_s0e1_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta23r_s0e1_scale_safe = ((t97) ? (theta23r_s0e1_scale)
+        : (H8_R(7.888609052210118e-31)));
+    const h8_real theta23r_s0e1_inv_scale = (H8_R(1.0)/(theta23r_s0e1_scale_safe));
     const h8_real theta23r_s0e1_xs = t75*theta23r_s0e1_inv_scale + t76*theta23r_s0e1_inv_scale
         + t95*theta23r_s0e1_inv_scale;
     const h8_real theta23r_s0e1_ys = -t79*theta23r_s0e1_inv_scale - t80*theta23r_s0e1_inv_scale
         - t96*theta23r_s0e1_inv_scale;
     const h8_real theta23r_s0e1_norm = H8_SQRT((theta23r_s0e1_xs*theta23r_s0e1_xs)
         + (theta23r_s0e1_ys*theta23r_s0e1_ys));
-    const h8_real t97 = (H8_R(1.0)/(theta23r_s0e1_norm));
-    const int t98 = theta23r_s0e1_scale > H8_R(0.0);
-    const h8_real cos_theta23r_s0e1 = ((t98) ? (t97*theta23r_s0e1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta23r_s0e1 = ((t98) ? (t97*theta23r_s0e1_ys) : (H8_R(0.0)));
+    const h8_real t98 = (H8_R(1.0)/(theta23r_s0e1_norm));
+    const h8_real cos_theta23r_s0e1 = ((t97) ? (t98*theta23r_s0e1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta23r_s0e1 = ((t97) ? (t98*theta23r_s0e1_ys) : (H8_R(0.0)));
     const h8_real elbow_x_s0e1 = cos_theta1r_s0e1*wrist_0 + sin_theta1r_s0e1*wrist_1
         - H8_R(0.37)*sin_theta23r_s0e1;
     const h8_real elbow_z_s0e1 = (H8_R(0.37))*cos_theta23r_s0e1 + wrist_2;
     const h8_real theta2r_s0e1_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s0e1);
     const h8_real theta2r_s0e1_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s0e1);
     const h8_real theta2r_s0e1_scale = theta2r_s0e1_half_0 + theta2r_s0e1_half_1;
-    const h8_real theta2r_s0e1_inv_scale = (H8_R(1.0)/(theta2r_s0e1_scale));
+    const int t99 = theta2r_s0e1_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta2r_s0e1_scale_safe = ((t99) ? (theta2r_s0e1_scale)
+        : (H8_R(7.888609052210118e-31)));
+    const h8_real theta2r_s0e1_inv_scale = (H8_R(1.0)/(theta2r_s0e1_scale_safe));
     const h8_real theta2r_s0e1_xs = elbow_x_s0e1*theta2r_s0e1_inv_scale;
     const h8_real theta2r_s0e1_ys = elbow_z_s0e1*theta2r_s0e1_inv_scale;
     const h8_real theta2r_s0e1_norm = H8_SQRT((theta2r_s0e1_xs*theta2r_s0e1_xs)
         + (theta2r_s0e1_ys*theta2r_s0e1_ys));
-    const h8_real t99 = (H8_R(1.0)/(theta2r_s0e1_norm));
-    const int t100 = theta2r_s0e1_scale > H8_R(0.0);
-    const h8_real cos_theta2r_s0e1 = ((t100) ? (t99*theta2r_s0e1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta2r_s0e1 = ((t100) ? (t99*theta2r_s0e1_ys) : (H8_R(0.0)));
+    const h8_real t100 = (H8_R(1.0)/(theta2r_s0e1_norm));
+    const h8_real cos_theta2r_s0e1 = ((t99) ? (t100*theta2r_s0e1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta2r_s0e1 = ((t99) ? (t100*theta2r_s0e1_ys) : (H8_R(0.0)));
     const h8_real cos_theta3r_s0e1 = cos_theta23r_s0e1*cos_theta2r_s0e1
         + sin_theta23r_s0e1*sin_theta2r_s0e1;
     const h8_real sin_theta3r_s0e1 = -cos_theta23r_s0e1*sin_theta2r_s0e1
@@ -1073,17 +1094,19 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t104 = ((t28) ? (-shoulder_root0_y_s0e0) : (-shoulder_root1_y_s0e0));
     const h8_real theta1r_s1e1_half_1 = (H8_R(0.5))*H8_FABS(t104 - t36);
     const h8_real theta1r_s1e1_scale = theta1r_s1e1_half_0 + theta1r_s1e1_half_1;
-    const h8_real theta1r_s1e1_inv_scale = (H8_R(1.0)/(theta1r_s1e1_scale));
+    const int t105 = theta1r_s1e1_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta1r_s1e1_scale_safe = ((t105) ? (theta1r_s1e1_scale)
+        : (H8_R(7.888609052210118e-31)));
+    const h8_real theta1r_s1e1_inv_scale = (H8_R(1.0)/(theta1r_s1e1_scale_safe));
     const h8_real theta1r_s1e1_xs = t103*theta1r_s1e1_inv_scale - t30*theta1r_s1e1_inv_scale
         - t31*theta1r_s1e1_inv_scale;
     const h8_real theta1r_s1e1_ys = t104*theta1r_s1e1_inv_scale - t34*theta1r_s1e1_inv_scale
         - t35*theta1r_s1e1_inv_scale;
     const h8_real theta1r_s1e1_norm = H8_SQRT((theta1r_s1e1_xs*theta1r_s1e1_xs)
         + (theta1r_s1e1_ys*theta1r_s1e1_ys));
-    const h8_real t105 = (H8_R(1.0)/(theta1r_s1e1_norm));
-    const int t106 = theta1r_s1e1_scale > H8_R(0.0);
-    const h8_real cos_theta1r_s1e1 = ((t106) ? (t105*theta1r_s1e1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1r_s1e1 = ((t106) ? (t105*theta1r_s1e1_ys) : (H8_R(0.0)));
+    const h8_real t106 = (H8_R(1.0)/(theta1r_s1e1_norm));
+    const h8_real cos_theta1r_s1e1 = ((t105) ? (t106*theta1r_s1e1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1r_s1e1 = ((t105) ? (t106*theta1r_s1e1_ys) : (H8_R(0.0)));
     const h8_real t107 = T_2*cos_theta1r_s1e1;
     const h8_real t108 = T_6*sin_theta1r_s1e1;
     const h8_real orient23_x_s1e1 = -t107 - t108;
@@ -1094,32 +1117,36 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t111 = T_10*t109;
     const h8_real theta23r_s1e1_half_1 = (H8_R(0.5))*H8_FABS(t111 + t49);
     const h8_real theta23r_s1e1_scale = theta23r_s1e1_half_0 + theta23r_s1e1_half_1;
-    const h8_real theta23r_s1e1_inv_scale = (H8_R(1.0)/(theta23r_s1e1_scale));
+    const int t112 = theta23r_s1e1_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta23r_s1e1_scale_safe = ((t112) ? (theta23r_s1e1_scale)
+        : (H8_R(7.888609052210118e-31)));
+    const h8_real theta23r_s1e1_inv_scale = (H8_R(1.0)/(theta23r_s1e1_scale_safe));
     const h8_real theta23r_s1e1_xs = t110*theta23r_s1e1_inv_scale + t43*theta23r_s1e1_inv_scale
         + t44*theta23r_s1e1_inv_scale;
     const h8_real theta23r_s1e1_ys = -t111*theta23r_s1e1_inv_scale - t47*theta23r_s1e1_inv_scale
         - t48*theta23r_s1e1_inv_scale;
     const h8_real theta23r_s1e1_norm = H8_SQRT((theta23r_s1e1_xs*theta23r_s1e1_xs)
         + (theta23r_s1e1_ys*theta23r_s1e1_ys));
-    const h8_real t112 = (H8_R(1.0)/(theta23r_s1e1_norm));
-    const int t113 = theta23r_s1e1_scale > H8_R(0.0);
-    const h8_real cos_theta23r_s1e1 = ((t113) ? (t112*theta23r_s1e1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta23r_s1e1 = ((t113) ? (t112*theta23r_s1e1_ys) : (H8_R(0.0)));
+    const h8_real t113 = (H8_R(1.0)/(theta23r_s1e1_norm));
+    const h8_real cos_theta23r_s1e1 = ((t112) ? (t113*theta23r_s1e1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta23r_s1e1 = ((t112) ? (t113*theta23r_s1e1_ys) : (H8_R(0.0)));
     const h8_real elbow_x_s1e1 = cos_theta1r_s1e1*wrist_0 + sin_theta1r_s1e1*wrist_1
         - H8_R(0.37)*sin_theta23r_s1e1;
     const h8_real elbow_z_s1e1 = (H8_R(0.37))*cos_theta23r_s1e1 + wrist_2;
     const h8_real theta2r_s1e1_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s1e1);
     const h8_real theta2r_s1e1_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s1e1);
     const h8_real theta2r_s1e1_scale = theta2r_s1e1_half_0 + theta2r_s1e1_half_1;
-    const h8_real theta2r_s1e1_inv_scale = (H8_R(1.0)/(theta2r_s1e1_scale));
+    const int t114 = theta2r_s1e1_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta2r_s1e1_scale_safe = ((t114) ? (theta2r_s1e1_scale)
+        : (H8_R(7.888609052210118e-31)));
+    const h8_real theta2r_s1e1_inv_scale = (H8_R(1.0)/(theta2r_s1e1_scale_safe));
     const h8_real theta2r_s1e1_xs = elbow_x_s1e1*theta2r_s1e1_inv_scale;
     const h8_real theta2r_s1e1_ys = elbow_z_s1e1*theta2r_s1e1_inv_scale;
     const h8_real theta2r_s1e1_norm = H8_SQRT((theta2r_s1e1_xs*theta2r_s1e1_xs)
         + (theta2r_s1e1_ys*theta2r_s1e1_ys));
-    const h8_real t114 = (H8_R(1.0)/(theta2r_s1e1_norm));
-    const int t115 = theta2r_s1e1_scale > H8_R(0.0);
-    const h8_real cos_theta2r_s1e1 = ((t115) ? (t114*theta2r_s1e1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta2r_s1e1 = ((t115) ? (t114*theta2r_s1e1_ys) : (H8_R(0.0)));
+    const h8_real t115 = (H8_R(1.0)/(theta2r_s1e1_norm));
+    const h8_real cos_theta2r_s1e1 = ((t114) ? (t115*theta2r_s1e1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta2r_s1e1 = ((t114) ? (t115*theta2r_s1e1_ys) : (H8_R(0.0)));
     const h8_real cos_theta3r_s1e1 = cos_theta23r_s1e1*cos_theta2r_s1e1
         + sin_theta23r_s1e1*sin_theta2r_s1e1;
     const h8_real sin_theta3r_s1e1 = -cos_theta23r_s1e1*sin_theta2r_s1e1
@@ -1823,7 +1850,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     return 0;
 }
 
-/* h8_ik5: 262 mul, 168 add, 8 div, 47 calls. */
+/* h8_ik5: 262 mul, 168 add, 8 div, 48 calls. */
 int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3],
            h8_real theta[8][5])
 {
@@ -1964,14 +1991,15 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
     const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
     const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
-    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
+    const int t61 = theta1_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta1_scale_safe = ((t61) ? (theta1_scale) : (H8_R(7.888609052210118e-31)));
+    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale_safe));
     const h8_real theta1_xs = theta1_inv_scale*wrist_0;
     const h8_real theta1_ys = theta1_inv_scale*wrist_1;
     const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
-    const h8_real t61 = (H8_R(1.0)/(theta1_norm));
-    const int t62 = theta1_scale > H8_R(0.0);
-    const h8_real cos_theta1 = ((t62) ? (t61*theta1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1 = ((t62) ? (t61*theta1_ys) : (H8_R(0.0)));
+    const h8_real t62 = (H8_R(1.0)/(theta1_norm));
+    const h8_real cos_theta1 = ((t61) ? (t62*theta1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1 = ((t61) ? (t62*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
     const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
         + H8_R(-0.00166464);

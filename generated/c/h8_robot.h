@@ -106,7 +106,7 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2]);
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
  *   H8_E_UNREACHABLE, H8_E_SINGULAR.
- * Cost: 102 mul, 48 add, 5 div, 38 calls.
+ * Cost: 102 mul, 48 add, 5 div, 39 calls.
  */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5]);
 
@@ -121,7 +121,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
  *   zaxis [8x3]: tool frame z axis of each branch, base axes
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
  *   H8_E_UNREACHABLE, H8_E_SINGULAR.
- * Cost: 134 mul, 62 add, 7 div, 46 calls.
+ * Cost: 134 mul, 62 add, 7 div, 47 calls.
  */
 int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5],
                          h8_real zaxis[8][3]);
@@ -141,7 +141,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
  *       point and axis, rad
  * Returns 4 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
  *   H8_E_UNREACHABLE, H8_E_SINGULAR.
- * Cost: 403 mul, 218 add, 31 div, 135 calls.
+ * Cost: 403 mul, 218 add, 31 div, 148 calls.
  */
 int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4],
                            h8_real deviation[4], h8_real distance[4]);
@@ -209,7 +209,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
  *   theta [8x5]: arm angles per arm branch, rad
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE, H8_E_BAD_ARGUMENT.
- * Cost: 262 mul, 168 add, 8 div, 47 calls.
+ * Cost: 262 mul, 168 add, 8 div, 48 calls.
  */
 int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3],
            h8_real theta[8][5]);

@@ -377,7 +377,7 @@ int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8
     return 0;
 }
 
-/* h8_serial_ik5_g: 118 mul, 53 add, 7 div, 38 calls. */
+/* h8_serial_ik5_g: 118 mul, 53 add, 7 div, 39 calls. */
 int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h8_real axis[3],
                     h8_real theta[8][5])
 {
@@ -423,14 +423,15 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
     const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
     const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
     const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
-    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale));
+    const int t0 = theta1_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta1_scale_safe = ((t0) ? (theta1_scale) : (H8_R(7.888609052210118e-31)));
+    const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale_safe));
     const h8_real theta1_xs = theta1_inv_scale*wrist_0;
     const h8_real theta1_ys = theta1_inv_scale*wrist_1;
     const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
-    const h8_real t0 = (H8_R(1.0)/(theta1_norm));
-    const int t1 = theta1_scale > H8_R(0.0);
-    const h8_real cos_theta1 = ((t1) ? (t0*theta1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1 = ((t1) ? (t0*theta1_ys) : (H8_R(0.0)));
+    const h8_real t1 = (H8_R(1.0)/(theta1_norm));
+    const h8_real cos_theta1 = ((t0) ? (t1*theta1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1 = ((t0) ? (t1*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
     const h8_real t2 = (geometry_L1*geometry_L1);
     const h8_real t3 = (geometry_L2*geometry_L2);

@@ -388,7 +388,7 @@ def serial_ik5(point, axis):
     Returns theta, status:
     theta: (..., 8x5) joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 102 mul, 48 add, 5 div, 38 calls.
+    Cost per evaluation: 102 mul, 48 add, 5 div, 39 calls.
     """
     (point, axis,), batch, status = _inputs(("point", point, 3), ("axis", axis, 3))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
@@ -438,14 +438,15 @@ def serial_ik5(point, axis):
             theta1_half_0 = (0.5)*np.abs(wrist_0)
             theta1_half_1 = (0.5)*np.abs(wrist_1)
             theta1_scale = theta1_half_0 + theta1_half_1
-            theta1_inv_scale = (1.0/(theta1_scale))
+            t0 = (theta1_scale > 7.888609052210118e-31)
+            theta1_scale_safe = np.where(t0, theta1_scale, 7.888609052210118e-31)
+            theta1_inv_scale = (1.0/(theta1_scale_safe))
             theta1_xs = theta1_inv_scale*wrist_0
             theta1_ys = theta1_inv_scale*wrist_1
             theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
-            t0 = (1.0/(theta1_norm))
-            t1 = (theta1_scale > 0.0)
-            cos_theta1 = np.where(t1, t0*theta1_xs, 1.0)
-            sin_theta1 = np.where(t1, t0*theta1_ys, 0.0)
+            t1 = (1.0/(theta1_norm))
+            cos_theta1 = np.where(t0, t1*theta1_xs, 1.0)
+            sin_theta1 = np.where(t0, t1*theta1_ys, 0.0)
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
             root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
@@ -575,7 +576,7 @@ def serial_ik5_frames(point, axis):
     theta: (..., 8x5) joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
     zaxis: (..., 8x3) tool frame z axis of each branch, base axes
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 134 mul, 62 add, 7 div, 46 calls.
+    Cost per evaluation: 134 mul, 62 add, 7 div, 47 calls.
     """
     (point, axis,), batch, status = _inputs(("point", point, 3), ("axis", axis, 3))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
@@ -629,14 +630,15 @@ def serial_ik5_frames(point, axis):
             theta1_half_0 = (0.5)*np.abs(wrist_0)
             theta1_half_1 = (0.5)*np.abs(wrist_1)
             theta1_scale = theta1_half_0 + theta1_half_1
-            theta1_inv_scale = (1.0/(theta1_scale))
+            t0 = (theta1_scale > 7.888609052210118e-31)
+            theta1_scale_safe = np.where(t0, theta1_scale, 7.888609052210118e-31)
+            theta1_inv_scale = (1.0/(theta1_scale_safe))
             theta1_xs = theta1_inv_scale*wrist_0
             theta1_ys = theta1_inv_scale*wrist_1
             theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
-            t0 = (1.0/(theta1_norm))
-            t1 = (theta1_scale > 0.0)
-            cos_theta1 = np.where(t1, t0*theta1_xs, 1.0)
-            sin_theta1 = np.where(t1, t0*theta1_ys, 0.0)
+            t1 = (1.0/(theta1_norm))
+            cos_theta1 = np.where(t0, t1*theta1_xs, 1.0)
+            sin_theta1 = np.where(t0, t1*theta1_ys, 0.0)
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
             root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
@@ -838,7 +840,7 @@ def serial_ik6_branches(T):
     distance: (..., 4) rotation about the tool axis to the nearest reachable pose with the same tool
         point and axis, rad
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 403 mul, 218 add, 31 div, 135 calls.
+    Cost per evaluation: 403 mul, 218 add, 31 div, 148 calls.
     """
     (T,), batch, status = _inputs(("T", T, 16))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
@@ -894,14 +896,15 @@ def serial_ik6_branches(T):
             theta1_half_0 = (0.5)*np.abs(wrist_0)
             theta1_half_1 = (0.5)*np.abs(wrist_1)
             theta1_scale = theta1_half_0 + theta1_half_1
-            theta1_inv_scale = (1.0/(theta1_scale))
+            t0 = (theta1_scale > 7.888609052210118e-31)
+            theta1_scale_safe = np.where(t0, theta1_scale, 7.888609052210118e-31)
+            theta1_inv_scale = (1.0/(theta1_scale_safe))
             theta1_xs = theta1_inv_scale*wrist_0
             theta1_ys = theta1_inv_scale*wrist_1
             theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
-            t0 = (1.0/(theta1_norm))
-            t1 = (theta1_scale > 0.0)
-            cos_theta1 = np.where(t1, t0*theta1_xs, 1.0)
-            sin_theta1 = np.where(t1, t0*theta1_ys, 0.0)
+            t1 = (1.0/(theta1_norm))
+            cos_theta1 = np.where(t0, t1*theta1_xs, 1.0)
+            sin_theta1 = np.where(t0, t1*theta1_ys, 0.0)
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
             root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
@@ -965,17 +968,18 @@ def serial_ik6_branches(T):
             t36 = t34 + t35
             theta1r_s0e0_half_1 = (0.5)*np.abs(t33 + t36)
             theta1r_s0e0_scale = theta1r_s0e0_half_0 + theta1r_s0e0_half_1
-            theta1r_s0e0_inv_scale = (1.0/(theta1r_s0e0_scale))
+            t37 = (theta1r_s0e0_scale > 7.888609052210118e-31)
+            theta1r_s0e0_scale_safe = np.where(t37, theta1r_s0e0_scale, 7.888609052210118e-31)
+            theta1r_s0e0_inv_scale = (1.0/(theta1r_s0e0_scale_safe))
             theta1r_s0e0_xs = (t29*theta1r_s0e0_inv_scale + t30*theta1r_s0e0_inv_scale
                 + t31*theta1r_s0e0_inv_scale)
             theta1r_s0e0_ys = (t33*theta1r_s0e0_inv_scale + t34*theta1r_s0e0_inv_scale
                 + t35*theta1r_s0e0_inv_scale)
             theta1r_s0e0_norm = np.sqrt((theta1r_s0e0_xs*theta1r_s0e0_xs)
                 + (theta1r_s0e0_ys*theta1r_s0e0_ys))
-            t37 = (1.0/(theta1r_s0e0_norm))
-            t38 = (theta1r_s0e0_scale > 0.0)
-            cos_theta1r_s0e0 = np.where(t38, t37*theta1r_s0e0_xs, 1.0)
-            sin_theta1r_s0e0 = np.where(t38, t37*theta1r_s0e0_ys, 0.0)
+            t38 = (1.0/(theta1r_s0e0_norm))
+            cos_theta1r_s0e0 = np.where(t37, t38*theta1r_s0e0_xs, 1.0)
+            sin_theta1r_s0e0 = np.where(t37, t38*theta1r_s0e0_ys, 0.0)
             t39 = T_2*cos_theta1r_s0e0
             t40 = T_6*sin_theta1r_s0e0
             orient23_x_s0e0 = -t39 - t40
@@ -991,32 +995,34 @@ def serial_ik6_branches(T):
             t49 = t47 + t48
             theta23r_s0e0_half_1 = (0.5)*np.abs(t46 - t49)
             theta23r_s0e0_scale = theta23r_s0e0_half_0 + theta23r_s0e0_half_1
-            theta23r_s0e0_inv_scale = (1.0/(theta23r_s0e0_scale))
+            t50 = (theta23r_s0e0_scale > 7.888609052210118e-31)
+            theta23r_s0e0_scale_safe = np.where(t50, theta23r_s0e0_scale, 7.888609052210118e-31)
+            theta23r_s0e0_inv_scale = (1.0/(theta23r_s0e0_scale_safe))
             theta23r_s0e0_xs = (t42*theta23r_s0e0_inv_scale + t43*theta23r_s0e0_inv_scale
                 + t44*theta23r_s0e0_inv_scale)
             theta23r_s0e0_ys = (-t46*theta23r_s0e0_inv_scale + t47*theta23r_s0e0_inv_scale
                 + t48*theta23r_s0e0_inv_scale)
             theta23r_s0e0_norm = np.sqrt((theta23r_s0e0_xs*theta23r_s0e0_xs)
                 + (theta23r_s0e0_ys*theta23r_s0e0_ys))
-            t50 = (1.0/(theta23r_s0e0_norm))
-            t51 = (theta23r_s0e0_scale > 0.0)
-            cos_theta23r_s0e0 = np.where(t51, t50*theta23r_s0e0_xs, 1.0)
-            sin_theta23r_s0e0 = np.where(t51, t50*theta23r_s0e0_ys, 0.0)
+            t51 = (1.0/(theta23r_s0e0_norm))
+            cos_theta23r_s0e0 = np.where(t50, t51*theta23r_s0e0_xs, 1.0)
+            sin_theta23r_s0e0 = np.where(t50, t51*theta23r_s0e0_ys, 0.0)
             elbow_x_s0e0 = (cos_theta1r_s0e0*wrist_0 + sin_theta1r_s0e0*wrist_1
                 - 0.37*sin_theta23r_s0e0)
             elbow_z_s0e0 = (0.37)*cos_theta23r_s0e0 + wrist_2
             theta2r_s0e0_half_0 = (0.5)*np.abs(elbow_x_s0e0)
             theta2r_s0e0_half_1 = (0.5)*np.abs(elbow_z_s0e0)
             theta2r_s0e0_scale = theta2r_s0e0_half_0 + theta2r_s0e0_half_1
-            theta2r_s0e0_inv_scale = (1.0/(theta2r_s0e0_scale))
+            t52 = (theta2r_s0e0_scale > 7.888609052210118e-31)
+            theta2r_s0e0_scale_safe = np.where(t52, theta2r_s0e0_scale, 7.888609052210118e-31)
+            theta2r_s0e0_inv_scale = (1.0/(theta2r_s0e0_scale_safe))
             theta2r_s0e0_xs = elbow_x_s0e0*theta2r_s0e0_inv_scale
             theta2r_s0e0_ys = elbow_z_s0e0*theta2r_s0e0_inv_scale
             theta2r_s0e0_norm = np.sqrt((theta2r_s0e0_xs*theta2r_s0e0_xs)
                 + (theta2r_s0e0_ys*theta2r_s0e0_ys))
-            t52 = (1.0/(theta2r_s0e0_norm))
-            t53 = (theta2r_s0e0_scale > 0.0)
-            cos_theta2r_s0e0 = np.where(t53, t52*theta2r_s0e0_xs, 1.0)
-            sin_theta2r_s0e0 = np.where(t53, t52*theta2r_s0e0_ys, 0.0)
+            t53 = (1.0/(theta2r_s0e0_norm))
+            cos_theta2r_s0e0 = np.where(t52, t53*theta2r_s0e0_xs, 1.0)
+            sin_theta2r_s0e0 = np.where(t52, t53*theta2r_s0e0_ys, 0.0)
             cos_theta3r_s0e0 = (cos_theta23r_s0e0*cos_theta2r_s0e0
                 + sin_theta23r_s0e0*sin_theta2r_s0e0)
             sin_theta3r_s0e0 = (-cos_theta23r_s0e0*sin_theta2r_s0e0
@@ -1057,17 +1063,18 @@ def serial_ik6_branches(T):
             t68 = np.where(t66, shoulder_root0_y_s1e0, shoulder_root1_y_s1e0)
             theta1r_s1e0_half_1 = (0.5)*np.abs(t36 - t68)
             theta1r_s1e0_scale = theta1r_s1e0_half_0 + theta1r_s1e0_half_1
-            theta1r_s1e0_inv_scale = (1.0/(theta1r_s1e0_scale))
+            t69 = (theta1r_s1e0_scale > 7.888609052210118e-31)
+            theta1r_s1e0_scale_safe = np.where(t69, theta1r_s1e0_scale, 7.888609052210118e-31)
+            theta1r_s1e0_inv_scale = (1.0/(theta1r_s1e0_scale_safe))
             theta1r_s1e0_xs = (-t30*theta1r_s1e0_inv_scale - t31*theta1r_s1e0_inv_scale
                 + t67*theta1r_s1e0_inv_scale)
             theta1r_s1e0_ys = (-t34*theta1r_s1e0_inv_scale - t35*theta1r_s1e0_inv_scale
                 + t68*theta1r_s1e0_inv_scale)
             theta1r_s1e0_norm = np.sqrt((theta1r_s1e0_xs*theta1r_s1e0_xs)
                 + (theta1r_s1e0_ys*theta1r_s1e0_ys))
-            t69 = (1.0/(theta1r_s1e0_norm))
-            t70 = (theta1r_s1e0_scale > 0.0)
-            cos_theta1r_s1e0 = np.where(t70, t69*theta1r_s1e0_xs, 1.0)
-            sin_theta1r_s1e0 = np.where(t70, t69*theta1r_s1e0_ys, 0.0)
+            t70 = (1.0/(theta1r_s1e0_norm))
+            cos_theta1r_s1e0 = np.where(t69, t70*theta1r_s1e0_xs, 1.0)
+            sin_theta1r_s1e0 = np.where(t69, t70*theta1r_s1e0_ys, 0.0)
             t71 = T_2*cos_theta1r_s1e0
             t72 = T_6*sin_theta1r_s1e0
             orient23_x_s1e0 = -t71 - t72
@@ -1083,32 +1090,34 @@ def serial_ik6_branches(T):
             t81 = t79 + t80
             theta23r_s1e0_half_1 = (0.5)*np.abs(t78 - t81)
             theta23r_s1e0_scale = theta23r_s1e0_half_0 + theta23r_s1e0_half_1
-            theta23r_s1e0_inv_scale = (1.0/(theta23r_s1e0_scale))
+            t82 = (theta23r_s1e0_scale > 7.888609052210118e-31)
+            theta23r_s1e0_scale_safe = np.where(t82, theta23r_s1e0_scale, 7.888609052210118e-31)
+            theta23r_s1e0_inv_scale = (1.0/(theta23r_s1e0_scale_safe))
             theta23r_s1e0_xs = (t74*theta23r_s1e0_inv_scale + t75*theta23r_s1e0_inv_scale
                 + t76*theta23r_s1e0_inv_scale)
             theta23r_s1e0_ys = (-t78*theta23r_s1e0_inv_scale + t79*theta23r_s1e0_inv_scale
                 + t80*theta23r_s1e0_inv_scale)
             theta23r_s1e0_norm = np.sqrt((theta23r_s1e0_xs*theta23r_s1e0_xs)
                 + (theta23r_s1e0_ys*theta23r_s1e0_ys))
-            t82 = (1.0/(theta23r_s1e0_norm))
-            t83 = (theta23r_s1e0_scale > 0.0)
-            cos_theta23r_s1e0 = np.where(t83, t82*theta23r_s1e0_xs, 1.0)
-            sin_theta23r_s1e0 = np.where(t83, t82*theta23r_s1e0_ys, 0.0)
+            t83 = (1.0/(theta23r_s1e0_norm))
+            cos_theta23r_s1e0 = np.where(t82, t83*theta23r_s1e0_xs, 1.0)
+            sin_theta23r_s1e0 = np.where(t82, t83*theta23r_s1e0_ys, 0.0)
             elbow_x_s1e0 = (cos_theta1r_s1e0*wrist_0 + sin_theta1r_s1e0*wrist_1
                 - 0.37*sin_theta23r_s1e0)
             elbow_z_s1e0 = (0.37)*cos_theta23r_s1e0 + wrist_2
             theta2r_s1e0_half_0 = (0.5)*np.abs(elbow_x_s1e0)
             theta2r_s1e0_half_1 = (0.5)*np.abs(elbow_z_s1e0)
             theta2r_s1e0_scale = theta2r_s1e0_half_0 + theta2r_s1e0_half_1
-            theta2r_s1e0_inv_scale = (1.0/(theta2r_s1e0_scale))
+            t84 = (theta2r_s1e0_scale > 7.888609052210118e-31)
+            theta2r_s1e0_scale_safe = np.where(t84, theta2r_s1e0_scale, 7.888609052210118e-31)
+            theta2r_s1e0_inv_scale = (1.0/(theta2r_s1e0_scale_safe))
             theta2r_s1e0_xs = elbow_x_s1e0*theta2r_s1e0_inv_scale
             theta2r_s1e0_ys = elbow_z_s1e0*theta2r_s1e0_inv_scale
             theta2r_s1e0_norm = np.sqrt((theta2r_s1e0_xs*theta2r_s1e0_xs)
                 + (theta2r_s1e0_ys*theta2r_s1e0_ys))
-            t84 = (1.0/(theta2r_s1e0_norm))
-            t85 = (theta2r_s1e0_scale > 0.0)
-            cos_theta2r_s1e0 = np.where(t85, t84*theta2r_s1e0_xs, 1.0)
-            sin_theta2r_s1e0 = np.where(t85, t84*theta2r_s1e0_ys, 0.0)
+            t85 = (1.0/(theta2r_s1e0_norm))
+            cos_theta2r_s1e0 = np.where(t84, t85*theta2r_s1e0_xs, 1.0)
+            sin_theta2r_s1e0 = np.where(t84, t85*theta2r_s1e0_ys, 0.0)
             cos_theta3r_s1e0 = (cos_theta23r_s1e0*cos_theta2r_s1e0
                 + sin_theta23r_s1e0*sin_theta2r_s1e0)
             sin_theta3r_s1e0 = (-cos_theta23r_s1e0*sin_theta2r_s1e0
@@ -1125,17 +1134,18 @@ def serial_ik6_branches(T):
             t89 = np.where(t66, -shoulder_root0_y_s1e0, -shoulder_root1_y_s1e0)
             theta1r_s0e1_half_1 = (0.5)*np.abs(t36 + t89)
             theta1r_s0e1_scale = theta1r_s0e1_half_0 + theta1r_s0e1_half_1
-            theta1r_s0e1_inv_scale = (1.0/(theta1r_s0e1_scale))
+            t90 = (theta1r_s0e1_scale > 7.888609052210118e-31)
+            theta1r_s0e1_scale_safe = np.where(t90, theta1r_s0e1_scale, 7.888609052210118e-31)
+            theta1r_s0e1_inv_scale = (1.0/(theta1r_s0e1_scale_safe))
             theta1r_s0e1_xs = (t30*theta1r_s0e1_inv_scale + t31*theta1r_s0e1_inv_scale
                 + t88*theta1r_s0e1_inv_scale)
             theta1r_s0e1_ys = (t34*theta1r_s0e1_inv_scale + t35*theta1r_s0e1_inv_scale
                 + t89*theta1r_s0e1_inv_scale)
             theta1r_s0e1_norm = np.sqrt((theta1r_s0e1_xs*theta1r_s0e1_xs)
                 + (theta1r_s0e1_ys*theta1r_s0e1_ys))
-            t90 = (1.0/(theta1r_s0e1_norm))
-            t91 = (theta1r_s0e1_scale > 0.0)
-            cos_theta1r_s0e1 = np.where(t91, t90*theta1r_s0e1_xs, 1.0)
-            sin_theta1r_s0e1 = np.where(t91, t90*theta1r_s0e1_ys, 0.0)
+            t91 = (1.0/(theta1r_s0e1_norm))
+            cos_theta1r_s0e1 = np.where(t90, t91*theta1r_s0e1_xs, 1.0)
+            sin_theta1r_s0e1 = np.where(t90, t91*theta1r_s0e1_ys, 0.0)
             t92 = T_2*cos_theta1r_s0e1
             t93 = T_6*sin_theta1r_s0e1
             orient23_x_s0e1 = -t92 - t93
@@ -1145,32 +1155,34 @@ def serial_ik6_branches(T):
             t96 = T_10*t94
             theta23r_s0e1_half_1 = (0.5)*np.abs(t81 + t96)
             theta23r_s0e1_scale = theta23r_s0e1_half_0 + theta23r_s0e1_half_1
-            theta23r_s0e1_inv_scale = (1.0/(theta23r_s0e1_scale))
+            t97 = (theta23r_s0e1_scale > 7.888609052210118e-31)
+            theta23r_s0e1_scale_safe = np.where(t97, theta23r_s0e1_scale, 7.888609052210118e-31)
+            theta23r_s0e1_inv_scale = (1.0/(theta23r_s0e1_scale_safe))
             theta23r_s0e1_xs = (t75*theta23r_s0e1_inv_scale + t76*theta23r_s0e1_inv_scale
                 + t95*theta23r_s0e1_inv_scale)
             theta23r_s0e1_ys = (-t79*theta23r_s0e1_inv_scale - t80*theta23r_s0e1_inv_scale
                 - t96*theta23r_s0e1_inv_scale)
             theta23r_s0e1_norm = np.sqrt((theta23r_s0e1_xs*theta23r_s0e1_xs)
                 + (theta23r_s0e1_ys*theta23r_s0e1_ys))
-            t97 = (1.0/(theta23r_s0e1_norm))
-            t98 = (theta23r_s0e1_scale > 0.0)
-            cos_theta23r_s0e1 = np.where(t98, t97*theta23r_s0e1_xs, 1.0)
-            sin_theta23r_s0e1 = np.where(t98, t97*theta23r_s0e1_ys, 0.0)
+            t98 = (1.0/(theta23r_s0e1_norm))
+            cos_theta23r_s0e1 = np.where(t97, t98*theta23r_s0e1_xs, 1.0)
+            sin_theta23r_s0e1 = np.where(t97, t98*theta23r_s0e1_ys, 0.0)
             elbow_x_s0e1 = (cos_theta1r_s0e1*wrist_0 + sin_theta1r_s0e1*wrist_1
                 - 0.37*sin_theta23r_s0e1)
             elbow_z_s0e1 = (0.37)*cos_theta23r_s0e1 + wrist_2
             theta2r_s0e1_half_0 = (0.5)*np.abs(elbow_x_s0e1)
             theta2r_s0e1_half_1 = (0.5)*np.abs(elbow_z_s0e1)
             theta2r_s0e1_scale = theta2r_s0e1_half_0 + theta2r_s0e1_half_1
-            theta2r_s0e1_inv_scale = (1.0/(theta2r_s0e1_scale))
+            t99 = (theta2r_s0e1_scale > 7.888609052210118e-31)
+            theta2r_s0e1_scale_safe = np.where(t99, theta2r_s0e1_scale, 7.888609052210118e-31)
+            theta2r_s0e1_inv_scale = (1.0/(theta2r_s0e1_scale_safe))
             theta2r_s0e1_xs = elbow_x_s0e1*theta2r_s0e1_inv_scale
             theta2r_s0e1_ys = elbow_z_s0e1*theta2r_s0e1_inv_scale
             theta2r_s0e1_norm = np.sqrt((theta2r_s0e1_xs*theta2r_s0e1_xs)
                 + (theta2r_s0e1_ys*theta2r_s0e1_ys))
-            t99 = (1.0/(theta2r_s0e1_norm))
-            t100 = (theta2r_s0e1_scale > 0.0)
-            cos_theta2r_s0e1 = np.where(t100, t99*theta2r_s0e1_xs, 1.0)
-            sin_theta2r_s0e1 = np.where(t100, t99*theta2r_s0e1_ys, 0.0)
+            t100 = (1.0/(theta2r_s0e1_norm))
+            cos_theta2r_s0e1 = np.where(t99, t100*theta2r_s0e1_xs, 1.0)
+            sin_theta2r_s0e1 = np.where(t99, t100*theta2r_s0e1_ys, 0.0)
             cos_theta3r_s0e1 = (cos_theta23r_s0e1*cos_theta2r_s0e1
                 + sin_theta23r_s0e1*sin_theta2r_s0e1)
             sin_theta3r_s0e1 = (-cos_theta23r_s0e1*sin_theta2r_s0e1
@@ -1187,17 +1199,18 @@ def serial_ik6_branches(T):
             t104 = np.where(t28, -shoulder_root0_y_s0e0, -shoulder_root1_y_s0e0)
             theta1r_s1e1_half_1 = (0.5)*np.abs(t104 - t36)
             theta1r_s1e1_scale = theta1r_s1e1_half_0 + theta1r_s1e1_half_1
-            theta1r_s1e1_inv_scale = (1.0/(theta1r_s1e1_scale))
+            t105 = (theta1r_s1e1_scale > 7.888609052210118e-31)
+            theta1r_s1e1_scale_safe = np.where(t105, theta1r_s1e1_scale, 7.888609052210118e-31)
+            theta1r_s1e1_inv_scale = (1.0/(theta1r_s1e1_scale_safe))
             theta1r_s1e1_xs = (t103*theta1r_s1e1_inv_scale - t30*theta1r_s1e1_inv_scale
                 - t31*theta1r_s1e1_inv_scale)
             theta1r_s1e1_ys = (t104*theta1r_s1e1_inv_scale - t34*theta1r_s1e1_inv_scale
                 - t35*theta1r_s1e1_inv_scale)
             theta1r_s1e1_norm = np.sqrt((theta1r_s1e1_xs*theta1r_s1e1_xs)
                 + (theta1r_s1e1_ys*theta1r_s1e1_ys))
-            t105 = (1.0/(theta1r_s1e1_norm))
-            t106 = (theta1r_s1e1_scale > 0.0)
-            cos_theta1r_s1e1 = np.where(t106, t105*theta1r_s1e1_xs, 1.0)
-            sin_theta1r_s1e1 = np.where(t106, t105*theta1r_s1e1_ys, 0.0)
+            t106 = (1.0/(theta1r_s1e1_norm))
+            cos_theta1r_s1e1 = np.where(t105, t106*theta1r_s1e1_xs, 1.0)
+            sin_theta1r_s1e1 = np.where(t105, t106*theta1r_s1e1_ys, 0.0)
             t107 = T_2*cos_theta1r_s1e1
             t108 = T_6*sin_theta1r_s1e1
             orient23_x_s1e1 = -t107 - t108
@@ -1207,32 +1220,34 @@ def serial_ik6_branches(T):
             t111 = T_10*t109
             theta23r_s1e1_half_1 = (0.5)*np.abs(t111 + t49)
             theta23r_s1e1_scale = theta23r_s1e1_half_0 + theta23r_s1e1_half_1
-            theta23r_s1e1_inv_scale = (1.0/(theta23r_s1e1_scale))
+            t112 = (theta23r_s1e1_scale > 7.888609052210118e-31)
+            theta23r_s1e1_scale_safe = np.where(t112, theta23r_s1e1_scale, 7.888609052210118e-31)
+            theta23r_s1e1_inv_scale = (1.0/(theta23r_s1e1_scale_safe))
             theta23r_s1e1_xs = (t110*theta23r_s1e1_inv_scale + t43*theta23r_s1e1_inv_scale
                 + t44*theta23r_s1e1_inv_scale)
             theta23r_s1e1_ys = (-t111*theta23r_s1e1_inv_scale - t47*theta23r_s1e1_inv_scale
                 - t48*theta23r_s1e1_inv_scale)
             theta23r_s1e1_norm = np.sqrt((theta23r_s1e1_xs*theta23r_s1e1_xs)
                 + (theta23r_s1e1_ys*theta23r_s1e1_ys))
-            t112 = (1.0/(theta23r_s1e1_norm))
-            t113 = (theta23r_s1e1_scale > 0.0)
-            cos_theta23r_s1e1 = np.where(t113, t112*theta23r_s1e1_xs, 1.0)
-            sin_theta23r_s1e1 = np.where(t113, t112*theta23r_s1e1_ys, 0.0)
+            t113 = (1.0/(theta23r_s1e1_norm))
+            cos_theta23r_s1e1 = np.where(t112, t113*theta23r_s1e1_xs, 1.0)
+            sin_theta23r_s1e1 = np.where(t112, t113*theta23r_s1e1_ys, 0.0)
             elbow_x_s1e1 = (cos_theta1r_s1e1*wrist_0 + sin_theta1r_s1e1*wrist_1
                 - 0.37*sin_theta23r_s1e1)
             elbow_z_s1e1 = (0.37)*cos_theta23r_s1e1 + wrist_2
             theta2r_s1e1_half_0 = (0.5)*np.abs(elbow_x_s1e1)
             theta2r_s1e1_half_1 = (0.5)*np.abs(elbow_z_s1e1)
             theta2r_s1e1_scale = theta2r_s1e1_half_0 + theta2r_s1e1_half_1
-            theta2r_s1e1_inv_scale = (1.0/(theta2r_s1e1_scale))
+            t114 = (theta2r_s1e1_scale > 7.888609052210118e-31)
+            theta2r_s1e1_scale_safe = np.where(t114, theta2r_s1e1_scale, 7.888609052210118e-31)
+            theta2r_s1e1_inv_scale = (1.0/(theta2r_s1e1_scale_safe))
             theta2r_s1e1_xs = elbow_x_s1e1*theta2r_s1e1_inv_scale
             theta2r_s1e1_ys = elbow_z_s1e1*theta2r_s1e1_inv_scale
             theta2r_s1e1_norm = np.sqrt((theta2r_s1e1_xs*theta2r_s1e1_xs)
                 + (theta2r_s1e1_ys*theta2r_s1e1_ys))
-            t114 = (1.0/(theta2r_s1e1_norm))
-            t115 = (theta2r_s1e1_scale > 0.0)
-            cos_theta2r_s1e1 = np.where(t115, t114*theta2r_s1e1_xs, 1.0)
-            sin_theta2r_s1e1 = np.where(t115, t114*theta2r_s1e1_ys, 0.0)
+            t115 = (1.0/(theta2r_s1e1_norm))
+            cos_theta2r_s1e1 = np.where(t114, t115*theta2r_s1e1_xs, 1.0)
+            sin_theta2r_s1e1 = np.where(t114, t115*theta2r_s1e1_ys, 0.0)
             cos_theta3r_s1e1 = (cos_theta23r_s1e1*cos_theta2r_s1e1
                 + sin_theta23r_s1e1*sin_theta2r_s1e1)
             sin_theta3r_s1e1 = (-cos_theta23r_s1e1*sin_theta2r_s1e1
@@ -2120,7 +2135,7 @@ def ik5(p, point, axis):
     phi: (..., 8x3) actuator angles per leg combination, rad
     theta: (..., 8x5) arm angles per arm branch, rad
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 262 mul, 168 add, 8 div, 47 calls.
+    Cost per evaluation: 262 mul, 168 add, 8 div, 48 calls.
     """
     (p, point, axis,), batch, status = _inputs(("p", p, 3), ("point", point, 3), ("axis", axis, 3))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
@@ -2282,14 +2297,15 @@ def ik5(p, point, axis):
             theta1_half_0 = (0.5)*np.abs(wrist_0)
             theta1_half_1 = (0.5)*np.abs(wrist_1)
             theta1_scale = theta1_half_0 + theta1_half_1
-            theta1_inv_scale = (1.0/(theta1_scale))
+            t61 = (theta1_scale > 7.888609052210118e-31)
+            theta1_scale_safe = np.where(t61, theta1_scale, 7.888609052210118e-31)
+            theta1_inv_scale = (1.0/(theta1_scale_safe))
             theta1_xs = theta1_inv_scale*wrist_0
             theta1_ys = theta1_inv_scale*wrist_1
             theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
-            t61 = (1.0/(theta1_norm))
-            t62 = (theta1_scale > 0.0)
-            cos_theta1 = np.where(t62, t61*theta1_xs, 1.0)
-            sin_theta1 = np.where(t62, t61*theta1_ys, 0.0)
+            t62 = (1.0/(theta1_norm))
+            cos_theta1 = np.where(t61, t62*theta1_xs, 1.0)
+            sin_theta1 = np.where(t61, t62*theta1_ys, 0.0)
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
             root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
