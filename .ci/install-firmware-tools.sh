@@ -1,12 +1,12 @@
 #!/bin/sh
 # Install the Debian/Ubuntu packages that validate/test_c_strict.py, test_cortex_m.py and
 # test_c_sanitize.py need: host compilers (gcc, clang; ASan/UBSan come with them), the Arm
-# bare-metal toolchain with newlib, and QEMU for the Cortex-M run.
+# bare-metal toolchain with newlib, QEMU for the Cortex-M run, and clang's sanitizer runtime.
 # Idempotent and quiet: does nothing when every tool is already there; otherwise one
 # `apt-get update`, then `apt-get install`. Runs as root, or through sudo when available.
 set -eu
 
-PACKAGES="gcc g++ clang cmake gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm"
+PACKAGES="gcc g++ clang libclang-rt-14-dev cmake gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm"
 
 have_all() {
     for tool in gcc g++ clang cmake arm-none-eabi-gcc arm-none-eabi-nm qemu-system-arm; do
