@@ -32,7 +32,8 @@ import sympy as sp
 
 __all__ = ["Array", "Step", "Let", "CosSin", "Sqrt", "Normalize", "Require", "Check", "Output",
            "Program", "STATUS", "STATUS_MEANING", "STATUS_TEXT", "TOLERANCES", "Tolerance",
-           "SQRT_TOLERANCE", "TINY", "IK6_TOLERANCE", "evaluate", "ProgramFailure", "SharedSteps"]
+           "SQRT_TOLERANCE", "TINY", "IK6_TOLERANCE", "evaluate", "ProgramFailure", "SharedSteps",
+           "tolerance_symbol"]
 
 #: Status codes shared by the C, the NumPy and the evaluator (0 = ok, negative = error).
 STATUS = {
@@ -78,7 +79,22 @@ TOLERANCES = {
     "TINY": Tolerance(1e-12, 1e-9, "a divisor or a direction's length not above TINY is singular"),
     "IK6_TOL": Tolerance(1e-9, 1e-4, "serial_ik6: largest deviation (dimensionless, "
                          "docs/ik.md) of a row that counts as a solution"),
+    # sqrt of the epsilon: 2^-26 = sqrt(DBL_EPSILON = 2^-52); 2^-12 = sqrt(2^-24), the float
+    # unit round-off (within sqrt 2 of sqrt(FLT_EPSILON = 2^-23)).
+    "IK6_FLOOR": Tolerance(2.0**-26, 2.0**-12, "serial_ik6: smallest weight (dimensionless) of "
+                           "the tool point's theta23 in the elbow blend, about sqrt(epsilon) "
+                           "(docs/ik.md)"),
 }
+
+
+def tolerance_symbol(name: str) -> sp.Symbol:
+    """The symbol standing for tolerance ``name`` of :data:`TOLERANCES` in a derived
+    expression (a positive real scalar): printed as the macro ``{PREFIX}{name}`` in C (its
+    double or float value) and as the module constant ``name`` in NumPy; :func:`evaluate` uses
+    the double value."""
+    if name not in TOLERANCES:
+        raise KeyError(f"no tolerance {name!r}")
+    return sp.Symbol(name, positive=True)
 
 
 @dataclass(frozen=True)
@@ -306,7 +322,8 @@ def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
 
     Raises ProgramFailure(status) where the generated code returns an error.
     """
-    values: dict[sp.Symbol, float] = {}
+    values: dict[sp.Symbol, float] = {tolerance_symbol(name): t.double
+                                      for name, t in TOLERANCES.items()}
     for array in program.inputs:
         flat = [float(v) for v in _flatten(inputs[array.name])]
         if len(flat) != array.size:

@@ -49,7 +49,7 @@ import math
 
 import sympy as sp
 
-from .program import Array, Let, Output, Program, Require, SharedSteps
+from .program import Array, Let, Output, Program, Require, SharedSteps, tolerance_symbol
 from .serial import SerialArm
 from .trig import (angle_plus_pi, cos_sin_symbols, pi_minus_angle, solve_cos_sin, to_cos_sin,
                    trig_linear_coefficients)
@@ -60,10 +60,11 @@ __all__ = ["serial_ik5_program", "serial_ik6_branches_program", "derive_ik5", "d
 BRANCHES5 = 8
 BRANCHES6 = 4
 
-#: Smallest weight of the tool point's estimate in the 6-D blends: sqrt of the double epsilon,
-#: the error of the tool point's theta3 at the stretched elbow. Below it an orientation estimate
-#: is no better than its round-off (a true 6-D singularity), and the tool point's value stands.
-FLOOR = sp.Rational(1, 2**26)
+#: Smallest weight of the tool point's estimate in the 6-D blends: sqrt of the epsilon of the
+#: precision (TOLERANCES["IK6_FLOOR"]: 2^-26 in double, 2^-12 in float), the error of the tool
+#: point's theta3 at the stretched elbow. Below it an orientation estimate is no better than its
+#: round-off (a true 6-D singularity), and the tool point's value stands.
+FLOOR = tolerance_symbol("IK6_FLOOR")
 #: pi as the double nearest to it (a number every printer prints as a literal).
 PI = sp.Float(math.pi)
 #: The shoulder's floor: the tool point's direction of (W_x, W_y) carries no information at all

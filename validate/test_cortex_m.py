@@ -48,6 +48,7 @@ except ImportError:  # pragma: no cover
     import cbuild
 
 from hybrid8.generated import kinematics as kin
+from hybrid8.program import TOLERANCES
 from hybrid8.robot import load_robot
 
 ARM_CC = "arm-none-eabi-gcc"
@@ -470,10 +471,14 @@ def _error(c, n, angle):
     return float(np.max(d)) / scale
 
 
-def test_qemu_float_accuracy(tmp_path):
+def test_qemu_float_accuracy(tmp_path, monkeypatch):
     missing_tools = cbuild.missing(QEMU)
     if missing_tools:
         pytest.skip(f"{QEMU} not on PATH (install: .ci/install-firmware-tools.sh)")
+    # The double reference computes the float build's function: the 6-D elbow blend's weight
+    # floor is a per-precision constant (2^-12 in float, 2^-26 in double) that moves the rows of
+    # serial_ik6_branches that are not solutions by about its size (the solutions not at all).
+    monkeypatch.setattr(kin, "IK6_FLOOR", TOLERANCES["IK6_FLOOR"].single)
     source = "\n".join(p.read_text() for p in cbuild.SOURCES)
     assert re.search(r"IK6_TOL\s+\w*R\(1e-4\)", source), "float H8_IK6_TOL changed: update"
     cases = build_cases(np.random.default_rng(20240601))

@@ -20,6 +20,11 @@ number of solutions. Why 1e-14: the targets and the check are O(1) quantities (l
 round-off is a few 1e-16; 1e-14 leaves a factor of about 20 over the largest error measured
 (about 5e-15, see the printout) while an error of the kind the old IK made (sqrt(eps) = 1.5e-8
 next to the stretched elbow, 1e-7 next to the wrist singularity) is six orders above it.
+
+The float C build (-DH8_FLOAT) is swept the same way for the 6-D task: never refused (default
+tolerance and FLOAT_TIGHT), best row within FLOAT_ROUND_OFF = 2e-6 of the float target, and the
+double weight floor forced into it (-DH8_IK6_FLOOR) must refuse poses at the rank-4
+configuration (the test is sensitive to the per-precision constant).
 """
 from __future__ import annotations
 
@@ -260,6 +265,87 @@ def test_ik6_c_agrees_with_numpy(lib, family):
     assert np.abs(_wrap(o2["theta"] - th)).max() <= 1e-10
     np.testing.assert_array_equal(o2["branch"], br)
     assert np.abs(o2["deviation"] - dev).max() <= 1e-12
+
+
+# --------------------------------------------------------------------------- 6-D task, float C
+
+#: Float round-off of the 6-D task in the float build (-DH8_FLOAT): the double bound's reasoning
+#: with FLT_EPSILON = 2^-23 = 1.19e-7 for the double epsilon. O(1) targets through chains of a
+#: few tens of float roundings: the best row's error measured is about 3.3e-7 (2.8 FLT_EPSILON,
+#: see the printout); 2e-6 (17 FLT_EPSILON) leaves a factor of 6, while the double weight floor
+#: (2^-26) in float gave 3e-5 on the poses it did accept at the stretched elbow with theta4 = 0.
+FLOAT_ROUND_OFF = 2e-6
+#: A 6-D tolerance ten times below the float default (H8_IK6_TOL = 1e-4): the smallest
+#: deviation of an exact pose in float is measured below 1.3e-6 on these sweeps.
+#: Known exception (not in these sweeps, not from the weight floor; docs/ik.md): a pose at the
+#: shoulder singularity next to the folded elbow (|cos theta3| ~ 0.006) measured once in 25 920
+#: poses of seeds 20-39 at deviation 2.2e-5 and 1e-5 off (accepted at the default 1e-4).
+FLOAT_TIGHT = 1e-5
+
+
+@pytest.fixture(scope="module")
+def lib_float():
+    if cbuild.missing(cbuild.default_cc()):
+        pytest.skip(f"no C compiler ({cbuild.default_cc()!r} not on PATH)")
+    return cbuild.load("float")
+
+
+def _ik6_float(lib, T, tol=None):
+    """The float build's serial_ik6 (default H8_IK6_TOL) or serial_ik6_ex(tol) on the targets
+    rounded to float. Returns (status (n,), branch (n, 4) (-1 where not written, serial_ik6),
+    (n, 4) FK error of each row, in double, against the float target, accepted (n, 4))."""
+    T32 = T.astype(np.float32)
+    n = len(T)
+    if tol is None:
+        status, out = lib.serial_ik6(T32.reshape(n, 16))
+        branch = np.full((n, 4), -1)
+    else:
+        status, out = lib.serial_ik6_ex(T32.reshape(n, 16), np.full(n, tol, dtype=np.float32))
+        branch = out["branch"]
+    theta = out["theta"].astype(np.float64)
+    res = np.abs(kin.serial_fk(theta) - T32.astype(np.float64)[:, None]).max(axis=(-1, -2))
+    accepted = np.arange(4)[None, :] < np.maximum(status, 0)[:, None]
+    return status, branch, res, accepted
+
+
+@pytest.mark.parametrize("family", list(FAMILIES))
+def test_ik6_float_never_refuses_and_is_exact(lib_float, family):
+    """The float build accepts every FK-made pose at and next to each singular family, at the
+    default tolerance and at FLOAT_TIGHT, and its best row reproduces the (float) target to
+    FLOAT_ROUND_OFF; every row accepted at the float default 1e-4 is within twice its
+    deviation (the float C's own) plus FLOAT_ROUND_OFF."""
+    q = sweep(family, 8)
+    T = kin.serial_fk(q)
+    for tol in (None, FLOAT_TIGHT):
+        status, _, res, accepted = _ik6_float(lib_float, T, tol)
+        refused = np.mean(status <= 0)
+        assert refused == 0.0, f"{family}, tol {tol}: {refused:.1%} refused ({np.unique(status)})"
+        best = np.where(accepted, res, np.inf).min(axis=-1)
+        record(f"ik6 float {family} (tol {tol})", best.max())
+        assert best.max() <= FLOAT_ROUND_OFF, f"{family}: best float row {best.max():.3g} off"
+    status, branch, res, accepted = _ik6_float(lib_float, T, 1e-4)
+    n = len(T)
+    s2, o2 = lib_float.serial_ik6_branches(T.astype(np.float32).reshape(n, 16))
+    assert np.all(s2 == 4)
+    position = np.where(accepted, branch & 3, 0)             # shoulder + 2 elbow of each row
+    deviation = np.take_along_axis(o2["deviation"].astype(np.float64), position, axis=-1)
+    assert np.all(deviation[accepted] <= 1e-4)
+    assert np.all(res[accepted] <= FLOAT_ROUND_OFF + 2 * deviation[accepted]), family
+    record(f"ik6 float {family} (any row)", res[accepted].max())
+
+
+def test_ik6_float_weight_floor_is_per_precision():
+    """The weight floor is the float value in the float build: forcing the double value
+    (2^-26, -DH8_IK6_FLOOR) into it refuses a large share of the exact poses at the stretched
+    elbow with theta4 = 0, which the float value accepts (the test above)."""
+    if cbuild.missing(cbuild.default_cc()):
+        pytest.skip(f"no C compiler ({cbuild.default_cc()!r} not on PATH)")
+    lib = cbuild.load("float", ("-DH8_IK6_FLOOR=0x1p-26f",))
+    T = kin.serial_fk(sweep("stretched, theta4 = 0", 8))
+    status, _, _, _ = _ik6_float(lib, T)
+    refused = np.mean(status <= 0)
+    record("ik6 float stretched, theta4 = 0, double floor: refused share", refused)
+    assert refused > 0.1, refused
 
 
 def test_ik6_not_reachable_is_still_refused():

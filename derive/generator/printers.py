@@ -17,7 +17,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.pycode import PythonCodePrinter
 
-from ..program import Check, CosSin, Let, Normalize, Output, Require, Sqrt
+from ..program import TOLERANCES, Check, CosSin, Let, Normalize, Output, Require, Sqrt
 
 __all__ = ["CPrinter", "NumPyPrinter", "c_lines", "numpy_lines", "numpy_overflow_lines",
            "float_literal", "wrap", "c_cos_sin_names", "input_slice", "LINE_WIDTH"]
@@ -95,13 +95,14 @@ class _PowerMixin:
 class CPrinter(_PowerMixin, C99CodePrinter):
     """C99 printer for the generated firmware code (see the module docstring).
 
-    rename: symbol name -> printed name; macro: the macro prefix (``H8_``)."""
+    rename: symbol name -> printed name; macro: the macro prefix (``H8_``). A tolerance's symbol
+    (:func:`hybrid8.program.tolerance_symbol`) prints as its macro ``{macro}{name}``."""
 
     language = "C"
 
     def __init__(self, rename: dict | None = None, macro: str = "H8_"):
         super().__init__({"strict": True})
-        self.rename = rename or {}
+        self.rename = {**{name: f"{macro}{name}" for name in TOLERANCES}, **(rename or {})}
         self.macro = macro
         self.sqrt_name = f"{macro}SQRT"
         self.functions = {name: f"{macro}{suffix}" for name, suffix in (

@@ -9,6 +9,7 @@ from __future__ import annotations
 import textwrap
 import time
 from dataclasses import dataclass
+from decimal import Decimal
 from importlib import resources
 
 import jinja2
@@ -269,6 +270,12 @@ def render_tree(robot: Robot, groups: dict[str, list[Program]], glue: dict) -> G
     return tree
 
 
+def _c_scientific(value: float) -> str:
+    """The shortest round-tripping decimal of ``value`` in scientific notation with an unpadded
+    exponent (``1e-4``, ``2.44140625e-4``), as the C writes its tolerances."""
+    return format(Decimal(float_literal(value)).normalize(), "e")
+
+
 def render_printed(robot: Robot, printed: dict[str, list[dict]], glue: dict) -> GeneratedTree:
     """The generated tree from programs already printed by :func:`print_program` (by group, as
     :func:`render_tree`)."""
@@ -293,7 +300,7 @@ def render_printed(robot: Robot, printed: dict[str, list[dict]], glue: dict) -> 
     common = {"prefix": prefix, "PREFIX": macro, "robot": robot.name, "geometry": geometry,
               "status": status, "status_py": list(STATUS.items()), "header": header,
               "geometry_header": geometry_header,
-              "tolerances": [(name, float_literal(t.double), float_literal(t.single), t.doc)
+              "tolerances": [(name, _c_scientific(t.double), _c_scientific(t.single), t.doc)
                              for name, t in TOLERANCES.items()],
               "tolerances_py": [(name, float_literal(t.double)) for name, t in TOLERANCES.items()],
               "glue": {k: float_literal(v) for k, v in glue.items()}}

@@ -42,6 +42,9 @@
 #ifndef H8_IK6_TOL
 #define H8_IK6_TOL H8_R(1e-4)
 #endif
+#ifndef H8_IK6_FLOOR
+#define H8_IK6_FLOOR H8_R(2.44140625e-4)
+#endif
 #else
 #define H8_R(x) x
 #define H8_SIN sin
@@ -57,6 +60,9 @@
 #endif
 #ifndef H8_IK6_TOL
 #define H8_IK6_TOL H8_R(1e-9)
+#endif
+#ifndef H8_IK6_FLOOR
+#define H8_IK6_FLOOR H8_R(1.4901161193847656e-8)
 #endif
 #endif
 
@@ -863,12 +869,12 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t41 = ((cos_theta23p_s0e0*orient23_x_s0e0 - t23 >= H8_R(0.0)) ? (H8_R(1.0))
         : (H8_R(-1.0)));
     const h8_real t42 = orient23_x_s0e0*t41;
-    const h8_real t43 = (H8_R(1.4901161193847656e-08))*cos_theta23p_s0e0;
+    const h8_real t43 = H8_IK6_FLOOR*cos_theta23p_s0e0;
     const h8_real t44 = cos_theta23p_s0e0*t18;
     const h8_real t45 = t43 + t44;
     const h8_real theta23r_s0e0_half_0 = (H8_R(0.5))*H8_FABS(t42 + t45);
     const h8_real t46 = T_10*t41;
-    const h8_real t47 = (H8_R(1.4901161193847656e-08))*sin_theta23p_s0e0;
+    const h8_real t47 = H8_IK6_FLOOR*sin_theta23p_s0e0;
     const h8_real t48 = sin_theta23p_s0e0*t18;
     const h8_real t49 = t47 + t48;
     const h8_real theta23r_s0e0_half_1 = (H8_R(0.5))*H8_FABS(t46 - t49);
@@ -965,12 +971,12 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t73 = ((cos_theta23p_s1e0*orient23_x_s1e0 - t61 >= H8_R(0.0)) ? (H8_R(1.0))
         : (H8_R(-1.0)));
     const h8_real t74 = orient23_x_s1e0*t73;
-    const h8_real t75 = (H8_R(1.4901161193847656e-08))*cos_theta23p_s1e0;
+    const h8_real t75 = H8_IK6_FLOOR*cos_theta23p_s1e0;
     const h8_real t76 = cos_theta23p_s1e0*t18;
     const h8_real t77 = t75 + t76;
     const h8_real theta23r_s1e0_half_0 = (H8_R(0.5))*H8_FABS(t74 + t77);
     const h8_real t78 = T_10*t73;
-    const h8_real t79 = (H8_R(1.4901161193847656e-08))*sin_theta23p_s1e0;
+    const h8_real t79 = H8_IK6_FLOOR*sin_theta23p_s1e0;
     const h8_real t80 = sin_theta23p_s1e0*t18;
     const h8_real t81 = t79 + t80;
     const h8_real theta23r_s1e0_half_1 = (H8_R(0.5))*H8_FABS(t78 - t81);

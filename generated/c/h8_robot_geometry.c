@@ -42,6 +42,9 @@
 #ifndef H8_IK6_TOL
 #define H8_IK6_TOL H8_R(1e-4)
 #endif
+#ifndef H8_IK6_FLOOR
+#define H8_IK6_FLOOR H8_R(2.44140625e-4)
+#endif
 #else
 #define H8_R(x) x
 #define H8_SIN sin
@@ -57,6 +60,9 @@
 #endif
 #ifndef H8_IK6_TOL
 #define H8_IK6_TOL H8_R(1e-9)
+#endif
+#ifndef H8_IK6_FLOOR
+#define H8_IK6_FLOOR H8_R(1.4901161193847656e-8)
 #endif
 #endif
 

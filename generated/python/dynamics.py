@@ -19,6 +19,7 @@ OVERFLOW = -6
 SQRT_TOL = 1e-10
 TINY = 1e-12
 IK6_TOL = 1e-09
+IK6_FLOOR = 1.4901161193847656e-08
 
 __all__ = [
     "serial_rnea",

@@ -20,6 +20,7 @@ OVERFLOW = -6
 SQRT_TOL = 1e-10
 TINY = 1e-12
 IK6_TOL = 1e-09
+IK6_FLOOR = 1.4901161193847656e-08
 L0 = 0.05
 
 __all__ = [
@@ -985,12 +986,12 @@ def serial_ik6_branches(T):
             orient23_x_s0e0 = -t39 - t40
             t41 = np.where((cos_theta23p_s0e0*orient23_x_s0e0 - t23 >= 0.0), 1.0, -1.0)
             t42 = orient23_x_s0e0*t41
-            t43 = (1.4901161193847656e-08)*cos_theta23p_s0e0
+            t43 = IK6_FLOOR*cos_theta23p_s0e0
             t44 = cos_theta23p_s0e0*t18
             t45 = t43 + t44
             theta23r_s0e0_half_0 = (0.5)*np.abs(t42 + t45)
             t46 = T_10*t41
-            t47 = (1.4901161193847656e-08)*sin_theta23p_s0e0
+            t47 = IK6_FLOOR*sin_theta23p_s0e0
             t48 = sin_theta23p_s0e0*t18
             t49 = t47 + t48
             theta23r_s0e0_half_1 = (0.5)*np.abs(t46 - t49)
@@ -1080,12 +1081,12 @@ def serial_ik6_branches(T):
             orient23_x_s1e0 = -t71 - t72
             t73 = np.where((cos_theta23p_s1e0*orient23_x_s1e0 - t61 >= 0.0), 1.0, -1.0)
             t74 = orient23_x_s1e0*t73
-            t75 = (1.4901161193847656e-08)*cos_theta23p_s1e0
+            t75 = IK6_FLOOR*cos_theta23p_s1e0
             t76 = cos_theta23p_s1e0*t18
             t77 = t75 + t76
             theta23r_s1e0_half_0 = (0.5)*np.abs(t74 + t77)
             t78 = T_10*t73
-            t79 = (1.4901161193847656e-08)*sin_theta23p_s1e0
+            t79 = IK6_FLOOR*sin_theta23p_s1e0
             t80 = sin_theta23p_s1e0*t18
             t81 = t79 + t80
             theta23r_s1e0_half_1 = (0.5)*np.abs(t78 - t81)
