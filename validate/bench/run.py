@@ -17,7 +17,8 @@ pass/miss) and writes it to ``validate/bench/RESULTS.md``. See ``docs/performanc
    ``libpinocchio_default``, ``PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION``), labelled as such.
 3. The generated NumPy (``hybrid8.generated``) at 1e6 configurations beside
    ``sympy.lambdify(..., cse=True)`` of the same expressions (from the project's Programs) on
-   8192-row chunks, single-call latency, and ``hybrid8.compiled`` if that module exists.
+   8192-row chunks, single-call latency, and ``hybrid8.compiled`` if ``from hybrid8 import
+   compiled`` works.
 
 C timings: each case runs in batches of about 2 ms of thread CPU time, the cases interleaved in
 a shuffled order in every round, on one core (``taskset``); medians, quartiles, min and max over
@@ -30,7 +31,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import hashlib
-import importlib.util
 import os
 import platform
 import random
@@ -403,9 +403,12 @@ def run_numpy(count: int, repeats: int, latency_calls: int = 300) -> dict:
     runs = {("generated", k): v for k, v in generated.items()}
     runs.update({("lambdify", k): v for k, v in lambdify.items()})
     compiled_note = None
-    if importlib.util.find_spec("hybrid8.compiled") is not None:
+    try:                                  # `from hybrid8 import compiled` (a lazy attribute of hybrid8)
+        from hybrid8 import compiled
+    except ImportError:
+        compiled = None
+    if compiled is not None:
         try:
-            from hybrid8 import compiled
             ck, cd = compiled.kinematics, compiled.dynamics
             ck.serial_fk(theta[:4]), ck.serial_ik5(point[:4], axis[:4])       # builds on first use
             cd.serial_rnea(theta[:4], dtheta[:4], ddtheta[:4], base_acc[:4])
