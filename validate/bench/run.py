@@ -1,6 +1,6 @@
 """The fair benchmark, run on demand (not part of the test suite):
 
-    python3 validate/bench/run.py     # about 2 minutes; the first run compiles Pinocchio (1-5 more)
+    python3 validate/bench/run.py     # 1-2.5 minutes; the first run compiles Pinocchio (1-5 more)
 
 Prints a Markdown table (machine, compiler, flags, every figure of issue 9 with its target and
 pass/miss) and writes it to ``validate/bench/RESULTS.md``. See ``docs/performance.md``.
