@@ -440,7 +440,8 @@ def serial_ik5_program(arm: SerialArm, with_frames=False) -> Program:
 def serial_ik6_branches_program(arm: SerialArm) -> Program:
     """The 6-D task IK, one candidate per position branch: input T (16,) (arm-base frame);
     outputs theta (4, 5), branch (4,), deviation (4,), distance (4,) (see :func:`derive_ik6`).
-    Fails NONFINITE, BAD_ARGUMENT (zero tool axis) or UNREACHABLE (tool point out of reach)."""
+    Fails NONFINITE, BAD_ARGUMENT (zero tool axis), UNREACHABLE (tool point out of reach) or
+    OVERFLOW (a T so far from a rotation that a result would not be finite)."""
     T = Array("T", (4, 4), "tool pose in the arm's base frame, row-major")
     program = Program(
         name="serial_ik6_branches",
@@ -458,6 +459,9 @@ def serial_ik6_branches_program(arm: SerialArm) -> Program:
                  Array("distance", (4,), "rotation about the tool axis to the nearest reachable "
                        "pose with the same tool point and axis, rad")],
         solutions=4)
+    # A T far from any rotation with entries near DBL_MAX (found by the fuzz run, seed 8) makes
+    # inf - inf inside R_35: fail OVERFLOW rather than succeed with NaN.
+    program.check_outputs = True
     program.steps = SharedSteps()
     for k, (thetas, branch, deviation, distance) in enumerate(
             derive_ik6(arm, T.symbols(), program.steps)):

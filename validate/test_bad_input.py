@@ -660,3 +660,20 @@ def test_numpy_ik5_at_a_subnormal_shoulder_offset_is_exact(case):
     unit = axis / np.abs(axis).max() / np.linalg.norm(axis / np.abs(axis).max())
     assert np.abs(T[:, :3, 3] - point).max() < 1e-14
     assert np.abs(T[:, :3, 0] - unit).max() < 1e-14
+
+
+#: found by the long fuzz run (seed 8, 2e7 calls): a "pose" far from any rotation, entries near
+#: DBL_MAX, made inf - inf inside the 6-D IK, which returned 4 rows of NaN with success.
+FAR_FROM_A_ROTATION = [float.fromhex(x) for x in (
+    "-0x1.210347117a3c3p+685 -0x1.09dea65958c85p-3 0x1.fffffffffffffp+1023 -0x1.25aa28b7dbd44p-389 "
+    "0x1.a1d5310b77469p-5 0x1.d8e6c9ac6d707p+1013 -0x1.fffffffffffffp+1023 -0x1.88771b9f38288p-3 "
+    "0x1.0f67ceb6a5a2ep-3 -0x1.2b7c8f440e097p-3 0x1.1647fbdfff472p+957 0x1.b63887961e3e8p-4 "
+    "-0x1.11ba3fe78b8e1p-2 0x1p-1022 0x1.921fb54442d18p+1 -0x1.5284c0d46e516p-424").split()]
+
+
+def test_numpy_ik6_branches_far_from_a_rotation_fails_with_a_status():
+    outputs = kin.serial_ik6_branches(np.array(FAR_FROM_A_ROTATION))          # T flat (16,)
+    status = outputs[-1]
+    assert status == kin.OVERFLOW
+    assert all(np.isnan(np.asarray(o, dtype=float)).all() for o in outputs[:-1])
+

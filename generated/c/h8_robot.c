@@ -1166,13 +1166,13 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real r35_11_s1e1 = -T_1*t116 - T_5*t117 + T_9*cos_theta23r_s1e1;
     const h8_real r35_12_s1e1 = T_10*cos_theta23r_s1e1 - sin_theta23r_s1e1*t107
         - sin_theta23r_s1e1*t108;
-    theta[0][0] = H8_ATAN2(sin_theta1r_s0e0, cos_theta1r_s0e0);
-    theta[0][1] = H8_ATAN2(sin_theta2r_s0e0, cos_theta2r_s0e0);
-    theta[0][2] = H8_ATAN2(sin_theta3r_s0e0, cos_theta3r_s0e0);
-    theta[0][3] = H8_ATAN2(r35_02_s0e0, -r35_22_s0e0);
-    theta[0][4] = H8_ATAN2(-r35_10_s0e0, -r35_11_s0e0);
-    branch[0] = H8_R(4.0)*((r35_11_s0e0 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)));
-    deviation[0] = H8_FABS(r35_12_s0e0)
+    const h8_real out_theta_0 = H8_ATAN2(sin_theta1r_s0e0, cos_theta1r_s0e0);
+    const h8_real out_theta_1 = H8_ATAN2(sin_theta2r_s0e0, cos_theta2r_s0e0);
+    const h8_real out_theta_2 = H8_ATAN2(sin_theta3r_s0e0, cos_theta3r_s0e0);
+    const h8_real out_theta_3 = H8_ATAN2(r35_02_s0e0, -r35_22_s0e0);
+    const h8_real out_theta_4 = H8_ATAN2(-r35_10_s0e0, -r35_11_s0e0);
+    const h8_real out_branch_0 = H8_R(4.0)*((r35_11_s0e0 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real out_deviation_0 = H8_FABS(r35_12_s0e0)
         + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s0e0*wrist_1 - sin_theta1r_s0e0*wrist_0)
         + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s0e0*elbow_x_s0e0)
         + (elbow_z_s0e0*elbow_z_s0e0)) + H8_R(-0.31));
@@ -1180,14 +1180,15 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t119 = sin_theta1*sin_theta23p_s0e0;
     const h8_real t120 = H8_ATAN2(H8_FABS(-T_10*cos_theta23p_s0e0 + T_2*t118 + T_6*t119),
         H8_FABS(T_1*t118 + T_5*t119 - T_9*cos_theta23p_s0e0));
-    distance[0] = t120;
-    theta[1][0] = H8_ATAN2(sin_theta1r_s1e0, cos_theta1r_s1e0);
-    theta[1][1] = H8_ATAN2(sin_theta2r_s1e0, cos_theta2r_s1e0);
-    theta[1][2] = H8_ATAN2(sin_theta3r_s1e0, cos_theta3r_s1e0);
-    theta[1][3] = H8_ATAN2(r35_02_s1e0, -r35_22_s1e0);
-    theta[1][4] = H8_ATAN2(-r35_10_s1e0, -r35_11_s1e0);
-    branch[1] = H8_R(4.0)*((r35_11_s1e0 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0))) + H8_R(1.0);
-    deviation[1] = H8_FABS(r35_12_s1e0)
+    const h8_real out_distance_0 = t120;
+    const h8_real out_theta_5 = H8_ATAN2(sin_theta1r_s1e0, cos_theta1r_s1e0);
+    const h8_real out_theta_6 = H8_ATAN2(sin_theta2r_s1e0, cos_theta2r_s1e0);
+    const h8_real out_theta_7 = H8_ATAN2(sin_theta3r_s1e0, cos_theta3r_s1e0);
+    const h8_real out_theta_8 = H8_ATAN2(r35_02_s1e0, -r35_22_s1e0);
+    const h8_real out_theta_9 = H8_ATAN2(-r35_10_s1e0, -r35_11_s1e0);
+    const h8_real out_branch_1 = H8_R(4.0)*((r35_11_s1e0 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)))
+        + H8_R(1.0);
+    const h8_real out_deviation_1 = H8_FABS(r35_12_s1e0)
         + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s1e0*wrist_1 - sin_theta1r_s1e0*wrist_0)
         + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s1e0*elbow_x_s1e0)
         + (elbow_z_s1e0*elbow_z_s1e0)) + H8_R(-0.31));
@@ -1195,29 +1196,74 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t122 = sin_theta1*sin_theta23p_s1e0;
     const h8_real t123 = H8_ATAN2(H8_FABS(T_10*cos_theta23p_s1e0 + T_2*t121 + T_6*t122),
         H8_FABS(T_1*t121 + T_5*t122 + T_9*cos_theta23p_s1e0));
-    distance[1] = t123;
-    theta[2][0] = H8_ATAN2(sin_theta1r_s0e1, cos_theta1r_s0e1);
-    theta[2][1] = H8_ATAN2(sin_theta2r_s0e1, cos_theta2r_s0e1);
-    theta[2][2] = H8_ATAN2(sin_theta3r_s0e1, cos_theta3r_s0e1);
-    theta[2][3] = H8_ATAN2(r35_02_s0e1, -r35_22_s0e1);
-    theta[2][4] = H8_ATAN2(-r35_10_s0e1, -r35_11_s0e1);
-    branch[2] = H8_R(4.0)*((r35_11_s0e1 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0))) + H8_R(2.0);
-    deviation[2] = H8_FABS(r35_12_s0e1)
+    const h8_real out_distance_1 = t123;
+    const h8_real out_theta_10 = H8_ATAN2(sin_theta1r_s0e1, cos_theta1r_s0e1);
+    const h8_real out_theta_11 = H8_ATAN2(sin_theta2r_s0e1, cos_theta2r_s0e1);
+    const h8_real out_theta_12 = H8_ATAN2(sin_theta3r_s0e1, cos_theta3r_s0e1);
+    const h8_real out_theta_13 = H8_ATAN2(r35_02_s0e1, -r35_22_s0e1);
+    const h8_real out_theta_14 = H8_ATAN2(-r35_10_s0e1, -r35_11_s0e1);
+    const h8_real out_branch_2 = H8_R(4.0)*((r35_11_s0e1 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)))
+        + H8_R(2.0);
+    const h8_real out_deviation_2 = H8_FABS(r35_12_s0e1)
         + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s0e1*wrist_1 - sin_theta1r_s0e1*wrist_0)
         + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s0e1*elbow_x_s0e1)
         + (elbow_z_s0e1*elbow_z_s0e1)) + H8_R(-0.31));
-    distance[2] = t123;
-    theta[3][0] = H8_ATAN2(sin_theta1r_s1e1, cos_theta1r_s1e1);
-    theta[3][1] = H8_ATAN2(sin_theta2r_s1e1, cos_theta2r_s1e1);
-    theta[3][2] = H8_ATAN2(sin_theta3r_s1e1, cos_theta3r_s1e1);
-    theta[3][3] = H8_ATAN2(r35_02_s1e1, -r35_22_s1e1);
-    theta[3][4] = H8_ATAN2(-r35_10_s1e1, -r35_11_s1e1);
-    branch[3] = H8_R(4.0)*((r35_11_s1e1 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0))) + H8_R(3.0);
-    deviation[3] = H8_FABS(r35_12_s1e1)
+    const h8_real out_distance_2 = t123;
+    const h8_real out_theta_15 = H8_ATAN2(sin_theta1r_s1e1, cos_theta1r_s1e1);
+    const h8_real out_theta_16 = H8_ATAN2(sin_theta2r_s1e1, cos_theta2r_s1e1);
+    const h8_real out_theta_17 = H8_ATAN2(sin_theta3r_s1e1, cos_theta3r_s1e1);
+    const h8_real out_theta_18 = H8_ATAN2(r35_02_s1e1, -r35_22_s1e1);
+    const h8_real out_theta_19 = H8_ATAN2(-r35_10_s1e1, -r35_11_s1e1);
+    const h8_real out_branch_3 = H8_R(4.0)*((r35_11_s1e1 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)))
+        + H8_R(3.0);
+    const h8_real out_deviation_3 = H8_FABS(r35_12_s1e1)
         + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s1e1*wrist_1 - sin_theta1r_s1e1*wrist_0)
         + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s1e1*elbow_x_s1e1)
         + (elbow_z_s1e1*elbow_z_s1e1)) + H8_R(-0.31));
-    distance[3] = t120;
+    const h8_real out_distance_3 = t120;
+    if (!(isfinite(out_theta_0) && isfinite(out_theta_1) && isfinite(out_theta_2)
+        && isfinite(out_theta_3) && isfinite(out_theta_4) && isfinite(out_branch_0)
+        && isfinite(out_deviation_0) && isfinite(out_distance_0) && isfinite(out_theta_5)
+        && isfinite(out_theta_6) && isfinite(out_theta_7) && isfinite(out_theta_8)
+        && isfinite(out_theta_9) && isfinite(out_branch_1) && isfinite(out_deviation_1)
+        && isfinite(out_distance_1) && isfinite(out_theta_10) && isfinite(out_theta_11)
+        && isfinite(out_theta_12) && isfinite(out_theta_13) && isfinite(out_theta_14)
+        && isfinite(out_branch_2) && isfinite(out_deviation_2) && isfinite(out_distance_2)
+        && isfinite(out_theta_15) && isfinite(out_theta_16) && isfinite(out_theta_17)
+        && isfinite(out_theta_18) && isfinite(out_theta_19) && isfinite(out_branch_3)
+        && isfinite(out_deviation_3) && isfinite(out_distance_3))) return H8_E_OVERFLOW;
+    theta[0][0] = out_theta_0;
+    theta[0][1] = out_theta_1;
+    theta[0][2] = out_theta_2;
+    theta[0][3] = out_theta_3;
+    theta[0][4] = out_theta_4;
+    branch[0] = out_branch_0;
+    deviation[0] = out_deviation_0;
+    distance[0] = out_distance_0;
+    theta[1][0] = out_theta_5;
+    theta[1][1] = out_theta_6;
+    theta[1][2] = out_theta_7;
+    theta[1][3] = out_theta_8;
+    theta[1][4] = out_theta_9;
+    branch[1] = out_branch_1;
+    deviation[1] = out_deviation_1;
+    distance[1] = out_distance_1;
+    theta[2][0] = out_theta_10;
+    theta[2][1] = out_theta_11;
+    theta[2][2] = out_theta_12;
+    theta[2][3] = out_theta_13;
+    theta[2][4] = out_theta_14;
+    branch[2] = out_branch_2;
+    deviation[2] = out_deviation_2;
+    distance[2] = out_distance_2;
+    theta[3][0] = out_theta_15;
+    theta[3][1] = out_theta_16;
+    theta[3][2] = out_theta_17;
+    theta[3][3] = out_theta_18;
+    theta[3][4] = out_theta_19;
+    branch[3] = out_branch_3;
+    deviation[3] = out_deviation_3;
+    distance[3] = out_distance_3;
     return 4;
 }
 

@@ -140,7 +140,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
  *   distance [4]: rotation about the tool axis to the nearest reachable pose with the same tool
  *       point and axis, rad
  * Returns 4 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
- *   H8_E_UNREACHABLE, H8_E_SINGULAR.
+ *   H8_E_UNREACHABLE, H8_E_SINGULAR, H8_E_OVERFLOW.
  * Cost: 403 mul, 218 add, 31 div, 148 calls.
  */
 int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4],

@@ -1312,6 +1312,10 @@ def serial_ik6_branches(T):
                 + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s1e1*elbow_x_s1e1)
                 + (elbow_z_s1e1*elbow_z_s1e1)) - 0.31))
             distance[..., 3] = t120
+            _fail(status, ~np.isfinite(theta).all(axis=-1), OVERFLOW)
+            _fail(status, ~np.isfinite(branch).all(axis=-1), OVERFLOW)
+            _fail(status, ~np.isfinite(deviation).all(axis=-1), OVERFLOW)
+            _fail(status, ~np.isfinite(distance).all(axis=-1), OVERFLOW)
         if stop - start > 1:
             theta_all[start:stop] = theta
             branch_all[start:stop] = branch
