@@ -1,0 +1,705 @@
+"""Every robot file that validates generates working code (issue 8, item 4), property-based.
+
+A Hypothesis strategy draws robot files with every key varied: gravity, a/b/r/h, distinct leg
+angles beta, mode, phi_limits, the three lumped masses, L0..L3, each link's mass, centre of mass,
+inertia (a positive-definite tensor from principal moments obeying the triangle inequality,
+turned by a random rotation) and limits, the C prefix and the robot name; numbers are drawn
+log-uniformly across the schema bounds and, one time in four, exactly at a bound. A draw that
+``load_robot`` refuses is rejected with ``hypothesis.assume`` (and counted: the strategy aims at
+valid files, so most must pass: ``test_strategy_draws_mostly_valid_files``).
+
+For each valid file the whole tree is generated (``generate_tree``), then:
+
+- every numeric literal of the C source is finite and within the float32 range (the float
+  build folds the same literals with an ``f`` suffix; nonzero literals below FLT_MIN are the
+  float-range finding below: counted and listed, reproduced by a strict xfail), and every
+  number of the NumPy is finite;
+- the C compiles in double and in float (``-DPREFIX_FLOAT``), -O2, and loads;
+- at random states within the joint limits the NumPy agrees with an independent formulation:
+  the Pinocchio model of validate/reference_pinocchio.py built from the same TOML (arm FK,
+  Jacobian, RNEA with a platform acceleration and a tool wrench) and, for the parallel robot, the
+  loop closure Gamma_i = |C_i - B_i|^2 - b^2 written here from the geometry (for the FK and every
+  IK solution; one IK solution reproduces the actuator angles);
+- the double C agrees with the NumPy, and the float C agrees with the NumPy to float precision.
+
+Error model and tolerances (all relative to a magnitude scale, not to the result, since results
+can cancel; lengths span 1e-3..100 m, so a result can be 1e-5 of its scale):
+
+- arm kinematics: the position is a sum of terms bounded by the lengths, so its rounding error
+  is a few ulps of S = L0 + L1 + L2 + L3 (L0 enters through the Pinocchio reference, which
+  subtracts it back): |dT| <= 1e-12 S on positions and Jacobian rows 0-2, 1e-12 on rotations;
+- RNEA: every term is bounded by ``dynamics_scale`` (masses times lever arms times gravity,
+  platform and centripetal accelerations, plus inertia norms times angular rates/accelerations);
+  |d tau| <= 1e-11 times it (about 50 ulps per operation chain of ~200 operations);
+- loop closure: Gamma is a difference of squares of vectors of size P = a + b + r + h + |p|, so
+  its rounding is a few ulps of P^2; the FK solves a 2x2 linear system whose determinant is
+  proportional to the sines of the leg-angle differences, so the platform error is amplified by
+  kappa = 1 / min |sin((beta_i - beta_j) / 2)|: |Gamma| <= 1e-11 kappa P^2;
+- C double vs NumPy: the same expressions, but the C's sin/cos kernel differs from libm in the
+  last bit; kinematics 1e-11 of the scale, dynamics 1e-10 of it, and the parallel functions only
+  at states with both singularity measures above 1e-3 (near a singularity the amplification is
+  unbounded) with the tolerance divided by the smaller measure;
+- C float vs NumPy: inputs rounded to float (relative 6e-8) and ~200 float operations: 2e-4 of
+  the scales above (a few thousand float ulps), parallel functions divided by the measure as
+  above, at states with both measures above 0.05.
+
+The largest scaled errors are printed (``pytest -s``, by ``test_refusal_rate``) and collected
+in ``WORST``; the refused draws and other counts in ``COUNTS``.
+
+Findings (robot files that validate and then misbehave), each kept visible rather than hidden:
+
+- scale: the generated code compares dimensional quantities with the absolute TINY (1e-12 in
+  double, 1e-9 in float). The parallel IK compares a leg's A^2 + B^2 (m^4) with it, so a
+  millimetre robot gets SINGULAR at legs far from singular (strict xfail
+  ``test_small_robot_parallel_ik_is_not_singular``; in the property test SINGULAR is accepted
+  only where A^2 + B^2 <= 1e-12, and the legs that are not singular relative to their size are
+  counted); the float C's parallel FK likewise returns SINGULAR at states whose singularity
+  measures exceed 0.05 (counted in ``COUNTS``, listed in ``SPURIOUS``, not compared);
+- float range: a nonzero number of tiny magnitude validates and becomes a literal that is not a
+  normal float32: an inertia, gravity or centre-of-mass entry below FLT_MIN (e.g. a product of
+  inertia of 1e-48 left by a rotation's round-off, a com entry of 2^-128) (strict xfail
+  ``test_entry_below_the_float_range_is_refused``); the strategy flushes every drawn magnitude
+  below 1e-30 to 0 so that the other properties are tested. Worse, a file whose numbers are all
+  normal and within the bounds (``FOUND_SUBNORMAL``, drawn by this test) folds a constant of
+  2.8e-39 (strict xfail ``test_normal_inputs_fold_to_normal_float_constants``): the schema's
+  comment that its bounds keep every folded constant normal in float does not hold, since the
+  inertia entries have no positive lower bound and products of small quantities underflow.
+"""
+from __future__ import annotations
+
+import concurrent.futures
+import io
+import math
+import re
+import tempfile
+import tokenize
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, Phase, assume, example, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+try:  # works with or without validate/__init__.py
+    from validate import cbuild
+except ImportError:  # pragma: no cover
+    import cbuild
+
+reference_pinocchio = pytest.importorskip("reference_pinocchio")
+
+from hybrid8.generator import generate_tree  # noqa: E402
+from hybrid8.generator.runtime import module_from_source  # noqa: E402
+from hybrid8.robot import RobotFileError, load_robot  # noqa: E402
+from hybrid8.robot_schema import ANGLE, GRAVITY, INERTIA, LENGTH, MASS, OFFSET, key_of  # noqa: E402
+
+pytestmark = pytest.mark.skipif(bool(cbuild.missing(cbuild.default_cc())), reason="no C compiler")
+
+FLT_MIN = float(np.finfo(np.float32).tiny)          # smallest normal float32
+FLT_MAX = float(np.finfo(np.float32).max)
+N_STATES = 24
+#: nonzero magnitudes below this are flushed to 0 by the strategy (see inertias())
+TINY_ENTRY = 1e-30
+WORST: dict[str, float] = {}
+COUNTS = {"drawn": 0, "refused": 0, "generated": 0}
+REFUSALS: list[str] = []
+SPURIOUS: list[tuple[str, str, float]] = []
+
+
+# --------------------------------------------------------------------------- the strategy
+
+def _flush(value: float) -> float:
+    """0 for nonzero magnitudes below TINY_ENTRY (the float-range finding), else value."""
+    return 0.0 if abs(value) < TINY_ENTRY else value
+
+
+def _log_uniform(lo: float, hi: float):
+    """Floats in [lo, hi] (lo > 0), log-uniform; one time in four exactly lo or hi or a
+    relative 1e-9 inside them."""
+    inner = st.floats(math.log10(lo), math.log10(hi)).map(lambda e: min(hi, max(lo, 10.0 ** e)))
+    edges = st.sampled_from([lo, hi, lo * (1 + 1e-9), hi * (1 - 1e-9)])
+    return st.one_of(inner, inner, inner, edges)
+
+
+LENGTHS = _log_uniform(*LENGTH)
+MASSES = _log_uniform(*MASS)
+
+
+def _signed(magnitude_lo: float, hi: float):
+    """Zero, or +-log-uniform magnitude in [magnitude_lo, hi]."""
+    return st.one_of(st.just(0.0), st.tuples(st.sampled_from([-1.0, 1.0]),
+                                             _log_uniform(magnitude_lo, hi)).map(lambda t: t[0] * t[1]))
+
+
+def _limits(lo: float, hi: float):
+    """[lo, hi] degrees, lo < hi, within the angle bounds; sometimes exactly at them."""
+    return st.one_of(
+        st.tuples(st.floats(lo, hi).map(_flush), st.floats(lo, hi).map(_flush))
+        .filter(lambda t: t[0] != t[1])
+        .map(lambda t: [min(t), max(t)]),
+        st.just([lo, hi]))
+
+
+@st.composite
+def rotations(draw):
+    """A rotation matrix (3, 3) from a drawn unit quaternion (or the identity)."""
+    if draw(st.booleans()):
+        return np.eye(3)
+    q = np.array(draw(st.tuples(*[st.floats(-1, 1)] * 4)))
+    norm = np.linalg.norm(q)
+    if norm < 1e-3:
+        return np.eye(3)
+    w, x, y, z = q / norm
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+@st.composite
+def inertias(draw):
+    """[Ixx, Iyy, Izz, Ixy, Ixz, Iyz] kg m^2: principal moments I1, I2 log-uniform (1e-12 .. the
+    schema's 1e6, ratio at most 1e6), I3 between |I1 - I2| and I1 + I2 (triangle inequality, kept
+    off its ends so the tensor stays positive definite), turned by a random rotation."""
+    top = INERTIA[1]
+    i1 = draw(_log_uniform(1e-12, top))
+    i2 = draw(_log_uniform(max(1e-12, i1 * 1e-6), min(top, i1 * 1e6)))
+    lo, hi = abs(i1 - i2), min(i1 + i2, top)
+    i3 = lo + (hi - lo) * draw(st.floats(0.05, 0.95))
+    rot = draw(rotations())
+    tensor = rot @ np.diag([i1, i2, i3]) @ rot.T
+    tensor = (tensor + tensor.T) / 2
+    values = [tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1], tensor[0, 2], tensor[1, 2]]
+    # round-off of the rotation leaves products of inertia such as 1e-48: those validate but
+    # are not float32 numbers (the finding of test_entry_below_the_float_range_is_refused);
+    # flushed to 0 here so that the other properties are tested
+    return [_flush(float(np.clip(v, *INERTIA))) for v in values]
+
+
+@st.composite
+def links(draw):
+    return {"mass": draw(MASSES),
+            "com": [draw(_signed(1e-3, OFFSET[1])) for _ in range(3)],
+            "inertia": draw(inertias()),
+            "limits": draw(_limits(*ANGLE))}
+
+
+def _assembly_gap(a, r, h, phi_lo, phi_hi):
+    """min over phi in [lo, hi] (degrees) of |r - h + a cos phi|: the rods must be at least this
+    long for the robot to assemble (shapes the draw of b; the schema decides)."""
+    phi = np.radians(np.linspace(phi_lo, phi_hi, 721))
+    return float(np.min(np.abs(r - h + a * np.cos(phi))))
+
+
+@st.composite
+def robot_files(draw):
+    """(TOML text, parsed dict) of a robot file meant to validate."""
+    a, r = draw(LENGTHS), draw(LENGTHS)
+    # h free, or near r (r - h + a cos(phi) must come within b <= 100 m for the robot to assemble)
+    h = draw(st.one_of(LENGTHS, st.floats(0.3, 3.0).map(lambda f: min(LENGTH[1], max(LENGTH[0], r * f)))))
+    centre = _flush(draw(st.floats(-300.0, 300.0)))
+    phi_limits = []
+    for _ in range(3):           # three legs' travel, all containing `centre` (a common angle)
+        lo = _flush(draw(st.one_of(st.floats(ANGLE[0], centre), st.just(ANGLE[0]))))
+        hi = _flush(draw(st.one_of(st.floats(centre, ANGLE[1]), st.just(ANGLE[1]))))
+        if lo == hi:
+            lo, hi = max(ANGLE[0], lo - 1.0), min(ANGLE[1], hi + 1.0)
+        phi_limits.append([lo, hi])
+    gap = _assembly_gap(a, r, h, max(x[0] for x in phi_limits), min(x[1] for x in phi_limits))
+    shaped = st.floats(1.0, 20.0).map(lambda f: min(LENGTH[1], max(LENGTH[0], gap * f + 0.1 * a)))
+    b = draw(st.one_of(LENGTHS, shaped, shaped, shaped, shaped, shaped))
+    start = _flush(draw(st.floats(ANGLE[0], 0.0)))
+    gaps = [draw(st.one_of(st.floats(1.0, 180.0), st.floats(1e-3, 1.0))) for _ in range(2)]
+    beta = [start, start + gaps[0], start + gaps[0] + gaps[1]]
+    beta = [_flush(min(ANGLE[1], x)) for x in draw(st.permutations(beta))]
+    doc = {
+        "robot": {"name": draw(st.from_regex(r"[A-Za-z][A-Za-z0-9_]{0,31}", fullmatch=True)),
+                  "gravity": [_flush(draw(st.one_of(st.floats(*GRAVITY), st.sampled_from(GRAVITY))))
+                              for _ in range(3)]},
+        "parallel": {"a": a, "b": b, "r": r, "h": h, "beta": beta,
+                     "mode": draw(st.sampled_from([1, -1])), "phi_limits": phi_limits,
+                     "m_p": draw(MASSES), "m_a": draw(MASSES), "m_b": draw(MASSES)},
+        "serial": {"L0": draw(st.one_of(st.just(0.0), _log_uniform(1e-3, 100.0))),
+                   "L1": draw(LENGTHS), "L2": draw(LENGTHS), "L3": draw(LENGTHS),
+                   "link": [draw(links()) for _ in range(5)]},
+        "codegen": {"prefix": draw(st.from_regex(r"[a-z][a-z0-9]{0,14}_", fullmatch=True))},
+    }
+    return to_toml(doc), doc
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, str):
+        return '"' + value + '"'
+    if isinstance(value, bool):
+        raise TypeError(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+
+
+def to_toml(doc: dict) -> str:
+    """The TOML text of a robot dict (the few shapes a robot file has)."""
+    out = []
+    for table in ("robot", "parallel", "serial", "codegen"):
+        out.append(f"[{table}]")
+        out += [f"{k} = {_toml_value(v)}" for k, v in doc[table].items() if k != "link"]
+        if table == "serial":
+            for link in doc["serial"]["link"]:
+                out.append("[[serial.link]]")
+                out += [f"{k} = {_toml_value(v)}" for k, v in link.items()]
+        out.append("")
+    text = "\n".join(out)
+    assert tomllib.loads(text)["serial"]["L1"] == doc["serial"]["L1"]
+    return text
+
+
+def _load_or_reject(text: str):
+    COUNTS["drawn"] += 1
+    try:
+        return load_robot(text=text)
+    except RobotFileError as error:
+        COUNTS["refused"] += 1
+        REFUSALS.append(str(error).split(": ", 1)[1][:90])
+        assume(False)
+
+
+# --------------------------------------------------------------------------- explicit extremes
+
+def _extreme(length: float, mass: float, gravity: float, moment: float, prefix: str, name: str,
+             beta=(0.0, 120.0, 240.0), limits=(-360.0, 360.0), com=None) -> str:
+    """A robot file with every length ``length``, every mass ``mass``, gravity ``gravity`` on
+    each axis, diagonal inertias ``moment`` and angle limits ``limits``."""
+    com = length if com is None else com
+    link = {"mass": mass, "com": [com, -com, com], "inertia": [moment, moment, moment, 0.0, 0.0, 0.0],
+            "limits": list(limits)}
+    doc = {"robot": {"name": name, "gravity": [gravity, -gravity, gravity]},
+           "parallel": {"a": length, "b": length, "r": length, "h": length, "beta": list(beta),
+                        "mode": -1, "phi_limits": [list(limits)] * 3, "m_p": mass, "m_a": mass,
+                        "m_b": mass},
+           "serial": {"L0": length, "L1": length, "L2": length, "L3": length,
+                      "link": [dict(link) for _ in range(5)]},
+           "codegen": {"prefix": prefix}}
+    return to_toml(doc)
+
+
+#: every length and mass at its lower bound; every one at its upper bound (gravity too, tiny
+#: inertias at the lower end); leg angles 1e-3 degrees apart with mixed extremes
+SMALLEST = _extreme(LENGTH[0], MASS[0], 0.0, 1e-12, "a_", "a")
+LARGEST = _extreme(LENGTH[1], MASS[1], GRAVITY[1], INERTIA[1], "zzzzzzzzzzzzzz9_",
+                   "Z" + "z9_" * 10 + "a", com=OFFSET[1])
+CLOSE_LEGS = _extreme(0.5, 1.0, GRAVITY[0], 1e-3, "legs_", "close_legs",
+                      beta=(-360.0, -359.999, 120.0), limits=(-200.0, 200.0))
+
+
+# --------------------------------------------------------------------------- checks
+
+_C_NUMBER = re.compile(r"(?<![\w.])(0[xX][0-9a-fA-F]*\.?[0-9a-fA-F]*[pP][-+]?\d+|"
+                       r"(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?)[fFlLuU]*(?![\w.])")
+
+
+def c_literals(source: str) -> list[float]:
+    """Every numeric literal of C ``source`` outside comments and string literals."""
+    code = re.sub(r"/\*.*?\*/|//[^\n]*|\"(?:\\.|[^\"\\])*\"", " ", source, flags=re.S)
+    out = []
+    for text in _C_NUMBER.findall(code):
+        out.append(float.fromhex(text) if text[:2].lower() == "0x" else float(text))
+    return out
+
+
+def python_numbers(source: str) -> list[float]:
+    """Every numeric literal of Python ``source``."""
+    return [float(eval(tok.string)) for tok in tokenize.generate_tokens(io.StringIO(source).readline)
+            if tok.type == tokenize.NUMBER and not tok.string.endswith(("j", "J"))]
+
+
+def check_literals(tree) -> int:
+    c_files = [k for k in tree.files if k.endswith((".c", ".h"))]
+    count = 0
+    for path in c_files:
+        values = np.array(c_literals(tree.files[path]))
+        count += values.size
+        bad = values[~np.isfinite(values) | (np.abs(values) > FLT_MAX)]
+        assert bad.size == 0, f"{path}: literals not finite float32: {bad[:5].tolist()}"
+        # nonzero literals below the normal float32 range: the float-range finding (strict
+        # xfail test_normal_inputs_fold_to_normal_float_constants); counted and reported
+        tiny = values[(values != 0) & (np.abs(values) < FLT_MIN)]
+        if tiny.size:
+            COUNTS["files with literals below FLT_MIN"] = COUNTS.get("files with literals below FLT_MIN", 0) + 1
+            SPURIOUS.append(("literal below FLT_MIN", path, float(np.abs(tiny).min())))
+    for path in [k for k in tree.files if k.endswith(".py")]:
+        values = np.array(python_numbers(tree.files[path]))
+        assert np.isfinite(values).all(), f"{path}: non-finite literal"
+    return count
+
+
+def build_both(tree, prefix: str, directory: Path):
+    """Write the folded C library's two files, build double and float concurrently."""
+    for name in (f"{prefix}robot.c", f"{prefix}robot.h"):
+        (directory / name).write_text(tree.files[f"c/{name}"])
+    with concurrent.futures.ThreadPoolExecutor(2) as pool:
+        paths = list(pool.map(lambda real: cbuild.build_library(real, c_dir=directory),
+                              ("double", "float")))
+    header = directory / f"{prefix}robot.h"
+    return (cbuild.CLibrary(paths[0], "double", header), cbuild.CLibrary(paths[1], "float", header))
+
+
+def record(label: str, value: float, tol: float) -> None:
+    WORST[label] = max(WORST.get(label, 0.0), value)
+    assert value <= tol, f"{label}: scaled error {value:.3g} > {tol:g}"
+
+
+def closure(par, phi, p):
+    """Gamma_i = |C_i - B_i|^2 - b^2 (..., 3), written from the geometry (paper eq. 37)."""
+    beta = np.radians(np.array(par.beta))
+    u = np.stack([np.cos(beta), np.sin(beta), np.zeros(3)], axis=-1)      # (3 legs, 3)
+    z = np.array([0.0, 0.0, 1.0])
+    phi = np.asarray(phi)[..., :, None]
+    B = par.r * u + par.a * (np.cos(phi) * u + np.sin(phi) * z)
+    C = np.asarray(p)[..., None, :] + par.h * u
+    return np.sum((C - B) ** 2, axis=-1) - par.b ** 2
+
+
+def dynamics_scale(robot, dtheta, ddtheta, base_acc, f_tool):
+    """(n,) a bound on the magnitude of every term of the arm's RNEA, N m (see the docstring)."""
+    s = robot.serial
+    reach = s.L1 + s.L2 + s.L3
+    w = np.abs(dtheta).sum(axis=-1)
+    alpha = np.abs(ddtheta).sum(axis=-1)
+    g = np.linalg.norm(robot.gravity) + np.linalg.norm(base_acc, axis=-1)
+    total = np.zeros(len(w))
+    for link in s.links:
+        lever = reach + np.abs(link.com).sum()
+        total += link.mass * lever * (g + (w * w + alpha) * lever)
+        total += np.abs(link.inertia).sum() * (w * w + alpha)
+    total += np.linalg.norm(f_tool[:, :3], axis=-1) * reach + np.linalg.norm(f_tool[:, 3:], axis=-1)
+    return total
+
+
+def wrap(x):
+    return (x + np.pi) % (2 * np.pi) - np.pi
+
+
+def check_robot(text: str) -> None:
+    robot = _load_or_reject(text)
+    tree = generate_tree(robot)
+    COUNTS["generated"] += 1
+    check_literals(tree)
+    kin = module_from_source("kinematics", tree.files["python/kinematics.py"])
+    dyn = module_from_source("dynamics", tree.files["python/dynamics.py"])
+    ref = reference_pinocchio.build(tomllib.loads(text))
+    with tempfile.TemporaryDirectory() as tmp:
+        lib, flib = build_both(tree, robot.prefix, Path(tmp))
+        compare_all(robot, kin, dyn, ref, lib, flib)
+
+
+def compare_all(robot, kin, dyn, ref, lib, flib) -> None:
+    rng = np.random.default_rng(int(robot.sha256[:8], 16))
+    n = N_STATES
+    par, ser = robot.parallel, robot.serial
+    lim = np.radians(np.array(robot.joint_limits_deg))
+    q = rng.uniform(lim[:, 0], lim[:, 1], (n, 8))
+    phi, theta = q[:, :3], q[:, 3:]
+    S = ser.L0 + ser.L1 + ser.L2 + ser.L3
+
+    # ---- arm kinematics vs Pinocchio
+    T = kin.serial_fk(theta)
+    J = kin.serial_jacobian(theta)
+    T_ref = np.array([ref.serial_tool_pose(t) for t in theta])
+    J_ref = np.array([ref.serial_jacobian(t) for t in theta])
+    record("fk rotation vs Pinocchio", float(np.abs(T[:, :3, :3] - T_ref[:, :3, :3]).max()), 1e-12)
+    record("fk position vs Pinocchio / S", float(np.abs(T[:, :3, 3] - T_ref[:, :3, 3]).max() / S), 1e-12)
+    record("jacobian linear vs Pinocchio / S", float(np.abs(J[:, :3] - J_ref[:, :3]).max() / S), 1e-12)
+    record("jacobian angular vs Pinocchio", float(np.abs(J[:, 3:] - J_ref[:, 3:]).max()), 1e-12)
+
+    # ---- arm RNEA on the accelerating platform vs Pinocchio
+    dtheta = rng.uniform(-3, 3, (n, 5))
+    ddtheta = rng.uniform(-10, 10, (n, 5))
+    base_acc = rng.uniform(-10, 10, (n, 3))
+    mass = sum(link.mass for link in ser.links)
+    f_tool = np.concatenate([rng.uniform(-1, 1, (n, 3)) * mass * 10.0,
+                             rng.uniform(-1, 1, (n, 3)) * mass * 10.0 * S], axis=1)
+    tau, f_base, status = dyn.serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool)
+    assert (status == 0).all()
+    scale = dynamics_scale(robot, dtheta, ddtheta, base_acc, f_tool)
+    force_scale = scale / (ser.L1 + ser.L2 + ser.L3)
+    tau_ref, f_ref = np.empty((n, 5)), np.empty((n, 6))
+    for k in range(n):
+        tau_ref[k], f_ref[k] = ref.rnea(np.zeros(3), np.zeros(3), base_acc[k], theta[k], dtheta[k],
+                                        ddtheta[k], (f_tool[k, :3], f_tool[k, 3:]))
+    record("rnea tau vs Pinocchio / scale", float((np.abs(tau - tau_ref).max(1) / scale).max()), 1e-11)
+    record("rnea base force vs Pinocchio / scale",
+           float((np.abs(f_base[:, :3] - f_ref[:, :3]).max(1) / force_scale).max()), 1e-11)
+    record("rnea base moment vs Pinocchio / scale",
+           float((np.abs(f_base[:, 3:] - f_ref[:, 3:]).max(1) / scale).max()), 1e-11)
+
+    # ---- parallel robot: loop closure of the FK and of every IK solution
+    betas = np.radians(np.array(par.beta))
+    kappa = 1.0 / min(abs(math.sin((betas[i] - betas[j]) / 2)) for i in range(3) for j in range(i))
+    p, pstatus = kin.parallel_fk(phi, par.mode)
+    ok = pstatus == 0
+    # states near an assembling configuration, so that even a narrow workspace is sampled
+    phi_eq = _assembling_phi(par)
+    if phi_eq is not None:
+        near = phi_eq + rng.normal(0, 1e-3, (n, 3))
+        near = np.clip(near, np.radians(np.array(par.phi_limits))[:, 0],
+                       np.radians(np.array(par.phi_limits))[:, 1])
+        p2, s2 = kin.parallel_fk(near, par.mode)
+        phi = np.where(ok[:, None], phi, near)
+        p = np.where(ok[:, None], p, p2)
+        ok = ok | (s2 == 0)
+    COUNTS.setdefault("parallel states", 0)
+    COUNTS["parallel states"] += int(ok.sum())
+    P = par.a + par.b + par.r + par.h + np.linalg.norm(p, axis=-1)
+    if ok.any():
+        gamma = closure(par, phi[ok], p[ok])
+        record("parallel_fk closure / (kappa P^2)",
+               float((np.abs(gamma).max(1) / (kappa * P[ok] ** 2)).max()), 1e-11)
+        phis, istatus = kin.parallel_ik(p[ok])
+        leg_r2 = leg_coefficients(par, p[ok])
+        # SINGULAR only where a leg's |(A, B)|^2 is at most the absolute TINY (1e-12) of the
+        # generated code; where that leg is far from singular relative to its size it is the
+        # scale finding of test_small_robot_parallel_ik_is_not_singular (counted, not hidden)
+        singular = istatus == -3
+        assert np.isin(istatus, (0, -3)).all(), np.unique(istatus)
+        assert (leg_r2[singular].min(-1) <= 1e-12 * (1 + 1e-9)).all()
+        relative = np.sqrt(leg_r2.min(-1)) / (2 * par.a * P[ok])
+        COUNTS["spurious SINGULAR (relative leg measure > 1e-3)"] = COUNTS.get(
+            "spurious SINGULAR (relative leg measure > 1e-3)", 0) + int((singular & (relative > 1e-3)).sum())
+        good = istatus == 0
+        COUNTS["parallel IK solved"] = COUNTS.get("parallel IK solved", 0) + int(good.sum())
+        if good.any():
+            gam = closure(par, phis[good], p[ok][good][:, None, :])          # (m, 8, 3)
+            record("parallel_ik closure / P^2",
+                   float((np.abs(gam).max((1, 2)) / P[ok][good] ** 2).max()), 1e-11)
+            found = np.abs(wrap(phis[good] - phi[ok][good][:, None, :])).max(-1).min(-1)
+            record("parallel_ik reproduces phi (rad)", float(found.max()), 1e-6)
+
+    # ---- C double and float vs NumPy
+    _c_vs_numpy(robot, kin, dyn, lib, 1e-11, 1e-10, 1e-3, "C double", q, ok, phi, S,
+                (dtheta, ddtheta, base_acc, f_tool, scale, force_scale))
+    _c_vs_numpy(robot, kin, dyn, flib, 2e-4, 2e-4, 0.05, "C float", q, ok, phi, S,
+                (dtheta, ddtheta, base_acc, f_tool, scale, force_scale))
+
+
+def leg_coefficients(par, p):
+    """(..., 3) A_i^2 + B_i^2 of each leg's IK equation A cos(phi) + B sin(phi) = C, m^4, with
+    A = 2 a (C_i - A_i) . u_i and B = 2 a (C_i - A_i) . z (written from eq. 37)."""
+    beta = np.radians(np.array(par.beta))
+    u = np.stack([np.cos(beta), np.sin(beta), np.zeros(3)], axis=-1)
+    d = np.asarray(p)[..., None, :] + (par.h - par.r) * u            # C_i - A_i, (..., 3, 3)
+    A = 2 * par.a * np.sum(d * u, axis=-1)
+    B = 2 * par.a * d[..., 2]
+    return A * A + B * B
+
+
+def _assembling_phi(par):
+    """(3,) equal actuator angles (rad) inside the limits where the robot assembles, or None."""
+    lo = max(x[0] for x in par.phi_limits)
+    hi = min(x[1] for x in par.phi_limits)
+    grid = np.radians(np.linspace(lo, hi, 721))
+    radius = np.abs(par.r - par.h + par.a * np.cos(grid))
+    inside = np.flatnonzero(radius < par.b * (1 - 1e-6))
+    if inside.size == 0:
+        return None
+    return np.full(3, grid[inside[inside.size // 2]])
+
+
+def _c_vs_numpy(robot, kin, dyn, lib, tol_kin, tol_dyn, min_measure, label, q, ok, phi, S, dyn_in):
+    dtheta, ddtheta, base_acc, f_tool, scale, force_scale = dyn_in
+    par = robot.parallel
+    theta = q[:, 3:]
+    theta_c = theta.astype(lib.dtype).astype(float)      # the inputs the C really gets
+    st_, out = lib.serial_fk(theta)
+    assert (st_ == 0).all()
+    T = kin.serial_fk(theta_c).reshape(-1, 16)
+    rot = np.array([0, 1, 2, 4, 5, 6, 8, 9, 10])
+    record(f"{label} serial_fk rotation", float(np.abs(out["T"][:, rot] - T[:, rot]).max()), tol_kin)
+    record(f"{label} serial_fk position / S",
+           float(np.abs(out["T"][:, [3, 7, 11]] - T[:, [3, 7, 11]]).max() / S), tol_kin)
+    st_, out = lib.serial_jacobian(theta)
+    J = kin.serial_jacobian(theta_c).reshape(-1, 30)
+    record(f"{label} serial_jacobian / S", float(np.abs(out["J"][:, :15] - J[:, :15]).max() / S), tol_kin)
+    record(f"{label} serial_jacobian angular", float(np.abs(out["J"][:, 15:] - J[:, 15:]).max()), tol_kin)
+
+    cast = [x.astype(lib.dtype).astype(float) for x in (dtheta, ddtheta, base_acc, f_tool)]
+    st_, out = lib.serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool)
+    assert (st_ == 0).all()
+    tau, f_base, _ = dyn.serial_rnea(theta_c, *cast)
+    record(f"{label} serial_rnea tau / scale",
+           float((np.abs(out["tau"] - tau).max(1) / scale).max()), tol_dyn)
+    record(f"{label} serial_rnea base force / scale",
+           float((np.abs(out["f_base"][:, :3] - f_base[:, :3]).max(1) / force_scale).max()), tol_dyn)
+
+    if not ok.any():
+        return
+    phi = phi[ok]
+    phi_c = phi.astype(lib.dtype).astype(float)
+    Jp, measures, jstatus = kin.parallel_jacobian(phi_c, par.mode)
+    measure = np.min(np.abs(np.nan_to_num(measures)), axis=-1)
+    good = (jstatus == 0) & (measure > min_measure)
+    COUNTS.setdefault(f"{label} well-conditioned parallel states", 0)
+    COUNTS[f"{label} well-conditioned parallel states"] += int(good.sum())
+    if not good.any():
+        return
+    phi, phi_c, measure = phi[good], phi_c[good], measure[good]
+    p, _ = kin.parallel_fk(phi_c, par.mode)
+    st_, out = lib.parallel_fk(phi, par.mode)
+    # a well-conditioned state must succeed, except for the scale finding (absolute TINY in
+    # float, millimetre robots: see the module docstring), which is counted and reported
+    assert np.isin(st_, (0, -3)).all(), (label, st_)
+    spurious = st_ == -3
+    key = f"{label} spurious parallel_fk SINGULAR (measures > {min_measure:g})"
+    COUNTS[key] = COUNTS.get(key, 0) + int(spurious.sum())
+    if spurious.any():
+        SPURIOUS.append((label, robot.name, float(min(par.a, par.b, par.r, par.h))))
+    keep = ~spurious
+    if not keep.any():
+        return
+    phi, phi_c, measure, p = phi[keep], phi_c[keep], measure[keep], p[keep]
+    out = {"p": out["p"][keep]}
+    P = par.a + par.b + par.r + par.h + np.linalg.norm(p, axis=-1)
+    record(f"{label} parallel_fk * measure / P",
+           float((np.abs(out["p"] - p).max(1) * measure / P).max()), tol_kin)
+    # the platform torques: the same kinematics times the lumped masses and the arm's force
+    m = len(phi)
+    dphi = np.full((m, 3), 0.5)
+    ddphi = np.full((m, 3), -1.0)
+    f_platform = f_tool[:m, :3]
+    Q, lam, qstatus = dyn.parallel_id(phi_c, dphi, ddphi, f_platform.astype(lib.dtype).astype(float))
+    st_, out = lib.parallel_id(phi, dphi, ddphi, f_platform)
+    if lib.real == "float":          # the scale finding again: counted, not compared
+        spurious = (st_ == -3) & (qstatus == 0)
+        key = f"{label} spurious parallel_id SINGULAR (measures > {min_measure:g})"
+        COUNTS[key] = COUNTS.get(key, 0) + int(spurious.sum())
+        if spurious.any():
+            SPURIOUS.append((label + " parallel_id", robot.name, float(min(par.a, par.b, par.r, par.h))))
+        st_ = np.where(spurious, qstatus, st_)
+    assert (st_ == qstatus).all(), (label, st_, qstatus)
+    both = (qstatus == 0) & (out["Q"] == out["Q"]).all(-1)
+    # magnitude of every term: masses times (gravity + accelerations, which with these rates
+    # are at most 1.25 a <= P in m/s^2) plus the applied force, times the lever a, divided by
+    # the smaller singularity measure (the Jacobian's inverse)
+    total = par.m_p + 3 * (par.m_a + par.m_b)
+    q_scale = (total * (np.linalg.norm(robot.gravity) + P) + np.abs(f_platform).sum(1)) * par.a / measure
+    if both.any():
+        record(f"{label} parallel_id Q / scale",
+               float((np.abs(out["Q"][both] - Q[both]).max(1) / q_scale[both]).max()), tol_dyn)
+
+
+_SETTINGS = dict(deadline=None, database=None, derandomize=False,
+                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much,
+                                        HealthCheck.data_too_large])
+
+
+@settings(max_examples=3, phases=(Phase.explicit, Phase.reuse, Phase.generate), **_SETTINGS)
+@given(robot_files())
+@example((SMALLEST, None))
+@example((LARGEST, None))
+@example((CLOSE_LEGS, None))
+def test_valid_robot_files_generate_working_code(drawn):
+    check_robot(drawn[0])
+
+
+@settings(max_examples=100, **_SETTINGS)
+@given(robot_files())
+def test_strategy_draws_mostly_valid_files(drawn):
+    """The strategy is worth something only if most of its files validate: count the refusals
+    (independently of the slow test above) and check the draws load."""
+    COUNTS["strategy drawn"] = COUNTS.get("strategy drawn", 0) + 1
+    try:
+        load_robot(text=drawn[0])
+    except RobotFileError as error:
+        COUNTS["strategy refused"] = COUNTS.get("strategy refused", 0) + 1
+        REFUSALS.append(str(error).split(": ", 1)[1][:90])
+
+
+def test_refusal_rate():
+    """Run after the strategy test (file order): most draws validate (fewer than half refused; the
+    refusals are rods too short for the drawn a, r, h, phi limits to assemble)."""
+    drawn = COUNTS.get("strategy drawn", 0)
+    if drawn == 0:
+        pytest.skip("the strategy test did not run in this session")
+    refused = COUNTS.get("strategy refused", 0)
+    print(f"strategy: {refused} of {drawn} drawn files refused; generated and checked "
+          f"{COUNTS['generated']} ({COUNTS['refused']} of {COUNTS['drawn']} refused there)")
+    for label, value in sorted(WORST.items()):
+        print(f"  worst {label}: {value:.3g}")
+    kinds = {}
+    for reason in REFUSALS:
+        kinds[reason[:40]] = kinds.get(reason[:40], 0) + 1
+    print("  refusals:", kinds)
+    print("  counts:", COUNTS)
+    print("  spurious SINGULAR (label, robot, smallest parallel length):", SPURIOUS)
+    assert refused < 0.5 * drawn, kinds
+
+
+@pytest.mark.xfail(strict=True, reason="finding: the generated parallel IK compares a leg's "
+                   "A^2 + B^2 (m^4) with the absolute TINY = 1e-12, so a millimetre robot that "
+                   "validates reports SINGULAR at legs far from singular")
+def test_small_robot_parallel_ik_is_not_singular():
+    """A millimetre Tsai robot (every length within the schema's bounds): at platform positions
+    from the FK, the IK must solve every leg that is not near a singularity relative to its own
+    size (|(A, B)| > 1e-2 of 2 a P). Fails today (the scale finding): strict xfail, so that
+    the fix flips it."""
+    from hybrid8.generator.runtime import numpy_module
+    doc = tomllib.loads(CLOSE_LEGS)
+    doc["robot"]["name"] = "millimetre"
+    doc["parallel"].update(a=1e-3, b=1.04e-3, r=1.9e-3, h=1e-3, beta=[0.0, 120.0, 240.0], mode=1,
+                           phi_limits=[[-60.0, 150.0]] * 3)
+    robot = load_robot(text=to_toml(doc))
+    kin = numpy_module(robot, "kinematics")
+    rng = np.random.default_rng(8)
+    phi = rng.uniform(np.radians(-60.0), np.radians(150.0), (400, 3))
+    p, status = kin.parallel_fk(phi, 1)
+    p = p[status == 0]
+    par = robot.parallel
+    P = par.a + par.b + par.r + par.h + np.linalg.norm(p, axis=-1)
+    relative = np.sqrt(leg_coefficients(par, p).min(-1)) / (2 * par.a * P)
+    p = p[relative > 1e-2]
+    assert len(p) > 50
+    _, istatus = kin.parallel_ik(p)
+    print(f"millimetre robot: {int((istatus != 0).sum())} of {len(p)} non-singular platforms "
+          "refused by parallel_ik")
+    assert (istatus == 0).all()
+
+
+@pytest.mark.xfail(strict=True, reason="finding: a nonzero inertia, gravity or com entry below the "
+                   "float32 range (1e-45) validates; the generated C folds it into a literal "
+                   "that is not a normal float (0 or subnormal in the float build)")
+@pytest.mark.parametrize("key", ["inertia", "gravity", "com"])
+def test_entry_below_the_float_range_is_refused(key):
+    """Every number the generated code folds must be a normal float32 or zero: the schema must
+    refuse (or the loader round to 0) a nonzero entry of magnitude below FLT_MIN, e.g. the
+    product of inertia 1e-45 that a rotated tensor's round-off leaves (found by the property
+    test above before its strategy flushed such entries)."""
+    doc = tomllib.loads(CLOSE_LEGS)
+    if key == "inertia":
+        doc["serial"]["link"][2]["inertia"] = [1e-3, 1e-3, 1e-3, 1e-45, 0.0, 0.0]
+    elif key == "gravity":
+        doc["robot"]["gravity"] = [1e-45, 0.0, -9.81]
+    else:
+        doc["serial"]["link"][0]["com"] = [2.0 ** -128, 0.0, 0.1]
+    with pytest.raises(RobotFileError):
+        load_robot(text=to_toml(doc))
+
+
+#: found by the property test: every number of this file is a normal float (the smallest 1e-12
+#: kg m^2), yet the generated C folds a constant of 2.8e-39, below FLT_MIN (subnormal in the
+#: float build)
+FOUND_SUBNORMAL = '[robot]\nname = "tCJBF0T"\ngravity = [609.80535253518, -449.9622125696251, -1000.0]\n\n[parallel]\na = 0.001\nb = 0.001\nr = 1.0\nh = 1.0000000002302585\nbeta = [-73.10314294648543, -71.10313294648543, -75.10314294648543]\nmode = 1\nphi_limits = [[-360.0, 360.0], [-360.0, 341.55972965386655], [0.0, 360.0]]\nm_p = 0.3768712518710504\nm_a = 79.43282347242814\nm_b = 0.0004457217204649376\n\n[serial]\nL0 = 0.0\nL1 = 0.001\nL2 = 0.01863620856163017\nL3 = 0.001000000001\n[[serial.link]]\nmass = 1e-06\ncom = [-38.37041710604124, -99.9999999, 1.0]\ninertia = [4.596769825666601e-09, 1e-12, 4.5976253882091704e-09, 0.0, 0.0, 0.0]\nlimits = [-360.0, 360.0]\n[[serial.link]]\nmass = 4.6425445333393105\ncom = [-1.0, -0.004473961589144652, -0.001]\ninertia = [999999.9990000001, 8.066866353287685, 999998.5414739375, 0.0, 0.0, -1.7235778776394013]\nlimits = [-60.0, -12.448697587648383]\n[[serial.link]]\nmass = 1065.0886885332304\ncom = [-0.001000000001, 1.0, 0.0]\ninertia = [4.739093205228827e-11, 2.322438818171717e-10, 2.5513329851937906e-10, 8.747062310951897e-11, 5.031171681113724e-11, -2.017952743567785e-11]\nlimits = [-360.0, 360.0]\n[[serial.link]]\nmass = 0.2564215589012214\ncom = [1.0, -0.001, -1.0]\ninertia = [9.321300412524733, 999999.9990000001, 999996.6561851946, 0.0, 0.0, 0.0]\nlimits = [-360.0, 360.0]\n[[serial.link]]\nmass = 0.03656951375955052\ncom = [0.0, 0.0, 0.0]\ninertia = [0.6450224514906016, 0.6967095684761145, 0.6582689796433359, 0.3281178047568063, -0.3482913142542787, 0.32193749172821545]\nlimits = [0.0, 217.58822419163346]\n\n[codegen]\nprefix = "uuz_"\n'
+
+
+@pytest.mark.xfail(strict=True, reason="finding: normal robot-file numbers (inertia 1e-12 .. 1e6, "
+                   "masses 1e-6 .. 1e5, lengths 1e-3 .. 100) fold into a C constant of 2.8e-39, "
+                   "below the float32 normal range; the schema's claim that its bounds keep every "
+                   "folded constant normal in single precision does not hold")
+def test_normal_inputs_fold_to_normal_float_constants():
+    tree = generate_tree(load_robot(text=FOUND_SUBNORMAL))
+    values = np.concatenate([np.array(c_literals(text)) for path, text in tree.files.items()
+                             if path.endswith((".c", ".h"))])
+    tiny = values[(values != 0) & (np.abs(values) < FLT_MIN)]
+    print("literals below FLT_MIN:", np.unique(tiny))
+    assert tiny.size == 0
