@@ -102,6 +102,10 @@ def default_robot_text() -> str:
     return resources.files("hybrid8").joinpath("default_robot.toml").read_text(encoding="utf-8")
 
 
+#: A non-zero number of smaller magnitude is refused: it would be subnormal or zero in float.
+SMALLEST_NONZERO = 1e-30
+
+
 def _fail(source: str, where: str, key: str, message: str) -> RobotFileError:
     return RobotFileError(f"robot file {source}: [{where}] {key}: {message}")
 
@@ -123,6 +127,10 @@ def _numbers(source, where, key: Key, value, length: int, label: str) -> tuple[f
         item = float(item)
         if not math.isfinite(item):
             raise _fail(source, where, name, f"must be finite, got {item!r}")
+        if item != 0 and abs(item) < SMALLEST_NONZERO:
+            # below float's range: it would fold into a subnormal or zero float constant
+            raise _fail(source, where, name, f"must be 0 or of magnitude at least "
+                                             f"{SMALLEST_NONZERO:g}, got {item!r} (write 0)")
         if key.bounds is not None:
             lo, hi = key.bounds
             if key.kind == "number" and lo > 0 and item <= 0:

@@ -29,8 +29,8 @@ REQUIRED = _Required()
 
 #: Bounds shared by several keys. Lengths from 1 mm to 100 m and masses from 1 mg to 100 t keep
 #: every folded constant of the generated code (products such as m L^2 and g m L) finite in
-#: single precision. Not yet normal in every case: tiny non-zero entries (inertia products, com,
-#: gravity) have no lower bound (validate/test_robot_files_generate.py, strict xfails).
+#: single precision (non-zero numbers below 1e-30 in magnitude are refused by the loader). Not
+#: yet normal in every case: validate/test_robot_files_generate.py pins one as a strict xfail.
 LENGTH = (1e-3, 100.0)
 MASS = (1e-6, 1e5)
 ANGLE = (-360.0, 360.0)

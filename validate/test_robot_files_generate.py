@@ -57,8 +57,8 @@ Findings (robot files that validate and then misbehave), each kept visible rathe
   measures exceed 0.05 (counted in ``COUNTS``, listed in ``SPURIOUS``, not compared);
 - float range: a nonzero number of tiny magnitude validates and becomes a literal that is not a
   normal float32: an inertia, gravity or centre-of-mass entry below FLT_MIN (e.g. a product of
-  inertia of 1e-48 left by a rotation's round-off, a com entry of 2^-128) (strict xfail
-  ``test_entry_below_the_float_range_is_refused``); the strategy flushes every drawn magnitude
+  inertia of 1e-48 left by a rotation's round-off, a com entry of 2^-128); now refused by the
+  loader (``test_entry_below_the_float_range_is_refused``); the strategy flushes every drawn magnitude
   below 1e-30 to 0 so that the other properties are tested. Worse, a file whose numbers are all
   normal and within the bounds (``FOUND_SUBNORMAL``, drawn by this test) folds a constant of
   2.8e-39 (strict xfail ``test_normal_inputs_fold_to_normal_float_constants``): the schema's
@@ -666,9 +666,6 @@ def test_small_robot_parallel_ik_is_not_singular():
     assert (istatus == 0).all()
 
 
-@pytest.mark.xfail(strict=True, reason="finding: a nonzero inertia, gravity or com entry below the "
-                   "float32 range (1e-45) validates; the generated C folds it into a literal "
-                   "that is not a normal float (0 or subnormal in the float build)")
 @pytest.mark.parametrize("key", ["inertia", "gravity", "com"])
 def test_entry_below_the_float_range_is_refused(key):
     """Every number the generated code folds must be a normal float32 or zero: the schema must
@@ -682,7 +679,7 @@ def test_entry_below_the_float_range_is_refused(key):
         doc["robot"]["gravity"] = [1e-45, 0.0, -9.81]
     else:
         doc["serial"]["link"][0]["com"] = [2.0 ** -128, 0.0, 0.1]
-    with pytest.raises(RobotFileError):
+    with pytest.raises(RobotFileError, match="must be 0 or of magnitude at least 1e-30"):
         load_robot(text=to_toml(doc))
 
 
