@@ -127,10 +127,6 @@ def _numbers(source, where, key: Key, value, length: int, label: str) -> tuple[f
         item = float(item)
         if not math.isfinite(item):
             raise _fail(source, where, name, f"must be finite, got {item!r}")
-        if item != 0 and abs(item) < SMALLEST_NONZERO:
-            # below float's range: it would fold into a subnormal or zero float constant
-            raise _fail(source, where, name, f"must be 0 or of magnitude at least "
-                                             f"{SMALLEST_NONZERO:g}, got {item!r} (write 0)")
         if key.bounds is not None:
             lo, hi = key.bounds
             if key.kind == "number" and lo > 0 and item <= 0:
@@ -138,6 +134,10 @@ def _numbers(source, where, key: Key, value, length: int, label: str) -> tuple[f
             if not lo <= item <= hi:
                 raise _fail(source, where, name, f"must lie in [{lo:g}, {hi:g}] {key.unit}, "
                                                  f"got {item!r}")
+        if item != 0 and abs(item) < SMALLEST_NONZERO:
+            # below float's range: it would fold into a subnormal or zero float constant
+            raise _fail(source, where, name, f"must be 0 or of magnitude at least "
+                                             f"{SMALLEST_NONZERO:g}, got {item!r} (write 0)")
         out.append(item)
     return tuple(out)
 
