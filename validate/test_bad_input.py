@@ -441,9 +441,6 @@ def test_id_csv(case, tmp_path, monkeypatch, capsys):
 ], ids=lambda c: c[0])
 def test_other_commands(case, tmp_path, monkeypatch, capsys):
     _, argv, message = case
-    command = argv[0]
-    if command not in cli.build_parser()._subparsers._group_actions[0].choices:
-        pytest.skip(f"hybrid8 {command} does not exist")
     setup_files(tmp_path)
     monkeypatch.chdir(tmp_path)
     before = snapshot(tmp_path)
