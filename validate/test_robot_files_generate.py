@@ -603,7 +603,9 @@ def test_valid_robot_files_generate_working_code(drawn):
     check_robot(drawn[0])
 
 
-@settings(max_examples=100, **_SETTINGS)
+# derandomized: the refusal rate of random draws varied between 28 and 55 of 100 from run to
+# run, so the same 100 draws every run make the count below a fixed, reviewable fact
+@settings(max_examples=100, **dict(_SETTINGS, derandomize=True))
 @given(robot_files())
 def test_strategy_draws_mostly_valid_files(drawn):
     """The strategy is worth something only if most of its files validate: count the refusals
