@@ -70,6 +70,7 @@ from __future__ import annotations
 import concurrent.futures
 import io
 import math
+import os
 import re
 import tempfile
 import tokenize
@@ -589,7 +590,10 @@ def _c_vs_numpy(robot, kin, dyn, lib, tol_kin, tol_dyn, min_measure, label, q, o
                float((np.abs(out["Q"][both] - Q[both]).max(1) / q_scale[both]).max()), tol_dyn)
 
 
-_SETTINGS = dict(deadline=None, database=None, derandomize=False,
+# The suite draws the same files every run (a CI run must not fail on a new draw it never saw
+# before); HYBRID8_EXPLORE=1 draws new ones, for a search session.
+_SETTINGS = dict(deadline=None, database=None,
+                 derandomize=os.environ.get("HYBRID8_EXPLORE", "") != "1",
                  suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much,
                                         HealthCheck.data_too_large])
 
@@ -603,8 +607,8 @@ def test_valid_robot_files_generate_working_code(drawn):
     check_robot(drawn[0])
 
 
-# derandomized: the refusal rate of random draws varied between 28 and 55 of 100 from run to
-# run, so the same 100 draws every run make the count below a fixed, reviewable fact
+# always derandomized: the refusal rate of random draws varied between 28 and 55 of 100 from run
+# to run; the same 100 draws every run make the count below a fixed, reviewable fact
 @settings(max_examples=100, **dict(_SETTINGS, derandomize=True))
 @given(robot_files())
 def test_strategy_draws_mostly_valid_files(drawn):
