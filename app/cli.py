@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..program import STATUS_TEXT
+from ..status import STATUS_TEXT
 from ..robot import RobotFileError, default_robot_text, load_robot
 
 __all__ = ["main"]
@@ -75,6 +75,11 @@ def _robot_json(robot) -> dict:
 
 
 def _kinematics(robot):
+    """The generated NumPy kinematics of ``robot``: for the embedded robot the committed module,
+    imported without the generator (SymPy takes about a second to import)."""
+    if robot.sha256 == load_robot().sha256:
+        from ..generated import kinematics
+        return kinematics
     from ..generator.runtime import numpy_module
     return numpy_module(robot, "kinematics")
 

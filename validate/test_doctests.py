@@ -4,7 +4,7 @@ import importlib
 
 import pytest
 
-MODULES = ["hybrid8", "hybrid8.robot", "hybrid8.robot_schema", "hybrid8.dh", "hybrid8.trig", "hybrid8.serial", "hybrid8.parallel",
+MODULES = ["hybrid8", "hybrid8.robot", "hybrid8.robot_schema", "hybrid8.status", "hybrid8.dh", "hybrid8.trig", "hybrid8.serial", "hybrid8.parallel",
            "hybrid8.generator"]
 
 
