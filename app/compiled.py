@@ -14,10 +14,11 @@ function ``NAME`` of the C library gets a batch entry point ``{prefix}batch_NAME
 ``templates/c/robot_batch.c.jinja``); the inputs are read in place from the NumPy arrays
 (any row and element strides, broadcast rows included; a copy is made only for a wrong dtype,
 a misaligned array or a broadcast that no single stride describes), the outputs are written
-straight into the returned arrays. The public functions that the templates compose by hand in
-Python (``serial_ik6``, ``ik5``, ``ik6`` today) are the generated NumPy functions themselves,
-run with the compiled functions in place of the NumPy ones they call; any of them that becomes
-a program gets a C batch entry point without a change here.
+straight into the returned arrays. Every public function of the NumPy modules is a program,
+so each has its batch entry point (``serial_ik6`` and ``ik6`` that of the C
+``serial_ik6_masked`` and ``ik6_masked``: the same outputs, integer ones converted); a public
+function without one would be the generated NumPy function itself, run with the compiled
+functions in place of the NumPy ones it calls.
 
 Threads: ``$HYBRID8_THREADS`` = k > 1 splits batches of at least 2 x 16384 states into k
 contiguous chunks run on k threads (the C runs without the GIL); the results are the same
@@ -77,7 +78,7 @@ __all__ = ["CompilerError", "CompiledRobot", "load", "cache_folder", "compiler",
            "kinematics", "dynamics"]
 
 #: Must equal hybrid8.generator.batch.ABI_VERSION (checked against the library at load).
-ABI_VERSION = 1
+ABI_VERSION = 2
 #: The optimisation flags unless $HYBRID8_CFLAGS says otherwise: the library is built on the
 #: machine that runs it (the cache key includes the CPU), so it may use all of its vector unit;
 #: -O3 alone where the compiler refuses these. No SLP vectorisation: GCC 12 forms fused
@@ -418,17 +419,25 @@ def _entry_point(cfunction, entry: dict, numpy_function=None):
     """The NumPy-compatible Python function of one batch entry point (signature metadata from
     :func:`hybrid8.generator.batch.batch_signatures`)."""
     import inspect
-    inputs = [(name, int(size), bool(optional)) for name, size, optional in entry["inputs"]]
+    inputs = [(name, int(size), bool(optional)) for name, size, optional, _ in entry["inputs"]]
+    matrices = {name: tuple(shape) for name, _, _, shape in entry["inputs"] if len(shape) > 1}
+    scalars = [(name, default) for name, default in entry.get("scalars", [])]
     ints = list(entry["int_inputs"])
-    outputs = [(name, tuple(shape), math.prod(shape)) for name, shape in entry["outputs"]]
+    # (name, shape, size, C element type, the dtype NumPy returns it as)
+    outputs = [(name, tuple(shape), math.prod(shape),
+                np.float64 if dtype == "real" else np.intc,
+                {"real": None, "int": np.int64, "bool": bool}[dtype])
+               for name, shape, dtype, _ in entry["outputs"]]
     with_status = bool(entry["status"])
     order = ([k for k, item in enumerate(inputs) if not item[2]], [k for k, item in enumerate(inputs) if item[2]])
-    names = [inputs[k][0] for k in order[0]] + ints + [inputs[k][0] for k in order[1]]
-    defaults = {name: 1 for name in ints} | {inputs[k][0]: None for k in order[1]}
+    names = ([inputs[k][0] for k in order[0]] + ints + [name for name, _ in scalars]
+             + [inputs[k][0] for k in order[1]])
+    defaults = ({name: 1 for name in ints} | {inputs[k][0]: None for k in order[1]}
+                | {name: default for name, default in scalars})
     position = {name: k for k, name in enumerate(names)}
     function_name = entry["name"]
     argtypes = [ctypes.c_ssize_t] + [ctypes.c_void_p, ctypes.c_ssize_t, ctypes.c_ssize_t] * len(inputs)
-    argtypes += [ctypes.c_void_p, ctypes.c_ssize_t] * len(ints)
+    argtypes += [ctypes.c_void_p, ctypes.c_ssize_t] * (len(scalars) + len(ints))
     argtypes += [ctypes.c_void_p] * (len(outputs) + 1)
     cfunction.argtypes = argtypes
     cfunction.restype = None
@@ -438,9 +447,13 @@ def _entry_point(cfunction, entry: dict, numpy_function=None):
     for k in range(len(inputs)):
         layout += [("strided", 2 + 3 * k, 8), None, None]
     base = 1 + 3 * len(inputs)
+    for k in range(len(scalars)):
+        layout += [("strided", base + 2 * k + 1, 8), None]
+    base += 2 * len(scalars)
     for k in range(len(ints)):
         layout += [("strided", base + 2 * k + 1, np.dtype(np.intc).itemsize), None]
-    layout += [("fixed", 8 * size) for _, _, size in outputs] + [("fixed", 1)]
+    layout += [("fixed", np.dtype(ctype).itemsize * size) for _, _, size, ctype, _ in outputs]
+    layout += [("fixed", 1)]
 
     def refuse(args, kwargs):
         """Arguments the fast path does not take: the NumPy function raises its own error
@@ -480,10 +493,25 @@ def _entry_point(cfunction, entry: dict, numpy_function=None):
                 if value.dtype.kind not in "fiu":
                     return refuse(args, kwargs)
                 value = value.astype(np.float64, copy=False)
+            shape = matrices.get(name)
+            if shape and value.shape[max(value.ndim - len(shape), 0):] == shape:
+                value = value.reshape(value.shape[:value.ndim - len(shape)] + (size,))
             if value.ndim == 0 or value.shape[-1] != size:
                 return refuse(args, kwargs)
             arrays.append(value)
-        shapes = [a.shape[:-1] for a in arrays if a is not None]
+        reals = []
+        for name, _ in scalars:
+            value = values[position[name]]
+            if isinstance(value, np.ma.MaskedArray):
+                return refuse(args, kwargs)
+            try:
+                value = np.asarray(value)
+            except ValueError:
+                return refuse(args, kwargs)
+            if value.dtype.kind not in "fiu":
+                return refuse(args, kwargs)
+            reals.append(value.astype(np.float64, copy=False))
+        shapes = [a.shape[:-1] for a in arrays if a is not None] + [a.shape for a in reals]
         batch = shapes[0]
         if any(shape != batch for shape in shapes):
             try:
@@ -500,6 +528,15 @@ def _entry_point(cfunction, entry: dict, numpy_function=None):
             rows = _rows(array, batch, n, size)
             keep.append(rows)
             call += [_pointer(rows), rows.strides[0] // 8, rows.strides[1] // 8]
+        for value in reals:
+            try:
+                value = np.broadcast_to(value, batch).reshape(n)
+            except ValueError:
+                return refuse(args, kwargs)
+            if n and (value.strides[0] % 8 or _pointer(value) % 8):
+                value = np.ascontiguousarray(value)
+            keep.append(value)
+            call += [_pointer(value), value.strides[0] // 8 if n else 0]
         for name in ints:
             mode = values[position[name]]
             if type(mode) is int and mode in _MODES:          # the common scalar case
@@ -517,12 +554,14 @@ def _entry_point(cfunction, entry: dict, numpy_function=None):
                 return refuse(args, kwargs)
             keep.append(code)
             call += [_pointer(code), code.strides[0] // code.itemsize if n else 0]
-        results = [np.empty((n, size)) for _, _, size in outputs]
+        results = [np.empty((n, size), dtype=ctype) for _, _, size, ctype, _ in outputs]
         status = np.empty(n, dtype=np.int8)
         call += [_pointer(r) for r in results] + [_pointer(status)]
         if n:
             _run(cfunction, call, n, layout)
-        shaped = [r.reshape(batch + shape) for r, (_, shape, _) in zip(results, outputs)]
+        shaped = [r.reshape(batch + shape) if dtype is None else
+                  r.reshape(batch + shape).astype(dtype)
+                  for r, (_, shape, _, _, dtype) in zip(results, outputs)]
         if with_status:
             return (*shaped, status.reshape(batch))
         return shaped[0] if len(shaped) == 1 else tuple(shaped)

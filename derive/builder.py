@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .program import Check, CosSin, Let, Normalize, Output, Require, Sqrt
+from .program import Call, Check, CosSin, Count, Let, Normalize, Output, Require, Sqrt
 
 __all__ = ["Builder", "trivial"]
 
@@ -109,6 +109,18 @@ class Builder:
         self.steps.append(CosSin(full, tuple(angles), tuple(cos), tuple(sin)))
         return cos, sin
 
+    def minimum(self, name: str, values) -> sp.Expr:
+        """The smallest of ``values`` as comparisons, printed alike in C (``?:``) and NumPy
+        (``np.where``): ``{name}{k} = values[k] if values[k] <= {name}{k+1} else {name}{k+1}``
+        from the last value back (the earlier of equal values; a NaN compares false, so a
+        NaN is passed over unless it is the last); returns ``{name}0``."""
+        values = [sp.sympify(v) for v in values]
+        smallest = values[-1]
+        for k in range(len(values) - 2, -1, -1):
+            smallest = self.let(f"{name}{k}", sp.Piecewise((values[k], sp.Le(values[k], smallest)),
+                                                           (smallest, True)))
+        return smallest
+
     def sqrt(self, name: str, arg, scale, status: str = "UNREACHABLE") -> sp.Symbol:
         """A checked square root (:class:`Sqrt`): fails ``status`` where ``arg`` is below
         ``-SQRT_TOL * scale``; returns the symbol."""
@@ -134,7 +146,38 @@ class Builder:
         """Fail ``status`` unless the SymPy relational ``condition`` holds."""
         self.steps.append(Check(condition, status))
 
-    def output(self, array: str, values, start: int = 0) -> None:
-        """Output steps: element ``start + k`` of ``array`` is ``values[k]`` (flat order)."""
-        for k, value in enumerate(list(values)):
-            self.steps.append(Output(array, start + k, sp.sympify(value)))
+    def output(self, array: str, values, start: int = 0, early: bool = False,
+               when=None) -> None:
+        """Output steps: element ``start + k`` of ``array`` is ``values[k]`` (flat order);
+        ``early`` and ``when`` (one condition, or one per value) as :class:`Output`."""
+        values = list(values)
+        conditions = when if isinstance(when, (list, tuple)) else [when] * len(values)
+        for k, (value, condition) in enumerate(zip(values, conditions)):
+            self.steps.append(Output(array, start + k, sp.sympify(value), early, condition))
+
+    # --- composition ----------------------------------------------------------------------
+
+    def call(self, name: str, program, **inputs) -> dict[str, list[sp.Symbol]]:
+        """A :class:`Call` of ``program`` on ``inputs`` (input name -> its flat expressions, a
+        scalar input one expression or a list of one); returns output name -> the (size,)
+        symbols ``{prefix}{name}_{output}_{k}`` bound to its elements."""
+        missing = [a.name for a in program.inputs if a.name not in inputs]
+        if missing or set(inputs) - {a.name for a in program.inputs}:
+            raise ValueError(f"call {name}: {program.name} takes {[a.name for a in program.inputs]}")
+        flat = []
+        for array in program.inputs:
+            value = inputs[array.name]
+            values = list(value) if isinstance(value, (list, tuple, sp.MatrixBase)) else [value]
+            if len(values) != array.size:
+                raise ValueError(f"call {name}: {array.name} needs {array.size} values")
+            flat.extend(sp.sympify(v) for v in values)
+        full = f"{self.prefix}{name}"
+        outputs = {a.name: [sp.Symbol(f"{full}_{a.name}_{k}", real=True) for k in range(a.size)]
+                   for a in program.outputs}
+        self.steps.append(Call(full, program, tuple(flat),
+                               tuple(s for a in program.outputs for s in outputs[a.name])))
+        return outputs
+
+    def count(self, expr, doc: str) -> None:
+        """The C function's return value on success (:class:`Count`)."""
+        self.steps.append(Count(sp.sympify(expr), doc))

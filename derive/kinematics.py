@@ -9,6 +9,7 @@ import sympy as sp
 
 from .parallel import ParallelRobot
 from .builder import Builder
+from .ik6 import compacting_programs, ik6_program, serial_ik6_program
 from .program import Array, Output, Program, SharedSteps
 from .robot import Robot
 from .serial import SerialArm
@@ -205,15 +206,18 @@ def ik5_program(par: ParallelRobot, arm: SerialArm, L0) -> Program:
 
 
 def kinematics_programs(robot: Robot) -> list[Program]:
-    """(12,) programs: serial FK, Jacobian, singularity, IK (5-D, with frames, 6-D candidates),
-    parallel FK, IK, Jacobian, hybrid FK, hybrid 5-D IK."""
+    """(16,) programs: serial FK, Jacobian, singularity, IK (5-D, with frames, 6-D candidates,
+    6-D solutions), parallel FK, IK, Jacobian, hybrid FK, hybrid 5-D and 6-D IK, and the C's
+    compacting 6-D conveniences (:func:`hybrid8.ik6.compacting_programs`)."""
     arm, par = arm_of(robot), parallel_of(robot)
     L0 = exact(robot.serial.L0)
+    branches, legs = serial_ik6_branches_program(arm), parallel_ik_program(par)
     return [serial_fk_program(arm), serial_jacobian_program(arm), serial_singularity_program(arm),
             serial_ik5_program(arm), serial_ik5_program(arm, with_frames=True),
-            serial_ik6_branches_program(arm),
-            parallel_fk_program(par), parallel_ik_program(par), parallel_jacobian_program(par),
-            fk_program(par, arm, L0), ik5_program(par, arm, L0)]
+            branches, serial_ik6_program(branches),
+            parallel_fk_program(par), legs, parallel_jacobian_program(par),
+            fk_program(par, arm, L0), ik5_program(par, arm, L0),
+            ik6_program(branches, legs, L0), *compacting_programs(branches, legs, L0)]
 
 
 def geometry_programs(robot: Robot) -> list[Program]:

@@ -12,7 +12,16 @@ Each step defines new scalar symbols from SymPy expressions of earlier ones:
   below a tiny threshold (the angle is then free: a singular configuration);
 - :class:`Require`: fail with ``status`` unless ``|expr| > tiny`` (a division that follows);
 - :class:`Check`: fail with ``status`` unless a condition holds (a result verified);
-- :class:`Output`: one element of an output array.
+- :class:`Output`: one element of an output array (``early``: written before the checks that
+  follow it, so also when one of them fails; ``when``: written only where a condition holds);
+- :class:`Call`: another program called on expressions, its outputs bound to symbols (its
+  failure is the caller's);
+- :class:`Count`: the integer the C function returns on success (e.g. the number of exact
+  solutions), instead of the constant ``Program.solutions``.
+
+Inside a program every value is real: integer and boolean output arrays (``Array.dtype``) are
+written through an explicit conversion, and the integer outputs of a called program are read
+back as reals. A scalar input (``Array`` of shape ``()``) is a real passed by value.
 
 Programs carry no numbers of their own beyond the folded geometry: the generator prints them as
 C or NumPy, after common-subexpression elimination. :func:`evaluate` runs a program on one
@@ -33,7 +42,7 @@ import sympy as sp
 from .status import STATUS, STATUS_MEANING, STATUS_TEXT
 
 __all__ = ["Array", "Step", "Let", "CosSin", "Sqrt", "Normalize", "Require", "Check", "Output",
-           "Program", "STATUS", "STATUS_MEANING", "STATUS_TEXT", "TOLERANCES", "Tolerance",
+           "Call", "Count", "Program", "DTYPES", "STATUS", "STATUS_MEANING", "STATUS_TEXT", "TOLERANCES", "Tolerance",
            "SQRT_TOLERANCE", "TINY", "IK6_TOLERANCE", "evaluate", "ProgramFailure", "SharedSteps",
            "tolerance_symbol"]
 
@@ -72,19 +81,44 @@ def tolerance_symbol(name: str) -> sp.Symbol:
     return sp.Symbol(name, positive=True)
 
 
+#: The element types of an array: (C type, the value a NumPy output holds where the function
+#: fails, the NumPy dtype it is returned as).
+DTYPES = {"real": ("real", "np.nan", None), "int": ("int", "-1", "np.int64"),
+          "bool": ("int", "0", "bool")}
+
+
 @dataclass(frozen=True)
 class Array:
-    """A named real array of the function's signature: ``shape`` and the flat, row-major list of
-    the SymPy symbols standing for its elements (inputs) or a placeholder (outputs)."""
+    """A named array of the function's signature: ``shape`` and the flat, row-major list of
+    the SymPy symbols standing for its elements (inputs) or a placeholder (outputs).
+
+    ``shape == ()``: a real scalar passed by value (inputs only; C ``real tol``), one symbol.
+    ``dtype``: "real", or for outputs "int" / "bool" (C ``int``; NumPy int64 / bool, -1 /
+    False where the function fails); the program computes them as reals (exact small
+    integers, 0 or 1). ``default``: the name of a tolerance of :data:`TOLERANCES` that a NumPy
+    caller gets when it omits this scalar input (C has no default arguments)."""
     name: str
     shape: tuple[int, ...]
     doc: str = ""
     flat: bool = True   # C: a flat row-major array (T[16]); False: a 2-D array (phi[8][3])
     optional: bool = False  # input: NULL / None means zeros; output: NULL skips it (C)
+    dtype: str = "real"
+    default: str | None = None
+
+    def __post_init__(self):
+        if self.dtype not in DTYPES:
+            raise ValueError(f"{self.name}: dtype {self.dtype!r} is not one of {list(DTYPES)}")
+        if self.default is not None and (self.shape != () or self.default not in TOLERANCES):
+            raise ValueError(f"{self.name}: a default must name a tolerance of a scalar input")
 
     @property
     def size(self) -> int:
         return math.prod(self.shape)
+
+    @property
+    def scalar(self) -> bool:
+        """A real passed by value (shape ``()``)."""
+        return self.shape == ()
 
     def symbols(self) -> list[sp.Symbol]:
         """(size,) real symbols named ``{name}_{k}`` for the flat index k."""
@@ -229,17 +263,87 @@ class Check(Step):
 
 @dataclass(frozen=True)
 class Output(Step):
-    """Element ``index`` (flat, row-major) of the output array ``array`` is ``expr``."""
+    """Element ``index`` (flat, row-major) of the output array ``array`` is ``expr``.
+
+    ``early``: written where the step stands, before the checks that follow it, so that it is
+    written also when one of them fails (other outputs come after every check);
+    ``when``: a condition (SymPy boolean): the element is written only where it holds (C:
+    untouched elsewhere; NumPy: the array's failure value there)."""
     array: str
     index: int
     expr: sp.Expr
+    early: bool = False
+    when: sp.Basic | None = None
+
+    @property
+    def expressions(self):
+        return (self.expr,) if self.when is None else (self.expr, self.when)
+
+    def rebuilt(self, expressions):
+        expr, *when = expressions
+        return Output(self.array, self.index, expr, self.early, when[0] if when else None)
+
+
+@dataclass(frozen=True, eq=False)
+class Call(Step):
+    """The program ``program`` called on ``inputs``, its outputs bound to ``outputs``.
+
+    name: names the call's locals (C: ``{name}_{array}``); inputs: one expression per element
+    of each input of ``program``, in its order (flat; a scalar input one); outputs: one real
+    symbol per element of each output of ``program``, in its order. Where ``program`` fails,
+    the caller fails with the same status. ``program`` must take no integer inputs."""
+    name: str
+    program: "Program"
+    inputs: tuple
+    outputs: tuple
+
+    def __post_init__(self):
+        if self.program.int_inputs or self.program.parameters:
+            raise ValueError(f"Call {self.name}: {self.program.name} takes integer inputs or "
+                             "run-time geometry")
+        if len(self.inputs) != sum(a.size for a in self.program.inputs):
+            raise ValueError(f"Call {self.name}: {len(self.inputs)} inputs for "
+                             f"{self.program.name}")
+        if len(self.outputs) != sum(a.size for a in self.program.outputs):
+            raise ValueError(f"Call {self.name}: {len(self.outputs)} outputs for "
+                             f"{self.program.name}")
+
+    @property
+    def expressions(self):
+        return tuple(self.inputs)
+
+    @property
+    def defines(self):
+        return tuple(self.outputs)
+
+    def rebuilt(self, expressions):
+        return Call(self.name, self.program, tuple(expressions), self.outputs)
+
+    def by_array(self, values) -> dict:
+        """``values`` (flat, one per input or output element) split by the callee's arrays:
+        name -> list; ``values`` is ``self.inputs`` or ``self.outputs``."""
+        arrays = self.program.inputs if values is self.inputs else self.program.outputs
+        out, start = {}, 0
+        for array in arrays:
+            out[array.name] = list(values[start:start + array.size])
+            start += array.size
+        return out
+
+
+@dataclass(frozen=True)
+class Count(Step):
+    """On success the C function returns the integer ``expr`` (e.g. the number of exact
+    solutions: a sum of 0/1 values) instead of ``Program.solutions``; ``doc`` says what it
+    counts (the header's "Returns ..."). The NumPy returns no count (status 0)."""
+    expr: sp.Expr
+    doc: str
 
     @property
     def expressions(self):
         return (self.expr,)
 
     def rebuilt(self, expressions):
-        return Output(self.array, self.index, *expressions)
+        return Count(*expressions, self.doc)
 
 
 @dataclass
@@ -262,6 +366,7 @@ class Program:
     check_outputs: bool = False   # fail OVERFLOW rather than return a non-finite result
     parameters: list[tuple[str, str]] = field(default_factory=list)  # runtime geometry (C)
     c_name: str | None = None     # the C function's name without prefix, if not ``name``
+    numpy: bool = True            # False: a C convenience only (no NumPy function)
 
     @property
     def c_function(self) -> str:
@@ -300,6 +405,8 @@ def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
     values: dict[sp.Symbol, float] = {tolerance_symbol(name): t.double
                                       for name, t in TOLERANCES.items()}
     for array in program.inputs:
+        if array.scalar and array.name not in inputs and array.default is not None:
+            inputs = {**inputs, array.name: TOLERANCES[array.default].double}
         flat = [float(v) for v in _flatten(inputs[array.name])]
         if len(flat) != array.size:
             raise ValueError(f"{array.name}: expected {array.size} numbers, got {len(flat)}")
@@ -340,16 +447,32 @@ def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
             if not abs(num(step.expr)) > TINY:
                 raise ProgramFailure(step.status)
         elif isinstance(step, Check):
-            args = sorted(step.condition.free_symbols, key=str)
-            if not bool(sp.lambdify(args, step.condition, "math")(*[values[a] for a in args])):
+            if not _holds(step.condition, values):
                 raise ProgramFailure(step.status)
         elif isinstance(step, Output):
-            outputs[step.array][step.index] = num(step.expr)
+            if step.when is None or _holds(step.when, values):
+                outputs[step.array][step.index] = num(step.expr)
+        elif isinstance(step, Call):
+            called = evaluate(step.program, **{name: [num(e) for e in exprs] for name, exprs
+                                               in step.by_array(step.inputs).items()})
+            flat = [v for array in step.program.outputs for v in called[array.name]]
+            values.update(zip(step.outputs, flat))
+        elif isinstance(step, Count):
+            num(step.expr)
         else:
             raise TypeError(f"{program.name}: unknown step {step!r}")
     if program.check_outputs and not all(math.isfinite(v) for a in outputs.values() for v in a):
         raise ProgramFailure("OVERFLOW")
     return outputs
+
+
+def _holds(condition, values) -> bool:
+    """Whether the SymPy boolean ``condition`` holds at ``values`` (NaN compares false)."""
+    condition = sp.sympify(condition)
+    if condition in (sp.true, sp.false):
+        return bool(condition)
+    args = sorted(condition.free_symbols, key=str)
+    return bool(sp.lambdify(args, condition, [_EVALUATION, "math"])(*[values[a] for a in args]))
 
 
 def _flatten(value):
@@ -427,7 +550,7 @@ class SharedSteps(list):
             super().append(step.rebuilt([self.resolve(a) for a in step.angles]))
         elif isinstance(step, Check):
             super().append(Check(self.resolve(step.condition), step.status))
-        elif isinstance(step, Output):
-            super().append(Output(step.array, step.index, self.resolve(step.expr)))
+        elif isinstance(step, (Output, Call, Count)):
+            super().append(step.rebuilt([self.resolve(e) for e in step.expressions]))
         else:
             super().append(step)

@@ -17,9 +17,11 @@ Each generated function ``{prefix}NAME`` gets ``{prefix}batch_NAME``::
 - an input array is read as ``x[i * x_row + k * x_col]`` for state i, element k (strides in
   elements: a NumPy view, a broadcast row (stride 0) or a non-contiguous slice is read in
   place); an optional input may be NULL (zeros, as in the scalar function);
+- a scalar real input (a tolerance) is ``tol[i * tol_row]``;
 - an integer input (the assembly mode) is ``mode[i * mode_row]``;
-- outputs are contiguous, state after state (``(n, size)`` row-major); where the scalar
-  function fails, the state's outputs are NaN, as in the generated NumPy;
+- outputs are contiguous, state after state (``(n, size)`` row-major; integer ones ``int``);
+  where the scalar function fails, the state's outputs are NaN (integers -1, booleans 0), as
+  in the generated NumPy, except an output that the function writes also on failure;
 - ``status[i]`` is 0 on success (an IK count counts as success), else the negative status.
 
 :func:`batch_signatures` gives the same metadata as plain data (JSON-able), for the ctypes
@@ -36,14 +38,15 @@ from __future__ import annotations
 
 import math
 
-from ..program import Check, Program, Require, Sqrt
+from ..program import DTYPES, TOLERANCES, Output, Program
 from ..robot import Robot
+from .printers import returns_status
 from .render import environment
 
 __all__ = ["ABI_VERSION", "batch_signatures", "render_batch", "returns_status", "c_function"]
 
 #: Changes whenever the calling convention of the batch entry points changes.
-ABI_VERSION = 1
+ABI_VERSION = 2
 
 TEMPLATE = "c/robot_batch.c.jinja"
 
@@ -54,33 +57,34 @@ def c_function(program: Program) -> str:
     return getattr(program, "c_function", None) or program.name
 
 
-def returns_status(program: Program) -> bool:
-    """Whether the generated NumPy function returns a ``status`` array: the program can fail
-    otherwise than on a non-finite input (a checked square root, a required non-zero, a
-    check, an integer input, or its outputs checked for overflow)."""
-    return (any(isinstance(step, (Sqrt, Require, Check)) for step in program.steps)
-            or bool(program.int_inputs) or program.check_outputs)
-
 
 def batch_signatures(groups: dict[str, list[Program]], prefix: str) -> dict:
     """The batch entry points as plain data: ``{"abi": ABI_VERSION, "prefix": prefix,
     "functions": [...]}``, one entry per program (runtime-geometry programs excluded), each
-    ``{"module", "name" (NumPy), "c_name", "symbol", "inputs": [[name, size, optional]],
-    "int_inputs": [name], "outputs": [[name, shape]], "status": bool}`` in the order of the C
-    arguments."""
+    ``{"module", "name" (NumPy), "c_name", "symbol", "inputs": [[name, size, optional, shape]],
+    "scalars": [[name, default value or None]], "int_inputs": [name], "outputs": [[name,
+    shape, dtype, early]], "status": bool}`` in the order of the C arguments (arrays, scalars,
+    integers, outputs); ``order`` lists the real inputs as the scalar function takes them.
+    C conveniences without a NumPy function (``Program.numpy`` false) get none."""
     functions = []
     for module, programs in groups.items():
         for program in programs:
-            if program.parameters:
+            if program.parameters or not program.numpy:
                 continue
+            early = {s.array for s in program.steps if isinstance(s, Output) and s.early}
             functions.append({
                 "module": module,
                 "name": program.name,
                 "c_name": c_function(program),
                 "symbol": f"{prefix}batch_{c_function(program)}",
-                "inputs": [[a.name, a.size, a.optional] for a in program.inputs],
+                "inputs": [[a.name, a.size, a.optional, list(a.shape)] for a in program.inputs
+                           if not a.scalar],
+                "scalars": [[a.name, TOLERANCES[a.default].double if a.default else None]
+                            for a in program.inputs if a.scalar],
+                "order": [a.name for a in program.inputs],
                 "int_inputs": list(program.int_inputs),
-                "outputs": [[a.name, list(a.shape)] for a in program.outputs],
+                "outputs": [[a.name, list(a.shape), a.dtype, a.name in early]
+                            for a in program.outputs],
                 "status": returns_status(program),
             })
     return {"abi": ABI_VERSION, "prefix": prefix, "functions": functions}
@@ -91,8 +95,8 @@ def _function(entry: dict, prefix: str) -> dict:
     real = f"{prefix}real"
     params = ["ptrdiff_t n"]
     lines = []
-    arguments = []
-    for name, size, optional in entry["inputs"]:
+    arguments = {}
+    for name, size, optional, _ in entry["inputs"]:
         params.append(f"const {real} *{name}, ptrdiff_t {name}_row, ptrdiff_t {name}_col")
         gather = (f"if ({name}_col != 1) {{ for (k = 0; k < {size}; ++k) {name}_buffer[k] = "
                   f"{name}_i[k * {name}_col]; {name}_i = {name}_buffer; }}")
@@ -103,22 +107,32 @@ def _function(entry: dict, prefix: str) -> dict:
         else:
             lines.append(f"const {real} *{name}_i = {name} + i * {name}_row;")
             lines.append(gather)
-        arguments.append(f"{name}_i")
+        arguments[name] = f"{name}_i"
+    for name, _ in entry["scalars"]:
+        params.append(f"const {real} *{name}, ptrdiff_t {name}_row")
+        arguments[name] = f"{name}[i * {name}_row]"
+    ordered = [arguments[name] for name in entry["order"]]
     for name in entry["int_inputs"]:
         params.append(f"const int *{name}, ptrdiff_t {name}_row")
-        arguments.append(f"{name}[i * {name}_row]")
+        ordered.append(f"{name}[i * {name}_row]")
     fill = []
-    for name, shape in entry["outputs"]:
+    for name, shape, dtype, early in entry["outputs"]:
         size = math.prod(shape)
-        params.append(f"{real} *{name}")
+        ctype, value = ((real, f"({real})NAN") if DTYPES[dtype][0] == "real"
+                        else ("int", DTYPES[dtype][1]))
+        params.append(f"{ctype} *{name}")
         row = f"{name} + i * {size}"
         # shape: [size] for a flat C parameter (T[16]), the dimensions for a nested one
         # (phi[8][3] takes a pointer to rows of 3)
         inner = "".join(f"[{d}]" for d in shape[1:])
-        arguments.append(row if len(shape) == 1 else f"({real} (*){inner})({row})")
-        fill.append(f"for (k = 0; k < {size}; ++k) {name}[i * {size} + k] = ({real})NAN;")
+        ordered.append(row if len(shape) <= 1 else f"({ctype} (*){inner})({row})")
+        statement = f"for (k = 0; k < {size}; ++k) {name}[i * {size} + k] = {value};"
+        if early:            # written by the function also where it fails: filled before
+            lines.append(statement)
+        else:
+            fill.append(statement)
     params.append("signed char *status")
-    lines.append(f"const int result = {prefix}{entry['c_name']}({', '.join(arguments)});")
+    lines.append(f"const int result = {prefix}{entry['c_name']}({', '.join(ordered)});")
     lines.append("if (result < 0) {")
     lines.extend(f"    {line}" for line in fill)
     lines.append("    status[i] = (signed char)result;")
@@ -142,7 +156,9 @@ def render_batch(robot: Robot, groups: dict[str, list[Program]]) -> tuple[str, d
         # A nested C parameter (phi[8][3]) takes a pointer to rows; a flat one (T[16]) a pointer.
         entry_c = dict(entry)
         entry_c["outputs"] = [[a.name, list(a.shape) if (not a.flat and len(a.shape) >= 2)
-                               else [a.size]] for a in program.outputs]
+                               else [a.size], dtype, early]
+                              for a, (_, _, dtype, early) in zip(program.outputs,
+                                                                 entry["outputs"])]
         functions.append(_function(entry_c, prefix))
     text = environment().get_template(TEMPLATE).render(
         banner=[

@@ -3,7 +3,7 @@ order of emission, and the operation count.
 
 :func:`lower` takes a :class:`hybrid8.program.Program` and returns its steps after CSE, in the
 order a printer emits them: the same typed steps of :mod:`hybrid8.program` (``Let``,
-``CosSin``, ``Sqrt``, ``Normalize``, ``Require``, ``Check``, ``Output``) with reduced
+``CosSin``, ``Sqrt``, ``Normalize``, ``Require``, ``Check``, ``Output``, ``Call``, ``Count``) with reduced
 expressions, and a ``Let`` for each CSE temporary (``t0``, ``t1``, ...).
 
 - Numeric subexpressions that are not rational (``sqrt(3)``, ``cos(pi/6)``, ``pi``) are folded
@@ -11,9 +11,10 @@ expressions, and a ``Let`` for each CSE temporary (``t0``, ``t1``, ...).
   rounded once, never counted as a call.
 - CSE temporaries are emitted on demand, just before the first step that needs them, so a
   temporary that depends on a checked square root comes after its check, and every check comes
-  before the outputs (outputs are written only once nothing can fail any more).
-- Steps whose results nothing uses are dropped (:func:`live`); a ``CosSin`` keeps only the
-  angles whose cos or sin is used.
+  before the outputs (outputs are written only once nothing can fail any more), except an
+  ``early`` output, which stays where the derivation put it.
+- Steps whose results nothing uses are dropped (:func:`live`; a ``Call`` stays, it may fail);
+  a ``CosSin`` keeps only the angles whose cos or sin is used.
 """
 from __future__ import annotations
 
@@ -21,7 +22,8 @@ from collections import Counter
 
 import sympy as sp
 
-from ..program import Check, CosSin, Let, Normalize, Output, Program, Require, Sqrt, Step
+from ..program import (Call, Check, CosSin, Count, Let, Normalize, Output, Program, Require,
+                       Sqrt, Step)
 
 __all__ = ["lower", "live", "fold_constants", "count_operations", "operation_cost",
            "CSE_OPTIMIZATIONS"]
@@ -67,7 +69,7 @@ def _folded(number):
 def lower(program: Program, temp_prefix: str = "t", cse: bool = True) -> list[Step]:
     """The program's steps after constant folding and CSE, in emission order (see the module
     docstring). ``cse=False`` skips the elimination (for operation counts before CSE)."""
-    steps = sorted(program.steps, key=lambda s: isinstance(s, Output))  # stable: outputs last
+    steps = sorted(program.steps, key=_last)  # stable: outputs last (early ones stay in place)
     exprs = []
     for step in steps:
         exprs.extend(fold_constants(e) for e in step.expressions)
@@ -101,6 +103,10 @@ def lower(program: Program, temp_prefix: str = "t", cse: bool = True) -> list[St
     return live(lowered)
 
 
+def _last(step) -> bool:
+    return isinstance(step, Output) and not step.early
+
+
 def _offsets(steps):
     start = 0
     for step in steps:
@@ -122,7 +128,8 @@ def live(steps: list[Step]) -> list[Step]:
             if len(keep) < len(step.angles):
                 step = CosSin(step.name, tuple(step.angles[k] for k in keep),
                               tuple(step.cos[k] for k in keep), tuple(step.sin[k] for k in keep))
-        elif step.defines and not any(symbol in used for symbol in step.defines):
+        elif (step.defines and not isinstance(step, Call)      # a call may fail: kept
+              and not any(symbol in used for symbol in step.defines)):
             continue
         kept.append(step)
         for expr in step.expressions:
@@ -173,8 +180,9 @@ def _count(expr, tally: Counter) -> None:
 def count_operations(steps: list[Step]) -> Counter:
     """Multiplications, additions, divisions and function calls of lowered steps (``Counter``
     with keys mul, add, div, call). A checked square root counts its call, a normalisation the
-    2 mul, 1 add, 2 div and 1 call it prints to, a CosSin one cos and one sin call per angle;
-    the comparisons of checks are not counted."""
+    2 mul, 1 add, 2 div and 1 call it prints to, a CosSin one cos and one sin call per angle,
+    a Call one call (plus its input expressions; the callee's operations are counted with the
+    callee); the comparisons of checks are not counted."""
     tally: Counter = Counter(mul=0, add=0, div=0, call=0)
     for step in steps:
         if isinstance(step, Let):
@@ -190,10 +198,14 @@ def count_operations(steps: list[Step]) -> Counter:
             _count(step.x, tally)
             _count(step.y, tally)
             tally.update(mul=2, add=1, div=2, call=1)
-        elif isinstance(step, (Require, Check)):
+        elif isinstance(step, (Require, Check, Count)):
             _count(step.expressions[0], tally)
         elif isinstance(step, Output):
             _count(step.expr, tally)
+        elif isinstance(step, Call):
+            for expr in step.inputs:
+                _count(expr, tally)
+            tally["call"] += 1          # the callee's own count is its function's
         else:
             raise TypeError(f"unknown step {step!r}")
     return tally

@@ -17,10 +17,12 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.pycode import PythonCodePrinter
 
-from ..program import TOLERANCES, Check, CosSin, Let, Normalize, Output, Require, Sqrt
+from ..program import (DTYPES, TOLERANCES, Call, Check, CosSin, Count, Let, Normalize, Output,
+                       Require, Sqrt)
 
 __all__ = ["CPrinter", "NumPyPrinter", "c_lines", "numpy_lines", "numpy_overflow_lines",
-           "float_literal", "wrap", "c_cos_sin_names", "input_slice", "LINE_WIDTH"]
+           "float_literal", "wrap", "c_cos_sin_names", "c_call_names", "numpy_call_names",
+           "input_slice", "returns_status", "LINE_WIDTH"]
 
 #: Longest line of any generated file.
 LINE_WIDTH = 100
@@ -114,10 +116,13 @@ class CPrinter(_PowerMixin, C99CodePrinter):
         return f"{self.macro}R({float_literal(value)})"
 
     def _print_Piecewise(self, expr):
-        (value, condition), (otherwise, default) = expr.args
+        *pieces, (otherwise, default) = expr.args
         if default is not sp.true:
             raise ValueError(f"unsupported Piecewise {expr}")
-        return f"(({self._print(condition)}) ? ({self._print(value)}) : ({self._print(otherwise)}))"
+        text = f"({self._print(otherwise)})"
+        for value, condition in reversed(pieces):
+            text = f"(({self._print(condition)}) ? ({self._print(value)}) : {text})"
+        return text
 
 
 class NumPyPrinter(_PowerMixin, PythonCodePrinter):
@@ -137,11 +142,13 @@ class NumPyPrinter(_PowerMixin, PythonCodePrinter):
         return float_literal(value)
 
     def _print_Piecewise(self, expr):
-        (value, condition), (otherwise, default) = expr.args
+        *pieces, (otherwise, default) = expr.args
         if default is not sp.true:
             raise ValueError(f"unsupported Piecewise {expr}")
-        return (f"np.where({self._print(condition)}, {self._print(value)}, "
-                f"{self._print(otherwise)})")
+        text = self._print(otherwise)
+        for value, condition in reversed(pieces):
+            text = f"np.where({self._print(condition)}, {self._print(value)}, {text})"
+        return text
 
 
 # --- wrapping ----------------------------------------------------------------------------
@@ -226,16 +233,74 @@ def c_cos_sin_names(step: CosSin) -> dict[str, str]:
     return names
 
 
+def c_call_names(step: Call, real: str) -> dict[str, str]:
+    """The C names of a Call step's output symbols: elements of the local arrays
+    ``{name}_{array}`` (integer ones read as ``real``; printer renames)."""
+    names = {}
+    for array in step.program.outputs:
+        for k, symbol in enumerate(step.by_array(step.outputs)[array.name]):
+            element = _element(array.shape, f"{step.name}_{array.name}", k, array.flat)
+            names[symbol.name] = (element if DTYPES[array.dtype][0] == "real"
+                                  else f"(({real}){element})")
+    return names
+
+
+def numpy_call_names(step: Call) -> dict[str, str]:
+    """The NumPy names of a Call step's output symbols: ``{name}_{array}[..., k]`` of the
+    callee's results, flattened to (..., size)."""
+    return {symbol.name: f"{step.name}_{array.name}[..., {k}]"
+            for array in step.program.outputs
+            for k, symbol in enumerate(step.by_array(step.outputs)[array.name])}
+
+
+def returns_status(program) -> bool:
+    """Whether the generated NumPy function returns a ``status`` array: the program can fail
+    otherwise than on a non-finite input (a checked square root, a required non-zero, a
+    check, a call, an integer input, or its outputs checked for overflow)."""
+    return (any(isinstance(step, (Sqrt, Require, Check, Call)) for step in program.steps)
+            or bool(program.int_inputs) or program.check_outputs)
+
+
+def _c_call(step: Call, p, real: str, prefix: str, inputs: dict) -> list[str]:
+    """The lines of a Call: the callee's output arrays as locals, its array inputs passed as
+    the caller's input array itself or gathered into a local, the call, its failure returned."""
+    lines, arguments = [], []
+    values = step.by_array(step.inputs)
+    for array in step.program.inputs:
+        exprs = values[array.name]
+        if array.scalar:
+            arguments.append(p(exprs[0]))
+            continue
+        source = input_slice(exprs, inputs) if len(exprs) == array.size else None
+        if source is None:
+            source = f"{step.name}_{array.name}"
+            lines.append(f"const {real} {source}[{array.size}] = "
+                         f"{{{', '.join(p(e) for e in exprs)}}};")
+        arguments.append(source)
+    for array in step.program.outputs:
+        ctype = real if DTYPES[array.dtype][0] == "real" else "int"
+        dims = (f"[{array.size}]" if array.flat or len(array.shape) == 1
+                else "".join(f"[{n}]" for n in array.shape))
+        lines.append(f"{ctype} {step.name}_{array.name}{dims};")
+        arguments.append(f"{step.name}_{array.name}")
+    callee = f"{prefix}{step.program.c_function}"
+    lines.append(f"const int {step.name}_status = {callee}({', '.join(arguments)});")
+    lines.append(f"if ({step.name}_status < 0) return {step.name}_status;")
+    return lines
+
+
 def c_lines(steps, printer: CPrinter, outputs: dict, status_names: dict, real: str,
             check_outputs: bool = False, inputs: dict | None = None) -> list[str]:
     """C statements (unwrapped, unindented) for lowered ``steps``.
 
-    outputs: name -> (shape, flat, optional); status_names: status -> C macro; real: the real
-    type's name; check_outputs: compute the outputs into locals, return OVERFLOW if any is not
-    finite, and only then write them; inputs: name -> (size, optional) of the input arrays,
-    so that a CosSin of consecutive elements of a required input passes the array itself to
-    the vector kernel ``{prefix}sincos_n`` (else the angles are gathered into a local array).
-    The printer's renames must already hold :func:`c_cos_sin_names` of every CosSin."""
+    outputs: name -> :class:`hybrid8.program.Array`; status_names: status -> C macro; real:
+    the real type's name; check_outputs: compute the outputs into locals, return OVERFLOW if
+    any is not finite, and only then write them; inputs: name -> (size, optional) of the input
+    arrays, so that a CosSin of consecutive elements of a required input passes the array
+    itself to the vector kernel ``{prefix}sincos_n`` (else the angles are gathered into a
+    local array), and a Call the array itself. A Count becomes ``const int count``, which
+    the function returns. The printer's renames must already hold :func:`c_cos_sin_names` of
+    every CosSin and :func:`c_call_names` of every Call."""
     inputs = inputs or {}
     macro = printer.macro
     prefix = macro.lower()
@@ -277,15 +342,26 @@ def c_lines(steps, printer: CPrinter, outputs: dict, status_names: dict, real: s
         elif isinstance(step, Check):
             lines.append(f"if (!({p(step.condition)})) return {status_names[step.status]};")
         elif isinstance(step, Output):
-            shape, flat, optional = outputs[step.array]
-            target = _element(shape, step.array, step.index, flat)
-            guard = f"if ({step.array} != NULL) " if optional else ""
+            array = outputs[step.array]
+            target = _element(array.shape, step.array, step.index, array.flat)
+            tests = ([f"{step.array} != NULL"] if array.optional else []) + (
+                [p(step.when)] if step.when is not None else [])
+            guard = f"if ({' && '.join(tests)}) " if tests else ""
+            value = p(step.expr)
+            if DTYPES[array.dtype][0] == "int":
+                value = f"(int)({value})"
             if check_outputs:
+                if step.early or step.when is not None or array.dtype != "real":
+                    raise ValueError(f"{step.array}: checked outputs are plain real outputs")
                 local = f"out_{step.array}_{step.index}"
-                lines.append(f"const {real} {local} = {p(step.expr)};")
+                lines.append(f"const {real} {local} = {value};")
                 pending.append((f"{guard}{target}", local))
             else:
-                lines.append(f"{guard}{target} = {p(step.expr)};")
+                lines.append(f"{guard}{target} = {value};")
+        elif isinstance(step, Call):
+            lines.extend(_c_call(step, p, real, prefix, inputs))
+        elif isinstance(step, Count):
+            lines.append(f"const int count = (int)({p(step.expr)});")
         else:
             raise TypeError(f"unknown step {step!r}")
     if pending:
@@ -311,10 +387,38 @@ def input_slice(angles, inputs: dict) -> str | None:
     return array if k0 == 0 else f"{array} + {k0}"
 
 
+def _numpy_call(step: Call, p) -> list[str]:
+    """The lines of a Call: the callee's NumPy function on the stacked input columns, its
+    status merged (first failure wins), its outputs flattened to (..., size)."""
+    values = step.by_array(step.inputs)
+    lines, arguments = [], []
+    for array in step.program.inputs:
+        if array.scalar:
+            arguments.append(p(values[array.name][0]))
+            continue
+        arguments.append(f"{step.name}_{array.name}")
+        lines.append(f"{step.name}_{array.name} = np.stack(np.broadcast_arrays("
+                     f"{', '.join(p(e) for e in values[array.name])}), axis=-1)")
+    names = [f"{step.name}_{a.name}" for a in step.program.outputs]
+    fails = returns_status(step.program)
+    results = names + ([f"{step.name}_status"] if fails else [])
+    lines.append(f"({', '.join(results)},) = {step.program.name}({', '.join(arguments)})")
+    if fails:
+        lines.append(f"np.copyto(status, {step.name}_status, where=status == OK)")
+    for array, name in zip(step.program.outputs, names):
+        if len(array.shape) > 1:
+            lines.append(f"{name} = {name}.reshape({name}.shape[:{name}.ndim - "
+                         f"{len(array.shape)}] + ({array.size},))")
+    return lines
+
+
 def numpy_lines(steps, printer: NumPyPrinter, outputs: dict) -> list[str]:
     """Python statements (unwrapped, unindented) for lowered ``steps``: arrays over the batch,
     ``status`` updated in place (first failure wins), outputs written into preallocated
-    ``(batch..., size)`` arrays. ``outputs``: name -> (shape, flat, optional)."""
+    ``(batch..., size)`` arrays (integer ones as reals: the template converts them).
+    ``outputs``: name -> :class:`hybrid8.program.Array`. An early output holds its failure
+    value where the status has failed already; a Count prints nothing (NumPy returns no
+    count). The printer's renames must hold :func:`numpy_call_names` of every Call."""
     p = printer._print
     lines = []
     for step in steps:
@@ -337,7 +441,17 @@ def numpy_lines(steps, printer: NumPyPrinter, outputs: dict) -> list[str]:
         elif isinstance(step, Check):
             lines.append(f"_fail(status, ~({p(step.condition)}), {step.status})")
         elif isinstance(step, Output):
-            lines.append(f"{step.array}[..., {step.index}] = {p(step.expr)}")
+            fill = DTYPES[outputs[step.array].dtype][1]
+            value = p(step.expr)
+            if step.when is not None:
+                value = f"np.where({p(step.when)}, {value}, {fill})"
+            if step.early:
+                value = f"np.where(status == OK, {value}, {fill})"
+            lines.append(f"{step.array}[..., {step.index}] = {value}")
+        elif isinstance(step, Call):
+            lines.extend(_numpy_call(step, p))
+        elif isinstance(step, Count):
+            continue
         else:
             raise TypeError(f"unknown step {step!r}")
     return lines

@@ -17,12 +17,13 @@ import sympy as sp
 
 from ..kinematics import GEOMETRY
 from ..robot_schema import key_of
-from ..program import (STATUS, STATUS_MEANING, TOLERANCES, Check, CosSin, Program, Require,
-                       Sqrt)
+from ..program import (DTYPES, STATUS, STATUS_MEANING, TOLERANCES, Call, Check, CosSin, Count,
+                       Program, Require, Sqrt)
 from ..robot import Robot
 from .emit import count_operations, lower
-from .printers import (LINE_WIDTH, CPrinter, NumPyPrinter, input_slice, c_cos_sin_names,
-                       c_lines, float_literal, numpy_lines, numpy_overflow_lines, wrap)
+from .printers import (LINE_WIDTH, CPrinter, NumPyPrinter, c_call_names, c_cos_sin_names,
+                       c_lines, float_literal, input_slice, numpy_call_names, numpy_lines,
+                       numpy_overflow_lines, returns_status, wrap)
 
 __all__ = ["GeneratedTree", "render_tree", "render_printed", "print_program", "environment"]
 
@@ -96,20 +97,32 @@ def _c_signature(name: str, params: list[str]) -> str:
     return "\n".join(lines)
 
 
-def _ops_text(ops) -> str:
-    return f"{ops['mul']} mul, {ops['add']} add, {ops['div']} div, {ops['call']} calls"
+def _ops_text(ops, lowered=()) -> str:
+    """The operation count, and the functions called (whose operations are their own)."""
+    callees = sorted({step.program.name for step in lowered if isinstance(step, Call)})
+    return (f"{ops['mul']} mul, {ops['add']} add, {ops['div']} div, {ops['call']} calls"
+            + (f" (+ {', '.join(callees)})" if callees else ""))
 
 
 def _failures(program: Program, lowered) -> list[str]:
-    """The statuses the function can fail with, in the order the code checks them."""
+    """The statuses the function can fail with, in the order the code checks them (a call's
+    own in its place)."""
     failures = ["NONFINITE"] + (["BAD_ARGUMENT"] if program.int_inputs or program.parameters
                                 else [])
     for step in lowered:
-        if isinstance(step, (Sqrt, Require, Check)) and step.status not in failures:
-            failures.append(step.status)
-    if program.check_outputs:
+        found = ([step.status] if isinstance(step, (Sqrt, Require, Check)) else
+                 _failures(step.program, step.program.steps) if isinstance(step, Call) else [])
+        failures.extend(status for status in found if status not in failures)
+    if program.check_outputs and "OVERFLOW" not in failures:
         failures.append("OVERFLOW")
     return failures
+
+
+def _shape_text(array) -> str:
+    """The shape an array has in the signature's documentation."""
+    if array.scalar:
+        return "scalar"
+    return "x".join(map(str, array.shape))
 
 
 def _c_function(program: Program, lowered, prefix: str) -> dict:
@@ -119,31 +132,41 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
     name = f"{prefix}{program.c_function}"
     rename = {n: f"{n}_real" for n in program.int_inputs}
     rename.update({n: f"geometry_{n}" for n, _ in program.parameters})
+    rename.update({f"{a.name}_0": a.name for a in program.inputs if a.scalar})
     for step in lowered:
         if isinstance(step, CosSin):
             rename.update(c_cos_sin_names(step))
+        elif isinstance(step, Call):
+            rename.update(c_call_names(step, real))
     printer = CPrinter(rename, macro)
     status_names = {k: f"{macro}E_{k}" for k in STATUS if k != "OK"}
     params = [f"const {prefix}geometry *geometry"] if program.parameters else []
     for array in program.inputs:
-        params.append(f"const {real} {array.name}{_c_dims(array)}")
+        params.append(f"{real} {array.name}" if array.scalar
+                      else f"const {real} {array.name}{_c_dims(array)}")
     for n in program.int_inputs:
         params.append(f"int {n}")
     for array in program.outputs:
-        params.append(f"{real} {array.name}{_c_dims(array)}")
-    inputs = {a.name: (a.size, a.optional) for a in program.inputs}
+        ctype = real if DTYPES[array.dtype][0] == "real" else "int"
+        params.append(f"{ctype} {array.name}{_c_dims(array)}")
+    inputs = {a.name: (a.size, a.optional) for a in program.inputs if not a.scalar}
     used = set()
     for step in lowered:
         if isinstance(step, CosSin) and input_slice(step.angles, inputs) is not None:
             continue          # the kernel reads the input array itself
-        for expr in step.expressions:
+        for expr in _read_elementwise(step, inputs):
             used |= {str(sym) for sym in sp.sympify(expr).free_symbols}
     prologue = []
     finite = []
     for a in program.inputs:
+        if a.scalar:
+            finite.append(f"isfinite({a.name})")
+            continue
         each = " && ".join(f"isfinite({a.name}[{k}])" for k in range(a.size))
         finite.append(f"({a.name} == NULL || ({each}))" if a.optional else each)
     for array in program.inputs:
+        if array.scalar:
+            continue                          # used by its own name
         for k in range(array.size):
             if f"{array.name}_{k}" in used:
                 value = (f"({array.name} != NULL) ? {array.name}[{k}] : {macro}R(0.0)"
@@ -166,10 +189,12 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
     for n in program.int_inputs:
         checks.append(f"if ({n} != 1 && {n} != -1) return {status_names['BAD_ARGUMENT']};")
         prologue.append(f"const {real} {n}_real = ({real}){n};")
-    outputs = {a.name: (a.shape, a.flat, a.optional) for a in program.outputs}
+    outputs = {a.name: a for a in program.outputs}
     body = c_lines(lowered, printer, outputs, status_names, real, program.check_outputs, inputs)
-    ops = _ops_text(count_operations(lowered))
-    returns = (f"{program.solutions} (the number of solutions) on success"
+    ops = _ops_text(count_operations(lowered), lowered)
+    count = next((step for step in lowered if isinstance(step, Count)), None)
+    returns = (f"{count.doc} on success" if count else
+               f"{program.solutions} (the number of solutions) on success"
                if program.solutions else "0 on success")
     return {
         "name": name,
@@ -178,16 +203,41 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
                                f" * Returns {returns}; fails with ", " *   ", LINE_WIDTH - 1),
         "signature": _c_signature(name, params),
         "doc": program.doc,
-        "arrays": [(a.name, "x".join(map(str, a.shape)),
-                    _wrap_text(a.doc, f" *   {a.name} [{'x'.join(map(str, a.shape))}]: ",
-                               " *       "))
+        "arrays": [(a.name, _shape_text(a),
+                    _wrap_text(a.doc, f" *   {a.name} [{_shape_text(a)}]: ", " *       "))
                    for a in program.inputs + program.outputs],
         "int_inputs": program.int_inputs,
         "returns": returns,
-        "success": str(program.solutions or 0),
+        "success": "count" if count else str(program.solutions or 0),
         "ops": ops,
         "lines": _wrap_all(checks + prologue + body, C_BODY_INDENT),
     }
+
+
+def _read_elementwise(step, inputs: dict):
+    """The expressions of ``step`` that the C reads element by element (a Call passes an input
+    array that it reads whole by its name, see :func:`hybrid8.generator.printers.c_lines`)."""
+    if not isinstance(step, Call):
+        return step.expressions
+    values = step.by_array(step.inputs)
+    return [e for a in step.program.inputs for e in values[a.name]
+            if a.scalar or input_slice(values[a.name], inputs) is None]
+
+
+def _numpy_shape_text(array) -> str:
+    """The shapes a NumPy function accepts for an input array."""
+    if array.scalar:
+        return "(...,) or a number"
+    if len(array.shape) > 1:
+        return f"(..., {', '.join(map(str, array.shape))}) or (..., {array.size})"
+    return f"(..., {array.size})"
+
+
+def _numpy_result(array) -> str:
+    """An output as the NumPy function returns it: its shape, its dtype."""
+    text = f"{array.name}.reshape(batch + {tuple(array.shape)!r})"
+    dtype = DTYPES[array.dtype][2]
+    return f"{text}.astype({dtype})" if dtype else text
 
 
 def _c_dims(array) -> str:
@@ -198,35 +248,41 @@ def _c_dims(array) -> str:
 
 def _numpy_function(program: Program, lowered) -> dict:
     """The NumPy function's texts for the templates."""
-    printer = NumPyPrinter()
-    fails = (any(isinstance(step, (Sqrt, Require, Check)) for step in lowered)
-             or bool(program.int_inputs) or program.check_outputs)
-    outputs = {a.name: (a.shape, a.flat, a.optional) for a in program.outputs}
+    rename = {}
+    for step in lowered:
+        if isinstance(step, Call):
+            rename.update(numpy_call_names(step))
+    printer = NumPyPrinter(rename)
+    fails = returns_status(program)
+    outputs = {a.name: a for a in program.outputs}
+    early = {step.array for step in lowered if getattr(step, "early", False)}
     returns = [a.name for a in program.outputs] + (["status"] if fails else [])
     inputs = list(program.inputs)
     return {
         "name": program.name,
-        "params": ([a.name for a in inputs if not a.optional]
+        "params": ([a.name for a in inputs if not a.optional and a.default is None]
                    + [f"{n}=1" for n in program.int_inputs]
+                   + [f"{a.name}={a.default}" for a in inputs if a.default is not None]
                    + [f"{a.name}=None" for a in inputs if a.optional]),
         "optional": [(a.name, a.size) for a in inputs if a.optional],
         "doc": _wrap_text(program.doc + ".", '    """', "    ")[:-1],
-        "inputs": [(a.name, a.size, "x".join(map(str, a.shape)),
-                    _wrap_text(a.doc, f"    {a.name}: (..., {a.size}) ", "        "))
+        "inputs": [(a.name, a.size, _numpy_shape_text(a),
+                    _wrap_text(a.doc, f"    {a.name}: {_numpy_shape_text(a)} ", "        "))
                    for a in inputs],
+        "fills": [(a.name, DTYPES[a.dtype][1]) for a in program.outputs if a.name not in early],
         "int_inputs": program.int_inputs,
         "outputs": [(a.name, a.size, repr(tuple(a.shape)), "x".join(map(str, a.shape)),
                      _wrap_text(a.doc, f"    {a.name}: (..., {'x'.join(map(str, a.shape))}) ",
                                 "        "))
                     for a in program.outputs],
         "returns": ", ".join(returns),
-        "return_expr": _return_expr([f"{a.name}.reshape(batch + {tuple(a.shape)!r})"
-                                     for a in program.outputs] + (["status"] if fails else [])),
+        "return_expr": _return_expr([_numpy_result(a) for a in program.outputs]
+                                    + (["status"] if fails else [])),
         "fails": fails,
         "unpack": wrap(f"({', '.join(a.name for a in inputs)},), batch, status = _inputs("
-                       + ", ".join(f'("{a.name}", {a.name}, {a.size})' for a in inputs) + ")",
-                       4, python=True),
-        "ops": _ops_text(count_operations(lowered)),
+                       + ", ".join(f'("{a.name}", {a.name}, {tuple(a.shape)!r})' for a in inputs)
+                       + ")", 4, python=True),
+        "ops": _ops_text(count_operations(lowered), lowered),
         "lines": _wrap_all(numpy_lines(lowered, printer, outputs)
                            + (numpy_overflow_lines(outputs) if program.check_outputs else []),
                            NUMPY_BODY_INDENT, python=True),
@@ -240,7 +296,8 @@ def print_program(program: Program, prefix: str) -> dict:
     lowered = lower(program)
     return {"name": program.name, "runtime_geometry": bool(program.parameters),
             "c": _c_function(program, lowered, prefix),
-            "numpy": None if program.parameters else _numpy_function(program, lowered),
+            "numpy": (_numpy_function(program, lowered)
+                      if program.numpy and not program.parameters else None),
             "operations": dict(count_operations(lowered))}
 
 

@@ -1267,6 +1267,65 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     return 4;
 }
 
+/* h8_serial_ik6_masked: 0 mul, 3 add, 0 div, 9 calls (+ serial_ik6_branches). */
+int h8_serial_ik6_masked(const h8_real T[16], h8_real tol, h8_real theta[4][5], int valid[4],
+                         int branch[4], h8_real distance[1])
+{
+    if (!(isfinite(T[0]) && isfinite(T[1]) && isfinite(T[2]) && isfinite(T[3]) && isfinite(T[4])
+        && isfinite(T[5]) && isfinite(T[6]) && isfinite(T[7]) && isfinite(T[8]) && isfinite(T[9])
+        && isfinite(T[10]) && isfinite(T[11]) && isfinite(T[12]) && isfinite(T[13])
+        && isfinite(T[14]) && isfinite(T[15]) && isfinite(tol))) return H8_E_NONFINITE;
+    h8_real cand_theta[4][5];
+    h8_real cand_branch[4];
+    h8_real cand_deviation[4];
+    h8_real cand_distance[4];
+    const int cand_status = h8_serial_ik6_branches(T, cand_theta, cand_branch, cand_deviation,
+        cand_distance);
+    if (cand_status < 0) return cand_status;
+    const h8_real valid0 = ((cand_deviation[0] <= tol) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid1 = ((cand_deviation[1] <= tol) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid2 = ((cand_deviation[2] <= tol) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid3 = ((cand_deviation[3] <= tol) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid_rows = valid0 + valid1 + valid2 + valid3;
+    const h8_real nearest2 = ((cand_distance[2] <= cand_distance[3]) ? (cand_distance[2])
+        : (cand_distance[3]));
+    const h8_real nearest1 = ((cand_distance[1] <= nearest2) ? (cand_distance[1]) : (nearest2));
+    const h8_real nearest0 = ((cand_distance[0] <= nearest1) ? (cand_distance[0]) : (nearest1));
+    const int t0 = valid_rows > H8_R(0.0);
+    distance[0] = ((t0) ? (H8_R(0.0)) : (nearest0));
+    if (!(t0)) return H8_E_NOT_5DOF;
+    const int count = (int)(valid_rows);
+    theta[0][0] = cand_theta[0][0];
+    theta[0][1] = cand_theta[0][1];
+    theta[0][2] = cand_theta[0][2];
+    theta[0][3] = cand_theta[0][3];
+    theta[0][4] = cand_theta[0][4];
+    theta[1][0] = cand_theta[1][0];
+    theta[1][1] = cand_theta[1][1];
+    theta[1][2] = cand_theta[1][2];
+    theta[1][3] = cand_theta[1][3];
+    theta[1][4] = cand_theta[1][4];
+    theta[2][0] = cand_theta[2][0];
+    theta[2][1] = cand_theta[2][1];
+    theta[2][2] = cand_theta[2][2];
+    theta[2][3] = cand_theta[2][3];
+    theta[2][4] = cand_theta[2][4];
+    theta[3][0] = cand_theta[3][0];
+    theta[3][1] = cand_theta[3][1];
+    theta[3][2] = cand_theta[3][2];
+    theta[3][3] = cand_theta[3][3];
+    theta[3][4] = cand_theta[3][4];
+    valid[0] = (int)(valid0);
+    valid[1] = (int)(valid1);
+    valid[2] = (int)(valid2);
+    valid[3] = (int)(valid3);
+    branch[0] = (int)(cand_branch[0]);
+    branch[1] = (int)(cand_branch[1]);
+    branch[2] = (int)(cand_branch[2]);
+    branch[3] = (int)(cand_branch[3]);
+    return count;
+}
+
 /* h8_parallel_fk: 221 mul, 153 add, 5 div, 9 calls. */
 int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
 {
@@ -2193,6 +2252,376 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     theta[7][3] = ((t97) ? (H8_PLUS_PI(t108)) : (H8_R(3.141592653589793)));
     theta[7][4] = t109;
     return 8;
+}
+
+/* h8_ik6_masked: 0 mul, 7 add, 0 div, 10 calls (+ parallel_ik, serial_ik6_branches). */
+int h8_ik6_masked(const h8_real p[3], const h8_real T[16], h8_real tol, h8_real phi[8][3],
+                  h8_real theta[4][5], int valid[4], int branch[4], h8_real distance[1])
+{
+    if (!(isfinite(p[0]) && isfinite(p[1]) && isfinite(p[2]) && isfinite(T[0]) && isfinite(T[1])
+        && isfinite(T[2]) && isfinite(T[3]) && isfinite(T[4]) && isfinite(T[5]) && isfinite(T[6])
+        && isfinite(T[7]) && isfinite(T[8]) && isfinite(T[9]) && isfinite(T[10]) && isfinite(T[11])
+        && isfinite(T[12]) && isfinite(T[13]) && isfinite(T[14]) && isfinite(T[15])
+        && isfinite(tol))) return H8_E_NONFINITE;
+    const h8_real p_0 = p[0];
+    const h8_real p_1 = p[1];
+    const h8_real p_2 = p[2];
+    const h8_real T_0 = T[0];
+    const h8_real T_1 = T[1];
+    const h8_real T_2 = T[2];
+    const h8_real T_3 = T[3];
+    const h8_real T_4 = T[4];
+    const h8_real T_5 = T[5];
+    const h8_real T_6 = T[6];
+    const h8_real T_7 = T[7];
+    const h8_real T_8 = T[8];
+    const h8_real T_9 = T[9];
+    const h8_real T_10 = T[10];
+    const h8_real T_11 = T[11];
+    const h8_real T_12 = T[12];
+    const h8_real T_13 = T[13];
+    const h8_real T_14 = T[14];
+    const h8_real T_15 = T[15];
+    h8_real legs_phi[8][3];
+    const int legs_status = h8_parallel_ik(p, legs_phi);
+    if (legs_status < 0) return legs_status;
+    const h8_real cand_T[16] = {T_0, T_1, T_2, T_3 - p_0, T_4, T_5, T_6, T_7 - p_1, T_8, T_9, T_10,
+        T_11 - p_2 + H8_R(-0.05), T_12, T_13, T_14, T_15};
+    h8_real cand_theta[4][5];
+    h8_real cand_branch[4];
+    h8_real cand_deviation[4];
+    h8_real cand_distance[4];
+    const int cand_status = h8_serial_ik6_branches(cand_T, cand_theta, cand_branch, cand_deviation,
+        cand_distance);
+    if (cand_status < 0) return cand_status;
+    const h8_real valid0 = ((cand_deviation[0] <= tol) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid1 = ((cand_deviation[1] <= tol) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid2 = ((cand_deviation[2] <= tol) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid3 = ((cand_deviation[3] <= tol) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid_rows = valid0 + valid1 + valid2 + valid3;
+    const h8_real nearest2 = ((cand_distance[2] <= cand_distance[3]) ? (cand_distance[2])
+        : (cand_distance[3]));
+    const h8_real nearest1 = ((cand_distance[1] <= nearest2) ? (cand_distance[1]) : (nearest2));
+    const h8_real nearest0 = ((cand_distance[0] <= nearest1) ? (cand_distance[0]) : (nearest1));
+    const int t0 = valid_rows > H8_R(0.0);
+    distance[0] = ((t0) ? (H8_R(0.0)) : (nearest0));
+    if (!(t0)) return H8_E_NOT_5DOF;
+    const int count = (int)(valid_rows);
+    theta[0][0] = cand_theta[0][0];
+    theta[0][1] = cand_theta[0][1];
+    theta[0][2] = cand_theta[0][2];
+    theta[0][3] = cand_theta[0][3];
+    theta[0][4] = cand_theta[0][4];
+    theta[1][0] = cand_theta[1][0];
+    theta[1][1] = cand_theta[1][1];
+    theta[1][2] = cand_theta[1][2];
+    theta[1][3] = cand_theta[1][3];
+    theta[1][4] = cand_theta[1][4];
+    theta[2][0] = cand_theta[2][0];
+    theta[2][1] = cand_theta[2][1];
+    theta[2][2] = cand_theta[2][2];
+    theta[2][3] = cand_theta[2][3];
+    theta[2][4] = cand_theta[2][4];
+    theta[3][0] = cand_theta[3][0];
+    theta[3][1] = cand_theta[3][1];
+    theta[3][2] = cand_theta[3][2];
+    theta[3][3] = cand_theta[3][3];
+    theta[3][4] = cand_theta[3][4];
+    valid[0] = (int)(valid0);
+    valid[1] = (int)(valid1);
+    valid[2] = (int)(valid2);
+    valid[3] = (int)(valid3);
+    branch[0] = (int)(cand_branch[0]);
+    branch[1] = (int)(cand_branch[1]);
+    branch[2] = (int)(cand_branch[2]);
+    branch[3] = (int)(cand_branch[3]);
+    phi[0][0] = legs_phi[0][0];
+    phi[0][1] = legs_phi[0][1];
+    phi[0][2] = legs_phi[0][2];
+    phi[1][0] = legs_phi[1][0];
+    phi[1][1] = legs_phi[1][1];
+    phi[1][2] = legs_phi[1][2];
+    phi[2][0] = legs_phi[2][0];
+    phi[2][1] = legs_phi[2][1];
+    phi[2][2] = legs_phi[2][2];
+    phi[3][0] = legs_phi[3][0];
+    phi[3][1] = legs_phi[3][1];
+    phi[3][2] = legs_phi[3][2];
+    phi[4][0] = legs_phi[4][0];
+    phi[4][1] = legs_phi[4][1];
+    phi[4][2] = legs_phi[4][2];
+    phi[5][0] = legs_phi[5][0];
+    phi[5][1] = legs_phi[5][1];
+    phi[5][2] = legs_phi[5][2];
+    phi[6][0] = legs_phi[6][0];
+    phi[6][1] = legs_phi[6][1];
+    phi[6][2] = legs_phi[6][2];
+    phi[7][0] = legs_phi[7][0];
+    phi[7][1] = legs_phi[7][1];
+    phi[7][2] = legs_phi[7][2];
+    return count;
+}
+
+/* h8_serial_ik6_ex: 0 mul, 3 add, 0 div, 27 calls (+ serial_ik6_branches). */
+int h8_serial_ik6_ex(const h8_real T[16], h8_real tol, h8_real theta[4][5], int branch[4],
+                     h8_real distance[1])
+{
+    if (!(isfinite(T[0]) && isfinite(T[1]) && isfinite(T[2]) && isfinite(T[3]) && isfinite(T[4])
+        && isfinite(T[5]) && isfinite(T[6]) && isfinite(T[7]) && isfinite(T[8]) && isfinite(T[9])
+        && isfinite(T[10]) && isfinite(T[11]) && isfinite(T[12]) && isfinite(T[13])
+        && isfinite(T[14]) && isfinite(T[15]) && isfinite(tol))) return H8_E_NONFINITE;
+    h8_real cand_theta[4][5];
+    h8_real cand_branch[4];
+    h8_real cand_deviation[4];
+    h8_real cand_distance[4];
+    const int cand_status = h8_serial_ik6_branches(T, cand_theta, cand_branch, cand_deviation,
+        cand_distance);
+    if (cand_status < 0) return cand_status;
+    const h8_real valid0 = ((cand_deviation[0] <= tol) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid1 = ((cand_deviation[1] <= tol) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid2 = ((cand_deviation[2] <= tol) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid3 = ((cand_deviation[3] <= tol) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real t0 = valid0 + valid1;
+    const h8_real valid_rows = t0 + valid2 + valid3;
+    const h8_real nearest2 = ((cand_distance[2] <= cand_distance[3]) ? (cand_distance[2])
+        : (cand_distance[3]));
+    const h8_real nearest1 = ((cand_distance[1] <= nearest2) ? (cand_distance[1]) : (nearest2));
+    const h8_real nearest0 = ((cand_distance[0] <= nearest1) ? (cand_distance[0]) : (nearest1));
+    const int t1 = valid_rows > H8_R(0.0);
+    if (distance != NULL) distance[0] = ((t1) ? (H8_R(0.0)) : (nearest0));
+    if (!(t1)) return H8_E_NOT_5DOF;
+    const int count = (int)(valid_rows);
+    const int t2 = valid0 == H8_R(1.0);
+    const int t3 = valid1 == H8_R(1.0);
+    const int t4 = t3 && valid0 == H8_R(0.0);
+    const int t5 = valid2 == H8_R(1.0);
+    const int t6 = t5 && t0 == H8_R(0.0);
+    if (t1) theta[0][0] = ((t2) ? (cand_theta[0][0])
+        : ((t4) ? (cand_theta[1][0]) : ((t6) ? (cand_theta[2][0]) : (cand_theta[3][0]))));
+    if (t1) theta[0][1] = ((t2) ? (cand_theta[0][1])
+        : ((t4) ? (cand_theta[1][1]) : ((t6) ? (cand_theta[2][1]) : (cand_theta[3][1]))));
+    if (t1) theta[0][2] = ((t2) ? (cand_theta[0][2])
+        : ((t4) ? (cand_theta[1][2]) : ((t6) ? (cand_theta[2][2]) : (cand_theta[3][2]))));
+    if (t1) theta[0][3] = ((t2) ? (cand_theta[0][3])
+        : ((t4) ? (cand_theta[1][3]) : ((t6) ? (cand_theta[2][3]) : (cand_theta[3][3]))));
+    if (t1) theta[0][4] = ((t2) ? (cand_theta[0][4])
+        : ((t4) ? (cand_theta[1][4]) : ((t6) ? (cand_theta[2][4]) : (cand_theta[3][4]))));
+    const int t7 = t2 && t3;
+    const int t8 = t5 && t0 == H8_R(1.0);
+    const int t9 = valid_rows > H8_R(1.0);
+    if (t9) theta[1][0] = ((t7) ? (cand_theta[1][0])
+        : ((t8) ? (cand_theta[2][0]) : (cand_theta[3][0])));
+    if (t9) theta[1][1] = ((t7) ? (cand_theta[1][1])
+        : ((t8) ? (cand_theta[2][1]) : (cand_theta[3][1])));
+    if (t9) theta[1][2] = ((t7) ? (cand_theta[1][2])
+        : ((t8) ? (cand_theta[2][2]) : (cand_theta[3][2])));
+    if (t9) theta[1][3] = ((t7) ? (cand_theta[1][3])
+        : ((t8) ? (cand_theta[2][3]) : (cand_theta[3][3])));
+    if (t9) theta[1][4] = ((t7) ? (cand_theta[1][4])
+        : ((t8) ? (cand_theta[2][4]) : (cand_theta[3][4])));
+    const int t10 = t5 && t0 == H8_R(2.0);
+    const int t11 = valid_rows > H8_R(2.0);
+    if (t11) theta[2][0] = ((t10) ? (cand_theta[2][0]) : (cand_theta[3][0]));
+    if (t11) theta[2][1] = ((t10) ? (cand_theta[2][1]) : (cand_theta[3][1]));
+    if (t11) theta[2][2] = ((t10) ? (cand_theta[2][2]) : (cand_theta[3][2]));
+    if (t11) theta[2][3] = ((t10) ? (cand_theta[2][3]) : (cand_theta[3][3]));
+    if (t11) theta[2][4] = ((t10) ? (cand_theta[2][4]) : (cand_theta[3][4]));
+    const int t12 = valid_rows > H8_R(3.0);
+    if (t12) theta[3][0] = cand_theta[3][0];
+    if (t12) theta[3][1] = cand_theta[3][1];
+    if (t12) theta[3][2] = cand_theta[3][2];
+    if (t12) theta[3][3] = cand_theta[3][3];
+    if (t12) theta[3][4] = cand_theta[3][4];
+    if (branch != NULL && t1) branch[0] = (int)(((t2) ? (cand_branch[0])
+        : ((t4) ? (cand_branch[1]) : ((t6) ? (cand_branch[2]) : (cand_branch[3])))));
+    if (branch != NULL && t9) branch[1] = (int)(((t7) ? (cand_branch[1])
+        : ((t8) ? (cand_branch[2]) : (cand_branch[3]))));
+    if (branch != NULL && t11) branch[2] = (int)(((t10) ? (cand_branch[2]) : (cand_branch[3])));
+    if (branch != NULL && t12) branch[3] = (int)(cand_branch[3]);
+    return count;
+}
+
+/* h8_serial_ik6: 0 mul, 3 add, 0 div, 20 calls (+ serial_ik6_branches). */
+int h8_serial_ik6(const h8_real T[16], h8_real theta[4][5])
+{
+    if (!(isfinite(T[0]) && isfinite(T[1]) && isfinite(T[2]) && isfinite(T[3]) && isfinite(T[4])
+        && isfinite(T[5]) && isfinite(T[6]) && isfinite(T[7]) && isfinite(T[8]) && isfinite(T[9])
+        && isfinite(T[10]) && isfinite(T[11]) && isfinite(T[12]) && isfinite(T[13])
+        && isfinite(T[14]) && isfinite(T[15]))) return H8_E_NONFINITE;
+    h8_real cand_theta[4][5];
+    h8_real cand_branch[4];
+    h8_real cand_deviation[4];
+    h8_real cand_distance[4];
+    const int cand_status = h8_serial_ik6_branches(T, cand_theta, cand_branch, cand_deviation,
+        cand_distance);
+    if (cand_status < 0) return cand_status;
+    const h8_real valid0 = ((H8_IK6_TOL >= cand_deviation[0]) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid1 = ((H8_IK6_TOL >= cand_deviation[1]) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid2 = ((H8_IK6_TOL >= cand_deviation[2]) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid3 = ((H8_IK6_TOL >= cand_deviation[3]) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real t0 = valid0 + valid1;
+    const h8_real valid_rows = t0 + valid2 + valid3;
+    const int t1 = valid_rows > H8_R(0.0);
+    if (!(t1)) return H8_E_NOT_5DOF;
+    const int count = (int)(valid_rows);
+    const int t2 = valid0 == H8_R(1.0);
+    const int t3 = valid1 == H8_R(1.0);
+    const int t4 = t3 && valid0 == H8_R(0.0);
+    const int t5 = valid2 == H8_R(1.0);
+    const int t6 = t5 && t0 == H8_R(0.0);
+    if (t1) theta[0][0] = ((t2) ? (cand_theta[0][0])
+        : ((t4) ? (cand_theta[1][0]) : ((t6) ? (cand_theta[2][0]) : (cand_theta[3][0]))));
+    if (t1) theta[0][1] = ((t2) ? (cand_theta[0][1])
+        : ((t4) ? (cand_theta[1][1]) : ((t6) ? (cand_theta[2][1]) : (cand_theta[3][1]))));
+    if (t1) theta[0][2] = ((t2) ? (cand_theta[0][2])
+        : ((t4) ? (cand_theta[1][2]) : ((t6) ? (cand_theta[2][2]) : (cand_theta[3][2]))));
+    if (t1) theta[0][3] = ((t2) ? (cand_theta[0][3])
+        : ((t4) ? (cand_theta[1][3]) : ((t6) ? (cand_theta[2][3]) : (cand_theta[3][3]))));
+    if (t1) theta[0][4] = ((t2) ? (cand_theta[0][4])
+        : ((t4) ? (cand_theta[1][4]) : ((t6) ? (cand_theta[2][4]) : (cand_theta[3][4]))));
+    const int t7 = t2 && t3;
+    const int t8 = t5 && t0 == H8_R(1.0);
+    const int t9 = valid_rows > H8_R(1.0);
+    if (t9) theta[1][0] = ((t7) ? (cand_theta[1][0])
+        : ((t8) ? (cand_theta[2][0]) : (cand_theta[3][0])));
+    if (t9) theta[1][1] = ((t7) ? (cand_theta[1][1])
+        : ((t8) ? (cand_theta[2][1]) : (cand_theta[3][1])));
+    if (t9) theta[1][2] = ((t7) ? (cand_theta[1][2])
+        : ((t8) ? (cand_theta[2][2]) : (cand_theta[3][2])));
+    if (t9) theta[1][3] = ((t7) ? (cand_theta[1][3])
+        : ((t8) ? (cand_theta[2][3]) : (cand_theta[3][3])));
+    if (t9) theta[1][4] = ((t7) ? (cand_theta[1][4])
+        : ((t8) ? (cand_theta[2][4]) : (cand_theta[3][4])));
+    const int t10 = t5 && t0 == H8_R(2.0);
+    const int t11 = valid_rows > H8_R(2.0);
+    if (t11) theta[2][0] = ((t10) ? (cand_theta[2][0]) : (cand_theta[3][0]));
+    if (t11) theta[2][1] = ((t10) ? (cand_theta[2][1]) : (cand_theta[3][1]));
+    if (t11) theta[2][2] = ((t10) ? (cand_theta[2][2]) : (cand_theta[3][2]));
+    if (t11) theta[2][3] = ((t10) ? (cand_theta[2][3]) : (cand_theta[3][3]));
+    if (t11) theta[2][4] = ((t10) ? (cand_theta[2][4]) : (cand_theta[3][4]));
+    const int t12 = valid_rows > H8_R(3.0);
+    if (t12) theta[3][0] = cand_theta[3][0];
+    if (t12) theta[3][1] = cand_theta[3][1];
+    if (t12) theta[3][2] = cand_theta[3][2];
+    if (t12) theta[3][3] = cand_theta[3][3];
+    if (t12) theta[3][4] = cand_theta[3][4];
+    return count;
+}
+
+/* h8_ik6: 0 mul, 7 add, 0 div, 21 calls (+ parallel_ik, serial_ik6_branches). */
+int h8_ik6(const h8_real p[3], const h8_real T[16], h8_real phi[8][3], h8_real theta[4][5])
+{
+    if (!(isfinite(p[0]) && isfinite(p[1]) && isfinite(p[2]) && isfinite(T[0]) && isfinite(T[1])
+        && isfinite(T[2]) && isfinite(T[3]) && isfinite(T[4]) && isfinite(T[5]) && isfinite(T[6])
+        && isfinite(T[7]) && isfinite(T[8]) && isfinite(T[9]) && isfinite(T[10]) && isfinite(T[11])
+        && isfinite(T[12]) && isfinite(T[13]) && isfinite(T[14])
+        && isfinite(T[15]))) return H8_E_NONFINITE;
+    const h8_real p_0 = p[0];
+    const h8_real p_1 = p[1];
+    const h8_real p_2 = p[2];
+    const h8_real T_0 = T[0];
+    const h8_real T_1 = T[1];
+    const h8_real T_2 = T[2];
+    const h8_real T_3 = T[3];
+    const h8_real T_4 = T[4];
+    const h8_real T_5 = T[5];
+    const h8_real T_6 = T[6];
+    const h8_real T_7 = T[7];
+    const h8_real T_8 = T[8];
+    const h8_real T_9 = T[9];
+    const h8_real T_10 = T[10];
+    const h8_real T_11 = T[11];
+    const h8_real T_12 = T[12];
+    const h8_real T_13 = T[13];
+    const h8_real T_14 = T[14];
+    const h8_real T_15 = T[15];
+    h8_real legs_phi[8][3];
+    const int legs_status = h8_parallel_ik(p, legs_phi);
+    if (legs_status < 0) return legs_status;
+    const h8_real cand_T[16] = {T_0, T_1, T_2, T_3 - p_0, T_4, T_5, T_6, T_7 - p_1, T_8, T_9, T_10,
+        T_11 - p_2 + H8_R(-0.05), T_12, T_13, T_14, T_15};
+    h8_real cand_theta[4][5];
+    h8_real cand_branch[4];
+    h8_real cand_deviation[4];
+    h8_real cand_distance[4];
+    const int cand_status = h8_serial_ik6_branches(cand_T, cand_theta, cand_branch, cand_deviation,
+        cand_distance);
+    if (cand_status < 0) return cand_status;
+    const h8_real valid0 = ((H8_IK6_TOL >= cand_deviation[0]) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid1 = ((H8_IK6_TOL >= cand_deviation[1]) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid2 = ((H8_IK6_TOL >= cand_deviation[2]) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real valid3 = ((H8_IK6_TOL >= cand_deviation[3]) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real t0 = valid0 + valid1;
+    const h8_real valid_rows = t0 + valid2 + valid3;
+    const int t1 = valid_rows > H8_R(0.0);
+    if (!(t1)) return H8_E_NOT_5DOF;
+    const int count = (int)(valid_rows);
+    phi[0][0] = legs_phi[0][0];
+    phi[0][1] = legs_phi[0][1];
+    phi[0][2] = legs_phi[0][2];
+    phi[1][0] = legs_phi[1][0];
+    phi[1][1] = legs_phi[1][1];
+    phi[1][2] = legs_phi[1][2];
+    phi[2][0] = legs_phi[2][0];
+    phi[2][1] = legs_phi[2][1];
+    phi[2][2] = legs_phi[2][2];
+    phi[3][0] = legs_phi[3][0];
+    phi[3][1] = legs_phi[3][1];
+    phi[3][2] = legs_phi[3][2];
+    phi[4][0] = legs_phi[4][0];
+    phi[4][1] = legs_phi[4][1];
+    phi[4][2] = legs_phi[4][2];
+    phi[5][0] = legs_phi[5][0];
+    phi[5][1] = legs_phi[5][1];
+    phi[5][2] = legs_phi[5][2];
+    phi[6][0] = legs_phi[6][0];
+    phi[6][1] = legs_phi[6][1];
+    phi[6][2] = legs_phi[6][2];
+    phi[7][0] = legs_phi[7][0];
+    phi[7][1] = legs_phi[7][1];
+    phi[7][2] = legs_phi[7][2];
+    const int t2 = valid0 == H8_R(1.0);
+    const int t3 = valid1 == H8_R(1.0);
+    const int t4 = t3 && valid0 == H8_R(0.0);
+    const int t5 = valid2 == H8_R(1.0);
+    const int t6 = t5 && t0 == H8_R(0.0);
+    if (t1) theta[0][0] = ((t2) ? (cand_theta[0][0])
+        : ((t4) ? (cand_theta[1][0]) : ((t6) ? (cand_theta[2][0]) : (cand_theta[3][0]))));
+    if (t1) theta[0][1] = ((t2) ? (cand_theta[0][1])
+        : ((t4) ? (cand_theta[1][1]) : ((t6) ? (cand_theta[2][1]) : (cand_theta[3][1]))));
+    if (t1) theta[0][2] = ((t2) ? (cand_theta[0][2])
+        : ((t4) ? (cand_theta[1][2]) : ((t6) ? (cand_theta[2][2]) : (cand_theta[3][2]))));
+    if (t1) theta[0][3] = ((t2) ? (cand_theta[0][3])
+        : ((t4) ? (cand_theta[1][3]) : ((t6) ? (cand_theta[2][3]) : (cand_theta[3][3]))));
+    if (t1) theta[0][4] = ((t2) ? (cand_theta[0][4])
+        : ((t4) ? (cand_theta[1][4]) : ((t6) ? (cand_theta[2][4]) : (cand_theta[3][4]))));
+    const int t7 = t2 && t3;
+    const int t8 = t5 && t0 == H8_R(1.0);
+    const int t9 = valid_rows > H8_R(1.0);
+    if (t9) theta[1][0] = ((t7) ? (cand_theta[1][0])
+        : ((t8) ? (cand_theta[2][0]) : (cand_theta[3][0])));
+    if (t9) theta[1][1] = ((t7) ? (cand_theta[1][1])
+        : ((t8) ? (cand_theta[2][1]) : (cand_theta[3][1])));
+    if (t9) theta[1][2] = ((t7) ? (cand_theta[1][2])
+        : ((t8) ? (cand_theta[2][2]) : (cand_theta[3][2])));
+    if (t9) theta[1][3] = ((t7) ? (cand_theta[1][3])
+        : ((t8) ? (cand_theta[2][3]) : (cand_theta[3][3])));
+    if (t9) theta[1][4] = ((t7) ? (cand_theta[1][4])
+        : ((t8) ? (cand_theta[2][4]) : (cand_theta[3][4])));
+    const int t10 = t5 && t0 == H8_R(2.0);
+    const int t11 = valid_rows > H8_R(2.0);
+    if (t11) theta[2][0] = ((t10) ? (cand_theta[2][0]) : (cand_theta[3][0]));
+    if (t11) theta[2][1] = ((t10) ? (cand_theta[2][1]) : (cand_theta[3][1]));
+    if (t11) theta[2][2] = ((t10) ? (cand_theta[2][2]) : (cand_theta[3][2]));
+    if (t11) theta[2][3] = ((t10) ? (cand_theta[2][3]) : (cand_theta[3][3]));
+    if (t11) theta[2][4] = ((t10) ? (cand_theta[2][4]) : (cand_theta[3][4]));
+    const int t12 = valid_rows > H8_R(3.0);
+    if (t12) theta[3][0] = cand_theta[3][0];
+    if (t12) theta[3][1] = cand_theta[3][1];
+    if (t12) theta[3][2] = cand_theta[3][2];
+    if (t12) theta[3][3] = cand_theta[3][3];
+    if (t12) theta[3][4] = cand_theta[3][4];
+    return count;
 }
 
 /* h8_serial_rnea: 228 mul, 162 add, 0 div, 10 calls. */
@@ -3704,54 +4133,3 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     return 0;
 }
 
-/* The selection of the exact rows of h8_serial_ik6_branches (deviation <= tol), in
- * position-branch order: no arithmetic beyond comparisons and copies (all of the mathematics is
- * in the generated h8_serial_ik6_branches). */
-int h8_serial_ik6_ex(const h8_real T[16], h8_real tol, h8_real theta[4][5],
-                   int branch[4], h8_real *distance)
-{
-    h8_real all[4][5], index[4], deviation[4], away[4];
-    h8_real best;
-    int count = 0;
-    int k, j;
-    const int status = h8_serial_ik6_branches(T, all, index, deviation, away);
-    if (status < 0) return status;
-    if (!isfinite(tol)) return H8_E_NONFINITE;
-    best = away[0];
-    for (k = 0; k < 4; ++k) {
-        if (away[k] < best) best = away[k];
-        if (deviation[k] <= tol) {
-            for (j = 0; j < 5; ++j) theta[count][j] = all[k][j];
-            if (branch != NULL) branch[count] = (int)index[k];
-            ++count;
-        }
-    }
-    if (distance != NULL) *distance = count > 0 ? H8_R(0.0) : best;
-    return count > 0 ? count : H8_E_NOT_5DOF;
-}
-
-int h8_serial_ik6(const h8_real T[16], h8_real theta[4][5])
-{
-    return h8_serial_ik6_ex(T, H8_IK6_TOL, theta, NULL, NULL);
-}
-
-int h8_ik6(const h8_real p[3], const h8_real T[16], h8_real phi[8][3],
-            h8_real theta[4][5])
-{
-    /* The pose in the arm's base frame: T with the platform position and L0 taken off its
-     * translation (paper eq. 3), as h8_ik5 does (generated). */
-    h8_real local[16];
-    h8_real phi_local[8][3];
-    int i, j, arm;
-    const int status = h8_parallel_ik(p, phi_local);
-    if (status < 0) return status;
-    for (i = 0; i < 16; ++i) local[i] = T[i];
-    local[3] -= p[0];
-    local[7] -= p[1];
-    local[11] -= p[2] + H8_R(0.05);
-    arm = h8_serial_ik6(local, theta);
-    if (arm < 0) return arm;
-    for (i = 0; i < 8; ++i)
-        for (j = 0; j < 3; ++j) phi[i][j] = phi_local[i][j];
-    return arm;
-}

@@ -38,20 +38,22 @@ typedef double h8_real;
 #define h8_serial_ik5 h8_serial_ik5_f32
 #define h8_serial_ik5_frames h8_serial_ik5_frames_f32
 #define h8_serial_ik6_branches h8_serial_ik6_branches_f32
+#define h8_serial_ik6_masked h8_serial_ik6_masked_f32
 #define h8_parallel_fk h8_parallel_fk_f32
 #define h8_parallel_ik h8_parallel_ik_f32
 #define h8_parallel_jacobian h8_parallel_jacobian_f32
 #define h8_fk h8_fk_f32
 #define h8_ik5 h8_ik5_f32
+#define h8_ik6_masked h8_ik6_masked_f32
+#define h8_serial_ik6_ex h8_serial_ik6_ex_f32
+#define h8_serial_ik6 h8_serial_ik6_f32
+#define h8_ik6 h8_ik6_f32
 #define h8_serial_rnea h8_serial_rnea_f32
 #define h8_serial_energy h8_serial_energy_f32
 #define h8_platform_motion h8_platform_motion_f32
 #define h8_parallel_id h8_parallel_id_f32
 #define h8_parallel_energy h8_parallel_energy_f32
 #define h8_id h8_id_f32
-#define h8_serial_ik6_ex h8_serial_ik6_ex_f32
-#define h8_serial_ik6 h8_serial_ik6_f32
-#define h8_ik6 h8_ik6_f32
 #else
 #define H8_SYMBOL_SUFFIX ""
 #endif
@@ -146,6 +148,26 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
 int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4],
                            h8_real deviation[4], h8_real distance[4]);
 
+/* h8_serial_ik6_masked: Inverse kinematics of the arm for a full tool pose (arm-base frame),
+ * exact at and near every singularity: the candidates of serial_ik6_branches, row k valid when
+ * its deviation is at most tol; fails NOT_5DOF (distance written) when no row is valid.
+ *
+ *   T [4x4]: tool pose, row-major
+ *   tol [scalar]: (default IK6_TOL) the largest deviation (dimensionless, docs/ik.md) of a row that
+ *       counts as a solution
+ *   theta [4x5]: row k: the candidate of arm position k = shoulder + 2 elbow, rad
+ *   valid [4]: row k reproduces T (deviation <= tol)
+ *   branch [4]: serial_ik5 branch index of each row (0..7)
+ *   distance [scalar]: 0 when a row is valid, else the smallest rotation about the tool axis to a
+ *       reachable pose with the same tool point and axis, rad; written also when the function fails
+ *       NOT_5DOF
+ * Returns the number of valid rows (1..4) on success; fails with H8_E_NONFINITE,
+ *   H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR, H8_E_OVERFLOW, H8_E_NOT_5DOF.
+ * Cost: 0 mul, 3 add, 0 div, 9 calls (+ serial_ik6_branches).
+ */
+int h8_serial_ik6_masked(const h8_real T[16], h8_real tol, h8_real theta[4][5], int valid[4],
+                         int branch[4], h8_real distance[1]);
+
 /* h8_parallel_fk: Platform position for actuator angles (intersection of three spheres); mode
  * +1 gives the larger Z_p.
  *
@@ -213,6 +235,68 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
  */
 int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3],
            h8_real theta[8][5]);
+
+/* h8_ik6_masked: Hybrid inverse kinematics for a platform position p and a full tool pose T
+ * (ground frame): phi as parallel_ik, theta, valid, branch and distance as serial_ik6 of T in
+ * the arm's base frame.
+ *
+ *   p [3]: platform position (ground frame), m
+ *   T [4x4]: tool pose, row-major
+ *   tol [scalar]: (default IK6_TOL) the largest deviation (dimensionless, docs/ik.md) of a row that
+ *       counts as a solution
+ *   phi [8x3]: actuator angles per leg combination (as parallel_ik), rad
+ *   theta [4x5]: row k: the candidate of arm position k = shoulder + 2 elbow, rad
+ *   valid [4]: row k reproduces T (deviation <= tol)
+ *   branch [4]: serial_ik5 branch index of each row (0..7)
+ *   distance [scalar]: 0 when a row is valid, else the smallest rotation about the tool axis to a
+ *       reachable pose with the same tool point and axis, rad; written also when the function fails
+ *       NOT_5DOF
+ * Returns the number of valid rows (1..4) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR,
+ *   H8_E_UNREACHABLE, H8_E_BAD_ARGUMENT, H8_E_OVERFLOW, H8_E_NOT_5DOF.
+ * Cost: 0 mul, 7 add, 0 div, 10 calls (+ parallel_ik, serial_ik6_branches).
+ */
+int h8_ik6_masked(const h8_real p[3], const h8_real T[16], h8_real tol, h8_real phi[8][3],
+                  h8_real theta[4][5], int valid[4], int branch[4], h8_real distance[1]);
+
+/* h8_serial_ik6_ex: Inverse kinematics of the arm for a full tool pose (arm-base frame): the
+ * rows of serial_ik6_masked that are valid, in theta[0..n-1]; fails NOT_5DOF when none is
+ * (then only distance is written).
+ *
+ *   T [4x4]: tool pose, row-major
+ *   tol [scalar]: (default IK6_TOL) the largest deviation (dimensionless, docs/ik.md) of a row that
+ *       counts as a solution
+ *   theta [4x5]: the valid rows in increasing arm position k, rad; rows beyond the count untouched
+ *   branch [4]: serial_ik5 branch index of each written row (may be NULL)
+ *   distance [scalar]: as serial_ik6_masked (may be NULL); written also on NOT_5DOF
+ * Returns the number n of solutions (1..4) on success; fails with H8_E_NONFINITE,
+ *   H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR, H8_E_OVERFLOW, H8_E_NOT_5DOF.
+ * Cost: 0 mul, 3 add, 0 div, 27 calls (+ serial_ik6_branches).
+ */
+int h8_serial_ik6_ex(const h8_real T[16], h8_real tol, h8_real theta[4][5], int branch[4],
+                     h8_real distance[1]);
+
+/* h8_serial_ik6: serial_ik6_ex with tol = IK6_TOL, without branch and distance.
+ *
+ *   T [4x4]: tool pose, row-major
+ *   theta [4x5]: the valid rows in increasing arm position k, rad; rows beyond the count untouched
+ * Returns the number n of solutions (1..4) on success; fails with H8_E_NONFINITE,
+ *   H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR, H8_E_OVERFLOW, H8_E_NOT_5DOF.
+ * Cost: 0 mul, 3 add, 0 div, 20 calls (+ serial_ik6_branches).
+ */
+int h8_serial_ik6(const h8_real T[16], h8_real theta[4][5]);
+
+/* h8_ik6: Hybrid inverse kinematics for a platform position p and a full tool pose T (ground
+ * frame): phi as parallel_ik, theta as serial_ik6 of T in the arm's base frame.
+ *
+ *   p [3]: platform position (ground frame), m
+ *   T [4x4]: tool pose, row-major
+ *   phi [8x3]: actuator angles per leg combination, rad
+ *   theta [4x5]: the valid rows in increasing arm position k, rad; rows beyond the count untouched
+ * Returns the number n of solutions (1..4) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR,
+ *   H8_E_UNREACHABLE, H8_E_BAD_ARGUMENT, H8_E_OVERFLOW, H8_E_NOT_5DOF.
+ * Cost: 0 mul, 7 add, 0 div, 21 calls (+ parallel_ik, serial_ik6_branches).
+ */
+int h8_ik6(const h8_real p[3], const h8_real T[16], h8_real phi[8][3], h8_real theta[4][5]);
 
 /* h8_serial_rnea: Inverse dynamics of the arm on the translating platform by iterative Newton-
  * Euler (paper eqs. 30-34), gravity of the robot file folded in: joint torques and the wrench
@@ -307,30 +391,6 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
  */
 int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h8_real f_tool[6],
           h8_real tau[8]);
-
-/* h8_serial_ik6_ex: inverse kinematics of the arm for a full tool pose T[16] (arm-base
- * frame), exact at and near every singularity. The 5-DOF arm reaches a pose only when its tool
- * z axis is perpendicular to joint 4's axis; the solutions are the rows of
- * h8_serial_ik6_branches whose deviation is at most tol (dimensionless: the tool z
- * axis's component along joint 4's axis plus the wrist-centre mismatch over L1; round-off for a
- * reachable pose). They are written to theta[0..n-1] in position-branch order (shoulder +
- * 2 elbow); branch[k] (may be NULL) gets the h8_serial_ik5 branch index of row k and
- * *distance (may be NULL) the smallest rotation about the tool axis, in radians, between T
- * and a reachable pose with the same tool point and axis (0 when reachable).
- * Returns n (1..4) on success, H8_E_NOT_5DOF when no row is within tol (then only
- * *distance is written), or the status of h8_serial_ik6_branches.
- */
-int h8_serial_ik6_ex(const h8_real T[16], h8_real tol, h8_real theta[4][5],
-                   int branch[4], h8_real *distance);
-/* h8_serial_ik6: h8_serial_ik6_ex with tol = H8_IK6_TOL (1e-9 in double,
- * 1e-4 in float; define H8_IK6_TOL to change it). */
-int h8_serial_ik6(const h8_real T[16], h8_real theta[4][5]);
-
-/* h8_ik6: hybrid inverse kinematics for a given platform position p[3] and a full tool
- * pose T[16] (ground frame): phi[8][3] as h8_parallel_ik, theta[4][5] as
- * h8_serial_ik6. Returns the number of arm solutions (1..4) or a negative status. */
-int h8_ik6(const h8_real p[3], const h8_real T[16], h8_real phi[8][3],
-            h8_real theta[4][5]);
 
 #ifdef __cplusplus
 }

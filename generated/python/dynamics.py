@@ -50,9 +50,14 @@ def _real_array(name, value):
 
 
 def _inputs(*pairs):
+    # (name, value, shape): a matrix input (shape (r, c)) comes as (..., r, c) or flat
+    # (..., r * c), a scalar (shape ()) as a number or (...,); each becomes (..., size)
     arrays = []
-    for name, value, size in pairs:
+    for name, value, shape in pairs:
         array = _real_array(name, value)
+        size = int(np.prod(shape))
+        if len(shape) != 1 and array.shape[max(array.ndim - len(shape), 0):] == shape:
+            array = array.reshape(array.shape[:array.ndim - len(shape)] + (size,))
         if array.ndim == 0 or array.shape[-1] != size:
             raise ValueError(f"{name} must have shape (..., {size}), got {array.shape}")
         arrays.append(array)
@@ -126,9 +131,9 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
     """
     if f_tool is None:
         f_tool = np.zeros(6)
-    (theta, dtheta, ddtheta, base_acc, f_tool,), batch, status = _inputs(("theta", theta, 5),
-        ("dtheta", dtheta, 5), ("ddtheta", ddtheta, 5), ("base_acc", base_acc, 3),
-        ("f_tool", f_tool, 6))
+    (theta, dtheta, ddtheta, base_acc, f_tool,), batch, status = _inputs(("theta", theta, (5,)),
+        ("dtheta", dtheta, (5,)), ("ddtheta", ddtheta, (5,)), ("base_acc", base_acc, (3,)),
+        ("f_tool", f_tool, (6,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -375,8 +380,8 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 116 mul, 70 add, 0 div, 10 calls.
     """
-    (theta, dtheta, base_pos, base_vel,), batch, status = _inputs(("theta", theta, 5),
-        ("dtheta", dtheta, 5), ("base_pos", base_pos, 3), ("base_vel", base_vel, 3))
+    (theta, dtheta, base_pos, base_vel,), batch, status = _inputs(("theta", theta, (5,)),
+        ("dtheta", dtheta, (5,)), ("base_pos", base_pos, (3,)), ("base_vel", base_vel, (3,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -505,8 +510,8 @@ def platform_motion(phi, dphi, ddphi):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 424 mul, 247 add, 6 div, 9 calls.
     """
-    (phi, dphi, ddphi,), batch, status = _inputs(("phi", phi, 3), ("dphi", dphi, 3),
-        ("ddphi", ddphi, 3))
+    (phi, dphi, ddphi,), batch, status = _inputs(("phi", phi, (3,)), ("dphi", dphi, (3,)),
+        ("ddphi", ddphi, (3,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -808,8 +813,8 @@ def parallel_id(phi, dphi, ddphi, f_platform):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 504 mul, 287 add, 6 div, 9 calls.
     """
-    (phi, dphi, ddphi, f_platform,), batch, status = _inputs(("phi", phi, 3), ("dphi", dphi, 3),
-        ("ddphi", ddphi, 3), ("f_platform", f_platform, 3))
+    (phi, dphi, ddphi, f_platform,), batch, status = _inputs(("phi", phi, (3,)),
+        ("dphi", dphi, (3,)), ("ddphi", ddphi, (3,)), ("f_platform", f_platform, (3,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -1131,7 +1136,7 @@ def parallel_energy(phi, dphi):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 305 mul, 199 add, 6 div, 9 calls.
     """
-    (phi, dphi,), batch, status = _inputs(("phi", phi, 3), ("dphi", dphi, 3))
+    (phi, dphi,), batch, status = _inputs(("phi", phi, (3,)), ("dphi", dphi, (3,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -1360,8 +1365,8 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
     """
     if f_tool is None:
         f_tool = np.zeros(6)
-    (q, dq, ddq, f_tool,), batch, status = _inputs(("q", q, 8), ("dq", dq, 8), ("ddq", ddq, 8),
-        ("f_tool", f_tool, 6))
+    (q, dq, ddq, f_tool,), batch, status = _inputs(("q", q, (8,)), ("dq", dq, (8,)),
+        ("ddq", ddq, (8,)), ("f_tool", f_tool, (6,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size

@@ -21,7 +21,6 @@ SQRT_TOL = 1e-10
 TINY = 1e-12
 IK6_TOL = 1e-09
 IK6_FLOOR = 1.4901161193847656e-08
-L0 = 0.05
 
 __all__ = [
     "serial_fk",
@@ -30,12 +29,13 @@ __all__ = [
     "serial_ik5",
     "serial_ik5_frames",
     "serial_ik6_branches",
+    "serial_ik6",
     "parallel_fk",
     "parallel_ik",
     "parallel_jacobian",
     "fk",
     "ik5",
-    "serial_ik6", "ik6",
+    "ik6",
 ]
 
 
@@ -58,9 +58,14 @@ def _real_array(name, value):
 
 
 def _inputs(*pairs):
+    # (name, value, shape): a matrix input (shape (r, c)) comes as (..., r, c) or flat
+    # (..., r * c), a scalar (shape ()) as a number or (...,); each becomes (..., size)
     arrays = []
-    for name, value, size in pairs:
+    for name, value, shape in pairs:
         array = _real_array(name, value)
+        size = int(np.prod(shape))
+        if len(shape) != 1 and array.shape[max(array.ndim - len(shape), 0):] == shape:
+            array = array.reshape(array.shape[:array.ndim - len(shape)] + (size,))
         if array.ndim == 0 or array.shape[-1] != size:
             raise ValueError(f"{name} must have shape (..., {size}), got {array.shape}")
         arrays.append(array)
@@ -122,7 +127,7 @@ def serial_fk(theta):
     T: (..., 4x4) homogeneous tool pose, row-major
     Cost per evaluation: 47 mul, 22 add, 0 div, 10 calls.
     """
-    (theta,), batch, status = _inputs(("theta", theta, 5))
+    (theta,), batch, status = _inputs(("theta", theta, (5,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -220,7 +225,7 @@ def serial_jacobian(theta):
     J: (..., 6x5) Jacobian, row-major, m/rad and 1
     Cost per evaluation: 61 mul, 33 add, 0 div, 10 calls.
     """
-    (theta,), batch, status = _inputs(("theta", theta, 5))
+    (theta,), batch, status = _inputs(("theta", theta, (5,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -338,7 +343,7 @@ def serial_singularity(theta):
     measures: (..., 2) position and wrist singularity measures, 1
     Cost per evaluation: 7 mul, 2 add, 0 div, 6 calls.
     """
-    (theta,), batch, status = _inputs(("theta", theta, 5))
+    (theta,), batch, status = _inputs(("theta", theta, (5,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -391,7 +396,7 @@ def serial_ik5(point, axis):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 102 mul, 48 add, 5 div, 39 calls.
     """
-    (point, axis,), batch, status = _inputs(("point", point, 3), ("axis", axis, 3))
+    (point, axis,), batch, status = _inputs(("point", point, (3,)), ("axis", axis, (3,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -579,7 +584,7 @@ def serial_ik5_frames(point, axis):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 134 mul, 62 add, 7 div, 47 calls.
     """
-    (point, axis,), batch, status = _inputs(("point", point, 3), ("axis", axis, 3))
+    (point, axis,), batch, status = _inputs(("point", point, (3,)), ("axis", axis, (3,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -832,7 +837,7 @@ def serial_ik6_branches(T):
     wrist; distance[k] is the rotation about the tool axis from T to the nearest pose with the same
     tool point and axis that branch k reaches.
 
-    T: (..., 16) tool pose in the arm's base frame, row-major
+    T: (..., 4, 4) or (..., 16) tool pose in the arm's base frame, row-major
     Returns theta, branch, deviation, distance, status:
     theta: (..., 4x5) joint angles per position branch, rad
     branch: (..., 4) serial_ik5 branch index of each row (0..7)
@@ -843,7 +848,7 @@ def serial_ik6_branches(T):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 403 mul, 218 add, 31 div, 148 calls.
     """
-    (T,), batch, status = _inputs(("T", T, 16))
+    (T,), batch, status = _inputs(("T", T, (4, 4)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -1337,6 +1342,131 @@ def serial_ik6_branches(T):
 
 
 
+def serial_ik6(T, tol=IK6_TOL):
+    """Inverse kinematics of the arm for a full tool pose (arm-base frame), exact at and near every
+    singularity: the candidates of serial_ik6_branches, row k valid when its deviation is at most
+    tol; fails NOT_5DOF (distance written) when no row is valid.
+
+    T: (..., 4, 4) or (..., 16) tool pose, row-major
+    tol: (...,) or a number (default IK6_TOL) the largest deviation (dimensionless, docs/ik.md) of a
+        row that counts as a solution
+    Returns theta, valid, branch, distance, status:
+    theta: (..., 4x5) row k: the candidate of arm position k = shoulder + 2 elbow, rad
+    valid: (..., 4) row k reproduces T (deviation <= tol)
+    branch: (..., 4) serial_ik5 branch index of each row (0..7)
+    distance: (..., ) 0 when a row is valid, else the smallest rotation about the tool axis to a
+        reachable pose with the same tool point and axis, rad; written also when the function fails
+        NOT_5DOF
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 0 mul, 3 add, 0 div, 9 calls (+ serial_ik6_branches).
+    """
+    (T, tol,), batch, status = _inputs(("T", T, (4, 4)), ("tol", tol, ()))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    T_all = T.reshape(size, 16)
+    T_work = np.empty((16, min(size, _CHUNK)))
+    tol_all = tol.reshape(size, 1)
+    tol_work = np.empty((1, min(size, _CHUNK)))
+    theta_all = np.empty((size, 20))
+    theta_work = np.empty((20, min(size, _CHUNK)))
+    valid_all = np.empty((size, 4))
+    valid_work = np.empty((4, min(size, _CHUNK)))
+    branch_all = np.empty((size, 4))
+    branch_work = np.empty((4, min(size, _CHUNK)))
+    distance_all = np.empty((size, 1))
+    distance_work = np.empty((1, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            T = T_work[:, :stop - start]
+            np.copyto(T, T_all[start:stop].T)
+            tol = tol_work[:, :stop - start]
+            np.copyto(tol, tol_all[start:stop].T)
+            theta = theta_work[:, :stop - start].T
+            valid = valid_work[:, :stop - start].T
+            branch = branch_work[:, :stop - start].T
+            distance = distance_work[:, :stop - start].T
+        else:
+            T = T_all[start]
+            tol = tol_all[start]
+            theta = theta_all[start]
+            valid = valid_all[start]
+            branch = branch_all[start]
+            distance = distance_all[start]
+        T_0, T_1, T_2, T_3, T_4, T_5, T_6, T_7, T_8, T_9, T_10, T_11, T_12, T_13, T_14, T_15, = T
+        tol_0, = tol
+        with np.errstate(all="ignore"):
+            cand_T = np.stack(np.broadcast_arrays(T_0, T_1, T_2, T_3, T_4, T_5, T_6, T_7, T_8, T_9,
+                T_10, T_11, T_12, T_13, T_14, T_15), axis=-1)
+            (cand_theta, cand_branch, cand_deviation, cand_distance,
+                cand_status,) = serial_ik6_branches(cand_T)
+            np.copyto(status, cand_status, where=status == OK)
+            cand_theta = cand_theta.reshape(cand_theta.shape[:cand_theta.ndim - 2] + (20,))
+            valid0 = np.where((cand_deviation[..., 0] <= tol_0), 1.0, 0.0)
+            valid1 = np.where((cand_deviation[..., 1] <= tol_0), 1.0, 0.0)
+            valid2 = np.where((cand_deviation[..., 2] <= tol_0), 1.0, 0.0)
+            valid3 = np.where((cand_deviation[..., 3] <= tol_0), 1.0, 0.0)
+            valid_rows = valid0 + valid1 + valid2 + valid3
+            nearest2 = np.where((cand_distance[..., 2] <= cand_distance[..., 3]),
+                cand_distance[..., 2], cand_distance[..., 3])
+            nearest1 = np.where((cand_distance[..., 1] <= nearest2), cand_distance[..., 1],
+                nearest2)
+            nearest0 = np.where((cand_distance[..., 0] <= nearest1), cand_distance[..., 0],
+                nearest1)
+            t0 = (valid_rows > 0.0)
+            distance[..., 0] = np.where(status == OK, np.where(t0, 0.0, nearest0), np.nan)
+            _fail(status, ~(t0), NOT_5DOF)
+            theta[..., 0] = cand_theta[..., 0]
+            theta[..., 1] = cand_theta[..., 1]
+            theta[..., 2] = cand_theta[..., 2]
+            theta[..., 3] = cand_theta[..., 3]
+            theta[..., 4] = cand_theta[..., 4]
+            theta[..., 5] = cand_theta[..., 5]
+            theta[..., 6] = cand_theta[..., 6]
+            theta[..., 7] = cand_theta[..., 7]
+            theta[..., 8] = cand_theta[..., 8]
+            theta[..., 9] = cand_theta[..., 9]
+            theta[..., 10] = cand_theta[..., 10]
+            theta[..., 11] = cand_theta[..., 11]
+            theta[..., 12] = cand_theta[..., 12]
+            theta[..., 13] = cand_theta[..., 13]
+            theta[..., 14] = cand_theta[..., 14]
+            theta[..., 15] = cand_theta[..., 15]
+            theta[..., 16] = cand_theta[..., 16]
+            theta[..., 17] = cand_theta[..., 17]
+            theta[..., 18] = cand_theta[..., 18]
+            theta[..., 19] = cand_theta[..., 19]
+            valid[..., 0] = valid0
+            valid[..., 1] = valid1
+            valid[..., 2] = valid2
+            valid[..., 3] = valid3
+            branch[..., 0] = cand_branch[..., 0]
+            branch[..., 1] = cand_branch[..., 1]
+            branch[..., 2] = cand_branch[..., 2]
+            branch[..., 3] = cand_branch[..., 3]
+        if stop - start > 1:
+            theta_all[start:stop] = theta
+            valid_all[start:stop] = valid
+            branch_all[start:stop] = branch
+            distance_all[start:stop] = distance
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        theta_all[failed] = np.nan
+        valid_all[failed] = 0
+        branch_all[failed] = -1
+    theta = theta_all
+    valid = valid_all
+    branch = branch_all
+    distance = distance_all
+    status = status_all.reshape(batch)
+    return (theta.reshape(batch + (4, 5)), valid.reshape(batch + (4,)).astype(bool),
+        branch.reshape(batch + (4,)).astype(np.int64), distance.reshape(batch + ()), status)
+
+
+
 def parallel_fk(phi, mode=1):
     """Platform position for actuator angles (intersection of three spheres); mode +1 gives the
     larger Z_p.
@@ -1348,7 +1478,7 @@ def parallel_fk(phi, mode=1):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 221 mul, 153 add, 5 div, 9 calls.
     """
-    (phi,), batch, status = _inputs(("phi", phi, 3))
+    (phi,), batch, status = _inputs(("phi", phi, (3,)))
     mode = _mode(mode, batch, status)
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
@@ -1519,7 +1649,7 @@ def parallel_ik(p):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 43 mul, 29 add, 3 div, 9 calls.
     """
-    (p,), batch, status = _inputs(("p", p, 3))
+    (p,), batch, status = _inputs(("p", p, (3,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -1647,7 +1777,7 @@ def parallel_jacobian(phi, mode=1):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 316 mul, 230 add, 6 div, 9 calls.
     """
-    (phi,), batch, status = _inputs(("phi", phi, 3))
+    (phi,), batch, status = _inputs(("phi", phi, (3,)))
     mode = _mode(mode, batch, status)
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
@@ -1897,7 +2027,7 @@ def fk(phi, theta, mode=1):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 268 mul, 179 add, 5 div, 19 calls.
     """
-    (phi, theta,), batch, status = _inputs(("phi", phi, 3), ("theta", theta, 5))
+    (phi, theta,), batch, status = _inputs(("phi", phi, (3,)), ("theta", theta, (5,)))
     mode = _mode(mode, batch, status)
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
@@ -2142,7 +2272,8 @@ def ik5(p, point, axis):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 262 mul, 168 add, 8 div, 48 calls.
     """
-    (p, point, axis,), batch, status = _inputs(("p", p, 3), ("point", point, 3), ("axis", axis, 3))
+    (p, point, axis,), batch, status = _inputs(("p", p, (3,)), ("point", point, (3,)),
+        ("axis", axis, (3,)))
     # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
     # output array); one row alone is evaluated on scalars (the fast path for single calls).
     size = status.size
@@ -2462,41 +2593,171 @@ def ik5(p, point, axis):
 
 
 
-def serial_ik6(T, tol=IK6_TOL):
-    """Inverse kinematics of the arm for a full tool pose (arm-base frame), exact at and near
-    every singularity: the rows of serial_ik6_branches whose deviation is at most tol.
-
-    T: (..., 4, 4) tool pose; tol: the largest deviation (dimensionless) of a row that counts as
-    a solution. Returns theta, valid, branch, distance, status:
-    theta: (..., 4, 5) one row per position branch k = shoulder + 2 elbow; valid: (..., 4) bool,
-    the row reproduces T (deviation <= tol); branch: (..., 4) int, the serial_ik5 branch index of
-    each row; distance: (...,) the smallest rotation about the tool axis between T and a
-    reachable pose with the same tool point and axis (0 when a row is valid), NaN where
-    status != 0 (NONFINITE, BAD_ARGUMENT, UNREACHABLE); status: (...,) int8.
-    """
-    T = _real_array("T", T)
-    if T.shape[-2:] != (4, 4):
-        raise ValueError(f"T must have shape (..., 4, 4), got {T.shape}")
-    tol = _real_array("tol", tol)
-    theta, index, deviation, away, status = serial_ik6_branches(T.reshape(T.shape[:-2] + (16,)))
-    status = np.where((status == OK) & ~np.isfinite(tol), NONFINITE, status).astype(np.int8)
-    valid = (deviation <= tol[..., None]) & (status == OK)[..., None]
-    distance = np.where(valid.any(axis=-1), 0.0, away.min(axis=-1))
-    distance = np.where(status == OK, distance, np.nan)
-    branch = np.where(status[..., None] == OK, index, 0.0).astype(int)
-    return theta, valid, branch, distance, status
-
-
 def ik6(p, T, tol=IK6_TOL):
-    """Hybrid inverse kinematics for a platform position and a full tool pose (ground frame).
+    """Hybrid inverse kinematics for a platform position p and a full tool pose T (ground frame):
+    phi as parallel_ik, theta, valid, branch and distance as serial_ik6 of T in the arm's base
+    frame.
 
-    p: (..., 3); T: (..., 4, 4). Returns phi (..., 8, 3), then theta, valid, branch, distance
-    as serial_ik6, and status (...,)."""
-    p = _real_array("p", p)
-    phi, status_p = parallel_ik(p)
-    local = np.array(_real_array("T", T), dtype=np.float64)
-    if local.shape[-2:] != (4, 4):
-        raise ValueError(f"T must have shape (..., 4, 4), got {local.shape}")
-    local[..., :3, 3] -= p + np.array([0.0, 0.0, L0])
-    theta, valid, branch, distance, status_s = serial_ik6(local, tol)
-    return phi, theta, valid, branch, distance, np.where(status_p != OK, status_p, status_s)
+    p: (..., 3) platform position (ground frame), m
+    T: (..., 4, 4) or (..., 16) tool pose, row-major
+    tol: (...,) or a number (default IK6_TOL) the largest deviation (dimensionless, docs/ik.md) of a
+        row that counts as a solution
+    Returns phi, theta, valid, branch, distance, status:
+    phi: (..., 8x3) actuator angles per leg combination (as parallel_ik), rad
+    theta: (..., 4x5) row k: the candidate of arm position k = shoulder + 2 elbow, rad
+    valid: (..., 4) row k reproduces T (deviation <= tol)
+    branch: (..., 4) serial_ik5 branch index of each row (0..7)
+    distance: (..., ) 0 when a row is valid, else the smallest rotation about the tool axis to a
+        reachable pose with the same tool point and axis, rad; written also when the function fails
+        NOT_5DOF
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 0 mul, 7 add, 0 div, 10 calls (+ parallel_ik, serial_ik6_branches).
+    """
+    (p, T, tol,), batch, status = _inputs(("p", p, (3,)), ("T", T, (4, 4)), ("tol", tol, ()))
+    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
+    # output array); one row alone is evaluated on scalars (the fast path for single calls).
+    size = status.size
+    status_all = status.reshape(size)
+    p_all = p.reshape(size, 3)
+    p_work = np.empty((3, min(size, _CHUNK)))
+    T_all = T.reshape(size, 16)
+    T_work = np.empty((16, min(size, _CHUNK)))
+    tol_all = tol.reshape(size, 1)
+    tol_work = np.empty((1, min(size, _CHUNK)))
+    phi_all = np.empty((size, 24))
+    phi_work = np.empty((24, min(size, _CHUNK)))
+    theta_all = np.empty((size, 20))
+    theta_work = np.empty((20, min(size, _CHUNK)))
+    valid_all = np.empty((size, 4))
+    valid_work = np.empty((4, min(size, _CHUNK)))
+    branch_all = np.empty((size, 4))
+    branch_work = np.empty((4, min(size, _CHUNK)))
+    distance_all = np.empty((size, 1))
+    distance_work = np.empty((1, min(size, _CHUNK)))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        if stop - start > 1:
+            p = p_work[:, :stop - start]
+            np.copyto(p, p_all[start:stop].T)
+            T = T_work[:, :stop - start]
+            np.copyto(T, T_all[start:stop].T)
+            tol = tol_work[:, :stop - start]
+            np.copyto(tol, tol_all[start:stop].T)
+            phi = phi_work[:, :stop - start].T
+            theta = theta_work[:, :stop - start].T
+            valid = valid_work[:, :stop - start].T
+            branch = branch_work[:, :stop - start].T
+            distance = distance_work[:, :stop - start].T
+        else:
+            p = p_all[start]
+            T = T_all[start]
+            tol = tol_all[start]
+            phi = phi_all[start]
+            theta = theta_all[start]
+            valid = valid_all[start]
+            branch = branch_all[start]
+            distance = distance_all[start]
+        p_0, p_1, p_2, = p
+        T_0, T_1, T_2, T_3, T_4, T_5, T_6, T_7, T_8, T_9, T_10, T_11, T_12, T_13, T_14, T_15, = T
+        tol_0, = tol
+        with np.errstate(all="ignore"):
+            legs_p = np.stack(np.broadcast_arrays(p_0, p_1, p_2), axis=-1)
+            (legs_phi, legs_status,) = parallel_ik(legs_p)
+            np.copyto(status, legs_status, where=status == OK)
+            legs_phi = legs_phi.reshape(legs_phi.shape[:legs_phi.ndim - 2] + (24,))
+            cand_T = np.stack(np.broadcast_arrays(T_0, T_1, T_2, T_3 - p_0, T_4, T_5, T_6, T_7
+                - p_1, T_8, T_9, T_10, T_11 - p_2 - 0.05, T_12, T_13, T_14, T_15), axis=-1)
+            (cand_theta, cand_branch, cand_deviation, cand_distance,
+                cand_status,) = serial_ik6_branches(cand_T)
+            np.copyto(status, cand_status, where=status == OK)
+            cand_theta = cand_theta.reshape(cand_theta.shape[:cand_theta.ndim - 2] + (20,))
+            valid0 = np.where((cand_deviation[..., 0] <= tol_0), 1.0, 0.0)
+            valid1 = np.where((cand_deviation[..., 1] <= tol_0), 1.0, 0.0)
+            valid2 = np.where((cand_deviation[..., 2] <= tol_0), 1.0, 0.0)
+            valid3 = np.where((cand_deviation[..., 3] <= tol_0), 1.0, 0.0)
+            valid_rows = valid0 + valid1 + valid2 + valid3
+            nearest2 = np.where((cand_distance[..., 2] <= cand_distance[..., 3]),
+                cand_distance[..., 2], cand_distance[..., 3])
+            nearest1 = np.where((cand_distance[..., 1] <= nearest2), cand_distance[..., 1],
+                nearest2)
+            nearest0 = np.where((cand_distance[..., 0] <= nearest1), cand_distance[..., 0],
+                nearest1)
+            t0 = (valid_rows > 0.0)
+            distance[..., 0] = np.where(status == OK, np.where(t0, 0.0, nearest0), np.nan)
+            _fail(status, ~(t0), NOT_5DOF)
+            theta[..., 0] = cand_theta[..., 0]
+            theta[..., 1] = cand_theta[..., 1]
+            theta[..., 2] = cand_theta[..., 2]
+            theta[..., 3] = cand_theta[..., 3]
+            theta[..., 4] = cand_theta[..., 4]
+            theta[..., 5] = cand_theta[..., 5]
+            theta[..., 6] = cand_theta[..., 6]
+            theta[..., 7] = cand_theta[..., 7]
+            theta[..., 8] = cand_theta[..., 8]
+            theta[..., 9] = cand_theta[..., 9]
+            theta[..., 10] = cand_theta[..., 10]
+            theta[..., 11] = cand_theta[..., 11]
+            theta[..., 12] = cand_theta[..., 12]
+            theta[..., 13] = cand_theta[..., 13]
+            theta[..., 14] = cand_theta[..., 14]
+            theta[..., 15] = cand_theta[..., 15]
+            theta[..., 16] = cand_theta[..., 16]
+            theta[..., 17] = cand_theta[..., 17]
+            theta[..., 18] = cand_theta[..., 18]
+            theta[..., 19] = cand_theta[..., 19]
+            valid[..., 0] = valid0
+            valid[..., 1] = valid1
+            valid[..., 2] = valid2
+            valid[..., 3] = valid3
+            branch[..., 0] = cand_branch[..., 0]
+            branch[..., 1] = cand_branch[..., 1]
+            branch[..., 2] = cand_branch[..., 2]
+            branch[..., 3] = cand_branch[..., 3]
+            phi[..., 0] = legs_phi[..., 0]
+            phi[..., 1] = legs_phi[..., 1]
+            phi[..., 2] = legs_phi[..., 2]
+            phi[..., 3] = legs_phi[..., 3]
+            phi[..., 4] = legs_phi[..., 4]
+            phi[..., 5] = legs_phi[..., 5]
+            phi[..., 6] = legs_phi[..., 6]
+            phi[..., 7] = legs_phi[..., 7]
+            phi[..., 8] = legs_phi[..., 8]
+            phi[..., 9] = legs_phi[..., 9]
+            phi[..., 10] = legs_phi[..., 10]
+            phi[..., 11] = legs_phi[..., 11]
+            phi[..., 12] = legs_phi[..., 12]
+            phi[..., 13] = legs_phi[..., 13]
+            phi[..., 14] = legs_phi[..., 14]
+            phi[..., 15] = legs_phi[..., 15]
+            phi[..., 16] = legs_phi[..., 16]
+            phi[..., 17] = legs_phi[..., 17]
+            phi[..., 18] = legs_phi[..., 18]
+            phi[..., 19] = legs_phi[..., 19]
+            phi[..., 20] = legs_phi[..., 20]
+            phi[..., 21] = legs_phi[..., 21]
+            phi[..., 22] = legs_phi[..., 22]
+            phi[..., 23] = legs_phi[..., 23]
+        if stop - start > 1:
+            phi_all[start:stop] = phi
+            theta_all[start:stop] = theta
+            valid_all[start:stop] = valid
+            branch_all[start:stop] = branch
+            distance_all[start:stop] = distance
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        phi_all[failed] = np.nan
+        theta_all[failed] = np.nan
+        valid_all[failed] = 0
+        branch_all[failed] = -1
+    phi = phi_all
+    theta = theta_all
+    valid = valid_all
+    branch = branch_all
+    distance = distance_all
+    status = status_all.reshape(batch)
+    return (phi.reshape(batch + (8, 3)), theta.reshape(batch + (4, 5)),
+        valid.reshape(batch + (4,)).astype(bool),
+        branch.reshape(batch + (4,)).astype(np.int64), distance.reshape(batch + ()), status)
+
+
