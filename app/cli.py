@@ -233,7 +233,7 @@ def cmd_ik(args) -> int:
         phis, thetas, valid, branch, distance, status = kin.ik6(platform, pose, tol)
         rows = [(k, thetas[k], int(branch[k])) for k in range(4) if valid[k]]
         target_point, target_axis = pose[:3, 3], pose[:3, 0]
-        if status == 0 and not rows:
+        if status == kin.NOT_5DOF:           # no row valid: distance says how far
             raise UsageError(f"ik: the pose is not reachable by the 5-DOF arm: its tool z axis is "
                              f"{math.degrees(float(distance)):.6f} deg (rotation about the tool "
                              "axis) from the nearest reachable pose with the same tool point and "

@@ -51,7 +51,7 @@ def _pose_input() -> Array:
 
 
 def _tol_input() -> Array:
-    return Array("tol", (), "(default IK6_TOL) the largest deviation (dimensionless, docs/ik.md) "
+    return Array("tol", (), "the largest deviation (dimensionless, docs/ik.md) "
                  "of a row that counts as a solution", default="IK6_TOL")
 
 

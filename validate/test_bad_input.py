@@ -557,7 +557,7 @@ FAILING_ROWS = [
                                          np.array([0.048023, -0.955229, 0.291944]))),
     ("ik6-parallel-far", lambda: kin.ik6(np.array([[0.0, 0, 5], [0.137558, -0.369948, 1.865992]]),
                                          np.tile(np.array([float(v) for v in FK_PRINTED_POSE]).reshape(4, 4),
-                                                 (2, 1, 1)))),
+                                                 (2, 1, 1)), 1e-5)),     # printed to 6 digits
     ("id-nan", lambda: dyn_solve(np.array([[np.nan] * 8, [1.2, 1.4, 1.1, *THETA5]]),
                                  np.zeros(8), np.zeros(8))),
     ("rnea-inf", lambda: dyn.serial_rnea(np.array([[np.inf, 0, 0, 0, 0], THETA5]), np.zeros(5),

@@ -14,10 +14,11 @@ targets (H8_E_UNREACHABLE), bad modes (H8_E_BAD_ARGUMENT) and singular configura
 - ``test_serial_ik5_*`` / ``test_parallel_*``: every IK branch, reachable targets from FK,
   unreachable ones, singular configurations (theta3, theta5 = +-90 deg, wrist on the joint-1
   axis), zero axis;
-- ``test_serial_ik6*`` / ``test_ik5`` / ``test_ik6``: the 6-D selection (C compacts the valid
-  rows of the fixed NumPy slots of the generated ``serial_ik6_branches``, in position-branch
-  order; ``h8_serial_ik6_ex`` gives the branch indices and the distance to a reachable pose)
-  and the hybrid compositions against NumPy. Singular sweeps: validate/test_ik_singular.py.
+- ``test_serial_ik6*`` / ``test_ik5`` / ``test_ik6``: the 6-D selection (``h8_serial_ik6_masked``
+  and ``h8_ik6_masked`` are NumPy's ``serial_ik6`` and ``ik6``, output for output, ``distance``
+  also where both fail NOT_5DOF; the C conveniences ``h8_serial_ik6_ex``, ``h8_serial_ik6``,
+  ``h8_ik6`` write the valid rows compacted, in position-branch order) and the hybrid
+  compositions against NumPy. Singular sweeps: validate/test_ik_singular.py.
 
 The largest difference per function is printed (``pytest -s``) and collected in ``MEASURED``.
 """
@@ -46,13 +47,18 @@ LIMITS = np.radians(np.array(ROBOT.joint_limits_deg))          # (8, 2): phi1..3
 NUMPY_MODULES = [kin] + [m for m in (importlib.import_module("hybrid8.generated.dynamics"),)
                          if getattr(m, "__all__", None)]
 HEADER_FUNCTIONS = cbuild.parse_header(cbuild.HEADER.read_text())
-#: the selection of exact 6-D rows in the C template (tested below, not by the generic test;
-#: their mathematics is the generated serial_ik6_branches, which the generic test covers)
-HANDWRITTEN = {"serial_ik6_ex", "serial_ik6", "ik6"}
+#: the C conveniences that compact the valid 6-D rows (no NumPy function of their own: tested
+#: below against NumPy serial_ik6 and ik6, not by the generic test)
+COMPACTING = {"serial_ik6_ex", "serial_ik6", "ik6"}
+#: outputs written also where the function fails, with the status at which they are
+WRITTEN_ON_FAILURE = {("serial_ik6_masked", "distance"): "H8_E_NOT_5DOF",
+                      ("ik6_masked", "distance"): "H8_E_NOT_5DOF",
+                      ("serial_ik6_ex", "distance"): "H8_E_NOT_5DOF"}
 #: outputs that are angles (compared modulo 2 pi)
 ANGLE_OUTPUTS = {("serial_ik5", "theta"), ("serial_ik5_frames", "theta"),
                  ("parallel_ik", "phi"), ("serial_ik6_ex", "theta"), ("serial_ik6", "theta"),
-                 ("ik5", "phi"), ("ik5", "theta"), ("ik6", "phi"), ("ik6", "theta")}
+                 ("ik5", "phi"), ("ik5", "theta"), ("ik6", "phi"), ("ik6", "theta"),
+                 ("serial_ik6_masked", "theta"), ("ik6_masked", "phi"), ("ik6_masked", "theta")}
 MEASURED: dict[str, float] = {}
 
 
@@ -146,7 +152,7 @@ def sample_inputs(fn: cbuild.CFunction, rng, n):
 def valid_inputs(name, rng, n):
     """Inputs for which the function succeeds (mostly): sample_inputs for generated functions,
     FK-made tasks for the hand-written compositions."""
-    if name not in HANDWRITTEN:
+    if name not in COMPACTING:
         return sample_inputs(HEADER_FUNCTIONS[name], rng, n)
     _, _, T = arm_tasks(rng, n)
     p, Tg = _hybrid_tasks(rng, 4 * n)
@@ -156,7 +162,7 @@ def valid_inputs(name, rng, n):
 
 
 #: C functions whose NumPy counterpart has another name (NumPy does not shadow builtins).
-NUMPY_NAMES = {"id": "inverse_dynamics"}
+NUMPY_NAMES = {"id": "inverse_dynamics", "serial_ik6_masked": "serial_ik6", "ik6_masked": "ik6"}
 
 
 def numpy_call(name, c_inputs, fn: cbuild.CFunction):
@@ -191,16 +197,20 @@ def check_against_numpy(lib, name, inputs, label=None):
     for p, nv in zip(fn.outputs, n_out):
         cv = out[p.name]
         nv = np.asarray(nv)
-        compare(f"{label or name}.{p.name}", cv.reshape(nv.shape)[ok], nv[ok],
+        written = ok.copy()
+        if (name, p.name) in WRITTEN_ON_FAILURE:
+            written |= status == lib.status[WRITTEN_ON_FAILURE[name, p.name]]
+        compare(f"{label or name}.{p.name}", cv.reshape(nv.shape)[written], nv[written],
                 angle=(name, p.name) in ANGLE_OUTPUTS)
-        # failing calls leave the outputs untouched (pre-filled NaN)
-        assert np.all(np.isnan(cv[~ok])), f"{name}: {p.name} written although the call failed"
+        # failing calls leave the outputs untouched (pre-filled NaN, integers INT_FILL)
+        untouched = np.isnan(cv) if p.base == "real" else cv == cbuild.INT_FILL
+        assert np.all(untouched[~written]), f"{name}: {p.name} written although the call failed"
     return status, out
 
 
 # --------------------------------------------------------------------------- generic tests
 
-GENERATED = sorted(set(HEADER_FUNCTIONS) - HANDWRITTEN)
+GENERATED = sorted(set(HEADER_FUNCTIONS) - COMPACTING)
 
 
 @pytest.mark.parametrize("name", GENERATED)
@@ -231,8 +241,8 @@ def test_nonfinite_inputs(lib, name):
                 cases.append((p.name, e, bad, values))
     for pname, e, bad, values in cases:
         status, out = getattr(lib, name)(*values)
-        if name in HANDWRITTEN:
-            expected = _handwritten_numpy_status(name, values)
+        if name in COMPACTING:
+            expected = _numpy_status_of_compacting(name, values)
             assert _numpy_status(status) == expected, (
                 f"{name}: {pname}[{e}] = {bad}: C status {status}, NumPy {expected}")
         else:
@@ -244,21 +254,17 @@ def test_nonfinite_inputs(lib, name):
                 assert any(np.isnan(np.asarray(o)).any() for o in n_out)
         if status < 0:
             for p in fn.outputs:
-                if not (name == "serial_ik6_ex" and p.name == "distance"):
-                    assert np.all(np.isnan(out[p.name]) if p.base == "real"
-                                  else out[p.name] == cbuild.INT_FILL), \
-                        f"{name}: {p.name} written although status {status}"
+                assert np.all(np.isnan(out[p.name]) if p.base == "real"
+                              else out[p.name] == cbuild.INT_FILL), \
+                    f"{name}: {p.name} written although status {status}"
 
 
-def _handwritten_numpy_status(name, values):
-    """NumPy status of a composition, mapped to the C codes (no valid arm row = NOT_5DOF)."""
+def _numpy_status_of_compacting(name, values):
+    """NumPy status of the function that a C compacting convenience compacts."""
     if name in ("serial_ik6_ex", "serial_ik6"):
-        T = np.asarray(values[0]).reshape(4, 4)
         tol = values[1] if name == "serial_ik6_ex" else kin.IK6_TOL
-        _, valid, _, _, status = kin.serial_ik6(T, tol)
-        return int(status) if status != 0 else (0 if valid.any() else kin.NOT_5DOF)
-    _, _, valid, _, _, status = kin.ik6(values[0], np.asarray(values[1]).reshape(4, 4))
-    return int(status) if status != 0 else (0 if valid.any() else kin.NOT_5DOF)
+        return int(kin.serial_ik6(values[0], tol)[-1])
+    return int(kin.ik6(values[0], values[1])[-1])
 
 
 @pytest.mark.parametrize("name", [n for n in sorted(HEADER_FUNCTIONS)
@@ -466,27 +472,31 @@ def _rotate_about_x(T, alpha):
 
 
 def _check_serial_ik6(lib, T, tol, label):
-    """C h8_serial_ik6_ex (the valid rows compacted in position-branch order, branch indices,
-    distance) against NumPy serial_ik6 (fixed slots per position branch with a valid mask)."""
+    """C h8_serial_ik6_masked against NumPy serial_ik6 (every output, the distance also where
+    both fail NOT_5DOF); C h8_serial_ik6_ex (the valid rows compacted in position-branch order,
+    branch indices, distance) against the same."""
     n = len(T)
+    masked, _ = check_against_numpy(lib, "serial_ik6_masked", [T.reshape(n, 16), np.full(n, tol)],
+                                    label + ".masked")
     status, out = lib.serial_ik6_ex(T.reshape(n, 16), np.full(n, tol))
+    np.testing.assert_array_equal(status, masked)
     theta_n, valid, branch_n, distance_n, status_n = kin.serial_ik6(T, tol)
     not5 = lib.status["H8_E_NOT_5DOF"]
     for i in range(n):
         if status_n[i] != 0:
             assert status[i] == status_n[i], (label, i, status[i], status_n[i])
+            if status[i] == not5:
+                assert not valid[i].any()
+                compare(f"{label}.distance", out["distance"][i], distance_n[i], angle=True)
             continue
         rows = theta_n[i][valid[i]]
         branches = branch_n[i][valid[i]]
-        if len(rows) == 0:
-            assert status[i] == not5, (label, i, status[i])
-            compare(f"{label}.distance", out["distance"][i], distance_n[i], angle=True)
-        else:
-            assert status[i] == len(rows), (label, i, status[i], branches)
-            np.testing.assert_array_equal(out["branch"][i][:len(rows)], branches)
-            compare(f"{label}.theta", out["theta"][i][:len(rows)], rows, angle=True)
-            assert out["distance"][i] == 0.0
-            assert np.all(np.isnan(out["theta"][i][len(rows):]))    # rows beyond n untouched
+        assert status[i] == len(rows), (label, i, status[i], branches)
+        np.testing.assert_array_equal(out["branch"][i][:len(rows)], branches)
+        compare(f"{label}.theta", out["theta"][i][:len(rows)], rows, angle=True)
+        assert out["distance"][i] == 0.0
+        assert np.all(np.isnan(out["theta"][i][len(rows):]))    # rows beyond n untouched
+        assert np.all(out["branch"][i][len(rows):] == cbuild.INT_FILL)
     # h8_serial_ik6 (default tolerance) gives the same rows
     if tol == kin.IK6_TOL:
         s2, o2 = lib.serial_ik6(T.reshape(n, 16))
@@ -536,7 +546,7 @@ def test_serial_ik6_nonfinite_z_column(lib, name):
     if name == "tol":
         T = arm_tasks(_rng("znan"), 1)[2].reshape(16)
         status, _ = lib.serial_ik6_ex(T, np.nan)
-        assert _numpy_status(status) == _handwritten_numpy_status("serial_ik6_ex", [T, np.nan])
+        assert _numpy_status(status) == _numpy_status_of_compacting("serial_ik6_ex", [T, np.nan])
         return
     if name == "ik6":
         T = _hybrid_tasks(_rng("znan"), 4)[1][0].reshape(16).copy()
@@ -546,7 +556,7 @@ def test_serial_ik6_nonfinite_z_column(lib, name):
     args = {"serial_ik6_ex": [T, 1e-9], "serial_ik6": [T],
             "ik6": [_hybrid_tasks(_rng("znan"), 4)[0][0], T]}[name]
     status, _ = getattr(lib, name)(*args)
-    assert _numpy_status(status) == _handwritten_numpy_status(name, args)
+    assert _numpy_status(status) == _numpy_status_of_compacting(name, args)
 
 
 # --------------------------------------------------------------------------- hybrid IK
@@ -586,16 +596,15 @@ def test_ik6(lib):
     T[: n // 10] = _rotate_about_x(T[: n // 10], np.full(n // 10, 0.3))   # not 5-DOF
     p_bad = p.copy()
     p_bad[n // 10: n // 5, 2] += 3.0                                      # unreachable
+    masked, _ = check_against_numpy(lib, "ik6_masked", [p_bad, T.reshape(n, 16), np.full(n, 1e-9)])
     status, out = lib.ik6(p_bad, T.reshape(n, 16))
+    np.testing.assert_array_equal(status, masked)
     phi_n, theta_n, valid, branch_n, _, status_n = kin.ik6(p_bad, T)
     for i in range(n):
         if status_n[i] != 0:
             assert status[i] == status_n[i]
             continue
         rows = theta_n[i][valid[i]]
-        if len(rows) == 0:
-            assert status[i] == lib.status["H8_E_NOT_5DOF"]
-            continue
         assert status[i] == len(rows)
         compare("ik6.phi", out["phi"][i], phi_n[i], angle=True)
         compare("ik6.theta", out["theta"][i][:len(rows)], rows, angle=True)
@@ -632,7 +641,7 @@ def test_null_pointers(lib, name, param):
 
 
 def test_every_header_function_is_covered():
-    """Every prototype of the header is exercised here (generic or hand-written tests)."""
+    """Every prototype of the header is exercised here (generic or compacting tests)."""
     names = set(HEADER_FUNCTIONS)
-    assert names == set(GENERATED) | (HANDWRITTEN & names)
-    assert HANDWRITTEN <= names, f"compositions missing from the header: {HANDWRITTEN - names}"
+    assert names == set(GENERATED) | (COMPACTING & names)
+    assert COMPACTING <= names, f"conveniences missing from the header: {COMPACTING - names}"

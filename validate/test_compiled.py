@@ -222,7 +222,7 @@ def input_sizes(library, name):
     compositions)."""
     signatures = json.loads((library.folder / "signatures.json").read_text())
     entry = next((e for e in signatures["functions"] if e["name"] == name), None)
-    return {} if entry is None else {array: size for array, size, _ in entry["inputs"]}
+    return {} if entry is None else {array: size for array, size, *_ in entry["inputs"]}
 
 
 def public_functions():
@@ -284,28 +284,32 @@ def test_matches_scalar_c(default):
             pytest.fail(f"{entry['c_name']}: not in the scalar C library")
         parameters = [inspect.Parameter(array_name, inspect.Parameter.POSITIONAL_OR_KEYWORD,
                                         default=None if optional else inspect.Parameter.empty)
-                      for array_name, _, optional in entry["inputs"]]
+                      for array_name, _, optional, _ in entry["inputs"]]
         parameters += [inspect.Parameter(int_name, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=1)
                        for int_name in entry["int_inputs"]]
         args, kwargs = arguments(module, name, _rng("c" + name), 60, parameters,
-                                 {array: size for array, size, _ in entry["inputs"]})
+                                 {array: size for array, size, *_ in entry["inputs"]})
         values = dict(zip([p.name for p in parameters if p.default is inspect.Parameter.empty],
                           args)) | kwargs
         function = getattr(getattr(default, module), name, None)
         if function is None:       # not a public name of the NumPy module (see the test below)
             function = getattr(default, module).compiled[name]
         compiled_result = _tuple(function(**values))
-        c_inputs = [values.get(array_name) for array_name, _, _ in entry["inputs"]]
+        values |= {scalar: default for scalar, default in entry["scalars"]}    # (tolerances)
+        c_inputs = [values.get(input_name) for input_name in entry["order"]]
         c_inputs += [values.get(int_name, 1) for int_name in entry["int_inputs"]]
         c_status, outputs = getattr(library, entry["c_name"])(*c_inputs)
         expected_status = np.where(c_status >= 0, 0, c_status)
         if entry["status"]:
             np.testing.assert_array_equal(compiled_result[-1], expected_status, err_msg=name)
-        for (output, shape), value in zip(entry["outputs"], compiled_result):
-            scalar = np.asarray(outputs[output]).reshape(value.shape)
-            ok = expected_status == 0
+        for (output, shape, dtype, early), value in zip(entry["outputs"], compiled_result):
+            scalar = np.asarray(outputs[output]).reshape(value.shape).astype(value.dtype)
+            # an early output is written also where the function fails after it (NOT_5DOF)
+            ok = (expected_status == 0) | (early & (expected_status == library.status["H8_E_NOT_5DOF"]))
             np.testing.assert_array_equal(value[ok], scalar[ok], err_msg=f"{name}.{output}")
-            assert np.isnan(value[~ok]).all(), f"{name}.{output}: failed states not NaN"
+            fill = {"real": np.nan, "int": -1, "bool": False}[dtype]
+            assert (np.isnan(value[~ok]).all() if dtype == "real" else (value[~ok] == fill).all()), \
+                f"{name}.{output}: failed states not {fill}"
 
 
 # --------------------------------------------------------------------------- shapes, views

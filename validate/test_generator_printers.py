@@ -123,7 +123,7 @@ def _run_numpy(program, lowered, q):
 
     env.update(_fail=_fail, _normalize=_normalize, status=status, out=np.empty((n, 6)))
     env.update({f"q_{k}": q[:, k] for k in range(6)})
-    lines = numpy_lines(lowered, NumPyPrinter(), {"out": ((2, 3), False, False)})
+    lines = numpy_lines(lowered, NumPyPrinter(), {"out": Array("out", (2, 3), flat=False)})
     with np.errstate(all="ignore"):
         exec(compile("\n".join(lines), "printed", "exec"), env)
     return env["out"], status
@@ -156,7 +156,7 @@ def test_c_statements_of_every_kind_and_the_vector_sincos_call():
             rename.update(c_cos_sin_names(step))
     printer = CPrinter(rename, "AB_")
     status = {k: f"AB_E_{k}" for k in STATUS if k != "OK"}
-    lines = c_lines(lowered, printer, {"out": ((2, 3), False, False)}, status, "ab_real",
+    lines = c_lines(lowered, printer, {"out": Array("out", (2, 3), flat=False)}, status, "ab_real",
                     check_outputs=True, inputs={"q": (6, False)})
     text = "\n".join(lines)
     assert "ab_sincos_n(3, q + 2, cos_q, sin_q);" in text

@@ -258,6 +258,22 @@ def test_ik6_c_agrees_with_numpy(lib, family):
         worst = max(worst, np.abs(_wrap(out["theta"][i][:k] - theta[i][valid[i]])).max())
     record(f"ik6 C-NumPy {family}", worst)
     assert worst <= 1e-10
+    # the C of NumPy's serial_ik6 (h8_serial_ik6_masked), every output, on the poses and on
+    # the poses rotated about the tool axis (mostly NOT_5DOF: the distance written in both)
+    c, s_ = np.cos(0.3), np.sin(0.3)
+    rotated = T @ np.array([[1, 0, 0, 0], [0, c, -s_, 0], [0, s_, c, 0], [0, 0, 0, 1.0]])
+    for poses in (T, rotated):
+        status, out = lib.serial_ik6_masked(poses.reshape(n, 16), np.full(n, TIGHT))
+        theta, valid, branch, distance, status_n = kin.serial_ik6(poses, TIGHT)
+        np.testing.assert_array_equal(np.where(status > 0, 0, status), status_n)
+        ok = status > 0
+        np.testing.assert_array_equal(status[ok], valid[ok].sum(axis=-1))
+        np.testing.assert_array_equal(out["valid"][ok].astype(bool), valid[ok])
+        np.testing.assert_array_equal(out["branch"][ok], branch[ok])
+        assert np.abs(_wrap(out["theta"][ok] - theta[ok])).max(initial=0.0) <= 1e-10
+        written = ok | (status == kin.NOT_5DOF)
+        assert np.abs(out["distance"][written, 0] - distance[written]).max(initial=0.0) <= 1e-10
+        assert np.all(np.isnan(distance[~written])) and np.all(np.isnan(theta[~ok]))
     # the generated candidates agree one by one as well
     s2, o2 = lib.serial_ik6_branches(T.reshape(n, 16))
     th, br, dev, dist, st = kin.serial_ik6_branches(T.reshape(n, 16))
@@ -358,7 +374,7 @@ def test_ik6_not_reachable_is_still_refused():
         rotated = T @ np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
         _, valid, _, distance, status = kin.serial_ik6(rotated)
         refused = ~valid.any(axis=-1)
-        assert np.all(status == 0)
+        np.testing.assert_array_equal(status, np.where(refused, kin.NOT_5DOF, 0))
         # next to the wrist singularity another theta4 reaches other rolls, next to the
         # shoulder singularity another theta1: elsewhere the rotated poses are refused, and the
         # distance (a diagnostic from the tool point and axis alone, so only as accurate as the

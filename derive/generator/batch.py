@@ -32,7 +32,7 @@ side; :func:`render_batch` gives the C source.
 ...                   steps=[Sqrt(None, 0, 1)], int_inputs=["mode"])
 >>> signature = batch_signatures({"kinematics": [program]}, "h8_")["functions"][0]
 >>> signature["symbol"], signature["inputs"], signature["outputs"], signature["status"]
-('h8_batch_f', [['x', 2, False]], [['y', [2, 2]]], True)
+('h8_batch_f', [['x', 2, False, [2]]], [['y', [2, 2], 'real', False]], True)
 """
 from __future__ import annotations
 

@@ -118,10 +118,11 @@ def _failures(program: Program, lowered) -> list[str]:
     return failures
 
 
-def _shape_text(array) -> str:
-    """The shape an array has in the signature's documentation."""
+def _shape_text(array, output: bool = False) -> str:
+    """The shape an array has in the C signature's documentation (a scalar output is an array
+    of one element)."""
     if array.scalar:
-        return "scalar"
+        return "1" if output else "scalar"
     return "x".join(map(str, array.shape))
 
 
@@ -203,9 +204,10 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
                                f" * Returns {returns}; fails with ", " *   ", LINE_WIDTH - 1),
         "signature": _c_signature(name, params),
         "doc": program.doc,
-        "arrays": [(a.name, _shape_text(a),
-                    _wrap_text(a.doc, f" *   {a.name} [{_shape_text(a)}]: ", " *       "))
-                   for a in program.inputs + program.outputs],
+        "arrays": [(a.name, _shape_text(a, output),
+                    _wrap_text(a.doc, f" *   {a.name} [{_shape_text(a, output)}]: ", " *       "))
+                   for output, arrays in ((False, program.inputs), (True, program.outputs))
+                   for a in arrays],
         "int_inputs": program.int_inputs,
         "returns": returns,
         "success": "count" if count else str(program.solutions or 0),

@@ -153,12 +153,12 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
  * its deviation is at most tol; fails NOT_5DOF (distance written) when no row is valid.
  *
  *   T [4x4]: tool pose, row-major
- *   tol [scalar]: (default IK6_TOL) the largest deviation (dimensionless, docs/ik.md) of a row that
- *       counts as a solution
+ *   tol [scalar]: the largest deviation (dimensionless, docs/ik.md) of a row that counts as a
+ *       solution
  *   theta [4x5]: row k: the candidate of arm position k = shoulder + 2 elbow, rad
  *   valid [4]: row k reproduces T (deviation <= tol)
  *   branch [4]: serial_ik5 branch index of each row (0..7)
- *   distance [scalar]: 0 when a row is valid, else the smallest rotation about the tool axis to a
+ *   distance [1]: 0 when a row is valid, else the smallest rotation about the tool axis to a
  *       reachable pose with the same tool point and axis, rad; written also when the function fails
  *       NOT_5DOF
  * Returns the number of valid rows (1..4) on success; fails with H8_E_NONFINITE,
@@ -242,13 +242,13 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
  *
  *   p [3]: platform position (ground frame), m
  *   T [4x4]: tool pose, row-major
- *   tol [scalar]: (default IK6_TOL) the largest deviation (dimensionless, docs/ik.md) of a row that
- *       counts as a solution
+ *   tol [scalar]: the largest deviation (dimensionless, docs/ik.md) of a row that counts as a
+ *       solution
  *   phi [8x3]: actuator angles per leg combination (as parallel_ik), rad
  *   theta [4x5]: row k: the candidate of arm position k = shoulder + 2 elbow, rad
  *   valid [4]: row k reproduces T (deviation <= tol)
  *   branch [4]: serial_ik5 branch index of each row (0..7)
- *   distance [scalar]: 0 when a row is valid, else the smallest rotation about the tool axis to a
+ *   distance [1]: 0 when a row is valid, else the smallest rotation about the tool axis to a
  *       reachable pose with the same tool point and axis, rad; written also when the function fails
  *       NOT_5DOF
  * Returns the number of valid rows (1..4) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR,
@@ -263,11 +263,11 @@ int h8_ik6_masked(const h8_real p[3], const h8_real T[16], h8_real tol, h8_real 
  * (then only distance is written).
  *
  *   T [4x4]: tool pose, row-major
- *   tol [scalar]: (default IK6_TOL) the largest deviation (dimensionless, docs/ik.md) of a row that
- *       counts as a solution
+ *   tol [scalar]: the largest deviation (dimensionless, docs/ik.md) of a row that counts as a
+ *       solution
  *   theta [4x5]: the valid rows in increasing arm position k, rad; rows beyond the count untouched
  *   branch [4]: serial_ik5 branch index of each written row (may be NULL)
- *   distance [scalar]: as serial_ik6_masked (may be NULL); written also on NOT_5DOF
+ *   distance [1]: as serial_ik6_masked (may be NULL); written also on NOT_5DOF
  * Returns the number n of solutions (1..4) on success; fails with H8_E_NONFINITE,
  *   H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR, H8_E_OVERFLOW, H8_E_NOT_5DOF.
  * Cost: 0 mul, 3 add, 0 div, 27 calls (+ serial_ik6_branches).

@@ -1348,8 +1348,8 @@ def serial_ik6(T, tol=IK6_TOL):
     tol; fails NOT_5DOF (distance written) when no row is valid.
 
     T: (..., 4, 4) or (..., 16) tool pose, row-major
-    tol: (...,) or a number (default IK6_TOL) the largest deviation (dimensionless, docs/ik.md) of a
-        row that counts as a solution
+    tol: (...,) or a number the largest deviation (dimensionless, docs/ik.md) of a row that counts
+        as a solution
     Returns theta, valid, branch, distance, status:
     theta: (..., 4x5) row k: the candidate of arm position k = shoulder + 2 elbow, rad
     valid: (..., 4) row k reproduces T (deviation <= tol)
@@ -2600,8 +2600,8 @@ def ik6(p, T, tol=IK6_TOL):
 
     p: (..., 3) platform position (ground frame), m
     T: (..., 4, 4) or (..., 16) tool pose, row-major
-    tol: (...,) or a number (default IK6_TOL) the largest deviation (dimensionless, docs/ik.md) of a
-        row that counts as a solution
+    tol: (...,) or a number the largest deviation (dimensionless, docs/ik.md) of a row that counts
+        as a solution
     Returns phi, theta, valid, branch, distance, status:
     phi: (..., 8x3) actuator angles per leg combination (as parallel_ik), rad
     theta: (..., 4x5) row k: the candidate of arm position k = shoulder + 2 elbow, rad
