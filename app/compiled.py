@@ -329,7 +329,7 @@ def _robot_file_build(robot, folder: Path) -> None:
     start = time.perf_counter()
     programs = _programs(robot)
     _say(f"derived in {time.perf_counter() - start:.1f} s; CSE and rendering")
-    tree = render_tree(robot, programs, {"L0": robot.serial.L0})
+    tree = render_tree(robot, programs)
     batch, signatures = render_batch(robot, programs)
     _say(f"rendered in {time.perf_counter() - start:.1f} s; compiling")
     prefix = robot.prefix

@@ -378,11 +378,14 @@ class Program:
 
 
 class ProgramFailure(Exception):
-    """Raised by :func:`evaluate` when a program fails; ``status`` names the reason."""
+    """Raised by :func:`evaluate` when a program fails; ``status`` names the reason and
+    ``outputs`` holds what the function wrote before it failed (its early outputs; NaN
+    elsewhere)."""
 
-    def __init__(self, status: str):
+    def __init__(self, status: str, outputs: dict | None = None):
         super().__init__(status)
         self.status = status
+        self.outputs = outputs or {}
 
 
 _EVALUATION = {
@@ -427,40 +430,46 @@ def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
         function = sp.lambdify(args, expr, [_EVALUATION, "math"])
         return float(function(*[values[a] for a in args]))
 
-    for step in program.steps:
-        if isinstance(step, Let):
-            values[step.symbol] = num(step.expr)
-        elif isinstance(step, CosSin):
-            for angle, c, s in zip(step.angles, step.cos, step.sin):
-                x = num(angle)
-                values[c], values[s] = math.cos(x), math.sin(x)
-        elif isinstance(step, Sqrt):
-            arg = num(step.arg)
-            if arg < -SQRT_TOLERANCE * num(step.scale):
-                raise ProgramFailure(step.status)
-            values[step.symbol] = math.sqrt(max(arg, 0.0))
-        elif isinstance(step, Normalize):
-            x, y = num(step.x), num(step.y)
-            n = math.hypot(x, y)
-            values[step.cos], values[step.sin] = (x / n, y / n) if n > TINY else (1.0, 0.0)
-        elif isinstance(step, Require):
-            if not abs(num(step.expr)) > TINY:
-                raise ProgramFailure(step.status)
-        elif isinstance(step, Check):
-            if not _holds(step.condition, values):
-                raise ProgramFailure(step.status)
-        elif isinstance(step, Output):
-            if step.when is None or _holds(step.when, values):
-                outputs[step.array][step.index] = num(step.expr)
-        elif isinstance(step, Call):
-            called = evaluate(step.program, **{name: [num(e) for e in exprs] for name, exprs
-                                               in step.by_array(step.inputs).items()})
-            flat = [v for array in step.program.outputs for v in called[array.name]]
-            values.update(zip(step.outputs, flat))
-        elif isinstance(step, Count):
-            num(step.expr)
-        else:
-            raise TypeError(f"{program.name}: unknown step {step!r}")
+    try:
+        for step in program.steps:
+            if isinstance(step, Let):
+                values[step.symbol] = num(step.expr)
+            elif isinstance(step, CosSin):
+                for angle, c, s in zip(step.angles, step.cos, step.sin):
+                    x = num(angle)
+                    values[c], values[s] = math.cos(x), math.sin(x)
+            elif isinstance(step, Sqrt):
+                arg = num(step.arg)
+                if arg < -SQRT_TOLERANCE * num(step.scale):
+                    raise ProgramFailure(step.status)
+                values[step.symbol] = math.sqrt(max(arg, 0.0))
+            elif isinstance(step, Normalize):
+                x, y = num(step.x), num(step.y)
+                n = math.hypot(x, y)
+                values[step.cos], values[step.sin] = (x / n, y / n) if n > TINY else (1.0, 0.0)
+            elif isinstance(step, Require):
+                if not abs(num(step.expr)) > TINY:
+                    raise ProgramFailure(step.status)
+            elif isinstance(step, Check):
+                if not _holds(step.condition, values):
+                    raise ProgramFailure(step.status)
+            elif isinstance(step, Output):
+                if step.when is None or _holds(step.when, values):
+                    outputs[step.array][step.index] = num(step.expr)
+            elif isinstance(step, Call):
+                called = evaluate(step.program, **{name: [num(e) for e in exprs] for name, exprs
+                                                   in step.by_array(step.inputs).items()})
+                flat = [v for array in step.program.outputs for v in called[array.name]]
+                values.update(zip(step.outputs, flat))
+            elif isinstance(step, Count):
+                num(step.expr)
+            else:
+                raise TypeError(f"{program.name}: unknown step {step!r}")
+    except ProgramFailure as failure:
+        early = {step.array for step in program.steps if isinstance(step, Output) and step.early}
+        raise ProgramFailure(failure.status, {name: value if name in early else
+                                              [math.nan] * len(value)
+                                              for name, value in outputs.items()}) from None
     if program.check_outputs and not all(math.isfinite(v) for a in outputs.values() for v in a):
         raise ProgramFailure("OVERFLOW")
     return outputs

@@ -19,7 +19,8 @@ The driver checks, per call:
 - status >= 0: every real output is finite (the rows of a count-returning function beyond the
   count may stay untouched);
 - status < 0: the outputs are untouched (header: "On failure the outputs are left untouched"),
-  except the documented ``*distance`` of ``h8_serial_ik6_ex``;
+  except the documented ``distance`` of ``h8_serial_ik6_ex`` and the ``_masked`` functions
+  (written at NOT_5DOF);
 - the status is 0, a count, or one of the header's ``H8_E_*`` codes.
 It prints a summary per function (statuses seen); the run is bounded by a timeout.
 """
@@ -76,7 +77,8 @@ STATUS = cbuild.status_names(HEADER_TEXT)
 ROBOT = load_robot()
 LIMITS = np.radians(np.array(ROBOT.joint_limits_deg))
 #: outputs that the header says are written on failure too
-WRITTEN_ON_FAILURE = {("serial_ik6_ex", "distance")}
+WRITTEN_ON_FAILURE = {("serial_ik6_ex", "distance"), ("serial_ik6_masked", "distance"),
+                      ("ik6_masked", "distance")}
 EXTREMES = [1e300, -1e300, 1e-300, -1e-300, 5e-324, sys.float_info.max, -0.0, np.nan, np.inf,
             -np.inf]
 INT_MIN, INT_MAX = -2**31, 2**31 - 1
@@ -451,7 +453,7 @@ def special_values(rng):
 def _base_value(p, special, rng, name, i):
     """The i-th regular value for input p of function `name`."""
     key = p.name
-    if name in ("ik5", "ik6") and key in ("point", "axis", "T"):
+    if name in ("ik5", "ik6", "ik6_masked") and key in ("point", "axis", "T"):
         source = special["T_ground"]
         T = np.asarray(source[i % len(source)]).reshape(4, 4)
         return {"point": T[:3, 3], "axis": T[:3, 0], "T": T.reshape(16)}[key]

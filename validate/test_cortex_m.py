@@ -75,10 +75,14 @@ PREFIX = cbuild.real_prefix(HEADER_TEXT)
 #: the float build's symbols carry this suffix behind the public names (header's ABI macros)
 SUFFIX = cbuild.symbol_suffix(HEADER_TEXT, "float")
 FUNCTIONS = cbuild.parse_header(HEADER_TEXT)
-HANDWRITTEN = {"serial_ik6_ex", "serial_ik6", "ik5", "ik6"}
+#: C results in the C layout (a count, compacted rows): compared through _compacted
+COMPACTING = {"serial_ik6_ex", "serial_ik6", "ik5", "ik6"}
+#: C functions whose NumPy counterpart has another name
+NUMPY_NAMES = {"id": "inverse_dynamics", "serial_ik6_masked": "serial_ik6", "ik6_masked": "ik6"}
 ANGLE_OUTPUTS = {("serial_ik5", "theta"), ("serial_ik5_frames", "theta"),
                  ("parallel_ik", "phi"), ("serial_ik6_ex", "theta"), ("serial_ik6", "theta"),
-                 ("ik5", "phi"), ("ik5", "theta"), ("ik6", "phi"), ("ik6", "theta")}
+                 ("ik5", "phi"), ("ik5", "theta"), ("ik6", "phi"), ("ik6", "theta"),
+                 ("serial_ik6_masked", "theta"), ("ik6_masked", "phi"), ("ik6_masked", "theta")}
 ROBOT = load_robot()
 LIMITS = np.radians(np.array(ROBOT.joint_limits_deg))
 NUMPY_MODULES = [kin] + [m for m in (importlib.import_module("hybrid8.generated.dynamics"),)
@@ -243,7 +247,7 @@ def build_cases(rng):
         known = {"theta": theta, "phi": phi, "q": np.hstack([phi, theta]), "p": p,
                  "point": T_arm[:, :3, 3], "axis": T_arm[:, :3, 0],
                  "T": T_arm.reshape(n, 16), "mode": modes, "tol": np.full(n, FLOAT_IK6_TOL)}
-        if name in ("ik5", "ik6"):
+        if name in ("ik5", "ik6", "ik6_masked"):
             known.update(point=T_ground[:, :3, 3], axis=T_ground[:, :3, 0],
                          T=T_ground.reshape(n, 16))
         rows = []
@@ -411,7 +415,7 @@ def parse_output(output):
 # --------------------------------------------------------------------------- reference
 
 def _numpy(name, row, fn):
-    name = {"id": "inverse_dynamics"}.get(name, name)      # the NumPy name of h8_id
+    name = NUMPY_NAMES.get(name, name)
     module = next((m for m in NUMPY_MODULES if name in getattr(m, "__all__", ())), None)
     if module is None:
         return None
@@ -439,12 +443,12 @@ def _compacted(name, row):
     else:   # ik5
         phi, theta, status = kin.ik5(*row)
         return (8 if status == 0 else int(status)), {"phi": phi, "theta": theta}
+    if status == kin.NOT_5DOF:
+        return kin.NOT_5DOF, {"distance": distance}
     if status != 0:
         return int(status), {}
     order = np.argsort(branch[valid])
     rows = theta[valid][order]
-    if len(rows) == 0:
-        return kin.NOT_5DOF, {"distance": distance}
     out = {"theta": rows, "branch": branch[valid][order], "distance": np.float64(0.0)}
     if phi is not None:
         out["phi"] = phi
@@ -492,7 +496,7 @@ def test_qemu_float_accuracy(tmp_path, monkeypatch):
         worst = {}
         for i, row in enumerate(rows):
             status, outs = got[i]
-            if name in HANDWRITTEN:                 # C-style: count or negative code
+            if name in COMPACTING:                  # C-style: count or negative code
                 ref_status, ref = _compacted(name, row)
                 c_status = status
             else:                                     # NumPy-style: 0 or negative code

@@ -215,3 +215,113 @@ def test_real_programs_lower_to_the_evaluated_values():
             for name in expected:
                 np.testing.assert_allclose(got[name], expected[name], rtol=1e-12, atol=1e-12,
                                            err_msg=f"{program.name}.{name}")
+
+
+# --------------------------------------------------------------------------- composition
+
+def _callee() -> Program:
+    """y = (sqrt(x0), x0 * x1), failing UNREACHABLE for x0 < 0."""
+    x_in = Array("x", (2,))
+    program = Program("callee", "callee", [x_in], [Array("y", (2,))])
+    b = Builder(program.steps)
+    x0, x1 = x_in.symbols()
+    root = b.sqrt("root", x0, 1)
+    b.output("y", [root, x0 * x1])
+    return program
+
+
+def _caller(callee: Program) -> Program:
+    """A call on (2 a0, a1), a scalar input s with a default, an early output, a check after
+    it, integer and boolean outputs, conditional outputs and a count."""
+    a, s = Array("a", (2,)), Array("s", (), default="IK6_TOL")
+    program = Program("caller", "caller", [a, s],
+                      [Array("early", ()), Array("big", (2,), dtype="bool"),
+                       Array("index", (1,), dtype="int"), Array("kept", (2,))])
+    b = Builder(program.steps)
+    a0, a1 = a.symbols()
+    y = b.call("sub", callee, x=[2 * a0, a1])["y"]
+    big = [b.let(f"big{k}", sp.Piecewise((1, y[k] > s.symbols()[0]), (0, True))) for k in range(2)]
+    count = b.let("n_big", big[0] + big[1])
+    b.output("early", [b.minimum("least", y)], early=True)
+    b.check(sp.Gt(count, 0), "NOT_5DOF")
+    b.output("big", big)
+    b.output("index", [sp.Piecewise((0, sp.Eq(big[0], 1)), (1, True))])
+    b.output("kept", y, when=[sp.Eq(big[0], 1), sp.Eq(big[1], 1)])
+    b.count(count, "the number of big values")
+    return program
+
+
+def test_call_evaluates_the_callee_and_fails_with_its_status():
+    caller = _caller(_callee())
+    out = evaluate(caller, a=[2.0, 3.0], s=0.5)            # y = (2, 12)
+    assert out == {"early": [2.0], "big": [1.0, 1.0], "index": [0.0], "kept": [2.0, 12.0]}
+    out = evaluate(caller, a=[2.0, -3.0])                  # s defaults to IK6_TOL; y = (2, -12)
+    assert out["big"] == [1.0, 0.0] and out["kept"][0] == 2.0 and math.isnan(out["kept"][1])
+    with pytest.raises(ProgramFailure) as failure:
+        evaluate(caller, a=[-1.0, 3.0], s=0.5)             # the callee's square root of -2
+    assert failure.value.status == "UNREACHABLE"
+    assert all(math.isnan(v) for values in failure.value.outputs.values() for v in values)
+
+
+def test_early_output_is_written_before_the_check_that_follows_it():
+    caller = _caller(_callee())
+    with pytest.raises(ProgramFailure) as failure:
+        evaluate(caller, a=[0.01, -3.0], s=0.5)            # y = (0.141, -0.06): none big
+    assert failure.value.status == "NOT_5DOF"
+    assert failure.value.outputs["early"] == pytest.approx([-0.06])
+    assert math.isnan(failure.value.outputs["big"][0])
+    lowered = lower(caller)
+    kinds = [type(step).__name__ for step in lowered]
+    early = next(k for k, s in enumerate(lowered) if isinstance(s, Output) and s.early)
+    check = kinds.index("Check")
+    later = [k for k, s in enumerate(lowered) if isinstance(s, Output) and not s.early]
+    assert kinds.index("Call") < early < check < min(later)
+    rng = np.random.default_rng(3)
+    for _ in range(30):                                     # lowering keeps the semantics
+        a = rng.uniform(-1, 2, 2)
+        try:
+            expected = evaluate(caller, a=a, s=0.3)
+        except ProgramFailure as failure:
+            with pytest.raises(ProgramFailure) as after:
+                run_lowered(caller, lowered, a=a, s=0.3)
+            assert after.value.status == failure.status
+            continue
+        got = run_lowered(caller, lowered, a=a, s=0.3)
+        for name, values in expected.items():
+            np.testing.assert_allclose(got[name], values, rtol=1e-14)
+
+
+def test_a_call_stays_when_its_outputs_are_unused():
+    program = Program("p", "p", [Array("a", (2,))], [Array("z", (1,))])
+    b = Builder(program.steps)
+    b.call("sub", _callee(), x=Array("a", (2,)).symbols())
+    b.output("z", [1])
+    assert [type(s).__name__ for s in lower(program)] == ["Call", "Output"]
+
+
+def test_call_and_array_arguments_are_checked():
+    callee = _callee()
+    with pytest.raises(ValueError, match="takes"):
+        Builder().call("sub", callee, z=[x, y])
+    with pytest.raises(ValueError, match="needs 2 values"):
+        Builder().call("sub", callee, x=[x])
+    with pytest.raises(ValueError, match="dtype"):
+        Array("v", (2,), dtype="complex")
+    with pytest.raises(ValueError, match="default"):
+        Array("v", (2,), default="IK6_TOL")
+    assert Array("s", ()).scalar and Array("s", ()).size == 1
+
+
+def test_minimum_is_comparisons_in_named_steps():
+    values = sp.symbols("d0:4", real=True)
+    steps = []
+    least = Builder(steps).minimum("m", values)
+    assert [s.symbol.name for s in steps] == ["m2", "m1", "m0"] and least == steps[-1].symbol
+    assert all(isinstance(s.expr, sp.Piecewise) for s in steps)
+    program = Program("p", "p", [Array("d", (4,))], [Array("m", (1,))], steps=list(steps))
+    program.steps = [Let(v, sp.Symbol(f"d_{k}", real=True)) for k, v in enumerate(values)] + steps
+    Builder(program.steps).output("m", [least])
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        d = rng.uniform(-1, 1, 4)
+        assert evaluate(program, d=d)["m"] == [d.min()]

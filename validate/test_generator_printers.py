@@ -222,3 +222,101 @@ def test_no_generated_line_is_over_100_characters():
     for path in files:
         for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
             assert len(line) <= LINE_WIDTH, f"{path.name}:{number}: {len(line)} characters"
+
+
+# --------------------------------------------------------------------------- composition
+
+def _composed():
+    """A callee (y = (sqrt(x0), x0 x1), UNREACHABLE for x0 < 0) and a caller with a scalar
+    input, an early output, a check, integer and boolean outputs, conditional outputs and a
+    count (the pieces of the 6-D selection)."""
+    x_in = Array("x", (2,))
+    callee = Program("callee", "callee", [x_in], [Array("y", (2,))])
+    b = Builder(callee.steps)
+    root = b.sqrt("root", x_in.symbols()[0], 1)
+    b.output("y", [root, x_in.symbols()[0] * x_in.symbols()[1]])
+    a, s = Array("a", (2,)), Array("s", (), default="IK6_TOL")
+    caller = Program("caller", "caller", [a, s],
+                     [Array("early", ()), Array("big", (2,), dtype="bool"),
+                      Array("index", (1,), dtype="int"), Array("kept", (2,))])
+    b = Builder(caller.steps)
+    y = b.call("sub", callee, x=[2 * a.symbols()[0], a.symbols()[1]])["y"]
+    big = [b.let(f"big{k}", sp.Piecewise((1, y[k] > s.symbols()[0]), (0, True))) for k in range(2)]
+    count = b.let("n_big", big[0] + big[1])
+    b.output("early", [b.minimum("least", y)], early=True)
+    b.check(sp.Gt(count, 0), "NOT_5DOF")
+    b.output("big", big)
+    b.output("index", [sp.Piecewise((0, sp.Eq(big[0], 1)), (1, sp.Eq(big[1], 1)), (2, True))])
+    b.output("kept", y, when=[sp.Eq(big[0], 1), sp.Eq(big[1], 1)])
+    b.count(count, "the number of big values")
+    return callee, caller
+
+
+def test_numpy_of_a_composed_program_is_the_program():
+    """The rendered NumPy module (both programs) against evaluate at random inputs: values,
+    dtypes, statuses, the early output where the check fails, the failure fills."""
+    from hybrid8.generator.runtime import numpy_module
+    from hybrid8.robot import load_robot
+    callee, caller = _composed()
+    module = numpy_module(load_robot(), "kinematics", programs=[callee, caller])
+    rng = np.random.default_rng(5)
+    a = rng.uniform(-0.5, 1.5, (200, 2))
+    s = rng.uniform(0.0, 1.0, 200)
+    early, big, index, kept, status = module.caller(a, s)
+    assert big.dtype == bool and index.dtype == np.int64 and early.shape == (200,)
+    seen = set()
+    for k in range(len(a)):
+        try:
+            expected = evaluate(caller, a=a[k], s=s[k])
+        except ProgramFailure as failure:
+            seen.add(failure.status)
+            assert status[k] == STATUS[failure.status]
+            np.testing.assert_allclose(early[k], failure.outputs["early"][0], rtol=1e-15)
+            assert not big[k].any() and (index[k] == -1).all() and np.isnan(kept[k]).all()
+            continue
+        seen.add("OK")
+        assert status[k] == 0
+        np.testing.assert_allclose(early[k], expected["early"][0], rtol=1e-15)
+        np.testing.assert_array_equal(big[k], np.array(expected["big"]) == 1)
+        np.testing.assert_array_equal(index[k], expected["index"])
+        np.testing.assert_allclose(kept[k], expected["kept"], rtol=1e-15)      # NaN = not kept
+    assert seen == {"OK", "UNREACHABLE", "NOT_5DOF"}, seen
+    one = module.caller(a[0], s[0])                         # one row: the scalar path
+    assert one[2].shape == (1,) and one[-1].shape == ()
+    assert module.caller(a[:3])[-1].shape == (3,)            # s defaults to IK6_TOL
+
+
+def test_c_of_a_composed_program():
+    """The call's locals, the array passed whole or gathered, its status returned, integer
+    outputs cast, conditional and early outputs, the count returned."""
+    from hybrid8.generator.render import print_program
+    callee, caller = _composed()
+    c = print_program(caller, "ab_")["c"]
+    text = "\n".join(c["lines"])
+    assert c["signature"] == ("int ab_caller(const ab_real a[2], ab_real s, ab_real early[1], "
+                              "int big[2], int index[1],\n" + " " * 14 + "ab_real kept[2])")
+    assert re.search(r"const ab_real sub_x\[2\] = \{AB_R\(2\.0\)\*a_0, a_1\};", text), text
+    assert "ab_real sub_y[2];" in text
+    assert "const int sub_status = ab_callee(sub_x, sub_y);" in text
+    assert "if (sub_status < 0) return sub_status;" in text
+    assert "isfinite(s)" in text and "s_0" not in text
+    assert re.search(r"big\[0\] = \(int\)\(", text) and re.search(r"index\[0\] = \(int\)\(", text)
+    assert re.search(r"if \(\w+\) kept\[0\] = sub_y\[0\];", text)
+    assert text.index("early[0] =") < text.index("return AB_E_NOT_5DOF;") < text.index("big[0] =")
+    assert "const int count = (int)(" in text and c["success"] == "count"
+    assert c["returns"] == "the number of big values on success"
+    assert "AB_E_UNREACHABLE" in c["failures"] and "AB_E_NOT_5DOF" in c["failures"]
+    # an input array passed whole (T of the 6-D selection): no element locals, no gathering
+    whole = Program("whole", "whole", [Array("x", (2,))], [Array("z", (1,))])
+    b = Builder(whole.steps)
+    b.output("z", [b.call("sub", callee, x=Array("x", (2,)).symbols())["y"][1]])
+    text = "\n".join(print_program(whole, "ab_")["c"]["lines"])
+    assert "ab_callee(x, sub_y)" in text and "x_0" not in text and "sub_x" not in text
+    assert "z[0] = sub_y[1];" in text
+
+
+def test_n_way_piecewise_prints_nested_selections():
+    value = sp.Piecewise((x, x > 0), (y, y > 0), (z, True))
+    assert (CPrinter({}, "AB_")._print(value)
+            == "((x > AB_R(0.0)) ? (x) : ((y > AB_R(0.0)) ? (y) : (z)))")
+    assert NumPyPrinter()._print(value) == "np.where((x > 0.0), x, np.where((y > 0.0), y, z))"

@@ -76,7 +76,7 @@ def generate_tree(robot: Robot, progress=None, jobs: int | None = None) -> Gener
         for kind in order:
             done(*_derive_and_print(kind, robot))
     printed = {kind: results[kind][0] for kind in GROUPS}
-    tree = render_printed(robot, printed, {"L0": robot.serial.L0})
+    tree = render_printed(robot, printed)
     tree.seconds["derive"] = sum(r[1] for r in results.values())
     tree.seconds["cse"] = sum(r[2] for r in results.values())
     tree.seconds["wall"] = time.perf_counter() - start

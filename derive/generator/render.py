@@ -312,19 +312,18 @@ def _banner(robot: Robot, template: str) -> list[str]:
     ]
 
 
-def render_tree(robot: Robot, groups: dict[str, list[Program]], glue: dict) -> GeneratedTree:
+def render_tree(robot: Robot, groups: dict[str, list[Program]]) -> GeneratedTree:
     """The whole generated tree for the programs of ``robot``.
 
     ``groups``: module name ("kinematics", "dynamics", "geometry") -> programs; each group but
     "geometry" becomes one NumPy module, all of them one C header and source ("geometry": the
-    runtime-geometry pair). ``glue`` holds the constants that the hand-written composition
-    functions of the templates need (e.g. ``L0``)."""
+    runtime-geometry pair)."""
     if isinstance(groups, list):
         groups = {"kinematics": groups}
     start = time.perf_counter()
     printed = {kind: [print_program(p, robot.prefix) for p in group]
                for kind, group in groups.items()}
-    tree = render_printed(robot, printed, glue)
+    tree = render_printed(robot, printed)
     tree.seconds["cse"] = time.perf_counter() - start - tree.seconds["render"]
     return tree
 
@@ -335,7 +334,7 @@ def _c_scientific(value: float) -> str:
     return format(Decimal(float_literal(value)).normalize(), "e")
 
 
-def render_printed(robot: Robot, printed: dict[str, list[dict]], glue: dict) -> GeneratedTree:
+def render_printed(robot: Robot, printed: dict[str, list[dict]]) -> GeneratedTree:
     """The generated tree from programs already printed by :func:`print_program` (by group, as
     :func:`render_tree`)."""
     start = time.perf_counter()
@@ -361,8 +360,7 @@ def render_printed(robot: Robot, printed: dict[str, list[dict]], glue: dict) -> 
               "geometry_header": geometry_header,
               "tolerances": [(name, _c_scientific(t.double), _c_scientific(t.single), t.doc)
                              for name, t in TOLERANCES.items()],
-              "tolerances_py": [(name, float_literal(t.double)) for name, t in TOLERANCES.items()],
-              "glue": {k: float_literal(v) for k, v in glue.items()}}
+              "tolerances_py": [(name, float_literal(t.double)) for name, t in TOLERANCES.items()]}
     files = {}
     for template, path, group in [
             ("c/robot.h.jinja", f"c/{header}", c_functions),

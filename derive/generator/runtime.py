@@ -47,5 +47,5 @@ def numpy_module(robot: Robot, kind: str = "kinematics", programs=None) -> types
 
 def _render(robot: Robot, kind: str, programs) -> types.ModuleType:
     groups = {"kinematics": [], kind: programs}
-    tree = render_tree(robot, groups, {"L0": robot.serial.L0})
+    tree = render_tree(robot, groups)
     return module_from_source(kind, tree.files[f"python/{kind}.py"])
