@@ -157,8 +157,8 @@ def compacting_programs(branches: Program, parallel_ik: Program, L0) -> list[Pro
                  "NOT_5DOF when none is (then only distance is written)", [T, tol],
                  [theta, Array("branch", (ROWS,), "serial_ik5 branch index of each written row "
                                "(may be NULL)", dtype="int", optional=True),
-                  Array("distance", (), "as serial_ik6_masked (may be NULL); written also on "
-                        "NOT_5DOF", optional=True)], numpy=False)
+                  Array("distance", (), "as serial_ik6_masked (may be NULL); written also "
+                        "when the function fails NOT_5DOF", optional=True)], numpy=False)
     build = Builder(ex.steps)
     chosen = _select(build, branches, T.symbols(), tol.symbols()[0])
     build.output("distance", [chosen.distance], early=True)

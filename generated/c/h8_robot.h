@@ -9,7 +9,8 @@
  * Units: radians, metres, SI. Matrices are row-major; a pose T[16] is the 4x4 homogeneous
  * matrix; the tool axis is the tool frame's x axis (first column of T).
  * Every function returns 0 (or, for inverse kinematics, the number of solutions) on success
- * and a negative H8_E_* status on failure. On failure the outputs are left untouched.
+ * and a negative H8_E_* status on failure. On failure the outputs are left untouched,
+ * except one documented as "written also when the function fails ...".
  * Geometry of robot "paper" is folded into constants: regenerate after a change.
  */
 #ifndef H8_ROBOT_H
@@ -267,7 +268,7 @@ int h8_ik6_masked(const h8_real p[3], const h8_real T[16], h8_real tol, h8_real 
  *       solution
  *   theta [4x5]: the valid rows in increasing arm position k, rad; rows beyond the count untouched
  *   branch [4]: serial_ik5 branch index of each written row (may be NULL)
- *   distance [1]: as serial_ik6_masked (may be NULL); written also on NOT_5DOF
+ *   distance [1]: as serial_ik6_masked (may be NULL); written also when the function fails NOT_5DOF
  * Returns the number n of solutions (1..4) on success; fails with H8_E_NONFINITE,
  *   H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR, H8_E_OVERFLOW, H8_E_NOT_5DOF.
  * Cost: 0 mul, 3 add, 0 div, 27 calls (+ serial_ik6_branches).
