@@ -42,7 +42,8 @@ import sympy as sp
 from .status import STATUS, STATUS_MEANING, STATUS_TEXT
 
 __all__ = ["Array", "Step", "Let", "CosSin", "Sqrt", "Normalize", "Require", "Check", "Output",
-           "Call", "Count", "Program", "DTYPES", "STATUS", "STATUS_MEANING", "STATUS_TEXT", "TOLERANCES", "Tolerance",
+           "Call", "Count", "Program", "DTYPES", "STATUS", "STATUS_MEANING", "STATUS_TEXT",
+           "TOLERANCES", "Tolerance",
            "SQRT_TOLERANCE", "TINY", "IK6_TOLERANCE", "evaluate", "ProgramFailure", "SharedSteps",
            "tolerance_symbol"]
 
