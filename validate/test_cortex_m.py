@@ -3,7 +3,7 @@
 - ``test_stack_usage``: ``arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16
   -mfloat-abi=hard -O2 -fstack-usage -ffunction-sections`` on ``generated/c``; every function's
   frame (the ``.su`` files) is static and <= 1024 bytes, and so is the deepest call chain inside
-  the library (``-fcallgraph-info``: e.g. ik6 -> serial_ik6 -> serial_ik6_ex -> ik5_frames);
+  the library (``-fcallgraph-info``: e.g. ik6_masked -> serial_ik6_branches);
 - ``test_code_size``: code size per function (``arm-none-eabi-nm --size-sort -S``), printed;
   the float object needs no double-precision helper (``__aeabi_d*``: the FPv4-SP FPU has no
   double instructions, so any double operation would be a slow software call);
