@@ -151,7 +151,7 @@ def sample_inputs(fn: cbuild.CFunction, rng, n):
 
 def valid_inputs(name, rng, n):
     """Inputs for which the function succeeds (mostly): sample_inputs for generated functions,
-    FK-made tasks for the hand-written compositions."""
+    FK-made tasks for the compacting C conveniences."""
     if name not in COMPACTING:
         return sample_inputs(HEADER_FUNCTIONS[name], rng, n)
     _, _, T = arm_tasks(rng, n)
