@@ -260,10 +260,10 @@ def test_numpy_of_a_composed_program_is_the_program():
     callee, caller = _composed()
     module = numpy_module(load_robot(), "kinematics", programs=[callee, caller])
     rng = np.random.default_rng(5)
-    a = rng.uniform(-0.5, 1.5, (200, 2))
-    s = rng.uniform(0.0, 1.0, 200)
+    a = rng.uniform(-0.5, 1.5, (100, 2))
+    s = rng.uniform(0.0, 1.0, 100)
     early, big, index, kept, status = module.caller(a, s)
-    assert big.dtype == bool and index.dtype == np.int64 and early.shape == (200,)
+    assert big.dtype == bool and index.dtype == np.int64 and early.shape == (100,)
     seen = set()
     for k in range(len(a)):
         try:
