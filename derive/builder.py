@@ -128,19 +128,22 @@ class Builder:
         self.steps.append(Sqrt(symbol, sp.sympify(arg), sp.sympify(scale), status))
         return symbol
 
-    def normalize(self, name: str, x, y) -> tuple[sp.Symbol, sp.Symbol]:
-        """The unit direction of (x, y) (:class:`Normalize`, (1, 0) when singular); returns the
-        symbols ``cos_{prefix}{name}``, ``sin_{prefix}{name}``."""
+    def normalize(self, name: str, x, y, scale=1) -> tuple[sp.Symbol, sp.Symbol]:
+        """The unit direction of (x, y) (:class:`Normalize`, (1, 0) when ``|(x, y)|`` is not
+        above TINY times ``scale``, its size away from the singularity; 1 if dimensionless);
+        returns the symbols ``cos_{prefix}{name}``, ``sin_{prefix}{name}``."""
         cos = sp.Symbol(f"cos_{self.prefix}{name}", real=True)
         sin = sp.Symbol(f"sin_{self.prefix}{name}", real=True)
-        self.steps.append(Normalize(cos, sin, sp.sympify(x), sp.sympify(y)))
+        self.steps.append(Normalize(cos, sin, sp.sympify(x), sp.sympify(y), sp.sympify(scale)))
         return cos, sin
 
     # --- checks and outputs ---------------------------------------------------------------
 
-    def require(self, expr, status: str = "SINGULAR") -> None:
-        """Fail ``status`` unless ``|expr| > TINY`` (a division by ``expr`` follows)."""
-        self.steps.append(Require(sp.sympify(expr), status))
+    def require(self, expr, status: str = "SINGULAR", scale=1) -> None:
+        """Fail ``status`` unless ``|expr| > TINY * scale`` (a division by ``expr`` follows);
+        ``scale``: the size of ``|expr|`` away from the singularity, in its unit (1 if
+        dimensionless), so that the test does not depend on the robot's size."""
+        self.steps.append(Require(sp.sympify(expr), status, sp.sympify(scale)))
 
     def check(self, condition, status: str = "SINGULAR") -> None:
         """Fail ``status`` unless the SymPy relational ``condition`` holds."""

@@ -214,7 +214,7 @@ def motion_steps(model: LumpedModel, mode, phi, dphi, ddphi, steps, prefix: str 
     jp = emit.matrix("jp", par.jacobian_p.applyfunc(fold))
     jphi = [emit.name(f"jphi{i}", fold(par.jacobian_phi[i, i])) for i in range(LEGS)]
     det = emit.let("det_jp", sp.expand(jp.det(method="berkowitz")))
-    emit.require(det, "SINGULAR")
+    emit.require(det, "SINGULAR", (2 * par.b)**3)      # m^3: rows of length 2 b (parallel.py)
     inv = emit.let("inv_det_jp", 1 / det)
     adj = jp.adjugate()
     # dp = -(Jp^-1) Jphi dphi

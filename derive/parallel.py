@@ -15,6 +15,13 @@ Forward kinematics (phi given): the intersection of three spheres of radius b ab
 S_i = B_i - h u_i. Gamma_1 - Gamma_2 and Gamma_1 - Gamma_3 are linear in p and give X and Y as
 linear functions of Z; Gamma_1 then is a quadratic in Z. Mode +1 takes the larger root.
 
+Every singularity test of the generated code is relative to the robot's size (``Require`` and
+the FK's Newton check take a scale): a divisor of unit m^k is compared with TINY times its size
+away from the singularity, a power of ``size`` = a + b + r + h, of ``2 b`` (the rows of
+dGamma/dp are 2 (C_i - B_i), of length 2 b on the constraint) or of ``2 a (a + b)`` (the
+bound of |(A, B)| in a leg's IK equation). Scaling every length by k scales each divisor and
+its threshold alike, so a robot of 1 mm and one of 100 m fail at the same configurations.
+
 >>> robot = ParallelRobot()
 >>> sp.expand(robot.constraints[0] - robot.paper_constraint(0))
 0
@@ -56,6 +63,12 @@ class ParallelRobot:
                      else tuple(sp.sympify(x) for x in beta))
         self.phi = sp.symbols("phi1:4", real=True)
         self.p = sp.Matrix(sp.symbols("X_p Y_p Z_p", real=True))
+
+    @property
+    def size(self) -> sp.Expr:
+        """a + b + r + h, m: the length scale of the singularity tests (a bound on the distance
+        of any reachable platform position from the base centre)."""
+        return self.a + self.b + self.r + self.h
 
     def radial(self, i: int) -> sp.Matrix:
         """(3,) u_i, the unit radial direction of leg i."""
@@ -118,7 +131,9 @@ class ParallelRobot:
             gamma = sum(sp.trigsimp(k) * c**m[0] * s**m[1] for m, k in poly.terms())
             A, B, C = trig_linear_coefficients(gamma, c, s)   # now linear in (c, s)
             # Gamma = C0 - A' c - B' s: the sign that makes branch 0 the elbow below A_i C_i.
-            legs.append(solve_cos_sin(-A, -B, -C, f"phi{i + 1}", build))
+            # |(A, B)| = 2 a |C_i - A_i in the leg's plane| <= 2 a (a + b) where reachable
+            legs.append(solve_cos_sin(-A, -B, -C, f"phi{i + 1}", build,
+                                      scale=2 * self.a * (self.a + self.b)))
         return legs
 
     def trig(self, cos, sin) -> dict:
@@ -148,7 +163,7 @@ class ParallelRobot:
         zc = [eq.coeff(Z) for eq in linear]
         k0 = [-sp.expand(eq - m[i][0] * X - m[i][1] * Y - zc[i] * Z) for i, eq in enumerate(linear)]
         det = build.let("det_xy", m[0][0] * m[1][1] - m[0][1] * m[1][0])
-        build.require(det, "SINGULAR")
+        build.require(det, "SINGULAR", self.size**2)                   # m^2
         inv = build.let("inv_det_xy", 1 / det)
         # m [X, Y] = k0 - zc Z  ->  X = x0 + x1 Z, Y = y0 + y1 Z.
         x0 = build.let("x0_fk", (k0[0] * m[1][1] - m[0][1] * k0[1]) * inv)
@@ -163,7 +178,7 @@ class ParallelRobot:
         # Roots without cancellation: q = -(b + sign(b) root) / 2, z = q / a and c / q.
         # Mode +1 takes the larger, -1 the smaller: mean +- half the distance.
         half = build.let("quad_q", -(qb_s + sp.sign(qb_s) * root) / 2)
-        build.require(half, "SINGULAR")
+        build.require(half, "SINGULAR", self.size)                     # m
         z_one = build.let("root_z1", half / qa_s)
         z_two = build.let("root_z2", qc_s / half)
         pz = build.let("platform_z", (z_one + z_two) / 2 + mode * sp.Abs(z_one - z_two) / 2)
@@ -173,17 +188,19 @@ class ParallelRobot:
         # near a direct singularity (where the two assembly modes meet).
         at = {X: px, Y: py, Z: pz}
         residual = [build.let(f"closure_{i + 1}", gammas[i].xreplace(at)) for i in range(LEGS)]
-        # The step must be a correction of round-off size (under 10 micrometres): a larger one
-        # means the elimination lost the solution next to a direct singularity, where the two
-        # assembly modes meet; then the function fails SINGULAR instead of returning it.
+        # The step must be a correction of round-off size (under 1e-5 of the robot's size: 23
+        # micrometres for the paper's robot): a larger one means the elimination lost the
+        # solution next to a direct singularity, where the two assembly modes meet; then the
+        # function fails SINGULAR instead of returning it. Relative, so that the float build of
+        # a 100 m robot (round-off about 1e-4 m) is not refused where it is well-conditioned.
         jp = sp.Matrix(gammas).jacobian(self.p).xreplace(at)
         det_jp = build.let("det_newton", sp.expand(jp.det(method="berkowitz")))
-        build.require(det_jp, "SINGULAR")
+        build.require(det_jp, "SINGULAR", (2 * self.b)**3)             # m^3, rows of length 2b
         adjugate_step = jp.adjugate() * sp.Matrix(residual)
         inv_det = build.let("inv_det_newton", 1 / det_jp)
         step = [build.let(f"newton_step_{axis}", adjugate_step[k] * inv_det)
                 for k, axis in enumerate("xyz")]
-        build.check(sum(d**2 for d in step) < sp.Rational(1, 10**10), "SINGULAR")
+        build.check(sum(d**2 for d in step) < sp.Rational(1, 10**10) * self.size**2, "SINGULAR")
         return [build.let(f"platform_{axis}_refined", [px, py, pz][k] - step[k])
                 for k, axis in enumerate("xyz")]
 
@@ -203,7 +220,7 @@ class ParallelRobot:
             jp, jphi = jp.xreplace(self.trig(*trig)), jphi.xreplace(self.trig(*trig))
         jp, jphi = jp.xreplace(sub), jphi.xreplace(sub)
         det = build.let("det_jacobian_p", sp.expand(jp.det(method="berkowitz")))
-        build.require(det, "SINGULAR")
+        build.require(det, "SINGULAR", (2 * self.b)**3)        # measures[0] > TINY
         inv = build.let("inv_det_jacobian_p", 1 / det)
         jac = (-jp.adjugate() * jphi * inv)
         measures = [det / (2 * self.b)**3,

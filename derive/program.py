@@ -9,8 +9,9 @@ Each step defines new scalar symbols from SymPy expressions of earlier ones:
 - :class:`Sqrt`: ``symbol = sqrt(arg)`` where ``arg >= -tol * scale`` is required (round-off
   below zero is clamped to 0; beyond the tolerance the function fails with ``status``);
 - :class:`Normalize`: ``(cos, sin) = (x, y) / |(x, y)|``, or ``(1, 0)`` when ``|(x, y)|`` is
-  below a tiny threshold (the angle is then free: a singular configuration);
-- :class:`Require`: fail with ``status`` unless ``|expr| > tiny`` (a division that follows);
+  not above ``TINY`` times its scale (the angle is then free: a singular configuration);
+- :class:`Require`: fail with ``status`` unless ``|expr| > TINY * scale`` (a division that
+  follows);
 - :class:`Check`: fail with ``status`` unless a condition holds (a result verified);
 - :class:`Output`: one element of an output array (``early``: written before the checks that
   follow it, so also when one of them fails; ``when``: written only where a condition holds);
@@ -61,7 +62,8 @@ class Tolerance:
 TOLERANCES = {
     "SQRT_TOL": Tolerance(1e-10, 1e-5, "relative: a square-root argument >= -SQRT_TOL * scale is "
                           "round-off and clamped to 0, below it the target is unreachable"),
-    "TINY": Tolerance(1e-12, 1e-9, "a divisor or a direction's length not above TINY is singular"),
+    "TINY": Tolerance(1e-12, 1e-9, "relative: a divisor or a direction's length not above TINY "
+                      "times its scale (the size it has away from the singularity) is singular"),
     "IK6_TOL": Tolerance(1e-9, 1e-4, "serial_ik6: largest deviation (dimensionless, "
                          "docs/ik.md) of a row that counts as a solution"),
     # sqrt of the epsilon: 2^-26 = sqrt(DBL_EPSILON = 2^-52); 2^-12 = sqrt(2^-24), the float
@@ -216,15 +218,19 @@ class Sqrt(Step):
 
 @dataclass(frozen=True)
 class Normalize(Step):
-    """``(cos, sin) = (x, y) / |(x, y)|``, or ``(1, 0)`` where ``|(x, y)| <= TINY``."""
+    """``(cos, sin) = (x, y) / |(x, y)|``, or ``(1, 0)`` where ``|(x, y)| <= TINY * scale``.
+    ``scale``: the size of ``|(x, y)|`` away from the singularity, in its unit (folded from the
+    robot file or computed from the inputs), so that the test is dimensionless; 1 when x and y
+    are."""
     cos: sp.Symbol
     sin: sp.Symbol
     x: sp.Expr
     y: sp.Expr
+    scale: sp.Expr = sp.S.One
 
     @property
     def expressions(self):
-        return (self.x, self.y)
+        return (self.x, self.y, self.scale)
 
     @property
     def defines(self):
@@ -236,16 +242,21 @@ class Normalize(Step):
 
 @dataclass(frozen=True)
 class Require(Step):
-    """Fail with ``status`` unless ``|expr| > TINY`` (a division by ``expr`` follows)."""
+    """Fail with ``status`` unless ``|expr| > TINY * scale`` (a division by ``expr`` follows).
+    ``scale``: the size of ``|expr|`` away from the singularity, in its unit (folded from the
+    robot file or computed from the inputs), so that the test is dimensionless: a robot of 1 mm
+    and one of 100 m fail at the same configurations; 1 when ``expr`` is dimensionless."""
     expr: sp.Expr
     status: str = "SINGULAR"
+    scale: sp.Expr = sp.S.One
 
     @property
     def expressions(self):
-        return (self.expr,)
+        return (self.expr, self.scale)
 
     def rebuilt(self, expressions):
-        return Require(*expressions, self.status)
+        expr, scale = expressions
+        return Require(expr, self.status, scale)
 
 
 @dataclass(frozen=True)
@@ -396,7 +407,7 @@ _EVALUATION = {
 }
 
 SQRT_TOLERANCE = TOLERANCES["SQRT_TOL"].double   # relative: arg >= -tol * scale is clamped to 0
-TINY = TOLERANCES["TINY"].double                   # below this a division is singular
+TINY = TOLERANCES["TINY"].double                   # relative: below TINY * scale, singular
 IK6_TOLERANCE = TOLERANCES["IK6_TOL"].double
 
 
@@ -447,9 +458,10 @@ def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
             elif isinstance(step, Normalize):
                 x, y = num(step.x), num(step.y)
                 n = math.hypot(x, y)
-                values[step.cos], values[step.sin] = (x / n, y / n) if n > TINY else (1.0, 0.0)
+                free = not n > TINY * num(step.scale)
+                values[step.cos], values[step.sin] = (1.0, 0.0) if free else (x / n, y / n)
             elif isinstance(step, Require):
-                if not abs(num(step.expr)) > TINY:
+                if not abs(num(step.expr)) > TINY * num(step.scale):
                     raise ProgramFailure(step.status)
             elif isinstance(step, Check):
                 if not _holds(step.condition, values):
@@ -549,13 +561,14 @@ class SharedSteps(list):
                     self.aliases[step.cos], self.aliases[step.sin] = sign * c, sign * s
                     return
             self._directions[(x, y)] = (step.cos, step.sin)
-            super().append(Normalize(step.cos, step.sin, x, y))
+            super().append(Normalize(step.cos, step.sin, x, y, self.resolve(step.scale)))
         elif isinstance(step, Require):
             expr = sp.expand(self.resolve(step.expr))
-            if any(isinstance(s, Require) and (s.expr == expr or s.expr == sp.expand(-expr))
-                   for s in self):
+            scale = self.resolve(step.scale)
+            if any(isinstance(s, Require) and s.scale == scale
+                   and (s.expr == expr or s.expr == sp.expand(-expr)) for s in self):
                 return
-            super().append(Require(expr, step.status))
+            super().append(Require(expr, step.status, scale))
         elif isinstance(step, CosSin):
             super().append(step.rebuilt([self.resolve(a) for a in step.angles]))
         elif isinstance(step, Check):

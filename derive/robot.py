@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .robot_schema import OPTIONAL_TABLES, SCHEMA, TABLES, Key, key_of
+from .robot_schema import OPTIONAL_TABLES, SCHEMA, SMALLEST, TABLES, Key, key_of
 
 __all__ = ["RobotFileError", "Robot", "ParallelGeometry", "SerialGeometry", "SerialLink",
            "load_robot", "default_robot_text"]
@@ -102,8 +102,9 @@ def default_robot_text() -> str:
     return resources.files("hybrid8").joinpath("default_robot.toml").read_text(encoding="utf-8")
 
 
-#: A non-zero number of smaller magnitude is refused: it would be subnormal or zero in float.
-SMALLEST_NONZERO = 1e-30
+#: A non-zero number of smaller magnitude is refused: it would be subnormal or zero in float
+#: (the default of each key's ``smallest``; offsets and gravity have a larger one).
+SMALLEST_NONZERO = SMALLEST
 
 
 def _fail(source: str, where: str, key: str, message: str) -> RobotFileError:
@@ -134,10 +135,11 @@ def _numbers(source, where, key: Key, value, length: int, label: str) -> tuple[f
             if not lo <= item <= hi:
                 raise _fail(source, where, name, f"must lie in [{lo:g}, {hi:g}] {key.unit}, "
                                                  f"got {item!r}")
-        if item != 0 and abs(item) < SMALLEST_NONZERO:
-            # below float's range: it would fold into a subnormal or zero float constant
+        if item != 0 and abs(item) < key.smallest:
+            # below float's range, or folded with others into a subnormal float constant
             raise _fail(source, where, name, f"must be 0 or of magnitude at least "
-                                             f"{SMALLEST_NONZERO:g}, got {item!r} (write 0)")
+                                             f"{key.smallest:g} {key.unit}, got {item!r} "
+                                             "(write 0)")
         out.append(item)
     return tuple(out)
 

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Key", "SCHEMA", "TABLES", "REQUIRED", "key_of", "schema_markdown"]
+__all__ = ["Key", "SCHEMA", "TABLES", "REQUIRED", "key_of", "schema_markdown", "SMALLEST",
+           "SMALLEST_PHYSICAL"]
 
 
 class _Required:
@@ -29,14 +30,23 @@ REQUIRED = _Required()
 
 #: Bounds shared by several keys. Lengths from 1 mm to 100 m and masses from 1 mg to 100 t keep
 #: every folded constant of the generated code (products such as m L^2 and g m L) finite in
-#: single precision (non-zero numbers below 1e-30 in magnitude are refused by the loader). Not
-#: yet normal in every case: validate/test_robot_files_generate.py pins one as a strict xfail.
+#: single precision. A number that may be 0 must otherwise have a magnitude of at least the
+#: key's ``smallest``: 1e-30 for most (below, it would be subnormal in float itself), 1e-9 for
+#: offsets (a centre of mass, L0: 1 nm), gravity components (1e-10 g) and leg angles (1e-9 deg),
+#: which the derivations multiply with each other and with masses and lengths (m c_x c_y,
+#: g m c, sin beta_i sin beta_j a b: at least 1e-24 so, while gravity 1e-30 with a 1 mg link
+#: 1 mm away folded to 1e-39, subnormal in float). The generator
+#: checks every folded constant anyway (hybrid8.generator.emit.check_float_range) and refuses a
+#: file, naming its keys, rather than print one outside float's normal range.
 LENGTH = (1e-3, 100.0)
 MASS = (1e-6, 1e5)
 ANGLE = (-360.0, 360.0)
 INERTIA = (-1e6, 1e6)
 OFFSET = (-100.0, 100.0)
 GRAVITY = (-1000.0, 1000.0)
+#: The smallest non-zero magnitude of a number by default, and of an offset or gravity component.
+SMALLEST = 1e-30
+SMALLEST_PHYSICAL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -47,7 +57,8 @@ class Key:
     kind: ``number``, ``vector`` (``length`` numbers), ``limits`` ([lo, hi], lo < hi),
     ``limits3`` (three such pairs), ``mode`` (1 or -1), ``identifier``, ``prefix``, ``text``;
     bounds: inclusive (lo, hi) for every number of the value, or None;
-    default: the value when the key is absent, or REQUIRED."""
+    default: the value when the key is absent, or REQUIRED;
+    smallest: the smallest magnitude of a non-zero number (where the bounds allow 0)."""
     table: str
     name: str
     kind: str
@@ -56,6 +67,7 @@ class Key:
     bounds: tuple[float, float] | None = None
     length: int = 1
     default: object = REQUIRED
+    smallest: float = SMALLEST
 
     @property
     def required(self) -> bool:
@@ -65,14 +77,15 @@ class Key:
 SCHEMA: tuple[Key, ...] = (
     Key("robot", "name", "identifier", "", "identifier (a letter, then letters, digits, `_`; at "
         "most 32), appears in banners"),
-    Key("robot", "gravity", "vector", "m/s²", "gravity, ground frame", GRAVITY, 3),
+    Key("robot", "gravity", "vector", "m/s²", "gravity, ground frame", GRAVITY, 3,
+        smallest=SMALLEST_PHYSICAL),
     Key("robot", "description", "text", "", "free text", default=""),
     Key("parallel", "a", "number", "m", "input link length", LENGTH),
     Key("parallel", "b", "number", "m", "parallelogram rod length", LENGTH),
     Key("parallel", "r", "number", "m", "base radius (base centre to input joint)", LENGTH),
     Key("parallel", "h", "number", "m", "platform radius (platform centre to rod joint)", LENGTH),
     Key("parallel", "beta", "vector", "deg", "leg angles on the base", ANGLE, 3,
-        default=(0.0, 120.0, 240.0)),
+        default=(0.0, 120.0, 240.0), smallest=SMALLEST_PHYSICAL),
     Key("parallel", "mode", "mode", "", "assembly mode: 1 = larger platform height Z_p, "
         "-1 = smaller", default=1),
     Key("parallel", "phi_limits", "limits3", "deg", "actuator travel per leg, [lo, hi] each "
@@ -81,12 +94,14 @@ SCHEMA: tuple[Key, ...] = (
     Key("parallel", "m_p", "number", "kg", "platform mass (the paper's lumped model)", MASS),
     Key("parallel", "m_a", "number", "kg", "one input link, a uniform rod", MASS),
     Key("parallel", "m_b", "number", "kg", "one parallelogram rod, split to its ends", MASS),
-    Key("serial", "L0", "number", "m", "platform centre to arm base, along z", (0.0, 100.0)),
+    Key("serial", "L0", "number", "m", "platform centre to arm base, along z", (0.0, 100.0),
+        smallest=SMALLEST_PHYSICAL),
     Key("serial", "L1", "number", "m", "upper arm", LENGTH),
     Key("serial", "L2", "number", "m", "forearm", LENGTH),
     Key("serial", "L3", "number", "m", "wrist centre to tool point", LENGTH),
     Key("serial.link", "mass", "number", "kg", "link mass", MASS),
-    Key("serial.link", "com", "vector", "m", "centre of mass in DH frame i", OFFSET, 3),
+    Key("serial.link", "com", "vector", "m", "centre of mass in DH frame i", OFFSET, 3,
+        smallest=SMALLEST_PHYSICAL),
     Key("serial.link", "inertia", "vector", "kg m²", "`[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]` about the "
         "centre of mass, frame i axes; the tensor's entries (I[0][1] = Ixy); positive definite, "
         "triangle inequality", INERTIA, 6),
@@ -125,6 +140,8 @@ def _bounds_text(key: Key) -> str:
     if key.bounds is None:
         return ""
     lo, hi = key.bounds
+    if lo <= 0 <= hi:                    # 0 allowed: other numbers from ``smallest`` on
+        return f"{lo:g} … {hi:g}, 0 or ≥ {key.smallest:g} in magnitude"
     return f"{lo:g} … {hi:g}"
 
 

@@ -239,7 +239,8 @@ def _position_branches(arm: SerialArm, point, unit, steps):
             mm = [[sp.expand(r).coeff(cos[1]), sp.expand(r).coeff(sin[1])] for r in rows]
             rhs = [-sp.expand(r - mm[i][0] * cos[1] - mm[i][1] * sin[1]) for i, r in enumerate(rows)]
             det = _let(steps, f"det_theta2_{tag}", det_model.xreplace({cos[2]: c3, sin[2]: s3}))
-            steps.append(Require(det, "SINGULAR"))
+            # det = |W|^2 (m^2), at most (L1 + L2)^2: singular relative to the arm's size
+            steps.append(Require(det, "SINGULAR", (arm.L1 + arm.L2)**2))
             c2 = _let(steps, f"cos_theta2_{tag}", (rhs[0] * mm[1][1] - mm[0][1] * rhs[1]) / det)
             s2 = _let(steps, f"sin_theta2_{tag}", (mm[0][0] * rhs[1] - rhs[0] * mm[1][0]) / det)
             theta2[sh, el] = (c2, s2)

@@ -49,10 +49,13 @@ def trig_linear_coefficients(expr: sp.Expr, c: sp.Symbol, s: sp.Symbol):
     return a, b, -k
 
 
-def solve_cos_sin(A, B, C, name: str, steps, status: str = "UNREACHABLE"):
+def solve_cos_sin(A, B, C, name: str, steps, status: str = "UNREACHABLE", scale=1):
     """Append the solution of ``A cos x + B sin x = C`` to ``steps`` (a
     :class:`hybrid8.builder.Builder` or a step list); return the two branches
     ``[(cos0, sin0), (cos1, sin1)]`` as expressions (see the module docstring).
+
+    ``scale``: the size of |(A, B)| away from the singularity, in the unit of A and B (1 if they
+    are dimensionless): A = B = 0 (singular) is detected relative to it, |(A, B)| <= TINY scale.
 
     Special forms are recognised so that no work is done on known zeros: C = 0 (the angle of a
     direction; singular when A = B = 0, then x = 0 is returned as representative) and A = 0 or
@@ -62,7 +65,7 @@ def solve_cos_sin(A, B, C, name: str, steps, status: str = "UNREACHABLE"):
     A, B, C = sp.sympify(A), sp.sympify(B), sp.sympify(C)
     if C == 0:
         # x = g -+ pi/2: branch 0 = (B, -A)/R, branch 1 = -(B, -A)/R.
-        cos0, sin0 = build.normalize(name, B, -A)
+        cos0, sin0 = build.normalize(name, B, -A, scale)
         return [(cos0, sin0), (-cos0, -sin0)]
 
     def named(k, c, s):
@@ -77,8 +80,12 @@ def solve_cos_sin(A, B, C, name: str, steps, status: str = "UNREACHABLE"):
         root = build.sqrt(f"root_{name}", A**2 - C**2, A**2, status)
         c0, s0 = named(0, C / A, -root / A)
         return [(c0, s0), (c0, -s0)]
+    # C named before it is squared: expanded, C^2 would fold its constant term squared (e.g.
+    # ((h - r)^2 + a^2 - b^2)^2 of the parallel IK, 2.8e-39 for h - r = 2.3e-10 m: below the
+    # float range) into a literal
+    C = build.name(f"rhs_{name}", C)
     r2 = build.let(f"r2_{name}", A**2 + B**2)
-    build.require(r2, "SINGULAR")
+    build.require(r2, "SINGULAR", scale**2)
     root = build.sqrt(f"root_{name}", r2 - C**2, r2, status)
     inv = build.let(f"inv_r2_{name}", 1 / r2)
     return [named(0, (A * C + B * root) * inv, (B * C - A * root) * inv),

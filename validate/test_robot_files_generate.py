@@ -10,17 +10,20 @@ valid files, so most must pass: ``test_strategy_draws_mostly_valid_files``).
 
 For each valid file the whole tree is generated (``generate_tree``), then:
 
-- every numeric literal of the C source is finite and within the float32 range (the float
-  build folds the same literals with an ``f`` suffix; nonzero literals below FLT_MIN are the
-  float-range finding below: counted and listed, reproduced by a strict xfail), and every
-  number of the NumPy is finite;
+- every numeric literal of the C source is zero or a normal float32 (the float build folds
+  the same literals with an ``f`` suffix), read from the printed text independently of the
+  generator's own check, and every number of the NumPy is finite;
 - the C compiles in double and in float (``-DPREFIX_FLOAT``), -O2, and loads;
 - at random states within the joint limits the NumPy agrees with an independent formulation:
   the Pinocchio model of validate/reference_pinocchio.py built from the same TOML (arm FK,
   Jacobian, RNEA with a platform acceleration and a tool wrench) and, for the parallel robot, the
   loop closure Gamma_i = |C_i - B_i|^2 - b^2 written here from the geometry (for the FK and every
-  IK solution; one IK solution reproduces the actuator angles);
-- the double C agrees with the NumPy, and the float C agrees with the NumPy to float precision.
+  IK solution; one IK solution reproduces the actuator angles); the parallel IK reports
+  SINGULAR only at a leg singular relative to the robot's size (|(A, B)| <= 1e-3 of 2 a P);
+- the double C agrees with the NumPy, and the float C agrees with the NumPy to float precision;
+  at well-conditioned states (both singularity measures above 1e-3, float 0.05) the C's
+  parallel FK succeeds, and its parallel IK succeeds and closes the loops wherever every leg's
+  |(A, B)| is above that share of 2 a P, whatever the robot's size.
 
 Error model and tolerances (all relative to a magnitude scale, not to the result, since results
 can cancel; lengths span 1e-3..100 m, so a result can be 1e-5 of its scale):
@@ -46,24 +49,27 @@ can cancel; lengths span 1e-3..100 m, so a result can be 1e-5 of its scale):
 The largest scaled errors are printed (``pytest -s``, by ``test_refusal_rate``) and collected
 in ``WORST``; the refused draws and other counts in ``COUNTS``.
 
-Findings (robot files that validate and then misbehave), each kept visible rather than hidden:
+Findings of this test (robot files that validated and then misbehaved), all fixed, each kept
+as a test:
 
-- scale: the generated code compares dimensional quantities with the absolute TINY (1e-12 in
-  double, 1e-9 in float). The parallel IK compares a leg's A^2 + B^2 (m^4) with it, so a
-  millimetre robot gets SINGULAR at legs far from singular (strict xfail
-  ``test_small_robot_parallel_ik_is_not_singular``; in the property test SINGULAR is accepted
-  only where A^2 + B^2 <= 1e-12, and the legs that are not singular relative to their size are
-  counted); the float C's parallel FK likewise returns SINGULAR at states whose singularity
-  measures exceed 0.05 (counted in ``COUNTS``, listed in ``SPURIOUS``, not compared);
-- float range: a nonzero number of tiny magnitude validates and becomes a literal that is not a
-  normal float32: an inertia, gravity or centre-of-mass entry below FLT_MIN (e.g. a product of
-  inertia of 1e-48 left by a rotation's round-off, a com entry of 2^-128); now refused by the
-  loader (``test_entry_below_the_float_range_is_refused``); the strategy flushes every drawn magnitude
-  below 1e-30 to 0 so that the other properties are tested. Worse, a file whose numbers are all
-  normal and within the bounds (``FOUND_SUBNORMAL``, drawn by this test) folds a constant of
-  2.8e-39 (strict xfail ``test_normal_inputs_fold_to_normal_float_constants``): the schema's
-  comment that its bounds keep every folded constant normal in float does not hold, since the
-  inertia entries have no positive lower bound and products of small quantities underflow.
+- scale: the generated code compared dimensional quantities with the absolute TINY (1e-12 in
+  double, 1e-9 in float): the parallel IK a leg's A^2 + B^2 (m^4), so a millimetre robot got
+  SINGULAR at legs far from singular; the FK's Newton check bounded its step by an absolute
+  10 micrometres, so the float C's parallel FK of a 100 m robot (round-off about 1e-4 m)
+  returned SINGULAR at half of its well-conditioned states. Every singularity test is now
+  relative to the robot's size (``test_singularity_tests_scale_with_the_robot``: the paper robot
+  at 1/100 and 50 times its size behave the same, also next to and at leg singularities);
+- float range: a nonzero number of tiny magnitude validated and became a literal that is not a
+  normal float32 (a product of inertia of 1e-48 left by a rotation's round-off, a com entry of
+  2^-128), and products of small valid numbers underflowed (gravity 1e-30 m/s^2 times a 1 mg
+  link 1 mm away: 1e-39): the loader refuses nonzero magnitudes below each key's smallest
+  (1e-30; 1e-9 for offsets, gravity and leg angles: ``test_entry_below_the_float_range_is_refused``)
+  and the strategy flushes such draws to 0. A file whose numbers were all normal
+  (``FOUND_SUBNORMAL``) folded ((h - r)^2 + a^2 - b^2)^2 = 2.8e-39 in the parallel IK (h - r =
+  2.3e-10 m, a = b): the IK now names C before squaring it
+  (``test_normal_inputs_fold_to_normal_float_constants``); behind both, the generator refuses a
+  file that would fold a constant outside float's normal range, naming its keys
+  (``test_folded_constant_outside_float_range_is_refused``).
 """
 from __future__ import annotations
 
@@ -94,26 +100,32 @@ reference_pinocchio = pytest.importorskip("reference_pinocchio")
 from hybrid8.generator import generate_tree  # noqa: E402
 from hybrid8.generator.runtime import module_from_source  # noqa: E402
 from hybrid8.robot import RobotFileError, load_robot  # noqa: E402
-from hybrid8.robot_schema import ANGLE, GRAVITY, INERTIA, LENGTH, MASS, OFFSET, key_of  # noqa: E402
+from hybrid8.robot_schema import (ANGLE, GRAVITY, INERTIA, LENGTH, MASS, OFFSET,  # noqa: E402
+                                   SMALLEST, SMALLEST_PHYSICAL, key_of)
 
 pytestmark = pytest.mark.skipif(bool(cbuild.missing(cbuild.default_cc())), reason="no C compiler")
 
 FLT_MIN = float(np.finfo(np.float32).tiny)          # smallest normal float32
 FLT_MAX = float(np.finfo(np.float32).max)
 N_STATES = 24
-#: nonzero magnitudes below this are flushed to 0 by the strategy (see inertias())
-TINY_ENTRY = 1e-30
+#: nonzero magnitudes below the schema's smallest are flushed to 0 by the strategy (the loader
+#: refuses them: test_entry_below_the_float_range_is_refused); offsets, gravity and leg angles
+#: have the larger SMALLEST_PHYSICAL
+TINY_ENTRY = SMALLEST
 WORST: dict[str, float] = {}
 COUNTS = {"drawn": 0, "refused": 0, "generated": 0}
 REFUSALS: list[str] = []
-SPURIOUS: list[tuple[str, str, float]] = []
 
 
 # --------------------------------------------------------------------------- the strategy
 
-def _flush(value: float) -> float:
-    """0 for nonzero magnitudes below TINY_ENTRY (the float-range finding), else value."""
-    return 0.0 if abs(value) < TINY_ENTRY else value
+def _flush(value: float, smallest: float = TINY_ENTRY) -> float:
+    """0 for nonzero magnitudes below ``smallest`` (refused by the loader), else value."""
+    return 0.0 if abs(value) < smallest else value
+
+
+def _flush_physical(value: float) -> float:
+    return _flush(value, SMALLEST_PHYSICAL)
 
 
 def _log_uniform(lo: float, hi: float):
@@ -210,13 +222,14 @@ def robot_files(draw):
     gap = _assembly_gap(a, r, h, max(x[0] for x in phi_limits), min(x[1] for x in phi_limits))
     shaped = st.floats(1.0, 20.0).map(lambda f: min(LENGTH[1], max(LENGTH[0], gap * f + 0.1 * a)))
     b = draw(st.one_of(LENGTHS, shaped, shaped, shaped, shaped, shaped))
-    start = _flush(draw(st.floats(ANGLE[0], 0.0)))
+    start = _flush_physical(draw(st.floats(ANGLE[0], 0.0)))
     gaps = [draw(st.one_of(st.floats(1.0, 180.0), st.floats(1e-3, 1.0))) for _ in range(2)]
     beta = [start, start + gaps[0], start + gaps[0] + gaps[1]]
-    beta = [_flush(min(ANGLE[1], x)) for x in draw(st.permutations(beta))]
+    beta = [_flush_physical(min(ANGLE[1], x)) for x in draw(st.permutations(beta))]
     doc = {
         "robot": {"name": draw(st.from_regex(r"[A-Za-z][A-Za-z0-9_]{0,31}", fullmatch=True)),
-                  "gravity": [_flush(draw(st.one_of(st.floats(*GRAVITY), st.sampled_from(GRAVITY))))
+                  "gravity": [_flush_physical(draw(st.one_of(st.floats(*GRAVITY),
+                                                             st.sampled_from(GRAVITY))))
                               for _ in range(3)]},
         "parallel": {"a": a, "b": b, "r": r, "h": h, "beta": beta,
                      "mode": draw(st.sampled_from([1, -1])), "phi_limits": phi_limits,
@@ -324,12 +337,10 @@ def check_literals(tree) -> int:
         count += values.size
         bad = values[~np.isfinite(values) | (np.abs(values) > FLT_MAX)]
         assert bad.size == 0, f"{path}: literals not finite float32: {bad[:5].tolist()}"
-        # nonzero literals below the normal float32 range: the float-range finding (strict
-        # xfail test_normal_inputs_fold_to_normal_float_constants); counted and reported
+        # every nonzero literal a normal float32 (the generator refuses a file otherwise:
+        # this reads the printed text independently of that check)
         tiny = values[(values != 0) & (np.abs(values) < FLT_MIN)]
-        if tiny.size:
-            COUNTS["files with literals below FLT_MIN"] = COUNTS.get("files with literals below FLT_MIN", 0) + 1
-            SPURIOUS.append(("literal below FLT_MIN", path, float(np.abs(tiny).min())))
+        assert tiny.size == 0, f"{path}: literals below FLT_MIN: {np.unique(tiny)[:5].tolist()}"
     for path in [k for k in tree.files if k.endswith(".py")]:
         values = np.array(python_numbers(tree.files[path]))
         assert np.isfinite(values).all(), f"{path}: non-finite literal"
@@ -460,15 +471,14 @@ def compare_all(robot, kin, dyn, ref, lib, flib) -> None:
                float((np.abs(gamma).max(1) / (kappa * P[ok] ** 2)).max()), 1e-11)
         phis, istatus = kin.parallel_ik(p[ok])
         leg_r2 = leg_coefficients(par, p[ok])
-        # SINGULAR only where a leg's |(A, B)|^2 is at most the absolute TINY (1e-12) of the
-        # generated code; where that leg is far from singular relative to its size it is the
-        # scale finding of test_small_robot_parallel_ik_is_not_singular (counted, not hidden)
+        # SINGULAR only at a leg singular relative to its size: |(A, B)| of every leg above
+        # 1e-3 of 2 a P must be solved (the generated threshold is TINY = 1e-12 times
+        # (2 a (a + b))^2 <= (2 a P)^2 on |(A, B)|^2, i.e. 1e-6 of it on |(A, B)|)
         singular = istatus == -3
         assert np.isin(istatus, (0, -3)).all(), np.unique(istatus)
-        assert (leg_r2[singular].min(-1) <= 1e-12 * (1 + 1e-9)).all()
         relative = np.sqrt(leg_r2.min(-1)) / (2 * par.a * P[ok])
-        COUNTS["spurious SINGULAR (relative leg measure > 1e-3)"] = COUNTS.get(
-            "spurious SINGULAR (relative leg measure > 1e-3)", 0) + int((singular & (relative > 1e-3)).sum())
+        COUNTS["parallel IK SINGULAR"] = COUNTS.get("parallel IK SINGULAR", 0) + int(singular.sum())
+        assert not (singular & (relative > 1e-3)).any(), relative[singular]
         good = istatus == 0
         COUNTS["parallel IK solved"] = COUNTS.get("parallel IK solved", 0) + int(good.sum())
         if good.any():
@@ -548,22 +558,22 @@ def _c_vs_numpy(robot, kin, dyn, lib, tol_kin, tol_dyn, min_measure, label, q, o
     phi, phi_c, measure = phi[good], phi_c[good], measure[good]
     p, _ = kin.parallel_fk(phi_c, par.mode)
     st_, out = lib.parallel_fk(phi, par.mode)
-    # a well-conditioned state must succeed, except for the scale finding (absolute TINY in
-    # float, millimetre robots: see the module docstring), which is counted and reported
-    assert np.isin(st_, (0, -3)).all(), (label, st_)
-    spurious = st_ == -3
-    key = f"{label} spurious parallel_fk SINGULAR (measures > {min_measure:g})"
-    COUNTS[key] = COUNTS.get(key, 0) + int(spurious.sum())
-    if spurious.any():
-        SPURIOUS.append((label, robot.name, float(min(par.a, par.b, par.r, par.h))))
-    keep = ~spurious
-    if not keep.any():
-        return
-    phi, phi_c, measure, p = phi[keep], phi_c[keep], measure[keep], p[keep]
-    out = {"p": out["p"][keep]}
+    # a well-conditioned state must succeed, whatever the robot's size (the singularity tests
+    # and the FK's Newton check are relative to it)
+    assert (st_ == 0).all(), (label, robot.name, st_)
     P = par.a + par.b + par.r + par.h + np.linalg.norm(p, axis=-1)
     record(f"{label} parallel_fk * measure / P",
            float((np.abs(out["p"] - p).max(1) * measure / P).max()), tol_kin)
+    # the parallel IK at those platforms: solved wherever every leg's |(A, B)| is above
+    # min_measure of 2 a P; its solutions close the loops
+    relative = np.sqrt(leg_coefficients(par, p).min(-1)) / (2 * par.a * P)
+    sure = relative > min_measure
+    if sure.any():
+        st_, out_ik = lib.parallel_ik(p[sure])
+        assert (st_ == 8).all(), (label, robot.name, st_)
+        gam = closure(par, out_ik["phi"], p[sure][:, None, :])
+        record(f"{label} parallel_ik closure * measure / P^2",
+               float((np.abs(gam).max((1, 2)) * relative[sure] / P[sure] ** 2).max()), tol_kin)
     # the platform torques: the same kinematics times the lumped masses and the arm's force
     m = len(phi)
     dphi = np.full((m, 3), 0.5)
@@ -571,13 +581,6 @@ def _c_vs_numpy(robot, kin, dyn, lib, tol_kin, tol_dyn, min_measure, label, q, o
     f_platform = f_tool[:m, :3]
     Q, lam, qstatus = dyn.parallel_id(phi_c, dphi, ddphi, f_platform.astype(lib.dtype).astype(float))
     st_, out = lib.parallel_id(phi, dphi, ddphi, f_platform)
-    if lib.real == "float":          # the scale finding again: counted, not compared
-        spurious = (st_ == -3) & (qstatus == 0)
-        key = f"{label} spurious parallel_id SINGULAR (measures > {min_measure:g})"
-        COUNTS[key] = COUNTS.get(key, 0) + int(spurious.sum())
-        if spurious.any():
-            SPURIOUS.append((label + " parallel_id", robot.name, float(min(par.a, par.b, par.r, par.h))))
-        st_ = np.where(spurious, qstatus, st_)
     assert (st_ == qstatus).all(), (label, st_, qstatus)
     both = (qstatus == 0) & (out["Q"] == out["Q"]).all(-1)
     # magnitude of every term: masses times (gravity + accelerations, which with these rates
@@ -638,7 +641,6 @@ def test_refusal_rate():
         kinds[reason[:40]] = kinds.get(reason[:40], 0) + 1
     print("  refusals:", kinds)
     print("  counts:", COUNTS)
-    print("  spurious SINGULAR (label, robot, smallest parallel length):", SPURIOUS)
     # Every key of every draw is within its schema entry, so the only refusal allowed is the one
     # cross-key check the strategy does not model exactly (whether the parallel robot can
     # assemble); any other refusal is the validator refusing a valid value. The share of such
@@ -649,67 +651,165 @@ def test_refusal_rate():
     assert refused < 0.9 * drawn, kinds
 
 
-@pytest.mark.xfail(strict=True, reason="finding: the generated parallel IK compares a leg's "
-                   "A^2 + B^2 (m^4) with the absolute TINY = 1e-12, so a millimetre robot that "
-                   "validates reports SINGULAR at legs far from singular")
-def test_small_robot_parallel_ik_is_not_singular():
-    """A millimetre Tsai robot (every length within the schema's bounds): at platform positions
-    from the FK, the IK must solve every leg that is not near a singularity relative to its own
-    size (|(A, B)| > 1e-2 of 2 a P). Fails today (the scale finding): strict xfail, so that
-    the fix flips it."""
+def _scaled_paper_robot(factor: float, name: str) -> str:
+    """The paper robot (the embedded file) with every length and offset times ``factor``."""
+    from hybrid8.robot import default_robot_text
+    doc = tomllib.loads(default_robot_text())
+    doc["robot"]["name"] = name
+    for key in ("a", "b", "r", "h"):
+        doc["parallel"][key] *= factor
+    for key in ("L0", "L1", "L2", "L3"):
+        doc["serial"][key] *= factor
+    for link in doc["serial"]["link"]:
+        link["com"] = [c * factor for c in link["com"]]
+        link.pop("description", None)
+    doc["robot"].pop("description", None)
+    doc.setdefault("codegen", {"prefix": "h8_"})
+    return to_toml(doc)
+
+
+#: the paper robot at 1/100 (a = 10 mm, h = 1 mm) and at 50 times its size (a = 50 m)
+SMALL, LARGE = 1e-2, 50.0
+
+
+def test_singularity_tests_scale_with_the_robot():
+    """A robot of millimetres and one of tens of metres behave the same relative to their size
+    (the generated singularity tests are relative: Require/Normalize scales, the FK's Newton
+    check). The paper robot at 1/100 and at 50 times its size: at the same actuator angles the
+    parallel FK has the same status and the same platform position relative to the size; at the
+    same platform positions (relative) the parallel IK has the same status and angles, also at
+    legs exactly singular (SINGULAR for both) and 1e-4 .. 1e-2 of the size away from it, which
+    must be solved or unreachable, never SINGULAR; the arm's 5-D IK likewise.
+
+    Before (absolute TINY = 1e-12 on |(A, B)|^2, m^4), the 1/100 robot's IK reported SINGULAR
+    wherever |(A, B)| < 1e-6 m^2, i.e. within 2.4e-3 of its size of a leg singularity: every
+    near-singular leg here."""
     from hybrid8.generator.runtime import numpy_module
-    doc = tomllib.loads(CLOSE_LEGS)
-    doc["robot"]["name"] = "millimetre"
-    doc["parallel"].update(a=1e-3, b=1.04e-3, r=1.9e-3, h=1e-3, beta=[0.0, 120.0, 240.0], mode=1,
-                           phi_limits=[[-60.0, 150.0]] * 3)
-    robot = load_robot(text=to_toml(doc))
-    kin = numpy_module(robot, "kinematics")
-    rng = np.random.default_rng(8)
-    phi = rng.uniform(np.radians(-60.0), np.radians(150.0), (400, 3))
-    p, status = kin.parallel_fk(phi, 1)
-    p = p[status == 0]
-    par = robot.parallel
-    P = par.a + par.b + par.r + par.h + np.linalg.norm(p, axis=-1)
-    relative = np.sqrt(leg_coefficients(par, p).min(-1)) / (2 * par.a * P)
-    p = p[relative > 1e-2]
-    assert len(p) > 50
-    _, istatus = kin.parallel_ik(p)
-    print(f"millimetre robot: {int((istatus != 0).sum())} of {len(p)} non-singular platforms "
-          "refused by parallel_ik")
-    assert (istatus == 0).all()
+    small = load_robot(text=_scaled_paper_robot(SMALL, "small"))
+    large = load_robot(text=_scaled_paper_robot(LARGE, "large"))
+    kin_s, kin_l = numpy_module(small, "kinematics"), numpy_module(large, "kinematics")
+    par = small.parallel
+    rng = np.random.default_rng(88)
+    lim = np.radians(np.array(par.phi_limits))
+    phi = rng.uniform(lim[:, 0], lim[:, 1], (3000, 3))
+    for mode in (1, -1):
+        p_s, st_s = kin_s.parallel_fk(phi, mode)
+        p_l, st_l = kin_l.parallel_fk(phi, mode)
+        assert (st_s == st_l).all()
+        ok = st_s == 0
+        assert ok.sum() > 300
+        _, measures, _ = kin_s.parallel_jacobian(phi[ok], mode)
+        measure = np.abs(measures).min(-1)
+        error = np.abs(p_l[ok] / LARGE - p_s[ok] / SMALL).max(-1) * measure
+        assert error.max() <= 1e-12 * (par.a + par.b + par.r + par.h) / SMALL
+
+    # platform positions (in units of the robot's size): from the FK, and next to each leg's
+    # singularity, where C_i - A_i = p + (h - r) u_i is perpendicular to the leg's plane (A = B = 0)
+    unit = p_s[ok][:200] / SMALL
+    beta = np.radians(np.array(par.beta))
+    u = np.stack([np.cos(beta), np.sin(beta), np.zeros(3)], -1)
+    w = np.stack([-np.sin(beta), np.cos(beta), np.zeros(3)], -1)
+    size = (par.a + par.b + par.r + par.h) / SMALL
+    # |p + (h - r) u_i| = sqrt(b^2 - a^2): the leg singular and reachable (its link is free)
+    free = np.sqrt(par.b ** 2 - par.a ** 2) / SMALL
+    exact, near = [], []
+    for i in range(3):
+        for t in [-free, free] + list(np.linspace(-0.3, 0.3, 5) * size):
+            at = ((par.r - par.h) / SMALL) * u[i] + t * w[i]
+            exact.append(at)
+            for offset in (1e-4, 1e-3, 1e-2):
+                for direction in (u[i], -u[i], np.array([0.0, 0.0, 1.0])):
+                    near.append(at + offset * size * direction)
+    exact, near = np.array(exact), np.array(near)
+    results = {}
+    for label, points in (("fk", unit), ("exact", exact), ("near", near)):
+        phi_s, ist_s = kin_s.parallel_ik(points * SMALL)
+        phi_l, ist_l = kin_l.parallel_ik(points * LARGE)
+        assert (ist_s == ist_l).all(), label
+        both = ist_s == 0
+        assert np.abs(wrap(phi_s[both] - phi_l[both])).max(initial=0.0) <= 1e-9, label
+        results[label] = ist_s
+    assert (results["fk"] == 0).all()
+    assert (results["exact"] == kin_s.SINGULAR).all()
+    assert not (results["near"] == kin_s.SINGULAR).any()
+    assert (results["near"] == 0).sum() >= 20         # solved, not only unreachable
+
+    # the arm's 5-D IK at tool poses of the FK, scaled alike
+    theta = rng.uniform(*np.radians(np.array(small.joint_limits_deg)[3:]).T, (200, 5))
+    T = kin_s.serial_fk(theta)
+    th_s, st5_s = kin_s.serial_ik5(T[:, :3, 3], T[:, :3, 0])
+    th_l, st5_l = kin_l.serial_ik5(T[:, :3, 3] * (LARGE / SMALL), T[:, :3, 0])
+    assert (st5_s == 0).all() and (st5_l == 0).all()
+    assert np.abs(wrap(th_s - th_l)).max() <= 1e-9
 
 
-@pytest.mark.parametrize("key", ["inertia", "gravity", "com"])
-def test_entry_below_the_float_range_is_refused(key):
-    """Every number the generated code folds must be a normal float32 or zero: the schema must
-    refuse (or the loader round to 0) a nonzero entry of magnitude below FLT_MIN, e.g. the
-    product of inertia 1e-45 that a rotated tensor's round-off leaves (found by the property
-    test above before its strategy flushed such entries)."""
+@pytest.mark.parametrize("key, value, smallest", [
+    ("inertia", 1e-45, "1e-30"), ("gravity", 1e-10, "1e-09"), ("com", 2.0 ** -128, "1e-09"),
+    ("beta", 1e-12, "1e-09"), ("L0", 1e-10, "1e-09")])
+def test_entry_below_the_float_range_is_refused(key, value, smallest):
+    """Every number the generated code folds must be a normal float32 or zero, also in products:
+    the schema refuses a nonzero entry below its key's smallest magnitude, e.g. the product of
+    inertia 1e-45 that a rotated tensor's round-off leaves (found by the property test above
+    before its strategy flushed such entries), or a gravity component of 1e-30 m/s^2, which with
+    a 1 mg link 1 mm away folded to 1e-39 (now at least 1e-9 m/s^2; offsets 1 nm, leg angles
+    1e-9 deg)."""
     doc = tomllib.loads(CLOSE_LEGS)
     if key == "inertia":
-        doc["serial"]["link"][2]["inertia"] = [1e-3, 1e-3, 1e-3, 1e-45, 0.0, 0.0]
+        doc["serial"]["link"][2]["inertia"] = [1e-3, 1e-3, 1e-3, value, 0.0, 0.0]
     elif key == "gravity":
-        doc["robot"]["gravity"] = [1e-45, 0.0, -9.81]
+        doc["robot"]["gravity"] = [value, 0.0, -9.81]
+    elif key == "com":
+        doc["serial"]["link"][0]["com"] = [value, 0.0, 0.1]
+    elif key == "beta":
+        doc["parallel"]["beta"] = [value, 120.0, 240.0]
     else:
-        doc["serial"]["link"][0]["com"] = [2.0 ** -128, 0.0, 0.1]
-    with pytest.raises(RobotFileError, match="must be 0 or of magnitude at least 1e-30"):
+        doc["serial"]["L0"] = value
+    with pytest.raises(RobotFileError, match=f"must be 0 or of magnitude at least {smallest}"):
         load_robot(text=to_toml(doc))
 
 
-#: found by the property test: every number of this file is a normal float (the smallest 1e-12
-#: kg m^2), yet the generated C folds a constant of 2.8e-39, below FLT_MIN (subnormal in the
-#: float build)
+#: found by the property test: every number of this file is normal and within the bounds, yet
+#: the generated C folded a constant of 2.8e-39, below FLT_MIN (subnormal in the float build):
+#: ((h - r)^2 + a^2 - b^2)^2 of the parallel IK's expanded C^2, with h - r = 2.3e-10 m and a = b
 FOUND_SUBNORMAL = '[robot]\nname = "tCJBF0T"\ngravity = [609.80535253518, -449.9622125696251, -1000.0]\n\n[parallel]\na = 0.001\nb = 0.001\nr = 1.0\nh = 1.0000000002302585\nbeta = [-73.10314294648543, -71.10313294648543, -75.10314294648543]\nmode = 1\nphi_limits = [[-360.0, 360.0], [-360.0, 341.55972965386655], [0.0, 360.0]]\nm_p = 0.3768712518710504\nm_a = 79.43282347242814\nm_b = 0.0004457217204649376\n\n[serial]\nL0 = 0.0\nL1 = 0.001\nL2 = 0.01863620856163017\nL3 = 0.001000000001\n[[serial.link]]\nmass = 1e-06\ncom = [-38.37041710604124, -99.9999999, 1.0]\ninertia = [4.596769825666601e-09, 1e-12, 4.5976253882091704e-09, 0.0, 0.0, 0.0]\nlimits = [-360.0, 360.0]\n[[serial.link]]\nmass = 4.6425445333393105\ncom = [-1.0, -0.004473961589144652, -0.001]\ninertia = [999999.9990000001, 8.066866353287685, 999998.5414739375, 0.0, 0.0, -1.7235778776394013]\nlimits = [-60.0, -12.448697587648383]\n[[serial.link]]\nmass = 1065.0886885332304\ncom = [-0.001000000001, 1.0, 0.0]\ninertia = [4.739093205228827e-11, 2.322438818171717e-10, 2.5513329851937906e-10, 8.747062310951897e-11, 5.031171681113724e-11, -2.017952743567785e-11]\nlimits = [-360.0, 360.0]\n[[serial.link]]\nmass = 0.2564215589012214\ncom = [1.0, -0.001, -1.0]\ninertia = [9.321300412524733, 999999.9990000001, 999996.6561851946, 0.0, 0.0, 0.0]\nlimits = [-360.0, 360.0]\n[[serial.link]]\nmass = 0.03656951375955052\ncom = [0.0, 0.0, 0.0]\ninertia = [0.6450224514906016, 0.6967095684761145, 0.6582689796433359, 0.3281178047568063, -0.3482913142542787, 0.32193749172821545]\nlimits = [0.0, 217.58822419163346]\n\n[codegen]\nprefix = "uuz_"\n'
 
 
-@pytest.mark.xfail(strict=True, reason="finding: normal robot-file numbers (inertia 1e-12 .. 1e6, "
-                   "masses 1e-6 .. 1e5, lengths 1e-3 .. 100) fold into a C constant of 2.8e-39, "
-                   "below the float32 normal range; the schema's claim that its bounds keep every "
-                   "folded constant normal in single precision does not hold")
 def test_normal_inputs_fold_to_normal_float_constants():
+    """The file above now folds only normal float constants: the IK names C before squaring
+    it (hybrid8.trig.solve_cos_sin), so the smallest constant is (h - r)^2 + a^2 - b^2, which
+    for lengths of at least 1 mm is 0 or at least ulp(1e-3)^2 = 4.7e-38."""
     tree = generate_tree(load_robot(text=FOUND_SUBNORMAL))
     values = np.concatenate([np.array(c_literals(text)) for path, text in tree.files.items()
                              if path.endswith((".c", ".h"))])
     tiny = values[(values != 0) & (np.abs(values) < FLT_MIN)]
-    print("literals below FLT_MIN:", np.unique(tiny))
-    assert tiny.size == 0
+    assert tiny.size == 0, np.unique(tiny)
+
+
+def test_folded_constant_outside_float_range_is_refused(monkeypatch):
+    """The generator's own check (hybrid8.generator.emit.check_float_range), the safety net
+    behind the schema's bounds: a folded constant outside float's normal range refuses the file
+    with one line naming the keys folded into the function. Exercised by narrowing the range
+    (no valid file is known to fold such a constant any more)."""
+    import sympy as sp
+    from hybrid8.generator import emit
+    from hybrid8.generator.render import print_program
+    from hybrid8.program import Array, Let, Output, Program
+    x = Array("x", (1,))
+    y = sp.Symbol("y", real=True)
+    for number, bad in ((sp.Rational(1, 10**39), True), (sp.Rational(1, 10**37), False),
+                        (sp.Integer(0), False), (sp.Float(1e39), True)):
+        program = Program("demo", "demo", [x], [Array("out", (1,))],
+                          [Let(y, number * x.symbols()[0] + 1), Output("out", 0, y)])
+        if bad:
+            with pytest.raises(emit.FoldedConstantError, match="demo would fold the constant"):
+                print_program(program, "h8_")
+        else:
+            print_program(program, "h8_")
+    monkeypatch.setattr(emit, "FLOAT_NORMAL", (1e-2, 1e3))
+    with pytest.raises(RobotFileError) as error:
+        generate_tree(load_robot(text=SMALLEST), jobs=1)
+    message = str(error.value)
+    assert "\n" not in message and message.startswith("robot file <text>: ")
+    assert "outside float's normal range (0.01 .. 1e+03)" in message
+    assert re.search(r"\[serial\] L1, L2, L3, \[serial.link\] mass, com, inertia, \[robot\] gravity"
+                     r"|\[parallel\] a, b, r, h, beta", message), message

@@ -17,7 +17,8 @@ from pathlib import Path
 
 from ..dynamics import dynamics_programs
 from ..kinematics import geometry_programs, kinematics_programs
-from ..robot import Robot
+from ..robot import Robot, RobotFileError
+from .emit import FoldedConstantError
 from .files import OutputError, write_files
 from .render import GeneratedTree, print_program, render_printed, render_tree
 
@@ -42,13 +43,37 @@ def _derive_and_print(kind: str, robot: Robot) -> tuple[str, list[dict], float, 
             time.process_time() - cpu)
 
 
+def _keys_of(kind: str, function: str) -> str:
+    """The robot-file keys folded into ``function`` of group ``kind`` (for error messages)."""
+    parallel = "[parallel] a, b, r, h, beta"
+    serial = "[serial] L1, L2, L3"
+    if kind == "geometry":
+        return "[parallel] beta"                      # the lengths are read at run time
+    if kind == "dynamics":
+        parallel += ", m_p, m_a, m_b, [robot] gravity"
+        serial += ", [serial.link] mass, com, inertia, [robot] gravity"
+    if function.startswith(("parallel_", "platform_")):
+        return parallel
+    if function.startswith("serial_"):
+        return serial
+    return f"{parallel}; {serial}, L0"
+
+
+def _refuse_constant(robot: Robot, kind: str, error: FoldedConstantError) -> RobotFileError:
+    return RobotFileError(f"robot file {robot.source}: {_keys_of(kind, error.function)}: {error} "
+                          "(a product or near-cancellation of small values: make the "
+                          "smallest of them 0 or larger)")
+
+
 def generate_tree(robot: Robot, progress=None, jobs: int | None = None) -> GeneratedTree:
     """Derive every program of ``robot`` and render the generated tree (relative paths).
 
     The three groups (kinematics, dynamics, runtime-geometry kinematics) are derived and
     printed independently, in ``jobs`` worker processes (default: 2, or 1 where the machine
     has one core or cannot fork); each worker's result depends only on the robot, so the tree
-    is the same for any ``jobs``. ``progress``: called with one line per finished stage."""
+    is the same for any ``jobs``. ``progress``: called with one line per finished stage.
+    Raises :class:`hybrid8.robot.RobotFileError` (one line naming the keys) where a folded
+    constant would lie outside float's normal range."""
     say = progress or (lambda message: None)
     start = time.perf_counter()
     if jobs is None:
@@ -69,12 +94,18 @@ def generate_tree(robot: Robot, progress=None, jobs: int | None = None) -> Gener
     if jobs > 1:
         context = multiprocessing.get_context("fork")
         with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=context) as pool:
-            futures = [pool.submit(_derive_and_print, kind, robot) for kind in order]
+            futures = {pool.submit(_derive_and_print, kind, robot): kind for kind in order}
             for future in concurrent.futures.as_completed(futures):
-                done(*future.result())
+                try:
+                    done(*future.result())
+                except FoldedConstantError as error:
+                    raise _refuse_constant(robot, futures[future], error) from None
     else:
         for kind in order:
-            done(*_derive_and_print(kind, robot))
+            try:
+                done(*_derive_and_print(kind, robot))
+            except FoldedConstantError as error:
+                raise _refuse_constant(robot, kind, error) from None
     printed = {kind: results[kind][0] for kind in GROUPS}
     tree = render_printed(robot, printed)
     tree.seconds["derive"] = sum(r[1] for r in results.values())

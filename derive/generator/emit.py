@@ -56,6 +56,37 @@ def fold_constants(expr):
     return expr.xreplace(found) if found else expr
 
 
+#: float's normal range (FLT_MIN = 2^-126, FLT_MAX): every non-zero folded constant must lie in
+#: it, since the C's float build prints the same literals.
+FLOAT_NORMAL = (2.0**-126, (2.0 - 2.0**-23) * 2.0**127)
+
+
+class FoldedConstantError(ValueError):
+    """A folded constant of ``function`` (``value``, a float) outside float's normal range."""
+
+    def __init__(self, function: str, value: float):
+        super().__init__(function, value)
+        self.function, self.value = function, value
+
+    def __str__(self) -> str:
+        return (f"the generated {self.function} would fold the constant {self.value:.3g}, "
+                f"outside float's normal range ({FLOAT_NORMAL[0]:.3g} .. {FLOAT_NORMAL[1]:.3g})")
+
+
+def check_float_range(name: str, steps) -> None:
+    """Raise :class:`FoldedConstantError` for the first non-zero number of ``steps`` (lowered)
+    whose magnitude lies outside :data:`FLOAT_NORMAL`: the float build would hold a subnormal
+    (digits lost, flushed to 0 on some targets) or an infinity. Products and near-cancellations
+    of small robot-file numbers are what makes such constants."""
+    lo, hi = FLOAT_NORMAL
+    for step in steps:
+        for expr in step.expressions:
+            for atom in sp.sympify(expr).atoms(sp.Number):
+                value = abs(float(atom))
+                if value != 0 and not lo <= value <= hi:
+                    raise FoldedConstantError(name, float(atom))
+
+
 def _folded(number):
     try:
         value = sp.Float(sp.N(number, FOLD_DIGITS), FOLD_DIGITS)

@@ -333,11 +333,12 @@ def c_lines(steps, printer: CPrinter, outputs: dict, status_names: dict, real: s
             lines.append(f"const {real} {c}_x = {p(step.x)};")
             lines.append(f"const {real} {c}_y = {p(step.y)};")
             lines.append(f"const {real} {c}_n = {macro}SQRT({c}_x*{c}_x + {c}_y*{c}_y);")
-            lines.append(f"const int {c}_free = !({c}_n > {macro}TINY);")
+            lines.append(f"const int {c}_free = !({c}_n > {macro}TINY{_times(step.scale, p)});")
             lines.append(f"const {real} {c} = {c}_free ? {macro}R(1.0) : {c}_x/{c}_n;")
             lines.append(f"const {real} {s} = {c}_free ? {macro}R(0.0) : {c}_y/{c}_n;")
         elif isinstance(step, Require):
-            lines.append(f"if (!({macro}FABS({p(step.expr)}) > {macro}TINY)) "
+            tiny = f"{macro}TINY{_times(step.scale, p)}"
+            lines.append(f"if (!({macro}FABS({p(step.expr)}) > {tiny})) "
                          f"return {status_names[step.status]};")
         elif isinstance(step, Check):
             lines.append(f"if (!({p(step.condition)})) return {status_names[step.status]};")
@@ -369,6 +370,11 @@ def c_lines(steps, printer: CPrinter, outputs: dict, status_names: dict, real: s
                      + f")) return {status_names['OVERFLOW']};")
         lines.extend(f"{target} = {local};" for target, local in pending)
     return lines
+
+
+def _times(scale, p) -> str:
+    """``*(scale)`` printed, or nothing for a scale of 1 (Require, Normalize: TINY * scale)."""
+    return "" if scale == 1 else f"*({p(scale)})"
 
 
 def input_slice(angles, inputs: dict) -> str | None:
@@ -435,9 +441,12 @@ def numpy_lines(steps, printer: NumPyPrinter, outputs: dict) -> list[str]:
                          f"{step.status})")
             lines.append(f"{name} = np.sqrt(np.maximum({name}_arg, 0.0))")
         elif isinstance(step, Normalize):
-            lines.append(f"{p(step.cos)}, {p(step.sin)} = _normalize({p(step.x)}, {p(step.y)})")
+            scale = "" if step.scale == 1 else f", {p(step.scale)}"
+            lines.append(f"{p(step.cos)}, {p(step.sin)} = "
+                         f"_normalize({p(step.x)}, {p(step.y)}{scale})")
         elif isinstance(step, Require):
-            lines.append(f"_fail(status, ~(np.abs({p(step.expr)}) > TINY), {step.status})")
+            lines.append(f"_fail(status, ~(np.abs({p(step.expr)}) > TINY{_times(step.scale, p)}), "
+                         f"{step.status})")
         elif isinstance(step, Check):
             lines.append(f"_fail(status, ~({p(step.condition)}), {step.status})")
         elif isinstance(step, Output):

@@ -20,7 +20,7 @@ from ..robot_schema import key_of
 from ..program import (DTYPES, STATUS, STATUS_MEANING, TOLERANCES, Call, Check, CosSin, Count,
                        Program, Require, Sqrt)
 from ..robot import Robot
-from .emit import count_operations, lower
+from .emit import check_float_range, count_operations, lower
 from .printers import (LINE_WIDTH, CPrinter, NumPyPrinter, c_call_names, c_cos_sin_names,
                        c_lines, float_literal, input_slice, numpy_call_names, numpy_lines,
                        numpy_overflow_lines, returns_status, wrap)
@@ -296,6 +296,7 @@ def print_program(program: Program, prefix: str) -> dict:
     "operations"}``, plain data (the C and NumPy texts for the templates, the operation
     count), so that programs can be printed in worker processes."""
     lowered = lower(program)
+    check_float_range(program.name, lowered)
     return {"name": program.name, "runtime_geometry": bool(program.parameters),
             "c": _c_function(program, lowered, prefix),
             "numpy": (_numpy_function(program, lowered)

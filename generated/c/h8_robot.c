@@ -410,7 +410,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
     const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
     const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
-    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY*(H8_R(0.4624)))) return H8_E_SINGULAR;
     const h8_real t2 = (H8_R(1.0)/(det_theta2_s0e0));
     const h8_real t3 = t2*wrist_2;
     const h8_real t4 = (H8_R(0.37))*t3;
@@ -565,7 +565,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
     const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
     const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
-    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY*(H8_R(0.4624)))) return H8_E_SINGULAR;
     const h8_real t2 = (H8_R(1.0)/(det_theta2_s0e0));
     const h8_real t3 = t2*wrist_2;
     const h8_real t4 = (H8_R(0.37))*t3;
@@ -792,7 +792,7 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
     const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
     const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
-    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY*(H8_R(0.4624)))) return H8_E_SINGULAR;
     const h8_real t2 = (H8_R(1.0)/(det_theta2_s0e0));
     const h8_real t3 = t2*wrist_2;
     const h8_real t4 = (H8_R(0.37))*t3;
@@ -1344,7 +1344,7 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
     const h8_real t7 = cos_phi[1] + t3;
     const h8_real t8 = -t7;
     const h8_real det_xy = -t1*t4 + t6*t8;
-    if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t9 = (H8_R(0.18))*cos_phi[0];
     const h8_real t10 = (H8_R(0.18))*cos_phi[1] - t9;
@@ -1368,7 +1368,7 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t18 + H8_R(4.0)*H8_FABS(t17)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
@@ -1417,7 +1417,7 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
         - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t26 - sin_phi[1]*t28
         - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t26 - sin_phi[2]*t27
         - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t29;
-    if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t35 = sin_phi[2]*t32;
     const h8_real t36 = H8_R(3.4641016151377544)*cos_phi[2];
@@ -1456,7 +1456,7 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
         + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t48 - t53
         - t54 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -1474,88 +1474,88 @@ int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3])
     const h8_real p_1 = p[1];
     const h8_real p_2 = p[2];
     const h8_real t0 = (p_2*p_2);
-    const h8_real t1 = H8_R(4.0)*t0;
-    const h8_real t2 = H8_R(2.0)*p_0 + H8_R(-0.18);
-    const h8_real r2_phi1 = t1 + (t2*t2);
-    if (!(H8_FABS(r2_phi1) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t3 = (p_0*p_0) + (p_1*p_1) + t0 + H8_R(-0.0735);
-    const h8_real t4 = -H8_R(0.18)*p_0 + t3;
-    const h8_real root_phi1_arg = r2_phi1 - (t4*t4);
+    const h8_real t1 = (p_0*p_0) + (p_1*p_1) + t0 + H8_R(-0.0735);
+    const h8_real rhs_phi1 = -H8_R(0.18)*p_0 + t1;
+    const h8_real t2 = H8_R(4.0)*t0;
+    const h8_real t3 = H8_R(2.0)*p_0 + H8_R(-0.18);
+    const h8_real r2_phi1 = t2 + (t3*t3);
+    if (!(H8_FABS(r2_phi1) > H8_TINY*(H8_R(16.6464)))) return H8_E_SINGULAR;
+    const h8_real root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1);
     if (!(root_phi1_arg >= -H8_SQRT_TOL*(r2_phi1))) return H8_E_UNREACHABLE;
     const h8_real root_phi1 = (root_phi1_arg > H8_R(0.0)) ? H8_SQRT(root_phi1_arg) : H8_R(0.0);
     const h8_real inv_r2_phi1 = (H8_R(1.0)/(r2_phi1));
-    const h8_real t5 = H8_R(2.0)*p_2;
-    const h8_real t6 = root_phi1*t5;
-    const h8_real cos_phi1_0 = inv_r2_phi1*(t2*t4 + t6);
-    const h8_real t7 = root_phi1*t2;
-    const h8_real t8 = t4*t5;
-    const h8_real sin_phi1_0 = inv_r2_phi1*(-t7 + t8);
-    const h8_real cos_phi1_1 = inv_r2_phi1*(t2*t4 - t6);
-    const h8_real sin_phi1_1 = inv_r2_phi1*(t7 + t8);
-    const h8_real t9 = H8_R(1.7320508075688772)*p_1;
-    const h8_real t10 = p_0 + H8_R(0.18);
-    const h8_real t11 = -t10 + t9;
-    const h8_real r2_phi2 = t1 + (t11*t11);
-    if (!(H8_FABS(r2_phi2) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t12 = H8_R(0.15588457268119896)*p_1;
-    const h8_real t13 = (H8_R(0.09))*p_0 + t3;
-    const h8_real t14 = -t12 + t13;
-    const h8_real root_phi2_arg = r2_phi2 - (t14*t14);
+    const h8_real t4 = H8_R(2.0)*p_2;
+    const h8_real t5 = root_phi1*t4;
+    const h8_real cos_phi1_0 = inv_r2_phi1*(rhs_phi1*t3 + t5);
+    const h8_real t6 = rhs_phi1*t4;
+    const h8_real t7 = root_phi1*t3;
+    const h8_real sin_phi1_0 = inv_r2_phi1*(t6 - t7);
+    const h8_real cos_phi1_1 = inv_r2_phi1*(rhs_phi1*t3 - t5);
+    const h8_real sin_phi1_1 = inv_r2_phi1*(t6 + t7);
+    const h8_real t8 = H8_R(0.15588457268119896)*p_1;
+    const h8_real t9 = (H8_R(0.09))*p_0 + t1;
+    const h8_real rhs_phi2 = -t8 + t9;
+    const h8_real t10 = H8_R(1.7320508075688772)*p_1;
+    const h8_real t11 = p_0 + H8_R(0.18);
+    const h8_real t12 = t10 - t11;
+    const h8_real r2_phi2 = (t12*t12) + t2;
+    if (!(H8_FABS(r2_phi2) > H8_TINY*(H8_R(16.6464)))) return H8_E_SINGULAR;
+    const h8_real root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2);
     if (!(root_phi2_arg >= -H8_SQRT_TOL*(r2_phi2))) return H8_E_UNREACHABLE;
     const h8_real root_phi2 = (root_phi2_arg > H8_R(0.0)) ? H8_SQRT(root_phi2_arg) : H8_R(0.0);
     const h8_real inv_r2_phi2 = (H8_R(1.0)/(r2_phi2));
-    const h8_real t15 = root_phi2*t5;
-    const h8_real cos_phi2_0 = inv_r2_phi2*(t11*t14 + t15);
-    const h8_real t16 = root_phi2*t11;
-    const h8_real t17 = t14*t5;
-    const h8_real sin_phi2_0 = inv_r2_phi2*(-t16 + t17);
-    const h8_real cos_phi2_1 = inv_r2_phi2*(t11*t14 - t15);
-    const h8_real sin_phi2_1 = inv_r2_phi2*(t16 + t17);
-    const h8_real t18 = -t10 - t9;
-    const h8_real r2_phi3 = t1 + (t18*t18);
-    if (!(H8_FABS(r2_phi3) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t19 = t12 + t13;
-    const h8_real root_phi3_arg = r2_phi3 - (t19*t19);
+    const h8_real t13 = root_phi2*t4;
+    const h8_real cos_phi2_0 = inv_r2_phi2*(rhs_phi2*t12 + t13);
+    const h8_real t14 = rhs_phi2*t4;
+    const h8_real t15 = root_phi2*t12;
+    const h8_real sin_phi2_0 = inv_r2_phi2*(t14 - t15);
+    const h8_real cos_phi2_1 = inv_r2_phi2*(rhs_phi2*t12 - t13);
+    const h8_real sin_phi2_1 = inv_r2_phi2*(t14 + t15);
+    const h8_real rhs_phi3 = t8 + t9;
+    const h8_real t16 = -t10 - t11;
+    const h8_real r2_phi3 = (t16*t16) + t2;
+    if (!(H8_FABS(r2_phi3) > H8_TINY*(H8_R(16.6464)))) return H8_E_SINGULAR;
+    const h8_real root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3);
     if (!(root_phi3_arg >= -H8_SQRT_TOL*(r2_phi3))) return H8_E_UNREACHABLE;
     const h8_real root_phi3 = (root_phi3_arg > H8_R(0.0)) ? H8_SQRT(root_phi3_arg) : H8_R(0.0);
     const h8_real inv_r2_phi3 = (H8_R(1.0)/(r2_phi3));
-    const h8_real t20 = root_phi3*t5;
-    const h8_real cos_phi3_0 = inv_r2_phi3*(t18*t19 + t20);
-    const h8_real t21 = root_phi3*t18;
-    const h8_real t22 = t19*t5;
-    const h8_real sin_phi3_0 = inv_r2_phi3*(-t21 + t22);
-    const h8_real cos_phi3_1 = inv_r2_phi3*(t18*t19 - t20);
-    const h8_real sin_phi3_1 = inv_r2_phi3*(t21 + t22);
-    const h8_real t23 = H8_ATAN2(sin_phi1_0, cos_phi1_0);
-    phi[0][0] = t23;
-    const h8_real t24 = H8_ATAN2(sin_phi2_0, cos_phi2_0);
-    phi[0][1] = t24;
-    const h8_real t25 = H8_ATAN2(sin_phi3_0, cos_phi3_0);
-    phi[0][2] = t25;
-    const h8_real t26 = H8_ATAN2(sin_phi1_1, cos_phi1_1);
-    phi[1][0] = t26;
-    phi[1][1] = t24;
-    phi[1][2] = t25;
-    phi[2][0] = t23;
-    const h8_real t27 = H8_ATAN2(sin_phi2_1, cos_phi2_1);
-    phi[2][1] = t27;
-    phi[2][2] = t25;
-    phi[3][0] = t26;
-    phi[3][1] = t27;
-    phi[3][2] = t25;
-    phi[4][0] = t23;
-    phi[4][1] = t24;
-    const h8_real t28 = H8_ATAN2(sin_phi3_1, cos_phi3_1);
-    phi[4][2] = t28;
-    phi[5][0] = t26;
-    phi[5][1] = t24;
-    phi[5][2] = t28;
-    phi[6][0] = t23;
-    phi[6][1] = t27;
-    phi[6][2] = t28;
-    phi[7][0] = t26;
-    phi[7][1] = t27;
-    phi[7][2] = t28;
+    const h8_real t17 = root_phi3*t4;
+    const h8_real cos_phi3_0 = inv_r2_phi3*(rhs_phi3*t16 + t17);
+    const h8_real t18 = rhs_phi3*t4;
+    const h8_real t19 = root_phi3*t16;
+    const h8_real sin_phi3_0 = inv_r2_phi3*(t18 - t19);
+    const h8_real cos_phi3_1 = inv_r2_phi3*(rhs_phi3*t16 - t17);
+    const h8_real sin_phi3_1 = inv_r2_phi3*(t18 + t19);
+    const h8_real t20 = H8_ATAN2(sin_phi1_0, cos_phi1_0);
+    phi[0][0] = t20;
+    const h8_real t21 = H8_ATAN2(sin_phi2_0, cos_phi2_0);
+    phi[0][1] = t21;
+    const h8_real t22 = H8_ATAN2(sin_phi3_0, cos_phi3_0);
+    phi[0][2] = t22;
+    const h8_real t23 = H8_ATAN2(sin_phi1_1, cos_phi1_1);
+    phi[1][0] = t23;
+    phi[1][1] = t21;
+    phi[1][2] = t22;
+    phi[2][0] = t20;
+    const h8_real t24 = H8_ATAN2(sin_phi2_1, cos_phi2_1);
+    phi[2][1] = t24;
+    phi[2][2] = t22;
+    phi[3][0] = t23;
+    phi[3][1] = t24;
+    phi[3][2] = t22;
+    phi[4][0] = t20;
+    phi[4][1] = t21;
+    const h8_real t25 = H8_ATAN2(sin_phi3_1, cos_phi3_1);
+    phi[4][2] = t25;
+    phi[5][0] = t23;
+    phi[5][1] = t21;
+    phi[5][2] = t25;
+    phi[6][0] = t20;
+    phi[6][1] = t24;
+    phi[6][2] = t25;
+    phi[7][0] = t23;
+    phi[7][1] = t24;
+    phi[7][2] = t25;
     return 8;
 }
 
@@ -1577,7 +1577,7 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
     const h8_real t7 = cos_phi[1] + t3;
     const h8_real t8 = -t7;
     const h8_real det_xy = -t1*t4 + t6*t8;
-    if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t9 = (H8_R(0.18))*cos_phi[0];
     const h8_real t10 = (H8_R(0.18))*cos_phi[1] - t9;
@@ -1601,7 +1601,7 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t18 + H8_R(4.0)*H8_FABS(t17)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
@@ -1652,7 +1652,7 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
         + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t31
         + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t23
         - H8_R(6.928203230275509)*sin_phi[0]*t25 - H8_R(1.2470765814495917)*t27 - t37;
-    if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t38 = sin_phi[2]*t28;
     const h8_real t39 = H8_R(3.4641016151377544)*cos_phi[2];
@@ -1699,7 +1699,7 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
         - t63 + t64 + t69 + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68)
         + closure_3*(-t61 - t65 - t69 - t71));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -1723,7 +1723,7 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
         - H8_R(1.08)*platform_y_refined*sin_phi[1] + (H8_R(1.08))*platform_y_refined*sin_phi[2]
         - H8_R(8.0)*platform_y_refined*t31 + H8_R(0.16835533849569487)*platform_z_refined - t35*t73
         - t36*t73 - t37 - H8_R(1.2470765814495917)*t73;
-    if (!(H8_FABS(det_jacobian_p) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_jacobian_p) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_jacobian_p = (H8_R(1.0)/(det_jacobian_p));
     const h8_real t77 = sin_phi[2]*t74;
     const h8_real t78 = platform_z_refined*t44;
@@ -1790,7 +1790,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     const h8_real t7 = cos_phi[1] + t3;
     const h8_real t8 = -t7;
     const h8_real det_xy = -t1*t4 + t6*t8;
-    if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t9 = (H8_R(0.18))*cos_phi[0];
     const h8_real t10 = (H8_R(0.18))*cos_phi[1] - t9;
@@ -1814,7 +1814,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t18 + H8_R(4.0)*H8_FABS(t17)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
@@ -1863,7 +1863,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
         - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t26 - sin_phi[1]*t28
         - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t26 - sin_phi[2]*t27
         - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t29;
-    if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t35 = sin_phi[2]*t32;
     const h8_real t36 = H8_R(3.4641016151377544)*cos_phi[2];
@@ -1902,7 +1902,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
         + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t48 - t53
         - t54 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -1961,7 +1961,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     return 0;
 }
 
-/* h8_ik5: 262 mul, 168 add, 8 div, 48 calls. */
+/* h8_ik5: 162 mul, 96 add, 8 div, 48 calls. */
 int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3],
            h8_real theta[8][5])
 {
@@ -1978,109 +1978,70 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real axis_1 = axis[1];
     const h8_real axis_2 = axis[2];
     const h8_real t0 = (p_0*p_0);
-    const h8_real t1 = (p_2*p_2);
-    const h8_real t2 = H8_R(4.0)*t1 + H8_R(0.0324);
-    const h8_real r2_phi1 = -H8_R(0.72)*p_0 + H8_R(4.0)*t0 + t2;
-    if (!(H8_FABS(r2_phi1) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t3 = (p_1*p_1);
-    const h8_real t4 = (p_0*p_0*p_0);
-    const h8_real t5 = H8_R(2.0)*t0;
-    const h8_real t6 = H8_R(2.0)*t3;
-    const h8_real t7 = (p_0*p_0*p_0*p_0) + (p_1*p_1*p_1*p_1) + (p_2*p_2*p_2*p_2) + t1*t5 + t1*t6
-        - H8_R(0.147)*t1 + t3*t5 + H8_R(0.00540225);
-    const h8_real root_phi1_arg = (H8_R(0.36))*p_0*t1 + (H8_R(0.36))*p_0*t3 - H8_R(0.02646)*p_0
-        + r2_phi1 + (H8_R(0.1146))*t0 + (H8_R(0.147))*t3 + (H8_R(0.36))*t4 - t7;
+    const h8_real t1 = (p_1*p_1);
+    const h8_real t2 = (p_2*p_2);
+    const h8_real t3 = t0 + t1 + t2 + H8_R(-0.0735);
+    const h8_real rhs_phi1 = -H8_R(0.18)*p_0 + t3;
+    const h8_real t4 = H8_R(4.0)*t2 + H8_R(0.0324);
+    const h8_real r2_phi1 = -H8_R(0.72)*p_0 + H8_R(4.0)*t0 + t4;
+    if (!(H8_FABS(r2_phi1) > H8_TINY*(H8_R(16.6464)))) return H8_E_SINGULAR;
+    const h8_real root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1);
     if (!(root_phi1_arg >= -H8_SQRT_TOL*(r2_phi1))) return H8_E_UNREACHABLE;
     const h8_real root_phi1 = (root_phi1_arg > H8_R(0.0)) ? H8_SQRT(root_phi1_arg) : H8_R(0.0);
     const h8_real inv_r2_phi1 = (H8_R(1.0)/(r2_phi1));
-    const h8_real t8 = inv_r2_phi1*p_0;
-    const h8_real t9 = (H8_R(0.1146))*t8;
-    const h8_real t10 = H8_R(2.0)*inv_r2_phi1;
-    const h8_real t11 = p_2*root_phi1*t10;
-    const h8_real t12 = (H8_R(0.54))*inv_r2_phi1*t0;
-    const h8_real t13 = (H8_R(0.18))*inv_r2_phi1;
-    const h8_real t14 = t13*t3;
-    const h8_real t15 = t1*t13;
-    const h8_real t16 = p_0*t10;
-    const h8_real cos_phi1_0 = (H8_R(0.01323))*inv_r2_phi1 + t1*t16 + t10*t4 + t11 - t12 - t14 - t15
-        + t6*t8 - t9;
-    const h8_real t17 = root_phi1*t13;
-    const h8_real t18 = root_phi1*t16;
-    const h8_real t19 = (p_2*p_2*p_2);
-    const h8_real t20 = (H8_R(0.147))*p_2;
-    const h8_real t21 = inv_r2_phi1*p_2;
-    const h8_real t22 = (H8_R(0.36))*p_0;
-    const h8_real t23 = -inv_r2_phi1*t20 + t10*t19 - t21*t22 + t21*t5 + t21*t6;
-    const h8_real sin_phi1_0 = t17 - t18 + t23;
-    const h8_real cos_phi1_1 = H8_R(2.0)*inv_r2_phi1*p_0*t1 + H8_R(2.0)*inv_r2_phi1*p_0*t3
-        + H8_R(2.0)*inv_r2_phi1*t4 + (H8_R(0.01323))*inv_r2_phi1 - t11 - t12 - t14 - t15 - t9;
-    const h8_real sin_phi1_1 = -t17 + t18 + t23;
-    const h8_real t24 = H8_R(0.6235382907247958)*p_1;
-    const h8_real t25 = p_0*p_1;
-    const h8_real t26 = H8_R(3.4641016151377544)*t25;
-    const h8_real t27 = t0 + t2 + t22 + H8_R(3.0)*t3;
-    const h8_real r2_phi2 = -t24 - t26 + t27;
-    if (!(H8_FABS(r2_phi2) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t28 = H8_R(0.022915032184136246)*p_1;
-    const h8_real t29 = (p_1*p_1*p_1);
-    const h8_real t30 = H8_R(0.3117691453623979)*t29;
-    const h8_real t31 = H8_R(0.3117691453623979)*p_1;
-    const h8_real t32 = t0*t31;
-    const h8_real t33 = t1*t31;
-    const h8_real t34 = H8_R(0.02805922308261581)*t25;
-    const h8_real t35 = (H8_R(0.18))*p_0;
-    const h8_real t36 = -H8_R(0.01323)*p_0 - H8_R(0.1389)*t0 + t1*t35 + t3*t35 - H8_R(0.1227)*t3
-        + (H8_R(0.18))*t4 + t7;
-    const h8_real root_phi2_arg = r2_phi2 - t28 + t30 + t32 + t33 + t34 - t36;
+    const h8_real t5 = (H8_R(0.18))*inv_r2_phi1;
+    const h8_real t6 = rhs_phi1*t5;
+    const h8_real t7 = H8_R(2.0)*inv_r2_phi1;
+    const h8_real t8 = p_0*t7;
+    const h8_real t9 = p_2*t7;
+    const h8_real t10 = root_phi1*t9;
+    const h8_real cos_phi1_0 = rhs_phi1*t8 + t10 - t6;
+    const h8_real t11 = root_phi1*t5;
+    const h8_real t12 = root_phi1*t8;
+    const h8_real t13 = rhs_phi1*t9;
+    const h8_real sin_phi1_0 = t11 - t12 + t13;
+    const h8_real cos_phi1_1 = H8_R(2.0)*inv_r2_phi1*p_0*rhs_phi1 - t10 - t6;
+    const h8_real sin_phi1_1 = -t11 + t12 + t13;
+    const h8_real t14 = H8_R(0.15588457268119896)*p_1;
+    const h8_real t15 = (H8_R(0.09))*p_0 + t3;
+    const h8_real rhs_phi2 = -t14 + t15;
+    const h8_real t16 = H8_R(0.6235382907247958)*p_1;
+    const h8_real t17 = H8_R(3.4641016151377544)*p_0*p_1;
+    const h8_real t18 = (H8_R(0.36))*p_0 + t0 + H8_R(3.0)*t1 + t4;
+    const h8_real r2_phi2 = -t16 - t17 + t18;
+    if (!(H8_FABS(r2_phi2) > H8_TINY*(H8_R(16.6464)))) return H8_E_SINGULAR;
+    const h8_real root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2);
     if (!(root_phi2_arg >= -H8_SQRT_TOL*(r2_phi2))) return H8_E_UNREACHABLE;
     const h8_real root_phi2 = (root_phi2_arg > H8_R(0.0)) ? H8_SQRT(root_phi2_arg) : H8_R(0.0);
     const h8_real inv_r2_phi2 = (H8_R(1.0)/(r2_phi2));
-    const h8_real t37 = inv_r2_phi2*root_phi2;
-    const h8_real t38 = H8_R(2.0)*p_2;
-    const h8_real t39 = t37*t38;
-    const h8_real t40 = inv_r2_phi2*t3;
-    const h8_real t41 = inv_r2_phi2*t1;
-    const h8_real t42 = (H8_R(0.27))*t0;
-    const h8_real t43 = -H8_R(0.3117691453623979)*inv_r2_phi2*p_0*p_1 - H8_R(0.0573)*inv_r2_phi2*p_0
-        - H8_R(1.7320508075688772)*inv_r2_phi2*p_1*t0 - H8_R(1.7320508075688772)*inv_r2_phi2*p_1*t1
-        + H8_R(0.09924651127369667)*inv_r2_phi2*p_1 - H8_R(1.7320508075688772)*inv_r2_phi2*t29
-        + inv_r2_phi2*t4 + inv_r2_phi2*t42 - H8_R(0.01323)*inv_r2_phi2 + p_0*t40 + p_0*t41
-        + (H8_R(0.45))*t40 + (H8_R(0.18))*t41;
-    const h8_real cos_phi2_0 = t39 - t43;
-    const h8_real t44 = (H8_R(0.18))*t37;
-    const h8_real t45 = inv_r2_phi2*p_0*root_phi2;
-    const h8_real t46 = H8_R(1.7320508075688772)*p_1;
-    const h8_real t47 = t37*t46;
-    const h8_real t48 = H8_R(2.0)*t19;
-    const h8_real t49 = inv_r2_phi2*p_2;
-    const h8_real t50 = -inv_r2_phi2*t20 + inv_r2_phi2*t48 - t31*t49 + t35*t49 + t49*t5 + t49*t6;
-    const h8_real sin_phi2_0 = t44 + t45 - t47 + t50;
-    const h8_real cos_phi2_1 = -t39 - t43;
-    const h8_real sin_phi2_1 = -t44 - t45 + t47 + t50;
-    const h8_real r2_phi3 = t24 + t26 + t27;
-    if (!(H8_FABS(r2_phi3) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real root_phi3_arg = r2_phi3 + t28 - t30 - t32 - t33 - t34 - t36;
+    const h8_real t19 = inv_r2_phi2*root_phi2;
+    const h8_real t20 = H8_R(2.0)*p_2;
+    const h8_real t21 = t19*t20;
+    const h8_real t22 = inv_r2_phi2*rhs_phi2;
+    const h8_real t23 = -H8_R(1.7320508075688772)*inv_r2_phi2*p_1*rhs_phi2 + p_0*t22
+        + (H8_R(0.18))*t22;
+    const h8_real cos_phi2_0 = t21 - t23;
+    const h8_real t24 = H8_R(1.7320508075688772)*p_1;
+    const h8_real t25 = p_0*t19 - t19*t24 + (H8_R(0.18))*t19;
+    const h8_real sin_phi2_0 = t20*t22 + t25;
+    const h8_real cos_phi2_1 = -t21 - t23;
+    const h8_real sin_phi2_1 = H8_R(2.0)*inv_r2_phi2*p_2*rhs_phi2 - t25;
+    const h8_real rhs_phi3 = t14 + t15;
+    const h8_real r2_phi3 = t16 + t17 + t18;
+    if (!(H8_FABS(r2_phi3) > H8_TINY*(H8_R(16.6464)))) return H8_E_SINGULAR;
+    const h8_real root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3);
     if (!(root_phi3_arg >= -H8_SQRT_TOL*(r2_phi3))) return H8_E_UNREACHABLE;
     const h8_real root_phi3 = (root_phi3_arg > H8_R(0.0)) ? H8_SQRT(root_phi3_arg) : H8_R(0.0);
     const h8_real inv_r2_phi3 = (H8_R(1.0)/(r2_phi3));
-    const h8_real t51 = inv_r2_phi3*root_phi3;
-    const h8_real t52 = t38*t51;
-    const h8_real t53 = inv_r2_phi3*t3;
-    const h8_real t54 = inv_r2_phi3*t1;
-    const h8_real t55 = -H8_R(0.0573)*inv_r2_phi3*p_0 - H8_R(0.09924651127369667)*inv_r2_phi3*p_1
-        + inv_r2_phi3*t0*t46 + H8_R(0.3117691453623979)*inv_r2_phi3*t25
-        + H8_R(1.7320508075688772)*inv_r2_phi3*t29 + inv_r2_phi3*t4 + inv_r2_phi3*t42
-        - H8_R(0.01323)*inv_r2_phi3 + p_0*t53 + p_0*t54 + t46*t54 + (H8_R(0.45))*t53
-        + (H8_R(0.18))*t54;
-    const h8_real cos_phi3_0 = t52 - t55;
-    const h8_real t56 = (H8_R(0.18))*t51;
-    const h8_real t57 = inv_r2_phi3*p_0*root_phi3;
-    const h8_real t58 = t46*t51;
-    const h8_real t59 = inv_r2_phi3*p_2;
-    const h8_real t60 = -inv_r2_phi3*t20 + inv_r2_phi3*t48 + t31*t59 + t35*t59 + t5*t59 + t59*t6;
-    const h8_real sin_phi3_0 = t56 + t57 + t58 + t60;
-    const h8_real cos_phi3_1 = -t52 - t55;
-    const h8_real sin_phi3_1 = -t56 - t57 - t58 + t60;
+    const h8_real t26 = inv_r2_phi3*root_phi3;
+    const h8_real t27 = t20*t26;
+    const h8_real t28 = inv_r2_phi3*rhs_phi3;
+    const h8_real t29 = p_0*t28 + t24*t28 + (H8_R(0.18))*t28;
+    const h8_real cos_phi3_0 = t27 - t29;
+    const h8_real t30 = p_0*t26 + t24*t26 + (H8_R(0.18))*t26;
+    const h8_real sin_phi3_0 = t20*t28 + t30;
+    const h8_real cos_phi3_1 = -t27 - t29;
+    const h8_real sin_phi3_1 = H8_R(2.0)*inv_r2_phi3*p_2*rhs_phi3 - t30;
     const h8_real axis_quarter_0 = (H8_R(0.25))*H8_FABS(axis_0);
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
@@ -2102,15 +2063,15 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
     const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
     const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
-    const int t61 = theta1_scale > H8_R(7.888609052210118e-31);
-    const h8_real theta1_scale_safe = ((t61) ? (theta1_scale) : (H8_R(7.888609052210118e-31)));
+    const int t31 = theta1_scale > H8_R(7.888609052210118e-31);
+    const h8_real theta1_scale_safe = ((t31) ? (theta1_scale) : (H8_R(7.888609052210118e-31)));
     const h8_real theta1_inv_scale = (H8_R(1.0)/(theta1_scale_safe));
     const h8_real theta1_xs = theta1_inv_scale*wrist_0;
     const h8_real theta1_ys = theta1_inv_scale*wrist_1;
     const h8_real theta1_norm = H8_SQRT((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys));
-    const h8_real t62 = (H8_R(1.0)/(theta1_norm));
-    const h8_real cos_theta1 = ((t61) ? (t62*theta1_xs) : (H8_R(1.0)));
-    const h8_real sin_theta1 = ((t61) ? (t62*theta1_ys) : (H8_R(0.0)));
+    const h8_real t32 = (H8_R(1.0)/(theta1_norm));
+    const h8_real cos_theta1 = ((t31) ? (t32*theta1_xs) : (H8_R(1.0)));
+    const h8_real sin_theta1 = ((t31) ? (t32*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
     const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
         + H8_R(-0.00166464);
@@ -2120,137 +2081,137 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
     const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
     const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
-    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t63 = (H8_R(1.0)/(det_theta2_s0e0));
-    const h8_real t64 = t63*wrist_2;
-    const h8_real t65 = (H8_R(0.37))*t64;
-    const h8_real t66 = cos_theta3_0*t65;
-    const h8_real t67 = (H8_R(0.31))*t63;
-    const h8_real t68 = cos_theta1*wrist_0;
-    const h8_real t69 = sin_theta1*wrist_1;
-    const h8_real t70 = (H8_R(0.37))*t63;
-    const h8_real t71 = sin_theta3_0*t70;
-    const h8_real t72 = t67*t68 + t67*t69 + t68*t71 + t69*t71;
-    const h8_real cos_theta2_s0e0 = -t66 + t72;
-    const h8_real t73 = cos_theta3_0*t70;
-    const h8_real t74 = t68*t73 + t69*t73;
-    const h8_real sin_theta2_s0e0 = sin_theta3_0*t65 + (H8_R(0.31))*t64 + t74;
-    const h8_real cos_theta2_s0e1 = t66 + t72;
-    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t63*wrist_2 + (H8_R(0.31))*t63*wrist_2
-        - t74;
-    const h8_real t75 = sin_theta2_s0e0*unit_axis_2;
-    const h8_real t76 = cos_theta2_s0e0*cos_theta3_0;
-    const h8_real t77 = cos_theta1*unit_axis_0;
-    const h8_real t78 = sin_theta1*unit_axis_1;
-    const h8_real t79 = sin_theta2_s0e0*sin_theta3_0;
-    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t75
-        + t76*t77 + t76*t78 - t77*t79 - t78*t79;
-    const h8_real t80 = cos_theta2_s0e0*sin_theta3_0;
-    const h8_real t81 = cos_theta3_0*sin_theta2_s0e0;
-    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t75
-        - t77*t80 - t77*t81 - t78*t80 - t78*t81;
+    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY*(H8_R(0.4624)))) return H8_E_SINGULAR;
+    const h8_real t33 = (H8_R(1.0)/(det_theta2_s0e0));
+    const h8_real t34 = t33*wrist_2;
+    const h8_real t35 = (H8_R(0.37))*t34;
+    const h8_real t36 = cos_theta3_0*t35;
+    const h8_real t37 = (H8_R(0.31))*t33;
+    const h8_real t38 = cos_theta1*wrist_0;
+    const h8_real t39 = sin_theta1*wrist_1;
+    const h8_real t40 = (H8_R(0.37))*t33;
+    const h8_real t41 = sin_theta3_0*t40;
+    const h8_real t42 = t37*t38 + t37*t39 + t38*t41 + t39*t41;
+    const h8_real cos_theta2_s0e0 = -t36 + t42;
+    const h8_real t43 = cos_theta3_0*t40;
+    const h8_real t44 = t38*t43 + t39*t43;
+    const h8_real sin_theta2_s0e0 = sin_theta3_0*t35 + (H8_R(0.31))*t34 + t44;
+    const h8_real cos_theta2_s0e1 = t36 + t42;
+    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t33*wrist_2 + (H8_R(0.31))*t33*wrist_2
+        - t44;
+    const h8_real t45 = sin_theta2_s0e0*unit_axis_2;
+    const h8_real t46 = cos_theta2_s0e0*cos_theta3_0;
+    const h8_real t47 = cos_theta1*unit_axis_0;
+    const h8_real t48 = sin_theta1*unit_axis_1;
+    const h8_real t49 = sin_theta2_s0e0*sin_theta3_0;
+    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t45
+        + t46*t47 + t46*t48 - t47*t49 - t48*t49;
+    const h8_real t50 = cos_theta2_s0e0*sin_theta3_0;
+    const h8_real t51 = cos_theta3_0*sin_theta2_s0e0;
+    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t45
+        - t47*t50 - t47*t51 - t48*t50 - t48*t51;
     const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
-    const h8_real t82 = (axis3_2_s0e0*axis3_2_s0e0);
-    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t82);
-    const h8_real t83 = sin_theta2_s0e1*unit_axis_2;
-    const h8_real t84 = cos_theta2_s0e1*cos_theta3_0;
-    const h8_real t85 = sin_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t83
-        - t77*t84 - t77*t85 - t78*t84 - t78*t85;
-    const h8_real t86 = cos_theta2_s0e1*sin_theta3_0;
+    const h8_real t52 = (axis3_2_s0e0*axis3_2_s0e0);
+    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t52);
+    const h8_real t53 = sin_theta2_s0e1*unit_axis_2;
+    const h8_real t54 = cos_theta2_s0e1*cos_theta3_0;
+    const h8_real t55 = sin_theta2_s0e1*sin_theta3_0;
+    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t53
+        - t47*t54 - t47*t55 - t48*t54 - t48*t55;
+    const h8_real t56 = cos_theta2_s0e1*sin_theta3_0;
     const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
         - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t83 - t77*t86
-        - t78*t86;
-    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t82);
-    const h8_real t87 = H8_ATAN2(sin_phi1_0, cos_phi1_0);
-    phi[0][0] = t87;
-    const h8_real t88 = H8_ATAN2(sin_phi2_0, cos_phi2_0);
-    phi[0][1] = t88;
-    const h8_real t89 = H8_ATAN2(sin_phi3_0, cos_phi3_0);
-    phi[0][2] = t89;
-    const h8_real t90 = H8_ATAN2(sin_phi1_1, cos_phi1_1);
-    phi[1][0] = t90;
-    phi[1][1] = t88;
-    phi[1][2] = t89;
-    phi[2][0] = t87;
-    const h8_real t91 = H8_ATAN2(sin_phi2_1, cos_phi2_1);
-    phi[2][1] = t91;
-    phi[2][2] = t89;
-    phi[3][0] = t90;
-    phi[3][1] = t91;
-    phi[3][2] = t89;
-    phi[4][0] = t87;
-    phi[4][1] = t88;
-    const h8_real t92 = H8_ATAN2(sin_phi3_1, cos_phi3_1);
-    phi[4][2] = t92;
-    phi[5][0] = t90;
-    phi[5][1] = t88;
-    phi[5][2] = t92;
-    phi[6][0] = t87;
-    phi[6][1] = t91;
-    phi[6][2] = t92;
-    phi[7][0] = t90;
-    phi[7][1] = t91;
-    phi[7][2] = t92;
-    const h8_real t93 = H8_ATAN2(sin_theta1, cos_theta1);
-    theta[0][0] = t93;
-    const h8_real t94 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
-    theta[0][1] = t94;
-    const h8_real t95 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
-    theta[0][2] = t95;
-    const h8_real t96 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e0);
-    const int t97 = cos_theta5_s0e0 > H8_R(0.0);
-    theta[0][3] = ((t97) ? (t96) : (H8_R(0.0)));
-    const h8_real t98 = H8_ATAN2(-axis3_1_s0e0, cos_theta5_s0e0);
-    theta[0][4] = t98;
-    const h8_real t99 = H8_PLUS_PI(t93);
-    theta[1][0] = t99;
-    const h8_real t100 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
-    const h8_real t101 = H8_PI_MINUS(t100);
-    theta[1][1] = t101;
-    theta[1][2] = t95;
-    const h8_real t102 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e1);
-    const h8_real t103 = H8_PLUS_PI(t102);
-    const int t104 = cos_theta5_s0e1 > H8_R(0.0);
-    theta[1][3] = ((t104) ? (t103) : (H8_R(0.0)));
-    const h8_real t105 = H8_ATAN2(-axis3_1_s0e1, cos_theta5_s0e1);
-    theta[1][4] = t105;
-    theta[2][0] = t93;
-    theta[2][1] = t100;
-    const h8_real t106 = H8_PI_MINUS(t95);
-    theta[2][2] = t106;
-    theta[2][3] = ((t104) ? (t102) : (H8_R(0.0)));
-    theta[2][4] = t105;
-    theta[3][0] = t99;
-    const h8_real t107 = H8_PI_MINUS(t94);
-    theta[3][1] = t107;
-    theta[3][2] = t106;
-    const h8_real t108 = H8_PLUS_PI(t96);
-    theta[3][3] = ((t97) ? (t108) : (H8_R(0.0)));
-    theta[3][4] = t98;
-    theta[4][0] = t93;
-    theta[4][1] = t94;
-    theta[4][2] = t95;
-    theta[4][3] = ((t97) ? (t108) : (H8_R(3.141592653589793)));
-    const h8_real t109 = H8_PI_MINUS(t98);
-    theta[4][4] = t109;
-    theta[5][0] = t99;
-    theta[5][1] = t101;
-    theta[5][2] = t95;
-    theta[5][3] = ((t104) ? (H8_PLUS_PI(t103)) : (H8_R(3.141592653589793)));
-    const h8_real t110 = H8_PI_MINUS(t105);
-    theta[5][4] = t110;
-    theta[6][0] = t93;
-    theta[6][1] = t100;
-    theta[6][2] = t106;
-    theta[6][3] = ((t104) ? (t103) : (H8_R(3.141592653589793)));
-    theta[6][4] = t110;
-    theta[7][0] = t99;
-    theta[7][1] = t107;
-    theta[7][2] = t106;
-    theta[7][3] = ((t97) ? (H8_PLUS_PI(t108)) : (H8_R(3.141592653589793)));
-    theta[7][4] = t109;
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t53 - t47*t56
+        - t48*t56;
+    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t52);
+    const h8_real t57 = H8_ATAN2(sin_phi1_0, cos_phi1_0);
+    phi[0][0] = t57;
+    const h8_real t58 = H8_ATAN2(sin_phi2_0, cos_phi2_0);
+    phi[0][1] = t58;
+    const h8_real t59 = H8_ATAN2(sin_phi3_0, cos_phi3_0);
+    phi[0][2] = t59;
+    const h8_real t60 = H8_ATAN2(sin_phi1_1, cos_phi1_1);
+    phi[1][0] = t60;
+    phi[1][1] = t58;
+    phi[1][2] = t59;
+    phi[2][0] = t57;
+    const h8_real t61 = H8_ATAN2(sin_phi2_1, cos_phi2_1);
+    phi[2][1] = t61;
+    phi[2][2] = t59;
+    phi[3][0] = t60;
+    phi[3][1] = t61;
+    phi[3][2] = t59;
+    phi[4][0] = t57;
+    phi[4][1] = t58;
+    const h8_real t62 = H8_ATAN2(sin_phi3_1, cos_phi3_1);
+    phi[4][2] = t62;
+    phi[5][0] = t60;
+    phi[5][1] = t58;
+    phi[5][2] = t62;
+    phi[6][0] = t57;
+    phi[6][1] = t61;
+    phi[6][2] = t62;
+    phi[7][0] = t60;
+    phi[7][1] = t61;
+    phi[7][2] = t62;
+    const h8_real t63 = H8_ATAN2(sin_theta1, cos_theta1);
+    theta[0][0] = t63;
+    const h8_real t64 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
+    theta[0][1] = t64;
+    const h8_real t65 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
+    theta[0][2] = t65;
+    const h8_real t66 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e0);
+    const int t67 = cos_theta5_s0e0 > H8_R(0.0);
+    theta[0][3] = ((t67) ? (t66) : (H8_R(0.0)));
+    const h8_real t68 = H8_ATAN2(-axis3_1_s0e0, cos_theta5_s0e0);
+    theta[0][4] = t68;
+    const h8_real t69 = H8_PLUS_PI(t63);
+    theta[1][0] = t69;
+    const h8_real t70 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
+    const h8_real t71 = H8_PI_MINUS(t70);
+    theta[1][1] = t71;
+    theta[1][2] = t65;
+    const h8_real t72 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e1);
+    const h8_real t73 = H8_PLUS_PI(t72);
+    const int t74 = cos_theta5_s0e1 > H8_R(0.0);
+    theta[1][3] = ((t74) ? (t73) : (H8_R(0.0)));
+    const h8_real t75 = H8_ATAN2(-axis3_1_s0e1, cos_theta5_s0e1);
+    theta[1][4] = t75;
+    theta[2][0] = t63;
+    theta[2][1] = t70;
+    const h8_real t76 = H8_PI_MINUS(t65);
+    theta[2][2] = t76;
+    theta[2][3] = ((t74) ? (t72) : (H8_R(0.0)));
+    theta[2][4] = t75;
+    theta[3][0] = t69;
+    const h8_real t77 = H8_PI_MINUS(t64);
+    theta[3][1] = t77;
+    theta[3][2] = t76;
+    const h8_real t78 = H8_PLUS_PI(t66);
+    theta[3][3] = ((t67) ? (t78) : (H8_R(0.0)));
+    theta[3][4] = t68;
+    theta[4][0] = t63;
+    theta[4][1] = t64;
+    theta[4][2] = t65;
+    theta[4][3] = ((t67) ? (t78) : (H8_R(3.141592653589793)));
+    const h8_real t79 = H8_PI_MINUS(t68);
+    theta[4][4] = t79;
+    theta[5][0] = t69;
+    theta[5][1] = t71;
+    theta[5][2] = t65;
+    theta[5][3] = ((t74) ? (H8_PLUS_PI(t73)) : (H8_R(3.141592653589793)));
+    const h8_real t80 = H8_PI_MINUS(t75);
+    theta[5][4] = t80;
+    theta[6][0] = t63;
+    theta[6][1] = t70;
+    theta[6][2] = t76;
+    theta[6][3] = ((t74) ? (t73) : (H8_R(3.141592653589793)));
+    theta[6][4] = t80;
+    theta[7][0] = t69;
+    theta[7][1] = t77;
+    theta[7][2] = t76;
+    theta[7][3] = ((t67) ? (H8_PLUS_PI(t78)) : (H8_R(3.141592653589793)));
+    theta[7][4] = t79;
     return 8;
 }
 
@@ -2955,7 +2916,7 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     const h8_real t8 = cos_phi[1] + t3;
     const h8_real t9 = -t8;
     const h8_real det_xy = -t1*t4 + t7*t9;
-    if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t10 = (H8_R(0.18))*cos_phi[0];
     const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
@@ -2982,7 +2943,7 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
@@ -3031,7 +2992,7 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
         - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t32 - sin_phi[1]*t34
         - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t32 - sin_phi[2]*t33
         - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t35;
-    if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t41 = sin_phi[2]*t38;
     const h8_real t42 = H8_R(3.4641016151377544)*cos_phi[2];
@@ -3072,7 +3033,7 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
         + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t57 - t62
         - t63 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -3098,7 +3059,7 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     const h8_real t69 = pm_jp02*pm_jp21;
     const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t67 - pm_jp01*pm_jp10*pm_jp22
         - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t69 + pm_jp20*t68;
-    if (!(H8_FABS(pm_det_jp) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     const h8_real t70 = pm_inv_det_jp*pm_jphi0;
     const h8_real t71 = dphi_0*t70;
@@ -3214,7 +3175,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     const h8_real t8 = cos_phi[1] + t3;
     const h8_real t9 = -t8;
     const h8_real det_xy = -t1*t4 + t7*t9;
-    if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t10 = (H8_R(0.18))*cos_phi[0];
     const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
@@ -3241,7 +3202,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
@@ -3290,7 +3251,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
         - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t32 - sin_phi[1]*t34
         - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t32 - sin_phi[2]*t33
         - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t35;
-    if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t41 = sin_phi[2]*t38;
     const h8_real t42 = H8_R(3.4641016151377544)*cos_phi[2];
@@ -3331,7 +3292,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
         + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t57 - t62
         - t63 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -3360,7 +3321,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     const h8_real t72 = pm_jp02*pm_jp11;
     const h8_real pm_det_jp = pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68
         - pm_jp20*t72;
-    if (!(H8_FABS(pm_det_jp) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     const h8_real t73 = dphi_0*pm_jphi0;
     const h8_real t74 = dphi_1*pm_jphi1;
@@ -3488,7 +3449,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     const h8_real t8 = cos_phi[1] + t3;
     const h8_real t9 = -t8;
     const h8_real det_xy = -t1*t4 + t7*t9;
-    if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t10 = (H8_R(0.18))*cos_phi[0];
     const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
@@ -3515,7 +3476,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
@@ -3564,7 +3525,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
         - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t30 - sin_phi[1]*t32
         - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t30 - sin_phi[2]*t31
         - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t33;
-    if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t39 = sin_phi[2]*t36;
     const h8_real t40 = H8_R(3.4641016151377544)*cos_phi[2];
@@ -3605,7 +3566,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
         + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t55 - t60
         - t61 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -3631,7 +3592,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     const h8_real t67 = pm_jp02*pm_jp21;
     const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t65 - pm_jp01*pm_jp10*pm_jp22
         - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t67 + pm_jp20*t66;
-    if (!(H8_FABS(pm_det_jp) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     const h8_real t68 = dphi_0*pm_inv_det_jp*pm_jphi0;
     const h8_real t69 = dphi_1*pm_inv_det_jp*pm_jphi1;
@@ -3707,7 +3668,7 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t8 = cos_phi[1] + t3;
     const h8_real t9 = -t8;
     const h8_real det_xy = -t1*t4 + t7*t9;
-    if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t10 = (H8_R(0.18))*cos_phi[0];
     const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
@@ -3734,7 +3695,7 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
@@ -3783,7 +3744,7 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
         - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t32 - sin_phi[1]*t34
         - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t32 - sin_phi[2]*t33
         - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t35;
-    if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t41 = sin_phi[2]*t38;
     const h8_real t42 = H8_R(3.4641016151377544)*cos_phi[2];
@@ -3824,7 +3785,7 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
         + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t57 - t62
         - t63 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -3853,7 +3814,7 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t72 = pm_jp02*pm_jp11;
     const h8_real pm_det_jp = pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68
         - pm_jp20*t72;
-    if (!(H8_FABS(pm_det_jp) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     const h8_real t73 = pm_inv_det_jp*pm_jphi0;
     const h8_real t74 = dq_0*t73;

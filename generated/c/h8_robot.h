@@ -232,7 +232,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
  *   theta [8x5]: arm angles per arm branch, rad
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE, H8_E_BAD_ARGUMENT.
- * Cost: 262 mul, 168 add, 8 div, 48 calls.
+ * Cost: 162 mul, 96 add, 8 div, 48 calls.
  */
 int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3],
            h8_real theta[8][5]);

@@ -455,7 +455,8 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
         + (H8_R(0.5))*t4*t5*wrist_sq;
     const h8_real t7 = geometry_L2*sin_theta3_0;
     const h8_real det_theta2_s0e0 = H8_R(2.0)*geometry_L1*t7 + t2 + t3;
-    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_theta2_s0e0) > H8_TINY*(((geometry_L1 + geometry_L2)*(geometry_L1
+        + geometry_L2))))) return H8_E_SINGULAR;
     const h8_real t8 = (H8_R(1.0)/(det_theta2_s0e0));
     const h8_real t9 = t8*wrist_2;
     const h8_real t10 = geometry_L2*cos_theta3_0;
@@ -559,7 +560,7 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
     return 8;
 }
 
-/* h8_parallel_fk_g: 372 mul, 211 add, 4 div, 9 calls. */
+/* h8_parallel_fk_g: 374 mul, 214 add, 4 div, 9 calls. */
 int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode, h8_real p[3])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
@@ -597,86 +598,88 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     const h8_real t13 = t0 + t9;
     const h8_real t14 = -t13;
     const h8_real det_xy = -t10*t5 + t12*t14;
-    if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
+    const h8_real t15 = geometry_a + geometry_b + geometry_h + geometry_r;
+    const h8_real t16 = (t15*t15);
+    if (!(H8_FABS(det_xy) > H8_TINY*(t16))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t15 = geometry_r*t8;
-    const h8_real t16 = geometry_h*t8;
-    const h8_real t17 = -t15 + t16;
-    const h8_real t18 = H8_R(2.0)*geometry_h;
-    const h8_real t19 = H8_R(2.0)*geometry_r;
-    const h8_real t20 = -t18*t6 + t19*t6;
-    const h8_real t21 = t17 + t20;
-    const h8_real t22 = -t0*t18 + t0*t19;
-    const h8_real t23 = t17 + t22;
-    const h8_real x0_fk = inv_det_xy*(t12*t23 - t21*t5);
-    const h8_real t24 = sin_phi[0]*t7;
-    const h8_real t25 = H8_R(2.0)*geometry_a*sin_phi[2] - t24;
-    const h8_real t26 = sin_phi[1]*t7;
-    const h8_real t27 = t24 - t26;
-    const h8_real x1_fk = inv_det_xy*(t12*t27 + t25*t5);
-    const h8_real y0_fk = inv_det_xy*(-t10*t23 + t14*t21);
-    const h8_real y1_fk = inv_det_xy*(-t10*t27 + t13*t25);
+    const h8_real t17 = geometry_r*t8;
+    const h8_real t18 = geometry_h*t8;
+    const h8_real t19 = -t17 + t18;
+    const h8_real t20 = H8_R(2.0)*geometry_h;
+    const h8_real t21 = H8_R(2.0)*geometry_r;
+    const h8_real t22 = -t20*t6 + t21*t6;
+    const h8_real t23 = t19 + t22;
+    const h8_real t24 = -t0*t20 + t0*t21;
+    const h8_real t25 = t19 + t24;
+    const h8_real x0_fk = inv_det_xy*(t12*t25 - t23*t5);
+    const h8_real t26 = sin_phi[0]*t7;
+    const h8_real t27 = H8_R(2.0)*geometry_a*sin_phi[2] - t26;
+    const h8_real t28 = sin_phi[1]*t7;
+    const h8_real t29 = t26 - t28;
+    const h8_real x1_fk = inv_det_xy*(t12*t29 + t27*t5);
+    const h8_real y0_fk = inv_det_xy*(-t10*t25 + t14*t23);
+    const h8_real y1_fk = inv_det_xy*(-t10*t29 + t13*t27);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t24 - t8*x1_fk
+    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t26 - t8*x1_fk
         + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t28 = (geometry_a*geometry_a);
-    const h8_real t29 = (geometry_h*geometry_h);
-    const h8_real t30 = (geometry_r*geometry_r);
-    const h8_real t31 = -(geometry_b*geometry_b) - geometry_h*t19 + t28 + t29 + t30;
-    const h8_real t32 = t15 - t16 + t31;
-    const h8_real quad_c = t18*x0_fk - t19*x0_fk + t32 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
-    const h8_real t33 = quad_a*quad_c;
-    const h8_real t34 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t33 + t34;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t34 + H8_R(4.0)*H8_FABS(t33)))) return H8_E_UNREACHABLE;
+    const h8_real t30 = (geometry_a*geometry_a);
+    const h8_real t31 = (geometry_h*geometry_h);
+    const h8_real t32 = (geometry_r*geometry_r);
+    const h8_real t33 = -(geometry_b*geometry_b) - geometry_h*t21 + t30 + t31 + t32;
+    const h8_real t34 = t17 - t18 + t33;
+    const h8_real quad_c = t20*x0_fk - t21*x0_fk + t34 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
+    const h8_real t35 = quad_a*quad_c;
+    const h8_real t36 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t35 + t36;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t36 + H8_R(4.0)*H8_FABS(t35)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(t15))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
         + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t35 = platform_x*geometry_r;
-    const h8_real t36 = geometry_h*platform_x;
-    const h8_real t37 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t8 - platform_z*t24 + t32 - H8_R(2.0)*t35 + H8_R(2.0)*t36
-        + t37;
-    const h8_real t38 = platform_y*t3;
-    const h8_real t39 = platform_y*t2;
-    const h8_real t40 = platform_x*t0;
-    const h8_real t41 = t31 + t35 - t36 + t37;
-    const h8_real closure_2 = -platform_y*t1 - platform_z*t26 + t22 + t38 - t39 + t40 + t41;
-    const h8_real t42 = platform_x*t6;
-    const h8_real t43 = sin_phi[2]*t7;
-    const h8_real closure_3 = platform_y*t11 - platform_z*t43 + t20 - t38 + t39 + t41 + t42;
-    const h8_real t44 = geometry_h*geometry_r;
-    const h8_real t45 = geometry_a*platform_z;
-    const h8_real t46 = H8_R(13.856406460551018)*geometry_h;
-    const h8_real t47 = platform_z*t46;
-    const h8_real t48 = H8_R(6.928203230275509)*t36;
-    const h8_real t49 = geometry_a*sin_phi[1];
-    const h8_real t50 = geometry_a*sin_phi[2];
-    const h8_real t51 = geometry_a*sin_phi[0];
-    const h8_real t52 = H8_R(12.0)*platform_y;
-    const h8_real t53 = H8_R(6.928203230275509)*geometry_a;
-    const h8_real t54 = sin_phi[0]*t53;
-    const h8_real t55 = sin_phi[1]*t53;
-    const h8_real t56 = sin_phi[2]*t53;
-    const h8_real t57 = cos_phi[0]*t28;
-    const h8_real t58 = sin_phi[1]*t57;
-    const h8_real t59 = H8_R(6.928203230275509)*geometry_r;
-    const h8_real t60 = cos_phi[1]*sin_phi[0];
-    const h8_real t61 = H8_R(6.928203230275509)*platform_x*t28;
-    const h8_real t62 = t28*t59;
-    const h8_real t63 = cos_phi[1]*sin_phi[2];
-    const h8_real t64 = cos_phi[2]*sin_phi[0];
-    const h8_real t65 = cos_phi[2]*sin_phi[1];
-    const h8_real t66 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
-    const h8_real t67 = cos_phi[0]*t66;
-    const h8_real t68 = H8_R(4.0)*platform_y;
-    const h8_real t69 = t28*t68;
+    const h8_real t37 = platform_x*geometry_r;
+    const h8_real t38 = geometry_h*platform_x;
+    const h8_real t39 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t8 - platform_z*t26 + t34 - H8_R(2.0)*t37 + H8_R(2.0)*t38
+        + t39;
+    const h8_real t40 = platform_y*t3;
+    const h8_real t41 = platform_y*t2;
+    const h8_real t42 = platform_x*t0;
+    const h8_real t43 = t33 + t37 - t38 + t39;
+    const h8_real closure_2 = -platform_y*t1 - platform_z*t28 + t24 + t40 - t41 + t42 + t43;
+    const h8_real t44 = platform_x*t6;
+    const h8_real t45 = sin_phi[2]*t7;
+    const h8_real closure_3 = platform_y*t11 - platform_z*t45 + t22 - t40 + t41 + t43 + t44;
+    const h8_real t46 = geometry_h*geometry_r;
+    const h8_real t47 = geometry_a*platform_z;
+    const h8_real t48 = H8_R(13.856406460551018)*geometry_h;
+    const h8_real t49 = platform_z*t48;
+    const h8_real t50 = H8_R(6.928203230275509)*t38;
+    const h8_real t51 = geometry_a*sin_phi[1];
+    const h8_real t52 = geometry_a*sin_phi[2];
+    const h8_real t53 = geometry_a*sin_phi[0];
+    const h8_real t54 = H8_R(12.0)*platform_y;
+    const h8_real t55 = H8_R(6.928203230275509)*geometry_a;
+    const h8_real t56 = sin_phi[0]*t55;
+    const h8_real t57 = sin_phi[1]*t55;
+    const h8_real t58 = sin_phi[2]*t55;
+    const h8_real t59 = cos_phi[0]*t30;
+    const h8_real t60 = sin_phi[1]*t59;
+    const h8_real t61 = H8_R(6.928203230275509)*geometry_r;
+    const h8_real t62 = cos_phi[1]*sin_phi[0];
+    const h8_real t63 = H8_R(6.928203230275509)*platform_x*t30;
+    const h8_real t64 = t30*t61;
+    const h8_real t65 = cos_phi[1]*sin_phi[2];
+    const h8_real t66 = cos_phi[2]*sin_phi[0];
+    const h8_real t67 = cos_phi[2]*sin_phi[1];
+    const h8_real t68 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
+    const h8_real t69 = cos_phi[0]*t68;
+    const h8_real t70 = H8_R(4.0)*platform_y;
+    const h8_real t71 = t30*t70;
     const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
@@ -688,82 +691,83 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
         + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t28
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t28
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t28
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t28
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t28 - cos_phi[0]*t45*t46
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t28
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t28
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t28
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t28
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t28
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t28
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t28
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t28
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t28 - cos_phi[2]*t60*t66 - geometry_h*t50*t52
-        - H8_R(8.0)*platform_y*t58 + H8_R(20.784609690826528)*platform_z*t29
-        + H8_R(20.784609690826528)*platform_z*t30 - H8_R(41.569219381653056)*platform_z*t44
-        - geometry_r*t49*t52 - sin_phi[2]*t57*t59 - t0*t47 - t28*t59*t63 - t29*t54 - t29*t55
-        - t29*t56 - t30*t54 - t30*t55 - t30*t56 - H8_R(13.856406460551018)*t35*t51 - t47*t6
-        - t48*t49 - t48*t50 - t58*t59 - t60*t61 - t60*t62 - t60*t69 - t61*t64 - t62*t64 - t62*t65
-        - t63*t67 - t65*t67 - t65*t69;
-    if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t30
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t30
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t30
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t30
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t30 - cos_phi[0]*t47*t48
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t30
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t30
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t30
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t30
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t30
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t30
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t30
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t30
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t30 - cos_phi[2]*t62*t68 - geometry_h*t52*t54
+        - H8_R(8.0)*platform_y*t60 + H8_R(20.784609690826528)*platform_z*t31
+        + H8_R(20.784609690826528)*platform_z*t32 - H8_R(41.569219381653056)*platform_z*t46
+        - geometry_r*t51*t54 - sin_phi[2]*t59*t61 - t0*t49 - t30*t61*t65 - t31*t56 - t31*t57
+        - t31*t58 - t32*t56 - t32*t57 - t32*t58 - H8_R(13.856406460551018)*t37*t53 - t49*t6
+        - t50*t51 - t50*t52 - t60*t61 - t62*t63 - t62*t64 - t62*t71 - t63*t66 - t64*t66 - t64*t67
+        - t65*t69 - t67*t69 - t67*t71;
+    if (!(H8_FABS(det_newton)
+        > H8_TINY*(H8_R(8.0)*(geometry_b*geometry_b*geometry_b)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t70 = t51*t68;
-    const h8_real t71 = H8_R(3.4641016151377544)*t28;
-    const h8_real t72 = cos_phi[2]*t71;
-    const h8_real t73 = H8_R(3.4641016151377544)*platform_z;
-    const h8_real t74 = -t50*t68 - t6*t73;
-    const h8_real t75 = H8_R(3.4641016151377544)*geometry_r;
-    const h8_real t76 = -H8_R(3.4641016151377544)*geometry_a*geometry_h*sin_phi[0] + geometry_h*t73
-        - H8_R(3.4641016151377544)*platform_z*geometry_r + t51*t75;
-    const h8_real t77 = -t0*t73 + t49*t68;
-    const h8_real t78 = H8_R(6.928203230275509)*platform_z;
-    const h8_real t79 = H8_R(3.4641016151377544)*geometry_h;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t78 - geometry_r*t78
-        + sin_phi[1]*t72 + t49*t75 - t49*t79 + t50*t75 - t50*t79 + t63*t71 + t74 + t77)
-        + closure_2*(-sin_phi[0]*t72 - t70 - t74 - t76) + closure_3*(-t60*t71 + t70 - t76 - t77));
-    const h8_real t80 = H8_R(2.0)*t28;
-    const h8_real t81 = H8_R(2.0)*platform_z;
-    const h8_real t82 = t6*t81;
-    const h8_real t83 = H8_R(4.0)*platform_x;
-    const h8_real t84 = t50*t83;
-    const h8_real t85 = -t0*t81 - t49*t83;
-    const h8_real t86 = H8_R(4.0)*t50;
-    const h8_real t87 = H8_R(4.0)*cos_phi[0];
-    const h8_real t88 = t28*t87;
-    const h8_real t89 = H8_R(6.0)*platform_z;
-    const h8_real t90 = -geometry_h*t24 + geometry_h*t89 + geometry_r*t24 - geometry_r*t89 - t45*t87
-        + t51*t83;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t26 - geometry_h*t43
-        - geometry_r*t26 + geometry_r*t43 + t63*t80 - t65*t80 + t82 + t84 + t85)
-        + closure_2*(-geometry_h*t86 + geometry_r*t86 + sin_phi[2]*t88 + t64*t80 - t82 - t84 + t90)
-        + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t49
-        - sin_phi[1]*t88 - t60*t80 - t85 - t90));
-    const h8_real t91 = H8_R(2.0)*platform_y;
-    const h8_real t92 = t6*t91;
-    const h8_real t93 = H8_R(3.4641016151377544)*t42;
-    const h8_real t94 = t0*t79;
-    const h8_real t95 = t0*t91 + H8_R(3.4641016151377544)*t40;
-    const h8_real t96 = H8_R(6.928203230275509)*t44;
-    const h8_real t97 = H8_R(3.4641016151377544)*t29 + H8_R(3.4641016151377544)*t30 + t6*t75
-        - t6*t79 - t96;
-    const h8_real t98 = H8_R(3.4641016151377544)*t35;
-    const h8_real t99 = geometry_a*cos_phi[0];
-    const h8_real t100 = t79*t99;
-    const h8_real t101 = H8_R(6.0)*platform_y;
-    const h8_real t102 = -geometry_h*t101 + geometry_r*t101 + t68*t99;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(cos_phi[1]*t72 + t0*t75
-        + H8_R(6.928203230275509)*t35 - t48 - t92 + t93 - t94 + t95 + t97)
-        + closure_2*(cos_phi[0]*t72 - t100 + t102 + H8_R(3.4641016151377544)*t36 + t75*t99 + t92
-        - t93 + t97 - t98) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
+    const h8_real t72 = t53*t70;
+    const h8_real t73 = H8_R(3.4641016151377544)*t30;
+    const h8_real t74 = cos_phi[2]*t73;
+    const h8_real t75 = H8_R(3.4641016151377544)*platform_z;
+    const h8_real t76 = -t52*t70 - t6*t75;
+    const h8_real t77 = H8_R(3.4641016151377544)*geometry_r;
+    const h8_real t78 = -H8_R(3.4641016151377544)*geometry_a*geometry_h*sin_phi[0] + geometry_h*t75
+        - H8_R(3.4641016151377544)*platform_z*geometry_r + t53*t77;
+    const h8_real t79 = -t0*t75 + t51*t70;
+    const h8_real t80 = H8_R(6.928203230275509)*platform_z;
+    const h8_real t81 = H8_R(3.4641016151377544)*geometry_h;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t80 - geometry_r*t80
+        + sin_phi[1]*t74 + t51*t77 - t51*t81 + t52*t77 - t52*t81 + t65*t73 + t76 + t79)
+        + closure_2*(-sin_phi[0]*t74 - t72 - t76 - t78) + closure_3*(-t62*t73 + t72 - t78 - t79));
+    const h8_real t82 = H8_R(2.0)*t30;
+    const h8_real t83 = H8_R(2.0)*platform_z;
+    const h8_real t84 = t6*t83;
+    const h8_real t85 = H8_R(4.0)*platform_x;
+    const h8_real t86 = t52*t85;
+    const h8_real t87 = -t0*t83 - t51*t85;
+    const h8_real t88 = H8_R(4.0)*t52;
+    const h8_real t89 = H8_R(4.0)*cos_phi[0];
+    const h8_real t90 = t30*t89;
+    const h8_real t91 = H8_R(6.0)*platform_z;
+    const h8_real t92 = -geometry_h*t26 + geometry_h*t91 + geometry_r*t26 - geometry_r*t91 - t47*t89
+        + t53*t85;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t28 - geometry_h*t45
+        - geometry_r*t28 + geometry_r*t45 + t65*t82 - t67*t82 + t84 + t86 + t87)
+        + closure_2*(-geometry_h*t88 + geometry_r*t88 + sin_phi[2]*t90 + t66*t82 - t84 - t86 + t92)
+        + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t51
+        - sin_phi[1]*t90 - t62*t82 - t87 - t92));
+    const h8_real t93 = H8_R(2.0)*platform_y;
+    const h8_real t94 = t6*t93;
+    const h8_real t95 = H8_R(3.4641016151377544)*t44;
+    const h8_real t96 = t0*t81;
+    const h8_real t97 = t0*t93 + H8_R(3.4641016151377544)*t42;
+    const h8_real t98 = H8_R(6.928203230275509)*t46;
+    const h8_real t99 = H8_R(3.4641016151377544)*t31 + H8_R(3.4641016151377544)*t32 + t6*t77
+        - t6*t81 - t98;
+    const h8_real t100 = H8_R(3.4641016151377544)*t37;
+    const h8_real t101 = geometry_a*cos_phi[0];
+    const h8_real t102 = t101*t81;
+    const h8_real t103 = H8_R(6.0)*platform_y;
+    const h8_real t104 = -geometry_h*t103 + geometry_r*t103 + t101*t70;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(cos_phi[1]*t74 + t0*t77
+        + H8_R(6.928203230275509)*t37 - t50 - t94 + t95 - t96 + t97 + t99)
+        + closure_2*(cos_phi[0]*t74 - t100 + t101*t77 - t102 + t104 + H8_R(3.4641016151377544)*t38
+        + t94 - t95 + t99) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
         + H8_R(3.4641016151377544)*geometry_a*cos_phi[1]*geometry_r
-        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t28
-        + H8_R(3.4641016151377544)*geometry_h*platform_x - t100 - t102
-        + H8_R(3.4641016151377544)*t29 + H8_R(3.4641016151377544)*t30 - t94 - t95 - t96 - t98));
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t30
+        + H8_R(3.4641016151377544)*geometry_h*platform_x - t100 - t102 - t104
+        + H8_R(3.4641016151377544)*t31 + H8_R(3.4641016151377544)*t32 - t96 - t97 - t98));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*t16)) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -773,7 +777,7 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     return 0;
 }
 
-/* h8_parallel_ik_g: 60 mul, 40 add, 3 div, 9 calls. */
+/* h8_parallel_ik_g: 62 mul, 41 add, 3 div, 9 calls. */
 int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real phi[8][3])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
@@ -794,68 +798,70 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
     const h8_real p_0 = p[0];
     const h8_real p_1 = p[1];
     const h8_real p_2 = p[2];
-    const h8_real t0 = (geometry_a*geometry_a);
-    const h8_real t1 = (p_2*p_2);
-    const h8_real t2 = H8_R(4.0)*t0*t1;
-    const h8_real t3 = geometry_a*p_0;
-    const h8_real t4 = H8_R(2.0)*geometry_a;
-    const h8_real t5 = geometry_r*t4;
-    const h8_real t6 = geometry_h*t4 - t5;
-    const h8_real t7 = H8_R(2.0)*t3 + t6;
-    const h8_real r2_phi1 = t2 + (t7*t7);
-    if (!(H8_FABS(r2_phi1) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t8 = p_0*geometry_r;
-    const h8_real t9 = geometry_h*p_0;
-    const h8_real t10 = -(geometry_b*geometry_b) + (geometry_h*geometry_h)
-        - H8_R(2.0)*geometry_h*geometry_r + (p_0*p_0) + (p_1*p_1) + (geometry_r*geometry_r) + t0
-        + t1;
-    const h8_real t11 = t10 - H8_R(2.0)*t8 + H8_R(2.0)*t9;
-    const h8_real root_phi1_arg = r2_phi1 - (t11*t11);
+    const h8_real t0 = p_0*geometry_r;
+    const h8_real t1 = geometry_h*p_0;
+    const h8_real t2 = (p_2*p_2);
+    const h8_real t3 = (geometry_a*geometry_a);
+    const h8_real t4 = H8_R(2.0)*geometry_r;
+    const h8_real t5 = -(geometry_b*geometry_b) + (geometry_h*geometry_h) - geometry_h*t4
+        + (p_0*p_0) + (p_1*p_1) + (geometry_r*geometry_r) + t2 + t3;
+    const h8_real rhs_phi1 = -H8_R(2.0)*t0 + H8_R(2.0)*t1 + t5;
+    const h8_real t6 = H8_R(4.0)*t3;
+    const h8_real t7 = t2*t6;
+    const h8_real t8 = geometry_a*p_0;
+    const h8_real t9 = geometry_a*t4;
+    const h8_real t10 = H8_R(2.0)*geometry_a;
+    const h8_real t11 = geometry_h*t10 - t9;
+    const h8_real t12 = t11 + H8_R(2.0)*t8;
+    const h8_real r2_phi1 = (t12*t12) + t7;
+    const h8_real t13 = t6*((geometry_a + geometry_b)*(geometry_a + geometry_b));
+    if (!(H8_FABS(r2_phi1) > H8_TINY*(t13))) return H8_E_SINGULAR;
+    const h8_real root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1);
     if (!(root_phi1_arg >= -H8_SQRT_TOL*(r2_phi1))) return H8_E_UNREACHABLE;
     const h8_real root_phi1 = (root_phi1_arg > H8_R(0.0)) ? H8_SQRT(root_phi1_arg) : H8_R(0.0);
     const h8_real inv_r2_phi1 = (H8_R(1.0)/(r2_phi1));
-    const h8_real t12 = p_2*t4;
-    const h8_real t13 = root_phi1*t12;
-    const h8_real cos_phi1_0 = inv_r2_phi1*(t11*t7 + t13);
-    const h8_real t14 = root_phi1*t7;
-    const h8_real t15 = t11*t12;
-    const h8_real sin_phi1_0 = inv_r2_phi1*(-t14 + t15);
-    const h8_real cos_phi1_1 = inv_r2_phi1*(t11*t7 - t13);
-    const h8_real sin_phi1_1 = inv_r2_phi1*(t14 + t15);
-    const h8_real t16 = H8_R(1.7320508075688772)*p_1;
-    const h8_real t17 = geometry_a*t16;
-    const h8_real t18 = t17 - t3 + t6;
-    const h8_real r2_phi2 = (t18*t18) + t2;
-    if (!(H8_FABS(r2_phi2) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t19 = geometry_h*t16;
-    const h8_real t20 = geometry_r*t16;
-    const h8_real t21 = t10 + t8 - t9;
-    const h8_real t22 = t19 - t20 + t21;
-    const h8_real root_phi2_arg = r2_phi2 - (t22*t22);
+    const h8_real t14 = p_2*t10;
+    const h8_real t15 = root_phi1*t14;
+    const h8_real cos_phi1_0 = inv_r2_phi1*(rhs_phi1*t12 + t15);
+    const h8_real t16 = rhs_phi1*t14;
+    const h8_real t17 = root_phi1*t12;
+    const h8_real sin_phi1_0 = inv_r2_phi1*(t16 - t17);
+    const h8_real cos_phi1_1 = inv_r2_phi1*(rhs_phi1*t12 - t15);
+    const h8_real sin_phi1_1 = inv_r2_phi1*(t16 + t17);
+    const h8_real t18 = H8_R(1.7320508075688772)*p_1;
+    const h8_real t19 = geometry_h*t18;
+    const h8_real t20 = geometry_r*t18;
+    const h8_real t21 = t0 - t1 + t5;
+    const h8_real rhs_phi2 = t19 - t20 + t21;
+    const h8_real t22 = geometry_a*t18;
+    const h8_real t23 = t11 + t22 - t8;
+    const h8_real r2_phi2 = (t23*t23) + t7;
+    if (!(H8_FABS(r2_phi2) > H8_TINY*(t13))) return H8_E_SINGULAR;
+    const h8_real root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2);
     if (!(root_phi2_arg >= -H8_SQRT_TOL*(r2_phi2))) return H8_E_UNREACHABLE;
     const h8_real root_phi2 = (root_phi2_arg > H8_R(0.0)) ? H8_SQRT(root_phi2_arg) : H8_R(0.0);
     const h8_real inv_r2_phi2 = (H8_R(1.0)/(r2_phi2));
-    const h8_real t23 = root_phi2*t12;
-    const h8_real cos_phi2_0 = inv_r2_phi2*(t18*t22 + t23);
-    const h8_real t24 = root_phi2*t18;
-    const h8_real t25 = t12*t22;
-    const h8_real sin_phi2_0 = inv_r2_phi2*(-t24 + t25);
-    const h8_real cos_phi2_1 = inv_r2_phi2*(t18*t22 - t23);
-    const h8_real sin_phi2_1 = inv_r2_phi2*(t24 + t25);
-    const h8_real t26 = H8_R(2.0)*geometry_a*geometry_h - t17 - t3 - t5;
-    const h8_real r2_phi3 = t2 + (t26*t26);
-    if (!(H8_FABS(r2_phi3) > H8_TINY)) return H8_E_SINGULAR;
-    const h8_real t27 = -t19 + t20 + t21;
-    const h8_real root_phi3_arg = r2_phi3 - (t27*t27);
+    const h8_real t24 = root_phi2*t14;
+    const h8_real cos_phi2_0 = inv_r2_phi2*(rhs_phi2*t23 + t24);
+    const h8_real t25 = rhs_phi2*t14;
+    const h8_real t26 = root_phi2*t23;
+    const h8_real sin_phi2_0 = inv_r2_phi2*(t25 - t26);
+    const h8_real cos_phi2_1 = inv_r2_phi2*(rhs_phi2*t23 - t24);
+    const h8_real sin_phi2_1 = inv_r2_phi2*(t25 + t26);
+    const h8_real rhs_phi3 = -t19 + t20 + t21;
+    const h8_real t27 = H8_R(2.0)*geometry_a*geometry_h - t22 - t8 - t9;
+    const h8_real r2_phi3 = (t27*t27) + t7;
+    if (!(H8_FABS(r2_phi3) > H8_TINY*(t13))) return H8_E_SINGULAR;
+    const h8_real root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3);
     if (!(root_phi3_arg >= -H8_SQRT_TOL*(r2_phi3))) return H8_E_UNREACHABLE;
     const h8_real root_phi3 = (root_phi3_arg > H8_R(0.0)) ? H8_SQRT(root_phi3_arg) : H8_R(0.0);
     const h8_real inv_r2_phi3 = (H8_R(1.0)/(r2_phi3));
-    const h8_real t28 = root_phi3*t12;
-    const h8_real cos_phi3_0 = inv_r2_phi3*(t26*t27 + t28);
-    const h8_real t29 = root_phi3*t26;
-    const h8_real t30 = t12*t27;
-    const h8_real sin_phi3_0 = inv_r2_phi3*(-t29 + t30);
-    const h8_real cos_phi3_1 = inv_r2_phi3*(t26*t27 - t28);
+    const h8_real t28 = root_phi3*t14;
+    const h8_real cos_phi3_0 = inv_r2_phi3*(rhs_phi3*t27 + t28);
+    const h8_real t29 = rhs_phi3*t14;
+    const h8_real t30 = root_phi3*t27;
+    const h8_real sin_phi3_0 = inv_r2_phi3*(t29 - t30);
+    const h8_real cos_phi3_1 = inv_r2_phi3*(rhs_phi3*t27 - t28);
     const h8_real sin_phi3_1 = inv_r2_phi3*(t29 + t30);
     const h8_real t31 = H8_ATAN2(sin_phi1_0, cos_phi1_0);
     phi[0][0] = t31;
@@ -890,7 +896,7 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
     return 8;
 }
 
-/* h8_parallel_jacobian_g: 532 mul, 298 add, 6 div, 9 calls. */
+/* h8_parallel_jacobian_g: 535 mul, 301 add, 6 div, 9 calls. */
 int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], int mode,
                            h8_real J[9], h8_real measures[2])
 {
@@ -929,101 +935,103 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t13 = t0 + t9;
     const h8_real t14 = -t13;
     const h8_real det_xy = -t10*t5 + t12*t14;
-    if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
+    const h8_real t15 = geometry_a + geometry_b + geometry_h + geometry_r;
+    const h8_real t16 = (t15*t15);
+    if (!(H8_FABS(det_xy) > H8_TINY*(t16))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t15 = geometry_r*t8;
-    const h8_real t16 = geometry_h*t8;
-    const h8_real t17 = -t15 + t16;
-    const h8_real t18 = H8_R(2.0)*geometry_h;
-    const h8_real t19 = H8_R(2.0)*geometry_r;
-    const h8_real t20 = -t18*t6 + t19*t6;
-    const h8_real t21 = t17 + t20;
-    const h8_real t22 = -t0*t18 + t0*t19;
-    const h8_real t23 = t17 + t22;
-    const h8_real x0_fk = inv_det_xy*(t12*t23 - t21*t5);
-    const h8_real t24 = sin_phi[0]*t7;
-    const h8_real t25 = H8_R(2.0)*geometry_a*sin_phi[2] - t24;
-    const h8_real t26 = sin_phi[1]*t7;
-    const h8_real t27 = t24 - t26;
-    const h8_real x1_fk = inv_det_xy*(t12*t27 + t25*t5);
-    const h8_real y0_fk = inv_det_xy*(-t10*t23 + t14*t21);
-    const h8_real y1_fk = inv_det_xy*(-t10*t27 + t13*t25);
+    const h8_real t17 = geometry_r*t8;
+    const h8_real t18 = geometry_h*t8;
+    const h8_real t19 = -t17 + t18;
+    const h8_real t20 = H8_R(2.0)*geometry_h;
+    const h8_real t21 = H8_R(2.0)*geometry_r;
+    const h8_real t22 = -t20*t6 + t21*t6;
+    const h8_real t23 = t19 + t22;
+    const h8_real t24 = -t0*t20 + t0*t21;
+    const h8_real t25 = t19 + t24;
+    const h8_real x0_fk = inv_det_xy*(t12*t25 - t23*t5);
+    const h8_real t26 = sin_phi[0]*t7;
+    const h8_real t27 = H8_R(2.0)*geometry_a*sin_phi[2] - t26;
+    const h8_real t28 = sin_phi[1]*t7;
+    const h8_real t29 = t26 - t28;
+    const h8_real x1_fk = inv_det_xy*(t12*t29 + t27*t5);
+    const h8_real y0_fk = inv_det_xy*(-t10*t25 + t14*t23);
+    const h8_real y1_fk = inv_det_xy*(-t10*t29 + t13*t27);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t24 - t8*x1_fk
+    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t26 - t8*x1_fk
         + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t28 = (geometry_a*geometry_a);
-    const h8_real t29 = (geometry_h*geometry_h);
-    const h8_real t30 = (geometry_r*geometry_r);
-    const h8_real t31 = -(geometry_b*geometry_b) - geometry_h*t19 + t28 + t29 + t30;
-    const h8_real t32 = t15 - t16 + t31;
-    const h8_real quad_c = t18*x0_fk - t19*x0_fk + t32 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
-    const h8_real t33 = quad_a*quad_c;
-    const h8_real t34 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t33 + t34;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t34 + H8_R(4.0)*H8_FABS(t33)))) return H8_E_UNREACHABLE;
+    const h8_real t30 = (geometry_a*geometry_a);
+    const h8_real t31 = (geometry_h*geometry_h);
+    const h8_real t32 = (geometry_r*geometry_r);
+    const h8_real t33 = -(geometry_b*geometry_b) - geometry_h*t21 + t30 + t31 + t32;
+    const h8_real t34 = t17 - t18 + t33;
+    const h8_real quad_c = t20*x0_fk - t21*x0_fk + t34 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
+    const h8_real t35 = quad_a*quad_c;
+    const h8_real t36 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t35 + t36;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t36 + H8_R(4.0)*H8_FABS(t35)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(t15))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
         + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t35 = platform_x*geometry_r;
-    const h8_real t36 = geometry_h*platform_x;
-    const h8_real t37 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t8 - platform_z*t24 + t32 - H8_R(2.0)*t35 + H8_R(2.0)*t36
-        + t37;
-    const h8_real t38 = platform_y*t3;
-    const h8_real t39 = platform_y*t2;
-    const h8_real t40 = platform_x*t0;
-    const h8_real t41 = t31 + t35 - t36 + t37;
-    const h8_real closure_2 = -platform_y*t1 - platform_z*t26 + t22 + t38 - t39 + t40 + t41;
-    const h8_real t42 = platform_x*t6;
-    const h8_real t43 = sin_phi[2]*t7;
-    const h8_real closure_3 = platform_y*t11 - platform_z*t43 + t20 - t38 + t39 + t41 + t42;
-    const h8_real t44 = H8_R(41.569219381653056)*geometry_r;
-    const h8_real t45 = geometry_h*platform_z;
-    const h8_real t46 = cos_phi[1]*sin_phi[0];
-    const h8_real t47 = H8_R(4.0)*platform_y;
-    const h8_real t48 = t28*t47;
-    const h8_real t49 = cos_phi[2]*sin_phi[1];
-    const h8_real t50 = cos_phi[0]*t28;
-    const h8_real t51 = sin_phi[1]*t50;
-    const h8_real t52 = H8_R(12.0)*platform_y;
-    const h8_real t53 = geometry_a*sin_phi[1];
-    const h8_real t54 = geometry_r*t53;
-    const h8_real t55 = geometry_a*sin_phi[2];
-    const h8_real t56 = H8_R(6.928203230275509)*t28;
-    const h8_real t57 = platform_x*t56;
-    const h8_real t58 = cos_phi[2]*sin_phi[0];
-    const h8_real t59 = H8_R(6.928203230275509)*t36;
-    const h8_real t60 = geometry_a*cos_phi[0];
-    const h8_real t61 = H8_R(13.856406460551018)*t45;
-    const h8_real t62 = geometry_a*sin_phi[0];
-    const h8_real t63 = H8_R(6.928203230275509)*geometry_a;
-    const h8_real t64 = sin_phi[0]*t63;
-    const h8_real t65 = sin_phi[1]*t63;
-    const h8_real t66 = sin_phi[2]*t63;
-    const h8_real t67 = cos_phi[1]*sin_phi[2];
-    const h8_real t68 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
-    const h8_real t69 = cos_phi[0]*t68;
-    const h8_real t70 = H8_R(6.928203230275509)*geometry_r;
-    const h8_real t71 = geometry_r*sin_phi[0];
-    const h8_real t72 = t56*t71;
-    const h8_real t73 = t28*t70;
-    const h8_real t74 = -H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[0]
+    const h8_real t37 = platform_x*geometry_r;
+    const h8_real t38 = geometry_h*platform_x;
+    const h8_real t39 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t8 - platform_z*t26 + t34 - H8_R(2.0)*t37 + H8_R(2.0)*t38
+        + t39;
+    const h8_real t40 = platform_y*t3;
+    const h8_real t41 = platform_y*t2;
+    const h8_real t42 = platform_x*t0;
+    const h8_real t43 = t33 + t37 - t38 + t39;
+    const h8_real closure_2 = -platform_y*t1 - platform_z*t28 + t24 + t40 - t41 + t42 + t43;
+    const h8_real t44 = platform_x*t6;
+    const h8_real t45 = sin_phi[2]*t7;
+    const h8_real closure_3 = platform_y*t11 - platform_z*t45 + t22 - t40 + t41 + t43 + t44;
+    const h8_real t46 = H8_R(41.569219381653056)*geometry_r;
+    const h8_real t47 = geometry_h*platform_z;
+    const h8_real t48 = cos_phi[1]*sin_phi[0];
+    const h8_real t49 = H8_R(4.0)*platform_y;
+    const h8_real t50 = t30*t49;
+    const h8_real t51 = cos_phi[2]*sin_phi[1];
+    const h8_real t52 = cos_phi[0]*t30;
+    const h8_real t53 = sin_phi[1]*t52;
+    const h8_real t54 = H8_R(12.0)*platform_y;
+    const h8_real t55 = geometry_a*sin_phi[1];
+    const h8_real t56 = geometry_r*t55;
+    const h8_real t57 = geometry_a*sin_phi[2];
+    const h8_real t58 = H8_R(6.928203230275509)*t30;
+    const h8_real t59 = platform_x*t58;
+    const h8_real t60 = cos_phi[2]*sin_phi[0];
+    const h8_real t61 = H8_R(6.928203230275509)*t38;
+    const h8_real t62 = geometry_a*cos_phi[0];
+    const h8_real t63 = H8_R(13.856406460551018)*t47;
+    const h8_real t64 = geometry_a*sin_phi[0];
+    const h8_real t65 = H8_R(6.928203230275509)*geometry_a;
+    const h8_real t66 = sin_phi[0]*t65;
+    const h8_real t67 = sin_phi[1]*t65;
+    const h8_real t68 = sin_phi[2]*t65;
+    const h8_real t69 = cos_phi[1]*sin_phi[2];
+    const h8_real t70 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
+    const h8_real t71 = cos_phi[0]*t70;
+    const h8_real t72 = H8_R(6.928203230275509)*geometry_r;
+    const h8_real t73 = geometry_r*sin_phi[0];
+    const h8_real t74 = t58*t73;
+    const h8_real t75 = t30*t72;
+    const h8_real t76 = -H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[0]
         - H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[1]
         - H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[2]
-        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t28
-        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t28
-        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t28
-        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t28 + cos_phi[1]*t72
-        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t28
-        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t28 + cos_phi[2]*t46*t68
-        + cos_phi[2]*t72 + sin_phi[2]*t50*t70 + t29*t64 + t29*t65 + t29*t66 + t30*t64 + t30*t65
-        + t30*t66 + t49*t69 + t49*t73 + t51*t70 + t67*t69 + t67*t73;
+        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t30
+        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t30
+        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t30
+        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t30 + cos_phi[1]*t74
+        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t30
+        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t30 + cos_phi[2]*t48*t70
+        + cos_phi[2]*t74 + sin_phi[2]*t52*t72 + t31*t66 + t31*t67 + t31*t68 + t32*t66 + t32*t67
+        + t32*t68 + t51*t71 + t51*t75 + t53*t72 + t69*t71 + t69*t75;
     const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
@@ -1032,168 +1040,170 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
         + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t28
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t28
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t28
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t28
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t28
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t28
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t28
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t28 - geometry_h*t52*t55
-        - H8_R(8.0)*platform_y*t51 + H8_R(20.784609690826528)*platform_z*t29
-        + H8_R(20.784609690826528)*platform_z*t30 - t0*t61 - H8_R(13.856406460551018)*t35*t62
-        - t44*t45 - H8_R(13.856406460551018)*t45*t60 - t46*t48 - t46*t57 - t48*t49 - t52*t54
-        - t53*t59 - t55*t59 - t57*t58 - t6*t61 - t74;
-    if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t30
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t30
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t30
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t30
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t30
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t30
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t30
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t30 - geometry_h*t54*t57
+        - H8_R(8.0)*platform_y*t53 + H8_R(20.784609690826528)*platform_z*t31
+        + H8_R(20.784609690826528)*platform_z*t32 - t0*t63 - H8_R(13.856406460551018)*t37*t64
+        - t46*t47 - H8_R(13.856406460551018)*t47*t62 - t48*t50 - t48*t59 - t50*t51 - t54*t56
+        - t55*t61 - t57*t61 - t59*t60 - t6*t63 - t76;
+    const h8_real t77 = (geometry_b*geometry_b*geometry_b);
+    const h8_real t78 = H8_R(8.0)*t77;
+    if (!(H8_FABS(det_newton) > H8_TINY*(t78))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t75 = t47*t62;
-    const h8_real t76 = H8_R(3.4641016151377544)*platform_z;
-    const h8_real t77 = -t47*t55 - t6*t76;
-    const h8_real t78 = H8_R(3.4641016151377544)*t28;
-    const h8_real t79 = cos_phi[2]*t78;
-    const h8_real t80 = H8_R(3.4641016151377544)*geometry_a;
-    const h8_real t81 = geometry_h*sin_phi[0];
-    const h8_real t82 = t71*t80 - t80*t81;
-    const h8_real t83 = sin_phi[0]*t79 + t82;
-    const h8_real t84 = geometry_h*t76 - H8_R(3.4641016151377544)*platform_z*geometry_r;
-    const h8_real t85 = t46*t78 + t82;
-    const h8_real t86 = -t0*t76 + t47*t53;
-    const h8_real t87 = H8_R(6.928203230275509)*platform_z;
-    const h8_real t88 = H8_R(3.4641016151377544)*geometry_r;
-    const h8_real t89 = H8_R(3.4641016151377544)*geometry_h;
-    const h8_real t90 = sin_phi[1]*t79 + t53*t88 - t53*t89 + t55*t88 - t55*t89 + t67*t78;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t87 - geometry_r*t87 + t77
-        + t86 + t90) + closure_2*(-t75 - t77 - t83 - t84) + closure_3*(t75 - t84 - t85 - t86));
-    const h8_real t91 = H8_R(2.0)*platform_z;
-    const h8_real t92 = t6*t91;
-    const h8_real t93 = H8_R(4.0)*platform_x;
-    const h8_real t94 = t55*t93;
-    const h8_real t95 = -t0*t91 - t53*t93;
-    const h8_real t96 = H8_R(2.0)*t28;
-    const h8_real t97 = geometry_h*t26 - geometry_h*t43 - geometry_r*t26 + geometry_r*t43 - t49*t96
-        + t67*t96;
-    const h8_real t98 = H8_R(6.0)*platform_z;
-    const h8_real t99 = H8_R(4.0)*cos_phi[0];
-    const h8_real t100 = geometry_a*t99;
-    const h8_real t101 = t7*t71 - t7*t81;
-    const h8_real t102 = geometry_h*t98 - platform_z*t100 - geometry_r*t98 + t101 + t62*t93;
-    const h8_real t103 = H8_R(4.0)*t55;
-    const h8_real t104 = t28*t99;
-    const h8_real t105 = -geometry_h*t103 + geometry_r*t103 + sin_phi[2]*t104 + t58*t96;
-    const h8_real t106 = H8_R(4.0)*t53;
-    const h8_real t107 = -geometry_h*t106 + geometry_r*t106 + sin_phi[1]*t104 + t46*t96;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(t92 + t94 + t95 + t97)
-        + closure_2*(t102 + t105 - t92 - t94) + closure_3*(-t102 - t107 - t95));
-    const h8_real t108 = H8_R(2.0)*platform_y;
-    const h8_real t109 = t108*t6;
-    const h8_real t110 = H8_R(3.4641016151377544)*t42;
-    const h8_real t111 = t0*t108 + H8_R(3.4641016151377544)*t40;
-    const h8_real t112 = t0*t88;
-    const h8_real t113 = t0*t89;
-    const h8_real t114 = H8_R(3.4641016151377544)*t29;
-    const h8_real t115 = H8_R(3.4641016151377544)*t30;
-    const h8_real t116 = geometry_h*t70;
-    const h8_real t117 = t114 + t115 - t116 + t6*t88 - t6*t89;
-    const h8_real t118 = cos_phi[1]*t79 + t112 - t113 + t117;
-    const h8_real t119 = H8_R(3.4641016151377544)*t35;
-    const h8_real t120 = H8_R(6.0)*platform_y;
-    const h8_real t121 = -geometry_h*t120 + geometry_r*t120 + t47*t60;
-    const h8_real t122 = t60*t88;
-    const h8_real t123 = t60*t89;
-    const h8_real t124 = cos_phi[0]*t79 + t117 + t122 - t123;
-    const h8_real t125 = -cos_phi[0]*cos_phi[1]*t78 - t112 + t113 - t114 - t115 + t116 - t122
-        + t123;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(-t109 + t110 + t111 + t118
-        + H8_R(6.928203230275509)*t35 - t59)
-        + closure_2*(t109 - t110 - t119 + t121 + t124 + H8_R(3.4641016151377544)*t36)
-        + closure_3*(H8_R(3.4641016151377544)*geometry_h*platform_x - t111 - t119 - t121 - t125));
+    const h8_real t79 = t49*t64;
+    const h8_real t80 = H8_R(3.4641016151377544)*platform_z;
+    const h8_real t81 = -t49*t57 - t6*t80;
+    const h8_real t82 = H8_R(3.4641016151377544)*t30;
+    const h8_real t83 = cos_phi[2]*t82;
+    const h8_real t84 = H8_R(3.4641016151377544)*geometry_a;
+    const h8_real t85 = geometry_h*sin_phi[0];
+    const h8_real t86 = t73*t84 - t84*t85;
+    const h8_real t87 = sin_phi[0]*t83 + t86;
+    const h8_real t88 = geometry_h*t80 - H8_R(3.4641016151377544)*platform_z*geometry_r;
+    const h8_real t89 = t48*t82 + t86;
+    const h8_real t90 = -t0*t80 + t49*t55;
+    const h8_real t91 = H8_R(6.928203230275509)*platform_z;
+    const h8_real t92 = H8_R(3.4641016151377544)*geometry_r;
+    const h8_real t93 = H8_R(3.4641016151377544)*geometry_h;
+    const h8_real t94 = sin_phi[1]*t83 + t55*t92 - t55*t93 + t57*t92 - t57*t93 + t69*t82;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t91 - geometry_r*t91 + t81
+        + t90 + t94) + closure_2*(-t79 - t81 - t87 - t88) + closure_3*(t79 - t88 - t89 - t90));
+    const h8_real t95 = H8_R(2.0)*platform_z;
+    const h8_real t96 = t6*t95;
+    const h8_real t97 = H8_R(4.0)*platform_x;
+    const h8_real t98 = t57*t97;
+    const h8_real t99 = -t0*t95 - t55*t97;
+    const h8_real t100 = H8_R(2.0)*t30;
+    const h8_real t101 = geometry_h*t28 - geometry_h*t45 - geometry_r*t28 + geometry_r*t45
+        - t100*t51 + t100*t69;
+    const h8_real t102 = H8_R(6.0)*platform_z;
+    const h8_real t103 = H8_R(4.0)*cos_phi[0];
+    const h8_real t104 = geometry_a*t103;
+    const h8_real t105 = t7*t73 - t7*t85;
+    const h8_real t106 = geometry_h*t102 - platform_z*t104 - geometry_r*t102 + t105 + t64*t97;
+    const h8_real t107 = H8_R(4.0)*t57;
+    const h8_real t108 = t103*t30;
+    const h8_real t109 = -geometry_h*t107 + geometry_r*t107 + sin_phi[2]*t108 + t100*t60;
+    const h8_real t110 = H8_R(4.0)*t55;
+    const h8_real t111 = -geometry_h*t110 + geometry_r*t110 + sin_phi[1]*t108 + t100*t48;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t101 + t96 + t98 + t99)
+        + closure_2*(t106 + t109 - t96 - t98) + closure_3*(-t106 - t111 - t99));
+    const h8_real t112 = H8_R(2.0)*platform_y;
+    const h8_real t113 = t112*t6;
+    const h8_real t114 = H8_R(3.4641016151377544)*t44;
+    const h8_real t115 = t0*t112 + H8_R(3.4641016151377544)*t42;
+    const h8_real t116 = t0*t92;
+    const h8_real t117 = t0*t93;
+    const h8_real t118 = H8_R(3.4641016151377544)*t31;
+    const h8_real t119 = H8_R(3.4641016151377544)*t32;
+    const h8_real t120 = geometry_h*t72;
+    const h8_real t121 = t118 + t119 - t120 + t6*t92 - t6*t93;
+    const h8_real t122 = cos_phi[1]*t83 + t116 - t117 + t121;
+    const h8_real t123 = H8_R(3.4641016151377544)*t37;
+    const h8_real t124 = H8_R(6.0)*platform_y;
+    const h8_real t125 = -geometry_h*t124 + geometry_r*t124 + t49*t62;
+    const h8_real t126 = t62*t92;
+    const h8_real t127 = t62*t93;
+    const h8_real t128 = cos_phi[0]*t83 + t121 + t126 - t127;
+    const h8_real t129 = -cos_phi[0]*cos_phi[1]*t82 - t116 + t117 - t118 - t119 + t120 - t126
+        + t127;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(-t113 + t114 + t115 + t122
+        + H8_R(6.928203230275509)*t37 - t61)
+        + closure_2*(t113 - t114 - t123 + t125 + t128 + H8_R(3.4641016151377544)*t38)
+        + closure_3*(H8_R(3.4641016151377544)*geometry_h*platform_x - t115 - t123 - t125 - t129));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*t16)) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real t126 = geometry_h*platform_z_refined;
-    const h8_real t127 = H8_R(4.0)*platform_y_refined;
-    const h8_real t128 = t127*t28;
-    const h8_real t129 = H8_R(12.0)*platform_y_refined;
-    const h8_real t130 = platform_x_refined*sin_phi[0];
-    const h8_real t131 = platform_x_refined*sin_phi[1];
-    const h8_real t132 = geometry_h*t63;
-    const h8_real t133 = platform_x_refined*sin_phi[2];
-    const h8_real t134 = cos_phi[0]*platform_z_refined;
-    const h8_real t135 = H8_R(13.856406460551018)*t126;
+    const h8_real t130 = geometry_h*platform_z_refined;
+    const h8_real t131 = H8_R(4.0)*platform_y_refined;
+    const h8_real t132 = t131*t30;
+    const h8_real t133 = H8_R(12.0)*platform_y_refined;
+    const h8_real t134 = platform_x_refined*sin_phi[0];
+    const h8_real t135 = platform_x_refined*sin_phi[1];
+    const h8_real t136 = geometry_h*t65;
+    const h8_real t137 = platform_x_refined*sin_phi[2];
+    const h8_real t138 = cos_phi[0]*platform_z_refined;
+    const h8_real t139 = H8_R(13.856406460551018)*t130;
     const h8_real det_jacobian_p = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*
         platform_z_refined*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z_refined*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z_refined*geometry_r
         + H8_R(13.856406460551018)*geometry_a*geometry_h*platform_x_refined*sin_phi[0]
         + H8_R(12.0)*geometry_a*geometry_h*platform_y_refined*sin_phi[1]
-        - H8_R(13.856406460551018)*geometry_a*geometry_h*t134
+        - H8_R(13.856406460551018)*geometry_a*geometry_h*t138
         + H8_R(6.928203230275509)*geometry_a*platform_x_refined*geometry_r*sin_phi[1]
         + H8_R(6.928203230275509)*geometry_a*platform_x_refined*geometry_r*sin_phi[2]
-        - H8_R(13.856406460551018)*geometry_a*platform_x_refined*t71
+        - H8_R(13.856406460551018)*geometry_a*platform_x_refined*t73
         + H8_R(12.0)*geometry_a*platform_y_refined*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z_refined*t28
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z_refined*t28
-        + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]*t28
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z_refined*t28
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x_refined*sin_phi[2]*t28
-        + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]*t28 - cos_phi[1]*t130*t56
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x_refined*sin_phi[1]*t28
-        + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]*t28 - cos_phi[2]*t130*t56
-        - geometry_h*t129*t55 - H8_R(8.0)*platform_y_refined*t51
-        + H8_R(20.784609690826528)*platform_z_refined*t29
-        + H8_R(20.784609690826528)*platform_z_refined*t30 - t0*t135 - t126*t44 - t128*t46 - t128*t49
-        - t129*t54 - t131*t132 - t132*t133 - t135*t6 - t74;
-    if (!(H8_FABS(det_jacobian_p) > H8_TINY)) return H8_E_SINGULAR;
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z_refined*t30
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z_refined*t30
+        + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]*t30
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z_refined*t30
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x_refined*sin_phi[2]*t30
+        + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]*t30 - cos_phi[1]*t134*t58
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x_refined*sin_phi[1]*t30
+        + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]*t30 - cos_phi[2]*t134*t58
+        - geometry_h*t133*t57 - H8_R(8.0)*platform_y_refined*t53
+        + H8_R(20.784609690826528)*platform_z_refined*t31
+        + H8_R(20.784609690826528)*platform_z_refined*t32 - t0*t139 - t130*t46 - t132*t48 - t132*t51
+        - t133*t56 - t135*t136 - t136*t137 - t139*t6 - t76;
+    if (!(H8_FABS(det_jacobian_p) > H8_TINY*(t78))) return H8_E_SINGULAR;
     const h8_real inv_det_jacobian_p = (H8_R(1.0)/(det_jacobian_p));
-    const h8_real t136 = H8_R(3.4641016151377544)*platform_z_refined;
-    const h8_real t137 = -platform_y_refined*t103 - t136*t6;
-    const h8_real t138 = platform_y_refined*t106 - t0*t136;
-    const h8_real t139 = -t130 + t134 + t71 - t81;
-    const h8_real t140 = inv_det_jacobian_p*t139*t7;
-    J[0] = -t140*(H8_R(6.928203230275509)*platform_z_refined*geometry_r
-        - H8_R(6.928203230275509)*t126 - t137 - t138 - t90);
-    const h8_real t141 = t127*t62;
-    const h8_real t142 = platform_z_refined*geometry_r;
-    const h8_real t143 = H8_R(3.4641016151377544)*t126 - H8_R(3.4641016151377544)*t142;
-    const h8_real t144 = H8_R(1.7320508075688772)*platform_y_refined;
-    const h8_real t145 = H8_R(2.0)*platform_z_refined;
-    const h8_real t146 = cos_phi[1]*t145 - sin_phi[1]*t144 - sin_phi[1]*t18 + sin_phi[1]*t19 + t131;
-    const h8_real t147 = geometry_a*inv_det_jacobian_p;
-    const h8_real t148 = t146*t147;
-    J[1] = -t148*(t137 + t141 + t143 + t83);
-    const h8_real t149 = cos_phi[2]*t145 + sin_phi[2]*t144 - sin_phi[2]*t18 + sin_phi[2]*t19 + t133;
-    const h8_real t150 = t147*t149;
-    J[2] = -t150*(t138 - t141 + t143 + t85);
-    const h8_real t151 = t145*t6;
-    const h8_real t152 = H8_R(4.0)*geometry_a;
-    const h8_real t153 = t133*t152;
-    const h8_real t154 = -t0*t145 - t131*t152;
-    J[3] = -t140*(-t151 - t153 - t154 - t97);
-    const h8_real t155 = t101 + H8_R(6.0)*t126 + t130*t152 - t134*t152 - H8_R(6.0)*t142;
-    J[4] = -t148*(-t105 + t151 + t153 - t155);
-    J[5] = -t150*(t107 + t154 + t155);
-    const h8_real t156 = H8_R(2.0)*platform_y_refined;
-    const h8_real t157 = t156*t6;
-    const h8_real t158 = H8_R(3.4641016151377544)*platform_x_refined;
-    const h8_real t159 = t158*t6;
-    const h8_real t160 = t0*t156 + t0*t158;
-    J[6] = -t140*(H8_R(6.928203230275509)*geometry_h*platform_x_refined - platform_x_refined*t70
-        - t118 + t157 - t159 - t160);
-    const h8_real t161 = H8_R(3.4641016151377544)*geometry_h*platform_x_refined;
-    const h8_real t162 = H8_R(6.0)*platform_y_refined;
-    const h8_real t163 = -geometry_h*t162 + platform_y_refined*t100 + geometry_r*t162;
-    J[7] = -t148*(H8_R(3.4641016151377544)*platform_x_refined*geometry_r - t124 - t157 + t159 - t161
-        - t163);
-    J[8] = -t150*(platform_x_refined*t88 + t125 + t160 - t161 + t163);
-    const h8_real t164 = (H8_R(1.0)/(geometry_b*geometry_b*geometry_b));
-    measures[0] = (H8_R(0.125))*det_jacobian_p*t164;
-    measures[1] = -H8_R(0.25)*t139*t146*t149*t164;
+    const h8_real t140 = H8_R(3.4641016151377544)*platform_z_refined;
+    const h8_real t141 = -platform_y_refined*t107 - t140*t6;
+    const h8_real t142 = platform_y_refined*t110 - t0*t140;
+    const h8_real t143 = -t134 + t138 + t73 - t85;
+    const h8_real t144 = inv_det_jacobian_p*t143*t7;
+    J[0] = -t144*(H8_R(6.928203230275509)*platform_z_refined*geometry_r
+        - H8_R(6.928203230275509)*t130 - t141 - t142 - t94);
+    const h8_real t145 = t131*t64;
+    const h8_real t146 = platform_z_refined*geometry_r;
+    const h8_real t147 = H8_R(3.4641016151377544)*t130 - H8_R(3.4641016151377544)*t146;
+    const h8_real t148 = H8_R(1.7320508075688772)*platform_y_refined;
+    const h8_real t149 = H8_R(2.0)*platform_z_refined;
+    const h8_real t150 = cos_phi[1]*t149 - sin_phi[1]*t148 - sin_phi[1]*t20 + sin_phi[1]*t21 + t135;
+    const h8_real t151 = geometry_a*inv_det_jacobian_p;
+    const h8_real t152 = t150*t151;
+    J[1] = -t152*(t141 + t145 + t147 + t87);
+    const h8_real t153 = cos_phi[2]*t149 + sin_phi[2]*t148 - sin_phi[2]*t20 + sin_phi[2]*t21 + t137;
+    const h8_real t154 = t151*t153;
+    J[2] = -t154*(t142 - t145 + t147 + t89);
+    const h8_real t155 = t149*t6;
+    const h8_real t156 = H8_R(4.0)*geometry_a;
+    const h8_real t157 = t137*t156;
+    const h8_real t158 = -t0*t149 - t135*t156;
+    J[3] = -t144*(-t101 - t155 - t157 - t158);
+    const h8_real t159 = t105 + H8_R(6.0)*t130 + t134*t156 - t138*t156 - H8_R(6.0)*t146;
+    J[4] = -t152*(-t109 + t155 + t157 - t159);
+    J[5] = -t154*(t111 + t158 + t159);
+    const h8_real t160 = H8_R(2.0)*platform_y_refined;
+    const h8_real t161 = t160*t6;
+    const h8_real t162 = H8_R(3.4641016151377544)*platform_x_refined;
+    const h8_real t163 = t162*t6;
+    const h8_real t164 = t0*t160 + t0*t162;
+    J[6] = -t144*(H8_R(6.928203230275509)*geometry_h*platform_x_refined - platform_x_refined*t72
+        - t122 + t161 - t163 - t164);
+    const h8_real t165 = H8_R(3.4641016151377544)*geometry_h*platform_x_refined;
+    const h8_real t166 = H8_R(6.0)*platform_y_refined;
+    const h8_real t167 = -geometry_h*t166 + platform_y_refined*t104 + geometry_r*t166;
+    J[7] = -t152*(H8_R(3.4641016151377544)*platform_x_refined*geometry_r - t128 - t161 + t163 - t165
+        - t167);
+    J[8] = -t154*(platform_x_refined*t92 + t129 + t164 - t165 + t167);
+    const h8_real t168 = (H8_R(1.0)/(t77));
+    measures[0] = (H8_R(0.125))*det_jacobian_p*t168;
+    measures[1] = -H8_R(0.25)*t143*t150*t153*t168;
     return 0;
 }
 
-/* h8_fk_g: 419 mul, 237 add, 4 div, 19 calls. */
+/* h8_fk_g: 421 mul, 240 add, 4 div, 19 calls. */
 int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real theta[5], int mode,
             h8_real p[3], h8_real T[16])
 {
@@ -1237,86 +1247,88 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real t13 = t0 + t9;
     const h8_real t14 = -t13;
     const h8_real det_xy = -t10*t5 + t12*t14;
-    if (!(H8_FABS(det_xy) > H8_TINY)) return H8_E_SINGULAR;
+    const h8_real t15 = geometry_a + geometry_b + geometry_h + geometry_r;
+    const h8_real t16 = (t15*t15);
+    if (!(H8_FABS(det_xy) > H8_TINY*(t16))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t15 = geometry_r*t8;
-    const h8_real t16 = geometry_h*t8;
-    const h8_real t17 = -t15 + t16;
-    const h8_real t18 = H8_R(2.0)*geometry_h;
-    const h8_real t19 = H8_R(2.0)*geometry_r;
-    const h8_real t20 = -t18*t6 + t19*t6;
-    const h8_real t21 = t17 + t20;
-    const h8_real t22 = -t0*t18 + t0*t19;
-    const h8_real t23 = t17 + t22;
-    const h8_real x0_fk = inv_det_xy*(t12*t23 - t21*t5);
-    const h8_real t24 = sin_phi[0]*t7;
-    const h8_real t25 = H8_R(2.0)*geometry_a*sin_phi[2] - t24;
-    const h8_real t26 = sin_phi[1]*t7;
-    const h8_real t27 = t24 - t26;
-    const h8_real x1_fk = inv_det_xy*(t12*t27 + t25*t5);
-    const h8_real y0_fk = inv_det_xy*(-t10*t23 + t14*t21);
-    const h8_real y1_fk = inv_det_xy*(-t10*t27 + t13*t25);
+    const h8_real t17 = geometry_r*t8;
+    const h8_real t18 = geometry_h*t8;
+    const h8_real t19 = -t17 + t18;
+    const h8_real t20 = H8_R(2.0)*geometry_h;
+    const h8_real t21 = H8_R(2.0)*geometry_r;
+    const h8_real t22 = -t20*t6 + t21*t6;
+    const h8_real t23 = t19 + t22;
+    const h8_real t24 = -t0*t20 + t0*t21;
+    const h8_real t25 = t19 + t24;
+    const h8_real x0_fk = inv_det_xy*(t12*t25 - t23*t5);
+    const h8_real t26 = sin_phi[0]*t7;
+    const h8_real t27 = H8_R(2.0)*geometry_a*sin_phi[2] - t26;
+    const h8_real t28 = sin_phi[1]*t7;
+    const h8_real t29 = t26 - t28;
+    const h8_real x1_fk = inv_det_xy*(t12*t29 + t27*t5);
+    const h8_real y0_fk = inv_det_xy*(-t10*t25 + t14*t23);
+    const h8_real y1_fk = inv_det_xy*(-t10*t29 + t13*t27);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t24 - t8*x1_fk
+    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t26 - t8*x1_fk
         + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t28 = (geometry_a*geometry_a);
-    const h8_real t29 = (geometry_h*geometry_h);
-    const h8_real t30 = (geometry_r*geometry_r);
-    const h8_real t31 = -(geometry_b*geometry_b) - geometry_h*t19 + t28 + t29 + t30;
-    const h8_real t32 = t15 - t16 + t31;
-    const h8_real quad_c = t18*x0_fk - t19*x0_fk + t32 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
-    const h8_real t33 = quad_a*quad_c;
-    const h8_real t34 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t33 + t34;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t34 + H8_R(4.0)*H8_FABS(t33)))) return H8_E_UNREACHABLE;
+    const h8_real t30 = (geometry_a*geometry_a);
+    const h8_real t31 = (geometry_h*geometry_h);
+    const h8_real t32 = (geometry_r*geometry_r);
+    const h8_real t33 = -(geometry_b*geometry_b) - geometry_h*t21 + t30 + t31 + t32;
+    const h8_real t34 = t17 - t18 + t33;
+    const h8_real quad_c = t20*x0_fk - t21*x0_fk + t34 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
+    const h8_real t35 = quad_a*quad_c;
+    const h8_real t36 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t35 + t36;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t36 + H8_R(4.0)*H8_FABS(t35)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY)) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(t15))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
         + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
     const h8_real platform_x = platform_z*x1_fk + x0_fk;
     const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t35 = platform_x*geometry_r;
-    const h8_real t36 = geometry_h*platform_x;
-    const h8_real t37 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t8 - platform_z*t24 + t32 - H8_R(2.0)*t35 + H8_R(2.0)*t36
-        + t37;
-    const h8_real t38 = platform_y*t3;
-    const h8_real t39 = platform_y*t2;
-    const h8_real t40 = platform_x*t0;
-    const h8_real t41 = t31 + t35 - t36 + t37;
-    const h8_real closure_2 = -platform_y*t1 - platform_z*t26 + t22 + t38 - t39 + t40 + t41;
-    const h8_real t42 = platform_x*t6;
-    const h8_real t43 = sin_phi[2]*t7;
-    const h8_real closure_3 = platform_y*t11 - platform_z*t43 + t20 - t38 + t39 + t41 + t42;
-    const h8_real t44 = geometry_h*geometry_r;
-    const h8_real t45 = geometry_a*platform_z;
-    const h8_real t46 = H8_R(13.856406460551018)*geometry_h;
-    const h8_real t47 = platform_z*t46;
-    const h8_real t48 = H8_R(6.928203230275509)*t36;
-    const h8_real t49 = geometry_a*sin_phi[1];
-    const h8_real t50 = geometry_a*sin_phi[2];
-    const h8_real t51 = geometry_a*sin_phi[0];
-    const h8_real t52 = H8_R(12.0)*platform_y;
-    const h8_real t53 = H8_R(6.928203230275509)*geometry_a;
-    const h8_real t54 = sin_phi[0]*t53;
-    const h8_real t55 = sin_phi[1]*t53;
-    const h8_real t56 = sin_phi[2]*t53;
-    const h8_real t57 = cos_phi[0]*t28;
-    const h8_real t58 = sin_phi[1]*t57;
-    const h8_real t59 = H8_R(6.928203230275509)*geometry_r;
-    const h8_real t60 = cos_phi[1]*sin_phi[0];
-    const h8_real t61 = H8_R(6.928203230275509)*platform_x*t28;
-    const h8_real t62 = t28*t59;
-    const h8_real t63 = cos_phi[1]*sin_phi[2];
-    const h8_real t64 = cos_phi[2]*sin_phi[0];
-    const h8_real t65 = cos_phi[2]*sin_phi[1];
-    const h8_real t66 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
-    const h8_real t67 = cos_phi[0]*t66;
-    const h8_real t68 = H8_R(4.0)*platform_y;
-    const h8_real t69 = t28*t68;
+    const h8_real t37 = platform_x*geometry_r;
+    const h8_real t38 = geometry_h*platform_x;
+    const h8_real t39 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
+    const h8_real closure_1 = -platform_x*t8 - platform_z*t26 + t34 - H8_R(2.0)*t37 + H8_R(2.0)*t38
+        + t39;
+    const h8_real t40 = platform_y*t3;
+    const h8_real t41 = platform_y*t2;
+    const h8_real t42 = platform_x*t0;
+    const h8_real t43 = t33 + t37 - t38 + t39;
+    const h8_real closure_2 = -platform_y*t1 - platform_z*t28 + t24 + t40 - t41 + t42 + t43;
+    const h8_real t44 = platform_x*t6;
+    const h8_real t45 = sin_phi[2]*t7;
+    const h8_real closure_3 = platform_y*t11 - platform_z*t45 + t22 - t40 + t41 + t43 + t44;
+    const h8_real t46 = geometry_h*geometry_r;
+    const h8_real t47 = geometry_a*platform_z;
+    const h8_real t48 = H8_R(13.856406460551018)*geometry_h;
+    const h8_real t49 = platform_z*t48;
+    const h8_real t50 = H8_R(6.928203230275509)*t38;
+    const h8_real t51 = geometry_a*sin_phi[1];
+    const h8_real t52 = geometry_a*sin_phi[2];
+    const h8_real t53 = geometry_a*sin_phi[0];
+    const h8_real t54 = H8_R(12.0)*platform_y;
+    const h8_real t55 = H8_R(6.928203230275509)*geometry_a;
+    const h8_real t56 = sin_phi[0]*t55;
+    const h8_real t57 = sin_phi[1]*t55;
+    const h8_real t58 = sin_phi[2]*t55;
+    const h8_real t59 = cos_phi[0]*t30;
+    const h8_real t60 = sin_phi[1]*t59;
+    const h8_real t61 = H8_R(6.928203230275509)*geometry_r;
+    const h8_real t62 = cos_phi[1]*sin_phi[0];
+    const h8_real t63 = H8_R(6.928203230275509)*platform_x*t30;
+    const h8_real t64 = t30*t61;
+    const h8_real t65 = cos_phi[1]*sin_phi[2];
+    const h8_real t66 = cos_phi[2]*sin_phi[0];
+    const h8_real t67 = cos_phi[2]*sin_phi[1];
+    const h8_real t68 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
+    const h8_real t69 = cos_phi[0]*t68;
+    const h8_real t70 = H8_R(4.0)*platform_y;
+    const h8_real t71 = t30*t70;
     const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
@@ -1328,82 +1340,83 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
         + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t28
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t28
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t28
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t28
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t28 - cos_phi[0]*t45*t46
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t28
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t28
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t28
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t28
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t28
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t28
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t28
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t28
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t28 - cos_phi[2]*t60*t66 - geometry_h*t50*t52
-        - H8_R(8.0)*platform_y*t58 + H8_R(20.784609690826528)*platform_z*t29
-        + H8_R(20.784609690826528)*platform_z*t30 - H8_R(41.569219381653056)*platform_z*t44
-        - geometry_r*t49*t52 - sin_phi[2]*t57*t59 - t0*t47 - t28*t59*t63 - t29*t54 - t29*t55
-        - t29*t56 - t30*t54 - t30*t55 - t30*t56 - H8_R(13.856406460551018)*t35*t51 - t47*t6
-        - t48*t49 - t48*t50 - t58*t59 - t60*t61 - t60*t62 - t60*t69 - t61*t64 - t62*t64 - t62*t65
-        - t63*t67 - t65*t67 - t65*t69;
-    if (!(H8_FABS(det_newton) > H8_TINY)) return H8_E_SINGULAR;
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t30
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t30
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t30
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t30
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t30 - cos_phi[0]*t47*t48
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t30
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t30
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t30
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t30
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t30
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t30
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t30
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t30
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t30 - cos_phi[2]*t62*t68 - geometry_h*t52*t54
+        - H8_R(8.0)*platform_y*t60 + H8_R(20.784609690826528)*platform_z*t31
+        + H8_R(20.784609690826528)*platform_z*t32 - H8_R(41.569219381653056)*platform_z*t46
+        - geometry_r*t51*t54 - sin_phi[2]*t59*t61 - t0*t49 - t30*t61*t65 - t31*t56 - t31*t57
+        - t31*t58 - t32*t56 - t32*t57 - t32*t58 - H8_R(13.856406460551018)*t37*t53 - t49*t6
+        - t50*t51 - t50*t52 - t60*t61 - t62*t63 - t62*t64 - t62*t71 - t63*t66 - t64*t66 - t64*t67
+        - t65*t69 - t67*t69 - t67*t71;
+    if (!(H8_FABS(det_newton)
+        > H8_TINY*(H8_R(8.0)*(geometry_b*geometry_b*geometry_b)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t70 = t51*t68;
-    const h8_real t71 = H8_R(3.4641016151377544)*t28;
-    const h8_real t72 = cos_phi[2]*t71;
-    const h8_real t73 = H8_R(3.4641016151377544)*platform_z;
-    const h8_real t74 = -t50*t68 - t6*t73;
-    const h8_real t75 = H8_R(3.4641016151377544)*geometry_r;
-    const h8_real t76 = -H8_R(3.4641016151377544)*geometry_a*geometry_h*sin_phi[0] + geometry_h*t73
-        - H8_R(3.4641016151377544)*platform_z*geometry_r + t51*t75;
-    const h8_real t77 = -t0*t73 + t49*t68;
-    const h8_real t78 = H8_R(6.928203230275509)*platform_z;
-    const h8_real t79 = H8_R(3.4641016151377544)*geometry_h;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t78 - geometry_r*t78
-        + sin_phi[1]*t72 + t49*t75 - t49*t79 + t50*t75 - t50*t79 + t63*t71 + t74 + t77)
-        + closure_2*(-sin_phi[0]*t72 - t70 - t74 - t76) + closure_3*(-t60*t71 + t70 - t76 - t77));
-    const h8_real t80 = H8_R(2.0)*t28;
-    const h8_real t81 = H8_R(2.0)*platform_z;
-    const h8_real t82 = t6*t81;
-    const h8_real t83 = H8_R(4.0)*platform_x;
-    const h8_real t84 = t50*t83;
-    const h8_real t85 = -t0*t81 - t49*t83;
-    const h8_real t86 = H8_R(4.0)*t50;
-    const h8_real t87 = H8_R(4.0)*cos_phi[0];
-    const h8_real t88 = t28*t87;
-    const h8_real t89 = H8_R(6.0)*platform_z;
-    const h8_real t90 = -geometry_h*t24 + geometry_h*t89 + geometry_r*t24 - geometry_r*t89 - t45*t87
-        + t51*t83;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t26 - geometry_h*t43
-        - geometry_r*t26 + geometry_r*t43 + t63*t80 - t65*t80 + t82 + t84 + t85)
-        + closure_2*(-geometry_h*t86 + geometry_r*t86 + sin_phi[2]*t88 + t64*t80 - t82 - t84 + t90)
-        + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t49
-        - sin_phi[1]*t88 - t60*t80 - t85 - t90));
-    const h8_real t91 = H8_R(2.0)*platform_y;
-    const h8_real t92 = t6*t91;
-    const h8_real t93 = H8_R(3.4641016151377544)*t42;
-    const h8_real t94 = t0*t79;
-    const h8_real t95 = t0*t91 + H8_R(3.4641016151377544)*t40;
-    const h8_real t96 = H8_R(6.928203230275509)*t44;
-    const h8_real t97 = H8_R(3.4641016151377544)*t29 + H8_R(3.4641016151377544)*t30 + t6*t75
-        - t6*t79 - t96;
-    const h8_real t98 = H8_R(3.4641016151377544)*t35;
-    const h8_real t99 = geometry_a*cos_phi[0];
-    const h8_real t100 = t79*t99;
-    const h8_real t101 = H8_R(6.0)*platform_y;
-    const h8_real t102 = -geometry_h*t101 + geometry_r*t101 + t68*t99;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(cos_phi[1]*t72 + t0*t75
-        + H8_R(6.928203230275509)*t35 - t48 - t92 + t93 - t94 + t95 + t97)
-        + closure_2*(cos_phi[0]*t72 - t100 + t102 + H8_R(3.4641016151377544)*t36 + t75*t99 + t92
-        - t93 + t97 - t98) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
+    const h8_real t72 = t53*t70;
+    const h8_real t73 = H8_R(3.4641016151377544)*t30;
+    const h8_real t74 = cos_phi[2]*t73;
+    const h8_real t75 = H8_R(3.4641016151377544)*platform_z;
+    const h8_real t76 = -t52*t70 - t6*t75;
+    const h8_real t77 = H8_R(3.4641016151377544)*geometry_r;
+    const h8_real t78 = -H8_R(3.4641016151377544)*geometry_a*geometry_h*sin_phi[0] + geometry_h*t75
+        - H8_R(3.4641016151377544)*platform_z*geometry_r + t53*t77;
+    const h8_real t79 = -t0*t75 + t51*t70;
+    const h8_real t80 = H8_R(6.928203230275509)*platform_z;
+    const h8_real t81 = H8_R(3.4641016151377544)*geometry_h;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t80 - geometry_r*t80
+        + sin_phi[1]*t74 + t51*t77 - t51*t81 + t52*t77 - t52*t81 + t65*t73 + t76 + t79)
+        + closure_2*(-sin_phi[0]*t74 - t72 - t76 - t78) + closure_3*(-t62*t73 + t72 - t78 - t79));
+    const h8_real t82 = H8_R(2.0)*t30;
+    const h8_real t83 = H8_R(2.0)*platform_z;
+    const h8_real t84 = t6*t83;
+    const h8_real t85 = H8_R(4.0)*platform_x;
+    const h8_real t86 = t52*t85;
+    const h8_real t87 = -t0*t83 - t51*t85;
+    const h8_real t88 = H8_R(4.0)*t52;
+    const h8_real t89 = H8_R(4.0)*cos_phi[0];
+    const h8_real t90 = t30*t89;
+    const h8_real t91 = H8_R(6.0)*platform_z;
+    const h8_real t92 = -geometry_h*t26 + geometry_h*t91 + geometry_r*t26 - geometry_r*t91 - t47*t89
+        + t53*t85;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t28 - geometry_h*t45
+        - geometry_r*t28 + geometry_r*t45 + t65*t82 - t67*t82 + t84 + t86 + t87)
+        + closure_2*(-geometry_h*t88 + geometry_r*t88 + sin_phi[2]*t90 + t66*t82 - t84 - t86 + t92)
+        + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t51
+        - sin_phi[1]*t90 - t62*t82 - t87 - t92));
+    const h8_real t93 = H8_R(2.0)*platform_y;
+    const h8_real t94 = t6*t93;
+    const h8_real t95 = H8_R(3.4641016151377544)*t44;
+    const h8_real t96 = t0*t81;
+    const h8_real t97 = t0*t93 + H8_R(3.4641016151377544)*t42;
+    const h8_real t98 = H8_R(6.928203230275509)*t46;
+    const h8_real t99 = H8_R(3.4641016151377544)*t31 + H8_R(3.4641016151377544)*t32 + t6*t77
+        - t6*t81 - t98;
+    const h8_real t100 = H8_R(3.4641016151377544)*t37;
+    const h8_real t101 = geometry_a*cos_phi[0];
+    const h8_real t102 = t101*t81;
+    const h8_real t103 = H8_R(6.0)*platform_y;
+    const h8_real t104 = -geometry_h*t103 + geometry_r*t103 + t101*t70;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(cos_phi[1]*t74 + t0*t77
+        + H8_R(6.928203230275509)*t37 - t50 - t94 + t95 - t96 + t97 + t99)
+        + closure_2*(cos_phi[0]*t74 - t100 + t101*t77 - t102 + t104 + H8_R(3.4641016151377544)*t38
+        + t94 - t95 + t99) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
         + H8_R(3.4641016151377544)*geometry_a*cos_phi[1]*geometry_r
-        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t28
-        + H8_R(3.4641016151377544)*geometry_h*platform_x - t100 - t102
-        + H8_R(3.4641016151377544)*t29 + H8_R(3.4641016151377544)*t30 - t94 - t95 - t96 - t98));
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t30
+        + H8_R(3.4641016151377544)*geometry_h*platform_x - t100 - t102 - t104
+        + H8_R(3.4641016151377544)*t31 + H8_R(3.4641016151377544)*t32 - t96 - t97 - t98));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(1e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*t16)) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;

@@ -75,9 +75,9 @@ def _fail(status, condition, code):
     status[(status == OK) & np.broadcast_to(condition, status.shape)] = code
 
 
-def _normalize(x, y):
+def _normalize(x, y, scale=1.0):
     n = np.sqrt(x * x + y * y)
-    free = ~(n > TINY)
+    free = ~(n > TINY * scale)
     safe = np.where(free, 1.0, n)
     return np.where(free, 1.0, x / safe), np.where(free, 0.0, y / safe)
 
@@ -569,7 +569,7 @@ def platform_motion(phi, dphi, ddphi):
             t8 = cos_phi2 + t3
             t9 = -t8
             det_xy = -t1*t4 + t7*t9
-            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t10 = (0.18)*cos_phi1
             t11 = (0.18)*cos_phi2 - t10
@@ -595,7 +595,7 @@ def platform_motion(phi, dphi, ddphi):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
@@ -638,7 +638,7 @@ def platform_motion(phi, dphi, ddphi):
                 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
-            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             t41 = sin_phi3*t38
             t42 = 3.4641016151377544*cos_phi3
@@ -679,7 +679,7 @@ def platform_motion(phi, dphi, ddphi):
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
                 + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
@@ -705,7 +705,7 @@ def platform_motion(phi, dphi, ddphi):
             t69 = pm_jp02*pm_jp21
             pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t67 - pm_jp01*pm_jp10*pm_jp22
                 - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t69 + pm_jp20*t68)
-            _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
             t70 = pm_inv_det_jp*pm_jphi0
             t71 = dphi_0*t70
@@ -874,7 +874,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t8 = cos_phi2 + t3
             t9 = -t8
             det_xy = -t1*t4 + t7*t9
-            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t10 = (0.18)*cos_phi1
             t11 = (0.18)*cos_phi2 - t10
@@ -900,7 +900,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
@@ -943,7 +943,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
                 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
-            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             t41 = sin_phi3*t38
             t42 = 3.4641016151377544*cos_phi3
@@ -984,7 +984,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
                 + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
@@ -1013,7 +1013,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t72 = pm_jp02*pm_jp11
             pm_det_jp = (pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68
                 - pm_jp20*t72)
-            _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
             t73 = dphi_0*pm_jphi0
             t74 = dphi_1*pm_jphi1
@@ -1180,7 +1180,7 @@ def parallel_energy(phi, dphi):
             t8 = cos_phi2 + t3
             t9 = -t8
             det_xy = -t1*t4 + t7*t9
-            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t10 = (0.18)*cos_phi1
             t11 = (0.18)*cos_phi2 - t10
@@ -1206,7 +1206,7 @@ def parallel_energy(phi, dphi):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
@@ -1247,7 +1247,7 @@ def parallel_energy(phi, dphi):
                 - 0.05611844616523162*sin_phi1 - sin_phi2*t30 - sin_phi2*t32
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t30 - sin_phi3*t31
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t33)
-            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             t39 = sin_phi3*t36
             t40 = 3.4641016151377544*cos_phi3
@@ -1288,7 +1288,7 @@ def parallel_energy(phi, dphi):
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t55 - t60 - t61
                 + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
@@ -1314,7 +1314,7 @@ def parallel_energy(phi, dphi):
             t67 = pm_jp02*pm_jp21
             pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t65 - pm_jp01*pm_jp10*pm_jp22
                 - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t67 + pm_jp20*t66)
-            _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
             t68 = dphi_0*pm_inv_det_jp*pm_jphi0
             t69 = dphi_1*pm_inv_det_jp*pm_jphi1
@@ -1422,7 +1422,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t8 = cos_phi2 + t3
             t9 = -t8
             det_xy = -t1*t4 + t7*t9
-            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t10 = (0.18)*cos_phi1
             t11 = (0.18)*cos_phi2 - t10
@@ -1448,7 +1448,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
@@ -1491,7 +1491,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
-            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             t41 = sin_phi3*t38
             t42 = 3.4641016151377544*cos_phi3
@@ -1532,7 +1532,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
                 + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
@@ -1561,7 +1561,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t72 = pm_jp02*pm_jp11
             pm_det_jp = (pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68
                 - pm_jp20*t72)
-            _fail(status, ~(np.abs(pm_det_jp) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
             t73 = pm_inv_det_jp*pm_jphi0
             t74 = dq_0*t73

@@ -83,9 +83,9 @@ def _fail(status, condition, code):
     status[(status == OK) & np.broadcast_to(condition, status.shape)] = code
 
 
-def _normalize(x, y):
+def _normalize(x, y, scale=1.0):
     n = np.sqrt(x * x + y * y)
-    free = ~(n > TINY)
+    free = ~(n > TINY * scale)
     safe = np.where(free, 1.0, n)
     return np.where(free, 1.0, x / safe), np.where(free, 0.0, y / safe)
 
@@ -460,7 +460,7 @@ def serial_ik5(point, axis):
             cos_theta3_0 = (4.3591979075850045)*root_theta3
             sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
             det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
-            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY*(0.4624)), SINGULAR)
             t2 = (1.0/(det_theta2_s0e0))
             t3 = t2*wrist_2
             t4 = (0.37)*t3
@@ -652,7 +652,7 @@ def serial_ik5_frames(point, axis):
             cos_theta3_0 = (4.3591979075850045)*root_theta3
             sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
             det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
-            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY*(0.4624)), SINGULAR)
             t2 = (1.0/(det_theta2_s0e0))
             t3 = t2*wrist_2
             t4 = (0.37)*t3
@@ -918,7 +918,7 @@ def serial_ik6_branches(T):
             cos_theta3_0 = (4.3591979075850045)*root_theta3
             sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
             det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
-            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY*(0.4624)), SINGULAR)
             t2 = (1.0/(det_theta2_s0e0))
             t3 = t2*wrist_2
             t4 = (0.37)*t3
@@ -1519,7 +1519,7 @@ def parallel_fk(phi, mode=1):
             t7 = cos_phi2 + t3
             t8 = -t7
             det_xy = -t1*t4 + t6*t8
-            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t9 = (0.18)*cos_phi1
             t10 = (0.18)*cos_phi2 - t9
@@ -1542,7 +1542,7 @@ def parallel_fk(phi, mode=1):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
@@ -1583,7 +1583,7 @@ def parallel_fk(phi, mode=1):
                 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
-            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             t35 = sin_phi3*t32
             t36 = 3.4641016151377544*cos_phi3
@@ -1621,7 +1621,7 @@ def parallel_fk(phi, mode=1):
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t48 - t53 - t54
                 + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
@@ -1671,88 +1671,88 @@ def parallel_ik(p):
         p_0, p_1, p_2, = p
         with np.errstate(all="ignore"):
             t0 = (p_2*p_2)
-            t1 = 4.0*t0
-            t2 = 2.0*p_0 - 0.18
-            r2_phi1 = t1 + (t2*t2)
-            _fail(status, ~(np.abs(r2_phi1) > TINY), SINGULAR)
-            t3 = (p_0*p_0) + (p_1*p_1) + t0 - 0.0735
-            t4 = -0.18*p_0 + t3
-            root_phi1_arg = r2_phi1 - (t4*t4)
+            t1 = (p_0*p_0) + (p_1*p_1) + t0 - 0.0735
+            rhs_phi1 = -0.18*p_0 + t1
+            t2 = 4.0*t0
+            t3 = 2.0*p_0 - 0.18
+            r2_phi1 = t2 + (t3*t3)
+            _fail(status, ~(np.abs(r2_phi1) > TINY*(16.6464)), SINGULAR)
+            root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1)
             _fail(status, ~(root_phi1_arg >= -SQRT_TOL*(r2_phi1)), UNREACHABLE)
             root_phi1 = np.sqrt(np.maximum(root_phi1_arg, 0.0))
             inv_r2_phi1 = (1.0/(r2_phi1))
-            t5 = 2.0*p_2
-            t6 = root_phi1*t5
-            cos_phi1_0 = inv_r2_phi1*(t2*t4 + t6)
-            t7 = root_phi1*t2
-            t8 = t4*t5
-            sin_phi1_0 = inv_r2_phi1*(-t7 + t8)
-            cos_phi1_1 = inv_r2_phi1*(t2*t4 - t6)
-            sin_phi1_1 = inv_r2_phi1*(t7 + t8)
-            t9 = 1.7320508075688772*p_1
-            t10 = p_0 + 0.18
-            t11 = -t10 + t9
-            r2_phi2 = t1 + (t11*t11)
-            _fail(status, ~(np.abs(r2_phi2) > TINY), SINGULAR)
-            t12 = 0.15588457268119896*p_1
-            t13 = (0.09)*p_0 + t3
-            t14 = -t12 + t13
-            root_phi2_arg = r2_phi2 - (t14*t14)
+            t4 = 2.0*p_2
+            t5 = root_phi1*t4
+            cos_phi1_0 = inv_r2_phi1*(rhs_phi1*t3 + t5)
+            t6 = rhs_phi1*t4
+            t7 = root_phi1*t3
+            sin_phi1_0 = inv_r2_phi1*(t6 - t7)
+            cos_phi1_1 = inv_r2_phi1*(rhs_phi1*t3 - t5)
+            sin_phi1_1 = inv_r2_phi1*(t6 + t7)
+            t8 = 0.15588457268119896*p_1
+            t9 = (0.09)*p_0 + t1
+            rhs_phi2 = -t8 + t9
+            t10 = 1.7320508075688772*p_1
+            t11 = p_0 + 0.18
+            t12 = t10 - t11
+            r2_phi2 = (t12*t12) + t2
+            _fail(status, ~(np.abs(r2_phi2) > TINY*(16.6464)), SINGULAR)
+            root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2)
             _fail(status, ~(root_phi2_arg >= -SQRT_TOL*(r2_phi2)), UNREACHABLE)
             root_phi2 = np.sqrt(np.maximum(root_phi2_arg, 0.0))
             inv_r2_phi2 = (1.0/(r2_phi2))
-            t15 = root_phi2*t5
-            cos_phi2_0 = inv_r2_phi2*(t11*t14 + t15)
-            t16 = root_phi2*t11
-            t17 = t14*t5
-            sin_phi2_0 = inv_r2_phi2*(-t16 + t17)
-            cos_phi2_1 = inv_r2_phi2*(t11*t14 - t15)
-            sin_phi2_1 = inv_r2_phi2*(t16 + t17)
-            t18 = -t10 - t9
-            r2_phi3 = t1 + (t18*t18)
-            _fail(status, ~(np.abs(r2_phi3) > TINY), SINGULAR)
-            t19 = t12 + t13
-            root_phi3_arg = r2_phi3 - (t19*t19)
+            t13 = root_phi2*t4
+            cos_phi2_0 = inv_r2_phi2*(rhs_phi2*t12 + t13)
+            t14 = rhs_phi2*t4
+            t15 = root_phi2*t12
+            sin_phi2_0 = inv_r2_phi2*(t14 - t15)
+            cos_phi2_1 = inv_r2_phi2*(rhs_phi2*t12 - t13)
+            sin_phi2_1 = inv_r2_phi2*(t14 + t15)
+            rhs_phi3 = t8 + t9
+            t16 = -t10 - t11
+            r2_phi3 = (t16*t16) + t2
+            _fail(status, ~(np.abs(r2_phi3) > TINY*(16.6464)), SINGULAR)
+            root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3)
             _fail(status, ~(root_phi3_arg >= -SQRT_TOL*(r2_phi3)), UNREACHABLE)
             root_phi3 = np.sqrt(np.maximum(root_phi3_arg, 0.0))
             inv_r2_phi3 = (1.0/(r2_phi3))
-            t20 = root_phi3*t5
-            cos_phi3_0 = inv_r2_phi3*(t18*t19 + t20)
-            t21 = root_phi3*t18
-            t22 = t19*t5
-            sin_phi3_0 = inv_r2_phi3*(-t21 + t22)
-            cos_phi3_1 = inv_r2_phi3*(t18*t19 - t20)
-            sin_phi3_1 = inv_r2_phi3*(t21 + t22)
-            t23 = np.arctan2(sin_phi1_0, cos_phi1_0)
-            phi[..., 0] = t23
-            t24 = np.arctan2(sin_phi2_0, cos_phi2_0)
-            phi[..., 1] = t24
-            t25 = np.arctan2(sin_phi3_0, cos_phi3_0)
-            phi[..., 2] = t25
-            t26 = np.arctan2(sin_phi1_1, cos_phi1_1)
-            phi[..., 3] = t26
-            phi[..., 4] = t24
-            phi[..., 5] = t25
-            phi[..., 6] = t23
-            t27 = np.arctan2(sin_phi2_1, cos_phi2_1)
-            phi[..., 7] = t27
-            phi[..., 8] = t25
-            phi[..., 9] = t26
-            phi[..., 10] = t27
-            phi[..., 11] = t25
-            phi[..., 12] = t23
-            phi[..., 13] = t24
-            t28 = np.arctan2(sin_phi3_1, cos_phi3_1)
-            phi[..., 14] = t28
-            phi[..., 15] = t26
-            phi[..., 16] = t24
-            phi[..., 17] = t28
-            phi[..., 18] = t23
-            phi[..., 19] = t27
-            phi[..., 20] = t28
-            phi[..., 21] = t26
-            phi[..., 22] = t27
-            phi[..., 23] = t28
+            t17 = root_phi3*t4
+            cos_phi3_0 = inv_r2_phi3*(rhs_phi3*t16 + t17)
+            t18 = rhs_phi3*t4
+            t19 = root_phi3*t16
+            sin_phi3_0 = inv_r2_phi3*(t18 - t19)
+            cos_phi3_1 = inv_r2_phi3*(rhs_phi3*t16 - t17)
+            sin_phi3_1 = inv_r2_phi3*(t18 + t19)
+            t20 = np.arctan2(sin_phi1_0, cos_phi1_0)
+            phi[..., 0] = t20
+            t21 = np.arctan2(sin_phi2_0, cos_phi2_0)
+            phi[..., 1] = t21
+            t22 = np.arctan2(sin_phi3_0, cos_phi3_0)
+            phi[..., 2] = t22
+            t23 = np.arctan2(sin_phi1_1, cos_phi1_1)
+            phi[..., 3] = t23
+            phi[..., 4] = t21
+            phi[..., 5] = t22
+            phi[..., 6] = t20
+            t24 = np.arctan2(sin_phi2_1, cos_phi2_1)
+            phi[..., 7] = t24
+            phi[..., 8] = t22
+            phi[..., 9] = t23
+            phi[..., 10] = t24
+            phi[..., 11] = t22
+            phi[..., 12] = t20
+            phi[..., 13] = t21
+            t25 = np.arctan2(sin_phi3_1, cos_phi3_1)
+            phi[..., 14] = t25
+            phi[..., 15] = t23
+            phi[..., 16] = t21
+            phi[..., 17] = t25
+            phi[..., 18] = t20
+            phi[..., 19] = t24
+            phi[..., 20] = t25
+            phi[..., 21] = t23
+            phi[..., 22] = t24
+            phi[..., 23] = t25
         if stop - start > 1:
             phi_all[start:stop] = phi
     if status_all.any():                   # OK is 0: some row failed
@@ -1822,7 +1822,7 @@ def parallel_jacobian(phi, mode=1):
             t7 = cos_phi2 + t3
             t8 = -t7
             det_xy = -t1*t4 + t6*t8
-            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t9 = (0.18)*cos_phi1
             t10 = (0.18)*cos_phi2 - t9
@@ -1845,7 +1845,7 @@ def parallel_jacobian(phi, mode=1):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
@@ -1888,7 +1888,7 @@ def parallel_jacobian(phi, mode=1):
                 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
                 + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
                 - 6.928203230275509*sin_phi1*t25 - 1.2470765814495917*t27 - t37)
-            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             t38 = sin_phi3*t28
             t39 = 3.4641016151377544*cos_phi3
@@ -1935,7 +1935,7 @@ def parallel_jacobian(phi, mode=1):
                 + t69 + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68)
                 + closure_3*(-t61 - t65 - t69 - t71)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
@@ -1959,7 +1959,7 @@ def parallel_jacobian(phi, mode=1):
                 + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t31
                 + 0.16835533849569487*platform_z_refined - t35*t73 - t36*t73 - t37
                 - 1.2470765814495917*t73)
-            _fail(status, ~(np.abs(det_jacobian_p) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_jacobian_p) > TINY*(8.998912)), SINGULAR)
             inv_det_jacobian_p = (1.0/(det_jacobian_p))
             t77 = sin_phi3*t74
             t78 = platform_z_refined*t44
@@ -2078,7 +2078,7 @@ def fk(phi, theta, mode=1):
             t7 = cos_phi2 + t3
             t8 = -t7
             det_xy = -t1*t4 + t6*t8
-            _fail(status, ~(np.abs(det_xy) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t9 = (0.18)*cos_phi1
             t10 = (0.18)*cos_phi2 - t9
@@ -2101,7 +2101,7 @@ def fk(phi, theta, mode=1):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
@@ -2142,7 +2142,7 @@ def fk(phi, theta, mode=1):
                 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
-            _fail(status, ~(np.abs(det_newton) > TINY), SINGULAR)
+            _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             t35 = sin_phi3*t32
             t36 = 3.4641016151377544*cos_phi3
@@ -2180,7 +2180,7 @@ def fk(phi, theta, mode=1):
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t48 - t53 - t54
                 + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 1e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
@@ -2270,7 +2270,7 @@ def ik5(p, point, axis):
     phi: (..., 8x3) actuator angles per leg combination, rad
     theta: (..., 8x5) arm angles per arm branch, rad
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 262 mul, 168 add, 8 div, 48 calls.
+    Cost per evaluation: 162 mul, 96 add, 8 div, 48 calls.
     """
     (p, point, axis,), batch, status = _inputs(("p", p, (3,)), ("point", point, (3,)),
         ("axis", axis, (3,)))
@@ -2311,107 +2311,69 @@ def ik5(p, point, axis):
         axis_0, axis_1, axis_2, = axis
         with np.errstate(all="ignore"):
             t0 = (p_0*p_0)
-            t1 = (p_2*p_2)
-            t2 = 4.0*t1 + 0.0324
-            r2_phi1 = -0.72*p_0 + 4.0*t0 + t2
-            _fail(status, ~(np.abs(r2_phi1) > TINY), SINGULAR)
-            t3 = (p_1*p_1)
-            t4 = (p_0*p_0*p_0)
-            t5 = 2.0*t0
-            t6 = 2.0*t3
-            t7 = ((p_0*p_0*p_0*p_0) + (p_1*p_1*p_1*p_1) + (p_2*p_2*p_2*p_2) + t1*t5 + t1*t6
-                - 0.147*t1 + t3*t5 + 0.00540225)
-            root_phi1_arg = ((0.36)*p_0*t1 + (0.36)*p_0*t3 - 0.02646*p_0 + r2_phi1 + (0.1146)*t0
-                + (0.147)*t3 + (0.36)*t4 - t7)
+            t1 = (p_1*p_1)
+            t2 = (p_2*p_2)
+            t3 = t0 + t1 + t2 - 0.0735
+            rhs_phi1 = -0.18*p_0 + t3
+            t4 = 4.0*t2 + 0.0324
+            r2_phi1 = -0.72*p_0 + 4.0*t0 + t4
+            _fail(status, ~(np.abs(r2_phi1) > TINY*(16.6464)), SINGULAR)
+            root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1)
             _fail(status, ~(root_phi1_arg >= -SQRT_TOL*(r2_phi1)), UNREACHABLE)
             root_phi1 = np.sqrt(np.maximum(root_phi1_arg, 0.0))
             inv_r2_phi1 = (1.0/(r2_phi1))
-            t8 = inv_r2_phi1*p_0
-            t9 = (0.1146)*t8
-            t10 = 2.0*inv_r2_phi1
-            t11 = p_2*root_phi1*t10
-            t12 = (0.54)*inv_r2_phi1*t0
-            t13 = (0.18)*inv_r2_phi1
-            t14 = t13*t3
-            t15 = t1*t13
-            t16 = p_0*t10
-            cos_phi1_0 = ((0.01323)*inv_r2_phi1 + t1*t16 + t10*t4 + t11 - t12 - t14 - t15 + t6*t8
-                - t9)
-            t17 = root_phi1*t13
-            t18 = root_phi1*t16
-            t19 = (p_2*p_2*p_2)
-            t20 = (0.147)*p_2
-            t21 = inv_r2_phi1*p_2
-            t22 = (0.36)*p_0
-            t23 = -inv_r2_phi1*t20 + t10*t19 - t21*t22 + t21*t5 + t21*t6
-            sin_phi1_0 = t17 - t18 + t23
-            cos_phi1_1 = (2.0*inv_r2_phi1*p_0*t1 + 2.0*inv_r2_phi1*p_0*t3 + 2.0*inv_r2_phi1*t4
-                + (0.01323)*inv_r2_phi1 - t11 - t12 - t14 - t15 - t9)
-            sin_phi1_1 = -t17 + t18 + t23
-            t24 = 0.6235382907247958*p_1
-            t25 = p_0*p_1
-            t26 = 3.4641016151377544*t25
-            t27 = t0 + t2 + t22 + 3.0*t3
-            r2_phi2 = -t24 - t26 + t27
-            _fail(status, ~(np.abs(r2_phi2) > TINY), SINGULAR)
-            t28 = 0.022915032184136246*p_1
-            t29 = (p_1*p_1*p_1)
-            t30 = 0.3117691453623979*t29
-            t31 = 0.3117691453623979*p_1
-            t32 = t0*t31
-            t33 = t1*t31
-            t34 = 0.02805922308261581*t25
-            t35 = (0.18)*p_0
-            t36 = -0.01323*p_0 - 0.1389*t0 + t1*t35 + t3*t35 - 0.1227*t3 + (0.18)*t4 + t7
-            root_phi2_arg = r2_phi2 - t28 + t30 + t32 + t33 + t34 - t36
+            t5 = (0.18)*inv_r2_phi1
+            t6 = rhs_phi1*t5
+            t7 = 2.0*inv_r2_phi1
+            t8 = p_0*t7
+            t9 = p_2*t7
+            t10 = root_phi1*t9
+            cos_phi1_0 = rhs_phi1*t8 + t10 - t6
+            t11 = root_phi1*t5
+            t12 = root_phi1*t8
+            t13 = rhs_phi1*t9
+            sin_phi1_0 = t11 - t12 + t13
+            cos_phi1_1 = 2.0*inv_r2_phi1*p_0*rhs_phi1 - t10 - t6
+            sin_phi1_1 = -t11 + t12 + t13
+            t14 = 0.15588457268119896*p_1
+            t15 = (0.09)*p_0 + t3
+            rhs_phi2 = -t14 + t15
+            t16 = 0.6235382907247958*p_1
+            t17 = 3.4641016151377544*p_0*p_1
+            t18 = (0.36)*p_0 + t0 + 3.0*t1 + t4
+            r2_phi2 = -t16 - t17 + t18
+            _fail(status, ~(np.abs(r2_phi2) > TINY*(16.6464)), SINGULAR)
+            root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2)
             _fail(status, ~(root_phi2_arg >= -SQRT_TOL*(r2_phi2)), UNREACHABLE)
             root_phi2 = np.sqrt(np.maximum(root_phi2_arg, 0.0))
             inv_r2_phi2 = (1.0/(r2_phi2))
-            t37 = inv_r2_phi2*root_phi2
-            t38 = 2.0*p_2
-            t39 = t37*t38
-            t40 = inv_r2_phi2*t3
-            t41 = inv_r2_phi2*t1
-            t42 = (0.27)*t0
-            t43 = (-0.3117691453623979*inv_r2_phi2*p_0*p_1 - 0.0573*inv_r2_phi2*p_0
-                - 1.7320508075688772*inv_r2_phi2*p_1*t0 - 1.7320508075688772*inv_r2_phi2*p_1*t1
-                + 0.09924651127369667*inv_r2_phi2*p_1 - 1.7320508075688772*inv_r2_phi2*t29
-                + inv_r2_phi2*t4 + inv_r2_phi2*t42 - 0.01323*inv_r2_phi2 + p_0*t40 + p_0*t41
-                + (0.45)*t40 + (0.18)*t41)
-            cos_phi2_0 = t39 - t43
-            t44 = (0.18)*t37
-            t45 = inv_r2_phi2*p_0*root_phi2
-            t46 = 1.7320508075688772*p_1
-            t47 = t37*t46
-            t48 = 2.0*t19
-            t49 = inv_r2_phi2*p_2
-            t50 = -inv_r2_phi2*t20 + inv_r2_phi2*t48 - t31*t49 + t35*t49 + t49*t5 + t49*t6
-            sin_phi2_0 = t44 + t45 - t47 + t50
-            cos_phi2_1 = -t39 - t43
-            sin_phi2_1 = -t44 - t45 + t47 + t50
-            r2_phi3 = t24 + t26 + t27
-            _fail(status, ~(np.abs(r2_phi3) > TINY), SINGULAR)
-            root_phi3_arg = r2_phi3 + t28 - t30 - t32 - t33 - t34 - t36
+            t19 = inv_r2_phi2*root_phi2
+            t20 = 2.0*p_2
+            t21 = t19*t20
+            t22 = inv_r2_phi2*rhs_phi2
+            t23 = -1.7320508075688772*inv_r2_phi2*p_1*rhs_phi2 + p_0*t22 + (0.18)*t22
+            cos_phi2_0 = t21 - t23
+            t24 = 1.7320508075688772*p_1
+            t25 = p_0*t19 - t19*t24 + (0.18)*t19
+            sin_phi2_0 = t20*t22 + t25
+            cos_phi2_1 = -t21 - t23
+            sin_phi2_1 = 2.0*inv_r2_phi2*p_2*rhs_phi2 - t25
+            rhs_phi3 = t14 + t15
+            r2_phi3 = t16 + t17 + t18
+            _fail(status, ~(np.abs(r2_phi3) > TINY*(16.6464)), SINGULAR)
+            root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3)
             _fail(status, ~(root_phi3_arg >= -SQRT_TOL*(r2_phi3)), UNREACHABLE)
             root_phi3 = np.sqrt(np.maximum(root_phi3_arg, 0.0))
             inv_r2_phi3 = (1.0/(r2_phi3))
-            t51 = inv_r2_phi3*root_phi3
-            t52 = t38*t51
-            t53 = inv_r2_phi3*t3
-            t54 = inv_r2_phi3*t1
-            t55 = (-0.0573*inv_r2_phi3*p_0 - 0.09924651127369667*inv_r2_phi3*p_1
-                + inv_r2_phi3*t0*t46 + 0.3117691453623979*inv_r2_phi3*t25
-                + 1.7320508075688772*inv_r2_phi3*t29 + inv_r2_phi3*t4 + inv_r2_phi3*t42
-                - 0.01323*inv_r2_phi3 + p_0*t53 + p_0*t54 + t46*t54 + (0.45)*t53 + (0.18)*t54)
-            cos_phi3_0 = t52 - t55
-            t56 = (0.18)*t51
-            t57 = inv_r2_phi3*p_0*root_phi3
-            t58 = t46*t51
-            t59 = inv_r2_phi3*p_2
-            t60 = -inv_r2_phi3*t20 + inv_r2_phi3*t48 + t31*t59 + t35*t59 + t5*t59 + t59*t6
-            sin_phi3_0 = t56 + t57 + t58 + t60
-            cos_phi3_1 = -t52 - t55
-            sin_phi3_1 = -t56 - t57 - t58 + t60
+            t26 = inv_r2_phi3*root_phi3
+            t27 = t20*t26
+            t28 = inv_r2_phi3*rhs_phi3
+            t29 = p_0*t28 + t24*t28 + (0.18)*t28
+            cos_phi3_0 = t27 - t29
+            t30 = p_0*t26 + t24*t26 + (0.18)*t26
+            sin_phi3_0 = t20*t28 + t30
+            cos_phi3_1 = -t27 - t29
+            sin_phi3_1 = 2.0*inv_r2_phi3*p_2*rhs_phi3 - t30
             axis_quarter_0 = (0.25)*np.abs(axis_0)
             axis_quarter_1 = (0.25)*np.abs(axis_1)
             axis_quarter_2 = (0.25)*np.abs(axis_2)
@@ -2433,15 +2395,15 @@ def ik5(p, point, axis):
             theta1_half_0 = (0.5)*np.abs(wrist_0)
             theta1_half_1 = (0.5)*np.abs(wrist_1)
             theta1_scale = theta1_half_0 + theta1_half_1
-            t61 = (theta1_scale > 7.888609052210118e-31)
-            theta1_scale_safe = np.where(t61, theta1_scale, 7.888609052210118e-31)
+            t31 = (theta1_scale > 7.888609052210118e-31)
+            theta1_scale_safe = np.where(t31, theta1_scale, 7.888609052210118e-31)
             theta1_inv_scale = (1.0/(theta1_scale_safe))
             theta1_xs = theta1_inv_scale*wrist_0
             theta1_ys = theta1_inv_scale*wrist_1
             theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
-            t62 = (1.0/(theta1_norm))
-            cos_theta1 = np.where(t61, t62*theta1_xs, 1.0)
-            sin_theta1 = np.where(t61, t62*theta1_ys, 0.0)
+            t32 = (1.0/(theta1_norm))
+            cos_theta1 = np.where(t31, t32*theta1_xs, 1.0)
+            sin_theta1 = np.where(t31, t32*theta1_ys, 0.0)
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
             root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
@@ -2449,136 +2411,136 @@ def ik5(p, point, axis):
             cos_theta3_0 = (4.3591979075850045)*root_theta3
             sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
             det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
-            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY), SINGULAR)
-            t63 = (1.0/(det_theta2_s0e0))
-            t64 = t63*wrist_2
-            t65 = (0.37)*t64
-            t66 = cos_theta3_0*t65
-            t67 = (0.31)*t63
-            t68 = cos_theta1*wrist_0
-            t69 = sin_theta1*wrist_1
-            t70 = (0.37)*t63
-            t71 = sin_theta3_0*t70
-            t72 = t67*t68 + t67*t69 + t68*t71 + t69*t71
-            cos_theta2_s0e0 = -t66 + t72
-            t73 = cos_theta3_0*t70
-            t74 = t68*t73 + t69*t73
-            sin_theta2_s0e0 = sin_theta3_0*t65 + (0.31)*t64 + t74
-            cos_theta2_s0e1 = t66 + t72
-            sin_theta2_s0e1 = (0.37)*sin_theta3_0*t63*wrist_2 + (0.31)*t63*wrist_2 - t74
-            t75 = sin_theta2_s0e0*unit_axis_2
-            t76 = cos_theta2_s0e0*cos_theta3_0
-            t77 = cos_theta1*unit_axis_0
-            t78 = sin_theta1*unit_axis_1
-            t79 = sin_theta2_s0e0*sin_theta3_0
-            axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t75 + t76*t77
-                + t76*t78 - t77*t79 - t78*t79)
-            t80 = cos_theta2_s0e0*sin_theta3_0
-            t81 = cos_theta3_0*sin_theta2_s0e0
-            axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t75 - t77*t80
-                - t77*t81 - t78*t80 - t78*t81)
+            _fail(status, ~(np.abs(det_theta2_s0e0) > TINY*(0.4624)), SINGULAR)
+            t33 = (1.0/(det_theta2_s0e0))
+            t34 = t33*wrist_2
+            t35 = (0.37)*t34
+            t36 = cos_theta3_0*t35
+            t37 = (0.31)*t33
+            t38 = cos_theta1*wrist_0
+            t39 = sin_theta1*wrist_1
+            t40 = (0.37)*t33
+            t41 = sin_theta3_0*t40
+            t42 = t37*t38 + t37*t39 + t38*t41 + t39*t41
+            cos_theta2_s0e0 = -t36 + t42
+            t43 = cos_theta3_0*t40
+            t44 = t38*t43 + t39*t43
+            sin_theta2_s0e0 = sin_theta3_0*t35 + (0.31)*t34 + t44
+            cos_theta2_s0e1 = t36 + t42
+            sin_theta2_s0e1 = (0.37)*sin_theta3_0*t33*wrist_2 + (0.31)*t33*wrist_2 - t44
+            t45 = sin_theta2_s0e0*unit_axis_2
+            t46 = cos_theta2_s0e0*cos_theta3_0
+            t47 = cos_theta1*unit_axis_0
+            t48 = sin_theta1*unit_axis_1
+            t49 = sin_theta2_s0e0*sin_theta3_0
+            axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t45 + t46*t47
+                + t46*t48 - t47*t49 - t48*t49)
+            t50 = cos_theta2_s0e0*sin_theta3_0
+            t51 = cos_theta3_0*sin_theta2_s0e0
+            axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t45 - t47*t50
+                - t47*t51 - t48*t50 - t48*t51)
             axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
-            t82 = (axis3_2_s0e0*axis3_2_s0e0)
-            cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t82)
-            t83 = sin_theta2_s0e1*unit_axis_2
-            t84 = cos_theta2_s0e1*cos_theta3_0
-            t85 = sin_theta2_s0e1*sin_theta3_0
-            axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t83 - t77*t84
-                - t77*t85 - t78*t84 - t78*t85)
-            t86 = cos_theta2_s0e1*sin_theta3_0
+            t52 = (axis3_2_s0e0*axis3_2_s0e0)
+            cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t52)
+            t53 = sin_theta2_s0e1*unit_axis_2
+            t54 = cos_theta2_s0e1*cos_theta3_0
+            t55 = sin_theta2_s0e1*sin_theta3_0
+            axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t53 - t47*t54
+                - t47*t55 - t48*t54 - t48*t55)
+            t56 = cos_theta2_s0e1*sin_theta3_0
             axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
                 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t83 - t77*t86
-                - t78*t86)
-            cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t82)
-            t87 = np.arctan2(sin_phi1_0, cos_phi1_0)
-            phi[..., 0] = t87
-            t88 = np.arctan2(sin_phi2_0, cos_phi2_0)
-            phi[..., 1] = t88
-            t89 = np.arctan2(sin_phi3_0, cos_phi3_0)
-            phi[..., 2] = t89
-            t90 = np.arctan2(sin_phi1_1, cos_phi1_1)
-            phi[..., 3] = t90
-            phi[..., 4] = t88
-            phi[..., 5] = t89
-            phi[..., 6] = t87
-            t91 = np.arctan2(sin_phi2_1, cos_phi2_1)
-            phi[..., 7] = t91
-            phi[..., 8] = t89
-            phi[..., 9] = t90
-            phi[..., 10] = t91
-            phi[..., 11] = t89
-            phi[..., 12] = t87
-            phi[..., 13] = t88
-            t92 = np.arctan2(sin_phi3_1, cos_phi3_1)
-            phi[..., 14] = t92
-            phi[..., 15] = t90
-            phi[..., 16] = t88
-            phi[..., 17] = t92
-            phi[..., 18] = t87
-            phi[..., 19] = t91
-            phi[..., 20] = t92
-            phi[..., 21] = t90
-            phi[..., 22] = t91
-            phi[..., 23] = t92
-            t93 = np.arctan2(sin_theta1, cos_theta1)
-            theta[..., 0] = t93
-            t94 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
-            theta[..., 1] = t94
-            t95 = np.arctan2(sin_theta3_0, cos_theta3_0)
-            theta[..., 2] = t95
-            t96 = np.arctan2(axis3_2_s0e0, axis3_0_s0e0)
-            t97 = (cos_theta5_s0e0 > 0.0)
-            theta[..., 3] = np.where(t97, t96, 0.0)
-            t98 = np.arctan2(-axis3_1_s0e0, cos_theta5_s0e0)
-            theta[..., 4] = t98
-            t99 = _plus_pi(t93)
-            theta[..., 5] = t99
-            t100 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
-            t101 = _pi_minus(t100)
-            theta[..., 6] = t101
-            theta[..., 7] = t95
-            t102 = np.arctan2(axis3_2_s0e0, axis3_0_s0e1)
-            t103 = _plus_pi(t102)
-            t104 = (cos_theta5_s0e1 > 0.0)
-            theta[..., 8] = np.where(t104, t103, 0.0)
-            t105 = np.arctan2(-axis3_1_s0e1, cos_theta5_s0e1)
-            theta[..., 9] = t105
-            theta[..., 10] = t93
-            theta[..., 11] = t100
-            t106 = _pi_minus(t95)
-            theta[..., 12] = t106
-            theta[..., 13] = np.where(t104, t102, 0.0)
-            theta[..., 14] = t105
-            theta[..., 15] = t99
-            t107 = _pi_minus(t94)
-            theta[..., 16] = t107
-            theta[..., 17] = t106
-            t108 = _plus_pi(t96)
-            theta[..., 18] = np.where(t97, t108, 0.0)
-            theta[..., 19] = t98
-            theta[..., 20] = t93
-            theta[..., 21] = t94
-            theta[..., 22] = t95
-            theta[..., 23] = np.where(t97, t108, 3.141592653589793)
-            t109 = _pi_minus(t98)
-            theta[..., 24] = t109
-            theta[..., 25] = t99
-            theta[..., 26] = t101
-            theta[..., 27] = t95
-            theta[..., 28] = np.where(t104, _plus_pi(t103), 3.141592653589793)
-            t110 = _pi_minus(t105)
-            theta[..., 29] = t110
-            theta[..., 30] = t93
-            theta[..., 31] = t100
-            theta[..., 32] = t106
-            theta[..., 33] = np.where(t104, t103, 3.141592653589793)
-            theta[..., 34] = t110
-            theta[..., 35] = t99
-            theta[..., 36] = t107
-            theta[..., 37] = t106
-            theta[..., 38] = np.where(t97, _plus_pi(t108), 3.141592653589793)
-            theta[..., 39] = t109
+                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t53 - t47*t56
+                - t48*t56)
+            cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t52)
+            t57 = np.arctan2(sin_phi1_0, cos_phi1_0)
+            phi[..., 0] = t57
+            t58 = np.arctan2(sin_phi2_0, cos_phi2_0)
+            phi[..., 1] = t58
+            t59 = np.arctan2(sin_phi3_0, cos_phi3_0)
+            phi[..., 2] = t59
+            t60 = np.arctan2(sin_phi1_1, cos_phi1_1)
+            phi[..., 3] = t60
+            phi[..., 4] = t58
+            phi[..., 5] = t59
+            phi[..., 6] = t57
+            t61 = np.arctan2(sin_phi2_1, cos_phi2_1)
+            phi[..., 7] = t61
+            phi[..., 8] = t59
+            phi[..., 9] = t60
+            phi[..., 10] = t61
+            phi[..., 11] = t59
+            phi[..., 12] = t57
+            phi[..., 13] = t58
+            t62 = np.arctan2(sin_phi3_1, cos_phi3_1)
+            phi[..., 14] = t62
+            phi[..., 15] = t60
+            phi[..., 16] = t58
+            phi[..., 17] = t62
+            phi[..., 18] = t57
+            phi[..., 19] = t61
+            phi[..., 20] = t62
+            phi[..., 21] = t60
+            phi[..., 22] = t61
+            phi[..., 23] = t62
+            t63 = np.arctan2(sin_theta1, cos_theta1)
+            theta[..., 0] = t63
+            t64 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
+            theta[..., 1] = t64
+            t65 = np.arctan2(sin_theta3_0, cos_theta3_0)
+            theta[..., 2] = t65
+            t66 = np.arctan2(axis3_2_s0e0, axis3_0_s0e0)
+            t67 = (cos_theta5_s0e0 > 0.0)
+            theta[..., 3] = np.where(t67, t66, 0.0)
+            t68 = np.arctan2(-axis3_1_s0e0, cos_theta5_s0e0)
+            theta[..., 4] = t68
+            t69 = _plus_pi(t63)
+            theta[..., 5] = t69
+            t70 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
+            t71 = _pi_minus(t70)
+            theta[..., 6] = t71
+            theta[..., 7] = t65
+            t72 = np.arctan2(axis3_2_s0e0, axis3_0_s0e1)
+            t73 = _plus_pi(t72)
+            t74 = (cos_theta5_s0e1 > 0.0)
+            theta[..., 8] = np.where(t74, t73, 0.0)
+            t75 = np.arctan2(-axis3_1_s0e1, cos_theta5_s0e1)
+            theta[..., 9] = t75
+            theta[..., 10] = t63
+            theta[..., 11] = t70
+            t76 = _pi_minus(t65)
+            theta[..., 12] = t76
+            theta[..., 13] = np.where(t74, t72, 0.0)
+            theta[..., 14] = t75
+            theta[..., 15] = t69
+            t77 = _pi_minus(t64)
+            theta[..., 16] = t77
+            theta[..., 17] = t76
+            t78 = _plus_pi(t66)
+            theta[..., 18] = np.where(t67, t78, 0.0)
+            theta[..., 19] = t68
+            theta[..., 20] = t63
+            theta[..., 21] = t64
+            theta[..., 22] = t65
+            theta[..., 23] = np.where(t67, t78, 3.141592653589793)
+            t79 = _pi_minus(t68)
+            theta[..., 24] = t79
+            theta[..., 25] = t69
+            theta[..., 26] = t71
+            theta[..., 27] = t65
+            theta[..., 28] = np.where(t74, _plus_pi(t73), 3.141592653589793)
+            t80 = _pi_minus(t75)
+            theta[..., 29] = t80
+            theta[..., 30] = t63
+            theta[..., 31] = t70
+            theta[..., 32] = t76
+            theta[..., 33] = np.where(t74, t73, 3.141592653589793)
+            theta[..., 34] = t80
+            theta[..., 35] = t69
+            theta[..., 36] = t77
+            theta[..., 37] = t76
+            theta[..., 38] = np.where(t67, _plus_pi(t78), 3.141592653589793)
+            theta[..., 39] = t79
         if stop - start > 1:
             phi_all[start:stop] = phi
             theta_all[start:stop] = theta
