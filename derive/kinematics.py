@@ -41,7 +41,7 @@ def arm_of(robot: Robot) -> SerialArm:
 def parallel_of(robot: Robot) -> ParallelRobot:
     """The robot's parallel part with its geometry folded in (beta exact in degrees)."""
     p = robot.parallel
-    beta = [sp.rad(sp.nsimplify(exact(x))) for x in p.beta]
+    beta = [sp.rad(exact(x)) for x in p.beta]
     return ParallelRobot(exact(p.a), exact(p.b), exact(p.r), exact(p.h), beta)
 
 
@@ -225,7 +225,7 @@ def geometry_programs(robot: Robot) -> list[Program]:
     units calibrated one by one: the C reads them from a ``const`` struct at run time. The leg
     angles beta stay folded (they fix the structure). Names end in ``_g``."""
     p = robot.parallel
-    beta = [sp.rad(sp.nsimplify(exact(x))) for x in p.beta]
+    beta = [sp.rad(exact(x)) for x in p.beta]
     arm, par = SerialArm(), ParallelRobot(beta=beta)
     L0 = sp.Symbol("L0", nonnegative=True)
     programs = [serial_fk_program(arm), serial_jacobian_program(arm), serial_ik5_program(arm),

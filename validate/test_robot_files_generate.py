@@ -685,9 +685,19 @@ def test_singularity_tests_scale_with_the_robot():
     wherever |(A, B)| < 1e-6 m^2, i.e. within 2.4e-3 of its size of a leg singularity: every
     near-singular leg here."""
     from hybrid8.generator.runtime import numpy_module
+    from hybrid8.kinematics import (arm_of, parallel_fk_program, parallel_ik_program,
+                                    parallel_jacobian_program, parallel_of, serial_fk_program)
+    from hybrid8.serial_ik import serial_ik5_program
+
+    def kinematics(robot):               # only the functions used here (half the derivation)
+        par, arm = parallel_of(robot), arm_of(robot)
+        return numpy_module(robot, "kinematics", [
+            parallel_fk_program(par), parallel_ik_program(par), parallel_jacobian_program(par),
+            serial_fk_program(arm), serial_ik5_program(arm)])
+
     small = load_robot(text=_scaled_paper_robot(SMALL, "small"))
     large = load_robot(text=_scaled_paper_robot(LARGE, "large"))
-    kin_s, kin_l = numpy_module(small, "kinematics"), numpy_module(large, "kinematics")
+    kin_s, kin_l = kinematics(small), kinematics(large)
     par = small.parallel
     rng = np.random.default_rng(88)
     lim = np.radians(np.array(par.phi_limits))
@@ -813,3 +823,22 @@ def test_folded_constant_outside_float_range_is_refused(monkeypatch):
     assert "outside float's normal range (0.01 .. 1e+03)" in message
     assert re.search(r"\[serial\] L1, L2, L3, \[serial.link\] mass, com, inertia, \[robot\] gravity"
                      r"|\[parallel\] a, b, r, h, beta", message), message
+
+
+def test_leg_angles_are_folded_exactly():
+    """Found by HYBRID8_EXPLORE=1: beta = -70.36022035798095 deg validated, and the generator
+    worker then took 12 GB and was killed. The folding ran each angle through
+    ``sympy.nsimplify``, which made it -62720000 2^(2/59) 3^(47/59) 5^(7/59) 7^(27/59) /
+    1162261467 (pi/180 rad), 4.8e-15 deg off the file's value, whose cos and sin trigsimp
+    expands without bound. Leg angles are now folded as the file's decimals exactly (pi times
+    a rational), and the parallel IK of such a robot derives in about a second."""
+    import sympy as sp
+    from hybrid8.builder import Builder
+    from hybrid8.kinematics import parallel_of
+    doc = tomllib.loads(CLOSE_LEGS)
+    beta = [-7.396638717719661, -210.51747917213393, -70.36022035798095]
+    doc["parallel"]["beta"] = beta
+    par = parallel_of(load_robot(text=to_toml(doc)))
+    assert list(par.beta) == [sp.pi * sp.Rational(repr(x)) / 180 for x in beta]
+    legs = par.ik_steps(list(par.p), Builder([]))
+    assert len(legs) == 3
