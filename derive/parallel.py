@@ -17,9 +17,13 @@ linear functions of Z; Gamma_1 then is a quadratic in Z. Mode +1 takes the large
 
 Every singularity test of the generated code is relative to the robot's size (``Require`` and
 the FK's Newton check take a scale): a divisor of unit m^k is compared with TINY times its size
-away from the singularity, a power of ``size`` = a + b + r + h, of ``2 b`` (the rows of
-dGamma/dp are 2 (C_i - B_i), of length 2 b on the constraint) or of ``2 a (a + b)`` (the
-bound of |(A, B)| in a leg's IK equation). Scaling every length by k scales each divisor and
+away from the singularity: a power of ``size`` = |r - h| + a + b (the FK's spheres have
+centres S_i = B_i - h u_i within |r - h| + a of the axis and radius b, so the platform moves
+within that distance; the 2x2 determinant's rows are differences of the centres, of size
+|r - h| + a), of ``2 b`` (the rows of dGamma/dp are 2 (C_i - B_i), of length 2 b on the
+constraint) or of ``2 a (a + b)`` (the bound of |(A, B)| in a leg's IK equation). Not
+a + b + r + h: with r = h = 100 m and a = b = 1 mm the mechanism moves by millimetres, and
+TINY times (200 m)^2 refused it everywhere in float. Scaling every length by k scales each divisor and
 its threshold alike, so a robot of 1 mm and one of 100 m fail at the same configurations.
 
 >>> robot = ParallelRobot()
@@ -66,9 +70,14 @@ class ParallelRobot:
 
     @property
     def size(self) -> sp.Expr:
-        """a + b + r + h, m: the length scale of the singularity tests (a bound on the distance
-        of any reachable platform position from the base centre)."""
-        return self.a + self.b + self.r + self.h
+        """|r - h| + a + b, m: the length scale of the FK's singularity tests (the platform's
+        distance from the base axis and its height are within it)."""
+        return sp.Abs(self.r - self.h) + self.a + self.b
+
+    @property
+    def centre_radius(self) -> sp.Expr:
+        """|r - h| + a, m: a bound on the distance of the FK's sphere centres from the axis."""
+        return sp.Abs(self.r - self.h) + self.a
 
     def radial(self, i: int) -> sp.Matrix:
         """(3,) u_i, the unit radial direction of leg i."""
@@ -86,11 +95,18 @@ class ParallelRobot:
 
     @cached_property
     def constraints(self) -> list[sp.Expr]:
-        """(3,) Gamma_i(phi, p) = |C_i - B_i|^2 - b^2 (eq. 37)."""
+        """(3,) Gamma_i(phi, p) = |C_i - B_i|^2 - b^2 (eq. 37). With numeric leg angles,
+        sin(beta_i)^2 is replaced by 1 - cos(beta_i)^2 (expanded): SymPy does not reduce
+        cos^2 + sin^2 of an angle such as -35.47197543765803 deg, and folding the unreduced
+        zero left 30-digit round-off (1e-40) as constants of the FK."""
         out = []
         for i in range(LEGS):
             d = self.platform_joint(i) - self.elbow(i)
-            out.append((d.T * d)[0] - self.b**2)
+            gamma = (d.T * d)[0] - self.b**2
+            if self.beta[i].is_number:
+                sin2 = {sp.sin(self.beta[i])**2: 1 - sp.cos(self.beta[i])**2}
+                gamma = sp.expand(sp.expand(gamma).xreplace(sin2))
+            out.append(gamma)
         return out
 
     def paper_constraint(self, i: int) -> sp.Expr:
@@ -163,7 +179,7 @@ class ParallelRobot:
         zc = [eq.coeff(Z) for eq in linear]
         k0 = [-sp.expand(eq - m[i][0] * X - m[i][1] * Y - zc[i] * Z) for i, eq in enumerate(linear)]
         det = build.let("det_xy", m[0][0] * m[1][1] - m[0][1] * m[1][0])
-        build.require(det, "SINGULAR", self.size**2)                   # m^2
+        build.require(det, "SINGULAR", self.centre_radius**2)          # m^2
         inv = build.let("inv_det_xy", 1 / det)
         # m [X, Y] = k0 - zc Z  ->  X = x0 + x1 Z, Y = y0 + y1 Z.
         x0 = build.let("x0_fk", (k0[0] * m[1][1] - m[0][1] * k0[1]) * inv)
@@ -188,8 +204,8 @@ class ParallelRobot:
         # near a direct singularity (where the two assembly modes meet).
         at = {X: px, Y: py, Z: pz}
         residual = [build.let(f"closure_{i + 1}", gammas[i].xreplace(at)) for i in range(LEGS)]
-        # The step must be a correction of round-off size (under 1e-5 of the robot's size: 23
-        # micrometres for the paper's robot): a larger one means the elimination lost the
+        # The step must be a correction of round-off size (under 1e-5 of size = |r - h| + a + b:
+        # 21 micrometres for the paper's robot): a larger one means the elimination lost the
         # solution next to a direct singularity, where the two assembly modes meet; then the
         # function fails SINGULAR instead of returning it. Relative, so that the float build of
         # a 100 m robot (round-off about 1e-4 m) is not refused where it is well-conditioned.

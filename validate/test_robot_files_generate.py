@@ -19,11 +19,12 @@ For each valid file the whole tree is generated (``generate_tree``), then:
   Jacobian, RNEA with a platform acceleration and a tool wrench) and, for the parallel robot, the
   loop closure Gamma_i = |C_i - B_i|^2 - b^2 written here from the geometry (for the FK and every
   IK solution; one IK solution reproduces the actuator angles); the parallel IK reports
-  SINGULAR only at a leg singular relative to the robot's size (|(A, B)| <= 1e-3 of 2 a P);
+  SINGULAR only at a leg singular relative to its size (|(A, B)| <= 1e-3 of 2 a (a + b), its
+  bound where the platform is reachable);
 - the double C agrees with the NumPy, and the float C agrees with the NumPy to float precision;
   at well-conditioned states (both singularity measures above 1e-3, float 0.05) the C's
   parallel FK succeeds, and its parallel IK succeeds and closes the loops wherever every leg's
-  |(A, B)| is above that share of 2 a P, whatever the robot's size.
+  |(A, B)| is above that share of 2 a (a + b), whatever the robot's size.
 
 Error model and tolerances (all relative to a magnitude scale, not to the result, since results
 can cancel; lengths span 1e-3..100 m, so a result can be 1e-5 of its scale):
@@ -69,7 +70,12 @@ as a test:
   2.3e-10 m, a = b): the IK now names C before squaring it
   (``test_normal_inputs_fold_to_normal_float_constants``); behind both, the generator refuses a
   file that would fold a constant outside float's normal range, naming its keys
-  (``test_folded_constant_outside_float_range_is_refused``).
+  (``test_folded_constant_outside_float_range_is_refused``);
+- found by ``HYBRID8_EXPLORE=1``-style draws: a leg angle (-70.36022035798095 deg) that
+  ``nsimplify`` turned into an algebraic number, whose trigsimp took 12 GB
+  (``test_leg_angles_are_folded_exactly``), and cos^2 + sin^2 of a leg angle left unreduced,
+  folded into 1e-40 constants of the FK (now reduced in ``ParallelRobot.constraints``; the
+  generator's check refused that file before).
 """
 from __future__ import annotations
 
@@ -472,11 +478,11 @@ def compare_all(robot, kin, dyn, ref, lib, flib) -> None:
         phis, istatus = kin.parallel_ik(p[ok])
         leg_r2 = leg_coefficients(par, p[ok])
         # SINGULAR only at a leg singular relative to its size: |(A, B)| of every leg above
-        # 1e-3 of 2 a P must be solved (the generated threshold is TINY = 1e-12 times
-        # (2 a (a + b))^2 <= (2 a P)^2 on |(A, B)|^2, i.e. 1e-6 of it on |(A, B)|)
+        # 1e-3 of 2 a (a + b) (its bound where reachable) must be solved (the generated
+        # threshold is TINY = 1e-12 times (2 a (a + b))^2 on |(A, B)|^2, 1e-6 on |(A, B)|)
         singular = istatus == -3
         assert np.isin(istatus, (0, -3)).all(), np.unique(istatus)
-        relative = np.sqrt(leg_r2.min(-1)) / (2 * par.a * P[ok])
+        relative = np.sqrt(leg_r2.min(-1)) / (2 * par.a * (par.a + par.b))
         COUNTS["parallel IK SINGULAR"] = COUNTS.get("parallel IK SINGULAR", 0) + int(singular.sum())
         assert not (singular & (relative > 1e-3)).any(), relative[singular]
         good = istatus == 0
@@ -565,8 +571,8 @@ def _c_vs_numpy(robot, kin, dyn, lib, tol_kin, tol_dyn, min_measure, label, q, o
     record(f"{label} parallel_fk * measure / P",
            float((np.abs(out["p"] - p).max(1) * measure / P).max()), tol_kin)
     # the parallel IK at those platforms: solved wherever every leg's |(A, B)| is above
-    # min_measure of 2 a P; its solutions close the loops
-    relative = np.sqrt(leg_coefficients(par, p).min(-1)) / (2 * par.a * P)
+    # min_measure of 2 a (a + b); its solutions close the loops
+    relative = np.sqrt(leg_coefficients(par, p).min(-1)) / (2 * par.a * (par.a + par.b))
     sure = relative > min_measure
     if sure.any():
         st_, out_ik = lib.parallel_ik(p[sure])

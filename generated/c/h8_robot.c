@@ -1344,7 +1344,7 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
     const h8_real t7 = cos_phi[1] + t3;
     const h8_real t8 = -t7;
     const h8_real det_xy = -t1*t4 + t6*t8;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t9 = (H8_R(0.18))*cos_phi[0];
     const h8_real t10 = (H8_R(0.18))*cos_phi[1] - t9;
@@ -1368,7 +1368,7 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t18 + H8_R(4.0)*H8_FABS(t17)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
@@ -1456,7 +1456,7 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
         + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t48 - t53
         - t54 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -1577,7 +1577,7 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
     const h8_real t7 = cos_phi[1] + t3;
     const h8_real t8 = -t7;
     const h8_real det_xy = -t1*t4 + t6*t8;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t9 = (H8_R(0.18))*cos_phi[0];
     const h8_real t10 = (H8_R(0.18))*cos_phi[1] - t9;
@@ -1601,7 +1601,7 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t18 + H8_R(4.0)*H8_FABS(t17)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
@@ -1699,7 +1699,7 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
         - t63 + t64 + t69 + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68)
         + closure_3*(-t61 - t65 - t69 - t71));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -1790,7 +1790,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     const h8_real t7 = cos_phi[1] + t3;
     const h8_real t8 = -t7;
     const h8_real det_xy = -t1*t4 + t6*t8;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t9 = (H8_R(0.18))*cos_phi[0];
     const h8_real t10 = (H8_R(0.18))*cos_phi[1] - t9;
@@ -1814,7 +1814,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t18 + H8_R(4.0)*H8_FABS(t17)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
@@ -1902,7 +1902,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
         + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t48 - t53
         - t54 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -2916,7 +2916,7 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     const h8_real t8 = cos_phi[1] + t3;
     const h8_real t9 = -t8;
     const h8_real det_xy = -t1*t4 + t7*t9;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t10 = (H8_R(0.18))*cos_phi[0];
     const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
@@ -2943,7 +2943,7 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
@@ -3033,7 +3033,7 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
         + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t57 - t62
         - t63 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -3175,7 +3175,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     const h8_real t8 = cos_phi[1] + t3;
     const h8_real t9 = -t8;
     const h8_real det_xy = -t1*t4 + t7*t9;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t10 = (H8_R(0.18))*cos_phi[0];
     const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
@@ -3202,7 +3202,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
@@ -3292,7 +3292,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
         + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t57 - t62
         - t63 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -3449,7 +3449,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     const h8_real t8 = cos_phi[1] + t3;
     const h8_real t9 = -t8;
     const h8_real det_xy = -t1*t4 + t7*t9;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t10 = (H8_R(0.18))*cos_phi[0];
     const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
@@ -3476,7 +3476,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
@@ -3566,7 +3566,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
         + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t55 - t60
         - t61 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -3668,7 +3668,7 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t8 = cos_phi[1] + t3;
     const h8_real t9 = -t8;
     const h8_real det_xy = -t1*t4 + t7*t9;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(5.4289)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
     const h8_real t10 = (H8_R(0.18))*cos_phi[0];
     const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
@@ -3695,7 +3695,7 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.33)))) return H8_E_SINGULAR;
+    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
@@ -3785,7 +3785,7 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
         + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t57 - t62
         - t63 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < H8_R(5.4289e-10))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;

@@ -560,7 +560,7 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
     return 8;
 }
 
-/* h8_parallel_fk_g: 374 mul, 214 add, 4 div, 9 calls. */
+/* h8_parallel_fk_g: 374 mul, 214 add, 4 div, 10 calls. */
 int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode, h8_real p[3])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
@@ -598,43 +598,43 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     const h8_real t13 = t0 + t9;
     const h8_real t14 = -t13;
     const h8_real det_xy = -t10*t5 + t12*t14;
-    const h8_real t15 = geometry_a + geometry_b + geometry_h + geometry_r;
-    const h8_real t16 = (t15*t15);
-    if (!(H8_FABS(det_xy) > H8_TINY*(t16))) return H8_E_SINGULAR;
+    const h8_real t15 = geometry_a + H8_FABS(geometry_h - geometry_r);
+    if (!(H8_FABS(det_xy) > H8_TINY*((t15*t15)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t17 = geometry_r*t8;
-    const h8_real t18 = geometry_h*t8;
-    const h8_real t19 = -t17 + t18;
-    const h8_real t20 = H8_R(2.0)*geometry_h;
-    const h8_real t21 = H8_R(2.0)*geometry_r;
-    const h8_real t22 = -t20*t6 + t21*t6;
-    const h8_real t23 = t19 + t22;
-    const h8_real t24 = -t0*t20 + t0*t21;
-    const h8_real t25 = t19 + t24;
-    const h8_real x0_fk = inv_det_xy*(t12*t25 - t23*t5);
-    const h8_real t26 = sin_phi[0]*t7;
-    const h8_real t27 = H8_R(2.0)*geometry_a*sin_phi[2] - t26;
-    const h8_real t28 = sin_phi[1]*t7;
-    const h8_real t29 = t26 - t28;
-    const h8_real x1_fk = inv_det_xy*(t12*t29 + t27*t5);
-    const h8_real y0_fk = inv_det_xy*(-t10*t25 + t14*t23);
-    const h8_real y1_fk = inv_det_xy*(-t10*t29 + t13*t27);
+    const h8_real t16 = geometry_r*t8;
+    const h8_real t17 = geometry_h*t8;
+    const h8_real t18 = -t16 + t17;
+    const h8_real t19 = H8_R(2.0)*geometry_h;
+    const h8_real t20 = H8_R(2.0)*geometry_r;
+    const h8_real t21 = -t19*t6 + t20*t6;
+    const h8_real t22 = t18 + t21;
+    const h8_real t23 = -t0*t19 + t0*t20;
+    const h8_real t24 = t18 + t23;
+    const h8_real x0_fk = inv_det_xy*(t12*t24 - t22*t5);
+    const h8_real t25 = sin_phi[0]*t7;
+    const h8_real t26 = H8_R(2.0)*geometry_a*sin_phi[2] - t25;
+    const h8_real t27 = sin_phi[1]*t7;
+    const h8_real t28 = t25 - t27;
+    const h8_real x1_fk = inv_det_xy*(t12*t28 + t26*t5);
+    const h8_real y0_fk = inv_det_xy*(-t10*t24 + t14*t22);
+    const h8_real y1_fk = inv_det_xy*(-t10*t28 + t13*t26);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t26 - t8*x1_fk
+    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t25 - t8*x1_fk
         + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t30 = (geometry_a*geometry_a);
-    const h8_real t31 = (geometry_h*geometry_h);
-    const h8_real t32 = (geometry_r*geometry_r);
-    const h8_real t33 = -(geometry_b*geometry_b) - geometry_h*t21 + t30 + t31 + t32;
-    const h8_real t34 = t17 - t18 + t33;
-    const h8_real quad_c = t20*x0_fk - t21*x0_fk + t34 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
-    const h8_real t35 = quad_a*quad_c;
-    const h8_real t36 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t35 + t36;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t36 + H8_R(4.0)*H8_FABS(t35)))) return H8_E_UNREACHABLE;
+    const h8_real t29 = (geometry_a*geometry_a);
+    const h8_real t30 = (geometry_h*geometry_h);
+    const h8_real t31 = (geometry_r*geometry_r);
+    const h8_real t32 = -(geometry_b*geometry_b) - geometry_h*t20 + t29 + t30 + t31;
+    const h8_real t33 = t16 - t17 + t32;
+    const h8_real quad_c = t19*x0_fk - t20*x0_fk + t33 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
+    const h8_real t34 = quad_a*quad_c;
+    const h8_real t35 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t34 + t35;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t35 + H8_R(4.0)*H8_FABS(t34)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(t15))) return H8_E_SINGULAR;
+    const h8_real t36 = geometry_b + t15;
+    if (!(H8_FABS(quad_q) > H8_TINY*(t36))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
@@ -644,16 +644,16 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     const h8_real t37 = platform_x*geometry_r;
     const h8_real t38 = geometry_h*platform_x;
     const h8_real t39 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t8 - platform_z*t26 + t34 - H8_R(2.0)*t37 + H8_R(2.0)*t38
+    const h8_real closure_1 = -platform_x*t8 - platform_z*t25 + t33 - H8_R(2.0)*t37 + H8_R(2.0)*t38
         + t39;
     const h8_real t40 = platform_y*t3;
     const h8_real t41 = platform_y*t2;
     const h8_real t42 = platform_x*t0;
-    const h8_real t43 = t33 + t37 - t38 + t39;
-    const h8_real closure_2 = -platform_y*t1 - platform_z*t28 + t24 + t40 - t41 + t42 + t43;
+    const h8_real t43 = t32 + t37 - t38 + t39;
+    const h8_real closure_2 = -platform_y*t1 - platform_z*t27 + t23 + t40 - t41 + t42 + t43;
     const h8_real t44 = platform_x*t6;
     const h8_real t45 = sin_phi[2]*t7;
-    const h8_real closure_3 = platform_y*t11 - platform_z*t45 + t22 - t40 + t41 + t43 + t44;
+    const h8_real closure_3 = platform_y*t11 - platform_z*t45 + t21 - t40 + t41 + t43 + t44;
     const h8_real t46 = geometry_h*geometry_r;
     const h8_real t47 = geometry_a*platform_z;
     const h8_real t48 = H8_R(13.856406460551018)*geometry_h;
@@ -667,19 +667,19 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     const h8_real t56 = sin_phi[0]*t55;
     const h8_real t57 = sin_phi[1]*t55;
     const h8_real t58 = sin_phi[2]*t55;
-    const h8_real t59 = cos_phi[0]*t30;
+    const h8_real t59 = cos_phi[0]*t29;
     const h8_real t60 = sin_phi[1]*t59;
     const h8_real t61 = H8_R(6.928203230275509)*geometry_r;
     const h8_real t62 = cos_phi[1]*sin_phi[0];
-    const h8_real t63 = H8_R(6.928203230275509)*platform_x*t30;
-    const h8_real t64 = t30*t61;
+    const h8_real t63 = H8_R(6.928203230275509)*platform_x*t29;
+    const h8_real t64 = t29*t61;
     const h8_real t65 = cos_phi[1]*sin_phi[2];
     const h8_real t66 = cos_phi[2]*sin_phi[0];
     const h8_real t67 = cos_phi[2]*sin_phi[1];
     const h8_real t68 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
     const h8_real t69 = cos_phi[0]*t68;
     const h8_real t70 = H8_R(4.0)*platform_y;
-    const h8_real t71 = t30*t70;
+    const h8_real t71 = t29*t70;
     const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
@@ -691,31 +691,31 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
         + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t30
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t30
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t30
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t30
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t30 - cos_phi[0]*t47*t48
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t30
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t30
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t30
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t30
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t30
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t30
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t30
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t30
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t30 - cos_phi[2]*t62*t68 - geometry_h*t52*t54
-        - H8_R(8.0)*platform_y*t60 + H8_R(20.784609690826528)*platform_z*t31
-        + H8_R(20.784609690826528)*platform_z*t32 - H8_R(41.569219381653056)*platform_z*t46
-        - geometry_r*t51*t54 - sin_phi[2]*t59*t61 - t0*t49 - t30*t61*t65 - t31*t56 - t31*t57
-        - t31*t58 - t32*t56 - t32*t57 - t32*t58 - H8_R(13.856406460551018)*t37*t53 - t49*t6
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t29
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t29
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t29
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t29
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t29 - cos_phi[0]*t47*t48
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t29
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t29
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t29
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t29
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t29
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t29
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t29
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t29
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t29 - cos_phi[2]*t62*t68 - geometry_h*t52*t54
+        - H8_R(8.0)*platform_y*t60 + H8_R(20.784609690826528)*platform_z*t30
+        + H8_R(20.784609690826528)*platform_z*t31 - H8_R(41.569219381653056)*platform_z*t46
+        - geometry_r*t51*t54 - sin_phi[2]*t59*t61 - t0*t49 - t29*t61*t65 - t30*t56 - t30*t57
+        - t30*t58 - t31*t56 - t31*t57 - t31*t58 - H8_R(13.856406460551018)*t37*t53 - t49*t6
         - t50*t51 - t50*t52 - t60*t61 - t62*t63 - t62*t64 - t62*t71 - t63*t66 - t64*t66 - t64*t67
         - t65*t69 - t67*t69 - t67*t71;
     if (!(H8_FABS(det_newton)
         > H8_TINY*(H8_R(8.0)*(geometry_b*geometry_b*geometry_b)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t72 = t53*t70;
-    const h8_real t73 = H8_R(3.4641016151377544)*t30;
+    const h8_real t73 = H8_R(3.4641016151377544)*t29;
     const h8_real t74 = cos_phi[2]*t73;
     const h8_real t75 = H8_R(3.4641016151377544)*platform_z;
     const h8_real t76 = -t52*t70 - t6*t75;
@@ -728,7 +728,7 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t80 - geometry_r*t80
         + sin_phi[1]*t74 + t51*t77 - t51*t81 + t52*t77 - t52*t81 + t65*t73 + t76 + t79)
         + closure_2*(-sin_phi[0]*t74 - t72 - t76 - t78) + closure_3*(-t62*t73 + t72 - t78 - t79));
-    const h8_real t82 = H8_R(2.0)*t30;
+    const h8_real t82 = H8_R(2.0)*t29;
     const h8_real t83 = H8_R(2.0)*platform_z;
     const h8_real t84 = t6*t83;
     const h8_real t85 = H8_R(4.0)*platform_x;
@@ -736,12 +736,12 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     const h8_real t87 = -t0*t83 - t51*t85;
     const h8_real t88 = H8_R(4.0)*t52;
     const h8_real t89 = H8_R(4.0)*cos_phi[0];
-    const h8_real t90 = t30*t89;
+    const h8_real t90 = t29*t89;
     const h8_real t91 = H8_R(6.0)*platform_z;
-    const h8_real t92 = -geometry_h*t26 + geometry_h*t91 + geometry_r*t26 - geometry_r*t91 - t47*t89
+    const h8_real t92 = -geometry_h*t25 + geometry_h*t91 + geometry_r*t25 - geometry_r*t91 - t47*t89
         + t53*t85;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t28 - geometry_h*t45
-        - geometry_r*t28 + geometry_r*t45 + t65*t82 - t67*t82 + t84 + t86 + t87)
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t27 - geometry_h*t45
+        - geometry_r*t27 + geometry_r*t45 + t65*t82 - t67*t82 + t84 + t86 + t87)
         + closure_2*(-geometry_h*t88 + geometry_r*t88 + sin_phi[2]*t90 + t66*t82 - t84 - t86 + t92)
         + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t51
         - sin_phi[1]*t90 - t62*t82 - t87 - t92));
@@ -751,7 +751,7 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     const h8_real t96 = t0*t81;
     const h8_real t97 = t0*t93 + H8_R(3.4641016151377544)*t42;
     const h8_real t98 = H8_R(6.928203230275509)*t46;
-    const h8_real t99 = H8_R(3.4641016151377544)*t31 + H8_R(3.4641016151377544)*t32 + t6*t77
+    const h8_real t99 = H8_R(3.4641016151377544)*t30 + H8_R(3.4641016151377544)*t31 + t6*t77
         - t6*t81 - t98;
     const h8_real t100 = H8_R(3.4641016151377544)*t37;
     const h8_real t101 = geometry_a*cos_phi[0];
@@ -763,11 +763,11 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
         + closure_2*(cos_phi[0]*t74 - t100 + t101*t77 - t102 + t104 + H8_R(3.4641016151377544)*t38
         + t94 - t95 + t99) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
         + H8_R(3.4641016151377544)*geometry_a*cos_phi[1]*geometry_r
-        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t30
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t29
         + H8_R(3.4641016151377544)*geometry_h*platform_x - t100 - t102 - t104
-        + H8_R(3.4641016151377544)*t31 + H8_R(3.4641016151377544)*t32 - t96 - t97 - t98));
+        + H8_R(3.4641016151377544)*t30 + H8_R(3.4641016151377544)*t31 - t96 - t97 - t98));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*t16)) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*(t36*t36))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -896,7 +896,7 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
     return 8;
 }
 
-/* h8_parallel_jacobian_g: 535 mul, 301 add, 6 div, 9 calls. */
+/* h8_parallel_jacobian_g: 535 mul, 301 add, 6 div, 10 calls. */
 int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], int mode,
                            h8_real J[9], h8_real measures[2])
 {
@@ -935,43 +935,43 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t13 = t0 + t9;
     const h8_real t14 = -t13;
     const h8_real det_xy = -t10*t5 + t12*t14;
-    const h8_real t15 = geometry_a + geometry_b + geometry_h + geometry_r;
-    const h8_real t16 = (t15*t15);
-    if (!(H8_FABS(det_xy) > H8_TINY*(t16))) return H8_E_SINGULAR;
+    const h8_real t15 = geometry_a + H8_FABS(geometry_h - geometry_r);
+    if (!(H8_FABS(det_xy) > H8_TINY*((t15*t15)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t17 = geometry_r*t8;
-    const h8_real t18 = geometry_h*t8;
-    const h8_real t19 = -t17 + t18;
-    const h8_real t20 = H8_R(2.0)*geometry_h;
-    const h8_real t21 = H8_R(2.0)*geometry_r;
-    const h8_real t22 = -t20*t6 + t21*t6;
-    const h8_real t23 = t19 + t22;
-    const h8_real t24 = -t0*t20 + t0*t21;
-    const h8_real t25 = t19 + t24;
-    const h8_real x0_fk = inv_det_xy*(t12*t25 - t23*t5);
-    const h8_real t26 = sin_phi[0]*t7;
-    const h8_real t27 = H8_R(2.0)*geometry_a*sin_phi[2] - t26;
-    const h8_real t28 = sin_phi[1]*t7;
-    const h8_real t29 = t26 - t28;
-    const h8_real x1_fk = inv_det_xy*(t12*t29 + t27*t5);
-    const h8_real y0_fk = inv_det_xy*(-t10*t25 + t14*t23);
-    const h8_real y1_fk = inv_det_xy*(-t10*t29 + t13*t27);
+    const h8_real t16 = geometry_r*t8;
+    const h8_real t17 = geometry_h*t8;
+    const h8_real t18 = -t16 + t17;
+    const h8_real t19 = H8_R(2.0)*geometry_h;
+    const h8_real t20 = H8_R(2.0)*geometry_r;
+    const h8_real t21 = -t19*t6 + t20*t6;
+    const h8_real t22 = t18 + t21;
+    const h8_real t23 = -t0*t19 + t0*t20;
+    const h8_real t24 = t18 + t23;
+    const h8_real x0_fk = inv_det_xy*(t12*t24 - t22*t5);
+    const h8_real t25 = sin_phi[0]*t7;
+    const h8_real t26 = H8_R(2.0)*geometry_a*sin_phi[2] - t25;
+    const h8_real t27 = sin_phi[1]*t7;
+    const h8_real t28 = t25 - t27;
+    const h8_real x1_fk = inv_det_xy*(t12*t28 + t26*t5);
+    const h8_real y0_fk = inv_det_xy*(-t10*t24 + t14*t22);
+    const h8_real y1_fk = inv_det_xy*(-t10*t28 + t13*t26);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t26 - t8*x1_fk
+    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t25 - t8*x1_fk
         + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t30 = (geometry_a*geometry_a);
-    const h8_real t31 = (geometry_h*geometry_h);
-    const h8_real t32 = (geometry_r*geometry_r);
-    const h8_real t33 = -(geometry_b*geometry_b) - geometry_h*t21 + t30 + t31 + t32;
-    const h8_real t34 = t17 - t18 + t33;
-    const h8_real quad_c = t20*x0_fk - t21*x0_fk + t34 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
-    const h8_real t35 = quad_a*quad_c;
-    const h8_real t36 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t35 + t36;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t36 + H8_R(4.0)*H8_FABS(t35)))) return H8_E_UNREACHABLE;
+    const h8_real t29 = (geometry_a*geometry_a);
+    const h8_real t30 = (geometry_h*geometry_h);
+    const h8_real t31 = (geometry_r*geometry_r);
+    const h8_real t32 = -(geometry_b*geometry_b) - geometry_h*t20 + t29 + t30 + t31;
+    const h8_real t33 = t16 - t17 + t32;
+    const h8_real quad_c = t19*x0_fk - t20*x0_fk + t33 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
+    const h8_real t34 = quad_a*quad_c;
+    const h8_real t35 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t34 + t35;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t35 + H8_R(4.0)*H8_FABS(t34)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(t15))) return H8_E_SINGULAR;
+    const h8_real t36 = geometry_b + t15;
+    if (!(H8_FABS(quad_q) > H8_TINY*(t36))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
@@ -981,29 +981,29 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t37 = platform_x*geometry_r;
     const h8_real t38 = geometry_h*platform_x;
     const h8_real t39 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t8 - platform_z*t26 + t34 - H8_R(2.0)*t37 + H8_R(2.0)*t38
+    const h8_real closure_1 = -platform_x*t8 - platform_z*t25 + t33 - H8_R(2.0)*t37 + H8_R(2.0)*t38
         + t39;
     const h8_real t40 = platform_y*t3;
     const h8_real t41 = platform_y*t2;
     const h8_real t42 = platform_x*t0;
-    const h8_real t43 = t33 + t37 - t38 + t39;
-    const h8_real closure_2 = -platform_y*t1 - platform_z*t28 + t24 + t40 - t41 + t42 + t43;
+    const h8_real t43 = t32 + t37 - t38 + t39;
+    const h8_real closure_2 = -platform_y*t1 - platform_z*t27 + t23 + t40 - t41 + t42 + t43;
     const h8_real t44 = platform_x*t6;
     const h8_real t45 = sin_phi[2]*t7;
-    const h8_real closure_3 = platform_y*t11 - platform_z*t45 + t22 - t40 + t41 + t43 + t44;
+    const h8_real closure_3 = platform_y*t11 - platform_z*t45 + t21 - t40 + t41 + t43 + t44;
     const h8_real t46 = H8_R(41.569219381653056)*geometry_r;
     const h8_real t47 = geometry_h*platform_z;
     const h8_real t48 = cos_phi[1]*sin_phi[0];
     const h8_real t49 = H8_R(4.0)*platform_y;
-    const h8_real t50 = t30*t49;
+    const h8_real t50 = t29*t49;
     const h8_real t51 = cos_phi[2]*sin_phi[1];
-    const h8_real t52 = cos_phi[0]*t30;
+    const h8_real t52 = cos_phi[0]*t29;
     const h8_real t53 = sin_phi[1]*t52;
     const h8_real t54 = H8_R(12.0)*platform_y;
     const h8_real t55 = geometry_a*sin_phi[1];
     const h8_real t56 = geometry_r*t55;
     const h8_real t57 = geometry_a*sin_phi[2];
-    const h8_real t58 = H8_R(6.928203230275509)*t30;
+    const h8_real t58 = H8_R(6.928203230275509)*t29;
     const h8_real t59 = platform_x*t58;
     const h8_real t60 = cos_phi[2]*sin_phi[0];
     const h8_real t61 = H8_R(6.928203230275509)*t38;
@@ -1020,18 +1020,18 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t72 = H8_R(6.928203230275509)*geometry_r;
     const h8_real t73 = geometry_r*sin_phi[0];
     const h8_real t74 = t58*t73;
-    const h8_real t75 = t30*t72;
+    const h8_real t75 = t29*t72;
     const h8_real t76 = -H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[0]
         - H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[1]
         - H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[2]
-        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t30
-        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t30
-        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t30
-        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t30 + cos_phi[1]*t74
-        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t30
-        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t30 + cos_phi[2]*t48*t70
-        + cos_phi[2]*t74 + sin_phi[2]*t52*t72 + t31*t66 + t31*t67 + t31*t68 + t32*t66 + t32*t67
-        + t32*t68 + t51*t71 + t51*t75 + t53*t72 + t69*t71 + t69*t75;
+        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t29
+        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t29
+        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t29
+        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t29 + cos_phi[1]*t74
+        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t29
+        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t29 + cos_phi[2]*t48*t70
+        + cos_phi[2]*t74 + sin_phi[2]*t52*t72 + t30*t66 + t30*t67 + t30*t68 + t31*t66 + t31*t67
+        + t31*t68 + t51*t71 + t51*t75 + t53*t72 + t69*t71 + t69*t75;
     const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
@@ -1040,16 +1040,16 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
         + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t30
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t30
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t30
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t30
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t30
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t30
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t30
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t30 - geometry_h*t54*t57
-        - H8_R(8.0)*platform_y*t53 + H8_R(20.784609690826528)*platform_z*t31
-        + H8_R(20.784609690826528)*platform_z*t32 - t0*t63 - H8_R(13.856406460551018)*t37*t64
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t29
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t29
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t29
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t29
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t29
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t29
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t29
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t29 - geometry_h*t54*t57
+        - H8_R(8.0)*platform_y*t53 + H8_R(20.784609690826528)*platform_z*t30
+        + H8_R(20.784609690826528)*platform_z*t31 - t0*t63 - H8_R(13.856406460551018)*t37*t64
         - t46*t47 - H8_R(13.856406460551018)*t47*t62 - t48*t50 - t48*t59 - t50*t51 - t54*t56
         - t55*t61 - t57*t61 - t59*t60 - t6*t63 - t76;
     const h8_real t77 = (geometry_b*geometry_b*geometry_b);
@@ -1059,7 +1059,7 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t79 = t49*t64;
     const h8_real t80 = H8_R(3.4641016151377544)*platform_z;
     const h8_real t81 = -t49*t57 - t6*t80;
-    const h8_real t82 = H8_R(3.4641016151377544)*t30;
+    const h8_real t82 = H8_R(3.4641016151377544)*t29;
     const h8_real t83 = cos_phi[2]*t82;
     const h8_real t84 = H8_R(3.4641016151377544)*geometry_a;
     const h8_real t85 = geometry_h*sin_phi[0];
@@ -1079,8 +1079,8 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t97 = H8_R(4.0)*platform_x;
     const h8_real t98 = t57*t97;
     const h8_real t99 = -t0*t95 - t55*t97;
-    const h8_real t100 = H8_R(2.0)*t30;
-    const h8_real t101 = geometry_h*t28 - geometry_h*t45 - geometry_r*t28 + geometry_r*t45
+    const h8_real t100 = H8_R(2.0)*t29;
+    const h8_real t101 = geometry_h*t27 - geometry_h*t45 - geometry_r*t27 + geometry_r*t45
         - t100*t51 + t100*t69;
     const h8_real t102 = H8_R(6.0)*platform_z;
     const h8_real t103 = H8_R(4.0)*cos_phi[0];
@@ -1088,7 +1088,7 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t105 = t7*t73 - t7*t85;
     const h8_real t106 = geometry_h*t102 - platform_z*t104 - geometry_r*t102 + t105 + t64*t97;
     const h8_real t107 = H8_R(4.0)*t57;
-    const h8_real t108 = t103*t30;
+    const h8_real t108 = t103*t29;
     const h8_real t109 = -geometry_h*t107 + geometry_r*t107 + sin_phi[2]*t108 + t100*t60;
     const h8_real t110 = H8_R(4.0)*t55;
     const h8_real t111 = -geometry_h*t110 + geometry_r*t110 + sin_phi[1]*t108 + t100*t48;
@@ -1100,8 +1100,8 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t115 = t0*t112 + H8_R(3.4641016151377544)*t42;
     const h8_real t116 = t0*t92;
     const h8_real t117 = t0*t93;
-    const h8_real t118 = H8_R(3.4641016151377544)*t31;
-    const h8_real t119 = H8_R(3.4641016151377544)*t32;
+    const h8_real t118 = H8_R(3.4641016151377544)*t30;
+    const h8_real t119 = H8_R(3.4641016151377544)*t31;
     const h8_real t120 = geometry_h*t72;
     const h8_real t121 = t118 + t119 - t120 + t6*t92 - t6*t93;
     const h8_real t122 = cos_phi[1]*t83 + t116 - t117 + t121;
@@ -1118,13 +1118,13 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
         + closure_2*(t113 - t114 - t123 + t125 + t128 + H8_R(3.4641016151377544)*t38)
         + closure_3*(H8_R(3.4641016151377544)*geometry_h*platform_x - t115 - t123 - t125 - t129));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*t16)) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*(t36*t36))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
     const h8_real t130 = geometry_h*platform_z_refined;
     const h8_real t131 = H8_R(4.0)*platform_y_refined;
-    const h8_real t132 = t131*t30;
+    const h8_real t132 = t131*t29;
     const h8_real t133 = H8_R(12.0)*platform_y_refined;
     const h8_real t134 = platform_x_refined*sin_phi[0];
     const h8_real t135 = platform_x_refined*sin_phi[1];
@@ -1143,17 +1143,17 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
         + H8_R(6.928203230275509)*geometry_a*platform_x_refined*geometry_r*sin_phi[2]
         - H8_R(13.856406460551018)*geometry_a*platform_x_refined*t73
         + H8_R(12.0)*geometry_a*platform_y_refined*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z_refined*t30
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z_refined*t30
-        + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]*t30
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z_refined*t30
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x_refined*sin_phi[2]*t30
-        + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]*t30 - cos_phi[1]*t134*t58
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x_refined*sin_phi[1]*t30
-        + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]*t30 - cos_phi[2]*t134*t58
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z_refined*t29
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z_refined*t29
+        + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]*t29
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z_refined*t29
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x_refined*sin_phi[2]*t29
+        + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]*t29 - cos_phi[1]*t134*t58
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x_refined*sin_phi[1]*t29
+        + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]*t29 - cos_phi[2]*t134*t58
         - geometry_h*t133*t57 - H8_R(8.0)*platform_y_refined*t53
-        + H8_R(20.784609690826528)*platform_z_refined*t31
-        + H8_R(20.784609690826528)*platform_z_refined*t32 - t0*t139 - t130*t46 - t132*t48 - t132*t51
+        + H8_R(20.784609690826528)*platform_z_refined*t30
+        + H8_R(20.784609690826528)*platform_z_refined*t31 - t0*t139 - t130*t46 - t132*t48 - t132*t51
         - t133*t56 - t135*t136 - t136*t137 - t139*t6 - t76;
     if (!(H8_FABS(det_jacobian_p) > H8_TINY*(t78))) return H8_E_SINGULAR;
     const h8_real inv_det_jacobian_p = (H8_R(1.0)/(det_jacobian_p));
@@ -1169,11 +1169,11 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t147 = H8_R(3.4641016151377544)*t130 - H8_R(3.4641016151377544)*t146;
     const h8_real t148 = H8_R(1.7320508075688772)*platform_y_refined;
     const h8_real t149 = H8_R(2.0)*platform_z_refined;
-    const h8_real t150 = cos_phi[1]*t149 - sin_phi[1]*t148 - sin_phi[1]*t20 + sin_phi[1]*t21 + t135;
+    const h8_real t150 = cos_phi[1]*t149 - sin_phi[1]*t148 - sin_phi[1]*t19 + sin_phi[1]*t20 + t135;
     const h8_real t151 = geometry_a*inv_det_jacobian_p;
     const h8_real t152 = t150*t151;
     J[1] = -t152*(t141 + t145 + t147 + t87);
-    const h8_real t153 = cos_phi[2]*t149 + sin_phi[2]*t148 - sin_phi[2]*t20 + sin_phi[2]*t21 + t137;
+    const h8_real t153 = cos_phi[2]*t149 + sin_phi[2]*t148 - sin_phi[2]*t19 + sin_phi[2]*t20 + t137;
     const h8_real t154 = t151*t153;
     J[2] = -t154*(t142 - t145 + t147 + t89);
     const h8_real t155 = t149*t6;
@@ -1203,7 +1203,7 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     return 0;
 }
 
-/* h8_fk_g: 421 mul, 240 add, 4 div, 19 calls. */
+/* h8_fk_g: 421 mul, 240 add, 4 div, 20 calls. */
 int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real theta[5], int mode,
             h8_real p[3], h8_real T[16])
 {
@@ -1247,43 +1247,43 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real t13 = t0 + t9;
     const h8_real t14 = -t13;
     const h8_real det_xy = -t10*t5 + t12*t14;
-    const h8_real t15 = geometry_a + geometry_b + geometry_h + geometry_r;
-    const h8_real t16 = (t15*t15);
-    if (!(H8_FABS(det_xy) > H8_TINY*(t16))) return H8_E_SINGULAR;
+    const h8_real t15 = geometry_a + H8_FABS(geometry_h - geometry_r);
+    if (!(H8_FABS(det_xy) > H8_TINY*((t15*t15)))) return H8_E_SINGULAR;
     const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t17 = geometry_r*t8;
-    const h8_real t18 = geometry_h*t8;
-    const h8_real t19 = -t17 + t18;
-    const h8_real t20 = H8_R(2.0)*geometry_h;
-    const h8_real t21 = H8_R(2.0)*geometry_r;
-    const h8_real t22 = -t20*t6 + t21*t6;
-    const h8_real t23 = t19 + t22;
-    const h8_real t24 = -t0*t20 + t0*t21;
-    const h8_real t25 = t19 + t24;
-    const h8_real x0_fk = inv_det_xy*(t12*t25 - t23*t5);
-    const h8_real t26 = sin_phi[0]*t7;
-    const h8_real t27 = H8_R(2.0)*geometry_a*sin_phi[2] - t26;
-    const h8_real t28 = sin_phi[1]*t7;
-    const h8_real t29 = t26 - t28;
-    const h8_real x1_fk = inv_det_xy*(t12*t29 + t27*t5);
-    const h8_real y0_fk = inv_det_xy*(-t10*t25 + t14*t23);
-    const h8_real y1_fk = inv_det_xy*(-t10*t29 + t13*t27);
+    const h8_real t16 = geometry_r*t8;
+    const h8_real t17 = geometry_h*t8;
+    const h8_real t18 = -t16 + t17;
+    const h8_real t19 = H8_R(2.0)*geometry_h;
+    const h8_real t20 = H8_R(2.0)*geometry_r;
+    const h8_real t21 = -t19*t6 + t20*t6;
+    const h8_real t22 = t18 + t21;
+    const h8_real t23 = -t0*t19 + t0*t20;
+    const h8_real t24 = t18 + t23;
+    const h8_real x0_fk = inv_det_xy*(t12*t24 - t22*t5);
+    const h8_real t25 = sin_phi[0]*t7;
+    const h8_real t26 = H8_R(2.0)*geometry_a*sin_phi[2] - t25;
+    const h8_real t27 = sin_phi[1]*t7;
+    const h8_real t28 = t25 - t27;
+    const h8_real x1_fk = inv_det_xy*(t12*t28 + t26*t5);
+    const h8_real y0_fk = inv_det_xy*(-t10*t24 + t14*t22);
+    const h8_real y1_fk = inv_det_xy*(-t10*t28 + t13*t26);
     const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t26 - t8*x1_fk
+    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t25 - t8*x1_fk
         + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t30 = (geometry_a*geometry_a);
-    const h8_real t31 = (geometry_h*geometry_h);
-    const h8_real t32 = (geometry_r*geometry_r);
-    const h8_real t33 = -(geometry_b*geometry_b) - geometry_h*t21 + t30 + t31 + t32;
-    const h8_real t34 = t17 - t18 + t33;
-    const h8_real quad_c = t20*x0_fk - t21*x0_fk + t34 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
-    const h8_real t35 = quad_a*quad_c;
-    const h8_real t36 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t35 + t36;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t36 + H8_R(4.0)*H8_FABS(t35)))) return H8_E_UNREACHABLE;
+    const h8_real t29 = (geometry_a*geometry_a);
+    const h8_real t30 = (geometry_h*geometry_h);
+    const h8_real t31 = (geometry_r*geometry_r);
+    const h8_real t32 = -(geometry_b*geometry_b) - geometry_h*t20 + t29 + t30 + t31;
+    const h8_real t33 = t16 - t17 + t32;
+    const h8_real quad_c = t19*x0_fk - t20*x0_fk + t33 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
+    const h8_real t34 = quad_a*quad_c;
+    const h8_real t35 = (quad_b*quad_b);
+    const h8_real root_fk_arg = -H8_R(4.0)*t34 + t35;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(t35 + H8_R(4.0)*H8_FABS(t34)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(t15))) return H8_E_SINGULAR;
+    const h8_real t36 = geometry_b + t15;
+    if (!(H8_FABS(quad_q) > H8_TINY*(t36))) return H8_E_SINGULAR;
     const h8_real root_z1 = quad_q/quad_a;
     const h8_real root_z2 = quad_c/quad_q;
     const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
@@ -1293,16 +1293,16 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real t37 = platform_x*geometry_r;
     const h8_real t38 = geometry_h*platform_x;
     const h8_real t39 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t8 - platform_z*t26 + t34 - H8_R(2.0)*t37 + H8_R(2.0)*t38
+    const h8_real closure_1 = -platform_x*t8 - platform_z*t25 + t33 - H8_R(2.0)*t37 + H8_R(2.0)*t38
         + t39;
     const h8_real t40 = platform_y*t3;
     const h8_real t41 = platform_y*t2;
     const h8_real t42 = platform_x*t0;
-    const h8_real t43 = t33 + t37 - t38 + t39;
-    const h8_real closure_2 = -platform_y*t1 - platform_z*t28 + t24 + t40 - t41 + t42 + t43;
+    const h8_real t43 = t32 + t37 - t38 + t39;
+    const h8_real closure_2 = -platform_y*t1 - platform_z*t27 + t23 + t40 - t41 + t42 + t43;
     const h8_real t44 = platform_x*t6;
     const h8_real t45 = sin_phi[2]*t7;
-    const h8_real closure_3 = platform_y*t11 - platform_z*t45 + t22 - t40 + t41 + t43 + t44;
+    const h8_real closure_3 = platform_y*t11 - platform_z*t45 + t21 - t40 + t41 + t43 + t44;
     const h8_real t46 = geometry_h*geometry_r;
     const h8_real t47 = geometry_a*platform_z;
     const h8_real t48 = H8_R(13.856406460551018)*geometry_h;
@@ -1316,19 +1316,19 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real t56 = sin_phi[0]*t55;
     const h8_real t57 = sin_phi[1]*t55;
     const h8_real t58 = sin_phi[2]*t55;
-    const h8_real t59 = cos_phi[0]*t30;
+    const h8_real t59 = cos_phi[0]*t29;
     const h8_real t60 = sin_phi[1]*t59;
     const h8_real t61 = H8_R(6.928203230275509)*geometry_r;
     const h8_real t62 = cos_phi[1]*sin_phi[0];
-    const h8_real t63 = H8_R(6.928203230275509)*platform_x*t30;
-    const h8_real t64 = t30*t61;
+    const h8_real t63 = H8_R(6.928203230275509)*platform_x*t29;
+    const h8_real t64 = t29*t61;
     const h8_real t65 = cos_phi[1]*sin_phi[2];
     const h8_real t66 = cos_phi[2]*sin_phi[0];
     const h8_real t67 = cos_phi[2]*sin_phi[1];
     const h8_real t68 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
     const h8_real t69 = cos_phi[0]*t68;
     const h8_real t70 = H8_R(4.0)*platform_y;
-    const h8_real t71 = t30*t70;
+    const h8_real t71 = t29*t70;
     const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
@@ -1340,31 +1340,31 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
         + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t30
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t30
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t30
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t30
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t30 - cos_phi[0]*t47*t48
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t30
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t30
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t30
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t30
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t30
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t30
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t30
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t30
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t30 - cos_phi[2]*t62*t68 - geometry_h*t52*t54
-        - H8_R(8.0)*platform_y*t60 + H8_R(20.784609690826528)*platform_z*t31
-        + H8_R(20.784609690826528)*platform_z*t32 - H8_R(41.569219381653056)*platform_z*t46
-        - geometry_r*t51*t54 - sin_phi[2]*t59*t61 - t0*t49 - t30*t61*t65 - t31*t56 - t31*t57
-        - t31*t58 - t32*t56 - t32*t57 - t32*t58 - H8_R(13.856406460551018)*t37*t53 - t49*t6
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t29
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t29
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t29
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t29
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t29 - cos_phi[0]*t47*t48
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t29
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t29
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t29
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t29
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t29
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t29
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t29
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t29
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t29 - cos_phi[2]*t62*t68 - geometry_h*t52*t54
+        - H8_R(8.0)*platform_y*t60 + H8_R(20.784609690826528)*platform_z*t30
+        + H8_R(20.784609690826528)*platform_z*t31 - H8_R(41.569219381653056)*platform_z*t46
+        - geometry_r*t51*t54 - sin_phi[2]*t59*t61 - t0*t49 - t29*t61*t65 - t30*t56 - t30*t57
+        - t30*t58 - t31*t56 - t31*t57 - t31*t58 - H8_R(13.856406460551018)*t37*t53 - t49*t6
         - t50*t51 - t50*t52 - t60*t61 - t62*t63 - t62*t64 - t62*t71 - t63*t66 - t64*t66 - t64*t67
         - t65*t69 - t67*t69 - t67*t71;
     if (!(H8_FABS(det_newton)
         > H8_TINY*(H8_R(8.0)*(geometry_b*geometry_b*geometry_b)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t72 = t53*t70;
-    const h8_real t73 = H8_R(3.4641016151377544)*t30;
+    const h8_real t73 = H8_R(3.4641016151377544)*t29;
     const h8_real t74 = cos_phi[2]*t73;
     const h8_real t75 = H8_R(3.4641016151377544)*platform_z;
     const h8_real t76 = -t52*t70 - t6*t75;
@@ -1377,7 +1377,7 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t80 - geometry_r*t80
         + sin_phi[1]*t74 + t51*t77 - t51*t81 + t52*t77 - t52*t81 + t65*t73 + t76 + t79)
         + closure_2*(-sin_phi[0]*t74 - t72 - t76 - t78) + closure_3*(-t62*t73 + t72 - t78 - t79));
-    const h8_real t82 = H8_R(2.0)*t30;
+    const h8_real t82 = H8_R(2.0)*t29;
     const h8_real t83 = H8_R(2.0)*platform_z;
     const h8_real t84 = t6*t83;
     const h8_real t85 = H8_R(4.0)*platform_x;
@@ -1385,12 +1385,12 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real t87 = -t0*t83 - t51*t85;
     const h8_real t88 = H8_R(4.0)*t52;
     const h8_real t89 = H8_R(4.0)*cos_phi[0];
-    const h8_real t90 = t30*t89;
+    const h8_real t90 = t29*t89;
     const h8_real t91 = H8_R(6.0)*platform_z;
-    const h8_real t92 = -geometry_h*t26 + geometry_h*t91 + geometry_r*t26 - geometry_r*t91 - t47*t89
+    const h8_real t92 = -geometry_h*t25 + geometry_h*t91 + geometry_r*t25 - geometry_r*t91 - t47*t89
         + t53*t85;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t28 - geometry_h*t45
-        - geometry_r*t28 + geometry_r*t45 + t65*t82 - t67*t82 + t84 + t86 + t87)
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t27 - geometry_h*t45
+        - geometry_r*t27 + geometry_r*t45 + t65*t82 - t67*t82 + t84 + t86 + t87)
         + closure_2*(-geometry_h*t88 + geometry_r*t88 + sin_phi[2]*t90 + t66*t82 - t84 - t86 + t92)
         + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t51
         - sin_phi[1]*t90 - t62*t82 - t87 - t92));
@@ -1400,7 +1400,7 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real t96 = t0*t81;
     const h8_real t97 = t0*t93 + H8_R(3.4641016151377544)*t42;
     const h8_real t98 = H8_R(6.928203230275509)*t46;
-    const h8_real t99 = H8_R(3.4641016151377544)*t31 + H8_R(3.4641016151377544)*t32 + t6*t77
+    const h8_real t99 = H8_R(3.4641016151377544)*t30 + H8_R(3.4641016151377544)*t31 + t6*t77
         - t6*t81 - t98;
     const h8_real t100 = H8_R(3.4641016151377544)*t37;
     const h8_real t101 = geometry_a*cos_phi[0];
@@ -1412,11 +1412,11 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
         + closure_2*(cos_phi[0]*t74 - t100 + t101*t77 - t102 + t104 + H8_R(3.4641016151377544)*t38
         + t94 - t95 + t99) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
         + H8_R(3.4641016151377544)*geometry_a*cos_phi[1]*geometry_r
-        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t30
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t29
         + H8_R(3.4641016151377544)*geometry_h*platform_x - t100 - t102 - t104
-        + H8_R(3.4641016151377544)*t31 + H8_R(3.4641016151377544)*t32 - t96 - t97 - t98));
+        + H8_R(3.4641016151377544)*t30 + H8_R(3.4641016151377544)*t31 - t96 - t97 - t98));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*t16)) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*(t36*t36))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;

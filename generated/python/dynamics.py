@@ -569,7 +569,7 @@ def platform_motion(phi, dphi, ddphi):
             t8 = cos_phi2 + t3
             t9 = -t8
             det_xy = -t1*t4 + t7*t9
-            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t10 = (0.18)*cos_phi1
             t11 = (0.18)*cos_phi2 - t10
@@ -595,7 +595,7 @@ def platform_motion(phi, dphi, ddphi):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
@@ -679,7 +679,7 @@ def platform_motion(phi, dphi, ddphi):
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
                 + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
@@ -874,7 +874,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t8 = cos_phi2 + t3
             t9 = -t8
             det_xy = -t1*t4 + t7*t9
-            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t10 = (0.18)*cos_phi1
             t11 = (0.18)*cos_phi2 - t10
@@ -900,7 +900,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
@@ -984,7 +984,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
                 + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
@@ -1180,7 +1180,7 @@ def parallel_energy(phi, dphi):
             t8 = cos_phi2 + t3
             t9 = -t8
             det_xy = -t1*t4 + t7*t9
-            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t10 = (0.18)*cos_phi1
             t11 = (0.18)*cos_phi2 - t10
@@ -1206,7 +1206,7 @@ def parallel_energy(phi, dphi):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
@@ -1288,7 +1288,7 @@ def parallel_energy(phi, dphi):
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t55 - t60 - t61
                 + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
@@ -1422,7 +1422,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t8 = cos_phi2 + t3
             t9 = -t8
             det_xy = -t1*t4 + t7*t9
-            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t10 = (0.18)*cos_phi1
             t11 = (0.18)*cos_phi2 - t10
@@ -1448,7 +1448,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
@@ -1532,7 +1532,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
                 + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z

@@ -1519,7 +1519,7 @@ def parallel_fk(phi, mode=1):
             t7 = cos_phi2 + t3
             t8 = -t7
             det_xy = -t1*t4 + t6*t8
-            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t9 = (0.18)*cos_phi1
             t10 = (0.18)*cos_phi2 - t9
@@ -1542,7 +1542,7 @@ def parallel_fk(phi, mode=1):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
@@ -1621,7 +1621,7 @@ def parallel_fk(phi, mode=1):
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t48 - t53 - t54
                 + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
@@ -1822,7 +1822,7 @@ def parallel_jacobian(phi, mode=1):
             t7 = cos_phi2 + t3
             t8 = -t7
             det_xy = -t1*t4 + t6*t8
-            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t9 = (0.18)*cos_phi1
             t10 = (0.18)*cos_phi2 - t9
@@ -1845,7 +1845,7 @@ def parallel_jacobian(phi, mode=1):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
@@ -1935,7 +1935,7 @@ def parallel_jacobian(phi, mode=1):
                 + t69 + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68)
                 + closure_3*(-t61 - t65 - t69 - t71)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
@@ -2078,7 +2078,7 @@ def fk(phi, theta, mode=1):
             t7 = cos_phi2 + t3
             t8 = -t7
             det_xy = -t1*t4 + t6*t8
-            _fail(status, ~(np.abs(det_xy) > TINY*(5.4289)), SINGULAR)
+            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
             t9 = (0.18)*cos_phi1
             t10 = (0.18)*cos_phi2 - t9
@@ -2101,7 +2101,7 @@ def fk(phi, theta, mode=1):
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.33)), SINGULAR)
+            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
             root_z2 = quad_c/quad_q
             platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
@@ -2180,7 +2180,7 @@ def fk(phi, theta, mode=1):
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t48 - t53 - t54
                 + 0.02805922308261581)))
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-                + (newton_step_z*newton_step_z) < 5.4289e-10)), SINGULAR)
+                + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
             platform_y_refined = -newton_step_y + platform_y
             platform_z_refined = -newton_step_z + platform_z
