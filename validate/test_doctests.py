@@ -5,7 +5,7 @@ import importlib
 import pytest
 
 MODULES = ["hybrid8", "hybrid8.robot", "hybrid8.robot_schema", "hybrid8.status", "hybrid8.dh", "hybrid8.trig", "hybrid8.serial", "hybrid8.parallel",
-           "hybrid8.generator"]
+           "hybrid8.generator.tree"]
 
 
 @pytest.mark.parametrize("name", MODULES)

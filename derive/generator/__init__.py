@@ -1,186 +1,28 @@
 """The generator: programs of the derivations -> CSE -> C and NumPy printers -> templates.
 
->>> from hybrid8.robot import load_robot
->>> tree = generate_tree(load_robot())
->>> sorted(tree.files)[:3]
-['c/CMakeLists.txt', 'c/h8_robot.c', 'c/h8_robot.h']
+Modules: :mod:`~hybrid8.generator.emit` (lowering, CSE, operation counts),
+:mod:`~hybrid8.generator.printers` (C and NumPy), :mod:`~hybrid8.generator.render` (templates),
+:mod:`~hybrid8.generator.tree` (the whole tree: :func:`generate_tree`, :func:`write_tree`,
+:func:`check_tree`), :mod:`~hybrid8.generator.files` (atomic writing),
+:mod:`~hybrid8.generator.batch` (the compiled batch entry points) and
+:mod:`~hybrid8.generator.runtime` (generated NumPy in memory).
+
+The names of :mod:`~hybrid8.generator.tree` are importable from here; they are loaded on first
+use, so that importing :mod:`hybrid8.generator.files` (as the command line does for every
+output) does not import SymPy and the derivations (about a second).
 """
 from __future__ import annotations
 
-import concurrent.futures
-import multiprocessing
-import os
-import re
-import threading
-import time
-from pathlib import Path
-
-from ..dynamics import dynamics_programs
-from ..kinematics import geometry_programs, kinematics_programs
-from ..robot import Robot, RobotFileError
-from .emit import FoldedConstantError
-from .files import OutputError, write_files
-from .render import GeneratedTree, print_program, render_printed, render_tree
+import importlib
 
 __all__ = ["generate_tree", "write_tree", "check_tree", "generated_origin", "GeneratedTree",
            "OutputError"]
 
 
-#: The program groups of a robot and the derivation of each, in the order they are rendered.
-GROUPS = {"kinematics": kinematics_programs, "dynamics": dynamics_programs,
-          "geometry": geometry_programs}
-
-
-def _derive_and_print(kind: str, robot: Robot) -> tuple[str, list[dict], float, float, float]:
-    """Derive the programs of group ``kind`` and print them (CSE, C and NumPy texts): the unit
-    of work of :func:`generate_tree`, run in a worker process. Returns (kind, printed
-    functions, derivation seconds, CSE and printing seconds, CPU seconds of both)."""
-    start, cpu = time.perf_counter(), time.process_time()
-    programs = GROUPS[kind](robot)
-    derived = time.perf_counter()
-    printed = [print_program(program, robot.prefix) for program in programs]
-    return (kind, printed, derived - start, time.perf_counter() - derived,
-            time.process_time() - cpu)
-
-
-def _keys_of(kind: str, function: str) -> str:
-    """The robot-file keys folded into ``function`` of group ``kind`` (for error messages)."""
-    parallel = "[parallel] a, b, r, h, beta"
-    serial = "[serial] L1, L2, L3"
-    if kind == "geometry":
-        return "[parallel] beta"                      # the lengths are read at run time
-    if kind == "dynamics":
-        parallel += ", m_p, m_a, m_b, [robot] gravity"
-        serial += ", [serial.link] mass, com, inertia, [robot] gravity"
-    if function.startswith(("parallel_", "platform_")):
-        return parallel
-    if function.startswith("serial_"):
-        return serial
-    return f"{parallel}; {serial}, L0"
-
-
-def _refuse_constant(robot: Robot, kind: str, error: FoldedConstantError) -> RobotFileError:
-    return RobotFileError(f"robot file {robot.source}: {_keys_of(kind, error.function)}: {error} "
-                          "(a product or near-cancellation of small values: make the "
-                          "smallest of them 0 or larger)")
-
-
-def generate_tree(robot: Robot, progress=None, jobs: int | None = None) -> GeneratedTree:
-    """Derive every program of ``robot`` and render the generated tree (relative paths).
-
-    The three groups (kinematics, dynamics, runtime-geometry kinematics) are derived and
-    printed independently, in ``jobs`` worker processes (default: 2, or 1 where the machine
-    has one core or cannot fork); each worker's result depends only on the robot, so the tree
-    is the same for any ``jobs``. ``progress``: called with one line per finished stage.
-    Raises :class:`hybrid8.robot.RobotFileError` (one line naming the keys) where a folded
-    constant would lie outside float's normal range."""
-    say = progress or (lambda message: None)
-    start = time.perf_counter()
-    if jobs is None:
-        jobs = int(os.environ.get("HYBRID8_JOBS") or min(2, os.cpu_count() or 1))
-    if jobs > 1 and ("fork" not in multiprocessing.get_all_start_methods()
-                     or threading.active_count() > 1):
-        jobs = 1             # no fork without fork, nor from a process running other threads
-    order = ["dynamics", "kinematics", "geometry"]          # the longest first
-    say(f"deriving and printing {', '.join(order)}"
-        + (f" in {jobs} processes" if jobs > 1 else ""))
-    results = {}
-
-    def done(kind, printed, derive_seconds, print_seconds, cpu_seconds):
-        results[kind] = (printed, derive_seconds, print_seconds)
-        say(f"  {kind}: {len(printed)} functions, derived in {derive_seconds:.1f} s, CSE and "
-            f"printing {print_seconds:.1f} s ({cpu_seconds:.1f} s CPU)")
-
-    if jobs > 1:
-        context = multiprocessing.get_context("fork")
-        with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=context) as pool:
-            futures = {pool.submit(_derive_and_print, kind, robot): kind for kind in order}
-            for future in concurrent.futures.as_completed(futures):
-                try:
-                    done(*future.result())
-                except FoldedConstantError as error:
-                    raise _refuse_constant(robot, futures[future], error) from None
-    else:
-        for kind in order:
-            try:
-                done(*_derive_and_print(kind, robot))
-            except FoldedConstantError as error:
-                raise _refuse_constant(robot, kind, error) from None
-    printed = {kind: results[kind][0] for kind in GROUPS}
-    tree = render_printed(robot, printed)
-    tree.seconds["derive"] = sum(r[1] for r in results.values())
-    tree.seconds["cse"] = sum(r[2] for r in results.values())
-    tree.seconds["wall"] = time.perf_counter() - start
-    return tree
-
-
-#: The banner line that records the robot file a generated file came from.
-_ORIGIN = re.compile(r"robot file (\S+) \(sha256 ([0-9a-f]{16})\)")
-
-
-def generated_origin(path: Path) -> tuple[str, str] | None:
-    """(robot file, sha256 prefix) named by the banner of a file hybrid8 generated, else None."""
-    try:
-        with open(path, "rb") as stream:
-            head = stream.read(1024).decode("utf-8", "replace")
-    except OSError:
-        return None
-    if "Generated by hybrid8" not in head:
-        return None
-    match = _ORIGIN.search(head)
-    return (match.group(1), match.group(2)) if match else None
-
-
-def _existing_files(out: Path) -> list[str]:
-    if not out.is_dir():
-        return []
-    return sorted(path.relative_to(out).as_posix() for path in out.rglob("*")
-                  if (path.is_file() or path.is_symlink()) and "__pycache__" not in path.parts
-                  and not path.name.endswith(".part"))
-
-
-def write_tree(tree: GeneratedTree, out: Path, robot: Robot, force: bool = False) -> list[str]:
-    """Write the tree under ``out``, all files or none; return the relative paths that changed.
-
-    Refuses (:class:`OutputError`, naming ``--force``) to replace code generated from another
-    robot file (another file name in the banners: an edited version of the same file, whose
-    hash has changed, is regenerated in place), or a file hybrid8 did not generate. Generated files of this robot that the tree
-    no longer has (another prefix, say) are removed."""
-    out = Path(out)
-    stale = []
-    for relative in _existing_files(out):
-        origin = generated_origin(out / relative)
-        if origin is None:
-            if relative in tree.files and not force:
-                raise OutputError(f"{out / relative}: not generated by hybrid8; refusing to "
-                                  "overwrite it (use --force to replace it)")
-            continue
-        if origin[0] != robot.source and not force:
-            raise OutputError(f"{out}: holds code generated from robot file {origin[0]} "
-                              f"(sha256 {origin[1]}), not from {robot.source} (sha256 "
-                              f"{robot.sha256[:16]}); choose another --out, or use --force to "
-                              "replace it")
-        if relative not in tree.files:
-            stale.append(relative)
-    return write_files(out, tree.files, remove=tuple(stale))
-
-
-def check_tree(tree: GeneratedTree, out: Path) -> list[str]:
-    """Relative paths under ``out`` that differ from ``tree`` (missing, changed, or extra files
-    in the generated folders)."""
-    problems = []
-    for relative, text in sorted(tree.files.items()):
-        path = out / relative
-        if not path.exists():
-            problems.append(f"{relative}: missing")
-        elif path.read_text(encoding="utf-8") != text:
-            problems.append(f"{relative}: differs from what the derivations give")
-    if out.exists():
-        for path in sorted(out.rglob("*")):
-            relative = path.relative_to(out).as_posix()
-            if path.is_file() and "__pycache__" not in relative and relative not in tree.files:
-                origin = generated_origin(path)
-                problems.append(f"{relative}: not produced by the generator" + (
-                    " (a stale generated file: `hybrid8 generate` removes it)" if origin else
-                    " (not a hybrid8 file: move it out of the generated folder)"))
-    return problems
+def __getattr__(name: str):
+    if name == "OutputError":
+        from .files import OutputError
+        return OutputError
+    if name in __all__:
+        return getattr(importlib.import_module(".tree", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
