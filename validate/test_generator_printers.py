@@ -13,8 +13,9 @@ import sympy as sp
 
 from hybrid8.builder import Builder
 from hybrid8.generator.emit import lower
-from hybrid8.generator.printers import (LINE_WIDTH, CPrinter, NumPyPrinter, c_cos_sin_names,
-                                        c_lines, float_literal, numpy_lines, wrap)
+from hybrid8.generator.printers import (LINE_WIDTH, CPrinter, NumPyPrinter, ScalarPrinter,
+                                        c_cos_sin_names, c_lines, float_literal,
+                                        numpy_cos_sin_buffers, numpy_lines, scalar_lines, wrap)
 from hybrid8.generator.render import print_program
 from hybrid8.program import (STATUS, STATUS_MEANING, STATUS_TEXT, TOLERANCES, Array, CosSin,
                              Program, ProgramFailure, evaluate)
@@ -43,6 +44,16 @@ def test_numpy_printer():
     assert n.doprint(sp.atan2(y, x)) == "np.arctan2(y, x)"
     assert n.doprint(x ** 2) == "(x*x)"
     assert n.doprint(sp.Rational(1, 8)) == "0.125"
+
+
+def test_scalar_printer():
+    n = ScalarPrinter()
+    assert n.doprint(sp.atan2(y, x)) == "math.atan2(y, x)"
+    assert n.doprint(sp.sqrt(x) + sp.Abs(y)) in ("math.sqrt(x) + abs(y)", "abs(y) + math.sqrt(x)")
+    assert n.doprint(sp.Piecewise((x, y > 0), (z, True))) == "(x if (y > 0.0) else z)"
+    assert n.doprint(x ** -2) == "(1.0/(x*x))"
+    with pytest.raises(ValueError):
+        n.doprint(sp.exp(x))
 
 
 def test_float_literals_round_trip():
@@ -104,9 +115,10 @@ def _program_of_every_kind() -> Program:
     return program
 
 
-def _run_numpy(program, lowered, q):
+def _run_numpy(program, lowered, q, rows: bool = False):
     """Execute the printed NumPy statements on a batch (the generated modules' helpers
-    written out here)."""
+    written out here). ``rows``: the input as the (6, n) array ``q`` (the generated code's work
+    buffer), so that a CosSin of its consecutive elements is printed on its rows."""
     env = {"np": np, "SQRT_TOL": TOLERANCES["SQRT_TOL"].double, "TINY": TOLERANCES["TINY"].double,
            **STATUS}
     n = q.shape[0]
@@ -123,10 +135,37 @@ def _run_numpy(program, lowered, q):
 
     env.update(_fail=_fail, _normalize=_normalize, status=status, out=np.empty((n, 6)))
     env.update({f"q_{k}": q[:, k] for k in range(6)})
-    lines = numpy_lines(lowered, NumPyPrinter(), {"out": Array("out", (2, 3), flat=False)})
+    inputs = {"q": (6, False)} if rows else None
+    if rows:
+        env["q"] = np.ascontiguousarray(q.T)
+        for name, size in numpy_cos_sin_buffers(lowered, inputs):
+            env[name] = np.full((2, size, n), np.nan)
+    lines = numpy_lines(lowered, NumPyPrinter(), {"out": Array("out", (2, 3), flat=False)},
+                        inputs)
     with np.errstate(all="ignore"):
         exec(compile("\n".join(lines), "printed", "exec"), env)
-    return env["out"], status
+    return env["out"], status, lines
+
+
+def _run_scalar(lowered, row):
+    """Execute the printed scalar statements on one row: (out, 0) or (None, failed status)."""
+    class Failed(Exception):
+        pass
+
+    def _normalize_one(a, b):
+        norm = math.sqrt(a * a + b * b)
+        return (a / norm, b / norm) if norm > TOLERANCES["TINY"].double else (1.0, 0.0)
+
+    env = {"math": math, "SQRT_TOL": TOLERANCES["SQRT_TOL"].double,
+           "TINY": TOLERANCES["TINY"].double, **STATUS, "_Failed": Failed,
+           "_normalize_one": _normalize_one, "out": [0.0] * 6}
+    env.update({f"q_{k}": float(v) for k, v in enumerate(row)})
+    lines = scalar_lines(lowered, ScalarPrinter(), ["out"])
+    try:
+        exec(compile("\n".join(lines), "printed", "exec"), env)
+    except Failed as failure:
+        return None, failure.args[0]
+    return np.array(env["out"]), 0
 
 
 def test_numpy_statements_compute_what_the_program_says():
@@ -135,7 +174,7 @@ def test_numpy_statements_compute_what_the_program_says():
     rng = np.random.default_rng(11)
     q = rng.uniform(-3, 3, (300, 6))
     q[:20, 5] = 7.0                                   # BAD_ARGUMENT rows
-    out, status = _run_numpy(program, lowered, q)
+    out, status, _ = _run_numpy(program, lowered, q)
     for k in range(len(q)):
         try:
             expected = evaluate(program, q=q[k])["out"]
@@ -145,6 +184,53 @@ def test_numpy_statements_compute_what_the_program_says():
         assert status[k] == 0
         np.testing.assert_allclose(out[k], expected, rtol=1e-12, atol=1e-12)
     assert (status[:20] == STATUS["BAD_ARGUMENT"]).all()
+
+
+def test_numpy_cos_sin_of_input_rows_is_one_call_per_function():
+    """A CosSin of consecutive input elements, printed on the rows of the input's work buffer
+    (two ufunc calls into cos_sin_<name>): the same numbers, bitwise, as one call per angle."""
+    program = _program_of_every_kind()
+    lowered = lower(program)
+    q = np.random.default_rng(12).uniform(-3, 3, (200, 6))
+    out, status, lines = _run_numpy(program, lowered, q)
+    out_rows, status_rows, lines_rows = _run_numpy(program, lowered, q, rows=True)
+    assert "(cos_q1, cos_q2, cos_q3,) = np.cos(q[2:5], out=cos_sin_q[0])" in lines_rows
+    assert "(sin_q1, sin_q2, sin_q3,) = np.sin(q[2:5], out=cos_sin_q[1])" in lines_rows
+    assert not any("np.cos(q_" in line for line in lines_rows)
+    assert any("np.cos(q_2)" in line for line in lines)
+    np.testing.assert_array_equal(out_rows, out)
+    np.testing.assert_array_equal(status_rows, status)
+    # every value is deleted after its last use (executing the lines proves none is used later)
+    deleted = {n for line in lines if line.startswith("del ") for n in line[4:].split(", ")}
+    assigned = {line.split(" = ")[0] for line in lines if " = " in line and "[" not in
+                line.split(" = ")[0] and "," not in line.split(" = ")[0]}
+    assert assigned and assigned <= deleted | {"out"}, assigned - deleted
+    assert numpy_cos_sin_buffers(lowered, {"q": (6, False)}) == [("cos_sin_q", 3)]
+    assert numpy_cos_sin_buffers(lowered, {"q": (6, True)}) == []      # optional: not rows
+
+
+def test_scalar_statements_compute_what_the_numpy_statements_do():
+    """The statements for one configuration (floats, math, conditional expressions, _Failed at
+    the first failed check) give the NumPy statements' statuses and numbers, bitwise except
+    through math.atan2 (NumPy's arctan2 may differ in the last bit)."""
+    program = _program_of_every_kind()
+    lowered = lower(program)
+    rng = np.random.default_rng(13)
+    q = rng.uniform(-3, 3, (300, 6))
+    q[:20, 5] = 7.0                                   # BAD_ARGUMENT rows
+    out, status, _ = _run_numpy(program, lowered, q)
+    assert len(set(status.tolist())) >= 2
+    lines = scalar_lines(lowered, ScalarPrinter(), ["out"])
+    assert any("raise _Failed(" in line for line in lines)
+    assert not any("np." in line for line in lines)
+    for k in range(len(q)):
+        values, code = _run_scalar(lowered, q[k])
+        assert code == status[k], k
+        if code == 0:
+            np.testing.assert_array_equal(np.delete(values, 2), np.delete(out[k], 2))
+            assert abs(values[2] - out[k, 2]) <= 4e-16 * max(1.0, abs(out[k, 2]))   # atan2
+    checked = scalar_lines(lowered, ScalarPrinter(), ["out"], check_outputs=True)
+    assert checked[-1] == "if not _finite_one(out): raise _Failed(OVERFLOW)"
 
 
 def test_c_statements_of_every_kind_and_the_vector_sincos_call():
@@ -281,7 +367,7 @@ def test_numpy_of_a_composed_program_is_the_program():
         np.testing.assert_array_equal(index[k], expected["index"])
         np.testing.assert_allclose(kept[k], expected["kept"], rtol=1e-15)      # NaN = not kept
     assert seen == {"OK", "UNREACHABLE", "NOT_5DOF"}, seen
-    one = module.caller(a[0], s[0])                         # one row: the scalar path
+    one = module.caller(a[0], s[0])                 # one row (a batch of one: no scalar path)
     assert one[2].shape == (1,) and one[-1].shape == ()
     assert module.caller(a[:3])[-1].shape == (3,)            # s defaults to IK6_TOL
 

@@ -5,9 +5,10 @@ C: numbers go through ``{M}R(x)`` (a ``double`` literal, or ``float`` with ``{M}
 functions through ``{M}SIN`` etc. (``sin`` or ``sinf``), so nothing is silently computed in the
 other precision; ``{M}`` is the macro prefix (the upper-case symbol prefix, ``H8_`` by
 default). Small integer powers become products; no ``pow`` is ever printed.
-NumPy: ``np.`` functions on arrays; the same powers rule.
+NumPy: ``np.`` functions on arrays; the same powers rule. Scalar Python (the generated NumPy's
+path for one configuration per call): ``math.`` functions on floats, conditional expressions.
 
-:func:`c_lines` and :func:`numpy_lines` dispatch on the step types of :mod:`hybrid8.program`;
+:func:`c_lines`, :func:`numpy_lines` and :func:`scalar_lines` dispatch on the step types of :mod:`hybrid8.program`;
 :func:`wrap` breaks a statement longer than the line width at the operator of least
 parenthesis depth.
 """
@@ -20,7 +21,8 @@ from sympy.printing.pycode import PythonCodePrinter
 from ..program import (DTYPES, TOLERANCES, Call, Check, CosSin, Count, Let, Normalize, Output,
                        Require, Sqrt)
 
-__all__ = ["CPrinter", "NumPyPrinter", "c_lines", "numpy_lines", "numpy_overflow_lines",
+__all__ = ["CPrinter", "NumPyPrinter", "ScalarPrinter", "c_lines", "numpy_lines",
+           "numpy_overflow_lines", "numpy_cos_sin_buffers", "scalar_lines", "scalar_supported",
            "float_literal", "wrap", "c_cos_sin_names", "c_call_names", "numpy_call_names",
            "input_slice", "returns_status", "LINE_WIDTH"]
 
@@ -148,6 +150,27 @@ class NumPyPrinter(_PowerMixin, PythonCodePrinter):
         text = self._print(otherwise)
         for value, condition in reversed(pieces):
             text = f"np.where({self._print(condition)}, {self._print(value)}, {text})"
+        return text
+
+
+class ScalarPrinter(NumPyPrinter):
+    """Python printer for one configuration (floats, not arrays): ``math`` functions and
+    conditional expressions, the same expressions otherwise (so that the scalar path computes
+    what the array path computes, operation for operation)."""
+
+    language = "scalar Python"
+    sqrt_name = "math.sqrt"
+    functions = {"sin": "math.sin", "cos": "math.cos", "atan2": "math.atan2",
+                 "sqrt": "math.sqrt", "Abs": "abs", "sign": "_sign_one",
+                 "angle_plus_pi": "_plus_pi_one", "pi_minus_angle": "_pi_minus_one"}
+
+    def _print_Piecewise(self, expr):
+        *pieces, (otherwise, default) = expr.args
+        if default is not sp.true:
+            raise ValueError(f"unsupported Piecewise {expr}")
+        text = self._print(otherwise)
+        for value, condition in reversed(pieces):
+            text = f"({self._print(value)} if {self._print(condition)} else {text})"
         return text
 
 
@@ -418,13 +441,123 @@ def _numpy_call(step: Call, p) -> list[str]:
     return lines
 
 
-def numpy_lines(steps, printer: NumPyPrinter, outputs: dict) -> list[str]:
+def numpy_lines(steps, printer: NumPyPrinter, outputs: dict, inputs: dict | None = None
+                ) -> list[str]:
     """Python statements (unwrapped, unindented) for lowered ``steps``: arrays over the batch,
     ``status`` updated in place (first failure wins), outputs written into preallocated
     ``(batch..., size)`` arrays (integer ones as reals: the template converts them).
     ``outputs``: name -> :class:`hybrid8.program.Array`. An early output holds its failure
     value where the status has failed already; a Count prints nothing (NumPy returns no
-    count). The printer's renames must hold :func:`numpy_call_names` of every Call."""
+    count). The printer's renames must hold :func:`numpy_call_names` of every Call.
+    ``inputs``: name -> (size, optional) of the input arrays, each a ``(size, batch)`` array: a
+    CosSin of consecutive elements of a required input is two ufunc calls on its rows, into the
+    rows of the work buffer ``cos_sin_{name}`` ((2, n, batch), see :func:`numpy_cos_sin_buffers`).
+    Each value is deleted (``del``) after the statement that uses it last, so that its array is
+    freed and its memory reused by the next temporaries while still in cache."""
+    inputs = inputs or {}
+    p = printer._print
+    lines = []
+    last_use = {}
+    for k, step in enumerate(steps):
+        for expr in step.expressions:
+            last_use.update((symbol, k) for symbol in sp.sympify(expr).free_symbols)
+    defined = []
+    for k, step in enumerate(steps):
+        defined.extend(step.defines)
+        dead = {p(symbol) for symbol in defined if last_use.get(symbol) == k}
+        if isinstance(step, Sqrt):
+            dead.add(f"{p(step.symbol)}_arg")
+        dead = sorted(name for name in dead if name.isidentifier())     # not a Call's elements
+        _statement(step, p, outputs, inputs, lines)
+        for start in range(0, len(dead), 6):
+            lines.append("del " + ", ".join(dead[start:start + 6]))
+    return lines
+
+
+def _statement(step, p, outputs: dict, inputs: dict, lines: list[str]) -> None:
+    """Append the NumPy statements of one lowered step to ``lines`` (see :func:`numpy_lines`)."""
+    if isinstance(step, Let):
+        lines.append(f"{p(step.symbol)} = {p(step.expr)}")
+    elif isinstance(step, CosSin) and _numpy_rows(step, inputs) is not None:
+        rows = _numpy_rows(step, inputs)
+        for k, (function, names) in enumerate((("cos", step.cos), ("sin", step.sin))):
+            lines.append(f"({', '.join(p(n) for n in names)},) = np.{function}({rows}, "
+                         f"out=cos_sin_{step.name}[{k}])")
+    elif isinstance(step, CosSin):
+        for angle, c, s in zip(step.angles, step.cos, step.sin):
+            lines.append(f"{p(c)} = np.cos({p(angle)})")
+            lines.append(f"{p(s)} = np.sin({p(angle)})")
+    elif isinstance(step, Sqrt):
+        name = p(step.symbol)
+        lines.append(f"{name}_arg = {p(step.arg)}")
+        lines.append(f"_fail(status, ~({name}_arg >= -SQRT_TOL*({p(step.scale)})), "
+                     f"{step.status})")
+        lines.append(f"{name} = np.sqrt(np.maximum({name}_arg, 0.0))")
+    elif isinstance(step, Normalize):
+        scale = "" if step.scale == 1 else f", {p(step.scale)}"
+        lines.append(f"{p(step.cos)}, {p(step.sin)} = "
+                     f"_normalize({p(step.x)}, {p(step.y)}{scale})")
+    elif isinstance(step, Require):
+        lines.append(f"_fail(status, ~(np.abs({p(step.expr)}) > TINY{_times(step.scale, p)}), "
+                     f"{step.status})")
+    elif isinstance(step, Check):
+        lines.append(f"_fail(status, ~({p(step.condition)}), {step.status})")
+    elif isinstance(step, Output):
+        fill = DTYPES[outputs[step.array].dtype][1]
+        value = p(step.expr)
+        if step.when is not None:
+            value = f"np.where({p(step.when)}, {value}, {fill})"
+        if step.early:
+            value = f"np.where(status == OK, {value}, {fill})"
+        lines.append(f"{step.array}[..., {step.index}] = {value}")
+    elif isinstance(step, Call):
+        lines.extend(_numpy_call(step, p))
+    elif not isinstance(step, Count):          # a Count prints nothing
+        raise TypeError(f"unknown step {step!r}")
+
+
+def _numpy_rows(step: CosSin, inputs: dict) -> str | None:
+    """The rows of an input array that a CosSin step takes (``theta``, ``q[3:8]``), or None."""
+    source = input_slice(step.angles, inputs)
+    if source is None:
+        return None
+    array, _, first = source.partition(" + ")
+    if not first and len(step.angles) == inputs[array][0]:
+        return array
+    k0 = int(first or 0)
+    return f"{array}[{k0}:{k0 + len(step.angles)}]"
+
+
+def numpy_cos_sin_buffers(steps, inputs: dict) -> list[tuple[str, int]]:
+    """(name, n) of the work buffers ``cos_sin_{name}`` that :func:`numpy_lines` writes the
+    cosines and sines of n input elements into."""
+    return [(f"cos_sin_{step.name}", len(step.angles)) for step in steps
+            if isinstance(step, CosSin) and _numpy_rows(step, inputs) is not None]
+
+
+def numpy_overflow_lines(outputs) -> list[str]:
+    """Lines that fail OVERFLOW where an output is not finite (see ``Program.check_outputs``)."""
+    return [f"_fail(status, ~np.isfinite({name}).all(axis=-1), OVERFLOW)" for name in outputs]
+
+
+def scalar_supported(program, steps) -> bool:
+    """Whether :func:`scalar_lines` prints ``program`` (lowered ``steps``): real vector or
+    matrix inputs (no scalar), real outputs, no Call, Count, early or conditional output."""
+    arrays = list(program.inputs) + list(program.outputs)
+    return (all(not a.scalar for a in program.inputs)
+            and all(a.dtype == "real" for a in arrays)
+            and not any(isinstance(step, (Call, Count)) or getattr(step, "early", False)
+                        or getattr(step, "when", None) is not None for step in steps))
+
+
+def scalar_lines(steps, printer: ScalarPrinter, outputs: dict, check_outputs: bool = False
+                 ) -> list[str]:
+    """Python statements (unwrapped, unindented) for lowered ``steps`` on floats: one
+    configuration, as the C computes it: a failing check raises ``_Failed(status)`` (the first
+    failure wins), outputs are elements of Python lists named after the output arrays (created
+    by the caller); ``check_outputs``: ``_Failed(OVERFLOW)`` unless every output is finite.
+    ``outputs``: the output arrays' names. Only programs that :func:`scalar_supported` accepts
+    (no Call, Count, early or conditional output)."""
     p = printer._print
     lines = []
     for step in steps:
@@ -432,40 +565,27 @@ def numpy_lines(steps, printer: NumPyPrinter, outputs: dict) -> list[str]:
             lines.append(f"{p(step.symbol)} = {p(step.expr)}")
         elif isinstance(step, CosSin):
             for angle, c, s in zip(step.angles, step.cos, step.sin):
-                lines.append(f"{p(c)} = np.cos({p(angle)})")
-                lines.append(f"{p(s)} = np.sin({p(angle)})")
+                lines.append(f"{p(c)} = math.cos({p(angle)})")
+                lines.append(f"{p(s)} = math.sin({p(angle)})")
         elif isinstance(step, Sqrt):
             name = p(step.symbol)
             lines.append(f"{name}_arg = {p(step.arg)}")
-            lines.append(f"_fail(status, ~({name}_arg >= -SQRT_TOL*({p(step.scale)})), "
-                         f"{step.status})")
-            lines.append(f"{name} = np.sqrt(np.maximum({name}_arg, 0.0))")
+            lines.append(f"if not ({name}_arg >= -SQRT_TOL*({p(step.scale)})): "
+                         f"raise _Failed({step.status})")
+            lines.append(f"{name} = math.sqrt({name}_arg) if {name}_arg > 0.0 else 0.0")
         elif isinstance(step, Normalize):
             scale = "" if step.scale == 1 else f", {p(step.scale)}"
-            lines.append(f"{p(step.cos)}, {p(step.sin)} = "
-                         f"_normalize({p(step.x)}, {p(step.y)}{scale})")
+            lines.append(f"{p(step.cos)}, {p(step.sin)} = _normalize_one({p(step.x)}, "
+                         f"{p(step.y)}{scale})")
         elif isinstance(step, Require):
-            lines.append(f"_fail(status, ~(np.abs({p(step.expr)}) > TINY{_times(step.scale, p)}), "
-                         f"{step.status})")
+            lines.append(f"if not (abs({p(step.expr)}) > TINY{_times(step.scale, p)}): "
+                         f"raise _Failed({step.status})")
         elif isinstance(step, Check):
-            lines.append(f"_fail(status, ~({p(step.condition)}), {step.status})")
-        elif isinstance(step, Output):
-            fill = DTYPES[outputs[step.array].dtype][1]
-            value = p(step.expr)
-            if step.when is not None:
-                value = f"np.where({p(step.when)}, {value}, {fill})"
-            if step.early:
-                value = f"np.where(status == OK, {value}, {fill})"
-            lines.append(f"{step.array}[..., {step.index}] = {value}")
-        elif isinstance(step, Call):
-            lines.extend(_numpy_call(step, p))
-        elif isinstance(step, Count):
-            continue
+            lines.append(f"if not ({p(step.condition)}): raise _Failed({step.status})")
+        elif isinstance(step, Output) and not step.early and step.when is None:
+            lines.append(f"{step.array}[{step.index}] = {p(step.expr)}")
         else:
-            raise TypeError(f"unknown step {step!r}")
+            raise ValueError(f"no scalar printing of {step!r}")
+    if check_outputs:
+        lines.extend(f"if not _finite_one({name}): raise _Failed(OVERFLOW)" for name in outputs)
     return lines
-
-
-def numpy_overflow_lines(outputs) -> list[str]:
-    """Lines that fail OVERFLOW where an output is not finite (see ``Program.check_outputs``)."""
-    return [f"_fail(status, ~np.isfinite({name}).all(axis=-1), OVERFLOW)" for name in outputs]

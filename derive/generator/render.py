@@ -21,9 +21,10 @@ from ..program import (DTYPES, STATUS, STATUS_MEANING, TOLERANCES, Call, Check, 
                        Program, Require, Sqrt)
 from ..robot import Robot
 from .emit import check_float_range, count_operations, lower
-from .printers import (LINE_WIDTH, CPrinter, NumPyPrinter, c_call_names, c_cos_sin_names,
-                       c_lines, float_literal, input_slice, numpy_call_names, numpy_lines,
-                       numpy_overflow_lines, returns_status, wrap)
+from .printers import (LINE_WIDTH, CPrinter, NumPyPrinter, ScalarPrinter, c_call_names,
+                       c_cos_sin_names, c_lines, float_literal, input_slice, numpy_call_names,
+                       numpy_cos_sin_buffers, numpy_lines, numpy_overflow_lines,
+                       returns_status, scalar_lines, scalar_supported, wrap)
 
 __all__ = ["GeneratedTree", "render_tree", "render_printed", "print_program", "environment"]
 
@@ -55,6 +56,7 @@ class GeneratedTree:
 #: python/_functions.py.jinja): the printed lines are wrapped to fit LINE_WIDTH there.
 C_BODY_INDENT = 4
 NUMPY_BODY_INDENT = 12
+SCALAR_BODY_INDENT = 4
 
 
 def _wrap_all(lines, indent: int, python: bool = False) -> list[str]:
@@ -69,14 +71,15 @@ def _wrap_text(text: str, first: str, rest: str, width: int = LINE_WIDTH) -> str
     return "\n".join(lines)[len(first):] if lines else ""
 
 
-def _return_expr(parts: list[str]) -> str:
-    """What follows ``    return `` in the NumPy template: the values, in parentheses and
-    broken over lines (indented 8) when the line would be too long."""
+def _return_expr(parts: list[str], column: int = 11) -> str:
+    """What follows ``return `` (ending at ``column``) in the NumPy template: the values, in
+    parentheses and broken over lines (indented ``column`` - 3) when the line would be too
+    long."""
     text = ", ".join(parts)
-    if 11 + len(text) <= LINE_WIDTH:
+    if column + len(text) <= LINE_WIDTH:
         return text
-    lines = wrap(f"({text})", 11, python=True)
-    return "\n".join([lines[0]] + [" " * 8 + line.lstrip() for line in lines[1:]])
+    lines = wrap(f"({text})", column, python=True)
+    return "\n".join([lines[0]] + [" " * (column - 3) + line.lstrip() for line in lines[1:]])
 
 
 def _c_signature(name: str, params: list[str]) -> str:
@@ -260,6 +263,7 @@ def _numpy_function(program: Program, lowered) -> dict:
     early = {step.array for step in lowered if getattr(step, "early", False)}
     returns = [a.name for a in program.outputs] + (["status"] if fails else [])
     inputs = list(program.inputs)
+    sizes = {a.name: (a.size, a.optional) for a in inputs if not a.scalar}
     return {
         "name": program.name,
         "params": ([a.name for a in inputs if not a.optional and a.default is None]
@@ -281,13 +285,47 @@ def _numpy_function(program: Program, lowered) -> dict:
         "return_expr": _return_expr([_numpy_result(a) for a in program.outputs]
                                     + (["status"] if fails else [])),
         "fails": fails,
-        "unpack": wrap(f"({', '.join(a.name for a in inputs)},), batch, status = _inputs("
+        "unpack": wrap(f"({', '.join(a.name for a in inputs)},), batch = _inputs("
                        + ", ".join(f'("{a.name}", {a.name}, {tuple(a.shape)!r})' for a in inputs)
                        + ")", 4, python=True),
         "ops": _ops_text(count_operations(lowered), lowered),
-        "lines": _wrap_all(numpy_lines(lowered, printer, outputs)
+        "lines": _wrap_all(numpy_lines(lowered, printer, outputs, sizes)
                            + (numpy_overflow_lines(outputs) if program.check_outputs else []),
                            NUMPY_BODY_INDENT, python=True),
+        "cos_sin": numpy_cos_sin_buffers(lowered, sizes),
+        "input_names": [a.name for a in inputs],
+        "one": _scalar_function(program, lowered, fails),
+    }
+
+
+def _scalar_function(program: Program, lowered, fails: bool) -> dict | None:
+    """The texts of the NumPy module's path for one configuration (``_<name>_one`` on Python
+    floats, printed from the same lowered steps) and of its selection in the public function;
+    None for a program that :func:`hybrid8.generator.printers.scalar_supported` refuses (it is
+    then evaluated as a batch of one)."""
+    if not scalar_supported(program, lowered):
+        return None
+    outputs = [a.name for a in program.outputs]
+    select = ("one = _one(" + ", ".join(f"({a.name}, {a.size})" if len(a.shape) == 1 else
+                                        f"({a.name}, {a.size}, {tuple(a.shape)!r})"
+                                        for a in program.inputs) + ")"
+              + "".join(f" if _one_mode({n}) else None" for n in program.int_inputs))
+    status = ["np.array(failure.args[0], np.int8)"] if fails else []
+    failed = [f"np.full({tuple(a.shape)!r}, np.nan)" for a in program.outputs] + status
+    done = [f"np.array({a.name})" if len(a.shape) == 1 else
+            f"np.array({a.name}).reshape({tuple(a.shape)!r})" for a in program.outputs]
+    done += ["np.array(OK, np.int8)"] if fails else []
+    return {
+        "select": wrap(select, 4, python=True),
+        "args": ", ".join(["*one"] + [f"float({n})" for n in program.int_inputs]),
+        "failed": _return_expr(failed, 19),
+        "params": ", ".join([a.name for a in program.inputs] + list(program.int_inputs)),
+        "finite": [f"if not _finite_one({a.name}): raise _Failed(NONFINITE)"
+                   for a in program.inputs],
+        "lines": _wrap_all(scalar_lines(lowered, ScalarPrinter(), outputs,
+                                        program.check_outputs),
+                           SCALAR_BODY_INDENT, python=True),
+        "return": _return_expr(done),
     }
 
 

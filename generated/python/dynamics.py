@@ -3,10 +3,14 @@
 # Template: templates/python/dynamics.py.jinja.
 """Inverse dynamics of robot "paper", vectorised over leading batch dimensions.
 
-Imports only numpy. Radians, metres, seconds, newtons, SI. Gravity of the robot file is folded
-in. Functions that can fail return a ``status`` array as their last result: 0 where the result
-exists, else the negative code of the C library (outputs hold NaN there).
+Imports only numpy (and the standard library's math). Radians, metres, seconds, newtons, SI.
+Gravity of the robot file is folded in. Functions that can fail return a ``status`` array as
+their last result: 0 where the result exists, else the negative code of the C library (outputs
+hold NaN there). One configuration per call (1-D inputs) is evaluated on Python floats by the
+same program (``_<name>_one``), bitwise equal to the array path.
 """
+import math
+
 import numpy as np
 
 OK = 0
@@ -50,6 +54,8 @@ def _real_array(name, value):
 
 
 def _inputs(*pairs):
+    """The inputs as float64 arrays broadcast to one batch shape, and that shape: TypeError or
+    ValueError naming the argument that is not an array of real numbers of the right shape."""
     # (name, value, shape): a matrix input (shape (r, c)) comes as (..., r, c) or flat
     # (..., r * c), a scalar (shape ()) as a number or (...,); each becomes (..., size)
     arrays = []
@@ -66,20 +72,32 @@ def _inputs(*pairs):
     except ValueError:
         shapes = ", ".join(f"{name} {a.shape}" for (name, _, _), a in zip(pairs, arrays))
         raise ValueError(f"the batch (leading) shapes do not broadcast: {shapes}") from None
-    arrays = [np.broadcast_to(a, batch + a.shape[-1:]) for a in arrays]
-    status = np.where(np.all([np.isfinite(a).all(axis=-1) for a in arrays], axis=0), OK, NONFINITE)
-    return arrays, batch, status.astype(np.int8).reshape(batch)
+    return [np.broadcast_to(a, batch + a.shape[-1:]) for a in arrays], batch
+
+
+def _nonfinite(status, *arrays):
+    """status = NONFINITE (in place; it wins over any other status) in the rows of a chunk where
+    an input holds NaN or an infinity. arrays: (size, m) work buffers, one column per row."""
+    finite = np.isfinite(arrays[0]).all(axis=0)
+    for array in arrays[1:]:
+        finite &= np.isfinite(array).all(axis=0)
+    if not finite.all():
+        status[~finite] = NONFINITE
 
 
 def _fail(status, condition, code):
-    status[(status == OK) & np.broadcast_to(condition, status.shape)] = code
+    """status = code (in place) where condition holds and no earlier check failed."""
+    if np.asarray(condition).any():        # rare: only then the masked write
+        status[(status == OK) & np.broadcast_to(condition, status.shape)] = code
 
 
 def _normalize(x, y, scale=1.0):
     n = np.sqrt(x * x + y * y)
-    free = ~(n > TINY * scale)
-    safe = np.where(free, 1.0, n)
-    return np.where(free, 1.0, x / safe), np.where(free, 0.0, y / safe)
+    ok = n > TINY * scale
+    if ok.all():                           # the usual case: no direction is singular
+        return x / n, y / n
+    safe = np.where(ok, n, 1.0)
+    return np.where(ok, x / safe, 1.0), np.where(ok, y / safe, 0.0)
 
 
 def _sign(x):
@@ -102,13 +120,71 @@ def _mode(mode, batch, status):
 
 
 def _plus_pi(x):
-    return np.where(x > 0.0, x - np.pi, x + np.pi)
+    return x + np.where(x > 0.0, -np.pi, np.pi)        # x - pi or x + pi, the same roundings
 
 
 def _pi_minus(x):
-    return np.where(x >= 0.0, np.pi - x, -np.pi - x)
-#: rows per chunk of the batch: the temporaries of one chunk (8 bytes x _CHUNK each) stay in cache
-_CHUNK = 4096
+    return np.where(x >= 0.0, np.pi, -np.pi) - x
+
+
+# --- one configuration on Python floats (the _*_one functions) ---------------------------------
+
+class _Failed(Exception):
+    """A check of a _*_one function failed: args[0] is the status."""
+
+
+def _one(*pairs):
+    """The inputs as lists of Python floats when the call is for one configuration: each input a
+    float64 ndarray of shape (size,) (or the matrix shape given after the size), or a list or
+    tuple of size floats. Else None (the array path then checks, converts and broadcasts)."""
+    values = []
+    for value, size, *matrix in pairs:
+        kind = type(value)
+        if kind is np.ndarray:
+            if value.dtype != np.float64 or (value.shape != (size,) and (
+                    not matrix or value.shape != matrix[0])):
+                return None
+            values.append(value.reshape(size).tolist())
+        elif (kind is list or kind is tuple) and len(value) == size and all(
+                type(v) is float for v in value):
+            values.append(list(value))
+        else:
+            return None
+    return values
+
+
+def _one_mode(mode):
+    """True for the Python ints 1 and -1 (any other mode goes through the array path)."""
+    return type(mode) is int and (mode == 1 or mode == -1)
+
+
+def _finite_one(values):
+    return all(map(math.isfinite, values))
+
+
+def _normalize_one(x, y, scale=1.0):
+    n = math.sqrt(x * x + y * y)
+    if n > TINY * scale:
+        return x / n, y / n
+    return 1.0, 0.0
+
+
+def _sign_one(x):
+    return 1.0 if x >= 0.0 else -1.0
+
+
+def _plus_pi_one(x):
+    return x - math.pi if x > 0.0 else x + math.pi
+
+
+def _pi_minus_one(x):
+    return math.pi - x if x >= 0.0 else -math.pi - x
+#: rows per chunk of the batch: each temporary is 8 bytes x _CHUNK, deleted after its last use,
+#: so that the few alive at a time stay in cache (8192 rows measured 2-8 % faster than 4096)
+_CHUNK = 8192
+#: doubles added to each row of a work buffer: rows a power of two apart map to the same cache
+#: sets, which slows the transposed copies of a chunk to and from the work buffers twofold
+_PAD = 8
 
 
 def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
@@ -131,67 +207,64 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
     """
     if f_tool is None:
         f_tool = np.zeros(6)
-    (theta, dtheta, ddtheta, base_acc, f_tool,), batch, status = _inputs(("theta", theta, (5,)),
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_rnea_one).
+    one = _one((theta, 5), (dtheta, 5), (ddtheta, 5), (base_acc, 3), (f_tool, 6))
+    if one is not None:
+        try:
+            return _serial_rnea_one(*one)
+        except _Failed as failure:
+            return np.full((5,), np.nan), np.full((6,), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (theta, dtheta, ddtheta, base_acc, f_tool,), batch = _inputs(("theta", theta, (5,)),
         ("dtheta", dtheta, (5,)), ("ddtheta", ddtheta, (5,)), ("base_acc", base_acc, (3,)),
         ("f_tool", f_tool, (6,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     theta_all = theta.reshape(size, 5)
-    theta_work = np.empty((5, min(size, _CHUNK)))
+    theta_work = np.empty((5, min(size, _CHUNK) + _PAD))
     dtheta_all = dtheta.reshape(size, 5)
-    dtheta_work = np.empty((5, min(size, _CHUNK)))
+    dtheta_work = np.empty((5, min(size, _CHUNK) + _PAD))
     ddtheta_all = ddtheta.reshape(size, 5)
-    ddtheta_work = np.empty((5, min(size, _CHUNK)))
+    ddtheta_work = np.empty((5, min(size, _CHUNK) + _PAD))
     base_acc_all = base_acc.reshape(size, 3)
-    base_acc_work = np.empty((3, min(size, _CHUNK)))
+    base_acc_work = np.empty((3, min(size, _CHUNK) + _PAD))
     f_tool_all = f_tool.reshape(size, 6)
-    f_tool_work = np.empty((6, min(size, _CHUNK)))
+    f_tool_work = np.empty((6, min(size, _CHUNK) + _PAD))
     tau_all = np.empty((size, 5))
-    tau_work = np.empty((5, min(size, _CHUNK)))
+    tau_work = np.empty((5, min(size, _CHUNK) + _PAD))
     f_base_all = np.empty((size, 6))
-    f_base_work = np.empty((6, min(size, _CHUNK)))
+    f_base_work = np.empty((6, min(size, _CHUNK) + _PAD))
+    cos_sin_rn_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            theta = theta_work[:, :stop - start]
-            np.copyto(theta, theta_all[start:stop].T)
-            dtheta = dtheta_work[:, :stop - start]
-            np.copyto(dtheta, dtheta_all[start:stop].T)
-            ddtheta = ddtheta_work[:, :stop - start]
-            np.copyto(ddtheta, ddtheta_all[start:stop].T)
-            base_acc = base_acc_work[:, :stop - start]
-            np.copyto(base_acc, base_acc_all[start:stop].T)
-            f_tool = f_tool_work[:, :stop - start]
-            np.copyto(f_tool, f_tool_all[start:stop].T)
-            tau = tau_work[:, :stop - start].T
-            f_base = f_base_work[:, :stop - start].T
-        else:
-            theta = theta_all[start]
-            dtheta = dtheta_all[start]
-            ddtheta = ddtheta_all[start]
-            base_acc = base_acc_all[start]
-            f_tool = f_tool_all[start]
-            tau = tau_all[start]
-            f_base = f_base_all[start]
+        cos_sin_rn_theta = cos_sin_rn_theta_work[:, :, :stop - start]
+        theta = theta_work[:, :stop - start]
+        np.copyto(theta, theta_all[start:stop].T)
+        dtheta = dtheta_work[:, :stop - start]
+        np.copyto(dtheta, dtheta_all[start:stop].T)
+        ddtheta = ddtheta_work[:, :stop - start]
+        np.copyto(ddtheta, ddtheta_all[start:stop].T)
+        base_acc = base_acc_work[:, :stop - start]
+        np.copyto(base_acc, base_acc_all[start:stop].T)
+        f_tool = f_tool_work[:, :stop - start]
+        np.copyto(f_tool, f_tool_all[start:stop].T)
+        tau = tau_work[:, :stop - start].T
+        f_base = f_base_work[:, :stop - start].T
+        _nonfinite(status, theta, dtheta, ddtheta, base_acc, f_tool)
         theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
         ddtheta_0, ddtheta_1, ddtheta_2, ddtheta_3, ddtheta_4, = ddtheta
         base_acc_0, base_acc_1, base_acc_2, = base_acc
         f_tool_0, f_tool_1, f_tool_2, f_tool_3, f_tool_4, f_tool_5, = f_tool
         with np.errstate(all="ignore"):
-            cos_rn_theta1 = np.cos(theta_0)
-            sin_rn_theta1 = np.sin(theta_0)
-            cos_rn_theta2 = np.cos(theta_1)
-            sin_rn_theta2 = np.sin(theta_1)
-            cos_rn_theta3 = np.cos(theta_2)
-            sin_rn_theta3 = np.sin(theta_2)
-            cos_rn_theta4 = np.cos(theta_3)
-            sin_rn_theta4 = np.sin(theta_3)
-            cos_rn_theta5 = np.cos(theta_4)
-            sin_rn_theta5 = np.sin(theta_4)
+            (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4,
+                cos_rn_theta5,) = np.cos(theta, out=cos_sin_rn_theta[0])
+            (sin_rn_theta1, sin_rn_theta2, sin_rn_theta3, sin_rn_theta4,
+                sin_rn_theta5,) = np.sin(theta, out=cos_sin_rn_theta[1])
             rn_dv0_z = base_acc_2 + 9.81
             rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
             rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
@@ -201,24 +274,31 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             rn_N1_z = (0.0036)*ddtheta_0
             rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
             rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
+            del rn_dv0_z, rn_dv1_x
             t0 = dtheta_0*sin_rn_theta2
             rn_w2_x = t0
             t1 = cos_rn_theta2*dtheta_0
             rn_w2_y = t1
             rn_dw2_x = ddtheta_0*sin_rn_theta2 + dtheta_1*t1
+            del t1
             rn_dw2_y = cos_rn_theta2*ddtheta_0 - dtheta_1*t0
+            del t0
             t2 = (dtheta_1*dtheta_1)
             t3 = (rn_w2_y*rn_w2_y)
             rn_dvc2_x = rn_dv2_x - 0.155*t2 - 0.155*t3
             rn_dvc2_y = (0.155)*ddtheta_1 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
             rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
             rn_F2_x = (1.6)*rn_dvc2_x
+            del rn_dvc2_x
             rn_F2_y = (1.6)*rn_dvc2_y
+            del rn_dvc2_y
             rn_F2_z = (1.6)*rn_dvc2_z
+            del rn_dvc2_z
             rn_N2_x = (0.001)*rn_dw2_x
             t4 = (0.0125)*rn_w2_x
             rn_N2_y = -dtheta_1*t4 + (0.0135)*rn_dw2_y
             rn_N2_z = (0.0135)*ddtheta_1 + rn_w2_y*t4
+            del t4
             t5 = (0.31)*sin_rn_theta3
             t6 = rn_w2_y*sin_rn_theta3
             t7 = (0.31)*cos_rn_theta3
@@ -227,14 +307,20 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             t8 = cos_rn_theta3*rn_w2_x
             rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddtheta_1*t7 - rn_dv2_x*sin_rn_theta3
                 + (0.31)*rn_w2_y*t8 + t2*t5 + t3*t5)
+            del rn_dv2_x, rn_dv2_y, t2, t3, t5, t7
             rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            del rn_dv1_y
             rn_w3_x = t6 + t8
             t9 = cos_rn_theta3*rn_w2_y
+            del rn_w2_y
             t10 = rn_w2_x*sin_rn_theta3
+            del rn_w2_x
             rn_w3_y = -t10 + t9
             rn_w3_z = dtheta_1 + dtheta_2
             rn_dw3_x = cos_rn_theta3*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3
+            del t10, t9
             rn_dw3_y = cos_rn_theta3*rn_dw2_y - dtheta_2*t6 - dtheta_2*t8 - rn_dw2_x*sin_rn_theta3
+            del rn_dw2_x, rn_dw2_y, t6, t8
             rn_dw3_z = ddtheta_1 + ddtheta_2
             t11 = (0.185)*rn_w3_y
             rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t11
@@ -242,13 +328,18 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             t13 = (rn_w3_z*rn_w3_z)
             rn_dvc3_y = rn_dv3_y + (0.185)*t12 + (0.185)*t13
             rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t11
+            del t11
             rn_F3_x = (1.4)*rn_dvc3_x
+            del rn_dvc3_x
             rn_F3_y = (1.4)*rn_dvc3_y
+            del rn_dvc3_y
             rn_F3_z = (1.4)*rn_dvc3_z
+            del rn_dvc3_z
             t14 = (0.0156)*rn_w3_y
             rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t14
             rn_N3_y = (0.0009)*rn_dw3_y
             rn_N3_z = (0.0165)*rn_dw3_z - rn_w3_x*t14
+            del t14
             t15 = rn_dw3_x*sin_rn_theta4
             t16 = cos_rn_theta4*rn_w3_x
             t17 = (0.37)*rn_w3_y
@@ -256,106 +347,172 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z
                 + rn_dv3_z*sin_rn_theta4 - 0.37*t15 - t16*t17 - t17*t18)
             t19 = cos_rn_theta4*rn_dw3_x
+            del rn_dw3_x
             t20 = rn_dw3_z*sin_rn_theta4
             t21 = cos_rn_theta4*rn_w3_z
+            del rn_w3_z
             rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
                 + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t17*t21 - 0.37*t19 - 0.37*t20)
+            del rn_dv3_x, rn_dv3_z, t17
             rn_dv4_z = -rn_dv3_y - 0.37*t12 - 0.37*t13
+            del rn_dv3_y, t12, t13
             rn_w4_x = t16 + t18
             t22 = rn_w3_x*sin_rn_theta4
+            del rn_w3_x
             rn_w4_y = t21 - t22
             rn_w4_z = dtheta_3 - rn_w3_y
+            del rn_w3_y
             rn_dw4_x = dtheta_3*t21 - dtheta_3*t22 + t19 + t20
+            del t19, t20, t21, t22
             rn_dw4_y = cos_rn_theta4*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18 - t15
+            del rn_dw3_z, t15, t16, t18
             rn_dw4_z = ddtheta_3 - rn_dw3_y
+            del rn_dw3_y
             t23 = (0.02)*rn_w4_z
             rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t23
             rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t23
+            del t23
             rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
             rn_F4_x = (0.8)*rn_dvc4_x
+            del rn_dvc4_x
             rn_F4_y = (0.8)*rn_dvc4_y
+            del rn_dvc4_y
             rn_F4_z = (0.8)*rn_dvc4_z
+            del rn_dvc4_z
             t24 = (0.0003)*rn_w4_z
             rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t24
             rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t24
+            del t24
             rn_N4_z = (0.0006)*rn_dw4_z
             rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
             rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
+            del rn_dv4_x, rn_dv4_z
             t25 = cos_rn_theta5*rn_w4_x
             t26 = rn_w4_z*sin_rn_theta5
             rn_w5_x = t25 + t26
             t27 = cos_rn_theta5*rn_w4_z
+            del rn_w4_z
             t28 = rn_w4_x*sin_rn_theta5
+            del rn_w4_x
             rn_w5_y = t27 - t28
             rn_w5_z = dtheta_4 - rn_w4_y
+            del rn_w4_y
             rn_dw5_x = cos_rn_theta5*rn_dw4_x + dtheta_4*t27 - dtheta_4*t28 + rn_dw4_z*sin_rn_theta5
+            del t27, t28
             rn_dw5_y = cos_rn_theta5*rn_dw4_z - dtheta_4*t25 - dtheta_4*t26 - rn_dw4_x*sin_rn_theta5
+            del rn_dw4_x, rn_dw4_z, t25, t26
             rn_dw5_z = ddtheta_4 - rn_dw4_y
+            del rn_dw4_y
             rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+            del rn_dv5_x
             rn_dvc5_y = rn_dv5_y + (0.07)*rn_dw5_z + (0.07)*rn_w5_x*rn_w5_y
+            del rn_dv5_y
             rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+            del rn_dv4_y
             rn_F5_x = (0.6)*rn_dvc5_x
+            del rn_dvc5_x
             rn_F5_y = (0.6)*rn_dvc5_y
+            del rn_dvc5_y
             rn_F5_z = (0.6)*rn_dvc5_z
+            del rn_dvc5_z
             rn_N5_x = (0.0002)*rn_dw5_x
+            del rn_dw5_x
             t29 = (0.0009)*rn_w5_x
+            del rn_w5_x
             rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t29
+            del rn_dw5_y, rn_w5_z
             rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t29
+            del rn_dw5_z, rn_w5_y, t29
             rn_f5_x = -f_tool_0 + rn_F5_x
+            del rn_F5_x
             rn_f5_y = -f_tool_1 + rn_F5_y
             rn_f5_z = -f_tool_2 + rn_F5_z
             rn_n5_x = -f_tool_3 + rn_N5_x
+            del rn_N5_x
             rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+            del rn_F5_z, rn_N5_y
             rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+            del rn_F5_y, rn_N5_z
             rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
             rn_f4_y = rn_F4_y - rn_f5_z
+            del rn_f5_z
             rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
+            del rn_F4_z, rn_f5_x, rn_f5_y
             rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+            del rn_F4_y, rn_N4_x
             rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            del rn_F4_x, rn_N4_y
             rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
+            del cos_rn_theta5, rn_N4_z, rn_n5_x, rn_n5_y, sin_rn_theta5
             t30 = cos_rn_theta4*rn_f4_x
             t31 = rn_f4_y*sin_rn_theta4
             rn_f3_x = rn_F3_x + t30 - t31
             rn_f3_y = rn_F3_y - rn_f4_z
+            del rn_F3_y, rn_f4_z
             t32 = cos_rn_theta4*rn_f4_y
+            del rn_f4_y
             t33 = rn_f4_x*sin_rn_theta4
+            del rn_f4_x
             rn_f3_z = rn_F3_z + t32 + t33
             rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4
                 - 0.37*t32 - 0.37*t33)
+            del rn_F3_z, rn_N3_x, t32, t33
             rn_n3_y = rn_N3_y - rn_n4_z
+            del rn_N3_y
             rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
                 + (0.37)*t30 - 0.37*t31)
+            del cos_rn_theta4, rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, sin_rn_theta4
+            del t30, t31
             rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+            del rn_F2_x
             t34 = cos_rn_theta3*rn_f3_y
+            del rn_f3_y
             t35 = rn_f3_x*sin_rn_theta3
+            del rn_f3_x
             rn_f2_y = rn_F2_y + t34 + t35
             rn_f2_z = rn_F2_z + rn_f3_z
             rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+            del rn_N2_x
             rn_n2_y = (cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
                 + rn_n3_x*sin_rn_theta3)
+            del cos_rn_theta3, rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
+            del sin_rn_theta3
             rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t34 + (0.31)*t35
+            del rn_F2_y, rn_N2_z, t34, t35
             rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
             rn_f1_y = rn_F1_y - rn_f2_z
+            del rn_f2_z
             rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+            del rn_F1_z, rn_f2_x, rn_f2_y
             rn_n1_x = cos_rn_theta2*rn_n2_x + (0.025)*rn_F1_y - rn_n2_y*sin_rn_theta2
+            del rn_F1_y
             rn_n1_y = -0.025*rn_F1_x - rn_n2_z
+            del rn_F1_x
             rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
+            del cos_rn_theta2, rn_N1_z, rn_n2_x, rn_n2_y, sin_rn_theta2
             tau[..., 0] = rn_n1_z
             tau[..., 1] = rn_n2_z
+            del rn_n2_z
             tau[..., 2] = rn_n3_z
+            del rn_n3_z
             tau[..., 3] = rn_n4_z
+            del rn_n4_z
             tau[..., 4] = rn_n5_z
+            del rn_n5_z
             f_base[..., 0] = -cos_rn_theta1*rn_f1_x + rn_f1_y*sin_rn_theta1
             f_base[..., 1] = -cos_rn_theta1*rn_f1_y - rn_f1_x*sin_rn_theta1
+            del rn_f1_x, rn_f1_y
             f_base[..., 2] = -rn_f1_z
+            del rn_f1_z
             f_base[..., 3] = -cos_rn_theta1*rn_n1_x + rn_n1_y*sin_rn_theta1
             f_base[..., 4] = -cos_rn_theta1*rn_n1_y - rn_n1_x*sin_rn_theta1
+            del cos_rn_theta1, rn_n1_x, rn_n1_y, sin_rn_theta1
             f_base[..., 5] = -rn_n1_z
+            del rn_n1_z
             _fail(status, ~np.isfinite(tau).all(axis=-1), OVERFLOW)
             _fail(status, ~np.isfinite(f_base).all(axis=-1), OVERFLOW)
-        if stop - start > 1:
-            tau_all[start:stop] = tau
-            f_base_all[start:stop] = f_base
+        tau_all[start:stop] = tau
+        f_base_all[start:stop] = f_base
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         tau_all[failed] = np.nan
@@ -364,6 +521,195 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
     f_base = f_base_all
     status = status_all.reshape(batch)
     return tau.reshape(batch + (5,)), f_base.reshape(batch + (6,)), status
+
+
+def _serial_rnea_one(theta, dtheta, ddtheta, base_acc, f_tool):
+    """serial_rnea of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+    dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
+    ddtheta_0, ddtheta_1, ddtheta_2, ddtheta_3, ddtheta_4, = ddtheta
+    base_acc_0, base_acc_1, base_acc_2, = base_acc
+    f_tool_0, f_tool_1, f_tool_2, f_tool_3, f_tool_4, f_tool_5, = f_tool
+    if not _finite_one(theta): raise _Failed(NONFINITE)
+    if not _finite_one(dtheta): raise _Failed(NONFINITE)
+    if not _finite_one(ddtheta): raise _Failed(NONFINITE)
+    if not _finite_one(base_acc): raise _Failed(NONFINITE)
+    if not _finite_one(f_tool): raise _Failed(NONFINITE)
+    tau = [0.0] * 5
+    f_base = [0.0] * 6
+    cos_rn_theta1 = math.cos(theta_0)
+    sin_rn_theta1 = math.sin(theta_0)
+    cos_rn_theta2 = math.cos(theta_1)
+    sin_rn_theta2 = math.sin(theta_1)
+    cos_rn_theta3 = math.cos(theta_2)
+    sin_rn_theta3 = math.sin(theta_2)
+    cos_rn_theta4 = math.cos(theta_3)
+    sin_rn_theta4 = math.sin(theta_3)
+    cos_rn_theta5 = math.cos(theta_4)
+    sin_rn_theta5 = math.sin(theta_4)
+    rn_dv0_z = base_acc_2 + 9.81
+    rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
+    rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
+    rn_F1_x = 2.0*rn_dv1_x
+    rn_F1_y = 2.0*rn_dv1_y
+    rn_F1_z = 2.0*rn_dv0_z
+    rn_N1_z = (0.0036)*ddtheta_0
+    rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
+    rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
+    t0 = dtheta_0*sin_rn_theta2
+    rn_w2_x = t0
+    t1 = cos_rn_theta2*dtheta_0
+    rn_w2_y = t1
+    rn_dw2_x = ddtheta_0*sin_rn_theta2 + dtheta_1*t1
+    rn_dw2_y = cos_rn_theta2*ddtheta_0 - dtheta_1*t0
+    t2 = (dtheta_1*dtheta_1)
+    t3 = (rn_w2_y*rn_w2_y)
+    rn_dvc2_x = rn_dv2_x - 0.155*t2 - 0.155*t3
+    rn_dvc2_y = (0.155)*ddtheta_1 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+    rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+    rn_F2_x = (1.6)*rn_dvc2_x
+    rn_F2_y = (1.6)*rn_dvc2_y
+    rn_F2_z = (1.6)*rn_dvc2_z
+    rn_N2_x = (0.001)*rn_dw2_x
+    t4 = (0.0125)*rn_w2_x
+    rn_N2_y = -dtheta_1*t4 + (0.0135)*rn_dw2_y
+    rn_N2_z = (0.0135)*ddtheta_1 + rn_w2_y*t4
+    t5 = (0.31)*sin_rn_theta3
+    t6 = rn_w2_y*sin_rn_theta3
+    t7 = (0.31)*cos_rn_theta3
+    rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddtheta_1*t5 + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t6
+        - t2*t7 - t3*t7)
+    t8 = cos_rn_theta3*rn_w2_x
+    rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddtheta_1*t7 - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t8
+        + t2*t5 + t3*t5)
+    rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+    rn_w3_x = t6 + t8
+    t9 = cos_rn_theta3*rn_w2_y
+    t10 = rn_w2_x*sin_rn_theta3
+    rn_w3_y = -t10 + t9
+    rn_w3_z = dtheta_1 + dtheta_2
+    rn_dw3_x = cos_rn_theta3*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3
+    rn_dw3_y = cos_rn_theta3*rn_dw2_y - dtheta_2*t6 - dtheta_2*t8 - rn_dw2_x*sin_rn_theta3
+    rn_dw3_z = ddtheta_1 + ddtheta_2
+    t11 = (0.185)*rn_w3_y
+    rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t11
+    t12 = (rn_w3_x*rn_w3_x)
+    t13 = (rn_w3_z*rn_w3_z)
+    rn_dvc3_y = rn_dv3_y + (0.185)*t12 + (0.185)*t13
+    rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t11
+    rn_F3_x = (1.4)*rn_dvc3_x
+    rn_F3_y = (1.4)*rn_dvc3_y
+    rn_F3_z = (1.4)*rn_dvc3_z
+    t14 = (0.0156)*rn_w3_y
+    rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t14
+    rn_N3_y = (0.0009)*rn_dw3_y
+    rn_N3_z = (0.0165)*rn_dw3_z - rn_w3_x*t14
+    t15 = rn_dw3_x*sin_rn_theta4
+    t16 = cos_rn_theta4*rn_w3_x
+    t17 = (0.37)*rn_w3_y
+    t18 = rn_w3_z*sin_rn_theta4
+    rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4
+        - 0.37*t15 - t16*t17 - t17*t18)
+    t19 = cos_rn_theta4*rn_dw3_x
+    t20 = rn_dw3_z*sin_rn_theta4
+    t21 = cos_rn_theta4*rn_w3_z
+    rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
+        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t17*t21 - 0.37*t19 - 0.37*t20)
+    rn_dv4_z = -rn_dv3_y - 0.37*t12 - 0.37*t13
+    rn_w4_x = t16 + t18
+    t22 = rn_w3_x*sin_rn_theta4
+    rn_w4_y = t21 - t22
+    rn_w4_z = dtheta_3 - rn_w3_y
+    rn_dw4_x = dtheta_3*t21 - dtheta_3*t22 + t19 + t20
+    rn_dw4_y = cos_rn_theta4*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18 - t15
+    rn_dw4_z = ddtheta_3 - rn_dw3_y
+    t23 = (0.02)*rn_w4_z
+    rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t23
+    rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t23
+    rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+    rn_F4_x = (0.8)*rn_dvc4_x
+    rn_F4_y = (0.8)*rn_dvc4_y
+    rn_F4_z = (0.8)*rn_dvc4_z
+    t24 = (0.0003)*rn_w4_z
+    rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t24
+    rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t24
+    rn_N4_z = (0.0006)*rn_dw4_z
+    rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
+    rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
+    t25 = cos_rn_theta5*rn_w4_x
+    t26 = rn_w4_z*sin_rn_theta5
+    rn_w5_x = t25 + t26
+    t27 = cos_rn_theta5*rn_w4_z
+    t28 = rn_w4_x*sin_rn_theta5
+    rn_w5_y = t27 - t28
+    rn_w5_z = dtheta_4 - rn_w4_y
+    rn_dw5_x = cos_rn_theta5*rn_dw4_x + dtheta_4*t27 - dtheta_4*t28 + rn_dw4_z*sin_rn_theta5
+    rn_dw5_y = cos_rn_theta5*rn_dw4_z - dtheta_4*t25 - dtheta_4*t26 - rn_dw4_x*sin_rn_theta5
+    rn_dw5_z = ddtheta_4 - rn_dw4_y
+    rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+    rn_dvc5_y = rn_dv5_y + (0.07)*rn_dw5_z + (0.07)*rn_w5_x*rn_w5_y
+    rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+    rn_F5_x = (0.6)*rn_dvc5_x
+    rn_F5_y = (0.6)*rn_dvc5_y
+    rn_F5_z = (0.6)*rn_dvc5_z
+    rn_N5_x = (0.0002)*rn_dw5_x
+    t29 = (0.0009)*rn_w5_x
+    rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t29
+    rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t29
+    rn_f5_x = -f_tool_0 + rn_F5_x
+    rn_f5_y = -f_tool_1 + rn_F5_y
+    rn_f5_z = -f_tool_2 + rn_F5_z
+    rn_n5_x = -f_tool_3 + rn_N5_x
+    rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+    rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+    rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
+    rn_f4_y = rn_F4_y - rn_f5_z
+    rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
+    rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+    rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+    rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
+    t30 = cos_rn_theta4*rn_f4_x
+    t31 = rn_f4_y*sin_rn_theta4
+    rn_f3_x = rn_F3_x + t30 - t31
+    rn_f3_y = rn_F3_y - rn_f4_z
+    t32 = cos_rn_theta4*rn_f4_y
+    t33 = rn_f4_x*sin_rn_theta4
+    rn_f3_z = rn_F3_z + t32 + t33
+    rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t32
+        - 0.37*t33)
+    rn_n3_y = rn_N3_y - rn_n4_z
+    rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
+        + (0.37)*t30 - 0.37*t31)
+    rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+    t34 = cos_rn_theta3*rn_f3_y
+    t35 = rn_f3_x*sin_rn_theta3
+    rn_f2_y = rn_F2_y + t34 + t35
+    rn_f2_z = rn_F2_z + rn_f3_z
+    rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+    rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
+    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t34 + (0.31)*t35
+    rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+    rn_f1_y = rn_F1_y - rn_f2_z
+    rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+    rn_n1_x = cos_rn_theta2*rn_n2_x + (0.025)*rn_F1_y - rn_n2_y*sin_rn_theta2
+    rn_n1_y = -0.025*rn_F1_x - rn_n2_z
+    rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
+    tau[0] = rn_n1_z
+    tau[1] = rn_n2_z
+    tau[2] = rn_n3_z
+    tau[3] = rn_n4_z
+    tau[4] = rn_n5_z
+    f_base[0] = -cos_rn_theta1*rn_f1_x + rn_f1_y*sin_rn_theta1
+    f_base[1] = -cos_rn_theta1*rn_f1_y - rn_f1_x*sin_rn_theta1
+    f_base[2] = -rn_f1_z
+    f_base[3] = -cos_rn_theta1*rn_n1_x + rn_n1_y*sin_rn_theta1
+    f_base[4] = -cos_rn_theta1*rn_n1_y - rn_n1_x*sin_rn_theta1
+    f_base[5] = -rn_n1_z
+    if not _finite_one(tau): raise _Failed(OVERFLOW)
+    if not _finite_one(f_base): raise _Failed(OVERFLOW)
+    return np.array(tau), np.array(f_base), np.array(OK, np.int8)
 
 
 
@@ -380,58 +726,58 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 116 mul, 70 add, 0 div, 10 calls.
     """
-    (theta, dtheta, base_pos, base_vel,), batch, status = _inputs(("theta", theta, (5,)),
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_energy_one).
+    one = _one((theta, 5), (dtheta, 5), (base_pos, 3), (base_vel, 3))
+    if one is not None:
+        try:
+            return _serial_energy_one(*one)
+        except _Failed as failure:
+            return np.full((2,), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (theta, dtheta, base_pos, base_vel,), batch = _inputs(("theta", theta, (5,)),
         ("dtheta", dtheta, (5,)), ("base_pos", base_pos, (3,)), ("base_vel", base_vel, (3,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     theta_all = theta.reshape(size, 5)
-    theta_work = np.empty((5, min(size, _CHUNK)))
+    theta_work = np.empty((5, min(size, _CHUNK) + _PAD))
     dtheta_all = dtheta.reshape(size, 5)
-    dtheta_work = np.empty((5, min(size, _CHUNK)))
+    dtheta_work = np.empty((5, min(size, _CHUNK) + _PAD))
     base_pos_all = base_pos.reshape(size, 3)
-    base_pos_work = np.empty((3, min(size, _CHUNK)))
+    base_pos_work = np.empty((3, min(size, _CHUNK) + _PAD))
     base_vel_all = base_vel.reshape(size, 3)
-    base_vel_work = np.empty((3, min(size, _CHUNK)))
+    base_vel_work = np.empty((3, min(size, _CHUNK) + _PAD))
     energy_all = np.empty((size, 2))
-    energy_work = np.empty((2, min(size, _CHUNK)))
+    energy_work = np.empty((2, min(size, _CHUNK) + _PAD))
+    cos_sin_en_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            theta = theta_work[:, :stop - start]
-            np.copyto(theta, theta_all[start:stop].T)
-            dtheta = dtheta_work[:, :stop - start]
-            np.copyto(dtheta, dtheta_all[start:stop].T)
-            base_pos = base_pos_work[:, :stop - start]
-            np.copyto(base_pos, base_pos_all[start:stop].T)
-            base_vel = base_vel_work[:, :stop - start]
-            np.copyto(base_vel, base_vel_all[start:stop].T)
-            energy = energy_work[:, :stop - start].T
-        else:
-            theta = theta_all[start]
-            dtheta = dtheta_all[start]
-            base_pos = base_pos_all[start]
-            base_vel = base_vel_all[start]
-            energy = energy_all[start]
+        cos_sin_en_theta = cos_sin_en_theta_work[:, :, :stop - start]
+        theta = theta_work[:, :stop - start]
+        np.copyto(theta, theta_all[start:stop].T)
+        dtheta = dtheta_work[:, :stop - start]
+        np.copyto(dtheta, dtheta_all[start:stop].T)
+        base_pos = base_pos_work[:, :stop - start]
+        np.copyto(base_pos, base_pos_all[start:stop].T)
+        base_vel = base_vel_work[:, :stop - start]
+        np.copyto(base_vel, base_vel_all[start:stop].T)
+        energy = energy_work[:, :stop - start].T
+        _nonfinite(status, theta, dtheta, base_pos, base_vel)
         theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
         base_pos_0, base_pos_1, base_pos_2, = base_pos
         base_vel_0, base_vel_1, base_vel_2, = base_vel
         with np.errstate(all="ignore"):
-            cos_en_theta1 = np.cos(theta_0)
-            sin_en_theta1 = np.sin(theta_0)
-            cos_en_theta2 = np.cos(theta_1)
-            sin_en_theta2 = np.sin(theta_1)
-            cos_en_theta3 = np.cos(theta_2)
-            sin_en_theta3 = np.sin(theta_2)
-            cos_en_theta4 = np.cos(theta_3)
-            sin_en_theta4 = np.sin(theta_3)
-            cos_en_theta5 = np.cos(theta_4)
-            sin_en_theta5 = np.sin(theta_4)
+            (cos_en_theta1, cos_en_theta2, cos_en_theta3, cos_en_theta4,
+                cos_en_theta5,) = np.cos(theta, out=cos_sin_en_theta[0])
+            (sin_en_theta1, sin_en_theta2, sin_en_theta3, sin_en_theta4,
+                sin_en_theta5,) = np.sin(theta, out=cos_sin_en_theta[1])
             en_v1_x = base_vel_0*cos_en_theta1 + base_vel_1*sin_en_theta1
             en_v1_y = -base_vel_0*sin_en_theta1 + base_vel_1*cos_en_theta1
+            del cos_en_theta1, sin_en_theta1
             en_v2_x = base_vel_2*sin_en_theta2 + cos_en_theta2*en_v1_x
             en_v2_y = base_vel_2*cos_en_theta2 - en_v1_x*sin_en_theta2
             en_w2_x = dtheta_0*sin_en_theta2
@@ -441,6 +787,7 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
             t0 = (0.31)*dtheta_1
             en_v3_x = cos_en_theta3*en_v2_x + en_v2_y*sin_en_theta3 + sin_en_theta3*t0
             en_v3_y = cos_en_theta3*en_v2_y + cos_en_theta3*t0 - en_v2_x*sin_en_theta3
+            del en_v2_y, t0
             en_v3_z = -en_v1_y - 0.31*en_w2_y
             en_w3_x = cos_en_theta3*en_w2_x + en_w2_y*sin_en_theta3
             en_w3_y = cos_en_theta3*en_w2_y - en_w2_x*sin_en_theta3
@@ -448,6 +795,7 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
             en_o3_z = (0.31)*sin_en_theta2
             en_R3_r2_x = cos_en_theta2*sin_en_theta3 + cos_en_theta3*sin_en_theta2
             en_R3_r2_y = cos_en_theta2*cos_en_theta3 - sin_en_theta2*sin_en_theta3
+            del cos_en_theta2, cos_en_theta3, sin_en_theta3
             en_vc3_x = en_v3_x + (0.185)*en_w3_z
             en_vc3_z = en_v3_z - 0.185*en_w3_x
             t1 = cos_en_theta4*en_w3_z
@@ -456,21 +804,29 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
             t3 = cos_en_theta4*en_w3_x
             t4 = en_w3_z*sin_en_theta4
             en_v4_y = cos_en_theta4*en_v3_z - en_v3_x*sin_en_theta4 - 0.37*t3 - 0.37*t4
+            del en_v3_x, en_v3_z, sin_en_theta4
             en_w4_x = t3 + t4
+            del t3, t4
             en_w4_y = t1 - t2
+            del t1, t2
             en_w4_z = dtheta_3 - en_w3_y
             en_o4_z = -0.37*en_R3_r2_y + en_o3_z
             en_R4_r2_x = cos_en_theta4*en_R3_r2_x
+            del cos_en_theta4, en_R3_r2_x
             en_vc4_x = en_v4_x + (0.02)*en_w4_y
             en_vc4_y = en_v4_y - 0.02*en_w4_x
             en_v5_x = cos_en_theta5*en_v4_x - en_v3_y*sin_en_theta5
             en_v5_y = -cos_en_theta5*en_v3_y - en_v4_x*sin_en_theta5
+            del en_v4_x
             en_w5_x = cos_en_theta5*en_w4_x + en_w4_z*sin_en_theta5
             en_w5_y = cos_en_theta5*en_w4_z - en_w4_x*sin_en_theta5
             en_w5_z = dtheta_4 - en_w4_y
             en_R5_r2_x = cos_en_theta5*en_R4_r2_x - en_R3_r2_y*sin_en_theta5
+            del cos_en_theta5, en_R4_r2_x, sin_en_theta5
             en_vc5_y = en_v5_y + (0.07)*en_w5_z
+            del en_v5_y
             en_vc5_z = -en_v4_y - 0.07*en_w5_y
+            del en_v4_y
             energy[..., 0] = ((base_vel_2*base_vel_2) + (0.0018)*(dtheta_0*dtheta_0)
                 + (0.00675)*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y)
                 + (0.8)*(en_v2_x*en_v2_x) + (1.1)*(en_v3_y*en_v3_y) + (0.3)*(en_v5_x*en_v5_x)
@@ -482,17 +838,101 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
                 + (0.00045)*(en_w4_x*en_w4_x) + (0.00045)*(en_w4_y*en_w4_y)
                 + (0.0003)*(en_w4_z*en_w4_z) + (0.0001)*(en_w5_x*en_w5_x)
                 + (0.00055)*(en_w5_y*en_w5_y) + (0.00055)*(en_w5_z*en_w5_z))
+            del en_v1_x, en_v1_y, en_v2_x, en_v3_y, en_v5_x, en_vc2_y
+            del en_vc2_z, en_vc3_x, en_vc3_z, en_vc4_x, en_vc4_y, en_vc5_y
+            del en_vc5_z, en_w2_x, en_w2_y, en_w3_x, en_w3_y, en_w3_z
+            del en_w4_x, en_w4_y, en_w4_z, en_w5_x, en_w5_y, en_w5_z
             energy[..., 1] = ((62.784)*base_pos_2 - 2.69775*en_R3_r2_y + (0.41202)*en_R5_r2_x
                 + (13.734)*en_o3_z + (13.734)*en_o4_z + (2.43288)*sin_en_theta2 + 2.6487)
+            del en_R3_r2_y, en_R5_r2_x, en_o3_z, en_o4_z, sin_en_theta2
             _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
-        if stop - start > 1:
-            energy_all[start:stop] = energy
+        energy_all[start:stop] = energy
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         energy_all[failed] = np.nan
     energy = energy_all
     status = status_all.reshape(batch)
     return energy.reshape(batch + (2,)), status
+
+
+def _serial_energy_one(theta, dtheta, base_pos, base_vel):
+    """serial_energy of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+    dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
+    base_pos_0, base_pos_1, base_pos_2, = base_pos
+    base_vel_0, base_vel_1, base_vel_2, = base_vel
+    if not _finite_one(theta): raise _Failed(NONFINITE)
+    if not _finite_one(dtheta): raise _Failed(NONFINITE)
+    if not _finite_one(base_pos): raise _Failed(NONFINITE)
+    if not _finite_one(base_vel): raise _Failed(NONFINITE)
+    energy = [0.0] * 2
+    cos_en_theta1 = math.cos(theta_0)
+    sin_en_theta1 = math.sin(theta_0)
+    cos_en_theta2 = math.cos(theta_1)
+    sin_en_theta2 = math.sin(theta_1)
+    cos_en_theta3 = math.cos(theta_2)
+    sin_en_theta3 = math.sin(theta_2)
+    cos_en_theta4 = math.cos(theta_3)
+    sin_en_theta4 = math.sin(theta_3)
+    cos_en_theta5 = math.cos(theta_4)
+    sin_en_theta5 = math.sin(theta_4)
+    en_v1_x = base_vel_0*cos_en_theta1 + base_vel_1*sin_en_theta1
+    en_v1_y = -base_vel_0*sin_en_theta1 + base_vel_1*cos_en_theta1
+    en_v2_x = base_vel_2*sin_en_theta2 + cos_en_theta2*en_v1_x
+    en_v2_y = base_vel_2*cos_en_theta2 - en_v1_x*sin_en_theta2
+    en_w2_x = dtheta_0*sin_en_theta2
+    en_w2_y = cos_en_theta2*dtheta_0
+    en_vc2_y = (0.155)*dtheta_1 + en_v2_y
+    en_vc2_z = -en_v1_y - 0.155*en_w2_y
+    t0 = (0.31)*dtheta_1
+    en_v3_x = cos_en_theta3*en_v2_x + en_v2_y*sin_en_theta3 + sin_en_theta3*t0
+    en_v3_y = cos_en_theta3*en_v2_y + cos_en_theta3*t0 - en_v2_x*sin_en_theta3
+    en_v3_z = -en_v1_y - 0.31*en_w2_y
+    en_w3_x = cos_en_theta3*en_w2_x + en_w2_y*sin_en_theta3
+    en_w3_y = cos_en_theta3*en_w2_y - en_w2_x*sin_en_theta3
+    en_w3_z = dtheta_1 + dtheta_2
+    en_o3_z = (0.31)*sin_en_theta2
+    en_R3_r2_x = cos_en_theta2*sin_en_theta3 + cos_en_theta3*sin_en_theta2
+    en_R3_r2_y = cos_en_theta2*cos_en_theta3 - sin_en_theta2*sin_en_theta3
+    en_vc3_x = en_v3_x + (0.185)*en_w3_z
+    en_vc3_z = en_v3_z - 0.185*en_w3_x
+    t1 = cos_en_theta4*en_w3_z
+    t2 = en_w3_x*sin_en_theta4
+    en_v4_x = cos_en_theta4*en_v3_x + en_v3_z*sin_en_theta4 + (0.37)*t1 - 0.37*t2
+    t3 = cos_en_theta4*en_w3_x
+    t4 = en_w3_z*sin_en_theta4
+    en_v4_y = cos_en_theta4*en_v3_z - en_v3_x*sin_en_theta4 - 0.37*t3 - 0.37*t4
+    en_w4_x = t3 + t4
+    en_w4_y = t1 - t2
+    en_w4_z = dtheta_3 - en_w3_y
+    en_o4_z = -0.37*en_R3_r2_y + en_o3_z
+    en_R4_r2_x = cos_en_theta4*en_R3_r2_x
+    en_vc4_x = en_v4_x + (0.02)*en_w4_y
+    en_vc4_y = en_v4_y - 0.02*en_w4_x
+    en_v5_x = cos_en_theta5*en_v4_x - en_v3_y*sin_en_theta5
+    en_v5_y = -cos_en_theta5*en_v3_y - en_v4_x*sin_en_theta5
+    en_w5_x = cos_en_theta5*en_w4_x + en_w4_z*sin_en_theta5
+    en_w5_y = cos_en_theta5*en_w4_z - en_w4_x*sin_en_theta5
+    en_w5_z = dtheta_4 - en_w4_y
+    en_R5_r2_x = cos_en_theta5*en_R4_r2_x - en_R3_r2_y*sin_en_theta5
+    en_vc5_y = en_v5_y + (0.07)*en_w5_z
+    en_vc5_z = -en_v4_y - 0.07*en_w5_y
+    energy[0] = ((base_vel_2*base_vel_2) + (0.0018)*(dtheta_0*dtheta_0)
+        + (0.00675)*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y)
+        + (0.8)*(en_v2_x*en_v2_x) + (1.1)*(en_v3_y*en_v3_y) + (0.3)*(en_v5_x*en_v5_x)
+        + (0.8)*(en_vc2_y*en_vc2_y) + (0.8)*(en_vc2_z*en_vc2_z) + (0.7)*(en_vc3_x*en_vc3_x)
+        + (0.7)*(en_vc3_z*en_vc3_z) + (0.4)*(en_vc4_x*en_vc4_x) + (0.4)*(en_vc4_y*en_vc4_y)
+        + (0.3)*(en_vc5_y*en_vc5_y) + (0.3)*(en_vc5_z*en_vc5_z) + (0.0005)*(en_w2_x*en_w2_x)
+        + (0.00675)*(en_w2_y*en_w2_y) + (0.00825)*(en_w3_x*en_w3_x) + (0.00045)*(en_w3_y*en_w3_y)
+        + (0.00825)*(en_w3_z*en_w3_z) + (0.00045)*(en_w4_x*en_w4_x) + (0.00045)*(en_w4_y*en_w4_y)
+        + (0.0003)*(en_w4_z*en_w4_z) + (0.0001)*(en_w5_x*en_w5_x) + (0.00055)*(en_w5_y*en_w5_y)
+        + (0.00055)*(en_w5_z*en_w5_z))
+    energy[1] = ((62.784)*base_pos_2 - 2.69775*en_R3_r2_y + (0.41202)*en_R5_r2_x + (13.734)*en_o3_z
+        + (13.734)*en_o4_z + (2.43288)*sin_en_theta2 + 2.6487)
+    if not _finite_one(energy): raise _Failed(OVERFLOW)
+    return np.array(energy), np.array(OK, np.int8)
 
 
 
@@ -510,54 +950,55 @@ def platform_motion(phi, dphi, ddphi):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 424 mul, 247 add, 6 div, 9 calls.
     """
-    (phi, dphi, ddphi,), batch, status = _inputs(("phi", phi, (3,)), ("dphi", dphi, (3,)),
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_platform_motion_one).
+    one = _one((phi, 3), (dphi, 3), (ddphi, 3))
+    if one is not None:
+        try:
+            return _platform_motion_one(*one)
+        except _Failed as failure:
+            return (np.full((3,), np.nan), np.full((3,), np.nan), np.full((3,), np.nan),
+                np.array(failure.args[0], np.int8))
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (phi, dphi, ddphi,), batch = _inputs(("phi", phi, (3,)), ("dphi", dphi, (3,)),
         ("ddphi", ddphi, (3,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     phi_all = phi.reshape(size, 3)
-    phi_work = np.empty((3, min(size, _CHUNK)))
+    phi_work = np.empty((3, min(size, _CHUNK) + _PAD))
     dphi_all = dphi.reshape(size, 3)
-    dphi_work = np.empty((3, min(size, _CHUNK)))
+    dphi_work = np.empty((3, min(size, _CHUNK) + _PAD))
     ddphi_all = ddphi.reshape(size, 3)
-    ddphi_work = np.empty((3, min(size, _CHUNK)))
+    ddphi_work = np.empty((3, min(size, _CHUNK) + _PAD))
     p_all = np.empty((size, 3))
-    p_work = np.empty((3, min(size, _CHUNK)))
+    p_work = np.empty((3, min(size, _CHUNK) + _PAD))
     dp_all = np.empty((size, 3))
-    dp_work = np.empty((3, min(size, _CHUNK)))
+    dp_work = np.empty((3, min(size, _CHUNK) + _PAD))
     ddp_all = np.empty((size, 3))
-    ddp_work = np.empty((3, min(size, _CHUNK)))
+    ddp_work = np.empty((3, min(size, _CHUNK) + _PAD))
+    cos_sin_phi_work = np.empty((2, 3, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            phi = phi_work[:, :stop - start]
-            np.copyto(phi, phi_all[start:stop].T)
-            dphi = dphi_work[:, :stop - start]
-            np.copyto(dphi, dphi_all[start:stop].T)
-            ddphi = ddphi_work[:, :stop - start]
-            np.copyto(ddphi, ddphi_all[start:stop].T)
-            p = p_work[:, :stop - start].T
-            dp = dp_work[:, :stop - start].T
-            ddp = ddp_work[:, :stop - start].T
-        else:
-            phi = phi_all[start]
-            dphi = dphi_all[start]
-            ddphi = ddphi_all[start]
-            p = p_all[start]
-            dp = dp_all[start]
-            ddp = ddp_all[start]
+        cos_sin_phi = cos_sin_phi_work[:, :, :stop - start]
+        phi = phi_work[:, :stop - start]
+        np.copyto(phi, phi_all[start:stop].T)
+        dphi = dphi_work[:, :stop - start]
+        np.copyto(dphi, dphi_all[start:stop].T)
+        ddphi = ddphi_work[:, :stop - start]
+        np.copyto(ddphi, ddphi_all[start:stop].T)
+        p = p_work[:, :stop - start].T
+        dp = dp_work[:, :stop - start].T
+        ddp = ddp_work[:, :stop - start].T
+        _nonfinite(status, phi, dphi, ddphi)
         phi_0, phi_1, phi_2, = phi
         dphi_0, dphi_1, dphi_2, = dphi
         ddphi_0, ddphi_1, ddphi_2, = ddphi
         with np.errstate(all="ignore"):
-            cos_phi1 = np.cos(phi_0)
-            sin_phi1 = np.sin(phi_0)
-            cos_phi2 = np.cos(phi_1)
-            sin_phi2 = np.sin(phi_1)
-            cos_phi3 = np.cos(phi_2)
-            sin_phi3 = np.sin(phi_2)
+            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
+            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
             t0 = 1.7320508075688772*cos_phi2
             t1 = t0 + 0.15588457268119896
             t2 = 2.0*cos_phi1
@@ -567,10 +1008,12 @@ def platform_motion(phi, dphi, ddphi):
             t6 = t5 + 0.15588457268119896
             t7 = -t6
             t8 = cos_phi2 + t3
+            del t3
             t9 = -t8
             det_xy = -t1*t4 + t7*t9
             _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
+            del det_xy
             t10 = (0.18)*cos_phi1
             t11 = (0.18)*cos_phi2 - t10
             t12 = (0.18)*cos_phi3 - t10
@@ -583,8 +1026,11 @@ def platform_motion(phi, dphi, ddphi):
             t18 = -t17
             t19 = t13 + t18
             x1_fk = inv_det_xy*(t1*t16 + t19*t7)
+            del t7
             y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
+            del t11, t12, t9
             y1_fk = inv_det_xy*(t16*t8 - t19*t4)
+            del inv_det_xy, t16, t19, t4, t8
             quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
             quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
             t20 = 0.0735 - t10
@@ -594,25 +1040,35 @@ def platform_motion(phi, dphi, ddphi):
             root_fk_arg = -4.0*t21 + t22
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del root_fk_arg, t21, t22
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            del quad_b, root_fk
             _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
+            del quad_a
             root_z2 = quad_c/quad_q
+            del quad_c, quad_q
             platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
+            del root_z1, root_z2
             platform_x = platform_z*x1_fk + x0_fk
+            del x0_fk, x1_fk
             platform_y = platform_z*y1_fk + y0_fk
+            del y0_fk, y1_fk
             t23 = (platform_x*platform_x)
             t24 = (platform_y*platform_y)
             t25 = (platform_z*platform_z)
             closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
+            del t20
             t26 = (0.18)*cos_phi2
             t27 = 0.15588457268119896*platform_y
             t28 = cos_phi2*platform_x
             t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
+            del t23, t24, t25
             closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
             t30 = (0.18)*cos_phi3
             t31 = cos_phi3*platform_x
             closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
+            del t27, t29
             t32 = 0.6235382907247958*cos_phi1
             t33 = 0.6235382907247958*cos_phi2
             t34 = 0.6235382907247958*cos_phi3
@@ -638,8 +1094,10 @@ def platform_motion(phi, dphi, ddphi):
                 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
+            del t32, t33, t34, t36, t37
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
+            del det_newton
             t41 = sin_phi3*t38
             t42 = 3.4641016151377544*cos_phi3
             t43 = platform_z*t42
@@ -651,6 +1109,7 @@ def platform_motion(phi, dphi, ddphi):
                 + 0.3117691453623979*sin_phi3 + t40 - t41 - t43 - t46)
                 + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
                 + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
+            del t39, t40, t41, t43, t44, t46
             t47 = (0.18)*sin_phi2
             t48 = (0.18)*sin_phi3
             t49 = 2.0*platform_z
@@ -658,31 +1117,43 @@ def platform_motion(phi, dphi, ddphi):
             t51 = 4.0*platform_x
             t52 = sin_phi2*t51
             t53 = -cos_phi3*t49 - sin_phi3*t51
+            del t49, t51
             t54 = 4.0*cos_phi1
             t55 = (0.18)*sin_phi1
             t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
+            del t35
             newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47
                 + t48 - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3
                 + t53 + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52
                 - t56)))
+            del t50, t52, t53, t56
             t57 = 0.3117691453623979*platform_x
             t58 = 2.0*platform_y
             t59 = cos_phi3*t58
             t60 = 3.4641016151377544*t31
+            del t31
             t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
             t62 = cos_phi1*t38 + (0.54)*platform_y
+            del t38
             t63 = cos_phi2*t58 + 3.4641016151377544*t28
+            del t28, t58
             newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
                 + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
                 + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61
                 + t62) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
                 + 0.02805922308261581)))
+            del closure_1, closure_2, closure_3, cos_phi1, inv_det_newton, t42
+            del t45, t57, t59, t60, t61, t62
+            del t63
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
+            del newton_step_x, platform_x
             platform_y_refined = -newton_step_y + platform_y
+            del newton_step_y, platform_y
             platform_z_refined = -newton_step_z + platform_z
+            del newton_step_z, platform_z
             pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
             t64 = 2.0*platform_y_refined
             pm_jp01 = t64
@@ -691,15 +1162,23 @@ def platform_motion(phi, dphi, ddphi):
             t66 = 2.0*platform_x_refined + 0.09
             pm_jp10 = cos_phi2 + t66
             pm_jp11 = 2.0*platform_y_refined - t1
+            del t1
             pm_jp12 = t18 + t65
+            del t18
             pm_jp20 = cos_phi3 + t66
+            del t66
             pm_jp21 = t6 + t64
+            del t6, t64
             pm_jp22 = t15 + t65
+            del t15
             pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
+            del t55
             pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
                 + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
+            del t47
             pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
                 - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
+            del t48, t65
             t67 = pm_jp11*pm_jp22
             t68 = pm_jp01*pm_jp12
             t69 = pm_jp02*pm_jp21
@@ -707,6 +1186,7 @@ def platform_motion(phi, dphi, ddphi):
                 - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t69 + pm_jp20*t68)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
+            del pm_det_jp
             t70 = pm_inv_det_jp*pm_jphi0
             t71 = dphi_0*t70
             t72 = pm_inv_det_jp*pm_jphi1
@@ -721,10 +1201,12 @@ def platform_motion(phi, dphi, ddphi):
             t78 = pm_jp00*t75
             pm_dp1 = (-pm_jp00*pm_jp22*t73 - pm_jp02*pm_jp10*t75 + pm_jp02*t77 - pm_jp12*pm_jp20*t71
                 + pm_jp12*t78 + pm_jp22*t76)
+            del t71, t73, t75
             pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
                 + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t77 - pm_jp11*t78
                 - pm_jp21*t76)
+            del t76, t77, t78
             t79 = (dphi_0*dphi_0)
             t80 = (pm_dp0*pm_dp0)
             t81 = (pm_dp1*pm_dp1)
@@ -732,28 +1214,37 @@ def platform_motion(phi, dphi, ddphi):
             t83 = 2.0*t80 + 2.0*t81 + 2.0*t82
             pm_vp0 = (4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t54 + platform_x_refined*t2*t79
                 + platform_z_refined*t13*t79 - t10*t79 + t83)
+            del sin_phi1, t10, t13, t2, t54, t79
             t84 = (dphi_1*dphi_1)
             t85 = 4.0*pm_dp2
             t86 = 3.4641016151377544*pm_dp1
             pm_vp1 = (-cos_phi2*dphi_1*t85 - cos_phi2*platform_x_refined*t84 - dphi_1*pm_dp0*t17
                 + dphi_1*sin_phi2*t86 + platform_y_refined*t0*t84 + platform_z_refined*t17*t84
                 - t26*t84 + t83)
+            del cos_phi2, sin_phi2, t0, t17, t26, t83
+            del t84
             t87 = (dphi_2*dphi_2)
             pm_vp2 = (-cos_phi3*dphi_2*t85 - cos_phi3*platform_x_refined*t87 - dphi_2*pm_dp0*t14
                 - dphi_2*sin_phi3*t86 - platform_y_refined*t5*t87
                 + 2.0*platform_z_refined*sin_phi3*t87 - t30*t87 + 2.0*t80 + 2.0*t81 + 2.0*t82)
+            del cos_phi3, sin_phi3, t14, t30, t5, t80
+            del t81, t82, t85, t86, t87
             t88 = pm_inv_det_jp*pm_vp2
             t89 = pm_inv_det_jp*pm_vp1
             t90 = pm_inv_det_jp*pm_vp0
             t91 = ddphi_0*t70
+            del t70
             t92 = ddphi_1*t72
+            del t72
             t93 = ddphi_2*t74
+            del t74
             pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
                 + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
                 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
                 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t67*t90 - t67*t91 - t68*t88 - t68*t93
                 - t69*t89 - t69*t92)
+            del t67, t68, t69
             t94 = pm_jp00*t88
             t95 = pm_jp20*t89
             t96 = pm_jp10*t90
@@ -763,28 +1254,42 @@ def platform_motion(phi, dphi, ddphi):
             pm_ddp1 = (-pm_jp00*pm_jp22*t89 - pm_jp00*pm_jp22*t92 - pm_jp02*pm_jp10*t88
                 - pm_jp02*pm_jp10*t93 + pm_jp02*t95 + pm_jp02*t98 - pm_jp12*pm_jp20*t90
                 - pm_jp12*pm_jp20*t91 + pm_jp12*t94 + pm_jp12*t99 + pm_jp22*t96 + pm_jp22*t97)
+            del pm_jp02, pm_jp12, pm_jp22, t88, t89, t90
+            del t91, t92, t93
             pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
                 + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
                 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
                 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t95 - pm_jp01*t98 - pm_jp11*t94
                 - pm_jp11*t99 - pm_jp21*t96 - pm_jp21*t97)
+            del pm_inv_det_jp, pm_jp00, pm_jp01, pm_jp10, pm_jp11, pm_jp20
+            del pm_jp21, pm_jphi0, pm_jphi1, pm_jphi2, pm_vp0, pm_vp1
+            del pm_vp2, t94, t95, t96, t97, t98
+            del t99
             p[..., 0] = platform_x_refined
+            del platform_x_refined
             p[..., 1] = platform_y_refined
+            del platform_y_refined
             p[..., 2] = platform_z_refined
+            del platform_z_refined
             dp[..., 0] = pm_dp0
+            del pm_dp0
             dp[..., 1] = pm_dp1
+            del pm_dp1
             dp[..., 2] = pm_dp2
+            del pm_dp2
             ddp[..., 0] = pm_ddp0
+            del pm_ddp0
             ddp[..., 1] = pm_ddp1
+            del pm_ddp1
             ddp[..., 2] = pm_ddp2
+            del pm_ddp2
             _fail(status, ~np.isfinite(p).all(axis=-1), OVERFLOW)
             _fail(status, ~np.isfinite(dp).all(axis=-1), OVERFLOW)
             _fail(status, ~np.isfinite(ddp).all(axis=-1), OVERFLOW)
-        if stop - start > 1:
-            p_all[start:stop] = p
-            dp_all[start:stop] = dp
-            ddp_all[start:stop] = ddp
+        p_all[start:stop] = p
+        dp_all[start:stop] = dp
+        ddp_all[start:stop] = ddp
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         p_all[failed] = np.nan
@@ -795,6 +1300,244 @@ def platform_motion(phi, dphi, ddphi):
     ddp = ddp_all
     status = status_all.reshape(batch)
     return p.reshape(batch + (3,)), dp.reshape(batch + (3,)), ddp.reshape(batch + (3,)), status
+
+
+def _platform_motion_one(phi, dphi, ddphi):
+    """platform_motion of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    phi_0, phi_1, phi_2, = phi
+    dphi_0, dphi_1, dphi_2, = dphi
+    ddphi_0, ddphi_1, ddphi_2, = ddphi
+    if not _finite_one(phi): raise _Failed(NONFINITE)
+    if not _finite_one(dphi): raise _Failed(NONFINITE)
+    if not _finite_one(ddphi): raise _Failed(NONFINITE)
+    p = [0.0] * 3
+    dp = [0.0] * 3
+    ddp = [0.0] * 3
+    cos_phi1 = math.cos(phi_0)
+    sin_phi1 = math.sin(phi_0)
+    cos_phi2 = math.cos(phi_1)
+    sin_phi2 = math.sin(phi_1)
+    cos_phi3 = math.cos(phi_2)
+    sin_phi3 = math.sin(phi_2)
+    t0 = 1.7320508075688772*cos_phi2
+    t1 = t0 + 0.15588457268119896
+    t2 = 2.0*cos_phi1
+    t3 = t2 + 0.27
+    t4 = -cos_phi3 - t3
+    t5 = 1.7320508075688772*cos_phi3
+    t6 = t5 + 0.15588457268119896
+    t7 = -t6
+    t8 = cos_phi2 + t3
+    t9 = -t8
+    det_xy = -t1*t4 + t7*t9
+    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
+    inv_det_xy = (1.0/(det_xy))
+    t10 = (0.18)*cos_phi1
+    t11 = (0.18)*cos_phi2 - t10
+    t12 = (0.18)*cos_phi3 - t10
+    x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
+    t13 = 2.0*sin_phi1
+    t14 = 2.0*sin_phi3
+    t15 = -t14
+    t16 = -t13 - t15
+    t17 = 2.0*sin_phi2
+    t18 = -t17
+    t19 = t13 + t18
+    x1_fk = inv_det_xy*(t1*t16 + t19*t7)
+    y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
+    y1_fk = inv_det_xy*(t16*t8 - t19*t4)
+    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+    quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+    t20 = 0.0735 - t10
+    quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+    t21 = quad_a*quad_c
+    t22 = (quad_b*quad_b)
+    root_fk_arg = -4.0*t21 + t22
+    if not (root_fk_arg >= -SQRT_TOL*(t22 + 4.0*abs(t21))): raise _Failed(UNREACHABLE)
+    root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
+    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
+    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
+    root_z1 = quad_q/quad_a
+    root_z2 = quad_c/quad_q
+    platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*abs(root_z1 - root_z2)
+    platform_x = platform_z*x1_fk + x0_fk
+    platform_y = platform_z*y1_fk + y0_fk
+    t23 = (platform_x*platform_x)
+    t24 = (platform_y*platform_y)
+    t25 = (platform_z*platform_z)
+    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
+    t26 = (0.18)*cos_phi2
+    t27 = 0.15588457268119896*platform_y
+    t28 = cos_phi2*platform_x
+    t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
+    closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
+    t30 = (0.18)*cos_phi3
+    t31 = cos_phi3*platform_x
+    closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
+    t32 = 0.6235382907247958*cos_phi1
+    t33 = 0.6235382907247958*cos_phi2
+    t34 = 0.6235382907247958*cos_phi3
+    t35 = platform_x*sin_phi1
+    t36 = 6.928203230275509*cos_phi2
+    t37 = cos_phi1*sin_phi2
+    t38 = 4.0*platform_y
+    t39 = sin_phi1*t38
+    t40 = sin_phi2*t38
+    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t36
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
+        - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t28 - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33
+        - sin_phi1*t34 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t35)
+    if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_newton = (1.0/(det_newton))
+    t41 = sin_phi3*t38
+    t42 = 3.4641016151377544*cos_phi3
+    t43 = platform_z*t42
+    t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t45 = 3.4641016151377544*cos_phi2
+    t46 = platform_z*t45
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t42
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t45 + 0.3117691453623979*sin_phi3 + t40 - t41 - t43
+        - t46) + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
+        + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
+    t47 = (0.18)*sin_phi2
+    t48 = (0.18)*sin_phi3
+    t49 = 2.0*platform_z
+    t50 = cos_phi2*t49
+    t51 = 4.0*platform_x
+    t52 = sin_phi2*t51
+    t53 = -cos_phi3*t49 - sin_phi3*t51
+    t54 = 4.0*cos_phi1
+    t55 = (0.18)*sin_phi1
+    t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47 + t48
+        - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3 + t53 + t56)
+        + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52 - t56)))
+    t57 = 0.3117691453623979*platform_x
+    t58 = 2.0*platform_y
+    t59 = cos_phi3*t58
+    t60 = 3.4641016151377544*t31
+    t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t62 = cos_phi1*t38 + (0.54)*platform_y
+    t63 = cos_phi2*t58 + 3.4641016151377544*t28
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
+        + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
+        + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61 + t62)
+        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 - t57 - t62 - t63 + 0.02805922308261581)))
+    if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
+    platform_x_refined = -newton_step_x + platform_x
+    platform_y_refined = -newton_step_y + platform_y
+    platform_z_refined = -newton_step_z + platform_z
+    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    t64 = 2.0*platform_y_refined
+    pm_jp01 = t64
+    t65 = 2.0*platform_z_refined
+    pm_jp02 = -t13 + t65
+    t66 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t66
+    pm_jp11 = 2.0*platform_y_refined - t1
+    pm_jp12 = t18 + t65
+    pm_jp20 = cos_phi3 + t66
+    pm_jp21 = t6 + t64
+    pm_jp22 = t15 + t65
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
+    pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
+    pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
+    t67 = pm_jp11*pm_jp22
+    t68 = pm_jp01*pm_jp12
+    t69 = pm_jp02*pm_jp21
+    pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t67 - pm_jp01*pm_jp10*pm_jp22
+        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t69 + pm_jp20*t68)
+    if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    pm_inv_det_jp = (1.0/(pm_det_jp))
+    t70 = pm_inv_det_jp*pm_jphi0
+    t71 = dphi_0*t70
+    t72 = pm_inv_det_jp*pm_jphi1
+    t73 = dphi_1*t72
+    t74 = pm_inv_det_jp*pm_jphi2
+    t75 = dphi_2*t74
+    pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t67*t71 - t68*t75 - t69*t73)
+    t76 = pm_jp10*t71
+    t77 = pm_jp20*t73
+    t78 = pm_jp00*t75
+    pm_dp1 = (-pm_jp00*pm_jp22*t73 - pm_jp02*pm_jp10*t75 + pm_jp02*t77 - pm_jp12*pm_jp20*t71
+        + pm_jp12*t78 + pm_jp22*t76)
+    pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t77 - pm_jp11*t78 - pm_jp21*t76)
+    t79 = (dphi_0*dphi_0)
+    t80 = (pm_dp0*pm_dp0)
+    t81 = (pm_dp1*pm_dp1)
+    t82 = (pm_dp2*pm_dp2)
+    t83 = 2.0*t80 + 2.0*t81 + 2.0*t82
+    pm_vp0 = (4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t54 + platform_x_refined*t2*t79
+        + platform_z_refined*t13*t79 - t10*t79 + t83)
+    t84 = (dphi_1*dphi_1)
+    t85 = 4.0*pm_dp2
+    t86 = 3.4641016151377544*pm_dp1
+    pm_vp1 = (-cos_phi2*dphi_1*t85 - cos_phi2*platform_x_refined*t84 - dphi_1*pm_dp0*t17
+        + dphi_1*sin_phi2*t86 + platform_y_refined*t0*t84 + platform_z_refined*t17*t84 - t26*t84
+        + t83)
+    t87 = (dphi_2*dphi_2)
+    pm_vp2 = (-cos_phi3*dphi_2*t85 - cos_phi3*platform_x_refined*t87 - dphi_2*pm_dp0*t14
+        - dphi_2*sin_phi3*t86 - platform_y_refined*t5*t87 + 2.0*platform_z_refined*sin_phi3*t87
+        - t30*t87 + 2.0*t80 + 2.0*t81 + 2.0*t82)
+    t88 = pm_inv_det_jp*pm_vp2
+    t89 = pm_inv_det_jp*pm_vp1
+    t90 = pm_inv_det_jp*pm_vp0
+    t91 = ddphi_0*t70
+    t92 = ddphi_1*t72
+    t93 = ddphi_2*t74
+    pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t67*t90
+        - t67*t91 - t68*t88 - t68*t93 - t69*t89 - t69*t92)
+    t94 = pm_jp00*t88
+    t95 = pm_jp20*t89
+    t96 = pm_jp10*t90
+    t97 = pm_jp10*t91
+    t98 = pm_jp20*t92
+    t99 = pm_jp00*t93
+    pm_ddp1 = (-pm_jp00*pm_jp22*t89 - pm_jp00*pm_jp22*t92 - pm_jp02*pm_jp10*t88
+        - pm_jp02*pm_jp10*t93 + pm_jp02*t95 + pm_jp02*t98 - pm_jp12*pm_jp20*t90
+        - pm_jp12*pm_jp20*t91 + pm_jp12*t94 + pm_jp12*t99 + pm_jp22*t96 + pm_jp22*t97)
+    pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t95
+        - pm_jp01*t98 - pm_jp11*t94 - pm_jp11*t99 - pm_jp21*t96 - pm_jp21*t97)
+    p[0] = platform_x_refined
+    p[1] = platform_y_refined
+    p[2] = platform_z_refined
+    dp[0] = pm_dp0
+    dp[1] = pm_dp1
+    dp[2] = pm_dp2
+    ddp[0] = pm_ddp0
+    ddp[1] = pm_ddp1
+    ddp[2] = pm_ddp2
+    if not _finite_one(p): raise _Failed(OVERFLOW)
+    if not _finite_one(dp): raise _Failed(OVERFLOW)
+    if not _finite_one(ddp): raise _Failed(OVERFLOW)
+    return np.array(p), np.array(dp), np.array(ddp), np.array(OK, np.int8)
 
 
 
@@ -813,56 +1556,56 @@ def parallel_id(phi, dphi, ddphi, f_platform):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 504 mul, 287 add, 6 div, 9 calls.
     """
-    (phi, dphi, ddphi, f_platform,), batch, status = _inputs(("phi", phi, (3,)),
-        ("dphi", dphi, (3,)), ("ddphi", ddphi, (3,)), ("f_platform", f_platform, (3,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_id_one).
+    one = _one((phi, 3), (dphi, 3), (ddphi, 3), (f_platform, 3))
+    if one is not None:
+        try:
+            return _parallel_id_one(*one)
+        except _Failed as failure:
+            return np.full((3,), np.nan), np.full((3,), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (phi, dphi, ddphi, f_platform,), batch = _inputs(("phi", phi, (3,)), ("dphi", dphi, (3,)),
+        ("ddphi", ddphi, (3,)), ("f_platform", f_platform, (3,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     phi_all = phi.reshape(size, 3)
-    phi_work = np.empty((3, min(size, _CHUNK)))
+    phi_work = np.empty((3, min(size, _CHUNK) + _PAD))
     dphi_all = dphi.reshape(size, 3)
-    dphi_work = np.empty((3, min(size, _CHUNK)))
+    dphi_work = np.empty((3, min(size, _CHUNK) + _PAD))
     ddphi_all = ddphi.reshape(size, 3)
-    ddphi_work = np.empty((3, min(size, _CHUNK)))
+    ddphi_work = np.empty((3, min(size, _CHUNK) + _PAD))
     f_platform_all = f_platform.reshape(size, 3)
-    f_platform_work = np.empty((3, min(size, _CHUNK)))
+    f_platform_work = np.empty((3, min(size, _CHUNK) + _PAD))
     Q_all = np.empty((size, 3))
-    Q_work = np.empty((3, min(size, _CHUNK)))
+    Q_work = np.empty((3, min(size, _CHUNK) + _PAD))
     lam_all = np.empty((size, 3))
-    lam_work = np.empty((3, min(size, _CHUNK)))
+    lam_work = np.empty((3, min(size, _CHUNK) + _PAD))
+    cos_sin_phi_work = np.empty((2, 3, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            phi = phi_work[:, :stop - start]
-            np.copyto(phi, phi_all[start:stop].T)
-            dphi = dphi_work[:, :stop - start]
-            np.copyto(dphi, dphi_all[start:stop].T)
-            ddphi = ddphi_work[:, :stop - start]
-            np.copyto(ddphi, ddphi_all[start:stop].T)
-            f_platform = f_platform_work[:, :stop - start]
-            np.copyto(f_platform, f_platform_all[start:stop].T)
-            Q = Q_work[:, :stop - start].T
-            lam = lam_work[:, :stop - start].T
-        else:
-            phi = phi_all[start]
-            dphi = dphi_all[start]
-            ddphi = ddphi_all[start]
-            f_platform = f_platform_all[start]
-            Q = Q_all[start]
-            lam = lam_all[start]
+        cos_sin_phi = cos_sin_phi_work[:, :, :stop - start]
+        phi = phi_work[:, :stop - start]
+        np.copyto(phi, phi_all[start:stop].T)
+        dphi = dphi_work[:, :stop - start]
+        np.copyto(dphi, dphi_all[start:stop].T)
+        ddphi = ddphi_work[:, :stop - start]
+        np.copyto(ddphi, ddphi_all[start:stop].T)
+        f_platform = f_platform_work[:, :stop - start]
+        np.copyto(f_platform, f_platform_all[start:stop].T)
+        Q = Q_work[:, :stop - start].T
+        lam = lam_work[:, :stop - start].T
+        _nonfinite(status, phi, dphi, ddphi, f_platform)
         phi_0, phi_1, phi_2, = phi
         dphi_0, dphi_1, dphi_2, = dphi
         ddphi_0, ddphi_1, ddphi_2, = ddphi
         f_platform_0, f_platform_1, f_platform_2, = f_platform
         with np.errstate(all="ignore"):
-            cos_phi1 = np.cos(phi_0)
-            sin_phi1 = np.sin(phi_0)
-            cos_phi2 = np.cos(phi_1)
-            sin_phi2 = np.sin(phi_1)
-            cos_phi3 = np.cos(phi_2)
-            sin_phi3 = np.sin(phi_2)
+            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
+            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
             t0 = 1.7320508075688772*cos_phi2
             t1 = t0 + 0.15588457268119896
             t2 = 2.0*cos_phi1
@@ -872,10 +1615,12 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t6 = t5 + 0.15588457268119896
             t7 = -t6
             t8 = cos_phi2 + t3
+            del t3
             t9 = -t8
             det_xy = -t1*t4 + t7*t9
             _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
+            del det_xy
             t10 = (0.18)*cos_phi1
             t11 = (0.18)*cos_phi2 - t10
             t12 = (0.18)*cos_phi3 - t10
@@ -888,8 +1633,11 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t18 = -t17
             t19 = t13 + t18
             x1_fk = inv_det_xy*(t1*t16 + t19*t7)
+            del t7
             y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
+            del t11, t12, t9
             y1_fk = inv_det_xy*(t16*t8 - t19*t4)
+            del inv_det_xy, t16, t19, t4, t8
             quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
             quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
             t20 = 0.0735 - t10
@@ -899,25 +1647,35 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             root_fk_arg = -4.0*t21 + t22
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del root_fk_arg, t21, t22
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            del quad_b, root_fk
             _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
+            del quad_a
             root_z2 = quad_c/quad_q
+            del quad_c, quad_q
             platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
+            del root_z1, root_z2
             platform_x = platform_z*x1_fk + x0_fk
+            del x0_fk, x1_fk
             platform_y = platform_z*y1_fk + y0_fk
+            del y0_fk, y1_fk
             t23 = (platform_x*platform_x)
             t24 = (platform_y*platform_y)
             t25 = (platform_z*platform_z)
             closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
+            del t20
             t26 = (0.18)*cos_phi2
             t27 = 0.15588457268119896*platform_y
             t28 = cos_phi2*platform_x
             t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
+            del t23, t24, t25
             closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
             t30 = (0.18)*cos_phi3
             t31 = cos_phi3*platform_x
             closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
+            del t27, t29
             t32 = 0.6235382907247958*cos_phi1
             t33 = 0.6235382907247958*cos_phi2
             t34 = 0.6235382907247958*cos_phi3
@@ -943,8 +1701,10 @@ def parallel_id(phi, dphi, ddphi, f_platform):
                 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
+            del t32, t33, t34, t36, t37
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
+            del det_newton
             t41 = sin_phi3*t38
             t42 = 3.4641016151377544*cos_phi3
             t43 = platform_z*t42
@@ -956,6 +1716,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
                 + 0.3117691453623979*sin_phi3 + t40 - t41 - t43 - t46)
                 + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
                 + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
+            del t39, t40, t41, t43, t44, t46
             t47 = (0.18)*sin_phi2
             t48 = (0.18)*sin_phi3
             t49 = 2.0*platform_z
@@ -963,31 +1724,42 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t51 = 4.0*platform_x
             t52 = sin_phi2*t51
             t53 = -cos_phi3*t49 - sin_phi3*t51
+            del t49, t51
             t54 = 4.0*cos_phi1
             t55 = (0.18)*sin_phi1
             t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
+            del t35
             newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47
                 + t48 - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3
                 + t53 + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52
                 - t56)))
+            del t50, t52, t53, t56
             t57 = 0.3117691453623979*platform_x
             t58 = 2.0*platform_y
             t59 = cos_phi3*t58
             t60 = 3.4641016151377544*t31
+            del t31
             t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
             t62 = cos_phi1*t38 + (0.54)*platform_y
+            del t38
             t63 = cos_phi2*t58 + 3.4641016151377544*t28
+            del t28, t58
             newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
                 + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
                 + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61
                 + t62) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
                 + 0.02805922308261581)))
+            del closure_1, closure_2, closure_3, inv_det_newton, t42, t45
+            del t57, t59, t60, t61, t62, t63
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
+            del newton_step_x, platform_x
             platform_y_refined = -newton_step_y + platform_y
+            del newton_step_y, platform_y
             platform_z_refined = -newton_step_z + platform_z
+            del newton_step_z, platform_z
             pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
             t64 = 2.0*platform_y_refined
             pm_jp01 = t64
@@ -996,15 +1768,23 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t66 = 2.0*platform_x_refined + 0.09
             pm_jp10 = cos_phi2 + t66
             pm_jp11 = 2.0*platform_y_refined - t1
+            del t1
             pm_jp12 = t18 + t65
+            del t18
             pm_jp20 = cos_phi3 + t66
+            del t66
             pm_jp21 = t6 + t64
+            del t6, t64
             pm_jp22 = t15 + t65
+            del t15
             pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
+            del t55
             pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
                 + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
+            del t47
             pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
                 - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
+            del t48, t65
             t67 = pm_jp11*pm_jp22
             t68 = pm_jp01*pm_jp12
             t69 = pm_jp02*pm_jp21
@@ -1015,6 +1795,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
                 - pm_jp20*t72)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
+            del pm_det_jp
             t73 = dphi_0*pm_jphi0
             t74 = dphi_1*pm_jphi1
             t75 = dphi_2*pm_jphi2
@@ -1038,6 +1819,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
                 + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t73*t85 - t74*t86 - t75*t87)
+            del t73, t74, t75
             t88 = (dphi_0*dphi_0)
             t89 = (pm_dp0*pm_dp0)
             t90 = (pm_dp1*pm_dp1)
@@ -1045,16 +1827,23 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t92 = 2.0*t89 + 2.0*t90 + 2.0*t91
             pm_vp0 = (4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t54 + platform_x_refined*t2*t88
                 + platform_z_refined*t13*t88 - t10*t88 + t92)
+            del sin_phi1, t10, t13, t2, t54, t88
             t93 = (dphi_1*dphi_1)
             t94 = 4.0*pm_dp2
+            del pm_dp2
             t95 = 3.4641016151377544*pm_dp1
+            del pm_dp1
             pm_vp1 = (-cos_phi2*dphi_1*t94 - cos_phi2*platform_x_refined*t93 - dphi_1*pm_dp0*t17
                 + dphi_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93
                 - t26*t93 + t92)
+            del sin_phi2, t0, t17, t26, t92, t93
             t96 = (dphi_2*dphi_2)
             pm_vp2 = (-cos_phi3*dphi_2*t94 - cos_phi3*platform_x_refined*t96 - dphi_2*pm_dp0*t14
                 - dphi_2*sin_phi3*t95 - platform_y_refined*t5*t96
                 + 2.0*platform_z_refined*sin_phi3*t96 - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
+            del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t14
+            del t30, t5, t89, t90, t91, t94
+            del t95, t96
             t97 = pm_inv_det_jp*pm_vp2
             t98 = pm_inv_det_jp*pm_vp1
             t99 = pm_inv_det_jp*pm_vp0
@@ -1073,18 +1862,27 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104
                 - pm_jp12*pm_jp20*t99 + pm_jp12*t103 + pm_jp22*t105 + t100*t77 - t100*t82 + t101*t79
                 - t101*t83 + t102*t81 - t102*t84)
+            del t97, t98, t99
             pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
                 + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
                 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
                 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104 - pm_jp11*t103 - pm_jp21*t105
                 - t100*t85 - t101*t86 - t102*t87)
+            del pm_vp0, pm_vp1, pm_vp2, t100, t101, t102
+            del t103, t104, t105
             pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddphi_0
+            del cos_phi1
             pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddphi_1
+            del cos_phi2
             pid_lhs2 = (6.3765)*cos_phi3 + (0.5166666666666667)*ddphi_2
+            del cos_phi3
             pid_lhs3 = (3.75)*pm_ddp0
+            del pm_ddp0
             pid_lhs4 = (3.75)*pm_ddp1
+            del pm_ddp1
             pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+            del pm_ddp2
             t106 = f_platform_0*pm_inv_det_jp
             t107 = pid_lhs3*pm_inv_det_jp
             pid_lam0 = (f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
@@ -1093,27 +1891,39 @@ def parallel_id(phi, dphi, ddphi, f_platform):
                 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
                 - pid_lhs4*t77 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t78
                 - t106*t67 - t107*t70)
+            del pm_jp20, pm_jp22, t67, t70, t77, t78
+            del t82, t85
             t108 = pm_jp21*t80
+            del pm_jp21, t80
             pid_lam1 = (f_platform_1*t79 - f_platform_1*t83 + f_platform_2*t108 - f_platform_2*t86
                 - pid_lhs4*t79 + pid_lhs4*t83 - pid_lhs5*t108 + pid_lhs5*t86 - t106*t69 + t106*t71
                 + t107*t69 - t107*t71)
+            del t108, t69, t71, t79, t83, t86
             pid_lam2 = (f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
                 + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t84
                 + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t87
                 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
                 - pid_lhs4*t81 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t76
                 - t106*t68 - t107*t72)
+            del pid_lhs3, pid_lhs4, pid_lhs5, pm_inv_det_jp, pm_jp00, pm_jp01
+            del pm_jp02, pm_jp10, pm_jp11, pm_jp12, t106, t107
+            del t68, t72, t76, t81, t84, t87
             Q[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
+            del pid_lhs0, pm_jphi0
             Q[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
+            del pid_lhs1, pm_jphi1
             Q[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
+            del pid_lhs2, pm_jphi2
             lam[..., 0] = pid_lam0
+            del pid_lam0
             lam[..., 1] = pid_lam1
+            del pid_lam1
             lam[..., 2] = pid_lam2
+            del pid_lam2
             _fail(status, ~np.isfinite(Q).all(axis=-1), OVERFLOW)
             _fail(status, ~np.isfinite(lam).all(axis=-1), OVERFLOW)
-        if stop - start > 1:
-            Q_all[start:stop] = Q
-            lam_all[start:stop] = lam
+        Q_all[start:stop] = Q
+        lam_all[start:stop] = lam
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         Q_all[failed] = np.nan
@@ -1122,6 +1932,271 @@ def parallel_id(phi, dphi, ddphi, f_platform):
     lam = lam_all
     status = status_all.reshape(batch)
     return Q.reshape(batch + (3,)), lam.reshape(batch + (3,)), status
+
+
+def _parallel_id_one(phi, dphi, ddphi, f_platform):
+    """parallel_id of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    phi_0, phi_1, phi_2, = phi
+    dphi_0, dphi_1, dphi_2, = dphi
+    ddphi_0, ddphi_1, ddphi_2, = ddphi
+    f_platform_0, f_platform_1, f_platform_2, = f_platform
+    if not _finite_one(phi): raise _Failed(NONFINITE)
+    if not _finite_one(dphi): raise _Failed(NONFINITE)
+    if not _finite_one(ddphi): raise _Failed(NONFINITE)
+    if not _finite_one(f_platform): raise _Failed(NONFINITE)
+    Q = [0.0] * 3
+    lam = [0.0] * 3
+    cos_phi1 = math.cos(phi_0)
+    sin_phi1 = math.sin(phi_0)
+    cos_phi2 = math.cos(phi_1)
+    sin_phi2 = math.sin(phi_1)
+    cos_phi3 = math.cos(phi_2)
+    sin_phi3 = math.sin(phi_2)
+    t0 = 1.7320508075688772*cos_phi2
+    t1 = t0 + 0.15588457268119896
+    t2 = 2.0*cos_phi1
+    t3 = t2 + 0.27
+    t4 = -cos_phi3 - t3
+    t5 = 1.7320508075688772*cos_phi3
+    t6 = t5 + 0.15588457268119896
+    t7 = -t6
+    t8 = cos_phi2 + t3
+    t9 = -t8
+    det_xy = -t1*t4 + t7*t9
+    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
+    inv_det_xy = (1.0/(det_xy))
+    t10 = (0.18)*cos_phi1
+    t11 = (0.18)*cos_phi2 - t10
+    t12 = (0.18)*cos_phi3 - t10
+    x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
+    t13 = 2.0*sin_phi1
+    t14 = 2.0*sin_phi3
+    t15 = -t14
+    t16 = -t13 - t15
+    t17 = 2.0*sin_phi2
+    t18 = -t17
+    t19 = t13 + t18
+    x1_fk = inv_det_xy*(t1*t16 + t19*t7)
+    y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
+    y1_fk = inv_det_xy*(t16*t8 - t19*t4)
+    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+    quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+    t20 = 0.0735 - t10
+    quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+    t21 = quad_a*quad_c
+    t22 = (quad_b*quad_b)
+    root_fk_arg = -4.0*t21 + t22
+    if not (root_fk_arg >= -SQRT_TOL*(t22 + 4.0*abs(t21))): raise _Failed(UNREACHABLE)
+    root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
+    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
+    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
+    root_z1 = quad_q/quad_a
+    root_z2 = quad_c/quad_q
+    platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*abs(root_z1 - root_z2)
+    platform_x = platform_z*x1_fk + x0_fk
+    platform_y = platform_z*y1_fk + y0_fk
+    t23 = (platform_x*platform_x)
+    t24 = (platform_y*platform_y)
+    t25 = (platform_z*platform_z)
+    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
+    t26 = (0.18)*cos_phi2
+    t27 = 0.15588457268119896*platform_y
+    t28 = cos_phi2*platform_x
+    t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
+    closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
+    t30 = (0.18)*cos_phi3
+    t31 = cos_phi3*platform_x
+    closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
+    t32 = 0.6235382907247958*cos_phi1
+    t33 = 0.6235382907247958*cos_phi2
+    t34 = 0.6235382907247958*cos_phi3
+    t35 = platform_x*sin_phi1
+    t36 = 6.928203230275509*cos_phi2
+    t37 = cos_phi1*sin_phi2
+    t38 = 4.0*platform_y
+    t39 = sin_phi1*t38
+    t40 = sin_phi2*t38
+    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t36
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
+        - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t28 - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33
+        - sin_phi1*t34 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t35)
+    if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_newton = (1.0/(det_newton))
+    t41 = sin_phi3*t38
+    t42 = 3.4641016151377544*cos_phi3
+    t43 = platform_z*t42
+    t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t45 = 3.4641016151377544*cos_phi2
+    t46 = platform_z*t45
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t42
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t45 + 0.3117691453623979*sin_phi3 + t40 - t41 - t43
+        - t46) + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
+        + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
+    t47 = (0.18)*sin_phi2
+    t48 = (0.18)*sin_phi3
+    t49 = 2.0*platform_z
+    t50 = cos_phi2*t49
+    t51 = 4.0*platform_x
+    t52 = sin_phi2*t51
+    t53 = -cos_phi3*t49 - sin_phi3*t51
+    t54 = 4.0*cos_phi1
+    t55 = (0.18)*sin_phi1
+    t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47 + t48
+        - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3 + t53 + t56)
+        + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52 - t56)))
+    t57 = 0.3117691453623979*platform_x
+    t58 = 2.0*platform_y
+    t59 = cos_phi3*t58
+    t60 = 3.4641016151377544*t31
+    t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t62 = cos_phi1*t38 + (0.54)*platform_y
+    t63 = cos_phi2*t58 + 3.4641016151377544*t28
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
+        + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
+        + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61 + t62)
+        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 - t57 - t62 - t63 + 0.02805922308261581)))
+    if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
+    platform_x_refined = -newton_step_x + platform_x
+    platform_y_refined = -newton_step_y + platform_y
+    platform_z_refined = -newton_step_z + platform_z
+    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    t64 = 2.0*platform_y_refined
+    pm_jp01 = t64
+    t65 = 2.0*platform_z_refined
+    pm_jp02 = -t13 + t65
+    t66 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t66
+    pm_jp11 = 2.0*platform_y_refined - t1
+    pm_jp12 = t18 + t65
+    pm_jp20 = cos_phi3 + t66
+    pm_jp21 = t6 + t64
+    pm_jp22 = t15 + t65
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
+    pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
+    pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
+    t67 = pm_jp11*pm_jp22
+    t68 = pm_jp01*pm_jp12
+    t69 = pm_jp02*pm_jp21
+    t70 = pm_jp12*pm_jp21
+    t71 = pm_jp01*pm_jp22
+    t72 = pm_jp02*pm_jp11
+    pm_det_jp = pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68 - pm_jp20*t72
+    if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    pm_inv_det_jp = (1.0/(pm_det_jp))
+    t73 = dphi_0*pm_jphi0
+    t74 = dphi_1*pm_jphi1
+    t75 = dphi_2*pm_jphi2
+    pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t67*t73
+        - pm_inv_det_jp*t68*t75 - pm_inv_det_jp*t69*t74)
+    t76 = pm_inv_det_jp*pm_jp10
+    t77 = pm_jp22*t76
+    t78 = pm_inv_det_jp*pm_jp20
+    t79 = pm_jp02*t78
+    t80 = pm_inv_det_jp*pm_jp00
+    t81 = pm_jp12*t80
+    t82 = pm_jp12*t78
+    t83 = pm_jp22*t80
+    t84 = pm_jp02*t76
+    pm_dp1 = t73*t77 - t73*t82 + t74*t79 - t74*t83 + t75*t81 - t75*t84
+    t85 = pm_jp21*t76
+    t86 = pm_jp01*t78
+    t87 = pm_jp11*t80
+    pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t73*t85 - t74*t86 - t75*t87)
+    t88 = (dphi_0*dphi_0)
+    t89 = (pm_dp0*pm_dp0)
+    t90 = (pm_dp1*pm_dp1)
+    t91 = (pm_dp2*pm_dp2)
+    t92 = 2.0*t89 + 2.0*t90 + 2.0*t91
+    pm_vp0 = (4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t54 + platform_x_refined*t2*t88
+        + platform_z_refined*t13*t88 - t10*t88 + t92)
+    t93 = (dphi_1*dphi_1)
+    t94 = 4.0*pm_dp2
+    t95 = 3.4641016151377544*pm_dp1
+    pm_vp1 = (-cos_phi2*dphi_1*t94 - cos_phi2*platform_x_refined*t93 - dphi_1*pm_dp0*t17
+        + dphi_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93 - t26*t93
+        + t92)
+    t96 = (dphi_2*dphi_2)
+    pm_vp2 = (-cos_phi3*dphi_2*t94 - cos_phi3*platform_x_refined*t96 - dphi_2*pm_dp0*t14
+        - dphi_2*sin_phi3*t95 - platform_y_refined*t5*t96 + 2.0*platform_z_refined*sin_phi3*t96
+        - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
+    t97 = pm_inv_det_jp*pm_vp2
+    t98 = pm_inv_det_jp*pm_vp1
+    t99 = pm_inv_det_jp*pm_vp0
+    t100 = ddphi_0*pm_jphi0
+    t101 = ddphi_1*pm_jphi1
+    t102 = ddphi_2*pm_jphi2
+    pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
+        - pm_inv_det_jp*t100*t67 - pm_inv_det_jp*t101*t69 - pm_inv_det_jp*t102*t68 - t67*t99
+        - t68*t97 - t69*t98)
+    t103 = pm_jp00*t97
+    t104 = pm_jp20*t98
+    t105 = pm_jp10*t99
+    pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104 - pm_jp12*pm_jp20*t99
+        + pm_jp12*t103 + pm_jp22*t105 + t100*t77 - t100*t82 + t101*t79 - t101*t83 + t102*t81
+        - t102*t84)
+    pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104
+        - pm_jp11*t103 - pm_jp21*t105 - t100*t85 - t101*t86 - t102*t87)
+    pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddphi_0
+    pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddphi_1
+    pid_lhs2 = (6.3765)*cos_phi3 + (0.5166666666666667)*ddphi_2
+    pid_lhs3 = (3.75)*pm_ddp0
+    pid_lhs4 = (3.75)*pm_ddp1
+    pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+    t106 = f_platform_0*pm_inv_det_jp
+    t107 = pid_lhs3*pm_inv_det_jp
+    pid_lam0 = (f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
+        + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 - f_platform_1*t82
+        + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20 - f_platform_2*t85
+        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+        - pid_lhs4*t77 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t78 - t106*t67
+        - t107*t70)
+    t108 = pm_jp21*t80
+    pid_lam1 = (f_platform_1*t79 - f_platform_1*t83 + f_platform_2*t108 - f_platform_2*t86
+        - pid_lhs4*t79 + pid_lhs4*t83 - pid_lhs5*t108 + pid_lhs5*t86 - t106*t69 + t106*t71
+        + t107*t69 - t107*t71)
+    pid_lam2 = (f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
+        + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t84
+        + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t87
+        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+        - pid_lhs4*t81 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t76 - t106*t68
+        - t107*t72)
+    Q[0] = -pid_lam0*pm_jphi0 + pid_lhs0
+    Q[1] = -pid_lam1*pm_jphi1 + pid_lhs1
+    Q[2] = -pid_lam2*pm_jphi2 + pid_lhs2
+    lam[0] = pid_lam0
+    lam[1] = pid_lam1
+    lam[2] = pid_lam2
+    if not _finite_one(Q): raise _Failed(OVERFLOW)
+    if not _finite_one(lam): raise _Failed(OVERFLOW)
+    return np.array(Q), np.array(lam), np.array(OK, np.int8)
 
 
 
@@ -1136,39 +2211,42 @@ def parallel_energy(phi, dphi):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 305 mul, 199 add, 6 div, 9 calls.
     """
-    (phi, dphi,), batch, status = _inputs(("phi", phi, (3,)), ("dphi", dphi, (3,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_energy_one).
+    one = _one((phi, 3), (dphi, 3))
+    if one is not None:
+        try:
+            return _parallel_energy_one(*one)
+        except _Failed as failure:
+            return np.full((2,), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (phi, dphi,), batch = _inputs(("phi", phi, (3,)), ("dphi", dphi, (3,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     phi_all = phi.reshape(size, 3)
-    phi_work = np.empty((3, min(size, _CHUNK)))
+    phi_work = np.empty((3, min(size, _CHUNK) + _PAD))
     dphi_all = dphi.reshape(size, 3)
-    dphi_work = np.empty((3, min(size, _CHUNK)))
+    dphi_work = np.empty((3, min(size, _CHUNK) + _PAD))
     energy_all = np.empty((size, 2))
-    energy_work = np.empty((2, min(size, _CHUNK)))
+    energy_work = np.empty((2, min(size, _CHUNK) + _PAD))
+    cos_sin_phi_work = np.empty((2, 3, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            phi = phi_work[:, :stop - start]
-            np.copyto(phi, phi_all[start:stop].T)
-            dphi = dphi_work[:, :stop - start]
-            np.copyto(dphi, dphi_all[start:stop].T)
-            energy = energy_work[:, :stop - start].T
-        else:
-            phi = phi_all[start]
-            dphi = dphi_all[start]
-            energy = energy_all[start]
+        cos_sin_phi = cos_sin_phi_work[:, :, :stop - start]
+        phi = phi_work[:, :stop - start]
+        np.copyto(phi, phi_all[start:stop].T)
+        dphi = dphi_work[:, :stop - start]
+        np.copyto(dphi, dphi_all[start:stop].T)
+        energy = energy_work[:, :stop - start].T
+        _nonfinite(status, phi, dphi)
         phi_0, phi_1, phi_2, = phi
         dphi_0, dphi_1, dphi_2, = dphi
         with np.errstate(all="ignore"):
-            cos_phi1 = np.cos(phi_0)
-            sin_phi1 = np.sin(phi_0)
-            cos_phi2 = np.cos(phi_1)
-            sin_phi2 = np.sin(phi_1)
-            cos_phi3 = np.cos(phi_2)
-            sin_phi3 = np.sin(phi_2)
+            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
+            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
             t0 = 1.7320508075688772*cos_phi2
             t1 = t0 + 0.15588457268119896
             t2 = 2.0*cos_phi1
@@ -1178,10 +2256,12 @@ def parallel_energy(phi, dphi):
             t6 = t5 + 0.15588457268119896
             t7 = -t6
             t8 = cos_phi2 + t3
+            del t3
             t9 = -t8
             det_xy = -t1*t4 + t7*t9
             _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
+            del det_xy
             t10 = (0.18)*cos_phi1
             t11 = (0.18)*cos_phi2 - t10
             t12 = (0.18)*cos_phi3 - t10
@@ -1194,34 +2274,49 @@ def parallel_energy(phi, dphi):
             t18 = -t17
             t19 = t13 + t18
             x1_fk = inv_det_xy*(t1*t16 + t19*t7)
+            del t7
             y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
+            del t11, t12, t9
             y1_fk = inv_det_xy*(t16*t8 - t19*t4)
+            del inv_det_xy, t16, t19, t4, t8
             quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
             quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
             t20 = 0.0735 - t10
+            del t10
             quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
             t21 = quad_a*quad_c
             t22 = (quad_b*quad_b)
             root_fk_arg = -4.0*t21 + t22
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del root_fk_arg, t21, t22
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            del quad_b, root_fk
             _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
+            del quad_a
             root_z2 = quad_c/quad_q
+            del quad_c, quad_q
             platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
+            del root_z1, root_z2
             platform_x = platform_z*x1_fk + x0_fk
+            del x0_fk, x1_fk
             platform_y = platform_z*y1_fk + y0_fk
+            del y0_fk, y1_fk
             t23 = (platform_x*platform_x)
             t24 = (platform_y*platform_y)
             t25 = (platform_z*platform_z)
             closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
+            del t20
             t26 = 0.15588457268119896*platform_y
             t27 = cos_phi2*platform_x
             t28 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
+            del t23, t24, t25
             closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t17 - t26 + t27 + t28
+            del t0
             t29 = cos_phi3*platform_x
             closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t14 + t26 + t28 + t29
+            del t14, t26, t28, t5
             t30 = 0.6235382907247958*cos_phi1
             t31 = 0.6235382907247958*cos_phi2
             t32 = 0.6235382907247958*cos_phi3
@@ -1247,8 +2342,10 @@ def parallel_energy(phi, dphi):
                 - 0.05611844616523162*sin_phi1 - sin_phi2*t30 - sin_phi2*t32
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t30 - sin_phi3*t31
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t33)
+            del t30, t31, t32, t34, t35
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
+            del det_newton
             t39 = sin_phi3*t36
             t40 = 3.4641016151377544*cos_phi3
             t41 = platform_z*t40
@@ -1260,6 +2357,7 @@ def parallel_energy(phi, dphi):
                 + 0.3117691453623979*sin_phi3 + t38 - t39 - t41 - t44)
                 + closure_2*(-sin_phi1*t40 - t37 + t39 + t41 + t42)
                 + closure_3*(-sin_phi1*t43 + t37 - t38 + t42 + t44)))
+            del t37, t38, t39, t41, t42, t44
             t45 = (0.18)*sin_phi2
             t46 = (0.18)*sin_phi3
             t47 = 2.0*platform_z
@@ -1267,48 +2365,69 @@ def parallel_energy(phi, dphi):
             t49 = 4.0*platform_x
             t50 = sin_phi2*t49
             t51 = -cos_phi3*t47 - sin_phi3*t49
+            del t47, t49
             t52 = 4.0*cos_phi1
             t53 = (0.18)*sin_phi1
             t54 = -platform_z*t52 - 0.54*platform_z + 4.0*t33 + t53
+            del t33
             newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t45
                 + t46 - t48 - t50 - t51) + closure_2*(cos_phi3*t13 + sin_phi3*t52 + (0.36)*sin_phi3
                 + t51 + t54) + closure_3*(-cos_phi2*t13 - sin_phi2*t52 - 0.36*sin_phi2 + t48 + t50
                 - t54)))
+            del t17, t48, t50, t51, t52, t54
             t55 = 0.3117691453623979*platform_x
             t56 = 2.0*platform_y
             t57 = cos_phi3*t56
             t58 = 3.4641016151377544*t29
+            del t29
             t59 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
             t60 = cos_phi1*t36 + (0.54)*platform_y
+            del t36
             t61 = cos_phi2*t56 + 3.4641016151377544*t27
+            del t27, t56
             newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t43
                 + 0.6235382907247958*platform_x - t57 + t58 + t59 + t61)
                 + closure_2*(cos_phi1*t40 + 0.3117691453623979*cos_phi1 - t55 + t57 - t58 + t59
                 + t60) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t55 - t60 - t61
                 + 0.02805922308261581)))
+            del closure_1, closure_2, closure_3, cos_phi1, inv_det_newton, t40
+            del t43, t55, t57, t58, t59, t60
+            del t61
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
+            del newton_step_x, platform_x
             platform_y_refined = -newton_step_y + platform_y
+            del newton_step_y, platform_y
             platform_z_refined = -newton_step_z + platform_z
+            del newton_step_z, platform_z
             pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
             t62 = 2.0*platform_y_refined
             pm_jp01 = t62
             t63 = 2.0*platform_z_refined
             pm_jp02 = -t13 + t63
+            del t13
             t64 = 2.0*platform_x_refined + 0.09
             pm_jp10 = cos_phi2 + t64
             pm_jp11 = 2.0*platform_y_refined - t1
+            del t1
             pm_jp12 = t18 + t63
+            del t18
             pm_jp20 = cos_phi3 + t64
+            del t64
             pm_jp21 = t6 + t62
+            del t6, t62
             pm_jp22 = t15 + t63
+            del t15
             pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t53
+            del t2, t53
             pm_jphi1 = (-cos_phi2*t63 - platform_x_refined*sin_phi2
                 + 1.7320508075688772*platform_y_refined*sin_phi2 - t45)
+            del cos_phi2, t45
             pm_jphi2 = (-cos_phi3*t63 - platform_x_refined*sin_phi3
                 - 1.7320508075688772*platform_y_refined*sin_phi3 - t46)
+            del cos_phi3, platform_x_refined, platform_y_refined, t46, t63
             t65 = pm_jp11*pm_jp22
             t66 = pm_jp01*pm_jp12
             t67 = pm_jp02*pm_jp21
@@ -1316,35 +2435,223 @@ def parallel_energy(phi, dphi):
                 - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t67 + pm_jp20*t66)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
+            del pm_det_jp
             t68 = dphi_0*pm_inv_det_jp*pm_jphi0
             t69 = dphi_1*pm_inv_det_jp*pm_jphi1
             t70 = dphi_2*pm_inv_det_jp*pm_jphi2
             pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
                 + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t65*t68 - t66*t70 - t67*t69)
+            del t65, t66, t67
             t71 = pm_jp10*t68
             t72 = pm_jp20*t69
             t73 = pm_jp00*t70
             pm_dp1 = (-pm_jp00*pm_jp22*t69 - pm_jp02*pm_jp10*t70 + pm_jp02*t72 - pm_jp12*pm_jp20*t68
                 + pm_jp12*t73 + pm_jp22*t71)
+            del pm_jp02, pm_jp12, pm_jp22, t68, t69, t70
             pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
                 + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t72 - pm_jp11*t73
                 - pm_jp21*t71)
+            del pm_inv_det_jp, pm_jp00, pm_jp01, pm_jp10, pm_jp11, pm_jp20
+            del pm_jp21, pm_jphi0, pm_jphi1, pm_jphi2, t71, t72
+            del t73
             energy[..., 0] = ((0.25833333333333336)*(dphi_0*dphi_0)
                 + (0.25833333333333336)*(dphi_1*dphi_1) + (0.25833333333333336)*(dphi_2*dphi_2)
                 + (1.875)*(pm_dp0*pm_dp0) + (1.875)*(pm_dp1*pm_dp1) + (1.875)*(pm_dp2*pm_dp2))
+            del pm_dp0, pm_dp1, pm_dp2
             energy[..., 1] = ((36.7875)*platform_z_refined + (6.3765)*sin_phi1 + (6.3765)*sin_phi2
                 + (6.3765)*sin_phi3)
+            del platform_z_refined, sin_phi1, sin_phi2, sin_phi3
             _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
-        if stop - start > 1:
-            energy_all[start:stop] = energy
+        energy_all[start:stop] = energy
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         energy_all[failed] = np.nan
     energy = energy_all
     status = status_all.reshape(batch)
     return energy.reshape(batch + (2,)), status
+
+
+def _parallel_energy_one(phi, dphi):
+    """parallel_energy of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    phi_0, phi_1, phi_2, = phi
+    dphi_0, dphi_1, dphi_2, = dphi
+    if not _finite_one(phi): raise _Failed(NONFINITE)
+    if not _finite_one(dphi): raise _Failed(NONFINITE)
+    energy = [0.0] * 2
+    cos_phi1 = math.cos(phi_0)
+    sin_phi1 = math.sin(phi_0)
+    cos_phi2 = math.cos(phi_1)
+    sin_phi2 = math.sin(phi_1)
+    cos_phi3 = math.cos(phi_2)
+    sin_phi3 = math.sin(phi_2)
+    t0 = 1.7320508075688772*cos_phi2
+    t1 = t0 + 0.15588457268119896
+    t2 = 2.0*cos_phi1
+    t3 = t2 + 0.27
+    t4 = -cos_phi3 - t3
+    t5 = 1.7320508075688772*cos_phi3
+    t6 = t5 + 0.15588457268119896
+    t7 = -t6
+    t8 = cos_phi2 + t3
+    t9 = -t8
+    det_xy = -t1*t4 + t7*t9
+    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
+    inv_det_xy = (1.0/(det_xy))
+    t10 = (0.18)*cos_phi1
+    t11 = (0.18)*cos_phi2 - t10
+    t12 = (0.18)*cos_phi3 - t10
+    x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
+    t13 = 2.0*sin_phi1
+    t14 = 2.0*sin_phi3
+    t15 = -t14
+    t16 = -t13 - t15
+    t17 = 2.0*sin_phi2
+    t18 = -t17
+    t19 = t13 + t18
+    x1_fk = inv_det_xy*(t1*t16 + t19*t7)
+    y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
+    y1_fk = inv_det_xy*(t16*t8 - t19*t4)
+    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+    quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+    t20 = 0.0735 - t10
+    quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+    t21 = quad_a*quad_c
+    t22 = (quad_b*quad_b)
+    root_fk_arg = -4.0*t21 + t22
+    if not (root_fk_arg >= -SQRT_TOL*(t22 + 4.0*abs(t21))): raise _Failed(UNREACHABLE)
+    root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
+    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
+    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
+    root_z1 = quad_q/quad_a
+    root_z2 = quad_c/quad_q
+    platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*abs(root_z1 - root_z2)
+    platform_x = platform_z*x1_fk + x0_fk
+    platform_y = platform_z*y1_fk + y0_fk
+    t23 = (platform_x*platform_x)
+    t24 = (platform_y*platform_y)
+    t25 = (platform_z*platform_z)
+    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
+    t26 = 0.15588457268119896*platform_y
+    t27 = cos_phi2*platform_x
+    t28 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
+    closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t17 - t26 + t27 + t28
+    t29 = cos_phi3*platform_x
+    closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t14 + t26 + t28 + t29
+    t30 = 0.6235382907247958*cos_phi1
+    t31 = 0.6235382907247958*cos_phi2
+    t32 = 0.6235382907247958*cos_phi3
+    t33 = platform_x*sin_phi1
+    t34 = 6.928203230275509*cos_phi2
+    t35 = cos_phi1*sin_phi2
+    t36 = 4.0*platform_y
+    t37 = sin_phi1*t36
+    t38 = sin_phi2*t36
+    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t34
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t37
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t34
+        - 6.928203230275509*cos_phi3*t35 - cos_phi3*t38 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t35 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t27 - 6.928203230275509*sin_phi1*t29 - sin_phi1*t31
+        - sin_phi1*t32 - 0.05611844616523162*sin_phi1 - sin_phi2*t30 - sin_phi2*t32
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t30 - sin_phi3*t31 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t33)
+    if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_newton = (1.0/(det_newton))
+    t39 = sin_phi3*t36
+    t40 = 3.4641016151377544*cos_phi3
+    t41 = platform_z*t40
+    t42 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t43 = 3.4641016151377544*cos_phi2
+    t44 = platform_z*t43
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t40
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t43 + 0.3117691453623979*sin_phi3 + t38 - t39 - t41
+        - t44) + closure_2*(-sin_phi1*t40 - t37 + t39 + t41 + t42)
+        + closure_3*(-sin_phi1*t43 + t37 - t38 + t42 + t44)))
+    t45 = (0.18)*sin_phi2
+    t46 = (0.18)*sin_phi3
+    t47 = 2.0*platform_z
+    t48 = cos_phi2*t47
+    t49 = 4.0*platform_x
+    t50 = sin_phi2*t49
+    t51 = -cos_phi3*t47 - sin_phi3*t49
+    t52 = 4.0*cos_phi1
+    t53 = (0.18)*sin_phi1
+    t54 = -platform_z*t52 - 0.54*platform_z + 4.0*t33 + t53
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t45 + t46
+        - t48 - t50 - t51) + closure_2*(cos_phi3*t13 + sin_phi3*t52 + (0.36)*sin_phi3 + t51 + t54)
+        + closure_3*(-cos_phi2*t13 - sin_phi2*t52 - 0.36*sin_phi2 + t48 + t50 - t54)))
+    t55 = 0.3117691453623979*platform_x
+    t56 = 2.0*platform_y
+    t57 = cos_phi3*t56
+    t58 = 3.4641016151377544*t29
+    t59 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t60 = cos_phi1*t36 + (0.54)*platform_y
+    t61 = cos_phi2*t56 + 3.4641016151377544*t27
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t43
+        + 0.6235382907247958*platform_x - t57 + t58 + t59 + t61)
+        + closure_2*(cos_phi1*t40 + 0.3117691453623979*cos_phi1 - t55 + t57 - t58 + t59 + t60)
+        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 - t55 - t60 - t61 + 0.02805922308261581)))
+    if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
+    platform_x_refined = -newton_step_x + platform_x
+    platform_y_refined = -newton_step_y + platform_y
+    platform_z_refined = -newton_step_z + platform_z
+    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    t62 = 2.0*platform_y_refined
+    pm_jp01 = t62
+    t63 = 2.0*platform_z_refined
+    pm_jp02 = -t13 + t63
+    t64 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t64
+    pm_jp11 = 2.0*platform_y_refined - t1
+    pm_jp12 = t18 + t63
+    pm_jp20 = cos_phi3 + t64
+    pm_jp21 = t6 + t62
+    pm_jp22 = t15 + t63
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t53
+    pm_jphi1 = (-cos_phi2*t63 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t45)
+    pm_jphi2 = (-cos_phi3*t63 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t46)
+    t65 = pm_jp11*pm_jp22
+    t66 = pm_jp01*pm_jp12
+    t67 = pm_jp02*pm_jp21
+    pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t65 - pm_jp01*pm_jp10*pm_jp22
+        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t67 + pm_jp20*t66)
+    if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    pm_inv_det_jp = (1.0/(pm_det_jp))
+    t68 = dphi_0*pm_inv_det_jp*pm_jphi0
+    t69 = dphi_1*pm_inv_det_jp*pm_jphi1
+    t70 = dphi_2*pm_inv_det_jp*pm_jphi2
+    pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t65*t68 - t66*t70 - t67*t69)
+    t71 = pm_jp10*t68
+    t72 = pm_jp20*t69
+    t73 = pm_jp00*t70
+    pm_dp1 = (-pm_jp00*pm_jp22*t69 - pm_jp02*pm_jp10*t70 + pm_jp02*t72 - pm_jp12*pm_jp20*t68
+        + pm_jp12*t73 + pm_jp22*t71)
+    pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t72 - pm_jp11*t73 - pm_jp21*t71)
+    energy[0] = ((0.25833333333333336)*(dphi_0*dphi_0) + (0.25833333333333336)*(dphi_1*dphi_1)
+        + (0.25833333333333336)*(dphi_2*dphi_2) + (1.875)*(pm_dp0*pm_dp0) + (1.875)*(pm_dp1*pm_dp1)
+        + (1.875)*(pm_dp2*pm_dp2))
+    energy[1] = ((36.7875)*platform_z_refined + (6.3765)*sin_phi1 + (6.3765)*sin_phi2
+        + (6.3765)*sin_phi3)
+    if not _finite_one(energy): raise _Failed(OVERFLOW)
+    return np.array(energy), np.array(OK, np.int8)
 
 
 
@@ -1365,52 +2672,55 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
     """
     if f_tool is None:
         f_tool = np.zeros(6)
-    (q, dq, ddq, f_tool,), batch, status = _inputs(("q", q, (8,)), ("dq", dq, (8,)),
-        ("ddq", ddq, (8,)), ("f_tool", f_tool, (6,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_inverse_dynamics_one).
+    one = _one((q, 8), (dq, 8), (ddq, 8), (f_tool, 6))
+    if one is not None:
+        try:
+            return _inverse_dynamics_one(*one)
+        except _Failed as failure:
+            return np.full((8,), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (q, dq, ddq, f_tool,), batch = _inputs(("q", q, (8,)), ("dq", dq, (8,)), ("ddq", ddq, (8,)),
+        ("f_tool", f_tool, (6,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     q_all = q.reshape(size, 8)
-    q_work = np.empty((8, min(size, _CHUNK)))
+    q_work = np.empty((8, min(size, _CHUNK) + _PAD))
     dq_all = dq.reshape(size, 8)
-    dq_work = np.empty((8, min(size, _CHUNK)))
+    dq_work = np.empty((8, min(size, _CHUNK) + _PAD))
     ddq_all = ddq.reshape(size, 8)
-    ddq_work = np.empty((8, min(size, _CHUNK)))
+    ddq_work = np.empty((8, min(size, _CHUNK) + _PAD))
     f_tool_all = f_tool.reshape(size, 6)
-    f_tool_work = np.empty((6, min(size, _CHUNK)))
+    f_tool_work = np.empty((6, min(size, _CHUNK) + _PAD))
     tau_all = np.empty((size, 8))
-    tau_work = np.empty((8, min(size, _CHUNK)))
+    tau_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    cos_sin_phi_work = np.empty((2, 3, min(size, _CHUNK) + _PAD))
+    cos_sin_rn_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            q = q_work[:, :stop - start]
-            np.copyto(q, q_all[start:stop].T)
-            dq = dq_work[:, :stop - start]
-            np.copyto(dq, dq_all[start:stop].T)
-            ddq = ddq_work[:, :stop - start]
-            np.copyto(ddq, ddq_all[start:stop].T)
-            f_tool = f_tool_work[:, :stop - start]
-            np.copyto(f_tool, f_tool_all[start:stop].T)
-            tau = tau_work[:, :stop - start].T
-        else:
-            q = q_all[start]
-            dq = dq_all[start]
-            ddq = ddq_all[start]
-            f_tool = f_tool_all[start]
-            tau = tau_all[start]
+        cos_sin_phi = cos_sin_phi_work[:, :, :stop - start]
+        cos_sin_rn_theta = cos_sin_rn_theta_work[:, :, :stop - start]
+        q = q_work[:, :stop - start]
+        np.copyto(q, q_all[start:stop].T)
+        dq = dq_work[:, :stop - start]
+        np.copyto(dq, dq_all[start:stop].T)
+        ddq = ddq_work[:, :stop - start]
+        np.copyto(ddq, ddq_all[start:stop].T)
+        f_tool = f_tool_work[:, :stop - start]
+        np.copyto(f_tool, f_tool_all[start:stop].T)
+        tau = tau_work[:, :stop - start].T
+        _nonfinite(status, q, dq, ddq, f_tool)
         q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
         dq_0, dq_1, dq_2, dq_3, dq_4, dq_5, dq_6, dq_7, = dq
         ddq_0, ddq_1, ddq_2, ddq_3, ddq_4, ddq_5, ddq_6, ddq_7, = ddq
         f_tool_0, f_tool_1, f_tool_2, f_tool_3, f_tool_4, f_tool_5, = f_tool
         with np.errstate(all="ignore"):
-            cos_phi1 = np.cos(q_0)
-            sin_phi1 = np.sin(q_0)
-            cos_phi2 = np.cos(q_1)
-            sin_phi2 = np.sin(q_1)
-            cos_phi3 = np.cos(q_2)
-            sin_phi3 = np.sin(q_2)
+            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(q[0:3], out=cos_sin_phi[0])
+            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(q[0:3], out=cos_sin_phi[1])
             t0 = 1.7320508075688772*cos_phi2
             t1 = t0 + 0.15588457268119896
             t2 = 2.0*cos_phi1
@@ -1420,10 +2730,12 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t6 = t5 + 0.15588457268119896
             t7 = -t6
             t8 = cos_phi2 + t3
+            del t3
             t9 = -t8
             det_xy = -t1*t4 + t7*t9
             _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
+            del det_xy
             t10 = (0.18)*cos_phi1
             t11 = (0.18)*cos_phi2 - t10
             t12 = (0.18)*cos_phi3 - t10
@@ -1436,8 +2748,11 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t18 = -t17
             t19 = t13 + t18
             x1_fk = inv_det_xy*(t1*t16 + t19*t7)
+            del t7
             y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
+            del t11, t12, t9
             y1_fk = inv_det_xy*(t16*t8 - t19*t4)
+            del inv_det_xy, t16, t19, t4, t8
             quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
             quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
             t20 = 0.0735 - t10
@@ -1447,25 +2762,35 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             root_fk_arg = -4.0*t21 + t22
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del root_fk_arg, t21, t22
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            del quad_b, root_fk
             _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
+            del quad_a
             root_z2 = quad_c/quad_q
+            del quad_c, quad_q
             platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
+            del root_z1, root_z2
             platform_x = platform_z*x1_fk + x0_fk
+            del x0_fk, x1_fk
             platform_y = platform_z*y1_fk + y0_fk
+            del y0_fk, y1_fk
             t23 = (platform_x*platform_x)
             t24 = (platform_y*platform_y)
             t25 = (platform_z*platform_z)
             closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
+            del t20
             t26 = (0.18)*cos_phi2
             t27 = 0.15588457268119896*platform_y
             t28 = cos_phi2*platform_x
             t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
+            del t23, t24, t25
             closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
             t30 = (0.18)*cos_phi3
             t31 = cos_phi3*platform_x
             closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
+            del t27, t29
             t32 = 0.6235382907247958*cos_phi1
             t33 = 0.6235382907247958*cos_phi2
             t34 = 0.6235382907247958*cos_phi3
@@ -1491,8 +2816,10 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
+            del t32, t33, t34, t36, t37
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
+            del det_newton
             t41 = sin_phi3*t38
             t42 = 3.4641016151377544*cos_phi3
             t43 = platform_z*t42
@@ -1504,6 +2831,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 + 0.3117691453623979*sin_phi3 + t40 - t41 - t43 - t46)
                 + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
                 + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
+            del t39, t40, t41, t43, t44, t46
             t47 = (0.18)*sin_phi2
             t48 = (0.18)*sin_phi3
             t49 = 2.0*platform_z
@@ -1511,31 +2839,42 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t51 = 4.0*platform_x
             t52 = sin_phi2*t51
             t53 = -cos_phi3*t49 - sin_phi3*t51
+            del t49, t51
             t54 = 4.0*cos_phi1
             t55 = (0.18)*sin_phi1
             t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
+            del t35
             newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47
                 + t48 - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3
                 + t53 + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52
                 - t56)))
+            del t50, t52, t53, t56
             t57 = 0.3117691453623979*platform_x
             t58 = 2.0*platform_y
             t59 = cos_phi3*t58
             t60 = 3.4641016151377544*t31
+            del t31
             t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
             t62 = cos_phi1*t38 + (0.54)*platform_y
+            del t38
             t63 = cos_phi2*t58 + 3.4641016151377544*t28
+            del t28, t58
             newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
                 + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
                 + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61
                 + t62) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
                 + 0.02805922308261581)))
+            del closure_1, closure_2, closure_3, inv_det_newton, t42, t45
+            del t57, t59, t60, t61, t62, t63
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
+            del newton_step_x, platform_x
             platform_y_refined = -newton_step_y + platform_y
+            del newton_step_y, platform_y
             platform_z_refined = -newton_step_z + platform_z
+            del newton_step_z, platform_z
             pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
             t64 = 2.0*platform_y_refined
             pm_jp01 = t64
@@ -1544,15 +2883,23 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t66 = 2.0*platform_x_refined + 0.09
             pm_jp10 = cos_phi2 + t66
             pm_jp11 = 2.0*platform_y_refined - t1
+            del t1
             pm_jp12 = t18 + t65
+            del t18
             pm_jp20 = cos_phi3 + t66
+            del t66
             pm_jp21 = t6 + t64
+            del t6, t64
             pm_jp22 = t15 + t65
+            del t15
             pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
+            del t55
             pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
                 + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
+            del t47
             pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
                 - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
+            del t48, t65
             t67 = pm_jp11*pm_jp22
             t68 = pm_jp01*pm_jp12
             t69 = pm_jp02*pm_jp21
@@ -1563,6 +2910,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 - pm_jp20*t72)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
+            del pm_det_jp
             t73 = pm_inv_det_jp*pm_jphi0
             t74 = dq_0*t73
             t75 = pm_inv_det_jp*pm_jphi1
@@ -1585,6 +2933,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
                 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t74*t85 - t76*t86 - t78*t87)
+            del t74, t76, t78
             t88 = (dq_0*dq_0)
             t89 = (pm_dp0*pm_dp0)
             t90 = (pm_dp1*pm_dp1)
@@ -1592,22 +2941,32 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t92 = 2.0*t89 + 2.0*t90 + 2.0*t91
             pm_vp0 = (4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t54 + platform_x_refined*t2*t88
                 + platform_z_refined*t13*t88 - t10*t88 + t92)
+            del sin_phi1, t10, t13, t2, t54, t88
             t93 = (dq_1*dq_1)
             t94 = 4.0*pm_dp2
+            del pm_dp2
             t95 = 3.4641016151377544*pm_dp1
+            del pm_dp1
             pm_vp1 = (-cos_phi2*dq_1*t94 - cos_phi2*platform_x_refined*t93 - dq_1*pm_dp0*t17
                 + dq_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93
                 - t26*t93 + t92)
+            del sin_phi2, t0, t17, t26, t92, t93
             t96 = (dq_2*dq_2)
             pm_vp2 = (-cos_phi3*dq_2*t94 - cos_phi3*platform_x_refined*t96 - dq_2*pm_dp0*t14
                 - dq_2*sin_phi3*t95 - platform_y_refined*t5*t96
                 + 2.0*platform_z_refined*sin_phi3*t96 - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
+            del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t14
+            del t30, t5, t89, t90, t91, t94
+            del t95, t96
             t97 = pm_inv_det_jp*pm_vp2
             t98 = pm_inv_det_jp*pm_vp1
             t99 = pm_inv_det_jp*pm_vp0
             t100 = ddq_0*t73
+            del t73
             t101 = ddq_1*t75
+            del t75
             t102 = ddq_2*t77
+            del t77
             pm_ddp0 = (ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
                 + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
@@ -1620,22 +2979,19 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104
                 - pm_jp12*pm_jp20*t99 + pm_jp12*t103 + pm_jp22*t105 + t100*t79 - t100*t82 + t101*t80
                 - t101*t83 + t102*t81 - t102*t84)
+            del t82, t84, t97, t98, t99
             pm_ddp2 = (ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
                 + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
                 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
                 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104 - pm_jp11*t103 - pm_jp21*t105
                 - t100*t85 - t101*t86 - t102*t87)
-            cos_rn_theta1 = np.cos(q_3)
-            sin_rn_theta1 = np.sin(q_3)
-            cos_rn_theta2 = np.cos(q_4)
-            sin_rn_theta2 = np.sin(q_4)
-            cos_rn_theta3 = np.cos(q_5)
-            sin_rn_theta3 = np.sin(q_5)
-            cos_rn_theta4 = np.cos(q_6)
-            sin_rn_theta4 = np.sin(q_6)
-            cos_rn_theta5 = np.cos(q_7)
-            sin_rn_theta5 = np.sin(q_7)
+            del pm_vp0, pm_vp1, pm_vp2, t100, t101, t102
+            del t103, t104, t105, t85, t87
+            (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4,
+                cos_rn_theta5,) = np.cos(q[3:8], out=cos_sin_rn_theta[0])
+            (sin_rn_theta1, sin_rn_theta2, sin_rn_theta3, sin_rn_theta4,
+                sin_rn_theta5,) = np.sin(q[3:8], out=cos_sin_rn_theta[1])
             rn_dv0_z = pm_ddp2 + 9.81
             rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
             rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1
@@ -1645,24 +3001,31 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             rn_N1_z = (0.0036)*ddq_3
             rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
             rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
+            del rn_dv0_z, rn_dv1_x
             t106 = dq_3*sin_rn_theta2
             rn_w2_x = t106
             t107 = cos_rn_theta2*dq_3
             rn_w2_y = t107
             rn_dw2_x = ddq_3*sin_rn_theta2 + dq_4*t107
+            del t107
             rn_dw2_y = cos_rn_theta2*ddq_3 - dq_4*t106
+            del t106
             t108 = (dq_4*dq_4)
             t109 = (rn_w2_y*rn_w2_y)
             rn_dvc2_x = rn_dv2_x - 0.155*t108 - 0.155*t109
             rn_dvc2_y = (0.155)*ddq_4 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
             rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
             rn_F2_x = (1.6)*rn_dvc2_x
+            del rn_dvc2_x
             rn_F2_y = (1.6)*rn_dvc2_y
+            del rn_dvc2_y
             rn_F2_z = (1.6)*rn_dvc2_z
+            del rn_dvc2_z
             rn_N2_x = (0.001)*rn_dw2_x
             t110 = (0.0125)*rn_w2_x
             rn_N2_y = -dq_4*t110 + (0.0135)*rn_dw2_y
             rn_N2_z = (0.0135)*ddq_4 + rn_w2_y*t110
+            del t110
             t111 = (0.31)*sin_rn_theta3
             t112 = rn_w2_y*sin_rn_theta3
             t113 = (0.31)*cos_rn_theta3
@@ -1671,14 +3034,20 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t114 = cos_rn_theta3*rn_w2_x
             rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddq_4*t113 - rn_dv2_x*sin_rn_theta3
                 + (0.31)*rn_w2_y*t114 + t108*t111 + t109*t111)
+            del rn_dv2_x, rn_dv2_y, t108, t109, t111, t113
             rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            del rn_dv1_y
             rn_w3_x = t112 + t114
             t115 = cos_rn_theta3*rn_w2_y
+            del rn_w2_y
             t116 = rn_w2_x*sin_rn_theta3
+            del rn_w2_x
             rn_w3_y = t115 - t116
             rn_w3_z = dq_4 + dq_5
             rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t115 - dq_5*t116 + rn_dw2_y*sin_rn_theta3
+            del t115, t116
             rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t112 - dq_5*t114 - rn_dw2_x*sin_rn_theta3
+            del rn_dw2_x, rn_dw2_y, t112, t114
             rn_dw3_z = ddq_4 + ddq_5
             t117 = (0.185)*rn_w3_y
             rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t117
@@ -1686,13 +3055,18 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t119 = (rn_w3_z*rn_w3_z)
             rn_dvc3_y = rn_dv3_y + (0.185)*t118 + (0.185)*t119
             rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t117
+            del t117
             rn_F3_x = (1.4)*rn_dvc3_x
+            del rn_dvc3_x
             rn_F3_y = (1.4)*rn_dvc3_y
+            del rn_dvc3_y
             rn_F3_z = (1.4)*rn_dvc3_z
+            del rn_dvc3_z
             t120 = (0.0156)*rn_w3_y
             rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t120
             rn_N3_y = (0.0009)*rn_dw3_y
             rn_N3_z = (0.0165)*rn_dw3_z - rn_w3_x*t120
+            del t120
             t121 = rn_dw3_x*sin_rn_theta4
             t122 = cos_rn_theta4*rn_w3_x
             t123 = (0.37)*rn_w3_y
@@ -1700,94 +3074,158 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z
                 + rn_dv3_z*sin_rn_theta4 - 0.37*t121 - t122*t123 - t123*t124)
             t125 = cos_rn_theta4*rn_dw3_x
+            del rn_dw3_x
             t126 = rn_dw3_z*sin_rn_theta4
             t127 = cos_rn_theta4*rn_w3_z
+            del rn_w3_z
             rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
                 + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t123*t127 - 0.37*t125 - 0.37*t126)
+            del rn_dv3_x, rn_dv3_z, t123
             rn_dv4_z = -rn_dv3_y - 0.37*t118 - 0.37*t119
+            del rn_dv3_y, t118, t119
             rn_w4_x = t122 + t124
             t128 = rn_w3_x*sin_rn_theta4
+            del rn_w3_x
             rn_w4_y = t127 - t128
             rn_w4_z = dq_6 - rn_w3_y
+            del rn_w3_y
             rn_dw4_x = dq_6*t127 - dq_6*t128 + t125 + t126
+            del t125, t126, t127, t128
             rn_dw4_y = cos_rn_theta4*rn_dw3_z - dq_6*t122 - dq_6*t124 - t121
+            del rn_dw3_z, t121, t122, t124
             rn_dw4_z = ddq_6 - rn_dw3_y
+            del rn_dw3_y
             t129 = (0.02)*rn_w4_z
             rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t129
             rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t129
+            del t129
             rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
             rn_F4_x = (0.8)*rn_dvc4_x
+            del rn_dvc4_x
             rn_F4_y = (0.8)*rn_dvc4_y
+            del rn_dvc4_y
             rn_F4_z = (0.8)*rn_dvc4_z
+            del rn_dvc4_z
             t130 = (0.0003)*rn_w4_z
             rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t130
             rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t130
+            del t130
             rn_N4_z = (0.0006)*rn_dw4_z
             rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
             rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
+            del rn_dv4_x, rn_dv4_z
             t131 = cos_rn_theta5*rn_w4_x
             t132 = rn_w4_z*sin_rn_theta5
             rn_w5_x = t131 + t132
             t133 = cos_rn_theta5*rn_w4_z
+            del rn_w4_z
             t134 = rn_w4_x*sin_rn_theta5
+            del rn_w4_x
             rn_w5_y = t133 - t134
             rn_w5_z = dq_7 - rn_w4_y
+            del rn_w4_y
             rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t133 - dq_7*t134 + rn_dw4_z*sin_rn_theta5
+            del t133, t134
             rn_dw5_y = cos_rn_theta5*rn_dw4_z - dq_7*t131 - dq_7*t132 - rn_dw4_x*sin_rn_theta5
+            del rn_dw4_x, rn_dw4_z, t131, t132
             rn_dw5_z = ddq_7 - rn_dw4_y
+            del rn_dw4_y
             rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+            del rn_dv5_x
             rn_dvc5_y = rn_dv5_y + (0.07)*rn_dw5_z + (0.07)*rn_w5_x*rn_w5_y
+            del rn_dv5_y
             rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+            del rn_dv4_y
             rn_F5_x = (0.6)*rn_dvc5_x
+            del rn_dvc5_x
             rn_F5_y = (0.6)*rn_dvc5_y
+            del rn_dvc5_y
             rn_F5_z = (0.6)*rn_dvc5_z
+            del rn_dvc5_z
             rn_N5_x = (0.0002)*rn_dw5_x
+            del rn_dw5_x
             t135 = (0.0009)*rn_w5_x
+            del rn_w5_x
             rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t135
+            del rn_dw5_y, rn_w5_z
             rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t135
+            del rn_dw5_z, rn_w5_y, t135
             rn_f5_x = -f_tool_0 + rn_F5_x
+            del rn_F5_x
             rn_f5_y = -f_tool_1 + rn_F5_y
             rn_f5_z = -f_tool_2 + rn_F5_z
             rn_n5_x = -f_tool_3 + rn_N5_x
+            del rn_N5_x
             rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+            del rn_F5_z, rn_N5_y
             rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+            del rn_F5_y, rn_N5_z
             rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
             rn_f4_y = rn_F4_y - rn_f5_z
+            del rn_f5_z
             rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
+            del rn_F4_z, rn_f5_x, rn_f5_y
             rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+            del rn_F4_y, rn_N4_x
             rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            del rn_F4_x, rn_N4_y
             rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
+            del cos_rn_theta5, rn_N4_z, rn_n5_x, rn_n5_y, sin_rn_theta5
             t136 = cos_rn_theta4*rn_f4_x
             t137 = rn_f4_y*sin_rn_theta4
             rn_f3_x = rn_F3_x + t136 - t137
             rn_f3_y = rn_F3_y - rn_f4_z
+            del rn_F3_y, rn_f4_z
             t138 = cos_rn_theta4*rn_f4_y
+            del rn_f4_y
             t139 = rn_f4_x*sin_rn_theta4
+            del rn_f4_x
             rn_f3_z = rn_F3_z + t138 + t139
             rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4
                 - 0.37*t138 - 0.37*t139)
+            del rn_F3_z, rn_N3_x, t138, t139
             rn_n3_y = rn_N3_y - rn_n4_z
+            del rn_N3_y
             rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
                 + (0.37)*t136 - 0.37*t137)
+            del cos_rn_theta4, rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, sin_rn_theta4
+            del t136, t137
             rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+            del rn_F2_x
             t140 = cos_rn_theta3*rn_f3_y
+            del rn_f3_y
             t141 = rn_f3_x*sin_rn_theta3
+            del rn_f3_x
             rn_f2_y = rn_F2_y + t140 + t141
             rn_f2_z = rn_F2_z + rn_f3_z
             rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+            del rn_N2_x
             rn_n2_y = (cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
                 + rn_n3_x*sin_rn_theta3)
+            del cos_rn_theta3, rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
+            del sin_rn_theta3
             rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t140 + (0.31)*t141
+            del rn_F2_y, rn_N2_z, t140, t141
             rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+            del rn_F1_x
             rn_f1_y = rn_F1_y - rn_f2_z
+            del rn_F1_y, rn_f2_z
             rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+            del rn_F1_z, rn_f2_x, rn_f2_y
             rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
+            del cos_rn_theta2, rn_N1_z, rn_n2_x, rn_n2_y, sin_rn_theta2
             pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddq_0
+            del cos_phi1
             pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddq_1
+            del cos_phi2
             pid_lhs2 = (6.3765)*cos_phi3 + (0.5166666666666667)*ddq_2
+            del cos_phi3
             pid_lhs3 = (3.75)*pm_ddp0
+            del pm_ddp0
             pid_lhs4 = (3.75)*pm_ddp1
+            del pm_ddp1
             pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+            del pm_ddp2
             t142 = pid_lhs3*pm_inv_det_jp
             t143 = pid_lhs4*pm_inv_det_jp
             t144 = pm_jp22*t143
@@ -1797,9 +3235,11 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t148 = cos_rn_theta1*pm_inv_det_jp
             t149 = rn_f1_y*t148
             t150 = rn_f1_x*t148
+            del t148
             t151 = pm_inv_det_jp*sin_rn_theta1
             t152 = rn_f1_x*t151
             t153 = rn_f1_y*t151
+            del t151
             pid_lam0 = (cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
                 + cos_rn_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
                 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
@@ -1807,10 +3247,14 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1
                 + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_jp10*t144 - t142*t70
                 - t145*t146 - t146*t147 - t149*t79 - t150*t70 - t152*t79 - t153*t67)
+            del pm_jp22, t146, t67, t70, t79
             t154 = pm_jp00*pm_jp21
+            del pm_jp21
             pid_lam1 = (pm_jp00*t144 - pm_jp02*pm_jp20*t143 + t142*t69 - t142*t71 - t145*t154
                 + t145*t86 - t147*t154 + t147*t86 - t149*t80 + t149*t83 + t150*t69 - t150*t71
                 - t152*t80 + t152*t83 - t153*t69 + t153*t71)
+            del pm_jp20, t144, t154, t69, t71, t80
+            del t83, t86
             t155 = pm_jp01*pm_jp10
             pid_lam2 = (cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
                 + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
@@ -1819,21 +3263,464 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1
                 + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - t142*t72 - t143*t81
                 - t145*t155 - t147*t155 - t149*t81 - t150*t72 - t152*t81 - t153*t68)
+            del cos_rn_theta1, pid_lhs3, pid_lhs4, pid_lhs5, pm_inv_det_jp, pm_jp00
+            del pm_jp01, pm_jp02, pm_jp10, pm_jp11, pm_jp12, rn_f1_x
+            del rn_f1_y, rn_f1_z, sin_rn_theta1, t142, t143, t145
+            del t147, t149, t150, t152, t153, t155
+            del t68, t72, t81
             tau[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
+            del pid_lam0, pid_lhs0, pm_jphi0
             tau[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
+            del pid_lam1, pid_lhs1, pm_jphi1
             tau[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
+            del pid_lam2, pid_lhs2, pm_jphi2
             tau[..., 3] = rn_n1_z
+            del rn_n1_z
             tau[..., 4] = rn_n2_z
+            del rn_n2_z
             tau[..., 5] = rn_n3_z
+            del rn_n3_z
             tau[..., 6] = rn_n4_z
+            del rn_n4_z
             tau[..., 7] = rn_n5_z
+            del rn_n5_z
             _fail(status, ~np.isfinite(tau).all(axis=-1), OVERFLOW)
-        if stop - start > 1:
-            tau_all[start:stop] = tau
+        tau_all[start:stop] = tau
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         tau_all[failed] = np.nan
     tau = tau_all
     status = status_all.reshape(batch)
     return tau.reshape(batch + (8,)), status
+
+
+def _inverse_dynamics_one(q, dq, ddq, f_tool):
+    """inverse_dynamics of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
+    dq_0, dq_1, dq_2, dq_3, dq_4, dq_5, dq_6, dq_7, = dq
+    ddq_0, ddq_1, ddq_2, ddq_3, ddq_4, ddq_5, ddq_6, ddq_7, = ddq
+    f_tool_0, f_tool_1, f_tool_2, f_tool_3, f_tool_4, f_tool_5, = f_tool
+    if not _finite_one(q): raise _Failed(NONFINITE)
+    if not _finite_one(dq): raise _Failed(NONFINITE)
+    if not _finite_one(ddq): raise _Failed(NONFINITE)
+    if not _finite_one(f_tool): raise _Failed(NONFINITE)
+    tau = [0.0] * 8
+    cos_phi1 = math.cos(q_0)
+    sin_phi1 = math.sin(q_0)
+    cos_phi2 = math.cos(q_1)
+    sin_phi2 = math.sin(q_1)
+    cos_phi3 = math.cos(q_2)
+    sin_phi3 = math.sin(q_2)
+    t0 = 1.7320508075688772*cos_phi2
+    t1 = t0 + 0.15588457268119896
+    t2 = 2.0*cos_phi1
+    t3 = t2 + 0.27
+    t4 = -cos_phi3 - t3
+    t5 = 1.7320508075688772*cos_phi3
+    t6 = t5 + 0.15588457268119896
+    t7 = -t6
+    t8 = cos_phi2 + t3
+    t9 = -t8
+    det_xy = -t1*t4 + t7*t9
+    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
+    inv_det_xy = (1.0/(det_xy))
+    t10 = (0.18)*cos_phi1
+    t11 = (0.18)*cos_phi2 - t10
+    t12 = (0.18)*cos_phi3 - t10
+    x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
+    t13 = 2.0*sin_phi1
+    t14 = 2.0*sin_phi3
+    t15 = -t14
+    t16 = -t13 - t15
+    t17 = 2.0*sin_phi2
+    t18 = -t17
+    t19 = t13 + t18
+    x1_fk = inv_det_xy*(t1*t16 + t19*t7)
+    y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
+    y1_fk = inv_det_xy*(t16*t8 - t19*t4)
+    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+    quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+    t20 = 0.0735 - t10
+    quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+    t21 = quad_a*quad_c
+    t22 = (quad_b*quad_b)
+    root_fk_arg = -4.0*t21 + t22
+    if not (root_fk_arg >= -SQRT_TOL*(t22 + 4.0*abs(t21))): raise _Failed(UNREACHABLE)
+    root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
+    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
+    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
+    root_z1 = quad_q/quad_a
+    root_z2 = quad_c/quad_q
+    platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*abs(root_z1 - root_z2)
+    platform_x = platform_z*x1_fk + x0_fk
+    platform_y = platform_z*y1_fk + y0_fk
+    t23 = (platform_x*platform_x)
+    t24 = (platform_y*platform_y)
+    t25 = (platform_z*platform_z)
+    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
+    t26 = (0.18)*cos_phi2
+    t27 = 0.15588457268119896*platform_y
+    t28 = cos_phi2*platform_x
+    t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
+    closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
+    t30 = (0.18)*cos_phi3
+    t31 = cos_phi3*platform_x
+    closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
+    t32 = 0.6235382907247958*cos_phi1
+    t33 = 0.6235382907247958*cos_phi2
+    t34 = 0.6235382907247958*cos_phi3
+    t35 = platform_x*sin_phi1
+    t36 = 6.928203230275509*cos_phi2
+    t37 = cos_phi1*sin_phi2
+    t38 = 4.0*platform_y
+    t39 = sin_phi1*t38
+    t40 = sin_phi2*t38
+    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t36
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
+        - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t28 - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33
+        - sin_phi1*t34 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t35)
+    if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_newton = (1.0/(det_newton))
+    t41 = sin_phi3*t38
+    t42 = 3.4641016151377544*cos_phi3
+    t43 = platform_z*t42
+    t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t45 = 3.4641016151377544*cos_phi2
+    t46 = platform_z*t45
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t42
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t45 + 0.3117691453623979*sin_phi3 + t40 - t41 - t43
+        - t46) + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
+        + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
+    t47 = (0.18)*sin_phi2
+    t48 = (0.18)*sin_phi3
+    t49 = 2.0*platform_z
+    t50 = cos_phi2*t49
+    t51 = 4.0*platform_x
+    t52 = sin_phi2*t51
+    t53 = -cos_phi3*t49 - sin_phi3*t51
+    t54 = 4.0*cos_phi1
+    t55 = (0.18)*sin_phi1
+    t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47 + t48
+        - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3 + t53 + t56)
+        + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52 - t56)))
+    t57 = 0.3117691453623979*platform_x
+    t58 = 2.0*platform_y
+    t59 = cos_phi3*t58
+    t60 = 3.4641016151377544*t31
+    t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t62 = cos_phi1*t38 + (0.54)*platform_y
+    t63 = cos_phi2*t58 + 3.4641016151377544*t28
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
+        + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
+        + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61 + t62)
+        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 - t57 - t62 - t63 + 0.02805922308261581)))
+    if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
+    platform_x_refined = -newton_step_x + platform_x
+    platform_y_refined = -newton_step_y + platform_y
+    platform_z_refined = -newton_step_z + platform_z
+    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    t64 = 2.0*platform_y_refined
+    pm_jp01 = t64
+    t65 = 2.0*platform_z_refined
+    pm_jp02 = -t13 + t65
+    t66 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t66
+    pm_jp11 = 2.0*platform_y_refined - t1
+    pm_jp12 = t18 + t65
+    pm_jp20 = cos_phi3 + t66
+    pm_jp21 = t6 + t64
+    pm_jp22 = t15 + t65
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
+    pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
+    pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
+    t67 = pm_jp11*pm_jp22
+    t68 = pm_jp01*pm_jp12
+    t69 = pm_jp02*pm_jp21
+    t70 = pm_jp12*pm_jp21
+    t71 = pm_jp01*pm_jp22
+    t72 = pm_jp02*pm_jp11
+    pm_det_jp = pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68 - pm_jp20*t72
+    if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    pm_inv_det_jp = (1.0/(pm_det_jp))
+    t73 = pm_inv_det_jp*pm_jphi0
+    t74 = dq_0*t73
+    t75 = pm_inv_det_jp*pm_jphi1
+    t76 = dq_1*t75
+    t77 = pm_inv_det_jp*pm_jphi2
+    t78 = dq_2*t77
+    pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+        - t67*t74 - t68*t78 - t69*t76)
+    t79 = pm_jp10*pm_jp22
+    t80 = pm_jp02*pm_jp20
+    t81 = pm_jp00*pm_jp12
+    t82 = pm_jp12*pm_jp20
+    t83 = pm_jp00*pm_jp22
+    t84 = pm_jp02*pm_jp10
+    pm_dp1 = t74*t79 - t74*t82 + t76*t80 - t76*t83 + t78*t81 - t78*t84
+    t85 = pm_jp10*pm_jp21
+    t86 = pm_jp01*pm_jp20
+    t87 = pm_jp00*pm_jp11
+    pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+        - t74*t85 - t76*t86 - t78*t87)
+    t88 = (dq_0*dq_0)
+    t89 = (pm_dp0*pm_dp0)
+    t90 = (pm_dp1*pm_dp1)
+    t91 = (pm_dp2*pm_dp2)
+    t92 = 2.0*t89 + 2.0*t90 + 2.0*t91
+    pm_vp0 = (4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t54 + platform_x_refined*t2*t88
+        + platform_z_refined*t13*t88 - t10*t88 + t92)
+    t93 = (dq_1*dq_1)
+    t94 = 4.0*pm_dp2
+    t95 = 3.4641016151377544*pm_dp1
+    pm_vp1 = (-cos_phi2*dq_1*t94 - cos_phi2*platform_x_refined*t93 - dq_1*pm_dp0*t17
+        + dq_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93 - t26*t93
+        + t92)
+    t96 = (dq_2*dq_2)
+    pm_vp2 = (-cos_phi3*dq_2*t94 - cos_phi3*platform_x_refined*t96 - dq_2*pm_dp0*t14
+        - dq_2*sin_phi3*t95 - platform_y_refined*t5*t96 + 2.0*platform_z_refined*sin_phi3*t96
+        - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
+    t97 = pm_inv_det_jp*pm_vp2
+    t98 = pm_inv_det_jp*pm_vp1
+    t99 = pm_inv_det_jp*pm_vp0
+    t100 = ddq_0*t73
+    t101 = ddq_1*t75
+    t102 = ddq_2*t77
+    pm_ddp0 = (ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t100*t67
+        - t101*t69 - t102*t68 - t67*t99 - t68*t97 - t69*t98)
+    t103 = pm_jp00*t97
+    t104 = pm_jp20*t98
+    t105 = pm_jp10*t99
+    pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104 - pm_jp12*pm_jp20*t99
+        + pm_jp12*t103 + pm_jp22*t105 + t100*t79 - t100*t82 + t101*t80 - t101*t83 + t102*t81
+        - t102*t84)
+    pm_ddp2 = (ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104
+        - pm_jp11*t103 - pm_jp21*t105 - t100*t85 - t101*t86 - t102*t87)
+    cos_rn_theta1 = math.cos(q_3)
+    sin_rn_theta1 = math.sin(q_3)
+    cos_rn_theta2 = math.cos(q_4)
+    sin_rn_theta2 = math.sin(q_4)
+    cos_rn_theta3 = math.cos(q_5)
+    sin_rn_theta3 = math.sin(q_5)
+    cos_rn_theta4 = math.cos(q_6)
+    sin_rn_theta4 = math.sin(q_6)
+    cos_rn_theta5 = math.cos(q_7)
+    sin_rn_theta5 = math.sin(q_7)
+    rn_dv0_z = pm_ddp2 + 9.81
+    rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
+    rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1
+    rn_F1_x = 2.0*rn_dv1_x
+    rn_F1_y = 2.0*rn_dv1_y
+    rn_F1_z = 2.0*rn_dv0_z
+    rn_N1_z = (0.0036)*ddq_3
+    rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
+    rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
+    t106 = dq_3*sin_rn_theta2
+    rn_w2_x = t106
+    t107 = cos_rn_theta2*dq_3
+    rn_w2_y = t107
+    rn_dw2_x = ddq_3*sin_rn_theta2 + dq_4*t107
+    rn_dw2_y = cos_rn_theta2*ddq_3 - dq_4*t106
+    t108 = (dq_4*dq_4)
+    t109 = (rn_w2_y*rn_w2_y)
+    rn_dvc2_x = rn_dv2_x - 0.155*t108 - 0.155*t109
+    rn_dvc2_y = (0.155)*ddq_4 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+    rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+    rn_F2_x = (1.6)*rn_dvc2_x
+    rn_F2_y = (1.6)*rn_dvc2_y
+    rn_F2_z = (1.6)*rn_dvc2_z
+    rn_N2_x = (0.001)*rn_dw2_x
+    t110 = (0.0125)*rn_w2_x
+    rn_N2_y = -dq_4*t110 + (0.0135)*rn_dw2_y
+    rn_N2_z = (0.0135)*ddq_4 + rn_w2_y*t110
+    t111 = (0.31)*sin_rn_theta3
+    t112 = rn_w2_y*sin_rn_theta3
+    t113 = (0.31)*cos_rn_theta3
+    rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddq_4*t111 + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t112
+        - t108*t113 - t109*t113)
+    t114 = cos_rn_theta3*rn_w2_x
+    rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddq_4*t113 - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t114
+        + t108*t111 + t109*t111)
+    rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+    rn_w3_x = t112 + t114
+    t115 = cos_rn_theta3*rn_w2_y
+    t116 = rn_w2_x*sin_rn_theta3
+    rn_w3_y = t115 - t116
+    rn_w3_z = dq_4 + dq_5
+    rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t115 - dq_5*t116 + rn_dw2_y*sin_rn_theta3
+    rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t112 - dq_5*t114 - rn_dw2_x*sin_rn_theta3
+    rn_dw3_z = ddq_4 + ddq_5
+    t117 = (0.185)*rn_w3_y
+    rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t117
+    t118 = (rn_w3_x*rn_w3_x)
+    t119 = (rn_w3_z*rn_w3_z)
+    rn_dvc3_y = rn_dv3_y + (0.185)*t118 + (0.185)*t119
+    rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t117
+    rn_F3_x = (1.4)*rn_dvc3_x
+    rn_F3_y = (1.4)*rn_dvc3_y
+    rn_F3_z = (1.4)*rn_dvc3_z
+    t120 = (0.0156)*rn_w3_y
+    rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t120
+    rn_N3_y = (0.0009)*rn_dw3_y
+    rn_N3_z = (0.0165)*rn_dw3_z - rn_w3_x*t120
+    t121 = rn_dw3_x*sin_rn_theta4
+    t122 = cos_rn_theta4*rn_w3_x
+    t123 = (0.37)*rn_w3_y
+    t124 = rn_w3_z*sin_rn_theta4
+    rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4
+        - 0.37*t121 - t122*t123 - t123*t124)
+    t125 = cos_rn_theta4*rn_dw3_x
+    t126 = rn_dw3_z*sin_rn_theta4
+    t127 = cos_rn_theta4*rn_w3_z
+    rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
+        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t123*t127 - 0.37*t125 - 0.37*t126)
+    rn_dv4_z = -rn_dv3_y - 0.37*t118 - 0.37*t119
+    rn_w4_x = t122 + t124
+    t128 = rn_w3_x*sin_rn_theta4
+    rn_w4_y = t127 - t128
+    rn_w4_z = dq_6 - rn_w3_y
+    rn_dw4_x = dq_6*t127 - dq_6*t128 + t125 + t126
+    rn_dw4_y = cos_rn_theta4*rn_dw3_z - dq_6*t122 - dq_6*t124 - t121
+    rn_dw4_z = ddq_6 - rn_dw3_y
+    t129 = (0.02)*rn_w4_z
+    rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t129
+    rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t129
+    rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+    rn_F4_x = (0.8)*rn_dvc4_x
+    rn_F4_y = (0.8)*rn_dvc4_y
+    rn_F4_z = (0.8)*rn_dvc4_z
+    t130 = (0.0003)*rn_w4_z
+    rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t130
+    rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t130
+    rn_N4_z = (0.0006)*rn_dw4_z
+    rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
+    rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
+    t131 = cos_rn_theta5*rn_w4_x
+    t132 = rn_w4_z*sin_rn_theta5
+    rn_w5_x = t131 + t132
+    t133 = cos_rn_theta5*rn_w4_z
+    t134 = rn_w4_x*sin_rn_theta5
+    rn_w5_y = t133 - t134
+    rn_w5_z = dq_7 - rn_w4_y
+    rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t133 - dq_7*t134 + rn_dw4_z*sin_rn_theta5
+    rn_dw5_y = cos_rn_theta5*rn_dw4_z - dq_7*t131 - dq_7*t132 - rn_dw4_x*sin_rn_theta5
+    rn_dw5_z = ddq_7 - rn_dw4_y
+    rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+    rn_dvc5_y = rn_dv5_y + (0.07)*rn_dw5_z + (0.07)*rn_w5_x*rn_w5_y
+    rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+    rn_F5_x = (0.6)*rn_dvc5_x
+    rn_F5_y = (0.6)*rn_dvc5_y
+    rn_F5_z = (0.6)*rn_dvc5_z
+    rn_N5_x = (0.0002)*rn_dw5_x
+    t135 = (0.0009)*rn_w5_x
+    rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t135
+    rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t135
+    rn_f5_x = -f_tool_0 + rn_F5_x
+    rn_f5_y = -f_tool_1 + rn_F5_y
+    rn_f5_z = -f_tool_2 + rn_F5_z
+    rn_n5_x = -f_tool_3 + rn_N5_x
+    rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+    rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+    rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
+    rn_f4_y = rn_F4_y - rn_f5_z
+    rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
+    rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+    rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+    rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
+    t136 = cos_rn_theta4*rn_f4_x
+    t137 = rn_f4_y*sin_rn_theta4
+    rn_f3_x = rn_F3_x + t136 - t137
+    rn_f3_y = rn_F3_y - rn_f4_z
+    t138 = cos_rn_theta4*rn_f4_y
+    t139 = rn_f4_x*sin_rn_theta4
+    rn_f3_z = rn_F3_z + t138 + t139
+    rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t138
+        - 0.37*t139)
+    rn_n3_y = rn_N3_y - rn_n4_z
+    rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
+        + (0.37)*t136 - 0.37*t137)
+    rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+    t140 = cos_rn_theta3*rn_f3_y
+    t141 = rn_f3_x*sin_rn_theta3
+    rn_f2_y = rn_F2_y + t140 + t141
+    rn_f2_z = rn_F2_z + rn_f3_z
+    rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+    rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
+    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t140 + (0.31)*t141
+    rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+    rn_f1_y = rn_F1_y - rn_f2_z
+    rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+    rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
+    pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddq_0
+    pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddq_1
+    pid_lhs2 = (6.3765)*cos_phi3 + (0.5166666666666667)*ddq_2
+    pid_lhs3 = (3.75)*pm_ddp0
+    pid_lhs4 = (3.75)*pm_ddp1
+    pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+    t142 = pid_lhs3*pm_inv_det_jp
+    t143 = pid_lhs4*pm_inv_det_jp
+    t144 = pm_jp22*t143
+    t145 = pid_lhs5*pm_inv_det_jp
+    t146 = pm_jp11*pm_jp20
+    t147 = pm_inv_det_jp*rn_f1_z
+    t148 = cos_rn_theta1*pm_inv_det_jp
+    t149 = rn_f1_y*t148
+    t150 = rn_f1_x*t148
+    t151 = pm_inv_det_jp*sin_rn_theta1
+    t152 = rn_f1_x*t151
+    t153 = rn_f1_y*t151
+    pid_lam0 = (cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+        + cos_rn_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+        + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_jp10*t144 - t142*t70 - t145*t146
+        - t146*t147 - t149*t79 - t150*t70 - t152*t79 - t153*t67)
+    t154 = pm_jp00*pm_jp21
+    pid_lam1 = (pm_jp00*t144 - pm_jp02*pm_jp20*t143 + t142*t69 - t142*t71 - t145*t154 + t145*t86
+        - t147*t154 + t147*t86 - t149*t80 + t149*t83 + t150*t69 - t150*t71 - t152*t80 + t152*t83
+        - t153*t69 + t153*t71)
+    t155 = pm_jp01*pm_jp10
+    pid_lam2 = (cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+        + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+        + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - t142*t72 - t143*t81 - t145*t155
+        - t147*t155 - t149*t81 - t150*t72 - t152*t81 - t153*t68)
+    tau[0] = -pid_lam0*pm_jphi0 + pid_lhs0
+    tau[1] = -pid_lam1*pm_jphi1 + pid_lhs1
+    tau[2] = -pid_lam2*pm_jphi2 + pid_lhs2
+    tau[3] = rn_n1_z
+    tau[4] = rn_n2_z
+    tau[5] = rn_n3_z
+    tau[6] = rn_n4_z
+    tau[7] = rn_n5_z
+    if not _finite_one(tau): raise _Failed(OVERFLOW)
+    return np.array(tau), np.array(OK, np.int8)
 

@@ -3,11 +3,16 @@
 # Template: templates/python/kinematics.py.jinja.
 """Kinematics of robot "paper", vectorised over leading batch dimensions.
 
-Imports only numpy. Radians, metres, SI. Every function accepts arrays whose last axis is the
-documented size and broadcasts the leading (batch) axes. Functions that can fail return a
-``status`` array as their last result: 0 where the result exists, else the negative code of the
-C library (outputs hold NaN there).
+Imports only numpy (and the standard library's math). Radians, metres, SI. Every function
+accepts arrays whose last axis is the documented size and broadcasts the leading (batch) axes.
+Functions that can fail return a ``status`` array as their last result: 0 where the result
+exists, else the negative code of the C library (outputs hold NaN there). One configuration per
+call (1-D inputs) is evaluated on Python floats by the same program (``_<name>_one``); it agrees
+with the array path bitwise except through ``math.atan2``, which may differ from NumPy's
+``arctan2`` in the last bit (docs/performance.md).
 """
+import math
+
 import numpy as np
 
 OK = 0
@@ -58,6 +63,8 @@ def _real_array(name, value):
 
 
 def _inputs(*pairs):
+    """The inputs as float64 arrays broadcast to one batch shape, and that shape: TypeError or
+    ValueError naming the argument that is not an array of real numbers of the right shape."""
     # (name, value, shape): a matrix input (shape (r, c)) comes as (..., r, c) or flat
     # (..., r * c), a scalar (shape ()) as a number or (...,); each becomes (..., size)
     arrays = []
@@ -74,20 +81,32 @@ def _inputs(*pairs):
     except ValueError:
         shapes = ", ".join(f"{name} {a.shape}" for (name, _, _), a in zip(pairs, arrays))
         raise ValueError(f"the batch (leading) shapes do not broadcast: {shapes}") from None
-    arrays = [np.broadcast_to(a, batch + a.shape[-1:]) for a in arrays]
-    status = np.where(np.all([np.isfinite(a).all(axis=-1) for a in arrays], axis=0), OK, NONFINITE)
-    return arrays, batch, status.astype(np.int8).reshape(batch)
+    return [np.broadcast_to(a, batch + a.shape[-1:]) for a in arrays], batch
+
+
+def _nonfinite(status, *arrays):
+    """status = NONFINITE (in place; it wins over any other status) in the rows of a chunk where
+    an input holds NaN or an infinity. arrays: (size, m) work buffers, one column per row."""
+    finite = np.isfinite(arrays[0]).all(axis=0)
+    for array in arrays[1:]:
+        finite &= np.isfinite(array).all(axis=0)
+    if not finite.all():
+        status[~finite] = NONFINITE
 
 
 def _fail(status, condition, code):
-    status[(status == OK) & np.broadcast_to(condition, status.shape)] = code
+    """status = code (in place) where condition holds and no earlier check failed."""
+    if np.asarray(condition).any():        # rare: only then the masked write
+        status[(status == OK) & np.broadcast_to(condition, status.shape)] = code
 
 
 def _normalize(x, y, scale=1.0):
     n = np.sqrt(x * x + y * y)
-    free = ~(n > TINY * scale)
-    safe = np.where(free, 1.0, n)
-    return np.where(free, 1.0, x / safe), np.where(free, 0.0, y / safe)
+    ok = n > TINY * scale
+    if ok.all():                           # the usual case: no direction is singular
+        return x / n, y / n
+    safe = np.where(ok, n, 1.0)
+    return np.where(ok, x / safe, 1.0), np.where(ok, y / safe, 0.0)
 
 
 def _sign(x):
@@ -110,13 +129,71 @@ def _mode(mode, batch, status):
 
 
 def _plus_pi(x):
-    return np.where(x > 0.0, x - np.pi, x + np.pi)
+    return x + np.where(x > 0.0, -np.pi, np.pi)        # x - pi or x + pi, the same roundings
 
 
 def _pi_minus(x):
-    return np.where(x >= 0.0, np.pi - x, -np.pi - x)
-#: rows per chunk of the batch: the temporaries of one chunk (8 bytes x _CHUNK each) stay in cache
-_CHUNK = 4096
+    return np.where(x >= 0.0, np.pi, -np.pi) - x
+
+
+# --- one configuration on Python floats (the _*_one functions) ---------------------------------
+
+class _Failed(Exception):
+    """A check of a _*_one function failed: args[0] is the status."""
+
+
+def _one(*pairs):
+    """The inputs as lists of Python floats when the call is for one configuration: each input a
+    float64 ndarray of shape (size,) (or the matrix shape given after the size), or a list or
+    tuple of size floats. Else None (the array path then checks, converts and broadcasts)."""
+    values = []
+    for value, size, *matrix in pairs:
+        kind = type(value)
+        if kind is np.ndarray:
+            if value.dtype != np.float64 or (value.shape != (size,) and (
+                    not matrix or value.shape != matrix[0])):
+                return None
+            values.append(value.reshape(size).tolist())
+        elif (kind is list or kind is tuple) and len(value) == size and all(
+                type(v) is float for v in value):
+            values.append(list(value))
+        else:
+            return None
+    return values
+
+
+def _one_mode(mode):
+    """True for the Python ints 1 and -1 (any other mode goes through the array path)."""
+    return type(mode) is int and (mode == 1 or mode == -1)
+
+
+def _finite_one(values):
+    return all(map(math.isfinite, values))
+
+
+def _normalize_one(x, y, scale=1.0):
+    n = math.sqrt(x * x + y * y)
+    if n > TINY * scale:
+        return x / n, y / n
+    return 1.0, 0.0
+
+
+def _sign_one(x):
+    return 1.0 if x >= 0.0 else -1.0
+
+
+def _plus_pi_one(x):
+    return x - math.pi if x > 0.0 else x + math.pi
+
+
+def _pi_minus_one(x):
+    return math.pi - x if x >= 0.0 else -math.pi - x
+#: rows per chunk of the batch: each temporary is 8 bytes x _CHUNK, deleted after its last use,
+#: so that the few alive at a time stay in cache (8192 rows measured 2-8 % faster than 4096)
+_CHUNK = 8192
+#: doubles added to each row of a work buffer: rows a power of two apart map to the same cache
+#: sets, which slows the transposed copies of a chunk to and from the work buffers twofold
+_PAD = 8
 
 
 def serial_fk(theta):
@@ -127,92 +204,191 @@ def serial_fk(theta):
     T: (..., 4x4) homogeneous tool pose, row-major
     Cost per evaluation: 47 mul, 22 add, 0 div, 10 calls.
     """
-    (theta,), batch, status = _inputs(("theta", theta, (5,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_fk_one).
+    one = _one((theta, 5))
+    if one is not None:
+        try:
+            return _serial_fk_one(*one)
+        except _Failed as failure:
+            return np.full((4, 4), np.nan)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (theta,), batch = _inputs(("theta", theta, (5,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     theta_all = theta.reshape(size, 5)
-    theta_work = np.empty((5, min(size, _CHUNK)))
+    theta_work = np.empty((5, min(size, _CHUNK) + _PAD))
     T_all = np.empty((size, 16))
-    T_work = np.empty((16, min(size, _CHUNK)))
+    T_work = np.empty((16, min(size, _CHUNK) + _PAD))
+    cos_sin_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            theta = theta_work[:, :stop - start]
-            np.copyto(theta, theta_all[start:stop].T)
-            T = T_work[:, :stop - start].T
-        else:
-            theta = theta_all[start]
-            T = T_all[start]
+        cos_sin_theta = cos_sin_theta_work[:, :, :stop - start]
+        theta = theta_work[:, :stop - start]
+        np.copyto(theta, theta_all[start:stop].T)
+        T = T_work[:, :stop - start].T
+        _nonfinite(status, theta)
         theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         with np.errstate(all="ignore"):
-            cos_theta1 = np.cos(theta_0)
-            sin_theta1 = np.sin(theta_0)
-            cos_theta2 = np.cos(theta_1)
-            sin_theta2 = np.sin(theta_1)
-            cos_theta3 = np.cos(theta_2)
-            sin_theta3 = np.sin(theta_2)
-            cos_theta4 = np.cos(theta_3)
-            sin_theta4 = np.sin(theta_3)
-            cos_theta5 = np.cos(theta_4)
-            sin_theta5 = np.sin(theta_4)
+            (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5,) = np.cos(theta,
+                out=cos_sin_theta[0])
+            (sin_theta1, sin_theta2, sin_theta3, sin_theta4, sin_theta5,) = np.sin(theta,
+                out=cos_sin_theta[1])
             frame2_r00 = cos_theta1*cos_theta2
             frame2_r01 = -cos_theta1*sin_theta2
             frame2_r10 = cos_theta2*sin_theta1
             frame2_r11 = -sin_theta1*sin_theta2
             frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
             frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
+            del frame2_r01
             frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
             frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
+            del frame2_r11
             frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
             frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
+            del cos_theta2, cos_theta3, sin_theta3
             frame3_o0 = (0.31)*frame2_r00
+            del frame2_r00
             frame3_o1 = (0.31)*frame2_r10
+            del frame2_r10
             frame3_o2 = (0.31)*sin_theta2
+            del sin_theta2
             frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
             frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
+            del frame3_r00, sin_theta1
             frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
             frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
+            del cos_theta1, frame3_r10
             frame4_r20 = cos_theta4*frame3_r20
+            del cos_theta4
             frame4_r21 = -frame3_r20*sin_theta4
+            del frame3_r20, sin_theta4
             frame4_o0 = frame3_o0 - 0.37*frame3_r01
+            del frame3_o0
             frame4_o1 = frame3_o1 - 0.37*frame3_r11
+            del frame3_o1
             frame4_o2 = frame3_o2 - 0.37*frame3_r21
+            del frame3_o2
             frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
             frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5
+            del frame3_r01, frame4_r00
             frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
             frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5
+            del frame3_r11, frame4_r10
             frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
             frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5
+            del cos_theta5, frame3_r21, frame4_r20, sin_theta5
             frame6_o0 = frame4_o0 + (0.14)*frame5_r00
+            del frame4_o0
             frame6_o1 = frame4_o1 + (0.14)*frame5_r10
+            del frame4_o1
             frame6_o2 = frame4_o2 + (0.14)*frame5_r20
+            del frame4_o2
             T[..., 0] = frame5_r00
+            del frame5_r00
             T[..., 1] = frame5_r01
+            del frame5_r01
             T[..., 2] = -frame4_r01
+            del frame4_r01
             T[..., 3] = frame6_o0
+            del frame6_o0
             T[..., 4] = frame5_r10
+            del frame5_r10
             T[..., 5] = frame5_r11
+            del frame5_r11
             T[..., 6] = -frame4_r11
+            del frame4_r11
             T[..., 7] = frame6_o1
+            del frame6_o1
             T[..., 8] = frame5_r20
+            del frame5_r20
             T[..., 9] = frame5_r21
+            del frame5_r21
             T[..., 10] = -frame4_r21
+            del frame4_r21
             T[..., 11] = frame6_o2
+            del frame6_o2
             T[..., 12] = 0.0
             T[..., 13] = 0.0
             T[..., 14] = 0.0
             T[..., 15] = 1.0
-        if stop - start > 1:
-            T_all[start:stop] = T
+        T_all[start:stop] = T
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         T_all[failed] = np.nan
     T = T_all
     status = status_all.reshape(batch)
     return T.reshape(batch + (4, 4))
+
+
+def _serial_fk_one(theta):
+    """serial_fk of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+    if not _finite_one(theta): raise _Failed(NONFINITE)
+    T = [0.0] * 16
+    cos_theta1 = math.cos(theta_0)
+    sin_theta1 = math.sin(theta_0)
+    cos_theta2 = math.cos(theta_1)
+    sin_theta2 = math.sin(theta_1)
+    cos_theta3 = math.cos(theta_2)
+    sin_theta3 = math.sin(theta_2)
+    cos_theta4 = math.cos(theta_3)
+    sin_theta4 = math.sin(theta_3)
+    cos_theta5 = math.cos(theta_4)
+    sin_theta5 = math.sin(theta_4)
+    frame2_r00 = cos_theta1*cos_theta2
+    frame2_r01 = -cos_theta1*sin_theta2
+    frame2_r10 = cos_theta2*sin_theta1
+    frame2_r11 = -sin_theta1*sin_theta2
+    frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
+    frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
+    frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
+    frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
+    frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
+    frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
+    frame3_o0 = (0.31)*frame2_r00
+    frame3_o1 = (0.31)*frame2_r10
+    frame3_o2 = (0.31)*sin_theta2
+    frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
+    frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
+    frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+    frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
+    frame4_r20 = cos_theta4*frame3_r20
+    frame4_r21 = -frame3_r20*sin_theta4
+    frame4_o0 = frame3_o0 - 0.37*frame3_r01
+    frame4_o1 = frame3_o1 - 0.37*frame3_r11
+    frame4_o2 = frame3_o2 - 0.37*frame3_r21
+    frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
+    frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5
+    frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
+    frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5
+    frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
+    frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5
+    frame6_o0 = frame4_o0 + (0.14)*frame5_r00
+    frame6_o1 = frame4_o1 + (0.14)*frame5_r10
+    frame6_o2 = frame4_o2 + (0.14)*frame5_r20
+    T[0] = frame5_r00
+    T[1] = frame5_r01
+    T[2] = -frame4_r01
+    T[3] = frame6_o0
+    T[4] = frame5_r10
+    T[5] = frame5_r11
+    T[6] = -frame4_r11
+    T[7] = frame6_o1
+    T[8] = frame5_r20
+    T[9] = frame5_r21
+    T[10] = -frame4_r21
+    T[11] = frame6_o2
+    T[12] = 0.0
+    T[13] = 0.0
+    T[14] = 0.0
+    T[15] = 1.0
+    return np.array(T).reshape((4, 4))
 
 
 
@@ -225,111 +401,233 @@ def serial_jacobian(theta):
     J: (..., 6x5) Jacobian, row-major, m/rad and 1
     Cost per evaluation: 61 mul, 33 add, 0 div, 10 calls.
     """
-    (theta,), batch, status = _inputs(("theta", theta, (5,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_jacobian_one).
+    one = _one((theta, 5))
+    if one is not None:
+        try:
+            return _serial_jacobian_one(*one)
+        except _Failed as failure:
+            return np.full((6, 5), np.nan)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (theta,), batch = _inputs(("theta", theta, (5,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     theta_all = theta.reshape(size, 5)
-    theta_work = np.empty((5, min(size, _CHUNK)))
+    theta_work = np.empty((5, min(size, _CHUNK) + _PAD))
     J_all = np.empty((size, 30))
-    J_work = np.empty((30, min(size, _CHUNK)))
+    J_work = np.empty((30, min(size, _CHUNK) + _PAD))
+    cos_sin_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            theta = theta_work[:, :stop - start]
-            np.copyto(theta, theta_all[start:stop].T)
-            J = J_work[:, :stop - start].T
-        else:
-            theta = theta_all[start]
-            J = J_all[start]
+        cos_sin_theta = cos_sin_theta_work[:, :, :stop - start]
+        theta = theta_work[:, :stop - start]
+        np.copyto(theta, theta_all[start:stop].T)
+        J = J_work[:, :stop - start].T
+        _nonfinite(status, theta)
         theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         with np.errstate(all="ignore"):
-            cos_theta1 = np.cos(theta_0)
-            sin_theta1 = np.sin(theta_0)
-            cos_theta2 = np.cos(theta_1)
-            sin_theta2 = np.sin(theta_1)
-            cos_theta3 = np.cos(theta_2)
-            sin_theta3 = np.sin(theta_2)
-            cos_theta4 = np.cos(theta_3)
-            sin_theta4 = np.sin(theta_3)
-            cos_theta5 = np.cos(theta_4)
-            sin_theta5 = np.sin(theta_4)
+            (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5,) = np.cos(theta,
+                out=cos_sin_theta[0])
+            (sin_theta1, sin_theta2, sin_theta3, sin_theta4, sin_theta5,) = np.sin(theta,
+                out=cos_sin_theta[1])
             frame2_r00 = cos_theta1*cos_theta2
             frame2_r01 = -cos_theta1*sin_theta2
             frame2_r10 = cos_theta2*sin_theta1
             frame2_r11 = -sin_theta1*sin_theta2
             frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
             frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
+            del frame2_r01
             frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
             frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
+            del frame2_r11
             frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
             frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
+            del cos_theta2, cos_theta3, sin_theta3
             frame3_o0 = (0.31)*frame2_r00
+            del frame2_r00
             frame3_o1 = (0.31)*frame2_r10
+            del frame2_r10
             frame3_o2 = (0.31)*sin_theta2
+            del sin_theta2
             frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
             frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
+            del frame3_r00
             frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
             frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
+            del frame3_r10
             frame4_r20 = cos_theta4*frame3_r20
+            del cos_theta4
             frame4_r21 = -frame3_r20*sin_theta4
+            del frame3_r20, sin_theta4
             frame4_o0 = frame3_o0 - 0.37*frame3_r01
             frame4_o1 = frame3_o1 - 0.37*frame3_r11
             frame4_o2 = frame3_o2 - 0.37*frame3_r21
             frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
+            del frame4_r00
             frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
+            del frame4_r10
             frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
+            del cos_theta5, frame4_r20, sin_theta5
             frame6_o0 = frame4_o0 + (0.14)*frame5_r00
+            del frame5_r00
             frame6_o1 = frame4_o1 + (0.14)*frame5_r10
+            del frame5_r10
             frame6_o2 = frame4_o2 + (0.14)*frame5_r20
+            del frame5_r20
             t0 = -frame6_o1
             J[..., 0] = t0
             J[..., 1] = -cos_theta1*frame6_o2
             t1 = -frame6_o2
             t2 = -frame3_o2 - t1
+            del frame3_o2
             J[..., 2] = -cos_theta1*t2
             t3 = -frame4_o2 - t1
+            del frame4_o2, t1
             t4 = -frame4_o1 - t0
+            del frame4_o1
             J[..., 3] = -frame3_r11*t3 + frame3_r21*t4
             J[..., 4] = -frame4_r11*t3 + frame4_r21*t4
             J[..., 5] = frame6_o0
             J[..., 6] = -frame6_o2*sin_theta1
+            del frame6_o2
             J[..., 7] = -sin_theta1*t2
+            del t2
             t5 = -frame6_o0
             t6 = -frame4_o0 - t5
+            del frame4_o0
             J[..., 8] = frame3_r01*t3 - frame3_r21*t6
             J[..., 9] = frame4_r01*t3 - frame4_r21*t6
+            del t3
             J[..., 10] = 0.0
             J[..., 11] = cos_theta1*frame6_o0 + frame6_o1*sin_theta1
+            del frame6_o0, frame6_o1
             J[..., 12] = cos_theta1*(-frame3_o0 - t5) + sin_theta1*(-frame3_o1 - t0)
+            del frame3_o0, frame3_o1, t0, t5
             J[..., 13] = -frame3_r01*t4 + frame3_r11*t6
             J[..., 14] = -frame4_r01*t4 + frame4_r11*t6
+            del t4, t6
             J[..., 15] = 0.0
             J[..., 16] = sin_theta1
             J[..., 17] = sin_theta1
+            del sin_theta1
             J[..., 18] = -frame3_r01
+            del frame3_r01
             J[..., 19] = -frame4_r01
+            del frame4_r01
             J[..., 20] = 0.0
             t7 = -cos_theta1
+            del cos_theta1
             J[..., 21] = t7
             J[..., 22] = t7
+            del t7
             J[..., 23] = -frame3_r11
+            del frame3_r11
             J[..., 24] = -frame4_r11
+            del frame4_r11
             J[..., 25] = 1.0
             J[..., 26] = 0.0
             J[..., 27] = 0.0
             J[..., 28] = -frame3_r21
+            del frame3_r21
             J[..., 29] = -frame4_r21
-        if stop - start > 1:
-            J_all[start:stop] = J
+            del frame4_r21
+        J_all[start:stop] = J
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         J_all[failed] = np.nan
     J = J_all
     status = status_all.reshape(batch)
     return J.reshape(batch + (6, 5))
+
+
+def _serial_jacobian_one(theta):
+    """serial_jacobian of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+    if not _finite_one(theta): raise _Failed(NONFINITE)
+    J = [0.0] * 30
+    cos_theta1 = math.cos(theta_0)
+    sin_theta1 = math.sin(theta_0)
+    cos_theta2 = math.cos(theta_1)
+    sin_theta2 = math.sin(theta_1)
+    cos_theta3 = math.cos(theta_2)
+    sin_theta3 = math.sin(theta_2)
+    cos_theta4 = math.cos(theta_3)
+    sin_theta4 = math.sin(theta_3)
+    cos_theta5 = math.cos(theta_4)
+    sin_theta5 = math.sin(theta_4)
+    frame2_r00 = cos_theta1*cos_theta2
+    frame2_r01 = -cos_theta1*sin_theta2
+    frame2_r10 = cos_theta2*sin_theta1
+    frame2_r11 = -sin_theta1*sin_theta2
+    frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
+    frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
+    frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
+    frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
+    frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
+    frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
+    frame3_o0 = (0.31)*frame2_r00
+    frame3_o1 = (0.31)*frame2_r10
+    frame3_o2 = (0.31)*sin_theta2
+    frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
+    frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
+    frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+    frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
+    frame4_r20 = cos_theta4*frame3_r20
+    frame4_r21 = -frame3_r20*sin_theta4
+    frame4_o0 = frame3_o0 - 0.37*frame3_r01
+    frame4_o1 = frame3_o1 - 0.37*frame3_r11
+    frame4_o2 = frame3_o2 - 0.37*frame3_r21
+    frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
+    frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
+    frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
+    frame6_o0 = frame4_o0 + (0.14)*frame5_r00
+    frame6_o1 = frame4_o1 + (0.14)*frame5_r10
+    frame6_o2 = frame4_o2 + (0.14)*frame5_r20
+    t0 = -frame6_o1
+    J[0] = t0
+    J[1] = -cos_theta1*frame6_o2
+    t1 = -frame6_o2
+    t2 = -frame3_o2 - t1
+    J[2] = -cos_theta1*t2
+    t3 = -frame4_o2 - t1
+    t4 = -frame4_o1 - t0
+    J[3] = -frame3_r11*t3 + frame3_r21*t4
+    J[4] = -frame4_r11*t3 + frame4_r21*t4
+    J[5] = frame6_o0
+    J[6] = -frame6_o2*sin_theta1
+    J[7] = -sin_theta1*t2
+    t5 = -frame6_o0
+    t6 = -frame4_o0 - t5
+    J[8] = frame3_r01*t3 - frame3_r21*t6
+    J[9] = frame4_r01*t3 - frame4_r21*t6
+    J[10] = 0.0
+    J[11] = cos_theta1*frame6_o0 + frame6_o1*sin_theta1
+    J[12] = cos_theta1*(-frame3_o0 - t5) + sin_theta1*(-frame3_o1 - t0)
+    J[13] = -frame3_r01*t4 + frame3_r11*t6
+    J[14] = -frame4_r01*t4 + frame4_r11*t6
+    J[15] = 0.0
+    J[16] = sin_theta1
+    J[17] = sin_theta1
+    J[18] = -frame3_r01
+    J[19] = -frame4_r01
+    J[20] = 0.0
+    t7 = -cos_theta1
+    J[21] = t7
+    J[22] = t7
+    J[23] = -frame3_r11
+    J[24] = -frame4_r11
+    J[25] = 1.0
+    J[26] = 0.0
+    J[27] = 0.0
+    J[28] = -frame3_r21
+    J[29] = -frame4_r21
+    return np.array(J).reshape((6, 5))
 
 
 
@@ -343,25 +641,31 @@ def serial_singularity(theta):
     measures: (..., 2) position and wrist singularity measures, 1
     Cost per evaluation: 7 mul, 2 add, 0 div, 6 calls.
     """
-    (theta,), batch, status = _inputs(("theta", theta, (5,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_singularity_one).
+    one = _one((theta, 5))
+    if one is not None:
+        try:
+            return _serial_singularity_one(*one)
+        except _Failed as failure:
+            return np.full((2,), np.nan)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (theta,), batch = _inputs(("theta", theta, (5,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     theta_all = theta.reshape(size, 5)
-    theta_work = np.empty((5, min(size, _CHUNK)))
+    theta_work = np.empty((5, min(size, _CHUNK) + _PAD))
     measures_all = np.empty((size, 2))
-    measures_work = np.empty((2, min(size, _CHUNK)))
+    measures_work = np.empty((2, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            theta = theta_work[:, :stop - start]
-            np.copyto(theta, theta_all[start:stop].T)
-            measures = measures_work[:, :stop - start].T
-        else:
-            theta = theta_all[start]
-            measures = measures_all[start]
+        theta = theta_work[:, :stop - start]
+        np.copyto(theta, theta_all[start:stop].T)
+        measures = measures_work[:, :stop - start].T
+        _nonfinite(status, theta)
         theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         with np.errstate(all="ignore"):
             cos_theta2 = np.cos(theta_1)
@@ -372,15 +676,35 @@ def serial_singularity(theta):
             sin_theta5 = np.sin(theta_4)
             measures[..., 0] = ((0.014705882352941176)*cos_theta3*(37.0*cos_theta2*sin_theta3
                 + 31.0*cos_theta2 + 37.0*cos_theta3*sin_theta2))
+            del cos_theta2, cos_theta3, sin_theta2, sin_theta3
             measures[..., 1] = cos_theta5
-        if stop - start > 1:
-            measures_all[start:stop] = measures
+            del cos_theta5
+        measures_all[start:stop] = measures
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         measures_all[failed] = np.nan
     measures = measures_all
     status = status_all.reshape(batch)
     return measures.reshape(batch + (2,))
+
+
+def _serial_singularity_one(theta):
+    """serial_singularity of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+    if not _finite_one(theta): raise _Failed(NONFINITE)
+    measures = [0.0] * 2
+    cos_theta2 = math.cos(theta_1)
+    sin_theta2 = math.sin(theta_1)
+    cos_theta3 = math.cos(theta_2)
+    sin_theta3 = math.sin(theta_2)
+    cos_theta5 = math.cos(theta_4)
+    sin_theta5 = math.sin(theta_4)
+    measures[0] = ((0.014705882352941176)*cos_theta3*(37.0*cos_theta2*sin_theta3 + 31.0*cos_theta2
+        + 37.0*cos_theta3*sin_theta2))
+    measures[1] = cos_theta5
+    return np.array(measures)
 
 
 
@@ -396,30 +720,35 @@ def serial_ik5(point, axis):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 102 mul, 48 add, 5 div, 39 calls.
     """
-    (point, axis,), batch, status = _inputs(("point", point, (3,)), ("axis", axis, (3,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_ik5_one).
+    one = _one((point, 3), (axis, 3))
+    if one is not None:
+        try:
+            return _serial_ik5_one(*one)
+        except _Failed as failure:
+            return np.full((8, 5), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (point, axis,), batch = _inputs(("point", point, (3,)), ("axis", axis, (3,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     point_all = point.reshape(size, 3)
-    point_work = np.empty((3, min(size, _CHUNK)))
+    point_work = np.empty((3, min(size, _CHUNK) + _PAD))
     axis_all = axis.reshape(size, 3)
-    axis_work = np.empty((3, min(size, _CHUNK)))
+    axis_work = np.empty((3, min(size, _CHUNK) + _PAD))
     theta_all = np.empty((size, 40))
-    theta_work = np.empty((40, min(size, _CHUNK)))
+    theta_work = np.empty((40, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            point = point_work[:, :stop - start]
-            np.copyto(point, point_all[start:stop].T)
-            axis = axis_work[:, :stop - start]
-            np.copyto(axis, axis_all[start:stop].T)
-            theta = theta_work[:, :stop - start].T
-        else:
-            point = point_all[start]
-            axis = axis_all[start]
-            theta = theta_all[start]
+        point = point_work[:, :stop - start]
+        np.copyto(point, point_all[start:stop].T)
+        axis = axis_work[:, :stop - start]
+        np.copyto(axis, axis_all[start:stop].T)
+        theta = theta_work[:, :stop - start].T
+        _nonfinite(status, point, axis)
         point_0, point_1, point_2, = point
         axis_0, axis_1, axis_2, = axis
         with np.errstate(all="ignore"):
@@ -427,56 +756,82 @@ def serial_ik5(point, axis):
             axis_quarter_1 = (0.25)*np.abs(axis_1)
             axis_quarter_2 = (0.25)*np.abs(axis_2)
             axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
+            del axis_quarter_0, axis_quarter_1, axis_quarter_2
             _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
             axis_inv_scale = (1.0/(axis_scale))
+            del axis_scale
             axis_scaled_0 = axis_0*axis_inv_scale
             axis_scaled_1 = axis_1*axis_inv_scale
             axis_scaled_2 = axis_2*axis_inv_scale
+            del axis_inv_scale
             axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
                 + (axis_scaled_2*axis_scaled_2))
             axis_inv_norm = (1.0/(axis_norm))
+            del axis_norm
             unit_axis_0 = axis_inv_norm*axis_scaled_0
+            del axis_scaled_0
             unit_axis_1 = axis_inv_norm*axis_scaled_1
+            del axis_scaled_1
             unit_axis_2 = axis_inv_norm*axis_scaled_2
+            del axis_inv_norm, axis_scaled_2
             wrist_0 = point_0 - 0.14*unit_axis_0
             wrist_1 = point_1 - 0.14*unit_axis_1
             wrist_2 = point_2 - 0.14*unit_axis_2
             theta1_half_0 = (0.5)*np.abs(wrist_0)
             theta1_half_1 = (0.5)*np.abs(wrist_1)
             theta1_scale = theta1_half_0 + theta1_half_1
+            del theta1_half_0, theta1_half_1
             t0 = (theta1_scale > 7.888609052210118e-31)
             theta1_scale_safe = np.where(t0, theta1_scale, 7.888609052210118e-31)
+            del theta1_scale
             theta1_inv_scale = (1.0/(theta1_scale_safe))
+            del theta1_scale_safe
             theta1_xs = theta1_inv_scale*wrist_0
             theta1_ys = theta1_inv_scale*wrist_1
+            del theta1_inv_scale
             theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
             t1 = (1.0/(theta1_norm))
+            del theta1_norm
             cos_theta1 = np.where(t0, t1*theta1_xs, 1.0)
+            del theta1_xs
             sin_theta1 = np.where(t0, t1*theta1_ys, 0.0)
+            del t0, t1, theta1_ys
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
             root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
             root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
+            del root_theta3_arg
             cos_theta3_0 = (4.3591979075850045)*root_theta3
+            del root_theta3
             sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            del wrist_sq
             det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
             _fail(status, ~(np.abs(det_theta2_s0e0) > TINY*(0.4624)), SINGULAR)
             t2 = (1.0/(det_theta2_s0e0))
+            del det_theta2_s0e0
             t3 = t2*wrist_2
             t4 = (0.37)*t3
             t5 = cos_theta3_0*t4
             t6 = (0.31)*t2
             t7 = cos_theta1*wrist_0
+            del wrist_0
             t8 = sin_theta1*wrist_1
+            del wrist_1
             t9 = (0.37)*t2
             t10 = sin_theta3_0*t9
             t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8
+            del t10, t6
             cos_theta2_s0e0 = t11 - t5
             t12 = cos_theta3_0*t9
+            del t9
             t13 = t12*t7 + t12*t8
+            del t12, t7, t8
             sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+            del t3, t4
             cos_theta2_s0e1 = t11 + t5
+            del t11, t5
             sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+            del t13, t2, wrist_2
             t14 = sin_theta2_s0e0*unit_axis_2
             t15 = cos_theta2_s0e0*cos_theta3_0
             t16 = cos_theta1*unit_axis_0
@@ -484,10 +839,12 @@ def serial_ik5(point, axis):
             t18 = sin_theta2_s0e0*sin_theta3_0
             axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t14 + t15*t16
                 + t15*t17 - t16*t18 - t17*t18)
+            del t15, t18
             t19 = cos_theta2_s0e0*sin_theta3_0
             t20 = cos_theta3_0*sin_theta2_s0e0
             axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t14 - t16*t19
                 - t16*t20 - t17*t19 - t17*t20)
+            del t14, t19, t20
             axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
             t21 = (axis3_2_s0e0*axis3_2_s0e0)
             cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t21)
@@ -496,78 +853,254 @@ def serial_ik5(point, axis):
             t24 = sin_theta2_s0e1*sin_theta3_0
             axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t22 - t16*t23
                 - t16*t24 - t17*t23 - t17*t24)
+            del t23, t24
             t25 = cos_theta2_s0e1*sin_theta3_0
             axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
                 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
                 + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t22 - t16*t25
                 - t17*t25)
+            del t16, t17, t22, t25, unit_axis_0, unit_axis_1
+            del unit_axis_2
             cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t21)
+            del t21
             t26 = np.arctan2(sin_theta1, cos_theta1)
+            del cos_theta1, sin_theta1
             theta[..., 0] = t26
             t27 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
+            del cos_theta2_s0e0, sin_theta2_s0e0
             theta[..., 1] = t27
             t28 = np.arctan2(sin_theta3_0, cos_theta3_0)
+            del cos_theta3_0, sin_theta3_0
             theta[..., 2] = t28
             t29 = np.arctan2(axis3_2_s0e0, axis3_0_s0e0)
+            del axis3_0_s0e0
             t30 = (cos_theta5_s0e0 > 0.0)
             theta[..., 3] = np.where(t30, t29, 0.0)
             t31 = np.arctan2(-axis3_1_s0e0, cos_theta5_s0e0)
+            del axis3_1_s0e0, cos_theta5_s0e0
             theta[..., 4] = t31
             t32 = _plus_pi(t26)
             theta[..., 5] = t32
             t33 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
+            del cos_theta2_s0e1, sin_theta2_s0e1
             t34 = _pi_minus(t33)
             theta[..., 6] = t34
             theta[..., 7] = t28
             t35 = np.arctan2(axis3_2_s0e0, axis3_0_s0e1)
+            del axis3_0_s0e1, axis3_2_s0e0
             t36 = _plus_pi(t35)
             t37 = (cos_theta5_s0e1 > 0.0)
             theta[..., 8] = np.where(t37, t36, 0.0)
             t38 = np.arctan2(-axis3_1_s0e1, cos_theta5_s0e1)
+            del axis3_1_s0e1, cos_theta5_s0e1
             theta[..., 9] = t38
             theta[..., 10] = t26
             theta[..., 11] = t33
             t39 = _pi_minus(t28)
             theta[..., 12] = t39
             theta[..., 13] = np.where(t37, t35, 0.0)
+            del t35
             theta[..., 14] = t38
             theta[..., 15] = t32
             t40 = _pi_minus(t27)
             theta[..., 16] = t40
             theta[..., 17] = t39
             t41 = _plus_pi(t29)
+            del t29
             theta[..., 18] = np.where(t30, t41, 0.0)
             theta[..., 19] = t31
             theta[..., 20] = t26
             theta[..., 21] = t27
+            del t27
             theta[..., 22] = t28
             theta[..., 23] = np.where(t30, t41, 3.141592653589793)
             t42 = _pi_minus(t31)
+            del t31
             theta[..., 24] = t42
             theta[..., 25] = t32
             theta[..., 26] = t34
+            del t34
             theta[..., 27] = t28
+            del t28
             theta[..., 28] = np.where(t37, _plus_pi(t36), 3.141592653589793)
             t43 = _pi_minus(t38)
+            del t38
             theta[..., 29] = t43
             theta[..., 30] = t26
+            del t26
             theta[..., 31] = t33
+            del t33
             theta[..., 32] = t39
             theta[..., 33] = np.where(t37, t36, 3.141592653589793)
+            del t36, t37
             theta[..., 34] = t43
+            del t43
             theta[..., 35] = t32
+            del t32
             theta[..., 36] = t40
+            del t40
             theta[..., 37] = t39
+            del t39
             theta[..., 38] = np.where(t30, _plus_pi(t41), 3.141592653589793)
+            del t30, t41
             theta[..., 39] = t42
-        if stop - start > 1:
-            theta_all[start:stop] = theta
+            del t42
+        theta_all[start:stop] = theta
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         theta_all[failed] = np.nan
     theta = theta_all
     status = status_all.reshape(batch)
     return theta.reshape(batch + (8, 5)), status
+
+
+def _serial_ik5_one(point, axis):
+    """serial_ik5 of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    point_0, point_1, point_2, = point
+    axis_0, axis_1, axis_2, = axis
+    if not _finite_one(point): raise _Failed(NONFINITE)
+    if not _finite_one(axis): raise _Failed(NONFINITE)
+    theta = [0.0] * 40
+    axis_quarter_0 = (0.25)*abs(axis_0)
+    axis_quarter_1 = (0.25)*abs(axis_1)
+    axis_quarter_2 = (0.25)*abs(axis_2)
+    axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
+    if not (abs(4.0*axis_scale) > TINY): raise _Failed(BAD_ARGUMENT)
+    axis_inv_scale = (1.0/(axis_scale))
+    axis_scaled_0 = axis_0*axis_inv_scale
+    axis_scaled_1 = axis_1*axis_inv_scale
+    axis_scaled_2 = axis_2*axis_inv_scale
+    axis_norm = math.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+        + (axis_scaled_2*axis_scaled_2))
+    axis_inv_norm = (1.0/(axis_norm))
+    unit_axis_0 = axis_inv_norm*axis_scaled_0
+    unit_axis_1 = axis_inv_norm*axis_scaled_1
+    unit_axis_2 = axis_inv_norm*axis_scaled_2
+    wrist_0 = point_0 - 0.14*unit_axis_0
+    wrist_1 = point_1 - 0.14*unit_axis_1
+    wrist_2 = point_2 - 0.14*unit_axis_2
+    theta1_half_0 = (0.5)*abs(wrist_0)
+    theta1_half_1 = (0.5)*abs(wrist_1)
+    theta1_scale = theta1_half_0 + theta1_half_1
+    t0 = (theta1_scale > 7.888609052210118e-31)
+    theta1_scale_safe = (theta1_scale if t0 else 7.888609052210118e-31)
+    theta1_inv_scale = (1.0/(theta1_scale_safe))
+    theta1_xs = theta1_inv_scale*wrist_0
+    theta1_ys = theta1_inv_scale*wrist_1
+    theta1_norm = math.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
+    t1 = (1.0/(theta1_norm))
+    cos_theta1 = (t1*theta1_xs if t0 else 1.0)
+    sin_theta1 = (t1*theta1_ys if t0 else 0.0)
+    wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
+    root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+    if not (root_theta3_arg >= -SQRT_TOL*(0.05262436)): raise _Failed(UNREACHABLE)
+    root_theta3 = math.sqrt(root_theta3_arg) if root_theta3_arg > 0.0 else 0.0
+    cos_theta3_0 = (4.3591979075850045)*root_theta3
+    sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+    det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+    if not (abs(det_theta2_s0e0) > TINY*(0.4624)): raise _Failed(SINGULAR)
+    t2 = (1.0/(det_theta2_s0e0))
+    t3 = t2*wrist_2
+    t4 = (0.37)*t3
+    t5 = cos_theta3_0*t4
+    t6 = (0.31)*t2
+    t7 = cos_theta1*wrist_0
+    t8 = sin_theta1*wrist_1
+    t9 = (0.37)*t2
+    t10 = sin_theta3_0*t9
+    t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8
+    cos_theta2_s0e0 = t11 - t5
+    t12 = cos_theta3_0*t9
+    t13 = t12*t7 + t12*t8
+    sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+    cos_theta2_s0e1 = t11 + t5
+    sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+    t14 = sin_theta2_s0e0*unit_axis_2
+    t15 = cos_theta2_s0e0*cos_theta3_0
+    t16 = cos_theta1*unit_axis_0
+    t17 = sin_theta1*unit_axis_1
+    t18 = sin_theta2_s0e0*sin_theta3_0
+    axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t14 + t15*t16 + t15*t17
+        - t16*t18 - t17*t18)
+    t19 = cos_theta2_s0e0*sin_theta3_0
+    t20 = cos_theta3_0*sin_theta2_s0e0
+    axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t14 - t16*t19 - t16*t20
+        - t17*t19 - t17*t20)
+    axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+    t21 = (axis3_2_s0e0*axis3_2_s0e0)
+    cos_theta5_s0e0 = math.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t21)
+    t22 = sin_theta2_s0e1*unit_axis_2
+    t23 = cos_theta2_s0e1*cos_theta3_0
+    t24 = sin_theta2_s0e1*sin_theta3_0
+    axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t22 - t16*t23 - t16*t24
+        - t17*t23 - t17*t24)
+    t25 = cos_theta2_s0e1*sin_theta3_0
+    axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t22 - t16*t25
+        - t17*t25)
+    cos_theta5_s0e1 = math.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t21)
+    t26 = math.atan2(sin_theta1, cos_theta1)
+    theta[0] = t26
+    t27 = math.atan2(sin_theta2_s0e0, cos_theta2_s0e0)
+    theta[1] = t27
+    t28 = math.atan2(sin_theta3_0, cos_theta3_0)
+    theta[2] = t28
+    t29 = math.atan2(axis3_2_s0e0, axis3_0_s0e0)
+    t30 = (cos_theta5_s0e0 > 0.0)
+    theta[3] = (t29 if t30 else 0.0)
+    t31 = math.atan2(-axis3_1_s0e0, cos_theta5_s0e0)
+    theta[4] = t31
+    t32 = _plus_pi_one(t26)
+    theta[5] = t32
+    t33 = math.atan2(sin_theta2_s0e1, cos_theta2_s0e1)
+    t34 = _pi_minus_one(t33)
+    theta[6] = t34
+    theta[7] = t28
+    t35 = math.atan2(axis3_2_s0e0, axis3_0_s0e1)
+    t36 = _plus_pi_one(t35)
+    t37 = (cos_theta5_s0e1 > 0.0)
+    theta[8] = (t36 if t37 else 0.0)
+    t38 = math.atan2(-axis3_1_s0e1, cos_theta5_s0e1)
+    theta[9] = t38
+    theta[10] = t26
+    theta[11] = t33
+    t39 = _pi_minus_one(t28)
+    theta[12] = t39
+    theta[13] = (t35 if t37 else 0.0)
+    theta[14] = t38
+    theta[15] = t32
+    t40 = _pi_minus_one(t27)
+    theta[16] = t40
+    theta[17] = t39
+    t41 = _plus_pi_one(t29)
+    theta[18] = (t41 if t30 else 0.0)
+    theta[19] = t31
+    theta[20] = t26
+    theta[21] = t27
+    theta[22] = t28
+    theta[23] = (t41 if t30 else 3.141592653589793)
+    t42 = _pi_minus_one(t31)
+    theta[24] = t42
+    theta[25] = t32
+    theta[26] = t34
+    theta[27] = t28
+    theta[28] = (_plus_pi_one(t36) if t37 else 3.141592653589793)
+    t43 = _pi_minus_one(t38)
+    theta[29] = t43
+    theta[30] = t26
+    theta[31] = t33
+    theta[32] = t39
+    theta[33] = (t36 if t37 else 3.141592653589793)
+    theta[34] = t43
+    theta[35] = t32
+    theta[36] = t40
+    theta[37] = t39
+    theta[38] = (_plus_pi_one(t41) if t30 else 3.141592653589793)
+    theta[39] = t42
+    return np.array(theta).reshape((8, 5)), np.array(OK, np.int8)
 
 
 
@@ -584,34 +1117,39 @@ def serial_ik5_frames(point, axis):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 134 mul, 62 add, 7 div, 47 calls.
     """
-    (point, axis,), batch, status = _inputs(("point", point, (3,)), ("axis", axis, (3,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_ik5_frames_one).
+    one = _one((point, 3), (axis, 3))
+    if one is not None:
+        try:
+            return _serial_ik5_frames_one(*one)
+        except _Failed as failure:
+            return (np.full((8, 5), np.nan), np.full((8, 3), np.nan),
+                np.array(failure.args[0], np.int8))
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (point, axis,), batch = _inputs(("point", point, (3,)), ("axis", axis, (3,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     point_all = point.reshape(size, 3)
-    point_work = np.empty((3, min(size, _CHUNK)))
+    point_work = np.empty((3, min(size, _CHUNK) + _PAD))
     axis_all = axis.reshape(size, 3)
-    axis_work = np.empty((3, min(size, _CHUNK)))
+    axis_work = np.empty((3, min(size, _CHUNK) + _PAD))
     theta_all = np.empty((size, 40))
-    theta_work = np.empty((40, min(size, _CHUNK)))
+    theta_work = np.empty((40, min(size, _CHUNK) + _PAD))
     zaxis_all = np.empty((size, 24))
-    zaxis_work = np.empty((24, min(size, _CHUNK)))
+    zaxis_work = np.empty((24, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            point = point_work[:, :stop - start]
-            np.copyto(point, point_all[start:stop].T)
-            axis = axis_work[:, :stop - start]
-            np.copyto(axis, axis_all[start:stop].T)
-            theta = theta_work[:, :stop - start].T
-            zaxis = zaxis_work[:, :stop - start].T
-        else:
-            point = point_all[start]
-            axis = axis_all[start]
-            theta = theta_all[start]
-            zaxis = zaxis_all[start]
+        point = point_work[:, :stop - start]
+        np.copyto(point, point_all[start:stop].T)
+        axis = axis_work[:, :stop - start]
+        np.copyto(axis, axis_all[start:stop].T)
+        theta = theta_work[:, :stop - start].T
+        zaxis = zaxis_work[:, :stop - start].T
+        _nonfinite(status, point, axis)
         point_0, point_1, point_2, = point
         axis_0, axis_1, axis_2, = axis
         with np.errstate(all="ignore"):
@@ -619,64 +1157,92 @@ def serial_ik5_frames(point, axis):
             axis_quarter_1 = (0.25)*np.abs(axis_1)
             axis_quarter_2 = (0.25)*np.abs(axis_2)
             axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
+            del axis_quarter_0, axis_quarter_1, axis_quarter_2
             _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
             axis_inv_scale = (1.0/(axis_scale))
+            del axis_scale
             axis_scaled_0 = axis_0*axis_inv_scale
             axis_scaled_1 = axis_1*axis_inv_scale
             axis_scaled_2 = axis_2*axis_inv_scale
+            del axis_inv_scale
             axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
                 + (axis_scaled_2*axis_scaled_2))
             axis_inv_norm = (1.0/(axis_norm))
+            del axis_norm
             unit_axis_0 = axis_inv_norm*axis_scaled_0
+            del axis_scaled_0
             unit_axis_1 = axis_inv_norm*axis_scaled_1
+            del axis_scaled_1
             unit_axis_2 = axis_inv_norm*axis_scaled_2
+            del axis_inv_norm, axis_scaled_2
             wrist_0 = point_0 - 0.14*unit_axis_0
             wrist_1 = point_1 - 0.14*unit_axis_1
             wrist_2 = point_2 - 0.14*unit_axis_2
             theta1_half_0 = (0.5)*np.abs(wrist_0)
             theta1_half_1 = (0.5)*np.abs(wrist_1)
             theta1_scale = theta1_half_0 + theta1_half_1
+            del theta1_half_0, theta1_half_1
             t0 = (theta1_scale > 7.888609052210118e-31)
             theta1_scale_safe = np.where(t0, theta1_scale, 7.888609052210118e-31)
+            del theta1_scale
             theta1_inv_scale = (1.0/(theta1_scale_safe))
+            del theta1_scale_safe
             theta1_xs = theta1_inv_scale*wrist_0
             theta1_ys = theta1_inv_scale*wrist_1
+            del theta1_inv_scale
             theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
             t1 = (1.0/(theta1_norm))
+            del theta1_norm
             cos_theta1 = np.where(t0, t1*theta1_xs, 1.0)
+            del theta1_xs
             sin_theta1 = np.where(t0, t1*theta1_ys, 0.0)
+            del t0, t1, theta1_ys
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
             root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
             root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
+            del root_theta3_arg
             cos_theta3_0 = (4.3591979075850045)*root_theta3
+            del root_theta3
             sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            del wrist_sq
             det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
             _fail(status, ~(np.abs(det_theta2_s0e0) > TINY*(0.4624)), SINGULAR)
             t2 = (1.0/(det_theta2_s0e0))
+            del det_theta2_s0e0
             t3 = t2*wrist_2
             t4 = (0.37)*t3
             t5 = cos_theta3_0*t4
             t6 = (0.31)*t2
             t7 = cos_theta1*wrist_0
+            del wrist_0
             t8 = sin_theta1*wrist_1
+            del wrist_1
             t9 = (0.37)*t2
             t10 = sin_theta3_0*t9
             t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8
+            del t10, t6
             cos_theta2_s0e0 = t11 - t5
             t12 = cos_theta3_0*t9
+            del t9
             t13 = t12*t7 + t12*t8
+            del t12, t7, t8
             sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+            del t3, t4
             cos_theta2_s0e1 = t11 + t5
+            del t11, t5
             sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+            del t13, t2, wrist_2
             t14 = cos_theta2_s0e0*sin_theta3_0
             t15 = cos_theta3_0*sin_theta2_s0e0
             t16 = cos_theta2_s0e0*cos_theta3_0
             t17 = cos_theta1*t16
             t18 = sin_theta1*t16
+            del t16
             t19 = sin_theta2_s0e0*sin_theta3_0
             t20 = cos_theta1*t19
             t21 = sin_theta1*t19
+            del t19
             axis3_0_s0e0 = (t14*unit_axis_2 + t15*unit_axis_2 + t17*unit_axis_0 + t18*unit_axis_1
                 - t20*unit_axis_0 - t21*unit_axis_1)
             t22 = sin_theta3_0*unit_axis_2
@@ -692,13 +1258,16 @@ def serial_ik5_frames(point, axis):
             t28 = (cos_theta5_s0e0 > 0.0)
             cos_theta4_s0e0 = np.where(t28, t27, 1.0)
             t29 = axis3_2_s0e0*t26
+            del t26
             sin_theta4_s0e0 = np.where(t28, t29, 0.0)
             t30 = cos_theta2_s0e1*cos_theta3_0
             t31 = cos_theta1*t30
             t32 = sin_theta2_s0e1*sin_theta3_0
             t33 = cos_theta1*t32
             t34 = sin_theta1*t30
+            del t30
             t35 = sin_theta1*t32
+            del t32
             axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2
                 - cos_theta3_0*sin_theta2_s0e1*unit_axis_2 - t31*unit_axis_0 - t33*unit_axis_0
                 - t34*unit_axis_1 - t35*unit_axis_1)
@@ -707,118 +1276,175 @@ def serial_ik5_frames(point, axis):
                 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
                 + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t22
                 - t23*t36 - t24*t36)
+            del t22, t23, t24, unit_axis_0, unit_axis_1, unit_axis_2
             cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t25)
+            del t25
             t37 = (1.0/(cos_theta5_s0e1))
             t38 = axis3_0_s0e1*t37
             t39 = (cos_theta5_s0e1 > 0.0)
             cos_theta4_s0e1 = np.where(t39, t38, 1.0)
             t40 = axis3_2_s0e0*t37
+            del t37
             sin_theta4_s0e1 = np.where(t39, t40, 0.0)
             cos_theta4_s1e0 = np.where(t39, -t38, 1.0)
+            del t38
             sin_theta4_s1e0 = np.where(t39, -t40, 0.0)
+            del t40
             cos_theta4_s1e1 = np.where(t28, -t27, 1.0)
+            del t27
             sin_theta4_s1e1 = np.where(t28, -t29, 0.0)
+            del t29
             t41 = np.arctan2(sin_theta1, cos_theta1)
             theta[..., 0] = t41
             t42 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
+            del cos_theta2_s0e0, sin_theta2_s0e0
             theta[..., 1] = t42
             t43 = np.arctan2(sin_theta3_0, cos_theta3_0)
+            del sin_theta3_0
             theta[..., 2] = t43
             t44 = np.arctan2(axis3_2_s0e0, axis3_0_s0e0)
+            del axis3_0_s0e0
             theta[..., 3] = np.where(t28, t44, 0.0)
             t45 = np.arctan2(-axis3_1_s0e0, cos_theta5_s0e0)
+            del axis3_1_s0e0, cos_theta5_s0e0
             theta[..., 4] = t45
             t46 = _plus_pi(t41)
             theta[..., 5] = t46
             t47 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
+            del cos_theta2_s0e1
             t48 = _pi_minus(t47)
             theta[..., 6] = t48
             theta[..., 7] = t43
             t49 = np.arctan2(axis3_2_s0e0, axis3_0_s0e1)
+            del axis3_0_s0e1, axis3_2_s0e0
             t50 = _plus_pi(t49)
             theta[..., 8] = np.where(t39, t50, 0.0)
             t51 = np.arctan2(-axis3_1_s0e1, cos_theta5_s0e1)
+            del axis3_1_s0e1, cos_theta5_s0e1
             theta[..., 9] = t51
             theta[..., 10] = t41
             theta[..., 11] = t47
             t52 = _pi_minus(t43)
             theta[..., 12] = t52
             theta[..., 13] = np.where(t39, t49, 0.0)
+            del t49
             theta[..., 14] = t51
             theta[..., 15] = t46
             t53 = _pi_minus(t42)
             theta[..., 16] = t53
             theta[..., 17] = t52
             t54 = _plus_pi(t44)
+            del t44
             theta[..., 18] = np.where(t28, t54, 0.0)
             theta[..., 19] = t45
             theta[..., 20] = t41
             theta[..., 21] = t42
+            del t42
             theta[..., 22] = t43
             theta[..., 23] = np.where(t28, t54, 3.141592653589793)
             t55 = _pi_minus(t45)
+            del t45
             theta[..., 24] = t55
             theta[..., 25] = t46
             theta[..., 26] = t48
+            del t48
             theta[..., 27] = t43
+            del t43
             theta[..., 28] = np.where(t39, _plus_pi(t50), 3.141592653589793)
             t56 = _pi_minus(t51)
+            del t51
             theta[..., 29] = t56
             theta[..., 30] = t41
+            del t41
             theta[..., 31] = t47
+            del t47
             theta[..., 32] = t52
             theta[..., 33] = np.where(t39, t50, 3.141592653589793)
+            del t39, t50
             theta[..., 34] = t56
+            del t56
             theta[..., 35] = t46
+            del t46
             theta[..., 36] = t53
+            del t53
             theta[..., 37] = t52
+            del t52
             theta[..., 38] = np.where(t28, _plus_pi(t54), 3.141592653589793)
+            del t28, t54
             theta[..., 39] = t55
+            del t55
             t57 = t17 - t20
+            del t17, t20
             t58 = cos_theta4_s0e0*sin_theta1 - sin_theta4_s0e0*t57
             zaxis[..., 0] = -t58
             t59 = t18 - t21
+            del t18, t21
             t60 = cos_theta1*cos_theta4_s0e0 + sin_theta4_s0e0*t59
+            del cos_theta4_s0e0
             zaxis[..., 1] = t60
             t61 = t14 + t15
+            del t14, t15
             t62 = sin_theta4_s0e0*t61
+            del sin_theta4_s0e0
             zaxis[..., 2] = t62
             t63 = t31 + t33
+            del t31, t33
             t64 = cos_theta4_s1e0*sin_theta1 + sin_theta4_s1e0*t63
             zaxis[..., 3] = t64
             t65 = t34 + t35
+            del t34, t35
             t66 = cos_theta1*cos_theta4_s1e0 - sin_theta4_s1e0*t65
+            del cos_theta4_s1e0
             zaxis[..., 4] = -t66
             t67 = -cos_theta3_0*sin_theta2_s0e1 + t36
+            del cos_theta3_0, sin_theta2_s0e1, t36
             t68 = -sin_theta4_s1e0*t67
+            del sin_theta4_s1e0
             zaxis[..., 5] = t68
             t69 = cos_theta4_s0e1*sin_theta1 + sin_theta4_s0e1*t63
+            del t63
             zaxis[..., 6] = -t69
             t70 = cos_theta1*cos_theta4_s0e1 - sin_theta4_s0e1*t65
+            del cos_theta4_s0e1, t65
             zaxis[..., 7] = t70
             t71 = sin_theta4_s0e1*t67
+            del sin_theta4_s0e1, t67
             zaxis[..., 8] = t71
             t72 = cos_theta4_s1e1*sin_theta1 - sin_theta4_s1e1*t57
+            del sin_theta1, t57
             zaxis[..., 9] = t72
             t73 = cos_theta1*cos_theta4_s1e1 + sin_theta4_s1e1*t59
+            del cos_theta1, cos_theta4_s1e1, t59
             zaxis[..., 10] = -t73
             t74 = -sin_theta4_s1e1*t61
+            del sin_theta4_s1e1, t61
             zaxis[..., 11] = t74
             zaxis[..., 12] = t58
+            del t58
             zaxis[..., 13] = -t60
+            del t60
             zaxis[..., 14] = -t62
+            del t62
             zaxis[..., 15] = -t64
+            del t64
             zaxis[..., 16] = t66
+            del t66
             zaxis[..., 17] = -t68
+            del t68
             zaxis[..., 18] = t69
+            del t69
             zaxis[..., 19] = -t70
+            del t70
             zaxis[..., 20] = -t71
+            del t71
             zaxis[..., 21] = -t72
+            del t72
             zaxis[..., 22] = t73
+            del t73
             zaxis[..., 23] = -t74
-        if stop - start > 1:
-            theta_all[start:stop] = theta
-            zaxis_all[start:stop] = zaxis
+            del t74
+        theta_all[start:stop] = theta
+        zaxis_all[start:stop] = zaxis
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         theta_all[failed] = np.nan
@@ -827,6 +1453,220 @@ def serial_ik5_frames(point, axis):
     zaxis = zaxis_all
     status = status_all.reshape(batch)
     return theta.reshape(batch + (8, 5)), zaxis.reshape(batch + (8, 3)), status
+
+
+def _serial_ik5_frames_one(point, axis):
+    """serial_ik5_frames of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    point_0, point_1, point_2, = point
+    axis_0, axis_1, axis_2, = axis
+    if not _finite_one(point): raise _Failed(NONFINITE)
+    if not _finite_one(axis): raise _Failed(NONFINITE)
+    theta = [0.0] * 40
+    zaxis = [0.0] * 24
+    axis_quarter_0 = (0.25)*abs(axis_0)
+    axis_quarter_1 = (0.25)*abs(axis_1)
+    axis_quarter_2 = (0.25)*abs(axis_2)
+    axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
+    if not (abs(4.0*axis_scale) > TINY): raise _Failed(BAD_ARGUMENT)
+    axis_inv_scale = (1.0/(axis_scale))
+    axis_scaled_0 = axis_0*axis_inv_scale
+    axis_scaled_1 = axis_1*axis_inv_scale
+    axis_scaled_2 = axis_2*axis_inv_scale
+    axis_norm = math.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+        + (axis_scaled_2*axis_scaled_2))
+    axis_inv_norm = (1.0/(axis_norm))
+    unit_axis_0 = axis_inv_norm*axis_scaled_0
+    unit_axis_1 = axis_inv_norm*axis_scaled_1
+    unit_axis_2 = axis_inv_norm*axis_scaled_2
+    wrist_0 = point_0 - 0.14*unit_axis_0
+    wrist_1 = point_1 - 0.14*unit_axis_1
+    wrist_2 = point_2 - 0.14*unit_axis_2
+    theta1_half_0 = (0.5)*abs(wrist_0)
+    theta1_half_1 = (0.5)*abs(wrist_1)
+    theta1_scale = theta1_half_0 + theta1_half_1
+    t0 = (theta1_scale > 7.888609052210118e-31)
+    theta1_scale_safe = (theta1_scale if t0 else 7.888609052210118e-31)
+    theta1_inv_scale = (1.0/(theta1_scale_safe))
+    theta1_xs = theta1_inv_scale*wrist_0
+    theta1_ys = theta1_inv_scale*wrist_1
+    theta1_norm = math.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
+    t1 = (1.0/(theta1_norm))
+    cos_theta1 = (t1*theta1_xs if t0 else 1.0)
+    sin_theta1 = (t1*theta1_ys if t0 else 0.0)
+    wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
+    root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+    if not (root_theta3_arg >= -SQRT_TOL*(0.05262436)): raise _Failed(UNREACHABLE)
+    root_theta3 = math.sqrt(root_theta3_arg) if root_theta3_arg > 0.0 else 0.0
+    cos_theta3_0 = (4.3591979075850045)*root_theta3
+    sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+    det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+    if not (abs(det_theta2_s0e0) > TINY*(0.4624)): raise _Failed(SINGULAR)
+    t2 = (1.0/(det_theta2_s0e0))
+    t3 = t2*wrist_2
+    t4 = (0.37)*t3
+    t5 = cos_theta3_0*t4
+    t6 = (0.31)*t2
+    t7 = cos_theta1*wrist_0
+    t8 = sin_theta1*wrist_1
+    t9 = (0.37)*t2
+    t10 = sin_theta3_0*t9
+    t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8
+    cos_theta2_s0e0 = t11 - t5
+    t12 = cos_theta3_0*t9
+    t13 = t12*t7 + t12*t8
+    sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+    cos_theta2_s0e1 = t11 + t5
+    sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+    t14 = cos_theta2_s0e0*sin_theta3_0
+    t15 = cos_theta3_0*sin_theta2_s0e0
+    t16 = cos_theta2_s0e0*cos_theta3_0
+    t17 = cos_theta1*t16
+    t18 = sin_theta1*t16
+    t19 = sin_theta2_s0e0*sin_theta3_0
+    t20 = cos_theta1*t19
+    t21 = sin_theta1*t19
+    axis3_0_s0e0 = (t14*unit_axis_2 + t15*unit_axis_2 + t17*unit_axis_0 + t18*unit_axis_1
+        - t20*unit_axis_0 - t21*unit_axis_1)
+    t22 = sin_theta3_0*unit_axis_2
+    t23 = cos_theta1*unit_axis_0
+    t24 = sin_theta1*unit_axis_1
+    axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta2_s0e0*t22 - t14*t23
+        - t14*t24 - t15*t23 - t15*t24)
+    axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+    t25 = (axis3_2_s0e0*axis3_2_s0e0)
+    cos_theta5_s0e0 = math.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t25)
+    t26 = (1.0/(cos_theta5_s0e0))
+    t27 = axis3_0_s0e0*t26
+    t28 = (cos_theta5_s0e0 > 0.0)
+    cos_theta4_s0e0 = (t27 if t28 else 1.0)
+    t29 = axis3_2_s0e0*t26
+    sin_theta4_s0e0 = (t29 if t28 else 0.0)
+    t30 = cos_theta2_s0e1*cos_theta3_0
+    t31 = cos_theta1*t30
+    t32 = sin_theta2_s0e1*sin_theta3_0
+    t33 = cos_theta1*t32
+    t34 = sin_theta1*t30
+    t35 = sin_theta1*t32
+    axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2
+        - cos_theta3_0*sin_theta2_s0e1*unit_axis_2 - t31*unit_axis_0 - t33*unit_axis_0
+        - t34*unit_axis_1 - t35*unit_axis_1)
+    t36 = cos_theta2_s0e1*sin_theta3_0
+    axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t22 - t23*t36
+        - t24*t36)
+    cos_theta5_s0e1 = math.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t25)
+    t37 = (1.0/(cos_theta5_s0e1))
+    t38 = axis3_0_s0e1*t37
+    t39 = (cos_theta5_s0e1 > 0.0)
+    cos_theta4_s0e1 = (t38 if t39 else 1.0)
+    t40 = axis3_2_s0e0*t37
+    sin_theta4_s0e1 = (t40 if t39 else 0.0)
+    cos_theta4_s1e0 = (-t38 if t39 else 1.0)
+    sin_theta4_s1e0 = (-t40 if t39 else 0.0)
+    cos_theta4_s1e1 = (-t27 if t28 else 1.0)
+    sin_theta4_s1e1 = (-t29 if t28 else 0.0)
+    t41 = math.atan2(sin_theta1, cos_theta1)
+    theta[0] = t41
+    t42 = math.atan2(sin_theta2_s0e0, cos_theta2_s0e0)
+    theta[1] = t42
+    t43 = math.atan2(sin_theta3_0, cos_theta3_0)
+    theta[2] = t43
+    t44 = math.atan2(axis3_2_s0e0, axis3_0_s0e0)
+    theta[3] = (t44 if t28 else 0.0)
+    t45 = math.atan2(-axis3_1_s0e0, cos_theta5_s0e0)
+    theta[4] = t45
+    t46 = _plus_pi_one(t41)
+    theta[5] = t46
+    t47 = math.atan2(sin_theta2_s0e1, cos_theta2_s0e1)
+    t48 = _pi_minus_one(t47)
+    theta[6] = t48
+    theta[7] = t43
+    t49 = math.atan2(axis3_2_s0e0, axis3_0_s0e1)
+    t50 = _plus_pi_one(t49)
+    theta[8] = (t50 if t39 else 0.0)
+    t51 = math.atan2(-axis3_1_s0e1, cos_theta5_s0e1)
+    theta[9] = t51
+    theta[10] = t41
+    theta[11] = t47
+    t52 = _pi_minus_one(t43)
+    theta[12] = t52
+    theta[13] = (t49 if t39 else 0.0)
+    theta[14] = t51
+    theta[15] = t46
+    t53 = _pi_minus_one(t42)
+    theta[16] = t53
+    theta[17] = t52
+    t54 = _plus_pi_one(t44)
+    theta[18] = (t54 if t28 else 0.0)
+    theta[19] = t45
+    theta[20] = t41
+    theta[21] = t42
+    theta[22] = t43
+    theta[23] = (t54 if t28 else 3.141592653589793)
+    t55 = _pi_minus_one(t45)
+    theta[24] = t55
+    theta[25] = t46
+    theta[26] = t48
+    theta[27] = t43
+    theta[28] = (_plus_pi_one(t50) if t39 else 3.141592653589793)
+    t56 = _pi_minus_one(t51)
+    theta[29] = t56
+    theta[30] = t41
+    theta[31] = t47
+    theta[32] = t52
+    theta[33] = (t50 if t39 else 3.141592653589793)
+    theta[34] = t56
+    theta[35] = t46
+    theta[36] = t53
+    theta[37] = t52
+    theta[38] = (_plus_pi_one(t54) if t28 else 3.141592653589793)
+    theta[39] = t55
+    t57 = t17 - t20
+    t58 = cos_theta4_s0e0*sin_theta1 - sin_theta4_s0e0*t57
+    zaxis[0] = -t58
+    t59 = t18 - t21
+    t60 = cos_theta1*cos_theta4_s0e0 + sin_theta4_s0e0*t59
+    zaxis[1] = t60
+    t61 = t14 + t15
+    t62 = sin_theta4_s0e0*t61
+    zaxis[2] = t62
+    t63 = t31 + t33
+    t64 = cos_theta4_s1e0*sin_theta1 + sin_theta4_s1e0*t63
+    zaxis[3] = t64
+    t65 = t34 + t35
+    t66 = cos_theta1*cos_theta4_s1e0 - sin_theta4_s1e0*t65
+    zaxis[4] = -t66
+    t67 = -cos_theta3_0*sin_theta2_s0e1 + t36
+    t68 = -sin_theta4_s1e0*t67
+    zaxis[5] = t68
+    t69 = cos_theta4_s0e1*sin_theta1 + sin_theta4_s0e1*t63
+    zaxis[6] = -t69
+    t70 = cos_theta1*cos_theta4_s0e1 - sin_theta4_s0e1*t65
+    zaxis[7] = t70
+    t71 = sin_theta4_s0e1*t67
+    zaxis[8] = t71
+    t72 = cos_theta4_s1e1*sin_theta1 - sin_theta4_s1e1*t57
+    zaxis[9] = t72
+    t73 = cos_theta1*cos_theta4_s1e1 + sin_theta4_s1e1*t59
+    zaxis[10] = -t73
+    t74 = -sin_theta4_s1e1*t61
+    zaxis[11] = t74
+    zaxis[12] = t58
+    zaxis[13] = -t60
+    zaxis[14] = -t62
+    zaxis[15] = -t64
+    zaxis[16] = t66
+    zaxis[17] = -t68
+    zaxis[18] = t69
+    zaxis[19] = -t70
+    zaxis[20] = -t71
+    zaxis[21] = -t72
+    zaxis[22] = t73
+    zaxis[23] = -t74
+    return np.array(theta).reshape((8, 5)), np.array(zaxis).reshape((8, 3)), np.array(OK, np.int8)
 
 
 
@@ -848,78 +1688,100 @@ def serial_ik6_branches(T):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 403 mul, 218 add, 31 div, 148 calls.
     """
-    (T,), batch, status = _inputs(("T", T, (4, 4)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_ik6_branches_one).
+    one = _one((T, 16, (4, 4)))
+    if one is not None:
+        try:
+            return _serial_ik6_branches_one(*one)
+        except _Failed as failure:
+            return (np.full((4, 5), np.nan), np.full((4,), np.nan), np.full((4,), np.nan),
+                np.full((4,), np.nan), np.array(failure.args[0], np.int8))
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (T,), batch = _inputs(("T", T, (4, 4)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     T_all = T.reshape(size, 16)
-    T_work = np.empty((16, min(size, _CHUNK)))
+    T_work = np.empty((16, min(size, _CHUNK) + _PAD))
     theta_all = np.empty((size, 20))
-    theta_work = np.empty((20, min(size, _CHUNK)))
+    theta_work = np.empty((20, min(size, _CHUNK) + _PAD))
     branch_all = np.empty((size, 4))
-    branch_work = np.empty((4, min(size, _CHUNK)))
+    branch_work = np.empty((4, min(size, _CHUNK) + _PAD))
     deviation_all = np.empty((size, 4))
-    deviation_work = np.empty((4, min(size, _CHUNK)))
+    deviation_work = np.empty((4, min(size, _CHUNK) + _PAD))
     distance_all = np.empty((size, 4))
-    distance_work = np.empty((4, min(size, _CHUNK)))
+    distance_work = np.empty((4, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            T = T_work[:, :stop - start]
-            np.copyto(T, T_all[start:stop].T)
-            theta = theta_work[:, :stop - start].T
-            branch = branch_work[:, :stop - start].T
-            deviation = deviation_work[:, :stop - start].T
-            distance = distance_work[:, :stop - start].T
-        else:
-            T = T_all[start]
-            theta = theta_all[start]
-            branch = branch_all[start]
-            deviation = deviation_all[start]
-            distance = distance_all[start]
+        T = T_work[:, :stop - start]
+        np.copyto(T, T_all[start:stop].T)
+        theta = theta_work[:, :stop - start].T
+        branch = branch_work[:, :stop - start].T
+        deviation = deviation_work[:, :stop - start].T
+        distance = distance_work[:, :stop - start].T
+        _nonfinite(status, T)
         T_0, T_1, T_2, T_3, T_4, T_5, T_6, T_7, T_8, T_9, T_10, T_11, T_12, T_13, T_14, T_15, = T
         with np.errstate(all="ignore"):
             axis_quarter_0 = (0.25)*np.abs(T_0)
             axis_quarter_1 = (0.25)*np.abs(T_4)
             axis_quarter_2 = (0.25)*np.abs(T_8)
             axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
+            del axis_quarter_0, axis_quarter_1, axis_quarter_2
             _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
             axis_inv_scale = (1.0/(axis_scale))
+            del axis_scale
             axis_scaled_0 = T_0*axis_inv_scale
             axis_scaled_1 = T_4*axis_inv_scale
             axis_scaled_2 = T_8*axis_inv_scale
+            del axis_inv_scale
             axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
                 + (axis_scaled_2*axis_scaled_2))
             axis_inv_norm = (1.0/(axis_norm))
+            del axis_norm
             unit_axis_0 = axis_inv_norm*axis_scaled_0
+            del axis_scaled_0
             unit_axis_1 = axis_inv_norm*axis_scaled_1
+            del axis_scaled_1
             unit_axis_2 = axis_inv_norm*axis_scaled_2
+            del axis_inv_norm, axis_scaled_2
             wrist_0 = T_3 - 0.14*unit_axis_0
             wrist_1 = T_7 - 0.14*unit_axis_1
             wrist_2 = T_11 - 0.14*unit_axis_2
             theta1_half_0 = (0.5)*np.abs(wrist_0)
             theta1_half_1 = (0.5)*np.abs(wrist_1)
             theta1_scale = theta1_half_0 + theta1_half_1
+            del theta1_half_0, theta1_half_1
             t0 = (theta1_scale > 7.888609052210118e-31)
             theta1_scale_safe = np.where(t0, theta1_scale, 7.888609052210118e-31)
+            del theta1_scale
             theta1_inv_scale = (1.0/(theta1_scale_safe))
+            del theta1_scale_safe
             theta1_xs = theta1_inv_scale*wrist_0
             theta1_ys = theta1_inv_scale*wrist_1
+            del theta1_inv_scale
             theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
             t1 = (1.0/(theta1_norm))
+            del theta1_norm
             cos_theta1 = np.where(t0, t1*theta1_xs, 1.0)
+            del theta1_xs
             sin_theta1 = np.where(t0, t1*theta1_ys, 0.0)
+            del t0, t1, theta1_ys
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
             root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
             root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
+            del root_theta3_arg
             cos_theta3_0 = (4.3591979075850045)*root_theta3
+            del root_theta3
             sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            del wrist_sq
             det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
             _fail(status, ~(np.abs(det_theta2_s0e0) > TINY*(0.4624)), SINGULAR)
             t2 = (1.0/(det_theta2_s0e0))
+            del det_theta2_s0e0
             t3 = t2*wrist_2
             t4 = (0.37)*t3
             t5 = cos_theta3_0*t4
@@ -929,38 +1791,54 @@ def serial_ik6_branches(T):
             t9 = (0.37)*t2
             t10 = sin_theta3_0*t9
             t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8
+            del t10, t6
             cos_theta2_s0e0 = t11 - t5
             t12 = cos_theta3_0*t9
+            del t9
             t13 = t12*t7 + t12*t8
+            del t12, t7, t8
             sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+            del t3, t4
             cos_theta2_s0e1 = t11 + t5
+            del t11, t5
             sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+            del t13, t2
             cos_theta23p_s0e0 = cos_theta2_s0e0*cos_theta3_0 - sin_theta2_s0e0*sin_theta3_0
             sin_theta23p_s0e0 = cos_theta2_s0e0*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e0
+            del cos_theta2_s0e0, sin_theta2_s0e0
             t14 = (T_2*T_2)
             t15 = (sin_theta23p_s0e0*sin_theta23p_s0e0)
             t16 = (T_6*T_6)
             r2_shoulder_s0e0 = t14*t15 + t15*t16
+            del t15
             t17 = (T_10*T_10)
             disc_shoulder_s0e0 = -(cos_theta23p_s0e0*cos_theta23p_s0e0)*t17 + r2_shoulder_s0e0
             root_shoulder_s0e0 = np.where((disc_shoulder_s0e0 > 0.0), np.sqrt(disc_shoulder_s0e0),
                 0.0)
+            del disc_shoulder_s0e0
             t18 = np.abs(cos_theta3_0)
             weight_shoulder_s0e0 = np.where((r2_shoulder_s0e0 > 0.0),
                 root_shoulder_s0e0*t18/r2_shoulder_s0e0, 0.0)
+            del r2_shoulder_s0e0
             t19 = T_6*weight_shoulder_s0e0
             t20 = root_shoulder_s0e0*sin_theta23p_s0e0
+            del root_shoulder_s0e0
             t21 = t19*t20
             t22 = T_2*weight_shoulder_s0e0
+            del weight_shoulder_s0e0
             t23 = T_10*sin_theta23p_s0e0
             t24 = cos_theta23p_s0e0*t23
             t25 = t22*t24
             shoulder_root0_x_s0e0 = t21 + t25
             shoulder_root1_x_s0e0 = -t21 + t25
+            del t21, t25
             t26 = t20*t22
+            del t20, t22
             t27 = t19*t24
+            del t19, t24
             shoulder_root0_y_s0e0 = -t26 + t27
             shoulder_root1_y_s0e0 = t26 + t27
+            del t26, t27
             t28 = (cos_theta1*shoulder_root0_x_s0e0 + shoulder_root0_y_s0e0*sin_theta1
                 >= cos_theta1*shoulder_root1_x_s0e0 + shoulder_root1_y_s0e0*sin_theta1)
             t29 = np.where(t28, shoulder_root0_x_s0e0, shoulder_root1_x_s0e0)
@@ -974,61 +1852,86 @@ def serial_ik6_branches(T):
             t36 = t34 + t35
             theta1r_s0e0_half_1 = (0.5)*np.abs(t33 + t36)
             theta1r_s0e0_scale = theta1r_s0e0_half_0 + theta1r_s0e0_half_1
+            del theta1r_s0e0_half_0, theta1r_s0e0_half_1
             t37 = (theta1r_s0e0_scale > 7.888609052210118e-31)
             theta1r_s0e0_scale_safe = np.where(t37, theta1r_s0e0_scale, 7.888609052210118e-31)
+            del theta1r_s0e0_scale
             theta1r_s0e0_inv_scale = (1.0/(theta1r_s0e0_scale_safe))
+            del theta1r_s0e0_scale_safe
             theta1r_s0e0_xs = (t29*theta1r_s0e0_inv_scale + t30*theta1r_s0e0_inv_scale
                 + t31*theta1r_s0e0_inv_scale)
+            del t29
             theta1r_s0e0_ys = (t33*theta1r_s0e0_inv_scale + t34*theta1r_s0e0_inv_scale
                 + t35*theta1r_s0e0_inv_scale)
+            del t33, theta1r_s0e0_inv_scale
             theta1r_s0e0_norm = np.sqrt((theta1r_s0e0_xs*theta1r_s0e0_xs)
                 + (theta1r_s0e0_ys*theta1r_s0e0_ys))
             t38 = (1.0/(theta1r_s0e0_norm))
+            del theta1r_s0e0_norm
             cos_theta1r_s0e0 = np.where(t37, t38*theta1r_s0e0_xs, 1.0)
+            del theta1r_s0e0_xs
             sin_theta1r_s0e0 = np.where(t37, t38*theta1r_s0e0_ys, 0.0)
+            del t37, t38, theta1r_s0e0_ys
             t39 = T_2*cos_theta1r_s0e0
             t40 = T_6*sin_theta1r_s0e0
             orient23_x_s0e0 = -t39 - t40
             t41 = np.where((cos_theta23p_s0e0*orient23_x_s0e0 - t23 >= 0.0), 1.0, -1.0)
             t42 = orient23_x_s0e0*t41
+            del orient23_x_s0e0
             t43 = IK6_FLOOR*cos_theta23p_s0e0
             t44 = cos_theta23p_s0e0*t18
             t45 = t43 + t44
             theta23r_s0e0_half_0 = (0.5)*np.abs(t42 + t45)
             t46 = T_10*t41
+            del t41
             t47 = IK6_FLOOR*sin_theta23p_s0e0
             t48 = sin_theta23p_s0e0*t18
             t49 = t47 + t48
             theta23r_s0e0_half_1 = (0.5)*np.abs(t46 - t49)
             theta23r_s0e0_scale = theta23r_s0e0_half_0 + theta23r_s0e0_half_1
+            del theta23r_s0e0_half_0, theta23r_s0e0_half_1
             t50 = (theta23r_s0e0_scale > 7.888609052210118e-31)
             theta23r_s0e0_scale_safe = np.where(t50, theta23r_s0e0_scale, 7.888609052210118e-31)
+            del theta23r_s0e0_scale
             theta23r_s0e0_inv_scale = (1.0/(theta23r_s0e0_scale_safe))
+            del theta23r_s0e0_scale_safe
             theta23r_s0e0_xs = (t42*theta23r_s0e0_inv_scale + t43*theta23r_s0e0_inv_scale
                 + t44*theta23r_s0e0_inv_scale)
+            del t42
             theta23r_s0e0_ys = (-t46*theta23r_s0e0_inv_scale + t47*theta23r_s0e0_inv_scale
                 + t48*theta23r_s0e0_inv_scale)
+            del t46, theta23r_s0e0_inv_scale
             theta23r_s0e0_norm = np.sqrt((theta23r_s0e0_xs*theta23r_s0e0_xs)
                 + (theta23r_s0e0_ys*theta23r_s0e0_ys))
             t51 = (1.0/(theta23r_s0e0_norm))
+            del theta23r_s0e0_norm
             cos_theta23r_s0e0 = np.where(t50, t51*theta23r_s0e0_xs, 1.0)
+            del theta23r_s0e0_xs
             sin_theta23r_s0e0 = np.where(t50, t51*theta23r_s0e0_ys, 0.0)
+            del t50, t51, theta23r_s0e0_ys
             elbow_x_s0e0 = (cos_theta1r_s0e0*wrist_0 + sin_theta1r_s0e0*wrist_1
                 - 0.37*sin_theta23r_s0e0)
             elbow_z_s0e0 = (0.37)*cos_theta23r_s0e0 + wrist_2
             theta2r_s0e0_half_0 = (0.5)*np.abs(elbow_x_s0e0)
             theta2r_s0e0_half_1 = (0.5)*np.abs(elbow_z_s0e0)
             theta2r_s0e0_scale = theta2r_s0e0_half_0 + theta2r_s0e0_half_1
+            del theta2r_s0e0_half_0, theta2r_s0e0_half_1
             t52 = (theta2r_s0e0_scale > 7.888609052210118e-31)
             theta2r_s0e0_scale_safe = np.where(t52, theta2r_s0e0_scale, 7.888609052210118e-31)
+            del theta2r_s0e0_scale
             theta2r_s0e0_inv_scale = (1.0/(theta2r_s0e0_scale_safe))
+            del theta2r_s0e0_scale_safe
             theta2r_s0e0_xs = elbow_x_s0e0*theta2r_s0e0_inv_scale
             theta2r_s0e0_ys = elbow_z_s0e0*theta2r_s0e0_inv_scale
+            del theta2r_s0e0_inv_scale
             theta2r_s0e0_norm = np.sqrt((theta2r_s0e0_xs*theta2r_s0e0_xs)
                 + (theta2r_s0e0_ys*theta2r_s0e0_ys))
             t53 = (1.0/(theta2r_s0e0_norm))
+            del theta2r_s0e0_norm
             cos_theta2r_s0e0 = np.where(t52, t53*theta2r_s0e0_xs, 1.0)
+            del theta2r_s0e0_xs
             sin_theta2r_s0e0 = np.where(t52, t53*theta2r_s0e0_ys, 0.0)
+            del t52, t53, theta2r_s0e0_ys
             cos_theta3r_s0e0 = (cos_theta23r_s0e0*cos_theta2r_s0e0
                 + sin_theta23r_s0e0*sin_theta2r_s0e0)
             sin_theta3r_s0e0 = (-cos_theta23r_s0e0*sin_theta2r_s0e0
@@ -1039,29 +1942,42 @@ def serial_ik6_branches(T):
             t55 = sin_theta1r_s0e0*sin_theta23r_s0e0
             r35_10_s0e0 = cos_theta23r_s0e0*unit_axis_2 - t54*unit_axis_0 - t55*unit_axis_1
             r35_11_s0e0 = -T_1*t54 - T_5*t55 + T_9*cos_theta23r_s0e0
+            del t54, t55
             r35_12_s0e0 = T_10*cos_theta23r_s0e0 - sin_theta23r_s0e0*t39 - sin_theta23r_s0e0*t40
+            del cos_theta23r_s0e0, sin_theta23r_s0e0, t39, t40
             cos_theta23p_s1e0 = -cos_theta2_s0e1*cos_theta3_0 - sin_theta2_s0e1*sin_theta3_0
             sin_theta23p_s1e0 = -cos_theta2_s0e1*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e1
+            del cos_theta2_s0e1, cos_theta3_0, sin_theta2_s0e1, sin_theta3_0
             t56 = (sin_theta23p_s1e0*sin_theta23p_s1e0)
             r2_shoulder_s1e0 = t14*t56 + t16*t56
+            del t14, t16, t56
             disc_shoulder_s1e0 = -(cos_theta23p_s1e0*cos_theta23p_s1e0)*t17 + r2_shoulder_s1e0
+            del t17
             root_shoulder_s1e0 = np.where((disc_shoulder_s1e0 > 0.0), np.sqrt(disc_shoulder_s1e0),
                 0.0)
+            del disc_shoulder_s1e0
             weight_shoulder_s1e0 = np.where((r2_shoulder_s1e0 > 0.0),
                 root_shoulder_s1e0*t18/r2_shoulder_s1e0, 0.0)
+            del r2_shoulder_s1e0
             t57 = T_6*weight_shoulder_s1e0
             t58 = root_shoulder_s1e0*sin_theta23p_s1e0
+            del root_shoulder_s1e0
             t59 = t57*t58
             t60 = T_2*weight_shoulder_s1e0
+            del weight_shoulder_s1e0
             t61 = T_10*sin_theta23p_s1e0
             t62 = cos_theta23p_s1e0*t61
             t63 = t60*t62
             shoulder_root0_x_s1e0 = t59 + t63
             shoulder_root1_x_s1e0 = -t59 + t63
+            del t59, t63
             t64 = t58*t60
+            del t58, t60
             t65 = t57*t62
+            del t57, t62
             shoulder_root0_y_s1e0 = -t64 + t65
             shoulder_root1_y_s1e0 = t64 + t65
+            del t64, t65
             t66 = (cos_theta1*shoulder_root0_x_s1e0 + shoulder_root0_y_s1e0*sin_theta1
                 <= cos_theta1*shoulder_root1_x_s1e0 + shoulder_root1_y_s1e0*sin_theta1)
             t67 = np.where(t66, shoulder_root0_x_s1e0, shoulder_root1_x_s1e0)
@@ -1069,61 +1985,87 @@ def serial_ik6_branches(T):
             t68 = np.where(t66, shoulder_root0_y_s1e0, shoulder_root1_y_s1e0)
             theta1r_s1e0_half_1 = (0.5)*np.abs(t36 - t68)
             theta1r_s1e0_scale = theta1r_s1e0_half_0 + theta1r_s1e0_half_1
+            del theta1r_s1e0_half_0, theta1r_s1e0_half_1
             t69 = (theta1r_s1e0_scale > 7.888609052210118e-31)
             theta1r_s1e0_scale_safe = np.where(t69, theta1r_s1e0_scale, 7.888609052210118e-31)
+            del theta1r_s1e0_scale
             theta1r_s1e0_inv_scale = (1.0/(theta1r_s1e0_scale_safe))
+            del theta1r_s1e0_scale_safe
             theta1r_s1e0_xs = (-t30*theta1r_s1e0_inv_scale - t31*theta1r_s1e0_inv_scale
                 + t67*theta1r_s1e0_inv_scale)
+            del t67
             theta1r_s1e0_ys = (-t34*theta1r_s1e0_inv_scale - t35*theta1r_s1e0_inv_scale
                 + t68*theta1r_s1e0_inv_scale)
+            del t68, theta1r_s1e0_inv_scale
             theta1r_s1e0_norm = np.sqrt((theta1r_s1e0_xs*theta1r_s1e0_xs)
                 + (theta1r_s1e0_ys*theta1r_s1e0_ys))
             t70 = (1.0/(theta1r_s1e0_norm))
+            del theta1r_s1e0_norm
             cos_theta1r_s1e0 = np.where(t69, t70*theta1r_s1e0_xs, 1.0)
+            del theta1r_s1e0_xs
             sin_theta1r_s1e0 = np.where(t69, t70*theta1r_s1e0_ys, 0.0)
+            del t69, t70, theta1r_s1e0_ys
             t71 = T_2*cos_theta1r_s1e0
             t72 = T_6*sin_theta1r_s1e0
             orient23_x_s1e0 = -t71 - t72
             t73 = np.where((cos_theta23p_s1e0*orient23_x_s1e0 - t61 >= 0.0), 1.0, -1.0)
             t74 = orient23_x_s1e0*t73
+            del orient23_x_s1e0
             t75 = IK6_FLOOR*cos_theta23p_s1e0
             t76 = cos_theta23p_s1e0*t18
             t77 = t75 + t76
             theta23r_s1e0_half_0 = (0.5)*np.abs(t74 + t77)
             t78 = T_10*t73
+            del t73
             t79 = IK6_FLOOR*sin_theta23p_s1e0
             t80 = sin_theta23p_s1e0*t18
+            del t18
             t81 = t79 + t80
             theta23r_s1e0_half_1 = (0.5)*np.abs(t78 - t81)
             theta23r_s1e0_scale = theta23r_s1e0_half_0 + theta23r_s1e0_half_1
+            del theta23r_s1e0_half_0, theta23r_s1e0_half_1
             t82 = (theta23r_s1e0_scale > 7.888609052210118e-31)
             theta23r_s1e0_scale_safe = np.where(t82, theta23r_s1e0_scale, 7.888609052210118e-31)
+            del theta23r_s1e0_scale
             theta23r_s1e0_inv_scale = (1.0/(theta23r_s1e0_scale_safe))
+            del theta23r_s1e0_scale_safe
             theta23r_s1e0_xs = (t74*theta23r_s1e0_inv_scale + t75*theta23r_s1e0_inv_scale
                 + t76*theta23r_s1e0_inv_scale)
+            del t74
             theta23r_s1e0_ys = (-t78*theta23r_s1e0_inv_scale + t79*theta23r_s1e0_inv_scale
                 + t80*theta23r_s1e0_inv_scale)
+            del t78, theta23r_s1e0_inv_scale
             theta23r_s1e0_norm = np.sqrt((theta23r_s1e0_xs*theta23r_s1e0_xs)
                 + (theta23r_s1e0_ys*theta23r_s1e0_ys))
             t83 = (1.0/(theta23r_s1e0_norm))
+            del theta23r_s1e0_norm
             cos_theta23r_s1e0 = np.where(t82, t83*theta23r_s1e0_xs, 1.0)
+            del theta23r_s1e0_xs
             sin_theta23r_s1e0 = np.where(t82, t83*theta23r_s1e0_ys, 0.0)
+            del t82, t83, theta23r_s1e0_ys
             elbow_x_s1e0 = (cos_theta1r_s1e0*wrist_0 + sin_theta1r_s1e0*wrist_1
                 - 0.37*sin_theta23r_s1e0)
             elbow_z_s1e0 = (0.37)*cos_theta23r_s1e0 + wrist_2
             theta2r_s1e0_half_0 = (0.5)*np.abs(elbow_x_s1e0)
             theta2r_s1e0_half_1 = (0.5)*np.abs(elbow_z_s1e0)
             theta2r_s1e0_scale = theta2r_s1e0_half_0 + theta2r_s1e0_half_1
+            del theta2r_s1e0_half_0, theta2r_s1e0_half_1
             t84 = (theta2r_s1e0_scale > 7.888609052210118e-31)
             theta2r_s1e0_scale_safe = np.where(t84, theta2r_s1e0_scale, 7.888609052210118e-31)
+            del theta2r_s1e0_scale
             theta2r_s1e0_inv_scale = (1.0/(theta2r_s1e0_scale_safe))
+            del theta2r_s1e0_scale_safe
             theta2r_s1e0_xs = elbow_x_s1e0*theta2r_s1e0_inv_scale
             theta2r_s1e0_ys = elbow_z_s1e0*theta2r_s1e0_inv_scale
+            del theta2r_s1e0_inv_scale
             theta2r_s1e0_norm = np.sqrt((theta2r_s1e0_xs*theta2r_s1e0_xs)
                 + (theta2r_s1e0_ys*theta2r_s1e0_ys))
             t85 = (1.0/(theta2r_s1e0_norm))
+            del theta2r_s1e0_norm
             cos_theta2r_s1e0 = np.where(t84, t85*theta2r_s1e0_xs, 1.0)
+            del theta2r_s1e0_xs
             sin_theta2r_s1e0 = np.where(t84, t85*theta2r_s1e0_ys, 0.0)
+            del t84, t85, theta2r_s1e0_ys
             cos_theta3r_s1e0 = (cos_theta23r_s1e0*cos_theta2r_s1e0
                 + sin_theta23r_s1e0*sin_theta2r_s1e0)
             sin_theta3r_s1e0 = (-cos_theta23r_s1e0*sin_theta2r_s1e0
@@ -1134,61 +2076,93 @@ def serial_ik6_branches(T):
             t87 = sin_theta1r_s1e0*sin_theta23r_s1e0
             r35_10_s1e0 = cos_theta23r_s1e0*unit_axis_2 - t86*unit_axis_0 - t87*unit_axis_1
             r35_11_s1e0 = -T_1*t86 - T_5*t87 + T_9*cos_theta23r_s1e0
+            del t86, t87
             r35_12_s1e0 = T_10*cos_theta23r_s1e0 - sin_theta23r_s1e0*t71 - sin_theta23r_s1e0*t72
+            del cos_theta23r_s1e0, sin_theta23r_s1e0, t71, t72
             t88 = np.where(t66, -shoulder_root0_x_s1e0, -shoulder_root1_x_s1e0)
+            del shoulder_root0_x_s1e0, shoulder_root1_x_s1e0
             theta1r_s0e1_half_0 = (0.5)*np.abs(t32 + t88)
             t89 = np.where(t66, -shoulder_root0_y_s1e0, -shoulder_root1_y_s1e0)
+            del shoulder_root0_y_s1e0, shoulder_root1_y_s1e0, t66
             theta1r_s0e1_half_1 = (0.5)*np.abs(t36 + t89)
             theta1r_s0e1_scale = theta1r_s0e1_half_0 + theta1r_s0e1_half_1
+            del theta1r_s0e1_half_0, theta1r_s0e1_half_1
             t90 = (theta1r_s0e1_scale > 7.888609052210118e-31)
             theta1r_s0e1_scale_safe = np.where(t90, theta1r_s0e1_scale, 7.888609052210118e-31)
+            del theta1r_s0e1_scale
             theta1r_s0e1_inv_scale = (1.0/(theta1r_s0e1_scale_safe))
+            del theta1r_s0e1_scale_safe
             theta1r_s0e1_xs = (t30*theta1r_s0e1_inv_scale + t31*theta1r_s0e1_inv_scale
                 + t88*theta1r_s0e1_inv_scale)
+            del t88
             theta1r_s0e1_ys = (t34*theta1r_s0e1_inv_scale + t35*theta1r_s0e1_inv_scale
                 + t89*theta1r_s0e1_inv_scale)
+            del t89, theta1r_s0e1_inv_scale
             theta1r_s0e1_norm = np.sqrt((theta1r_s0e1_xs*theta1r_s0e1_xs)
                 + (theta1r_s0e1_ys*theta1r_s0e1_ys))
             t91 = (1.0/(theta1r_s0e1_norm))
+            del theta1r_s0e1_norm
             cos_theta1r_s0e1 = np.where(t90, t91*theta1r_s0e1_xs, 1.0)
+            del theta1r_s0e1_xs
             sin_theta1r_s0e1 = np.where(t90, t91*theta1r_s0e1_ys, 0.0)
+            del t90, t91, theta1r_s0e1_ys
             t92 = T_2*cos_theta1r_s0e1
             t93 = T_6*sin_theta1r_s0e1
             orient23_x_s0e1 = -t92 - t93
             t94 = np.where((cos_theta23p_s1e0*orient23_x_s0e1 + t61 >= 0.0), 1.0, -1.0)
+            del t61
             t95 = orient23_x_s0e1*t94
+            del orient23_x_s0e1
             theta23r_s0e1_half_0 = (0.5)*np.abs(t77 + t95)
+            del t77
             t96 = T_10*t94
+            del t94
             theta23r_s0e1_half_1 = (0.5)*np.abs(t81 + t96)
+            del t81
             theta23r_s0e1_scale = theta23r_s0e1_half_0 + theta23r_s0e1_half_1
+            del theta23r_s0e1_half_0, theta23r_s0e1_half_1
             t97 = (theta23r_s0e1_scale > 7.888609052210118e-31)
             theta23r_s0e1_scale_safe = np.where(t97, theta23r_s0e1_scale, 7.888609052210118e-31)
+            del theta23r_s0e1_scale
             theta23r_s0e1_inv_scale = (1.0/(theta23r_s0e1_scale_safe))
+            del theta23r_s0e1_scale_safe
             theta23r_s0e1_xs = (t75*theta23r_s0e1_inv_scale + t76*theta23r_s0e1_inv_scale
                 + t95*theta23r_s0e1_inv_scale)
+            del t75, t76, t95
             theta23r_s0e1_ys = (-t79*theta23r_s0e1_inv_scale - t80*theta23r_s0e1_inv_scale
                 - t96*theta23r_s0e1_inv_scale)
+            del t79, t80, t96, theta23r_s0e1_inv_scale
             theta23r_s0e1_norm = np.sqrt((theta23r_s0e1_xs*theta23r_s0e1_xs)
                 + (theta23r_s0e1_ys*theta23r_s0e1_ys))
             t98 = (1.0/(theta23r_s0e1_norm))
+            del theta23r_s0e1_norm
             cos_theta23r_s0e1 = np.where(t97, t98*theta23r_s0e1_xs, 1.0)
+            del theta23r_s0e1_xs
             sin_theta23r_s0e1 = np.where(t97, t98*theta23r_s0e1_ys, 0.0)
+            del t97, t98, theta23r_s0e1_ys
             elbow_x_s0e1 = (cos_theta1r_s0e1*wrist_0 + sin_theta1r_s0e1*wrist_1
                 - 0.37*sin_theta23r_s0e1)
             elbow_z_s0e1 = (0.37)*cos_theta23r_s0e1 + wrist_2
             theta2r_s0e1_half_0 = (0.5)*np.abs(elbow_x_s0e1)
             theta2r_s0e1_half_1 = (0.5)*np.abs(elbow_z_s0e1)
             theta2r_s0e1_scale = theta2r_s0e1_half_0 + theta2r_s0e1_half_1
+            del theta2r_s0e1_half_0, theta2r_s0e1_half_1
             t99 = (theta2r_s0e1_scale > 7.888609052210118e-31)
             theta2r_s0e1_scale_safe = np.where(t99, theta2r_s0e1_scale, 7.888609052210118e-31)
+            del theta2r_s0e1_scale
             theta2r_s0e1_inv_scale = (1.0/(theta2r_s0e1_scale_safe))
+            del theta2r_s0e1_scale_safe
             theta2r_s0e1_xs = elbow_x_s0e1*theta2r_s0e1_inv_scale
             theta2r_s0e1_ys = elbow_z_s0e1*theta2r_s0e1_inv_scale
+            del theta2r_s0e1_inv_scale
             theta2r_s0e1_norm = np.sqrt((theta2r_s0e1_xs*theta2r_s0e1_xs)
                 + (theta2r_s0e1_ys*theta2r_s0e1_ys))
             t100 = (1.0/(theta2r_s0e1_norm))
+            del theta2r_s0e1_norm
             cos_theta2r_s0e1 = np.where(t99, t100*theta2r_s0e1_xs, 1.0)
+            del theta2r_s0e1_xs
             sin_theta2r_s0e1 = np.where(t99, t100*theta2r_s0e1_ys, 0.0)
+            del t100, t99, theta2r_s0e1_ys
             cos_theta3r_s0e1 = (cos_theta23r_s0e1*cos_theta2r_s0e1
                 + sin_theta23r_s0e1*sin_theta2r_s0e1)
             sin_theta3r_s0e1 = (-cos_theta23r_s0e1*sin_theta2r_s0e1
@@ -1199,61 +2173,96 @@ def serial_ik6_branches(T):
             t102 = sin_theta1r_s0e1*sin_theta23r_s0e1
             r35_10_s0e1 = cos_theta23r_s0e1*unit_axis_2 - t101*unit_axis_0 - t102*unit_axis_1
             r35_11_s0e1 = -T_1*t101 - T_5*t102 + T_9*cos_theta23r_s0e1
+            del t101, t102
             r35_12_s0e1 = T_10*cos_theta23r_s0e1 - sin_theta23r_s0e1*t92 - sin_theta23r_s0e1*t93
+            del cos_theta23r_s0e1, sin_theta23r_s0e1, t92, t93
             t103 = np.where(t28, -shoulder_root0_x_s0e0, -shoulder_root1_x_s0e0)
+            del shoulder_root0_x_s0e0, shoulder_root1_x_s0e0
             theta1r_s1e1_half_0 = (0.5)*np.abs(t103 - t32)
+            del t32
             t104 = np.where(t28, -shoulder_root0_y_s0e0, -shoulder_root1_y_s0e0)
+            del shoulder_root0_y_s0e0, shoulder_root1_y_s0e0, t28
             theta1r_s1e1_half_1 = (0.5)*np.abs(t104 - t36)
+            del t36
             theta1r_s1e1_scale = theta1r_s1e1_half_0 + theta1r_s1e1_half_1
+            del theta1r_s1e1_half_0, theta1r_s1e1_half_1
             t105 = (theta1r_s1e1_scale > 7.888609052210118e-31)
             theta1r_s1e1_scale_safe = np.where(t105, theta1r_s1e1_scale, 7.888609052210118e-31)
+            del theta1r_s1e1_scale
             theta1r_s1e1_inv_scale = (1.0/(theta1r_s1e1_scale_safe))
+            del theta1r_s1e1_scale_safe
             theta1r_s1e1_xs = (t103*theta1r_s1e1_inv_scale - t30*theta1r_s1e1_inv_scale
                 - t31*theta1r_s1e1_inv_scale)
+            del t103, t30, t31
             theta1r_s1e1_ys = (t104*theta1r_s1e1_inv_scale - t34*theta1r_s1e1_inv_scale
                 - t35*theta1r_s1e1_inv_scale)
+            del t104, t34, t35, theta1r_s1e1_inv_scale
             theta1r_s1e1_norm = np.sqrt((theta1r_s1e1_xs*theta1r_s1e1_xs)
                 + (theta1r_s1e1_ys*theta1r_s1e1_ys))
             t106 = (1.0/(theta1r_s1e1_norm))
+            del theta1r_s1e1_norm
             cos_theta1r_s1e1 = np.where(t105, t106*theta1r_s1e1_xs, 1.0)
+            del theta1r_s1e1_xs
             sin_theta1r_s1e1 = np.where(t105, t106*theta1r_s1e1_ys, 0.0)
+            del t105, t106, theta1r_s1e1_ys
             t107 = T_2*cos_theta1r_s1e1
             t108 = T_6*sin_theta1r_s1e1
             orient23_x_s1e1 = -t107 - t108
             t109 = np.where((cos_theta23p_s0e0*orient23_x_s1e1 + t23 >= 0.0), 1.0, -1.0)
+            del t23
             t110 = orient23_x_s1e1*t109
+            del orient23_x_s1e1
             theta23r_s1e1_half_0 = (0.5)*np.abs(t110 + t45)
+            del t45
             t111 = T_10*t109
+            del t109
             theta23r_s1e1_half_1 = (0.5)*np.abs(t111 + t49)
+            del t49
             theta23r_s1e1_scale = theta23r_s1e1_half_0 + theta23r_s1e1_half_1
+            del theta23r_s1e1_half_0, theta23r_s1e1_half_1
             t112 = (theta23r_s1e1_scale > 7.888609052210118e-31)
             theta23r_s1e1_scale_safe = np.where(t112, theta23r_s1e1_scale, 7.888609052210118e-31)
+            del theta23r_s1e1_scale
             theta23r_s1e1_inv_scale = (1.0/(theta23r_s1e1_scale_safe))
+            del theta23r_s1e1_scale_safe
             theta23r_s1e1_xs = (t110*theta23r_s1e1_inv_scale + t43*theta23r_s1e1_inv_scale
                 + t44*theta23r_s1e1_inv_scale)
+            del t110, t43, t44
             theta23r_s1e1_ys = (-t111*theta23r_s1e1_inv_scale - t47*theta23r_s1e1_inv_scale
                 - t48*theta23r_s1e1_inv_scale)
+            del t111, t47, t48, theta23r_s1e1_inv_scale
             theta23r_s1e1_norm = np.sqrt((theta23r_s1e1_xs*theta23r_s1e1_xs)
                 + (theta23r_s1e1_ys*theta23r_s1e1_ys))
             t113 = (1.0/(theta23r_s1e1_norm))
+            del theta23r_s1e1_norm
             cos_theta23r_s1e1 = np.where(t112, t113*theta23r_s1e1_xs, 1.0)
+            del theta23r_s1e1_xs
             sin_theta23r_s1e1 = np.where(t112, t113*theta23r_s1e1_ys, 0.0)
+            del t112, t113, theta23r_s1e1_ys
             elbow_x_s1e1 = (cos_theta1r_s1e1*wrist_0 + sin_theta1r_s1e1*wrist_1
                 - 0.37*sin_theta23r_s1e1)
             elbow_z_s1e1 = (0.37)*cos_theta23r_s1e1 + wrist_2
+            del wrist_2
             theta2r_s1e1_half_0 = (0.5)*np.abs(elbow_x_s1e1)
             theta2r_s1e1_half_1 = (0.5)*np.abs(elbow_z_s1e1)
             theta2r_s1e1_scale = theta2r_s1e1_half_0 + theta2r_s1e1_half_1
+            del theta2r_s1e1_half_0, theta2r_s1e1_half_1
             t114 = (theta2r_s1e1_scale > 7.888609052210118e-31)
             theta2r_s1e1_scale_safe = np.where(t114, theta2r_s1e1_scale, 7.888609052210118e-31)
+            del theta2r_s1e1_scale
             theta2r_s1e1_inv_scale = (1.0/(theta2r_s1e1_scale_safe))
+            del theta2r_s1e1_scale_safe
             theta2r_s1e1_xs = elbow_x_s1e1*theta2r_s1e1_inv_scale
             theta2r_s1e1_ys = elbow_z_s1e1*theta2r_s1e1_inv_scale
+            del theta2r_s1e1_inv_scale
             theta2r_s1e1_norm = np.sqrt((theta2r_s1e1_xs*theta2r_s1e1_xs)
                 + (theta2r_s1e1_ys*theta2r_s1e1_ys))
             t115 = (1.0/(theta2r_s1e1_norm))
+            del theta2r_s1e1_norm
             cos_theta2r_s1e1 = np.where(t114, t115*theta2r_s1e1_xs, 1.0)
+            del theta2r_s1e1_xs
             sin_theta2r_s1e1 = np.where(t114, t115*theta2r_s1e1_ys, 0.0)
+            del t114, t115, theta2r_s1e1_ys
             cos_theta3r_s1e1 = (cos_theta23r_s1e1*cos_theta2r_s1e1
                 + sin_theta23r_s1e1*sin_theta2r_s1e1)
             sin_theta3r_s1e1 = (-cos_theta23r_s1e1*sin_theta2r_s1e1
@@ -1263,69 +2272,103 @@ def serial_ik6_branches(T):
             t116 = cos_theta1r_s1e1*sin_theta23r_s1e1
             t117 = sin_theta1r_s1e1*sin_theta23r_s1e1
             r35_10_s1e1 = cos_theta23r_s1e1*unit_axis_2 - t116*unit_axis_0 - t117*unit_axis_1
+            del unit_axis_0, unit_axis_1, unit_axis_2
             r35_11_s1e1 = -T_1*t116 - T_5*t117 + T_9*cos_theta23r_s1e1
+            del t116, t117
             r35_12_s1e1 = T_10*cos_theta23r_s1e1 - sin_theta23r_s1e1*t107 - sin_theta23r_s1e1*t108
+            del cos_theta23r_s1e1, sin_theta23r_s1e1, t107, t108
             theta[..., 0] = np.arctan2(sin_theta1r_s0e0, cos_theta1r_s0e0)
             theta[..., 1] = np.arctan2(sin_theta2r_s0e0, cos_theta2r_s0e0)
+            del cos_theta2r_s0e0, sin_theta2r_s0e0
             theta[..., 2] = np.arctan2(sin_theta3r_s0e0, cos_theta3r_s0e0)
+            del cos_theta3r_s0e0, sin_theta3r_s0e0
             theta[..., 3] = np.arctan2(r35_02_s0e0, -r35_22_s0e0)
+            del r35_02_s0e0, r35_22_s0e0
             theta[..., 4] = np.arctan2(-r35_10_s0e0, -r35_11_s0e0)
+            del r35_10_s0e0
             branch[..., 0] = 4.0*np.where((r35_11_s0e0 > 0.0), 1.0, 0.0)
+            del r35_11_s0e0
             deviation[..., 0] = (np.abs(r35_12_s0e0)
                 + (3.225806451612903)*np.abs(cos_theta1r_s0e0*wrist_1 - sin_theta1r_s0e0*wrist_0)
                 + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s0e0*elbow_x_s0e0)
                 + (elbow_z_s0e0*elbow_z_s0e0)) - 0.31))
+            del cos_theta1r_s0e0, elbow_x_s0e0, elbow_z_s0e0, r35_12_s0e0, sin_theta1r_s0e0
             t118 = cos_theta1*sin_theta23p_s0e0
             t119 = sin_theta1*sin_theta23p_s0e0
+            del sin_theta23p_s0e0
             t120 = np.arctan2(np.abs(-T_10*cos_theta23p_s0e0 + T_2*t118 + T_6*t119),
                 np.abs(T_1*t118 + T_5*t119 - T_9*cos_theta23p_s0e0))
+            del cos_theta23p_s0e0, t118, t119
             distance[..., 0] = t120
             theta[..., 5] = np.arctan2(sin_theta1r_s1e0, cos_theta1r_s1e0)
             theta[..., 6] = np.arctan2(sin_theta2r_s1e0, cos_theta2r_s1e0)
+            del cos_theta2r_s1e0, sin_theta2r_s1e0
             theta[..., 7] = np.arctan2(sin_theta3r_s1e0, cos_theta3r_s1e0)
+            del cos_theta3r_s1e0, sin_theta3r_s1e0
             theta[..., 8] = np.arctan2(r35_02_s1e0, -r35_22_s1e0)
+            del r35_02_s1e0, r35_22_s1e0
             theta[..., 9] = np.arctan2(-r35_10_s1e0, -r35_11_s1e0)
+            del r35_10_s1e0
             branch[..., 1] = 4.0*np.where((r35_11_s1e0 > 0.0), 1.0, 0.0) + 1.0
+            del r35_11_s1e0
             deviation[..., 1] = (np.abs(r35_12_s1e0)
                 + (3.225806451612903)*np.abs(cos_theta1r_s1e0*wrist_1 - sin_theta1r_s1e0*wrist_0)
                 + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s1e0*elbow_x_s1e0)
                 + (elbow_z_s1e0*elbow_z_s1e0)) - 0.31))
+            del cos_theta1r_s1e0, elbow_x_s1e0, elbow_z_s1e0, r35_12_s1e0, sin_theta1r_s1e0
             t121 = cos_theta1*sin_theta23p_s1e0
+            del cos_theta1
             t122 = sin_theta1*sin_theta23p_s1e0
+            del sin_theta1, sin_theta23p_s1e0
             t123 = np.arctan2(np.abs(T_10*cos_theta23p_s1e0 + T_2*t121 + T_6*t122),
                 np.abs(T_1*t121 + T_5*t122 + T_9*cos_theta23p_s1e0))
+            del cos_theta23p_s1e0, t121, t122
             distance[..., 1] = t123
             theta[..., 10] = np.arctan2(sin_theta1r_s0e1, cos_theta1r_s0e1)
             theta[..., 11] = np.arctan2(sin_theta2r_s0e1, cos_theta2r_s0e1)
+            del cos_theta2r_s0e1, sin_theta2r_s0e1
             theta[..., 12] = np.arctan2(sin_theta3r_s0e1, cos_theta3r_s0e1)
+            del cos_theta3r_s0e1, sin_theta3r_s0e1
             theta[..., 13] = np.arctan2(r35_02_s0e1, -r35_22_s0e1)
+            del r35_02_s0e1, r35_22_s0e1
             theta[..., 14] = np.arctan2(-r35_10_s0e1, -r35_11_s0e1)
+            del r35_10_s0e1
             branch[..., 2] = 4.0*np.where((r35_11_s0e1 > 0.0), 1.0, 0.0) + 2.0
+            del r35_11_s0e1
             deviation[..., 2] = (np.abs(r35_12_s0e1)
                 + (3.225806451612903)*np.abs(cos_theta1r_s0e1*wrist_1 - sin_theta1r_s0e1*wrist_0)
                 + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s0e1*elbow_x_s0e1)
                 + (elbow_z_s0e1*elbow_z_s0e1)) - 0.31))
+            del cos_theta1r_s0e1, elbow_x_s0e1, elbow_z_s0e1, r35_12_s0e1, sin_theta1r_s0e1
             distance[..., 2] = t123
+            del t123
             theta[..., 15] = np.arctan2(sin_theta1r_s1e1, cos_theta1r_s1e1)
             theta[..., 16] = np.arctan2(sin_theta2r_s1e1, cos_theta2r_s1e1)
+            del cos_theta2r_s1e1, sin_theta2r_s1e1
             theta[..., 17] = np.arctan2(sin_theta3r_s1e1, cos_theta3r_s1e1)
+            del cos_theta3r_s1e1, sin_theta3r_s1e1
             theta[..., 18] = np.arctan2(r35_02_s1e1, -r35_22_s1e1)
+            del r35_02_s1e1, r35_22_s1e1
             theta[..., 19] = np.arctan2(-r35_10_s1e1, -r35_11_s1e1)
+            del r35_10_s1e1
             branch[..., 3] = 4.0*np.where((r35_11_s1e1 > 0.0), 1.0, 0.0) + 3.0
+            del r35_11_s1e1
             deviation[..., 3] = (np.abs(r35_12_s1e1)
                 + (3.225806451612903)*np.abs(cos_theta1r_s1e1*wrist_1 - sin_theta1r_s1e1*wrist_0)
                 + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s1e1*elbow_x_s1e1)
                 + (elbow_z_s1e1*elbow_z_s1e1)) - 0.31))
+            del cos_theta1r_s1e1, elbow_x_s1e1, elbow_z_s1e1, r35_12_s1e1, sin_theta1r_s1e1, wrist_0
+            del wrist_1
             distance[..., 3] = t120
+            del t120
             _fail(status, ~np.isfinite(theta).all(axis=-1), OVERFLOW)
             _fail(status, ~np.isfinite(branch).all(axis=-1), OVERFLOW)
             _fail(status, ~np.isfinite(deviation).all(axis=-1), OVERFLOW)
             _fail(status, ~np.isfinite(distance).all(axis=-1), OVERFLOW)
-        if stop - start > 1:
-            theta_all[start:stop] = theta
-            branch_all[start:stop] = branch
-            deviation_all[start:stop] = deviation
-            distance_all[start:stop] = distance
+        theta_all[start:stop] = theta
+        branch_all[start:stop] = branch
+        deviation_all[start:stop] = deviation
+        distance_all[start:stop] = distance
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         theta_all[failed] = np.nan
@@ -1339,6 +2382,446 @@ def serial_ik6_branches(T):
     status = status_all.reshape(batch)
     return (theta.reshape(batch + (4, 5)), branch.reshape(batch + (4,)),
         deviation.reshape(batch + (4,)), distance.reshape(batch + (4,)), status)
+
+
+def _serial_ik6_branches_one(T):
+    """serial_ik6_branches of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    T_0, T_1, T_2, T_3, T_4, T_5, T_6, T_7, T_8, T_9, T_10, T_11, T_12, T_13, T_14, T_15, = T
+    if not _finite_one(T): raise _Failed(NONFINITE)
+    theta = [0.0] * 20
+    branch = [0.0] * 4
+    deviation = [0.0] * 4
+    distance = [0.0] * 4
+    axis_quarter_0 = (0.25)*abs(T_0)
+    axis_quarter_1 = (0.25)*abs(T_4)
+    axis_quarter_2 = (0.25)*abs(T_8)
+    axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
+    if not (abs(4.0*axis_scale) > TINY): raise _Failed(BAD_ARGUMENT)
+    axis_inv_scale = (1.0/(axis_scale))
+    axis_scaled_0 = T_0*axis_inv_scale
+    axis_scaled_1 = T_4*axis_inv_scale
+    axis_scaled_2 = T_8*axis_inv_scale
+    axis_norm = math.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+        + (axis_scaled_2*axis_scaled_2))
+    axis_inv_norm = (1.0/(axis_norm))
+    unit_axis_0 = axis_inv_norm*axis_scaled_0
+    unit_axis_1 = axis_inv_norm*axis_scaled_1
+    unit_axis_2 = axis_inv_norm*axis_scaled_2
+    wrist_0 = T_3 - 0.14*unit_axis_0
+    wrist_1 = T_7 - 0.14*unit_axis_1
+    wrist_2 = T_11 - 0.14*unit_axis_2
+    theta1_half_0 = (0.5)*abs(wrist_0)
+    theta1_half_1 = (0.5)*abs(wrist_1)
+    theta1_scale = theta1_half_0 + theta1_half_1
+    t0 = (theta1_scale > 7.888609052210118e-31)
+    theta1_scale_safe = (theta1_scale if t0 else 7.888609052210118e-31)
+    theta1_inv_scale = (1.0/(theta1_scale_safe))
+    theta1_xs = theta1_inv_scale*wrist_0
+    theta1_ys = theta1_inv_scale*wrist_1
+    theta1_norm = math.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
+    t1 = (1.0/(theta1_norm))
+    cos_theta1 = (t1*theta1_xs if t0 else 1.0)
+    sin_theta1 = (t1*theta1_ys if t0 else 0.0)
+    wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
+    root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+    if not (root_theta3_arg >= -SQRT_TOL*(0.05262436)): raise _Failed(UNREACHABLE)
+    root_theta3 = math.sqrt(root_theta3_arg) if root_theta3_arg > 0.0 else 0.0
+    cos_theta3_0 = (4.3591979075850045)*root_theta3
+    sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+    det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+    if not (abs(det_theta2_s0e0) > TINY*(0.4624)): raise _Failed(SINGULAR)
+    t2 = (1.0/(det_theta2_s0e0))
+    t3 = t2*wrist_2
+    t4 = (0.37)*t3
+    t5 = cos_theta3_0*t4
+    t6 = (0.31)*t2
+    t7 = cos_theta1*wrist_0
+    t8 = sin_theta1*wrist_1
+    t9 = (0.37)*t2
+    t10 = sin_theta3_0*t9
+    t11 = t10*t7 + t10*t8 + t6*t7 + t6*t8
+    cos_theta2_s0e0 = t11 - t5
+    t12 = cos_theta3_0*t9
+    t13 = t12*t7 + t12*t8
+    sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+    cos_theta2_s0e1 = t11 + t5
+    sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+    cos_theta23p_s0e0 = cos_theta2_s0e0*cos_theta3_0 - sin_theta2_s0e0*sin_theta3_0
+    sin_theta23p_s0e0 = cos_theta2_s0e0*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e0
+    t14 = (T_2*T_2)
+    t15 = (sin_theta23p_s0e0*sin_theta23p_s0e0)
+    t16 = (T_6*T_6)
+    r2_shoulder_s0e0 = t14*t15 + t15*t16
+    t17 = (T_10*T_10)
+    disc_shoulder_s0e0 = -(cos_theta23p_s0e0*cos_theta23p_s0e0)*t17 + r2_shoulder_s0e0
+    root_shoulder_s0e0 = (math.sqrt(disc_shoulder_s0e0) if (disc_shoulder_s0e0 > 0.0) else 0.0)
+    t18 = abs(cos_theta3_0)
+    weight_shoulder_s0e0 = (root_shoulder_s0e0*t18/r2_shoulder_s0e0 if (r2_shoulder_s0e0
+        > 0.0) else 0.0)
+    t19 = T_6*weight_shoulder_s0e0
+    t20 = root_shoulder_s0e0*sin_theta23p_s0e0
+    t21 = t19*t20
+    t22 = T_2*weight_shoulder_s0e0
+    t23 = T_10*sin_theta23p_s0e0
+    t24 = cos_theta23p_s0e0*t23
+    t25 = t22*t24
+    shoulder_root0_x_s0e0 = t21 + t25
+    shoulder_root1_x_s0e0 = -t21 + t25
+    t26 = t20*t22
+    t27 = t19*t24
+    shoulder_root0_y_s0e0 = -t26 + t27
+    shoulder_root1_y_s0e0 = t26 + t27
+    t28 = (cos_theta1*shoulder_root0_x_s0e0 + shoulder_root0_y_s0e0*sin_theta1
+        >= cos_theta1*shoulder_root1_x_s0e0 + shoulder_root1_y_s0e0*sin_theta1)
+    t29 = (shoulder_root0_x_s0e0 if t28 else shoulder_root1_x_s0e0)
+    t30 = (2.220446049250313e-16)*cos_theta1
+    t31 = (1.4705882352941178)*wrist_0
+    t32 = t30 + t31
+    theta1r_s0e0_half_0 = (0.5)*abs(t29 + t32)
+    t33 = (shoulder_root0_y_s0e0 if t28 else shoulder_root1_y_s0e0)
+    t34 = (2.220446049250313e-16)*sin_theta1
+    t35 = (1.4705882352941178)*wrist_1
+    t36 = t34 + t35
+    theta1r_s0e0_half_1 = (0.5)*abs(t33 + t36)
+    theta1r_s0e0_scale = theta1r_s0e0_half_0 + theta1r_s0e0_half_1
+    t37 = (theta1r_s0e0_scale > 7.888609052210118e-31)
+    theta1r_s0e0_scale_safe = (theta1r_s0e0_scale if t37 else 7.888609052210118e-31)
+    theta1r_s0e0_inv_scale = (1.0/(theta1r_s0e0_scale_safe))
+    theta1r_s0e0_xs = (t29*theta1r_s0e0_inv_scale + t30*theta1r_s0e0_inv_scale
+        + t31*theta1r_s0e0_inv_scale)
+    theta1r_s0e0_ys = (t33*theta1r_s0e0_inv_scale + t34*theta1r_s0e0_inv_scale
+        + t35*theta1r_s0e0_inv_scale)
+    theta1r_s0e0_norm = math.sqrt((theta1r_s0e0_xs*theta1r_s0e0_xs)
+        + (theta1r_s0e0_ys*theta1r_s0e0_ys))
+    t38 = (1.0/(theta1r_s0e0_norm))
+    cos_theta1r_s0e0 = (t38*theta1r_s0e0_xs if t37 else 1.0)
+    sin_theta1r_s0e0 = (t38*theta1r_s0e0_ys if t37 else 0.0)
+    t39 = T_2*cos_theta1r_s0e0
+    t40 = T_6*sin_theta1r_s0e0
+    orient23_x_s0e0 = -t39 - t40
+    t41 = (1.0 if (cos_theta23p_s0e0*orient23_x_s0e0 - t23 >= 0.0) else -1.0)
+    t42 = orient23_x_s0e0*t41
+    t43 = IK6_FLOOR*cos_theta23p_s0e0
+    t44 = cos_theta23p_s0e0*t18
+    t45 = t43 + t44
+    theta23r_s0e0_half_0 = (0.5)*abs(t42 + t45)
+    t46 = T_10*t41
+    t47 = IK6_FLOOR*sin_theta23p_s0e0
+    t48 = sin_theta23p_s0e0*t18
+    t49 = t47 + t48
+    theta23r_s0e0_half_1 = (0.5)*abs(t46 - t49)
+    theta23r_s0e0_scale = theta23r_s0e0_half_0 + theta23r_s0e0_half_1
+    t50 = (theta23r_s0e0_scale > 7.888609052210118e-31)
+    theta23r_s0e0_scale_safe = (theta23r_s0e0_scale if t50 else 7.888609052210118e-31)
+    theta23r_s0e0_inv_scale = (1.0/(theta23r_s0e0_scale_safe))
+    theta23r_s0e0_xs = (t42*theta23r_s0e0_inv_scale + t43*theta23r_s0e0_inv_scale
+        + t44*theta23r_s0e0_inv_scale)
+    theta23r_s0e0_ys = (-t46*theta23r_s0e0_inv_scale + t47*theta23r_s0e0_inv_scale
+        + t48*theta23r_s0e0_inv_scale)
+    theta23r_s0e0_norm = math.sqrt((theta23r_s0e0_xs*theta23r_s0e0_xs)
+        + (theta23r_s0e0_ys*theta23r_s0e0_ys))
+    t51 = (1.0/(theta23r_s0e0_norm))
+    cos_theta23r_s0e0 = (t51*theta23r_s0e0_xs if t50 else 1.0)
+    sin_theta23r_s0e0 = (t51*theta23r_s0e0_ys if t50 else 0.0)
+    elbow_x_s0e0 = cos_theta1r_s0e0*wrist_0 + sin_theta1r_s0e0*wrist_1 - 0.37*sin_theta23r_s0e0
+    elbow_z_s0e0 = (0.37)*cos_theta23r_s0e0 + wrist_2
+    theta2r_s0e0_half_0 = (0.5)*abs(elbow_x_s0e0)
+    theta2r_s0e0_half_1 = (0.5)*abs(elbow_z_s0e0)
+    theta2r_s0e0_scale = theta2r_s0e0_half_0 + theta2r_s0e0_half_1
+    t52 = (theta2r_s0e0_scale > 7.888609052210118e-31)
+    theta2r_s0e0_scale_safe = (theta2r_s0e0_scale if t52 else 7.888609052210118e-31)
+    theta2r_s0e0_inv_scale = (1.0/(theta2r_s0e0_scale_safe))
+    theta2r_s0e0_xs = elbow_x_s0e0*theta2r_s0e0_inv_scale
+    theta2r_s0e0_ys = elbow_z_s0e0*theta2r_s0e0_inv_scale
+    theta2r_s0e0_norm = math.sqrt((theta2r_s0e0_xs*theta2r_s0e0_xs)
+        + (theta2r_s0e0_ys*theta2r_s0e0_ys))
+    t53 = (1.0/(theta2r_s0e0_norm))
+    cos_theta2r_s0e0 = (t53*theta2r_s0e0_xs if t52 else 1.0)
+    sin_theta2r_s0e0 = (t53*theta2r_s0e0_ys if t52 else 0.0)
+    cos_theta3r_s0e0 = cos_theta23r_s0e0*cos_theta2r_s0e0 + sin_theta23r_s0e0*sin_theta2r_s0e0
+    sin_theta3r_s0e0 = -cos_theta23r_s0e0*sin_theta2r_s0e0 + cos_theta2r_s0e0*sin_theta23r_s0e0
+    r35_02_s0e0 = T_10*sin_theta23r_s0e0 + cos_theta23r_s0e0*t39 + cos_theta23r_s0e0*t40
+    r35_22_s0e0 = T_2*sin_theta1r_s0e0 - T_6*cos_theta1r_s0e0
+    t54 = cos_theta1r_s0e0*sin_theta23r_s0e0
+    t55 = sin_theta1r_s0e0*sin_theta23r_s0e0
+    r35_10_s0e0 = cos_theta23r_s0e0*unit_axis_2 - t54*unit_axis_0 - t55*unit_axis_1
+    r35_11_s0e0 = -T_1*t54 - T_5*t55 + T_9*cos_theta23r_s0e0
+    r35_12_s0e0 = T_10*cos_theta23r_s0e0 - sin_theta23r_s0e0*t39 - sin_theta23r_s0e0*t40
+    cos_theta23p_s1e0 = -cos_theta2_s0e1*cos_theta3_0 - sin_theta2_s0e1*sin_theta3_0
+    sin_theta23p_s1e0 = -cos_theta2_s0e1*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e1
+    t56 = (sin_theta23p_s1e0*sin_theta23p_s1e0)
+    r2_shoulder_s1e0 = t14*t56 + t16*t56
+    disc_shoulder_s1e0 = -(cos_theta23p_s1e0*cos_theta23p_s1e0)*t17 + r2_shoulder_s1e0
+    root_shoulder_s1e0 = (math.sqrt(disc_shoulder_s1e0) if (disc_shoulder_s1e0 > 0.0) else 0.0)
+    weight_shoulder_s1e0 = (root_shoulder_s1e0*t18/r2_shoulder_s1e0 if (r2_shoulder_s1e0
+        > 0.0) else 0.0)
+    t57 = T_6*weight_shoulder_s1e0
+    t58 = root_shoulder_s1e0*sin_theta23p_s1e0
+    t59 = t57*t58
+    t60 = T_2*weight_shoulder_s1e0
+    t61 = T_10*sin_theta23p_s1e0
+    t62 = cos_theta23p_s1e0*t61
+    t63 = t60*t62
+    shoulder_root0_x_s1e0 = t59 + t63
+    shoulder_root1_x_s1e0 = -t59 + t63
+    t64 = t58*t60
+    t65 = t57*t62
+    shoulder_root0_y_s1e0 = -t64 + t65
+    shoulder_root1_y_s1e0 = t64 + t65
+    t66 = (cos_theta1*shoulder_root0_x_s1e0 + shoulder_root0_y_s1e0*sin_theta1
+        <= cos_theta1*shoulder_root1_x_s1e0 + shoulder_root1_y_s1e0*sin_theta1)
+    t67 = (shoulder_root0_x_s1e0 if t66 else shoulder_root1_x_s1e0)
+    theta1r_s1e0_half_0 = (0.5)*abs(t32 - t67)
+    t68 = (shoulder_root0_y_s1e0 if t66 else shoulder_root1_y_s1e0)
+    theta1r_s1e0_half_1 = (0.5)*abs(t36 - t68)
+    theta1r_s1e0_scale = theta1r_s1e0_half_0 + theta1r_s1e0_half_1
+    t69 = (theta1r_s1e0_scale > 7.888609052210118e-31)
+    theta1r_s1e0_scale_safe = (theta1r_s1e0_scale if t69 else 7.888609052210118e-31)
+    theta1r_s1e0_inv_scale = (1.0/(theta1r_s1e0_scale_safe))
+    theta1r_s1e0_xs = (-t30*theta1r_s1e0_inv_scale - t31*theta1r_s1e0_inv_scale
+        + t67*theta1r_s1e0_inv_scale)
+    theta1r_s1e0_ys = (-t34*theta1r_s1e0_inv_scale - t35*theta1r_s1e0_inv_scale
+        + t68*theta1r_s1e0_inv_scale)
+    theta1r_s1e0_norm = math.sqrt((theta1r_s1e0_xs*theta1r_s1e0_xs)
+        + (theta1r_s1e0_ys*theta1r_s1e0_ys))
+    t70 = (1.0/(theta1r_s1e0_norm))
+    cos_theta1r_s1e0 = (t70*theta1r_s1e0_xs if t69 else 1.0)
+    sin_theta1r_s1e0 = (t70*theta1r_s1e0_ys if t69 else 0.0)
+    t71 = T_2*cos_theta1r_s1e0
+    t72 = T_6*sin_theta1r_s1e0
+    orient23_x_s1e0 = -t71 - t72
+    t73 = (1.0 if (cos_theta23p_s1e0*orient23_x_s1e0 - t61 >= 0.0) else -1.0)
+    t74 = orient23_x_s1e0*t73
+    t75 = IK6_FLOOR*cos_theta23p_s1e0
+    t76 = cos_theta23p_s1e0*t18
+    t77 = t75 + t76
+    theta23r_s1e0_half_0 = (0.5)*abs(t74 + t77)
+    t78 = T_10*t73
+    t79 = IK6_FLOOR*sin_theta23p_s1e0
+    t80 = sin_theta23p_s1e0*t18
+    t81 = t79 + t80
+    theta23r_s1e0_half_1 = (0.5)*abs(t78 - t81)
+    theta23r_s1e0_scale = theta23r_s1e0_half_0 + theta23r_s1e0_half_1
+    t82 = (theta23r_s1e0_scale > 7.888609052210118e-31)
+    theta23r_s1e0_scale_safe = (theta23r_s1e0_scale if t82 else 7.888609052210118e-31)
+    theta23r_s1e0_inv_scale = (1.0/(theta23r_s1e0_scale_safe))
+    theta23r_s1e0_xs = (t74*theta23r_s1e0_inv_scale + t75*theta23r_s1e0_inv_scale
+        + t76*theta23r_s1e0_inv_scale)
+    theta23r_s1e0_ys = (-t78*theta23r_s1e0_inv_scale + t79*theta23r_s1e0_inv_scale
+        + t80*theta23r_s1e0_inv_scale)
+    theta23r_s1e0_norm = math.sqrt((theta23r_s1e0_xs*theta23r_s1e0_xs)
+        + (theta23r_s1e0_ys*theta23r_s1e0_ys))
+    t83 = (1.0/(theta23r_s1e0_norm))
+    cos_theta23r_s1e0 = (t83*theta23r_s1e0_xs if t82 else 1.0)
+    sin_theta23r_s1e0 = (t83*theta23r_s1e0_ys if t82 else 0.0)
+    elbow_x_s1e0 = cos_theta1r_s1e0*wrist_0 + sin_theta1r_s1e0*wrist_1 - 0.37*sin_theta23r_s1e0
+    elbow_z_s1e0 = (0.37)*cos_theta23r_s1e0 + wrist_2
+    theta2r_s1e0_half_0 = (0.5)*abs(elbow_x_s1e0)
+    theta2r_s1e0_half_1 = (0.5)*abs(elbow_z_s1e0)
+    theta2r_s1e0_scale = theta2r_s1e0_half_0 + theta2r_s1e0_half_1
+    t84 = (theta2r_s1e0_scale > 7.888609052210118e-31)
+    theta2r_s1e0_scale_safe = (theta2r_s1e0_scale if t84 else 7.888609052210118e-31)
+    theta2r_s1e0_inv_scale = (1.0/(theta2r_s1e0_scale_safe))
+    theta2r_s1e0_xs = elbow_x_s1e0*theta2r_s1e0_inv_scale
+    theta2r_s1e0_ys = elbow_z_s1e0*theta2r_s1e0_inv_scale
+    theta2r_s1e0_norm = math.sqrt((theta2r_s1e0_xs*theta2r_s1e0_xs)
+        + (theta2r_s1e0_ys*theta2r_s1e0_ys))
+    t85 = (1.0/(theta2r_s1e0_norm))
+    cos_theta2r_s1e0 = (t85*theta2r_s1e0_xs if t84 else 1.0)
+    sin_theta2r_s1e0 = (t85*theta2r_s1e0_ys if t84 else 0.0)
+    cos_theta3r_s1e0 = cos_theta23r_s1e0*cos_theta2r_s1e0 + sin_theta23r_s1e0*sin_theta2r_s1e0
+    sin_theta3r_s1e0 = -cos_theta23r_s1e0*sin_theta2r_s1e0 + cos_theta2r_s1e0*sin_theta23r_s1e0
+    r35_02_s1e0 = T_10*sin_theta23r_s1e0 + cos_theta23r_s1e0*t71 + cos_theta23r_s1e0*t72
+    r35_22_s1e0 = T_2*sin_theta1r_s1e0 - T_6*cos_theta1r_s1e0
+    t86 = cos_theta1r_s1e0*sin_theta23r_s1e0
+    t87 = sin_theta1r_s1e0*sin_theta23r_s1e0
+    r35_10_s1e0 = cos_theta23r_s1e0*unit_axis_2 - t86*unit_axis_0 - t87*unit_axis_1
+    r35_11_s1e0 = -T_1*t86 - T_5*t87 + T_9*cos_theta23r_s1e0
+    r35_12_s1e0 = T_10*cos_theta23r_s1e0 - sin_theta23r_s1e0*t71 - sin_theta23r_s1e0*t72
+    t88 = (-shoulder_root0_x_s1e0 if t66 else -shoulder_root1_x_s1e0)
+    theta1r_s0e1_half_0 = (0.5)*abs(t32 + t88)
+    t89 = (-shoulder_root0_y_s1e0 if t66 else -shoulder_root1_y_s1e0)
+    theta1r_s0e1_half_1 = (0.5)*abs(t36 + t89)
+    theta1r_s0e1_scale = theta1r_s0e1_half_0 + theta1r_s0e1_half_1
+    t90 = (theta1r_s0e1_scale > 7.888609052210118e-31)
+    theta1r_s0e1_scale_safe = (theta1r_s0e1_scale if t90 else 7.888609052210118e-31)
+    theta1r_s0e1_inv_scale = (1.0/(theta1r_s0e1_scale_safe))
+    theta1r_s0e1_xs = (t30*theta1r_s0e1_inv_scale + t31*theta1r_s0e1_inv_scale
+        + t88*theta1r_s0e1_inv_scale)
+    theta1r_s0e1_ys = (t34*theta1r_s0e1_inv_scale + t35*theta1r_s0e1_inv_scale
+        + t89*theta1r_s0e1_inv_scale)
+    theta1r_s0e1_norm = math.sqrt((theta1r_s0e1_xs*theta1r_s0e1_xs)
+        + (theta1r_s0e1_ys*theta1r_s0e1_ys))
+    t91 = (1.0/(theta1r_s0e1_norm))
+    cos_theta1r_s0e1 = (t91*theta1r_s0e1_xs if t90 else 1.0)
+    sin_theta1r_s0e1 = (t91*theta1r_s0e1_ys if t90 else 0.0)
+    t92 = T_2*cos_theta1r_s0e1
+    t93 = T_6*sin_theta1r_s0e1
+    orient23_x_s0e1 = -t92 - t93
+    t94 = (1.0 if (cos_theta23p_s1e0*orient23_x_s0e1 + t61 >= 0.0) else -1.0)
+    t95 = orient23_x_s0e1*t94
+    theta23r_s0e1_half_0 = (0.5)*abs(t77 + t95)
+    t96 = T_10*t94
+    theta23r_s0e1_half_1 = (0.5)*abs(t81 + t96)
+    theta23r_s0e1_scale = theta23r_s0e1_half_0 + theta23r_s0e1_half_1
+    t97 = (theta23r_s0e1_scale > 7.888609052210118e-31)
+    theta23r_s0e1_scale_safe = (theta23r_s0e1_scale if t97 else 7.888609052210118e-31)
+    theta23r_s0e1_inv_scale = (1.0/(theta23r_s0e1_scale_safe))
+    theta23r_s0e1_xs = (t75*theta23r_s0e1_inv_scale + t76*theta23r_s0e1_inv_scale
+        + t95*theta23r_s0e1_inv_scale)
+    theta23r_s0e1_ys = (-t79*theta23r_s0e1_inv_scale - t80*theta23r_s0e1_inv_scale
+        - t96*theta23r_s0e1_inv_scale)
+    theta23r_s0e1_norm = math.sqrt((theta23r_s0e1_xs*theta23r_s0e1_xs)
+        + (theta23r_s0e1_ys*theta23r_s0e1_ys))
+    t98 = (1.0/(theta23r_s0e1_norm))
+    cos_theta23r_s0e1 = (t98*theta23r_s0e1_xs if t97 else 1.0)
+    sin_theta23r_s0e1 = (t98*theta23r_s0e1_ys if t97 else 0.0)
+    elbow_x_s0e1 = cos_theta1r_s0e1*wrist_0 + sin_theta1r_s0e1*wrist_1 - 0.37*sin_theta23r_s0e1
+    elbow_z_s0e1 = (0.37)*cos_theta23r_s0e1 + wrist_2
+    theta2r_s0e1_half_0 = (0.5)*abs(elbow_x_s0e1)
+    theta2r_s0e1_half_1 = (0.5)*abs(elbow_z_s0e1)
+    theta2r_s0e1_scale = theta2r_s0e1_half_0 + theta2r_s0e1_half_1
+    t99 = (theta2r_s0e1_scale > 7.888609052210118e-31)
+    theta2r_s0e1_scale_safe = (theta2r_s0e1_scale if t99 else 7.888609052210118e-31)
+    theta2r_s0e1_inv_scale = (1.0/(theta2r_s0e1_scale_safe))
+    theta2r_s0e1_xs = elbow_x_s0e1*theta2r_s0e1_inv_scale
+    theta2r_s0e1_ys = elbow_z_s0e1*theta2r_s0e1_inv_scale
+    theta2r_s0e1_norm = math.sqrt((theta2r_s0e1_xs*theta2r_s0e1_xs)
+        + (theta2r_s0e1_ys*theta2r_s0e1_ys))
+    t100 = (1.0/(theta2r_s0e1_norm))
+    cos_theta2r_s0e1 = (t100*theta2r_s0e1_xs if t99 else 1.0)
+    sin_theta2r_s0e1 = (t100*theta2r_s0e1_ys if t99 else 0.0)
+    cos_theta3r_s0e1 = cos_theta23r_s0e1*cos_theta2r_s0e1 + sin_theta23r_s0e1*sin_theta2r_s0e1
+    sin_theta3r_s0e1 = -cos_theta23r_s0e1*sin_theta2r_s0e1 + cos_theta2r_s0e1*sin_theta23r_s0e1
+    r35_02_s0e1 = T_10*sin_theta23r_s0e1 + cos_theta23r_s0e1*t92 + cos_theta23r_s0e1*t93
+    r35_22_s0e1 = T_2*sin_theta1r_s0e1 - T_6*cos_theta1r_s0e1
+    t101 = cos_theta1r_s0e1*sin_theta23r_s0e1
+    t102 = sin_theta1r_s0e1*sin_theta23r_s0e1
+    r35_10_s0e1 = cos_theta23r_s0e1*unit_axis_2 - t101*unit_axis_0 - t102*unit_axis_1
+    r35_11_s0e1 = -T_1*t101 - T_5*t102 + T_9*cos_theta23r_s0e1
+    r35_12_s0e1 = T_10*cos_theta23r_s0e1 - sin_theta23r_s0e1*t92 - sin_theta23r_s0e1*t93
+    t103 = (-shoulder_root0_x_s0e0 if t28 else -shoulder_root1_x_s0e0)
+    theta1r_s1e1_half_0 = (0.5)*abs(t103 - t32)
+    t104 = (-shoulder_root0_y_s0e0 if t28 else -shoulder_root1_y_s0e0)
+    theta1r_s1e1_half_1 = (0.5)*abs(t104 - t36)
+    theta1r_s1e1_scale = theta1r_s1e1_half_0 + theta1r_s1e1_half_1
+    t105 = (theta1r_s1e1_scale > 7.888609052210118e-31)
+    theta1r_s1e1_scale_safe = (theta1r_s1e1_scale if t105 else 7.888609052210118e-31)
+    theta1r_s1e1_inv_scale = (1.0/(theta1r_s1e1_scale_safe))
+    theta1r_s1e1_xs = (t103*theta1r_s1e1_inv_scale - t30*theta1r_s1e1_inv_scale
+        - t31*theta1r_s1e1_inv_scale)
+    theta1r_s1e1_ys = (t104*theta1r_s1e1_inv_scale - t34*theta1r_s1e1_inv_scale
+        - t35*theta1r_s1e1_inv_scale)
+    theta1r_s1e1_norm = math.sqrt((theta1r_s1e1_xs*theta1r_s1e1_xs)
+        + (theta1r_s1e1_ys*theta1r_s1e1_ys))
+    t106 = (1.0/(theta1r_s1e1_norm))
+    cos_theta1r_s1e1 = (t106*theta1r_s1e1_xs if t105 else 1.0)
+    sin_theta1r_s1e1 = (t106*theta1r_s1e1_ys if t105 else 0.0)
+    t107 = T_2*cos_theta1r_s1e1
+    t108 = T_6*sin_theta1r_s1e1
+    orient23_x_s1e1 = -t107 - t108
+    t109 = (1.0 if (cos_theta23p_s0e0*orient23_x_s1e1 + t23 >= 0.0) else -1.0)
+    t110 = orient23_x_s1e1*t109
+    theta23r_s1e1_half_0 = (0.5)*abs(t110 + t45)
+    t111 = T_10*t109
+    theta23r_s1e1_half_1 = (0.5)*abs(t111 + t49)
+    theta23r_s1e1_scale = theta23r_s1e1_half_0 + theta23r_s1e1_half_1
+    t112 = (theta23r_s1e1_scale > 7.888609052210118e-31)
+    theta23r_s1e1_scale_safe = (theta23r_s1e1_scale if t112 else 7.888609052210118e-31)
+    theta23r_s1e1_inv_scale = (1.0/(theta23r_s1e1_scale_safe))
+    theta23r_s1e1_xs = (t110*theta23r_s1e1_inv_scale + t43*theta23r_s1e1_inv_scale
+        + t44*theta23r_s1e1_inv_scale)
+    theta23r_s1e1_ys = (-t111*theta23r_s1e1_inv_scale - t47*theta23r_s1e1_inv_scale
+        - t48*theta23r_s1e1_inv_scale)
+    theta23r_s1e1_norm = math.sqrt((theta23r_s1e1_xs*theta23r_s1e1_xs)
+        + (theta23r_s1e1_ys*theta23r_s1e1_ys))
+    t113 = (1.0/(theta23r_s1e1_norm))
+    cos_theta23r_s1e1 = (t113*theta23r_s1e1_xs if t112 else 1.0)
+    sin_theta23r_s1e1 = (t113*theta23r_s1e1_ys if t112 else 0.0)
+    elbow_x_s1e1 = cos_theta1r_s1e1*wrist_0 + sin_theta1r_s1e1*wrist_1 - 0.37*sin_theta23r_s1e1
+    elbow_z_s1e1 = (0.37)*cos_theta23r_s1e1 + wrist_2
+    theta2r_s1e1_half_0 = (0.5)*abs(elbow_x_s1e1)
+    theta2r_s1e1_half_1 = (0.5)*abs(elbow_z_s1e1)
+    theta2r_s1e1_scale = theta2r_s1e1_half_0 + theta2r_s1e1_half_1
+    t114 = (theta2r_s1e1_scale > 7.888609052210118e-31)
+    theta2r_s1e1_scale_safe = (theta2r_s1e1_scale if t114 else 7.888609052210118e-31)
+    theta2r_s1e1_inv_scale = (1.0/(theta2r_s1e1_scale_safe))
+    theta2r_s1e1_xs = elbow_x_s1e1*theta2r_s1e1_inv_scale
+    theta2r_s1e1_ys = elbow_z_s1e1*theta2r_s1e1_inv_scale
+    theta2r_s1e1_norm = math.sqrt((theta2r_s1e1_xs*theta2r_s1e1_xs)
+        + (theta2r_s1e1_ys*theta2r_s1e1_ys))
+    t115 = (1.0/(theta2r_s1e1_norm))
+    cos_theta2r_s1e1 = (t115*theta2r_s1e1_xs if t114 else 1.0)
+    sin_theta2r_s1e1 = (t115*theta2r_s1e1_ys if t114 else 0.0)
+    cos_theta3r_s1e1 = cos_theta23r_s1e1*cos_theta2r_s1e1 + sin_theta23r_s1e1*sin_theta2r_s1e1
+    sin_theta3r_s1e1 = -cos_theta23r_s1e1*sin_theta2r_s1e1 + cos_theta2r_s1e1*sin_theta23r_s1e1
+    r35_02_s1e1 = T_10*sin_theta23r_s1e1 + cos_theta23r_s1e1*t107 + cos_theta23r_s1e1*t108
+    r35_22_s1e1 = T_2*sin_theta1r_s1e1 - T_6*cos_theta1r_s1e1
+    t116 = cos_theta1r_s1e1*sin_theta23r_s1e1
+    t117 = sin_theta1r_s1e1*sin_theta23r_s1e1
+    r35_10_s1e1 = cos_theta23r_s1e1*unit_axis_2 - t116*unit_axis_0 - t117*unit_axis_1
+    r35_11_s1e1 = -T_1*t116 - T_5*t117 + T_9*cos_theta23r_s1e1
+    r35_12_s1e1 = T_10*cos_theta23r_s1e1 - sin_theta23r_s1e1*t107 - sin_theta23r_s1e1*t108
+    theta[0] = math.atan2(sin_theta1r_s0e0, cos_theta1r_s0e0)
+    theta[1] = math.atan2(sin_theta2r_s0e0, cos_theta2r_s0e0)
+    theta[2] = math.atan2(sin_theta3r_s0e0, cos_theta3r_s0e0)
+    theta[3] = math.atan2(r35_02_s0e0, -r35_22_s0e0)
+    theta[4] = math.atan2(-r35_10_s0e0, -r35_11_s0e0)
+    branch[0] = 4.0*(1.0 if (r35_11_s0e0 > 0.0) else 0.0)
+    deviation[0] = (abs(r35_12_s0e0)
+        + (3.225806451612903)*abs(cos_theta1r_s0e0*wrist_1 - sin_theta1r_s0e0*wrist_0)
+        + (3.225806451612903)*abs(math.sqrt((elbow_x_s0e0*elbow_x_s0e0)
+        + (elbow_z_s0e0*elbow_z_s0e0)) - 0.31))
+    t118 = cos_theta1*sin_theta23p_s0e0
+    t119 = sin_theta1*sin_theta23p_s0e0
+    t120 = math.atan2(abs(-T_10*cos_theta23p_s0e0 + T_2*t118 + T_6*t119),
+        abs(T_1*t118 + T_5*t119 - T_9*cos_theta23p_s0e0))
+    distance[0] = t120
+    theta[5] = math.atan2(sin_theta1r_s1e0, cos_theta1r_s1e0)
+    theta[6] = math.atan2(sin_theta2r_s1e0, cos_theta2r_s1e0)
+    theta[7] = math.atan2(sin_theta3r_s1e0, cos_theta3r_s1e0)
+    theta[8] = math.atan2(r35_02_s1e0, -r35_22_s1e0)
+    theta[9] = math.atan2(-r35_10_s1e0, -r35_11_s1e0)
+    branch[1] = 4.0*(1.0 if (r35_11_s1e0 > 0.0) else 0.0) + 1.0
+    deviation[1] = (abs(r35_12_s1e0)
+        + (3.225806451612903)*abs(cos_theta1r_s1e0*wrist_1 - sin_theta1r_s1e0*wrist_0)
+        + (3.225806451612903)*abs(math.sqrt((elbow_x_s1e0*elbow_x_s1e0)
+        + (elbow_z_s1e0*elbow_z_s1e0)) - 0.31))
+    t121 = cos_theta1*sin_theta23p_s1e0
+    t122 = sin_theta1*sin_theta23p_s1e0
+    t123 = math.atan2(abs(T_10*cos_theta23p_s1e0 + T_2*t121 + T_6*t122),
+        abs(T_1*t121 + T_5*t122 + T_9*cos_theta23p_s1e0))
+    distance[1] = t123
+    theta[10] = math.atan2(sin_theta1r_s0e1, cos_theta1r_s0e1)
+    theta[11] = math.atan2(sin_theta2r_s0e1, cos_theta2r_s0e1)
+    theta[12] = math.atan2(sin_theta3r_s0e1, cos_theta3r_s0e1)
+    theta[13] = math.atan2(r35_02_s0e1, -r35_22_s0e1)
+    theta[14] = math.atan2(-r35_10_s0e1, -r35_11_s0e1)
+    branch[2] = 4.0*(1.0 if (r35_11_s0e1 > 0.0) else 0.0) + 2.0
+    deviation[2] = (abs(r35_12_s0e1)
+        + (3.225806451612903)*abs(cos_theta1r_s0e1*wrist_1 - sin_theta1r_s0e1*wrist_0)
+        + (3.225806451612903)*abs(math.sqrt((elbow_x_s0e1*elbow_x_s0e1)
+        + (elbow_z_s0e1*elbow_z_s0e1)) - 0.31))
+    distance[2] = t123
+    theta[15] = math.atan2(sin_theta1r_s1e1, cos_theta1r_s1e1)
+    theta[16] = math.atan2(sin_theta2r_s1e1, cos_theta2r_s1e1)
+    theta[17] = math.atan2(sin_theta3r_s1e1, cos_theta3r_s1e1)
+    theta[18] = math.atan2(r35_02_s1e1, -r35_22_s1e1)
+    theta[19] = math.atan2(-r35_10_s1e1, -r35_11_s1e1)
+    branch[3] = 4.0*(1.0 if (r35_11_s1e1 > 0.0) else 0.0) + 3.0
+    deviation[3] = (abs(r35_12_s1e1)
+        + (3.225806451612903)*abs(cos_theta1r_s1e1*wrist_1 - sin_theta1r_s1e1*wrist_0)
+        + (3.225806451612903)*abs(math.sqrt((elbow_x_s1e1*elbow_x_s1e1)
+        + (elbow_z_s1e1*elbow_z_s1e1)) - 0.31))
+    distance[3] = t120
+    if not _finite_one(theta): raise _Failed(OVERFLOW)
+    if not _finite_one(branch): raise _Failed(OVERFLOW)
+    if not _finite_one(deviation): raise _Failed(OVERFLOW)
+    if not _finite_one(distance): raise _Failed(OVERFLOW)
+    return (np.array(theta).reshape((4, 5)), np.array(branch), np.array(deviation),
+        np.array(distance), np.array(OK, np.int8))
 
 
 
@@ -1360,42 +2843,35 @@ def serial_ik6(T, tol=IK6_TOL):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 0 mul, 3 add, 0 div, 9 calls (+ serial_ik6_branches).
     """
-    (T, tol,), batch, status = _inputs(("T", T, (4, 4)), ("tol", tol, ()))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    (T, tol,), batch = _inputs(("T", T, (4, 4)), ("tol", tol, ()))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     T_all = T.reshape(size, 16)
-    T_work = np.empty((16, min(size, _CHUNK)))
+    T_work = np.empty((16, min(size, _CHUNK) + _PAD))
     tol_all = tol.reshape(size, 1)
-    tol_work = np.empty((1, min(size, _CHUNK)))
+    tol_work = np.empty((1, min(size, _CHUNK) + _PAD))
     theta_all = np.empty((size, 20))
-    theta_work = np.empty((20, min(size, _CHUNK)))
+    theta_work = np.empty((20, min(size, _CHUNK) + _PAD))
     valid_all = np.empty((size, 4))
-    valid_work = np.empty((4, min(size, _CHUNK)))
+    valid_work = np.empty((4, min(size, _CHUNK) + _PAD))
     branch_all = np.empty((size, 4))
-    branch_work = np.empty((4, min(size, _CHUNK)))
+    branch_work = np.empty((4, min(size, _CHUNK) + _PAD))
     distance_all = np.empty((size, 1))
-    distance_work = np.empty((1, min(size, _CHUNK)))
+    distance_work = np.empty((1, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            T = T_work[:, :stop - start]
-            np.copyto(T, T_all[start:stop].T)
-            tol = tol_work[:, :stop - start]
-            np.copyto(tol, tol_all[start:stop].T)
-            theta = theta_work[:, :stop - start].T
-            valid = valid_work[:, :stop - start].T
-            branch = branch_work[:, :stop - start].T
-            distance = distance_work[:, :stop - start].T
-        else:
-            T = T_all[start]
-            tol = tol_all[start]
-            theta = theta_all[start]
-            valid = valid_all[start]
-            branch = branch_all[start]
-            distance = distance_all[start]
+        T = T_work[:, :stop - start]
+        np.copyto(T, T_all[start:stop].T)
+        tol = tol_work[:, :stop - start]
+        np.copyto(tol, tol_all[start:stop].T)
+        theta = theta_work[:, :stop - start].T
+        valid = valid_work[:, :stop - start].T
+        branch = branch_work[:, :stop - start].T
+        distance = distance_work[:, :stop - start].T
+        _nonfinite(status, T, tol)
         T_0, T_1, T_2, T_3, T_4, T_5, T_6, T_7, T_8, T_9, T_10, T_11, T_12, T_13, T_14, T_15, = T
         tol_0, = tol
         with np.errstate(all="ignore"):
@@ -1414,11 +2890,16 @@ def serial_ik6(T, tol=IK6_TOL):
                 cand_distance[..., 2], cand_distance[..., 3])
             nearest1 = np.where((cand_distance[..., 1] <= nearest2), cand_distance[..., 1],
                 nearest2)
+            del nearest2
             nearest0 = np.where((cand_distance[..., 0] <= nearest1), cand_distance[..., 0],
                 nearest1)
+            del nearest1
             t0 = (valid_rows > 0.0)
             distance[..., 0] = np.where(status == OK, np.where(t0, 0.0, nearest0), np.nan)
+            del nearest0
             _fail(status, ~(t0), NOT_5DOF)
+            del t0
+            del valid_rows
             theta[..., 0] = cand_theta[..., 0]
             theta[..., 1] = cand_theta[..., 1]
             theta[..., 2] = cand_theta[..., 2]
@@ -1440,18 +2921,21 @@ def serial_ik6(T, tol=IK6_TOL):
             theta[..., 18] = cand_theta[..., 18]
             theta[..., 19] = cand_theta[..., 19]
             valid[..., 0] = valid0
+            del valid0
             valid[..., 1] = valid1
+            del valid1
             valid[..., 2] = valid2
+            del valid2
             valid[..., 3] = valid3
+            del valid3
             branch[..., 0] = cand_branch[..., 0]
             branch[..., 1] = cand_branch[..., 1]
             branch[..., 2] = cand_branch[..., 2]
             branch[..., 3] = cand_branch[..., 3]
-        if stop - start > 1:
-            theta_all[start:stop] = theta
-            valid_all[start:stop] = valid
-            branch_all[start:stop] = branch
-            distance_all[start:stop] = distance
+        theta_all[start:stop] = theta
+        valid_all[start:stop] = valid
+        branch_all[start:stop] = branch
+        distance_all[start:stop] = distance
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         theta_all[failed] = np.nan
@@ -1467,6 +2951,7 @@ def serial_ik6(T, tol=IK6_TOL):
 
 
 
+
 def parallel_fk(phi, mode=1):
     """Platform position for actuator angles (intersection of three spheres); mode +1 gives the
     larger Z_p.
@@ -1478,37 +2963,39 @@ def parallel_fk(phi, mode=1):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 221 mul, 153 add, 5 div, 9 calls.
     """
-    (phi,), batch, status = _inputs(("phi", phi, (3,)))
-    mode = _mode(mode, batch, status)
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
-    mode_all = np.reshape(mode, size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_fk_one).
+    one = _one((phi, 3)) if _one_mode(mode) else None
+    if one is not None:
+        try:
+            return _parallel_fk_one(*one, float(mode))
+        except _Failed as failure:
+            return np.full((3,), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (phi,), batch = _inputs(("phi", phi, (3,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    mode_all = np.reshape(_mode(mode, batch, status_all.reshape(batch)), size)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     phi_all = phi.reshape(size, 3)
-    phi_work = np.empty((3, min(size, _CHUNK)))
+    phi_work = np.empty((3, min(size, _CHUNK) + _PAD))
     p_all = np.empty((size, 3))
-    p_work = np.empty((3, min(size, _CHUNK)))
+    p_work = np.empty((3, min(size, _CHUNK) + _PAD))
+    cos_sin_phi_work = np.empty((2, 3, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            mode = mode_all[start:stop]
-            phi = phi_work[:, :stop - start]
-            np.copyto(phi, phi_all[start:stop].T)
-            p = p_work[:, :stop - start].T
-        else:
-            mode = mode_all[start]
-            phi = phi_all[start]
-            p = p_all[start]
+        cos_sin_phi = cos_sin_phi_work[:, :, :stop - start]
+        mode = mode_all[start:stop]
+        phi = phi_work[:, :stop - start]
+        np.copyto(phi, phi_all[start:stop].T)
+        p = p_work[:, :stop - start].T
+        _nonfinite(status, phi)
         phi_0, phi_1, phi_2, = phi
         with np.errstate(all="ignore"):
-            cos_phi1 = np.cos(phi_0)
-            sin_phi1 = np.sin(phi_0)
-            cos_phi2 = np.cos(phi_1)
-            sin_phi2 = np.sin(phi_1)
-            cos_phi3 = np.cos(phi_2)
-            sin_phi3 = np.sin(phi_2)
+            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
+            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
             t0 = 1.7320508075688772*cos_phi2
             t1 = t0 + 0.15588457268119896
             t2 = 2.0*cos_phi1
@@ -1517,10 +3004,12 @@ def parallel_fk(phi, mode=1):
             t5 = 1.7320508075688772*cos_phi3
             t6 = -t5 - 0.15588457268119896
             t7 = cos_phi2 + t3
+            del t3
             t8 = -t7
             det_xy = -t1*t4 + t6*t8
             _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
+            del det_xy
             t9 = (0.18)*cos_phi1
             t10 = (0.18)*cos_phi2 - t9
             t11 = (0.18)*cos_phi3 - t9
@@ -1530,34 +3019,49 @@ def parallel_fk(phi, mode=1):
             t14 = 2.0*sin_phi2
             t15 = t12 - t14
             x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+            del t1, t6
             y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+            del t10, t11, t8
             y1_fk = inv_det_xy*(t13*t7 - t15*t4)
+            del inv_det_xy, t13, t15, t4, t7
             quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
             quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
             t16 = 0.0735 - t9
+            del t9
             quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
             t17 = quad_a*quad_c
             t18 = (quad_b*quad_b)
             root_fk_arg = -4.0*t17 + t18
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del root_fk_arg, t17, t18
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            del quad_b, root_fk
             _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
+            del quad_a
             root_z2 = quad_c/quad_q
+            del quad_c, quad_q
             platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
+            del root_z1, root_z2
             platform_x = platform_z*x1_fk + x0_fk
+            del x0_fk, x1_fk
             platform_y = platform_z*y1_fk + y0_fk
+            del y0_fk, y1_fk
             t19 = (platform_x*platform_x)
             t20 = (platform_y*platform_y)
             t21 = (platform_z*platform_z)
             closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+            del t16, t2
             t22 = 0.15588457268119896*platform_y
             t23 = cos_phi2*platform_x
             t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+            del t19, t20, t21
             closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+            del t0
             t25 = cos_phi3*platform_x
             closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
+            del t22, t24, t5
             t26 = 0.6235382907247958*cos_phi1
             t27 = 0.6235382907247958*cos_phi2
             t28 = 0.6235382907247958*cos_phi3
@@ -1583,8 +3087,10 @@ def parallel_fk(phi, mode=1):
                 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
+            del t26, t27, t28, t30, t31
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
+            del det_newton
             t35 = sin_phi3*t32
             t36 = 3.4641016151377544*cos_phi3
             t37 = platform_z*t36
@@ -1596,46 +3102,194 @@ def parallel_fk(phi, mode=1):
                 + 0.3117691453623979*sin_phi3 + t34 - t35 - t37 - t40)
                 + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
                 + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
+            del t33, t34, t35, t37, t38, t40
             t41 = 2.0*platform_z
             t42 = cos_phi2*t41
             t43 = 4.0*platform_x
             t44 = sin_phi2*t43
             t45 = -cos_phi3*t41 - sin_phi3*t43
+            del t41, t43
             t46 = 4.0*cos_phi1
             t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
+            del sin_phi1, t29
             newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14
                 - 0.18*sin_phi2 + (0.18)*sin_phi3 - t42 - t44 - t45)
                 + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
                 + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
+            del sin_phi2, sin_phi3, t12, t14, t42, t44
+            del t45, t46, t47
             t48 = 0.3117691453623979*platform_x
             t49 = 2.0*platform_y
             t50 = cos_phi3*t49
             t51 = 3.4641016151377544*t25
+            del t25
             t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
             t53 = cos_phi1*t32 + (0.54)*platform_y
+            del t32
             t54 = cos_phi2*t49 + 3.4641016151377544*t23
+            del t23, t49
             newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
                 + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
                 + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52
                 + t53) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t48 - t53 - t54
                 + 0.02805922308261581)))
+            del closure_1, closure_2, closure_3, cos_phi1, cos_phi2, cos_phi3
+            del inv_det_newton, t36, t39, t48, t50, t51
+            del t52, t53, t54
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
+            del newton_step_x, platform_x
             platform_y_refined = -newton_step_y + platform_y
+            del newton_step_y, platform_y
             platform_z_refined = -newton_step_z + platform_z
+            del newton_step_z, platform_z
             p[..., 0] = platform_x_refined
+            del platform_x_refined
             p[..., 1] = platform_y_refined
+            del platform_y_refined
             p[..., 2] = platform_z_refined
-        if stop - start > 1:
-            p_all[start:stop] = p
+            del platform_z_refined
+        p_all[start:stop] = p
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         p_all[failed] = np.nan
     p = p_all
     status = status_all.reshape(batch)
     return p.reshape(batch + (3,)), status
+
+
+def _parallel_fk_one(phi, mode):
+    """parallel_fk of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    phi_0, phi_1, phi_2, = phi
+    if not _finite_one(phi): raise _Failed(NONFINITE)
+    p = [0.0] * 3
+    cos_phi1 = math.cos(phi_0)
+    sin_phi1 = math.sin(phi_0)
+    cos_phi2 = math.cos(phi_1)
+    sin_phi2 = math.sin(phi_1)
+    cos_phi3 = math.cos(phi_2)
+    sin_phi3 = math.sin(phi_2)
+    t0 = 1.7320508075688772*cos_phi2
+    t1 = t0 + 0.15588457268119896
+    t2 = 2.0*cos_phi1
+    t3 = t2 + 0.27
+    t4 = -cos_phi3 - t3
+    t5 = 1.7320508075688772*cos_phi3
+    t6 = -t5 - 0.15588457268119896
+    t7 = cos_phi2 + t3
+    t8 = -t7
+    det_xy = -t1*t4 + t6*t8
+    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
+    inv_det_xy = (1.0/(det_xy))
+    t9 = (0.18)*cos_phi1
+    t10 = (0.18)*cos_phi2 - t9
+    t11 = (0.18)*cos_phi3 - t9
+    x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
+    t12 = 2.0*sin_phi1
+    t13 = 2.0*sin_phi3 - t12
+    t14 = 2.0*sin_phi2
+    t15 = t12 - t14
+    x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+    y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+    y1_fk = inv_det_xy*(t13*t7 - t15*t4)
+    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+    quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+    t16 = 0.0735 - t9
+    quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+    t17 = quad_a*quad_c
+    t18 = (quad_b*quad_b)
+    root_fk_arg = -4.0*t17 + t18
+    if not (root_fk_arg >= -SQRT_TOL*(t18 + 4.0*abs(t17))): raise _Failed(UNREACHABLE)
+    root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
+    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
+    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
+    root_z1 = quad_q/quad_a
+    root_z2 = quad_c/quad_q
+    platform_z = (0.5)*mode*abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
+    platform_x = platform_z*x1_fk + x0_fk
+    platform_y = platform_z*y1_fk + y0_fk
+    t19 = (platform_x*platform_x)
+    t20 = (platform_y*platform_y)
+    t21 = (platform_z*platform_z)
+    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+    t22 = 0.15588457268119896*platform_y
+    t23 = cos_phi2*platform_x
+    t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+    closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+    t25 = cos_phi3*platform_x
+    closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
+    t26 = 0.6235382907247958*cos_phi1
+    t27 = 0.6235382907247958*cos_phi2
+    t28 = 0.6235382907247958*cos_phi3
+    t29 = platform_x*sin_phi1
+    t30 = 6.928203230275509*cos_phi2
+    t31 = cos_phi1*sin_phi2
+    t32 = 4.0*platform_y
+    t33 = sin_phi1*t32
+    t34 = sin_phi2*t32
+    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
+        - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t23 - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27
+        - sin_phi1*t28 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t29)
+    if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_newton = (1.0/(det_newton))
+    t35 = sin_phi3*t32
+    t36 = 3.4641016151377544*cos_phi3
+    t37 = platform_z*t36
+    t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t39 = 3.4641016151377544*cos_phi2
+    t40 = platform_z*t39
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t36
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t39 + 0.3117691453623979*sin_phi3 + t34 - t35 - t37
+        - t40) + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
+        + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
+    t41 = 2.0*platform_z
+    t42 = cos_phi2*t41
+    t43 = 4.0*platform_x
+    t44 = sin_phi2*t43
+    t45 = -cos_phi3*t41 - sin_phi3*t43
+    t46 = 4.0*cos_phi1
+    t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14 - 0.18*sin_phi2
+        + (0.18)*sin_phi3 - t42 - t44 - t45)
+        + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
+        + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
+    t48 = 0.3117691453623979*platform_x
+    t49 = 2.0*platform_y
+    t50 = cos_phi3*t49
+    t51 = 3.4641016151377544*t25
+    t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t53 = cos_phi1*t32 + (0.54)*platform_y
+    t54 = cos_phi2*t49 + 3.4641016151377544*t23
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
+        + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
+        + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52 + t53)
+        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 - t48 - t53 - t54 + 0.02805922308261581)))
+    if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
+    platform_x_refined = -newton_step_x + platform_x
+    platform_y_refined = -newton_step_y + platform_y
+    platform_z_refined = -newton_step_z + platform_z
+    p[0] = platform_x_refined
+    p[1] = platform_y_refined
+    p[2] = platform_z_refined
+    return np.array(p), np.array(OK, np.int8)
 
 
 
@@ -1649,48 +3303,61 @@ def parallel_ik(p):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 43 mul, 29 add, 3 div, 9 calls.
     """
-    (p,), batch, status = _inputs(("p", p, (3,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_ik_one).
+    one = _one((p, 3))
+    if one is not None:
+        try:
+            return _parallel_ik_one(*one)
+        except _Failed as failure:
+            return np.full((8, 3), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (p,), batch = _inputs(("p", p, (3,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     p_all = p.reshape(size, 3)
-    p_work = np.empty((3, min(size, _CHUNK)))
+    p_work = np.empty((3, min(size, _CHUNK) + _PAD))
     phi_all = np.empty((size, 24))
-    phi_work = np.empty((24, min(size, _CHUNK)))
+    phi_work = np.empty((24, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            p = p_work[:, :stop - start]
-            np.copyto(p, p_all[start:stop].T)
-            phi = phi_work[:, :stop - start].T
-        else:
-            p = p_all[start]
-            phi = phi_all[start]
+        p = p_work[:, :stop - start]
+        np.copyto(p, p_all[start:stop].T)
+        phi = phi_work[:, :stop - start].T
+        _nonfinite(status, p)
         p_0, p_1, p_2, = p
         with np.errstate(all="ignore"):
             t0 = (p_2*p_2)
             t1 = (p_0*p_0) + (p_1*p_1) + t0 - 0.0735
             rhs_phi1 = -0.18*p_0 + t1
             t2 = 4.0*t0
+            del t0
             t3 = 2.0*p_0 - 0.18
             r2_phi1 = t2 + (t3*t3)
             _fail(status, ~(np.abs(r2_phi1) > TINY*(16.6464)), SINGULAR)
             root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1)
             _fail(status, ~(root_phi1_arg >= -SQRT_TOL*(r2_phi1)), UNREACHABLE)
             root_phi1 = np.sqrt(np.maximum(root_phi1_arg, 0.0))
+            del root_phi1_arg
             inv_r2_phi1 = (1.0/(r2_phi1))
+            del r2_phi1
             t4 = 2.0*p_2
             t5 = root_phi1*t4
             cos_phi1_0 = inv_r2_phi1*(rhs_phi1*t3 + t5)
             t6 = rhs_phi1*t4
             t7 = root_phi1*t3
+            del root_phi1
             sin_phi1_0 = inv_r2_phi1*(t6 - t7)
             cos_phi1_1 = inv_r2_phi1*(rhs_phi1*t3 - t5)
+            del rhs_phi1, t3, t5
             sin_phi1_1 = inv_r2_phi1*(t6 + t7)
+            del inv_r2_phi1, t6, t7
             t8 = 0.15588457268119896*p_1
             t9 = (0.09)*p_0 + t1
+            del t1
             rhs_phi2 = -t8 + t9
             t10 = 1.7320508075688772*p_1
             t11 = p_0 + 0.18
@@ -1700,67 +3367,185 @@ def parallel_ik(p):
             root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2)
             _fail(status, ~(root_phi2_arg >= -SQRT_TOL*(r2_phi2)), UNREACHABLE)
             root_phi2 = np.sqrt(np.maximum(root_phi2_arg, 0.0))
+            del root_phi2_arg
             inv_r2_phi2 = (1.0/(r2_phi2))
+            del r2_phi2
             t13 = root_phi2*t4
             cos_phi2_0 = inv_r2_phi2*(rhs_phi2*t12 + t13)
             t14 = rhs_phi2*t4
             t15 = root_phi2*t12
+            del root_phi2
             sin_phi2_0 = inv_r2_phi2*(t14 - t15)
             cos_phi2_1 = inv_r2_phi2*(rhs_phi2*t12 - t13)
+            del rhs_phi2, t12, t13
             sin_phi2_1 = inv_r2_phi2*(t14 + t15)
+            del inv_r2_phi2, t14, t15
             rhs_phi3 = t8 + t9
+            del t8, t9
             t16 = -t10 - t11
+            del t10, t11
             r2_phi3 = (t16*t16) + t2
+            del t2
             _fail(status, ~(np.abs(r2_phi3) > TINY*(16.6464)), SINGULAR)
             root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3)
             _fail(status, ~(root_phi3_arg >= -SQRT_TOL*(r2_phi3)), UNREACHABLE)
             root_phi3 = np.sqrt(np.maximum(root_phi3_arg, 0.0))
+            del root_phi3_arg
             inv_r2_phi3 = (1.0/(r2_phi3))
+            del r2_phi3
             t17 = root_phi3*t4
             cos_phi3_0 = inv_r2_phi3*(rhs_phi3*t16 + t17)
             t18 = rhs_phi3*t4
+            del t4
             t19 = root_phi3*t16
+            del root_phi3
             sin_phi3_0 = inv_r2_phi3*(t18 - t19)
             cos_phi3_1 = inv_r2_phi3*(rhs_phi3*t16 - t17)
+            del rhs_phi3, t16, t17
             sin_phi3_1 = inv_r2_phi3*(t18 + t19)
+            del inv_r2_phi3, t18, t19
             t20 = np.arctan2(sin_phi1_0, cos_phi1_0)
+            del cos_phi1_0, sin_phi1_0
             phi[..., 0] = t20
             t21 = np.arctan2(sin_phi2_0, cos_phi2_0)
+            del cos_phi2_0, sin_phi2_0
             phi[..., 1] = t21
             t22 = np.arctan2(sin_phi3_0, cos_phi3_0)
+            del cos_phi3_0, sin_phi3_0
             phi[..., 2] = t22
             t23 = np.arctan2(sin_phi1_1, cos_phi1_1)
+            del cos_phi1_1, sin_phi1_1
             phi[..., 3] = t23
             phi[..., 4] = t21
             phi[..., 5] = t22
             phi[..., 6] = t20
             t24 = np.arctan2(sin_phi2_1, cos_phi2_1)
+            del cos_phi2_1, sin_phi2_1
             phi[..., 7] = t24
             phi[..., 8] = t22
             phi[..., 9] = t23
             phi[..., 10] = t24
             phi[..., 11] = t22
+            del t22
             phi[..., 12] = t20
             phi[..., 13] = t21
             t25 = np.arctan2(sin_phi3_1, cos_phi3_1)
+            del cos_phi3_1, sin_phi3_1
             phi[..., 14] = t25
             phi[..., 15] = t23
             phi[..., 16] = t21
+            del t21
             phi[..., 17] = t25
             phi[..., 18] = t20
+            del t20
             phi[..., 19] = t24
             phi[..., 20] = t25
             phi[..., 21] = t23
+            del t23
             phi[..., 22] = t24
+            del t24
             phi[..., 23] = t25
-        if stop - start > 1:
-            phi_all[start:stop] = phi
+            del t25
+        phi_all[start:stop] = phi
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         phi_all[failed] = np.nan
     phi = phi_all
     status = status_all.reshape(batch)
     return phi.reshape(batch + (8, 3)), status
+
+
+def _parallel_ik_one(p):
+    """parallel_ik of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    p_0, p_1, p_2, = p
+    if not _finite_one(p): raise _Failed(NONFINITE)
+    phi = [0.0] * 24
+    t0 = (p_2*p_2)
+    t1 = (p_0*p_0) + (p_1*p_1) + t0 - 0.0735
+    rhs_phi1 = -0.18*p_0 + t1
+    t2 = 4.0*t0
+    t3 = 2.0*p_0 - 0.18
+    r2_phi1 = t2 + (t3*t3)
+    if not (abs(r2_phi1) > TINY*(16.6464)): raise _Failed(SINGULAR)
+    root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1)
+    if not (root_phi1_arg >= -SQRT_TOL*(r2_phi1)): raise _Failed(UNREACHABLE)
+    root_phi1 = math.sqrt(root_phi1_arg) if root_phi1_arg > 0.0 else 0.0
+    inv_r2_phi1 = (1.0/(r2_phi1))
+    t4 = 2.0*p_2
+    t5 = root_phi1*t4
+    cos_phi1_0 = inv_r2_phi1*(rhs_phi1*t3 + t5)
+    t6 = rhs_phi1*t4
+    t7 = root_phi1*t3
+    sin_phi1_0 = inv_r2_phi1*(t6 - t7)
+    cos_phi1_1 = inv_r2_phi1*(rhs_phi1*t3 - t5)
+    sin_phi1_1 = inv_r2_phi1*(t6 + t7)
+    t8 = 0.15588457268119896*p_1
+    t9 = (0.09)*p_0 + t1
+    rhs_phi2 = -t8 + t9
+    t10 = 1.7320508075688772*p_1
+    t11 = p_0 + 0.18
+    t12 = t10 - t11
+    r2_phi2 = (t12*t12) + t2
+    if not (abs(r2_phi2) > TINY*(16.6464)): raise _Failed(SINGULAR)
+    root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2)
+    if not (root_phi2_arg >= -SQRT_TOL*(r2_phi2)): raise _Failed(UNREACHABLE)
+    root_phi2 = math.sqrt(root_phi2_arg) if root_phi2_arg > 0.0 else 0.0
+    inv_r2_phi2 = (1.0/(r2_phi2))
+    t13 = root_phi2*t4
+    cos_phi2_0 = inv_r2_phi2*(rhs_phi2*t12 + t13)
+    t14 = rhs_phi2*t4
+    t15 = root_phi2*t12
+    sin_phi2_0 = inv_r2_phi2*(t14 - t15)
+    cos_phi2_1 = inv_r2_phi2*(rhs_phi2*t12 - t13)
+    sin_phi2_1 = inv_r2_phi2*(t14 + t15)
+    rhs_phi3 = t8 + t9
+    t16 = -t10 - t11
+    r2_phi3 = (t16*t16) + t2
+    if not (abs(r2_phi3) > TINY*(16.6464)): raise _Failed(SINGULAR)
+    root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3)
+    if not (root_phi3_arg >= -SQRT_TOL*(r2_phi3)): raise _Failed(UNREACHABLE)
+    root_phi3 = math.sqrt(root_phi3_arg) if root_phi3_arg > 0.0 else 0.0
+    inv_r2_phi3 = (1.0/(r2_phi3))
+    t17 = root_phi3*t4
+    cos_phi3_0 = inv_r2_phi3*(rhs_phi3*t16 + t17)
+    t18 = rhs_phi3*t4
+    t19 = root_phi3*t16
+    sin_phi3_0 = inv_r2_phi3*(t18 - t19)
+    cos_phi3_1 = inv_r2_phi3*(rhs_phi3*t16 - t17)
+    sin_phi3_1 = inv_r2_phi3*(t18 + t19)
+    t20 = math.atan2(sin_phi1_0, cos_phi1_0)
+    phi[0] = t20
+    t21 = math.atan2(sin_phi2_0, cos_phi2_0)
+    phi[1] = t21
+    t22 = math.atan2(sin_phi3_0, cos_phi3_0)
+    phi[2] = t22
+    t23 = math.atan2(sin_phi1_1, cos_phi1_1)
+    phi[3] = t23
+    phi[4] = t21
+    phi[5] = t22
+    phi[6] = t20
+    t24 = math.atan2(sin_phi2_1, cos_phi2_1)
+    phi[7] = t24
+    phi[8] = t22
+    phi[9] = t23
+    phi[10] = t24
+    phi[11] = t22
+    phi[12] = t20
+    phi[13] = t21
+    t25 = math.atan2(sin_phi3_1, cos_phi3_1)
+    phi[14] = t25
+    phi[15] = t23
+    phi[16] = t21
+    phi[17] = t25
+    phi[18] = t20
+    phi[19] = t24
+    phi[20] = t25
+    phi[21] = t23
+    phi[22] = t24
+    phi[23] = t25
+    return np.array(phi).reshape((8, 3)), np.array(OK, np.int8)
 
 
 
@@ -1777,41 +3562,43 @@ def parallel_jacobian(phi, mode=1):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 316 mul, 230 add, 6 div, 9 calls.
     """
-    (phi,), batch, status = _inputs(("phi", phi, (3,)))
-    mode = _mode(mode, batch, status)
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
-    mode_all = np.reshape(mode, size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_jacobian_one).
+    one = _one((phi, 3)) if _one_mode(mode) else None
+    if one is not None:
+        try:
+            return _parallel_jacobian_one(*one, float(mode))
+        except _Failed as failure:
+            return (np.full((3, 3), np.nan), np.full((2,), np.nan),
+                np.array(failure.args[0], np.int8))
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (phi,), batch = _inputs(("phi", phi, (3,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    mode_all = np.reshape(_mode(mode, batch, status_all.reshape(batch)), size)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     phi_all = phi.reshape(size, 3)
-    phi_work = np.empty((3, min(size, _CHUNK)))
+    phi_work = np.empty((3, min(size, _CHUNK) + _PAD))
     J_all = np.empty((size, 9))
-    J_work = np.empty((9, min(size, _CHUNK)))
+    J_work = np.empty((9, min(size, _CHUNK) + _PAD))
     measures_all = np.empty((size, 2))
-    measures_work = np.empty((2, min(size, _CHUNK)))
+    measures_work = np.empty((2, min(size, _CHUNK) + _PAD))
+    cos_sin_phi_work = np.empty((2, 3, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            mode = mode_all[start:stop]
-            phi = phi_work[:, :stop - start]
-            np.copyto(phi, phi_all[start:stop].T)
-            J = J_work[:, :stop - start].T
-            measures = measures_work[:, :stop - start].T
-        else:
-            mode = mode_all[start]
-            phi = phi_all[start]
-            J = J_all[start]
-            measures = measures_all[start]
+        cos_sin_phi = cos_sin_phi_work[:, :, :stop - start]
+        mode = mode_all[start:stop]
+        phi = phi_work[:, :stop - start]
+        np.copyto(phi, phi_all[start:stop].T)
+        J = J_work[:, :stop - start].T
+        measures = measures_work[:, :stop - start].T
+        _nonfinite(status, phi)
         phi_0, phi_1, phi_2, = phi
         with np.errstate(all="ignore"):
-            cos_phi1 = np.cos(phi_0)
-            sin_phi1 = np.sin(phi_0)
-            cos_phi2 = np.cos(phi_1)
-            sin_phi2 = np.sin(phi_1)
-            cos_phi3 = np.cos(phi_2)
-            sin_phi3 = np.sin(phi_2)
+            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
+            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
             t0 = 1.7320508075688772*cos_phi2
             t1 = t0 + 0.15588457268119896
             t2 = 2.0*cos_phi1
@@ -1820,10 +3607,12 @@ def parallel_jacobian(phi, mode=1):
             t5 = 1.7320508075688772*cos_phi3
             t6 = -t5 - 0.15588457268119896
             t7 = cos_phi2 + t3
+            del t3
             t8 = -t7
             det_xy = -t1*t4 + t6*t8
             _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
+            del det_xy
             t9 = (0.18)*cos_phi1
             t10 = (0.18)*cos_phi2 - t9
             t11 = (0.18)*cos_phi3 - t9
@@ -1833,35 +3622,50 @@ def parallel_jacobian(phi, mode=1):
             t14 = 2.0*sin_phi2
             t15 = t12 - t14
             x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+            del t1, t6
             y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+            del t10, t11, t8
             y1_fk = inv_det_xy*(t13*t7 - t15*t4)
+            del inv_det_xy, t13, t15, t4, t7
             quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
             quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
             t16 = 0.0735 - t9
+            del t9
             quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
             t17 = quad_a*quad_c
             t18 = (quad_b*quad_b)
             root_fk_arg = -4.0*t17 + t18
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del root_fk_arg, t17, t18
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            del quad_b, root_fk
             _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
+            del quad_a
             root_z2 = quad_c/quad_q
+            del quad_c, quad_q
             platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
+            del root_z1, root_z2
             platform_x = platform_z*x1_fk + x0_fk
+            del x0_fk, x1_fk
             platform_y = platform_z*y1_fk + y0_fk
+            del y0_fk, y1_fk
             t19 = (platform_x*platform_x)
             t20 = (platform_y*platform_y)
             t21 = (platform_z*platform_z)
             closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+            del t16
             t22 = 0.15588457268119896*platform_y
             t23 = cos_phi2*platform_x
             t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+            del t19, t20, t21
             closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+            del t0
             t25 = cos_phi3*platform_x
             t26 = 2.0*sin_phi3
             closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t26 + t22 + t24 + t25
+            del t22, t24, t5
             t27 = platform_x*sin_phi1
             t28 = 4.0*platform_y
             t29 = sin_phi1*t28
@@ -1876,6 +3680,7 @@ def parallel_jacobian(phi, mode=1):
                 + 0.05611844616523162*sin_phi1 + sin_phi2*t32 + sin_phi2*t34
                 + 0.05611844616523162*sin_phi2 + sin_phi3*t32 + sin_phi3*t33
                 + 0.05611844616523162*sin_phi3 + t31*t36)
+            del t32, t33, t34
             det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
                 + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
                 + 1.2470765814495917*cos_phi1*platform_z
@@ -1890,6 +3695,7 @@ def parallel_jacobian(phi, mode=1):
                 - 6.928203230275509*sin_phi1*t25 - 1.2470765814495917*t27 - t37)
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
+            del det_newton
             t38 = sin_phi3*t28
             t39 = 3.4641016151377544*cos_phi3
             t40 = platform_z*t39
@@ -1904,41 +3710,57 @@ def parallel_jacobian(phi, mode=1):
             newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t30 - t38
                 - t40 - t45 + t47) + closure_2*(-t29 + t38 + t40 + t41 + t43)
                 + closure_3*(t29 - t30 + t43 + t45 + t46)))
+            del t29, t30, t38, t40, t43, t45
             t48 = (0.18)*sin_phi2
             t49 = 2.0*platform_z
             t50 = cos_phi2*t49
             t51 = 4.0*platform_x
             t52 = sin_phi2*t51
             t53 = -cos_phi3*t49 - sin_phi3*t51
+            del t49, t51
             t54 = (0.18)*sin_phi3
             t55 = -cos_phi2*t26 + cos_phi3*t14 - t54
+            del t14, t26
             t56 = (0.18)*sin_phi1
             t57 = 4.0*cos_phi1
             t58 = -platform_z*t57 - 0.54*platform_z + 4.0*t27 + t56
+            del t27
             t59 = cos_phi3*t12 + sin_phi3*t57 + (0.36)*sin_phi3
             t60 = cos_phi2*t12 + sin_phi2*t57 + (0.36)*sin_phi2
+            del t12
             newton_step_y = (inv_det_newton*(closure_1*(-t48 - t50 - t52 - t53 - t55)
                 + closure_2*(t53 + t58 + t59) + closure_3*(t50 + t52 - t58 - t60)))
+            del t50, t52, t53, t58
             t61 = 0.3117691453623979*platform_x
             t62 = 2.0*platform_y
             t63 = cos_phi3*t62
             t64 = 3.4641016151377544*t25
+            del t25
             t65 = cos_phi1*t28 + (0.54)*platform_y
+            del t28
             t66 = 0.3117691453623979*cos_phi1
             t67 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
             t68 = cos_phi1*t39 + t66 + t67
             t69 = cos_phi2*t62 + 3.4641016151377544*t23
+            del t23, t62
             t70 = 0.3117691453623979*cos_phi2
             t71 = -cos_phi1*t44 - t66 - t70 - 0.02805922308261581
+            del t66
             t72 = cos_phi3*t44 + t67 + t70
+            del t67, t70
             newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t63 + t64
                 + t69 + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68)
                 + closure_3*(-t61 - t65 - t69 - t71)))
+            del closure_1, closure_2, closure_3, inv_det_newton, t61, t63
+            del t64, t65, t69
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
+            del newton_step_x, platform_x
             platform_y_refined = -newton_step_y + platform_y
+            del newton_step_y, platform_y
             platform_z_refined = -newton_step_z + platform_z
+            del newton_step_z, platform_z
             t73 = platform_x_refined*sin_phi1
             t74 = 4.0*platform_y_refined
             t75 = sin_phi1*t74
@@ -1959,50 +3781,74 @@ def parallel_jacobian(phi, mode=1):
                 + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t31
                 + 0.16835533849569487*platform_z_refined - t35*t73 - t36*t73 - t37
                 - 1.2470765814495917*t73)
+            del t31, t35, t36, t37
             _fail(status, ~(np.abs(det_jacobian_p) > TINY*(8.998912)), SINGULAR)
             inv_det_jacobian_p = (1.0/(det_jacobian_p))
             t77 = sin_phi3*t74
+            del t74
             t78 = platform_z_refined*t44
             t79 = platform_z_refined*t39
             t80 = inv_det_jacobian_p*(2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t56)
+            del t2
             J[..., 0] = t80*(0.6235382907247958*platform_z_refined - t47 - t76 + t77 + t78 + t79)
+            del t47
             t81 = 0.3117691453623979*platform_z_refined + t42
+            del t42
             t82 = platform_x_refined*sin_phi2
             t83 = 2.0*platform_z_refined
             t84 = cos_phi2*t83
             t85 = t48 + t84
+            del t48
             t86 = inv_det_jacobian_p*(1.7320508075688772*platform_y_refined*sin_phi2 - t82 - t85)
             J[..., 1] = t86*(-t41 + t75 - t77 - t79 - t81)
+            del t41, t77, t79
             t87 = platform_x_refined*sin_phi3
             t88 = cos_phi3*t83
+            del t83
             t89 = (inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t54 - t87
                 - t88))
+            del inv_det_jacobian_p, t54
             J[..., 2] = t89*(-t46 - t75 + t76 - t78 - t81)
+            del t46, t75, t76, t78, t81
             t90 = 4.0*t82
             t91 = -4.0*t87 - t88
+            del t88
             J[..., 3] = t80*(t55 + t85 + t90 + t91)
+            del t55, t85
             t92 = -platform_z_refined*t57 - 0.54*platform_z_refined + t56 + 4.0*t73
+            del t56, t73
             J[..., 4] = t86*(-t59 - t91 - t92)
+            del t59, t91
             J[..., 5] = t89*(t60 - t84 - t90 + t92)
+            del t60, t84, t90, t92
             t93 = 2.0*platform_y_refined
             t94 = cos_phi3*t93
             t95 = platform_x_refined*t39
+            del t39
             t96 = cos_phi2*t93 + platform_x_refined*t44
+            del t44, t93
             J[..., 6] = t80*(-0.6235382907247958*platform_x_refined - t72 + t94 - t95 - t96)
+            del t72, t80
             t97 = platform_y_refined*t57 + (0.54)*platform_y_refined
+            del t57
             J[..., 7] = t86*(0.3117691453623979*platform_x_refined - t68 - t94 + t95 - t97)
+            del t68, t86, t94, t95
             J[..., 8] = t89*(0.3117691453623979*platform_x_refined + t71 + t96 + t97)
+            del t71, t89, t96, t97
             measures[..., 0] = (0.11112454483386436)*det_jacobian_p
+            del det_jacobian_p
             t98 = (0.9615384615384616)*platform_z_refined
+            del platform_z_refined
             measures[..., 1] = ((-cos_phi1*t98 + (0.9615384615384616)*platform_x_refined*sin_phi1
                 - 0.08653846153846154*sin_phi1)*(-cos_phi2*t98
                 + 0.8327167344081141*platform_y_refined*sin_phi2 - 0.08653846153846154*sin_phi2
                 - 0.4807692307692308*t82)*(-cos_phi3*t98
                 - 0.8327167344081141*platform_y_refined*sin_phi3 - 0.08653846153846154*sin_phi3
                 - 0.4807692307692308*t87))
-        if stop - start > 1:
-            J_all[start:stop] = J
-            measures_all[start:stop] = measures
+            del cos_phi1, cos_phi2, cos_phi3, platform_x_refined, platform_y_refined, sin_phi1
+            del sin_phi2, sin_phi3, t82, t87, t98
+        J_all[start:stop] = J
+        measures_all[start:stop] = measures
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         J_all[failed] = np.nan
@@ -2011,6 +3857,201 @@ def parallel_jacobian(phi, mode=1):
     measures = measures_all
     status = status_all.reshape(batch)
     return J.reshape(batch + (3, 3)), measures.reshape(batch + (2,)), status
+
+
+def _parallel_jacobian_one(phi, mode):
+    """parallel_jacobian of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    phi_0, phi_1, phi_2, = phi
+    if not _finite_one(phi): raise _Failed(NONFINITE)
+    J = [0.0] * 9
+    measures = [0.0] * 2
+    cos_phi1 = math.cos(phi_0)
+    sin_phi1 = math.sin(phi_0)
+    cos_phi2 = math.cos(phi_1)
+    sin_phi2 = math.sin(phi_1)
+    cos_phi3 = math.cos(phi_2)
+    sin_phi3 = math.sin(phi_2)
+    t0 = 1.7320508075688772*cos_phi2
+    t1 = t0 + 0.15588457268119896
+    t2 = 2.0*cos_phi1
+    t3 = t2 + 0.27
+    t4 = -cos_phi3 - t3
+    t5 = 1.7320508075688772*cos_phi3
+    t6 = -t5 - 0.15588457268119896
+    t7 = cos_phi2 + t3
+    t8 = -t7
+    det_xy = -t1*t4 + t6*t8
+    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
+    inv_det_xy = (1.0/(det_xy))
+    t9 = (0.18)*cos_phi1
+    t10 = (0.18)*cos_phi2 - t9
+    t11 = (0.18)*cos_phi3 - t9
+    x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
+    t12 = 2.0*sin_phi1
+    t13 = 2.0*sin_phi3 - t12
+    t14 = 2.0*sin_phi2
+    t15 = t12 - t14
+    x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+    y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+    y1_fk = inv_det_xy*(t13*t7 - t15*t4)
+    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+    quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+    t16 = 0.0735 - t9
+    quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+    t17 = quad_a*quad_c
+    t18 = (quad_b*quad_b)
+    root_fk_arg = -4.0*t17 + t18
+    if not (root_fk_arg >= -SQRT_TOL*(t18 + 4.0*abs(t17))): raise _Failed(UNREACHABLE)
+    root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
+    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
+    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
+    root_z1 = quad_q/quad_a
+    root_z2 = quad_c/quad_q
+    platform_z = (0.5)*mode*abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
+    platform_x = platform_z*x1_fk + x0_fk
+    platform_y = platform_z*y1_fk + y0_fk
+    t19 = (platform_x*platform_x)
+    t20 = (platform_y*platform_y)
+    t21 = (platform_z*platform_z)
+    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+    t22 = 0.15588457268119896*platform_y
+    t23 = cos_phi2*platform_x
+    t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+    closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+    t25 = cos_phi3*platform_x
+    t26 = 2.0*sin_phi3
+    closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t26 + t22 + t24 + t25
+    t27 = platform_x*sin_phi1
+    t28 = 4.0*platform_y
+    t29 = sin_phi1*t28
+    t30 = sin_phi2*t28
+    t31 = cos_phi1*sin_phi2
+    t32 = 0.6235382907247958*cos_phi1
+    t33 = 0.6235382907247958*cos_phi2
+    t34 = 0.6235382907247958*cos_phi3
+    t35 = 6.928203230275509*cos_phi2
+    t36 = 6.928203230275509*cos_phi3
+    t37 = (cos_phi1*sin_phi3*t35 + cos_phi3*sin_phi1*t35 + sin_phi1*t33 + sin_phi1*t34
+        + 0.05611844616523162*sin_phi1 + sin_phi2*t32 + sin_phi2*t34 + 0.05611844616523162*sin_phi2
+        + sin_phi3*t32 + sin_phi3*t33 + 0.05611844616523162*sin_phi3 + t31*t36)
+    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t29
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*t30
+        + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+        - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
+        + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
+        - 6.928203230275509*sin_phi1*t25 - 1.2470765814495917*t27 - t37)
+    if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_newton = (1.0/(det_newton))
+    t38 = sin_phi3*t28
+    t39 = 3.4641016151377544*cos_phi3
+    t40 = platform_z*t39
+    t41 = -sin_phi1*t39
+    t42 = -0.3117691453623979*sin_phi1
+    t43 = 0.3117691453623979*platform_z + t42
+    t44 = 3.4641016151377544*cos_phi2
+    t45 = platform_z*t44
+    t46 = -sin_phi1*t44
+    t47 = sin_phi2*t39 + 0.3117691453623979*sin_phi2 + sin_phi3*t44 + 0.3117691453623979*sin_phi3
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t30 - t38 - t40
+        - t45 + t47) + closure_2*(-t29 + t38 + t40 + t41 + t43)
+        + closure_3*(t29 - t30 + t43 + t45 + t46)))
+    t48 = (0.18)*sin_phi2
+    t49 = 2.0*platform_z
+    t50 = cos_phi2*t49
+    t51 = 4.0*platform_x
+    t52 = sin_phi2*t51
+    t53 = -cos_phi3*t49 - sin_phi3*t51
+    t54 = (0.18)*sin_phi3
+    t55 = -cos_phi2*t26 + cos_phi3*t14 - t54
+    t56 = (0.18)*sin_phi1
+    t57 = 4.0*cos_phi1
+    t58 = -platform_z*t57 - 0.54*platform_z + 4.0*t27 + t56
+    t59 = cos_phi3*t12 + sin_phi3*t57 + (0.36)*sin_phi3
+    t60 = cos_phi2*t12 + sin_phi2*t57 + (0.36)*sin_phi2
+    newton_step_y = (inv_det_newton*(closure_1*(-t48 - t50 - t52 - t53 - t55)
+        + closure_2*(t53 + t58 + t59) + closure_3*(t50 + t52 - t58 - t60)))
+    t61 = 0.3117691453623979*platform_x
+    t62 = 2.0*platform_y
+    t63 = cos_phi3*t62
+    t64 = 3.4641016151377544*t25
+    t65 = cos_phi1*t28 + (0.54)*platform_y
+    t66 = 0.3117691453623979*cos_phi1
+    t67 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t68 = cos_phi1*t39 + t66 + t67
+    t69 = cos_phi2*t62 + 3.4641016151377544*t23
+    t70 = 0.3117691453623979*cos_phi2
+    t71 = -cos_phi1*t44 - t66 - t70 - 0.02805922308261581
+    t72 = cos_phi3*t44 + t67 + t70
+    newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t63 + t64 + t69
+        + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68) + closure_3*(-t61 - t65 - t69 - t71)))
+    if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
+    platform_x_refined = -newton_step_x + platform_x
+    platform_y_refined = -newton_step_y + platform_y
+    platform_z_refined = -newton_step_z + platform_z
+    t73 = platform_x_refined*sin_phi1
+    t74 = 4.0*platform_y_refined
+    t75 = sin_phi1*t74
+    t76 = sin_phi2*t74
+    det_jacobian_p = (6.928203230275509*cos_phi1*cos_phi2*platform_z_refined
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z_refined
+        + 8.0*cos_phi1*platform_y_refined*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z_refined
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z_refined
+        + 6.928203230275509*cos_phi2*platform_x_refined*sin_phi3
+        + 4.0*cos_phi2*platform_y_refined*sin_phi3 + 1.2470765814495917*cos_phi2*platform_z_refined
+        - cos_phi2*t75 + 6.928203230275509*cos_phi3*platform_x_refined*sin_phi2
+        + 4.0*cos_phi3*platform_y_refined*sin_phi1 + 1.2470765814495917*cos_phi3*platform_z_refined
+        - cos_phi3*t76 + 0.6235382907247958*platform_x_refined*sin_phi2
+        + 0.6235382907247958*platform_x_refined*sin_phi3 - 1.08*platform_y_refined*sin_phi2
+        + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t31
+        + 0.16835533849569487*platform_z_refined - t35*t73 - t36*t73 - t37 - 1.2470765814495917*t73)
+    if not (abs(det_jacobian_p) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_jacobian_p = (1.0/(det_jacobian_p))
+    t77 = sin_phi3*t74
+    t78 = platform_z_refined*t44
+    t79 = platform_z_refined*t39
+    t80 = inv_det_jacobian_p*(2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t56)
+    J[0] = t80*(0.6235382907247958*platform_z_refined - t47 - t76 + t77 + t78 + t79)
+    t81 = 0.3117691453623979*platform_z_refined + t42
+    t82 = platform_x_refined*sin_phi2
+    t83 = 2.0*platform_z_refined
+    t84 = cos_phi2*t83
+    t85 = t48 + t84
+    t86 = inv_det_jacobian_p*(1.7320508075688772*platform_y_refined*sin_phi2 - t82 - t85)
+    J[1] = t86*(-t41 + t75 - t77 - t79 - t81)
+    t87 = platform_x_refined*sin_phi3
+    t88 = cos_phi3*t83
+    t89 = inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t54 - t87 - t88)
+    J[2] = t89*(-t46 - t75 + t76 - t78 - t81)
+    t90 = 4.0*t82
+    t91 = -4.0*t87 - t88
+    J[3] = t80*(t55 + t85 + t90 + t91)
+    t92 = -platform_z_refined*t57 - 0.54*platform_z_refined + t56 + 4.0*t73
+    J[4] = t86*(-t59 - t91 - t92)
+    J[5] = t89*(t60 - t84 - t90 + t92)
+    t93 = 2.0*platform_y_refined
+    t94 = cos_phi3*t93
+    t95 = platform_x_refined*t39
+    t96 = cos_phi2*t93 + platform_x_refined*t44
+    J[6] = t80*(-0.6235382907247958*platform_x_refined - t72 + t94 - t95 - t96)
+    t97 = platform_y_refined*t57 + (0.54)*platform_y_refined
+    J[7] = t86*(0.3117691453623979*platform_x_refined - t68 - t94 + t95 - t97)
+    J[8] = t89*(0.3117691453623979*platform_x_refined + t71 + t96 + t97)
+    measures[0] = (0.11112454483386436)*det_jacobian_p
+    t98 = (0.9615384615384616)*platform_z_refined
+    measures[1] = ((-cos_phi1*t98 + (0.9615384615384616)*platform_x_refined*sin_phi1
+        - 0.08653846153846154*sin_phi1)*(-cos_phi2*t98
+        + 0.8327167344081141*platform_y_refined*sin_phi2 - 0.08653846153846154*sin_phi2
+        - 0.4807692307692308*t82)*(-cos_phi3*t98 - 0.8327167344081141*platform_y_refined*sin_phi3
+        - 0.08653846153846154*sin_phi3 - 0.4807692307692308*t87))
+    return np.array(J).reshape((3, 3)), np.array(measures), np.array(OK, np.int8)
 
 
 
@@ -2027,47 +4068,50 @@ def fk(phi, theta, mode=1):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 268 mul, 179 add, 5 div, 19 calls.
     """
-    (phi, theta,), batch, status = _inputs(("phi", phi, (3,)), ("theta", theta, (5,)))
-    mode = _mode(mode, batch, status)
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
-    mode_all = np.reshape(mode, size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_fk_one).
+    one = _one((phi, 3), (theta, 5)) if _one_mode(mode) else None
+    if one is not None:
+        try:
+            return _fk_one(*one, float(mode))
+        except _Failed as failure:
+            return (np.full((3,), np.nan), np.full((4, 4), np.nan),
+                np.array(failure.args[0], np.int8))
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (phi, theta,), batch = _inputs(("phi", phi, (3,)), ("theta", theta, (5,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    mode_all = np.reshape(_mode(mode, batch, status_all.reshape(batch)), size)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     phi_all = phi.reshape(size, 3)
-    phi_work = np.empty((3, min(size, _CHUNK)))
+    phi_work = np.empty((3, min(size, _CHUNK) + _PAD))
     theta_all = theta.reshape(size, 5)
-    theta_work = np.empty((5, min(size, _CHUNK)))
+    theta_work = np.empty((5, min(size, _CHUNK) + _PAD))
     p_all = np.empty((size, 3))
-    p_work = np.empty((3, min(size, _CHUNK)))
+    p_work = np.empty((3, min(size, _CHUNK) + _PAD))
     T_all = np.empty((size, 16))
-    T_work = np.empty((16, min(size, _CHUNK)))
+    T_work = np.empty((16, min(size, _CHUNK) + _PAD))
+    cos_sin_phi_work = np.empty((2, 3, min(size, _CHUNK) + _PAD))
+    cos_sin_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            mode = mode_all[start:stop]
-            phi = phi_work[:, :stop - start]
-            np.copyto(phi, phi_all[start:stop].T)
-            theta = theta_work[:, :stop - start]
-            np.copyto(theta, theta_all[start:stop].T)
-            p = p_work[:, :stop - start].T
-            T = T_work[:, :stop - start].T
-        else:
-            mode = mode_all[start]
-            phi = phi_all[start]
-            theta = theta_all[start]
-            p = p_all[start]
-            T = T_all[start]
+        cos_sin_phi = cos_sin_phi_work[:, :, :stop - start]
+        cos_sin_theta = cos_sin_theta_work[:, :, :stop - start]
+        mode = mode_all[start:stop]
+        phi = phi_work[:, :stop - start]
+        np.copyto(phi, phi_all[start:stop].T)
+        theta = theta_work[:, :stop - start]
+        np.copyto(theta, theta_all[start:stop].T)
+        p = p_work[:, :stop - start].T
+        T = T_work[:, :stop - start].T
+        _nonfinite(status, phi, theta)
         phi_0, phi_1, phi_2, = phi
         theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         with np.errstate(all="ignore"):
-            cos_phi1 = np.cos(phi_0)
-            sin_phi1 = np.sin(phi_0)
-            cos_phi2 = np.cos(phi_1)
-            sin_phi2 = np.sin(phi_1)
-            cos_phi3 = np.cos(phi_2)
-            sin_phi3 = np.sin(phi_2)
+            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
+            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
             t0 = 1.7320508075688772*cos_phi2
             t1 = t0 + 0.15588457268119896
             t2 = 2.0*cos_phi1
@@ -2076,10 +4120,12 @@ def fk(phi, theta, mode=1):
             t5 = 1.7320508075688772*cos_phi3
             t6 = -t5 - 0.15588457268119896
             t7 = cos_phi2 + t3
+            del t3
             t8 = -t7
             det_xy = -t1*t4 + t6*t8
             _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
             inv_det_xy = (1.0/(det_xy))
+            del det_xy
             t9 = (0.18)*cos_phi1
             t10 = (0.18)*cos_phi2 - t9
             t11 = (0.18)*cos_phi3 - t9
@@ -2089,34 +4135,49 @@ def fk(phi, theta, mode=1):
             t14 = 2.0*sin_phi2
             t15 = t12 - t14
             x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+            del t1, t6
             y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+            del t10, t11, t8
             y1_fk = inv_det_xy*(t13*t7 - t15*t4)
+            del inv_det_xy, t13, t15, t4, t7
             quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
             quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
             t16 = 0.0735 - t9
+            del t9
             quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
             t17 = quad_a*quad_c
             t18 = (quad_b*quad_b)
             root_fk_arg = -4.0*t17 + t18
             _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del root_fk_arg, t17, t18
             quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
+            del quad_b, root_fk
             _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
             root_z1 = quad_q/quad_a
+            del quad_a
             root_z2 = quad_c/quad_q
+            del quad_c, quad_q
             platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
+            del root_z1, root_z2
             platform_x = platform_z*x1_fk + x0_fk
+            del x0_fk, x1_fk
             platform_y = platform_z*y1_fk + y0_fk
+            del y0_fk, y1_fk
             t19 = (platform_x*platform_x)
             t20 = (platform_y*platform_y)
             t21 = (platform_z*platform_z)
             closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+            del t16, t2
             t22 = 0.15588457268119896*platform_y
             t23 = cos_phi2*platform_x
             t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+            del t19, t20, t21
             closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+            del t0
             t25 = cos_phi3*platform_x
             closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
+            del t22, t24, t5
             t26 = 0.6235382907247958*cos_phi1
             t27 = 0.6235382907247958*cos_phi2
             t28 = 0.6235382907247958*cos_phi3
@@ -2142,8 +4203,10 @@ def fk(phi, theta, mode=1):
                 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
                 - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
                 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
+            del t26, t27, t28, t30, t31
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
+            del det_newton
             t35 = sin_phi3*t32
             t36 = 3.4641016151377544*cos_phi3
             t37 = platform_z*t36
@@ -2155,98 +4218,136 @@ def fk(phi, theta, mode=1):
                 + 0.3117691453623979*sin_phi3 + t34 - t35 - t37 - t40)
                 + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
                 + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
+            del t33, t34, t35, t37, t38, t40
             t41 = 2.0*platform_z
             t42 = cos_phi2*t41
             t43 = 4.0*platform_x
             t44 = sin_phi2*t43
             t45 = -cos_phi3*t41 - sin_phi3*t43
+            del t41, t43
             t46 = 4.0*cos_phi1
             t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
+            del sin_phi1, t29
             newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14
                 - 0.18*sin_phi2 + (0.18)*sin_phi3 - t42 - t44 - t45)
                 + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
                 + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
+            del sin_phi2, sin_phi3, t12, t14, t42, t44
+            del t45, t46, t47
             t48 = 0.3117691453623979*platform_x
             t49 = 2.0*platform_y
             t50 = cos_phi3*t49
             t51 = 3.4641016151377544*t25
+            del t25
             t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
             t53 = cos_phi1*t32 + (0.54)*platform_y
+            del t32
             t54 = cos_phi2*t49 + 3.4641016151377544*t23
+            del t23, t49
             newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
                 + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
                 + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52
                 + t53) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
                 + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t48 - t53 - t54
                 + 0.02805922308261581)))
+            del closure_1, closure_2, closure_3, cos_phi1, cos_phi2, cos_phi3
+            del inv_det_newton, t36, t39, t48, t50, t51
+            del t52, t53, t54
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
+            del newton_step_x, platform_x
             platform_y_refined = -newton_step_y + platform_y
+            del newton_step_y, platform_y
             platform_z_refined = -newton_step_z + platform_z
-            cos_theta1 = np.cos(theta_0)
-            sin_theta1 = np.sin(theta_0)
-            cos_theta2 = np.cos(theta_1)
-            sin_theta2 = np.sin(theta_1)
-            cos_theta3 = np.cos(theta_2)
-            sin_theta3 = np.sin(theta_2)
-            cos_theta4 = np.cos(theta_3)
-            sin_theta4 = np.sin(theta_3)
-            cos_theta5 = np.cos(theta_4)
-            sin_theta5 = np.sin(theta_4)
+            del newton_step_z, platform_z
+            (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5,) = np.cos(theta,
+                out=cos_sin_theta[0])
+            (sin_theta1, sin_theta2, sin_theta3, sin_theta4, sin_theta5,) = np.sin(theta,
+                out=cos_sin_theta[1])
             frame2_r00 = cos_theta1*cos_theta2
             frame2_r01 = -cos_theta1*sin_theta2
             frame2_r10 = cos_theta2*sin_theta1
             frame2_r11 = -sin_theta1*sin_theta2
             frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
             frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
+            del frame2_r01
             frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
             frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
+            del frame2_r11
             frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
             frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
+            del cos_theta2, cos_theta3, sin_theta3
             frame3_o0 = (0.31)*frame2_r00
+            del frame2_r00
             frame3_o1 = (0.31)*frame2_r10
+            del frame2_r10
             frame3_o2 = (0.31)*sin_theta2
+            del sin_theta2
             frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
             frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
+            del frame3_r00, sin_theta1
             frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
             frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
+            del cos_theta1, frame3_r10
             frame4_r20 = cos_theta4*frame3_r20
+            del cos_theta4
             frame4_r21 = -frame3_r20*sin_theta4
+            del frame3_r20, sin_theta4
             frame4_o0 = frame3_o0 - 0.37*frame3_r01
+            del frame3_o0
             frame4_o1 = frame3_o1 - 0.37*frame3_r11
+            del frame3_o1
             frame4_o2 = frame3_o2 - 0.37*frame3_r21
+            del frame3_o2
             frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
             frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5
+            del frame3_r01, frame4_r00
             frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
             frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5
+            del frame3_r11, frame4_r10
             frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
             frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5
+            del cos_theta5, frame3_r21, frame4_r20, sin_theta5
             frame6_o0 = frame4_o0 + (0.14)*frame5_r00
+            del frame4_o0
             frame6_o1 = frame4_o1 + (0.14)*frame5_r10
+            del frame4_o1
             frame6_o2 = frame4_o2 + (0.14)*frame5_r20
+            del frame4_o2
             p[..., 0] = platform_x_refined
             p[..., 1] = platform_y_refined
             p[..., 2] = platform_z_refined
             T[..., 0] = frame5_r00
+            del frame5_r00
             T[..., 1] = frame5_r01
+            del frame5_r01
             T[..., 2] = -frame4_r01
+            del frame4_r01
             T[..., 3] = frame6_o0 + platform_x_refined
+            del frame6_o0, platform_x_refined
             T[..., 4] = frame5_r10
+            del frame5_r10
             T[..., 5] = frame5_r11
+            del frame5_r11
             T[..., 6] = -frame4_r11
+            del frame4_r11
             T[..., 7] = frame6_o1 + platform_y_refined
+            del frame6_o1, platform_y_refined
             T[..., 8] = frame5_r20
+            del frame5_r20
             T[..., 9] = frame5_r21
+            del frame5_r21
             T[..., 10] = -frame4_r21
+            del frame4_r21
             T[..., 11] = frame6_o2 + platform_z_refined + 0.05
+            del frame6_o2, platform_z_refined
             T[..., 12] = 0.0
             T[..., 13] = 0.0
             T[..., 14] = 0.0
             T[..., 15] = 1.0
-        if stop - start > 1:
-            p_all[start:stop] = p
-            T_all[start:stop] = T
+        p_all[start:stop] = p
+        T_all[start:stop] = T
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         p_all[failed] = np.nan
@@ -2255,6 +4356,198 @@ def fk(phi, theta, mode=1):
     T = T_all
     status = status_all.reshape(batch)
     return p.reshape(batch + (3,)), T.reshape(batch + (4, 4)), status
+
+
+def _fk_one(phi, theta, mode):
+    """fk of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    phi_0, phi_1, phi_2, = phi
+    theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+    if not _finite_one(phi): raise _Failed(NONFINITE)
+    if not _finite_one(theta): raise _Failed(NONFINITE)
+    p = [0.0] * 3
+    T = [0.0] * 16
+    cos_phi1 = math.cos(phi_0)
+    sin_phi1 = math.sin(phi_0)
+    cos_phi2 = math.cos(phi_1)
+    sin_phi2 = math.sin(phi_1)
+    cos_phi3 = math.cos(phi_2)
+    sin_phi3 = math.sin(phi_2)
+    t0 = 1.7320508075688772*cos_phi2
+    t1 = t0 + 0.15588457268119896
+    t2 = 2.0*cos_phi1
+    t3 = t2 + 0.27
+    t4 = -cos_phi3 - t3
+    t5 = 1.7320508075688772*cos_phi3
+    t6 = -t5 - 0.15588457268119896
+    t7 = cos_phi2 + t3
+    t8 = -t7
+    det_xy = -t1*t4 + t6*t8
+    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
+    inv_det_xy = (1.0/(det_xy))
+    t9 = (0.18)*cos_phi1
+    t10 = (0.18)*cos_phi2 - t9
+    t11 = (0.18)*cos_phi3 - t9
+    x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
+    t12 = 2.0*sin_phi1
+    t13 = 2.0*sin_phi3 - t12
+    t14 = 2.0*sin_phi2
+    t15 = t12 - t14
+    x1_fk = inv_det_xy*(t1*t13 + t15*t6)
+    y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
+    y1_fk = inv_det_xy*(t13*t7 - t15*t4)
+    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
+    quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
+    t16 = 0.0735 - t9
+    quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
+    t17 = quad_a*quad_c
+    t18 = (quad_b*quad_b)
+    root_fk_arg = -4.0*t17 + t18
+    if not (root_fk_arg >= -SQRT_TOL*(t18 + 4.0*abs(t17))): raise _Failed(UNREACHABLE)
+    root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
+    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
+    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
+    root_z1 = quad_q/quad_a
+    root_z2 = quad_c/quad_q
+    platform_z = (0.5)*mode*abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
+    platform_x = platform_z*x1_fk + x0_fk
+    platform_y = platform_z*y1_fk + y0_fk
+    t19 = (platform_x*platform_x)
+    t20 = (platform_y*platform_y)
+    t21 = (platform_z*platform_z)
+    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
+    t22 = 0.15588457268119896*platform_y
+    t23 = cos_phi2*platform_x
+    t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
+    closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+    t25 = cos_phi3*platform_x
+    closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
+    t26 = 0.6235382907247958*cos_phi1
+    t27 = 0.6235382907247958*cos_phi2
+    t28 = 0.6235382907247958*cos_phi3
+    t29 = platform_x*sin_phi1
+    t30 = 6.928203230275509*cos_phi2
+    t31 = cos_phi1*sin_phi2
+    t32 = 4.0*platform_y
+    t33 = sin_phi1*t32
+    t34 = sin_phi2*t32
+    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
+        - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t23 - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27
+        - sin_phi1*t28 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t29)
+    if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_newton = (1.0/(det_newton))
+    t35 = sin_phi3*t32
+    t36 = 3.4641016151377544*cos_phi3
+    t37 = platform_z*t36
+    t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t39 = 3.4641016151377544*cos_phi2
+    t40 = platform_z*t39
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t36
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t39 + 0.3117691453623979*sin_phi3 + t34 - t35 - t37
+        - t40) + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
+        + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
+    t41 = 2.0*platform_z
+    t42 = cos_phi2*t41
+    t43 = 4.0*platform_x
+    t44 = sin_phi2*t43
+    t45 = -cos_phi3*t41 - sin_phi3*t43
+    t46 = 4.0*cos_phi1
+    t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14 - 0.18*sin_phi2
+        + (0.18)*sin_phi3 - t42 - t44 - t45)
+        + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
+        + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
+    t48 = 0.3117691453623979*platform_x
+    t49 = 2.0*platform_y
+    t50 = cos_phi3*t49
+    t51 = 3.4641016151377544*t25
+    t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t53 = cos_phi1*t32 + (0.54)*platform_y
+    t54 = cos_phi2*t49 + 3.4641016151377544*t23
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
+        + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
+        + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52 + t53)
+        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 - t48 - t53 - t54 + 0.02805922308261581)))
+    if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
+    platform_x_refined = -newton_step_x + platform_x
+    platform_y_refined = -newton_step_y + platform_y
+    platform_z_refined = -newton_step_z + platform_z
+    cos_theta1 = math.cos(theta_0)
+    sin_theta1 = math.sin(theta_0)
+    cos_theta2 = math.cos(theta_1)
+    sin_theta2 = math.sin(theta_1)
+    cos_theta3 = math.cos(theta_2)
+    sin_theta3 = math.sin(theta_2)
+    cos_theta4 = math.cos(theta_3)
+    sin_theta4 = math.sin(theta_3)
+    cos_theta5 = math.cos(theta_4)
+    sin_theta5 = math.sin(theta_4)
+    frame2_r00 = cos_theta1*cos_theta2
+    frame2_r01 = -cos_theta1*sin_theta2
+    frame2_r10 = cos_theta2*sin_theta1
+    frame2_r11 = -sin_theta1*sin_theta2
+    frame3_r00 = cos_theta3*frame2_r00 + frame2_r01*sin_theta3
+    frame3_r01 = cos_theta3*frame2_r01 - frame2_r00*sin_theta3
+    frame3_r10 = cos_theta3*frame2_r10 + frame2_r11*sin_theta3
+    frame3_r11 = cos_theta3*frame2_r11 - frame2_r10*sin_theta3
+    frame3_r20 = cos_theta2*sin_theta3 + cos_theta3*sin_theta2
+    frame3_r21 = cos_theta2*cos_theta3 - sin_theta2*sin_theta3
+    frame3_o0 = (0.31)*frame2_r00
+    frame3_o1 = (0.31)*frame2_r10
+    frame3_o2 = (0.31)*sin_theta2
+    frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
+    frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
+    frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+    frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
+    frame4_r20 = cos_theta4*frame3_r20
+    frame4_r21 = -frame3_r20*sin_theta4
+    frame4_o0 = frame3_o0 - 0.37*frame3_r01
+    frame4_o1 = frame3_o1 - 0.37*frame3_r11
+    frame4_o2 = frame3_o2 - 0.37*frame3_r21
+    frame5_r00 = cos_theta5*frame4_r00 - frame3_r01*sin_theta5
+    frame5_r01 = -cos_theta5*frame3_r01 - frame4_r00*sin_theta5
+    frame5_r10 = cos_theta5*frame4_r10 - frame3_r11*sin_theta5
+    frame5_r11 = -cos_theta5*frame3_r11 - frame4_r10*sin_theta5
+    frame5_r20 = cos_theta5*frame4_r20 - frame3_r21*sin_theta5
+    frame5_r21 = -cos_theta5*frame3_r21 - frame4_r20*sin_theta5
+    frame6_o0 = frame4_o0 + (0.14)*frame5_r00
+    frame6_o1 = frame4_o1 + (0.14)*frame5_r10
+    frame6_o2 = frame4_o2 + (0.14)*frame5_r20
+    p[0] = platform_x_refined
+    p[1] = platform_y_refined
+    p[2] = platform_z_refined
+    T[0] = frame5_r00
+    T[1] = frame5_r01
+    T[2] = -frame4_r01
+    T[3] = frame6_o0 + platform_x_refined
+    T[4] = frame5_r10
+    T[5] = frame5_r11
+    T[6] = -frame4_r11
+    T[7] = frame6_o1 + platform_y_refined
+    T[8] = frame5_r20
+    T[9] = frame5_r21
+    T[10] = -frame4_r21
+    T[11] = frame6_o2 + platform_z_refined + 0.05
+    T[12] = 0.0
+    T[13] = 0.0
+    T[14] = 0.0
+    T[15] = 1.0
+    return np.array(p), np.array(T).reshape((4, 4)), np.array(OK, np.int8)
 
 
 
@@ -2272,40 +4565,43 @@ def ik5(p, point, axis):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 162 mul, 96 add, 8 div, 48 calls.
     """
-    (p, point, axis,), batch, status = _inputs(("p", p, (3,)), ("point", point, (3,)),
-        ("axis", axis, (3,)))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_ik5_one).
+    one = _one((p, 3), (point, 3), (axis, 3))
+    if one is not None:
+        try:
+            return _ik5_one(*one)
+        except _Failed as failure:
+            return (np.full((8, 3), np.nan), np.full((8, 5), np.nan),
+                np.array(failure.args[0], np.int8))
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (p, point, axis,), batch = _inputs(("p", p, (3,)), ("point", point, (3,)), ("axis", axis, (3,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     p_all = p.reshape(size, 3)
-    p_work = np.empty((3, min(size, _CHUNK)))
+    p_work = np.empty((3, min(size, _CHUNK) + _PAD))
     point_all = point.reshape(size, 3)
-    point_work = np.empty((3, min(size, _CHUNK)))
+    point_work = np.empty((3, min(size, _CHUNK) + _PAD))
     axis_all = axis.reshape(size, 3)
-    axis_work = np.empty((3, min(size, _CHUNK)))
+    axis_work = np.empty((3, min(size, _CHUNK) + _PAD))
     phi_all = np.empty((size, 24))
-    phi_work = np.empty((24, min(size, _CHUNK)))
+    phi_work = np.empty((24, min(size, _CHUNK) + _PAD))
     theta_all = np.empty((size, 40))
-    theta_work = np.empty((40, min(size, _CHUNK)))
+    theta_work = np.empty((40, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            p = p_work[:, :stop - start]
-            np.copyto(p, p_all[start:stop].T)
-            point = point_work[:, :stop - start]
-            np.copyto(point, point_all[start:stop].T)
-            axis = axis_work[:, :stop - start]
-            np.copyto(axis, axis_all[start:stop].T)
-            phi = phi_work[:, :stop - start].T
-            theta = theta_work[:, :stop - start].T
-        else:
-            p = p_all[start]
-            point = point_all[start]
-            axis = axis_all[start]
-            phi = phi_all[start]
-            theta = theta_all[start]
+        p = p_work[:, :stop - start]
+        np.copyto(p, p_all[start:stop].T)
+        point = point_work[:, :stop - start]
+        np.copyto(point, point_all[start:stop].T)
+        axis = axis_work[:, :stop - start]
+        np.copyto(axis, axis_all[start:stop].T)
+        phi = phi_work[:, :stop - start].T
+        theta = theta_work[:, :stop - start].T
+        _nonfinite(status, p, point, axis)
         p_0, p_1, p_2, = p
         point_0, point_1, point_2, = point
         axis_0, axis_1, axis_2, = axis
@@ -2316,38 +4612,52 @@ def ik5(p, point, axis):
             t3 = t0 + t1 + t2 - 0.0735
             rhs_phi1 = -0.18*p_0 + t3
             t4 = 4.0*t2 + 0.0324
+            del t2
             r2_phi1 = -0.72*p_0 + 4.0*t0 + t4
             _fail(status, ~(np.abs(r2_phi1) > TINY*(16.6464)), SINGULAR)
             root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1)
             _fail(status, ~(root_phi1_arg >= -SQRT_TOL*(r2_phi1)), UNREACHABLE)
             root_phi1 = np.sqrt(np.maximum(root_phi1_arg, 0.0))
+            del root_phi1_arg
             inv_r2_phi1 = (1.0/(r2_phi1))
+            del r2_phi1
             t5 = (0.18)*inv_r2_phi1
             t6 = rhs_phi1*t5
             t7 = 2.0*inv_r2_phi1
             t8 = p_0*t7
             t9 = p_2*t7
+            del t7
             t10 = root_phi1*t9
             cos_phi1_0 = rhs_phi1*t8 + t10 - t6
             t11 = root_phi1*t5
+            del t5
             t12 = root_phi1*t8
+            del root_phi1, t8
             t13 = rhs_phi1*t9
+            del t9
             sin_phi1_0 = t11 - t12 + t13
             cos_phi1_1 = 2.0*inv_r2_phi1*p_0*rhs_phi1 - t10 - t6
+            del inv_r2_phi1, rhs_phi1, t10, t6
             sin_phi1_1 = -t11 + t12 + t13
+            del t11, t12, t13
             t14 = 0.15588457268119896*p_1
             t15 = (0.09)*p_0 + t3
+            del t3
             rhs_phi2 = -t14 + t15
             t16 = 0.6235382907247958*p_1
             t17 = 3.4641016151377544*p_0*p_1
             t18 = (0.36)*p_0 + t0 + 3.0*t1 + t4
+            del t0, t1, t4
             r2_phi2 = -t16 - t17 + t18
             _fail(status, ~(np.abs(r2_phi2) > TINY*(16.6464)), SINGULAR)
             root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2)
             _fail(status, ~(root_phi2_arg >= -SQRT_TOL*(r2_phi2)), UNREACHABLE)
             root_phi2 = np.sqrt(np.maximum(root_phi2_arg, 0.0))
+            del root_phi2_arg
             inv_r2_phi2 = (1.0/(r2_phi2))
+            del r2_phi2
             t19 = inv_r2_phi2*root_phi2
+            del root_phi2
             t20 = 2.0*p_2
             t21 = t19*t20
             t22 = inv_r2_phi2*rhs_phi2
@@ -2355,79 +4665,118 @@ def ik5(p, point, axis):
             cos_phi2_0 = t21 - t23
             t24 = 1.7320508075688772*p_1
             t25 = p_0*t19 - t19*t24 + (0.18)*t19
+            del t19
             sin_phi2_0 = t20*t22 + t25
+            del t22
             cos_phi2_1 = -t21 - t23
+            del t21, t23
             sin_phi2_1 = 2.0*inv_r2_phi2*p_2*rhs_phi2 - t25
+            del inv_r2_phi2, rhs_phi2, t25
             rhs_phi3 = t14 + t15
+            del t14, t15
             r2_phi3 = t16 + t17 + t18
+            del t16, t17, t18
             _fail(status, ~(np.abs(r2_phi3) > TINY*(16.6464)), SINGULAR)
             root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3)
             _fail(status, ~(root_phi3_arg >= -SQRT_TOL*(r2_phi3)), UNREACHABLE)
             root_phi3 = np.sqrt(np.maximum(root_phi3_arg, 0.0))
+            del root_phi3_arg
             inv_r2_phi3 = (1.0/(r2_phi3))
+            del r2_phi3
             t26 = inv_r2_phi3*root_phi3
+            del root_phi3
             t27 = t20*t26
             t28 = inv_r2_phi3*rhs_phi3
             t29 = p_0*t28 + t24*t28 + (0.18)*t28
             cos_phi3_0 = t27 - t29
             t30 = p_0*t26 + t24*t26 + (0.18)*t26
+            del t24, t26
             sin_phi3_0 = t20*t28 + t30
+            del t20, t28
             cos_phi3_1 = -t27 - t29
+            del t27, t29
             sin_phi3_1 = 2.0*inv_r2_phi3*p_2*rhs_phi3 - t30
+            del inv_r2_phi3, rhs_phi3, t30
             axis_quarter_0 = (0.25)*np.abs(axis_0)
             axis_quarter_1 = (0.25)*np.abs(axis_1)
             axis_quarter_2 = (0.25)*np.abs(axis_2)
             axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
+            del axis_quarter_0, axis_quarter_1, axis_quarter_2
             _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
             axis_inv_scale = (1.0/(axis_scale))
+            del axis_scale
             axis_scaled_0 = axis_0*axis_inv_scale
             axis_scaled_1 = axis_1*axis_inv_scale
             axis_scaled_2 = axis_2*axis_inv_scale
+            del axis_inv_scale
             axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
                 + (axis_scaled_2*axis_scaled_2))
             axis_inv_norm = (1.0/(axis_norm))
+            del axis_norm
             unit_axis_0 = axis_inv_norm*axis_scaled_0
+            del axis_scaled_0
             unit_axis_1 = axis_inv_norm*axis_scaled_1
+            del axis_scaled_1
             unit_axis_2 = axis_inv_norm*axis_scaled_2
+            del axis_inv_norm, axis_scaled_2
             wrist_0 = -p_0 + point_0 - 0.14*unit_axis_0
             wrist_1 = -p_1 + point_1 - 0.14*unit_axis_1
             wrist_2 = -p_2 + point_2 - 0.14*unit_axis_2 - 0.05
             theta1_half_0 = (0.5)*np.abs(wrist_0)
             theta1_half_1 = (0.5)*np.abs(wrist_1)
             theta1_scale = theta1_half_0 + theta1_half_1
+            del theta1_half_0, theta1_half_1
             t31 = (theta1_scale > 7.888609052210118e-31)
             theta1_scale_safe = np.where(t31, theta1_scale, 7.888609052210118e-31)
+            del theta1_scale
             theta1_inv_scale = (1.0/(theta1_scale_safe))
+            del theta1_scale_safe
             theta1_xs = theta1_inv_scale*wrist_0
             theta1_ys = theta1_inv_scale*wrist_1
+            del theta1_inv_scale
             theta1_norm = np.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
             t32 = (1.0/(theta1_norm))
+            del theta1_norm
             cos_theta1 = np.where(t31, t32*theta1_xs, 1.0)
+            del theta1_xs
             sin_theta1 = np.where(t31, t32*theta1_ys, 0.0)
+            del t31, t32, theta1_ys
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
             root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
             root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
+            del root_theta3_arg
             cos_theta3_0 = (4.3591979075850045)*root_theta3
+            del root_theta3
             sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            del wrist_sq
             det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
             _fail(status, ~(np.abs(det_theta2_s0e0) > TINY*(0.4624)), SINGULAR)
             t33 = (1.0/(det_theta2_s0e0))
+            del det_theta2_s0e0
             t34 = t33*wrist_2
             t35 = (0.37)*t34
             t36 = cos_theta3_0*t35
             t37 = (0.31)*t33
             t38 = cos_theta1*wrist_0
+            del wrist_0
             t39 = sin_theta1*wrist_1
+            del wrist_1
             t40 = (0.37)*t33
             t41 = sin_theta3_0*t40
             t42 = t37*t38 + t37*t39 + t38*t41 + t39*t41
+            del t37, t41
             cos_theta2_s0e0 = -t36 + t42
             t43 = cos_theta3_0*t40
+            del t40
             t44 = t38*t43 + t39*t43
+            del t38, t39, t43
             sin_theta2_s0e0 = sin_theta3_0*t35 + (0.31)*t34 + t44
+            del t34, t35
             cos_theta2_s0e1 = t36 + t42
+            del t36, t42
             sin_theta2_s0e1 = (0.37)*sin_theta3_0*t33*wrist_2 + (0.31)*t33*wrist_2 - t44
+            del t33, t44, wrist_2
             t45 = sin_theta2_s0e0*unit_axis_2
             t46 = cos_theta2_s0e0*cos_theta3_0
             t47 = cos_theta1*unit_axis_0
@@ -2435,10 +4784,12 @@ def ik5(p, point, axis):
             t49 = sin_theta2_s0e0*sin_theta3_0
             axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t45 + t46*t47
                 + t46*t48 - t47*t49 - t48*t49)
+            del t46, t49
             t50 = cos_theta2_s0e0*sin_theta3_0
             t51 = cos_theta3_0*sin_theta2_s0e0
             axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t45 - t47*t50
                 - t47*t51 - t48*t50 - t48*t51)
+            del t45, t50, t51
             axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
             t52 = (axis3_2_s0e0*axis3_2_s0e0)
             cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t52)
@@ -2447,103 +4798,142 @@ def ik5(p, point, axis):
             t55 = sin_theta2_s0e1*sin_theta3_0
             axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t53 - t47*t54
                 - t47*t55 - t48*t54 - t48*t55)
+            del t54, t55
             t56 = cos_theta2_s0e1*sin_theta3_0
             axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
                 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
                 + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t53 - t47*t56
                 - t48*t56)
+            del t47, t48, t53, t56, unit_axis_0, unit_axis_1
+            del unit_axis_2
             cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t52)
+            del t52
             t57 = np.arctan2(sin_phi1_0, cos_phi1_0)
+            del cos_phi1_0, sin_phi1_0
             phi[..., 0] = t57
             t58 = np.arctan2(sin_phi2_0, cos_phi2_0)
+            del cos_phi2_0, sin_phi2_0
             phi[..., 1] = t58
             t59 = np.arctan2(sin_phi3_0, cos_phi3_0)
+            del cos_phi3_0, sin_phi3_0
             phi[..., 2] = t59
             t60 = np.arctan2(sin_phi1_1, cos_phi1_1)
+            del cos_phi1_1, sin_phi1_1
             phi[..., 3] = t60
             phi[..., 4] = t58
             phi[..., 5] = t59
             phi[..., 6] = t57
             t61 = np.arctan2(sin_phi2_1, cos_phi2_1)
+            del cos_phi2_1, sin_phi2_1
             phi[..., 7] = t61
             phi[..., 8] = t59
             phi[..., 9] = t60
             phi[..., 10] = t61
             phi[..., 11] = t59
+            del t59
             phi[..., 12] = t57
             phi[..., 13] = t58
             t62 = np.arctan2(sin_phi3_1, cos_phi3_1)
+            del cos_phi3_1, sin_phi3_1
             phi[..., 14] = t62
             phi[..., 15] = t60
             phi[..., 16] = t58
+            del t58
             phi[..., 17] = t62
             phi[..., 18] = t57
+            del t57
             phi[..., 19] = t61
             phi[..., 20] = t62
             phi[..., 21] = t60
+            del t60
             phi[..., 22] = t61
+            del t61
             phi[..., 23] = t62
+            del t62
             t63 = np.arctan2(sin_theta1, cos_theta1)
+            del cos_theta1, sin_theta1
             theta[..., 0] = t63
             t64 = np.arctan2(sin_theta2_s0e0, cos_theta2_s0e0)
+            del cos_theta2_s0e0, sin_theta2_s0e0
             theta[..., 1] = t64
             t65 = np.arctan2(sin_theta3_0, cos_theta3_0)
+            del cos_theta3_0, sin_theta3_0
             theta[..., 2] = t65
             t66 = np.arctan2(axis3_2_s0e0, axis3_0_s0e0)
+            del axis3_0_s0e0
             t67 = (cos_theta5_s0e0 > 0.0)
             theta[..., 3] = np.where(t67, t66, 0.0)
             t68 = np.arctan2(-axis3_1_s0e0, cos_theta5_s0e0)
+            del axis3_1_s0e0, cos_theta5_s0e0
             theta[..., 4] = t68
             t69 = _plus_pi(t63)
             theta[..., 5] = t69
             t70 = np.arctan2(sin_theta2_s0e1, cos_theta2_s0e1)
+            del cos_theta2_s0e1, sin_theta2_s0e1
             t71 = _pi_minus(t70)
             theta[..., 6] = t71
             theta[..., 7] = t65
             t72 = np.arctan2(axis3_2_s0e0, axis3_0_s0e1)
+            del axis3_0_s0e1, axis3_2_s0e0
             t73 = _plus_pi(t72)
             t74 = (cos_theta5_s0e1 > 0.0)
             theta[..., 8] = np.where(t74, t73, 0.0)
             t75 = np.arctan2(-axis3_1_s0e1, cos_theta5_s0e1)
+            del axis3_1_s0e1, cos_theta5_s0e1
             theta[..., 9] = t75
             theta[..., 10] = t63
             theta[..., 11] = t70
             t76 = _pi_minus(t65)
             theta[..., 12] = t76
             theta[..., 13] = np.where(t74, t72, 0.0)
+            del t72
             theta[..., 14] = t75
             theta[..., 15] = t69
             t77 = _pi_minus(t64)
             theta[..., 16] = t77
             theta[..., 17] = t76
             t78 = _plus_pi(t66)
+            del t66
             theta[..., 18] = np.where(t67, t78, 0.0)
             theta[..., 19] = t68
             theta[..., 20] = t63
             theta[..., 21] = t64
+            del t64
             theta[..., 22] = t65
             theta[..., 23] = np.where(t67, t78, 3.141592653589793)
             t79 = _pi_minus(t68)
+            del t68
             theta[..., 24] = t79
             theta[..., 25] = t69
             theta[..., 26] = t71
+            del t71
             theta[..., 27] = t65
+            del t65
             theta[..., 28] = np.where(t74, _plus_pi(t73), 3.141592653589793)
             t80 = _pi_minus(t75)
+            del t75
             theta[..., 29] = t80
             theta[..., 30] = t63
+            del t63
             theta[..., 31] = t70
+            del t70
             theta[..., 32] = t76
             theta[..., 33] = np.where(t74, t73, 3.141592653589793)
+            del t73, t74
             theta[..., 34] = t80
+            del t80
             theta[..., 35] = t69
+            del t69
             theta[..., 36] = t77
+            del t77
             theta[..., 37] = t76
+            del t76
             theta[..., 38] = np.where(t67, _plus_pi(t78), 3.141592653589793)
+            del t67, t78
             theta[..., 39] = t79
-        if stop - start > 1:
-            phi_all[start:stop] = phi
-            theta_all[start:stop] = theta
+            del t79
+        phi_all[start:stop] = phi
+        theta_all[start:stop] = theta
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         phi_all[failed] = np.nan
@@ -2552,6 +4942,252 @@ def ik5(p, point, axis):
     theta = theta_all
     status = status_all.reshape(batch)
     return phi.reshape(batch + (8, 3)), theta.reshape(batch + (8, 5)), status
+
+
+def _ik5_one(p, point, axis):
+    """ik5 of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    p_0, p_1, p_2, = p
+    point_0, point_1, point_2, = point
+    axis_0, axis_1, axis_2, = axis
+    if not _finite_one(p): raise _Failed(NONFINITE)
+    if not _finite_one(point): raise _Failed(NONFINITE)
+    if not _finite_one(axis): raise _Failed(NONFINITE)
+    phi = [0.0] * 24
+    theta = [0.0] * 40
+    t0 = (p_0*p_0)
+    t1 = (p_1*p_1)
+    t2 = (p_2*p_2)
+    t3 = t0 + t1 + t2 - 0.0735
+    rhs_phi1 = -0.18*p_0 + t3
+    t4 = 4.0*t2 + 0.0324
+    r2_phi1 = -0.72*p_0 + 4.0*t0 + t4
+    if not (abs(r2_phi1) > TINY*(16.6464)): raise _Failed(SINGULAR)
+    root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1)
+    if not (root_phi1_arg >= -SQRT_TOL*(r2_phi1)): raise _Failed(UNREACHABLE)
+    root_phi1 = math.sqrt(root_phi1_arg) if root_phi1_arg > 0.0 else 0.0
+    inv_r2_phi1 = (1.0/(r2_phi1))
+    t5 = (0.18)*inv_r2_phi1
+    t6 = rhs_phi1*t5
+    t7 = 2.0*inv_r2_phi1
+    t8 = p_0*t7
+    t9 = p_2*t7
+    t10 = root_phi1*t9
+    cos_phi1_0 = rhs_phi1*t8 + t10 - t6
+    t11 = root_phi1*t5
+    t12 = root_phi1*t8
+    t13 = rhs_phi1*t9
+    sin_phi1_0 = t11 - t12 + t13
+    cos_phi1_1 = 2.0*inv_r2_phi1*p_0*rhs_phi1 - t10 - t6
+    sin_phi1_1 = -t11 + t12 + t13
+    t14 = 0.15588457268119896*p_1
+    t15 = (0.09)*p_0 + t3
+    rhs_phi2 = -t14 + t15
+    t16 = 0.6235382907247958*p_1
+    t17 = 3.4641016151377544*p_0*p_1
+    t18 = (0.36)*p_0 + t0 + 3.0*t1 + t4
+    r2_phi2 = -t16 - t17 + t18
+    if not (abs(r2_phi2) > TINY*(16.6464)): raise _Failed(SINGULAR)
+    root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2)
+    if not (root_phi2_arg >= -SQRT_TOL*(r2_phi2)): raise _Failed(UNREACHABLE)
+    root_phi2 = math.sqrt(root_phi2_arg) if root_phi2_arg > 0.0 else 0.0
+    inv_r2_phi2 = (1.0/(r2_phi2))
+    t19 = inv_r2_phi2*root_phi2
+    t20 = 2.0*p_2
+    t21 = t19*t20
+    t22 = inv_r2_phi2*rhs_phi2
+    t23 = -1.7320508075688772*inv_r2_phi2*p_1*rhs_phi2 + p_0*t22 + (0.18)*t22
+    cos_phi2_0 = t21 - t23
+    t24 = 1.7320508075688772*p_1
+    t25 = p_0*t19 - t19*t24 + (0.18)*t19
+    sin_phi2_0 = t20*t22 + t25
+    cos_phi2_1 = -t21 - t23
+    sin_phi2_1 = 2.0*inv_r2_phi2*p_2*rhs_phi2 - t25
+    rhs_phi3 = t14 + t15
+    r2_phi3 = t16 + t17 + t18
+    if not (abs(r2_phi3) > TINY*(16.6464)): raise _Failed(SINGULAR)
+    root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3)
+    if not (root_phi3_arg >= -SQRT_TOL*(r2_phi3)): raise _Failed(UNREACHABLE)
+    root_phi3 = math.sqrt(root_phi3_arg) if root_phi3_arg > 0.0 else 0.0
+    inv_r2_phi3 = (1.0/(r2_phi3))
+    t26 = inv_r2_phi3*root_phi3
+    t27 = t20*t26
+    t28 = inv_r2_phi3*rhs_phi3
+    t29 = p_0*t28 + t24*t28 + (0.18)*t28
+    cos_phi3_0 = t27 - t29
+    t30 = p_0*t26 + t24*t26 + (0.18)*t26
+    sin_phi3_0 = t20*t28 + t30
+    cos_phi3_1 = -t27 - t29
+    sin_phi3_1 = 2.0*inv_r2_phi3*p_2*rhs_phi3 - t30
+    axis_quarter_0 = (0.25)*abs(axis_0)
+    axis_quarter_1 = (0.25)*abs(axis_1)
+    axis_quarter_2 = (0.25)*abs(axis_2)
+    axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
+    if not (abs(4.0*axis_scale) > TINY): raise _Failed(BAD_ARGUMENT)
+    axis_inv_scale = (1.0/(axis_scale))
+    axis_scaled_0 = axis_0*axis_inv_scale
+    axis_scaled_1 = axis_1*axis_inv_scale
+    axis_scaled_2 = axis_2*axis_inv_scale
+    axis_norm = math.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
+        + (axis_scaled_2*axis_scaled_2))
+    axis_inv_norm = (1.0/(axis_norm))
+    unit_axis_0 = axis_inv_norm*axis_scaled_0
+    unit_axis_1 = axis_inv_norm*axis_scaled_1
+    unit_axis_2 = axis_inv_norm*axis_scaled_2
+    wrist_0 = -p_0 + point_0 - 0.14*unit_axis_0
+    wrist_1 = -p_1 + point_1 - 0.14*unit_axis_1
+    wrist_2 = -p_2 + point_2 - 0.14*unit_axis_2 - 0.05
+    theta1_half_0 = (0.5)*abs(wrist_0)
+    theta1_half_1 = (0.5)*abs(wrist_1)
+    theta1_scale = theta1_half_0 + theta1_half_1
+    t31 = (theta1_scale > 7.888609052210118e-31)
+    theta1_scale_safe = (theta1_scale if t31 else 7.888609052210118e-31)
+    theta1_inv_scale = (1.0/(theta1_scale_safe))
+    theta1_xs = theta1_inv_scale*wrist_0
+    theta1_ys = theta1_inv_scale*wrist_1
+    theta1_norm = math.sqrt((theta1_xs*theta1_xs) + (theta1_ys*theta1_ys))
+    t32 = (1.0/(theta1_norm))
+    cos_theta1 = (t32*theta1_xs if t31 else 1.0)
+    sin_theta1 = (t32*theta1_ys if t31 else 0.0)
+    wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
+    root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+    if not (root_theta3_arg >= -SQRT_TOL*(0.05262436)): raise _Failed(UNREACHABLE)
+    root_theta3 = math.sqrt(root_theta3_arg) if root_theta3_arg > 0.0 else 0.0
+    cos_theta3_0 = (4.3591979075850045)*root_theta3
+    sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+    det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+    if not (abs(det_theta2_s0e0) > TINY*(0.4624)): raise _Failed(SINGULAR)
+    t33 = (1.0/(det_theta2_s0e0))
+    t34 = t33*wrist_2
+    t35 = (0.37)*t34
+    t36 = cos_theta3_0*t35
+    t37 = (0.31)*t33
+    t38 = cos_theta1*wrist_0
+    t39 = sin_theta1*wrist_1
+    t40 = (0.37)*t33
+    t41 = sin_theta3_0*t40
+    t42 = t37*t38 + t37*t39 + t38*t41 + t39*t41
+    cos_theta2_s0e0 = -t36 + t42
+    t43 = cos_theta3_0*t40
+    t44 = t38*t43 + t39*t43
+    sin_theta2_s0e0 = sin_theta3_0*t35 + (0.31)*t34 + t44
+    cos_theta2_s0e1 = t36 + t42
+    sin_theta2_s0e1 = (0.37)*sin_theta3_0*t33*wrist_2 + (0.31)*t33*wrist_2 - t44
+    t45 = sin_theta2_s0e0*unit_axis_2
+    t46 = cos_theta2_s0e0*cos_theta3_0
+    t47 = cos_theta1*unit_axis_0
+    t48 = sin_theta1*unit_axis_1
+    t49 = sin_theta2_s0e0*sin_theta3_0
+    axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t45 + t46*t47 + t46*t48
+        - t47*t49 - t48*t49)
+    t50 = cos_theta2_s0e0*sin_theta3_0
+    t51 = cos_theta3_0*sin_theta2_s0e0
+    axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t45 - t47*t50 - t47*t51
+        - t48*t50 - t48*t51)
+    axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+    t52 = (axis3_2_s0e0*axis3_2_s0e0)
+    cos_theta5_s0e0 = math.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t52)
+    t53 = sin_theta2_s0e1*unit_axis_2
+    t54 = cos_theta2_s0e1*cos_theta3_0
+    t55 = sin_theta2_s0e1*sin_theta3_0
+    axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t53 - t47*t54 - t47*t55
+        - t48*t54 - t48*t55)
+    t56 = cos_theta2_s0e1*sin_theta3_0
+    axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t53 - t47*t56
+        - t48*t56)
+    cos_theta5_s0e1 = math.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t52)
+    t57 = math.atan2(sin_phi1_0, cos_phi1_0)
+    phi[0] = t57
+    t58 = math.atan2(sin_phi2_0, cos_phi2_0)
+    phi[1] = t58
+    t59 = math.atan2(sin_phi3_0, cos_phi3_0)
+    phi[2] = t59
+    t60 = math.atan2(sin_phi1_1, cos_phi1_1)
+    phi[3] = t60
+    phi[4] = t58
+    phi[5] = t59
+    phi[6] = t57
+    t61 = math.atan2(sin_phi2_1, cos_phi2_1)
+    phi[7] = t61
+    phi[8] = t59
+    phi[9] = t60
+    phi[10] = t61
+    phi[11] = t59
+    phi[12] = t57
+    phi[13] = t58
+    t62 = math.atan2(sin_phi3_1, cos_phi3_1)
+    phi[14] = t62
+    phi[15] = t60
+    phi[16] = t58
+    phi[17] = t62
+    phi[18] = t57
+    phi[19] = t61
+    phi[20] = t62
+    phi[21] = t60
+    phi[22] = t61
+    phi[23] = t62
+    t63 = math.atan2(sin_theta1, cos_theta1)
+    theta[0] = t63
+    t64 = math.atan2(sin_theta2_s0e0, cos_theta2_s0e0)
+    theta[1] = t64
+    t65 = math.atan2(sin_theta3_0, cos_theta3_0)
+    theta[2] = t65
+    t66 = math.atan2(axis3_2_s0e0, axis3_0_s0e0)
+    t67 = (cos_theta5_s0e0 > 0.0)
+    theta[3] = (t66 if t67 else 0.0)
+    t68 = math.atan2(-axis3_1_s0e0, cos_theta5_s0e0)
+    theta[4] = t68
+    t69 = _plus_pi_one(t63)
+    theta[5] = t69
+    t70 = math.atan2(sin_theta2_s0e1, cos_theta2_s0e1)
+    t71 = _pi_minus_one(t70)
+    theta[6] = t71
+    theta[7] = t65
+    t72 = math.atan2(axis3_2_s0e0, axis3_0_s0e1)
+    t73 = _plus_pi_one(t72)
+    t74 = (cos_theta5_s0e1 > 0.0)
+    theta[8] = (t73 if t74 else 0.0)
+    t75 = math.atan2(-axis3_1_s0e1, cos_theta5_s0e1)
+    theta[9] = t75
+    theta[10] = t63
+    theta[11] = t70
+    t76 = _pi_minus_one(t65)
+    theta[12] = t76
+    theta[13] = (t72 if t74 else 0.0)
+    theta[14] = t75
+    theta[15] = t69
+    t77 = _pi_minus_one(t64)
+    theta[16] = t77
+    theta[17] = t76
+    t78 = _plus_pi_one(t66)
+    theta[18] = (t78 if t67 else 0.0)
+    theta[19] = t68
+    theta[20] = t63
+    theta[21] = t64
+    theta[22] = t65
+    theta[23] = (t78 if t67 else 3.141592653589793)
+    t79 = _pi_minus_one(t68)
+    theta[24] = t79
+    theta[25] = t69
+    theta[26] = t71
+    theta[27] = t65
+    theta[28] = (_plus_pi_one(t73) if t74 else 3.141592653589793)
+    t80 = _pi_minus_one(t75)
+    theta[29] = t80
+    theta[30] = t63
+    theta[31] = t70
+    theta[32] = t76
+    theta[33] = (t73 if t74 else 3.141592653589793)
+    theta[34] = t80
+    theta[35] = t69
+    theta[36] = t77
+    theta[37] = t76
+    theta[38] = (_plus_pi_one(t78) if t67 else 3.141592653589793)
+    theta[39] = t79
+    return np.array(phi).reshape((8, 3)), np.array(theta).reshape((8, 5)), np.array(OK, np.int8)
 
 
 
@@ -2575,51 +5211,42 @@ def ik6(p, T, tol=IK6_TOL):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 0 mul, 7 add, 0 div, 10 calls (+ parallel_ik, serial_ik6_branches).
     """
-    (p, T, tol,), batch, status = _inputs(("p", p, (3,)), ("T", T, (4, 4)), ("tol", tol, ()))
-    # Flat rows, evaluated in chunks of _CHUNK rows (cache-sized temporaries, written into one
-    # output array); one row alone is evaluated on scalars (the fast path for single calls).
-    size = status.size
-    status_all = status.reshape(size)
+    (p, T, tol,), batch = _inputs(("p", p, (3,)), ("T", T, (4, 4)), ("tol", tol, ()))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
     p_all = p.reshape(size, 3)
-    p_work = np.empty((3, min(size, _CHUNK)))
+    p_work = np.empty((3, min(size, _CHUNK) + _PAD))
     T_all = T.reshape(size, 16)
-    T_work = np.empty((16, min(size, _CHUNK)))
+    T_work = np.empty((16, min(size, _CHUNK) + _PAD))
     tol_all = tol.reshape(size, 1)
-    tol_work = np.empty((1, min(size, _CHUNK)))
+    tol_work = np.empty((1, min(size, _CHUNK) + _PAD))
     phi_all = np.empty((size, 24))
-    phi_work = np.empty((24, min(size, _CHUNK)))
+    phi_work = np.empty((24, min(size, _CHUNK) + _PAD))
     theta_all = np.empty((size, 20))
-    theta_work = np.empty((20, min(size, _CHUNK)))
+    theta_work = np.empty((20, min(size, _CHUNK) + _PAD))
     valid_all = np.empty((size, 4))
-    valid_work = np.empty((4, min(size, _CHUNK)))
+    valid_work = np.empty((4, min(size, _CHUNK) + _PAD))
     branch_all = np.empty((size, 4))
-    branch_work = np.empty((4, min(size, _CHUNK)))
+    branch_work = np.empty((4, min(size, _CHUNK) + _PAD))
     distance_all = np.empty((size, 1))
-    distance_work = np.empty((1, min(size, _CHUNK)))
+    distance_work = np.empty((1, min(size, _CHUNK) + _PAD))
     for start in range(0, size, _CHUNK):
         stop = min(start + _CHUNK, size)
         status = status_all[start:stop]
-        if stop - start > 1:
-            p = p_work[:, :stop - start]
-            np.copyto(p, p_all[start:stop].T)
-            T = T_work[:, :stop - start]
-            np.copyto(T, T_all[start:stop].T)
-            tol = tol_work[:, :stop - start]
-            np.copyto(tol, tol_all[start:stop].T)
-            phi = phi_work[:, :stop - start].T
-            theta = theta_work[:, :stop - start].T
-            valid = valid_work[:, :stop - start].T
-            branch = branch_work[:, :stop - start].T
-            distance = distance_work[:, :stop - start].T
-        else:
-            p = p_all[start]
-            T = T_all[start]
-            tol = tol_all[start]
-            phi = phi_all[start]
-            theta = theta_all[start]
-            valid = valid_all[start]
-            branch = branch_all[start]
-            distance = distance_all[start]
+        p = p_work[:, :stop - start]
+        np.copyto(p, p_all[start:stop].T)
+        T = T_work[:, :stop - start]
+        np.copyto(T, T_all[start:stop].T)
+        tol = tol_work[:, :stop - start]
+        np.copyto(tol, tol_all[start:stop].T)
+        phi = phi_work[:, :stop - start].T
+        theta = theta_work[:, :stop - start].T
+        valid = valid_work[:, :stop - start].T
+        branch = branch_work[:, :stop - start].T
+        distance = distance_work[:, :stop - start].T
+        _nonfinite(status, p, T, tol)
         p_0, p_1, p_2, = p
         T_0, T_1, T_2, T_3, T_4, T_5, T_6, T_7, T_8, T_9, T_10, T_11, T_12, T_13, T_14, T_15, = T
         tol_0, = tol
@@ -2643,11 +5270,16 @@ def ik6(p, T, tol=IK6_TOL):
                 cand_distance[..., 2], cand_distance[..., 3])
             nearest1 = np.where((cand_distance[..., 1] <= nearest2), cand_distance[..., 1],
                 nearest2)
+            del nearest2
             nearest0 = np.where((cand_distance[..., 0] <= nearest1), cand_distance[..., 0],
                 nearest1)
+            del nearest1
             t0 = (valid_rows > 0.0)
             distance[..., 0] = np.where(status == OK, np.where(t0, 0.0, nearest0), np.nan)
+            del nearest0
             _fail(status, ~(t0), NOT_5DOF)
+            del t0
+            del valid_rows
             theta[..., 0] = cand_theta[..., 0]
             theta[..., 1] = cand_theta[..., 1]
             theta[..., 2] = cand_theta[..., 2]
@@ -2669,9 +5301,13 @@ def ik6(p, T, tol=IK6_TOL):
             theta[..., 18] = cand_theta[..., 18]
             theta[..., 19] = cand_theta[..., 19]
             valid[..., 0] = valid0
+            del valid0
             valid[..., 1] = valid1
+            del valid1
             valid[..., 2] = valid2
+            del valid2
             valid[..., 3] = valid3
+            del valid3
             branch[..., 0] = cand_branch[..., 0]
             branch[..., 1] = cand_branch[..., 1]
             branch[..., 2] = cand_branch[..., 2]
@@ -2700,12 +5336,11 @@ def ik6(p, T, tol=IK6_TOL):
             phi[..., 21] = legs_phi[..., 21]
             phi[..., 22] = legs_phi[..., 22]
             phi[..., 23] = legs_phi[..., 23]
-        if stop - start > 1:
-            phi_all[start:stop] = phi
-            theta_all[start:stop] = theta
-            valid_all[start:stop] = valid
-            branch_all[start:stop] = branch
-            distance_all[start:stop] = distance
+        phi_all[start:stop] = phi
+        theta_all[start:stop] = theta
+        valid_all[start:stop] = valid
+        branch_all[start:stop] = branch
+        distance_all[start:stop] = distance
     if status_all.any():                   # OK is 0: some row failed
         failed = status_all != OK
         phi_all[failed] = np.nan
@@ -2721,5 +5356,6 @@ def ik6(p, T, tol=IK6_TOL):
     return (phi.reshape(batch + (8, 3)), theta.reshape(batch + (4, 5)),
         valid.reshape(batch + (4,)).astype(bool),
         branch.reshape(batch + (4,)).astype(np.int64), distance.reshape(batch + ()), status)
+
 
 

@@ -355,9 +355,27 @@ def thread_seconds(call) -> float:
     return time.thread_time() - start
 
 
-def run_numpy(count: int, repeats: int, latency_calls: int = 300) -> dict:
-    from hybrid8.generated import dynamics as dyn
-    from hybrid8.generated import kinematics as kin
+def numpy_modules(folder: str | None):
+    """(kinematics, dynamics): hybrid8.generated's, or the two modules of ``folder`` (they
+    import only numpy), e.g. an older commit's generated/python for before/after figures."""
+    if folder is None:
+        from hybrid8.generated import dynamics, kinematics
+        return kinematics, dynamics
+    import importlib.util
+    loaded = []
+    for name in ("kinematics", "dynamics"):
+        path = Path(folder) / f"{name}.py"
+        if not path.is_file():
+            raise BenchError(f"--numpy-dir {folder}: no {name}.py there")
+        spec = importlib.util.spec_from_file_location(f"bench_numpy_{name}", path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        loaded.append(module)
+    return tuple(loaded)
+
+
+def run_numpy(count: int, repeats: int, latency_calls: int = 300, numpy_dir: str | None = None) -> dict:
+    kin, dyn = numpy_modules(numpy_dir)
     from hybrid8.kinematics import arm_of, serial_fk_program
     from hybrid8.rnea import serial_rnea_program
     from hybrid8.robot import load_robot
@@ -599,6 +617,8 @@ def main(argv=None) -> int:
     parser.add_argument("--c-flags", help="extra flags for the generated C only, e.g. -DH8_USE_FMA (stated in the table)")
     parser.add_argument("--c-dir", help="benchmark this folder of generated C (prefix h8_, the embedded robot) "
                         "instead of the tree's, e.g. an older commit's for before/after figures")
+    parser.add_argument("--numpy-dir", help="benchmark the NumPy modules kinematics.py and dynamics.py of this "
+                        "folder instead of hybrid8.generated, e.g. an older commit's generated/python")
     parser.add_argument("--numpy-count", type=int, default=1_000_000, help="configurations per NumPy run")
     parser.add_argument("--repeats", type=int, default=5, help="NumPy runs per figure (median); default 5")
     parser.add_argument("--no-wheel", action="store_true", help="skip the wheel-library build")
@@ -674,7 +694,7 @@ def run(args) -> int:
         affinity = os.sched_getaffinity(0)
         os.sched_setaffinity(0, {core})
         try:
-            numpy = run_numpy(args.numpy_count, args.repeats)
+            numpy = run_numpy(args.numpy_count, args.repeats, numpy_dir=args.numpy_dir)
         finally:
             os.sched_setaffinity(0, affinity)
     info = {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
