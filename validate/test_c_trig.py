@@ -12,11 +12,16 @@ The kernel is static in the generated sources, so a test translation unit holds
   * the whole fast range |x| <= bound (1e5 in double, 6000 in float): uniform draws and
     log-uniform magnitudes down to the smallest normal number;
   * the hardest inputs of the argument reduction: for every k with |k pi/2| <= bound, the
-    floating-point numbers nearest to k pi/2 and their neighbours (the smallest |x - k pi/2|);
+    floating-point numbers nearest to k pi/2 and their neighbours (the smallest |x - k pi/2|;
+    in double these send their call to libm, checked bitwise below);
   * beyond the bound and non-finite (the libm fallback; NaN and +-Inf give NaN).
 
+  The samples are passed in calls of 8 entries (a generated function's call has at most 8), so
+  that an entry that sends its call to libm takes only its neighbours along.
+
   Worst measured (gcc 12 -O2, -O3 -march=native with contraction, -O3 -march=native
-  -DH8_USE_FMA, clang 14 -O2): double 0.79 ulp, float 0.86 ulp; an exhaustive ad hoc run over
+  -DH8_USE_FMA, clang 14 -O2): double 0.79 ulp (0.785 with the two-piece reduction), float
+  0.86 ulp; an exhaustive ad hoc run over
   every float in [-6000, 6000] against double libm gave 0.87 (sin) and 0.88 (cos) ulp
   (docs/c_runtime.md). Asserted: ``MAX_ULP`` = 1 ulp, both precisions.
 - the value of one entry does not depend on n, on its position in the array or on the other
@@ -28,6 +33,7 @@ The kernel is static in the generated sources, so a test translation unit holds
 from __future__ import annotations
 
 import ctypes
+import ctypes.util
 import hashlib
 import platform
 import re
@@ -69,6 +75,14 @@ void test_sincos(int n, const {PREFIX}real *x, {PREFIX}real *c, {PREFIX}real *s)
 void test_sincos(int n, const {PREFIX}real *x, {PREFIX}real *c, {PREFIX}real *s)
 {{
     {PREFIX}sincos_n(n, x, c, s);
+}}
+/* calls of 8 entries (the length of a generated function's call, at most): an entry that sends
+ * its call to libm takes only its 7 neighbours along */
+void test_sincos_calls(int n, const {PREFIX}real *x, {PREFIX}real *c, {PREFIX}real *s);
+void test_sincos_calls(int n, const {PREFIX}real *x, {PREFIX}real *c, {PREFIX}real *s)
+{{
+    int i;
+    for (i = 0; i < n; i += 8) {PREFIX}sincos_n(n - i < 8 ? n - i : 8, x + i, c + i, s + i);
 }}
 """
 
@@ -118,15 +132,17 @@ def _library(cc: str, flags: list[str], real: str):
             if tmp.exists():
                 tmp.unlink()
     lib = ctypes.CDLL(str(out))
-    fn = lib.test_sincos
-    fn.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
-    fn.restype = None
+    whole, calls = lib.test_sincos, lib.test_sincos_calls
+    for fn in (whole, calls):
+        fn.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        fn.restype = None
 
-    def sincos(x):
+    def sincos(x, chunked=False):
+        """cos, sin of x: one call of the kernel, or (chunked) calls of 8 entries."""
         x = np.ascontiguousarray(x, dtype=DTYPE[real])
         c = np.full_like(x, np.nan)
         s = np.full_like(x, np.nan)
-        fn(int(x.size), x.ctypes.data, c.ctypes.data, s.ctypes.data)
+        (calls if chunked else whole)(int(x.size), x.ctypes.data, c.ctypes.data, s.ctypes.data)
         return c, s
     return sincos
 
@@ -189,7 +205,7 @@ def test_accuracy(cc, flags, real):
     rng = np.random.default_rng(list(f"{cc}{flags}{real}".encode()))
     worst = {}
     for label, x in _samples(real, rng).items():
-        c, s = sincos(x)
+        c, s = sincos(x, chunked=True)
         rc, rs = _reference(x)
         for name, got, ref in (("cos", c, rc), ("sin", s, rs)):
             err = _ulps(got, ref, DTYPE[real])
@@ -222,6 +238,27 @@ def test_fallback_and_nonfinite(real):
             rc, rs = _reference(x[finite])
             assert _ulps(c[finite], rc, dtype).max() <= MAX_ULP
             assert _ulps(s[finite], rs, dtype).max() <= MAX_ULP
+
+
+def test_double_entries_next_to_a_multiple_of_half_pi_go_to_libm():
+    """In double an entry within 1.5e-8 |k| of k pi/2 (k != 0) sends its call to libm (the
+    two-piece reduction would not be accurate there): every entry is then libm's, bitwise."""
+    sincos = _library("gcc", ["-std=c99", "-O2"], "double")
+    libm = ctypes.CDLL(ctypes.util.find_library("m"))
+    for name in ("sin", "cos"):
+        getattr(libm, name).restype = ctypes.c_double
+        getattr(libm, name).argtypes = [ctypes.c_double]
+    near = [np.pi / 2, -np.pi, 3 * np.pi / 2 + 1e-9, np.nextafter(np.pi, 4.0)]
+    for x0 in near:
+        x = np.array([0.3, -1.2, x0, 2.0, 5.5])
+        c, s = sincos(x)
+        assert [libm.cos(v) for v in x] == list(c) and [libm.sin(v) for v in x] == list(s)
+    # far enough (3e-8 from pi/2, k = 1: 2^-26 = 1.5e-8): the kernel, still within 1 ulp
+    x = np.array([0.3, np.pi / 2 + 3e-8])
+    c, s = sincos(x)
+    if EXTENDED:
+        rc, rs = _reference(x)
+        assert _ulps(c, rc, np.float64).max() <= MAX_ULP and _ulps(s, rs, np.float64).max() <= MAX_ULP
 
 
 @pytest.mark.parametrize("real", ["double", "float"])

@@ -15,10 +15,13 @@ expressions, and a ``Let`` for each CSE temporary (``t0``, ``t1``, ...).
   ``early`` output, which stays where the derivation put it.
 - Steps whose results nothing uses are dropped (:func:`live`; a ``Call`` stays, it may fail);
   a ``CosSin`` keeps only the angles whose cos or sin is used.
+- For the C only, :func:`gather_atan2` puts the ``atan2`` of independent values (the branches of
+  an inverse kinematics) into :class:`Atan2s` steps, one call of the C's vector kernel each.
 """
 from __future__ import annotations
 
 from collections import Counter
+from dataclasses import dataclass
 
 import sympy as sp
 
@@ -26,7 +29,7 @@ from ..program import (Call, Check, CosSin, Count, Let, Normalize, Output, Progr
                        Sqrt, Step)
 
 __all__ = ["lower", "live", "fold_constants", "count_operations", "operation_cost",
-           "CSE_OPTIMIZATIONS"]
+           "CSE_OPTIMIZATIONS", "Atan2s", "gather_atan2"]
 
 #: The ``optimizations`` argument of ``sympy.cse`` (None: its plain algorithm). Measured on the
 #: 22 functions of the paper robot: one plain CSE per function gives 8538 operations in all in
@@ -168,6 +171,113 @@ def live(steps: list[Step]) -> list[Step]:
     return kept[::-1]
 
 
+@dataclass(frozen=True)
+class Atan2s(Step):
+    """``values[k] = atan2(ys[k], xs[k])`` for all k at once: a lowering step of the C only (one
+    call of the vector kernel ``{prefix}atan2_n``; ``name`` names its C arrays), made by
+    :func:`gather_atan2` from ``Let`` steps of the lowered program."""
+    name: str
+    values: tuple
+    ys: tuple
+    xs: tuple
+
+    @property
+    def expressions(self):
+        return tuple(self.ys) + tuple(self.xs)
+
+    @property
+    def defines(self):
+        return tuple(self.values)
+
+    def rebuilt(self, expressions):
+        n = len(self.values)
+        return Atan2s(self.name, self.values, tuple(expressions[:n]), tuple(expressions[n:]))
+
+
+def _hoist_atan2(steps: list[Step]) -> list[Step]:
+    """Every atan2 inside an expression (not already a whole ``Let``) named by a ``Let``
+    (``atan2_v0``, ...) placed just before its step; an atan2 holding another stays inline."""
+    out: list[Step] = []
+    count = 0
+    for step in steps:
+        if isinstance(step, Let) and isinstance(step.expr, sp.atan2):
+            out.append(step)
+            continue
+        found: dict = {}
+        for expr in step.expressions:
+            for node in sp.preorder_traversal(sp.sympify(expr)):
+                if (isinstance(node, sp.atan2) and node not in found
+                        and not any(a.has(sp.atan2) for a in node.args)):
+                    found[node] = sp.Symbol(f"atan2_v{count}", real=True)
+                    count += 1
+        if not found:
+            out.append(step)
+            continue
+        out.extend(Let(symbol, node) for node, symbol in found.items())
+        out.append(step.rebuilt([sp.sympify(e).xreplace(found) for e in step.expressions]))
+    return out
+
+
+def gather_atan2(steps: list[Step], smallest: int = 2, largest: int = 8) -> list[Step]:
+    """Lowered ``steps`` with their ``Let(t, atan2(y, x))`` gathered into as few
+    :class:`Atan2s` steps as the dependencies allow (groups of at least ``smallest``, the others
+    stay ``Let`` steps; at most ``largest`` per step, the C kernel's block, so that the
+    arguments of a large group never take more stack than one block at a time). An atan2 may move anywhere between the step that defines the last of its
+    arguments and the first step that uses it; each group is placed just before the first use
+    of any of its members and takes every atan2 whose arguments are ready there (the fewest
+    groups: intervals stabbed greedily by their ends). An atan2 whose arguments depend on
+    another atan2 is left in place."""
+    def is_atan2(step):
+        return isinstance(step, Let) and isinstance(step.expr, sp.atan2)
+
+    steps = _hoist_atan2(steps)
+    after_atan2: set = set()        # symbols computed from an atan2's result
+    candidates = []
+    for step in steps:
+        reads = set().union(*(sp.sympify(e).free_symbols for e in step.expressions))
+        if reads & after_atan2:
+            after_atan2 |= set(step.defines)
+        elif is_atan2(step):
+            candidates.append(step)
+        if is_atan2(step):
+            after_atan2 |= set(step.defines)
+    chosen = set(map(id, candidates))
+    rest = [step for step in steps if id(step) not in chosen]
+    defined_at = {sym: k for k, step in enumerate(rest) for sym in step.defines}
+    first_use: dict = {}
+    for k, step in enumerate(rest):
+        for expr in step.expressions:
+            for sym in sp.sympify(expr).free_symbols:
+                first_use.setdefault(sym, k)
+    ready, needed = {}, {}
+    for step in candidates:
+        args = step.expr.free_symbols
+        ready[id(step)] = max((defined_at[s] + 1 for s in args if s in defined_at), default=0)
+        needed[id(step)] = first_use.get(step.symbol, len(rest))
+    groups: dict[int, list] = {}
+    remaining = sorted(candidates, key=lambda step: needed[id(step)])
+    while remaining:
+        position = needed[id(remaining[0])]
+        members = [step for step in remaining if ready[id(step)] <= position]
+        groups[position] = members
+        remaining = [step for step in remaining if ready[id(step)] > position]
+    order = {id(step): k for k, step in enumerate(steps)}
+    out = []
+    for k, step in enumerate(rest + [None]):
+        members = sorted(groups.get(k, []), key=lambda m: order[id(m)])
+        if len(members) < smallest:
+            out.extend(members)
+        for start in range(0, len(members) if len(members) >= smallest else 0, largest):
+            part = members[start:start + largest]
+            out.append(Atan2s(f"atan2_{sum(isinstance(s, Atan2s) for s in out)}",
+                              tuple(m.symbol for m in part),
+                              tuple(m.expr.args[0] for m in part),
+                              tuple(m.expr.args[1] for m in part)))
+        if step is not None:
+            out.append(step)
+    return out
+
+
 def _count(expr, tally: Counter) -> None:
     if expr.is_Atom:
         return
@@ -229,6 +339,10 @@ def count_operations(steps: list[Step]) -> Counter:
             _count(step.x, tally)
             _count(step.y, tally)
             tally.update(mul=2, add=1, div=2, call=1)
+        elif isinstance(step, Atan2s):
+            for expr in step.expressions:
+                _count(expr, tally)
+            tally["call"] += len(step.values)
         elif isinstance(step, (Require, Check, Count)):
             _count(step.expressions[0], tally)
         elif isinstance(step, Output):

@@ -20,14 +20,18 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from ..program import (DTYPES, TOLERANCES, Call, Check, CosSin, Count, Let, Normalize, Output,
                        Require, Sqrt)
+from .emit import Atan2s
 
 __all__ = ["CPrinter", "NumPyPrinter", "ScalarPrinter", "c_lines", "numpy_lines",
            "numpy_overflow_lines", "numpy_cos_sin_buffers", "scalar_lines", "scalar_supported",
-           "float_literal", "wrap", "c_cos_sin_names", "c_call_names", "numpy_call_names",
-           "input_slice", "returns_status", "LINE_WIDTH"]
+           "float_literal", "wrap", "c_cos_sin_names", "c_call_names", "c_atan2_names",
+           "numpy_call_names", "input_slice", "returns_status", "LINE_WIDTH"]
 
 #: Longest line of any generated file.
 LINE_WIDTH = 100
+#: The C atan2 kernel's block (``{PREFIX}ATAN2_BLOCK`` in templates/c/_math.c.jinja): its
+#: argument arrays are padded to a multiple of it.
+ATAN2_BLOCK = 8
 
 
 def float_literal(value) -> str:
@@ -234,7 +238,8 @@ def wrap(statement: str, indent: int, width: int = LINE_WIDTH, python: bool = Fa
         lines.append(statement[start:position].rstrip())
         start = position + (1 if statement[position] == " " else 0)
     lines.append(statement[start:])
-    return [line if k == 0 else "    " + line for k, line in enumerate(lines)]
+    more = " " * (4 + len(statement) - len(statement.lstrip(" ")))   # under a statement's own indent
+    return [line if k == 0 else more + line.lstrip(" ") for k, line in enumerate(lines)]
 
 
 # --- statements ----------------------------------------------------------------------------
@@ -312,6 +317,11 @@ def _c_call(step: Call, p, real: str, prefix: str, inputs: dict) -> list[str]:
     return lines
 
 
+def c_atan2_names(step: Atan2s) -> dict[str, str]:
+    """The C names of an Atan2s step's symbols: elements of the array ``{name}``."""
+    return {v.name: f"{step.name}[{k}]" for k, v in enumerate(step.values)}
+
+
 def c_lines(steps, printer: CPrinter, outputs: dict, status_names: dict, real: str,
             check_outputs: bool = False, inputs: dict | None = None) -> list[str]:
     """C statements (unwrapped, unindented) for lowered ``steps``.
@@ -323,7 +333,8 @@ def c_lines(steps, printer: CPrinter, outputs: dict, status_names: dict, real: s
     itself to the vector kernel ``{prefix}sincos_n`` (else the angles are gathered into a
     local array), and a Call the array itself. A Count becomes ``const int count``, which
     the function returns. The printer's renames must already hold :func:`c_cos_sin_names` of
-    every CosSin and :func:`c_call_names` of every Call."""
+    every CosSin, :func:`c_call_names` of every Call and :func:`c_atan2_names` of every
+    Atan2s (printed as one call of the vector kernel ``{prefix}atan2_n`` on local arrays)."""
     inputs = inputs or {}
     macro = printer.macro
     prefix = macro.lower()
@@ -344,6 +355,19 @@ def c_lines(steps, printer: CPrinter, outputs: dict, status_names: dict, real: s
                              f"{{{', '.join(p(a) for a in step.angles)}}};")
             lines.append(f"{real} cos_{step.name}[{n}], sin_{step.name}[{n}];")
             lines.append(f"{prefix}sincos_n({n}, {source}, cos_{step.name}, sin_{step.name});")
+        elif isinstance(step, Atan2s):
+            # padded to the kernel's block (8) with atan2(0, 1); the arguments in a block of
+            # their own, so that their stack is free again after the call
+            n = -(-len(step.values) // ATAN2_BLOCK) * ATAN2_BLOCK
+            pad = [printer._number(0)] * (n - len(step.values))
+            ys = [p(e) for e in step.ys] + pad
+            xs = [p(e) for e in step.xs] + [printer._number(1)] * len(pad)
+            lines.append(f"{real} {step.name}[{n}];")
+            lines.append("{")
+            lines.append(f"    const {real} {step.name}_y[{n}] = {{{', '.join(ys)}}};")
+            lines.append(f"    const {real} {step.name}_x[{n}] = {{{', '.join(xs)}}};")
+            lines.append(f"    {prefix}atan2_n({n}, {step.name}_y, {step.name}_x, {step.name});")
+            lines.append("}")
         elif isinstance(step, Sqrt):
             name = p(step.symbol)
             lines.append(f"const {real} {name}_arg = {p(step.arg)};")

@@ -20,10 +20,10 @@ from ..robot_schema import key_of
 from ..program import (DTYPES, STATUS, STATUS_MEANING, TOLERANCES, Call, Check, CosSin, Count,
                        Program, Require, Sqrt)
 from ..robot import Robot
-from .emit import check_float_range, count_operations, lower
-from .printers import (LINE_WIDTH, CPrinter, NumPyPrinter, ScalarPrinter, c_call_names,
-                       c_cos_sin_names, c_lines, float_literal, input_slice, numpy_call_names,
-                       numpy_cos_sin_buffers, numpy_lines, numpy_overflow_lines,
+from .emit import Atan2s, check_float_range, count_operations, gather_atan2, lower
+from .printers import (LINE_WIDTH, CPrinter, NumPyPrinter, ScalarPrinter, c_atan2_names,
+                       c_call_names, c_cos_sin_names, c_lines, float_literal, input_slice,
+                       numpy_call_names, numpy_cos_sin_buffers, numpy_lines, numpy_overflow_lines,
                        returns_status, scalar_lines, scalar_supported, wrap)
 
 __all__ = ["GeneratedTree", "render_tree", "render_printed", "print_program", "environment"]
@@ -137,11 +137,14 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
     rename = {n: f"{n}_real" for n in program.int_inputs}
     rename.update({n: f"geometry_{n}" for n, _ in program.parameters})
     rename.update({f"{a.name}_0": a.name for a in program.inputs if a.scalar})
+    lowered = gather_atan2(lowered)          # the C's vector atan2 (same operation count)
     for step in lowered:
         if isinstance(step, CosSin):
             rename.update(c_cos_sin_names(step))
         elif isinstance(step, Call):
             rename.update(c_call_names(step, real))
+        elif isinstance(step, Atan2s):
+            rename.update(c_atan2_names(step))
     printer = CPrinter(rename, macro)
     status_names = {k: f"{macro}E_{k}" for k in STATUS if k != "OK"}
     params = [f"const {prefix}geometry *geometry"] if program.parameters else []

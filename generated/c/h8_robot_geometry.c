@@ -18,6 +18,16 @@
 #error "hybrid8: do not compile the generated C with -ffinite-math-only: " \
        "its NaN/Inf status checks need IEEE arithmetic"
 #endif
+/* GCC on x86-64 with AVX-512: 256-bit vectors for the vector kernels and the functions, which
+ * is what GCC's own tuning for Intel's AVX-512 processors (skylake-avx512 and later) chooses
+ * (-mprefer-vector-width=256). GCC 12 tunes AMD's AVX-512 processors (Zen 4, 5) as znver3 with
+ * 512-bit vectors, with which the inlined kernels came out slower there (serial_fk 46 -> 34 ns,
+ * serial_rnea 84 -> 70 ns; docs/c_runtime.md). Define H8_KEEP_VECTOR_WIDTH to leave the
+ * choice to the compiler's flags. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__AVX512F__) \
+    && !defined(H8_KEEP_VECTOR_WIDTH)
+#pragma GCC target("prefer-vector-width=256")
+#endif
 /* Branch angles from one atan2: x + pi and pi - x, wrapped into (-pi, pi]. */
 #define H8_PI H8_R(3.14159265358979323846)
 #define H8_PLUS_PI(x) ((x) > H8_R(0.0) ? (x) - H8_PI : (x) + H8_PI)
@@ -33,6 +43,7 @@
 #define H8_SQRT sqrtf
 #define H8_ATAN2 atan2f
 #define H8_FABS fabsf
+#define H8_COPYSIGN copysignf
 #ifndef H8_SQRT_TOL
 #define H8_SQRT_TOL H8_R(1e-5)
 #endif
@@ -52,6 +63,7 @@
 #define H8_SQRT sqrt
 #define H8_ATAN2 atan2
 #define H8_FABS fabs
+#define H8_COPYSIGN copysign
 #ifndef H8_SQRT_TOL
 #define H8_SQRT_TOL H8_R(1e-10)
 #endif
@@ -81,14 +93,16 @@
 #endif
 
 /* h8_sincos_n: c[i] = cos(x[i]), s[i] = sin(x[i]) for i = 0..n-1 (radians); x, c and s must
- * not overlap. When every |x[i]| <= H8_SINCOS_BOUND (1e5 in double, 6000 in float) a branch-free
- * loop that compilers vectorise computes them: x = k pi/2 + y with k = round(2x/pi) and
- * y = x - k (P1 + P2 + P3 [+ P4]) carried as a double-length pair (Cody-Waite: pi/2 split into
- * pieces of 33, 33, 53 bits in double, 12, 12, 12, 24 bits in float, so that every k Pi is
- * exact), then minimax polynomials on |y| <= pi/4 (fdlibm's __kernel_sin/__kernel_cos in
- * double, Cephes' sinf/cosf in float) and the quadrant k mod 4 by selects. Otherwise (a large
- * or non-finite entry) every entry goes to libm. Define H8_SINCOS_LIBM to always use libm
- * (then C equals NumPy bitwise where libm agrees). Accuracy: docs/c_runtime.md. */
+ * not overlap. When every |x[i]| <= H8_SINCOS_BOUND (1e5 in double, 6000 in float) a
+ * branch-free loop that compilers vectorise computes them: x = k pi/2 + y with k = round(2x/pi),
+ * y carried as a double-length pair: in float y = x - k (P1 + P2 + P3 + P4) (Cody-Waite: pi/2 in
+ * pieces of 12, 12, 12, 24 bits, every k Pi exact, two_sums: exact); in double fdlibm's medium
+ * reduction y = (x - k P1) - k P1t (P1 of 33 bits, P1t = pi/2 - P1 to 53 bits), accurate to
+ * 2^-60 relative wherever |y| >= |k| 2^-26. Then minimax polynomials on |y| <= pi/4 (fdlibm's
+ * __kernel_sin/__kernel_cos in double, Cephes' sinf/cosf in float) and the quadrant k mod 4 by
+ * selects. Otherwise (a large or non-finite entry; in double also an x within 1.5e-8 |k| of a
+ * multiple k pi/2, k != 0) every entry goes to libm. Define H8_SINCOS_LIBM to always use
+ * libm (then C equals NumPy bitwise where libm agrees). Accuracy: docs/c_runtime.md. */
 #ifdef H8_FLOAT
 #define H8_SINCOS_BOUND H8_R(6000.0)
 #define H8_SINCOS_BLOCK 8
@@ -109,9 +123,8 @@
 #define H8_SINCOS_BLOCK 8
 #define H8_ROUND_MAGIC H8_R(0x1.8p52)           /* 1.5 * 2^52: x + M - M = round(x), |x| < 2^51 */
 #define H8_TWO_OVER_PI H8_R(0x1.45f306dc9c883p-1)
-#define H8_PIO2_1 H8_R(0x1.921fb544p+0)         /* fdlibm pio2_1, pio2_2, pio2_2t: */
-#define H8_PIO2_2 H8_R(0x1.0b4611a6p-34)        /* pi/2 = P1 + P2 + P3 + O(2^-122) */
-#define H8_PIO2_3 H8_R(0x1.3198a2e037073p-69)
+#define H8_PIO2_1 H8_R(0x1.921fb544p+0)         /* fdlibm pio2_1 (33 bits) and pio2_1t: */
+#define H8_PIO2_1T H8_R(0x1.0b4611a626331p-34)  /* pi/2 = P1 + P1t + 3.5e-27 */
 #define H8_S1 H8_R(-1.66666666666666324348e-01) /* fdlibm __kernel_sin, |y| <= pi/4 */
 #define H8_S2 H8_R(8.33333333332248946124e-03)
 #define H8_S3 H8_R(-1.98412698298579493134e-04)
@@ -141,9 +154,12 @@ static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
     if (!outside) {
         /* blocks of H8_SINCOS_BLOCK in local arrays: a fixed trip count and no aliasing, so that
          * the loop vectorises even under gcc -O2's very-cheap cost model */
-        int base, j;
+        int base, j, hard = 0;
         for (base = 0; base < n; base += H8_SINCOS_BLOCK) {
             h8_real xb[H8_SINCOS_BLOCK], cb[H8_SINCOS_BLOCK], sb[H8_SINCOS_BLOCK];
+#ifndef H8_FLOAT
+            h8_real gap[H8_SINCOS_BLOCK];  /* a real, not an int flag: one lane width */
+#endif
             const int m = n - base < H8_SINCOS_BLOCK ? n - base : H8_SINCOS_BLOCK;
             for (j = 0; j < H8_SINCOS_BLOCK; ++j) xb[j] = j < m ? x[base + j] : H8_R(0.0);
             for (j = 0; j < H8_SINCOS_BLOCK; ++j) {
@@ -151,24 +167,32 @@ static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
                 const h8_real k = (xi*H8_TWO_OVER_PI + H8_ROUND_MAGIC) - H8_ROUND_MAGIC;
                 /* quadrant: q = k - 4 round(k/4) in {-2, -1, 0, 1, 2}, i.e. k mod 4 */
                 const h8_real q = k - H8_R(4.0)*((k*H8_R(0.25) + H8_ROUND_MAGIC) - H8_ROUND_MAGIC);
-                /* y = yh + yl = x - k pi/2: r exact (k P1 exact, Sterbenz); two_sum for the rest */
+                /* y = yh + yl = x - k pi/2: r exact (k P1 exact, Sterbenz) */
                 const h8_real r = xi - k*H8_PIO2_1;
+#ifdef H8_FLOAT
+                /* the other pieces by two_sum: exact */
                 const h8_real w2 = k*H8_PIO2_2;
                 const h8_real y2 = r - w2;
                 const h8_real b2 = y2 - r;
                 const h8_real e2 = (r - (y2 - b2)) - (w2 + b2);
-#ifdef H8_FLOAT
                 const h8_real w3 = k*H8_PIO2_3;
                 const h8_real y3 = y2 - w3;
                 const h8_real b3 = y3 - y2;
                 const h8_real e3 = (y2 - (y3 - b3)) - (w3 + b3);
                 const h8_real e = (e2 + e3) - k*H8_PIO2_4;
-#else
-                const h8_real y3 = y2;
-                const h8_real e = e2 - k*H8_PIO2_3;
-#endif
                 const h8_real yh = y3 + e;
                 const h8_real yl = e - (yh - y3);
+#else
+                /* fdlibm's medium reduction, two pieces: y = (x - k P1) - k P1t, P1t = pi/2 - P1
+                 * to 53 bits, the tail by fast two_sum (|x - k P1| > |k P1t| wherever it is
+                 * used): within |k| 1.1e-26 of x - k pi/2, i.e. 2^-60 relative where
+                 * |y| >= |k| 2^-26; a smaller |y| (x within 1.5e-8 |k| of a multiple of pi/2,
+                 * k != 0) sends the whole call to libm */
+                const h8_real w1 = k*H8_PIO2_1T;
+                const h8_real yh = r - w1;
+                const h8_real yl = (r - yh) - w1;
+                gap[j] = H8_FABS(yh) - H8_FABS(k)*H8_R(0x1p-26);   /* < 0: libm */
+#endif
                 const h8_real z = yh*yh;
                 const h8_real hz = H8_R(0.5)*z;
                 const h8_real one_hz = H8_R(1.0) - hz;
@@ -196,18 +220,145 @@ static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
                 sb[j] = (q < H8_R(-0.5) || q > H8_R(1.5)) ? -sa : sa;
                 cb[j] = (q > H8_R(0.5) || q < H8_R(-1.5)) ? -ca : ca;
             }
+#ifndef H8_FLOAT
+            for (j = 0; j < H8_SINCOS_BLOCK; ++j) hard |= gap[j] < H8_R(0.0);
+#endif
             for (j = 0; j < m; ++j) {
                 c[base + j] = cb[j];
                 s[base + j] = sb[j];
             }
         }
-        return;
+        if (!hard) return;
     }
 #endif
     for (i = 0; i < n; ++i) {
         c[i] = H8_COS(x[i]);
         s[i] = H8_SIN(x[i]);
     }
+}
+
+/* h8_atan2_n: a[i] = atan2(y[i], x[i]) for i = 0..n-1 (radians, in [-pi, pi]); n is a
+ * multiple of H8_ATAN2_BLOCK (8; the callers pad with y = 0, x = 1); y, x and a must not
+ * overlap. When every |x[i]| and |y[i]| is at most H8_ATAN2_BOUND (1e38 in
+ * double, 1e37 in float) and no pair is (0, 0), a branch-free loop that compilers vectorise
+ * computes them: with num = min(|x|, |y|) and den = max(|x|, |y|), atan(num/den) by fdlibm's
+ * reduction without its branches, as atan(r) + atan(1/2) with r = (2 num - den)/(2 den + num)
+ * for 7/16 < num/den <= 11/16, atan(r) + pi/4 with r = (num - den)/(num + den) above, r = num/den
+ * below (the numerators are exact, Sterbenz; num/den itself is never formed), fdlibm's atan
+ * polynomial on |r| <= 7/16 (degree 23 in double; FreeBSD's atanf, degree 11, in float), the
+ * constants as hi + lo pairs; then the octant by selects: pi/2 - v where |y| > |x|, pi - v
+ * where x is negative (or -0), the sign of y. Otherwise (a large or non-finite entry, or
+ * (+-0, +-0)) every entry goes to libm. Define H8_ATAN2_LIBM to always use libm (then C
+ * equals NumPy bitwise where libm agrees). Accuracy (1.51 ulp): docs/c_runtime.md. */
+#ifdef H8_FLOAT
+#define H8_ATAN2_BOUND H8_R(1e37)
+#define H8_AT0 H8_R(3.3333328366e-01)           /* FreeBSD atanf, |r| <= 7/16 */
+#define H8_AT1 H8_R(-1.9999158382e-01)
+#define H8_AT2 H8_R(1.4253635705e-01)
+#define H8_AT3 H8_R(-1.0648017377e-01)
+#define H8_AT4 H8_R(6.1687607318e-02)
+#define H8_ATAN_HALF_HI H8_R(0x1.dac670p-2)      /* atan(1/2) = HI + LO */
+#define H8_ATAN_HALF_LO H8_R(0x1.586ed4p-28)
+#define H8_PIO4_HI H8_R(0x1.921fb6p-1)           /* pi/4, pi/2, pi = HI + LO */
+#define H8_PIO4_LO H8_R(-0x1.777a5cp-26)
+#define H8_PIO2_HI H8_R(0x1.921fb6p+0)
+#define H8_PIO2_LO H8_R(-0x1.777a5cp-25)
+#define H8_PI_HI H8_R(0x1.921fb6p+1)
+#define H8_PI_LO H8_R(-0x1.777a5cp-24)
+#else
+#define H8_ATAN2_BOUND H8_R(1e38)   /* below FLT_MAX: no literal of either build beyond float */
+#define H8_AT0 H8_R(3.33333333333329318027e-01)  /* fdlibm atan, |r| <= 7/16 */
+#define H8_AT1 H8_R(-1.99999999998764832476e-01)
+#define H8_AT2 H8_R(1.42857142725034663711e-01)
+#define H8_AT3 H8_R(-1.11111104054623557880e-01)
+#define H8_AT4 H8_R(9.09088713343650656196e-02)
+#define H8_AT5 H8_R(-7.69187620504482999495e-02)
+#define H8_AT6 H8_R(6.66107313738753120669e-02)
+#define H8_AT7 H8_R(-5.83357013379057348645e-02)
+#define H8_AT8 H8_R(4.97687799461593236017e-02)
+#define H8_AT9 H8_R(-3.65315727442169155270e-02)
+#define H8_AT10 H8_R(1.62858201153657823623e-02)
+#define H8_ATAN_HALF_HI H8_R(0x1.dac670561bb4fp-2) /* atan(1/2) = HI + LO */
+#define H8_ATAN_HALF_LO H8_R(0x1.a2b7f222f65e2p-56)
+#define H8_PIO4_HI H8_R(0x1.921fb54442d18p-1)      /* pi/4, pi/2, pi = HI + LO */
+#define H8_PIO4_LO H8_R(0x1.1a62633145c07p-55)
+#define H8_PIO2_HI H8_R(0x1.921fb54442d18p+0)
+#define H8_PIO2_LO H8_R(0x1.1a62633145c07p-54)
+#define H8_PI_HI H8_R(0x1.921fb54442d18p+1)
+#define H8_PI_LO H8_R(0x1.1a62633145c07p-53)
+#endif
+#define H8_ATAN2_BLOCK 8
+
+#if defined(__GNUC__) || defined(__clang__)
+static inline void h8_atan2_n(int n, const h8_real *restrict y, const h8_real *restrict x,
+                              h8_real *restrict a) __attribute__((unused, always_inline));
+#endif
+static void h8_atan2_n(int n, const h8_real *restrict y, const h8_real *restrict x,
+                       h8_real *restrict a)
+{
+    int i;
+#ifndef H8_ATAN2_LIBM
+    int outside = 0;
+    for (i = 0; i < n; ++i)
+        outside |= !(H8_FABS(x[i]) <= H8_ATAN2_BOUND && H8_FABS(y[i]) <= H8_ATAN2_BOUND
+                     && (x[i] != H8_R(0.0) || y[i] != H8_R(0.0)));
+    if (!outside) {
+        /* in place, blocks of H8_ATAN2_BLOCK (n is a multiple): a fixed trip count, and restrict
+         * pointers (no aliasing), so that the loop vectorises without copies on the stack */
+        int base, j;
+        for (base = 0; base < n; base += H8_ATAN2_BLOCK) {
+            for (j = 0; j < H8_ATAN2_BLOCK; ++j) {
+                const h8_real xi = x[base + j];
+                const h8_real yi = y[base + j];
+                const h8_real ax = H8_FABS(xi);
+                const h8_real ay = H8_FABS(yi);
+                const int swap = ay > ax;
+                const h8_real num = swap ? ax : ay;
+                const h8_real den = swap ? ay : ax;      /* > 0: (0, 0) goes to libm */
+                /* num/den above 11/16: base pi/4; above 7/16: base atan(1/2); else 0 */
+                const int high = H8_R(16.0)*num > H8_R(11.0)*den;
+                const int mid = !high & (H8_R(16.0)*num > H8_R(7.0)*den);
+                /* (top, bottom) = (num - den, num + den), (2 num - den, 2 den + num) or (num, den),
+                 * as sums of selected terms. No select has a constant operand: gcc would thread
+                 * the constant into the arithmetic after it, under the condition, which it then
+                 * does not if-convert (-ftrapping-math), and the loop would stay scalar. */
+                const h8_real zero = num*H8_R(0.0);           /* +0: num >= 0 */
+                const h8_real num_mid = mid ? num : zero;
+                const h8_real den_mid = mid ? den : zero;
+                const h8_real num_on = (high | mid) ? num : zero;
+                const h8_real den_on = (high | mid) ? den : zero;
+                const h8_real top = (num + num_mid) - den_on;
+                const h8_real bottom = ((den + den_mid) + num_on) + zero;  /* zero used here:
+                                                      computed unconditionally, never sunk */
+                const h8_real r = top/bottom;
+                const h8_real z = r*r;
+                const h8_real w = z*z;
+#ifdef H8_FLOAT
+                const h8_real s1 = z*H8_MLA(w, H8_MLA(w, H8_AT4, H8_AT2), H8_AT0);
+                const h8_real s2 = w*H8_MLA(w, H8_AT3, H8_AT1);
+#else
+                const h8_real s1 = z*H8_MLA(w, H8_MLA(w, H8_MLA(w, H8_MLA(w,
+                    H8_MLA(w, H8_AT10, H8_AT8), H8_AT6), H8_AT4), H8_AT2), H8_AT0);
+                const h8_real s2 = w*H8_MLA(w, H8_MLA(w, H8_MLA(w,
+                    H8_MLA(w, H8_AT9, H8_AT7), H8_AT5), H8_AT3), H8_AT1);
+#endif
+                const h8_real base_hi = high ? H8_PIO4_HI : (mid ? H8_ATAN_HALF_HI : H8_R(0.0));
+                const h8_real base_lo = high ? H8_PIO4_LO : (mid ? H8_ATAN_HALF_LO : H8_R(0.0));
+                /* v = atan(num/den) in [0, pi/4] (fdlibm: hi - ((r (s1 + s2) - lo) - r)) */
+                const h8_real v = base_hi - ((r*(s1 + s2) - base_lo) - r);
+                /* the octant: C + s v with (C, s) = (0, 1), (pi/2, -1) if |y| > |x|; x < 0:
+                 * (pi, -1), (pi/2, 1); then the sign of y */
+                const h8_real sx = H8_COPYSIGN(H8_R(1.0), xi);
+                const h8_real s = swap ? -sx : sx;
+                const h8_real c_hi = swap ? H8_PIO2_HI : (sx < H8_R(0.0) ? H8_PI_HI : H8_R(0.0));
+                const h8_real c_lo = swap ? H8_PIO2_LO : (sx < H8_R(0.0) ? H8_PI_LO : H8_R(0.0));
+                a[base + j] = H8_COPYSIGN(c_hi + (c_lo + s*v), yi);
+            }
+        }
+        return;
+    }
+#endif
+    for (i = 0; i < n; ++i) a[i] = H8_ATAN2(y[i], x[i]);
 }
 
 int h8_geometry_default(h8_geometry *geometry)
@@ -499,56 +650,56 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
         + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t29 - t23*t32
         - t24*t32;
     const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t28);
-    const h8_real t33 = H8_ATAN2(sin_theta1, cos_theta1);
-    theta[0][0] = t33;
-    const h8_real t34 = H8_ATAN2(sin_theta2_s0e0, cos_theta2_s0e0);
-    theta[0][1] = t34;
-    const h8_real t35 = H8_ATAN2(sin_theta3_0, cos_theta3_0);
-    theta[0][2] = t35;
-    const h8_real t36 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e0);
+    h8_real atan2_0[8];
+    {
+        const h8_real atan2_0_y[8] = {sin_theta1, sin_theta2_s0e0, sin_theta3_0, axis3_2_s0e0,
+            -axis3_1_s0e0, sin_theta2_s0e1, axis3_2_s0e0, -axis3_1_s0e1};
+        const h8_real atan2_0_x[8] = {cos_theta1, cos_theta2_s0e0, cos_theta3_0, axis3_0_s0e0,
+            cos_theta5_s0e0, cos_theta2_s0e1, axis3_0_s0e1, cos_theta5_s0e1};
+        h8_atan2_n(8, atan2_0_y, atan2_0_x, atan2_0);
+    }
+    theta[0][0] = atan2_0[0];
+    theta[0][1] = atan2_0[1];
+    theta[0][2] = atan2_0[2];
     const int t37 = cos_theta5_s0e0 > H8_R(0.0);
-    theta[0][3] = ((t37) ? (t36) : (H8_R(0.0)));
-    const h8_real t38 = H8_ATAN2(-axis3_1_s0e0, cos_theta5_s0e0);
-    theta[0][4] = t38;
-    const h8_real t39 = H8_PLUS_PI(t33);
+    theta[0][3] = ((t37) ? (atan2_0[3]) : (H8_R(0.0)));
+    theta[0][4] = atan2_0[4];
+    const h8_real t39 = H8_PLUS_PI(atan2_0[0]);
     theta[1][0] = t39;
-    const h8_real t40 = H8_ATAN2(sin_theta2_s0e1, cos_theta2_s0e1);
-    const h8_real t41 = H8_PI_MINUS(t40);
+    const h8_real t41 = H8_PI_MINUS(atan2_0[5]);
     theta[1][1] = t41;
-    theta[1][2] = t35;
-    const h8_real t42 = H8_ATAN2(axis3_2_s0e0, axis3_0_s0e1);
-    const h8_real t43 = H8_PLUS_PI(t42);
+    theta[1][2] = atan2_0[2];
+    const h8_real t43 = H8_PLUS_PI(atan2_0[6]);
     const int t44 = cos_theta5_s0e1 > H8_R(0.0);
     theta[1][3] = ((t44) ? (t43) : (H8_R(0.0)));
-    const h8_real t45 = H8_ATAN2(-axis3_1_s0e1, cos_theta5_s0e1);
-    theta[1][4] = t45;
-    theta[2][0] = t33;
-    theta[2][1] = t40;
-    const h8_real t46 = H8_PI_MINUS(t35);
+    theta[1][4] = atan2_0[7];
+    theta[2][0] = atan2_0[0];
+    theta[2][1] = atan2_0[5];
+    const h8_real t46 = H8_PI_MINUS(atan2_0[2]);
     theta[2][2] = t46;
-    theta[2][3] = ((t44) ? (t42) : (H8_R(0.0)));
-    theta[2][4] = t45;
+    theta[2][3] = ((t44) ? (atan2_0[6]) : (H8_R(0.0)));
+    theta[2][4] = atan2_0[7];
     theta[3][0] = t39;
-    const h8_real t47 = H8_PI_MINUS(t34);
+    const h8_real t47 = H8_PI_MINUS(atan2_0[1]);
     theta[3][1] = t47;
     theta[3][2] = t46;
-    const h8_real t48 = H8_PLUS_PI(t36);
+    const h8_real t48 = H8_PLUS_PI(atan2_0[3]);
     theta[3][3] = ((t37) ? (t48) : (H8_R(0.0)));
-    theta[3][4] = t38;
-    theta[4][0] = t33;
-    theta[4][1] = t34;
-    theta[4][2] = t35;
+    theta[3][4] = atan2_0[4];
+    theta[4][0] = atan2_0[0];
+    theta[4][1] = atan2_0[1];
+    theta[4][2] = atan2_0[2];
     theta[4][3] = ((t37) ? (t48) : (H8_R(3.141592653589793)));
-    const h8_real t49 = H8_PI_MINUS(t38);
+    const h8_real t49 = H8_PI_MINUS(atan2_0[4]);
     theta[4][4] = t49;
     theta[5][0] = t39;
     theta[5][1] = t41;
-    theta[5][2] = t35;
+    theta[5][2] = atan2_0[2];
     theta[5][3] = ((t44) ? (H8_PLUS_PI(t43)) : (H8_R(3.141592653589793)));
-    const h8_real t50 = H8_PI_MINUS(t45);
+    const h8_real t50 = H8_PI_MINUS(atan2_0[7]);
     theta[5][4] = t50;
-    theta[6][0] = t33;
-    theta[6][1] = t40;
+    theta[6][0] = atan2_0[0];
+    theta[6][1] = atan2_0[5];
     theta[6][2] = t46;
     theta[6][3] = ((t44) ? (t43) : (H8_R(3.141592653589793)));
     theta[6][4] = t50;
@@ -863,36 +1014,38 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
     const h8_real sin_phi3_0 = inv_r2_phi3*(t29 - t30);
     const h8_real cos_phi3_1 = inv_r2_phi3*(rhs_phi3*t27 - t28);
     const h8_real sin_phi3_1 = inv_r2_phi3*(t29 + t30);
-    const h8_real t31 = H8_ATAN2(sin_phi1_0, cos_phi1_0);
-    phi[0][0] = t31;
-    const h8_real t32 = H8_ATAN2(sin_phi2_0, cos_phi2_0);
-    phi[0][1] = t32;
-    const h8_real t33 = H8_ATAN2(sin_phi3_0, cos_phi3_0);
-    phi[0][2] = t33;
-    const h8_real t34 = H8_ATAN2(sin_phi1_1, cos_phi1_1);
-    phi[1][0] = t34;
-    phi[1][1] = t32;
-    phi[1][2] = t33;
-    phi[2][0] = t31;
-    const h8_real t35 = H8_ATAN2(sin_phi2_1, cos_phi2_1);
-    phi[2][1] = t35;
-    phi[2][2] = t33;
-    phi[3][0] = t34;
-    phi[3][1] = t35;
-    phi[3][2] = t33;
-    phi[4][0] = t31;
-    phi[4][1] = t32;
-    const h8_real t36 = H8_ATAN2(sin_phi3_1, cos_phi3_1);
-    phi[4][2] = t36;
-    phi[5][0] = t34;
-    phi[5][1] = t32;
-    phi[5][2] = t36;
-    phi[6][0] = t31;
-    phi[6][1] = t35;
-    phi[6][2] = t36;
-    phi[7][0] = t34;
-    phi[7][1] = t35;
-    phi[7][2] = t36;
+    h8_real atan2_0[8];
+    {
+        const h8_real atan2_0_y[8] = {sin_phi1_0, sin_phi2_0, sin_phi3_0, sin_phi1_1, sin_phi2_1,
+            sin_phi3_1, H8_R(0.0), H8_R(0.0)};
+        const h8_real atan2_0_x[8] = {cos_phi1_0, cos_phi2_0, cos_phi3_0, cos_phi1_1, cos_phi2_1,
+            cos_phi3_1, H8_R(1.0), H8_R(1.0)};
+        h8_atan2_n(8, atan2_0_y, atan2_0_x, atan2_0);
+    }
+    phi[0][0] = atan2_0[0];
+    phi[0][1] = atan2_0[1];
+    phi[0][2] = atan2_0[2];
+    phi[1][0] = atan2_0[3];
+    phi[1][1] = atan2_0[1];
+    phi[1][2] = atan2_0[2];
+    phi[2][0] = atan2_0[0];
+    phi[2][1] = atan2_0[4];
+    phi[2][2] = atan2_0[2];
+    phi[3][0] = atan2_0[3];
+    phi[3][1] = atan2_0[4];
+    phi[3][2] = atan2_0[2];
+    phi[4][0] = atan2_0[0];
+    phi[4][1] = atan2_0[1];
+    phi[4][2] = atan2_0[5];
+    phi[5][0] = atan2_0[3];
+    phi[5][1] = atan2_0[1];
+    phi[5][2] = atan2_0[5];
+    phi[6][0] = atan2_0[0];
+    phi[6][1] = atan2_0[4];
+    phi[6][2] = atan2_0[5];
+    phi[7][0] = atan2_0[3];
+    phi[7][1] = atan2_0[4];
+    phi[7][2] = atan2_0[5];
     return 8;
 }
 
