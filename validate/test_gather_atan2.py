@@ -105,7 +105,7 @@ def test_c_prints_one_kernel_call_per_group():
     gathered = gather_atan2(lower(program))
     group = next(s for s in gathered if isinstance(s, Atan2s))
     printer = CPrinter(c_atan2_names(group))
-    text = "\n".join(c_lines(gathered, printer, {"y": ((2,), True, False)}, {}, "h8_real"))
+    text = "\n".join(c_lines(gathered, printer, {a.name: a for a in program.outputs}, {}, "h8_real"))
     assert text.count("h8_atan2_n(8, atan2_0_y, atan2_0_x, atan2_0);") == 1   # padded to 8
     assert text.count("h8_atan2_n(") == 1
     assert "atan2_0_y[8] = {x_0, x_2, " + ", ".join(["H8_R(0.0)"] * 6) + "}" in text
