@@ -12,16 +12,22 @@ A cos phi + B sin phi = C, two branches per leg: branch 0 = g - d (the elbow bel
 A_i C_i), branch 1 = g + d (above it); all 8 combinations, leg i's branch = bit i.
 
 Forward kinematics (phi given): the intersection of three spheres of radius b about
-S_i = B_i - h u_i. Gamma_1 - Gamma_2 and Gamma_1 - Gamma_3 are linear in p and give X and Y as
-linear functions of Z; Gamma_1 then is a quadratic in Z. Mode +1 takes the larger root.
+S_i = B_i - h u_i (read off the constraints, :meth:`ParallelRobot.sphere_centres`).
+Gamma_1 - Gamma_2 and Gamma_1 - Gamma_3 are linear in p: two planes, whose line is written
+without a pivot (direction d = e_2 x e_3 with e_k = S_k - S_1, through the circumcentre of the
+three centres); Gamma_1 on it is t^2 |d|^2 + |v_c|^2 - b^2. Mode +1 takes the larger Z_p. No
+division but by |d|^2, which vanishes only where the centres are collinear (a direct
+singularity); eliminating X and Y as functions of Z divided by d_z instead, small wherever the
+line is nearly horizontal, however well-conditioned the mechanism.
 
 Every singularity test of the generated code is relative to the robot's size (``Require`` and
 the FK's Newton check take a scale): a divisor of unit m^k is compared with TINY times its size
 away from the singularity: a power of ``size`` = |r - h| + a + b (the FK's spheres have
 centres S_i = B_i - h u_i within |r - h| + a of the axis and radius b, so the platform moves
-within that distance; the 2x2 determinant's rows are differences of the centres, of size
-|r - h| + a), of ``2 b`` (the rows of dGamma/dp are 2 (C_i - B_i), of length 2 b on the
-constraint) or of ``2 a (a + b)`` (the bound of |(A, B)| in a leg's IK equation). Not
+within that distance; the line's direction d is the cross product of two differences of the
+centres, of size (|r - h| + a)^2: |d| > TINY (|r - h| + a)^2, tested on |d|^2), of ``2 b``
+(the rows of dGamma/dp are 2 (C_i - B_i), of length 2 b on the constraint) or of
+``2 a (a + b)`` (the bound of |(A, B)| in a leg's IK equation). Not
 a + b + r + h: with r = h = 100 m and a = b = 1 mm the mechanism moves by millimetres, and
 TINY times (200 m)^2 refused it everywhere in float. Scaling every length by k scales each divisor and
 its threshold alike, so a robot of 1 mm and one of 100 m fail at the same configurations.
@@ -38,6 +44,7 @@ from functools import cached_property
 import sympy as sp
 
 from .builder import Builder
+from .program import tolerance_symbol
 from .trig import solve_cos_sin, trig_linear_coefficients
 
 __all__ = ["ParallelRobot", "LEGS"]
@@ -161,6 +168,25 @@ class ParallelRobot:
             mapping[sp.sin(self.phi[i])] = sin[i]
         return mapping
 
+    def sphere_centres(self, gammas, cos, sin) -> list[list[sp.Expr]]:
+        """(3, 3) the centres S_i of the spheres Gamma_i = |p - S_i|^2 - b^2 = 0, read off
+        ``gammas`` (the constraints in the (cos, sin) symbols of phi, expanded): S_i = minus
+        half the linear coefficients in p. Asserts the sphere form (quadratic part |p|^2,
+        radius b) so that the FK's geometry follows from the constraints, not beside them."""
+        pythagoras = {cos[i]**2: 1 - sin[i]**2 for i in range(LEGS)}
+        pythagoras.update({sp.sin(x)**2: 1 - sp.cos(x)**2 for x in self.beta})
+        centres = []
+        for gamma in gammas:
+            poly = sp.Poly(gamma, *self.p)
+            quadratic = {m: k for m, k in poly.terms() if sum(m) == 2}
+            assert quadratic == {(2, 0, 0): 1, (0, 2, 0): 1, (0, 0, 2): 1}, "not a sphere in p"
+            centre = [-poly.coeff_monomial(x) / 2 for x in self.p]
+            radius_sq = sum(c**2 for c in centre) - poly.coeff_monomial(1)
+            radius_sq = sp.expand(sp.expand(radius_sq).xreplace(pythagoras))
+            assert sp.expand(radius_sq - self.b**2) == 0, "sphere radius is not b"
+            centres.append([sp.expand(c) for c in centre])
+        return centres
+
     def fk_steps(self, phi, mode, steps, trig=None):
         """Append FK steps for actuated angles ``phi`` (3,) symbols and ``mode`` (+1 / -1, a
         symbol) to ``steps`` (a :class:`hybrid8.builder.Builder` or a step list); return (3,)
@@ -172,34 +198,38 @@ class ParallelRobot:
         gammas = [sp.expand(sp.expand(g.xreplace(self.trig(cos, sin))).xreplace(pythagoras))
                   for g in self.constraints]
         X, Y, Z = self.p
-        linear = [sp.expand(gammas[0] - gammas[k]) for k in (1, 2)]
-        for eq in linear:
-            assert sp.Poly(eq, X, Y, Z).total_degree() <= 1, "sphere differences must be linear"
-        m = [[eq.coeff(X), eq.coeff(Y)] for eq in linear]
-        zc = [eq.coeff(Z) for eq in linear]
-        k0 = [-sp.expand(eq - m[i][0] * X - m[i][1] * Y - zc[i] * Z) for i, eq in enumerate(linear)]
-        det = build.let("det_xy", m[0][0] * m[1][1] - m[0][1] * m[1][0])
-        build.require(det, "SINGULAR", self.centre_radius**2)          # m^2
-        inv = build.let("inv_det_xy", 1 / det)
-        # m [X, Y] = k0 - zc Z  ->  X = x0 + x1 Z, Y = y0 + y1 Z.
-        x0 = build.let("x0_fk", (k0[0] * m[1][1] - m[0][1] * k0[1]) * inv)
-        x1 = build.let("x1_fk", (-zc[0] * m[1][1] + m[0][1] * zc[1]) * inv)
-        y0 = build.let("y0_fk", (m[0][0] * k0[1] - k0[0] * m[1][0]) * inv)
-        y1 = build.let("y1_fk", (-m[0][0] * zc[1] + zc[0] * m[1][0]) * inv)
-        quadratic = sp.Poly(sp.expand(gammas[0].xreplace({X: x0 + x1 * Z, Y: y0 + y1 * Z})), Z)
-        qa, qb, qc = [quadratic.coeff_monomial(Z**k) for k in (2, 1, 0)]
-        qa_s, qb_s, qc_s = build.let("quad_a", qa), build.let("quad_b", qb), build.let("quad_c", qc)
-        root = build.sqrt("root_fk", qb_s**2 - 4 * qa_s * qc_s, qb_s**2 + 4 * sp.Abs(qa_s * qc_s),
-                          "UNREACHABLE")
-        # Roots without cancellation: q = -(b + sign(b) root) / 2, z = q / a and c / q.
-        # Mode +1 takes the larger, -1 the smaller: mean +- half the distance.
-        half = build.let("quad_q", -(qb_s + sp.sign(qb_s) * root) / 2)
-        build.require(half, "SINGULAR", self.size)                     # m
-        z_one = build.let("root_z1", half / qa_s)
-        z_two = build.let("root_z2", qc_s / half)
-        pz = build.let("platform_z", (z_one + z_two) / 2 + mode * sp.Abs(z_one - z_two) / 2)
-        px = build.let("platform_x", x0 + x1 * pz)
-        py = build.let("platform_y", y0 + y1 * pz)
+        centres = self.sphere_centres(gammas, cos, sin)
+        # The two planes Gamma_1 - Gamma_k = 0 (k = 2, 3), relative to S_1: 2 e_k . v = |e_k|^2
+        # with v = p - S_1 and e_k = S_k - S_1. Their line, pivot-free: direction d = e_2 x e_3
+        # (zero only where the three centres are collinear, a direct singularity), through the
+        # circumcentre v_c = (|e_2|^2 (e_3 x d) + |e_3|^2 (d x e_2)) / (2 |d|^2) of S_1 S_2 S_3.
+        # No choice of pivot or of eliminated coordinates: the old elimination of X and Y
+        # divided by d_z, small where the line is nearly horizontal (well-conditioned
+        # mechanisms, 1e-4 of its size for one explored robot, whose float FK it refused).
+        edges = [build.vector(f"edge{k + 1}", [sp.expand(centres[k][j] - centres[0][j])
+                                                 for j in range(3)]) for k in (1, 2)]
+        normal = build.vector("normal_fk", edges[0].cross(edges[1]))
+        normal_sq = build.let("normal_sq", normal.dot(normal))
+        # |d| > TINY (|r - h| + a)^2 (m^2): the edges are differences of centres within
+        # |r - h| + a of the axis
+        build.require(normal_sq, "SINGULAR", tolerance_symbol("TINY") * self.centre_radius**4)
+        inv_sq = build.let("inv_normal_sq", 1 / normal_sq)
+        weight = [build.let(f"edge{k + 2}_weight", e.dot(e) * inv_sq / 2)
+                  for k, e in enumerate(edges)]
+        towards = [build.vector("towards_edge2", edges[1].cross(normal)),   # in the plane, _|_ e_3
+                   build.vector("towards_edge3", normal.cross(edges[0]))]   # _|_ e_2
+        circum = build.vector("circumcentre", weight[0] * towards[0] + weight[1] * towards[1])
+        # On the line v = v_c + t d, Gamma_1 = |v|^2 - b^2 = |v_c|^2 + t^2 |d|^2 - b^2 (v_c is
+        # perpendicular to d): t = +-sqrt((b^2 - |v_c|^2) / |d|^2), no cancellation but the
+        # unavoidable one at the tangency (the two assembly modes meet).
+        radius_sq = build.let("circumradius_sq", circum.dot(circum))
+        root = build.sqrt("root_fk", (self.b**2 - radius_sq) * inv_sq,
+                          (self.b**2 + radius_sq) * inv_sq, "UNREACHABLE")
+        # Mode +1 takes the larger Z_p: t of the sign of mode d_z (SIGN(0) = 1: at d_z = 0 both
+        # have the same height and either is taken).
+        t = build.let("line_t", mode * sp.sign(normal[2]) * root)
+        px, py, pz = [build.let(f"platform_{axis}", centres[0][j] + circum[j] + t * normal[j])
+                      for j, axis in enumerate("xyz")]
         # One Newton step on Gamma(p) = 0 removes the round-off that the elimination amplifies
         # near a direct singularity (where the two assembly modes meet).
         at = {X: px, Y: py, Z: pz}

@@ -83,11 +83,16 @@ def _pretty(name: str) -> str:
         (r"^r2_(\w+?)(\d)$", lambda m: rf"R^{{2}}_{{\{m[1]}_{m[2]}}}"),
         (r"^(cos|sin)_x_(\d)$", lambda m: rf"\{m[1]} x^{{[{m[2]}]}}"),
         (r"^root_x$", lambda m: "D"),
-        (r"^quad_([abc])$", lambda m: f"q_{m[1]}"),
-        (r"^([xy])([01])_fk$", lambda m: f"{m[1]}_{m[2]}"),
+        (r"^edge([23])_([xyz])$", lambda m: f"e_{{{m[1]},{m[2]}}}"),
+        (r"^normal_fk_([xyz])$", lambda m: f"d_{m[1]}"),
+        (r"^normal_sq$", lambda m: "|d|^2"),
+        (r"^inv_normal_sq$", lambda m: "|d|^{-2}"),
+        (r"^edge([23])_weight$", lambda m: f"w_{m[1]}"),
+        (r"^towards_edge([23])_([xyz])$", lambda m: f"n_{{{m[1]},{m[2]}}}"),
+        (r"^circumcentre_([xyz])$", lambda m: f"v_{{c,{m[1]}}}"),
+        (r"^circumradius_sq$", lambda m: "|v_c|^2"),
         (r"^root_fk$", lambda m: r"D_{\mathrm{fk}}"),
-        (r"^root_z([12])$", lambda m: f"z_{m[1]}"),
-        (r"^quad_q$", lambda m: "q"),
+        (r"^line_t$", lambda m: "t"),
         (r"^platform_([xyz])$", lambda m: f"{m[1].upper()}_p"),
         (r"^mode$", lambda m: r"\mathrm{mode}"),
         (r"^r2_x$", lambda m: "R^2"),
@@ -600,9 +605,14 @@ md_table(["combination", "leg branches (1,2,3)", "φ1, φ2, φ3 (deg)",
 #
 # **Forward kinematics** ($\phi$ given): three spheres of radius $b$ about $S_i = B_i - h u_i$.
 # The differences $\Gamma_1 - \Gamma_2$ and $\Gamma_1 - \Gamma_3$ lose the $|p|^2$ term and are
-# linear in $p$. They give $X_p, Y_p$ as linear functions of $Z_p$, and then $\Gamma_1$ is a
-# quadratic in $Z_p$. Its two roots are the two assembly modes, and mode +1 is the larger
-# $Z_p$.
+# linear in $p$: two planes, $2 e_k \cdot v = |e_k|^2$ with $v = p - S_1$ and
+# $e_k = S_k - S_1$. They meet in a line, written without a pivot: direction
+# $d = e_2 \times e_3$, through the circumcentre
+# $v_c = (|e_2|^2\, e_3 \times d + |e_3|^2\, d \times e_2) / (2 |d|^2)$ of the three centres.
+# On it $\Gamma_1 = |v_c|^2 + t^2 |d|^2 - b^2$, so $t = \pm\sqrt{(b^2 - |v_c|^2)/|d|^2}$: the
+# two roots are the two assembly modes, and mode +1 is the larger $Z_p$ (the sign of
+# $\mathrm{mode}\, d_z$). (An elimination of $X_p, Y_p$ as functions of $Z_p$ would divide by
+# $d_z$, small where the line is nearly horizontal, however well-conditioned the mechanism.)
 
 # %%
 pythag = {sp.cos(f)**2: 1 - sp.sin(f)**2 for f in par.phi}
@@ -614,9 +624,9 @@ for k in (1, 2):
 folded = parallel_of(robot)                  # the paper's geometry, folded in exactly
 fk_steps = []
 folded.fk_steps(list(folded.phi), sp.Symbol("mode", real=True), fk_steps)
-print(f"parallel FK: {len(fk_steps)} steps. X_p = x0 + x1 Z_p, Y_p = y0 + y1 Z_p from the two "
-      "linear equations; Gamma_1 then is q_a Z^2 + q_b Z + q_c = 0:")
-show_steps(fk_steps, r"quad_[abc]|root_fk|quad_q|root_z[12]|platform_[xyz]")
+print(f"parallel FK: {len(fk_steps)} steps. The line of the two planes, its direction d, the "
+      "circumcentre v_c, and the point at t along it:")
+show_steps(fk_steps, r"normal_fk_[xyz]|circumcentre_[xyz]|root_fk|line_t|platform_[xyz]")
 if any(n.startswith("closure_") for st in fk_steps for n in step_names(st)):
     print("(the derivation then refines (X_p, Y_p, Z_p) with one Newton step on Gamma(p) = 0)")
 

@@ -416,17 +416,19 @@ def test_parallel_singular_inputs(lib):
     check_against_numpy(lib, "parallel_ik", [p], "parallel_ik.axis")
 
 
-def test_parallel_direct_singularity(libm_lib):
-    """Bisect (on NumPy's direct singularity measure) between reachable phi of opposite sign
-    down to the singular surface: there both report H8_E_SINGULAR, and near it (the last
-    brackets) the same statuses and results. J grows as 1 / det(dGamma/dp) there, so a
-    last-bit difference in a cosine is amplified up to 1e-4: compared with libm's sin/cos in
-    the C (the NumPy's arithmetic exactly)."""
+def test_parallel_mode_label_swap(libm_lib):
+    """Bisect (on NumPy's direct singularity measure) between reachable phi whose measures
+    have opposite signs, in one mode: along such a segment "mode +1 = the larger Z_p" swaps
+    from one assembly branch to the other where both have the same height (the measure's sign
+    follows the branch), which is no singularity: the two solutions stay apart. Every bracket
+    is solved, by the C and the NumPy alike (the last 20, down to 2^-60 of the segment; J
+    grows as 1 / det(dGamma/dp) near a singularity, so compared with libm's sin/cos in the C).
+    The FK's old elimination of X and Y divided by the z component of the planes' line, zero
+    exactly there, and returned SINGULAR at each of these four swaps."""
     lib = libm_lib
     rng = _rng("psing")
-    singular = []
+    found = 0
     for mode in (1, -1):
-        found = 0
         for _ in range(300):
             a, b = joint_samples(rng, 2)[:, :3]
             _, m, s = kin.parallel_jacobian(a + np.linspace(0, 1, 33)[:, None] * (b - a), mode)
@@ -437,19 +439,69 @@ def test_parallel_direct_singularity(libm_lib):
                 mid = 0.5 * (lo + hi)
                 _, mm, sm = kin.parallel_jacobian(mid, mode)
                 brackets.append(mid)
-                if sm != 0:
-                    break
+                assert sm == 0, (mode, mid, sm)
                 lo, hi = (mid, hi) if np.sign(mm[0]) == np.sign(m[0, 0]) else (lo, mid)
             pts = np.array(brackets[-20:])
             modes = np.full(len(pts), mode)
             st, _ = check_against_numpy(lib, "parallel_jacobian", [pts, modes],
                                         "parallel_jacobian.near_singular")
-            check_against_numpy(lib, "parallel_fk", [pts, modes], "parallel_fk.near_singular")
-            singular.append(st[-1])
+            st_fk, _ = check_against_numpy(lib, "parallel_fk", [pts, modes],
+                                           "parallel_fk.near_singular")
+            assert (st == 0).all() and (st_fk == 0).all(), (st, st_fk)
+            upper, _ = kin.parallel_fk(pts[-1], 1)
+            lower, _ = kin.parallel_fk(pts[-1], -1)
+            assert abs(upper[2] - lower[2]) < 1e-9 < np.linalg.norm(upper - lower) - 0.1
+            found += 1
+            if found in (2, 4):
+                break
+    assert found == 4
+
+
+def test_parallel_direct_singularity(libm_lib):
+    """Bisect (on the status) from reachable phi towards unreachable phi, in each mode, down to
+    the workspace's boundary, where the two assembly modes meet (the line of the sphere
+    differences touches the spheres, det(dGamma/dp) = 0): there both report H8_E_SINGULAR,
+    and near it (the last brackets) the same statuses and results (compared with libm's
+    sin/cos in the C, as J grows as 1 / det there)."""
+    lib = libm_lib
+    rng = _rng("pboundary")
+    singular = lib.status["H8_E_SINGULAR"]
+    for mode in (1, -1):
+        found = 0
+        for _ in range(300):
+            a, b = joint_samples(rng, 2)[:, :3]
+            _, sa = kin.parallel_fk(a, mode)
+            _, sb = kin.parallel_fk(b, mode)
+            if sa != 0 or sb != kin.UNREACHABLE:
+                continue
+            lo, hi, brackets, statuses = a, b, [], []
+            for _ in range(80):
+                mid = 0.5 * (lo + hi)
+                _, sm = kin.parallel_fk(mid, mode)
+                brackets.append(mid)
+                statuses.append(sm)
+                if sm == kin.SINGULAR:
+                    break
+                lo, hi = (mid, hi) if sm == 0 else (lo, mid)
+            pts = np.array(brackets[-20:])
+            modes = np.full(len(pts), mode)
+            check_against_numpy(lib, "parallel_jacobian", [pts, modes],
+                                "parallel_jacobian.near_singular")
+            st, _ = check_against_numpy(lib, "parallel_fk", [pts, modes],
+                                        "parallel_fk.near_singular")
+            if st[-1] != singular:        # the path crossed an inverse singularity or the like
+                continue
+            # towards it the two modes meet and the direct measure vanishes
+            solved = pts[st == 0]
+            _, measures, _ = kin.parallel_jacobian(solved, mode)
+            upper, _ = kin.parallel_fk(solved, 1)
+            lower, _ = kin.parallel_fk(solved, -1)
+            assert np.abs(measures[:, 0]).min() < 1e-3
+            assert np.linalg.norm(upper - lower, axis=-1).min() < 1e-3     # m; a + b = 2.04 m
             found += 1
             if found == 2:
                 break
-    assert lib.status["H8_E_SINGULAR"] in singular, singular
+        assert found == 2, mode
 
 
 def test_fk_hybrid(lib):

@@ -75,7 +75,12 @@ as a test:
   ``nsimplify`` turned into an algebraic number, whose trigsimp took 12 GB
   (``test_leg_angles_are_folded_exactly``), and cos^2 + sin^2 of a leg angle left unreduced,
   folded into 1e-40 constants of the FK (now reduced in ``ParallelRobot.constraints``; the
-  generator's check refused that file before).
+  generator's check refused that file before);
+- the FK's elimination: the float C's FK of an explored robot (``ELIMINATION``) returned
+  SINGULAR at well-conditioned states: it divided by the z component of the line of the
+  sphere differences, small where the two assembly modes have nearly equal heights. It now
+  intersects the planes pivot-free (``test_float_fk_solves_every_well_conditioned_state``,
+  also for the paper robot, which failed at 1 of 8065 such states).
 """
 from __future__ import annotations
 
@@ -848,3 +853,74 @@ def test_leg_angles_are_folded_exactly():
     assert list(par.beta) == [sp.pi * sp.Rational(repr(x)) / 180 for x in beta]
     legs = par.ik_steps(list(par.p), Builder([]))
     assert len(legs) == 3
+
+
+def _with_parallel(text: str, **parallel) -> str:
+    doc = tomllib.loads(text)
+    doc["parallel"].update(parallel)
+    return to_toml(doc)
+
+
+#: found by HYBRID8_EXPLORE=1 (the parallel section of the draw whose leg angle took 12 GB,
+#: test_leg_angles_are_folded_exactly; its other keys CLOSE_LEGS's): its float C FK returned
+#: SINGULAR at 24 of 589 states whose singularity measures both exceed 0.05 (double: none);
+#: the elimination of X and Y divided by a 2x2 determinant of 1e-4 .. 3e-2 of its scale there
+#: (a nearly horizontal line of intersection of the sphere differences), which the mechanism's
+#: measures do not see
+ELIMINATION = _with_parallel(
+    CLOSE_LEGS, a=1.8917472914413591, b=1.0, r=0.9073076693184393, h=0.001000000001,
+    beta=[-7.396638717719661, -210.51747917213393, -70.36022035798095], mode=1,
+    phi_limits=[[-360.0, 360.0], [-360.0, 360.0], [-360.0, 120.0]])
+
+
+def _parallel_c(robot, directory: Path):
+    """The float C build and the NumPy module of the parallel FK and Jacobian of ``robot``
+    alone (a quarter of the generation's time)."""
+    from hybrid8.generator.render import render_tree
+    from hybrid8.kinematics import parallel_fk_program, parallel_jacobian_program, parallel_of
+    par = parallel_of(robot)
+    programs = [parallel_fk_program(par), parallel_jacobian_program(par)]
+    tree = render_tree(robot, {"kinematics": programs})
+    for name in (f"{robot.prefix}robot.c", f"{robot.prefix}robot.h"):
+        (directory / name).write_text(tree.files[f"c/{name}"])
+    library = cbuild.CLibrary(cbuild.build_library("float", c_dir=directory), "float",
+                              directory / f"{robot.prefix}robot.h")
+    return library, module_from_source("kinematics", tree.files["python/kinematics.py"])
+
+
+@pytest.mark.parametrize("name", ["ELIMINATION", "paper", "SMALLEST", "LARGEST", "CLOSE_LEGS",
+                                  "FOUND_SUBNORMAL"])
+def test_float_fk_solves_every_well_conditioned_state(name, tmp_path):
+    """The float C's parallel FK succeeds at every state of a dense sample (uniform in the
+    actuator limits, and around an assembling configuration) whose singularity measures both
+    exceed 0.05, in both assembly modes, and its platform closes the loops (Gamma written
+    here from the geometry) and agrees with the double NumPy to float precision (2e-4 of the
+    size, divided by the measure, as the property test). Before the FK intersected the
+    planes of the sphere differences pivot-free, ELIMINATION failed at 24 of 589 such states."""
+    from hybrid8.robot import default_robot_text
+    text = default_robot_text() if name == "paper" else globals()[name]
+    robot = load_robot(text=text)
+    par = robot.parallel
+    lib, kin = _parallel_c(robot, tmp_path)
+    rng = np.random.default_rng(2024)
+    lim = np.radians(np.array(par.phi_limits))
+    phi = rng.uniform(lim[:, 0], lim[:, 1], (6000, 3))
+    centre = _assembling_phi(par)
+    if centre is not None:
+        phi = np.concatenate([phi, centre + rng.normal(0, 0.05, (6000, 3))])
+    phi = phi.astype(np.float32).astype(float)            # the inputs the float C gets
+    betas = np.radians(np.array(par.beta))
+    kappa = 1.0 / min(abs(math.sin((betas[i] - betas[j]) / 2)) for i in range(3) for j in range(i))
+    for mode in (1, -1):
+        _, measures, jstatus = kin.parallel_jacobian(phi, mode)
+        measure = np.min(np.abs(np.nan_to_num(measures)), axis=-1)
+        good = (jstatus == 0) & (measure > 0.05)
+        assert good.sum() >= 20, (name, mode, int(good.sum()))   # FOUND_SUBNORMAL: 25, 20
+        status, out = lib.parallel_fk(phi[good], mode)
+        assert (status == 0).all(), (name, mode, int((status != 0).sum()), int(good.sum()))
+        p, _ = kin.parallel_fk(phi[good], mode)
+        P = par.a + par.b + par.r + par.h + np.linalg.norm(p, axis=-1)
+        m = measure[good]
+        assert (np.abs(out["p"] - p).max(-1) * m / P).max() <= 2e-4, name
+        gamma = np.abs(closure(par, phi[good], out["p"])).max(-1)
+        assert (gamma * m / (kappa * P ** 2)).max() <= 2e-4, name

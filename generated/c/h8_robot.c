@@ -1326,7 +1326,7 @@ int h8_serial_ik6_masked(const h8_real T[16], h8_real tol, h8_real theta[4][5], 
     return count;
 }
 
-/* h8_parallel_fk: 221 mul, 153 add, 5 div, 9 calls. */
+/* h8_parallel_fk: 227 mul, 156 add, 4 div, 8 calls. */
 int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
 {
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) return H8_E_NONFINITE;
@@ -1334,127 +1334,124 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
     const h8_real mode_real = (h8_real)mode;
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t1 = t0 + H8_R(0.15588457268119896);
-    const h8_real t2 = H8_R(2.0)*cos_phi[0];
-    const h8_real t3 = t2 + H8_R(0.27);
-    const h8_real t4 = -cos_phi[2] - t3;
-    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real t6 = -t5 + H8_R(-0.15588457268119896);
-    const h8_real t7 = cos_phi[1] + t3;
-    const h8_real t8 = -t7;
-    const h8_real det_xy = -t1*t4 + t6*t8;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
-    const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t9 = (H8_R(0.18))*cos_phi[0];
-    const h8_real t10 = (H8_R(0.18))*cos_phi[1] - t9;
-    const h8_real t11 = (H8_R(0.18))*cos_phi[2] - t9;
-    const h8_real x0_fk = inv_det_xy*(-t1*t11 + t10*t6);
-    const h8_real t12 = H8_R(2.0)*sin_phi[0];
-    const h8_real t13 = H8_R(2.0)*sin_phi[2] - t12;
-    const h8_real t14 = H8_R(2.0)*sin_phi[1];
-    const h8_real t15 = t12 - t14;
-    const h8_real x1_fk = inv_det_xy*(t1*t13 + t15*t6);
-    const h8_real y0_fk = inv_det_xy*(-t10*t4 + t11*t8);
-    const h8_real y1_fk = inv_det_xy*(t13*t7 - t15*t4);
-    const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = -t12 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
-        + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t16 = H8_R(0.0735) - t9;
-    const h8_real quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t17 = quad_a*quad_c;
-    const h8_real t18 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t17 + t18;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t18 + H8_R(4.0)*H8_FABS(t17)))) return H8_E_UNREACHABLE;
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
-    const h8_real root_z1 = quad_q/quad_a;
-    const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
-        + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
-    const h8_real platform_x = platform_z*x1_fk + x0_fk;
-    const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t19 = (platform_x*platform_x);
-    const h8_real t20 = (platform_y*platform_y);
-    const h8_real t21 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t12 - t16 + t19
-        + t20 + t21;
-    const h8_real t22 = H8_R(0.15588457268119896)*platform_y;
-    const h8_real t23 = cos_phi[1]*platform_x;
-    const h8_real t24 = (H8_R(0.09))*platform_x + t19 + t20 + t21 + H8_R(-0.0735);
-    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t0 - platform_z*t14 - t22 + t23
-        + t24;
-    const h8_real t25 = cos_phi[2]*platform_x;
-    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t5
-        - H8_R(2.0)*platform_z*sin_phi[2] + t22 + t24 + t25;
-    const h8_real t26 = H8_R(0.6235382907247958)*cos_phi[0];
-    const h8_real t27 = H8_R(0.6235382907247958)*cos_phi[1];
-    const h8_real t28 = H8_R(0.6235382907247958)*cos_phi[2];
-    const h8_real t29 = platform_x*sin_phi[0];
-    const h8_real t30 = H8_R(6.928203230275509)*cos_phi[1];
-    const h8_real t31 = cos_phi[0]*sin_phi[1];
-    const h8_real t32 = H8_R(4.0)*platform_y;
-    const h8_real t33 = sin_phi[0]*t32;
-    const h8_real t34 = sin_phi[1]*t32;
+    const h8_real line_t = mode_real*root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*platform_z;
+    const h8_real t3 = (platform_x*platform_x);
+    const h8_real t4 = (platform_y*platform_y);
+    const h8_real t5 = (platform_z*platform_z);
+    const h8_real closure_1 = -H8_R(2.0)*cos_phi[0]*platform_x + (H8_R(0.18))*cos_phi[0]
+        - H8_R(0.18)*platform_x - sin_phi[0]*t2 + t3 + t4 + t5 + H8_R(-0.0735);
+    const h8_real t6 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t7 = cos_phi[1]*platform_x;
+    const h8_real t8 = H8_R(1.7320508075688772)*platform_y;
+    const h8_real t9 = (H8_R(0.09))*platform_x + t3 + t4 + t5 + H8_R(-0.0735);
+    const h8_real closure_2 = -cos_phi[1]*t8 + (H8_R(0.18))*cos_phi[1] - sin_phi[1]*t2 - t6 + t7
+        + t9;
+    const h8_real t10 = cos_phi[2]*platform_x;
+    const h8_real closure_3 = cos_phi[2]*t8 + (H8_R(0.18))*cos_phi[2] - sin_phi[2]*t2 + t10 + t6
+        + t9;
+    const h8_real t11 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t12 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t13 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t14 = platform_x*sin_phi[0];
+    const h8_real t15 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t16 = cos_phi[0]*sin_phi[1];
+    const h8_real t17 = H8_R(4.0)*platform_y;
+    const h8_real t18 = sin_phi[0]*t17;
+    const h8_real t19 = sin_phi[1]*t17;
     const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t30
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t15
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
         + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t33
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t18
         + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
         + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t30
-        - H8_R(6.928203230275509)*cos_phi[2]*t31 - cos_phi[2]*t34
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t15
+        - H8_R(6.928203230275509)*cos_phi[2]*t16 - cos_phi[2]*t19
         + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
         + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t31
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t23
-        - H8_R(6.928203230275509)*sin_phi[0]*t25 - sin_phi[0]*t27 - sin_phi[0]*t28
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t26 - sin_phi[1]*t28
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t26 - sin_phi[2]*t27
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t29;
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t16
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t10
+        - sin_phi[0]*t12 - sin_phi[0]*t13 - H8_R(6.928203230275509)*sin_phi[0]*t7
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t11 - sin_phi[1]*t13
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t11 - sin_phi[2]*t12
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t14;
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t35 = sin_phi[2]*t32;
-    const h8_real t36 = H8_R(3.4641016151377544)*cos_phi[2];
-    const h8_real t37 = platform_z*t36;
-    const h8_real t38 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
-    const h8_real t39 = H8_R(3.4641016151377544)*cos_phi[1];
-    const h8_real t40 = platform_z*t39;
+    const h8_real t20 = sin_phi[2]*t17;
+    const h8_real t21 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t22 = platform_z*t21;
+    const h8_real t23 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t24 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t25 = platform_z*t24;
     const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t36 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t39
-        + H8_R(0.3117691453623979)*sin_phi[2] + t34 - t35 - t37 - t40)
-        + closure_2*(-sin_phi[0]*t36 - t33 + t35 + t37 + t38)
-        + closure_3*(-sin_phi[0]*t39 + t33 - t34 + t38 + t40));
-    const h8_real t41 = H8_R(2.0)*platform_z;
-    const h8_real t42 = cos_phi[1]*t41;
-    const h8_real t43 = H8_R(4.0)*platform_x;
-    const h8_real t44 = sin_phi[1]*t43;
-    const h8_real t45 = -cos_phi[2]*t41 - sin_phi[2]*t43;
-    const h8_real t46 = H8_R(4.0)*cos_phi[0];
-    const h8_real t47 = -platform_z*t46 - H8_R(0.54)*platform_z + (H8_R(0.18))*sin_phi[0]
-        + H8_R(4.0)*t29;
+        + sin_phi[1]*t21 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t24
+        + H8_R(0.3117691453623979)*sin_phi[2] + t19 - t20 - t22 - t25)
+        + closure_2*(-sin_phi[0]*t21 - t18 + t20 + t22 + t23)
+        + closure_3*(-sin_phi[0]*t24 + t18 - t19 + t23 + t25));
+    const h8_real t26 = cos_phi[1]*t2;
+    const h8_real t27 = H8_R(2.0)*cos_phi[2];
+    const h8_real t28 = H8_R(4.0)*platform_x;
+    const h8_real t29 = sin_phi[1]*t28;
+    const h8_real t30 = -cos_phi[2]*t2 - sin_phi[2]*t28;
+    const h8_real t31 = H8_R(4.0)*cos_phi[0];
+    const h8_real t32 = -platform_z*t31 - H8_R(0.54)*platform_z + (H8_R(0.18))*sin_phi[0]
+        + H8_R(4.0)*t14;
+    const h8_real t33 = H8_R(2.0)*cos_phi[1];
     const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t14 - H8_R(0.18)*sin_phi[1] + (H8_R(0.18))*sin_phi[2] - t42 - t44 - t45)
-        + closure_2*(cos_phi[2]*t12 + sin_phi[2]*t46 + (H8_R(0.36))*sin_phi[2] + t45 + t47)
-        + closure_3*(-cos_phi[1]*t12 - sin_phi[1]*t46 - H8_R(0.36)*sin_phi[1] + t42 + t44 - t47));
-    const h8_real t48 = H8_R(0.3117691453623979)*platform_x;
-    const h8_real t49 = H8_R(2.0)*platform_y;
-    const h8_real t50 = cos_phi[2]*t49;
-    const h8_real t51 = H8_R(3.4641016151377544)*t25;
-    const h8_real t52 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t53 = cos_phi[0]*t32 + (H8_R(0.54))*platform_y;
-    const h8_real t54 = cos_phi[1]*t49 + H8_R(3.4641016151377544)*t23;
+        - sin_phi[1]*t27 - H8_R(0.18)*sin_phi[1] + (H8_R(0.18))*sin_phi[2] - t26 - t29 - t30)
+        + closure_2*(sin_phi[0]*t27 + sin_phi[2]*t31 + (H8_R(0.36))*sin_phi[2] + t30 + t32)
+        + closure_3*(-sin_phi[0]*t33 - sin_phi[1]*t31 - H8_R(0.36)*sin_phi[1] + t26 + t29 - t32));
+    const h8_real t34 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t35 = platform_y*t27;
+    const h8_real t36 = H8_R(3.4641016151377544)*t10;
+    const h8_real t37 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t38 = cos_phi[0]*t17 + (H8_R(0.54))*platform_y;
+    const h8_real t39 = platform_y*t33 + H8_R(3.4641016151377544)*t7;
     const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t39 + H8_R(0.6235382907247958)*platform_x - t50 + t51 + t52 + t54)
-        + closure_2*(cos_phi[0]*t36 + H8_R(0.3117691453623979)*cos_phi[0] - t48 + t50 - t51 + t52
-        + t53) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t48 - t53
-        - t54 + H8_R(0.02805922308261581)));
+        + cos_phi[2]*t24 + H8_R(0.6235382907247958)*platform_x - t35 + t36 + t37 + t39)
+        + closure_2*(cos_phi[0]*t21 + H8_R(0.3117691453623979)*cos_phi[0] - t34 + t35 - t36 + t37
+        + t38) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t34 - t38
+        - t39 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
@@ -1559,7 +1556,7 @@ int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3])
     return 8;
 }
 
-/* h8_parallel_jacobian: 316 mul, 230 add, 6 div, 9 calls. */
+/* h8_parallel_jacobian: 320 mul, 233 add, 5 div, 8 calls. */
 int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real measures[2])
 {
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) return H8_E_NONFINITE;
@@ -1567,75 +1564,72 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
     const h8_real mode_real = (h8_real)mode;
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t1 = t0 + H8_R(0.15588457268119896);
-    const h8_real t2 = H8_R(2.0)*cos_phi[0];
-    const h8_real t3 = t2 + H8_R(0.27);
-    const h8_real t4 = -cos_phi[2] - t3;
-    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real t6 = -t5 + H8_R(-0.15588457268119896);
-    const h8_real t7 = cos_phi[1] + t3;
-    const h8_real t8 = -t7;
-    const h8_real det_xy = -t1*t4 + t6*t8;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
-    const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t9 = (H8_R(0.18))*cos_phi[0];
-    const h8_real t10 = (H8_R(0.18))*cos_phi[1] - t9;
-    const h8_real t11 = (H8_R(0.18))*cos_phi[2] - t9;
-    const h8_real x0_fk = inv_det_xy*(-t1*t11 + t10*t6);
-    const h8_real t12 = H8_R(2.0)*sin_phi[0];
-    const h8_real t13 = H8_R(2.0)*sin_phi[2] - t12;
-    const h8_real t14 = H8_R(2.0)*sin_phi[1];
-    const h8_real t15 = t12 - t14;
-    const h8_real x1_fk = inv_det_xy*(t1*t13 + t15*t6);
-    const h8_real y0_fk = inv_det_xy*(-t10*t4 + t11*t8);
-    const h8_real y1_fk = inv_det_xy*(t13*t7 - t15*t4);
-    const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = -t12 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
-        + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t16 = H8_R(0.0735) - t9;
-    const h8_real quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t17 = quad_a*quad_c;
-    const h8_real t18 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t17 + t18;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t18 + H8_R(4.0)*H8_FABS(t17)))) return H8_E_UNREACHABLE;
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
-    const h8_real root_z1 = quad_q/quad_a;
-    const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
-        + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
-    const h8_real platform_x = platform_z*x1_fk + x0_fk;
-    const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t19 = (platform_x*platform_x);
-    const h8_real t20 = (platform_y*platform_y);
-    const h8_real t21 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t12 - t16 + t19
-        + t20 + t21;
-    const h8_real t22 = H8_R(0.15588457268119896)*platform_y;
-    const h8_real t23 = cos_phi[1]*platform_x;
-    const h8_real t24 = (H8_R(0.09))*platform_x + t19 + t20 + t21 + H8_R(-0.0735);
-    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t0 - platform_z*t14 - t22 + t23
-        + t24;
-    const h8_real t25 = cos_phi[2]*platform_x;
-    const h8_real t26 = H8_R(2.0)*sin_phi[2];
-    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t5 - platform_z*t26 + t22 + t24
-        + t25;
-    const h8_real t27 = platform_x*sin_phi[0];
-    const h8_real t28 = H8_R(4.0)*platform_y;
-    const h8_real t29 = sin_phi[0]*t28;
-    const h8_real t30 = sin_phi[1]*t28;
-    const h8_real t31 = cos_phi[0]*sin_phi[1];
-    const h8_real t32 = H8_R(0.6235382907247958)*cos_phi[0];
-    const h8_real t33 = H8_R(0.6235382907247958)*cos_phi[1];
-    const h8_real t34 = H8_R(0.6235382907247958)*cos_phi[2];
-    const h8_real t35 = H8_R(6.928203230275509)*cos_phi[1];
-    const h8_real t36 = H8_R(6.928203230275509)*cos_phi[2];
-    const h8_real t37 = cos_phi[0]*sin_phi[2]*t35 + cos_phi[2]*sin_phi[0]*t35 + sin_phi[0]*t33
-        + sin_phi[0]*t34 + H8_R(0.05611844616523162)*sin_phi[0] + sin_phi[1]*t32 + sin_phi[1]*t34
-        + H8_R(0.05611844616523162)*sin_phi[1] + sin_phi[2]*t32 + sin_phi[2]*t33
-        + H8_R(0.05611844616523162)*sin_phi[2] + t31*t36;
+    const h8_real line_t = mode_real*root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*platform_z;
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - sin_phi[0]*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t8 = cos_phi[1]*platform_x;
+    const h8_real t9 = H8_R(1.7320508075688772)*platform_y;
+    const h8_real t10 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = -cos_phi[1]*t9 + (H8_R(0.18))*cos_phi[1] - sin_phi[1]*t3 + t10 - t7
+        + t8;
+    const h8_real t11 = cos_phi[2]*platform_x;
+    const h8_real closure_3 = cos_phi[2]*t9 + (H8_R(0.18))*cos_phi[2] - sin_phi[2]*t3 + t10 + t11
+        + t7;
+    const h8_real t12 = platform_x*sin_phi[0];
+    const h8_real t13 = H8_R(4.0)*platform_y;
+    const h8_real t14 = sin_phi[0]*t13;
+    const h8_real t15 = sin_phi[1]*t13;
+    const h8_real t16 = cos_phi[0]*sin_phi[1];
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t20 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t21 = H8_R(6.928203230275509)*cos_phi[2];
+    const h8_real t22 = cos_phi[0]*sin_phi[2]*t20 + cos_phi[2]*sin_phi[0]*t20 + sin_phi[0]*t18
+        + sin_phi[0]*t19 + H8_R(0.05611844616523162)*sin_phi[0] + sin_phi[1]*t17 + sin_phi[1]*t19
+        + H8_R(0.05611844616523162)*sin_phi[1] + sin_phi[2]*t17 + sin_phi[2]*t18
+        + H8_R(0.05611844616523162)*sin_phi[2] + t16*t21;
     const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
@@ -1643,70 +1637,70 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
         + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t29
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t14
         + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
         + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*t30
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*t15
         + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
         + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t31
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t23
-        - H8_R(6.928203230275509)*sin_phi[0]*t25 - H8_R(1.2470765814495917)*t27 - t37;
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t16
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t11
+        - H8_R(6.928203230275509)*sin_phi[0]*t8 - H8_R(1.2470765814495917)*t12 - t22;
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t38 = sin_phi[2]*t28;
-    const h8_real t39 = H8_R(3.4641016151377544)*cos_phi[2];
-    const h8_real t40 = platform_z*t39;
-    const h8_real t41 = -sin_phi[0]*t39;
-    const h8_real t42 = -H8_R(0.3117691453623979)*sin_phi[0];
-    const h8_real t43 = H8_R(0.3117691453623979)*platform_z + t42;
-    const h8_real t44 = H8_R(3.4641016151377544)*cos_phi[1];
-    const h8_real t45 = platform_z*t44;
-    const h8_real t46 = -sin_phi[0]*t44;
-    const h8_real t47 = sin_phi[1]*t39 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t44
+    const h8_real t23 = sin_phi[2]*t13;
+    const h8_real t24 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t25 = platform_z*t24;
+    const h8_real t26 = -sin_phi[0]*t24;
+    const h8_real t27 = -H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t28 = H8_R(0.3117691453623979)*platform_z + t27;
+    const h8_real t29 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t30 = platform_z*t29;
+    const h8_real t31 = -sin_phi[0]*t29;
+    const h8_real t32 = sin_phi[1]*t24 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t29
         + H8_R(0.3117691453623979)*sin_phi[2];
     const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + t30 - t38 - t40 - t45 + t47) + closure_2*(-t29 + t38 + t40 + t41 + t43)
-        + closure_3*(t29 - t30 + t43 + t45 + t46));
-    const h8_real t48 = (H8_R(0.18))*sin_phi[1];
-    const h8_real t49 = H8_R(2.0)*platform_z;
-    const h8_real t50 = cos_phi[1]*t49;
-    const h8_real t51 = H8_R(4.0)*platform_x;
-    const h8_real t52 = sin_phi[1]*t51;
-    const h8_real t53 = -cos_phi[2]*t49 - sin_phi[2]*t51;
-    const h8_real t54 = (H8_R(0.18))*sin_phi[2];
-    const h8_real t55 = -cos_phi[1]*t26 + cos_phi[2]*t14 - t54;
-    const h8_real t56 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t57 = H8_R(4.0)*cos_phi[0];
-    const h8_real t58 = -platform_z*t57 - H8_R(0.54)*platform_z + H8_R(4.0)*t27 + t56;
-    const h8_real t59 = cos_phi[2]*t12 + sin_phi[2]*t57 + (H8_R(0.36))*sin_phi[2];
-    const h8_real t60 = cos_phi[1]*t12 + sin_phi[1]*t57 + (H8_R(0.36))*sin_phi[1];
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(-t48 - t50 - t52 - t53 - t55)
-        + closure_2*(t53 + t58 + t59) + closure_3*(t50 + t52 - t58 - t60));
-    const h8_real t61 = H8_R(0.3117691453623979)*platform_x;
-    const h8_real t62 = H8_R(2.0)*platform_y;
-    const h8_real t63 = cos_phi[2]*t62;
-    const h8_real t64 = H8_R(3.4641016151377544)*t25;
-    const h8_real t65 = cos_phi[0]*t28 + (H8_R(0.54))*platform_y;
-    const h8_real t66 = H8_R(0.3117691453623979)*cos_phi[0];
-    const h8_real t67 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t68 = cos_phi[0]*t39 + t66 + t67;
-    const h8_real t69 = cos_phi[1]*t62 + H8_R(3.4641016151377544)*t23;
-    const h8_real t70 = H8_R(0.3117691453623979)*cos_phi[1];
-    const h8_real t71 = -cos_phi[0]*t44 - t66 - t70 + H8_R(-0.02805922308261581);
-    const h8_real t72 = cos_phi[2]*t44 + t67 + t70;
+        + t15 - t23 - t25 - t30 + t32) + closure_2*(-t14 + t23 + t25 + t26 + t28)
+        + closure_3*(t14 - t15 + t28 + t30 + t31));
+    const h8_real t33 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t34 = cos_phi[1]*t3;
+    const h8_real t35 = H8_R(4.0)*platform_x;
+    const h8_real t36 = sin_phi[1]*t35;
+    const h8_real t37 = -cos_phi[2]*t3 - sin_phi[2]*t35;
+    const h8_real t38 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t39 = H8_R(2.0)*cos_phi[1];
+    const h8_real t40 = H8_R(2.0)*cos_phi[2];
+    const h8_real t41 = sin_phi[1]*t40 - sin_phi[2]*t39 - t38;
+    const h8_real t42 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t43 = H8_R(4.0)*cos_phi[0];
+    const h8_real t44 = -platform_z*t43 - H8_R(0.54)*platform_z + H8_R(4.0)*t12 + t42;
+    const h8_real t45 = sin_phi[0]*t40 + sin_phi[2]*t43 + (H8_R(0.36))*sin_phi[2];
+    const h8_real t46 = sin_phi[0]*t39 + sin_phi[1]*t43 + (H8_R(0.36))*sin_phi[1];
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(-t33 - t34 - t36 - t37 - t41)
+        + closure_2*(t37 + t44 + t45) + closure_3*(t34 + t36 - t44 - t46));
+    const h8_real t47 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t48 = platform_y*t40;
+    const h8_real t49 = H8_R(3.4641016151377544)*t11;
+    const h8_real t50 = cos_phi[0]*t13 + (H8_R(0.54))*platform_y;
+    const h8_real t51 = H8_R(0.3117691453623979)*cos_phi[0];
+    const h8_real t52 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t53 = cos_phi[0]*t24 + t51 + t52;
+    const h8_real t54 = platform_y*t39 + H8_R(3.4641016151377544)*t8;
+    const h8_real t55 = H8_R(0.3117691453623979)*cos_phi[1];
+    const h8_real t56 = -cos_phi[0]*t29 - t51 - t55 + H8_R(-0.02805922308261581);
+    const h8_real t57 = cos_phi[2]*t29 + t52 + t55;
     const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.6235382907247958)*platform_x
-        - t63 + t64 + t69 + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68)
-        + closure_3*(-t61 - t65 - t69 - t71));
+        - t48 + t49 + t54 + t57) + closure_2*(-t47 + t48 - t49 + t50 + t53)
+        + closure_3*(-t47 - t50 - t54 - t56));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real t73 = platform_x_refined*sin_phi[0];
-    const h8_real t74 = H8_R(4.0)*platform_y_refined;
-    const h8_real t75 = sin_phi[0]*t74;
-    const h8_real t76 = sin_phi[1]*t74;
+    const h8_real t58 = platform_x_refined*sin_phi[0];
+    const h8_real t59 = H8_R(4.0)*platform_y_refined;
+    const h8_real t60 = sin_phi[0]*t59;
+    const h8_real t61 = sin_phi[1]*t59;
     const h8_real det_jacobian_p = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z_refined
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z_refined
         + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]
@@ -1714,63 +1708,61 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z_refined
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x_refined*sin_phi[2]
         + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z_refined - cos_phi[1]*t75
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z_refined - cos_phi[1]*t60
         + H8_R(6.928203230275509)*cos_phi[2]*platform_x_refined*sin_phi[1]
         + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z_refined - cos_phi[2]*t76
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z_refined - cos_phi[2]*t61
         + H8_R(0.6235382907247958)*platform_x_refined*sin_phi[1]
         + H8_R(0.6235382907247958)*platform_x_refined*sin_phi[2]
         - H8_R(1.08)*platform_y_refined*sin_phi[1] + (H8_R(1.08))*platform_y_refined*sin_phi[2]
-        - H8_R(8.0)*platform_y_refined*t31 + H8_R(0.16835533849569487)*platform_z_refined - t35*t73
-        - t36*t73 - t37 - H8_R(1.2470765814495917)*t73;
+        - H8_R(8.0)*platform_y_refined*t16 + H8_R(0.16835533849569487)*platform_z_refined - t20*t58
+        - t21*t58 - t22 - H8_R(1.2470765814495917)*t58;
     if (!(H8_FABS(det_jacobian_p) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_jacobian_p = (H8_R(1.0)/(det_jacobian_p));
-    const h8_real t77 = sin_phi[2]*t74;
-    const h8_real t78 = platform_z_refined*t44;
-    const h8_real t79 = platform_z_refined*t39;
-    const h8_real t80 = inv_det_jacobian_p*(H8_R(2.0)*platform_x_refined*sin_phi[0]
-        - platform_z_refined*t2 - t56);
-    J[0] = t80*(H8_R(0.6235382907247958)*platform_z_refined - t47 - t76 + t77 + t78 + t79);
-    const h8_real t81 = H8_R(0.3117691453623979)*platform_z_refined + t42;
-    const h8_real t82 = platform_x_refined*sin_phi[1];
-    const h8_real t83 = H8_R(2.0)*platform_z_refined;
-    const h8_real t84 = cos_phi[1]*t83;
-    const h8_real t85 = t48 + t84;
-    const h8_real t86 = inv_det_jacobian_p*(H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1]
-        - t82 - t85);
-    J[1] = t86*(-t41 + t75 - t77 - t79 - t81);
-    const h8_real t87 = platform_x_refined*sin_phi[2];
-    const h8_real t88 = cos_phi[2]*t83;
-    const h8_real t89 = inv_det_jacobian_p*(-H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2]
-        - t54 - t87 - t88);
-    J[2] = t89*(-t46 - t75 + t76 - t78 - t81);
-    const h8_real t90 = H8_R(4.0)*t82;
-    const h8_real t91 = -H8_R(4.0)*t87 - t88;
-    J[3] = t80*(t55 + t85 + t90 + t91);
-    const h8_real t92 = -platform_z_refined*t57 - H8_R(0.54)*platform_z_refined + t56
-        + H8_R(4.0)*t73;
-    J[4] = t86*(-t59 - t91 - t92);
-    J[5] = t89*(t60 - t84 - t90 + t92);
-    const h8_real t93 = H8_R(2.0)*platform_y_refined;
-    const h8_real t94 = cos_phi[2]*t93;
-    const h8_real t95 = platform_x_refined*t39;
-    const h8_real t96 = cos_phi[1]*t93 + platform_x_refined*t44;
-    J[6] = t80*(-H8_R(0.6235382907247958)*platform_x_refined - t72 + t94 - t95 - t96);
-    const h8_real t97 = platform_y_refined*t57 + (H8_R(0.54))*platform_y_refined;
-    J[7] = t86*(H8_R(0.3117691453623979)*platform_x_refined - t68 - t94 + t95 - t97);
-    J[8] = t89*(H8_R(0.3117691453623979)*platform_x_refined + t71 + t96 + t97);
+    const h8_real t62 = sin_phi[2]*t59;
+    const h8_real t63 = platform_z_refined*t29;
+    const h8_real t64 = platform_z_refined*t24;
+    const h8_real t65 = inv_det_jacobian_p*(H8_R(2.0)*platform_x_refined*sin_phi[0]
+        - platform_z_refined*t2 - t42);
+    J[0] = t65*(H8_R(0.6235382907247958)*platform_z_refined - t32 - t61 + t62 + t63 + t64);
+    const h8_real t66 = H8_R(0.3117691453623979)*platform_z_refined + t27;
+    const h8_real t67 = platform_x_refined*sin_phi[1];
+    const h8_real t68 = platform_z_refined*t39;
+    const h8_real t69 = t33 + t68;
+    const h8_real t70 = inv_det_jacobian_p*(H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1]
+        - t67 - t69);
+    J[1] = t70*(-t26 + t60 - t62 - t64 - t66);
+    const h8_real t71 = platform_x_refined*sin_phi[2];
+    const h8_real t72 = platform_z_refined*t40;
+    const h8_real t73 = inv_det_jacobian_p*(-H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2]
+        - t38 - t71 - t72);
+    J[2] = t73*(-t31 - t60 + t61 - t63 - t66);
+    const h8_real t74 = H8_R(4.0)*t67;
+    const h8_real t75 = -H8_R(4.0)*t71 - t72;
+    J[3] = t65*(t41 + t69 + t74 + t75);
+    const h8_real t76 = -platform_z_refined*t43 - H8_R(0.54)*platform_z_refined + t42
+        + H8_R(4.0)*t58;
+    J[4] = t70*(-t45 - t75 - t76);
+    J[5] = t73*(t46 - t68 - t74 + t76);
+    const h8_real t77 = platform_y_refined*t40;
+    const h8_real t78 = platform_x_refined*t24;
+    const h8_real t79 = platform_x_refined*t29 + platform_y_refined*t39;
+    J[6] = t65*(-H8_R(0.6235382907247958)*platform_x_refined - t57 + t77 - t78 - t79);
+    const h8_real t80 = platform_y_refined*t43 + (H8_R(0.54))*platform_y_refined;
+    J[7] = t70*(H8_R(0.3117691453623979)*platform_x_refined - t53 - t77 + t78 - t80);
+    J[8] = t73*(H8_R(0.3117691453623979)*platform_x_refined + t56 + t79 + t80);
     measures[0] = (H8_R(0.11112454483386436))*det_jacobian_p;
-    const h8_real t98 = (H8_R(0.9615384615384616))*platform_z_refined;
-    measures[1] = (-cos_phi[0]*t98 + (H8_R(0.9615384615384616))*platform_x_refined*sin_phi[0]
-        - H8_R(0.08653846153846154)*sin_phi[0])*(-cos_phi[1]*t98
+    const h8_real t81 = (H8_R(0.9615384615384616))*platform_z_refined;
+    measures[1] = (-cos_phi[0]*t81 + (H8_R(0.9615384615384616))*platform_x_refined*sin_phi[0]
+        - H8_R(0.08653846153846154)*sin_phi[0])*(-cos_phi[1]*t81
         + H8_R(0.8327167344081141)*platform_y_refined*sin_phi[1]
-        - H8_R(0.08653846153846154)*sin_phi[1] - H8_R(0.4807692307692308)*t82)*(-cos_phi[2]*t98
+        - H8_R(0.08653846153846154)*sin_phi[1] - H8_R(0.4807692307692308)*t67)*(-cos_phi[2]*t81
         - H8_R(0.8327167344081141)*platform_y_refined*sin_phi[2]
-        - H8_R(0.08653846153846154)*sin_phi[2] - H8_R(0.4807692307692308)*t87);
+        - H8_R(0.08653846153846154)*sin_phi[2] - H8_R(0.4807692307692308)*t71);
     return 0;
 }
 
-/* h8_fk: 268 mul, 179 add, 5 div, 19 calls. */
+/* h8_fk: 274 mul, 182 add, 4 div, 18 calls. */
 int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], h8_real T[16])
 {
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(theta[0])
@@ -1780,127 +1772,124 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     const h8_real mode_real = (h8_real)mode;
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t1 = t0 + H8_R(0.15588457268119896);
-    const h8_real t2 = H8_R(2.0)*cos_phi[0];
-    const h8_real t3 = t2 + H8_R(0.27);
-    const h8_real t4 = -cos_phi[2] - t3;
-    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real t6 = -t5 + H8_R(-0.15588457268119896);
-    const h8_real t7 = cos_phi[1] + t3;
-    const h8_real t8 = -t7;
-    const h8_real det_xy = -t1*t4 + t6*t8;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
-    const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t9 = (H8_R(0.18))*cos_phi[0];
-    const h8_real t10 = (H8_R(0.18))*cos_phi[1] - t9;
-    const h8_real t11 = (H8_R(0.18))*cos_phi[2] - t9;
-    const h8_real x0_fk = inv_det_xy*(-t1*t11 + t10*t6);
-    const h8_real t12 = H8_R(2.0)*sin_phi[0];
-    const h8_real t13 = H8_R(2.0)*sin_phi[2] - t12;
-    const h8_real t14 = H8_R(2.0)*sin_phi[1];
-    const h8_real t15 = t12 - t14;
-    const h8_real x1_fk = inv_det_xy*(t1*t13 + t15*t6);
-    const h8_real y0_fk = inv_det_xy*(-t10*t4 + t11*t8);
-    const h8_real y1_fk = inv_det_xy*(t13*t7 - t15*t4);
-    const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = -t12 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
-        + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t16 = H8_R(0.0735) - t9;
-    const h8_real quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t17 = quad_a*quad_c;
-    const h8_real t18 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t17 + t18;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t18 + H8_R(4.0)*H8_FABS(t17)))) return H8_E_UNREACHABLE;
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
-    const h8_real root_z1 = quad_q/quad_a;
-    const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
-        + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
-    const h8_real platform_x = platform_z*x1_fk + x0_fk;
-    const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t19 = (platform_x*platform_x);
-    const h8_real t20 = (platform_y*platform_y);
-    const h8_real t21 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t12 - t16 + t19
-        + t20 + t21;
-    const h8_real t22 = H8_R(0.15588457268119896)*platform_y;
-    const h8_real t23 = cos_phi[1]*platform_x;
-    const h8_real t24 = (H8_R(0.09))*platform_x + t19 + t20 + t21 + H8_R(-0.0735);
-    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t0 - platform_z*t14 - t22 + t23
-        + t24;
-    const h8_real t25 = cos_phi[2]*platform_x;
-    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t5
-        - H8_R(2.0)*platform_z*sin_phi[2] + t22 + t24 + t25;
-    const h8_real t26 = H8_R(0.6235382907247958)*cos_phi[0];
-    const h8_real t27 = H8_R(0.6235382907247958)*cos_phi[1];
-    const h8_real t28 = H8_R(0.6235382907247958)*cos_phi[2];
-    const h8_real t29 = platform_x*sin_phi[0];
-    const h8_real t30 = H8_R(6.928203230275509)*cos_phi[1];
-    const h8_real t31 = cos_phi[0]*sin_phi[1];
-    const h8_real t32 = H8_R(4.0)*platform_y;
-    const h8_real t33 = sin_phi[0]*t32;
-    const h8_real t34 = sin_phi[1]*t32;
+    const h8_real line_t = mode_real*root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*platform_z;
+    const h8_real t3 = (platform_x*platform_x);
+    const h8_real t4 = (platform_y*platform_y);
+    const h8_real t5 = (platform_z*platform_z);
+    const h8_real closure_1 = -H8_R(2.0)*cos_phi[0]*platform_x + (H8_R(0.18))*cos_phi[0]
+        - H8_R(0.18)*platform_x - sin_phi[0]*t2 + t3 + t4 + t5 + H8_R(-0.0735);
+    const h8_real t6 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t7 = cos_phi[1]*platform_x;
+    const h8_real t8 = H8_R(1.7320508075688772)*platform_y;
+    const h8_real t9 = (H8_R(0.09))*platform_x + t3 + t4 + t5 + H8_R(-0.0735);
+    const h8_real closure_2 = -cos_phi[1]*t8 + (H8_R(0.18))*cos_phi[1] - sin_phi[1]*t2 - t6 + t7
+        + t9;
+    const h8_real t10 = cos_phi[2]*platform_x;
+    const h8_real closure_3 = cos_phi[2]*t8 + (H8_R(0.18))*cos_phi[2] - sin_phi[2]*t2 + t10 + t6
+        + t9;
+    const h8_real t11 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t12 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t13 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t14 = platform_x*sin_phi[0];
+    const h8_real t15 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t16 = cos_phi[0]*sin_phi[1];
+    const h8_real t17 = H8_R(4.0)*platform_y;
+    const h8_real t18 = sin_phi[0]*t17;
+    const h8_real t19 = sin_phi[1]*t17;
     const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t30
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t15
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
         + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t33
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t18
         + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
         + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t30
-        - H8_R(6.928203230275509)*cos_phi[2]*t31 - cos_phi[2]*t34
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t15
+        - H8_R(6.928203230275509)*cos_phi[2]*t16 - cos_phi[2]*t19
         + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
         + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t31
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t23
-        - H8_R(6.928203230275509)*sin_phi[0]*t25 - sin_phi[0]*t27 - sin_phi[0]*t28
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t26 - sin_phi[1]*t28
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t26 - sin_phi[2]*t27
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t29;
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t16
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t10
+        - sin_phi[0]*t12 - sin_phi[0]*t13 - H8_R(6.928203230275509)*sin_phi[0]*t7
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t11 - sin_phi[1]*t13
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t11 - sin_phi[2]*t12
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t14;
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t35 = sin_phi[2]*t32;
-    const h8_real t36 = H8_R(3.4641016151377544)*cos_phi[2];
-    const h8_real t37 = platform_z*t36;
-    const h8_real t38 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
-    const h8_real t39 = H8_R(3.4641016151377544)*cos_phi[1];
-    const h8_real t40 = platform_z*t39;
+    const h8_real t20 = sin_phi[2]*t17;
+    const h8_real t21 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t22 = platform_z*t21;
+    const h8_real t23 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t24 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t25 = platform_z*t24;
     const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t36 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t39
-        + H8_R(0.3117691453623979)*sin_phi[2] + t34 - t35 - t37 - t40)
-        + closure_2*(-sin_phi[0]*t36 - t33 + t35 + t37 + t38)
-        + closure_3*(-sin_phi[0]*t39 + t33 - t34 + t38 + t40));
-    const h8_real t41 = H8_R(2.0)*platform_z;
-    const h8_real t42 = cos_phi[1]*t41;
-    const h8_real t43 = H8_R(4.0)*platform_x;
-    const h8_real t44 = sin_phi[1]*t43;
-    const h8_real t45 = -cos_phi[2]*t41 - sin_phi[2]*t43;
-    const h8_real t46 = H8_R(4.0)*cos_phi[0];
-    const h8_real t47 = -platform_z*t46 - H8_R(0.54)*platform_z + (H8_R(0.18))*sin_phi[0]
-        + H8_R(4.0)*t29;
+        + sin_phi[1]*t21 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t24
+        + H8_R(0.3117691453623979)*sin_phi[2] + t19 - t20 - t22 - t25)
+        + closure_2*(-sin_phi[0]*t21 - t18 + t20 + t22 + t23)
+        + closure_3*(-sin_phi[0]*t24 + t18 - t19 + t23 + t25));
+    const h8_real t26 = cos_phi[1]*t2;
+    const h8_real t27 = H8_R(2.0)*cos_phi[2];
+    const h8_real t28 = H8_R(4.0)*platform_x;
+    const h8_real t29 = sin_phi[1]*t28;
+    const h8_real t30 = -cos_phi[2]*t2 - sin_phi[2]*t28;
+    const h8_real t31 = H8_R(4.0)*cos_phi[0];
+    const h8_real t32 = -platform_z*t31 - H8_R(0.54)*platform_z + (H8_R(0.18))*sin_phi[0]
+        + H8_R(4.0)*t14;
+    const h8_real t33 = H8_R(2.0)*cos_phi[1];
     const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t14 - H8_R(0.18)*sin_phi[1] + (H8_R(0.18))*sin_phi[2] - t42 - t44 - t45)
-        + closure_2*(cos_phi[2]*t12 + sin_phi[2]*t46 + (H8_R(0.36))*sin_phi[2] + t45 + t47)
-        + closure_3*(-cos_phi[1]*t12 - sin_phi[1]*t46 - H8_R(0.36)*sin_phi[1] + t42 + t44 - t47));
-    const h8_real t48 = H8_R(0.3117691453623979)*platform_x;
-    const h8_real t49 = H8_R(2.0)*platform_y;
-    const h8_real t50 = cos_phi[2]*t49;
-    const h8_real t51 = H8_R(3.4641016151377544)*t25;
-    const h8_real t52 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t53 = cos_phi[0]*t32 + (H8_R(0.54))*platform_y;
-    const h8_real t54 = cos_phi[1]*t49 + H8_R(3.4641016151377544)*t23;
+        - sin_phi[1]*t27 - H8_R(0.18)*sin_phi[1] + (H8_R(0.18))*sin_phi[2] - t26 - t29 - t30)
+        + closure_2*(sin_phi[0]*t27 + sin_phi[2]*t31 + (H8_R(0.36))*sin_phi[2] + t30 + t32)
+        + closure_3*(-sin_phi[0]*t33 - sin_phi[1]*t31 - H8_R(0.36)*sin_phi[1] + t26 + t29 - t32));
+    const h8_real t34 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t35 = platform_y*t27;
+    const h8_real t36 = H8_R(3.4641016151377544)*t10;
+    const h8_real t37 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t38 = cos_phi[0]*t17 + (H8_R(0.54))*platform_y;
+    const h8_real t39 = platform_y*t33 + H8_R(3.4641016151377544)*t7;
     const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t39 + H8_R(0.6235382907247958)*platform_x - t50 + t51 + t52 + t54)
-        + closure_2*(cos_phi[0]*t36 + H8_R(0.3117691453623979)*cos_phi[0] - t48 + t50 - t51 + t52
-        + t53) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t48 - t53
-        - t54 + H8_R(0.02805922308261581)));
+        + cos_phi[2]*t24 + H8_R(0.6235382907247958)*platform_x - t35 + t36 + t37 + t39)
+        + closure_2*(cos_phi[0]*t21 + H8_R(0.3117691453623979)*cos_phi[0] - t34 + t35 - t36 + t37
+        + t38) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t34 - t38
+        - t39 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
@@ -2890,7 +2879,7 @@ int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_r
     return 0;
 }
 
-/* h8_platform_motion: 424 mul, 247 add, 6 div, 9 calls. */
+/* h8_platform_motion: 435 mul, 252 add, 5 div, 8 calls. */
 int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3],
                        h8_real p[3], h8_real dp[3], h8_real ddp[3])
 {
@@ -2905,222 +2894,219 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     const h8_real ddphi_2 = ddphi[2];
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t1 = t0 + H8_R(0.15588457268119896);
-    const h8_real t2 = H8_R(2.0)*cos_phi[0];
-    const h8_real t3 = t2 + H8_R(0.27);
-    const h8_real t4 = -cos_phi[2] - t3;
-    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real t6 = t5 + H8_R(0.15588457268119896);
-    const h8_real t7 = -t6;
-    const h8_real t8 = cos_phi[1] + t3;
-    const h8_real t9 = -t8;
-    const h8_real det_xy = -t1*t4 + t7*t9;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
-    const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t10 = (H8_R(0.18))*cos_phi[0];
-    const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
-    const h8_real t12 = (H8_R(0.18))*cos_phi[2] - t10;
-    const h8_real x0_fk = inv_det_xy*(-t1*t12 + t11*t7);
-    const h8_real t13 = H8_R(2.0)*sin_phi[0];
-    const h8_real t14 = H8_R(2.0)*sin_phi[2];
-    const h8_real t15 = -t14;
-    const h8_real t16 = -t13 - t15;
-    const h8_real t17 = H8_R(2.0)*sin_phi[1];
-    const h8_real t18 = -t17;
-    const h8_real t19 = t13 + t18;
-    const h8_real x1_fk = inv_det_xy*(t1*t16 + t19*t7);
-    const h8_real y0_fk = inv_det_xy*(-t11*t4 + t12*t9);
-    const h8_real y1_fk = inv_det_xy*(t16*t8 - t19*t4);
-    const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = -t13 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
-        + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t20 = H8_R(0.0735) - t10;
-    const h8_real quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t21 = quad_a*quad_c;
-    const h8_real t22 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t21 + t22;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
-    const h8_real root_z1 = quad_q/quad_a;
-    const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
-        + (H8_R(0.5))*H8_FABS(root_z1 - root_z2);
-    const h8_real platform_x = platform_z*x1_fk + x0_fk;
-    const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t23 = (platform_x*platform_x);
-    const h8_real t24 = (platform_y*platform_y);
-    const h8_real t25 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t13 - t20 + t23
-        + t24 + t25;
-    const h8_real t26 = (H8_R(0.18))*cos_phi[1];
-    const h8_real t27 = H8_R(0.15588457268119896)*platform_y;
-    const h8_real t28 = cos_phi[1]*platform_x;
-    const h8_real t29 = (H8_R(0.09))*platform_x + t23 + t24 + t25 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29;
-    const h8_real t30 = (H8_R(0.18))*cos_phi[2];
-    const h8_real t31 = cos_phi[2]*platform_x;
-    const h8_real closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31;
-    const h8_real t32 = H8_R(0.6235382907247958)*cos_phi[0];
-    const h8_real t33 = H8_R(0.6235382907247958)*cos_phi[1];
-    const h8_real t34 = H8_R(0.6235382907247958)*cos_phi[2];
-    const h8_real t35 = platform_x*sin_phi[0];
-    const h8_real t36 = H8_R(6.928203230275509)*cos_phi[1];
-    const h8_real t37 = cos_phi[0]*sin_phi[1];
-    const h8_real t38 = H8_R(4.0)*platform_y;
-    const h8_real t39 = sin_phi[0]*t38;
-    const h8_real t40 = sin_phi[1]*t38;
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = (H8_R(0.18))*cos_phi[1];
+    const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t9 = cos_phi[1]*platform_x;
+    const h8_real t10 = H8_R(2.0)*sin_phi[1];
+    const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t13 = (H8_R(0.18))*cos_phi[2];
+    const h8_real t14 = cos_phi[2]*platform_x;
+    const h8_real t15 = H8_R(2.0)*sin_phi[2];
+    const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t20 = platform_x*sin_phi[0];
+    const h8_real t21 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t22 = cos_phi[0]*sin_phi[1];
+    const h8_real t23 = H8_R(4.0)*platform_y;
+    const h8_real t24 = sin_phi[0]*t23;
+    const h8_real t25 = sin_phi[1]*t23;
     const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t36
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
         + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t39
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
         + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
         + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t36
-        - H8_R(6.928203230275509)*cos_phi[2]*t37 - cos_phi[2]*t40
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
+        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
         + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
         + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t37
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t28
-        - H8_R(6.928203230275509)*sin_phi[0]*t31 - sin_phi[0]*t33 - sin_phi[0]*t34
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t32 - sin_phi[1]*t34
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t32 - sin_phi[2]*t33
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t35;
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
+        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t41 = sin_phi[2]*t38;
-    const h8_real t42 = H8_R(3.4641016151377544)*cos_phi[2];
-    const h8_real t43 = platform_z*t42;
-    const h8_real t44 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
-    const h8_real t45 = H8_R(3.4641016151377544)*cos_phi[1];
-    const h8_real t46 = platform_z*t45;
+    const h8_real t26 = sin_phi[2]*t23;
+    const h8_real t27 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t28 = platform_z*t27;
+    const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t31 = platform_z*t30;
     const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t42 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t45
-        + H8_R(0.3117691453623979)*sin_phi[2] + t40 - t41 - t43 - t46)
-        + closure_2*(-sin_phi[0]*t42 - t39 + t41 + t43 + t44)
-        + closure_3*(-sin_phi[0]*t45 + t39 - t40 + t44 + t46));
-    const h8_real t47 = (H8_R(0.18))*sin_phi[1];
-    const h8_real t48 = (H8_R(0.18))*sin_phi[2];
-    const h8_real t49 = H8_R(2.0)*platform_z;
-    const h8_real t50 = cos_phi[1]*t49;
-    const h8_real t51 = H8_R(4.0)*platform_x;
-    const h8_real t52 = sin_phi[1]*t51;
-    const h8_real t53 = -cos_phi[2]*t49 - sin_phi[2]*t51;
-    const h8_real t54 = H8_R(4.0)*cos_phi[0];
-    const h8_real t55 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t56 = -platform_z*t54 - H8_R(0.54)*platform_z + H8_R(4.0)*t35 + t55;
+        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
+        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
+        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real t32 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t33 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t34 = H8_R(2.0)*platform_z;
+    const h8_real t35 = cos_phi[1]*t34;
+    const h8_real t36 = H8_R(4.0)*platform_x;
+    const h8_real t37 = sin_phi[1]*t36;
+    const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
+    const h8_real t39 = H8_R(4.0)*cos_phi[0];
+    const h8_real t40 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
     const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t17 - t47 + t48 - t50 - t52 - t53)
-        + closure_2*(cos_phi[2]*t13 + sin_phi[2]*t54 + (H8_R(0.36))*sin_phi[2] + t53 + t56)
-        + closure_3*(-cos_phi[1]*t13 - sin_phi[1]*t54 - H8_R(0.36)*sin_phi[1] + t50 + t52 - t56));
-    const h8_real t57 = H8_R(0.3117691453623979)*platform_x;
-    const h8_real t58 = H8_R(2.0)*platform_y;
-    const h8_real t59 = cos_phi[2]*t58;
-    const h8_real t60 = H8_R(3.4641016151377544)*t31;
-    const h8_real t61 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t62 = cos_phi[0]*t38 + (H8_R(0.54))*platform_y;
-    const h8_real t63 = cos_phi[1]*t58 + H8_R(3.4641016151377544)*t28;
+        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t43 = H8_R(2.0)*platform_y;
+    const h8_real t44 = cos_phi[2]*t43;
+    const h8_real t45 = H8_R(3.4641016151377544)*t14;
+    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
+    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
     const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t45 + H8_R(0.6235382907247958)*platform_x - t59 + t60 + t61 + t63)
-        + closure_2*(cos_phi[0]*t42 + H8_R(0.3117691453623979)*cos_phi[0] - t57 + t59 - t60 + t61
-        + t62) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t57 - t62
-        - t63 + H8_R(0.02805922308261581)));
+        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
+        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
+        - t48 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
     const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
-    const h8_real t64 = H8_R(2.0)*platform_y_refined;
-    const h8_real pm_jp01 = t64;
-    const h8_real t65 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t13 + t65;
-    const h8_real t66 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
-    const h8_real pm_jp10 = cos_phi[1] + t66;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t1;
-    const h8_real pm_jp12 = t18 + t65;
-    const h8_real pm_jp20 = cos_phi[2] + t66;
-    const h8_real pm_jp21 = t6 + t64;
-    const h8_real pm_jp22 = t15 + t65;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t55;
-    const h8_real pm_jphi1 = -cos_phi[1]*t65 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t47;
-    const h8_real pm_jphi2 = -cos_phi[2]*t65 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t48;
-    const h8_real t67 = pm_jp11*pm_jp22;
-    const h8_real t68 = pm_jp01*pm_jp12;
-    const h8_real t69 = pm_jp02*pm_jp21;
-    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t67 - pm_jp01*pm_jp10*pm_jp22
-        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t69 + pm_jp20*t68;
+    const h8_real t49 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t49;
+    const h8_real t50 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t50;
+    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t51;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp20 = cos_phi[2] + t51;
+    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t15 + t50;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
+    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
+    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real t52 = pm_jp11*pm_jp22;
+    const h8_real t53 = pm_jp01*pm_jp12;
+    const h8_real t54 = pm_jp02*pm_jp21;
+    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t52 - pm_jp01*pm_jp10*pm_jp22
+        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t54 + pm_jp20*t53;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
-    const h8_real t70 = pm_inv_det_jp*pm_jphi0;
-    const h8_real t71 = dphi_0*t70;
-    const h8_real t72 = pm_inv_det_jp*pm_jphi1;
-    const h8_real t73 = dphi_1*t72;
-    const h8_real t74 = pm_inv_det_jp*pm_jphi2;
-    const h8_real t75 = dphi_2*t74;
+    const h8_real t55 = pm_inv_det_jp*pm_jphi0;
+    const h8_real t56 = dphi_0*t55;
+    const h8_real t57 = pm_inv_det_jp*pm_jphi1;
+    const h8_real t58 = dphi_1*t57;
+    const h8_real t59 = pm_inv_det_jp*pm_jphi2;
+    const h8_real t60 = dphi_2*t59;
     const h8_real pm_dp0 = dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t67*t71 - t68*t75 - t69*t73;
-    const h8_real t76 = pm_jp10*t71;
-    const h8_real t77 = pm_jp20*t73;
-    const h8_real t78 = pm_jp00*t75;
-    const h8_real pm_dp1 = -pm_jp00*pm_jp22*t73 - pm_jp02*pm_jp10*t75 + pm_jp02*t77
-        - pm_jp12*pm_jp20*t71 + pm_jp12*t78 + pm_jp22*t76;
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t52*t56 - t53*t60 - t54*t58;
+    const h8_real t61 = pm_jp10*t56;
+    const h8_real t62 = pm_jp20*t58;
+    const h8_real t63 = pm_jp00*t60;
+    const h8_real pm_dp1 = -pm_jp00*pm_jp22*t58 - pm_jp02*pm_jp10*t60 + pm_jp02*t62
+        - pm_jp12*pm_jp20*t56 + pm_jp12*t63 + pm_jp22*t61;
     const h8_real pm_dp2 = dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t77 - pm_jp11*t78 - pm_jp21*t76;
-    const h8_real t79 = (dphi_0*dphi_0);
-    const h8_real t80 = (pm_dp0*pm_dp0);
-    const h8_real t81 = (pm_dp1*pm_dp1);
-    const h8_real t82 = (pm_dp2*pm_dp2);
-    const h8_real t83 = H8_R(2.0)*t80 + H8_R(2.0)*t81 + H8_R(2.0)*t82;
-    const h8_real pm_vp0 = H8_R(4.0)*dphi_0*pm_dp0*sin_phi[0] - dphi_0*pm_dp2*t54
-        + platform_x_refined*t2*t79 + platform_z_refined*t13*t79 - t10*t79 + t83;
-    const h8_real t84 = (dphi_1*dphi_1);
-    const h8_real t85 = H8_R(4.0)*pm_dp2;
-    const h8_real t86 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dphi_1*t85 - cos_phi[1]*platform_x_refined*t84
-        - dphi_1*pm_dp0*t17 + dphi_1*sin_phi[1]*t86 + platform_y_refined*t0*t84
-        + platform_z_refined*t17*t84 - t26*t84 + t83;
-    const h8_real t87 = (dphi_2*dphi_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dphi_2*t85 - cos_phi[2]*platform_x_refined*t87
-        - dphi_2*pm_dp0*t14 - dphi_2*sin_phi[2]*t86 - platform_y_refined*t5*t87
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t87 - t30*t87 + H8_R(2.0)*t80 + H8_R(2.0)*t81
-        + H8_R(2.0)*t82;
-    const h8_real t88 = pm_inv_det_jp*pm_vp2;
-    const h8_real t89 = pm_inv_det_jp*pm_vp1;
-    const h8_real t90 = pm_inv_det_jp*pm_vp0;
-    const h8_real t91 = ddphi_0*t70;
-    const h8_real t92 = ddphi_1*t72;
-    const h8_real t93 = ddphi_2*t74;
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t62 - pm_jp11*t63 - pm_jp21*t61;
+    const h8_real t64 = (dphi_0*dphi_0);
+    const h8_real t65 = (pm_dp0*pm_dp0);
+    const h8_real t66 = (pm_dp1*pm_dp1);
+    const h8_real t67 = (pm_dp2*pm_dp2);
+    const h8_real t68 = H8_R(2.0)*t65 + H8_R(2.0)*t66 + H8_R(2.0)*t67;
+    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t64 + H8_R(4.0)*dphi_0*pm_dp0*sin_phi[0]
+        - dphi_0*pm_dp2*t39 + platform_x_refined*t2*t64 + platform_z_refined*t3*t64 + t68;
+    const h8_real t69 = (dphi_1*dphi_1);
+    const h8_real t70 = H8_R(4.0)*pm_dp2;
+    const h8_real t71 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dphi_1*t70 - cos_phi[1]*platform_x_refined*t69
+        - dphi_1*pm_dp0*t10 + dphi_1*sin_phi[1]*t71 + platform_y_refined*t11*t69
+        + sin_phi[1]*t50*t69 + t68 - t69*t7;
+    const h8_real t72 = (dphi_2*dphi_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dphi_2*t70 - cos_phi[2]*platform_x_refined*t72
+        - dphi_2*pm_dp0*t15 - dphi_2*sin_phi[2]*t71 - platform_y_refined*t16*t72
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t72 - t13*t72 + H8_R(2.0)*t65 + H8_R(2.0)*t66
+        + H8_R(2.0)*t67;
+    const h8_real t73 = pm_inv_det_jp*pm_vp2;
+    const h8_real t74 = pm_inv_det_jp*pm_vp1;
+    const h8_real t75 = pm_inv_det_jp*pm_vp0;
+    const h8_real t76 = ddphi_0*t55;
+    const h8_real t77 = ddphi_1*t57;
+    const h8_real t78 = ddphi_2*t59;
     const h8_real pm_ddp0 = ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
         + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t67*t90
-        - t67*t91 - t68*t88 - t68*t93 - t69*t89 - t69*t92;
-    const h8_real t94 = pm_jp00*t88;
-    const h8_real t95 = pm_jp20*t89;
-    const h8_real t96 = pm_jp10*t90;
-    const h8_real t97 = pm_jp10*t91;
-    const h8_real t98 = pm_jp20*t92;
-    const h8_real t99 = pm_jp00*t93;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t89 - pm_jp00*pm_jp22*t92 - pm_jp02*pm_jp10*t88
-        - pm_jp02*pm_jp10*t93 + pm_jp02*t95 + pm_jp02*t98 - pm_jp12*pm_jp20*t90
-        - pm_jp12*pm_jp20*t91 + pm_jp12*t94 + pm_jp12*t99 + pm_jp22*t96 + pm_jp22*t97;
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t75
+        - t52*t76 - t53*t73 - t53*t78 - t54*t74 - t54*t77;
+    const h8_real t79 = pm_jp00*t73;
+    const h8_real t80 = pm_jp20*t74;
+    const h8_real t81 = pm_jp10*t75;
+    const h8_real t82 = pm_jp10*t76;
+    const h8_real t83 = pm_jp20*t77;
+    const h8_real t84 = pm_jp00*t78;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t74 - pm_jp00*pm_jp22*t77 - pm_jp02*pm_jp10*t73
+        - pm_jp02*pm_jp10*t78 + pm_jp02*t80 + pm_jp02*t83 - pm_jp12*pm_jp20*t75
+        - pm_jp12*pm_jp20*t76 + pm_jp12*t79 + pm_jp12*t84 + pm_jp22*t81 + pm_jp22*t82;
     const h8_real pm_ddp2 = ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
         + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t95
-        - pm_jp01*t98 - pm_jp11*t94 - pm_jp11*t99 - pm_jp21*t96 - pm_jp21*t97;
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t80
+        - pm_jp01*t83 - pm_jp11*t79 - pm_jp11*t84 - pm_jp21*t81 - pm_jp21*t82;
     const h8_real out_p_0 = platform_x_refined;
     const h8_real out_p_1 = platform_y_refined;
     const h8_real out_p_2 = platform_z_refined;
@@ -3145,7 +3131,7 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     return 0;
 }
 
-/* h8_parallel_id: 504 mul, 287 add, 6 div, 9 calls. */
+/* h8_parallel_id: 515 mul, 292 add, 5 div, 8 calls. */
 int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3],
                    const h8_real f_platform[3], h8_real Q[3], h8_real lam[3])
 {
@@ -3164,253 +3150,250 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     const h8_real f_platform_2 = f_platform[2];
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t1 = t0 + H8_R(0.15588457268119896);
-    const h8_real t2 = H8_R(2.0)*cos_phi[0];
-    const h8_real t3 = t2 + H8_R(0.27);
-    const h8_real t4 = -cos_phi[2] - t3;
-    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real t6 = t5 + H8_R(0.15588457268119896);
-    const h8_real t7 = -t6;
-    const h8_real t8 = cos_phi[1] + t3;
-    const h8_real t9 = -t8;
-    const h8_real det_xy = -t1*t4 + t7*t9;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
-    const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t10 = (H8_R(0.18))*cos_phi[0];
-    const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
-    const h8_real t12 = (H8_R(0.18))*cos_phi[2] - t10;
-    const h8_real x0_fk = inv_det_xy*(-t1*t12 + t11*t7);
-    const h8_real t13 = H8_R(2.0)*sin_phi[0];
-    const h8_real t14 = H8_R(2.0)*sin_phi[2];
-    const h8_real t15 = -t14;
-    const h8_real t16 = -t13 - t15;
-    const h8_real t17 = H8_R(2.0)*sin_phi[1];
-    const h8_real t18 = -t17;
-    const h8_real t19 = t13 + t18;
-    const h8_real x1_fk = inv_det_xy*(t1*t16 + t19*t7);
-    const h8_real y0_fk = inv_det_xy*(-t11*t4 + t12*t9);
-    const h8_real y1_fk = inv_det_xy*(t16*t8 - t19*t4);
-    const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = -t13 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
-        + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t20 = H8_R(0.0735) - t10;
-    const h8_real quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t21 = quad_a*quad_c;
-    const h8_real t22 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t21 + t22;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
-    const h8_real root_z1 = quad_q/quad_a;
-    const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
-        + (H8_R(0.5))*H8_FABS(root_z1 - root_z2);
-    const h8_real platform_x = platform_z*x1_fk + x0_fk;
-    const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t23 = (platform_x*platform_x);
-    const h8_real t24 = (platform_y*platform_y);
-    const h8_real t25 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t13 - t20 + t23
-        + t24 + t25;
-    const h8_real t26 = (H8_R(0.18))*cos_phi[1];
-    const h8_real t27 = H8_R(0.15588457268119896)*platform_y;
-    const h8_real t28 = cos_phi[1]*platform_x;
-    const h8_real t29 = (H8_R(0.09))*platform_x + t23 + t24 + t25 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29;
-    const h8_real t30 = (H8_R(0.18))*cos_phi[2];
-    const h8_real t31 = cos_phi[2]*platform_x;
-    const h8_real closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31;
-    const h8_real t32 = H8_R(0.6235382907247958)*cos_phi[0];
-    const h8_real t33 = H8_R(0.6235382907247958)*cos_phi[1];
-    const h8_real t34 = H8_R(0.6235382907247958)*cos_phi[2];
-    const h8_real t35 = platform_x*sin_phi[0];
-    const h8_real t36 = H8_R(6.928203230275509)*cos_phi[1];
-    const h8_real t37 = cos_phi[0]*sin_phi[1];
-    const h8_real t38 = H8_R(4.0)*platform_y;
-    const h8_real t39 = sin_phi[0]*t38;
-    const h8_real t40 = sin_phi[1]*t38;
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = (H8_R(0.18))*cos_phi[1];
+    const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t9 = cos_phi[1]*platform_x;
+    const h8_real t10 = H8_R(2.0)*sin_phi[1];
+    const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t13 = (H8_R(0.18))*cos_phi[2];
+    const h8_real t14 = cos_phi[2]*platform_x;
+    const h8_real t15 = H8_R(2.0)*sin_phi[2];
+    const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t20 = platform_x*sin_phi[0];
+    const h8_real t21 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t22 = cos_phi[0]*sin_phi[1];
+    const h8_real t23 = H8_R(4.0)*platform_y;
+    const h8_real t24 = sin_phi[0]*t23;
+    const h8_real t25 = sin_phi[1]*t23;
     const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t36
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
         + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t39
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
         + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
         + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t36
-        - H8_R(6.928203230275509)*cos_phi[2]*t37 - cos_phi[2]*t40
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
+        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
         + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
         + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t37
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t28
-        - H8_R(6.928203230275509)*sin_phi[0]*t31 - sin_phi[0]*t33 - sin_phi[0]*t34
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t32 - sin_phi[1]*t34
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t32 - sin_phi[2]*t33
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t35;
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
+        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t41 = sin_phi[2]*t38;
-    const h8_real t42 = H8_R(3.4641016151377544)*cos_phi[2];
-    const h8_real t43 = platform_z*t42;
-    const h8_real t44 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
-    const h8_real t45 = H8_R(3.4641016151377544)*cos_phi[1];
-    const h8_real t46 = platform_z*t45;
+    const h8_real t26 = sin_phi[2]*t23;
+    const h8_real t27 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t28 = platform_z*t27;
+    const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t31 = platform_z*t30;
     const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t42 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t45
-        + H8_R(0.3117691453623979)*sin_phi[2] + t40 - t41 - t43 - t46)
-        + closure_2*(-sin_phi[0]*t42 - t39 + t41 + t43 + t44)
-        + closure_3*(-sin_phi[0]*t45 + t39 - t40 + t44 + t46));
-    const h8_real t47 = (H8_R(0.18))*sin_phi[1];
-    const h8_real t48 = (H8_R(0.18))*sin_phi[2];
-    const h8_real t49 = H8_R(2.0)*platform_z;
-    const h8_real t50 = cos_phi[1]*t49;
-    const h8_real t51 = H8_R(4.0)*platform_x;
-    const h8_real t52 = sin_phi[1]*t51;
-    const h8_real t53 = -cos_phi[2]*t49 - sin_phi[2]*t51;
-    const h8_real t54 = H8_R(4.0)*cos_phi[0];
-    const h8_real t55 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t56 = -platform_z*t54 - H8_R(0.54)*platform_z + H8_R(4.0)*t35 + t55;
+        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
+        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
+        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real t32 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t33 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t34 = H8_R(2.0)*platform_z;
+    const h8_real t35 = cos_phi[1]*t34;
+    const h8_real t36 = H8_R(4.0)*platform_x;
+    const h8_real t37 = sin_phi[1]*t36;
+    const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
+    const h8_real t39 = H8_R(4.0)*cos_phi[0];
+    const h8_real t40 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
     const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t17 - t47 + t48 - t50 - t52 - t53)
-        + closure_2*(cos_phi[2]*t13 + sin_phi[2]*t54 + (H8_R(0.36))*sin_phi[2] + t53 + t56)
-        + closure_3*(-cos_phi[1]*t13 - sin_phi[1]*t54 - H8_R(0.36)*sin_phi[1] + t50 + t52 - t56));
-    const h8_real t57 = H8_R(0.3117691453623979)*platform_x;
-    const h8_real t58 = H8_R(2.0)*platform_y;
-    const h8_real t59 = cos_phi[2]*t58;
-    const h8_real t60 = H8_R(3.4641016151377544)*t31;
-    const h8_real t61 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t62 = cos_phi[0]*t38 + (H8_R(0.54))*platform_y;
-    const h8_real t63 = cos_phi[1]*t58 + H8_R(3.4641016151377544)*t28;
+        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t43 = H8_R(2.0)*platform_y;
+    const h8_real t44 = cos_phi[2]*t43;
+    const h8_real t45 = H8_R(3.4641016151377544)*t14;
+    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
+    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
     const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t45 + H8_R(0.6235382907247958)*platform_x - t59 + t60 + t61 + t63)
-        + closure_2*(cos_phi[0]*t42 + H8_R(0.3117691453623979)*cos_phi[0] - t57 + t59 - t60 + t61
-        + t62) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t57 - t62
-        - t63 + H8_R(0.02805922308261581)));
+        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
+        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
+        - t48 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
     const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
-    const h8_real t64 = H8_R(2.0)*platform_y_refined;
-    const h8_real pm_jp01 = t64;
-    const h8_real t65 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t13 + t65;
-    const h8_real t66 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
-    const h8_real pm_jp10 = cos_phi[1] + t66;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t1;
-    const h8_real pm_jp12 = t18 + t65;
-    const h8_real pm_jp20 = cos_phi[2] + t66;
-    const h8_real pm_jp21 = t6 + t64;
-    const h8_real pm_jp22 = t15 + t65;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t55;
-    const h8_real pm_jphi1 = -cos_phi[1]*t65 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t47;
-    const h8_real pm_jphi2 = -cos_phi[2]*t65 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t48;
-    const h8_real t67 = pm_jp11*pm_jp22;
-    const h8_real t68 = pm_jp01*pm_jp12;
-    const h8_real t69 = pm_jp02*pm_jp21;
-    const h8_real t70 = pm_jp12*pm_jp21;
-    const h8_real t71 = pm_jp01*pm_jp22;
-    const h8_real t72 = pm_jp02*pm_jp11;
-    const h8_real pm_det_jp = pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68
-        - pm_jp20*t72;
+    const h8_real t49 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t49;
+    const h8_real t50 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t50;
+    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t51;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp20 = cos_phi[2] + t51;
+    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t15 + t50;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
+    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
+    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real t52 = pm_jp11*pm_jp22;
+    const h8_real t53 = pm_jp01*pm_jp12;
+    const h8_real t54 = pm_jp02*pm_jp21;
+    const h8_real t55 = pm_jp12*pm_jp21;
+    const h8_real t56 = pm_jp01*pm_jp22;
+    const h8_real t57 = pm_jp02*pm_jp11;
+    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+        - pm_jp20*t57;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
-    const h8_real t73 = dphi_0*pm_jphi0;
-    const h8_real t74 = dphi_1*pm_jphi1;
-    const h8_real t75 = dphi_2*pm_jphi2;
+    const h8_real t58 = dphi_0*pm_jphi0;
+    const h8_real t59 = dphi_1*pm_jphi1;
+    const h8_real t60 = dphi_2*pm_jphi2;
     const h8_real pm_dp0 = dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t67*t73
-        - pm_inv_det_jp*t68*t75 - pm_inv_det_jp*t69*t74;
-    const h8_real t76 = pm_inv_det_jp*pm_jp10;
-    const h8_real t77 = pm_jp22*t76;
-    const h8_real t78 = pm_inv_det_jp*pm_jp20;
-    const h8_real t79 = pm_jp02*t78;
-    const h8_real t80 = pm_inv_det_jp*pm_jp00;
-    const h8_real t81 = pm_jp12*t80;
-    const h8_real t82 = pm_jp12*t78;
-    const h8_real t83 = pm_jp22*t80;
-    const h8_real t84 = pm_jp02*t76;
-    const h8_real pm_dp1 = t73*t77 - t73*t82 + t74*t79 - t74*t83 + t75*t81 - t75*t84;
-    const h8_real t85 = pm_jp21*t76;
-    const h8_real t86 = pm_jp01*t78;
-    const h8_real t87 = pm_jp11*t80;
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t52*t58
+        - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59;
+    const h8_real t61 = pm_inv_det_jp*pm_jp10;
+    const h8_real t62 = pm_jp22*t61;
+    const h8_real t63 = pm_inv_det_jp*pm_jp20;
+    const h8_real t64 = pm_jp02*t63;
+    const h8_real t65 = pm_inv_det_jp*pm_jp00;
+    const h8_real t66 = pm_jp12*t65;
+    const h8_real t67 = pm_jp12*t63;
+    const h8_real t68 = pm_jp22*t65;
+    const h8_real t69 = pm_jp02*t61;
+    const h8_real pm_dp1 = t58*t62 - t58*t67 + t59*t64 - t59*t68 + t60*t66 - t60*t69;
+    const h8_real t70 = pm_jp21*t61;
+    const h8_real t71 = pm_jp01*t63;
+    const h8_real t72 = pm_jp11*t65;
     const h8_real pm_dp2 = dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t73*t85 - t74*t86 - t75*t87;
-    const h8_real t88 = (dphi_0*dphi_0);
-    const h8_real t89 = (pm_dp0*pm_dp0);
-    const h8_real t90 = (pm_dp1*pm_dp1);
-    const h8_real t91 = (pm_dp2*pm_dp2);
-    const h8_real t92 = H8_R(2.0)*t89 + H8_R(2.0)*t90 + H8_R(2.0)*t91;
-    const h8_real pm_vp0 = H8_R(4.0)*dphi_0*pm_dp0*sin_phi[0] - dphi_0*pm_dp2*t54
-        + platform_x_refined*t2*t88 + platform_z_refined*t13*t88 - t10*t88 + t92;
-    const h8_real t93 = (dphi_1*dphi_1);
-    const h8_real t94 = H8_R(4.0)*pm_dp2;
-    const h8_real t95 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dphi_1*t94 - cos_phi[1]*platform_x_refined*t93
-        - dphi_1*pm_dp0*t17 + dphi_1*sin_phi[1]*t95 + platform_y_refined*t0*t93
-        + platform_z_refined*t17*t93 - t26*t93 + t92;
-    const h8_real t96 = (dphi_2*dphi_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dphi_2*t94 - cos_phi[2]*platform_x_refined*t96
-        - dphi_2*pm_dp0*t14 - dphi_2*sin_phi[2]*t95 - platform_y_refined*t5*t96
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t96 - t30*t96 + H8_R(2.0)*t89 + H8_R(2.0)*t90
-        + H8_R(2.0)*t91;
-    const h8_real t97 = pm_inv_det_jp*pm_vp2;
-    const h8_real t98 = pm_inv_det_jp*pm_vp1;
-    const h8_real t99 = pm_inv_det_jp*pm_vp0;
-    const h8_real t100 = ddphi_0*pm_jphi0;
-    const h8_real t101 = ddphi_1*pm_jphi1;
-    const h8_real t102 = ddphi_2*pm_jphi2;
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t58*t70 - t59*t71 - t60*t72;
+    const h8_real t73 = (dphi_0*dphi_0);
+    const h8_real t74 = (pm_dp0*pm_dp0);
+    const h8_real t75 = (pm_dp1*pm_dp1);
+    const h8_real t76 = (pm_dp2*pm_dp2);
+    const h8_real t77 = H8_R(2.0)*t74 + H8_R(2.0)*t75 + H8_R(2.0)*t76;
+    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t73 + H8_R(4.0)*dphi_0*pm_dp0*sin_phi[0]
+        - dphi_0*pm_dp2*t39 + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77;
+    const h8_real t78 = (dphi_1*dphi_1);
+    const h8_real t79 = H8_R(4.0)*pm_dp2;
+    const h8_real t80 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dphi_1*t79 - cos_phi[1]*platform_x_refined*t78
+        - dphi_1*pm_dp0*t10 + dphi_1*sin_phi[1]*t80 + platform_y_refined*t11*t78
+        + sin_phi[1]*t50*t78 - t7*t78 + t77;
+    const h8_real t81 = (dphi_2*dphi_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dphi_2*t79 - cos_phi[2]*platform_x_refined*t81
+        - dphi_2*pm_dp0*t15 - dphi_2*sin_phi[2]*t80 - platform_y_refined*t16*t81
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t81 - t13*t81 + H8_R(2.0)*t74 + H8_R(2.0)*t75
+        + H8_R(2.0)*t76;
+    const h8_real t82 = pm_inv_det_jp*pm_vp2;
+    const h8_real t83 = pm_inv_det_jp*pm_vp1;
+    const h8_real t84 = pm_inv_det_jp*pm_vp0;
+    const h8_real t85 = ddphi_0*pm_jphi0;
+    const h8_real t86 = ddphi_1*pm_jphi1;
+    const h8_real t87 = ddphi_2*pm_jphi2;
     const h8_real pm_ddp0 = ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
         + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
         + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
-        - pm_inv_det_jp*t100*t67 - pm_inv_det_jp*t101*t69 - pm_inv_det_jp*t102*t68 - t67*t99
-        - t68*t97 - t69*t98;
-    const h8_real t103 = pm_jp00*t97;
-    const h8_real t104 = pm_jp20*t98;
-    const h8_real t105 = pm_jp10*t99;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104
-        - pm_jp12*pm_jp20*t99 + pm_jp12*t103 + pm_jp22*t105 + t100*t77 - t100*t82 + t101*t79
-        - t101*t83 + t102*t81 - t102*t84;
+        - pm_inv_det_jp*t52*t85 - pm_inv_det_jp*t53*t87 - pm_inv_det_jp*t54*t86 - t52*t84 - t53*t82
+        - t54*t83;
+    const h8_real t88 = pm_jp00*t82;
+    const h8_real t89 = pm_jp20*t83;
+    const h8_real t90 = pm_jp10*t84;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89
+        - pm_jp12*pm_jp20*t84 + pm_jp12*t88 + pm_jp22*t90 + t62*t85 + t64*t86 + t66*t87 - t67*t85
+        - t68*t86 - t69*t87;
     const h8_real pm_ddp2 = ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
         + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104
-        - pm_jp11*t103 - pm_jp21*t105 - t100*t85 - t101*t86 - t102*t87;
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89
+        - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87;
     const h8_real pid_lhs0 = (H8_R(6.3765))*cos_phi[0] + (H8_R(0.5166666666666667))*ddphi_0;
     const h8_real pid_lhs1 = (H8_R(6.3765))*cos_phi[1] + (H8_R(0.5166666666666667))*ddphi_1;
     const h8_real pid_lhs2 = (H8_R(6.3765))*cos_phi[2] + (H8_R(0.5166666666666667))*ddphi_2;
     const h8_real pid_lhs3 = (H8_R(3.75))*pm_ddp0;
     const h8_real pid_lhs4 = (H8_R(3.75))*pm_ddp1;
     const h8_real pid_lhs5 = (H8_R(3.75))*pm_ddp2 + H8_R(36.7875);
-    const h8_real t106 = f_platform_0*pm_inv_det_jp;
-    const h8_real t107 = pid_lhs3*pm_inv_det_jp;
+    const h8_real t91 = f_platform_0*pm_inv_det_jp;
+    const h8_real t92 = pid_lhs3*pm_inv_det_jp;
     const h8_real pid_lam0 = f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
-        + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 - f_platform_1*t82
-        + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20 - f_platform_2*t85
+        + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 - f_platform_1*t67
+        + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20 - f_platform_2*t70
         + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-        - pid_lhs4*t77 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t78 - t106*t67
-        - t107*t70;
-    const h8_real t108 = pm_jp21*t80;
-    const h8_real pid_lam1 = f_platform_1*t79 - f_platform_1*t83 + f_platform_2*t108
-        - f_platform_2*t86 - pid_lhs4*t79 + pid_lhs4*t83 - pid_lhs5*t108 + pid_lhs5*t86 - t106*t69
-        + t106*t71 + t107*t69 - t107*t71;
+        - pid_lhs4*t62 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t63 - t52*t91
+        - t55*t92;
+    const h8_real t93 = pm_jp21*t65;
+    const h8_real pid_lam1 = f_platform_1*t64 - f_platform_1*t68 - f_platform_2*t71
+        + f_platform_2*t93 - pid_lhs4*t64 + pid_lhs4*t68 + pid_lhs5*t71 - pid_lhs5*t93 - t54*t91
+        + t54*t92 + t56*t91 - t56*t92;
     const h8_real pid_lam2 = f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
-        + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t84
-        + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t87
+        + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t69
+        + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t72
         + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-        - pid_lhs4*t81 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t76 - t106*t68
-        - t107*t72;
+        - pid_lhs4*t66 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t61 - t53*t91
+        - t57*t92;
     const h8_real out_Q_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
     const h8_real out_Q_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
     const h8_real out_Q_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
@@ -3428,7 +3411,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     return 0;
 }
 
-/* h8_parallel_energy: 305 mul, 199 add, 6 div, 9 calls. */
+/* h8_parallel_energy: 315 mul, 204 add, 5 div, 8 calls. */
 int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real energy[2])
 {
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(dphi[0])
@@ -3438,176 +3421,173 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     const h8_real dphi_2 = dphi[2];
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t1 = t0 + H8_R(0.15588457268119896);
-    const h8_real t2 = H8_R(2.0)*cos_phi[0];
-    const h8_real t3 = t2 + H8_R(0.27);
-    const h8_real t4 = -cos_phi[2] - t3;
-    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real t6 = t5 + H8_R(0.15588457268119896);
-    const h8_real t7 = -t6;
-    const h8_real t8 = cos_phi[1] + t3;
-    const h8_real t9 = -t8;
-    const h8_real det_xy = -t1*t4 + t7*t9;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
-    const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t10 = (H8_R(0.18))*cos_phi[0];
-    const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
-    const h8_real t12 = (H8_R(0.18))*cos_phi[2] - t10;
-    const h8_real x0_fk = inv_det_xy*(-t1*t12 + t11*t7);
-    const h8_real t13 = H8_R(2.0)*sin_phi[0];
-    const h8_real t14 = H8_R(2.0)*sin_phi[2];
-    const h8_real t15 = -t14;
-    const h8_real t16 = -t13 - t15;
-    const h8_real t17 = H8_R(2.0)*sin_phi[1];
-    const h8_real t18 = -t17;
-    const h8_real t19 = t13 + t18;
-    const h8_real x1_fk = inv_det_xy*(t1*t16 + t19*t7);
-    const h8_real y0_fk = inv_det_xy*(-t11*t4 + t12*t9);
-    const h8_real y1_fk = inv_det_xy*(t16*t8 - t19*t4);
-    const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = -t13 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
-        + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t20 = H8_R(0.0735) - t10;
-    const h8_real quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t21 = quad_a*quad_c;
-    const h8_real t22 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t21 + t22;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
-    const h8_real root_z1 = quad_q/quad_a;
-    const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
-        + (H8_R(0.5))*H8_FABS(root_z1 - root_z2);
-    const h8_real platform_x = platform_z*x1_fk + x0_fk;
-    const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t23 = (platform_x*platform_x);
-    const h8_real t24 = (platform_y*platform_y);
-    const h8_real t25 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t13 - t20 + t23
-        + t24 + t25;
-    const h8_real t26 = H8_R(0.15588457268119896)*platform_y;
-    const h8_real t27 = cos_phi[1]*platform_x;
-    const h8_real t28 = (H8_R(0.09))*platform_x + t23 + t24 + t25 + H8_R(-0.0735);
-    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t0 - platform_z*t17 - t26 + t27
-        + t28;
-    const h8_real t29 = cos_phi[2]*platform_x;
-    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t5 - platform_z*t14 + t26 + t28
-        + t29;
-    const h8_real t30 = H8_R(0.6235382907247958)*cos_phi[0];
-    const h8_real t31 = H8_R(0.6235382907247958)*cos_phi[1];
-    const h8_real t32 = H8_R(0.6235382907247958)*cos_phi[2];
-    const h8_real t33 = platform_x*sin_phi[0];
-    const h8_real t34 = H8_R(6.928203230275509)*cos_phi[1];
-    const h8_real t35 = cos_phi[0]*sin_phi[1];
-    const h8_real t36 = H8_R(4.0)*platform_y;
-    const h8_real t37 = sin_phi[0]*t36;
-    const h8_real t38 = sin_phi[1]*t36;
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t8 = cos_phi[1]*platform_x;
+    const h8_real t9 = H8_R(2.0)*sin_phi[1];
+    const h8_real t10 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t11 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t10 - platform_z*t9 + t11 - t7
+        + t8;
+    const h8_real t12 = cos_phi[2]*platform_x;
+    const h8_real t13 = H8_R(2.0)*sin_phi[2];
+    const h8_real t14 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t14 - platform_z*t13 + t11 + t12
+        + t7;
+    const h8_real t15 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t16 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t18 = platform_x*sin_phi[0];
+    const h8_real t19 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t20 = cos_phi[0]*sin_phi[1];
+    const h8_real t21 = H8_R(4.0)*platform_y;
+    const h8_real t22 = sin_phi[0]*t21;
+    const h8_real t23 = sin_phi[1]*t21;
     const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t34
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t19
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
         + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t37
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t22
         + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
         + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t34
-        - H8_R(6.928203230275509)*cos_phi[2]*t35 - cos_phi[2]*t38
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t19
+        - H8_R(6.928203230275509)*cos_phi[2]*t20 - cos_phi[2]*t23
         + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
         + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t35
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t27
-        - H8_R(6.928203230275509)*sin_phi[0]*t29 - sin_phi[0]*t31 - sin_phi[0]*t32
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t30 - sin_phi[1]*t32
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t30 - sin_phi[2]*t31
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t33;
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t20
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t12
+        - sin_phi[0]*t16 - sin_phi[0]*t17 - H8_R(6.928203230275509)*sin_phi[0]*t8
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t15 - sin_phi[1]*t17
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t15 - sin_phi[2]*t16
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t18;
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t39 = sin_phi[2]*t36;
-    const h8_real t40 = H8_R(3.4641016151377544)*cos_phi[2];
-    const h8_real t41 = platform_z*t40;
-    const h8_real t42 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
-    const h8_real t43 = H8_R(3.4641016151377544)*cos_phi[1];
-    const h8_real t44 = platform_z*t43;
+    const h8_real t24 = sin_phi[2]*t21;
+    const h8_real t25 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t26 = platform_z*t25;
+    const h8_real t27 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t28 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t29 = platform_z*t28;
     const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t40 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t43
-        + H8_R(0.3117691453623979)*sin_phi[2] + t38 - t39 - t41 - t44)
-        + closure_2*(-sin_phi[0]*t40 - t37 + t39 + t41 + t42)
-        + closure_3*(-sin_phi[0]*t43 + t37 - t38 + t42 + t44));
-    const h8_real t45 = (H8_R(0.18))*sin_phi[1];
-    const h8_real t46 = (H8_R(0.18))*sin_phi[2];
-    const h8_real t47 = H8_R(2.0)*platform_z;
-    const h8_real t48 = cos_phi[1]*t47;
-    const h8_real t49 = H8_R(4.0)*platform_x;
-    const h8_real t50 = sin_phi[1]*t49;
-    const h8_real t51 = -cos_phi[2]*t47 - sin_phi[2]*t49;
-    const h8_real t52 = H8_R(4.0)*cos_phi[0];
-    const h8_real t53 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t54 = -platform_z*t52 - H8_R(0.54)*platform_z + H8_R(4.0)*t33 + t53;
+        + sin_phi[1]*t25 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t28
+        + H8_R(0.3117691453623979)*sin_phi[2] + t23 - t24 - t26 - t29)
+        + closure_2*(-sin_phi[0]*t25 - t22 + t24 + t26 + t27)
+        + closure_3*(-sin_phi[0]*t28 + t22 - t23 + t27 + t29));
+    const h8_real t30 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t31 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t32 = H8_R(2.0)*platform_z;
+    const h8_real t33 = cos_phi[1]*t32;
+    const h8_real t34 = H8_R(4.0)*platform_x;
+    const h8_real t35 = sin_phi[1]*t34;
+    const h8_real t36 = -cos_phi[2]*t32 - sin_phi[2]*t34;
+    const h8_real t37 = H8_R(4.0)*cos_phi[0];
+    const h8_real t38 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t39 = -platform_z*t37 - H8_R(0.54)*platform_z + H8_R(4.0)*t18 + t38;
     const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t17 - t45 + t46 - t48 - t50 - t51)
-        + closure_2*(cos_phi[2]*t13 + sin_phi[2]*t52 + (H8_R(0.36))*sin_phi[2] + t51 + t54)
-        + closure_3*(-cos_phi[1]*t13 - sin_phi[1]*t52 - H8_R(0.36)*sin_phi[1] + t48 + t50 - t54));
-    const h8_real t55 = H8_R(0.3117691453623979)*platform_x;
-    const h8_real t56 = H8_R(2.0)*platform_y;
-    const h8_real t57 = cos_phi[2]*t56;
-    const h8_real t58 = H8_R(3.4641016151377544)*t29;
-    const h8_real t59 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t60 = cos_phi[0]*t36 + (H8_R(0.54))*platform_y;
-    const h8_real t61 = cos_phi[1]*t56 + H8_R(3.4641016151377544)*t27;
+        - cos_phi[2]*t9 - t30 + t31 - t33 - t35 - t36)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t37 + (H8_R(0.36))*sin_phi[2] + t36 + t39)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t37 - H8_R(0.36)*sin_phi[1] + t33 + t35 - t39));
+    const h8_real t40 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t41 = H8_R(2.0)*platform_y;
+    const h8_real t42 = cos_phi[2]*t41;
+    const h8_real t43 = H8_R(3.4641016151377544)*t12;
+    const h8_real t44 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t45 = cos_phi[0]*t21 + (H8_R(0.54))*platform_y;
+    const h8_real t46 = cos_phi[1]*t41 + H8_R(3.4641016151377544)*t8;
     const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t43 + H8_R(0.6235382907247958)*platform_x - t57 + t58 + t59 + t61)
-        + closure_2*(cos_phi[0]*t40 + H8_R(0.3117691453623979)*cos_phi[0] - t55 + t57 - t58 + t59
-        + t60) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t55 - t60
-        - t61 + H8_R(0.02805922308261581)));
+        + cos_phi[2]*t28 + H8_R(0.6235382907247958)*platform_x - t42 + t43 + t44 + t46)
+        + closure_2*(cos_phi[0]*t25 + H8_R(0.3117691453623979)*cos_phi[0] - t40 + t42 - t43 + t44
+        + t45) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t40 - t45
+        - t46 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
     const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
-    const h8_real t62 = H8_R(2.0)*platform_y_refined;
-    const h8_real pm_jp01 = t62;
-    const h8_real t63 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t13 + t63;
-    const h8_real t64 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
-    const h8_real pm_jp10 = cos_phi[1] + t64;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t1;
-    const h8_real pm_jp12 = t18 + t63;
-    const h8_real pm_jp20 = cos_phi[2] + t64;
-    const h8_real pm_jp21 = t6 + t62;
-    const h8_real pm_jp22 = t15 + t63;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t53;
-    const h8_real pm_jphi1 = -cos_phi[1]*t63 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t45;
-    const h8_real pm_jphi2 = -cos_phi[2]*t63 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t46;
-    const h8_real t65 = pm_jp11*pm_jp22;
-    const h8_real t66 = pm_jp01*pm_jp12;
-    const h8_real t67 = pm_jp02*pm_jp21;
-    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t65 - pm_jp01*pm_jp10*pm_jp22
-        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t67 + pm_jp20*t66;
+    const h8_real t47 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t47;
+    const h8_real t48 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t48;
+    const h8_real t49 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t49;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t10 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = t48 - t9;
+    const h8_real pm_jp20 = cos_phi[2] + t49;
+    const h8_real pm_jp21 = t14 + t47 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t13 + t48;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t38;
+    const h8_real pm_jphi1 = -cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t30;
+    const h8_real pm_jphi2 = -cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t31;
+    const h8_real t50 = pm_jp11*pm_jp22;
+    const h8_real t51 = pm_jp01*pm_jp12;
+    const h8_real t52 = pm_jp02*pm_jp21;
+    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp01*pm_jp10*pm_jp22
+        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t52 + pm_jp20*t51;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
-    const h8_real t68 = dphi_0*pm_inv_det_jp*pm_jphi0;
-    const h8_real t69 = dphi_1*pm_inv_det_jp*pm_jphi1;
-    const h8_real t70 = dphi_2*pm_inv_det_jp*pm_jphi2;
+    const h8_real t53 = dphi_0*pm_inv_det_jp*pm_jphi0;
+    const h8_real t54 = dphi_1*pm_inv_det_jp*pm_jphi1;
+    const h8_real t55 = dphi_2*pm_inv_det_jp*pm_jphi2;
     const h8_real pm_dp0 = dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t65*t68 - t66*t70 - t67*t69;
-    const h8_real t71 = pm_jp10*t68;
-    const h8_real t72 = pm_jp20*t69;
-    const h8_real t73 = pm_jp00*t70;
-    const h8_real pm_dp1 = -pm_jp00*pm_jp22*t69 - pm_jp02*pm_jp10*t70 + pm_jp02*t72
-        - pm_jp12*pm_jp20*t68 + pm_jp12*t73 + pm_jp22*t71;
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t50*t53 - t51*t55 - t52*t54;
+    const h8_real t56 = pm_jp10*t53;
+    const h8_real t57 = pm_jp20*t54;
+    const h8_real t58 = pm_jp00*t55;
+    const h8_real pm_dp1 = -pm_jp00*pm_jp22*t54 - pm_jp02*pm_jp10*t55 + pm_jp02*t57
+        - pm_jp12*pm_jp20*t53 + pm_jp12*t58 + pm_jp22*t56;
     const h8_real pm_dp2 = dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t72 - pm_jp11*t73 - pm_jp21*t71;
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t57 - pm_jp11*t58 - pm_jp21*t56;
     const h8_real out_energy_0 = (H8_R(0.25833333333333336))*(dphi_0*dphi_0)
         + (H8_R(0.25833333333333336))*(dphi_1*dphi_1) + (H8_R(0.25833333333333336))*(dphi_2*dphi_2)
         + (H8_R(1.875))*(pm_dp0*pm_dp0) + (H8_R(1.875))*(pm_dp1*pm_dp1)
@@ -3620,7 +3600,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     return 0;
 }
 
-/* h8_id: 752 mul, 454 add, 6 div, 19 calls. */
+/* h8_id: 763 mul, 459 add, 5 div, 18 calls. */
 int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h8_real f_tool[6],
           h8_real tau[8])
 {
@@ -3657,227 +3637,224 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real f_tool_5 = (f_tool != NULL) ? f_tool[5] : H8_R(0.0);
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, q, cos_phi, sin_phi);
-    const h8_real t0 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t1 = t0 + H8_R(0.15588457268119896);
-    const h8_real t2 = H8_R(2.0)*cos_phi[0];
-    const h8_real t3 = t2 + H8_R(0.27);
-    const h8_real t4 = -cos_phi[2] - t3;
-    const h8_real t5 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real t6 = t5 + H8_R(0.15588457268119896);
-    const h8_real t7 = -t6;
-    const h8_real t8 = cos_phi[1] + t3;
-    const h8_real t9 = -t8;
-    const h8_real det_xy = -t1*t4 + t7*t9;
-    if (!(H8_FABS(det_xy) > H8_TINY*(H8_R(1.1881)))) return H8_E_SINGULAR;
-    const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t10 = (H8_R(0.18))*cos_phi[0];
-    const h8_real t11 = (H8_R(0.18))*cos_phi[1] - t10;
-    const h8_real t12 = (H8_R(0.18))*cos_phi[2] - t10;
-    const h8_real x0_fk = inv_det_xy*(-t1*t12 + t11*t7);
-    const h8_real t13 = H8_R(2.0)*sin_phi[0];
-    const h8_real t14 = H8_R(2.0)*sin_phi[2];
-    const h8_real t15 = -t14;
-    const h8_real t16 = -t13 - t15;
-    const h8_real t17 = H8_R(2.0)*sin_phi[1];
-    const h8_real t18 = -t17;
-    const h8_real t19 = t13 + t18;
-    const h8_real x1_fk = inv_det_xy*(t1*t16 + t19*t7);
-    const h8_real y0_fk = inv_det_xy*(-t11*t4 + t12*t9);
-    const h8_real y1_fk = inv_det_xy*(t16*t8 - t19*t4);
-    const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = -t13 - t2*x1_fk + H8_R(2.0)*x0_fk*x1_fk - H8_R(0.18)*x1_fk
-        + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t20 = H8_R(0.0735) - t10;
-    const h8_real quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - H8_R(0.18)*x0_fk + (y0_fk*y0_fk);
-    const h8_real t21 = quad_a*quad_c;
-    const h8_real t22 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t21 + t22;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t22 + H8_R(4.0)*H8_FABS(t21)))) return H8_E_UNREACHABLE;
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    if (!(H8_FABS(quad_q) > H8_TINY*(H8_R(2.13)))) return H8_E_SINGULAR;
-    const h8_real root_z1 = quad_q/quad_a;
-    const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2
-        + (H8_R(0.5))*H8_FABS(root_z1 - root_z2);
-    const h8_real platform_x = platform_z*x1_fk + x0_fk;
-    const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t23 = (platform_x*platform_x);
-    const h8_real t24 = (platform_y*platform_y);
-    const h8_real t25 = (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t2 - H8_R(0.18)*platform_x - platform_z*t13 - t20 + t23
-        + t24 + t25;
-    const h8_real t26 = (H8_R(0.18))*cos_phi[1];
-    const h8_real t27 = H8_R(0.15588457268119896)*platform_y;
-    const h8_real t28 = cos_phi[1]*platform_x;
-    const h8_real t29 = (H8_R(0.09))*platform_x + t23 + t24 + t25 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29;
-    const h8_real t30 = (H8_R(0.18))*cos_phi[2];
-    const h8_real t31 = cos_phi[2]*platform_x;
-    const h8_real closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31;
-    const h8_real t32 = H8_R(0.6235382907247958)*cos_phi[0];
-    const h8_real t33 = H8_R(0.6235382907247958)*cos_phi[1];
-    const h8_real t34 = H8_R(0.6235382907247958)*cos_phi[2];
-    const h8_real t35 = platform_x*sin_phi[0];
-    const h8_real t36 = H8_R(6.928203230275509)*cos_phi[1];
-    const h8_real t37 = cos_phi[0]*sin_phi[1];
-    const h8_real t38 = H8_R(4.0)*platform_y;
-    const h8_real t39 = sin_phi[0]*t38;
-    const h8_real t40 = sin_phi[1]*t38;
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = (H8_R(0.18))*cos_phi[1];
+    const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t9 = cos_phi[1]*platform_x;
+    const h8_real t10 = H8_R(2.0)*sin_phi[1];
+    const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t13 = (H8_R(0.18))*cos_phi[2];
+    const h8_real t14 = cos_phi[2]*platform_x;
+    const h8_real t15 = H8_R(2.0)*sin_phi[2];
+    const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t20 = platform_x*sin_phi[0];
+    const h8_real t21 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t22 = cos_phi[0]*sin_phi[1];
+    const h8_real t23 = H8_R(4.0)*platform_y;
+    const h8_real t24 = sin_phi[0]*t23;
+    const h8_real t25 = sin_phi[1]*t23;
     const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t36
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
         + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t39
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
         + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
         + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t36
-        - H8_R(6.928203230275509)*cos_phi[2]*t37 - cos_phi[2]*t40
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
+        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
         + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
         + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t37
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t28
-        - H8_R(6.928203230275509)*sin_phi[0]*t31 - sin_phi[0]*t33 - sin_phi[0]*t34
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t32 - sin_phi[1]*t34
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t32 - sin_phi[2]*t33
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t35;
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
+        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t41 = sin_phi[2]*t38;
-    const h8_real t42 = H8_R(3.4641016151377544)*cos_phi[2];
-    const h8_real t43 = platform_z*t42;
-    const h8_real t44 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
-    const h8_real t45 = H8_R(3.4641016151377544)*cos_phi[1];
-    const h8_real t46 = platform_z*t45;
+    const h8_real t26 = sin_phi[2]*t23;
+    const h8_real t27 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t28 = platform_z*t27;
+    const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t31 = platform_z*t30;
     const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t42 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t45
-        + H8_R(0.3117691453623979)*sin_phi[2] + t40 - t41 - t43 - t46)
-        + closure_2*(-sin_phi[0]*t42 - t39 + t41 + t43 + t44)
-        + closure_3*(-sin_phi[0]*t45 + t39 - t40 + t44 + t46));
-    const h8_real t47 = (H8_R(0.18))*sin_phi[1];
-    const h8_real t48 = (H8_R(0.18))*sin_phi[2];
-    const h8_real t49 = H8_R(2.0)*platform_z;
-    const h8_real t50 = cos_phi[1]*t49;
-    const h8_real t51 = H8_R(4.0)*platform_x;
-    const h8_real t52 = sin_phi[1]*t51;
-    const h8_real t53 = -cos_phi[2]*t49 - sin_phi[2]*t51;
-    const h8_real t54 = H8_R(4.0)*cos_phi[0];
-    const h8_real t55 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t56 = -platform_z*t54 - H8_R(0.54)*platform_z + H8_R(4.0)*t35 + t55;
+        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
+        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
+        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real t32 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t33 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t34 = H8_R(2.0)*platform_z;
+    const h8_real t35 = cos_phi[1]*t34;
+    const h8_real t36 = H8_R(4.0)*platform_x;
+    const h8_real t37 = sin_phi[1]*t36;
+    const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
+    const h8_real t39 = H8_R(4.0)*cos_phi[0];
+    const h8_real t40 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
     const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t17 - t47 + t48 - t50 - t52 - t53)
-        + closure_2*(cos_phi[2]*t13 + sin_phi[2]*t54 + (H8_R(0.36))*sin_phi[2] + t53 + t56)
-        + closure_3*(-cos_phi[1]*t13 - sin_phi[1]*t54 - H8_R(0.36)*sin_phi[1] + t50 + t52 - t56));
-    const h8_real t57 = H8_R(0.3117691453623979)*platform_x;
-    const h8_real t58 = H8_R(2.0)*platform_y;
-    const h8_real t59 = cos_phi[2]*t58;
-    const h8_real t60 = H8_R(3.4641016151377544)*t31;
-    const h8_real t61 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t62 = cos_phi[0]*t38 + (H8_R(0.54))*platform_y;
-    const h8_real t63 = cos_phi[1]*t58 + H8_R(3.4641016151377544)*t28;
+        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t43 = H8_R(2.0)*platform_y;
+    const h8_real t44 = cos_phi[2]*t43;
+    const h8_real t45 = H8_R(3.4641016151377544)*t14;
+    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
+    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
     const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t45 + H8_R(0.6235382907247958)*platform_x - t59 + t60 + t61 + t63)
-        + closure_2*(cos_phi[0]*t42 + H8_R(0.3117691453623979)*cos_phi[0] - t57 + t59 - t60 + t61
-        + t62) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t57 - t62
-        - t63 + H8_R(0.02805922308261581)));
+        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
+        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
+        - t48 + H8_R(0.02805922308261581)));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
     const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
-    const h8_real t64 = H8_R(2.0)*platform_y_refined;
-    const h8_real pm_jp01 = t64;
-    const h8_real t65 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t13 + t65;
-    const h8_real t66 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
-    const h8_real pm_jp10 = cos_phi[1] + t66;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t1;
-    const h8_real pm_jp12 = t18 + t65;
-    const h8_real pm_jp20 = cos_phi[2] + t66;
-    const h8_real pm_jp21 = t6 + t64;
-    const h8_real pm_jp22 = t15 + t65;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t55;
-    const h8_real pm_jphi1 = -cos_phi[1]*t65 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t47;
-    const h8_real pm_jphi2 = -cos_phi[2]*t65 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t48;
-    const h8_real t67 = pm_jp11*pm_jp22;
-    const h8_real t68 = pm_jp01*pm_jp12;
-    const h8_real t69 = pm_jp02*pm_jp21;
-    const h8_real t70 = pm_jp12*pm_jp21;
-    const h8_real t71 = pm_jp01*pm_jp22;
-    const h8_real t72 = pm_jp02*pm_jp11;
-    const h8_real pm_det_jp = pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68
-        - pm_jp20*t72;
+    const h8_real t49 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t49;
+    const h8_real t50 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t50;
+    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t51;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp20 = cos_phi[2] + t51;
+    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t15 + t50;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
+    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
+    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real t52 = pm_jp11*pm_jp22;
+    const h8_real t53 = pm_jp01*pm_jp12;
+    const h8_real t54 = pm_jp02*pm_jp21;
+    const h8_real t55 = pm_jp12*pm_jp21;
+    const h8_real t56 = pm_jp01*pm_jp22;
+    const h8_real t57 = pm_jp02*pm_jp11;
+    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+        - pm_jp20*t57;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
-    const h8_real t73 = pm_inv_det_jp*pm_jphi0;
-    const h8_real t74 = dq_0*t73;
-    const h8_real t75 = pm_inv_det_jp*pm_jphi1;
-    const h8_real t76 = dq_1*t75;
-    const h8_real t77 = pm_inv_det_jp*pm_jphi2;
-    const h8_real t78 = dq_2*t77;
+    const h8_real t58 = pm_inv_det_jp*pm_jphi0;
+    const h8_real t59 = dq_0*t58;
+    const h8_real t60 = pm_inv_det_jp*pm_jphi1;
+    const h8_real t61 = dq_1*t60;
+    const h8_real t62 = pm_inv_det_jp*pm_jphi2;
+    const h8_real t63 = dq_2*t62;
     const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        - t67*t74 - t68*t78 - t69*t76;
-    const h8_real t79 = pm_jp10*pm_jp22;
-    const h8_real t80 = pm_jp02*pm_jp20;
-    const h8_real t81 = pm_jp00*pm_jp12;
-    const h8_real t82 = pm_jp12*pm_jp20;
-    const h8_real t83 = pm_jp00*pm_jp22;
-    const h8_real t84 = pm_jp02*pm_jp10;
-    const h8_real pm_dp1 = t74*t79 - t74*t82 + t76*t80 - t76*t83 + t78*t81 - t78*t84;
-    const h8_real t85 = pm_jp10*pm_jp21;
-    const h8_real t86 = pm_jp01*pm_jp20;
-    const h8_real t87 = pm_jp00*pm_jp11;
+        - t52*t59 - t53*t63 - t54*t61;
+    const h8_real t64 = pm_jp10*pm_jp22;
+    const h8_real t65 = pm_jp02*pm_jp20;
+    const h8_real t66 = pm_jp00*pm_jp12;
+    const h8_real t67 = pm_jp12*pm_jp20;
+    const h8_real t68 = pm_jp00*pm_jp22;
+    const h8_real t69 = pm_jp02*pm_jp10;
+    const h8_real pm_dp1 = t59*t64 - t59*t67 + t61*t65 - t61*t68 + t63*t66 - t63*t69;
+    const h8_real t70 = pm_jp10*pm_jp21;
+    const h8_real t71 = pm_jp01*pm_jp20;
+    const h8_real t72 = pm_jp00*pm_jp11;
     const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-        - t74*t85 - t76*t86 - t78*t87;
-    const h8_real t88 = (dq_0*dq_0);
-    const h8_real t89 = (pm_dp0*pm_dp0);
-    const h8_real t90 = (pm_dp1*pm_dp1);
-    const h8_real t91 = (pm_dp2*pm_dp2);
-    const h8_real t92 = H8_R(2.0)*t89 + H8_R(2.0)*t90 + H8_R(2.0)*t91;
-    const h8_real pm_vp0 = H8_R(4.0)*dq_0*pm_dp0*sin_phi[0] - dq_0*pm_dp2*t54
-        + platform_x_refined*t2*t88 + platform_z_refined*t13*t88 - t10*t88 + t92;
-    const h8_real t93 = (dq_1*dq_1);
-    const h8_real t94 = H8_R(4.0)*pm_dp2;
-    const h8_real t95 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t94 - cos_phi[1]*platform_x_refined*t93
-        - dq_1*pm_dp0*t17 + dq_1*sin_phi[1]*t95 + platform_y_refined*t0*t93
-        + platform_z_refined*t17*t93 - t26*t93 + t92;
-    const h8_real t96 = (dq_2*dq_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t94 - cos_phi[2]*platform_x_refined*t96
-        - dq_2*pm_dp0*t14 - dq_2*sin_phi[2]*t95 - platform_y_refined*t5*t96
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t96 - t30*t96 + H8_R(2.0)*t89 + H8_R(2.0)*t90
-        + H8_R(2.0)*t91;
-    const h8_real t97 = pm_inv_det_jp*pm_vp2;
-    const h8_real t98 = pm_inv_det_jp*pm_vp1;
-    const h8_real t99 = pm_inv_det_jp*pm_vp0;
-    const h8_real t100 = ddq_0*t73;
-    const h8_real t101 = ddq_1*t75;
-    const h8_real t102 = ddq_2*t77;
+        - t59*t70 - t61*t71 - t63*t72;
+    const h8_real t73 = (dq_0*dq_0);
+    const h8_real t74 = (pm_dp0*pm_dp0);
+    const h8_real t75 = (pm_dp1*pm_dp1);
+    const h8_real t76 = (pm_dp2*pm_dp2);
+    const h8_real t77 = H8_R(2.0)*t74 + H8_R(2.0)*t75 + H8_R(2.0)*t76;
+    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t73 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
+        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77;
+    const h8_real t78 = (dq_1*dq_1);
+    const h8_real t79 = H8_R(4.0)*pm_dp2;
+    const h8_real t80 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t79 - cos_phi[1]*platform_x_refined*t78
+        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t80 + platform_y_refined*t11*t78 + sin_phi[1]*t50*t78
+        - t7*t78 + t77;
+    const h8_real t81 = (dq_2*dq_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t79 - cos_phi[2]*platform_x_refined*t81
+        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t80 - platform_y_refined*t16*t81
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t81 - t13*t81 + H8_R(2.0)*t74 + H8_R(2.0)*t75
+        + H8_R(2.0)*t76;
+    const h8_real t82 = pm_inv_det_jp*pm_vp2;
+    const h8_real t83 = pm_inv_det_jp*pm_vp1;
+    const h8_real t84 = pm_inv_det_jp*pm_vp0;
+    const h8_real t85 = ddq_0*t58;
+    const h8_real t86 = ddq_1*t60;
+    const h8_real t87 = ddq_2*t62;
     const h8_real pm_ddp0 = ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
         + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t100*t67
-        - t101*t69 - t102*t68 - t67*t99 - t68*t97 - t69*t98;
-    const h8_real t103 = pm_jp00*t97;
-    const h8_real t104 = pm_jp20*t98;
-    const h8_real t105 = pm_jp10*t99;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104
-        - pm_jp12*pm_jp20*t99 + pm_jp12*t103 + pm_jp22*t105 + t100*t79 - t100*t82 + t101*t80
-        - t101*t83 + t102*t81 - t102*t84;
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t84
+        - t52*t85 - t53*t82 - t53*t87 - t54*t83 - t54*t86;
+    const h8_real t88 = pm_jp00*t82;
+    const h8_real t89 = pm_jp20*t83;
+    const h8_real t90 = pm_jp10*t84;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89
+        - pm_jp12*pm_jp20*t84 + pm_jp12*t88 + pm_jp22*t90 + t64*t85 + t65*t86 + t66*t87 - t67*t85
+        - t68*t86 - t69*t87;
     const h8_real pm_ddp2 = ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
         + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104
-        - pm_jp11*t103 - pm_jp21*t105 - t100*t85 - t101*t86 - t102*t87;
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89
+        - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87;
     h8_real cos_rn_theta[5], sin_rn_theta[5];
     h8_sincos_n(5, q + 3, cos_rn_theta, sin_rn_theta);
     const h8_real rn_dv0_z = pm_ddp2 + H8_R(9.81);
@@ -3889,100 +3866,100 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real rn_N1_z = (H8_R(0.0036))*ddq_3;
     const h8_real rn_dv2_x = cos_rn_theta[1]*rn_dv1_x + rn_dv0_z*sin_rn_theta[1];
     const h8_real rn_dv2_y = cos_rn_theta[1]*rn_dv0_z - rn_dv1_x*sin_rn_theta[1];
-    const h8_real t106 = dq_3*sin_rn_theta[1];
-    const h8_real rn_w2_x = t106;
-    const h8_real t107 = cos_rn_theta[1]*dq_3;
-    const h8_real rn_w2_y = t107;
-    const h8_real rn_dw2_x = ddq_3*sin_rn_theta[1] + dq_4*t107;
-    const h8_real rn_dw2_y = cos_rn_theta[1]*ddq_3 - dq_4*t106;
-    const h8_real t108 = (dq_4*dq_4);
-    const h8_real t109 = (rn_w2_y*rn_w2_y);
-    const h8_real rn_dvc2_x = rn_dv2_x - H8_R(0.155)*t108 - H8_R(0.155)*t109;
+    const h8_real t91 = dq_3*sin_rn_theta[1];
+    const h8_real rn_w2_x = t91;
+    const h8_real t92 = cos_rn_theta[1]*dq_3;
+    const h8_real rn_w2_y = t92;
+    const h8_real rn_dw2_x = ddq_3*sin_rn_theta[1] + dq_4*t92;
+    const h8_real rn_dw2_y = cos_rn_theta[1]*ddq_3 - dq_4*t91;
+    const h8_real t93 = (dq_4*dq_4);
+    const h8_real t94 = (rn_w2_y*rn_w2_y);
+    const h8_real rn_dvc2_x = rn_dv2_x - H8_R(0.155)*t93 - H8_R(0.155)*t94;
     const h8_real rn_dvc2_y = (H8_R(0.155))*ddq_4 + rn_dv2_y + (H8_R(0.155))*rn_w2_x*rn_w2_y;
     const h8_real rn_dvc2_z = (H8_R(0.155))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.155)*rn_dw2_y;
     const h8_real rn_F2_x = (H8_R(1.6))*rn_dvc2_x;
     const h8_real rn_F2_y = (H8_R(1.6))*rn_dvc2_y;
     const h8_real rn_F2_z = (H8_R(1.6))*rn_dvc2_z;
     const h8_real rn_N2_x = (H8_R(0.001))*rn_dw2_x;
-    const h8_real t110 = (H8_R(0.0125))*rn_w2_x;
-    const h8_real rn_N2_y = -dq_4*t110 + (H8_R(0.0135))*rn_dw2_y;
-    const h8_real rn_N2_z = (H8_R(0.0135))*ddq_4 + rn_w2_y*t110;
-    const h8_real t111 = (H8_R(0.31))*sin_rn_theta[2];
-    const h8_real t112 = rn_w2_y*sin_rn_theta[2];
-    const h8_real t113 = (H8_R(0.31))*cos_rn_theta[2];
-    const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + ddq_4*t111 + rn_dv2_y*sin_rn_theta[2]
-        + (H8_R(0.31))*rn_w2_x*t112 - t108*t113 - t109*t113;
-    const h8_real t114 = cos_rn_theta[2]*rn_w2_x;
-    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y + ddq_4*t113 - rn_dv2_x*sin_rn_theta[2]
-        + (H8_R(0.31))*rn_w2_y*t114 + t108*t111 + t109*t111;
+    const h8_real t95 = (H8_R(0.0125))*rn_w2_x;
+    const h8_real rn_N2_y = -dq_4*t95 + (H8_R(0.0135))*rn_dw2_y;
+    const h8_real rn_N2_z = (H8_R(0.0135))*ddq_4 + rn_w2_y*t95;
+    const h8_real t96 = (H8_R(0.31))*sin_rn_theta[2];
+    const h8_real t97 = rn_w2_y*sin_rn_theta[2];
+    const h8_real t98 = (H8_R(0.31))*cos_rn_theta[2];
+    const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + ddq_4*t96 + rn_dv2_y*sin_rn_theta[2]
+        + (H8_R(0.31))*rn_w2_x*t97 - t93*t98 - t94*t98;
+    const h8_real t99 = cos_rn_theta[2]*rn_w2_x;
+    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y + ddq_4*t98 - rn_dv2_x*sin_rn_theta[2]
+        + (H8_R(0.31))*rn_w2_y*t99 + t93*t96 + t94*t96;
     const h8_real rn_dv3_z = (H8_R(0.31))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
-    const h8_real rn_w3_x = t112 + t114;
-    const h8_real t115 = cos_rn_theta[2]*rn_w2_y;
-    const h8_real t116 = rn_w2_x*sin_rn_theta[2];
-    const h8_real rn_w3_y = t115 - t116;
+    const h8_real rn_w3_x = t97 + t99;
+    const h8_real t100 = cos_rn_theta[2]*rn_w2_y;
+    const h8_real t101 = rn_w2_x*sin_rn_theta[2];
+    const h8_real rn_w3_y = t100 - t101;
     const h8_real rn_w3_z = dq_4 + dq_5;
-    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x + dq_5*t115 - dq_5*t116
+    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x + dq_5*t100 - dq_5*t101
         + rn_dw2_y*sin_rn_theta[2];
-    const h8_real rn_dw3_y = cos_rn_theta[2]*rn_dw2_y - dq_5*t112 - dq_5*t114
+    const h8_real rn_dw3_y = cos_rn_theta[2]*rn_dw2_y - dq_5*t97 - dq_5*t99
         - rn_dw2_x*sin_rn_theta[2];
     const h8_real rn_dw3_z = ddq_4 + ddq_5;
-    const h8_real t117 = (H8_R(0.185))*rn_w3_y;
-    const h8_real rn_dvc3_x = rn_dv3_x + (H8_R(0.185))*rn_dw3_z - rn_w3_x*t117;
-    const h8_real t118 = (rn_w3_x*rn_w3_x);
-    const h8_real t119 = (rn_w3_z*rn_w3_z);
-    const h8_real rn_dvc3_y = rn_dv3_y + (H8_R(0.185))*t118 + (H8_R(0.185))*t119;
-    const h8_real rn_dvc3_z = rn_dv3_z - H8_R(0.185)*rn_dw3_x - rn_w3_z*t117;
+    const h8_real t102 = (H8_R(0.185))*rn_w3_y;
+    const h8_real rn_dvc3_x = rn_dv3_x + (H8_R(0.185))*rn_dw3_z - rn_w3_x*t102;
+    const h8_real t103 = (rn_w3_x*rn_w3_x);
+    const h8_real t104 = (rn_w3_z*rn_w3_z);
+    const h8_real rn_dvc3_y = rn_dv3_y + (H8_R(0.185))*t103 + (H8_R(0.185))*t104;
+    const h8_real rn_dvc3_z = rn_dv3_z - H8_R(0.185)*rn_dw3_x - rn_w3_z*t102;
     const h8_real rn_F3_x = (H8_R(1.4))*rn_dvc3_x;
     const h8_real rn_F3_y = (H8_R(1.4))*rn_dvc3_y;
     const h8_real rn_F3_z = (H8_R(1.4))*rn_dvc3_z;
-    const h8_real t120 = (H8_R(0.0156))*rn_w3_y;
-    const h8_real rn_N3_x = (H8_R(0.0165))*rn_dw3_x + rn_w3_z*t120;
+    const h8_real t105 = (H8_R(0.0156))*rn_w3_y;
+    const h8_real rn_N3_x = (H8_R(0.0165))*rn_dw3_x + rn_w3_z*t105;
     const h8_real rn_N3_y = (H8_R(0.0009))*rn_dw3_y;
-    const h8_real rn_N3_z = (H8_R(0.0165))*rn_dw3_z - rn_w3_x*t120;
-    const h8_real t121 = rn_dw3_x*sin_rn_theta[3];
-    const h8_real t122 = cos_rn_theta[3]*rn_w3_x;
-    const h8_real t123 = (H8_R(0.37))*rn_w3_y;
-    const h8_real t124 = rn_w3_z*sin_rn_theta[3];
+    const h8_real rn_N3_z = (H8_R(0.0165))*rn_dw3_z - rn_w3_x*t105;
+    const h8_real t106 = rn_dw3_x*sin_rn_theta[3];
+    const h8_real t107 = cos_rn_theta[3]*rn_w3_x;
+    const h8_real t108 = (H8_R(0.37))*rn_w3_y;
+    const h8_real t109 = rn_w3_z*sin_rn_theta[3];
     const h8_real rn_dv4_x = cos_rn_theta[3]*rn_dv3_x + (H8_R(0.37))*cos_rn_theta[3]*rn_dw3_z
-        + rn_dv3_z*sin_rn_theta[3] - H8_R(0.37)*t121 - t122*t123 - t123*t124;
-    const h8_real t125 = cos_rn_theta[3]*rn_dw3_x;
-    const h8_real t126 = rn_dw3_z*sin_rn_theta[3];
-    const h8_real t127 = cos_rn_theta[3]*rn_w3_z;
+        + rn_dv3_z*sin_rn_theta[3] - H8_R(0.37)*t106 - t107*t108 - t108*t109;
+    const h8_real t110 = cos_rn_theta[3]*rn_dw3_x;
+    const h8_real t111 = rn_dw3_z*sin_rn_theta[3];
+    const h8_real t112 = cos_rn_theta[3]*rn_w3_z;
     const h8_real rn_dv4_y = cos_rn_theta[3]*rn_dv3_z - rn_dv3_x*sin_rn_theta[3]
-        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3] - t123*t127 - H8_R(0.37)*t125
-        - H8_R(0.37)*t126;
-    const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t118 - H8_R(0.37)*t119;
-    const h8_real rn_w4_x = t122 + t124;
-    const h8_real t128 = rn_w3_x*sin_rn_theta[3];
-    const h8_real rn_w4_y = t127 - t128;
+        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3] - t108*t112 - H8_R(0.37)*t110
+        - H8_R(0.37)*t111;
+    const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t103 - H8_R(0.37)*t104;
+    const h8_real rn_w4_x = t107 + t109;
+    const h8_real t113 = rn_w3_x*sin_rn_theta[3];
+    const h8_real rn_w4_y = t112 - t113;
     const h8_real rn_w4_z = dq_6 - rn_w3_y;
-    const h8_real rn_dw4_x = dq_6*t127 - dq_6*t128 + t125 + t126;
-    const h8_real rn_dw4_y = cos_rn_theta[3]*rn_dw3_z - dq_6*t122 - dq_6*t124 - t121;
+    const h8_real rn_dw4_x = dq_6*t112 - dq_6*t113 + t110 + t111;
+    const h8_real rn_dw4_y = cos_rn_theta[3]*rn_dw3_z - dq_6*t107 - dq_6*t109 - t106;
     const h8_real rn_dw4_z = ddq_6 - rn_dw3_y;
-    const h8_real t129 = (H8_R(0.02))*rn_w4_z;
-    const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t129;
-    const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + rn_w4_y*t129;
+    const h8_real t114 = (H8_R(0.02))*rn_w4_z;
+    const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t114;
+    const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + rn_w4_y*t114;
     const h8_real rn_dvc4_z = rn_dv4_z - H8_R(0.02)*(rn_w4_x*rn_w4_x)
         - H8_R(0.02)*(rn_w4_y*rn_w4_y);
     const h8_real rn_F4_x = (H8_R(0.8))*rn_dvc4_x;
     const h8_real rn_F4_y = (H8_R(0.8))*rn_dvc4_y;
     const h8_real rn_F4_z = (H8_R(0.8))*rn_dvc4_z;
-    const h8_real t130 = (H8_R(0.0003))*rn_w4_z;
-    const h8_real rn_N4_x = (H8_R(0.0009))*rn_dw4_x - rn_w4_y*t130;
-    const h8_real rn_N4_y = (H8_R(0.0009))*rn_dw4_y + rn_w4_x*t130;
+    const h8_real t115 = (H8_R(0.0003))*rn_w4_z;
+    const h8_real rn_N4_x = (H8_R(0.0009))*rn_dw4_x - rn_w4_y*t115;
+    const h8_real rn_N4_y = (H8_R(0.0009))*rn_dw4_y + rn_w4_x*t115;
     const h8_real rn_N4_z = (H8_R(0.0006))*rn_dw4_z;
     const h8_real rn_dv5_x = cos_rn_theta[4]*rn_dv4_x + rn_dv4_z*sin_rn_theta[4];
     const h8_real rn_dv5_y = cos_rn_theta[4]*rn_dv4_z - rn_dv4_x*sin_rn_theta[4];
-    const h8_real t131 = cos_rn_theta[4]*rn_w4_x;
-    const h8_real t132 = rn_w4_z*sin_rn_theta[4];
-    const h8_real rn_w5_x = t131 + t132;
-    const h8_real t133 = cos_rn_theta[4]*rn_w4_z;
-    const h8_real t134 = rn_w4_x*sin_rn_theta[4];
-    const h8_real rn_w5_y = t133 - t134;
+    const h8_real t116 = cos_rn_theta[4]*rn_w4_x;
+    const h8_real t117 = rn_w4_z*sin_rn_theta[4];
+    const h8_real rn_w5_x = t116 + t117;
+    const h8_real t118 = cos_rn_theta[4]*rn_w4_z;
+    const h8_real t119 = rn_w4_x*sin_rn_theta[4];
+    const h8_real rn_w5_y = t118 - t119;
     const h8_real rn_w5_z = dq_7 - rn_w4_y;
-    const h8_real rn_dw5_x = cos_rn_theta[4]*rn_dw4_x + dq_7*t133 - dq_7*t134
+    const h8_real rn_dw5_x = cos_rn_theta[4]*rn_dw4_x + dq_7*t118 - dq_7*t119
         + rn_dw4_z*sin_rn_theta[4];
-    const h8_real rn_dw5_y = cos_rn_theta[4]*rn_dw4_z - dq_7*t131 - dq_7*t132
+    const h8_real rn_dw5_y = cos_rn_theta[4]*rn_dw4_z - dq_7*t116 - dq_7*t117
         - rn_dw4_x*sin_rn_theta[4];
     const h8_real rn_dw5_z = ddq_7 - rn_dw4_y;
     const h8_real rn_dvc5_x = rn_dv5_x - H8_R(0.07)*(rn_w5_y*rn_w5_y)
@@ -3993,9 +3970,9 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real rn_F5_y = (H8_R(0.6))*rn_dvc5_y;
     const h8_real rn_F5_z = (H8_R(0.6))*rn_dvc5_z;
     const h8_real rn_N5_x = (H8_R(0.0002))*rn_dw5_x;
-    const h8_real t135 = (H8_R(0.0009))*rn_w5_x;
-    const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - rn_w5_z*t135;
-    const h8_real rn_N5_z = (H8_R(0.0011))*rn_dw5_z + rn_w5_y*t135;
+    const h8_real t120 = (H8_R(0.0009))*rn_w5_x;
+    const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - rn_w5_z*t120;
+    const h8_real rn_N5_z = (H8_R(0.0011))*rn_dw5_z + rn_w5_y*t120;
     const h8_real rn_f5_x = -f_tool_0 + rn_F5_x;
     const h8_real rn_f5_y = -f_tool_1 + rn_F5_y;
     const h8_real rn_f5_z = -f_tool_2 + rn_F5_z;
@@ -4009,28 +3986,28 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
         - rn_n5_y*sin_rn_theta[4];
     const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
     const h8_real rn_n4_z = cos_rn_theta[4]*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta[4];
-    const h8_real t136 = cos_rn_theta[3]*rn_f4_x;
-    const h8_real t137 = rn_f4_y*sin_rn_theta[3];
-    const h8_real rn_f3_x = rn_F3_x + t136 - t137;
+    const h8_real t121 = cos_rn_theta[3]*rn_f4_x;
+    const h8_real t122 = rn_f4_y*sin_rn_theta[3];
+    const h8_real rn_f3_x = rn_F3_x + t121 - t122;
     const h8_real rn_f3_y = rn_F3_y - rn_f4_z;
-    const h8_real t138 = cos_rn_theta[3]*rn_f4_y;
-    const h8_real t139 = rn_f4_x*sin_rn_theta[3];
-    const h8_real rn_f3_z = rn_F3_z + t138 + t139;
+    const h8_real t123 = cos_rn_theta[3]*rn_f4_y;
+    const h8_real t124 = rn_f4_x*sin_rn_theta[3];
+    const h8_real rn_f3_z = rn_F3_z + t123 + t124;
     const h8_real rn_n3_x = cos_rn_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
-        - rn_n4_y*sin_rn_theta[3] - H8_R(0.37)*t138 - H8_R(0.37)*t139;
+        - rn_n4_y*sin_rn_theta[3] - H8_R(0.37)*t123 - H8_R(0.37)*t124;
     const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
     const h8_real rn_n3_z = cos_rn_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
-        + rn_n4_x*sin_rn_theta[3] + (H8_R(0.37))*t136 - H8_R(0.37)*t137;
+        + rn_n4_x*sin_rn_theta[3] + (H8_R(0.37))*t121 - H8_R(0.37)*t122;
     const h8_real rn_f2_x = cos_rn_theta[2]*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta[2];
-    const h8_real t140 = cos_rn_theta[2]*rn_f3_y;
-    const h8_real t141 = rn_f3_x*sin_rn_theta[2];
-    const h8_real rn_f2_y = rn_F2_y + t140 + t141;
+    const h8_real t125 = cos_rn_theta[2]*rn_f3_y;
+    const h8_real t126 = rn_f3_x*sin_rn_theta[2];
+    const h8_real rn_f2_y = rn_F2_y + t125 + t126;
     const h8_real rn_f2_z = rn_F2_z + rn_f3_z;
     const h8_real rn_n2_x = cos_rn_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta[2];
     const h8_real rn_n2_y = cos_rn_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
         - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[2];
-    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t140
-        + (H8_R(0.31))*t141;
+    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t125
+        + (H8_R(0.31))*t126;
     const h8_real rn_f1_x = cos_rn_theta[1]*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta[1];
     const h8_real rn_f1_y = rn_F1_y - rn_f2_z;
     const h8_real rn_f1_z = cos_rn_theta[1]*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta[1];
@@ -4041,37 +4018,37 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real pid_lhs3 = (H8_R(3.75))*pm_ddp0;
     const h8_real pid_lhs4 = (H8_R(3.75))*pm_ddp1;
     const h8_real pid_lhs5 = (H8_R(3.75))*pm_ddp2 + H8_R(36.7875);
-    const h8_real t142 = pid_lhs3*pm_inv_det_jp;
-    const h8_real t143 = pid_lhs4*pm_inv_det_jp;
-    const h8_real t144 = pm_jp22*t143;
-    const h8_real t145 = pid_lhs5*pm_inv_det_jp;
-    const h8_real t146 = pm_jp11*pm_jp20;
-    const h8_real t147 = pm_inv_det_jp*rn_f1_z;
-    const h8_real t148 = cos_rn_theta[0]*pm_inv_det_jp;
-    const h8_real t149 = rn_f1_y*t148;
-    const h8_real t150 = rn_f1_x*t148;
-    const h8_real t151 = pm_inv_det_jp*sin_rn_theta[0];
-    const h8_real t152 = rn_f1_x*t151;
-    const h8_real t153 = rn_f1_y*t151;
+    const h8_real t127 = pid_lhs3*pm_inv_det_jp;
+    const h8_real t128 = pid_lhs4*pm_inv_det_jp;
+    const h8_real t129 = pm_jp22*t128;
+    const h8_real t130 = pid_lhs5*pm_inv_det_jp;
+    const h8_real t131 = pm_jp11*pm_jp20;
+    const h8_real t132 = pm_inv_det_jp*rn_f1_z;
+    const h8_real t133 = cos_rn_theta[0]*pm_inv_det_jp;
+    const h8_real t134 = rn_f1_y*t133;
+    const h8_real t135 = rn_f1_x*t133;
+    const h8_real t136 = pm_inv_det_jp*sin_rn_theta[0];
+    const h8_real t137 = rn_f1_x*t136;
+    const h8_real t138 = rn_f1_y*t136;
     const h8_real pid_lam0 = cos_rn_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
         + cos_rn_theta[0]*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
         + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
         + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
         + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta[0]
-        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta[0] - pm_jp10*t144 - t142*t70
-        - t145*t146 - t146*t147 - t149*t79 - t150*t70 - t152*t79 - t153*t67;
-    const h8_real t154 = pm_jp00*pm_jp21;
-    const h8_real pid_lam1 = pm_jp00*t144 - pm_jp02*pm_jp20*t143 + t142*t69 - t142*t71 - t145*t154
-        + t145*t86 - t147*t154 + t147*t86 - t149*t80 + t149*t83 + t150*t69 - t150*t71 - t152*t80
-        + t152*t83 - t153*t69 + t153*t71;
-    const h8_real t155 = pm_jp01*pm_jp10;
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta[0] - pm_jp10*t129 - t127*t55
+        - t130*t131 - t131*t132 - t134*t64 - t135*t55 - t137*t64 - t138*t52;
+    const h8_real t139 = pm_jp00*pm_jp21;
+    const h8_real pid_lam1 = pm_jp00*t129 - pm_jp02*pm_jp20*t128 + t127*t54 - t127*t56 - t130*t139
+        + t130*t71 - t132*t139 + t132*t71 - t134*t65 + t134*t68 + t135*t54 - t135*t56 - t137*t65
+        + t137*t68 - t138*t54 + t138*t56;
+    const h8_real t140 = pm_jp01*pm_jp10;
     const h8_real pid_lam2 = cos_rn_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
         + cos_rn_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
         + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
         + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
         + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta[0]
-        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta[0] - t142*t72 - t143*t81 - t145*t155
-        - t147*t155 - t149*t81 - t150*t72 - t152*t81 - t153*t68;
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta[0] - t127*t57 - t128*t66 - t130*t140
+        - t132*t140 - t134*t66 - t135*t57 - t137*t66 - t138*t53;
     const h8_real out_tau_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
     const h8_real out_tau_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
     const h8_real out_tau_2 = -pid_lam2*pm_jphi2 + pid_lhs2;

@@ -177,7 +177,7 @@ int h8_serial_ik6_masked(const h8_real T[16], h8_real tol, h8_real theta[4][5], 
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 221 mul, 153 add, 5 div, 9 calls.
+ * Cost: 227 mul, 156 add, 4 div, 8 calls.
  */
 int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3]);
 
@@ -203,7 +203,7 @@ int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3]);
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 316 mul, 230 add, 6 div, 9 calls.
+ * Cost: 320 mul, 233 add, 5 div, 8 calls.
  */
 int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real measures[2]);
 
@@ -217,7 +217,7 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 268 mul, 179 add, 5 div, 19 calls.
+ * Cost: 274 mul, 182 add, 4 div, 18 calls.
  */
 int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], h8_real T[16]);
 
@@ -345,7 +345,7 @@ int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_r
  *   dp [3]: platform velocity, m/s
  *   ddp [3]: platform acceleration, m/s^2
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 424 mul, 247 add, 6 div, 9 calls.
+ * Cost: 435 mul, 252 add, 5 div, 8 calls.
  */
 int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3],
                        h8_real p[3], h8_real dp[3], h8_real ddp[3]);
@@ -361,7 +361,7 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
  *   Q [3]: actuator torques, N m
  *   lam [3]: Lagrange multipliers of Gamma_i (eq. 35), N/m
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 504 mul, 287 add, 6 div, 9 calls.
+ * Cost: 515 mul, 292 add, 5 div, 8 calls.
  */
 int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3],
                    const h8_real f_platform[3], h8_real Q[3], h8_real lam[3]);
@@ -373,7 +373,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
  *   dphi [3]: actuator rates, rad/s
  *   energy [2]: kinetic, potential energy, J
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 305 mul, 199 add, 6 div, 9 calls.
+ * Cost: 315 mul, 204 add, 5 div, 8 calls.
  */
 int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real energy[2]);
 
@@ -388,7 +388,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
  *       moment about the tool point; NULL / None = none
  *   tau [8]: actuator torques Q1..Q3, tau1..tau5, N m
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 752 mul, 454 add, 6 div, 19 calls.
+ * Cost: 763 mul, 459 add, 5 div, 18 calls.
  */
 int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h8_real f_tool[6],
           h8_real tau[8]);

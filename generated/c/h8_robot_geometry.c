@@ -560,7 +560,7 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
     return 8;
 }
 
-/* h8_parallel_fk_g: 374 mul, 214 add, 4 div, 10 calls. */
+/* h8_parallel_fk_g: 375 mul, 214 add, 2 div, 9 calls. */
 int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode, h8_real p[3])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
@@ -583,103 +583,95 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
     const h8_real t0 = geometry_a*cos_phi[1];
-    const h8_real t1 = H8_R(1.7320508075688772)*t0;
-    const h8_real t2 = H8_R(1.7320508075688772)*geometry_r;
-    const h8_real t3 = H8_R(1.7320508075688772)*geometry_h;
-    const h8_real t4 = t2 - t3;
-    const h8_real t5 = t1 + t4;
-    const h8_real t6 = geometry_a*cos_phi[2];
-    const h8_real t7 = H8_R(2.0)*geometry_a;
-    const h8_real t8 = cos_phi[0]*t7;
-    const h8_real t9 = -H8_R(3.0)*geometry_h + H8_R(3.0)*geometry_r + t8;
-    const h8_real t10 = -t6 - t9;
-    const h8_real t11 = H8_R(1.7320508075688772)*t6;
-    const h8_real t12 = -t11 - t4;
-    const h8_real t13 = t0 + t9;
-    const h8_real t14 = -t13;
-    const h8_real det_xy = -t10*t5 + t12*t14;
-    const h8_real t15 = geometry_a + H8_FABS(geometry_h - geometry_r);
-    if (!(H8_FABS(det_xy) > H8_TINY*((t15*t15)))) return H8_E_SINGULAR;
-    const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t16 = geometry_r*t8;
-    const h8_real t17 = geometry_h*t8;
-    const h8_real t18 = -t16 + t17;
-    const h8_real t19 = H8_R(2.0)*geometry_h;
-    const h8_real t20 = H8_R(2.0)*geometry_r;
-    const h8_real t21 = -t19*t6 + t20*t6;
-    const h8_real t22 = t18 + t21;
-    const h8_real t23 = -t0*t19 + t0*t20;
-    const h8_real t24 = t18 + t23;
-    const h8_real x0_fk = inv_det_xy*(t12*t24 - t22*t5);
-    const h8_real t25 = sin_phi[0]*t7;
-    const h8_real t26 = H8_R(2.0)*geometry_a*sin_phi[2] - t25;
-    const h8_real t27 = sin_phi[1]*t7;
-    const h8_real t28 = t25 - t27;
-    const h8_real x1_fk = inv_det_xy*(t12*t28 + t26*t5);
-    const h8_real y0_fk = inv_det_xy*(-t10*t24 + t14*t22);
-    const h8_real y1_fk = inv_det_xy*(-t10*t28 + t13*t26);
-    const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t25 - t8*x1_fk
-        + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t29 = (geometry_a*geometry_a);
-    const h8_real t30 = (geometry_h*geometry_h);
-    const h8_real t31 = (geometry_r*geometry_r);
-    const h8_real t32 = -(geometry_b*geometry_b) - geometry_h*t20 + t29 + t30 + t31;
-    const h8_real t33 = t16 - t17 + t32;
-    const h8_real quad_c = t19*x0_fk - t20*x0_fk + t33 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
-    const h8_real t34 = quad_a*quad_c;
-    const h8_real t35 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t34 + t35;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t35 + H8_R(4.0)*H8_FABS(t34)))) return H8_E_UNREACHABLE;
+    const h8_real t1 = geometry_a*cos_phi[0];
+    const h8_real t2 = -H8_R(1.5)*geometry_h + (H8_R(1.5))*geometry_r + t1;
+    const h8_real edge2_x = -H8_R(0.5)*t0 - t2;
+    const h8_real t3 = -H8_R(0.8660254037844386)*geometry_h + H8_R(0.8660254037844386)*geometry_r;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*t0 + t3;
+    const h8_real t4 = geometry_a*sin_phi[0];
+    const h8_real edge2_z = geometry_a*sin_phi[1] - t4;
+    const h8_real t5 = geometry_a*cos_phi[2];
+    const h8_real edge3_x = -t2 - H8_R(0.5)*t5;
+    const h8_real edge3_y = -t3 - H8_R(0.8660254037844386)*t5;
+    const h8_real edge3_z = geometry_a*sin_phi[2] - t4;
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    const h8_real t6 = geometry_a + H8_FABS(geometry_h - geometry_r);
+    if (!(H8_FABS(normal_sq) > H8_TINY*(H8_TINY*(t6*t6*t6*t6)))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t7 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t7*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t7*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real t8 = (geometry_b*geometry_b);
+    const h8_real root_fk_arg = inv_normal_sq*(-circumradius_sq + t8);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + t8)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    const h8_real t36 = geometry_b + t15;
-    if (!(H8_FABS(quad_q) > H8_TINY*(t36))) return H8_E_SINGULAR;
-    const h8_real root_z1 = quad_q/quad_a;
-    const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
-        + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
-    const h8_real platform_x = platform_z*x1_fk + x0_fk;
-    const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t37 = platform_x*geometry_r;
-    const h8_real t38 = geometry_h*platform_x;
-    const h8_real t39 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t8 - platform_z*t25 + t33 - H8_R(2.0)*t37 + H8_R(2.0)*t38
-        + t39;
-    const h8_real t40 = platform_y*t3;
-    const h8_real t41 = platform_y*t2;
-    const h8_real t42 = platform_x*t0;
-    const h8_real t43 = t32 + t37 - t38 + t39;
-    const h8_real closure_2 = -platform_y*t1 - platform_z*t27 + t23 + t40 - t41 + t42 + t43;
-    const h8_real t44 = platform_x*t6;
-    const h8_real t45 = sin_phi[2]*t7;
-    const h8_real closure_3 = platform_y*t11 - platform_z*t45 + t21 - t40 + t41 + t43 + t44;
-    const h8_real t46 = geometry_h*geometry_r;
-    const h8_real t47 = geometry_a*platform_z;
-    const h8_real t48 = H8_R(13.856406460551018)*geometry_h;
-    const h8_real t49 = platform_z*t48;
-    const h8_real t50 = H8_R(6.928203230275509)*t38;
-    const h8_real t51 = geometry_a*sin_phi[1];
-    const h8_real t52 = geometry_a*sin_phi[2];
-    const h8_real t53 = geometry_a*sin_phi[0];
-    const h8_real t54 = H8_R(12.0)*platform_y;
-    const h8_real t55 = H8_R(6.928203230275509)*geometry_a;
-    const h8_real t56 = sin_phi[0]*t55;
-    const h8_real t57 = sin_phi[1]*t55;
-    const h8_real t58 = sin_phi[2]*t55;
-    const h8_real t59 = cos_phi[0]*t29;
-    const h8_real t60 = sin_phi[1]*t59;
-    const h8_real t61 = H8_R(6.928203230275509)*geometry_r;
-    const h8_real t62 = cos_phi[1]*sin_phi[0];
-    const h8_real t63 = H8_R(6.928203230275509)*platform_x*t29;
-    const h8_real t64 = t29*t61;
-    const h8_real t65 = cos_phi[1]*sin_phi[2];
-    const h8_real t66 = cos_phi[2]*sin_phi[0];
-    const h8_real t67 = cos_phi[2]*sin_phi[1];
-    const h8_real t68 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
-    const h8_real t69 = cos_phi[0]*t68;
-    const h8_real t70 = H8_R(4.0)*platform_y;
-    const h8_real t71 = t29*t70;
+    const h8_real line_t = mode_real*root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x - geometry_h + line_t*normal_fk_x + geometry_r + t1;
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + t4;
+    const h8_real t9 = platform_x*geometry_r;
+    const h8_real t10 = geometry_h*platform_x;
+    const h8_real t11 = H8_R(2.0)*t1;
+    const h8_real t12 = H8_R(2.0)*platform_z;
+    const h8_real t13 = (geometry_a*geometry_a);
+    const h8_real t14 = (geometry_h*geometry_h);
+    const h8_real t15 = (geometry_r*geometry_r);
+    const h8_real t16 = geometry_h*geometry_r;
+    const h8_real t17 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z)
+        + t13 + t14 + t15 - H8_R(2.0)*t16 - t8;
+    const h8_real closure_1 = -geometry_h*t11 - platform_x*t11 + geometry_r*t11 + H8_R(2.0)*t10
+        - t12*t4 + t17 - H8_R(2.0)*t9;
+    const h8_real t18 = H8_R(1.7320508075688772)*platform_y;
+    const h8_real t19 = geometry_h*t18;
+    const h8_real t20 = geometry_r*t18;
+    const h8_real t21 = platform_x*t0;
+    const h8_real t22 = H8_R(2.0)*t0;
+    const h8_real t23 = geometry_a*sin_phi[1];
+    const h8_real t24 = -t10 + t17 + t9;
+    const h8_real closure_2 = -geometry_h*t22 + geometry_r*t22 - t0*t18 - t12*t23 + t19 - t20 + t21
+        + t24;
+    const h8_real t25 = platform_x*t5;
+    const h8_real t26 = H8_R(2.0)*t5;
+    const h8_real t27 = geometry_a*sin_phi[2];
+    const h8_real closure_3 = -geometry_h*t26 + geometry_r*t26 - t12*t27 + t18*t5 - t19 + t20 + t24
+        + t25;
+    const h8_real t28 = platform_z*t1;
+    const h8_real t29 = H8_R(13.856406460551018)*geometry_h;
+    const h8_real t30 = platform_z*t29;
+    const h8_real t31 = H8_R(6.928203230275509)*t10;
+    const h8_real t32 = H8_R(12.0)*platform_y;
+    const h8_real t33 = H8_R(6.928203230275509)*t4;
+    const h8_real t34 = H8_R(6.928203230275509)*t23;
+    const h8_real t35 = H8_R(6.928203230275509)*t27;
+    const h8_real t36 = cos_phi[0]*t13;
+    const h8_real t37 = sin_phi[1]*t36;
+    const h8_real t38 = H8_R(6.928203230275509)*geometry_r;
+    const h8_real t39 = cos_phi[1]*sin_phi[0];
+    const h8_real t40 = H8_R(6.928203230275509)*platform_x*t13;
+    const h8_real t41 = t13*t38;
+    const h8_real t42 = cos_phi[1]*sin_phi[2];
+    const h8_real t43 = cos_phi[2]*sin_phi[0];
+    const h8_real t44 = cos_phi[2]*sin_phi[1];
+    const h8_real t45 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
+    const h8_real t46 = cos_phi[0]*t45;
+    const h8_real t47 = H8_R(4.0)*platform_y;
+    const h8_real t48 = t13*t47;
     const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
@@ -691,83 +683,83 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
         + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t29
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t29
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t29
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t29
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t29 - cos_phi[0]*t47*t48
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t29
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t29
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t29
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t29
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t29
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t29
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t29
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t29
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t29 - cos_phi[2]*t62*t68 - geometry_h*t52*t54
-        - H8_R(8.0)*platform_y*t60 + H8_R(20.784609690826528)*platform_z*t30
-        + H8_R(20.784609690826528)*platform_z*t31 - H8_R(41.569219381653056)*platform_z*t46
-        - geometry_r*t51*t54 - sin_phi[2]*t59*t61 - t0*t49 - t29*t61*t65 - t30*t56 - t30*t57
-        - t30*t58 - t31*t56 - t31*t57 - t31*t58 - H8_R(13.856406460551018)*t37*t53 - t49*t6
-        - t50*t51 - t50*t52 - t60*t61 - t62*t63 - t62*t64 - t62*t71 - t63*t66 - t64*t66 - t64*t67
-        - t65*t69 - t67*t69 - t67*t71;
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t13
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t13
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t13
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t13
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t13
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t13
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t13
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t13
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t13
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t13 - cos_phi[2]*t39*t45 - geometry_h*t27*t32
+        - H8_R(8.0)*platform_y*t37 + H8_R(20.784609690826528)*platform_z*t14
+        + H8_R(20.784609690826528)*platform_z*t15 - H8_R(41.569219381653056)*platform_z*t16
+        - geometry_r*t23*t32 - sin_phi[2]*t36*t38 - t0*t30 - t13*t38*t42 - t14*t33 - t14*t34
+        - t14*t35 - t15*t33 - t15*t34 - t15*t35 - t23*t31 - t27*t31 - t28*t29 - t30*t5 - t37*t38
+        - t39*t40 - t39*t41 - t39*t48 - H8_R(13.856406460551018)*t4*t9 - t40*t43 - t41*t43 - t41*t44
+        - t42*t46 - t44*t46 - t44*t48;
     if (!(H8_FABS(det_newton)
         > H8_TINY*(H8_R(8.0)*(geometry_b*geometry_b*geometry_b)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t72 = t53*t70;
-    const h8_real t73 = H8_R(3.4641016151377544)*t29;
-    const h8_real t74 = cos_phi[2]*t73;
-    const h8_real t75 = H8_R(3.4641016151377544)*platform_z;
-    const h8_real t76 = -t52*t70 - t6*t75;
-    const h8_real t77 = H8_R(3.4641016151377544)*geometry_r;
-    const h8_real t78 = -H8_R(3.4641016151377544)*geometry_a*geometry_h*sin_phi[0] + geometry_h*t75
-        - H8_R(3.4641016151377544)*platform_z*geometry_r + t53*t77;
-    const h8_real t79 = -t0*t75 + t51*t70;
-    const h8_real t80 = H8_R(6.928203230275509)*platform_z;
-    const h8_real t81 = H8_R(3.4641016151377544)*geometry_h;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t80 - geometry_r*t80
-        + sin_phi[1]*t74 + t51*t77 - t51*t81 + t52*t77 - t52*t81 + t65*t73 + t76 + t79)
-        + closure_2*(-sin_phi[0]*t74 - t72 - t76 - t78) + closure_3*(-t62*t73 + t72 - t78 - t79));
-    const h8_real t82 = H8_R(2.0)*t29;
-    const h8_real t83 = H8_R(2.0)*platform_z;
-    const h8_real t84 = t6*t83;
-    const h8_real t85 = H8_R(4.0)*platform_x;
-    const h8_real t86 = t52*t85;
-    const h8_real t87 = -t0*t83 - t51*t85;
-    const h8_real t88 = H8_R(4.0)*t52;
-    const h8_real t89 = H8_R(4.0)*cos_phi[0];
-    const h8_real t90 = t29*t89;
-    const h8_real t91 = H8_R(6.0)*platform_z;
-    const h8_real t92 = -geometry_h*t25 + geometry_h*t91 + geometry_r*t25 - geometry_r*t91 - t47*t89
-        + t53*t85;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t27 - geometry_h*t45
-        - geometry_r*t27 + geometry_r*t45 + t65*t82 - t67*t82 + t84 + t86 + t87)
-        + closure_2*(-geometry_h*t88 + geometry_r*t88 + sin_phi[2]*t90 + t66*t82 - t84 - t86 + t92)
-        + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t51
-        - sin_phi[1]*t90 - t62*t82 - t87 - t92));
-    const h8_real t93 = H8_R(2.0)*platform_y;
-    const h8_real t94 = t6*t93;
-    const h8_real t95 = H8_R(3.4641016151377544)*t44;
-    const h8_real t96 = t0*t81;
-    const h8_real t97 = t0*t93 + H8_R(3.4641016151377544)*t42;
-    const h8_real t98 = H8_R(6.928203230275509)*t46;
-    const h8_real t99 = H8_R(3.4641016151377544)*t30 + H8_R(3.4641016151377544)*t31 + t6*t77
-        - t6*t81 - t98;
-    const h8_real t100 = H8_R(3.4641016151377544)*t37;
-    const h8_real t101 = geometry_a*cos_phi[0];
-    const h8_real t102 = t101*t81;
-    const h8_real t103 = H8_R(6.0)*platform_y;
-    const h8_real t104 = -geometry_h*t103 + geometry_r*t103 + t101*t70;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(cos_phi[1]*t74 + t0*t77
-        + H8_R(6.928203230275509)*t37 - t50 - t94 + t95 - t96 + t97 + t99)
-        + closure_2*(cos_phi[0]*t74 - t100 + t101*t77 - t102 + t104 + H8_R(3.4641016151377544)*t38
-        + t94 - t95 + t99) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
+    const h8_real t49 = t4*t47;
+    const h8_real t50 = H8_R(3.4641016151377544)*t13;
+    const h8_real t51 = cos_phi[2]*t50;
+    const h8_real t52 = H8_R(3.4641016151377544)*platform_z;
+    const h8_real t53 = -t27*t47 - t5*t52;
+    const h8_real t54 = H8_R(3.4641016151377544)*geometry_r;
+    const h8_real t55 = -H8_R(3.4641016151377544)*geometry_a*geometry_h*sin_phi[0] + geometry_h*t52
+        - H8_R(3.4641016151377544)*platform_z*geometry_r + t4*t54;
+    const h8_real t56 = -t0*t52 + t23*t47;
+    const h8_real t57 = H8_R(6.928203230275509)*platform_z;
+    const h8_real t58 = H8_R(3.4641016151377544)*geometry_h;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t57 - geometry_r*t57
+        + sin_phi[1]*t51 + t23*t54 - t23*t58 + t27*t54 - t27*t58 + t42*t50 + t53 + t56)
+        + closure_2*(-sin_phi[0]*t51 - t49 - t53 - t55) + closure_3*(-t39*t50 + t49 - t55 - t56));
+    const h8_real t59 = H8_R(2.0)*t13;
+    const h8_real t60 = H8_R(2.0)*t23;
+    const h8_real t61 = H8_R(2.0)*t27;
+    const h8_real t62 = t12*t5;
+    const h8_real t63 = H8_R(4.0)*platform_x;
+    const h8_real t64 = t27*t63;
+    const h8_real t65 = -t0*t12 - t23*t63;
+    const h8_real t66 = H8_R(4.0)*t27;
+    const h8_real t67 = H8_R(4.0)*t36;
+    const h8_real t68 = H8_R(6.0)*platform_z;
+    const h8_real t69 = H8_R(2.0)*t4;
+    const h8_real t70 = geometry_h*t68 - geometry_h*t69 - geometry_r*t68 + geometry_r*t69
+        - H8_R(4.0)*t28 + t4*t63;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t60 - geometry_h*t61
+        - geometry_r*t60 + geometry_r*t61 + t42*t59 - t44*t59 + t62 + t64 + t65)
+        + closure_2*(-geometry_h*t66 + geometry_r*t66 + sin_phi[2]*t67 + t43*t59 - t62 - t64 + t70)
+        + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t23
+        - sin_phi[1]*t67 - t39*t59 - t65 - t70));
+    const h8_real t71 = platform_y*t26;
+    const h8_real t72 = H8_R(3.4641016151377544)*t25;
+    const h8_real t73 = t0*t58;
+    const h8_real t74 = platform_y*t22 + H8_R(3.4641016151377544)*t21;
+    const h8_real t75 = H8_R(6.928203230275509)*t16;
+    const h8_real t76 = H8_R(3.4641016151377544)*t14 + H8_R(3.4641016151377544)*t15 + t5*t54
+        - t5*t58 - t75;
+    const h8_real t77 = H8_R(3.4641016151377544)*t9;
+    const h8_real t78 = t1*t58;
+    const h8_real t79 = H8_R(6.0)*platform_y;
+    const h8_real t80 = -geometry_h*t79 + geometry_r*t79 + t1*t47;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(cos_phi[1]*t51 + t0*t54 - t31 - t71
+        + t72 - t73 + t74 + t76 + H8_R(6.928203230275509)*t9)
+        + closure_2*(cos_phi[0]*t51 + t1*t54 + H8_R(3.4641016151377544)*t10 + t71 - t72 + t76 - t77
+        - t78 + t80) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
         + H8_R(3.4641016151377544)*geometry_a*cos_phi[1]*geometry_r
-        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t29
-        + H8_R(3.4641016151377544)*geometry_h*platform_x - t100 - t102 - t104
-        + H8_R(3.4641016151377544)*t30 + H8_R(3.4641016151377544)*t31 - t96 - t97 - t98));
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t13
+        + H8_R(3.4641016151377544)*geometry_h*platform_x + H8_R(3.4641016151377544)*t14
+        + H8_R(3.4641016151377544)*t15 - t73 - t74 - t75 - t77 - t78 - t80));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*(t36*t36))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*((geometry_b + t6)*(geometry_b
+        + t6)))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
@@ -896,7 +888,7 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
     return 8;
 }
 
-/* h8_parallel_jacobian_g: 535 mul, 301 add, 6 div, 10 calls. */
+/* h8_parallel_jacobian_g: 536 mul, 301 add, 4 div, 9 calls. */
 int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], int mode,
                            h8_real J[9], h8_real measures[2])
 {
@@ -920,118 +912,109 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
     const h8_real t0 = geometry_a*cos_phi[1];
-    const h8_real t1 = H8_R(1.7320508075688772)*t0;
-    const h8_real t2 = H8_R(1.7320508075688772)*geometry_r;
-    const h8_real t3 = H8_R(1.7320508075688772)*geometry_h;
-    const h8_real t4 = t2 - t3;
-    const h8_real t5 = t1 + t4;
-    const h8_real t6 = geometry_a*cos_phi[2];
-    const h8_real t7 = H8_R(2.0)*geometry_a;
-    const h8_real t8 = cos_phi[0]*t7;
-    const h8_real t9 = -H8_R(3.0)*geometry_h + H8_R(3.0)*geometry_r + t8;
-    const h8_real t10 = -t6 - t9;
-    const h8_real t11 = H8_R(1.7320508075688772)*t6;
-    const h8_real t12 = -t11 - t4;
-    const h8_real t13 = t0 + t9;
-    const h8_real t14 = -t13;
-    const h8_real det_xy = -t10*t5 + t12*t14;
-    const h8_real t15 = geometry_a + H8_FABS(geometry_h - geometry_r);
-    if (!(H8_FABS(det_xy) > H8_TINY*((t15*t15)))) return H8_E_SINGULAR;
-    const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t16 = geometry_r*t8;
-    const h8_real t17 = geometry_h*t8;
-    const h8_real t18 = -t16 + t17;
-    const h8_real t19 = H8_R(2.0)*geometry_h;
-    const h8_real t20 = H8_R(2.0)*geometry_r;
-    const h8_real t21 = -t19*t6 + t20*t6;
-    const h8_real t22 = t18 + t21;
-    const h8_real t23 = -t0*t19 + t0*t20;
-    const h8_real t24 = t18 + t23;
-    const h8_real x0_fk = inv_det_xy*(t12*t24 - t22*t5);
-    const h8_real t25 = sin_phi[0]*t7;
-    const h8_real t26 = H8_R(2.0)*geometry_a*sin_phi[2] - t25;
-    const h8_real t27 = sin_phi[1]*t7;
-    const h8_real t28 = t25 - t27;
-    const h8_real x1_fk = inv_det_xy*(t12*t28 + t26*t5);
-    const h8_real y0_fk = inv_det_xy*(-t10*t24 + t14*t22);
-    const h8_real y1_fk = inv_det_xy*(-t10*t28 + t13*t26);
-    const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t25 - t8*x1_fk
-        + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t29 = (geometry_a*geometry_a);
-    const h8_real t30 = (geometry_h*geometry_h);
-    const h8_real t31 = (geometry_r*geometry_r);
-    const h8_real t32 = -(geometry_b*geometry_b) - geometry_h*t20 + t29 + t30 + t31;
-    const h8_real t33 = t16 - t17 + t32;
-    const h8_real quad_c = t19*x0_fk - t20*x0_fk + t33 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
-    const h8_real t34 = quad_a*quad_c;
-    const h8_real t35 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t34 + t35;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t35 + H8_R(4.0)*H8_FABS(t34)))) return H8_E_UNREACHABLE;
+    const h8_real t1 = geometry_a*cos_phi[0];
+    const h8_real t2 = -H8_R(1.5)*geometry_h + (H8_R(1.5))*geometry_r + t1;
+    const h8_real edge2_x = -H8_R(0.5)*t0 - t2;
+    const h8_real t3 = -H8_R(0.8660254037844386)*geometry_h + H8_R(0.8660254037844386)*geometry_r;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*t0 + t3;
+    const h8_real t4 = geometry_a*sin_phi[0];
+    const h8_real edge2_z = geometry_a*sin_phi[1] - t4;
+    const h8_real t5 = geometry_a*cos_phi[2];
+    const h8_real edge3_x = -t2 - H8_R(0.5)*t5;
+    const h8_real edge3_y = -t3 - H8_R(0.8660254037844386)*t5;
+    const h8_real edge3_z = geometry_a*sin_phi[2] - t4;
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    const h8_real t6 = geometry_a + H8_FABS(geometry_h - geometry_r);
+    if (!(H8_FABS(normal_sq) > H8_TINY*(H8_TINY*(t6*t6*t6*t6)))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t7 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t7*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t7*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real t8 = (geometry_b*geometry_b);
+    const h8_real root_fk_arg = inv_normal_sq*(-circumradius_sq + t8);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + t8)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    const h8_real t36 = geometry_b + t15;
-    if (!(H8_FABS(quad_q) > H8_TINY*(t36))) return H8_E_SINGULAR;
-    const h8_real root_z1 = quad_q/quad_a;
-    const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
-        + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
-    const h8_real platform_x = platform_z*x1_fk + x0_fk;
-    const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t37 = platform_x*geometry_r;
-    const h8_real t38 = geometry_h*platform_x;
-    const h8_real t39 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t8 - platform_z*t25 + t33 - H8_R(2.0)*t37 + H8_R(2.0)*t38
-        + t39;
-    const h8_real t40 = platform_y*t3;
-    const h8_real t41 = platform_y*t2;
-    const h8_real t42 = platform_x*t0;
-    const h8_real t43 = t32 + t37 - t38 + t39;
-    const h8_real closure_2 = -platform_y*t1 - platform_z*t27 + t23 + t40 - t41 + t42 + t43;
-    const h8_real t44 = platform_x*t6;
-    const h8_real t45 = sin_phi[2]*t7;
-    const h8_real closure_3 = platform_y*t11 - platform_z*t45 + t21 - t40 + t41 + t43 + t44;
-    const h8_real t46 = H8_R(41.569219381653056)*geometry_r;
-    const h8_real t47 = geometry_h*platform_z;
-    const h8_real t48 = cos_phi[1]*sin_phi[0];
-    const h8_real t49 = H8_R(4.0)*platform_y;
-    const h8_real t50 = t29*t49;
-    const h8_real t51 = cos_phi[2]*sin_phi[1];
-    const h8_real t52 = cos_phi[0]*t29;
-    const h8_real t53 = sin_phi[1]*t52;
-    const h8_real t54 = H8_R(12.0)*platform_y;
-    const h8_real t55 = geometry_a*sin_phi[1];
-    const h8_real t56 = geometry_r*t55;
-    const h8_real t57 = geometry_a*sin_phi[2];
-    const h8_real t58 = H8_R(6.928203230275509)*t29;
-    const h8_real t59 = platform_x*t58;
-    const h8_real t60 = cos_phi[2]*sin_phi[0];
-    const h8_real t61 = H8_R(6.928203230275509)*t38;
-    const h8_real t62 = geometry_a*cos_phi[0];
-    const h8_real t63 = H8_R(13.856406460551018)*t47;
-    const h8_real t64 = geometry_a*sin_phi[0];
-    const h8_real t65 = H8_R(6.928203230275509)*geometry_a;
-    const h8_real t66 = sin_phi[0]*t65;
-    const h8_real t67 = sin_phi[1]*t65;
-    const h8_real t68 = sin_phi[2]*t65;
-    const h8_real t69 = cos_phi[1]*sin_phi[2];
-    const h8_real t70 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
-    const h8_real t71 = cos_phi[0]*t70;
-    const h8_real t72 = H8_R(6.928203230275509)*geometry_r;
-    const h8_real t73 = geometry_r*sin_phi[0];
-    const h8_real t74 = t58*t73;
-    const h8_real t75 = t29*t72;
-    const h8_real t76 = -H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[0]
+    const h8_real line_t = mode_real*root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x - geometry_h + line_t*normal_fk_x + geometry_r + t1;
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + t4;
+    const h8_real t9 = platform_x*geometry_r;
+    const h8_real t10 = geometry_h*platform_x;
+    const h8_real t11 = H8_R(2.0)*t1;
+    const h8_real t12 = H8_R(2.0)*platform_z;
+    const h8_real t13 = (geometry_a*geometry_a);
+    const h8_real t14 = (geometry_h*geometry_h);
+    const h8_real t15 = (geometry_r*geometry_r);
+    const h8_real t16 = geometry_h*geometry_r;
+    const h8_real t17 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z)
+        + t13 + t14 + t15 - H8_R(2.0)*t16 - t8;
+    const h8_real closure_1 = -geometry_h*t11 - platform_x*t11 + geometry_r*t11 + H8_R(2.0)*t10
+        - t12*t4 + t17 - H8_R(2.0)*t9;
+    const h8_real t18 = H8_R(1.7320508075688772)*platform_y;
+    const h8_real t19 = geometry_h*t18;
+    const h8_real t20 = geometry_r*t18;
+    const h8_real t21 = platform_x*t0;
+    const h8_real t22 = H8_R(2.0)*t0;
+    const h8_real t23 = geometry_a*sin_phi[1];
+    const h8_real t24 = -t10 + t17 + t9;
+    const h8_real closure_2 = -geometry_h*t22 + geometry_r*t22 - t0*t18 - t12*t23 + t19 - t20 + t21
+        + t24;
+    const h8_real t25 = platform_x*t5;
+    const h8_real t26 = H8_R(2.0)*t5;
+    const h8_real t27 = geometry_a*sin_phi[2];
+    const h8_real closure_3 = -geometry_h*t26 + geometry_r*t26 - t12*t27 + t18*t5 - t19 + t20 + t24
+        + t25;
+    const h8_real t28 = H8_R(41.569219381653056)*t16;
+    const h8_real t29 = H8_R(4.0)*platform_y;
+    const h8_real t30 = cos_phi[1]*sin_phi[0];
+    const h8_real t31 = t13*t30;
+    const h8_real t32 = cos_phi[2]*t13;
+    const h8_real t33 = sin_phi[1]*t32;
+    const h8_real t34 = cos_phi[0]*t13;
+    const h8_real t35 = sin_phi[1]*t34;
+    const h8_real t36 = H8_R(12.0)*platform_y;
+    const h8_real t37 = H8_R(6.928203230275509)*platform_x;
+    const h8_real t38 = sin_phi[0]*t32;
+    const h8_real t39 = H8_R(6.928203230275509)*t10;
+    const h8_real t40 = H8_R(13.856406460551018)*geometry_h*platform_z;
+    const h8_real t41 = H8_R(13.856406460551018)*t4;
+    const h8_real t42 = H8_R(6.928203230275509)*t4;
+    const h8_real t43 = H8_R(6.928203230275509)*t23;
+    const h8_real t44 = H8_R(6.928203230275509)*t27;
+    const h8_real t45 = cos_phi[1]*sin_phi[2];
+    const h8_real t46 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
+    const h8_real t47 = cos_phi[0]*t46;
+    const h8_real t48 = H8_R(6.928203230275509)*geometry_r;
+    const h8_real t49 = cos_phi[1]*t13;
+    const h8_real t50 = geometry_r*sin_phi[0];
+    const h8_real t51 = H8_R(6.928203230275509)*t50;
+    const h8_real t52 = -H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[0]
         - H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[1]
         - H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[2]
-        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t29
-        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t29
-        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t29
-        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t29 + cos_phi[1]*t74
-        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t29
-        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t29 + cos_phi[2]*t48*t70
-        + cos_phi[2]*t74 + sin_phi[2]*t52*t72 + t30*t66 + t30*t67 + t30*t68 + t31*t66 + t31*t67
-        + t31*t68 + t51*t71 + t51*t75 + t53*t72 + t69*t71 + t69*t75;
+        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t13
+        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t13
+        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t13
+        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t13
+        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t13
+        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t13 + cos_phi[2]*sin_phi[1]*t47
+        + cos_phi[2]*t30*t46 + sin_phi[2]*t34*t48 + t13*t45*t48 + t14*t42 + t14*t43 + t14*t44
+        + t15*t42 + t15*t43 + t15*t44 + t32*t51 + t33*t48 + t35*t48 + t45*t47 + t49*t51;
     const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
@@ -1040,170 +1023,167 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
         + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t29
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t29
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t29
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t29
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t29
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t29
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t29
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t29 - geometry_h*t54*t57
-        - H8_R(8.0)*platform_y*t53 + H8_R(20.784609690826528)*platform_z*t30
-        + H8_R(20.784609690826528)*platform_z*t31 - t0*t63 - H8_R(13.856406460551018)*t37*t64
-        - t46*t47 - H8_R(13.856406460551018)*t47*t62 - t48*t50 - t48*t59 - t50*t51 - t54*t56
-        - t55*t61 - t57*t61 - t59*t60 - t6*t63 - t76;
-    const h8_real t77 = (geometry_b*geometry_b*geometry_b);
-    const h8_real t78 = H8_R(8.0)*t77;
-    if (!(H8_FABS(det_newton) > H8_TINY*(t78))) return H8_E_SINGULAR;
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t13
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t13
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t13
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t13
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t13
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t13 - geometry_h*t27*t36
+        - H8_R(8.0)*platform_y*t35 + H8_R(20.784609690826528)*platform_z*t14
+        + H8_R(20.784609690826528)*platform_z*t15 - platform_z*t28 - geometry_r*t23*t36 - t0*t40
+        - t1*t40 - t23*t39 - t27*t39 - t29*t31 - t29*t33 - t31*t37 - t37*t38 - t40*t5 - t41*t9
+        - t52;
+    const h8_real t53 = (geometry_b*geometry_b*geometry_b);
+    const h8_real t54 = H8_R(8.0)*t53;
+    if (!(H8_FABS(det_newton) > H8_TINY*(t54))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t79 = t49*t64;
-    const h8_real t80 = H8_R(3.4641016151377544)*platform_z;
-    const h8_real t81 = -t49*t57 - t6*t80;
-    const h8_real t82 = H8_R(3.4641016151377544)*t29;
-    const h8_real t83 = cos_phi[2]*t82;
-    const h8_real t84 = H8_R(3.4641016151377544)*geometry_a;
-    const h8_real t85 = geometry_h*sin_phi[0];
-    const h8_real t86 = t73*t84 - t84*t85;
-    const h8_real t87 = sin_phi[0]*t83 + t86;
-    const h8_real t88 = geometry_h*t80 - H8_R(3.4641016151377544)*platform_z*geometry_r;
-    const h8_real t89 = t48*t82 + t86;
-    const h8_real t90 = -t0*t80 + t49*t55;
-    const h8_real t91 = H8_R(6.928203230275509)*platform_z;
-    const h8_real t92 = H8_R(3.4641016151377544)*geometry_r;
-    const h8_real t93 = H8_R(3.4641016151377544)*geometry_h;
-    const h8_real t94 = sin_phi[1]*t83 + t55*t92 - t55*t93 + t57*t92 - t57*t93 + t69*t82;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t91 - geometry_r*t91 + t81
-        + t90 + t94) + closure_2*(-t79 - t81 - t87 - t88) + closure_3*(t79 - t88 - t89 - t90));
-    const h8_real t95 = H8_R(2.0)*platform_z;
-    const h8_real t96 = t6*t95;
-    const h8_real t97 = H8_R(4.0)*platform_x;
-    const h8_real t98 = t57*t97;
-    const h8_real t99 = -t0*t95 - t55*t97;
-    const h8_real t100 = H8_R(2.0)*t29;
-    const h8_real t101 = geometry_h*t27 - geometry_h*t45 - geometry_r*t27 + geometry_r*t45
-        - t100*t51 + t100*t69;
-    const h8_real t102 = H8_R(6.0)*platform_z;
-    const h8_real t103 = H8_R(4.0)*cos_phi[0];
-    const h8_real t104 = geometry_a*t103;
-    const h8_real t105 = t7*t73 - t7*t85;
-    const h8_real t106 = geometry_h*t102 - platform_z*t104 - geometry_r*t102 + t105 + t64*t97;
-    const h8_real t107 = H8_R(4.0)*t57;
-    const h8_real t108 = t103*t29;
-    const h8_real t109 = -geometry_h*t107 + geometry_r*t107 + sin_phi[2]*t108 + t100*t60;
-    const h8_real t110 = H8_R(4.0)*t55;
-    const h8_real t111 = -geometry_h*t110 + geometry_r*t110 + sin_phi[1]*t108 + t100*t48;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(t101 + t96 + t98 + t99)
-        + closure_2*(t106 + t109 - t96 - t98) + closure_3*(-t106 - t111 - t99));
-    const h8_real t112 = H8_R(2.0)*platform_y;
-    const h8_real t113 = t112*t6;
-    const h8_real t114 = H8_R(3.4641016151377544)*t44;
-    const h8_real t115 = t0*t112 + H8_R(3.4641016151377544)*t42;
-    const h8_real t116 = t0*t92;
-    const h8_real t117 = t0*t93;
-    const h8_real t118 = H8_R(3.4641016151377544)*t30;
-    const h8_real t119 = H8_R(3.4641016151377544)*t31;
-    const h8_real t120 = geometry_h*t72;
-    const h8_real t121 = t118 + t119 - t120 + t6*t92 - t6*t93;
-    const h8_real t122 = cos_phi[1]*t83 + t116 - t117 + t121;
-    const h8_real t123 = H8_R(3.4641016151377544)*t37;
-    const h8_real t124 = H8_R(6.0)*platform_y;
-    const h8_real t125 = -geometry_h*t124 + geometry_r*t124 + t49*t62;
-    const h8_real t126 = t62*t92;
-    const h8_real t127 = t62*t93;
-    const h8_real t128 = cos_phi[0]*t83 + t121 + t126 - t127;
-    const h8_real t129 = -cos_phi[0]*cos_phi[1]*t82 - t116 + t117 - t118 - t119 + t120 - t126
-        + t127;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(-t113 + t114 + t115 + t122
-        + H8_R(6.928203230275509)*t37 - t61)
-        + closure_2*(t113 - t114 - t123 + t125 + t128 + H8_R(3.4641016151377544)*t38)
-        + closure_3*(H8_R(3.4641016151377544)*geometry_h*platform_x - t115 - t123 - t125 - t129));
+    const h8_real t55 = t29*t4;
+    const h8_real t56 = H8_R(3.4641016151377544)*platform_z;
+    const h8_real t57 = -t27*t29 - t5*t56;
+    const h8_real t58 = H8_R(3.4641016151377544)*t13;
+    const h8_real t59 = cos_phi[2]*t58;
+    const h8_real t60 = H8_R(3.4641016151377544)*geometry_r;
+    const h8_real t61 = H8_R(3.4641016151377544)*geometry_h;
+    const h8_real t62 = t4*t60 - t4*t61;
+    const h8_real t63 = sin_phi[0]*t59 + t62;
+    const h8_real t64 = geometry_h*t56 - H8_R(3.4641016151377544)*platform_z*geometry_r;
+    const h8_real t65 = t30*t58 + t62;
+    const h8_real t66 = -t0*t56 + t23*t29;
+    const h8_real t67 = H8_R(6.928203230275509)*platform_z;
+    const h8_real t68 = sin_phi[1]*t59 + t23*t60 - t23*t61 + t27*t60 - t27*t61 + t45*t58;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t67 - geometry_r*t67 + t57
+        + t66 + t68) + closure_2*(-t55 - t57 - t63 - t64) + closure_3*(t55 - t64 - t65 - t66));
+    const h8_real t69 = t12*t5;
+    const h8_real t70 = H8_R(4.0)*platform_x;
+    const h8_real t71 = t27*t70;
+    const h8_real t72 = -t0*t12 - t23*t70;
+    const h8_real t73 = H8_R(2.0)*sin_phi[1];
+    const h8_real t74 = H8_R(2.0)*t23;
+    const h8_real t75 = H8_R(2.0)*t27;
+    const h8_real t76 = H8_R(2.0)*sin_phi[2];
+    const h8_real t77 = geometry_h*t74 - geometry_h*t75 - geometry_r*t74 + geometry_r*t75 - t32*t73
+        + t49*t76;
+    const h8_real t78 = H8_R(6.0)*platform_z;
+    const h8_real t79 = H8_R(4.0)*t1;
+    const h8_real t80 = H8_R(2.0)*t4;
+    const h8_real t81 = -geometry_h*t80 + geometry_r*t80;
+    const h8_real t82 = geometry_h*t78 - platform_z*t79 - geometry_r*t78 + t4*t70 + t81;
+    const h8_real t83 = H8_R(4.0)*t27;
+    const h8_real t84 = H8_R(4.0)*t34;
+    const h8_real t85 = -geometry_h*t83 + geometry_r*t83 + sin_phi[2]*t84 + H8_R(2.0)*t38;
+    const h8_real t86 = H8_R(4.0)*t23;
+    const h8_real t87 = -geometry_h*t86 + geometry_r*t86 + sin_phi[1]*t84 + H8_R(2.0)*t31;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t69 + t71 + t72 + t77)
+        + closure_2*(-t69 - t71 + t82 + t85) + closure_3*(-t72 - t82 - t87));
+    const h8_real t88 = platform_y*t26;
+    const h8_real t89 = H8_R(3.4641016151377544)*t25;
+    const h8_real t90 = platform_y*t22 + H8_R(3.4641016151377544)*t21;
+    const h8_real t91 = t0*t60;
+    const h8_real t92 = t0*t61;
+    const h8_real t93 = H8_R(3.4641016151377544)*t14;
+    const h8_real t94 = H8_R(3.4641016151377544)*t15;
+    const h8_real t95 = H8_R(6.928203230275509)*t16;
+    const h8_real t96 = t5*t60 - t5*t61 + t93 + t94 - t95;
+    const h8_real t97 = cos_phi[1]*t59 + t91 - t92 + t96;
+    const h8_real t98 = H8_R(3.4641016151377544)*t9;
+    const h8_real t99 = H8_R(6.0)*platform_y;
+    const h8_real t100 = -geometry_h*t99 + geometry_r*t99 + t1*t29;
+    const h8_real t101 = t1*t60;
+    const h8_real t102 = t1*t61;
+    const h8_real t103 = cos_phi[0]*t59 + t101 - t102 + t96;
+    const h8_real t104 = -cos_phi[0]*cos_phi[1]*t58 - t101 + t102 - t91 + t92 - t93 - t94 + t95;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(-t39 - t88 + t89
+        + H8_R(6.928203230275509)*t9 + t90 + t97)
+        + closure_2*(H8_R(3.4641016151377544)*t10 + t100 + t103 + t88 - t89 - t98)
+        + closure_3*(H8_R(3.4641016151377544)*geometry_h*platform_x - t100 - t104 - t90 - t98));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*(t36*t36))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*((geometry_b + t6)*(geometry_b
+        + t6)))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real t130 = geometry_h*platform_z_refined;
-    const h8_real t131 = H8_R(4.0)*platform_y_refined;
-    const h8_real t132 = t131*t29;
-    const h8_real t133 = H8_R(12.0)*platform_y_refined;
-    const h8_real t134 = platform_x_refined*sin_phi[0];
-    const h8_real t135 = platform_x_refined*sin_phi[1];
-    const h8_real t136 = geometry_h*t65;
-    const h8_real t137 = platform_x_refined*sin_phi[2];
-    const h8_real t138 = cos_phi[0]*platform_z_refined;
-    const h8_real t139 = H8_R(13.856406460551018)*t130;
+    const h8_real t105 = H8_R(4.0)*platform_y_refined;
+    const h8_real t106 = H8_R(12.0)*platform_y_refined;
+    const h8_real t107 = platform_x_refined*sin_phi[0];
+    const h8_real t108 = H8_R(6.928203230275509)*platform_x_refined;
+    const h8_real t109 = geometry_h*t108;
+    const h8_real t110 = H8_R(13.856406460551018)*geometry_h*platform_z_refined;
     const h8_real det_jacobian_p = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*
         platform_z_refined*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z_refined*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z_refined*geometry_r
         + H8_R(13.856406460551018)*geometry_a*geometry_h*platform_x_refined*sin_phi[0]
         + H8_R(12.0)*geometry_a*geometry_h*platform_y_refined*sin_phi[1]
-        - H8_R(13.856406460551018)*geometry_a*geometry_h*t138
         + H8_R(6.928203230275509)*geometry_a*platform_x_refined*geometry_r*sin_phi[1]
         + H8_R(6.928203230275509)*geometry_a*platform_x_refined*geometry_r*sin_phi[2]
-        - H8_R(13.856406460551018)*geometry_a*platform_x_refined*t73
         + H8_R(12.0)*geometry_a*platform_y_refined*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z_refined*t29
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z_refined*t29
-        + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]*t29
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z_refined*t29
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x_refined*sin_phi[2]*t29
-        + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]*t29 - cos_phi[1]*t134*t58
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x_refined*sin_phi[1]*t29
-        + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]*t29 - cos_phi[2]*t134*t58
-        - geometry_h*t133*t57 - H8_R(8.0)*platform_y_refined*t53
-        + H8_R(20.784609690826528)*platform_z_refined*t30
-        + H8_R(20.784609690826528)*platform_z_refined*t31 - t0*t139 - t130*t46 - t132*t48 - t132*t51
-        - t133*t56 - t135*t136 - t136*t137 - t139*t6 - t76;
-    if (!(H8_FABS(det_jacobian_p) > H8_TINY*(t78))) return H8_E_SINGULAR;
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z_refined*t13
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z_refined*t13
+        + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z_refined*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x_refined*sin_phi[2]*t13
+        + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]*t13
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x_refined*sin_phi[1]*t13
+        + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]*t13 - geometry_h*t106*t27
+        - platform_x_refined*geometry_r*t41 - H8_R(8.0)*platform_y_refined*t35
+        + H8_R(20.784609690826528)*platform_z_refined*t14
+        + H8_R(20.784609690826528)*platform_z_refined*t15 - platform_z_refined*t28
+        - geometry_r*t106*t23 - t0*t110 - t1*t110 - t105*t31 - t105*t33
+        - H8_R(6.928203230275509)*t107*t32 - H8_R(6.928203230275509)*t107*t49 - t109*t23 - t109*t27
+        - t110*t5 - t52;
+    if (!(H8_FABS(det_jacobian_p) > H8_TINY*(t54))) return H8_E_SINGULAR;
     const h8_real inv_det_jacobian_p = (H8_R(1.0)/(det_jacobian_p));
-    const h8_real t140 = H8_R(3.4641016151377544)*platform_z_refined;
-    const h8_real t141 = -platform_y_refined*t107 - t140*t6;
-    const h8_real t142 = platform_y_refined*t110 - t0*t140;
-    const h8_real t143 = -t134 + t138 + t73 - t85;
-    const h8_real t144 = inv_det_jacobian_p*t143*t7;
-    J[0] = -t144*(H8_R(6.928203230275509)*platform_z_refined*geometry_r
-        - H8_R(6.928203230275509)*t130 - t141 - t142 - t94);
-    const h8_real t145 = t131*t64;
-    const h8_real t146 = platform_z_refined*geometry_r;
-    const h8_real t147 = H8_R(3.4641016151377544)*t130 - H8_R(3.4641016151377544)*t146;
-    const h8_real t148 = H8_R(1.7320508075688772)*platform_y_refined;
-    const h8_real t149 = H8_R(2.0)*platform_z_refined;
-    const h8_real t150 = cos_phi[1]*t149 - sin_phi[1]*t148 - sin_phi[1]*t19 + sin_phi[1]*t20 + t135;
-    const h8_real t151 = geometry_a*inv_det_jacobian_p;
-    const h8_real t152 = t150*t151;
-    J[1] = -t152*(t141 + t145 + t147 + t87);
-    const h8_real t153 = cos_phi[2]*t149 + sin_phi[2]*t148 - sin_phi[2]*t19 + sin_phi[2]*t20 + t137;
-    const h8_real t154 = t151*t153;
-    J[2] = -t154*(t142 - t145 + t147 + t89);
-    const h8_real t155 = t149*t6;
-    const h8_real t156 = H8_R(4.0)*geometry_a;
-    const h8_real t157 = t137*t156;
-    const h8_real t158 = -t0*t149 - t135*t156;
-    J[3] = -t144*(-t101 - t155 - t157 - t158);
-    const h8_real t159 = t105 + H8_R(6.0)*t130 + t134*t156 - t138*t156 - H8_R(6.0)*t146;
-    J[4] = -t152*(-t109 + t155 + t157 - t159);
-    J[5] = -t154*(t111 + t158 + t159);
-    const h8_real t160 = H8_R(2.0)*platform_y_refined;
-    const h8_real t161 = t160*t6;
-    const h8_real t162 = H8_R(3.4641016151377544)*platform_x_refined;
-    const h8_real t163 = t162*t6;
-    const h8_real t164 = t0*t160 + t0*t162;
-    J[6] = -t144*(H8_R(6.928203230275509)*geometry_h*platform_x_refined - platform_x_refined*t72
-        - t122 + t161 - t163 - t164);
-    const h8_real t165 = H8_R(3.4641016151377544)*geometry_h*platform_x_refined;
-    const h8_real t166 = H8_R(6.0)*platform_y_refined;
-    const h8_real t167 = -geometry_h*t166 + platform_y_refined*t104 + geometry_r*t166;
-    J[7] = -t152*(H8_R(3.4641016151377544)*platform_x_refined*geometry_r - t128 - t161 + t163 - t165
-        - t167);
-    J[8] = -t154*(platform_x_refined*t92 + t129 + t164 - t165 + t167);
-    const h8_real t168 = (H8_R(1.0)/(t77));
-    measures[0] = (H8_R(0.125))*det_jacobian_p*t168;
-    measures[1] = -H8_R(0.25)*t143*t150*t153*t168;
+    const h8_real t111 = H8_R(3.4641016151377544)*platform_z_refined;
+    const h8_real t112 = -platform_y_refined*t83 - t111*t5;
+    const h8_real t113 = platform_y_refined*t86 - t0*t111;
+    const h8_real t114 = cos_phi[0]*platform_z_refined - geometry_h*sin_phi[0] - t107 + t50;
+    const h8_real t115 = geometry_a*inv_det_jacobian_p;
+    const h8_real t116 = H8_R(2.0)*t114*t115;
+    J[0] = -t116*(-H8_R(6.928203230275509)*geometry_h*platform_z_refined
+        + H8_R(6.928203230275509)*platform_z_refined*geometry_r - t112 - t113 - t68);
+    const h8_real t117 = H8_R(4.0)*t4;
+    const h8_real t118 = platform_y_refined*t117;
+    const h8_real t119 = geometry_h*t111 - geometry_r*t111;
+    const h8_real t120 = H8_R(1.7320508075688772)*platform_y_refined;
+    const h8_real t121 = H8_R(2.0)*platform_z_refined;
+    const h8_real t122 = cos_phi[1]*t121 - geometry_h*t73 + platform_x_refined*sin_phi[1]
+        + geometry_r*t73 - sin_phi[1]*t120;
+    const h8_real t123 = t115*t122;
+    J[1] = -t123*(t112 + t118 + t119 + t63);
+    const h8_real t124 = cos_phi[2]*t121 - geometry_h*t76 + platform_x_refined*sin_phi[2]
+        + geometry_r*t76 + sin_phi[2]*t120;
+    const h8_real t125 = t115*t124;
+    J[2] = -t125*(t113 - t118 + t119 + t65);
+    const h8_real t126 = t121*t5;
+    const h8_real t127 = platform_x_refined*t83;
+    const h8_real t128 = -platform_x_refined*t86 - t0*t121;
+    J[3] = -t116*(-t126 - t127 - t128 - t77);
+    const h8_real t129 = H8_R(6.0)*platform_z_refined;
+    const h8_real t130 = geometry_h*t129 + platform_x_refined*t117 - platform_z_refined*t79
+        - geometry_r*t129 + t81;
+    J[4] = -t123*(t126 + t127 - t130 - t85);
+    J[5] = -t125*(t128 + t130 + t87);
+    const h8_real t131 = platform_y_refined*t26;
+    const h8_real t132 = H8_R(3.4641016151377544)*platform_x_refined;
+    const h8_real t133 = t132*t5;
+    const h8_real t134 = platform_y_refined*t22 + t0*t132;
+    J[6] = -t116*(H8_R(6.928203230275509)*geometry_h*platform_x_refined - geometry_r*t108 + t131
+        - t133 - t134 - t97);
+    const h8_real t135 = geometry_h*t132;
+    const h8_real t136 = H8_R(6.0)*platform_y_refined;
+    const h8_real t137 = -geometry_h*t136 + platform_y_refined*t79 + geometry_r*t136;
+    J[7] = -t123*(H8_R(3.4641016151377544)*platform_x_refined*geometry_r - t103 - t131 + t133 - t135
+        - t137);
+    J[8] = -t125*(geometry_r*t132 + t104 + t134 - t135 + t137);
+    const h8_real t138 = (H8_R(1.0)/(t53));
+    measures[0] = (H8_R(0.125))*det_jacobian_p*t138;
+    measures[1] = -H8_R(0.25)*t114*t122*t124*t138;
     return 0;
 }
 
-/* h8_fk_g: 421 mul, 240 add, 4 div, 20 calls. */
+/* h8_fk_g: 422 mul, 240 add, 2 div, 19 calls. */
 int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real theta[5], int mode,
             h8_real p[3], h8_real T[16])
 {
@@ -1232,103 +1212,95 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
     const h8_real t0 = geometry_a*cos_phi[1];
-    const h8_real t1 = H8_R(1.7320508075688772)*t0;
-    const h8_real t2 = H8_R(1.7320508075688772)*geometry_r;
-    const h8_real t3 = H8_R(1.7320508075688772)*geometry_h;
-    const h8_real t4 = t2 - t3;
-    const h8_real t5 = t1 + t4;
-    const h8_real t6 = geometry_a*cos_phi[2];
-    const h8_real t7 = H8_R(2.0)*geometry_a;
-    const h8_real t8 = cos_phi[0]*t7;
-    const h8_real t9 = -H8_R(3.0)*geometry_h + H8_R(3.0)*geometry_r + t8;
-    const h8_real t10 = -t6 - t9;
-    const h8_real t11 = H8_R(1.7320508075688772)*t6;
-    const h8_real t12 = -t11 - t4;
-    const h8_real t13 = t0 + t9;
-    const h8_real t14 = -t13;
-    const h8_real det_xy = -t10*t5 + t12*t14;
-    const h8_real t15 = geometry_a + H8_FABS(geometry_h - geometry_r);
-    if (!(H8_FABS(det_xy) > H8_TINY*((t15*t15)))) return H8_E_SINGULAR;
-    const h8_real inv_det_xy = (H8_R(1.0)/(det_xy));
-    const h8_real t16 = geometry_r*t8;
-    const h8_real t17 = geometry_h*t8;
-    const h8_real t18 = -t16 + t17;
-    const h8_real t19 = H8_R(2.0)*geometry_h;
-    const h8_real t20 = H8_R(2.0)*geometry_r;
-    const h8_real t21 = -t19*t6 + t20*t6;
-    const h8_real t22 = t18 + t21;
-    const h8_real t23 = -t0*t19 + t0*t20;
-    const h8_real t24 = t18 + t23;
-    const h8_real x0_fk = inv_det_xy*(t12*t24 - t22*t5);
-    const h8_real t25 = sin_phi[0]*t7;
-    const h8_real t26 = H8_R(2.0)*geometry_a*sin_phi[2] - t25;
-    const h8_real t27 = sin_phi[1]*t7;
-    const h8_real t28 = t25 - t27;
-    const h8_real x1_fk = inv_det_xy*(t12*t28 + t26*t5);
-    const h8_real y0_fk = inv_det_xy*(-t10*t24 + t14*t22);
-    const h8_real y1_fk = inv_det_xy*(-t10*t28 + t13*t26);
-    const h8_real quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + H8_R(1.0);
-    const h8_real quad_b = H8_R(2.0)*geometry_h*x1_fk - H8_R(2.0)*geometry_r*x1_fk - t25 - t8*x1_fk
-        + H8_R(2.0)*x0_fk*x1_fk + H8_R(2.0)*y0_fk*y1_fk;
-    const h8_real t29 = (geometry_a*geometry_a);
-    const h8_real t30 = (geometry_h*geometry_h);
-    const h8_real t31 = (geometry_r*geometry_r);
-    const h8_real t32 = -(geometry_b*geometry_b) - geometry_h*t20 + t29 + t30 + t31;
-    const h8_real t33 = t16 - t17 + t32;
-    const h8_real quad_c = t19*x0_fk - t20*x0_fk + t33 - t8*x0_fk + (x0_fk*x0_fk) + (y0_fk*y0_fk);
-    const h8_real t34 = quad_a*quad_c;
-    const h8_real t35 = (quad_b*quad_b);
-    const h8_real root_fk_arg = -H8_R(4.0)*t34 + t35;
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(t35 + H8_R(4.0)*H8_FABS(t34)))) return H8_E_UNREACHABLE;
+    const h8_real t1 = geometry_a*cos_phi[0];
+    const h8_real t2 = -H8_R(1.5)*geometry_h + (H8_R(1.5))*geometry_r + t1;
+    const h8_real edge2_x = -H8_R(0.5)*t0 - t2;
+    const h8_real t3 = -H8_R(0.8660254037844386)*geometry_h + H8_R(0.8660254037844386)*geometry_r;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*t0 + t3;
+    const h8_real t4 = geometry_a*sin_phi[0];
+    const h8_real edge2_z = geometry_a*sin_phi[1] - t4;
+    const h8_real t5 = geometry_a*cos_phi[2];
+    const h8_real edge3_x = -t2 - H8_R(0.5)*t5;
+    const h8_real edge3_y = -t3 - H8_R(0.8660254037844386)*t5;
+    const h8_real edge3_z = geometry_a*sin_phi[2] - t4;
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    const h8_real t6 = geometry_a + H8_FABS(geometry_h - geometry_r);
+    if (!(H8_FABS(normal_sq) > H8_TINY*(H8_TINY*(t6*t6*t6*t6)))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t7 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t7*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t7*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real t8 = (geometry_b*geometry_b);
+    const h8_real root_fk_arg = inv_normal_sq*(-circumradius_sq + t8);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + t8)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
-    const h8_real quad_q = -H8_R(0.5)*quad_b - H8_R(0.5)*root_fk*H8_SIGN(quad_b);
-    const h8_real t36 = geometry_b + t15;
-    if (!(H8_FABS(quad_q) > H8_TINY*(t36))) return H8_E_SINGULAR;
-    const h8_real root_z1 = quad_q/quad_a;
-    const h8_real root_z2 = quad_c/quad_q;
-    const h8_real platform_z = (H8_R(0.5))*mode_real*H8_FABS(root_z1 - root_z2)
-        + (H8_R(0.5))*root_z1 + (H8_R(0.5))*root_z2;
-    const h8_real platform_x = platform_z*x1_fk + x0_fk;
-    const h8_real platform_y = platform_z*y1_fk + y0_fk;
-    const h8_real t37 = platform_x*geometry_r;
-    const h8_real t38 = geometry_h*platform_x;
-    const h8_real t39 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z);
-    const h8_real closure_1 = -platform_x*t8 - platform_z*t25 + t33 - H8_R(2.0)*t37 + H8_R(2.0)*t38
-        + t39;
-    const h8_real t40 = platform_y*t3;
-    const h8_real t41 = platform_y*t2;
-    const h8_real t42 = platform_x*t0;
-    const h8_real t43 = t32 + t37 - t38 + t39;
-    const h8_real closure_2 = -platform_y*t1 - platform_z*t27 + t23 + t40 - t41 + t42 + t43;
-    const h8_real t44 = platform_x*t6;
-    const h8_real t45 = sin_phi[2]*t7;
-    const h8_real closure_3 = platform_y*t11 - platform_z*t45 + t21 - t40 + t41 + t43 + t44;
-    const h8_real t46 = geometry_h*geometry_r;
-    const h8_real t47 = geometry_a*platform_z;
-    const h8_real t48 = H8_R(13.856406460551018)*geometry_h;
-    const h8_real t49 = platform_z*t48;
-    const h8_real t50 = H8_R(6.928203230275509)*t38;
-    const h8_real t51 = geometry_a*sin_phi[1];
-    const h8_real t52 = geometry_a*sin_phi[2];
-    const h8_real t53 = geometry_a*sin_phi[0];
-    const h8_real t54 = H8_R(12.0)*platform_y;
-    const h8_real t55 = H8_R(6.928203230275509)*geometry_a;
-    const h8_real t56 = sin_phi[0]*t55;
-    const h8_real t57 = sin_phi[1]*t55;
-    const h8_real t58 = sin_phi[2]*t55;
-    const h8_real t59 = cos_phi[0]*t29;
-    const h8_real t60 = sin_phi[1]*t59;
-    const h8_real t61 = H8_R(6.928203230275509)*geometry_r;
-    const h8_real t62 = cos_phi[1]*sin_phi[0];
-    const h8_real t63 = H8_R(6.928203230275509)*platform_x*t29;
-    const h8_real t64 = t29*t61;
-    const h8_real t65 = cos_phi[1]*sin_phi[2];
-    const h8_real t66 = cos_phi[2]*sin_phi[0];
-    const h8_real t67 = cos_phi[2]*sin_phi[1];
-    const h8_real t68 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
-    const h8_real t69 = cos_phi[0]*t68;
-    const h8_real t70 = H8_R(4.0)*platform_y;
-    const h8_real t71 = t29*t70;
+    const h8_real line_t = mode_real*root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x - geometry_h + line_t*normal_fk_x + geometry_r + t1;
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + t4;
+    const h8_real t9 = platform_x*geometry_r;
+    const h8_real t10 = geometry_h*platform_x;
+    const h8_real t11 = H8_R(2.0)*t1;
+    const h8_real t12 = H8_R(2.0)*platform_z;
+    const h8_real t13 = (geometry_a*geometry_a);
+    const h8_real t14 = (geometry_h*geometry_h);
+    const h8_real t15 = (geometry_r*geometry_r);
+    const h8_real t16 = geometry_h*geometry_r;
+    const h8_real t17 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z)
+        + t13 + t14 + t15 - H8_R(2.0)*t16 - t8;
+    const h8_real closure_1 = -geometry_h*t11 - platform_x*t11 + geometry_r*t11 + H8_R(2.0)*t10
+        - t12*t4 + t17 - H8_R(2.0)*t9;
+    const h8_real t18 = H8_R(1.7320508075688772)*platform_y;
+    const h8_real t19 = geometry_h*t18;
+    const h8_real t20 = geometry_r*t18;
+    const h8_real t21 = platform_x*t0;
+    const h8_real t22 = H8_R(2.0)*t0;
+    const h8_real t23 = geometry_a*sin_phi[1];
+    const h8_real t24 = -t10 + t17 + t9;
+    const h8_real closure_2 = -geometry_h*t22 + geometry_r*t22 - t0*t18 - t12*t23 + t19 - t20 + t21
+        + t24;
+    const h8_real t25 = platform_x*t5;
+    const h8_real t26 = H8_R(2.0)*t5;
+    const h8_real t27 = geometry_a*sin_phi[2];
+    const h8_real closure_3 = -geometry_h*t26 + geometry_r*t26 - t12*t27 + t18*t5 - t19 + t20 + t24
+        + t25;
+    const h8_real t28 = platform_z*t1;
+    const h8_real t29 = H8_R(13.856406460551018)*geometry_h;
+    const h8_real t30 = platform_z*t29;
+    const h8_real t31 = H8_R(6.928203230275509)*t10;
+    const h8_real t32 = H8_R(12.0)*platform_y;
+    const h8_real t33 = H8_R(6.928203230275509)*t4;
+    const h8_real t34 = H8_R(6.928203230275509)*t23;
+    const h8_real t35 = H8_R(6.928203230275509)*t27;
+    const h8_real t36 = cos_phi[0]*t13;
+    const h8_real t37 = sin_phi[1]*t36;
+    const h8_real t38 = H8_R(6.928203230275509)*geometry_r;
+    const h8_real t39 = cos_phi[1]*sin_phi[0];
+    const h8_real t40 = H8_R(6.928203230275509)*platform_x*t13;
+    const h8_real t41 = t13*t38;
+    const h8_real t42 = cos_phi[1]*sin_phi[2];
+    const h8_real t43 = cos_phi[2]*sin_phi[0];
+    const h8_real t44 = cos_phi[2]*sin_phi[1];
+    const h8_real t45 = H8_R(6.928203230275509)*(geometry_a*geometry_a*geometry_a);
+    const h8_real t46 = cos_phi[0]*t45;
+    const h8_real t47 = H8_R(4.0)*platform_y;
+    const h8_real t48 = t13*t47;
     const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
         + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
@@ -1340,83 +1312,83 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
         + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
         + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t29
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t29
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t29
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t29
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t29 - cos_phi[0]*t47*t48
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t29
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t29
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t29
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t29
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t29
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t29
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t29
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t29
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t29 - cos_phi[2]*t62*t68 - geometry_h*t52*t54
-        - H8_R(8.0)*platform_y*t60 + H8_R(20.784609690826528)*platform_z*t30
-        + H8_R(20.784609690826528)*platform_z*t31 - H8_R(41.569219381653056)*platform_z*t46
-        - geometry_r*t51*t54 - sin_phi[2]*t59*t61 - t0*t49 - t29*t61*t65 - t30*t56 - t30*t57
-        - t30*t58 - t31*t56 - t31*t57 - t31*t58 - H8_R(13.856406460551018)*t37*t53 - t49*t6
-        - t50*t51 - t50*t52 - t60*t61 - t62*t63 - t62*t64 - t62*t71 - t63*t66 - t64*t66 - t64*t67
-        - t65*t69 - t67*t69 - t67*t71;
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t13
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t13
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t13
+        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t13
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t13
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t13
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t13
+        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t13
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t13
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t13 - cos_phi[2]*t39*t45 - geometry_h*t27*t32
+        - H8_R(8.0)*platform_y*t37 + H8_R(20.784609690826528)*platform_z*t14
+        + H8_R(20.784609690826528)*platform_z*t15 - H8_R(41.569219381653056)*platform_z*t16
+        - geometry_r*t23*t32 - sin_phi[2]*t36*t38 - t0*t30 - t13*t38*t42 - t14*t33 - t14*t34
+        - t14*t35 - t15*t33 - t15*t34 - t15*t35 - t23*t31 - t27*t31 - t28*t29 - t30*t5 - t37*t38
+        - t39*t40 - t39*t41 - t39*t48 - H8_R(13.856406460551018)*t4*t9 - t40*t43 - t41*t43 - t41*t44
+        - t42*t46 - t44*t46 - t44*t48;
     if (!(H8_FABS(det_newton)
         > H8_TINY*(H8_R(8.0)*(geometry_b*geometry_b*geometry_b)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
-    const h8_real t72 = t53*t70;
-    const h8_real t73 = H8_R(3.4641016151377544)*t29;
-    const h8_real t74 = cos_phi[2]*t73;
-    const h8_real t75 = H8_R(3.4641016151377544)*platform_z;
-    const h8_real t76 = -t52*t70 - t6*t75;
-    const h8_real t77 = H8_R(3.4641016151377544)*geometry_r;
-    const h8_real t78 = -H8_R(3.4641016151377544)*geometry_a*geometry_h*sin_phi[0] + geometry_h*t75
-        - H8_R(3.4641016151377544)*platform_z*geometry_r + t53*t77;
-    const h8_real t79 = -t0*t75 + t51*t70;
-    const h8_real t80 = H8_R(6.928203230275509)*platform_z;
-    const h8_real t81 = H8_R(3.4641016151377544)*geometry_h;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t80 - geometry_r*t80
-        + sin_phi[1]*t74 + t51*t77 - t51*t81 + t52*t77 - t52*t81 + t65*t73 + t76 + t79)
-        + closure_2*(-sin_phi[0]*t74 - t72 - t76 - t78) + closure_3*(-t62*t73 + t72 - t78 - t79));
-    const h8_real t82 = H8_R(2.0)*t29;
-    const h8_real t83 = H8_R(2.0)*platform_z;
-    const h8_real t84 = t6*t83;
-    const h8_real t85 = H8_R(4.0)*platform_x;
-    const h8_real t86 = t52*t85;
-    const h8_real t87 = -t0*t83 - t51*t85;
-    const h8_real t88 = H8_R(4.0)*t52;
-    const h8_real t89 = H8_R(4.0)*cos_phi[0];
-    const h8_real t90 = t29*t89;
-    const h8_real t91 = H8_R(6.0)*platform_z;
-    const h8_real t92 = -geometry_h*t25 + geometry_h*t91 + geometry_r*t25 - geometry_r*t91 - t47*t89
-        + t53*t85;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t27 - geometry_h*t45
-        - geometry_r*t27 + geometry_r*t45 + t65*t82 - t67*t82 + t84 + t86 + t87)
-        + closure_2*(-geometry_h*t88 + geometry_r*t88 + sin_phi[2]*t90 + t66*t82 - t84 - t86 + t92)
-        + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t51
-        - sin_phi[1]*t90 - t62*t82 - t87 - t92));
-    const h8_real t93 = H8_R(2.0)*platform_y;
-    const h8_real t94 = t6*t93;
-    const h8_real t95 = H8_R(3.4641016151377544)*t44;
-    const h8_real t96 = t0*t81;
-    const h8_real t97 = t0*t93 + H8_R(3.4641016151377544)*t42;
-    const h8_real t98 = H8_R(6.928203230275509)*t46;
-    const h8_real t99 = H8_R(3.4641016151377544)*t30 + H8_R(3.4641016151377544)*t31 + t6*t77
-        - t6*t81 - t98;
-    const h8_real t100 = H8_R(3.4641016151377544)*t37;
-    const h8_real t101 = geometry_a*cos_phi[0];
-    const h8_real t102 = t101*t81;
-    const h8_real t103 = H8_R(6.0)*platform_y;
-    const h8_real t104 = -geometry_h*t103 + geometry_r*t103 + t101*t70;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(cos_phi[1]*t74 + t0*t77
-        + H8_R(6.928203230275509)*t37 - t50 - t94 + t95 - t96 + t97 + t99)
-        + closure_2*(cos_phi[0]*t74 - t100 + t101*t77 - t102 + t104 + H8_R(3.4641016151377544)*t38
-        + t94 - t95 + t99) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
+    const h8_real t49 = t4*t47;
+    const h8_real t50 = H8_R(3.4641016151377544)*t13;
+    const h8_real t51 = cos_phi[2]*t50;
+    const h8_real t52 = H8_R(3.4641016151377544)*platform_z;
+    const h8_real t53 = -t27*t47 - t5*t52;
+    const h8_real t54 = H8_R(3.4641016151377544)*geometry_r;
+    const h8_real t55 = -H8_R(3.4641016151377544)*geometry_a*geometry_h*sin_phi[0] + geometry_h*t52
+        - H8_R(3.4641016151377544)*platform_z*geometry_r + t4*t54;
+    const h8_real t56 = -t0*t52 + t23*t47;
+    const h8_real t57 = H8_R(6.928203230275509)*platform_z;
+    const h8_real t58 = H8_R(3.4641016151377544)*geometry_h;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t57 - geometry_r*t57
+        + sin_phi[1]*t51 + t23*t54 - t23*t58 + t27*t54 - t27*t58 + t42*t50 + t53 + t56)
+        + closure_2*(-sin_phi[0]*t51 - t49 - t53 - t55) + closure_3*(-t39*t50 + t49 - t55 - t56));
+    const h8_real t59 = H8_R(2.0)*t13;
+    const h8_real t60 = H8_R(2.0)*t23;
+    const h8_real t61 = H8_R(2.0)*t27;
+    const h8_real t62 = t12*t5;
+    const h8_real t63 = H8_R(4.0)*platform_x;
+    const h8_real t64 = t27*t63;
+    const h8_real t65 = -t0*t12 - t23*t63;
+    const h8_real t66 = H8_R(4.0)*t27;
+    const h8_real t67 = H8_R(4.0)*t36;
+    const h8_real t68 = H8_R(6.0)*platform_z;
+    const h8_real t69 = H8_R(2.0)*t4;
+    const h8_real t70 = geometry_h*t68 - geometry_h*t69 - geometry_r*t68 + geometry_r*t69
+        - H8_R(4.0)*t28 + t4*t63;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t60 - geometry_h*t61
+        - geometry_r*t60 + geometry_r*t61 + t42*t59 - t44*t59 + t62 + t64 + t65)
+        + closure_2*(-geometry_h*t66 + geometry_r*t66 + sin_phi[2]*t67 + t43*t59 - t62 - t64 + t70)
+        + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t23
+        - sin_phi[1]*t67 - t39*t59 - t65 - t70));
+    const h8_real t71 = platform_y*t26;
+    const h8_real t72 = H8_R(3.4641016151377544)*t25;
+    const h8_real t73 = t0*t58;
+    const h8_real t74 = platform_y*t22 + H8_R(3.4641016151377544)*t21;
+    const h8_real t75 = H8_R(6.928203230275509)*t16;
+    const h8_real t76 = H8_R(3.4641016151377544)*t14 + H8_R(3.4641016151377544)*t15 + t5*t54
+        - t5*t58 - t75;
+    const h8_real t77 = H8_R(3.4641016151377544)*t9;
+    const h8_real t78 = t1*t58;
+    const h8_real t79 = H8_R(6.0)*platform_y;
+    const h8_real t80 = -geometry_h*t79 + geometry_r*t79 + t1*t47;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(cos_phi[1]*t51 + t0*t54 - t31 - t71
+        + t72 - t73 + t74 + t76 + H8_R(6.928203230275509)*t9)
+        + closure_2*(cos_phi[0]*t51 + t1*t54 + H8_R(3.4641016151377544)*t10 + t71 - t72 + t76 - t77
+        - t78 + t80) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
         + H8_R(3.4641016151377544)*geometry_a*cos_phi[1]*geometry_r
-        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t29
-        + H8_R(3.4641016151377544)*geometry_h*platform_x - t100 - t102 - t104
-        + H8_R(3.4641016151377544)*t30 + H8_R(3.4641016151377544)*t31 - t96 - t97 - t98));
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t13
+        + H8_R(3.4641016151377544)*geometry_h*platform_x + H8_R(3.4641016151377544)*t14
+        + H8_R(3.4641016151377544)*t15 - t73 - t74 - t75 - t77 - t78 - t80));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*(t36*t36))) return H8_E_SINGULAR;
+        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*((geometry_b + t6)*(geometry_b
+        + t6)))) return H8_E_SINGULAR;
     const h8_real platform_x_refined = -newton_step_x + platform_x;
     const h8_real platform_y_refined = -newton_step_y + platform_y;
     const h8_real platform_z_refined = -newton_step_z + platform_z;

@@ -93,7 +93,7 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 374 mul, 214 add, 4 div, 10 calls.
+ * Cost: 375 mul, 214 add, 2 div, 9 calls.
  */
 int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode, h8_real p[3]);
 
@@ -119,7 +119,7 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 535 mul, 301 add, 6 div, 10 calls.
+ * Cost: 536 mul, 301 add, 4 div, 9 calls.
  */
 int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], int mode,
                            h8_real J[9], h8_real measures[2]);
@@ -134,7 +134,7 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 421 mul, 240 add, 4 div, 20 calls.
+ * Cost: 422 mul, 240 add, 2 div, 19 calls.
  */
 int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real theta[5], int mode,
             h8_real p[3], h8_real T[16]);

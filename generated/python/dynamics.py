@@ -948,7 +948,7 @@ def platform_motion(phi, dphi, ddphi):
     dp: (..., 3) platform velocity, m/s
     ddp: (..., 3) platform acceleration, m/s^2
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 424 mul, 247 add, 6 div, 9 calls.
+    Cost per evaluation: 435 mul, 252 add, 5 div, 8 calls.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_platform_motion_one).
     one = _one((phi, 3), (dphi, 3), (ddphi, 3))
@@ -999,153 +999,153 @@ def platform_motion(phi, dphi, ddphi):
         with np.errstate(all="ignore"):
             (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
             (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
-            t0 = 1.7320508075688772*cos_phi2
-            t1 = t0 + 0.15588457268119896
-            t2 = 2.0*cos_phi1
-            t3 = t2 + 0.27
-            t4 = -cos_phi3 - t3
-            t5 = 1.7320508075688772*cos_phi3
-            t6 = t5 + 0.15588457268119896
-            t7 = -t6
-            t8 = cos_phi2 + t3
-            del t3
-            t9 = -t8
-            det_xy = -t1*t4 + t7*t9
-            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
-            inv_det_xy = (1.0/(det_xy))
-            del det_xy
-            t10 = (0.18)*cos_phi1
-            t11 = (0.18)*cos_phi2 - t10
-            t12 = (0.18)*cos_phi3 - t10
-            x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
-            t13 = 2.0*sin_phi1
-            t14 = 2.0*sin_phi3
-            t15 = -t14
-            t16 = -t13 - t15
-            t17 = 2.0*sin_phi2
-            t18 = -t17
-            t19 = t13 + t18
-            x1_fk = inv_det_xy*(t1*t16 + t19*t7)
-            del t7
-            y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
-            del t11, t12, t9
-            y1_fk = inv_det_xy*(t16*t8 - t19*t4)
-            del inv_det_xy, t16, t19, t4, t8
-            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-            quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-            t20 = 0.0735 - t10
-            quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-            t21 = quad_a*quad_c
-            t22 = (quad_b*quad_b)
-            root_fk_arg = -4.0*t21 + t22
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
+            t0 = cos_phi1 + 0.135
+            edge2_x = -0.5*cos_phi2 - t0
+            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+            edge2_z = -sin_phi1 + sin_phi2
+            edge3_x = -0.5*cos_phi3 - t0
+            del t0
+            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+            edge3_z = -sin_phi1 + sin_phi3
+            normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+            normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+                + (normal_fk_z*normal_fk_z))
+            _fail(status, ~(np.abs(normal_sq) > TINY*((1.41158161)*TINY)), SINGULAR)
+            inv_normal_sq = (1.0/(normal_sq))
+            del normal_sq
+            t1 = (0.5)*inv_normal_sq
+            edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+            edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+            del t1
+            towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            del edge3_z
+            towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+            del edge3_x, edge3_y
+            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+            del edge2_z
+            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            del edge2_x, edge2_y
+            circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+            del towards_edge2_x, towards_edge3_x
+            circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+            del towards_edge2_y, towards_edge3_y
+            circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+            del edge2_weight, edge3_weight, towards_edge2_z, towards_edge3_z
+            circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+                + (circumcentre_z*circumcentre_z))
+            root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+                UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-            del root_fk_arg, t21, t22
-            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            del quad_b, root_fk
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
-            root_z1 = quad_q/quad_a
-            del quad_a
-            root_z2 = quad_c/quad_q
-            del quad_c, quad_q
-            platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
-            del root_z1, root_z2
-            platform_x = platform_z*x1_fk + x0_fk
-            del x0_fk, x1_fk
-            platform_y = platform_z*y1_fk + y0_fk
-            del y0_fk, y1_fk
-            t23 = (platform_x*platform_x)
-            t24 = (platform_y*platform_y)
-            t25 = (platform_z*platform_z)
-            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
-            del t20
-            t26 = (0.18)*cos_phi2
-            t27 = 0.15588457268119896*platform_y
-            t28 = cos_phi2*platform_x
-            t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
-            del t23, t24, t25
-            closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
-            t30 = (0.18)*cos_phi3
-            t31 = cos_phi3*platform_x
-            closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
-            del t27, t29
-            t32 = 0.6235382907247958*cos_phi1
-            t33 = 0.6235382907247958*cos_phi2
-            t34 = 0.6235382907247958*cos_phi3
-            t35 = platform_x*sin_phi1
-            t36 = 6.928203230275509*cos_phi2
-            t37 = cos_phi1*sin_phi2
-            t38 = 4.0*platform_y
-            t39 = sin_phi1*t38
-            t40 = sin_phi2*t38
+            del circumradius_sq, inv_normal_sq, root_fk_arg
+            line_t = root_fk*_sign(normal_fk_z)
+            del root_fk
+            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            del circumcentre_x, normal_fk_x
+            platform_y = circumcentre_y + line_t*normal_fk_y
+            del circumcentre_y, normal_fk_y
+            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            del circumcentre_z, line_t, normal_fk_z
+            t2 = 2.0*cos_phi1
+            t3 = 2.0*sin_phi1
+            t4 = (platform_x*platform_x)
+            t5 = (platform_y*platform_y)
+            t6 = (platform_z*platform_z)
+            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
+                + t6 - 0.0735)
+            t7 = (0.18)*cos_phi2
+            t8 = 0.15588457268119896*platform_y
+            t9 = cos_phi2*platform_x
+            t10 = 2.0*sin_phi2
+            t11 = 1.7320508075688772*cos_phi2
+            t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            del t4, t5, t6
+            closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+            t13 = (0.18)*cos_phi3
+            t14 = cos_phi3*platform_x
+            t15 = 2.0*sin_phi3
+            t16 = 1.7320508075688772*cos_phi3
+            closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+            del t12, t8
+            t17 = 0.6235382907247958*cos_phi1
+            t18 = 0.6235382907247958*cos_phi2
+            t19 = 0.6235382907247958*cos_phi3
+            t20 = platform_x*sin_phi1
+            t21 = 6.928203230275509*cos_phi2
+            t22 = cos_phi1*sin_phi2
+            t23 = 4.0*platform_y
+            t24 = sin_phi1*t23
+            t25 = sin_phi2*t23
             det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
                 + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t36
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
                 + 6.928203230275509*cos_phi2*cos_phi3*platform_z
                 + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
-                - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
+                - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t28
-                - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33 - sin_phi1*t34
-                - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
-                - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
-                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
-            del t32, t33, t34, t36, t37
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18
+                - sin_phi1*t19 - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1
+                - sin_phi2*t17 - sin_phi2*t19 - 0.05611844616523162*sin_phi2 - sin_phi3*t17
+                - sin_phi3*t18 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t20)
+            del t17, t18, t19, t21, t22
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             del det_newton
-            t41 = sin_phi3*t38
-            t42 = 3.4641016151377544*cos_phi3
-            t43 = platform_z*t42
-            t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-            t45 = 3.4641016151377544*cos_phi2
-            t46 = platform_z*t45
+            t26 = sin_phi3*t23
+            t27 = 3.4641016151377544*cos_phi3
+            t28 = platform_z*t27
+            t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t30 = 3.4641016151377544*cos_phi2
+            t31 = platform_z*t30
             newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t42 + 0.3117691453623979*sin_phi2 + sin_phi3*t45
-                + 0.3117691453623979*sin_phi3 + t40 - t41 - t43 - t46)
-                + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
-                + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
-            del t39, t40, t41, t43, t44, t46
-            t47 = (0.18)*sin_phi2
-            t48 = (0.18)*sin_phi3
-            t49 = 2.0*platform_z
-            t50 = cos_phi2*t49
-            t51 = 4.0*platform_x
-            t52 = sin_phi2*t51
-            t53 = -cos_phi3*t49 - sin_phi3*t51
-            del t49, t51
-            t54 = 4.0*cos_phi1
-            t55 = (0.18)*sin_phi1
-            t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
-            del t35
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47
-                + t48 - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3
-                + t53 + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52
-                - t56)))
-            del t50, t52, t53, t56
-            t57 = 0.3117691453623979*platform_x
-            t58 = 2.0*platform_y
-            t59 = cos_phi3*t58
-            t60 = 3.4641016151377544*t31
-            del t31
-            t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t62 = cos_phi1*t38 + (0.54)*platform_y
-            del t38
-            t63 = cos_phi2*t58 + 3.4641016151377544*t28
-            del t28, t58
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
-                + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
-                + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61
-                + t62) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
+                + sin_phi2*t27 + 0.3117691453623979*sin_phi2 + sin_phi3*t30
+                + 0.3117691453623979*sin_phi3 + t25 - t26 - t28 - t31)
+                + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
+                + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+            del t24, t25, t26, t28, t29, t31
+            t32 = (0.18)*sin_phi2
+            t33 = (0.18)*sin_phi3
+            t34 = 2.0*platform_z
+            t35 = cos_phi2*t34
+            t36 = 4.0*platform_x
+            t37 = sin_phi2*t36
+            t38 = -cos_phi3*t34 - sin_phi3*t36
+            del t34, t36
+            t39 = 4.0*cos_phi1
+            t40 = (0.18)*sin_phi1
+            t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+            del t20
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32
+                + t33 - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3
+                + t38 + t41) + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37
+                - t41)))
+            del t35, t37, t38, t41
+            t42 = 0.3117691453623979*platform_x
+            t43 = 2.0*platform_y
+            t44 = cos_phi3*t43
+            t45 = 3.4641016151377544*t14
+            del t14
+            t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t47 = cos_phi1*t23 + (0.54)*platform_y
+            del t23
+            t48 = cos_phi2*t43 + 3.4641016151377544*t9
+            del t43, t9
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
+                + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
+                + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46
+                + t47) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t42 - t47 - t48
                 + 0.02805922308261581)))
-            del closure_1, closure_2, closure_3, cos_phi1, inv_det_newton, t42
-            del t45, t57, t59, t60, t61, t62
-            del t63
+            del closure_1, closure_2, closure_3, inv_det_newton, t27, t30
+            del t42, t44, t45, t46, t47, t48
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -1155,117 +1155,114 @@ def platform_motion(phi, dphi, ddphi):
             platform_z_refined = -newton_step_z + platform_z
             del newton_step_z, platform_z
             pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
-            t64 = 2.0*platform_y_refined
-            pm_jp01 = t64
-            t65 = 2.0*platform_z_refined
-            pm_jp02 = -t13 + t65
-            t66 = 2.0*platform_x_refined + 0.09
-            pm_jp10 = cos_phi2 + t66
-            pm_jp11 = 2.0*platform_y_refined - t1
-            del t1
-            pm_jp12 = t18 + t65
-            del t18
-            pm_jp20 = cos_phi3 + t66
-            del t66
-            pm_jp21 = t6 + t64
-            del t6, t64
-            pm_jp22 = t15 + t65
-            del t15
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
-            del t55
-            pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
-            del t47
-            pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
-            del t48, t65
-            t67 = pm_jp11*pm_jp22
-            t68 = pm_jp01*pm_jp12
-            t69 = pm_jp02*pm_jp21
-            pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t67 - pm_jp01*pm_jp10*pm_jp22
-                - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t69 + pm_jp20*t68)
+            t49 = 2.0*platform_y_refined
+            pm_jp01 = t49
+            t50 = 2.0*platform_z_refined
+            pm_jp02 = -t3 + t50
+            t51 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t51
+            pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
+            pm_jp12 = -t10 + t50
+            pm_jp20 = cos_phi3 + t51
+            del t51
+            pm_jp21 = t16 + t49 + 0.15588457268119896
+            del t49
+            pm_jp22 = -t15 + t50
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+            del t40
+            pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+            del t32
+            pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+            del t33
+            t52 = pm_jp11*pm_jp22
+            t53 = pm_jp01*pm_jp12
+            t54 = pm_jp02*pm_jp21
+            pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t52 - pm_jp01*pm_jp10*pm_jp22
+                - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t54 + pm_jp20*t53)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
             del pm_det_jp
-            t70 = pm_inv_det_jp*pm_jphi0
-            t71 = dphi_0*t70
-            t72 = pm_inv_det_jp*pm_jphi1
-            t73 = dphi_1*t72
-            t74 = pm_inv_det_jp*pm_jphi2
-            t75 = dphi_2*t74
+            t55 = pm_inv_det_jp*pm_jphi0
+            t56 = dphi_0*t55
+            t57 = pm_inv_det_jp*pm_jphi1
+            t58 = dphi_1*t57
+            t59 = pm_inv_det_jp*pm_jphi2
+            t60 = dphi_2*t59
             pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t67*t71 - t68*t75 - t69*t73)
-            t76 = pm_jp10*t71
-            t77 = pm_jp20*t73
-            t78 = pm_jp00*t75
-            pm_dp1 = (-pm_jp00*pm_jp22*t73 - pm_jp02*pm_jp10*t75 + pm_jp02*t77 - pm_jp12*pm_jp20*t71
-                + pm_jp12*t78 + pm_jp22*t76)
-            del t71, t73, t75
+                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t52*t56 - t53*t60 - t54*t58)
+            t61 = pm_jp10*t56
+            t62 = pm_jp20*t58
+            t63 = pm_jp00*t60
+            pm_dp1 = (-pm_jp00*pm_jp22*t58 - pm_jp02*pm_jp10*t60 + pm_jp02*t62 - pm_jp12*pm_jp20*t56
+                + pm_jp12*t63 + pm_jp22*t61)
+            del t56, t58, t60
             pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t77 - pm_jp11*t78
-                - pm_jp21*t76)
-            del t76, t77, t78
-            t79 = (dphi_0*dphi_0)
-            t80 = (pm_dp0*pm_dp0)
-            t81 = (pm_dp1*pm_dp1)
-            t82 = (pm_dp2*pm_dp2)
-            t83 = 2.0*t80 + 2.0*t81 + 2.0*t82
-            pm_vp0 = (4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t54 + platform_x_refined*t2*t79
-                + platform_z_refined*t13*t79 - t10*t79 + t83)
-            del sin_phi1, t10, t13, t2, t54, t79
-            t84 = (dphi_1*dphi_1)
-            t85 = 4.0*pm_dp2
-            t86 = 3.4641016151377544*pm_dp1
-            pm_vp1 = (-cos_phi2*dphi_1*t85 - cos_phi2*platform_x_refined*t84 - dphi_1*pm_dp0*t17
-                + dphi_1*sin_phi2*t86 + platform_y_refined*t0*t84 + platform_z_refined*t17*t84
-                - t26*t84 + t83)
-            del cos_phi2, sin_phi2, t0, t17, t26, t83
-            del t84
-            t87 = (dphi_2*dphi_2)
-            pm_vp2 = (-cos_phi3*dphi_2*t85 - cos_phi3*platform_x_refined*t87 - dphi_2*pm_dp0*t14
-                - dphi_2*sin_phi3*t86 - platform_y_refined*t5*t87
-                + 2.0*platform_z_refined*sin_phi3*t87 - t30*t87 + 2.0*t80 + 2.0*t81 + 2.0*t82)
-            del cos_phi3, sin_phi3, t14, t30, t5, t80
-            del t81, t82, t85, t86, t87
-            t88 = pm_inv_det_jp*pm_vp2
-            t89 = pm_inv_det_jp*pm_vp1
-            t90 = pm_inv_det_jp*pm_vp0
-            t91 = ddphi_0*t70
-            del t70
-            t92 = ddphi_1*t72
-            del t72
-            t93 = ddphi_2*t74
-            del t74
+                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t62 - pm_jp11*t63
+                - pm_jp21*t61)
+            del t61, t62, t63
+            t64 = (dphi_0*dphi_0)
+            t65 = (pm_dp0*pm_dp0)
+            t66 = (pm_dp1*pm_dp1)
+            t67 = (pm_dp2*pm_dp2)
+            t68 = 2.0*t65 + 2.0*t66 + 2.0*t67
+            pm_vp0 = (-0.18*cos_phi1*t64 + 4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t39
+                + platform_x_refined*t2*t64 + platform_z_refined*t3*t64 + t68)
+            del cos_phi1, sin_phi1, t2, t3, t39, t64
+            t69 = (dphi_1*dphi_1)
+            t70 = 4.0*pm_dp2
+            t71 = 3.4641016151377544*pm_dp1
+            pm_vp1 = (-cos_phi2*dphi_1*t70 - cos_phi2*platform_x_refined*t69 - dphi_1*pm_dp0*t10
+                + dphi_1*sin_phi2*t71 + platform_y_refined*t11*t69 + sin_phi2*t50*t69 + t68
+                - t69*t7)
+            del cos_phi2, sin_phi2, t10, t11, t50, t68
+            del t69, t7
+            t72 = (dphi_2*dphi_2)
+            pm_vp2 = (-cos_phi3*dphi_2*t70 - cos_phi3*platform_x_refined*t72 - dphi_2*pm_dp0*t15
+                - dphi_2*sin_phi3*t71 - platform_y_refined*t16*t72
+                + 2.0*platform_z_refined*sin_phi3*t72 - t13*t72 + 2.0*t65 + 2.0*t66 + 2.0*t67)
+            del cos_phi3, sin_phi3, t13, t15, t16, t65
+            del t66, t67, t70, t71, t72
+            t73 = pm_inv_det_jp*pm_vp2
+            t74 = pm_inv_det_jp*pm_vp1
+            t75 = pm_inv_det_jp*pm_vp0
+            t76 = ddphi_0*t55
+            del t55
+            t77 = ddphi_1*t57
+            del t57
+            t78 = ddphi_2*t59
+            del t59
             pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
                 + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
                 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
-                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t67*t90 - t67*t91 - t68*t88 - t68*t93
-                - t69*t89 - t69*t92)
-            del t67, t68, t69
-            t94 = pm_jp00*t88
-            t95 = pm_jp20*t89
-            t96 = pm_jp10*t90
-            t97 = pm_jp10*t91
-            t98 = pm_jp20*t92
-            t99 = pm_jp00*t93
-            pm_ddp1 = (-pm_jp00*pm_jp22*t89 - pm_jp00*pm_jp22*t92 - pm_jp02*pm_jp10*t88
-                - pm_jp02*pm_jp10*t93 + pm_jp02*t95 + pm_jp02*t98 - pm_jp12*pm_jp20*t90
-                - pm_jp12*pm_jp20*t91 + pm_jp12*t94 + pm_jp12*t99 + pm_jp22*t96 + pm_jp22*t97)
-            del pm_jp02, pm_jp12, pm_jp22, t88, t89, t90
-            del t91, t92, t93
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t75 - t52*t76 - t53*t73 - t53*t78
+                - t54*t74 - t54*t77)
+            del t52, t53, t54
+            t79 = pm_jp00*t73
+            t80 = pm_jp20*t74
+            t81 = pm_jp10*t75
+            t82 = pm_jp10*t76
+            t83 = pm_jp20*t77
+            t84 = pm_jp00*t78
+            pm_ddp1 = (-pm_jp00*pm_jp22*t74 - pm_jp00*pm_jp22*t77 - pm_jp02*pm_jp10*t73
+                - pm_jp02*pm_jp10*t78 + pm_jp02*t80 + pm_jp02*t83 - pm_jp12*pm_jp20*t75
+                - pm_jp12*pm_jp20*t76 + pm_jp12*t79 + pm_jp12*t84 + pm_jp22*t81 + pm_jp22*t82)
+            del pm_jp02, pm_jp12, pm_jp22, t73, t74, t75
+            del t76, t77, t78
             pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
                 + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
                 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
-                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t95 - pm_jp01*t98 - pm_jp11*t94
-                - pm_jp11*t99 - pm_jp21*t96 - pm_jp21*t97)
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t80 - pm_jp01*t83 - pm_jp11*t79
+                - pm_jp11*t84 - pm_jp21*t81 - pm_jp21*t82)
             del pm_inv_det_jp, pm_jp00, pm_jp01, pm_jp10, pm_jp11, pm_jp20
             del pm_jp21, pm_jphi0, pm_jphi1, pm_jphi2, pm_vp0, pm_vp1
-            del pm_vp2, t94, t95, t96, t97, t98
-            del t99
+            del pm_vp2, t79, t80, t81, t82, t83
+            del t84
             p[..., 0] = platform_x_refined
             del platform_x_refined
             p[..., 1] = platform_y_refined
@@ -1321,210 +1318,208 @@ def _platform_motion_one(phi, dphi, ddphi):
     sin_phi2 = math.sin(phi_1)
     cos_phi3 = math.cos(phi_2)
     sin_phi3 = math.sin(phi_2)
-    t0 = 1.7320508075688772*cos_phi2
-    t1 = t0 + 0.15588457268119896
-    t2 = 2.0*cos_phi1
-    t3 = t2 + 0.27
-    t4 = -cos_phi3 - t3
-    t5 = 1.7320508075688772*cos_phi3
-    t6 = t5 + 0.15588457268119896
-    t7 = -t6
-    t8 = cos_phi2 + t3
-    t9 = -t8
-    det_xy = -t1*t4 + t7*t9
-    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
-    inv_det_xy = (1.0/(det_xy))
-    t10 = (0.18)*cos_phi1
-    t11 = (0.18)*cos_phi2 - t10
-    t12 = (0.18)*cos_phi3 - t10
-    x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
-    t13 = 2.0*sin_phi1
-    t14 = 2.0*sin_phi3
-    t15 = -t14
-    t16 = -t13 - t15
-    t17 = 2.0*sin_phi2
-    t18 = -t17
-    t19 = t13 + t18
-    x1_fk = inv_det_xy*(t1*t16 + t19*t7)
-    y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
-    y1_fk = inv_det_xy*(t16*t8 - t19*t4)
-    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-    quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-    t20 = 0.0735 - t10
-    quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-    t21 = quad_a*quad_c
-    t22 = (quad_b*quad_b)
-    root_fk_arg = -4.0*t21 + t22
-    if not (root_fk_arg >= -SQRT_TOL*(t22 + 4.0*abs(t21))): raise _Failed(UNREACHABLE)
+    t0 = cos_phi1 + 0.135
+    edge2_x = -0.5*cos_phi2 - t0
+    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+    edge2_z = -sin_phi1 + sin_phi2
+    edge3_x = -0.5*cos_phi3 - t0
+    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+    edge3_z = -sin_phi1 + sin_phi3
+    normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+    normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
+    if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
+    inv_normal_sq = (1.0/(normal_sq))
+    t1 = (0.5)*inv_normal_sq
+    edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+    edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+    towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+    circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+    circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+    circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+        + (circumcentre_z*circumcentre_z))
+    root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + 1.0816))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
-    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
-    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
-    root_z1 = quad_q/quad_a
-    root_z2 = quad_c/quad_q
-    platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*abs(root_z1 - root_z2)
-    platform_x = platform_z*x1_fk + x0_fk
-    platform_y = platform_z*y1_fk + y0_fk
-    t23 = (platform_x*platform_x)
-    t24 = (platform_y*platform_y)
-    t25 = (platform_z*platform_z)
-    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
-    t26 = (0.18)*cos_phi2
-    t27 = 0.15588457268119896*platform_y
-    t28 = cos_phi2*platform_x
-    t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
-    closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
-    t30 = (0.18)*cos_phi3
-    t31 = cos_phi3*platform_x
-    closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
-    t32 = 0.6235382907247958*cos_phi1
-    t33 = 0.6235382907247958*cos_phi2
-    t34 = 0.6235382907247958*cos_phi3
-    t35 = platform_x*sin_phi1
-    t36 = 6.928203230275509*cos_phi2
-    t37 = cos_phi1*sin_phi2
-    t38 = 4.0*platform_y
-    t39 = sin_phi1*t38
-    t40 = sin_phi2*t38
+    line_t = root_fk*_sign_one(normal_fk_z)
+    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_y = circumcentre_y + line_t*normal_fk_y
+    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    t2 = 2.0*cos_phi1
+    t3 = 2.0*sin_phi1
+    t4 = (platform_x*platform_x)
+    t5 = (platform_y*platform_y)
+    t6 = (platform_z*platform_z)
+    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
+        - 0.0735)
+    t7 = (0.18)*cos_phi2
+    t8 = 0.15588457268119896*platform_y
+    t9 = cos_phi2*platform_x
+    t10 = 2.0*sin_phi2
+    t11 = 1.7320508075688772*cos_phi2
+    t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+    closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+    t13 = (0.18)*cos_phi3
+    t14 = cos_phi3*platform_x
+    t15 = 2.0*sin_phi3
+    t16 = 1.7320508075688772*cos_phi3
+    closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+    t17 = 0.6235382907247958*cos_phi1
+    t18 = 0.6235382907247958*cos_phi2
+    t19 = 0.6235382907247958*cos_phi3
+    t20 = platform_x*sin_phi1
+    t21 = 6.928203230275509*cos_phi2
+    t22 = cos_phi1*sin_phi2
+    t23 = 4.0*platform_y
+    t24 = sin_phi1*t23
+    t25 = sin_phi2*t23
     det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
         + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t36
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
         + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
-        - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40 + 0.6235382907247958*platform_x*sin_phi2
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
+        - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25 + 0.6235382907247958*platform_x*sin_phi2
         + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t28 - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33
-        - sin_phi1*t34 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t35)
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18 - sin_phi1*t19
+        - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1 - sin_phi2*t17 - sin_phi2*t19
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t17 - sin_phi3*t18 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t20)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
-    t41 = sin_phi3*t38
-    t42 = 3.4641016151377544*cos_phi3
-    t43 = platform_z*t42
-    t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-    t45 = 3.4641016151377544*cos_phi2
-    t46 = platform_z*t45
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t42
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t45 + 0.3117691453623979*sin_phi3 + t40 - t41 - t43
-        - t46) + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
-        + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
-    t47 = (0.18)*sin_phi2
-    t48 = (0.18)*sin_phi3
-    t49 = 2.0*platform_z
-    t50 = cos_phi2*t49
-    t51 = 4.0*platform_x
-    t52 = sin_phi2*t51
-    t53 = -cos_phi3*t49 - sin_phi3*t51
-    t54 = 4.0*cos_phi1
-    t55 = (0.18)*sin_phi1
-    t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47 + t48
-        - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3 + t53 + t56)
-        + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52 - t56)))
-    t57 = 0.3117691453623979*platform_x
-    t58 = 2.0*platform_y
-    t59 = cos_phi3*t58
-    t60 = 3.4641016151377544*t31
-    t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t62 = cos_phi1*t38 + (0.54)*platform_y
-    t63 = cos_phi2*t58 + 3.4641016151377544*t28
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
-        + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
-        + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61 + t62)
+    t26 = sin_phi3*t23
+    t27 = 3.4641016151377544*cos_phi3
+    t28 = platform_z*t27
+    t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t30 = 3.4641016151377544*cos_phi2
+    t31 = platform_z*t30
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t27
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t30 + 0.3117691453623979*sin_phi3 + t25 - t26 - t28
+        - t31) + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+    t32 = (0.18)*sin_phi2
+    t33 = (0.18)*sin_phi3
+    t34 = 2.0*platform_z
+    t35 = cos_phi2*t34
+    t36 = 4.0*platform_x
+    t37 = sin_phi2*t36
+    t38 = -cos_phi3*t34 - sin_phi3*t36
+    t39 = 4.0*cos_phi1
+    t40 = (0.18)*sin_phi1
+    t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32 + t33
+        - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3 + t38 + t41)
+        + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37 - t41)))
+    t42 = 0.3117691453623979*platform_x
+    t43 = 2.0*platform_y
+    t44 = cos_phi3*t43
+    t45 = 3.4641016151377544*t14
+    t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t47 = cos_phi1*t23 + (0.54)*platform_y
+    t48 = cos_phi2*t43 + 3.4641016151377544*t9
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
+        + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46 + t47)
         + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t57 - t62 - t63 + 0.02805922308261581)))
+        + 0.3117691453623979*cos_phi2 - t42 - t47 - t48 + 0.02805922308261581)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
     platform_x_refined = -newton_step_x + platform_x
     platform_y_refined = -newton_step_y + platform_y
     platform_z_refined = -newton_step_z + platform_z
     pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
-    t64 = 2.0*platform_y_refined
-    pm_jp01 = t64
-    t65 = 2.0*platform_z_refined
-    pm_jp02 = -t13 + t65
-    t66 = 2.0*platform_x_refined + 0.09
-    pm_jp10 = cos_phi2 + t66
-    pm_jp11 = 2.0*platform_y_refined - t1
-    pm_jp12 = t18 + t65
-    pm_jp20 = cos_phi3 + t66
-    pm_jp21 = t6 + t64
-    pm_jp22 = t15 + t65
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
-    pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
-    pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
-    t67 = pm_jp11*pm_jp22
-    t68 = pm_jp01*pm_jp12
-    t69 = pm_jp02*pm_jp21
-    pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t67 - pm_jp01*pm_jp10*pm_jp22
-        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t69 + pm_jp20*t68)
+    t49 = 2.0*platform_y_refined
+    pm_jp01 = t49
+    t50 = 2.0*platform_z_refined
+    pm_jp02 = -t3 + t50
+    t51 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t51
+    pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
+    pm_jp12 = -t10 + t50
+    pm_jp20 = cos_phi3 + t51
+    pm_jp21 = t16 + t49 + 0.15588457268119896
+    pm_jp22 = -t15 + t50
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+    pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+    pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+    t52 = pm_jp11*pm_jp22
+    t53 = pm_jp01*pm_jp12
+    t54 = pm_jp02*pm_jp21
+    pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t52 - pm_jp01*pm_jp10*pm_jp22
+        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t54 + pm_jp20*t53)
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
-    t70 = pm_inv_det_jp*pm_jphi0
-    t71 = dphi_0*t70
-    t72 = pm_inv_det_jp*pm_jphi1
-    t73 = dphi_1*t72
-    t74 = pm_inv_det_jp*pm_jphi2
-    t75 = dphi_2*t74
+    t55 = pm_inv_det_jp*pm_jphi0
+    t56 = dphi_0*t55
+    t57 = pm_inv_det_jp*pm_jphi1
+    t58 = dphi_1*t57
+    t59 = pm_inv_det_jp*pm_jphi2
+    t60 = dphi_2*t59
     pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t67*t71 - t68*t75 - t69*t73)
-    t76 = pm_jp10*t71
-    t77 = pm_jp20*t73
-    t78 = pm_jp00*t75
-    pm_dp1 = (-pm_jp00*pm_jp22*t73 - pm_jp02*pm_jp10*t75 + pm_jp02*t77 - pm_jp12*pm_jp20*t71
-        + pm_jp12*t78 + pm_jp22*t76)
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t52*t56 - t53*t60 - t54*t58)
+    t61 = pm_jp10*t56
+    t62 = pm_jp20*t58
+    t63 = pm_jp00*t60
+    pm_dp1 = (-pm_jp00*pm_jp22*t58 - pm_jp02*pm_jp10*t60 + pm_jp02*t62 - pm_jp12*pm_jp20*t56
+        + pm_jp12*t63 + pm_jp22*t61)
     pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t77 - pm_jp11*t78 - pm_jp21*t76)
-    t79 = (dphi_0*dphi_0)
-    t80 = (pm_dp0*pm_dp0)
-    t81 = (pm_dp1*pm_dp1)
-    t82 = (pm_dp2*pm_dp2)
-    t83 = 2.0*t80 + 2.0*t81 + 2.0*t82
-    pm_vp0 = (4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t54 + platform_x_refined*t2*t79
-        + platform_z_refined*t13*t79 - t10*t79 + t83)
-    t84 = (dphi_1*dphi_1)
-    t85 = 4.0*pm_dp2
-    t86 = 3.4641016151377544*pm_dp1
-    pm_vp1 = (-cos_phi2*dphi_1*t85 - cos_phi2*platform_x_refined*t84 - dphi_1*pm_dp0*t17
-        + dphi_1*sin_phi2*t86 + platform_y_refined*t0*t84 + platform_z_refined*t17*t84 - t26*t84
-        + t83)
-    t87 = (dphi_2*dphi_2)
-    pm_vp2 = (-cos_phi3*dphi_2*t85 - cos_phi3*platform_x_refined*t87 - dphi_2*pm_dp0*t14
-        - dphi_2*sin_phi3*t86 - platform_y_refined*t5*t87 + 2.0*platform_z_refined*sin_phi3*t87
-        - t30*t87 + 2.0*t80 + 2.0*t81 + 2.0*t82)
-    t88 = pm_inv_det_jp*pm_vp2
-    t89 = pm_inv_det_jp*pm_vp1
-    t90 = pm_inv_det_jp*pm_vp0
-    t91 = ddphi_0*t70
-    t92 = ddphi_1*t72
-    t93 = ddphi_2*t74
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t62 - pm_jp11*t63 - pm_jp21*t61)
+    t64 = (dphi_0*dphi_0)
+    t65 = (pm_dp0*pm_dp0)
+    t66 = (pm_dp1*pm_dp1)
+    t67 = (pm_dp2*pm_dp2)
+    t68 = 2.0*t65 + 2.0*t66 + 2.0*t67
+    pm_vp0 = (-0.18*cos_phi1*t64 + 4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t39
+        + platform_x_refined*t2*t64 + platform_z_refined*t3*t64 + t68)
+    t69 = (dphi_1*dphi_1)
+    t70 = 4.0*pm_dp2
+    t71 = 3.4641016151377544*pm_dp1
+    pm_vp1 = (-cos_phi2*dphi_1*t70 - cos_phi2*platform_x_refined*t69 - dphi_1*pm_dp0*t10
+        + dphi_1*sin_phi2*t71 + platform_y_refined*t11*t69 + sin_phi2*t50*t69 + t68 - t69*t7)
+    t72 = (dphi_2*dphi_2)
+    pm_vp2 = (-cos_phi3*dphi_2*t70 - cos_phi3*platform_x_refined*t72 - dphi_2*pm_dp0*t15
+        - dphi_2*sin_phi3*t71 - platform_y_refined*t16*t72 + 2.0*platform_z_refined*sin_phi3*t72
+        - t13*t72 + 2.0*t65 + 2.0*t66 + 2.0*t67)
+    t73 = pm_inv_det_jp*pm_vp2
+    t74 = pm_inv_det_jp*pm_vp1
+    t75 = pm_inv_det_jp*pm_vp0
+    t76 = ddphi_0*t55
+    t77 = ddphi_1*t57
+    t78 = ddphi_2*t59
     pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
         + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t67*t90
-        - t67*t91 - t68*t88 - t68*t93 - t69*t89 - t69*t92)
-    t94 = pm_jp00*t88
-    t95 = pm_jp20*t89
-    t96 = pm_jp10*t90
-    t97 = pm_jp10*t91
-    t98 = pm_jp20*t92
-    t99 = pm_jp00*t93
-    pm_ddp1 = (-pm_jp00*pm_jp22*t89 - pm_jp00*pm_jp22*t92 - pm_jp02*pm_jp10*t88
-        - pm_jp02*pm_jp10*t93 + pm_jp02*t95 + pm_jp02*t98 - pm_jp12*pm_jp20*t90
-        - pm_jp12*pm_jp20*t91 + pm_jp12*t94 + pm_jp12*t99 + pm_jp22*t96 + pm_jp22*t97)
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t75
+        - t52*t76 - t53*t73 - t53*t78 - t54*t74 - t54*t77)
+    t79 = pm_jp00*t73
+    t80 = pm_jp20*t74
+    t81 = pm_jp10*t75
+    t82 = pm_jp10*t76
+    t83 = pm_jp20*t77
+    t84 = pm_jp00*t78
+    pm_ddp1 = (-pm_jp00*pm_jp22*t74 - pm_jp00*pm_jp22*t77 - pm_jp02*pm_jp10*t73
+        - pm_jp02*pm_jp10*t78 + pm_jp02*t80 + pm_jp02*t83 - pm_jp12*pm_jp20*t75
+        - pm_jp12*pm_jp20*t76 + pm_jp12*t79 + pm_jp12*t84 + pm_jp22*t81 + pm_jp22*t82)
     pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
         + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t95
-        - pm_jp01*t98 - pm_jp11*t94 - pm_jp11*t99 - pm_jp21*t96 - pm_jp21*t97)
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t80
+        - pm_jp01*t83 - pm_jp11*t79 - pm_jp11*t84 - pm_jp21*t81 - pm_jp21*t82)
     p[0] = platform_x_refined
     p[1] = platform_y_refined
     p[2] = platform_z_refined
@@ -1554,7 +1549,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
     Q: (..., 3) actuator torques, N m
     lam: (..., 3) Lagrange multipliers of Gamma_i (eq. 35), N/m
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 504 mul, 287 add, 6 div, 9 calls.
+    Cost per evaluation: 515 mul, 292 add, 5 div, 8 calls.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_id_one).
     one = _one((phi, 3), (dphi, 3), (ddphi, 3), (f_platform, 3))
@@ -1606,152 +1601,153 @@ def parallel_id(phi, dphi, ddphi, f_platform):
         with np.errstate(all="ignore"):
             (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
             (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
-            t0 = 1.7320508075688772*cos_phi2
-            t1 = t0 + 0.15588457268119896
-            t2 = 2.0*cos_phi1
-            t3 = t2 + 0.27
-            t4 = -cos_phi3 - t3
-            t5 = 1.7320508075688772*cos_phi3
-            t6 = t5 + 0.15588457268119896
-            t7 = -t6
-            t8 = cos_phi2 + t3
-            del t3
-            t9 = -t8
-            det_xy = -t1*t4 + t7*t9
-            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
-            inv_det_xy = (1.0/(det_xy))
-            del det_xy
-            t10 = (0.18)*cos_phi1
-            t11 = (0.18)*cos_phi2 - t10
-            t12 = (0.18)*cos_phi3 - t10
-            x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
-            t13 = 2.0*sin_phi1
-            t14 = 2.0*sin_phi3
-            t15 = -t14
-            t16 = -t13 - t15
-            t17 = 2.0*sin_phi2
-            t18 = -t17
-            t19 = t13 + t18
-            x1_fk = inv_det_xy*(t1*t16 + t19*t7)
-            del t7
-            y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
-            del t11, t12, t9
-            y1_fk = inv_det_xy*(t16*t8 - t19*t4)
-            del inv_det_xy, t16, t19, t4, t8
-            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-            quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-            t20 = 0.0735 - t10
-            quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-            t21 = quad_a*quad_c
-            t22 = (quad_b*quad_b)
-            root_fk_arg = -4.0*t21 + t22
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
+            t0 = cos_phi1 + 0.135
+            edge2_x = -0.5*cos_phi2 - t0
+            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+            edge2_z = -sin_phi1 + sin_phi2
+            edge3_x = -0.5*cos_phi3 - t0
+            del t0
+            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+            edge3_z = -sin_phi1 + sin_phi3
+            normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+            normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+                + (normal_fk_z*normal_fk_z))
+            _fail(status, ~(np.abs(normal_sq) > TINY*((1.41158161)*TINY)), SINGULAR)
+            inv_normal_sq = (1.0/(normal_sq))
+            del normal_sq
+            t1 = (0.5)*inv_normal_sq
+            edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+            edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+            del t1
+            towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            del edge3_z
+            towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+            del edge3_x, edge3_y
+            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+            del edge2_z
+            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            del edge2_x, edge2_y
+            circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+            del towards_edge2_x, towards_edge3_x
+            circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+            del towards_edge2_y, towards_edge3_y
+            circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+            del edge2_weight, edge3_weight, towards_edge2_z, towards_edge3_z
+            circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+                + (circumcentre_z*circumcentre_z))
+            root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+                UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-            del root_fk_arg, t21, t22
-            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            del quad_b, root_fk
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
-            root_z1 = quad_q/quad_a
-            del quad_a
-            root_z2 = quad_c/quad_q
-            del quad_c, quad_q
-            platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
-            del root_z1, root_z2
-            platform_x = platform_z*x1_fk + x0_fk
-            del x0_fk, x1_fk
-            platform_y = platform_z*y1_fk + y0_fk
-            del y0_fk, y1_fk
-            t23 = (platform_x*platform_x)
-            t24 = (platform_y*platform_y)
-            t25 = (platform_z*platform_z)
-            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
-            del t20
-            t26 = (0.18)*cos_phi2
-            t27 = 0.15588457268119896*platform_y
-            t28 = cos_phi2*platform_x
-            t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
-            del t23, t24, t25
-            closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
-            t30 = (0.18)*cos_phi3
-            t31 = cos_phi3*platform_x
-            closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
-            del t27, t29
-            t32 = 0.6235382907247958*cos_phi1
-            t33 = 0.6235382907247958*cos_phi2
-            t34 = 0.6235382907247958*cos_phi3
-            t35 = platform_x*sin_phi1
-            t36 = 6.928203230275509*cos_phi2
-            t37 = cos_phi1*sin_phi2
-            t38 = 4.0*platform_y
-            t39 = sin_phi1*t38
-            t40 = sin_phi2*t38
+            del circumradius_sq, inv_normal_sq, root_fk_arg
+            line_t = root_fk*_sign(normal_fk_z)
+            del root_fk
+            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            del circumcentre_x, normal_fk_x
+            platform_y = circumcentre_y + line_t*normal_fk_y
+            del circumcentre_y, normal_fk_y
+            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            del circumcentre_z, line_t, normal_fk_z
+            t2 = 2.0*cos_phi1
+            t3 = 2.0*sin_phi1
+            t4 = (platform_x*platform_x)
+            t5 = (platform_y*platform_y)
+            t6 = (platform_z*platform_z)
+            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
+                + t6 - 0.0735)
+            t7 = (0.18)*cos_phi2
+            t8 = 0.15588457268119896*platform_y
+            t9 = cos_phi2*platform_x
+            t10 = 2.0*sin_phi2
+            t11 = 1.7320508075688772*cos_phi2
+            t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            del t4, t5, t6
+            closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+            t13 = (0.18)*cos_phi3
+            t14 = cos_phi3*platform_x
+            t15 = 2.0*sin_phi3
+            t16 = 1.7320508075688772*cos_phi3
+            closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+            del t12, t8
+            t17 = 0.6235382907247958*cos_phi1
+            t18 = 0.6235382907247958*cos_phi2
+            t19 = 0.6235382907247958*cos_phi3
+            t20 = platform_x*sin_phi1
+            t21 = 6.928203230275509*cos_phi2
+            t22 = cos_phi1*sin_phi2
+            t23 = 4.0*platform_y
+            t24 = sin_phi1*t23
+            t25 = sin_phi2*t23
             det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
                 + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t36
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
                 + 6.928203230275509*cos_phi2*cos_phi3*platform_z
                 + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
-                - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
+                - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t28
-                - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33 - sin_phi1*t34
-                - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
-                - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
-                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
-            del t32, t33, t34, t36, t37
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18
+                - sin_phi1*t19 - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1
+                - sin_phi2*t17 - sin_phi2*t19 - 0.05611844616523162*sin_phi2 - sin_phi3*t17
+                - sin_phi3*t18 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t20)
+            del t17, t18, t19, t21, t22
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             del det_newton
-            t41 = sin_phi3*t38
-            t42 = 3.4641016151377544*cos_phi3
-            t43 = platform_z*t42
-            t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-            t45 = 3.4641016151377544*cos_phi2
-            t46 = platform_z*t45
+            t26 = sin_phi3*t23
+            t27 = 3.4641016151377544*cos_phi3
+            t28 = platform_z*t27
+            t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t30 = 3.4641016151377544*cos_phi2
+            t31 = platform_z*t30
             newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t42 + 0.3117691453623979*sin_phi2 + sin_phi3*t45
-                + 0.3117691453623979*sin_phi3 + t40 - t41 - t43 - t46)
-                + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
-                + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
-            del t39, t40, t41, t43, t44, t46
-            t47 = (0.18)*sin_phi2
-            t48 = (0.18)*sin_phi3
-            t49 = 2.0*platform_z
-            t50 = cos_phi2*t49
-            t51 = 4.0*platform_x
-            t52 = sin_phi2*t51
-            t53 = -cos_phi3*t49 - sin_phi3*t51
-            del t49, t51
-            t54 = 4.0*cos_phi1
-            t55 = (0.18)*sin_phi1
-            t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
-            del t35
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47
-                + t48 - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3
-                + t53 + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52
-                - t56)))
-            del t50, t52, t53, t56
-            t57 = 0.3117691453623979*platform_x
-            t58 = 2.0*platform_y
-            t59 = cos_phi3*t58
-            t60 = 3.4641016151377544*t31
-            del t31
-            t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t62 = cos_phi1*t38 + (0.54)*platform_y
-            del t38
-            t63 = cos_phi2*t58 + 3.4641016151377544*t28
-            del t28, t58
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
-                + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
-                + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61
-                + t62) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
+                + sin_phi2*t27 + 0.3117691453623979*sin_phi2 + sin_phi3*t30
+                + 0.3117691453623979*sin_phi3 + t25 - t26 - t28 - t31)
+                + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
+                + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+            del t24, t25, t26, t28, t29, t31
+            t32 = (0.18)*sin_phi2
+            t33 = (0.18)*sin_phi3
+            t34 = 2.0*platform_z
+            t35 = cos_phi2*t34
+            t36 = 4.0*platform_x
+            t37 = sin_phi2*t36
+            t38 = -cos_phi3*t34 - sin_phi3*t36
+            del t34, t36
+            t39 = 4.0*cos_phi1
+            t40 = (0.18)*sin_phi1
+            t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+            del t20
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32
+                + t33 - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3
+                + t38 + t41) + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37
+                - t41)))
+            del t35, t37, t38, t41
+            t42 = 0.3117691453623979*platform_x
+            t43 = 2.0*platform_y
+            t44 = cos_phi3*t43
+            t45 = 3.4641016151377544*t14
+            del t14
+            t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t47 = cos_phi1*t23 + (0.54)*platform_y
+            del t23
+            t48 = cos_phi2*t43 + 3.4641016151377544*t9
+            del t43, t9
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
+                + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
+                + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46
+                + t47) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t42 - t47 - t48
                 + 0.02805922308261581)))
-            del closure_1, closure_2, closure_3, inv_det_newton, t42, t45
-            del t57, t59, t60, t61, t62, t63
+            del closure_1, closure_2, closure_3, inv_det_newton, t27, t30
+            del t42, t44, t45, t46, t47, t48
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -1761,116 +1757,114 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             platform_z_refined = -newton_step_z + platform_z
             del newton_step_z, platform_z
             pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
-            t64 = 2.0*platform_y_refined
-            pm_jp01 = t64
-            t65 = 2.0*platform_z_refined
-            pm_jp02 = -t13 + t65
-            t66 = 2.0*platform_x_refined + 0.09
-            pm_jp10 = cos_phi2 + t66
-            pm_jp11 = 2.0*platform_y_refined - t1
-            del t1
-            pm_jp12 = t18 + t65
-            del t18
-            pm_jp20 = cos_phi3 + t66
-            del t66
-            pm_jp21 = t6 + t64
-            del t6, t64
-            pm_jp22 = t15 + t65
-            del t15
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
-            del t55
-            pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
-            del t47
-            pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
-            del t48, t65
-            t67 = pm_jp11*pm_jp22
-            t68 = pm_jp01*pm_jp12
-            t69 = pm_jp02*pm_jp21
-            t70 = pm_jp12*pm_jp21
-            t71 = pm_jp01*pm_jp22
-            t72 = pm_jp02*pm_jp11
-            pm_det_jp = (pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68
-                - pm_jp20*t72)
+            t49 = 2.0*platform_y_refined
+            pm_jp01 = t49
+            t50 = 2.0*platform_z_refined
+            pm_jp02 = -t3 + t50
+            t51 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t51
+            pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
+            pm_jp12 = -t10 + t50
+            pm_jp20 = cos_phi3 + t51
+            del t51
+            pm_jp21 = t16 + t49 + 0.15588457268119896
+            del t49
+            pm_jp22 = -t15 + t50
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+            del t40
+            pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+            del t32
+            pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+            del t33
+            t52 = pm_jp11*pm_jp22
+            t53 = pm_jp01*pm_jp12
+            t54 = pm_jp02*pm_jp21
+            t55 = pm_jp12*pm_jp21
+            t56 = pm_jp01*pm_jp22
+            t57 = pm_jp02*pm_jp11
+            pm_det_jp = (pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+                - pm_jp20*t57)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
             del pm_det_jp
-            t73 = dphi_0*pm_jphi0
-            t74 = dphi_1*pm_jphi1
-            t75 = dphi_2*pm_jphi2
+            t58 = dphi_0*pm_jphi0
+            t59 = dphi_1*pm_jphi1
+            t60 = dphi_2*pm_jphi2
             pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t67*t73
-                - pm_inv_det_jp*t68*t75 - pm_inv_det_jp*t69*t74)
-            t76 = pm_inv_det_jp*pm_jp10
-            t77 = pm_jp22*t76
-            t78 = pm_inv_det_jp*pm_jp20
-            t79 = pm_jp02*t78
-            t80 = pm_inv_det_jp*pm_jp00
-            t81 = pm_jp12*t80
-            t82 = pm_jp12*t78
-            t83 = pm_jp22*t80
-            t84 = pm_jp02*t76
-            pm_dp1 = t73*t77 - t73*t82 + t74*t79 - t74*t83 + t75*t81 - t75*t84
-            t85 = pm_jp21*t76
-            t86 = pm_jp01*t78
-            t87 = pm_jp11*t80
+                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t52*t58
+                - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59)
+            t61 = pm_inv_det_jp*pm_jp10
+            t62 = pm_jp22*t61
+            t63 = pm_inv_det_jp*pm_jp20
+            t64 = pm_jp02*t63
+            t65 = pm_inv_det_jp*pm_jp00
+            t66 = pm_jp12*t65
+            t67 = pm_jp12*t63
+            t68 = pm_jp22*t65
+            t69 = pm_jp02*t61
+            pm_dp1 = t58*t62 - t58*t67 + t59*t64 - t59*t68 + t60*t66 - t60*t69
+            t70 = pm_jp21*t61
+            t71 = pm_jp01*t63
+            t72 = pm_jp11*t65
             pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t73*t85 - t74*t86 - t75*t87)
-            del t73, t74, t75
-            t88 = (dphi_0*dphi_0)
-            t89 = (pm_dp0*pm_dp0)
-            t90 = (pm_dp1*pm_dp1)
-            t91 = (pm_dp2*pm_dp2)
-            t92 = 2.0*t89 + 2.0*t90 + 2.0*t91
-            pm_vp0 = (4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t54 + platform_x_refined*t2*t88
-                + platform_z_refined*t13*t88 - t10*t88 + t92)
-            del sin_phi1, t10, t13, t2, t54, t88
-            t93 = (dphi_1*dphi_1)
-            t94 = 4.0*pm_dp2
+                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t58*t70 - t59*t71 - t60*t72)
+            del t58, t59, t60
+            t73 = (dphi_0*dphi_0)
+            t74 = (pm_dp0*pm_dp0)
+            t75 = (pm_dp1*pm_dp1)
+            t76 = (pm_dp2*pm_dp2)
+            t77 = 2.0*t74 + 2.0*t75 + 2.0*t76
+            pm_vp0 = (-0.18*cos_phi1*t73 + 4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t39
+                + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77)
+            del sin_phi1, t2, t3, t39, t73
+            t78 = (dphi_1*dphi_1)
+            t79 = 4.0*pm_dp2
             del pm_dp2
-            t95 = 3.4641016151377544*pm_dp1
+            t80 = 3.4641016151377544*pm_dp1
             del pm_dp1
-            pm_vp1 = (-cos_phi2*dphi_1*t94 - cos_phi2*platform_x_refined*t93 - dphi_1*pm_dp0*t17
-                + dphi_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93
-                - t26*t93 + t92)
-            del sin_phi2, t0, t17, t26, t92, t93
-            t96 = (dphi_2*dphi_2)
-            pm_vp2 = (-cos_phi3*dphi_2*t94 - cos_phi3*platform_x_refined*t96 - dphi_2*pm_dp0*t14
-                - dphi_2*sin_phi3*t95 - platform_y_refined*t5*t96
-                + 2.0*platform_z_refined*sin_phi3*t96 - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
-            del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t14
-            del t30, t5, t89, t90, t91, t94
-            del t95, t96
-            t97 = pm_inv_det_jp*pm_vp2
-            t98 = pm_inv_det_jp*pm_vp1
-            t99 = pm_inv_det_jp*pm_vp0
-            t100 = ddphi_0*pm_jphi0
-            t101 = ddphi_1*pm_jphi1
-            t102 = ddphi_2*pm_jphi2
+            pm_vp1 = (-cos_phi2*dphi_1*t79 - cos_phi2*platform_x_refined*t78 - dphi_1*pm_dp0*t10
+                + dphi_1*sin_phi2*t80 + platform_y_refined*t11*t78 + sin_phi2*t50*t78 - t7*t78
+                + t77)
+            del sin_phi2, t10, t11, t50, t7, t77
+            del t78
+            t81 = (dphi_2*dphi_2)
+            pm_vp2 = (-cos_phi3*dphi_2*t79 - cos_phi3*platform_x_refined*t81 - dphi_2*pm_dp0*t15
+                - dphi_2*sin_phi3*t80 - platform_y_refined*t16*t81
+                + 2.0*platform_z_refined*sin_phi3*t81 - t13*t81 + 2.0*t74 + 2.0*t75 + 2.0*t76)
+            del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t13
+            del t15, t16, t74, t75, t76, t79
+            del t80, t81
+            t82 = pm_inv_det_jp*pm_vp2
+            t83 = pm_inv_det_jp*pm_vp1
+            t84 = pm_inv_det_jp*pm_vp0
+            t85 = ddphi_0*pm_jphi0
+            t86 = ddphi_1*pm_jphi1
+            t87 = ddphi_2*pm_jphi2
             pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
                 + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
                 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
-                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - pm_inv_det_jp*t100*t67
-                - pm_inv_det_jp*t101*t69 - pm_inv_det_jp*t102*t68 - t67*t99 - t68*t97 - t69*t98)
-            t103 = pm_jp00*t97
-            t104 = pm_jp20*t98
-            t105 = pm_jp10*t99
-            pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104
-                - pm_jp12*pm_jp20*t99 + pm_jp12*t103 + pm_jp22*t105 + t100*t77 - t100*t82 + t101*t79
-                - t101*t83 + t102*t81 - t102*t84)
-            del t97, t98, t99
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - pm_inv_det_jp*t52*t85
+                - pm_inv_det_jp*t53*t87 - pm_inv_det_jp*t54*t86 - t52*t84 - t53*t82 - t54*t83)
+            t88 = pm_jp00*t82
+            t89 = pm_jp20*t83
+            t90 = pm_jp10*t84
+            pm_ddp1 = (-pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89
+                - pm_jp12*pm_jp20*t84 + pm_jp12*t88 + pm_jp22*t90 + t62*t85 + t64*t86 + t66*t87
+                - t67*t85 - t68*t86 - t69*t87)
+            del t82, t83, t84
             pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
                 + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
                 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
-                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104 - pm_jp11*t103 - pm_jp21*t105
-                - t100*t85 - t101*t86 - t102*t87)
-            del pm_vp0, pm_vp1, pm_vp2, t100, t101, t102
-            del t103, t104, t105
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89 - pm_jp11*t88 - pm_jp21*t90
+                - t70*t85 - t71*t86 - t72*t87)
+            del pm_vp0, pm_vp1, pm_vp2, t85, t86, t87
+            del t88, t89, t90
             pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddphi_0
             del cos_phi1
             pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddphi_1
@@ -1883,31 +1877,31 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             del pm_ddp1
             pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
             del pm_ddp2
-            t106 = f_platform_0*pm_inv_det_jp
-            t107 = pid_lhs3*pm_inv_det_jp
+            t91 = f_platform_0*pm_inv_det_jp
+            t92 = pid_lhs3*pm_inv_det_jp
             pid_lam0 = (f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
-                + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 - f_platform_1*t82
-                + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20 - f_platform_2*t85
+                + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 - f_platform_1*t67
+                + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20 - f_platform_2*t70
                 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-                - pid_lhs4*t77 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t78
-                - t106*t67 - t107*t70)
-            del pm_jp20, pm_jp22, t67, t70, t77, t78
-            del t82, t85
-            t108 = pm_jp21*t80
-            del pm_jp21, t80
-            pid_lam1 = (f_platform_1*t79 - f_platform_1*t83 + f_platform_2*t108 - f_platform_2*t86
-                - pid_lhs4*t79 + pid_lhs4*t83 - pid_lhs5*t108 + pid_lhs5*t86 - t106*t69 + t106*t71
-                + t107*t69 - t107*t71)
-            del t108, t69, t71, t79, t83, t86
+                - pid_lhs4*t62 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t63
+                - t52*t91 - t55*t92)
+            del pm_jp20, pm_jp22, t52, t55, t62, t63
+            del t67, t70
+            t93 = pm_jp21*t65
+            del pm_jp21, t65
+            pid_lam1 = (f_platform_1*t64 - f_platform_1*t68 - f_platform_2*t71 + f_platform_2*t93
+                - pid_lhs4*t64 + pid_lhs4*t68 + pid_lhs5*t71 - pid_lhs5*t93 - t54*t91 + t54*t92
+                + t56*t91 - t56*t92)
+            del t54, t56, t64, t68, t71, t93
             pid_lam2 = (f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
-                + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t84
-                + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t87
+                + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t69
+                + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t72
                 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-                - pid_lhs4*t81 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t76
-                - t106*t68 - t107*t72)
+                - pid_lhs4*t66 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t61
+                - t53*t91 - t57*t92)
             del pid_lhs3, pid_lhs4, pid_lhs5, pm_inv_det_jp, pm_jp00, pm_jp01
-            del pm_jp02, pm_jp10, pm_jp11, pm_jp12, t106, t107
-            del t68, t72, t76, t81, t84, t87
+            del pm_jp02, pm_jp10, pm_jp11, pm_jp12, t53, t57
+            del t61, t66, t69, t72, t91, t92
             Q[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
             del pid_lhs0, pm_jphi0
             Q[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
@@ -1954,240 +1948,237 @@ def _parallel_id_one(phi, dphi, ddphi, f_platform):
     sin_phi2 = math.sin(phi_1)
     cos_phi3 = math.cos(phi_2)
     sin_phi3 = math.sin(phi_2)
-    t0 = 1.7320508075688772*cos_phi2
-    t1 = t0 + 0.15588457268119896
-    t2 = 2.0*cos_phi1
-    t3 = t2 + 0.27
-    t4 = -cos_phi3 - t3
-    t5 = 1.7320508075688772*cos_phi3
-    t6 = t5 + 0.15588457268119896
-    t7 = -t6
-    t8 = cos_phi2 + t3
-    t9 = -t8
-    det_xy = -t1*t4 + t7*t9
-    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
-    inv_det_xy = (1.0/(det_xy))
-    t10 = (0.18)*cos_phi1
-    t11 = (0.18)*cos_phi2 - t10
-    t12 = (0.18)*cos_phi3 - t10
-    x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
-    t13 = 2.0*sin_phi1
-    t14 = 2.0*sin_phi3
-    t15 = -t14
-    t16 = -t13 - t15
-    t17 = 2.0*sin_phi2
-    t18 = -t17
-    t19 = t13 + t18
-    x1_fk = inv_det_xy*(t1*t16 + t19*t7)
-    y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
-    y1_fk = inv_det_xy*(t16*t8 - t19*t4)
-    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-    quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-    t20 = 0.0735 - t10
-    quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-    t21 = quad_a*quad_c
-    t22 = (quad_b*quad_b)
-    root_fk_arg = -4.0*t21 + t22
-    if not (root_fk_arg >= -SQRT_TOL*(t22 + 4.0*abs(t21))): raise _Failed(UNREACHABLE)
+    t0 = cos_phi1 + 0.135
+    edge2_x = -0.5*cos_phi2 - t0
+    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+    edge2_z = -sin_phi1 + sin_phi2
+    edge3_x = -0.5*cos_phi3 - t0
+    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+    edge3_z = -sin_phi1 + sin_phi3
+    normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+    normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
+    if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
+    inv_normal_sq = (1.0/(normal_sq))
+    t1 = (0.5)*inv_normal_sq
+    edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+    edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+    towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+    circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+    circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+    circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+        + (circumcentre_z*circumcentre_z))
+    root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + 1.0816))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
-    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
-    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
-    root_z1 = quad_q/quad_a
-    root_z2 = quad_c/quad_q
-    platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*abs(root_z1 - root_z2)
-    platform_x = platform_z*x1_fk + x0_fk
-    platform_y = platform_z*y1_fk + y0_fk
-    t23 = (platform_x*platform_x)
-    t24 = (platform_y*platform_y)
-    t25 = (platform_z*platform_z)
-    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
-    t26 = (0.18)*cos_phi2
-    t27 = 0.15588457268119896*platform_y
-    t28 = cos_phi2*platform_x
-    t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
-    closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
-    t30 = (0.18)*cos_phi3
-    t31 = cos_phi3*platform_x
-    closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
-    t32 = 0.6235382907247958*cos_phi1
-    t33 = 0.6235382907247958*cos_phi2
-    t34 = 0.6235382907247958*cos_phi3
-    t35 = platform_x*sin_phi1
-    t36 = 6.928203230275509*cos_phi2
-    t37 = cos_phi1*sin_phi2
-    t38 = 4.0*platform_y
-    t39 = sin_phi1*t38
-    t40 = sin_phi2*t38
+    line_t = root_fk*_sign_one(normal_fk_z)
+    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_y = circumcentre_y + line_t*normal_fk_y
+    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    t2 = 2.0*cos_phi1
+    t3 = 2.0*sin_phi1
+    t4 = (platform_x*platform_x)
+    t5 = (platform_y*platform_y)
+    t6 = (platform_z*platform_z)
+    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
+        - 0.0735)
+    t7 = (0.18)*cos_phi2
+    t8 = 0.15588457268119896*platform_y
+    t9 = cos_phi2*platform_x
+    t10 = 2.0*sin_phi2
+    t11 = 1.7320508075688772*cos_phi2
+    t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+    closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+    t13 = (0.18)*cos_phi3
+    t14 = cos_phi3*platform_x
+    t15 = 2.0*sin_phi3
+    t16 = 1.7320508075688772*cos_phi3
+    closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+    t17 = 0.6235382907247958*cos_phi1
+    t18 = 0.6235382907247958*cos_phi2
+    t19 = 0.6235382907247958*cos_phi3
+    t20 = platform_x*sin_phi1
+    t21 = 6.928203230275509*cos_phi2
+    t22 = cos_phi1*sin_phi2
+    t23 = 4.0*platform_y
+    t24 = sin_phi1*t23
+    t25 = sin_phi2*t23
     det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
         + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t36
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
         + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
-        - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40 + 0.6235382907247958*platform_x*sin_phi2
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
+        - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25 + 0.6235382907247958*platform_x*sin_phi2
         + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t28 - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33
-        - sin_phi1*t34 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t35)
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18 - sin_phi1*t19
+        - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1 - sin_phi2*t17 - sin_phi2*t19
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t17 - sin_phi3*t18 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t20)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
-    t41 = sin_phi3*t38
-    t42 = 3.4641016151377544*cos_phi3
-    t43 = platform_z*t42
-    t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-    t45 = 3.4641016151377544*cos_phi2
-    t46 = platform_z*t45
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t42
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t45 + 0.3117691453623979*sin_phi3 + t40 - t41 - t43
-        - t46) + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
-        + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
-    t47 = (0.18)*sin_phi2
-    t48 = (0.18)*sin_phi3
-    t49 = 2.0*platform_z
-    t50 = cos_phi2*t49
-    t51 = 4.0*platform_x
-    t52 = sin_phi2*t51
-    t53 = -cos_phi3*t49 - sin_phi3*t51
-    t54 = 4.0*cos_phi1
-    t55 = (0.18)*sin_phi1
-    t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47 + t48
-        - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3 + t53 + t56)
-        + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52 - t56)))
-    t57 = 0.3117691453623979*platform_x
-    t58 = 2.0*platform_y
-    t59 = cos_phi3*t58
-    t60 = 3.4641016151377544*t31
-    t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t62 = cos_phi1*t38 + (0.54)*platform_y
-    t63 = cos_phi2*t58 + 3.4641016151377544*t28
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
-        + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
-        + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61 + t62)
+    t26 = sin_phi3*t23
+    t27 = 3.4641016151377544*cos_phi3
+    t28 = platform_z*t27
+    t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t30 = 3.4641016151377544*cos_phi2
+    t31 = platform_z*t30
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t27
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t30 + 0.3117691453623979*sin_phi3 + t25 - t26 - t28
+        - t31) + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+    t32 = (0.18)*sin_phi2
+    t33 = (0.18)*sin_phi3
+    t34 = 2.0*platform_z
+    t35 = cos_phi2*t34
+    t36 = 4.0*platform_x
+    t37 = sin_phi2*t36
+    t38 = -cos_phi3*t34 - sin_phi3*t36
+    t39 = 4.0*cos_phi1
+    t40 = (0.18)*sin_phi1
+    t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32 + t33
+        - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3 + t38 + t41)
+        + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37 - t41)))
+    t42 = 0.3117691453623979*platform_x
+    t43 = 2.0*platform_y
+    t44 = cos_phi3*t43
+    t45 = 3.4641016151377544*t14
+    t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t47 = cos_phi1*t23 + (0.54)*platform_y
+    t48 = cos_phi2*t43 + 3.4641016151377544*t9
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
+        + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46 + t47)
         + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t57 - t62 - t63 + 0.02805922308261581)))
+        + 0.3117691453623979*cos_phi2 - t42 - t47 - t48 + 0.02805922308261581)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
     platform_x_refined = -newton_step_x + platform_x
     platform_y_refined = -newton_step_y + platform_y
     platform_z_refined = -newton_step_z + platform_z
     pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
-    t64 = 2.0*platform_y_refined
-    pm_jp01 = t64
-    t65 = 2.0*platform_z_refined
-    pm_jp02 = -t13 + t65
-    t66 = 2.0*platform_x_refined + 0.09
-    pm_jp10 = cos_phi2 + t66
-    pm_jp11 = 2.0*platform_y_refined - t1
-    pm_jp12 = t18 + t65
-    pm_jp20 = cos_phi3 + t66
-    pm_jp21 = t6 + t64
-    pm_jp22 = t15 + t65
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
-    pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
-    pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
-    t67 = pm_jp11*pm_jp22
-    t68 = pm_jp01*pm_jp12
-    t69 = pm_jp02*pm_jp21
-    t70 = pm_jp12*pm_jp21
-    t71 = pm_jp01*pm_jp22
-    t72 = pm_jp02*pm_jp11
-    pm_det_jp = pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68 - pm_jp20*t72
+    t49 = 2.0*platform_y_refined
+    pm_jp01 = t49
+    t50 = 2.0*platform_z_refined
+    pm_jp02 = -t3 + t50
+    t51 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t51
+    pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
+    pm_jp12 = -t10 + t50
+    pm_jp20 = cos_phi3 + t51
+    pm_jp21 = t16 + t49 + 0.15588457268119896
+    pm_jp22 = -t15 + t50
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+    pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+    pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+    t52 = pm_jp11*pm_jp22
+    t53 = pm_jp01*pm_jp12
+    t54 = pm_jp02*pm_jp21
+    t55 = pm_jp12*pm_jp21
+    t56 = pm_jp01*pm_jp22
+    t57 = pm_jp02*pm_jp11
+    pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53 - pm_jp20*t57
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
-    t73 = dphi_0*pm_jphi0
-    t74 = dphi_1*pm_jphi1
-    t75 = dphi_2*pm_jphi2
+    t58 = dphi_0*pm_jphi0
+    t59 = dphi_1*pm_jphi1
+    t60 = dphi_2*pm_jphi2
     pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t67*t73
-        - pm_inv_det_jp*t68*t75 - pm_inv_det_jp*t69*t74)
-    t76 = pm_inv_det_jp*pm_jp10
-    t77 = pm_jp22*t76
-    t78 = pm_inv_det_jp*pm_jp20
-    t79 = pm_jp02*t78
-    t80 = pm_inv_det_jp*pm_jp00
-    t81 = pm_jp12*t80
-    t82 = pm_jp12*t78
-    t83 = pm_jp22*t80
-    t84 = pm_jp02*t76
-    pm_dp1 = t73*t77 - t73*t82 + t74*t79 - t74*t83 + t75*t81 - t75*t84
-    t85 = pm_jp21*t76
-    t86 = pm_jp01*t78
-    t87 = pm_jp11*t80
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t52*t58
+        - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59)
+    t61 = pm_inv_det_jp*pm_jp10
+    t62 = pm_jp22*t61
+    t63 = pm_inv_det_jp*pm_jp20
+    t64 = pm_jp02*t63
+    t65 = pm_inv_det_jp*pm_jp00
+    t66 = pm_jp12*t65
+    t67 = pm_jp12*t63
+    t68 = pm_jp22*t65
+    t69 = pm_jp02*t61
+    pm_dp1 = t58*t62 - t58*t67 + t59*t64 - t59*t68 + t60*t66 - t60*t69
+    t70 = pm_jp21*t61
+    t71 = pm_jp01*t63
+    t72 = pm_jp11*t65
     pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t73*t85 - t74*t86 - t75*t87)
-    t88 = (dphi_0*dphi_0)
-    t89 = (pm_dp0*pm_dp0)
-    t90 = (pm_dp1*pm_dp1)
-    t91 = (pm_dp2*pm_dp2)
-    t92 = 2.0*t89 + 2.0*t90 + 2.0*t91
-    pm_vp0 = (4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t54 + platform_x_refined*t2*t88
-        + platform_z_refined*t13*t88 - t10*t88 + t92)
-    t93 = (dphi_1*dphi_1)
-    t94 = 4.0*pm_dp2
-    t95 = 3.4641016151377544*pm_dp1
-    pm_vp1 = (-cos_phi2*dphi_1*t94 - cos_phi2*platform_x_refined*t93 - dphi_1*pm_dp0*t17
-        + dphi_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93 - t26*t93
-        + t92)
-    t96 = (dphi_2*dphi_2)
-    pm_vp2 = (-cos_phi3*dphi_2*t94 - cos_phi3*platform_x_refined*t96 - dphi_2*pm_dp0*t14
-        - dphi_2*sin_phi3*t95 - platform_y_refined*t5*t96 + 2.0*platform_z_refined*sin_phi3*t96
-        - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
-    t97 = pm_inv_det_jp*pm_vp2
-    t98 = pm_inv_det_jp*pm_vp1
-    t99 = pm_inv_det_jp*pm_vp0
-    t100 = ddphi_0*pm_jphi0
-    t101 = ddphi_1*pm_jphi1
-    t102 = ddphi_2*pm_jphi2
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t58*t70 - t59*t71 - t60*t72)
+    t73 = (dphi_0*dphi_0)
+    t74 = (pm_dp0*pm_dp0)
+    t75 = (pm_dp1*pm_dp1)
+    t76 = (pm_dp2*pm_dp2)
+    t77 = 2.0*t74 + 2.0*t75 + 2.0*t76
+    pm_vp0 = (-0.18*cos_phi1*t73 + 4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t39
+        + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77)
+    t78 = (dphi_1*dphi_1)
+    t79 = 4.0*pm_dp2
+    t80 = 3.4641016151377544*pm_dp1
+    pm_vp1 = (-cos_phi2*dphi_1*t79 - cos_phi2*platform_x_refined*t78 - dphi_1*pm_dp0*t10
+        + dphi_1*sin_phi2*t80 + platform_y_refined*t11*t78 + sin_phi2*t50*t78 - t7*t78 + t77)
+    t81 = (dphi_2*dphi_2)
+    pm_vp2 = (-cos_phi3*dphi_2*t79 - cos_phi3*platform_x_refined*t81 - dphi_2*pm_dp0*t15
+        - dphi_2*sin_phi3*t80 - platform_y_refined*t16*t81 + 2.0*platform_z_refined*sin_phi3*t81
+        - t13*t81 + 2.0*t74 + 2.0*t75 + 2.0*t76)
+    t82 = pm_inv_det_jp*pm_vp2
+    t83 = pm_inv_det_jp*pm_vp1
+    t84 = pm_inv_det_jp*pm_vp0
+    t85 = ddphi_0*pm_jphi0
+    t86 = ddphi_1*pm_jphi1
+    t87 = ddphi_2*pm_jphi2
     pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
         + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
         + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
-        - pm_inv_det_jp*t100*t67 - pm_inv_det_jp*t101*t69 - pm_inv_det_jp*t102*t68 - t67*t99
-        - t68*t97 - t69*t98)
-    t103 = pm_jp00*t97
-    t104 = pm_jp20*t98
-    t105 = pm_jp10*t99
-    pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104 - pm_jp12*pm_jp20*t99
-        + pm_jp12*t103 + pm_jp22*t105 + t100*t77 - t100*t82 + t101*t79 - t101*t83 + t102*t81
-        - t102*t84)
+        - pm_inv_det_jp*t52*t85 - pm_inv_det_jp*t53*t87 - pm_inv_det_jp*t54*t86 - t52*t84 - t53*t82
+        - t54*t83)
+    t88 = pm_jp00*t82
+    t89 = pm_jp20*t83
+    t90 = pm_jp10*t84
+    pm_ddp1 = (-pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89 - pm_jp12*pm_jp20*t84
+        + pm_jp12*t88 + pm_jp22*t90 + t62*t85 + t64*t86 + t66*t87 - t67*t85 - t68*t86 - t69*t87)
     pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
         + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104
-        - pm_jp11*t103 - pm_jp21*t105 - t100*t85 - t101*t86 - t102*t87)
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89
+        - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87)
     pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddphi_0
     pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddphi_1
     pid_lhs2 = (6.3765)*cos_phi3 + (0.5166666666666667)*ddphi_2
     pid_lhs3 = (3.75)*pm_ddp0
     pid_lhs4 = (3.75)*pm_ddp1
     pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
-    t106 = f_platform_0*pm_inv_det_jp
-    t107 = pid_lhs3*pm_inv_det_jp
+    t91 = f_platform_0*pm_inv_det_jp
+    t92 = pid_lhs3*pm_inv_det_jp
     pid_lam0 = (f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
-        + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 - f_platform_1*t82
-        + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20 - f_platform_2*t85
+        + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 - f_platform_1*t67
+        + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20 - f_platform_2*t70
         + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-        - pid_lhs4*t77 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t78 - t106*t67
-        - t107*t70)
-    t108 = pm_jp21*t80
-    pid_lam1 = (f_platform_1*t79 - f_platform_1*t83 + f_platform_2*t108 - f_platform_2*t86
-        - pid_lhs4*t79 + pid_lhs4*t83 - pid_lhs5*t108 + pid_lhs5*t86 - t106*t69 + t106*t71
-        + t107*t69 - t107*t71)
+        - pid_lhs4*t62 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t63 - t52*t91
+        - t55*t92)
+    t93 = pm_jp21*t65
+    pid_lam1 = (f_platform_1*t64 - f_platform_1*t68 - f_platform_2*t71 + f_platform_2*t93
+        - pid_lhs4*t64 + pid_lhs4*t68 + pid_lhs5*t71 - pid_lhs5*t93 - t54*t91 + t54*t92 + t56*t91
+        - t56*t92)
     pid_lam2 = (f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
-        + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t84
-        + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t87
+        + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t69
+        + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t72
         + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-        - pid_lhs4*t81 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t76 - t106*t68
-        - t107*t72)
+        - pid_lhs4*t66 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t61 - t53*t91
+        - t57*t92)
     Q[0] = -pid_lam0*pm_jphi0 + pid_lhs0
     Q[1] = -pid_lam1*pm_jphi1 + pid_lhs1
     Q[2] = -pid_lam2*pm_jphi2 + pid_lhs2
@@ -2209,7 +2200,7 @@ def parallel_energy(phi, dphi):
     Returns energy, status:
     energy: (..., 2) kinetic, potential energy, J
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 305 mul, 199 add, 6 div, 9 calls.
+    Cost per evaluation: 315 mul, 204 add, 5 div, 8 calls.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_energy_one).
     one = _one((phi, 3), (dphi, 3))
@@ -2247,153 +2238,152 @@ def parallel_energy(phi, dphi):
         with np.errstate(all="ignore"):
             (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
             (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
-            t0 = 1.7320508075688772*cos_phi2
-            t1 = t0 + 0.15588457268119896
-            t2 = 2.0*cos_phi1
-            t3 = t2 + 0.27
-            t4 = -cos_phi3 - t3
-            t5 = 1.7320508075688772*cos_phi3
-            t6 = t5 + 0.15588457268119896
-            t7 = -t6
-            t8 = cos_phi2 + t3
-            del t3
-            t9 = -t8
-            det_xy = -t1*t4 + t7*t9
-            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
-            inv_det_xy = (1.0/(det_xy))
-            del det_xy
-            t10 = (0.18)*cos_phi1
-            t11 = (0.18)*cos_phi2 - t10
-            t12 = (0.18)*cos_phi3 - t10
-            x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
-            t13 = 2.0*sin_phi1
-            t14 = 2.0*sin_phi3
-            t15 = -t14
-            t16 = -t13 - t15
-            t17 = 2.0*sin_phi2
-            t18 = -t17
-            t19 = t13 + t18
-            x1_fk = inv_det_xy*(t1*t16 + t19*t7)
-            del t7
-            y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
-            del t11, t12, t9
-            y1_fk = inv_det_xy*(t16*t8 - t19*t4)
-            del inv_det_xy, t16, t19, t4, t8
-            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-            quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-            t20 = 0.0735 - t10
-            del t10
-            quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-            t21 = quad_a*quad_c
-            t22 = (quad_b*quad_b)
-            root_fk_arg = -4.0*t21 + t22
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
-            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-            del root_fk_arg, t21, t22
-            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            del quad_b, root_fk
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
-            root_z1 = quad_q/quad_a
-            del quad_a
-            root_z2 = quad_c/quad_q
-            del quad_c, quad_q
-            platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
-            del root_z1, root_z2
-            platform_x = platform_z*x1_fk + x0_fk
-            del x0_fk, x1_fk
-            platform_y = platform_z*y1_fk + y0_fk
-            del y0_fk, y1_fk
-            t23 = (platform_x*platform_x)
-            t24 = (platform_y*platform_y)
-            t25 = (platform_z*platform_z)
-            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
-            del t20
-            t26 = 0.15588457268119896*platform_y
-            t27 = cos_phi2*platform_x
-            t28 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
-            del t23, t24, t25
-            closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t17 - t26 + t27 + t28
+            t0 = cos_phi1 + 0.135
+            edge2_x = -0.5*cos_phi2 - t0
+            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+            edge2_z = -sin_phi1 + sin_phi2
+            edge3_x = -0.5*cos_phi3 - t0
             del t0
-            t29 = cos_phi3*platform_x
-            closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t14 + t26 + t28 + t29
-            del t14, t26, t28, t5
-            t30 = 0.6235382907247958*cos_phi1
-            t31 = 0.6235382907247958*cos_phi2
-            t32 = 0.6235382907247958*cos_phi3
-            t33 = platform_x*sin_phi1
-            t34 = 6.928203230275509*cos_phi2
-            t35 = cos_phi1*sin_phi2
-            t36 = 4.0*platform_y
-            t37 = sin_phi1*t36
-            t38 = sin_phi2*t36
+            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+            edge3_z = -sin_phi1 + sin_phi3
+            normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+            normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+                + (normal_fk_z*normal_fk_z))
+            _fail(status, ~(np.abs(normal_sq) > TINY*((1.41158161)*TINY)), SINGULAR)
+            inv_normal_sq = (1.0/(normal_sq))
+            del normal_sq
+            t1 = (0.5)*inv_normal_sq
+            edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+            edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+            del t1
+            towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            del edge3_z
+            towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+            del edge3_x, edge3_y
+            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+            del edge2_z
+            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            del edge2_x, edge2_y
+            circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+            del towards_edge2_x, towards_edge3_x
+            circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+            del towards_edge2_y, towards_edge3_y
+            circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+            del edge2_weight, edge3_weight, towards_edge2_z, towards_edge3_z
+            circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+                + (circumcentre_z*circumcentre_z))
+            root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+                UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del circumradius_sq, inv_normal_sq, root_fk_arg
+            line_t = root_fk*_sign(normal_fk_z)
+            del root_fk
+            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            del circumcentre_x, normal_fk_x
+            platform_y = circumcentre_y + line_t*normal_fk_y
+            del circumcentre_y, normal_fk_y
+            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            del circumcentre_z, line_t, normal_fk_z
+            t2 = 2.0*cos_phi1
+            t3 = 2.0*sin_phi1
+            t4 = (platform_x*platform_x)
+            t5 = (platform_y*platform_y)
+            t6 = (platform_z*platform_z)
+            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
+                + t6 - 0.0735)
+            t7 = 0.15588457268119896*platform_y
+            t8 = cos_phi2*platform_x
+            t9 = 2.0*sin_phi2
+            t10 = 1.7320508075688772*cos_phi2
+            t11 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            del t4, t5, t6
+            closure_2 = (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9 + t11 - t7 + t8
+            t12 = cos_phi3*platform_x
+            t13 = 2.0*sin_phi3
+            t14 = 1.7320508075688772*cos_phi3
+            closure_3 = (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13 + t11 + t12 + t7
+            del t11, t7
+            t15 = 0.6235382907247958*cos_phi1
+            t16 = 0.6235382907247958*cos_phi2
+            t17 = 0.6235382907247958*cos_phi3
+            t18 = platform_x*sin_phi1
+            t19 = 6.928203230275509*cos_phi2
+            t20 = cos_phi1*sin_phi2
+            t21 = 4.0*platform_y
+            t22 = sin_phi1*t21
+            t23 = sin_phi2*t21
             det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
                 + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t34
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t19
                 + 6.928203230275509*cos_phi2*cos_phi3*platform_z
                 + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t37
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t22
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t34
-                - 6.928203230275509*cos_phi3*t35 - cos_phi3*t38
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t19
+                - 6.928203230275509*cos_phi3*t20 - cos_phi3*t23
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t35
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t27
-                - 6.928203230275509*sin_phi1*t29 - sin_phi1*t31 - sin_phi1*t32
-                - 0.05611844616523162*sin_phi1 - sin_phi2*t30 - sin_phi2*t32
-                - 0.05611844616523162*sin_phi2 - sin_phi3*t30 - sin_phi3*t31
-                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t33)
-            del t30, t31, t32, t34, t35
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t20
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t12 - sin_phi1*t16
+                - sin_phi1*t17 - 6.928203230275509*sin_phi1*t8 - 0.05611844616523162*sin_phi1
+                - sin_phi2*t15 - sin_phi2*t17 - 0.05611844616523162*sin_phi2 - sin_phi3*t15
+                - sin_phi3*t16 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t18)
+            del t15, t16, t17, t19, t20
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             del det_newton
-            t39 = sin_phi3*t36
-            t40 = 3.4641016151377544*cos_phi3
-            t41 = platform_z*t40
-            t42 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-            t43 = 3.4641016151377544*cos_phi2
-            t44 = platform_z*t43
+            t24 = sin_phi3*t21
+            t25 = 3.4641016151377544*cos_phi3
+            t26 = platform_z*t25
+            t27 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t28 = 3.4641016151377544*cos_phi2
+            t29 = platform_z*t28
             newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t40 + 0.3117691453623979*sin_phi2 + sin_phi3*t43
-                + 0.3117691453623979*sin_phi3 + t38 - t39 - t41 - t44)
-                + closure_2*(-sin_phi1*t40 - t37 + t39 + t41 + t42)
-                + closure_3*(-sin_phi1*t43 + t37 - t38 + t42 + t44)))
-            del t37, t38, t39, t41, t42, t44
-            t45 = (0.18)*sin_phi2
-            t46 = (0.18)*sin_phi3
-            t47 = 2.0*platform_z
-            t48 = cos_phi2*t47
-            t49 = 4.0*platform_x
-            t50 = sin_phi2*t49
-            t51 = -cos_phi3*t47 - sin_phi3*t49
-            del t47, t49
-            t52 = 4.0*cos_phi1
-            t53 = (0.18)*sin_phi1
-            t54 = -platform_z*t52 - 0.54*platform_z + 4.0*t33 + t53
-            del t33
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t45
-                + t46 - t48 - t50 - t51) + closure_2*(cos_phi3*t13 + sin_phi3*t52 + (0.36)*sin_phi3
-                + t51 + t54) + closure_3*(-cos_phi2*t13 - sin_phi2*t52 - 0.36*sin_phi2 + t48 + t50
-                - t54)))
-            del t17, t48, t50, t51, t52, t54
-            t55 = 0.3117691453623979*platform_x
-            t56 = 2.0*platform_y
-            t57 = cos_phi3*t56
-            t58 = 3.4641016151377544*t29
-            del t29
-            t59 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t60 = cos_phi1*t36 + (0.54)*platform_y
-            del t36
-            t61 = cos_phi2*t56 + 3.4641016151377544*t27
-            del t27, t56
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t43
-                + 0.6235382907247958*platform_x - t57 + t58 + t59 + t61)
-                + closure_2*(cos_phi1*t40 + 0.3117691453623979*cos_phi1 - t55 + t57 - t58 + t59
-                + t60) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t55 - t60 - t61
+                + sin_phi2*t25 + 0.3117691453623979*sin_phi2 + sin_phi3*t28
+                + 0.3117691453623979*sin_phi3 + t23 - t24 - t26 - t29)
+                + closure_2*(-sin_phi1*t25 - t22 + t24 + t26 + t27)
+                + closure_3*(-sin_phi1*t28 + t22 - t23 + t27 + t29)))
+            del t22, t23, t24, t26, t27, t29
+            t30 = (0.18)*sin_phi2
+            t31 = (0.18)*sin_phi3
+            t32 = 2.0*platform_z
+            t33 = cos_phi2*t32
+            t34 = 4.0*platform_x
+            t35 = sin_phi2*t34
+            t36 = -cos_phi3*t32 - sin_phi3*t34
+            del t32, t34
+            t37 = 4.0*cos_phi1
+            t38 = (0.18)*sin_phi1
+            t39 = -platform_z*t37 - 0.54*platform_z + 4.0*t18 + t38
+            del t18
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t9 - t30
+                + t31 - t33 - t35 - t36) + closure_2*(cos_phi3*t3 + sin_phi3*t37 + (0.36)*sin_phi3
+                + t36 + t39) + closure_3*(-cos_phi2*t3 - sin_phi2*t37 - 0.36*sin_phi2 + t33 + t35
+                - t39)))
+            del t33, t35, t36, t37, t39
+            t40 = 0.3117691453623979*platform_x
+            t41 = 2.0*platform_y
+            t42 = cos_phi3*t41
+            t43 = 3.4641016151377544*t12
+            del t12
+            t44 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t45 = cos_phi1*t21 + (0.54)*platform_y
+            del t21
+            t46 = cos_phi2*t41 + 3.4641016151377544*t8
+            del t41, t8
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t28
+                + 0.6235382907247958*platform_x - t42 + t43 + t44 + t46)
+                + closure_2*(cos_phi1*t25 + 0.3117691453623979*cos_phi1 - t40 + t42 - t43 + t44
+                + t45) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t40 - t45 - t46
                 + 0.02805922308261581)))
-            del closure_1, closure_2, closure_3, cos_phi1, inv_det_newton, t40
-            del t43, t55, t57, t58, t59, t60
-            del t61
+            del closure_1, closure_2, closure_3, cos_phi1, inv_det_newton, t25
+            del t28, t40, t42, t43, t44, t45
+            del t46
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -2403,59 +2393,59 @@ def parallel_energy(phi, dphi):
             platform_z_refined = -newton_step_z + platform_z
             del newton_step_z, platform_z
             pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
-            t62 = 2.0*platform_y_refined
-            pm_jp01 = t62
-            t63 = 2.0*platform_z_refined
-            pm_jp02 = -t13 + t63
+            t47 = 2.0*platform_y_refined
+            pm_jp01 = t47
+            t48 = 2.0*platform_z_refined
+            pm_jp02 = -t3 + t48
+            del t3
+            t49 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t49
+            pm_jp11 = 2.0*platform_y_refined - t10 - 0.15588457268119896
+            del t10
+            pm_jp12 = t48 - t9
+            del t9
+            pm_jp20 = cos_phi3 + t49
+            del t49
+            pm_jp21 = t14 + t47 + 0.15588457268119896
+            del t14, t47
+            pm_jp22 = -t13 + t48
             del t13
-            t64 = 2.0*platform_x_refined + 0.09
-            pm_jp10 = cos_phi2 + t64
-            pm_jp11 = 2.0*platform_y_refined - t1
-            del t1
-            pm_jp12 = t18 + t63
-            del t18
-            pm_jp20 = cos_phi3 + t64
-            del t64
-            pm_jp21 = t6 + t62
-            del t6, t62
-            pm_jp22 = t15 + t63
-            del t15
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t53
-            del t2, t53
-            pm_jphi1 = (-cos_phi2*t63 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t45)
-            del cos_phi2, t45
-            pm_jphi2 = (-cos_phi3*t63 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t46)
-            del cos_phi3, platform_x_refined, platform_y_refined, t46, t63
-            t65 = pm_jp11*pm_jp22
-            t66 = pm_jp01*pm_jp12
-            t67 = pm_jp02*pm_jp21
-            pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t65 - pm_jp01*pm_jp10*pm_jp22
-                - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t67 + pm_jp20*t66)
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t38
+            del t2, t38
+            pm_jphi1 = (-cos_phi2*t48 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t30)
+            del cos_phi2, t30
+            pm_jphi2 = (-cos_phi3*t48 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t31)
+            del cos_phi3, platform_x_refined, platform_y_refined, t31, t48
+            t50 = pm_jp11*pm_jp22
+            t51 = pm_jp01*pm_jp12
+            t52 = pm_jp02*pm_jp21
+            pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp01*pm_jp10*pm_jp22
+                - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t52 + pm_jp20*t51)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
             del pm_det_jp
-            t68 = dphi_0*pm_inv_det_jp*pm_jphi0
-            t69 = dphi_1*pm_inv_det_jp*pm_jphi1
-            t70 = dphi_2*pm_inv_det_jp*pm_jphi2
+            t53 = dphi_0*pm_inv_det_jp*pm_jphi0
+            t54 = dphi_1*pm_inv_det_jp*pm_jphi1
+            t55 = dphi_2*pm_inv_det_jp*pm_jphi2
             pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t65*t68 - t66*t70 - t67*t69)
-            del t65, t66, t67
-            t71 = pm_jp10*t68
-            t72 = pm_jp20*t69
-            t73 = pm_jp00*t70
-            pm_dp1 = (-pm_jp00*pm_jp22*t69 - pm_jp02*pm_jp10*t70 + pm_jp02*t72 - pm_jp12*pm_jp20*t68
-                + pm_jp12*t73 + pm_jp22*t71)
-            del pm_jp02, pm_jp12, pm_jp22, t68, t69, t70
+                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t50*t53 - t51*t55 - t52*t54)
+            del t50, t51, t52
+            t56 = pm_jp10*t53
+            t57 = pm_jp20*t54
+            t58 = pm_jp00*t55
+            pm_dp1 = (-pm_jp00*pm_jp22*t54 - pm_jp02*pm_jp10*t55 + pm_jp02*t57 - pm_jp12*pm_jp20*t53
+                + pm_jp12*t58 + pm_jp22*t56)
+            del pm_jp02, pm_jp12, pm_jp22, t53, t54, t55
             pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t72 - pm_jp11*t73
-                - pm_jp21*t71)
+                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t57 - pm_jp11*t58
+                - pm_jp21*t56)
             del pm_inv_det_jp, pm_jp00, pm_jp01, pm_jp10, pm_jp11, pm_jp20
-            del pm_jp21, pm_jphi0, pm_jphi1, pm_jphi2, t71, t72
-            del t73
+            del pm_jp21, pm_jphi0, pm_jphi1, pm_jphi2, t56, t57
+            del t58
             energy[..., 0] = ((0.25833333333333336)*(dphi_0*dphi_0)
                 + (0.25833333333333336)*(dphi_1*dphi_1) + (0.25833333333333336)*(dphi_2*dphi_2)
                 + (1.875)*(pm_dp0*pm_dp0) + (1.875)*(pm_dp1*pm_dp1) + (1.875)*(pm_dp2*pm_dp2))
@@ -2488,163 +2478,162 @@ def _parallel_energy_one(phi, dphi):
     sin_phi2 = math.sin(phi_1)
     cos_phi3 = math.cos(phi_2)
     sin_phi3 = math.sin(phi_2)
-    t0 = 1.7320508075688772*cos_phi2
-    t1 = t0 + 0.15588457268119896
-    t2 = 2.0*cos_phi1
-    t3 = t2 + 0.27
-    t4 = -cos_phi3 - t3
-    t5 = 1.7320508075688772*cos_phi3
-    t6 = t5 + 0.15588457268119896
-    t7 = -t6
-    t8 = cos_phi2 + t3
-    t9 = -t8
-    det_xy = -t1*t4 + t7*t9
-    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
-    inv_det_xy = (1.0/(det_xy))
-    t10 = (0.18)*cos_phi1
-    t11 = (0.18)*cos_phi2 - t10
-    t12 = (0.18)*cos_phi3 - t10
-    x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
-    t13 = 2.0*sin_phi1
-    t14 = 2.0*sin_phi3
-    t15 = -t14
-    t16 = -t13 - t15
-    t17 = 2.0*sin_phi2
-    t18 = -t17
-    t19 = t13 + t18
-    x1_fk = inv_det_xy*(t1*t16 + t19*t7)
-    y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
-    y1_fk = inv_det_xy*(t16*t8 - t19*t4)
-    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-    quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-    t20 = 0.0735 - t10
-    quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-    t21 = quad_a*quad_c
-    t22 = (quad_b*quad_b)
-    root_fk_arg = -4.0*t21 + t22
-    if not (root_fk_arg >= -SQRT_TOL*(t22 + 4.0*abs(t21))): raise _Failed(UNREACHABLE)
+    t0 = cos_phi1 + 0.135
+    edge2_x = -0.5*cos_phi2 - t0
+    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+    edge2_z = -sin_phi1 + sin_phi2
+    edge3_x = -0.5*cos_phi3 - t0
+    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+    edge3_z = -sin_phi1 + sin_phi3
+    normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+    normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
+    if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
+    inv_normal_sq = (1.0/(normal_sq))
+    t1 = (0.5)*inv_normal_sq
+    edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+    edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+    towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+    circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+    circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+    circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+        + (circumcentre_z*circumcentre_z))
+    root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + 1.0816))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
-    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
-    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
-    root_z1 = quad_q/quad_a
-    root_z2 = quad_c/quad_q
-    platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*abs(root_z1 - root_z2)
-    platform_x = platform_z*x1_fk + x0_fk
-    platform_y = platform_z*y1_fk + y0_fk
-    t23 = (platform_x*platform_x)
-    t24 = (platform_y*platform_y)
-    t25 = (platform_z*platform_z)
-    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
-    t26 = 0.15588457268119896*platform_y
-    t27 = cos_phi2*platform_x
-    t28 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
-    closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t17 - t26 + t27 + t28
-    t29 = cos_phi3*platform_x
-    closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t14 + t26 + t28 + t29
-    t30 = 0.6235382907247958*cos_phi1
-    t31 = 0.6235382907247958*cos_phi2
-    t32 = 0.6235382907247958*cos_phi3
-    t33 = platform_x*sin_phi1
-    t34 = 6.928203230275509*cos_phi2
-    t35 = cos_phi1*sin_phi2
-    t36 = 4.0*platform_y
-    t37 = sin_phi1*t36
-    t38 = sin_phi2*t36
+    line_t = root_fk*_sign_one(normal_fk_z)
+    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_y = circumcentre_y + line_t*normal_fk_y
+    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    t2 = 2.0*cos_phi1
+    t3 = 2.0*sin_phi1
+    t4 = (platform_x*platform_x)
+    t5 = (platform_y*platform_y)
+    t6 = (platform_z*platform_z)
+    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
+        - 0.0735)
+    t7 = 0.15588457268119896*platform_y
+    t8 = cos_phi2*platform_x
+    t9 = 2.0*sin_phi2
+    t10 = 1.7320508075688772*cos_phi2
+    t11 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+    closure_2 = (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9 + t11 - t7 + t8
+    t12 = cos_phi3*platform_x
+    t13 = 2.0*sin_phi3
+    t14 = 1.7320508075688772*cos_phi3
+    closure_3 = (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13 + t11 + t12 + t7
+    t15 = 0.6235382907247958*cos_phi1
+    t16 = 0.6235382907247958*cos_phi2
+    t17 = 0.6235382907247958*cos_phi3
+    t18 = platform_x*sin_phi1
+    t19 = 6.928203230275509*cos_phi2
+    t20 = cos_phi1*sin_phi2
+    t21 = 4.0*platform_y
+    t22 = sin_phi1*t21
+    t23 = sin_phi2*t21
     det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
         + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t34
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t19
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t37
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t22
         + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t34
-        - 6.928203230275509*cos_phi3*t35 - cos_phi3*t38 + 0.6235382907247958*platform_x*sin_phi2
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t19
+        - 6.928203230275509*cos_phi3*t20 - cos_phi3*t23 + 0.6235382907247958*platform_x*sin_phi2
         + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t35 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t27 - 6.928203230275509*sin_phi1*t29 - sin_phi1*t31
-        - sin_phi1*t32 - 0.05611844616523162*sin_phi1 - sin_phi2*t30 - sin_phi2*t32
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t30 - sin_phi3*t31 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t33)
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t20 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t12 - sin_phi1*t16 - sin_phi1*t17
+        - 6.928203230275509*sin_phi1*t8 - 0.05611844616523162*sin_phi1 - sin_phi2*t15 - sin_phi2*t17
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t15 - sin_phi3*t16 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t18)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
-    t39 = sin_phi3*t36
-    t40 = 3.4641016151377544*cos_phi3
-    t41 = platform_z*t40
-    t42 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-    t43 = 3.4641016151377544*cos_phi2
-    t44 = platform_z*t43
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t40
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t43 + 0.3117691453623979*sin_phi3 + t38 - t39 - t41
-        - t44) + closure_2*(-sin_phi1*t40 - t37 + t39 + t41 + t42)
-        + closure_3*(-sin_phi1*t43 + t37 - t38 + t42 + t44)))
-    t45 = (0.18)*sin_phi2
-    t46 = (0.18)*sin_phi3
-    t47 = 2.0*platform_z
-    t48 = cos_phi2*t47
-    t49 = 4.0*platform_x
-    t50 = sin_phi2*t49
-    t51 = -cos_phi3*t47 - sin_phi3*t49
-    t52 = 4.0*cos_phi1
-    t53 = (0.18)*sin_phi1
-    t54 = -platform_z*t52 - 0.54*platform_z + 4.0*t33 + t53
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t45 + t46
-        - t48 - t50 - t51) + closure_2*(cos_phi3*t13 + sin_phi3*t52 + (0.36)*sin_phi3 + t51 + t54)
-        + closure_3*(-cos_phi2*t13 - sin_phi2*t52 - 0.36*sin_phi2 + t48 + t50 - t54)))
-    t55 = 0.3117691453623979*platform_x
-    t56 = 2.0*platform_y
-    t57 = cos_phi3*t56
-    t58 = 3.4641016151377544*t29
-    t59 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t60 = cos_phi1*t36 + (0.54)*platform_y
-    t61 = cos_phi2*t56 + 3.4641016151377544*t27
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t43
-        + 0.6235382907247958*platform_x - t57 + t58 + t59 + t61)
-        + closure_2*(cos_phi1*t40 + 0.3117691453623979*cos_phi1 - t55 + t57 - t58 + t59 + t60)
+    t24 = sin_phi3*t21
+    t25 = 3.4641016151377544*cos_phi3
+    t26 = platform_z*t25
+    t27 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t28 = 3.4641016151377544*cos_phi2
+    t29 = platform_z*t28
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t25
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t28 + 0.3117691453623979*sin_phi3 + t23 - t24 - t26
+        - t29) + closure_2*(-sin_phi1*t25 - t22 + t24 + t26 + t27)
+        + closure_3*(-sin_phi1*t28 + t22 - t23 + t27 + t29)))
+    t30 = (0.18)*sin_phi2
+    t31 = (0.18)*sin_phi3
+    t32 = 2.0*platform_z
+    t33 = cos_phi2*t32
+    t34 = 4.0*platform_x
+    t35 = sin_phi2*t34
+    t36 = -cos_phi3*t32 - sin_phi3*t34
+    t37 = 4.0*cos_phi1
+    t38 = (0.18)*sin_phi1
+    t39 = -platform_z*t37 - 0.54*platform_z + 4.0*t18 + t38
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t9 - t30 + t31
+        - t33 - t35 - t36) + closure_2*(cos_phi3*t3 + sin_phi3*t37 + (0.36)*sin_phi3 + t36 + t39)
+        + closure_3*(-cos_phi2*t3 - sin_phi2*t37 - 0.36*sin_phi2 + t33 + t35 - t39)))
+    t40 = 0.3117691453623979*platform_x
+    t41 = 2.0*platform_y
+    t42 = cos_phi3*t41
+    t43 = 3.4641016151377544*t12
+    t44 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t45 = cos_phi1*t21 + (0.54)*platform_y
+    t46 = cos_phi2*t41 + 3.4641016151377544*t8
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t28
+        + 0.6235382907247958*platform_x - t42 + t43 + t44 + t46)
+        + closure_2*(cos_phi1*t25 + 0.3117691453623979*cos_phi1 - t40 + t42 - t43 + t44 + t45)
         + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t55 - t60 - t61 + 0.02805922308261581)))
+        + 0.3117691453623979*cos_phi2 - t40 - t45 - t46 + 0.02805922308261581)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
     platform_x_refined = -newton_step_x + platform_x
     platform_y_refined = -newton_step_y + platform_y
     platform_z_refined = -newton_step_z + platform_z
     pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
-    t62 = 2.0*platform_y_refined
-    pm_jp01 = t62
-    t63 = 2.0*platform_z_refined
-    pm_jp02 = -t13 + t63
-    t64 = 2.0*platform_x_refined + 0.09
-    pm_jp10 = cos_phi2 + t64
-    pm_jp11 = 2.0*platform_y_refined - t1
-    pm_jp12 = t18 + t63
-    pm_jp20 = cos_phi3 + t64
-    pm_jp21 = t6 + t62
-    pm_jp22 = t15 + t63
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t53
-    pm_jphi1 = (-cos_phi2*t63 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t45)
-    pm_jphi2 = (-cos_phi3*t63 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t46)
-    t65 = pm_jp11*pm_jp22
-    t66 = pm_jp01*pm_jp12
-    t67 = pm_jp02*pm_jp21
-    pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t65 - pm_jp01*pm_jp10*pm_jp22
-        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t67 + pm_jp20*t66)
+    t47 = 2.0*platform_y_refined
+    pm_jp01 = t47
+    t48 = 2.0*platform_z_refined
+    pm_jp02 = -t3 + t48
+    t49 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t49
+    pm_jp11 = 2.0*platform_y_refined - t10 - 0.15588457268119896
+    pm_jp12 = t48 - t9
+    pm_jp20 = cos_phi3 + t49
+    pm_jp21 = t14 + t47 + 0.15588457268119896
+    pm_jp22 = -t13 + t48
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t38
+    pm_jphi1 = (-cos_phi2*t48 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t30)
+    pm_jphi2 = (-cos_phi3*t48 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t31)
+    t50 = pm_jp11*pm_jp22
+    t51 = pm_jp01*pm_jp12
+    t52 = pm_jp02*pm_jp21
+    pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp01*pm_jp10*pm_jp22
+        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t52 + pm_jp20*t51)
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
-    t68 = dphi_0*pm_inv_det_jp*pm_jphi0
-    t69 = dphi_1*pm_inv_det_jp*pm_jphi1
-    t70 = dphi_2*pm_inv_det_jp*pm_jphi2
+    t53 = dphi_0*pm_inv_det_jp*pm_jphi0
+    t54 = dphi_1*pm_inv_det_jp*pm_jphi1
+    t55 = dphi_2*pm_inv_det_jp*pm_jphi2
     pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t65*t68 - t66*t70 - t67*t69)
-    t71 = pm_jp10*t68
-    t72 = pm_jp20*t69
-    t73 = pm_jp00*t70
-    pm_dp1 = (-pm_jp00*pm_jp22*t69 - pm_jp02*pm_jp10*t70 + pm_jp02*t72 - pm_jp12*pm_jp20*t68
-        + pm_jp12*t73 + pm_jp22*t71)
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t50*t53 - t51*t55 - t52*t54)
+    t56 = pm_jp10*t53
+    t57 = pm_jp20*t54
+    t58 = pm_jp00*t55
+    pm_dp1 = (-pm_jp00*pm_jp22*t54 - pm_jp02*pm_jp10*t55 + pm_jp02*t57 - pm_jp12*pm_jp20*t53
+        + pm_jp12*t58 + pm_jp22*t56)
     pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t72 - pm_jp11*t73 - pm_jp21*t71)
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t57 - pm_jp11*t58 - pm_jp21*t56)
     energy[0] = ((0.25833333333333336)*(dphi_0*dphi_0) + (0.25833333333333336)*(dphi_1*dphi_1)
         + (0.25833333333333336)*(dphi_2*dphi_2) + (1.875)*(pm_dp0*pm_dp0) + (1.875)*(pm_dp1*pm_dp1)
         + (1.875)*(pm_dp2*pm_dp2))
@@ -2668,7 +2657,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
     Returns tau, status:
     tau: (..., 8) actuator torques Q1..Q3, tau1..tau5, N m
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 752 mul, 454 add, 6 div, 19 calls.
+    Cost per evaluation: 763 mul, 459 add, 5 div, 18 calls.
     """
     if f_tool is None:
         f_tool = np.zeros(6)
@@ -2721,152 +2710,153 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
         with np.errstate(all="ignore"):
             (cos_phi1, cos_phi2, cos_phi3,) = np.cos(q[0:3], out=cos_sin_phi[0])
             (sin_phi1, sin_phi2, sin_phi3,) = np.sin(q[0:3], out=cos_sin_phi[1])
-            t0 = 1.7320508075688772*cos_phi2
-            t1 = t0 + 0.15588457268119896
-            t2 = 2.0*cos_phi1
-            t3 = t2 + 0.27
-            t4 = -cos_phi3 - t3
-            t5 = 1.7320508075688772*cos_phi3
-            t6 = t5 + 0.15588457268119896
-            t7 = -t6
-            t8 = cos_phi2 + t3
-            del t3
-            t9 = -t8
-            det_xy = -t1*t4 + t7*t9
-            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
-            inv_det_xy = (1.0/(det_xy))
-            del det_xy
-            t10 = (0.18)*cos_phi1
-            t11 = (0.18)*cos_phi2 - t10
-            t12 = (0.18)*cos_phi3 - t10
-            x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
-            t13 = 2.0*sin_phi1
-            t14 = 2.0*sin_phi3
-            t15 = -t14
-            t16 = -t13 - t15
-            t17 = 2.0*sin_phi2
-            t18 = -t17
-            t19 = t13 + t18
-            x1_fk = inv_det_xy*(t1*t16 + t19*t7)
-            del t7
-            y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
-            del t11, t12, t9
-            y1_fk = inv_det_xy*(t16*t8 - t19*t4)
-            del inv_det_xy, t16, t19, t4, t8
-            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-            quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-            t20 = 0.0735 - t10
-            quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-            t21 = quad_a*quad_c
-            t22 = (quad_b*quad_b)
-            root_fk_arg = -4.0*t21 + t22
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t22 + 4.0*np.abs(t21))), UNREACHABLE)
+            t0 = cos_phi1 + 0.135
+            edge2_x = -0.5*cos_phi2 - t0
+            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+            edge2_z = -sin_phi1 + sin_phi2
+            edge3_x = -0.5*cos_phi3 - t0
+            del t0
+            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+            edge3_z = -sin_phi1 + sin_phi3
+            normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+            normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+                + (normal_fk_z*normal_fk_z))
+            _fail(status, ~(np.abs(normal_sq) > TINY*((1.41158161)*TINY)), SINGULAR)
+            inv_normal_sq = (1.0/(normal_sq))
+            del normal_sq
+            t1 = (0.5)*inv_normal_sq
+            edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+            edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+            del t1
+            towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            del edge3_z
+            towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+            del edge3_x, edge3_y
+            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+            del edge2_z
+            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            del edge2_x, edge2_y
+            circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+            del towards_edge2_x, towards_edge3_x
+            circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+            del towards_edge2_y, towards_edge3_y
+            circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+            del edge2_weight, edge3_weight, towards_edge2_z, towards_edge3_z
+            circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+                + (circumcentre_z*circumcentre_z))
+            root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+                UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-            del root_fk_arg, t21, t22
-            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            del quad_b, root_fk
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
-            root_z1 = quad_q/quad_a
-            del quad_a
-            root_z2 = quad_c/quad_q
-            del quad_c, quad_q
-            platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*np.abs(root_z1 - root_z2)
-            del root_z1, root_z2
-            platform_x = platform_z*x1_fk + x0_fk
-            del x0_fk, x1_fk
-            platform_y = platform_z*y1_fk + y0_fk
-            del y0_fk, y1_fk
-            t23 = (platform_x*platform_x)
-            t24 = (platform_y*platform_y)
-            t25 = (platform_z*platform_z)
-            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
-            del t20
-            t26 = (0.18)*cos_phi2
-            t27 = 0.15588457268119896*platform_y
-            t28 = cos_phi2*platform_x
-            t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
-            del t23, t24, t25
-            closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
-            t30 = (0.18)*cos_phi3
-            t31 = cos_phi3*platform_x
-            closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
-            del t27, t29
-            t32 = 0.6235382907247958*cos_phi1
-            t33 = 0.6235382907247958*cos_phi2
-            t34 = 0.6235382907247958*cos_phi3
-            t35 = platform_x*sin_phi1
-            t36 = 6.928203230275509*cos_phi2
-            t37 = cos_phi1*sin_phi2
-            t38 = 4.0*platform_y
-            t39 = sin_phi1*t38
-            t40 = sin_phi2*t38
+            del circumradius_sq, inv_normal_sq, root_fk_arg
+            line_t = root_fk*_sign(normal_fk_z)
+            del root_fk
+            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            del circumcentre_x, normal_fk_x
+            platform_y = circumcentre_y + line_t*normal_fk_y
+            del circumcentre_y, normal_fk_y
+            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            del circumcentre_z, line_t, normal_fk_z
+            t2 = 2.0*cos_phi1
+            t3 = 2.0*sin_phi1
+            t4 = (platform_x*platform_x)
+            t5 = (platform_y*platform_y)
+            t6 = (platform_z*platform_z)
+            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
+                + t6 - 0.0735)
+            t7 = (0.18)*cos_phi2
+            t8 = 0.15588457268119896*platform_y
+            t9 = cos_phi2*platform_x
+            t10 = 2.0*sin_phi2
+            t11 = 1.7320508075688772*cos_phi2
+            t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            del t4, t5, t6
+            closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+            t13 = (0.18)*cos_phi3
+            t14 = cos_phi3*platform_x
+            t15 = 2.0*sin_phi3
+            t16 = 1.7320508075688772*cos_phi3
+            closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+            del t12, t8
+            t17 = 0.6235382907247958*cos_phi1
+            t18 = 0.6235382907247958*cos_phi2
+            t19 = 0.6235382907247958*cos_phi3
+            t20 = platform_x*sin_phi1
+            t21 = 6.928203230275509*cos_phi2
+            t22 = cos_phi1*sin_phi2
+            t23 = 4.0*platform_y
+            t24 = sin_phi1*t23
+            t25 = sin_phi2*t23
             det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
                 + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t36
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
                 + 6.928203230275509*cos_phi2*cos_phi3*platform_z
                 + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
-                - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
+                - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t28
-                - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33 - sin_phi1*t34
-                - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
-                - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33
-                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t35)
-            del t32, t33, t34, t36, t37
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18
+                - sin_phi1*t19 - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1
+                - sin_phi2*t17 - sin_phi2*t19 - 0.05611844616523162*sin_phi2 - sin_phi3*t17
+                - sin_phi3*t18 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t20)
+            del t17, t18, t19, t21, t22
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             del det_newton
-            t41 = sin_phi3*t38
-            t42 = 3.4641016151377544*cos_phi3
-            t43 = platform_z*t42
-            t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-            t45 = 3.4641016151377544*cos_phi2
-            t46 = platform_z*t45
+            t26 = sin_phi3*t23
+            t27 = 3.4641016151377544*cos_phi3
+            t28 = platform_z*t27
+            t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t30 = 3.4641016151377544*cos_phi2
+            t31 = platform_z*t30
             newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t42 + 0.3117691453623979*sin_phi2 + sin_phi3*t45
-                + 0.3117691453623979*sin_phi3 + t40 - t41 - t43 - t46)
-                + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
-                + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
-            del t39, t40, t41, t43, t44, t46
-            t47 = (0.18)*sin_phi2
-            t48 = (0.18)*sin_phi3
-            t49 = 2.0*platform_z
-            t50 = cos_phi2*t49
-            t51 = 4.0*platform_x
-            t52 = sin_phi2*t51
-            t53 = -cos_phi3*t49 - sin_phi3*t51
-            del t49, t51
-            t54 = 4.0*cos_phi1
-            t55 = (0.18)*sin_phi1
-            t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
-            del t35
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47
-                + t48 - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3
-                + t53 + t56) + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52
-                - t56)))
-            del t50, t52, t53, t56
-            t57 = 0.3117691453623979*platform_x
-            t58 = 2.0*platform_y
-            t59 = cos_phi3*t58
-            t60 = 3.4641016151377544*t31
-            del t31
-            t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t62 = cos_phi1*t38 + (0.54)*platform_y
-            del t38
-            t63 = cos_phi2*t58 + 3.4641016151377544*t28
-            del t28, t58
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
-                + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
-                + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61
-                + t62) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t57 - t62 - t63
+                + sin_phi2*t27 + 0.3117691453623979*sin_phi2 + sin_phi3*t30
+                + 0.3117691453623979*sin_phi3 + t25 - t26 - t28 - t31)
+                + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
+                + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+            del t24, t25, t26, t28, t29, t31
+            t32 = (0.18)*sin_phi2
+            t33 = (0.18)*sin_phi3
+            t34 = 2.0*platform_z
+            t35 = cos_phi2*t34
+            t36 = 4.0*platform_x
+            t37 = sin_phi2*t36
+            t38 = -cos_phi3*t34 - sin_phi3*t36
+            del t34, t36
+            t39 = 4.0*cos_phi1
+            t40 = (0.18)*sin_phi1
+            t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+            del t20
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32
+                + t33 - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3
+                + t38 + t41) + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37
+                - t41)))
+            del t35, t37, t38, t41
+            t42 = 0.3117691453623979*platform_x
+            t43 = 2.0*platform_y
+            t44 = cos_phi3*t43
+            t45 = 3.4641016151377544*t14
+            del t14
+            t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t47 = cos_phi1*t23 + (0.54)*platform_y
+            del t23
+            t48 = cos_phi2*t43 + 3.4641016151377544*t9
+            del t43, t9
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
+                + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
+                + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46
+                + t47) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t42 - t47 - t48
                 + 0.02805922308261581)))
-            del closure_1, closure_2, closure_3, inv_det_newton, t42, t45
-            del t57, t59, t60, t61, t62, t63
+            del closure_1, closure_2, closure_3, inv_det_newton, t27, t30
+            del t42, t44, t45, t46, t47, t48
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -2876,118 +2866,115 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             platform_z_refined = -newton_step_z + platform_z
             del newton_step_z, platform_z
             pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
-            t64 = 2.0*platform_y_refined
-            pm_jp01 = t64
-            t65 = 2.0*platform_z_refined
-            pm_jp02 = -t13 + t65
-            t66 = 2.0*platform_x_refined + 0.09
-            pm_jp10 = cos_phi2 + t66
-            pm_jp11 = 2.0*platform_y_refined - t1
-            del t1
-            pm_jp12 = t18 + t65
-            del t18
-            pm_jp20 = cos_phi3 + t66
-            del t66
-            pm_jp21 = t6 + t64
-            del t6, t64
-            pm_jp22 = t15 + t65
-            del t15
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
-            del t55
-            pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
-            del t47
-            pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
-            del t48, t65
-            t67 = pm_jp11*pm_jp22
-            t68 = pm_jp01*pm_jp12
-            t69 = pm_jp02*pm_jp21
-            t70 = pm_jp12*pm_jp21
-            t71 = pm_jp01*pm_jp22
-            t72 = pm_jp02*pm_jp11
-            pm_det_jp = (pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68
-                - pm_jp20*t72)
+            t49 = 2.0*platform_y_refined
+            pm_jp01 = t49
+            t50 = 2.0*platform_z_refined
+            pm_jp02 = -t3 + t50
+            t51 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t51
+            pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
+            pm_jp12 = -t10 + t50
+            pm_jp20 = cos_phi3 + t51
+            del t51
+            pm_jp21 = t16 + t49 + 0.15588457268119896
+            del t49
+            pm_jp22 = -t15 + t50
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+            del t40
+            pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+            del t32
+            pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+            del t33
+            t52 = pm_jp11*pm_jp22
+            t53 = pm_jp01*pm_jp12
+            t54 = pm_jp02*pm_jp21
+            t55 = pm_jp12*pm_jp21
+            t56 = pm_jp01*pm_jp22
+            t57 = pm_jp02*pm_jp11
+            pm_det_jp = (pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+                - pm_jp20*t57)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
             del pm_det_jp
-            t73 = pm_inv_det_jp*pm_jphi0
-            t74 = dq_0*t73
-            t75 = pm_inv_det_jp*pm_jphi1
-            t76 = dq_1*t75
-            t77 = pm_inv_det_jp*pm_jphi2
-            t78 = dq_2*t77
+            t58 = pm_inv_det_jp*pm_jphi0
+            t59 = dq_0*t58
+            t60 = pm_inv_det_jp*pm_jphi1
+            t61 = dq_1*t60
+            t62 = pm_inv_det_jp*pm_jphi2
+            t63 = dq_2*t62
             pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t67*t74 - t68*t78 - t69*t76)
-            t79 = pm_jp10*pm_jp22
-            t80 = pm_jp02*pm_jp20
-            t81 = pm_jp00*pm_jp12
-            t82 = pm_jp12*pm_jp20
-            t83 = pm_jp00*pm_jp22
-            t84 = pm_jp02*pm_jp10
-            pm_dp1 = t74*t79 - t74*t82 + t76*t80 - t76*t83 + t78*t81 - t78*t84
-            t85 = pm_jp10*pm_jp21
-            t86 = pm_jp01*pm_jp20
-            t87 = pm_jp00*pm_jp11
+                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t52*t59 - t53*t63 - t54*t61)
+            t64 = pm_jp10*pm_jp22
+            t65 = pm_jp02*pm_jp20
+            t66 = pm_jp00*pm_jp12
+            t67 = pm_jp12*pm_jp20
+            t68 = pm_jp00*pm_jp22
+            t69 = pm_jp02*pm_jp10
+            pm_dp1 = t59*t64 - t59*t67 + t61*t65 - t61*t68 + t63*t66 - t63*t69
+            t70 = pm_jp10*pm_jp21
+            t71 = pm_jp01*pm_jp20
+            t72 = pm_jp00*pm_jp11
             pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t74*t85 - t76*t86 - t78*t87)
-            del t74, t76, t78
-            t88 = (dq_0*dq_0)
-            t89 = (pm_dp0*pm_dp0)
-            t90 = (pm_dp1*pm_dp1)
-            t91 = (pm_dp2*pm_dp2)
-            t92 = 2.0*t89 + 2.0*t90 + 2.0*t91
-            pm_vp0 = (4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t54 + platform_x_refined*t2*t88
-                + platform_z_refined*t13*t88 - t10*t88 + t92)
-            del sin_phi1, t10, t13, t2, t54, t88
-            t93 = (dq_1*dq_1)
-            t94 = 4.0*pm_dp2
+                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t59*t70 - t61*t71 - t63*t72)
+            del t59, t61, t63
+            t73 = (dq_0*dq_0)
+            t74 = (pm_dp0*pm_dp0)
+            t75 = (pm_dp1*pm_dp1)
+            t76 = (pm_dp2*pm_dp2)
+            t77 = 2.0*t74 + 2.0*t75 + 2.0*t76
+            pm_vp0 = (-0.18*cos_phi1*t73 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
+                + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77)
+            del sin_phi1, t2, t3, t39, t73
+            t78 = (dq_1*dq_1)
+            t79 = 4.0*pm_dp2
             del pm_dp2
-            t95 = 3.4641016151377544*pm_dp1
+            t80 = 3.4641016151377544*pm_dp1
             del pm_dp1
-            pm_vp1 = (-cos_phi2*dq_1*t94 - cos_phi2*platform_x_refined*t93 - dq_1*pm_dp0*t17
-                + dq_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93
-                - t26*t93 + t92)
-            del sin_phi2, t0, t17, t26, t92, t93
-            t96 = (dq_2*dq_2)
-            pm_vp2 = (-cos_phi3*dq_2*t94 - cos_phi3*platform_x_refined*t96 - dq_2*pm_dp0*t14
-                - dq_2*sin_phi3*t95 - platform_y_refined*t5*t96
-                + 2.0*platform_z_refined*sin_phi3*t96 - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
-            del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t14
-            del t30, t5, t89, t90, t91, t94
-            del t95, t96
-            t97 = pm_inv_det_jp*pm_vp2
-            t98 = pm_inv_det_jp*pm_vp1
-            t99 = pm_inv_det_jp*pm_vp0
-            t100 = ddq_0*t73
-            del t73
-            t101 = ddq_1*t75
-            del t75
-            t102 = ddq_2*t77
-            del t77
+            pm_vp1 = (-cos_phi2*dq_1*t79 - cos_phi2*platform_x_refined*t78 - dq_1*pm_dp0*t10
+                + dq_1*sin_phi2*t80 + platform_y_refined*t11*t78 + sin_phi2*t50*t78 - t7*t78 + t77)
+            del sin_phi2, t10, t11, t50, t7, t77
+            del t78
+            t81 = (dq_2*dq_2)
+            pm_vp2 = (-cos_phi3*dq_2*t79 - cos_phi3*platform_x_refined*t81 - dq_2*pm_dp0*t15
+                - dq_2*sin_phi3*t80 - platform_y_refined*t16*t81
+                + 2.0*platform_z_refined*sin_phi3*t81 - t13*t81 + 2.0*t74 + 2.0*t75 + 2.0*t76)
+            del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t13
+            del t15, t16, t74, t75, t76, t79
+            del t80, t81
+            t82 = pm_inv_det_jp*pm_vp2
+            t83 = pm_inv_det_jp*pm_vp1
+            t84 = pm_inv_det_jp*pm_vp0
+            t85 = ddq_0*t58
+            del t58
+            t86 = ddq_1*t60
+            del t60
+            t87 = ddq_2*t62
+            del t62
             pm_ddp0 = (ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
                 + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
                 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
-                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t100*t67 - t101*t69 - t102*t68 - t67*t99
-                - t68*t97 - t69*t98)
-            t103 = pm_jp00*t97
-            t104 = pm_jp20*t98
-            t105 = pm_jp10*t99
-            pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104
-                - pm_jp12*pm_jp20*t99 + pm_jp12*t103 + pm_jp22*t105 + t100*t79 - t100*t82 + t101*t80
-                - t101*t83 + t102*t81 - t102*t84)
-            del t82, t84, t97, t98, t99
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t84 - t52*t85 - t53*t82 - t53*t87
+                - t54*t83 - t54*t86)
+            t88 = pm_jp00*t82
+            t89 = pm_jp20*t83
+            t90 = pm_jp10*t84
+            pm_ddp1 = (-pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89
+                - pm_jp12*pm_jp20*t84 + pm_jp12*t88 + pm_jp22*t90 + t64*t85 + t65*t86 + t66*t87
+                - t67*t85 - t68*t86 - t69*t87)
+            del t67, t69, t82, t83, t84
             pm_ddp2 = (ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
                 + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
                 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
-                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104 - pm_jp11*t103 - pm_jp21*t105
-                - t100*t85 - t101*t86 - t102*t87)
-            del pm_vp0, pm_vp1, pm_vp2, t100, t101, t102
-            del t103, t104, t105, t85, t87
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89 - pm_jp11*t88 - pm_jp21*t90
+                - t70*t85 - t71*t86 - t72*t87)
+            del pm_vp0, pm_vp1, pm_vp2, t70, t72, t85
+            del t86, t87, t88, t89, t90
             (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4,
                 cos_rn_theta5,) = np.cos(q[3:8], out=cos_sin_rn_theta[0])
             (sin_rn_theta1, sin_rn_theta2, sin_rn_theta3, sin_rn_theta4,
@@ -3002,17 +2989,17 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
             rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
             del rn_dv0_z, rn_dv1_x
-            t106 = dq_3*sin_rn_theta2
-            rn_w2_x = t106
-            t107 = cos_rn_theta2*dq_3
-            rn_w2_y = t107
-            rn_dw2_x = ddq_3*sin_rn_theta2 + dq_4*t107
-            del t107
-            rn_dw2_y = cos_rn_theta2*ddq_3 - dq_4*t106
-            del t106
-            t108 = (dq_4*dq_4)
-            t109 = (rn_w2_y*rn_w2_y)
-            rn_dvc2_x = rn_dv2_x - 0.155*t108 - 0.155*t109
+            t91 = dq_3*sin_rn_theta2
+            rn_w2_x = t91
+            t92 = cos_rn_theta2*dq_3
+            rn_w2_y = t92
+            rn_dw2_x = ddq_3*sin_rn_theta2 + dq_4*t92
+            del t92
+            rn_dw2_y = cos_rn_theta2*ddq_3 - dq_4*t91
+            del t91
+            t93 = (dq_4*dq_4)
+            t94 = (rn_w2_y*rn_w2_y)
+            rn_dvc2_x = rn_dv2_x - 0.155*t93 - 0.155*t94
             rn_dvc2_y = (0.155)*ddq_4 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
             rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
             rn_F2_x = (1.6)*rn_dvc2_x
@@ -3022,83 +3009,83 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             rn_F2_z = (1.6)*rn_dvc2_z
             del rn_dvc2_z
             rn_N2_x = (0.001)*rn_dw2_x
-            t110 = (0.0125)*rn_w2_x
-            rn_N2_y = -dq_4*t110 + (0.0135)*rn_dw2_y
-            rn_N2_z = (0.0135)*ddq_4 + rn_w2_y*t110
-            del t110
-            t111 = (0.31)*sin_rn_theta3
-            t112 = rn_w2_y*sin_rn_theta3
-            t113 = (0.31)*cos_rn_theta3
-            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddq_4*t111 + rn_dv2_y*sin_rn_theta3
-                + (0.31)*rn_w2_x*t112 - t108*t113 - t109*t113)
-            t114 = cos_rn_theta3*rn_w2_x
-            rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddq_4*t113 - rn_dv2_x*sin_rn_theta3
-                + (0.31)*rn_w2_y*t114 + t108*t111 + t109*t111)
-            del rn_dv2_x, rn_dv2_y, t108, t109, t111, t113
+            t95 = (0.0125)*rn_w2_x
+            rn_N2_y = -dq_4*t95 + (0.0135)*rn_dw2_y
+            rn_N2_z = (0.0135)*ddq_4 + rn_w2_y*t95
+            del t95
+            t96 = (0.31)*sin_rn_theta3
+            t97 = rn_w2_y*sin_rn_theta3
+            t98 = (0.31)*cos_rn_theta3
+            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddq_4*t96 + rn_dv2_y*sin_rn_theta3
+                + (0.31)*rn_w2_x*t97 - t93*t98 - t94*t98)
+            t99 = cos_rn_theta3*rn_w2_x
+            rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddq_4*t98 - rn_dv2_x*sin_rn_theta3
+                + (0.31)*rn_w2_y*t99 + t93*t96 + t94*t96)
+            del rn_dv2_x, rn_dv2_y, t93, t94, t96, t98
             rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
             del rn_dv1_y
-            rn_w3_x = t112 + t114
-            t115 = cos_rn_theta3*rn_w2_y
+            rn_w3_x = t97 + t99
+            t100 = cos_rn_theta3*rn_w2_y
             del rn_w2_y
-            t116 = rn_w2_x*sin_rn_theta3
+            t101 = rn_w2_x*sin_rn_theta3
             del rn_w2_x
-            rn_w3_y = t115 - t116
+            rn_w3_y = t100 - t101
             rn_w3_z = dq_4 + dq_5
-            rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t115 - dq_5*t116 + rn_dw2_y*sin_rn_theta3
-            del t115, t116
-            rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t112 - dq_5*t114 - rn_dw2_x*sin_rn_theta3
-            del rn_dw2_x, rn_dw2_y, t112, t114
+            rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t100 - dq_5*t101 + rn_dw2_y*sin_rn_theta3
+            del t100, t101
+            rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t97 - dq_5*t99 - rn_dw2_x*sin_rn_theta3
+            del rn_dw2_x, rn_dw2_y, t97, t99
             rn_dw3_z = ddq_4 + ddq_5
-            t117 = (0.185)*rn_w3_y
-            rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t117
-            t118 = (rn_w3_x*rn_w3_x)
-            t119 = (rn_w3_z*rn_w3_z)
-            rn_dvc3_y = rn_dv3_y + (0.185)*t118 + (0.185)*t119
-            rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t117
-            del t117
+            t102 = (0.185)*rn_w3_y
+            rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t102
+            t103 = (rn_w3_x*rn_w3_x)
+            t104 = (rn_w3_z*rn_w3_z)
+            rn_dvc3_y = rn_dv3_y + (0.185)*t103 + (0.185)*t104
+            rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t102
+            del t102
             rn_F3_x = (1.4)*rn_dvc3_x
             del rn_dvc3_x
             rn_F3_y = (1.4)*rn_dvc3_y
             del rn_dvc3_y
             rn_F3_z = (1.4)*rn_dvc3_z
             del rn_dvc3_z
-            t120 = (0.0156)*rn_w3_y
-            rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t120
+            t105 = (0.0156)*rn_w3_y
+            rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t105
             rn_N3_y = (0.0009)*rn_dw3_y
-            rn_N3_z = (0.0165)*rn_dw3_z - rn_w3_x*t120
-            del t120
-            t121 = rn_dw3_x*sin_rn_theta4
-            t122 = cos_rn_theta4*rn_w3_x
-            t123 = (0.37)*rn_w3_y
-            t124 = rn_w3_z*sin_rn_theta4
+            rn_N3_z = (0.0165)*rn_dw3_z - rn_w3_x*t105
+            del t105
+            t106 = rn_dw3_x*sin_rn_theta4
+            t107 = cos_rn_theta4*rn_w3_x
+            t108 = (0.37)*rn_w3_y
+            t109 = rn_w3_z*sin_rn_theta4
             rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z
-                + rn_dv3_z*sin_rn_theta4 - 0.37*t121 - t122*t123 - t123*t124)
-            t125 = cos_rn_theta4*rn_dw3_x
+                + rn_dv3_z*sin_rn_theta4 - 0.37*t106 - t107*t108 - t108*t109)
+            t110 = cos_rn_theta4*rn_dw3_x
             del rn_dw3_x
-            t126 = rn_dw3_z*sin_rn_theta4
-            t127 = cos_rn_theta4*rn_w3_z
+            t111 = rn_dw3_z*sin_rn_theta4
+            t112 = cos_rn_theta4*rn_w3_z
             del rn_w3_z
             rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
-                + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t123*t127 - 0.37*t125 - 0.37*t126)
-            del rn_dv3_x, rn_dv3_z, t123
-            rn_dv4_z = -rn_dv3_y - 0.37*t118 - 0.37*t119
-            del rn_dv3_y, t118, t119
-            rn_w4_x = t122 + t124
-            t128 = rn_w3_x*sin_rn_theta4
+                + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t108*t112 - 0.37*t110 - 0.37*t111)
+            del rn_dv3_x, rn_dv3_z, t108
+            rn_dv4_z = -rn_dv3_y - 0.37*t103 - 0.37*t104
+            del rn_dv3_y, t103, t104
+            rn_w4_x = t107 + t109
+            t113 = rn_w3_x*sin_rn_theta4
             del rn_w3_x
-            rn_w4_y = t127 - t128
+            rn_w4_y = t112 - t113
             rn_w4_z = dq_6 - rn_w3_y
             del rn_w3_y
-            rn_dw4_x = dq_6*t127 - dq_6*t128 + t125 + t126
-            del t125, t126, t127, t128
-            rn_dw4_y = cos_rn_theta4*rn_dw3_z - dq_6*t122 - dq_6*t124 - t121
-            del rn_dw3_z, t121, t122, t124
+            rn_dw4_x = dq_6*t112 - dq_6*t113 + t110 + t111
+            del t110, t111, t112, t113
+            rn_dw4_y = cos_rn_theta4*rn_dw3_z - dq_6*t107 - dq_6*t109 - t106
+            del rn_dw3_z, t106, t107, t109
             rn_dw4_z = ddq_6 - rn_dw3_y
             del rn_dw3_y
-            t129 = (0.02)*rn_w4_z
-            rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t129
-            rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t129
-            del t129
+            t114 = (0.02)*rn_w4_z
+            rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t114
+            rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t114
+            del t114
             rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
             rn_F4_x = (0.8)*rn_dvc4_x
             del rn_dvc4_x
@@ -3106,28 +3093,28 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             del rn_dvc4_y
             rn_F4_z = (0.8)*rn_dvc4_z
             del rn_dvc4_z
-            t130 = (0.0003)*rn_w4_z
-            rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t130
-            rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t130
-            del t130
+            t115 = (0.0003)*rn_w4_z
+            rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t115
+            rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t115
+            del t115
             rn_N4_z = (0.0006)*rn_dw4_z
             rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
             rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
             del rn_dv4_x, rn_dv4_z
-            t131 = cos_rn_theta5*rn_w4_x
-            t132 = rn_w4_z*sin_rn_theta5
-            rn_w5_x = t131 + t132
-            t133 = cos_rn_theta5*rn_w4_z
+            t116 = cos_rn_theta5*rn_w4_x
+            t117 = rn_w4_z*sin_rn_theta5
+            rn_w5_x = t116 + t117
+            t118 = cos_rn_theta5*rn_w4_z
             del rn_w4_z
-            t134 = rn_w4_x*sin_rn_theta5
+            t119 = rn_w4_x*sin_rn_theta5
             del rn_w4_x
-            rn_w5_y = t133 - t134
+            rn_w5_y = t118 - t119
             rn_w5_z = dq_7 - rn_w4_y
             del rn_w4_y
-            rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t133 - dq_7*t134 + rn_dw4_z*sin_rn_theta5
-            del t133, t134
-            rn_dw5_y = cos_rn_theta5*rn_dw4_z - dq_7*t131 - dq_7*t132 - rn_dw4_x*sin_rn_theta5
-            del rn_dw4_x, rn_dw4_z, t131, t132
+            rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t118 - dq_7*t119 + rn_dw4_z*sin_rn_theta5
+            del t118, t119
+            rn_dw5_y = cos_rn_theta5*rn_dw4_z - dq_7*t116 - dq_7*t117 - rn_dw4_x*sin_rn_theta5
+            del rn_dw4_x, rn_dw4_z, t116, t117
             rn_dw5_z = ddq_7 - rn_dw4_y
             del rn_dw4_y
             rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
@@ -3144,12 +3131,12 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             del rn_dvc5_z
             rn_N5_x = (0.0002)*rn_dw5_x
             del rn_dw5_x
-            t135 = (0.0009)*rn_w5_x
+            t120 = (0.0009)*rn_w5_x
             del rn_w5_x
-            rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t135
+            rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t120
             del rn_dw5_y, rn_w5_z
-            rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t135
-            del rn_dw5_z, rn_w5_y, t135
+            rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t120
+            del rn_dw5_z, rn_w5_y, t120
             rn_f5_x = -f_tool_0 + rn_F5_x
             del rn_F5_x
             rn_f5_y = -f_tool_1 + rn_F5_y
@@ -3171,32 +3158,32 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             del rn_F4_x, rn_N4_y
             rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
             del cos_rn_theta5, rn_N4_z, rn_n5_x, rn_n5_y, sin_rn_theta5
-            t136 = cos_rn_theta4*rn_f4_x
-            t137 = rn_f4_y*sin_rn_theta4
-            rn_f3_x = rn_F3_x + t136 - t137
+            t121 = cos_rn_theta4*rn_f4_x
+            t122 = rn_f4_y*sin_rn_theta4
+            rn_f3_x = rn_F3_x + t121 - t122
             rn_f3_y = rn_F3_y - rn_f4_z
             del rn_F3_y, rn_f4_z
-            t138 = cos_rn_theta4*rn_f4_y
+            t123 = cos_rn_theta4*rn_f4_y
             del rn_f4_y
-            t139 = rn_f4_x*sin_rn_theta4
+            t124 = rn_f4_x*sin_rn_theta4
             del rn_f4_x
-            rn_f3_z = rn_F3_z + t138 + t139
+            rn_f3_z = rn_F3_z + t123 + t124
             rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4
-                - 0.37*t138 - 0.37*t139)
-            del rn_F3_z, rn_N3_x, t138, t139
+                - 0.37*t123 - 0.37*t124)
+            del rn_F3_z, rn_N3_x, t123, t124
             rn_n3_y = rn_N3_y - rn_n4_z
             del rn_N3_y
             rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
-                + (0.37)*t136 - 0.37*t137)
+                + (0.37)*t121 - 0.37*t122)
             del cos_rn_theta4, rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, sin_rn_theta4
-            del t136, t137
+            del t121, t122
             rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
             del rn_F2_x
-            t140 = cos_rn_theta3*rn_f3_y
+            t125 = cos_rn_theta3*rn_f3_y
             del rn_f3_y
-            t141 = rn_f3_x*sin_rn_theta3
+            t126 = rn_f3_x*sin_rn_theta3
             del rn_f3_x
-            rn_f2_y = rn_F2_y + t140 + t141
+            rn_f2_y = rn_F2_y + t125 + t126
             rn_f2_z = rn_F2_z + rn_f3_z
             rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
             del rn_N2_x
@@ -3204,8 +3191,8 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 + rn_n3_x*sin_rn_theta3)
             del cos_rn_theta3, rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
             del sin_rn_theta3
-            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t140 + (0.31)*t141
-            del rn_F2_y, rn_N2_z, t140, t141
+            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t125 + (0.31)*t126
+            del rn_F2_y, rn_N2_z, t125, t126
             rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
             del rn_F1_x
             rn_f1_y = rn_F1_y - rn_f2_z
@@ -3226,48 +3213,48 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             del pm_ddp1
             pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
             del pm_ddp2
-            t142 = pid_lhs3*pm_inv_det_jp
-            t143 = pid_lhs4*pm_inv_det_jp
-            t144 = pm_jp22*t143
-            t145 = pid_lhs5*pm_inv_det_jp
-            t146 = pm_jp11*pm_jp20
-            t147 = pm_inv_det_jp*rn_f1_z
-            t148 = cos_rn_theta1*pm_inv_det_jp
-            t149 = rn_f1_y*t148
-            t150 = rn_f1_x*t148
-            del t148
-            t151 = pm_inv_det_jp*sin_rn_theta1
-            t152 = rn_f1_x*t151
-            t153 = rn_f1_y*t151
-            del t151
+            t127 = pid_lhs3*pm_inv_det_jp
+            t128 = pid_lhs4*pm_inv_det_jp
+            t129 = pm_jp22*t128
+            t130 = pid_lhs5*pm_inv_det_jp
+            t131 = pm_jp11*pm_jp20
+            t132 = pm_inv_det_jp*rn_f1_z
+            t133 = cos_rn_theta1*pm_inv_det_jp
+            t134 = rn_f1_y*t133
+            t135 = rn_f1_x*t133
+            del t133
+            t136 = pm_inv_det_jp*sin_rn_theta1
+            t137 = rn_f1_x*t136
+            t138 = rn_f1_y*t136
+            del t136
             pid_lam0 = (cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
                 + cos_rn_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
                 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
                 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
                 + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1
-                + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_jp10*t144 - t142*t70
-                - t145*t146 - t146*t147 - t149*t79 - t150*t70 - t152*t79 - t153*t67)
-            del pm_jp22, t146, t67, t70, t79
-            t154 = pm_jp00*pm_jp21
+                + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_jp10*t129 - t127*t55
+                - t130*t131 - t131*t132 - t134*t64 - t135*t55 - t137*t64 - t138*t52)
+            del pm_jp22, t131, t52, t55, t64
+            t139 = pm_jp00*pm_jp21
             del pm_jp21
-            pid_lam1 = (pm_jp00*t144 - pm_jp02*pm_jp20*t143 + t142*t69 - t142*t71 - t145*t154
-                + t145*t86 - t147*t154 + t147*t86 - t149*t80 + t149*t83 + t150*t69 - t150*t71
-                - t152*t80 + t152*t83 - t153*t69 + t153*t71)
-            del pm_jp20, t144, t154, t69, t71, t80
-            del t83, t86
-            t155 = pm_jp01*pm_jp10
+            pid_lam1 = (pm_jp00*t129 - pm_jp02*pm_jp20*t128 + t127*t54 - t127*t56 - t130*t139
+                + t130*t71 - t132*t139 + t132*t71 - t134*t65 + t134*t68 + t135*t54 - t135*t56
+                - t137*t65 + t137*t68 - t138*t54 + t138*t56)
+            del pm_jp20, t129, t139, t54, t56, t65
+            del t68, t71
+            t140 = pm_jp01*pm_jp10
             pid_lam2 = (cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
                 + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
                 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
                 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
                 + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1
-                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - t142*t72 - t143*t81
-                - t145*t155 - t147*t155 - t149*t81 - t150*t72 - t152*t81 - t153*t68)
+                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - t127*t57 - t128*t66
+                - t130*t140 - t132*t140 - t134*t66 - t135*t57 - t137*t66 - t138*t53)
             del cos_rn_theta1, pid_lhs3, pid_lhs4, pid_lhs5, pm_inv_det_jp, pm_jp00
             del pm_jp01, pm_jp02, pm_jp10, pm_jp11, pm_jp12, rn_f1_x
-            del rn_f1_y, rn_f1_z, sin_rn_theta1, t142, t143, t145
-            del t147, t149, t150, t152, t153, t155
-            del t68, t72, t81
+            del rn_f1_y, rn_f1_z, sin_rn_theta1, t127, t128, t130
+            del t132, t134, t135, t137, t138, t140
+            del t53, t57, t66
             tau[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
             del pid_lam0, pid_lhs0, pm_jphi0
             tau[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
@@ -3313,214 +3300,211 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     sin_phi2 = math.sin(q_1)
     cos_phi3 = math.cos(q_2)
     sin_phi3 = math.sin(q_2)
-    t0 = 1.7320508075688772*cos_phi2
-    t1 = t0 + 0.15588457268119896
-    t2 = 2.0*cos_phi1
-    t3 = t2 + 0.27
-    t4 = -cos_phi3 - t3
-    t5 = 1.7320508075688772*cos_phi3
-    t6 = t5 + 0.15588457268119896
-    t7 = -t6
-    t8 = cos_phi2 + t3
-    t9 = -t8
-    det_xy = -t1*t4 + t7*t9
-    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
-    inv_det_xy = (1.0/(det_xy))
-    t10 = (0.18)*cos_phi1
-    t11 = (0.18)*cos_phi2 - t10
-    t12 = (0.18)*cos_phi3 - t10
-    x0_fk = inv_det_xy*(-t1*t12 + t11*t7)
-    t13 = 2.0*sin_phi1
-    t14 = 2.0*sin_phi3
-    t15 = -t14
-    t16 = -t13 - t15
-    t17 = 2.0*sin_phi2
-    t18 = -t17
-    t19 = t13 + t18
-    x1_fk = inv_det_xy*(t1*t16 + t19*t7)
-    y0_fk = inv_det_xy*(-t11*t4 + t12*t9)
-    y1_fk = inv_det_xy*(t16*t8 - t19*t4)
-    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-    quad_b = -t13 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-    t20 = 0.0735 - t10
-    quad_c = -t2*x0_fk - t20 + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-    t21 = quad_a*quad_c
-    t22 = (quad_b*quad_b)
-    root_fk_arg = -4.0*t21 + t22
-    if not (root_fk_arg >= -SQRT_TOL*(t22 + 4.0*abs(t21))): raise _Failed(UNREACHABLE)
+    t0 = cos_phi1 + 0.135
+    edge2_x = -0.5*cos_phi2 - t0
+    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+    edge2_z = -sin_phi1 + sin_phi2
+    edge3_x = -0.5*cos_phi3 - t0
+    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+    edge3_z = -sin_phi1 + sin_phi3
+    normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+    normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
+    if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
+    inv_normal_sq = (1.0/(normal_sq))
+    t1 = (0.5)*inv_normal_sq
+    edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+    edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+    towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+    circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+    circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+    circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+        + (circumcentre_z*circumcentre_z))
+    root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + 1.0816))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
-    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
-    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
-    root_z1 = quad_q/quad_a
-    root_z2 = quad_c/quad_q
-    platform_z = (0.5)*root_z1 + (0.5)*root_z2 + (0.5)*abs(root_z1 - root_z2)
-    platform_x = platform_z*x1_fk + x0_fk
-    platform_y = platform_z*y1_fk + y0_fk
-    t23 = (platform_x*platform_x)
-    t24 = (platform_y*platform_y)
-    t25 = (platform_z*platform_z)
-    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t13 - t20 + t23 + t24 + t25
-    t26 = (0.18)*cos_phi2
-    t27 = 0.15588457268119896*platform_y
-    t28 = cos_phi2*platform_x
-    t29 = (0.09)*platform_x + t23 + t24 + t25 - 0.0735
-    closure_2 = -platform_y*t0 - platform_z*t17 + t26 - t27 + t28 + t29
-    t30 = (0.18)*cos_phi3
-    t31 = cos_phi3*platform_x
-    closure_3 = platform_y*t5 - platform_z*t14 + t27 + t29 + t30 + t31
-    t32 = 0.6235382907247958*cos_phi1
-    t33 = 0.6235382907247958*cos_phi2
-    t34 = 0.6235382907247958*cos_phi3
-    t35 = platform_x*sin_phi1
-    t36 = 6.928203230275509*cos_phi2
-    t37 = cos_phi1*sin_phi2
-    t38 = 4.0*platform_y
-    t39 = sin_phi1*t38
-    t40 = sin_phi2*t38
+    line_t = root_fk*_sign_one(normal_fk_z)
+    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_y = circumcentre_y + line_t*normal_fk_y
+    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    t2 = 2.0*cos_phi1
+    t3 = 2.0*sin_phi1
+    t4 = (platform_x*platform_x)
+    t5 = (platform_y*platform_y)
+    t6 = (platform_z*platform_z)
+    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
+        - 0.0735)
+    t7 = (0.18)*cos_phi2
+    t8 = 0.15588457268119896*platform_y
+    t9 = cos_phi2*platform_x
+    t10 = 2.0*sin_phi2
+    t11 = 1.7320508075688772*cos_phi2
+    t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+    closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+    t13 = (0.18)*cos_phi3
+    t14 = cos_phi3*platform_x
+    t15 = 2.0*sin_phi3
+    t16 = 1.7320508075688772*cos_phi3
+    closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+    t17 = 0.6235382907247958*cos_phi1
+    t18 = 0.6235382907247958*cos_phi2
+    t19 = 0.6235382907247958*cos_phi3
+    t20 = platform_x*sin_phi1
+    t21 = 6.928203230275509*cos_phi2
+    t22 = cos_phi1*sin_phi2
+    t23 = 4.0*platform_y
+    t24 = sin_phi1*t23
+    t25 = sin_phi2*t23
     det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
         + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t36
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t39
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
         + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t36
-        - 6.928203230275509*cos_phi3*t37 - cos_phi3*t40 + 0.6235382907247958*platform_x*sin_phi2
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
+        - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25 + 0.6235382907247958*platform_x*sin_phi2
         + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t37 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t28 - 6.928203230275509*sin_phi1*t31 - sin_phi1*t33
-        - sin_phi1*t34 - 0.05611844616523162*sin_phi1 - sin_phi2*t32 - sin_phi2*t34
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t32 - sin_phi3*t33 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t35)
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18 - sin_phi1*t19
+        - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1 - sin_phi2*t17 - sin_phi2*t19
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t17 - sin_phi3*t18 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t20)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
-    t41 = sin_phi3*t38
-    t42 = 3.4641016151377544*cos_phi3
-    t43 = platform_z*t42
-    t44 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-    t45 = 3.4641016151377544*cos_phi2
-    t46 = platform_z*t45
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t42
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t45 + 0.3117691453623979*sin_phi3 + t40 - t41 - t43
-        - t46) + closure_2*(-sin_phi1*t42 - t39 + t41 + t43 + t44)
-        + closure_3*(-sin_phi1*t45 + t39 - t40 + t44 + t46)))
-    t47 = (0.18)*sin_phi2
-    t48 = (0.18)*sin_phi3
-    t49 = 2.0*platform_z
-    t50 = cos_phi2*t49
-    t51 = 4.0*platform_x
-    t52 = sin_phi2*t51
-    t53 = -cos_phi3*t49 - sin_phi3*t51
-    t54 = 4.0*cos_phi1
-    t55 = (0.18)*sin_phi1
-    t56 = -platform_z*t54 - 0.54*platform_z + 4.0*t35 + t55
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t17 - t47 + t48
-        - t50 - t52 - t53) + closure_2*(cos_phi3*t13 + sin_phi3*t54 + (0.36)*sin_phi3 + t53 + t56)
-        + closure_3*(-cos_phi2*t13 - sin_phi2*t54 - 0.36*sin_phi2 + t50 + t52 - t56)))
-    t57 = 0.3117691453623979*platform_x
-    t58 = 2.0*platform_y
-    t59 = cos_phi3*t58
-    t60 = 3.4641016151377544*t31
-    t61 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t62 = cos_phi1*t38 + (0.54)*platform_y
-    t63 = cos_phi2*t58 + 3.4641016151377544*t28
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t45
-        + 0.6235382907247958*platform_x - t59 + t60 + t61 + t63)
-        + closure_2*(cos_phi1*t42 + 0.3117691453623979*cos_phi1 - t57 + t59 - t60 + t61 + t62)
+    t26 = sin_phi3*t23
+    t27 = 3.4641016151377544*cos_phi3
+    t28 = platform_z*t27
+    t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t30 = 3.4641016151377544*cos_phi2
+    t31 = platform_z*t30
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t27
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t30 + 0.3117691453623979*sin_phi3 + t25 - t26 - t28
+        - t31) + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+    t32 = (0.18)*sin_phi2
+    t33 = (0.18)*sin_phi3
+    t34 = 2.0*platform_z
+    t35 = cos_phi2*t34
+    t36 = 4.0*platform_x
+    t37 = sin_phi2*t36
+    t38 = -cos_phi3*t34 - sin_phi3*t36
+    t39 = 4.0*cos_phi1
+    t40 = (0.18)*sin_phi1
+    t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32 + t33
+        - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3 + t38 + t41)
+        + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37 - t41)))
+    t42 = 0.3117691453623979*platform_x
+    t43 = 2.0*platform_y
+    t44 = cos_phi3*t43
+    t45 = 3.4641016151377544*t14
+    t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t47 = cos_phi1*t23 + (0.54)*platform_y
+    t48 = cos_phi2*t43 + 3.4641016151377544*t9
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
+        + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46 + t47)
         + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t57 - t62 - t63 + 0.02805922308261581)))
+        + 0.3117691453623979*cos_phi2 - t42 - t47 - t48 + 0.02805922308261581)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
     platform_x_refined = -newton_step_x + platform_x
     platform_y_refined = -newton_step_y + platform_y
     platform_z_refined = -newton_step_z + platform_z
     pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
-    t64 = 2.0*platform_y_refined
-    pm_jp01 = t64
-    t65 = 2.0*platform_z_refined
-    pm_jp02 = -t13 + t65
-    t66 = 2.0*platform_x_refined + 0.09
-    pm_jp10 = cos_phi2 + t66
-    pm_jp11 = 2.0*platform_y_refined - t1
-    pm_jp12 = t18 + t65
-    pm_jp20 = cos_phi3 + t66
-    pm_jp21 = t6 + t64
-    pm_jp22 = t15 + t65
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t55
-    pm_jphi1 = (-cos_phi2*t65 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t47)
-    pm_jphi2 = (-cos_phi3*t65 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t48)
-    t67 = pm_jp11*pm_jp22
-    t68 = pm_jp01*pm_jp12
-    t69 = pm_jp02*pm_jp21
-    t70 = pm_jp12*pm_jp21
-    t71 = pm_jp01*pm_jp22
-    t72 = pm_jp02*pm_jp11
-    pm_det_jp = pm_jp00*t67 - pm_jp00*t70 + pm_jp10*t69 - pm_jp10*t71 + pm_jp20*t68 - pm_jp20*t72
+    t49 = 2.0*platform_y_refined
+    pm_jp01 = t49
+    t50 = 2.0*platform_z_refined
+    pm_jp02 = -t3 + t50
+    t51 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t51
+    pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
+    pm_jp12 = -t10 + t50
+    pm_jp20 = cos_phi3 + t51
+    pm_jp21 = t16 + t49 + 0.15588457268119896
+    pm_jp22 = -t15 + t50
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+    pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+    pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+    t52 = pm_jp11*pm_jp22
+    t53 = pm_jp01*pm_jp12
+    t54 = pm_jp02*pm_jp21
+    t55 = pm_jp12*pm_jp21
+    t56 = pm_jp01*pm_jp22
+    t57 = pm_jp02*pm_jp11
+    pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53 - pm_jp20*t57
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
-    t73 = pm_inv_det_jp*pm_jphi0
-    t74 = dq_0*t73
-    t75 = pm_inv_det_jp*pm_jphi1
-    t76 = dq_1*t75
-    t77 = pm_inv_det_jp*pm_jphi2
-    t78 = dq_2*t77
+    t58 = pm_inv_det_jp*pm_jphi0
+    t59 = dq_0*t58
+    t60 = pm_inv_det_jp*pm_jphi1
+    t61 = dq_1*t60
+    t62 = pm_inv_det_jp*pm_jphi2
+    t63 = dq_2*t62
     pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        - t67*t74 - t68*t78 - t69*t76)
-    t79 = pm_jp10*pm_jp22
-    t80 = pm_jp02*pm_jp20
-    t81 = pm_jp00*pm_jp12
-    t82 = pm_jp12*pm_jp20
-    t83 = pm_jp00*pm_jp22
-    t84 = pm_jp02*pm_jp10
-    pm_dp1 = t74*t79 - t74*t82 + t76*t80 - t76*t83 + t78*t81 - t78*t84
-    t85 = pm_jp10*pm_jp21
-    t86 = pm_jp01*pm_jp20
-    t87 = pm_jp00*pm_jp11
+        - t52*t59 - t53*t63 - t54*t61)
+    t64 = pm_jp10*pm_jp22
+    t65 = pm_jp02*pm_jp20
+    t66 = pm_jp00*pm_jp12
+    t67 = pm_jp12*pm_jp20
+    t68 = pm_jp00*pm_jp22
+    t69 = pm_jp02*pm_jp10
+    pm_dp1 = t59*t64 - t59*t67 + t61*t65 - t61*t68 + t63*t66 - t63*t69
+    t70 = pm_jp10*pm_jp21
+    t71 = pm_jp01*pm_jp20
+    t72 = pm_jp00*pm_jp11
     pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-        - t74*t85 - t76*t86 - t78*t87)
-    t88 = (dq_0*dq_0)
-    t89 = (pm_dp0*pm_dp0)
-    t90 = (pm_dp1*pm_dp1)
-    t91 = (pm_dp2*pm_dp2)
-    t92 = 2.0*t89 + 2.0*t90 + 2.0*t91
-    pm_vp0 = (4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t54 + platform_x_refined*t2*t88
-        + platform_z_refined*t13*t88 - t10*t88 + t92)
-    t93 = (dq_1*dq_1)
-    t94 = 4.0*pm_dp2
-    t95 = 3.4641016151377544*pm_dp1
-    pm_vp1 = (-cos_phi2*dq_1*t94 - cos_phi2*platform_x_refined*t93 - dq_1*pm_dp0*t17
-        + dq_1*sin_phi2*t95 + platform_y_refined*t0*t93 + platform_z_refined*t17*t93 - t26*t93
-        + t92)
-    t96 = (dq_2*dq_2)
-    pm_vp2 = (-cos_phi3*dq_2*t94 - cos_phi3*platform_x_refined*t96 - dq_2*pm_dp0*t14
-        - dq_2*sin_phi3*t95 - platform_y_refined*t5*t96 + 2.0*platform_z_refined*sin_phi3*t96
-        - t30*t96 + 2.0*t89 + 2.0*t90 + 2.0*t91)
-    t97 = pm_inv_det_jp*pm_vp2
-    t98 = pm_inv_det_jp*pm_vp1
-    t99 = pm_inv_det_jp*pm_vp0
-    t100 = ddq_0*t73
-    t101 = ddq_1*t75
-    t102 = ddq_2*t77
+        - t59*t70 - t61*t71 - t63*t72)
+    t73 = (dq_0*dq_0)
+    t74 = (pm_dp0*pm_dp0)
+    t75 = (pm_dp1*pm_dp1)
+    t76 = (pm_dp2*pm_dp2)
+    t77 = 2.0*t74 + 2.0*t75 + 2.0*t76
+    pm_vp0 = (-0.18*cos_phi1*t73 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
+        + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77)
+    t78 = (dq_1*dq_1)
+    t79 = 4.0*pm_dp2
+    t80 = 3.4641016151377544*pm_dp1
+    pm_vp1 = (-cos_phi2*dq_1*t79 - cos_phi2*platform_x_refined*t78 - dq_1*pm_dp0*t10
+        + dq_1*sin_phi2*t80 + platform_y_refined*t11*t78 + sin_phi2*t50*t78 - t7*t78 + t77)
+    t81 = (dq_2*dq_2)
+    pm_vp2 = (-cos_phi3*dq_2*t79 - cos_phi3*platform_x_refined*t81 - dq_2*pm_dp0*t15
+        - dq_2*sin_phi3*t80 - platform_y_refined*t16*t81 + 2.0*platform_z_refined*sin_phi3*t81
+        - t13*t81 + 2.0*t74 + 2.0*t75 + 2.0*t76)
+    t82 = pm_inv_det_jp*pm_vp2
+    t83 = pm_inv_det_jp*pm_vp1
+    t84 = pm_inv_det_jp*pm_vp0
+    t85 = ddq_0*t58
+    t86 = ddq_1*t60
+    t87 = ddq_2*t62
     pm_ddp0 = (ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
         + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t100*t67
-        - t101*t69 - t102*t68 - t67*t99 - t68*t97 - t69*t98)
-    t103 = pm_jp00*t97
-    t104 = pm_jp20*t98
-    t105 = pm_jp10*t99
-    pm_ddp1 = (-pm_jp00*pm_jp22*t98 - pm_jp02*pm_jp10*t97 + pm_jp02*t104 - pm_jp12*pm_jp20*t99
-        + pm_jp12*t103 + pm_jp22*t105 + t100*t79 - t100*t82 + t101*t80 - t101*t83 + t102*t81
-        - t102*t84)
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t84
+        - t52*t85 - t53*t82 - t53*t87 - t54*t83 - t54*t86)
+    t88 = pm_jp00*t82
+    t89 = pm_jp20*t83
+    t90 = pm_jp10*t84
+    pm_ddp1 = (-pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89 - pm_jp12*pm_jp20*t84
+        + pm_jp12*t88 + pm_jp22*t90 + t64*t85 + t65*t86 + t66*t87 - t67*t85 - t68*t86 - t69*t87)
     pm_ddp2 = (ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
         + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t104
-        - pm_jp11*t103 - pm_jp21*t105 - t100*t85 - t101*t86 - t102*t87)
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89
+        - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87)
     cos_rn_theta1 = math.cos(q_3)
     sin_rn_theta1 = math.sin(q_3)
     cos_rn_theta2 = math.cos(q_4)
@@ -3540,95 +3524,95 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     rn_N1_z = (0.0036)*ddq_3
     rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
     rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
-    t106 = dq_3*sin_rn_theta2
-    rn_w2_x = t106
-    t107 = cos_rn_theta2*dq_3
-    rn_w2_y = t107
-    rn_dw2_x = ddq_3*sin_rn_theta2 + dq_4*t107
-    rn_dw2_y = cos_rn_theta2*ddq_3 - dq_4*t106
-    t108 = (dq_4*dq_4)
-    t109 = (rn_w2_y*rn_w2_y)
-    rn_dvc2_x = rn_dv2_x - 0.155*t108 - 0.155*t109
+    t91 = dq_3*sin_rn_theta2
+    rn_w2_x = t91
+    t92 = cos_rn_theta2*dq_3
+    rn_w2_y = t92
+    rn_dw2_x = ddq_3*sin_rn_theta2 + dq_4*t92
+    rn_dw2_y = cos_rn_theta2*ddq_3 - dq_4*t91
+    t93 = (dq_4*dq_4)
+    t94 = (rn_w2_y*rn_w2_y)
+    rn_dvc2_x = rn_dv2_x - 0.155*t93 - 0.155*t94
     rn_dvc2_y = (0.155)*ddq_4 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
     rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
     rn_F2_x = (1.6)*rn_dvc2_x
     rn_F2_y = (1.6)*rn_dvc2_y
     rn_F2_z = (1.6)*rn_dvc2_z
     rn_N2_x = (0.001)*rn_dw2_x
-    t110 = (0.0125)*rn_w2_x
-    rn_N2_y = -dq_4*t110 + (0.0135)*rn_dw2_y
-    rn_N2_z = (0.0135)*ddq_4 + rn_w2_y*t110
-    t111 = (0.31)*sin_rn_theta3
-    t112 = rn_w2_y*sin_rn_theta3
-    t113 = (0.31)*cos_rn_theta3
-    rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddq_4*t111 + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t112
-        - t108*t113 - t109*t113)
-    t114 = cos_rn_theta3*rn_w2_x
-    rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddq_4*t113 - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t114
-        + t108*t111 + t109*t111)
+    t95 = (0.0125)*rn_w2_x
+    rn_N2_y = -dq_4*t95 + (0.0135)*rn_dw2_y
+    rn_N2_z = (0.0135)*ddq_4 + rn_w2_y*t95
+    t96 = (0.31)*sin_rn_theta3
+    t97 = rn_w2_y*sin_rn_theta3
+    t98 = (0.31)*cos_rn_theta3
+    rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddq_4*t96 + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t97
+        - t93*t98 - t94*t98)
+    t99 = cos_rn_theta3*rn_w2_x
+    rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddq_4*t98 - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t99
+        + t93*t96 + t94*t96)
     rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
-    rn_w3_x = t112 + t114
-    t115 = cos_rn_theta3*rn_w2_y
-    t116 = rn_w2_x*sin_rn_theta3
-    rn_w3_y = t115 - t116
+    rn_w3_x = t97 + t99
+    t100 = cos_rn_theta3*rn_w2_y
+    t101 = rn_w2_x*sin_rn_theta3
+    rn_w3_y = t100 - t101
     rn_w3_z = dq_4 + dq_5
-    rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t115 - dq_5*t116 + rn_dw2_y*sin_rn_theta3
-    rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t112 - dq_5*t114 - rn_dw2_x*sin_rn_theta3
+    rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t100 - dq_5*t101 + rn_dw2_y*sin_rn_theta3
+    rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t97 - dq_5*t99 - rn_dw2_x*sin_rn_theta3
     rn_dw3_z = ddq_4 + ddq_5
-    t117 = (0.185)*rn_w3_y
-    rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t117
-    t118 = (rn_w3_x*rn_w3_x)
-    t119 = (rn_w3_z*rn_w3_z)
-    rn_dvc3_y = rn_dv3_y + (0.185)*t118 + (0.185)*t119
-    rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t117
+    t102 = (0.185)*rn_w3_y
+    rn_dvc3_x = rn_dv3_x + (0.185)*rn_dw3_z - rn_w3_x*t102
+    t103 = (rn_w3_x*rn_w3_x)
+    t104 = (rn_w3_z*rn_w3_z)
+    rn_dvc3_y = rn_dv3_y + (0.185)*t103 + (0.185)*t104
+    rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t102
     rn_F3_x = (1.4)*rn_dvc3_x
     rn_F3_y = (1.4)*rn_dvc3_y
     rn_F3_z = (1.4)*rn_dvc3_z
-    t120 = (0.0156)*rn_w3_y
-    rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t120
+    t105 = (0.0156)*rn_w3_y
+    rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t105
     rn_N3_y = (0.0009)*rn_dw3_y
-    rn_N3_z = (0.0165)*rn_dw3_z - rn_w3_x*t120
-    t121 = rn_dw3_x*sin_rn_theta4
-    t122 = cos_rn_theta4*rn_w3_x
-    t123 = (0.37)*rn_w3_y
-    t124 = rn_w3_z*sin_rn_theta4
+    rn_N3_z = (0.0165)*rn_dw3_z - rn_w3_x*t105
+    t106 = rn_dw3_x*sin_rn_theta4
+    t107 = cos_rn_theta4*rn_w3_x
+    t108 = (0.37)*rn_w3_y
+    t109 = rn_w3_z*sin_rn_theta4
     rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4
-        - 0.37*t121 - t122*t123 - t123*t124)
-    t125 = cos_rn_theta4*rn_dw3_x
-    t126 = rn_dw3_z*sin_rn_theta4
-    t127 = cos_rn_theta4*rn_w3_z
+        - 0.37*t106 - t107*t108 - t108*t109)
+    t110 = cos_rn_theta4*rn_dw3_x
+    t111 = rn_dw3_z*sin_rn_theta4
+    t112 = cos_rn_theta4*rn_w3_z
     rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
-        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t123*t127 - 0.37*t125 - 0.37*t126)
-    rn_dv4_z = -rn_dv3_y - 0.37*t118 - 0.37*t119
-    rn_w4_x = t122 + t124
-    t128 = rn_w3_x*sin_rn_theta4
-    rn_w4_y = t127 - t128
+        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t108*t112 - 0.37*t110 - 0.37*t111)
+    rn_dv4_z = -rn_dv3_y - 0.37*t103 - 0.37*t104
+    rn_w4_x = t107 + t109
+    t113 = rn_w3_x*sin_rn_theta4
+    rn_w4_y = t112 - t113
     rn_w4_z = dq_6 - rn_w3_y
-    rn_dw4_x = dq_6*t127 - dq_6*t128 + t125 + t126
-    rn_dw4_y = cos_rn_theta4*rn_dw3_z - dq_6*t122 - dq_6*t124 - t121
+    rn_dw4_x = dq_6*t112 - dq_6*t113 + t110 + t111
+    rn_dw4_y = cos_rn_theta4*rn_dw3_z - dq_6*t107 - dq_6*t109 - t106
     rn_dw4_z = ddq_6 - rn_dw3_y
-    t129 = (0.02)*rn_w4_z
-    rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t129
-    rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t129
+    t114 = (0.02)*rn_w4_z
+    rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t114
+    rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t114
     rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
     rn_F4_x = (0.8)*rn_dvc4_x
     rn_F4_y = (0.8)*rn_dvc4_y
     rn_F4_z = (0.8)*rn_dvc4_z
-    t130 = (0.0003)*rn_w4_z
-    rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t130
-    rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t130
+    t115 = (0.0003)*rn_w4_z
+    rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t115
+    rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t115
     rn_N4_z = (0.0006)*rn_dw4_z
     rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
     rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
-    t131 = cos_rn_theta5*rn_w4_x
-    t132 = rn_w4_z*sin_rn_theta5
-    rn_w5_x = t131 + t132
-    t133 = cos_rn_theta5*rn_w4_z
-    t134 = rn_w4_x*sin_rn_theta5
-    rn_w5_y = t133 - t134
+    t116 = cos_rn_theta5*rn_w4_x
+    t117 = rn_w4_z*sin_rn_theta5
+    rn_w5_x = t116 + t117
+    t118 = cos_rn_theta5*rn_w4_z
+    t119 = rn_w4_x*sin_rn_theta5
+    rn_w5_y = t118 - t119
     rn_w5_z = dq_7 - rn_w4_y
-    rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t133 - dq_7*t134 + rn_dw4_z*sin_rn_theta5
-    rn_dw5_y = cos_rn_theta5*rn_dw4_z - dq_7*t131 - dq_7*t132 - rn_dw4_x*sin_rn_theta5
+    rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t118 - dq_7*t119 + rn_dw4_z*sin_rn_theta5
+    rn_dw5_y = cos_rn_theta5*rn_dw4_z - dq_7*t116 - dq_7*t117 - rn_dw4_x*sin_rn_theta5
     rn_dw5_z = ddq_7 - rn_dw4_y
     rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
     rn_dvc5_y = rn_dv5_y + (0.07)*rn_dw5_z + (0.07)*rn_w5_x*rn_w5_y
@@ -3637,9 +3621,9 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     rn_F5_y = (0.6)*rn_dvc5_y
     rn_F5_z = (0.6)*rn_dvc5_z
     rn_N5_x = (0.0002)*rn_dw5_x
-    t135 = (0.0009)*rn_w5_x
-    rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t135
-    rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t135
+    t120 = (0.0009)*rn_w5_x
+    rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t120
+    rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t120
     rn_f5_x = -f_tool_0 + rn_F5_x
     rn_f5_y = -f_tool_1 + rn_F5_y
     rn_f5_z = -f_tool_2 + rn_F5_z
@@ -3652,26 +3636,26 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
     rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
     rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
-    t136 = cos_rn_theta4*rn_f4_x
-    t137 = rn_f4_y*sin_rn_theta4
-    rn_f3_x = rn_F3_x + t136 - t137
+    t121 = cos_rn_theta4*rn_f4_x
+    t122 = rn_f4_y*sin_rn_theta4
+    rn_f3_x = rn_F3_x + t121 - t122
     rn_f3_y = rn_F3_y - rn_f4_z
-    t138 = cos_rn_theta4*rn_f4_y
-    t139 = rn_f4_x*sin_rn_theta4
-    rn_f3_z = rn_F3_z + t138 + t139
-    rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t138
-        - 0.37*t139)
+    t123 = cos_rn_theta4*rn_f4_y
+    t124 = rn_f4_x*sin_rn_theta4
+    rn_f3_z = rn_F3_z + t123 + t124
+    rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t123
+        - 0.37*t124)
     rn_n3_y = rn_N3_y - rn_n4_z
     rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
-        + (0.37)*t136 - 0.37*t137)
+        + (0.37)*t121 - 0.37*t122)
     rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
-    t140 = cos_rn_theta3*rn_f3_y
-    t141 = rn_f3_x*sin_rn_theta3
-    rn_f2_y = rn_F2_y + t140 + t141
+    t125 = cos_rn_theta3*rn_f3_y
+    t126 = rn_f3_x*sin_rn_theta3
+    rn_f2_y = rn_F2_y + t125 + t126
     rn_f2_z = rn_F2_z + rn_f3_z
     rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
     rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
-    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t140 + (0.31)*t141
+    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t125 + (0.31)*t126
     rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
     rn_f1_y = rn_F1_y - rn_f2_z
     rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
@@ -3682,37 +3666,37 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     pid_lhs3 = (3.75)*pm_ddp0
     pid_lhs4 = (3.75)*pm_ddp1
     pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
-    t142 = pid_lhs3*pm_inv_det_jp
-    t143 = pid_lhs4*pm_inv_det_jp
-    t144 = pm_jp22*t143
-    t145 = pid_lhs5*pm_inv_det_jp
-    t146 = pm_jp11*pm_jp20
-    t147 = pm_inv_det_jp*rn_f1_z
-    t148 = cos_rn_theta1*pm_inv_det_jp
-    t149 = rn_f1_y*t148
-    t150 = rn_f1_x*t148
-    t151 = pm_inv_det_jp*sin_rn_theta1
-    t152 = rn_f1_x*t151
-    t153 = rn_f1_y*t151
+    t127 = pid_lhs3*pm_inv_det_jp
+    t128 = pid_lhs4*pm_inv_det_jp
+    t129 = pm_jp22*t128
+    t130 = pid_lhs5*pm_inv_det_jp
+    t131 = pm_jp11*pm_jp20
+    t132 = pm_inv_det_jp*rn_f1_z
+    t133 = cos_rn_theta1*pm_inv_det_jp
+    t134 = rn_f1_y*t133
+    t135 = rn_f1_x*t133
+    t136 = pm_inv_det_jp*sin_rn_theta1
+    t137 = rn_f1_x*t136
+    t138 = rn_f1_y*t136
     pid_lam0 = (cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
         + cos_rn_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
         + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
         + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
         + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1
-        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_jp10*t144 - t142*t70 - t145*t146
-        - t146*t147 - t149*t79 - t150*t70 - t152*t79 - t153*t67)
-    t154 = pm_jp00*pm_jp21
-    pid_lam1 = (pm_jp00*t144 - pm_jp02*pm_jp20*t143 + t142*t69 - t142*t71 - t145*t154 + t145*t86
-        - t147*t154 + t147*t86 - t149*t80 + t149*t83 + t150*t69 - t150*t71 - t152*t80 + t152*t83
-        - t153*t69 + t153*t71)
-    t155 = pm_jp01*pm_jp10
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_jp10*t129 - t127*t55 - t130*t131
+        - t131*t132 - t134*t64 - t135*t55 - t137*t64 - t138*t52)
+    t139 = pm_jp00*pm_jp21
+    pid_lam1 = (pm_jp00*t129 - pm_jp02*pm_jp20*t128 + t127*t54 - t127*t56 - t130*t139 + t130*t71
+        - t132*t139 + t132*t71 - t134*t65 + t134*t68 + t135*t54 - t135*t56 - t137*t65 + t137*t68
+        - t138*t54 + t138*t56)
+    t140 = pm_jp01*pm_jp10
     pid_lam2 = (cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
         + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
         + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
         + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
         + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - t142*t72 - t143*t81 - t145*t155
-        - t147*t155 - t149*t81 - t150*t72 - t152*t81 - t153*t68)
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - t127*t57 - t128*t66 - t130*t140
+        - t132*t140 - t134*t66 - t135*t57 - t137*t66 - t138*t53)
     tau[0] = -pid_lam0*pm_jphi0 + pid_lhs0
     tau[1] = -pid_lam1*pm_jphi1 + pid_lhs1
     tau[2] = -pid_lam2*pm_jphi2 + pid_lhs2

@@ -2961,7 +2961,7 @@ def parallel_fk(phi, mode=1):
     Returns p, status:
     p: (..., 3) platform position, m
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 221 mul, 153 add, 5 div, 9 calls.
+    Cost per evaluation: 227 mul, 156 add, 4 div, 8 calls.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_fk_one).
     one = _one((phi, 3)) if _one_mode(mode) else None
@@ -2996,147 +2996,147 @@ def parallel_fk(phi, mode=1):
         with np.errstate(all="ignore"):
             (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
             (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
-            t0 = 1.7320508075688772*cos_phi2
-            t1 = t0 + 0.15588457268119896
-            t2 = 2.0*cos_phi1
-            t3 = t2 + 0.27
-            t4 = -cos_phi3 - t3
-            t5 = 1.7320508075688772*cos_phi3
-            t6 = -t5 - 0.15588457268119896
-            t7 = cos_phi2 + t3
-            del t3
-            t8 = -t7
-            det_xy = -t1*t4 + t6*t8
-            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
-            inv_det_xy = (1.0/(det_xy))
-            del det_xy
-            t9 = (0.18)*cos_phi1
-            t10 = (0.18)*cos_phi2 - t9
-            t11 = (0.18)*cos_phi3 - t9
-            x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
-            t12 = 2.0*sin_phi1
-            t13 = 2.0*sin_phi3 - t12
-            t14 = 2.0*sin_phi2
-            t15 = t12 - t14
-            x1_fk = inv_det_xy*(t1*t13 + t15*t6)
-            del t1, t6
-            y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
-            del t10, t11, t8
-            y1_fk = inv_det_xy*(t13*t7 - t15*t4)
-            del inv_det_xy, t13, t15, t4, t7
-            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-            quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-            t16 = 0.0735 - t9
-            del t9
-            quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-            t17 = quad_a*quad_c
-            t18 = (quad_b*quad_b)
-            root_fk_arg = -4.0*t17 + t18
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
-            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-            del root_fk_arg, t17, t18
-            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            del quad_b, root_fk
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
-            root_z1 = quad_q/quad_a
-            del quad_a
-            root_z2 = quad_c/quad_q
-            del quad_c, quad_q
-            platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
-            del root_z1, root_z2
-            platform_x = platform_z*x1_fk + x0_fk
-            del x0_fk, x1_fk
-            platform_y = platform_z*y1_fk + y0_fk
-            del y0_fk, y1_fk
-            t19 = (platform_x*platform_x)
-            t20 = (platform_y*platform_y)
-            t21 = (platform_z*platform_z)
-            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
-            del t16, t2
-            t22 = 0.15588457268119896*platform_y
-            t23 = cos_phi2*platform_x
-            t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
-            del t19, t20, t21
-            closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+            t0 = cos_phi1 + 0.135
+            edge2_x = -0.5*cos_phi2 - t0
+            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+            edge2_z = -sin_phi1 + sin_phi2
+            edge3_x = -0.5*cos_phi3 - t0
             del t0
-            t25 = cos_phi3*platform_x
-            closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
-            del t22, t24, t5
-            t26 = 0.6235382907247958*cos_phi1
-            t27 = 0.6235382907247958*cos_phi2
-            t28 = 0.6235382907247958*cos_phi3
-            t29 = platform_x*sin_phi1
-            t30 = 6.928203230275509*cos_phi2
-            t31 = cos_phi1*sin_phi2
-            t32 = 4.0*platform_y
-            t33 = sin_phi1*t32
-            t34 = sin_phi2*t32
+            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+            edge3_z = -sin_phi1 + sin_phi3
+            normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+            normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+                + (normal_fk_z*normal_fk_z))
+            _fail(status, ~(np.abs(normal_sq) > TINY*((1.41158161)*TINY)), SINGULAR)
+            inv_normal_sq = (1.0/(normal_sq))
+            del normal_sq
+            t1 = (0.5)*inv_normal_sq
+            edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+            edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+            del t1
+            towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            del edge3_z
+            towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+            del edge3_x, edge3_y
+            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+            del edge2_z
+            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            del edge2_x, edge2_y
+            circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+            del towards_edge2_x, towards_edge3_x
+            circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+            del towards_edge2_y, towards_edge3_y
+            circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+            del edge2_weight, edge3_weight, towards_edge2_z, towards_edge3_z
+            circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+                + (circumcentre_z*circumcentre_z))
+            root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+                UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del circumradius_sq, inv_normal_sq, root_fk_arg
+            line_t = mode*root_fk*_sign(normal_fk_z)
+            del root_fk
+            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            del circumcentre_x, normal_fk_x
+            platform_y = circumcentre_y + line_t*normal_fk_y
+            del circumcentre_y, normal_fk_y
+            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            del circumcentre_z, line_t, normal_fk_z
+            t2 = 2.0*platform_z
+            t3 = (platform_x*platform_x)
+            t4 = (platform_y*platform_y)
+            t5 = (platform_z*platform_z)
+            closure_1 = (-2.0*cos_phi1*platform_x + (0.18)*cos_phi1 - 0.18*platform_x - sin_phi1*t2
+                + t3 + t4 + t5 - 0.0735)
+            t6 = 0.15588457268119896*platform_y
+            t7 = cos_phi2*platform_x
+            t8 = 1.7320508075688772*platform_y
+            t9 = (0.09)*platform_x + t3 + t4 + t5 - 0.0735
+            del t3, t4, t5
+            closure_2 = -cos_phi2*t8 + (0.18)*cos_phi2 - sin_phi2*t2 - t6 + t7 + t9
+            t10 = cos_phi3*platform_x
+            closure_3 = cos_phi3*t8 + (0.18)*cos_phi3 - sin_phi3*t2 + t10 + t6 + t9
+            del t6, t8, t9
+            t11 = 0.6235382907247958*cos_phi1
+            t12 = 0.6235382907247958*cos_phi2
+            t13 = 0.6235382907247958*cos_phi3
+            t14 = platform_x*sin_phi1
+            t15 = 6.928203230275509*cos_phi2
+            t16 = cos_phi1*sin_phi2
+            t17 = 4.0*platform_y
+            t18 = sin_phi1*t17
+            t19 = sin_phi2*t17
             det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
                 + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t15
                 + 6.928203230275509*cos_phi2*cos_phi3*platform_z
                 + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t18
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
-                - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t15
+                - 6.928203230275509*cos_phi3*t16 - cos_phi3*t19
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
-                - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27 - sin_phi1*t28
-                - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
-                - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
-                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
-            del t26, t27, t28, t30, t31
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t16
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t10 - sin_phi1*t12
+                - sin_phi1*t13 - 6.928203230275509*sin_phi1*t7 - 0.05611844616523162*sin_phi1
+                - sin_phi2*t11 - sin_phi2*t13 - 0.05611844616523162*sin_phi2 - sin_phi3*t11
+                - sin_phi3*t12 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t14)
+            del t11, t12, t13, t15, t16
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             del det_newton
-            t35 = sin_phi3*t32
-            t36 = 3.4641016151377544*cos_phi3
-            t37 = platform_z*t36
-            t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-            t39 = 3.4641016151377544*cos_phi2
-            t40 = platform_z*t39
+            t20 = sin_phi3*t17
+            t21 = 3.4641016151377544*cos_phi3
+            t22 = platform_z*t21
+            t23 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t24 = 3.4641016151377544*cos_phi2
+            t25 = platform_z*t24
             newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t36 + 0.3117691453623979*sin_phi2 + sin_phi3*t39
-                + 0.3117691453623979*sin_phi3 + t34 - t35 - t37 - t40)
-                + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
-                + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
-            del t33, t34, t35, t37, t38, t40
-            t41 = 2.0*platform_z
-            t42 = cos_phi2*t41
-            t43 = 4.0*platform_x
-            t44 = sin_phi2*t43
-            t45 = -cos_phi3*t41 - sin_phi3*t43
-            del t41, t43
-            t46 = 4.0*cos_phi1
-            t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
-            del sin_phi1, t29
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14
-                - 0.18*sin_phi2 + (0.18)*sin_phi3 - t42 - t44 - t45)
-                + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
-                + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
-            del sin_phi2, sin_phi3, t12, t14, t42, t44
-            del t45, t46, t47
-            t48 = 0.3117691453623979*platform_x
-            t49 = 2.0*platform_y
-            t50 = cos_phi3*t49
-            t51 = 3.4641016151377544*t25
-            del t25
-            t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t53 = cos_phi1*t32 + (0.54)*platform_y
-            del t32
-            t54 = cos_phi2*t49 + 3.4641016151377544*t23
-            del t23, t49
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
-                + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
-                + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52
-                + t53) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t48 - t53 - t54
+                + sin_phi2*t21 + 0.3117691453623979*sin_phi2 + sin_phi3*t24
+                + 0.3117691453623979*sin_phi3 + t19 - t20 - t22 - t25)
+                + closure_2*(-sin_phi1*t21 - t18 + t20 + t22 + t23)
+                + closure_3*(-sin_phi1*t24 + t18 - t19 + t23 + t25)))
+            del t18, t19, t20, t22, t23, t25
+            t26 = cos_phi2*t2
+            t27 = 2.0*cos_phi3
+            t28 = 4.0*platform_x
+            t29 = sin_phi2*t28
+            t30 = -cos_phi3*t2 - sin_phi3*t28
+            del t2, t28
+            t31 = 4.0*cos_phi1
+            t32 = -platform_z*t31 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t14
+            del t14
+            t33 = 2.0*cos_phi2
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - sin_phi2*t27
+                - 0.18*sin_phi2 + (0.18)*sin_phi3 - t26 - t29 - t30)
+                + closure_2*(sin_phi1*t27 + sin_phi3*t31 + (0.36)*sin_phi3 + t30 + t32)
+                + closure_3*(-sin_phi1*t33 - sin_phi2*t31 - 0.36*sin_phi2 + t26 + t29 - t32)))
+            del sin_phi1, sin_phi2, sin_phi3, t26, t29, t30
+            del t31, t32
+            t34 = 0.3117691453623979*platform_x
+            t35 = platform_y*t27
+            del t27
+            t36 = 3.4641016151377544*t10
+            del t10
+            t37 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t38 = cos_phi1*t17 + (0.54)*platform_y
+            del t17
+            t39 = platform_y*t33 + 3.4641016151377544*t7
+            del t33, t7
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t24
+                + 0.6235382907247958*platform_x - t35 + t36 + t37 + t39)
+                + closure_2*(cos_phi1*t21 + 0.3117691453623979*cos_phi1 - t34 + t35 - t36 + t37
+                + t38) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t34 - t38 - t39
                 + 0.02805922308261581)))
             del closure_1, closure_2, closure_3, cos_phi1, cos_phi2, cos_phi3
-            del inv_det_newton, t36, t39, t48, t50, t51
-            del t52, t53, t54
+            del inv_det_newton, t21, t24, t34, t35, t36
+            del t37, t38, t39
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -3173,114 +3173,113 @@ def _parallel_fk_one(phi, mode):
     sin_phi2 = math.sin(phi_1)
     cos_phi3 = math.cos(phi_2)
     sin_phi3 = math.sin(phi_2)
-    t0 = 1.7320508075688772*cos_phi2
-    t1 = t0 + 0.15588457268119896
-    t2 = 2.0*cos_phi1
-    t3 = t2 + 0.27
-    t4 = -cos_phi3 - t3
-    t5 = 1.7320508075688772*cos_phi3
-    t6 = -t5 - 0.15588457268119896
-    t7 = cos_phi2 + t3
-    t8 = -t7
-    det_xy = -t1*t4 + t6*t8
-    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
-    inv_det_xy = (1.0/(det_xy))
-    t9 = (0.18)*cos_phi1
-    t10 = (0.18)*cos_phi2 - t9
-    t11 = (0.18)*cos_phi3 - t9
-    x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
-    t12 = 2.0*sin_phi1
-    t13 = 2.0*sin_phi3 - t12
-    t14 = 2.0*sin_phi2
-    t15 = t12 - t14
-    x1_fk = inv_det_xy*(t1*t13 + t15*t6)
-    y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
-    y1_fk = inv_det_xy*(t13*t7 - t15*t4)
-    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-    quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-    t16 = 0.0735 - t9
-    quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-    t17 = quad_a*quad_c
-    t18 = (quad_b*quad_b)
-    root_fk_arg = -4.0*t17 + t18
-    if not (root_fk_arg >= -SQRT_TOL*(t18 + 4.0*abs(t17))): raise _Failed(UNREACHABLE)
+    t0 = cos_phi1 + 0.135
+    edge2_x = -0.5*cos_phi2 - t0
+    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+    edge2_z = -sin_phi1 + sin_phi2
+    edge3_x = -0.5*cos_phi3 - t0
+    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+    edge3_z = -sin_phi1 + sin_phi3
+    normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+    normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
+    if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
+    inv_normal_sq = (1.0/(normal_sq))
+    t1 = (0.5)*inv_normal_sq
+    edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+    edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+    towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+    circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+    circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+    circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+        + (circumcentre_z*circumcentre_z))
+    root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + 1.0816))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
-    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
-    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
-    root_z1 = quad_q/quad_a
-    root_z2 = quad_c/quad_q
-    platform_z = (0.5)*mode*abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
-    platform_x = platform_z*x1_fk + x0_fk
-    platform_y = platform_z*y1_fk + y0_fk
-    t19 = (platform_x*platform_x)
-    t20 = (platform_y*platform_y)
-    t21 = (platform_z*platform_z)
-    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
-    t22 = 0.15588457268119896*platform_y
-    t23 = cos_phi2*platform_x
-    t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
-    closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
-    t25 = cos_phi3*platform_x
-    closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
-    t26 = 0.6235382907247958*cos_phi1
-    t27 = 0.6235382907247958*cos_phi2
-    t28 = 0.6235382907247958*cos_phi3
-    t29 = platform_x*sin_phi1
-    t30 = 6.928203230275509*cos_phi2
-    t31 = cos_phi1*sin_phi2
-    t32 = 4.0*platform_y
-    t33 = sin_phi1*t32
-    t34 = sin_phi2*t32
+    line_t = mode*root_fk*_sign_one(normal_fk_z)
+    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_y = circumcentre_y + line_t*normal_fk_y
+    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    t2 = 2.0*platform_z
+    t3 = (platform_x*platform_x)
+    t4 = (platform_y*platform_y)
+    t5 = (platform_z*platform_z)
+    closure_1 = (-2.0*cos_phi1*platform_x + (0.18)*cos_phi1 - 0.18*platform_x - sin_phi1*t2 + t3
+        + t4 + t5 - 0.0735)
+    t6 = 0.15588457268119896*platform_y
+    t7 = cos_phi2*platform_x
+    t8 = 1.7320508075688772*platform_y
+    t9 = (0.09)*platform_x + t3 + t4 + t5 - 0.0735
+    closure_2 = -cos_phi2*t8 + (0.18)*cos_phi2 - sin_phi2*t2 - t6 + t7 + t9
+    t10 = cos_phi3*platform_x
+    closure_3 = cos_phi3*t8 + (0.18)*cos_phi3 - sin_phi3*t2 + t10 + t6 + t9
+    t11 = 0.6235382907247958*cos_phi1
+    t12 = 0.6235382907247958*cos_phi2
+    t13 = 0.6235382907247958*cos_phi3
+    t14 = platform_x*sin_phi1
+    t15 = 6.928203230275509*cos_phi2
+    t16 = cos_phi1*sin_phi2
+    t17 = 4.0*platform_y
+    t18 = sin_phi1*t17
+    t19 = sin_phi2*t17
     det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
         + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t15
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t18
         + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
-        - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34 + 0.6235382907247958*platform_x*sin_phi2
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t15
+        - 6.928203230275509*cos_phi3*t16 - cos_phi3*t19 + 0.6235382907247958*platform_x*sin_phi2
         + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t23 - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27
-        - sin_phi1*t28 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t29)
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t16 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t10 - sin_phi1*t12 - sin_phi1*t13
+        - 6.928203230275509*sin_phi1*t7 - 0.05611844616523162*sin_phi1 - sin_phi2*t11 - sin_phi2*t13
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t11 - sin_phi3*t12 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t14)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
-    t35 = sin_phi3*t32
-    t36 = 3.4641016151377544*cos_phi3
-    t37 = platform_z*t36
-    t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-    t39 = 3.4641016151377544*cos_phi2
-    t40 = platform_z*t39
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t36
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t39 + 0.3117691453623979*sin_phi3 + t34 - t35 - t37
-        - t40) + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
-        + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
-    t41 = 2.0*platform_z
-    t42 = cos_phi2*t41
-    t43 = 4.0*platform_x
-    t44 = sin_phi2*t43
-    t45 = -cos_phi3*t41 - sin_phi3*t43
-    t46 = 4.0*cos_phi1
-    t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14 - 0.18*sin_phi2
-        + (0.18)*sin_phi3 - t42 - t44 - t45)
-        + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
-        + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
-    t48 = 0.3117691453623979*platform_x
-    t49 = 2.0*platform_y
-    t50 = cos_phi3*t49
-    t51 = 3.4641016151377544*t25
-    t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t53 = cos_phi1*t32 + (0.54)*platform_y
-    t54 = cos_phi2*t49 + 3.4641016151377544*t23
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
-        + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
-        + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52 + t53)
+    t20 = sin_phi3*t17
+    t21 = 3.4641016151377544*cos_phi3
+    t22 = platform_z*t21
+    t23 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t24 = 3.4641016151377544*cos_phi2
+    t25 = platform_z*t24
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t21
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t24 + 0.3117691453623979*sin_phi3 + t19 - t20 - t22
+        - t25) + closure_2*(-sin_phi1*t21 - t18 + t20 + t22 + t23)
+        + closure_3*(-sin_phi1*t24 + t18 - t19 + t23 + t25)))
+    t26 = cos_phi2*t2
+    t27 = 2.0*cos_phi3
+    t28 = 4.0*platform_x
+    t29 = sin_phi2*t28
+    t30 = -cos_phi3*t2 - sin_phi3*t28
+    t31 = 4.0*cos_phi1
+    t32 = -platform_z*t31 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t14
+    t33 = 2.0*cos_phi2
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - sin_phi2*t27 - 0.18*sin_phi2
+        + (0.18)*sin_phi3 - t26 - t29 - t30)
+        + closure_2*(sin_phi1*t27 + sin_phi3*t31 + (0.36)*sin_phi3 + t30 + t32)
+        + closure_3*(-sin_phi1*t33 - sin_phi2*t31 - 0.36*sin_phi2 + t26 + t29 - t32)))
+    t34 = 0.3117691453623979*platform_x
+    t35 = platform_y*t27
+    t36 = 3.4641016151377544*t10
+    t37 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t38 = cos_phi1*t17 + (0.54)*platform_y
+    t39 = platform_y*t33 + 3.4641016151377544*t7
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t24
+        + 0.6235382907247958*platform_x - t35 + t36 + t37 + t39)
+        + closure_2*(cos_phi1*t21 + 0.3117691453623979*cos_phi1 - t34 + t35 - t36 + t37 + t38)
         + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t48 - t53 - t54 + 0.02805922308261581)))
+        + 0.3117691453623979*cos_phi2 - t34 - t38 - t39 + 0.02805922308261581)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
     platform_x_refined = -newton_step_x + platform_x
@@ -3560,7 +3559,7 @@ def parallel_jacobian(phi, mode=1):
     J: (..., 3x3) dp/dphi, row-major, m/rad
     measures: (..., 2) direct and inverse singularity measures
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 316 mul, 230 add, 6 div, 9 calls.
+    Cost per evaluation: 320 mul, 233 add, 5 div, 8 calls.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_jacobian_one).
     one = _one((phi, 3)) if _one_mode(mode) else None
@@ -3599,160 +3598,158 @@ def parallel_jacobian(phi, mode=1):
         with np.errstate(all="ignore"):
             (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
             (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
-            t0 = 1.7320508075688772*cos_phi2
-            t1 = t0 + 0.15588457268119896
-            t2 = 2.0*cos_phi1
-            t3 = t2 + 0.27
-            t4 = -cos_phi3 - t3
-            t5 = 1.7320508075688772*cos_phi3
-            t6 = -t5 - 0.15588457268119896
-            t7 = cos_phi2 + t3
-            del t3
-            t8 = -t7
-            det_xy = -t1*t4 + t6*t8
-            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
-            inv_det_xy = (1.0/(det_xy))
-            del det_xy
-            t9 = (0.18)*cos_phi1
-            t10 = (0.18)*cos_phi2 - t9
-            t11 = (0.18)*cos_phi3 - t9
-            x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
-            t12 = 2.0*sin_phi1
-            t13 = 2.0*sin_phi3 - t12
-            t14 = 2.0*sin_phi2
-            t15 = t12 - t14
-            x1_fk = inv_det_xy*(t1*t13 + t15*t6)
-            del t1, t6
-            y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
-            del t10, t11, t8
-            y1_fk = inv_det_xy*(t13*t7 - t15*t4)
-            del inv_det_xy, t13, t15, t4, t7
-            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-            quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-            t16 = 0.0735 - t9
-            del t9
-            quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-            t17 = quad_a*quad_c
-            t18 = (quad_b*quad_b)
-            root_fk_arg = -4.0*t17 + t18
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
-            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-            del root_fk_arg, t17, t18
-            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            del quad_b, root_fk
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
-            root_z1 = quad_q/quad_a
-            del quad_a
-            root_z2 = quad_c/quad_q
-            del quad_c, quad_q
-            platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
-            del root_z1, root_z2
-            platform_x = platform_z*x1_fk + x0_fk
-            del x0_fk, x1_fk
-            platform_y = platform_z*y1_fk + y0_fk
-            del y0_fk, y1_fk
-            t19 = (platform_x*platform_x)
-            t20 = (platform_y*platform_y)
-            t21 = (platform_z*platform_z)
-            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
-            del t16
-            t22 = 0.15588457268119896*platform_y
-            t23 = cos_phi2*platform_x
-            t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
-            del t19, t20, t21
-            closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+            t0 = cos_phi1 + 0.135
+            edge2_x = -0.5*cos_phi2 - t0
+            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+            edge2_z = -sin_phi1 + sin_phi2
+            edge3_x = -0.5*cos_phi3 - t0
             del t0
-            t25 = cos_phi3*platform_x
-            t26 = 2.0*sin_phi3
-            closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t26 + t22 + t24 + t25
-            del t22, t24, t5
-            t27 = platform_x*sin_phi1
-            t28 = 4.0*platform_y
-            t29 = sin_phi1*t28
-            t30 = sin_phi2*t28
-            t31 = cos_phi1*sin_phi2
-            t32 = 0.6235382907247958*cos_phi1
-            t33 = 0.6235382907247958*cos_phi2
-            t34 = 0.6235382907247958*cos_phi3
-            t35 = 6.928203230275509*cos_phi2
-            t36 = 6.928203230275509*cos_phi3
-            t37 = (cos_phi1*sin_phi3*t35 + cos_phi3*sin_phi1*t35 + sin_phi1*t33 + sin_phi1*t34
-                + 0.05611844616523162*sin_phi1 + sin_phi2*t32 + sin_phi2*t34
-                + 0.05611844616523162*sin_phi2 + sin_phi3*t32 + sin_phi3*t33
-                + 0.05611844616523162*sin_phi3 + t31*t36)
-            del t32, t33, t34
+            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+            edge3_z = -sin_phi1 + sin_phi3
+            normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+            normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+                + (normal_fk_z*normal_fk_z))
+            _fail(status, ~(np.abs(normal_sq) > TINY*((1.41158161)*TINY)), SINGULAR)
+            inv_normal_sq = (1.0/(normal_sq))
+            del normal_sq
+            t1 = (0.5)*inv_normal_sq
+            edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+            edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+            del t1
+            towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            del edge3_z
+            towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+            del edge3_x, edge3_y
+            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+            del edge2_z
+            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            del edge2_x, edge2_y
+            circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+            del towards_edge2_x, towards_edge3_x
+            circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+            del towards_edge2_y, towards_edge3_y
+            circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+            del edge2_weight, edge3_weight, towards_edge2_z, towards_edge3_z
+            circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+                + (circumcentre_z*circumcentre_z))
+            root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+                UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del circumradius_sq, inv_normal_sq, root_fk_arg
+            line_t = mode*root_fk*_sign(normal_fk_z)
+            del root_fk
+            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            del circumcentre_x, normal_fk_x
+            platform_y = circumcentre_y + line_t*normal_fk_y
+            del circumcentre_y, normal_fk_y
+            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            del circumcentre_z, line_t, normal_fk_z
+            t2 = 2.0*cos_phi1
+            t3 = 2.0*platform_z
+            t4 = (platform_x*platform_x)
+            t5 = (platform_y*platform_y)
+            t6 = (platform_z*platform_z)
+            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - sin_phi1*t3 + t4 + t5
+                + t6 - 0.0735)
+            t7 = 0.15588457268119896*platform_y
+            t8 = cos_phi2*platform_x
+            t9 = 1.7320508075688772*platform_y
+            t10 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            del t4, t5, t6
+            closure_2 = -cos_phi2*t9 + (0.18)*cos_phi2 - sin_phi2*t3 + t10 - t7 + t8
+            t11 = cos_phi3*platform_x
+            closure_3 = cos_phi3*t9 + (0.18)*cos_phi3 - sin_phi3*t3 + t10 + t11 + t7
+            del t10, t7, t9
+            t12 = platform_x*sin_phi1
+            t13 = 4.0*platform_y
+            t14 = sin_phi1*t13
+            t15 = sin_phi2*t13
+            t16 = cos_phi1*sin_phi2
+            t17 = 0.6235382907247958*cos_phi1
+            t18 = 0.6235382907247958*cos_phi2
+            t19 = 0.6235382907247958*cos_phi3
+            t20 = 6.928203230275509*cos_phi2
+            t21 = 6.928203230275509*cos_phi3
+            t22 = (cos_phi1*sin_phi3*t20 + cos_phi3*sin_phi1*t20 + sin_phi1*t18 + sin_phi1*t19
+                + 0.05611844616523162*sin_phi1 + sin_phi2*t17 + sin_phi2*t19
+                + 0.05611844616523162*sin_phi2 + sin_phi3*t17 + sin_phi3*t18
+                + 0.05611844616523162*sin_phi3 + t16*t21)
+            del t17, t18, t19
             det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
                 + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
                 + 1.2470765814495917*cos_phi1*platform_z
                 + 6.928203230275509*cos_phi2*cos_phi3*platform_z
                 + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t29
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t14
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*t30
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*t15
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
-                - 6.928203230275509*sin_phi1*t25 - 1.2470765814495917*t27 - t37)
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t16
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t11
+                - 6.928203230275509*sin_phi1*t8 - 1.2470765814495917*t12 - t22)
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             del det_newton
-            t38 = sin_phi3*t28
-            t39 = 3.4641016151377544*cos_phi3
-            t40 = platform_z*t39
-            t41 = -sin_phi1*t39
-            t42 = -0.3117691453623979*sin_phi1
-            t43 = 0.3117691453623979*platform_z + t42
-            t44 = 3.4641016151377544*cos_phi2
-            t45 = platform_z*t44
-            t46 = -sin_phi1*t44
-            t47 = (sin_phi2*t39 + 0.3117691453623979*sin_phi2 + sin_phi3*t44
+            t23 = sin_phi3*t13
+            t24 = 3.4641016151377544*cos_phi3
+            t25 = platform_z*t24
+            t26 = -sin_phi1*t24
+            t27 = -0.3117691453623979*sin_phi1
+            t28 = 0.3117691453623979*platform_z + t27
+            t29 = 3.4641016151377544*cos_phi2
+            t30 = platform_z*t29
+            t31 = -sin_phi1*t29
+            t32 = (sin_phi2*t24 + 0.3117691453623979*sin_phi2 + sin_phi3*t29
                 + 0.3117691453623979*sin_phi3)
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t30 - t38
-                - t40 - t45 + t47) + closure_2*(-t29 + t38 + t40 + t41 + t43)
-                + closure_3*(t29 - t30 + t43 + t45 + t46)))
-            del t29, t30, t38, t40, t43, t45
-            t48 = (0.18)*sin_phi2
-            t49 = 2.0*platform_z
-            t50 = cos_phi2*t49
-            t51 = 4.0*platform_x
-            t52 = sin_phi2*t51
-            t53 = -cos_phi3*t49 - sin_phi3*t51
-            del t49, t51
-            t54 = (0.18)*sin_phi3
-            t55 = -cos_phi2*t26 + cos_phi3*t14 - t54
-            del t14, t26
-            t56 = (0.18)*sin_phi1
-            t57 = 4.0*cos_phi1
-            t58 = -platform_z*t57 - 0.54*platform_z + 4.0*t27 + t56
-            del t27
-            t59 = cos_phi3*t12 + sin_phi3*t57 + (0.36)*sin_phi3
-            t60 = cos_phi2*t12 + sin_phi2*t57 + (0.36)*sin_phi2
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t15 - t23
+                - t25 - t30 + t32) + closure_2*(-t14 + t23 + t25 + t26 + t28)
+                + closure_3*(t14 - t15 + t28 + t30 + t31)))
+            del t14, t15, t23, t25, t28, t30
+            t33 = (0.18)*sin_phi2
+            t34 = cos_phi2*t3
+            t35 = 4.0*platform_x
+            t36 = sin_phi2*t35
+            t37 = -cos_phi3*t3 - sin_phi3*t35
+            del t3, t35
+            t38 = (0.18)*sin_phi3
+            t39 = 2.0*cos_phi2
+            t40 = 2.0*cos_phi3
+            t41 = sin_phi2*t40 - sin_phi3*t39 - t38
+            t42 = (0.18)*sin_phi1
+            t43 = 4.0*cos_phi1
+            t44 = -platform_z*t43 - 0.54*platform_z + 4.0*t12 + t42
             del t12
-            newton_step_y = (inv_det_newton*(closure_1*(-t48 - t50 - t52 - t53 - t55)
-                + closure_2*(t53 + t58 + t59) + closure_3*(t50 + t52 - t58 - t60)))
-            del t50, t52, t53, t58
-            t61 = 0.3117691453623979*platform_x
-            t62 = 2.0*platform_y
-            t63 = cos_phi3*t62
-            t64 = 3.4641016151377544*t25
-            del t25
-            t65 = cos_phi1*t28 + (0.54)*platform_y
-            del t28
-            t66 = 0.3117691453623979*cos_phi1
-            t67 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t68 = cos_phi1*t39 + t66 + t67
-            t69 = cos_phi2*t62 + 3.4641016151377544*t23
-            del t23, t62
-            t70 = 0.3117691453623979*cos_phi2
-            t71 = -cos_phi1*t44 - t66 - t70 - 0.02805922308261581
-            del t66
-            t72 = cos_phi3*t44 + t67 + t70
-            del t67, t70
-            newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t63 + t64
-                + t69 + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68)
-                + closure_3*(-t61 - t65 - t69 - t71)))
-            del closure_1, closure_2, closure_3, inv_det_newton, t61, t63
-            del t64, t65, t69
+            t45 = sin_phi1*t40 + sin_phi3*t43 + (0.36)*sin_phi3
+            t46 = sin_phi1*t39 + sin_phi2*t43 + (0.36)*sin_phi2
+            newton_step_y = (inv_det_newton*(closure_1*(-t33 - t34 - t36 - t37 - t41)
+                + closure_2*(t37 + t44 + t45) + closure_3*(t34 + t36 - t44 - t46)))
+            del t34, t36, t37, t44
+            t47 = 0.3117691453623979*platform_x
+            t48 = platform_y*t40
+            t49 = 3.4641016151377544*t11
+            del t11
+            t50 = cos_phi1*t13 + (0.54)*platform_y
+            del t13
+            t51 = 0.3117691453623979*cos_phi1
+            t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t53 = cos_phi1*t24 + t51 + t52
+            t54 = platform_y*t39 + 3.4641016151377544*t8
+            del t8
+            t55 = 0.3117691453623979*cos_phi2
+            t56 = -cos_phi1*t29 - t51 - t55 - 0.02805922308261581
+            del t51
+            t57 = cos_phi3*t29 + t52 + t55
+            del t52, t55
+            newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t48 + t49
+                + t54 + t57) + closure_2*(-t47 + t48 - t49 + t50 + t53)
+                + closure_3*(-t47 - t50 - t54 - t56)))
+            del closure_1, closure_2, closure_3, inv_det_newton, t47, t48
+            del t49, t50, t54
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -3761,10 +3758,10 @@ def parallel_jacobian(phi, mode=1):
             del newton_step_y, platform_y
             platform_z_refined = -newton_step_z + platform_z
             del newton_step_z, platform_z
-            t73 = platform_x_refined*sin_phi1
-            t74 = 4.0*platform_y_refined
-            t75 = sin_phi1*t74
-            t76 = sin_phi2*t74
+            t58 = platform_x_refined*sin_phi1
+            t59 = 4.0*platform_y_refined
+            t60 = sin_phi1*t59
+            t61 = sin_phi2*t59
             det_jacobian_p = (6.928203230275509*cos_phi1*cos_phi2*platform_z_refined
                 + 6.928203230275509*cos_phi1*cos_phi3*platform_z_refined
                 + 8.0*cos_phi1*platform_y_refined*sin_phi3
@@ -3772,81 +3769,79 @@ def parallel_jacobian(phi, mode=1):
                 + 6.928203230275509*cos_phi2*cos_phi3*platform_z_refined
                 + 6.928203230275509*cos_phi2*platform_x_refined*sin_phi3
                 + 4.0*cos_phi2*platform_y_refined*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z_refined - cos_phi2*t75
+                + 1.2470765814495917*cos_phi2*platform_z_refined - cos_phi2*t60
                 + 6.928203230275509*cos_phi3*platform_x_refined*sin_phi2
                 + 4.0*cos_phi3*platform_y_refined*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z_refined - cos_phi3*t76
+                + 1.2470765814495917*cos_phi3*platform_z_refined - cos_phi3*t61
                 + 0.6235382907247958*platform_x_refined*sin_phi2
                 + 0.6235382907247958*platform_x_refined*sin_phi3 - 1.08*platform_y_refined*sin_phi2
-                + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t31
-                + 0.16835533849569487*platform_z_refined - t35*t73 - t36*t73 - t37
-                - 1.2470765814495917*t73)
-            del t31, t35, t36, t37
+                + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t16
+                + 0.16835533849569487*platform_z_refined - t20*t58 - t21*t58 - t22
+                - 1.2470765814495917*t58)
+            del t16, t20, t21, t22
             _fail(status, ~(np.abs(det_jacobian_p) > TINY*(8.998912)), SINGULAR)
             inv_det_jacobian_p = (1.0/(det_jacobian_p))
-            t77 = sin_phi3*t74
-            del t74
-            t78 = platform_z_refined*t44
-            t79 = platform_z_refined*t39
-            t80 = inv_det_jacobian_p*(2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t56)
+            t62 = sin_phi3*t59
+            del t59
+            t63 = platform_z_refined*t29
+            t64 = platform_z_refined*t24
+            t65 = inv_det_jacobian_p*(2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t42)
             del t2
-            J[..., 0] = t80*(0.6235382907247958*platform_z_refined - t47 - t76 + t77 + t78 + t79)
-            del t47
-            t81 = 0.3117691453623979*platform_z_refined + t42
-            del t42
-            t82 = platform_x_refined*sin_phi2
-            t83 = 2.0*platform_z_refined
-            t84 = cos_phi2*t83
-            t85 = t48 + t84
-            del t48
-            t86 = inv_det_jacobian_p*(1.7320508075688772*platform_y_refined*sin_phi2 - t82 - t85)
-            J[..., 1] = t86*(-t41 + t75 - t77 - t79 - t81)
-            del t41, t77, t79
-            t87 = platform_x_refined*sin_phi3
-            t88 = cos_phi3*t83
-            del t83
-            t89 = (inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t54 - t87
-                - t88))
-            del inv_det_jacobian_p, t54
-            J[..., 2] = t89*(-t46 - t75 + t76 - t78 - t81)
-            del t46, t75, t76, t78, t81
-            t90 = 4.0*t82
-            t91 = -4.0*t87 - t88
-            del t88
-            J[..., 3] = t80*(t55 + t85 + t90 + t91)
-            del t55, t85
-            t92 = -platform_z_refined*t57 - 0.54*platform_z_refined + t56 + 4.0*t73
-            del t56, t73
-            J[..., 4] = t86*(-t59 - t91 - t92)
-            del t59, t91
-            J[..., 5] = t89*(t60 - t84 - t90 + t92)
-            del t60, t84, t90, t92
-            t93 = 2.0*platform_y_refined
-            t94 = cos_phi3*t93
-            t95 = platform_x_refined*t39
-            del t39
-            t96 = cos_phi2*t93 + platform_x_refined*t44
-            del t44, t93
-            J[..., 6] = t80*(-0.6235382907247958*platform_x_refined - t72 + t94 - t95 - t96)
-            del t72, t80
-            t97 = platform_y_refined*t57 + (0.54)*platform_y_refined
-            del t57
-            J[..., 7] = t86*(0.3117691453623979*platform_x_refined - t68 - t94 + t95 - t97)
-            del t68, t86, t94, t95
-            J[..., 8] = t89*(0.3117691453623979*platform_x_refined + t71 + t96 + t97)
-            del t71, t89, t96, t97
+            J[..., 0] = t65*(0.6235382907247958*platform_z_refined - t32 - t61 + t62 + t63 + t64)
+            del t32
+            t66 = 0.3117691453623979*platform_z_refined + t27
+            del t27
+            t67 = platform_x_refined*sin_phi2
+            t68 = platform_z_refined*t39
+            t69 = t33 + t68
+            del t33
+            t70 = inv_det_jacobian_p*(1.7320508075688772*platform_y_refined*sin_phi2 - t67 - t69)
+            J[..., 1] = t70*(-t26 + t60 - t62 - t64 - t66)
+            del t26, t62, t64
+            t71 = platform_x_refined*sin_phi3
+            t72 = platform_z_refined*t40
+            t73 = (inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t38 - t71
+                - t72))
+            del inv_det_jacobian_p, t38
+            J[..., 2] = t73*(-t31 - t60 + t61 - t63 - t66)
+            del t31, t60, t61, t63, t66
+            t74 = 4.0*t67
+            t75 = -4.0*t71 - t72
+            del t72
+            J[..., 3] = t65*(t41 + t69 + t74 + t75)
+            del t41, t69
+            t76 = -platform_z_refined*t43 - 0.54*platform_z_refined + t42 + 4.0*t58
+            del t42, t58
+            J[..., 4] = t70*(-t45 - t75 - t76)
+            del t45, t75
+            J[..., 5] = t73*(t46 - t68 - t74 + t76)
+            del t46, t68, t74, t76
+            t77 = platform_y_refined*t40
+            del t40
+            t78 = platform_x_refined*t24
+            del t24
+            t79 = platform_x_refined*t29 + platform_y_refined*t39
+            del t29, t39
+            J[..., 6] = t65*(-0.6235382907247958*platform_x_refined - t57 + t77 - t78 - t79)
+            del t57, t65
+            t80 = platform_y_refined*t43 + (0.54)*platform_y_refined
+            del t43
+            J[..., 7] = t70*(0.3117691453623979*platform_x_refined - t53 - t77 + t78 - t80)
+            del t53, t70, t77, t78
+            J[..., 8] = t73*(0.3117691453623979*platform_x_refined + t56 + t79 + t80)
+            del t56, t73, t79, t80
             measures[..., 0] = (0.11112454483386436)*det_jacobian_p
             del det_jacobian_p
-            t98 = (0.9615384615384616)*platform_z_refined
+            t81 = (0.9615384615384616)*platform_z_refined
             del platform_z_refined
-            measures[..., 1] = ((-cos_phi1*t98 + (0.9615384615384616)*platform_x_refined*sin_phi1
-                - 0.08653846153846154*sin_phi1)*(-cos_phi2*t98
+            measures[..., 1] = ((-cos_phi1*t81 + (0.9615384615384616)*platform_x_refined*sin_phi1
+                - 0.08653846153846154*sin_phi1)*(-cos_phi2*t81
                 + 0.8327167344081141*platform_y_refined*sin_phi2 - 0.08653846153846154*sin_phi2
-                - 0.4807692307692308*t82)*(-cos_phi3*t98
+                - 0.4807692307692308*t67)*(-cos_phi3*t81
                 - 0.8327167344081141*platform_y_refined*sin_phi3 - 0.08653846153846154*sin_phi3
-                - 0.4807692307692308*t87))
+                - 0.4807692307692308*t71))
             del cos_phi1, cos_phi2, cos_phi3, platform_x_refined, platform_y_refined, sin_phi1
-            del sin_phi2, sin_phi3, t82, t87, t98
+            del sin_phi2, sin_phi3, t67, t71, t81
         J_all[start:stop] = J
         measures_all[start:stop] = measures
     if status_all.any():                   # OK is 0: some row failed
@@ -3873,184 +3868,181 @@ def _parallel_jacobian_one(phi, mode):
     sin_phi2 = math.sin(phi_1)
     cos_phi3 = math.cos(phi_2)
     sin_phi3 = math.sin(phi_2)
-    t0 = 1.7320508075688772*cos_phi2
-    t1 = t0 + 0.15588457268119896
-    t2 = 2.0*cos_phi1
-    t3 = t2 + 0.27
-    t4 = -cos_phi3 - t3
-    t5 = 1.7320508075688772*cos_phi3
-    t6 = -t5 - 0.15588457268119896
-    t7 = cos_phi2 + t3
-    t8 = -t7
-    det_xy = -t1*t4 + t6*t8
-    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
-    inv_det_xy = (1.0/(det_xy))
-    t9 = (0.18)*cos_phi1
-    t10 = (0.18)*cos_phi2 - t9
-    t11 = (0.18)*cos_phi3 - t9
-    x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
-    t12 = 2.0*sin_phi1
-    t13 = 2.0*sin_phi3 - t12
-    t14 = 2.0*sin_phi2
-    t15 = t12 - t14
-    x1_fk = inv_det_xy*(t1*t13 + t15*t6)
-    y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
-    y1_fk = inv_det_xy*(t13*t7 - t15*t4)
-    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-    quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-    t16 = 0.0735 - t9
-    quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-    t17 = quad_a*quad_c
-    t18 = (quad_b*quad_b)
-    root_fk_arg = -4.0*t17 + t18
-    if not (root_fk_arg >= -SQRT_TOL*(t18 + 4.0*abs(t17))): raise _Failed(UNREACHABLE)
+    t0 = cos_phi1 + 0.135
+    edge2_x = -0.5*cos_phi2 - t0
+    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+    edge2_z = -sin_phi1 + sin_phi2
+    edge3_x = -0.5*cos_phi3 - t0
+    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+    edge3_z = -sin_phi1 + sin_phi3
+    normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+    normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
+    if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
+    inv_normal_sq = (1.0/(normal_sq))
+    t1 = (0.5)*inv_normal_sq
+    edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+    edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+    towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+    circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+    circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+    circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+        + (circumcentre_z*circumcentre_z))
+    root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + 1.0816))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
-    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
-    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
-    root_z1 = quad_q/quad_a
-    root_z2 = quad_c/quad_q
-    platform_z = (0.5)*mode*abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
-    platform_x = platform_z*x1_fk + x0_fk
-    platform_y = platform_z*y1_fk + y0_fk
-    t19 = (platform_x*platform_x)
-    t20 = (platform_y*platform_y)
-    t21 = (platform_z*platform_z)
-    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
-    t22 = 0.15588457268119896*platform_y
-    t23 = cos_phi2*platform_x
-    t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
-    closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
-    t25 = cos_phi3*platform_x
-    t26 = 2.0*sin_phi3
-    closure_3 = (0.18)*cos_phi3 + platform_y*t5 - platform_z*t26 + t22 + t24 + t25
-    t27 = platform_x*sin_phi1
-    t28 = 4.0*platform_y
-    t29 = sin_phi1*t28
-    t30 = sin_phi2*t28
-    t31 = cos_phi1*sin_phi2
-    t32 = 0.6235382907247958*cos_phi1
-    t33 = 0.6235382907247958*cos_phi2
-    t34 = 0.6235382907247958*cos_phi3
-    t35 = 6.928203230275509*cos_phi2
-    t36 = 6.928203230275509*cos_phi3
-    t37 = (cos_phi1*sin_phi3*t35 + cos_phi3*sin_phi1*t35 + sin_phi1*t33 + sin_phi1*t34
-        + 0.05611844616523162*sin_phi1 + sin_phi2*t32 + sin_phi2*t34 + 0.05611844616523162*sin_phi2
-        + sin_phi3*t32 + sin_phi3*t33 + 0.05611844616523162*sin_phi3 + t31*t36)
+    line_t = mode*root_fk*_sign_one(normal_fk_z)
+    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_y = circumcentre_y + line_t*normal_fk_y
+    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    t2 = 2.0*cos_phi1
+    t3 = 2.0*platform_z
+    t4 = (platform_x*platform_x)
+    t5 = (platform_y*platform_y)
+    t6 = (platform_z*platform_z)
+    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - sin_phi1*t3 + t4 + t5 + t6
+        - 0.0735)
+    t7 = 0.15588457268119896*platform_y
+    t8 = cos_phi2*platform_x
+    t9 = 1.7320508075688772*platform_y
+    t10 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+    closure_2 = -cos_phi2*t9 + (0.18)*cos_phi2 - sin_phi2*t3 + t10 - t7 + t8
+    t11 = cos_phi3*platform_x
+    closure_3 = cos_phi3*t9 + (0.18)*cos_phi3 - sin_phi3*t3 + t10 + t11 + t7
+    t12 = platform_x*sin_phi1
+    t13 = 4.0*platform_y
+    t14 = sin_phi1*t13
+    t15 = sin_phi2*t13
+    t16 = cos_phi1*sin_phi2
+    t17 = 0.6235382907247958*cos_phi1
+    t18 = 0.6235382907247958*cos_phi2
+    t19 = 0.6235382907247958*cos_phi3
+    t20 = 6.928203230275509*cos_phi2
+    t21 = 6.928203230275509*cos_phi3
+    t22 = (cos_phi1*sin_phi3*t20 + cos_phi3*sin_phi1*t20 + sin_phi1*t18 + sin_phi1*t19
+        + 0.05611844616523162*sin_phi1 + sin_phi2*t17 + sin_phi2*t19 + 0.05611844616523162*sin_phi2
+        + sin_phi3*t17 + sin_phi3*t18 + 0.05611844616523162*sin_phi3 + t16*t21)
     det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
         + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
         + 1.2470765814495917*cos_phi1*platform_z + 6.928203230275509*cos_phi2*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t29
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t14
         + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*t30
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*t15
         + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-        - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
-        + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
-        - 6.928203230275509*sin_phi1*t25 - 1.2470765814495917*t27 - t37)
+        - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t16
+        + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t11
+        - 6.928203230275509*sin_phi1*t8 - 1.2470765814495917*t12 - t22)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
-    t38 = sin_phi3*t28
-    t39 = 3.4641016151377544*cos_phi3
-    t40 = platform_z*t39
-    t41 = -sin_phi1*t39
-    t42 = -0.3117691453623979*sin_phi1
-    t43 = 0.3117691453623979*platform_z + t42
-    t44 = 3.4641016151377544*cos_phi2
-    t45 = platform_z*t44
-    t46 = -sin_phi1*t44
-    t47 = sin_phi2*t39 + 0.3117691453623979*sin_phi2 + sin_phi3*t44 + 0.3117691453623979*sin_phi3
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t30 - t38 - t40
-        - t45 + t47) + closure_2*(-t29 + t38 + t40 + t41 + t43)
-        + closure_3*(t29 - t30 + t43 + t45 + t46)))
-    t48 = (0.18)*sin_phi2
-    t49 = 2.0*platform_z
-    t50 = cos_phi2*t49
-    t51 = 4.0*platform_x
-    t52 = sin_phi2*t51
-    t53 = -cos_phi3*t49 - sin_phi3*t51
-    t54 = (0.18)*sin_phi3
-    t55 = -cos_phi2*t26 + cos_phi3*t14 - t54
-    t56 = (0.18)*sin_phi1
-    t57 = 4.0*cos_phi1
-    t58 = -platform_z*t57 - 0.54*platform_z + 4.0*t27 + t56
-    t59 = cos_phi3*t12 + sin_phi3*t57 + (0.36)*sin_phi3
-    t60 = cos_phi2*t12 + sin_phi2*t57 + (0.36)*sin_phi2
-    newton_step_y = (inv_det_newton*(closure_1*(-t48 - t50 - t52 - t53 - t55)
-        + closure_2*(t53 + t58 + t59) + closure_3*(t50 + t52 - t58 - t60)))
-    t61 = 0.3117691453623979*platform_x
-    t62 = 2.0*platform_y
-    t63 = cos_phi3*t62
-    t64 = 3.4641016151377544*t25
-    t65 = cos_phi1*t28 + (0.54)*platform_y
-    t66 = 0.3117691453623979*cos_phi1
-    t67 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t68 = cos_phi1*t39 + t66 + t67
-    t69 = cos_phi2*t62 + 3.4641016151377544*t23
-    t70 = 0.3117691453623979*cos_phi2
-    t71 = -cos_phi1*t44 - t66 - t70 - 0.02805922308261581
-    t72 = cos_phi3*t44 + t67 + t70
-    newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t63 + t64 + t69
-        + t72) + closure_2*(-t61 + t63 - t64 + t65 + t68) + closure_3*(-t61 - t65 - t69 - t71)))
+    t23 = sin_phi3*t13
+    t24 = 3.4641016151377544*cos_phi3
+    t25 = platform_z*t24
+    t26 = -sin_phi1*t24
+    t27 = -0.3117691453623979*sin_phi1
+    t28 = 0.3117691453623979*platform_z + t27
+    t29 = 3.4641016151377544*cos_phi2
+    t30 = platform_z*t29
+    t31 = -sin_phi1*t29
+    t32 = sin_phi2*t24 + 0.3117691453623979*sin_phi2 + sin_phi3*t29 + 0.3117691453623979*sin_phi3
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t15 - t23 - t25
+        - t30 + t32) + closure_2*(-t14 + t23 + t25 + t26 + t28)
+        + closure_3*(t14 - t15 + t28 + t30 + t31)))
+    t33 = (0.18)*sin_phi2
+    t34 = cos_phi2*t3
+    t35 = 4.0*platform_x
+    t36 = sin_phi2*t35
+    t37 = -cos_phi3*t3 - sin_phi3*t35
+    t38 = (0.18)*sin_phi3
+    t39 = 2.0*cos_phi2
+    t40 = 2.0*cos_phi3
+    t41 = sin_phi2*t40 - sin_phi3*t39 - t38
+    t42 = (0.18)*sin_phi1
+    t43 = 4.0*cos_phi1
+    t44 = -platform_z*t43 - 0.54*platform_z + 4.0*t12 + t42
+    t45 = sin_phi1*t40 + sin_phi3*t43 + (0.36)*sin_phi3
+    t46 = sin_phi1*t39 + sin_phi2*t43 + (0.36)*sin_phi2
+    newton_step_y = (inv_det_newton*(closure_1*(-t33 - t34 - t36 - t37 - t41)
+        + closure_2*(t37 + t44 + t45) + closure_3*(t34 + t36 - t44 - t46)))
+    t47 = 0.3117691453623979*platform_x
+    t48 = platform_y*t40
+    t49 = 3.4641016151377544*t11
+    t50 = cos_phi1*t13 + (0.54)*platform_y
+    t51 = 0.3117691453623979*cos_phi1
+    t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t53 = cos_phi1*t24 + t51 + t52
+    t54 = platform_y*t39 + 3.4641016151377544*t8
+    t55 = 0.3117691453623979*cos_phi2
+    t56 = -cos_phi1*t29 - t51 - t55 - 0.02805922308261581
+    t57 = cos_phi3*t29 + t52 + t55
+    newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t48 + t49 + t54
+        + t57) + closure_2*(-t47 + t48 - t49 + t50 + t53) + closure_3*(-t47 - t50 - t54 - t56)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
     platform_x_refined = -newton_step_x + platform_x
     platform_y_refined = -newton_step_y + platform_y
     platform_z_refined = -newton_step_z + platform_z
-    t73 = platform_x_refined*sin_phi1
-    t74 = 4.0*platform_y_refined
-    t75 = sin_phi1*t74
-    t76 = sin_phi2*t74
+    t58 = platform_x_refined*sin_phi1
+    t59 = 4.0*platform_y_refined
+    t60 = sin_phi1*t59
+    t61 = sin_phi2*t59
     det_jacobian_p = (6.928203230275509*cos_phi1*cos_phi2*platform_z_refined
         + 6.928203230275509*cos_phi1*cos_phi3*platform_z_refined
         + 8.0*cos_phi1*platform_y_refined*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z_refined
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z_refined
         + 6.928203230275509*cos_phi2*platform_x_refined*sin_phi3
         + 4.0*cos_phi2*platform_y_refined*sin_phi3 + 1.2470765814495917*cos_phi2*platform_z_refined
-        - cos_phi2*t75 + 6.928203230275509*cos_phi3*platform_x_refined*sin_phi2
+        - cos_phi2*t60 + 6.928203230275509*cos_phi3*platform_x_refined*sin_phi2
         + 4.0*cos_phi3*platform_y_refined*sin_phi1 + 1.2470765814495917*cos_phi3*platform_z_refined
-        - cos_phi3*t76 + 0.6235382907247958*platform_x_refined*sin_phi2
+        - cos_phi3*t61 + 0.6235382907247958*platform_x_refined*sin_phi2
         + 0.6235382907247958*platform_x_refined*sin_phi3 - 1.08*platform_y_refined*sin_phi2
-        + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t31
-        + 0.16835533849569487*platform_z_refined - t35*t73 - t36*t73 - t37 - 1.2470765814495917*t73)
+        + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t16
+        + 0.16835533849569487*platform_z_refined - t20*t58 - t21*t58 - t22 - 1.2470765814495917*t58)
     if not (abs(det_jacobian_p) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_jacobian_p = (1.0/(det_jacobian_p))
-    t77 = sin_phi3*t74
-    t78 = platform_z_refined*t44
-    t79 = platform_z_refined*t39
-    t80 = inv_det_jacobian_p*(2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t56)
-    J[0] = t80*(0.6235382907247958*platform_z_refined - t47 - t76 + t77 + t78 + t79)
-    t81 = 0.3117691453623979*platform_z_refined + t42
-    t82 = platform_x_refined*sin_phi2
-    t83 = 2.0*platform_z_refined
-    t84 = cos_phi2*t83
-    t85 = t48 + t84
-    t86 = inv_det_jacobian_p*(1.7320508075688772*platform_y_refined*sin_phi2 - t82 - t85)
-    J[1] = t86*(-t41 + t75 - t77 - t79 - t81)
-    t87 = platform_x_refined*sin_phi3
-    t88 = cos_phi3*t83
-    t89 = inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t54 - t87 - t88)
-    J[2] = t89*(-t46 - t75 + t76 - t78 - t81)
-    t90 = 4.0*t82
-    t91 = -4.0*t87 - t88
-    J[3] = t80*(t55 + t85 + t90 + t91)
-    t92 = -platform_z_refined*t57 - 0.54*platform_z_refined + t56 + 4.0*t73
-    J[4] = t86*(-t59 - t91 - t92)
-    J[5] = t89*(t60 - t84 - t90 + t92)
-    t93 = 2.0*platform_y_refined
-    t94 = cos_phi3*t93
-    t95 = platform_x_refined*t39
-    t96 = cos_phi2*t93 + platform_x_refined*t44
-    J[6] = t80*(-0.6235382907247958*platform_x_refined - t72 + t94 - t95 - t96)
-    t97 = platform_y_refined*t57 + (0.54)*platform_y_refined
-    J[7] = t86*(0.3117691453623979*platform_x_refined - t68 - t94 + t95 - t97)
-    J[8] = t89*(0.3117691453623979*platform_x_refined + t71 + t96 + t97)
+    t62 = sin_phi3*t59
+    t63 = platform_z_refined*t29
+    t64 = platform_z_refined*t24
+    t65 = inv_det_jacobian_p*(2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t42)
+    J[0] = t65*(0.6235382907247958*platform_z_refined - t32 - t61 + t62 + t63 + t64)
+    t66 = 0.3117691453623979*platform_z_refined + t27
+    t67 = platform_x_refined*sin_phi2
+    t68 = platform_z_refined*t39
+    t69 = t33 + t68
+    t70 = inv_det_jacobian_p*(1.7320508075688772*platform_y_refined*sin_phi2 - t67 - t69)
+    J[1] = t70*(-t26 + t60 - t62 - t64 - t66)
+    t71 = platform_x_refined*sin_phi3
+    t72 = platform_z_refined*t40
+    t73 = inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t38 - t71 - t72)
+    J[2] = t73*(-t31 - t60 + t61 - t63 - t66)
+    t74 = 4.0*t67
+    t75 = -4.0*t71 - t72
+    J[3] = t65*(t41 + t69 + t74 + t75)
+    t76 = -platform_z_refined*t43 - 0.54*platform_z_refined + t42 + 4.0*t58
+    J[4] = t70*(-t45 - t75 - t76)
+    J[5] = t73*(t46 - t68 - t74 + t76)
+    t77 = platform_y_refined*t40
+    t78 = platform_x_refined*t24
+    t79 = platform_x_refined*t29 + platform_y_refined*t39
+    J[6] = t65*(-0.6235382907247958*platform_x_refined - t57 + t77 - t78 - t79)
+    t80 = platform_y_refined*t43 + (0.54)*platform_y_refined
+    J[7] = t70*(0.3117691453623979*platform_x_refined - t53 - t77 + t78 - t80)
+    J[8] = t73*(0.3117691453623979*platform_x_refined + t56 + t79 + t80)
     measures[0] = (0.11112454483386436)*det_jacobian_p
-    t98 = (0.9615384615384616)*platform_z_refined
-    measures[1] = ((-cos_phi1*t98 + (0.9615384615384616)*platform_x_refined*sin_phi1
-        - 0.08653846153846154*sin_phi1)*(-cos_phi2*t98
+    t81 = (0.9615384615384616)*platform_z_refined
+    measures[1] = ((-cos_phi1*t81 + (0.9615384615384616)*platform_x_refined*sin_phi1
+        - 0.08653846153846154*sin_phi1)*(-cos_phi2*t81
         + 0.8327167344081141*platform_y_refined*sin_phi2 - 0.08653846153846154*sin_phi2
-        - 0.4807692307692308*t82)*(-cos_phi3*t98 - 0.8327167344081141*platform_y_refined*sin_phi3
-        - 0.08653846153846154*sin_phi3 - 0.4807692307692308*t87))
+        - 0.4807692307692308*t67)*(-cos_phi3*t81 - 0.8327167344081141*platform_y_refined*sin_phi3
+        - 0.08653846153846154*sin_phi3 - 0.4807692307692308*t71))
     return np.array(J).reshape((3, 3)), np.array(measures), np.array(OK, np.int8)
 
 
@@ -4066,7 +4058,7 @@ def fk(phi, theta, mode=1):
     p: (..., 3) platform position, m
     T: (..., 4x4) tool pose in the ground frame, row-major
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 268 mul, 179 add, 5 div, 19 calls.
+    Cost per evaluation: 274 mul, 182 add, 4 div, 18 calls.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_fk_one).
     one = _one((phi, 3), (theta, 5)) if _one_mode(mode) else None
@@ -4112,147 +4104,147 @@ def fk(phi, theta, mode=1):
         with np.errstate(all="ignore"):
             (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
             (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
-            t0 = 1.7320508075688772*cos_phi2
-            t1 = t0 + 0.15588457268119896
-            t2 = 2.0*cos_phi1
-            t3 = t2 + 0.27
-            t4 = -cos_phi3 - t3
-            t5 = 1.7320508075688772*cos_phi3
-            t6 = -t5 - 0.15588457268119896
-            t7 = cos_phi2 + t3
-            del t3
-            t8 = -t7
-            det_xy = -t1*t4 + t6*t8
-            _fail(status, ~(np.abs(det_xy) > TINY*(1.1881)), SINGULAR)
-            inv_det_xy = (1.0/(det_xy))
-            del det_xy
-            t9 = (0.18)*cos_phi1
-            t10 = (0.18)*cos_phi2 - t9
-            t11 = (0.18)*cos_phi3 - t9
-            x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
-            t12 = 2.0*sin_phi1
-            t13 = 2.0*sin_phi3 - t12
-            t14 = 2.0*sin_phi2
-            t15 = t12 - t14
-            x1_fk = inv_det_xy*(t1*t13 + t15*t6)
-            del t1, t6
-            y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
-            del t10, t11, t8
-            y1_fk = inv_det_xy*(t13*t7 - t15*t4)
-            del inv_det_xy, t13, t15, t4, t7
-            quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-            quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-            t16 = 0.0735 - t9
-            del t9
-            quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-            t17 = quad_a*quad_c
-            t18 = (quad_b*quad_b)
-            root_fk_arg = -4.0*t17 + t18
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(t18 + 4.0*np.abs(t17))), UNREACHABLE)
-            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
-            del root_fk_arg, t17, t18
-            quad_q = -0.5*quad_b - 0.5*root_fk*_sign(quad_b)
-            del quad_b, root_fk
-            _fail(status, ~(np.abs(quad_q) > TINY*(2.13)), SINGULAR)
-            root_z1 = quad_q/quad_a
-            del quad_a
-            root_z2 = quad_c/quad_q
-            del quad_c, quad_q
-            platform_z = (0.5)*mode*np.abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
-            del root_z1, root_z2
-            platform_x = platform_z*x1_fk + x0_fk
-            del x0_fk, x1_fk
-            platform_y = platform_z*y1_fk + y0_fk
-            del y0_fk, y1_fk
-            t19 = (platform_x*platform_x)
-            t20 = (platform_y*platform_y)
-            t21 = (platform_z*platform_z)
-            closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
-            del t16, t2
-            t22 = 0.15588457268119896*platform_y
-            t23 = cos_phi2*platform_x
-            t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
-            del t19, t20, t21
-            closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
+            t0 = cos_phi1 + 0.135
+            edge2_x = -0.5*cos_phi2 - t0
+            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+            edge2_z = -sin_phi1 + sin_phi2
+            edge3_x = -0.5*cos_phi3 - t0
             del t0
-            t25 = cos_phi3*platform_x
-            closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
-            del t22, t24, t5
-            t26 = 0.6235382907247958*cos_phi1
-            t27 = 0.6235382907247958*cos_phi2
-            t28 = 0.6235382907247958*cos_phi3
-            t29 = platform_x*sin_phi1
-            t30 = 6.928203230275509*cos_phi2
-            t31 = cos_phi1*sin_phi2
-            t32 = 4.0*platform_y
-            t33 = sin_phi1*t32
-            t34 = sin_phi2*t32
+            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+            edge3_z = -sin_phi1 + sin_phi3
+            normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+            normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+                + (normal_fk_z*normal_fk_z))
+            _fail(status, ~(np.abs(normal_sq) > TINY*((1.41158161)*TINY)), SINGULAR)
+            inv_normal_sq = (1.0/(normal_sq))
+            del normal_sq
+            t1 = (0.5)*inv_normal_sq
+            edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+            edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+            del t1
+            towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            del edge3_z
+            towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+            del edge3_x, edge3_y
+            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+            del edge2_z
+            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            del edge2_x, edge2_y
+            circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+            del towards_edge2_x, towards_edge3_x
+            circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+            del towards_edge2_y, towards_edge3_y
+            circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+            del edge2_weight, edge3_weight, towards_edge2_z, towards_edge3_z
+            circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+                + (circumcentre_z*circumcentre_z))
+            root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+                UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del circumradius_sq, inv_normal_sq, root_fk_arg
+            line_t = mode*root_fk*_sign(normal_fk_z)
+            del root_fk
+            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            del circumcentre_x, normal_fk_x
+            platform_y = circumcentre_y + line_t*normal_fk_y
+            del circumcentre_y, normal_fk_y
+            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            del circumcentre_z, line_t, normal_fk_z
+            t2 = 2.0*platform_z
+            t3 = (platform_x*platform_x)
+            t4 = (platform_y*platform_y)
+            t5 = (platform_z*platform_z)
+            closure_1 = (-2.0*cos_phi1*platform_x + (0.18)*cos_phi1 - 0.18*platform_x - sin_phi1*t2
+                + t3 + t4 + t5 - 0.0735)
+            t6 = 0.15588457268119896*platform_y
+            t7 = cos_phi2*platform_x
+            t8 = 1.7320508075688772*platform_y
+            t9 = (0.09)*platform_x + t3 + t4 + t5 - 0.0735
+            del t3, t4, t5
+            closure_2 = -cos_phi2*t8 + (0.18)*cos_phi2 - sin_phi2*t2 - t6 + t7 + t9
+            t10 = cos_phi3*platform_x
+            closure_3 = cos_phi3*t8 + (0.18)*cos_phi3 - sin_phi3*t2 + t10 + t6 + t9
+            del t6, t8, t9
+            t11 = 0.6235382907247958*cos_phi1
+            t12 = 0.6235382907247958*cos_phi2
+            t13 = 0.6235382907247958*cos_phi3
+            t14 = platform_x*sin_phi1
+            t15 = 6.928203230275509*cos_phi2
+            t16 = cos_phi1*sin_phi2
+            t17 = 4.0*platform_y
+            t18 = sin_phi1*t17
+            t19 = sin_phi2*t17
             det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
                 + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t15
                 + 6.928203230275509*cos_phi2*cos_phi3*platform_z
                 + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t18
                 + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
-                - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t15
+                - 6.928203230275509*cos_phi3*t16 - cos_phi3*t19
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t23
-                - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27 - sin_phi1*t28
-                - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
-                - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27
-                - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t29)
-            del t26, t27, t28, t30, t31
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t16
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t10 - sin_phi1*t12
+                - sin_phi1*t13 - 6.928203230275509*sin_phi1*t7 - 0.05611844616523162*sin_phi1
+                - sin_phi2*t11 - sin_phi2*t13 - 0.05611844616523162*sin_phi2 - sin_phi3*t11
+                - sin_phi3*t12 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t14)
+            del t11, t12, t13, t15, t16
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             del det_newton
-            t35 = sin_phi3*t32
-            t36 = 3.4641016151377544*cos_phi3
-            t37 = platform_z*t36
-            t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-            t39 = 3.4641016151377544*cos_phi2
-            t40 = platform_z*t39
+            t20 = sin_phi3*t17
+            t21 = 3.4641016151377544*cos_phi3
+            t22 = platform_z*t21
+            t23 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t24 = 3.4641016151377544*cos_phi2
+            t25 = platform_z*t24
             newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t36 + 0.3117691453623979*sin_phi2 + sin_phi3*t39
-                + 0.3117691453623979*sin_phi3 + t34 - t35 - t37 - t40)
-                + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
-                + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
-            del t33, t34, t35, t37, t38, t40
-            t41 = 2.0*platform_z
-            t42 = cos_phi2*t41
-            t43 = 4.0*platform_x
-            t44 = sin_phi2*t43
-            t45 = -cos_phi3*t41 - sin_phi3*t43
-            del t41, t43
-            t46 = 4.0*cos_phi1
-            t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
-            del sin_phi1, t29
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14
-                - 0.18*sin_phi2 + (0.18)*sin_phi3 - t42 - t44 - t45)
-                + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
-                + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
-            del sin_phi2, sin_phi3, t12, t14, t42, t44
-            del t45, t46, t47
-            t48 = 0.3117691453623979*platform_x
-            t49 = 2.0*platform_y
-            t50 = cos_phi3*t49
-            t51 = 3.4641016151377544*t25
-            del t25
-            t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t53 = cos_phi1*t32 + (0.54)*platform_y
-            del t32
-            t54 = cos_phi2*t49 + 3.4641016151377544*t23
-            del t23, t49
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
-                + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
-                + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52
-                + t53) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t48 - t53 - t54
+                + sin_phi2*t21 + 0.3117691453623979*sin_phi2 + sin_phi3*t24
+                + 0.3117691453623979*sin_phi3 + t19 - t20 - t22 - t25)
+                + closure_2*(-sin_phi1*t21 - t18 + t20 + t22 + t23)
+                + closure_3*(-sin_phi1*t24 + t18 - t19 + t23 + t25)))
+            del t18, t19, t20, t22, t23, t25
+            t26 = cos_phi2*t2
+            t27 = 2.0*cos_phi3
+            t28 = 4.0*platform_x
+            t29 = sin_phi2*t28
+            t30 = -cos_phi3*t2 - sin_phi3*t28
+            del t2, t28
+            t31 = 4.0*cos_phi1
+            t32 = -platform_z*t31 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t14
+            del t14
+            t33 = 2.0*cos_phi2
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - sin_phi2*t27
+                - 0.18*sin_phi2 + (0.18)*sin_phi3 - t26 - t29 - t30)
+                + closure_2*(sin_phi1*t27 + sin_phi3*t31 + (0.36)*sin_phi3 + t30 + t32)
+                + closure_3*(-sin_phi1*t33 - sin_phi2*t31 - 0.36*sin_phi2 + t26 + t29 - t32)))
+            del sin_phi1, sin_phi2, sin_phi3, t26, t29, t30
+            del t31, t32
+            t34 = 0.3117691453623979*platform_x
+            t35 = platform_y*t27
+            del t27
+            t36 = 3.4641016151377544*t10
+            del t10
+            t37 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t38 = cos_phi1*t17 + (0.54)*platform_y
+            del t17
+            t39 = platform_y*t33 + 3.4641016151377544*t7
+            del t33, t7
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t24
+                + 0.6235382907247958*platform_x - t35 + t36 + t37 + t39)
+                + closure_2*(cos_phi1*t21 + 0.3117691453623979*cos_phi1 - t34 + t35 - t36 + t37
+                + t38) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t34 - t38 - t39
                 + 0.02805922308261581)))
             del closure_1, closure_2, closure_3, cos_phi1, cos_phi2, cos_phi3
-            del inv_det_newton, t36, t39, t48, t50, t51
-            del t52, t53, t54
+            del inv_det_newton, t21, t24, t34, t35, t36
+            del t37, t38, t39
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
             platform_x_refined = -newton_step_x + platform_x
@@ -4374,114 +4366,113 @@ def _fk_one(phi, theta, mode):
     sin_phi2 = math.sin(phi_1)
     cos_phi3 = math.cos(phi_2)
     sin_phi3 = math.sin(phi_2)
-    t0 = 1.7320508075688772*cos_phi2
-    t1 = t0 + 0.15588457268119896
-    t2 = 2.0*cos_phi1
-    t3 = t2 + 0.27
-    t4 = -cos_phi3 - t3
-    t5 = 1.7320508075688772*cos_phi3
-    t6 = -t5 - 0.15588457268119896
-    t7 = cos_phi2 + t3
-    t8 = -t7
-    det_xy = -t1*t4 + t6*t8
-    if not (abs(det_xy) > TINY*(1.1881)): raise _Failed(SINGULAR)
-    inv_det_xy = (1.0/(det_xy))
-    t9 = (0.18)*cos_phi1
-    t10 = (0.18)*cos_phi2 - t9
-    t11 = (0.18)*cos_phi3 - t9
-    x0_fk = inv_det_xy*(-t1*t11 + t10*t6)
-    t12 = 2.0*sin_phi1
-    t13 = 2.0*sin_phi3 - t12
-    t14 = 2.0*sin_phi2
-    t15 = t12 - t14
-    x1_fk = inv_det_xy*(t1*t13 + t15*t6)
-    y0_fk = inv_det_xy*(-t10*t4 + t11*t8)
-    y1_fk = inv_det_xy*(t13*t7 - t15*t4)
-    quad_a = (x1_fk*x1_fk) + (y1_fk*y1_fk) + 1.0
-    quad_b = -t12 - t2*x1_fk + 2.0*x0_fk*x1_fk - 0.18*x1_fk + 2.0*y0_fk*y1_fk
-    t16 = 0.0735 - t9
-    quad_c = -t16 - t2*x0_fk + (x0_fk*x0_fk) - 0.18*x0_fk + (y0_fk*y0_fk)
-    t17 = quad_a*quad_c
-    t18 = (quad_b*quad_b)
-    root_fk_arg = -4.0*t17 + t18
-    if not (root_fk_arg >= -SQRT_TOL*(t18 + 4.0*abs(t17))): raise _Failed(UNREACHABLE)
+    t0 = cos_phi1 + 0.135
+    edge2_x = -0.5*cos_phi2 - t0
+    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+    edge2_z = -sin_phi1 + sin_phi2
+    edge3_x = -0.5*cos_phi3 - t0
+    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+    edge3_z = -sin_phi1 + sin_phi3
+    normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+    normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
+    if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
+    inv_normal_sq = (1.0/(normal_sq))
+    t1 = (0.5)*inv_normal_sq
+    edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+    edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+    towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+    circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+    circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+    circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+        + (circumcentre_z*circumcentre_z))
+    root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + 1.0816))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
-    quad_q = -0.5*quad_b - 0.5*root_fk*_sign_one(quad_b)
-    if not (abs(quad_q) > TINY*(2.13)): raise _Failed(SINGULAR)
-    root_z1 = quad_q/quad_a
-    root_z2 = quad_c/quad_q
-    platform_z = (0.5)*mode*abs(root_z1 - root_z2) + (0.5)*root_z1 + (0.5)*root_z2
-    platform_x = platform_z*x1_fk + x0_fk
-    platform_y = platform_z*y1_fk + y0_fk
-    t19 = (platform_x*platform_x)
-    t20 = (platform_y*platform_y)
-    t21 = (platform_z*platform_z)
-    closure_1 = -platform_x*t2 - 0.18*platform_x - platform_z*t12 - t16 + t19 + t20 + t21
-    t22 = 0.15588457268119896*platform_y
-    t23 = cos_phi2*platform_x
-    t24 = (0.09)*platform_x + t19 + t20 + t21 - 0.0735
-    closure_2 = (0.18)*cos_phi2 - platform_y*t0 - platform_z*t14 - t22 + t23 + t24
-    t25 = cos_phi3*platform_x
-    closure_3 = (0.18)*cos_phi3 + platform_y*t5 - 2.0*platform_z*sin_phi3 + t22 + t24 + t25
-    t26 = 0.6235382907247958*cos_phi1
-    t27 = 0.6235382907247958*cos_phi2
-    t28 = 0.6235382907247958*cos_phi3
-    t29 = platform_x*sin_phi1
-    t30 = 6.928203230275509*cos_phi2
-    t31 = cos_phi1*sin_phi2
-    t32 = 4.0*platform_y
-    t33 = sin_phi1*t32
-    t34 = sin_phi2*t32
+    line_t = mode*root_fk*_sign_one(normal_fk_z)
+    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_y = circumcentre_y + line_t*normal_fk_y
+    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    t2 = 2.0*platform_z
+    t3 = (platform_x*platform_x)
+    t4 = (platform_y*platform_y)
+    t5 = (platform_z*platform_z)
+    closure_1 = (-2.0*cos_phi1*platform_x + (0.18)*cos_phi1 - 0.18*platform_x - sin_phi1*t2 + t3
+        + t4 + t5 - 0.0735)
+    t6 = 0.15588457268119896*platform_y
+    t7 = cos_phi2*platform_x
+    t8 = 1.7320508075688772*platform_y
+    t9 = (0.09)*platform_x + t3 + t4 + t5 - 0.0735
+    closure_2 = -cos_phi2*t8 + (0.18)*cos_phi2 - sin_phi2*t2 - t6 + t7 + t9
+    t10 = cos_phi3*platform_x
+    closure_3 = cos_phi3*t8 + (0.18)*cos_phi3 - sin_phi3*t2 + t10 + t6 + t9
+    t11 = 0.6235382907247958*cos_phi1
+    t12 = 0.6235382907247958*cos_phi2
+    t13 = 0.6235382907247958*cos_phi3
+    t14 = platform_x*sin_phi1
+    t15 = 6.928203230275509*cos_phi2
+    t16 = cos_phi1*sin_phi2
+    t17 = 4.0*platform_y
+    t18 = sin_phi1*t17
+    t19 = sin_phi2*t17
     det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
         + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t30
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t15
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t33
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t18
         + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t30
-        - 6.928203230275509*cos_phi3*t31 - cos_phi3*t34 + 0.6235382907247958*platform_x*sin_phi2
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t15
+        - 6.928203230275509*cos_phi3*t16 - cos_phi3*t19 + 0.6235382907247958*platform_x*sin_phi2
         + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t31 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t23 - 6.928203230275509*sin_phi1*t25 - sin_phi1*t27
-        - sin_phi1*t28 - 0.05611844616523162*sin_phi1 - sin_phi2*t26 - sin_phi2*t28
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t26 - sin_phi3*t27 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t29)
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t16 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t10 - sin_phi1*t12 - sin_phi1*t13
+        - 6.928203230275509*sin_phi1*t7 - 0.05611844616523162*sin_phi1 - sin_phi2*t11 - sin_phi2*t13
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t11 - sin_phi3*t12 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t14)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
-    t35 = sin_phi3*t32
-    t36 = 3.4641016151377544*cos_phi3
-    t37 = platform_z*t36
-    t38 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
-    t39 = 3.4641016151377544*cos_phi2
-    t40 = platform_z*t39
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t36
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t39 + 0.3117691453623979*sin_phi3 + t34 - t35 - t37
-        - t40) + closure_2*(-sin_phi1*t36 - t33 + t35 + t37 + t38)
-        + closure_3*(-sin_phi1*t39 + t33 - t34 + t38 + t40)))
-    t41 = 2.0*platform_z
-    t42 = cos_phi2*t41
-    t43 = 4.0*platform_x
-    t44 = sin_phi2*t43
-    t45 = -cos_phi3*t41 - sin_phi3*t43
-    t46 = 4.0*cos_phi1
-    t47 = -platform_z*t46 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t29
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t14 - 0.18*sin_phi2
-        + (0.18)*sin_phi3 - t42 - t44 - t45)
-        + closure_2*(cos_phi3*t12 + sin_phi3*t46 + (0.36)*sin_phi3 + t45 + t47)
-        + closure_3*(-cos_phi2*t12 - sin_phi2*t46 - 0.36*sin_phi2 + t42 + t44 - t47)))
-    t48 = 0.3117691453623979*platform_x
-    t49 = 2.0*platform_y
-    t50 = cos_phi3*t49
-    t51 = 3.4641016151377544*t25
-    t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t53 = cos_phi1*t32 + (0.54)*platform_y
-    t54 = cos_phi2*t49 + 3.4641016151377544*t23
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t39
-        + 0.6235382907247958*platform_x - t50 + t51 + t52 + t54)
-        + closure_2*(cos_phi1*t36 + 0.3117691453623979*cos_phi1 - t48 + t50 - t51 + t52 + t53)
+    t20 = sin_phi3*t17
+    t21 = 3.4641016151377544*cos_phi3
+    t22 = platform_z*t21
+    t23 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t24 = 3.4641016151377544*cos_phi2
+    t25 = platform_z*t24
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t21
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t24 + 0.3117691453623979*sin_phi3 + t19 - t20 - t22
+        - t25) + closure_2*(-sin_phi1*t21 - t18 + t20 + t22 + t23)
+        + closure_3*(-sin_phi1*t24 + t18 - t19 + t23 + t25)))
+    t26 = cos_phi2*t2
+    t27 = 2.0*cos_phi3
+    t28 = 4.0*platform_x
+    t29 = sin_phi2*t28
+    t30 = -cos_phi3*t2 - sin_phi3*t28
+    t31 = 4.0*cos_phi1
+    t32 = -platform_z*t31 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t14
+    t33 = 2.0*cos_phi2
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - sin_phi2*t27 - 0.18*sin_phi2
+        + (0.18)*sin_phi3 - t26 - t29 - t30)
+        + closure_2*(sin_phi1*t27 + sin_phi3*t31 + (0.36)*sin_phi3 + t30 + t32)
+        + closure_3*(-sin_phi1*t33 - sin_phi2*t31 - 0.36*sin_phi2 + t26 + t29 - t32)))
+    t34 = 0.3117691453623979*platform_x
+    t35 = platform_y*t27
+    t36 = 3.4641016151377544*t10
+    t37 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t38 = cos_phi1*t17 + (0.54)*platform_y
+    t39 = platform_y*t33 + 3.4641016151377544*t7
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t24
+        + 0.6235382907247958*platform_x - t35 + t36 + t37 + t39)
+        + closure_2*(cos_phi1*t21 + 0.3117691453623979*cos_phi1 - t34 + t35 - t36 + t37 + t38)
         + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t48 - t53 - t54 + 0.02805922308261581)))
+        + 0.3117691453623979*cos_phi2 - t34 - t38 - t39 + 0.02805922308261581)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
     platform_x_refined = -newton_step_x + platform_x
