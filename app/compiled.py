@@ -415,6 +415,21 @@ def _run(cfunction, call: list, n: int, layout: list) -> None:
         job.result()
 
 
+def _real_or_none(value):
+    """``value`` as a float64 array, or None where it is not real numbers (a masked array, a
+    ragged sequence, str, bool, complex, object): the caller then lets the NumPy module raise
+    its TypeError or ValueError naming the argument."""
+    if isinstance(value, np.ma.MaskedArray):
+        return None
+    try:
+        value = np.asarray(value)
+    except ValueError:
+        return None
+    if value.dtype.kind not in "fiu":
+        return None
+    return value.astype(np.float64, copy=False)
+
+
 def _entry_point(cfunction, entry: dict, numpy_function=None):
     """The NumPy-compatible Python function of one batch entry point (signature metadata from
     :func:`hybrid8.generator.batch.batch_signatures`)."""
@@ -484,15 +499,9 @@ def _entry_point(cfunction, entry: dict, numpy_function=None):
                 arrays.append(None)
                 continue
             if type(value) is not np.ndarray or value.dtype != np.float64:
-                if isinstance(value, np.ma.MaskedArray):
+                value = _real_or_none(value)
+                if value is None:
                     return refuse(args, kwargs)
-                try:
-                    value = np.asarray(value)
-                except ValueError:
-                    return refuse(args, kwargs)
-                if value.dtype.kind not in "fiu":
-                    return refuse(args, kwargs)
-                value = value.astype(np.float64, copy=False)
             shape = matrices.get(name)
             if shape and value.shape[max(value.ndim - len(shape), 0):] == shape:
                 value = value.reshape(value.shape[:value.ndim - len(shape)] + (size,))
@@ -501,16 +510,10 @@ def _entry_point(cfunction, entry: dict, numpy_function=None):
             arrays.append(value)
         reals = []
         for name, _ in scalars:
-            value = values[position[name]]
-            if isinstance(value, np.ma.MaskedArray):
+            value = _real_or_none(values[position[name]])
+            if value is None:
                 return refuse(args, kwargs)
-            try:
-                value = np.asarray(value)
-            except ValueError:
-                return refuse(args, kwargs)
-            if value.dtype.kind not in "fiu":
-                return refuse(args, kwargs)
-            reals.append(value.astype(np.float64, copy=False))
+            reals.append(value)
         shapes = [a.shape[:-1] for a in arrays if a is not None] + [a.shape for a in reals]
         batch = shapes[0]
         if any(shape != batch for shape in shapes):
