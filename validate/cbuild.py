@@ -57,6 +57,28 @@ class CompileError(RuntimeError):
     """A compiler or linker run failed; the message holds the command and its output."""
 
 
+
+def cpu_has(flag: str) -> bool:
+    """Whether /proc/cpuinfo lists ``flag`` (False where it cannot be read)."""
+    try:
+        return re.search(rf"\b{flag}\b", Path("/proc/cpuinfo").read_text()) is not None
+    except OSError:
+        return False
+
+
+def kernel_builds(fma_define: str) -> list[tuple[str, list[str]]]:
+    """The (compiler, flags) builds in which the trigonometric kernels' accuracy is measured:
+    gcc -O2; on x86-64 with AVX2 and FMA also gcc -O3 -march=native in GNU C (-ffp-contract=fast:
+    the compiler fuses a*b + c on its own) and in ISO C with ``fma_define`` (the kernels' own
+    fma() calls); clang -O2."""
+    import platform
+    builds = [("gcc", ["-std=c99", "-O2"])]
+    if platform.machine() in ("x86_64", "AMD64") and cpu_has("avx2") and cpu_has("fma"):
+        builds.append(("gcc", ["-std=gnu99", "-O3", "-march=native"]))
+        builds.append(("gcc", ["-std=c99", "-O3", "-march=native", fma_define]))
+    builds.append(("clang", ["-std=c99", "-O2"]))
+    return builds
+
 def which(tool: str) -> str | None:
     """Full path of ``tool`` on PATH, or None."""
     return shutil.which(tool)

@@ -85,23 +85,7 @@ void test_atan2(int n, const {PREFIX}real *y, const {PREFIX}real *x, {PREFIX}rea
 """
 
 
-def _cpu_has(flag: str) -> bool:
-    try:
-        return re.search(rf"\b{flag}\b", open("/proc/cpuinfo").read()) is not None
-    except OSError:
-        return False
-
-
-def _builds():
-    builds = [("gcc", ["-std=c99", "-O2"])]
-    if platform.machine() in ("x86_64", "AMD64") and _cpu_has("avx2") and _cpu_has("fma"):
-        builds.append(("gcc", ["-std=gnu99", "-O3", "-march=native"]))
-        builds.append(("gcc", ["-std=c99", "-O3", "-march=native", FMA_DEFINE]))
-    builds.append(("clang", ["-std=c99", "-O2"]))
-    return builds
-
-
-BUILDS = _builds()
+BUILDS = cbuild.kernel_builds(FMA_DEFINE)
 
 
 def _library(cc: str, flags: list[str], real: str):

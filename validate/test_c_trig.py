@@ -87,24 +87,7 @@ void test_sincos_calls(int n, const {PREFIX}real *x, {PREFIX}real *c, {PREFIX}re
 """
 
 
-def _cpu_has(flag: str) -> bool:
-    try:
-        return re.search(rf"\b{flag}\b", Path("/proc/cpuinfo").read_text()) is not None
-    except OSError:
-        return False
-
-
-def _builds():
-    builds = [("gcc", ["-std=c99", "-O2"])]
-    if platform.machine() in ("x86_64", "AMD64") and _cpu_has("avx2") and _cpu_has("fma"):
-        # gnu99: -ffp-contract=fast, so the compiler fuses a*b + c on its own
-        builds.append(("gcc", ["-std=gnu99", "-O3", "-march=native"]))
-        builds.append(("gcc", ["-std=c99", "-O3", "-march=native", FMA_DEFINE]))
-    builds.append(("clang", ["-std=c99", "-O2"]))
-    return builds
-
-
-BUILDS = _builds()
+BUILDS = cbuild.kernel_builds(FMA_DEFINE)
 
 
 def _wrapper_file(tmp: Path) -> Path:
