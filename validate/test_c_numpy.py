@@ -67,11 +67,14 @@ def lib():
     return cbuild.load("double")
 
 
-@pytest.fixture(scope="module")
-def libm_lib():
-    """The library with libm's sin and cos instead of the vector kernel (H8_SINCOS_LIBM): the
-    same IEEE operations as the NumPy, for comparisons so ill-conditioned that the kernel's
-    last-bit differences from libm would show (next to a singularity)."""
+@pytest.fixture
+def libm_lib(monkeypatch):
+    """The library with libm's sin and cos instead of the vector kernel (H8_SINCOS_LIBM), and
+    the NumPy modules with libm's too (LIBM_COS_SIN): the same IEEE operations on both sides,
+    for comparisons so ill-conditioned that the last-bit differences between the kernel, the
+    NumPy's half-angle tangents and libm would show (next to a singularity)."""
+    for module in NUMPY_MODULES:
+        monkeypatch.setattr(module, "LIBM_COS_SIN", True)
     return cbuild.load("double", ("-DH8_SINCOS_LIBM",))
 
 

@@ -1,6 +1,7 @@
 """generated/c/CMakeLists.txt: a firmware project includes the library in one line; the README's
 C example builds against it (double, float, double with H8_USE_FMA=ON) and runs; a project
 compiled with -ffast-math fails to build the library (the #error guard)."""
+import json
 import re
 import shutil
 import subprocess
@@ -38,6 +39,12 @@ def test_readme_example_builds_with_cmake(tmp_path, real, fma):
     flag = "-DH8_FLOAT=ON" if real == "float" else "-DH8_FLOAT=OFF"
     fma_flag = "-DH8_USE_FMA=ON" if fma else "-DH8_USE_FMA=OFF"
     subprocess.run(["cmake", "-S", str(tmp_path), "-B", str(tmp_path / "build"), flag, fma_flag,
+                    "-DCMAKE_EXPORT_COMPILE_COMMANDS=ON",
                     "-DCMAKE_C_FLAGS=-Wall -Wextra -Werror -pedantic"], check=True, capture_output=True)
     subprocess.run(["cmake", "--build", str(tmp_path / "build")], check=True, capture_output=True)
     assert subprocess.run([str(tmp_path / "build" / "user")]).returncode == 0
+    # H8_USE_FMA=ON also lets GCC/Clang contract a*b + c in the library (ISO C mode does not)
+    commands = json.loads((tmp_path / "build" / "compile_commands.json").read_text())
+    library = [c["command"] for c in commands if c["file"].endswith("h8_robot.c")]
+    assert library and all(("-ffp-contract=fast" in c) == fma for c in library)
+    assert all("-ffp-contract" not in c["command"] for c in commands if c["file"].endswith("main.c"))

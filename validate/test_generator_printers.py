@@ -17,6 +17,7 @@ from hybrid8.generator.printers import (LINE_WIDTH, CPrinter, NumPyPrinter, Scal
                                         c_cos_sin_names, c_lines, float_literal,
                                         numpy_cos_sin_buffers, numpy_lines, scalar_lines, wrap)
 from hybrid8.generator.render import print_program
+from hybrid8.generated.kinematics import _cos_sin, _cos_sin_one     # the helpers printed code calls
 from hybrid8.program import (STATUS, STATUS_MEANING, STATUS_TEXT, TOLERANCES, Array, CosSin,
                              Program, ProgramFailure, evaluate)
 
@@ -133,7 +134,8 @@ def _run_numpy(program, lowered, q, rows: bool = False):
         safe = np.where(free, 1.0, norm)
         return np.where(free, 1.0, a / safe), np.where(free, 0.0, b / safe)
 
-    env.update(_fail=_fail, _normalize=_normalize, status=status, out=np.empty((n, 6)))
+    env.update(_fail=_fail, _normalize=_normalize, _cos_sin=_cos_sin, status=status,
+               out=np.empty((n, 6)))
     env.update({f"q_{k}": q[:, k] for k in range(6)})
     inputs = {"q": (6, False)} if rows else None
     if rows:
@@ -158,7 +160,7 @@ def _run_scalar(lowered, row):
 
     env = {"math": math, "SQRT_TOL": TOLERANCES["SQRT_TOL"].double,
            "TINY": TOLERANCES["TINY"].double, **STATUS, "_Failed": Failed,
-           "_normalize_one": _normalize_one, "out": [0.0] * 6}
+           "_normalize_one": _normalize_one, "_cos_sin_one": _cos_sin_one, "out": [0.0] * 6}
     env.update({f"q_{k}": float(v) for k, v in enumerate(row)})
     lines = scalar_lines(lowered, ScalarPrinter(), ["out"])
     try:
@@ -188,16 +190,17 @@ def test_numpy_statements_compute_what_the_program_says():
 
 def test_numpy_cos_sin_of_input_rows_is_one_call_per_function():
     """A CosSin of consecutive input elements, printed on the rows of the input's work buffer
-    (two ufunc calls into cos_sin_<name>): the same numbers, bitwise, as one call per angle."""
+    (one _cos_sin call into cos_sin_<name>): the same numbers, bitwise, as one call per angle."""
     program = _program_of_every_kind()
     lowered = lower(program)
     q = np.random.default_rng(12).uniform(-3, 3, (200, 6))
     out, status, lines = _run_numpy(program, lowered, q)
     out_rows, status_rows, lines_rows = _run_numpy(program, lowered, q, rows=True)
-    assert "(cos_q1, cos_q2, cos_q3,) = np.cos(q[2:5], out=cos_sin_q[0])" in lines_rows
-    assert "(sin_q1, sin_q2, sin_q3,) = np.sin(q[2:5], out=cos_sin_q[1])" in lines_rows
-    assert not any("np.cos(q_" in line for line in lines_rows)
-    assert any("np.cos(q_2)" in line for line in lines)
+    assert "_cos_sin(q[2:5], out=cos_sin_q)" in lines_rows
+    assert "(cos_q1, cos_q2, cos_q3,) = cos_sin_q[0]" in lines_rows
+    assert "(sin_q1, sin_q2, sin_q3,) = cos_sin_q[1]" in lines_rows
+    assert not any("_cos_sin(q_" in line for line in lines_rows)
+    assert "cos_q1, sin_q1 = _cos_sin(q_2)" in lines
     np.testing.assert_array_equal(out_rows, out)
     np.testing.assert_array_equal(status_rows, status)
     # every value is deleted after its last use (executing the lines proves none is used later)

@@ -503,14 +503,13 @@ def _statement(step, p, outputs: dict, inputs: dict, lines: list[str]) -> None:
     if isinstance(step, Let):
         lines.append(f"{p(step.symbol)} = {p(step.expr)}")
     elif isinstance(step, CosSin) and _numpy_rows(step, inputs) is not None:
-        rows = _numpy_rows(step, inputs)
-        for k, (function, names) in enumerate((("cos", step.cos), ("sin", step.sin))):
-            lines.append(f"({', '.join(p(n) for n in names)},) = np.{function}({rows}, "
-                         f"out=cos_sin_{step.name}[{k}])")
+        buffer = f"cos_sin_{step.name}"
+        lines.append(f"_cos_sin({_numpy_rows(step, inputs)}, out={buffer})")
+        for k, names in enumerate((step.cos, step.sin)):
+            lines.append(f"({', '.join(p(n) for n in names)},) = {buffer}[{k}]")
     elif isinstance(step, CosSin):
         for angle, c, s in zip(step.angles, step.cos, step.sin):
-            lines.append(f"{p(c)} = np.cos({p(angle)})")
-            lines.append(f"{p(s)} = np.sin({p(angle)})")
+            lines.append(f"{p(c)}, {p(s)} = _cos_sin({p(angle)})")
     elif isinstance(step, Sqrt):
         name = p(step.symbol)
         lines.append(f"{name}_arg = {p(step.arg)}")
@@ -588,9 +587,8 @@ def scalar_lines(steps, printer: ScalarPrinter, outputs: dict, check_outputs: bo
         if isinstance(step, Let):
             lines.append(f"{p(step.symbol)} = {p(step.expr)}")
         elif isinstance(step, CosSin):
-            for angle, c, s in zip(step.angles, step.cos, step.sin):
-                lines.append(f"{p(c)} = math.cos({p(angle)})")
-                lines.append(f"{p(s)} = math.sin({p(angle)})")
+            names = ", ".join(p(n) for n in step.cos + step.sin)
+            lines.append(f"({names},) = _cos_sin_one({', '.join(p(a) for a in step.angles)})")
         elif isinstance(step, Sqrt):
             name = p(step.symbol)
             lines.append(f"{name}_arg = {p(step.arg)}")

@@ -8,12 +8,13 @@
 # Single precision: set H8_FLOAT=ON (adds the H8_FLOAT definition for the library and
 # everything that links it, so header and source agree on the real type; the float build's
 # symbols carry the suffix _f32, so a mismatch fails to link). H8_USE_FMA=ON makes the
-# library's sin/cos kernel use fma()/fmaf(): only for targets with a hardware FMA.
+# library's kernels use fma()/fmaf() and lets GCC and Clang fuse a*b + c everywhere else
+# (-ffp-contract=fast, which ISO C mode turns off): only for targets with a hardware FMA.
 cmake_minimum_required(VERSION 3.13)
 project(h8_robot LANGUAGES C)
 
 option(H8_FLOAT "build h8_robot with float instead of double" OFF)
-option(H8_USE_FMA "fused multiply-add in h8_robot's sin/cos kernel (hardware FMA only)" OFF)
+option(H8_USE_FMA "fused multiply-add in h8_robot (hardware FMA only)" OFF)
 
 add_library(h8_robot STATIC h8_robot.c h8_robot_geometry.c)
 target_include_directories(h8_robot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -23,6 +24,9 @@ if(H8_FLOAT)
 endif()
 if(H8_USE_FMA)
   target_compile_definitions(h8_robot PRIVATE H8_USE_FMA)
+  if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(h8_robot PRIVATE -ffp-contract=fast)
+  endif()
 endif()
 find_library(H8_MATH m)
 if(H8_MATH)

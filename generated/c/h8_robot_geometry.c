@@ -202,16 +202,19 @@ static void h8_sincos_n(int n, const h8_real *x, h8_real *c, h8_real *s)
                 const h8_real sy = yh + (H8_MLA(yh*z, ps, yl) - hz*yl);
                 const h8_real cy = one_hz + (((H8_R(1.0) - one_hz) - hz) + H8_MLA(z*z, pc, -yh*yl));
 #else
-                /* fdlibm: sin = yh - ((z (yl/2 - v r) - yl) - v S1),
-                 *         cos = 1 - z/2 + (z r' - yh yl) */
+                /* fdlibm's polynomials, evaluated by Estrin's scheme (a shorter dependency chain
+                 * than Horner's): sin y = yh + (v Ps(z) + yl (1 - z/2)), v = z yh,
+                 * cos y = (1 - z/2) + ((e - yh yl) + w Pc(z)), w = z^2, e the rounding error
+                 * of 1 - z/2; Ps = S1 + S2 z + ... + S6 z^5, Pc = C1 + C2 z + ... + C6 z^5 */
                 const h8_real w = z*z;
+                const h8_real w2 = w*w;
                 const h8_real v = z*yh;
-                const h8_real rs = H8_MLA(z*w, H8_MLA(z, H8_S6, H8_S5),
-                                         H8_MLA(z, H8_MLA(z, H8_S4, H8_S3), H8_S2));
-                const h8_real rc = H8_MLA(z, H8_MLA(z, H8_MLA(z, H8_C3, H8_C2), H8_C1),
-                                         w*w*H8_MLA(z, H8_MLA(z, H8_C6, H8_C5), H8_C4));
-                const h8_real sy = yh - ((z*(H8_R(0.5)*yl - v*rs) - yl) - v*H8_S1);
-                const h8_real cy = one_hz + (((H8_R(1.0) - one_hz) - hz) + (z*rc - yh*yl));
+                const h8_real ps = H8_MLA(w2, H8_MLA(z, H8_S6, H8_S5),
+                    H8_MLA(w, H8_MLA(z, H8_S4, H8_S3), H8_MLA(z, H8_S2, H8_S1)));
+                const h8_real pc = H8_MLA(w2, H8_MLA(z, H8_C6, H8_C5),
+                    H8_MLA(w, H8_MLA(z, H8_C4, H8_C3), H8_MLA(z, H8_C2, H8_C1)));
+                const h8_real sy = yh + H8_MLA(v, ps, yl*one_hz);
+                const h8_real cy = one_hz + H8_MLA(w, pc, ((H8_R(1.0) - one_hz) - hz) - yh*yl);
 #endif
                 /* q = 0: (s, c) = (sy, cy); 1: (cy, -sy); 2 or -2: (-sy, -cy); -1: (-cy, sy) */
                 const int odd = q*q == H8_R(1.0);

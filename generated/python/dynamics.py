@@ -7,7 +7,9 @@ Imports only numpy (and the standard library's math). Radians, metres, seconds, 
 Gravity of the robot file is folded in. Functions that can fail return a ``status`` array as
 their last result: 0 where the result exists, else the negative code of the C library (outputs
 hold NaN there). One configuration per call (1-D inputs) is evaluated on Python floats by the
-same program (``_<name>_one``), bitwise equal to the array path.
+same program (``_<name>_one``), bitwise equal to the array path. Cosines and sines of angles
+come from one ``np.tan`` of the half angle (within 3 * 2^-53; ``LIBM_COS_SIN = True``: from
+libm, within 0.5 * 2^-53, slower).
 """
 import math
 
@@ -104,6 +106,37 @@ def _sign(x):
     return np.where(x >= 0.0, 1.0, -1.0)
 
 
+#: False (default): cos and sin of the angles from one np.tan each (_cos_sin), within 3 * 2^-53;
+#: True: from np.cos and np.sin (libm, within 0.5 * 2^-53, five times slower here), e.g. to
+#: compare bitwise with another libm-based evaluation. Read at every call.
+LIBM_COS_SIN = False
+
+
+def _cos_sin(x, out=None):
+    """cos(x) and sin(x) as one (2, ...) array (into ``out`` if given), from the half-angle
+    tangent t = tan(x/2): cos = (1 - t)(1 + t)/(1 + t^2), sin = 2t/(1 + t^2). One np.tan, a
+    vector loop in NumPy on CPUs with AVX-512 (libm's tan elsewhere, itself cheaper than libm's
+    sin and cos), instead of np.cos and np.sin (libm per element): 5x faster here. Absolute error
+    <= 3 * 2^-53 (measured 2.5 * 2^-53 for cos, 2.0 * 2^-53 for sin; libm's: 0.5 * 2^-53);
+    x = +-pi gives t about 1.6e16, still finite; NaN and +-Inf give NaN."""
+    if out is None:
+        out = np.empty((2,) + np.shape(x))
+    c, s = out[0], out[1]
+    if LIBM_COS_SIN:
+        np.cos(x, out=c)
+        np.sin(x, out=s)
+        return out
+    t = np.tan(np.multiply(x, 0.5, out=s), out=s)
+    d = t * t
+    d += 1.0
+    np.subtract(1.0, t, out=c)
+    c *= 1.0 + t
+    c /= d
+    t += t
+    t /= d
+    return out
+
+
 def _mode(mode, batch, status):
     if isinstance(mode, np.ma.MaskedArray):
         raise TypeError("mode: masked arrays are not accepted")
@@ -171,6 +204,20 @@ def _normalize_one(x, y, scale=1.0):
 
 def _sign_one(x):
     return 1.0 if x >= 0.0 else -1.0
+
+
+def _cos_sin_one(*angles):
+    """[cos a for a in angles] + [sin a for a in angles] on floats, bitwise as _cos_sin gives
+    them: the same np.tan (one call for all the angles) and the same IEEE operations in the
+    same order (with LIBM_COS_SIN: math.cos and math.sin, equal to np.cos and np.sin)."""
+    if LIBM_COS_SIN:
+        return [math.cos(a) for a in angles] + [math.sin(a) for a in angles]
+    cos, sin = [], []
+    for t in np.tan(np.multiply(angles, 0.5)).tolist():
+        d = t * t + 1.0
+        cos.append((1.0 - t) * (1.0 + t) / d)
+        sin.append((t + t) / d)
+    return cos + sin
 
 
 def _plus_pi_one(x):
@@ -261,10 +308,11 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
         base_acc_0, base_acc_1, base_acc_2, = base_acc
         f_tool_0, f_tool_1, f_tool_2, f_tool_3, f_tool_4, f_tool_5, = f_tool
         with np.errstate(all="ignore"):
+            _cos_sin(theta, out=cos_sin_rn_theta)
             (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4,
-                cos_rn_theta5,) = np.cos(theta, out=cos_sin_rn_theta[0])
+                cos_rn_theta5,) = cos_sin_rn_theta[0]
             (sin_rn_theta1, sin_rn_theta2, sin_rn_theta3, sin_rn_theta4,
-                sin_rn_theta5,) = np.sin(theta, out=cos_sin_rn_theta[1])
+                sin_rn_theta5,) = cos_sin_rn_theta[1]
             rn_dv0_z = base_acc_2 + 9.81
             rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
             rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
@@ -539,16 +587,9 @@ def _serial_rnea_one(theta, dtheta, ddtheta, base_acc, f_tool):
     if not _finite_one(f_tool): raise _Failed(NONFINITE)
     tau = [0.0] * 5
     f_base = [0.0] * 6
-    cos_rn_theta1 = math.cos(theta_0)
-    sin_rn_theta1 = math.sin(theta_0)
-    cos_rn_theta2 = math.cos(theta_1)
-    sin_rn_theta2 = math.sin(theta_1)
-    cos_rn_theta3 = math.cos(theta_2)
-    sin_rn_theta3 = math.sin(theta_2)
-    cos_rn_theta4 = math.cos(theta_3)
-    sin_rn_theta4 = math.sin(theta_3)
-    cos_rn_theta5 = math.cos(theta_4)
-    sin_rn_theta5 = math.sin(theta_4)
+    (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4, cos_rn_theta5, sin_rn_theta1,
+        sin_rn_theta2, sin_rn_theta3, sin_rn_theta4, sin_rn_theta5,) = _cos_sin_one(theta_0,
+        theta_1, theta_2, theta_3, theta_4)
     rn_dv0_z = base_acc_2 + 9.81
     rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
     rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
@@ -771,10 +812,11 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
         base_pos_0, base_pos_1, base_pos_2, = base_pos
         base_vel_0, base_vel_1, base_vel_2, = base_vel
         with np.errstate(all="ignore"):
+            _cos_sin(theta, out=cos_sin_en_theta)
             (cos_en_theta1, cos_en_theta2, cos_en_theta3, cos_en_theta4,
-                cos_en_theta5,) = np.cos(theta, out=cos_sin_en_theta[0])
+                cos_en_theta5,) = cos_sin_en_theta[0]
             (sin_en_theta1, sin_en_theta2, sin_en_theta3, sin_en_theta4,
-                sin_en_theta5,) = np.sin(theta, out=cos_sin_en_theta[1])
+                sin_en_theta5,) = cos_sin_en_theta[1]
             en_v1_x = base_vel_0*cos_en_theta1 + base_vel_1*sin_en_theta1
             en_v1_y = -base_vel_0*sin_en_theta1 + base_vel_1*cos_en_theta1
             del cos_en_theta1, sin_en_theta1
@@ -868,16 +910,9 @@ def _serial_energy_one(theta, dtheta, base_pos, base_vel):
     if not _finite_one(base_pos): raise _Failed(NONFINITE)
     if not _finite_one(base_vel): raise _Failed(NONFINITE)
     energy = [0.0] * 2
-    cos_en_theta1 = math.cos(theta_0)
-    sin_en_theta1 = math.sin(theta_0)
-    cos_en_theta2 = math.cos(theta_1)
-    sin_en_theta2 = math.sin(theta_1)
-    cos_en_theta3 = math.cos(theta_2)
-    sin_en_theta3 = math.sin(theta_2)
-    cos_en_theta4 = math.cos(theta_3)
-    sin_en_theta4 = math.sin(theta_3)
-    cos_en_theta5 = math.cos(theta_4)
-    sin_en_theta5 = math.sin(theta_4)
+    (cos_en_theta1, cos_en_theta2, cos_en_theta3, cos_en_theta4, cos_en_theta5, sin_en_theta1,
+        sin_en_theta2, sin_en_theta3, sin_en_theta4, sin_en_theta5,) = _cos_sin_one(theta_0,
+        theta_1, theta_2, theta_3, theta_4)
     en_v1_x = base_vel_0*cos_en_theta1 + base_vel_1*sin_en_theta1
     en_v1_y = -base_vel_0*sin_en_theta1 + base_vel_1*cos_en_theta1
     en_v2_x = base_vel_2*sin_en_theta2 + cos_en_theta2*en_v1_x
@@ -997,8 +1032,9 @@ def platform_motion(phi, dphi, ddphi):
         dphi_0, dphi_1, dphi_2, = dphi
         ddphi_0, ddphi_1, ddphi_2, = ddphi
         with np.errstate(all="ignore"):
-            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
-            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
+            _cos_sin(phi, out=cos_sin_phi)
+            (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
+            (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
             t0 = cos_phi1 + 0.135
             edge2_x = -0.5*cos_phi2 - t0
             edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -1312,12 +1348,8 @@ def _platform_motion_one(phi, dphi, ddphi):
     p = [0.0] * 3
     dp = [0.0] * 3
     ddp = [0.0] * 3
-    cos_phi1 = math.cos(phi_0)
-    sin_phi1 = math.sin(phi_0)
-    cos_phi2 = math.cos(phi_1)
-    sin_phi2 = math.sin(phi_1)
-    cos_phi3 = math.cos(phi_2)
-    sin_phi3 = math.sin(phi_2)
+    (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(phi_0, phi_1,
+        phi_2)
     t0 = cos_phi1 + 0.135
     edge2_x = -0.5*cos_phi2 - t0
     edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -1599,8 +1631,9 @@ def parallel_id(phi, dphi, ddphi, f_platform):
         ddphi_0, ddphi_1, ddphi_2, = ddphi
         f_platform_0, f_platform_1, f_platform_2, = f_platform
         with np.errstate(all="ignore"):
-            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
-            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
+            _cos_sin(phi, out=cos_sin_phi)
+            (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
+            (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
             t0 = cos_phi1 + 0.135
             edge2_x = -0.5*cos_phi2 - t0
             edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -1942,12 +1975,8 @@ def _parallel_id_one(phi, dphi, ddphi, f_platform):
     if not _finite_one(f_platform): raise _Failed(NONFINITE)
     Q = [0.0] * 3
     lam = [0.0] * 3
-    cos_phi1 = math.cos(phi_0)
-    sin_phi1 = math.sin(phi_0)
-    cos_phi2 = math.cos(phi_1)
-    sin_phi2 = math.sin(phi_1)
-    cos_phi3 = math.cos(phi_2)
-    sin_phi3 = math.sin(phi_2)
+    (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(phi_0, phi_1,
+        phi_2)
     t0 = cos_phi1 + 0.135
     edge2_x = -0.5*cos_phi2 - t0
     edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -2236,8 +2265,9 @@ def parallel_energy(phi, dphi):
         phi_0, phi_1, phi_2, = phi
         dphi_0, dphi_1, dphi_2, = dphi
         with np.errstate(all="ignore"):
-            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
-            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
+            _cos_sin(phi, out=cos_sin_phi)
+            (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
+            (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
             t0 = cos_phi1 + 0.135
             edge2_x = -0.5*cos_phi2 - t0
             edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -2472,12 +2502,8 @@ def _parallel_energy_one(phi, dphi):
     if not _finite_one(phi): raise _Failed(NONFINITE)
     if not _finite_one(dphi): raise _Failed(NONFINITE)
     energy = [0.0] * 2
-    cos_phi1 = math.cos(phi_0)
-    sin_phi1 = math.sin(phi_0)
-    cos_phi2 = math.cos(phi_1)
-    sin_phi2 = math.sin(phi_1)
-    cos_phi3 = math.cos(phi_2)
-    sin_phi3 = math.sin(phi_2)
+    (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(phi_0, phi_1,
+        phi_2)
     t0 = cos_phi1 + 0.135
     edge2_x = -0.5*cos_phi2 - t0
     edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -2708,8 +2734,9 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
         ddq_0, ddq_1, ddq_2, ddq_3, ddq_4, ddq_5, ddq_6, ddq_7, = ddq
         f_tool_0, f_tool_1, f_tool_2, f_tool_3, f_tool_4, f_tool_5, = f_tool
         with np.errstate(all="ignore"):
-            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(q[0:3], out=cos_sin_phi[0])
-            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(q[0:3], out=cos_sin_phi[1])
+            _cos_sin(q[0:3], out=cos_sin_phi)
+            (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
+            (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
             t0 = cos_phi1 + 0.135
             edge2_x = -0.5*cos_phi2 - t0
             edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -2975,10 +3002,11 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 - t70*t85 - t71*t86 - t72*t87)
             del pm_vp0, pm_vp1, pm_vp2, t70, t72, t85
             del t86, t87, t88, t89, t90
+            _cos_sin(q[3:8], out=cos_sin_rn_theta)
             (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4,
-                cos_rn_theta5,) = np.cos(q[3:8], out=cos_sin_rn_theta[0])
+                cos_rn_theta5,) = cos_sin_rn_theta[0]
             (sin_rn_theta1, sin_rn_theta2, sin_rn_theta3, sin_rn_theta4,
-                sin_rn_theta5,) = np.sin(q[3:8], out=cos_sin_rn_theta[1])
+                sin_rn_theta5,) = cos_sin_rn_theta[1]
             rn_dv0_z = pm_ddp2 + 9.81
             rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
             rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1
@@ -3294,12 +3322,7 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     if not _finite_one(ddq): raise _Failed(NONFINITE)
     if not _finite_one(f_tool): raise _Failed(NONFINITE)
     tau = [0.0] * 8
-    cos_phi1 = math.cos(q_0)
-    sin_phi1 = math.sin(q_0)
-    cos_phi2 = math.cos(q_1)
-    sin_phi2 = math.sin(q_1)
-    cos_phi3 = math.cos(q_2)
-    sin_phi3 = math.sin(q_2)
+    (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(q_0, q_1, q_2)
     t0 = cos_phi1 + 0.135
     edge2_x = -0.5*cos_phi2 - t0
     edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -3505,16 +3528,9 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
         + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
         + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89
         - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87)
-    cos_rn_theta1 = math.cos(q_3)
-    sin_rn_theta1 = math.sin(q_3)
-    cos_rn_theta2 = math.cos(q_4)
-    sin_rn_theta2 = math.sin(q_4)
-    cos_rn_theta3 = math.cos(q_5)
-    sin_rn_theta3 = math.sin(q_5)
-    cos_rn_theta4 = math.cos(q_6)
-    sin_rn_theta4 = math.sin(q_6)
-    cos_rn_theta5 = math.cos(q_7)
-    sin_rn_theta5 = math.sin(q_7)
+    (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4, cos_rn_theta5, sin_rn_theta1,
+        sin_rn_theta2, sin_rn_theta3, sin_rn_theta4, sin_rn_theta5,) = _cos_sin_one(q_3, q_4, q_5,
+        q_6, q_7)
     rn_dv0_z = pm_ddp2 + 9.81
     rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
     rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1

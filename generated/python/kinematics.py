@@ -9,7 +9,9 @@ Functions that can fail return a ``status`` array as their last result: 0 where 
 exists, else the negative code of the C library (outputs hold NaN there). One configuration per
 call (1-D inputs) is evaluated on Python floats by the same program (``_<name>_one``); it agrees
 with the array path bitwise except through ``math.atan2``, which may differ from NumPy's
-``arctan2`` in the last bit (docs/performance.md).
+``arctan2`` in the last bit (docs/performance.md). Cosines and sines of angles come from one
+``np.tan`` of the half angle (within 3 * 2^-53; ``LIBM_COS_SIN = True``: from libm, within
+0.5 * 2^-53, slower).
 """
 import math
 
@@ -113,6 +115,37 @@ def _sign(x):
     return np.where(x >= 0.0, 1.0, -1.0)
 
 
+#: False (default): cos and sin of the angles from one np.tan each (_cos_sin), within 3 * 2^-53;
+#: True: from np.cos and np.sin (libm, within 0.5 * 2^-53, five times slower here), e.g. to
+#: compare bitwise with another libm-based evaluation. Read at every call.
+LIBM_COS_SIN = False
+
+
+def _cos_sin(x, out=None):
+    """cos(x) and sin(x) as one (2, ...) array (into ``out`` if given), from the half-angle
+    tangent t = tan(x/2): cos = (1 - t)(1 + t)/(1 + t^2), sin = 2t/(1 + t^2). One np.tan, a
+    vector loop in NumPy on CPUs with AVX-512 (libm's tan elsewhere, itself cheaper than libm's
+    sin and cos), instead of np.cos and np.sin (libm per element): 5x faster here. Absolute error
+    <= 3 * 2^-53 (measured 2.5 * 2^-53 for cos, 2.0 * 2^-53 for sin; libm's: 0.5 * 2^-53);
+    x = +-pi gives t about 1.6e16, still finite; NaN and +-Inf give NaN."""
+    if out is None:
+        out = np.empty((2,) + np.shape(x))
+    c, s = out[0], out[1]
+    if LIBM_COS_SIN:
+        np.cos(x, out=c)
+        np.sin(x, out=s)
+        return out
+    t = np.tan(np.multiply(x, 0.5, out=s), out=s)
+    d = t * t
+    d += 1.0
+    np.subtract(1.0, t, out=c)
+    c *= 1.0 + t
+    c /= d
+    t += t
+    t /= d
+    return out
+
+
 def _mode(mode, batch, status):
     if isinstance(mode, np.ma.MaskedArray):
         raise TypeError("mode: masked arrays are not accepted")
@@ -182,6 +215,20 @@ def _sign_one(x):
     return 1.0 if x >= 0.0 else -1.0
 
 
+def _cos_sin_one(*angles):
+    """[cos a for a in angles] + [sin a for a in angles] on floats, bitwise as _cos_sin gives
+    them: the same np.tan (one call for all the angles) and the same IEEE operations in the
+    same order (with LIBM_COS_SIN: math.cos and math.sin, equal to np.cos and np.sin)."""
+    if LIBM_COS_SIN:
+        return [math.cos(a) for a in angles] + [math.sin(a) for a in angles]
+    cos, sin = [], []
+    for t in np.tan(np.multiply(angles, 0.5)).tolist():
+        d = t * t + 1.0
+        cos.append((1.0 - t) * (1.0 + t) / d)
+        sin.append((t + t) / d)
+    return cos + sin
+
+
 def _plus_pi_one(x):
     return x - math.pi if x > 0.0 else x + math.pi
 
@@ -233,10 +280,9 @@ def serial_fk(theta):
         _nonfinite(status, theta)
         theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         with np.errstate(all="ignore"):
-            (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5,) = np.cos(theta,
-                out=cos_sin_theta[0])
-            (sin_theta1, sin_theta2, sin_theta3, sin_theta4, sin_theta5,) = np.sin(theta,
-                out=cos_sin_theta[1])
+            _cos_sin(theta, out=cos_sin_theta)
+            (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5,) = cos_sin_theta[0]
+            (sin_theta1, sin_theta2, sin_theta3, sin_theta4, sin_theta5,) = cos_sin_theta[1]
             frame2_r00 = cos_theta1*cos_theta2
             frame2_r01 = -cos_theta1*sin_theta2
             frame2_r10 = cos_theta2*sin_theta1
@@ -331,16 +377,8 @@ def _serial_fk_one(theta):
     theta_0, theta_1, theta_2, theta_3, theta_4, = theta
     if not _finite_one(theta): raise _Failed(NONFINITE)
     T = [0.0] * 16
-    cos_theta1 = math.cos(theta_0)
-    sin_theta1 = math.sin(theta_0)
-    cos_theta2 = math.cos(theta_1)
-    sin_theta2 = math.sin(theta_1)
-    cos_theta3 = math.cos(theta_2)
-    sin_theta3 = math.sin(theta_2)
-    cos_theta4 = math.cos(theta_3)
-    sin_theta4 = math.sin(theta_3)
-    cos_theta5 = math.cos(theta_4)
-    sin_theta5 = math.sin(theta_4)
+    (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5, sin_theta1, sin_theta2, sin_theta3,
+        sin_theta4, sin_theta5,) = _cos_sin_one(theta_0, theta_1, theta_2, theta_3, theta_4)
     frame2_r00 = cos_theta1*cos_theta2
     frame2_r01 = -cos_theta1*sin_theta2
     frame2_r10 = cos_theta2*sin_theta1
@@ -430,10 +468,9 @@ def serial_jacobian(theta):
         _nonfinite(status, theta)
         theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         with np.errstate(all="ignore"):
-            (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5,) = np.cos(theta,
-                out=cos_sin_theta[0])
-            (sin_theta1, sin_theta2, sin_theta3, sin_theta4, sin_theta5,) = np.sin(theta,
-                out=cos_sin_theta[1])
+            _cos_sin(theta, out=cos_sin_theta)
+            (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5,) = cos_sin_theta[0]
+            (sin_theta1, sin_theta2, sin_theta3, sin_theta4, sin_theta5,) = cos_sin_theta[1]
             frame2_r00 = cos_theta1*cos_theta2
             frame2_r01 = -cos_theta1*sin_theta2
             frame2_r10 = cos_theta2*sin_theta1
@@ -551,16 +588,8 @@ def _serial_jacobian_one(theta):
     theta_0, theta_1, theta_2, theta_3, theta_4, = theta
     if not _finite_one(theta): raise _Failed(NONFINITE)
     J = [0.0] * 30
-    cos_theta1 = math.cos(theta_0)
-    sin_theta1 = math.sin(theta_0)
-    cos_theta2 = math.cos(theta_1)
-    sin_theta2 = math.sin(theta_1)
-    cos_theta3 = math.cos(theta_2)
-    sin_theta3 = math.sin(theta_2)
-    cos_theta4 = math.cos(theta_3)
-    sin_theta4 = math.sin(theta_3)
-    cos_theta5 = math.cos(theta_4)
-    sin_theta5 = math.sin(theta_4)
+    (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5, sin_theta1, sin_theta2, sin_theta3,
+        sin_theta4, sin_theta5,) = _cos_sin_one(theta_0, theta_1, theta_2, theta_3, theta_4)
     frame2_r00 = cos_theta1*cos_theta2
     frame2_r01 = -cos_theta1*sin_theta2
     frame2_r10 = cos_theta2*sin_theta1
@@ -668,12 +697,9 @@ def serial_singularity(theta):
         _nonfinite(status, theta)
         theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         with np.errstate(all="ignore"):
-            cos_theta2 = np.cos(theta_1)
-            sin_theta2 = np.sin(theta_1)
-            cos_theta3 = np.cos(theta_2)
-            sin_theta3 = np.sin(theta_2)
-            cos_theta5 = np.cos(theta_4)
-            sin_theta5 = np.sin(theta_4)
+            cos_theta2, sin_theta2 = _cos_sin(theta_1)
+            cos_theta3, sin_theta3 = _cos_sin(theta_2)
+            cos_theta5, sin_theta5 = _cos_sin(theta_4)
             measures[..., 0] = ((0.014705882352941176)*cos_theta3*(37.0*cos_theta2*sin_theta3
                 + 31.0*cos_theta2 + 37.0*cos_theta3*sin_theta2))
             del cos_theta2, cos_theta3, sin_theta2, sin_theta3
@@ -695,12 +721,8 @@ def _serial_singularity_one(theta):
     theta_0, theta_1, theta_2, theta_3, theta_4, = theta
     if not _finite_one(theta): raise _Failed(NONFINITE)
     measures = [0.0] * 2
-    cos_theta2 = math.cos(theta_1)
-    sin_theta2 = math.sin(theta_1)
-    cos_theta3 = math.cos(theta_2)
-    sin_theta3 = math.sin(theta_2)
-    cos_theta5 = math.cos(theta_4)
-    sin_theta5 = math.sin(theta_4)
+    (cos_theta2, cos_theta3, cos_theta5, sin_theta2, sin_theta3,
+        sin_theta5,) = _cos_sin_one(theta_1, theta_2, theta_4)
     measures[0] = ((0.014705882352941176)*cos_theta3*(37.0*cos_theta2*sin_theta3 + 31.0*cos_theta2
         + 37.0*cos_theta3*sin_theta2))
     measures[1] = cos_theta5
@@ -2994,8 +3016,9 @@ def parallel_fk(phi, mode=1):
         _nonfinite(status, phi)
         phi_0, phi_1, phi_2, = phi
         with np.errstate(all="ignore"):
-            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
-            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
+            _cos_sin(phi, out=cos_sin_phi)
+            (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
+            (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
             t0 = cos_phi1 + 0.135
             edge2_x = -0.5*cos_phi2 - t0
             edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -3167,12 +3190,8 @@ def _parallel_fk_one(phi, mode):
     phi_0, phi_1, phi_2, = phi
     if not _finite_one(phi): raise _Failed(NONFINITE)
     p = [0.0] * 3
-    cos_phi1 = math.cos(phi_0)
-    sin_phi1 = math.sin(phi_0)
-    cos_phi2 = math.cos(phi_1)
-    sin_phi2 = math.sin(phi_1)
-    cos_phi3 = math.cos(phi_2)
-    sin_phi3 = math.sin(phi_2)
+    (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(phi_0, phi_1,
+        phi_2)
     t0 = cos_phi1 + 0.135
     edge2_x = -0.5*cos_phi2 - t0
     edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -3596,8 +3615,9 @@ def parallel_jacobian(phi, mode=1):
         _nonfinite(status, phi)
         phi_0, phi_1, phi_2, = phi
         with np.errstate(all="ignore"):
-            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
-            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
+            _cos_sin(phi, out=cos_sin_phi)
+            (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
+            (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
             t0 = cos_phi1 + 0.135
             edge2_x = -0.5*cos_phi2 - t0
             edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -3862,12 +3882,8 @@ def _parallel_jacobian_one(phi, mode):
     if not _finite_one(phi): raise _Failed(NONFINITE)
     J = [0.0] * 9
     measures = [0.0] * 2
-    cos_phi1 = math.cos(phi_0)
-    sin_phi1 = math.sin(phi_0)
-    cos_phi2 = math.cos(phi_1)
-    sin_phi2 = math.sin(phi_1)
-    cos_phi3 = math.cos(phi_2)
-    sin_phi3 = math.sin(phi_2)
+    (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(phi_0, phi_1,
+        phi_2)
     t0 = cos_phi1 + 0.135
     edge2_x = -0.5*cos_phi2 - t0
     edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -4102,8 +4118,9 @@ def fk(phi, theta, mode=1):
         phi_0, phi_1, phi_2, = phi
         theta_0, theta_1, theta_2, theta_3, theta_4, = theta
         with np.errstate(all="ignore"):
-            (cos_phi1, cos_phi2, cos_phi3,) = np.cos(phi, out=cos_sin_phi[0])
-            (sin_phi1, sin_phi2, sin_phi3,) = np.sin(phi, out=cos_sin_phi[1])
+            _cos_sin(phi, out=cos_sin_phi)
+            (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
+            (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
             t0 = cos_phi1 + 0.135
             edge2_x = -0.5*cos_phi2 - t0
             edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -4253,10 +4270,9 @@ def fk(phi, theta, mode=1):
             del newton_step_y, platform_y
             platform_z_refined = -newton_step_z + platform_z
             del newton_step_z, platform_z
-            (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5,) = np.cos(theta,
-                out=cos_sin_theta[0])
-            (sin_theta1, sin_theta2, sin_theta3, sin_theta4, sin_theta5,) = np.sin(theta,
-                out=cos_sin_theta[1])
+            _cos_sin(theta, out=cos_sin_theta)
+            (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5,) = cos_sin_theta[0]
+            (sin_theta1, sin_theta2, sin_theta3, sin_theta4, sin_theta5,) = cos_sin_theta[1]
             frame2_r00 = cos_theta1*cos_theta2
             frame2_r01 = -cos_theta1*sin_theta2
             frame2_r10 = cos_theta2*sin_theta1
@@ -4360,12 +4376,8 @@ def _fk_one(phi, theta, mode):
     if not _finite_one(theta): raise _Failed(NONFINITE)
     p = [0.0] * 3
     T = [0.0] * 16
-    cos_phi1 = math.cos(phi_0)
-    sin_phi1 = math.sin(phi_0)
-    cos_phi2 = math.cos(phi_1)
-    sin_phi2 = math.sin(phi_1)
-    cos_phi3 = math.cos(phi_2)
-    sin_phi3 = math.sin(phi_2)
+    (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(phi_0, phi_1,
+        phi_2)
     t0 = cos_phi1 + 0.135
     edge2_x = -0.5*cos_phi2 - t0
     edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
@@ -4478,16 +4490,8 @@ def _fk_one(phi, theta, mode):
     platform_x_refined = -newton_step_x + platform_x
     platform_y_refined = -newton_step_y + platform_y
     platform_z_refined = -newton_step_z + platform_z
-    cos_theta1 = math.cos(theta_0)
-    sin_theta1 = math.sin(theta_0)
-    cos_theta2 = math.cos(theta_1)
-    sin_theta2 = math.sin(theta_1)
-    cos_theta3 = math.cos(theta_2)
-    sin_theta3 = math.sin(theta_2)
-    cos_theta4 = math.cos(theta_3)
-    sin_theta4 = math.sin(theta_3)
-    cos_theta5 = math.cos(theta_4)
-    sin_theta5 = math.sin(theta_4)
+    (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5, sin_theta1, sin_theta2, sin_theta3,
+        sin_theta4, sin_theta5,) = _cos_sin_one(theta_0, theta_1, theta_2, theta_3, theta_4)
     frame2_r00 = cos_theta1*cos_theta2
     frame2_r01 = -cos_theta1*sin_theta2
     frame2_r10 = cos_theta2*sin_theta1

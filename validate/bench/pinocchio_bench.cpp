@@ -27,6 +27,7 @@
 
 extern "C" {
 #include "h8_robot.h"
+#include "h8iso_robot.h"  // the same generated C compiled without contraction (run.py renames it)
 #include "pin_side.h"
 }
 #include "bench_model.h"
@@ -96,6 +97,55 @@ static double h8_ik5_64_batch(int calls) {
   return sink;
 }
 
+// The same cases on the copy compiled with -ffp-contract=off (ISO C's default).
+static double h8iso_fk_batch(int calls) {
+  double T[16], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    h8iso_serial_fk(theta[i & (STATES - 1)], T);
+    sink += T[3];
+  }
+  return sink;
+}
+
+static double h8iso_jacobian_batch(int calls) {
+  double J[30], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    h8iso_serial_jacobian(theta[i & (STATES - 1)], J);
+    sink += J[7];
+  }
+  return sink;
+}
+
+static double h8iso_rnea_batch(int calls) {
+  double tau[5], f_base[6], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    const int k = i & (STATES - 1);
+    h8iso_serial_rnea(theta[k], dtheta[k], ddtheta[k], base_acc[k], NULL, tau, f_base);
+    sink += tau[1] + f_base[2];
+  }
+  return sink;
+}
+
+static double h8iso_ik5_8_batch(int calls) {
+  double sol[8][5], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    const int k = i & (STATES - 1);
+    h8iso_serial_ik5(point[k], axis[k], sol);
+    sink += sol[3][1];
+  }
+  return sink;
+}
+
+static double h8iso_ik5_64_batch(int calls) {
+  double legs[8][3], arm[8][5], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    const int k = i & (STATES - 1);
+    h8iso_ik5(hp[k], hpoint[k], haxis[k], legs, arm);
+    sink += arm[5][2] + legs[6][1];
+  }
+  return sink;
+}
+
 static double none_batch(int) { return 0; }
 
 struct Case {
@@ -108,6 +158,9 @@ static const Case CASES[] = {
     {"jacobian/hybrid8", h8_jacobian_batch}, {"jacobian/pinocchio", pin_jacobian_batch},
     {"rnea/hybrid8", h8_rnea_batch},       {"rnea/pinocchio", pin_rnea_batch},
     {"ik5_8/hybrid8", h8_ik5_8_batch},     {"ik5_64/hybrid8", h8_ik5_64_batch},
+    {"fk/hybrid8-iso", h8iso_fk_batch},    {"jacobian/hybrid8-iso", h8iso_jacobian_batch},
+    {"rnea/hybrid8-iso", h8iso_rnea_batch}, {"ik5_8/hybrid8-iso", h8iso_ik5_8_batch},
+    {"ik5_64/hybrid8-iso", h8iso_ik5_64_batch},
     {"none", none_batch},
 };
 static const size_t N_CASES = sizeof(CASES) / sizeof(CASES[0]) - 1;  // "none": counting only
@@ -242,12 +295,13 @@ int main(int argc, char **argv) {
     const size_t slash = name.find("/pinocchio");
     if (slash == std::string::npos) continue;
     for (size_t h = 0; h < N_CASES; ++h)
-      if (name.substr(0, slash) + "/hybrid8" == CASES[h].name) {
-        std::vector<double> ratio(ns[p].size());
-        for (size_t r = 0; r < ratio.size(); ++r) ratio[r] = ns[p][r] / ns[h][r];
-        std::printf("ratio %s %.4f %.4f %.4f\n", name.substr(0, slash).c_str(), quantile(ratio, 0.5),
-                    quantile(ratio, 0.25), quantile(ratio, 0.75));
-      }
+      for (const char *variant : {"/hybrid8", "/hybrid8-iso"})
+        if (name.substr(0, slash) + variant == CASES[h].name) {
+          std::vector<double> ratio(ns[p].size());
+          for (size_t r = 0; r < ratio.size(); ++r) ratio[r] = ns[p][r] / ns[h][r];
+          std::printf("ratio %s%s %.4f %.4f %.4f\n", name.substr(0, slash).c_str(), variant + 8,
+                      quantile(ratio, 0.5), quantile(ratio, 0.25), quantile(ratio, 0.75));
+        }
   }
   std::printf("sink %g\n", double(sink));
   return 0;

@@ -53,8 +53,13 @@ RESULTS = HERE / "RESULTS.md"
 WORK = ROOT / "build" / "bench"          # builds kept between runs (git-ignored)
 
 #: Flags of both sides (CMake's Release adds -DNDEBUG; without it Eigen keeps its assertions).
-FLAGS = ["-O3", "-march=native", "-DNDEBUG"]
-COUNT_FLAGS = ["-O3", "-march=x86-64-v3", "-DNDEBUG"]
+#: -ffp-contract=fast: both sides may fuse a*b + c into one FMA instruction. That is GCC's default
+#: for C++ (so Pinocchio's side is compiled as without it) and not for ISO C (-std=c99), which the
+#: flag aligns; the generated C is also timed without contraction (ISO_FLAG, the "iso" rows).
+FLAGS = ["-O3", "-march=native", "-DNDEBUG", "-ffp-contract=fast"]
+COUNT_FLAGS = ["-O3", "-march=x86-64-v3", "-DNDEBUG", "-ffp-contract=fast"]
+ISO_FLAG = "-ffp-contract=off"
+ISO_PREFIX = "h8iso_"                      # the no-contraction copy's names (h8_ renamed)
 #: What Pinocchio's CMake exports to its users (pinocchioTargets.cmake), needed by its joint variant.
 BOOST_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
                  "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12"]
@@ -171,6 +176,8 @@ def build_harness(name: str, flags: list[str], wheel: bool, include: Path, c_ext
     lib = include.parent / "lib"
     link = [f"-L{lib}", "-lpinocchio_default", f"-Wl,-rpath,{lib}"] if wheel else []
     exe = WORK / f"bench_{name}"
+    iso_dir = iso_copy(c_dir)
+    iso_flags = [f for f in flags if not f.startswith("-ffp-contract")] + [ISO_FLAG]
     objects = []
     with open(exe.with_suffix(".log"), "w") as log:
         for source in sorted(c_dir.glob("*.c")):
@@ -178,9 +185,26 @@ def build_harness(name: str, flags: list[str], wheel: bool, include: Path, c_ext
             run_logged(["gcc", "-std=c99", *flags, *c_extra, f"-I{c_dir}", "-c", str(source), "-o", str(obj)], log,
                        f"compiling {source.name}")
             objects.append(str(obj))
-        run_logged(["g++", "-std=c++17", *flags, f"-I{c_dir}", f"-I{HERE}", f"-I{WORK}", str(HARNESS), *objects,
-                    str(pin_obj), *link, "-lm", "-o", str(exe)], log, f"building the {name} harness")
+        obj = WORK / f"{ISO_PREFIX}robot_{name}.o"
+        run_logged(["gcc", "-std=c99", *iso_flags, *c_extra, f"-I{iso_dir}", "-c",
+                    str(iso_dir / f"{ISO_PREFIX}robot.c"), "-o", str(obj)], log, f"compiling {ISO_PREFIX}robot.c")
+        objects.append(str(obj))
+        run_logged(["g++", "-std=c++17", *flags, f"-I{c_dir}", f"-I{iso_dir}", f"-I{HERE}", f"-I{WORK}", str(HARNESS),
+                    *objects, str(pin_obj), *link, "-lm", "-o", str(exe)], log, f"building the {name} harness")
     return exe
+
+
+def iso_copy(c_dir: Path) -> Path:
+    """A copy of ``h8_robot.c``/``.h`` with every ``h8_`` name renamed ``h8iso_`` (and the
+    include guard), so that the harness links it beside the original: the same code compiled
+    with another contraction setting, timed in the same run."""
+    out = WORK / "iso"
+    out.mkdir(parents=True, exist_ok=True)
+    for suffix in ("c", "h"):
+        text = (c_dir / f"h8_robot.{suffix}").read_text()
+        text = re.sub(r"\bh8_", ISO_PREFIX, text).replace("H8_ROBOT_H", ISO_PREFIX.upper() + "ROBOT_H")
+        (out / f"{ISO_PREFIX}robot.{suffix}").write_text(text)
+    return out
 
 
 ALGORITHMS = ("forwardKinematics", "updateFramePlacement", "computeFrameJacobian", "computeJointJacobians", "rnea")
@@ -374,8 +398,23 @@ def numpy_modules(folder: str | None):
     return tuple(loaded)
 
 
+def warm_memory(count: int) -> float:
+    """Touch, once, as much memory as the NumPy runs hold at a time (inputs, the largest
+    result and the work buffers: under 600 bytes per configuration; 1 KiB touched), then
+    free it; returns the seconds it took. On this project's VM the first touch of memory that
+    the guest has not used since boot costs the hypervisor about 1.3 ms per MB (a 320 MB fill:
+    0.42 s the first time, 0.02 s after), charged as system time to whichever side of the
+    comparison happens to receive such pages; freed pages are handed out again, so after this
+    both sides fault only pages the guest has touched."""
+    start = time.perf_counter()
+    blocks = [np.ones(count * 16) for _ in range(8)]               # 8 x 16 doubles per configuration
+    del blocks
+    return time.perf_counter() - start
+
+
 def run_numpy(count: int, repeats: int, latency_calls: int = 300, numpy_dir: str | None = None) -> dict:
     kin, dyn = numpy_modules(numpy_dir)
+    warmed = warm_memory(count)
     from hybrid8.kinematics import arm_of, serial_fk_program
     from hybrid8.rnea import serial_rnea_program
     from hybrid8.robot import load_robot
@@ -471,7 +510,7 @@ def run_numpy(count: int, repeats: int, latency_calls: int = 300, numpy_dir: str
         per_call.sort()
         latency[name] = (per_call[len(per_call) // 2], per_call[0], per_call[-1])
     return {"rates": rates, "latency": latency, "agree": agree, "compiled_note": compiled_note,
-            "lambdify_seconds": lambdify_seconds, "count": count, "repeats": repeats}
+            "lambdify_seconds": lambdify_seconds, "count": count, "repeats": repeats, "warmed": warmed}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -516,7 +555,8 @@ def table(info: dict, header_run: dict, wheel_run: dict | None, numpy: dict | No
              f"- compiler: `{info['gcc']}` (C, `-std=c99`) and `{info['gxx']}` (C++, `-std=c++17`); flags "
              f"`{' '.join(info['flags'])}` on both sides" + (" (GCC's defaults then contract a*b+c into FMA in the C++ "
              "but not in ISO C: Pinocchio gets fused multiply-adds, the generated C does not, its `H8_USE_FMA` "
-             "option aside)" if "-ffp-contract" not in " ".join(info['flags']) else "")
+             "option aside)" if "-ffp-contract" not in " ".join(info['flags']) else
+             " (`-ffp-contract=fast`, GCC's default in C++ but not in ISO C: both sides may fuse a*b + c)")
              + (f"; the generated C also `{' '.join(info['c_extra'])}`" if info['c_extra'] else ""),
              f"- Pinocchio {info['pinocchio']} from the `pin` wheel's headers, Eigen {info['eigen']} (`cmeel-eigen`), "
              f"Boost defines of Pinocchio's CMake export `{' '.join(BOOST_DEFINES)}`; no "
@@ -539,6 +579,20 @@ def table(info: dict, header_run: dict, wheel_run: dict | None, numpy: dict | No
                          f"≥ {target:g}x | {verdict(ratio >= target)} |")
         else:
             lines.append(f"| {label} | {ns_cell(ours)} | — | — | ≤ {target:g} ns | {verdict(ours['median'] <= target)} |")
+    iso = [f for f in info["flags"] if not f.startswith("-ffp-contract")] + [ISO_FLAG]
+    lines += ["", f"The same generated C compiled without contraction (`{' '.join(iso)}`, ISO C's default and the "
+              "generated CMake build's without `H8_USE_FMA`), timed in the same rounds against the same Pinocchio "
+              "batches (for reference; the targets are the rows above):", "",
+              "| figure | hybrid8 C, no contraction (ns) | ratio |", "|---|---|---|"]
+    for case, label, kind, _ in C_FIGURES:
+        ours = cases.get(f"{case}/hybrid8-iso")
+        if ours is None:
+            continue
+        cell = "—"
+        if kind == "ratio" and f"{case}-iso" in header_run["ratios"]:
+            ratio, q1, q3 = header_run["ratios"][f"{case}-iso"]
+            cell = f"{ratio:.2f}x ({q1:.2f}–{q3:.2f})"
+        lines.append(f"| {label} | {ns_cell(ours)} | {cell} |")
     agree = header_run["agree"]
     lines += ["", f"Both sides agree (max abs difference over the 256 states): FK {agree['fk']:.1e}, Jacobian "
               f"{agree['jacobian']:.1e}, RNEA tau {agree['rnea_tau']:.1e} and base force {agree['rnea_force']:.1e} "
@@ -590,7 +644,10 @@ def table(info: dict, header_run: dict, wheel_run: dict | None, numpy: dict | No
         a = numpy["agree"]
         lines += ["", f"lambdify and the generated NumPy agree on the first chunk: FK {a['fk']:.1e}, IK angles "
                   f"{a['ik5_8']:.1e} rad, RNEA {a['rnea']:.1e} (relative). lambdify gets no input checks and no "
-                  f"statuses, f_tool = 0 folded in; building the three took {numpy['lambdify_seconds']:.1f} s.", "",
+                  f"statuses, f_tool = 0 folded in; building the three took {numpy['lambdify_seconds']:.1f} s. "
+                  f"Before the runs, {numpy['count'] * 128 / 2**30:.2g} GiB were touched once and freed "
+                  f"({numpy['warmed']:.2f} s; `warm_memory`: the VM's first touch of fresh memory is "
+                  "charged to whichever run receives it).", "",
                   "## `hybrid8.compiled` (batch entry points in C, called from NumPy)", ""]
         if ("compiled", "fk") in r:
             lines += ["| figure | M configurations/s, median (min–max) | target | |", "|---|---|---|---|"]
