@@ -645,7 +645,7 @@ def table(info: dict, header_run: dict, wheel_run: dict | None, numpy: dict | No
         lines += ["", f"lambdify and the generated NumPy agree on the first chunk: FK {a['fk']:.1e}, IK angles "
                   f"{a['ik5_8']:.1e} rad, RNEA {a['rnea']:.1e} (relative). lambdify gets no input checks and no "
                   f"statuses, f_tool = 0 folded in; building the three took {numpy['lambdify_seconds']:.1f} s. "
-                  f"Before the runs, {numpy['count'] * 128 / 2**30:.2g} GiB were touched once and freed "
+                  f"Before the runs, {numpy['count'] * 1024 / 2**30:.2g} GiB were touched once and freed "
                   f"({numpy['warmed']:.2f} s; `warm_memory`: the VM's first touch of fresh memory is "
                   "charged to whichever run receives it).", "",
                   "## `hybrid8.compiled` (batch entry points in C, called from NumPy)", ""]
