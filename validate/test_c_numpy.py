@@ -25,6 +25,8 @@ The largest difference per function is printed (``pytest -s``) and collected in 
 from __future__ import annotations
 
 import importlib
+import inspect
+import re
 
 import numpy as np
 import pytest
@@ -417,6 +419,35 @@ def test_parallel_singular_inputs(lib):
         check_against_numpy(lib, "parallel_jacobian", [grid, m], "parallel_jacobian.grid")
     p = np.array([[0.0, 0.0, z] for z in (0.0, 1e-3, 0.5, 1.0, 1.5, 1.8, 2.03, 2.04, 2.1)])
     check_against_numpy(lib, "parallel_ik", [p], "parallel_ik.axis")
+
+
+def test_libm_trigonometry_on_both_sides_is_bitwise(libm_lib):
+    """With libm's sin and cos on both sides (the C's H8_SINCOS_LIBM, the NumPy's
+    LIBM_COS_SIN) every function whose NumPy calls no arctan2 computes the same IEEE operations:
+    statuses and every written output bitwise equal (the C prints the same expressions)."""
+    checked = []
+    for name, fn in HEADER_FUNCTIONS.items():
+        if name in COMPACTING:
+            continue
+        module = next(m for m in NUMPY_MODULES if NUMPY_NAMES.get(name, name) in m.__all__)
+        source = inspect.getsource(getattr(module, NUMPY_NAMES.get(name, name)))
+        called = [getattr(module, f) for f in re.findall(r"\b(\w+)\(", source)
+                  if f in module.__all__]                  # a program calling another one
+        if any("arctan2" in inspect.getsource(f) for f in called) or "arctan2" in source:
+            continue
+        inputs = valid_inputs(name, _rng(f"bitwise {name}"), 200)
+        status, out = getattr(libm_lib, name)(*inputs)
+        n_out, n_status = numpy_call(name, inputs, fn)
+        ok = status >= 0
+        if n_status is not None:
+            np.testing.assert_array_equal(_numpy_status(status), n_status, err_msg=name)
+        for p, nv in zip(fn.outputs, n_out):
+            nv = np.asarray(nv)
+            np.testing.assert_array_equal(out[p.name].reshape(nv.shape)[ok], nv[ok],
+                                          err_msg=f"{name}.{p.name}")
+        assert ok.any(), name
+        checked.append(name)
+    assert {"serial_fk", "serial_jacobian", "parallel_fk", "fk", "serial_rnea", "id"} <= set(checked)
 
 
 def test_parallel_mode_label_swap(libm_lib):

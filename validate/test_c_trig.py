@@ -20,7 +20,8 @@ The kernel is static in the generated sources, so a test translation unit holds
   that an entry that sends its call to libm takes only its neighbours along.
 
   Worst measured (gcc 12 -O2, -O3 -march=native with contraction, -O3 -march=native
-  -DH8_USE_FMA, clang 14 -O2): double 0.79 ulp (0.785 with the two-piece reduction), float
+  -DH8_USE_FMA, clang 14 -O2): double 0.79 ulp (0.785 with Horner's scheme, 0.792 with
+  Estrin's), float
   0.86 ulp; an exhaustive ad hoc run over
   every float in [-6000, 6000] against double libm gave 0.87 (sin) and 0.88 (cos) ulp
   (docs/c_runtime.md). Asserted: ``MAX_ULP`` = 1 ulp, both precisions.
