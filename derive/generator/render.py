@@ -232,6 +232,13 @@ def _read_elementwise(step, inputs: dict):
             if a.scalar or input_slice(values[a.name], inputs) is None]
 
 
+def _numpy_output_shape_text(array) -> str:
+    """The shape of a NumPy function's output array: (...,) for a scalar, else (..., r x c)."""
+    if not array.shape:
+        return "(...,)"
+    return f"(..., {'x'.join(map(str, array.shape))})"
+
+
 def _numpy_shape_text(array) -> str:
     """The shapes a NumPy function accepts for an input array."""
     if array.scalar:
@@ -280,9 +287,8 @@ def _numpy_function(program: Program, lowered) -> dict:
                    for a in inputs],
         "fills": [(a.name, DTYPES[a.dtype][1]) for a in program.outputs if a.name not in early],
         "int_inputs": program.int_inputs,
-        "outputs": [(a.name, a.size, repr(tuple(a.shape)), "x".join(map(str, a.shape)),
-                     _wrap_text(a.doc, f"    {a.name}: (..., {'x'.join(map(str, a.shape))}) ",
-                                "        "))
+        "outputs": [(a.name, a.size, repr(tuple(a.shape)), _numpy_output_shape_text(a),
+                     _wrap_text(a.doc, f"    {a.name}: {_numpy_output_shape_text(a)} ", "        "))
                     for a in program.outputs],
         "returns": ", ".join(returns),
         "return_expr": _return_expr([_numpy_result(a) for a in program.outputs]

@@ -2859,7 +2859,7 @@ def serial_ik6(T, tol=IK6_TOL):
     theta: (..., 4x5) row k: the candidate of arm position k = shoulder + 2 elbow, rad
     valid: (..., 4) row k reproduces T (deviation <= tol)
     branch: (..., 4) serial_ik5 branch index of each row (0..7)
-    distance: (..., ) 0 when a row is valid, else the smallest rotation about the tool axis to a
+    distance: (...,) 0 when a row is valid, else the smallest rotation about the tool axis to a
         reachable pose with the same tool point and axis, rad; written also when the function fails
         NOT_5DOF
     status: (...,) int8, 0 where the result exists
@@ -5200,7 +5200,7 @@ def ik6(p, T, tol=IK6_TOL):
     theta: (..., 4x5) row k: the candidate of arm position k = shoulder + 2 elbow, rad
     valid: (..., 4) row k reproduces T (deviation <= tol)
     branch: (..., 4) serial_ik5 branch index of each row (0..7)
-    distance: (..., ) 0 when a row is valid, else the smallest rotation about the tool axis to a
+    distance: (...,) 0 when a row is valid, else the smallest rotation about the tool axis to a
         reachable pose with the same tool point and axis, rad; written also when the function fails
         NOT_5DOF
     status: (...,) int8, 0 where the result exists

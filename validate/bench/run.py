@@ -484,7 +484,10 @@ def run_numpy(count: int, repeats: int, latency_calls: int = 300, numpy_dir: str
     progress(f"NumPy at {count:,} configurations, {repeats} interleaved repeats ...")
     seconds = {key: [] for key in runs}
     order = list(runs)
-    shuffle = random.Random(7)
+    # a new order every run (printed): a fixed seed repeated one order, and a position effect
+    # (what ran and was freed just before) with it
+    shuffle_seed = int.from_bytes(os.urandom(4), "little")
+    shuffle = random.Random(shuffle_seed)
     for _ in range(repeats):
         shuffle.shuffle(order)
         for key in order:
@@ -510,7 +513,8 @@ def run_numpy(count: int, repeats: int, latency_calls: int = 300, numpy_dir: str
         per_call.sort()
         latency[name] = (per_call[len(per_call) // 2], per_call[0], per_call[-1])
     return {"rates": rates, "latency": latency, "agree": agree, "compiled_note": compiled_note,
-            "lambdify_seconds": lambdify_seconds, "count": count, "repeats": repeats, "warmed": warmed}
+            "lambdify_seconds": lambdify_seconds, "count": count, "repeats": repeats, "warmed": warmed,
+            "shuffle_seed": shuffle_seed}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -647,7 +651,7 @@ def table(info: dict, header_run: dict, wheel_run: dict | None, numpy: dict | No
                   f"statuses, f_tool = 0 folded in; building the three took {numpy['lambdify_seconds']:.1f} s. "
                   f"Before the runs, {numpy['count'] * 1024 / 2**30:.2g} GiB were touched once and freed "
                   f"({numpy['warmed']:.2f} s; `warm_memory`: the VM's first touch of fresh memory is "
-                  "charged to whichever run receives it).", "",
+                  f"charged to whichever run receives it). Order of the runs: shuffled by `random.Random({numpy['shuffle_seed']})`.", "",
                   "## `hybrid8.compiled` (batch entry points in C, called from NumPy)", ""]
         if ("compiled", "fk") in r:
             lines += ["| figure | M configurations/s, median (min–max) | target | |", "|---|---|---|---|"]
