@@ -84,3 +84,14 @@ def test_libm_switch_changes_only_the_last_bits(monkeypatch):
     libm = kin.serial_fk(theta)
     difference = float(np.abs(half_angle - libm).max())
     assert 0.0 < difference <= 2e-15, difference
+
+
+def test_single_configuration_helper_refuses_nonfinite_angles():
+    """As math.cos does for an infinity: a ValueError, on which a _<name>_one call hands the
+    configuration to the array path (which gives NaN and the status); no NumPy warning."""
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for bad in (math.inf, -math.inf, math.nan):
+            with pytest.raises(ValueError):
+                kin._cos_sin_one(0.3, bad)

@@ -212,6 +212,8 @@ def _cos_sin_one(*angles):
     same order (with LIBM_COS_SIN: math.cos and math.sin, equal to np.cos and np.sin)."""
     if LIBM_COS_SIN:
         return [math.cos(a) for a in angles] + [math.sin(a) for a in angles]
+    if not _finite_one(angles):         # as math.cos: the caller hands the call to the arrays
+        raise ValueError("a non-finite angle")
     cos, sin = [], []
     for t in np.tan(np.multiply(angles, 0.5)).tolist():
         d = t * t + 1.0
