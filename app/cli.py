@@ -190,9 +190,10 @@ def cmd_generate(args) -> int:
         changed = write_tree(tree, out, robot, force=args.force)
     except OutputError as error:
         raise UsageError(f"generate: {error}") from None
-    say("operation counts (mul, add, div, calls) of the generated functions:")
+    say("operation counts (mul, add, div, calls, selects) of the generated functions:")
     for name, ops in tree.operations.items():
-        say(f"  {name:24s} {ops['mul']:5d} {ops['add']:5d} {ops['div']:4d} {ops['call']:4d}")
+        say(f"  {name:24s} {ops['mul']:5d} {ops['add']:5d} {ops['div']:4d} {ops['call']:4d}"
+            f" {ops['select']:4d}")
     say(f"wrote {len(changed)} changed of {len(tree.files)} files under {out} in {elapsed:.1f} s "
         f"(derive {tree.seconds.get('derive', 0):.1f} s, CSE {tree.seconds.get('cse', 0):.1f} s, "
         f"render {tree.seconds.get('render', 0):.1f} s)")

@@ -81,7 +81,7 @@ def test_emission_order_defines_before_use_and_checks_before_outputs():
 def test_cse_shares_and_never_costs_more():
     program = demo_program()
     after, before = count_operations(lower(program)), count_operations(lower(program, cse=False))
-    cost = lambda t: t["mul"] + t["add"] + t["div"] + t["call"]   # noqa: E731
+    cost = lambda t: t["mul"] + t["add"] + t["div"] + t["call"] + t["select"]   # noqa: E731
     assert cost(after) < cost(before)
     # cos0*cos1 + sin2 appears in n and in the last output: computed once after CSE
     temps = [s for s in lower(program) if isinstance(s, Let) and s.symbol.name.startswith("t")]
@@ -119,13 +119,15 @@ def test_constants_are_folded_once_and_rationals_stay_exact():
 
 
 @pytest.mark.parametrize("expr, expected", [
-    (x * y + z, dict(mul=1, add=1, div=0, call=0)),
-    (x * y * z - 2 * x, dict(mul=3, add=1, div=0, call=0)),
-    ((x + y) ** 3, dict(mul=2, add=1, div=0, call=0)),
-    (x / (y + z), dict(mul=0, add=1, div=1, call=0)),
-    (1 / sp.sqrt(x), dict(mul=0, add=0, div=1, call=1)),
-    (sp.atan2(y, x) + sp.cos(z), dict(mul=0, add=1, div=0, call=2)),
-    (x ** -2, dict(mul=1, add=0, div=1, call=0)),
+    (x * y + z, dict(mul=1, add=1, div=0, call=0, select=0)),
+    (x * y * z - 2 * x, dict(mul=3, add=1, div=0, call=0, select=0)),
+    ((x + y) ** 3, dict(mul=2, add=1, div=0, call=0, select=0)),
+    (x / (y + z), dict(mul=0, add=1, div=1, call=0, select=0)),
+    (1 / sp.sqrt(x), dict(mul=0, add=0, div=1, call=1, select=0)),
+    (sp.atan2(y, x) + sp.cos(z), dict(mul=0, add=1, div=0, call=2, select=0)),
+    (x ** -2, dict(mul=1, add=0, div=1, call=0, select=0)),
+    (sp.Piecewise((x * y, x > 0), (y, y > 1), (z, True)), dict(mul=1, add=0, div=0, call=0, select=2)),
+    (sp.Piecewise((sp.cos(x), x > y + z), (x, True)), dict(mul=0, add=1, div=0, call=1, select=1)),
 ])
 def test_operation_count_by_hand(expr, expected):
     assert dict(count_operations([Output("o", 0, expr)])) == expected
@@ -133,10 +135,10 @@ def test_operation_count_by_hand(expr, expected):
 
 def test_operation_count_of_compound_steps():
     c, s = sp.symbols("c s", real=True)
-    assert dict(count_operations([Normalize(c, s, x, y)])) == dict(mul=2, add=1, div=2, call=1)
-    assert dict(count_operations([Sqrt(c, x * y, 1)])) == dict(mul=1, add=0, div=0, call=1)
+    assert dict(count_operations([Normalize(c, s, x, y)])) == dict(mul=2, add=1, div=2, call=1, select=0)
+    assert dict(count_operations([Sqrt(c, x * y, 1)])) == dict(mul=1, add=0, div=0, call=1, select=0)
     trig = CosSin("v", (x, y, z), sp.symbols("c1:4"), sp.symbols("s1:4"))
-    assert dict(count_operations([trig])) == dict(mul=0, add=0, div=0, call=6)
+    assert dict(count_operations([trig])) == dict(mul=0, add=0, div=0, call=6, select=0)
 
 
 def test_steps_rebuild_with_other_expressions():

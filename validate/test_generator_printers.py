@@ -277,7 +277,7 @@ def test_printed_function_texts_fit_the_line_width():
         assert printed["operations"] == dict(count_operations(lower(program)))
         ops = printed["operations"]
         assert printed["c"]["ops"] == (f"{ops['mul']} mul, {ops['add']} add, {ops['div']} div, "
-                                       f"{ops['call']} calls")
+                                       f"{ops['call']} calls, {ops['select']} selects")
 
 
 def test_one_table_of_statuses_and_tolerances():

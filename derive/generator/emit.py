@@ -312,6 +312,8 @@ def _count(expr, tally: Counter) -> None:
             tally["call"] += 1
         _count(base, tally)
         return
+    elif isinstance(expr, sp.Piecewise):
+        tally["select"] += len(expr.args) - 1       # a ?: / np.where per condition, no call
     elif isinstance(expr, sp.Function):
         tally["call"] += 1
     for arg in expr.args:
@@ -319,12 +321,13 @@ def _count(expr, tally: Counter) -> None:
 
 
 def count_operations(steps: list[Step]) -> Counter:
-    """Multiplications, additions, divisions and function calls of lowered steps (``Counter``
-    with keys mul, add, div, call). A checked square root counts its call, a normalisation the
+    """Multiplications, additions, divisions, function calls and selects of lowered steps
+    (``Counter`` with keys mul, add, div, call, select: a Piecewise of n pieces is n - 1 selects,
+    its comparisons not counted). A checked square root counts its call, a normalisation the
     2 mul, 1 add, 2 div and 1 call it prints to, a CosSin one cos and one sin call per angle,
     a Call one call (plus its input expressions; the callee's operations are counted with the
     callee); the comparisons of checks are not counted."""
-    tally: Counter = Counter(mul=0, add=0, div=0, call=0)
+    tally: Counter = Counter(mul=0, add=0, div=0, call=0, select=0)
     for step in steps:
         if isinstance(step, Let):
             _count(step.expr, tally)
@@ -357,5 +360,5 @@ def count_operations(steps: list[Step]) -> Counter:
 
 
 def operation_cost(tally) -> int:
-    """One number for a tally: mul + add + div + call."""
-    return tally["mul"] + tally["add"] + tally["div"] + tally["call"]
+    """One number for a tally: mul + add + div + call + select."""
+    return tally["mul"] + tally["add"] + tally["div"] + tally["call"] + tally["select"]

@@ -103,8 +103,8 @@ def _c_signature(name: str, params: list[str]) -> str:
 def _ops_text(ops, lowered=()) -> str:
     """The operation count, and the functions called (whose operations are their own)."""
     callees = sorted({step.program.name for step in lowered if isinstance(step, Call)})
-    return (f"{ops['mul']} mul, {ops['add']} add, {ops['div']} div, {ops['call']} calls"
-            + (f" (+ {', '.join(callees)})" if callees else ""))
+    return (f"{ops['mul']} mul, {ops['add']} add, {ops['div']} div, {ops['call']} calls, "
+            f"{ops['select']} selects" + (f" (+ {', '.join(callees)})" if callees else ""))
 
 
 def _failures(program: Program, lowered) -> list[str]:
@@ -297,7 +297,8 @@ def _numpy_function(program: Program, lowered) -> dict:
         "unpack": wrap(f"({', '.join(a.name for a in inputs)},), batch = _inputs("
                        + ", ".join(f'("{a.name}", {a.name}, {tuple(a.shape)!r})' for a in inputs)
                        + ")", 4, python=True),
-        "ops": _ops_text(count_operations(lowered), lowered),
+        "ops": _wrap_text(_ops_text(count_operations(lowered), lowered) + ".",
+                          "    Cost per evaluation: ", "        "),
         "lines": _wrap_all(numpy_lines(lowered, printer, outputs, sizes)
                            + (numpy_overflow_lines(outputs) if program.check_outputs else []),
                            NUMPY_BODY_INDENT, python=True),

@@ -364,7 +364,7 @@ static void h8_atan2_n(int n, const h8_real *restrict y, const h8_real *restrict
     for (i = 0; i < n; ++i) a[i] = H8_ATAN2(y[i], x[i]);
 }
 
-/* h8_serial_fk: 47 mul, 22 add, 0 div, 10 calls. */
+/* h8_serial_fk: 47 mul, 22 add, 0 div, 10 calls, 0 selects. */
 int h8_serial_fk(const h8_real theta[5], h8_real T[16])
 {
     if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
@@ -421,7 +421,7 @@ int h8_serial_fk(const h8_real theta[5], h8_real T[16])
     return 0;
 }
 
-/* h8_serial_jacobian: 61 mul, 33 add, 0 div, 10 calls. */
+/* h8_serial_jacobian: 61 mul, 33 add, 0 div, 10 calls, 0 selects. */
 int h8_serial_jacobian(const h8_real theta[5], h8_real J[30])
 {
     if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
@@ -497,7 +497,7 @@ int h8_serial_jacobian(const h8_real theta[5], h8_real J[30])
     return 0;
 }
 
-/* h8_serial_singularity: 7 mul, 2 add, 0 div, 6 calls. */
+/* h8_serial_singularity: 7 mul, 2 add, 0 div, 6 calls, 0 selects. */
 int h8_serial_singularity(const h8_real theta[5], h8_real measures[2])
 {
     if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
@@ -514,7 +514,7 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2])
     return 0;
 }
 
-/* h8_serial_ik5: 102 mul, 48 add, 5 div, 39 calls. */
+/* h8_serial_ik5: 102 mul, 48 add, 5 div, 28 calls, 11 selects. */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5])
 {
     if (!(isfinite(point[0]) && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0])
@@ -668,7 +668,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     return 8;
 }
 
-/* h8_serial_ik5_frames: 134 mul, 62 add, 7 div, 47 calls. */
+/* h8_serial_ik5_frames: 134 mul, 62 add, 7 div, 28 calls, 19 selects. */
 int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5],
                          h8_real zaxis[8][3])
 {
@@ -887,7 +887,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     return 8;
 }
 
-/* h8_serial_ik6_branches: 403 mul, 218 add, 31 div, 148 calls. */
+/* h8_serial_ik6_branches: 403 mul, 218 add, 31 div, 89 calls, 59 selects. */
 int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4],
                            h8_real deviation[4], h8_real distance[4])
 {
@@ -1445,7 +1445,7 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     return 4;
 }
 
-/* h8_serial_ik6_masked: 0 mul, 3 add, 0 div, 9 calls (+ serial_ik6_branches). */
+/* h8_serial_ik6_masked: 0 mul, 3 add, 0 div, 1 calls, 8 selects (+ serial_ik6_branches). */
 int h8_serial_ik6_masked(const h8_real T[16], h8_real tol, h8_real theta[4][5], int valid[4],
                          int branch[4], h8_real distance[1])
 {
@@ -1504,7 +1504,7 @@ int h8_serial_ik6_masked(const h8_real T[16], h8_real tol, h8_real theta[4][5], 
     return count;
 }
 
-/* h8_parallel_fk: 227 mul, 156 add, 4 div, 8 calls. */
+/* h8_parallel_fk: 227 mul, 156 add, 4 div, 8 calls, 0 selects. */
 int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
 {
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) return H8_E_NONFINITE;
@@ -1641,7 +1641,7 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
     return 0;
 }
 
-/* h8_parallel_ik: 43 mul, 29 add, 3 div, 9 calls. */
+/* h8_parallel_ik: 43 mul, 29 add, 3 div, 9 calls, 0 selects. */
 int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3])
 {
     if (!(isfinite(p[0]) && isfinite(p[1]) && isfinite(p[2]))) return H8_E_NONFINITE;
@@ -1736,7 +1736,7 @@ int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3])
     return 8;
 }
 
-/* h8_parallel_jacobian: 320 mul, 233 add, 5 div, 8 calls. */
+/* h8_parallel_jacobian: 320 mul, 233 add, 5 div, 8 calls, 0 selects. */
 int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real measures[2])
 {
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) return H8_E_NONFINITE;
@@ -1942,7 +1942,7 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
     return 0;
 }
 
-/* h8_fk: 274 mul, 182 add, 4 div, 18 calls. */
+/* h8_fk: 274 mul, 182 add, 4 div, 18 calls, 0 selects. */
 int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], h8_real T[16])
 {
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(theta[0])
@@ -2130,7 +2130,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     return 0;
 }
 
-/* h8_ik5: 162 mul, 96 add, 8 div, 48 calls. */
+/* h8_ik5: 162 mul, 96 add, 8 div, 37 calls, 11 selects. */
 int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3],
            h8_real theta[8][5])
 {
@@ -2386,7 +2386,7 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     return 8;
 }
 
-/* h8_ik6_masked: 0 mul, 7 add, 0 div, 10 calls (+ parallel_ik, serial_ik6_branches). */
+/* h8_ik6_masked: 0 mul, 7 add, 0 div, 2 calls, 8 selects (+ parallel_ik, serial_ik6_branches). */
 int h8_ik6_masked(const h8_real p[3], const h8_real T[16], h8_real tol, h8_real phi[8][3],
                   h8_real theta[4][5], int valid[4], int branch[4], h8_real distance[1])
 {
@@ -2494,7 +2494,7 @@ int h8_ik6_masked(const h8_real p[3], const h8_real T[16], h8_real tol, h8_real 
     return count;
 }
 
-/* h8_serial_ik6_ex: 0 mul, 3 add, 0 div, 27 calls (+ serial_ik6_branches). */
+/* h8_serial_ik6_ex: 0 mul, 3 add, 0 div, 1 calls, 44 selects (+ serial_ik6_branches). */
 int h8_serial_ik6_ex(const h8_real T[16], h8_real tol, h8_real theta[4][5], int branch[4],
                      h8_real distance[1])
 {
@@ -2573,7 +2573,7 @@ int h8_serial_ik6_ex(const h8_real T[16], h8_real tol, h8_real theta[4][5], int 
     return count;
 }
 
-/* h8_serial_ik6: 0 mul, 3 add, 0 div, 20 calls (+ serial_ik6_branches). */
+/* h8_serial_ik6: 0 mul, 3 add, 0 div, 1 calls, 34 selects (+ serial_ik6_branches). */
 int h8_serial_ik6(const h8_real T[16], h8_real theta[4][5])
 {
     if (!(isfinite(T[0]) && isfinite(T[1]) && isfinite(T[2]) && isfinite(T[3]) && isfinite(T[4])
@@ -2640,7 +2640,7 @@ int h8_serial_ik6(const h8_real T[16], h8_real theta[4][5])
     return count;
 }
 
-/* h8_ik6: 0 mul, 7 add, 0 div, 21 calls (+ parallel_ik, serial_ik6_branches). */
+/* h8_ik6: 0 mul, 7 add, 0 div, 2 calls, 34 selects (+ parallel_ik, serial_ik6_branches). */
 int h8_ik6(const h8_real p[3], const h8_real T[16], h8_real phi[8][3], h8_real theta[4][5])
 {
     if (!(isfinite(p[0]) && isfinite(p[1]) && isfinite(p[2]) && isfinite(T[0]) && isfinite(T[1])
@@ -2756,7 +2756,7 @@ int h8_ik6(const h8_real p[3], const h8_real T[16], h8_real phi[8][3], h8_real t
     return count;
 }
 
-/* h8_serial_rnea: 228 mul, 162 add, 0 div, 10 calls. */
+/* h8_serial_rnea: 228 mul, 162 add, 0 div, 10 calls, 0 selects. */
 int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5],
                    const h8_real base_acc[3], const h8_real f_tool[6], h8_real tau[5],
                    h8_real f_base[6])
@@ -2976,7 +2976,7 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     return 0;
 }
 
-/* h8_serial_energy: 116 mul, 70 add, 0 div, 10 calls. */
+/* h8_serial_energy: 116 mul, 70 add, 0 div, 10 calls, 0 selects. */
 int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_real base_pos[3],
                      const h8_real base_vel[3], h8_real energy[2])
 {
@@ -3061,7 +3061,7 @@ int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_r
     return 0;
 }
 
-/* h8_platform_motion: 435 mul, 252 add, 5 div, 8 calls. */
+/* h8_platform_motion: 435 mul, 252 add, 5 div, 8 calls, 0 selects. */
 int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3],
                        h8_real p[3], h8_real dp[3], h8_real ddp[3])
 {
@@ -3313,7 +3313,7 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     return 0;
 }
 
-/* h8_parallel_id: 515 mul, 292 add, 5 div, 8 calls. */
+/* h8_parallel_id: 515 mul, 292 add, 5 div, 8 calls, 0 selects. */
 int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3],
                    const h8_real f_platform[3], h8_real Q[3], h8_real lam[3])
 {
@@ -3593,7 +3593,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     return 0;
 }
 
-/* h8_parallel_energy: 315 mul, 204 add, 5 div, 8 calls. */
+/* h8_parallel_energy: 315 mul, 204 add, 5 div, 8 calls, 0 selects. */
 int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real energy[2])
 {
     if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]) && isfinite(dphi[0])
@@ -3782,7 +3782,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     return 0;
 }
 
-/* h8_id: 763 mul, 459 add, 5 div, 18 calls. */
+/* h8_id: 763 mul, 459 add, 5 div, 18 calls, 0 selects. */
 int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h8_real f_tool[6],
           h8_real tau[8])
 {

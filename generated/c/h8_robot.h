@@ -75,7 +75,7 @@ typedef double h8_real;
  *   theta [5]: joint angles theta1..theta5, rad
  *   T [4x4]: homogeneous tool pose, row-major
  * Returns 0 on success; fails with H8_E_NONFINITE.
- * Cost: 47 mul, 22 add, 0 div, 10 calls.
+ * Cost: 47 mul, 22 add, 0 div, 10 calls, 0 selects.
  */
 int h8_serial_fk(const h8_real theta[5], h8_real T[16]);
 
@@ -85,7 +85,7 @@ int h8_serial_fk(const h8_real theta[5], h8_real T[16]);
  *   theta [5]: joint angles, rad
  *   J [6x5]: Jacobian, row-major, m/rad and 1
  * Returns 0 on success; fails with H8_E_NONFINITE.
- * Cost: 61 mul, 33 add, 0 div, 10 calls.
+ * Cost: 61 mul, 33 add, 0 div, 10 calls, 0 selects.
  */
 int h8_serial_jacobian(const h8_real theta[5], h8_real J[30]);
 
@@ -96,7 +96,7 @@ int h8_serial_jacobian(const h8_real theta[5], h8_real J[30]);
  *   theta [5]: joint angles, rad
  *   measures [2]: position and wrist singularity measures, 1
  * Returns 0 on success; fails with H8_E_NONFINITE.
- * Cost: 7 mul, 2 add, 0 div, 6 calls.
+ * Cost: 7 mul, 2 add, 0 div, 6 calls, 0 selects.
  */
 int h8_serial_singularity(const h8_real theta[5], h8_real measures[2]);
 
@@ -109,7 +109,7 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2]);
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
  *   H8_E_UNREACHABLE, H8_E_SINGULAR.
- * Cost: 102 mul, 48 add, 5 div, 39 calls.
+ * Cost: 102 mul, 48 add, 5 div, 28 calls, 11 selects.
  */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5]);
 
@@ -124,7 +124,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
  *   zaxis [8x3]: tool frame z axis of each branch, base axes
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
  *   H8_E_UNREACHABLE, H8_E_SINGULAR.
- * Cost: 134 mul, 62 add, 7 div, 47 calls.
+ * Cost: 134 mul, 62 add, 7 div, 28 calls, 19 selects.
  */
 int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5],
                          h8_real zaxis[8][3]);
@@ -144,7 +144,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
  *       point and axis, rad
  * Returns 4 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
  *   H8_E_UNREACHABLE, H8_E_SINGULAR, H8_E_OVERFLOW.
- * Cost: 403 mul, 218 add, 31 div, 148 calls.
+ * Cost: 403 mul, 218 add, 31 div, 89 calls, 59 selects.
  */
 int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4],
                            h8_real deviation[4], h8_real distance[4]);
@@ -164,7 +164,7 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
  *       NOT_5DOF
  * Returns the number of valid rows (1..4) on success; fails with H8_E_NONFINITE,
  *   H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR, H8_E_OVERFLOW, H8_E_NOT_5DOF.
- * Cost: 0 mul, 3 add, 0 div, 9 calls (+ serial_ik6_branches).
+ * Cost: 0 mul, 3 add, 0 div, 1 calls, 8 selects (+ serial_ik6_branches).
  */
 int h8_serial_ik6_masked(const h8_real T[16], h8_real tol, h8_real theta[4][5], int valid[4],
                          int branch[4], h8_real distance[1]);
@@ -177,7 +177,7 @@ int h8_serial_ik6_masked(const h8_real T[16], h8_real tol, h8_real theta[4][5], 
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 227 mul, 156 add, 4 div, 8 calls.
+ * Cost: 227 mul, 156 add, 4 div, 8 calls, 0 selects.
  */
 int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3]);
 
@@ -189,7 +189,7 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3]);
  *   phi [8x3]: actuator angles per combination, rad
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 43 mul, 29 add, 3 div, 9 calls.
+ * Cost: 43 mul, 29 add, 3 div, 9 calls, 0 selects.
  */
 int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3]);
 
@@ -203,7 +203,7 @@ int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3]);
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 320 mul, 233 add, 5 div, 8 calls.
+ * Cost: 320 mul, 233 add, 5 div, 8 calls, 0 selects.
  */
 int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real measures[2]);
 
@@ -217,7 +217,7 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 274 mul, 182 add, 4 div, 18 calls.
+ * Cost: 274 mul, 182 add, 4 div, 18 calls, 0 selects.
  */
 int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], h8_real T[16]);
 
@@ -232,7 +232,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
  *   theta [8x5]: arm angles per arm branch, rad
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE, H8_E_BAD_ARGUMENT.
- * Cost: 162 mul, 96 add, 8 div, 48 calls.
+ * Cost: 162 mul, 96 add, 8 div, 37 calls, 11 selects.
  */
 int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3],
            h8_real theta[8][5]);
@@ -254,7 +254,7 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
  *       NOT_5DOF
  * Returns the number of valid rows (1..4) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE, H8_E_BAD_ARGUMENT, H8_E_OVERFLOW, H8_E_NOT_5DOF.
- * Cost: 0 mul, 7 add, 0 div, 10 calls (+ parallel_ik, serial_ik6_branches).
+ * Cost: 0 mul, 7 add, 0 div, 2 calls, 8 selects (+ parallel_ik, serial_ik6_branches).
  */
 int h8_ik6_masked(const h8_real p[3], const h8_real T[16], h8_real tol, h8_real phi[8][3],
                   h8_real theta[4][5], int valid[4], int branch[4], h8_real distance[1]);
@@ -271,7 +271,7 @@ int h8_ik6_masked(const h8_real p[3], const h8_real T[16], h8_real tol, h8_real 
  *   distance [1]: as serial_ik6_masked (may be NULL); written also when the function fails NOT_5DOF
  * Returns the number n of solutions (1..4) on success; fails with H8_E_NONFINITE,
  *   H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR, H8_E_OVERFLOW, H8_E_NOT_5DOF.
- * Cost: 0 mul, 3 add, 0 div, 27 calls (+ serial_ik6_branches).
+ * Cost: 0 mul, 3 add, 0 div, 1 calls, 44 selects (+ serial_ik6_branches).
  */
 int h8_serial_ik6_ex(const h8_real T[16], h8_real tol, h8_real theta[4][5], int branch[4],
                      h8_real distance[1]);
@@ -282,7 +282,7 @@ int h8_serial_ik6_ex(const h8_real T[16], h8_real tol, h8_real theta[4][5], int 
  *   theta [4x5]: the valid rows in increasing arm position k, rad; rows beyond the count untouched
  * Returns the number n of solutions (1..4) on success; fails with H8_E_NONFINITE,
  *   H8_E_BAD_ARGUMENT, H8_E_UNREACHABLE, H8_E_SINGULAR, H8_E_OVERFLOW, H8_E_NOT_5DOF.
- * Cost: 0 mul, 3 add, 0 div, 20 calls (+ serial_ik6_branches).
+ * Cost: 0 mul, 3 add, 0 div, 1 calls, 34 selects (+ serial_ik6_branches).
  */
 int h8_serial_ik6(const h8_real T[16], h8_real theta[4][5]);
 
@@ -295,7 +295,7 @@ int h8_serial_ik6(const h8_real T[16], h8_real theta[4][5]);
  *   theta [4x5]: the valid rows in increasing arm position k, rad; rows beyond the count untouched
  * Returns the number n of solutions (1..4) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE, H8_E_BAD_ARGUMENT, H8_E_OVERFLOW, H8_E_NOT_5DOF.
- * Cost: 0 mul, 7 add, 0 div, 21 calls (+ parallel_ik, serial_ik6_branches).
+ * Cost: 0 mul, 7 add, 0 div, 2 calls, 34 selects (+ parallel_ik, serial_ik6_branches).
  */
 int h8_ik6(const h8_real p[3], const h8_real T[16], h8_real phi[8][3], h8_real theta[4][5]);
 
@@ -313,7 +313,7 @@ int h8_ik6(const h8_real p[3], const h8_real T[16], h8_real phi[8][3], h8_real t
  *   f_base [6]: force (N) then moment (N m) the arm exerts on the platform, at the arm-base origin,
  *       base axes; C: NULL skips it
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
- * Cost: 228 mul, 162 add, 0 div, 10 calls.
+ * Cost: 228 mul, 162 add, 0 div, 10 calls, 0 selects.
  */
 int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5],
                    const h8_real base_acc[3], const h8_real f_tool[6], h8_real tau[5],
@@ -329,7 +329,7 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
  *   base_vel [3]: platform velocity, ground axes, m/s
  *   energy [2]: kinetic, potential energy, J
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
- * Cost: 116 mul, 70 add, 0 div, 10 calls.
+ * Cost: 116 mul, 70 add, 0 div, 10 calls, 0 selects.
  */
 int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_real base_pos[3],
                      const h8_real base_vel[3], h8_real energy[2]);
@@ -345,7 +345,7 @@ int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_r
  *   dp [3]: platform velocity, m/s
  *   ddp [3]: platform acceleration, m/s^2
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 435 mul, 252 add, 5 div, 8 calls.
+ * Cost: 435 mul, 252 add, 5 div, 8 calls, 0 selects.
  */
 int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3],
                        h8_real p[3], h8_real dp[3], h8_real ddp[3]);
@@ -361,7 +361,7 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
  *   Q [3]: actuator torques, N m
  *   lam [3]: Lagrange multipliers of Gamma_i (eq. 35), N/m
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 515 mul, 292 add, 5 div, 8 calls.
+ * Cost: 515 mul, 292 add, 5 div, 8 calls, 0 selects.
  */
 int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real ddphi[3],
                    const h8_real f_platform[3], h8_real Q[3], h8_real lam[3]);
@@ -373,7 +373,7 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
  *   dphi [3]: actuator rates, rad/s
  *   energy [2]: kinetic, potential energy, J
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 315 mul, 204 add, 5 div, 8 calls.
+ * Cost: 315 mul, 204 add, 5 div, 8 calls, 0 selects.
  */
 int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real energy[2]);
 
@@ -388,7 +388,7 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
  *       moment about the tool point; NULL / None = none
  *   tau [8]: actuator torques Q1..Q3, tau1..tau5, N m
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 763 mul, 459 add, 5 div, 18 calls.
+ * Cost: 763 mul, 459 add, 5 div, 18 calls, 0 selects.
  */
 int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h8_real f_tool[6],
           h8_real tau[8]);

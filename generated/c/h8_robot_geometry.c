@@ -378,7 +378,7 @@ int h8_geometry_default(h8_geometry *geometry)
     return 0;
 }
 
-/* h8_serial_fk_g: 47 mul, 22 add, 0 div, 10 calls. */
+/* h8_serial_fk_g: 47 mul, 22 add, 0 div, 10 calls, 0 selects. */
 int h8_serial_fk_g(const h8_geometry *geometry, const h8_real theta[5], h8_real T[16])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
@@ -448,7 +448,7 @@ int h8_serial_fk_g(const h8_geometry *geometry, const h8_real theta[5], h8_real 
     return 0;
 }
 
-/* h8_serial_jacobian_g: 61 mul, 33 add, 0 div, 10 calls. */
+/* h8_serial_jacobian_g: 61 mul, 33 add, 0 div, 10 calls, 0 selects. */
 int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8_real J[30])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
@@ -537,7 +537,7 @@ int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8
     return 0;
 }
 
-/* h8_serial_ik5_g: 118 mul, 53 add, 7 div, 39 calls. */
+/* h8_serial_ik5_g: 118 mul, 53 add, 7 div, 28 calls, 11 selects. */
 int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h8_real axis[3],
                     h8_real theta[8][5])
 {
@@ -714,7 +714,7 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
     return 8;
 }
 
-/* h8_parallel_fk_g: 375 mul, 214 add, 2 div, 9 calls. */
+/* h8_parallel_fk_g: 375 mul, 214 add, 2 div, 9 calls, 0 selects. */
 int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode, h8_real p[3])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
@@ -923,7 +923,7 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     return 0;
 }
 
-/* h8_parallel_ik_g: 62 mul, 41 add, 3 div, 9 calls. */
+/* h8_parallel_ik_g: 62 mul, 41 add, 3 div, 9 calls, 0 selects. */
 int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real phi[8][3])
 {
     if (geometry == NULL) return H8_E_BAD_ARGUMENT;
@@ -1044,7 +1044,7 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
     return 8;
 }
 
-/* h8_parallel_jacobian_g: 536 mul, 301 add, 4 div, 9 calls. */
+/* h8_parallel_jacobian_g: 536 mul, 301 add, 4 div, 9 calls, 0 selects. */
 int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], int mode,
                            h8_real J[9], h8_real measures[2])
 {
@@ -1339,7 +1339,7 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     return 0;
 }
 
-/* h8_fk_g: 422 mul, 240 add, 2 div, 19 calls. */
+/* h8_fk_g: 422 mul, 240 add, 2 div, 19 calls, 0 selects. */
 int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real theta[5], int mode,
             h8_real p[3], h8_real T[16])
 {

@@ -56,7 +56,7 @@ int h8_geometry_default(h8_geometry *geometry);
  *   theta [5]: joint angles theta1..theta5, rad
  *   T [4x4]: homogeneous tool pose, row-major
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT.
- * Cost: 47 mul, 22 add, 0 div, 10 calls.
+ * Cost: 47 mul, 22 add, 0 div, 10 calls, 0 selects.
  */
 int h8_serial_fk_g(const h8_geometry *geometry, const h8_real theta[5], h8_real T[16]);
 
@@ -66,7 +66,7 @@ int h8_serial_fk_g(const h8_geometry *geometry, const h8_real theta[5], h8_real 
  *   theta [5]: joint angles, rad
  *   J [6x5]: Jacobian, row-major, m/rad and 1
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT.
- * Cost: 61 mul, 33 add, 0 div, 10 calls.
+ * Cost: 61 mul, 33 add, 0 div, 10 calls, 0 selects.
  */
 int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8_real J[30]);
 
@@ -80,7 +80,7 @@ int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
  *   H8_E_UNREACHABLE, H8_E_SINGULAR.
- * Cost: 118 mul, 53 add, 7 div, 39 calls.
+ * Cost: 118 mul, 53 add, 7 div, 28 calls, 11 selects.
  */
 int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h8_real axis[3],
                     h8_real theta[8][5]);
@@ -93,7 +93,7 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 375 mul, 214 add, 2 div, 9 calls.
+ * Cost: 375 mul, 214 add, 2 div, 9 calls, 0 selects.
  */
 int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode, h8_real p[3]);
 
@@ -105,7 +105,7 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
  *   phi [8x3]: actuator angles per combination, rad
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
  *   H8_E_SINGULAR, H8_E_UNREACHABLE.
- * Cost: 62 mul, 41 add, 3 div, 9 calls.
+ * Cost: 62 mul, 41 add, 3 div, 9 calls, 0 selects.
  */
 int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real phi[8][3]);
 
@@ -119,7 +119,7 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 536 mul, 301 add, 4 div, 9 calls.
+ * Cost: 536 mul, 301 add, 4 div, 9 calls, 0 selects.
  */
 int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], int mode,
                            h8_real J[9], h8_real measures[2]);
@@ -134,7 +134,7 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
  *   mode: +1 or -1 (assembly mode: +1 = the larger platform height Z_p)
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE.
- * Cost: 422 mul, 240 add, 2 div, 19 calls.
+ * Cost: 422 mul, 240 add, 2 div, 19 calls, 0 selects.
  */
 int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real theta[5], int mode,
             h8_real p[3], h8_real T[16]);

@@ -252,7 +252,7 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
     f_base: (..., 6) force (N) then moment (N m) the arm exerts on the platform, at the arm-base
         origin, base axes; C: NULL skips it
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 228 mul, 162 add, 0 div, 10 calls.
+    Cost per evaluation: 228 mul, 162 add, 0 div, 10 calls, 0 selects.
     """
     if f_tool is None:
         f_tool = np.zeros(6)
@@ -767,7 +767,7 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
     Returns energy, status:
     energy: (..., 2) kinetic, potential energy, J
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 116 mul, 70 add, 0 div, 10 calls.
+    Cost per evaluation: 116 mul, 70 add, 0 div, 10 calls, 0 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_energy_one).
     one = _one((theta, 5), (dtheta, 5), (base_pos, 3), (base_vel, 3))
@@ -985,7 +985,7 @@ def platform_motion(phi, dphi, ddphi):
     dp: (..., 3) platform velocity, m/s
     ddp: (..., 3) platform acceleration, m/s^2
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 435 mul, 252 add, 5 div, 8 calls.
+    Cost per evaluation: 435 mul, 252 add, 5 div, 8 calls, 0 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_platform_motion_one).
     one = _one((phi, 3), (dphi, 3), (ddphi, 3))
@@ -1583,7 +1583,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
     Q: (..., 3) actuator torques, N m
     lam: (..., 3) Lagrange multipliers of Gamma_i (eq. 35), N/m
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 515 mul, 292 add, 5 div, 8 calls.
+    Cost per evaluation: 515 mul, 292 add, 5 div, 8 calls, 0 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_id_one).
     one = _one((phi, 3), (dphi, 3), (ddphi, 3), (f_platform, 3))
@@ -2231,7 +2231,7 @@ def parallel_energy(phi, dphi):
     Returns energy, status:
     energy: (..., 2) kinetic, potential energy, J
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 315 mul, 204 add, 5 div, 8 calls.
+    Cost per evaluation: 315 mul, 204 add, 5 div, 8 calls, 0 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_energy_one).
     one = _one((phi, 3), (dphi, 3))
@@ -2685,7 +2685,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
     Returns tau, status:
     tau: (..., 8) actuator torques Q1..Q3, tau1..tau5, N m
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 763 mul, 459 add, 5 div, 18 calls.
+    Cost per evaluation: 763 mul, 459 add, 5 div, 18 calls, 0 selects.
     """
     if f_tool is None:
         f_tool = np.zeros(6)

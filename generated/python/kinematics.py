@@ -251,7 +251,7 @@ def serial_fk(theta):
     theta: (..., 5) joint angles theta1..theta5, rad
     Returns T:
     T: (..., 4x4) homogeneous tool pose, row-major
-    Cost per evaluation: 47 mul, 22 add, 0 div, 10 calls.
+    Cost per evaluation: 47 mul, 22 add, 0 div, 10 calls, 0 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_fk_one).
     one = _one((theta, 5))
@@ -439,7 +439,7 @@ def serial_jacobian(theta):
     theta: (..., 5) joint angles, rad
     Returns J:
     J: (..., 6x5) Jacobian, row-major, m/rad and 1
-    Cost per evaluation: 61 mul, 33 add, 0 div, 10 calls.
+    Cost per evaluation: 61 mul, 33 add, 0 div, 10 calls, 0 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_jacobian_one).
     one = _one((theta, 5))
@@ -670,7 +670,7 @@ def serial_singularity(theta):
     theta: (..., 5) joint angles, rad
     Returns measures:
     measures: (..., 2) position and wrist singularity measures, 1
-    Cost per evaluation: 7 mul, 2 add, 0 div, 6 calls.
+    Cost per evaluation: 7 mul, 2 add, 0 div, 6 calls, 0 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_singularity_one).
     one = _one((theta, 5))
@@ -742,7 +742,7 @@ def serial_ik5(point, axis):
     Returns theta, status:
     theta: (..., 8x5) joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 102 mul, 48 add, 5 div, 39 calls.
+    Cost per evaluation: 102 mul, 48 add, 5 div, 28 calls, 11 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_ik5_one).
     one = _one((point, 3), (axis, 3))
@@ -1139,7 +1139,7 @@ def serial_ik5_frames(point, axis):
     theta: (..., 8x5) joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
     zaxis: (..., 8x3) tool frame z axis of each branch, base axes
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 134 mul, 62 add, 7 div, 47 calls.
+    Cost per evaluation: 134 mul, 62 add, 7 div, 28 calls, 19 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_ik5_frames_one).
     one = _one((point, 3), (axis, 3))
@@ -1710,7 +1710,7 @@ def serial_ik6_branches(T):
     distance: (..., 4) rotation about the tool axis to the nearest reachable pose with the same tool
         point and axis, rad
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 403 mul, 218 add, 31 div, 148 calls.
+    Cost per evaluation: 403 mul, 218 add, 31 div, 89 calls, 59 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_ik6_branches_one).
     one = _one((T, 16, (4, 4)))
@@ -2865,7 +2865,7 @@ def serial_ik6(T, tol=IK6_TOL):
         reachable pose with the same tool point and axis, rad; written also when the function fails
         NOT_5DOF
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 0 mul, 3 add, 0 div, 9 calls (+ serial_ik6_branches).
+    Cost per evaluation: 0 mul, 3 add, 0 div, 1 calls, 8 selects (+ serial_ik6_branches).
     """
     (T, tol,), batch = _inputs(("T", T, (4, 4)), ("tol", tol, ()))
     size = math.prod(batch)
@@ -2985,7 +2985,7 @@ def parallel_fk(phi, mode=1):
     Returns p, status:
     p: (..., 3) platform position, m
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 227 mul, 156 add, 4 div, 8 calls.
+    Cost per evaluation: 227 mul, 156 add, 4 div, 8 calls, 0 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_fk_one).
     one = _one((phi, 3)) if _one_mode(mode) else None
@@ -3321,7 +3321,7 @@ def parallel_ik(p):
     Returns phi, status:
     phi: (..., 8x3) actuator angles per combination, rad
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 43 mul, 29 add, 3 div, 9 calls.
+    Cost per evaluation: 43 mul, 29 add, 3 div, 9 calls, 0 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_ik_one).
     one = _one((p, 3))
@@ -3580,7 +3580,7 @@ def parallel_jacobian(phi, mode=1):
     J: (..., 3x3) dp/dphi, row-major, m/rad
     measures: (..., 2) direct and inverse singularity measures
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 320 mul, 233 add, 5 div, 8 calls.
+    Cost per evaluation: 320 mul, 233 add, 5 div, 8 calls, 0 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_parallel_jacobian_one).
     one = _one((phi, 3)) if _one_mode(mode) else None
@@ -4076,7 +4076,7 @@ def fk(phi, theta, mode=1):
     p: (..., 3) platform position, m
     T: (..., 4x4) tool pose in the ground frame, row-major
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 274 mul, 182 add, 4 div, 18 calls.
+    Cost per evaluation: 274 mul, 182 add, 4 div, 18 calls, 0 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_fk_one).
     one = _one((phi, 3), (theta, 5)) if _one_mode(mode) else None
@@ -4560,7 +4560,7 @@ def ik5(p, point, axis):
     phi: (..., 8x3) actuator angles per leg combination, rad
     theta: (..., 8x5) arm angles per arm branch, rad
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 162 mul, 96 add, 8 div, 48 calls.
+    Cost per evaluation: 162 mul, 96 add, 8 div, 37 calls, 11 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_ik5_one).
     one = _one((p, 3), (point, 3), (axis, 3))
@@ -5206,7 +5206,8 @@ def ik6(p, T, tol=IK6_TOL):
         reachable pose with the same tool point and axis, rad; written also when the function fails
         NOT_5DOF
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 0 mul, 7 add, 0 div, 10 calls (+ parallel_ik, serial_ik6_branches).
+    Cost per evaluation: 0 mul, 7 add, 0 div, 2 calls, 8 selects (+ parallel_ik,
+        serial_ik6_branches).
     """
     (p, T, tol,), batch = _inputs(("p", p, (3,)), ("T", T, (4, 4)), ("tol", tol, ()))
     size = math.prod(batch)
