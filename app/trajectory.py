@@ -259,6 +259,17 @@ def _where(lines, k: int, source: str | None = None) -> str:
     return f"{source}, {where}" if source else where
 
 
+def _time_order_error(t, at, previous) -> str | None:
+    """The message for the first sample of ``t`` (n,) whose time is not greater than the one
+    before it, or None: ``at(k)`` names sample k, ``previous(k)`` the sample before it."""
+    steps = np.diff(t)
+    if not (steps <= 0).any():
+        return None
+    k = int(np.argmax(steps <= 0)) + 1
+    return (f"{at(k)}: t = {float(t[k])!r} s is not greater than t = {float(t[k - 1])!r} s on "
+            f"{previous(k - 1)} (time must increase strictly)")
+
+
 def _phi_text(phi) -> str:
     return "phi = (" + ", ".join(f"{v:.6g}" for v in np.degrees(phi)) + ") deg"
 
@@ -557,12 +568,9 @@ def inverse_dynamics_along(robot, t, q, dq=None, ddq=None, *, lines=None, progre
     if not np.isfinite(t).all():
         k = int(np.argmin(np.isfinite(t)))
         raise TrajectoryError(f"{_where(lines, k)}: t = {t[k]} is not a finite number")
-    steps = np.diff(t)
-    if (steps <= 0).any():
-        k = int(np.argmax(steps <= 0)) + 1
-        raise TrajectoryError(f"{_where(lines, k)}: t = {float(t[k])!r} s is not greater than "
-                              f"t = {float(t[k - 1])!r} s on {_where(lines, k - 1)} "
-                              "(time must increase strictly)")
+    error = _time_order_error(t, lambda k: _where(lines, k), lambda k: _where(lines, k))
+    if error:
+        raise TrajectoryError(error)
     q = _check_array("q", q, n, lines)
     dq = None if dq is None else _check_array("dq", dq, n, lines)
     ddq = None if ddq is None else _check_array("ddq", ddq, n, lines)
@@ -848,12 +856,10 @@ class _Reader:
             lines = np.concatenate([[self.last_t_line], numbers])
         else:
             lines = numbers
-        steps = np.diff(t)
-        if (steps <= 0).any():
-            k = int(np.argmax(steps <= 0)) + 1
-            raise TrajectoryError(f"{self.name}, line {lines[k]}, column t: t = {float(t[k])!r} s is "
-                                  f"not greater than t = {float(t[k - 1])!r} s on line {lines[k - 1]} "
-                                  "(time must increase strictly)")
+        error = _time_order_error(t, lambda k: f"{self.name}, line {lines[k]}, column t",
+                                  lambda k: f"line {lines[k]}")
+        if error:
+            raise TrajectoryError(error)
         self.last_t, self.last_t_line = float(values[-1, 0]), int(numbers[-1])
 
 
