@@ -49,98 +49,57 @@ static double base_pos[STATES][3], base_vel[STATES][3], base_acc[STATES][3];
 static double point[STATES][3], axis[STATES][3];                   // arm task, arm base frame
 static double hp[STATES][3], hpoint[STATES][3], haxis[STATES][3];  // hybrid task, ground frame
 
-static double h8_fk_batch(int calls) {
+// The hybrid8 side: each batch a template on the function called, so that the same loop times
+// the generated C (h8_) and its copy compiled without contraction (h8iso_, renamed by run.py);
+// the function is a template argument, so the call is as direct as a named one.
+template <decltype(&h8_serial_fk) fk>
+static double fk_batch(int calls) {
   double T[16], sink = 0;
   for (int i = 0; i < calls; ++i) {
-    h8_serial_fk(theta[i & (STATES - 1)], T);
+    fk(theta[i & (STATES - 1)], T);
     sink += T[3];
   }
   return sink;
 }
 
-static double h8_jacobian_batch(int calls) {
+template <decltype(&h8_serial_jacobian) jacobian>
+static double jacobian_batch(int calls) {
   double J[30], sink = 0;
   for (int i = 0; i < calls; ++i) {
-    h8_serial_jacobian(theta[i & (STATES - 1)], J);
+    jacobian(theta[i & (STATES - 1)], J);
     sink += J[7];
   }
   return sink;
 }
 
-static double h8_rnea_batch(int calls) {
+template <decltype(&h8_serial_rnea) rnea>
+static double rnea_batch(int calls) {
   double tau[5], f_base[6], sink = 0;
   for (int i = 0; i < calls; ++i) {
     const int k = i & (STATES - 1);
-    h8_serial_rnea(theta[k], dtheta[k], ddtheta[k], base_acc[k], NULL, tau, f_base);
+    rnea(theta[k], dtheta[k], ddtheta[k], base_acc[k], NULL, tau, f_base);
     sink += tau[1] + f_base[2];
   }
   return sink;
 }
 
-static double h8_ik5_8_batch(int calls) {
+template <decltype(&h8_serial_ik5) serial_ik5>
+static double ik5_8_batch(int calls) {
   double sol[8][5], sink = 0;
   for (int i = 0; i < calls; ++i) {
     const int k = i & (STATES - 1);
-    h8_serial_ik5(point[k], axis[k], sol);
+    serial_ik5(point[k], axis[k], sol);
     sink += sol[3][1];
   }
   return sink;
 }
 
-static double h8_ik5_64_batch(int calls) {
+template <decltype(&h8_ik5) ik5>
+static double ik5_64_batch(int calls) {
   double legs[8][3], arm[8][5], sink = 0;
   for (int i = 0; i < calls; ++i) {
     const int k = i & (STATES - 1);
-    h8_ik5(hp[k], hpoint[k], haxis[k], legs, arm);
-    sink += arm[5][2] + legs[6][1];
-  }
-  return sink;
-}
-
-// The same cases on the copy compiled with -ffp-contract=off (ISO C's default).
-static double h8iso_fk_batch(int calls) {
-  double T[16], sink = 0;
-  for (int i = 0; i < calls; ++i) {
-    h8iso_serial_fk(theta[i & (STATES - 1)], T);
-    sink += T[3];
-  }
-  return sink;
-}
-
-static double h8iso_jacobian_batch(int calls) {
-  double J[30], sink = 0;
-  for (int i = 0; i < calls; ++i) {
-    h8iso_serial_jacobian(theta[i & (STATES - 1)], J);
-    sink += J[7];
-  }
-  return sink;
-}
-
-static double h8iso_rnea_batch(int calls) {
-  double tau[5], f_base[6], sink = 0;
-  for (int i = 0; i < calls; ++i) {
-    const int k = i & (STATES - 1);
-    h8iso_serial_rnea(theta[k], dtheta[k], ddtheta[k], base_acc[k], NULL, tau, f_base);
-    sink += tau[1] + f_base[2];
-  }
-  return sink;
-}
-
-static double h8iso_ik5_8_batch(int calls) {
-  double sol[8][5], sink = 0;
-  for (int i = 0; i < calls; ++i) {
-    const int k = i & (STATES - 1);
-    h8iso_serial_ik5(point[k], axis[k], sol);
-    sink += sol[3][1];
-  }
-  return sink;
-}
-
-static double h8iso_ik5_64_batch(int calls) {
-  double legs[8][3], arm[8][5], sink = 0;
-  for (int i = 0; i < calls; ++i) {
-    const int k = i & (STATES - 1);
-    h8iso_ik5(hp[k], hpoint[k], haxis[k], legs, arm);
+    ik5(hp[k], hpoint[k], haxis[k], legs, arm);
     sink += arm[5][2] + legs[6][1];
   }
   return sink;
@@ -154,13 +113,13 @@ struct Case {
 };
 
 static const Case CASES[] = {
-    {"fk/hybrid8", h8_fk_batch},           {"fk/pinocchio", pin_fk_batch},
-    {"jacobian/hybrid8", h8_jacobian_batch}, {"jacobian/pinocchio", pin_jacobian_batch},
-    {"rnea/hybrid8", h8_rnea_batch},       {"rnea/pinocchio", pin_rnea_batch},
-    {"ik5_8/hybrid8", h8_ik5_8_batch},     {"ik5_64/hybrid8", h8_ik5_64_batch},
-    {"fk/hybrid8-iso", h8iso_fk_batch},    {"jacobian/hybrid8-iso", h8iso_jacobian_batch},
-    {"rnea/hybrid8-iso", h8iso_rnea_batch}, {"ik5_8/hybrid8-iso", h8iso_ik5_8_batch},
-    {"ik5_64/hybrid8-iso", h8iso_ik5_64_batch},
+    {"fk/hybrid8", fk_batch<h8_serial_fk>},           {"fk/pinocchio", pin_fk_batch},
+    {"jacobian/hybrid8", jacobian_batch<h8_serial_jacobian>}, {"jacobian/pinocchio", pin_jacobian_batch},
+    {"rnea/hybrid8", rnea_batch<h8_serial_rnea>},     {"rnea/pinocchio", pin_rnea_batch},
+    {"ik5_8/hybrid8", ik5_8_batch<h8_serial_ik5>},   {"ik5_64/hybrid8", ik5_64_batch<h8_ik5>},
+    {"fk/hybrid8-iso", fk_batch<h8iso_serial_fk>},   {"jacobian/hybrid8-iso", jacobian_batch<h8iso_serial_jacobian>},
+    {"rnea/hybrid8-iso", rnea_batch<h8iso_serial_rnea>}, {"ik5_8/hybrid8-iso", ik5_8_batch<h8iso_serial_ik5>},
+    {"ik5_64/hybrid8-iso", ik5_64_batch<h8iso_ik5>},
     {"none", none_batch},
 };
 static const size_t N_CASES = sizeof(CASES) / sizeof(CASES[0]) - 1;  // "none": counting only
