@@ -5,7 +5,8 @@ precision (``numpy.longdouble``, 64-bit significand; within 1/100 ulp of mpmath,
 test_c_trig.py).
 
 Stated (module docstrings, docs/performance.md): absolute error <= 3 * 2^-53 over the joint
-range and the whole range the C kernel covers fast (|x| <= 1e5); NaN and +-Inf give NaN; the
+range, the whole range the C kernel covers fast (|x| <= 1e5) and, against mpmath, up to 1e300;
+NaN and +-Inf give NaN; the
 single-configuration helper is bitwise the array helper; ``LIBM_COS_SIN = True`` gives libm's
 values (np.cos/np.sin and math.cos/math.sin, equal) on both paths.
 """
@@ -95,3 +96,16 @@ def test_single_configuration_helper_refuses_nonfinite_angles():
         for bad in (math.inf, -math.inf, math.nan):
             with pytest.raises(ValueError):
                 kin._cos_sin_one(0.3, bad)
+
+
+def test_huge_angles_within_the_stated_bound():
+    """Beyond the C kernel's range (1e5 .. 1e300 rad, where x87 extended precision is no
+    reference any more): against mpmath at 200 bits, 400 log-uniform draws."""
+    import mpmath
+    rng = np.random.default_rng(31)
+    x = 10.0 ** rng.uniform(5, 300, 400) * rng.choice([-1.0, 1.0], 400)
+    cos, sin = kin._cos_sin(x)
+    with mpmath.workprec(200):
+        worst = max(max(abs(float(mpmath.cos(mpmath.mpf(v))) - c), abs(float(mpmath.sin(mpmath.mpf(v))) - s))
+                    for v, c, s in zip(x.tolist(), cos.tolist(), sin.tolist()))
+    assert worst <= BOUND, worst / 2.0**-53
