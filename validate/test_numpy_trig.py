@@ -55,6 +55,14 @@ def test_half_angle_cos_sin_within_the_stated_bound(module):
     np.testing.assert_array_equal(module._cos_sin(tiny)[1], tiny)
 
 
+def test_a_single_number_and_a_batch_agree():
+    """A 0-d angle (a number) gives a (2,) array, the same bits as the same angle in a batch."""
+    x = np.array([0.3, -2.9, 1e4])
+    batch = kin._cos_sin(x)
+    for k, v in enumerate(x):
+        np.testing.assert_array_equal(kin._cos_sin(float(v)), batch[:, k])
+
+
 def test_nonfinite_angles_give_nan():
     with np.errstate(all="ignore"):
         out = kin._cos_sin(np.array([np.nan, np.inf, -np.inf]))

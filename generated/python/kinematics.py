@@ -130,7 +130,7 @@ def _cos_sin(x, out=None):
     x = +-pi gives t about 1.6e16, still finite; NaN and +-Inf give NaN."""
     if out is None:
         out = np.empty((2,) + np.shape(x))
-    c, s = out[0], out[1]
+    c, s = out[0, ...], out[1, ...]         # views, also for a 0-d x
     if LIBM_COS_SIN:
         np.cos(x, out=c)
         np.sin(x, out=s)
