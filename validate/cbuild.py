@@ -30,6 +30,7 @@ import re
 import shutil
 import subprocess
 import tempfile
+import time
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -120,6 +121,46 @@ def compile_c(cmd: list[str], *, cwd: Path | None = None, timeout: float = 120.0
         raise CompileError(f"command failed ({proc.returncode}): {' '.join(map(str, cmd))}\n"
                            f"{proc.stdout}{proc.stderr}")
     return proc
+
+
+def wrapper_library(tag: str, source: str, cc: str, flags: list[str]) -> ctypes.CDLL:
+    """A test translation unit ``source`` built by ``cc`` with ``flags`` into a shared library
+    (cached under :func:`cache_dir`, keyed by the source, compiler and flags; built under a
+    temporary name and renamed, so concurrent runs never load a half-written file), loaded."""
+    key = hashlib.sha256("\0".join([source, cc, *flags]).encode()).hexdigest()[:16]
+    out = cache_dir() / f"{tag}-{key}.so"
+    if not out.exists():
+        tmp = out.with_suffix(f".{os.getpid()}-{time.monotonic_ns()}.tmp")
+        wrapper = cache_dir() / f"{tag}-wrapper-{key}.c"
+        wrapper.write_text(source)
+        try:
+            compile_c([cc, *flags, "-fPIC", "-shared", f"-I{C_DIR}", wrapper, "-o", tmp, "-lm"])
+            tmp.replace(out)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+    return ctypes.CDLL(str(out))
+
+
+def kernel_loop_lines(text: str, signature: str, block_macro: str, span: int = 120) -> set[int]:
+    """Line numbers (1-based) in ``text`` of the loops ``for (j = 0; j < <block_macro>; ++j) {``
+    within ``span`` lines after the kernel's ``signature``."""
+    start = text.index(signature)
+    lines = text[:start].count("\n")
+    body = text[start:].split("\n")
+    return {lines + i + 1 for i, line in enumerate(body[:span])
+            if re.match(rf"\s*for \(j = 0; j < {block_macro}; \+\+j\) \{{$", line)}
+
+
+def gcc_vectorised_lines(source: str, flags: list[str], folder: Path) -> set[int]:
+    """Line numbers of ``source`` (a test translation unit) whose loops gcc reports as
+    vectorised (``-fopt-info-vec-optimized``) when compiling it with ``flags``."""
+    wrapper = folder / "kernel_wrapper.c"
+    wrapper.write_text(source)
+    proc = compile_c(["gcc", "-std=c99", *flags, "-fopt-info-vec-optimized", f"-I{C_DIR}", "-c",
+                      wrapper, "-o", folder / "kernel_wrapper.o"])
+    return {int(m.group(1)) for m in re.finditer(
+        rf"{re.escape(wrapper.name)}:(\d+):\d+: optimized: loop vectorized", proc.stderr)}
 
 
 def _sources_digest(paths) -> str:

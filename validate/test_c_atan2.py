@@ -30,7 +30,6 @@ validate/test_c_trig.py is measured:
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import platform
 import re
 
@@ -92,20 +91,7 @@ def _library(cc: str, flags: list[str], real: str):
     if cbuild.missing(cc):
         pytest.skip(f"{cc} not on PATH")
     flags = flags + ([FLOAT_DEFINE] if real == "float" else [])
-    key = hashlib.sha256("\0".join([WRAPPER, cc, *flags]).encode()).hexdigest()[:16]
-    out = cbuild.cache_dir() / f"atan2-{real}-{key}.so"
-    if not out.exists():
-        tmp = out.with_suffix(f".{np.random.randint(1 << 30)}.tmp")
-        wrapper = cbuild.cache_dir() / f"atan2-wrapper-{key}.c"
-        wrapper.write_text(WRAPPER)
-        try:
-            cbuild.compile_c([cc, *flags, "-fPIC", "-shared", f"-I{cbuild.C_DIR}", wrapper,
-                              "-o", tmp, "-lm"])
-            tmp.replace(out)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
-    fn = ctypes.CDLL(str(out)).test_atan2
+    fn = cbuild.wrapper_library(f"atan2-{real}", WRAPPER, cc, flags).test_atan2
     fn.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
     fn.restype = None
 
@@ -241,30 +227,16 @@ def test_independent_of_length_and_position(real):
                                           whole[start:start + n])
 
 
-def _loop_lines(text: str) -> set[int]:
-    """Line numbers of the kernel's inner `for (j = 0; j < <PREFIX>ATAN2_BLOCK; ++j) {` loop."""
-    start = text.index(SIGNATURE)
-    lines = text[:start].count("\n")
-    body = text[start:].split("\n")
-    return {lines + i + 1 for i, line in enumerate(body[:80])
-            if re.match(rf"\s*for \(j = 0; j < {PREFIX.upper()}ATAN2_BLOCK; \+\+j\) \{{$", line)}
-
-
 @pytest.mark.parametrize("real", ["double", "float"])
 @pytest.mark.parametrize("opt", ["-O2", "-O3"])
 def test_gcc_vectorises_the_kernel(opt, real, tmp_path):
     if cbuild.missing("gcc"):
         pytest.skip("gcc not on PATH")
-    wrapper = tmp_path / "atan2_wrapper.c"
-    wrapper.write_text(WRAPPER)
-    proc = cbuild.compile_c(["gcc", "-std=c99", opt, *([FLOAT_DEFINE] if real == "float" else []),
-                             "-fopt-info-vec-optimized", f"-I{cbuild.C_DIR}", "-c", wrapper,
-                             "-o", tmp_path / "w.o"])
-    lines = _loop_lines(WRAPPER)
+    lines = cbuild.kernel_loop_lines(WRAPPER, SIGNATURE, f"{PREFIX.upper()}ATAN2_BLOCK", span=80)
     assert len(lines) == 1, "kernel loop not found in the generated source"
-    vectorised = {int(m.group(1)) for m in re.finditer(
-        rf"{re.escape(wrapper.name)}:(\d+):\d+: optimized: loop vectorized", proc.stderr)}
-    assert lines <= vectorised, f"gcc {opt} did not vectorise the kernel loop:\n{proc.stderr}"
+    vectorised = cbuild.gcc_vectorised_lines(
+        WRAPPER, [opt, *([FLOAT_DEFINE] if real == "float" else [])], tmp_path)
+    assert lines <= vectorised, f"gcc {opt} did not vectorise the kernel loop (lines {lines})"
 
 
 def test_float_kernel_is_single_precision(tmp_path):

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
-import hashlib
 import platform
 import re
 import subprocess
@@ -101,21 +100,7 @@ def _library(cc: str, flags: list[str], real: str):
     if cbuild.missing(cc):
         pytest.skip(f"{cc} not on PATH")
     flags = flags + ([FLOAT_DEFINE] if real == "float" else [])
-    key = hashlib.sha256("\0".join([WRAPPER, cc, *flags]).encode()) \
-        .hexdigest()[:16]
-    out = cbuild.cache_dir() / f"sincos-{real}-{key}.so"
-    if not out.exists():
-        tmp = out.with_suffix(f".{np.random.randint(1 << 30)}.tmp")
-        wrapper = cbuild.cache_dir() / f"sincos-wrapper-{key}.c"
-        wrapper.write_text(WRAPPER)
-        try:
-            cbuild.compile_c([cc, *flags, "-fPIC", "-shared", f"-I{cbuild.C_DIR}", wrapper,
-                              "-o", tmp, "-lm"])
-            tmp.replace(out)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
-    lib = ctypes.CDLL(str(out))
+    lib = cbuild.wrapper_library(f"sincos-{real}", WRAPPER, cc, flags)
     whole, calls = lib.test_sincos, lib.test_sincos_calls
     for fn in (whole, calls):
         fn.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
@@ -259,30 +244,18 @@ def test_independent_of_length_and_position(real):
             np.testing.assert_array_equal(s, s_all[start:start + n])
 
 
-def _kernel_loop_lines(text: str) -> set[int]:
-    """Line numbers of the kernel's inner `for (j = 0; j < <PREFIX>SINCOS_BLOCK; ++j) {` loop."""
-    start = text.index(f"static void {PREFIX}sincos_n(int n, const {PREFIX}real *x, "
-                       f"{PREFIX}real *c, {PREFIX}real *s)\n{{")
-    lines = text[:start].count("\n")
-    body = text[start:].split("\n")
-    return {lines + i + 1 for i, line in enumerate(body[:120])
-            if re.match(rf"\s*for \(j = 0; j < {PREFIX.upper()}SINCOS_BLOCK; \+\+j\) \{{$", line)}
-
-
 @pytest.mark.parametrize("real", ["double", "float"])
 @pytest.mark.parametrize("opt", ["-O2", "-O3"])
 def test_gcc_vectorises_the_kernel(opt, real, tmp_path):
     if cbuild.missing("gcc"):
         pytest.skip("gcc not on PATH")
-    wrapper = _wrapper_file(tmp_path)
-    proc = cbuild.compile_c(["gcc", "-std=c99", opt, *([FLOAT_DEFINE] if real == "float" else []),
-                             "-fopt-info-vec-optimized", f"-I{cbuild.C_DIR}", "-c", wrapper,
-                             "-o", tmp_path / "w.o"])
-    lines = _kernel_loop_lines(WRAPPER)
+    signature = (f"static void {PREFIX}sincos_n(int n, const {PREFIX}real *x, "
+                 f"{PREFIX}real *c, {PREFIX}real *s)\n{{")
+    lines = cbuild.kernel_loop_lines(WRAPPER, signature, f"{PREFIX.upper()}SINCOS_BLOCK")
     assert lines, "kernel loop not found in the generated source"
-    vectorised = {int(m.group(1)) for m in re.finditer(
-        rf"{re.escape(wrapper.name)}:(\d+):\d+: optimized: loop vectorized", proc.stderr)}
-    assert lines & vectorised, f"gcc {opt} did not vectorise the kernel loop:\n{proc.stderr}"
+    vectorised = cbuild.gcc_vectorised_lines(
+        WRAPPER, [opt, *([FLOAT_DEFINE] if real == "float" else [])], tmp_path)
+    assert lines & vectorised, f"gcc {opt} did not vectorise the kernel loop (lines {lines})"
 
 
 def test_float_kernel_is_single_precision(tmp_path):
