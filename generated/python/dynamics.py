@@ -107,7 +107,7 @@ def _sign(x):
 
 
 #: False (default): cos and sin of the angles from one np.tan each (_cos_sin), within 3 * 2^-53;
-#: True: from np.cos and np.sin (libm, within 0.5 * 2^-53, five times slower here), e.g. to
+#: True: from np.cos and np.sin (libm, within 0.5 * 2^-53, slower: docs/performance.md), e.g. to
 #: compare bitwise with another libm-based evaluation. Read at every call.
 LIBM_COS_SIN = False
 
@@ -116,9 +116,9 @@ def _cos_sin(x, out=None):
     """cos(x) and sin(x) as one (2, ...) array (into ``out`` if given), from the half-angle
     tangent t = tan(x/2): cos = (1 - t)(1 + t)/(1 + t^2), sin = 2t/(1 + t^2). One np.tan, a
     vector loop in NumPy on CPUs with AVX-512 (libm's tan elsewhere, itself cheaper than libm's
-    sin and cos), instead of np.cos and np.sin (libm per element): 5x faster here. Absolute error
-    <= 3 * 2^-53 (measured 2.5 * 2^-53 for cos, 2.0 * 2^-53 for sin; libm's: 0.5 * 2^-53);
-    x = +-pi gives t about 1.6e16, still finite; NaN and +-Inf give NaN."""
+    sin and cos), instead of np.cos and np.sin (libm per element; docs/performance.md).
+    Absolute error <= 3 * 2^-53 (measured 2.5 * 2^-53 for cos, 2.0 * 2^-53 for sin; libm's:
+    0.5 * 2^-53); x = +-pi gives t about 1.6e16, still finite; NaN and +-Inf give NaN."""
     if out is None:
         out = np.empty((2,) + np.shape(x))
     c, s = out[0, ...], out[1, ...]         # views, also for a 0-d x
