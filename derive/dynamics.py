@@ -20,7 +20,7 @@ from .program import Array, Program
 from .rnea import TOOL_WRENCH, ArmDynamics, rnea_steps, serial_energy_program, serial_rnea_program
 from .robot import Robot
 
-__all__ = ["dynamics_programs", "inverse_dynamics_program", "id_program"]
+__all__ = ["dynamics_programs", "inverse_dynamics_program", "hybrid_id_steps"]
 
 
 def inverse_dynamics_program(robot: Robot) -> Program:
@@ -37,27 +37,37 @@ def inverse_dynamics_program(robot: Robot) -> Program:
         "Lagrange with the arm's force on the platform; gravity of the robot file folded in",
         [q, dq, ddq, f_tool], [Array("tau", (8,), "actuator torques Q1..Q3, tau1..tau5, N m")],
         c_name="id")
-    qs, dqs, ddqs = q.symbols(), dq.symbols(), ddq.symbols()
-    model = lumped_model(robot)
     build = Builder(program.steps)
-    motion = motion_steps(model, _mode(robot), qs[:3], dqs[:3], ddqs[:3], build, prefix="pm_")
-    tau_arm, f_base = rnea_steps(ArmDynamics(robot), qs[3:], dqs[3:], ddqs[3:], motion.ddp,
-                                 f_tool.symbols(), build, prefix="rn_")
-    Q, _ = parallel_id_steps(model, motion, f_base[:3], build, prefix="pid_")
-    build.output("tau", list(Q) + list(tau_arm))
+    tau, _ = hybrid_id_steps(robot, q.symbols(), dq.symbols(), ddq.symbols(), f_tool.symbols(),
+                             build)
+    build.output("tau", tau)
     return program
 
 
-#: The former name of :func:`inverse_dynamics_program`.
-id_program = inverse_dynamics_program
+def hybrid_id_steps(robot: Robot, q, dq, ddq, f_tool, build: Builder, trig=None):
+    """Append the steps of the hybrid robot's inverse dynamics for (8,) expressions q, dq, ddq
+    and the (6,) tool wrench (or None); return ((8,) tau, the platform :class:`Motion`).
+    ``trig``: the (cos, sin) symbols of the arm's angles if already computed."""
+    model = lumped_model(robot)
+    motion = motion_steps(model, _mode(robot), q[:3], dq[:3], ddq[:3], build, prefix="pm_")
+    tau_arm, f_base = rnea_steps(ArmDynamics(robot), q[3:], dq[3:], ddq[3:], motion.ddp,
+                                 f_tool, build, prefix="rn_", trig=trig)
+    Q, _ = parallel_id_steps(model, motion, f_base[:3], build, prefix="pid_")
+    return list(Q) + list(tau_arm), motion
 
 
 def dynamics_programs(robot: Robot) -> list[Program]:
-    """(6,) programs: serial_rnea, serial_energy, platform_motion, parallel_id,
-    parallel_energy, inverse_dynamics (C: id)."""
+    """(15,) programs: serial_rnea, serial_energy, platform_motion, parallel_id,
+    parallel_energy, inverse_dynamics (C: id); the arm's serial_mass_matrix, serial_gravity,
+    serial_nle, serial_coriolis_matrix, serial_forward_dynamics (:mod:`hybrid8.arm_control`);
+    the whole robot's mass_matrix, gravity, nle, forward_dynamics
+    (:mod:`hybrid8.hybrid_control`)."""
+    from .arm_control import arm_control_programs
+    from .hybrid_control import hybrid_control_programs
     programs = [serial_rnea_program(robot), serial_energy_program(robot),
                 platform_motion_program(robot), parallel_id_program(robot),
                 parallel_energy_program(robot), inverse_dynamics_program(robot)]
+    programs += arm_control_programs(robot) + hybrid_control_programs(robot)
     for program in programs:
         # Rates, accelerations and forces are unbounded: overflow fails instead of returning
         # an infinite torque.

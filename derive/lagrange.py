@@ -199,7 +199,40 @@ def motion_steps(model: LumpedModel, mode, phi, dphi, ddphi, steps, prefix: str 
     ``steps`` (a :class:`hybrid8.builder.Builder` or a step list). The forward kinematics'
     symbols (``cos_phi1``, ``det_xy``, ...) carry no prefix, the motion's carry ``prefix``."""
     par = model.par
-    fk = Builder.of(steps, "")
+    build = Builder.of(steps, "")
+    geometry, platform, trig, jp, jphi, inv, adj = _motion_geometry(
+        model, sp.sympify(mode), tuple(sp.sympify(x) for x in phi), prefix)
+    build.steps.extend(geometry)
+    emit = build.with_prefix(prefix)
+    sub = dict(trig)
+    sub.update(zip(par.phi, phi))
+    sub.update(zip(par.p, platform))
+    # dp = -(Jp^-1) Jphi dphi
+    rhs = sp.Matrix([jphi[i] * dphi[i] for i in range(LEGS)])
+    dp = [emit.name(f"dp{k}", -(adj[k, :] * rhs)[0] * inv) for k in range(3)]
+    sub.update(zip(model.dq[:3], dphi))
+    sub.update(zip(model.dq[3:], dp))
+    ddp = None
+    if accelerations:
+        rhs = []
+        for i in range(LEGS):
+            c = model.velocity_products[i].xreplace(trig).xreplace(sub)
+            rhs.append(jphi[i] * ddphi[i] + emit.name(f"vp{i}", c))
+        rhs = sp.Matrix(rhs)
+        ddp = [emit.name(f"ddp{k}", -(adj[k, :] * rhs)[0] * inv) for k in range(3)]
+        sub.update(zip(model.ddq[:3], ddphi))
+        sub.update(zip(model.ddq[3:], ddp))
+    return Motion(platform, dp, ddp, jp, jphi, adj, inv, trig, sub)
+
+
+@functools.lru_cache(maxsize=32)
+def _motion_geometry(model: LumpedModel, mode, phi: tuple, prefix: str):
+    """The steps of the platform position and of the constraint Jacobians at ``phi`` (they
+    depend on the angles only, so every program of a robot that needs them at the same input
+    symbols gets the same steps, derived once); returns (steps, platform, trig, jp, jphi,
+    inv_det, adjugate)."""
+    par = model.par
+    fk = Builder([], "")
     cos_sin = fk.cos_sin("phi", phi)
     platform = par.fk_steps(list(phi), mode, fk, cos_sin)
     trig = par.trig(*cos_sin)
@@ -217,22 +250,7 @@ def motion_steps(model: LumpedModel, mode, phi, dphi, ddphi, steps, prefix: str 
     emit.require(det, "SINGULAR", (2 * par.b)**3)      # m^3: rows of length 2 b (parallel.py)
     inv = emit.let("inv_det_jp", 1 / det)
     adj = jp.adjugate()
-    # dp = -(Jp^-1) Jphi dphi
-    rhs = sp.Matrix([jphi[i] * dphi[i] for i in range(LEGS)])
-    dp = [emit.name(f"dp{k}", -(adj[k, :] * rhs)[0] * inv) for k in range(3)]
-    sub.update(zip(model.dq[:3], dphi))
-    sub.update(zip(model.dq[3:], dp))
-    ddp = None
-    if accelerations:
-        rhs = []
-        for i in range(LEGS):
-            c = model.velocity_products[i].xreplace(trig).xreplace(sub)
-            rhs.append(jphi[i] * ddphi[i] + emit.name(f"vp{i}", c))
-        rhs = sp.Matrix(rhs)
-        ddp = [emit.name(f"ddp{k}", -(adj[k, :] * rhs)[0] * inv) for k in range(3)]
-        sub.update(zip(model.ddq[:3], ddphi))
-        sub.update(zip(model.ddq[3:], ddp))
-    return Motion(platform, dp, ddp, jp, jphi, adj, inv, trig, sub)
+    return tuple(fk.steps), platform, trig, jp, jphi, inv, adj
 
 
 def parallel_id_steps(model: LumpedModel, motion: Motion, f_platform, steps,

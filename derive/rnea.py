@@ -61,7 +61,7 @@ from .robot import Robot
 from .serial import JOINTS, SerialArm
 from .trig import to_cos_sin
 
-__all__ = ["ArmDynamics", "rnea_steps", "energy_steps", "serial_rnea_program",
+__all__ = ["ArmDynamics", "outward_steps", "rnea_steps", "energy_steps", "serial_rnea_program",
            "serial_energy_program"]
 
 _AXES = "xyz"
@@ -95,27 +95,15 @@ def _link_frames(arm: SerialArm, cos, sin):
     return out
 
 
-def rnea_steps(model: ArmDynamics, theta, dtheta, ddtheta, base_acc, f_tool, steps,
-               prefix: str = "rn_", record: dict | None = None):
-    """Append the Newton-Euler steps; return ((5,) tau, (6,) f_base) expressions.
-
-    theta, dtheta, ddtheta: (5,) expressions (usually input symbols); base_acc: (3,) platform
-    acceleration, base axes; f_tool: (6,) force then moment applied to the tool by the
-    environment (tool axes, about the tool point) or None for none. ``steps``: a
-    :class:`hybrid8.builder.Builder` or a step list. Symbols are prefixed with ``prefix`` so
-    that several step lists compose into one program. ``record``, if given, receives
-    every vector as built, by its derivation name (dv0, w1, dw1, dv1, dvc1, F1, N1, ..., f1, n1):
-    each component a step symbol, or the symbol or zero passed through without a step."""
-    emit = Builder.of(steps).with_prefix(prefix)
-    if record is not None:
-        emit.record = record
-    cos, sin = emit.cos_sin("theta", theta)
-    frames = _link_frames(model.arm, cos, sin)
+def outward_steps(model: ArmDynamics, frames, dtheta, ddtheta, base_acc, emit: Builder):
+    """Append the outward recursion (module docstring) and yield, for links 1..5 in turn, the
+    (3, 1) angular velocity w, angular acceleration dw and linear acceleration dv of the frame
+    origin (gravity folded in as an upward base acceleration), in link axes. ``frames``: the
+    link transforms of :func:`_link_frames`."""
     z = sp.Matrix([0, 0, 1])
     w = sp.zeros(3, 1)
     dw = sp.zeros(3, 1)
     dv = emit.vector("dv0", sp.Matrix(base_acc) - model.gravity)
-    forces, moments = [], []
     for i in range(JOINTS):
         R, P = frames[i]
         Rt = R.T
@@ -125,6 +113,30 @@ def rnea_steps(model: ArmDynamics, theta, dtheta, ddtheta, base_acc, f_tool, ste
         w_next = emit.vector(f"w{j}", rw + dtheta[i] * z)
         dw = emit.vector(f"dw{j}", Rt * dw + rw.cross(dtheta[i] * z) + ddtheta[i] * z)
         w = w_next
+        yield w, dw, dv
+
+
+def rnea_steps(model: ArmDynamics, theta, dtheta, ddtheta, base_acc, f_tool, steps,
+               prefix: str = "rn_", record: dict | None = None, trig=None):
+    """Append the Newton-Euler steps; return ((5,) tau, (6,) f_base) expressions.
+
+    theta, dtheta, ddtheta: (5,) expressions (usually input symbols); base_acc: (3,) platform
+    acceleration, base axes; f_tool: (6,) force then moment applied to the tool by the
+    environment (tool axes, about the tool point) or None for none. ``steps``: a
+    :class:`hybrid8.builder.Builder` or a step list. Symbols are prefixed with ``prefix`` so
+    that several step lists compose into one program. ``record``, if given, receives
+    every vector as built, by its derivation name (dv0, w1, dw1, dv1, dvc1, F1, N1, ..., f1, n1):
+    each component a step symbol, or the symbol or zero passed through without a step.
+    ``trig``: the (cos, sin) symbols of ``theta`` if already computed (else one CosSin step)."""
+    emit = Builder.of(steps).with_prefix(prefix)
+    if record is not None:
+        emit.record = record
+    cos, sin = emit.cos_sin("theta", theta) if trig is None else trig
+    frames = _link_frames(model.arm, cos, sin)
+    forces, moments = [], []
+    for i, (w, dw, dv) in enumerate(outward_steps(model, frames, dtheta, ddtheta, base_acc,
+                                                  emit)):
+        j = i + 1
         pc, inertia, mass = model.coms[i], model.inertias[i], model.masses[i]
         dvc = emit.vector(f"dvc{j}", dw.cross(pc) + w.cross(w.cross(pc)) + dv)
         forces.append(emit.vector(f"F{j}", mass * dvc))

@@ -61,7 +61,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["Reference", "build", "dh_rows"]
+__all__ = ["Reference", "build", "build_fixed_arm", "dh_rows"]
 
 N_ARM = 5  #: number of revolute arm joints
 N_Q = 8  #: 3 prismatic + 5 revolute
@@ -259,6 +259,20 @@ class Reference:
         kin = pin.computeKineticEnergy(self.model, self.data, q, v)
         pot = pin.computePotentialEnergy(self.model, self.data, q)
         return float(kin), float(pot)
+
+
+def build_fixed_arm(robot: dict, gravity) -> tuple[pin.Model, pin.Data]:
+    """The arm alone on a fixed base (5 revolute joints, the same placements and inertias), with
+    ``gravity`` (3,): for algorithms on the arm whose base does not move (e.g. ``aba``; on a
+    base accelerating by a, pass g - a)."""
+    full = build(robot).model
+    model = pin.Model()
+    model.gravity = pin.Motion(np.asarray(gravity, dtype=float).reshape(3), np.zeros(3))
+    parent = 0
+    for j in range(4, full.njoints):                    # joints 4..8 are R1..R5
+        parent = model.addJoint(parent, pin.JointModelRZ(), full.jointPlacements[j], f"R{j - 3}")
+        model.appendBodyToJoint(parent, full.inertias[j], pin.SE3.Identity())
+    return model, model.createData()
 
 
 def build(robot: dict) -> Reference:

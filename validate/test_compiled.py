@@ -171,8 +171,9 @@ def arguments(module: str, name: str, rng, n, parameters=None, sizes=None):
             if sizes.get(parameter.name) == value[0].size and value.ndim > 2:
                 value = value.reshape(n, -1)
             args.append(_spoil(rng, value))
-        elif parameter.name in rate_sizes:
-            value = _spoil(rng, rng.standard_normal((n, rate_sizes[parameter.name])))
+        elif parameter.name in rate_sizes or parameter.name in sizes:     # rates, torques
+            size = rate_sizes.get(parameter.name) or sizes[parameter.name]
+            value = _spoil(rng, rng.standard_normal((n, size)))
             if parameter.default is None:
                 kwargs[parameter.name] = value
             else:

@@ -172,7 +172,17 @@ def test_sympy_evaluation_of_every_dynamics_program_matches_numpy(setup):
             "platform_motion": dict(phi=q[:3], dphi=dq[:3], ddphi=ddq[:3]),
             "parallel_id": dict(phi=q[:3], dphi=dq[:3], ddphi=ddq[:3], f_platform=wrench[:3]),
             "parallel_energy": dict(phi=q[:3], dphi=dq[:3]),
-            "inverse_dynamics": dict(q=q, dq=dq, ddq=ddq, f_tool=wrench)}
+            "inverse_dynamics": dict(q=q, dq=dq, ddq=ddq, f_tool=wrench),
+            "serial_mass_matrix": dict(theta=q[3:]),
+            "serial_gravity": dict(theta=q[3:]),
+            "serial_nle": dict(theta=q[3:], dtheta=dq[3:], base_acc=ddq[:3]),
+            "serial_coriolis_matrix": dict(theta=q[3:], dtheta=dq[3:]),
+            "serial_forward_dynamics": dict(theta=q[3:], dtheta=dq[3:], tau=ddq[3:],
+                                            base_acc=ddq[:3], f_tool=wrench),
+            "mass_matrix": dict(q=q),
+            "gravity": dict(q=q),
+            "nle": dict(q=q, dq=dq),
+            "forward_dynamics": dict(q=q, dq=dq, tau=10 * ddq, f_tool=wrench)}
     programs = dynamics_programs(robot)
     assert [p.name for p in programs] == list(args)
     for program in programs:
@@ -181,4 +191,5 @@ def test_sympy_evaluation_of_every_dynamics_program_matches_numpy(setup):
         if not isinstance(generated, tuple):
             generated = (generated,)
         for array, value in zip(program.outputs, generated):
-            assert np.allclose(out[array.name], value, rtol=1e-12, atol=1e-12), program.name
+            assert np.allclose(out[array.name], np.ravel(value), rtol=1e-12, atol=1e-12), \
+                program.name

@@ -4253,3 +4253,3101 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     return 0;
 }
 
+/* h8_serial_mass_matrix: 93 mul, 53 add, 0 div, 8 calls, 0 selects. */
+int h8_serial_mass_matrix(const h8_real theta[5], h8_real M[25])
+{
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]))) return H8_E_NONFINITE;
+    h8_real cos_cr_theta[4], sin_cr_theta[4];
+    h8_sincos_n(4, theta + 1, cos_cr_theta, sin_cr_theta);
+    const h8_real t0 = (H8_R(0.042))*cos_cr_theta[3];
+    const h8_real cr_hc4_x = t0;
+    const h8_real t1 = (H8_R(0.042))*sin_cr_theta[3];
+    const h8_real cr_hc4_z = t1 + H8_R(0.016);
+    const h8_real t2 = (cos_cr_theta[3]*cos_cr_theta[3]);
+    const h8_real t3 = (sin_cr_theta[3]*sin_cr_theta[3]);
+    const h8_real cr_Jc4_00 = (H8_R(0.0002))*t2 + (H8_R(0.00404))*t3 + H8_R(0.00122);
+    const h8_real cr_Jc4_02 = -H8_R(0.00384)*cos_cr_theta[3]*sin_cr_theta[3];
+    const h8_real cr_Jc4_22 = (H8_R(0.00404))*t2 + (H8_R(0.0002))*t3 + H8_R(0.0006);
+    const h8_real t4 = cos_cr_theta[2]*cr_hc4_x;
+    const h8_real cr_hc3_x = t4;
+    const h8_real cr_hc3_y = -cr_hc4_z + H8_R(-0.777);
+    const h8_real t5 = cr_hc4_x*sin_cr_theta[2];
+    const h8_real cr_hc3_z = t5;
+    const h8_real t6 = (sin_cr_theta[2]*sin_cr_theta[2]);
+    const h8_real t7 = (cos_cr_theta[2]*cos_cr_theta[2]);
+    const h8_real t8 = (H8_R(0.74))*cr_hc4_z + H8_R(0.256075);
+    const h8_real cr_Jc3_00 = cr_Jc4_00*t7 + (H8_R(0.00526))*t6 + t8;
+    const h8_real t9 = cos_cr_theta[2]*cr_Jc4_02;
+    const h8_real cr_Jc3_01 = (H8_R(0.37))*cos_cr_theta[2]*cr_hc4_x - t9;
+    const h8_real t10 = cos_cr_theta[2]*sin_cr_theta[2];
+    const h8_real cr_Jc3_02 = cr_Jc4_00*t10 - H8_R(0.00526)*t10;
+    const h8_real cr_Jc3_11 = cr_Jc4_22 + H8_R(0.0009);
+    const h8_real t11 = cr_Jc4_02*sin_cr_theta[2];
+    const h8_real cr_Jc3_12 = (H8_R(0.37))*cr_hc4_x*sin_cr_theta[2] - t11;
+    const h8_real cr_Jc3_22 = cr_Jc4_00*t6 + (H8_R(0.00526))*t7 + t8;
+    const h8_real t12 = cos_cr_theta[1]*cr_hc3_x;
+    const h8_real t13 = cr_hc3_y*sin_cr_theta[1];
+    const h8_real t14 = t12 - t13;
+    const h8_real t15 = cos_cr_theta[1]*cr_hc3_y;
+    const h8_real t16 = cr_hc3_x*sin_cr_theta[1];
+    const h8_real t18 = (cos_cr_theta[1]*cos_cr_theta[1]);
+    const h8_real t19 = (sin_cr_theta[1]*sin_cr_theta[1]);
+    const h8_real t20 = cos_cr_theta[1]*sin_cr_theta[1];
+    const h8_real t21 = H8_R(2.0)*cr_Jc3_01*t20;
+    const h8_real cr_Jc2_00 = cr_Jc3_00*t18 + cr_Jc3_11*t19 - t21 + H8_R(0.001);
+    const h8_real cr_Jc2_01 = cos_cr_theta[1]*cr_Jc3_00*sin_cr_theta[1] + cr_Jc3_01*t18
+        - cr_Jc3_01*t19 - cr_Jc3_11*t20 - H8_R(0.31)*t15 - H8_R(0.31)*t16;
+    const h8_real t22 = cr_Jc3_12*sin_cr_theta[1];
+    const h8_real cr_Jc2_02 = cos_cr_theta[1]*cr_Jc3_02 - H8_R(0.31)*cr_hc3_z - t22;
+    const h8_real t23 = (H8_R(0.62))*t12 - H8_R(0.62)*t13 + H8_R(0.32102);
+    const h8_real cr_Jc2_11 = cr_Jc3_00*t19 + cr_Jc3_11*t18 + t21 + t23;
+    const h8_real t24 = cos_cr_theta[1]*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta[1];
+    const h8_real cr_Jc2_12 = t24;
+    const h8_real cr_Jc2_22 = cr_Jc3_22 + t23;
+    const h8_real t27 = (cos_cr_theta[0]*cos_cr_theta[0]);
+    const h8_real t28 = (sin_cr_theta[0]*sin_cr_theta[0]);
+    const h8_real t29 = cos_cr_theta[0]*sin_cr_theta[0];
+    const h8_real t30 = H8_R(2.0)*cr_Jc2_01*t29;
+    const h8_real t32 = cos_cr_theta[0]*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta[0];
+    const h8_real cr_Jc1_22 = cr_Jc2_00*t28 + cr_Jc2_11*t27 + t30 + H8_R(0.0036);
+    const h8_real cr_n1_2_z = t32;
+    const h8_real cr_f2_3_y = t14;
+    const h8_real cr_n2_3_x = cos_cr_theta[1]*cr_Jc3_02 - t22;
+    const h8_real cr_n2_3_y = t24;
+    const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
+    const h8_real cr_n1_3_z = cos_cr_theta[0]*cr_n2_3_y + cr_n2_3_x*sin_cr_theta[0];
+    const h8_real cr_f3_4_x = -t5;
+    const h8_real cr_f3_4_z = t4;
+    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z + t9;
+    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t11;
+    const h8_real cr_f2_4_y = cr_f3_4_x*sin_cr_theta[1];
+    const h8_real cr_n2_4_x = cos_cr_theta[1]*cr_n3_4_x + cr_Jc4_22*sin_cr_theta[1];
+    const h8_real cr_n2_4_y = -cos_cr_theta[1]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
+        + cr_n3_4_x*sin_cr_theta[1];
+    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_n1_4_z = cos_cr_theta[0]*cr_n2_4_y + cr_n2_4_x*sin_cr_theta[0];
+    const h8_real cr_f4_5_x = -t1;
+    const h8_real cr_f4_5_z = t0;
+    const h8_real cr_f3_5_x = cos_cr_theta[2]*cr_f4_5_x;
+    const h8_real cr_f3_5_z = cr_f4_5_x*sin_cr_theta[2];
+    const h8_real cr_n3_5_x = -H8_R(0.37)*cr_f3_5_z + (H8_R(0.00404))*sin_cr_theta[2];
+    const h8_real cr_n3_5_z = -H8_R(0.00404)*cos_cr_theta[2] + (H8_R(0.37))*cr_f3_5_x;
+    const h8_real cr_f2_5_y = -cos_cr_theta[1]*cr_f4_5_z + cr_f3_5_x*sin_cr_theta[1];
+    const h8_real cr_n2_5_x = cos_cr_theta[1]*cr_n3_5_x;
+    const h8_real cr_n2_5_y = -H8_R(0.31)*cr_f3_5_z + cr_n3_5_x*sin_cr_theta[1];
+    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_n1_5_z = cos_cr_theta[0]*cr_n2_5_y + cr_n2_5_x*sin_cr_theta[0];
+    const h8_real out_M_0 = cr_Jc1_22;
+    const h8_real out_M_1 = cr_n1_2_z;
+    const h8_real out_M_2 = cr_n1_3_z;
+    const h8_real out_M_3 = cr_n1_4_z;
+    const h8_real out_M_4 = cr_n1_5_z;
+    const h8_real out_M_5 = cr_n1_2_z;
+    const h8_real out_M_6 = cr_Jc2_22;
+    const h8_real out_M_7 = cr_n2_3_z;
+    const h8_real out_M_8 = cr_n2_4_z;
+    const h8_real out_M_9 = cr_n2_5_z;
+    const h8_real out_M_10 = cr_n1_3_z;
+    const h8_real out_M_11 = cr_n2_3_z;
+    const h8_real out_M_12 = cr_Jc3_22;
+    const h8_real out_M_13 = cr_n3_4_z;
+    const h8_real out_M_14 = cr_n3_5_z;
+    const h8_real out_M_15 = cr_n1_4_z;
+    const h8_real out_M_16 = cr_n2_4_z;
+    const h8_real out_M_17 = cr_n3_4_z;
+    const h8_real out_M_18 = cr_Jc4_22;
+    const h8_real out_M_19 = H8_R(0.0);
+    const h8_real out_M_20 = cr_n1_5_z;
+    const h8_real out_M_21 = cr_n2_5_z;
+    const h8_real out_M_22 = cr_n3_5_z;
+    const h8_real out_M_23 = H8_R(0.0);
+    const h8_real out_M_24 = H8_R(0.00404);
+    if (!(isfinite(out_M_0) && isfinite(out_M_1) && isfinite(out_M_2) && isfinite(out_M_3)
+        && isfinite(out_M_4) && isfinite(out_M_5) && isfinite(out_M_6) && isfinite(out_M_7)
+        && isfinite(out_M_8) && isfinite(out_M_9) && isfinite(out_M_10) && isfinite(out_M_11)
+        && isfinite(out_M_12) && isfinite(out_M_13) && isfinite(out_M_14) && isfinite(out_M_15)
+        && isfinite(out_M_16) && isfinite(out_M_17) && isfinite(out_M_18) && isfinite(out_M_19)
+        && isfinite(out_M_20) && isfinite(out_M_21) && isfinite(out_M_22) && isfinite(out_M_23)
+        && isfinite(out_M_24))) return H8_E_OVERFLOW;
+    M[0] = out_M_0;
+    M[1] = out_M_1;
+    M[2] = out_M_2;
+    M[3] = out_M_3;
+    M[4] = out_M_4;
+    M[5] = out_M_5;
+    M[6] = out_M_6;
+    M[7] = out_M_7;
+    M[8] = out_M_8;
+    M[9] = out_M_9;
+    M[10] = out_M_10;
+    M[11] = out_M_11;
+    M[12] = out_M_12;
+    M[13] = out_M_13;
+    M[14] = out_M_14;
+    M[15] = out_M_15;
+    M[16] = out_M_16;
+    M[17] = out_M_17;
+    M[18] = out_M_18;
+    M[19] = out_M_19;
+    M[20] = out_M_20;
+    M[21] = out_M_21;
+    M[22] = out_M_22;
+    M[23] = out_M_23;
+    M[24] = out_M_24;
+    return 0;
+}
+
+/* h8_serial_gravity: 56 mul, 29 add, 0 div, 8 calls, 0 selects. */
+int h8_serial_gravity(const h8_real theta[5], h8_real g[5])
+{
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]))) return H8_E_NONFINITE;
+    h8_real cos_rn_theta[4], sin_rn_theta[4];
+    h8_sincos_n(4, theta + 1, cos_rn_theta, sin_rn_theta);
+    const h8_real rn_dv2_x = (H8_R(9.81))*sin_rn_theta[0];
+    const h8_real rn_dv2_y = (H8_R(9.81))*cos_rn_theta[0];
+    const h8_real rn_F2_y = (H8_R(1.6))*rn_dv2_y;
+    const h8_real rn_dv3_x = cos_rn_theta[1]*rn_dv2_x + rn_dv2_y*sin_rn_theta[1];
+    const h8_real rn_dv3_y = cos_rn_theta[1]*rn_dv2_y - rn_dv2_x*sin_rn_theta[1];
+    const h8_real rn_F3_x = (H8_R(1.4))*rn_dv3_x;
+    const h8_real rn_F3_y = (H8_R(1.4))*rn_dv3_y;
+    const h8_real rn_dv4_x = cos_rn_theta[2]*rn_dv3_x;
+    const h8_real rn_dv4_y = -rn_dv3_x*sin_rn_theta[2];
+    const h8_real rn_F4_x = (H8_R(0.8))*rn_dv4_x;
+    const h8_real rn_F4_y = (H8_R(0.8))*rn_dv4_y;
+    const h8_real rn_F4_z = -H8_R(0.8)*rn_dv3_y;
+    const h8_real rn_dv5_x = cos_rn_theta[3]*rn_dv4_x - rn_dv3_y*sin_rn_theta[3];
+    const h8_real rn_dv5_y = -cos_rn_theta[3]*rn_dv3_y - rn_dv4_x*sin_rn_theta[3];
+    const h8_real rn_F5_x = (H8_R(0.6))*rn_dv5_x;
+    const h8_real rn_F5_y = (H8_R(0.6))*rn_dv5_y;
+    const h8_real rn_F5_z = -H8_R(0.6)*rn_dv4_y;
+    const h8_real rn_n5_y = -H8_R(0.07)*rn_F5_z;
+    const h8_real rn_n5_z = (H8_R(0.07))*rn_F5_y;
+    const h8_real rn_f4_x = cos_rn_theta[3]*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta[3];
+    const h8_real rn_f4_y = rn_F4_y - rn_F5_z;
+    const h8_real rn_f4_z = cos_rn_theta[3]*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta[3];
+    const h8_real rn_n4_x = -H8_R(0.02)*rn_F4_y - rn_n5_y*sin_rn_theta[3];
+    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x - rn_n5_z;
+    const h8_real rn_n4_z = cos_rn_theta[3]*rn_n5_y;
+    const h8_real t0 = cos_rn_theta[2]*rn_f4_x;
+    const h8_real t1 = rn_f4_y*sin_rn_theta[2];
+    const h8_real rn_f3_x = rn_F3_x + t0 - t1;
+    const h8_real rn_f3_y = rn_F3_y - rn_f4_z;
+    const h8_real t2 = cos_rn_theta[2]*rn_f4_y;
+    const h8_real t3 = rn_f4_x*sin_rn_theta[2];
+    const h8_real rn_f3_z = t2 + t3;
+    const h8_real rn_n3_x = cos_rn_theta[2]*rn_n4_x - rn_n4_y*sin_rn_theta[2] - H8_R(0.37)*t2
+        - H8_R(0.37)*t3;
+    const h8_real rn_n3_z = cos_rn_theta[2]*rn_n4_y + (H8_R(0.185))*rn_F3_x
+        + rn_n4_x*sin_rn_theta[2] + (H8_R(0.37))*t0 - H8_R(0.37)*t1;
+    const h8_real t4 = cos_rn_theta[1]*rn_f3_y;
+    const h8_real t5 = rn_f3_x*sin_rn_theta[1];
+    const h8_real rn_n2_x = cos_rn_theta[1]*rn_n3_x + rn_n4_z*sin_rn_theta[1];
+    const h8_real rn_n2_y = -cos_rn_theta[1]*rn_n4_z - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[1];
+    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_n3_z + (H8_R(0.31))*t4 + (H8_R(0.31))*t5;
+    const h8_real rn_n1_z = cos_rn_theta[0]*rn_n2_y + rn_n2_x*sin_rn_theta[0];
+    const h8_real out_g_0 = rn_n1_z;
+    const h8_real out_g_1 = rn_n2_z;
+    const h8_real out_g_2 = rn_n3_z;
+    const h8_real out_g_3 = rn_n4_z;
+    const h8_real out_g_4 = rn_n5_z;
+    if (!(isfinite(out_g_0) && isfinite(out_g_1) && isfinite(out_g_2) && isfinite(out_g_3)
+        && isfinite(out_g_4))) return H8_E_OVERFLOW;
+    g[0] = out_g_0;
+    g[1] = out_g_1;
+    g[2] = out_g_2;
+    g[3] = out_g_3;
+    g[4] = out_g_4;
+    return 0;
+}
+
+/* h8_serial_nle: 189 mul, 119 add, 0 div, 10 calls, 0 selects. */
+int h8_serial_nle(const h8_real theta[5], const h8_real dtheta[5], const h8_real base_acc[3],
+                  h8_real h[5])
+{
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]) && isfinite(dtheta[0]) && isfinite(dtheta[1]) && isfinite(dtheta[2])
+        && isfinite(dtheta[3]) && isfinite(dtheta[4]) && isfinite(base_acc[0])
+        && isfinite(base_acc[1]) && isfinite(base_acc[2]))) return H8_E_NONFINITE;
+    const h8_real dtheta_0 = dtheta[0];
+    const h8_real dtheta_1 = dtheta[1];
+    const h8_real dtheta_2 = dtheta[2];
+    const h8_real dtheta_3 = dtheta[3];
+    const h8_real dtheta_4 = dtheta[4];
+    const h8_real base_acc_0 = base_acc[0];
+    const h8_real base_acc_1 = base_acc[1];
+    const h8_real base_acc_2 = base_acc[2];
+    h8_real cos_rn_theta[5], sin_rn_theta[5];
+    h8_sincos_n(5, theta, cos_rn_theta, sin_rn_theta);
+    const h8_real rn_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rn_dv1_x = base_acc_0*cos_rn_theta[0] + base_acc_1*sin_rn_theta[0];
+    const h8_real rn_dv1_y = -base_acc_0*sin_rn_theta[0] + base_acc_1*cos_rn_theta[0];
+    const h8_real rn_dv2_x = cos_rn_theta[1]*rn_dv1_x + rn_dv0_z*sin_rn_theta[1];
+    const h8_real rn_dv2_y = cos_rn_theta[1]*rn_dv0_z - rn_dv1_x*sin_rn_theta[1];
+    const h8_real t0 = dtheta_0*sin_rn_theta[1];
+    const h8_real rn_w2_x = t0;
+    const h8_real t1 = cos_rn_theta[1]*dtheta_0;
+    const h8_real rn_w2_y = t1;
+    const h8_real rn_dw2_x = dtheta_1*t1;
+    const h8_real rn_dw2_y = -dtheta_1*t0;
+    const h8_real t2 = (dtheta_1*dtheta_1);
+    const h8_real t3 = (rn_w2_y*rn_w2_y);
+    const h8_real rn_dvc2_y = rn_dv2_y + (H8_R(0.155))*rn_w2_x*rn_w2_y;
+    const h8_real rn_dvc2_z = (H8_R(0.155))*dtheta_1*rn_w2_x - rn_dv1_y - H8_R(0.155)*rn_dw2_y;
+    const h8_real rn_F2_y = (H8_R(1.6))*rn_dvc2_y;
+    const h8_real rn_F2_z = (H8_R(1.6))*rn_dvc2_z;
+    const h8_real rn_N2_x = (H8_R(0.001))*rn_dw2_x;
+    const h8_real t4 = (H8_R(0.0125))*rn_w2_x;
+    const h8_real rn_N2_y = -dtheta_1*t4 + (H8_R(0.0135))*rn_dw2_y;
+    const h8_real rn_N2_z = rn_w2_y*t4;
+    const h8_real t5 = rn_w2_y*sin_rn_theta[2];
+    const h8_real t6 = (H8_R(0.31))*cos_rn_theta[2];
+    const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + rn_dv2_y*sin_rn_theta[2]
+        + (H8_R(0.31))*rn_w2_x*t5 - t2*t6 - t3*t6;
+    const h8_real t7 = cos_rn_theta[2]*rn_w2_x;
+    const h8_real t8 = (H8_R(0.31))*sin_rn_theta[2];
+    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y - rn_dv2_x*sin_rn_theta[2]
+        + (H8_R(0.31))*rn_w2_y*t7 + t2*t8 + t3*t8;
+    const h8_real rn_dv3_z = (H8_R(0.31))*dtheta_1*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
+    const h8_real rn_w3_x = t5 + t7;
+    const h8_real t9 = cos_rn_theta[2]*rn_w2_y;
+    const h8_real t10 = rn_w2_x*sin_rn_theta[2];
+    const h8_real rn_w3_y = -t10 + t9;
+    const h8_real rn_w3_z = dtheta_1 + dtheta_2;
+    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9
+        + rn_dw2_y*sin_rn_theta[2];
+    const h8_real rn_dw3_y = cos_rn_theta[2]*rn_dw2_y - dtheta_2*t5 - dtheta_2*t7
+        - rn_dw2_x*sin_rn_theta[2];
+    const h8_real t11 = (H8_R(0.185))*rn_w3_y;
+    const h8_real rn_dvc3_x = rn_dv3_x - rn_w3_x*t11;
+    const h8_real t12 = (rn_w3_x*rn_w3_x);
+    const h8_real t13 = (rn_w3_z*rn_w3_z);
+    const h8_real rn_dvc3_y = rn_dv3_y + (H8_R(0.185))*t12 + (H8_R(0.185))*t13;
+    const h8_real rn_dvc3_z = rn_dv3_z - H8_R(0.185)*rn_dw3_x - rn_w3_z*t11;
+    const h8_real rn_F3_x = (H8_R(1.4))*rn_dvc3_x;
+    const h8_real rn_F3_y = (H8_R(1.4))*rn_dvc3_y;
+    const h8_real rn_F3_z = (H8_R(1.4))*rn_dvc3_z;
+    const h8_real t14 = (H8_R(0.0156))*rn_w3_y;
+    const h8_real rn_N3_x = (H8_R(0.0165))*rn_dw3_x + rn_w3_z*t14;
+    const h8_real rn_N3_y = (H8_R(0.0009))*rn_dw3_y;
+    const h8_real rn_N3_z = -rn_w3_x*t14;
+    const h8_real t15 = rn_dw3_x*sin_rn_theta[3];
+    const h8_real t16 = cos_rn_theta[3]*rn_w3_x;
+    const h8_real t17 = (H8_R(0.37))*rn_w3_y;
+    const h8_real t18 = rn_w3_z*sin_rn_theta[3];
+    const h8_real rn_dv4_x = cos_rn_theta[3]*rn_dv3_x + rn_dv3_z*sin_rn_theta[3] - H8_R(0.37)*t15
+        - t16*t17 - t17*t18;
+    const h8_real t19 = cos_rn_theta[3]*rn_dw3_x;
+    const h8_real t20 = cos_rn_theta[3]*rn_w3_z;
+    const h8_real rn_dv4_y = cos_rn_theta[3]*rn_dv3_z - rn_dv3_x*sin_rn_theta[3]
+        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3] - t17*t20 - H8_R(0.37)*t19;
+    const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t12 - H8_R(0.37)*t13;
+    const h8_real rn_w4_x = t16 + t18;
+    const h8_real t21 = rn_w3_x*sin_rn_theta[3];
+    const h8_real rn_w4_y = t20 - t21;
+    const h8_real rn_w4_z = dtheta_3 - rn_w3_y;
+    const h8_real rn_dw4_x = dtheta_3*t20 - dtheta_3*t21 + t19;
+    const h8_real rn_dw4_y = -dtheta_3*t16 - dtheta_3*t18 - t15;
+    const h8_real t22 = (H8_R(0.02))*rn_w4_z;
+    const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t22;
+    const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + rn_w4_y*t22;
+    const h8_real rn_dvc4_z = rn_dv4_z - H8_R(0.02)*(rn_w4_x*rn_w4_x)
+        - H8_R(0.02)*(rn_w4_y*rn_w4_y);
+    const h8_real rn_F4_x = (H8_R(0.8))*rn_dvc4_x;
+    const h8_real rn_F4_y = (H8_R(0.8))*rn_dvc4_y;
+    const h8_real rn_F4_z = (H8_R(0.8))*rn_dvc4_z;
+    const h8_real t23 = (H8_R(0.0003))*rn_w4_z;
+    const h8_real rn_N4_x = (H8_R(0.0009))*rn_dw4_x - rn_w4_y*t23;
+    const h8_real rn_N4_y = (H8_R(0.0009))*rn_dw4_y + rn_w4_x*t23;
+    const h8_real rn_N4_z = -H8_R(0.0006)*rn_dw3_y;
+    const h8_real rn_dv5_x = cos_rn_theta[4]*rn_dv4_x + rn_dv4_z*sin_rn_theta[4];
+    const h8_real rn_dv5_y = cos_rn_theta[4]*rn_dv4_z - rn_dv4_x*sin_rn_theta[4];
+    const h8_real t24 = cos_rn_theta[4]*rn_w4_x;
+    const h8_real t25 = rn_w4_z*sin_rn_theta[4];
+    const h8_real rn_w5_x = t24 + t25;
+    const h8_real t26 = cos_rn_theta[4]*rn_w4_z;
+    const h8_real t27 = rn_w4_x*sin_rn_theta[4];
+    const h8_real rn_w5_y = t26 - t27;
+    const h8_real rn_w5_z = dtheta_4 - rn_w4_y;
+    const h8_real rn_dw5_x = cos_rn_theta[4]*rn_dw4_x + dtheta_4*t26 - dtheta_4*t27
+        - rn_dw3_y*sin_rn_theta[4];
+    const h8_real rn_dw5_y = -cos_rn_theta[4]*rn_dw3_y - dtheta_4*t24 - dtheta_4*t25
+        - rn_dw4_x*sin_rn_theta[4];
+    const h8_real rn_dvc5_x = rn_dv5_x - H8_R(0.07)*(rn_w5_y*rn_w5_y)
+        - H8_R(0.07)*(rn_w5_z*rn_w5_z);
+    const h8_real rn_dvc5_y = rn_dv5_y - H8_R(0.07)*rn_dw4_y + (H8_R(0.07))*rn_w5_x*rn_w5_y;
+    const h8_real rn_dvc5_z = -rn_dv4_y - H8_R(0.07)*rn_dw5_y + (H8_R(0.07))*rn_w5_x*rn_w5_z;
+    const h8_real rn_F5_x = (H8_R(0.6))*rn_dvc5_x;
+    const h8_real rn_F5_y = (H8_R(0.6))*rn_dvc5_y;
+    const h8_real rn_F5_z = (H8_R(0.6))*rn_dvc5_z;
+    const h8_real rn_N5_x = (H8_R(0.0002))*rn_dw5_x;
+    const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - H8_R(0.0009)*rn_w5_x*rn_w5_z;
+    const h8_real rn_N5_z = -H8_R(0.0011)*rn_dw4_y + (H8_R(0.0009))*rn_w5_x*rn_w5_y;
+    const h8_real rn_n5_y = -H8_R(0.07)*rn_F5_z + rn_N5_y;
+    const h8_real rn_n5_z = (H8_R(0.07))*rn_F5_y + rn_N5_z;
+    const h8_real rn_f4_x = cos_rn_theta[4]*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta[4];
+    const h8_real rn_f4_y = rn_F4_y - rn_F5_z;
+    const h8_real rn_f4_z = cos_rn_theta[4]*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta[4];
+    const h8_real rn_n4_x = cos_rn_theta[4]*rn_N5_x - H8_R(0.02)*rn_F4_y + rn_N4_x
+        - rn_n5_y*sin_rn_theta[4];
+    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
+    const h8_real rn_n4_z = cos_rn_theta[4]*rn_n5_y + rn_N4_z + rn_N5_x*sin_rn_theta[4];
+    const h8_real t28 = cos_rn_theta[3]*rn_f4_x;
+    const h8_real t29 = rn_f4_y*sin_rn_theta[3];
+    const h8_real rn_f3_x = rn_F3_x + t28 - t29;
+    const h8_real rn_f3_y = rn_F3_y - rn_f4_z;
+    const h8_real t30 = cos_rn_theta[3]*rn_f4_y;
+    const h8_real t31 = rn_f4_x*sin_rn_theta[3];
+    const h8_real rn_f3_z = rn_F3_z + t30 + t31;
+    const h8_real rn_n3_x = cos_rn_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
+        - rn_n4_y*sin_rn_theta[3] - H8_R(0.37)*t30 - H8_R(0.37)*t31;
+    const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
+    const h8_real rn_n3_z = cos_rn_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
+        + rn_n4_x*sin_rn_theta[3] + (H8_R(0.37))*t28 - H8_R(0.37)*t29;
+    const h8_real t32 = cos_rn_theta[2]*rn_f3_y;
+    const h8_real t33 = rn_f3_x*sin_rn_theta[2];
+    const h8_real rn_n2_x = cos_rn_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta[2];
+    const h8_real rn_n2_y = cos_rn_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
+        - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[2];
+    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t32
+        + (H8_R(0.31))*t33;
+    const h8_real rn_n1_z = cos_rn_theta[1]*rn_n2_y + rn_n2_x*sin_rn_theta[1];
+    const h8_real out_h_0 = rn_n1_z;
+    const h8_real out_h_1 = rn_n2_z;
+    const h8_real out_h_2 = rn_n3_z;
+    const h8_real out_h_3 = rn_n4_z;
+    const h8_real out_h_4 = rn_n5_z;
+    if (!(isfinite(out_h_0) && isfinite(out_h_1) && isfinite(out_h_2) && isfinite(out_h_3)
+        && isfinite(out_h_4))) return H8_E_OVERFLOW;
+    h[0] = out_h_0;
+    h[1] = out_h_1;
+    h[2] = out_h_2;
+    h[3] = out_h_3;
+    h[4] = out_h_4;
+    return 0;
+}
+
+/* h8_serial_coriolis_matrix: 529 mul, 322 add, 0 div, 8 calls, 0 selects. */
+int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h8_real C[25])
+{
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]) && isfinite(dtheta[0]) && isfinite(dtheta[1]) && isfinite(dtheta[2])
+        && isfinite(dtheta[3]) && isfinite(dtheta[4]))) return H8_E_NONFINITE;
+    const h8_real dtheta_0 = dtheta[0];
+    const h8_real dtheta_1 = dtheta[1];
+    const h8_real dtheta_2 = dtheta[2];
+    const h8_real dtheta_3 = dtheta[3];
+    const h8_real dtheta_4 = dtheta[4];
+    h8_real cos_co_theta[4], sin_co_theta[4];
+    h8_sincos_n(4, theta + 1, cos_co_theta, sin_co_theta);
+    const h8_real t0 = dtheta_0*sin_co_theta[0];
+    const h8_real co_w2_x = t0;
+    const h8_real t1 = cos_co_theta[0]*dtheta_0;
+    const h8_real co_w2_y = t1;
+    const h8_real t4 = (H8_R(0.155))*co_w2_x;
+    const h8_real t5 = (H8_R(0.0125))*co_w2_x;
+    const h8_real t7 = co_w2_x*cos_co_theta[1];
+    const h8_real t10 = co_w2_y*sin_co_theta[1];
+    const h8_real t11 = t10 + t7;
+    const h8_real co_w3_x = t11;
+    const h8_real t12 = co_w2_x*sin_co_theta[1];
+    const h8_real t13 = co_w2_y*cos_co_theta[1] - t12;
+    const h8_real co_w3_y = t13;
+    const h8_real co_w3_z = dtheta_1 + dtheta_2;
+    const h8_real t14 = co_w2_y*cos_co_theta[1];
+    const h8_real t15 = (H8_R(0.185))*co_w3_y;
+    const h8_real t18 = (H8_R(0.0156))*co_w3_y;
+    const h8_real t20 = co_w3_x*cos_co_theta[2];
+    const h8_real t21 = (H8_R(0.37))*co_w3_y;
+    const h8_real t22 = co_w3_z*sin_co_theta[2];
+    const h8_real t24 = co_w3_z*cos_co_theta[2];
+    const h8_real t25 = t20 + t22;
+    const h8_real co_w4_x = t25;
+    const h8_real t26 = co_w3_x*sin_co_theta[2];
+    const h8_real t27 = co_w3_z*cos_co_theta[2] - t26;
+    const h8_real co_w4_y = t27;
+    const h8_real co_w4_z = -co_w3_y + dtheta_3;
+    const h8_real t28 = (H8_R(0.02))*co_w4_x;
+    const h8_real t29 = (H8_R(0.02))*co_w4_y;
+    const h8_real t30 = (H8_R(0.0003))*co_w4_y;
+    const h8_real t31 = (H8_R(0.0003))*co_w4_x;
+    const h8_real t32 = co_w4_x*cos_co_theta[3];
+    const h8_real t33 = co_w4_z*sin_co_theta[3];
+    const h8_real t34 = t32 + t33;
+    const h8_real co_w5_x = t34;
+    const h8_real t35 = co_w4_x*sin_co_theta[3];
+    const h8_real t36 = co_w4_z*cos_co_theta[3] - t35;
+    const h8_real co_w5_y = t36;
+    const h8_real co_w5_z = -co_w4_y + dtheta_4;
+    const h8_real t37 = (H8_R(0.07))*co_w5_x;
+    const h8_real t38 = (H8_R(0.0009))*co_w5_x;
+    const h8_real co_d1_co_dw2_x = cos_co_theta[0]*dtheta_1;
+    const h8_real t45 = dtheta_1*sin_co_theta[0];
+    const h8_real co_d1_co_dw2_y = -t45;
+    const h8_real t46 = co_w2_y*sin_co_theta[0];
+    const h8_real co_d1_co_dvc2_y = cos_co_theta[0]*t4 + (H8_R(0.155))*t46;
+    const h8_real co_d1_co_dvc2_z = -H8_R(0.155)*co_d1_co_dw2_y
+        + (H8_R(0.155))*dtheta_1*sin_co_theta[0];
+    const h8_real co_d1_co_F2_y = (H8_R(1.6))*co_d1_co_dvc2_y;
+    const h8_real co_d1_co_F2_z = (H8_R(1.6))*co_d1_co_dvc2_z;
+    const h8_real co_d1_co_N2_x = (H8_R(0.001))*co_d1_co_dw2_x;
+    const h8_real co_d1_co_N2_y = (H8_R(0.0135))*co_d1_co_dw2_y - H8_R(0.0125)*t45;
+    const h8_real co_d1_co_N2_z = cos_co_theta[0]*t5 + (H8_R(0.0125))*t46;
+    const h8_real t47 = (H8_R(0.31))*cos_co_theta[0];
+    const h8_real t48 = (H8_R(0.62))*cos_co_theta[0];
+    const h8_real t49 = (H8_R(0.31))*sin_co_theta[0];
+    const h8_real co_d1_co_dv3_x = t10*t49 + t12*t47 - t14*t48;
+    const h8_real co_d1_co_dv3_y = t10*t48 + t14*t49 + t47*t7;
+    const h8_real co_d1_co_dv3_z = -H8_R(0.31)*co_d1_co_dw2_y
+        + (H8_R(0.31))*dtheta_1*sin_co_theta[0];
+    const h8_real t50 = cos_co_theta[0]*sin_co_theta[1];
+    const h8_real t51 = cos_co_theta[1]*sin_co_theta[0];
+    const h8_real co_d1_co_w3_x = t50 + t51;
+    const h8_real t52 = cos_co_theta[0]*cos_co_theta[1];
+    const h8_real t53 = sin_co_theta[0]*sin_co_theta[1];
+    const h8_real co_d1_co_w3_y = t52 - t53;
+    const h8_real co_d1_co_dw3_x = co_d1_co_dw2_x*cos_co_theta[1] + co_d1_co_dw2_y*sin_co_theta[1]
+        + dtheta_2*t52 - dtheta_2*t53;
+    const h8_real co_d1_co_dw3_y = -co_d1_co_dw2_x*sin_co_theta[1] + co_d1_co_dw2_y*cos_co_theta[1]
+        - dtheta_2*t50 - dtheta_2*t51;
+    const h8_real t54 = (H8_R(0.185))*co_d1_co_w3_y;
+    const h8_real co_d1_co_dvc3_x = co_d1_co_dv3_x - co_d1_co_w3_x*t15 - co_w3_x*t54;
+    const h8_real t55 = co_d1_co_w3_x*co_w3_x;
+    const h8_real co_d1_co_dvc3_y = co_d1_co_dv3_y + (H8_R(0.37))*t55;
+    const h8_real co_d1_co_dvc3_z = co_d1_co_dv3_z - H8_R(0.185)*co_d1_co_dw3_x - co_w3_z*t54;
+    const h8_real co_d1_co_F3_x = (H8_R(1.4))*co_d1_co_dvc3_x;
+    const h8_real co_d1_co_F3_y = (H8_R(1.4))*co_d1_co_dvc3_y;
+    const h8_real co_d1_co_F3_z = (H8_R(1.4))*co_d1_co_dvc3_z;
+    const h8_real t56 = (H8_R(0.0156))*co_d1_co_w3_y;
+    const h8_real co_d1_co_N3_x = (H8_R(0.0165))*co_d1_co_dw3_x + co_w3_z*t56;
+    const h8_real co_d1_co_N3_y = (H8_R(0.0009))*co_d1_co_dw3_y;
+    const h8_real co_d1_co_N3_z = -co_d1_co_w3_x*t18 - co_w3_x*t56;
+    const h8_real t57 = co_d1_co_dw3_x*sin_co_theta[2];
+    const h8_real t58 = co_d1_co_w3_x*cos_co_theta[2];
+    const h8_real t59 = (H8_R(0.37))*co_d1_co_w3_y;
+    const h8_real co_d1_co_dv4_x = co_d1_co_dv3_x*cos_co_theta[2] + co_d1_co_dv3_z*sin_co_theta[2]
+        - t20*t59 - t21*t58 - t22*t59 - H8_R(0.37)*t57;
+    const h8_real t60 = co_d1_co_dw3_x*cos_co_theta[2];
+    const h8_real co_d1_co_dv4_y = -co_d1_co_dv3_x*sin_co_theta[2] + co_d1_co_dv3_z*cos_co_theta[2]
+        + (H8_R(0.37))*co_d1_co_w3_x*co_w3_y*sin_co_theta[2]
+        + (H8_R(0.37))*co_d1_co_w3_y*co_w3_x*sin_co_theta[2] - t24*t59 - H8_R(0.37)*t60;
+    const h8_real co_d1_co_dv4_z = -co_d1_co_dv3_y - H8_R(0.74)*t55;
+    const h8_real co_d1_co_w4_x = t58;
+    const h8_real t61 = co_d1_co_w3_x*sin_co_theta[2];
+    const h8_real co_d1_co_w4_y = -t61;
+    const h8_real co_d1_co_dw4_x = -dtheta_3*t61 + t60;
+    const h8_real co_d1_co_dw4_y = -dtheta_3*t58 - t57;
+    const h8_real t62 = (H8_R(0.02))*co_w4_z;
+    const h8_real co_d1_co_dvc4_x = co_d1_co_dv4_x + (H8_R(0.02))*co_d1_co_dw4_y - co_d1_co_w3_y*t28
+        + co_d1_co_w4_x*t62;
+    const h8_real co_d1_co_dvc4_y = co_d1_co_dv4_y - H8_R(0.02)*co_d1_co_dw4_x - co_d1_co_w3_y*t29
+        + co_d1_co_w4_y*t62;
+    const h8_real t63 = (H8_R(0.04))*co_w4_x;
+    const h8_real t64 = (H8_R(0.04))*co_w4_y;
+    const h8_real co_d1_co_dvc4_z = co_d1_co_dv4_z - co_d1_co_w4_x*t63 - co_d1_co_w4_y*t64;
+    const h8_real co_d1_co_F4_x = (H8_R(0.8))*co_d1_co_dvc4_x;
+    const h8_real co_d1_co_F4_y = (H8_R(0.8))*co_d1_co_dvc4_y;
+    const h8_real co_d1_co_F4_z = (H8_R(0.8))*co_d1_co_dvc4_z;
+    const h8_real t65 = (H8_R(0.0003))*co_w4_z;
+    const h8_real co_d1_co_N4_x = (H8_R(0.0009))*co_d1_co_dw4_x + co_d1_co_w3_y*t30
+        - co_d1_co_w4_y*t65;
+    const h8_real co_d1_co_N4_y = (H8_R(0.0009))*co_d1_co_dw4_y - co_d1_co_w3_y*t31
+        + co_d1_co_w4_x*t65;
+    const h8_real co_d1_co_N4_z = -H8_R(0.0006)*co_d1_co_dw3_y;
+    const h8_real co_d1_co_dv5_x = co_d1_co_dv4_x*cos_co_theta[3] + co_d1_co_dv4_z*sin_co_theta[3];
+    const h8_real co_d1_co_dv5_y = -co_d1_co_dv4_x*sin_co_theta[3] + co_d1_co_dv4_z*cos_co_theta[3];
+    const h8_real co_d1_co_w5_x = -co_d1_co_w3_y*sin_co_theta[3] + co_d1_co_w4_x*cos_co_theta[3];
+    const h8_real t66 = co_d1_co_w3_y*cos_co_theta[3];
+    const h8_real t67 = co_d1_co_w4_x*sin_co_theta[3];
+    const h8_real co_d1_co_w5_y = -t66 - t67;
+    const h8_real co_d1_co_dw5_x = -co_d1_co_dw3_y*sin_co_theta[3] + co_d1_co_dw4_x*cos_co_theta[3]
+        - dtheta_4*t66 - dtheta_4*t67;
+    const h8_real co_d1_co_dw5_y = -co_d1_co_dw3_y*cos_co_theta[3] - co_d1_co_dw4_x*sin_co_theta[3]
+        + co_d1_co_w3_y*dtheta_4*sin_co_theta[3] - co_d1_co_w4_x*cos_co_theta[3]*dtheta_4;
+    const h8_real t68 = (H8_R(0.14))*co_w5_z;
+    const h8_real t69 = (H8_R(0.14))*co_w5_y;
+    const h8_real co_d1_co_dvc5_x = co_d1_co_dv5_x + co_d1_co_w4_y*t68 - co_d1_co_w5_y*t69;
+    const h8_real co_d1_co_dvc5_y = co_d1_co_dv5_y - H8_R(0.07)*co_d1_co_dw4_y
+        + (H8_R(0.07))*co_d1_co_w5_x*co_w5_y + co_d1_co_w5_y*t37;
+    const h8_real co_d1_co_dvc5_z = -co_d1_co_dv4_y - H8_R(0.07)*co_d1_co_dw5_y - co_d1_co_w4_y*t37
+        + (H8_R(0.07))*co_d1_co_w5_x*co_w5_z;
+    const h8_real co_d1_co_F5_x = (H8_R(0.6))*co_d1_co_dvc5_x;
+    const h8_real co_d1_co_F5_y = (H8_R(0.6))*co_d1_co_dvc5_y;
+    const h8_real co_d1_co_F5_z = (H8_R(0.6))*co_d1_co_dvc5_z;
+    const h8_real co_d1_co_N5_x = (H8_R(0.0002))*co_d1_co_dw5_x;
+    const h8_real t70 = (H8_R(0.0009))*co_d1_co_w5_x;
+    const h8_real co_d1_co_N5_y = (H8_R(0.0011))*co_d1_co_dw5_y + co_d1_co_w4_y*t38 - co_w5_z*t70;
+    const h8_real co_d1_co_N5_z = -H8_R(0.0011)*co_d1_co_dw4_y + co_d1_co_w5_y*t38 + co_w5_y*t70;
+    const h8_real co_d1_co_n5_y = -H8_R(0.07)*co_d1_co_F5_z + co_d1_co_N5_y;
+    const h8_real co_d1_co_n5_z = (H8_R(0.07))*co_d1_co_F5_y + co_d1_co_N5_z;
+    const h8_real co_d1_co_f4_x = co_d1_co_F4_x + co_d1_co_F5_x*cos_co_theta[3]
+        - co_d1_co_F5_y*sin_co_theta[3];
+    const h8_real co_d1_co_f4_y = co_d1_co_F4_y - co_d1_co_F5_z;
+    const h8_real co_d1_co_f4_z = co_d1_co_F4_z + co_d1_co_F5_x*sin_co_theta[3]
+        + co_d1_co_F5_y*cos_co_theta[3];
+    const h8_real co_d1_co_n4_x = -H8_R(0.02)*co_d1_co_F4_y + co_d1_co_N4_x
+        + co_d1_co_N5_x*cos_co_theta[3] - co_d1_co_n5_y*sin_co_theta[3];
+    const h8_real co_d1_co_n4_y = (H8_R(0.02))*co_d1_co_F4_x + co_d1_co_N4_y - co_d1_co_n5_z;
+    const h8_real co_d1_co_n4_z = co_d1_co_N4_z + co_d1_co_N5_x*sin_co_theta[3]
+        + co_d1_co_n5_y*cos_co_theta[3];
+    const h8_real t71 = co_d1_co_f4_x*cos_co_theta[2];
+    const h8_real t72 = co_d1_co_f4_y*sin_co_theta[2];
+    const h8_real co_d1_co_f3_x = co_d1_co_F3_x + t71 - t72;
+    const h8_real co_d1_co_f3_y = co_d1_co_F3_y - co_d1_co_f4_z;
+    const h8_real t73 = co_d1_co_f4_x*sin_co_theta[2];
+    const h8_real t74 = co_d1_co_f4_y*cos_co_theta[2];
+    const h8_real co_d1_co_f3_z = co_d1_co_F3_z + t73 + t74;
+    const h8_real co_d1_co_n3_x = -H8_R(0.185)*co_d1_co_F3_z + co_d1_co_N3_x
+        + co_d1_co_n4_x*cos_co_theta[2] - co_d1_co_n4_y*sin_co_theta[2] - H8_R(0.37)*t73
+        - H8_R(0.37)*t74;
+    const h8_real co_d1_co_n3_y = co_d1_co_N3_y - co_d1_co_n4_z;
+    const h8_real co_d1_co_n3_z = (H8_R(0.185))*co_d1_co_F3_x + co_d1_co_N3_z
+        + co_d1_co_n4_x*sin_co_theta[2] + co_d1_co_n4_y*cos_co_theta[2] + (H8_R(0.37))*t71
+        - H8_R(0.37)*t72;
+    const h8_real t75 = co_d1_co_f3_x*sin_co_theta[1];
+    const h8_real t76 = co_d1_co_f3_y*cos_co_theta[1];
+    const h8_real co_d1_co_n2_x = co_d1_co_N2_x + co_d1_co_n3_x*cos_co_theta[1]
+        - co_d1_co_n3_y*sin_co_theta[1];
+    const h8_real co_d1_co_n2_y = -H8_R(0.155)*co_d1_co_F2_z + co_d1_co_N2_y
+        - H8_R(0.31)*co_d1_co_f3_z + co_d1_co_n3_x*sin_co_theta[1] + co_d1_co_n3_y*cos_co_theta[1];
+    const h8_real co_d1_co_n2_z = (H8_R(0.155))*co_d1_co_F2_y + co_d1_co_N2_z + co_d1_co_n3_z
+        + (H8_R(0.31))*t75 + (H8_R(0.31))*t76;
+    const h8_real co_d1_co_n1_z = co_d1_co_n2_x*sin_co_theta[0] + co_d1_co_n2_y*cos_co_theta[0];
+    const h8_real co_d2_co_dw2_x = t1;
+    const h8_real co_d2_co_dw2_y = -t0;
+    const h8_real co_d2_co_dvc2_z = -H8_R(0.155)*co_d2_co_dw2_y + (H8_R(0.155))*co_w2_x;
+    const h8_real co_d2_co_F2_z = (H8_R(1.6))*co_d2_co_dvc2_z;
+    const h8_real co_d2_co_N2_x = (H8_R(0.001))*co_d2_co_dw2_x;
+    const h8_real co_d2_co_N2_y = (H8_R(0.0135))*co_d2_co_dw2_y - t5;
+    const h8_real t77 = (H8_R(0.62))*dtheta_1;
+    const h8_real co_d2_co_dv3_x = -cos_co_theta[1]*t77;
+    const h8_real co_d2_co_dv3_y = sin_co_theta[1]*t77;
+    const h8_real co_d2_co_dv3_z = -H8_R(0.31)*co_d2_co_dw2_y + (H8_R(0.31))*co_w2_x;
+    const h8_real co_d2_co_dw3_x = co_d2_co_dw2_x*cos_co_theta[1] + co_d2_co_dw2_y*sin_co_theta[1];
+    const h8_real co_d2_co_dw3_y = -co_d2_co_dw2_x*sin_co_theta[1] + co_d2_co_dw2_y*cos_co_theta[1];
+    const h8_real t78 = (H8_R(0.37))*co_w3_z;
+    const h8_real co_d2_co_dvc3_y = co_d2_co_dv3_y + t78;
+    const h8_real co_d2_co_dvc3_z = co_d2_co_dv3_z - H8_R(0.185)*co_d2_co_dw3_x - t15;
+    const h8_real co_d2_co_F3_x = (H8_R(1.4))*co_d2_co_dv3_x;
+    const h8_real co_d2_co_F3_y = (H8_R(1.4))*co_d2_co_dvc3_y;
+    const h8_real co_d2_co_F3_z = (H8_R(1.4))*co_d2_co_dvc3_z;
+    const h8_real co_d2_co_N3_x = (H8_R(0.0165))*co_d2_co_dw3_x + t18;
+    const h8_real co_d2_co_N3_y = (H8_R(0.0009))*co_d2_co_dw3_y;
+    const h8_real t79 = co_d2_co_dw3_x*sin_co_theta[2];
+    const h8_real t80 = sin_co_theta[2]*t21;
+    const h8_real co_d2_co_dv4_x = co_d2_co_dv3_x*cos_co_theta[2] + co_d2_co_dv3_z*sin_co_theta[2]
+        - H8_R(0.37)*t79 - t80;
+    const h8_real t81 = co_d2_co_dw3_x*cos_co_theta[2];
+    const h8_real t82 = cos_co_theta[2]*t21;
+    const h8_real co_d2_co_dv4_y = -co_d2_co_dv3_x*sin_co_theta[2] + co_d2_co_dv3_z*cos_co_theta[2]
+        - H8_R(0.37)*t81 - t82;
+    const h8_real t83 = (H8_R(0.74))*co_w3_z;
+    const h8_real co_d2_co_dv4_z = -co_d2_co_dv3_y - t83;
+    const h8_real t84 = cos_co_theta[2]*dtheta_3;
+    const h8_real co_d2_co_dw4_x = t81 + t84;
+    const h8_real t85 = dtheta_3*sin_co_theta[2];
+    const h8_real co_d2_co_dw4_y = -t79 - t85;
+    const h8_real t86 = sin_co_theta[2]*t62;
+    const h8_real co_d2_co_dvc4_x = co_d2_co_dv4_x + (H8_R(0.02))*co_d2_co_dw4_y + t86;
+    const h8_real t87 = cos_co_theta[2]*t62;
+    const h8_real co_d2_co_dvc4_y = co_d2_co_dv4_y - H8_R(0.02)*co_d2_co_dw4_x + t87;
+    const h8_real t88 = cos_co_theta[2]*t64 + sin_co_theta[2]*t63;
+    const h8_real co_d2_co_dvc4_z = co_d2_co_dv4_z - t88;
+    const h8_real co_d2_co_F4_x = (H8_R(0.8))*co_d2_co_dvc4_x;
+    const h8_real co_d2_co_F4_y = (H8_R(0.8))*co_d2_co_dvc4_y;
+    const h8_real co_d2_co_F4_z = (H8_R(0.8))*co_d2_co_dvc4_z;
+    const h8_real t89 = -cos_co_theta[2]*t65;
+    const h8_real co_d2_co_N4_x = (H8_R(0.0009))*co_d2_co_dw4_x + t89;
+    const h8_real t90 = sin_co_theta[2]*t65;
+    const h8_real co_d2_co_N4_y = (H8_R(0.0009))*co_d2_co_dw4_y + t90;
+    const h8_real co_d2_co_N4_z = -H8_R(0.0006)*co_d2_co_dw3_y;
+    const h8_real co_d2_co_dv5_x = co_d2_co_dv4_x*cos_co_theta[3] + co_d2_co_dv4_z*sin_co_theta[3];
+    const h8_real co_d2_co_dv5_y = -co_d2_co_dv4_x*sin_co_theta[3] + co_d2_co_dv4_z*cos_co_theta[3];
+    const h8_real t91 = cos_co_theta[3]*sin_co_theta[2];
+    const h8_real co_d2_co_w5_x = t91;
+    const h8_real t92 = sin_co_theta[2]*sin_co_theta[3];
+    const h8_real t93 = -t92;
+    const h8_real co_d2_co_w5_y = t93;
+    const h8_real t94 = dtheta_4*t92;
+    const h8_real co_d2_co_dw5_x = -co_d2_co_dw3_y*sin_co_theta[3] + co_d2_co_dw4_x*cos_co_theta[3]
+        - t94;
+    const h8_real t95 = dtheta_4*t91;
+    const h8_real co_d2_co_dw5_y = -co_d2_co_dw3_y*cos_co_theta[3] - co_d2_co_dw4_x*sin_co_theta[3]
+        - t95;
+    const h8_real t96 = cos_co_theta[2]*t68;
+    const h8_real co_d2_co_dvc5_x = co_d2_co_dv5_x - co_d2_co_w5_y*t69 + t96;
+    const h8_real co_d2_co_dvc5_y = co_d2_co_dv5_y - H8_R(0.07)*co_d2_co_dw4_y
+        + (H8_R(0.07))*co_d2_co_w5_x*co_w5_y + co_d2_co_w5_y*t37;
+    const h8_real t97 = cos_co_theta[2]*t37;
+    const h8_real co_d2_co_dvc5_z = -co_d2_co_dv4_y - H8_R(0.07)*co_d2_co_dw5_y
+        + (H8_R(0.07))*co_d2_co_w5_x*co_w5_z - t97;
+    const h8_real co_d2_co_F5_x = (H8_R(0.6))*co_d2_co_dvc5_x;
+    const h8_real co_d2_co_F5_y = (H8_R(0.6))*co_d2_co_dvc5_y;
+    const h8_real co_d2_co_F5_z = (H8_R(0.6))*co_d2_co_dvc5_z;
+    const h8_real co_d2_co_N5_x = (H8_R(0.0002))*co_d2_co_dw5_x;
+    const h8_real t98 = (H8_R(0.0009))*co_d2_co_w5_x;
+    const h8_real t99 = cos_co_theta[2]*t38;
+    const h8_real co_d2_co_N5_y = (H8_R(0.0011))*co_d2_co_dw5_y - co_w5_z*t98 + t99;
+    const h8_real co_d2_co_N5_z = -H8_R(0.0011)*co_d2_co_dw4_y + co_d2_co_w5_y*t38 + co_w5_y*t98;
+    const h8_real co_d2_co_n5_y = -H8_R(0.07)*co_d2_co_F5_z + co_d2_co_N5_y;
+    const h8_real co_d2_co_n5_z = (H8_R(0.07))*co_d2_co_F5_y + co_d2_co_N5_z;
+    const h8_real co_d2_co_f4_x = co_d2_co_F4_x + co_d2_co_F5_x*cos_co_theta[3]
+        - co_d2_co_F5_y*sin_co_theta[3];
+    const h8_real co_d2_co_f4_y = co_d2_co_F4_y - co_d2_co_F5_z;
+    const h8_real co_d2_co_f4_z = co_d2_co_F4_z + co_d2_co_F5_x*sin_co_theta[3]
+        + co_d2_co_F5_y*cos_co_theta[3];
+    const h8_real co_d2_co_n4_x = -H8_R(0.02)*co_d2_co_F4_y + co_d2_co_N4_x
+        + co_d2_co_N5_x*cos_co_theta[3] - co_d2_co_n5_y*sin_co_theta[3];
+    const h8_real co_d2_co_n4_y = (H8_R(0.02))*co_d2_co_F4_x + co_d2_co_N4_y - co_d2_co_n5_z;
+    const h8_real co_d2_co_n4_z = co_d2_co_N4_z + co_d2_co_N5_x*sin_co_theta[3]
+        + co_d2_co_n5_y*cos_co_theta[3];
+    const h8_real t100 = co_d2_co_f4_x*cos_co_theta[2];
+    const h8_real t101 = co_d2_co_f4_y*sin_co_theta[2];
+    const h8_real co_d2_co_f3_x = co_d2_co_F3_x + t100 - t101;
+    const h8_real co_d2_co_f3_y = co_d2_co_F3_y - co_d2_co_f4_z;
+    const h8_real t102 = co_d2_co_f4_x*sin_co_theta[2];
+    const h8_real t103 = co_d2_co_f4_y*cos_co_theta[2];
+    const h8_real co_d2_co_f3_z = co_d2_co_F3_z + t102 + t103;
+    const h8_real co_d2_co_n3_x = -H8_R(0.185)*co_d2_co_F3_z + co_d2_co_N3_x
+        + co_d2_co_n4_x*cos_co_theta[2] - co_d2_co_n4_y*sin_co_theta[2] - H8_R(0.37)*t102
+        - H8_R(0.37)*t103;
+    const h8_real co_d2_co_n3_y = co_d2_co_N3_y - co_d2_co_n4_z;
+    const h8_real co_d2_co_n3_z = (H8_R(0.185))*co_d2_co_F3_x + co_d2_co_n4_x*sin_co_theta[2]
+        + co_d2_co_n4_y*cos_co_theta[2] + (H8_R(0.37))*t100 - H8_R(0.37)*t101;
+    const h8_real t104 = co_d2_co_f3_x*sin_co_theta[1];
+    const h8_real t105 = co_d2_co_f3_y*cos_co_theta[1];
+    const h8_real co_d2_co_n2_x = co_d2_co_N2_x + co_d2_co_n3_x*cos_co_theta[1]
+        - co_d2_co_n3_y*sin_co_theta[1];
+    const h8_real co_d2_co_n2_y = -H8_R(0.155)*co_d2_co_F2_z + co_d2_co_N2_y
+        - H8_R(0.31)*co_d2_co_f3_z + co_d2_co_n3_x*sin_co_theta[1] + co_d2_co_n3_y*cos_co_theta[1];
+    const h8_real co_d2_co_n2_z = co_d2_co_n3_z + (H8_R(0.31))*t104 + (H8_R(0.31))*t105;
+    const h8_real co_d2_co_n1_z = co_d2_co_n2_x*sin_co_theta[0] + co_d2_co_n2_y*cos_co_theta[0];
+    const h8_real co_d3_co_dw3_x = t13;
+    const h8_real co_d3_co_dw3_y = -t11;
+    const h8_real co_d3_co_dvc3_y = t78;
+    const h8_real co_d3_co_dvc3_z = -H8_R(0.185)*co_d3_co_dw3_x - t15;
+    const h8_real co_d3_co_F3_y = (H8_R(1.4))*co_d3_co_dvc3_y;
+    const h8_real co_d3_co_F3_z = (H8_R(1.4))*co_d3_co_dvc3_z;
+    const h8_real co_d3_co_N3_x = (H8_R(0.0165))*co_d3_co_dw3_x + t18;
+    const h8_real co_d3_co_N3_y = (H8_R(0.0009))*co_d3_co_dw3_y;
+    const h8_real t106 = co_d3_co_dw3_x*sin_co_theta[2];
+    const h8_real co_d3_co_dv4_x = -H8_R(0.37)*t106 - t80;
+    const h8_real t107 = co_d3_co_dw3_x*cos_co_theta[2];
+    const h8_real co_d3_co_dv4_y = -H8_R(0.37)*t107 - t82;
+    const h8_real co_d3_co_dv4_z = -t83;
+    const h8_real co_d3_co_dw4_x = t107 + t84;
+    const h8_real co_d3_co_dw4_y = -t106 - t85;
+    const h8_real co_d3_co_dvc4_x = co_d3_co_dv4_x + (H8_R(0.02))*co_d3_co_dw4_y + t86;
+    const h8_real co_d3_co_dvc4_y = co_d3_co_dv4_y - H8_R(0.02)*co_d3_co_dw4_x + t87;
+    const h8_real co_d3_co_dvc4_z = co_d3_co_dv4_z - t88;
+    const h8_real co_d3_co_F4_x = (H8_R(0.8))*co_d3_co_dvc4_x;
+    const h8_real co_d3_co_F4_y = (H8_R(0.8))*co_d3_co_dvc4_y;
+    const h8_real co_d3_co_F4_z = (H8_R(0.8))*co_d3_co_dvc4_z;
+    const h8_real co_d3_co_N4_x = (H8_R(0.0009))*co_d3_co_dw4_x + t89;
+    const h8_real co_d3_co_N4_y = (H8_R(0.0009))*co_d3_co_dw4_y + t90;
+    const h8_real co_d3_co_N4_z = -H8_R(0.0006)*co_d3_co_dw3_y;
+    const h8_real co_d3_co_dv5_x = co_d3_co_dv4_x*cos_co_theta[3] + co_d3_co_dv4_z*sin_co_theta[3];
+    const h8_real co_d3_co_dv5_y = -co_d3_co_dv4_x*sin_co_theta[3] + co_d3_co_dv4_z*cos_co_theta[3];
+    const h8_real co_d3_co_w5_x = t91;
+    const h8_real co_d3_co_w5_y = t93;
+    const h8_real co_d3_co_dw5_x = -co_d3_co_dw3_y*sin_co_theta[3] + co_d3_co_dw4_x*cos_co_theta[3]
+        - t94;
+    const h8_real co_d3_co_dw5_y = -co_d3_co_dw3_y*cos_co_theta[3] - co_d3_co_dw4_x*sin_co_theta[3]
+        - t95;
+    const h8_real co_d3_co_dvc5_x = co_d3_co_dv5_x - co_d3_co_w5_y*t69 + t96;
+    const h8_real co_d3_co_dvc5_y = co_d3_co_dv5_y - H8_R(0.07)*co_d3_co_dw4_y
+        + (H8_R(0.07))*co_d3_co_w5_x*co_w5_y + co_d3_co_w5_y*t37;
+    const h8_real co_d3_co_dvc5_z = -co_d3_co_dv4_y - H8_R(0.07)*co_d3_co_dw5_y
+        + (H8_R(0.07))*co_d3_co_w5_x*co_w5_z - t97;
+    const h8_real co_d3_co_F5_x = (H8_R(0.6))*co_d3_co_dvc5_x;
+    const h8_real co_d3_co_F5_y = (H8_R(0.6))*co_d3_co_dvc5_y;
+    const h8_real co_d3_co_F5_z = (H8_R(0.6))*co_d3_co_dvc5_z;
+    const h8_real co_d3_co_N5_x = (H8_R(0.0002))*co_d3_co_dw5_x;
+    const h8_real t108 = (H8_R(0.0009))*co_d3_co_w5_x;
+    const h8_real co_d3_co_N5_y = (H8_R(0.0011))*co_d3_co_dw5_y - co_w5_z*t108 + t99;
+    const h8_real co_d3_co_N5_z = -H8_R(0.0011)*co_d3_co_dw4_y + co_d3_co_w5_y*t38 + co_w5_y*t108;
+    const h8_real co_d3_co_n5_y = -H8_R(0.07)*co_d3_co_F5_z + co_d3_co_N5_y;
+    const h8_real co_d3_co_n5_z = (H8_R(0.07))*co_d3_co_F5_y + co_d3_co_N5_z;
+    const h8_real co_d3_co_f4_x = co_d3_co_F4_x + co_d3_co_F5_x*cos_co_theta[3]
+        - co_d3_co_F5_y*sin_co_theta[3];
+    const h8_real co_d3_co_f4_y = co_d3_co_F4_y - co_d3_co_F5_z;
+    const h8_real co_d3_co_f4_z = co_d3_co_F4_z + co_d3_co_F5_x*sin_co_theta[3]
+        + co_d3_co_F5_y*cos_co_theta[3];
+    const h8_real co_d3_co_n4_x = -H8_R(0.02)*co_d3_co_F4_y + co_d3_co_N4_x
+        + co_d3_co_N5_x*cos_co_theta[3] - co_d3_co_n5_y*sin_co_theta[3];
+    const h8_real co_d3_co_n4_y = (H8_R(0.02))*co_d3_co_F4_x + co_d3_co_N4_y - co_d3_co_n5_z;
+    const h8_real co_d3_co_n4_z = co_d3_co_N4_z + co_d3_co_N5_x*sin_co_theta[3]
+        + co_d3_co_n5_y*cos_co_theta[3];
+    const h8_real t109 = co_d3_co_f4_x*cos_co_theta[2];
+    const h8_real t110 = co_d3_co_f4_y*sin_co_theta[2];
+    const h8_real co_d3_co_f3_x = t109 - t110;
+    const h8_real co_d3_co_f3_y = co_d3_co_F3_y - co_d3_co_f4_z;
+    const h8_real t111 = co_d3_co_f4_x*sin_co_theta[2];
+    const h8_real t112 = co_d3_co_f4_y*cos_co_theta[2];
+    const h8_real co_d3_co_f3_z = co_d3_co_F3_z + t111 + t112;
+    const h8_real co_d3_co_n3_x = -H8_R(0.185)*co_d3_co_F3_z + co_d3_co_N3_x
+        + co_d3_co_n4_x*cos_co_theta[2] - co_d3_co_n4_y*sin_co_theta[2] - H8_R(0.37)*t111
+        - H8_R(0.37)*t112;
+    const h8_real co_d3_co_n3_y = co_d3_co_N3_y - co_d3_co_n4_z;
+    const h8_real co_d3_co_n3_z = co_d3_co_n4_x*sin_co_theta[2] + co_d3_co_n4_y*cos_co_theta[2]
+        + (H8_R(0.37))*t109 - H8_R(0.37)*t110;
+    const h8_real t113 = co_d3_co_f3_x*sin_co_theta[1];
+    const h8_real t114 = co_d3_co_f3_y*cos_co_theta[1];
+    const h8_real co_d3_co_n2_x = co_d3_co_n3_x*cos_co_theta[1] - co_d3_co_n3_y*sin_co_theta[1];
+    const h8_real co_d3_co_n2_y = -H8_R(0.31)*co_d3_co_f3_z + co_d3_co_n3_x*sin_co_theta[1]
+        + co_d3_co_n3_y*cos_co_theta[1];
+    const h8_real co_d3_co_n2_z = co_d3_co_n3_z + (H8_R(0.31))*t113 + (H8_R(0.31))*t114;
+    const h8_real co_d3_co_n1_z = co_d3_co_n2_x*sin_co_theta[0] + co_d3_co_n2_y*cos_co_theta[0];
+    const h8_real co_d4_co_dw4_x = t27;
+    const h8_real co_d4_co_dw4_y = -t25;
+    const h8_real co_d4_co_dvc4_x = (H8_R(0.02))*co_d4_co_dw4_y + t28;
+    const h8_real co_d4_co_dvc4_y = -H8_R(0.02)*co_d4_co_dw4_x + (H8_R(0.02))*co_w4_y;
+    const h8_real co_d4_co_F4_x = (H8_R(0.8))*co_d4_co_dvc4_x;
+    const h8_real co_d4_co_F4_y = (H8_R(0.8))*co_d4_co_dvc4_y;
+    const h8_real co_d4_co_N4_x = (H8_R(0.0009))*co_d4_co_dw4_x - t30;
+    const h8_real co_d4_co_N4_y = (H8_R(0.0009))*co_d4_co_dw4_y + t31;
+    const h8_real co_d4_co_dw5_x = co_d4_co_dw4_x*cos_co_theta[3] + cos_co_theta[3]*dtheta_4;
+    const h8_real co_d4_co_dw5_y = -co_d4_co_dw4_x*sin_co_theta[3] - dtheta_4*sin_co_theta[3];
+    const h8_real co_d4_co_dvc5_x = -cos_co_theta[3]*t69;
+    const h8_real co_d4_co_dvc5_y = -H8_R(0.07)*co_d4_co_dw4_y
+        + (H8_R(0.07))*co_w5_y*sin_co_theta[3] + cos_co_theta[3]*t37;
+    const h8_real co_d4_co_dvc5_z = -H8_R(0.07)*co_d4_co_dw5_y
+        + (H8_R(0.07))*co_w5_z*sin_co_theta[3];
+    const h8_real co_d4_co_F5_x = (H8_R(0.6))*co_d4_co_dvc5_x;
+    const h8_real co_d4_co_F5_y = (H8_R(0.6))*co_d4_co_dvc5_y;
+    const h8_real co_d4_co_F5_z = (H8_R(0.6))*co_d4_co_dvc5_z;
+    const h8_real co_d4_co_N5_x = (H8_R(0.0002))*co_d4_co_dw5_x;
+    const h8_real t115 = (H8_R(0.0009))*sin_co_theta[3];
+    const h8_real co_d4_co_N5_y = (H8_R(0.0011))*co_d4_co_dw5_y - co_w5_z*t115;
+    const h8_real co_d4_co_N5_z = -H8_R(0.0011)*co_d4_co_dw4_y + co_w5_y*t115 + cos_co_theta[3]*t38;
+    const h8_real co_d4_co_n5_y = -H8_R(0.07)*co_d4_co_F5_z + co_d4_co_N5_y;
+    const h8_real co_d4_co_n5_z = (H8_R(0.07))*co_d4_co_F5_y + co_d4_co_N5_z;
+    const h8_real co_d4_co_f4_x = co_d4_co_F4_x + co_d4_co_F5_x*cos_co_theta[3]
+        - co_d4_co_F5_y*sin_co_theta[3];
+    const h8_real co_d4_co_f4_y = co_d4_co_F4_y - co_d4_co_F5_z;
+    const h8_real co_d4_co_f4_z = co_d4_co_F5_x*sin_co_theta[3] + co_d4_co_F5_y*cos_co_theta[3];
+    const h8_real co_d4_co_n4_x = -H8_R(0.02)*co_d4_co_F4_y + co_d4_co_N4_x
+        + co_d4_co_N5_x*cos_co_theta[3] - co_d4_co_n5_y*sin_co_theta[3];
+    const h8_real co_d4_co_n4_y = (H8_R(0.02))*co_d4_co_F4_x + co_d4_co_N4_y - co_d4_co_n5_z;
+    const h8_real co_d4_co_n4_z = co_d4_co_N5_x*sin_co_theta[3] + co_d4_co_n5_y*cos_co_theta[3];
+    const h8_real t116 = co_d4_co_f4_x*cos_co_theta[2];
+    const h8_real t117 = co_d4_co_f4_y*sin_co_theta[2];
+    const h8_real co_d4_co_f3_x = t116 - t117;
+    const h8_real t118 = co_d4_co_f4_x*sin_co_theta[2];
+    const h8_real t119 = co_d4_co_f4_y*cos_co_theta[2];
+    const h8_real co_d4_co_f3_z = t118 + t119;
+    const h8_real co_d4_co_n3_x = co_d4_co_n4_x*cos_co_theta[2] - co_d4_co_n4_y*sin_co_theta[2]
+        - H8_R(0.37)*t118 - H8_R(0.37)*t119;
+    const h8_real co_d4_co_n3_z = co_d4_co_n4_x*sin_co_theta[2] + co_d4_co_n4_y*cos_co_theta[2]
+        + (H8_R(0.37))*t116 - H8_R(0.37)*t117;
+    const h8_real t120 = co_d4_co_f3_x*sin_co_theta[1];
+    const h8_real t121 = co_d4_co_f4_z*cos_co_theta[1];
+    const h8_real co_d4_co_n2_x = co_d4_co_n3_x*cos_co_theta[1] + co_d4_co_n4_z*sin_co_theta[1];
+    const h8_real co_d4_co_n2_y = -H8_R(0.31)*co_d4_co_f3_z + co_d4_co_n3_x*sin_co_theta[1]
+        - co_d4_co_n4_z*cos_co_theta[1];
+    const h8_real co_d4_co_n2_z = co_d4_co_n3_z + (H8_R(0.31))*t120 - H8_R(0.31)*t121;
+    const h8_real co_d4_co_n1_z = co_d4_co_n2_x*sin_co_theta[0] + co_d4_co_n2_y*cos_co_theta[0];
+    const h8_real co_d5_co_dw5_x = t36;
+    const h8_real co_d5_co_dw5_y = -t34;
+    const h8_real co_d5_co_dvc5_x = -t68;
+    const h8_real co_d5_co_dvc5_z = -H8_R(0.07)*co_d5_co_dw5_y + (H8_R(0.07))*co_w5_x;
+    const h8_real co_d5_co_F5_x = (H8_R(0.6))*co_d5_co_dvc5_x;
+    const h8_real co_d5_co_F5_z = (H8_R(0.6))*co_d5_co_dvc5_z;
+    const h8_real co_d5_co_N5_x = (H8_R(0.0002))*co_d5_co_dw5_x;
+    const h8_real co_d5_co_N5_y = (H8_R(0.0011))*co_d5_co_dw5_y - t38;
+    const h8_real co_d5_co_n5_y = -H8_R(0.07)*co_d5_co_F5_z + co_d5_co_N5_y;
+    const h8_real co_d5_co_f4_x = co_d5_co_F5_x*cos_co_theta[3];
+    const h8_real co_d5_co_f4_z = co_d5_co_F5_x*sin_co_theta[3];
+    const h8_real co_d5_co_n4_x = co_d5_co_N5_x*cos_co_theta[3] - co_d5_co_n5_y*sin_co_theta[3];
+    const h8_real co_d5_co_n4_z = co_d5_co_N5_x*sin_co_theta[3] + co_d5_co_n5_y*cos_co_theta[3];
+    const h8_real t122 = co_d5_co_F5_z*sin_co_theta[2];
+    const h8_real t123 = co_d5_co_f4_x*cos_co_theta[2];
+    const h8_real co_d5_co_f3_x = t122 + t123;
+    const h8_real t124 = co_d5_co_F5_z*cos_co_theta[2];
+    const h8_real co_d5_co_f3_z = co_d5_co_f4_x*sin_co_theta[2] - t124;
+    const h8_real co_d5_co_n3_x = -H8_R(0.37)*co_d5_co_f4_x*sin_co_theta[2]
+        + co_d5_co_n4_x*cos_co_theta[2] + (H8_R(0.37))*t124;
+    const h8_real co_d5_co_n3_z = co_d5_co_n4_x*sin_co_theta[2] + (H8_R(0.37))*t122
+        + (H8_R(0.37))*t123;
+    const h8_real t125 = co_d5_co_f3_x*sin_co_theta[1];
+    const h8_real t126 = co_d5_co_f4_z*cos_co_theta[1];
+    const h8_real co_d5_co_n2_x = co_d5_co_n3_x*cos_co_theta[1] + co_d5_co_n4_z*sin_co_theta[1];
+    const h8_real co_d5_co_n2_y = -H8_R(0.31)*co_d5_co_f3_z + co_d5_co_n3_x*sin_co_theta[1]
+        - co_d5_co_n4_z*cos_co_theta[1];
+    const h8_real co_d5_co_n2_z = co_d5_co_n3_z + (H8_R(0.31))*t125 - H8_R(0.31)*t126;
+    const h8_real co_d5_co_n1_z = co_d5_co_n2_x*sin_co_theta[0] + co_d5_co_n2_y*cos_co_theta[0];
+    const h8_real out_C_0 = (H8_R(0.5))*co_d1_co_n1_z;
+    const h8_real out_C_1 = (H8_R(0.5))*co_d2_co_n1_z;
+    const h8_real out_C_2 = (H8_R(0.5))*co_d3_co_n1_z;
+    const h8_real out_C_3 = (H8_R(0.5))*co_d4_co_n1_z;
+    const h8_real out_C_4 = (H8_R(0.5))*co_d5_co_n1_z;
+    const h8_real out_C_5 = (H8_R(0.5))*co_d1_co_n2_z;
+    const h8_real out_C_6 = (H8_R(0.5))*co_d2_co_n2_z;
+    const h8_real out_C_7 = (H8_R(0.5))*co_d3_co_n2_z;
+    const h8_real out_C_8 = (H8_R(0.5))*co_d4_co_n2_z;
+    const h8_real out_C_9 = (H8_R(0.5))*co_d5_co_n2_z;
+    const h8_real out_C_10 = (H8_R(0.5))*co_d1_co_n3_z;
+    const h8_real out_C_11 = (H8_R(0.5))*co_d2_co_n3_z;
+    const h8_real out_C_12 = (H8_R(0.5))*co_d3_co_n3_z;
+    const h8_real out_C_13 = (H8_R(0.5))*co_d4_co_n3_z;
+    const h8_real out_C_14 = (H8_R(0.5))*co_d5_co_n3_z;
+    const h8_real out_C_15 = (H8_R(0.5))*co_d1_co_n4_z;
+    const h8_real out_C_16 = (H8_R(0.5))*co_d2_co_n4_z;
+    const h8_real out_C_17 = (H8_R(0.5))*co_d3_co_n4_z;
+    const h8_real out_C_18 = (H8_R(0.5))*co_d4_co_n4_z;
+    const h8_real out_C_19 = (H8_R(0.5))*co_d5_co_n4_z;
+    const h8_real out_C_20 = (H8_R(0.5))*co_d1_co_n5_z;
+    const h8_real out_C_21 = (H8_R(0.5))*co_d2_co_n5_z;
+    const h8_real out_C_22 = (H8_R(0.5))*co_d3_co_n5_z;
+    const h8_real out_C_23 = (H8_R(0.5))*co_d4_co_n5_z;
+    const h8_real out_C_24 = H8_R(0.0);
+    if (!(isfinite(out_C_0) && isfinite(out_C_1) && isfinite(out_C_2) && isfinite(out_C_3)
+        && isfinite(out_C_4) && isfinite(out_C_5) && isfinite(out_C_6) && isfinite(out_C_7)
+        && isfinite(out_C_8) && isfinite(out_C_9) && isfinite(out_C_10) && isfinite(out_C_11)
+        && isfinite(out_C_12) && isfinite(out_C_13) && isfinite(out_C_14) && isfinite(out_C_15)
+        && isfinite(out_C_16) && isfinite(out_C_17) && isfinite(out_C_18) && isfinite(out_C_19)
+        && isfinite(out_C_20) && isfinite(out_C_21) && isfinite(out_C_22) && isfinite(out_C_23)
+        && isfinite(out_C_24))) return H8_E_OVERFLOW;
+    C[0] = out_C_0;
+    C[1] = out_C_1;
+    C[2] = out_C_2;
+    C[3] = out_C_3;
+    C[4] = out_C_4;
+    C[5] = out_C_5;
+    C[6] = out_C_6;
+    C[7] = out_C_7;
+    C[8] = out_C_8;
+    C[9] = out_C_9;
+    C[10] = out_C_10;
+    C[11] = out_C_11;
+    C[12] = out_C_12;
+    C[13] = out_C_13;
+    C[14] = out_C_14;
+    C[15] = out_C_15;
+    C[16] = out_C_16;
+    C[17] = out_C_17;
+    C[18] = out_C_18;
+    C[19] = out_C_19;
+    C[20] = out_C_20;
+    C[21] = out_C_21;
+    C[22] = out_C_22;
+    C[23] = out_C_23;
+    C[24] = out_C_24;
+    return 0;
+}
+
+/* h8_serial_forward_dynamics: 368 mul, 224 add, 5 div, 15 calls, 0 selects. */
+int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
+                               const h8_real tau[5], const h8_real base_acc[3],
+                               const h8_real f_tool[6], h8_real ddtheta[5])
+{
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]) && isfinite(dtheta[0]) && isfinite(dtheta[1]) && isfinite(dtheta[2])
+        && isfinite(dtheta[3]) && isfinite(dtheta[4]) && isfinite(tau[0]) && isfinite(tau[1])
+        && isfinite(tau[2]) && isfinite(tau[3]) && isfinite(tau[4]) && isfinite(base_acc[0])
+        && isfinite(base_acc[1]) && isfinite(base_acc[2])
+        && (f_tool == NULL || (isfinite(f_tool[0]) && isfinite(f_tool[1]) && isfinite(f_tool[2])
+        && isfinite(f_tool[3]) && isfinite(f_tool[4])
+        && isfinite(f_tool[5]))))) return H8_E_NONFINITE;
+    const h8_real dtheta_0 = dtheta[0];
+    const h8_real dtheta_1 = dtheta[1];
+    const h8_real dtheta_2 = dtheta[2];
+    const h8_real dtheta_3 = dtheta[3];
+    const h8_real dtheta_4 = dtheta[4];
+    const h8_real tau_0 = tau[0];
+    const h8_real tau_1 = tau[1];
+    const h8_real tau_2 = tau[2];
+    const h8_real tau_3 = tau[3];
+    const h8_real tau_4 = tau[4];
+    const h8_real base_acc_0 = base_acc[0];
+    const h8_real base_acc_1 = base_acc[1];
+    const h8_real base_acc_2 = base_acc[2];
+    const h8_real f_tool_0 = (f_tool != NULL) ? f_tool[0] : H8_R(0.0);
+    const h8_real f_tool_1 = (f_tool != NULL) ? f_tool[1] : H8_R(0.0);
+    const h8_real f_tool_2 = (f_tool != NULL) ? f_tool[2] : H8_R(0.0);
+    const h8_real f_tool_3 = (f_tool != NULL) ? f_tool[3] : H8_R(0.0);
+    const h8_real f_tool_4 = (f_tool != NULL) ? f_tool[4] : H8_R(0.0);
+    const h8_real f_tool_5 = (f_tool != NULL) ? f_tool[5] : H8_R(0.0);
+    h8_real cos_fd_theta[5], sin_fd_theta[5];
+    h8_sincos_n(5, theta, cos_fd_theta, sin_fd_theta);
+    const h8_real t0 = (H8_R(0.042))*cos_fd_theta[4];
+    const h8_real cr_hc4_x = t0;
+    const h8_real t1 = (H8_R(0.042))*sin_fd_theta[4];
+    const h8_real cr_hc4_z = t1 + H8_R(0.016);
+    const h8_real t2 = (cos_fd_theta[4]*cos_fd_theta[4]);
+    const h8_real t3 = (sin_fd_theta[4]*sin_fd_theta[4]);
+    const h8_real cr_Jc4_00 = (H8_R(0.0002))*t2 + (H8_R(0.00404))*t3 + H8_R(0.00122);
+    const h8_real cr_Jc4_02 = -H8_R(0.00384)*cos_fd_theta[4]*sin_fd_theta[4];
+    const h8_real cr_Jc4_22 = (H8_R(0.00404))*t2 + (H8_R(0.0002))*t3 + H8_R(0.0006);
+    const h8_real t4 = cos_fd_theta[3]*cr_hc4_x;
+    const h8_real cr_hc3_x = t4;
+    const h8_real cr_hc3_y = -cr_hc4_z + H8_R(-0.777);
+    const h8_real t5 = cr_hc4_x*sin_fd_theta[3];
+    const h8_real cr_hc3_z = t5;
+    const h8_real t6 = (sin_fd_theta[3]*sin_fd_theta[3]);
+    const h8_real t7 = (cos_fd_theta[3]*cos_fd_theta[3]);
+    const h8_real t8 = (H8_R(0.74))*cr_hc4_z + H8_R(0.256075);
+    const h8_real cr_Jc3_00 = cr_Jc4_00*t7 + (H8_R(0.00526))*t6 + t8;
+    const h8_real t9 = cos_fd_theta[3]*cr_Jc4_02;
+    const h8_real cr_Jc3_01 = (H8_R(0.37))*cos_fd_theta[3]*cr_hc4_x - t9;
+    const h8_real t10 = cos_fd_theta[3]*sin_fd_theta[3];
+    const h8_real cr_Jc3_02 = cr_Jc4_00*t10 - H8_R(0.00526)*t10;
+    const h8_real cr_Jc3_11 = cr_Jc4_22 + H8_R(0.0009);
+    const h8_real t11 = cr_Jc4_02*sin_fd_theta[3];
+    const h8_real cr_Jc3_12 = (H8_R(0.37))*cr_hc4_x*sin_fd_theta[3] - t11;
+    const h8_real cr_Jc3_22 = cr_Jc4_00*t6 + (H8_R(0.00526))*t7 + t8;
+    const h8_real t12 = cos_fd_theta[2]*cr_hc3_x;
+    const h8_real t13 = cr_hc3_y*sin_fd_theta[2];
+    const h8_real t14 = t12 - t13;
+    const h8_real t15 = cos_fd_theta[2]*cr_hc3_y;
+    const h8_real t16 = cr_hc3_x*sin_fd_theta[2];
+    const h8_real t18 = (cos_fd_theta[2]*cos_fd_theta[2]);
+    const h8_real t19 = (sin_fd_theta[2]*sin_fd_theta[2]);
+    const h8_real t20 = cos_fd_theta[2]*sin_fd_theta[2];
+    const h8_real t21 = H8_R(2.0)*cr_Jc3_01*t20;
+    const h8_real cr_Jc2_00 = cr_Jc3_00*t18 + cr_Jc3_11*t19 - t21 + H8_R(0.001);
+    const h8_real cr_Jc2_01 = cos_fd_theta[2]*cr_Jc3_00*sin_fd_theta[2] + cr_Jc3_01*t18
+        - cr_Jc3_01*t19 - cr_Jc3_11*t20 - H8_R(0.31)*t15 - H8_R(0.31)*t16;
+    const h8_real t22 = cr_Jc3_12*sin_fd_theta[2];
+    const h8_real cr_Jc2_02 = cos_fd_theta[2]*cr_Jc3_02 - H8_R(0.31)*cr_hc3_z - t22;
+    const h8_real t23 = (H8_R(0.62))*t12 - H8_R(0.62)*t13 + H8_R(0.32102);
+    const h8_real cr_Jc2_11 = cr_Jc3_00*t19 + cr_Jc3_11*t18 + t21 + t23;
+    const h8_real t24 = cos_fd_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta[2];
+    const h8_real cr_Jc2_12 = t24;
+    const h8_real cr_Jc2_22 = cr_Jc3_22 + t23;
+    const h8_real t27 = (cos_fd_theta[1]*cos_fd_theta[1]);
+    const h8_real t28 = (sin_fd_theta[1]*sin_fd_theta[1]);
+    const h8_real t29 = cos_fd_theta[1]*sin_fd_theta[1];
+    const h8_real t30 = H8_R(2.0)*cr_Jc2_01*t29;
+    const h8_real t32 = cos_fd_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta[1];
+    const h8_real cr_Jc1_22 = cr_Jc2_00*t28 + cr_Jc2_11*t27 + t30 + H8_R(0.0036);
+    const h8_real cr_n1_2_z = t32;
+    const h8_real cr_f2_3_y = t14;
+    const h8_real cr_n2_3_x = cos_fd_theta[2]*cr_Jc3_02 - t22;
+    const h8_real cr_n2_3_y = t24;
+    const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
+    const h8_real cr_n1_3_z = cos_fd_theta[1]*cr_n2_3_y + cr_n2_3_x*sin_fd_theta[1];
+    const h8_real cr_f3_4_x = -t5;
+    const h8_real cr_f3_4_z = t4;
+    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z + t9;
+    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t11;
+    const h8_real cr_f2_4_y = cr_f3_4_x*sin_fd_theta[2];
+    const h8_real cr_n2_4_x = cos_fd_theta[2]*cr_n3_4_x + cr_Jc4_22*sin_fd_theta[2];
+    const h8_real cr_n2_4_y = -cos_fd_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
+        + cr_n3_4_x*sin_fd_theta[2];
+    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_n1_4_z = cos_fd_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_fd_theta[1];
+    const h8_real cr_f4_5_x = -t1;
+    const h8_real cr_f4_5_z = t0;
+    const h8_real cr_f3_5_x = cos_fd_theta[3]*cr_f4_5_x;
+    const h8_real cr_f3_5_z = cr_f4_5_x*sin_fd_theta[3];
+    const h8_real cr_n3_5_x = -H8_R(0.37)*cr_f3_5_z + (H8_R(0.00404))*sin_fd_theta[3];
+    const h8_real cr_n3_5_z = -H8_R(0.00404)*cos_fd_theta[3] + (H8_R(0.37))*cr_f3_5_x;
+    const h8_real cr_f2_5_y = -cos_fd_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_fd_theta[2];
+    const h8_real cr_n2_5_x = cos_fd_theta[2]*cr_n3_5_x;
+    const h8_real cr_n2_5_y = -H8_R(0.31)*cr_f3_5_z + cr_n3_5_x*sin_fd_theta[2];
+    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_n1_5_z = cos_fd_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_fd_theta[1];
+    const h8_real rn_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rn_dv1_x = base_acc_0*cos_fd_theta[0] + base_acc_1*sin_fd_theta[0];
+    const h8_real rn_dv1_y = -base_acc_0*sin_fd_theta[0] + base_acc_1*cos_fd_theta[0];
+    const h8_real rn_dv2_x = cos_fd_theta[1]*rn_dv1_x + rn_dv0_z*sin_fd_theta[1];
+    const h8_real rn_dv2_y = cos_fd_theta[1]*rn_dv0_z - rn_dv1_x*sin_fd_theta[1];
+    const h8_real t33 = dtheta_0*sin_fd_theta[1];
+    const h8_real rn_w2_x = t33;
+    const h8_real t34 = cos_fd_theta[1]*dtheta_0;
+    const h8_real rn_w2_y = t34;
+    const h8_real rn_dw2_x = dtheta_1*t34;
+    const h8_real rn_dw2_y = -dtheta_1*t33;
+    const h8_real t35 = (dtheta_1*dtheta_1);
+    const h8_real t36 = (rn_w2_y*rn_w2_y);
+    const h8_real rn_dvc2_y = rn_dv2_y + (H8_R(0.155))*rn_w2_x*rn_w2_y;
+    const h8_real rn_dvc2_z = (H8_R(0.155))*dtheta_1*rn_w2_x - rn_dv1_y - H8_R(0.155)*rn_dw2_y;
+    const h8_real rn_F2_y = (H8_R(1.6))*rn_dvc2_y;
+    const h8_real rn_F2_z = (H8_R(1.6))*rn_dvc2_z;
+    const h8_real rn_N2_x = (H8_R(0.001))*rn_dw2_x;
+    const h8_real t37 = (H8_R(0.0125))*rn_w2_x;
+    const h8_real rn_N2_y = -dtheta_1*t37 + (H8_R(0.0135))*rn_dw2_y;
+    const h8_real rn_N2_z = rn_w2_y*t37;
+    const h8_real t38 = rn_w2_y*sin_fd_theta[2];
+    const h8_real t39 = (H8_R(0.31))*cos_fd_theta[2];
+    const h8_real rn_dv3_x = cos_fd_theta[2]*rn_dv2_x + rn_dv2_y*sin_fd_theta[2]
+        + (H8_R(0.31))*rn_w2_x*t38 - t35*t39 - t36*t39;
+    const h8_real t40 = cos_fd_theta[2]*rn_w2_x;
+    const h8_real t41 = (H8_R(0.31))*sin_fd_theta[2];
+    const h8_real rn_dv3_y = cos_fd_theta[2]*rn_dv2_y - rn_dv2_x*sin_fd_theta[2]
+        + (H8_R(0.31))*rn_w2_y*t40 + t35*t41 + t36*t41;
+    const h8_real rn_dv3_z = (H8_R(0.31))*dtheta_1*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
+    const h8_real rn_w3_x = t38 + t40;
+    const h8_real t42 = cos_fd_theta[2]*rn_w2_y;
+    const h8_real t43 = rn_w2_x*sin_fd_theta[2];
+    const h8_real rn_w3_y = t42 - t43;
+    const h8_real rn_w3_z = dtheta_1 + dtheta_2;
+    const h8_real rn_dw3_x = cos_fd_theta[2]*rn_dw2_x + dtheta_2*t42 - dtheta_2*t43
+        + rn_dw2_y*sin_fd_theta[2];
+    const h8_real rn_dw3_y = cos_fd_theta[2]*rn_dw2_y - dtheta_2*t38 - dtheta_2*t40
+        - rn_dw2_x*sin_fd_theta[2];
+    const h8_real t44 = (H8_R(0.185))*rn_w3_y;
+    const h8_real rn_dvc3_x = rn_dv3_x - rn_w3_x*t44;
+    const h8_real t45 = (rn_w3_x*rn_w3_x);
+    const h8_real t46 = (rn_w3_z*rn_w3_z);
+    const h8_real rn_dvc3_y = rn_dv3_y + (H8_R(0.185))*t45 + (H8_R(0.185))*t46;
+    const h8_real rn_dvc3_z = rn_dv3_z - H8_R(0.185)*rn_dw3_x - rn_w3_z*t44;
+    const h8_real rn_F3_x = (H8_R(1.4))*rn_dvc3_x;
+    const h8_real rn_F3_y = (H8_R(1.4))*rn_dvc3_y;
+    const h8_real rn_F3_z = (H8_R(1.4))*rn_dvc3_z;
+    const h8_real t47 = (H8_R(0.0156))*rn_w3_y;
+    const h8_real rn_N3_x = (H8_R(0.0165))*rn_dw3_x + rn_w3_z*t47;
+    const h8_real rn_N3_y = (H8_R(0.0009))*rn_dw3_y;
+    const h8_real rn_N3_z = -rn_w3_x*t47;
+    const h8_real t48 = rn_dw3_x*sin_fd_theta[3];
+    const h8_real t49 = cos_fd_theta[3]*rn_w3_x;
+    const h8_real t50 = (H8_R(0.37))*rn_w3_y;
+    const h8_real t51 = rn_w3_z*sin_fd_theta[3];
+    const h8_real rn_dv4_x = cos_fd_theta[3]*rn_dv3_x + rn_dv3_z*sin_fd_theta[3] - H8_R(0.37)*t48
+        - t49*t50 - t50*t51;
+    const h8_real t52 = cos_fd_theta[3]*rn_dw3_x;
+    const h8_real t53 = cos_fd_theta[3]*rn_w3_z;
+    const h8_real rn_dv4_y = cos_fd_theta[3]*rn_dv3_z - rn_dv3_x*sin_fd_theta[3]
+        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_fd_theta[3] - t50*t53 - H8_R(0.37)*t52;
+    const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t45 - H8_R(0.37)*t46;
+    const h8_real rn_w4_x = t49 + t51;
+    const h8_real t54 = rn_w3_x*sin_fd_theta[3];
+    const h8_real rn_w4_y = t53 - t54;
+    const h8_real rn_w4_z = dtheta_3 - rn_w3_y;
+    const h8_real rn_dw4_x = dtheta_3*t53 - dtheta_3*t54 + t52;
+    const h8_real rn_dw4_y = -dtheta_3*t49 - dtheta_3*t51 - t48;
+    const h8_real t55 = (H8_R(0.02))*rn_w4_z;
+    const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t55;
+    const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + rn_w4_y*t55;
+    const h8_real rn_dvc4_z = rn_dv4_z - H8_R(0.02)*(rn_w4_x*rn_w4_x)
+        - H8_R(0.02)*(rn_w4_y*rn_w4_y);
+    const h8_real rn_F4_x = (H8_R(0.8))*rn_dvc4_x;
+    const h8_real rn_F4_y = (H8_R(0.8))*rn_dvc4_y;
+    const h8_real rn_F4_z = (H8_R(0.8))*rn_dvc4_z;
+    const h8_real t56 = (H8_R(0.0003))*rn_w4_z;
+    const h8_real rn_N4_x = (H8_R(0.0009))*rn_dw4_x - rn_w4_y*t56;
+    const h8_real rn_N4_y = (H8_R(0.0009))*rn_dw4_y + rn_w4_x*t56;
+    const h8_real rn_N4_z = -H8_R(0.0006)*rn_dw3_y;
+    const h8_real rn_dv5_x = cos_fd_theta[4]*rn_dv4_x + rn_dv4_z*sin_fd_theta[4];
+    const h8_real rn_dv5_y = cos_fd_theta[4]*rn_dv4_z - rn_dv4_x*sin_fd_theta[4];
+    const h8_real t57 = cos_fd_theta[4]*rn_w4_x;
+    const h8_real t58 = rn_w4_z*sin_fd_theta[4];
+    const h8_real rn_w5_x = t57 + t58;
+    const h8_real t59 = cos_fd_theta[4]*rn_w4_z;
+    const h8_real t60 = rn_w4_x*sin_fd_theta[4];
+    const h8_real rn_w5_y = t59 - t60;
+    const h8_real rn_w5_z = dtheta_4 - rn_w4_y;
+    const h8_real rn_dw5_x = cos_fd_theta[4]*rn_dw4_x + dtheta_4*t59 - dtheta_4*t60
+        - rn_dw3_y*sin_fd_theta[4];
+    const h8_real rn_dw5_y = -cos_fd_theta[4]*rn_dw3_y - dtheta_4*t57 - dtheta_4*t58
+        - rn_dw4_x*sin_fd_theta[4];
+    const h8_real rn_dvc5_x = rn_dv5_x - H8_R(0.07)*(rn_w5_y*rn_w5_y)
+        - H8_R(0.07)*(rn_w5_z*rn_w5_z);
+    const h8_real rn_dvc5_y = rn_dv5_y - H8_R(0.07)*rn_dw4_y + (H8_R(0.07))*rn_w5_x*rn_w5_y;
+    const h8_real rn_dvc5_z = -rn_dv4_y - H8_R(0.07)*rn_dw5_y + (H8_R(0.07))*rn_w5_x*rn_w5_z;
+    const h8_real rn_F5_x = (H8_R(0.6))*rn_dvc5_x;
+    const h8_real rn_F5_y = (H8_R(0.6))*rn_dvc5_y;
+    const h8_real rn_F5_z = (H8_R(0.6))*rn_dvc5_z;
+    const h8_real rn_N5_x = (H8_R(0.0002))*rn_dw5_x;
+    const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - H8_R(0.0009)*rn_w5_x*rn_w5_z;
+    const h8_real rn_N5_z = -H8_R(0.0011)*rn_dw4_y + (H8_R(0.0009))*rn_w5_x*rn_w5_y;
+    const h8_real rn_f5_x = -f_tool_0 + rn_F5_x;
+    const h8_real rn_f5_y = -f_tool_1 + rn_F5_y;
+    const h8_real rn_f5_z = -f_tool_2 + rn_F5_z;
+    const h8_real rn_n5_x = -f_tool_3 + rn_N5_x;
+    const h8_real rn_n5_y = (H8_R(0.14))*f_tool_2 - f_tool_4 - H8_R(0.07)*rn_F5_z + rn_N5_y;
+    const h8_real rn_n5_z = -H8_R(0.14)*f_tool_1 - f_tool_5 + (H8_R(0.07))*rn_F5_y + rn_N5_z;
+    const h8_real rn_f4_x = cos_fd_theta[4]*rn_f5_x + rn_F4_x - rn_f5_y*sin_fd_theta[4];
+    const h8_real rn_f4_y = rn_F4_y - rn_f5_z;
+    const h8_real rn_f4_z = cos_fd_theta[4]*rn_f5_y + rn_F4_z + rn_f5_x*sin_fd_theta[4];
+    const h8_real rn_n4_x = cos_fd_theta[4]*rn_n5_x - H8_R(0.02)*rn_F4_y + rn_N4_x
+        - rn_n5_y*sin_fd_theta[4];
+    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
+    const h8_real rn_n4_z = cos_fd_theta[4]*rn_n5_y + rn_N4_z + rn_n5_x*sin_fd_theta[4];
+    const h8_real t61 = cos_fd_theta[3]*rn_f4_x;
+    const h8_real t62 = rn_f4_y*sin_fd_theta[3];
+    const h8_real rn_f3_x = rn_F3_x + t61 - t62;
+    const h8_real rn_f3_y = rn_F3_y - rn_f4_z;
+    const h8_real t63 = cos_fd_theta[3]*rn_f4_y;
+    const h8_real t64 = rn_f4_x*sin_fd_theta[3];
+    const h8_real rn_f3_z = rn_F3_z + t63 + t64;
+    const h8_real rn_n3_x = cos_fd_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
+        - rn_n4_y*sin_fd_theta[3] - H8_R(0.37)*t63 - H8_R(0.37)*t64;
+    const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
+    const h8_real rn_n3_z = cos_fd_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
+        + rn_n4_x*sin_fd_theta[3] + (H8_R(0.37))*t61 - H8_R(0.37)*t62;
+    const h8_real t65 = cos_fd_theta[2]*rn_f3_y;
+    const h8_real t66 = rn_f3_x*sin_fd_theta[2];
+    const h8_real rn_n2_x = cos_fd_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_fd_theta[2];
+    const h8_real rn_n2_y = cos_fd_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
+        - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_fd_theta[2];
+    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t65
+        + (H8_R(0.31))*t66;
+    const h8_real rn_n1_z = cos_fd_theta[1]*rn_n2_y + rn_n2_x*sin_fd_theta[1];
+    const h8_real ch_l00_arg = cr_Jc1_22;
+    if (!(ch_l00_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
+    const h8_real ch_l00 = (ch_l00_arg > H8_R(0.0)) ? H8_SQRT(ch_l00_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l00) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l00 = (H8_R(1.0)/(ch_l00));
+    const h8_real ch_l10 = ch_inv_l00*cr_n1_2_z;
+    const h8_real ch_l20 = ch_inv_l00*cr_n1_3_z;
+    const h8_real ch_l30 = ch_inv_l00*cr_n1_4_z;
+    const h8_real ch_l40 = ch_inv_l00*cr_n1_5_z;
+    const h8_real ch_l11_arg = -(ch_l10*ch_l10) + cr_Jc2_22;
+    if (!(ch_l11_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
+    const h8_real ch_l11 = (ch_l11_arg > H8_R(0.0)) ? H8_SQRT(ch_l11_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l11) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l11 = (H8_R(1.0)/(ch_l11));
+    const h8_real t67 = ch_inv_l11*ch_l10;
+    const h8_real ch_l21 = ch_inv_l11*cr_n2_3_z - ch_l20*t67;
+    const h8_real ch_l31 = ch_inv_l11*cr_n2_4_z - ch_l30*t67;
+    const h8_real ch_l41 = ch_inv_l11*cr_n2_5_z - ch_l40*t67;
+    const h8_real ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + cr_Jc3_22;
+    if (!(ch_l22_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
+    const h8_real ch_l22 = (ch_l22_arg > H8_R(0.0)) ? H8_SQRT(ch_l22_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l22) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l22 = (H8_R(1.0)/(ch_l22));
+    const h8_real t68 = ch_inv_l22*ch_l20;
+    const h8_real t69 = ch_inv_l22*ch_l21;
+    const h8_real ch_l32 = ch_inv_l22*cr_n3_4_z - ch_l30*t68 - ch_l31*t69;
+    const h8_real ch_l42 = ch_inv_l22*cr_n3_5_z - ch_l40*t68 - ch_l41*t69;
+    const h8_real ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc4_22;
+    if (!(ch_l33_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
+    const h8_real ch_l33 = (ch_l33_arg > H8_R(0.0)) ? H8_SQRT(ch_l33_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l33) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l33 = (H8_R(1.0)/(ch_l33));
+    const h8_real t70 = ch_inv_l33*ch_l30;
+    const h8_real t71 = ch_inv_l33*ch_l31;
+    const h8_real t72 = ch_inv_l33*ch_l32;
+    const h8_real ch_l43 = -ch_l40*t70 - ch_l41*t71 - ch_l42*t72;
+    const h8_real ch_l44_arg = -(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
+        - (ch_l43*ch_l43) + H8_R(0.00404);
+    if (!(ch_l44_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
+    const h8_real ch_l44 = (ch_l44_arg > H8_R(0.0)) ? H8_SQRT(ch_l44_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l44) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l44 = (H8_R(1.0)/(ch_l44));
+    const h8_real ch_y0 = -ch_inv_l00*rn_n1_z + ch_inv_l00*tau_0;
+    const h8_real ch_y1 = -ch_inv_l11*rn_n2_z + ch_inv_l11*tau_1 - ch_y0*t67;
+    const h8_real ch_y2 = -ch_inv_l22*rn_n3_z + ch_inv_l22*tau_2 - ch_y0*t68 - ch_y1*t69;
+    const h8_real ch_y3 = -ch_inv_l33*rn_n4_z + ch_inv_l33*tau_3 - ch_y0*t70 - ch_y1*t71
+        - ch_y2*t72;
+    const h8_real ch_y4 = -ch_inv_l44*ch_l40*ch_y0 - ch_inv_l44*ch_l41*ch_y1
+        - ch_inv_l44*ch_l42*ch_y2 - ch_inv_l44*ch_l43*ch_y3 - ch_inv_l44*rn_n5_z + ch_inv_l44*tau_4;
+    const h8_real ch_x4 = ch_inv_l44*ch_y4;
+    const h8_real ch_x3 = -ch_inv_l33*ch_l43*ch_x4 + ch_inv_l33*ch_y3;
+    const h8_real ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 + ch_inv_l22*ch_y2;
+    const h8_real ch_x1 = -ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
+        - ch_inv_l11*ch_l41*ch_x4 + ch_inv_l11*ch_y1;
+    const h8_real ch_x0 = -ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
+        - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4 + ch_inv_l00*ch_y0;
+    const h8_real out_ddtheta_0 = ch_x0;
+    const h8_real out_ddtheta_1 = ch_x1;
+    const h8_real out_ddtheta_2 = ch_x2;
+    const h8_real out_ddtheta_3 = ch_x3;
+    const h8_real out_ddtheta_4 = ch_x4;
+    if (!(isfinite(out_ddtheta_0) && isfinite(out_ddtheta_1) && isfinite(out_ddtheta_2)
+        && isfinite(out_ddtheta_3) && isfinite(out_ddtheta_4))) return H8_E_OVERFLOW;
+    ddtheta[0] = out_ddtheta_0;
+    ddtheta[1] = out_ddtheta_1;
+    ddtheta[2] = out_ddtheta_2;
+    ddtheta[3] = out_ddtheta_3;
+    ddtheta[4] = out_ddtheta_4;
+    return 0;
+}
+
+/* h8_mass_matrix: 485 mul, 302 add, 5 div, 18 calls, 0 selects. */
+int h8_mass_matrix(const h8_real q[8], h8_real M[64])
+{
+    if (!(isfinite(q[0]) && isfinite(q[1]) && isfinite(q[2]) && isfinite(q[3]) && isfinite(q[4])
+        && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]))) return H8_E_NONFINITE;
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, q, cos_phi, sin_phi);
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t8 = cos_phi[1]*platform_x;
+    const h8_real t9 = H8_R(2.0)*sin_phi[1];
+    const h8_real t10 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t11 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t10 - platform_z*t9 + t11 - t7
+        + t8;
+    const h8_real t12 = cos_phi[2]*platform_x;
+    const h8_real t13 = H8_R(2.0)*sin_phi[2];
+    const h8_real t14 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t14 - platform_z*t13 + t11 + t12
+        + t7;
+    const h8_real t15 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t16 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t18 = platform_x*sin_phi[0];
+    const h8_real t19 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t20 = cos_phi[0]*sin_phi[1];
+    const h8_real t21 = H8_R(4.0)*platform_y;
+    const h8_real t22 = sin_phi[0]*t21;
+    const h8_real t23 = sin_phi[1]*t21;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t19
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t22
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t19
+        - H8_R(6.928203230275509)*cos_phi[2]*t20 - cos_phi[2]*t23
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t20
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t12
+        - sin_phi[0]*t16 - sin_phi[0]*t17 - H8_R(6.928203230275509)*sin_phi[0]*t8
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t15 - sin_phi[1]*t17
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t15 - sin_phi[2]*t16
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t18;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
+    const h8_real t24 = sin_phi[2]*t21;
+    const h8_real t25 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t26 = platform_z*t25;
+    const h8_real t27 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t28 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t29 = platform_z*t28;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t25 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t28
+        + H8_R(0.3117691453623979)*sin_phi[2] + t23 - t24 - t26 - t29)
+        + closure_2*(-sin_phi[0]*t25 - t22 + t24 + t26 + t27)
+        + closure_3*(-sin_phi[0]*t28 + t22 - t23 + t27 + t29));
+    const h8_real t30 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t31 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t32 = H8_R(2.0)*platform_z;
+    const h8_real t33 = cos_phi[1]*t32;
+    const h8_real t34 = H8_R(4.0)*platform_x;
+    const h8_real t35 = sin_phi[1]*t34;
+    const h8_real t36 = -cos_phi[2]*t32 - sin_phi[2]*t34;
+    const h8_real t37 = H8_R(4.0)*cos_phi[0];
+    const h8_real t38 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t39 = -platform_z*t37 - H8_R(0.54)*platform_z + H8_R(4.0)*t18 + t38;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t9 - t30 + t31 - t33 - t35 - t36)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t37 + (H8_R(0.36))*sin_phi[2] + t36 + t39)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t37 - H8_R(0.36)*sin_phi[1] + t33 + t35 - t39));
+    const h8_real t40 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t41 = H8_R(2.0)*platform_y;
+    const h8_real t42 = cos_phi[2]*t41;
+    const h8_real t43 = H8_R(3.4641016151377544)*t12;
+    const h8_real t44 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t45 = cos_phi[0]*t21 + (H8_R(0.54))*platform_y;
+    const h8_real t46 = cos_phi[1]*t41 + H8_R(3.4641016151377544)*t8;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t28 + H8_R(0.6235382907247958)*platform_x - t42 + t43 + t44 + t46)
+        + closure_2*(cos_phi[0]*t25 + H8_R(0.3117691453623979)*cos_phi[0] - t40 + t42 - t43 + t44
+        + t45) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t40 - t45
+        - t46 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
+    const h8_real platform_x_refined = -newton_step_x + platform_x;
+    const h8_real platform_y_refined = -newton_step_y + platform_y;
+    const h8_real platform_z_refined = -newton_step_z + platform_z;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t47 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t47;
+    const h8_real t48 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t48;
+    const h8_real t49 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t49;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t10 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = t48 - t9;
+    const h8_real pm_jp20 = cos_phi[2] + t49;
+    const h8_real pm_jp21 = t14 + t47 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t13 + t48;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t38;
+    const h8_real pm_jphi1 = -cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t30;
+    const h8_real pm_jphi2 = -cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t31;
+    const h8_real t50 = pm_jp11*pm_jp22;
+    const h8_real t51 = pm_jp01*pm_jp12;
+    const h8_real t52 = pm_jp02*pm_jp21;
+    const h8_real t53 = pm_jp01*pm_jp22;
+    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp02*pm_jp11*pm_jp20
+        + pm_jp10*t52 - pm_jp10*t53 + pm_jp20*t51;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
+    h8_real cos_cr_theta[5], sin_cr_theta[5];
+    h8_sincos_n(5, q + 3, cos_cr_theta, sin_cr_theta);
+    const h8_real t54 = (H8_R(0.042))*cos_cr_theta[4];
+    const h8_real cr_hc4_x = t54;
+    const h8_real t55 = (H8_R(0.042))*sin_cr_theta[4];
+    const h8_real cr_hc4_z = t55 + H8_R(0.016);
+    const h8_real t56 = (cos_cr_theta[4]*cos_cr_theta[4]);
+    const h8_real t57 = (sin_cr_theta[4]*sin_cr_theta[4]);
+    const h8_real cr_Jc4_00 = (H8_R(0.0002))*t56 + (H8_R(0.00404))*t57 + H8_R(0.00122);
+    const h8_real cr_Jc4_02 = -H8_R(0.00384)*cos_cr_theta[4]*sin_cr_theta[4];
+    const h8_real cr_Jc4_22 = (H8_R(0.00404))*t56 + (H8_R(0.0002))*t57 + H8_R(0.0006);
+    const h8_real t58 = cos_cr_theta[3]*cr_hc4_x;
+    const h8_real cr_hc3_x = t58;
+    const h8_real cr_hc3_y = -cr_hc4_z + H8_R(-0.777);
+    const h8_real t59 = cr_hc4_x*sin_cr_theta[3];
+    const h8_real cr_hc3_z = t59;
+    const h8_real t60 = (sin_cr_theta[3]*sin_cr_theta[3]);
+    const h8_real t61 = (cos_cr_theta[3]*cos_cr_theta[3]);
+    const h8_real t62 = (H8_R(0.74))*cr_hc4_z + H8_R(0.256075);
+    const h8_real cr_Jc3_00 = cr_Jc4_00*t61 + (H8_R(0.00526))*t60 + t62;
+    const h8_real t63 = cos_cr_theta[3]*cr_Jc4_02;
+    const h8_real cr_Jc3_01 = (H8_R(0.37))*cos_cr_theta[3]*cr_hc4_x - t63;
+    const h8_real t64 = cos_cr_theta[3]*sin_cr_theta[3];
+    const h8_real cr_Jc3_02 = cr_Jc4_00*t64 - H8_R(0.00526)*t64;
+    const h8_real cr_Jc3_11 = cr_Jc4_22 + H8_R(0.0009);
+    const h8_real t65 = cr_Jc4_02*sin_cr_theta[3];
+    const h8_real cr_Jc3_12 = (H8_R(0.37))*cr_hc4_x*sin_cr_theta[3] - t65;
+    const h8_real cr_Jc3_22 = cr_Jc4_00*t60 + (H8_R(0.00526))*t61 + t62;
+    const h8_real t66 = cos_cr_theta[2]*cr_hc3_x;
+    const h8_real t67 = cr_hc3_y*sin_cr_theta[2];
+    const h8_real t68 = t66 - t67;
+    const h8_real cr_hc2_x = t68 + H8_R(1.116);
+    const h8_real t69 = cos_cr_theta[2]*cr_hc3_y;
+    const h8_real t70 = cr_hc3_x*sin_cr_theta[2];
+    const h8_real t71 = t69 + t70;
+    const h8_real cr_hc2_y = t71;
+    const h8_real t72 = (cos_cr_theta[2]*cos_cr_theta[2]);
+    const h8_real t73 = (sin_cr_theta[2]*sin_cr_theta[2]);
+    const h8_real t74 = cos_cr_theta[2]*sin_cr_theta[2];
+    const h8_real t75 = H8_R(2.0)*cr_Jc3_01*t74;
+    const h8_real cr_Jc2_00 = cr_Jc3_00*t72 + cr_Jc3_11*t73 - t75 + H8_R(0.001);
+    const h8_real cr_Jc2_01 = cos_cr_theta[2]*cr_Jc3_00*sin_cr_theta[2] + cr_Jc3_01*t72
+        - cr_Jc3_01*t73 - cr_Jc3_11*t74 - H8_R(0.31)*t69 - H8_R(0.31)*t70;
+    const h8_real t76 = cr_Jc3_12*sin_cr_theta[2];
+    const h8_real cr_Jc2_02 = cos_cr_theta[2]*cr_Jc3_02 - H8_R(0.31)*cr_hc3_z - t76;
+    const h8_real t77 = (H8_R(0.62))*t66 - H8_R(0.62)*t67 + H8_R(0.32102);
+    const h8_real cr_Jc2_11 = cr_Jc3_00*t73 + cr_Jc3_11*t72 + t75 + t77;
+    const h8_real t78 = cos_cr_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta[2];
+    const h8_real cr_Jc2_12 = t78;
+    const h8_real cr_Jc2_22 = cr_Jc3_22 + t77;
+    const h8_real t79 = cos_cr_theta[1]*cr_hc2_x - cr_hc2_y*sin_cr_theta[1];
+    const h8_real cr_hc1_x = t79;
+    const h8_real t80 = cos_cr_theta[1]*cr_hc2_y + cr_hc2_x*sin_cr_theta[1];
+    const h8_real t81 = (cos_cr_theta[1]*cos_cr_theta[1]);
+    const h8_real t82 = (sin_cr_theta[1]*sin_cr_theta[1]);
+    const h8_real t83 = cos_cr_theta[1]*sin_cr_theta[1];
+    const h8_real t84 = H8_R(2.0)*cr_Jc2_01*t83;
+    const h8_real t86 = cos_cr_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta[1];
+    const h8_real cr_Jc1_22 = cr_Jc2_00*t82 + cr_Jc2_11*t81 + t84 + H8_R(0.0036);
+    const h8_real cr_fb_1_x = cos_cr_theta[0]*cr_hc3_z - cr_hc1_x*sin_cr_theta[0];
+    const h8_real cr_fb_1_y = cos_cr_theta[0]*cr_hc1_x + cr_hc3_z*sin_cr_theta[0];
+    const h8_real cr_f1_2_x = -t80;
+    const h8_real cr_f1_2_z = t79;
+    const h8_real cr_n1_2_z = t86;
+    const h8_real cr_fb_2_x = cos_cr_theta[0]*cr_f1_2_x;
+    const h8_real cr_fb_2_y = cr_f1_2_x*sin_cr_theta[0];
+    const h8_real cr_f2_3_x = -t71;
+    const h8_real cr_f2_3_y = t68;
+    const h8_real cr_n2_3_x = cos_cr_theta[2]*cr_Jc3_02 - t76;
+    const h8_real cr_n2_3_y = t78;
+    const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
+    const h8_real cr_f1_3_x = cos_cr_theta[1]*cr_f2_3_x - cr_f2_3_y*sin_cr_theta[1];
+    const h8_real cr_f1_3_z = cos_cr_theta[1]*cr_f2_3_y + cr_f2_3_x*sin_cr_theta[1];
+    const h8_real cr_n1_3_z = cos_cr_theta[1]*cr_n2_3_y + cr_n2_3_x*sin_cr_theta[1];
+    const h8_real cr_fb_3_x = cos_cr_theta[0]*cr_f1_3_x;
+    const h8_real cr_fb_3_y = cr_f1_3_x*sin_cr_theta[0];
+    const h8_real cr_f3_4_x = -t59;
+    const h8_real cr_f3_4_z = t58;
+    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z + t63;
+    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t65;
+    const h8_real cr_f2_4_x = cos_cr_theta[2]*cr_f3_4_x;
+    const h8_real cr_f2_4_y = cr_f3_4_x*sin_cr_theta[2];
+    const h8_real cr_n2_4_x = cos_cr_theta[2]*cr_n3_4_x + cr_Jc4_22*sin_cr_theta[2];
+    const h8_real cr_n2_4_y = -cos_cr_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
+        + cr_n3_4_x*sin_cr_theta[2];
+    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_f1_4_x = cos_cr_theta[1]*cr_f2_4_x - cr_f2_4_y*sin_cr_theta[1];
+    const h8_real cr_f1_4_z = cos_cr_theta[1]*cr_f2_4_y + cr_f2_4_x*sin_cr_theta[1];
+    const h8_real cr_n1_4_z = cos_cr_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_cr_theta[1];
+    const h8_real cr_fb_4_x = cos_cr_theta[0]*cr_f1_4_x + cr_f3_4_z*sin_cr_theta[0];
+    const h8_real cr_fb_4_y = -cos_cr_theta[0]*cr_f3_4_z + cr_f1_4_x*sin_cr_theta[0];
+    const h8_real cr_f4_5_x = -t55;
+    const h8_real cr_f4_5_z = t54;
+    const h8_real cr_f3_5_x = cos_cr_theta[3]*cr_f4_5_x;
+    const h8_real cr_f3_5_z = cr_f4_5_x*sin_cr_theta[3];
+    const h8_real cr_n3_5_x = -H8_R(0.37)*cr_f3_5_z + (H8_R(0.00404))*sin_cr_theta[3];
+    const h8_real cr_n3_5_z = -H8_R(0.00404)*cos_cr_theta[3] + (H8_R(0.37))*cr_f3_5_x;
+    const h8_real cr_f2_5_x = cos_cr_theta[2]*cr_f3_5_x + cr_f4_5_z*sin_cr_theta[2];
+    const h8_real cr_f2_5_y = -cos_cr_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_cr_theta[2];
+    const h8_real cr_n2_5_x = cos_cr_theta[2]*cr_n3_5_x;
+    const h8_real cr_n2_5_y = -H8_R(0.31)*cr_f3_5_z + cr_n3_5_x*sin_cr_theta[2];
+    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_f1_5_x = cos_cr_theta[1]*cr_f2_5_x - cr_f2_5_y*sin_cr_theta[1];
+    const h8_real cr_f1_5_z = cos_cr_theta[1]*cr_f2_5_y + cr_f2_5_x*sin_cr_theta[1];
+    const h8_real cr_n1_5_z = cos_cr_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_cr_theta[1];
+    const h8_real cr_fb_5_x = cos_cr_theta[0]*cr_f1_5_x + cr_f3_5_z*sin_cr_theta[0];
+    const h8_real cr_fb_5_y = -cos_cr_theta[0]*cr_f3_5_z + cr_f1_5_x*sin_cr_theta[0];
+    const h8_real t87 = pm_inv_det_jp*pm_jphi0;
+    const h8_real mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t50*t87;
+    const h8_real t88 = pm_inv_det_jp*pm_jphi1;
+    const h8_real mm_J01 = -t52*t88 + t53*t88;
+    const h8_real t89 = pm_inv_det_jp*pm_jphi2;
+    const h8_real mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t51*t89;
+    const h8_real t90 = pm_jp10*t87;
+    const h8_real mm_J10 = -pm_jp12*pm_jp20*t87 + pm_jp22*t90;
+    const h8_real t91 = pm_jp00*t88;
+    const h8_real mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - pm_jp22*t91;
+    const h8_real t92 = pm_jp00*t89;
+    const h8_real mm_J12 = -pm_jp02*pm_jp10*t89 + pm_jp12*t92;
+    const h8_real mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - pm_jp21*t90;
+    const h8_real mm_J21 = -pm_jp01*pm_jp20*t88 + pm_jp21*t91;
+    const h8_real mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp11*t92;
+    const h8_real mm_KpJ00 = (H8_R(10.15))*mm_J00;
+    const h8_real mm_KpJ01 = (H8_R(10.15))*mm_J01;
+    const h8_real mm_KpJ02 = (H8_R(10.15))*mm_J02;
+    const h8_real mm_KpJ10 = (H8_R(10.15))*mm_J10;
+    const h8_real mm_KpJ11 = (H8_R(10.15))*mm_J11;
+    const h8_real mm_KpJ12 = (H8_R(10.15))*mm_J12;
+    const h8_real mm_KpJ20 = (H8_R(10.15))*mm_J20;
+    const h8_real mm_KpJ21 = (H8_R(10.15))*mm_J21;
+    const h8_real mm_KpJ22 = (H8_R(10.15))*mm_J22;
+    const h8_real mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20
+        + H8_R(0.5166666666666667);
+    const h8_real mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21;
+    const h8_real mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22;
+    const h8_real mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21
+        + H8_R(0.5166666666666667);
+    const h8_real mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22;
+    const h8_real mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22
+        + H8_R(0.5166666666666667);
+    const h8_real mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10;
+    const h8_real mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10;
+    const h8_real mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10;
+    const h8_real mm_Mphitheta03 = cr_f1_4_z*mm_J20 + cr_fb_4_x*mm_J00 + cr_fb_4_y*mm_J10;
+    const h8_real mm_Mphitheta04 = cr_f1_5_z*mm_J20 + cr_fb_5_x*mm_J00 + cr_fb_5_y*mm_J10;
+    const h8_real mm_Mphitheta10 = cr_fb_1_x*mm_J01 + cr_fb_1_y*mm_J11;
+    const h8_real mm_Mphitheta11 = cr_f1_2_z*mm_J21 + cr_fb_2_x*mm_J01 + cr_fb_2_y*mm_J11;
+    const h8_real mm_Mphitheta12 = cr_f1_3_z*mm_J21 + cr_fb_3_x*mm_J01 + cr_fb_3_y*mm_J11;
+    const h8_real mm_Mphitheta13 = cr_f1_4_z*mm_J21 + cr_fb_4_x*mm_J01 + cr_fb_4_y*mm_J11;
+    const h8_real mm_Mphitheta14 = cr_f1_5_z*mm_J21 + cr_fb_5_x*mm_J01 + cr_fb_5_y*mm_J11;
+    const h8_real mm_Mphitheta20 = cr_fb_1_x*mm_J02 + cr_fb_1_y*mm_J12;
+    const h8_real mm_Mphitheta21 = cr_f1_2_z*mm_J22 + cr_fb_2_x*mm_J02 + cr_fb_2_y*mm_J12;
+    const h8_real mm_Mphitheta22 = cr_f1_3_z*mm_J22 + cr_fb_3_x*mm_J02 + cr_fb_3_y*mm_J12;
+    const h8_real mm_Mphitheta23 = cr_f1_4_z*mm_J22 + cr_fb_4_x*mm_J02 + cr_fb_4_y*mm_J12;
+    const h8_real mm_Mphitheta24 = cr_f1_5_z*mm_J22 + cr_fb_5_x*mm_J02 + cr_fb_5_y*mm_J12;
+    const h8_real out_M_0 = mm_Mphi00;
+    const h8_real out_M_1 = mm_Mphi01;
+    const h8_real out_M_2 = mm_Mphi02;
+    const h8_real out_M_3 = mm_Mphitheta00;
+    const h8_real out_M_4 = mm_Mphitheta01;
+    const h8_real out_M_5 = mm_Mphitheta02;
+    const h8_real out_M_6 = mm_Mphitheta03;
+    const h8_real out_M_7 = mm_Mphitheta04;
+    const h8_real out_M_8 = mm_Mphi01;
+    const h8_real out_M_9 = mm_Mphi11;
+    const h8_real out_M_10 = mm_Mphi12;
+    const h8_real out_M_11 = mm_Mphitheta10;
+    const h8_real out_M_12 = mm_Mphitheta11;
+    const h8_real out_M_13 = mm_Mphitheta12;
+    const h8_real out_M_14 = mm_Mphitheta13;
+    const h8_real out_M_15 = mm_Mphitheta14;
+    const h8_real out_M_16 = mm_Mphi02;
+    const h8_real out_M_17 = mm_Mphi12;
+    const h8_real out_M_18 = mm_Mphi22;
+    const h8_real out_M_19 = mm_Mphitheta20;
+    const h8_real out_M_20 = mm_Mphitheta21;
+    const h8_real out_M_21 = mm_Mphitheta22;
+    const h8_real out_M_22 = mm_Mphitheta23;
+    const h8_real out_M_23 = mm_Mphitheta24;
+    const h8_real out_M_24 = mm_Mphitheta00;
+    const h8_real out_M_25 = mm_Mphitheta10;
+    const h8_real out_M_26 = mm_Mphitheta20;
+    const h8_real out_M_27 = cr_Jc1_22;
+    const h8_real out_M_28 = cr_n1_2_z;
+    const h8_real out_M_29 = cr_n1_3_z;
+    const h8_real out_M_30 = cr_n1_4_z;
+    const h8_real out_M_31 = cr_n1_5_z;
+    const h8_real out_M_32 = mm_Mphitheta01;
+    const h8_real out_M_33 = mm_Mphitheta11;
+    const h8_real out_M_34 = mm_Mphitheta21;
+    const h8_real out_M_35 = cr_n1_2_z;
+    const h8_real out_M_36 = cr_Jc2_22;
+    const h8_real out_M_37 = cr_n2_3_z;
+    const h8_real out_M_38 = cr_n2_4_z;
+    const h8_real out_M_39 = cr_n2_5_z;
+    const h8_real out_M_40 = mm_Mphitheta02;
+    const h8_real out_M_41 = mm_Mphitheta12;
+    const h8_real out_M_42 = mm_Mphitheta22;
+    const h8_real out_M_43 = cr_n1_3_z;
+    const h8_real out_M_44 = cr_n2_3_z;
+    const h8_real out_M_45 = cr_Jc3_22;
+    const h8_real out_M_46 = cr_n3_4_z;
+    const h8_real out_M_47 = cr_n3_5_z;
+    const h8_real out_M_48 = mm_Mphitheta03;
+    const h8_real out_M_49 = mm_Mphitheta13;
+    const h8_real out_M_50 = mm_Mphitheta23;
+    const h8_real out_M_51 = cr_n1_4_z;
+    const h8_real out_M_52 = cr_n2_4_z;
+    const h8_real out_M_53 = cr_n3_4_z;
+    const h8_real out_M_54 = cr_Jc4_22;
+    const h8_real out_M_55 = H8_R(0.0);
+    const h8_real out_M_56 = mm_Mphitheta04;
+    const h8_real out_M_57 = mm_Mphitheta14;
+    const h8_real out_M_58 = mm_Mphitheta24;
+    const h8_real out_M_59 = cr_n1_5_z;
+    const h8_real out_M_60 = cr_n2_5_z;
+    const h8_real out_M_61 = cr_n3_5_z;
+    const h8_real out_M_62 = H8_R(0.0);
+    const h8_real out_M_63 = H8_R(0.00404);
+    if (!(isfinite(out_M_0) && isfinite(out_M_1) && isfinite(out_M_2) && isfinite(out_M_3)
+        && isfinite(out_M_4) && isfinite(out_M_5) && isfinite(out_M_6) && isfinite(out_M_7)
+        && isfinite(out_M_8) && isfinite(out_M_9) && isfinite(out_M_10) && isfinite(out_M_11)
+        && isfinite(out_M_12) && isfinite(out_M_13) && isfinite(out_M_14) && isfinite(out_M_15)
+        && isfinite(out_M_16) && isfinite(out_M_17) && isfinite(out_M_18) && isfinite(out_M_19)
+        && isfinite(out_M_20) && isfinite(out_M_21) && isfinite(out_M_22) && isfinite(out_M_23)
+        && isfinite(out_M_24) && isfinite(out_M_25) && isfinite(out_M_26) && isfinite(out_M_27)
+        && isfinite(out_M_28) && isfinite(out_M_29) && isfinite(out_M_30) && isfinite(out_M_31)
+        && isfinite(out_M_32) && isfinite(out_M_33) && isfinite(out_M_34) && isfinite(out_M_35)
+        && isfinite(out_M_36) && isfinite(out_M_37) && isfinite(out_M_38) && isfinite(out_M_39)
+        && isfinite(out_M_40) && isfinite(out_M_41) && isfinite(out_M_42) && isfinite(out_M_43)
+        && isfinite(out_M_44) && isfinite(out_M_45) && isfinite(out_M_46) && isfinite(out_M_47)
+        && isfinite(out_M_48) && isfinite(out_M_49) && isfinite(out_M_50) && isfinite(out_M_51)
+        && isfinite(out_M_52) && isfinite(out_M_53) && isfinite(out_M_54) && isfinite(out_M_55)
+        && isfinite(out_M_56) && isfinite(out_M_57) && isfinite(out_M_58) && isfinite(out_M_59)
+        && isfinite(out_M_60) && isfinite(out_M_61) && isfinite(out_M_62)
+        && isfinite(out_M_63))) return H8_E_OVERFLOW;
+    M[0] = out_M_0;
+    M[1] = out_M_1;
+    M[2] = out_M_2;
+    M[3] = out_M_3;
+    M[4] = out_M_4;
+    M[5] = out_M_5;
+    M[6] = out_M_6;
+    M[7] = out_M_7;
+    M[8] = out_M_8;
+    M[9] = out_M_9;
+    M[10] = out_M_10;
+    M[11] = out_M_11;
+    M[12] = out_M_12;
+    M[13] = out_M_13;
+    M[14] = out_M_14;
+    M[15] = out_M_15;
+    M[16] = out_M_16;
+    M[17] = out_M_17;
+    M[18] = out_M_18;
+    M[19] = out_M_19;
+    M[20] = out_M_20;
+    M[21] = out_M_21;
+    M[22] = out_M_22;
+    M[23] = out_M_23;
+    M[24] = out_M_24;
+    M[25] = out_M_25;
+    M[26] = out_M_26;
+    M[27] = out_M_27;
+    M[28] = out_M_28;
+    M[29] = out_M_29;
+    M[30] = out_M_30;
+    M[31] = out_M_31;
+    M[32] = out_M_32;
+    M[33] = out_M_33;
+    M[34] = out_M_34;
+    M[35] = out_M_35;
+    M[36] = out_M_36;
+    M[37] = out_M_37;
+    M[38] = out_M_38;
+    M[39] = out_M_39;
+    M[40] = out_M_40;
+    M[41] = out_M_41;
+    M[42] = out_M_42;
+    M[43] = out_M_43;
+    M[44] = out_M_44;
+    M[45] = out_M_45;
+    M[46] = out_M_46;
+    M[47] = out_M_47;
+    M[48] = out_M_48;
+    M[49] = out_M_49;
+    M[50] = out_M_50;
+    M[51] = out_M_51;
+    M[52] = out_M_52;
+    M[53] = out_M_53;
+    M[54] = out_M_54;
+    M[55] = out_M_55;
+    M[56] = out_M_56;
+    M[57] = out_M_57;
+    M[58] = out_M_58;
+    M[59] = out_M_59;
+    M[60] = out_M_60;
+    M[61] = out_M_61;
+    M[62] = out_M_62;
+    M[63] = out_M_63;
+    return 0;
+}
+
+/* h8_gravity: 393 mul, 253 add, 5 div, 18 calls, 0 selects. */
+int h8_gravity(const h8_real q[8], h8_real g[8])
+{
+    if (!(isfinite(q[0]) && isfinite(q[1]) && isfinite(q[2]) && isfinite(q[3]) && isfinite(q[4])
+        && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]))) return H8_E_NONFINITE;
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, q, cos_phi, sin_phi);
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t8 = cos_phi[1]*platform_x;
+    const h8_real t9 = H8_R(2.0)*sin_phi[1];
+    const h8_real t10 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t11 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t10 - platform_z*t9 + t11 - t7
+        + t8;
+    const h8_real t12 = cos_phi[2]*platform_x;
+    const h8_real t13 = H8_R(2.0)*sin_phi[2];
+    const h8_real t14 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t14 - platform_z*t13 + t11 + t12
+        + t7;
+    const h8_real t15 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t16 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t18 = platform_x*sin_phi[0];
+    const h8_real t19 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t20 = cos_phi[0]*sin_phi[1];
+    const h8_real t21 = H8_R(4.0)*platform_y;
+    const h8_real t22 = sin_phi[0]*t21;
+    const h8_real t23 = sin_phi[1]*t21;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t19
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t22
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t19
+        - H8_R(6.928203230275509)*cos_phi[2]*t20 - cos_phi[2]*t23
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t20
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t12
+        - sin_phi[0]*t16 - sin_phi[0]*t17 - H8_R(6.928203230275509)*sin_phi[0]*t8
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t15 - sin_phi[1]*t17
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t15 - sin_phi[2]*t16
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t18;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
+    const h8_real t24 = sin_phi[2]*t21;
+    const h8_real t25 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t26 = platform_z*t25;
+    const h8_real t27 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t28 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t29 = platform_z*t28;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t25 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t28
+        + H8_R(0.3117691453623979)*sin_phi[2] + t23 - t24 - t26 - t29)
+        + closure_2*(-sin_phi[0]*t25 - t22 + t24 + t26 + t27)
+        + closure_3*(-sin_phi[0]*t28 + t22 - t23 + t27 + t29));
+    const h8_real t30 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t31 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t32 = H8_R(2.0)*platform_z;
+    const h8_real t33 = cos_phi[1]*t32;
+    const h8_real t34 = H8_R(4.0)*platform_x;
+    const h8_real t35 = sin_phi[1]*t34;
+    const h8_real t36 = -cos_phi[2]*t32 - sin_phi[2]*t34;
+    const h8_real t37 = H8_R(4.0)*cos_phi[0];
+    const h8_real t38 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t39 = -platform_z*t37 - H8_R(0.54)*platform_z + H8_R(4.0)*t18 + t38;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t9 - t30 + t31 - t33 - t35 - t36)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t37 + (H8_R(0.36))*sin_phi[2] + t36 + t39)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t37 - H8_R(0.36)*sin_phi[1] + t33 + t35 - t39));
+    const h8_real t40 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t41 = H8_R(2.0)*platform_y;
+    const h8_real t42 = cos_phi[2]*t41;
+    const h8_real t43 = H8_R(3.4641016151377544)*t12;
+    const h8_real t44 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t45 = cos_phi[0]*t21 + (H8_R(0.54))*platform_y;
+    const h8_real t46 = cos_phi[1]*t41 + H8_R(3.4641016151377544)*t8;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t28 + H8_R(0.6235382907247958)*platform_x - t42 + t43 + t44 + t46)
+        + closure_2*(cos_phi[0]*t25 + H8_R(0.3117691453623979)*cos_phi[0] - t40 + t42 - t43 + t44
+        + t45) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t40 - t45
+        - t46 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
+    const h8_real platform_x_refined = -newton_step_x + platform_x;
+    const h8_real platform_y_refined = -newton_step_y + platform_y;
+    const h8_real platform_z_refined = -newton_step_z + platform_z;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t47 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t47;
+    const h8_real t48 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t48;
+    const h8_real t49 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t49;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t10 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = t48 - t9;
+    const h8_real pm_jp20 = cos_phi[2] + t49;
+    const h8_real pm_jp21 = t14 + t47 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t13 + t48;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t38;
+    const h8_real pm_jphi1 = -cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t30;
+    const h8_real pm_jphi2 = -cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t31;
+    const h8_real t50 = pm_jp00*pm_jp11;
+    const h8_real t51 = pm_jp10*pm_jp21;
+    const h8_real t52 = pm_jp00*pm_jp21;
+    const h8_real t53 = pm_jp01*pm_jp10;
+    const h8_real t54 = pm_jp11*pm_jp20;
+    const h8_real pm_det_jp = pm_jp01*pm_jp12*pm_jp20 + pm_jp02*t51 - pm_jp02*t54 - pm_jp12*t52
+        + pm_jp22*t50 - pm_jp22*t53;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
+    h8_real cos_rn_theta[5], sin_rn_theta[5];
+    h8_sincos_n(5, q + 3, cos_rn_theta, sin_rn_theta);
+    const h8_real rn_dv2_x = (H8_R(9.81))*sin_rn_theta[1];
+    const h8_real rn_dv2_y = (H8_R(9.81))*cos_rn_theta[1];
+    const h8_real rn_F2_x = (H8_R(1.6))*rn_dv2_x;
+    const h8_real rn_F2_y = (H8_R(1.6))*rn_dv2_y;
+    const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + rn_dv2_y*sin_rn_theta[2];
+    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y - rn_dv2_x*sin_rn_theta[2];
+    const h8_real rn_F3_x = (H8_R(1.4))*rn_dv3_x;
+    const h8_real rn_F3_y = (H8_R(1.4))*rn_dv3_y;
+    const h8_real rn_dv4_x = cos_rn_theta[3]*rn_dv3_x;
+    const h8_real rn_dv4_y = -rn_dv3_x*sin_rn_theta[3];
+    const h8_real rn_F4_x = (H8_R(0.8))*rn_dv4_x;
+    const h8_real rn_F4_y = (H8_R(0.8))*rn_dv4_y;
+    const h8_real rn_F4_z = -H8_R(0.8)*rn_dv3_y;
+    const h8_real rn_dv5_x = cos_rn_theta[4]*rn_dv4_x - rn_dv3_y*sin_rn_theta[4];
+    const h8_real rn_dv5_y = -cos_rn_theta[4]*rn_dv3_y - rn_dv4_x*sin_rn_theta[4];
+    const h8_real rn_F5_x = (H8_R(0.6))*rn_dv5_x;
+    const h8_real rn_F5_y = (H8_R(0.6))*rn_dv5_y;
+    const h8_real rn_F5_z = -H8_R(0.6)*rn_dv4_y;
+    const h8_real rn_n5_y = -H8_R(0.07)*rn_F5_z;
+    const h8_real rn_n5_z = (H8_R(0.07))*rn_F5_y;
+    const h8_real rn_f4_x = cos_rn_theta[4]*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta[4];
+    const h8_real rn_f4_y = rn_F4_y - rn_F5_z;
+    const h8_real rn_f4_z = cos_rn_theta[4]*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta[4];
+    const h8_real rn_n4_x = -H8_R(0.02)*rn_F4_y - rn_n5_y*sin_rn_theta[4];
+    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x - rn_n5_z;
+    const h8_real rn_n4_z = cos_rn_theta[4]*rn_n5_y;
+    const h8_real t55 = cos_rn_theta[3]*rn_f4_x;
+    const h8_real t56 = rn_f4_y*sin_rn_theta[3];
+    const h8_real rn_f3_x = rn_F3_x + t55 - t56;
+    const h8_real rn_f3_y = rn_F3_y - rn_f4_z;
+    const h8_real t57 = cos_rn_theta[3]*rn_f4_y;
+    const h8_real t58 = rn_f4_x*sin_rn_theta[3];
+    const h8_real rn_f3_z = t57 + t58;
+    const h8_real rn_n3_x = cos_rn_theta[3]*rn_n4_x - rn_n4_y*sin_rn_theta[3] - H8_R(0.37)*t57
+        - H8_R(0.37)*t58;
+    const h8_real rn_n3_z = cos_rn_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x
+        + rn_n4_x*sin_rn_theta[3] + (H8_R(0.37))*t55 - H8_R(0.37)*t56;
+    const h8_real rn_f2_x = cos_rn_theta[2]*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta[2];
+    const h8_real t59 = cos_rn_theta[2]*rn_f3_y;
+    const h8_real t60 = rn_f3_x*sin_rn_theta[2];
+    const h8_real rn_f2_y = rn_F2_y + t59 + t60;
+    const h8_real rn_n2_x = cos_rn_theta[2]*rn_n3_x + rn_n4_z*sin_rn_theta[2];
+    const h8_real rn_n2_y = -cos_rn_theta[2]*rn_n4_z - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[2];
+    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_n3_z + (H8_R(0.31))*t59 + (H8_R(0.31))*t60;
+    const h8_real rn_f1_x = cos_rn_theta[1]*rn_f2_x - rn_f2_y*sin_rn_theta[1];
+    const h8_real rn_f1_z = cos_rn_theta[1]*rn_f2_y + rn_f2_x*sin_rn_theta[1] + H8_R(19.62);
+    const h8_real rn_n1_z = cos_rn_theta[1]*rn_n2_y + rn_n2_x*sin_rn_theta[1];
+    const h8_real pid_lhs0 = (H8_R(6.3765))*cos_phi[0];
+    const h8_real pid_lhs1 = (H8_R(6.3765))*cos_phi[1];
+    const h8_real pid_lhs2 = (H8_R(6.3765))*cos_phi[2];
+    const h8_real t61 = (H8_R(36.7875))*pm_inv_det_jp;
+    const h8_real t62 = pm_inv_det_jp*rn_f1_z;
+    const h8_real t63 = cos_rn_theta[0]*pm_inv_det_jp;
+    const h8_real t64 = pm_jp22*t63;
+    const h8_real t65 = rn_f3_z*t64;
+    const h8_real t66 = rn_f1_x*t64;
+    const h8_real t67 = pm_inv_det_jp*sin_rn_theta[0];
+    const h8_real t68 = pm_jp22*t67;
+    const h8_real t69 = rn_f3_z*t68;
+    const h8_real t70 = pm_jp12*pm_jp20;
+    const h8_real t71 = rn_f1_x*t67;
+    const h8_real t72 = rn_f3_z*t63;
+    const h8_real t73 = pm_jp12*pm_jp21;
+    const h8_real t74 = rn_f1_x*t63;
+    const h8_real t75 = rn_f3_z*t67;
+    const h8_real pid_lam0 = -pm_jp10*rn_f1_x*t68 + pm_jp10*t65 + pm_jp11*t66 + pm_jp11*t69
+        + t51*t61 + t51*t62 - t54*t61 - t54*t62 + t70*t71 - t70*t72 - t73*t74 - t73*t75;
+    const h8_real pid_lam1 = cos_rn_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp20*rn_f3_z
+        + cos_rn_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp21*rn_f1_x
+        + pm_inv_det_jp*pm_jp00*pm_jp22*rn_f1_x*sin_rn_theta[0]
+        + pm_inv_det_jp*pm_jp01*pm_jp20*rn_f1_z + (H8_R(36.7875))*pm_inv_det_jp*pm_jp01*pm_jp20
+        + pm_inv_det_jp*pm_jp02*pm_jp21*rn_f3_z*sin_rn_theta[0] - pm_jp00*t65 - pm_jp01*t66
+        - pm_jp01*t69 - pm_jp02*pm_jp20*t71 - t52*t61 - t52*t62;
+    const h8_real t76 = pm_jp00*pm_jp12;
+    const h8_real t77 = pm_jp01*pm_jp12;
+    const h8_real t78 = pm_jp02*pm_jp10;
+    const h8_real t79 = pm_jp02*pm_jp11;
+    const h8_real pid_lam2 = t50*t61 + t50*t62 - t53*t61 - t53*t62 - t71*t76 + t71*t78 + t72*t76
+        - t72*t78 + t74*t77 - t74*t79 + t75*t77 - t75*t79;
+    const h8_real out_g_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
+    const h8_real out_g_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
+    const h8_real out_g_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+    const h8_real out_g_3 = rn_n1_z;
+    const h8_real out_g_4 = rn_n2_z;
+    const h8_real out_g_5 = rn_n3_z;
+    const h8_real out_g_6 = rn_n4_z;
+    const h8_real out_g_7 = rn_n5_z;
+    if (!(isfinite(out_g_0) && isfinite(out_g_1) && isfinite(out_g_2) && isfinite(out_g_3)
+        && isfinite(out_g_4) && isfinite(out_g_5) && isfinite(out_g_6)
+        && isfinite(out_g_7))) return H8_E_OVERFLOW;
+    g[0] = out_g_0;
+    g[1] = out_g_1;
+    g[2] = out_g_2;
+    g[3] = out_g_3;
+    g[4] = out_g_4;
+    g[5] = out_g_5;
+    g[6] = out_g_6;
+    g[7] = out_g_7;
+    return 0;
+}
+
+/* h8_nle: 711 mul, 414 add, 5 div, 18 calls, 0 selects. */
+int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8])
+{
+    if (!(isfinite(q[0]) && isfinite(q[1]) && isfinite(q[2]) && isfinite(q[3]) && isfinite(q[4])
+        && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]) && isfinite(dq[0]) && isfinite(dq[1])
+        && isfinite(dq[2]) && isfinite(dq[3]) && isfinite(dq[4]) && isfinite(dq[5])
+        && isfinite(dq[6]) && isfinite(dq[7]))) return H8_E_NONFINITE;
+    const h8_real dq_0 = dq[0];
+    const h8_real dq_1 = dq[1];
+    const h8_real dq_2 = dq[2];
+    const h8_real dq_3 = dq[3];
+    const h8_real dq_4 = dq[4];
+    const h8_real dq_5 = dq[5];
+    const h8_real dq_6 = dq[6];
+    const h8_real dq_7 = dq[7];
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, q, cos_phi, sin_phi);
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = (H8_R(0.18))*cos_phi[1];
+    const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t9 = cos_phi[1]*platform_x;
+    const h8_real t10 = H8_R(2.0)*sin_phi[1];
+    const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t13 = (H8_R(0.18))*cos_phi[2];
+    const h8_real t14 = cos_phi[2]*platform_x;
+    const h8_real t15 = H8_R(2.0)*sin_phi[2];
+    const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t20 = platform_x*sin_phi[0];
+    const h8_real t21 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t22 = cos_phi[0]*sin_phi[1];
+    const h8_real t23 = H8_R(4.0)*platform_y;
+    const h8_real t24 = sin_phi[0]*t23;
+    const h8_real t25 = sin_phi[1]*t23;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
+        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
+        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
+    const h8_real t26 = sin_phi[2]*t23;
+    const h8_real t27 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t28 = platform_z*t27;
+    const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t31 = platform_z*t30;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
+        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
+        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real t32 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t33 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t34 = H8_R(2.0)*platform_z;
+    const h8_real t35 = cos_phi[1]*t34;
+    const h8_real t36 = H8_R(4.0)*platform_x;
+    const h8_real t37 = sin_phi[1]*t36;
+    const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
+    const h8_real t39 = H8_R(4.0)*cos_phi[0];
+    const h8_real t40 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t43 = H8_R(2.0)*platform_y;
+    const h8_real t44 = cos_phi[2]*t43;
+    const h8_real t45 = H8_R(3.4641016151377544)*t14;
+    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
+    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
+        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
+        - t48 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
+    const h8_real platform_x_refined = -newton_step_x + platform_x;
+    const h8_real platform_y_refined = -newton_step_y + platform_y;
+    const h8_real platform_z_refined = -newton_step_z + platform_z;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t49 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t49;
+    const h8_real t50 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t50;
+    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t51;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp20 = cos_phi[2] + t51;
+    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t15 + t50;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
+    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
+    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real t52 = pm_jp11*pm_jp22;
+    const h8_real t53 = pm_jp01*pm_jp12;
+    const h8_real t54 = pm_jp02*pm_jp21;
+    const h8_real t55 = pm_jp12*pm_jp21;
+    const h8_real t56 = pm_jp01*pm_jp22;
+    const h8_real t57 = pm_jp02*pm_jp11;
+    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+        - pm_jp20*t57;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
+    const h8_real t58 = dq_0*pm_inv_det_jp*pm_jphi0;
+    const h8_real t59 = dq_1*pm_inv_det_jp*pm_jphi1;
+    const h8_real t60 = dq_2*pm_inv_det_jp*pm_jphi2;
+    const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+        - t52*t58 - t53*t60 - t54*t59;
+    const h8_real t61 = pm_jp10*pm_jp22;
+    const h8_real t62 = pm_jp02*pm_jp20;
+    const h8_real t63 = pm_jp00*pm_jp12;
+    const h8_real t64 = pm_jp00*pm_jp22;
+    const h8_real pm_dp1 = -pm_jp02*pm_jp10*t60 - pm_jp12*pm_jp20*t58 + t58*t61 + t59*t62 - t59*t64
+        + t60*t63;
+    const h8_real t65 = pm_jp01*pm_jp20;
+    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+        - pm_jp00*pm_jp11*t60 - pm_jp10*pm_jp21*t58 - t59*t65;
+    const h8_real t66 = (dq_0*dq_0);
+    const h8_real t67 = (pm_dp0*pm_dp0);
+    const h8_real t68 = (pm_dp1*pm_dp1);
+    const h8_real t69 = (pm_dp2*pm_dp2);
+    const h8_real t70 = H8_R(2.0)*t67 + H8_R(2.0)*t68 + H8_R(2.0)*t69;
+    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t66 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
+        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t66 + platform_z_refined*t3*t66 + t70;
+    const h8_real t71 = (dq_1*dq_1);
+    const h8_real t72 = H8_R(4.0)*pm_dp2;
+    const h8_real t73 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t72 - cos_phi[1]*platform_x_refined*t71
+        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t73 + platform_y_refined*t11*t71 + sin_phi[1]*t50*t71
+        - t7*t71 + t70;
+    const h8_real t74 = (dq_2*dq_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t72 - cos_phi[2]*platform_x_refined*t74
+        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t73 - platform_y_refined*t16*t74
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t74 - t13*t74 + H8_R(2.0)*t67 + H8_R(2.0)*t68
+        + H8_R(2.0)*t69;
+    const h8_real t75 = pm_inv_det_jp*pm_vp2;
+    const h8_real t76 = pm_inv_det_jp*pm_vp1;
+    const h8_real t77 = pm_inv_det_jp*pm_vp0;
+    const h8_real pm_ddp0 = pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t77
+        - t53*t75 - t54*t76;
+    const h8_real t78 = pm_jp00*t75;
+    const h8_real t79 = pm_jp20*t76;
+    const h8_real t80 = pm_jp10*t77;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t76 - pm_jp02*pm_jp10*t75 + pm_jp02*t79
+        - pm_jp12*pm_jp20*t77 + pm_jp12*t78 + pm_jp22*t80;
+    const h8_real pm_ddp2 = pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t79
+        - pm_jp11*t78 - pm_jp21*t80;
+    h8_real cos_rn_theta[5], sin_rn_theta[5];
+    h8_sincos_n(5, q + 3, cos_rn_theta, sin_rn_theta);
+    const h8_real rn_dv0_z = pm_ddp2 + H8_R(9.81);
+    const h8_real rn_dv1_x = cos_rn_theta[0]*pm_ddp0 + pm_ddp1*sin_rn_theta[0];
+    const h8_real rn_dv1_y = cos_rn_theta[0]*pm_ddp1 - pm_ddp0*sin_rn_theta[0];
+    const h8_real rn_F1_x = H8_R(2.0)*rn_dv1_x;
+    const h8_real rn_F1_y = H8_R(2.0)*rn_dv1_y;
+    const h8_real rn_F1_z = H8_R(2.0)*rn_dv0_z;
+    const h8_real rn_dv2_x = cos_rn_theta[1]*rn_dv1_x + rn_dv0_z*sin_rn_theta[1];
+    const h8_real rn_dv2_y = cos_rn_theta[1]*rn_dv0_z - rn_dv1_x*sin_rn_theta[1];
+    const h8_real t81 = dq_3*sin_rn_theta[1];
+    const h8_real rn_w2_x = t81;
+    const h8_real t82 = cos_rn_theta[1]*dq_3;
+    const h8_real rn_w2_y = t82;
+    const h8_real rn_dw2_x = dq_4*t82;
+    const h8_real rn_dw2_y = -dq_4*t81;
+    const h8_real t83 = (dq_4*dq_4);
+    const h8_real t84 = (rn_w2_y*rn_w2_y);
+    const h8_real rn_dvc2_x = rn_dv2_x - H8_R(0.155)*t83 - H8_R(0.155)*t84;
+    const h8_real rn_dvc2_y = rn_dv2_y + (H8_R(0.155))*rn_w2_x*rn_w2_y;
+    const h8_real rn_dvc2_z = (H8_R(0.155))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.155)*rn_dw2_y;
+    const h8_real rn_F2_x = (H8_R(1.6))*rn_dvc2_x;
+    const h8_real rn_F2_y = (H8_R(1.6))*rn_dvc2_y;
+    const h8_real rn_F2_z = (H8_R(1.6))*rn_dvc2_z;
+    const h8_real rn_N2_x = (H8_R(0.001))*rn_dw2_x;
+    const h8_real t85 = (H8_R(0.0125))*rn_w2_x;
+    const h8_real rn_N2_y = -dq_4*t85 + (H8_R(0.0135))*rn_dw2_y;
+    const h8_real rn_N2_z = rn_w2_y*t85;
+    const h8_real t86 = rn_w2_y*sin_rn_theta[2];
+    const h8_real t87 = (H8_R(0.31))*cos_rn_theta[2];
+    const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + rn_dv2_y*sin_rn_theta[2]
+        + (H8_R(0.31))*rn_w2_x*t86 - t83*t87 - t84*t87;
+    const h8_real t88 = cos_rn_theta[2]*rn_w2_x;
+    const h8_real t89 = (H8_R(0.31))*sin_rn_theta[2];
+    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y - rn_dv2_x*sin_rn_theta[2]
+        + (H8_R(0.31))*rn_w2_y*t88 + t83*t89 + t84*t89;
+    const h8_real rn_dv3_z = (H8_R(0.31))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
+    const h8_real rn_w3_x = t86 + t88;
+    const h8_real t90 = cos_rn_theta[2]*rn_w2_y;
+    const h8_real t91 = rn_w2_x*sin_rn_theta[2];
+    const h8_real rn_w3_y = t90 - t91;
+    const h8_real rn_w3_z = dq_4 + dq_5;
+    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x + dq_5*t90 - dq_5*t91
+        + rn_dw2_y*sin_rn_theta[2];
+    const h8_real rn_dw3_y = cos_rn_theta[2]*rn_dw2_y - dq_5*t86 - dq_5*t88
+        - rn_dw2_x*sin_rn_theta[2];
+    const h8_real t92 = (H8_R(0.185))*rn_w3_y;
+    const h8_real rn_dvc3_x = rn_dv3_x - rn_w3_x*t92;
+    const h8_real t93 = (rn_w3_x*rn_w3_x);
+    const h8_real t94 = (rn_w3_z*rn_w3_z);
+    const h8_real rn_dvc3_y = rn_dv3_y + (H8_R(0.185))*t93 + (H8_R(0.185))*t94;
+    const h8_real rn_dvc3_z = rn_dv3_z - H8_R(0.185)*rn_dw3_x - rn_w3_z*t92;
+    const h8_real rn_F3_x = (H8_R(1.4))*rn_dvc3_x;
+    const h8_real rn_F3_y = (H8_R(1.4))*rn_dvc3_y;
+    const h8_real rn_F3_z = (H8_R(1.4))*rn_dvc3_z;
+    const h8_real t95 = (H8_R(0.0156))*rn_w3_y;
+    const h8_real rn_N3_x = (H8_R(0.0165))*rn_dw3_x + rn_w3_z*t95;
+    const h8_real rn_N3_y = (H8_R(0.0009))*rn_dw3_y;
+    const h8_real rn_N3_z = -rn_w3_x*t95;
+    const h8_real t96 = rn_dw3_x*sin_rn_theta[3];
+    const h8_real t97 = cos_rn_theta[3]*rn_w3_x;
+    const h8_real t98 = (H8_R(0.37))*rn_w3_y;
+    const h8_real t99 = rn_w3_z*sin_rn_theta[3];
+    const h8_real rn_dv4_x = cos_rn_theta[3]*rn_dv3_x + rn_dv3_z*sin_rn_theta[3] - H8_R(0.37)*t96
+        - t97*t98 - t98*t99;
+    const h8_real t100 = cos_rn_theta[3]*rn_dw3_x;
+    const h8_real t101 = cos_rn_theta[3]*rn_w3_z;
+    const h8_real rn_dv4_y = cos_rn_theta[3]*rn_dv3_z - rn_dv3_x*sin_rn_theta[3]
+        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3] - H8_R(0.37)*t100 - t101*t98;
+    const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t93 - H8_R(0.37)*t94;
+    const h8_real rn_w4_x = t97 + t99;
+    const h8_real t102 = rn_w3_x*sin_rn_theta[3];
+    const h8_real rn_w4_y = t101 - t102;
+    const h8_real rn_w4_z = dq_6 - rn_w3_y;
+    const h8_real rn_dw4_x = dq_6*t101 - dq_6*t102 + t100;
+    const h8_real rn_dw4_y = -dq_6*t97 - dq_6*t99 - t96;
+    const h8_real t103 = (H8_R(0.02))*rn_w4_z;
+    const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t103;
+    const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + rn_w4_y*t103;
+    const h8_real rn_dvc4_z = rn_dv4_z - H8_R(0.02)*(rn_w4_x*rn_w4_x)
+        - H8_R(0.02)*(rn_w4_y*rn_w4_y);
+    const h8_real rn_F4_x = (H8_R(0.8))*rn_dvc4_x;
+    const h8_real rn_F4_y = (H8_R(0.8))*rn_dvc4_y;
+    const h8_real rn_F4_z = (H8_R(0.8))*rn_dvc4_z;
+    const h8_real t104 = (H8_R(0.0003))*rn_w4_z;
+    const h8_real rn_N4_x = (H8_R(0.0009))*rn_dw4_x - rn_w4_y*t104;
+    const h8_real rn_N4_y = (H8_R(0.0009))*rn_dw4_y + rn_w4_x*t104;
+    const h8_real rn_N4_z = -H8_R(0.0006)*rn_dw3_y;
+    const h8_real rn_dv5_x = cos_rn_theta[4]*rn_dv4_x + rn_dv4_z*sin_rn_theta[4];
+    const h8_real rn_dv5_y = cos_rn_theta[4]*rn_dv4_z - rn_dv4_x*sin_rn_theta[4];
+    const h8_real t105 = cos_rn_theta[4]*rn_w4_x;
+    const h8_real t106 = rn_w4_z*sin_rn_theta[4];
+    const h8_real rn_w5_x = t105 + t106;
+    const h8_real t107 = cos_rn_theta[4]*rn_w4_z;
+    const h8_real t108 = rn_w4_x*sin_rn_theta[4];
+    const h8_real rn_w5_y = t107 - t108;
+    const h8_real rn_w5_z = dq_7 - rn_w4_y;
+    const h8_real rn_dw5_x = cos_rn_theta[4]*rn_dw4_x + dq_7*t107 - dq_7*t108
+        - rn_dw3_y*sin_rn_theta[4];
+    const h8_real rn_dw5_y = -cos_rn_theta[4]*rn_dw3_y - dq_7*t105 - dq_7*t106
+        - rn_dw4_x*sin_rn_theta[4];
+    const h8_real rn_dvc5_x = rn_dv5_x - H8_R(0.07)*(rn_w5_y*rn_w5_y)
+        - H8_R(0.07)*(rn_w5_z*rn_w5_z);
+    const h8_real rn_dvc5_y = rn_dv5_y - H8_R(0.07)*rn_dw4_y + (H8_R(0.07))*rn_w5_x*rn_w5_y;
+    const h8_real rn_dvc5_z = -rn_dv4_y - H8_R(0.07)*rn_dw5_y + (H8_R(0.07))*rn_w5_x*rn_w5_z;
+    const h8_real rn_F5_x = (H8_R(0.6))*rn_dvc5_x;
+    const h8_real rn_F5_y = (H8_R(0.6))*rn_dvc5_y;
+    const h8_real rn_F5_z = (H8_R(0.6))*rn_dvc5_z;
+    const h8_real rn_N5_x = (H8_R(0.0002))*rn_dw5_x;
+    const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - H8_R(0.0009)*rn_w5_x*rn_w5_z;
+    const h8_real rn_N5_z = -H8_R(0.0011)*rn_dw4_y + (H8_R(0.0009))*rn_w5_x*rn_w5_y;
+    const h8_real rn_n5_y = -H8_R(0.07)*rn_F5_z + rn_N5_y;
+    const h8_real rn_n5_z = (H8_R(0.07))*rn_F5_y + rn_N5_z;
+    const h8_real rn_f4_x = cos_rn_theta[4]*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta[4];
+    const h8_real rn_f4_y = rn_F4_y - rn_F5_z;
+    const h8_real rn_f4_z = cos_rn_theta[4]*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta[4];
+    const h8_real rn_n4_x = cos_rn_theta[4]*rn_N5_x - H8_R(0.02)*rn_F4_y + rn_N4_x
+        - rn_n5_y*sin_rn_theta[4];
+    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
+    const h8_real rn_n4_z = cos_rn_theta[4]*rn_n5_y + rn_N4_z + rn_N5_x*sin_rn_theta[4];
+    const h8_real t109 = cos_rn_theta[3]*rn_f4_x;
+    const h8_real t110 = rn_f4_y*sin_rn_theta[3];
+    const h8_real rn_f3_x = rn_F3_x + t109 - t110;
+    const h8_real rn_f3_y = rn_F3_y - rn_f4_z;
+    const h8_real t111 = cos_rn_theta[3]*rn_f4_y;
+    const h8_real t112 = rn_f4_x*sin_rn_theta[3];
+    const h8_real rn_f3_z = rn_F3_z + t111 + t112;
+    const h8_real rn_n3_x = cos_rn_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
+        - rn_n4_y*sin_rn_theta[3] - H8_R(0.37)*t111 - H8_R(0.37)*t112;
+    const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
+    const h8_real rn_n3_z = cos_rn_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
+        + rn_n4_x*sin_rn_theta[3] + (H8_R(0.37))*t109 - H8_R(0.37)*t110;
+    const h8_real rn_f2_x = cos_rn_theta[2]*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta[2];
+    const h8_real t113 = cos_rn_theta[2]*rn_f3_y;
+    const h8_real t114 = rn_f3_x*sin_rn_theta[2];
+    const h8_real rn_f2_y = rn_F2_y + t113 + t114;
+    const h8_real rn_f2_z = rn_F2_z + rn_f3_z;
+    const h8_real rn_n2_x = cos_rn_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta[2];
+    const h8_real rn_n2_y = cos_rn_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
+        - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[2];
+    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t113
+        + (H8_R(0.31))*t114;
+    const h8_real rn_f1_x = cos_rn_theta[1]*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta[1];
+    const h8_real rn_f1_y = rn_F1_y - rn_f2_z;
+    const h8_real rn_f1_z = cos_rn_theta[1]*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta[1];
+    const h8_real rn_n1_z = cos_rn_theta[1]*rn_n2_y + rn_n2_x*sin_rn_theta[1];
+    const h8_real pid_lhs0 = (H8_R(6.3765))*cos_phi[0];
+    const h8_real pid_lhs1 = (H8_R(6.3765))*cos_phi[1];
+    const h8_real pid_lhs2 = (H8_R(6.3765))*cos_phi[2];
+    const h8_real pid_lhs3 = (H8_R(3.75))*pm_ddp0;
+    const h8_real pid_lhs4 = (H8_R(3.75))*pm_ddp1;
+    const h8_real pid_lhs5 = (H8_R(3.75))*pm_ddp2 + H8_R(36.7875);
+    const h8_real t115 = pid_lhs3*pm_inv_det_jp;
+    const h8_real t116 = pid_lhs4*pm_inv_det_jp;
+    const h8_real t117 = pm_jp22*t116;
+    const h8_real t118 = pid_lhs5*pm_inv_det_jp;
+    const h8_real t119 = pm_jp11*pm_jp20;
+    const h8_real t120 = pm_inv_det_jp*rn_f1_z;
+    const h8_real t121 = cos_rn_theta[0]*pm_inv_det_jp;
+    const h8_real t122 = rn_f1_y*t121;
+    const h8_real t123 = cos_rn_theta[0]*rn_f1_x;
+    const h8_real t124 = pm_inv_det_jp*sin_rn_theta[0];
+    const h8_real t125 = rn_f1_x*t124;
+    const h8_real t126 = rn_f1_y*t124;
+    const h8_real pid_lam0 = cos_rn_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+        + cos_rn_theta[0]*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+        + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta[0]
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta[0] - pm_inv_det_jp*t123*t55
+        - pm_jp10*t117 - t115*t55 - t118*t119 - t119*t120 - t122*t61 - t125*t61 - t126*t52;
+    const h8_real t127 = pm_jp00*pm_jp21;
+    const h8_real t128 = pm_inv_det_jp*t56;
+    const h8_real pid_lam1 = pm_jp00*t117 - pm_jp02*pm_jp20*t116 + rn_f1_x*t121*t54
+        + rn_f1_y*sin_rn_theta[0]*t128 + t115*t54 - t115*t56 - t118*t127 + t118*t65 - t120*t127
+        + t120*t65 - t122*t62 + t122*t64 - t123*t128 - t125*t62 + t125*t64 - t126*t54;
+    const h8_real t129 = pm_jp01*pm_jp10;
+    const h8_real pid_lam2 = cos_rn_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+        + cos_rn_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+        + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta[0]
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta[0] - pm_inv_det_jp*t123*t57 - t115*t57
+        - t116*t63 - t118*t129 - t120*t129 - t122*t63 - t125*t63 - t126*t53;
+    const h8_real out_h_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
+    const h8_real out_h_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
+    const h8_real out_h_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+    const h8_real out_h_3 = rn_n1_z;
+    const h8_real out_h_4 = rn_n2_z;
+    const h8_real out_h_5 = rn_n3_z;
+    const h8_real out_h_6 = rn_n4_z;
+    const h8_real out_h_7 = rn_n5_z;
+    if (!(isfinite(out_h_0) && isfinite(out_h_1) && isfinite(out_h_2) && isfinite(out_h_3)
+        && isfinite(out_h_4) && isfinite(out_h_5) && isfinite(out_h_6)
+        && isfinite(out_h_7))) return H8_E_OVERFLOW;
+    h[0] = out_h_0;
+    h[1] = out_h_1;
+    h[2] = out_h_2;
+    h[3] = out_h_3;
+    h[4] = out_h_4;
+    h[5] = out_h_5;
+    h[6] = out_h_6;
+    h[7] = out_h_7;
+    return 0;
+}
+
+/* h8_forward_dynamics: 1181 mul, 690 add, 13 div, 26 calls, 0 selects. */
+int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real tau[8],
+                        const h8_real f_tool[6], h8_real ddq[8])
+{
+    if (!(isfinite(q[0]) && isfinite(q[1]) && isfinite(q[2]) && isfinite(q[3]) && isfinite(q[4])
+        && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]) && isfinite(dq[0]) && isfinite(dq[1])
+        && isfinite(dq[2]) && isfinite(dq[3]) && isfinite(dq[4]) && isfinite(dq[5])
+        && isfinite(dq[6]) && isfinite(dq[7]) && isfinite(tau[0]) && isfinite(tau[1])
+        && isfinite(tau[2]) && isfinite(tau[3]) && isfinite(tau[4]) && isfinite(tau[5])
+        && isfinite(tau[6]) && isfinite(tau[7])
+        && (f_tool == NULL || (isfinite(f_tool[0]) && isfinite(f_tool[1]) && isfinite(f_tool[2])
+        && isfinite(f_tool[3]) && isfinite(f_tool[4])
+        && isfinite(f_tool[5]))))) return H8_E_NONFINITE;
+    const h8_real dq_0 = dq[0];
+    const h8_real dq_1 = dq[1];
+    const h8_real dq_2 = dq[2];
+    const h8_real dq_3 = dq[3];
+    const h8_real dq_4 = dq[4];
+    const h8_real dq_5 = dq[5];
+    const h8_real dq_6 = dq[6];
+    const h8_real dq_7 = dq[7];
+    const h8_real tau_0 = tau[0];
+    const h8_real tau_1 = tau[1];
+    const h8_real tau_2 = tau[2];
+    const h8_real tau_3 = tau[3];
+    const h8_real tau_4 = tau[4];
+    const h8_real tau_5 = tau[5];
+    const h8_real tau_6 = tau[6];
+    const h8_real tau_7 = tau[7];
+    const h8_real f_tool_0 = (f_tool != NULL) ? f_tool[0] : H8_R(0.0);
+    const h8_real f_tool_1 = (f_tool != NULL) ? f_tool[1] : H8_R(0.0);
+    const h8_real f_tool_2 = (f_tool != NULL) ? f_tool[2] : H8_R(0.0);
+    const h8_real f_tool_3 = (f_tool != NULL) ? f_tool[3] : H8_R(0.0);
+    const h8_real f_tool_4 = (f_tool != NULL) ? f_tool[4] : H8_R(0.0);
+    const h8_real f_tool_5 = (f_tool != NULL) ? f_tool[5] : H8_R(0.0);
+    h8_real cos_fd_theta[5], sin_fd_theta[5];
+    h8_sincos_n(5, q + 3, cos_fd_theta, sin_fd_theta);
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, q, cos_phi, sin_phi);
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = (H8_R(0.18))*cos_phi[1];
+    const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t9 = cos_phi[1]*platform_x;
+    const h8_real t10 = H8_R(2.0)*sin_phi[1];
+    const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t13 = (H8_R(0.18))*cos_phi[2];
+    const h8_real t14 = cos_phi[2]*platform_x;
+    const h8_real t15 = H8_R(2.0)*sin_phi[2];
+    const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t20 = platform_x*sin_phi[0];
+    const h8_real t21 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t22 = cos_phi[0]*sin_phi[1];
+    const h8_real t23 = H8_R(4.0)*platform_y;
+    const h8_real t24 = sin_phi[0]*t23;
+    const h8_real t25 = sin_phi[1]*t23;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
+        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
+        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
+    const h8_real t26 = sin_phi[2]*t23;
+    const h8_real t27 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t28 = platform_z*t27;
+    const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t31 = platform_z*t30;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
+        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
+        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real t32 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t33 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t34 = H8_R(2.0)*platform_z;
+    const h8_real t35 = cos_phi[1]*t34;
+    const h8_real t36 = H8_R(4.0)*platform_x;
+    const h8_real t37 = sin_phi[1]*t36;
+    const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
+    const h8_real t39 = H8_R(4.0)*cos_phi[0];
+    const h8_real t40 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t43 = H8_R(2.0)*platform_y;
+    const h8_real t44 = cos_phi[2]*t43;
+    const h8_real t45 = H8_R(3.4641016151377544)*t14;
+    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
+    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
+        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
+        - t48 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
+    const h8_real platform_x_refined = -newton_step_x + platform_x;
+    const h8_real platform_y_refined = -newton_step_y + platform_y;
+    const h8_real platform_z_refined = -newton_step_z + platform_z;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t49 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t49;
+    const h8_real t50 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t50;
+    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t51;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp20 = cos_phi[2] + t51;
+    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t15 + t50;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
+    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
+    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real t52 = pm_jp11*pm_jp22;
+    const h8_real t53 = pm_jp01*pm_jp12;
+    const h8_real t54 = pm_jp02*pm_jp21;
+    const h8_real t55 = pm_jp12*pm_jp21;
+    const h8_real t56 = pm_jp01*pm_jp22;
+    const h8_real t57 = pm_jp02*pm_jp11;
+    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+        - pm_jp20*t57;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
+    const h8_real t58 = pm_inv_det_jp*pm_jphi0;
+    const h8_real t59 = t52*t58;
+    const h8_real t60 = pm_inv_det_jp*pm_jphi1;
+    const h8_real t61 = t54*t60;
+    const h8_real t62 = pm_inv_det_jp*pm_jphi2;
+    const h8_real t63 = t53*t62;
+    const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - dq_0*t59
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 - dq_1*t61
+        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - dq_2*t63;
+    const h8_real t64 = pm_jp10*pm_jp22;
+    const h8_real t65 = t58*t64;
+    const h8_real t66 = pm_jp02*pm_jp20;
+    const h8_real t67 = pm_jp00*pm_jp12;
+    const h8_real t68 = t62*t67;
+    const h8_real t69 = pm_jp12*pm_jp20*t58;
+    const h8_real t70 = pm_jp00*pm_jp22;
+    const h8_real t71 = t60*t70;
+    const h8_real t72 = pm_jp02*pm_jp10*t62;
+    const h8_real pm_dp1 = dq_0*t65 - dq_0*t69 + dq_1*t60*t66 - dq_1*t71 + dq_2*t68 - dq_2*t72;
+    const h8_real t73 = pm_jp10*pm_jp21*t58;
+    const h8_real t74 = pm_jp01*pm_jp20;
+    const h8_real t75 = t60*t74;
+    const h8_real t76 = pm_jp00*pm_jp11*t62;
+    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - dq_0*t73
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 - dq_1*t75
+        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - dq_2*t76;
+    const h8_real t77 = (dq_0*dq_0);
+    const h8_real t78 = (pm_dp0*pm_dp0);
+    const h8_real t79 = (pm_dp1*pm_dp1);
+    const h8_real t80 = (pm_dp2*pm_dp2);
+    const h8_real t81 = H8_R(2.0)*t78 + H8_R(2.0)*t79 + H8_R(2.0)*t80;
+    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t77 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
+        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t77 + platform_z_refined*t3*t77 + t81;
+    const h8_real t82 = (dq_1*dq_1);
+    const h8_real t83 = H8_R(4.0)*pm_dp2;
+    const h8_real t84 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t83 - cos_phi[1]*platform_x_refined*t82
+        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t84 + platform_y_refined*t11*t82 + sin_phi[1]*t50*t82
+        - t7*t82 + t81;
+    const h8_real t85 = (dq_2*dq_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t83 - cos_phi[2]*platform_x_refined*t85
+        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t84 - platform_y_refined*t16*t85
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t85 - t13*t85 + H8_R(2.0)*t78 + H8_R(2.0)*t79
+        + H8_R(2.0)*t80;
+    const h8_real t86 = pm_inv_det_jp*pm_vp2;
+    const h8_real t87 = pm_inv_det_jp*pm_vp1;
+    const h8_real t88 = pm_inv_det_jp*pm_vp0;
+    const h8_real pm_ddp0 = pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t88
+        - t53*t86 - t54*t87;
+    const h8_real t89 = pm_jp00*t86;
+    const h8_real t90 = pm_jp20*t87;
+    const h8_real t91 = pm_jp10*t88;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t87 - pm_jp02*pm_jp10*t86 + pm_jp02*t90
+        - pm_jp12*pm_jp20*t88 + pm_jp12*t89 + pm_jp22*t91;
+    const h8_real pm_ddp2 = pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t90
+        - pm_jp11*t89 - pm_jp21*t91;
+    const h8_real rn_dv0_z = pm_ddp2 + H8_R(9.81);
+    const h8_real rn_dv1_x = cos_fd_theta[0]*pm_ddp0 + pm_ddp1*sin_fd_theta[0];
+    const h8_real rn_dv1_y = cos_fd_theta[0]*pm_ddp1 - pm_ddp0*sin_fd_theta[0];
+    const h8_real rn_F1_x = H8_R(2.0)*rn_dv1_x;
+    const h8_real rn_F1_y = H8_R(2.0)*rn_dv1_y;
+    const h8_real rn_F1_z = H8_R(2.0)*rn_dv0_z;
+    const h8_real rn_dv2_x = cos_fd_theta[1]*rn_dv1_x + rn_dv0_z*sin_fd_theta[1];
+    const h8_real rn_dv2_y = cos_fd_theta[1]*rn_dv0_z - rn_dv1_x*sin_fd_theta[1];
+    const h8_real t92 = dq_3*sin_fd_theta[1];
+    const h8_real rn_w2_x = t92;
+    const h8_real t93 = cos_fd_theta[1]*dq_3;
+    const h8_real rn_w2_y = t93;
+    const h8_real rn_dw2_x = dq_4*t93;
+    const h8_real rn_dw2_y = -dq_4*t92;
+    const h8_real t94 = (dq_4*dq_4);
+    const h8_real t95 = (rn_w2_y*rn_w2_y);
+    const h8_real rn_dvc2_x = rn_dv2_x - H8_R(0.155)*t94 - H8_R(0.155)*t95;
+    const h8_real rn_dvc2_y = rn_dv2_y + (H8_R(0.155))*rn_w2_x*rn_w2_y;
+    const h8_real rn_dvc2_z = (H8_R(0.155))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.155)*rn_dw2_y;
+    const h8_real rn_F2_x = (H8_R(1.6))*rn_dvc2_x;
+    const h8_real rn_F2_y = (H8_R(1.6))*rn_dvc2_y;
+    const h8_real rn_F2_z = (H8_R(1.6))*rn_dvc2_z;
+    const h8_real rn_N2_x = (H8_R(0.001))*rn_dw2_x;
+    const h8_real t96 = (H8_R(0.0125))*rn_w2_x;
+    const h8_real rn_N2_y = -dq_4*t96 + (H8_R(0.0135))*rn_dw2_y;
+    const h8_real rn_N2_z = rn_w2_y*t96;
+    const h8_real t97 = rn_w2_y*sin_fd_theta[2];
+    const h8_real t98 = (H8_R(0.31))*cos_fd_theta[2];
+    const h8_real rn_dv3_x = cos_fd_theta[2]*rn_dv2_x + rn_dv2_y*sin_fd_theta[2]
+        + (H8_R(0.31))*rn_w2_x*t97 - t94*t98 - t95*t98;
+    const h8_real t99 = cos_fd_theta[2]*rn_w2_x;
+    const h8_real t100 = (H8_R(0.31))*sin_fd_theta[2];
+    const h8_real rn_dv3_y = cos_fd_theta[2]*rn_dv2_y - rn_dv2_x*sin_fd_theta[2]
+        + (H8_R(0.31))*rn_w2_y*t99 + t100*t94 + t100*t95;
+    const h8_real rn_dv3_z = (H8_R(0.31))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
+    const h8_real rn_w3_x = t97 + t99;
+    const h8_real t101 = cos_fd_theta[2]*rn_w2_y;
+    const h8_real t102 = rn_w2_x*sin_fd_theta[2];
+    const h8_real rn_w3_y = t101 - t102;
+    const h8_real rn_w3_z = dq_4 + dq_5;
+    const h8_real rn_dw3_x = cos_fd_theta[2]*rn_dw2_x + dq_5*t101 - dq_5*t102
+        + rn_dw2_y*sin_fd_theta[2];
+    const h8_real rn_dw3_y = cos_fd_theta[2]*rn_dw2_y - dq_5*t97 - dq_5*t99
+        - rn_dw2_x*sin_fd_theta[2];
+    const h8_real t103 = (H8_R(0.185))*rn_w3_y;
+    const h8_real rn_dvc3_x = rn_dv3_x - rn_w3_x*t103;
+    const h8_real t104 = (rn_w3_x*rn_w3_x);
+    const h8_real t105 = (rn_w3_z*rn_w3_z);
+    const h8_real rn_dvc3_y = rn_dv3_y + (H8_R(0.185))*t104 + (H8_R(0.185))*t105;
+    const h8_real rn_dvc3_z = rn_dv3_z - H8_R(0.185)*rn_dw3_x - rn_w3_z*t103;
+    const h8_real rn_F3_x = (H8_R(1.4))*rn_dvc3_x;
+    const h8_real rn_F3_y = (H8_R(1.4))*rn_dvc3_y;
+    const h8_real rn_F3_z = (H8_R(1.4))*rn_dvc3_z;
+    const h8_real t106 = (H8_R(0.0156))*rn_w3_y;
+    const h8_real rn_N3_x = (H8_R(0.0165))*rn_dw3_x + rn_w3_z*t106;
+    const h8_real rn_N3_y = (H8_R(0.0009))*rn_dw3_y;
+    const h8_real rn_N3_z = -rn_w3_x*t106;
+    const h8_real t107 = rn_dw3_x*sin_fd_theta[3];
+    const h8_real t108 = cos_fd_theta[3]*rn_w3_x;
+    const h8_real t109 = (H8_R(0.37))*rn_w3_y;
+    const h8_real t110 = rn_w3_z*sin_fd_theta[3];
+    const h8_real rn_dv4_x = cos_fd_theta[3]*rn_dv3_x + rn_dv3_z*sin_fd_theta[3] - H8_R(0.37)*t107
+        - t108*t109 - t109*t110;
+    const h8_real t111 = cos_fd_theta[3]*rn_dw3_x;
+    const h8_real t112 = cos_fd_theta[3]*rn_w3_z;
+    const h8_real rn_dv4_y = cos_fd_theta[3]*rn_dv3_z - rn_dv3_x*sin_fd_theta[3]
+        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_fd_theta[3] - t109*t112 - H8_R(0.37)*t111;
+    const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t104 - H8_R(0.37)*t105;
+    const h8_real rn_w4_x = t108 + t110;
+    const h8_real t113 = rn_w3_x*sin_fd_theta[3];
+    const h8_real rn_w4_y = t112 - t113;
+    const h8_real rn_w4_z = dq_6 - rn_w3_y;
+    const h8_real rn_dw4_x = dq_6*t112 - dq_6*t113 + t111;
+    const h8_real rn_dw4_y = -dq_6*t108 - dq_6*t110 - t107;
+    const h8_real t114 = (H8_R(0.02))*rn_w4_z;
+    const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t114;
+    const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + rn_w4_y*t114;
+    const h8_real rn_dvc4_z = rn_dv4_z - H8_R(0.02)*(rn_w4_x*rn_w4_x)
+        - H8_R(0.02)*(rn_w4_y*rn_w4_y);
+    const h8_real rn_F4_x = (H8_R(0.8))*rn_dvc4_x;
+    const h8_real rn_F4_y = (H8_R(0.8))*rn_dvc4_y;
+    const h8_real rn_F4_z = (H8_R(0.8))*rn_dvc4_z;
+    const h8_real t115 = (H8_R(0.0003))*rn_w4_z;
+    const h8_real rn_N4_x = (H8_R(0.0009))*rn_dw4_x - rn_w4_y*t115;
+    const h8_real rn_N4_y = (H8_R(0.0009))*rn_dw4_y + rn_w4_x*t115;
+    const h8_real rn_N4_z = -H8_R(0.0006)*rn_dw3_y;
+    const h8_real rn_dv5_x = cos_fd_theta[4]*rn_dv4_x + rn_dv4_z*sin_fd_theta[4];
+    const h8_real rn_dv5_y = cos_fd_theta[4]*rn_dv4_z - rn_dv4_x*sin_fd_theta[4];
+    const h8_real t116 = cos_fd_theta[4]*rn_w4_x;
+    const h8_real t117 = rn_w4_z*sin_fd_theta[4];
+    const h8_real rn_w5_x = t116 + t117;
+    const h8_real t118 = cos_fd_theta[4]*rn_w4_z;
+    const h8_real t119 = rn_w4_x*sin_fd_theta[4];
+    const h8_real rn_w5_y = t118 - t119;
+    const h8_real rn_w5_z = dq_7 - rn_w4_y;
+    const h8_real rn_dw5_x = cos_fd_theta[4]*rn_dw4_x + dq_7*t118 - dq_7*t119
+        - rn_dw3_y*sin_fd_theta[4];
+    const h8_real rn_dw5_y = -cos_fd_theta[4]*rn_dw3_y - dq_7*t116 - dq_7*t117
+        - rn_dw4_x*sin_fd_theta[4];
+    const h8_real rn_dvc5_x = rn_dv5_x - H8_R(0.07)*(rn_w5_y*rn_w5_y)
+        - H8_R(0.07)*(rn_w5_z*rn_w5_z);
+    const h8_real rn_dvc5_y = rn_dv5_y - H8_R(0.07)*rn_dw4_y + (H8_R(0.07))*rn_w5_x*rn_w5_y;
+    const h8_real rn_dvc5_z = -rn_dv4_y - H8_R(0.07)*rn_dw5_y + (H8_R(0.07))*rn_w5_x*rn_w5_z;
+    const h8_real rn_F5_x = (H8_R(0.6))*rn_dvc5_x;
+    const h8_real rn_F5_y = (H8_R(0.6))*rn_dvc5_y;
+    const h8_real rn_F5_z = (H8_R(0.6))*rn_dvc5_z;
+    const h8_real rn_N5_x = (H8_R(0.0002))*rn_dw5_x;
+    const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - H8_R(0.0009)*rn_w5_x*rn_w5_z;
+    const h8_real rn_N5_z = -H8_R(0.0011)*rn_dw4_y + (H8_R(0.0009))*rn_w5_x*rn_w5_y;
+    const h8_real rn_f5_x = -f_tool_0 + rn_F5_x;
+    const h8_real rn_f5_y = -f_tool_1 + rn_F5_y;
+    const h8_real rn_f5_z = -f_tool_2 + rn_F5_z;
+    const h8_real rn_n5_x = -f_tool_3 + rn_N5_x;
+    const h8_real rn_n5_y = (H8_R(0.14))*f_tool_2 - f_tool_4 - H8_R(0.07)*rn_F5_z + rn_N5_y;
+    const h8_real rn_n5_z = -H8_R(0.14)*f_tool_1 - f_tool_5 + (H8_R(0.07))*rn_F5_y + rn_N5_z;
+    const h8_real rn_f4_x = cos_fd_theta[4]*rn_f5_x + rn_F4_x - rn_f5_y*sin_fd_theta[4];
+    const h8_real rn_f4_y = rn_F4_y - rn_f5_z;
+    const h8_real rn_f4_z = cos_fd_theta[4]*rn_f5_y + rn_F4_z + rn_f5_x*sin_fd_theta[4];
+    const h8_real rn_n4_x = cos_fd_theta[4]*rn_n5_x - H8_R(0.02)*rn_F4_y + rn_N4_x
+        - rn_n5_y*sin_fd_theta[4];
+    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
+    const h8_real rn_n4_z = cos_fd_theta[4]*rn_n5_y + rn_N4_z + rn_n5_x*sin_fd_theta[4];
+    const h8_real t120 = cos_fd_theta[3]*rn_f4_x;
+    const h8_real t121 = rn_f4_y*sin_fd_theta[3];
+    const h8_real rn_f3_x = rn_F3_x + t120 - t121;
+    const h8_real rn_f3_y = rn_F3_y - rn_f4_z;
+    const h8_real t122 = cos_fd_theta[3]*rn_f4_y;
+    const h8_real t123 = rn_f4_x*sin_fd_theta[3];
+    const h8_real rn_f3_z = rn_F3_z + t122 + t123;
+    const h8_real rn_n3_x = cos_fd_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
+        - rn_n4_y*sin_fd_theta[3] - H8_R(0.37)*t122 - H8_R(0.37)*t123;
+    const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
+    const h8_real rn_n3_z = cos_fd_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
+        + rn_n4_x*sin_fd_theta[3] + (H8_R(0.37))*t120 - H8_R(0.37)*t121;
+    const h8_real rn_f2_x = cos_fd_theta[2]*rn_f3_x + rn_F2_x - rn_f3_y*sin_fd_theta[2];
+    const h8_real t124 = cos_fd_theta[2]*rn_f3_y;
+    const h8_real t125 = rn_f3_x*sin_fd_theta[2];
+    const h8_real rn_f2_y = rn_F2_y + t124 + t125;
+    const h8_real rn_f2_z = rn_F2_z + rn_f3_z;
+    const h8_real rn_n2_x = cos_fd_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_fd_theta[2];
+    const h8_real rn_n2_y = cos_fd_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
+        - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_fd_theta[2];
+    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t124
+        + (H8_R(0.31))*t125;
+    const h8_real rn_f1_x = cos_fd_theta[1]*rn_f2_x + rn_F1_x - rn_f2_y*sin_fd_theta[1];
+    const h8_real rn_f1_y = rn_F1_y - rn_f2_z;
+    const h8_real rn_f1_z = cos_fd_theta[1]*rn_f2_y + rn_F1_z + rn_f2_x*sin_fd_theta[1];
+    const h8_real rn_n1_z = cos_fd_theta[1]*rn_n2_y + rn_n2_x*sin_fd_theta[1];
+    const h8_real pid_lhs0 = (H8_R(6.3765))*cos_phi[0];
+    const h8_real pid_lhs1 = (H8_R(6.3765))*cos_phi[1];
+    const h8_real pid_lhs2 = (H8_R(6.3765))*cos_phi[2];
+    const h8_real pid_lhs3 = (H8_R(3.75))*pm_ddp0;
+    const h8_real pid_lhs4 = (H8_R(3.75))*pm_ddp1;
+    const h8_real pid_lhs5 = (H8_R(3.75))*pm_ddp2 + H8_R(36.7875);
+    const h8_real t126 = pid_lhs3*pm_inv_det_jp;
+    const h8_real t127 = pid_lhs4*pm_inv_det_jp;
+    const h8_real t128 = pm_jp22*t127;
+    const h8_real t129 = pid_lhs5*pm_inv_det_jp;
+    const h8_real t130 = pm_jp11*pm_jp20;
+    const h8_real t131 = pm_inv_det_jp*rn_f1_z;
+    const h8_real t132 = cos_fd_theta[0]*pm_inv_det_jp;
+    const h8_real t133 = rn_f1_y*t132;
+    const h8_real t134 = rn_f1_x*t132;
+    const h8_real t135 = pm_inv_det_jp*sin_fd_theta[0];
+    const h8_real t136 = rn_f1_x*t135;
+    const h8_real t137 = rn_f1_y*t135;
+    const h8_real pid_lam0 = cos_fd_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+        + cos_fd_theta[0]*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+        + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_fd_theta[0]
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_fd_theta[0] - pm_jp10*t128 - t126*t55
+        - t129*t130 - t130*t131 - t133*t64 - t134*t55 - t136*t64 - t137*t52;
+    const h8_real t138 = pm_jp00*pm_jp21;
+    const h8_real pid_lam1 = pm_jp00*t128 - pm_jp02*pm_jp20*t127 + t126*t54 - t126*t56 - t129*t138
+        + t129*t74 - t131*t138 + t131*t74 - t133*t66 + t133*t70 + t134*t54 - t134*t56 - t136*t66
+        + t136*t70 - t137*t54 + t137*t56;
+    const h8_real t139 = pm_jp01*pm_jp10;
+    const h8_real pid_lam2 = cos_fd_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+        + cos_fd_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+        + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_fd_theta[0]
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_fd_theta[0] - t126*t57 - t127*t67 - t129*t139
+        - t131*t139 - t133*t67 - t134*t57 - t136*t67 - t137*t53;
+    const h8_real t140 = (H8_R(0.042))*cos_fd_theta[4];
+    const h8_real cr_hc4_x = t140;
+    const h8_real t141 = (H8_R(0.042))*sin_fd_theta[4];
+    const h8_real cr_hc4_z = t141 + H8_R(0.016);
+    const h8_real t142 = (cos_fd_theta[4]*cos_fd_theta[4]);
+    const h8_real t143 = (sin_fd_theta[4]*sin_fd_theta[4]);
+    const h8_real cr_Jc4_00 = (H8_R(0.0002))*t142 + (H8_R(0.00404))*t143 + H8_R(0.00122);
+    const h8_real cr_Jc4_02 = -H8_R(0.00384)*cos_fd_theta[4]*sin_fd_theta[4];
+    const h8_real cr_Jc4_22 = (H8_R(0.00404))*t142 + (H8_R(0.0002))*t143 + H8_R(0.0006);
+    const h8_real t144 = cos_fd_theta[3]*cr_hc4_x;
+    const h8_real cr_hc3_x = t144;
+    const h8_real cr_hc3_y = -cr_hc4_z + H8_R(-0.777);
+    const h8_real t145 = cr_hc4_x*sin_fd_theta[3];
+    const h8_real cr_hc3_z = t145;
+    const h8_real t146 = (sin_fd_theta[3]*sin_fd_theta[3]);
+    const h8_real t147 = (cos_fd_theta[3]*cos_fd_theta[3]);
+    const h8_real t148 = (H8_R(0.74))*cr_hc4_z + H8_R(0.256075);
+    const h8_real cr_Jc3_00 = cr_Jc4_00*t147 + (H8_R(0.00526))*t146 + t148;
+    const h8_real t149 = cos_fd_theta[3]*cr_Jc4_02;
+    const h8_real cr_Jc3_01 = (H8_R(0.37))*cos_fd_theta[3]*cr_hc4_x - t149;
+    const h8_real t150 = cos_fd_theta[3]*sin_fd_theta[3];
+    const h8_real cr_Jc3_02 = cr_Jc4_00*t150 - H8_R(0.00526)*t150;
+    const h8_real cr_Jc3_11 = cr_Jc4_22 + H8_R(0.0009);
+    const h8_real t151 = cr_Jc4_02*sin_fd_theta[3];
+    const h8_real cr_Jc3_12 = (H8_R(0.37))*cr_hc4_x*sin_fd_theta[3] - t151;
+    const h8_real cr_Jc3_22 = cr_Jc4_00*t146 + (H8_R(0.00526))*t147 + t148;
+    const h8_real t152 = cos_fd_theta[2]*cr_hc3_x;
+    const h8_real t153 = cr_hc3_y*sin_fd_theta[2];
+    const h8_real t154 = t152 - t153;
+    const h8_real cr_hc2_x = t154 + H8_R(1.116);
+    const h8_real t155 = cos_fd_theta[2]*cr_hc3_y;
+    const h8_real t156 = cr_hc3_x*sin_fd_theta[2];
+    const h8_real t157 = t155 + t156;
+    const h8_real cr_hc2_y = t157;
+    const h8_real t158 = (cos_fd_theta[2]*cos_fd_theta[2]);
+    const h8_real t159 = (sin_fd_theta[2]*sin_fd_theta[2]);
+    const h8_real t160 = cos_fd_theta[2]*sin_fd_theta[2];
+    const h8_real t161 = H8_R(2.0)*cr_Jc3_01*t160;
+    const h8_real cr_Jc2_00 = cr_Jc3_00*t158 + cr_Jc3_11*t159 - t161 + H8_R(0.001);
+    const h8_real cr_Jc2_01 = cos_fd_theta[2]*cr_Jc3_00*sin_fd_theta[2] + cr_Jc3_01*t158
+        - cr_Jc3_01*t159 - cr_Jc3_11*t160 - H8_R(0.31)*t155 - H8_R(0.31)*t156;
+    const h8_real t162 = cr_Jc3_12*sin_fd_theta[2];
+    const h8_real cr_Jc2_02 = cos_fd_theta[2]*cr_Jc3_02 - H8_R(0.31)*cr_hc3_z - t162;
+    const h8_real t163 = (H8_R(0.62))*t152 - H8_R(0.62)*t153 + H8_R(0.32102);
+    const h8_real cr_Jc2_11 = cr_Jc3_00*t159 + cr_Jc3_11*t158 + t161 + t163;
+    const h8_real t164 = cos_fd_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta[2];
+    const h8_real cr_Jc2_12 = t164;
+    const h8_real cr_Jc2_22 = cr_Jc3_22 + t163;
+    const h8_real t165 = cos_fd_theta[1]*cr_hc2_x - cr_hc2_y*sin_fd_theta[1];
+    const h8_real cr_hc1_x = t165;
+    const h8_real t166 = cos_fd_theta[1]*cr_hc2_y + cr_hc2_x*sin_fd_theta[1];
+    const h8_real t167 = (cos_fd_theta[1]*cos_fd_theta[1]);
+    const h8_real t168 = (sin_fd_theta[1]*sin_fd_theta[1]);
+    const h8_real t169 = cos_fd_theta[1]*sin_fd_theta[1];
+    const h8_real t170 = H8_R(2.0)*cr_Jc2_01*t169;
+    const h8_real t172 = cos_fd_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta[1];
+    const h8_real cr_Jc1_22 = cr_Jc2_00*t168 + cr_Jc2_11*t167 + t170 + H8_R(0.0036);
+    const h8_real cr_fb_1_x = cos_fd_theta[0]*cr_hc3_z - cr_hc1_x*sin_fd_theta[0];
+    const h8_real cr_fb_1_y = cos_fd_theta[0]*cr_hc1_x + cr_hc3_z*sin_fd_theta[0];
+    const h8_real cr_f1_2_x = -t166;
+    const h8_real cr_f1_2_z = t165;
+    const h8_real cr_n1_2_z = t172;
+    const h8_real cr_fb_2_x = cos_fd_theta[0]*cr_f1_2_x;
+    const h8_real cr_fb_2_y = cr_f1_2_x*sin_fd_theta[0];
+    const h8_real cr_f2_3_x = -t157;
+    const h8_real cr_f2_3_y = t154;
+    const h8_real cr_n2_3_x = cos_fd_theta[2]*cr_Jc3_02 - t162;
+    const h8_real cr_n2_3_y = t164;
+    const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
+    const h8_real cr_f1_3_x = cos_fd_theta[1]*cr_f2_3_x - cr_f2_3_y*sin_fd_theta[1];
+    const h8_real cr_f1_3_z = cos_fd_theta[1]*cr_f2_3_y + cr_f2_3_x*sin_fd_theta[1];
+    const h8_real cr_n1_3_z = cos_fd_theta[1]*cr_n2_3_y + cr_n2_3_x*sin_fd_theta[1];
+    const h8_real cr_fb_3_x = cos_fd_theta[0]*cr_f1_3_x;
+    const h8_real cr_fb_3_y = cr_f1_3_x*sin_fd_theta[0];
+    const h8_real cr_f3_4_x = -t145;
+    const h8_real cr_f3_4_z = t144;
+    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z + t149;
+    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t151;
+    const h8_real cr_f2_4_x = cos_fd_theta[2]*cr_f3_4_x;
+    const h8_real cr_f2_4_y = cr_f3_4_x*sin_fd_theta[2];
+    const h8_real cr_n2_4_x = cos_fd_theta[2]*cr_n3_4_x + cr_Jc4_22*sin_fd_theta[2];
+    const h8_real cr_n2_4_y = -cos_fd_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
+        + cr_n3_4_x*sin_fd_theta[2];
+    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_f1_4_x = cos_fd_theta[1]*cr_f2_4_x - cr_f2_4_y*sin_fd_theta[1];
+    const h8_real cr_f1_4_z = cos_fd_theta[1]*cr_f2_4_y + cr_f2_4_x*sin_fd_theta[1];
+    const h8_real cr_n1_4_z = cos_fd_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_fd_theta[1];
+    const h8_real cr_fb_4_x = cos_fd_theta[0]*cr_f1_4_x + cr_f3_4_z*sin_fd_theta[0];
+    const h8_real cr_fb_4_y = -cos_fd_theta[0]*cr_f3_4_z + cr_f1_4_x*sin_fd_theta[0];
+    const h8_real cr_f4_5_x = -t141;
+    const h8_real cr_f4_5_z = t140;
+    const h8_real cr_f3_5_x = cos_fd_theta[3]*cr_f4_5_x;
+    const h8_real cr_f3_5_z = cr_f4_5_x*sin_fd_theta[3];
+    const h8_real cr_n3_5_x = -H8_R(0.37)*cr_f3_5_z + (H8_R(0.00404))*sin_fd_theta[3];
+    const h8_real cr_n3_5_z = -H8_R(0.00404)*cos_fd_theta[3] + (H8_R(0.37))*cr_f3_5_x;
+    const h8_real cr_f2_5_x = cos_fd_theta[2]*cr_f3_5_x + cr_f4_5_z*sin_fd_theta[2];
+    const h8_real cr_f2_5_y = -cos_fd_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_fd_theta[2];
+    const h8_real cr_n2_5_x = cos_fd_theta[2]*cr_n3_5_x;
+    const h8_real cr_n2_5_y = -H8_R(0.31)*cr_f3_5_z + cr_n3_5_x*sin_fd_theta[2];
+    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_f1_5_x = cos_fd_theta[1]*cr_f2_5_x - cr_f2_5_y*sin_fd_theta[1];
+    const h8_real cr_f1_5_z = cos_fd_theta[1]*cr_f2_5_y + cr_f2_5_x*sin_fd_theta[1];
+    const h8_real cr_n1_5_z = cos_fd_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_fd_theta[1];
+    const h8_real cr_fb_5_x = cos_fd_theta[0]*cr_f1_5_x + cr_f3_5_z*sin_fd_theta[0];
+    const h8_real cr_fb_5_y = -cos_fd_theta[0]*cr_f3_5_z + cr_f1_5_x*sin_fd_theta[0];
+    const h8_real mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t59;
+    const h8_real mm_J01 = t56*t60 - t61;
+    const h8_real mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t63;
+    const h8_real mm_J10 = t65 - t69;
+    const h8_real mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - t71;
+    const h8_real mm_J12 = t68 - t72;
+    const h8_real mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - t73;
+    const h8_real mm_J21 = t138*t60 - t75;
+    const h8_real mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t76;
+    const h8_real mm_KpJ00 = (H8_R(10.15))*mm_J00;
+    const h8_real mm_KpJ01 = (H8_R(10.15))*mm_J01;
+    const h8_real mm_KpJ02 = (H8_R(10.15))*mm_J02;
+    const h8_real mm_KpJ10 = (H8_R(10.15))*mm_J10;
+    const h8_real mm_KpJ11 = (H8_R(10.15))*mm_J11;
+    const h8_real mm_KpJ12 = (H8_R(10.15))*mm_J12;
+    const h8_real mm_KpJ20 = (H8_R(10.15))*mm_J20;
+    const h8_real mm_KpJ21 = (H8_R(10.15))*mm_J21;
+    const h8_real mm_KpJ22 = (H8_R(10.15))*mm_J22;
+    const h8_real mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20
+        + H8_R(0.5166666666666667);
+    const h8_real mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21;
+    const h8_real mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22;
+    const h8_real mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21
+        + H8_R(0.5166666666666667);
+    const h8_real mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22;
+    const h8_real mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22
+        + H8_R(0.5166666666666667);
+    const h8_real mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10;
+    const h8_real mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10;
+    const h8_real mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10;
+    const h8_real mm_Mphitheta03 = cr_f1_4_z*mm_J20 + cr_fb_4_x*mm_J00 + cr_fb_4_y*mm_J10;
+    const h8_real mm_Mphitheta04 = cr_f1_5_z*mm_J20 + cr_fb_5_x*mm_J00 + cr_fb_5_y*mm_J10;
+    const h8_real mm_Mphitheta10 = cr_fb_1_x*mm_J01 + cr_fb_1_y*mm_J11;
+    const h8_real mm_Mphitheta11 = cr_f1_2_z*mm_J21 + cr_fb_2_x*mm_J01 + cr_fb_2_y*mm_J11;
+    const h8_real mm_Mphitheta12 = cr_f1_3_z*mm_J21 + cr_fb_3_x*mm_J01 + cr_fb_3_y*mm_J11;
+    const h8_real mm_Mphitheta13 = cr_f1_4_z*mm_J21 + cr_fb_4_x*mm_J01 + cr_fb_4_y*mm_J11;
+    const h8_real mm_Mphitheta14 = cr_f1_5_z*mm_J21 + cr_fb_5_x*mm_J01 + cr_fb_5_y*mm_J11;
+    const h8_real mm_Mphitheta20 = cr_fb_1_x*mm_J02 + cr_fb_1_y*mm_J12;
+    const h8_real mm_Mphitheta21 = cr_f1_2_z*mm_J22 + cr_fb_2_x*mm_J02 + cr_fb_2_y*mm_J12;
+    const h8_real mm_Mphitheta22 = cr_f1_3_z*mm_J22 + cr_fb_3_x*mm_J02 + cr_fb_3_y*mm_J12;
+    const h8_real mm_Mphitheta23 = cr_f1_4_z*mm_J22 + cr_fb_4_x*mm_J02 + cr_fb_4_y*mm_J12;
+    const h8_real mm_Mphitheta24 = cr_f1_5_z*mm_J22 + cr_fb_5_x*mm_J02 + cr_fb_5_y*mm_J12;
+    const h8_real ch_l00_arg = mm_Mphi00;
+    if (!(ch_l00_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l00 = (ch_l00_arg > H8_R(0.0)) ? H8_SQRT(ch_l00_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l00) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l00 = (H8_R(1.0)/(ch_l00));
+    const h8_real ch_l10 = ch_inv_l00*mm_Mphi01;
+    const h8_real ch_l20 = ch_inv_l00*mm_Mphi02;
+    const h8_real ch_l30 = ch_inv_l00*mm_Mphitheta00;
+    const h8_real ch_l40 = ch_inv_l00*mm_Mphitheta01;
+    const h8_real ch_l50 = ch_inv_l00*mm_Mphitheta02;
+    const h8_real ch_l60 = ch_inv_l00*mm_Mphitheta03;
+    const h8_real ch_l70 = ch_inv_l00*mm_Mphitheta04;
+    const h8_real ch_l11_arg = -(ch_l10*ch_l10) + mm_Mphi11;
+    if (!(ch_l11_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l11 = (ch_l11_arg > H8_R(0.0)) ? H8_SQRT(ch_l11_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l11) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l11 = (H8_R(1.0)/(ch_l11));
+    const h8_real t173 = ch_inv_l11*ch_l10;
+    const h8_real ch_l21 = ch_inv_l11*mm_Mphi12 - ch_l20*t173;
+    const h8_real ch_l31 = ch_inv_l11*mm_Mphitheta10 - ch_l30*t173;
+    const h8_real ch_l41 = ch_inv_l11*mm_Mphitheta11 - ch_l40*t173;
+    const h8_real ch_l51 = ch_inv_l11*mm_Mphitheta12 - ch_l50*t173;
+    const h8_real ch_l61 = ch_inv_l11*mm_Mphitheta13 - ch_l60*t173;
+    const h8_real ch_l71 = ch_inv_l11*mm_Mphitheta14 - ch_l70*t173;
+    const h8_real ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + mm_Mphi22;
+    if (!(ch_l22_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l22 = (ch_l22_arg > H8_R(0.0)) ? H8_SQRT(ch_l22_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l22) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l22 = (H8_R(1.0)/(ch_l22));
+    const h8_real t174 = ch_inv_l22*ch_l20;
+    const h8_real t175 = ch_inv_l22*ch_l21;
+    const h8_real ch_l32 = ch_inv_l22*mm_Mphitheta20 - ch_l30*t174 - ch_l31*t175;
+    const h8_real ch_l42 = ch_inv_l22*mm_Mphitheta21 - ch_l40*t174 - ch_l41*t175;
+    const h8_real ch_l52 = ch_inv_l22*mm_Mphitheta22 - ch_l50*t174 - ch_l51*t175;
+    const h8_real ch_l62 = ch_inv_l22*mm_Mphitheta23 - ch_l60*t174 - ch_l61*t175;
+    const h8_real ch_l72 = ch_inv_l22*mm_Mphitheta24 - ch_l70*t174 - ch_l71*t175;
+    const h8_real ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc1_22;
+    if (!(ch_l33_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l33 = (ch_l33_arg > H8_R(0.0)) ? H8_SQRT(ch_l33_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l33) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l33 = (H8_R(1.0)/(ch_l33));
+    const h8_real t176 = ch_inv_l33*ch_l30;
+    const h8_real t177 = ch_inv_l33*ch_l31;
+    const h8_real t178 = ch_inv_l33*ch_l32;
+    const h8_real ch_l43 = ch_inv_l33*cr_n1_2_z - ch_l40*t176 - ch_l41*t177 - ch_l42*t178;
+    const h8_real ch_l53 = ch_inv_l33*cr_n1_3_z - ch_l50*t176 - ch_l51*t177 - ch_l52*t178;
+    const h8_real ch_l63 = ch_inv_l33*cr_n1_4_z - ch_l60*t176 - ch_l61*t177 - ch_l62*t178;
+    const h8_real ch_l73 = ch_inv_l33*cr_n1_5_z - ch_l70*t176 - ch_l71*t177 - ch_l72*t178;
+    const h8_real ch_l44_arg = -(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
+        - (ch_l43*ch_l43) + cr_Jc2_22;
+    if (!(ch_l44_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l44 = (ch_l44_arg > H8_R(0.0)) ? H8_SQRT(ch_l44_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l44) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l44 = (H8_R(1.0)/(ch_l44));
+    const h8_real t179 = ch_inv_l44*ch_l40;
+    const h8_real t180 = ch_inv_l44*ch_l41;
+    const h8_real t181 = ch_inv_l44*ch_l42;
+    const h8_real t182 = ch_inv_l44*ch_l43;
+    const h8_real ch_l54 = ch_inv_l44*cr_n2_3_z - ch_l50*t179 - ch_l51*t180 - ch_l52*t181
+        - ch_l53*t182;
+    const h8_real ch_l64 = ch_inv_l44*cr_n2_4_z - ch_l60*t179 - ch_l61*t180 - ch_l62*t181
+        - ch_l63*t182;
+    const h8_real ch_l74 = ch_inv_l44*cr_n2_5_z - ch_l70*t179 - ch_l71*t180 - ch_l72*t181
+        - ch_l73*t182;
+    const h8_real ch_l55_arg = -(ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52)
+        - (ch_l53*ch_l53) - (ch_l54*ch_l54) + cr_Jc3_22;
+    if (!(ch_l55_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l55 = (ch_l55_arg > H8_R(0.0)) ? H8_SQRT(ch_l55_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l55) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l55 = (H8_R(1.0)/(ch_l55));
+    const h8_real t183 = ch_inv_l55*ch_l50;
+    const h8_real t184 = ch_inv_l55*ch_l51;
+    const h8_real t185 = ch_inv_l55*ch_l52;
+    const h8_real t186 = ch_inv_l55*ch_l53;
+    const h8_real t187 = ch_inv_l55*ch_l54;
+    const h8_real ch_l65 = ch_inv_l55*cr_n3_4_z - ch_l60*t183 - ch_l61*t184 - ch_l62*t185
+        - ch_l63*t186 - ch_l64*t187;
+    const h8_real ch_l75 = ch_inv_l55*cr_n3_5_z - ch_l70*t183 - ch_l71*t184 - ch_l72*t185
+        - ch_l73*t186 - ch_l74*t187;
+    const h8_real ch_l66_arg = -(ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62)
+        - (ch_l63*ch_l63) - (ch_l64*ch_l64) - (ch_l65*ch_l65) + cr_Jc4_22;
+    if (!(ch_l66_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l66 = (ch_l66_arg > H8_R(0.0)) ? H8_SQRT(ch_l66_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l66) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l66 = (H8_R(1.0)/(ch_l66));
+    const h8_real t188 = ch_inv_l66*ch_l60;
+    const h8_real t189 = ch_inv_l66*ch_l61;
+    const h8_real t190 = ch_inv_l66*ch_l62;
+    const h8_real t191 = ch_inv_l66*ch_l63;
+    const h8_real t192 = ch_inv_l66*ch_l64;
+    const h8_real t193 = ch_inv_l66*ch_l65;
+    const h8_real ch_l76 = -ch_l70*t188 - ch_l71*t189 - ch_l72*t190 - ch_l73*t191 - ch_l74*t192
+        - ch_l75*t193;
+    const h8_real ch_l77_arg = -(ch_l70*ch_l70) - (ch_l71*ch_l71) - (ch_l72*ch_l72)
+        - (ch_l73*ch_l73) - (ch_l74*ch_l74) - (ch_l75*ch_l75) - (ch_l76*ch_l76) + H8_R(0.00404);
+    if (!(ch_l77_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l77 = (ch_l77_arg > H8_R(0.0)) ? H8_SQRT(ch_l77_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l77) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l77 = (H8_R(1.0)/(ch_l77));
+    const h8_real ch_y0 = ch_inv_l00*pid_lam0*pm_jphi0 - ch_inv_l00*pid_lhs0 + ch_inv_l00*tau_0;
+    const h8_real ch_y1 = ch_inv_l11*pid_lam1*pm_jphi1 - ch_inv_l11*pid_lhs1 + ch_inv_l11*tau_1
+        - ch_y0*t173;
+    const h8_real ch_y2 = ch_inv_l22*pid_lam2*pm_jphi2 - ch_inv_l22*pid_lhs2 + ch_inv_l22*tau_2
+        - ch_y0*t174 - ch_y1*t175;
+    const h8_real ch_y3 = -ch_inv_l33*rn_n1_z + ch_inv_l33*tau_3 - ch_y0*t176 - ch_y1*t177
+        - ch_y2*t178;
+    const h8_real ch_y4 = -ch_inv_l44*rn_n2_z + ch_inv_l44*tau_4 - ch_y0*t179 - ch_y1*t180
+        - ch_y2*t181 - ch_y3*t182;
+    const h8_real ch_y5 = -ch_inv_l55*rn_n3_z + ch_inv_l55*tau_5 - ch_y0*t183 - ch_y1*t184
+        - ch_y2*t185 - ch_y3*t186 - ch_y4*t187;
+    const h8_real ch_y6 = -ch_inv_l66*rn_n4_z + ch_inv_l66*tau_6 - ch_y0*t188 - ch_y1*t189
+        - ch_y2*t190 - ch_y3*t191 - ch_y4*t192 - ch_y5*t193;
+    const h8_real ch_y7 = -ch_inv_l77*ch_l70*ch_y0 - ch_inv_l77*ch_l71*ch_y1
+        - ch_inv_l77*ch_l72*ch_y2 - ch_inv_l77*ch_l73*ch_y3 - ch_inv_l77*ch_l74*ch_y4
+        - ch_inv_l77*ch_l75*ch_y5 - ch_inv_l77*ch_l76*ch_y6 - ch_inv_l77*rn_n5_z + ch_inv_l77*tau_7;
+    const h8_real ch_x7 = ch_inv_l77*ch_y7;
+    const h8_real ch_x6 = -ch_inv_l66*ch_l76*ch_x7 + ch_inv_l66*ch_y6;
+    const h8_real ch_x5 = -ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7 + ch_inv_l55*ch_y5;
+    const h8_real ch_x4 = -ch_inv_l44*ch_l54*ch_x5 - ch_inv_l44*ch_l64*ch_x6
+        - ch_inv_l44*ch_l74*ch_x7 + ch_inv_l44*ch_y4;
+    const h8_real ch_x3 = -ch_inv_l33*ch_l43*ch_x4 - ch_inv_l33*ch_l53*ch_x5
+        - ch_inv_l33*ch_l63*ch_x6 - ch_inv_l33*ch_l73*ch_x7 + ch_inv_l33*ch_y3;
+    const h8_real ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4
+        - ch_inv_l22*ch_l52*ch_x5 - ch_inv_l22*ch_l62*ch_x6 - ch_inv_l22*ch_l72*ch_x7
+        + ch_inv_l22*ch_y2;
+    const h8_real ch_x1 = -ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
+        - ch_inv_l11*ch_l41*ch_x4 - ch_inv_l11*ch_l51*ch_x5 - ch_inv_l11*ch_l61*ch_x6
+        - ch_inv_l11*ch_l71*ch_x7 + ch_inv_l11*ch_y1;
+    const h8_real ch_x0 = -ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
+        - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4 - ch_inv_l00*ch_l50*ch_x5
+        - ch_inv_l00*ch_l60*ch_x6 - ch_inv_l00*ch_l70*ch_x7 + ch_inv_l00*ch_y0;
+    const h8_real out_ddq_0 = ch_x0;
+    const h8_real out_ddq_1 = ch_x1;
+    const h8_real out_ddq_2 = ch_x2;
+    const h8_real out_ddq_3 = ch_x3;
+    const h8_real out_ddq_4 = ch_x4;
+    const h8_real out_ddq_5 = ch_x5;
+    const h8_real out_ddq_6 = ch_x6;
+    const h8_real out_ddq_7 = ch_x7;
+    if (!(isfinite(out_ddq_0) && isfinite(out_ddq_1) && isfinite(out_ddq_2) && isfinite(out_ddq_3)
+        && isfinite(out_ddq_4) && isfinite(out_ddq_5) && isfinite(out_ddq_6)
+        && isfinite(out_ddq_7))) return H8_E_OVERFLOW;
+    ddq[0] = out_ddq_0;
+    ddq[1] = out_ddq_1;
+    ddq[2] = out_ddq_2;
+    ddq[3] = out_ddq_3;
+    ddq[4] = out_ddq_4;
+    ddq[5] = out_ddq_5;
+    ddq[6] = out_ddq_6;
+    ddq[7] = out_ddq_7;
+    return 0;
+}
+

@@ -55,6 +55,15 @@ typedef double h8_real;
 #define h8_parallel_id h8_parallel_id_f32
 #define h8_parallel_energy h8_parallel_energy_f32
 #define h8_id h8_id_f32
+#define h8_serial_mass_matrix h8_serial_mass_matrix_f32
+#define h8_serial_gravity h8_serial_gravity_f32
+#define h8_serial_nle h8_serial_nle_f32
+#define h8_serial_coriolis_matrix h8_serial_coriolis_matrix_f32
+#define h8_serial_forward_dynamics h8_serial_forward_dynamics_f32
+#define h8_mass_matrix h8_mass_matrix_f32
+#define h8_gravity h8_gravity_f32
+#define h8_nle h8_nle_f32
+#define h8_forward_dynamics h8_forward_dynamics_f32
 #else
 #define H8_SYMBOL_SUFFIX ""
 #endif
@@ -392,6 +401,117 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
  */
 int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h8_real f_tool[6],
           h8_real tau[8]);
+
+/* h8_serial_mass_matrix: Joint-space mass matrix of the arm (composite-rigid-body algorithm):
+ * the arm's kinetic energy on a still platform is 1/2 dtheta^T M dtheta.
+ *
+ *   theta [5]: joint angles theta1..theta5, rad
+ *   M [5x5]: mass matrix, kg m^2 (symmetric, row-major)
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
+ * Cost: 93 mul, 53 add, 0 div, 8 calls, 0 selects.
+ */
+int h8_serial_mass_matrix(const h8_real theta[5], h8_real M[25]);
+
+/* h8_serial_gravity: Gravity torques of the arm: the joint torques that hold it still on a
+ * still platform (the robot file's gravity).
+ *
+ *   theta [5]: joint angles theta1..theta5, rad
+ *   g [5]: joint torques, N m
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
+ * Cost: 56 mul, 29 add, 0 div, 8 calls, 0 selects.
+ */
+int h8_serial_gravity(const h8_real theta[5], h8_real g[5]);
+
+/* h8_serial_nle: Nonlinear effects of the arm: serial_rnea with zero joint accelerations
+ * (Coriolis, centrifugal, gravity and the platform's acceleration), so that serial_rnea = M
+ * ddtheta + h.
+ *
+ *   theta [5]: joint angles theta1..theta5, rad
+ *   dtheta [5]: joint rates, rad/s
+ *   base_acc [3]: platform (arm base) linear acceleration, base axes, m/s^2
+ *   h [5]: joint torques, N m
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
+ * Cost: 189 mul, 119 add, 0 div, 10 calls, 0 selects.
+ */
+int h8_serial_nle(const h8_real theta[5], const h8_real dtheta[5], const h8_real base_acc[3],
+                  h8_real h[5]);
+
+/* h8_serial_coriolis_matrix: Coriolis matrix of the arm from Christoffel symbols of the first
+ * kind: C dtheta is the velocity part of serial_nle and dM/dt - 2 C is skew-symmetric.
+ *
+ *   theta [5]: joint angles theta1..theta5, rad
+ *   dtheta [5]: joint rates, rad/s
+ *   C [5x5]: Coriolis matrix, kg m^2/s (row-major)
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
+ * Cost: 529 mul, 322 add, 0 div, 8 calls, 0 selects.
+ */
+int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h8_real C[25]);
+
+/* h8_serial_forward_dynamics: Forward dynamics of the arm on the translating platform: the
+ * joint accelerations under joint torques tau, M ddtheta = tau - h (Cholesky solve of the mass
+ * matrix; SINGULAR if M is not positive definite).
+ *
+ *   theta [5]: joint angles theta1..theta5, rad
+ *   dtheta [5]: joint rates, rad/s
+ *   tau [5]: joint torques, N m
+ *   base_acc [3]: platform (arm base) linear acceleration, base axes, m/s^2
+ *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes,
+ *       moment about the tool point; NULL / None = none
+ *   ddtheta [5]: joint accelerations, rad/s^2
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_OVERFLOW.
+ * Cost: 368 mul, 224 add, 5 div, 15 calls, 0 selects.
+ */
+int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
+                               const h8_real tau[5], const h8_real base_acc[3],
+                               const h8_real f_tool[6], h8_real ddtheta[5]);
+
+/* h8_mass_matrix: Mass matrix of the hybrid robot in actuator coordinates, the closed chain
+ * reduced through the parallel robot's Jacobian: its kinetic energy is 1/2 dq^T M dq; SINGULAR
+ * at a direct singularity of the parallel robot.
+ *
+ *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
+ *   M [8x8]: mass matrix, kg m^2 (symmetric, row-major)
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
+ * Cost: 485 mul, 302 add, 5 div, 18 calls, 0 selects.
+ */
+int h8_mass_matrix(const h8_real q[8], h8_real M[64]);
+
+/* h8_gravity: Gravity torques of the hybrid robot: the actuator torques that hold it still
+ * (inverse_dynamics at zero rates and accelerations).
+ *
+ *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
+ *   g [8]: actuator torques Q1..Q3, tau1..tau5, N m
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
+ * Cost: 393 mul, 253 add, 5 div, 18 calls, 0 selects.
+ */
+int h8_gravity(const h8_real q[8], h8_real g[8]);
+
+/* h8_nle: Nonlinear effects of the hybrid robot (Coriolis, centrifugal and gravity):
+ * inverse_dynamics at zero accelerations, so that inverse_dynamics = M ddq + h.
+ *
+ *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
+ *   dq [8]: joint rates, rad/s
+ *   h [8]: actuator torques Q1..Q3, tau1..tau5, N m
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
+ * Cost: 711 mul, 414 add, 5 div, 18 calls, 0 selects.
+ */
+int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8]);
+
+/* h8_forward_dynamics: Forward dynamics of the hybrid robot: the joint accelerations under
+ * actuator torques tau (and a tool wrench), M ddq = tau - h by a Cholesky solve; SINGULAR at a
+ * direct singularity of the parallel robot.
+ *
+ *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
+ *   dq [8]: joint rates, rad/s
+ *   tau [8]: actuator torques Q1..Q3, tau1..tau5, N m
+ *   f_tool [6]: force (N) then moment (N m) applied to the tool by the environment, tool axes,
+ *       moment about the tool point; NULL / None = none
+ *   ddq [8]: joint accelerations, rad/s^2
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
+ * Cost: 1181 mul, 690 add, 13 div, 26 calls, 0 selects.
+ */
+int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real tau[8],
+                        const h8_real f_tool[6], h8_real ddq[8]);
 
 #ifdef __cplusplus
 }

@@ -34,6 +34,15 @@ __all__ = [
     "parallel_id",
     "parallel_energy",
     "inverse_dynamics",
+    "serial_mass_matrix",
+    "serial_gravity",
+    "serial_nle",
+    "serial_coriolis_matrix",
+    "serial_forward_dynamics",
+    "mass_matrix",
+    "gravity",
+    "nle",
+    "forward_dynamics",
 ]
 
 
@@ -3725,4 +3734,7127 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     tau[7] = rn_n5_z
     if not _finite_one(tau): raise _Failed(OVERFLOW)
     return np.array(tau), np.array(OK, np.int8)
+
+
+
+def serial_mass_matrix(theta):
+    """Joint-space mass matrix of the arm (composite-rigid-body algorithm): the arm's kinetic energy
+    on a still platform is 1/2 dtheta^T M dtheta.
+
+    theta: (..., 5) joint angles theta1..theta5, rad
+    Returns M, status:
+    M: (..., 5x5) mass matrix, kg m^2 (symmetric, row-major)
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 93 mul, 53 add, 0 div, 8 calls, 0 selects.
+    """
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_mass_matrix_one).
+    one = _one((theta, 5))
+    if one is not None:
+        try:
+            return _serial_mass_matrix_one(*one)
+        except _Failed as failure:
+            return np.full((5, 5), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (theta,), batch = _inputs(("theta", theta, (5,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    M_all = np.empty((size, 25))
+    M_work = np.empty((25, min(size, _CHUNK) + _PAD))
+    cos_sin_cr_theta_work = np.empty((2, 4, min(size, _CHUNK) + _PAD))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        cos_sin_cr_theta = cos_sin_cr_theta_work[:, :, :stop - start]
+        theta = theta_work[:, :stop - start]
+        np.copyto(theta, theta_all[start:stop].T)
+        M = M_work[:, :stop - start].T
+        _nonfinite(status, theta)
+        theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+        with np.errstate(all="ignore"):
+            _cos_sin(theta[1:5], out=cos_sin_cr_theta)
+            (cos_cr_theta2, cos_cr_theta3, cos_cr_theta4, cos_cr_theta5,) = cos_sin_cr_theta[0]
+            (sin_cr_theta2, sin_cr_theta3, sin_cr_theta4, sin_cr_theta5,) = cos_sin_cr_theta[1]
+            t0 = (0.042)*cos_cr_theta5
+            cr_hc4_x = t0
+            t1 = (0.042)*sin_cr_theta5
+            cr_hc4_z = t1 + 0.016
+            t2 = (cos_cr_theta5*cos_cr_theta5)
+            t3 = (sin_cr_theta5*sin_cr_theta5)
+            cr_Jc4_00 = (0.0002)*t2 + (0.00404)*t3 + 0.00122
+            cr_Jc4_02 = -0.00384*cos_cr_theta5*sin_cr_theta5
+            del cos_cr_theta5, sin_cr_theta5
+            cr_Jc4_22 = (0.00404)*t2 + (0.0002)*t3 + 0.0006
+            del t2, t3
+            t4 = cos_cr_theta4*cr_hc4_x
+            cr_hc3_x = t4
+            cr_hc3_y = -cr_hc4_z - 0.777
+            t5 = cr_hc4_x*sin_cr_theta4
+            cr_hc3_z = t5
+            t6 = (sin_cr_theta4*sin_cr_theta4)
+            t7 = (cos_cr_theta4*cos_cr_theta4)
+            t8 = (0.74)*cr_hc4_z + 0.256075
+            del cr_hc4_z
+            cr_Jc3_00 = cr_Jc4_00*t7 + (0.00526)*t6 + t8
+            t9 = cos_cr_theta4*cr_Jc4_02
+            cr_Jc3_01 = (0.37)*cos_cr_theta4*cr_hc4_x - t9
+            t10 = cos_cr_theta4*sin_cr_theta4
+            cr_Jc3_02 = cr_Jc4_00*t10 - 0.00526*t10
+            del t10
+            cr_Jc3_11 = cr_Jc4_22 + 0.0009
+            t11 = cr_Jc4_02*sin_cr_theta4
+            del cr_Jc4_02
+            cr_Jc3_12 = (0.37)*cr_hc4_x*sin_cr_theta4 - t11
+            del cr_hc4_x
+            cr_Jc3_22 = cr_Jc4_00*t6 + (0.00526)*t7 + t8
+            del cr_Jc4_00, t6, t7, t8
+            t12 = cos_cr_theta3*cr_hc3_x
+            t13 = cr_hc3_y*sin_cr_theta3
+            t14 = t12 - t13
+            t15 = cos_cr_theta3*cr_hc3_y
+            del cr_hc3_y
+            t16 = cr_hc3_x*sin_cr_theta3
+            del cr_hc3_x
+            t18 = (cos_cr_theta3*cos_cr_theta3)
+            t19 = (sin_cr_theta3*sin_cr_theta3)
+            t20 = cos_cr_theta3*sin_cr_theta3
+            t21 = 2.0*cr_Jc3_01*t20
+            cr_Jc2_00 = cr_Jc3_00*t18 + cr_Jc3_11*t19 - t21 + 0.001
+            cr_Jc2_01 = (cos_cr_theta3*cr_Jc3_00*sin_cr_theta3 + cr_Jc3_01*t18 - cr_Jc3_01*t19
+                - cr_Jc3_11*t20 - 0.31*t15 - 0.31*t16)
+            del cr_Jc3_01, t15, t16, t20
+            t22 = cr_Jc3_12*sin_cr_theta3
+            cr_Jc2_02 = cos_cr_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t22
+            del cr_hc3_z
+            t23 = (0.62)*t12 - 0.62*t13 + 0.32102
+            del t12, t13
+            cr_Jc2_11 = cr_Jc3_00*t19 + cr_Jc3_11*t18 + t21 + t23
+            del cr_Jc3_00, cr_Jc3_11, t18, t19, t21
+            t24 = cos_cr_theta3*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta3
+            del cr_Jc3_12
+            cr_Jc2_12 = t24
+            cr_Jc2_22 = cr_Jc3_22 + t23
+            del t23
+            t27 = (cos_cr_theta2*cos_cr_theta2)
+            t28 = (sin_cr_theta2*sin_cr_theta2)
+            t29 = cos_cr_theta2*sin_cr_theta2
+            t30 = 2.0*cr_Jc2_01*t29
+            del cr_Jc2_01, t29
+            t32 = cos_cr_theta2*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta2
+            del cr_Jc2_02, cr_Jc2_12
+            cr_Jc1_22 = cr_Jc2_00*t28 + cr_Jc2_11*t27 + t30 + 0.0036
+            del cr_Jc2_00, cr_Jc2_11, t27, t28, t30
+            cr_n1_2_z = t32
+            del t32
+            cr_f2_3_y = t14
+            del t14
+            cr_n2_3_x = cos_cr_theta3*cr_Jc3_02 - t22
+            del cr_Jc3_02, t22
+            cr_n2_3_y = t24
+            del t24
+            cr_n2_3_z = cr_Jc3_22 + (0.31)*cr_f2_3_y
+            del cr_f2_3_y
+            cr_n1_3_z = cos_cr_theta2*cr_n2_3_y + cr_n2_3_x*sin_cr_theta2
+            del cr_n2_3_x, cr_n2_3_y
+            cr_f3_4_x = -t5
+            del t5
+            cr_f3_4_z = t4
+            del t4
+            cr_n3_4_x = -0.37*cr_f3_4_z + t9
+            del t9
+            cr_n3_4_z = (0.37)*cr_f3_4_x + t11
+            del t11
+            cr_f2_4_y = cr_f3_4_x*sin_cr_theta3
+            del cr_f3_4_x
+            cr_n2_4_x = cos_cr_theta3*cr_n3_4_x + cr_Jc4_22*sin_cr_theta3
+            cr_n2_4_y = -cos_cr_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_cr_theta3
+            del cr_f3_4_z, cr_n3_4_x
+            cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+            del cr_f2_4_y
+            cr_n1_4_z = cos_cr_theta2*cr_n2_4_y + cr_n2_4_x*sin_cr_theta2
+            del cr_n2_4_x, cr_n2_4_y
+            cr_f4_5_x = -t1
+            del t1
+            cr_f4_5_z = t0
+            del t0
+            cr_f3_5_x = cos_cr_theta4*cr_f4_5_x
+            cr_f3_5_z = cr_f4_5_x*sin_cr_theta4
+            del cr_f4_5_x
+            cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_cr_theta4
+            del sin_cr_theta4
+            cr_n3_5_z = -0.00404*cos_cr_theta4 + (0.37)*cr_f3_5_x
+            del cos_cr_theta4
+            cr_f2_5_y = -cos_cr_theta3*cr_f4_5_z + cr_f3_5_x*sin_cr_theta3
+            del cr_f3_5_x, cr_f4_5_z
+            cr_n2_5_x = cos_cr_theta3*cr_n3_5_x
+            del cos_cr_theta3
+            cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_cr_theta3
+            del cr_f3_5_z, cr_n3_5_x, sin_cr_theta3
+            cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+            del cr_f2_5_y
+            cr_n1_5_z = cos_cr_theta2*cr_n2_5_y + cr_n2_5_x*sin_cr_theta2
+            del cos_cr_theta2, cr_n2_5_x, cr_n2_5_y, sin_cr_theta2
+            M[..., 0] = cr_Jc1_22
+            del cr_Jc1_22
+            M[..., 1] = cr_n1_2_z
+            M[..., 2] = cr_n1_3_z
+            M[..., 3] = cr_n1_4_z
+            M[..., 4] = cr_n1_5_z
+            M[..., 5] = cr_n1_2_z
+            del cr_n1_2_z
+            M[..., 6] = cr_Jc2_22
+            del cr_Jc2_22
+            M[..., 7] = cr_n2_3_z
+            M[..., 8] = cr_n2_4_z
+            M[..., 9] = cr_n2_5_z
+            M[..., 10] = cr_n1_3_z
+            del cr_n1_3_z
+            M[..., 11] = cr_n2_3_z
+            del cr_n2_3_z
+            M[..., 12] = cr_Jc3_22
+            del cr_Jc3_22
+            M[..., 13] = cr_n3_4_z
+            M[..., 14] = cr_n3_5_z
+            M[..., 15] = cr_n1_4_z
+            del cr_n1_4_z
+            M[..., 16] = cr_n2_4_z
+            del cr_n2_4_z
+            M[..., 17] = cr_n3_4_z
+            del cr_n3_4_z
+            M[..., 18] = cr_Jc4_22
+            del cr_Jc4_22
+            M[..., 19] = 0.0
+            M[..., 20] = cr_n1_5_z
+            del cr_n1_5_z
+            M[..., 21] = cr_n2_5_z
+            del cr_n2_5_z
+            M[..., 22] = cr_n3_5_z
+            del cr_n3_5_z
+            M[..., 23] = 0.0
+            M[..., 24] = 0.00404
+            _fail(status, ~np.isfinite(M).all(axis=-1), OVERFLOW)
+        M_all[start:stop] = M
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        M_all[failed] = np.nan
+    M = M_all
+    status = status_all.reshape(batch)
+    return M.reshape(batch + (5, 5)), status
+
+
+def _serial_mass_matrix_one(theta):
+    """serial_mass_matrix of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+    if not _finite_one(theta): raise _Failed(NONFINITE)
+    M = [0.0] * 25
+    (cos_cr_theta2, cos_cr_theta3, cos_cr_theta4, cos_cr_theta5, sin_cr_theta2, sin_cr_theta3,
+        sin_cr_theta4, sin_cr_theta5,) = _cos_sin_one(theta_1, theta_2, theta_3, theta_4)
+    t0 = (0.042)*cos_cr_theta5
+    cr_hc4_x = t0
+    t1 = (0.042)*sin_cr_theta5
+    cr_hc4_z = t1 + 0.016
+    t2 = (cos_cr_theta5*cos_cr_theta5)
+    t3 = (sin_cr_theta5*sin_cr_theta5)
+    cr_Jc4_00 = (0.0002)*t2 + (0.00404)*t3 + 0.00122
+    cr_Jc4_02 = -0.00384*cos_cr_theta5*sin_cr_theta5
+    cr_Jc4_22 = (0.00404)*t2 + (0.0002)*t3 + 0.0006
+    t4 = cos_cr_theta4*cr_hc4_x
+    cr_hc3_x = t4
+    cr_hc3_y = -cr_hc4_z - 0.777
+    t5 = cr_hc4_x*sin_cr_theta4
+    cr_hc3_z = t5
+    t6 = (sin_cr_theta4*sin_cr_theta4)
+    t7 = (cos_cr_theta4*cos_cr_theta4)
+    t8 = (0.74)*cr_hc4_z + 0.256075
+    cr_Jc3_00 = cr_Jc4_00*t7 + (0.00526)*t6 + t8
+    t9 = cos_cr_theta4*cr_Jc4_02
+    cr_Jc3_01 = (0.37)*cos_cr_theta4*cr_hc4_x - t9
+    t10 = cos_cr_theta4*sin_cr_theta4
+    cr_Jc3_02 = cr_Jc4_00*t10 - 0.00526*t10
+    cr_Jc3_11 = cr_Jc4_22 + 0.0009
+    t11 = cr_Jc4_02*sin_cr_theta4
+    cr_Jc3_12 = (0.37)*cr_hc4_x*sin_cr_theta4 - t11
+    cr_Jc3_22 = cr_Jc4_00*t6 + (0.00526)*t7 + t8
+    t12 = cos_cr_theta3*cr_hc3_x
+    t13 = cr_hc3_y*sin_cr_theta3
+    t14 = t12 - t13
+    t15 = cos_cr_theta3*cr_hc3_y
+    t16 = cr_hc3_x*sin_cr_theta3
+    t18 = (cos_cr_theta3*cos_cr_theta3)
+    t19 = (sin_cr_theta3*sin_cr_theta3)
+    t20 = cos_cr_theta3*sin_cr_theta3
+    t21 = 2.0*cr_Jc3_01*t20
+    cr_Jc2_00 = cr_Jc3_00*t18 + cr_Jc3_11*t19 - t21 + 0.001
+    cr_Jc2_01 = (cos_cr_theta3*cr_Jc3_00*sin_cr_theta3 + cr_Jc3_01*t18 - cr_Jc3_01*t19
+        - cr_Jc3_11*t20 - 0.31*t15 - 0.31*t16)
+    t22 = cr_Jc3_12*sin_cr_theta3
+    cr_Jc2_02 = cos_cr_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t22
+    t23 = (0.62)*t12 - 0.62*t13 + 0.32102
+    cr_Jc2_11 = cr_Jc3_00*t19 + cr_Jc3_11*t18 + t21 + t23
+    t24 = cos_cr_theta3*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta3
+    cr_Jc2_12 = t24
+    cr_Jc2_22 = cr_Jc3_22 + t23
+    t27 = (cos_cr_theta2*cos_cr_theta2)
+    t28 = (sin_cr_theta2*sin_cr_theta2)
+    t29 = cos_cr_theta2*sin_cr_theta2
+    t30 = 2.0*cr_Jc2_01*t29
+    t32 = cos_cr_theta2*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta2
+    cr_Jc1_22 = cr_Jc2_00*t28 + cr_Jc2_11*t27 + t30 + 0.0036
+    cr_n1_2_z = t32
+    cr_f2_3_y = t14
+    cr_n2_3_x = cos_cr_theta3*cr_Jc3_02 - t22
+    cr_n2_3_y = t24
+    cr_n2_3_z = cr_Jc3_22 + (0.31)*cr_f2_3_y
+    cr_n1_3_z = cos_cr_theta2*cr_n2_3_y + cr_n2_3_x*sin_cr_theta2
+    cr_f3_4_x = -t5
+    cr_f3_4_z = t4
+    cr_n3_4_x = -0.37*cr_f3_4_z + t9
+    cr_n3_4_z = (0.37)*cr_f3_4_x + t11
+    cr_f2_4_y = cr_f3_4_x*sin_cr_theta3
+    cr_n2_4_x = cos_cr_theta3*cr_n3_4_x + cr_Jc4_22*sin_cr_theta3
+    cr_n2_4_y = -cos_cr_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_cr_theta3
+    cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+    cr_n1_4_z = cos_cr_theta2*cr_n2_4_y + cr_n2_4_x*sin_cr_theta2
+    cr_f4_5_x = -t1
+    cr_f4_5_z = t0
+    cr_f3_5_x = cos_cr_theta4*cr_f4_5_x
+    cr_f3_5_z = cr_f4_5_x*sin_cr_theta4
+    cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_cr_theta4
+    cr_n3_5_z = -0.00404*cos_cr_theta4 + (0.37)*cr_f3_5_x
+    cr_f2_5_y = -cos_cr_theta3*cr_f4_5_z + cr_f3_5_x*sin_cr_theta3
+    cr_n2_5_x = cos_cr_theta3*cr_n3_5_x
+    cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_cr_theta3
+    cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+    cr_n1_5_z = cos_cr_theta2*cr_n2_5_y + cr_n2_5_x*sin_cr_theta2
+    M[0] = cr_Jc1_22
+    M[1] = cr_n1_2_z
+    M[2] = cr_n1_3_z
+    M[3] = cr_n1_4_z
+    M[4] = cr_n1_5_z
+    M[5] = cr_n1_2_z
+    M[6] = cr_Jc2_22
+    M[7] = cr_n2_3_z
+    M[8] = cr_n2_4_z
+    M[9] = cr_n2_5_z
+    M[10] = cr_n1_3_z
+    M[11] = cr_n2_3_z
+    M[12] = cr_Jc3_22
+    M[13] = cr_n3_4_z
+    M[14] = cr_n3_5_z
+    M[15] = cr_n1_4_z
+    M[16] = cr_n2_4_z
+    M[17] = cr_n3_4_z
+    M[18] = cr_Jc4_22
+    M[19] = 0.0
+    M[20] = cr_n1_5_z
+    M[21] = cr_n2_5_z
+    M[22] = cr_n3_5_z
+    M[23] = 0.0
+    M[24] = 0.00404
+    if not _finite_one(M): raise _Failed(OVERFLOW)
+    return np.array(M).reshape((5, 5)), np.array(OK, np.int8)
+
+
+
+def serial_gravity(theta):
+    """Gravity torques of the arm: the joint torques that hold it still on a still platform (the
+    robot file's gravity).
+
+    theta: (..., 5) joint angles theta1..theta5, rad
+    Returns g, status:
+    g: (..., 5) joint torques, N m
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 56 mul, 29 add, 0 div, 8 calls, 0 selects.
+    """
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_gravity_one).
+    one = _one((theta, 5))
+    if one is not None:
+        try:
+            return _serial_gravity_one(*one)
+        except _Failed as failure:
+            return np.full((5,), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (theta,), batch = _inputs(("theta", theta, (5,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    g_all = np.empty((size, 5))
+    g_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    cos_sin_rn_theta_work = np.empty((2, 4, min(size, _CHUNK) + _PAD))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        cos_sin_rn_theta = cos_sin_rn_theta_work[:, :, :stop - start]
+        theta = theta_work[:, :stop - start]
+        np.copyto(theta, theta_all[start:stop].T)
+        g = g_work[:, :stop - start].T
+        _nonfinite(status, theta)
+        theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+        with np.errstate(all="ignore"):
+            _cos_sin(theta[1:5], out=cos_sin_rn_theta)
+            (cos_rn_theta2, cos_rn_theta3, cos_rn_theta4, cos_rn_theta5,) = cos_sin_rn_theta[0]
+            (sin_rn_theta2, sin_rn_theta3, sin_rn_theta4, sin_rn_theta5,) = cos_sin_rn_theta[1]
+            rn_dv2_x = (9.81)*sin_rn_theta2
+            rn_dv2_y = (9.81)*cos_rn_theta2
+            rn_F2_y = (1.6)*rn_dv2_y
+            rn_dv3_x = cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3
+            rn_dv3_y = cos_rn_theta3*rn_dv2_y - rn_dv2_x*sin_rn_theta3
+            del rn_dv2_x, rn_dv2_y
+            rn_F3_x = (1.4)*rn_dv3_x
+            rn_F3_y = (1.4)*rn_dv3_y
+            rn_dv4_x = cos_rn_theta4*rn_dv3_x
+            rn_dv4_y = -rn_dv3_x*sin_rn_theta4
+            del rn_dv3_x
+            rn_F4_x = (0.8)*rn_dv4_x
+            rn_F4_y = (0.8)*rn_dv4_y
+            rn_F4_z = -0.8*rn_dv3_y
+            rn_dv5_x = cos_rn_theta5*rn_dv4_x - rn_dv3_y*sin_rn_theta5
+            rn_dv5_y = -cos_rn_theta5*rn_dv3_y - rn_dv4_x*sin_rn_theta5
+            del rn_dv3_y, rn_dv4_x
+            rn_F5_x = (0.6)*rn_dv5_x
+            del rn_dv5_x
+            rn_F5_y = (0.6)*rn_dv5_y
+            del rn_dv5_y
+            rn_F5_z = -0.6*rn_dv4_y
+            del rn_dv4_y
+            rn_n5_y = -0.07*rn_F5_z
+            rn_n5_z = (0.07)*rn_F5_y
+            rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+            rn_f4_y = rn_F4_y - rn_F5_z
+            del rn_F5_z
+            rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+            del rn_F4_z, rn_F5_x, rn_F5_y
+            rn_n4_x = -0.02*rn_F4_y - rn_n5_y*sin_rn_theta5
+            del rn_F4_y, sin_rn_theta5
+            rn_n4_y = (0.02)*rn_F4_x - rn_n5_z
+            del rn_F4_x
+            rn_n4_z = cos_rn_theta5*rn_n5_y
+            del cos_rn_theta5, rn_n5_y
+            t0 = cos_rn_theta4*rn_f4_x
+            t1 = rn_f4_y*sin_rn_theta4
+            rn_f3_x = rn_F3_x + t0 - t1
+            rn_f3_y = rn_F3_y - rn_f4_z
+            del rn_F3_y, rn_f4_z
+            t2 = cos_rn_theta4*rn_f4_y
+            del rn_f4_y
+            t3 = rn_f4_x*sin_rn_theta4
+            del rn_f4_x
+            rn_f3_z = t2 + t3
+            rn_n3_x = cos_rn_theta4*rn_n4_x - rn_n4_y*sin_rn_theta4 - 0.37*t2 - 0.37*t3
+            del t2, t3
+            rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_n4_x*sin_rn_theta4 + (0.37)*t0
+                - 0.37*t1)
+            del cos_rn_theta4, rn_F3_x, rn_n4_x, rn_n4_y, sin_rn_theta4, t0
+            del t1
+            t4 = cos_rn_theta3*rn_f3_y
+            del rn_f3_y
+            t5 = rn_f3_x*sin_rn_theta3
+            del rn_f3_x
+            rn_n2_x = cos_rn_theta3*rn_n3_x + rn_n4_z*sin_rn_theta3
+            rn_n2_y = -cos_rn_theta3*rn_n4_z - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
+            del cos_rn_theta3, rn_f3_z, rn_n3_x, sin_rn_theta3
+            rn_n2_z = (0.155)*rn_F2_y + rn_n3_z + (0.31)*t4 + (0.31)*t5
+            del rn_F2_y, t4, t5
+            rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
+            del cos_rn_theta2, rn_n2_x, rn_n2_y, sin_rn_theta2
+            g[..., 0] = rn_n1_z
+            del rn_n1_z
+            g[..., 1] = rn_n2_z
+            del rn_n2_z
+            g[..., 2] = rn_n3_z
+            del rn_n3_z
+            g[..., 3] = rn_n4_z
+            del rn_n4_z
+            g[..., 4] = rn_n5_z
+            del rn_n5_z
+            _fail(status, ~np.isfinite(g).all(axis=-1), OVERFLOW)
+        g_all[start:stop] = g
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        g_all[failed] = np.nan
+    g = g_all
+    status = status_all.reshape(batch)
+    return g.reshape(batch + (5,)), status
+
+
+def _serial_gravity_one(theta):
+    """serial_gravity of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+    if not _finite_one(theta): raise _Failed(NONFINITE)
+    g = [0.0] * 5
+    (cos_rn_theta2, cos_rn_theta3, cos_rn_theta4, cos_rn_theta5, sin_rn_theta2, sin_rn_theta3,
+        sin_rn_theta4, sin_rn_theta5,) = _cos_sin_one(theta_1, theta_2, theta_3, theta_4)
+    rn_dv2_x = (9.81)*sin_rn_theta2
+    rn_dv2_y = (9.81)*cos_rn_theta2
+    rn_F2_y = (1.6)*rn_dv2_y
+    rn_dv3_x = cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3
+    rn_dv3_y = cos_rn_theta3*rn_dv2_y - rn_dv2_x*sin_rn_theta3
+    rn_F3_x = (1.4)*rn_dv3_x
+    rn_F3_y = (1.4)*rn_dv3_y
+    rn_dv4_x = cos_rn_theta4*rn_dv3_x
+    rn_dv4_y = -rn_dv3_x*sin_rn_theta4
+    rn_F4_x = (0.8)*rn_dv4_x
+    rn_F4_y = (0.8)*rn_dv4_y
+    rn_F4_z = -0.8*rn_dv3_y
+    rn_dv5_x = cos_rn_theta5*rn_dv4_x - rn_dv3_y*sin_rn_theta5
+    rn_dv5_y = -cos_rn_theta5*rn_dv3_y - rn_dv4_x*sin_rn_theta5
+    rn_F5_x = (0.6)*rn_dv5_x
+    rn_F5_y = (0.6)*rn_dv5_y
+    rn_F5_z = -0.6*rn_dv4_y
+    rn_n5_y = -0.07*rn_F5_z
+    rn_n5_z = (0.07)*rn_F5_y
+    rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+    rn_f4_y = rn_F4_y - rn_F5_z
+    rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+    rn_n4_x = -0.02*rn_F4_y - rn_n5_y*sin_rn_theta5
+    rn_n4_y = (0.02)*rn_F4_x - rn_n5_z
+    rn_n4_z = cos_rn_theta5*rn_n5_y
+    t0 = cos_rn_theta4*rn_f4_x
+    t1 = rn_f4_y*sin_rn_theta4
+    rn_f3_x = rn_F3_x + t0 - t1
+    rn_f3_y = rn_F3_y - rn_f4_z
+    t2 = cos_rn_theta4*rn_f4_y
+    t3 = rn_f4_x*sin_rn_theta4
+    rn_f3_z = t2 + t3
+    rn_n3_x = cos_rn_theta4*rn_n4_x - rn_n4_y*sin_rn_theta4 - 0.37*t2 - 0.37*t3
+    rn_n3_z = cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_n4_x*sin_rn_theta4 + (0.37)*t0 - 0.37*t1
+    t4 = cos_rn_theta3*rn_f3_y
+    t5 = rn_f3_x*sin_rn_theta3
+    rn_n2_x = cos_rn_theta3*rn_n3_x + rn_n4_z*sin_rn_theta3
+    rn_n2_y = -cos_rn_theta3*rn_n4_z - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
+    rn_n2_z = (0.155)*rn_F2_y + rn_n3_z + (0.31)*t4 + (0.31)*t5
+    rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
+    g[0] = rn_n1_z
+    g[1] = rn_n2_z
+    g[2] = rn_n3_z
+    g[3] = rn_n4_z
+    g[4] = rn_n5_z
+    if not _finite_one(g): raise _Failed(OVERFLOW)
+    return np.array(g), np.array(OK, np.int8)
+
+
+
+def serial_nle(theta, dtheta, base_acc):
+    """Nonlinear effects of the arm: serial_rnea with zero joint accelerations (Coriolis,
+    centrifugal, gravity and the platform's acceleration), so that serial_rnea = M ddtheta + h.
+
+    theta: (..., 5) joint angles theta1..theta5, rad
+    dtheta: (..., 5) joint rates, rad/s
+    base_acc: (..., 3) platform (arm base) linear acceleration, base axes, m/s^2
+    Returns h, status:
+    h: (..., 5) joint torques, N m
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 189 mul, 119 add, 0 div, 10 calls, 0 selects.
+    """
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_nle_one).
+    one = _one((theta, 5), (dtheta, 5), (base_acc, 3))
+    if one is not None:
+        try:
+            return _serial_nle_one(*one)
+        except _Failed as failure:
+            return np.full((5,), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (theta, dtheta, base_acc,), batch = _inputs(("theta", theta, (5,)), ("dtheta", dtheta, (5,)),
+        ("base_acc", base_acc, (3,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    dtheta_all = dtheta.reshape(size, 5)
+    dtheta_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    base_acc_all = base_acc.reshape(size, 3)
+    base_acc_work = np.empty((3, min(size, _CHUNK) + _PAD))
+    h_all = np.empty((size, 5))
+    h_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    cos_sin_rn_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        cos_sin_rn_theta = cos_sin_rn_theta_work[:, :, :stop - start]
+        theta = theta_work[:, :stop - start]
+        np.copyto(theta, theta_all[start:stop].T)
+        dtheta = dtheta_work[:, :stop - start]
+        np.copyto(dtheta, dtheta_all[start:stop].T)
+        base_acc = base_acc_work[:, :stop - start]
+        np.copyto(base_acc, base_acc_all[start:stop].T)
+        h = h_work[:, :stop - start].T
+        _nonfinite(status, theta, dtheta, base_acc)
+        theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+        dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
+        base_acc_0, base_acc_1, base_acc_2, = base_acc
+        with np.errstate(all="ignore"):
+            _cos_sin(theta, out=cos_sin_rn_theta)
+            (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4,
+                cos_rn_theta5,) = cos_sin_rn_theta[0]
+            (sin_rn_theta1, sin_rn_theta2, sin_rn_theta3, sin_rn_theta4,
+                sin_rn_theta5,) = cos_sin_rn_theta[1]
+            rn_dv0_z = base_acc_2 + 9.81
+            rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
+            rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
+            del cos_rn_theta1, sin_rn_theta1
+            rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
+            rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
+            del rn_dv0_z, rn_dv1_x
+            t0 = dtheta_0*sin_rn_theta2
+            rn_w2_x = t0
+            t1 = cos_rn_theta2*dtheta_0
+            rn_w2_y = t1
+            rn_dw2_x = dtheta_1*t1
+            del t1
+            rn_dw2_y = -dtheta_1*t0
+            del t0
+            t2 = (dtheta_1*dtheta_1)
+            t3 = (rn_w2_y*rn_w2_y)
+            rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+            rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+            rn_F2_y = (1.6)*rn_dvc2_y
+            del rn_dvc2_y
+            rn_F2_z = (1.6)*rn_dvc2_z
+            del rn_dvc2_z
+            rn_N2_x = (0.001)*rn_dw2_x
+            t4 = (0.0125)*rn_w2_x
+            rn_N2_y = -dtheta_1*t4 + (0.0135)*rn_dw2_y
+            rn_N2_z = rn_w2_y*t4
+            del t4
+            t5 = rn_w2_y*sin_rn_theta3
+            t6 = (0.31)*cos_rn_theta3
+            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t5 - t2*t6
+                - t3*t6)
+            del t6
+            t7 = cos_rn_theta3*rn_w2_x
+            t8 = (0.31)*sin_rn_theta3
+            rn_dv3_y = (cos_rn_theta3*rn_dv2_y - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t7 + t2*t8
+                + t3*t8)
+            del rn_dv2_x, rn_dv2_y, t2, t3, t8
+            rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            del rn_dv1_y
+            rn_w3_x = t5 + t7
+            t9 = cos_rn_theta3*rn_w2_y
+            del rn_w2_y
+            t10 = rn_w2_x*sin_rn_theta3
+            del rn_w2_x
+            rn_w3_y = -t10 + t9
+            rn_w3_z = dtheta_1 + dtheta_2
+            rn_dw3_x = cos_rn_theta3*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3
+            del t10, t9
+            rn_dw3_y = cos_rn_theta3*rn_dw2_y - dtheta_2*t5 - dtheta_2*t7 - rn_dw2_x*sin_rn_theta3
+            del rn_dw2_x, rn_dw2_y, t5, t7
+            t11 = (0.185)*rn_w3_y
+            rn_dvc3_x = rn_dv3_x - rn_w3_x*t11
+            t12 = (rn_w3_x*rn_w3_x)
+            t13 = (rn_w3_z*rn_w3_z)
+            rn_dvc3_y = rn_dv3_y + (0.185)*t12 + (0.185)*t13
+            rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t11
+            del t11
+            rn_F3_x = (1.4)*rn_dvc3_x
+            del rn_dvc3_x
+            rn_F3_y = (1.4)*rn_dvc3_y
+            del rn_dvc3_y
+            rn_F3_z = (1.4)*rn_dvc3_z
+            del rn_dvc3_z
+            t14 = (0.0156)*rn_w3_y
+            rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t14
+            rn_N3_y = (0.0009)*rn_dw3_y
+            rn_N3_z = -rn_w3_x*t14
+            del t14
+            t15 = rn_dw3_x*sin_rn_theta4
+            t16 = cos_rn_theta4*rn_w3_x
+            t17 = (0.37)*rn_w3_y
+            t18 = rn_w3_z*sin_rn_theta4
+            rn_dv4_x = (cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - 0.37*t15 - t16*t17
+                - t17*t18)
+            t19 = cos_rn_theta4*rn_dw3_x
+            del rn_dw3_x
+            t20 = cos_rn_theta4*rn_w3_z
+            del rn_w3_z
+            rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
+                + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t17*t20 - 0.37*t19)
+            del rn_dv3_x, rn_dv3_z, t17
+            rn_dv4_z = -rn_dv3_y - 0.37*t12 - 0.37*t13
+            del rn_dv3_y, t12, t13
+            rn_w4_x = t16 + t18
+            t21 = rn_w3_x*sin_rn_theta4
+            del rn_w3_x
+            rn_w4_y = t20 - t21
+            rn_w4_z = dtheta_3 - rn_w3_y
+            del rn_w3_y
+            rn_dw4_x = dtheta_3*t20 - dtheta_3*t21 + t19
+            del t19, t20, t21
+            rn_dw4_y = -dtheta_3*t16 - dtheta_3*t18 - t15
+            del t15, t16, t18
+            t22 = (0.02)*rn_w4_z
+            rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t22
+            rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t22
+            del t22
+            rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+            rn_F4_x = (0.8)*rn_dvc4_x
+            del rn_dvc4_x
+            rn_F4_y = (0.8)*rn_dvc4_y
+            del rn_dvc4_y
+            rn_F4_z = (0.8)*rn_dvc4_z
+            del rn_dvc4_z
+            t23 = (0.0003)*rn_w4_z
+            rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t23
+            rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t23
+            del t23
+            rn_N4_z = -0.0006*rn_dw3_y
+            rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
+            rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
+            del rn_dv4_x, rn_dv4_z
+            t24 = cos_rn_theta5*rn_w4_x
+            t25 = rn_w4_z*sin_rn_theta5
+            rn_w5_x = t24 + t25
+            t26 = cos_rn_theta5*rn_w4_z
+            del rn_w4_z
+            t27 = rn_w4_x*sin_rn_theta5
+            del rn_w4_x
+            rn_w5_y = t26 - t27
+            rn_w5_z = dtheta_4 - rn_w4_y
+            del rn_w4_y
+            rn_dw5_x = cos_rn_theta5*rn_dw4_x + dtheta_4*t26 - dtheta_4*t27 - rn_dw3_y*sin_rn_theta5
+            del t26, t27
+            rn_dw5_y = (-cos_rn_theta5*rn_dw3_y - dtheta_4*t24 - dtheta_4*t25
+                - rn_dw4_x*sin_rn_theta5)
+            del rn_dw3_y, rn_dw4_x, t24, t25
+            rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+            del rn_dv5_x
+            rn_dvc5_y = rn_dv5_y - 0.07*rn_dw4_y + (0.07)*rn_w5_x*rn_w5_y
+            del rn_dv5_y
+            rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+            del rn_dv4_y
+            rn_F5_x = (0.6)*rn_dvc5_x
+            del rn_dvc5_x
+            rn_F5_y = (0.6)*rn_dvc5_y
+            del rn_dvc5_y
+            rn_F5_z = (0.6)*rn_dvc5_z
+            del rn_dvc5_z
+            rn_N5_x = (0.0002)*rn_dw5_x
+            del rn_dw5_x
+            rn_N5_y = (0.0011)*rn_dw5_y - 0.0009*rn_w5_x*rn_w5_z
+            del rn_dw5_y, rn_w5_z
+            rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
+            del rn_dw4_y, rn_w5_x, rn_w5_y
+            rn_n5_y = -0.07*rn_F5_z + rn_N5_y
+            del rn_N5_y
+            rn_n5_z = (0.07)*rn_F5_y + rn_N5_z
+            del rn_N5_z
+            rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+            rn_f4_y = rn_F4_y - rn_F5_z
+            del rn_F5_z
+            rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+            del rn_F4_z, rn_F5_x, rn_F5_y
+            rn_n4_x = cos_rn_theta5*rn_N5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+            del rn_F4_y, rn_N4_x
+            rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            del rn_F4_x, rn_N4_y
+            rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_N5_x*sin_rn_theta5
+            del cos_rn_theta5, rn_N4_z, rn_N5_x, rn_n5_y, sin_rn_theta5
+            t28 = cos_rn_theta4*rn_f4_x
+            t29 = rn_f4_y*sin_rn_theta4
+            rn_f3_x = rn_F3_x + t28 - t29
+            rn_f3_y = rn_F3_y - rn_f4_z
+            del rn_F3_y, rn_f4_z
+            t30 = cos_rn_theta4*rn_f4_y
+            del rn_f4_y
+            t31 = rn_f4_x*sin_rn_theta4
+            del rn_f4_x
+            rn_f3_z = rn_F3_z + t30 + t31
+            rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4
+                - 0.37*t30 - 0.37*t31)
+            del rn_F3_z, rn_N3_x, t30, t31
+            rn_n3_y = rn_N3_y - rn_n4_z
+            del rn_N3_y
+            rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
+                + (0.37)*t28 - 0.37*t29)
+            del cos_rn_theta4, rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, sin_rn_theta4
+            del t28, t29
+            t32 = cos_rn_theta3*rn_f3_y
+            del rn_f3_y
+            t33 = rn_f3_x*sin_rn_theta3
+            del rn_f3_x
+            rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+            del rn_N2_x
+            rn_n2_y = (cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
+                + rn_n3_x*sin_rn_theta3)
+            del cos_rn_theta3, rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
+            del sin_rn_theta3
+            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t32 + (0.31)*t33
+            del rn_F2_y, rn_N2_z, t32, t33
+            rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
+            del cos_rn_theta2, rn_n2_x, rn_n2_y, sin_rn_theta2
+            h[..., 0] = rn_n1_z
+            del rn_n1_z
+            h[..., 1] = rn_n2_z
+            del rn_n2_z
+            h[..., 2] = rn_n3_z
+            del rn_n3_z
+            h[..., 3] = rn_n4_z
+            del rn_n4_z
+            h[..., 4] = rn_n5_z
+            del rn_n5_z
+            _fail(status, ~np.isfinite(h).all(axis=-1), OVERFLOW)
+        h_all[start:stop] = h
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        h_all[failed] = np.nan
+    h = h_all
+    status = status_all.reshape(batch)
+    return h.reshape(batch + (5,)), status
+
+
+def _serial_nle_one(theta, dtheta, base_acc):
+    """serial_nle of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+    dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
+    base_acc_0, base_acc_1, base_acc_2, = base_acc
+    if not _finite_one(theta): raise _Failed(NONFINITE)
+    if not _finite_one(dtheta): raise _Failed(NONFINITE)
+    if not _finite_one(base_acc): raise _Failed(NONFINITE)
+    h = [0.0] * 5
+    (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4, cos_rn_theta5, sin_rn_theta1,
+        sin_rn_theta2, sin_rn_theta3, sin_rn_theta4, sin_rn_theta5,) = _cos_sin_one(theta_0,
+        theta_1, theta_2, theta_3, theta_4)
+    rn_dv0_z = base_acc_2 + 9.81
+    rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
+    rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
+    rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
+    rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
+    t0 = dtheta_0*sin_rn_theta2
+    rn_w2_x = t0
+    t1 = cos_rn_theta2*dtheta_0
+    rn_w2_y = t1
+    rn_dw2_x = dtheta_1*t1
+    rn_dw2_y = -dtheta_1*t0
+    t2 = (dtheta_1*dtheta_1)
+    t3 = (rn_w2_y*rn_w2_y)
+    rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+    rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+    rn_F2_y = (1.6)*rn_dvc2_y
+    rn_F2_z = (1.6)*rn_dvc2_z
+    rn_N2_x = (0.001)*rn_dw2_x
+    t4 = (0.0125)*rn_w2_x
+    rn_N2_y = -dtheta_1*t4 + (0.0135)*rn_dw2_y
+    rn_N2_z = rn_w2_y*t4
+    t5 = rn_w2_y*sin_rn_theta3
+    t6 = (0.31)*cos_rn_theta3
+    rn_dv3_x = cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t5 - t2*t6 - t3*t6
+    t7 = cos_rn_theta3*rn_w2_x
+    t8 = (0.31)*sin_rn_theta3
+    rn_dv3_y = cos_rn_theta3*rn_dv2_y - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t7 + t2*t8 + t3*t8
+    rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+    rn_w3_x = t5 + t7
+    t9 = cos_rn_theta3*rn_w2_y
+    t10 = rn_w2_x*sin_rn_theta3
+    rn_w3_y = -t10 + t9
+    rn_w3_z = dtheta_1 + dtheta_2
+    rn_dw3_x = cos_rn_theta3*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3
+    rn_dw3_y = cos_rn_theta3*rn_dw2_y - dtheta_2*t5 - dtheta_2*t7 - rn_dw2_x*sin_rn_theta3
+    t11 = (0.185)*rn_w3_y
+    rn_dvc3_x = rn_dv3_x - rn_w3_x*t11
+    t12 = (rn_w3_x*rn_w3_x)
+    t13 = (rn_w3_z*rn_w3_z)
+    rn_dvc3_y = rn_dv3_y + (0.185)*t12 + (0.185)*t13
+    rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t11
+    rn_F3_x = (1.4)*rn_dvc3_x
+    rn_F3_y = (1.4)*rn_dvc3_y
+    rn_F3_z = (1.4)*rn_dvc3_z
+    t14 = (0.0156)*rn_w3_y
+    rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t14
+    rn_N3_y = (0.0009)*rn_dw3_y
+    rn_N3_z = -rn_w3_x*t14
+    t15 = rn_dw3_x*sin_rn_theta4
+    t16 = cos_rn_theta4*rn_w3_x
+    t17 = (0.37)*rn_w3_y
+    t18 = rn_w3_z*sin_rn_theta4
+    rn_dv4_x = cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - 0.37*t15 - t16*t17 - t17*t18
+    t19 = cos_rn_theta4*rn_dw3_x
+    t20 = cos_rn_theta4*rn_w3_z
+    rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
+        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t17*t20 - 0.37*t19)
+    rn_dv4_z = -rn_dv3_y - 0.37*t12 - 0.37*t13
+    rn_w4_x = t16 + t18
+    t21 = rn_w3_x*sin_rn_theta4
+    rn_w4_y = t20 - t21
+    rn_w4_z = dtheta_3 - rn_w3_y
+    rn_dw4_x = dtheta_3*t20 - dtheta_3*t21 + t19
+    rn_dw4_y = -dtheta_3*t16 - dtheta_3*t18 - t15
+    t22 = (0.02)*rn_w4_z
+    rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t22
+    rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t22
+    rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+    rn_F4_x = (0.8)*rn_dvc4_x
+    rn_F4_y = (0.8)*rn_dvc4_y
+    rn_F4_z = (0.8)*rn_dvc4_z
+    t23 = (0.0003)*rn_w4_z
+    rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t23
+    rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t23
+    rn_N4_z = -0.0006*rn_dw3_y
+    rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
+    rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
+    t24 = cos_rn_theta5*rn_w4_x
+    t25 = rn_w4_z*sin_rn_theta5
+    rn_w5_x = t24 + t25
+    t26 = cos_rn_theta5*rn_w4_z
+    t27 = rn_w4_x*sin_rn_theta5
+    rn_w5_y = t26 - t27
+    rn_w5_z = dtheta_4 - rn_w4_y
+    rn_dw5_x = cos_rn_theta5*rn_dw4_x + dtheta_4*t26 - dtheta_4*t27 - rn_dw3_y*sin_rn_theta5
+    rn_dw5_y = -cos_rn_theta5*rn_dw3_y - dtheta_4*t24 - dtheta_4*t25 - rn_dw4_x*sin_rn_theta5
+    rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+    rn_dvc5_y = rn_dv5_y - 0.07*rn_dw4_y + (0.07)*rn_w5_x*rn_w5_y
+    rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+    rn_F5_x = (0.6)*rn_dvc5_x
+    rn_F5_y = (0.6)*rn_dvc5_y
+    rn_F5_z = (0.6)*rn_dvc5_z
+    rn_N5_x = (0.0002)*rn_dw5_x
+    rn_N5_y = (0.0011)*rn_dw5_y - 0.0009*rn_w5_x*rn_w5_z
+    rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
+    rn_n5_y = -0.07*rn_F5_z + rn_N5_y
+    rn_n5_z = (0.07)*rn_F5_y + rn_N5_z
+    rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+    rn_f4_y = rn_F4_y - rn_F5_z
+    rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+    rn_n4_x = cos_rn_theta5*rn_N5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+    rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+    rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_N5_x*sin_rn_theta5
+    t28 = cos_rn_theta4*rn_f4_x
+    t29 = rn_f4_y*sin_rn_theta4
+    rn_f3_x = rn_F3_x + t28 - t29
+    rn_f3_y = rn_F3_y - rn_f4_z
+    t30 = cos_rn_theta4*rn_f4_y
+    t31 = rn_f4_x*sin_rn_theta4
+    rn_f3_z = rn_F3_z + t30 + t31
+    rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t30
+        - 0.37*t31)
+    rn_n3_y = rn_N3_y - rn_n4_z
+    rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
+        + (0.37)*t28 - 0.37*t29)
+    t32 = cos_rn_theta3*rn_f3_y
+    t33 = rn_f3_x*sin_rn_theta3
+    rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+    rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
+    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t32 + (0.31)*t33
+    rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
+    h[0] = rn_n1_z
+    h[1] = rn_n2_z
+    h[2] = rn_n3_z
+    h[3] = rn_n4_z
+    h[4] = rn_n5_z
+    if not _finite_one(h): raise _Failed(OVERFLOW)
+    return np.array(h), np.array(OK, np.int8)
+
+
+
+def serial_coriolis_matrix(theta, dtheta):
+    """Coriolis matrix of the arm from Christoffel symbols of the first kind: C dtheta is the
+    velocity part of serial_nle and dM/dt - 2 C is skew-symmetric.
+
+    theta: (..., 5) joint angles theta1..theta5, rad
+    dtheta: (..., 5) joint rates, rad/s
+    Returns C, status:
+    C: (..., 5x5) Coriolis matrix, kg m^2/s (row-major)
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 529 mul, 322 add, 0 div, 8 calls, 0 selects.
+    """
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_coriolis_matrix_one).
+    one = _one((theta, 5), (dtheta, 5))
+    if one is not None:
+        try:
+            return _serial_coriolis_matrix_one(*one)
+        except _Failed as failure:
+            return np.full((5, 5), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (theta, dtheta,), batch = _inputs(("theta", theta, (5,)), ("dtheta", dtheta, (5,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    dtheta_all = dtheta.reshape(size, 5)
+    dtheta_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    C_all = np.empty((size, 25))
+    C_work = np.empty((25, min(size, _CHUNK) + _PAD))
+    cos_sin_co_theta_work = np.empty((2, 4, min(size, _CHUNK) + _PAD))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        cos_sin_co_theta = cos_sin_co_theta_work[:, :, :stop - start]
+        theta = theta_work[:, :stop - start]
+        np.copyto(theta, theta_all[start:stop].T)
+        dtheta = dtheta_work[:, :stop - start]
+        np.copyto(dtheta, dtheta_all[start:stop].T)
+        C = C_work[:, :stop - start].T
+        _nonfinite(status, theta, dtheta)
+        theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+        dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
+        with np.errstate(all="ignore"):
+            _cos_sin(theta[1:5], out=cos_sin_co_theta)
+            (cos_co_theta2, cos_co_theta3, cos_co_theta4, cos_co_theta5,) = cos_sin_co_theta[0]
+            (sin_co_theta2, sin_co_theta3, sin_co_theta4, sin_co_theta5,) = cos_sin_co_theta[1]
+            t0 = dtheta_0*sin_co_theta2
+            co_w2_x = t0
+            t1 = cos_co_theta2*dtheta_0
+            co_w2_y = t1
+            t4 = (0.155)*co_w2_x
+            t5 = (0.0125)*co_w2_x
+            t7 = co_w2_x*cos_co_theta3
+            t10 = co_w2_y*sin_co_theta3
+            t11 = t10 + t7
+            co_w3_x = t11
+            t12 = co_w2_x*sin_co_theta3
+            t13 = co_w2_y*cos_co_theta3 - t12
+            co_w3_y = t13
+            co_w3_z = dtheta_1 + dtheta_2
+            t14 = co_w2_y*cos_co_theta3
+            t15 = (0.185)*co_w3_y
+            t18 = (0.0156)*co_w3_y
+            t20 = co_w3_x*cos_co_theta4
+            t21 = (0.37)*co_w3_y
+            t22 = co_w3_z*sin_co_theta4
+            t24 = co_w3_z*cos_co_theta4
+            t25 = t20 + t22
+            co_w4_x = t25
+            t26 = co_w3_x*sin_co_theta4
+            t27 = co_w3_z*cos_co_theta4 - t26
+            del t26
+            co_w4_y = t27
+            co_w4_z = -co_w3_y + dtheta_3
+            t28 = (0.02)*co_w4_x
+            t29 = (0.02)*co_w4_y
+            t30 = (0.0003)*co_w4_y
+            t31 = (0.0003)*co_w4_x
+            t32 = co_w4_x*cos_co_theta5
+            t33 = co_w4_z*sin_co_theta5
+            t34 = t32 + t33
+            del t32, t33
+            co_w5_x = t34
+            t35 = co_w4_x*sin_co_theta5
+            t36 = co_w4_z*cos_co_theta5 - t35
+            del t35
+            co_w5_y = t36
+            co_w5_z = -co_w4_y + dtheta_4
+            t37 = (0.07)*co_w5_x
+            t38 = (0.0009)*co_w5_x
+            co_d1_co_dw2_x = cos_co_theta2*dtheta_1
+            t45 = dtheta_1*sin_co_theta2
+            co_d1_co_dw2_y = -t45
+            t46 = co_w2_y*sin_co_theta2
+            del co_w2_y
+            co_d1_co_dvc2_y = cos_co_theta2*t4 + (0.155)*t46
+            del t4
+            co_d1_co_dvc2_z = -0.155*co_d1_co_dw2_y + (0.155)*dtheta_1*sin_co_theta2
+            co_d1_co_F2_y = (1.6)*co_d1_co_dvc2_y
+            del co_d1_co_dvc2_y
+            co_d1_co_F2_z = (1.6)*co_d1_co_dvc2_z
+            del co_d1_co_dvc2_z
+            co_d1_co_N2_x = (0.001)*co_d1_co_dw2_x
+            co_d1_co_N2_y = (0.0135)*co_d1_co_dw2_y - 0.0125*t45
+            del t45
+            co_d1_co_N2_z = cos_co_theta2*t5 + (0.0125)*t46
+            del t46
+            t47 = (0.31)*cos_co_theta2
+            t48 = (0.62)*cos_co_theta2
+            t49 = (0.31)*sin_co_theta2
+            co_d1_co_dv3_x = t10*t49 + t12*t47 - t14*t48
+            del t12
+            co_d1_co_dv3_y = t10*t48 + t14*t49 + t47*t7
+            del t10, t14, t47, t48, t49, t7
+            co_d1_co_dv3_z = -0.31*co_d1_co_dw2_y + (0.31)*dtheta_1*sin_co_theta2
+            t50 = cos_co_theta2*sin_co_theta3
+            t51 = cos_co_theta3*sin_co_theta2
+            co_d1_co_w3_x = t50 + t51
+            t52 = cos_co_theta2*cos_co_theta3
+            t53 = sin_co_theta2*sin_co_theta3
+            co_d1_co_w3_y = t52 - t53
+            co_d1_co_dw3_x = (co_d1_co_dw2_x*cos_co_theta3 + co_d1_co_dw2_y*sin_co_theta3
+                + dtheta_2*t52 - dtheta_2*t53)
+            del t52, t53
+            co_d1_co_dw3_y = (-co_d1_co_dw2_x*sin_co_theta3 + co_d1_co_dw2_y*cos_co_theta3
+                - dtheta_2*t50 - dtheta_2*t51)
+            del co_d1_co_dw2_x, co_d1_co_dw2_y, t50, t51
+            t54 = (0.185)*co_d1_co_w3_y
+            co_d1_co_dvc3_x = co_d1_co_dv3_x - co_d1_co_w3_x*t15 - co_w3_x*t54
+            t55 = co_d1_co_w3_x*co_w3_x
+            co_d1_co_dvc3_y = co_d1_co_dv3_y + (0.37)*t55
+            co_d1_co_dvc3_z = co_d1_co_dv3_z - 0.185*co_d1_co_dw3_x - co_w3_z*t54
+            del t54
+            co_d1_co_F3_x = (1.4)*co_d1_co_dvc3_x
+            del co_d1_co_dvc3_x
+            co_d1_co_F3_y = (1.4)*co_d1_co_dvc3_y
+            del co_d1_co_dvc3_y
+            co_d1_co_F3_z = (1.4)*co_d1_co_dvc3_z
+            del co_d1_co_dvc3_z
+            t56 = (0.0156)*co_d1_co_w3_y
+            co_d1_co_N3_x = (0.0165)*co_d1_co_dw3_x + co_w3_z*t56
+            co_d1_co_N3_y = (0.0009)*co_d1_co_dw3_y
+            co_d1_co_N3_z = -co_d1_co_w3_x*t18 - co_w3_x*t56
+            del t56
+            t57 = co_d1_co_dw3_x*sin_co_theta4
+            t58 = co_d1_co_w3_x*cos_co_theta4
+            t59 = (0.37)*co_d1_co_w3_y
+            co_d1_co_dv4_x = (co_d1_co_dv3_x*cos_co_theta4 + co_d1_co_dv3_z*sin_co_theta4 - t20*t59
+                - t21*t58 - t22*t59 - 0.37*t57)
+            del t20, t22
+            t60 = co_d1_co_dw3_x*cos_co_theta4
+            del co_d1_co_dw3_x
+            co_d1_co_dv4_y = (-co_d1_co_dv3_x*sin_co_theta4 + co_d1_co_dv3_z*cos_co_theta4
+                + (0.37)*co_d1_co_w3_x*co_w3_y*sin_co_theta4
+                + (0.37)*co_d1_co_w3_y*co_w3_x*sin_co_theta4 - t24*t59 - 0.37*t60)
+            del co_d1_co_dv3_x, co_d1_co_dv3_z, co_w3_x, co_w3_y, t24, t59
+            co_d1_co_dv4_z = -co_d1_co_dv3_y - 0.74*t55
+            del co_d1_co_dv3_y, t55
+            co_d1_co_w4_x = t58
+            t61 = co_d1_co_w3_x*sin_co_theta4
+            del co_d1_co_w3_x
+            co_d1_co_w4_y = -t61
+            co_d1_co_dw4_x = -dtheta_3*t61 + t60
+            del t60, t61
+            co_d1_co_dw4_y = -dtheta_3*t58 - t57
+            del t57, t58
+            t62 = (0.02)*co_w4_z
+            co_d1_co_dvc4_x = (co_d1_co_dv4_x + (0.02)*co_d1_co_dw4_y - co_d1_co_w3_y*t28
+                + co_d1_co_w4_x*t62)
+            co_d1_co_dvc4_y = (co_d1_co_dv4_y - 0.02*co_d1_co_dw4_x - co_d1_co_w3_y*t29
+                + co_d1_co_w4_y*t62)
+            del t29
+            t63 = (0.04)*co_w4_x
+            del co_w4_x
+            t64 = (0.04)*co_w4_y
+            co_d1_co_dvc4_z = co_d1_co_dv4_z - co_d1_co_w4_x*t63 - co_d1_co_w4_y*t64
+            co_d1_co_F4_x = (0.8)*co_d1_co_dvc4_x
+            del co_d1_co_dvc4_x
+            co_d1_co_F4_y = (0.8)*co_d1_co_dvc4_y
+            del co_d1_co_dvc4_y
+            co_d1_co_F4_z = (0.8)*co_d1_co_dvc4_z
+            del co_d1_co_dvc4_z
+            t65 = (0.0003)*co_w4_z
+            del co_w4_z
+            co_d1_co_N4_x = (0.0009)*co_d1_co_dw4_x + co_d1_co_w3_y*t30 - co_d1_co_w4_y*t65
+            co_d1_co_N4_y = (0.0009)*co_d1_co_dw4_y - co_d1_co_w3_y*t31 + co_d1_co_w4_x*t65
+            co_d1_co_N4_z = -0.0006*co_d1_co_dw3_y
+            co_d1_co_dv5_x = co_d1_co_dv4_x*cos_co_theta5 + co_d1_co_dv4_z*sin_co_theta5
+            co_d1_co_dv5_y = -co_d1_co_dv4_x*sin_co_theta5 + co_d1_co_dv4_z*cos_co_theta5
+            del co_d1_co_dv4_x, co_d1_co_dv4_z
+            co_d1_co_w5_x = -co_d1_co_w3_y*sin_co_theta5 + co_d1_co_w4_x*cos_co_theta5
+            t66 = co_d1_co_w3_y*cos_co_theta5
+            t67 = co_d1_co_w4_x*sin_co_theta5
+            co_d1_co_w5_y = -t66 - t67
+            co_d1_co_dw5_x = (-co_d1_co_dw3_y*sin_co_theta5 + co_d1_co_dw4_x*cos_co_theta5
+                - dtheta_4*t66 - dtheta_4*t67)
+            del t66, t67
+            co_d1_co_dw5_y = (-co_d1_co_dw3_y*cos_co_theta5 - co_d1_co_dw4_x*sin_co_theta5
+                + co_d1_co_w3_y*dtheta_4*sin_co_theta5 - co_d1_co_w4_x*cos_co_theta5*dtheta_4)
+            del co_d1_co_dw3_y, co_d1_co_dw4_x, co_d1_co_w3_y, co_d1_co_w4_x
+            t68 = (0.14)*co_w5_z
+            t69 = (0.14)*co_w5_y
+            co_d1_co_dvc5_x = co_d1_co_dv5_x + co_d1_co_w4_y*t68 - co_d1_co_w5_y*t69
+            del co_d1_co_dv5_x
+            co_d1_co_dvc5_y = (co_d1_co_dv5_y - 0.07*co_d1_co_dw4_y + (0.07)*co_d1_co_w5_x*co_w5_y
+                + co_d1_co_w5_y*t37)
+            del co_d1_co_dv5_y
+            co_d1_co_dvc5_z = (-co_d1_co_dv4_y - 0.07*co_d1_co_dw5_y - co_d1_co_w4_y*t37
+                + (0.07)*co_d1_co_w5_x*co_w5_z)
+            del co_d1_co_dv4_y
+            co_d1_co_F5_x = (0.6)*co_d1_co_dvc5_x
+            del co_d1_co_dvc5_x
+            co_d1_co_F5_y = (0.6)*co_d1_co_dvc5_y
+            del co_d1_co_dvc5_y
+            co_d1_co_F5_z = (0.6)*co_d1_co_dvc5_z
+            del co_d1_co_dvc5_z
+            co_d1_co_N5_x = (0.0002)*co_d1_co_dw5_x
+            del co_d1_co_dw5_x
+            t70 = (0.0009)*co_d1_co_w5_x
+            del co_d1_co_w5_x
+            co_d1_co_N5_y = (0.0011)*co_d1_co_dw5_y + co_d1_co_w4_y*t38 - co_w5_z*t70
+            del co_d1_co_dw5_y, co_d1_co_w4_y
+            co_d1_co_N5_z = -0.0011*co_d1_co_dw4_y + co_d1_co_w5_y*t38 + co_w5_y*t70
+            del co_d1_co_dw4_y, co_d1_co_w5_y, t70
+            co_d1_co_n5_y = -0.07*co_d1_co_F5_z + co_d1_co_N5_y
+            del co_d1_co_N5_y
+            co_d1_co_n5_z = (0.07)*co_d1_co_F5_y + co_d1_co_N5_z
+            del co_d1_co_N5_z
+            co_d1_co_f4_x = (co_d1_co_F4_x + co_d1_co_F5_x*cos_co_theta5
+                - co_d1_co_F5_y*sin_co_theta5)
+            co_d1_co_f4_y = co_d1_co_F4_y - co_d1_co_F5_z
+            del co_d1_co_F5_z
+            co_d1_co_f4_z = (co_d1_co_F4_z + co_d1_co_F5_x*sin_co_theta5
+                + co_d1_co_F5_y*cos_co_theta5)
+            del co_d1_co_F4_z, co_d1_co_F5_x, co_d1_co_F5_y
+            co_d1_co_n4_x = (-0.02*co_d1_co_F4_y + co_d1_co_N4_x + co_d1_co_N5_x*cos_co_theta5
+                - co_d1_co_n5_y*sin_co_theta5)
+            del co_d1_co_F4_y, co_d1_co_N4_x
+            co_d1_co_n4_y = (0.02)*co_d1_co_F4_x + co_d1_co_N4_y - co_d1_co_n5_z
+            del co_d1_co_F4_x, co_d1_co_N4_y
+            co_d1_co_n4_z = (co_d1_co_N4_z + co_d1_co_N5_x*sin_co_theta5
+                + co_d1_co_n5_y*cos_co_theta5)
+            del co_d1_co_N4_z, co_d1_co_N5_x, co_d1_co_n5_y
+            t71 = co_d1_co_f4_x*cos_co_theta4
+            t72 = co_d1_co_f4_y*sin_co_theta4
+            co_d1_co_f3_x = co_d1_co_F3_x + t71 - t72
+            co_d1_co_f3_y = co_d1_co_F3_y - co_d1_co_f4_z
+            del co_d1_co_F3_y, co_d1_co_f4_z
+            t73 = co_d1_co_f4_x*sin_co_theta4
+            del co_d1_co_f4_x
+            t74 = co_d1_co_f4_y*cos_co_theta4
+            del co_d1_co_f4_y
+            co_d1_co_f3_z = co_d1_co_F3_z + t73 + t74
+            co_d1_co_n3_x = (-0.185*co_d1_co_F3_z + co_d1_co_N3_x + co_d1_co_n4_x*cos_co_theta4
+                - co_d1_co_n4_y*sin_co_theta4 - 0.37*t73 - 0.37*t74)
+            del co_d1_co_F3_z, co_d1_co_N3_x, t73, t74
+            co_d1_co_n3_y = co_d1_co_N3_y - co_d1_co_n4_z
+            del co_d1_co_N3_y
+            co_d1_co_n3_z = ((0.185)*co_d1_co_F3_x + co_d1_co_N3_z + co_d1_co_n4_x*sin_co_theta4
+                + co_d1_co_n4_y*cos_co_theta4 + (0.37)*t71 - 0.37*t72)
+            del co_d1_co_F3_x, co_d1_co_N3_z, co_d1_co_n4_x, co_d1_co_n4_y, t71, t72
+            t75 = co_d1_co_f3_x*sin_co_theta3
+            del co_d1_co_f3_x
+            t76 = co_d1_co_f3_y*cos_co_theta3
+            del co_d1_co_f3_y
+            co_d1_co_n2_x = (co_d1_co_N2_x + co_d1_co_n3_x*cos_co_theta3
+                - co_d1_co_n3_y*sin_co_theta3)
+            del co_d1_co_N2_x
+            co_d1_co_n2_y = (-0.155*co_d1_co_F2_z + co_d1_co_N2_y - 0.31*co_d1_co_f3_z
+                + co_d1_co_n3_x*sin_co_theta3 + co_d1_co_n3_y*cos_co_theta3)
+            del co_d1_co_F2_z, co_d1_co_N2_y, co_d1_co_f3_z, co_d1_co_n3_x, co_d1_co_n3_y
+            co_d1_co_n2_z = ((0.155)*co_d1_co_F2_y + co_d1_co_N2_z + co_d1_co_n3_z + (0.31)*t75
+                + (0.31)*t76)
+            del co_d1_co_F2_y, co_d1_co_N2_z, t75, t76
+            co_d1_co_n1_z = co_d1_co_n2_x*sin_co_theta2 + co_d1_co_n2_y*cos_co_theta2
+            del co_d1_co_n2_x, co_d1_co_n2_y
+            co_d2_co_dw2_x = t1
+            del t1
+            co_d2_co_dw2_y = -t0
+            del t0
+            co_d2_co_dvc2_z = -0.155*co_d2_co_dw2_y + (0.155)*co_w2_x
+            co_d2_co_F2_z = (1.6)*co_d2_co_dvc2_z
+            del co_d2_co_dvc2_z
+            co_d2_co_N2_x = (0.001)*co_d2_co_dw2_x
+            co_d2_co_N2_y = (0.0135)*co_d2_co_dw2_y - t5
+            del t5
+            t77 = (0.62)*dtheta_1
+            co_d2_co_dv3_x = -cos_co_theta3*t77
+            co_d2_co_dv3_y = sin_co_theta3*t77
+            del t77
+            co_d2_co_dv3_z = -0.31*co_d2_co_dw2_y + (0.31)*co_w2_x
+            del co_w2_x
+            co_d2_co_dw3_x = co_d2_co_dw2_x*cos_co_theta3 + co_d2_co_dw2_y*sin_co_theta3
+            co_d2_co_dw3_y = -co_d2_co_dw2_x*sin_co_theta3 + co_d2_co_dw2_y*cos_co_theta3
+            del co_d2_co_dw2_x, co_d2_co_dw2_y
+            t78 = (0.37)*co_w3_z
+            co_d2_co_dvc3_y = co_d2_co_dv3_y + t78
+            co_d2_co_dvc3_z = co_d2_co_dv3_z - 0.185*co_d2_co_dw3_x - t15
+            co_d2_co_F3_x = (1.4)*co_d2_co_dv3_x
+            co_d2_co_F3_y = (1.4)*co_d2_co_dvc3_y
+            del co_d2_co_dvc3_y
+            co_d2_co_F3_z = (1.4)*co_d2_co_dvc3_z
+            del co_d2_co_dvc3_z
+            co_d2_co_N3_x = (0.0165)*co_d2_co_dw3_x + t18
+            co_d2_co_N3_y = (0.0009)*co_d2_co_dw3_y
+            t79 = co_d2_co_dw3_x*sin_co_theta4
+            t80 = sin_co_theta4*t21
+            co_d2_co_dv4_x = (co_d2_co_dv3_x*cos_co_theta4 + co_d2_co_dv3_z*sin_co_theta4 - 0.37*t79
+                - t80)
+            t81 = co_d2_co_dw3_x*cos_co_theta4
+            del co_d2_co_dw3_x
+            t82 = cos_co_theta4*t21
+            del t21
+            co_d2_co_dv4_y = (-co_d2_co_dv3_x*sin_co_theta4 + co_d2_co_dv3_z*cos_co_theta4
+                - 0.37*t81 - t82)
+            del co_d2_co_dv3_x, co_d2_co_dv3_z
+            t83 = (0.74)*co_w3_z
+            del co_w3_z
+            co_d2_co_dv4_z = -co_d2_co_dv3_y - t83
+            del co_d2_co_dv3_y
+            t84 = cos_co_theta4*dtheta_3
+            co_d2_co_dw4_x = t81 + t84
+            del t81
+            t85 = dtheta_3*sin_co_theta4
+            co_d2_co_dw4_y = -t79 - t85
+            del t79
+            t86 = sin_co_theta4*t62
+            co_d2_co_dvc4_x = co_d2_co_dv4_x + (0.02)*co_d2_co_dw4_y + t86
+            t87 = cos_co_theta4*t62
+            del t62
+            co_d2_co_dvc4_y = co_d2_co_dv4_y - 0.02*co_d2_co_dw4_x + t87
+            t88 = cos_co_theta4*t64 + sin_co_theta4*t63
+            del t63, t64
+            co_d2_co_dvc4_z = co_d2_co_dv4_z - t88
+            co_d2_co_F4_x = (0.8)*co_d2_co_dvc4_x
+            del co_d2_co_dvc4_x
+            co_d2_co_F4_y = (0.8)*co_d2_co_dvc4_y
+            del co_d2_co_dvc4_y
+            co_d2_co_F4_z = (0.8)*co_d2_co_dvc4_z
+            del co_d2_co_dvc4_z
+            t89 = -cos_co_theta4*t65
+            co_d2_co_N4_x = (0.0009)*co_d2_co_dw4_x + t89
+            t90 = sin_co_theta4*t65
+            del t65
+            co_d2_co_N4_y = (0.0009)*co_d2_co_dw4_y + t90
+            co_d2_co_N4_z = -0.0006*co_d2_co_dw3_y
+            co_d2_co_dv5_x = co_d2_co_dv4_x*cos_co_theta5 + co_d2_co_dv4_z*sin_co_theta5
+            co_d2_co_dv5_y = -co_d2_co_dv4_x*sin_co_theta5 + co_d2_co_dv4_z*cos_co_theta5
+            del co_d2_co_dv4_x, co_d2_co_dv4_z
+            t91 = cos_co_theta5*sin_co_theta4
+            co_d2_co_w5_x = t91
+            t92 = sin_co_theta4*sin_co_theta5
+            t93 = -t92
+            co_d2_co_w5_y = t93
+            t94 = dtheta_4*t92
+            del t92
+            co_d2_co_dw5_x = -co_d2_co_dw3_y*sin_co_theta5 + co_d2_co_dw4_x*cos_co_theta5 - t94
+            t95 = dtheta_4*t91
+            co_d2_co_dw5_y = -co_d2_co_dw3_y*cos_co_theta5 - co_d2_co_dw4_x*sin_co_theta5 - t95
+            del co_d2_co_dw3_y, co_d2_co_dw4_x
+            t96 = cos_co_theta4*t68
+            co_d2_co_dvc5_x = co_d2_co_dv5_x - co_d2_co_w5_y*t69 + t96
+            del co_d2_co_dv5_x
+            co_d2_co_dvc5_y = (co_d2_co_dv5_y - 0.07*co_d2_co_dw4_y + (0.07)*co_d2_co_w5_x*co_w5_y
+                + co_d2_co_w5_y*t37)
+            del co_d2_co_dv5_y
+            t97 = cos_co_theta4*t37
+            co_d2_co_dvc5_z = (-co_d2_co_dv4_y - 0.07*co_d2_co_dw5_y + (0.07)*co_d2_co_w5_x*co_w5_z
+                - t97)
+            del co_d2_co_dv4_y
+            co_d2_co_F5_x = (0.6)*co_d2_co_dvc5_x
+            del co_d2_co_dvc5_x
+            co_d2_co_F5_y = (0.6)*co_d2_co_dvc5_y
+            del co_d2_co_dvc5_y
+            co_d2_co_F5_z = (0.6)*co_d2_co_dvc5_z
+            del co_d2_co_dvc5_z
+            co_d2_co_N5_x = (0.0002)*co_d2_co_dw5_x
+            del co_d2_co_dw5_x
+            t98 = (0.0009)*co_d2_co_w5_x
+            del co_d2_co_w5_x
+            t99 = cos_co_theta4*t38
+            co_d2_co_N5_y = (0.0011)*co_d2_co_dw5_y - co_w5_z*t98 + t99
+            del co_d2_co_dw5_y
+            co_d2_co_N5_z = -0.0011*co_d2_co_dw4_y + co_d2_co_w5_y*t38 + co_w5_y*t98
+            del co_d2_co_dw4_y, co_d2_co_w5_y, t98
+            co_d2_co_n5_y = -0.07*co_d2_co_F5_z + co_d2_co_N5_y
+            del co_d2_co_N5_y
+            co_d2_co_n5_z = (0.07)*co_d2_co_F5_y + co_d2_co_N5_z
+            del co_d2_co_N5_z
+            co_d2_co_f4_x = (co_d2_co_F4_x + co_d2_co_F5_x*cos_co_theta5
+                - co_d2_co_F5_y*sin_co_theta5)
+            co_d2_co_f4_y = co_d2_co_F4_y - co_d2_co_F5_z
+            del co_d2_co_F5_z
+            co_d2_co_f4_z = (co_d2_co_F4_z + co_d2_co_F5_x*sin_co_theta5
+                + co_d2_co_F5_y*cos_co_theta5)
+            del co_d2_co_F4_z, co_d2_co_F5_x, co_d2_co_F5_y
+            co_d2_co_n4_x = (-0.02*co_d2_co_F4_y + co_d2_co_N4_x + co_d2_co_N5_x*cos_co_theta5
+                - co_d2_co_n5_y*sin_co_theta5)
+            del co_d2_co_F4_y, co_d2_co_N4_x
+            co_d2_co_n4_y = (0.02)*co_d2_co_F4_x + co_d2_co_N4_y - co_d2_co_n5_z
+            del co_d2_co_F4_x, co_d2_co_N4_y
+            co_d2_co_n4_z = (co_d2_co_N4_z + co_d2_co_N5_x*sin_co_theta5
+                + co_d2_co_n5_y*cos_co_theta5)
+            del co_d2_co_N4_z, co_d2_co_N5_x, co_d2_co_n5_y
+            t100 = co_d2_co_f4_x*cos_co_theta4
+            t101 = co_d2_co_f4_y*sin_co_theta4
+            co_d2_co_f3_x = co_d2_co_F3_x + t100 - t101
+            co_d2_co_f3_y = co_d2_co_F3_y - co_d2_co_f4_z
+            del co_d2_co_F3_y, co_d2_co_f4_z
+            t102 = co_d2_co_f4_x*sin_co_theta4
+            del co_d2_co_f4_x
+            t103 = co_d2_co_f4_y*cos_co_theta4
+            del co_d2_co_f4_y
+            co_d2_co_f3_z = co_d2_co_F3_z + t102 + t103
+            co_d2_co_n3_x = (-0.185*co_d2_co_F3_z + co_d2_co_N3_x + co_d2_co_n4_x*cos_co_theta4
+                - co_d2_co_n4_y*sin_co_theta4 - 0.37*t102 - 0.37*t103)
+            del co_d2_co_F3_z, co_d2_co_N3_x, t102, t103
+            co_d2_co_n3_y = co_d2_co_N3_y - co_d2_co_n4_z
+            del co_d2_co_N3_y
+            co_d2_co_n3_z = ((0.185)*co_d2_co_F3_x + co_d2_co_n4_x*sin_co_theta4
+                + co_d2_co_n4_y*cos_co_theta4 + (0.37)*t100 - 0.37*t101)
+            del co_d2_co_F3_x, co_d2_co_n4_x, co_d2_co_n4_y, t100, t101
+            t104 = co_d2_co_f3_x*sin_co_theta3
+            del co_d2_co_f3_x
+            t105 = co_d2_co_f3_y*cos_co_theta3
+            del co_d2_co_f3_y
+            co_d2_co_n2_x = (co_d2_co_N2_x + co_d2_co_n3_x*cos_co_theta3
+                - co_d2_co_n3_y*sin_co_theta3)
+            del co_d2_co_N2_x
+            co_d2_co_n2_y = (-0.155*co_d2_co_F2_z + co_d2_co_N2_y - 0.31*co_d2_co_f3_z
+                + co_d2_co_n3_x*sin_co_theta3 + co_d2_co_n3_y*cos_co_theta3)
+            del co_d2_co_F2_z, co_d2_co_N2_y, co_d2_co_f3_z, co_d2_co_n3_x, co_d2_co_n3_y
+            co_d2_co_n2_z = co_d2_co_n3_z + (0.31)*t104 + (0.31)*t105
+            del t104, t105
+            co_d2_co_n1_z = co_d2_co_n2_x*sin_co_theta2 + co_d2_co_n2_y*cos_co_theta2
+            del co_d2_co_n2_x, co_d2_co_n2_y
+            co_d3_co_dw3_x = t13
+            del t13
+            co_d3_co_dw3_y = -t11
+            del t11
+            co_d3_co_dvc3_y = t78
+            del t78
+            co_d3_co_dvc3_z = -0.185*co_d3_co_dw3_x - t15
+            del t15
+            co_d3_co_F3_y = (1.4)*co_d3_co_dvc3_y
+            del co_d3_co_dvc3_y
+            co_d3_co_F3_z = (1.4)*co_d3_co_dvc3_z
+            del co_d3_co_dvc3_z
+            co_d3_co_N3_x = (0.0165)*co_d3_co_dw3_x + t18
+            del t18
+            co_d3_co_N3_y = (0.0009)*co_d3_co_dw3_y
+            t106 = co_d3_co_dw3_x*sin_co_theta4
+            co_d3_co_dv4_x = -0.37*t106 - t80
+            del t80
+            t107 = co_d3_co_dw3_x*cos_co_theta4
+            del co_d3_co_dw3_x
+            co_d3_co_dv4_y = -0.37*t107 - t82
+            del t82
+            co_d3_co_dv4_z = -t83
+            del t83
+            co_d3_co_dw4_x = t107 + t84
+            del t107, t84
+            co_d3_co_dw4_y = -t106 - t85
+            del t106, t85
+            co_d3_co_dvc4_x = co_d3_co_dv4_x + (0.02)*co_d3_co_dw4_y + t86
+            del t86
+            co_d3_co_dvc4_y = co_d3_co_dv4_y - 0.02*co_d3_co_dw4_x + t87
+            del t87
+            co_d3_co_dvc4_z = co_d3_co_dv4_z - t88
+            del t88
+            co_d3_co_F4_x = (0.8)*co_d3_co_dvc4_x
+            del co_d3_co_dvc4_x
+            co_d3_co_F4_y = (0.8)*co_d3_co_dvc4_y
+            del co_d3_co_dvc4_y
+            co_d3_co_F4_z = (0.8)*co_d3_co_dvc4_z
+            del co_d3_co_dvc4_z
+            co_d3_co_N4_x = (0.0009)*co_d3_co_dw4_x + t89
+            del t89
+            co_d3_co_N4_y = (0.0009)*co_d3_co_dw4_y + t90
+            del t90
+            co_d3_co_N4_z = -0.0006*co_d3_co_dw3_y
+            co_d3_co_dv5_x = co_d3_co_dv4_x*cos_co_theta5 + co_d3_co_dv4_z*sin_co_theta5
+            co_d3_co_dv5_y = -co_d3_co_dv4_x*sin_co_theta5 + co_d3_co_dv4_z*cos_co_theta5
+            del co_d3_co_dv4_x, co_d3_co_dv4_z
+            co_d3_co_w5_x = t91
+            del t91
+            co_d3_co_w5_y = t93
+            del t93
+            co_d3_co_dw5_x = -co_d3_co_dw3_y*sin_co_theta5 + co_d3_co_dw4_x*cos_co_theta5 - t94
+            del t94
+            co_d3_co_dw5_y = -co_d3_co_dw3_y*cos_co_theta5 - co_d3_co_dw4_x*sin_co_theta5 - t95
+            del co_d3_co_dw3_y, co_d3_co_dw4_x, t95
+            co_d3_co_dvc5_x = co_d3_co_dv5_x - co_d3_co_w5_y*t69 + t96
+            del co_d3_co_dv5_x, t96
+            co_d3_co_dvc5_y = (co_d3_co_dv5_y - 0.07*co_d3_co_dw4_y + (0.07)*co_d3_co_w5_x*co_w5_y
+                + co_d3_co_w5_y*t37)
+            del co_d3_co_dv5_y
+            co_d3_co_dvc5_z = (-co_d3_co_dv4_y - 0.07*co_d3_co_dw5_y + (0.07)*co_d3_co_w5_x*co_w5_z
+                - t97)
+            del co_d3_co_dv4_y, t97
+            co_d3_co_F5_x = (0.6)*co_d3_co_dvc5_x
+            del co_d3_co_dvc5_x
+            co_d3_co_F5_y = (0.6)*co_d3_co_dvc5_y
+            del co_d3_co_dvc5_y
+            co_d3_co_F5_z = (0.6)*co_d3_co_dvc5_z
+            del co_d3_co_dvc5_z
+            co_d3_co_N5_x = (0.0002)*co_d3_co_dw5_x
+            del co_d3_co_dw5_x
+            t108 = (0.0009)*co_d3_co_w5_x
+            del co_d3_co_w5_x
+            co_d3_co_N5_y = (0.0011)*co_d3_co_dw5_y - co_w5_z*t108 + t99
+            del co_d3_co_dw5_y, t99
+            co_d3_co_N5_z = -0.0011*co_d3_co_dw4_y + co_d3_co_w5_y*t38 + co_w5_y*t108
+            del co_d3_co_dw4_y, co_d3_co_w5_y, t108
+            co_d3_co_n5_y = -0.07*co_d3_co_F5_z + co_d3_co_N5_y
+            del co_d3_co_N5_y
+            co_d3_co_n5_z = (0.07)*co_d3_co_F5_y + co_d3_co_N5_z
+            del co_d3_co_N5_z
+            co_d3_co_f4_x = (co_d3_co_F4_x + co_d3_co_F5_x*cos_co_theta5
+                - co_d3_co_F5_y*sin_co_theta5)
+            co_d3_co_f4_y = co_d3_co_F4_y - co_d3_co_F5_z
+            del co_d3_co_F5_z
+            co_d3_co_f4_z = (co_d3_co_F4_z + co_d3_co_F5_x*sin_co_theta5
+                + co_d3_co_F5_y*cos_co_theta5)
+            del co_d3_co_F4_z, co_d3_co_F5_x, co_d3_co_F5_y
+            co_d3_co_n4_x = (-0.02*co_d3_co_F4_y + co_d3_co_N4_x + co_d3_co_N5_x*cos_co_theta5
+                - co_d3_co_n5_y*sin_co_theta5)
+            del co_d3_co_F4_y, co_d3_co_N4_x
+            co_d3_co_n4_y = (0.02)*co_d3_co_F4_x + co_d3_co_N4_y - co_d3_co_n5_z
+            del co_d3_co_F4_x, co_d3_co_N4_y
+            co_d3_co_n4_z = (co_d3_co_N4_z + co_d3_co_N5_x*sin_co_theta5
+                + co_d3_co_n5_y*cos_co_theta5)
+            del co_d3_co_N4_z, co_d3_co_N5_x, co_d3_co_n5_y
+            t109 = co_d3_co_f4_x*cos_co_theta4
+            t110 = co_d3_co_f4_y*sin_co_theta4
+            co_d3_co_f3_x = t109 - t110
+            co_d3_co_f3_y = co_d3_co_F3_y - co_d3_co_f4_z
+            del co_d3_co_F3_y, co_d3_co_f4_z
+            t111 = co_d3_co_f4_x*sin_co_theta4
+            del co_d3_co_f4_x
+            t112 = co_d3_co_f4_y*cos_co_theta4
+            del co_d3_co_f4_y
+            co_d3_co_f3_z = co_d3_co_F3_z + t111 + t112
+            co_d3_co_n3_x = (-0.185*co_d3_co_F3_z + co_d3_co_N3_x + co_d3_co_n4_x*cos_co_theta4
+                - co_d3_co_n4_y*sin_co_theta4 - 0.37*t111 - 0.37*t112)
+            del co_d3_co_F3_z, co_d3_co_N3_x, t111, t112
+            co_d3_co_n3_y = co_d3_co_N3_y - co_d3_co_n4_z
+            del co_d3_co_N3_y
+            co_d3_co_n3_z = (co_d3_co_n4_x*sin_co_theta4 + co_d3_co_n4_y*cos_co_theta4 + (0.37)*t109
+                - 0.37*t110)
+            del co_d3_co_n4_x, co_d3_co_n4_y, t109, t110
+            t113 = co_d3_co_f3_x*sin_co_theta3
+            del co_d3_co_f3_x
+            t114 = co_d3_co_f3_y*cos_co_theta3
+            del co_d3_co_f3_y
+            co_d3_co_n2_x = co_d3_co_n3_x*cos_co_theta3 - co_d3_co_n3_y*sin_co_theta3
+            co_d3_co_n2_y = (-0.31*co_d3_co_f3_z + co_d3_co_n3_x*sin_co_theta3
+                + co_d3_co_n3_y*cos_co_theta3)
+            del co_d3_co_f3_z, co_d3_co_n3_x, co_d3_co_n3_y
+            co_d3_co_n2_z = co_d3_co_n3_z + (0.31)*t113 + (0.31)*t114
+            del t113, t114
+            co_d3_co_n1_z = co_d3_co_n2_x*sin_co_theta2 + co_d3_co_n2_y*cos_co_theta2
+            del co_d3_co_n2_x, co_d3_co_n2_y
+            co_d4_co_dw4_x = t27
+            del t27
+            co_d4_co_dw4_y = -t25
+            del t25
+            co_d4_co_dvc4_x = (0.02)*co_d4_co_dw4_y + t28
+            del t28
+            co_d4_co_dvc4_y = -0.02*co_d4_co_dw4_x + (0.02)*co_w4_y
+            del co_w4_y
+            co_d4_co_F4_x = (0.8)*co_d4_co_dvc4_x
+            del co_d4_co_dvc4_x
+            co_d4_co_F4_y = (0.8)*co_d4_co_dvc4_y
+            del co_d4_co_dvc4_y
+            co_d4_co_N4_x = (0.0009)*co_d4_co_dw4_x - t30
+            del t30
+            co_d4_co_N4_y = (0.0009)*co_d4_co_dw4_y + t31
+            del t31
+            co_d4_co_dw5_x = co_d4_co_dw4_x*cos_co_theta5 + cos_co_theta5*dtheta_4
+            co_d4_co_dw5_y = -co_d4_co_dw4_x*sin_co_theta5 - dtheta_4*sin_co_theta5
+            del co_d4_co_dw4_x
+            co_d4_co_dvc5_x = -cos_co_theta5*t69
+            del t69
+            co_d4_co_dvc5_y = (-0.07*co_d4_co_dw4_y + (0.07)*co_w5_y*sin_co_theta5
+                + cos_co_theta5*t37)
+            del t37
+            co_d4_co_dvc5_z = -0.07*co_d4_co_dw5_y + (0.07)*co_w5_z*sin_co_theta5
+            co_d4_co_F5_x = (0.6)*co_d4_co_dvc5_x
+            del co_d4_co_dvc5_x
+            co_d4_co_F5_y = (0.6)*co_d4_co_dvc5_y
+            del co_d4_co_dvc5_y
+            co_d4_co_F5_z = (0.6)*co_d4_co_dvc5_z
+            del co_d4_co_dvc5_z
+            co_d4_co_N5_x = (0.0002)*co_d4_co_dw5_x
+            del co_d4_co_dw5_x
+            t115 = (0.0009)*sin_co_theta5
+            co_d4_co_N5_y = (0.0011)*co_d4_co_dw5_y - co_w5_z*t115
+            del co_d4_co_dw5_y, co_w5_z
+            co_d4_co_N5_z = -0.0011*co_d4_co_dw4_y + co_w5_y*t115 + cos_co_theta5*t38
+            del co_d4_co_dw4_y, co_w5_y, t115
+            co_d4_co_n5_y = -0.07*co_d4_co_F5_z + co_d4_co_N5_y
+            del co_d4_co_N5_y
+            co_d4_co_n5_z = (0.07)*co_d4_co_F5_y + co_d4_co_N5_z
+            del co_d4_co_N5_z
+            co_d4_co_f4_x = (co_d4_co_F4_x + co_d4_co_F5_x*cos_co_theta5
+                - co_d4_co_F5_y*sin_co_theta5)
+            co_d4_co_f4_y = co_d4_co_F4_y - co_d4_co_F5_z
+            del co_d4_co_F5_z
+            co_d4_co_f4_z = co_d4_co_F5_x*sin_co_theta5 + co_d4_co_F5_y*cos_co_theta5
+            del co_d4_co_F5_x, co_d4_co_F5_y
+            co_d4_co_n4_x = (-0.02*co_d4_co_F4_y + co_d4_co_N4_x + co_d4_co_N5_x*cos_co_theta5
+                - co_d4_co_n5_y*sin_co_theta5)
+            del co_d4_co_F4_y, co_d4_co_N4_x
+            co_d4_co_n4_y = (0.02)*co_d4_co_F4_x + co_d4_co_N4_y - co_d4_co_n5_z
+            del co_d4_co_F4_x, co_d4_co_N4_y
+            co_d4_co_n4_z = co_d4_co_N5_x*sin_co_theta5 + co_d4_co_n5_y*cos_co_theta5
+            del co_d4_co_N5_x, co_d4_co_n5_y
+            t116 = co_d4_co_f4_x*cos_co_theta4
+            t117 = co_d4_co_f4_y*sin_co_theta4
+            co_d4_co_f3_x = t116 - t117
+            t118 = co_d4_co_f4_x*sin_co_theta4
+            del co_d4_co_f4_x
+            t119 = co_d4_co_f4_y*cos_co_theta4
+            del co_d4_co_f4_y
+            co_d4_co_f3_z = t118 + t119
+            co_d4_co_n3_x = (co_d4_co_n4_x*cos_co_theta4 - co_d4_co_n4_y*sin_co_theta4 - 0.37*t118
+                - 0.37*t119)
+            del t118, t119
+            co_d4_co_n3_z = (co_d4_co_n4_x*sin_co_theta4 + co_d4_co_n4_y*cos_co_theta4 + (0.37)*t116
+                - 0.37*t117)
+            del co_d4_co_n4_x, co_d4_co_n4_y, t116, t117
+            t120 = co_d4_co_f3_x*sin_co_theta3
+            del co_d4_co_f3_x
+            t121 = co_d4_co_f4_z*cos_co_theta3
+            del co_d4_co_f4_z
+            co_d4_co_n2_x = co_d4_co_n3_x*cos_co_theta3 + co_d4_co_n4_z*sin_co_theta3
+            co_d4_co_n2_y = (-0.31*co_d4_co_f3_z + co_d4_co_n3_x*sin_co_theta3
+                - co_d4_co_n4_z*cos_co_theta3)
+            del co_d4_co_f3_z, co_d4_co_n3_x
+            co_d4_co_n2_z = co_d4_co_n3_z + (0.31)*t120 - 0.31*t121
+            del t120, t121
+            co_d4_co_n1_z = co_d4_co_n2_x*sin_co_theta2 + co_d4_co_n2_y*cos_co_theta2
+            del co_d4_co_n2_x, co_d4_co_n2_y
+            co_d5_co_dw5_x = t36
+            del t36
+            co_d5_co_dw5_y = -t34
+            del t34
+            co_d5_co_dvc5_x = -t68
+            del t68
+            co_d5_co_dvc5_z = -0.07*co_d5_co_dw5_y + (0.07)*co_w5_x
+            del co_w5_x
+            co_d5_co_F5_x = (0.6)*co_d5_co_dvc5_x
+            del co_d5_co_dvc5_x
+            co_d5_co_F5_z = (0.6)*co_d5_co_dvc5_z
+            del co_d5_co_dvc5_z
+            co_d5_co_N5_x = (0.0002)*co_d5_co_dw5_x
+            del co_d5_co_dw5_x
+            co_d5_co_N5_y = (0.0011)*co_d5_co_dw5_y - t38
+            del co_d5_co_dw5_y, t38
+            co_d5_co_n5_y = -0.07*co_d5_co_F5_z + co_d5_co_N5_y
+            del co_d5_co_N5_y
+            co_d5_co_f4_x = co_d5_co_F5_x*cos_co_theta5
+            co_d5_co_f4_z = co_d5_co_F5_x*sin_co_theta5
+            del co_d5_co_F5_x
+            co_d5_co_n4_x = co_d5_co_N5_x*cos_co_theta5 - co_d5_co_n5_y*sin_co_theta5
+            co_d5_co_n4_z = co_d5_co_N5_x*sin_co_theta5 + co_d5_co_n5_y*cos_co_theta5
+            del co_d5_co_N5_x, co_d5_co_n5_y, cos_co_theta5, sin_co_theta5
+            t122 = co_d5_co_F5_z*sin_co_theta4
+            t123 = co_d5_co_f4_x*cos_co_theta4
+            co_d5_co_f3_x = t122 + t123
+            t124 = co_d5_co_F5_z*cos_co_theta4
+            del co_d5_co_F5_z
+            co_d5_co_f3_z = co_d5_co_f4_x*sin_co_theta4 - t124
+            co_d5_co_n3_x = (-0.37*co_d5_co_f4_x*sin_co_theta4 + co_d5_co_n4_x*cos_co_theta4
+                + (0.37)*t124)
+            del co_d5_co_f4_x, cos_co_theta4, t124
+            co_d5_co_n3_z = co_d5_co_n4_x*sin_co_theta4 + (0.37)*t122 + (0.37)*t123
+            del co_d5_co_n4_x, sin_co_theta4, t122, t123
+            t125 = co_d5_co_f3_x*sin_co_theta3
+            del co_d5_co_f3_x
+            t126 = co_d5_co_f4_z*cos_co_theta3
+            del co_d5_co_f4_z
+            co_d5_co_n2_x = co_d5_co_n3_x*cos_co_theta3 + co_d5_co_n4_z*sin_co_theta3
+            co_d5_co_n2_y = (-0.31*co_d5_co_f3_z + co_d5_co_n3_x*sin_co_theta3
+                - co_d5_co_n4_z*cos_co_theta3)
+            del co_d5_co_f3_z, co_d5_co_n3_x, cos_co_theta3, sin_co_theta3
+            co_d5_co_n2_z = co_d5_co_n3_z + (0.31)*t125 - 0.31*t126
+            del t125, t126
+            co_d5_co_n1_z = co_d5_co_n2_x*sin_co_theta2 + co_d5_co_n2_y*cos_co_theta2
+            del co_d5_co_n2_x, co_d5_co_n2_y, cos_co_theta2, sin_co_theta2
+            C[..., 0] = (0.5)*co_d1_co_n1_z
+            del co_d1_co_n1_z
+            C[..., 1] = (0.5)*co_d2_co_n1_z
+            del co_d2_co_n1_z
+            C[..., 2] = (0.5)*co_d3_co_n1_z
+            del co_d3_co_n1_z
+            C[..., 3] = (0.5)*co_d4_co_n1_z
+            del co_d4_co_n1_z
+            C[..., 4] = (0.5)*co_d5_co_n1_z
+            del co_d5_co_n1_z
+            C[..., 5] = (0.5)*co_d1_co_n2_z
+            del co_d1_co_n2_z
+            C[..., 6] = (0.5)*co_d2_co_n2_z
+            del co_d2_co_n2_z
+            C[..., 7] = (0.5)*co_d3_co_n2_z
+            del co_d3_co_n2_z
+            C[..., 8] = (0.5)*co_d4_co_n2_z
+            del co_d4_co_n2_z
+            C[..., 9] = (0.5)*co_d5_co_n2_z
+            del co_d5_co_n2_z
+            C[..., 10] = (0.5)*co_d1_co_n3_z
+            del co_d1_co_n3_z
+            C[..., 11] = (0.5)*co_d2_co_n3_z
+            del co_d2_co_n3_z
+            C[..., 12] = (0.5)*co_d3_co_n3_z
+            del co_d3_co_n3_z
+            C[..., 13] = (0.5)*co_d4_co_n3_z
+            del co_d4_co_n3_z
+            C[..., 14] = (0.5)*co_d5_co_n3_z
+            del co_d5_co_n3_z
+            C[..., 15] = (0.5)*co_d1_co_n4_z
+            del co_d1_co_n4_z
+            C[..., 16] = (0.5)*co_d2_co_n4_z
+            del co_d2_co_n4_z
+            C[..., 17] = (0.5)*co_d3_co_n4_z
+            del co_d3_co_n4_z
+            C[..., 18] = (0.5)*co_d4_co_n4_z
+            del co_d4_co_n4_z
+            C[..., 19] = (0.5)*co_d5_co_n4_z
+            del co_d5_co_n4_z
+            C[..., 20] = (0.5)*co_d1_co_n5_z
+            del co_d1_co_n5_z
+            C[..., 21] = (0.5)*co_d2_co_n5_z
+            del co_d2_co_n5_z
+            C[..., 22] = (0.5)*co_d3_co_n5_z
+            del co_d3_co_n5_z
+            C[..., 23] = (0.5)*co_d4_co_n5_z
+            del co_d4_co_n5_z
+            C[..., 24] = 0.0
+            _fail(status, ~np.isfinite(C).all(axis=-1), OVERFLOW)
+        C_all[start:stop] = C
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        C_all[failed] = np.nan
+    C = C_all
+    status = status_all.reshape(batch)
+    return C.reshape(batch + (5, 5)), status
+
+
+def _serial_coriolis_matrix_one(theta, dtheta):
+    """serial_coriolis_matrix of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+    dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
+    if not _finite_one(theta): raise _Failed(NONFINITE)
+    if not _finite_one(dtheta): raise _Failed(NONFINITE)
+    C = [0.0] * 25
+    (cos_co_theta2, cos_co_theta3, cos_co_theta4, cos_co_theta5, sin_co_theta2, sin_co_theta3,
+        sin_co_theta4, sin_co_theta5,) = _cos_sin_one(theta_1, theta_2, theta_3, theta_4)
+    t0 = dtheta_0*sin_co_theta2
+    co_w2_x = t0
+    t1 = cos_co_theta2*dtheta_0
+    co_w2_y = t1
+    t4 = (0.155)*co_w2_x
+    t5 = (0.0125)*co_w2_x
+    t7 = co_w2_x*cos_co_theta3
+    t10 = co_w2_y*sin_co_theta3
+    t11 = t10 + t7
+    co_w3_x = t11
+    t12 = co_w2_x*sin_co_theta3
+    t13 = co_w2_y*cos_co_theta3 - t12
+    co_w3_y = t13
+    co_w3_z = dtheta_1 + dtheta_2
+    t14 = co_w2_y*cos_co_theta3
+    t15 = (0.185)*co_w3_y
+    t18 = (0.0156)*co_w3_y
+    t20 = co_w3_x*cos_co_theta4
+    t21 = (0.37)*co_w3_y
+    t22 = co_w3_z*sin_co_theta4
+    t24 = co_w3_z*cos_co_theta4
+    t25 = t20 + t22
+    co_w4_x = t25
+    t26 = co_w3_x*sin_co_theta4
+    t27 = co_w3_z*cos_co_theta4 - t26
+    co_w4_y = t27
+    co_w4_z = -co_w3_y + dtheta_3
+    t28 = (0.02)*co_w4_x
+    t29 = (0.02)*co_w4_y
+    t30 = (0.0003)*co_w4_y
+    t31 = (0.0003)*co_w4_x
+    t32 = co_w4_x*cos_co_theta5
+    t33 = co_w4_z*sin_co_theta5
+    t34 = t32 + t33
+    co_w5_x = t34
+    t35 = co_w4_x*sin_co_theta5
+    t36 = co_w4_z*cos_co_theta5 - t35
+    co_w5_y = t36
+    co_w5_z = -co_w4_y + dtheta_4
+    t37 = (0.07)*co_w5_x
+    t38 = (0.0009)*co_w5_x
+    co_d1_co_dw2_x = cos_co_theta2*dtheta_1
+    t45 = dtheta_1*sin_co_theta2
+    co_d1_co_dw2_y = -t45
+    t46 = co_w2_y*sin_co_theta2
+    co_d1_co_dvc2_y = cos_co_theta2*t4 + (0.155)*t46
+    co_d1_co_dvc2_z = -0.155*co_d1_co_dw2_y + (0.155)*dtheta_1*sin_co_theta2
+    co_d1_co_F2_y = (1.6)*co_d1_co_dvc2_y
+    co_d1_co_F2_z = (1.6)*co_d1_co_dvc2_z
+    co_d1_co_N2_x = (0.001)*co_d1_co_dw2_x
+    co_d1_co_N2_y = (0.0135)*co_d1_co_dw2_y - 0.0125*t45
+    co_d1_co_N2_z = cos_co_theta2*t5 + (0.0125)*t46
+    t47 = (0.31)*cos_co_theta2
+    t48 = (0.62)*cos_co_theta2
+    t49 = (0.31)*sin_co_theta2
+    co_d1_co_dv3_x = t10*t49 + t12*t47 - t14*t48
+    co_d1_co_dv3_y = t10*t48 + t14*t49 + t47*t7
+    co_d1_co_dv3_z = -0.31*co_d1_co_dw2_y + (0.31)*dtheta_1*sin_co_theta2
+    t50 = cos_co_theta2*sin_co_theta3
+    t51 = cos_co_theta3*sin_co_theta2
+    co_d1_co_w3_x = t50 + t51
+    t52 = cos_co_theta2*cos_co_theta3
+    t53 = sin_co_theta2*sin_co_theta3
+    co_d1_co_w3_y = t52 - t53
+    co_d1_co_dw3_x = (co_d1_co_dw2_x*cos_co_theta3 + co_d1_co_dw2_y*sin_co_theta3 + dtheta_2*t52
+        - dtheta_2*t53)
+    co_d1_co_dw3_y = (-co_d1_co_dw2_x*sin_co_theta3 + co_d1_co_dw2_y*cos_co_theta3 - dtheta_2*t50
+        - dtheta_2*t51)
+    t54 = (0.185)*co_d1_co_w3_y
+    co_d1_co_dvc3_x = co_d1_co_dv3_x - co_d1_co_w3_x*t15 - co_w3_x*t54
+    t55 = co_d1_co_w3_x*co_w3_x
+    co_d1_co_dvc3_y = co_d1_co_dv3_y + (0.37)*t55
+    co_d1_co_dvc3_z = co_d1_co_dv3_z - 0.185*co_d1_co_dw3_x - co_w3_z*t54
+    co_d1_co_F3_x = (1.4)*co_d1_co_dvc3_x
+    co_d1_co_F3_y = (1.4)*co_d1_co_dvc3_y
+    co_d1_co_F3_z = (1.4)*co_d1_co_dvc3_z
+    t56 = (0.0156)*co_d1_co_w3_y
+    co_d1_co_N3_x = (0.0165)*co_d1_co_dw3_x + co_w3_z*t56
+    co_d1_co_N3_y = (0.0009)*co_d1_co_dw3_y
+    co_d1_co_N3_z = -co_d1_co_w3_x*t18 - co_w3_x*t56
+    t57 = co_d1_co_dw3_x*sin_co_theta4
+    t58 = co_d1_co_w3_x*cos_co_theta4
+    t59 = (0.37)*co_d1_co_w3_y
+    co_d1_co_dv4_x = (co_d1_co_dv3_x*cos_co_theta4 + co_d1_co_dv3_z*sin_co_theta4 - t20*t59
+        - t21*t58 - t22*t59 - 0.37*t57)
+    t60 = co_d1_co_dw3_x*cos_co_theta4
+    co_d1_co_dv4_y = (-co_d1_co_dv3_x*sin_co_theta4 + co_d1_co_dv3_z*cos_co_theta4
+        + (0.37)*co_d1_co_w3_x*co_w3_y*sin_co_theta4 + (0.37)*co_d1_co_w3_y*co_w3_x*sin_co_theta4
+        - t24*t59 - 0.37*t60)
+    co_d1_co_dv4_z = -co_d1_co_dv3_y - 0.74*t55
+    co_d1_co_w4_x = t58
+    t61 = co_d1_co_w3_x*sin_co_theta4
+    co_d1_co_w4_y = -t61
+    co_d1_co_dw4_x = -dtheta_3*t61 + t60
+    co_d1_co_dw4_y = -dtheta_3*t58 - t57
+    t62 = (0.02)*co_w4_z
+    co_d1_co_dvc4_x = co_d1_co_dv4_x + (0.02)*co_d1_co_dw4_y - co_d1_co_w3_y*t28 + co_d1_co_w4_x*t62
+    co_d1_co_dvc4_y = co_d1_co_dv4_y - 0.02*co_d1_co_dw4_x - co_d1_co_w3_y*t29 + co_d1_co_w4_y*t62
+    t63 = (0.04)*co_w4_x
+    t64 = (0.04)*co_w4_y
+    co_d1_co_dvc4_z = co_d1_co_dv4_z - co_d1_co_w4_x*t63 - co_d1_co_w4_y*t64
+    co_d1_co_F4_x = (0.8)*co_d1_co_dvc4_x
+    co_d1_co_F4_y = (0.8)*co_d1_co_dvc4_y
+    co_d1_co_F4_z = (0.8)*co_d1_co_dvc4_z
+    t65 = (0.0003)*co_w4_z
+    co_d1_co_N4_x = (0.0009)*co_d1_co_dw4_x + co_d1_co_w3_y*t30 - co_d1_co_w4_y*t65
+    co_d1_co_N4_y = (0.0009)*co_d1_co_dw4_y - co_d1_co_w3_y*t31 + co_d1_co_w4_x*t65
+    co_d1_co_N4_z = -0.0006*co_d1_co_dw3_y
+    co_d1_co_dv5_x = co_d1_co_dv4_x*cos_co_theta5 + co_d1_co_dv4_z*sin_co_theta5
+    co_d1_co_dv5_y = -co_d1_co_dv4_x*sin_co_theta5 + co_d1_co_dv4_z*cos_co_theta5
+    co_d1_co_w5_x = -co_d1_co_w3_y*sin_co_theta5 + co_d1_co_w4_x*cos_co_theta5
+    t66 = co_d1_co_w3_y*cos_co_theta5
+    t67 = co_d1_co_w4_x*sin_co_theta5
+    co_d1_co_w5_y = -t66 - t67
+    co_d1_co_dw5_x = (-co_d1_co_dw3_y*sin_co_theta5 + co_d1_co_dw4_x*cos_co_theta5 - dtheta_4*t66
+        - dtheta_4*t67)
+    co_d1_co_dw5_y = (-co_d1_co_dw3_y*cos_co_theta5 - co_d1_co_dw4_x*sin_co_theta5
+        + co_d1_co_w3_y*dtheta_4*sin_co_theta5 - co_d1_co_w4_x*cos_co_theta5*dtheta_4)
+    t68 = (0.14)*co_w5_z
+    t69 = (0.14)*co_w5_y
+    co_d1_co_dvc5_x = co_d1_co_dv5_x + co_d1_co_w4_y*t68 - co_d1_co_w5_y*t69
+    co_d1_co_dvc5_y = (co_d1_co_dv5_y - 0.07*co_d1_co_dw4_y + (0.07)*co_d1_co_w5_x*co_w5_y
+        + co_d1_co_w5_y*t37)
+    co_d1_co_dvc5_z = (-co_d1_co_dv4_y - 0.07*co_d1_co_dw5_y - co_d1_co_w4_y*t37
+        + (0.07)*co_d1_co_w5_x*co_w5_z)
+    co_d1_co_F5_x = (0.6)*co_d1_co_dvc5_x
+    co_d1_co_F5_y = (0.6)*co_d1_co_dvc5_y
+    co_d1_co_F5_z = (0.6)*co_d1_co_dvc5_z
+    co_d1_co_N5_x = (0.0002)*co_d1_co_dw5_x
+    t70 = (0.0009)*co_d1_co_w5_x
+    co_d1_co_N5_y = (0.0011)*co_d1_co_dw5_y + co_d1_co_w4_y*t38 - co_w5_z*t70
+    co_d1_co_N5_z = -0.0011*co_d1_co_dw4_y + co_d1_co_w5_y*t38 + co_w5_y*t70
+    co_d1_co_n5_y = -0.07*co_d1_co_F5_z + co_d1_co_N5_y
+    co_d1_co_n5_z = (0.07)*co_d1_co_F5_y + co_d1_co_N5_z
+    co_d1_co_f4_x = co_d1_co_F4_x + co_d1_co_F5_x*cos_co_theta5 - co_d1_co_F5_y*sin_co_theta5
+    co_d1_co_f4_y = co_d1_co_F4_y - co_d1_co_F5_z
+    co_d1_co_f4_z = co_d1_co_F4_z + co_d1_co_F5_x*sin_co_theta5 + co_d1_co_F5_y*cos_co_theta5
+    co_d1_co_n4_x = (-0.02*co_d1_co_F4_y + co_d1_co_N4_x + co_d1_co_N5_x*cos_co_theta5
+        - co_d1_co_n5_y*sin_co_theta5)
+    co_d1_co_n4_y = (0.02)*co_d1_co_F4_x + co_d1_co_N4_y - co_d1_co_n5_z
+    co_d1_co_n4_z = co_d1_co_N4_z + co_d1_co_N5_x*sin_co_theta5 + co_d1_co_n5_y*cos_co_theta5
+    t71 = co_d1_co_f4_x*cos_co_theta4
+    t72 = co_d1_co_f4_y*sin_co_theta4
+    co_d1_co_f3_x = co_d1_co_F3_x + t71 - t72
+    co_d1_co_f3_y = co_d1_co_F3_y - co_d1_co_f4_z
+    t73 = co_d1_co_f4_x*sin_co_theta4
+    t74 = co_d1_co_f4_y*cos_co_theta4
+    co_d1_co_f3_z = co_d1_co_F3_z + t73 + t74
+    co_d1_co_n3_x = (-0.185*co_d1_co_F3_z + co_d1_co_N3_x + co_d1_co_n4_x*cos_co_theta4
+        - co_d1_co_n4_y*sin_co_theta4 - 0.37*t73 - 0.37*t74)
+    co_d1_co_n3_y = co_d1_co_N3_y - co_d1_co_n4_z
+    co_d1_co_n3_z = ((0.185)*co_d1_co_F3_x + co_d1_co_N3_z + co_d1_co_n4_x*sin_co_theta4
+        + co_d1_co_n4_y*cos_co_theta4 + (0.37)*t71 - 0.37*t72)
+    t75 = co_d1_co_f3_x*sin_co_theta3
+    t76 = co_d1_co_f3_y*cos_co_theta3
+    co_d1_co_n2_x = co_d1_co_N2_x + co_d1_co_n3_x*cos_co_theta3 - co_d1_co_n3_y*sin_co_theta3
+    co_d1_co_n2_y = (-0.155*co_d1_co_F2_z + co_d1_co_N2_y - 0.31*co_d1_co_f3_z
+        + co_d1_co_n3_x*sin_co_theta3 + co_d1_co_n3_y*cos_co_theta3)
+    co_d1_co_n2_z = (0.155)*co_d1_co_F2_y + co_d1_co_N2_z + co_d1_co_n3_z + (0.31)*t75 + (0.31)*t76
+    co_d1_co_n1_z = co_d1_co_n2_x*sin_co_theta2 + co_d1_co_n2_y*cos_co_theta2
+    co_d2_co_dw2_x = t1
+    co_d2_co_dw2_y = -t0
+    co_d2_co_dvc2_z = -0.155*co_d2_co_dw2_y + (0.155)*co_w2_x
+    co_d2_co_F2_z = (1.6)*co_d2_co_dvc2_z
+    co_d2_co_N2_x = (0.001)*co_d2_co_dw2_x
+    co_d2_co_N2_y = (0.0135)*co_d2_co_dw2_y - t5
+    t77 = (0.62)*dtheta_1
+    co_d2_co_dv3_x = -cos_co_theta3*t77
+    co_d2_co_dv3_y = sin_co_theta3*t77
+    co_d2_co_dv3_z = -0.31*co_d2_co_dw2_y + (0.31)*co_w2_x
+    co_d2_co_dw3_x = co_d2_co_dw2_x*cos_co_theta3 + co_d2_co_dw2_y*sin_co_theta3
+    co_d2_co_dw3_y = -co_d2_co_dw2_x*sin_co_theta3 + co_d2_co_dw2_y*cos_co_theta3
+    t78 = (0.37)*co_w3_z
+    co_d2_co_dvc3_y = co_d2_co_dv3_y + t78
+    co_d2_co_dvc3_z = co_d2_co_dv3_z - 0.185*co_d2_co_dw3_x - t15
+    co_d2_co_F3_x = (1.4)*co_d2_co_dv3_x
+    co_d2_co_F3_y = (1.4)*co_d2_co_dvc3_y
+    co_d2_co_F3_z = (1.4)*co_d2_co_dvc3_z
+    co_d2_co_N3_x = (0.0165)*co_d2_co_dw3_x + t18
+    co_d2_co_N3_y = (0.0009)*co_d2_co_dw3_y
+    t79 = co_d2_co_dw3_x*sin_co_theta4
+    t80 = sin_co_theta4*t21
+    co_d2_co_dv4_x = co_d2_co_dv3_x*cos_co_theta4 + co_d2_co_dv3_z*sin_co_theta4 - 0.37*t79 - t80
+    t81 = co_d2_co_dw3_x*cos_co_theta4
+    t82 = cos_co_theta4*t21
+    co_d2_co_dv4_y = -co_d2_co_dv3_x*sin_co_theta4 + co_d2_co_dv3_z*cos_co_theta4 - 0.37*t81 - t82
+    t83 = (0.74)*co_w3_z
+    co_d2_co_dv4_z = -co_d2_co_dv3_y - t83
+    t84 = cos_co_theta4*dtheta_3
+    co_d2_co_dw4_x = t81 + t84
+    t85 = dtheta_3*sin_co_theta4
+    co_d2_co_dw4_y = -t79 - t85
+    t86 = sin_co_theta4*t62
+    co_d2_co_dvc4_x = co_d2_co_dv4_x + (0.02)*co_d2_co_dw4_y + t86
+    t87 = cos_co_theta4*t62
+    co_d2_co_dvc4_y = co_d2_co_dv4_y - 0.02*co_d2_co_dw4_x + t87
+    t88 = cos_co_theta4*t64 + sin_co_theta4*t63
+    co_d2_co_dvc4_z = co_d2_co_dv4_z - t88
+    co_d2_co_F4_x = (0.8)*co_d2_co_dvc4_x
+    co_d2_co_F4_y = (0.8)*co_d2_co_dvc4_y
+    co_d2_co_F4_z = (0.8)*co_d2_co_dvc4_z
+    t89 = -cos_co_theta4*t65
+    co_d2_co_N4_x = (0.0009)*co_d2_co_dw4_x + t89
+    t90 = sin_co_theta4*t65
+    co_d2_co_N4_y = (0.0009)*co_d2_co_dw4_y + t90
+    co_d2_co_N4_z = -0.0006*co_d2_co_dw3_y
+    co_d2_co_dv5_x = co_d2_co_dv4_x*cos_co_theta5 + co_d2_co_dv4_z*sin_co_theta5
+    co_d2_co_dv5_y = -co_d2_co_dv4_x*sin_co_theta5 + co_d2_co_dv4_z*cos_co_theta5
+    t91 = cos_co_theta5*sin_co_theta4
+    co_d2_co_w5_x = t91
+    t92 = sin_co_theta4*sin_co_theta5
+    t93 = -t92
+    co_d2_co_w5_y = t93
+    t94 = dtheta_4*t92
+    co_d2_co_dw5_x = -co_d2_co_dw3_y*sin_co_theta5 + co_d2_co_dw4_x*cos_co_theta5 - t94
+    t95 = dtheta_4*t91
+    co_d2_co_dw5_y = -co_d2_co_dw3_y*cos_co_theta5 - co_d2_co_dw4_x*sin_co_theta5 - t95
+    t96 = cos_co_theta4*t68
+    co_d2_co_dvc5_x = co_d2_co_dv5_x - co_d2_co_w5_y*t69 + t96
+    co_d2_co_dvc5_y = (co_d2_co_dv5_y - 0.07*co_d2_co_dw4_y + (0.07)*co_d2_co_w5_x*co_w5_y
+        + co_d2_co_w5_y*t37)
+    t97 = cos_co_theta4*t37
+    co_d2_co_dvc5_z = -co_d2_co_dv4_y - 0.07*co_d2_co_dw5_y + (0.07)*co_d2_co_w5_x*co_w5_z - t97
+    co_d2_co_F5_x = (0.6)*co_d2_co_dvc5_x
+    co_d2_co_F5_y = (0.6)*co_d2_co_dvc5_y
+    co_d2_co_F5_z = (0.6)*co_d2_co_dvc5_z
+    co_d2_co_N5_x = (0.0002)*co_d2_co_dw5_x
+    t98 = (0.0009)*co_d2_co_w5_x
+    t99 = cos_co_theta4*t38
+    co_d2_co_N5_y = (0.0011)*co_d2_co_dw5_y - co_w5_z*t98 + t99
+    co_d2_co_N5_z = -0.0011*co_d2_co_dw4_y + co_d2_co_w5_y*t38 + co_w5_y*t98
+    co_d2_co_n5_y = -0.07*co_d2_co_F5_z + co_d2_co_N5_y
+    co_d2_co_n5_z = (0.07)*co_d2_co_F5_y + co_d2_co_N5_z
+    co_d2_co_f4_x = co_d2_co_F4_x + co_d2_co_F5_x*cos_co_theta5 - co_d2_co_F5_y*sin_co_theta5
+    co_d2_co_f4_y = co_d2_co_F4_y - co_d2_co_F5_z
+    co_d2_co_f4_z = co_d2_co_F4_z + co_d2_co_F5_x*sin_co_theta5 + co_d2_co_F5_y*cos_co_theta5
+    co_d2_co_n4_x = (-0.02*co_d2_co_F4_y + co_d2_co_N4_x + co_d2_co_N5_x*cos_co_theta5
+        - co_d2_co_n5_y*sin_co_theta5)
+    co_d2_co_n4_y = (0.02)*co_d2_co_F4_x + co_d2_co_N4_y - co_d2_co_n5_z
+    co_d2_co_n4_z = co_d2_co_N4_z + co_d2_co_N5_x*sin_co_theta5 + co_d2_co_n5_y*cos_co_theta5
+    t100 = co_d2_co_f4_x*cos_co_theta4
+    t101 = co_d2_co_f4_y*sin_co_theta4
+    co_d2_co_f3_x = co_d2_co_F3_x + t100 - t101
+    co_d2_co_f3_y = co_d2_co_F3_y - co_d2_co_f4_z
+    t102 = co_d2_co_f4_x*sin_co_theta4
+    t103 = co_d2_co_f4_y*cos_co_theta4
+    co_d2_co_f3_z = co_d2_co_F3_z + t102 + t103
+    co_d2_co_n3_x = (-0.185*co_d2_co_F3_z + co_d2_co_N3_x + co_d2_co_n4_x*cos_co_theta4
+        - co_d2_co_n4_y*sin_co_theta4 - 0.37*t102 - 0.37*t103)
+    co_d2_co_n3_y = co_d2_co_N3_y - co_d2_co_n4_z
+    co_d2_co_n3_z = ((0.185)*co_d2_co_F3_x + co_d2_co_n4_x*sin_co_theta4
+        + co_d2_co_n4_y*cos_co_theta4 + (0.37)*t100 - 0.37*t101)
+    t104 = co_d2_co_f3_x*sin_co_theta3
+    t105 = co_d2_co_f3_y*cos_co_theta3
+    co_d2_co_n2_x = co_d2_co_N2_x + co_d2_co_n3_x*cos_co_theta3 - co_d2_co_n3_y*sin_co_theta3
+    co_d2_co_n2_y = (-0.155*co_d2_co_F2_z + co_d2_co_N2_y - 0.31*co_d2_co_f3_z
+        + co_d2_co_n3_x*sin_co_theta3 + co_d2_co_n3_y*cos_co_theta3)
+    co_d2_co_n2_z = co_d2_co_n3_z + (0.31)*t104 + (0.31)*t105
+    co_d2_co_n1_z = co_d2_co_n2_x*sin_co_theta2 + co_d2_co_n2_y*cos_co_theta2
+    co_d3_co_dw3_x = t13
+    co_d3_co_dw3_y = -t11
+    co_d3_co_dvc3_y = t78
+    co_d3_co_dvc3_z = -0.185*co_d3_co_dw3_x - t15
+    co_d3_co_F3_y = (1.4)*co_d3_co_dvc3_y
+    co_d3_co_F3_z = (1.4)*co_d3_co_dvc3_z
+    co_d3_co_N3_x = (0.0165)*co_d3_co_dw3_x + t18
+    co_d3_co_N3_y = (0.0009)*co_d3_co_dw3_y
+    t106 = co_d3_co_dw3_x*sin_co_theta4
+    co_d3_co_dv4_x = -0.37*t106 - t80
+    t107 = co_d3_co_dw3_x*cos_co_theta4
+    co_d3_co_dv4_y = -0.37*t107 - t82
+    co_d3_co_dv4_z = -t83
+    co_d3_co_dw4_x = t107 + t84
+    co_d3_co_dw4_y = -t106 - t85
+    co_d3_co_dvc4_x = co_d3_co_dv4_x + (0.02)*co_d3_co_dw4_y + t86
+    co_d3_co_dvc4_y = co_d3_co_dv4_y - 0.02*co_d3_co_dw4_x + t87
+    co_d3_co_dvc4_z = co_d3_co_dv4_z - t88
+    co_d3_co_F4_x = (0.8)*co_d3_co_dvc4_x
+    co_d3_co_F4_y = (0.8)*co_d3_co_dvc4_y
+    co_d3_co_F4_z = (0.8)*co_d3_co_dvc4_z
+    co_d3_co_N4_x = (0.0009)*co_d3_co_dw4_x + t89
+    co_d3_co_N4_y = (0.0009)*co_d3_co_dw4_y + t90
+    co_d3_co_N4_z = -0.0006*co_d3_co_dw3_y
+    co_d3_co_dv5_x = co_d3_co_dv4_x*cos_co_theta5 + co_d3_co_dv4_z*sin_co_theta5
+    co_d3_co_dv5_y = -co_d3_co_dv4_x*sin_co_theta5 + co_d3_co_dv4_z*cos_co_theta5
+    co_d3_co_w5_x = t91
+    co_d3_co_w5_y = t93
+    co_d3_co_dw5_x = -co_d3_co_dw3_y*sin_co_theta5 + co_d3_co_dw4_x*cos_co_theta5 - t94
+    co_d3_co_dw5_y = -co_d3_co_dw3_y*cos_co_theta5 - co_d3_co_dw4_x*sin_co_theta5 - t95
+    co_d3_co_dvc5_x = co_d3_co_dv5_x - co_d3_co_w5_y*t69 + t96
+    co_d3_co_dvc5_y = (co_d3_co_dv5_y - 0.07*co_d3_co_dw4_y + (0.07)*co_d3_co_w5_x*co_w5_y
+        + co_d3_co_w5_y*t37)
+    co_d3_co_dvc5_z = -co_d3_co_dv4_y - 0.07*co_d3_co_dw5_y + (0.07)*co_d3_co_w5_x*co_w5_z - t97
+    co_d3_co_F5_x = (0.6)*co_d3_co_dvc5_x
+    co_d3_co_F5_y = (0.6)*co_d3_co_dvc5_y
+    co_d3_co_F5_z = (0.6)*co_d3_co_dvc5_z
+    co_d3_co_N5_x = (0.0002)*co_d3_co_dw5_x
+    t108 = (0.0009)*co_d3_co_w5_x
+    co_d3_co_N5_y = (0.0011)*co_d3_co_dw5_y - co_w5_z*t108 + t99
+    co_d3_co_N5_z = -0.0011*co_d3_co_dw4_y + co_d3_co_w5_y*t38 + co_w5_y*t108
+    co_d3_co_n5_y = -0.07*co_d3_co_F5_z + co_d3_co_N5_y
+    co_d3_co_n5_z = (0.07)*co_d3_co_F5_y + co_d3_co_N5_z
+    co_d3_co_f4_x = co_d3_co_F4_x + co_d3_co_F5_x*cos_co_theta5 - co_d3_co_F5_y*sin_co_theta5
+    co_d3_co_f4_y = co_d3_co_F4_y - co_d3_co_F5_z
+    co_d3_co_f4_z = co_d3_co_F4_z + co_d3_co_F5_x*sin_co_theta5 + co_d3_co_F5_y*cos_co_theta5
+    co_d3_co_n4_x = (-0.02*co_d3_co_F4_y + co_d3_co_N4_x + co_d3_co_N5_x*cos_co_theta5
+        - co_d3_co_n5_y*sin_co_theta5)
+    co_d3_co_n4_y = (0.02)*co_d3_co_F4_x + co_d3_co_N4_y - co_d3_co_n5_z
+    co_d3_co_n4_z = co_d3_co_N4_z + co_d3_co_N5_x*sin_co_theta5 + co_d3_co_n5_y*cos_co_theta5
+    t109 = co_d3_co_f4_x*cos_co_theta4
+    t110 = co_d3_co_f4_y*sin_co_theta4
+    co_d3_co_f3_x = t109 - t110
+    co_d3_co_f3_y = co_d3_co_F3_y - co_d3_co_f4_z
+    t111 = co_d3_co_f4_x*sin_co_theta4
+    t112 = co_d3_co_f4_y*cos_co_theta4
+    co_d3_co_f3_z = co_d3_co_F3_z + t111 + t112
+    co_d3_co_n3_x = (-0.185*co_d3_co_F3_z + co_d3_co_N3_x + co_d3_co_n4_x*cos_co_theta4
+        - co_d3_co_n4_y*sin_co_theta4 - 0.37*t111 - 0.37*t112)
+    co_d3_co_n3_y = co_d3_co_N3_y - co_d3_co_n4_z
+    co_d3_co_n3_z = (co_d3_co_n4_x*sin_co_theta4 + co_d3_co_n4_y*cos_co_theta4 + (0.37)*t109
+        - 0.37*t110)
+    t113 = co_d3_co_f3_x*sin_co_theta3
+    t114 = co_d3_co_f3_y*cos_co_theta3
+    co_d3_co_n2_x = co_d3_co_n3_x*cos_co_theta3 - co_d3_co_n3_y*sin_co_theta3
+    co_d3_co_n2_y = -0.31*co_d3_co_f3_z + co_d3_co_n3_x*sin_co_theta3 + co_d3_co_n3_y*cos_co_theta3
+    co_d3_co_n2_z = co_d3_co_n3_z + (0.31)*t113 + (0.31)*t114
+    co_d3_co_n1_z = co_d3_co_n2_x*sin_co_theta2 + co_d3_co_n2_y*cos_co_theta2
+    co_d4_co_dw4_x = t27
+    co_d4_co_dw4_y = -t25
+    co_d4_co_dvc4_x = (0.02)*co_d4_co_dw4_y + t28
+    co_d4_co_dvc4_y = -0.02*co_d4_co_dw4_x + (0.02)*co_w4_y
+    co_d4_co_F4_x = (0.8)*co_d4_co_dvc4_x
+    co_d4_co_F4_y = (0.8)*co_d4_co_dvc4_y
+    co_d4_co_N4_x = (0.0009)*co_d4_co_dw4_x - t30
+    co_d4_co_N4_y = (0.0009)*co_d4_co_dw4_y + t31
+    co_d4_co_dw5_x = co_d4_co_dw4_x*cos_co_theta5 + cos_co_theta5*dtheta_4
+    co_d4_co_dw5_y = -co_d4_co_dw4_x*sin_co_theta5 - dtheta_4*sin_co_theta5
+    co_d4_co_dvc5_x = -cos_co_theta5*t69
+    co_d4_co_dvc5_y = -0.07*co_d4_co_dw4_y + (0.07)*co_w5_y*sin_co_theta5 + cos_co_theta5*t37
+    co_d4_co_dvc5_z = -0.07*co_d4_co_dw5_y + (0.07)*co_w5_z*sin_co_theta5
+    co_d4_co_F5_x = (0.6)*co_d4_co_dvc5_x
+    co_d4_co_F5_y = (0.6)*co_d4_co_dvc5_y
+    co_d4_co_F5_z = (0.6)*co_d4_co_dvc5_z
+    co_d4_co_N5_x = (0.0002)*co_d4_co_dw5_x
+    t115 = (0.0009)*sin_co_theta5
+    co_d4_co_N5_y = (0.0011)*co_d4_co_dw5_y - co_w5_z*t115
+    co_d4_co_N5_z = -0.0011*co_d4_co_dw4_y + co_w5_y*t115 + cos_co_theta5*t38
+    co_d4_co_n5_y = -0.07*co_d4_co_F5_z + co_d4_co_N5_y
+    co_d4_co_n5_z = (0.07)*co_d4_co_F5_y + co_d4_co_N5_z
+    co_d4_co_f4_x = co_d4_co_F4_x + co_d4_co_F5_x*cos_co_theta5 - co_d4_co_F5_y*sin_co_theta5
+    co_d4_co_f4_y = co_d4_co_F4_y - co_d4_co_F5_z
+    co_d4_co_f4_z = co_d4_co_F5_x*sin_co_theta5 + co_d4_co_F5_y*cos_co_theta5
+    co_d4_co_n4_x = (-0.02*co_d4_co_F4_y + co_d4_co_N4_x + co_d4_co_N5_x*cos_co_theta5
+        - co_d4_co_n5_y*sin_co_theta5)
+    co_d4_co_n4_y = (0.02)*co_d4_co_F4_x + co_d4_co_N4_y - co_d4_co_n5_z
+    co_d4_co_n4_z = co_d4_co_N5_x*sin_co_theta5 + co_d4_co_n5_y*cos_co_theta5
+    t116 = co_d4_co_f4_x*cos_co_theta4
+    t117 = co_d4_co_f4_y*sin_co_theta4
+    co_d4_co_f3_x = t116 - t117
+    t118 = co_d4_co_f4_x*sin_co_theta4
+    t119 = co_d4_co_f4_y*cos_co_theta4
+    co_d4_co_f3_z = t118 + t119
+    co_d4_co_n3_x = (co_d4_co_n4_x*cos_co_theta4 - co_d4_co_n4_y*sin_co_theta4 - 0.37*t118
+        - 0.37*t119)
+    co_d4_co_n3_z = (co_d4_co_n4_x*sin_co_theta4 + co_d4_co_n4_y*cos_co_theta4 + (0.37)*t116
+        - 0.37*t117)
+    t120 = co_d4_co_f3_x*sin_co_theta3
+    t121 = co_d4_co_f4_z*cos_co_theta3
+    co_d4_co_n2_x = co_d4_co_n3_x*cos_co_theta3 + co_d4_co_n4_z*sin_co_theta3
+    co_d4_co_n2_y = -0.31*co_d4_co_f3_z + co_d4_co_n3_x*sin_co_theta3 - co_d4_co_n4_z*cos_co_theta3
+    co_d4_co_n2_z = co_d4_co_n3_z + (0.31)*t120 - 0.31*t121
+    co_d4_co_n1_z = co_d4_co_n2_x*sin_co_theta2 + co_d4_co_n2_y*cos_co_theta2
+    co_d5_co_dw5_x = t36
+    co_d5_co_dw5_y = -t34
+    co_d5_co_dvc5_x = -t68
+    co_d5_co_dvc5_z = -0.07*co_d5_co_dw5_y + (0.07)*co_w5_x
+    co_d5_co_F5_x = (0.6)*co_d5_co_dvc5_x
+    co_d5_co_F5_z = (0.6)*co_d5_co_dvc5_z
+    co_d5_co_N5_x = (0.0002)*co_d5_co_dw5_x
+    co_d5_co_N5_y = (0.0011)*co_d5_co_dw5_y - t38
+    co_d5_co_n5_y = -0.07*co_d5_co_F5_z + co_d5_co_N5_y
+    co_d5_co_f4_x = co_d5_co_F5_x*cos_co_theta5
+    co_d5_co_f4_z = co_d5_co_F5_x*sin_co_theta5
+    co_d5_co_n4_x = co_d5_co_N5_x*cos_co_theta5 - co_d5_co_n5_y*sin_co_theta5
+    co_d5_co_n4_z = co_d5_co_N5_x*sin_co_theta5 + co_d5_co_n5_y*cos_co_theta5
+    t122 = co_d5_co_F5_z*sin_co_theta4
+    t123 = co_d5_co_f4_x*cos_co_theta4
+    co_d5_co_f3_x = t122 + t123
+    t124 = co_d5_co_F5_z*cos_co_theta4
+    co_d5_co_f3_z = co_d5_co_f4_x*sin_co_theta4 - t124
+    co_d5_co_n3_x = -0.37*co_d5_co_f4_x*sin_co_theta4 + co_d5_co_n4_x*cos_co_theta4 + (0.37)*t124
+    co_d5_co_n3_z = co_d5_co_n4_x*sin_co_theta4 + (0.37)*t122 + (0.37)*t123
+    t125 = co_d5_co_f3_x*sin_co_theta3
+    t126 = co_d5_co_f4_z*cos_co_theta3
+    co_d5_co_n2_x = co_d5_co_n3_x*cos_co_theta3 + co_d5_co_n4_z*sin_co_theta3
+    co_d5_co_n2_y = -0.31*co_d5_co_f3_z + co_d5_co_n3_x*sin_co_theta3 - co_d5_co_n4_z*cos_co_theta3
+    co_d5_co_n2_z = co_d5_co_n3_z + (0.31)*t125 - 0.31*t126
+    co_d5_co_n1_z = co_d5_co_n2_x*sin_co_theta2 + co_d5_co_n2_y*cos_co_theta2
+    C[0] = (0.5)*co_d1_co_n1_z
+    C[1] = (0.5)*co_d2_co_n1_z
+    C[2] = (0.5)*co_d3_co_n1_z
+    C[3] = (0.5)*co_d4_co_n1_z
+    C[4] = (0.5)*co_d5_co_n1_z
+    C[5] = (0.5)*co_d1_co_n2_z
+    C[6] = (0.5)*co_d2_co_n2_z
+    C[7] = (0.5)*co_d3_co_n2_z
+    C[8] = (0.5)*co_d4_co_n2_z
+    C[9] = (0.5)*co_d5_co_n2_z
+    C[10] = (0.5)*co_d1_co_n3_z
+    C[11] = (0.5)*co_d2_co_n3_z
+    C[12] = (0.5)*co_d3_co_n3_z
+    C[13] = (0.5)*co_d4_co_n3_z
+    C[14] = (0.5)*co_d5_co_n3_z
+    C[15] = (0.5)*co_d1_co_n4_z
+    C[16] = (0.5)*co_d2_co_n4_z
+    C[17] = (0.5)*co_d3_co_n4_z
+    C[18] = (0.5)*co_d4_co_n4_z
+    C[19] = (0.5)*co_d5_co_n4_z
+    C[20] = (0.5)*co_d1_co_n5_z
+    C[21] = (0.5)*co_d2_co_n5_z
+    C[22] = (0.5)*co_d3_co_n5_z
+    C[23] = (0.5)*co_d4_co_n5_z
+    C[24] = 0.0
+    if not _finite_one(C): raise _Failed(OVERFLOW)
+    return np.array(C).reshape((5, 5)), np.array(OK, np.int8)
+
+
+
+def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
+    """Forward dynamics of the arm on the translating platform: the joint accelerations under joint
+    torques tau, M ddtheta = tau - h (Cholesky solve of the mass matrix; SINGULAR if M is not
+    positive definite).
+
+    theta: (..., 5) joint angles theta1..theta5, rad
+    dtheta: (..., 5) joint rates, rad/s
+    tau: (..., 5) joint torques, N m
+    base_acc: (..., 3) platform (arm base) linear acceleration, base axes, m/s^2
+    f_tool: (..., 6) force (N) then moment (N m) applied to the tool by the environment, tool axes,
+        moment about the tool point; NULL / None = none
+    Returns ddtheta, status:
+    ddtheta: (..., 5) joint accelerations, rad/s^2
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 368 mul, 224 add, 5 div, 15 calls, 0 selects.
+    """
+    if f_tool is None:
+        f_tool = np.zeros(6)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_forward_dynamics_one).
+    one = _one((theta, 5), (dtheta, 5), (tau, 5), (base_acc, 3), (f_tool, 6))
+    if one is not None:
+        try:
+            return _serial_forward_dynamics_one(*one)
+        except _Failed as failure:
+            return np.full((5,), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (theta, dtheta, tau, base_acc, f_tool,), batch = _inputs(("theta", theta, (5,)),
+        ("dtheta", dtheta, (5,)), ("tau", tau, (5,)), ("base_acc", base_acc, (3,)),
+        ("f_tool", f_tool, (6,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    dtheta_all = dtheta.reshape(size, 5)
+    dtheta_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    tau_all = tau.reshape(size, 5)
+    tau_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    base_acc_all = base_acc.reshape(size, 3)
+    base_acc_work = np.empty((3, min(size, _CHUNK) + _PAD))
+    f_tool_all = f_tool.reshape(size, 6)
+    f_tool_work = np.empty((6, min(size, _CHUNK) + _PAD))
+    ddtheta_all = np.empty((size, 5))
+    ddtheta_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    cos_sin_fd_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        cos_sin_fd_theta = cos_sin_fd_theta_work[:, :, :stop - start]
+        theta = theta_work[:, :stop - start]
+        np.copyto(theta, theta_all[start:stop].T)
+        dtheta = dtheta_work[:, :stop - start]
+        np.copyto(dtheta, dtheta_all[start:stop].T)
+        tau = tau_work[:, :stop - start]
+        np.copyto(tau, tau_all[start:stop].T)
+        base_acc = base_acc_work[:, :stop - start]
+        np.copyto(base_acc, base_acc_all[start:stop].T)
+        f_tool = f_tool_work[:, :stop - start]
+        np.copyto(f_tool, f_tool_all[start:stop].T)
+        ddtheta = ddtheta_work[:, :stop - start].T
+        _nonfinite(status, theta, dtheta, tau, base_acc, f_tool)
+        theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+        dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
+        tau_0, tau_1, tau_2, tau_3, tau_4, = tau
+        base_acc_0, base_acc_1, base_acc_2, = base_acc
+        f_tool_0, f_tool_1, f_tool_2, f_tool_3, f_tool_4, f_tool_5, = f_tool
+        with np.errstate(all="ignore"):
+            _cos_sin(theta, out=cos_sin_fd_theta)
+            (cos_fd_theta1, cos_fd_theta2, cos_fd_theta3, cos_fd_theta4,
+                cos_fd_theta5,) = cos_sin_fd_theta[0]
+            (sin_fd_theta1, sin_fd_theta2, sin_fd_theta3, sin_fd_theta4,
+                sin_fd_theta5,) = cos_sin_fd_theta[1]
+            t0 = (0.042)*cos_fd_theta5
+            cr_hc4_x = t0
+            t1 = (0.042)*sin_fd_theta5
+            cr_hc4_z = t1 + 0.016
+            t2 = (cos_fd_theta5*cos_fd_theta5)
+            t3 = (sin_fd_theta5*sin_fd_theta5)
+            cr_Jc4_00 = (0.0002)*t2 + (0.00404)*t3 + 0.00122
+            cr_Jc4_02 = -0.00384*cos_fd_theta5*sin_fd_theta5
+            cr_Jc4_22 = (0.00404)*t2 + (0.0002)*t3 + 0.0006
+            del t2, t3
+            t4 = cos_fd_theta4*cr_hc4_x
+            cr_hc3_x = t4
+            cr_hc3_y = -cr_hc4_z - 0.777
+            t5 = cr_hc4_x*sin_fd_theta4
+            cr_hc3_z = t5
+            t6 = (sin_fd_theta4*sin_fd_theta4)
+            t7 = (cos_fd_theta4*cos_fd_theta4)
+            t8 = (0.74)*cr_hc4_z + 0.256075
+            del cr_hc4_z
+            cr_Jc3_00 = cr_Jc4_00*t7 + (0.00526)*t6 + t8
+            t9 = cos_fd_theta4*cr_Jc4_02
+            cr_Jc3_01 = (0.37)*cos_fd_theta4*cr_hc4_x - t9
+            t10 = cos_fd_theta4*sin_fd_theta4
+            cr_Jc3_02 = cr_Jc4_00*t10 - 0.00526*t10
+            del t10
+            cr_Jc3_11 = cr_Jc4_22 + 0.0009
+            t11 = cr_Jc4_02*sin_fd_theta4
+            del cr_Jc4_02
+            cr_Jc3_12 = (0.37)*cr_hc4_x*sin_fd_theta4 - t11
+            del cr_hc4_x
+            cr_Jc3_22 = cr_Jc4_00*t6 + (0.00526)*t7 + t8
+            del cr_Jc4_00, t6, t7, t8
+            t12 = cos_fd_theta3*cr_hc3_x
+            t13 = cr_hc3_y*sin_fd_theta3
+            t14 = t12 - t13
+            t15 = cos_fd_theta3*cr_hc3_y
+            del cr_hc3_y
+            t16 = cr_hc3_x*sin_fd_theta3
+            del cr_hc3_x
+            t18 = (cos_fd_theta3*cos_fd_theta3)
+            t19 = (sin_fd_theta3*sin_fd_theta3)
+            t20 = cos_fd_theta3*sin_fd_theta3
+            t21 = 2.0*cr_Jc3_01*t20
+            cr_Jc2_00 = cr_Jc3_00*t18 + cr_Jc3_11*t19 - t21 + 0.001
+            cr_Jc2_01 = (cos_fd_theta3*cr_Jc3_00*sin_fd_theta3 + cr_Jc3_01*t18 - cr_Jc3_01*t19
+                - cr_Jc3_11*t20 - 0.31*t15 - 0.31*t16)
+            del cr_Jc3_01, t15, t16, t20
+            t22 = cr_Jc3_12*sin_fd_theta3
+            cr_Jc2_02 = cos_fd_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t22
+            del cr_hc3_z
+            t23 = (0.62)*t12 - 0.62*t13 + 0.32102
+            del t12, t13
+            cr_Jc2_11 = cr_Jc3_00*t19 + cr_Jc3_11*t18 + t21 + t23
+            del cr_Jc3_00, cr_Jc3_11, t18, t19, t21
+            t24 = cos_fd_theta3*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta3
+            del cr_Jc3_12
+            cr_Jc2_12 = t24
+            cr_Jc2_22 = cr_Jc3_22 + t23
+            del t23
+            t27 = (cos_fd_theta2*cos_fd_theta2)
+            t28 = (sin_fd_theta2*sin_fd_theta2)
+            t29 = cos_fd_theta2*sin_fd_theta2
+            t30 = 2.0*cr_Jc2_01*t29
+            del cr_Jc2_01, t29
+            t32 = cos_fd_theta2*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta2
+            del cr_Jc2_02, cr_Jc2_12
+            cr_Jc1_22 = cr_Jc2_00*t28 + cr_Jc2_11*t27 + t30 + 0.0036
+            del cr_Jc2_00, cr_Jc2_11, t27, t28, t30
+            cr_n1_2_z = t32
+            del t32
+            cr_f2_3_y = t14
+            del t14
+            cr_n2_3_x = cos_fd_theta3*cr_Jc3_02 - t22
+            del cr_Jc3_02, t22
+            cr_n2_3_y = t24
+            del t24
+            cr_n2_3_z = cr_Jc3_22 + (0.31)*cr_f2_3_y
+            del cr_f2_3_y
+            cr_n1_3_z = cos_fd_theta2*cr_n2_3_y + cr_n2_3_x*sin_fd_theta2
+            del cr_n2_3_x, cr_n2_3_y
+            cr_f3_4_x = -t5
+            del t5
+            cr_f3_4_z = t4
+            del t4
+            cr_n3_4_x = -0.37*cr_f3_4_z + t9
+            del t9
+            cr_n3_4_z = (0.37)*cr_f3_4_x + t11
+            del t11
+            cr_f2_4_y = cr_f3_4_x*sin_fd_theta3
+            del cr_f3_4_x
+            cr_n2_4_x = cos_fd_theta3*cr_n3_4_x + cr_Jc4_22*sin_fd_theta3
+            cr_n2_4_y = -cos_fd_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_fd_theta3
+            del cr_f3_4_z, cr_n3_4_x
+            cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+            del cr_f2_4_y
+            cr_n1_4_z = cos_fd_theta2*cr_n2_4_y + cr_n2_4_x*sin_fd_theta2
+            del cr_n2_4_x, cr_n2_4_y
+            cr_f4_5_x = -t1
+            del t1
+            cr_f4_5_z = t0
+            del t0
+            cr_f3_5_x = cos_fd_theta4*cr_f4_5_x
+            cr_f3_5_z = cr_f4_5_x*sin_fd_theta4
+            del cr_f4_5_x
+            cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_fd_theta4
+            cr_n3_5_z = -0.00404*cos_fd_theta4 + (0.37)*cr_f3_5_x
+            cr_f2_5_y = -cos_fd_theta3*cr_f4_5_z + cr_f3_5_x*sin_fd_theta3
+            del cr_f3_5_x, cr_f4_5_z
+            cr_n2_5_x = cos_fd_theta3*cr_n3_5_x
+            cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_fd_theta3
+            del cr_f3_5_z, cr_n3_5_x
+            cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+            del cr_f2_5_y
+            cr_n1_5_z = cos_fd_theta2*cr_n2_5_y + cr_n2_5_x*sin_fd_theta2
+            del cr_n2_5_x, cr_n2_5_y
+            rn_dv0_z = base_acc_2 + 9.81
+            rn_dv1_x = base_acc_0*cos_fd_theta1 + base_acc_1*sin_fd_theta1
+            rn_dv1_y = -base_acc_0*sin_fd_theta1 + base_acc_1*cos_fd_theta1
+            del cos_fd_theta1, sin_fd_theta1
+            rn_dv2_x = cos_fd_theta2*rn_dv1_x + rn_dv0_z*sin_fd_theta2
+            rn_dv2_y = cos_fd_theta2*rn_dv0_z - rn_dv1_x*sin_fd_theta2
+            del rn_dv0_z, rn_dv1_x
+            t33 = dtheta_0*sin_fd_theta2
+            rn_w2_x = t33
+            t34 = cos_fd_theta2*dtheta_0
+            rn_w2_y = t34
+            rn_dw2_x = dtheta_1*t34
+            del t34
+            rn_dw2_y = -dtheta_1*t33
+            del t33
+            t35 = (dtheta_1*dtheta_1)
+            t36 = (rn_w2_y*rn_w2_y)
+            rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+            rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+            rn_F2_y = (1.6)*rn_dvc2_y
+            del rn_dvc2_y
+            rn_F2_z = (1.6)*rn_dvc2_z
+            del rn_dvc2_z
+            rn_N2_x = (0.001)*rn_dw2_x
+            t37 = (0.0125)*rn_w2_x
+            rn_N2_y = -dtheta_1*t37 + (0.0135)*rn_dw2_y
+            rn_N2_z = rn_w2_y*t37
+            del t37
+            t38 = rn_w2_y*sin_fd_theta3
+            t39 = (0.31)*cos_fd_theta3
+            rn_dv3_x = (cos_fd_theta3*rn_dv2_x + rn_dv2_y*sin_fd_theta3 + (0.31)*rn_w2_x*t38
+                - t35*t39 - t36*t39)
+            del t39
+            t40 = cos_fd_theta3*rn_w2_x
+            t41 = (0.31)*sin_fd_theta3
+            rn_dv3_y = (cos_fd_theta3*rn_dv2_y - rn_dv2_x*sin_fd_theta3 + (0.31)*rn_w2_y*t40
+                + t35*t41 + t36*t41)
+            del rn_dv2_x, rn_dv2_y, t35, t36, t41
+            rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            del rn_dv1_y
+            rn_w3_x = t38 + t40
+            t42 = cos_fd_theta3*rn_w2_y
+            del rn_w2_y
+            t43 = rn_w2_x*sin_fd_theta3
+            del rn_w2_x
+            rn_w3_y = t42 - t43
+            rn_w3_z = dtheta_1 + dtheta_2
+            rn_dw3_x = cos_fd_theta3*rn_dw2_x + dtheta_2*t42 - dtheta_2*t43 + rn_dw2_y*sin_fd_theta3
+            del t42, t43
+            rn_dw3_y = cos_fd_theta3*rn_dw2_y - dtheta_2*t38 - dtheta_2*t40 - rn_dw2_x*sin_fd_theta3
+            del rn_dw2_x, rn_dw2_y, t38, t40
+            t44 = (0.185)*rn_w3_y
+            rn_dvc3_x = rn_dv3_x - rn_w3_x*t44
+            t45 = (rn_w3_x*rn_w3_x)
+            t46 = (rn_w3_z*rn_w3_z)
+            rn_dvc3_y = rn_dv3_y + (0.185)*t45 + (0.185)*t46
+            rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t44
+            del t44
+            rn_F3_x = (1.4)*rn_dvc3_x
+            del rn_dvc3_x
+            rn_F3_y = (1.4)*rn_dvc3_y
+            del rn_dvc3_y
+            rn_F3_z = (1.4)*rn_dvc3_z
+            del rn_dvc3_z
+            t47 = (0.0156)*rn_w3_y
+            rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t47
+            rn_N3_y = (0.0009)*rn_dw3_y
+            rn_N3_z = -rn_w3_x*t47
+            del t47
+            t48 = rn_dw3_x*sin_fd_theta4
+            t49 = cos_fd_theta4*rn_w3_x
+            t50 = (0.37)*rn_w3_y
+            t51 = rn_w3_z*sin_fd_theta4
+            rn_dv4_x = (cos_fd_theta4*rn_dv3_x + rn_dv3_z*sin_fd_theta4 - 0.37*t48 - t49*t50
+                - t50*t51)
+            t52 = cos_fd_theta4*rn_dw3_x
+            del rn_dw3_x
+            t53 = cos_fd_theta4*rn_w3_z
+            del rn_w3_z
+            rn_dv4_y = (cos_fd_theta4*rn_dv3_z - rn_dv3_x*sin_fd_theta4
+                + (0.37)*rn_w3_x*rn_w3_y*sin_fd_theta4 - t50*t53 - 0.37*t52)
+            del rn_dv3_x, rn_dv3_z, t50
+            rn_dv4_z = -rn_dv3_y - 0.37*t45 - 0.37*t46
+            del rn_dv3_y, t45, t46
+            rn_w4_x = t49 + t51
+            t54 = rn_w3_x*sin_fd_theta4
+            del rn_w3_x
+            rn_w4_y = t53 - t54
+            rn_w4_z = dtheta_3 - rn_w3_y
+            del rn_w3_y
+            rn_dw4_x = dtheta_3*t53 - dtheta_3*t54 + t52
+            del t52, t53, t54
+            rn_dw4_y = -dtheta_3*t49 - dtheta_3*t51 - t48
+            del t48, t49, t51
+            t55 = (0.02)*rn_w4_z
+            rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t55
+            rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t55
+            del t55
+            rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+            rn_F4_x = (0.8)*rn_dvc4_x
+            del rn_dvc4_x
+            rn_F4_y = (0.8)*rn_dvc4_y
+            del rn_dvc4_y
+            rn_F4_z = (0.8)*rn_dvc4_z
+            del rn_dvc4_z
+            t56 = (0.0003)*rn_w4_z
+            rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t56
+            rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t56
+            del t56
+            rn_N4_z = -0.0006*rn_dw3_y
+            rn_dv5_x = cos_fd_theta5*rn_dv4_x + rn_dv4_z*sin_fd_theta5
+            rn_dv5_y = cos_fd_theta5*rn_dv4_z - rn_dv4_x*sin_fd_theta5
+            del rn_dv4_x, rn_dv4_z
+            t57 = cos_fd_theta5*rn_w4_x
+            t58 = rn_w4_z*sin_fd_theta5
+            rn_w5_x = t57 + t58
+            t59 = cos_fd_theta5*rn_w4_z
+            del rn_w4_z
+            t60 = rn_w4_x*sin_fd_theta5
+            del rn_w4_x
+            rn_w5_y = t59 - t60
+            rn_w5_z = dtheta_4 - rn_w4_y
+            del rn_w4_y
+            rn_dw5_x = cos_fd_theta5*rn_dw4_x + dtheta_4*t59 - dtheta_4*t60 - rn_dw3_y*sin_fd_theta5
+            del t59, t60
+            rn_dw5_y = (-cos_fd_theta5*rn_dw3_y - dtheta_4*t57 - dtheta_4*t58
+                - rn_dw4_x*sin_fd_theta5)
+            del rn_dw3_y, rn_dw4_x, t57, t58
+            rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+            del rn_dv5_x
+            rn_dvc5_y = rn_dv5_y - 0.07*rn_dw4_y + (0.07)*rn_w5_x*rn_w5_y
+            del rn_dv5_y
+            rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+            del rn_dv4_y
+            rn_F5_x = (0.6)*rn_dvc5_x
+            del rn_dvc5_x
+            rn_F5_y = (0.6)*rn_dvc5_y
+            del rn_dvc5_y
+            rn_F5_z = (0.6)*rn_dvc5_z
+            del rn_dvc5_z
+            rn_N5_x = (0.0002)*rn_dw5_x
+            del rn_dw5_x
+            rn_N5_y = (0.0011)*rn_dw5_y - 0.0009*rn_w5_x*rn_w5_z
+            del rn_dw5_y, rn_w5_z
+            rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
+            del rn_dw4_y, rn_w5_x, rn_w5_y
+            rn_f5_x = -f_tool_0 + rn_F5_x
+            del rn_F5_x
+            rn_f5_y = -f_tool_1 + rn_F5_y
+            rn_f5_z = -f_tool_2 + rn_F5_z
+            rn_n5_x = -f_tool_3 + rn_N5_x
+            del rn_N5_x
+            rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+            del rn_F5_z, rn_N5_y
+            rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+            del rn_F5_y, rn_N5_z
+            rn_f4_x = cos_fd_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_fd_theta5
+            rn_f4_y = rn_F4_y - rn_f5_z
+            del rn_f5_z
+            rn_f4_z = cos_fd_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_fd_theta5
+            del rn_F4_z, rn_f5_x, rn_f5_y
+            rn_n4_x = cos_fd_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_fd_theta5
+            del rn_F4_y, rn_N4_x
+            rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            del rn_F4_x, rn_N4_y
+            rn_n4_z = cos_fd_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_fd_theta5
+            del cos_fd_theta5, rn_N4_z, rn_n5_x, rn_n5_y, sin_fd_theta5
+            t61 = cos_fd_theta4*rn_f4_x
+            t62 = rn_f4_y*sin_fd_theta4
+            rn_f3_x = rn_F3_x + t61 - t62
+            rn_f3_y = rn_F3_y - rn_f4_z
+            del rn_F3_y, rn_f4_z
+            t63 = cos_fd_theta4*rn_f4_y
+            del rn_f4_y
+            t64 = rn_f4_x*sin_fd_theta4
+            del rn_f4_x
+            rn_f3_z = rn_F3_z + t63 + t64
+            rn_n3_x = (cos_fd_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_fd_theta4
+                - 0.37*t63 - 0.37*t64)
+            del rn_F3_z, rn_N3_x, t63, t64
+            rn_n3_y = rn_N3_y - rn_n4_z
+            del rn_N3_y
+            rn_n3_z = (cos_fd_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_fd_theta4
+                + (0.37)*t61 - 0.37*t62)
+            del cos_fd_theta4, rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, sin_fd_theta4
+            del t61, t62
+            t65 = cos_fd_theta3*rn_f3_y
+            del rn_f3_y
+            t66 = rn_f3_x*sin_fd_theta3
+            del rn_f3_x
+            rn_n2_x = cos_fd_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_fd_theta3
+            del rn_N2_x
+            rn_n2_y = (cos_fd_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
+                + rn_n3_x*sin_fd_theta3)
+            del cos_fd_theta3, rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
+            del sin_fd_theta3
+            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t65 + (0.31)*t66
+            del rn_F2_y, rn_N2_z, t65, t66
+            rn_n1_z = cos_fd_theta2*rn_n2_y + rn_n2_x*sin_fd_theta2
+            del cos_fd_theta2, rn_n2_x, rn_n2_y, sin_fd_theta2
+            ch_l00_arg = cr_Jc1_22
+            _fail(status, ~(ch_l00_arg >= -SQRT_TOL*(4.38066)), SINGULAR)
+            ch_l00 = np.sqrt(np.maximum(ch_l00_arg, 0.0))
+            del ch_l00_arg, cr_Jc1_22
+            _fail(status, ~(np.abs(ch_l00) > TINY*(2.093002627805326)), SINGULAR)
+            ch_inv_l00 = (1.0/(ch_l00))
+            del ch_l00
+            ch_l10 = ch_inv_l00*cr_n1_2_z
+            del cr_n1_2_z
+            ch_l20 = ch_inv_l00*cr_n1_3_z
+            del cr_n1_3_z
+            ch_l30 = ch_inv_l00*cr_n1_4_z
+            del cr_n1_4_z
+            ch_l40 = ch_inv_l00*cr_n1_5_z
+            del cr_n1_5_z
+            ch_l11_arg = -(ch_l10*ch_l10) + cr_Jc2_22
+            _fail(status, ~(ch_l11_arg >= -SQRT_TOL*(4.38066)), SINGULAR)
+            ch_l11 = np.sqrt(np.maximum(ch_l11_arg, 0.0))
+            del ch_l11_arg, cr_Jc2_22
+            _fail(status, ~(np.abs(ch_l11) > TINY*(2.093002627805326)), SINGULAR)
+            ch_inv_l11 = (1.0/(ch_l11))
+            del ch_l11
+            t67 = ch_inv_l11*ch_l10
+            ch_l21 = ch_inv_l11*cr_n2_3_z - ch_l20*t67
+            del cr_n2_3_z
+            ch_l31 = ch_inv_l11*cr_n2_4_z - ch_l30*t67
+            del cr_n2_4_z
+            ch_l41 = ch_inv_l11*cr_n2_5_z - ch_l40*t67
+            del cr_n2_5_z
+            ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + cr_Jc3_22
+            _fail(status, ~(ch_l22_arg >= -SQRT_TOL*(4.38066)), SINGULAR)
+            ch_l22 = np.sqrt(np.maximum(ch_l22_arg, 0.0))
+            del ch_l22_arg, cr_Jc3_22
+            _fail(status, ~(np.abs(ch_l22) > TINY*(2.093002627805326)), SINGULAR)
+            ch_inv_l22 = (1.0/(ch_l22))
+            del ch_l22
+            t68 = ch_inv_l22*ch_l20
+            t69 = ch_inv_l22*ch_l21
+            ch_l32 = ch_inv_l22*cr_n3_4_z - ch_l30*t68 - ch_l31*t69
+            del cr_n3_4_z
+            ch_l42 = ch_inv_l22*cr_n3_5_z - ch_l40*t68 - ch_l41*t69
+            del cr_n3_5_z
+            ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc4_22
+            _fail(status, ~(ch_l33_arg >= -SQRT_TOL*(4.38066)), SINGULAR)
+            ch_l33 = np.sqrt(np.maximum(ch_l33_arg, 0.0))
+            del ch_l33_arg, cr_Jc4_22
+            _fail(status, ~(np.abs(ch_l33) > TINY*(2.093002627805326)), SINGULAR)
+            ch_inv_l33 = (1.0/(ch_l33))
+            del ch_l33
+            t70 = ch_inv_l33*ch_l30
+            t71 = ch_inv_l33*ch_l31
+            t72 = ch_inv_l33*ch_l32
+            ch_l43 = -ch_l40*t70 - ch_l41*t71 - ch_l42*t72
+            ch_l44_arg = (-(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42) - (ch_l43*ch_l43)
+                + 0.00404)
+            _fail(status, ~(ch_l44_arg >= -SQRT_TOL*(4.38066)), SINGULAR)
+            ch_l44 = np.sqrt(np.maximum(ch_l44_arg, 0.0))
+            del ch_l44_arg
+            _fail(status, ~(np.abs(ch_l44) > TINY*(2.093002627805326)), SINGULAR)
+            ch_inv_l44 = (1.0/(ch_l44))
+            del ch_l44
+            ch_y0 = -ch_inv_l00*rn_n1_z + ch_inv_l00*tau_0
+            del rn_n1_z
+            ch_y1 = -ch_inv_l11*rn_n2_z + ch_inv_l11*tau_1 - ch_y0*t67
+            del rn_n2_z, t67
+            ch_y2 = -ch_inv_l22*rn_n3_z + ch_inv_l22*tau_2 - ch_y0*t68 - ch_y1*t69
+            del rn_n3_z, t68, t69
+            ch_y3 = -ch_inv_l33*rn_n4_z + ch_inv_l33*tau_3 - ch_y0*t70 - ch_y1*t71 - ch_y2*t72
+            del rn_n4_z, t70, t71, t72
+            ch_y4 = (-ch_inv_l44*ch_l40*ch_y0 - ch_inv_l44*ch_l41*ch_y1 - ch_inv_l44*ch_l42*ch_y2
+                - ch_inv_l44*ch_l43*ch_y3 - ch_inv_l44*rn_n5_z + ch_inv_l44*tau_4)
+            del rn_n5_z
+            ch_x4 = ch_inv_l44*ch_y4
+            del ch_inv_l44, ch_y4
+            ch_x3 = -ch_inv_l33*ch_l43*ch_x4 + ch_inv_l33*ch_y3
+            del ch_inv_l33, ch_l43, ch_y3
+            ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 + ch_inv_l22*ch_y2
+            del ch_inv_l22, ch_l32, ch_l42, ch_y2
+            ch_x1 = (-ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3 - ch_inv_l11*ch_l41*ch_x4
+                + ch_inv_l11*ch_y1)
+            del ch_inv_l11, ch_l21, ch_l31, ch_l41, ch_y1
+            ch_x0 = (-ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2 - ch_inv_l00*ch_l30*ch_x3
+                - ch_inv_l00*ch_l40*ch_x4 + ch_inv_l00*ch_y0)
+            del ch_inv_l00, ch_l10, ch_l20, ch_l30, ch_l40, ch_y0
+            ddtheta[..., 0] = ch_x0
+            del ch_x0
+            ddtheta[..., 1] = ch_x1
+            del ch_x1
+            ddtheta[..., 2] = ch_x2
+            del ch_x2
+            ddtheta[..., 3] = ch_x3
+            del ch_x3
+            ddtheta[..., 4] = ch_x4
+            del ch_x4
+            _fail(status, ~np.isfinite(ddtheta).all(axis=-1), OVERFLOW)
+        ddtheta_all[start:stop] = ddtheta
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        ddtheta_all[failed] = np.nan
+    ddtheta = ddtheta_all
+    status = status_all.reshape(batch)
+    return ddtheta.reshape(batch + (5,)), status
+
+
+def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
+    """serial_forward_dynamics of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+    dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
+    tau_0, tau_1, tau_2, tau_3, tau_4, = tau
+    base_acc_0, base_acc_1, base_acc_2, = base_acc
+    f_tool_0, f_tool_1, f_tool_2, f_tool_3, f_tool_4, f_tool_5, = f_tool
+    if not _finite_one(theta): raise _Failed(NONFINITE)
+    if not _finite_one(dtheta): raise _Failed(NONFINITE)
+    if not _finite_one(tau): raise _Failed(NONFINITE)
+    if not _finite_one(base_acc): raise _Failed(NONFINITE)
+    if not _finite_one(f_tool): raise _Failed(NONFINITE)
+    ddtheta = [0.0] * 5
+    (cos_fd_theta1, cos_fd_theta2, cos_fd_theta3, cos_fd_theta4, cos_fd_theta5, sin_fd_theta1,
+        sin_fd_theta2, sin_fd_theta3, sin_fd_theta4, sin_fd_theta5,) = _cos_sin_one(theta_0,
+        theta_1, theta_2, theta_3, theta_4)
+    t0 = (0.042)*cos_fd_theta5
+    cr_hc4_x = t0
+    t1 = (0.042)*sin_fd_theta5
+    cr_hc4_z = t1 + 0.016
+    t2 = (cos_fd_theta5*cos_fd_theta5)
+    t3 = (sin_fd_theta5*sin_fd_theta5)
+    cr_Jc4_00 = (0.0002)*t2 + (0.00404)*t3 + 0.00122
+    cr_Jc4_02 = -0.00384*cos_fd_theta5*sin_fd_theta5
+    cr_Jc4_22 = (0.00404)*t2 + (0.0002)*t3 + 0.0006
+    t4 = cos_fd_theta4*cr_hc4_x
+    cr_hc3_x = t4
+    cr_hc3_y = -cr_hc4_z - 0.777
+    t5 = cr_hc4_x*sin_fd_theta4
+    cr_hc3_z = t5
+    t6 = (sin_fd_theta4*sin_fd_theta4)
+    t7 = (cos_fd_theta4*cos_fd_theta4)
+    t8 = (0.74)*cr_hc4_z + 0.256075
+    cr_Jc3_00 = cr_Jc4_00*t7 + (0.00526)*t6 + t8
+    t9 = cos_fd_theta4*cr_Jc4_02
+    cr_Jc3_01 = (0.37)*cos_fd_theta4*cr_hc4_x - t9
+    t10 = cos_fd_theta4*sin_fd_theta4
+    cr_Jc3_02 = cr_Jc4_00*t10 - 0.00526*t10
+    cr_Jc3_11 = cr_Jc4_22 + 0.0009
+    t11 = cr_Jc4_02*sin_fd_theta4
+    cr_Jc3_12 = (0.37)*cr_hc4_x*sin_fd_theta4 - t11
+    cr_Jc3_22 = cr_Jc4_00*t6 + (0.00526)*t7 + t8
+    t12 = cos_fd_theta3*cr_hc3_x
+    t13 = cr_hc3_y*sin_fd_theta3
+    t14 = t12 - t13
+    t15 = cos_fd_theta3*cr_hc3_y
+    t16 = cr_hc3_x*sin_fd_theta3
+    t18 = (cos_fd_theta3*cos_fd_theta3)
+    t19 = (sin_fd_theta3*sin_fd_theta3)
+    t20 = cos_fd_theta3*sin_fd_theta3
+    t21 = 2.0*cr_Jc3_01*t20
+    cr_Jc2_00 = cr_Jc3_00*t18 + cr_Jc3_11*t19 - t21 + 0.001
+    cr_Jc2_01 = (cos_fd_theta3*cr_Jc3_00*sin_fd_theta3 + cr_Jc3_01*t18 - cr_Jc3_01*t19
+        - cr_Jc3_11*t20 - 0.31*t15 - 0.31*t16)
+    t22 = cr_Jc3_12*sin_fd_theta3
+    cr_Jc2_02 = cos_fd_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t22
+    t23 = (0.62)*t12 - 0.62*t13 + 0.32102
+    cr_Jc2_11 = cr_Jc3_00*t19 + cr_Jc3_11*t18 + t21 + t23
+    t24 = cos_fd_theta3*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta3
+    cr_Jc2_12 = t24
+    cr_Jc2_22 = cr_Jc3_22 + t23
+    t27 = (cos_fd_theta2*cos_fd_theta2)
+    t28 = (sin_fd_theta2*sin_fd_theta2)
+    t29 = cos_fd_theta2*sin_fd_theta2
+    t30 = 2.0*cr_Jc2_01*t29
+    t32 = cos_fd_theta2*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta2
+    cr_Jc1_22 = cr_Jc2_00*t28 + cr_Jc2_11*t27 + t30 + 0.0036
+    cr_n1_2_z = t32
+    cr_f2_3_y = t14
+    cr_n2_3_x = cos_fd_theta3*cr_Jc3_02 - t22
+    cr_n2_3_y = t24
+    cr_n2_3_z = cr_Jc3_22 + (0.31)*cr_f2_3_y
+    cr_n1_3_z = cos_fd_theta2*cr_n2_3_y + cr_n2_3_x*sin_fd_theta2
+    cr_f3_4_x = -t5
+    cr_f3_4_z = t4
+    cr_n3_4_x = -0.37*cr_f3_4_z + t9
+    cr_n3_4_z = (0.37)*cr_f3_4_x + t11
+    cr_f2_4_y = cr_f3_4_x*sin_fd_theta3
+    cr_n2_4_x = cos_fd_theta3*cr_n3_4_x + cr_Jc4_22*sin_fd_theta3
+    cr_n2_4_y = -cos_fd_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_fd_theta3
+    cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+    cr_n1_4_z = cos_fd_theta2*cr_n2_4_y + cr_n2_4_x*sin_fd_theta2
+    cr_f4_5_x = -t1
+    cr_f4_5_z = t0
+    cr_f3_5_x = cos_fd_theta4*cr_f4_5_x
+    cr_f3_5_z = cr_f4_5_x*sin_fd_theta4
+    cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_fd_theta4
+    cr_n3_5_z = -0.00404*cos_fd_theta4 + (0.37)*cr_f3_5_x
+    cr_f2_5_y = -cos_fd_theta3*cr_f4_5_z + cr_f3_5_x*sin_fd_theta3
+    cr_n2_5_x = cos_fd_theta3*cr_n3_5_x
+    cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_fd_theta3
+    cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+    cr_n1_5_z = cos_fd_theta2*cr_n2_5_y + cr_n2_5_x*sin_fd_theta2
+    rn_dv0_z = base_acc_2 + 9.81
+    rn_dv1_x = base_acc_0*cos_fd_theta1 + base_acc_1*sin_fd_theta1
+    rn_dv1_y = -base_acc_0*sin_fd_theta1 + base_acc_1*cos_fd_theta1
+    rn_dv2_x = cos_fd_theta2*rn_dv1_x + rn_dv0_z*sin_fd_theta2
+    rn_dv2_y = cos_fd_theta2*rn_dv0_z - rn_dv1_x*sin_fd_theta2
+    t33 = dtheta_0*sin_fd_theta2
+    rn_w2_x = t33
+    t34 = cos_fd_theta2*dtheta_0
+    rn_w2_y = t34
+    rn_dw2_x = dtheta_1*t34
+    rn_dw2_y = -dtheta_1*t33
+    t35 = (dtheta_1*dtheta_1)
+    t36 = (rn_w2_y*rn_w2_y)
+    rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+    rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+    rn_F2_y = (1.6)*rn_dvc2_y
+    rn_F2_z = (1.6)*rn_dvc2_z
+    rn_N2_x = (0.001)*rn_dw2_x
+    t37 = (0.0125)*rn_w2_x
+    rn_N2_y = -dtheta_1*t37 + (0.0135)*rn_dw2_y
+    rn_N2_z = rn_w2_y*t37
+    t38 = rn_w2_y*sin_fd_theta3
+    t39 = (0.31)*cos_fd_theta3
+    rn_dv3_x = (cos_fd_theta3*rn_dv2_x + rn_dv2_y*sin_fd_theta3 + (0.31)*rn_w2_x*t38 - t35*t39
+        - t36*t39)
+    t40 = cos_fd_theta3*rn_w2_x
+    t41 = (0.31)*sin_fd_theta3
+    rn_dv3_y = (cos_fd_theta3*rn_dv2_y - rn_dv2_x*sin_fd_theta3 + (0.31)*rn_w2_y*t40 + t35*t41
+        + t36*t41)
+    rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+    rn_w3_x = t38 + t40
+    t42 = cos_fd_theta3*rn_w2_y
+    t43 = rn_w2_x*sin_fd_theta3
+    rn_w3_y = t42 - t43
+    rn_w3_z = dtheta_1 + dtheta_2
+    rn_dw3_x = cos_fd_theta3*rn_dw2_x + dtheta_2*t42 - dtheta_2*t43 + rn_dw2_y*sin_fd_theta3
+    rn_dw3_y = cos_fd_theta3*rn_dw2_y - dtheta_2*t38 - dtheta_2*t40 - rn_dw2_x*sin_fd_theta3
+    t44 = (0.185)*rn_w3_y
+    rn_dvc3_x = rn_dv3_x - rn_w3_x*t44
+    t45 = (rn_w3_x*rn_w3_x)
+    t46 = (rn_w3_z*rn_w3_z)
+    rn_dvc3_y = rn_dv3_y + (0.185)*t45 + (0.185)*t46
+    rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t44
+    rn_F3_x = (1.4)*rn_dvc3_x
+    rn_F3_y = (1.4)*rn_dvc3_y
+    rn_F3_z = (1.4)*rn_dvc3_z
+    t47 = (0.0156)*rn_w3_y
+    rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t47
+    rn_N3_y = (0.0009)*rn_dw3_y
+    rn_N3_z = -rn_w3_x*t47
+    t48 = rn_dw3_x*sin_fd_theta4
+    t49 = cos_fd_theta4*rn_w3_x
+    t50 = (0.37)*rn_w3_y
+    t51 = rn_w3_z*sin_fd_theta4
+    rn_dv4_x = cos_fd_theta4*rn_dv3_x + rn_dv3_z*sin_fd_theta4 - 0.37*t48 - t49*t50 - t50*t51
+    t52 = cos_fd_theta4*rn_dw3_x
+    t53 = cos_fd_theta4*rn_w3_z
+    rn_dv4_y = (cos_fd_theta4*rn_dv3_z - rn_dv3_x*sin_fd_theta4
+        + (0.37)*rn_w3_x*rn_w3_y*sin_fd_theta4 - t50*t53 - 0.37*t52)
+    rn_dv4_z = -rn_dv3_y - 0.37*t45 - 0.37*t46
+    rn_w4_x = t49 + t51
+    t54 = rn_w3_x*sin_fd_theta4
+    rn_w4_y = t53 - t54
+    rn_w4_z = dtheta_3 - rn_w3_y
+    rn_dw4_x = dtheta_3*t53 - dtheta_3*t54 + t52
+    rn_dw4_y = -dtheta_3*t49 - dtheta_3*t51 - t48
+    t55 = (0.02)*rn_w4_z
+    rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t55
+    rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t55
+    rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+    rn_F4_x = (0.8)*rn_dvc4_x
+    rn_F4_y = (0.8)*rn_dvc4_y
+    rn_F4_z = (0.8)*rn_dvc4_z
+    t56 = (0.0003)*rn_w4_z
+    rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t56
+    rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t56
+    rn_N4_z = -0.0006*rn_dw3_y
+    rn_dv5_x = cos_fd_theta5*rn_dv4_x + rn_dv4_z*sin_fd_theta5
+    rn_dv5_y = cos_fd_theta5*rn_dv4_z - rn_dv4_x*sin_fd_theta5
+    t57 = cos_fd_theta5*rn_w4_x
+    t58 = rn_w4_z*sin_fd_theta5
+    rn_w5_x = t57 + t58
+    t59 = cos_fd_theta5*rn_w4_z
+    t60 = rn_w4_x*sin_fd_theta5
+    rn_w5_y = t59 - t60
+    rn_w5_z = dtheta_4 - rn_w4_y
+    rn_dw5_x = cos_fd_theta5*rn_dw4_x + dtheta_4*t59 - dtheta_4*t60 - rn_dw3_y*sin_fd_theta5
+    rn_dw5_y = -cos_fd_theta5*rn_dw3_y - dtheta_4*t57 - dtheta_4*t58 - rn_dw4_x*sin_fd_theta5
+    rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+    rn_dvc5_y = rn_dv5_y - 0.07*rn_dw4_y + (0.07)*rn_w5_x*rn_w5_y
+    rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+    rn_F5_x = (0.6)*rn_dvc5_x
+    rn_F5_y = (0.6)*rn_dvc5_y
+    rn_F5_z = (0.6)*rn_dvc5_z
+    rn_N5_x = (0.0002)*rn_dw5_x
+    rn_N5_y = (0.0011)*rn_dw5_y - 0.0009*rn_w5_x*rn_w5_z
+    rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
+    rn_f5_x = -f_tool_0 + rn_F5_x
+    rn_f5_y = -f_tool_1 + rn_F5_y
+    rn_f5_z = -f_tool_2 + rn_F5_z
+    rn_n5_x = -f_tool_3 + rn_N5_x
+    rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+    rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+    rn_f4_x = cos_fd_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_fd_theta5
+    rn_f4_y = rn_F4_y - rn_f5_z
+    rn_f4_z = cos_fd_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_fd_theta5
+    rn_n4_x = cos_fd_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_fd_theta5
+    rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+    rn_n4_z = cos_fd_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_fd_theta5
+    t61 = cos_fd_theta4*rn_f4_x
+    t62 = rn_f4_y*sin_fd_theta4
+    rn_f3_x = rn_F3_x + t61 - t62
+    rn_f3_y = rn_F3_y - rn_f4_z
+    t63 = cos_fd_theta4*rn_f4_y
+    t64 = rn_f4_x*sin_fd_theta4
+    rn_f3_z = rn_F3_z + t63 + t64
+    rn_n3_x = (cos_fd_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_fd_theta4 - 0.37*t63
+        - 0.37*t64)
+    rn_n3_y = rn_N3_y - rn_n4_z
+    rn_n3_z = (cos_fd_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_fd_theta4
+        + (0.37)*t61 - 0.37*t62)
+    t65 = cos_fd_theta3*rn_f3_y
+    t66 = rn_f3_x*sin_fd_theta3
+    rn_n2_x = cos_fd_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_fd_theta3
+    rn_n2_y = cos_fd_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_fd_theta3
+    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t65 + (0.31)*t66
+    rn_n1_z = cos_fd_theta2*rn_n2_y + rn_n2_x*sin_fd_theta2
+    ch_l00_arg = cr_Jc1_22
+    if not (ch_l00_arg >= -SQRT_TOL*(4.38066)): raise _Failed(SINGULAR)
+    ch_l00 = math.sqrt(ch_l00_arg) if ch_l00_arg > 0.0 else 0.0
+    if not (abs(ch_l00) > TINY*(2.093002627805326)): raise _Failed(SINGULAR)
+    ch_inv_l00 = (1.0/(ch_l00))
+    ch_l10 = ch_inv_l00*cr_n1_2_z
+    ch_l20 = ch_inv_l00*cr_n1_3_z
+    ch_l30 = ch_inv_l00*cr_n1_4_z
+    ch_l40 = ch_inv_l00*cr_n1_5_z
+    ch_l11_arg = -(ch_l10*ch_l10) + cr_Jc2_22
+    if not (ch_l11_arg >= -SQRT_TOL*(4.38066)): raise _Failed(SINGULAR)
+    ch_l11 = math.sqrt(ch_l11_arg) if ch_l11_arg > 0.0 else 0.0
+    if not (abs(ch_l11) > TINY*(2.093002627805326)): raise _Failed(SINGULAR)
+    ch_inv_l11 = (1.0/(ch_l11))
+    t67 = ch_inv_l11*ch_l10
+    ch_l21 = ch_inv_l11*cr_n2_3_z - ch_l20*t67
+    ch_l31 = ch_inv_l11*cr_n2_4_z - ch_l30*t67
+    ch_l41 = ch_inv_l11*cr_n2_5_z - ch_l40*t67
+    ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + cr_Jc3_22
+    if not (ch_l22_arg >= -SQRT_TOL*(4.38066)): raise _Failed(SINGULAR)
+    ch_l22 = math.sqrt(ch_l22_arg) if ch_l22_arg > 0.0 else 0.0
+    if not (abs(ch_l22) > TINY*(2.093002627805326)): raise _Failed(SINGULAR)
+    ch_inv_l22 = (1.0/(ch_l22))
+    t68 = ch_inv_l22*ch_l20
+    t69 = ch_inv_l22*ch_l21
+    ch_l32 = ch_inv_l22*cr_n3_4_z - ch_l30*t68 - ch_l31*t69
+    ch_l42 = ch_inv_l22*cr_n3_5_z - ch_l40*t68 - ch_l41*t69
+    ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc4_22
+    if not (ch_l33_arg >= -SQRT_TOL*(4.38066)): raise _Failed(SINGULAR)
+    ch_l33 = math.sqrt(ch_l33_arg) if ch_l33_arg > 0.0 else 0.0
+    if not (abs(ch_l33) > TINY*(2.093002627805326)): raise _Failed(SINGULAR)
+    ch_inv_l33 = (1.0/(ch_l33))
+    t70 = ch_inv_l33*ch_l30
+    t71 = ch_inv_l33*ch_l31
+    t72 = ch_inv_l33*ch_l32
+    ch_l43 = -ch_l40*t70 - ch_l41*t71 - ch_l42*t72
+    ch_l44_arg = -(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42) - (ch_l43*ch_l43) + 0.00404
+    if not (ch_l44_arg >= -SQRT_TOL*(4.38066)): raise _Failed(SINGULAR)
+    ch_l44 = math.sqrt(ch_l44_arg) if ch_l44_arg > 0.0 else 0.0
+    if not (abs(ch_l44) > TINY*(2.093002627805326)): raise _Failed(SINGULAR)
+    ch_inv_l44 = (1.0/(ch_l44))
+    ch_y0 = -ch_inv_l00*rn_n1_z + ch_inv_l00*tau_0
+    ch_y1 = -ch_inv_l11*rn_n2_z + ch_inv_l11*tau_1 - ch_y0*t67
+    ch_y2 = -ch_inv_l22*rn_n3_z + ch_inv_l22*tau_2 - ch_y0*t68 - ch_y1*t69
+    ch_y3 = -ch_inv_l33*rn_n4_z + ch_inv_l33*tau_3 - ch_y0*t70 - ch_y1*t71 - ch_y2*t72
+    ch_y4 = (-ch_inv_l44*ch_l40*ch_y0 - ch_inv_l44*ch_l41*ch_y1 - ch_inv_l44*ch_l42*ch_y2
+        - ch_inv_l44*ch_l43*ch_y3 - ch_inv_l44*rn_n5_z + ch_inv_l44*tau_4)
+    ch_x4 = ch_inv_l44*ch_y4
+    ch_x3 = -ch_inv_l33*ch_l43*ch_x4 + ch_inv_l33*ch_y3
+    ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 + ch_inv_l22*ch_y2
+    ch_x1 = (-ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3 - ch_inv_l11*ch_l41*ch_x4
+        + ch_inv_l11*ch_y1)
+    ch_x0 = (-ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2 - ch_inv_l00*ch_l30*ch_x3
+        - ch_inv_l00*ch_l40*ch_x4 + ch_inv_l00*ch_y0)
+    ddtheta[0] = ch_x0
+    ddtheta[1] = ch_x1
+    ddtheta[2] = ch_x2
+    ddtheta[3] = ch_x3
+    ddtheta[4] = ch_x4
+    if not _finite_one(ddtheta): raise _Failed(OVERFLOW)
+    return np.array(ddtheta), np.array(OK, np.int8)
+
+
+
+def mass_matrix(q):
+    """Mass matrix of the hybrid robot in actuator coordinates, the closed chain reduced through the
+    parallel robot's Jacobian: its kinetic energy is 1/2 dq^T M dq; SINGULAR at a direct singularity
+    of the parallel robot.
+
+    q: (..., 8) actuated joints phi1..phi3, theta1..theta5, rad
+    Returns M, status:
+    M: (..., 8x8) mass matrix, kg m^2 (symmetric, row-major)
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 485 mul, 302 add, 5 div, 18 calls, 0 selects.
+    """
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_mass_matrix_one).
+    one = _one((q, 8))
+    if one is not None:
+        try:
+            return _mass_matrix_one(*one)
+        except _Failed as failure:
+            return np.full((8, 8), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (q,), batch = _inputs(("q", q, (8,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
+    q_all = q.reshape(size, 8)
+    q_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    M_all = np.empty((size, 64))
+    M_work = np.empty((64, min(size, _CHUNK) + _PAD))
+    cos_sin_phi_work = np.empty((2, 3, min(size, _CHUNK) + _PAD))
+    cos_sin_cr_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        cos_sin_phi = cos_sin_phi_work[:, :, :stop - start]
+        cos_sin_cr_theta = cos_sin_cr_theta_work[:, :, :stop - start]
+        q = q_work[:, :stop - start]
+        np.copyto(q, q_all[start:stop].T)
+        M = M_work[:, :stop - start].T
+        _nonfinite(status, q)
+        q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
+        with np.errstate(all="ignore"):
+            _cos_sin(q[0:3], out=cos_sin_phi)
+            (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
+            (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
+            t0 = cos_phi1 + 0.135
+            edge2_x = -0.5*cos_phi2 - t0
+            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+            edge2_z = -sin_phi1 + sin_phi2
+            edge3_x = -0.5*cos_phi3 - t0
+            del t0
+            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+            edge3_z = -sin_phi1 + sin_phi3
+            normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+            normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+                + (normal_fk_z*normal_fk_z))
+            _fail(status, ~(np.abs(normal_sq) > TINY*((1.41158161)*TINY)), SINGULAR)
+            inv_normal_sq = (1.0/(normal_sq))
+            del normal_sq
+            t1 = (0.5)*inv_normal_sq
+            edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+            edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+            del t1
+            towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            del edge3_z
+            towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+            del edge3_x, edge3_y
+            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+            del edge2_z
+            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            del edge2_x, edge2_y
+            circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+            del towards_edge2_x, towards_edge3_x
+            circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+            del towards_edge2_y, towards_edge3_y
+            circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+            del edge2_weight, edge3_weight, towards_edge2_z, towards_edge3_z
+            circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+                + (circumcentre_z*circumcentre_z))
+            root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+                UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del circumradius_sq, inv_normal_sq, root_fk_arg
+            line_t = root_fk*_sign(normal_fk_z)
+            del root_fk
+            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            del circumcentre_x, normal_fk_x
+            platform_y = circumcentre_y + line_t*normal_fk_y
+            del circumcentre_y, normal_fk_y
+            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            del circumcentre_z, line_t, normal_fk_z
+            t2 = 2.0*cos_phi1
+            t3 = 2.0*sin_phi1
+            t4 = (platform_x*platform_x)
+            t5 = (platform_y*platform_y)
+            t6 = (platform_z*platform_z)
+            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
+                + t6 - 0.0735)
+            t7 = 0.15588457268119896*platform_y
+            t8 = cos_phi2*platform_x
+            t9 = 2.0*sin_phi2
+            t10 = 1.7320508075688772*cos_phi2
+            t11 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            del t4, t5, t6
+            closure_2 = (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9 + t11 - t7 + t8
+            t12 = cos_phi3*platform_x
+            t13 = 2.0*sin_phi3
+            t14 = 1.7320508075688772*cos_phi3
+            closure_3 = (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13 + t11 + t12 + t7
+            del t11, t7
+            t15 = 0.6235382907247958*cos_phi1
+            t16 = 0.6235382907247958*cos_phi2
+            t17 = 0.6235382907247958*cos_phi3
+            t18 = platform_x*sin_phi1
+            t19 = 6.928203230275509*cos_phi2
+            t20 = cos_phi1*sin_phi2
+            t21 = 4.0*platform_y
+            t22 = sin_phi1*t21
+            t23 = sin_phi2*t21
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t19
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t22
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t19
+                - 6.928203230275509*cos_phi3*t20 - cos_phi3*t23
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t20
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t12 - sin_phi1*t16
+                - sin_phi1*t17 - 6.928203230275509*sin_phi1*t8 - 0.05611844616523162*sin_phi1
+                - sin_phi2*t15 - sin_phi2*t17 - 0.05611844616523162*sin_phi2 - sin_phi3*t15
+                - sin_phi3*t16 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t18)
+            del t15, t16, t17, t19, t20
+            _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            del det_newton
+            t24 = sin_phi3*t21
+            t25 = 3.4641016151377544*cos_phi3
+            t26 = platform_z*t25
+            t27 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t28 = 3.4641016151377544*cos_phi2
+            t29 = platform_z*t28
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t25 + 0.3117691453623979*sin_phi2 + sin_phi3*t28
+                + 0.3117691453623979*sin_phi3 + t23 - t24 - t26 - t29)
+                + closure_2*(-sin_phi1*t25 - t22 + t24 + t26 + t27)
+                + closure_3*(-sin_phi1*t28 + t22 - t23 + t27 + t29)))
+            del t22, t23, t24, t26, t27, t29
+            t30 = (0.18)*sin_phi2
+            t31 = (0.18)*sin_phi3
+            t32 = 2.0*platform_z
+            t33 = cos_phi2*t32
+            t34 = 4.0*platform_x
+            t35 = sin_phi2*t34
+            t36 = -cos_phi3*t32 - sin_phi3*t34
+            del t32, t34
+            t37 = 4.0*cos_phi1
+            t38 = (0.18)*sin_phi1
+            t39 = -platform_z*t37 - 0.54*platform_z + 4.0*t18 + t38
+            del t18
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t9 - t30
+                + t31 - t33 - t35 - t36) + closure_2*(cos_phi3*t3 + sin_phi3*t37 + (0.36)*sin_phi3
+                + t36 + t39) + closure_3*(-cos_phi2*t3 - sin_phi2*t37 - 0.36*sin_phi2 + t33 + t35
+                - t39)))
+            del t33, t35, t36, t37, t39
+            t40 = 0.3117691453623979*platform_x
+            t41 = 2.0*platform_y
+            t42 = cos_phi3*t41
+            t43 = 3.4641016151377544*t12
+            del t12
+            t44 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t45 = cos_phi1*t21 + (0.54)*platform_y
+            del t21
+            t46 = cos_phi2*t41 + 3.4641016151377544*t8
+            del t41, t8
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t28
+                + 0.6235382907247958*platform_x - t42 + t43 + t44 + t46)
+                + closure_2*(cos_phi1*t25 + 0.3117691453623979*cos_phi1 - t40 + t42 - t43 + t44
+                + t45) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t40 - t45 - t46
+                + 0.02805922308261581)))
+            del closure_1, closure_2, closure_3, cos_phi1, inv_det_newton, t25
+            del t28, t40, t42, t43, t44, t45
+            del t46
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            del newton_step_x, platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            del newton_step_y, platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            del newton_step_z, platform_z
+            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            t47 = 2.0*platform_y_refined
+            pm_jp01 = t47
+            t48 = 2.0*platform_z_refined
+            pm_jp02 = -t3 + t48
+            del t3
+            t49 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t49
+            pm_jp11 = 2.0*platform_y_refined - t10 - 0.15588457268119896
+            del t10
+            pm_jp12 = t48 - t9
+            del t9
+            pm_jp20 = cos_phi3 + t49
+            del t49
+            pm_jp21 = t14 + t47 + 0.15588457268119896
+            del t14, t47
+            pm_jp22 = -t13 + t48
+            del t13
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t38
+            del platform_z_refined, sin_phi1, t2, t38
+            pm_jphi1 = (-cos_phi2*t48 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t30)
+            del cos_phi2, sin_phi2, t30
+            pm_jphi2 = (-cos_phi3*t48 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t31)
+            del cos_phi3, platform_x_refined, platform_y_refined, sin_phi3, t31, t48
+            t50 = pm_jp11*pm_jp22
+            t51 = pm_jp01*pm_jp12
+            t52 = pm_jp02*pm_jp21
+            t53 = pm_jp01*pm_jp22
+            pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp02*pm_jp11*pm_jp20
+                + pm_jp10*t52 - pm_jp10*t53 + pm_jp20*t51)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
+            pm_inv_det_jp = (1.0/(pm_det_jp))
+            del pm_det_jp
+            _cos_sin(q[3:8], out=cos_sin_cr_theta)
+            (cos_cr_theta1, cos_cr_theta2, cos_cr_theta3, cos_cr_theta4,
+                cos_cr_theta5,) = cos_sin_cr_theta[0]
+            (sin_cr_theta1, sin_cr_theta2, sin_cr_theta3, sin_cr_theta4,
+                sin_cr_theta5,) = cos_sin_cr_theta[1]
+            t54 = (0.042)*cos_cr_theta5
+            cr_hc4_x = t54
+            t55 = (0.042)*sin_cr_theta5
+            cr_hc4_z = t55 + 0.016
+            t56 = (cos_cr_theta5*cos_cr_theta5)
+            t57 = (sin_cr_theta5*sin_cr_theta5)
+            cr_Jc4_00 = (0.0002)*t56 + (0.00404)*t57 + 0.00122
+            cr_Jc4_02 = -0.00384*cos_cr_theta5*sin_cr_theta5
+            del cos_cr_theta5, sin_cr_theta5
+            cr_Jc4_22 = (0.00404)*t56 + (0.0002)*t57 + 0.0006
+            del t56, t57
+            t58 = cos_cr_theta4*cr_hc4_x
+            cr_hc3_x = t58
+            cr_hc3_y = -cr_hc4_z - 0.777
+            t59 = cr_hc4_x*sin_cr_theta4
+            cr_hc3_z = t59
+            t60 = (sin_cr_theta4*sin_cr_theta4)
+            t61 = (cos_cr_theta4*cos_cr_theta4)
+            t62 = (0.74)*cr_hc4_z + 0.256075
+            del cr_hc4_z
+            cr_Jc3_00 = cr_Jc4_00*t61 + (0.00526)*t60 + t62
+            t63 = cos_cr_theta4*cr_Jc4_02
+            cr_Jc3_01 = (0.37)*cos_cr_theta4*cr_hc4_x - t63
+            t64 = cos_cr_theta4*sin_cr_theta4
+            cr_Jc3_02 = cr_Jc4_00*t64 - 0.00526*t64
+            del t64
+            cr_Jc3_11 = cr_Jc4_22 + 0.0009
+            t65 = cr_Jc4_02*sin_cr_theta4
+            del cr_Jc4_02
+            cr_Jc3_12 = (0.37)*cr_hc4_x*sin_cr_theta4 - t65
+            del cr_hc4_x
+            cr_Jc3_22 = cr_Jc4_00*t60 + (0.00526)*t61 + t62
+            del cr_Jc4_00, t60, t61, t62
+            t66 = cos_cr_theta3*cr_hc3_x
+            t67 = cr_hc3_y*sin_cr_theta3
+            t68 = t66 - t67
+            cr_hc2_x = t68 + 1.116
+            t69 = cos_cr_theta3*cr_hc3_y
+            del cr_hc3_y
+            t70 = cr_hc3_x*sin_cr_theta3
+            del cr_hc3_x
+            t71 = t69 + t70
+            cr_hc2_y = t71
+            t72 = (cos_cr_theta3*cos_cr_theta3)
+            t73 = (sin_cr_theta3*sin_cr_theta3)
+            t74 = cos_cr_theta3*sin_cr_theta3
+            t75 = 2.0*cr_Jc3_01*t74
+            cr_Jc2_00 = cr_Jc3_00*t72 + cr_Jc3_11*t73 - t75 + 0.001
+            cr_Jc2_01 = (cos_cr_theta3*cr_Jc3_00*sin_cr_theta3 + cr_Jc3_01*t72 - cr_Jc3_01*t73
+                - cr_Jc3_11*t74 - 0.31*t69 - 0.31*t70)
+            del cr_Jc3_01, t69, t70, t74
+            t76 = cr_Jc3_12*sin_cr_theta3
+            cr_Jc2_02 = cos_cr_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t76
+            t77 = (0.62)*t66 - 0.62*t67 + 0.32102
+            del t66, t67
+            cr_Jc2_11 = cr_Jc3_00*t73 + cr_Jc3_11*t72 + t75 + t77
+            del cr_Jc3_00, cr_Jc3_11, t72, t73, t75
+            t78 = cos_cr_theta3*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta3
+            del cr_Jc3_12
+            cr_Jc2_12 = t78
+            cr_Jc2_22 = cr_Jc3_22 + t77
+            del t77
+            t79 = cos_cr_theta2*cr_hc2_x - cr_hc2_y*sin_cr_theta2
+            cr_hc1_x = t79
+            t80 = cos_cr_theta2*cr_hc2_y + cr_hc2_x*sin_cr_theta2
+            del cr_hc2_x, cr_hc2_y
+            t81 = (cos_cr_theta2*cos_cr_theta2)
+            t82 = (sin_cr_theta2*sin_cr_theta2)
+            t83 = cos_cr_theta2*sin_cr_theta2
+            t84 = 2.0*cr_Jc2_01*t83
+            del cr_Jc2_01, t83
+            t86 = cos_cr_theta2*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta2
+            del cr_Jc2_02, cr_Jc2_12
+            cr_Jc1_22 = cr_Jc2_00*t82 + cr_Jc2_11*t81 + t84 + 0.0036
+            del cr_Jc2_00, cr_Jc2_11, t81, t82, t84
+            cr_fb_1_x = cos_cr_theta1*cr_hc3_z - cr_hc1_x*sin_cr_theta1
+            cr_fb_1_y = cos_cr_theta1*cr_hc1_x + cr_hc3_z*sin_cr_theta1
+            del cr_hc1_x, cr_hc3_z
+            cr_f1_2_x = -t80
+            del t80
+            cr_f1_2_z = t79
+            del t79
+            cr_n1_2_z = t86
+            del t86
+            cr_fb_2_x = cos_cr_theta1*cr_f1_2_x
+            cr_fb_2_y = cr_f1_2_x*sin_cr_theta1
+            del cr_f1_2_x
+            cr_f2_3_x = -t71
+            del t71
+            cr_f2_3_y = t68
+            del t68
+            cr_n2_3_x = cos_cr_theta3*cr_Jc3_02 - t76
+            del cr_Jc3_02, t76
+            cr_n2_3_y = t78
+            del t78
+            cr_n2_3_z = cr_Jc3_22 + (0.31)*cr_f2_3_y
+            cr_f1_3_x = cos_cr_theta2*cr_f2_3_x - cr_f2_3_y*sin_cr_theta2
+            cr_f1_3_z = cos_cr_theta2*cr_f2_3_y + cr_f2_3_x*sin_cr_theta2
+            del cr_f2_3_x, cr_f2_3_y
+            cr_n1_3_z = cos_cr_theta2*cr_n2_3_y + cr_n2_3_x*sin_cr_theta2
+            del cr_n2_3_x, cr_n2_3_y
+            cr_fb_3_x = cos_cr_theta1*cr_f1_3_x
+            cr_fb_3_y = cr_f1_3_x*sin_cr_theta1
+            del cr_f1_3_x
+            cr_f3_4_x = -t59
+            del t59
+            cr_f3_4_z = t58
+            del t58
+            cr_n3_4_x = -0.37*cr_f3_4_z + t63
+            del t63
+            cr_n3_4_z = (0.37)*cr_f3_4_x + t65
+            del t65
+            cr_f2_4_x = cos_cr_theta3*cr_f3_4_x
+            cr_f2_4_y = cr_f3_4_x*sin_cr_theta3
+            del cr_f3_4_x
+            cr_n2_4_x = cos_cr_theta3*cr_n3_4_x + cr_Jc4_22*sin_cr_theta3
+            cr_n2_4_y = -cos_cr_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_cr_theta3
+            del cr_n3_4_x
+            cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+            cr_f1_4_x = cos_cr_theta2*cr_f2_4_x - cr_f2_4_y*sin_cr_theta2
+            cr_f1_4_z = cos_cr_theta2*cr_f2_4_y + cr_f2_4_x*sin_cr_theta2
+            del cr_f2_4_x, cr_f2_4_y
+            cr_n1_4_z = cos_cr_theta2*cr_n2_4_y + cr_n2_4_x*sin_cr_theta2
+            del cr_n2_4_x, cr_n2_4_y
+            cr_fb_4_x = cos_cr_theta1*cr_f1_4_x + cr_f3_4_z*sin_cr_theta1
+            cr_fb_4_y = -cos_cr_theta1*cr_f3_4_z + cr_f1_4_x*sin_cr_theta1
+            del cr_f1_4_x, cr_f3_4_z
+            cr_f4_5_x = -t55
+            del t55
+            cr_f4_5_z = t54
+            del t54
+            cr_f3_5_x = cos_cr_theta4*cr_f4_5_x
+            cr_f3_5_z = cr_f4_5_x*sin_cr_theta4
+            del cr_f4_5_x
+            cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_cr_theta4
+            del sin_cr_theta4
+            cr_n3_5_z = -0.00404*cos_cr_theta4 + (0.37)*cr_f3_5_x
+            del cos_cr_theta4
+            cr_f2_5_x = cos_cr_theta3*cr_f3_5_x + cr_f4_5_z*sin_cr_theta3
+            cr_f2_5_y = -cos_cr_theta3*cr_f4_5_z + cr_f3_5_x*sin_cr_theta3
+            del cr_f3_5_x, cr_f4_5_z
+            cr_n2_5_x = cos_cr_theta3*cr_n3_5_x
+            del cos_cr_theta3
+            cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_cr_theta3
+            del cr_n3_5_x, sin_cr_theta3
+            cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+            cr_f1_5_x = cos_cr_theta2*cr_f2_5_x - cr_f2_5_y*sin_cr_theta2
+            cr_f1_5_z = cos_cr_theta2*cr_f2_5_y + cr_f2_5_x*sin_cr_theta2
+            del cr_f2_5_x, cr_f2_5_y
+            cr_n1_5_z = cos_cr_theta2*cr_n2_5_y + cr_n2_5_x*sin_cr_theta2
+            del cos_cr_theta2, cr_n2_5_x, cr_n2_5_y, sin_cr_theta2
+            cr_fb_5_x = cos_cr_theta1*cr_f1_5_x + cr_f3_5_z*sin_cr_theta1
+            cr_fb_5_y = -cos_cr_theta1*cr_f3_5_z + cr_f1_5_x*sin_cr_theta1
+            del cos_cr_theta1, cr_f1_5_x, cr_f3_5_z, sin_cr_theta1
+            t87 = pm_inv_det_jp*pm_jphi0
+            mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t50*t87
+            del t50
+            t88 = pm_inv_det_jp*pm_jphi1
+            mm_J01 = -t52*t88 + t53*t88
+            del t52, t53
+            t89 = pm_inv_det_jp*pm_jphi2
+            mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t51*t89
+            del t51
+            t90 = pm_jp10*t87
+            mm_J10 = -pm_jp12*pm_jp20*t87 + pm_jp22*t90
+            del t87
+            t91 = pm_jp00*t88
+            mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - pm_jp22*t91
+            del pm_jp22, pm_jphi1
+            t92 = pm_jp00*t89
+            del pm_jp00
+            mm_J12 = -pm_jp02*pm_jp10*t89 + pm_jp12*t92
+            del pm_jp02, pm_jp12, t89
+            mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - pm_jp21*t90
+            del pm_jphi0, t90
+            mm_J21 = -pm_jp01*pm_jp20*t88 + pm_jp21*t91
+            del pm_jp20, pm_jp21, t88, t91
+            mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp11*t92
+            del pm_inv_det_jp, pm_jp01, pm_jp10, pm_jp11, pm_jphi2, t92
+            mm_KpJ00 = (10.15)*mm_J00
+            mm_KpJ01 = (10.15)*mm_J01
+            mm_KpJ02 = (10.15)*mm_J02
+            mm_KpJ10 = (10.15)*mm_J10
+            mm_KpJ11 = (10.15)*mm_J11
+            mm_KpJ12 = (10.15)*mm_J12
+            mm_KpJ20 = (10.15)*mm_J20
+            mm_KpJ21 = (10.15)*mm_J21
+            mm_KpJ22 = (10.15)*mm_J22
+            mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + 0.5166666666666667
+            del mm_KpJ00, mm_KpJ10, mm_KpJ20
+            mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21
+            mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22
+            mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + 0.5166666666666667
+            del mm_KpJ01, mm_KpJ11, mm_KpJ21
+            mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22
+            mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + 0.5166666666666667
+            del mm_KpJ02, mm_KpJ12, mm_KpJ22
+            mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10
+            mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10
+            mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10
+            mm_Mphitheta03 = cr_f1_4_z*mm_J20 + cr_fb_4_x*mm_J00 + cr_fb_4_y*mm_J10
+            mm_Mphitheta04 = cr_f1_5_z*mm_J20 + cr_fb_5_x*mm_J00 + cr_fb_5_y*mm_J10
+            del mm_J00, mm_J10, mm_J20
+            mm_Mphitheta10 = cr_fb_1_x*mm_J01 + cr_fb_1_y*mm_J11
+            mm_Mphitheta11 = cr_f1_2_z*mm_J21 + cr_fb_2_x*mm_J01 + cr_fb_2_y*mm_J11
+            mm_Mphitheta12 = cr_f1_3_z*mm_J21 + cr_fb_3_x*mm_J01 + cr_fb_3_y*mm_J11
+            mm_Mphitheta13 = cr_f1_4_z*mm_J21 + cr_fb_4_x*mm_J01 + cr_fb_4_y*mm_J11
+            mm_Mphitheta14 = cr_f1_5_z*mm_J21 + cr_fb_5_x*mm_J01 + cr_fb_5_y*mm_J11
+            del mm_J01, mm_J11, mm_J21
+            mm_Mphitheta20 = cr_fb_1_x*mm_J02 + cr_fb_1_y*mm_J12
+            del cr_fb_1_x, cr_fb_1_y
+            mm_Mphitheta21 = cr_f1_2_z*mm_J22 + cr_fb_2_x*mm_J02 + cr_fb_2_y*mm_J12
+            del cr_f1_2_z, cr_fb_2_x, cr_fb_2_y
+            mm_Mphitheta22 = cr_f1_3_z*mm_J22 + cr_fb_3_x*mm_J02 + cr_fb_3_y*mm_J12
+            del cr_f1_3_z, cr_fb_3_x, cr_fb_3_y
+            mm_Mphitheta23 = cr_f1_4_z*mm_J22 + cr_fb_4_x*mm_J02 + cr_fb_4_y*mm_J12
+            del cr_f1_4_z, cr_fb_4_x, cr_fb_4_y
+            mm_Mphitheta24 = cr_f1_5_z*mm_J22 + cr_fb_5_x*mm_J02 + cr_fb_5_y*mm_J12
+            del cr_f1_5_z, cr_fb_5_x, cr_fb_5_y, mm_J02, mm_J12, mm_J22
+            M[..., 0] = mm_Mphi00
+            del mm_Mphi00
+            M[..., 1] = mm_Mphi01
+            M[..., 2] = mm_Mphi02
+            M[..., 3] = mm_Mphitheta00
+            M[..., 4] = mm_Mphitheta01
+            M[..., 5] = mm_Mphitheta02
+            M[..., 6] = mm_Mphitheta03
+            M[..., 7] = mm_Mphitheta04
+            M[..., 8] = mm_Mphi01
+            del mm_Mphi01
+            M[..., 9] = mm_Mphi11
+            del mm_Mphi11
+            M[..., 10] = mm_Mphi12
+            M[..., 11] = mm_Mphitheta10
+            M[..., 12] = mm_Mphitheta11
+            M[..., 13] = mm_Mphitheta12
+            M[..., 14] = mm_Mphitheta13
+            M[..., 15] = mm_Mphitheta14
+            M[..., 16] = mm_Mphi02
+            del mm_Mphi02
+            M[..., 17] = mm_Mphi12
+            del mm_Mphi12
+            M[..., 18] = mm_Mphi22
+            del mm_Mphi22
+            M[..., 19] = mm_Mphitheta20
+            M[..., 20] = mm_Mphitheta21
+            M[..., 21] = mm_Mphitheta22
+            M[..., 22] = mm_Mphitheta23
+            M[..., 23] = mm_Mphitheta24
+            M[..., 24] = mm_Mphitheta00
+            del mm_Mphitheta00
+            M[..., 25] = mm_Mphitheta10
+            del mm_Mphitheta10
+            M[..., 26] = mm_Mphitheta20
+            del mm_Mphitheta20
+            M[..., 27] = cr_Jc1_22
+            del cr_Jc1_22
+            M[..., 28] = cr_n1_2_z
+            M[..., 29] = cr_n1_3_z
+            M[..., 30] = cr_n1_4_z
+            M[..., 31] = cr_n1_5_z
+            M[..., 32] = mm_Mphitheta01
+            del mm_Mphitheta01
+            M[..., 33] = mm_Mphitheta11
+            del mm_Mphitheta11
+            M[..., 34] = mm_Mphitheta21
+            del mm_Mphitheta21
+            M[..., 35] = cr_n1_2_z
+            del cr_n1_2_z
+            M[..., 36] = cr_Jc2_22
+            del cr_Jc2_22
+            M[..., 37] = cr_n2_3_z
+            M[..., 38] = cr_n2_4_z
+            M[..., 39] = cr_n2_5_z
+            M[..., 40] = mm_Mphitheta02
+            del mm_Mphitheta02
+            M[..., 41] = mm_Mphitheta12
+            del mm_Mphitheta12
+            M[..., 42] = mm_Mphitheta22
+            del mm_Mphitheta22
+            M[..., 43] = cr_n1_3_z
+            del cr_n1_3_z
+            M[..., 44] = cr_n2_3_z
+            del cr_n2_3_z
+            M[..., 45] = cr_Jc3_22
+            del cr_Jc3_22
+            M[..., 46] = cr_n3_4_z
+            M[..., 47] = cr_n3_5_z
+            M[..., 48] = mm_Mphitheta03
+            del mm_Mphitheta03
+            M[..., 49] = mm_Mphitheta13
+            del mm_Mphitheta13
+            M[..., 50] = mm_Mphitheta23
+            del mm_Mphitheta23
+            M[..., 51] = cr_n1_4_z
+            del cr_n1_4_z
+            M[..., 52] = cr_n2_4_z
+            del cr_n2_4_z
+            M[..., 53] = cr_n3_4_z
+            del cr_n3_4_z
+            M[..., 54] = cr_Jc4_22
+            del cr_Jc4_22
+            M[..., 55] = 0.0
+            M[..., 56] = mm_Mphitheta04
+            del mm_Mphitheta04
+            M[..., 57] = mm_Mphitheta14
+            del mm_Mphitheta14
+            M[..., 58] = mm_Mphitheta24
+            del mm_Mphitheta24
+            M[..., 59] = cr_n1_5_z
+            del cr_n1_5_z
+            M[..., 60] = cr_n2_5_z
+            del cr_n2_5_z
+            M[..., 61] = cr_n3_5_z
+            del cr_n3_5_z
+            M[..., 62] = 0.0
+            M[..., 63] = 0.00404
+            _fail(status, ~np.isfinite(M).all(axis=-1), OVERFLOW)
+        M_all[start:stop] = M
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        M_all[failed] = np.nan
+    M = M_all
+    status = status_all.reshape(batch)
+    return M.reshape(batch + (8, 8)), status
+
+
+def _mass_matrix_one(q):
+    """mass_matrix of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
+    if not _finite_one(q): raise _Failed(NONFINITE)
+    M = [0.0] * 64
+    (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(q_0, q_1, q_2)
+    t0 = cos_phi1 + 0.135
+    edge2_x = -0.5*cos_phi2 - t0
+    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+    edge2_z = -sin_phi1 + sin_phi2
+    edge3_x = -0.5*cos_phi3 - t0
+    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+    edge3_z = -sin_phi1 + sin_phi3
+    normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+    normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
+    if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
+    inv_normal_sq = (1.0/(normal_sq))
+    t1 = (0.5)*inv_normal_sq
+    edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+    edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+    towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+    circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+    circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+    circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+        + (circumcentre_z*circumcentre_z))
+    root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + 1.0816))): raise _Failed(UNREACHABLE)
+    root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
+    line_t = root_fk*_sign_one(normal_fk_z)
+    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_y = circumcentre_y + line_t*normal_fk_y
+    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    t2 = 2.0*cos_phi1
+    t3 = 2.0*sin_phi1
+    t4 = (platform_x*platform_x)
+    t5 = (platform_y*platform_y)
+    t6 = (platform_z*platform_z)
+    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
+        - 0.0735)
+    t7 = 0.15588457268119896*platform_y
+    t8 = cos_phi2*platform_x
+    t9 = 2.0*sin_phi2
+    t10 = 1.7320508075688772*cos_phi2
+    t11 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+    closure_2 = (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9 + t11 - t7 + t8
+    t12 = cos_phi3*platform_x
+    t13 = 2.0*sin_phi3
+    t14 = 1.7320508075688772*cos_phi3
+    closure_3 = (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13 + t11 + t12 + t7
+    t15 = 0.6235382907247958*cos_phi1
+    t16 = 0.6235382907247958*cos_phi2
+    t17 = 0.6235382907247958*cos_phi3
+    t18 = platform_x*sin_phi1
+    t19 = 6.928203230275509*cos_phi2
+    t20 = cos_phi1*sin_phi2
+    t21 = 4.0*platform_y
+    t22 = sin_phi1*t21
+    t23 = sin_phi2*t21
+    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t19
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t22
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t19
+        - 6.928203230275509*cos_phi3*t20 - cos_phi3*t23 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t20 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t12 - sin_phi1*t16 - sin_phi1*t17
+        - 6.928203230275509*sin_phi1*t8 - 0.05611844616523162*sin_phi1 - sin_phi2*t15 - sin_phi2*t17
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t15 - sin_phi3*t16 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t18)
+    if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_newton = (1.0/(det_newton))
+    t24 = sin_phi3*t21
+    t25 = 3.4641016151377544*cos_phi3
+    t26 = platform_z*t25
+    t27 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t28 = 3.4641016151377544*cos_phi2
+    t29 = platform_z*t28
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t25
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t28 + 0.3117691453623979*sin_phi3 + t23 - t24 - t26
+        - t29) + closure_2*(-sin_phi1*t25 - t22 + t24 + t26 + t27)
+        + closure_3*(-sin_phi1*t28 + t22 - t23 + t27 + t29)))
+    t30 = (0.18)*sin_phi2
+    t31 = (0.18)*sin_phi3
+    t32 = 2.0*platform_z
+    t33 = cos_phi2*t32
+    t34 = 4.0*platform_x
+    t35 = sin_phi2*t34
+    t36 = -cos_phi3*t32 - sin_phi3*t34
+    t37 = 4.0*cos_phi1
+    t38 = (0.18)*sin_phi1
+    t39 = -platform_z*t37 - 0.54*platform_z + 4.0*t18 + t38
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t9 - t30 + t31
+        - t33 - t35 - t36) + closure_2*(cos_phi3*t3 + sin_phi3*t37 + (0.36)*sin_phi3 + t36 + t39)
+        + closure_3*(-cos_phi2*t3 - sin_phi2*t37 - 0.36*sin_phi2 + t33 + t35 - t39)))
+    t40 = 0.3117691453623979*platform_x
+    t41 = 2.0*platform_y
+    t42 = cos_phi3*t41
+    t43 = 3.4641016151377544*t12
+    t44 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t45 = cos_phi1*t21 + (0.54)*platform_y
+    t46 = cos_phi2*t41 + 3.4641016151377544*t8
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t28
+        + 0.6235382907247958*platform_x - t42 + t43 + t44 + t46)
+        + closure_2*(cos_phi1*t25 + 0.3117691453623979*cos_phi1 - t40 + t42 - t43 + t44 + t45)
+        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 - t40 - t45 - t46 + 0.02805922308261581)))
+    if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
+    platform_x_refined = -newton_step_x + platform_x
+    platform_y_refined = -newton_step_y + platform_y
+    platform_z_refined = -newton_step_z + platform_z
+    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    t47 = 2.0*platform_y_refined
+    pm_jp01 = t47
+    t48 = 2.0*platform_z_refined
+    pm_jp02 = -t3 + t48
+    t49 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t49
+    pm_jp11 = 2.0*platform_y_refined - t10 - 0.15588457268119896
+    pm_jp12 = t48 - t9
+    pm_jp20 = cos_phi3 + t49
+    pm_jp21 = t14 + t47 + 0.15588457268119896
+    pm_jp22 = -t13 + t48
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t38
+    pm_jphi1 = (-cos_phi2*t48 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t30)
+    pm_jphi2 = (-cos_phi3*t48 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t31)
+    t50 = pm_jp11*pm_jp22
+    t51 = pm_jp01*pm_jp12
+    t52 = pm_jp02*pm_jp21
+    t53 = pm_jp01*pm_jp22
+    pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t52
+        - pm_jp10*t53 + pm_jp20*t51)
+    if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    pm_inv_det_jp = (1.0/(pm_det_jp))
+    (cos_cr_theta1, cos_cr_theta2, cos_cr_theta3, cos_cr_theta4, cos_cr_theta5, sin_cr_theta1,
+        sin_cr_theta2, sin_cr_theta3, sin_cr_theta4, sin_cr_theta5,) = _cos_sin_one(q_3, q_4, q_5,
+        q_6, q_7)
+    t54 = (0.042)*cos_cr_theta5
+    cr_hc4_x = t54
+    t55 = (0.042)*sin_cr_theta5
+    cr_hc4_z = t55 + 0.016
+    t56 = (cos_cr_theta5*cos_cr_theta5)
+    t57 = (sin_cr_theta5*sin_cr_theta5)
+    cr_Jc4_00 = (0.0002)*t56 + (0.00404)*t57 + 0.00122
+    cr_Jc4_02 = -0.00384*cos_cr_theta5*sin_cr_theta5
+    cr_Jc4_22 = (0.00404)*t56 + (0.0002)*t57 + 0.0006
+    t58 = cos_cr_theta4*cr_hc4_x
+    cr_hc3_x = t58
+    cr_hc3_y = -cr_hc4_z - 0.777
+    t59 = cr_hc4_x*sin_cr_theta4
+    cr_hc3_z = t59
+    t60 = (sin_cr_theta4*sin_cr_theta4)
+    t61 = (cos_cr_theta4*cos_cr_theta4)
+    t62 = (0.74)*cr_hc4_z + 0.256075
+    cr_Jc3_00 = cr_Jc4_00*t61 + (0.00526)*t60 + t62
+    t63 = cos_cr_theta4*cr_Jc4_02
+    cr_Jc3_01 = (0.37)*cos_cr_theta4*cr_hc4_x - t63
+    t64 = cos_cr_theta4*sin_cr_theta4
+    cr_Jc3_02 = cr_Jc4_00*t64 - 0.00526*t64
+    cr_Jc3_11 = cr_Jc4_22 + 0.0009
+    t65 = cr_Jc4_02*sin_cr_theta4
+    cr_Jc3_12 = (0.37)*cr_hc4_x*sin_cr_theta4 - t65
+    cr_Jc3_22 = cr_Jc4_00*t60 + (0.00526)*t61 + t62
+    t66 = cos_cr_theta3*cr_hc3_x
+    t67 = cr_hc3_y*sin_cr_theta3
+    t68 = t66 - t67
+    cr_hc2_x = t68 + 1.116
+    t69 = cos_cr_theta3*cr_hc3_y
+    t70 = cr_hc3_x*sin_cr_theta3
+    t71 = t69 + t70
+    cr_hc2_y = t71
+    t72 = (cos_cr_theta3*cos_cr_theta3)
+    t73 = (sin_cr_theta3*sin_cr_theta3)
+    t74 = cos_cr_theta3*sin_cr_theta3
+    t75 = 2.0*cr_Jc3_01*t74
+    cr_Jc2_00 = cr_Jc3_00*t72 + cr_Jc3_11*t73 - t75 + 0.001
+    cr_Jc2_01 = (cos_cr_theta3*cr_Jc3_00*sin_cr_theta3 + cr_Jc3_01*t72 - cr_Jc3_01*t73
+        - cr_Jc3_11*t74 - 0.31*t69 - 0.31*t70)
+    t76 = cr_Jc3_12*sin_cr_theta3
+    cr_Jc2_02 = cos_cr_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t76
+    t77 = (0.62)*t66 - 0.62*t67 + 0.32102
+    cr_Jc2_11 = cr_Jc3_00*t73 + cr_Jc3_11*t72 + t75 + t77
+    t78 = cos_cr_theta3*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta3
+    cr_Jc2_12 = t78
+    cr_Jc2_22 = cr_Jc3_22 + t77
+    t79 = cos_cr_theta2*cr_hc2_x - cr_hc2_y*sin_cr_theta2
+    cr_hc1_x = t79
+    t80 = cos_cr_theta2*cr_hc2_y + cr_hc2_x*sin_cr_theta2
+    t81 = (cos_cr_theta2*cos_cr_theta2)
+    t82 = (sin_cr_theta2*sin_cr_theta2)
+    t83 = cos_cr_theta2*sin_cr_theta2
+    t84 = 2.0*cr_Jc2_01*t83
+    t86 = cos_cr_theta2*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta2
+    cr_Jc1_22 = cr_Jc2_00*t82 + cr_Jc2_11*t81 + t84 + 0.0036
+    cr_fb_1_x = cos_cr_theta1*cr_hc3_z - cr_hc1_x*sin_cr_theta1
+    cr_fb_1_y = cos_cr_theta1*cr_hc1_x + cr_hc3_z*sin_cr_theta1
+    cr_f1_2_x = -t80
+    cr_f1_2_z = t79
+    cr_n1_2_z = t86
+    cr_fb_2_x = cos_cr_theta1*cr_f1_2_x
+    cr_fb_2_y = cr_f1_2_x*sin_cr_theta1
+    cr_f2_3_x = -t71
+    cr_f2_3_y = t68
+    cr_n2_3_x = cos_cr_theta3*cr_Jc3_02 - t76
+    cr_n2_3_y = t78
+    cr_n2_3_z = cr_Jc3_22 + (0.31)*cr_f2_3_y
+    cr_f1_3_x = cos_cr_theta2*cr_f2_3_x - cr_f2_3_y*sin_cr_theta2
+    cr_f1_3_z = cos_cr_theta2*cr_f2_3_y + cr_f2_3_x*sin_cr_theta2
+    cr_n1_3_z = cos_cr_theta2*cr_n2_3_y + cr_n2_3_x*sin_cr_theta2
+    cr_fb_3_x = cos_cr_theta1*cr_f1_3_x
+    cr_fb_3_y = cr_f1_3_x*sin_cr_theta1
+    cr_f3_4_x = -t59
+    cr_f3_4_z = t58
+    cr_n3_4_x = -0.37*cr_f3_4_z + t63
+    cr_n3_4_z = (0.37)*cr_f3_4_x + t65
+    cr_f2_4_x = cos_cr_theta3*cr_f3_4_x
+    cr_f2_4_y = cr_f3_4_x*sin_cr_theta3
+    cr_n2_4_x = cos_cr_theta3*cr_n3_4_x + cr_Jc4_22*sin_cr_theta3
+    cr_n2_4_y = -cos_cr_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_cr_theta3
+    cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+    cr_f1_4_x = cos_cr_theta2*cr_f2_4_x - cr_f2_4_y*sin_cr_theta2
+    cr_f1_4_z = cos_cr_theta2*cr_f2_4_y + cr_f2_4_x*sin_cr_theta2
+    cr_n1_4_z = cos_cr_theta2*cr_n2_4_y + cr_n2_4_x*sin_cr_theta2
+    cr_fb_4_x = cos_cr_theta1*cr_f1_4_x + cr_f3_4_z*sin_cr_theta1
+    cr_fb_4_y = -cos_cr_theta1*cr_f3_4_z + cr_f1_4_x*sin_cr_theta1
+    cr_f4_5_x = -t55
+    cr_f4_5_z = t54
+    cr_f3_5_x = cos_cr_theta4*cr_f4_5_x
+    cr_f3_5_z = cr_f4_5_x*sin_cr_theta4
+    cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_cr_theta4
+    cr_n3_5_z = -0.00404*cos_cr_theta4 + (0.37)*cr_f3_5_x
+    cr_f2_5_x = cos_cr_theta3*cr_f3_5_x + cr_f4_5_z*sin_cr_theta3
+    cr_f2_5_y = -cos_cr_theta3*cr_f4_5_z + cr_f3_5_x*sin_cr_theta3
+    cr_n2_5_x = cos_cr_theta3*cr_n3_5_x
+    cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_cr_theta3
+    cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+    cr_f1_5_x = cos_cr_theta2*cr_f2_5_x - cr_f2_5_y*sin_cr_theta2
+    cr_f1_5_z = cos_cr_theta2*cr_f2_5_y + cr_f2_5_x*sin_cr_theta2
+    cr_n1_5_z = cos_cr_theta2*cr_n2_5_y + cr_n2_5_x*sin_cr_theta2
+    cr_fb_5_x = cos_cr_theta1*cr_f1_5_x + cr_f3_5_z*sin_cr_theta1
+    cr_fb_5_y = -cos_cr_theta1*cr_f3_5_z + cr_f1_5_x*sin_cr_theta1
+    t87 = pm_inv_det_jp*pm_jphi0
+    mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t50*t87
+    t88 = pm_inv_det_jp*pm_jphi1
+    mm_J01 = -t52*t88 + t53*t88
+    t89 = pm_inv_det_jp*pm_jphi2
+    mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t51*t89
+    t90 = pm_jp10*t87
+    mm_J10 = -pm_jp12*pm_jp20*t87 + pm_jp22*t90
+    t91 = pm_jp00*t88
+    mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - pm_jp22*t91
+    t92 = pm_jp00*t89
+    mm_J12 = -pm_jp02*pm_jp10*t89 + pm_jp12*t92
+    mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - pm_jp21*t90
+    mm_J21 = -pm_jp01*pm_jp20*t88 + pm_jp21*t91
+    mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp11*t92
+    mm_KpJ00 = (10.15)*mm_J00
+    mm_KpJ01 = (10.15)*mm_J01
+    mm_KpJ02 = (10.15)*mm_J02
+    mm_KpJ10 = (10.15)*mm_J10
+    mm_KpJ11 = (10.15)*mm_J11
+    mm_KpJ12 = (10.15)*mm_J12
+    mm_KpJ20 = (10.15)*mm_J20
+    mm_KpJ21 = (10.15)*mm_J21
+    mm_KpJ22 = (10.15)*mm_J22
+    mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + 0.5166666666666667
+    mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21
+    mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22
+    mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + 0.5166666666666667
+    mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22
+    mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + 0.5166666666666667
+    mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10
+    mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10
+    mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10
+    mm_Mphitheta03 = cr_f1_4_z*mm_J20 + cr_fb_4_x*mm_J00 + cr_fb_4_y*mm_J10
+    mm_Mphitheta04 = cr_f1_5_z*mm_J20 + cr_fb_5_x*mm_J00 + cr_fb_5_y*mm_J10
+    mm_Mphitheta10 = cr_fb_1_x*mm_J01 + cr_fb_1_y*mm_J11
+    mm_Mphitheta11 = cr_f1_2_z*mm_J21 + cr_fb_2_x*mm_J01 + cr_fb_2_y*mm_J11
+    mm_Mphitheta12 = cr_f1_3_z*mm_J21 + cr_fb_3_x*mm_J01 + cr_fb_3_y*mm_J11
+    mm_Mphitheta13 = cr_f1_4_z*mm_J21 + cr_fb_4_x*mm_J01 + cr_fb_4_y*mm_J11
+    mm_Mphitheta14 = cr_f1_5_z*mm_J21 + cr_fb_5_x*mm_J01 + cr_fb_5_y*mm_J11
+    mm_Mphitheta20 = cr_fb_1_x*mm_J02 + cr_fb_1_y*mm_J12
+    mm_Mphitheta21 = cr_f1_2_z*mm_J22 + cr_fb_2_x*mm_J02 + cr_fb_2_y*mm_J12
+    mm_Mphitheta22 = cr_f1_3_z*mm_J22 + cr_fb_3_x*mm_J02 + cr_fb_3_y*mm_J12
+    mm_Mphitheta23 = cr_f1_4_z*mm_J22 + cr_fb_4_x*mm_J02 + cr_fb_4_y*mm_J12
+    mm_Mphitheta24 = cr_f1_5_z*mm_J22 + cr_fb_5_x*mm_J02 + cr_fb_5_y*mm_J12
+    M[0] = mm_Mphi00
+    M[1] = mm_Mphi01
+    M[2] = mm_Mphi02
+    M[3] = mm_Mphitheta00
+    M[4] = mm_Mphitheta01
+    M[5] = mm_Mphitheta02
+    M[6] = mm_Mphitheta03
+    M[7] = mm_Mphitheta04
+    M[8] = mm_Mphi01
+    M[9] = mm_Mphi11
+    M[10] = mm_Mphi12
+    M[11] = mm_Mphitheta10
+    M[12] = mm_Mphitheta11
+    M[13] = mm_Mphitheta12
+    M[14] = mm_Mphitheta13
+    M[15] = mm_Mphitheta14
+    M[16] = mm_Mphi02
+    M[17] = mm_Mphi12
+    M[18] = mm_Mphi22
+    M[19] = mm_Mphitheta20
+    M[20] = mm_Mphitheta21
+    M[21] = mm_Mphitheta22
+    M[22] = mm_Mphitheta23
+    M[23] = mm_Mphitheta24
+    M[24] = mm_Mphitheta00
+    M[25] = mm_Mphitheta10
+    M[26] = mm_Mphitheta20
+    M[27] = cr_Jc1_22
+    M[28] = cr_n1_2_z
+    M[29] = cr_n1_3_z
+    M[30] = cr_n1_4_z
+    M[31] = cr_n1_5_z
+    M[32] = mm_Mphitheta01
+    M[33] = mm_Mphitheta11
+    M[34] = mm_Mphitheta21
+    M[35] = cr_n1_2_z
+    M[36] = cr_Jc2_22
+    M[37] = cr_n2_3_z
+    M[38] = cr_n2_4_z
+    M[39] = cr_n2_5_z
+    M[40] = mm_Mphitheta02
+    M[41] = mm_Mphitheta12
+    M[42] = mm_Mphitheta22
+    M[43] = cr_n1_3_z
+    M[44] = cr_n2_3_z
+    M[45] = cr_Jc3_22
+    M[46] = cr_n3_4_z
+    M[47] = cr_n3_5_z
+    M[48] = mm_Mphitheta03
+    M[49] = mm_Mphitheta13
+    M[50] = mm_Mphitheta23
+    M[51] = cr_n1_4_z
+    M[52] = cr_n2_4_z
+    M[53] = cr_n3_4_z
+    M[54] = cr_Jc4_22
+    M[55] = 0.0
+    M[56] = mm_Mphitheta04
+    M[57] = mm_Mphitheta14
+    M[58] = mm_Mphitheta24
+    M[59] = cr_n1_5_z
+    M[60] = cr_n2_5_z
+    M[61] = cr_n3_5_z
+    M[62] = 0.0
+    M[63] = 0.00404
+    if not _finite_one(M): raise _Failed(OVERFLOW)
+    return np.array(M).reshape((8, 8)), np.array(OK, np.int8)
+
+
+
+def gravity(q):
+    """Gravity torques of the hybrid robot: the actuator torques that hold it still
+    (inverse_dynamics at zero rates and accelerations).
+
+    q: (..., 8) actuated joints phi1..phi3, theta1..theta5, rad
+    Returns g, status:
+    g: (..., 8) actuator torques Q1..Q3, tau1..tau5, N m
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 393 mul, 253 add, 5 div, 18 calls, 0 selects.
+    """
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_gravity_one).
+    one = _one((q, 8))
+    if one is not None:
+        try:
+            return _gravity_one(*one)
+        except _Failed as failure:
+            return np.full((8,), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (q,), batch = _inputs(("q", q, (8,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
+    q_all = q.reshape(size, 8)
+    q_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    g_all = np.empty((size, 8))
+    g_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    cos_sin_phi_work = np.empty((2, 3, min(size, _CHUNK) + _PAD))
+    cos_sin_rn_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        cos_sin_phi = cos_sin_phi_work[:, :, :stop - start]
+        cos_sin_rn_theta = cos_sin_rn_theta_work[:, :, :stop - start]
+        q = q_work[:, :stop - start]
+        np.copyto(q, q_all[start:stop].T)
+        g = g_work[:, :stop - start].T
+        _nonfinite(status, q)
+        q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
+        with np.errstate(all="ignore"):
+            _cos_sin(q[0:3], out=cos_sin_phi)
+            (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
+            (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
+            t0 = cos_phi1 + 0.135
+            edge2_x = -0.5*cos_phi2 - t0
+            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+            edge2_z = -sin_phi1 + sin_phi2
+            edge3_x = -0.5*cos_phi3 - t0
+            del t0
+            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+            edge3_z = -sin_phi1 + sin_phi3
+            normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+            normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+                + (normal_fk_z*normal_fk_z))
+            _fail(status, ~(np.abs(normal_sq) > TINY*((1.41158161)*TINY)), SINGULAR)
+            inv_normal_sq = (1.0/(normal_sq))
+            del normal_sq
+            t1 = (0.5)*inv_normal_sq
+            edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+            edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+            del t1
+            towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            del edge3_z
+            towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+            del edge3_x, edge3_y
+            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+            del edge2_z
+            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            del edge2_x, edge2_y
+            circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+            del towards_edge2_x, towards_edge3_x
+            circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+            del towards_edge2_y, towards_edge3_y
+            circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+            del edge2_weight, edge3_weight, towards_edge2_z, towards_edge3_z
+            circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+                + (circumcentre_z*circumcentre_z))
+            root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+                UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del circumradius_sq, inv_normal_sq, root_fk_arg
+            line_t = root_fk*_sign(normal_fk_z)
+            del root_fk
+            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            del circumcentre_x, normal_fk_x
+            platform_y = circumcentre_y + line_t*normal_fk_y
+            del circumcentre_y, normal_fk_y
+            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            del circumcentre_z, line_t, normal_fk_z
+            t2 = 2.0*cos_phi1
+            t3 = 2.0*sin_phi1
+            t4 = (platform_x*platform_x)
+            t5 = (platform_y*platform_y)
+            t6 = (platform_z*platform_z)
+            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
+                + t6 - 0.0735)
+            t7 = 0.15588457268119896*platform_y
+            t8 = cos_phi2*platform_x
+            t9 = 2.0*sin_phi2
+            t10 = 1.7320508075688772*cos_phi2
+            t11 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            del t4, t5, t6
+            closure_2 = (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9 + t11 - t7 + t8
+            t12 = cos_phi3*platform_x
+            t13 = 2.0*sin_phi3
+            t14 = 1.7320508075688772*cos_phi3
+            closure_3 = (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13 + t11 + t12 + t7
+            del t11, t7
+            t15 = 0.6235382907247958*cos_phi1
+            t16 = 0.6235382907247958*cos_phi2
+            t17 = 0.6235382907247958*cos_phi3
+            t18 = platform_x*sin_phi1
+            t19 = 6.928203230275509*cos_phi2
+            t20 = cos_phi1*sin_phi2
+            t21 = 4.0*platform_y
+            t22 = sin_phi1*t21
+            t23 = sin_phi2*t21
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t19
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t22
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t19
+                - 6.928203230275509*cos_phi3*t20 - cos_phi3*t23
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t20
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t12 - sin_phi1*t16
+                - sin_phi1*t17 - 6.928203230275509*sin_phi1*t8 - 0.05611844616523162*sin_phi1
+                - sin_phi2*t15 - sin_phi2*t17 - 0.05611844616523162*sin_phi2 - sin_phi3*t15
+                - sin_phi3*t16 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t18)
+            del t15, t16, t17, t19, t20
+            _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            del det_newton
+            t24 = sin_phi3*t21
+            t25 = 3.4641016151377544*cos_phi3
+            t26 = platform_z*t25
+            t27 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t28 = 3.4641016151377544*cos_phi2
+            t29 = platform_z*t28
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t25 + 0.3117691453623979*sin_phi2 + sin_phi3*t28
+                + 0.3117691453623979*sin_phi3 + t23 - t24 - t26 - t29)
+                + closure_2*(-sin_phi1*t25 - t22 + t24 + t26 + t27)
+                + closure_3*(-sin_phi1*t28 + t22 - t23 + t27 + t29)))
+            del t22, t23, t24, t26, t27, t29
+            t30 = (0.18)*sin_phi2
+            t31 = (0.18)*sin_phi3
+            t32 = 2.0*platform_z
+            t33 = cos_phi2*t32
+            t34 = 4.0*platform_x
+            t35 = sin_phi2*t34
+            t36 = -cos_phi3*t32 - sin_phi3*t34
+            del t32, t34
+            t37 = 4.0*cos_phi1
+            t38 = (0.18)*sin_phi1
+            t39 = -platform_z*t37 - 0.54*platform_z + 4.0*t18 + t38
+            del t18
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t9 - t30
+                + t31 - t33 - t35 - t36) + closure_2*(cos_phi3*t3 + sin_phi3*t37 + (0.36)*sin_phi3
+                + t36 + t39) + closure_3*(-cos_phi2*t3 - sin_phi2*t37 - 0.36*sin_phi2 + t33 + t35
+                - t39)))
+            del t33, t35, t36, t37, t39
+            t40 = 0.3117691453623979*platform_x
+            t41 = 2.0*platform_y
+            t42 = cos_phi3*t41
+            t43 = 3.4641016151377544*t12
+            del t12
+            t44 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t45 = cos_phi1*t21 + (0.54)*platform_y
+            del t21
+            t46 = cos_phi2*t41 + 3.4641016151377544*t8
+            del t41, t8
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t28
+                + 0.6235382907247958*platform_x - t42 + t43 + t44 + t46)
+                + closure_2*(cos_phi1*t25 + 0.3117691453623979*cos_phi1 - t40 + t42 - t43 + t44
+                + t45) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t40 - t45 - t46
+                + 0.02805922308261581)))
+            del closure_1, closure_2, closure_3, inv_det_newton, t25, t28
+            del t40, t42, t43, t44, t45, t46
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            del newton_step_x, platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            del newton_step_y, platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            del newton_step_z, platform_z
+            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            t47 = 2.0*platform_y_refined
+            pm_jp01 = t47
+            t48 = 2.0*platform_z_refined
+            pm_jp02 = -t3 + t48
+            del t3
+            t49 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t49
+            pm_jp11 = 2.0*platform_y_refined - t10 - 0.15588457268119896
+            del t10
+            pm_jp12 = t48 - t9
+            del t9
+            pm_jp20 = cos_phi3 + t49
+            del t49
+            pm_jp21 = t14 + t47 + 0.15588457268119896
+            del t14, t47
+            pm_jp22 = -t13 + t48
+            del t13
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t38
+            del platform_z_refined, sin_phi1, t2, t38
+            pm_jphi1 = (-cos_phi2*t48 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t30)
+            del sin_phi2, t30
+            pm_jphi2 = (-cos_phi3*t48 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t31)
+            del platform_x_refined, platform_y_refined, sin_phi3, t31, t48
+            t50 = pm_jp00*pm_jp11
+            t51 = pm_jp10*pm_jp21
+            t52 = pm_jp00*pm_jp21
+            t53 = pm_jp01*pm_jp10
+            t54 = pm_jp11*pm_jp20
+            pm_det_jp = (pm_jp01*pm_jp12*pm_jp20 + pm_jp02*t51 - pm_jp02*t54 - pm_jp12*t52
+                + pm_jp22*t50 - pm_jp22*t53)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
+            pm_inv_det_jp = (1.0/(pm_det_jp))
+            del pm_det_jp
+            _cos_sin(q[3:8], out=cos_sin_rn_theta)
+            (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4,
+                cos_rn_theta5,) = cos_sin_rn_theta[0]
+            (sin_rn_theta1, sin_rn_theta2, sin_rn_theta3, sin_rn_theta4,
+                sin_rn_theta5,) = cos_sin_rn_theta[1]
+            rn_dv2_x = (9.81)*sin_rn_theta2
+            rn_dv2_y = (9.81)*cos_rn_theta2
+            rn_F2_x = (1.6)*rn_dv2_x
+            rn_F2_y = (1.6)*rn_dv2_y
+            rn_dv3_x = cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3
+            rn_dv3_y = cos_rn_theta3*rn_dv2_y - rn_dv2_x*sin_rn_theta3
+            del rn_dv2_x, rn_dv2_y
+            rn_F3_x = (1.4)*rn_dv3_x
+            rn_F3_y = (1.4)*rn_dv3_y
+            rn_dv4_x = cos_rn_theta4*rn_dv3_x
+            rn_dv4_y = -rn_dv3_x*sin_rn_theta4
+            del rn_dv3_x
+            rn_F4_x = (0.8)*rn_dv4_x
+            rn_F4_y = (0.8)*rn_dv4_y
+            rn_F4_z = -0.8*rn_dv3_y
+            rn_dv5_x = cos_rn_theta5*rn_dv4_x - rn_dv3_y*sin_rn_theta5
+            rn_dv5_y = -cos_rn_theta5*rn_dv3_y - rn_dv4_x*sin_rn_theta5
+            del rn_dv3_y, rn_dv4_x
+            rn_F5_x = (0.6)*rn_dv5_x
+            del rn_dv5_x
+            rn_F5_y = (0.6)*rn_dv5_y
+            del rn_dv5_y
+            rn_F5_z = -0.6*rn_dv4_y
+            del rn_dv4_y
+            rn_n5_y = -0.07*rn_F5_z
+            rn_n5_z = (0.07)*rn_F5_y
+            rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+            rn_f4_y = rn_F4_y - rn_F5_z
+            del rn_F5_z
+            rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+            del rn_F4_z, rn_F5_x, rn_F5_y
+            rn_n4_x = -0.02*rn_F4_y - rn_n5_y*sin_rn_theta5
+            del rn_F4_y, sin_rn_theta5
+            rn_n4_y = (0.02)*rn_F4_x - rn_n5_z
+            del rn_F4_x
+            rn_n4_z = cos_rn_theta5*rn_n5_y
+            del cos_rn_theta5, rn_n5_y
+            t55 = cos_rn_theta4*rn_f4_x
+            t56 = rn_f4_y*sin_rn_theta4
+            rn_f3_x = rn_F3_x + t55 - t56
+            rn_f3_y = rn_F3_y - rn_f4_z
+            del rn_F3_y, rn_f4_z
+            t57 = cos_rn_theta4*rn_f4_y
+            del rn_f4_y
+            t58 = rn_f4_x*sin_rn_theta4
+            del rn_f4_x
+            rn_f3_z = t57 + t58
+            rn_n3_x = cos_rn_theta4*rn_n4_x - rn_n4_y*sin_rn_theta4 - 0.37*t57 - 0.37*t58
+            del t57, t58
+            rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_n4_x*sin_rn_theta4 + (0.37)*t55
+                - 0.37*t56)
+            del cos_rn_theta4, rn_F3_x, rn_n4_x, rn_n4_y, sin_rn_theta4, t55
+            del t56
+            rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+            del rn_F2_x
+            t59 = cos_rn_theta3*rn_f3_y
+            del rn_f3_y
+            t60 = rn_f3_x*sin_rn_theta3
+            del rn_f3_x
+            rn_f2_y = rn_F2_y + t59 + t60
+            rn_n2_x = cos_rn_theta3*rn_n3_x + rn_n4_z*sin_rn_theta3
+            rn_n2_y = -cos_rn_theta3*rn_n4_z - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
+            del cos_rn_theta3, rn_n3_x, sin_rn_theta3
+            rn_n2_z = (0.155)*rn_F2_y + rn_n3_z + (0.31)*t59 + (0.31)*t60
+            del rn_F2_y, t59, t60
+            rn_f1_x = cos_rn_theta2*rn_f2_x - rn_f2_y*sin_rn_theta2
+            rn_f1_z = cos_rn_theta2*rn_f2_y + rn_f2_x*sin_rn_theta2 + 19.62
+            del rn_f2_x, rn_f2_y
+            rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
+            del cos_rn_theta2, rn_n2_x, rn_n2_y, sin_rn_theta2
+            pid_lhs0 = (6.3765)*cos_phi1
+            del cos_phi1
+            pid_lhs1 = (6.3765)*cos_phi2
+            del cos_phi2
+            pid_lhs2 = (6.3765)*cos_phi3
+            del cos_phi3
+            t61 = (36.7875)*pm_inv_det_jp
+            t62 = pm_inv_det_jp*rn_f1_z
+            t63 = cos_rn_theta1*pm_inv_det_jp
+            t64 = pm_jp22*t63
+            t65 = rn_f3_z*t64
+            t66 = rn_f1_x*t64
+            del t64
+            t67 = pm_inv_det_jp*sin_rn_theta1
+            t68 = pm_jp22*t67
+            t69 = rn_f3_z*t68
+            t70 = pm_jp12*pm_jp20
+            t71 = rn_f1_x*t67
+            t72 = rn_f3_z*t63
+            t73 = pm_jp12*pm_jp21
+            t74 = rn_f1_x*t63
+            del t63
+            t75 = rn_f3_z*t67
+            del t67
+            pid_lam0 = (-pm_jp10*rn_f1_x*t68 + pm_jp10*t65 + pm_jp11*t66 + pm_jp11*t69 + t51*t61
+                + t51*t62 - t54*t61 - t54*t62 + t70*t71 - t70*t72 - t73*t74 - t73*t75)
+            del t51, t54, t68, t70, t73
+            pid_lam1 = (cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp20*rn_f3_z
+                + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp21*rn_f1_x
+                + pm_inv_det_jp*pm_jp00*pm_jp22*rn_f1_x*sin_rn_theta1
+                + pm_inv_det_jp*pm_jp01*pm_jp20*rn_f1_z + (36.7875)*pm_inv_det_jp*pm_jp01*pm_jp20
+                + pm_inv_det_jp*pm_jp02*pm_jp21*rn_f3_z*sin_rn_theta1 - pm_jp00*t65 - pm_jp01*t66
+                - pm_jp01*t69 - pm_jp02*pm_jp20*t71 - t52*t61 - t52*t62)
+            del cos_rn_theta1, pm_inv_det_jp, pm_jp20, pm_jp21, pm_jp22, rn_f1_x
+            del rn_f1_z, rn_f3_z, sin_rn_theta1, t52, t65, t66
+            del t69
+            t76 = pm_jp00*pm_jp12
+            del pm_jp00
+            t77 = pm_jp01*pm_jp12
+            del pm_jp01, pm_jp12
+            t78 = pm_jp02*pm_jp10
+            del pm_jp10
+            t79 = pm_jp02*pm_jp11
+            del pm_jp02, pm_jp11
+            pid_lam2 = (t50*t61 + t50*t62 - t53*t61 - t53*t62 - t71*t76 + t71*t78 + t72*t76
+                - t72*t78 + t74*t77 - t74*t79 + t75*t77 - t75*t79)
+            del t50, t53, t61, t62, t71, t72
+            del t74, t75, t76, t77, t78, t79
+            g[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
+            del pid_lam0, pid_lhs0, pm_jphi0
+            g[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
+            del pid_lam1, pid_lhs1, pm_jphi1
+            g[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
+            del pid_lam2, pid_lhs2, pm_jphi2
+            g[..., 3] = rn_n1_z
+            del rn_n1_z
+            g[..., 4] = rn_n2_z
+            del rn_n2_z
+            g[..., 5] = rn_n3_z
+            del rn_n3_z
+            g[..., 6] = rn_n4_z
+            del rn_n4_z
+            g[..., 7] = rn_n5_z
+            del rn_n5_z
+            _fail(status, ~np.isfinite(g).all(axis=-1), OVERFLOW)
+        g_all[start:stop] = g
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        g_all[failed] = np.nan
+    g = g_all
+    status = status_all.reshape(batch)
+    return g.reshape(batch + (8,)), status
+
+
+def _gravity_one(q):
+    """gravity of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
+    if not _finite_one(q): raise _Failed(NONFINITE)
+    g = [0.0] * 8
+    (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(q_0, q_1, q_2)
+    t0 = cos_phi1 + 0.135
+    edge2_x = -0.5*cos_phi2 - t0
+    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+    edge2_z = -sin_phi1 + sin_phi2
+    edge3_x = -0.5*cos_phi3 - t0
+    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+    edge3_z = -sin_phi1 + sin_phi3
+    normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+    normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
+    if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
+    inv_normal_sq = (1.0/(normal_sq))
+    t1 = (0.5)*inv_normal_sq
+    edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+    edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+    towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+    circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+    circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+    circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+        + (circumcentre_z*circumcentre_z))
+    root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + 1.0816))): raise _Failed(UNREACHABLE)
+    root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
+    line_t = root_fk*_sign_one(normal_fk_z)
+    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_y = circumcentre_y + line_t*normal_fk_y
+    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    t2 = 2.0*cos_phi1
+    t3 = 2.0*sin_phi1
+    t4 = (platform_x*platform_x)
+    t5 = (platform_y*platform_y)
+    t6 = (platform_z*platform_z)
+    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
+        - 0.0735)
+    t7 = 0.15588457268119896*platform_y
+    t8 = cos_phi2*platform_x
+    t9 = 2.0*sin_phi2
+    t10 = 1.7320508075688772*cos_phi2
+    t11 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+    closure_2 = (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9 + t11 - t7 + t8
+    t12 = cos_phi3*platform_x
+    t13 = 2.0*sin_phi3
+    t14 = 1.7320508075688772*cos_phi3
+    closure_3 = (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13 + t11 + t12 + t7
+    t15 = 0.6235382907247958*cos_phi1
+    t16 = 0.6235382907247958*cos_phi2
+    t17 = 0.6235382907247958*cos_phi3
+    t18 = platform_x*sin_phi1
+    t19 = 6.928203230275509*cos_phi2
+    t20 = cos_phi1*sin_phi2
+    t21 = 4.0*platform_y
+    t22 = sin_phi1*t21
+    t23 = sin_phi2*t21
+    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t19
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t22
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t19
+        - 6.928203230275509*cos_phi3*t20 - cos_phi3*t23 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t20 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t12 - sin_phi1*t16 - sin_phi1*t17
+        - 6.928203230275509*sin_phi1*t8 - 0.05611844616523162*sin_phi1 - sin_phi2*t15 - sin_phi2*t17
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t15 - sin_phi3*t16 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t18)
+    if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_newton = (1.0/(det_newton))
+    t24 = sin_phi3*t21
+    t25 = 3.4641016151377544*cos_phi3
+    t26 = platform_z*t25
+    t27 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t28 = 3.4641016151377544*cos_phi2
+    t29 = platform_z*t28
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t25
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t28 + 0.3117691453623979*sin_phi3 + t23 - t24 - t26
+        - t29) + closure_2*(-sin_phi1*t25 - t22 + t24 + t26 + t27)
+        + closure_3*(-sin_phi1*t28 + t22 - t23 + t27 + t29)))
+    t30 = (0.18)*sin_phi2
+    t31 = (0.18)*sin_phi3
+    t32 = 2.0*platform_z
+    t33 = cos_phi2*t32
+    t34 = 4.0*platform_x
+    t35 = sin_phi2*t34
+    t36 = -cos_phi3*t32 - sin_phi3*t34
+    t37 = 4.0*cos_phi1
+    t38 = (0.18)*sin_phi1
+    t39 = -platform_z*t37 - 0.54*platform_z + 4.0*t18 + t38
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t9 - t30 + t31
+        - t33 - t35 - t36) + closure_2*(cos_phi3*t3 + sin_phi3*t37 + (0.36)*sin_phi3 + t36 + t39)
+        + closure_3*(-cos_phi2*t3 - sin_phi2*t37 - 0.36*sin_phi2 + t33 + t35 - t39)))
+    t40 = 0.3117691453623979*platform_x
+    t41 = 2.0*platform_y
+    t42 = cos_phi3*t41
+    t43 = 3.4641016151377544*t12
+    t44 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t45 = cos_phi1*t21 + (0.54)*platform_y
+    t46 = cos_phi2*t41 + 3.4641016151377544*t8
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t28
+        + 0.6235382907247958*platform_x - t42 + t43 + t44 + t46)
+        + closure_2*(cos_phi1*t25 + 0.3117691453623979*cos_phi1 - t40 + t42 - t43 + t44 + t45)
+        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 - t40 - t45 - t46 + 0.02805922308261581)))
+    if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
+    platform_x_refined = -newton_step_x + platform_x
+    platform_y_refined = -newton_step_y + platform_y
+    platform_z_refined = -newton_step_z + platform_z
+    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    t47 = 2.0*platform_y_refined
+    pm_jp01 = t47
+    t48 = 2.0*platform_z_refined
+    pm_jp02 = -t3 + t48
+    t49 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t49
+    pm_jp11 = 2.0*platform_y_refined - t10 - 0.15588457268119896
+    pm_jp12 = t48 - t9
+    pm_jp20 = cos_phi3 + t49
+    pm_jp21 = t14 + t47 + 0.15588457268119896
+    pm_jp22 = -t13 + t48
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t38
+    pm_jphi1 = (-cos_phi2*t48 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t30)
+    pm_jphi2 = (-cos_phi3*t48 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t31)
+    t50 = pm_jp00*pm_jp11
+    t51 = pm_jp10*pm_jp21
+    t52 = pm_jp00*pm_jp21
+    t53 = pm_jp01*pm_jp10
+    t54 = pm_jp11*pm_jp20
+    pm_det_jp = (pm_jp01*pm_jp12*pm_jp20 + pm_jp02*t51 - pm_jp02*t54 - pm_jp12*t52 + pm_jp22*t50
+        - pm_jp22*t53)
+    if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    pm_inv_det_jp = (1.0/(pm_det_jp))
+    (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4, cos_rn_theta5, sin_rn_theta1,
+        sin_rn_theta2, sin_rn_theta3, sin_rn_theta4, sin_rn_theta5,) = _cos_sin_one(q_3, q_4, q_5,
+        q_6, q_7)
+    rn_dv2_x = (9.81)*sin_rn_theta2
+    rn_dv2_y = (9.81)*cos_rn_theta2
+    rn_F2_x = (1.6)*rn_dv2_x
+    rn_F2_y = (1.6)*rn_dv2_y
+    rn_dv3_x = cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3
+    rn_dv3_y = cos_rn_theta3*rn_dv2_y - rn_dv2_x*sin_rn_theta3
+    rn_F3_x = (1.4)*rn_dv3_x
+    rn_F3_y = (1.4)*rn_dv3_y
+    rn_dv4_x = cos_rn_theta4*rn_dv3_x
+    rn_dv4_y = -rn_dv3_x*sin_rn_theta4
+    rn_F4_x = (0.8)*rn_dv4_x
+    rn_F4_y = (0.8)*rn_dv4_y
+    rn_F4_z = -0.8*rn_dv3_y
+    rn_dv5_x = cos_rn_theta5*rn_dv4_x - rn_dv3_y*sin_rn_theta5
+    rn_dv5_y = -cos_rn_theta5*rn_dv3_y - rn_dv4_x*sin_rn_theta5
+    rn_F5_x = (0.6)*rn_dv5_x
+    rn_F5_y = (0.6)*rn_dv5_y
+    rn_F5_z = -0.6*rn_dv4_y
+    rn_n5_y = -0.07*rn_F5_z
+    rn_n5_z = (0.07)*rn_F5_y
+    rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+    rn_f4_y = rn_F4_y - rn_F5_z
+    rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+    rn_n4_x = -0.02*rn_F4_y - rn_n5_y*sin_rn_theta5
+    rn_n4_y = (0.02)*rn_F4_x - rn_n5_z
+    rn_n4_z = cos_rn_theta5*rn_n5_y
+    t55 = cos_rn_theta4*rn_f4_x
+    t56 = rn_f4_y*sin_rn_theta4
+    rn_f3_x = rn_F3_x + t55 - t56
+    rn_f3_y = rn_F3_y - rn_f4_z
+    t57 = cos_rn_theta4*rn_f4_y
+    t58 = rn_f4_x*sin_rn_theta4
+    rn_f3_z = t57 + t58
+    rn_n3_x = cos_rn_theta4*rn_n4_x - rn_n4_y*sin_rn_theta4 - 0.37*t57 - 0.37*t58
+    rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_n4_x*sin_rn_theta4 + (0.37)*t55
+        - 0.37*t56)
+    rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+    t59 = cos_rn_theta3*rn_f3_y
+    t60 = rn_f3_x*sin_rn_theta3
+    rn_f2_y = rn_F2_y + t59 + t60
+    rn_n2_x = cos_rn_theta3*rn_n3_x + rn_n4_z*sin_rn_theta3
+    rn_n2_y = -cos_rn_theta3*rn_n4_z - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
+    rn_n2_z = (0.155)*rn_F2_y + rn_n3_z + (0.31)*t59 + (0.31)*t60
+    rn_f1_x = cos_rn_theta2*rn_f2_x - rn_f2_y*sin_rn_theta2
+    rn_f1_z = cos_rn_theta2*rn_f2_y + rn_f2_x*sin_rn_theta2 + 19.62
+    rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
+    pid_lhs0 = (6.3765)*cos_phi1
+    pid_lhs1 = (6.3765)*cos_phi2
+    pid_lhs2 = (6.3765)*cos_phi3
+    t61 = (36.7875)*pm_inv_det_jp
+    t62 = pm_inv_det_jp*rn_f1_z
+    t63 = cos_rn_theta1*pm_inv_det_jp
+    t64 = pm_jp22*t63
+    t65 = rn_f3_z*t64
+    t66 = rn_f1_x*t64
+    t67 = pm_inv_det_jp*sin_rn_theta1
+    t68 = pm_jp22*t67
+    t69 = rn_f3_z*t68
+    t70 = pm_jp12*pm_jp20
+    t71 = rn_f1_x*t67
+    t72 = rn_f3_z*t63
+    t73 = pm_jp12*pm_jp21
+    t74 = rn_f1_x*t63
+    t75 = rn_f3_z*t67
+    pid_lam0 = (-pm_jp10*rn_f1_x*t68 + pm_jp10*t65 + pm_jp11*t66 + pm_jp11*t69 + t51*t61 + t51*t62
+        - t54*t61 - t54*t62 + t70*t71 - t70*t72 - t73*t74 - t73*t75)
+    pid_lam1 = (cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp20*rn_f3_z
+        + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp21*rn_f1_x
+        + pm_inv_det_jp*pm_jp00*pm_jp22*rn_f1_x*sin_rn_theta1
+        + pm_inv_det_jp*pm_jp01*pm_jp20*rn_f1_z + (36.7875)*pm_inv_det_jp*pm_jp01*pm_jp20
+        + pm_inv_det_jp*pm_jp02*pm_jp21*rn_f3_z*sin_rn_theta1 - pm_jp00*t65 - pm_jp01*t66
+        - pm_jp01*t69 - pm_jp02*pm_jp20*t71 - t52*t61 - t52*t62)
+    t76 = pm_jp00*pm_jp12
+    t77 = pm_jp01*pm_jp12
+    t78 = pm_jp02*pm_jp10
+    t79 = pm_jp02*pm_jp11
+    pid_lam2 = (t50*t61 + t50*t62 - t53*t61 - t53*t62 - t71*t76 + t71*t78 + t72*t76 - t72*t78
+        + t74*t77 - t74*t79 + t75*t77 - t75*t79)
+    g[0] = -pid_lam0*pm_jphi0 + pid_lhs0
+    g[1] = -pid_lam1*pm_jphi1 + pid_lhs1
+    g[2] = -pid_lam2*pm_jphi2 + pid_lhs2
+    g[3] = rn_n1_z
+    g[4] = rn_n2_z
+    g[5] = rn_n3_z
+    g[6] = rn_n4_z
+    g[7] = rn_n5_z
+    if not _finite_one(g): raise _Failed(OVERFLOW)
+    return np.array(g), np.array(OK, np.int8)
+
+
+
+def nle(q, dq):
+    """Nonlinear effects of the hybrid robot (Coriolis, centrifugal and gravity): inverse_dynamics
+    at zero accelerations, so that inverse_dynamics = M ddq + h.
+
+    q: (..., 8) actuated joints phi1..phi3, theta1..theta5, rad
+    dq: (..., 8) joint rates, rad/s
+    Returns h, status:
+    h: (..., 8) actuator torques Q1..Q3, tau1..tau5, N m
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 711 mul, 414 add, 5 div, 18 calls, 0 selects.
+    """
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_nle_one).
+    one = _one((q, 8), (dq, 8))
+    if one is not None:
+        try:
+            return _nle_one(*one)
+        except _Failed as failure:
+            return np.full((8,), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (q, dq,), batch = _inputs(("q", q, (8,)), ("dq", dq, (8,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
+    q_all = q.reshape(size, 8)
+    q_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    dq_all = dq.reshape(size, 8)
+    dq_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    h_all = np.empty((size, 8))
+    h_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    cos_sin_phi_work = np.empty((2, 3, min(size, _CHUNK) + _PAD))
+    cos_sin_rn_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        cos_sin_phi = cos_sin_phi_work[:, :, :stop - start]
+        cos_sin_rn_theta = cos_sin_rn_theta_work[:, :, :stop - start]
+        q = q_work[:, :stop - start]
+        np.copyto(q, q_all[start:stop].T)
+        dq = dq_work[:, :stop - start]
+        np.copyto(dq, dq_all[start:stop].T)
+        h = h_work[:, :stop - start].T
+        _nonfinite(status, q, dq)
+        q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
+        dq_0, dq_1, dq_2, dq_3, dq_4, dq_5, dq_6, dq_7, = dq
+        with np.errstate(all="ignore"):
+            _cos_sin(q[0:3], out=cos_sin_phi)
+            (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
+            (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
+            t0 = cos_phi1 + 0.135
+            edge2_x = -0.5*cos_phi2 - t0
+            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+            edge2_z = -sin_phi1 + sin_phi2
+            edge3_x = -0.5*cos_phi3 - t0
+            del t0
+            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+            edge3_z = -sin_phi1 + sin_phi3
+            normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+            normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+                + (normal_fk_z*normal_fk_z))
+            _fail(status, ~(np.abs(normal_sq) > TINY*((1.41158161)*TINY)), SINGULAR)
+            inv_normal_sq = (1.0/(normal_sq))
+            del normal_sq
+            t1 = (0.5)*inv_normal_sq
+            edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+            edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+            del t1
+            towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            del edge3_z
+            towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+            del edge3_x, edge3_y
+            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+            del edge2_z
+            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            del edge2_x, edge2_y
+            circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+            del towards_edge2_x, towards_edge3_x
+            circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+            del towards_edge2_y, towards_edge3_y
+            circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+            del edge2_weight, edge3_weight, towards_edge2_z, towards_edge3_z
+            circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+                + (circumcentre_z*circumcentre_z))
+            root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+                UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del circumradius_sq, inv_normal_sq, root_fk_arg
+            line_t = root_fk*_sign(normal_fk_z)
+            del root_fk
+            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            del circumcentre_x, normal_fk_x
+            platform_y = circumcentre_y + line_t*normal_fk_y
+            del circumcentre_y, normal_fk_y
+            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            del circumcentre_z, line_t, normal_fk_z
+            t2 = 2.0*cos_phi1
+            t3 = 2.0*sin_phi1
+            t4 = (platform_x*platform_x)
+            t5 = (platform_y*platform_y)
+            t6 = (platform_z*platform_z)
+            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
+                + t6 - 0.0735)
+            t7 = (0.18)*cos_phi2
+            t8 = 0.15588457268119896*platform_y
+            t9 = cos_phi2*platform_x
+            t10 = 2.0*sin_phi2
+            t11 = 1.7320508075688772*cos_phi2
+            t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            del t4, t5, t6
+            closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+            t13 = (0.18)*cos_phi3
+            t14 = cos_phi3*platform_x
+            t15 = 2.0*sin_phi3
+            t16 = 1.7320508075688772*cos_phi3
+            closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+            del t12, t8
+            t17 = 0.6235382907247958*cos_phi1
+            t18 = 0.6235382907247958*cos_phi2
+            t19 = 0.6235382907247958*cos_phi3
+            t20 = platform_x*sin_phi1
+            t21 = 6.928203230275509*cos_phi2
+            t22 = cos_phi1*sin_phi2
+            t23 = 4.0*platform_y
+            t24 = sin_phi1*t23
+            t25 = sin_phi2*t23
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
+                - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18
+                - sin_phi1*t19 - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1
+                - sin_phi2*t17 - sin_phi2*t19 - 0.05611844616523162*sin_phi2 - sin_phi3*t17
+                - sin_phi3*t18 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t20)
+            del t17, t18, t19, t21, t22
+            _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            del det_newton
+            t26 = sin_phi3*t23
+            t27 = 3.4641016151377544*cos_phi3
+            t28 = platform_z*t27
+            t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t30 = 3.4641016151377544*cos_phi2
+            t31 = platform_z*t30
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t27 + 0.3117691453623979*sin_phi2 + sin_phi3*t30
+                + 0.3117691453623979*sin_phi3 + t25 - t26 - t28 - t31)
+                + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
+                + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+            del t24, t25, t26, t28, t29, t31
+            t32 = (0.18)*sin_phi2
+            t33 = (0.18)*sin_phi3
+            t34 = 2.0*platform_z
+            t35 = cos_phi2*t34
+            t36 = 4.0*platform_x
+            t37 = sin_phi2*t36
+            t38 = -cos_phi3*t34 - sin_phi3*t36
+            del t34, t36
+            t39 = 4.0*cos_phi1
+            t40 = (0.18)*sin_phi1
+            t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+            del t20
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32
+                + t33 - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3
+                + t38 + t41) + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37
+                - t41)))
+            del t35, t37, t38, t41
+            t42 = 0.3117691453623979*platform_x
+            t43 = 2.0*platform_y
+            t44 = cos_phi3*t43
+            t45 = 3.4641016151377544*t14
+            del t14
+            t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t47 = cos_phi1*t23 + (0.54)*platform_y
+            del t23
+            t48 = cos_phi2*t43 + 3.4641016151377544*t9
+            del t43, t9
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
+                + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
+                + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46
+                + t47) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t42 - t47 - t48
+                + 0.02805922308261581)))
+            del closure_1, closure_2, closure_3, inv_det_newton, t27, t30
+            del t42, t44, t45, t46, t47, t48
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            del newton_step_x, platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            del newton_step_y, platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            del newton_step_z, platform_z
+            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            t49 = 2.0*platform_y_refined
+            pm_jp01 = t49
+            t50 = 2.0*platform_z_refined
+            pm_jp02 = -t3 + t50
+            t51 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t51
+            pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
+            pm_jp12 = -t10 + t50
+            pm_jp20 = cos_phi3 + t51
+            del t51
+            pm_jp21 = t16 + t49 + 0.15588457268119896
+            del t49
+            pm_jp22 = -t15 + t50
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+            del t40
+            pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+            del t32
+            pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+            del t33
+            t52 = pm_jp11*pm_jp22
+            t53 = pm_jp01*pm_jp12
+            t54 = pm_jp02*pm_jp21
+            t55 = pm_jp12*pm_jp21
+            t56 = pm_jp01*pm_jp22
+            t57 = pm_jp02*pm_jp11
+            pm_det_jp = (pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+                - pm_jp20*t57)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
+            pm_inv_det_jp = (1.0/(pm_det_jp))
+            del pm_det_jp
+            t58 = dq_0*pm_inv_det_jp*pm_jphi0
+            t59 = dq_1*pm_inv_det_jp*pm_jphi1
+            t60 = dq_2*pm_inv_det_jp*pm_jphi2
+            pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t52*t58 - t53*t60 - t54*t59)
+            t61 = pm_jp10*pm_jp22
+            t62 = pm_jp02*pm_jp20
+            t63 = pm_jp00*pm_jp12
+            t64 = pm_jp00*pm_jp22
+            pm_dp1 = (-pm_jp02*pm_jp10*t60 - pm_jp12*pm_jp20*t58 + t58*t61 + t59*t62 - t59*t64
+                + t60*t63)
+            t65 = pm_jp01*pm_jp20
+            pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp00*pm_jp11*t60
+                - pm_jp10*pm_jp21*t58 - t59*t65)
+            del t58, t59, t60
+            t66 = (dq_0*dq_0)
+            t67 = (pm_dp0*pm_dp0)
+            t68 = (pm_dp1*pm_dp1)
+            t69 = (pm_dp2*pm_dp2)
+            t70 = 2.0*t67 + 2.0*t68 + 2.0*t69
+            pm_vp0 = (-0.18*cos_phi1*t66 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
+                + platform_x_refined*t2*t66 + platform_z_refined*t3*t66 + t70)
+            del sin_phi1, t2, t3, t39, t66
+            t71 = (dq_1*dq_1)
+            t72 = 4.0*pm_dp2
+            del pm_dp2
+            t73 = 3.4641016151377544*pm_dp1
+            del pm_dp1
+            pm_vp1 = (-cos_phi2*dq_1*t72 - cos_phi2*platform_x_refined*t71 - dq_1*pm_dp0*t10
+                + dq_1*sin_phi2*t73 + platform_y_refined*t11*t71 + sin_phi2*t50*t71 - t7*t71 + t70)
+            del sin_phi2, t10, t11, t50, t7, t70
+            del t71
+            t74 = (dq_2*dq_2)
+            pm_vp2 = (-cos_phi3*dq_2*t72 - cos_phi3*platform_x_refined*t74 - dq_2*pm_dp0*t15
+                - dq_2*sin_phi3*t73 - platform_y_refined*t16*t74
+                + 2.0*platform_z_refined*sin_phi3*t74 - t13*t74 + 2.0*t67 + 2.0*t68 + 2.0*t69)
+            del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t13
+            del t15, t16, t67, t68, t69, t72
+            del t73, t74
+            t75 = pm_inv_det_jp*pm_vp2
+            t76 = pm_inv_det_jp*pm_vp1
+            t77 = pm_inv_det_jp*pm_vp0
+            pm_ddp0 = (pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t77 - t53*t75 - t54*t76)
+            t78 = pm_jp00*t75
+            t79 = pm_jp20*t76
+            t80 = pm_jp10*t77
+            pm_ddp1 = (-pm_jp00*pm_jp22*t76 - pm_jp02*pm_jp10*t75 + pm_jp02*t79
+                - pm_jp12*pm_jp20*t77 + pm_jp12*t78 + pm_jp22*t80)
+            del t75, t76, t77
+            pm_ddp2 = (pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t79 - pm_jp11*t78 - pm_jp21*t80)
+            del pm_vp0, pm_vp1, pm_vp2, t78, t79, t80
+            _cos_sin(q[3:8], out=cos_sin_rn_theta)
+            (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4,
+                cos_rn_theta5,) = cos_sin_rn_theta[0]
+            (sin_rn_theta1, sin_rn_theta2, sin_rn_theta3, sin_rn_theta4,
+                sin_rn_theta5,) = cos_sin_rn_theta[1]
+            rn_dv0_z = pm_ddp2 + 9.81
+            rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
+            rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1
+            rn_F1_x = 2.0*rn_dv1_x
+            rn_F1_y = 2.0*rn_dv1_y
+            rn_F1_z = 2.0*rn_dv0_z
+            rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
+            rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
+            del rn_dv0_z, rn_dv1_x
+            t81 = dq_3*sin_rn_theta2
+            rn_w2_x = t81
+            t82 = cos_rn_theta2*dq_3
+            rn_w2_y = t82
+            rn_dw2_x = dq_4*t82
+            del t82
+            rn_dw2_y = -dq_4*t81
+            del t81
+            t83 = (dq_4*dq_4)
+            t84 = (rn_w2_y*rn_w2_y)
+            rn_dvc2_x = rn_dv2_x - 0.155*t83 - 0.155*t84
+            rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+            rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+            rn_F2_x = (1.6)*rn_dvc2_x
+            del rn_dvc2_x
+            rn_F2_y = (1.6)*rn_dvc2_y
+            del rn_dvc2_y
+            rn_F2_z = (1.6)*rn_dvc2_z
+            del rn_dvc2_z
+            rn_N2_x = (0.001)*rn_dw2_x
+            t85 = (0.0125)*rn_w2_x
+            rn_N2_y = -dq_4*t85 + (0.0135)*rn_dw2_y
+            rn_N2_z = rn_w2_y*t85
+            del t85
+            t86 = rn_w2_y*sin_rn_theta3
+            t87 = (0.31)*cos_rn_theta3
+            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t86
+                - t83*t87 - t84*t87)
+            del t87
+            t88 = cos_rn_theta3*rn_w2_x
+            t89 = (0.31)*sin_rn_theta3
+            rn_dv3_y = (cos_rn_theta3*rn_dv2_y - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t88
+                + t83*t89 + t84*t89)
+            del rn_dv2_x, rn_dv2_y, t83, t84, t89
+            rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            del rn_dv1_y
+            rn_w3_x = t86 + t88
+            t90 = cos_rn_theta3*rn_w2_y
+            del rn_w2_y
+            t91 = rn_w2_x*sin_rn_theta3
+            del rn_w2_x
+            rn_w3_y = t90 - t91
+            rn_w3_z = dq_4 + dq_5
+            rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t90 - dq_5*t91 + rn_dw2_y*sin_rn_theta3
+            del t90, t91
+            rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t86 - dq_5*t88 - rn_dw2_x*sin_rn_theta3
+            del rn_dw2_x, rn_dw2_y, t86, t88
+            t92 = (0.185)*rn_w3_y
+            rn_dvc3_x = rn_dv3_x - rn_w3_x*t92
+            t93 = (rn_w3_x*rn_w3_x)
+            t94 = (rn_w3_z*rn_w3_z)
+            rn_dvc3_y = rn_dv3_y + (0.185)*t93 + (0.185)*t94
+            rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t92
+            del t92
+            rn_F3_x = (1.4)*rn_dvc3_x
+            del rn_dvc3_x
+            rn_F3_y = (1.4)*rn_dvc3_y
+            del rn_dvc3_y
+            rn_F3_z = (1.4)*rn_dvc3_z
+            del rn_dvc3_z
+            t95 = (0.0156)*rn_w3_y
+            rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t95
+            rn_N3_y = (0.0009)*rn_dw3_y
+            rn_N3_z = -rn_w3_x*t95
+            del t95
+            t96 = rn_dw3_x*sin_rn_theta4
+            t97 = cos_rn_theta4*rn_w3_x
+            t98 = (0.37)*rn_w3_y
+            t99 = rn_w3_z*sin_rn_theta4
+            rn_dv4_x = (cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - 0.37*t96 - t97*t98
+                - t98*t99)
+            t100 = cos_rn_theta4*rn_dw3_x
+            del rn_dw3_x
+            t101 = cos_rn_theta4*rn_w3_z
+            del rn_w3_z
+            rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
+                + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - 0.37*t100 - t101*t98)
+            del rn_dv3_x, rn_dv3_z, t98
+            rn_dv4_z = -rn_dv3_y - 0.37*t93 - 0.37*t94
+            del rn_dv3_y, t93, t94
+            rn_w4_x = t97 + t99
+            t102 = rn_w3_x*sin_rn_theta4
+            del rn_w3_x
+            rn_w4_y = t101 - t102
+            rn_w4_z = dq_6 - rn_w3_y
+            del rn_w3_y
+            rn_dw4_x = dq_6*t101 - dq_6*t102 + t100
+            del t100, t101, t102
+            rn_dw4_y = -dq_6*t97 - dq_6*t99 - t96
+            del t96, t97, t99
+            t103 = (0.02)*rn_w4_z
+            rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t103
+            rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t103
+            del t103
+            rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+            rn_F4_x = (0.8)*rn_dvc4_x
+            del rn_dvc4_x
+            rn_F4_y = (0.8)*rn_dvc4_y
+            del rn_dvc4_y
+            rn_F4_z = (0.8)*rn_dvc4_z
+            del rn_dvc4_z
+            t104 = (0.0003)*rn_w4_z
+            rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t104
+            rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t104
+            del t104
+            rn_N4_z = -0.0006*rn_dw3_y
+            rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
+            rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
+            del rn_dv4_x, rn_dv4_z
+            t105 = cos_rn_theta5*rn_w4_x
+            t106 = rn_w4_z*sin_rn_theta5
+            rn_w5_x = t105 + t106
+            t107 = cos_rn_theta5*rn_w4_z
+            del rn_w4_z
+            t108 = rn_w4_x*sin_rn_theta5
+            del rn_w4_x
+            rn_w5_y = t107 - t108
+            rn_w5_z = dq_7 - rn_w4_y
+            del rn_w4_y
+            rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t107 - dq_7*t108 - rn_dw3_y*sin_rn_theta5
+            del t107, t108
+            rn_dw5_y = -cos_rn_theta5*rn_dw3_y - dq_7*t105 - dq_7*t106 - rn_dw4_x*sin_rn_theta5
+            del rn_dw3_y, rn_dw4_x, t105, t106
+            rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+            del rn_dv5_x
+            rn_dvc5_y = rn_dv5_y - 0.07*rn_dw4_y + (0.07)*rn_w5_x*rn_w5_y
+            del rn_dv5_y
+            rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+            del rn_dv4_y
+            rn_F5_x = (0.6)*rn_dvc5_x
+            del rn_dvc5_x
+            rn_F5_y = (0.6)*rn_dvc5_y
+            del rn_dvc5_y
+            rn_F5_z = (0.6)*rn_dvc5_z
+            del rn_dvc5_z
+            rn_N5_x = (0.0002)*rn_dw5_x
+            del rn_dw5_x
+            rn_N5_y = (0.0011)*rn_dw5_y - 0.0009*rn_w5_x*rn_w5_z
+            del rn_dw5_y, rn_w5_z
+            rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
+            del rn_dw4_y, rn_w5_x, rn_w5_y
+            rn_n5_y = -0.07*rn_F5_z + rn_N5_y
+            del rn_N5_y
+            rn_n5_z = (0.07)*rn_F5_y + rn_N5_z
+            del rn_N5_z
+            rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+            rn_f4_y = rn_F4_y - rn_F5_z
+            del rn_F5_z
+            rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+            del rn_F4_z, rn_F5_x, rn_F5_y
+            rn_n4_x = cos_rn_theta5*rn_N5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+            del rn_F4_y, rn_N4_x
+            rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            del rn_F4_x, rn_N4_y
+            rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_N5_x*sin_rn_theta5
+            del cos_rn_theta5, rn_N4_z, rn_N5_x, rn_n5_y, sin_rn_theta5
+            t109 = cos_rn_theta4*rn_f4_x
+            t110 = rn_f4_y*sin_rn_theta4
+            rn_f3_x = rn_F3_x + t109 - t110
+            rn_f3_y = rn_F3_y - rn_f4_z
+            del rn_F3_y, rn_f4_z
+            t111 = cos_rn_theta4*rn_f4_y
+            del rn_f4_y
+            t112 = rn_f4_x*sin_rn_theta4
+            del rn_f4_x
+            rn_f3_z = rn_F3_z + t111 + t112
+            rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4
+                - 0.37*t111 - 0.37*t112)
+            del rn_F3_z, rn_N3_x, t111, t112
+            rn_n3_y = rn_N3_y - rn_n4_z
+            del rn_N3_y
+            rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
+                + (0.37)*t109 - 0.37*t110)
+            del cos_rn_theta4, rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, sin_rn_theta4
+            del t109, t110
+            rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+            del rn_F2_x
+            t113 = cos_rn_theta3*rn_f3_y
+            del rn_f3_y
+            t114 = rn_f3_x*sin_rn_theta3
+            del rn_f3_x
+            rn_f2_y = rn_F2_y + t113 + t114
+            rn_f2_z = rn_F2_z + rn_f3_z
+            rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+            del rn_N2_x
+            rn_n2_y = (cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
+                + rn_n3_x*sin_rn_theta3)
+            del cos_rn_theta3, rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
+            del sin_rn_theta3
+            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t113 + (0.31)*t114
+            del rn_F2_y, rn_N2_z, t113, t114
+            rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+            del rn_F1_x
+            rn_f1_y = rn_F1_y - rn_f2_z
+            del rn_F1_y, rn_f2_z
+            rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+            del rn_F1_z, rn_f2_x, rn_f2_y
+            rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
+            del cos_rn_theta2, rn_n2_x, rn_n2_y, sin_rn_theta2
+            pid_lhs0 = (6.3765)*cos_phi1
+            del cos_phi1
+            pid_lhs1 = (6.3765)*cos_phi2
+            del cos_phi2
+            pid_lhs2 = (6.3765)*cos_phi3
+            del cos_phi3
+            pid_lhs3 = (3.75)*pm_ddp0
+            del pm_ddp0
+            pid_lhs4 = (3.75)*pm_ddp1
+            del pm_ddp1
+            pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+            del pm_ddp2
+            t115 = pid_lhs3*pm_inv_det_jp
+            t116 = pid_lhs4*pm_inv_det_jp
+            t117 = pm_jp22*t116
+            t118 = pid_lhs5*pm_inv_det_jp
+            t119 = pm_jp11*pm_jp20
+            t120 = pm_inv_det_jp*rn_f1_z
+            t121 = cos_rn_theta1*pm_inv_det_jp
+            t122 = rn_f1_y*t121
+            t123 = cos_rn_theta1*rn_f1_x
+            t124 = pm_inv_det_jp*sin_rn_theta1
+            t125 = rn_f1_x*t124
+            t126 = rn_f1_y*t124
+            del t124
+            pid_lam0 = (cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+                + cos_rn_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
+                + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+                + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+                + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1
+                + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_inv_det_jp*t123*t55
+                - pm_jp10*t117 - t115*t55 - t118*t119 - t119*t120 - t122*t61 - t125*t61 - t126*t52)
+            del pm_jp22, t119, t52, t55, t61
+            t127 = pm_jp00*pm_jp21
+            del pm_jp21
+            t128 = pm_inv_det_jp*t56
+            pid_lam1 = (pm_jp00*t117 - pm_jp02*pm_jp20*t116 + rn_f1_x*t121*t54
+                + rn_f1_y*sin_rn_theta1*t128 + t115*t54 - t115*t56 - t118*t127 + t118*t65
+                - t120*t127 + t120*t65 - t122*t62 + t122*t64 - t123*t128 - t125*t62 + t125*t64
+                - t126*t54)
+            del pm_jp20, t117, t121, t127, t128, t54
+            del t56, t62, t64, t65
+            t129 = pm_jp01*pm_jp10
+            pid_lam2 = (cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+                + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
+                + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+                + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+                + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1
+                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - pm_inv_det_jp*t123*t57
+                - t115*t57 - t116*t63 - t118*t129 - t120*t129 - t122*t63 - t125*t63 - t126*t53)
+            del cos_rn_theta1, pid_lhs3, pid_lhs4, pid_lhs5, pm_inv_det_jp, pm_jp00
+            del pm_jp01, pm_jp02, pm_jp10, pm_jp11, pm_jp12, rn_f1_x
+            del rn_f1_y, rn_f1_z, sin_rn_theta1, t115, t116, t118
+            del t120, t122, t123, t125, t126, t129
+            del t53, t57, t63
+            h[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
+            del pid_lam0, pid_lhs0, pm_jphi0
+            h[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
+            del pid_lam1, pid_lhs1, pm_jphi1
+            h[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
+            del pid_lam2, pid_lhs2, pm_jphi2
+            h[..., 3] = rn_n1_z
+            del rn_n1_z
+            h[..., 4] = rn_n2_z
+            del rn_n2_z
+            h[..., 5] = rn_n3_z
+            del rn_n3_z
+            h[..., 6] = rn_n4_z
+            del rn_n4_z
+            h[..., 7] = rn_n5_z
+            del rn_n5_z
+            _fail(status, ~np.isfinite(h).all(axis=-1), OVERFLOW)
+        h_all[start:stop] = h
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        h_all[failed] = np.nan
+    h = h_all
+    status = status_all.reshape(batch)
+    return h.reshape(batch + (8,)), status
+
+
+def _nle_one(q, dq):
+    """nle of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
+    dq_0, dq_1, dq_2, dq_3, dq_4, dq_5, dq_6, dq_7, = dq
+    if not _finite_one(q): raise _Failed(NONFINITE)
+    if not _finite_one(dq): raise _Failed(NONFINITE)
+    h = [0.0] * 8
+    (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(q_0, q_1, q_2)
+    t0 = cos_phi1 + 0.135
+    edge2_x = -0.5*cos_phi2 - t0
+    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+    edge2_z = -sin_phi1 + sin_phi2
+    edge3_x = -0.5*cos_phi3 - t0
+    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+    edge3_z = -sin_phi1 + sin_phi3
+    normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+    normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
+    if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
+    inv_normal_sq = (1.0/(normal_sq))
+    t1 = (0.5)*inv_normal_sq
+    edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+    edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+    towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+    circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+    circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+    circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+        + (circumcentre_z*circumcentre_z))
+    root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + 1.0816))): raise _Failed(UNREACHABLE)
+    root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
+    line_t = root_fk*_sign_one(normal_fk_z)
+    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_y = circumcentre_y + line_t*normal_fk_y
+    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    t2 = 2.0*cos_phi1
+    t3 = 2.0*sin_phi1
+    t4 = (platform_x*platform_x)
+    t5 = (platform_y*platform_y)
+    t6 = (platform_z*platform_z)
+    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
+        - 0.0735)
+    t7 = (0.18)*cos_phi2
+    t8 = 0.15588457268119896*platform_y
+    t9 = cos_phi2*platform_x
+    t10 = 2.0*sin_phi2
+    t11 = 1.7320508075688772*cos_phi2
+    t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+    closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+    t13 = (0.18)*cos_phi3
+    t14 = cos_phi3*platform_x
+    t15 = 2.0*sin_phi3
+    t16 = 1.7320508075688772*cos_phi3
+    closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+    t17 = 0.6235382907247958*cos_phi1
+    t18 = 0.6235382907247958*cos_phi2
+    t19 = 0.6235382907247958*cos_phi3
+    t20 = platform_x*sin_phi1
+    t21 = 6.928203230275509*cos_phi2
+    t22 = cos_phi1*sin_phi2
+    t23 = 4.0*platform_y
+    t24 = sin_phi1*t23
+    t25 = sin_phi2*t23
+    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
+        - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18 - sin_phi1*t19
+        - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1 - sin_phi2*t17 - sin_phi2*t19
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t17 - sin_phi3*t18 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t20)
+    if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_newton = (1.0/(det_newton))
+    t26 = sin_phi3*t23
+    t27 = 3.4641016151377544*cos_phi3
+    t28 = platform_z*t27
+    t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t30 = 3.4641016151377544*cos_phi2
+    t31 = platform_z*t30
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t27
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t30 + 0.3117691453623979*sin_phi3 + t25 - t26 - t28
+        - t31) + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+    t32 = (0.18)*sin_phi2
+    t33 = (0.18)*sin_phi3
+    t34 = 2.0*platform_z
+    t35 = cos_phi2*t34
+    t36 = 4.0*platform_x
+    t37 = sin_phi2*t36
+    t38 = -cos_phi3*t34 - sin_phi3*t36
+    t39 = 4.0*cos_phi1
+    t40 = (0.18)*sin_phi1
+    t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32 + t33
+        - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3 + t38 + t41)
+        + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37 - t41)))
+    t42 = 0.3117691453623979*platform_x
+    t43 = 2.0*platform_y
+    t44 = cos_phi3*t43
+    t45 = 3.4641016151377544*t14
+    t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t47 = cos_phi1*t23 + (0.54)*platform_y
+    t48 = cos_phi2*t43 + 3.4641016151377544*t9
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
+        + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46 + t47)
+        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 - t42 - t47 - t48 + 0.02805922308261581)))
+    if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
+    platform_x_refined = -newton_step_x + platform_x
+    platform_y_refined = -newton_step_y + platform_y
+    platform_z_refined = -newton_step_z + platform_z
+    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    t49 = 2.0*platform_y_refined
+    pm_jp01 = t49
+    t50 = 2.0*platform_z_refined
+    pm_jp02 = -t3 + t50
+    t51 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t51
+    pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
+    pm_jp12 = -t10 + t50
+    pm_jp20 = cos_phi3 + t51
+    pm_jp21 = t16 + t49 + 0.15588457268119896
+    pm_jp22 = -t15 + t50
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+    pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+    pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+    t52 = pm_jp11*pm_jp22
+    t53 = pm_jp01*pm_jp12
+    t54 = pm_jp02*pm_jp21
+    t55 = pm_jp12*pm_jp21
+    t56 = pm_jp01*pm_jp22
+    t57 = pm_jp02*pm_jp11
+    pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53 - pm_jp20*t57
+    if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    pm_inv_det_jp = (1.0/(pm_det_jp))
+    t58 = dq_0*pm_inv_det_jp*pm_jphi0
+    t59 = dq_1*pm_inv_det_jp*pm_jphi1
+    t60 = dq_2*pm_inv_det_jp*pm_jphi2
+    pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+        - t52*t58 - t53*t60 - t54*t59)
+    t61 = pm_jp10*pm_jp22
+    t62 = pm_jp02*pm_jp20
+    t63 = pm_jp00*pm_jp12
+    t64 = pm_jp00*pm_jp22
+    pm_dp1 = -pm_jp02*pm_jp10*t60 - pm_jp12*pm_jp20*t58 + t58*t61 + t59*t62 - t59*t64 + t60*t63
+    t65 = pm_jp01*pm_jp20
+    pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+        - pm_jp00*pm_jp11*t60 - pm_jp10*pm_jp21*t58 - t59*t65)
+    t66 = (dq_0*dq_0)
+    t67 = (pm_dp0*pm_dp0)
+    t68 = (pm_dp1*pm_dp1)
+    t69 = (pm_dp2*pm_dp2)
+    t70 = 2.0*t67 + 2.0*t68 + 2.0*t69
+    pm_vp0 = (-0.18*cos_phi1*t66 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
+        + platform_x_refined*t2*t66 + platform_z_refined*t3*t66 + t70)
+    t71 = (dq_1*dq_1)
+    t72 = 4.0*pm_dp2
+    t73 = 3.4641016151377544*pm_dp1
+    pm_vp1 = (-cos_phi2*dq_1*t72 - cos_phi2*platform_x_refined*t71 - dq_1*pm_dp0*t10
+        + dq_1*sin_phi2*t73 + platform_y_refined*t11*t71 + sin_phi2*t50*t71 - t7*t71 + t70)
+    t74 = (dq_2*dq_2)
+    pm_vp2 = (-cos_phi3*dq_2*t72 - cos_phi3*platform_x_refined*t74 - dq_2*pm_dp0*t15
+        - dq_2*sin_phi3*t73 - platform_y_refined*t16*t74 + 2.0*platform_z_refined*sin_phi3*t74
+        - t13*t74 + 2.0*t67 + 2.0*t68 + 2.0*t69)
+    t75 = pm_inv_det_jp*pm_vp2
+    t76 = pm_inv_det_jp*pm_vp1
+    t77 = pm_inv_det_jp*pm_vp0
+    pm_ddp0 = (pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+        + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t77 - t53*t75 - t54*t76)
+    t78 = pm_jp00*t75
+    t79 = pm_jp20*t76
+    t80 = pm_jp10*t77
+    pm_ddp1 = (-pm_jp00*pm_jp22*t76 - pm_jp02*pm_jp10*t75 + pm_jp02*t79 - pm_jp12*pm_jp20*t77
+        + pm_jp12*t78 + pm_jp22*t80)
+    pm_ddp2 = (pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t79 - pm_jp11*t78 - pm_jp21*t80)
+    (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4, cos_rn_theta5, sin_rn_theta1,
+        sin_rn_theta2, sin_rn_theta3, sin_rn_theta4, sin_rn_theta5,) = _cos_sin_one(q_3, q_4, q_5,
+        q_6, q_7)
+    rn_dv0_z = pm_ddp2 + 9.81
+    rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
+    rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1
+    rn_F1_x = 2.0*rn_dv1_x
+    rn_F1_y = 2.0*rn_dv1_y
+    rn_F1_z = 2.0*rn_dv0_z
+    rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
+    rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
+    t81 = dq_3*sin_rn_theta2
+    rn_w2_x = t81
+    t82 = cos_rn_theta2*dq_3
+    rn_w2_y = t82
+    rn_dw2_x = dq_4*t82
+    rn_dw2_y = -dq_4*t81
+    t83 = (dq_4*dq_4)
+    t84 = (rn_w2_y*rn_w2_y)
+    rn_dvc2_x = rn_dv2_x - 0.155*t83 - 0.155*t84
+    rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+    rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+    rn_F2_x = (1.6)*rn_dvc2_x
+    rn_F2_y = (1.6)*rn_dvc2_y
+    rn_F2_z = (1.6)*rn_dvc2_z
+    rn_N2_x = (0.001)*rn_dw2_x
+    t85 = (0.0125)*rn_w2_x
+    rn_N2_y = -dq_4*t85 + (0.0135)*rn_dw2_y
+    rn_N2_z = rn_w2_y*t85
+    t86 = rn_w2_y*sin_rn_theta3
+    t87 = (0.31)*cos_rn_theta3
+    rn_dv3_x = (cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t86 - t83*t87
+        - t84*t87)
+    t88 = cos_rn_theta3*rn_w2_x
+    t89 = (0.31)*sin_rn_theta3
+    rn_dv3_y = (cos_rn_theta3*rn_dv2_y - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t88 + t83*t89
+        + t84*t89)
+    rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+    rn_w3_x = t86 + t88
+    t90 = cos_rn_theta3*rn_w2_y
+    t91 = rn_w2_x*sin_rn_theta3
+    rn_w3_y = t90 - t91
+    rn_w3_z = dq_4 + dq_5
+    rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t90 - dq_5*t91 + rn_dw2_y*sin_rn_theta3
+    rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t86 - dq_5*t88 - rn_dw2_x*sin_rn_theta3
+    t92 = (0.185)*rn_w3_y
+    rn_dvc3_x = rn_dv3_x - rn_w3_x*t92
+    t93 = (rn_w3_x*rn_w3_x)
+    t94 = (rn_w3_z*rn_w3_z)
+    rn_dvc3_y = rn_dv3_y + (0.185)*t93 + (0.185)*t94
+    rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t92
+    rn_F3_x = (1.4)*rn_dvc3_x
+    rn_F3_y = (1.4)*rn_dvc3_y
+    rn_F3_z = (1.4)*rn_dvc3_z
+    t95 = (0.0156)*rn_w3_y
+    rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t95
+    rn_N3_y = (0.0009)*rn_dw3_y
+    rn_N3_z = -rn_w3_x*t95
+    t96 = rn_dw3_x*sin_rn_theta4
+    t97 = cos_rn_theta4*rn_w3_x
+    t98 = (0.37)*rn_w3_y
+    t99 = rn_w3_z*sin_rn_theta4
+    rn_dv4_x = cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - 0.37*t96 - t97*t98 - t98*t99
+    t100 = cos_rn_theta4*rn_dw3_x
+    t101 = cos_rn_theta4*rn_w3_z
+    rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
+        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - 0.37*t100 - t101*t98)
+    rn_dv4_z = -rn_dv3_y - 0.37*t93 - 0.37*t94
+    rn_w4_x = t97 + t99
+    t102 = rn_w3_x*sin_rn_theta4
+    rn_w4_y = t101 - t102
+    rn_w4_z = dq_6 - rn_w3_y
+    rn_dw4_x = dq_6*t101 - dq_6*t102 + t100
+    rn_dw4_y = -dq_6*t97 - dq_6*t99 - t96
+    t103 = (0.02)*rn_w4_z
+    rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t103
+    rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t103
+    rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+    rn_F4_x = (0.8)*rn_dvc4_x
+    rn_F4_y = (0.8)*rn_dvc4_y
+    rn_F4_z = (0.8)*rn_dvc4_z
+    t104 = (0.0003)*rn_w4_z
+    rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t104
+    rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t104
+    rn_N4_z = -0.0006*rn_dw3_y
+    rn_dv5_x = cos_rn_theta5*rn_dv4_x + rn_dv4_z*sin_rn_theta5
+    rn_dv5_y = cos_rn_theta5*rn_dv4_z - rn_dv4_x*sin_rn_theta5
+    t105 = cos_rn_theta5*rn_w4_x
+    t106 = rn_w4_z*sin_rn_theta5
+    rn_w5_x = t105 + t106
+    t107 = cos_rn_theta5*rn_w4_z
+    t108 = rn_w4_x*sin_rn_theta5
+    rn_w5_y = t107 - t108
+    rn_w5_z = dq_7 - rn_w4_y
+    rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t107 - dq_7*t108 - rn_dw3_y*sin_rn_theta5
+    rn_dw5_y = -cos_rn_theta5*rn_dw3_y - dq_7*t105 - dq_7*t106 - rn_dw4_x*sin_rn_theta5
+    rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+    rn_dvc5_y = rn_dv5_y - 0.07*rn_dw4_y + (0.07)*rn_w5_x*rn_w5_y
+    rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+    rn_F5_x = (0.6)*rn_dvc5_x
+    rn_F5_y = (0.6)*rn_dvc5_y
+    rn_F5_z = (0.6)*rn_dvc5_z
+    rn_N5_x = (0.0002)*rn_dw5_x
+    rn_N5_y = (0.0011)*rn_dw5_y - 0.0009*rn_w5_x*rn_w5_z
+    rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
+    rn_n5_y = -0.07*rn_F5_z + rn_N5_y
+    rn_n5_z = (0.07)*rn_F5_y + rn_N5_z
+    rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+    rn_f4_y = rn_F4_y - rn_F5_z
+    rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+    rn_n4_x = cos_rn_theta5*rn_N5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+    rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+    rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_N5_x*sin_rn_theta5
+    t109 = cos_rn_theta4*rn_f4_x
+    t110 = rn_f4_y*sin_rn_theta4
+    rn_f3_x = rn_F3_x + t109 - t110
+    rn_f3_y = rn_F3_y - rn_f4_z
+    t111 = cos_rn_theta4*rn_f4_y
+    t112 = rn_f4_x*sin_rn_theta4
+    rn_f3_z = rn_F3_z + t111 + t112
+    rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t111
+        - 0.37*t112)
+    rn_n3_y = rn_N3_y - rn_n4_z
+    rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
+        + (0.37)*t109 - 0.37*t110)
+    rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+    t113 = cos_rn_theta3*rn_f3_y
+    t114 = rn_f3_x*sin_rn_theta3
+    rn_f2_y = rn_F2_y + t113 + t114
+    rn_f2_z = rn_F2_z + rn_f3_z
+    rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+    rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
+    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t113 + (0.31)*t114
+    rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+    rn_f1_y = rn_F1_y - rn_f2_z
+    rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+    rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
+    pid_lhs0 = (6.3765)*cos_phi1
+    pid_lhs1 = (6.3765)*cos_phi2
+    pid_lhs2 = (6.3765)*cos_phi3
+    pid_lhs3 = (3.75)*pm_ddp0
+    pid_lhs4 = (3.75)*pm_ddp1
+    pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+    t115 = pid_lhs3*pm_inv_det_jp
+    t116 = pid_lhs4*pm_inv_det_jp
+    t117 = pm_jp22*t116
+    t118 = pid_lhs5*pm_inv_det_jp
+    t119 = pm_jp11*pm_jp20
+    t120 = pm_inv_det_jp*rn_f1_z
+    t121 = cos_rn_theta1*pm_inv_det_jp
+    t122 = rn_f1_y*t121
+    t123 = cos_rn_theta1*rn_f1_x
+    t124 = pm_inv_det_jp*sin_rn_theta1
+    t125 = rn_f1_x*t124
+    t126 = rn_f1_y*t124
+    pid_lam0 = (cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+        + cos_rn_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+        + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_inv_det_jp*t123*t55
+        - pm_jp10*t117 - t115*t55 - t118*t119 - t119*t120 - t122*t61 - t125*t61 - t126*t52)
+    t127 = pm_jp00*pm_jp21
+    t128 = pm_inv_det_jp*t56
+    pid_lam1 = (pm_jp00*t117 - pm_jp02*pm_jp20*t116 + rn_f1_x*t121*t54 + rn_f1_y*sin_rn_theta1*t128
+        + t115*t54 - t115*t56 - t118*t127 + t118*t65 - t120*t127 + t120*t65 - t122*t62 + t122*t64
+        - t123*t128 - t125*t62 + t125*t64 - t126*t54)
+    t129 = pm_jp01*pm_jp10
+    pid_lam2 = (cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+        + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+        + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - pm_inv_det_jp*t123*t57 - t115*t57
+        - t116*t63 - t118*t129 - t120*t129 - t122*t63 - t125*t63 - t126*t53)
+    h[0] = -pid_lam0*pm_jphi0 + pid_lhs0
+    h[1] = -pid_lam1*pm_jphi1 + pid_lhs1
+    h[2] = -pid_lam2*pm_jphi2 + pid_lhs2
+    h[3] = rn_n1_z
+    h[4] = rn_n2_z
+    h[5] = rn_n3_z
+    h[6] = rn_n4_z
+    h[7] = rn_n5_z
+    if not _finite_one(h): raise _Failed(OVERFLOW)
+    return np.array(h), np.array(OK, np.int8)
+
+
+
+def forward_dynamics(q, dq, tau, f_tool=None):
+    """Forward dynamics of the hybrid robot: the joint accelerations under actuator torques tau (and
+    a tool wrench), M ddq = tau - h by a Cholesky solve; SINGULAR at a direct singularity of the
+    parallel robot.
+
+    q: (..., 8) actuated joints phi1..phi3, theta1..theta5, rad
+    dq: (..., 8) joint rates, rad/s
+    tau: (..., 8) actuator torques Q1..Q3, tau1..tau5, N m
+    f_tool: (..., 6) force (N) then moment (N m) applied to the tool by the environment, tool axes,
+        moment about the tool point; NULL / None = none
+    Returns ddq, status:
+    ddq: (..., 8) joint accelerations, rad/s^2
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 1181 mul, 690 add, 13 div, 26 calls, 0 selects.
+    """
+    if f_tool is None:
+        f_tool = np.zeros(6)
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_forward_dynamics_one).
+    one = _one((q, 8), (dq, 8), (tau, 8), (f_tool, 6))
+    if one is not None:
+        try:
+            return _forward_dynamics_one(*one)
+        except _Failed as failure:
+            return np.full((8,), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (q, dq, tau, f_tool,), batch = _inputs(("q", q, (8,)), ("dq", dq, (8,)), ("tau", tau, (8,)),
+        ("f_tool", f_tool, (6,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
+    q_all = q.reshape(size, 8)
+    q_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    dq_all = dq.reshape(size, 8)
+    dq_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    tau_all = tau.reshape(size, 8)
+    tau_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    f_tool_all = f_tool.reshape(size, 6)
+    f_tool_work = np.empty((6, min(size, _CHUNK) + _PAD))
+    ddq_all = np.empty((size, 8))
+    ddq_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    cos_sin_fd_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
+    cos_sin_phi_work = np.empty((2, 3, min(size, _CHUNK) + _PAD))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        cos_sin_fd_theta = cos_sin_fd_theta_work[:, :, :stop - start]
+        cos_sin_phi = cos_sin_phi_work[:, :, :stop - start]
+        q = q_work[:, :stop - start]
+        np.copyto(q, q_all[start:stop].T)
+        dq = dq_work[:, :stop - start]
+        np.copyto(dq, dq_all[start:stop].T)
+        tau = tau_work[:, :stop - start]
+        np.copyto(tau, tau_all[start:stop].T)
+        f_tool = f_tool_work[:, :stop - start]
+        np.copyto(f_tool, f_tool_all[start:stop].T)
+        ddq = ddq_work[:, :stop - start].T
+        _nonfinite(status, q, dq, tau, f_tool)
+        q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
+        dq_0, dq_1, dq_2, dq_3, dq_4, dq_5, dq_6, dq_7, = dq
+        tau_0, tau_1, tau_2, tau_3, tau_4, tau_5, tau_6, tau_7, = tau
+        f_tool_0, f_tool_1, f_tool_2, f_tool_3, f_tool_4, f_tool_5, = f_tool
+        with np.errstate(all="ignore"):
+            _cos_sin(q[3:8], out=cos_sin_fd_theta)
+            (cos_fd_theta1, cos_fd_theta2, cos_fd_theta3, cos_fd_theta4,
+                cos_fd_theta5,) = cos_sin_fd_theta[0]
+            (sin_fd_theta1, sin_fd_theta2, sin_fd_theta3, sin_fd_theta4,
+                sin_fd_theta5,) = cos_sin_fd_theta[1]
+            _cos_sin(q[0:3], out=cos_sin_phi)
+            (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
+            (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
+            t0 = cos_phi1 + 0.135
+            edge2_x = -0.5*cos_phi2 - t0
+            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+            edge2_z = -sin_phi1 + sin_phi2
+            edge3_x = -0.5*cos_phi3 - t0
+            del t0
+            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+            edge3_z = -sin_phi1 + sin_phi3
+            normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+            normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+                + (normal_fk_z*normal_fk_z))
+            _fail(status, ~(np.abs(normal_sq) > TINY*((1.41158161)*TINY)), SINGULAR)
+            inv_normal_sq = (1.0/(normal_sq))
+            del normal_sq
+            t1 = (0.5)*inv_normal_sq
+            edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+            edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+            del t1
+            towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            del edge3_z
+            towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+            del edge3_x, edge3_y
+            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+            del edge2_z
+            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            del edge2_x, edge2_y
+            circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+            del towards_edge2_x, towards_edge3_x
+            circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+            del towards_edge2_y, towards_edge3_y
+            circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+            del edge2_weight, edge3_weight, towards_edge2_z, towards_edge3_z
+            circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+                + (circumcentre_z*circumcentre_z))
+            root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+                UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del circumradius_sq, inv_normal_sq, root_fk_arg
+            line_t = root_fk*_sign(normal_fk_z)
+            del root_fk
+            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            del circumcentre_x, normal_fk_x
+            platform_y = circumcentre_y + line_t*normal_fk_y
+            del circumcentre_y, normal_fk_y
+            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            del circumcentre_z, line_t, normal_fk_z
+            t2 = 2.0*cos_phi1
+            t3 = 2.0*sin_phi1
+            t4 = (platform_x*platform_x)
+            t5 = (platform_y*platform_y)
+            t6 = (platform_z*platform_z)
+            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
+                + t6 - 0.0735)
+            t7 = (0.18)*cos_phi2
+            t8 = 0.15588457268119896*platform_y
+            t9 = cos_phi2*platform_x
+            t10 = 2.0*sin_phi2
+            t11 = 1.7320508075688772*cos_phi2
+            t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            del t4, t5, t6
+            closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+            t13 = (0.18)*cos_phi3
+            t14 = cos_phi3*platform_x
+            t15 = 2.0*sin_phi3
+            t16 = 1.7320508075688772*cos_phi3
+            closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+            del t12, t8
+            t17 = 0.6235382907247958*cos_phi1
+            t18 = 0.6235382907247958*cos_phi2
+            t19 = 0.6235382907247958*cos_phi3
+            t20 = platform_x*sin_phi1
+            t21 = 6.928203230275509*cos_phi2
+            t22 = cos_phi1*sin_phi2
+            t23 = 4.0*platform_y
+            t24 = sin_phi1*t23
+            t25 = sin_phi2*t23
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
+                - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18
+                - sin_phi1*t19 - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1
+                - sin_phi2*t17 - sin_phi2*t19 - 0.05611844616523162*sin_phi2 - sin_phi3*t17
+                - sin_phi3*t18 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t20)
+            del t17, t18, t19, t21, t22
+            _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            del det_newton
+            t26 = sin_phi3*t23
+            t27 = 3.4641016151377544*cos_phi3
+            t28 = platform_z*t27
+            t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t30 = 3.4641016151377544*cos_phi2
+            t31 = platform_z*t30
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t27 + 0.3117691453623979*sin_phi2 + sin_phi3*t30
+                + 0.3117691453623979*sin_phi3 + t25 - t26 - t28 - t31)
+                + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
+                + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+            del t24, t25, t26, t28, t29, t31
+            t32 = (0.18)*sin_phi2
+            t33 = (0.18)*sin_phi3
+            t34 = 2.0*platform_z
+            t35 = cos_phi2*t34
+            t36 = 4.0*platform_x
+            t37 = sin_phi2*t36
+            t38 = -cos_phi3*t34 - sin_phi3*t36
+            del t34, t36
+            t39 = 4.0*cos_phi1
+            t40 = (0.18)*sin_phi1
+            t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+            del t20
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32
+                + t33 - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3
+                + t38 + t41) + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37
+                - t41)))
+            del t35, t37, t38, t41
+            t42 = 0.3117691453623979*platform_x
+            t43 = 2.0*platform_y
+            t44 = cos_phi3*t43
+            t45 = 3.4641016151377544*t14
+            del t14
+            t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t47 = cos_phi1*t23 + (0.54)*platform_y
+            del t23
+            t48 = cos_phi2*t43 + 3.4641016151377544*t9
+            del t43, t9
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
+                + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
+                + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46
+                + t47) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t42 - t47 - t48
+                + 0.02805922308261581)))
+            del closure_1, closure_2, closure_3, inv_det_newton, t27, t30
+            del t42, t44, t45, t46, t47, t48
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            del newton_step_x, platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            del newton_step_y, platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            del newton_step_z, platform_z
+            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            t49 = 2.0*platform_y_refined
+            pm_jp01 = t49
+            t50 = 2.0*platform_z_refined
+            pm_jp02 = -t3 + t50
+            t51 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t51
+            pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
+            pm_jp12 = -t10 + t50
+            pm_jp20 = cos_phi3 + t51
+            del t51
+            pm_jp21 = t16 + t49 + 0.15588457268119896
+            del t49
+            pm_jp22 = -t15 + t50
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+            del t40
+            pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+            del t32
+            pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+            del t33
+            t52 = pm_jp11*pm_jp22
+            t53 = pm_jp01*pm_jp12
+            t54 = pm_jp02*pm_jp21
+            t55 = pm_jp12*pm_jp21
+            t56 = pm_jp01*pm_jp22
+            t57 = pm_jp02*pm_jp11
+            pm_det_jp = (pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+                - pm_jp20*t57)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
+            pm_inv_det_jp = (1.0/(pm_det_jp))
+            del pm_det_jp
+            t58 = pm_inv_det_jp*pm_jphi0
+            t59 = t52*t58
+            t60 = pm_inv_det_jp*pm_jphi1
+            t61 = t54*t60
+            t62 = pm_inv_det_jp*pm_jphi2
+            t63 = t53*t62
+            pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - dq_0*t59
+                + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 - dq_1*t61
+                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - dq_2*t63)
+            t64 = pm_jp10*pm_jp22
+            t65 = t58*t64
+            t66 = pm_jp02*pm_jp20
+            t67 = pm_jp00*pm_jp12
+            t68 = t62*t67
+            t69 = pm_jp12*pm_jp20*t58
+            t70 = pm_jp00*pm_jp22
+            t71 = t60*t70
+            t72 = pm_jp02*pm_jp10*t62
+            pm_dp1 = dq_0*t65 - dq_0*t69 + dq_1*t60*t66 - dq_1*t71 + dq_2*t68 - dq_2*t72
+            t73 = pm_jp10*pm_jp21*t58
+            del t58
+            t74 = pm_jp01*pm_jp20
+            t75 = t60*t74
+            t76 = pm_jp00*pm_jp11*t62
+            del t62
+            pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - dq_0*t73
+                + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 - dq_1*t75
+                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - dq_2*t76)
+            t77 = (dq_0*dq_0)
+            t78 = (pm_dp0*pm_dp0)
+            t79 = (pm_dp1*pm_dp1)
+            t80 = (pm_dp2*pm_dp2)
+            t81 = 2.0*t78 + 2.0*t79 + 2.0*t80
+            pm_vp0 = (-0.18*cos_phi1*t77 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
+                + platform_x_refined*t2*t77 + platform_z_refined*t3*t77 + t81)
+            del sin_phi1, t2, t3, t39, t77
+            t82 = (dq_1*dq_1)
+            t83 = 4.0*pm_dp2
+            del pm_dp2
+            t84 = 3.4641016151377544*pm_dp1
+            del pm_dp1
+            pm_vp1 = (-cos_phi2*dq_1*t83 - cos_phi2*platform_x_refined*t82 - dq_1*pm_dp0*t10
+                + dq_1*sin_phi2*t84 + platform_y_refined*t11*t82 + sin_phi2*t50*t82 - t7*t82 + t81)
+            del sin_phi2, t10, t11, t50, t7, t81
+            del t82
+            t85 = (dq_2*dq_2)
+            pm_vp2 = (-cos_phi3*dq_2*t83 - cos_phi3*platform_x_refined*t85 - dq_2*pm_dp0*t15
+                - dq_2*sin_phi3*t84 - platform_y_refined*t16*t85
+                + 2.0*platform_z_refined*sin_phi3*t85 - t13*t85 + 2.0*t78 + 2.0*t79 + 2.0*t80)
+            del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t13
+            del t15, t16, t78, t79, t80, t83
+            del t84, t85
+            t86 = pm_inv_det_jp*pm_vp2
+            t87 = pm_inv_det_jp*pm_vp1
+            t88 = pm_inv_det_jp*pm_vp0
+            pm_ddp0 = (pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t88 - t53*t86 - t54*t87)
+            t89 = pm_jp00*t86
+            t90 = pm_jp20*t87
+            t91 = pm_jp10*t88
+            pm_ddp1 = (-pm_jp00*pm_jp22*t87 - pm_jp02*pm_jp10*t86 + pm_jp02*t90
+                - pm_jp12*pm_jp20*t88 + pm_jp12*t89 + pm_jp22*t91)
+            del t86, t87, t88
+            pm_ddp2 = (pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t90 - pm_jp11*t89 - pm_jp21*t91)
+            del pm_vp0, pm_vp1, pm_vp2, t89, t90, t91
+            rn_dv0_z = pm_ddp2 + 9.81
+            rn_dv1_x = cos_fd_theta1*pm_ddp0 + pm_ddp1*sin_fd_theta1
+            rn_dv1_y = cos_fd_theta1*pm_ddp1 - pm_ddp0*sin_fd_theta1
+            rn_F1_x = 2.0*rn_dv1_x
+            rn_F1_y = 2.0*rn_dv1_y
+            rn_F1_z = 2.0*rn_dv0_z
+            rn_dv2_x = cos_fd_theta2*rn_dv1_x + rn_dv0_z*sin_fd_theta2
+            rn_dv2_y = cos_fd_theta2*rn_dv0_z - rn_dv1_x*sin_fd_theta2
+            del rn_dv0_z, rn_dv1_x
+            t92 = dq_3*sin_fd_theta2
+            rn_w2_x = t92
+            t93 = cos_fd_theta2*dq_3
+            rn_w2_y = t93
+            rn_dw2_x = dq_4*t93
+            del t93
+            rn_dw2_y = -dq_4*t92
+            del t92
+            t94 = (dq_4*dq_4)
+            t95 = (rn_w2_y*rn_w2_y)
+            rn_dvc2_x = rn_dv2_x - 0.155*t94 - 0.155*t95
+            rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+            rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+            rn_F2_x = (1.6)*rn_dvc2_x
+            del rn_dvc2_x
+            rn_F2_y = (1.6)*rn_dvc2_y
+            del rn_dvc2_y
+            rn_F2_z = (1.6)*rn_dvc2_z
+            del rn_dvc2_z
+            rn_N2_x = (0.001)*rn_dw2_x
+            t96 = (0.0125)*rn_w2_x
+            rn_N2_y = -dq_4*t96 + (0.0135)*rn_dw2_y
+            rn_N2_z = rn_w2_y*t96
+            del t96
+            t97 = rn_w2_y*sin_fd_theta3
+            t98 = (0.31)*cos_fd_theta3
+            rn_dv3_x = (cos_fd_theta3*rn_dv2_x + rn_dv2_y*sin_fd_theta3 + (0.31)*rn_w2_x*t97
+                - t94*t98 - t95*t98)
+            del t98
+            t99 = cos_fd_theta3*rn_w2_x
+            t100 = (0.31)*sin_fd_theta3
+            rn_dv3_y = (cos_fd_theta3*rn_dv2_y - rn_dv2_x*sin_fd_theta3 + (0.31)*rn_w2_y*t99
+                + t100*t94 + t100*t95)
+            del rn_dv2_x, rn_dv2_y, t100, t94, t95
+            rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            del rn_dv1_y
+            rn_w3_x = t97 + t99
+            t101 = cos_fd_theta3*rn_w2_y
+            del rn_w2_y
+            t102 = rn_w2_x*sin_fd_theta3
+            del rn_w2_x
+            rn_w3_y = t101 - t102
+            rn_w3_z = dq_4 + dq_5
+            rn_dw3_x = cos_fd_theta3*rn_dw2_x + dq_5*t101 - dq_5*t102 + rn_dw2_y*sin_fd_theta3
+            del t101, t102
+            rn_dw3_y = cos_fd_theta3*rn_dw2_y - dq_5*t97 - dq_5*t99 - rn_dw2_x*sin_fd_theta3
+            del rn_dw2_x, rn_dw2_y, t97, t99
+            t103 = (0.185)*rn_w3_y
+            rn_dvc3_x = rn_dv3_x - rn_w3_x*t103
+            t104 = (rn_w3_x*rn_w3_x)
+            t105 = (rn_w3_z*rn_w3_z)
+            rn_dvc3_y = rn_dv3_y + (0.185)*t104 + (0.185)*t105
+            rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t103
+            del t103
+            rn_F3_x = (1.4)*rn_dvc3_x
+            del rn_dvc3_x
+            rn_F3_y = (1.4)*rn_dvc3_y
+            del rn_dvc3_y
+            rn_F3_z = (1.4)*rn_dvc3_z
+            del rn_dvc3_z
+            t106 = (0.0156)*rn_w3_y
+            rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t106
+            rn_N3_y = (0.0009)*rn_dw3_y
+            rn_N3_z = -rn_w3_x*t106
+            del t106
+            t107 = rn_dw3_x*sin_fd_theta4
+            t108 = cos_fd_theta4*rn_w3_x
+            t109 = (0.37)*rn_w3_y
+            t110 = rn_w3_z*sin_fd_theta4
+            rn_dv4_x = (cos_fd_theta4*rn_dv3_x + rn_dv3_z*sin_fd_theta4 - 0.37*t107 - t108*t109
+                - t109*t110)
+            t111 = cos_fd_theta4*rn_dw3_x
+            del rn_dw3_x
+            t112 = cos_fd_theta4*rn_w3_z
+            del rn_w3_z
+            rn_dv4_y = (cos_fd_theta4*rn_dv3_z - rn_dv3_x*sin_fd_theta4
+                + (0.37)*rn_w3_x*rn_w3_y*sin_fd_theta4 - t109*t112 - 0.37*t111)
+            del rn_dv3_x, rn_dv3_z, t109
+            rn_dv4_z = -rn_dv3_y - 0.37*t104 - 0.37*t105
+            del rn_dv3_y, t104, t105
+            rn_w4_x = t108 + t110
+            t113 = rn_w3_x*sin_fd_theta4
+            del rn_w3_x
+            rn_w4_y = t112 - t113
+            rn_w4_z = dq_6 - rn_w3_y
+            del rn_w3_y
+            rn_dw4_x = dq_6*t112 - dq_6*t113 + t111
+            del t111, t112, t113
+            rn_dw4_y = -dq_6*t108 - dq_6*t110 - t107
+            del t107, t108, t110
+            t114 = (0.02)*rn_w4_z
+            rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t114
+            rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t114
+            del t114
+            rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+            rn_F4_x = (0.8)*rn_dvc4_x
+            del rn_dvc4_x
+            rn_F4_y = (0.8)*rn_dvc4_y
+            del rn_dvc4_y
+            rn_F4_z = (0.8)*rn_dvc4_z
+            del rn_dvc4_z
+            t115 = (0.0003)*rn_w4_z
+            rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t115
+            rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t115
+            del t115
+            rn_N4_z = -0.0006*rn_dw3_y
+            rn_dv5_x = cos_fd_theta5*rn_dv4_x + rn_dv4_z*sin_fd_theta5
+            rn_dv5_y = cos_fd_theta5*rn_dv4_z - rn_dv4_x*sin_fd_theta5
+            del rn_dv4_x, rn_dv4_z
+            t116 = cos_fd_theta5*rn_w4_x
+            t117 = rn_w4_z*sin_fd_theta5
+            rn_w5_x = t116 + t117
+            t118 = cos_fd_theta5*rn_w4_z
+            del rn_w4_z
+            t119 = rn_w4_x*sin_fd_theta5
+            del rn_w4_x
+            rn_w5_y = t118 - t119
+            rn_w5_z = dq_7 - rn_w4_y
+            del rn_w4_y
+            rn_dw5_x = cos_fd_theta5*rn_dw4_x + dq_7*t118 - dq_7*t119 - rn_dw3_y*sin_fd_theta5
+            del t118, t119
+            rn_dw5_y = -cos_fd_theta5*rn_dw3_y - dq_7*t116 - dq_7*t117 - rn_dw4_x*sin_fd_theta5
+            del rn_dw3_y, rn_dw4_x, t116, t117
+            rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+            del rn_dv5_x
+            rn_dvc5_y = rn_dv5_y - 0.07*rn_dw4_y + (0.07)*rn_w5_x*rn_w5_y
+            del rn_dv5_y
+            rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+            del rn_dv4_y
+            rn_F5_x = (0.6)*rn_dvc5_x
+            del rn_dvc5_x
+            rn_F5_y = (0.6)*rn_dvc5_y
+            del rn_dvc5_y
+            rn_F5_z = (0.6)*rn_dvc5_z
+            del rn_dvc5_z
+            rn_N5_x = (0.0002)*rn_dw5_x
+            del rn_dw5_x
+            rn_N5_y = (0.0011)*rn_dw5_y - 0.0009*rn_w5_x*rn_w5_z
+            del rn_dw5_y, rn_w5_z
+            rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
+            del rn_dw4_y, rn_w5_x, rn_w5_y
+            rn_f5_x = -f_tool_0 + rn_F5_x
+            del rn_F5_x
+            rn_f5_y = -f_tool_1 + rn_F5_y
+            rn_f5_z = -f_tool_2 + rn_F5_z
+            rn_n5_x = -f_tool_3 + rn_N5_x
+            del rn_N5_x
+            rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+            del rn_F5_z, rn_N5_y
+            rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+            del rn_F5_y, rn_N5_z
+            rn_f4_x = cos_fd_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_fd_theta5
+            rn_f4_y = rn_F4_y - rn_f5_z
+            del rn_f5_z
+            rn_f4_z = cos_fd_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_fd_theta5
+            del rn_F4_z, rn_f5_x, rn_f5_y
+            rn_n4_x = cos_fd_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_fd_theta5
+            del rn_F4_y, rn_N4_x
+            rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            del rn_F4_x, rn_N4_y
+            rn_n4_z = cos_fd_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_fd_theta5
+            del rn_N4_z, rn_n5_x, rn_n5_y
+            t120 = cos_fd_theta4*rn_f4_x
+            t121 = rn_f4_y*sin_fd_theta4
+            rn_f3_x = rn_F3_x + t120 - t121
+            rn_f3_y = rn_F3_y - rn_f4_z
+            del rn_F3_y, rn_f4_z
+            t122 = cos_fd_theta4*rn_f4_y
+            del rn_f4_y
+            t123 = rn_f4_x*sin_fd_theta4
+            del rn_f4_x
+            rn_f3_z = rn_F3_z + t122 + t123
+            rn_n3_x = (cos_fd_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_fd_theta4
+                - 0.37*t122 - 0.37*t123)
+            del rn_F3_z, rn_N3_x, t122, t123
+            rn_n3_y = rn_N3_y - rn_n4_z
+            del rn_N3_y
+            rn_n3_z = (cos_fd_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_fd_theta4
+                + (0.37)*t120 - 0.37*t121)
+            del rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, t120, t121
+            rn_f2_x = cos_fd_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_fd_theta3
+            del rn_F2_x
+            t124 = cos_fd_theta3*rn_f3_y
+            del rn_f3_y
+            t125 = rn_f3_x*sin_fd_theta3
+            del rn_f3_x
+            rn_f2_y = rn_F2_y + t124 + t125
+            rn_f2_z = rn_F2_z + rn_f3_z
+            rn_n2_x = cos_fd_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_fd_theta3
+            del rn_N2_x
+            rn_n2_y = (cos_fd_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
+                + rn_n3_x*sin_fd_theta3)
+            del rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
+            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t124 + (0.31)*t125
+            del rn_F2_y, rn_N2_z, t124, t125
+            rn_f1_x = cos_fd_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_fd_theta2
+            del rn_F1_x
+            rn_f1_y = rn_F1_y - rn_f2_z
+            del rn_F1_y, rn_f2_z
+            rn_f1_z = cos_fd_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_fd_theta2
+            del rn_F1_z, rn_f2_x, rn_f2_y
+            rn_n1_z = cos_fd_theta2*rn_n2_y + rn_n2_x*sin_fd_theta2
+            del rn_n2_x, rn_n2_y
+            pid_lhs0 = (6.3765)*cos_phi1
+            del cos_phi1
+            pid_lhs1 = (6.3765)*cos_phi2
+            del cos_phi2
+            pid_lhs2 = (6.3765)*cos_phi3
+            del cos_phi3
+            pid_lhs3 = (3.75)*pm_ddp0
+            del pm_ddp0
+            pid_lhs4 = (3.75)*pm_ddp1
+            del pm_ddp1
+            pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+            del pm_ddp2
+            t126 = pid_lhs3*pm_inv_det_jp
+            t127 = pid_lhs4*pm_inv_det_jp
+            t128 = pm_jp22*t127
+            t129 = pid_lhs5*pm_inv_det_jp
+            t130 = pm_jp11*pm_jp20
+            t131 = pm_inv_det_jp*rn_f1_z
+            t132 = cos_fd_theta1*pm_inv_det_jp
+            t133 = rn_f1_y*t132
+            t134 = rn_f1_x*t132
+            del t132
+            t135 = pm_inv_det_jp*sin_fd_theta1
+            t136 = rn_f1_x*t135
+            t137 = rn_f1_y*t135
+            del t135
+            pid_lam0 = (cos_fd_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+                + cos_fd_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
+                + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+                + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+                + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_fd_theta1
+                + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_fd_theta1 - pm_jp10*t128 - t126*t55
+                - t129*t130 - t130*t131 - t133*t64 - t134*t55 - t136*t64 - t137*t52)
+            del pm_jp22, t130, t52, t55, t64
+            t138 = pm_jp00*pm_jp21
+            pid_lam1 = (pm_jp00*t128 - pm_jp02*pm_jp20*t127 + t126*t54 - t126*t56 - t129*t138
+                + t129*t74 - t131*t138 + t131*t74 - t133*t66 + t133*t70 + t134*t54 - t134*t56
+                - t136*t66 + t136*t70 - t137*t54 + t137*t56)
+            del t128, t54, t66, t70, t74
+            t139 = pm_jp01*pm_jp10
+            pid_lam2 = (cos_fd_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+                + cos_fd_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
+                + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+                + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+                + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_fd_theta1
+                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_fd_theta1 - t126*t57 - t127*t67
+                - t129*t139 - t131*t139 - t133*t67 - t134*t57 - t136*t67 - t137*t53)
+            del pid_lhs3, pid_lhs4, pid_lhs5, pm_jp00, rn_f1_x, rn_f1_y
+            del rn_f1_z, t126, t127, t129, t131, t133
+            del t134, t136, t137, t139, t53, t57
+            del t67
+            t140 = (0.042)*cos_fd_theta5
+            cr_hc4_x = t140
+            t141 = (0.042)*sin_fd_theta5
+            cr_hc4_z = t141 + 0.016
+            t142 = (cos_fd_theta5*cos_fd_theta5)
+            t143 = (sin_fd_theta5*sin_fd_theta5)
+            cr_Jc4_00 = (0.0002)*t142 + (0.00404)*t143 + 0.00122
+            cr_Jc4_02 = -0.00384*cos_fd_theta5*sin_fd_theta5
+            del cos_fd_theta5, sin_fd_theta5
+            cr_Jc4_22 = (0.00404)*t142 + (0.0002)*t143 + 0.0006
+            del t142, t143
+            t144 = cos_fd_theta4*cr_hc4_x
+            cr_hc3_x = t144
+            cr_hc3_y = -cr_hc4_z - 0.777
+            t145 = cr_hc4_x*sin_fd_theta4
+            cr_hc3_z = t145
+            t146 = (sin_fd_theta4*sin_fd_theta4)
+            t147 = (cos_fd_theta4*cos_fd_theta4)
+            t148 = (0.74)*cr_hc4_z + 0.256075
+            del cr_hc4_z
+            cr_Jc3_00 = cr_Jc4_00*t147 + (0.00526)*t146 + t148
+            t149 = cos_fd_theta4*cr_Jc4_02
+            cr_Jc3_01 = (0.37)*cos_fd_theta4*cr_hc4_x - t149
+            t150 = cos_fd_theta4*sin_fd_theta4
+            cr_Jc3_02 = cr_Jc4_00*t150 - 0.00526*t150
+            del t150
+            cr_Jc3_11 = cr_Jc4_22 + 0.0009
+            t151 = cr_Jc4_02*sin_fd_theta4
+            del cr_Jc4_02
+            cr_Jc3_12 = (0.37)*cr_hc4_x*sin_fd_theta4 - t151
+            del cr_hc4_x
+            cr_Jc3_22 = cr_Jc4_00*t146 + (0.00526)*t147 + t148
+            del cr_Jc4_00, t146, t147, t148
+            t152 = cos_fd_theta3*cr_hc3_x
+            t153 = cr_hc3_y*sin_fd_theta3
+            t154 = t152 - t153
+            cr_hc2_x = t154 + 1.116
+            t155 = cos_fd_theta3*cr_hc3_y
+            del cr_hc3_y
+            t156 = cr_hc3_x*sin_fd_theta3
+            del cr_hc3_x
+            t157 = t155 + t156
+            cr_hc2_y = t157
+            t158 = (cos_fd_theta3*cos_fd_theta3)
+            t159 = (sin_fd_theta3*sin_fd_theta3)
+            t160 = cos_fd_theta3*sin_fd_theta3
+            t161 = 2.0*cr_Jc3_01*t160
+            cr_Jc2_00 = cr_Jc3_00*t158 + cr_Jc3_11*t159 - t161 + 0.001
+            cr_Jc2_01 = (cos_fd_theta3*cr_Jc3_00*sin_fd_theta3 + cr_Jc3_01*t158 - cr_Jc3_01*t159
+                - cr_Jc3_11*t160 - 0.31*t155 - 0.31*t156)
+            del cr_Jc3_01, t155, t156, t160
+            t162 = cr_Jc3_12*sin_fd_theta3
+            cr_Jc2_02 = cos_fd_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t162
+            t163 = (0.62)*t152 - 0.62*t153 + 0.32102
+            del t152, t153
+            cr_Jc2_11 = cr_Jc3_00*t159 + cr_Jc3_11*t158 + t161 + t163
+            del cr_Jc3_00, cr_Jc3_11, t158, t159, t161
+            t164 = cos_fd_theta3*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta3
+            del cr_Jc3_12
+            cr_Jc2_12 = t164
+            cr_Jc2_22 = cr_Jc3_22 + t163
+            del t163
+            t165 = cos_fd_theta2*cr_hc2_x - cr_hc2_y*sin_fd_theta2
+            cr_hc1_x = t165
+            t166 = cos_fd_theta2*cr_hc2_y + cr_hc2_x*sin_fd_theta2
+            del cr_hc2_x, cr_hc2_y
+            t167 = (cos_fd_theta2*cos_fd_theta2)
+            t168 = (sin_fd_theta2*sin_fd_theta2)
+            t169 = cos_fd_theta2*sin_fd_theta2
+            t170 = 2.0*cr_Jc2_01*t169
+            del cr_Jc2_01, t169
+            t172 = cos_fd_theta2*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta2
+            del cr_Jc2_02, cr_Jc2_12
+            cr_Jc1_22 = cr_Jc2_00*t168 + cr_Jc2_11*t167 + t170 + 0.0036
+            del cr_Jc2_00, cr_Jc2_11, t167, t168, t170
+            cr_fb_1_x = cos_fd_theta1*cr_hc3_z - cr_hc1_x*sin_fd_theta1
+            cr_fb_1_y = cos_fd_theta1*cr_hc1_x + cr_hc3_z*sin_fd_theta1
+            del cr_hc1_x, cr_hc3_z
+            cr_f1_2_x = -t166
+            del t166
+            cr_f1_2_z = t165
+            del t165
+            cr_n1_2_z = t172
+            del t172
+            cr_fb_2_x = cos_fd_theta1*cr_f1_2_x
+            cr_fb_2_y = cr_f1_2_x*sin_fd_theta1
+            del cr_f1_2_x
+            cr_f2_3_x = -t157
+            del t157
+            cr_f2_3_y = t154
+            del t154
+            cr_n2_3_x = cos_fd_theta3*cr_Jc3_02 - t162
+            del cr_Jc3_02, t162
+            cr_n2_3_y = t164
+            del t164
+            cr_n2_3_z = cr_Jc3_22 + (0.31)*cr_f2_3_y
+            cr_f1_3_x = cos_fd_theta2*cr_f2_3_x - cr_f2_3_y*sin_fd_theta2
+            cr_f1_3_z = cos_fd_theta2*cr_f2_3_y + cr_f2_3_x*sin_fd_theta2
+            del cr_f2_3_x, cr_f2_3_y
+            cr_n1_3_z = cos_fd_theta2*cr_n2_3_y + cr_n2_3_x*sin_fd_theta2
+            del cr_n2_3_x, cr_n2_3_y
+            cr_fb_3_x = cos_fd_theta1*cr_f1_3_x
+            cr_fb_3_y = cr_f1_3_x*sin_fd_theta1
+            del cr_f1_3_x
+            cr_f3_4_x = -t145
+            del t145
+            cr_f3_4_z = t144
+            del t144
+            cr_n3_4_x = -0.37*cr_f3_4_z + t149
+            del t149
+            cr_n3_4_z = (0.37)*cr_f3_4_x + t151
+            del t151
+            cr_f2_4_x = cos_fd_theta3*cr_f3_4_x
+            cr_f2_4_y = cr_f3_4_x*sin_fd_theta3
+            del cr_f3_4_x
+            cr_n2_4_x = cos_fd_theta3*cr_n3_4_x + cr_Jc4_22*sin_fd_theta3
+            cr_n2_4_y = -cos_fd_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_fd_theta3
+            del cr_n3_4_x
+            cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+            cr_f1_4_x = cos_fd_theta2*cr_f2_4_x - cr_f2_4_y*sin_fd_theta2
+            cr_f1_4_z = cos_fd_theta2*cr_f2_4_y + cr_f2_4_x*sin_fd_theta2
+            del cr_f2_4_x, cr_f2_4_y
+            cr_n1_4_z = cos_fd_theta2*cr_n2_4_y + cr_n2_4_x*sin_fd_theta2
+            del cr_n2_4_x, cr_n2_4_y
+            cr_fb_4_x = cos_fd_theta1*cr_f1_4_x + cr_f3_4_z*sin_fd_theta1
+            cr_fb_4_y = -cos_fd_theta1*cr_f3_4_z + cr_f1_4_x*sin_fd_theta1
+            del cr_f1_4_x, cr_f3_4_z
+            cr_f4_5_x = -t141
+            del t141
+            cr_f4_5_z = t140
+            del t140
+            cr_f3_5_x = cos_fd_theta4*cr_f4_5_x
+            cr_f3_5_z = cr_f4_5_x*sin_fd_theta4
+            del cr_f4_5_x
+            cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_fd_theta4
+            del sin_fd_theta4
+            cr_n3_5_z = -0.00404*cos_fd_theta4 + (0.37)*cr_f3_5_x
+            del cos_fd_theta4
+            cr_f2_5_x = cos_fd_theta3*cr_f3_5_x + cr_f4_5_z*sin_fd_theta3
+            cr_f2_5_y = -cos_fd_theta3*cr_f4_5_z + cr_f3_5_x*sin_fd_theta3
+            del cr_f3_5_x, cr_f4_5_z
+            cr_n2_5_x = cos_fd_theta3*cr_n3_5_x
+            del cos_fd_theta3
+            cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_fd_theta3
+            del cr_n3_5_x, sin_fd_theta3
+            cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+            cr_f1_5_x = cos_fd_theta2*cr_f2_5_x - cr_f2_5_y*sin_fd_theta2
+            cr_f1_5_z = cos_fd_theta2*cr_f2_5_y + cr_f2_5_x*sin_fd_theta2
+            del cr_f2_5_x, cr_f2_5_y
+            cr_n1_5_z = cos_fd_theta2*cr_n2_5_y + cr_n2_5_x*sin_fd_theta2
+            del cos_fd_theta2, cr_n2_5_x, cr_n2_5_y, sin_fd_theta2
+            cr_fb_5_x = cos_fd_theta1*cr_f1_5_x + cr_f3_5_z*sin_fd_theta1
+            cr_fb_5_y = -cos_fd_theta1*cr_f3_5_z + cr_f1_5_x*sin_fd_theta1
+            del cos_fd_theta1, cr_f1_5_x, cr_f3_5_z, sin_fd_theta1
+            mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t59
+            del pm_jp12, pm_jp21, t59
+            mm_J01 = t56*t60 - t61
+            del t56, t61
+            mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t63
+            del t63
+            mm_J10 = t65 - t69
+            del t65, t69
+            mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - t71
+            del pm_jp02, t71
+            mm_J12 = t68 - t72
+            del t68, t72
+            mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - t73
+            del pm_jp11, pm_jp20, t73
+            mm_J21 = t138*t60 - t75
+            del t138, t60, t75
+            mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t76
+            del pm_inv_det_jp, pm_jp01, pm_jp10, t76
+            mm_KpJ00 = (10.15)*mm_J00
+            mm_KpJ01 = (10.15)*mm_J01
+            mm_KpJ02 = (10.15)*mm_J02
+            mm_KpJ10 = (10.15)*mm_J10
+            mm_KpJ11 = (10.15)*mm_J11
+            mm_KpJ12 = (10.15)*mm_J12
+            mm_KpJ20 = (10.15)*mm_J20
+            mm_KpJ21 = (10.15)*mm_J21
+            mm_KpJ22 = (10.15)*mm_J22
+            mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + 0.5166666666666667
+            del mm_KpJ00, mm_KpJ10, mm_KpJ20
+            mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21
+            mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22
+            mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + 0.5166666666666667
+            del mm_KpJ01, mm_KpJ11, mm_KpJ21
+            mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22
+            mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + 0.5166666666666667
+            del mm_KpJ02, mm_KpJ12, mm_KpJ22
+            mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10
+            mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10
+            mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10
+            mm_Mphitheta03 = cr_f1_4_z*mm_J20 + cr_fb_4_x*mm_J00 + cr_fb_4_y*mm_J10
+            mm_Mphitheta04 = cr_f1_5_z*mm_J20 + cr_fb_5_x*mm_J00 + cr_fb_5_y*mm_J10
+            del mm_J00, mm_J10, mm_J20
+            mm_Mphitheta10 = cr_fb_1_x*mm_J01 + cr_fb_1_y*mm_J11
+            mm_Mphitheta11 = cr_f1_2_z*mm_J21 + cr_fb_2_x*mm_J01 + cr_fb_2_y*mm_J11
+            mm_Mphitheta12 = cr_f1_3_z*mm_J21 + cr_fb_3_x*mm_J01 + cr_fb_3_y*mm_J11
+            mm_Mphitheta13 = cr_f1_4_z*mm_J21 + cr_fb_4_x*mm_J01 + cr_fb_4_y*mm_J11
+            mm_Mphitheta14 = cr_f1_5_z*mm_J21 + cr_fb_5_x*mm_J01 + cr_fb_5_y*mm_J11
+            del mm_J01, mm_J11, mm_J21
+            mm_Mphitheta20 = cr_fb_1_x*mm_J02 + cr_fb_1_y*mm_J12
+            del cr_fb_1_x, cr_fb_1_y
+            mm_Mphitheta21 = cr_f1_2_z*mm_J22 + cr_fb_2_x*mm_J02 + cr_fb_2_y*mm_J12
+            del cr_f1_2_z, cr_fb_2_x, cr_fb_2_y
+            mm_Mphitheta22 = cr_f1_3_z*mm_J22 + cr_fb_3_x*mm_J02 + cr_fb_3_y*mm_J12
+            del cr_f1_3_z, cr_fb_3_x, cr_fb_3_y
+            mm_Mphitheta23 = cr_f1_4_z*mm_J22 + cr_fb_4_x*mm_J02 + cr_fb_4_y*mm_J12
+            del cr_f1_4_z, cr_fb_4_x, cr_fb_4_y
+            mm_Mphitheta24 = cr_f1_5_z*mm_J22 + cr_fb_5_x*mm_J02 + cr_fb_5_y*mm_J12
+            del cr_f1_5_z, cr_fb_5_x, cr_fb_5_y, mm_J02, mm_J12, mm_J22
+            ch_l00_arg = mm_Mphi00
+            _fail(status, ~(ch_l00_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
+            ch_l00 = np.sqrt(np.maximum(ch_l00_arg, 0.0))
+            del ch_l00_arg, mm_Mphi00
+            _fail(status, ~(np.abs(ch_l00) > TINY*(4.204837690089833)), SINGULAR)
+            ch_inv_l00 = (1.0/(ch_l00))
+            del ch_l00
+            ch_l10 = ch_inv_l00*mm_Mphi01
+            del mm_Mphi01
+            ch_l20 = ch_inv_l00*mm_Mphi02
+            del mm_Mphi02
+            ch_l30 = ch_inv_l00*mm_Mphitheta00
+            del mm_Mphitheta00
+            ch_l40 = ch_inv_l00*mm_Mphitheta01
+            del mm_Mphitheta01
+            ch_l50 = ch_inv_l00*mm_Mphitheta02
+            del mm_Mphitheta02
+            ch_l60 = ch_inv_l00*mm_Mphitheta03
+            del mm_Mphitheta03
+            ch_l70 = ch_inv_l00*mm_Mphitheta04
+            del mm_Mphitheta04
+            ch_l11_arg = -(ch_l10*ch_l10) + mm_Mphi11
+            _fail(status, ~(ch_l11_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
+            ch_l11 = np.sqrt(np.maximum(ch_l11_arg, 0.0))
+            del ch_l11_arg, mm_Mphi11
+            _fail(status, ~(np.abs(ch_l11) > TINY*(4.204837690089833)), SINGULAR)
+            ch_inv_l11 = (1.0/(ch_l11))
+            del ch_l11
+            t173 = ch_inv_l11*ch_l10
+            ch_l21 = ch_inv_l11*mm_Mphi12 - ch_l20*t173
+            del mm_Mphi12
+            ch_l31 = ch_inv_l11*mm_Mphitheta10 - ch_l30*t173
+            del mm_Mphitheta10
+            ch_l41 = ch_inv_l11*mm_Mphitheta11 - ch_l40*t173
+            del mm_Mphitheta11
+            ch_l51 = ch_inv_l11*mm_Mphitheta12 - ch_l50*t173
+            del mm_Mphitheta12
+            ch_l61 = ch_inv_l11*mm_Mphitheta13 - ch_l60*t173
+            del mm_Mphitheta13
+            ch_l71 = ch_inv_l11*mm_Mphitheta14 - ch_l70*t173
+            del mm_Mphitheta14
+            ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + mm_Mphi22
+            _fail(status, ~(ch_l22_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
+            ch_l22 = np.sqrt(np.maximum(ch_l22_arg, 0.0))
+            del ch_l22_arg, mm_Mphi22
+            _fail(status, ~(np.abs(ch_l22) > TINY*(4.204837690089833)), SINGULAR)
+            ch_inv_l22 = (1.0/(ch_l22))
+            del ch_l22
+            t174 = ch_inv_l22*ch_l20
+            t175 = ch_inv_l22*ch_l21
+            ch_l32 = ch_inv_l22*mm_Mphitheta20 - ch_l30*t174 - ch_l31*t175
+            del mm_Mphitheta20
+            ch_l42 = ch_inv_l22*mm_Mphitheta21 - ch_l40*t174 - ch_l41*t175
+            del mm_Mphitheta21
+            ch_l52 = ch_inv_l22*mm_Mphitheta22 - ch_l50*t174 - ch_l51*t175
+            del mm_Mphitheta22
+            ch_l62 = ch_inv_l22*mm_Mphitheta23 - ch_l60*t174 - ch_l61*t175
+            del mm_Mphitheta23
+            ch_l72 = ch_inv_l22*mm_Mphitheta24 - ch_l70*t174 - ch_l71*t175
+            del mm_Mphitheta24
+            ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc1_22
+            _fail(status, ~(ch_l33_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
+            ch_l33 = np.sqrt(np.maximum(ch_l33_arg, 0.0))
+            del ch_l33_arg, cr_Jc1_22
+            _fail(status, ~(np.abs(ch_l33) > TINY*(4.204837690089833)), SINGULAR)
+            ch_inv_l33 = (1.0/(ch_l33))
+            del ch_l33
+            t176 = ch_inv_l33*ch_l30
+            t177 = ch_inv_l33*ch_l31
+            t178 = ch_inv_l33*ch_l32
+            ch_l43 = ch_inv_l33*cr_n1_2_z - ch_l40*t176 - ch_l41*t177 - ch_l42*t178
+            del cr_n1_2_z
+            ch_l53 = ch_inv_l33*cr_n1_3_z - ch_l50*t176 - ch_l51*t177 - ch_l52*t178
+            del cr_n1_3_z
+            ch_l63 = ch_inv_l33*cr_n1_4_z - ch_l60*t176 - ch_l61*t177 - ch_l62*t178
+            del cr_n1_4_z
+            ch_l73 = ch_inv_l33*cr_n1_5_z - ch_l70*t176 - ch_l71*t177 - ch_l72*t178
+            del cr_n1_5_z
+            ch_l44_arg = (-(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42) - (ch_l43*ch_l43)
+                + cr_Jc2_22)
+            _fail(status, ~(ch_l44_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
+            ch_l44 = np.sqrt(np.maximum(ch_l44_arg, 0.0))
+            del ch_l44_arg, cr_Jc2_22
+            _fail(status, ~(np.abs(ch_l44) > TINY*(4.204837690089833)), SINGULAR)
+            ch_inv_l44 = (1.0/(ch_l44))
+            del ch_l44
+            t179 = ch_inv_l44*ch_l40
+            t180 = ch_inv_l44*ch_l41
+            t181 = ch_inv_l44*ch_l42
+            t182 = ch_inv_l44*ch_l43
+            ch_l54 = ch_inv_l44*cr_n2_3_z - ch_l50*t179 - ch_l51*t180 - ch_l52*t181 - ch_l53*t182
+            del cr_n2_3_z
+            ch_l64 = ch_inv_l44*cr_n2_4_z - ch_l60*t179 - ch_l61*t180 - ch_l62*t181 - ch_l63*t182
+            del cr_n2_4_z
+            ch_l74 = ch_inv_l44*cr_n2_5_z - ch_l70*t179 - ch_l71*t180 - ch_l72*t181 - ch_l73*t182
+            del cr_n2_5_z
+            ch_l55_arg = (-(ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52) - (ch_l53*ch_l53)
+                - (ch_l54*ch_l54) + cr_Jc3_22)
+            _fail(status, ~(ch_l55_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
+            ch_l55 = np.sqrt(np.maximum(ch_l55_arg, 0.0))
+            del ch_l55_arg, cr_Jc3_22
+            _fail(status, ~(np.abs(ch_l55) > TINY*(4.204837690089833)), SINGULAR)
+            ch_inv_l55 = (1.0/(ch_l55))
+            del ch_l55
+            t183 = ch_inv_l55*ch_l50
+            t184 = ch_inv_l55*ch_l51
+            t185 = ch_inv_l55*ch_l52
+            t186 = ch_inv_l55*ch_l53
+            t187 = ch_inv_l55*ch_l54
+            ch_l65 = (ch_inv_l55*cr_n3_4_z - ch_l60*t183 - ch_l61*t184 - ch_l62*t185 - ch_l63*t186
+                - ch_l64*t187)
+            del cr_n3_4_z
+            ch_l75 = (ch_inv_l55*cr_n3_5_z - ch_l70*t183 - ch_l71*t184 - ch_l72*t185 - ch_l73*t186
+                - ch_l74*t187)
+            del cr_n3_5_z
+            ch_l66_arg = (-(ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62) - (ch_l63*ch_l63)
+                - (ch_l64*ch_l64) - (ch_l65*ch_l65) + cr_Jc4_22)
+            _fail(status, ~(ch_l66_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
+            ch_l66 = np.sqrt(np.maximum(ch_l66_arg, 0.0))
+            del ch_l66_arg, cr_Jc4_22
+            _fail(status, ~(np.abs(ch_l66) > TINY*(4.204837690089833)), SINGULAR)
+            ch_inv_l66 = (1.0/(ch_l66))
+            del ch_l66
+            t188 = ch_inv_l66*ch_l60
+            t189 = ch_inv_l66*ch_l61
+            t190 = ch_inv_l66*ch_l62
+            t191 = ch_inv_l66*ch_l63
+            t192 = ch_inv_l66*ch_l64
+            t193 = ch_inv_l66*ch_l65
+            ch_l76 = (-ch_l70*t188 - ch_l71*t189 - ch_l72*t190 - ch_l73*t191 - ch_l74*t192
+                - ch_l75*t193)
+            ch_l77_arg = (-(ch_l70*ch_l70) - (ch_l71*ch_l71) - (ch_l72*ch_l72) - (ch_l73*ch_l73)
+                - (ch_l74*ch_l74) - (ch_l75*ch_l75) - (ch_l76*ch_l76) + 0.00404)
+            _fail(status, ~(ch_l77_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
+            ch_l77 = np.sqrt(np.maximum(ch_l77_arg, 0.0))
+            del ch_l77_arg
+            _fail(status, ~(np.abs(ch_l77) > TINY*(4.204837690089833)), SINGULAR)
+            ch_inv_l77 = (1.0/(ch_l77))
+            del ch_l77
+            ch_y0 = ch_inv_l00*pid_lam0*pm_jphi0 - ch_inv_l00*pid_lhs0 + ch_inv_l00*tau_0
+            del pid_lam0, pid_lhs0, pm_jphi0
+            ch_y1 = (ch_inv_l11*pid_lam1*pm_jphi1 - ch_inv_l11*pid_lhs1 + ch_inv_l11*tau_1
+                - ch_y0*t173)
+            del pid_lam1, pid_lhs1, pm_jphi1, t173
+            ch_y2 = (ch_inv_l22*pid_lam2*pm_jphi2 - ch_inv_l22*pid_lhs2 + ch_inv_l22*tau_2
+                - ch_y0*t174 - ch_y1*t175)
+            del pid_lam2, pid_lhs2, pm_jphi2, t174, t175
+            ch_y3 = -ch_inv_l33*rn_n1_z + ch_inv_l33*tau_3 - ch_y0*t176 - ch_y1*t177 - ch_y2*t178
+            del rn_n1_z, t176, t177, t178
+            ch_y4 = (-ch_inv_l44*rn_n2_z + ch_inv_l44*tau_4 - ch_y0*t179 - ch_y1*t180 - ch_y2*t181
+                - ch_y3*t182)
+            del rn_n2_z, t179, t180, t181, t182
+            ch_y5 = (-ch_inv_l55*rn_n3_z + ch_inv_l55*tau_5 - ch_y0*t183 - ch_y1*t184 - ch_y2*t185
+                - ch_y3*t186 - ch_y4*t187)
+            del rn_n3_z, t183, t184, t185, t186, t187
+            ch_y6 = (-ch_inv_l66*rn_n4_z + ch_inv_l66*tau_6 - ch_y0*t188 - ch_y1*t189 - ch_y2*t190
+                - ch_y3*t191 - ch_y4*t192 - ch_y5*t193)
+            del rn_n4_z, t188, t189, t190, t191, t192
+            del t193
+            ch_y7 = (-ch_inv_l77*ch_l70*ch_y0 - ch_inv_l77*ch_l71*ch_y1 - ch_inv_l77*ch_l72*ch_y2
+                - ch_inv_l77*ch_l73*ch_y3 - ch_inv_l77*ch_l74*ch_y4 - ch_inv_l77*ch_l75*ch_y5
+                - ch_inv_l77*ch_l76*ch_y6 - ch_inv_l77*rn_n5_z + ch_inv_l77*tau_7)
+            del rn_n5_z
+            ch_x7 = ch_inv_l77*ch_y7
+            del ch_inv_l77, ch_y7
+            ch_x6 = -ch_inv_l66*ch_l76*ch_x7 + ch_inv_l66*ch_y6
+            del ch_inv_l66, ch_l76, ch_y6
+            ch_x5 = -ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7 + ch_inv_l55*ch_y5
+            del ch_inv_l55, ch_l65, ch_l75, ch_y5
+            ch_x4 = (-ch_inv_l44*ch_l54*ch_x5 - ch_inv_l44*ch_l64*ch_x6 - ch_inv_l44*ch_l74*ch_x7
+                + ch_inv_l44*ch_y4)
+            del ch_inv_l44, ch_l54, ch_l64, ch_l74, ch_y4
+            ch_x3 = (-ch_inv_l33*ch_l43*ch_x4 - ch_inv_l33*ch_l53*ch_x5 - ch_inv_l33*ch_l63*ch_x6
+                - ch_inv_l33*ch_l73*ch_x7 + ch_inv_l33*ch_y3)
+            del ch_inv_l33, ch_l43, ch_l53, ch_l63, ch_l73, ch_y3
+            ch_x2 = (-ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 - ch_inv_l22*ch_l52*ch_x5
+                - ch_inv_l22*ch_l62*ch_x6 - ch_inv_l22*ch_l72*ch_x7 + ch_inv_l22*ch_y2)
+            del ch_inv_l22, ch_l32, ch_l42, ch_l52, ch_l62, ch_l72
+            del ch_y2
+            ch_x1 = (-ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3 - ch_inv_l11*ch_l41*ch_x4
+                - ch_inv_l11*ch_l51*ch_x5 - ch_inv_l11*ch_l61*ch_x6 - ch_inv_l11*ch_l71*ch_x7
+                + ch_inv_l11*ch_y1)
+            del ch_inv_l11, ch_l21, ch_l31, ch_l41, ch_l51, ch_l61
+            del ch_l71, ch_y1
+            ch_x0 = (-ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2 - ch_inv_l00*ch_l30*ch_x3
+                - ch_inv_l00*ch_l40*ch_x4 - ch_inv_l00*ch_l50*ch_x5 - ch_inv_l00*ch_l60*ch_x6
+                - ch_inv_l00*ch_l70*ch_x7 + ch_inv_l00*ch_y0)
+            del ch_inv_l00, ch_l10, ch_l20, ch_l30, ch_l40, ch_l50
+            del ch_l60, ch_l70, ch_y0
+            ddq[..., 0] = ch_x0
+            del ch_x0
+            ddq[..., 1] = ch_x1
+            del ch_x1
+            ddq[..., 2] = ch_x2
+            del ch_x2
+            ddq[..., 3] = ch_x3
+            del ch_x3
+            ddq[..., 4] = ch_x4
+            del ch_x4
+            ddq[..., 5] = ch_x5
+            del ch_x5
+            ddq[..., 6] = ch_x6
+            del ch_x6
+            ddq[..., 7] = ch_x7
+            del ch_x7
+            _fail(status, ~np.isfinite(ddq).all(axis=-1), OVERFLOW)
+        ddq_all[start:stop] = ddq
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        ddq_all[failed] = np.nan
+    ddq = ddq_all
+    status = status_all.reshape(batch)
+    return ddq.reshape(batch + (8,)), status
+
+
+def _forward_dynamics_one(q, dq, tau, f_tool):
+    """forward_dynamics of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
+    dq_0, dq_1, dq_2, dq_3, dq_4, dq_5, dq_6, dq_7, = dq
+    tau_0, tau_1, tau_2, tau_3, tau_4, tau_5, tau_6, tau_7, = tau
+    f_tool_0, f_tool_1, f_tool_2, f_tool_3, f_tool_4, f_tool_5, = f_tool
+    if not _finite_one(q): raise _Failed(NONFINITE)
+    if not _finite_one(dq): raise _Failed(NONFINITE)
+    if not _finite_one(tau): raise _Failed(NONFINITE)
+    if not _finite_one(f_tool): raise _Failed(NONFINITE)
+    ddq = [0.0] * 8
+    (cos_fd_theta1, cos_fd_theta2, cos_fd_theta3, cos_fd_theta4, cos_fd_theta5, sin_fd_theta1,
+        sin_fd_theta2, sin_fd_theta3, sin_fd_theta4, sin_fd_theta5,) = _cos_sin_one(q_3, q_4, q_5,
+        q_6, q_7)
+    (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(q_0, q_1, q_2)
+    t0 = cos_phi1 + 0.135
+    edge2_x = -0.5*cos_phi2 - t0
+    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+    edge2_z = -sin_phi1 + sin_phi2
+    edge3_x = -0.5*cos_phi3 - t0
+    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+    edge3_z = -sin_phi1 + sin_phi3
+    normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+    normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
+    if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
+    inv_normal_sq = (1.0/(normal_sq))
+    t1 = (0.5)*inv_normal_sq
+    edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+    edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+    towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+    circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+    circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+    circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+        + (circumcentre_z*circumcentre_z))
+    root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + 1.0816))): raise _Failed(UNREACHABLE)
+    root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
+    line_t = root_fk*_sign_one(normal_fk_z)
+    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_y = circumcentre_y + line_t*normal_fk_y
+    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    t2 = 2.0*cos_phi1
+    t3 = 2.0*sin_phi1
+    t4 = (platform_x*platform_x)
+    t5 = (platform_y*platform_y)
+    t6 = (platform_z*platform_z)
+    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
+        - 0.0735)
+    t7 = (0.18)*cos_phi2
+    t8 = 0.15588457268119896*platform_y
+    t9 = cos_phi2*platform_x
+    t10 = 2.0*sin_phi2
+    t11 = 1.7320508075688772*cos_phi2
+    t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+    closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+    t13 = (0.18)*cos_phi3
+    t14 = cos_phi3*platform_x
+    t15 = 2.0*sin_phi3
+    t16 = 1.7320508075688772*cos_phi3
+    closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+    t17 = 0.6235382907247958*cos_phi1
+    t18 = 0.6235382907247958*cos_phi2
+    t19 = 0.6235382907247958*cos_phi3
+    t20 = platform_x*sin_phi1
+    t21 = 6.928203230275509*cos_phi2
+    t22 = cos_phi1*sin_phi2
+    t23 = 4.0*platform_y
+    t24 = sin_phi1*t23
+    t25 = sin_phi2*t23
+    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
+        - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18 - sin_phi1*t19
+        - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1 - sin_phi2*t17 - sin_phi2*t19
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t17 - sin_phi3*t18 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t20)
+    if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_newton = (1.0/(det_newton))
+    t26 = sin_phi3*t23
+    t27 = 3.4641016151377544*cos_phi3
+    t28 = platform_z*t27
+    t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t30 = 3.4641016151377544*cos_phi2
+    t31 = platform_z*t30
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t27
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t30 + 0.3117691453623979*sin_phi3 + t25 - t26 - t28
+        - t31) + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+    t32 = (0.18)*sin_phi2
+    t33 = (0.18)*sin_phi3
+    t34 = 2.0*platform_z
+    t35 = cos_phi2*t34
+    t36 = 4.0*platform_x
+    t37 = sin_phi2*t36
+    t38 = -cos_phi3*t34 - sin_phi3*t36
+    t39 = 4.0*cos_phi1
+    t40 = (0.18)*sin_phi1
+    t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32 + t33
+        - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3 + t38 + t41)
+        + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37 - t41)))
+    t42 = 0.3117691453623979*platform_x
+    t43 = 2.0*platform_y
+    t44 = cos_phi3*t43
+    t45 = 3.4641016151377544*t14
+    t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t47 = cos_phi1*t23 + (0.54)*platform_y
+    t48 = cos_phi2*t43 + 3.4641016151377544*t9
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
+        + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46 + t47)
+        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 - t42 - t47 - t48 + 0.02805922308261581)))
+    if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
+    platform_x_refined = -newton_step_x + platform_x
+    platform_y_refined = -newton_step_y + platform_y
+    platform_z_refined = -newton_step_z + platform_z
+    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    t49 = 2.0*platform_y_refined
+    pm_jp01 = t49
+    t50 = 2.0*platform_z_refined
+    pm_jp02 = -t3 + t50
+    t51 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t51
+    pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
+    pm_jp12 = -t10 + t50
+    pm_jp20 = cos_phi3 + t51
+    pm_jp21 = t16 + t49 + 0.15588457268119896
+    pm_jp22 = -t15 + t50
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+    pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+    pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+    t52 = pm_jp11*pm_jp22
+    t53 = pm_jp01*pm_jp12
+    t54 = pm_jp02*pm_jp21
+    t55 = pm_jp12*pm_jp21
+    t56 = pm_jp01*pm_jp22
+    t57 = pm_jp02*pm_jp11
+    pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53 - pm_jp20*t57
+    if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    pm_inv_det_jp = (1.0/(pm_det_jp))
+    t58 = pm_inv_det_jp*pm_jphi0
+    t59 = t52*t58
+    t60 = pm_inv_det_jp*pm_jphi1
+    t61 = t54*t60
+    t62 = pm_inv_det_jp*pm_jphi2
+    t63 = t53*t62
+    pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - dq_0*t59
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 - dq_1*t61
+        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - dq_2*t63)
+    t64 = pm_jp10*pm_jp22
+    t65 = t58*t64
+    t66 = pm_jp02*pm_jp20
+    t67 = pm_jp00*pm_jp12
+    t68 = t62*t67
+    t69 = pm_jp12*pm_jp20*t58
+    t70 = pm_jp00*pm_jp22
+    t71 = t60*t70
+    t72 = pm_jp02*pm_jp10*t62
+    pm_dp1 = dq_0*t65 - dq_0*t69 + dq_1*t60*t66 - dq_1*t71 + dq_2*t68 - dq_2*t72
+    t73 = pm_jp10*pm_jp21*t58
+    t74 = pm_jp01*pm_jp20
+    t75 = t60*t74
+    t76 = pm_jp00*pm_jp11*t62
+    pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - dq_0*t73
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 - dq_1*t75
+        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - dq_2*t76)
+    t77 = (dq_0*dq_0)
+    t78 = (pm_dp0*pm_dp0)
+    t79 = (pm_dp1*pm_dp1)
+    t80 = (pm_dp2*pm_dp2)
+    t81 = 2.0*t78 + 2.0*t79 + 2.0*t80
+    pm_vp0 = (-0.18*cos_phi1*t77 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
+        + platform_x_refined*t2*t77 + platform_z_refined*t3*t77 + t81)
+    t82 = (dq_1*dq_1)
+    t83 = 4.0*pm_dp2
+    t84 = 3.4641016151377544*pm_dp1
+    pm_vp1 = (-cos_phi2*dq_1*t83 - cos_phi2*platform_x_refined*t82 - dq_1*pm_dp0*t10
+        + dq_1*sin_phi2*t84 + platform_y_refined*t11*t82 + sin_phi2*t50*t82 - t7*t82 + t81)
+    t85 = (dq_2*dq_2)
+    pm_vp2 = (-cos_phi3*dq_2*t83 - cos_phi3*platform_x_refined*t85 - dq_2*pm_dp0*t15
+        - dq_2*sin_phi3*t84 - platform_y_refined*t16*t85 + 2.0*platform_z_refined*sin_phi3*t85
+        - t13*t85 + 2.0*t78 + 2.0*t79 + 2.0*t80)
+    t86 = pm_inv_det_jp*pm_vp2
+    t87 = pm_inv_det_jp*pm_vp1
+    t88 = pm_inv_det_jp*pm_vp0
+    pm_ddp0 = (pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+        + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t88 - t53*t86 - t54*t87)
+    t89 = pm_jp00*t86
+    t90 = pm_jp20*t87
+    t91 = pm_jp10*t88
+    pm_ddp1 = (-pm_jp00*pm_jp22*t87 - pm_jp02*pm_jp10*t86 + pm_jp02*t90 - pm_jp12*pm_jp20*t88
+        + pm_jp12*t89 + pm_jp22*t91)
+    pm_ddp2 = (pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t90 - pm_jp11*t89 - pm_jp21*t91)
+    rn_dv0_z = pm_ddp2 + 9.81
+    rn_dv1_x = cos_fd_theta1*pm_ddp0 + pm_ddp1*sin_fd_theta1
+    rn_dv1_y = cos_fd_theta1*pm_ddp1 - pm_ddp0*sin_fd_theta1
+    rn_F1_x = 2.0*rn_dv1_x
+    rn_F1_y = 2.0*rn_dv1_y
+    rn_F1_z = 2.0*rn_dv0_z
+    rn_dv2_x = cos_fd_theta2*rn_dv1_x + rn_dv0_z*sin_fd_theta2
+    rn_dv2_y = cos_fd_theta2*rn_dv0_z - rn_dv1_x*sin_fd_theta2
+    t92 = dq_3*sin_fd_theta2
+    rn_w2_x = t92
+    t93 = cos_fd_theta2*dq_3
+    rn_w2_y = t93
+    rn_dw2_x = dq_4*t93
+    rn_dw2_y = -dq_4*t92
+    t94 = (dq_4*dq_4)
+    t95 = (rn_w2_y*rn_w2_y)
+    rn_dvc2_x = rn_dv2_x - 0.155*t94 - 0.155*t95
+    rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
+    rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+    rn_F2_x = (1.6)*rn_dvc2_x
+    rn_F2_y = (1.6)*rn_dvc2_y
+    rn_F2_z = (1.6)*rn_dvc2_z
+    rn_N2_x = (0.001)*rn_dw2_x
+    t96 = (0.0125)*rn_w2_x
+    rn_N2_y = -dq_4*t96 + (0.0135)*rn_dw2_y
+    rn_N2_z = rn_w2_y*t96
+    t97 = rn_w2_y*sin_fd_theta3
+    t98 = (0.31)*cos_fd_theta3
+    rn_dv3_x = (cos_fd_theta3*rn_dv2_x + rn_dv2_y*sin_fd_theta3 + (0.31)*rn_w2_x*t97 - t94*t98
+        - t95*t98)
+    t99 = cos_fd_theta3*rn_w2_x
+    t100 = (0.31)*sin_fd_theta3
+    rn_dv3_y = (cos_fd_theta3*rn_dv2_y - rn_dv2_x*sin_fd_theta3 + (0.31)*rn_w2_y*t99 + t100*t94
+        + t100*t95)
+    rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+    rn_w3_x = t97 + t99
+    t101 = cos_fd_theta3*rn_w2_y
+    t102 = rn_w2_x*sin_fd_theta3
+    rn_w3_y = t101 - t102
+    rn_w3_z = dq_4 + dq_5
+    rn_dw3_x = cos_fd_theta3*rn_dw2_x + dq_5*t101 - dq_5*t102 + rn_dw2_y*sin_fd_theta3
+    rn_dw3_y = cos_fd_theta3*rn_dw2_y - dq_5*t97 - dq_5*t99 - rn_dw2_x*sin_fd_theta3
+    t103 = (0.185)*rn_w3_y
+    rn_dvc3_x = rn_dv3_x - rn_w3_x*t103
+    t104 = (rn_w3_x*rn_w3_x)
+    t105 = (rn_w3_z*rn_w3_z)
+    rn_dvc3_y = rn_dv3_y + (0.185)*t104 + (0.185)*t105
+    rn_dvc3_z = rn_dv3_z - 0.185*rn_dw3_x - rn_w3_z*t103
+    rn_F3_x = (1.4)*rn_dvc3_x
+    rn_F3_y = (1.4)*rn_dvc3_y
+    rn_F3_z = (1.4)*rn_dvc3_z
+    t106 = (0.0156)*rn_w3_y
+    rn_N3_x = (0.0165)*rn_dw3_x + rn_w3_z*t106
+    rn_N3_y = (0.0009)*rn_dw3_y
+    rn_N3_z = -rn_w3_x*t106
+    t107 = rn_dw3_x*sin_fd_theta4
+    t108 = cos_fd_theta4*rn_w3_x
+    t109 = (0.37)*rn_w3_y
+    t110 = rn_w3_z*sin_fd_theta4
+    rn_dv4_x = cos_fd_theta4*rn_dv3_x + rn_dv3_z*sin_fd_theta4 - 0.37*t107 - t108*t109 - t109*t110
+    t111 = cos_fd_theta4*rn_dw3_x
+    t112 = cos_fd_theta4*rn_w3_z
+    rn_dv4_y = (cos_fd_theta4*rn_dv3_z - rn_dv3_x*sin_fd_theta4
+        + (0.37)*rn_w3_x*rn_w3_y*sin_fd_theta4 - t109*t112 - 0.37*t111)
+    rn_dv4_z = -rn_dv3_y - 0.37*t104 - 0.37*t105
+    rn_w4_x = t108 + t110
+    t113 = rn_w3_x*sin_fd_theta4
+    rn_w4_y = t112 - t113
+    rn_w4_z = dq_6 - rn_w3_y
+    rn_dw4_x = dq_6*t112 - dq_6*t113 + t111
+    rn_dw4_y = -dq_6*t108 - dq_6*t110 - t107
+    t114 = (0.02)*rn_w4_z
+    rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t114
+    rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t114
+    rn_dvc4_z = rn_dv4_z - 0.02*(rn_w4_x*rn_w4_x) - 0.02*(rn_w4_y*rn_w4_y)
+    rn_F4_x = (0.8)*rn_dvc4_x
+    rn_F4_y = (0.8)*rn_dvc4_y
+    rn_F4_z = (0.8)*rn_dvc4_z
+    t115 = (0.0003)*rn_w4_z
+    rn_N4_x = (0.0009)*rn_dw4_x - rn_w4_y*t115
+    rn_N4_y = (0.0009)*rn_dw4_y + rn_w4_x*t115
+    rn_N4_z = -0.0006*rn_dw3_y
+    rn_dv5_x = cos_fd_theta5*rn_dv4_x + rn_dv4_z*sin_fd_theta5
+    rn_dv5_y = cos_fd_theta5*rn_dv4_z - rn_dv4_x*sin_fd_theta5
+    t116 = cos_fd_theta5*rn_w4_x
+    t117 = rn_w4_z*sin_fd_theta5
+    rn_w5_x = t116 + t117
+    t118 = cos_fd_theta5*rn_w4_z
+    t119 = rn_w4_x*sin_fd_theta5
+    rn_w5_y = t118 - t119
+    rn_w5_z = dq_7 - rn_w4_y
+    rn_dw5_x = cos_fd_theta5*rn_dw4_x + dq_7*t118 - dq_7*t119 - rn_dw3_y*sin_fd_theta5
+    rn_dw5_y = -cos_fd_theta5*rn_dw3_y - dq_7*t116 - dq_7*t117 - rn_dw4_x*sin_fd_theta5
+    rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
+    rn_dvc5_y = rn_dv5_y - 0.07*rn_dw4_y + (0.07)*rn_w5_x*rn_w5_y
+    rn_dvc5_z = -rn_dv4_y - 0.07*rn_dw5_y + (0.07)*rn_w5_x*rn_w5_z
+    rn_F5_x = (0.6)*rn_dvc5_x
+    rn_F5_y = (0.6)*rn_dvc5_y
+    rn_F5_z = (0.6)*rn_dvc5_z
+    rn_N5_x = (0.0002)*rn_dw5_x
+    rn_N5_y = (0.0011)*rn_dw5_y - 0.0009*rn_w5_x*rn_w5_z
+    rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
+    rn_f5_x = -f_tool_0 + rn_F5_x
+    rn_f5_y = -f_tool_1 + rn_F5_y
+    rn_f5_z = -f_tool_2 + rn_F5_z
+    rn_n5_x = -f_tool_3 + rn_N5_x
+    rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+    rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+    rn_f4_x = cos_fd_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_fd_theta5
+    rn_f4_y = rn_F4_y - rn_f5_z
+    rn_f4_z = cos_fd_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_fd_theta5
+    rn_n4_x = cos_fd_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_fd_theta5
+    rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+    rn_n4_z = cos_fd_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_fd_theta5
+    t120 = cos_fd_theta4*rn_f4_x
+    t121 = rn_f4_y*sin_fd_theta4
+    rn_f3_x = rn_F3_x + t120 - t121
+    rn_f3_y = rn_F3_y - rn_f4_z
+    t122 = cos_fd_theta4*rn_f4_y
+    t123 = rn_f4_x*sin_fd_theta4
+    rn_f3_z = rn_F3_z + t122 + t123
+    rn_n3_x = (cos_fd_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_fd_theta4 - 0.37*t122
+        - 0.37*t123)
+    rn_n3_y = rn_N3_y - rn_n4_z
+    rn_n3_z = (cos_fd_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_fd_theta4
+        + (0.37)*t120 - 0.37*t121)
+    rn_f2_x = cos_fd_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_fd_theta3
+    t124 = cos_fd_theta3*rn_f3_y
+    t125 = rn_f3_x*sin_fd_theta3
+    rn_f2_y = rn_F2_y + t124 + t125
+    rn_f2_z = rn_F2_z + rn_f3_z
+    rn_n2_x = cos_fd_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_fd_theta3
+    rn_n2_y = cos_fd_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_fd_theta3
+    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t124 + (0.31)*t125
+    rn_f1_x = cos_fd_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_fd_theta2
+    rn_f1_y = rn_F1_y - rn_f2_z
+    rn_f1_z = cos_fd_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_fd_theta2
+    rn_n1_z = cos_fd_theta2*rn_n2_y + rn_n2_x*sin_fd_theta2
+    pid_lhs0 = (6.3765)*cos_phi1
+    pid_lhs1 = (6.3765)*cos_phi2
+    pid_lhs2 = (6.3765)*cos_phi3
+    pid_lhs3 = (3.75)*pm_ddp0
+    pid_lhs4 = (3.75)*pm_ddp1
+    pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+    t126 = pid_lhs3*pm_inv_det_jp
+    t127 = pid_lhs4*pm_inv_det_jp
+    t128 = pm_jp22*t127
+    t129 = pid_lhs5*pm_inv_det_jp
+    t130 = pm_jp11*pm_jp20
+    t131 = pm_inv_det_jp*rn_f1_z
+    t132 = cos_fd_theta1*pm_inv_det_jp
+    t133 = rn_f1_y*t132
+    t134 = rn_f1_x*t132
+    t135 = pm_inv_det_jp*sin_fd_theta1
+    t136 = rn_f1_x*t135
+    t137 = rn_f1_y*t135
+    pid_lam0 = (cos_fd_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+        + cos_fd_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+        + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_fd_theta1
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_fd_theta1 - pm_jp10*t128 - t126*t55 - t129*t130
+        - t130*t131 - t133*t64 - t134*t55 - t136*t64 - t137*t52)
+    t138 = pm_jp00*pm_jp21
+    pid_lam1 = (pm_jp00*t128 - pm_jp02*pm_jp20*t127 + t126*t54 - t126*t56 - t129*t138 + t129*t74
+        - t131*t138 + t131*t74 - t133*t66 + t133*t70 + t134*t54 - t134*t56 - t136*t66 + t136*t70
+        - t137*t54 + t137*t56)
+    t139 = pm_jp01*pm_jp10
+    pid_lam2 = (cos_fd_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+        + cos_fd_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+        + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_fd_theta1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_fd_theta1 - t126*t57 - t127*t67 - t129*t139
+        - t131*t139 - t133*t67 - t134*t57 - t136*t67 - t137*t53)
+    t140 = (0.042)*cos_fd_theta5
+    cr_hc4_x = t140
+    t141 = (0.042)*sin_fd_theta5
+    cr_hc4_z = t141 + 0.016
+    t142 = (cos_fd_theta5*cos_fd_theta5)
+    t143 = (sin_fd_theta5*sin_fd_theta5)
+    cr_Jc4_00 = (0.0002)*t142 + (0.00404)*t143 + 0.00122
+    cr_Jc4_02 = -0.00384*cos_fd_theta5*sin_fd_theta5
+    cr_Jc4_22 = (0.00404)*t142 + (0.0002)*t143 + 0.0006
+    t144 = cos_fd_theta4*cr_hc4_x
+    cr_hc3_x = t144
+    cr_hc3_y = -cr_hc4_z - 0.777
+    t145 = cr_hc4_x*sin_fd_theta4
+    cr_hc3_z = t145
+    t146 = (sin_fd_theta4*sin_fd_theta4)
+    t147 = (cos_fd_theta4*cos_fd_theta4)
+    t148 = (0.74)*cr_hc4_z + 0.256075
+    cr_Jc3_00 = cr_Jc4_00*t147 + (0.00526)*t146 + t148
+    t149 = cos_fd_theta4*cr_Jc4_02
+    cr_Jc3_01 = (0.37)*cos_fd_theta4*cr_hc4_x - t149
+    t150 = cos_fd_theta4*sin_fd_theta4
+    cr_Jc3_02 = cr_Jc4_00*t150 - 0.00526*t150
+    cr_Jc3_11 = cr_Jc4_22 + 0.0009
+    t151 = cr_Jc4_02*sin_fd_theta4
+    cr_Jc3_12 = (0.37)*cr_hc4_x*sin_fd_theta4 - t151
+    cr_Jc3_22 = cr_Jc4_00*t146 + (0.00526)*t147 + t148
+    t152 = cos_fd_theta3*cr_hc3_x
+    t153 = cr_hc3_y*sin_fd_theta3
+    t154 = t152 - t153
+    cr_hc2_x = t154 + 1.116
+    t155 = cos_fd_theta3*cr_hc3_y
+    t156 = cr_hc3_x*sin_fd_theta3
+    t157 = t155 + t156
+    cr_hc2_y = t157
+    t158 = (cos_fd_theta3*cos_fd_theta3)
+    t159 = (sin_fd_theta3*sin_fd_theta3)
+    t160 = cos_fd_theta3*sin_fd_theta3
+    t161 = 2.0*cr_Jc3_01*t160
+    cr_Jc2_00 = cr_Jc3_00*t158 + cr_Jc3_11*t159 - t161 + 0.001
+    cr_Jc2_01 = (cos_fd_theta3*cr_Jc3_00*sin_fd_theta3 + cr_Jc3_01*t158 - cr_Jc3_01*t159
+        - cr_Jc3_11*t160 - 0.31*t155 - 0.31*t156)
+    t162 = cr_Jc3_12*sin_fd_theta3
+    cr_Jc2_02 = cos_fd_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t162
+    t163 = (0.62)*t152 - 0.62*t153 + 0.32102
+    cr_Jc2_11 = cr_Jc3_00*t159 + cr_Jc3_11*t158 + t161 + t163
+    t164 = cos_fd_theta3*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta3
+    cr_Jc2_12 = t164
+    cr_Jc2_22 = cr_Jc3_22 + t163
+    t165 = cos_fd_theta2*cr_hc2_x - cr_hc2_y*sin_fd_theta2
+    cr_hc1_x = t165
+    t166 = cos_fd_theta2*cr_hc2_y + cr_hc2_x*sin_fd_theta2
+    t167 = (cos_fd_theta2*cos_fd_theta2)
+    t168 = (sin_fd_theta2*sin_fd_theta2)
+    t169 = cos_fd_theta2*sin_fd_theta2
+    t170 = 2.0*cr_Jc2_01*t169
+    t172 = cos_fd_theta2*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta2
+    cr_Jc1_22 = cr_Jc2_00*t168 + cr_Jc2_11*t167 + t170 + 0.0036
+    cr_fb_1_x = cos_fd_theta1*cr_hc3_z - cr_hc1_x*sin_fd_theta1
+    cr_fb_1_y = cos_fd_theta1*cr_hc1_x + cr_hc3_z*sin_fd_theta1
+    cr_f1_2_x = -t166
+    cr_f1_2_z = t165
+    cr_n1_2_z = t172
+    cr_fb_2_x = cos_fd_theta1*cr_f1_2_x
+    cr_fb_2_y = cr_f1_2_x*sin_fd_theta1
+    cr_f2_3_x = -t157
+    cr_f2_3_y = t154
+    cr_n2_3_x = cos_fd_theta3*cr_Jc3_02 - t162
+    cr_n2_3_y = t164
+    cr_n2_3_z = cr_Jc3_22 + (0.31)*cr_f2_3_y
+    cr_f1_3_x = cos_fd_theta2*cr_f2_3_x - cr_f2_3_y*sin_fd_theta2
+    cr_f1_3_z = cos_fd_theta2*cr_f2_3_y + cr_f2_3_x*sin_fd_theta2
+    cr_n1_3_z = cos_fd_theta2*cr_n2_3_y + cr_n2_3_x*sin_fd_theta2
+    cr_fb_3_x = cos_fd_theta1*cr_f1_3_x
+    cr_fb_3_y = cr_f1_3_x*sin_fd_theta1
+    cr_f3_4_x = -t145
+    cr_f3_4_z = t144
+    cr_n3_4_x = -0.37*cr_f3_4_z + t149
+    cr_n3_4_z = (0.37)*cr_f3_4_x + t151
+    cr_f2_4_x = cos_fd_theta3*cr_f3_4_x
+    cr_f2_4_y = cr_f3_4_x*sin_fd_theta3
+    cr_n2_4_x = cos_fd_theta3*cr_n3_4_x + cr_Jc4_22*sin_fd_theta3
+    cr_n2_4_y = -cos_fd_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_fd_theta3
+    cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+    cr_f1_4_x = cos_fd_theta2*cr_f2_4_x - cr_f2_4_y*sin_fd_theta2
+    cr_f1_4_z = cos_fd_theta2*cr_f2_4_y + cr_f2_4_x*sin_fd_theta2
+    cr_n1_4_z = cos_fd_theta2*cr_n2_4_y + cr_n2_4_x*sin_fd_theta2
+    cr_fb_4_x = cos_fd_theta1*cr_f1_4_x + cr_f3_4_z*sin_fd_theta1
+    cr_fb_4_y = -cos_fd_theta1*cr_f3_4_z + cr_f1_4_x*sin_fd_theta1
+    cr_f4_5_x = -t141
+    cr_f4_5_z = t140
+    cr_f3_5_x = cos_fd_theta4*cr_f4_5_x
+    cr_f3_5_z = cr_f4_5_x*sin_fd_theta4
+    cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_fd_theta4
+    cr_n3_5_z = -0.00404*cos_fd_theta4 + (0.37)*cr_f3_5_x
+    cr_f2_5_x = cos_fd_theta3*cr_f3_5_x + cr_f4_5_z*sin_fd_theta3
+    cr_f2_5_y = -cos_fd_theta3*cr_f4_5_z + cr_f3_5_x*sin_fd_theta3
+    cr_n2_5_x = cos_fd_theta3*cr_n3_5_x
+    cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_fd_theta3
+    cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+    cr_f1_5_x = cos_fd_theta2*cr_f2_5_x - cr_f2_5_y*sin_fd_theta2
+    cr_f1_5_z = cos_fd_theta2*cr_f2_5_y + cr_f2_5_x*sin_fd_theta2
+    cr_n1_5_z = cos_fd_theta2*cr_n2_5_y + cr_n2_5_x*sin_fd_theta2
+    cr_fb_5_x = cos_fd_theta1*cr_f1_5_x + cr_f3_5_z*sin_fd_theta1
+    cr_fb_5_y = -cos_fd_theta1*cr_f3_5_z + cr_f1_5_x*sin_fd_theta1
+    mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t59
+    mm_J01 = t56*t60 - t61
+    mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t63
+    mm_J10 = t65 - t69
+    mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - t71
+    mm_J12 = t68 - t72
+    mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - t73
+    mm_J21 = t138*t60 - t75
+    mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t76
+    mm_KpJ00 = (10.15)*mm_J00
+    mm_KpJ01 = (10.15)*mm_J01
+    mm_KpJ02 = (10.15)*mm_J02
+    mm_KpJ10 = (10.15)*mm_J10
+    mm_KpJ11 = (10.15)*mm_J11
+    mm_KpJ12 = (10.15)*mm_J12
+    mm_KpJ20 = (10.15)*mm_J20
+    mm_KpJ21 = (10.15)*mm_J21
+    mm_KpJ22 = (10.15)*mm_J22
+    mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + 0.5166666666666667
+    mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21
+    mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22
+    mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + 0.5166666666666667
+    mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22
+    mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + 0.5166666666666667
+    mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10
+    mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10
+    mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10
+    mm_Mphitheta03 = cr_f1_4_z*mm_J20 + cr_fb_4_x*mm_J00 + cr_fb_4_y*mm_J10
+    mm_Mphitheta04 = cr_f1_5_z*mm_J20 + cr_fb_5_x*mm_J00 + cr_fb_5_y*mm_J10
+    mm_Mphitheta10 = cr_fb_1_x*mm_J01 + cr_fb_1_y*mm_J11
+    mm_Mphitheta11 = cr_f1_2_z*mm_J21 + cr_fb_2_x*mm_J01 + cr_fb_2_y*mm_J11
+    mm_Mphitheta12 = cr_f1_3_z*mm_J21 + cr_fb_3_x*mm_J01 + cr_fb_3_y*mm_J11
+    mm_Mphitheta13 = cr_f1_4_z*mm_J21 + cr_fb_4_x*mm_J01 + cr_fb_4_y*mm_J11
+    mm_Mphitheta14 = cr_f1_5_z*mm_J21 + cr_fb_5_x*mm_J01 + cr_fb_5_y*mm_J11
+    mm_Mphitheta20 = cr_fb_1_x*mm_J02 + cr_fb_1_y*mm_J12
+    mm_Mphitheta21 = cr_f1_2_z*mm_J22 + cr_fb_2_x*mm_J02 + cr_fb_2_y*mm_J12
+    mm_Mphitheta22 = cr_f1_3_z*mm_J22 + cr_fb_3_x*mm_J02 + cr_fb_3_y*mm_J12
+    mm_Mphitheta23 = cr_f1_4_z*mm_J22 + cr_fb_4_x*mm_J02 + cr_fb_4_y*mm_J12
+    mm_Mphitheta24 = cr_f1_5_z*mm_J22 + cr_fb_5_x*mm_J02 + cr_fb_5_y*mm_J12
+    ch_l00_arg = mm_Mphi00
+    if not (ch_l00_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
+    ch_l00 = math.sqrt(ch_l00_arg) if ch_l00_arg > 0.0 else 0.0
+    if not (abs(ch_l00) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
+    ch_inv_l00 = (1.0/(ch_l00))
+    ch_l10 = ch_inv_l00*mm_Mphi01
+    ch_l20 = ch_inv_l00*mm_Mphi02
+    ch_l30 = ch_inv_l00*mm_Mphitheta00
+    ch_l40 = ch_inv_l00*mm_Mphitheta01
+    ch_l50 = ch_inv_l00*mm_Mphitheta02
+    ch_l60 = ch_inv_l00*mm_Mphitheta03
+    ch_l70 = ch_inv_l00*mm_Mphitheta04
+    ch_l11_arg = -(ch_l10*ch_l10) + mm_Mphi11
+    if not (ch_l11_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
+    ch_l11 = math.sqrt(ch_l11_arg) if ch_l11_arg > 0.0 else 0.0
+    if not (abs(ch_l11) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
+    ch_inv_l11 = (1.0/(ch_l11))
+    t173 = ch_inv_l11*ch_l10
+    ch_l21 = ch_inv_l11*mm_Mphi12 - ch_l20*t173
+    ch_l31 = ch_inv_l11*mm_Mphitheta10 - ch_l30*t173
+    ch_l41 = ch_inv_l11*mm_Mphitheta11 - ch_l40*t173
+    ch_l51 = ch_inv_l11*mm_Mphitheta12 - ch_l50*t173
+    ch_l61 = ch_inv_l11*mm_Mphitheta13 - ch_l60*t173
+    ch_l71 = ch_inv_l11*mm_Mphitheta14 - ch_l70*t173
+    ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + mm_Mphi22
+    if not (ch_l22_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
+    ch_l22 = math.sqrt(ch_l22_arg) if ch_l22_arg > 0.0 else 0.0
+    if not (abs(ch_l22) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
+    ch_inv_l22 = (1.0/(ch_l22))
+    t174 = ch_inv_l22*ch_l20
+    t175 = ch_inv_l22*ch_l21
+    ch_l32 = ch_inv_l22*mm_Mphitheta20 - ch_l30*t174 - ch_l31*t175
+    ch_l42 = ch_inv_l22*mm_Mphitheta21 - ch_l40*t174 - ch_l41*t175
+    ch_l52 = ch_inv_l22*mm_Mphitheta22 - ch_l50*t174 - ch_l51*t175
+    ch_l62 = ch_inv_l22*mm_Mphitheta23 - ch_l60*t174 - ch_l61*t175
+    ch_l72 = ch_inv_l22*mm_Mphitheta24 - ch_l70*t174 - ch_l71*t175
+    ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc1_22
+    if not (ch_l33_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
+    ch_l33 = math.sqrt(ch_l33_arg) if ch_l33_arg > 0.0 else 0.0
+    if not (abs(ch_l33) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
+    ch_inv_l33 = (1.0/(ch_l33))
+    t176 = ch_inv_l33*ch_l30
+    t177 = ch_inv_l33*ch_l31
+    t178 = ch_inv_l33*ch_l32
+    ch_l43 = ch_inv_l33*cr_n1_2_z - ch_l40*t176 - ch_l41*t177 - ch_l42*t178
+    ch_l53 = ch_inv_l33*cr_n1_3_z - ch_l50*t176 - ch_l51*t177 - ch_l52*t178
+    ch_l63 = ch_inv_l33*cr_n1_4_z - ch_l60*t176 - ch_l61*t177 - ch_l62*t178
+    ch_l73 = ch_inv_l33*cr_n1_5_z - ch_l70*t176 - ch_l71*t177 - ch_l72*t178
+    ch_l44_arg = -(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42) - (ch_l43*ch_l43) + cr_Jc2_22
+    if not (ch_l44_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
+    ch_l44 = math.sqrt(ch_l44_arg) if ch_l44_arg > 0.0 else 0.0
+    if not (abs(ch_l44) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
+    ch_inv_l44 = (1.0/(ch_l44))
+    t179 = ch_inv_l44*ch_l40
+    t180 = ch_inv_l44*ch_l41
+    t181 = ch_inv_l44*ch_l42
+    t182 = ch_inv_l44*ch_l43
+    ch_l54 = ch_inv_l44*cr_n2_3_z - ch_l50*t179 - ch_l51*t180 - ch_l52*t181 - ch_l53*t182
+    ch_l64 = ch_inv_l44*cr_n2_4_z - ch_l60*t179 - ch_l61*t180 - ch_l62*t181 - ch_l63*t182
+    ch_l74 = ch_inv_l44*cr_n2_5_z - ch_l70*t179 - ch_l71*t180 - ch_l72*t181 - ch_l73*t182
+    ch_l55_arg = (-(ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52) - (ch_l53*ch_l53)
+        - (ch_l54*ch_l54) + cr_Jc3_22)
+    if not (ch_l55_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
+    ch_l55 = math.sqrt(ch_l55_arg) if ch_l55_arg > 0.0 else 0.0
+    if not (abs(ch_l55) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
+    ch_inv_l55 = (1.0/(ch_l55))
+    t183 = ch_inv_l55*ch_l50
+    t184 = ch_inv_l55*ch_l51
+    t185 = ch_inv_l55*ch_l52
+    t186 = ch_inv_l55*ch_l53
+    t187 = ch_inv_l55*ch_l54
+    ch_l65 = (ch_inv_l55*cr_n3_4_z - ch_l60*t183 - ch_l61*t184 - ch_l62*t185 - ch_l63*t186
+        - ch_l64*t187)
+    ch_l75 = (ch_inv_l55*cr_n3_5_z - ch_l70*t183 - ch_l71*t184 - ch_l72*t185 - ch_l73*t186
+        - ch_l74*t187)
+    ch_l66_arg = (-(ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62) - (ch_l63*ch_l63)
+        - (ch_l64*ch_l64) - (ch_l65*ch_l65) + cr_Jc4_22)
+    if not (ch_l66_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
+    ch_l66 = math.sqrt(ch_l66_arg) if ch_l66_arg > 0.0 else 0.0
+    if not (abs(ch_l66) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
+    ch_inv_l66 = (1.0/(ch_l66))
+    t188 = ch_inv_l66*ch_l60
+    t189 = ch_inv_l66*ch_l61
+    t190 = ch_inv_l66*ch_l62
+    t191 = ch_inv_l66*ch_l63
+    t192 = ch_inv_l66*ch_l64
+    t193 = ch_inv_l66*ch_l65
+    ch_l76 = -ch_l70*t188 - ch_l71*t189 - ch_l72*t190 - ch_l73*t191 - ch_l74*t192 - ch_l75*t193
+    ch_l77_arg = (-(ch_l70*ch_l70) - (ch_l71*ch_l71) - (ch_l72*ch_l72) - (ch_l73*ch_l73)
+        - (ch_l74*ch_l74) - (ch_l75*ch_l75) - (ch_l76*ch_l76) + 0.00404)
+    if not (ch_l77_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
+    ch_l77 = math.sqrt(ch_l77_arg) if ch_l77_arg > 0.0 else 0.0
+    if not (abs(ch_l77) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
+    ch_inv_l77 = (1.0/(ch_l77))
+    ch_y0 = ch_inv_l00*pid_lam0*pm_jphi0 - ch_inv_l00*pid_lhs0 + ch_inv_l00*tau_0
+    ch_y1 = ch_inv_l11*pid_lam1*pm_jphi1 - ch_inv_l11*pid_lhs1 + ch_inv_l11*tau_1 - ch_y0*t173
+    ch_y2 = (ch_inv_l22*pid_lam2*pm_jphi2 - ch_inv_l22*pid_lhs2 + ch_inv_l22*tau_2 - ch_y0*t174
+        - ch_y1*t175)
+    ch_y3 = -ch_inv_l33*rn_n1_z + ch_inv_l33*tau_3 - ch_y0*t176 - ch_y1*t177 - ch_y2*t178
+    ch_y4 = (-ch_inv_l44*rn_n2_z + ch_inv_l44*tau_4 - ch_y0*t179 - ch_y1*t180 - ch_y2*t181
+        - ch_y3*t182)
+    ch_y5 = (-ch_inv_l55*rn_n3_z + ch_inv_l55*tau_5 - ch_y0*t183 - ch_y1*t184 - ch_y2*t185
+        - ch_y3*t186 - ch_y4*t187)
+    ch_y6 = (-ch_inv_l66*rn_n4_z + ch_inv_l66*tau_6 - ch_y0*t188 - ch_y1*t189 - ch_y2*t190
+        - ch_y3*t191 - ch_y4*t192 - ch_y5*t193)
+    ch_y7 = (-ch_inv_l77*ch_l70*ch_y0 - ch_inv_l77*ch_l71*ch_y1 - ch_inv_l77*ch_l72*ch_y2
+        - ch_inv_l77*ch_l73*ch_y3 - ch_inv_l77*ch_l74*ch_y4 - ch_inv_l77*ch_l75*ch_y5
+        - ch_inv_l77*ch_l76*ch_y6 - ch_inv_l77*rn_n5_z + ch_inv_l77*tau_7)
+    ch_x7 = ch_inv_l77*ch_y7
+    ch_x6 = -ch_inv_l66*ch_l76*ch_x7 + ch_inv_l66*ch_y6
+    ch_x5 = -ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7 + ch_inv_l55*ch_y5
+    ch_x4 = (-ch_inv_l44*ch_l54*ch_x5 - ch_inv_l44*ch_l64*ch_x6 - ch_inv_l44*ch_l74*ch_x7
+        + ch_inv_l44*ch_y4)
+    ch_x3 = (-ch_inv_l33*ch_l43*ch_x4 - ch_inv_l33*ch_l53*ch_x5 - ch_inv_l33*ch_l63*ch_x6
+        - ch_inv_l33*ch_l73*ch_x7 + ch_inv_l33*ch_y3)
+    ch_x2 = (-ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 - ch_inv_l22*ch_l52*ch_x5
+        - ch_inv_l22*ch_l62*ch_x6 - ch_inv_l22*ch_l72*ch_x7 + ch_inv_l22*ch_y2)
+    ch_x1 = (-ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3 - ch_inv_l11*ch_l41*ch_x4
+        - ch_inv_l11*ch_l51*ch_x5 - ch_inv_l11*ch_l61*ch_x6 - ch_inv_l11*ch_l71*ch_x7
+        + ch_inv_l11*ch_y1)
+    ch_x0 = (-ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2 - ch_inv_l00*ch_l30*ch_x3
+        - ch_inv_l00*ch_l40*ch_x4 - ch_inv_l00*ch_l50*ch_x5 - ch_inv_l00*ch_l60*ch_x6
+        - ch_inv_l00*ch_l70*ch_x7 + ch_inv_l00*ch_y0)
+    ddq[0] = ch_x0
+    ddq[1] = ch_x1
+    ddq[2] = ch_x2
+    ddq[3] = ch_x3
+    ddq[4] = ch_x4
+    ddq[5] = ch_x5
+    ddq[6] = ch_x6
+    ddq[7] = ch_x7
+    if not _finite_one(ddq): raise _Failed(OVERFLOW)
+    return np.array(ddq), np.array(OK, np.int8)
 
