@@ -34,17 +34,12 @@ from .builder import Builder
 from .rnea import ArmDynamics, _link_frames
 from .serial import JOINTS
 
-__all__ = ["ArmMassMatrix", "crba_steps", "rotational_inertia_about_origin", "symmetric_matrix"]
+__all__ = ["ArmMassMatrix", "crba_steps", "symmetric_matrix"]
 
 
 def _skew_product_sum(p: sp.Matrix, x: sp.Matrix) -> sp.Matrix:
     """S(p)^T S(x) + S(x)^T S(p) = 2 (p . x) E - x p^T - p x^T, (3, 3)."""
     return 2 * (p.T * x)[0] * sp.eye(3) - x * p.T - p * x.T
-
-
-def rotational_inertia_about_origin(mass, com: sp.Matrix, inertia: sp.Matrix) -> sp.Matrix:
-    """J = I_C + m S(c)^T S(c), the rotational inertia about the frame origin (3, 3)."""
-    return inertia + mass * ((com.T * com)[0] * sp.eye(3) - com * com.T)
 
 
 class ArmMassMatrix:
@@ -76,9 +71,7 @@ def crba_steps(model: ArmDynamics, theta, steps, prefix: str = "cr_",
     z = sp.Matrix([0, 0, 1])
     masses, firsts, inertias = [], [], []
     for i in reversed(range(JOINTS)):
-        m, c = model.masses[i], model.coms[i]
-        h = m * c
-        J = rotational_inertia_about_origin(m, c, model.inertias[i])
+        m, h, J = model.masses[i], model.firsts[i], model.origin_inertias[i]
         if masses:
             R, P = frames[i + 1]                       # T_{i+1, i+2}
             m_next, h_next, J_next = masses[0], firsts[0], inertias[0]

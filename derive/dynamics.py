@@ -67,7 +67,9 @@ def dynamics_programs(robot: Robot) -> list[Program]:
     programs = [serial_rnea_program(robot), serial_energy_program(robot),
                 platform_motion_program(robot), parallel_id_program(robot),
                 parallel_energy_program(robot), inverse_dynamics_program(robot)]
+    from .identification import identification_programs
     programs += arm_control_programs(robot) + hybrid_control_programs(robot)
+    programs += identification_programs(robot)
     for program in programs:
         # Rates, accelerations and forces are unbounded: overflow fails instead of returning
         # an infinite torque.

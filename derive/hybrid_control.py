@@ -35,25 +35,34 @@ from .robot import Robot
 __all__ = ["hybrid_control_programs", "hybrid_mass_matrix_steps", "kinetic_blocks"]
 
 
-def kinetic_blocks(robot: Robot) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
+def kinetic_blocks(robot: Robot, masses=None) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
     """(K_φφ, K_φp, K_pp), each (3, 3), of the lumped parallel model's kinetic energy
-    1/2 [dphi; dp]^T K [dphi; dp] (exact numbers; raises if the energy is not constant)."""
-    model = lumped_model(robot)
-    K = sp.hessian(model.kinetic, model.dq)
-    if any(sp.sympify(k).free_symbols for k in K):
+    1/2 [dphi; dp]^T K [dphi; dp]: exact numbers, or for ``masses`` (m_p, m_a, m_b
+    expressions) linear in them; raises if the energy depends on the configuration."""
+    if masses is None:
+        model = lumped_model(robot)
+        K = sp.hessian(model.kinetic, model.dq)
+    else:
+        from .regressor import symbolic_mass_model
+        model = symbolic_mass_model(robot)
+        K = sp.hessian(model.kinetic, model.dq).xreplace(
+            dict(zip((model.m_p, model.m_a, model.m_b), masses)))
+    if any(sp.sympify(k).free_symbols & set(model.q + model.dq) for k in K):
         raise ValueError("the lumped model's mass matrix depends on the configuration")
     return K[:3, :3], K[:3, 3:], K[3:, 3:]
 
 
-def hybrid_mass_matrix_steps(robot: Robot, motion, theta, build: Builder, trig=None):
+def hybrid_mass_matrix_steps(robot: Robot, motion, theta, build: Builder, trig=None,
+                             arm_model: ArmDynamics | None = None, masses=None):
     """Append the steps of M8 (module docstring) for the platform ``motion`` (from
     :func:`hybrid8.lagrange.motion_steps` at the actuator angles) and the arm angles ``theta``;
-    return M8 as an (8, 8) matrix of expressions."""
+    return M8 as an (8, 8) matrix of expressions. ``arm_model`` and ``masses`` (m_p, m_a, m_b):
+    other inertial data than the robot file's (e.g. run-time parameters)."""
     emit = build.with_prefix("mm_")
-    arm = crba_steps(ArmDynamics(robot), theta, build, trig=trig)
+    arm = crba_steps(arm_model or ArmDynamics(robot), theta, build, trig=trig)
     J = emit.matrix("J", sp.Matrix(3, LEGS, lambda k, i: -motion.adj[k, i] * motion.jphi[i]
                                    * motion.inv))
-    K_aa, K_ap, K_pp = kinetic_blocks(robot)
+    K_aa, K_ap, K_pp = kinetic_blocks(robot, masses)
     Kp = K_pp + arm.total_mass * sp.eye(3)
     KpJ = emit.matrix("KpJ", Kp * J)
     top = K_aa + K_ap * J + J.T * K_ap.T + J.T * KpJ

@@ -84,6 +84,29 @@ class ArmDynamics:
             self.inertias.append(sp.Matrix([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
         self.gravity = sp.Matrix([exact(x) for x in robot.gravity])
         self.L0 = exact(robot.serial.L0)
+        #: (5,) of (3, 1) first moments m c and (5,) of (3, 3) rotational inertias about the
+        #: frame origins, J = I_C + m S(c)^T S(c) (the standard parameters' form)
+        self.firsts = [m * c for m, c in zip(self.masses, self.coms)]
+        self.origin_inertias = [
+            inertia + m * ((c.T * c)[0] * sp.eye(3) - c * c.T)
+            for m, c, inertia in zip(self.masses, self.coms, self.inertias)]
+
+    @classmethod
+    def from_standard(cls, robot: Robot, values) -> "ArmDynamics":
+        """The robot's arm geometry and gravity with the inertial data given by (50,) standard
+        parameters (expressions, :func:`hybrid8.regressor.standard_parameter_names` order:
+        m, mx, my, mz, XX, XY, YY, XZ, YZ, ZZ per link). Only ``masses``, ``firsts`` and
+        ``origin_inertias`` are set (``coms`` and ``inertias`` are None): for the algorithms
+        written in the standard parameters (:mod:`hybrid8.crba`)."""
+        model = cls(robot)
+        model.masses, model.firsts, model.origin_inertias = [], [], []
+        for i in range(JOINTS):
+            m, mx, my, mz, xx, xy, yy, xz, yz, zz = values[10 * i:10 * i + 10]
+            model.masses.append(m)
+            model.firsts.append(sp.Matrix([mx, my, mz]))
+            model.origin_inertias.append(sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]))
+        model.coms = model.inertias = None
+        return model
 
 
 def _link_frames(arm: SerialArm, cos, sin):

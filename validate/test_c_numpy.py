@@ -24,6 +24,7 @@ The largest difference per function is printed (``pytest -s``) and collected in 
 """
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import inspect
 import re
@@ -36,6 +37,7 @@ try:  # works with or without validate/__init__.py
 except ImportError:  # pragma: no cover
     import cbuild
 
+from hybrid8.base_parameters import base_parameters
 from hybrid8.generated import kinematics as kin
 from hybrid8.robot import load_robot
 
@@ -144,7 +146,9 @@ def sample_inputs(fn: cbuild.CFunction, rng, n):
              "point": point, "axis": axis, "T": T.reshape(n, 16)}
     values = []
     for p in fn.inputs:
-        if p.kind == "scalar":
+        if p.name == "beta":                  # run-time base parameters: the robot file's
+            values.append(np.broadcast_to(BETA[fn.name.startswith("serial_")], (n, p.size)).copy())
+        elif p.kind == "scalar":
             values.append(np.where(rng.random(n) < 0.5, 1, -1) if p.base == "int"
                           else rng.uniform(1e-9, 1e-3, n))
         elif p.name in known and known[p.name].shape[-1] == p.size:
@@ -170,9 +174,25 @@ def valid_inputs(name, rng, n):
 NUMPY_NAMES = {"id": "inverse_dynamics", "serial_ik6_masked": "serial_ik6", "ik6_masked": "ik6"}
 
 
+#: the robot file's base parameters (arm, whole robot), the run-time input of the C-only
+#: ``*_beta`` functions, whose NumPy counterpart is the function of the folded robot file
+BETA = {True: np.array([float(v) for v in base_parameters(ROBOT, False).values]),
+        False: np.array([float(v) for v in base_parameters(ROBOT, True).values])}
+
+
 def numpy_call(name, c_inputs, fn: cbuild.CFunction):
     """Call the NumPy function of the same name with the C inputs (NumPy's order: arrays, then
-    int inputs); return (outputs, status or None)."""
+    int inputs); return (outputs, status or None). A ``*_beta`` function is compared with the
+    function without the suffix, the base parameters dropped (its first outputs)."""
+    if name.endswith("_beta"):
+        keep = [k for k, p in enumerate(fn.inputs) if p.name != "beta"]
+        twin = dataclasses.replace(fn, params=[p for p in fn.params if p.name != "beta"])
+        return _numpy_call(name[:-len("_beta")], [c_inputs[k] for k in keep], twin,
+                           prefix_outputs=True)
+    return _numpy_call(name, c_inputs, fn)
+
+
+def _numpy_call(name, c_inputs, fn, prefix_outputs=False):
     name = NUMPY_NAMES.get(name, name)
     module = next((m for m in NUMPY_MODULES if name in getattr(m, "__all__", ())), None)
     if module is None:
@@ -183,6 +203,8 @@ def numpy_call(name, c_inputs, fn: cbuild.CFunction):
     if not isinstance(result, tuple):
         result = (result,)
     n_out = len(fn.outputs)
+    if prefix_outputs and len(result) > n_out + 1:              # the first outputs, the status
+        return list(result[:n_out]), np.asarray(result[-1])
     if len(result) == n_out + 1:
         return list(result[:n_out]), np.asarray(result[-1])
     assert len(result) == n_out, f"{name}: NumPy returns {len(result)} values, C has {n_out} outputs"
@@ -253,7 +275,9 @@ def test_nonfinite_inputs(lib, name):
         else:
             assert status == nonfinite, f"{name}: {pname}[{e}] = {bad} gives status {status}"
             n_out, n_status = numpy_call(name, [np.asarray(v)[None] for v in values], fn)
-            if n_status is not None:
+            if pname == "beta":                   # the NumPy twin has the folded parameters
+                pass
+            elif n_status is not None:
                 assert n_status[0] == nonfinite, f"NumPy {name}: {pname}[{e}] = {bad}"
             else:
                 assert any(np.isnan(np.asarray(o)).any() for o in n_out)
@@ -427,7 +451,7 @@ def test_libm_trigonometry_on_both_sides_is_bitwise(libm_lib):
     statuses and every written output bitwise equal (the C prints the same expressions)."""
     checked = []
     for name, fn in HEADER_FUNCTIONS.items():
-        if name in COMPACTING:
+        if name in COMPACTING or name.endswith("_beta"):    # beta: another formulation
             continue
         module = next(m for m in NUMPY_MODULES if NUMPY_NAMES.get(name, name) in m.__all__)
         source = inspect.getsource(getattr(module, NUMPY_NAMES.get(name, name)))

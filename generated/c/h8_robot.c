@@ -7351,3 +7351,6340 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     return 0;
 }
 
+/* h8_serial_regressor: 374 mul, 241 add, 0 div, 10 calls, 0 selects. */
+int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5],
+                        const h8_real base_acc[3], h8_real Y[155])
+{
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]) && isfinite(dtheta[0]) && isfinite(dtheta[1]) && isfinite(dtheta[2])
+        && isfinite(dtheta[3]) && isfinite(dtheta[4]) && isfinite(ddtheta[0])
+        && isfinite(ddtheta[1]) && isfinite(ddtheta[2]) && isfinite(ddtheta[3])
+        && isfinite(ddtheta[4]) && isfinite(base_acc[0]) && isfinite(base_acc[1])
+        && isfinite(base_acc[2]))) return H8_E_NONFINITE;
+    const h8_real dtheta_0 = dtheta[0];
+    const h8_real dtheta_1 = dtheta[1];
+    const h8_real dtheta_2 = dtheta[2];
+    const h8_real dtheta_3 = dtheta[3];
+    const h8_real dtheta_4 = dtheta[4];
+    const h8_real ddtheta_0 = ddtheta[0];
+    const h8_real ddtheta_1 = ddtheta[1];
+    const h8_real ddtheta_2 = ddtheta[2];
+    const h8_real ddtheta_3 = ddtheta[3];
+    const h8_real ddtheta_4 = ddtheta[4];
+    const h8_real base_acc_0 = base_acc[0];
+    const h8_real base_acc_1 = base_acc[1];
+    const h8_real base_acc_2 = base_acc[2];
+    h8_real cos_rg_theta[5], sin_rg_theta[5];
+    h8_sincos_n(5, theta, cos_rg_theta, sin_rg_theta);
+    const h8_real rg_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rg_dv1_x = base_acc_0*cos_rg_theta[0] + base_acc_1*sin_rg_theta[0];
+    const h8_real rg_dv1_y = -base_acc_0*sin_rg_theta[0] + base_acc_1*cos_rg_theta[0];
+    const h8_real rg_dv2_x = cos_rg_theta[1]*rg_dv1_x + rg_dv0_z*sin_rg_theta[1];
+    const h8_real rg_dv2_y = cos_rg_theta[1]*rg_dv0_z - rg_dv1_x*sin_rg_theta[1];
+    const h8_real t6 = dtheta_0*sin_rg_theta[1];
+    const h8_real rg_w2_x = t6;
+    const h8_real t7 = cos_rg_theta[1]*dtheta_0;
+    const h8_real rg_w2_y = t7;
+    const h8_real rg_dw2_x = ddtheta_0*sin_rg_theta[1] + dtheta_1*t7;
+    const h8_real rg_dw2_y = cos_rg_theta[1]*ddtheta_0 - dtheta_1*t6;
+    const h8_real t10 = (dtheta_1*dtheta_1);
+    const h8_real t11 = (rg_w2_y*rg_w2_y);
+    const h8_real t12 = rg_w2_x*rg_w2_y;
+    const h8_real t13 = ddtheta_1 + t12;
+    const h8_real t14 = dtheta_1*rg_w2_x;
+    const h8_real t15 = -rg_dw2_y + t14;
+    const h8_real t16 = -rg_dv1_y*sin_rg_theta[1];
+    const h8_real t17 = cos_rg_theta[1]*rg_dv1_y;
+    const h8_real rg_n1_mx2_z = t17;
+    const h8_real t18 = -t12;
+    const h8_real t19 = ddtheta_1 + t18;
+    const h8_real t20 = (rg_w2_x*rg_w2_x);
+    const h8_real t21 = dtheta_1*rg_w2_y;
+    const h8_real t22 = rg_dw2_x + t21;
+    const h8_real rg_n1_my2_z = t16;
+    const h8_real t23 = rg_dw2_y + t14;
+    const h8_real t24 = -rg_dw2_x + t21;
+    const h8_real rg_n2_XX2_y = t14;
+    const h8_real rg_n2_XX2_z = t18;
+    const h8_real rg_n1_XX2_z = cos_rg_theta[1]*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta[1];
+    const h8_real rg_n2_XY2_x = -t15;
+    const h8_real rg_n2_XY2_y = t22;
+    const h8_real t25 = -t11;
+    const h8_real rg_n2_XY2_z = t20 + t25;
+    const h8_real rg_n1_XY2_z = cos_rg_theta[1]*rg_n2_XY2_y + rg_n2_XY2_x*sin_rg_theta[1];
+    const h8_real rg_n2_XZ2_x = t13;
+    const h8_real rg_n2_XZ2_y = t10 - t20;
+    const h8_real rg_n2_XZ2_z = -t24;
+    const h8_real rg_n1_XZ2_z = cos_rg_theta[1]*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_rg_theta[1];
+    const h8_real rg_n2_YZ2_x = -t10 - t25;
+    const h8_real rg_n2_YZ2_y = t19;
+    const h8_real rg_n2_YZ2_z = t23;
+    const h8_real rg_n1_YZ2_z = cos_rg_theta[1]*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_rg_theta[1];
+    const h8_real rg_n2_ZZ2_x = t21;
+    const h8_real rg_n2_ZZ2_y = -t14;
+    const h8_real rg_n1_ZZ2_z = cos_rg_theta[1]*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta[1];
+    const h8_real t26 = (H8_R(0.31))*sin_rg_theta[2];
+    const h8_real t27 = (H8_R(0.31))*cos_rg_theta[2];
+    const h8_real rg_dv3_x = cos_rg_theta[2]*rg_dv2_x + ddtheta_1*t26 + rg_dv2_y*sin_rg_theta[2]
+        - t10*t27 - t11*t27 + t12*t26;
+    const h8_real rg_dv3_y = cos_rg_theta[2]*rg_dv2_y + ddtheta_1*t27 - rg_dv2_x*sin_rg_theta[2]
+        + t10*t26 + t11*t26 + t12*t27;
+    const h8_real rg_dv3_z = (H8_R(0.31))*dtheta_1*rg_w2_x - rg_dv1_y - H8_R(0.31)*rg_dw2_y;
+    const h8_real t28 = cos_rg_theta[2]*rg_w2_x;
+    const h8_real t29 = rg_w2_y*sin_rg_theta[2];
+    const h8_real rg_w3_x = t28 + t29;
+    const h8_real t30 = cos_rg_theta[2]*rg_w2_y;
+    const h8_real t31 = rg_w2_x*sin_rg_theta[2];
+    const h8_real rg_w3_y = t30 - t31;
+    const h8_real rg_w3_z = dtheta_1 + dtheta_2;
+    const h8_real rg_dw3_x = cos_rg_theta[2]*rg_dw2_x + dtheta_2*t30 - dtheta_2*t31
+        + rg_dw2_y*sin_rg_theta[2];
+    const h8_real rg_dw3_y = cos_rg_theta[2]*rg_dw2_y - dtheta_2*t28 - dtheta_2*t29
+        - rg_dw2_x*sin_rg_theta[2];
+    const h8_real rg_dw3_z = ddtheta_1 + ddtheta_2;
+    const h8_real t34 = (rg_w3_y*rg_w3_y);
+    const h8_real t35 = (rg_w3_z*rg_w3_z);
+    const h8_real rg_f3_mx3_x = -t34 - t35;
+    const h8_real t36 = rg_w3_x*rg_w3_y;
+    const h8_real t37 = rg_dw3_z + t36;
+    const h8_real rg_f3_mx3_y = t37;
+    const h8_real t38 = rg_w3_x*rg_w3_z;
+    const h8_real t39 = -t38;
+    const h8_real t40 = rg_dw3_y + t39;
+    const h8_real rg_f3_mx3_z = -t40;
+    const h8_real rg_f2_mx3_y = cos_rg_theta[2]*rg_f3_mx3_y + rg_f3_mx3_x*sin_rg_theta[2];
+    const h8_real t41 = rg_dv3_z*sin_rg_theta[2];
+    const h8_real rg_n2_mx3_x = t41;
+    const h8_real t42 = cos_rg_theta[2]*rg_dv3_z;
+    const h8_real rg_n2_mx3_y = -H8_R(0.31)*rg_f3_mx3_z - t42;
+    const h8_real rg_n2_mx3_z = rg_dv3_y + (H8_R(0.31))*rg_f2_mx3_y;
+    const h8_real rg_n1_mx3_z = cos_rg_theta[1]*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta[1];
+    const h8_real t43 = -t36;
+    const h8_real t44 = rg_dw3_z + t43;
+    const h8_real rg_f3_my3_x = -t44;
+    const h8_real t45 = (rg_w3_x*rg_w3_x);
+    const h8_real rg_f3_my3_y = -t35 - t45;
+    const h8_real t46 = rg_w3_y*rg_w3_z;
+    const h8_real t47 = rg_dw3_x + t46;
+    const h8_real rg_f3_my3_z = t47;
+    const h8_real rg_f2_my3_y = cos_rg_theta[2]*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta[2];
+    const h8_real rg_n2_my3_x = t42;
+    const h8_real rg_n2_my3_y = -H8_R(0.31)*rg_f3_my3_z + t41;
+    const h8_real rg_n2_my3_z = -rg_dv3_x + (H8_R(0.31))*rg_f2_my3_y;
+    const h8_real rg_n1_my3_z = cos_rg_theta[1]*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta[1];
+    const h8_real t48 = rg_dw3_y + t38;
+    const h8_real t49 = -t46;
+    const h8_real t50 = rg_dw3_x + t49;
+    const h8_real rg_n3_XX3_y = t38;
+    const h8_real rg_n3_XX3_z = t43;
+    const h8_real rg_n2_XX3_x = cos_rg_theta[2]*rg_dw3_x - rg_n3_XX3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XX3_y = cos_rg_theta[2]*rg_n3_XX3_y + rg_dw3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX3_z = cos_rg_theta[1]*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta[1];
+    const h8_real rg_n3_XY3_x = t40;
+    const h8_real rg_n3_XY3_y = t47;
+    const h8_real rg_n3_XY3_z = -t34 + t45;
+    const h8_real rg_n2_XY3_x = cos_rg_theta[2]*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XY3_y = cos_rg_theta[2]*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY3_z = cos_rg_theta[1]*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta[1];
+    const h8_real rg_n3_XZ3_x = t37;
+    const h8_real t51 = -t35;
+    const h8_real rg_n3_XZ3_y = -t45 - t51;
+    const h8_real rg_n3_XZ3_z = t50;
+    const h8_real rg_n2_XZ3_x = cos_rg_theta[2]*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XZ3_y = cos_rg_theta[2]*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ3_z = cos_rg_theta[1]*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_rg_theta[1];
+    const h8_real rg_n3_YZ3_x = t34 + t51;
+    const h8_real rg_n3_YZ3_y = t44;
+    const h8_real rg_n3_YZ3_z = t48;
+    const h8_real rg_n2_YZ3_x = cos_rg_theta[2]*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_YZ3_y = cos_rg_theta[2]*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ3_z = cos_rg_theta[1]*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_rg_theta[1];
+    const h8_real rg_n3_ZZ3_x = t46;
+    const h8_real rg_n3_ZZ3_y = t39;
+    const h8_real rg_n2_ZZ3_x = cos_rg_theta[2]*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ3_y = cos_rg_theta[2]*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ3_z = cos_rg_theta[1]*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta[1];
+    const h8_real t52 = rg_dw3_x*sin_rg_theta[3];
+    const h8_real t53 = (H8_R(0.37))*cos_rg_theta[3];
+    const h8_real rg_dv4_x = cos_rg_theta[3]*rg_dv3_x + (H8_R(0.37))*cos_rg_theta[3]*rg_dw3_z
+        + rg_dv3_z*sin_rg_theta[3] - H8_R(0.37)*sin_rg_theta[3]*t46 - t36*t53 - H8_R(0.37)*t52;
+    const h8_real t54 = cos_rg_theta[3]*rg_dw3_x;
+    const h8_real t55 = rg_dw3_z*sin_rg_theta[3];
+    const h8_real rg_dv4_y = cos_rg_theta[3]*rg_dv3_z - rg_dv3_x*sin_rg_theta[3]
+        + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_rg_theta[3] - t46*t53 - H8_R(0.37)*t54 - H8_R(0.37)*t55;
+    const h8_real rg_dv4_z = -rg_dv3_y - H8_R(0.37)*t35 - H8_R(0.37)*t45;
+    const h8_real t56 = cos_rg_theta[3]*rg_w3_x;
+    const h8_real t57 = rg_w3_z*sin_rg_theta[3];
+    const h8_real rg_w4_x = t56 + t57;
+    const h8_real t58 = cos_rg_theta[3]*rg_w3_z;
+    const h8_real t59 = rg_w3_x*sin_rg_theta[3];
+    const h8_real rg_w4_y = t58 - t59;
+    const h8_real rg_w4_z = dtheta_3 - rg_w3_y;
+    const h8_real rg_dw4_x = dtheta_3*t58 - dtheta_3*t59 + t54 + t55;
+    const h8_real rg_dw4_y = cos_rg_theta[3]*rg_dw3_z - dtheta_3*t56 - dtheta_3*t57 - t52;
+    const h8_real rg_dw4_z = ddtheta_3 - rg_dw3_y;
+    const h8_real t64 = (rg_w4_y*rg_w4_y);
+    const h8_real t65 = (rg_w4_z*rg_w4_z);
+    const h8_real rg_f4_mx4_x = -t64 - t65;
+    const h8_real t66 = rg_w4_x*rg_w4_y;
+    const h8_real t67 = rg_dw4_z + t66;
+    const h8_real rg_f4_mx4_y = t67;
+    const h8_real t68 = rg_w4_x*rg_w4_z;
+    const h8_real t69 = -t68;
+    const h8_real t70 = rg_dw4_y + t69;
+    const h8_real rg_f4_mx4_z = -t70;
+    const h8_real rg_f3_mx4_x = cos_rg_theta[3]*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta[3];
+    const h8_real rg_f3_mx4_z = cos_rg_theta[3]*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta[3];
+    const h8_real t71 = rg_dv4_z*sin_rg_theta[3];
+    const h8_real rg_n3_mx4_x = -H8_R(0.37)*rg_f3_mx4_z + t71;
+    const h8_real t72 = cos_rg_theta[3]*rg_dv4_z;
+    const h8_real rg_n3_mx4_z = (H8_R(0.37))*rg_f3_mx4_x - t72;
+    const h8_real rg_f2_mx4_y = -cos_rg_theta[2]*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_x = cos_rg_theta[2]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_y = -cos_rg_theta[2]*rg_dv4_y - H8_R(0.31)*rg_f3_mx4_z
+        + rg_n3_mx4_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_z = (H8_R(0.31))*rg_f2_mx4_y + rg_n3_mx4_z;
+    const h8_real rg_n1_mx4_z = cos_rg_theta[1]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[1];
+    const h8_real t73 = -t66;
+    const h8_real t74 = rg_dw4_z + t73;
+    const h8_real rg_f4_my4_x = -t74;
+    const h8_real t75 = (rg_w4_x*rg_w4_x);
+    const h8_real rg_f4_my4_y = -t65 - t75;
+    const h8_real t76 = rg_w4_y*rg_w4_z;
+    const h8_real t77 = rg_dw4_x + t76;
+    const h8_real rg_f4_my4_z = t77;
+    const h8_real rg_f3_my4_x = cos_rg_theta[3]*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta[3];
+    const h8_real rg_f3_my4_z = cos_rg_theta[3]*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta[3];
+    const h8_real rg_n3_my4_x = -H8_R(0.37)*rg_f3_my4_z + t72;
+    const h8_real rg_n3_my4_z = (H8_R(0.37))*rg_f3_my4_x + t71;
+    const h8_real rg_f2_my4_y = -cos_rg_theta[2]*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_x = cos_rg_theta[2]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_y = cos_rg_theta[2]*rg_dv4_x - H8_R(0.31)*rg_f3_my4_z
+        + rg_n3_my4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_z = (H8_R(0.31))*rg_f2_my4_y + rg_n3_my4_z;
+    const h8_real rg_n1_my4_z = cos_rg_theta[1]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[1];
+    const h8_real t78 = rg_dw4_y + t68;
+    const h8_real t79 = -t76;
+    const h8_real t80 = rg_dw4_x + t79;
+    const h8_real rg_n4_XX4_y = t68;
+    const h8_real rg_n4_XX4_z = t73;
+    const h8_real rg_n3_XX4_x = cos_rg_theta[3]*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XX4_z = cos_rg_theta[3]*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XX4_x = cos_rg_theta[2]*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XX4_y = -cos_rg_theta[2]*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX4_z = cos_rg_theta[1]*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta[1];
+    const h8_real rg_n4_XY4_x = t70;
+    const h8_real rg_n4_XY4_y = t77;
+    const h8_real rg_n4_XY4_z = -t64 + t75;
+    const h8_real rg_n3_XY4_x = cos_rg_theta[3]*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XY4_z = cos_rg_theta[3]*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XY4_x = cos_rg_theta[2]*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XY4_y = -cos_rg_theta[2]*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY4_z = cos_rg_theta[1]*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta[1];
+    const h8_real rg_n4_XZ4_x = t67;
+    const h8_real t81 = -t65;
+    const h8_real rg_n4_XZ4_y = -t75 - t81;
+    const h8_real rg_n4_XZ4_z = t80;
+    const h8_real rg_n3_XZ4_x = cos_rg_theta[3]*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XZ4_z = cos_rg_theta[3]*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XZ4_x = cos_rg_theta[2]*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XZ4_y = -cos_rg_theta[2]*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ4_z = cos_rg_theta[1]*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta[1];
+    const h8_real rg_n4_YZ4_x = t64 + t81;
+    const h8_real rg_n4_YZ4_y = t74;
+    const h8_real rg_n4_YZ4_z = t78;
+    const h8_real rg_n3_YZ4_x = cos_rg_theta[3]*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_YZ4_z = cos_rg_theta[3]*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_YZ4_x = cos_rg_theta[2]*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta[2];
+    const h8_real rg_n2_YZ4_y = -cos_rg_theta[2]*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ4_z = cos_rg_theta[1]*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta[1];
+    const h8_real rg_n4_ZZ4_x = t76;
+    const h8_real rg_n4_ZZ4_y = t69;
+    const h8_real rg_n3_ZZ4_x = cos_rg_theta[3]*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_ZZ4_z = cos_rg_theta[3]*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_ZZ4_x = cos_rg_theta[2]*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ4_y = -cos_rg_theta[2]*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ4_z = cos_rg_theta[1]*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta[1];
+    const h8_real rg_dv5_x = cos_rg_theta[4]*rg_dv4_x + rg_dv4_z*sin_rg_theta[4];
+    const h8_real rg_dv5_y = cos_rg_theta[4]*rg_dv4_z - rg_dv4_x*sin_rg_theta[4];
+    const h8_real t82 = cos_rg_theta[4]*rg_w4_x;
+    const h8_real t83 = rg_w4_z*sin_rg_theta[4];
+    const h8_real rg_w5_x = t82 + t83;
+    const h8_real t84 = cos_rg_theta[4]*rg_w4_z;
+    const h8_real t85 = rg_w4_x*sin_rg_theta[4];
+    const h8_real rg_w5_y = t84 - t85;
+    const h8_real rg_w5_z = dtheta_4 - rg_w4_y;
+    const h8_real rg_dw5_x = cos_rg_theta[4]*rg_dw4_x + dtheta_4*t84 - dtheta_4*t85
+        + rg_dw4_z*sin_rg_theta[4];
+    const h8_real rg_dw5_y = cos_rg_theta[4]*rg_dw4_z - dtheta_4*t82 - dtheta_4*t83
+        - rg_dw4_x*sin_rg_theta[4];
+    const h8_real rg_dw5_z = ddtheta_4 - rg_dw4_y;
+    const h8_real t88 = (rg_w5_y*rg_w5_y);
+    const h8_real t89 = (rg_w5_z*rg_w5_z);
+    const h8_real rg_f5_mx5_x = -t88 - t89;
+    const h8_real t90 = rg_w5_x*rg_w5_y;
+    const h8_real t91 = rg_dw5_z + t90;
+    const h8_real rg_f5_mx5_y = t91;
+    const h8_real t92 = rg_w5_x*rg_w5_z;
+    const h8_real t93 = -t92;
+    const h8_real t94 = rg_dw5_y + t93;
+    const h8_real rg_f5_mx5_z = -t94;
+    const h8_real rg_f4_mx5_x = cos_rg_theta[4]*rg_f5_mx5_x - rg_f5_mx5_y*sin_rg_theta[4];
+    const h8_real rg_f4_mx5_z = cos_rg_theta[4]*rg_f5_mx5_y + rg_f5_mx5_x*sin_rg_theta[4];
+    const h8_real t95 = -rg_dv4_y*sin_rg_theta[4];
+    const h8_real rg_n4_mx5_x = t95;
+    const h8_real t96 = cos_rg_theta[4]*rg_dv4_y;
+    const h8_real rg_n4_mx5_z = t96;
+    const h8_real rg_f3_mx5_x = cos_rg_theta[3]*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta[3];
+    const h8_real rg_f3_mx5_z = -cos_rg_theta[3]*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta[3];
+    const h8_real rg_n3_mx5_x = cos_rg_theta[3]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[3]
+        - H8_R(0.37)*rg_f3_mx5_z;
+    const h8_real rg_n3_mx5_z = -cos_rg_theta[3]*rg_dv5_y + (H8_R(0.37))*rg_f3_mx5_x
+        + rg_n4_mx5_x*sin_rg_theta[3];
+    const h8_real rg_f2_mx5_y = -cos_rg_theta[2]*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_x = cos_rg_theta[2]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_y = -cos_rg_theta[2]*rg_n4_mx5_z - H8_R(0.31)*rg_f3_mx5_z
+        + rg_n3_mx5_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_z = (H8_R(0.31))*rg_f2_mx5_y + rg_n3_mx5_z;
+    const h8_real rg_n1_mx5_z = cos_rg_theta[1]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[1];
+    const h8_real t97 = -t90;
+    const h8_real t98 = rg_dw5_z + t97;
+    const h8_real rg_f5_my5_x = -t98;
+    const h8_real t99 = (rg_w5_x*rg_w5_x);
+    const h8_real rg_f5_my5_y = -t89 - t99;
+    const h8_real t100 = rg_w5_y*rg_w5_z;
+    const h8_real t101 = rg_dw5_x + t100;
+    const h8_real rg_f5_my5_z = t101;
+    const h8_real rg_f4_my5_x = cos_rg_theta[4]*rg_f5_my5_x - rg_f5_my5_y*sin_rg_theta[4];
+    const h8_real rg_f4_my5_z = cos_rg_theta[4]*rg_f5_my5_y + rg_f5_my5_x*sin_rg_theta[4];
+    const h8_real rg_n4_my5_x = -t96;
+    const h8_real rg_n4_my5_z = t95;
+    const h8_real rg_f3_my5_x = cos_rg_theta[3]*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta[3];
+    const h8_real rg_f3_my5_z = -cos_rg_theta[3]*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta[3];
+    const h8_real rg_n3_my5_x = cos_rg_theta[3]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[3]
+        - H8_R(0.37)*rg_f3_my5_z;
+    const h8_real rg_n3_my5_z = cos_rg_theta[3]*rg_dv5_x + (H8_R(0.37))*rg_f3_my5_x
+        + rg_n4_my5_x*sin_rg_theta[3];
+    const h8_real rg_f2_my5_y = -cos_rg_theta[2]*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta[2];
+    const h8_real rg_n2_my5_x = cos_rg_theta[2]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[2];
+    const h8_real rg_n2_my5_y = -cos_rg_theta[2]*rg_n4_my5_z - H8_R(0.31)*rg_f3_my5_z
+        + rg_n3_my5_x*sin_rg_theta[2];
+    const h8_real rg_n2_my5_z = (H8_R(0.31))*rg_f2_my5_y + rg_n3_my5_z;
+    const h8_real rg_n1_my5_z = cos_rg_theta[1]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[1];
+    const h8_real t102 = rg_dw5_y + t92;
+    const h8_real t103 = -t100;
+    const h8_real t104 = rg_dw5_x + t103;
+    const h8_real rg_n5_XX5_y = t92;
+    const h8_real rg_n5_XX5_z = t97;
+    const h8_real rg_n4_XX5_x = cos_rg_theta[4]*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XX5_z = cos_rg_theta[4]*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XX5_x = cos_rg_theta[3]*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XX5_z = -cos_rg_theta[3]*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XX5_x = cos_rg_theta[2]*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XX5_y = -cos_rg_theta[2]*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX5_z = cos_rg_theta[1]*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta[1];
+    const h8_real rg_n5_XY5_x = t94;
+    const h8_real rg_n5_XY5_y = t101;
+    const h8_real rg_n5_XY5_z = -t88 + t99;
+    const h8_real rg_n4_XY5_x = cos_rg_theta[4]*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XY5_z = cos_rg_theta[4]*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XY5_x = cos_rg_theta[3]*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XY5_z = -cos_rg_theta[3]*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XY5_x = cos_rg_theta[2]*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XY5_y = -cos_rg_theta[2]*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY5_z = cos_rg_theta[1]*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta[1];
+    const h8_real rg_n5_XZ5_x = t91;
+    const h8_real t105 = -t89;
+    const h8_real rg_n5_XZ5_y = -t105 - t99;
+    const h8_real rg_n5_XZ5_z = t104;
+    const h8_real rg_n4_XZ5_x = cos_rg_theta[4]*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XZ5_z = cos_rg_theta[4]*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XZ5_x = cos_rg_theta[3]*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XZ5_z = -cos_rg_theta[3]*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XZ5_x = cos_rg_theta[2]*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XZ5_y = -cos_rg_theta[2]*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ5_z = cos_rg_theta[1]*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta[1];
+    const h8_real rg_n5_YZ5_x = t105 + t88;
+    const h8_real rg_n5_YZ5_y = t98;
+    const h8_real rg_n5_YZ5_z = t102;
+    const h8_real rg_n4_YZ5_x = cos_rg_theta[4]*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_YZ5_z = cos_rg_theta[4]*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_YZ5_x = cos_rg_theta[3]*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta[3];
+    const h8_real rg_n3_YZ5_z = -cos_rg_theta[3]*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_YZ5_x = cos_rg_theta[2]*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_YZ5_y = -cos_rg_theta[2]*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ5_z = cos_rg_theta[1]*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta[1];
+    const h8_real rg_n5_ZZ5_x = t100;
+    const h8_real rg_n5_ZZ5_y = t93;
+    const h8_real rg_n4_ZZ5_x = cos_rg_theta[4]*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_ZZ5_z = cos_rg_theta[4]*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_ZZ5_x = cos_rg_theta[3]*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta[3];
+    const h8_real rg_n3_ZZ5_z = -cos_rg_theta[3]*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_ZZ5_x = cos_rg_theta[2]*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ5_y = -cos_rg_theta[2]*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ5_z = cos_rg_theta[1]*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta[1];
+    const h8_real out_Y_0 = rg_dv1_y;
+    const h8_real out_Y_1 = -rg_dv1_x;
+    const h8_real out_Y_2 = ddtheta_0;
+    const h8_real out_Y_3 = rg_n1_mx2_z;
+    const h8_real out_Y_4 = rg_n1_my2_z;
+    const h8_real out_Y_5 = rg_n1_XX2_z;
+    const h8_real out_Y_6 = rg_n1_XY2_z;
+    const h8_real out_Y_7 = rg_n1_XZ2_z;
+    const h8_real out_Y_8 = rg_n1_YZ2_z;
+    const h8_real out_Y_9 = rg_n1_ZZ2_z;
+    const h8_real out_Y_10 = rg_n1_mx3_z;
+    const h8_real out_Y_11 = rg_n1_my3_z;
+    const h8_real out_Y_12 = rg_n1_XX3_z;
+    const h8_real out_Y_13 = rg_n1_XY3_z;
+    const h8_real out_Y_14 = rg_n1_XZ3_z;
+    const h8_real out_Y_15 = rg_n1_YZ3_z;
+    const h8_real out_Y_16 = rg_n1_ZZ3_z;
+    const h8_real out_Y_17 = rg_n1_mx4_z;
+    const h8_real out_Y_18 = rg_n1_my4_z;
+    const h8_real out_Y_19 = rg_n1_XX4_z;
+    const h8_real out_Y_20 = rg_n1_XY4_z;
+    const h8_real out_Y_21 = rg_n1_XZ4_z;
+    const h8_real out_Y_22 = rg_n1_YZ4_z;
+    const h8_real out_Y_23 = rg_n1_ZZ4_z;
+    const h8_real out_Y_24 = rg_n1_mx5_z;
+    const h8_real out_Y_25 = rg_n1_my5_z;
+    const h8_real out_Y_26 = rg_n1_XX5_z;
+    const h8_real out_Y_27 = rg_n1_XY5_z;
+    const h8_real out_Y_28 = rg_n1_XZ5_z;
+    const h8_real out_Y_29 = rg_n1_YZ5_z;
+    const h8_real out_Y_30 = rg_n1_ZZ5_z;
+    const h8_real out_Y_31 = H8_R(0.0);
+    const h8_real out_Y_32 = H8_R(0.0);
+    const h8_real out_Y_33 = H8_R(0.0);
+    const h8_real out_Y_34 = rg_dv2_y;
+    const h8_real out_Y_35 = -rg_dv2_x;
+    const h8_real out_Y_36 = rg_n2_XX2_z;
+    const h8_real out_Y_37 = rg_n2_XY2_z;
+    const h8_real out_Y_38 = rg_n2_XZ2_z;
+    const h8_real out_Y_39 = rg_n2_YZ2_z;
+    const h8_real out_Y_40 = ddtheta_1;
+    const h8_real out_Y_41 = rg_n2_mx3_z;
+    const h8_real out_Y_42 = rg_n2_my3_z;
+    const h8_real out_Y_43 = rg_n3_XX3_z;
+    const h8_real out_Y_44 = rg_n3_XY3_z;
+    const h8_real out_Y_45 = rg_n3_XZ3_z;
+    const h8_real out_Y_46 = rg_n3_YZ3_z;
+    const h8_real out_Y_47 = rg_dw3_z;
+    const h8_real out_Y_48 = rg_n2_mx4_z;
+    const h8_real out_Y_49 = rg_n2_my4_z;
+    const h8_real out_Y_50 = rg_n3_XX4_z;
+    const h8_real out_Y_51 = rg_n3_XY4_z;
+    const h8_real out_Y_52 = rg_n3_XZ4_z;
+    const h8_real out_Y_53 = rg_n3_YZ4_z;
+    const h8_real out_Y_54 = rg_n3_ZZ4_z;
+    const h8_real out_Y_55 = rg_n2_mx5_z;
+    const h8_real out_Y_56 = rg_n2_my5_z;
+    const h8_real out_Y_57 = rg_n3_XX5_z;
+    const h8_real out_Y_58 = rg_n3_XY5_z;
+    const h8_real out_Y_59 = rg_n3_XZ5_z;
+    const h8_real out_Y_60 = rg_n3_YZ5_z;
+    const h8_real out_Y_61 = rg_n3_ZZ5_z;
+    const h8_real out_Y_62 = H8_R(0.0);
+    const h8_real out_Y_63 = H8_R(0.0);
+    const h8_real out_Y_64 = H8_R(0.0);
+    const h8_real out_Y_65 = H8_R(0.0);
+    const h8_real out_Y_66 = H8_R(0.0);
+    const h8_real out_Y_67 = H8_R(0.0);
+    const h8_real out_Y_68 = H8_R(0.0);
+    const h8_real out_Y_69 = H8_R(0.0);
+    const h8_real out_Y_70 = H8_R(0.0);
+    const h8_real out_Y_71 = H8_R(0.0);
+    const h8_real out_Y_72 = rg_dv3_y;
+    const h8_real out_Y_73 = -rg_dv3_x;
+    const h8_real out_Y_74 = rg_n3_XX3_z;
+    const h8_real out_Y_75 = rg_n3_XY3_z;
+    const h8_real out_Y_76 = rg_n3_XZ3_z;
+    const h8_real out_Y_77 = rg_n3_YZ3_z;
+    const h8_real out_Y_78 = rg_dw3_z;
+    const h8_real out_Y_79 = rg_n3_mx4_z;
+    const h8_real out_Y_80 = rg_n3_my4_z;
+    const h8_real out_Y_81 = rg_n3_XX4_z;
+    const h8_real out_Y_82 = rg_n3_XY4_z;
+    const h8_real out_Y_83 = rg_n3_XZ4_z;
+    const h8_real out_Y_84 = rg_n3_YZ4_z;
+    const h8_real out_Y_85 = rg_n3_ZZ4_z;
+    const h8_real out_Y_86 = rg_n3_mx5_z;
+    const h8_real out_Y_87 = rg_n3_my5_z;
+    const h8_real out_Y_88 = rg_n3_XX5_z;
+    const h8_real out_Y_89 = rg_n3_XY5_z;
+    const h8_real out_Y_90 = rg_n3_XZ5_z;
+    const h8_real out_Y_91 = rg_n3_YZ5_z;
+    const h8_real out_Y_92 = rg_n3_ZZ5_z;
+    const h8_real out_Y_93 = H8_R(0.0);
+    const h8_real out_Y_94 = H8_R(0.0);
+    const h8_real out_Y_95 = H8_R(0.0);
+    const h8_real out_Y_96 = H8_R(0.0);
+    const h8_real out_Y_97 = H8_R(0.0);
+    const h8_real out_Y_98 = H8_R(0.0);
+    const h8_real out_Y_99 = H8_R(0.0);
+    const h8_real out_Y_100 = H8_R(0.0);
+    const h8_real out_Y_101 = H8_R(0.0);
+    const h8_real out_Y_102 = H8_R(0.0);
+    const h8_real out_Y_103 = H8_R(0.0);
+    const h8_real out_Y_104 = H8_R(0.0);
+    const h8_real out_Y_105 = H8_R(0.0);
+    const h8_real out_Y_106 = H8_R(0.0);
+    const h8_real out_Y_107 = H8_R(0.0);
+    const h8_real out_Y_108 = H8_R(0.0);
+    const h8_real out_Y_109 = H8_R(0.0);
+    const h8_real out_Y_110 = rg_dv4_y;
+    const h8_real out_Y_111 = -rg_dv4_x;
+    const h8_real out_Y_112 = rg_n4_XX4_z;
+    const h8_real out_Y_113 = rg_n4_XY4_z;
+    const h8_real out_Y_114 = rg_n4_XZ4_z;
+    const h8_real out_Y_115 = rg_n4_YZ4_z;
+    const h8_real out_Y_116 = rg_dw4_z;
+    const h8_real out_Y_117 = rg_n4_mx5_z;
+    const h8_real out_Y_118 = rg_n4_my5_z;
+    const h8_real out_Y_119 = rg_n4_XX5_z;
+    const h8_real out_Y_120 = rg_n4_XY5_z;
+    const h8_real out_Y_121 = rg_n4_XZ5_z;
+    const h8_real out_Y_122 = rg_n4_YZ5_z;
+    const h8_real out_Y_123 = rg_n4_ZZ5_z;
+    const h8_real out_Y_124 = H8_R(0.0);
+    const h8_real out_Y_125 = H8_R(0.0);
+    const h8_real out_Y_126 = H8_R(0.0);
+    const h8_real out_Y_127 = H8_R(0.0);
+    const h8_real out_Y_128 = H8_R(0.0);
+    const h8_real out_Y_129 = H8_R(0.0);
+    const h8_real out_Y_130 = H8_R(0.0);
+    const h8_real out_Y_131 = H8_R(0.0);
+    const h8_real out_Y_132 = H8_R(0.0);
+    const h8_real out_Y_133 = H8_R(0.0);
+    const h8_real out_Y_134 = H8_R(0.0);
+    const h8_real out_Y_135 = H8_R(0.0);
+    const h8_real out_Y_136 = H8_R(0.0);
+    const h8_real out_Y_137 = H8_R(0.0);
+    const h8_real out_Y_138 = H8_R(0.0);
+    const h8_real out_Y_139 = H8_R(0.0);
+    const h8_real out_Y_140 = H8_R(0.0);
+    const h8_real out_Y_141 = H8_R(0.0);
+    const h8_real out_Y_142 = H8_R(0.0);
+    const h8_real out_Y_143 = H8_R(0.0);
+    const h8_real out_Y_144 = H8_R(0.0);
+    const h8_real out_Y_145 = H8_R(0.0);
+    const h8_real out_Y_146 = H8_R(0.0);
+    const h8_real out_Y_147 = H8_R(0.0);
+    const h8_real out_Y_148 = rg_dv5_y;
+    const h8_real out_Y_149 = -rg_dv5_x;
+    const h8_real out_Y_150 = rg_n5_XX5_z;
+    const h8_real out_Y_151 = rg_n5_XY5_z;
+    const h8_real out_Y_152 = rg_n5_XZ5_z;
+    const h8_real out_Y_153 = rg_n5_YZ5_z;
+    const h8_real out_Y_154 = rg_dw5_z;
+    if (!(isfinite(out_Y_0) && isfinite(out_Y_1) && isfinite(out_Y_2) && isfinite(out_Y_3)
+        && isfinite(out_Y_4) && isfinite(out_Y_5) && isfinite(out_Y_6) && isfinite(out_Y_7)
+        && isfinite(out_Y_8) && isfinite(out_Y_9) && isfinite(out_Y_10) && isfinite(out_Y_11)
+        && isfinite(out_Y_12) && isfinite(out_Y_13) && isfinite(out_Y_14) && isfinite(out_Y_15)
+        && isfinite(out_Y_16) && isfinite(out_Y_17) && isfinite(out_Y_18) && isfinite(out_Y_19)
+        && isfinite(out_Y_20) && isfinite(out_Y_21) && isfinite(out_Y_22) && isfinite(out_Y_23)
+        && isfinite(out_Y_24) && isfinite(out_Y_25) && isfinite(out_Y_26) && isfinite(out_Y_27)
+        && isfinite(out_Y_28) && isfinite(out_Y_29) && isfinite(out_Y_30) && isfinite(out_Y_31)
+        && isfinite(out_Y_32) && isfinite(out_Y_33) && isfinite(out_Y_34) && isfinite(out_Y_35)
+        && isfinite(out_Y_36) && isfinite(out_Y_37) && isfinite(out_Y_38) && isfinite(out_Y_39)
+        && isfinite(out_Y_40) && isfinite(out_Y_41) && isfinite(out_Y_42) && isfinite(out_Y_43)
+        && isfinite(out_Y_44) && isfinite(out_Y_45) && isfinite(out_Y_46) && isfinite(out_Y_47)
+        && isfinite(out_Y_48) && isfinite(out_Y_49) && isfinite(out_Y_50) && isfinite(out_Y_51)
+        && isfinite(out_Y_52) && isfinite(out_Y_53) && isfinite(out_Y_54) && isfinite(out_Y_55)
+        && isfinite(out_Y_56) && isfinite(out_Y_57) && isfinite(out_Y_58) && isfinite(out_Y_59)
+        && isfinite(out_Y_60) && isfinite(out_Y_61) && isfinite(out_Y_62) && isfinite(out_Y_63)
+        && isfinite(out_Y_64) && isfinite(out_Y_65) && isfinite(out_Y_66) && isfinite(out_Y_67)
+        && isfinite(out_Y_68) && isfinite(out_Y_69) && isfinite(out_Y_70) && isfinite(out_Y_71)
+        && isfinite(out_Y_72) && isfinite(out_Y_73) && isfinite(out_Y_74) && isfinite(out_Y_75)
+        && isfinite(out_Y_76) && isfinite(out_Y_77) && isfinite(out_Y_78) && isfinite(out_Y_79)
+        && isfinite(out_Y_80) && isfinite(out_Y_81) && isfinite(out_Y_82) && isfinite(out_Y_83)
+        && isfinite(out_Y_84) && isfinite(out_Y_85) && isfinite(out_Y_86) && isfinite(out_Y_87)
+        && isfinite(out_Y_88) && isfinite(out_Y_89) && isfinite(out_Y_90) && isfinite(out_Y_91)
+        && isfinite(out_Y_92) && isfinite(out_Y_93) && isfinite(out_Y_94) && isfinite(out_Y_95)
+        && isfinite(out_Y_96) && isfinite(out_Y_97) && isfinite(out_Y_98) && isfinite(out_Y_99)
+        && isfinite(out_Y_100) && isfinite(out_Y_101) && isfinite(out_Y_102) && isfinite(out_Y_103)
+        && isfinite(out_Y_104) && isfinite(out_Y_105) && isfinite(out_Y_106) && isfinite(out_Y_107)
+        && isfinite(out_Y_108) && isfinite(out_Y_109) && isfinite(out_Y_110) && isfinite(out_Y_111)
+        && isfinite(out_Y_112) && isfinite(out_Y_113) && isfinite(out_Y_114) && isfinite(out_Y_115)
+        && isfinite(out_Y_116) && isfinite(out_Y_117) && isfinite(out_Y_118) && isfinite(out_Y_119)
+        && isfinite(out_Y_120) && isfinite(out_Y_121) && isfinite(out_Y_122) && isfinite(out_Y_123)
+        && isfinite(out_Y_124) && isfinite(out_Y_125) && isfinite(out_Y_126) && isfinite(out_Y_127)
+        && isfinite(out_Y_128) && isfinite(out_Y_129) && isfinite(out_Y_130) && isfinite(out_Y_131)
+        && isfinite(out_Y_132) && isfinite(out_Y_133) && isfinite(out_Y_134) && isfinite(out_Y_135)
+        && isfinite(out_Y_136) && isfinite(out_Y_137) && isfinite(out_Y_138) && isfinite(out_Y_139)
+        && isfinite(out_Y_140) && isfinite(out_Y_141) && isfinite(out_Y_142) && isfinite(out_Y_143)
+        && isfinite(out_Y_144) && isfinite(out_Y_145) && isfinite(out_Y_146) && isfinite(out_Y_147)
+        && isfinite(out_Y_148) && isfinite(out_Y_149) && isfinite(out_Y_150) && isfinite(out_Y_151)
+        && isfinite(out_Y_152) && isfinite(out_Y_153) && isfinite(out_Y_154))) return H8_E_OVERFLOW;
+    Y[0] = out_Y_0;
+    Y[1] = out_Y_1;
+    Y[2] = out_Y_2;
+    Y[3] = out_Y_3;
+    Y[4] = out_Y_4;
+    Y[5] = out_Y_5;
+    Y[6] = out_Y_6;
+    Y[7] = out_Y_7;
+    Y[8] = out_Y_8;
+    Y[9] = out_Y_9;
+    Y[10] = out_Y_10;
+    Y[11] = out_Y_11;
+    Y[12] = out_Y_12;
+    Y[13] = out_Y_13;
+    Y[14] = out_Y_14;
+    Y[15] = out_Y_15;
+    Y[16] = out_Y_16;
+    Y[17] = out_Y_17;
+    Y[18] = out_Y_18;
+    Y[19] = out_Y_19;
+    Y[20] = out_Y_20;
+    Y[21] = out_Y_21;
+    Y[22] = out_Y_22;
+    Y[23] = out_Y_23;
+    Y[24] = out_Y_24;
+    Y[25] = out_Y_25;
+    Y[26] = out_Y_26;
+    Y[27] = out_Y_27;
+    Y[28] = out_Y_28;
+    Y[29] = out_Y_29;
+    Y[30] = out_Y_30;
+    Y[31] = out_Y_31;
+    Y[32] = out_Y_32;
+    Y[33] = out_Y_33;
+    Y[34] = out_Y_34;
+    Y[35] = out_Y_35;
+    Y[36] = out_Y_36;
+    Y[37] = out_Y_37;
+    Y[38] = out_Y_38;
+    Y[39] = out_Y_39;
+    Y[40] = out_Y_40;
+    Y[41] = out_Y_41;
+    Y[42] = out_Y_42;
+    Y[43] = out_Y_43;
+    Y[44] = out_Y_44;
+    Y[45] = out_Y_45;
+    Y[46] = out_Y_46;
+    Y[47] = out_Y_47;
+    Y[48] = out_Y_48;
+    Y[49] = out_Y_49;
+    Y[50] = out_Y_50;
+    Y[51] = out_Y_51;
+    Y[52] = out_Y_52;
+    Y[53] = out_Y_53;
+    Y[54] = out_Y_54;
+    Y[55] = out_Y_55;
+    Y[56] = out_Y_56;
+    Y[57] = out_Y_57;
+    Y[58] = out_Y_58;
+    Y[59] = out_Y_59;
+    Y[60] = out_Y_60;
+    Y[61] = out_Y_61;
+    Y[62] = out_Y_62;
+    Y[63] = out_Y_63;
+    Y[64] = out_Y_64;
+    Y[65] = out_Y_65;
+    Y[66] = out_Y_66;
+    Y[67] = out_Y_67;
+    Y[68] = out_Y_68;
+    Y[69] = out_Y_69;
+    Y[70] = out_Y_70;
+    Y[71] = out_Y_71;
+    Y[72] = out_Y_72;
+    Y[73] = out_Y_73;
+    Y[74] = out_Y_74;
+    Y[75] = out_Y_75;
+    Y[76] = out_Y_76;
+    Y[77] = out_Y_77;
+    Y[78] = out_Y_78;
+    Y[79] = out_Y_79;
+    Y[80] = out_Y_80;
+    Y[81] = out_Y_81;
+    Y[82] = out_Y_82;
+    Y[83] = out_Y_83;
+    Y[84] = out_Y_84;
+    Y[85] = out_Y_85;
+    Y[86] = out_Y_86;
+    Y[87] = out_Y_87;
+    Y[88] = out_Y_88;
+    Y[89] = out_Y_89;
+    Y[90] = out_Y_90;
+    Y[91] = out_Y_91;
+    Y[92] = out_Y_92;
+    Y[93] = out_Y_93;
+    Y[94] = out_Y_94;
+    Y[95] = out_Y_95;
+    Y[96] = out_Y_96;
+    Y[97] = out_Y_97;
+    Y[98] = out_Y_98;
+    Y[99] = out_Y_99;
+    Y[100] = out_Y_100;
+    Y[101] = out_Y_101;
+    Y[102] = out_Y_102;
+    Y[103] = out_Y_103;
+    Y[104] = out_Y_104;
+    Y[105] = out_Y_105;
+    Y[106] = out_Y_106;
+    Y[107] = out_Y_107;
+    Y[108] = out_Y_108;
+    Y[109] = out_Y_109;
+    Y[110] = out_Y_110;
+    Y[111] = out_Y_111;
+    Y[112] = out_Y_112;
+    Y[113] = out_Y_113;
+    Y[114] = out_Y_114;
+    Y[115] = out_Y_115;
+    Y[116] = out_Y_116;
+    Y[117] = out_Y_117;
+    Y[118] = out_Y_118;
+    Y[119] = out_Y_119;
+    Y[120] = out_Y_120;
+    Y[121] = out_Y_121;
+    Y[122] = out_Y_122;
+    Y[123] = out_Y_123;
+    Y[124] = out_Y_124;
+    Y[125] = out_Y_125;
+    Y[126] = out_Y_126;
+    Y[127] = out_Y_127;
+    Y[128] = out_Y_128;
+    Y[129] = out_Y_129;
+    Y[130] = out_Y_130;
+    Y[131] = out_Y_131;
+    Y[132] = out_Y_132;
+    Y[133] = out_Y_133;
+    Y[134] = out_Y_134;
+    Y[135] = out_Y_135;
+    Y[136] = out_Y_136;
+    Y[137] = out_Y_137;
+    Y[138] = out_Y_138;
+    Y[139] = out_Y_139;
+    Y[140] = out_Y_140;
+    Y[141] = out_Y_141;
+    Y[142] = out_Y_142;
+    Y[143] = out_Y_143;
+    Y[144] = out_Y_144;
+    Y[145] = out_Y_145;
+    Y[146] = out_Y_146;
+    Y[147] = out_Y_147;
+    Y[148] = out_Y_148;
+    Y[149] = out_Y_149;
+    Y[150] = out_Y_150;
+    Y[151] = out_Y_151;
+    Y[152] = out_Y_152;
+    Y[153] = out_Y_153;
+    Y[154] = out_Y_154;
+    return 0;
+}
+
+/* h8_regressor: 1292 mul, 715 add, 5 div, 18 calls, 0 selects. */
+int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], h8_real Y[272])
+{
+    if (!(isfinite(q[0]) && isfinite(q[1]) && isfinite(q[2]) && isfinite(q[3]) && isfinite(q[4])
+        && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]) && isfinite(dq[0]) && isfinite(dq[1])
+        && isfinite(dq[2]) && isfinite(dq[3]) && isfinite(dq[4]) && isfinite(dq[5])
+        && isfinite(dq[6]) && isfinite(dq[7]) && isfinite(ddq[0]) && isfinite(ddq[1])
+        && isfinite(ddq[2]) && isfinite(ddq[3]) && isfinite(ddq[4]) && isfinite(ddq[5])
+        && isfinite(ddq[6]) && isfinite(ddq[7]))) return H8_E_NONFINITE;
+    const h8_real dq_0 = dq[0];
+    const h8_real dq_1 = dq[1];
+    const h8_real dq_2 = dq[2];
+    const h8_real dq_3 = dq[3];
+    const h8_real dq_4 = dq[4];
+    const h8_real dq_5 = dq[5];
+    const h8_real dq_6 = dq[6];
+    const h8_real dq_7 = dq[7];
+    const h8_real ddq_0 = ddq[0];
+    const h8_real ddq_1 = ddq[1];
+    const h8_real ddq_2 = ddq[2];
+    const h8_real ddq_3 = ddq[3];
+    const h8_real ddq_4 = ddq[4];
+    const h8_real ddq_5 = ddq[5];
+    const h8_real ddq_6 = ddq[6];
+    const h8_real ddq_7 = ddq[7];
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, q, cos_phi, sin_phi);
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = (H8_R(0.18))*cos_phi[1];
+    const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t9 = cos_phi[1]*platform_x;
+    const h8_real t10 = H8_R(2.0)*sin_phi[1];
+    const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t13 = (H8_R(0.18))*cos_phi[2];
+    const h8_real t14 = cos_phi[2]*platform_x;
+    const h8_real t15 = H8_R(2.0)*sin_phi[2];
+    const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t20 = platform_x*sin_phi[0];
+    const h8_real t21 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t22 = cos_phi[0]*sin_phi[1];
+    const h8_real t23 = H8_R(4.0)*platform_y;
+    const h8_real t24 = sin_phi[0]*t23;
+    const h8_real t25 = sin_phi[1]*t23;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
+        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
+        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
+    const h8_real t26 = sin_phi[2]*t23;
+    const h8_real t27 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t28 = platform_z*t27;
+    const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t31 = platform_z*t30;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
+        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
+        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real t32 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t33 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t34 = H8_R(2.0)*platform_z;
+    const h8_real t35 = cos_phi[1]*t34;
+    const h8_real t36 = H8_R(4.0)*platform_x;
+    const h8_real t37 = sin_phi[1]*t36;
+    const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
+    const h8_real t39 = H8_R(4.0)*cos_phi[0];
+    const h8_real t40 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t43 = H8_R(2.0)*platform_y;
+    const h8_real t44 = cos_phi[2]*t43;
+    const h8_real t45 = H8_R(3.4641016151377544)*t14;
+    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
+    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
+        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
+        - t48 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
+    const h8_real platform_x_refined = -newton_step_x + platform_x;
+    const h8_real platform_y_refined = -newton_step_y + platform_y;
+    const h8_real platform_z_refined = -newton_step_z + platform_z;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t49 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t49;
+    const h8_real t50 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t50;
+    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t51;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp20 = cos_phi[2] + t51;
+    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t15 + t50;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
+    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
+    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real t52 = pm_jp11*pm_jp22;
+    const h8_real t53 = pm_jp01*pm_jp12;
+    const h8_real t54 = pm_jp02*pm_jp21;
+    const h8_real t55 = pm_jp12*pm_jp21;
+    const h8_real t56 = pm_jp01*pm_jp22;
+    const h8_real t57 = pm_jp02*pm_jp11;
+    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+        - pm_jp20*t57;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
+    const h8_real t58 = dq_0*pm_jphi0;
+    const h8_real t59 = dq_1*pm_jphi1;
+    const h8_real t60 = dq_2*pm_jphi2;
+    const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+        - pm_inv_det_jp*t52*t58 - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59;
+    const h8_real t61 = pm_inv_det_jp*pm_jp10;
+    const h8_real t62 = t58*t61;
+    const h8_real t63 = pm_inv_det_jp*pm_jp20;
+    const h8_real t64 = t59*t63;
+    const h8_real t65 = pm_inv_det_jp*pm_jp00;
+    const h8_real t66 = pm_jp12*t65;
+    const h8_real t67 = pm_jp02*t61;
+    const h8_real pm_dp1 = pm_jp02*t64 - pm_jp12*t58*t63 - pm_jp22*t59*t65 + pm_jp22*t62 + t60*t66
+        - t60*t67;
+    const h8_real t68 = pm_jp11*t65;
+    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+        - pm_jp01*t64 - pm_jp21*t62 - t60*t68;
+    const h8_real t69 = (dq_0*dq_0);
+    const h8_real t70 = (pm_dp0*pm_dp0);
+    const h8_real t71 = (pm_dp1*pm_dp1);
+    const h8_real t72 = (pm_dp2*pm_dp2);
+    const h8_real t73 = H8_R(2.0)*t70 + H8_R(2.0)*t71 + H8_R(2.0)*t72;
+    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t69 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
+        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t69 + platform_z_refined*t3*t69 + t73;
+    const h8_real t74 = (dq_1*dq_1);
+    const h8_real t75 = H8_R(4.0)*pm_dp2;
+    const h8_real t76 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t75 - cos_phi[1]*platform_x_refined*t74
+        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t76 + platform_y_refined*t11*t74 + sin_phi[1]*t50*t74
+        - t7*t74 + t73;
+    const h8_real t77 = (dq_2*dq_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t75 - cos_phi[2]*platform_x_refined*t77
+        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t76 - platform_y_refined*t16*t77
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t77 - t13*t77 + H8_R(2.0)*t70 + H8_R(2.0)*t71
+        + H8_R(2.0)*t72;
+    const h8_real t78 = pm_inv_det_jp*pm_vp2;
+    const h8_real t79 = pm_inv_det_jp*pm_vp1;
+    const h8_real t80 = pm_inv_det_jp*pm_vp0;
+    const h8_real t81 = ddq_0*pm_jphi0;
+    const h8_real t82 = ddq_1*pm_jphi1;
+    const h8_real t83 = ddq_2*pm_jphi2;
+    const h8_real pm_ddp0 = ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
+        - pm_inv_det_jp*t52*t81 - pm_inv_det_jp*t53*t83 - pm_inv_det_jp*t54*t82 - t52*t80 - t53*t78
+        - t54*t79;
+    const h8_real t84 = pm_jp00*t78;
+    const h8_real t85 = pm_jp20*t79;
+    const h8_real t86 = pm_jp10*t80;
+    const h8_real t87 = t61*t81;
+    const h8_real t88 = t63*t82;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t79 - pm_jp02*pm_jp10*t78 + pm_jp02*t85 + pm_jp02*t88
+        - pm_jp12*pm_jp20*t80 - pm_jp12*t63*t81 + pm_jp12*t84 - pm_jp22*t65*t82 + pm_jp22*t86
+        + pm_jp22*t87 + t66*t83 - t67*t83;
+    const h8_real pm_ddp2 = ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t85
+        - pm_jp01*t88 - pm_jp11*t84 - pm_jp21*t86 - pm_jp21*t87 - t68*t83;
+    h8_real cos_rg_theta[5], sin_rg_theta[5];
+    h8_sincos_n(5, q + 3, cos_rg_theta, sin_rg_theta);
+    const h8_real t89 = pm_ddp2 + H8_R(9.81);
+    const h8_real rg_dv0_z = t89;
+    const h8_real rg_dv1_x = cos_rg_theta[0]*pm_ddp0 + pm_ddp1*sin_rg_theta[0];
+    const h8_real rg_dv1_y = cos_rg_theta[0]*pm_ddp1 - pm_ddp0*sin_rg_theta[0];
+    const h8_real t92 = (dq_3*dq_3);
+    const h8_real t93 = -t92;
+    const h8_real rg_f1_mx1_x = t93;
+    const h8_real t94 = -ddq_3*sin_rg_theta[0];
+    const h8_real rg_fb0_mx1 = -cos_rg_theta[0]*rg_f1_mx1_x - t94;
+    const h8_real t95 = cos_rg_theta[0]*ddq_3;
+    const h8_real rg_fb1_mx1 = -rg_f1_mx1_x*sin_rg_theta[0] - t95;
+    const h8_real rg_f1_my1_y = t93;
+    const h8_real rg_fb0_my1 = rg_f1_my1_y*sin_rg_theta[0] + t95;
+    const h8_real rg_fb1_my1 = -cos_rg_theta[0]*rg_f1_my1_y - t94;
+    const h8_real rg_dv2_x = cos_rg_theta[1]*rg_dv1_x + rg_dv0_z*sin_rg_theta[1];
+    const h8_real rg_dv2_y = cos_rg_theta[1]*rg_dv0_z - rg_dv1_x*sin_rg_theta[1];
+    const h8_real t96 = dq_3*sin_rg_theta[1];
+    const h8_real rg_w2_x = t96;
+    const h8_real t97 = cos_rg_theta[1]*dq_3;
+    const h8_real rg_w2_y = t97;
+    const h8_real rg_dw2_x = ddq_3*sin_rg_theta[1] + dq_4*t97;
+    const h8_real rg_dw2_y = cos_rg_theta[1]*ddq_3 - dq_4*t96;
+    const h8_real t100 = (dq_4*dq_4);
+    const h8_real t101 = (rg_w2_y*rg_w2_y);
+    const h8_real rg_f2_mx2_x = -t100 - t101;
+    const h8_real t102 = rg_w2_x*rg_w2_y;
+    const h8_real t103 = ddq_4 + t102;
+    const h8_real rg_f2_mx2_y = t103;
+    const h8_real t104 = dq_4*rg_w2_x;
+    const h8_real t105 = -rg_dw2_y + t104;
+    const h8_real rg_f2_mx2_z = t105;
+    const h8_real rg_f1_mx2_x = cos_rg_theta[1]*rg_f2_mx2_x - rg_f2_mx2_y*sin_rg_theta[1];
+    const h8_real rg_f1_mx2_z = cos_rg_theta[1]*rg_f2_mx2_y + rg_f2_mx2_x*sin_rg_theta[1];
+    const h8_real t106 = -rg_dv1_y*sin_rg_theta[1];
+    const h8_real t107 = cos_rg_theta[1]*rg_dv1_y;
+    const h8_real rg_n1_mx2_z = t107;
+    const h8_real rg_fb0_mx2 = -cos_rg_theta[0]*rg_f1_mx2_x - rg_f2_mx2_z*sin_rg_theta[0];
+    const h8_real rg_fb1_mx2 = cos_rg_theta[0]*rg_f2_mx2_z - rg_f1_mx2_x*sin_rg_theta[0];
+    const h8_real t108 = -t102;
+    const h8_real t109 = ddq_4 + t108;
+    const h8_real rg_f2_my2_x = -t109;
+    const h8_real t110 = (rg_w2_x*rg_w2_x);
+    const h8_real rg_f2_my2_y = -t100 - t110;
+    const h8_real t111 = dq_4*rg_w2_y;
+    const h8_real t112 = rg_dw2_x + t111;
+    const h8_real rg_f2_my2_z = t112;
+    const h8_real rg_f1_my2_x = cos_rg_theta[1]*rg_f2_my2_x - rg_f2_my2_y*sin_rg_theta[1];
+    const h8_real rg_f1_my2_z = cos_rg_theta[1]*rg_f2_my2_y + rg_f2_my2_x*sin_rg_theta[1];
+    const h8_real rg_n1_my2_z = t106;
+    const h8_real rg_fb0_my2 = -cos_rg_theta[0]*rg_f1_my2_x - rg_f2_my2_z*sin_rg_theta[0];
+    const h8_real rg_fb1_my2 = cos_rg_theta[0]*rg_f2_my2_z - rg_f1_my2_x*sin_rg_theta[0];
+    const h8_real t113 = rg_dw2_y + t104;
+    const h8_real t114 = -rg_dw2_x + t111;
+    const h8_real rg_n2_XX2_y = t104;
+    const h8_real rg_n2_XX2_z = t108;
+    const h8_real rg_n1_XX2_z = cos_rg_theta[1]*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta[1];
+    const h8_real rg_n2_XY2_x = -t105;
+    const h8_real rg_n2_XY2_y = t112;
+    const h8_real t115 = -t101;
+    const h8_real rg_n2_XY2_z = t110 + t115;
+    const h8_real rg_n1_XY2_z = cos_rg_theta[1]*rg_n2_XY2_y + rg_n2_XY2_x*sin_rg_theta[1];
+    const h8_real rg_n2_XZ2_x = t103;
+    const h8_real rg_n2_XZ2_y = t100 - t110;
+    const h8_real rg_n2_XZ2_z = -t114;
+    const h8_real rg_n1_XZ2_z = cos_rg_theta[1]*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_rg_theta[1];
+    const h8_real rg_n2_YZ2_x = -t100 - t115;
+    const h8_real rg_n2_YZ2_y = t109;
+    const h8_real rg_n2_YZ2_z = t113;
+    const h8_real rg_n1_YZ2_z = cos_rg_theta[1]*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_rg_theta[1];
+    const h8_real rg_n2_ZZ2_x = t111;
+    const h8_real rg_n2_ZZ2_y = -t104;
+    const h8_real rg_n1_ZZ2_z = cos_rg_theta[1]*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta[1];
+    const h8_real t116 = (H8_R(0.31))*sin_rg_theta[2];
+    const h8_real t117 = (H8_R(0.31))*cos_rg_theta[2];
+    const h8_real rg_dv3_x = cos_rg_theta[2]*rg_dv2_x + ddq_4*t116 + rg_dv2_y*sin_rg_theta[2]
+        - t100*t117 - t101*t117 + t102*t116;
+    const h8_real rg_dv3_y = cos_rg_theta[2]*rg_dv2_y + ddq_4*t117 - rg_dv2_x*sin_rg_theta[2]
+        + t100*t116 + t101*t116 + t102*t117;
+    const h8_real rg_dv3_z = (H8_R(0.31))*dq_4*rg_w2_x - rg_dv1_y - H8_R(0.31)*rg_dw2_y;
+    const h8_real t118 = cos_rg_theta[2]*rg_w2_x;
+    const h8_real t119 = rg_w2_y*sin_rg_theta[2];
+    const h8_real rg_w3_x = t118 + t119;
+    const h8_real t120 = cos_rg_theta[2]*rg_w2_y;
+    const h8_real t121 = rg_w2_x*sin_rg_theta[2];
+    const h8_real rg_w3_y = t120 - t121;
+    const h8_real rg_w3_z = dq_4 + dq_5;
+    const h8_real rg_dw3_x = cos_rg_theta[2]*rg_dw2_x + dq_5*t120 - dq_5*t121
+        + rg_dw2_y*sin_rg_theta[2];
+    const h8_real rg_dw3_y = cos_rg_theta[2]*rg_dw2_y - dq_5*t118 - dq_5*t119
+        - rg_dw2_x*sin_rg_theta[2];
+    const h8_real rg_dw3_z = ddq_4 + ddq_5;
+    const h8_real t124 = (rg_w3_y*rg_w3_y);
+    const h8_real t125 = (rg_w3_z*rg_w3_z);
+    const h8_real rg_f3_mx3_x = -t124 - t125;
+    const h8_real t126 = rg_w3_x*rg_w3_y;
+    const h8_real t127 = rg_dw3_z + t126;
+    const h8_real rg_f3_mx3_y = t127;
+    const h8_real t128 = rg_w3_x*rg_w3_z;
+    const h8_real t129 = -t128;
+    const h8_real t130 = rg_dw3_y + t129;
+    const h8_real rg_f3_mx3_z = -t130;
+    const h8_real rg_f2_mx3_x = cos_rg_theta[2]*rg_f3_mx3_x - rg_f3_mx3_y*sin_rg_theta[2];
+    const h8_real rg_f2_mx3_y = cos_rg_theta[2]*rg_f3_mx3_y + rg_f3_mx3_x*sin_rg_theta[2];
+    const h8_real t131 = rg_dv3_z*sin_rg_theta[2];
+    const h8_real rg_n2_mx3_x = t131;
+    const h8_real t132 = cos_rg_theta[2]*rg_dv3_z;
+    const h8_real rg_n2_mx3_y = -H8_R(0.31)*rg_f3_mx3_z - t132;
+    const h8_real rg_n2_mx3_z = rg_dv3_y + (H8_R(0.31))*rg_f2_mx3_y;
+    const h8_real rg_f1_mx3_x = cos_rg_theta[1]*rg_f2_mx3_x - rg_f2_mx3_y*sin_rg_theta[1];
+    const h8_real rg_f1_mx3_z = cos_rg_theta[1]*rg_f2_mx3_y + rg_f2_mx3_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx3_z = cos_rg_theta[1]*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta[1];
+    const h8_real rg_fb0_mx3 = -cos_rg_theta[0]*rg_f1_mx3_x - rg_f3_mx3_z*sin_rg_theta[0];
+    const h8_real rg_fb1_mx3 = cos_rg_theta[0]*rg_f3_mx3_z - rg_f1_mx3_x*sin_rg_theta[0];
+    const h8_real t133 = -t126;
+    const h8_real t134 = rg_dw3_z + t133;
+    const h8_real rg_f3_my3_x = -t134;
+    const h8_real t135 = (rg_w3_x*rg_w3_x);
+    const h8_real rg_f3_my3_y = -t125 - t135;
+    const h8_real t136 = rg_w3_y*rg_w3_z;
+    const h8_real t137 = rg_dw3_x + t136;
+    const h8_real rg_f3_my3_z = t137;
+    const h8_real rg_f2_my3_x = cos_rg_theta[2]*rg_f3_my3_x - rg_f3_my3_y*sin_rg_theta[2];
+    const h8_real rg_f2_my3_y = cos_rg_theta[2]*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta[2];
+    const h8_real rg_n2_my3_x = t132;
+    const h8_real rg_n2_my3_y = -H8_R(0.31)*rg_f3_my3_z + t131;
+    const h8_real rg_n2_my3_z = -rg_dv3_x + (H8_R(0.31))*rg_f2_my3_y;
+    const h8_real rg_f1_my3_x = cos_rg_theta[1]*rg_f2_my3_x - rg_f2_my3_y*sin_rg_theta[1];
+    const h8_real rg_f1_my3_z = cos_rg_theta[1]*rg_f2_my3_y + rg_f2_my3_x*sin_rg_theta[1];
+    const h8_real rg_n1_my3_z = cos_rg_theta[1]*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta[1];
+    const h8_real rg_fb0_my3 = -cos_rg_theta[0]*rg_f1_my3_x - rg_f3_my3_z*sin_rg_theta[0];
+    const h8_real rg_fb1_my3 = cos_rg_theta[0]*rg_f3_my3_z - rg_f1_my3_x*sin_rg_theta[0];
+    const h8_real t138 = rg_dw3_y + t128;
+    const h8_real t139 = -t136;
+    const h8_real t140 = rg_dw3_x + t139;
+    const h8_real rg_n3_XX3_y = t128;
+    const h8_real rg_n3_XX3_z = t133;
+    const h8_real rg_n2_XX3_x = cos_rg_theta[2]*rg_dw3_x - rg_n3_XX3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XX3_y = cos_rg_theta[2]*rg_n3_XX3_y + rg_dw3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX3_z = cos_rg_theta[1]*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta[1];
+    const h8_real rg_n3_XY3_x = t130;
+    const h8_real rg_n3_XY3_y = t137;
+    const h8_real rg_n3_XY3_z = -t124 + t135;
+    const h8_real rg_n2_XY3_x = cos_rg_theta[2]*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XY3_y = cos_rg_theta[2]*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY3_z = cos_rg_theta[1]*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta[1];
+    const h8_real rg_n3_XZ3_x = t127;
+    const h8_real t141 = -t125;
+    const h8_real rg_n3_XZ3_y = -t135 - t141;
+    const h8_real rg_n3_XZ3_z = t140;
+    const h8_real rg_n2_XZ3_x = cos_rg_theta[2]*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XZ3_y = cos_rg_theta[2]*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ3_z = cos_rg_theta[1]*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_rg_theta[1];
+    const h8_real rg_n3_YZ3_x = t124 + t141;
+    const h8_real rg_n3_YZ3_y = t134;
+    const h8_real rg_n3_YZ3_z = t138;
+    const h8_real rg_n2_YZ3_x = cos_rg_theta[2]*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_YZ3_y = cos_rg_theta[2]*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ3_z = cos_rg_theta[1]*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_rg_theta[1];
+    const h8_real rg_n3_ZZ3_x = t136;
+    const h8_real rg_n3_ZZ3_y = t129;
+    const h8_real rg_n2_ZZ3_x = cos_rg_theta[2]*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ3_y = cos_rg_theta[2]*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ3_z = cos_rg_theta[1]*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta[1];
+    const h8_real t142 = rg_dw3_x*sin_rg_theta[3];
+    const h8_real t143 = (H8_R(0.37))*cos_rg_theta[3];
+    const h8_real rg_dv4_x = cos_rg_theta[3]*rg_dv3_x + (H8_R(0.37))*cos_rg_theta[3]*rg_dw3_z
+        + rg_dv3_z*sin_rg_theta[3] - H8_R(0.37)*sin_rg_theta[3]*t136 - t126*t143 - H8_R(0.37)*t142;
+    const h8_real t144 = cos_rg_theta[3]*rg_dw3_x;
+    const h8_real t145 = rg_dw3_z*sin_rg_theta[3];
+    const h8_real rg_dv4_y = cos_rg_theta[3]*rg_dv3_z - rg_dv3_x*sin_rg_theta[3]
+        + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_rg_theta[3] - t136*t143 - H8_R(0.37)*t144
+        - H8_R(0.37)*t145;
+    const h8_real rg_dv4_z = -rg_dv3_y - H8_R(0.37)*t125 - H8_R(0.37)*t135;
+    const h8_real t146 = cos_rg_theta[3]*rg_w3_x;
+    const h8_real t147 = rg_w3_z*sin_rg_theta[3];
+    const h8_real rg_w4_x = t146 + t147;
+    const h8_real t148 = cos_rg_theta[3]*rg_w3_z;
+    const h8_real t149 = rg_w3_x*sin_rg_theta[3];
+    const h8_real rg_w4_y = t148 - t149;
+    const h8_real rg_w4_z = dq_6 - rg_w3_y;
+    const h8_real rg_dw4_x = dq_6*t148 - dq_6*t149 + t144 + t145;
+    const h8_real rg_dw4_y = cos_rg_theta[3]*rg_dw3_z - dq_6*t146 - dq_6*t147 - t142;
+    const h8_real rg_dw4_z = ddq_6 - rg_dw3_y;
+    const h8_real t154 = (rg_w4_y*rg_w4_y);
+    const h8_real t155 = (rg_w4_z*rg_w4_z);
+    const h8_real rg_f4_mx4_x = -t154 - t155;
+    const h8_real t156 = rg_w4_x*rg_w4_y;
+    const h8_real t157 = rg_dw4_z + t156;
+    const h8_real rg_f4_mx4_y = t157;
+    const h8_real t158 = rg_w4_x*rg_w4_z;
+    const h8_real t159 = -t158;
+    const h8_real t160 = rg_dw4_y + t159;
+    const h8_real rg_f4_mx4_z = -t160;
+    const h8_real rg_f3_mx4_x = cos_rg_theta[3]*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta[3];
+    const h8_real rg_f3_mx4_z = cos_rg_theta[3]*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta[3];
+    const h8_real t161 = rg_dv4_z*sin_rg_theta[3];
+    const h8_real rg_n3_mx4_x = -H8_R(0.37)*rg_f3_mx4_z + t161;
+    const h8_real t162 = cos_rg_theta[3]*rg_dv4_z;
+    const h8_real rg_n3_mx4_z = (H8_R(0.37))*rg_f3_mx4_x - t162;
+    const h8_real rg_f2_mx4_x = cos_rg_theta[2]*rg_f3_mx4_x + rg_f4_mx4_z*sin_rg_theta[2];
+    const h8_real rg_f2_mx4_y = -cos_rg_theta[2]*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_x = cos_rg_theta[2]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_y = -cos_rg_theta[2]*rg_dv4_y - H8_R(0.31)*rg_f3_mx4_z
+        + rg_n3_mx4_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_z = (H8_R(0.31))*rg_f2_mx4_y + rg_n3_mx4_z;
+    const h8_real rg_f1_mx4_x = cos_rg_theta[1]*rg_f2_mx4_x - rg_f2_mx4_y*sin_rg_theta[1];
+    const h8_real rg_f1_mx4_z = cos_rg_theta[1]*rg_f2_mx4_y + rg_f2_mx4_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx4_z = cos_rg_theta[1]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[1];
+    const h8_real rg_fb0_mx4 = -cos_rg_theta[0]*rg_f1_mx4_x - rg_f3_mx4_z*sin_rg_theta[0];
+    const h8_real rg_fb1_mx4 = cos_rg_theta[0]*rg_f3_mx4_z - rg_f1_mx4_x*sin_rg_theta[0];
+    const h8_real t163 = -t156;
+    const h8_real t164 = rg_dw4_z + t163;
+    const h8_real rg_f4_my4_x = -t164;
+    const h8_real t165 = (rg_w4_x*rg_w4_x);
+    const h8_real rg_f4_my4_y = -t155 - t165;
+    const h8_real t166 = rg_w4_y*rg_w4_z;
+    const h8_real t167 = rg_dw4_x + t166;
+    const h8_real rg_f4_my4_z = t167;
+    const h8_real rg_f3_my4_x = cos_rg_theta[3]*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta[3];
+    const h8_real rg_f3_my4_z = cos_rg_theta[3]*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta[3];
+    const h8_real rg_n3_my4_x = -H8_R(0.37)*rg_f3_my4_z + t162;
+    const h8_real rg_n3_my4_z = (H8_R(0.37))*rg_f3_my4_x + t161;
+    const h8_real rg_f2_my4_x = cos_rg_theta[2]*rg_f3_my4_x + rg_f4_my4_z*sin_rg_theta[2];
+    const h8_real rg_f2_my4_y = -cos_rg_theta[2]*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_x = cos_rg_theta[2]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_y = cos_rg_theta[2]*rg_dv4_x - H8_R(0.31)*rg_f3_my4_z
+        + rg_n3_my4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_z = (H8_R(0.31))*rg_f2_my4_y + rg_n3_my4_z;
+    const h8_real rg_f1_my4_x = cos_rg_theta[1]*rg_f2_my4_x - rg_f2_my4_y*sin_rg_theta[1];
+    const h8_real rg_f1_my4_z = cos_rg_theta[1]*rg_f2_my4_y + rg_f2_my4_x*sin_rg_theta[1];
+    const h8_real rg_n1_my4_z = cos_rg_theta[1]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[1];
+    const h8_real rg_fb0_my4 = -cos_rg_theta[0]*rg_f1_my4_x - rg_f3_my4_z*sin_rg_theta[0];
+    const h8_real rg_fb1_my4 = cos_rg_theta[0]*rg_f3_my4_z - rg_f1_my4_x*sin_rg_theta[0];
+    const h8_real t168 = rg_dw4_y + t158;
+    const h8_real t169 = -t166;
+    const h8_real t170 = rg_dw4_x + t169;
+    const h8_real rg_n4_XX4_y = t158;
+    const h8_real rg_n4_XX4_z = t163;
+    const h8_real rg_n3_XX4_x = cos_rg_theta[3]*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XX4_z = cos_rg_theta[3]*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XX4_x = cos_rg_theta[2]*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XX4_y = -cos_rg_theta[2]*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX4_z = cos_rg_theta[1]*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta[1];
+    const h8_real rg_n4_XY4_x = t160;
+    const h8_real rg_n4_XY4_y = t167;
+    const h8_real rg_n4_XY4_z = -t154 + t165;
+    const h8_real rg_n3_XY4_x = cos_rg_theta[3]*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XY4_z = cos_rg_theta[3]*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XY4_x = cos_rg_theta[2]*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XY4_y = -cos_rg_theta[2]*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY4_z = cos_rg_theta[1]*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta[1];
+    const h8_real rg_n4_XZ4_x = t157;
+    const h8_real t171 = -t155;
+    const h8_real rg_n4_XZ4_y = -t165 - t171;
+    const h8_real rg_n4_XZ4_z = t170;
+    const h8_real rg_n3_XZ4_x = cos_rg_theta[3]*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XZ4_z = cos_rg_theta[3]*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XZ4_x = cos_rg_theta[2]*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XZ4_y = -cos_rg_theta[2]*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ4_z = cos_rg_theta[1]*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta[1];
+    const h8_real rg_n4_YZ4_x = t154 + t171;
+    const h8_real rg_n4_YZ4_y = t164;
+    const h8_real rg_n4_YZ4_z = t168;
+    const h8_real rg_n3_YZ4_x = cos_rg_theta[3]*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_YZ4_z = cos_rg_theta[3]*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_YZ4_x = cos_rg_theta[2]*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta[2];
+    const h8_real rg_n2_YZ4_y = -cos_rg_theta[2]*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ4_z = cos_rg_theta[1]*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta[1];
+    const h8_real rg_n4_ZZ4_x = t166;
+    const h8_real rg_n4_ZZ4_y = t159;
+    const h8_real rg_n3_ZZ4_x = cos_rg_theta[3]*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_ZZ4_z = cos_rg_theta[3]*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_ZZ4_x = cos_rg_theta[2]*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ4_y = -cos_rg_theta[2]*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ4_z = cos_rg_theta[1]*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta[1];
+    const h8_real rg_dv5_x = cos_rg_theta[4]*rg_dv4_x + rg_dv4_z*sin_rg_theta[4];
+    const h8_real rg_dv5_y = cos_rg_theta[4]*rg_dv4_z - rg_dv4_x*sin_rg_theta[4];
+    const h8_real t172 = cos_rg_theta[4]*rg_w4_x;
+    const h8_real t173 = rg_w4_z*sin_rg_theta[4];
+    const h8_real rg_w5_x = t172 + t173;
+    const h8_real t174 = cos_rg_theta[4]*rg_w4_z;
+    const h8_real t175 = rg_w4_x*sin_rg_theta[4];
+    const h8_real rg_w5_y = t174 - t175;
+    const h8_real rg_w5_z = dq_7 - rg_w4_y;
+    const h8_real rg_dw5_x = cos_rg_theta[4]*rg_dw4_x + dq_7*t174 - dq_7*t175
+        + rg_dw4_z*sin_rg_theta[4];
+    const h8_real rg_dw5_y = cos_rg_theta[4]*rg_dw4_z - dq_7*t172 - dq_7*t173
+        - rg_dw4_x*sin_rg_theta[4];
+    const h8_real rg_dw5_z = ddq_7 - rg_dw4_y;
+    const h8_real t178 = (rg_w5_y*rg_w5_y);
+    const h8_real t179 = (rg_w5_z*rg_w5_z);
+    const h8_real rg_f5_mx5_x = -t178 - t179;
+    const h8_real t180 = rg_w5_x*rg_w5_y;
+    const h8_real t181 = rg_dw5_z + t180;
+    const h8_real rg_f5_mx5_y = t181;
+    const h8_real t182 = rg_w5_x*rg_w5_z;
+    const h8_real t183 = -t182;
+    const h8_real t184 = rg_dw5_y + t183;
+    const h8_real rg_f5_mx5_z = -t184;
+    const h8_real rg_f4_mx5_x = cos_rg_theta[4]*rg_f5_mx5_x - rg_f5_mx5_y*sin_rg_theta[4];
+    const h8_real rg_f4_mx5_z = cos_rg_theta[4]*rg_f5_mx5_y + rg_f5_mx5_x*sin_rg_theta[4];
+    const h8_real t185 = -rg_dv4_y*sin_rg_theta[4];
+    const h8_real rg_n4_mx5_x = t185;
+    const h8_real t186 = cos_rg_theta[4]*rg_dv4_y;
+    const h8_real rg_n4_mx5_z = t186;
+    const h8_real rg_f3_mx5_x = cos_rg_theta[3]*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta[3];
+    const h8_real rg_f3_mx5_z = -cos_rg_theta[3]*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta[3];
+    const h8_real rg_n3_mx5_x = cos_rg_theta[3]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[3]
+        - H8_R(0.37)*rg_f3_mx5_z;
+    const h8_real rg_n3_mx5_z = -cos_rg_theta[3]*rg_dv5_y + (H8_R(0.37))*rg_f3_mx5_x
+        + rg_n4_mx5_x*sin_rg_theta[3];
+    const h8_real rg_f2_mx5_x = cos_rg_theta[2]*rg_f3_mx5_x + rg_f4_mx5_z*sin_rg_theta[2];
+    const h8_real rg_f2_mx5_y = -cos_rg_theta[2]*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_x = cos_rg_theta[2]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_y = -cos_rg_theta[2]*rg_n4_mx5_z - H8_R(0.31)*rg_f3_mx5_z
+        + rg_n3_mx5_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_z = (H8_R(0.31))*rg_f2_mx5_y + rg_n3_mx5_z;
+    const h8_real rg_f1_mx5_x = cos_rg_theta[1]*rg_f2_mx5_x - rg_f2_mx5_y*sin_rg_theta[1];
+    const h8_real rg_f1_mx5_z = cos_rg_theta[1]*rg_f2_mx5_y + rg_f2_mx5_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx5_z = cos_rg_theta[1]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[1];
+    const h8_real rg_fb0_mx5 = -cos_rg_theta[0]*rg_f1_mx5_x - rg_f3_mx5_z*sin_rg_theta[0];
+    const h8_real rg_fb1_mx5 = cos_rg_theta[0]*rg_f3_mx5_z - rg_f1_mx5_x*sin_rg_theta[0];
+    const h8_real t187 = -t180;
+    const h8_real t188 = rg_dw5_z + t187;
+    const h8_real rg_f5_my5_x = -t188;
+    const h8_real t189 = (rg_w5_x*rg_w5_x);
+    const h8_real rg_f5_my5_y = -t179 - t189;
+    const h8_real t190 = rg_w5_y*rg_w5_z;
+    const h8_real t191 = rg_dw5_x + t190;
+    const h8_real rg_f5_my5_z = t191;
+    const h8_real rg_f4_my5_x = cos_rg_theta[4]*rg_f5_my5_x - rg_f5_my5_y*sin_rg_theta[4];
+    const h8_real rg_f4_my5_z = cos_rg_theta[4]*rg_f5_my5_y + rg_f5_my5_x*sin_rg_theta[4];
+    const h8_real rg_n4_my5_x = -t186;
+    const h8_real rg_n4_my5_z = t185;
+    const h8_real rg_f3_my5_x = cos_rg_theta[3]*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta[3];
+    const h8_real rg_f3_my5_z = -cos_rg_theta[3]*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta[3];
+    const h8_real rg_n3_my5_x = cos_rg_theta[3]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[3]
+        - H8_R(0.37)*rg_f3_my5_z;
+    const h8_real rg_n3_my5_z = cos_rg_theta[3]*rg_dv5_x + (H8_R(0.37))*rg_f3_my5_x
+        + rg_n4_my5_x*sin_rg_theta[3];
+    const h8_real rg_f2_my5_x = cos_rg_theta[2]*rg_f3_my5_x + rg_f4_my5_z*sin_rg_theta[2];
+    const h8_real rg_f2_my5_y = -cos_rg_theta[2]*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta[2];
+    const h8_real rg_n2_my5_x = cos_rg_theta[2]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[2];
+    const h8_real rg_n2_my5_y = -cos_rg_theta[2]*rg_n4_my5_z - H8_R(0.31)*rg_f3_my5_z
+        + rg_n3_my5_x*sin_rg_theta[2];
+    const h8_real rg_n2_my5_z = (H8_R(0.31))*rg_f2_my5_y + rg_n3_my5_z;
+    const h8_real rg_f1_my5_x = cos_rg_theta[1]*rg_f2_my5_x - rg_f2_my5_y*sin_rg_theta[1];
+    const h8_real rg_f1_my5_z = cos_rg_theta[1]*rg_f2_my5_y + rg_f2_my5_x*sin_rg_theta[1];
+    const h8_real rg_n1_my5_z = cos_rg_theta[1]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[1];
+    const h8_real rg_fb0_my5 = -cos_rg_theta[0]*rg_f1_my5_x - rg_f3_my5_z*sin_rg_theta[0];
+    const h8_real rg_fb1_my5 = cos_rg_theta[0]*rg_f3_my5_z - rg_f1_my5_x*sin_rg_theta[0];
+    const h8_real t192 = rg_dw5_y + t182;
+    const h8_real t193 = -t190;
+    const h8_real t194 = rg_dw5_x + t193;
+    const h8_real rg_n5_XX5_y = t182;
+    const h8_real rg_n5_XX5_z = t187;
+    const h8_real rg_n4_XX5_x = cos_rg_theta[4]*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XX5_z = cos_rg_theta[4]*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XX5_x = cos_rg_theta[3]*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XX5_z = -cos_rg_theta[3]*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XX5_x = cos_rg_theta[2]*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XX5_y = -cos_rg_theta[2]*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX5_z = cos_rg_theta[1]*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta[1];
+    const h8_real rg_n5_XY5_x = t184;
+    const h8_real rg_n5_XY5_y = t191;
+    const h8_real rg_n5_XY5_z = -t178 + t189;
+    const h8_real rg_n4_XY5_x = cos_rg_theta[4]*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XY5_z = cos_rg_theta[4]*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XY5_x = cos_rg_theta[3]*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XY5_z = -cos_rg_theta[3]*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XY5_x = cos_rg_theta[2]*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XY5_y = -cos_rg_theta[2]*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY5_z = cos_rg_theta[1]*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta[1];
+    const h8_real rg_n5_XZ5_x = t181;
+    const h8_real t195 = -t179;
+    const h8_real rg_n5_XZ5_y = -t189 - t195;
+    const h8_real rg_n5_XZ5_z = t194;
+    const h8_real rg_n4_XZ5_x = cos_rg_theta[4]*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XZ5_z = cos_rg_theta[4]*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XZ5_x = cos_rg_theta[3]*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XZ5_z = -cos_rg_theta[3]*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XZ5_x = cos_rg_theta[2]*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XZ5_y = -cos_rg_theta[2]*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ5_z = cos_rg_theta[1]*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta[1];
+    const h8_real rg_n5_YZ5_x = t178 + t195;
+    const h8_real rg_n5_YZ5_y = t188;
+    const h8_real rg_n5_YZ5_z = t192;
+    const h8_real rg_n4_YZ5_x = cos_rg_theta[4]*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_YZ5_z = cos_rg_theta[4]*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_YZ5_x = cos_rg_theta[3]*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta[3];
+    const h8_real rg_n3_YZ5_z = -cos_rg_theta[3]*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_YZ5_x = cos_rg_theta[2]*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_YZ5_y = -cos_rg_theta[2]*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ5_z = cos_rg_theta[1]*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta[1];
+    const h8_real rg_n5_ZZ5_x = t190;
+    const h8_real rg_n5_ZZ5_y = t183;
+    const h8_real rg_n4_ZZ5_x = cos_rg_theta[4]*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_ZZ5_z = cos_rg_theta[4]*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_ZZ5_x = cos_rg_theta[3]*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta[3];
+    const h8_real rg_n3_ZZ5_z = -cos_rg_theta[3]*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_ZZ5_x = cos_rg_theta[2]*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ5_y = -cos_rg_theta[2]*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ5_z = cos_rg_theta[1]*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta[1];
+    const h8_real t199 = pm_jp01*t61;
+    const h8_real t200 = pm_jp22*rg_fb1_mx1;
+    const h8_real t201 = pm_inv_det_jp*rg_fb0_mx1;
+    const h8_real hr_lam0_1 = -pm_jp12*rg_fb1_mx1*t63 + t200*t61 - t201*t52 + t201*t55;
+    const h8_real hr_lam1_1 = pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1 - t200*t65 - t201*t54;
+    const h8_real hr_lam2_1 = rg_fb1_mx1*t66 - rg_fb1_mx1*t67 - t201*t53 + t201*t57;
+    const h8_real t202 = pm_jp22*rg_fb1_my1;
+    const h8_real t203 = pm_inv_det_jp*rg_fb0_my1;
+    const h8_real hr_lam0_2 = -pm_jp12*rg_fb1_my1*t63 + t202*t61 - t203*t52 + t203*t55;
+    const h8_real hr_lam1_2 = pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1 - t202*t65 - t203*t54;
+    const h8_real hr_lam2_2 = rg_fb1_my1*t66 - rg_fb1_my1*t67 - t203*t53 + t203*t57;
+    const h8_real t207 = pm_jp21*rg_f1_mx2_z;
+    const h8_real t208 = pm_jp22*rg_fb1_mx2;
+    const h8_real t209 = pm_inv_det_jp*rg_fb0_mx2;
+    const h8_real hr_lam0_11 = -pm_jp11*rg_f1_mx2_z*t63 - pm_jp12*rg_fb1_mx2*t63 + t207*t61
+        + t208*t61 - t209*t52 + t209*t55;
+    const h8_real hr_lam1_11 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2
+        - t207*t65 - t208*t65 - t209*t54;
+    const h8_real hr_lam2_11 = -rg_f1_mx2_z*t199 + rg_f1_mx2_z*t68 + rg_fb1_mx2*t66 - rg_fb1_mx2*t67
+        - t209*t53 + t209*t57;
+    const h8_real t210 = pm_jp21*rg_f1_my2_z;
+    const h8_real t211 = pm_jp22*rg_fb1_my2;
+    const h8_real t212 = pm_inv_det_jp*rg_fb0_my2;
+    const h8_real hr_lam0_12 = -pm_jp11*rg_f1_my2_z*t63 - pm_jp12*rg_fb1_my2*t63 + t210*t61
+        + t211*t61 - t212*t52 + t212*t55;
+    const h8_real hr_lam1_12 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2
+        - t210*t65 - t211*t65 - t212*t54;
+    const h8_real hr_lam2_12 = -rg_f1_my2_z*t199 + rg_f1_my2_z*t68 + rg_fb1_my2*t66 - rg_fb1_my2*t67
+        - t212*t53 + t212*t57;
+    const h8_real t219 = pm_jp21*rg_f1_mx3_z;
+    const h8_real t220 = pm_jp22*rg_fb1_mx3;
+    const h8_real t221 = pm_inv_det_jp*rg_fb0_mx3;
+    const h8_real hr_lam0_21 = -pm_jp11*rg_f1_mx3_z*t63 - pm_jp12*rg_fb1_mx3*t63 + t219*t61
+        + t220*t61 - t221*t52 + t221*t55;
+    const h8_real hr_lam1_21 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3
+        - t219*t65 - t220*t65 - t221*t54;
+    const h8_real hr_lam2_21 = -rg_f1_mx3_z*t199 + rg_f1_mx3_z*t68 + rg_fb1_mx3*t66 - rg_fb1_mx3*t67
+        - t221*t53 + t221*t57;
+    const h8_real t222 = pm_jp21*rg_f1_my3_z;
+    const h8_real t223 = pm_jp22*rg_fb1_my3;
+    const h8_real t224 = pm_inv_det_jp*rg_fb0_my3;
+    const h8_real hr_lam0_22 = -pm_jp11*rg_f1_my3_z*t63 - pm_jp12*rg_fb1_my3*t63 + t222*t61
+        + t223*t61 - t224*t52 + t224*t55;
+    const h8_real hr_lam1_22 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3
+        - t222*t65 - t223*t65 - t224*t54;
+    const h8_real hr_lam2_22 = -rg_f1_my3_z*t199 + rg_f1_my3_z*t68 + rg_fb1_my3*t66 - rg_fb1_my3*t67
+        - t224*t53 + t224*t57;
+    const h8_real t231 = pm_jp21*rg_f1_mx4_z;
+    const h8_real t232 = pm_jp22*rg_fb1_mx4;
+    const h8_real t233 = pm_inv_det_jp*rg_fb0_mx4;
+    const h8_real hr_lam0_31 = -pm_jp11*rg_f1_mx4_z*t63 - pm_jp12*rg_fb1_mx4*t63 + t231*t61
+        + t232*t61 - t233*t52 + t233*t55;
+    const h8_real hr_lam1_31 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4
+        - t231*t65 - t232*t65 - t233*t54;
+    const h8_real hr_lam2_31 = -rg_f1_mx4_z*t199 + rg_f1_mx4_z*t68 + rg_fb1_mx4*t66 - rg_fb1_mx4*t67
+        - t233*t53 + t233*t57;
+    const h8_real t234 = pm_jp21*rg_f1_my4_z;
+    const h8_real t235 = pm_jp22*rg_fb1_my4;
+    const h8_real t236 = pm_inv_det_jp*rg_fb0_my4;
+    const h8_real hr_lam0_32 = -pm_jp11*rg_f1_my4_z*t63 - pm_jp12*rg_fb1_my4*t63 + t234*t61
+        + t235*t61 - t236*t52 + t236*t55;
+    const h8_real hr_lam1_32 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4
+        - t234*t65 - t235*t65 - t236*t54;
+    const h8_real hr_lam2_32 = -rg_f1_my4_z*t199 + rg_f1_my4_z*t68 + rg_fb1_my4*t66 - rg_fb1_my4*t67
+        - t236*t53 + t236*t57;
+    const h8_real t243 = pm_jp21*rg_f1_mx5_z;
+    const h8_real t244 = pm_jp22*rg_fb1_mx5;
+    const h8_real t245 = pm_inv_det_jp*rg_fb0_mx5;
+    const h8_real hr_lam0_41 = -pm_jp11*rg_f1_mx5_z*t63 - pm_jp12*rg_fb1_mx5*t63 + t243*t61
+        + t244*t61 - t245*t52 + t245*t55;
+    const h8_real hr_lam1_41 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5
+        - t243*t65 - t244*t65 - t245*t54;
+    const h8_real hr_lam2_41 = -rg_f1_mx5_z*t199 + rg_f1_mx5_z*t68 + rg_fb1_mx5*t66 - rg_fb1_mx5*t67
+        - t245*t53 + t245*t57;
+    const h8_real t246 = pm_jp21*rg_f1_my5_z;
+    const h8_real t247 = pm_jp22*rg_fb1_my5;
+    const h8_real t248 = pm_inv_det_jp*rg_fb0_my5;
+    const h8_real hr_lam0_42 = -pm_jp11*rg_f1_my5_z*t63 - pm_jp12*rg_fb1_my5*t63 + t246*t61
+        + t247*t61 - t248*t52 + t248*t55;
+    const h8_real hr_lam1_42 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5
+        - t246*t65 - t247*t65 - t248*t54;
+    const h8_real hr_lam2_42 = -rg_f1_my5_z*t199 + rg_f1_my5_z*t68 + rg_fb1_my5*t66 - rg_fb1_my5*t67
+        - t248*t53 + t248*t57;
+    const h8_real hr_e5_m_p = t89;
+    const h8_real t252 = pm_jp21*t61;
+    const h8_real t253 = pm_ddp0*pm_inv_det_jp;
+    const h8_real t254 = pm_jp12*t63;
+    const h8_real hr_y0_m_p = hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        - hr_e5_m_p*pm_jphi0*t252 + pm_ddp0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0 - pm_ddp1*pm_jphi0*t254
+        - pm_jphi0*t253*t52;
+    const h8_real t255 = hr_e5_m_p*pm_jphi1;
+    const h8_real t256 = pm_jp21*t65;
+    const h8_real t257 = pm_jphi1*t253;
+    const h8_real t258 = pm_ddp1*pm_jphi1;
+    const h8_real t259 = pm_jp02*t63;
+    const h8_real t260 = pm_jp01*t63;
+    const h8_real t261 = pm_jp22*t65;
+    const h8_real hr_y1_m_p = t255*t256 - t255*t260 - t257*t54 + t257*t56 + t258*t259 - t258*t261;
+    const h8_real hr_y2_m_p = hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+        - hr_e5_m_p*pm_jphi2*t68 + pm_ddp0*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+        + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2 - pm_ddp1*pm_jphi2*t67 - pm_jphi2*t253*t53;
+    const h8_real hr_e0_m_a = (H8_R(4.905))*cos_phi[0] + (H8_R(0.3333333333333333))*ddq_0;
+    const h8_real hr_e1_m_a = (H8_R(4.905))*cos_phi[1] + (H8_R(0.3333333333333333))*ddq_1;
+    const h8_real hr_e2_m_a = (H8_R(4.905))*cos_phi[2] + (H8_R(0.3333333333333333))*ddq_2;
+    const h8_real hr_e0_m_b = (H8_R(9.81))*cos_phi[0] + ddq_0;
+    const h8_real hr_e1_m_b = (H8_R(9.81))*cos_phi[1] + ddq_1;
+    const h8_real hr_e2_m_b = (H8_R(9.81))*cos_phi[2] + ddq_2;
+    const h8_real hr_e3_m_b = H8_R(3.0)*pm_ddp0;
+    const h8_real hr_e4_m_b = H8_R(3.0)*pm_ddp1;
+    const h8_real hr_e5_m_b = H8_R(3.0)*pm_ddp2 + H8_R(29.43);
+    const h8_real t262 = hr_e3_m_b*pm_inv_det_jp;
+    const h8_real t263 = pm_jphi0*t262;
+    const h8_real t264 = hr_e4_m_b*pm_jphi0;
+    const h8_real t265 = hr_e5_m_b*pm_jphi0;
+    const h8_real hr_y0_m_b = hr_e0_m_b + pm_jp11*t265*t63 + pm_jp22*t264*t61 - t252*t265
+        - t254*t264 - t263*t52 + t263*t55;
+    const h8_real t266 = pm_jphi1*t262;
+    const h8_real t267 = hr_e4_m_b*pm_jphi1;
+    const h8_real t268 = hr_e5_m_b*pm_jphi1;
+    const h8_real hr_y1_m_b = hr_e1_m_b + t256*t268 + t259*t267 - t260*t268 - t261*t267 - t266*t54
+        + t266*t56;
+    const h8_real t269 = pm_jphi2*t262;
+    const h8_real t270 = hr_e4_m_b*pm_jphi2;
+    const h8_real t271 = hr_e5_m_b*pm_jphi2;
+    const h8_real hr_y2_m_b = hr_e2_m_b + t199*t271 - t269*t53 + t269*t57 + t270*t66 - t270*t67
+        - t271*t68;
+    const h8_real out_Y_0 = hr_y0_m_p;
+    const h8_real out_Y_1 = hr_e0_m_a;
+    const h8_real out_Y_2 = hr_y0_m_b;
+    const h8_real out_Y_3 = -hr_lam0_1*pm_jphi0;
+    const h8_real out_Y_4 = -hr_lam0_2*pm_jphi0;
+    const h8_real out_Y_5 = H8_R(0.0);
+    const h8_real out_Y_6 = -hr_lam0_11*pm_jphi0;
+    const h8_real out_Y_7 = -hr_lam0_12*pm_jphi0;
+    const h8_real out_Y_8 = H8_R(0.0);
+    const h8_real out_Y_9 = H8_R(0.0);
+    const h8_real out_Y_10 = H8_R(0.0);
+    const h8_real out_Y_11 = H8_R(0.0);
+    const h8_real out_Y_12 = H8_R(0.0);
+    const h8_real out_Y_13 = -hr_lam0_21*pm_jphi0;
+    const h8_real out_Y_14 = -hr_lam0_22*pm_jphi0;
+    const h8_real out_Y_15 = H8_R(0.0);
+    const h8_real out_Y_16 = H8_R(0.0);
+    const h8_real out_Y_17 = H8_R(0.0);
+    const h8_real out_Y_18 = H8_R(0.0);
+    const h8_real out_Y_19 = H8_R(0.0);
+    const h8_real out_Y_20 = -hr_lam0_31*pm_jphi0;
+    const h8_real out_Y_21 = -hr_lam0_32*pm_jphi0;
+    const h8_real out_Y_22 = H8_R(0.0);
+    const h8_real out_Y_23 = H8_R(0.0);
+    const h8_real out_Y_24 = H8_R(0.0);
+    const h8_real out_Y_25 = H8_R(0.0);
+    const h8_real out_Y_26 = H8_R(0.0);
+    const h8_real out_Y_27 = -hr_lam0_41*pm_jphi0;
+    const h8_real out_Y_28 = -hr_lam0_42*pm_jphi0;
+    const h8_real out_Y_29 = H8_R(0.0);
+    const h8_real out_Y_30 = H8_R(0.0);
+    const h8_real out_Y_31 = H8_R(0.0);
+    const h8_real out_Y_32 = H8_R(0.0);
+    const h8_real out_Y_33 = H8_R(0.0);
+    const h8_real out_Y_34 = hr_y1_m_p;
+    const h8_real out_Y_35 = hr_e1_m_a;
+    const h8_real out_Y_36 = hr_y1_m_b;
+    const h8_real out_Y_37 = -hr_lam1_1*pm_jphi1;
+    const h8_real out_Y_38 = -hr_lam1_2*pm_jphi1;
+    const h8_real out_Y_39 = H8_R(0.0);
+    const h8_real out_Y_40 = -hr_lam1_11*pm_jphi1;
+    const h8_real out_Y_41 = -hr_lam1_12*pm_jphi1;
+    const h8_real out_Y_42 = H8_R(0.0);
+    const h8_real out_Y_43 = H8_R(0.0);
+    const h8_real out_Y_44 = H8_R(0.0);
+    const h8_real out_Y_45 = H8_R(0.0);
+    const h8_real out_Y_46 = H8_R(0.0);
+    const h8_real out_Y_47 = -hr_lam1_21*pm_jphi1;
+    const h8_real out_Y_48 = -hr_lam1_22*pm_jphi1;
+    const h8_real out_Y_49 = H8_R(0.0);
+    const h8_real out_Y_50 = H8_R(0.0);
+    const h8_real out_Y_51 = H8_R(0.0);
+    const h8_real out_Y_52 = H8_R(0.0);
+    const h8_real out_Y_53 = H8_R(0.0);
+    const h8_real out_Y_54 = -hr_lam1_31*pm_jphi1;
+    const h8_real out_Y_55 = -hr_lam1_32*pm_jphi1;
+    const h8_real out_Y_56 = H8_R(0.0);
+    const h8_real out_Y_57 = H8_R(0.0);
+    const h8_real out_Y_58 = H8_R(0.0);
+    const h8_real out_Y_59 = H8_R(0.0);
+    const h8_real out_Y_60 = H8_R(0.0);
+    const h8_real out_Y_61 = -hr_lam1_41*pm_jphi1;
+    const h8_real out_Y_62 = -hr_lam1_42*pm_jphi1;
+    const h8_real out_Y_63 = H8_R(0.0);
+    const h8_real out_Y_64 = H8_R(0.0);
+    const h8_real out_Y_65 = H8_R(0.0);
+    const h8_real out_Y_66 = H8_R(0.0);
+    const h8_real out_Y_67 = H8_R(0.0);
+    const h8_real out_Y_68 = hr_y2_m_p;
+    const h8_real out_Y_69 = hr_e2_m_a;
+    const h8_real out_Y_70 = hr_y2_m_b;
+    const h8_real out_Y_71 = -hr_lam2_1*pm_jphi2;
+    const h8_real out_Y_72 = -hr_lam2_2*pm_jphi2;
+    const h8_real out_Y_73 = H8_R(0.0);
+    const h8_real out_Y_74 = -hr_lam2_11*pm_jphi2;
+    const h8_real out_Y_75 = -hr_lam2_12*pm_jphi2;
+    const h8_real out_Y_76 = H8_R(0.0);
+    const h8_real out_Y_77 = H8_R(0.0);
+    const h8_real out_Y_78 = H8_R(0.0);
+    const h8_real out_Y_79 = H8_R(0.0);
+    const h8_real out_Y_80 = H8_R(0.0);
+    const h8_real out_Y_81 = -hr_lam2_21*pm_jphi2;
+    const h8_real out_Y_82 = -hr_lam2_22*pm_jphi2;
+    const h8_real out_Y_83 = H8_R(0.0);
+    const h8_real out_Y_84 = H8_R(0.0);
+    const h8_real out_Y_85 = H8_R(0.0);
+    const h8_real out_Y_86 = H8_R(0.0);
+    const h8_real out_Y_87 = H8_R(0.0);
+    const h8_real out_Y_88 = -hr_lam2_31*pm_jphi2;
+    const h8_real out_Y_89 = -hr_lam2_32*pm_jphi2;
+    const h8_real out_Y_90 = H8_R(0.0);
+    const h8_real out_Y_91 = H8_R(0.0);
+    const h8_real out_Y_92 = H8_R(0.0);
+    const h8_real out_Y_93 = H8_R(0.0);
+    const h8_real out_Y_94 = H8_R(0.0);
+    const h8_real out_Y_95 = -hr_lam2_41*pm_jphi2;
+    const h8_real out_Y_96 = -hr_lam2_42*pm_jphi2;
+    const h8_real out_Y_97 = H8_R(0.0);
+    const h8_real out_Y_98 = H8_R(0.0);
+    const h8_real out_Y_99 = H8_R(0.0);
+    const h8_real out_Y_100 = H8_R(0.0);
+    const h8_real out_Y_101 = H8_R(0.0);
+    const h8_real out_Y_102 = H8_R(0.0);
+    const h8_real out_Y_103 = H8_R(0.0);
+    const h8_real out_Y_104 = H8_R(0.0);
+    const h8_real out_Y_105 = rg_dv1_y;
+    const h8_real out_Y_106 = -rg_dv1_x;
+    const h8_real out_Y_107 = ddq_3;
+    const h8_real out_Y_108 = rg_n1_mx2_z;
+    const h8_real out_Y_109 = rg_n1_my2_z;
+    const h8_real out_Y_110 = rg_n1_XX2_z;
+    const h8_real out_Y_111 = rg_n1_XY2_z;
+    const h8_real out_Y_112 = rg_n1_XZ2_z;
+    const h8_real out_Y_113 = rg_n1_YZ2_z;
+    const h8_real out_Y_114 = rg_n1_ZZ2_z;
+    const h8_real out_Y_115 = rg_n1_mx3_z;
+    const h8_real out_Y_116 = rg_n1_my3_z;
+    const h8_real out_Y_117 = rg_n1_XX3_z;
+    const h8_real out_Y_118 = rg_n1_XY3_z;
+    const h8_real out_Y_119 = rg_n1_XZ3_z;
+    const h8_real out_Y_120 = rg_n1_YZ3_z;
+    const h8_real out_Y_121 = rg_n1_ZZ3_z;
+    const h8_real out_Y_122 = rg_n1_mx4_z;
+    const h8_real out_Y_123 = rg_n1_my4_z;
+    const h8_real out_Y_124 = rg_n1_XX4_z;
+    const h8_real out_Y_125 = rg_n1_XY4_z;
+    const h8_real out_Y_126 = rg_n1_XZ4_z;
+    const h8_real out_Y_127 = rg_n1_YZ4_z;
+    const h8_real out_Y_128 = rg_n1_ZZ4_z;
+    const h8_real out_Y_129 = rg_n1_mx5_z;
+    const h8_real out_Y_130 = rg_n1_my5_z;
+    const h8_real out_Y_131 = rg_n1_XX5_z;
+    const h8_real out_Y_132 = rg_n1_XY5_z;
+    const h8_real out_Y_133 = rg_n1_XZ5_z;
+    const h8_real out_Y_134 = rg_n1_YZ5_z;
+    const h8_real out_Y_135 = rg_n1_ZZ5_z;
+    const h8_real out_Y_136 = H8_R(0.0);
+    const h8_real out_Y_137 = H8_R(0.0);
+    const h8_real out_Y_138 = H8_R(0.0);
+    const h8_real out_Y_139 = H8_R(0.0);
+    const h8_real out_Y_140 = H8_R(0.0);
+    const h8_real out_Y_141 = H8_R(0.0);
+    const h8_real out_Y_142 = rg_dv2_y;
+    const h8_real out_Y_143 = -rg_dv2_x;
+    const h8_real out_Y_144 = rg_n2_XX2_z;
+    const h8_real out_Y_145 = rg_n2_XY2_z;
+    const h8_real out_Y_146 = rg_n2_XZ2_z;
+    const h8_real out_Y_147 = rg_n2_YZ2_z;
+    const h8_real out_Y_148 = ddq_4;
+    const h8_real out_Y_149 = rg_n2_mx3_z;
+    const h8_real out_Y_150 = rg_n2_my3_z;
+    const h8_real out_Y_151 = rg_n3_XX3_z;
+    const h8_real out_Y_152 = rg_n3_XY3_z;
+    const h8_real out_Y_153 = rg_n3_XZ3_z;
+    const h8_real out_Y_154 = rg_n3_YZ3_z;
+    const h8_real out_Y_155 = rg_dw3_z;
+    const h8_real out_Y_156 = rg_n2_mx4_z;
+    const h8_real out_Y_157 = rg_n2_my4_z;
+    const h8_real out_Y_158 = rg_n3_XX4_z;
+    const h8_real out_Y_159 = rg_n3_XY4_z;
+    const h8_real out_Y_160 = rg_n3_XZ4_z;
+    const h8_real out_Y_161 = rg_n3_YZ4_z;
+    const h8_real out_Y_162 = rg_n3_ZZ4_z;
+    const h8_real out_Y_163 = rg_n2_mx5_z;
+    const h8_real out_Y_164 = rg_n2_my5_z;
+    const h8_real out_Y_165 = rg_n3_XX5_z;
+    const h8_real out_Y_166 = rg_n3_XY5_z;
+    const h8_real out_Y_167 = rg_n3_XZ5_z;
+    const h8_real out_Y_168 = rg_n3_YZ5_z;
+    const h8_real out_Y_169 = rg_n3_ZZ5_z;
+    const h8_real out_Y_170 = H8_R(0.0);
+    const h8_real out_Y_171 = H8_R(0.0);
+    const h8_real out_Y_172 = H8_R(0.0);
+    const h8_real out_Y_173 = H8_R(0.0);
+    const h8_real out_Y_174 = H8_R(0.0);
+    const h8_real out_Y_175 = H8_R(0.0);
+    const h8_real out_Y_176 = H8_R(0.0);
+    const h8_real out_Y_177 = H8_R(0.0);
+    const h8_real out_Y_178 = H8_R(0.0);
+    const h8_real out_Y_179 = H8_R(0.0);
+    const h8_real out_Y_180 = H8_R(0.0);
+    const h8_real out_Y_181 = H8_R(0.0);
+    const h8_real out_Y_182 = H8_R(0.0);
+    const h8_real out_Y_183 = rg_dv3_y;
+    const h8_real out_Y_184 = -rg_dv3_x;
+    const h8_real out_Y_185 = rg_n3_XX3_z;
+    const h8_real out_Y_186 = rg_n3_XY3_z;
+    const h8_real out_Y_187 = rg_n3_XZ3_z;
+    const h8_real out_Y_188 = rg_n3_YZ3_z;
+    const h8_real out_Y_189 = rg_dw3_z;
+    const h8_real out_Y_190 = rg_n3_mx4_z;
+    const h8_real out_Y_191 = rg_n3_my4_z;
+    const h8_real out_Y_192 = rg_n3_XX4_z;
+    const h8_real out_Y_193 = rg_n3_XY4_z;
+    const h8_real out_Y_194 = rg_n3_XZ4_z;
+    const h8_real out_Y_195 = rg_n3_YZ4_z;
+    const h8_real out_Y_196 = rg_n3_ZZ4_z;
+    const h8_real out_Y_197 = rg_n3_mx5_z;
+    const h8_real out_Y_198 = rg_n3_my5_z;
+    const h8_real out_Y_199 = rg_n3_XX5_z;
+    const h8_real out_Y_200 = rg_n3_XY5_z;
+    const h8_real out_Y_201 = rg_n3_XZ5_z;
+    const h8_real out_Y_202 = rg_n3_YZ5_z;
+    const h8_real out_Y_203 = rg_n3_ZZ5_z;
+    const h8_real out_Y_204 = H8_R(0.0);
+    const h8_real out_Y_205 = H8_R(0.0);
+    const h8_real out_Y_206 = H8_R(0.0);
+    const h8_real out_Y_207 = H8_R(0.0);
+    const h8_real out_Y_208 = H8_R(0.0);
+    const h8_real out_Y_209 = H8_R(0.0);
+    const h8_real out_Y_210 = H8_R(0.0);
+    const h8_real out_Y_211 = H8_R(0.0);
+    const h8_real out_Y_212 = H8_R(0.0);
+    const h8_real out_Y_213 = H8_R(0.0);
+    const h8_real out_Y_214 = H8_R(0.0);
+    const h8_real out_Y_215 = H8_R(0.0);
+    const h8_real out_Y_216 = H8_R(0.0);
+    const h8_real out_Y_217 = H8_R(0.0);
+    const h8_real out_Y_218 = H8_R(0.0);
+    const h8_real out_Y_219 = H8_R(0.0);
+    const h8_real out_Y_220 = H8_R(0.0);
+    const h8_real out_Y_221 = H8_R(0.0);
+    const h8_real out_Y_222 = H8_R(0.0);
+    const h8_real out_Y_223 = H8_R(0.0);
+    const h8_real out_Y_224 = rg_dv4_y;
+    const h8_real out_Y_225 = -rg_dv4_x;
+    const h8_real out_Y_226 = rg_n4_XX4_z;
+    const h8_real out_Y_227 = rg_n4_XY4_z;
+    const h8_real out_Y_228 = rg_n4_XZ4_z;
+    const h8_real out_Y_229 = rg_n4_YZ4_z;
+    const h8_real out_Y_230 = rg_dw4_z;
+    const h8_real out_Y_231 = rg_n4_mx5_z;
+    const h8_real out_Y_232 = rg_n4_my5_z;
+    const h8_real out_Y_233 = rg_n4_XX5_z;
+    const h8_real out_Y_234 = rg_n4_XY5_z;
+    const h8_real out_Y_235 = rg_n4_XZ5_z;
+    const h8_real out_Y_236 = rg_n4_YZ5_z;
+    const h8_real out_Y_237 = rg_n4_ZZ5_z;
+    const h8_real out_Y_238 = H8_R(0.0);
+    const h8_real out_Y_239 = H8_R(0.0);
+    const h8_real out_Y_240 = H8_R(0.0);
+    const h8_real out_Y_241 = H8_R(0.0);
+    const h8_real out_Y_242 = H8_R(0.0);
+    const h8_real out_Y_243 = H8_R(0.0);
+    const h8_real out_Y_244 = H8_R(0.0);
+    const h8_real out_Y_245 = H8_R(0.0);
+    const h8_real out_Y_246 = H8_R(0.0);
+    const h8_real out_Y_247 = H8_R(0.0);
+    const h8_real out_Y_248 = H8_R(0.0);
+    const h8_real out_Y_249 = H8_R(0.0);
+    const h8_real out_Y_250 = H8_R(0.0);
+    const h8_real out_Y_251 = H8_R(0.0);
+    const h8_real out_Y_252 = H8_R(0.0);
+    const h8_real out_Y_253 = H8_R(0.0);
+    const h8_real out_Y_254 = H8_R(0.0);
+    const h8_real out_Y_255 = H8_R(0.0);
+    const h8_real out_Y_256 = H8_R(0.0);
+    const h8_real out_Y_257 = H8_R(0.0);
+    const h8_real out_Y_258 = H8_R(0.0);
+    const h8_real out_Y_259 = H8_R(0.0);
+    const h8_real out_Y_260 = H8_R(0.0);
+    const h8_real out_Y_261 = H8_R(0.0);
+    const h8_real out_Y_262 = H8_R(0.0);
+    const h8_real out_Y_263 = H8_R(0.0);
+    const h8_real out_Y_264 = H8_R(0.0);
+    const h8_real out_Y_265 = rg_dv5_y;
+    const h8_real out_Y_266 = -rg_dv5_x;
+    const h8_real out_Y_267 = rg_n5_XX5_z;
+    const h8_real out_Y_268 = rg_n5_XY5_z;
+    const h8_real out_Y_269 = rg_n5_XZ5_z;
+    const h8_real out_Y_270 = rg_n5_YZ5_z;
+    const h8_real out_Y_271 = rg_dw5_z;
+    if (!(isfinite(out_Y_0) && isfinite(out_Y_1) && isfinite(out_Y_2) && isfinite(out_Y_3)
+        && isfinite(out_Y_4) && isfinite(out_Y_5) && isfinite(out_Y_6) && isfinite(out_Y_7)
+        && isfinite(out_Y_8) && isfinite(out_Y_9) && isfinite(out_Y_10) && isfinite(out_Y_11)
+        && isfinite(out_Y_12) && isfinite(out_Y_13) && isfinite(out_Y_14) && isfinite(out_Y_15)
+        && isfinite(out_Y_16) && isfinite(out_Y_17) && isfinite(out_Y_18) && isfinite(out_Y_19)
+        && isfinite(out_Y_20) && isfinite(out_Y_21) && isfinite(out_Y_22) && isfinite(out_Y_23)
+        && isfinite(out_Y_24) && isfinite(out_Y_25) && isfinite(out_Y_26) && isfinite(out_Y_27)
+        && isfinite(out_Y_28) && isfinite(out_Y_29) && isfinite(out_Y_30) && isfinite(out_Y_31)
+        && isfinite(out_Y_32) && isfinite(out_Y_33) && isfinite(out_Y_34) && isfinite(out_Y_35)
+        && isfinite(out_Y_36) && isfinite(out_Y_37) && isfinite(out_Y_38) && isfinite(out_Y_39)
+        && isfinite(out_Y_40) && isfinite(out_Y_41) && isfinite(out_Y_42) && isfinite(out_Y_43)
+        && isfinite(out_Y_44) && isfinite(out_Y_45) && isfinite(out_Y_46) && isfinite(out_Y_47)
+        && isfinite(out_Y_48) && isfinite(out_Y_49) && isfinite(out_Y_50) && isfinite(out_Y_51)
+        && isfinite(out_Y_52) && isfinite(out_Y_53) && isfinite(out_Y_54) && isfinite(out_Y_55)
+        && isfinite(out_Y_56) && isfinite(out_Y_57) && isfinite(out_Y_58) && isfinite(out_Y_59)
+        && isfinite(out_Y_60) && isfinite(out_Y_61) && isfinite(out_Y_62) && isfinite(out_Y_63)
+        && isfinite(out_Y_64) && isfinite(out_Y_65) && isfinite(out_Y_66) && isfinite(out_Y_67)
+        && isfinite(out_Y_68) && isfinite(out_Y_69) && isfinite(out_Y_70) && isfinite(out_Y_71)
+        && isfinite(out_Y_72) && isfinite(out_Y_73) && isfinite(out_Y_74) && isfinite(out_Y_75)
+        && isfinite(out_Y_76) && isfinite(out_Y_77) && isfinite(out_Y_78) && isfinite(out_Y_79)
+        && isfinite(out_Y_80) && isfinite(out_Y_81) && isfinite(out_Y_82) && isfinite(out_Y_83)
+        && isfinite(out_Y_84) && isfinite(out_Y_85) && isfinite(out_Y_86) && isfinite(out_Y_87)
+        && isfinite(out_Y_88) && isfinite(out_Y_89) && isfinite(out_Y_90) && isfinite(out_Y_91)
+        && isfinite(out_Y_92) && isfinite(out_Y_93) && isfinite(out_Y_94) && isfinite(out_Y_95)
+        && isfinite(out_Y_96) && isfinite(out_Y_97) && isfinite(out_Y_98) && isfinite(out_Y_99)
+        && isfinite(out_Y_100) && isfinite(out_Y_101) && isfinite(out_Y_102) && isfinite(out_Y_103)
+        && isfinite(out_Y_104) && isfinite(out_Y_105) && isfinite(out_Y_106) && isfinite(out_Y_107)
+        && isfinite(out_Y_108) && isfinite(out_Y_109) && isfinite(out_Y_110) && isfinite(out_Y_111)
+        && isfinite(out_Y_112) && isfinite(out_Y_113) && isfinite(out_Y_114) && isfinite(out_Y_115)
+        && isfinite(out_Y_116) && isfinite(out_Y_117) && isfinite(out_Y_118) && isfinite(out_Y_119)
+        && isfinite(out_Y_120) && isfinite(out_Y_121) && isfinite(out_Y_122) && isfinite(out_Y_123)
+        && isfinite(out_Y_124) && isfinite(out_Y_125) && isfinite(out_Y_126) && isfinite(out_Y_127)
+        && isfinite(out_Y_128) && isfinite(out_Y_129) && isfinite(out_Y_130) && isfinite(out_Y_131)
+        && isfinite(out_Y_132) && isfinite(out_Y_133) && isfinite(out_Y_134) && isfinite(out_Y_135)
+        && isfinite(out_Y_136) && isfinite(out_Y_137) && isfinite(out_Y_138) && isfinite(out_Y_139)
+        && isfinite(out_Y_140) && isfinite(out_Y_141) && isfinite(out_Y_142) && isfinite(out_Y_143)
+        && isfinite(out_Y_144) && isfinite(out_Y_145) && isfinite(out_Y_146) && isfinite(out_Y_147)
+        && isfinite(out_Y_148) && isfinite(out_Y_149) && isfinite(out_Y_150) && isfinite(out_Y_151)
+        && isfinite(out_Y_152) && isfinite(out_Y_153) && isfinite(out_Y_154) && isfinite(out_Y_155)
+        && isfinite(out_Y_156) && isfinite(out_Y_157) && isfinite(out_Y_158) && isfinite(out_Y_159)
+        && isfinite(out_Y_160) && isfinite(out_Y_161) && isfinite(out_Y_162) && isfinite(out_Y_163)
+        && isfinite(out_Y_164) && isfinite(out_Y_165) && isfinite(out_Y_166) && isfinite(out_Y_167)
+        && isfinite(out_Y_168) && isfinite(out_Y_169) && isfinite(out_Y_170) && isfinite(out_Y_171)
+        && isfinite(out_Y_172) && isfinite(out_Y_173) && isfinite(out_Y_174) && isfinite(out_Y_175)
+        && isfinite(out_Y_176) && isfinite(out_Y_177) && isfinite(out_Y_178) && isfinite(out_Y_179)
+        && isfinite(out_Y_180) && isfinite(out_Y_181) && isfinite(out_Y_182) && isfinite(out_Y_183)
+        && isfinite(out_Y_184) && isfinite(out_Y_185) && isfinite(out_Y_186) && isfinite(out_Y_187)
+        && isfinite(out_Y_188) && isfinite(out_Y_189) && isfinite(out_Y_190) && isfinite(out_Y_191)
+        && isfinite(out_Y_192) && isfinite(out_Y_193) && isfinite(out_Y_194) && isfinite(out_Y_195)
+        && isfinite(out_Y_196) && isfinite(out_Y_197) && isfinite(out_Y_198) && isfinite(out_Y_199)
+        && isfinite(out_Y_200) && isfinite(out_Y_201) && isfinite(out_Y_202) && isfinite(out_Y_203)
+        && isfinite(out_Y_204) && isfinite(out_Y_205) && isfinite(out_Y_206) && isfinite(out_Y_207)
+        && isfinite(out_Y_208) && isfinite(out_Y_209) && isfinite(out_Y_210) && isfinite(out_Y_211)
+        && isfinite(out_Y_212) && isfinite(out_Y_213) && isfinite(out_Y_214) && isfinite(out_Y_215)
+        && isfinite(out_Y_216) && isfinite(out_Y_217) && isfinite(out_Y_218) && isfinite(out_Y_219)
+        && isfinite(out_Y_220) && isfinite(out_Y_221) && isfinite(out_Y_222) && isfinite(out_Y_223)
+        && isfinite(out_Y_224) && isfinite(out_Y_225) && isfinite(out_Y_226) && isfinite(out_Y_227)
+        && isfinite(out_Y_228) && isfinite(out_Y_229) && isfinite(out_Y_230) && isfinite(out_Y_231)
+        && isfinite(out_Y_232) && isfinite(out_Y_233) && isfinite(out_Y_234) && isfinite(out_Y_235)
+        && isfinite(out_Y_236) && isfinite(out_Y_237) && isfinite(out_Y_238) && isfinite(out_Y_239)
+        && isfinite(out_Y_240) && isfinite(out_Y_241) && isfinite(out_Y_242) && isfinite(out_Y_243)
+        && isfinite(out_Y_244) && isfinite(out_Y_245) && isfinite(out_Y_246) && isfinite(out_Y_247)
+        && isfinite(out_Y_248) && isfinite(out_Y_249) && isfinite(out_Y_250) && isfinite(out_Y_251)
+        && isfinite(out_Y_252) && isfinite(out_Y_253) && isfinite(out_Y_254) && isfinite(out_Y_255)
+        && isfinite(out_Y_256) && isfinite(out_Y_257) && isfinite(out_Y_258) && isfinite(out_Y_259)
+        && isfinite(out_Y_260) && isfinite(out_Y_261) && isfinite(out_Y_262) && isfinite(out_Y_263)
+        && isfinite(out_Y_264) && isfinite(out_Y_265) && isfinite(out_Y_266) && isfinite(out_Y_267)
+        && isfinite(out_Y_268) && isfinite(out_Y_269) && isfinite(out_Y_270)
+        && isfinite(out_Y_271))) return H8_E_OVERFLOW;
+    Y[0] = out_Y_0;
+    Y[1] = out_Y_1;
+    Y[2] = out_Y_2;
+    Y[3] = out_Y_3;
+    Y[4] = out_Y_4;
+    Y[5] = out_Y_5;
+    Y[6] = out_Y_6;
+    Y[7] = out_Y_7;
+    Y[8] = out_Y_8;
+    Y[9] = out_Y_9;
+    Y[10] = out_Y_10;
+    Y[11] = out_Y_11;
+    Y[12] = out_Y_12;
+    Y[13] = out_Y_13;
+    Y[14] = out_Y_14;
+    Y[15] = out_Y_15;
+    Y[16] = out_Y_16;
+    Y[17] = out_Y_17;
+    Y[18] = out_Y_18;
+    Y[19] = out_Y_19;
+    Y[20] = out_Y_20;
+    Y[21] = out_Y_21;
+    Y[22] = out_Y_22;
+    Y[23] = out_Y_23;
+    Y[24] = out_Y_24;
+    Y[25] = out_Y_25;
+    Y[26] = out_Y_26;
+    Y[27] = out_Y_27;
+    Y[28] = out_Y_28;
+    Y[29] = out_Y_29;
+    Y[30] = out_Y_30;
+    Y[31] = out_Y_31;
+    Y[32] = out_Y_32;
+    Y[33] = out_Y_33;
+    Y[34] = out_Y_34;
+    Y[35] = out_Y_35;
+    Y[36] = out_Y_36;
+    Y[37] = out_Y_37;
+    Y[38] = out_Y_38;
+    Y[39] = out_Y_39;
+    Y[40] = out_Y_40;
+    Y[41] = out_Y_41;
+    Y[42] = out_Y_42;
+    Y[43] = out_Y_43;
+    Y[44] = out_Y_44;
+    Y[45] = out_Y_45;
+    Y[46] = out_Y_46;
+    Y[47] = out_Y_47;
+    Y[48] = out_Y_48;
+    Y[49] = out_Y_49;
+    Y[50] = out_Y_50;
+    Y[51] = out_Y_51;
+    Y[52] = out_Y_52;
+    Y[53] = out_Y_53;
+    Y[54] = out_Y_54;
+    Y[55] = out_Y_55;
+    Y[56] = out_Y_56;
+    Y[57] = out_Y_57;
+    Y[58] = out_Y_58;
+    Y[59] = out_Y_59;
+    Y[60] = out_Y_60;
+    Y[61] = out_Y_61;
+    Y[62] = out_Y_62;
+    Y[63] = out_Y_63;
+    Y[64] = out_Y_64;
+    Y[65] = out_Y_65;
+    Y[66] = out_Y_66;
+    Y[67] = out_Y_67;
+    Y[68] = out_Y_68;
+    Y[69] = out_Y_69;
+    Y[70] = out_Y_70;
+    Y[71] = out_Y_71;
+    Y[72] = out_Y_72;
+    Y[73] = out_Y_73;
+    Y[74] = out_Y_74;
+    Y[75] = out_Y_75;
+    Y[76] = out_Y_76;
+    Y[77] = out_Y_77;
+    Y[78] = out_Y_78;
+    Y[79] = out_Y_79;
+    Y[80] = out_Y_80;
+    Y[81] = out_Y_81;
+    Y[82] = out_Y_82;
+    Y[83] = out_Y_83;
+    Y[84] = out_Y_84;
+    Y[85] = out_Y_85;
+    Y[86] = out_Y_86;
+    Y[87] = out_Y_87;
+    Y[88] = out_Y_88;
+    Y[89] = out_Y_89;
+    Y[90] = out_Y_90;
+    Y[91] = out_Y_91;
+    Y[92] = out_Y_92;
+    Y[93] = out_Y_93;
+    Y[94] = out_Y_94;
+    Y[95] = out_Y_95;
+    Y[96] = out_Y_96;
+    Y[97] = out_Y_97;
+    Y[98] = out_Y_98;
+    Y[99] = out_Y_99;
+    Y[100] = out_Y_100;
+    Y[101] = out_Y_101;
+    Y[102] = out_Y_102;
+    Y[103] = out_Y_103;
+    Y[104] = out_Y_104;
+    Y[105] = out_Y_105;
+    Y[106] = out_Y_106;
+    Y[107] = out_Y_107;
+    Y[108] = out_Y_108;
+    Y[109] = out_Y_109;
+    Y[110] = out_Y_110;
+    Y[111] = out_Y_111;
+    Y[112] = out_Y_112;
+    Y[113] = out_Y_113;
+    Y[114] = out_Y_114;
+    Y[115] = out_Y_115;
+    Y[116] = out_Y_116;
+    Y[117] = out_Y_117;
+    Y[118] = out_Y_118;
+    Y[119] = out_Y_119;
+    Y[120] = out_Y_120;
+    Y[121] = out_Y_121;
+    Y[122] = out_Y_122;
+    Y[123] = out_Y_123;
+    Y[124] = out_Y_124;
+    Y[125] = out_Y_125;
+    Y[126] = out_Y_126;
+    Y[127] = out_Y_127;
+    Y[128] = out_Y_128;
+    Y[129] = out_Y_129;
+    Y[130] = out_Y_130;
+    Y[131] = out_Y_131;
+    Y[132] = out_Y_132;
+    Y[133] = out_Y_133;
+    Y[134] = out_Y_134;
+    Y[135] = out_Y_135;
+    Y[136] = out_Y_136;
+    Y[137] = out_Y_137;
+    Y[138] = out_Y_138;
+    Y[139] = out_Y_139;
+    Y[140] = out_Y_140;
+    Y[141] = out_Y_141;
+    Y[142] = out_Y_142;
+    Y[143] = out_Y_143;
+    Y[144] = out_Y_144;
+    Y[145] = out_Y_145;
+    Y[146] = out_Y_146;
+    Y[147] = out_Y_147;
+    Y[148] = out_Y_148;
+    Y[149] = out_Y_149;
+    Y[150] = out_Y_150;
+    Y[151] = out_Y_151;
+    Y[152] = out_Y_152;
+    Y[153] = out_Y_153;
+    Y[154] = out_Y_154;
+    Y[155] = out_Y_155;
+    Y[156] = out_Y_156;
+    Y[157] = out_Y_157;
+    Y[158] = out_Y_158;
+    Y[159] = out_Y_159;
+    Y[160] = out_Y_160;
+    Y[161] = out_Y_161;
+    Y[162] = out_Y_162;
+    Y[163] = out_Y_163;
+    Y[164] = out_Y_164;
+    Y[165] = out_Y_165;
+    Y[166] = out_Y_166;
+    Y[167] = out_Y_167;
+    Y[168] = out_Y_168;
+    Y[169] = out_Y_169;
+    Y[170] = out_Y_170;
+    Y[171] = out_Y_171;
+    Y[172] = out_Y_172;
+    Y[173] = out_Y_173;
+    Y[174] = out_Y_174;
+    Y[175] = out_Y_175;
+    Y[176] = out_Y_176;
+    Y[177] = out_Y_177;
+    Y[178] = out_Y_178;
+    Y[179] = out_Y_179;
+    Y[180] = out_Y_180;
+    Y[181] = out_Y_181;
+    Y[182] = out_Y_182;
+    Y[183] = out_Y_183;
+    Y[184] = out_Y_184;
+    Y[185] = out_Y_185;
+    Y[186] = out_Y_186;
+    Y[187] = out_Y_187;
+    Y[188] = out_Y_188;
+    Y[189] = out_Y_189;
+    Y[190] = out_Y_190;
+    Y[191] = out_Y_191;
+    Y[192] = out_Y_192;
+    Y[193] = out_Y_193;
+    Y[194] = out_Y_194;
+    Y[195] = out_Y_195;
+    Y[196] = out_Y_196;
+    Y[197] = out_Y_197;
+    Y[198] = out_Y_198;
+    Y[199] = out_Y_199;
+    Y[200] = out_Y_200;
+    Y[201] = out_Y_201;
+    Y[202] = out_Y_202;
+    Y[203] = out_Y_203;
+    Y[204] = out_Y_204;
+    Y[205] = out_Y_205;
+    Y[206] = out_Y_206;
+    Y[207] = out_Y_207;
+    Y[208] = out_Y_208;
+    Y[209] = out_Y_209;
+    Y[210] = out_Y_210;
+    Y[211] = out_Y_211;
+    Y[212] = out_Y_212;
+    Y[213] = out_Y_213;
+    Y[214] = out_Y_214;
+    Y[215] = out_Y_215;
+    Y[216] = out_Y_216;
+    Y[217] = out_Y_217;
+    Y[218] = out_Y_218;
+    Y[219] = out_Y_219;
+    Y[220] = out_Y_220;
+    Y[221] = out_Y_221;
+    Y[222] = out_Y_222;
+    Y[223] = out_Y_223;
+    Y[224] = out_Y_224;
+    Y[225] = out_Y_225;
+    Y[226] = out_Y_226;
+    Y[227] = out_Y_227;
+    Y[228] = out_Y_228;
+    Y[229] = out_Y_229;
+    Y[230] = out_Y_230;
+    Y[231] = out_Y_231;
+    Y[232] = out_Y_232;
+    Y[233] = out_Y_233;
+    Y[234] = out_Y_234;
+    Y[235] = out_Y_235;
+    Y[236] = out_Y_236;
+    Y[237] = out_Y_237;
+    Y[238] = out_Y_238;
+    Y[239] = out_Y_239;
+    Y[240] = out_Y_240;
+    Y[241] = out_Y_241;
+    Y[242] = out_Y_242;
+    Y[243] = out_Y_243;
+    Y[244] = out_Y_244;
+    Y[245] = out_Y_245;
+    Y[246] = out_Y_246;
+    Y[247] = out_Y_247;
+    Y[248] = out_Y_248;
+    Y[249] = out_Y_249;
+    Y[250] = out_Y_250;
+    Y[251] = out_Y_251;
+    Y[252] = out_Y_252;
+    Y[253] = out_Y_253;
+    Y[254] = out_Y_254;
+    Y[255] = out_Y_255;
+    Y[256] = out_Y_256;
+    Y[257] = out_Y_257;
+    Y[258] = out_Y_258;
+    Y[259] = out_Y_259;
+    Y[260] = out_Y_260;
+    Y[261] = out_Y_261;
+    Y[262] = out_Y_262;
+    Y[263] = out_Y_263;
+    Y[264] = out_Y_264;
+    Y[265] = out_Y_265;
+    Y[266] = out_Y_266;
+    Y[267] = out_Y_267;
+    Y[268] = out_Y_268;
+    Y[269] = out_Y_269;
+    Y[270] = out_Y_270;
+    Y[271] = out_Y_271;
+    return 0;
+}
+
+/* h8_serial_rnea_beta: 460 mul, 323 add, 0 div, 10 calls, 0 selects. */
+int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5],
+                        const h8_real base_acc[3], const h8_real beta[31], h8_real tau[5])
+{
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]) && isfinite(dtheta[0]) && isfinite(dtheta[1]) && isfinite(dtheta[2])
+        && isfinite(dtheta[3]) && isfinite(dtheta[4]) && isfinite(ddtheta[0])
+        && isfinite(ddtheta[1]) && isfinite(ddtheta[2]) && isfinite(ddtheta[3])
+        && isfinite(ddtheta[4]) && isfinite(base_acc[0]) && isfinite(base_acc[1])
+        && isfinite(base_acc[2]) && isfinite(beta[0]) && isfinite(beta[1]) && isfinite(beta[2])
+        && isfinite(beta[3]) && isfinite(beta[4]) && isfinite(beta[5]) && isfinite(beta[6])
+        && isfinite(beta[7]) && isfinite(beta[8]) && isfinite(beta[9]) && isfinite(beta[10])
+        && isfinite(beta[11]) && isfinite(beta[12]) && isfinite(beta[13]) && isfinite(beta[14])
+        && isfinite(beta[15]) && isfinite(beta[16]) && isfinite(beta[17]) && isfinite(beta[18])
+        && isfinite(beta[19]) && isfinite(beta[20]) && isfinite(beta[21]) && isfinite(beta[22])
+        && isfinite(beta[23]) && isfinite(beta[24]) && isfinite(beta[25]) && isfinite(beta[26])
+        && isfinite(beta[27]) && isfinite(beta[28]) && isfinite(beta[29])
+        && isfinite(beta[30]))) return H8_E_NONFINITE;
+    const h8_real dtheta_0 = dtheta[0];
+    const h8_real dtheta_1 = dtheta[1];
+    const h8_real dtheta_2 = dtheta[2];
+    const h8_real dtheta_3 = dtheta[3];
+    const h8_real dtheta_4 = dtheta[4];
+    const h8_real ddtheta_0 = ddtheta[0];
+    const h8_real ddtheta_1 = ddtheta[1];
+    const h8_real ddtheta_2 = ddtheta[2];
+    const h8_real ddtheta_3 = ddtheta[3];
+    const h8_real ddtheta_4 = ddtheta[4];
+    const h8_real base_acc_0 = base_acc[0];
+    const h8_real base_acc_1 = base_acc[1];
+    const h8_real base_acc_2 = base_acc[2];
+    const h8_real beta_0 = beta[0];
+    const h8_real beta_1 = beta[1];
+    const h8_real beta_2 = beta[2];
+    const h8_real beta_3 = beta[3];
+    const h8_real beta_4 = beta[4];
+    const h8_real beta_5 = beta[5];
+    const h8_real beta_6 = beta[6];
+    const h8_real beta_7 = beta[7];
+    const h8_real beta_8 = beta[8];
+    const h8_real beta_9 = beta[9];
+    const h8_real beta_10 = beta[10];
+    const h8_real beta_11 = beta[11];
+    const h8_real beta_12 = beta[12];
+    const h8_real beta_13 = beta[13];
+    const h8_real beta_14 = beta[14];
+    const h8_real beta_15 = beta[15];
+    const h8_real beta_16 = beta[16];
+    const h8_real beta_17 = beta[17];
+    const h8_real beta_18 = beta[18];
+    const h8_real beta_19 = beta[19];
+    const h8_real beta_20 = beta[20];
+    const h8_real beta_21 = beta[21];
+    const h8_real beta_22 = beta[22];
+    const h8_real beta_23 = beta[23];
+    const h8_real beta_24 = beta[24];
+    const h8_real beta_25 = beta[25];
+    const h8_real beta_26 = beta[26];
+    const h8_real beta_27 = beta[27];
+    const h8_real beta_28 = beta[28];
+    const h8_real beta_29 = beta[29];
+    const h8_real beta_30 = beta[30];
+    h8_real cos_rg_theta[5], sin_rg_theta[5];
+    h8_sincos_n(5, theta, cos_rg_theta, sin_rg_theta);
+    const h8_real rg_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rg_dv1_x = base_acc_0*cos_rg_theta[0] + base_acc_1*sin_rg_theta[0];
+    const h8_real rg_dv1_y = -base_acc_0*sin_rg_theta[0] + base_acc_1*cos_rg_theta[0];
+    const h8_real rg_dv2_x = cos_rg_theta[1]*rg_dv1_x + rg_dv0_z*sin_rg_theta[1];
+    const h8_real rg_dv2_y = cos_rg_theta[1]*rg_dv0_z - rg_dv1_x*sin_rg_theta[1];
+    const h8_real t6 = dtheta_0*sin_rg_theta[1];
+    const h8_real rg_w2_x = t6;
+    const h8_real t7 = cos_rg_theta[1]*dtheta_0;
+    const h8_real rg_w2_y = t7;
+    const h8_real rg_dw2_x = ddtheta_0*sin_rg_theta[1] + dtheta_1*t7;
+    const h8_real rg_dw2_y = cos_rg_theta[1]*ddtheta_0 - dtheta_1*t6;
+    const h8_real t10 = (dtheta_1*dtheta_1);
+    const h8_real t11 = (rg_w2_y*rg_w2_y);
+    const h8_real t12 = rg_w2_x*rg_w2_y;
+    const h8_real t13 = ddtheta_1 + t12;
+    const h8_real t14 = dtheta_1*rg_w2_x;
+    const h8_real t15 = -rg_dw2_y + t14;
+    const h8_real t16 = -rg_dv1_y*sin_rg_theta[1];
+    const h8_real t17 = cos_rg_theta[1]*rg_dv1_y;
+    const h8_real rg_n1_mx2_z = t17;
+    const h8_real t18 = -t12;
+    const h8_real t19 = ddtheta_1 + t18;
+    const h8_real t20 = (rg_w2_x*rg_w2_x);
+    const h8_real t21 = dtheta_1*rg_w2_y;
+    const h8_real t22 = rg_dw2_x + t21;
+    const h8_real rg_n1_my2_z = t16;
+    const h8_real t23 = rg_dw2_y + t14;
+    const h8_real t24 = -rg_dw2_x + t21;
+    const h8_real rg_n2_XX2_y = t14;
+    const h8_real rg_n2_XX2_z = t18;
+    const h8_real rg_n1_XX2_z = cos_rg_theta[1]*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta[1];
+    const h8_real rg_n2_XY2_x = -t15;
+    const h8_real rg_n2_XY2_y = t22;
+    const h8_real t25 = -t11;
+    const h8_real rg_n2_XY2_z = t20 + t25;
+    const h8_real rg_n1_XY2_z = cos_rg_theta[1]*rg_n2_XY2_y + rg_n2_XY2_x*sin_rg_theta[1];
+    const h8_real rg_n2_XZ2_x = t13;
+    const h8_real rg_n2_XZ2_y = t10 - t20;
+    const h8_real rg_n2_XZ2_z = -t24;
+    const h8_real rg_n1_XZ2_z = cos_rg_theta[1]*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_rg_theta[1];
+    const h8_real rg_n2_YZ2_x = -t10 - t25;
+    const h8_real rg_n2_YZ2_y = t19;
+    const h8_real rg_n2_YZ2_z = t23;
+    const h8_real rg_n1_YZ2_z = cos_rg_theta[1]*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_rg_theta[1];
+    const h8_real rg_n2_ZZ2_x = t21;
+    const h8_real rg_n2_ZZ2_y = -t14;
+    const h8_real rg_n1_ZZ2_z = cos_rg_theta[1]*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta[1];
+    const h8_real t26 = (H8_R(0.31))*sin_rg_theta[2];
+    const h8_real t27 = (H8_R(0.31))*cos_rg_theta[2];
+    const h8_real rg_dv3_x = cos_rg_theta[2]*rg_dv2_x + ddtheta_1*t26 + rg_dv2_y*sin_rg_theta[2]
+        - t10*t27 - t11*t27 + t12*t26;
+    const h8_real rg_dv3_y = cos_rg_theta[2]*rg_dv2_y + ddtheta_1*t27 - rg_dv2_x*sin_rg_theta[2]
+        + t10*t26 + t11*t26 + t12*t27;
+    const h8_real rg_dv3_z = (H8_R(0.31))*dtheta_1*rg_w2_x - rg_dv1_y - H8_R(0.31)*rg_dw2_y;
+    const h8_real t28 = cos_rg_theta[2]*rg_w2_x;
+    const h8_real t29 = rg_w2_y*sin_rg_theta[2];
+    const h8_real rg_w3_x = t28 + t29;
+    const h8_real t30 = cos_rg_theta[2]*rg_w2_y;
+    const h8_real t31 = rg_w2_x*sin_rg_theta[2];
+    const h8_real rg_w3_y = t30 - t31;
+    const h8_real rg_w3_z = dtheta_1 + dtheta_2;
+    const h8_real rg_dw3_x = cos_rg_theta[2]*rg_dw2_x + dtheta_2*t30 - dtheta_2*t31
+        + rg_dw2_y*sin_rg_theta[2];
+    const h8_real rg_dw3_y = cos_rg_theta[2]*rg_dw2_y - dtheta_2*t28 - dtheta_2*t29
+        - rg_dw2_x*sin_rg_theta[2];
+    const h8_real rg_dw3_z = ddtheta_1 + ddtheta_2;
+    const h8_real t34 = (rg_w3_y*rg_w3_y);
+    const h8_real t35 = (rg_w3_z*rg_w3_z);
+    const h8_real rg_f3_mx3_x = -t34 - t35;
+    const h8_real t36 = rg_w3_x*rg_w3_y;
+    const h8_real t37 = rg_dw3_z + t36;
+    const h8_real rg_f3_mx3_y = t37;
+    const h8_real t38 = rg_w3_x*rg_w3_z;
+    const h8_real t39 = -t38;
+    const h8_real t40 = rg_dw3_y + t39;
+    const h8_real rg_f3_mx3_z = -t40;
+    const h8_real rg_f2_mx3_y = cos_rg_theta[2]*rg_f3_mx3_y + rg_f3_mx3_x*sin_rg_theta[2];
+    const h8_real t41 = rg_dv3_z*sin_rg_theta[2];
+    const h8_real rg_n2_mx3_x = t41;
+    const h8_real t42 = cos_rg_theta[2]*rg_dv3_z;
+    const h8_real rg_n2_mx3_y = -H8_R(0.31)*rg_f3_mx3_z - t42;
+    const h8_real rg_n2_mx3_z = rg_dv3_y + (H8_R(0.31))*rg_f2_mx3_y;
+    const h8_real rg_n1_mx3_z = cos_rg_theta[1]*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta[1];
+    const h8_real t43 = -t36;
+    const h8_real t44 = rg_dw3_z + t43;
+    const h8_real rg_f3_my3_x = -t44;
+    const h8_real t45 = (rg_w3_x*rg_w3_x);
+    const h8_real rg_f3_my3_y = -t35 - t45;
+    const h8_real t46 = rg_w3_y*rg_w3_z;
+    const h8_real t47 = rg_dw3_x + t46;
+    const h8_real rg_f3_my3_z = t47;
+    const h8_real rg_f2_my3_y = cos_rg_theta[2]*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta[2];
+    const h8_real rg_n2_my3_x = t42;
+    const h8_real rg_n2_my3_y = -H8_R(0.31)*rg_f3_my3_z + t41;
+    const h8_real rg_n2_my3_z = -rg_dv3_x + (H8_R(0.31))*rg_f2_my3_y;
+    const h8_real rg_n1_my3_z = cos_rg_theta[1]*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta[1];
+    const h8_real t48 = rg_dw3_y + t38;
+    const h8_real t49 = -t46;
+    const h8_real t50 = rg_dw3_x + t49;
+    const h8_real rg_n3_XX3_y = t38;
+    const h8_real rg_n3_XX3_z = t43;
+    const h8_real rg_n2_XX3_x = cos_rg_theta[2]*rg_dw3_x - rg_n3_XX3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XX3_y = cos_rg_theta[2]*rg_n3_XX3_y + rg_dw3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX3_z = cos_rg_theta[1]*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta[1];
+    const h8_real rg_n3_XY3_x = t40;
+    const h8_real rg_n3_XY3_y = t47;
+    const h8_real rg_n3_XY3_z = -t34 + t45;
+    const h8_real rg_n2_XY3_x = cos_rg_theta[2]*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XY3_y = cos_rg_theta[2]*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY3_z = cos_rg_theta[1]*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta[1];
+    const h8_real rg_n3_XZ3_x = t37;
+    const h8_real t51 = -t35;
+    const h8_real rg_n3_XZ3_y = -t45 - t51;
+    const h8_real rg_n3_XZ3_z = t50;
+    const h8_real rg_n2_XZ3_x = cos_rg_theta[2]*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XZ3_y = cos_rg_theta[2]*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ3_z = cos_rg_theta[1]*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_rg_theta[1];
+    const h8_real rg_n3_YZ3_x = t34 + t51;
+    const h8_real rg_n3_YZ3_y = t44;
+    const h8_real rg_n3_YZ3_z = t48;
+    const h8_real rg_n2_YZ3_x = cos_rg_theta[2]*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_YZ3_y = cos_rg_theta[2]*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ3_z = cos_rg_theta[1]*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_rg_theta[1];
+    const h8_real rg_n3_ZZ3_x = t46;
+    const h8_real rg_n3_ZZ3_y = t39;
+    const h8_real rg_n2_ZZ3_x = cos_rg_theta[2]*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ3_y = cos_rg_theta[2]*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ3_z = cos_rg_theta[1]*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta[1];
+    const h8_real t52 = rg_dw3_x*sin_rg_theta[3];
+    const h8_real t53 = (H8_R(0.37))*cos_rg_theta[3];
+    const h8_real rg_dv4_x = cos_rg_theta[3]*rg_dv3_x + (H8_R(0.37))*cos_rg_theta[3]*rg_dw3_z
+        + rg_dv3_z*sin_rg_theta[3] - H8_R(0.37)*sin_rg_theta[3]*t46 - t36*t53 - H8_R(0.37)*t52;
+    const h8_real t54 = cos_rg_theta[3]*rg_dw3_x;
+    const h8_real t55 = rg_dw3_z*sin_rg_theta[3];
+    const h8_real rg_dv4_y = cos_rg_theta[3]*rg_dv3_z - rg_dv3_x*sin_rg_theta[3]
+        + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_rg_theta[3] - t46*t53 - H8_R(0.37)*t54 - H8_R(0.37)*t55;
+    const h8_real rg_dv4_z = -rg_dv3_y - H8_R(0.37)*t35 - H8_R(0.37)*t45;
+    const h8_real t56 = cos_rg_theta[3]*rg_w3_x;
+    const h8_real t57 = rg_w3_z*sin_rg_theta[3];
+    const h8_real rg_w4_x = t56 + t57;
+    const h8_real t58 = cos_rg_theta[3]*rg_w3_z;
+    const h8_real t59 = rg_w3_x*sin_rg_theta[3];
+    const h8_real rg_w4_y = t58 - t59;
+    const h8_real rg_w4_z = dtheta_3 - rg_w3_y;
+    const h8_real rg_dw4_x = dtheta_3*t58 - dtheta_3*t59 + t54 + t55;
+    const h8_real rg_dw4_y = cos_rg_theta[3]*rg_dw3_z - dtheta_3*t56 - dtheta_3*t57 - t52;
+    const h8_real rg_dw4_z = ddtheta_3 - rg_dw3_y;
+    const h8_real t64 = (rg_w4_y*rg_w4_y);
+    const h8_real t65 = (rg_w4_z*rg_w4_z);
+    const h8_real rg_f4_mx4_x = -t64 - t65;
+    const h8_real t66 = rg_w4_x*rg_w4_y;
+    const h8_real t67 = rg_dw4_z + t66;
+    const h8_real rg_f4_mx4_y = t67;
+    const h8_real t68 = rg_w4_x*rg_w4_z;
+    const h8_real t69 = -t68;
+    const h8_real t70 = rg_dw4_y + t69;
+    const h8_real rg_f4_mx4_z = -t70;
+    const h8_real rg_f3_mx4_x = cos_rg_theta[3]*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta[3];
+    const h8_real rg_f3_mx4_z = cos_rg_theta[3]*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta[3];
+    const h8_real t71 = rg_dv4_z*sin_rg_theta[3];
+    const h8_real rg_n3_mx4_x = -H8_R(0.37)*rg_f3_mx4_z + t71;
+    const h8_real t72 = cos_rg_theta[3]*rg_dv4_z;
+    const h8_real rg_n3_mx4_z = (H8_R(0.37))*rg_f3_mx4_x - t72;
+    const h8_real rg_f2_mx4_y = -cos_rg_theta[2]*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_x = cos_rg_theta[2]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_y = -cos_rg_theta[2]*rg_dv4_y - H8_R(0.31)*rg_f3_mx4_z
+        + rg_n3_mx4_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_z = (H8_R(0.31))*rg_f2_mx4_y + rg_n3_mx4_z;
+    const h8_real rg_n1_mx4_z = cos_rg_theta[1]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[1];
+    const h8_real t73 = -t66;
+    const h8_real t74 = rg_dw4_z + t73;
+    const h8_real rg_f4_my4_x = -t74;
+    const h8_real t75 = (rg_w4_x*rg_w4_x);
+    const h8_real rg_f4_my4_y = -t65 - t75;
+    const h8_real t76 = rg_w4_y*rg_w4_z;
+    const h8_real t77 = rg_dw4_x + t76;
+    const h8_real rg_f4_my4_z = t77;
+    const h8_real rg_f3_my4_x = cos_rg_theta[3]*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta[3];
+    const h8_real rg_f3_my4_z = cos_rg_theta[3]*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta[3];
+    const h8_real rg_n3_my4_x = -H8_R(0.37)*rg_f3_my4_z + t72;
+    const h8_real rg_n3_my4_z = (H8_R(0.37))*rg_f3_my4_x + t71;
+    const h8_real rg_f2_my4_y = -cos_rg_theta[2]*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_x = cos_rg_theta[2]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_y = cos_rg_theta[2]*rg_dv4_x - H8_R(0.31)*rg_f3_my4_z
+        + rg_n3_my4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_z = (H8_R(0.31))*rg_f2_my4_y + rg_n3_my4_z;
+    const h8_real rg_n1_my4_z = cos_rg_theta[1]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[1];
+    const h8_real t78 = rg_dw4_y + t68;
+    const h8_real t79 = -t76;
+    const h8_real t80 = rg_dw4_x + t79;
+    const h8_real rg_n4_XX4_y = t68;
+    const h8_real rg_n4_XX4_z = t73;
+    const h8_real rg_n3_XX4_x = cos_rg_theta[3]*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XX4_z = cos_rg_theta[3]*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XX4_x = cos_rg_theta[2]*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XX4_y = -cos_rg_theta[2]*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX4_z = cos_rg_theta[1]*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta[1];
+    const h8_real rg_n4_XY4_x = t70;
+    const h8_real rg_n4_XY4_y = t77;
+    const h8_real rg_n4_XY4_z = -t64 + t75;
+    const h8_real rg_n3_XY4_x = cos_rg_theta[3]*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XY4_z = cos_rg_theta[3]*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XY4_x = cos_rg_theta[2]*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XY4_y = -cos_rg_theta[2]*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY4_z = cos_rg_theta[1]*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta[1];
+    const h8_real rg_n4_XZ4_x = t67;
+    const h8_real t81 = -t65;
+    const h8_real rg_n4_XZ4_y = -t75 - t81;
+    const h8_real rg_n4_XZ4_z = t80;
+    const h8_real rg_n3_XZ4_x = cos_rg_theta[3]*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XZ4_z = cos_rg_theta[3]*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XZ4_x = cos_rg_theta[2]*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XZ4_y = -cos_rg_theta[2]*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ4_z = cos_rg_theta[1]*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta[1];
+    const h8_real rg_n4_YZ4_x = t64 + t81;
+    const h8_real rg_n4_YZ4_y = t74;
+    const h8_real rg_n4_YZ4_z = t78;
+    const h8_real rg_n3_YZ4_x = cos_rg_theta[3]*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_YZ4_z = cos_rg_theta[3]*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_YZ4_x = cos_rg_theta[2]*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta[2];
+    const h8_real rg_n2_YZ4_y = -cos_rg_theta[2]*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ4_z = cos_rg_theta[1]*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta[1];
+    const h8_real rg_n4_ZZ4_x = t76;
+    const h8_real rg_n4_ZZ4_y = t69;
+    const h8_real rg_n3_ZZ4_x = cos_rg_theta[3]*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_ZZ4_z = cos_rg_theta[3]*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_ZZ4_x = cos_rg_theta[2]*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ4_y = -cos_rg_theta[2]*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ4_z = cos_rg_theta[1]*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta[1];
+    const h8_real rg_dv5_x = cos_rg_theta[4]*rg_dv4_x + rg_dv4_z*sin_rg_theta[4];
+    const h8_real rg_dv5_y = cos_rg_theta[4]*rg_dv4_z - rg_dv4_x*sin_rg_theta[4];
+    const h8_real t82 = cos_rg_theta[4]*rg_w4_x;
+    const h8_real t83 = rg_w4_z*sin_rg_theta[4];
+    const h8_real rg_w5_x = t82 + t83;
+    const h8_real t84 = cos_rg_theta[4]*rg_w4_z;
+    const h8_real t85 = rg_w4_x*sin_rg_theta[4];
+    const h8_real rg_w5_y = t84 - t85;
+    const h8_real rg_w5_z = dtheta_4 - rg_w4_y;
+    const h8_real rg_dw5_x = cos_rg_theta[4]*rg_dw4_x + dtheta_4*t84 - dtheta_4*t85
+        + rg_dw4_z*sin_rg_theta[4];
+    const h8_real rg_dw5_y = cos_rg_theta[4]*rg_dw4_z - dtheta_4*t82 - dtheta_4*t83
+        - rg_dw4_x*sin_rg_theta[4];
+    const h8_real rg_dw5_z = ddtheta_4 - rg_dw4_y;
+    const h8_real t88 = (rg_w5_y*rg_w5_y);
+    const h8_real t89 = (rg_w5_z*rg_w5_z);
+    const h8_real rg_f5_mx5_x = -t88 - t89;
+    const h8_real t90 = rg_w5_x*rg_w5_y;
+    const h8_real t91 = rg_dw5_z + t90;
+    const h8_real rg_f5_mx5_y = t91;
+    const h8_real t92 = rg_w5_x*rg_w5_z;
+    const h8_real t93 = -t92;
+    const h8_real t94 = rg_dw5_y + t93;
+    const h8_real rg_f5_mx5_z = -t94;
+    const h8_real rg_f4_mx5_x = cos_rg_theta[4]*rg_f5_mx5_x - rg_f5_mx5_y*sin_rg_theta[4];
+    const h8_real rg_f4_mx5_z = cos_rg_theta[4]*rg_f5_mx5_y + rg_f5_mx5_x*sin_rg_theta[4];
+    const h8_real t95 = -rg_dv4_y*sin_rg_theta[4];
+    const h8_real rg_n4_mx5_x = t95;
+    const h8_real t96 = cos_rg_theta[4]*rg_dv4_y;
+    const h8_real rg_n4_mx5_z = t96;
+    const h8_real rg_f3_mx5_x = cos_rg_theta[3]*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta[3];
+    const h8_real rg_f3_mx5_z = -cos_rg_theta[3]*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta[3];
+    const h8_real rg_n3_mx5_x = cos_rg_theta[3]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[3]
+        - H8_R(0.37)*rg_f3_mx5_z;
+    const h8_real rg_n3_mx5_z = -cos_rg_theta[3]*rg_dv5_y + (H8_R(0.37))*rg_f3_mx5_x
+        + rg_n4_mx5_x*sin_rg_theta[3];
+    const h8_real rg_f2_mx5_y = -cos_rg_theta[2]*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_x = cos_rg_theta[2]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_y = -cos_rg_theta[2]*rg_n4_mx5_z - H8_R(0.31)*rg_f3_mx5_z
+        + rg_n3_mx5_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_z = (H8_R(0.31))*rg_f2_mx5_y + rg_n3_mx5_z;
+    const h8_real rg_n1_mx5_z = cos_rg_theta[1]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[1];
+    const h8_real t97 = -t90;
+    const h8_real t98 = rg_dw5_z + t97;
+    const h8_real rg_f5_my5_x = -t98;
+    const h8_real t99 = (rg_w5_x*rg_w5_x);
+    const h8_real rg_f5_my5_y = -t89 - t99;
+    const h8_real t100 = rg_w5_y*rg_w5_z;
+    const h8_real t101 = rg_dw5_x + t100;
+    const h8_real rg_f5_my5_z = t101;
+    const h8_real rg_f4_my5_x = cos_rg_theta[4]*rg_f5_my5_x - rg_f5_my5_y*sin_rg_theta[4];
+    const h8_real rg_f4_my5_z = cos_rg_theta[4]*rg_f5_my5_y + rg_f5_my5_x*sin_rg_theta[4];
+    const h8_real rg_n4_my5_x = -t96;
+    const h8_real rg_n4_my5_z = t95;
+    const h8_real rg_f3_my5_x = cos_rg_theta[3]*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta[3];
+    const h8_real rg_f3_my5_z = -cos_rg_theta[3]*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta[3];
+    const h8_real rg_n3_my5_x = cos_rg_theta[3]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[3]
+        - H8_R(0.37)*rg_f3_my5_z;
+    const h8_real rg_n3_my5_z = cos_rg_theta[3]*rg_dv5_x + (H8_R(0.37))*rg_f3_my5_x
+        + rg_n4_my5_x*sin_rg_theta[3];
+    const h8_real rg_f2_my5_y = -cos_rg_theta[2]*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta[2];
+    const h8_real rg_n2_my5_x = cos_rg_theta[2]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[2];
+    const h8_real rg_n2_my5_y = -cos_rg_theta[2]*rg_n4_my5_z - H8_R(0.31)*rg_f3_my5_z
+        + rg_n3_my5_x*sin_rg_theta[2];
+    const h8_real rg_n2_my5_z = (H8_R(0.31))*rg_f2_my5_y + rg_n3_my5_z;
+    const h8_real rg_n1_my5_z = cos_rg_theta[1]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[1];
+    const h8_real t102 = rg_dw5_y + t92;
+    const h8_real t103 = -t100;
+    const h8_real t104 = rg_dw5_x + t103;
+    const h8_real rg_n5_XX5_y = t92;
+    const h8_real rg_n5_XX5_z = t97;
+    const h8_real rg_n4_XX5_x = cos_rg_theta[4]*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XX5_z = cos_rg_theta[4]*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XX5_x = cos_rg_theta[3]*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XX5_z = -cos_rg_theta[3]*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XX5_x = cos_rg_theta[2]*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XX5_y = -cos_rg_theta[2]*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX5_z = cos_rg_theta[1]*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta[1];
+    const h8_real rg_n5_XY5_x = t94;
+    const h8_real rg_n5_XY5_y = t101;
+    const h8_real rg_n5_XY5_z = -t88 + t99;
+    const h8_real rg_n4_XY5_x = cos_rg_theta[4]*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XY5_z = cos_rg_theta[4]*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XY5_x = cos_rg_theta[3]*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XY5_z = -cos_rg_theta[3]*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XY5_x = cos_rg_theta[2]*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XY5_y = -cos_rg_theta[2]*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY5_z = cos_rg_theta[1]*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta[1];
+    const h8_real rg_n5_XZ5_x = t91;
+    const h8_real t105 = -t89;
+    const h8_real rg_n5_XZ5_y = -t105 - t99;
+    const h8_real rg_n5_XZ5_z = t104;
+    const h8_real rg_n4_XZ5_x = cos_rg_theta[4]*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XZ5_z = cos_rg_theta[4]*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XZ5_x = cos_rg_theta[3]*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XZ5_z = -cos_rg_theta[3]*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XZ5_x = cos_rg_theta[2]*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XZ5_y = -cos_rg_theta[2]*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ5_z = cos_rg_theta[1]*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta[1];
+    const h8_real rg_n5_YZ5_x = t105 + t88;
+    const h8_real rg_n5_YZ5_y = t98;
+    const h8_real rg_n5_YZ5_z = t102;
+    const h8_real rg_n4_YZ5_x = cos_rg_theta[4]*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_YZ5_z = cos_rg_theta[4]*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_YZ5_x = cos_rg_theta[3]*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta[3];
+    const h8_real rg_n3_YZ5_z = -cos_rg_theta[3]*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_YZ5_x = cos_rg_theta[2]*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_YZ5_y = -cos_rg_theta[2]*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ5_z = cos_rg_theta[1]*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta[1];
+    const h8_real rg_n5_ZZ5_x = t100;
+    const h8_real rg_n5_ZZ5_y = t93;
+    const h8_real rg_n4_ZZ5_x = cos_rg_theta[4]*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_ZZ5_z = cos_rg_theta[4]*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_ZZ5_x = cos_rg_theta[3]*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta[3];
+    const h8_real rg_n3_ZZ5_z = -cos_rg_theta[3]*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_ZZ5_x = cos_rg_theta[2]*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ5_y = -cos_rg_theta[2]*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ5_z = cos_rg_theta[1]*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta[1];
+    const h8_real out_tau_0 = beta_0*rg_dv1_y - beta_1*rg_dv1_x + beta_10*rg_n1_mx3_z
+        + beta_11*rg_n1_my3_z + beta_12*rg_n1_XX3_z + beta_13*rg_n1_XY3_z + beta_14*rg_n1_XZ3_z
+        + beta_15*rg_n1_YZ3_z + beta_16*rg_n1_ZZ3_z + beta_17*rg_n1_mx4_z + beta_18*rg_n1_my4_z
+        + beta_19*rg_n1_XX4_z + beta_2*ddtheta_0 + beta_20*rg_n1_XY4_z + beta_21*rg_n1_XZ4_z
+        + beta_22*rg_n1_YZ4_z + beta_23*rg_n1_ZZ4_z + beta_24*rg_n1_mx5_z + beta_25*rg_n1_my5_z
+        + beta_26*rg_n1_XX5_z + beta_27*rg_n1_XY5_z + beta_28*rg_n1_XZ5_z + beta_29*rg_n1_YZ5_z
+        + beta_3*rg_n1_mx2_z + beta_30*rg_n1_ZZ5_z + beta_4*rg_n1_my2_z + beta_5*rg_n1_XX2_z
+        + beta_6*rg_n1_XY2_z + beta_7*rg_n1_XZ2_z + beta_8*rg_n1_YZ2_z + beta_9*rg_n1_ZZ2_z;
+    const h8_real t106 = beta_12*rg_n3_XX3_z + beta_13*rg_n3_XY3_z + beta_14*rg_n3_XZ3_z
+        + beta_15*rg_n3_YZ3_z + beta_16*rg_dw3_z + beta_19*rg_n3_XX4_z + beta_20*rg_n3_XY4_z
+        + beta_21*rg_n3_XZ4_z + beta_22*rg_n3_YZ4_z + beta_23*rg_n3_ZZ4_z + beta_26*rg_n3_XX5_z
+        + beta_27*rg_n3_XY5_z + beta_28*rg_n3_XZ5_z + beta_29*rg_n3_YZ5_z + beta_30*rg_n3_ZZ5_z;
+    const h8_real out_tau_1 = beta_10*rg_n2_mx3_z + beta_11*rg_n2_my3_z + beta_17*rg_n2_mx4_z
+        + beta_18*rg_n2_my4_z + beta_24*rg_n2_mx5_z + beta_25*rg_n2_my5_z + beta_3*rg_dv2_y
+        - beta_4*rg_dv2_x + beta_5*rg_n2_XX2_z + beta_6*rg_n2_XY2_z + beta_7*rg_n2_XZ2_z
+        + beta_8*rg_n2_YZ2_z + beta_9*ddtheta_1 + t106;
+    const h8_real out_tau_2 = beta_10*rg_dv3_y - beta_11*rg_dv3_x + beta_17*rg_n3_mx4_z
+        + beta_18*rg_n3_my4_z + beta_24*rg_n3_mx5_z + beta_25*rg_n3_my5_z + t106;
+    const h8_real out_tau_3 = beta_17*rg_dv4_y - beta_18*rg_dv4_x + beta_19*rg_n4_XX4_z
+        + beta_20*rg_n4_XY4_z + beta_21*rg_n4_XZ4_z + beta_22*rg_n4_YZ4_z + beta_23*rg_dw4_z
+        + beta_24*rg_n4_mx5_z + beta_25*rg_n4_my5_z + beta_26*rg_n4_XX5_z + beta_27*rg_n4_XY5_z
+        + beta_28*rg_n4_XZ5_z + beta_29*rg_n4_YZ5_z + beta_30*rg_n4_ZZ5_z;
+    const h8_real out_tau_4 = beta_24*rg_dv5_y - beta_25*rg_dv5_x + beta_26*rg_n5_XX5_z
+        + beta_27*rg_n5_XY5_z + beta_28*rg_n5_XZ5_z + beta_29*rg_n5_YZ5_z + beta_30*rg_dw5_z;
+    if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3)
+        && isfinite(out_tau_4))) return H8_E_OVERFLOW;
+    tau[0] = out_tau_0;
+    tau[1] = out_tau_1;
+    tau[2] = out_tau_2;
+    tau[3] = out_tau_3;
+    tau[4] = out_tau_4;
+    return 0;
+}
+
+/* h8_serial_gravity_beta: 66 mul, 34 add, 0 div, 8 calls, 0 selects. */
+int h8_serial_gravity_beta(const h8_real theta[5], const h8_real beta[31], h8_real g[5])
+{
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]) && isfinite(beta[0]) && isfinite(beta[1]) && isfinite(beta[2])
+        && isfinite(beta[3]) && isfinite(beta[4]) && isfinite(beta[5]) && isfinite(beta[6])
+        && isfinite(beta[7]) && isfinite(beta[8]) && isfinite(beta[9]) && isfinite(beta[10])
+        && isfinite(beta[11]) && isfinite(beta[12]) && isfinite(beta[13]) && isfinite(beta[14])
+        && isfinite(beta[15]) && isfinite(beta[16]) && isfinite(beta[17]) && isfinite(beta[18])
+        && isfinite(beta[19]) && isfinite(beta[20]) && isfinite(beta[21]) && isfinite(beta[22])
+        && isfinite(beta[23]) && isfinite(beta[24]) && isfinite(beta[25]) && isfinite(beta[26])
+        && isfinite(beta[27]) && isfinite(beta[28]) && isfinite(beta[29])
+        && isfinite(beta[30]))) return H8_E_NONFINITE;
+    const h8_real beta_3 = beta[3];
+    const h8_real beta_4 = beta[4];
+    const h8_real beta_10 = beta[10];
+    const h8_real beta_11 = beta[11];
+    const h8_real beta_17 = beta[17];
+    const h8_real beta_18 = beta[18];
+    const h8_real beta_24 = beta[24];
+    const h8_real beta_25 = beta[25];
+    h8_real cos_rg_theta[4], sin_rg_theta[4];
+    h8_sincos_n(4, theta + 1, cos_rg_theta, sin_rg_theta);
+    const h8_real rg_dv2_x = (H8_R(9.81))*sin_rg_theta[0];
+    const h8_real rg_dv2_y = (H8_R(9.81))*cos_rg_theta[0];
+    const h8_real rg_dv3_x = cos_rg_theta[1]*rg_dv2_x + rg_dv2_y*sin_rg_theta[1];
+    const h8_real rg_dv3_y = cos_rg_theta[1]*rg_dv2_y - rg_dv2_x*sin_rg_theta[1];
+    const h8_real rg_dv4_x = cos_rg_theta[2]*rg_dv3_x;
+    const h8_real rg_dv4_y = -rg_dv3_x*sin_rg_theta[2];
+    const h8_real t10 = -rg_dv3_y*sin_rg_theta[2];
+    const h8_real rg_n3_mx4_x = t10;
+    const h8_real t11 = cos_rg_theta[2]*rg_dv3_y;
+    const h8_real rg_n3_mx4_z = t11;
+    const h8_real rg_n2_mx4_x = cos_rg_theta[1]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[1];
+    const h8_real rg_n2_mx4_y = -cos_rg_theta[1]*rg_dv4_y + rg_n3_mx4_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx4_z = cos_rg_theta[0]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[0];
+    const h8_real rg_n3_my4_x = -t11;
+    const h8_real rg_n3_my4_z = t10;
+    const h8_real rg_n2_my4_x = cos_rg_theta[1]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[1];
+    const h8_real rg_n2_my4_y = cos_rg_theta[1]*rg_dv4_x + rg_n3_my4_x*sin_rg_theta[1];
+    const h8_real rg_n1_my4_z = cos_rg_theta[0]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[0];
+    const h8_real rg_dv5_x = cos_rg_theta[3]*rg_dv4_x - rg_dv3_y*sin_rg_theta[3];
+    const h8_real rg_dv5_y = -cos_rg_theta[3]*rg_dv3_y - rg_dv4_x*sin_rg_theta[3];
+    const h8_real t14 = -rg_dv4_y*sin_rg_theta[3];
+    const h8_real rg_n4_mx5_x = t14;
+    const h8_real t15 = cos_rg_theta[3]*rg_dv4_y;
+    const h8_real rg_n4_mx5_z = t15;
+    const h8_real rg_n3_mx5_x = cos_rg_theta[2]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[2];
+    const h8_real rg_n3_mx5_z = -cos_rg_theta[2]*rg_dv5_y + rg_n4_mx5_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_x = cos_rg_theta[1]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[1];
+    const h8_real rg_n2_mx5_y = -cos_rg_theta[1]*rg_n4_mx5_z + rg_n3_mx5_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx5_z = cos_rg_theta[0]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[0];
+    const h8_real rg_n4_my5_x = -t15;
+    const h8_real rg_n4_my5_z = t14;
+    const h8_real rg_n3_my5_x = cos_rg_theta[2]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[2];
+    const h8_real rg_n3_my5_z = cos_rg_theta[2]*rg_dv5_x + rg_n4_my5_x*sin_rg_theta[2];
+    const h8_real rg_n2_my5_x = cos_rg_theta[1]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[1];
+    const h8_real rg_n2_my5_y = -cos_rg_theta[1]*rg_n4_my5_z + rg_n3_my5_x*sin_rg_theta[1];
+    const h8_real rg_n1_my5_z = cos_rg_theta[0]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[0];
+    const h8_real out_g_0 = beta_17*rg_n1_mx4_z + beta_18*rg_n1_my4_z + beta_24*rg_n1_mx5_z
+        + beta_25*rg_n1_my5_z;
+    const h8_real t16 = beta_10*rg_dv3_y - beta_11*rg_dv3_x + beta_17*rg_n3_mx4_z
+        + beta_18*rg_n3_my4_z + beta_24*rg_n3_mx5_z + beta_25*rg_n3_my5_z;
+    const h8_real out_g_1 = beta_3*rg_dv2_y - beta_4*rg_dv2_x + t16;
+    const h8_real out_g_2 = t16;
+    const h8_real out_g_3 = beta_17*rg_dv4_y - beta_18*rg_dv4_x + beta_24*rg_n4_mx5_z
+        + beta_25*rg_n4_my5_z;
+    const h8_real out_g_4 = beta_24*rg_dv5_y - beta_25*rg_dv5_x;
+    if (!(isfinite(out_g_0) && isfinite(out_g_1) && isfinite(out_g_2) && isfinite(out_g_3)
+        && isfinite(out_g_4))) return H8_E_OVERFLOW;
+    g[0] = out_g_0;
+    g[1] = out_g_1;
+    g[2] = out_g_2;
+    g[3] = out_g_3;
+    g[4] = out_g_4;
+    return 0;
+}
+
+/* h8_serial_mass_matrix_beta: 113 mul, 85 add, 0 div, 8 calls, 0 selects. */
+int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h8_real M[25])
+{
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]) && isfinite(beta[0]) && isfinite(beta[1]) && isfinite(beta[2])
+        && isfinite(beta[3]) && isfinite(beta[4]) && isfinite(beta[5]) && isfinite(beta[6])
+        && isfinite(beta[7]) && isfinite(beta[8]) && isfinite(beta[9]) && isfinite(beta[10])
+        && isfinite(beta[11]) && isfinite(beta[12]) && isfinite(beta[13]) && isfinite(beta[14])
+        && isfinite(beta[15]) && isfinite(beta[16]) && isfinite(beta[17]) && isfinite(beta[18])
+        && isfinite(beta[19]) && isfinite(beta[20]) && isfinite(beta[21]) && isfinite(beta[22])
+        && isfinite(beta[23]) && isfinite(beta[24]) && isfinite(beta[25]) && isfinite(beta[26])
+        && isfinite(beta[27]) && isfinite(beta[28]) && isfinite(beta[29])
+        && isfinite(beta[30]))) return H8_E_NONFINITE;
+    const h8_real beta_2 = beta[2];
+    const h8_real beta_5 = beta[5];
+    const h8_real beta_6 = beta[6];
+    const h8_real beta_7 = beta[7];
+    const h8_real beta_8 = beta[8];
+    const h8_real beta_9 = beta[9];
+    const h8_real beta_10 = beta[10];
+    const h8_real beta_11 = beta[11];
+    const h8_real beta_12 = beta[12];
+    const h8_real beta_13 = beta[13];
+    const h8_real beta_14 = beta[14];
+    const h8_real beta_15 = beta[15];
+    const h8_real beta_16 = beta[16];
+    const h8_real beta_17 = beta[17];
+    const h8_real beta_18 = beta[18];
+    const h8_real beta_19 = beta[19];
+    const h8_real beta_20 = beta[20];
+    const h8_real beta_21 = beta[21];
+    const h8_real beta_22 = beta[22];
+    const h8_real beta_23 = beta[23];
+    const h8_real beta_24 = beta[24];
+    const h8_real beta_25 = beta[25];
+    const h8_real beta_26 = beta[26];
+    const h8_real beta_27 = beta[27];
+    const h8_real beta_28 = beta[28];
+    const h8_real beta_29 = beta[29];
+    const h8_real beta_30 = beta[30];
+    h8_real cos_cr_theta[4], sin_cr_theta[4];
+    h8_sincos_n(4, theta + 1, cos_cr_theta, sin_cr_theta);
+    const h8_real t0 = beta_24*cos_cr_theta[3] - beta_25*sin_cr_theta[3];
+    const h8_real cr_hc4_x = beta_17 + t0;
+    const h8_real t1 = beta_24*sin_cr_theta[3] + beta_25*cos_cr_theta[3];
+    const h8_real cr_hc4_z = t1;
+    const h8_real t2 = (cos_cr_theta[3]*cos_cr_theta[3]);
+    const h8_real t3 = cos_cr_theta[3]*sin_cr_theta[3];
+    const h8_real t4 = H8_R(2.0)*beta_27*t3;
+    const h8_real cr_Jc4_00 = beta_19 + beta_26*t2 - t4;
+    const h8_real t5 = beta_29*sin_cr_theta[3];
+    const h8_real t6 = beta_28*cos_cr_theta[3];
+    const h8_real cr_Jc4_01 = beta_20 + t5 - t6;
+    const h8_real t7 = (sin_cr_theta[3]*sin_cr_theta[3]);
+    const h8_real cr_Jc4_02 = beta_21 + beta_26*t3 + beta_27*t2 - beta_27*t7;
+    const h8_real t8 = beta_28*sin_cr_theta[3] + beta_29*cos_cr_theta[3];
+    const h8_real cr_Jc4_12 = beta_22 - t8;
+    const h8_real cr_Jc4_22 = beta_23 + beta_26*t7 + t4;
+    const h8_real t9 = cos_cr_theta[2]*cr_hc4_x;
+    const h8_real t10 = beta_18*sin_cr_theta[2];
+    const h8_real cr_hc3_x = beta_10 - t10 + t9;
+    const h8_real cr_hc3_y = beta_11 - cr_hc4_z;
+    const h8_real t11 = beta_18*cos_cr_theta[2];
+    const h8_real t12 = cr_hc4_x*sin_cr_theta[2];
+    const h8_real t13 = t11 + t12;
+    const h8_real cr_hc3_z = t13;
+    const h8_real t14 = (H8_R(0.74))*cr_hc4_z;
+    const h8_real t15 = (sin_cr_theta[2]*sin_cr_theta[2]);
+    const h8_real t16 = (cos_cr_theta[2]*cos_cr_theta[2]);
+    const h8_real t17 = cos_cr_theta[2]*sin_cr_theta[2];
+    const h8_real t18 = H8_R(2.0)*cr_Jc4_01*t17;
+    const h8_real cr_Jc3_00 = beta_12 + beta_30*t15 + cr_Jc4_00*t16 + t14 - t18;
+    const h8_real t19 = -cos_cr_theta[2]*cr_Jc4_02 + cr_Jc4_12*sin_cr_theta[2];
+    const h8_real cr_Jc3_01 = beta_13 - H8_R(0.37)*t10 + t19 + (H8_R(0.37))*t9;
+    const h8_real t20 = beta_30*sin_cr_theta[2];
+    const h8_real cr_Jc3_02 = beta_14 - cos_cr_theta[2]*t20 + cr_Jc4_00*t17 - cr_Jc4_01*t15
+        + cr_Jc4_01*t16;
+    const h8_real t21 = cos_cr_theta[2]*cr_Jc4_12;
+    const h8_real t22 = cr_Jc4_02*sin_cr_theta[2];
+    const h8_real cr_Jc3_12 = beta_15 + (H8_R(0.37))*t11 + (H8_R(0.37))*t12 - t21 - t22;
+    const h8_real cr_Jc3_22 = beta_16 + beta_30*t16 + cr_Jc4_00*t15 + t14 + t18;
+    const h8_real t23 = cos_cr_theta[1]*cr_hc3_x;
+    const h8_real t24 = cr_hc3_y*sin_cr_theta[1];
+    const h8_real t25 = t23 - t24;
+    const h8_real t26 = cos_cr_theta[1]*cr_hc3_y;
+    const h8_real t27 = cr_hc3_x*sin_cr_theta[1];
+    const h8_real t29 = (cos_cr_theta[1]*cos_cr_theta[1]);
+    const h8_real t30 = (sin_cr_theta[1]*sin_cr_theta[1]);
+    const h8_real t31 = H8_R(2.0)*cos_cr_theta[1]*cr_Jc3_01*sin_cr_theta[1];
+    const h8_real cr_Jc2_00 = beta_5 + cr_Jc3_00*t29 + cr_Jc4_22*t30 - t31;
+    const h8_real t32 = cr_Jc4_22*sin_cr_theta[1];
+    const h8_real cr_Jc2_01 = beta_6 + cos_cr_theta[1]*cr_Jc3_00*sin_cr_theta[1]
+        - cos_cr_theta[1]*t32 + cr_Jc3_01*t29 - cr_Jc3_01*t30 - H8_R(0.31)*t26 - H8_R(0.31)*t27;
+    const h8_real t33 = cos_cr_theta[1]*cr_Jc3_02 - cr_Jc3_12*sin_cr_theta[1];
+    const h8_real cr_Jc2_02 = beta_7 - H8_R(0.31)*cr_hc3_z + t33;
+    const h8_real t34 = (H8_R(0.62))*t23 - H8_R(0.62)*t24;
+    const h8_real cr_Jc2_11 = cr_Jc3_00*t30 + cr_Jc4_22*t29 + t31 + t34;
+    const h8_real t35 = cos_cr_theta[1]*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta[1];
+    const h8_real cr_Jc2_12 = beta_8 + t35;
+    const h8_real cr_Jc2_22 = beta_9 + cr_Jc3_22 + t34;
+    const h8_real t38 = (cos_cr_theta[0]*cos_cr_theta[0]);
+    const h8_real t39 = (sin_cr_theta[0]*sin_cr_theta[0]);
+    const h8_real t40 = cos_cr_theta[0]*sin_cr_theta[0];
+    const h8_real t41 = H8_R(2.0)*cr_Jc2_01*t40;
+    const h8_real t43 = cos_cr_theta[0]*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta[0];
+    const h8_real cr_Jc1_22 = beta_2 + cr_Jc2_00*t39 + cr_Jc2_11*t38 + t41;
+    const h8_real cr_n1_2_z = t43;
+    const h8_real cr_f2_3_y = t25;
+    const h8_real cr_n2_3_x = t33;
+    const h8_real cr_n2_3_y = t35;
+    const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
+    const h8_real cr_n1_3_z = cos_cr_theta[0]*cr_n2_3_y + cr_n2_3_x*sin_cr_theta[0];
+    const h8_real cr_f3_4_x = -t13;
+    const h8_real cr_f3_4_z = cos_cr_theta[2]*cr_hc4_x - t10;
+    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z - t19;
+    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t21 + t22;
+    const h8_real cr_f2_4_y = cr_f3_4_x*sin_cr_theta[1];
+    const h8_real cr_n2_4_x = cos_cr_theta[1]*cr_n3_4_x + t32;
+    const h8_real cr_n2_4_y = -cos_cr_theta[1]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
+        + cr_n3_4_x*sin_cr_theta[1];
+    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_n1_4_z = cos_cr_theta[0]*cr_n2_4_y + cr_n2_4_x*sin_cr_theta[0];
+    const h8_real cr_f4_5_x = -t1;
+    const h8_real cr_f4_5_z = t0;
+    const h8_real cr_n4_5_x = -t5 + t6;
+    const h8_real cr_n4_5_z = t8;
+    const h8_real cr_f3_5_x = cos_cr_theta[2]*cr_f4_5_x;
+    const h8_real cr_f3_5_z = cr_f4_5_x*sin_cr_theta[2];
+    const h8_real cr_n3_5_x = cos_cr_theta[2]*cr_n4_5_x - H8_R(0.37)*cr_f3_5_z + t20;
+    const h8_real cr_n3_5_z = -beta_30*cos_cr_theta[2] + (H8_R(0.37))*cr_f3_5_x
+        + cr_n4_5_x*sin_cr_theta[2];
+    const h8_real cr_f2_5_y = -cos_cr_theta[1]*cr_f4_5_z + cr_f3_5_x*sin_cr_theta[1];
+    const h8_real cr_n2_5_x = cos_cr_theta[1]*cr_n3_5_x + cr_n4_5_z*sin_cr_theta[1];
+    const h8_real cr_n2_5_y = -cos_cr_theta[1]*cr_n4_5_z - H8_R(0.31)*cr_f3_5_z
+        + cr_n3_5_x*sin_cr_theta[1];
+    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_n1_5_z = cos_cr_theta[0]*cr_n2_5_y + cr_n2_5_x*sin_cr_theta[0];
+    const h8_real out_M_0 = cr_Jc1_22;
+    const h8_real out_M_1 = cr_n1_2_z;
+    const h8_real out_M_2 = cr_n1_3_z;
+    const h8_real out_M_3 = cr_n1_4_z;
+    const h8_real out_M_4 = cr_n1_5_z;
+    const h8_real out_M_5 = cr_n1_2_z;
+    const h8_real out_M_6 = cr_Jc2_22;
+    const h8_real out_M_7 = cr_n2_3_z;
+    const h8_real out_M_8 = cr_n2_4_z;
+    const h8_real out_M_9 = cr_n2_5_z;
+    const h8_real out_M_10 = cr_n1_3_z;
+    const h8_real out_M_11 = cr_n2_3_z;
+    const h8_real out_M_12 = cr_Jc3_22;
+    const h8_real out_M_13 = cr_n3_4_z;
+    const h8_real out_M_14 = cr_n3_5_z;
+    const h8_real out_M_15 = cr_n1_4_z;
+    const h8_real out_M_16 = cr_n2_4_z;
+    const h8_real out_M_17 = cr_n3_4_z;
+    const h8_real out_M_18 = cr_Jc4_22;
+    const h8_real out_M_19 = cr_n4_5_z;
+    const h8_real out_M_20 = cr_n1_5_z;
+    const h8_real out_M_21 = cr_n2_5_z;
+    const h8_real out_M_22 = cr_n3_5_z;
+    const h8_real out_M_23 = cr_n4_5_z;
+    const h8_real out_M_24 = beta_30;
+    if (!(isfinite(out_M_0) && isfinite(out_M_1) && isfinite(out_M_2) && isfinite(out_M_3)
+        && isfinite(out_M_4) && isfinite(out_M_5) && isfinite(out_M_6) && isfinite(out_M_7)
+        && isfinite(out_M_8) && isfinite(out_M_9) && isfinite(out_M_10) && isfinite(out_M_11)
+        && isfinite(out_M_12) && isfinite(out_M_13) && isfinite(out_M_14) && isfinite(out_M_15)
+        && isfinite(out_M_16) && isfinite(out_M_17) && isfinite(out_M_18) && isfinite(out_M_19)
+        && isfinite(out_M_20) && isfinite(out_M_21) && isfinite(out_M_22) && isfinite(out_M_23)
+        && isfinite(out_M_24))) return H8_E_OVERFLOW;
+    M[0] = out_M_0;
+    M[1] = out_M_1;
+    M[2] = out_M_2;
+    M[3] = out_M_3;
+    M[4] = out_M_4;
+    M[5] = out_M_5;
+    M[6] = out_M_6;
+    M[7] = out_M_7;
+    M[8] = out_M_8;
+    M[9] = out_M_9;
+    M[10] = out_M_10;
+    M[11] = out_M_11;
+    M[12] = out_M_12;
+    M[13] = out_M_13;
+    M[14] = out_M_14;
+    M[15] = out_M_15;
+    M[16] = out_M_16;
+    M[17] = out_M_17;
+    M[18] = out_M_18;
+    M[19] = out_M_19;
+    M[20] = out_M_20;
+    M[21] = out_M_21;
+    M[22] = out_M_22;
+    M[23] = out_M_23;
+    M[24] = out_M_24;
+    return 0;
+}
+
+/* h8_serial_forward_dynamics_beta: 738 mul, 448 add, 5 div, 15 calls, 0 selects. */
+int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta[5],
+                                    const h8_real tau[5], const h8_real base_acc[3],
+                                    const h8_real beta[31], h8_real ddtheta[5])
+{
+    if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
+        && isfinite(theta[4]) && isfinite(dtheta[0]) && isfinite(dtheta[1]) && isfinite(dtheta[2])
+        && isfinite(dtheta[3]) && isfinite(dtheta[4]) && isfinite(tau[0]) && isfinite(tau[1])
+        && isfinite(tau[2]) && isfinite(tau[3]) && isfinite(tau[4]) && isfinite(base_acc[0])
+        && isfinite(base_acc[1]) && isfinite(base_acc[2]) && isfinite(beta[0]) && isfinite(beta[1])
+        && isfinite(beta[2]) && isfinite(beta[3]) && isfinite(beta[4]) && isfinite(beta[5])
+        && isfinite(beta[6]) && isfinite(beta[7]) && isfinite(beta[8]) && isfinite(beta[9])
+        && isfinite(beta[10]) && isfinite(beta[11]) && isfinite(beta[12]) && isfinite(beta[13])
+        && isfinite(beta[14]) && isfinite(beta[15]) && isfinite(beta[16]) && isfinite(beta[17])
+        && isfinite(beta[18]) && isfinite(beta[19]) && isfinite(beta[20]) && isfinite(beta[21])
+        && isfinite(beta[22]) && isfinite(beta[23]) && isfinite(beta[24]) && isfinite(beta[25])
+        && isfinite(beta[26]) && isfinite(beta[27]) && isfinite(beta[28]) && isfinite(beta[29])
+        && isfinite(beta[30]))) return H8_E_NONFINITE;
+    const h8_real dtheta_0 = dtheta[0];
+    const h8_real dtheta_1 = dtheta[1];
+    const h8_real dtheta_2 = dtheta[2];
+    const h8_real dtheta_3 = dtheta[3];
+    const h8_real dtheta_4 = dtheta[4];
+    const h8_real tau_0 = tau[0];
+    const h8_real tau_1 = tau[1];
+    const h8_real tau_2 = tau[2];
+    const h8_real tau_3 = tau[3];
+    const h8_real tau_4 = tau[4];
+    const h8_real base_acc_0 = base_acc[0];
+    const h8_real base_acc_1 = base_acc[1];
+    const h8_real base_acc_2 = base_acc[2];
+    const h8_real beta_0 = beta[0];
+    const h8_real beta_1 = beta[1];
+    const h8_real beta_2 = beta[2];
+    const h8_real beta_3 = beta[3];
+    const h8_real beta_4 = beta[4];
+    const h8_real beta_5 = beta[5];
+    const h8_real beta_6 = beta[6];
+    const h8_real beta_7 = beta[7];
+    const h8_real beta_8 = beta[8];
+    const h8_real beta_9 = beta[9];
+    const h8_real beta_10 = beta[10];
+    const h8_real beta_11 = beta[11];
+    const h8_real beta_12 = beta[12];
+    const h8_real beta_13 = beta[13];
+    const h8_real beta_14 = beta[14];
+    const h8_real beta_15 = beta[15];
+    const h8_real beta_16 = beta[16];
+    const h8_real beta_17 = beta[17];
+    const h8_real beta_18 = beta[18];
+    const h8_real beta_19 = beta[19];
+    const h8_real beta_20 = beta[20];
+    const h8_real beta_21 = beta[21];
+    const h8_real beta_22 = beta[22];
+    const h8_real beta_23 = beta[23];
+    const h8_real beta_24 = beta[24];
+    const h8_real beta_25 = beta[25];
+    const h8_real beta_26 = beta[26];
+    const h8_real beta_27 = beta[27];
+    const h8_real beta_28 = beta[28];
+    const h8_real beta_29 = beta[29];
+    const h8_real beta_30 = beta[30];
+    h8_real cos_fd_theta[5], sin_fd_theta[5];
+    h8_sincos_n(5, theta, cos_fd_theta, sin_fd_theta);
+    const h8_real t0 = beta_24*cos_fd_theta[4] - beta_25*sin_fd_theta[4];
+    const h8_real cr_hc4_x = beta_17 + t0;
+    const h8_real t1 = beta_24*sin_fd_theta[4] + beta_25*cos_fd_theta[4];
+    const h8_real cr_hc4_z = t1;
+    const h8_real t2 = (cos_fd_theta[4]*cos_fd_theta[4]);
+    const h8_real t3 = cos_fd_theta[4]*sin_fd_theta[4];
+    const h8_real t4 = H8_R(2.0)*beta_27*t3;
+    const h8_real cr_Jc4_00 = beta_19 + beta_26*t2 - t4;
+    const h8_real t5 = beta_29*sin_fd_theta[4];
+    const h8_real t6 = beta_28*cos_fd_theta[4];
+    const h8_real cr_Jc4_01 = beta_20 + t5 - t6;
+    const h8_real t7 = (sin_fd_theta[4]*sin_fd_theta[4]);
+    const h8_real cr_Jc4_02 = beta_21 + beta_26*t3 + beta_27*t2 - beta_27*t7;
+    const h8_real t8 = beta_28*sin_fd_theta[4] + beta_29*cos_fd_theta[4];
+    const h8_real cr_Jc4_12 = beta_22 - t8;
+    const h8_real cr_Jc4_22 = beta_23 + beta_26*t7 + t4;
+    const h8_real t9 = cos_fd_theta[3]*cr_hc4_x;
+    const h8_real t10 = beta_18*sin_fd_theta[3];
+    const h8_real cr_hc3_x = beta_10 - t10 + t9;
+    const h8_real cr_hc3_y = beta_11 - cr_hc4_z;
+    const h8_real t11 = beta_18*cos_fd_theta[3];
+    const h8_real t12 = cr_hc4_x*sin_fd_theta[3];
+    const h8_real t13 = t11 + t12;
+    const h8_real cr_hc3_z = t13;
+    const h8_real t14 = (H8_R(0.74))*cr_hc4_z;
+    const h8_real t15 = (sin_fd_theta[3]*sin_fd_theta[3]);
+    const h8_real t16 = (cos_fd_theta[3]*cos_fd_theta[3]);
+    const h8_real t17 = cos_fd_theta[3]*sin_fd_theta[3];
+    const h8_real t18 = H8_R(2.0)*cr_Jc4_01*t17;
+    const h8_real cr_Jc3_00 = beta_12 + beta_30*t15 + cr_Jc4_00*t16 + t14 - t18;
+    const h8_real t19 = -cos_fd_theta[3]*cr_Jc4_02 + cr_Jc4_12*sin_fd_theta[3];
+    const h8_real cr_Jc3_01 = beta_13 - H8_R(0.37)*t10 + t19 + (H8_R(0.37))*t9;
+    const h8_real t20 = beta_30*sin_fd_theta[3];
+    const h8_real cr_Jc3_02 = beta_14 - cos_fd_theta[3]*t20 + cr_Jc4_00*t17 - cr_Jc4_01*t15
+        + cr_Jc4_01*t16;
+    const h8_real t21 = cos_fd_theta[3]*cr_Jc4_12;
+    const h8_real t22 = cr_Jc4_02*sin_fd_theta[3];
+    const h8_real cr_Jc3_12 = beta_15 + (H8_R(0.37))*t11 + (H8_R(0.37))*t12 - t21 - t22;
+    const h8_real cr_Jc3_22 = beta_16 + beta_30*t16 + cr_Jc4_00*t15 + t14 + t18;
+    const h8_real t23 = cos_fd_theta[2]*cr_hc3_x;
+    const h8_real t24 = cr_hc3_y*sin_fd_theta[2];
+    const h8_real t25 = t23 - t24;
+    const h8_real t26 = cos_fd_theta[2]*cr_hc3_y;
+    const h8_real t27 = cr_hc3_x*sin_fd_theta[2];
+    const h8_real t29 = (cos_fd_theta[2]*cos_fd_theta[2]);
+    const h8_real t30 = (sin_fd_theta[2]*sin_fd_theta[2]);
+    const h8_real t31 = H8_R(2.0)*cos_fd_theta[2]*cr_Jc3_01*sin_fd_theta[2];
+    const h8_real cr_Jc2_00 = beta_5 + cr_Jc3_00*t29 + cr_Jc4_22*t30 - t31;
+    const h8_real t32 = cr_Jc4_22*sin_fd_theta[2];
+    const h8_real cr_Jc2_01 = beta_6 + cos_fd_theta[2]*cr_Jc3_00*sin_fd_theta[2]
+        - cos_fd_theta[2]*t32 + cr_Jc3_01*t29 - cr_Jc3_01*t30 - H8_R(0.31)*t26 - H8_R(0.31)*t27;
+    const h8_real t33 = cos_fd_theta[2]*cr_Jc3_02 - cr_Jc3_12*sin_fd_theta[2];
+    const h8_real cr_Jc2_02 = beta_7 - H8_R(0.31)*cr_hc3_z + t33;
+    const h8_real t34 = (H8_R(0.62))*t23 - H8_R(0.62)*t24;
+    const h8_real cr_Jc2_11 = cr_Jc3_00*t30 + cr_Jc4_22*t29 + t31 + t34;
+    const h8_real t35 = cos_fd_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta[2];
+    const h8_real cr_Jc2_12 = beta_8 + t35;
+    const h8_real cr_Jc2_22 = beta_9 + cr_Jc3_22 + t34;
+    const h8_real t38 = (cos_fd_theta[1]*cos_fd_theta[1]);
+    const h8_real t39 = (sin_fd_theta[1]*sin_fd_theta[1]);
+    const h8_real t40 = cos_fd_theta[1]*sin_fd_theta[1];
+    const h8_real t41 = H8_R(2.0)*cr_Jc2_01*t40;
+    const h8_real t43 = cos_fd_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta[1];
+    const h8_real cr_Jc1_22 = beta_2 + cr_Jc2_00*t39 + cr_Jc2_11*t38 + t41;
+    const h8_real cr_n1_2_z = t43;
+    const h8_real cr_f2_3_y = t25;
+    const h8_real cr_n2_3_x = t33;
+    const h8_real cr_n2_3_y = t35;
+    const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
+    const h8_real cr_n1_3_z = cos_fd_theta[1]*cr_n2_3_y + cr_n2_3_x*sin_fd_theta[1];
+    const h8_real cr_f3_4_x = -t13;
+    const h8_real cr_f3_4_z = cos_fd_theta[3]*cr_hc4_x - t10;
+    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z - t19;
+    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t21 + t22;
+    const h8_real cr_f2_4_y = cr_f3_4_x*sin_fd_theta[2];
+    const h8_real cr_n2_4_x = cos_fd_theta[2]*cr_n3_4_x + t32;
+    const h8_real cr_n2_4_y = -cos_fd_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
+        + cr_n3_4_x*sin_fd_theta[2];
+    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_n1_4_z = cos_fd_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_fd_theta[1];
+    const h8_real cr_f4_5_x = -t1;
+    const h8_real cr_f4_5_z = t0;
+    const h8_real cr_n4_5_x = -t5 + t6;
+    const h8_real cr_n4_5_z = t8;
+    const h8_real cr_f3_5_x = cos_fd_theta[3]*cr_f4_5_x;
+    const h8_real cr_f3_5_z = cr_f4_5_x*sin_fd_theta[3];
+    const h8_real cr_n3_5_x = cos_fd_theta[3]*cr_n4_5_x - H8_R(0.37)*cr_f3_5_z + t20;
+    const h8_real cr_n3_5_z = -beta_30*cos_fd_theta[3] + (H8_R(0.37))*cr_f3_5_x
+        + cr_n4_5_x*sin_fd_theta[3];
+    const h8_real cr_f2_5_y = -cos_fd_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_fd_theta[2];
+    const h8_real cr_n2_5_x = cos_fd_theta[2]*cr_n3_5_x + cr_n4_5_z*sin_fd_theta[2];
+    const h8_real cr_n2_5_y = -cos_fd_theta[2]*cr_n4_5_z - H8_R(0.31)*cr_f3_5_z
+        + cr_n3_5_x*sin_fd_theta[2];
+    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_n1_5_z = cos_fd_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_fd_theta[1];
+    const h8_real rg_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rg_dv1_x = base_acc_0*cos_fd_theta[0] + base_acc_1*sin_fd_theta[0];
+    const h8_real rg_dv1_y = -base_acc_0*sin_fd_theta[0] + base_acc_1*cos_fd_theta[0];
+    const h8_real rg_dv2_x = cos_fd_theta[1]*rg_dv1_x + rg_dv0_z*sin_fd_theta[1];
+    const h8_real rg_dv2_y = cos_fd_theta[1]*rg_dv0_z - rg_dv1_x*sin_fd_theta[1];
+    const h8_real t48 = dtheta_0*sin_fd_theta[1];
+    const h8_real rg_w2_x = t48;
+    const h8_real t49 = cos_fd_theta[1]*dtheta_0;
+    const h8_real rg_w2_y = t49;
+    const h8_real rg_dw2_x = dtheta_1*t49;
+    const h8_real rg_dw2_y = -dtheta_1*t48;
+    const h8_real t52 = (dtheta_1*dtheta_1);
+    const h8_real t53 = (rg_w2_y*rg_w2_y);
+    const h8_real t54 = rg_w2_x*rg_w2_y;
+    const h8_real t55 = dtheta_1*rg_w2_x;
+    const h8_real t56 = -rg_dw2_y + t55;
+    const h8_real t57 = -rg_dv1_y*sin_fd_theta[1];
+    const h8_real t58 = cos_fd_theta[1]*rg_dv1_y;
+    const h8_real rg_n1_mx2_z = t58;
+    const h8_real t59 = (rg_w2_x*rg_w2_x);
+    const h8_real t60 = dtheta_1*rg_w2_y;
+    const h8_real t61 = rg_dw2_x + t60;
+    const h8_real rg_n1_my2_z = t57;
+    const h8_real t62 = rg_dw2_y + t55;
+    const h8_real t63 = -rg_dw2_x + t60;
+    const h8_real rg_n2_XX2_y = t55;
+    const h8_real t64 = -t54;
+    const h8_real rg_n2_XX2_z = t64;
+    const h8_real rg_n1_XX2_z = cos_fd_theta[1]*rg_n2_XX2_y + rg_dw2_x*sin_fd_theta[1];
+    const h8_real rg_n2_XY2_x = -t56;
+    const h8_real rg_n2_XY2_y = t61;
+    const h8_real t65 = -t53;
+    const h8_real rg_n2_XY2_z = t59 + t65;
+    const h8_real rg_n1_XY2_z = cos_fd_theta[1]*rg_n2_XY2_y + rg_n2_XY2_x*sin_fd_theta[1];
+    const h8_real rg_n2_XZ2_x = t54;
+    const h8_real rg_n2_XZ2_y = t52 - t59;
+    const h8_real rg_n2_XZ2_z = -t63;
+    const h8_real rg_n1_XZ2_z = cos_fd_theta[1]*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_fd_theta[1];
+    const h8_real rg_n2_YZ2_x = -t52 - t65;
+    const h8_real rg_n2_YZ2_y = t64;
+    const h8_real rg_n2_YZ2_z = t62;
+    const h8_real rg_n1_YZ2_z = cos_fd_theta[1]*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_fd_theta[1];
+    const h8_real rg_n2_ZZ2_x = t60;
+    const h8_real rg_n2_ZZ2_y = -t55;
+    const h8_real rg_n1_ZZ2_z = cos_fd_theta[1]*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_fd_theta[1];
+    const h8_real t66 = (H8_R(0.31))*sin_fd_theta[2];
+    const h8_real t67 = (H8_R(0.31))*cos_fd_theta[2];
+    const h8_real rg_dv3_x = cos_fd_theta[2]*rg_dv2_x + rg_dv2_y*sin_fd_theta[2] - t52*t67 - t53*t67
+        + t54*t66;
+    const h8_real rg_dv3_y = cos_fd_theta[2]*rg_dv2_y - rg_dv2_x*sin_fd_theta[2] + t52*t66 + t53*t66
+        + t54*t67;
+    const h8_real rg_dv3_z = (H8_R(0.31))*dtheta_1*rg_w2_x - rg_dv1_y - H8_R(0.31)*rg_dw2_y;
+    const h8_real t68 = cos_fd_theta[2]*rg_w2_x;
+    const h8_real t69 = rg_w2_y*sin_fd_theta[2];
+    const h8_real rg_w3_x = t68 + t69;
+    const h8_real t70 = cos_fd_theta[2]*rg_w2_y;
+    const h8_real t71 = rg_w2_x*sin_fd_theta[2];
+    const h8_real rg_w3_y = t70 - t71;
+    const h8_real rg_w3_z = dtheta_1 + dtheta_2;
+    const h8_real rg_dw3_x = cos_fd_theta[2]*rg_dw2_x + dtheta_2*t70 - dtheta_2*t71
+        + rg_dw2_y*sin_fd_theta[2];
+    const h8_real rg_dw3_y = cos_fd_theta[2]*rg_dw2_y - dtheta_2*t68 - dtheta_2*t69
+        - rg_dw2_x*sin_fd_theta[2];
+    const h8_real t74 = (rg_w3_y*rg_w3_y);
+    const h8_real t75 = (rg_w3_z*rg_w3_z);
+    const h8_real rg_f3_mx3_x = -t74 - t75;
+    const h8_real t76 = rg_w3_x*rg_w3_y;
+    const h8_real rg_f3_mx3_y = t76;
+    const h8_real t77 = rg_w3_x*rg_w3_z;
+    const h8_real t78 = -t77;
+    const h8_real t79 = rg_dw3_y + t78;
+    const h8_real rg_f3_mx3_z = -t79;
+    const h8_real rg_f2_mx3_y = cos_fd_theta[2]*rg_f3_mx3_y + rg_f3_mx3_x*sin_fd_theta[2];
+    const h8_real t80 = rg_dv3_z*sin_fd_theta[2];
+    const h8_real rg_n2_mx3_x = t80;
+    const h8_real t81 = cos_fd_theta[2]*rg_dv3_z;
+    const h8_real rg_n2_mx3_y = -H8_R(0.31)*rg_f3_mx3_z - t81;
+    const h8_real rg_n2_mx3_z = rg_dv3_y + (H8_R(0.31))*rg_f2_mx3_y;
+    const h8_real rg_n1_mx3_z = cos_fd_theta[1]*rg_n2_mx3_y + rg_n2_mx3_x*sin_fd_theta[1];
+    const h8_real rg_f3_my3_x = t76;
+    const h8_real t82 = (rg_w3_x*rg_w3_x);
+    const h8_real rg_f3_my3_y = -t75 - t82;
+    const h8_real t83 = rg_w3_y*rg_w3_z;
+    const h8_real t84 = rg_dw3_x + t83;
+    const h8_real rg_f3_my3_z = t84;
+    const h8_real rg_f2_my3_y = cos_fd_theta[2]*rg_f3_my3_y + rg_f3_my3_x*sin_fd_theta[2];
+    const h8_real rg_n2_my3_x = t81;
+    const h8_real rg_n2_my3_y = -H8_R(0.31)*rg_f3_my3_z + t80;
+    const h8_real rg_n2_my3_z = -rg_dv3_x + (H8_R(0.31))*rg_f2_my3_y;
+    const h8_real rg_n1_my3_z = cos_fd_theta[1]*rg_n2_my3_y + rg_n2_my3_x*sin_fd_theta[1];
+    const h8_real t85 = rg_dw3_y + t77;
+    const h8_real t86 = -t83;
+    const h8_real t87 = rg_dw3_x + t86;
+    const h8_real rg_n3_XX3_y = t77;
+    const h8_real t88 = -t76;
+    const h8_real rg_n3_XX3_z = t88;
+    const h8_real rg_n2_XX3_x = cos_fd_theta[2]*rg_dw3_x - rg_n3_XX3_y*sin_fd_theta[2];
+    const h8_real rg_n2_XX3_y = cos_fd_theta[2]*rg_n3_XX3_y + rg_dw3_x*sin_fd_theta[2];
+    const h8_real rg_n1_XX3_z = cos_fd_theta[1]*rg_n2_XX3_y + rg_n2_XX3_x*sin_fd_theta[1];
+    const h8_real rg_n3_XY3_x = t79;
+    const h8_real rg_n3_XY3_y = t84;
+    const h8_real rg_n3_XY3_z = -t74 + t82;
+    const h8_real rg_n2_XY3_x = cos_fd_theta[2]*rg_n3_XY3_x - rg_n3_XY3_y*sin_fd_theta[2];
+    const h8_real rg_n2_XY3_y = cos_fd_theta[2]*rg_n3_XY3_y + rg_n3_XY3_x*sin_fd_theta[2];
+    const h8_real rg_n1_XY3_z = cos_fd_theta[1]*rg_n2_XY3_y + rg_n2_XY3_x*sin_fd_theta[1];
+    const h8_real t89 = -rg_dw3_y*sin_fd_theta[2];
+    const h8_real t90 = cos_fd_theta[2]*rg_dw3_y;
+    const h8_real rg_n3_XZ3_x = t76;
+    const h8_real t91 = -t75;
+    const h8_real rg_n3_XZ3_y = -t82 - t91;
+    const h8_real rg_n3_XZ3_z = t87;
+    const h8_real rg_n2_XZ3_x = cos_fd_theta[2]*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_fd_theta[2];
+    const h8_real rg_n2_XZ3_y = cos_fd_theta[2]*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_fd_theta[2];
+    const h8_real rg_n1_XZ3_z = cos_fd_theta[1]*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_fd_theta[1];
+    const h8_real rg_n3_YZ3_x = t74 + t91;
+    const h8_real rg_n3_YZ3_y = t88;
+    const h8_real rg_n3_YZ3_z = t85;
+    const h8_real rg_n2_YZ3_x = cos_fd_theta[2]*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_fd_theta[2];
+    const h8_real rg_n2_YZ3_y = cos_fd_theta[2]*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_fd_theta[2];
+    const h8_real rg_n1_YZ3_z = cos_fd_theta[1]*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_fd_theta[1];
+    const h8_real rg_n3_ZZ3_x = t83;
+    const h8_real rg_n3_ZZ3_y = t78;
+    const h8_real rg_n2_ZZ3_x = cos_fd_theta[2]*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_fd_theta[2];
+    const h8_real rg_n2_ZZ3_y = cos_fd_theta[2]*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_fd_theta[2];
+    const h8_real rg_n1_ZZ3_z = cos_fd_theta[1]*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_fd_theta[1];
+    const h8_real t92 = rg_dw3_x*sin_fd_theta[3];
+    const h8_real t93 = (H8_R(0.37))*cos_fd_theta[3];
+    const h8_real rg_dv4_x = cos_fd_theta[3]*rg_dv3_x + rg_dv3_z*sin_fd_theta[3]
+        - H8_R(0.37)*sin_fd_theta[3]*t83 - t76*t93 - H8_R(0.37)*t92;
+    const h8_real t94 = cos_fd_theta[3]*rg_dw3_x;
+    const h8_real rg_dv4_y = cos_fd_theta[3]*rg_dv3_z - rg_dv3_x*sin_fd_theta[3]
+        + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_fd_theta[3] - t83*t93 - H8_R(0.37)*t94;
+    const h8_real rg_dv4_z = -rg_dv3_y - H8_R(0.37)*t75 - H8_R(0.37)*t82;
+    const h8_real t95 = cos_fd_theta[3]*rg_w3_x;
+    const h8_real t96 = rg_w3_z*sin_fd_theta[3];
+    const h8_real rg_w4_x = t95 + t96;
+    const h8_real t97 = cos_fd_theta[3]*rg_w3_z;
+    const h8_real t98 = rg_w3_x*sin_fd_theta[3];
+    const h8_real rg_w4_y = t97 - t98;
+    const h8_real rg_w4_z = dtheta_3 - rg_w3_y;
+    const h8_real rg_dw4_x = dtheta_3*t97 - dtheta_3*t98 + t94;
+    const h8_real rg_dw4_y = -dtheta_3*t95 - dtheta_3*t96 - t92;
+    const h8_real t103 = (rg_w4_y*rg_w4_y);
+    const h8_real t104 = (rg_w4_z*rg_w4_z);
+    const h8_real rg_f4_mx4_x = -t103 - t104;
+    const h8_real t105 = rg_w4_x*rg_w4_y;
+    const h8_real t106 = -t105;
+    const h8_real t107 = -rg_dw3_y - t106;
+    const h8_real rg_f4_mx4_y = t107;
+    const h8_real t108 = rg_w4_x*rg_w4_z;
+    const h8_real t109 = -t108;
+    const h8_real t110 = rg_dw4_y + t109;
+    const h8_real rg_f4_mx4_z = -t110;
+    const h8_real rg_f3_mx4_x = cos_fd_theta[3]*rg_f4_mx4_x - rg_f4_mx4_y*sin_fd_theta[3];
+    const h8_real rg_f3_mx4_z = cos_fd_theta[3]*rg_f4_mx4_y + rg_f4_mx4_x*sin_fd_theta[3];
+    const h8_real t111 = rg_dv4_z*sin_fd_theta[3];
+    const h8_real rg_n3_mx4_x = -H8_R(0.37)*rg_f3_mx4_z + t111;
+    const h8_real t112 = cos_fd_theta[3]*rg_dv4_z;
+    const h8_real rg_n3_mx4_z = (H8_R(0.37))*rg_f3_mx4_x - t112;
+    const h8_real rg_f2_mx4_y = -cos_fd_theta[2]*rg_f4_mx4_z + rg_f3_mx4_x*sin_fd_theta[2];
+    const h8_real rg_n2_mx4_x = cos_fd_theta[2]*rg_n3_mx4_x + rg_dv4_y*sin_fd_theta[2];
+    const h8_real rg_n2_mx4_y = -cos_fd_theta[2]*rg_dv4_y - H8_R(0.31)*rg_f3_mx4_z
+        + rg_n3_mx4_x*sin_fd_theta[2];
+    const h8_real rg_n2_mx4_z = (H8_R(0.31))*rg_f2_mx4_y + rg_n3_mx4_z;
+    const h8_real rg_n1_mx4_z = cos_fd_theta[1]*rg_n2_mx4_y + rg_n2_mx4_x*sin_fd_theta[1];
+    const h8_real t113 = rg_dw3_y + t105;
+    const h8_real rg_f4_my4_x = t113;
+    const h8_real t114 = (rg_w4_x*rg_w4_x);
+    const h8_real rg_f4_my4_y = -t104 - t114;
+    const h8_real t115 = rg_w4_y*rg_w4_z;
+    const h8_real t116 = rg_dw4_x + t115;
+    const h8_real rg_f4_my4_z = t116;
+    const h8_real rg_f3_my4_x = cos_fd_theta[3]*rg_f4_my4_x - rg_f4_my4_y*sin_fd_theta[3];
+    const h8_real rg_f3_my4_z = cos_fd_theta[3]*rg_f4_my4_y + rg_f4_my4_x*sin_fd_theta[3];
+    const h8_real rg_n3_my4_x = -H8_R(0.37)*rg_f3_my4_z + t112;
+    const h8_real rg_n3_my4_z = (H8_R(0.37))*rg_f3_my4_x + t111;
+    const h8_real rg_f2_my4_y = -cos_fd_theta[2]*rg_f4_my4_z + rg_f3_my4_x*sin_fd_theta[2];
+    const h8_real rg_n2_my4_x = cos_fd_theta[2]*rg_n3_my4_x - rg_dv4_x*sin_fd_theta[2];
+    const h8_real rg_n2_my4_y = cos_fd_theta[2]*rg_dv4_x - H8_R(0.31)*rg_f3_my4_z
+        + rg_n3_my4_x*sin_fd_theta[2];
+    const h8_real rg_n2_my4_z = (H8_R(0.31))*rg_f2_my4_y + rg_n3_my4_z;
+    const h8_real rg_n1_my4_z = cos_fd_theta[1]*rg_n2_my4_y + rg_n2_my4_x*sin_fd_theta[1];
+    const h8_real t117 = rg_dw4_y + t108;
+    const h8_real t118 = -t115;
+    const h8_real t119 = rg_dw4_x + t118;
+    const h8_real rg_n4_XX4_y = t108;
+    const h8_real rg_n4_XX4_z = t106;
+    const h8_real rg_n3_XX4_x = cos_fd_theta[3]*rg_dw4_x - rg_n4_XX4_y*sin_fd_theta[3];
+    const h8_real rg_n3_XX4_z = cos_fd_theta[3]*rg_n4_XX4_y + rg_dw4_x*sin_fd_theta[3];
+    const h8_real rg_n2_XX4_x = cos_fd_theta[2]*rg_n3_XX4_x + rg_n4_XX4_z*sin_fd_theta[2];
+    const h8_real rg_n2_XX4_y = -cos_fd_theta[2]*rg_n4_XX4_z + rg_n3_XX4_x*sin_fd_theta[2];
+    const h8_real rg_n1_XX4_z = cos_fd_theta[1]*rg_n2_XX4_y + rg_n2_XX4_x*sin_fd_theta[1];
+    const h8_real rg_n4_XY4_x = t110;
+    const h8_real rg_n4_XY4_y = t116;
+    const h8_real rg_n4_XY4_z = -t103 + t114;
+    const h8_real rg_n3_XY4_x = cos_fd_theta[3]*rg_n4_XY4_x - rg_n4_XY4_y*sin_fd_theta[3];
+    const h8_real rg_n3_XY4_z = cos_fd_theta[3]*rg_n4_XY4_y + rg_n4_XY4_x*sin_fd_theta[3];
+    const h8_real rg_n2_XY4_x = cos_fd_theta[2]*rg_n3_XY4_x + rg_n4_XY4_z*sin_fd_theta[2];
+    const h8_real rg_n2_XY4_y = -cos_fd_theta[2]*rg_n4_XY4_z + rg_n3_XY4_x*sin_fd_theta[2];
+    const h8_real rg_n1_XY4_z = cos_fd_theta[1]*rg_n2_XY4_y + rg_n2_XY4_x*sin_fd_theta[1];
+    const h8_real t120 = -rg_dw4_y*sin_fd_theta[3];
+    const h8_real t121 = cos_fd_theta[3]*rg_dw4_y;
+    const h8_real rg_n4_XZ4_x = t107;
+    const h8_real t122 = -t104;
+    const h8_real rg_n4_XZ4_y = -t114 - t122;
+    const h8_real rg_n4_XZ4_z = t119;
+    const h8_real rg_n3_XZ4_x = cos_fd_theta[3]*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_fd_theta[3];
+    const h8_real rg_n3_XZ4_z = cos_fd_theta[3]*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_fd_theta[3];
+    const h8_real rg_n2_XZ4_x = cos_fd_theta[2]*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_fd_theta[2];
+    const h8_real rg_n2_XZ4_y = -cos_fd_theta[2]*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_fd_theta[2];
+    const h8_real rg_n1_XZ4_z = cos_fd_theta[1]*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_fd_theta[1];
+    const h8_real rg_n4_YZ4_x = t103 + t122;
+    const h8_real rg_n4_YZ4_y = -t113;
+    const h8_real rg_n4_YZ4_z = t117;
+    const h8_real rg_n3_YZ4_x = cos_fd_theta[3]*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_fd_theta[3];
+    const h8_real rg_n3_YZ4_z = cos_fd_theta[3]*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_fd_theta[3];
+    const h8_real rg_n2_YZ4_x = cos_fd_theta[2]*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_fd_theta[2];
+    const h8_real rg_n2_YZ4_y = -cos_fd_theta[2]*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_fd_theta[2];
+    const h8_real rg_n1_YZ4_z = cos_fd_theta[1]*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_fd_theta[1];
+    const h8_real rg_n4_ZZ4_x = t115;
+    const h8_real rg_n4_ZZ4_y = t109;
+    const h8_real rg_n3_ZZ4_x = cos_fd_theta[3]*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_fd_theta[3];
+    const h8_real rg_n3_ZZ4_z = cos_fd_theta[3]*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_fd_theta[3];
+    const h8_real rg_n2_ZZ4_x = cos_fd_theta[2]*rg_n3_ZZ4_x + t89;
+    const h8_real rg_n2_ZZ4_y = rg_n3_ZZ4_x*sin_fd_theta[2] + t90;
+    const h8_real rg_n1_ZZ4_z = cos_fd_theta[1]*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_fd_theta[1];
+    const h8_real rg_dv5_x = cos_fd_theta[4]*rg_dv4_x + rg_dv4_z*sin_fd_theta[4];
+    const h8_real rg_dv5_y = cos_fd_theta[4]*rg_dv4_z - rg_dv4_x*sin_fd_theta[4];
+    const h8_real t123 = cos_fd_theta[4]*rg_w4_x;
+    const h8_real t124 = rg_w4_z*sin_fd_theta[4];
+    const h8_real rg_w5_x = t123 + t124;
+    const h8_real t125 = cos_fd_theta[4]*rg_w4_z;
+    const h8_real t126 = rg_w4_x*sin_fd_theta[4];
+    const h8_real rg_w5_y = t125 - t126;
+    const h8_real rg_w5_z = dtheta_4 - rg_w4_y;
+    const h8_real rg_dw5_x = cos_fd_theta[4]*rg_dw4_x + dtheta_4*t125 - dtheta_4*t126
+        - rg_dw3_y*sin_fd_theta[4];
+    const h8_real rg_dw5_y = -cos_fd_theta[4]*rg_dw3_y - dtheta_4*t123 - dtheta_4*t124
+        - rg_dw4_x*sin_fd_theta[4];
+    const h8_real t129 = (rg_w5_y*rg_w5_y);
+    const h8_real t130 = (rg_w5_z*rg_w5_z);
+    const h8_real rg_f5_mx5_x = -t129 - t130;
+    const h8_real t131 = rg_w5_x*rg_w5_y;
+    const h8_real t132 = -t131;
+    const h8_real t133 = -rg_dw4_y - t132;
+    const h8_real rg_f5_mx5_y = t133;
+    const h8_real t134 = rg_w5_x*rg_w5_z;
+    const h8_real t135 = -t134;
+    const h8_real t136 = rg_dw5_y + t135;
+    const h8_real rg_f5_mx5_z = -t136;
+    const h8_real rg_f4_mx5_x = cos_fd_theta[4]*rg_f5_mx5_x - rg_f5_mx5_y*sin_fd_theta[4];
+    const h8_real rg_f4_mx5_z = cos_fd_theta[4]*rg_f5_mx5_y + rg_f5_mx5_x*sin_fd_theta[4];
+    const h8_real t137 = -rg_dv4_y*sin_fd_theta[4];
+    const h8_real rg_n4_mx5_x = t137;
+    const h8_real t138 = cos_fd_theta[4]*rg_dv4_y;
+    const h8_real rg_n4_mx5_z = t138;
+    const h8_real rg_f3_mx5_x = cos_fd_theta[3]*rg_f4_mx5_x + rg_f5_mx5_z*sin_fd_theta[3];
+    const h8_real rg_f3_mx5_z = -cos_fd_theta[3]*rg_f5_mx5_z + rg_f4_mx5_x*sin_fd_theta[3];
+    const h8_real rg_n3_mx5_x = cos_fd_theta[3]*rg_n4_mx5_x + rg_dv5_y*sin_fd_theta[3]
+        - H8_R(0.37)*rg_f3_mx5_z;
+    const h8_real rg_n3_mx5_z = -cos_fd_theta[3]*rg_dv5_y + (H8_R(0.37))*rg_f3_mx5_x
+        + rg_n4_mx5_x*sin_fd_theta[3];
+    const h8_real rg_f2_mx5_y = -cos_fd_theta[2]*rg_f4_mx5_z + rg_f3_mx5_x*sin_fd_theta[2];
+    const h8_real rg_n2_mx5_x = cos_fd_theta[2]*rg_n3_mx5_x + rg_n4_mx5_z*sin_fd_theta[2];
+    const h8_real rg_n2_mx5_y = -cos_fd_theta[2]*rg_n4_mx5_z - H8_R(0.31)*rg_f3_mx5_z
+        + rg_n3_mx5_x*sin_fd_theta[2];
+    const h8_real rg_n2_mx5_z = (H8_R(0.31))*rg_f2_mx5_y + rg_n3_mx5_z;
+    const h8_real rg_n1_mx5_z = cos_fd_theta[1]*rg_n2_mx5_y + rg_n2_mx5_x*sin_fd_theta[1];
+    const h8_real t139 = rg_dw4_y + t131;
+    const h8_real rg_f5_my5_x = t139;
+    const h8_real t140 = (rg_w5_x*rg_w5_x);
+    const h8_real rg_f5_my5_y = -t130 - t140;
+    const h8_real t141 = rg_w5_y*rg_w5_z;
+    const h8_real t142 = rg_dw5_x + t141;
+    const h8_real rg_f5_my5_z = t142;
+    const h8_real rg_f4_my5_x = cos_fd_theta[4]*rg_f5_my5_x - rg_f5_my5_y*sin_fd_theta[4];
+    const h8_real rg_f4_my5_z = cos_fd_theta[4]*rg_f5_my5_y + rg_f5_my5_x*sin_fd_theta[4];
+    const h8_real rg_n4_my5_x = -t138;
+    const h8_real rg_n4_my5_z = t137;
+    const h8_real rg_f3_my5_x = cos_fd_theta[3]*rg_f4_my5_x + rg_f5_my5_z*sin_fd_theta[3];
+    const h8_real rg_f3_my5_z = -cos_fd_theta[3]*rg_f5_my5_z + rg_f4_my5_x*sin_fd_theta[3];
+    const h8_real rg_n3_my5_x = cos_fd_theta[3]*rg_n4_my5_x - rg_dv5_x*sin_fd_theta[3]
+        - H8_R(0.37)*rg_f3_my5_z;
+    const h8_real rg_n3_my5_z = cos_fd_theta[3]*rg_dv5_x + (H8_R(0.37))*rg_f3_my5_x
+        + rg_n4_my5_x*sin_fd_theta[3];
+    const h8_real rg_f2_my5_y = -cos_fd_theta[2]*rg_f4_my5_z + rg_f3_my5_x*sin_fd_theta[2];
+    const h8_real rg_n2_my5_x = cos_fd_theta[2]*rg_n3_my5_x + rg_n4_my5_z*sin_fd_theta[2];
+    const h8_real rg_n2_my5_y = -cos_fd_theta[2]*rg_n4_my5_z - H8_R(0.31)*rg_f3_my5_z
+        + rg_n3_my5_x*sin_fd_theta[2];
+    const h8_real rg_n2_my5_z = (H8_R(0.31))*rg_f2_my5_y + rg_n3_my5_z;
+    const h8_real rg_n1_my5_z = cos_fd_theta[1]*rg_n2_my5_y + rg_n2_my5_x*sin_fd_theta[1];
+    const h8_real t143 = rg_dw5_y + t134;
+    const h8_real t144 = -t141;
+    const h8_real t145 = rg_dw5_x + t144;
+    const h8_real rg_n5_XX5_y = t134;
+    const h8_real rg_n5_XX5_z = t132;
+    const h8_real rg_n4_XX5_x = cos_fd_theta[4]*rg_dw5_x - rg_n5_XX5_y*sin_fd_theta[4];
+    const h8_real rg_n4_XX5_z = cos_fd_theta[4]*rg_n5_XX5_y + rg_dw5_x*sin_fd_theta[4];
+    const h8_real rg_n3_XX5_x = cos_fd_theta[3]*rg_n4_XX5_x + rg_n5_XX5_z*sin_fd_theta[3];
+    const h8_real rg_n3_XX5_z = -cos_fd_theta[3]*rg_n5_XX5_z + rg_n4_XX5_x*sin_fd_theta[3];
+    const h8_real rg_n2_XX5_x = cos_fd_theta[2]*rg_n3_XX5_x + rg_n4_XX5_z*sin_fd_theta[2];
+    const h8_real rg_n2_XX5_y = -cos_fd_theta[2]*rg_n4_XX5_z + rg_n3_XX5_x*sin_fd_theta[2];
+    const h8_real rg_n1_XX5_z = cos_fd_theta[1]*rg_n2_XX5_y + rg_n2_XX5_x*sin_fd_theta[1];
+    const h8_real rg_n5_XY5_x = t136;
+    const h8_real rg_n5_XY5_y = t142;
+    const h8_real rg_n5_XY5_z = -t129 + t140;
+    const h8_real rg_n4_XY5_x = cos_fd_theta[4]*rg_n5_XY5_x - rg_n5_XY5_y*sin_fd_theta[4];
+    const h8_real rg_n4_XY5_z = cos_fd_theta[4]*rg_n5_XY5_y + rg_n5_XY5_x*sin_fd_theta[4];
+    const h8_real rg_n3_XY5_x = cos_fd_theta[3]*rg_n4_XY5_x + rg_n5_XY5_z*sin_fd_theta[3];
+    const h8_real rg_n3_XY5_z = -cos_fd_theta[3]*rg_n5_XY5_z + rg_n4_XY5_x*sin_fd_theta[3];
+    const h8_real rg_n2_XY5_x = cos_fd_theta[2]*rg_n3_XY5_x + rg_n4_XY5_z*sin_fd_theta[2];
+    const h8_real rg_n2_XY5_y = -cos_fd_theta[2]*rg_n4_XY5_z + rg_n3_XY5_x*sin_fd_theta[2];
+    const h8_real rg_n1_XY5_z = cos_fd_theta[1]*rg_n2_XY5_y + rg_n2_XY5_x*sin_fd_theta[1];
+    const h8_real rg_n5_XZ5_x = t133;
+    const h8_real t146 = -t130;
+    const h8_real rg_n5_XZ5_y = -t140 - t146;
+    const h8_real rg_n5_XZ5_z = t145;
+    const h8_real rg_n4_XZ5_x = cos_fd_theta[4]*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_fd_theta[4];
+    const h8_real rg_n4_XZ5_z = cos_fd_theta[4]*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_fd_theta[4];
+    const h8_real rg_n3_XZ5_x = cos_fd_theta[3]*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_fd_theta[3];
+    const h8_real rg_n3_XZ5_z = -cos_fd_theta[3]*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_fd_theta[3];
+    const h8_real rg_n2_XZ5_x = cos_fd_theta[2]*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_fd_theta[2];
+    const h8_real rg_n2_XZ5_y = -cos_fd_theta[2]*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_fd_theta[2];
+    const h8_real rg_n1_XZ5_z = cos_fd_theta[1]*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_fd_theta[1];
+    const h8_real rg_n5_YZ5_x = t129 + t146;
+    const h8_real rg_n5_YZ5_y = -t139;
+    const h8_real rg_n5_YZ5_z = t143;
+    const h8_real rg_n4_YZ5_x = cos_fd_theta[4]*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_fd_theta[4];
+    const h8_real rg_n4_YZ5_z = cos_fd_theta[4]*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_fd_theta[4];
+    const h8_real rg_n3_YZ5_x = cos_fd_theta[3]*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_fd_theta[3];
+    const h8_real rg_n3_YZ5_z = -cos_fd_theta[3]*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_fd_theta[3];
+    const h8_real rg_n2_YZ5_x = cos_fd_theta[2]*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_fd_theta[2];
+    const h8_real rg_n2_YZ5_y = -cos_fd_theta[2]*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_fd_theta[2];
+    const h8_real rg_n1_YZ5_z = cos_fd_theta[1]*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_fd_theta[1];
+    const h8_real rg_n5_ZZ5_x = t141;
+    const h8_real rg_n5_ZZ5_y = t135;
+    const h8_real rg_n4_ZZ5_x = cos_fd_theta[4]*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_fd_theta[4];
+    const h8_real rg_n4_ZZ5_z = cos_fd_theta[4]*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_fd_theta[4];
+    const h8_real rg_n3_ZZ5_x = cos_fd_theta[3]*rg_n4_ZZ5_x + t120;
+    const h8_real rg_n3_ZZ5_z = rg_n4_ZZ5_x*sin_fd_theta[3] + t121;
+    const h8_real rg_n2_ZZ5_x = cos_fd_theta[2]*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_fd_theta[2];
+    const h8_real rg_n2_ZZ5_y = -cos_fd_theta[2]*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_fd_theta[2];
+    const h8_real rg_n1_ZZ5_z = cos_fd_theta[1]*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_fd_theta[1];
+    const h8_real ch_l00_arg = cr_Jc1_22;
+    if (!(ch_l00_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
+    const h8_real ch_l00 = (ch_l00_arg > H8_R(0.0)) ? H8_SQRT(ch_l00_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l00) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l00 = (H8_R(1.0)/(ch_l00));
+    const h8_real ch_l10 = ch_inv_l00*cr_n1_2_z;
+    const h8_real ch_l20 = ch_inv_l00*cr_n1_3_z;
+    const h8_real ch_l30 = ch_inv_l00*cr_n1_4_z;
+    const h8_real ch_l40 = ch_inv_l00*cr_n1_5_z;
+    const h8_real ch_l11_arg = -(ch_l10*ch_l10) + cr_Jc2_22;
+    if (!(ch_l11_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
+    const h8_real ch_l11 = (ch_l11_arg > H8_R(0.0)) ? H8_SQRT(ch_l11_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l11) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l11 = (H8_R(1.0)/(ch_l11));
+    const h8_real t147 = ch_inv_l11*ch_l10;
+    const h8_real ch_l21 = ch_inv_l11*cr_n2_3_z - ch_l20*t147;
+    const h8_real ch_l31 = ch_inv_l11*cr_n2_4_z - ch_l30*t147;
+    const h8_real ch_l41 = ch_inv_l11*cr_n2_5_z - ch_l40*t147;
+    const h8_real ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + cr_Jc3_22;
+    if (!(ch_l22_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
+    const h8_real ch_l22 = (ch_l22_arg > H8_R(0.0)) ? H8_SQRT(ch_l22_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l22) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l22 = (H8_R(1.0)/(ch_l22));
+    const h8_real t148 = ch_inv_l22*ch_l20;
+    const h8_real t149 = ch_inv_l22*ch_l21;
+    const h8_real ch_l32 = ch_inv_l22*cr_n3_4_z - ch_l30*t148 - ch_l31*t149;
+    const h8_real ch_l42 = ch_inv_l22*cr_n3_5_z - ch_l40*t148 - ch_l41*t149;
+    const h8_real ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc4_22;
+    if (!(ch_l33_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
+    const h8_real ch_l33 = (ch_l33_arg > H8_R(0.0)) ? H8_SQRT(ch_l33_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l33) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l33 = (H8_R(1.0)/(ch_l33));
+    const h8_real t150 = ch_inv_l33*ch_l30;
+    const h8_real t151 = ch_inv_l33*ch_l31;
+    const h8_real t152 = ch_inv_l33*ch_l32;
+    const h8_real ch_l43 = ch_inv_l33*cr_n4_5_z - ch_l40*t150 - ch_l41*t151 - ch_l42*t152;
+    const h8_real ch_l44_arg = beta_30 - (ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
+        - (ch_l43*ch_l43);
+    if (!(ch_l44_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
+    const h8_real ch_l44 = (ch_l44_arg > H8_R(0.0)) ? H8_SQRT(ch_l44_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l44) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l44 = (H8_R(1.0)/(ch_l44));
+    const h8_real ch_y0 = -beta_0*ch_inv_l00*rg_dv1_y + beta_1*ch_inv_l00*rg_dv1_x
+        - beta_10*ch_inv_l00*rg_n1_mx3_z - beta_11*ch_inv_l00*rg_n1_my3_z
+        - beta_12*ch_inv_l00*rg_n1_XX3_z - beta_13*ch_inv_l00*rg_n1_XY3_z
+        - beta_14*ch_inv_l00*rg_n1_XZ3_z - beta_15*ch_inv_l00*rg_n1_YZ3_z
+        - beta_16*ch_inv_l00*rg_n1_ZZ3_z - beta_17*ch_inv_l00*rg_n1_mx4_z
+        - beta_18*ch_inv_l00*rg_n1_my4_z - beta_19*ch_inv_l00*rg_n1_XX4_z
+        - beta_20*ch_inv_l00*rg_n1_XY4_z - beta_21*ch_inv_l00*rg_n1_XZ4_z
+        - beta_22*ch_inv_l00*rg_n1_YZ4_z - beta_23*ch_inv_l00*rg_n1_ZZ4_z
+        - beta_24*ch_inv_l00*rg_n1_mx5_z - beta_25*ch_inv_l00*rg_n1_my5_z
+        - beta_26*ch_inv_l00*rg_n1_XX5_z - beta_27*ch_inv_l00*rg_n1_XY5_z
+        - beta_28*ch_inv_l00*rg_n1_XZ5_z - beta_29*ch_inv_l00*rg_n1_YZ5_z
+        - beta_3*ch_inv_l00*rg_n1_mx2_z - beta_30*ch_inv_l00*rg_n1_ZZ5_z
+        - beta_4*ch_inv_l00*rg_n1_my2_z - beta_5*ch_inv_l00*rg_n1_XX2_z
+        - beta_6*ch_inv_l00*rg_n1_XY2_z - beta_7*ch_inv_l00*rg_n1_XZ2_z
+        - beta_8*ch_inv_l00*rg_n1_YZ2_z - beta_9*ch_inv_l00*rg_n1_ZZ2_z + ch_inv_l00*tau_0;
+    const h8_real t153 = beta_12*rg_n3_XX3_z;
+    const h8_real t154 = beta_13*rg_n3_XY3_z;
+    const h8_real t155 = beta_14*rg_n3_XZ3_z;
+    const h8_real t156 = beta_15*rg_n3_YZ3_z;
+    const h8_real t157 = beta_19*rg_n3_XX4_z;
+    const h8_real t158 = beta_20*rg_n3_XY4_z;
+    const h8_real t159 = beta_21*rg_n3_XZ4_z;
+    const h8_real t160 = beta_22*rg_n3_YZ4_z;
+    const h8_real t161 = beta_23*rg_n3_ZZ4_z;
+    const h8_real t162 = beta_26*rg_n3_XX5_z;
+    const h8_real t163 = beta_27*rg_n3_XY5_z;
+    const h8_real t164 = beta_28*rg_n3_XZ5_z;
+    const h8_real t165 = beta_29*rg_n3_YZ5_z;
+    const h8_real t166 = beta_30*rg_n3_ZZ5_z;
+    const h8_real ch_y1 = -beta_10*ch_inv_l11*rg_n2_mx3_z - beta_11*ch_inv_l11*rg_n2_my3_z
+        - beta_17*ch_inv_l11*rg_n2_mx4_z - beta_18*ch_inv_l11*rg_n2_my4_z
+        - beta_24*ch_inv_l11*rg_n2_mx5_z - beta_25*ch_inv_l11*rg_n2_my5_z
+        - beta_3*ch_inv_l11*rg_dv2_y + beta_4*ch_inv_l11*rg_dv2_x - beta_5*ch_inv_l11*rg_n2_XX2_z
+        - beta_6*ch_inv_l11*rg_n2_XY2_z - beta_7*ch_inv_l11*rg_n2_XZ2_z
+        - beta_8*ch_inv_l11*rg_n2_YZ2_z - ch_inv_l11*t153 - ch_inv_l11*t154 - ch_inv_l11*t155
+        - ch_inv_l11*t156 - ch_inv_l11*t157 - ch_inv_l11*t158 - ch_inv_l11*t159 - ch_inv_l11*t160
+        - ch_inv_l11*t161 - ch_inv_l11*t162 - ch_inv_l11*t163 - ch_inv_l11*t164 - ch_inv_l11*t165
+        - ch_inv_l11*t166 + ch_inv_l11*tau_1 - ch_y0*t147;
+    const h8_real ch_y2 = -beta_10*ch_inv_l22*rg_dv3_y + beta_11*ch_inv_l22*rg_dv3_x
+        - beta_17*ch_inv_l22*rg_n3_mx4_z - beta_18*ch_inv_l22*rg_n3_my4_z
+        - beta_24*ch_inv_l22*rg_n3_mx5_z - beta_25*ch_inv_l22*rg_n3_my5_z - ch_inv_l22*t153
+        - ch_inv_l22*t154 - ch_inv_l22*t155 - ch_inv_l22*t156 - ch_inv_l22*t157 - ch_inv_l22*t158
+        - ch_inv_l22*t159 - ch_inv_l22*t160 - ch_inv_l22*t161 - ch_inv_l22*t162 - ch_inv_l22*t163
+        - ch_inv_l22*t164 - ch_inv_l22*t165 - ch_inv_l22*t166 + ch_inv_l22*tau_2 - ch_y0*t148
+        - ch_y1*t149;
+    const h8_real ch_y3 = -beta_17*ch_inv_l33*rg_dv4_y + beta_18*ch_inv_l33*rg_dv4_x
+        - beta_19*ch_inv_l33*rg_n4_XX4_z - beta_20*ch_inv_l33*rg_n4_XY4_z
+        - beta_21*ch_inv_l33*rg_n4_XZ4_z - beta_22*ch_inv_l33*rg_n4_YZ4_z
+        + beta_23*ch_inv_l33*rg_dw3_y - beta_24*ch_inv_l33*rg_n4_mx5_z
+        - beta_25*ch_inv_l33*rg_n4_my5_z - beta_26*ch_inv_l33*rg_n4_XX5_z
+        - beta_27*ch_inv_l33*rg_n4_XY5_z - beta_28*ch_inv_l33*rg_n4_XZ5_z
+        - beta_29*ch_inv_l33*rg_n4_YZ5_z - beta_30*ch_inv_l33*rg_n4_ZZ5_z + ch_inv_l33*tau_3
+        - ch_y0*t150 - ch_y1*t151 - ch_y2*t152;
+    const h8_real ch_y4 = -beta_24*ch_inv_l44*rg_dv5_y + beta_25*ch_inv_l44*rg_dv5_x
+        - beta_26*ch_inv_l44*rg_n5_XX5_z - beta_27*ch_inv_l44*rg_n5_XY5_z
+        - beta_28*ch_inv_l44*rg_n5_XZ5_z - beta_29*ch_inv_l44*rg_n5_YZ5_z
+        + beta_30*ch_inv_l44*rg_dw4_y - ch_inv_l44*ch_l40*ch_y0 - ch_inv_l44*ch_l41*ch_y1
+        - ch_inv_l44*ch_l42*ch_y2 - ch_inv_l44*ch_l43*ch_y3 + ch_inv_l44*tau_4;
+    const h8_real ch_x4 = ch_inv_l44*ch_y4;
+    const h8_real ch_x3 = -ch_inv_l33*ch_l43*ch_x4 + ch_inv_l33*ch_y3;
+    const h8_real ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 + ch_inv_l22*ch_y2;
+    const h8_real ch_x1 = -ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
+        - ch_inv_l11*ch_l41*ch_x4 + ch_inv_l11*ch_y1;
+    const h8_real ch_x0 = -ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
+        - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4 + ch_inv_l00*ch_y0;
+    const h8_real out_ddtheta_0 = ch_x0;
+    const h8_real out_ddtheta_1 = ch_x1;
+    const h8_real out_ddtheta_2 = ch_x2;
+    const h8_real out_ddtheta_3 = ch_x3;
+    const h8_real out_ddtheta_4 = ch_x4;
+    if (!(isfinite(out_ddtheta_0) && isfinite(out_ddtheta_1) && isfinite(out_ddtheta_2)
+        && isfinite(out_ddtheta_3) && isfinite(out_ddtheta_4))) return H8_E_OVERFLOW;
+    ddtheta[0] = out_ddtheta_0;
+    ddtheta[1] = out_ddtheta_1;
+    ddtheta[2] = out_ddtheta_2;
+    ddtheta[3] = out_ddtheta_3;
+    ddtheta[4] = out_ddtheta_4;
+    return 0;
+}
+
+/* h8_id_beta: 1417 mul, 833 add, 5 div, 18 calls, 0 selects. */
+int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
+               const h8_real beta[34], h8_real tau[8])
+{
+    if (!(isfinite(q[0]) && isfinite(q[1]) && isfinite(q[2]) && isfinite(q[3]) && isfinite(q[4])
+        && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]) && isfinite(dq[0]) && isfinite(dq[1])
+        && isfinite(dq[2]) && isfinite(dq[3]) && isfinite(dq[4]) && isfinite(dq[5])
+        && isfinite(dq[6]) && isfinite(dq[7]) && isfinite(ddq[0]) && isfinite(ddq[1])
+        && isfinite(ddq[2]) && isfinite(ddq[3]) && isfinite(ddq[4]) && isfinite(ddq[5])
+        && isfinite(ddq[6]) && isfinite(ddq[7]) && isfinite(beta[0]) && isfinite(beta[1])
+        && isfinite(beta[2]) && isfinite(beta[3]) && isfinite(beta[4]) && isfinite(beta[5])
+        && isfinite(beta[6]) && isfinite(beta[7]) && isfinite(beta[8]) && isfinite(beta[9])
+        && isfinite(beta[10]) && isfinite(beta[11]) && isfinite(beta[12]) && isfinite(beta[13])
+        && isfinite(beta[14]) && isfinite(beta[15]) && isfinite(beta[16]) && isfinite(beta[17])
+        && isfinite(beta[18]) && isfinite(beta[19]) && isfinite(beta[20]) && isfinite(beta[21])
+        && isfinite(beta[22]) && isfinite(beta[23]) && isfinite(beta[24]) && isfinite(beta[25])
+        && isfinite(beta[26]) && isfinite(beta[27]) && isfinite(beta[28]) && isfinite(beta[29])
+        && isfinite(beta[30]) && isfinite(beta[31]) && isfinite(beta[32])
+        && isfinite(beta[33]))) return H8_E_NONFINITE;
+    const h8_real dq_0 = dq[0];
+    const h8_real dq_1 = dq[1];
+    const h8_real dq_2 = dq[2];
+    const h8_real dq_3 = dq[3];
+    const h8_real dq_4 = dq[4];
+    const h8_real dq_5 = dq[5];
+    const h8_real dq_6 = dq[6];
+    const h8_real dq_7 = dq[7];
+    const h8_real ddq_0 = ddq[0];
+    const h8_real ddq_1 = ddq[1];
+    const h8_real ddq_2 = ddq[2];
+    const h8_real ddq_3 = ddq[3];
+    const h8_real ddq_4 = ddq[4];
+    const h8_real ddq_5 = ddq[5];
+    const h8_real ddq_6 = ddq[6];
+    const h8_real ddq_7 = ddq[7];
+    const h8_real beta_0 = beta[0];
+    const h8_real beta_1 = beta[1];
+    const h8_real beta_2 = beta[2];
+    const h8_real beta_3 = beta[3];
+    const h8_real beta_4 = beta[4];
+    const h8_real beta_5 = beta[5];
+    const h8_real beta_6 = beta[6];
+    const h8_real beta_7 = beta[7];
+    const h8_real beta_8 = beta[8];
+    const h8_real beta_9 = beta[9];
+    const h8_real beta_10 = beta[10];
+    const h8_real beta_11 = beta[11];
+    const h8_real beta_12 = beta[12];
+    const h8_real beta_13 = beta[13];
+    const h8_real beta_14 = beta[14];
+    const h8_real beta_15 = beta[15];
+    const h8_real beta_16 = beta[16];
+    const h8_real beta_17 = beta[17];
+    const h8_real beta_18 = beta[18];
+    const h8_real beta_19 = beta[19];
+    const h8_real beta_20 = beta[20];
+    const h8_real beta_21 = beta[21];
+    const h8_real beta_22 = beta[22];
+    const h8_real beta_23 = beta[23];
+    const h8_real beta_24 = beta[24];
+    const h8_real beta_25 = beta[25];
+    const h8_real beta_26 = beta[26];
+    const h8_real beta_27 = beta[27];
+    const h8_real beta_28 = beta[28];
+    const h8_real beta_29 = beta[29];
+    const h8_real beta_30 = beta[30];
+    const h8_real beta_31 = beta[31];
+    const h8_real beta_32 = beta[32];
+    const h8_real beta_33 = beta[33];
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, q, cos_phi, sin_phi);
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = (H8_R(0.18))*cos_phi[1];
+    const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t9 = cos_phi[1]*platform_x;
+    const h8_real t10 = H8_R(2.0)*sin_phi[1];
+    const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t13 = (H8_R(0.18))*cos_phi[2];
+    const h8_real t14 = cos_phi[2]*platform_x;
+    const h8_real t15 = H8_R(2.0)*sin_phi[2];
+    const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t20 = platform_x*sin_phi[0];
+    const h8_real t21 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t22 = cos_phi[0]*sin_phi[1];
+    const h8_real t23 = H8_R(4.0)*platform_y;
+    const h8_real t24 = sin_phi[0]*t23;
+    const h8_real t25 = sin_phi[1]*t23;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
+        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
+        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
+    const h8_real t26 = sin_phi[2]*t23;
+    const h8_real t27 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t28 = platform_z*t27;
+    const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t31 = platform_z*t30;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
+        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
+        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real t32 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t33 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t34 = H8_R(2.0)*platform_z;
+    const h8_real t35 = cos_phi[1]*t34;
+    const h8_real t36 = H8_R(4.0)*platform_x;
+    const h8_real t37 = sin_phi[1]*t36;
+    const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
+    const h8_real t39 = H8_R(4.0)*cos_phi[0];
+    const h8_real t40 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t43 = H8_R(2.0)*platform_y;
+    const h8_real t44 = cos_phi[2]*t43;
+    const h8_real t45 = H8_R(3.4641016151377544)*t14;
+    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
+    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
+        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
+        - t48 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
+    const h8_real platform_x_refined = -newton_step_x + platform_x;
+    const h8_real platform_y_refined = -newton_step_y + platform_y;
+    const h8_real platform_z_refined = -newton_step_z + platform_z;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t49 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t49;
+    const h8_real t50 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t50;
+    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t51;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp20 = cos_phi[2] + t51;
+    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t15 + t50;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
+    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
+    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real t52 = pm_jp11*pm_jp22;
+    const h8_real t53 = pm_jp01*pm_jp12;
+    const h8_real t54 = pm_jp02*pm_jp21;
+    const h8_real t55 = pm_jp12*pm_jp21;
+    const h8_real t56 = pm_jp01*pm_jp22;
+    const h8_real t57 = pm_jp02*pm_jp11;
+    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+        - pm_jp20*t57;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
+    const h8_real t58 = dq_0*pm_jphi0;
+    const h8_real t59 = dq_1*pm_jphi1;
+    const h8_real t60 = dq_2*pm_jphi2;
+    const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+        - pm_inv_det_jp*t52*t58 - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59;
+    const h8_real t61 = pm_inv_det_jp*pm_jp10;
+    const h8_real t62 = t58*t61;
+    const h8_real t63 = pm_inv_det_jp*pm_jp20;
+    const h8_real t64 = t59*t63;
+    const h8_real t65 = pm_inv_det_jp*pm_jp00;
+    const h8_real t66 = pm_jp12*t65;
+    const h8_real t67 = pm_jp02*t61;
+    const h8_real pm_dp1 = pm_jp02*t64 - pm_jp12*t58*t63 - pm_jp22*t59*t65 + pm_jp22*t62 + t60*t66
+        - t60*t67;
+    const h8_real t68 = pm_jp11*t65;
+    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+        - pm_jp01*t64 - pm_jp21*t62 - t60*t68;
+    const h8_real t69 = (dq_0*dq_0);
+    const h8_real t70 = (pm_dp0*pm_dp0);
+    const h8_real t71 = (pm_dp1*pm_dp1);
+    const h8_real t72 = (pm_dp2*pm_dp2);
+    const h8_real t73 = H8_R(2.0)*t70 + H8_R(2.0)*t71 + H8_R(2.0)*t72;
+    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t69 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
+        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t69 + platform_z_refined*t3*t69 + t73;
+    const h8_real t74 = (dq_1*dq_1);
+    const h8_real t75 = H8_R(4.0)*pm_dp2;
+    const h8_real t76 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t75 - cos_phi[1]*platform_x_refined*t74
+        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t76 + platform_y_refined*t11*t74 + sin_phi[1]*t50*t74
+        - t7*t74 + t73;
+    const h8_real t77 = (dq_2*dq_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t75 - cos_phi[2]*platform_x_refined*t77
+        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t76 - platform_y_refined*t16*t77
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t77 - t13*t77 + H8_R(2.0)*t70 + H8_R(2.0)*t71
+        + H8_R(2.0)*t72;
+    const h8_real t78 = pm_inv_det_jp*pm_vp2;
+    const h8_real t79 = pm_inv_det_jp*pm_vp1;
+    const h8_real t80 = pm_inv_det_jp*pm_vp0;
+    const h8_real t81 = ddq_0*pm_jphi0;
+    const h8_real t82 = ddq_1*pm_jphi1;
+    const h8_real t83 = ddq_2*pm_jphi2;
+    const h8_real pm_ddp0 = ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
+        - pm_inv_det_jp*t52*t81 - pm_inv_det_jp*t53*t83 - pm_inv_det_jp*t54*t82 - t52*t80 - t53*t78
+        - t54*t79;
+    const h8_real t84 = pm_jp00*t78;
+    const h8_real t85 = pm_jp20*t79;
+    const h8_real t86 = pm_jp10*t80;
+    const h8_real t87 = t61*t81;
+    const h8_real t88 = t63*t82;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t79 - pm_jp02*pm_jp10*t78 + pm_jp02*t85 + pm_jp02*t88
+        - pm_jp12*pm_jp20*t80 - pm_jp12*t63*t81 + pm_jp12*t84 - pm_jp22*t65*t82 + pm_jp22*t86
+        + pm_jp22*t87 + t66*t83 - t67*t83;
+    const h8_real pm_ddp2 = ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t85
+        - pm_jp01*t88 - pm_jp11*t84 - pm_jp21*t86 - pm_jp21*t87 - t68*t83;
+    h8_real cos_rg_theta[5], sin_rg_theta[5];
+    h8_sincos_n(5, q + 3, cos_rg_theta, sin_rg_theta);
+    const h8_real t89 = pm_ddp2 + H8_R(9.81);
+    const h8_real rg_dv0_z = t89;
+    const h8_real rg_dv1_x = cos_rg_theta[0]*pm_ddp0 + pm_ddp1*sin_rg_theta[0];
+    const h8_real rg_dv1_y = cos_rg_theta[0]*pm_ddp1 - pm_ddp0*sin_rg_theta[0];
+    const h8_real t92 = (dq_3*dq_3);
+    const h8_real t93 = -t92;
+    const h8_real rg_f1_mx1_x = t93;
+    const h8_real t94 = -ddq_3*sin_rg_theta[0];
+    const h8_real rg_fb0_mx1 = -cos_rg_theta[0]*rg_f1_mx1_x - t94;
+    const h8_real t95 = cos_rg_theta[0]*ddq_3;
+    const h8_real rg_fb1_mx1 = -rg_f1_mx1_x*sin_rg_theta[0] - t95;
+    const h8_real rg_f1_my1_y = t93;
+    const h8_real rg_fb0_my1 = rg_f1_my1_y*sin_rg_theta[0] + t95;
+    const h8_real rg_fb1_my1 = -cos_rg_theta[0]*rg_f1_my1_y - t94;
+    const h8_real rg_dv2_x = cos_rg_theta[1]*rg_dv1_x + rg_dv0_z*sin_rg_theta[1];
+    const h8_real rg_dv2_y = cos_rg_theta[1]*rg_dv0_z - rg_dv1_x*sin_rg_theta[1];
+    const h8_real t96 = dq_3*sin_rg_theta[1];
+    const h8_real rg_w2_x = t96;
+    const h8_real t97 = cos_rg_theta[1]*dq_3;
+    const h8_real rg_w2_y = t97;
+    const h8_real rg_dw2_x = ddq_3*sin_rg_theta[1] + dq_4*t97;
+    const h8_real rg_dw2_y = cos_rg_theta[1]*ddq_3 - dq_4*t96;
+    const h8_real t100 = (dq_4*dq_4);
+    const h8_real t101 = (rg_w2_y*rg_w2_y);
+    const h8_real rg_f2_mx2_x = -t100 - t101;
+    const h8_real t102 = rg_w2_x*rg_w2_y;
+    const h8_real t103 = ddq_4 + t102;
+    const h8_real rg_f2_mx2_y = t103;
+    const h8_real t104 = dq_4*rg_w2_x;
+    const h8_real t105 = -rg_dw2_y + t104;
+    const h8_real rg_f2_mx2_z = t105;
+    const h8_real rg_f1_mx2_x = cos_rg_theta[1]*rg_f2_mx2_x - rg_f2_mx2_y*sin_rg_theta[1];
+    const h8_real rg_f1_mx2_z = cos_rg_theta[1]*rg_f2_mx2_y + rg_f2_mx2_x*sin_rg_theta[1];
+    const h8_real t106 = -rg_dv1_y*sin_rg_theta[1];
+    const h8_real t107 = cos_rg_theta[1]*rg_dv1_y;
+    const h8_real rg_n1_mx2_z = t107;
+    const h8_real rg_fb0_mx2 = -cos_rg_theta[0]*rg_f1_mx2_x - rg_f2_mx2_z*sin_rg_theta[0];
+    const h8_real rg_fb1_mx2 = cos_rg_theta[0]*rg_f2_mx2_z - rg_f1_mx2_x*sin_rg_theta[0];
+    const h8_real t108 = -t102;
+    const h8_real t109 = ddq_4 + t108;
+    const h8_real rg_f2_my2_x = -t109;
+    const h8_real t110 = (rg_w2_x*rg_w2_x);
+    const h8_real rg_f2_my2_y = -t100 - t110;
+    const h8_real t111 = dq_4*rg_w2_y;
+    const h8_real t112 = rg_dw2_x + t111;
+    const h8_real rg_f2_my2_z = t112;
+    const h8_real rg_f1_my2_x = cos_rg_theta[1]*rg_f2_my2_x - rg_f2_my2_y*sin_rg_theta[1];
+    const h8_real rg_f1_my2_z = cos_rg_theta[1]*rg_f2_my2_y + rg_f2_my2_x*sin_rg_theta[1];
+    const h8_real rg_n1_my2_z = t106;
+    const h8_real rg_fb0_my2 = -cos_rg_theta[0]*rg_f1_my2_x - rg_f2_my2_z*sin_rg_theta[0];
+    const h8_real rg_fb1_my2 = cos_rg_theta[0]*rg_f2_my2_z - rg_f1_my2_x*sin_rg_theta[0];
+    const h8_real t113 = rg_dw2_y + t104;
+    const h8_real t114 = -rg_dw2_x + t111;
+    const h8_real rg_n2_XX2_y = t104;
+    const h8_real rg_n2_XX2_z = t108;
+    const h8_real rg_n1_XX2_z = cos_rg_theta[1]*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta[1];
+    const h8_real rg_n2_XY2_x = -t105;
+    const h8_real rg_n2_XY2_y = t112;
+    const h8_real t115 = -t101;
+    const h8_real rg_n2_XY2_z = t110 + t115;
+    const h8_real rg_n1_XY2_z = cos_rg_theta[1]*rg_n2_XY2_y + rg_n2_XY2_x*sin_rg_theta[1];
+    const h8_real rg_n2_XZ2_x = t103;
+    const h8_real rg_n2_XZ2_y = t100 - t110;
+    const h8_real rg_n2_XZ2_z = -t114;
+    const h8_real rg_n1_XZ2_z = cos_rg_theta[1]*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_rg_theta[1];
+    const h8_real rg_n2_YZ2_x = -t100 - t115;
+    const h8_real rg_n2_YZ2_y = t109;
+    const h8_real rg_n2_YZ2_z = t113;
+    const h8_real rg_n1_YZ2_z = cos_rg_theta[1]*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_rg_theta[1];
+    const h8_real rg_n2_ZZ2_x = t111;
+    const h8_real rg_n2_ZZ2_y = -t104;
+    const h8_real rg_n1_ZZ2_z = cos_rg_theta[1]*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta[1];
+    const h8_real t116 = (H8_R(0.31))*sin_rg_theta[2];
+    const h8_real t117 = (H8_R(0.31))*cos_rg_theta[2];
+    const h8_real rg_dv3_x = cos_rg_theta[2]*rg_dv2_x + ddq_4*t116 + rg_dv2_y*sin_rg_theta[2]
+        - t100*t117 - t101*t117 + t102*t116;
+    const h8_real rg_dv3_y = cos_rg_theta[2]*rg_dv2_y + ddq_4*t117 - rg_dv2_x*sin_rg_theta[2]
+        + t100*t116 + t101*t116 + t102*t117;
+    const h8_real rg_dv3_z = (H8_R(0.31))*dq_4*rg_w2_x - rg_dv1_y - H8_R(0.31)*rg_dw2_y;
+    const h8_real t118 = cos_rg_theta[2]*rg_w2_x;
+    const h8_real t119 = rg_w2_y*sin_rg_theta[2];
+    const h8_real rg_w3_x = t118 + t119;
+    const h8_real t120 = cos_rg_theta[2]*rg_w2_y;
+    const h8_real t121 = rg_w2_x*sin_rg_theta[2];
+    const h8_real rg_w3_y = t120 - t121;
+    const h8_real rg_w3_z = dq_4 + dq_5;
+    const h8_real rg_dw3_x = cos_rg_theta[2]*rg_dw2_x + dq_5*t120 - dq_5*t121
+        + rg_dw2_y*sin_rg_theta[2];
+    const h8_real rg_dw3_y = cos_rg_theta[2]*rg_dw2_y - dq_5*t118 - dq_5*t119
+        - rg_dw2_x*sin_rg_theta[2];
+    const h8_real rg_dw3_z = ddq_4 + ddq_5;
+    const h8_real t124 = (rg_w3_y*rg_w3_y);
+    const h8_real t125 = (rg_w3_z*rg_w3_z);
+    const h8_real rg_f3_mx3_x = -t124 - t125;
+    const h8_real t126 = rg_w3_x*rg_w3_y;
+    const h8_real t127 = rg_dw3_z + t126;
+    const h8_real rg_f3_mx3_y = t127;
+    const h8_real t128 = rg_w3_x*rg_w3_z;
+    const h8_real t129 = -t128;
+    const h8_real t130 = rg_dw3_y + t129;
+    const h8_real rg_f3_mx3_z = -t130;
+    const h8_real rg_f2_mx3_x = cos_rg_theta[2]*rg_f3_mx3_x - rg_f3_mx3_y*sin_rg_theta[2];
+    const h8_real rg_f2_mx3_y = cos_rg_theta[2]*rg_f3_mx3_y + rg_f3_mx3_x*sin_rg_theta[2];
+    const h8_real t131 = rg_dv3_z*sin_rg_theta[2];
+    const h8_real rg_n2_mx3_x = t131;
+    const h8_real t132 = cos_rg_theta[2]*rg_dv3_z;
+    const h8_real rg_n2_mx3_y = -H8_R(0.31)*rg_f3_mx3_z - t132;
+    const h8_real rg_n2_mx3_z = rg_dv3_y + (H8_R(0.31))*rg_f2_mx3_y;
+    const h8_real rg_f1_mx3_x = cos_rg_theta[1]*rg_f2_mx3_x - rg_f2_mx3_y*sin_rg_theta[1];
+    const h8_real rg_f1_mx3_z = cos_rg_theta[1]*rg_f2_mx3_y + rg_f2_mx3_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx3_z = cos_rg_theta[1]*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta[1];
+    const h8_real rg_fb0_mx3 = -cos_rg_theta[0]*rg_f1_mx3_x - rg_f3_mx3_z*sin_rg_theta[0];
+    const h8_real rg_fb1_mx3 = cos_rg_theta[0]*rg_f3_mx3_z - rg_f1_mx3_x*sin_rg_theta[0];
+    const h8_real t133 = -t126;
+    const h8_real t134 = rg_dw3_z + t133;
+    const h8_real rg_f3_my3_x = -t134;
+    const h8_real t135 = (rg_w3_x*rg_w3_x);
+    const h8_real rg_f3_my3_y = -t125 - t135;
+    const h8_real t136 = rg_w3_y*rg_w3_z;
+    const h8_real t137 = rg_dw3_x + t136;
+    const h8_real rg_f3_my3_z = t137;
+    const h8_real rg_f2_my3_x = cos_rg_theta[2]*rg_f3_my3_x - rg_f3_my3_y*sin_rg_theta[2];
+    const h8_real rg_f2_my3_y = cos_rg_theta[2]*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta[2];
+    const h8_real rg_n2_my3_x = t132;
+    const h8_real rg_n2_my3_y = -H8_R(0.31)*rg_f3_my3_z + t131;
+    const h8_real rg_n2_my3_z = -rg_dv3_x + (H8_R(0.31))*rg_f2_my3_y;
+    const h8_real rg_f1_my3_x = cos_rg_theta[1]*rg_f2_my3_x - rg_f2_my3_y*sin_rg_theta[1];
+    const h8_real rg_f1_my3_z = cos_rg_theta[1]*rg_f2_my3_y + rg_f2_my3_x*sin_rg_theta[1];
+    const h8_real rg_n1_my3_z = cos_rg_theta[1]*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta[1];
+    const h8_real rg_fb0_my3 = -cos_rg_theta[0]*rg_f1_my3_x - rg_f3_my3_z*sin_rg_theta[0];
+    const h8_real rg_fb1_my3 = cos_rg_theta[0]*rg_f3_my3_z - rg_f1_my3_x*sin_rg_theta[0];
+    const h8_real t138 = rg_dw3_y + t128;
+    const h8_real t139 = -t136;
+    const h8_real t140 = rg_dw3_x + t139;
+    const h8_real rg_n3_XX3_y = t128;
+    const h8_real rg_n3_XX3_z = t133;
+    const h8_real rg_n2_XX3_x = cos_rg_theta[2]*rg_dw3_x - rg_n3_XX3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XX3_y = cos_rg_theta[2]*rg_n3_XX3_y + rg_dw3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX3_z = cos_rg_theta[1]*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta[1];
+    const h8_real rg_n3_XY3_x = t130;
+    const h8_real rg_n3_XY3_y = t137;
+    const h8_real rg_n3_XY3_z = -t124 + t135;
+    const h8_real rg_n2_XY3_x = cos_rg_theta[2]*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XY3_y = cos_rg_theta[2]*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY3_z = cos_rg_theta[1]*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta[1];
+    const h8_real rg_n3_XZ3_x = t127;
+    const h8_real t141 = -t125;
+    const h8_real rg_n3_XZ3_y = -t135 - t141;
+    const h8_real rg_n3_XZ3_z = t140;
+    const h8_real rg_n2_XZ3_x = cos_rg_theta[2]*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XZ3_y = cos_rg_theta[2]*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ3_z = cos_rg_theta[1]*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_rg_theta[1];
+    const h8_real rg_n3_YZ3_x = t124 + t141;
+    const h8_real rg_n3_YZ3_y = t134;
+    const h8_real rg_n3_YZ3_z = t138;
+    const h8_real rg_n2_YZ3_x = cos_rg_theta[2]*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_YZ3_y = cos_rg_theta[2]*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ3_z = cos_rg_theta[1]*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_rg_theta[1];
+    const h8_real rg_n3_ZZ3_x = t136;
+    const h8_real rg_n3_ZZ3_y = t129;
+    const h8_real rg_n2_ZZ3_x = cos_rg_theta[2]*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ3_y = cos_rg_theta[2]*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ3_z = cos_rg_theta[1]*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta[1];
+    const h8_real t142 = rg_dw3_x*sin_rg_theta[3];
+    const h8_real t143 = (H8_R(0.37))*cos_rg_theta[3];
+    const h8_real rg_dv4_x = cos_rg_theta[3]*rg_dv3_x + (H8_R(0.37))*cos_rg_theta[3]*rg_dw3_z
+        + rg_dv3_z*sin_rg_theta[3] - H8_R(0.37)*sin_rg_theta[3]*t136 - t126*t143 - H8_R(0.37)*t142;
+    const h8_real t144 = cos_rg_theta[3]*rg_dw3_x;
+    const h8_real t145 = rg_dw3_z*sin_rg_theta[3];
+    const h8_real rg_dv4_y = cos_rg_theta[3]*rg_dv3_z - rg_dv3_x*sin_rg_theta[3]
+        + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_rg_theta[3] - t136*t143 - H8_R(0.37)*t144
+        - H8_R(0.37)*t145;
+    const h8_real rg_dv4_z = -rg_dv3_y - H8_R(0.37)*t125 - H8_R(0.37)*t135;
+    const h8_real t146 = cos_rg_theta[3]*rg_w3_x;
+    const h8_real t147 = rg_w3_z*sin_rg_theta[3];
+    const h8_real rg_w4_x = t146 + t147;
+    const h8_real t148 = cos_rg_theta[3]*rg_w3_z;
+    const h8_real t149 = rg_w3_x*sin_rg_theta[3];
+    const h8_real rg_w4_y = t148 - t149;
+    const h8_real rg_w4_z = dq_6 - rg_w3_y;
+    const h8_real rg_dw4_x = dq_6*t148 - dq_6*t149 + t144 + t145;
+    const h8_real rg_dw4_y = cos_rg_theta[3]*rg_dw3_z - dq_6*t146 - dq_6*t147 - t142;
+    const h8_real rg_dw4_z = ddq_6 - rg_dw3_y;
+    const h8_real t154 = (rg_w4_y*rg_w4_y);
+    const h8_real t155 = (rg_w4_z*rg_w4_z);
+    const h8_real rg_f4_mx4_x = -t154 - t155;
+    const h8_real t156 = rg_w4_x*rg_w4_y;
+    const h8_real t157 = rg_dw4_z + t156;
+    const h8_real rg_f4_mx4_y = t157;
+    const h8_real t158 = rg_w4_x*rg_w4_z;
+    const h8_real t159 = -t158;
+    const h8_real t160 = rg_dw4_y + t159;
+    const h8_real rg_f4_mx4_z = -t160;
+    const h8_real rg_f3_mx4_x = cos_rg_theta[3]*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta[3];
+    const h8_real rg_f3_mx4_z = cos_rg_theta[3]*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta[3];
+    const h8_real t161 = rg_dv4_z*sin_rg_theta[3];
+    const h8_real rg_n3_mx4_x = -H8_R(0.37)*rg_f3_mx4_z + t161;
+    const h8_real t162 = cos_rg_theta[3]*rg_dv4_z;
+    const h8_real rg_n3_mx4_z = (H8_R(0.37))*rg_f3_mx4_x - t162;
+    const h8_real rg_f2_mx4_x = cos_rg_theta[2]*rg_f3_mx4_x + rg_f4_mx4_z*sin_rg_theta[2];
+    const h8_real rg_f2_mx4_y = -cos_rg_theta[2]*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_x = cos_rg_theta[2]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_y = -cos_rg_theta[2]*rg_dv4_y - H8_R(0.31)*rg_f3_mx4_z
+        + rg_n3_mx4_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_z = (H8_R(0.31))*rg_f2_mx4_y + rg_n3_mx4_z;
+    const h8_real rg_f1_mx4_x = cos_rg_theta[1]*rg_f2_mx4_x - rg_f2_mx4_y*sin_rg_theta[1];
+    const h8_real rg_f1_mx4_z = cos_rg_theta[1]*rg_f2_mx4_y + rg_f2_mx4_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx4_z = cos_rg_theta[1]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[1];
+    const h8_real rg_fb0_mx4 = -cos_rg_theta[0]*rg_f1_mx4_x - rg_f3_mx4_z*sin_rg_theta[0];
+    const h8_real rg_fb1_mx4 = cos_rg_theta[0]*rg_f3_mx4_z - rg_f1_mx4_x*sin_rg_theta[0];
+    const h8_real t163 = -t156;
+    const h8_real t164 = rg_dw4_z + t163;
+    const h8_real rg_f4_my4_x = -t164;
+    const h8_real t165 = (rg_w4_x*rg_w4_x);
+    const h8_real rg_f4_my4_y = -t155 - t165;
+    const h8_real t166 = rg_w4_y*rg_w4_z;
+    const h8_real t167 = rg_dw4_x + t166;
+    const h8_real rg_f4_my4_z = t167;
+    const h8_real rg_f3_my4_x = cos_rg_theta[3]*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta[3];
+    const h8_real rg_f3_my4_z = cos_rg_theta[3]*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta[3];
+    const h8_real rg_n3_my4_x = -H8_R(0.37)*rg_f3_my4_z + t162;
+    const h8_real rg_n3_my4_z = (H8_R(0.37))*rg_f3_my4_x + t161;
+    const h8_real rg_f2_my4_x = cos_rg_theta[2]*rg_f3_my4_x + rg_f4_my4_z*sin_rg_theta[2];
+    const h8_real rg_f2_my4_y = -cos_rg_theta[2]*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_x = cos_rg_theta[2]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_y = cos_rg_theta[2]*rg_dv4_x - H8_R(0.31)*rg_f3_my4_z
+        + rg_n3_my4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_z = (H8_R(0.31))*rg_f2_my4_y + rg_n3_my4_z;
+    const h8_real rg_f1_my4_x = cos_rg_theta[1]*rg_f2_my4_x - rg_f2_my4_y*sin_rg_theta[1];
+    const h8_real rg_f1_my4_z = cos_rg_theta[1]*rg_f2_my4_y + rg_f2_my4_x*sin_rg_theta[1];
+    const h8_real rg_n1_my4_z = cos_rg_theta[1]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[1];
+    const h8_real rg_fb0_my4 = -cos_rg_theta[0]*rg_f1_my4_x - rg_f3_my4_z*sin_rg_theta[0];
+    const h8_real rg_fb1_my4 = cos_rg_theta[0]*rg_f3_my4_z - rg_f1_my4_x*sin_rg_theta[0];
+    const h8_real t168 = rg_dw4_y + t158;
+    const h8_real t169 = -t166;
+    const h8_real t170 = rg_dw4_x + t169;
+    const h8_real rg_n4_XX4_y = t158;
+    const h8_real rg_n4_XX4_z = t163;
+    const h8_real rg_n3_XX4_x = cos_rg_theta[3]*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XX4_z = cos_rg_theta[3]*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XX4_x = cos_rg_theta[2]*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XX4_y = -cos_rg_theta[2]*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX4_z = cos_rg_theta[1]*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta[1];
+    const h8_real rg_n4_XY4_x = t160;
+    const h8_real rg_n4_XY4_y = t167;
+    const h8_real rg_n4_XY4_z = -t154 + t165;
+    const h8_real rg_n3_XY4_x = cos_rg_theta[3]*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XY4_z = cos_rg_theta[3]*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XY4_x = cos_rg_theta[2]*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XY4_y = -cos_rg_theta[2]*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY4_z = cos_rg_theta[1]*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta[1];
+    const h8_real rg_n4_XZ4_x = t157;
+    const h8_real t171 = -t155;
+    const h8_real rg_n4_XZ4_y = -t165 - t171;
+    const h8_real rg_n4_XZ4_z = t170;
+    const h8_real rg_n3_XZ4_x = cos_rg_theta[3]*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XZ4_z = cos_rg_theta[3]*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XZ4_x = cos_rg_theta[2]*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XZ4_y = -cos_rg_theta[2]*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ4_z = cos_rg_theta[1]*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta[1];
+    const h8_real rg_n4_YZ4_x = t154 + t171;
+    const h8_real rg_n4_YZ4_y = t164;
+    const h8_real rg_n4_YZ4_z = t168;
+    const h8_real rg_n3_YZ4_x = cos_rg_theta[3]*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_YZ4_z = cos_rg_theta[3]*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_YZ4_x = cos_rg_theta[2]*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta[2];
+    const h8_real rg_n2_YZ4_y = -cos_rg_theta[2]*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ4_z = cos_rg_theta[1]*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta[1];
+    const h8_real rg_n4_ZZ4_x = t166;
+    const h8_real rg_n4_ZZ4_y = t159;
+    const h8_real rg_n3_ZZ4_x = cos_rg_theta[3]*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_ZZ4_z = cos_rg_theta[3]*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_ZZ4_x = cos_rg_theta[2]*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ4_y = -cos_rg_theta[2]*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ4_z = cos_rg_theta[1]*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta[1];
+    const h8_real rg_dv5_x = cos_rg_theta[4]*rg_dv4_x + rg_dv4_z*sin_rg_theta[4];
+    const h8_real rg_dv5_y = cos_rg_theta[4]*rg_dv4_z - rg_dv4_x*sin_rg_theta[4];
+    const h8_real t172 = cos_rg_theta[4]*rg_w4_x;
+    const h8_real t173 = rg_w4_z*sin_rg_theta[4];
+    const h8_real rg_w5_x = t172 + t173;
+    const h8_real t174 = cos_rg_theta[4]*rg_w4_z;
+    const h8_real t175 = rg_w4_x*sin_rg_theta[4];
+    const h8_real rg_w5_y = t174 - t175;
+    const h8_real rg_w5_z = dq_7 - rg_w4_y;
+    const h8_real rg_dw5_x = cos_rg_theta[4]*rg_dw4_x + dq_7*t174 - dq_7*t175
+        + rg_dw4_z*sin_rg_theta[4];
+    const h8_real rg_dw5_y = cos_rg_theta[4]*rg_dw4_z - dq_7*t172 - dq_7*t173
+        - rg_dw4_x*sin_rg_theta[4];
+    const h8_real rg_dw5_z = ddq_7 - rg_dw4_y;
+    const h8_real t178 = (rg_w5_y*rg_w5_y);
+    const h8_real t179 = (rg_w5_z*rg_w5_z);
+    const h8_real rg_f5_mx5_x = -t178 - t179;
+    const h8_real t180 = rg_w5_x*rg_w5_y;
+    const h8_real t181 = rg_dw5_z + t180;
+    const h8_real rg_f5_mx5_y = t181;
+    const h8_real t182 = rg_w5_x*rg_w5_z;
+    const h8_real t183 = -t182;
+    const h8_real t184 = rg_dw5_y + t183;
+    const h8_real rg_f5_mx5_z = -t184;
+    const h8_real rg_f4_mx5_x = cos_rg_theta[4]*rg_f5_mx5_x - rg_f5_mx5_y*sin_rg_theta[4];
+    const h8_real rg_f4_mx5_z = cos_rg_theta[4]*rg_f5_mx5_y + rg_f5_mx5_x*sin_rg_theta[4];
+    const h8_real t185 = -rg_dv4_y*sin_rg_theta[4];
+    const h8_real rg_n4_mx5_x = t185;
+    const h8_real t186 = cos_rg_theta[4]*rg_dv4_y;
+    const h8_real rg_n4_mx5_z = t186;
+    const h8_real rg_f3_mx5_x = cos_rg_theta[3]*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta[3];
+    const h8_real rg_f3_mx5_z = -cos_rg_theta[3]*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta[3];
+    const h8_real rg_n3_mx5_x = cos_rg_theta[3]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[3]
+        - H8_R(0.37)*rg_f3_mx5_z;
+    const h8_real rg_n3_mx5_z = -cos_rg_theta[3]*rg_dv5_y + (H8_R(0.37))*rg_f3_mx5_x
+        + rg_n4_mx5_x*sin_rg_theta[3];
+    const h8_real rg_f2_mx5_x = cos_rg_theta[2]*rg_f3_mx5_x + rg_f4_mx5_z*sin_rg_theta[2];
+    const h8_real rg_f2_mx5_y = -cos_rg_theta[2]*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_x = cos_rg_theta[2]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_y = -cos_rg_theta[2]*rg_n4_mx5_z - H8_R(0.31)*rg_f3_mx5_z
+        + rg_n3_mx5_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_z = (H8_R(0.31))*rg_f2_mx5_y + rg_n3_mx5_z;
+    const h8_real rg_f1_mx5_x = cos_rg_theta[1]*rg_f2_mx5_x - rg_f2_mx5_y*sin_rg_theta[1];
+    const h8_real rg_f1_mx5_z = cos_rg_theta[1]*rg_f2_mx5_y + rg_f2_mx5_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx5_z = cos_rg_theta[1]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[1];
+    const h8_real rg_fb0_mx5 = -cos_rg_theta[0]*rg_f1_mx5_x - rg_f3_mx5_z*sin_rg_theta[0];
+    const h8_real rg_fb1_mx5 = cos_rg_theta[0]*rg_f3_mx5_z - rg_f1_mx5_x*sin_rg_theta[0];
+    const h8_real t187 = -t180;
+    const h8_real t188 = rg_dw5_z + t187;
+    const h8_real rg_f5_my5_x = -t188;
+    const h8_real t189 = (rg_w5_x*rg_w5_x);
+    const h8_real rg_f5_my5_y = -t179 - t189;
+    const h8_real t190 = rg_w5_y*rg_w5_z;
+    const h8_real t191 = rg_dw5_x + t190;
+    const h8_real rg_f5_my5_z = t191;
+    const h8_real rg_f4_my5_x = cos_rg_theta[4]*rg_f5_my5_x - rg_f5_my5_y*sin_rg_theta[4];
+    const h8_real rg_f4_my5_z = cos_rg_theta[4]*rg_f5_my5_y + rg_f5_my5_x*sin_rg_theta[4];
+    const h8_real rg_n4_my5_x = -t186;
+    const h8_real rg_n4_my5_z = t185;
+    const h8_real rg_f3_my5_x = cos_rg_theta[3]*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta[3];
+    const h8_real rg_f3_my5_z = -cos_rg_theta[3]*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta[3];
+    const h8_real rg_n3_my5_x = cos_rg_theta[3]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[3]
+        - H8_R(0.37)*rg_f3_my5_z;
+    const h8_real rg_n3_my5_z = cos_rg_theta[3]*rg_dv5_x + (H8_R(0.37))*rg_f3_my5_x
+        + rg_n4_my5_x*sin_rg_theta[3];
+    const h8_real rg_f2_my5_x = cos_rg_theta[2]*rg_f3_my5_x + rg_f4_my5_z*sin_rg_theta[2];
+    const h8_real rg_f2_my5_y = -cos_rg_theta[2]*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta[2];
+    const h8_real rg_n2_my5_x = cos_rg_theta[2]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[2];
+    const h8_real rg_n2_my5_y = -cos_rg_theta[2]*rg_n4_my5_z - H8_R(0.31)*rg_f3_my5_z
+        + rg_n3_my5_x*sin_rg_theta[2];
+    const h8_real rg_n2_my5_z = (H8_R(0.31))*rg_f2_my5_y + rg_n3_my5_z;
+    const h8_real rg_f1_my5_x = cos_rg_theta[1]*rg_f2_my5_x - rg_f2_my5_y*sin_rg_theta[1];
+    const h8_real rg_f1_my5_z = cos_rg_theta[1]*rg_f2_my5_y + rg_f2_my5_x*sin_rg_theta[1];
+    const h8_real rg_n1_my5_z = cos_rg_theta[1]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[1];
+    const h8_real rg_fb0_my5 = -cos_rg_theta[0]*rg_f1_my5_x - rg_f3_my5_z*sin_rg_theta[0];
+    const h8_real rg_fb1_my5 = cos_rg_theta[0]*rg_f3_my5_z - rg_f1_my5_x*sin_rg_theta[0];
+    const h8_real t192 = rg_dw5_y + t182;
+    const h8_real t193 = -t190;
+    const h8_real t194 = rg_dw5_x + t193;
+    const h8_real rg_n5_XX5_y = t182;
+    const h8_real rg_n5_XX5_z = t187;
+    const h8_real rg_n4_XX5_x = cos_rg_theta[4]*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XX5_z = cos_rg_theta[4]*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XX5_x = cos_rg_theta[3]*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XX5_z = -cos_rg_theta[3]*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XX5_x = cos_rg_theta[2]*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XX5_y = -cos_rg_theta[2]*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX5_z = cos_rg_theta[1]*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta[1];
+    const h8_real rg_n5_XY5_x = t184;
+    const h8_real rg_n5_XY5_y = t191;
+    const h8_real rg_n5_XY5_z = -t178 + t189;
+    const h8_real rg_n4_XY5_x = cos_rg_theta[4]*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XY5_z = cos_rg_theta[4]*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XY5_x = cos_rg_theta[3]*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XY5_z = -cos_rg_theta[3]*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XY5_x = cos_rg_theta[2]*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XY5_y = -cos_rg_theta[2]*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY5_z = cos_rg_theta[1]*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta[1];
+    const h8_real rg_n5_XZ5_x = t181;
+    const h8_real t195 = -t179;
+    const h8_real rg_n5_XZ5_y = -t189 - t195;
+    const h8_real rg_n5_XZ5_z = t194;
+    const h8_real rg_n4_XZ5_x = cos_rg_theta[4]*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XZ5_z = cos_rg_theta[4]*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XZ5_x = cos_rg_theta[3]*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XZ5_z = -cos_rg_theta[3]*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XZ5_x = cos_rg_theta[2]*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XZ5_y = -cos_rg_theta[2]*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ5_z = cos_rg_theta[1]*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta[1];
+    const h8_real rg_n5_YZ5_x = t178 + t195;
+    const h8_real rg_n5_YZ5_y = t188;
+    const h8_real rg_n5_YZ5_z = t192;
+    const h8_real rg_n4_YZ5_x = cos_rg_theta[4]*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_YZ5_z = cos_rg_theta[4]*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_YZ5_x = cos_rg_theta[3]*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta[3];
+    const h8_real rg_n3_YZ5_z = -cos_rg_theta[3]*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_YZ5_x = cos_rg_theta[2]*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_YZ5_y = -cos_rg_theta[2]*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ5_z = cos_rg_theta[1]*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta[1];
+    const h8_real rg_n5_ZZ5_x = t190;
+    const h8_real rg_n5_ZZ5_y = t183;
+    const h8_real rg_n4_ZZ5_x = cos_rg_theta[4]*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_ZZ5_z = cos_rg_theta[4]*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_ZZ5_x = cos_rg_theta[3]*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta[3];
+    const h8_real rg_n3_ZZ5_z = -cos_rg_theta[3]*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_ZZ5_x = cos_rg_theta[2]*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ5_y = -cos_rg_theta[2]*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ5_z = cos_rg_theta[1]*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta[1];
+    const h8_real t199 = pm_jp01*t61;
+    const h8_real t200 = pm_jp22*rg_fb1_mx1;
+    const h8_real t201 = pm_inv_det_jp*rg_fb0_mx1;
+    const h8_real hr_lam0_1 = -pm_jp12*rg_fb1_mx1*t63 + t200*t61 - t201*t52 + t201*t55;
+    const h8_real hr_lam1_1 = pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1 - t200*t65 - t201*t54;
+    const h8_real hr_lam2_1 = rg_fb1_mx1*t66 - rg_fb1_mx1*t67 - t201*t53 + t201*t57;
+    const h8_real t202 = pm_jp22*rg_fb1_my1;
+    const h8_real t203 = pm_inv_det_jp*rg_fb0_my1;
+    const h8_real hr_lam0_2 = -pm_jp12*rg_fb1_my1*t63 + t202*t61 - t203*t52 + t203*t55;
+    const h8_real hr_lam1_2 = pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1 - t202*t65 - t203*t54;
+    const h8_real hr_lam2_2 = rg_fb1_my1*t66 - rg_fb1_my1*t67 - t203*t53 + t203*t57;
+    const h8_real t207 = pm_jp21*rg_f1_mx2_z;
+    const h8_real t208 = pm_jp22*rg_fb1_mx2;
+    const h8_real t209 = pm_inv_det_jp*rg_fb0_mx2;
+    const h8_real hr_lam0_11 = -pm_jp11*rg_f1_mx2_z*t63 - pm_jp12*rg_fb1_mx2*t63 + t207*t61
+        + t208*t61 - t209*t52 + t209*t55;
+    const h8_real hr_lam1_11 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2
+        - t207*t65 - t208*t65 - t209*t54;
+    const h8_real hr_lam2_11 = -rg_f1_mx2_z*t199 + rg_f1_mx2_z*t68 + rg_fb1_mx2*t66 - rg_fb1_mx2*t67
+        - t209*t53 + t209*t57;
+    const h8_real t210 = pm_jp21*rg_f1_my2_z;
+    const h8_real t211 = pm_jp22*rg_fb1_my2;
+    const h8_real t212 = pm_inv_det_jp*rg_fb0_my2;
+    const h8_real hr_lam0_12 = -pm_jp11*rg_f1_my2_z*t63 - pm_jp12*rg_fb1_my2*t63 + t210*t61
+        + t211*t61 - t212*t52 + t212*t55;
+    const h8_real hr_lam1_12 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2
+        - t210*t65 - t211*t65 - t212*t54;
+    const h8_real hr_lam2_12 = -rg_f1_my2_z*t199 + rg_f1_my2_z*t68 + rg_fb1_my2*t66 - rg_fb1_my2*t67
+        - t212*t53 + t212*t57;
+    const h8_real t219 = pm_jp21*rg_f1_mx3_z;
+    const h8_real t220 = pm_jp22*rg_fb1_mx3;
+    const h8_real t221 = pm_inv_det_jp*rg_fb0_mx3;
+    const h8_real hr_lam0_21 = -pm_jp11*rg_f1_mx3_z*t63 - pm_jp12*rg_fb1_mx3*t63 + t219*t61
+        + t220*t61 - t221*t52 + t221*t55;
+    const h8_real hr_lam1_21 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3
+        - t219*t65 - t220*t65 - t221*t54;
+    const h8_real hr_lam2_21 = -rg_f1_mx3_z*t199 + rg_f1_mx3_z*t68 + rg_fb1_mx3*t66 - rg_fb1_mx3*t67
+        - t221*t53 + t221*t57;
+    const h8_real t222 = pm_jp21*rg_f1_my3_z;
+    const h8_real t223 = pm_jp22*rg_fb1_my3;
+    const h8_real t224 = pm_inv_det_jp*rg_fb0_my3;
+    const h8_real hr_lam0_22 = -pm_jp11*rg_f1_my3_z*t63 - pm_jp12*rg_fb1_my3*t63 + t222*t61
+        + t223*t61 - t224*t52 + t224*t55;
+    const h8_real hr_lam1_22 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3
+        - t222*t65 - t223*t65 - t224*t54;
+    const h8_real hr_lam2_22 = -rg_f1_my3_z*t199 + rg_f1_my3_z*t68 + rg_fb1_my3*t66 - rg_fb1_my3*t67
+        - t224*t53 + t224*t57;
+    const h8_real t231 = pm_jp21*rg_f1_mx4_z;
+    const h8_real t232 = pm_jp22*rg_fb1_mx4;
+    const h8_real t233 = pm_inv_det_jp*rg_fb0_mx4;
+    const h8_real hr_lam0_31 = -pm_jp11*rg_f1_mx4_z*t63 - pm_jp12*rg_fb1_mx4*t63 + t231*t61
+        + t232*t61 - t233*t52 + t233*t55;
+    const h8_real hr_lam1_31 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4
+        - t231*t65 - t232*t65 - t233*t54;
+    const h8_real hr_lam2_31 = -rg_f1_mx4_z*t199 + rg_f1_mx4_z*t68 + rg_fb1_mx4*t66 - rg_fb1_mx4*t67
+        - t233*t53 + t233*t57;
+    const h8_real t234 = pm_jp21*rg_f1_my4_z;
+    const h8_real t235 = pm_jp22*rg_fb1_my4;
+    const h8_real t236 = pm_inv_det_jp*rg_fb0_my4;
+    const h8_real hr_lam0_32 = -pm_jp11*rg_f1_my4_z*t63 - pm_jp12*rg_fb1_my4*t63 + t234*t61
+        + t235*t61 - t236*t52 + t236*t55;
+    const h8_real hr_lam1_32 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4
+        - t234*t65 - t235*t65 - t236*t54;
+    const h8_real hr_lam2_32 = -rg_f1_my4_z*t199 + rg_f1_my4_z*t68 + rg_fb1_my4*t66 - rg_fb1_my4*t67
+        - t236*t53 + t236*t57;
+    const h8_real t243 = pm_jp21*rg_f1_mx5_z;
+    const h8_real t244 = pm_jp22*rg_fb1_mx5;
+    const h8_real t245 = pm_inv_det_jp*rg_fb0_mx5;
+    const h8_real hr_lam0_41 = -pm_jp11*rg_f1_mx5_z*t63 - pm_jp12*rg_fb1_mx5*t63 + t243*t61
+        + t244*t61 - t245*t52 + t245*t55;
+    const h8_real hr_lam1_41 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5
+        - t243*t65 - t244*t65 - t245*t54;
+    const h8_real hr_lam2_41 = -rg_f1_mx5_z*t199 + rg_f1_mx5_z*t68 + rg_fb1_mx5*t66 - rg_fb1_mx5*t67
+        - t245*t53 + t245*t57;
+    const h8_real t246 = pm_jp21*rg_f1_my5_z;
+    const h8_real t247 = pm_jp22*rg_fb1_my5;
+    const h8_real t248 = pm_inv_det_jp*rg_fb0_my5;
+    const h8_real hr_lam0_42 = -pm_jp11*rg_f1_my5_z*t63 - pm_jp12*rg_fb1_my5*t63 + t246*t61
+        + t247*t61 - t248*t52 + t248*t55;
+    const h8_real hr_lam1_42 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5
+        - t246*t65 - t247*t65 - t248*t54;
+    const h8_real hr_lam2_42 = -rg_f1_my5_z*t199 + rg_f1_my5_z*t68 + rg_fb1_my5*t66 - rg_fb1_my5*t67
+        - t248*t53 + t248*t57;
+    const h8_real hr_e5_m_p = t89;
+    const h8_real t252 = pm_jp21*t61;
+    const h8_real t253 = pm_ddp0*pm_inv_det_jp;
+    const h8_real t254 = pm_jp12*t63;
+    const h8_real hr_y0_m_p = hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        - hr_e5_m_p*pm_jphi0*t252 + pm_ddp0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0 - pm_ddp1*pm_jphi0*t254
+        - pm_jphi0*t253*t52;
+    const h8_real t255 = hr_e5_m_p*pm_jphi1;
+    const h8_real t256 = pm_jp21*t65;
+    const h8_real t257 = pm_jphi1*t253;
+    const h8_real t258 = pm_ddp1*pm_jphi1;
+    const h8_real t259 = pm_jp02*t63;
+    const h8_real t260 = pm_jp01*t63;
+    const h8_real t261 = pm_jp22*t65;
+    const h8_real hr_y1_m_p = t255*t256 - t255*t260 - t257*t54 + t257*t56 + t258*t259 - t258*t261;
+    const h8_real hr_y2_m_p = hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+        - hr_e5_m_p*pm_jphi2*t68 + pm_ddp0*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+        + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2 - pm_ddp1*pm_jphi2*t67 - pm_jphi2*t253*t53;
+    const h8_real hr_e0_m_a = (H8_R(4.905))*cos_phi[0] + (H8_R(0.3333333333333333))*ddq_0;
+    const h8_real hr_e1_m_a = (H8_R(4.905))*cos_phi[1] + (H8_R(0.3333333333333333))*ddq_1;
+    const h8_real hr_e2_m_a = (H8_R(4.905))*cos_phi[2] + (H8_R(0.3333333333333333))*ddq_2;
+    const h8_real hr_e0_m_b = (H8_R(9.81))*cos_phi[0] + ddq_0;
+    const h8_real hr_e1_m_b = (H8_R(9.81))*cos_phi[1] + ddq_1;
+    const h8_real hr_e2_m_b = (H8_R(9.81))*cos_phi[2] + ddq_2;
+    const h8_real hr_e3_m_b = H8_R(3.0)*pm_ddp0;
+    const h8_real hr_e4_m_b = H8_R(3.0)*pm_ddp1;
+    const h8_real hr_e5_m_b = H8_R(3.0)*pm_ddp2 + H8_R(29.43);
+    const h8_real t262 = hr_e3_m_b*pm_inv_det_jp;
+    const h8_real t263 = pm_jphi0*t262;
+    const h8_real t264 = hr_e4_m_b*pm_jphi0;
+    const h8_real t265 = hr_e5_m_b*pm_jphi0;
+    const h8_real hr_y0_m_b = hr_e0_m_b + pm_jp11*t265*t63 + pm_jp22*t264*t61 - t252*t265
+        - t254*t264 - t263*t52 + t263*t55;
+    const h8_real t266 = pm_jphi1*t262;
+    const h8_real t267 = hr_e4_m_b*pm_jphi1;
+    const h8_real t268 = hr_e5_m_b*pm_jphi1;
+    const h8_real hr_y1_m_b = hr_e1_m_b + t256*t268 + t259*t267 - t260*t268 - t261*t267 - t266*t54
+        + t266*t56;
+    const h8_real t269 = pm_jphi2*t262;
+    const h8_real t270 = hr_e4_m_b*pm_jphi2;
+    const h8_real t271 = hr_e5_m_b*pm_jphi2;
+    const h8_real hr_y2_m_b = hr_e2_m_b + t199*t271 - t269*t53 + t269*t57 + t270*t66 - t270*t67
+        - t271*t68;
+    const h8_real out_tau_0 = beta_0*hr_y0_m_p + beta_1*hr_e0_m_a - beta_13*hr_lam0_21*pm_jphi0
+        - beta_14*hr_lam0_22*pm_jphi0 + beta_2*hr_y0_m_b - beta_20*hr_lam0_31*pm_jphi0
+        - beta_21*hr_lam0_32*pm_jphi0 - beta_27*hr_lam0_41*pm_jphi0 - beta_28*hr_lam0_42*pm_jphi0
+        - beta_3*hr_lam0_1*pm_jphi0 - beta_4*hr_lam0_2*pm_jphi0 - beta_6*hr_lam0_11*pm_jphi0
+        - beta_7*hr_lam0_12*pm_jphi0;
+    const h8_real out_tau_1 = beta_0*hr_y1_m_p + beta_1*hr_e1_m_a - beta_13*hr_lam1_21*pm_jphi1
+        - beta_14*hr_lam1_22*pm_jphi1 + beta_2*hr_y1_m_b - beta_20*hr_lam1_31*pm_jphi1
+        - beta_21*hr_lam1_32*pm_jphi1 - beta_27*hr_lam1_41*pm_jphi1 - beta_28*hr_lam1_42*pm_jphi1
+        - beta_3*hr_lam1_1*pm_jphi1 - beta_4*hr_lam1_2*pm_jphi1 - beta_6*hr_lam1_11*pm_jphi1
+        - beta_7*hr_lam1_12*pm_jphi1;
+    const h8_real out_tau_2 = beta_0*hr_y2_m_p + beta_1*hr_e2_m_a - beta_13*hr_lam2_21*pm_jphi2
+        - beta_14*hr_lam2_22*pm_jphi2 + beta_2*hr_y2_m_b - beta_20*hr_lam2_31*pm_jphi2
+        - beta_21*hr_lam2_32*pm_jphi2 - beta_27*hr_lam2_41*pm_jphi2 - beta_28*hr_lam2_42*pm_jphi2
+        - beta_3*hr_lam2_1*pm_jphi2 - beta_4*hr_lam2_2*pm_jphi2 - beta_6*hr_lam2_11*pm_jphi2
+        - beta_7*hr_lam2_12*pm_jphi2;
+    const h8_real out_tau_3 = beta_10*rg_n1_XZ2_z + beta_11*rg_n1_YZ2_z + beta_12*rg_n1_ZZ2_z
+        + beta_13*rg_n1_mx3_z + beta_14*rg_n1_my3_z + beta_15*rg_n1_XX3_z + beta_16*rg_n1_XY3_z
+        + beta_17*rg_n1_XZ3_z + beta_18*rg_n1_YZ3_z + beta_19*rg_n1_ZZ3_z + beta_20*rg_n1_mx4_z
+        + beta_21*rg_n1_my4_z + beta_22*rg_n1_XX4_z + beta_23*rg_n1_XY4_z + beta_24*rg_n1_XZ4_z
+        + beta_25*rg_n1_YZ4_z + beta_26*rg_n1_ZZ4_z + beta_27*rg_n1_mx5_z + beta_28*rg_n1_my5_z
+        + beta_29*rg_n1_XX5_z + beta_3*rg_dv1_y + beta_30*rg_n1_XY5_z + beta_31*rg_n1_XZ5_z
+        + beta_32*rg_n1_YZ5_z + beta_33*rg_n1_ZZ5_z - beta_4*rg_dv1_x + beta_5*ddq_3
+        + beta_6*rg_n1_mx2_z + beta_7*rg_n1_my2_z + beta_8*rg_n1_XX2_z + beta_9*rg_n1_XY2_z;
+    const h8_real t272 = beta_15*rg_n3_XX3_z + beta_16*rg_n3_XY3_z + beta_17*rg_n3_XZ3_z
+        + beta_18*rg_n3_YZ3_z + beta_19*rg_dw3_z + beta_22*rg_n3_XX4_z + beta_23*rg_n3_XY4_z
+        + beta_24*rg_n3_XZ4_z + beta_25*rg_n3_YZ4_z + beta_26*rg_n3_ZZ4_z + beta_29*rg_n3_XX5_z
+        + beta_30*rg_n3_XY5_z + beta_31*rg_n3_XZ5_z + beta_32*rg_n3_YZ5_z + beta_33*rg_n3_ZZ5_z;
+    const h8_real out_tau_4 = beta_10*rg_n2_XZ2_z + beta_11*rg_n2_YZ2_z + beta_12*ddq_4
+        + beta_13*rg_n2_mx3_z + beta_14*rg_n2_my3_z + beta_20*rg_n2_mx4_z + beta_21*rg_n2_my4_z
+        + beta_27*rg_n2_mx5_z + beta_28*rg_n2_my5_z + beta_6*rg_dv2_y - beta_7*rg_dv2_x
+        + beta_8*rg_n2_XX2_z + beta_9*rg_n2_XY2_z + t272;
+    const h8_real out_tau_5 = beta_13*rg_dv3_y - beta_14*rg_dv3_x + beta_20*rg_n3_mx4_z
+        + beta_21*rg_n3_my4_z + beta_27*rg_n3_mx5_z + beta_28*rg_n3_my5_z + t272;
+    const h8_real out_tau_6 = beta_20*rg_dv4_y - beta_21*rg_dv4_x + beta_22*rg_n4_XX4_z
+        + beta_23*rg_n4_XY4_z + beta_24*rg_n4_XZ4_z + beta_25*rg_n4_YZ4_z + beta_26*rg_dw4_z
+        + beta_27*rg_n4_mx5_z + beta_28*rg_n4_my5_z + beta_29*rg_n4_XX5_z + beta_30*rg_n4_XY5_z
+        + beta_31*rg_n4_XZ5_z + beta_32*rg_n4_YZ5_z + beta_33*rg_n4_ZZ5_z;
+    const h8_real out_tau_7 = beta_27*rg_dv5_y - beta_28*rg_dv5_x + beta_29*rg_n5_XX5_z
+        + beta_30*rg_n5_XY5_z + beta_31*rg_n5_XZ5_z + beta_32*rg_n5_YZ5_z + beta_33*rg_dw5_z;
+    if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3)
+        && isfinite(out_tau_4) && isfinite(out_tau_5) && isfinite(out_tau_6)
+        && isfinite(out_tau_7))) return H8_E_OVERFLOW;
+    tau[0] = out_tau_0;
+    tau[1] = out_tau_1;
+    tau[2] = out_tau_2;
+    tau[3] = out_tau_3;
+    tau[4] = out_tau_4;
+    tau[5] = out_tau_5;
+    tau[6] = out_tau_6;
+    tau[7] = out_tau_7;
+    return 0;
+}
+
+/* h8_gravity_beta: 359 mul, 230 add, 5 div, 16 calls, 0 selects. */
+int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8])
+{
+    if (!(isfinite(q[0]) && isfinite(q[1]) && isfinite(q[2]) && isfinite(q[3]) && isfinite(q[4])
+        && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]) && isfinite(beta[0])
+        && isfinite(beta[1]) && isfinite(beta[2]) && isfinite(beta[3]) && isfinite(beta[4])
+        && isfinite(beta[5]) && isfinite(beta[6]) && isfinite(beta[7]) && isfinite(beta[8])
+        && isfinite(beta[9]) && isfinite(beta[10]) && isfinite(beta[11]) && isfinite(beta[12])
+        && isfinite(beta[13]) && isfinite(beta[14]) && isfinite(beta[15]) && isfinite(beta[16])
+        && isfinite(beta[17]) && isfinite(beta[18]) && isfinite(beta[19]) && isfinite(beta[20])
+        && isfinite(beta[21]) && isfinite(beta[22]) && isfinite(beta[23]) && isfinite(beta[24])
+        && isfinite(beta[25]) && isfinite(beta[26]) && isfinite(beta[27]) && isfinite(beta[28])
+        && isfinite(beta[29]) && isfinite(beta[30]) && isfinite(beta[31]) && isfinite(beta[32])
+        && isfinite(beta[33]))) return H8_E_NONFINITE;
+    const h8_real beta_0 = beta[0];
+    const h8_real beta_1 = beta[1];
+    const h8_real beta_2 = beta[2];
+    const h8_real beta_6 = beta[6];
+    const h8_real beta_7 = beta[7];
+    const h8_real beta_13 = beta[13];
+    const h8_real beta_14 = beta[14];
+    const h8_real beta_20 = beta[20];
+    const h8_real beta_21 = beta[21];
+    const h8_real beta_27 = beta[27];
+    const h8_real beta_28 = beta[28];
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, q, cos_phi, sin_phi);
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t8 = cos_phi[1]*platform_x;
+    const h8_real t9 = H8_R(2.0)*sin_phi[1];
+    const h8_real t10 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t11 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t10 - platform_z*t9 + t11 - t7
+        + t8;
+    const h8_real t12 = cos_phi[2]*platform_x;
+    const h8_real t13 = H8_R(2.0)*sin_phi[2];
+    const h8_real t14 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t14 - platform_z*t13 + t11 + t12
+        + t7;
+    const h8_real t15 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t16 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t18 = platform_x*sin_phi[0];
+    const h8_real t19 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t20 = cos_phi[0]*sin_phi[1];
+    const h8_real t21 = H8_R(4.0)*platform_y;
+    const h8_real t22 = sin_phi[0]*t21;
+    const h8_real t23 = sin_phi[1]*t21;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t19
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t22
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t19
+        - H8_R(6.928203230275509)*cos_phi[2]*t20 - cos_phi[2]*t23
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t20
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t12
+        - sin_phi[0]*t16 - sin_phi[0]*t17 - H8_R(6.928203230275509)*sin_phi[0]*t8
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t15 - sin_phi[1]*t17
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t15 - sin_phi[2]*t16
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t18;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
+    const h8_real t24 = sin_phi[2]*t21;
+    const h8_real t25 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t26 = platform_z*t25;
+    const h8_real t27 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t28 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t29 = platform_z*t28;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t25 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t28
+        + H8_R(0.3117691453623979)*sin_phi[2] + t23 - t24 - t26 - t29)
+        + closure_2*(-sin_phi[0]*t25 - t22 + t24 + t26 + t27)
+        + closure_3*(-sin_phi[0]*t28 + t22 - t23 + t27 + t29));
+    const h8_real t30 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t31 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t32 = H8_R(2.0)*platform_z;
+    const h8_real t33 = cos_phi[1]*t32;
+    const h8_real t34 = H8_R(4.0)*platform_x;
+    const h8_real t35 = sin_phi[1]*t34;
+    const h8_real t36 = -cos_phi[2]*t32 - sin_phi[2]*t34;
+    const h8_real t37 = H8_R(4.0)*cos_phi[0];
+    const h8_real t38 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t39 = -platform_z*t37 - H8_R(0.54)*platform_z + H8_R(4.0)*t18 + t38;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t9 - t30 + t31 - t33 - t35 - t36)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t37 + (H8_R(0.36))*sin_phi[2] + t36 + t39)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t37 - H8_R(0.36)*sin_phi[1] + t33 + t35 - t39));
+    const h8_real t40 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t41 = H8_R(2.0)*platform_y;
+    const h8_real t42 = cos_phi[2]*t41;
+    const h8_real t43 = H8_R(3.4641016151377544)*t12;
+    const h8_real t44 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t45 = cos_phi[0]*t21 + (H8_R(0.54))*platform_y;
+    const h8_real t46 = cos_phi[1]*t41 + H8_R(3.4641016151377544)*t8;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t28 + H8_R(0.6235382907247958)*platform_x - t42 + t43 + t44 + t46)
+        + closure_2*(cos_phi[0]*t25 + H8_R(0.3117691453623979)*cos_phi[0] - t40 + t42 - t43 + t44
+        + t45) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t40 - t45
+        - t46 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
+    const h8_real platform_x_refined = -newton_step_x + platform_x;
+    const h8_real platform_y_refined = -newton_step_y + platform_y;
+    const h8_real platform_z_refined = -newton_step_z + platform_z;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t47 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t47;
+    const h8_real t48 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t48;
+    const h8_real t49 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t49;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t10 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = t48 - t9;
+    const h8_real pm_jp20 = cos_phi[2] + t49;
+    const h8_real pm_jp21 = t14 + t47 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t13 + t48;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t38;
+    const h8_real pm_jphi1 = -cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t30;
+    const h8_real pm_jphi2 = -cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t31;
+    const h8_real t50 = pm_jp00*pm_jp11;
+    const h8_real t51 = pm_jp01*pm_jp20;
+    const h8_real t52 = pm_jp10*pm_jp21;
+    const h8_real t53 = pm_jp00*pm_jp21;
+    const h8_real t54 = pm_jp01*pm_jp10;
+    const h8_real t55 = pm_jp11*pm_jp20;
+    const h8_real pm_det_jp = pm_jp02*t52 - pm_jp02*t55 + pm_jp12*t51 - pm_jp12*t53 + pm_jp22*t50
+        - pm_jp22*t54;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
+    h8_real cos_rg_theta[4], sin_rg_theta[4];
+    h8_sincos_n(4, q + 4, cos_rg_theta, sin_rg_theta);
+    const h8_real rg_dv2_x = (H8_R(9.81))*sin_rg_theta[0];
+    const h8_real rg_dv2_y = (H8_R(9.81))*cos_rg_theta[0];
+    const h8_real rg_dv3_x = cos_rg_theta[1]*rg_dv2_x + rg_dv2_y*sin_rg_theta[1];
+    const h8_real rg_dv3_y = cos_rg_theta[1]*rg_dv2_y - rg_dv2_x*sin_rg_theta[1];
+    const h8_real rg_dv4_x = cos_rg_theta[2]*rg_dv3_x;
+    const h8_real rg_dv4_y = -rg_dv3_x*sin_rg_theta[2];
+    const h8_real t66 = -rg_dv3_y*sin_rg_theta[2];
+    const h8_real rg_n3_mx4_x = t66;
+    const h8_real t67 = cos_rg_theta[2]*rg_dv3_y;
+    const h8_real rg_n3_mx4_z = t67;
+    const h8_real rg_n2_mx4_x = cos_rg_theta[1]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[1];
+    const h8_real rg_n2_mx4_y = -cos_rg_theta[1]*rg_dv4_y + rg_n3_mx4_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx4_z = cos_rg_theta[0]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[0];
+    const h8_real rg_n3_my4_x = -t67;
+    const h8_real rg_n3_my4_z = t66;
+    const h8_real rg_n2_my4_x = cos_rg_theta[1]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[1];
+    const h8_real rg_n2_my4_y = cos_rg_theta[1]*rg_dv4_x + rg_n3_my4_x*sin_rg_theta[1];
+    const h8_real rg_n1_my4_z = cos_rg_theta[0]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[0];
+    const h8_real rg_dv5_x = cos_rg_theta[3]*rg_dv4_x - rg_dv3_y*sin_rg_theta[3];
+    const h8_real rg_dv5_y = -cos_rg_theta[3]*rg_dv3_y - rg_dv4_x*sin_rg_theta[3];
+    const h8_real t70 = -rg_dv4_y*sin_rg_theta[3];
+    const h8_real rg_n4_mx5_x = t70;
+    const h8_real t71 = cos_rg_theta[3]*rg_dv4_y;
+    const h8_real rg_n4_mx5_z = t71;
+    const h8_real rg_n3_mx5_x = cos_rg_theta[2]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[2];
+    const h8_real rg_n3_mx5_z = -cos_rg_theta[2]*rg_dv5_y + rg_n4_mx5_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_x = cos_rg_theta[1]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[1];
+    const h8_real rg_n2_mx5_y = -cos_rg_theta[1]*rg_n4_mx5_z + rg_n3_mx5_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx5_z = cos_rg_theta[0]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[0];
+    const h8_real rg_n4_my5_x = -t71;
+    const h8_real rg_n4_my5_z = t70;
+    const h8_real rg_n3_my5_x = cos_rg_theta[2]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[2];
+    const h8_real rg_n3_my5_z = cos_rg_theta[2]*rg_dv5_x + rg_n4_my5_x*sin_rg_theta[2];
+    const h8_real rg_n2_my5_x = cos_rg_theta[1]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[1];
+    const h8_real rg_n2_my5_y = -cos_rg_theta[1]*rg_n4_my5_z + rg_n3_my5_x*sin_rg_theta[1];
+    const h8_real rg_n1_my5_z = cos_rg_theta[0]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[0];
+    const h8_real t72 = (H8_R(9.81))*pm_inv_det_jp;
+    const h8_real t73 = t52*t72;
+    const h8_real t74 = t53*t72;
+    const h8_real t75 = t50*t72;
+    const h8_real hr_y0_m_p = (H8_R(9.81))*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - pm_jphi0*t73;
+    const h8_real hr_y1_m_p = -pm_jphi1*t51*t72 + pm_jphi1*t74;
+    const h8_real hr_y2_m_p = (H8_R(9.81))*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jphi2*t75;
+    const h8_real hr_e0_m_a = (H8_R(4.905))*cos_phi[0];
+    const h8_real hr_e1_m_a = (H8_R(4.905))*cos_phi[1];
+    const h8_real hr_e2_m_a = (H8_R(4.905))*cos_phi[2];
+    const h8_real hr_e0_m_b = (H8_R(9.81))*cos_phi[0];
+    const h8_real hr_e1_m_b = (H8_R(9.81))*cos_phi[1];
+    const h8_real hr_e2_m_b = (H8_R(9.81))*cos_phi[2];
+    const h8_real t95 = (H8_R(29.43))*pm_inv_det_jp;
+    const h8_real t96 = pm_jphi0*t95;
+    const h8_real hr_y0_m_b = hr_e0_m_b - t52*t96 + t55*t96;
+    const h8_real t97 = pm_jphi1*t95;
+    const h8_real hr_y1_m_b = hr_e1_m_b - t51*t97 + t53*t97;
+    const h8_real t98 = pm_jphi2*t95;
+    const h8_real hr_y2_m_b = hr_e2_m_b - t50*t98 + t54*t98;
+    const h8_real out_g_0 = beta_0*hr_y0_m_p + beta_1*hr_e0_m_a + beta_2*hr_y0_m_b;
+    const h8_real out_g_1 = beta_0*hr_y1_m_p + beta_1*hr_e1_m_a + beta_2*hr_y1_m_b;
+    const h8_real out_g_2 = beta_0*hr_y2_m_p + beta_1*hr_e2_m_a + beta_2*hr_y2_m_b;
+    const h8_real out_g_3 = beta_20*rg_n1_mx4_z + beta_21*rg_n1_my4_z + beta_27*rg_n1_mx5_z
+        + beta_28*rg_n1_my5_z;
+    const h8_real t99 = beta_13*rg_dv3_y - beta_14*rg_dv3_x + beta_20*rg_n3_mx4_z
+        + beta_21*rg_n3_my4_z + beta_27*rg_n3_mx5_z + beta_28*rg_n3_my5_z;
+    const h8_real out_g_4 = beta_6*rg_dv2_y - beta_7*rg_dv2_x + t99;
+    const h8_real out_g_5 = t99;
+    const h8_real out_g_6 = beta_20*rg_dv4_y - beta_21*rg_dv4_x + beta_27*rg_n4_mx5_z
+        + beta_28*rg_n4_my5_z;
+    const h8_real out_g_7 = beta_27*rg_dv5_y - beta_28*rg_dv5_x;
+    if (!(isfinite(out_g_0) && isfinite(out_g_1) && isfinite(out_g_2) && isfinite(out_g_3)
+        && isfinite(out_g_4) && isfinite(out_g_5) && isfinite(out_g_6)
+        && isfinite(out_g_7))) return H8_E_OVERFLOW;
+    g[0] = out_g_0;
+    g[1] = out_g_1;
+    g[2] = out_g_2;
+    g[3] = out_g_3;
+    g[4] = out_g_4;
+    g[5] = out_g_5;
+    g[6] = out_g_6;
+    g[7] = out_g_7;
+    return 0;
+}
+
+/* h8_mass_matrix_beta: 516 mul, 347 add, 5 div, 18 calls, 0 selects. */
+int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64])
+{
+    if (!(isfinite(q[0]) && isfinite(q[1]) && isfinite(q[2]) && isfinite(q[3]) && isfinite(q[4])
+        && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]) && isfinite(beta[0])
+        && isfinite(beta[1]) && isfinite(beta[2]) && isfinite(beta[3]) && isfinite(beta[4])
+        && isfinite(beta[5]) && isfinite(beta[6]) && isfinite(beta[7]) && isfinite(beta[8])
+        && isfinite(beta[9]) && isfinite(beta[10]) && isfinite(beta[11]) && isfinite(beta[12])
+        && isfinite(beta[13]) && isfinite(beta[14]) && isfinite(beta[15]) && isfinite(beta[16])
+        && isfinite(beta[17]) && isfinite(beta[18]) && isfinite(beta[19]) && isfinite(beta[20])
+        && isfinite(beta[21]) && isfinite(beta[22]) && isfinite(beta[23]) && isfinite(beta[24])
+        && isfinite(beta[25]) && isfinite(beta[26]) && isfinite(beta[27]) && isfinite(beta[28])
+        && isfinite(beta[29]) && isfinite(beta[30]) && isfinite(beta[31]) && isfinite(beta[32])
+        && isfinite(beta[33]))) return H8_E_NONFINITE;
+    const h8_real beta_0 = beta[0];
+    const h8_real beta_1 = beta[1];
+    const h8_real beta_2 = beta[2];
+    const h8_real beta_3 = beta[3];
+    const h8_real beta_4 = beta[4];
+    const h8_real beta_5 = beta[5];
+    const h8_real beta_6 = beta[6];
+    const h8_real beta_7 = beta[7];
+    const h8_real beta_8 = beta[8];
+    const h8_real beta_9 = beta[9];
+    const h8_real beta_10 = beta[10];
+    const h8_real beta_11 = beta[11];
+    const h8_real beta_12 = beta[12];
+    const h8_real beta_13 = beta[13];
+    const h8_real beta_14 = beta[14];
+    const h8_real beta_15 = beta[15];
+    const h8_real beta_16 = beta[16];
+    const h8_real beta_17 = beta[17];
+    const h8_real beta_18 = beta[18];
+    const h8_real beta_19 = beta[19];
+    const h8_real beta_20 = beta[20];
+    const h8_real beta_21 = beta[21];
+    const h8_real beta_22 = beta[22];
+    const h8_real beta_23 = beta[23];
+    const h8_real beta_24 = beta[24];
+    const h8_real beta_25 = beta[25];
+    const h8_real beta_26 = beta[26];
+    const h8_real beta_27 = beta[27];
+    const h8_real beta_28 = beta[28];
+    const h8_real beta_29 = beta[29];
+    const h8_real beta_30 = beta[30];
+    const h8_real beta_31 = beta[31];
+    const h8_real beta_32 = beta[32];
+    const h8_real beta_33 = beta[33];
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, q, cos_phi, sin_phi);
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t8 = cos_phi[1]*platform_x;
+    const h8_real t9 = H8_R(2.0)*sin_phi[1];
+    const h8_real t10 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t11 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t10 - platform_z*t9 + t11 - t7
+        + t8;
+    const h8_real t12 = cos_phi[2]*platform_x;
+    const h8_real t13 = H8_R(2.0)*sin_phi[2];
+    const h8_real t14 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t14 - platform_z*t13 + t11 + t12
+        + t7;
+    const h8_real t15 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t16 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t18 = platform_x*sin_phi[0];
+    const h8_real t19 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t20 = cos_phi[0]*sin_phi[1];
+    const h8_real t21 = H8_R(4.0)*platform_y;
+    const h8_real t22 = sin_phi[0]*t21;
+    const h8_real t23 = sin_phi[1]*t21;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t19
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t22
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t19
+        - H8_R(6.928203230275509)*cos_phi[2]*t20 - cos_phi[2]*t23
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t20
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t12
+        - sin_phi[0]*t16 - sin_phi[0]*t17 - H8_R(6.928203230275509)*sin_phi[0]*t8
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t15 - sin_phi[1]*t17
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t15 - sin_phi[2]*t16
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t18;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
+    const h8_real t24 = sin_phi[2]*t21;
+    const h8_real t25 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t26 = platform_z*t25;
+    const h8_real t27 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t28 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t29 = platform_z*t28;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t25 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t28
+        + H8_R(0.3117691453623979)*sin_phi[2] + t23 - t24 - t26 - t29)
+        + closure_2*(-sin_phi[0]*t25 - t22 + t24 + t26 + t27)
+        + closure_3*(-sin_phi[0]*t28 + t22 - t23 + t27 + t29));
+    const h8_real t30 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t31 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t32 = H8_R(2.0)*platform_z;
+    const h8_real t33 = cos_phi[1]*t32;
+    const h8_real t34 = H8_R(4.0)*platform_x;
+    const h8_real t35 = sin_phi[1]*t34;
+    const h8_real t36 = -cos_phi[2]*t32 - sin_phi[2]*t34;
+    const h8_real t37 = H8_R(4.0)*cos_phi[0];
+    const h8_real t38 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t39 = -platform_z*t37 - H8_R(0.54)*platform_z + H8_R(4.0)*t18 + t38;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t9 - t30 + t31 - t33 - t35 - t36)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t37 + (H8_R(0.36))*sin_phi[2] + t36 + t39)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t37 - H8_R(0.36)*sin_phi[1] + t33 + t35 - t39));
+    const h8_real t40 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t41 = H8_R(2.0)*platform_y;
+    const h8_real t42 = cos_phi[2]*t41;
+    const h8_real t43 = H8_R(3.4641016151377544)*t12;
+    const h8_real t44 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t45 = cos_phi[0]*t21 + (H8_R(0.54))*platform_y;
+    const h8_real t46 = cos_phi[1]*t41 + H8_R(3.4641016151377544)*t8;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t28 + H8_R(0.6235382907247958)*platform_x - t42 + t43 + t44 + t46)
+        + closure_2*(cos_phi[0]*t25 + H8_R(0.3117691453623979)*cos_phi[0] - t40 + t42 - t43 + t44
+        + t45) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t40 - t45
+        - t46 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
+    const h8_real platform_x_refined = -newton_step_x + platform_x;
+    const h8_real platform_y_refined = -newton_step_y + platform_y;
+    const h8_real platform_z_refined = -newton_step_z + platform_z;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t47 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t47;
+    const h8_real t48 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t48;
+    const h8_real t49 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t49;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t10 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = t48 - t9;
+    const h8_real pm_jp20 = cos_phi[2] + t49;
+    const h8_real pm_jp21 = t14 + t47 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t13 + t48;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t38;
+    const h8_real pm_jphi1 = -cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t30;
+    const h8_real pm_jphi2 = -cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t31;
+    const h8_real t50 = pm_jp11*pm_jp22;
+    const h8_real t51 = pm_jp01*pm_jp12;
+    const h8_real t52 = pm_jp02*pm_jp21;
+    const h8_real t53 = pm_jp01*pm_jp22;
+    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp02*pm_jp11*pm_jp20
+        + pm_jp10*t52 - pm_jp10*t53 + pm_jp20*t51;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
+    h8_real cos_cr_theta[5], sin_cr_theta[5];
+    h8_sincos_n(5, q + 3, cos_cr_theta, sin_cr_theta);
+    const h8_real t54 = beta_27*cos_cr_theta[4] - beta_28*sin_cr_theta[4];
+    const h8_real cr_hc4_x = beta_20 + t54;
+    const h8_real t55 = beta_27*sin_cr_theta[4] + beta_28*cos_cr_theta[4];
+    const h8_real cr_hc4_z = t55;
+    const h8_real t56 = (cos_cr_theta[4]*cos_cr_theta[4]);
+    const h8_real t57 = cos_cr_theta[4]*sin_cr_theta[4];
+    const h8_real t58 = H8_R(2.0)*beta_30*t57;
+    const h8_real cr_Jc4_00 = beta_22 + beta_29*t56 - t58;
+    const h8_real t59 = beta_32*sin_cr_theta[4];
+    const h8_real t60 = beta_31*cos_cr_theta[4];
+    const h8_real cr_Jc4_01 = beta_23 + t59 - t60;
+    const h8_real t61 = (sin_cr_theta[4]*sin_cr_theta[4]);
+    const h8_real cr_Jc4_02 = beta_24 + beta_29*t57 + beta_30*t56 - beta_30*t61;
+    const h8_real t62 = beta_31*sin_cr_theta[4] + beta_32*cos_cr_theta[4];
+    const h8_real cr_Jc4_12 = beta_25 - t62;
+    const h8_real cr_Jc4_22 = beta_26 + beta_29*t61 + t58;
+    const h8_real t63 = cos_cr_theta[3]*cr_hc4_x;
+    const h8_real t64 = beta_21*sin_cr_theta[3];
+    const h8_real cr_hc3_x = beta_13 + t63 - t64;
+    const h8_real cr_hc3_y = beta_14 - cr_hc4_z;
+    const h8_real t65 = beta_21*cos_cr_theta[3];
+    const h8_real t66 = cr_hc4_x*sin_cr_theta[3];
+    const h8_real t67 = t65 + t66;
+    const h8_real cr_hc3_z = t67;
+    const h8_real t68 = (H8_R(0.74))*cr_hc4_z;
+    const h8_real t69 = (sin_cr_theta[3]*sin_cr_theta[3]);
+    const h8_real t70 = (cos_cr_theta[3]*cos_cr_theta[3]);
+    const h8_real t71 = cos_cr_theta[3]*sin_cr_theta[3];
+    const h8_real t72 = H8_R(2.0)*cr_Jc4_01*t71;
+    const h8_real cr_Jc3_00 = beta_15 + beta_33*t69 + cr_Jc4_00*t70 + t68 - t72;
+    const h8_real t73 = -cos_cr_theta[3]*cr_Jc4_02 + cr_Jc4_12*sin_cr_theta[3];
+    const h8_real cr_Jc3_01 = beta_16 + (H8_R(0.37))*t63 - H8_R(0.37)*t64 + t73;
+    const h8_real t74 = beta_33*sin_cr_theta[3];
+    const h8_real cr_Jc3_02 = beta_17 - cos_cr_theta[3]*t74 + cr_Jc4_00*t71 - cr_Jc4_01*t69
+        + cr_Jc4_01*t70;
+    const h8_real t75 = cos_cr_theta[3]*cr_Jc4_12;
+    const h8_real t76 = cr_Jc4_02*sin_cr_theta[3];
+    const h8_real cr_Jc3_12 = beta_18 + (H8_R(0.37))*t65 + (H8_R(0.37))*t66 - t75 - t76;
+    const h8_real cr_Jc3_22 = beta_19 + beta_33*t70 + cr_Jc4_00*t69 + t68 + t72;
+    const h8_real t77 = cos_cr_theta[2]*cr_hc3_x;
+    const h8_real t78 = cr_hc3_y*sin_cr_theta[2];
+    const h8_real t79 = t77 - t78;
+    const h8_real cr_hc2_x = beta_6 + t79;
+    const h8_real t80 = cos_cr_theta[2]*cr_hc3_y;
+    const h8_real t81 = cr_hc3_x*sin_cr_theta[2];
+    const h8_real t82 = t80 + t81;
+    const h8_real cr_hc2_y = beta_7 + t82;
+    const h8_real t83 = (cos_cr_theta[2]*cos_cr_theta[2]);
+    const h8_real t84 = (sin_cr_theta[2]*sin_cr_theta[2]);
+    const h8_real t85 = H8_R(2.0)*cos_cr_theta[2]*cr_Jc3_01*sin_cr_theta[2];
+    const h8_real cr_Jc2_00 = beta_8 + cr_Jc3_00*t83 + cr_Jc4_22*t84 - t85;
+    const h8_real t86 = cr_Jc4_22*sin_cr_theta[2];
+    const h8_real cr_Jc2_01 = beta_9 + cos_cr_theta[2]*cr_Jc3_00*sin_cr_theta[2]
+        - cos_cr_theta[2]*t86 + cr_Jc3_01*t83 - cr_Jc3_01*t84 - H8_R(0.31)*t80 - H8_R(0.31)*t81;
+    const h8_real t87 = cos_cr_theta[2]*cr_Jc3_02 - cr_Jc3_12*sin_cr_theta[2];
+    const h8_real cr_Jc2_02 = beta_10 - H8_R(0.31)*cr_hc3_z + t87;
+    const h8_real t88 = (H8_R(0.62))*t77 - H8_R(0.62)*t78;
+    const h8_real cr_Jc2_11 = cr_Jc3_00*t84 + cr_Jc4_22*t83 + t85 + t88;
+    const h8_real t89 = cos_cr_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta[2];
+    const h8_real cr_Jc2_12 = beta_11 + t89;
+    const h8_real cr_Jc2_22 = beta_12 + cr_Jc3_22 + t88;
+    const h8_real t90 = cos_cr_theta[1]*cr_hc2_x - cr_hc2_y*sin_cr_theta[1];
+    const h8_real cr_hc1_x = beta_3 + t90;
+    const h8_real cr_hc1_y = beta_4 - cr_hc3_z;
+    const h8_real t91 = cos_cr_theta[1]*cr_hc2_y + cr_hc2_x*sin_cr_theta[1];
+    const h8_real t92 = (cos_cr_theta[1]*cos_cr_theta[1]);
+    const h8_real t93 = (sin_cr_theta[1]*sin_cr_theta[1]);
+    const h8_real t94 = cos_cr_theta[1]*sin_cr_theta[1];
+    const h8_real t95 = H8_R(2.0)*cr_Jc2_01*t94;
+    const h8_real t97 = cos_cr_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta[1];
+    const h8_real cr_Jc1_22 = beta_5 + cr_Jc2_00*t93 + cr_Jc2_11*t92 + t95;
+    const h8_real cr_fb_1_x = -cos_cr_theta[0]*cr_hc1_y - cr_hc1_x*sin_cr_theta[0];
+    const h8_real cr_fb_1_y = cos_cr_theta[0]*cr_hc1_x - cr_hc1_y*sin_cr_theta[0];
+    const h8_real cr_f1_2_x = -t91;
+    const h8_real cr_f1_2_z = t90;
+    const h8_real cr_n1_2_z = t97;
+    const h8_real cr_fb_2_x = cos_cr_theta[0]*cr_f1_2_x;
+    const h8_real cr_fb_2_y = cr_f1_2_x*sin_cr_theta[0];
+    const h8_real cr_f2_3_x = -t82;
+    const h8_real cr_f2_3_y = t79;
+    const h8_real cr_n2_3_x = t87;
+    const h8_real cr_n2_3_y = t89;
+    const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
+    const h8_real cr_f1_3_x = cos_cr_theta[1]*cr_f2_3_x - cr_f2_3_y*sin_cr_theta[1];
+    const h8_real cr_f1_3_z = cos_cr_theta[1]*cr_f2_3_y + cr_f2_3_x*sin_cr_theta[1];
+    const h8_real cr_n1_3_z = cos_cr_theta[1]*cr_n2_3_y + cr_n2_3_x*sin_cr_theta[1];
+    const h8_real cr_fb_3_x = cos_cr_theta[0]*cr_f1_3_x;
+    const h8_real cr_fb_3_y = cr_f1_3_x*sin_cr_theta[0];
+    const h8_real cr_f3_4_x = -t67;
+    const h8_real cr_f3_4_z = cos_cr_theta[3]*cr_hc4_x - t64;
+    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z - t73;
+    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t75 + t76;
+    const h8_real cr_f2_4_x = cos_cr_theta[2]*cr_f3_4_x;
+    const h8_real cr_f2_4_y = cr_f3_4_x*sin_cr_theta[2];
+    const h8_real cr_n2_4_x = cos_cr_theta[2]*cr_n3_4_x + t86;
+    const h8_real cr_n2_4_y = -cos_cr_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
+        + cr_n3_4_x*sin_cr_theta[2];
+    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_f1_4_x = cos_cr_theta[1]*cr_f2_4_x - cr_f2_4_y*sin_cr_theta[1];
+    const h8_real cr_f1_4_z = cos_cr_theta[1]*cr_f2_4_y + cr_f2_4_x*sin_cr_theta[1];
+    const h8_real cr_n1_4_z = cos_cr_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_cr_theta[1];
+    const h8_real cr_fb_4_x = cos_cr_theta[0]*cr_f1_4_x + cr_f3_4_z*sin_cr_theta[0];
+    const h8_real cr_fb_4_y = -cos_cr_theta[0]*cr_f3_4_z + cr_f1_4_x*sin_cr_theta[0];
+    const h8_real cr_f4_5_x = -t55;
+    const h8_real cr_f4_5_z = t54;
+    const h8_real cr_n4_5_x = -t59 + t60;
+    const h8_real cr_n4_5_z = t62;
+    const h8_real cr_f3_5_x = cos_cr_theta[3]*cr_f4_5_x;
+    const h8_real cr_f3_5_z = cr_f4_5_x*sin_cr_theta[3];
+    const h8_real cr_n3_5_x = cos_cr_theta[3]*cr_n4_5_x - H8_R(0.37)*cr_f3_5_z + t74;
+    const h8_real cr_n3_5_z = -beta_33*cos_cr_theta[3] + (H8_R(0.37))*cr_f3_5_x
+        + cr_n4_5_x*sin_cr_theta[3];
+    const h8_real cr_f2_5_x = cos_cr_theta[2]*cr_f3_5_x + cr_f4_5_z*sin_cr_theta[2];
+    const h8_real cr_f2_5_y = -cos_cr_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_cr_theta[2];
+    const h8_real cr_n2_5_x = cos_cr_theta[2]*cr_n3_5_x + cr_n4_5_z*sin_cr_theta[2];
+    const h8_real cr_n2_5_y = -cos_cr_theta[2]*cr_n4_5_z - H8_R(0.31)*cr_f3_5_z
+        + cr_n3_5_x*sin_cr_theta[2];
+    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_f1_5_x = cos_cr_theta[1]*cr_f2_5_x - cr_f2_5_y*sin_cr_theta[1];
+    const h8_real cr_f1_5_z = cos_cr_theta[1]*cr_f2_5_y + cr_f2_5_x*sin_cr_theta[1];
+    const h8_real cr_n1_5_z = cos_cr_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_cr_theta[1];
+    const h8_real cr_fb_5_x = cos_cr_theta[0]*cr_f1_5_x + cr_f3_5_z*sin_cr_theta[0];
+    const h8_real cr_fb_5_y = -cos_cr_theta[0]*cr_f3_5_z + cr_f1_5_x*sin_cr_theta[0];
+    const h8_real t98 = pm_inv_det_jp*pm_jphi0;
+    const h8_real mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t50*t98;
+    const h8_real t99 = pm_inv_det_jp*pm_jphi1;
+    const h8_real mm_J01 = -t52*t99 + t53*t99;
+    const h8_real t100 = pm_inv_det_jp*pm_jphi2;
+    const h8_real mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t100*t51;
+    const h8_real t101 = pm_jp10*t98;
+    const h8_real mm_J10 = -pm_jp12*pm_jp20*t98 + pm_jp22*t101;
+    const h8_real t102 = pm_jp00*t99;
+    const h8_real mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - pm_jp22*t102;
+    const h8_real t103 = pm_jp00*t100;
+    const h8_real mm_J12 = -pm_jp02*pm_jp10*t100 + pm_jp12*t103;
+    const h8_real mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - pm_jp21*t101;
+    const h8_real mm_J21 = -pm_jp01*pm_jp20*t99 + pm_jp21*t102;
+    const h8_real mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp11*t103;
+    const h8_real t104 = H8_R(3.0)*beta_2;
+    const h8_real mm_KpJ00 = beta_0*mm_J00 + mm_J00*t104;
+    const h8_real mm_KpJ01 = beta_0*mm_J01 + mm_J01*t104;
+    const h8_real mm_KpJ02 = beta_0*mm_J02 + mm_J02*t104;
+    const h8_real mm_KpJ10 = beta_0*mm_J10 + mm_J10*t104;
+    const h8_real mm_KpJ11 = beta_0*mm_J11 + mm_J11*t104;
+    const h8_real mm_KpJ12 = beta_0*mm_J12 + mm_J12*t104;
+    const h8_real mm_KpJ20 = beta_0*mm_J20 + mm_J20*t104;
+    const h8_real mm_KpJ21 = beta_0*mm_J21 + mm_J21*t104;
+    const h8_real mm_KpJ22 = beta_0*mm_J22 + mm_J22*t104;
+    const h8_real t105 = (H8_R(0.3333333333333333))*beta_1 + beta_2;
+    const h8_real mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + t105;
+    const h8_real mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21;
+    const h8_real mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22;
+    const h8_real mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + t105;
+    const h8_real mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22;
+    const h8_real mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + t105;
+    const h8_real mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10;
+    const h8_real mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10;
+    const h8_real mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10;
+    const h8_real mm_Mphitheta03 = cr_f1_4_z*mm_J20 + cr_fb_4_x*mm_J00 + cr_fb_4_y*mm_J10;
+    const h8_real mm_Mphitheta04 = cr_f1_5_z*mm_J20 + cr_fb_5_x*mm_J00 + cr_fb_5_y*mm_J10;
+    const h8_real mm_Mphitheta10 = cr_fb_1_x*mm_J01 + cr_fb_1_y*mm_J11;
+    const h8_real mm_Mphitheta11 = cr_f1_2_z*mm_J21 + cr_fb_2_x*mm_J01 + cr_fb_2_y*mm_J11;
+    const h8_real mm_Mphitheta12 = cr_f1_3_z*mm_J21 + cr_fb_3_x*mm_J01 + cr_fb_3_y*mm_J11;
+    const h8_real mm_Mphitheta13 = cr_f1_4_z*mm_J21 + cr_fb_4_x*mm_J01 + cr_fb_4_y*mm_J11;
+    const h8_real mm_Mphitheta14 = cr_f1_5_z*mm_J21 + cr_fb_5_x*mm_J01 + cr_fb_5_y*mm_J11;
+    const h8_real mm_Mphitheta20 = cr_fb_1_x*mm_J02 + cr_fb_1_y*mm_J12;
+    const h8_real mm_Mphitheta21 = cr_f1_2_z*mm_J22 + cr_fb_2_x*mm_J02 + cr_fb_2_y*mm_J12;
+    const h8_real mm_Mphitheta22 = cr_f1_3_z*mm_J22 + cr_fb_3_x*mm_J02 + cr_fb_3_y*mm_J12;
+    const h8_real mm_Mphitheta23 = cr_f1_4_z*mm_J22 + cr_fb_4_x*mm_J02 + cr_fb_4_y*mm_J12;
+    const h8_real mm_Mphitheta24 = cr_f1_5_z*mm_J22 + cr_fb_5_x*mm_J02 + cr_fb_5_y*mm_J12;
+    const h8_real out_M_0 = mm_Mphi00;
+    const h8_real out_M_1 = mm_Mphi01;
+    const h8_real out_M_2 = mm_Mphi02;
+    const h8_real out_M_3 = mm_Mphitheta00;
+    const h8_real out_M_4 = mm_Mphitheta01;
+    const h8_real out_M_5 = mm_Mphitheta02;
+    const h8_real out_M_6 = mm_Mphitheta03;
+    const h8_real out_M_7 = mm_Mphitheta04;
+    const h8_real out_M_8 = mm_Mphi01;
+    const h8_real out_M_9 = mm_Mphi11;
+    const h8_real out_M_10 = mm_Mphi12;
+    const h8_real out_M_11 = mm_Mphitheta10;
+    const h8_real out_M_12 = mm_Mphitheta11;
+    const h8_real out_M_13 = mm_Mphitheta12;
+    const h8_real out_M_14 = mm_Mphitheta13;
+    const h8_real out_M_15 = mm_Mphitheta14;
+    const h8_real out_M_16 = mm_Mphi02;
+    const h8_real out_M_17 = mm_Mphi12;
+    const h8_real out_M_18 = mm_Mphi22;
+    const h8_real out_M_19 = mm_Mphitheta20;
+    const h8_real out_M_20 = mm_Mphitheta21;
+    const h8_real out_M_21 = mm_Mphitheta22;
+    const h8_real out_M_22 = mm_Mphitheta23;
+    const h8_real out_M_23 = mm_Mphitheta24;
+    const h8_real out_M_24 = mm_Mphitheta00;
+    const h8_real out_M_25 = mm_Mphitheta10;
+    const h8_real out_M_26 = mm_Mphitheta20;
+    const h8_real out_M_27 = cr_Jc1_22;
+    const h8_real out_M_28 = cr_n1_2_z;
+    const h8_real out_M_29 = cr_n1_3_z;
+    const h8_real out_M_30 = cr_n1_4_z;
+    const h8_real out_M_31 = cr_n1_5_z;
+    const h8_real out_M_32 = mm_Mphitheta01;
+    const h8_real out_M_33 = mm_Mphitheta11;
+    const h8_real out_M_34 = mm_Mphitheta21;
+    const h8_real out_M_35 = cr_n1_2_z;
+    const h8_real out_M_36 = cr_Jc2_22;
+    const h8_real out_M_37 = cr_n2_3_z;
+    const h8_real out_M_38 = cr_n2_4_z;
+    const h8_real out_M_39 = cr_n2_5_z;
+    const h8_real out_M_40 = mm_Mphitheta02;
+    const h8_real out_M_41 = mm_Mphitheta12;
+    const h8_real out_M_42 = mm_Mphitheta22;
+    const h8_real out_M_43 = cr_n1_3_z;
+    const h8_real out_M_44 = cr_n2_3_z;
+    const h8_real out_M_45 = cr_Jc3_22;
+    const h8_real out_M_46 = cr_n3_4_z;
+    const h8_real out_M_47 = cr_n3_5_z;
+    const h8_real out_M_48 = mm_Mphitheta03;
+    const h8_real out_M_49 = mm_Mphitheta13;
+    const h8_real out_M_50 = mm_Mphitheta23;
+    const h8_real out_M_51 = cr_n1_4_z;
+    const h8_real out_M_52 = cr_n2_4_z;
+    const h8_real out_M_53 = cr_n3_4_z;
+    const h8_real out_M_54 = cr_Jc4_22;
+    const h8_real out_M_55 = cr_n4_5_z;
+    const h8_real out_M_56 = mm_Mphitheta04;
+    const h8_real out_M_57 = mm_Mphitheta14;
+    const h8_real out_M_58 = mm_Mphitheta24;
+    const h8_real out_M_59 = cr_n1_5_z;
+    const h8_real out_M_60 = cr_n2_5_z;
+    const h8_real out_M_61 = cr_n3_5_z;
+    const h8_real out_M_62 = cr_n4_5_z;
+    const h8_real out_M_63 = beta_33;
+    if (!(isfinite(out_M_0) && isfinite(out_M_1) && isfinite(out_M_2) && isfinite(out_M_3)
+        && isfinite(out_M_4) && isfinite(out_M_5) && isfinite(out_M_6) && isfinite(out_M_7)
+        && isfinite(out_M_8) && isfinite(out_M_9) && isfinite(out_M_10) && isfinite(out_M_11)
+        && isfinite(out_M_12) && isfinite(out_M_13) && isfinite(out_M_14) && isfinite(out_M_15)
+        && isfinite(out_M_16) && isfinite(out_M_17) && isfinite(out_M_18) && isfinite(out_M_19)
+        && isfinite(out_M_20) && isfinite(out_M_21) && isfinite(out_M_22) && isfinite(out_M_23)
+        && isfinite(out_M_24) && isfinite(out_M_25) && isfinite(out_M_26) && isfinite(out_M_27)
+        && isfinite(out_M_28) && isfinite(out_M_29) && isfinite(out_M_30) && isfinite(out_M_31)
+        && isfinite(out_M_32) && isfinite(out_M_33) && isfinite(out_M_34) && isfinite(out_M_35)
+        && isfinite(out_M_36) && isfinite(out_M_37) && isfinite(out_M_38) && isfinite(out_M_39)
+        && isfinite(out_M_40) && isfinite(out_M_41) && isfinite(out_M_42) && isfinite(out_M_43)
+        && isfinite(out_M_44) && isfinite(out_M_45) && isfinite(out_M_46) && isfinite(out_M_47)
+        && isfinite(out_M_48) && isfinite(out_M_49) && isfinite(out_M_50) && isfinite(out_M_51)
+        && isfinite(out_M_52) && isfinite(out_M_53) && isfinite(out_M_54) && isfinite(out_M_55)
+        && isfinite(out_M_56) && isfinite(out_M_57) && isfinite(out_M_58) && isfinite(out_M_59)
+        && isfinite(out_M_60) && isfinite(out_M_61) && isfinite(out_M_62)
+        && isfinite(out_M_63))) return H8_E_OVERFLOW;
+    M[0] = out_M_0;
+    M[1] = out_M_1;
+    M[2] = out_M_2;
+    M[3] = out_M_3;
+    M[4] = out_M_4;
+    M[5] = out_M_5;
+    M[6] = out_M_6;
+    M[7] = out_M_7;
+    M[8] = out_M_8;
+    M[9] = out_M_9;
+    M[10] = out_M_10;
+    M[11] = out_M_11;
+    M[12] = out_M_12;
+    M[13] = out_M_13;
+    M[14] = out_M_14;
+    M[15] = out_M_15;
+    M[16] = out_M_16;
+    M[17] = out_M_17;
+    M[18] = out_M_18;
+    M[19] = out_M_19;
+    M[20] = out_M_20;
+    M[21] = out_M_21;
+    M[22] = out_M_22;
+    M[23] = out_M_23;
+    M[24] = out_M_24;
+    M[25] = out_M_25;
+    M[26] = out_M_26;
+    M[27] = out_M_27;
+    M[28] = out_M_28;
+    M[29] = out_M_29;
+    M[30] = out_M_30;
+    M[31] = out_M_31;
+    M[32] = out_M_32;
+    M[33] = out_M_33;
+    M[34] = out_M_34;
+    M[35] = out_M_35;
+    M[36] = out_M_36;
+    M[37] = out_M_37;
+    M[38] = out_M_38;
+    M[39] = out_M_39;
+    M[40] = out_M_40;
+    M[41] = out_M_41;
+    M[42] = out_M_42;
+    M[43] = out_M_43;
+    M[44] = out_M_44;
+    M[45] = out_M_45;
+    M[46] = out_M_46;
+    M[47] = out_M_47;
+    M[48] = out_M_48;
+    M[49] = out_M_49;
+    M[50] = out_M_50;
+    M[51] = out_M_51;
+    M[52] = out_M_52;
+    M[53] = out_M_53;
+    M[54] = out_M_54;
+    M[55] = out_M_55;
+    M[56] = out_M_56;
+    M[57] = out_M_57;
+    M[58] = out_M_58;
+    M[59] = out_M_59;
+    M[60] = out_M_60;
+    M[61] = out_M_61;
+    M[62] = out_M_62;
+    M[63] = out_M_63;
+    return 0;
+}
+
+/* h8_forward_dynamics_beta: 1933 mul, 1114 add, 13 div, 36 calls, 0 selects. */
+int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_real tau[8],
+                             const h8_real beta[34], h8_real ddq[8])
+{
+    if (!(isfinite(q[0]) && isfinite(q[1]) && isfinite(q[2]) && isfinite(q[3]) && isfinite(q[4])
+        && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]) && isfinite(dq[0]) && isfinite(dq[1])
+        && isfinite(dq[2]) && isfinite(dq[3]) && isfinite(dq[4]) && isfinite(dq[5])
+        && isfinite(dq[6]) && isfinite(dq[7]) && isfinite(tau[0]) && isfinite(tau[1])
+        && isfinite(tau[2]) && isfinite(tau[3]) && isfinite(tau[4]) && isfinite(tau[5])
+        && isfinite(tau[6]) && isfinite(tau[7]) && isfinite(beta[0]) && isfinite(beta[1])
+        && isfinite(beta[2]) && isfinite(beta[3]) && isfinite(beta[4]) && isfinite(beta[5])
+        && isfinite(beta[6]) && isfinite(beta[7]) && isfinite(beta[8]) && isfinite(beta[9])
+        && isfinite(beta[10]) && isfinite(beta[11]) && isfinite(beta[12]) && isfinite(beta[13])
+        && isfinite(beta[14]) && isfinite(beta[15]) && isfinite(beta[16]) && isfinite(beta[17])
+        && isfinite(beta[18]) && isfinite(beta[19]) && isfinite(beta[20]) && isfinite(beta[21])
+        && isfinite(beta[22]) && isfinite(beta[23]) && isfinite(beta[24]) && isfinite(beta[25])
+        && isfinite(beta[26]) && isfinite(beta[27]) && isfinite(beta[28]) && isfinite(beta[29])
+        && isfinite(beta[30]) && isfinite(beta[31]) && isfinite(beta[32])
+        && isfinite(beta[33]))) return H8_E_NONFINITE;
+    const h8_real dq_0 = dq[0];
+    const h8_real dq_1 = dq[1];
+    const h8_real dq_2 = dq[2];
+    const h8_real dq_3 = dq[3];
+    const h8_real dq_4 = dq[4];
+    const h8_real dq_5 = dq[5];
+    const h8_real dq_6 = dq[6];
+    const h8_real dq_7 = dq[7];
+    const h8_real tau_0 = tau[0];
+    const h8_real tau_1 = tau[1];
+    const h8_real tau_2 = tau[2];
+    const h8_real tau_3 = tau[3];
+    const h8_real tau_4 = tau[4];
+    const h8_real tau_5 = tau[5];
+    const h8_real tau_6 = tau[6];
+    const h8_real tau_7 = tau[7];
+    const h8_real beta_0 = beta[0];
+    const h8_real beta_1 = beta[1];
+    const h8_real beta_2 = beta[2];
+    const h8_real beta_3 = beta[3];
+    const h8_real beta_4 = beta[4];
+    const h8_real beta_5 = beta[5];
+    const h8_real beta_6 = beta[6];
+    const h8_real beta_7 = beta[7];
+    const h8_real beta_8 = beta[8];
+    const h8_real beta_9 = beta[9];
+    const h8_real beta_10 = beta[10];
+    const h8_real beta_11 = beta[11];
+    const h8_real beta_12 = beta[12];
+    const h8_real beta_13 = beta[13];
+    const h8_real beta_14 = beta[14];
+    const h8_real beta_15 = beta[15];
+    const h8_real beta_16 = beta[16];
+    const h8_real beta_17 = beta[17];
+    const h8_real beta_18 = beta[18];
+    const h8_real beta_19 = beta[19];
+    const h8_real beta_20 = beta[20];
+    const h8_real beta_21 = beta[21];
+    const h8_real beta_22 = beta[22];
+    const h8_real beta_23 = beta[23];
+    const h8_real beta_24 = beta[24];
+    const h8_real beta_25 = beta[25];
+    const h8_real beta_26 = beta[26];
+    const h8_real beta_27 = beta[27];
+    const h8_real beta_28 = beta[28];
+    const h8_real beta_29 = beta[29];
+    const h8_real beta_30 = beta[30];
+    const h8_real beta_31 = beta[31];
+    const h8_real beta_32 = beta[32];
+    const h8_real beta_33 = beta[33];
+    h8_real cos_phi[3], sin_phi[3];
+    h8_sincos_n(3, q, cos_phi, sin_phi);
+    const h8_real t0 = cos_phi[0] + H8_R(0.135);
+    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
+    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
+    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
+    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
+    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
+    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
+    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
+    const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+        + (normal_fk_z*normal_fk_z);
+    if (!(H8_FABS(normal_sq) > H8_TINY*((H8_R(1.41158161))*H8_TINY))) return H8_E_SINGULAR;
+    const h8_real inv_normal_sq = (H8_R(1.0)/(normal_sq));
+    const h8_real t1 = (H8_R(0.5))*inv_normal_sq;
+    const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
+    const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
+    const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
+    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
+    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
+    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
+    const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
+    const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
+    const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
+        + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
+    const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
+    const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
+    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
+    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real t2 = H8_R(2.0)*cos_phi[0];
+    const h8_real t3 = H8_R(2.0)*sin_phi[0];
+    const h8_real t4 = (platform_x*platform_x);
+    const h8_real t5 = (platform_y*platform_y);
+    const h8_real t6 = (platform_z*platform_z);
+    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
+        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real t7 = (H8_R(0.18))*cos_phi[1];
+    const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
+    const h8_real t9 = cos_phi[1]*platform_x;
+    const h8_real t10 = H8_R(2.0)*sin_phi[1];
+    const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
+    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t13 = (H8_R(0.18))*cos_phi[2];
+    const h8_real t14 = cos_phi[2]*platform_x;
+    const h8_real t15 = H8_R(2.0)*sin_phi[2];
+    const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
+    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
+    const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
+    const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
+    const h8_real t20 = platform_x*sin_phi[0];
+    const h8_real t21 = H8_R(6.928203230275509)*cos_phi[1];
+    const h8_real t22 = cos_phi[0]*sin_phi[1];
+    const h8_real t23 = H8_R(4.0)*platform_y;
+    const h8_real t24 = sin_phi[0]*t23;
+    const h8_real t25 = sin_phi[1]*t23;
+    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
+        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
+        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
+        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
+        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+    if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
+    const h8_real t26 = sin_phi[2]*t23;
+    const h8_real t27 = H8_R(3.4641016151377544)*cos_phi[2];
+    const h8_real t28 = platform_z*t27;
+    const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
+    const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
+    const h8_real t31 = platform_z*t30;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
+        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
+        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
+        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real t32 = (H8_R(0.18))*sin_phi[1];
+    const h8_real t33 = (H8_R(0.18))*sin_phi[2];
+    const h8_real t34 = H8_R(2.0)*platform_z;
+    const h8_real t35 = cos_phi[1]*t34;
+    const h8_real t36 = H8_R(4.0)*platform_x;
+    const h8_real t37 = sin_phi[1]*t36;
+    const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
+    const h8_real t39 = H8_R(4.0)*cos_phi[0];
+    const h8_real t40 = (H8_R(0.18))*sin_phi[0];
+    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
+        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
+        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
+        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
+    const h8_real t43 = H8_R(2.0)*platform_y;
+    const h8_real t44 = cos_phi[2]*t43;
+    const h8_real t45 = H8_R(3.4641016151377544)*t14;
+    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
+    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
+    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
+        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
+        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
+        - t48 + H8_R(0.02805922308261581)));
+    if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
+    const h8_real platform_x_refined = -newton_step_x + platform_x;
+    const h8_real platform_y_refined = -newton_step_y + platform_y;
+    const h8_real platform_z_refined = -newton_step_z + platform_z;
+    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real t49 = H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp01 = t49;
+    const h8_real t50 = H8_R(2.0)*platform_z_refined;
+    const h8_real pm_jp02 = -t3 + t50;
+    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp10 = cos_phi[1] + t51;
+    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp20 = cos_phi[2] + t51;
+    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
+    const h8_real pm_jp22 = -t15 + t50;
+    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
+    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
+    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real t52 = pm_jp11*pm_jp22;
+    const h8_real t53 = pm_jp01*pm_jp12;
+    const h8_real t54 = pm_jp02*pm_jp21;
+    const h8_real t55 = pm_jp12*pm_jp21;
+    const h8_real t56 = pm_jp01*pm_jp22;
+    const h8_real t57 = pm_jp02*pm_jp11;
+    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+        - pm_jp20*t57;
+    if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
+    const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
+    const h8_real t58 = pm_inv_det_jp*pm_jphi0;
+    const h8_real t59 = t52*t58;
+    const h8_real t60 = pm_inv_det_jp*pm_jphi1;
+    const h8_real t61 = t54*t60;
+    const h8_real t62 = pm_inv_det_jp*pm_jphi2;
+    const h8_real t63 = t53*t62;
+    const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - dq_0*t59
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 - dq_1*t61
+        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - dq_2*t63;
+    const h8_real t64 = pm_inv_det_jp*pm_jp10;
+    const h8_real t65 = pm_jphi0*t64;
+    const h8_real t66 = pm_jp22*t65;
+    const h8_real t67 = pm_inv_det_jp*pm_jp20;
+    const h8_real t68 = pm_jphi1*t67;
+    const h8_real t69 = pm_jp02*t68;
+    const h8_real t70 = pm_inv_det_jp*pm_jp00;
+    const h8_real t71 = pm_jp12*t70;
+    const h8_real t72 = pm_jphi2*t71;
+    const h8_real t73 = pm_jphi0*t67;
+    const h8_real t74 = pm_jp12*t73;
+    const h8_real t75 = pm_jphi1*t70;
+    const h8_real t76 = pm_jp22*t75;
+    const h8_real t77 = pm_jp02*t64;
+    const h8_real t78 = pm_jphi2*t77;
+    const h8_real pm_dp1 = dq_0*t66 - dq_0*t74 + dq_1*t69 - dq_1*t76 + dq_2*t72 - dq_2*t78;
+    const h8_real t79 = pm_jp21*t65;
+    const h8_real t80 = pm_jp01*t68;
+    const h8_real t81 = pm_jp11*t70;
+    const h8_real t82 = pm_jphi2*t81;
+    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - dq_0*t79
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 - dq_1*t80
+        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - dq_2*t82;
+    const h8_real t83 = (dq_0*dq_0);
+    const h8_real t84 = (pm_dp0*pm_dp0);
+    const h8_real t85 = (pm_dp1*pm_dp1);
+    const h8_real t86 = (pm_dp2*pm_dp2);
+    const h8_real t87 = H8_R(2.0)*t84 + H8_R(2.0)*t85 + H8_R(2.0)*t86;
+    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t83 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
+        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t83 + platform_z_refined*t3*t83 + t87;
+    const h8_real t88 = (dq_1*dq_1);
+    const h8_real t89 = H8_R(4.0)*pm_dp2;
+    const h8_real t90 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t89 - cos_phi[1]*platform_x_refined*t88
+        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t90 + platform_y_refined*t11*t88 + sin_phi[1]*t50*t88
+        - t7*t88 + t87;
+    const h8_real t91 = (dq_2*dq_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t89 - cos_phi[2]*platform_x_refined*t91
+        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t90 - platform_y_refined*t16*t91
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t91 - t13*t91 + H8_R(2.0)*t84 + H8_R(2.0)*t85
+        + H8_R(2.0)*t86;
+    const h8_real t92 = pm_inv_det_jp*pm_vp2;
+    const h8_real t93 = pm_inv_det_jp*pm_vp1;
+    const h8_real t94 = pm_inv_det_jp*pm_vp0;
+    const h8_real pm_ddp0 = pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t94
+        - t53*t92 - t54*t93;
+    const h8_real t95 = pm_jp00*t92;
+    const h8_real t96 = pm_jp20*t93;
+    const h8_real t97 = pm_jp10*t94;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t93 - pm_jp02*pm_jp10*t92 + pm_jp02*t96
+        - pm_jp12*pm_jp20*t94 + pm_jp12*t95 + pm_jp22*t97;
+    const h8_real pm_ddp2 = pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t96
+        - pm_jp11*t95 - pm_jp21*t97;
+    h8_real cos_rg_theta[5], sin_rg_theta[5];
+    h8_sincos_n(5, q + 3, cos_rg_theta, sin_rg_theta);
+    const h8_real t98 = pm_ddp2 + H8_R(9.81);
+    const h8_real rg_dv0_z = t98;
+    const h8_real rg_dv1_x = cos_rg_theta[0]*pm_ddp0 + pm_ddp1*sin_rg_theta[0];
+    const h8_real rg_dv1_y = cos_rg_theta[0]*pm_ddp1 - pm_ddp0*sin_rg_theta[0];
+    const h8_real t101 = (dq_3*dq_3);
+    const h8_real t102 = -t101;
+    const h8_real rg_f1_mx1_x = t102;
+    const h8_real rg_fb0_mx1 = -cos_rg_theta[0]*rg_f1_mx1_x;
+    const h8_real rg_fb1_mx1 = -rg_f1_mx1_x*sin_rg_theta[0];
+    const h8_real rg_f1_my1_y = t102;
+    const h8_real rg_fb0_my1 = rg_f1_my1_y*sin_rg_theta[0];
+    const h8_real rg_fb1_my1 = -cos_rg_theta[0]*rg_f1_my1_y;
+    const h8_real rg_dv2_x = cos_rg_theta[1]*rg_dv1_x + rg_dv0_z*sin_rg_theta[1];
+    const h8_real rg_dv2_y = cos_rg_theta[1]*rg_dv0_z - rg_dv1_x*sin_rg_theta[1];
+    const h8_real t103 = dq_3*sin_rg_theta[1];
+    const h8_real rg_w2_x = t103;
+    const h8_real t104 = cos_rg_theta[1]*dq_3;
+    const h8_real rg_w2_y = t104;
+    const h8_real rg_dw2_x = dq_4*t104;
+    const h8_real rg_dw2_y = -dq_4*t103;
+    const h8_real t107 = (dq_4*dq_4);
+    const h8_real t108 = (rg_w2_y*rg_w2_y);
+    const h8_real rg_f2_mx2_x = -t107 - t108;
+    const h8_real t109 = rg_w2_x*rg_w2_y;
+    const h8_real rg_f2_mx2_y = t109;
+    const h8_real t110 = dq_4*rg_w2_x;
+    const h8_real t111 = -rg_dw2_y + t110;
+    const h8_real rg_f2_mx2_z = t111;
+    const h8_real rg_f1_mx2_x = cos_rg_theta[1]*rg_f2_mx2_x - rg_f2_mx2_y*sin_rg_theta[1];
+    const h8_real rg_f1_mx2_z = cos_rg_theta[1]*rg_f2_mx2_y + rg_f2_mx2_x*sin_rg_theta[1];
+    const h8_real t112 = -rg_dv1_y*sin_rg_theta[1];
+    const h8_real t113 = cos_rg_theta[1]*rg_dv1_y;
+    const h8_real rg_n1_mx2_z = t113;
+    const h8_real rg_fb0_mx2 = -cos_rg_theta[0]*rg_f1_mx2_x - rg_f2_mx2_z*sin_rg_theta[0];
+    const h8_real rg_fb1_mx2 = cos_rg_theta[0]*rg_f2_mx2_z - rg_f1_mx2_x*sin_rg_theta[0];
+    const h8_real rg_f2_my2_x = t109;
+    const h8_real t114 = (rg_w2_x*rg_w2_x);
+    const h8_real rg_f2_my2_y = -t107 - t114;
+    const h8_real t115 = dq_4*rg_w2_y;
+    const h8_real t116 = rg_dw2_x + t115;
+    const h8_real rg_f2_my2_z = t116;
+    const h8_real rg_f1_my2_x = cos_rg_theta[1]*rg_f2_my2_x - rg_f2_my2_y*sin_rg_theta[1];
+    const h8_real rg_f1_my2_z = cos_rg_theta[1]*rg_f2_my2_y + rg_f2_my2_x*sin_rg_theta[1];
+    const h8_real rg_n1_my2_z = t112;
+    const h8_real rg_fb0_my2 = -cos_rg_theta[0]*rg_f1_my2_x - rg_f2_my2_z*sin_rg_theta[0];
+    const h8_real rg_fb1_my2 = cos_rg_theta[0]*rg_f2_my2_z - rg_f1_my2_x*sin_rg_theta[0];
+    const h8_real t117 = rg_dw2_y + t110;
+    const h8_real t118 = -rg_dw2_x + t115;
+    const h8_real rg_n2_XX2_y = t110;
+    const h8_real t119 = -t109;
+    const h8_real rg_n2_XX2_z = t119;
+    const h8_real rg_n1_XX2_z = cos_rg_theta[1]*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta[1];
+    const h8_real rg_n2_XY2_x = -t111;
+    const h8_real rg_n2_XY2_y = t116;
+    const h8_real t120 = -t108;
+    const h8_real rg_n2_XY2_z = t114 + t120;
+    const h8_real rg_n1_XY2_z = cos_rg_theta[1]*rg_n2_XY2_y + rg_n2_XY2_x*sin_rg_theta[1];
+    const h8_real rg_n2_XZ2_x = t109;
+    const h8_real rg_n2_XZ2_y = t107 - t114;
+    const h8_real rg_n2_XZ2_z = -t118;
+    const h8_real rg_n1_XZ2_z = cos_rg_theta[1]*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_rg_theta[1];
+    const h8_real rg_n2_YZ2_x = -t107 - t120;
+    const h8_real rg_n2_YZ2_y = t119;
+    const h8_real rg_n2_YZ2_z = t117;
+    const h8_real rg_n1_YZ2_z = cos_rg_theta[1]*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_rg_theta[1];
+    const h8_real rg_n2_ZZ2_x = t115;
+    const h8_real rg_n2_ZZ2_y = -t110;
+    const h8_real rg_n1_ZZ2_z = cos_rg_theta[1]*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta[1];
+    const h8_real t121 = (H8_R(0.31))*sin_rg_theta[2];
+    const h8_real t122 = (H8_R(0.31))*cos_rg_theta[2];
+    const h8_real rg_dv3_x = cos_rg_theta[2]*rg_dv2_x + rg_dv2_y*sin_rg_theta[2] - t107*t122
+        - t108*t122 + t109*t121;
+    const h8_real rg_dv3_y = cos_rg_theta[2]*rg_dv2_y - rg_dv2_x*sin_rg_theta[2] + t107*t121
+        + t108*t121 + t109*t122;
+    const h8_real rg_dv3_z = (H8_R(0.31))*dq_4*rg_w2_x - rg_dv1_y - H8_R(0.31)*rg_dw2_y;
+    const h8_real t123 = cos_rg_theta[2]*rg_w2_x;
+    const h8_real t124 = rg_w2_y*sin_rg_theta[2];
+    const h8_real rg_w3_x = t123 + t124;
+    const h8_real t125 = cos_rg_theta[2]*rg_w2_y;
+    const h8_real t126 = rg_w2_x*sin_rg_theta[2];
+    const h8_real rg_w3_y = t125 - t126;
+    const h8_real rg_w3_z = dq_4 + dq_5;
+    const h8_real rg_dw3_x = cos_rg_theta[2]*rg_dw2_x + dq_5*t125 - dq_5*t126
+        + rg_dw2_y*sin_rg_theta[2];
+    const h8_real rg_dw3_y = cos_rg_theta[2]*rg_dw2_y - dq_5*t123 - dq_5*t124
+        - rg_dw2_x*sin_rg_theta[2];
+    const h8_real t129 = (rg_w3_y*rg_w3_y);
+    const h8_real t130 = (rg_w3_z*rg_w3_z);
+    const h8_real rg_f3_mx3_x = -t129 - t130;
+    const h8_real t131 = rg_w3_x*rg_w3_y;
+    const h8_real rg_f3_mx3_y = t131;
+    const h8_real t132 = rg_w3_x*rg_w3_z;
+    const h8_real t133 = -t132;
+    const h8_real t134 = rg_dw3_y + t133;
+    const h8_real rg_f3_mx3_z = -t134;
+    const h8_real rg_f2_mx3_x = cos_rg_theta[2]*rg_f3_mx3_x - rg_f3_mx3_y*sin_rg_theta[2];
+    const h8_real rg_f2_mx3_y = cos_rg_theta[2]*rg_f3_mx3_y + rg_f3_mx3_x*sin_rg_theta[2];
+    const h8_real t135 = rg_dv3_z*sin_rg_theta[2];
+    const h8_real rg_n2_mx3_x = t135;
+    const h8_real t136 = cos_rg_theta[2]*rg_dv3_z;
+    const h8_real rg_n2_mx3_y = -H8_R(0.31)*rg_f3_mx3_z - t136;
+    const h8_real rg_n2_mx3_z = rg_dv3_y + (H8_R(0.31))*rg_f2_mx3_y;
+    const h8_real rg_f1_mx3_x = cos_rg_theta[1]*rg_f2_mx3_x - rg_f2_mx3_y*sin_rg_theta[1];
+    const h8_real rg_f1_mx3_z = cos_rg_theta[1]*rg_f2_mx3_y + rg_f2_mx3_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx3_z = cos_rg_theta[1]*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta[1];
+    const h8_real rg_fb0_mx3 = -cos_rg_theta[0]*rg_f1_mx3_x - rg_f3_mx3_z*sin_rg_theta[0];
+    const h8_real rg_fb1_mx3 = cos_rg_theta[0]*rg_f3_mx3_z - rg_f1_mx3_x*sin_rg_theta[0];
+    const h8_real rg_f3_my3_x = t131;
+    const h8_real t137 = (rg_w3_x*rg_w3_x);
+    const h8_real rg_f3_my3_y = -t130 - t137;
+    const h8_real t138 = rg_w3_y*rg_w3_z;
+    const h8_real t139 = rg_dw3_x + t138;
+    const h8_real rg_f3_my3_z = t139;
+    const h8_real rg_f2_my3_x = cos_rg_theta[2]*rg_f3_my3_x - rg_f3_my3_y*sin_rg_theta[2];
+    const h8_real rg_f2_my3_y = cos_rg_theta[2]*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta[2];
+    const h8_real rg_n2_my3_x = t136;
+    const h8_real rg_n2_my3_y = -H8_R(0.31)*rg_f3_my3_z + t135;
+    const h8_real rg_n2_my3_z = -rg_dv3_x + (H8_R(0.31))*rg_f2_my3_y;
+    const h8_real rg_f1_my3_x = cos_rg_theta[1]*rg_f2_my3_x - rg_f2_my3_y*sin_rg_theta[1];
+    const h8_real rg_f1_my3_z = cos_rg_theta[1]*rg_f2_my3_y + rg_f2_my3_x*sin_rg_theta[1];
+    const h8_real rg_n1_my3_z = cos_rg_theta[1]*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta[1];
+    const h8_real rg_fb0_my3 = -cos_rg_theta[0]*rg_f1_my3_x - rg_f3_my3_z*sin_rg_theta[0];
+    const h8_real rg_fb1_my3 = cos_rg_theta[0]*rg_f3_my3_z - rg_f1_my3_x*sin_rg_theta[0];
+    const h8_real t140 = rg_dw3_y + t132;
+    const h8_real t141 = -t138;
+    const h8_real t142 = rg_dw3_x + t141;
+    const h8_real rg_n3_XX3_y = t132;
+    const h8_real t143 = -t131;
+    const h8_real rg_n3_XX3_z = t143;
+    const h8_real rg_n2_XX3_x = cos_rg_theta[2]*rg_dw3_x - rg_n3_XX3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XX3_y = cos_rg_theta[2]*rg_n3_XX3_y + rg_dw3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX3_z = cos_rg_theta[1]*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta[1];
+    const h8_real rg_n3_XY3_x = t134;
+    const h8_real rg_n3_XY3_y = t139;
+    const h8_real rg_n3_XY3_z = -t129 + t137;
+    const h8_real rg_n2_XY3_x = cos_rg_theta[2]*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XY3_y = cos_rg_theta[2]*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY3_z = cos_rg_theta[1]*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta[1];
+    const h8_real t144 = -rg_dw3_y*sin_rg_theta[2];
+    const h8_real t145 = cos_rg_theta[2]*rg_dw3_y;
+    const h8_real rg_n3_XZ3_x = t131;
+    const h8_real t146 = -t130;
+    const h8_real rg_n3_XZ3_y = -t137 - t146;
+    const h8_real rg_n3_XZ3_z = t142;
+    const h8_real rg_n2_XZ3_x = cos_rg_theta[2]*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_XZ3_y = cos_rg_theta[2]*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ3_z = cos_rg_theta[1]*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_rg_theta[1];
+    const h8_real rg_n3_YZ3_x = t129 + t146;
+    const h8_real rg_n3_YZ3_y = t143;
+    const h8_real rg_n3_YZ3_z = t140;
+    const h8_real rg_n2_YZ3_x = cos_rg_theta[2]*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_YZ3_y = cos_rg_theta[2]*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ3_z = cos_rg_theta[1]*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_rg_theta[1];
+    const h8_real rg_n3_ZZ3_x = t138;
+    const h8_real rg_n3_ZZ3_y = t133;
+    const h8_real rg_n2_ZZ3_x = cos_rg_theta[2]*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ3_y = cos_rg_theta[2]*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ3_z = cos_rg_theta[1]*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta[1];
+    const h8_real t147 = rg_dw3_x*sin_rg_theta[3];
+    const h8_real t148 = (H8_R(0.37))*cos_rg_theta[3];
+    const h8_real rg_dv4_x = cos_rg_theta[3]*rg_dv3_x + rg_dv3_z*sin_rg_theta[3]
+        - H8_R(0.37)*sin_rg_theta[3]*t138 - t131*t148 - H8_R(0.37)*t147;
+    const h8_real t149 = cos_rg_theta[3]*rg_dw3_x;
+    const h8_real rg_dv4_y = cos_rg_theta[3]*rg_dv3_z - rg_dv3_x*sin_rg_theta[3]
+        + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_rg_theta[3] - t138*t148 - H8_R(0.37)*t149;
+    const h8_real rg_dv4_z = -rg_dv3_y - H8_R(0.37)*t130 - H8_R(0.37)*t137;
+    const h8_real t150 = cos_rg_theta[3]*rg_w3_x;
+    const h8_real t151 = rg_w3_z*sin_rg_theta[3];
+    const h8_real rg_w4_x = t150 + t151;
+    const h8_real t152 = cos_rg_theta[3]*rg_w3_z;
+    const h8_real t153 = rg_w3_x*sin_rg_theta[3];
+    const h8_real rg_w4_y = t152 - t153;
+    const h8_real rg_w4_z = dq_6 - rg_w3_y;
+    const h8_real rg_dw4_x = dq_6*t152 - dq_6*t153 + t149;
+    const h8_real rg_dw4_y = -dq_6*t150 - dq_6*t151 - t147;
+    const h8_real t158 = (rg_w4_y*rg_w4_y);
+    const h8_real t159 = (rg_w4_z*rg_w4_z);
+    const h8_real rg_f4_mx4_x = -t158 - t159;
+    const h8_real t160 = rg_w4_x*rg_w4_y;
+    const h8_real t161 = -t160;
+    const h8_real t162 = -rg_dw3_y - t161;
+    const h8_real rg_f4_mx4_y = t162;
+    const h8_real t163 = rg_w4_x*rg_w4_z;
+    const h8_real t164 = -t163;
+    const h8_real t165 = rg_dw4_y + t164;
+    const h8_real rg_f4_mx4_z = -t165;
+    const h8_real rg_f3_mx4_x = cos_rg_theta[3]*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta[3];
+    const h8_real rg_f3_mx4_z = cos_rg_theta[3]*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta[3];
+    const h8_real t166 = rg_dv4_z*sin_rg_theta[3];
+    const h8_real rg_n3_mx4_x = -H8_R(0.37)*rg_f3_mx4_z + t166;
+    const h8_real t167 = cos_rg_theta[3]*rg_dv4_z;
+    const h8_real rg_n3_mx4_z = (H8_R(0.37))*rg_f3_mx4_x - t167;
+    const h8_real rg_f2_mx4_x = cos_rg_theta[2]*rg_f3_mx4_x + rg_f4_mx4_z*sin_rg_theta[2];
+    const h8_real rg_f2_mx4_y = -cos_rg_theta[2]*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_x = cos_rg_theta[2]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_y = -cos_rg_theta[2]*rg_dv4_y - H8_R(0.31)*rg_f3_mx4_z
+        + rg_n3_mx4_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx4_z = (H8_R(0.31))*rg_f2_mx4_y + rg_n3_mx4_z;
+    const h8_real rg_f1_mx4_x = cos_rg_theta[1]*rg_f2_mx4_x - rg_f2_mx4_y*sin_rg_theta[1];
+    const h8_real rg_f1_mx4_z = cos_rg_theta[1]*rg_f2_mx4_y + rg_f2_mx4_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx4_z = cos_rg_theta[1]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[1];
+    const h8_real rg_fb0_mx4 = -cos_rg_theta[0]*rg_f1_mx4_x - rg_f3_mx4_z*sin_rg_theta[0];
+    const h8_real rg_fb1_mx4 = cos_rg_theta[0]*rg_f3_mx4_z - rg_f1_mx4_x*sin_rg_theta[0];
+    const h8_real t168 = rg_dw3_y + t160;
+    const h8_real rg_f4_my4_x = t168;
+    const h8_real t169 = (rg_w4_x*rg_w4_x);
+    const h8_real rg_f4_my4_y = -t159 - t169;
+    const h8_real t170 = rg_w4_y*rg_w4_z;
+    const h8_real t171 = rg_dw4_x + t170;
+    const h8_real rg_f4_my4_z = t171;
+    const h8_real rg_f3_my4_x = cos_rg_theta[3]*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta[3];
+    const h8_real rg_f3_my4_z = cos_rg_theta[3]*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta[3];
+    const h8_real rg_n3_my4_x = -H8_R(0.37)*rg_f3_my4_z + t167;
+    const h8_real rg_n3_my4_z = (H8_R(0.37))*rg_f3_my4_x + t166;
+    const h8_real rg_f2_my4_x = cos_rg_theta[2]*rg_f3_my4_x + rg_f4_my4_z*sin_rg_theta[2];
+    const h8_real rg_f2_my4_y = -cos_rg_theta[2]*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_x = cos_rg_theta[2]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_y = cos_rg_theta[2]*rg_dv4_x - H8_R(0.31)*rg_f3_my4_z
+        + rg_n3_my4_x*sin_rg_theta[2];
+    const h8_real rg_n2_my4_z = (H8_R(0.31))*rg_f2_my4_y + rg_n3_my4_z;
+    const h8_real rg_f1_my4_x = cos_rg_theta[1]*rg_f2_my4_x - rg_f2_my4_y*sin_rg_theta[1];
+    const h8_real rg_f1_my4_z = cos_rg_theta[1]*rg_f2_my4_y + rg_f2_my4_x*sin_rg_theta[1];
+    const h8_real rg_n1_my4_z = cos_rg_theta[1]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[1];
+    const h8_real rg_fb0_my4 = -cos_rg_theta[0]*rg_f1_my4_x - rg_f3_my4_z*sin_rg_theta[0];
+    const h8_real rg_fb1_my4 = cos_rg_theta[0]*rg_f3_my4_z - rg_f1_my4_x*sin_rg_theta[0];
+    const h8_real t172 = rg_dw4_y + t163;
+    const h8_real t173 = -t170;
+    const h8_real t174 = rg_dw4_x + t173;
+    const h8_real rg_n4_XX4_y = t163;
+    const h8_real rg_n4_XX4_z = t161;
+    const h8_real rg_n3_XX4_x = cos_rg_theta[3]*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XX4_z = cos_rg_theta[3]*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XX4_x = cos_rg_theta[2]*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XX4_y = -cos_rg_theta[2]*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX4_z = cos_rg_theta[1]*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta[1];
+    const h8_real rg_n4_XY4_x = t165;
+    const h8_real rg_n4_XY4_y = t171;
+    const h8_real rg_n4_XY4_z = -t158 + t169;
+    const h8_real rg_n3_XY4_x = cos_rg_theta[3]*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XY4_z = cos_rg_theta[3]*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XY4_x = cos_rg_theta[2]*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XY4_y = -cos_rg_theta[2]*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY4_z = cos_rg_theta[1]*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta[1];
+    const h8_real t175 = -rg_dw4_y*sin_rg_theta[3];
+    const h8_real t176 = cos_rg_theta[3]*rg_dw4_y;
+    const h8_real rg_n4_XZ4_x = t162;
+    const h8_real t177 = -t159;
+    const h8_real rg_n4_XZ4_y = -t169 - t177;
+    const h8_real rg_n4_XZ4_z = t174;
+    const h8_real rg_n3_XZ4_x = cos_rg_theta[3]*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_XZ4_z = cos_rg_theta[3]*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_XZ4_x = cos_rg_theta[2]*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta[2];
+    const h8_real rg_n2_XZ4_y = -cos_rg_theta[2]*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ4_z = cos_rg_theta[1]*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta[1];
+    const h8_real rg_n4_YZ4_x = t158 + t177;
+    const h8_real rg_n4_YZ4_y = -t168;
+    const h8_real rg_n4_YZ4_z = t172;
+    const h8_real rg_n3_YZ4_x = cos_rg_theta[3]*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_YZ4_z = cos_rg_theta[3]*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_YZ4_x = cos_rg_theta[2]*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta[2];
+    const h8_real rg_n2_YZ4_y = -cos_rg_theta[2]*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ4_z = cos_rg_theta[1]*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta[1];
+    const h8_real rg_n4_ZZ4_x = t170;
+    const h8_real rg_n4_ZZ4_y = t164;
+    const h8_real rg_n3_ZZ4_x = cos_rg_theta[3]*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta[3];
+    const h8_real rg_n3_ZZ4_z = cos_rg_theta[3]*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta[3];
+    const h8_real rg_n2_ZZ4_x = cos_rg_theta[2]*rg_n3_ZZ4_x + t144;
+    const h8_real rg_n2_ZZ4_y = rg_n3_ZZ4_x*sin_rg_theta[2] + t145;
+    const h8_real rg_n1_ZZ4_z = cos_rg_theta[1]*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta[1];
+    const h8_real rg_dv5_x = cos_rg_theta[4]*rg_dv4_x + rg_dv4_z*sin_rg_theta[4];
+    const h8_real rg_dv5_y = cos_rg_theta[4]*rg_dv4_z - rg_dv4_x*sin_rg_theta[4];
+    const h8_real t178 = cos_rg_theta[4]*rg_w4_x;
+    const h8_real t179 = rg_w4_z*sin_rg_theta[4];
+    const h8_real rg_w5_x = t178 + t179;
+    const h8_real t180 = cos_rg_theta[4]*rg_w4_z;
+    const h8_real t181 = rg_w4_x*sin_rg_theta[4];
+    const h8_real rg_w5_y = t180 - t181;
+    const h8_real rg_w5_z = dq_7 - rg_w4_y;
+    const h8_real rg_dw5_x = cos_rg_theta[4]*rg_dw4_x + dq_7*t180 - dq_7*t181
+        - rg_dw3_y*sin_rg_theta[4];
+    const h8_real rg_dw5_y = -cos_rg_theta[4]*rg_dw3_y - dq_7*t178 - dq_7*t179
+        - rg_dw4_x*sin_rg_theta[4];
+    const h8_real t184 = (rg_w5_y*rg_w5_y);
+    const h8_real t185 = (rg_w5_z*rg_w5_z);
+    const h8_real rg_f5_mx5_x = -t184 - t185;
+    const h8_real t186 = rg_w5_x*rg_w5_y;
+    const h8_real t187 = -t186;
+    const h8_real t188 = -rg_dw4_y - t187;
+    const h8_real rg_f5_mx5_y = t188;
+    const h8_real t189 = rg_w5_x*rg_w5_z;
+    const h8_real t190 = -t189;
+    const h8_real t191 = rg_dw5_y + t190;
+    const h8_real rg_f5_mx5_z = -t191;
+    const h8_real rg_f4_mx5_x = cos_rg_theta[4]*rg_f5_mx5_x - rg_f5_mx5_y*sin_rg_theta[4];
+    const h8_real rg_f4_mx5_z = cos_rg_theta[4]*rg_f5_mx5_y + rg_f5_mx5_x*sin_rg_theta[4];
+    const h8_real t192 = -rg_dv4_y*sin_rg_theta[4];
+    const h8_real rg_n4_mx5_x = t192;
+    const h8_real t193 = cos_rg_theta[4]*rg_dv4_y;
+    const h8_real rg_n4_mx5_z = t193;
+    const h8_real rg_f3_mx5_x = cos_rg_theta[3]*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta[3];
+    const h8_real rg_f3_mx5_z = -cos_rg_theta[3]*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta[3];
+    const h8_real rg_n3_mx5_x = cos_rg_theta[3]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[3]
+        - H8_R(0.37)*rg_f3_mx5_z;
+    const h8_real rg_n3_mx5_z = -cos_rg_theta[3]*rg_dv5_y + (H8_R(0.37))*rg_f3_mx5_x
+        + rg_n4_mx5_x*sin_rg_theta[3];
+    const h8_real rg_f2_mx5_x = cos_rg_theta[2]*rg_f3_mx5_x + rg_f4_mx5_z*sin_rg_theta[2];
+    const h8_real rg_f2_mx5_y = -cos_rg_theta[2]*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_x = cos_rg_theta[2]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_y = -cos_rg_theta[2]*rg_n4_mx5_z - H8_R(0.31)*rg_f3_mx5_z
+        + rg_n3_mx5_x*sin_rg_theta[2];
+    const h8_real rg_n2_mx5_z = (H8_R(0.31))*rg_f2_mx5_y + rg_n3_mx5_z;
+    const h8_real rg_f1_mx5_x = cos_rg_theta[1]*rg_f2_mx5_x - rg_f2_mx5_y*sin_rg_theta[1];
+    const h8_real rg_f1_mx5_z = cos_rg_theta[1]*rg_f2_mx5_y + rg_f2_mx5_x*sin_rg_theta[1];
+    const h8_real rg_n1_mx5_z = cos_rg_theta[1]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[1];
+    const h8_real rg_fb0_mx5 = -cos_rg_theta[0]*rg_f1_mx5_x - rg_f3_mx5_z*sin_rg_theta[0];
+    const h8_real rg_fb1_mx5 = cos_rg_theta[0]*rg_f3_mx5_z - rg_f1_mx5_x*sin_rg_theta[0];
+    const h8_real t194 = rg_dw4_y + t186;
+    const h8_real rg_f5_my5_x = t194;
+    const h8_real t195 = (rg_w5_x*rg_w5_x);
+    const h8_real rg_f5_my5_y = -t185 - t195;
+    const h8_real t196 = rg_w5_y*rg_w5_z;
+    const h8_real t197 = rg_dw5_x + t196;
+    const h8_real rg_f5_my5_z = t197;
+    const h8_real rg_f4_my5_x = cos_rg_theta[4]*rg_f5_my5_x - rg_f5_my5_y*sin_rg_theta[4];
+    const h8_real rg_f4_my5_z = cos_rg_theta[4]*rg_f5_my5_y + rg_f5_my5_x*sin_rg_theta[4];
+    const h8_real rg_n4_my5_x = -t193;
+    const h8_real rg_n4_my5_z = t192;
+    const h8_real rg_f3_my5_x = cos_rg_theta[3]*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta[3];
+    const h8_real rg_f3_my5_z = -cos_rg_theta[3]*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta[3];
+    const h8_real rg_n3_my5_x = cos_rg_theta[3]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[3]
+        - H8_R(0.37)*rg_f3_my5_z;
+    const h8_real rg_n3_my5_z = cos_rg_theta[3]*rg_dv5_x + (H8_R(0.37))*rg_f3_my5_x
+        + rg_n4_my5_x*sin_rg_theta[3];
+    const h8_real rg_f2_my5_x = cos_rg_theta[2]*rg_f3_my5_x + rg_f4_my5_z*sin_rg_theta[2];
+    const h8_real rg_f2_my5_y = -cos_rg_theta[2]*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta[2];
+    const h8_real rg_n2_my5_x = cos_rg_theta[2]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[2];
+    const h8_real rg_n2_my5_y = -cos_rg_theta[2]*rg_n4_my5_z - H8_R(0.31)*rg_f3_my5_z
+        + rg_n3_my5_x*sin_rg_theta[2];
+    const h8_real rg_n2_my5_z = (H8_R(0.31))*rg_f2_my5_y + rg_n3_my5_z;
+    const h8_real rg_f1_my5_x = cos_rg_theta[1]*rg_f2_my5_x - rg_f2_my5_y*sin_rg_theta[1];
+    const h8_real rg_f1_my5_z = cos_rg_theta[1]*rg_f2_my5_y + rg_f2_my5_x*sin_rg_theta[1];
+    const h8_real rg_n1_my5_z = cos_rg_theta[1]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[1];
+    const h8_real rg_fb0_my5 = -cos_rg_theta[0]*rg_f1_my5_x - rg_f3_my5_z*sin_rg_theta[0];
+    const h8_real rg_fb1_my5 = cos_rg_theta[0]*rg_f3_my5_z - rg_f1_my5_x*sin_rg_theta[0];
+    const h8_real t198 = rg_dw5_y + t189;
+    const h8_real t199 = -t196;
+    const h8_real t200 = rg_dw5_x + t199;
+    const h8_real rg_n5_XX5_y = t189;
+    const h8_real rg_n5_XX5_z = t187;
+    const h8_real rg_n4_XX5_x = cos_rg_theta[4]*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XX5_z = cos_rg_theta[4]*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XX5_x = cos_rg_theta[3]*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XX5_z = -cos_rg_theta[3]*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XX5_x = cos_rg_theta[2]*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XX5_y = -cos_rg_theta[2]*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XX5_z = cos_rg_theta[1]*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta[1];
+    const h8_real rg_n5_XY5_x = t191;
+    const h8_real rg_n5_XY5_y = t197;
+    const h8_real rg_n5_XY5_z = -t184 + t195;
+    const h8_real rg_n4_XY5_x = cos_rg_theta[4]*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XY5_z = cos_rg_theta[4]*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XY5_x = cos_rg_theta[3]*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XY5_z = -cos_rg_theta[3]*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XY5_x = cos_rg_theta[2]*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XY5_y = -cos_rg_theta[2]*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XY5_z = cos_rg_theta[1]*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta[1];
+    const h8_real rg_n5_XZ5_x = t188;
+    const h8_real t201 = -t185;
+    const h8_real rg_n5_XZ5_y = -t195 - t201;
+    const h8_real rg_n5_XZ5_z = t200;
+    const h8_real rg_n4_XZ5_x = cos_rg_theta[4]*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_XZ5_z = cos_rg_theta[4]*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_XZ5_x = cos_rg_theta[3]*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta[3];
+    const h8_real rg_n3_XZ5_z = -cos_rg_theta[3]*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_XZ5_x = cos_rg_theta[2]*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_XZ5_y = -cos_rg_theta[2]*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_XZ5_z = cos_rg_theta[1]*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta[1];
+    const h8_real rg_n5_YZ5_x = t184 + t201;
+    const h8_real rg_n5_YZ5_y = -t194;
+    const h8_real rg_n5_YZ5_z = t198;
+    const h8_real rg_n4_YZ5_x = cos_rg_theta[4]*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_YZ5_z = cos_rg_theta[4]*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_YZ5_x = cos_rg_theta[3]*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta[3];
+    const h8_real rg_n3_YZ5_z = -cos_rg_theta[3]*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta[3];
+    const h8_real rg_n2_YZ5_x = cos_rg_theta[2]*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_YZ5_y = -cos_rg_theta[2]*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_YZ5_z = cos_rg_theta[1]*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta[1];
+    const h8_real rg_n5_ZZ5_x = t196;
+    const h8_real rg_n5_ZZ5_y = t190;
+    const h8_real rg_n4_ZZ5_x = cos_rg_theta[4]*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta[4];
+    const h8_real rg_n4_ZZ5_z = cos_rg_theta[4]*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta[4];
+    const h8_real rg_n3_ZZ5_x = cos_rg_theta[3]*rg_n4_ZZ5_x + t175;
+    const h8_real rg_n3_ZZ5_z = rg_n4_ZZ5_x*sin_rg_theta[3] + t176;
+    const h8_real rg_n2_ZZ5_x = cos_rg_theta[2]*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ5_y = -cos_rg_theta[2]*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta[2];
+    const h8_real rg_n1_ZZ5_z = cos_rg_theta[1]*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta[1];
+    const h8_real t205 = pm_jp01*t64;
+    const h8_real t206 = pm_jp22*rg_fb1_mx1;
+    const h8_real t207 = pm_inv_det_jp*rg_fb0_mx1;
+    const h8_real hr_lam0_1 = -pm_jp12*rg_fb1_mx1*t67 + t206*t64 - t207*t52 + t207*t55;
+    const h8_real hr_lam1_1 = pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1 - t206*t70 - t207*t54;
+    const h8_real hr_lam2_1 = rg_fb1_mx1*t71 - rg_fb1_mx1*t77 - t207*t53 + t207*t57;
+    const h8_real t208 = pm_jp22*rg_fb1_my1;
+    const h8_real t209 = pm_inv_det_jp*rg_fb0_my1;
+    const h8_real hr_lam0_2 = -pm_jp12*rg_fb1_my1*t67 + t208*t64 - t209*t52 + t209*t55;
+    const h8_real hr_lam1_2 = pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1 - t208*t70 - t209*t54;
+    const h8_real hr_lam2_2 = rg_fb1_my1*t71 - rg_fb1_my1*t77 - t209*t53 + t209*t57;
+    const h8_real t213 = pm_jp21*rg_f1_mx2_z;
+    const h8_real t214 = pm_jp22*rg_fb1_mx2;
+    const h8_real t215 = pm_inv_det_jp*rg_fb0_mx2;
+    const h8_real hr_lam0_11 = -pm_jp11*rg_f1_mx2_z*t67 - pm_jp12*rg_fb1_mx2*t67 + t213*t64
+        + t214*t64 - t215*t52 + t215*t55;
+    const h8_real hr_lam1_11 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2
+        - t213*t70 - t214*t70 - t215*t54;
+    const h8_real hr_lam2_11 = -rg_f1_mx2_z*t205 + rg_f1_mx2_z*t81 + rg_fb1_mx2*t71 - rg_fb1_mx2*t77
+        - t215*t53 + t215*t57;
+    const h8_real t216 = pm_jp21*rg_f1_my2_z;
+    const h8_real t217 = pm_jp22*rg_fb1_my2;
+    const h8_real t218 = pm_inv_det_jp*rg_fb0_my2;
+    const h8_real hr_lam0_12 = -pm_jp11*rg_f1_my2_z*t67 - pm_jp12*rg_fb1_my2*t67 + t216*t64
+        + t217*t64 - t218*t52 + t218*t55;
+    const h8_real hr_lam1_12 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2
+        - t216*t70 - t217*t70 - t218*t54;
+    const h8_real hr_lam2_12 = -rg_f1_my2_z*t205 + rg_f1_my2_z*t81 + rg_fb1_my2*t71 - rg_fb1_my2*t77
+        - t218*t53 + t218*t57;
+    const h8_real t225 = pm_jp21*rg_f1_mx3_z;
+    const h8_real t226 = pm_jp22*rg_fb1_mx3;
+    const h8_real t227 = pm_inv_det_jp*rg_fb0_mx3;
+    const h8_real hr_lam0_21 = -pm_jp11*rg_f1_mx3_z*t67 - pm_jp12*rg_fb1_mx3*t67 + t225*t64
+        + t226*t64 - t227*t52 + t227*t55;
+    const h8_real hr_lam1_21 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3
+        - t225*t70 - t226*t70 - t227*t54;
+    const h8_real hr_lam2_21 = -rg_f1_mx3_z*t205 + rg_f1_mx3_z*t81 + rg_fb1_mx3*t71 - rg_fb1_mx3*t77
+        - t227*t53 + t227*t57;
+    const h8_real t228 = pm_jp21*rg_f1_my3_z;
+    const h8_real t229 = pm_jp22*rg_fb1_my3;
+    const h8_real t230 = pm_inv_det_jp*rg_fb0_my3;
+    const h8_real hr_lam0_22 = -pm_jp11*rg_f1_my3_z*t67 - pm_jp12*rg_fb1_my3*t67 + t228*t64
+        + t229*t64 - t230*t52 + t230*t55;
+    const h8_real hr_lam1_22 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3
+        - t228*t70 - t229*t70 - t230*t54;
+    const h8_real hr_lam2_22 = -rg_f1_my3_z*t205 + rg_f1_my3_z*t81 + rg_fb1_my3*t71 - rg_fb1_my3*t77
+        - t230*t53 + t230*t57;
+    const h8_real t237 = pm_jp21*rg_f1_mx4_z;
+    const h8_real t238 = pm_jp22*rg_fb1_mx4;
+    const h8_real t239 = pm_inv_det_jp*rg_fb0_mx4;
+    const h8_real hr_lam0_31 = -pm_jp11*rg_f1_mx4_z*t67 - pm_jp12*rg_fb1_mx4*t67 + t237*t64
+        + t238*t64 - t239*t52 + t239*t55;
+    const h8_real hr_lam1_31 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4
+        - t237*t70 - t238*t70 - t239*t54;
+    const h8_real hr_lam2_31 = -rg_f1_mx4_z*t205 + rg_f1_mx4_z*t81 + rg_fb1_mx4*t71 - rg_fb1_mx4*t77
+        - t239*t53 + t239*t57;
+    const h8_real t240 = pm_jp21*rg_f1_my4_z;
+    const h8_real t241 = pm_jp22*rg_fb1_my4;
+    const h8_real t242 = pm_inv_det_jp*rg_fb0_my4;
+    const h8_real hr_lam0_32 = -pm_jp11*rg_f1_my4_z*t67 - pm_jp12*rg_fb1_my4*t67 + t240*t64
+        + t241*t64 - t242*t52 + t242*t55;
+    const h8_real hr_lam1_32 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4
+        - t240*t70 - t241*t70 - t242*t54;
+    const h8_real hr_lam2_32 = -rg_f1_my4_z*t205 + rg_f1_my4_z*t81 + rg_fb1_my4*t71 - rg_fb1_my4*t77
+        - t242*t53 + t242*t57;
+    const h8_real t249 = pm_jp21*rg_f1_mx5_z;
+    const h8_real t250 = pm_jp22*rg_fb1_mx5;
+    const h8_real t251 = pm_inv_det_jp*rg_fb0_mx5;
+    const h8_real hr_lam0_41 = -pm_jp11*rg_f1_mx5_z*t67 - pm_jp12*rg_fb1_mx5*t67 + t249*t64
+        + t250*t64 - t251*t52 + t251*t55;
+    const h8_real hr_lam1_41 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5
+        - t249*t70 - t250*t70 - t251*t54;
+    const h8_real hr_lam2_41 = -rg_f1_mx5_z*t205 + rg_f1_mx5_z*t81 + rg_fb1_mx5*t71 - rg_fb1_mx5*t77
+        - t251*t53 + t251*t57;
+    const h8_real t252 = pm_jp21*rg_f1_my5_z;
+    const h8_real t253 = pm_jp22*rg_fb1_my5;
+    const h8_real t254 = pm_inv_det_jp*rg_fb0_my5;
+    const h8_real hr_lam0_42 = -pm_jp11*rg_f1_my5_z*t67 - pm_jp12*rg_fb1_my5*t67 + t252*t64
+        + t253*t64 - t254*t52 + t254*t55;
+    const h8_real hr_lam1_42 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5
+        - t252*t70 - t253*t70 - t254*t54;
+    const h8_real hr_lam2_42 = -rg_f1_my5_z*t205 + rg_f1_my5_z*t81 + rg_fb1_my5*t71 - rg_fb1_my5*t77
+        - t254*t53 + t254*t57;
+    const h8_real hr_e5_m_p = t98;
+    const h8_real hr_y0_m_p = hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - hr_e5_m_p*t79
+        + pm_ddp0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - pm_ddp0*t59
+        + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0 - pm_ddp1*t74;
+    const h8_real t258 = pm_jp21*t75;
+    const h8_real t259 = t56*t60;
+    const h8_real hr_y1_m_p = hr_e5_m_p*t258 - hr_e5_m_p*t80 + pm_ddp0*t259 - pm_ddp0*t61
+        + pm_ddp1*t69 - pm_ddp1*t76;
+    const h8_real hr_y2_m_p = hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - hr_e5_m_p*t82
+        + pm_ddp0*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_ddp0*t63
+        + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2 - pm_ddp1*t78;
+    const h8_real hr_e0_m_a = (H8_R(4.905))*cos_phi[0];
+    const h8_real hr_e1_m_a = (H8_R(4.905))*cos_phi[1];
+    const h8_real hr_e2_m_a = (H8_R(4.905))*cos_phi[2];
+    const h8_real hr_e0_m_b = (H8_R(9.81))*cos_phi[0];
+    const h8_real hr_e1_m_b = (H8_R(9.81))*cos_phi[1];
+    const h8_real hr_e2_m_b = (H8_R(9.81))*cos_phi[2];
+    const h8_real hr_e3_m_b = H8_R(3.0)*pm_ddp0;
+    const h8_real hr_e4_m_b = H8_R(3.0)*pm_ddp1;
+    const h8_real hr_e5_m_b = H8_R(3.0)*pm_ddp2 + H8_R(29.43);
+    const h8_real hr_y0_m_b = hr_e0_m_b + hr_e3_m_b*t55*t58 - hr_e3_m_b*t59 + hr_e4_m_b*t66
+        - hr_e4_m_b*t74 + hr_e5_m_b*pm_jp11*t73 - hr_e5_m_b*t79;
+    const h8_real hr_y1_m_b = hr_e1_m_b + hr_e3_m_b*t259 - hr_e3_m_b*t61 + hr_e4_m_b*t69
+        - hr_e4_m_b*t76 + hr_e5_m_b*t258 - hr_e5_m_b*t80;
+    const h8_real hr_y2_m_b = hr_e2_m_b + hr_e3_m_b*t57*t62 - hr_e3_m_b*t63 + hr_e4_m_b*t72
+        - hr_e4_m_b*t78 + hr_e5_m_b*pm_jphi2*t205 - hr_e5_m_b*t82;
+    h8_real cos_cr_theta[5], sin_cr_theta[5];
+    h8_sincos_n(5, q + 3, cos_cr_theta, sin_cr_theta);
+    const h8_real t260 = beta_27*cos_cr_theta[4] - beta_28*sin_cr_theta[4];
+    const h8_real cr_hc4_x = beta_20 + t260;
+    const h8_real t261 = beta_27*sin_cr_theta[4] + beta_28*cos_cr_theta[4];
+    const h8_real cr_hc4_z = t261;
+    const h8_real t262 = (cos_cr_theta[4]*cos_cr_theta[4]);
+    const h8_real t263 = cos_cr_theta[4]*sin_cr_theta[4];
+    const h8_real t264 = H8_R(2.0)*beta_30*t263;
+    const h8_real cr_Jc4_00 = beta_22 + beta_29*t262 - t264;
+    const h8_real t265 = beta_32*sin_cr_theta[4];
+    const h8_real t266 = beta_31*cos_cr_theta[4];
+    const h8_real cr_Jc4_01 = beta_23 + t265 - t266;
+    const h8_real t267 = (sin_cr_theta[4]*sin_cr_theta[4]);
+    const h8_real cr_Jc4_02 = beta_24 + beta_29*t263 + beta_30*t262 - beta_30*t267;
+    const h8_real t268 = beta_31*sin_cr_theta[4] + beta_32*cos_cr_theta[4];
+    const h8_real cr_Jc4_12 = beta_25 - t268;
+    const h8_real cr_Jc4_22 = beta_26 + beta_29*t267 + t264;
+    const h8_real t269 = cos_cr_theta[3]*cr_hc4_x;
+    const h8_real t270 = beta_21*sin_cr_theta[3];
+    const h8_real cr_hc3_x = beta_13 + t269 - t270;
+    const h8_real cr_hc3_y = beta_14 - cr_hc4_z;
+    const h8_real t271 = beta_21*cos_cr_theta[3];
+    const h8_real t272 = cr_hc4_x*sin_cr_theta[3];
+    const h8_real t273 = t271 + t272;
+    const h8_real cr_hc3_z = t273;
+    const h8_real t274 = (H8_R(0.74))*cr_hc4_z;
+    const h8_real t275 = (sin_cr_theta[3]*sin_cr_theta[3]);
+    const h8_real t276 = (cos_cr_theta[3]*cos_cr_theta[3]);
+    const h8_real t277 = cos_cr_theta[3]*sin_cr_theta[3];
+    const h8_real t278 = H8_R(2.0)*cr_Jc4_01*t277;
+    const h8_real cr_Jc3_00 = beta_15 + beta_33*t275 + cr_Jc4_00*t276 + t274 - t278;
+    const h8_real t279 = -cos_cr_theta[3]*cr_Jc4_02 + cr_Jc4_12*sin_cr_theta[3];
+    const h8_real cr_Jc3_01 = beta_16 + (H8_R(0.37))*t269 - H8_R(0.37)*t270 + t279;
+    const h8_real t280 = beta_33*sin_cr_theta[3];
+    const h8_real cr_Jc3_02 = beta_17 - cos_cr_theta[3]*t280 + cr_Jc4_00*t277 - cr_Jc4_01*t275
+        + cr_Jc4_01*t276;
+    const h8_real t281 = cos_cr_theta[3]*cr_Jc4_12;
+    const h8_real t282 = cr_Jc4_02*sin_cr_theta[3];
+    const h8_real cr_Jc3_12 = beta_18 + (H8_R(0.37))*t271 + (H8_R(0.37))*t272 - t281 - t282;
+    const h8_real cr_Jc3_22 = beta_19 + beta_33*t276 + cr_Jc4_00*t275 + t274 + t278;
+    const h8_real t283 = cos_cr_theta[2]*cr_hc3_x;
+    const h8_real t284 = cr_hc3_y*sin_cr_theta[2];
+    const h8_real t285 = t283 - t284;
+    const h8_real cr_hc2_x = beta_6 + t285;
+    const h8_real t286 = cos_cr_theta[2]*cr_hc3_y;
+    const h8_real t287 = cr_hc3_x*sin_cr_theta[2];
+    const h8_real t288 = t286 + t287;
+    const h8_real cr_hc2_y = beta_7 + t288;
+    const h8_real t289 = (cos_cr_theta[2]*cos_cr_theta[2]);
+    const h8_real t290 = (sin_cr_theta[2]*sin_cr_theta[2]);
+    const h8_real t291 = H8_R(2.0)*cos_cr_theta[2]*cr_Jc3_01*sin_cr_theta[2];
+    const h8_real cr_Jc2_00 = beta_8 + cr_Jc3_00*t289 + cr_Jc4_22*t290 - t291;
+    const h8_real t292 = cr_Jc4_22*sin_cr_theta[2];
+    const h8_real cr_Jc2_01 = beta_9 + cos_cr_theta[2]*cr_Jc3_00*sin_cr_theta[2]
+        - cos_cr_theta[2]*t292 + cr_Jc3_01*t289 - cr_Jc3_01*t290 - H8_R(0.31)*t286
+        - H8_R(0.31)*t287;
+    const h8_real t293 = cos_cr_theta[2]*cr_Jc3_02 - cr_Jc3_12*sin_cr_theta[2];
+    const h8_real cr_Jc2_02 = beta_10 - H8_R(0.31)*cr_hc3_z + t293;
+    const h8_real t294 = (H8_R(0.62))*t283 - H8_R(0.62)*t284;
+    const h8_real cr_Jc2_11 = cr_Jc3_00*t290 + cr_Jc4_22*t289 + t291 + t294;
+    const h8_real t295 = cos_cr_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta[2];
+    const h8_real cr_Jc2_12 = beta_11 + t295;
+    const h8_real cr_Jc2_22 = beta_12 + cr_Jc3_22 + t294;
+    const h8_real t296 = cos_cr_theta[1]*cr_hc2_x - cr_hc2_y*sin_cr_theta[1];
+    const h8_real cr_hc1_x = beta_3 + t296;
+    const h8_real cr_hc1_y = beta_4 - cr_hc3_z;
+    const h8_real t297 = cos_cr_theta[1]*cr_hc2_y + cr_hc2_x*sin_cr_theta[1];
+    const h8_real t298 = (cos_cr_theta[1]*cos_cr_theta[1]);
+    const h8_real t299 = (sin_cr_theta[1]*sin_cr_theta[1]);
+    const h8_real t300 = cos_cr_theta[1]*sin_cr_theta[1];
+    const h8_real t301 = H8_R(2.0)*cr_Jc2_01*t300;
+    const h8_real t303 = cos_cr_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta[1];
+    const h8_real cr_Jc1_22 = beta_5 + cr_Jc2_00*t299 + cr_Jc2_11*t298 + t301;
+    const h8_real cr_fb_1_x = -cos_cr_theta[0]*cr_hc1_y - cr_hc1_x*sin_cr_theta[0];
+    const h8_real cr_fb_1_y = cos_cr_theta[0]*cr_hc1_x - cr_hc1_y*sin_cr_theta[0];
+    const h8_real cr_f1_2_x = -t297;
+    const h8_real cr_f1_2_z = t296;
+    const h8_real cr_n1_2_z = t303;
+    const h8_real cr_fb_2_x = cos_cr_theta[0]*cr_f1_2_x;
+    const h8_real cr_fb_2_y = cr_f1_2_x*sin_cr_theta[0];
+    const h8_real cr_f2_3_x = -t288;
+    const h8_real cr_f2_3_y = t285;
+    const h8_real cr_n2_3_x = t293;
+    const h8_real cr_n2_3_y = t295;
+    const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
+    const h8_real cr_f1_3_x = cos_cr_theta[1]*cr_f2_3_x - cr_f2_3_y*sin_cr_theta[1];
+    const h8_real cr_f1_3_z = cos_cr_theta[1]*cr_f2_3_y + cr_f2_3_x*sin_cr_theta[1];
+    const h8_real cr_n1_3_z = cos_cr_theta[1]*cr_n2_3_y + cr_n2_3_x*sin_cr_theta[1];
+    const h8_real cr_fb_3_x = cos_cr_theta[0]*cr_f1_3_x;
+    const h8_real cr_fb_3_y = cr_f1_3_x*sin_cr_theta[0];
+    const h8_real cr_f3_4_x = -t273;
+    const h8_real cr_f3_4_z = cos_cr_theta[3]*cr_hc4_x - t270;
+    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z - t279;
+    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t281 + t282;
+    const h8_real cr_f2_4_x = cos_cr_theta[2]*cr_f3_4_x;
+    const h8_real cr_f2_4_y = cr_f3_4_x*sin_cr_theta[2];
+    const h8_real cr_n2_4_x = cos_cr_theta[2]*cr_n3_4_x + t292;
+    const h8_real cr_n2_4_y = -cos_cr_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
+        + cr_n3_4_x*sin_cr_theta[2];
+    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_f1_4_x = cos_cr_theta[1]*cr_f2_4_x - cr_f2_4_y*sin_cr_theta[1];
+    const h8_real cr_f1_4_z = cos_cr_theta[1]*cr_f2_4_y + cr_f2_4_x*sin_cr_theta[1];
+    const h8_real cr_n1_4_z = cos_cr_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_cr_theta[1];
+    const h8_real cr_fb_4_x = cos_cr_theta[0]*cr_f1_4_x + cr_f3_4_z*sin_cr_theta[0];
+    const h8_real cr_fb_4_y = -cos_cr_theta[0]*cr_f3_4_z + cr_f1_4_x*sin_cr_theta[0];
+    const h8_real cr_f4_5_x = -t261;
+    const h8_real cr_f4_5_z = t260;
+    const h8_real cr_n4_5_x = -t265 + t266;
+    const h8_real cr_n4_5_z = t268;
+    const h8_real cr_f3_5_x = cos_cr_theta[3]*cr_f4_5_x;
+    const h8_real cr_f3_5_z = cr_f4_5_x*sin_cr_theta[3];
+    const h8_real cr_n3_5_x = cos_cr_theta[3]*cr_n4_5_x - H8_R(0.37)*cr_f3_5_z + t280;
+    const h8_real cr_n3_5_z = -beta_33*cos_cr_theta[3] + (H8_R(0.37))*cr_f3_5_x
+        + cr_n4_5_x*sin_cr_theta[3];
+    const h8_real cr_f2_5_x = cos_cr_theta[2]*cr_f3_5_x + cr_f4_5_z*sin_cr_theta[2];
+    const h8_real cr_f2_5_y = -cos_cr_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_cr_theta[2];
+    const h8_real cr_n2_5_x = cos_cr_theta[2]*cr_n3_5_x + cr_n4_5_z*sin_cr_theta[2];
+    const h8_real cr_n2_5_y = -cos_cr_theta[2]*cr_n4_5_z - H8_R(0.31)*cr_f3_5_z
+        + cr_n3_5_x*sin_cr_theta[2];
+    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_f1_5_x = cos_cr_theta[1]*cr_f2_5_x - cr_f2_5_y*sin_cr_theta[1];
+    const h8_real cr_f1_5_z = cos_cr_theta[1]*cr_f2_5_y + cr_f2_5_x*sin_cr_theta[1];
+    const h8_real cr_n1_5_z = cos_cr_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_cr_theta[1];
+    const h8_real cr_fb_5_x = cos_cr_theta[0]*cr_f1_5_x + cr_f3_5_z*sin_cr_theta[0];
+    const h8_real cr_fb_5_y = -cos_cr_theta[0]*cr_f3_5_z + cr_f1_5_x*sin_cr_theta[0];
+    const h8_real mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t59;
+    const h8_real mm_J01 = t259 - t61;
+    const h8_real mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t63;
+    const h8_real mm_J10 = t66 - t74;
+    const h8_real mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - t76;
+    const h8_real mm_J12 = t72 - t78;
+    const h8_real mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - t79;
+    const h8_real mm_J21 = t258 - t80;
+    const h8_real mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t82;
+    const h8_real t304 = H8_R(3.0)*beta_2;
+    const h8_real mm_KpJ00 = beta_0*mm_J00 + mm_J00*t304;
+    const h8_real mm_KpJ01 = beta_0*mm_J01 + mm_J01*t304;
+    const h8_real mm_KpJ02 = beta_0*mm_J02 + mm_J02*t304;
+    const h8_real mm_KpJ10 = beta_0*mm_J10 + mm_J10*t304;
+    const h8_real mm_KpJ11 = beta_0*mm_J11 + mm_J11*t304;
+    const h8_real mm_KpJ12 = beta_0*mm_J12 + mm_J12*t304;
+    const h8_real mm_KpJ20 = beta_0*mm_J20 + mm_J20*t304;
+    const h8_real mm_KpJ21 = beta_0*mm_J21 + mm_J21*t304;
+    const h8_real mm_KpJ22 = beta_0*mm_J22 + mm_J22*t304;
+    const h8_real t305 = (H8_R(0.3333333333333333))*beta_1 + beta_2;
+    const h8_real mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + t305;
+    const h8_real mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21;
+    const h8_real mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22;
+    const h8_real mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + t305;
+    const h8_real mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22;
+    const h8_real mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + t305;
+    const h8_real mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10;
+    const h8_real mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10;
+    const h8_real mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10;
+    const h8_real mm_Mphitheta03 = cr_f1_4_z*mm_J20 + cr_fb_4_x*mm_J00 + cr_fb_4_y*mm_J10;
+    const h8_real mm_Mphitheta04 = cr_f1_5_z*mm_J20 + cr_fb_5_x*mm_J00 + cr_fb_5_y*mm_J10;
+    const h8_real mm_Mphitheta10 = cr_fb_1_x*mm_J01 + cr_fb_1_y*mm_J11;
+    const h8_real mm_Mphitheta11 = cr_f1_2_z*mm_J21 + cr_fb_2_x*mm_J01 + cr_fb_2_y*mm_J11;
+    const h8_real mm_Mphitheta12 = cr_f1_3_z*mm_J21 + cr_fb_3_x*mm_J01 + cr_fb_3_y*mm_J11;
+    const h8_real mm_Mphitheta13 = cr_f1_4_z*mm_J21 + cr_fb_4_x*mm_J01 + cr_fb_4_y*mm_J11;
+    const h8_real mm_Mphitheta14 = cr_f1_5_z*mm_J21 + cr_fb_5_x*mm_J01 + cr_fb_5_y*mm_J11;
+    const h8_real mm_Mphitheta20 = cr_fb_1_x*mm_J02 + cr_fb_1_y*mm_J12;
+    const h8_real mm_Mphitheta21 = cr_f1_2_z*mm_J22 + cr_fb_2_x*mm_J02 + cr_fb_2_y*mm_J12;
+    const h8_real mm_Mphitheta22 = cr_f1_3_z*mm_J22 + cr_fb_3_x*mm_J02 + cr_fb_3_y*mm_J12;
+    const h8_real mm_Mphitheta23 = cr_f1_4_z*mm_J22 + cr_fb_4_x*mm_J02 + cr_fb_4_y*mm_J12;
+    const h8_real mm_Mphitheta24 = cr_f1_5_z*mm_J22 + cr_fb_5_x*mm_J02 + cr_fb_5_y*mm_J12;
+    const h8_real ch_l00_arg = mm_Mphi00;
+    if (!(ch_l00_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l00 = (ch_l00_arg > H8_R(0.0)) ? H8_SQRT(ch_l00_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l00) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l00 = (H8_R(1.0)/(ch_l00));
+    const h8_real ch_l10 = ch_inv_l00*mm_Mphi01;
+    const h8_real ch_l20 = ch_inv_l00*mm_Mphi02;
+    const h8_real ch_l30 = ch_inv_l00*mm_Mphitheta00;
+    const h8_real ch_l40 = ch_inv_l00*mm_Mphitheta01;
+    const h8_real ch_l50 = ch_inv_l00*mm_Mphitheta02;
+    const h8_real ch_l60 = ch_inv_l00*mm_Mphitheta03;
+    const h8_real ch_l70 = ch_inv_l00*mm_Mphitheta04;
+    const h8_real ch_l11_arg = -(ch_l10*ch_l10) + mm_Mphi11;
+    if (!(ch_l11_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l11 = (ch_l11_arg > H8_R(0.0)) ? H8_SQRT(ch_l11_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l11) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l11 = (H8_R(1.0)/(ch_l11));
+    const h8_real t306 = ch_inv_l11*ch_l10;
+    const h8_real ch_l21 = ch_inv_l11*mm_Mphi12 - ch_l20*t306;
+    const h8_real ch_l31 = ch_inv_l11*mm_Mphitheta10 - ch_l30*t306;
+    const h8_real ch_l41 = ch_inv_l11*mm_Mphitheta11 - ch_l40*t306;
+    const h8_real ch_l51 = ch_inv_l11*mm_Mphitheta12 - ch_l50*t306;
+    const h8_real ch_l61 = ch_inv_l11*mm_Mphitheta13 - ch_l60*t306;
+    const h8_real ch_l71 = ch_inv_l11*mm_Mphitheta14 - ch_l70*t306;
+    const h8_real ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + mm_Mphi22;
+    if (!(ch_l22_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l22 = (ch_l22_arg > H8_R(0.0)) ? H8_SQRT(ch_l22_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l22) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l22 = (H8_R(1.0)/(ch_l22));
+    const h8_real t307 = ch_inv_l22*ch_l20;
+    const h8_real t308 = ch_inv_l22*ch_l21;
+    const h8_real ch_l32 = ch_inv_l22*mm_Mphitheta20 - ch_l30*t307 - ch_l31*t308;
+    const h8_real ch_l42 = ch_inv_l22*mm_Mphitheta21 - ch_l40*t307 - ch_l41*t308;
+    const h8_real ch_l52 = ch_inv_l22*mm_Mphitheta22 - ch_l50*t307 - ch_l51*t308;
+    const h8_real ch_l62 = ch_inv_l22*mm_Mphitheta23 - ch_l60*t307 - ch_l61*t308;
+    const h8_real ch_l72 = ch_inv_l22*mm_Mphitheta24 - ch_l70*t307 - ch_l71*t308;
+    const h8_real ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc1_22;
+    if (!(ch_l33_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l33 = (ch_l33_arg > H8_R(0.0)) ? H8_SQRT(ch_l33_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l33) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l33 = (H8_R(1.0)/(ch_l33));
+    const h8_real t309 = ch_inv_l33*ch_l30;
+    const h8_real t310 = ch_inv_l33*ch_l31;
+    const h8_real t311 = ch_inv_l33*ch_l32;
+    const h8_real ch_l43 = ch_inv_l33*cr_n1_2_z - ch_l40*t309 - ch_l41*t310 - ch_l42*t311;
+    const h8_real ch_l53 = ch_inv_l33*cr_n1_3_z - ch_l50*t309 - ch_l51*t310 - ch_l52*t311;
+    const h8_real ch_l63 = ch_inv_l33*cr_n1_4_z - ch_l60*t309 - ch_l61*t310 - ch_l62*t311;
+    const h8_real ch_l73 = ch_inv_l33*cr_n1_5_z - ch_l70*t309 - ch_l71*t310 - ch_l72*t311;
+    const h8_real ch_l44_arg = -(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
+        - (ch_l43*ch_l43) + cr_Jc2_22;
+    if (!(ch_l44_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l44 = (ch_l44_arg > H8_R(0.0)) ? H8_SQRT(ch_l44_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l44) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l44 = (H8_R(1.0)/(ch_l44));
+    const h8_real t312 = ch_inv_l44*ch_l40;
+    const h8_real t313 = ch_inv_l44*ch_l41;
+    const h8_real t314 = ch_inv_l44*ch_l42;
+    const h8_real t315 = ch_inv_l44*ch_l43;
+    const h8_real ch_l54 = ch_inv_l44*cr_n2_3_z - ch_l50*t312 - ch_l51*t313 - ch_l52*t314
+        - ch_l53*t315;
+    const h8_real ch_l64 = ch_inv_l44*cr_n2_4_z - ch_l60*t312 - ch_l61*t313 - ch_l62*t314
+        - ch_l63*t315;
+    const h8_real ch_l74 = ch_inv_l44*cr_n2_5_z - ch_l70*t312 - ch_l71*t313 - ch_l72*t314
+        - ch_l73*t315;
+    const h8_real ch_l55_arg = -(ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52)
+        - (ch_l53*ch_l53) - (ch_l54*ch_l54) + cr_Jc3_22;
+    if (!(ch_l55_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l55 = (ch_l55_arg > H8_R(0.0)) ? H8_SQRT(ch_l55_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l55) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l55 = (H8_R(1.0)/(ch_l55));
+    const h8_real t316 = ch_inv_l55*ch_l50;
+    const h8_real t317 = ch_inv_l55*ch_l51;
+    const h8_real t318 = ch_inv_l55*ch_l52;
+    const h8_real t319 = ch_inv_l55*ch_l53;
+    const h8_real t320 = ch_inv_l55*ch_l54;
+    const h8_real ch_l65 = ch_inv_l55*cr_n3_4_z - ch_l60*t316 - ch_l61*t317 - ch_l62*t318
+        - ch_l63*t319 - ch_l64*t320;
+    const h8_real ch_l75 = ch_inv_l55*cr_n3_5_z - ch_l70*t316 - ch_l71*t317 - ch_l72*t318
+        - ch_l73*t319 - ch_l74*t320;
+    const h8_real ch_l66_arg = -(ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62)
+        - (ch_l63*ch_l63) - (ch_l64*ch_l64) - (ch_l65*ch_l65) + cr_Jc4_22;
+    if (!(ch_l66_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l66 = (ch_l66_arg > H8_R(0.0)) ? H8_SQRT(ch_l66_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l66) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l66 = (H8_R(1.0)/(ch_l66));
+    const h8_real t321 = ch_inv_l66*ch_l60;
+    const h8_real t322 = ch_inv_l66*ch_l61;
+    const h8_real t323 = ch_inv_l66*ch_l62;
+    const h8_real t324 = ch_inv_l66*ch_l63;
+    const h8_real t325 = ch_inv_l66*ch_l64;
+    const h8_real t326 = ch_inv_l66*ch_l65;
+    const h8_real ch_l76 = ch_inv_l66*cr_n4_5_z - ch_l70*t321 - ch_l71*t322 - ch_l72*t323
+        - ch_l73*t324 - ch_l74*t325 - ch_l75*t326;
+    const h8_real ch_l77_arg = beta_33 - (ch_l70*ch_l70) - (ch_l71*ch_l71) - (ch_l72*ch_l72)
+        - (ch_l73*ch_l73) - (ch_l74*ch_l74) - (ch_l75*ch_l75) - (ch_l76*ch_l76);
+    if (!(ch_l77_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
+    const h8_real ch_l77 = (ch_l77_arg > H8_R(0.0)) ? H8_SQRT(ch_l77_arg) : H8_R(0.0);
+    if (!(H8_FABS(ch_l77) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
+    const h8_real ch_inv_l77 = (H8_R(1.0)/(ch_l77));
+    const h8_real t327 = ch_inv_l00*pm_jphi0;
+    const h8_real ch_y0 = -beta_0*ch_inv_l00*hr_y0_m_p - beta_1*ch_inv_l00*hr_e0_m_a
+        + beta_13*hr_lam0_21*t327 + beta_14*hr_lam0_22*t327 - beta_2*ch_inv_l00*hr_y0_m_b
+        + beta_20*hr_lam0_31*t327 + beta_21*hr_lam0_32*t327 + beta_27*hr_lam0_41*t327
+        + beta_28*hr_lam0_42*t327 + beta_3*hr_lam0_1*t327 + beta_4*hr_lam0_2*t327
+        + beta_6*hr_lam0_11*t327 + beta_7*hr_lam0_12*t327 + ch_inv_l00*tau_0;
+    const h8_real t328 = ch_inv_l11*pm_jphi1;
+    const h8_real ch_y1 = -beta_0*ch_inv_l11*hr_y1_m_p - beta_1*ch_inv_l11*hr_e1_m_a
+        + beta_13*hr_lam1_21*t328 + beta_14*hr_lam1_22*t328 - beta_2*ch_inv_l11*hr_y1_m_b
+        + beta_20*hr_lam1_31*t328 + beta_21*hr_lam1_32*t328 + beta_27*hr_lam1_41*t328
+        + beta_28*hr_lam1_42*t328 + beta_3*hr_lam1_1*t328 + beta_4*hr_lam1_2*t328
+        + beta_6*hr_lam1_11*t328 + beta_7*hr_lam1_12*t328 + ch_inv_l11*tau_1 - ch_y0*t306;
+    const h8_real t329 = ch_inv_l22*pm_jphi2;
+    const h8_real ch_y2 = -beta_0*ch_inv_l22*hr_y2_m_p - beta_1*ch_inv_l22*hr_e2_m_a
+        + beta_13*hr_lam2_21*t329 + beta_14*hr_lam2_22*t329 - beta_2*ch_inv_l22*hr_y2_m_b
+        + beta_20*hr_lam2_31*t329 + beta_21*hr_lam2_32*t329 + beta_27*hr_lam2_41*t329
+        + beta_28*hr_lam2_42*t329 + beta_3*hr_lam2_1*t329 + beta_4*hr_lam2_2*t329
+        + beta_6*hr_lam2_11*t329 + beta_7*hr_lam2_12*t329 + ch_inv_l22*tau_2 - ch_y0*t307
+        - ch_y1*t308;
+    const h8_real ch_y3 = -beta_10*ch_inv_l33*rg_n1_XZ2_z - beta_11*ch_inv_l33*rg_n1_YZ2_z
+        - beta_12*ch_inv_l33*rg_n1_ZZ2_z - beta_13*ch_inv_l33*rg_n1_mx3_z
+        - beta_14*ch_inv_l33*rg_n1_my3_z - beta_15*ch_inv_l33*rg_n1_XX3_z
+        - beta_16*ch_inv_l33*rg_n1_XY3_z - beta_17*ch_inv_l33*rg_n1_XZ3_z
+        - beta_18*ch_inv_l33*rg_n1_YZ3_z - beta_19*ch_inv_l33*rg_n1_ZZ3_z
+        - beta_20*ch_inv_l33*rg_n1_mx4_z - beta_21*ch_inv_l33*rg_n1_my4_z
+        - beta_22*ch_inv_l33*rg_n1_XX4_z - beta_23*ch_inv_l33*rg_n1_XY4_z
+        - beta_24*ch_inv_l33*rg_n1_XZ4_z - beta_25*ch_inv_l33*rg_n1_YZ4_z
+        - beta_26*ch_inv_l33*rg_n1_ZZ4_z - beta_27*ch_inv_l33*rg_n1_mx5_z
+        - beta_28*ch_inv_l33*rg_n1_my5_z - beta_29*ch_inv_l33*rg_n1_XX5_z
+        - beta_3*ch_inv_l33*rg_dv1_y - beta_30*ch_inv_l33*rg_n1_XY5_z
+        - beta_31*ch_inv_l33*rg_n1_XZ5_z - beta_32*ch_inv_l33*rg_n1_YZ5_z
+        - beta_33*ch_inv_l33*rg_n1_ZZ5_z + beta_4*ch_inv_l33*rg_dv1_x
+        - beta_6*ch_inv_l33*rg_n1_mx2_z - beta_7*ch_inv_l33*rg_n1_my2_z
+        - beta_8*ch_inv_l33*rg_n1_XX2_z - beta_9*ch_inv_l33*rg_n1_XY2_z + ch_inv_l33*tau_3
+        - ch_y0*t309 - ch_y1*t310 - ch_y2*t311;
+    const h8_real t330 = beta_15*rg_n3_XX3_z;
+    const h8_real t331 = beta_16*rg_n3_XY3_z;
+    const h8_real t332 = beta_17*rg_n3_XZ3_z;
+    const h8_real t333 = beta_18*rg_n3_YZ3_z;
+    const h8_real t334 = beta_22*rg_n3_XX4_z;
+    const h8_real t335 = beta_23*rg_n3_XY4_z;
+    const h8_real t336 = beta_24*rg_n3_XZ4_z;
+    const h8_real t337 = beta_25*rg_n3_YZ4_z;
+    const h8_real t338 = beta_26*rg_n3_ZZ4_z;
+    const h8_real t339 = beta_29*rg_n3_XX5_z;
+    const h8_real t340 = beta_30*rg_n3_XY5_z;
+    const h8_real t341 = beta_31*rg_n3_XZ5_z;
+    const h8_real t342 = beta_32*rg_n3_YZ5_z;
+    const h8_real t343 = beta_33*rg_n3_ZZ5_z;
+    const h8_real ch_y4 = -beta_10*ch_inv_l44*rg_n2_XZ2_z - beta_11*ch_inv_l44*rg_n2_YZ2_z
+        - beta_13*ch_inv_l44*rg_n2_mx3_z - beta_14*ch_inv_l44*rg_n2_my3_z
+        - beta_20*ch_inv_l44*rg_n2_mx4_z - beta_21*ch_inv_l44*rg_n2_my4_z
+        - beta_27*ch_inv_l44*rg_n2_mx5_z - beta_28*ch_inv_l44*rg_n2_my5_z
+        - beta_6*ch_inv_l44*rg_dv2_y + beta_7*ch_inv_l44*rg_dv2_x - beta_8*ch_inv_l44*rg_n2_XX2_z
+        - beta_9*ch_inv_l44*rg_n2_XY2_z - ch_inv_l44*t330 - ch_inv_l44*t331 - ch_inv_l44*t332
+        - ch_inv_l44*t333 - ch_inv_l44*t334 - ch_inv_l44*t335 - ch_inv_l44*t336 - ch_inv_l44*t337
+        - ch_inv_l44*t338 - ch_inv_l44*t339 - ch_inv_l44*t340 - ch_inv_l44*t341 - ch_inv_l44*t342
+        - ch_inv_l44*t343 + ch_inv_l44*tau_4 - ch_y0*t312 - ch_y1*t313 - ch_y2*t314 - ch_y3*t315;
+    const h8_real ch_y5 = -beta_13*ch_inv_l55*rg_dv3_y + beta_14*ch_inv_l55*rg_dv3_x
+        - beta_20*ch_inv_l55*rg_n3_mx4_z - beta_21*ch_inv_l55*rg_n3_my4_z
+        - beta_27*ch_inv_l55*rg_n3_mx5_z - beta_28*ch_inv_l55*rg_n3_my5_z - ch_inv_l55*t330
+        - ch_inv_l55*t331 - ch_inv_l55*t332 - ch_inv_l55*t333 - ch_inv_l55*t334 - ch_inv_l55*t335
+        - ch_inv_l55*t336 - ch_inv_l55*t337 - ch_inv_l55*t338 - ch_inv_l55*t339 - ch_inv_l55*t340
+        - ch_inv_l55*t341 - ch_inv_l55*t342 - ch_inv_l55*t343 + ch_inv_l55*tau_5 - ch_y0*t316
+        - ch_y1*t317 - ch_y2*t318 - ch_y3*t319 - ch_y4*t320;
+    const h8_real ch_y6 = -beta_20*ch_inv_l66*rg_dv4_y + beta_21*ch_inv_l66*rg_dv4_x
+        - beta_22*ch_inv_l66*rg_n4_XX4_z - beta_23*ch_inv_l66*rg_n4_XY4_z
+        - beta_24*ch_inv_l66*rg_n4_XZ4_z - beta_25*ch_inv_l66*rg_n4_YZ4_z
+        + beta_26*ch_inv_l66*rg_dw3_y - beta_27*ch_inv_l66*rg_n4_mx5_z
+        - beta_28*ch_inv_l66*rg_n4_my5_z - beta_29*ch_inv_l66*rg_n4_XX5_z
+        - beta_30*ch_inv_l66*rg_n4_XY5_z - beta_31*ch_inv_l66*rg_n4_XZ5_z
+        - beta_32*ch_inv_l66*rg_n4_YZ5_z - beta_33*ch_inv_l66*rg_n4_ZZ5_z + ch_inv_l66*tau_6
+        - ch_y0*t321 - ch_y1*t322 - ch_y2*t323 - ch_y3*t324 - ch_y4*t325 - ch_y5*t326;
+    const h8_real ch_y7 = -beta_27*ch_inv_l77*rg_dv5_y + beta_28*ch_inv_l77*rg_dv5_x
+        - beta_29*ch_inv_l77*rg_n5_XX5_z - beta_30*ch_inv_l77*rg_n5_XY5_z
+        - beta_31*ch_inv_l77*rg_n5_XZ5_z - beta_32*ch_inv_l77*rg_n5_YZ5_z
+        + beta_33*ch_inv_l77*rg_dw4_y - ch_inv_l77*ch_l70*ch_y0 - ch_inv_l77*ch_l71*ch_y1
+        - ch_inv_l77*ch_l72*ch_y2 - ch_inv_l77*ch_l73*ch_y3 - ch_inv_l77*ch_l74*ch_y4
+        - ch_inv_l77*ch_l75*ch_y5 - ch_inv_l77*ch_l76*ch_y6 + ch_inv_l77*tau_7;
+    const h8_real ch_x7 = ch_inv_l77*ch_y7;
+    const h8_real ch_x6 = -ch_inv_l66*ch_l76*ch_x7 + ch_inv_l66*ch_y6;
+    const h8_real ch_x5 = -ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7 + ch_inv_l55*ch_y5;
+    const h8_real ch_x4 = -ch_inv_l44*ch_l54*ch_x5 - ch_inv_l44*ch_l64*ch_x6
+        - ch_inv_l44*ch_l74*ch_x7 + ch_inv_l44*ch_y4;
+    const h8_real ch_x3 = -ch_inv_l33*ch_l43*ch_x4 - ch_inv_l33*ch_l53*ch_x5
+        - ch_inv_l33*ch_l63*ch_x6 - ch_inv_l33*ch_l73*ch_x7 + ch_inv_l33*ch_y3;
+    const h8_real ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4
+        - ch_inv_l22*ch_l52*ch_x5 - ch_inv_l22*ch_l62*ch_x6 - ch_inv_l22*ch_l72*ch_x7
+        + ch_inv_l22*ch_y2;
+    const h8_real ch_x1 = -ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
+        - ch_inv_l11*ch_l41*ch_x4 - ch_inv_l11*ch_l51*ch_x5 - ch_inv_l11*ch_l61*ch_x6
+        - ch_inv_l11*ch_l71*ch_x7 + ch_inv_l11*ch_y1;
+    const h8_real ch_x0 = -ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
+        - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4 - ch_inv_l00*ch_l50*ch_x5
+        - ch_inv_l00*ch_l60*ch_x6 - ch_inv_l00*ch_l70*ch_x7 + ch_inv_l00*ch_y0;
+    const h8_real out_ddq_0 = ch_x0;
+    const h8_real out_ddq_1 = ch_x1;
+    const h8_real out_ddq_2 = ch_x2;
+    const h8_real out_ddq_3 = ch_x3;
+    const h8_real out_ddq_4 = ch_x4;
+    const h8_real out_ddq_5 = ch_x5;
+    const h8_real out_ddq_6 = ch_x6;
+    const h8_real out_ddq_7 = ch_x7;
+    if (!(isfinite(out_ddq_0) && isfinite(out_ddq_1) && isfinite(out_ddq_2) && isfinite(out_ddq_3)
+        && isfinite(out_ddq_4) && isfinite(out_ddq_5) && isfinite(out_ddq_6)
+        && isfinite(out_ddq_7))) return H8_E_OVERFLOW;
+    ddq[0] = out_ddq_0;
+    ddq[1] = out_ddq_1;
+    ddq[2] = out_ddq_2;
+    ddq[3] = out_ddq_3;
+    ddq[4] = out_ddq_4;
+    ddq[5] = out_ddq_5;
+    ddq[6] = out_ddq_6;
+    ddq[7] = out_ddq_7;
+    return 0;
+}
+

@@ -64,6 +64,16 @@ typedef double h8_real;
 #define h8_gravity h8_gravity_f32
 #define h8_nle h8_nle_f32
 #define h8_forward_dynamics h8_forward_dynamics_f32
+#define h8_serial_regressor h8_serial_regressor_f32
+#define h8_regressor h8_regressor_f32
+#define h8_serial_rnea_beta h8_serial_rnea_beta_f32
+#define h8_serial_gravity_beta h8_serial_gravity_beta_f32
+#define h8_serial_mass_matrix_beta h8_serial_mass_matrix_beta_f32
+#define h8_serial_forward_dynamics_beta h8_serial_forward_dynamics_beta_f32
+#define h8_id_beta h8_id_beta_f32
+#define h8_gravity_beta h8_gravity_beta_f32
+#define h8_mass_matrix_beta h8_mass_matrix_beta_f32
+#define h8_forward_dynamics_beta h8_forward_dynamics_beta_f32
 #else
 #define H8_SYMBOL_SUFFIX ""
 #endif
@@ -512,6 +522,163 @@ int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8]);
  */
 int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real tau[8],
                         const h8_real f_tool[6], h8_real ddq[8]);
+
+/* h8_serial_regressor: Regressor of the arm's joint torques on the translating platform in the
+ * base parameters: inverse dynamics = Y beta, beta in the order mx_1, myR_1, ZZR_1, mxR_2,
+ * my_2, XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4,
+ * myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5 (gravity of
+ * the robot file folded in).
+ *
+ *   theta [5]: joint angles theta1..theta5, rad
+ *   dtheta [5]: joint rates, rad/s
+ *   ddtheta [5]: joint accelerations, rad/s^2
+ *   base_acc [3]: platform (arm base) linear acceleration, base axes, m/s^2
+ *   Y [5x31]: regressor, row-major (rows: torques; columns: base parameters), SI units
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
+ * Cost: 374 mul, 241 add, 0 div, 10 calls, 0 selects.
+ */
+int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5],
+                        const h8_real base_acc[3], h8_real Y[155]);
+
+/* h8_regressor: Regressor of the hybrid robot's actuator torques Q1..Q3, tau1..tau5 in the
+ * base parameters: inverse dynamics = Y beta, beta in the order mR_p, m_a, m_b, mx_1, myR_1,
+ * ZZR_1, mxR_2, my_2, XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3,
+ * ZZR_3, mx_4, myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5,
+ * ZZ_5 (gravity of the robot file folded in).
+ *
+ *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
+ *   dq [8]: joint rates, rad/s
+ *   ddq [8]: joint accelerations, rad/s^2
+ *   Y [8x34]: regressor, row-major (rows: torques; columns: base parameters), SI units
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
+ * Cost: 1292 mul, 715 add, 5 div, 18 calls, 0 selects.
+ */
+int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], h8_real Y[272]);
+
+/* h8_serial_rnea_beta: Inverse dynamics of the arm on the translating platform with the base
+ * parameters beta given at run time (serial_regressor times beta).
+ *
+ *   theta [5]: joint angles theta1..theta5, rad
+ *   dtheta [5]: joint rates, rad/s
+ *   ddtheta [5]: joint accelerations, rad/s^2
+ *   base_acc [3]: platform (arm base) linear acceleration, base axes, m/s^2
+ *   beta [31]: the arm's base parameters, SI units, in the order mx_1, myR_1, ZZR_1, mxR_2, my_2,
+ *       XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4,
+ *       XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5
+ *   tau [5]: joint torques, N m
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
+ * Cost: 460 mul, 323 add, 0 div, 10 calls, 0 selects.
+ */
+int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5],
+                        const h8_real base_acc[3], const h8_real beta[31], h8_real tau[5]);
+
+/* h8_serial_gravity_beta: Gravity torques of the arm with the base parameters beta given at
+ * run time.
+ *
+ *   theta [5]: joint angles theta1..theta5, rad
+ *   beta [31]: the arm's base parameters, SI units, in the order mx_1, myR_1, ZZR_1, mxR_2, my_2,
+ *       XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4,
+ *       XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5
+ *   g [5]: joint torques, N m
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
+ * Cost: 66 mul, 34 add, 0 div, 8 calls, 0 selects.
+ */
+int h8_serial_gravity_beta(const h8_real theta[5], const h8_real beta[31], h8_real g[5]);
+
+/* h8_serial_mass_matrix_beta: Mass matrix of the arm with the base parameters beta given at
+ * run time.
+ *
+ *   theta [5]: joint angles theta1..theta5, rad
+ *   beta [31]: the arm's base parameters, SI units, in the order mx_1, myR_1, ZZR_1, mxR_2, my_2,
+ *       XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4,
+ *       XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5
+ *   M [5x5]: mass matrix, kg m^2 (row-major)
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
+ * Cost: 113 mul, 85 add, 0 div, 8 calls, 0 selects.
+ */
+int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h8_real M[25]);
+
+/* h8_serial_forward_dynamics_beta: Forward dynamics of the arm on the translating platform
+ * with the base parameters beta given at run time (Cholesky solve; SINGULAR if the mass matrix
+ * of beta is not positive definite).
+ *
+ *   theta [5]: joint angles theta1..theta5, rad
+ *   dtheta [5]: joint rates, rad/s
+ *   tau [5]: joint torques, N m
+ *   base_acc [3]: platform (arm base) linear acceleration, base axes, m/s^2
+ *   beta [31]: the arm's base parameters, SI units, in the order mx_1, myR_1, ZZR_1, mxR_2, my_2,
+ *       XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4,
+ *       XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5
+ *   ddtheta [5]: joint accelerations, rad/s^2
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_OVERFLOW.
+ * Cost: 738 mul, 448 add, 5 div, 15 calls, 0 selects.
+ */
+int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta[5],
+                                    const h8_real tau[5], const h8_real base_acc[3],
+                                    const h8_real beta[31], h8_real ddtheta[5]);
+
+/* h8_id_beta: Inverse dynamics of the hybrid robot with the base parameters beta given at run
+ * time (regressor times beta).
+ *
+ *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
+ *   dq [8]: joint rates, rad/s
+ *   ddq [8]: joint accelerations, rad/s^2
+ *   beta [34]: the whole robot's base parameters, SI units, in the order mR_p, m_a, m_b, mx_1,
+ *       myR_1, ZZR_1, mxR_2, my_2, XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3,
+ *       YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5,
+ *       YZ_5, ZZ_5
+ *   tau [8]: actuator torques Q1..Q3, tau1..tau5, N m
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
+ * Cost: 1417 mul, 833 add, 5 div, 18 calls, 0 selects.
+ */
+int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
+               const h8_real beta[34], h8_real tau[8]);
+
+/* h8_gravity_beta: Gravity torques of the hybrid robot with the base parameters beta given at
+ * run time.
+ *
+ *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
+ *   beta [34]: the whole robot's base parameters, SI units, in the order mR_p, m_a, m_b, mx_1,
+ *       myR_1, ZZR_1, mxR_2, my_2, XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3,
+ *       YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5,
+ *       YZ_5, ZZ_5
+ *   g [8]: actuator torques Q1..Q3, tau1..tau5, N m
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
+ * Cost: 359 mul, 230 add, 5 div, 16 calls, 0 selects.
+ */
+int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8]);
+
+/* h8_mass_matrix_beta: Mass matrix of the hybrid robot in actuator coordinates with the base
+ * parameters beta given at run time; SINGULAR at a direct singularity of the parallel robot.
+ *
+ *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
+ *   beta [34]: the whole robot's base parameters, SI units, in the order mR_p, m_a, m_b, mx_1,
+ *       myR_1, ZZR_1, mxR_2, my_2, XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3,
+ *       YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5,
+ *       YZ_5, ZZ_5
+ *   M [8x8]: mass matrix, kg m^2 (row-major)
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
+ * Cost: 516 mul, 347 add, 5 div, 18 calls, 0 selects.
+ */
+int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64]);
+
+/* h8_forward_dynamics_beta: Forward dynamics of the hybrid robot with the base parameters beta
+ * given at run time (Cholesky solve; SINGULAR at a direct singularity or where the mass matrix
+ * of beta is not positive definite).
+ *
+ *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
+ *   dq [8]: joint rates, rad/s
+ *   tau [8]: actuator torques Q1..Q3, tau1..tau5, N m
+ *   beta [34]: the whole robot's base parameters, SI units, in the order mR_p, m_a, m_b, mx_1,
+ *       myR_1, ZZR_1, mxR_2, my_2, XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3,
+ *       YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5,
+ *       YZ_5, ZZ_5
+ *   ddq [8]: joint accelerations, rad/s^2
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
+ * Cost: 1933 mul, 1114 add, 13 div, 36 calls, 0 selects.
+ */
+int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_real tau[8],
+                             const h8_real beta[34], h8_real ddq[8]);
 
 #ifdef __cplusplus
 }

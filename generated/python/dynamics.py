@@ -43,6 +43,8 @@ __all__ = [
     "gravity",
     "nle",
     "forward_dynamics",
+    "serial_regressor",
+    "regressor",
 ]
 
 
@@ -10857,4 +10859,3841 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     ddq[7] = ch_x7
     if not _finite_one(ddq): raise _Failed(OVERFLOW)
     return np.array(ddq), np.array(OK, np.int8)
+
+
+
+def serial_regressor(theta, dtheta, ddtheta, base_acc):
+    """Regressor of the arm's joint torques on the translating platform in the base parameters:
+    inverse dynamics = Y beta, beta in the order mx_1, myR_1, ZZR_1, mxR_2, my_2, XXR_2, XY_2,
+    XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4, XZ_4,
+    YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5 (gravity of the robot file folded in).
+
+    theta: (..., 5) joint angles theta1..theta5, rad
+    dtheta: (..., 5) joint rates, rad/s
+    ddtheta: (..., 5) joint accelerations, rad/s^2
+    base_acc: (..., 3) platform (arm base) linear acceleration, base axes, m/s^2
+    Returns Y, status:
+    Y: (..., 5x31) regressor, row-major (rows: torques; columns: base parameters), SI units
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 374 mul, 241 add, 0 div, 10 calls, 0 selects.
+    """
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_regressor_one).
+    one = _one((theta, 5), (dtheta, 5), (ddtheta, 5), (base_acc, 3))
+    if one is not None:
+        try:
+            return _serial_regressor_one(*one)
+        except _Failed as failure:
+            return np.full((5, 31), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (theta, dtheta, ddtheta, base_acc,), batch = _inputs(("theta", theta, (5,)),
+        ("dtheta", dtheta, (5,)), ("ddtheta", ddtheta, (5,)), ("base_acc", base_acc, (3,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
+    theta_all = theta.reshape(size, 5)
+    theta_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    dtheta_all = dtheta.reshape(size, 5)
+    dtheta_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    ddtheta_all = ddtheta.reshape(size, 5)
+    ddtheta_work = np.empty((5, min(size, _CHUNK) + _PAD))
+    base_acc_all = base_acc.reshape(size, 3)
+    base_acc_work = np.empty((3, min(size, _CHUNK) + _PAD))
+    Y_all = np.empty((size, 155))
+    Y_work = np.empty((155, min(size, _CHUNK) + _PAD))
+    cos_sin_rg_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        cos_sin_rg_theta = cos_sin_rg_theta_work[:, :, :stop - start]
+        theta = theta_work[:, :stop - start]
+        np.copyto(theta, theta_all[start:stop].T)
+        dtheta = dtheta_work[:, :stop - start]
+        np.copyto(dtheta, dtheta_all[start:stop].T)
+        ddtheta = ddtheta_work[:, :stop - start]
+        np.copyto(ddtheta, ddtheta_all[start:stop].T)
+        base_acc = base_acc_work[:, :stop - start]
+        np.copyto(base_acc, base_acc_all[start:stop].T)
+        Y = Y_work[:, :stop - start].T
+        _nonfinite(status, theta, dtheta, ddtheta, base_acc)
+        theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+        dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
+        ddtheta_0, ddtheta_1, ddtheta_2, ddtheta_3, ddtheta_4, = ddtheta
+        base_acc_0, base_acc_1, base_acc_2, = base_acc
+        with np.errstate(all="ignore"):
+            _cos_sin(theta, out=cos_sin_rg_theta)
+            (cos_rg_theta1, cos_rg_theta2, cos_rg_theta3, cos_rg_theta4,
+                cos_rg_theta5,) = cos_sin_rg_theta[0]
+            (sin_rg_theta1, sin_rg_theta2, sin_rg_theta3, sin_rg_theta4,
+                sin_rg_theta5,) = cos_sin_rg_theta[1]
+            rg_dv0_z = base_acc_2 + 9.81
+            rg_dv1_x = base_acc_0*cos_rg_theta1 + base_acc_1*sin_rg_theta1
+            rg_dv1_y = -base_acc_0*sin_rg_theta1 + base_acc_1*cos_rg_theta1
+            del cos_rg_theta1, sin_rg_theta1
+            rg_dv2_x = cos_rg_theta2*rg_dv1_x + rg_dv0_z*sin_rg_theta2
+            rg_dv2_y = cos_rg_theta2*rg_dv0_z - rg_dv1_x*sin_rg_theta2
+            del rg_dv0_z
+            t6 = dtheta_0*sin_rg_theta2
+            rg_w2_x = t6
+            t7 = cos_rg_theta2*dtheta_0
+            rg_w2_y = t7
+            rg_dw2_x = ddtheta_0*sin_rg_theta2 + dtheta_1*t7
+            del t7
+            rg_dw2_y = cos_rg_theta2*ddtheta_0 - dtheta_1*t6
+            del t6
+            t10 = (dtheta_1*dtheta_1)
+            t11 = (rg_w2_y*rg_w2_y)
+            t12 = rg_w2_x*rg_w2_y
+            t13 = ddtheta_1 + t12
+            t14 = dtheta_1*rg_w2_x
+            t15 = -rg_dw2_y + t14
+            t16 = -rg_dv1_y*sin_rg_theta2
+            t17 = cos_rg_theta2*rg_dv1_y
+            rg_n1_mx2_z = t17
+            del t17
+            t18 = -t12
+            t19 = ddtheta_1 + t18
+            t20 = (rg_w2_x*rg_w2_x)
+            t21 = dtheta_1*rg_w2_y
+            t22 = rg_dw2_x + t21
+            rg_n1_my2_z = t16
+            del t16
+            t23 = rg_dw2_y + t14
+            t24 = -rg_dw2_x + t21
+            rg_n2_XX2_y = t14
+            rg_n2_XX2_z = t18
+            del t18
+            rg_n1_XX2_z = cos_rg_theta2*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta2
+            del rg_n2_XX2_y
+            rg_n2_XY2_x = -t15
+            del t15
+            rg_n2_XY2_y = t22
+            del t22
+            t25 = -t11
+            rg_n2_XY2_z = t20 + t25
+            rg_n1_XY2_z = cos_rg_theta2*rg_n2_XY2_y + rg_n2_XY2_x*sin_rg_theta2
+            del rg_n2_XY2_x, rg_n2_XY2_y
+            rg_n2_XZ2_x = t13
+            del t13
+            rg_n2_XZ2_y = t10 - t20
+            del t20
+            rg_n2_XZ2_z = -t24
+            del t24
+            rg_n1_XZ2_z = cos_rg_theta2*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_rg_theta2
+            del rg_n2_XZ2_x, rg_n2_XZ2_y
+            rg_n2_YZ2_x = -t10 - t25
+            del t25
+            rg_n2_YZ2_y = t19
+            del t19
+            rg_n2_YZ2_z = t23
+            del t23
+            rg_n1_YZ2_z = cos_rg_theta2*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_rg_theta2
+            del rg_n2_YZ2_x, rg_n2_YZ2_y
+            rg_n2_ZZ2_x = t21
+            del t21
+            rg_n2_ZZ2_y = -t14
+            del t14
+            rg_n1_ZZ2_z = cos_rg_theta2*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta2
+            del rg_n2_ZZ2_x, rg_n2_ZZ2_y
+            t26 = (0.31)*sin_rg_theta3
+            t27 = (0.31)*cos_rg_theta3
+            rg_dv3_x = (cos_rg_theta3*rg_dv2_x + ddtheta_1*t26 + rg_dv2_y*sin_rg_theta3 - t10*t27
+                - t11*t27 + t12*t26)
+            rg_dv3_y = (cos_rg_theta3*rg_dv2_y + ddtheta_1*t27 - rg_dv2_x*sin_rg_theta3 + t10*t26
+                + t11*t26 + t12*t27)
+            del t10, t11, t12, t26, t27
+            rg_dv3_z = (0.31)*dtheta_1*rg_w2_x - rg_dv1_y - 0.31*rg_dw2_y
+            t28 = cos_rg_theta3*rg_w2_x
+            t29 = rg_w2_y*sin_rg_theta3
+            rg_w3_x = t28 + t29
+            t30 = cos_rg_theta3*rg_w2_y
+            del rg_w2_y
+            t31 = rg_w2_x*sin_rg_theta3
+            del rg_w2_x
+            rg_w3_y = t30 - t31
+            rg_w3_z = dtheta_1 + dtheta_2
+            rg_dw3_x = cos_rg_theta3*rg_dw2_x + dtheta_2*t30 - dtheta_2*t31 + rg_dw2_y*sin_rg_theta3
+            del t30, t31
+            rg_dw3_y = cos_rg_theta3*rg_dw2_y - dtheta_2*t28 - dtheta_2*t29 - rg_dw2_x*sin_rg_theta3
+            del rg_dw2_x, rg_dw2_y, t28, t29
+            rg_dw3_z = ddtheta_1 + ddtheta_2
+            t34 = (rg_w3_y*rg_w3_y)
+            t35 = (rg_w3_z*rg_w3_z)
+            rg_f3_mx3_x = -t34 - t35
+            t36 = rg_w3_x*rg_w3_y
+            t37 = rg_dw3_z + t36
+            rg_f3_mx3_y = t37
+            t38 = rg_w3_x*rg_w3_z
+            t39 = -t38
+            t40 = rg_dw3_y + t39
+            rg_f3_mx3_z = -t40
+            rg_f2_mx3_y = cos_rg_theta3*rg_f3_mx3_y + rg_f3_mx3_x*sin_rg_theta3
+            del rg_f3_mx3_x, rg_f3_mx3_y
+            t41 = rg_dv3_z*sin_rg_theta3
+            rg_n2_mx3_x = t41
+            t42 = cos_rg_theta3*rg_dv3_z
+            rg_n2_mx3_y = -0.31*rg_f3_mx3_z - t42
+            del rg_f3_mx3_z
+            rg_n2_mx3_z = rg_dv3_y + (0.31)*rg_f2_mx3_y
+            del rg_f2_mx3_y
+            rg_n1_mx3_z = cos_rg_theta2*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta2
+            del rg_n2_mx3_x, rg_n2_mx3_y
+            t43 = -t36
+            t44 = rg_dw3_z + t43
+            rg_f3_my3_x = -t44
+            t45 = (rg_w3_x*rg_w3_x)
+            rg_f3_my3_y = -t35 - t45
+            t46 = rg_w3_y*rg_w3_z
+            t47 = rg_dw3_x + t46
+            rg_f3_my3_z = t47
+            rg_f2_my3_y = cos_rg_theta3*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta3
+            del rg_f3_my3_x, rg_f3_my3_y
+            rg_n2_my3_x = t42
+            del t42
+            rg_n2_my3_y = -0.31*rg_f3_my3_z + t41
+            del rg_f3_my3_z, t41
+            rg_n2_my3_z = -rg_dv3_x + (0.31)*rg_f2_my3_y
+            del rg_f2_my3_y
+            rg_n1_my3_z = cos_rg_theta2*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta2
+            del rg_n2_my3_x, rg_n2_my3_y
+            t48 = rg_dw3_y + t38
+            t49 = -t46
+            t50 = rg_dw3_x + t49
+            del t49
+            rg_n3_XX3_y = t38
+            del t38
+            rg_n3_XX3_z = t43
+            del t43
+            rg_n2_XX3_x = cos_rg_theta3*rg_dw3_x - rg_n3_XX3_y*sin_rg_theta3
+            rg_n2_XX3_y = cos_rg_theta3*rg_n3_XX3_y + rg_dw3_x*sin_rg_theta3
+            del rg_n3_XX3_y
+            rg_n1_XX3_z = cos_rg_theta2*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta2
+            del rg_n2_XX3_x, rg_n2_XX3_y
+            rg_n3_XY3_x = t40
+            del t40
+            rg_n3_XY3_y = t47
+            del t47
+            rg_n3_XY3_z = -t34 + t45
+            rg_n2_XY3_x = cos_rg_theta3*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta3
+            rg_n2_XY3_y = cos_rg_theta3*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta3
+            del rg_n3_XY3_x, rg_n3_XY3_y
+            rg_n1_XY3_z = cos_rg_theta2*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta2
+            del rg_n2_XY3_x, rg_n2_XY3_y
+            rg_n3_XZ3_x = t37
+            del t37
+            t51 = -t35
+            rg_n3_XZ3_y = -t45 - t51
+            rg_n3_XZ3_z = t50
+            del t50
+            rg_n2_XZ3_x = cos_rg_theta3*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_rg_theta3
+            rg_n2_XZ3_y = cos_rg_theta3*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_rg_theta3
+            del rg_n3_XZ3_x, rg_n3_XZ3_y
+            rg_n1_XZ3_z = cos_rg_theta2*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_rg_theta2
+            del rg_n2_XZ3_x, rg_n2_XZ3_y
+            rg_n3_YZ3_x = t34 + t51
+            del t34, t51
+            rg_n3_YZ3_y = t44
+            del t44
+            rg_n3_YZ3_z = t48
+            del t48
+            rg_n2_YZ3_x = cos_rg_theta3*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_rg_theta3
+            rg_n2_YZ3_y = cos_rg_theta3*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_rg_theta3
+            del rg_n3_YZ3_x, rg_n3_YZ3_y
+            rg_n1_YZ3_z = cos_rg_theta2*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_rg_theta2
+            del rg_n2_YZ3_x, rg_n2_YZ3_y
+            rg_n3_ZZ3_x = t46
+            rg_n3_ZZ3_y = t39
+            del t39
+            rg_n2_ZZ3_x = cos_rg_theta3*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_rg_theta3
+            rg_n2_ZZ3_y = cos_rg_theta3*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_rg_theta3
+            del rg_n3_ZZ3_x, rg_n3_ZZ3_y
+            rg_n1_ZZ3_z = cos_rg_theta2*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta2
+            del rg_n2_ZZ3_x, rg_n2_ZZ3_y
+            t52 = rg_dw3_x*sin_rg_theta4
+            t53 = (0.37)*cos_rg_theta4
+            rg_dv4_x = (cos_rg_theta4*rg_dv3_x + (0.37)*cos_rg_theta4*rg_dw3_z
+                + rg_dv3_z*sin_rg_theta4 - 0.37*sin_rg_theta4*t46 - t36*t53 - 0.37*t52)
+            del t36
+            t54 = cos_rg_theta4*rg_dw3_x
+            del rg_dw3_x
+            t55 = rg_dw3_z*sin_rg_theta4
+            rg_dv4_y = (cos_rg_theta4*rg_dv3_z - rg_dv3_x*sin_rg_theta4
+                + (0.37)*rg_w3_x*rg_w3_y*sin_rg_theta4 - t46*t53 - 0.37*t54 - 0.37*t55)
+            del rg_dv3_z, t46, t53
+            rg_dv4_z = -rg_dv3_y - 0.37*t35 - 0.37*t45
+            del t35, t45
+            t56 = cos_rg_theta4*rg_w3_x
+            t57 = rg_w3_z*sin_rg_theta4
+            rg_w4_x = t56 + t57
+            t58 = cos_rg_theta4*rg_w3_z
+            del rg_w3_z
+            t59 = rg_w3_x*sin_rg_theta4
+            del rg_w3_x
+            rg_w4_y = t58 - t59
+            rg_w4_z = dtheta_3 - rg_w3_y
+            del rg_w3_y
+            rg_dw4_x = dtheta_3*t58 - dtheta_3*t59 + t54 + t55
+            del t54, t55, t58, t59
+            rg_dw4_y = cos_rg_theta4*rg_dw3_z - dtheta_3*t56 - dtheta_3*t57 - t52
+            del t52, t56, t57
+            rg_dw4_z = ddtheta_3 - rg_dw3_y
+            del rg_dw3_y
+            t64 = (rg_w4_y*rg_w4_y)
+            t65 = (rg_w4_z*rg_w4_z)
+            rg_f4_mx4_x = -t64 - t65
+            t66 = rg_w4_x*rg_w4_y
+            t67 = rg_dw4_z + t66
+            rg_f4_mx4_y = t67
+            t68 = rg_w4_x*rg_w4_z
+            t69 = -t68
+            t70 = rg_dw4_y + t69
+            rg_f4_mx4_z = -t70
+            rg_f3_mx4_x = cos_rg_theta4*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta4
+            rg_f3_mx4_z = cos_rg_theta4*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta4
+            del rg_f4_mx4_x, rg_f4_mx4_y
+            t71 = rg_dv4_z*sin_rg_theta4
+            rg_n3_mx4_x = -0.37*rg_f3_mx4_z + t71
+            t72 = cos_rg_theta4*rg_dv4_z
+            rg_n3_mx4_z = (0.37)*rg_f3_mx4_x - t72
+            rg_f2_mx4_y = -cos_rg_theta3*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta3
+            del rg_f3_mx4_x, rg_f4_mx4_z
+            rg_n2_mx4_x = cos_rg_theta3*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta3
+            rg_n2_mx4_y = -cos_rg_theta3*rg_dv4_y - 0.31*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta3
+            del rg_f3_mx4_z, rg_n3_mx4_x
+            rg_n2_mx4_z = (0.31)*rg_f2_mx4_y + rg_n3_mx4_z
+            del rg_f2_mx4_y
+            rg_n1_mx4_z = cos_rg_theta2*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta2
+            del rg_n2_mx4_x, rg_n2_mx4_y
+            t73 = -t66
+            del t66
+            t74 = rg_dw4_z + t73
+            rg_f4_my4_x = -t74
+            t75 = (rg_w4_x*rg_w4_x)
+            rg_f4_my4_y = -t65 - t75
+            t76 = rg_w4_y*rg_w4_z
+            t77 = rg_dw4_x + t76
+            rg_f4_my4_z = t77
+            rg_f3_my4_x = cos_rg_theta4*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta4
+            rg_f3_my4_z = cos_rg_theta4*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta4
+            del rg_f4_my4_x, rg_f4_my4_y
+            rg_n3_my4_x = -0.37*rg_f3_my4_z + t72
+            del t72
+            rg_n3_my4_z = (0.37)*rg_f3_my4_x + t71
+            del t71
+            rg_f2_my4_y = -cos_rg_theta3*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta3
+            del rg_f3_my4_x, rg_f4_my4_z
+            rg_n2_my4_x = cos_rg_theta3*rg_n3_my4_x - rg_dv4_x*sin_rg_theta3
+            rg_n2_my4_y = cos_rg_theta3*rg_dv4_x - 0.31*rg_f3_my4_z + rg_n3_my4_x*sin_rg_theta3
+            del rg_f3_my4_z, rg_n3_my4_x
+            rg_n2_my4_z = (0.31)*rg_f2_my4_y + rg_n3_my4_z
+            del rg_f2_my4_y
+            rg_n1_my4_z = cos_rg_theta2*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta2
+            del rg_n2_my4_x, rg_n2_my4_y
+            t78 = rg_dw4_y + t68
+            t79 = -t76
+            t80 = rg_dw4_x + t79
+            del t79
+            rg_n4_XX4_y = t68
+            del t68
+            rg_n4_XX4_z = t73
+            del t73
+            rg_n3_XX4_x = cos_rg_theta4*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta4
+            rg_n3_XX4_z = cos_rg_theta4*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta4
+            del rg_n4_XX4_y
+            rg_n2_XX4_x = cos_rg_theta3*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta3
+            rg_n2_XX4_y = -cos_rg_theta3*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta3
+            del rg_n3_XX4_x
+            rg_n1_XX4_z = cos_rg_theta2*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta2
+            del rg_n2_XX4_x, rg_n2_XX4_y
+            rg_n4_XY4_x = t70
+            del t70
+            rg_n4_XY4_y = t77
+            del t77
+            rg_n4_XY4_z = -t64 + t75
+            rg_n3_XY4_x = cos_rg_theta4*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta4
+            rg_n3_XY4_z = cos_rg_theta4*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta4
+            del rg_n4_XY4_x, rg_n4_XY4_y
+            rg_n2_XY4_x = cos_rg_theta3*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta3
+            rg_n2_XY4_y = -cos_rg_theta3*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta3
+            del rg_n3_XY4_x
+            rg_n1_XY4_z = cos_rg_theta2*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta2
+            del rg_n2_XY4_x, rg_n2_XY4_y
+            rg_n4_XZ4_x = t67
+            del t67
+            t81 = -t65
+            del t65
+            rg_n4_XZ4_y = -t75 - t81
+            del t75
+            rg_n4_XZ4_z = t80
+            del t80
+            rg_n3_XZ4_x = cos_rg_theta4*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta4
+            rg_n3_XZ4_z = cos_rg_theta4*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta4
+            del rg_n4_XZ4_x, rg_n4_XZ4_y
+            rg_n2_XZ4_x = cos_rg_theta3*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta3
+            rg_n2_XZ4_y = -cos_rg_theta3*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta3
+            del rg_n3_XZ4_x
+            rg_n1_XZ4_z = cos_rg_theta2*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta2
+            del rg_n2_XZ4_x, rg_n2_XZ4_y
+            rg_n4_YZ4_x = t64 + t81
+            del t64, t81
+            rg_n4_YZ4_y = t74
+            del t74
+            rg_n4_YZ4_z = t78
+            del t78
+            rg_n3_YZ4_x = cos_rg_theta4*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta4
+            rg_n3_YZ4_z = cos_rg_theta4*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta4
+            del rg_n4_YZ4_x, rg_n4_YZ4_y
+            rg_n2_YZ4_x = cos_rg_theta3*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta3
+            rg_n2_YZ4_y = -cos_rg_theta3*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta3
+            del rg_n3_YZ4_x
+            rg_n1_YZ4_z = cos_rg_theta2*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta2
+            del rg_n2_YZ4_x, rg_n2_YZ4_y
+            rg_n4_ZZ4_x = t76
+            del t76
+            rg_n4_ZZ4_y = t69
+            del t69
+            rg_n3_ZZ4_x = cos_rg_theta4*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta4
+            rg_n3_ZZ4_z = cos_rg_theta4*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta4
+            del rg_n4_ZZ4_x, rg_n4_ZZ4_y
+            rg_n2_ZZ4_x = cos_rg_theta3*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta3
+            rg_n2_ZZ4_y = -cos_rg_theta3*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta3
+            del rg_n3_ZZ4_x
+            rg_n1_ZZ4_z = cos_rg_theta2*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta2
+            del rg_n2_ZZ4_x, rg_n2_ZZ4_y
+            rg_dv5_x = cos_rg_theta5*rg_dv4_x + rg_dv4_z*sin_rg_theta5
+            rg_dv5_y = cos_rg_theta5*rg_dv4_z - rg_dv4_x*sin_rg_theta5
+            del rg_dv4_z
+            t82 = cos_rg_theta5*rg_w4_x
+            t83 = rg_w4_z*sin_rg_theta5
+            rg_w5_x = t82 + t83
+            t84 = cos_rg_theta5*rg_w4_z
+            del rg_w4_z
+            t85 = rg_w4_x*sin_rg_theta5
+            del rg_w4_x
+            rg_w5_y = t84 - t85
+            rg_w5_z = dtheta_4 - rg_w4_y
+            del rg_w4_y
+            rg_dw5_x = cos_rg_theta5*rg_dw4_x + dtheta_4*t84 - dtheta_4*t85 + rg_dw4_z*sin_rg_theta5
+            del t84, t85
+            rg_dw5_y = cos_rg_theta5*rg_dw4_z - dtheta_4*t82 - dtheta_4*t83 - rg_dw4_x*sin_rg_theta5
+            del rg_dw4_x, t82, t83
+            rg_dw5_z = ddtheta_4 - rg_dw4_y
+            del rg_dw4_y
+            t88 = (rg_w5_y*rg_w5_y)
+            t89 = (rg_w5_z*rg_w5_z)
+            rg_f5_mx5_x = -t88 - t89
+            t90 = rg_w5_x*rg_w5_y
+            t91 = rg_dw5_z + t90
+            rg_f5_mx5_y = t91
+            t92 = rg_w5_x*rg_w5_z
+            t93 = -t92
+            t94 = rg_dw5_y + t93
+            rg_f5_mx5_z = -t94
+            rg_f4_mx5_x = cos_rg_theta5*rg_f5_mx5_x - rg_f5_mx5_y*sin_rg_theta5
+            rg_f4_mx5_z = cos_rg_theta5*rg_f5_mx5_y + rg_f5_mx5_x*sin_rg_theta5
+            del rg_f5_mx5_x, rg_f5_mx5_y
+            t95 = -rg_dv4_y*sin_rg_theta5
+            rg_n4_mx5_x = t95
+            t96 = cos_rg_theta5*rg_dv4_y
+            rg_n4_mx5_z = t96
+            rg_f3_mx5_x = cos_rg_theta4*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta4
+            rg_f3_mx5_z = -cos_rg_theta4*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta4
+            del rg_f4_mx5_x, rg_f5_mx5_z
+            rg_n3_mx5_x = cos_rg_theta4*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta4 - 0.37*rg_f3_mx5_z
+            rg_n3_mx5_z = -cos_rg_theta4*rg_dv5_y + (0.37)*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta4
+            del rg_n4_mx5_x
+            rg_f2_mx5_y = -cos_rg_theta3*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta3
+            del rg_f3_mx5_x, rg_f4_mx5_z
+            rg_n2_mx5_x = cos_rg_theta3*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta3
+            rg_n2_mx5_y = -cos_rg_theta3*rg_n4_mx5_z - 0.31*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta3
+            del rg_f3_mx5_z, rg_n3_mx5_x
+            rg_n2_mx5_z = (0.31)*rg_f2_mx5_y + rg_n3_mx5_z
+            del rg_f2_mx5_y
+            rg_n1_mx5_z = cos_rg_theta2*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta2
+            del rg_n2_mx5_x, rg_n2_mx5_y
+            t97 = -t90
+            del t90
+            t98 = rg_dw5_z + t97
+            rg_f5_my5_x = -t98
+            t99 = (rg_w5_x*rg_w5_x)
+            del rg_w5_x
+            rg_f5_my5_y = -t89 - t99
+            t100 = rg_w5_y*rg_w5_z
+            del rg_w5_y, rg_w5_z
+            t101 = rg_dw5_x + t100
+            rg_f5_my5_z = t101
+            rg_f4_my5_x = cos_rg_theta5*rg_f5_my5_x - rg_f5_my5_y*sin_rg_theta5
+            rg_f4_my5_z = cos_rg_theta5*rg_f5_my5_y + rg_f5_my5_x*sin_rg_theta5
+            del rg_f5_my5_x, rg_f5_my5_y
+            rg_n4_my5_x = -t96
+            del t96
+            rg_n4_my5_z = t95
+            del t95
+            rg_f3_my5_x = cos_rg_theta4*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta4
+            rg_f3_my5_z = -cos_rg_theta4*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta4
+            del rg_f4_my5_x, rg_f5_my5_z
+            rg_n3_my5_x = cos_rg_theta4*rg_n4_my5_x - rg_dv5_x*sin_rg_theta4 - 0.37*rg_f3_my5_z
+            rg_n3_my5_z = cos_rg_theta4*rg_dv5_x + (0.37)*rg_f3_my5_x + rg_n4_my5_x*sin_rg_theta4
+            del rg_n4_my5_x
+            rg_f2_my5_y = -cos_rg_theta3*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta3
+            del rg_f3_my5_x, rg_f4_my5_z
+            rg_n2_my5_x = cos_rg_theta3*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta3
+            rg_n2_my5_y = -cos_rg_theta3*rg_n4_my5_z - 0.31*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta3
+            del rg_f3_my5_z, rg_n3_my5_x
+            rg_n2_my5_z = (0.31)*rg_f2_my5_y + rg_n3_my5_z
+            del rg_f2_my5_y
+            rg_n1_my5_z = cos_rg_theta2*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta2
+            del rg_n2_my5_x, rg_n2_my5_y
+            t102 = rg_dw5_y + t92
+            del rg_dw5_y
+            t103 = -t100
+            t104 = rg_dw5_x + t103
+            del t103
+            rg_n5_XX5_y = t92
+            del t92
+            rg_n5_XX5_z = t97
+            del t97
+            rg_n4_XX5_x = cos_rg_theta5*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta5
+            rg_n4_XX5_z = cos_rg_theta5*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta5
+            del rg_dw5_x, rg_n5_XX5_y
+            rg_n3_XX5_x = cos_rg_theta4*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta4
+            rg_n3_XX5_z = -cos_rg_theta4*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta4
+            del rg_n4_XX5_x
+            rg_n2_XX5_x = cos_rg_theta3*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta3
+            rg_n2_XX5_y = -cos_rg_theta3*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta3
+            del rg_n3_XX5_x
+            rg_n1_XX5_z = cos_rg_theta2*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta2
+            del rg_n2_XX5_x, rg_n2_XX5_y
+            rg_n5_XY5_x = t94
+            del t94
+            rg_n5_XY5_y = t101
+            del t101
+            rg_n5_XY5_z = -t88 + t99
+            rg_n4_XY5_x = cos_rg_theta5*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta5
+            rg_n4_XY5_z = cos_rg_theta5*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta5
+            del rg_n5_XY5_x, rg_n5_XY5_y
+            rg_n3_XY5_x = cos_rg_theta4*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta4
+            rg_n3_XY5_z = -cos_rg_theta4*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta4
+            del rg_n4_XY5_x
+            rg_n2_XY5_x = cos_rg_theta3*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta3
+            rg_n2_XY5_y = -cos_rg_theta3*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta3
+            del rg_n3_XY5_x
+            rg_n1_XY5_z = cos_rg_theta2*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta2
+            del rg_n2_XY5_x, rg_n2_XY5_y
+            rg_n5_XZ5_x = t91
+            del t91
+            t105 = -t89
+            del t89
+            rg_n5_XZ5_y = -t105 - t99
+            del t99
+            rg_n5_XZ5_z = t104
+            del t104
+            rg_n4_XZ5_x = cos_rg_theta5*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta5
+            rg_n4_XZ5_z = cos_rg_theta5*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta5
+            del rg_n5_XZ5_x, rg_n5_XZ5_y
+            rg_n3_XZ5_x = cos_rg_theta4*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta4
+            rg_n3_XZ5_z = -cos_rg_theta4*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta4
+            del rg_n4_XZ5_x
+            rg_n2_XZ5_x = cos_rg_theta3*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta3
+            rg_n2_XZ5_y = -cos_rg_theta3*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta3
+            del rg_n3_XZ5_x
+            rg_n1_XZ5_z = cos_rg_theta2*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta2
+            del rg_n2_XZ5_x, rg_n2_XZ5_y
+            rg_n5_YZ5_x = t105 + t88
+            del t105, t88
+            rg_n5_YZ5_y = t98
+            del t98
+            rg_n5_YZ5_z = t102
+            del t102
+            rg_n4_YZ5_x = cos_rg_theta5*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta5
+            rg_n4_YZ5_z = cos_rg_theta5*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta5
+            del rg_n5_YZ5_x, rg_n5_YZ5_y
+            rg_n3_YZ5_x = cos_rg_theta4*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta4
+            rg_n3_YZ5_z = -cos_rg_theta4*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta4
+            del rg_n4_YZ5_x
+            rg_n2_YZ5_x = cos_rg_theta3*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta3
+            rg_n2_YZ5_y = -cos_rg_theta3*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta3
+            del rg_n3_YZ5_x
+            rg_n1_YZ5_z = cos_rg_theta2*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta2
+            del rg_n2_YZ5_x, rg_n2_YZ5_y
+            rg_n5_ZZ5_x = t100
+            del t100
+            rg_n5_ZZ5_y = t93
+            del t93
+            rg_n4_ZZ5_x = cos_rg_theta5*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta5
+            rg_n4_ZZ5_z = cos_rg_theta5*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta5
+            del cos_rg_theta5, rg_n5_ZZ5_x, rg_n5_ZZ5_y, sin_rg_theta5
+            rg_n3_ZZ5_x = cos_rg_theta4*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta4
+            rg_n3_ZZ5_z = -cos_rg_theta4*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta4
+            del cos_rg_theta4, rg_n4_ZZ5_x, sin_rg_theta4
+            rg_n2_ZZ5_x = cos_rg_theta3*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta3
+            rg_n2_ZZ5_y = -cos_rg_theta3*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta3
+            del cos_rg_theta3, rg_n3_ZZ5_x, sin_rg_theta3
+            rg_n1_ZZ5_z = cos_rg_theta2*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta2
+            del cos_rg_theta2, rg_n2_ZZ5_x, rg_n2_ZZ5_y, sin_rg_theta2
+            Y[..., 0] = rg_dv1_y
+            del rg_dv1_y
+            Y[..., 1] = -rg_dv1_x
+            del rg_dv1_x
+            Y[..., 2] = ddtheta_0
+            Y[..., 3] = rg_n1_mx2_z
+            del rg_n1_mx2_z
+            Y[..., 4] = rg_n1_my2_z
+            del rg_n1_my2_z
+            Y[..., 5] = rg_n1_XX2_z
+            del rg_n1_XX2_z
+            Y[..., 6] = rg_n1_XY2_z
+            del rg_n1_XY2_z
+            Y[..., 7] = rg_n1_XZ2_z
+            del rg_n1_XZ2_z
+            Y[..., 8] = rg_n1_YZ2_z
+            del rg_n1_YZ2_z
+            Y[..., 9] = rg_n1_ZZ2_z
+            del rg_n1_ZZ2_z
+            Y[..., 10] = rg_n1_mx3_z
+            del rg_n1_mx3_z
+            Y[..., 11] = rg_n1_my3_z
+            del rg_n1_my3_z
+            Y[..., 12] = rg_n1_XX3_z
+            del rg_n1_XX3_z
+            Y[..., 13] = rg_n1_XY3_z
+            del rg_n1_XY3_z
+            Y[..., 14] = rg_n1_XZ3_z
+            del rg_n1_XZ3_z
+            Y[..., 15] = rg_n1_YZ3_z
+            del rg_n1_YZ3_z
+            Y[..., 16] = rg_n1_ZZ3_z
+            del rg_n1_ZZ3_z
+            Y[..., 17] = rg_n1_mx4_z
+            del rg_n1_mx4_z
+            Y[..., 18] = rg_n1_my4_z
+            del rg_n1_my4_z
+            Y[..., 19] = rg_n1_XX4_z
+            del rg_n1_XX4_z
+            Y[..., 20] = rg_n1_XY4_z
+            del rg_n1_XY4_z
+            Y[..., 21] = rg_n1_XZ4_z
+            del rg_n1_XZ4_z
+            Y[..., 22] = rg_n1_YZ4_z
+            del rg_n1_YZ4_z
+            Y[..., 23] = rg_n1_ZZ4_z
+            del rg_n1_ZZ4_z
+            Y[..., 24] = rg_n1_mx5_z
+            del rg_n1_mx5_z
+            Y[..., 25] = rg_n1_my5_z
+            del rg_n1_my5_z
+            Y[..., 26] = rg_n1_XX5_z
+            del rg_n1_XX5_z
+            Y[..., 27] = rg_n1_XY5_z
+            del rg_n1_XY5_z
+            Y[..., 28] = rg_n1_XZ5_z
+            del rg_n1_XZ5_z
+            Y[..., 29] = rg_n1_YZ5_z
+            del rg_n1_YZ5_z
+            Y[..., 30] = rg_n1_ZZ5_z
+            del rg_n1_ZZ5_z
+            Y[..., 31] = 0.0
+            Y[..., 32] = 0.0
+            Y[..., 33] = 0.0
+            Y[..., 34] = rg_dv2_y
+            del rg_dv2_y
+            Y[..., 35] = -rg_dv2_x
+            del rg_dv2_x
+            Y[..., 36] = rg_n2_XX2_z
+            del rg_n2_XX2_z
+            Y[..., 37] = rg_n2_XY2_z
+            del rg_n2_XY2_z
+            Y[..., 38] = rg_n2_XZ2_z
+            del rg_n2_XZ2_z
+            Y[..., 39] = rg_n2_YZ2_z
+            del rg_n2_YZ2_z
+            Y[..., 40] = ddtheta_1
+            Y[..., 41] = rg_n2_mx3_z
+            del rg_n2_mx3_z
+            Y[..., 42] = rg_n2_my3_z
+            del rg_n2_my3_z
+            Y[..., 43] = rg_n3_XX3_z
+            Y[..., 44] = rg_n3_XY3_z
+            Y[..., 45] = rg_n3_XZ3_z
+            Y[..., 46] = rg_n3_YZ3_z
+            Y[..., 47] = rg_dw3_z
+            Y[..., 48] = rg_n2_mx4_z
+            del rg_n2_mx4_z
+            Y[..., 49] = rg_n2_my4_z
+            del rg_n2_my4_z
+            Y[..., 50] = rg_n3_XX4_z
+            Y[..., 51] = rg_n3_XY4_z
+            Y[..., 52] = rg_n3_XZ4_z
+            Y[..., 53] = rg_n3_YZ4_z
+            Y[..., 54] = rg_n3_ZZ4_z
+            Y[..., 55] = rg_n2_mx5_z
+            del rg_n2_mx5_z
+            Y[..., 56] = rg_n2_my5_z
+            del rg_n2_my5_z
+            Y[..., 57] = rg_n3_XX5_z
+            Y[..., 58] = rg_n3_XY5_z
+            Y[..., 59] = rg_n3_XZ5_z
+            Y[..., 60] = rg_n3_YZ5_z
+            Y[..., 61] = rg_n3_ZZ5_z
+            Y[..., 62] = 0.0
+            Y[..., 63] = 0.0
+            Y[..., 64] = 0.0
+            Y[..., 65] = 0.0
+            Y[..., 66] = 0.0
+            Y[..., 67] = 0.0
+            Y[..., 68] = 0.0
+            Y[..., 69] = 0.0
+            Y[..., 70] = 0.0
+            Y[..., 71] = 0.0
+            Y[..., 72] = rg_dv3_y
+            del rg_dv3_y
+            Y[..., 73] = -rg_dv3_x
+            del rg_dv3_x
+            Y[..., 74] = rg_n3_XX3_z
+            del rg_n3_XX3_z
+            Y[..., 75] = rg_n3_XY3_z
+            del rg_n3_XY3_z
+            Y[..., 76] = rg_n3_XZ3_z
+            del rg_n3_XZ3_z
+            Y[..., 77] = rg_n3_YZ3_z
+            del rg_n3_YZ3_z
+            Y[..., 78] = rg_dw3_z
+            del rg_dw3_z
+            Y[..., 79] = rg_n3_mx4_z
+            del rg_n3_mx4_z
+            Y[..., 80] = rg_n3_my4_z
+            del rg_n3_my4_z
+            Y[..., 81] = rg_n3_XX4_z
+            del rg_n3_XX4_z
+            Y[..., 82] = rg_n3_XY4_z
+            del rg_n3_XY4_z
+            Y[..., 83] = rg_n3_XZ4_z
+            del rg_n3_XZ4_z
+            Y[..., 84] = rg_n3_YZ4_z
+            del rg_n3_YZ4_z
+            Y[..., 85] = rg_n3_ZZ4_z
+            del rg_n3_ZZ4_z
+            Y[..., 86] = rg_n3_mx5_z
+            del rg_n3_mx5_z
+            Y[..., 87] = rg_n3_my5_z
+            del rg_n3_my5_z
+            Y[..., 88] = rg_n3_XX5_z
+            del rg_n3_XX5_z
+            Y[..., 89] = rg_n3_XY5_z
+            del rg_n3_XY5_z
+            Y[..., 90] = rg_n3_XZ5_z
+            del rg_n3_XZ5_z
+            Y[..., 91] = rg_n3_YZ5_z
+            del rg_n3_YZ5_z
+            Y[..., 92] = rg_n3_ZZ5_z
+            del rg_n3_ZZ5_z
+            Y[..., 93] = 0.0
+            Y[..., 94] = 0.0
+            Y[..., 95] = 0.0
+            Y[..., 96] = 0.0
+            Y[..., 97] = 0.0
+            Y[..., 98] = 0.0
+            Y[..., 99] = 0.0
+            Y[..., 100] = 0.0
+            Y[..., 101] = 0.0
+            Y[..., 102] = 0.0
+            Y[..., 103] = 0.0
+            Y[..., 104] = 0.0
+            Y[..., 105] = 0.0
+            Y[..., 106] = 0.0
+            Y[..., 107] = 0.0
+            Y[..., 108] = 0.0
+            Y[..., 109] = 0.0
+            Y[..., 110] = rg_dv4_y
+            del rg_dv4_y
+            Y[..., 111] = -rg_dv4_x
+            del rg_dv4_x
+            Y[..., 112] = rg_n4_XX4_z
+            del rg_n4_XX4_z
+            Y[..., 113] = rg_n4_XY4_z
+            del rg_n4_XY4_z
+            Y[..., 114] = rg_n4_XZ4_z
+            del rg_n4_XZ4_z
+            Y[..., 115] = rg_n4_YZ4_z
+            del rg_n4_YZ4_z
+            Y[..., 116] = rg_dw4_z
+            del rg_dw4_z
+            Y[..., 117] = rg_n4_mx5_z
+            del rg_n4_mx5_z
+            Y[..., 118] = rg_n4_my5_z
+            del rg_n4_my5_z
+            Y[..., 119] = rg_n4_XX5_z
+            del rg_n4_XX5_z
+            Y[..., 120] = rg_n4_XY5_z
+            del rg_n4_XY5_z
+            Y[..., 121] = rg_n4_XZ5_z
+            del rg_n4_XZ5_z
+            Y[..., 122] = rg_n4_YZ5_z
+            del rg_n4_YZ5_z
+            Y[..., 123] = rg_n4_ZZ5_z
+            del rg_n4_ZZ5_z
+            Y[..., 124] = 0.0
+            Y[..., 125] = 0.0
+            Y[..., 126] = 0.0
+            Y[..., 127] = 0.0
+            Y[..., 128] = 0.0
+            Y[..., 129] = 0.0
+            Y[..., 130] = 0.0
+            Y[..., 131] = 0.0
+            Y[..., 132] = 0.0
+            Y[..., 133] = 0.0
+            Y[..., 134] = 0.0
+            Y[..., 135] = 0.0
+            Y[..., 136] = 0.0
+            Y[..., 137] = 0.0
+            Y[..., 138] = 0.0
+            Y[..., 139] = 0.0
+            Y[..., 140] = 0.0
+            Y[..., 141] = 0.0
+            Y[..., 142] = 0.0
+            Y[..., 143] = 0.0
+            Y[..., 144] = 0.0
+            Y[..., 145] = 0.0
+            Y[..., 146] = 0.0
+            Y[..., 147] = 0.0
+            Y[..., 148] = rg_dv5_y
+            del rg_dv5_y
+            Y[..., 149] = -rg_dv5_x
+            del rg_dv5_x
+            Y[..., 150] = rg_n5_XX5_z
+            del rg_n5_XX5_z
+            Y[..., 151] = rg_n5_XY5_z
+            del rg_n5_XY5_z
+            Y[..., 152] = rg_n5_XZ5_z
+            del rg_n5_XZ5_z
+            Y[..., 153] = rg_n5_YZ5_z
+            del rg_n5_YZ5_z
+            Y[..., 154] = rg_dw5_z
+            del rg_dw5_z
+            _fail(status, ~np.isfinite(Y).all(axis=-1), OVERFLOW)
+        Y_all[start:stop] = Y
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        Y_all[failed] = np.nan
+    Y = Y_all
+    status = status_all.reshape(batch)
+    return Y.reshape(batch + (5, 31)), status
+
+
+def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
+    """serial_regressor of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    theta_0, theta_1, theta_2, theta_3, theta_4, = theta
+    dtheta_0, dtheta_1, dtheta_2, dtheta_3, dtheta_4, = dtheta
+    ddtheta_0, ddtheta_1, ddtheta_2, ddtheta_3, ddtheta_4, = ddtheta
+    base_acc_0, base_acc_1, base_acc_2, = base_acc
+    if not _finite_one(theta): raise _Failed(NONFINITE)
+    if not _finite_one(dtheta): raise _Failed(NONFINITE)
+    if not _finite_one(ddtheta): raise _Failed(NONFINITE)
+    if not _finite_one(base_acc): raise _Failed(NONFINITE)
+    Y = [0.0] * 155
+    (cos_rg_theta1, cos_rg_theta2, cos_rg_theta3, cos_rg_theta4, cos_rg_theta5, sin_rg_theta1,
+        sin_rg_theta2, sin_rg_theta3, sin_rg_theta4, sin_rg_theta5,) = _cos_sin_one(theta_0,
+        theta_1, theta_2, theta_3, theta_4)
+    rg_dv0_z = base_acc_2 + 9.81
+    rg_dv1_x = base_acc_0*cos_rg_theta1 + base_acc_1*sin_rg_theta1
+    rg_dv1_y = -base_acc_0*sin_rg_theta1 + base_acc_1*cos_rg_theta1
+    rg_dv2_x = cos_rg_theta2*rg_dv1_x + rg_dv0_z*sin_rg_theta2
+    rg_dv2_y = cos_rg_theta2*rg_dv0_z - rg_dv1_x*sin_rg_theta2
+    t6 = dtheta_0*sin_rg_theta2
+    rg_w2_x = t6
+    t7 = cos_rg_theta2*dtheta_0
+    rg_w2_y = t7
+    rg_dw2_x = ddtheta_0*sin_rg_theta2 + dtheta_1*t7
+    rg_dw2_y = cos_rg_theta2*ddtheta_0 - dtheta_1*t6
+    t10 = (dtheta_1*dtheta_1)
+    t11 = (rg_w2_y*rg_w2_y)
+    t12 = rg_w2_x*rg_w2_y
+    t13 = ddtheta_1 + t12
+    t14 = dtheta_1*rg_w2_x
+    t15 = -rg_dw2_y + t14
+    t16 = -rg_dv1_y*sin_rg_theta2
+    t17 = cos_rg_theta2*rg_dv1_y
+    rg_n1_mx2_z = t17
+    t18 = -t12
+    t19 = ddtheta_1 + t18
+    t20 = (rg_w2_x*rg_w2_x)
+    t21 = dtheta_1*rg_w2_y
+    t22 = rg_dw2_x + t21
+    rg_n1_my2_z = t16
+    t23 = rg_dw2_y + t14
+    t24 = -rg_dw2_x + t21
+    rg_n2_XX2_y = t14
+    rg_n2_XX2_z = t18
+    rg_n1_XX2_z = cos_rg_theta2*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta2
+    rg_n2_XY2_x = -t15
+    rg_n2_XY2_y = t22
+    t25 = -t11
+    rg_n2_XY2_z = t20 + t25
+    rg_n1_XY2_z = cos_rg_theta2*rg_n2_XY2_y + rg_n2_XY2_x*sin_rg_theta2
+    rg_n2_XZ2_x = t13
+    rg_n2_XZ2_y = t10 - t20
+    rg_n2_XZ2_z = -t24
+    rg_n1_XZ2_z = cos_rg_theta2*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_rg_theta2
+    rg_n2_YZ2_x = -t10 - t25
+    rg_n2_YZ2_y = t19
+    rg_n2_YZ2_z = t23
+    rg_n1_YZ2_z = cos_rg_theta2*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_rg_theta2
+    rg_n2_ZZ2_x = t21
+    rg_n2_ZZ2_y = -t14
+    rg_n1_ZZ2_z = cos_rg_theta2*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta2
+    t26 = (0.31)*sin_rg_theta3
+    t27 = (0.31)*cos_rg_theta3
+    rg_dv3_x = (cos_rg_theta3*rg_dv2_x + ddtheta_1*t26 + rg_dv2_y*sin_rg_theta3 - t10*t27 - t11*t27
+        + t12*t26)
+    rg_dv3_y = (cos_rg_theta3*rg_dv2_y + ddtheta_1*t27 - rg_dv2_x*sin_rg_theta3 + t10*t26 + t11*t26
+        + t12*t27)
+    rg_dv3_z = (0.31)*dtheta_1*rg_w2_x - rg_dv1_y - 0.31*rg_dw2_y
+    t28 = cos_rg_theta3*rg_w2_x
+    t29 = rg_w2_y*sin_rg_theta3
+    rg_w3_x = t28 + t29
+    t30 = cos_rg_theta3*rg_w2_y
+    t31 = rg_w2_x*sin_rg_theta3
+    rg_w3_y = t30 - t31
+    rg_w3_z = dtheta_1 + dtheta_2
+    rg_dw3_x = cos_rg_theta3*rg_dw2_x + dtheta_2*t30 - dtheta_2*t31 + rg_dw2_y*sin_rg_theta3
+    rg_dw3_y = cos_rg_theta3*rg_dw2_y - dtheta_2*t28 - dtheta_2*t29 - rg_dw2_x*sin_rg_theta3
+    rg_dw3_z = ddtheta_1 + ddtheta_2
+    t34 = (rg_w3_y*rg_w3_y)
+    t35 = (rg_w3_z*rg_w3_z)
+    rg_f3_mx3_x = -t34 - t35
+    t36 = rg_w3_x*rg_w3_y
+    t37 = rg_dw3_z + t36
+    rg_f3_mx3_y = t37
+    t38 = rg_w3_x*rg_w3_z
+    t39 = -t38
+    t40 = rg_dw3_y + t39
+    rg_f3_mx3_z = -t40
+    rg_f2_mx3_y = cos_rg_theta3*rg_f3_mx3_y + rg_f3_mx3_x*sin_rg_theta3
+    t41 = rg_dv3_z*sin_rg_theta3
+    rg_n2_mx3_x = t41
+    t42 = cos_rg_theta3*rg_dv3_z
+    rg_n2_mx3_y = -0.31*rg_f3_mx3_z - t42
+    rg_n2_mx3_z = rg_dv3_y + (0.31)*rg_f2_mx3_y
+    rg_n1_mx3_z = cos_rg_theta2*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta2
+    t43 = -t36
+    t44 = rg_dw3_z + t43
+    rg_f3_my3_x = -t44
+    t45 = (rg_w3_x*rg_w3_x)
+    rg_f3_my3_y = -t35 - t45
+    t46 = rg_w3_y*rg_w3_z
+    t47 = rg_dw3_x + t46
+    rg_f3_my3_z = t47
+    rg_f2_my3_y = cos_rg_theta3*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta3
+    rg_n2_my3_x = t42
+    rg_n2_my3_y = -0.31*rg_f3_my3_z + t41
+    rg_n2_my3_z = -rg_dv3_x + (0.31)*rg_f2_my3_y
+    rg_n1_my3_z = cos_rg_theta2*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta2
+    t48 = rg_dw3_y + t38
+    t49 = -t46
+    t50 = rg_dw3_x + t49
+    rg_n3_XX3_y = t38
+    rg_n3_XX3_z = t43
+    rg_n2_XX3_x = cos_rg_theta3*rg_dw3_x - rg_n3_XX3_y*sin_rg_theta3
+    rg_n2_XX3_y = cos_rg_theta3*rg_n3_XX3_y + rg_dw3_x*sin_rg_theta3
+    rg_n1_XX3_z = cos_rg_theta2*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta2
+    rg_n3_XY3_x = t40
+    rg_n3_XY3_y = t47
+    rg_n3_XY3_z = -t34 + t45
+    rg_n2_XY3_x = cos_rg_theta3*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta3
+    rg_n2_XY3_y = cos_rg_theta3*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta3
+    rg_n1_XY3_z = cos_rg_theta2*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta2
+    rg_n3_XZ3_x = t37
+    t51 = -t35
+    rg_n3_XZ3_y = -t45 - t51
+    rg_n3_XZ3_z = t50
+    rg_n2_XZ3_x = cos_rg_theta3*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_rg_theta3
+    rg_n2_XZ3_y = cos_rg_theta3*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_rg_theta3
+    rg_n1_XZ3_z = cos_rg_theta2*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_rg_theta2
+    rg_n3_YZ3_x = t34 + t51
+    rg_n3_YZ3_y = t44
+    rg_n3_YZ3_z = t48
+    rg_n2_YZ3_x = cos_rg_theta3*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_rg_theta3
+    rg_n2_YZ3_y = cos_rg_theta3*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_rg_theta3
+    rg_n1_YZ3_z = cos_rg_theta2*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_rg_theta2
+    rg_n3_ZZ3_x = t46
+    rg_n3_ZZ3_y = t39
+    rg_n2_ZZ3_x = cos_rg_theta3*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_rg_theta3
+    rg_n2_ZZ3_y = cos_rg_theta3*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_rg_theta3
+    rg_n1_ZZ3_z = cos_rg_theta2*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta2
+    t52 = rg_dw3_x*sin_rg_theta4
+    t53 = (0.37)*cos_rg_theta4
+    rg_dv4_x = (cos_rg_theta4*rg_dv3_x + (0.37)*cos_rg_theta4*rg_dw3_z + rg_dv3_z*sin_rg_theta4
+        - 0.37*sin_rg_theta4*t46 - t36*t53 - 0.37*t52)
+    t54 = cos_rg_theta4*rg_dw3_x
+    t55 = rg_dw3_z*sin_rg_theta4
+    rg_dv4_y = (cos_rg_theta4*rg_dv3_z - rg_dv3_x*sin_rg_theta4
+        + (0.37)*rg_w3_x*rg_w3_y*sin_rg_theta4 - t46*t53 - 0.37*t54 - 0.37*t55)
+    rg_dv4_z = -rg_dv3_y - 0.37*t35 - 0.37*t45
+    t56 = cos_rg_theta4*rg_w3_x
+    t57 = rg_w3_z*sin_rg_theta4
+    rg_w4_x = t56 + t57
+    t58 = cos_rg_theta4*rg_w3_z
+    t59 = rg_w3_x*sin_rg_theta4
+    rg_w4_y = t58 - t59
+    rg_w4_z = dtheta_3 - rg_w3_y
+    rg_dw4_x = dtheta_3*t58 - dtheta_3*t59 + t54 + t55
+    rg_dw4_y = cos_rg_theta4*rg_dw3_z - dtheta_3*t56 - dtheta_3*t57 - t52
+    rg_dw4_z = ddtheta_3 - rg_dw3_y
+    t64 = (rg_w4_y*rg_w4_y)
+    t65 = (rg_w4_z*rg_w4_z)
+    rg_f4_mx4_x = -t64 - t65
+    t66 = rg_w4_x*rg_w4_y
+    t67 = rg_dw4_z + t66
+    rg_f4_mx4_y = t67
+    t68 = rg_w4_x*rg_w4_z
+    t69 = -t68
+    t70 = rg_dw4_y + t69
+    rg_f4_mx4_z = -t70
+    rg_f3_mx4_x = cos_rg_theta4*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta4
+    rg_f3_mx4_z = cos_rg_theta4*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta4
+    t71 = rg_dv4_z*sin_rg_theta4
+    rg_n3_mx4_x = -0.37*rg_f3_mx4_z + t71
+    t72 = cos_rg_theta4*rg_dv4_z
+    rg_n3_mx4_z = (0.37)*rg_f3_mx4_x - t72
+    rg_f2_mx4_y = -cos_rg_theta3*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta3
+    rg_n2_mx4_x = cos_rg_theta3*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta3
+    rg_n2_mx4_y = -cos_rg_theta3*rg_dv4_y - 0.31*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta3
+    rg_n2_mx4_z = (0.31)*rg_f2_mx4_y + rg_n3_mx4_z
+    rg_n1_mx4_z = cos_rg_theta2*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta2
+    t73 = -t66
+    t74 = rg_dw4_z + t73
+    rg_f4_my4_x = -t74
+    t75 = (rg_w4_x*rg_w4_x)
+    rg_f4_my4_y = -t65 - t75
+    t76 = rg_w4_y*rg_w4_z
+    t77 = rg_dw4_x + t76
+    rg_f4_my4_z = t77
+    rg_f3_my4_x = cos_rg_theta4*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta4
+    rg_f3_my4_z = cos_rg_theta4*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta4
+    rg_n3_my4_x = -0.37*rg_f3_my4_z + t72
+    rg_n3_my4_z = (0.37)*rg_f3_my4_x + t71
+    rg_f2_my4_y = -cos_rg_theta3*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta3
+    rg_n2_my4_x = cos_rg_theta3*rg_n3_my4_x - rg_dv4_x*sin_rg_theta3
+    rg_n2_my4_y = cos_rg_theta3*rg_dv4_x - 0.31*rg_f3_my4_z + rg_n3_my4_x*sin_rg_theta3
+    rg_n2_my4_z = (0.31)*rg_f2_my4_y + rg_n3_my4_z
+    rg_n1_my4_z = cos_rg_theta2*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta2
+    t78 = rg_dw4_y + t68
+    t79 = -t76
+    t80 = rg_dw4_x + t79
+    rg_n4_XX4_y = t68
+    rg_n4_XX4_z = t73
+    rg_n3_XX4_x = cos_rg_theta4*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta4
+    rg_n3_XX4_z = cos_rg_theta4*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta4
+    rg_n2_XX4_x = cos_rg_theta3*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta3
+    rg_n2_XX4_y = -cos_rg_theta3*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta3
+    rg_n1_XX4_z = cos_rg_theta2*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta2
+    rg_n4_XY4_x = t70
+    rg_n4_XY4_y = t77
+    rg_n4_XY4_z = -t64 + t75
+    rg_n3_XY4_x = cos_rg_theta4*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta4
+    rg_n3_XY4_z = cos_rg_theta4*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta4
+    rg_n2_XY4_x = cos_rg_theta3*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta3
+    rg_n2_XY4_y = -cos_rg_theta3*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta3
+    rg_n1_XY4_z = cos_rg_theta2*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta2
+    rg_n4_XZ4_x = t67
+    t81 = -t65
+    rg_n4_XZ4_y = -t75 - t81
+    rg_n4_XZ4_z = t80
+    rg_n3_XZ4_x = cos_rg_theta4*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta4
+    rg_n3_XZ4_z = cos_rg_theta4*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta4
+    rg_n2_XZ4_x = cos_rg_theta3*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta3
+    rg_n2_XZ4_y = -cos_rg_theta3*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta3
+    rg_n1_XZ4_z = cos_rg_theta2*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta2
+    rg_n4_YZ4_x = t64 + t81
+    rg_n4_YZ4_y = t74
+    rg_n4_YZ4_z = t78
+    rg_n3_YZ4_x = cos_rg_theta4*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta4
+    rg_n3_YZ4_z = cos_rg_theta4*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta4
+    rg_n2_YZ4_x = cos_rg_theta3*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta3
+    rg_n2_YZ4_y = -cos_rg_theta3*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta3
+    rg_n1_YZ4_z = cos_rg_theta2*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta2
+    rg_n4_ZZ4_x = t76
+    rg_n4_ZZ4_y = t69
+    rg_n3_ZZ4_x = cos_rg_theta4*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta4
+    rg_n3_ZZ4_z = cos_rg_theta4*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta4
+    rg_n2_ZZ4_x = cos_rg_theta3*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta3
+    rg_n2_ZZ4_y = -cos_rg_theta3*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta3
+    rg_n1_ZZ4_z = cos_rg_theta2*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta2
+    rg_dv5_x = cos_rg_theta5*rg_dv4_x + rg_dv4_z*sin_rg_theta5
+    rg_dv5_y = cos_rg_theta5*rg_dv4_z - rg_dv4_x*sin_rg_theta5
+    t82 = cos_rg_theta5*rg_w4_x
+    t83 = rg_w4_z*sin_rg_theta5
+    rg_w5_x = t82 + t83
+    t84 = cos_rg_theta5*rg_w4_z
+    t85 = rg_w4_x*sin_rg_theta5
+    rg_w5_y = t84 - t85
+    rg_w5_z = dtheta_4 - rg_w4_y
+    rg_dw5_x = cos_rg_theta5*rg_dw4_x + dtheta_4*t84 - dtheta_4*t85 + rg_dw4_z*sin_rg_theta5
+    rg_dw5_y = cos_rg_theta5*rg_dw4_z - dtheta_4*t82 - dtheta_4*t83 - rg_dw4_x*sin_rg_theta5
+    rg_dw5_z = ddtheta_4 - rg_dw4_y
+    t88 = (rg_w5_y*rg_w5_y)
+    t89 = (rg_w5_z*rg_w5_z)
+    rg_f5_mx5_x = -t88 - t89
+    t90 = rg_w5_x*rg_w5_y
+    t91 = rg_dw5_z + t90
+    rg_f5_mx5_y = t91
+    t92 = rg_w5_x*rg_w5_z
+    t93 = -t92
+    t94 = rg_dw5_y + t93
+    rg_f5_mx5_z = -t94
+    rg_f4_mx5_x = cos_rg_theta5*rg_f5_mx5_x - rg_f5_mx5_y*sin_rg_theta5
+    rg_f4_mx5_z = cos_rg_theta5*rg_f5_mx5_y + rg_f5_mx5_x*sin_rg_theta5
+    t95 = -rg_dv4_y*sin_rg_theta5
+    rg_n4_mx5_x = t95
+    t96 = cos_rg_theta5*rg_dv4_y
+    rg_n4_mx5_z = t96
+    rg_f3_mx5_x = cos_rg_theta4*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta4
+    rg_f3_mx5_z = -cos_rg_theta4*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta4
+    rg_n3_mx5_x = cos_rg_theta4*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta4 - 0.37*rg_f3_mx5_z
+    rg_n3_mx5_z = -cos_rg_theta4*rg_dv5_y + (0.37)*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta4
+    rg_f2_mx5_y = -cos_rg_theta3*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta3
+    rg_n2_mx5_x = cos_rg_theta3*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta3
+    rg_n2_mx5_y = -cos_rg_theta3*rg_n4_mx5_z - 0.31*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta3
+    rg_n2_mx5_z = (0.31)*rg_f2_mx5_y + rg_n3_mx5_z
+    rg_n1_mx5_z = cos_rg_theta2*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta2
+    t97 = -t90
+    t98 = rg_dw5_z + t97
+    rg_f5_my5_x = -t98
+    t99 = (rg_w5_x*rg_w5_x)
+    rg_f5_my5_y = -t89 - t99
+    t100 = rg_w5_y*rg_w5_z
+    t101 = rg_dw5_x + t100
+    rg_f5_my5_z = t101
+    rg_f4_my5_x = cos_rg_theta5*rg_f5_my5_x - rg_f5_my5_y*sin_rg_theta5
+    rg_f4_my5_z = cos_rg_theta5*rg_f5_my5_y + rg_f5_my5_x*sin_rg_theta5
+    rg_n4_my5_x = -t96
+    rg_n4_my5_z = t95
+    rg_f3_my5_x = cos_rg_theta4*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta4
+    rg_f3_my5_z = -cos_rg_theta4*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta4
+    rg_n3_my5_x = cos_rg_theta4*rg_n4_my5_x - rg_dv5_x*sin_rg_theta4 - 0.37*rg_f3_my5_z
+    rg_n3_my5_z = cos_rg_theta4*rg_dv5_x + (0.37)*rg_f3_my5_x + rg_n4_my5_x*sin_rg_theta4
+    rg_f2_my5_y = -cos_rg_theta3*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta3
+    rg_n2_my5_x = cos_rg_theta3*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta3
+    rg_n2_my5_y = -cos_rg_theta3*rg_n4_my5_z - 0.31*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta3
+    rg_n2_my5_z = (0.31)*rg_f2_my5_y + rg_n3_my5_z
+    rg_n1_my5_z = cos_rg_theta2*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta2
+    t102 = rg_dw5_y + t92
+    t103 = -t100
+    t104 = rg_dw5_x + t103
+    rg_n5_XX5_y = t92
+    rg_n5_XX5_z = t97
+    rg_n4_XX5_x = cos_rg_theta5*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta5
+    rg_n4_XX5_z = cos_rg_theta5*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta5
+    rg_n3_XX5_x = cos_rg_theta4*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta4
+    rg_n3_XX5_z = -cos_rg_theta4*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta4
+    rg_n2_XX5_x = cos_rg_theta3*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta3
+    rg_n2_XX5_y = -cos_rg_theta3*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta3
+    rg_n1_XX5_z = cos_rg_theta2*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta2
+    rg_n5_XY5_x = t94
+    rg_n5_XY5_y = t101
+    rg_n5_XY5_z = -t88 + t99
+    rg_n4_XY5_x = cos_rg_theta5*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta5
+    rg_n4_XY5_z = cos_rg_theta5*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta5
+    rg_n3_XY5_x = cos_rg_theta4*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta4
+    rg_n3_XY5_z = -cos_rg_theta4*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta4
+    rg_n2_XY5_x = cos_rg_theta3*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta3
+    rg_n2_XY5_y = -cos_rg_theta3*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta3
+    rg_n1_XY5_z = cos_rg_theta2*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta2
+    rg_n5_XZ5_x = t91
+    t105 = -t89
+    rg_n5_XZ5_y = -t105 - t99
+    rg_n5_XZ5_z = t104
+    rg_n4_XZ5_x = cos_rg_theta5*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta5
+    rg_n4_XZ5_z = cos_rg_theta5*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta5
+    rg_n3_XZ5_x = cos_rg_theta4*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta4
+    rg_n3_XZ5_z = -cos_rg_theta4*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta4
+    rg_n2_XZ5_x = cos_rg_theta3*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta3
+    rg_n2_XZ5_y = -cos_rg_theta3*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta3
+    rg_n1_XZ5_z = cos_rg_theta2*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta2
+    rg_n5_YZ5_x = t105 + t88
+    rg_n5_YZ5_y = t98
+    rg_n5_YZ5_z = t102
+    rg_n4_YZ5_x = cos_rg_theta5*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta5
+    rg_n4_YZ5_z = cos_rg_theta5*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta5
+    rg_n3_YZ5_x = cos_rg_theta4*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta4
+    rg_n3_YZ5_z = -cos_rg_theta4*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta4
+    rg_n2_YZ5_x = cos_rg_theta3*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta3
+    rg_n2_YZ5_y = -cos_rg_theta3*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta3
+    rg_n1_YZ5_z = cos_rg_theta2*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta2
+    rg_n5_ZZ5_x = t100
+    rg_n5_ZZ5_y = t93
+    rg_n4_ZZ5_x = cos_rg_theta5*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta5
+    rg_n4_ZZ5_z = cos_rg_theta5*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta5
+    rg_n3_ZZ5_x = cos_rg_theta4*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta4
+    rg_n3_ZZ5_z = -cos_rg_theta4*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta4
+    rg_n2_ZZ5_x = cos_rg_theta3*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta3
+    rg_n2_ZZ5_y = -cos_rg_theta3*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta3
+    rg_n1_ZZ5_z = cos_rg_theta2*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta2
+    Y[0] = rg_dv1_y
+    Y[1] = -rg_dv1_x
+    Y[2] = ddtheta_0
+    Y[3] = rg_n1_mx2_z
+    Y[4] = rg_n1_my2_z
+    Y[5] = rg_n1_XX2_z
+    Y[6] = rg_n1_XY2_z
+    Y[7] = rg_n1_XZ2_z
+    Y[8] = rg_n1_YZ2_z
+    Y[9] = rg_n1_ZZ2_z
+    Y[10] = rg_n1_mx3_z
+    Y[11] = rg_n1_my3_z
+    Y[12] = rg_n1_XX3_z
+    Y[13] = rg_n1_XY3_z
+    Y[14] = rg_n1_XZ3_z
+    Y[15] = rg_n1_YZ3_z
+    Y[16] = rg_n1_ZZ3_z
+    Y[17] = rg_n1_mx4_z
+    Y[18] = rg_n1_my4_z
+    Y[19] = rg_n1_XX4_z
+    Y[20] = rg_n1_XY4_z
+    Y[21] = rg_n1_XZ4_z
+    Y[22] = rg_n1_YZ4_z
+    Y[23] = rg_n1_ZZ4_z
+    Y[24] = rg_n1_mx5_z
+    Y[25] = rg_n1_my5_z
+    Y[26] = rg_n1_XX5_z
+    Y[27] = rg_n1_XY5_z
+    Y[28] = rg_n1_XZ5_z
+    Y[29] = rg_n1_YZ5_z
+    Y[30] = rg_n1_ZZ5_z
+    Y[31] = 0.0
+    Y[32] = 0.0
+    Y[33] = 0.0
+    Y[34] = rg_dv2_y
+    Y[35] = -rg_dv2_x
+    Y[36] = rg_n2_XX2_z
+    Y[37] = rg_n2_XY2_z
+    Y[38] = rg_n2_XZ2_z
+    Y[39] = rg_n2_YZ2_z
+    Y[40] = ddtheta_1
+    Y[41] = rg_n2_mx3_z
+    Y[42] = rg_n2_my3_z
+    Y[43] = rg_n3_XX3_z
+    Y[44] = rg_n3_XY3_z
+    Y[45] = rg_n3_XZ3_z
+    Y[46] = rg_n3_YZ3_z
+    Y[47] = rg_dw3_z
+    Y[48] = rg_n2_mx4_z
+    Y[49] = rg_n2_my4_z
+    Y[50] = rg_n3_XX4_z
+    Y[51] = rg_n3_XY4_z
+    Y[52] = rg_n3_XZ4_z
+    Y[53] = rg_n3_YZ4_z
+    Y[54] = rg_n3_ZZ4_z
+    Y[55] = rg_n2_mx5_z
+    Y[56] = rg_n2_my5_z
+    Y[57] = rg_n3_XX5_z
+    Y[58] = rg_n3_XY5_z
+    Y[59] = rg_n3_XZ5_z
+    Y[60] = rg_n3_YZ5_z
+    Y[61] = rg_n3_ZZ5_z
+    Y[62] = 0.0
+    Y[63] = 0.0
+    Y[64] = 0.0
+    Y[65] = 0.0
+    Y[66] = 0.0
+    Y[67] = 0.0
+    Y[68] = 0.0
+    Y[69] = 0.0
+    Y[70] = 0.0
+    Y[71] = 0.0
+    Y[72] = rg_dv3_y
+    Y[73] = -rg_dv3_x
+    Y[74] = rg_n3_XX3_z
+    Y[75] = rg_n3_XY3_z
+    Y[76] = rg_n3_XZ3_z
+    Y[77] = rg_n3_YZ3_z
+    Y[78] = rg_dw3_z
+    Y[79] = rg_n3_mx4_z
+    Y[80] = rg_n3_my4_z
+    Y[81] = rg_n3_XX4_z
+    Y[82] = rg_n3_XY4_z
+    Y[83] = rg_n3_XZ4_z
+    Y[84] = rg_n3_YZ4_z
+    Y[85] = rg_n3_ZZ4_z
+    Y[86] = rg_n3_mx5_z
+    Y[87] = rg_n3_my5_z
+    Y[88] = rg_n3_XX5_z
+    Y[89] = rg_n3_XY5_z
+    Y[90] = rg_n3_XZ5_z
+    Y[91] = rg_n3_YZ5_z
+    Y[92] = rg_n3_ZZ5_z
+    Y[93] = 0.0
+    Y[94] = 0.0
+    Y[95] = 0.0
+    Y[96] = 0.0
+    Y[97] = 0.0
+    Y[98] = 0.0
+    Y[99] = 0.0
+    Y[100] = 0.0
+    Y[101] = 0.0
+    Y[102] = 0.0
+    Y[103] = 0.0
+    Y[104] = 0.0
+    Y[105] = 0.0
+    Y[106] = 0.0
+    Y[107] = 0.0
+    Y[108] = 0.0
+    Y[109] = 0.0
+    Y[110] = rg_dv4_y
+    Y[111] = -rg_dv4_x
+    Y[112] = rg_n4_XX4_z
+    Y[113] = rg_n4_XY4_z
+    Y[114] = rg_n4_XZ4_z
+    Y[115] = rg_n4_YZ4_z
+    Y[116] = rg_dw4_z
+    Y[117] = rg_n4_mx5_z
+    Y[118] = rg_n4_my5_z
+    Y[119] = rg_n4_XX5_z
+    Y[120] = rg_n4_XY5_z
+    Y[121] = rg_n4_XZ5_z
+    Y[122] = rg_n4_YZ5_z
+    Y[123] = rg_n4_ZZ5_z
+    Y[124] = 0.0
+    Y[125] = 0.0
+    Y[126] = 0.0
+    Y[127] = 0.0
+    Y[128] = 0.0
+    Y[129] = 0.0
+    Y[130] = 0.0
+    Y[131] = 0.0
+    Y[132] = 0.0
+    Y[133] = 0.0
+    Y[134] = 0.0
+    Y[135] = 0.0
+    Y[136] = 0.0
+    Y[137] = 0.0
+    Y[138] = 0.0
+    Y[139] = 0.0
+    Y[140] = 0.0
+    Y[141] = 0.0
+    Y[142] = 0.0
+    Y[143] = 0.0
+    Y[144] = 0.0
+    Y[145] = 0.0
+    Y[146] = 0.0
+    Y[147] = 0.0
+    Y[148] = rg_dv5_y
+    Y[149] = -rg_dv5_x
+    Y[150] = rg_n5_XX5_z
+    Y[151] = rg_n5_XY5_z
+    Y[152] = rg_n5_XZ5_z
+    Y[153] = rg_n5_YZ5_z
+    Y[154] = rg_dw5_z
+    if not _finite_one(Y): raise _Failed(OVERFLOW)
+    return np.array(Y).reshape((5, 31)), np.array(OK, np.int8)
+
+
+
+def regressor(q, dq, ddq):
+    """Regressor of the hybrid robot's actuator torques Q1..Q3, tau1..tau5 in the base parameters:
+    inverse dynamics = Y beta, beta in the order mR_p, m_a, m_b, mx_1, myR_1, ZZR_1, mxR_2, my_2,
+    XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4,
+    XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5 (gravity of the robot
+    file folded in).
+
+    q: (..., 8) actuated joints phi1..phi3, theta1..theta5, rad
+    dq: (..., 8) joint rates, rad/s
+    ddq: (..., 8) joint accelerations, rad/s^2
+    Returns Y, status:
+    Y: (..., 8x34) regressor, row-major (rows: torques; columns: base parameters), SI units
+    status: (...,) int8, 0 where the result exists
+    Cost per evaluation: 1292 mul, 715 add, 5 div, 18 calls, 0 selects.
+    """
+    # One configuration (1-D float64 inputs): evaluated on Python floats (_regressor_one).
+    one = _one((q, 8), (dq, 8), (ddq, 8))
+    if one is not None:
+        try:
+            return _regressor_one(*one)
+        except _Failed as failure:
+            return np.full((8, 34), np.nan), np.array(failure.args[0], np.int8)
+        except (ArithmeticError, ValueError):
+            pass                    # a division by zero or a math domain error: as arrays below
+    (q, dq, ddq,), batch = _inputs(("q", q, (8,)), ("dq", dq, (8,)), ("ddq", ddq, (8,)))
+    size = math.prod(batch)
+    status_all = np.zeros(size, dtype=np.int8)
+    # Flat rows, evaluated in chunks of _CHUNK rows: inputs transposed into work buffers (one row
+    # of a buffer per element), outputs computed into work buffers and copied back as rows.
+    q_all = q.reshape(size, 8)
+    q_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    dq_all = dq.reshape(size, 8)
+    dq_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    ddq_all = ddq.reshape(size, 8)
+    ddq_work = np.empty((8, min(size, _CHUNK) + _PAD))
+    Y_all = np.empty((size, 272))
+    Y_work = np.empty((272, min(size, _CHUNK) + _PAD))
+    cos_sin_phi_work = np.empty((2, 3, min(size, _CHUNK) + _PAD))
+    cos_sin_rg_theta_work = np.empty((2, 5, min(size, _CHUNK) + _PAD))
+    for start in range(0, size, _CHUNK):
+        stop = min(start + _CHUNK, size)
+        status = status_all[start:stop]
+        cos_sin_phi = cos_sin_phi_work[:, :, :stop - start]
+        cos_sin_rg_theta = cos_sin_rg_theta_work[:, :, :stop - start]
+        q = q_work[:, :stop - start]
+        np.copyto(q, q_all[start:stop].T)
+        dq = dq_work[:, :stop - start]
+        np.copyto(dq, dq_all[start:stop].T)
+        ddq = ddq_work[:, :stop - start]
+        np.copyto(ddq, ddq_all[start:stop].T)
+        Y = Y_work[:, :stop - start].T
+        _nonfinite(status, q, dq, ddq)
+        q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
+        dq_0, dq_1, dq_2, dq_3, dq_4, dq_5, dq_6, dq_7, = dq
+        ddq_0, ddq_1, ddq_2, ddq_3, ddq_4, ddq_5, ddq_6, ddq_7, = ddq
+        with np.errstate(all="ignore"):
+            _cos_sin(q[0:3], out=cos_sin_phi)
+            (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
+            (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
+            t0 = cos_phi1 + 0.135
+            edge2_x = -0.5*cos_phi2 - t0
+            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+            edge2_z = -sin_phi1 + sin_phi2
+            edge3_x = -0.5*cos_phi3 - t0
+            del t0
+            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+            edge3_z = -sin_phi1 + sin_phi3
+            normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+            normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
+                + (normal_fk_z*normal_fk_z))
+            _fail(status, ~(np.abs(normal_sq) > TINY*((1.41158161)*TINY)), SINGULAR)
+            inv_normal_sq = (1.0/(normal_sq))
+            del normal_sq
+            t1 = (0.5)*inv_normal_sq
+            edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+            edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+            del t1
+            towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            del edge3_z
+            towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+            del edge3_x, edge3_y
+            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+            del edge2_z
+            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            del edge2_x, edge2_y
+            circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+            del towards_edge2_x, towards_edge3_x
+            circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+            del towards_edge2_y, towards_edge3_y
+            circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+            del edge2_weight, edge3_weight, towards_edge2_z, towards_edge3_z
+            circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+                + (circumcentre_z*circumcentre_z))
+            root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+                UNREACHABLE)
+            root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
+            del circumradius_sq, inv_normal_sq, root_fk_arg
+            line_t = root_fk*_sign(normal_fk_z)
+            del root_fk
+            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            del circumcentre_x, normal_fk_x
+            platform_y = circumcentre_y + line_t*normal_fk_y
+            del circumcentre_y, normal_fk_y
+            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            del circumcentre_z, line_t, normal_fk_z
+            t2 = 2.0*cos_phi1
+            t3 = 2.0*sin_phi1
+            t4 = (platform_x*platform_x)
+            t5 = (platform_y*platform_y)
+            t6 = (platform_z*platform_z)
+            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
+                + t6 - 0.0735)
+            t7 = (0.18)*cos_phi2
+            t8 = 0.15588457268119896*platform_y
+            t9 = cos_phi2*platform_x
+            t10 = 2.0*sin_phi2
+            t11 = 1.7320508075688772*cos_phi2
+            t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            del t4, t5, t6
+            closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+            t13 = (0.18)*cos_phi3
+            t14 = cos_phi3*platform_x
+            t15 = 2.0*sin_phi3
+            t16 = 1.7320508075688772*cos_phi3
+            closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+            del t12, t8
+            t17 = 0.6235382907247958*cos_phi1
+            t18 = 0.6235382907247958*cos_phi2
+            t19 = 0.6235382907247958*cos_phi3
+            t20 = platform_x*sin_phi1
+            t21 = 6.928203230275509*cos_phi2
+            t22 = cos_phi1*sin_phi2
+            t23 = 4.0*platform_y
+            t24 = sin_phi1*t23
+            t25 = sin_phi2*t23
+            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
+                - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25
+                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
+                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22
+                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18
+                - sin_phi1*t19 - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1
+                - sin_phi2*t17 - sin_phi2*t19 - 0.05611844616523162*sin_phi2 - sin_phi3*t17
+                - sin_phi3*t18 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t20)
+            del t17, t18, t19, t21, t22
+            _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
+            inv_det_newton = (1.0/(det_newton))
+            del det_newton
+            t26 = sin_phi3*t23
+            t27 = 3.4641016151377544*cos_phi3
+            t28 = platform_z*t27
+            t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+            t30 = 3.4641016151377544*cos_phi2
+            t31 = platform_z*t30
+            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
+                + sin_phi2*t27 + 0.3117691453623979*sin_phi2 + sin_phi3*t30
+                + 0.3117691453623979*sin_phi3 + t25 - t26 - t28 - t31)
+                + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
+                + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+            del t24, t25, t26, t28, t29, t31
+            t32 = (0.18)*sin_phi2
+            t33 = (0.18)*sin_phi3
+            t34 = 2.0*platform_z
+            t35 = cos_phi2*t34
+            t36 = 4.0*platform_x
+            t37 = sin_phi2*t36
+            t38 = -cos_phi3*t34 - sin_phi3*t36
+            del t34, t36
+            t39 = 4.0*cos_phi1
+            t40 = (0.18)*sin_phi1
+            t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+            del t20
+            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32
+                + t33 - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3
+                + t38 + t41) + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37
+                - t41)))
+            del t35, t37, t38, t41
+            t42 = 0.3117691453623979*platform_x
+            t43 = 2.0*platform_y
+            t44 = cos_phi3*t43
+            t45 = 3.4641016151377544*t14
+            del t14
+            t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+            t47 = cos_phi1*t23 + (0.54)*platform_y
+            del t23
+            t48 = cos_phi2*t43 + 3.4641016151377544*t9
+            del t43, t9
+            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
+                + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
+                + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46
+                + t47) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t42 - t47 - t48
+                + 0.02805922308261581)))
+            del closure_1, closure_2, closure_3, inv_det_newton, t27, t30
+            del t42, t44, t45, t46, t47, t48
+            _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+                + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
+            platform_x_refined = -newton_step_x + platform_x
+            del newton_step_x, platform_x
+            platform_y_refined = -newton_step_y + platform_y
+            del newton_step_y, platform_y
+            platform_z_refined = -newton_step_z + platform_z
+            del newton_step_z, platform_z
+            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            t49 = 2.0*platform_y_refined
+            pm_jp01 = t49
+            t50 = 2.0*platform_z_refined
+            pm_jp02 = -t3 + t50
+            t51 = 2.0*platform_x_refined + 0.09
+            pm_jp10 = cos_phi2 + t51
+            pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
+            pm_jp12 = -t10 + t50
+            pm_jp20 = cos_phi3 + t51
+            del t51
+            pm_jp21 = t16 + t49 + 0.15588457268119896
+            del t49
+            pm_jp22 = -t15 + t50
+            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+            del t40
+            pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+            del t32
+            pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+            del t33
+            t52 = pm_jp11*pm_jp22
+            t53 = pm_jp01*pm_jp12
+            t54 = pm_jp02*pm_jp21
+            t55 = pm_jp12*pm_jp21
+            t56 = pm_jp01*pm_jp22
+            t57 = pm_jp02*pm_jp11
+            pm_det_jp = (pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+                - pm_jp20*t57)
+            _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
+            pm_inv_det_jp = (1.0/(pm_det_jp))
+            del pm_det_jp
+            t58 = dq_0*pm_jphi0
+            t59 = dq_1*pm_jphi1
+            t60 = dq_2*pm_jphi2
+            pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t52*t58
+                - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59)
+            t61 = pm_inv_det_jp*pm_jp10
+            t62 = t58*t61
+            t63 = pm_inv_det_jp*pm_jp20
+            t64 = t59*t63
+            t65 = pm_inv_det_jp*pm_jp00
+            t66 = pm_jp12*t65
+            t67 = pm_jp02*t61
+            pm_dp1 = (pm_jp02*t64 - pm_jp12*t58*t63 - pm_jp22*t59*t65 + pm_jp22*t62 + t60*t66
+                - t60*t67)
+            del t58, t59
+            t68 = pm_jp11*t65
+            pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t64 - pm_jp21*t62 - t60*t68)
+            del t60, t62, t64
+            t69 = (dq_0*dq_0)
+            t70 = (pm_dp0*pm_dp0)
+            t71 = (pm_dp1*pm_dp1)
+            t72 = (pm_dp2*pm_dp2)
+            t73 = 2.0*t70 + 2.0*t71 + 2.0*t72
+            pm_vp0 = (-0.18*cos_phi1*t69 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
+                + platform_x_refined*t2*t69 + platform_z_refined*t3*t69 + t73)
+            del sin_phi1, t2, t3, t39, t69
+            t74 = (dq_1*dq_1)
+            t75 = 4.0*pm_dp2
+            del pm_dp2
+            t76 = 3.4641016151377544*pm_dp1
+            del pm_dp1
+            pm_vp1 = (-cos_phi2*dq_1*t75 - cos_phi2*platform_x_refined*t74 - dq_1*pm_dp0*t10
+                + dq_1*sin_phi2*t76 + platform_y_refined*t11*t74 + sin_phi2*t50*t74 - t7*t74 + t73)
+            del sin_phi2, t10, t11, t50, t7, t73
+            del t74
+            t77 = (dq_2*dq_2)
+            pm_vp2 = (-cos_phi3*dq_2*t75 - cos_phi3*platform_x_refined*t77 - dq_2*pm_dp0*t15
+                - dq_2*sin_phi3*t76 - platform_y_refined*t16*t77
+                + 2.0*platform_z_refined*sin_phi3*t77 - t13*t77 + 2.0*t70 + 2.0*t71 + 2.0*t72)
+            del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t13
+            del t15, t16, t70, t71, t72, t75
+            del t76, t77
+            t78 = pm_inv_det_jp*pm_vp2
+            t79 = pm_inv_det_jp*pm_vp1
+            t80 = pm_inv_det_jp*pm_vp0
+            t81 = ddq_0*pm_jphi0
+            t82 = ddq_1*pm_jphi1
+            t83 = ddq_2*pm_jphi2
+            pm_ddp0 = (ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+                + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - pm_inv_det_jp*t52*t81
+                - pm_inv_det_jp*t53*t83 - pm_inv_det_jp*t54*t82 - t52*t80 - t53*t78 - t54*t79)
+            t84 = pm_jp00*t78
+            t85 = pm_jp20*t79
+            t86 = pm_jp10*t80
+            t87 = t61*t81
+            t88 = t63*t82
+            pm_ddp1 = (-pm_jp00*pm_jp22*t79 - pm_jp02*pm_jp10*t78 + pm_jp02*t85 + pm_jp02*t88
+                - pm_jp12*pm_jp20*t80 - pm_jp12*t63*t81 + pm_jp12*t84 - pm_jp22*t65*t82
+                + pm_jp22*t86 + pm_jp22*t87 + t66*t83 - t67*t83)
+            del t78, t79, t80, t81, t82
+            pm_ddp2 = (ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+                + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t85 - pm_jp01*t88 - pm_jp11*t84
+                - pm_jp21*t86 - pm_jp21*t87 - t68*t83)
+            del pm_vp0, pm_vp1, pm_vp2, t83, t84, t85
+            del t86, t87, t88
+            _cos_sin(q[3:8], out=cos_sin_rg_theta)
+            (cos_rg_theta1, cos_rg_theta2, cos_rg_theta3, cos_rg_theta4,
+                cos_rg_theta5,) = cos_sin_rg_theta[0]
+            (sin_rg_theta1, sin_rg_theta2, sin_rg_theta3, sin_rg_theta4,
+                sin_rg_theta5,) = cos_sin_rg_theta[1]
+            t89 = pm_ddp2 + 9.81
+            rg_dv0_z = t89
+            rg_dv1_x = cos_rg_theta1*pm_ddp0 + pm_ddp1*sin_rg_theta1
+            rg_dv1_y = cos_rg_theta1*pm_ddp1 - pm_ddp0*sin_rg_theta1
+            t92 = (dq_3*dq_3)
+            t93 = -t92
+            del t92
+            rg_f1_mx1_x = t93
+            t94 = -ddq_3*sin_rg_theta1
+            rg_fb0_mx1 = -cos_rg_theta1*rg_f1_mx1_x - t94
+            t95 = cos_rg_theta1*ddq_3
+            rg_fb1_mx1 = -rg_f1_mx1_x*sin_rg_theta1 - t95
+            del rg_f1_mx1_x
+            rg_f1_my1_y = t93
+            del t93
+            rg_fb0_my1 = rg_f1_my1_y*sin_rg_theta1 + t95
+            del t95
+            rg_fb1_my1 = -cos_rg_theta1*rg_f1_my1_y - t94
+            del rg_f1_my1_y, t94
+            rg_dv2_x = cos_rg_theta2*rg_dv1_x + rg_dv0_z*sin_rg_theta2
+            rg_dv2_y = cos_rg_theta2*rg_dv0_z - rg_dv1_x*sin_rg_theta2
+            del rg_dv0_z
+            t96 = dq_3*sin_rg_theta2
+            rg_w2_x = t96
+            t97 = cos_rg_theta2*dq_3
+            rg_w2_y = t97
+            rg_dw2_x = ddq_3*sin_rg_theta2 + dq_4*t97
+            del t97
+            rg_dw2_y = cos_rg_theta2*ddq_3 - dq_4*t96
+            del t96
+            t100 = (dq_4*dq_4)
+            t101 = (rg_w2_y*rg_w2_y)
+            rg_f2_mx2_x = -t100 - t101
+            t102 = rg_w2_x*rg_w2_y
+            t103 = ddq_4 + t102
+            rg_f2_mx2_y = t103
+            t104 = dq_4*rg_w2_x
+            t105 = -rg_dw2_y + t104
+            rg_f2_mx2_z = t105
+            rg_f1_mx2_x = cos_rg_theta2*rg_f2_mx2_x - rg_f2_mx2_y*sin_rg_theta2
+            rg_f1_mx2_z = cos_rg_theta2*rg_f2_mx2_y + rg_f2_mx2_x*sin_rg_theta2
+            del rg_f2_mx2_x, rg_f2_mx2_y
+            t106 = -rg_dv1_y*sin_rg_theta2
+            t107 = cos_rg_theta2*rg_dv1_y
+            rg_n1_mx2_z = t107
+            del t107
+            rg_fb0_mx2 = -cos_rg_theta1*rg_f1_mx2_x - rg_f2_mx2_z*sin_rg_theta1
+            rg_fb1_mx2 = cos_rg_theta1*rg_f2_mx2_z - rg_f1_mx2_x*sin_rg_theta1
+            del rg_f1_mx2_x, rg_f2_mx2_z
+            t108 = -t102
+            t109 = ddq_4 + t108
+            rg_f2_my2_x = -t109
+            t110 = (rg_w2_x*rg_w2_x)
+            rg_f2_my2_y = -t100 - t110
+            t111 = dq_4*rg_w2_y
+            t112 = rg_dw2_x + t111
+            rg_f2_my2_z = t112
+            rg_f1_my2_x = cos_rg_theta2*rg_f2_my2_x - rg_f2_my2_y*sin_rg_theta2
+            rg_f1_my2_z = cos_rg_theta2*rg_f2_my2_y + rg_f2_my2_x*sin_rg_theta2
+            del rg_f2_my2_x, rg_f2_my2_y
+            rg_n1_my2_z = t106
+            del t106
+            rg_fb0_my2 = -cos_rg_theta1*rg_f1_my2_x - rg_f2_my2_z*sin_rg_theta1
+            rg_fb1_my2 = cos_rg_theta1*rg_f2_my2_z - rg_f1_my2_x*sin_rg_theta1
+            del rg_f1_my2_x, rg_f2_my2_z
+            t113 = rg_dw2_y + t104
+            t114 = -rg_dw2_x + t111
+            rg_n2_XX2_y = t104
+            rg_n2_XX2_z = t108
+            del t108
+            rg_n1_XX2_z = cos_rg_theta2*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta2
+            del rg_n2_XX2_y
+            rg_n2_XY2_x = -t105
+            del t105
+            rg_n2_XY2_y = t112
+            del t112
+            t115 = -t101
+            rg_n2_XY2_z = t110 + t115
+            rg_n1_XY2_z = cos_rg_theta2*rg_n2_XY2_y + rg_n2_XY2_x*sin_rg_theta2
+            del rg_n2_XY2_x, rg_n2_XY2_y
+            rg_n2_XZ2_x = t103
+            del t103
+            rg_n2_XZ2_y = t100 - t110
+            del t110
+            rg_n2_XZ2_z = -t114
+            del t114
+            rg_n1_XZ2_z = cos_rg_theta2*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_rg_theta2
+            del rg_n2_XZ2_x, rg_n2_XZ2_y
+            rg_n2_YZ2_x = -t100 - t115
+            del t115
+            rg_n2_YZ2_y = t109
+            del t109
+            rg_n2_YZ2_z = t113
+            del t113
+            rg_n1_YZ2_z = cos_rg_theta2*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_rg_theta2
+            del rg_n2_YZ2_x, rg_n2_YZ2_y
+            rg_n2_ZZ2_x = t111
+            del t111
+            rg_n2_ZZ2_y = -t104
+            del t104
+            rg_n1_ZZ2_z = cos_rg_theta2*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta2
+            del rg_n2_ZZ2_x, rg_n2_ZZ2_y
+            t116 = (0.31)*sin_rg_theta3
+            t117 = (0.31)*cos_rg_theta3
+            rg_dv3_x = (cos_rg_theta3*rg_dv2_x + ddq_4*t116 + rg_dv2_y*sin_rg_theta3 - t100*t117
+                - t101*t117 + t102*t116)
+            rg_dv3_y = (cos_rg_theta3*rg_dv2_y + ddq_4*t117 - rg_dv2_x*sin_rg_theta3 + t100*t116
+                + t101*t116 + t102*t117)
+            del t100, t101, t102, t116, t117
+            rg_dv3_z = (0.31)*dq_4*rg_w2_x - rg_dv1_y - 0.31*rg_dw2_y
+            t118 = cos_rg_theta3*rg_w2_x
+            t119 = rg_w2_y*sin_rg_theta3
+            rg_w3_x = t118 + t119
+            t120 = cos_rg_theta3*rg_w2_y
+            del rg_w2_y
+            t121 = rg_w2_x*sin_rg_theta3
+            del rg_w2_x
+            rg_w3_y = t120 - t121
+            rg_w3_z = dq_4 + dq_5
+            rg_dw3_x = cos_rg_theta3*rg_dw2_x + dq_5*t120 - dq_5*t121 + rg_dw2_y*sin_rg_theta3
+            del t120, t121
+            rg_dw3_y = cos_rg_theta3*rg_dw2_y - dq_5*t118 - dq_5*t119 - rg_dw2_x*sin_rg_theta3
+            del rg_dw2_x, rg_dw2_y, t118, t119
+            rg_dw3_z = ddq_4 + ddq_5
+            t124 = (rg_w3_y*rg_w3_y)
+            t125 = (rg_w3_z*rg_w3_z)
+            rg_f3_mx3_x = -t124 - t125
+            t126 = rg_w3_x*rg_w3_y
+            t127 = rg_dw3_z + t126
+            rg_f3_mx3_y = t127
+            t128 = rg_w3_x*rg_w3_z
+            t129 = -t128
+            t130 = rg_dw3_y + t129
+            rg_f3_mx3_z = -t130
+            rg_f2_mx3_x = cos_rg_theta3*rg_f3_mx3_x - rg_f3_mx3_y*sin_rg_theta3
+            rg_f2_mx3_y = cos_rg_theta3*rg_f3_mx3_y + rg_f3_mx3_x*sin_rg_theta3
+            del rg_f3_mx3_x, rg_f3_mx3_y
+            t131 = rg_dv3_z*sin_rg_theta3
+            rg_n2_mx3_x = t131
+            t132 = cos_rg_theta3*rg_dv3_z
+            rg_n2_mx3_y = -0.31*rg_f3_mx3_z - t132
+            rg_n2_mx3_z = rg_dv3_y + (0.31)*rg_f2_mx3_y
+            rg_f1_mx3_x = cos_rg_theta2*rg_f2_mx3_x - rg_f2_mx3_y*sin_rg_theta2
+            rg_f1_mx3_z = cos_rg_theta2*rg_f2_mx3_y + rg_f2_mx3_x*sin_rg_theta2
+            del rg_f2_mx3_x, rg_f2_mx3_y
+            rg_n1_mx3_z = cos_rg_theta2*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta2
+            del rg_n2_mx3_x, rg_n2_mx3_y
+            rg_fb0_mx3 = -cos_rg_theta1*rg_f1_mx3_x - rg_f3_mx3_z*sin_rg_theta1
+            rg_fb1_mx3 = cos_rg_theta1*rg_f3_mx3_z - rg_f1_mx3_x*sin_rg_theta1
+            del rg_f1_mx3_x, rg_f3_mx3_z
+            t133 = -t126
+            t134 = rg_dw3_z + t133
+            rg_f3_my3_x = -t134
+            t135 = (rg_w3_x*rg_w3_x)
+            rg_f3_my3_y = -t125 - t135
+            t136 = rg_w3_y*rg_w3_z
+            t137 = rg_dw3_x + t136
+            rg_f3_my3_z = t137
+            rg_f2_my3_x = cos_rg_theta3*rg_f3_my3_x - rg_f3_my3_y*sin_rg_theta3
+            rg_f2_my3_y = cos_rg_theta3*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta3
+            del rg_f3_my3_x, rg_f3_my3_y
+            rg_n2_my3_x = t132
+            del t132
+            rg_n2_my3_y = -0.31*rg_f3_my3_z + t131
+            del t131
+            rg_n2_my3_z = -rg_dv3_x + (0.31)*rg_f2_my3_y
+            rg_f1_my3_x = cos_rg_theta2*rg_f2_my3_x - rg_f2_my3_y*sin_rg_theta2
+            rg_f1_my3_z = cos_rg_theta2*rg_f2_my3_y + rg_f2_my3_x*sin_rg_theta2
+            del rg_f2_my3_x, rg_f2_my3_y
+            rg_n1_my3_z = cos_rg_theta2*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta2
+            del rg_n2_my3_x, rg_n2_my3_y
+            rg_fb0_my3 = -cos_rg_theta1*rg_f1_my3_x - rg_f3_my3_z*sin_rg_theta1
+            rg_fb1_my3 = cos_rg_theta1*rg_f3_my3_z - rg_f1_my3_x*sin_rg_theta1
+            del rg_f1_my3_x, rg_f3_my3_z
+            t138 = rg_dw3_y + t128
+            t139 = -t136
+            t140 = rg_dw3_x + t139
+            del t139
+            rg_n3_XX3_y = t128
+            del t128
+            rg_n3_XX3_z = t133
+            del t133
+            rg_n2_XX3_x = cos_rg_theta3*rg_dw3_x - rg_n3_XX3_y*sin_rg_theta3
+            rg_n2_XX3_y = cos_rg_theta3*rg_n3_XX3_y + rg_dw3_x*sin_rg_theta3
+            del rg_n3_XX3_y
+            rg_n1_XX3_z = cos_rg_theta2*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta2
+            del rg_n2_XX3_x, rg_n2_XX3_y
+            rg_n3_XY3_x = t130
+            del t130
+            rg_n3_XY3_y = t137
+            del t137
+            rg_n3_XY3_z = -t124 + t135
+            rg_n2_XY3_x = cos_rg_theta3*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta3
+            rg_n2_XY3_y = cos_rg_theta3*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta3
+            del rg_n3_XY3_x, rg_n3_XY3_y
+            rg_n1_XY3_z = cos_rg_theta2*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta2
+            del rg_n2_XY3_x, rg_n2_XY3_y
+            rg_n3_XZ3_x = t127
+            del t127
+            t141 = -t125
+            rg_n3_XZ3_y = -t135 - t141
+            rg_n3_XZ3_z = t140
+            del t140
+            rg_n2_XZ3_x = cos_rg_theta3*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_rg_theta3
+            rg_n2_XZ3_y = cos_rg_theta3*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_rg_theta3
+            del rg_n3_XZ3_x, rg_n3_XZ3_y
+            rg_n1_XZ3_z = cos_rg_theta2*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_rg_theta2
+            del rg_n2_XZ3_x, rg_n2_XZ3_y
+            rg_n3_YZ3_x = t124 + t141
+            del t124, t141
+            rg_n3_YZ3_y = t134
+            del t134
+            rg_n3_YZ3_z = t138
+            del t138
+            rg_n2_YZ3_x = cos_rg_theta3*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_rg_theta3
+            rg_n2_YZ3_y = cos_rg_theta3*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_rg_theta3
+            del rg_n3_YZ3_x, rg_n3_YZ3_y
+            rg_n1_YZ3_z = cos_rg_theta2*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_rg_theta2
+            del rg_n2_YZ3_x, rg_n2_YZ3_y
+            rg_n3_ZZ3_x = t136
+            rg_n3_ZZ3_y = t129
+            del t129
+            rg_n2_ZZ3_x = cos_rg_theta3*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_rg_theta3
+            rg_n2_ZZ3_y = cos_rg_theta3*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_rg_theta3
+            del rg_n3_ZZ3_x, rg_n3_ZZ3_y
+            rg_n1_ZZ3_z = cos_rg_theta2*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta2
+            del rg_n2_ZZ3_x, rg_n2_ZZ3_y
+            t142 = rg_dw3_x*sin_rg_theta4
+            t143 = (0.37)*cos_rg_theta4
+            rg_dv4_x = (cos_rg_theta4*rg_dv3_x + (0.37)*cos_rg_theta4*rg_dw3_z
+                + rg_dv3_z*sin_rg_theta4 - 0.37*sin_rg_theta4*t136 - t126*t143 - 0.37*t142)
+            del t126
+            t144 = cos_rg_theta4*rg_dw3_x
+            del rg_dw3_x
+            t145 = rg_dw3_z*sin_rg_theta4
+            rg_dv4_y = (cos_rg_theta4*rg_dv3_z - rg_dv3_x*sin_rg_theta4
+                + (0.37)*rg_w3_x*rg_w3_y*sin_rg_theta4 - t136*t143 - 0.37*t144 - 0.37*t145)
+            del rg_dv3_z, t136, t143
+            rg_dv4_z = -rg_dv3_y - 0.37*t125 - 0.37*t135
+            del t125, t135
+            t146 = cos_rg_theta4*rg_w3_x
+            t147 = rg_w3_z*sin_rg_theta4
+            rg_w4_x = t146 + t147
+            t148 = cos_rg_theta4*rg_w3_z
+            del rg_w3_z
+            t149 = rg_w3_x*sin_rg_theta4
+            del rg_w3_x
+            rg_w4_y = t148 - t149
+            rg_w4_z = dq_6 - rg_w3_y
+            del rg_w3_y
+            rg_dw4_x = dq_6*t148 - dq_6*t149 + t144 + t145
+            del t144, t145, t148, t149
+            rg_dw4_y = cos_rg_theta4*rg_dw3_z - dq_6*t146 - dq_6*t147 - t142
+            del t142, t146, t147
+            rg_dw4_z = ddq_6 - rg_dw3_y
+            del rg_dw3_y
+            t154 = (rg_w4_y*rg_w4_y)
+            t155 = (rg_w4_z*rg_w4_z)
+            rg_f4_mx4_x = -t154 - t155
+            t156 = rg_w4_x*rg_w4_y
+            t157 = rg_dw4_z + t156
+            rg_f4_mx4_y = t157
+            t158 = rg_w4_x*rg_w4_z
+            t159 = -t158
+            t160 = rg_dw4_y + t159
+            rg_f4_mx4_z = -t160
+            rg_f3_mx4_x = cos_rg_theta4*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta4
+            rg_f3_mx4_z = cos_rg_theta4*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta4
+            del rg_f4_mx4_x, rg_f4_mx4_y
+            t161 = rg_dv4_z*sin_rg_theta4
+            rg_n3_mx4_x = -0.37*rg_f3_mx4_z + t161
+            t162 = cos_rg_theta4*rg_dv4_z
+            rg_n3_mx4_z = (0.37)*rg_f3_mx4_x - t162
+            rg_f2_mx4_x = cos_rg_theta3*rg_f3_mx4_x + rg_f4_mx4_z*sin_rg_theta3
+            rg_f2_mx4_y = -cos_rg_theta3*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta3
+            del rg_f3_mx4_x, rg_f4_mx4_z
+            rg_n2_mx4_x = cos_rg_theta3*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta3
+            rg_n2_mx4_y = -cos_rg_theta3*rg_dv4_y - 0.31*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta3
+            del rg_n3_mx4_x
+            rg_n2_mx4_z = (0.31)*rg_f2_mx4_y + rg_n3_mx4_z
+            rg_f1_mx4_x = cos_rg_theta2*rg_f2_mx4_x - rg_f2_mx4_y*sin_rg_theta2
+            rg_f1_mx4_z = cos_rg_theta2*rg_f2_mx4_y + rg_f2_mx4_x*sin_rg_theta2
+            del rg_f2_mx4_x, rg_f2_mx4_y
+            rg_n1_mx4_z = cos_rg_theta2*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta2
+            del rg_n2_mx4_x, rg_n2_mx4_y
+            rg_fb0_mx4 = -cos_rg_theta1*rg_f1_mx4_x - rg_f3_mx4_z*sin_rg_theta1
+            rg_fb1_mx4 = cos_rg_theta1*rg_f3_mx4_z - rg_f1_mx4_x*sin_rg_theta1
+            del rg_f1_mx4_x, rg_f3_mx4_z
+            t163 = -t156
+            del t156
+            t164 = rg_dw4_z + t163
+            rg_f4_my4_x = -t164
+            t165 = (rg_w4_x*rg_w4_x)
+            rg_f4_my4_y = -t155 - t165
+            t166 = rg_w4_y*rg_w4_z
+            t167 = rg_dw4_x + t166
+            rg_f4_my4_z = t167
+            rg_f3_my4_x = cos_rg_theta4*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta4
+            rg_f3_my4_z = cos_rg_theta4*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta4
+            del rg_f4_my4_x, rg_f4_my4_y
+            rg_n3_my4_x = -0.37*rg_f3_my4_z + t162
+            del t162
+            rg_n3_my4_z = (0.37)*rg_f3_my4_x + t161
+            del t161
+            rg_f2_my4_x = cos_rg_theta3*rg_f3_my4_x + rg_f4_my4_z*sin_rg_theta3
+            rg_f2_my4_y = -cos_rg_theta3*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta3
+            del rg_f3_my4_x, rg_f4_my4_z
+            rg_n2_my4_x = cos_rg_theta3*rg_n3_my4_x - rg_dv4_x*sin_rg_theta3
+            rg_n2_my4_y = cos_rg_theta3*rg_dv4_x - 0.31*rg_f3_my4_z + rg_n3_my4_x*sin_rg_theta3
+            del rg_n3_my4_x
+            rg_n2_my4_z = (0.31)*rg_f2_my4_y + rg_n3_my4_z
+            rg_f1_my4_x = cos_rg_theta2*rg_f2_my4_x - rg_f2_my4_y*sin_rg_theta2
+            rg_f1_my4_z = cos_rg_theta2*rg_f2_my4_y + rg_f2_my4_x*sin_rg_theta2
+            del rg_f2_my4_x, rg_f2_my4_y
+            rg_n1_my4_z = cos_rg_theta2*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta2
+            del rg_n2_my4_x, rg_n2_my4_y
+            rg_fb0_my4 = -cos_rg_theta1*rg_f1_my4_x - rg_f3_my4_z*sin_rg_theta1
+            rg_fb1_my4 = cos_rg_theta1*rg_f3_my4_z - rg_f1_my4_x*sin_rg_theta1
+            del rg_f1_my4_x, rg_f3_my4_z
+            t168 = rg_dw4_y + t158
+            t169 = -t166
+            t170 = rg_dw4_x + t169
+            del t169
+            rg_n4_XX4_y = t158
+            del t158
+            rg_n4_XX4_z = t163
+            del t163
+            rg_n3_XX4_x = cos_rg_theta4*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta4
+            rg_n3_XX4_z = cos_rg_theta4*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta4
+            del rg_n4_XX4_y
+            rg_n2_XX4_x = cos_rg_theta3*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta3
+            rg_n2_XX4_y = -cos_rg_theta3*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta3
+            del rg_n3_XX4_x
+            rg_n1_XX4_z = cos_rg_theta2*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta2
+            del rg_n2_XX4_x, rg_n2_XX4_y
+            rg_n4_XY4_x = t160
+            del t160
+            rg_n4_XY4_y = t167
+            del t167
+            rg_n4_XY4_z = -t154 + t165
+            rg_n3_XY4_x = cos_rg_theta4*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta4
+            rg_n3_XY4_z = cos_rg_theta4*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta4
+            del rg_n4_XY4_x, rg_n4_XY4_y
+            rg_n2_XY4_x = cos_rg_theta3*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta3
+            rg_n2_XY4_y = -cos_rg_theta3*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta3
+            del rg_n3_XY4_x
+            rg_n1_XY4_z = cos_rg_theta2*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta2
+            del rg_n2_XY4_x, rg_n2_XY4_y
+            rg_n4_XZ4_x = t157
+            del t157
+            t171 = -t155
+            del t155
+            rg_n4_XZ4_y = -t165 - t171
+            del t165
+            rg_n4_XZ4_z = t170
+            del t170
+            rg_n3_XZ4_x = cos_rg_theta4*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta4
+            rg_n3_XZ4_z = cos_rg_theta4*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta4
+            del rg_n4_XZ4_x, rg_n4_XZ4_y
+            rg_n2_XZ4_x = cos_rg_theta3*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta3
+            rg_n2_XZ4_y = -cos_rg_theta3*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta3
+            del rg_n3_XZ4_x
+            rg_n1_XZ4_z = cos_rg_theta2*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta2
+            del rg_n2_XZ4_x, rg_n2_XZ4_y
+            rg_n4_YZ4_x = t154 + t171
+            del t154, t171
+            rg_n4_YZ4_y = t164
+            del t164
+            rg_n4_YZ4_z = t168
+            del t168
+            rg_n3_YZ4_x = cos_rg_theta4*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta4
+            rg_n3_YZ4_z = cos_rg_theta4*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta4
+            del rg_n4_YZ4_x, rg_n4_YZ4_y
+            rg_n2_YZ4_x = cos_rg_theta3*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta3
+            rg_n2_YZ4_y = -cos_rg_theta3*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta3
+            del rg_n3_YZ4_x
+            rg_n1_YZ4_z = cos_rg_theta2*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta2
+            del rg_n2_YZ4_x, rg_n2_YZ4_y
+            rg_n4_ZZ4_x = t166
+            del t166
+            rg_n4_ZZ4_y = t159
+            del t159
+            rg_n3_ZZ4_x = cos_rg_theta4*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta4
+            rg_n3_ZZ4_z = cos_rg_theta4*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta4
+            del rg_n4_ZZ4_x, rg_n4_ZZ4_y
+            rg_n2_ZZ4_x = cos_rg_theta3*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta3
+            rg_n2_ZZ4_y = -cos_rg_theta3*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta3
+            del rg_n3_ZZ4_x
+            rg_n1_ZZ4_z = cos_rg_theta2*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta2
+            del rg_n2_ZZ4_x, rg_n2_ZZ4_y
+            rg_dv5_x = cos_rg_theta5*rg_dv4_x + rg_dv4_z*sin_rg_theta5
+            rg_dv5_y = cos_rg_theta5*rg_dv4_z - rg_dv4_x*sin_rg_theta5
+            del rg_dv4_z
+            t172 = cos_rg_theta5*rg_w4_x
+            t173 = rg_w4_z*sin_rg_theta5
+            rg_w5_x = t172 + t173
+            t174 = cos_rg_theta5*rg_w4_z
+            del rg_w4_z
+            t175 = rg_w4_x*sin_rg_theta5
+            del rg_w4_x
+            rg_w5_y = t174 - t175
+            rg_w5_z = dq_7 - rg_w4_y
+            del rg_w4_y
+            rg_dw5_x = cos_rg_theta5*rg_dw4_x + dq_7*t174 - dq_7*t175 + rg_dw4_z*sin_rg_theta5
+            del t174, t175
+            rg_dw5_y = cos_rg_theta5*rg_dw4_z - dq_7*t172 - dq_7*t173 - rg_dw4_x*sin_rg_theta5
+            del rg_dw4_x, t172, t173
+            rg_dw5_z = ddq_7 - rg_dw4_y
+            del rg_dw4_y
+            t178 = (rg_w5_y*rg_w5_y)
+            t179 = (rg_w5_z*rg_w5_z)
+            rg_f5_mx5_x = -t178 - t179
+            t180 = rg_w5_x*rg_w5_y
+            t181 = rg_dw5_z + t180
+            rg_f5_mx5_y = t181
+            t182 = rg_w5_x*rg_w5_z
+            t183 = -t182
+            t184 = rg_dw5_y + t183
+            rg_f5_mx5_z = -t184
+            rg_f4_mx5_x = cos_rg_theta5*rg_f5_mx5_x - rg_f5_mx5_y*sin_rg_theta5
+            rg_f4_mx5_z = cos_rg_theta5*rg_f5_mx5_y + rg_f5_mx5_x*sin_rg_theta5
+            del rg_f5_mx5_x, rg_f5_mx5_y
+            t185 = -rg_dv4_y*sin_rg_theta5
+            rg_n4_mx5_x = t185
+            t186 = cos_rg_theta5*rg_dv4_y
+            rg_n4_mx5_z = t186
+            rg_f3_mx5_x = cos_rg_theta4*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta4
+            rg_f3_mx5_z = -cos_rg_theta4*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta4
+            del rg_f4_mx5_x, rg_f5_mx5_z
+            rg_n3_mx5_x = cos_rg_theta4*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta4 - 0.37*rg_f3_mx5_z
+            rg_n3_mx5_z = -cos_rg_theta4*rg_dv5_y + (0.37)*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta4
+            del rg_n4_mx5_x
+            rg_f2_mx5_x = cos_rg_theta3*rg_f3_mx5_x + rg_f4_mx5_z*sin_rg_theta3
+            rg_f2_mx5_y = -cos_rg_theta3*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta3
+            del rg_f3_mx5_x, rg_f4_mx5_z
+            rg_n2_mx5_x = cos_rg_theta3*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta3
+            rg_n2_mx5_y = -cos_rg_theta3*rg_n4_mx5_z - 0.31*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta3
+            del rg_n3_mx5_x
+            rg_n2_mx5_z = (0.31)*rg_f2_mx5_y + rg_n3_mx5_z
+            rg_f1_mx5_x = cos_rg_theta2*rg_f2_mx5_x - rg_f2_mx5_y*sin_rg_theta2
+            rg_f1_mx5_z = cos_rg_theta2*rg_f2_mx5_y + rg_f2_mx5_x*sin_rg_theta2
+            del rg_f2_mx5_x, rg_f2_mx5_y
+            rg_n1_mx5_z = cos_rg_theta2*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta2
+            del rg_n2_mx5_x, rg_n2_mx5_y
+            rg_fb0_mx5 = -cos_rg_theta1*rg_f1_mx5_x - rg_f3_mx5_z*sin_rg_theta1
+            rg_fb1_mx5 = cos_rg_theta1*rg_f3_mx5_z - rg_f1_mx5_x*sin_rg_theta1
+            del rg_f1_mx5_x, rg_f3_mx5_z
+            t187 = -t180
+            del t180
+            t188 = rg_dw5_z + t187
+            rg_f5_my5_x = -t188
+            t189 = (rg_w5_x*rg_w5_x)
+            del rg_w5_x
+            rg_f5_my5_y = -t179 - t189
+            t190 = rg_w5_y*rg_w5_z
+            del rg_w5_y, rg_w5_z
+            t191 = rg_dw5_x + t190
+            rg_f5_my5_z = t191
+            rg_f4_my5_x = cos_rg_theta5*rg_f5_my5_x - rg_f5_my5_y*sin_rg_theta5
+            rg_f4_my5_z = cos_rg_theta5*rg_f5_my5_y + rg_f5_my5_x*sin_rg_theta5
+            del rg_f5_my5_x, rg_f5_my5_y
+            rg_n4_my5_x = -t186
+            del t186
+            rg_n4_my5_z = t185
+            del t185
+            rg_f3_my5_x = cos_rg_theta4*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta4
+            rg_f3_my5_z = -cos_rg_theta4*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta4
+            del rg_f4_my5_x, rg_f5_my5_z
+            rg_n3_my5_x = cos_rg_theta4*rg_n4_my5_x - rg_dv5_x*sin_rg_theta4 - 0.37*rg_f3_my5_z
+            rg_n3_my5_z = cos_rg_theta4*rg_dv5_x + (0.37)*rg_f3_my5_x + rg_n4_my5_x*sin_rg_theta4
+            del rg_n4_my5_x
+            rg_f2_my5_x = cos_rg_theta3*rg_f3_my5_x + rg_f4_my5_z*sin_rg_theta3
+            rg_f2_my5_y = -cos_rg_theta3*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta3
+            del rg_f3_my5_x, rg_f4_my5_z
+            rg_n2_my5_x = cos_rg_theta3*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta3
+            rg_n2_my5_y = -cos_rg_theta3*rg_n4_my5_z - 0.31*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta3
+            del rg_n3_my5_x
+            rg_n2_my5_z = (0.31)*rg_f2_my5_y + rg_n3_my5_z
+            rg_f1_my5_x = cos_rg_theta2*rg_f2_my5_x - rg_f2_my5_y*sin_rg_theta2
+            rg_f1_my5_z = cos_rg_theta2*rg_f2_my5_y + rg_f2_my5_x*sin_rg_theta2
+            del rg_f2_my5_x, rg_f2_my5_y
+            rg_n1_my5_z = cos_rg_theta2*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta2
+            del rg_n2_my5_x, rg_n2_my5_y
+            rg_fb0_my5 = -cos_rg_theta1*rg_f1_my5_x - rg_f3_my5_z*sin_rg_theta1
+            rg_fb1_my5 = cos_rg_theta1*rg_f3_my5_z - rg_f1_my5_x*sin_rg_theta1
+            del cos_rg_theta1, rg_f1_my5_x, rg_f3_my5_z, sin_rg_theta1
+            t192 = rg_dw5_y + t182
+            del rg_dw5_y
+            t193 = -t190
+            t194 = rg_dw5_x + t193
+            del t193
+            rg_n5_XX5_y = t182
+            del t182
+            rg_n5_XX5_z = t187
+            del t187
+            rg_n4_XX5_x = cos_rg_theta5*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta5
+            rg_n4_XX5_z = cos_rg_theta5*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta5
+            del rg_dw5_x, rg_n5_XX5_y
+            rg_n3_XX5_x = cos_rg_theta4*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta4
+            rg_n3_XX5_z = -cos_rg_theta4*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta4
+            del rg_n4_XX5_x
+            rg_n2_XX5_x = cos_rg_theta3*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta3
+            rg_n2_XX5_y = -cos_rg_theta3*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta3
+            del rg_n3_XX5_x
+            rg_n1_XX5_z = cos_rg_theta2*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta2
+            del rg_n2_XX5_x, rg_n2_XX5_y
+            rg_n5_XY5_x = t184
+            del t184
+            rg_n5_XY5_y = t191
+            del t191
+            rg_n5_XY5_z = -t178 + t189
+            rg_n4_XY5_x = cos_rg_theta5*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta5
+            rg_n4_XY5_z = cos_rg_theta5*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta5
+            del rg_n5_XY5_x, rg_n5_XY5_y
+            rg_n3_XY5_x = cos_rg_theta4*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta4
+            rg_n3_XY5_z = -cos_rg_theta4*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta4
+            del rg_n4_XY5_x
+            rg_n2_XY5_x = cos_rg_theta3*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta3
+            rg_n2_XY5_y = -cos_rg_theta3*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta3
+            del rg_n3_XY5_x
+            rg_n1_XY5_z = cos_rg_theta2*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta2
+            del rg_n2_XY5_x, rg_n2_XY5_y
+            rg_n5_XZ5_x = t181
+            del t181
+            t195 = -t179
+            del t179
+            rg_n5_XZ5_y = -t189 - t195
+            del t189
+            rg_n5_XZ5_z = t194
+            del t194
+            rg_n4_XZ5_x = cos_rg_theta5*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta5
+            rg_n4_XZ5_z = cos_rg_theta5*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta5
+            del rg_n5_XZ5_x, rg_n5_XZ5_y
+            rg_n3_XZ5_x = cos_rg_theta4*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta4
+            rg_n3_XZ5_z = -cos_rg_theta4*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta4
+            del rg_n4_XZ5_x
+            rg_n2_XZ5_x = cos_rg_theta3*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta3
+            rg_n2_XZ5_y = -cos_rg_theta3*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta3
+            del rg_n3_XZ5_x
+            rg_n1_XZ5_z = cos_rg_theta2*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta2
+            del rg_n2_XZ5_x, rg_n2_XZ5_y
+            rg_n5_YZ5_x = t178 + t195
+            del t178, t195
+            rg_n5_YZ5_y = t188
+            del t188
+            rg_n5_YZ5_z = t192
+            del t192
+            rg_n4_YZ5_x = cos_rg_theta5*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta5
+            rg_n4_YZ5_z = cos_rg_theta5*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta5
+            del rg_n5_YZ5_x, rg_n5_YZ5_y
+            rg_n3_YZ5_x = cos_rg_theta4*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta4
+            rg_n3_YZ5_z = -cos_rg_theta4*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta4
+            del rg_n4_YZ5_x
+            rg_n2_YZ5_x = cos_rg_theta3*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta3
+            rg_n2_YZ5_y = -cos_rg_theta3*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta3
+            del rg_n3_YZ5_x
+            rg_n1_YZ5_z = cos_rg_theta2*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta2
+            del rg_n2_YZ5_x, rg_n2_YZ5_y
+            rg_n5_ZZ5_x = t190
+            del t190
+            rg_n5_ZZ5_y = t183
+            del t183
+            rg_n4_ZZ5_x = cos_rg_theta5*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta5
+            rg_n4_ZZ5_z = cos_rg_theta5*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta5
+            del cos_rg_theta5, rg_n5_ZZ5_x, rg_n5_ZZ5_y, sin_rg_theta5
+            rg_n3_ZZ5_x = cos_rg_theta4*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta4
+            rg_n3_ZZ5_z = -cos_rg_theta4*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta4
+            del cos_rg_theta4, rg_n4_ZZ5_x, sin_rg_theta4
+            rg_n2_ZZ5_x = cos_rg_theta3*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta3
+            rg_n2_ZZ5_y = -cos_rg_theta3*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta3
+            del cos_rg_theta3, rg_n3_ZZ5_x, sin_rg_theta3
+            rg_n1_ZZ5_z = cos_rg_theta2*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta2
+            del cos_rg_theta2, rg_n2_ZZ5_x, rg_n2_ZZ5_y, sin_rg_theta2
+            t199 = pm_jp01*t61
+            t200 = pm_jp22*rg_fb1_mx1
+            t201 = pm_inv_det_jp*rg_fb0_mx1
+            hr_lam0_1 = -pm_jp12*rg_fb1_mx1*t63 + t200*t61 - t201*t52 + t201*t55
+            hr_lam1_1 = (pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1 - t200*t65 - t201*t54)
+            del rg_fb0_mx1, t200
+            hr_lam2_1 = rg_fb1_mx1*t66 - rg_fb1_mx1*t67 - t201*t53 + t201*t57
+            del rg_fb1_mx1, t201
+            t202 = pm_jp22*rg_fb1_my1
+            t203 = pm_inv_det_jp*rg_fb0_my1
+            hr_lam0_2 = -pm_jp12*rg_fb1_my1*t63 + t202*t61 - t203*t52 + t203*t55
+            hr_lam1_2 = (pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1 - t202*t65 - t203*t54)
+            del rg_fb0_my1, t202
+            hr_lam2_2 = rg_fb1_my1*t66 - rg_fb1_my1*t67 - t203*t53 + t203*t57
+            del rg_fb1_my1, t203
+            t207 = pm_jp21*rg_f1_mx2_z
+            t208 = pm_jp22*rg_fb1_mx2
+            t209 = pm_inv_det_jp*rg_fb0_mx2
+            hr_lam0_11 = (-pm_jp11*rg_f1_mx2_z*t63 - pm_jp12*rg_fb1_mx2*t63 + t207*t61 + t208*t61
+                - t209*t52 + t209*t55)
+            hr_lam1_11 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z
+                + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx2
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2 - t207*t65 - t208*t65 - t209*t54)
+            del rg_fb0_mx2, t207, t208
+            hr_lam2_11 = (-rg_f1_mx2_z*t199 + rg_f1_mx2_z*t68 + rg_fb1_mx2*t66 - rg_fb1_mx2*t67
+                - t209*t53 + t209*t57)
+            del rg_f1_mx2_z, rg_fb1_mx2, t209
+            t210 = pm_jp21*rg_f1_my2_z
+            t211 = pm_jp22*rg_fb1_my2
+            t212 = pm_inv_det_jp*rg_fb0_my2
+            hr_lam0_12 = (-pm_jp11*rg_f1_my2_z*t63 - pm_jp12*rg_fb1_my2*t63 + t210*t61 + t211*t61
+                - t212*t52 + t212*t55)
+            hr_lam1_12 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z
+                + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my2
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2 - t210*t65 - t211*t65 - t212*t54)
+            del rg_fb0_my2, t210, t211
+            hr_lam2_12 = (-rg_f1_my2_z*t199 + rg_f1_my2_z*t68 + rg_fb1_my2*t66 - rg_fb1_my2*t67
+                - t212*t53 + t212*t57)
+            del rg_f1_my2_z, rg_fb1_my2, t212
+            t219 = pm_jp21*rg_f1_mx3_z
+            t220 = pm_jp22*rg_fb1_mx3
+            t221 = pm_inv_det_jp*rg_fb0_mx3
+            hr_lam0_21 = (-pm_jp11*rg_f1_mx3_z*t63 - pm_jp12*rg_fb1_mx3*t63 + t219*t61 + t220*t61
+                - t221*t52 + t221*t55)
+            hr_lam1_21 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z
+                + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx3
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3 - t219*t65 - t220*t65 - t221*t54)
+            del rg_fb0_mx3, t219, t220
+            hr_lam2_21 = (-rg_f1_mx3_z*t199 + rg_f1_mx3_z*t68 + rg_fb1_mx3*t66 - rg_fb1_mx3*t67
+                - t221*t53 + t221*t57)
+            del rg_f1_mx3_z, rg_fb1_mx3, t221
+            t222 = pm_jp21*rg_f1_my3_z
+            t223 = pm_jp22*rg_fb1_my3
+            t224 = pm_inv_det_jp*rg_fb0_my3
+            hr_lam0_22 = (-pm_jp11*rg_f1_my3_z*t63 - pm_jp12*rg_fb1_my3*t63 + t222*t61 + t223*t61
+                - t224*t52 + t224*t55)
+            hr_lam1_22 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z
+                + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my3
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3 - t222*t65 - t223*t65 - t224*t54)
+            del rg_fb0_my3, t222, t223
+            hr_lam2_22 = (-rg_f1_my3_z*t199 + rg_f1_my3_z*t68 + rg_fb1_my3*t66 - rg_fb1_my3*t67
+                - t224*t53 + t224*t57)
+            del rg_f1_my3_z, rg_fb1_my3, t224
+            t231 = pm_jp21*rg_f1_mx4_z
+            t232 = pm_jp22*rg_fb1_mx4
+            t233 = pm_inv_det_jp*rg_fb0_mx4
+            hr_lam0_31 = (-pm_jp11*rg_f1_mx4_z*t63 - pm_jp12*rg_fb1_mx4*t63 + t231*t61 + t232*t61
+                - t233*t52 + t233*t55)
+            hr_lam1_31 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z
+                + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx4
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4 - t231*t65 - t232*t65 - t233*t54)
+            del rg_fb0_mx4, t231, t232
+            hr_lam2_31 = (-rg_f1_mx4_z*t199 + rg_f1_mx4_z*t68 + rg_fb1_mx4*t66 - rg_fb1_mx4*t67
+                - t233*t53 + t233*t57)
+            del rg_f1_mx4_z, rg_fb1_mx4, t233
+            t234 = pm_jp21*rg_f1_my4_z
+            t235 = pm_jp22*rg_fb1_my4
+            t236 = pm_inv_det_jp*rg_fb0_my4
+            hr_lam0_32 = (-pm_jp11*rg_f1_my4_z*t63 - pm_jp12*rg_fb1_my4*t63 + t234*t61 + t235*t61
+                - t236*t52 + t236*t55)
+            hr_lam1_32 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z
+                + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my4
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4 - t234*t65 - t235*t65 - t236*t54)
+            del rg_fb0_my4, t234, t235
+            hr_lam2_32 = (-rg_f1_my4_z*t199 + rg_f1_my4_z*t68 + rg_fb1_my4*t66 - rg_fb1_my4*t67
+                - t236*t53 + t236*t57)
+            del rg_f1_my4_z, rg_fb1_my4, t236
+            t243 = pm_jp21*rg_f1_mx5_z
+            t244 = pm_jp22*rg_fb1_mx5
+            t245 = pm_inv_det_jp*rg_fb0_mx5
+            hr_lam0_41 = (-pm_jp11*rg_f1_mx5_z*t63 - pm_jp12*rg_fb1_mx5*t63 + t243*t61 + t244*t61
+                - t245*t52 + t245*t55)
+            hr_lam1_41 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z
+                + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx5
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5 - t243*t65 - t244*t65 - t245*t54)
+            del rg_fb0_mx5, t243, t244
+            hr_lam2_41 = (-rg_f1_mx5_z*t199 + rg_f1_mx5_z*t68 + rg_fb1_mx5*t66 - rg_fb1_mx5*t67
+                - t245*t53 + t245*t57)
+            del rg_f1_mx5_z, rg_fb1_mx5, t245
+            t246 = pm_jp21*rg_f1_my5_z
+            t247 = pm_jp22*rg_fb1_my5
+            t248 = pm_inv_det_jp*rg_fb0_my5
+            hr_lam0_42 = (-pm_jp11*rg_f1_my5_z*t63 - pm_jp12*rg_fb1_my5*t63 + t246*t61 + t247*t61
+                - t248*t52 + t248*t55)
+            hr_lam1_42 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z
+                + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my5
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5 - t246*t65 - t247*t65 - t248*t54)
+            del rg_fb0_my5, t246, t247
+            hr_lam2_42 = (-rg_f1_my5_z*t199 + rg_f1_my5_z*t68 + rg_fb1_my5*t66 - rg_fb1_my5*t67
+                - t248*t53 + t248*t57)
+            del rg_f1_my5_z, rg_fb1_my5, t248
+            hr_e5_m_p = t89
+            del t89
+            t252 = pm_jp21*t61
+            t253 = pm_ddp0*pm_inv_det_jp
+            t254 = pm_jp12*t63
+            hr_y0_m_p = (hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - hr_e5_m_p*pm_jphi0*t252
+                + pm_ddp0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0 - pm_ddp1*pm_jphi0*t254
+                - pm_jphi0*t253*t52)
+            del pm_jp20
+            t255 = hr_e5_m_p*pm_jphi1
+            t256 = pm_jp21*t65
+            del pm_jp21
+            t257 = pm_jphi1*t253
+            t258 = pm_ddp1*pm_jphi1
+            t259 = pm_jp02*t63
+            t260 = pm_jp01*t63
+            t261 = pm_jp22*t65
+            del t65
+            hr_y1_m_p = t255*t256 - t255*t260 - t257*t54 + t257*t56 + t258*t259 - t258*t261
+            del t255, t257, t258
+            hr_y2_m_p = (hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - hr_e5_m_p*pm_jphi2*t68
+                + pm_ddp0*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+                + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2 - pm_ddp1*pm_jphi2*t67
+                - pm_jphi2*t253*t53)
+            del hr_e5_m_p, pm_jp00, pm_jp01, pm_jp02, pm_jp10, pm_jp12
+            del t253
+            hr_e0_m_a = (4.905)*cos_phi1 + (0.3333333333333333)*ddq_0
+            hr_e1_m_a = (4.905)*cos_phi2 + (0.3333333333333333)*ddq_1
+            hr_e2_m_a = (4.905)*cos_phi3 + (0.3333333333333333)*ddq_2
+            hr_e0_m_b = (9.81)*cos_phi1 + ddq_0
+            del cos_phi1
+            hr_e1_m_b = (9.81)*cos_phi2 + ddq_1
+            del cos_phi2
+            hr_e2_m_b = (9.81)*cos_phi3 + ddq_2
+            del cos_phi3
+            hr_e3_m_b = 3.0*pm_ddp0
+            del pm_ddp0
+            hr_e4_m_b = 3.0*pm_ddp1
+            del pm_ddp1
+            hr_e5_m_b = 3.0*pm_ddp2 + 29.43
+            del pm_ddp2
+            t262 = hr_e3_m_b*pm_inv_det_jp
+            del hr_e3_m_b, pm_inv_det_jp
+            t263 = pm_jphi0*t262
+            t264 = hr_e4_m_b*pm_jphi0
+            t265 = hr_e5_m_b*pm_jphi0
+            hr_y0_m_b = (hr_e0_m_b + pm_jp11*t265*t63 + pm_jp22*t264*t61 - t252*t265 - t254*t264
+                - t263*t52 + t263*t55)
+            del hr_e0_m_b, pm_jp11, pm_jp22, t252, t254, t263
+            del t264, t265, t52, t55, t61, t63
+            t266 = pm_jphi1*t262
+            t267 = hr_e4_m_b*pm_jphi1
+            t268 = hr_e5_m_b*pm_jphi1
+            hr_y1_m_b = (hr_e1_m_b + t256*t268 + t259*t267 - t260*t268 - t261*t267 - t266*t54
+                + t266*t56)
+            del hr_e1_m_b, t256, t259, t260, t261, t266
+            del t267, t268, t54, t56
+            t269 = pm_jphi2*t262
+            del t262
+            t270 = hr_e4_m_b*pm_jphi2
+            del hr_e4_m_b
+            t271 = hr_e5_m_b*pm_jphi2
+            del hr_e5_m_b
+            hr_y2_m_b = hr_e2_m_b + t199*t271 - t269*t53 + t269*t57 + t270*t66 - t270*t67 - t271*t68
+            del hr_e2_m_b, t199, t269, t270, t271, t53
+            del t57, t66, t67, t68
+            Y[..., 0] = hr_y0_m_p
+            del hr_y0_m_p
+            Y[..., 1] = hr_e0_m_a
+            del hr_e0_m_a
+            Y[..., 2] = hr_y0_m_b
+            del hr_y0_m_b
+            Y[..., 3] = -hr_lam0_1*pm_jphi0
+            del hr_lam0_1
+            Y[..., 4] = -hr_lam0_2*pm_jphi0
+            del hr_lam0_2
+            Y[..., 5] = 0.0
+            Y[..., 6] = -hr_lam0_11*pm_jphi0
+            del hr_lam0_11
+            Y[..., 7] = -hr_lam0_12*pm_jphi0
+            del hr_lam0_12
+            Y[..., 8] = 0.0
+            Y[..., 9] = 0.0
+            Y[..., 10] = 0.0
+            Y[..., 11] = 0.0
+            Y[..., 12] = 0.0
+            Y[..., 13] = -hr_lam0_21*pm_jphi0
+            del hr_lam0_21
+            Y[..., 14] = -hr_lam0_22*pm_jphi0
+            del hr_lam0_22
+            Y[..., 15] = 0.0
+            Y[..., 16] = 0.0
+            Y[..., 17] = 0.0
+            Y[..., 18] = 0.0
+            Y[..., 19] = 0.0
+            Y[..., 20] = -hr_lam0_31*pm_jphi0
+            del hr_lam0_31
+            Y[..., 21] = -hr_lam0_32*pm_jphi0
+            del hr_lam0_32
+            Y[..., 22] = 0.0
+            Y[..., 23] = 0.0
+            Y[..., 24] = 0.0
+            Y[..., 25] = 0.0
+            Y[..., 26] = 0.0
+            Y[..., 27] = -hr_lam0_41*pm_jphi0
+            del hr_lam0_41
+            Y[..., 28] = -hr_lam0_42*pm_jphi0
+            del hr_lam0_42, pm_jphi0
+            Y[..., 29] = 0.0
+            Y[..., 30] = 0.0
+            Y[..., 31] = 0.0
+            Y[..., 32] = 0.0
+            Y[..., 33] = 0.0
+            Y[..., 34] = hr_y1_m_p
+            del hr_y1_m_p
+            Y[..., 35] = hr_e1_m_a
+            del hr_e1_m_a
+            Y[..., 36] = hr_y1_m_b
+            del hr_y1_m_b
+            Y[..., 37] = -hr_lam1_1*pm_jphi1
+            del hr_lam1_1
+            Y[..., 38] = -hr_lam1_2*pm_jphi1
+            del hr_lam1_2
+            Y[..., 39] = 0.0
+            Y[..., 40] = -hr_lam1_11*pm_jphi1
+            del hr_lam1_11
+            Y[..., 41] = -hr_lam1_12*pm_jphi1
+            del hr_lam1_12
+            Y[..., 42] = 0.0
+            Y[..., 43] = 0.0
+            Y[..., 44] = 0.0
+            Y[..., 45] = 0.0
+            Y[..., 46] = 0.0
+            Y[..., 47] = -hr_lam1_21*pm_jphi1
+            del hr_lam1_21
+            Y[..., 48] = -hr_lam1_22*pm_jphi1
+            del hr_lam1_22
+            Y[..., 49] = 0.0
+            Y[..., 50] = 0.0
+            Y[..., 51] = 0.0
+            Y[..., 52] = 0.0
+            Y[..., 53] = 0.0
+            Y[..., 54] = -hr_lam1_31*pm_jphi1
+            del hr_lam1_31
+            Y[..., 55] = -hr_lam1_32*pm_jphi1
+            del hr_lam1_32
+            Y[..., 56] = 0.0
+            Y[..., 57] = 0.0
+            Y[..., 58] = 0.0
+            Y[..., 59] = 0.0
+            Y[..., 60] = 0.0
+            Y[..., 61] = -hr_lam1_41*pm_jphi1
+            del hr_lam1_41
+            Y[..., 62] = -hr_lam1_42*pm_jphi1
+            del hr_lam1_42, pm_jphi1
+            Y[..., 63] = 0.0
+            Y[..., 64] = 0.0
+            Y[..., 65] = 0.0
+            Y[..., 66] = 0.0
+            Y[..., 67] = 0.0
+            Y[..., 68] = hr_y2_m_p
+            del hr_y2_m_p
+            Y[..., 69] = hr_e2_m_a
+            del hr_e2_m_a
+            Y[..., 70] = hr_y2_m_b
+            del hr_y2_m_b
+            Y[..., 71] = -hr_lam2_1*pm_jphi2
+            del hr_lam2_1
+            Y[..., 72] = -hr_lam2_2*pm_jphi2
+            del hr_lam2_2
+            Y[..., 73] = 0.0
+            Y[..., 74] = -hr_lam2_11*pm_jphi2
+            del hr_lam2_11
+            Y[..., 75] = -hr_lam2_12*pm_jphi2
+            del hr_lam2_12
+            Y[..., 76] = 0.0
+            Y[..., 77] = 0.0
+            Y[..., 78] = 0.0
+            Y[..., 79] = 0.0
+            Y[..., 80] = 0.0
+            Y[..., 81] = -hr_lam2_21*pm_jphi2
+            del hr_lam2_21
+            Y[..., 82] = -hr_lam2_22*pm_jphi2
+            del hr_lam2_22
+            Y[..., 83] = 0.0
+            Y[..., 84] = 0.0
+            Y[..., 85] = 0.0
+            Y[..., 86] = 0.0
+            Y[..., 87] = 0.0
+            Y[..., 88] = -hr_lam2_31*pm_jphi2
+            del hr_lam2_31
+            Y[..., 89] = -hr_lam2_32*pm_jphi2
+            del hr_lam2_32
+            Y[..., 90] = 0.0
+            Y[..., 91] = 0.0
+            Y[..., 92] = 0.0
+            Y[..., 93] = 0.0
+            Y[..., 94] = 0.0
+            Y[..., 95] = -hr_lam2_41*pm_jphi2
+            del hr_lam2_41
+            Y[..., 96] = -hr_lam2_42*pm_jphi2
+            del hr_lam2_42, pm_jphi2
+            Y[..., 97] = 0.0
+            Y[..., 98] = 0.0
+            Y[..., 99] = 0.0
+            Y[..., 100] = 0.0
+            Y[..., 101] = 0.0
+            Y[..., 102] = 0.0
+            Y[..., 103] = 0.0
+            Y[..., 104] = 0.0
+            Y[..., 105] = rg_dv1_y
+            del rg_dv1_y
+            Y[..., 106] = -rg_dv1_x
+            del rg_dv1_x
+            Y[..., 107] = ddq_3
+            Y[..., 108] = rg_n1_mx2_z
+            del rg_n1_mx2_z
+            Y[..., 109] = rg_n1_my2_z
+            del rg_n1_my2_z
+            Y[..., 110] = rg_n1_XX2_z
+            del rg_n1_XX2_z
+            Y[..., 111] = rg_n1_XY2_z
+            del rg_n1_XY2_z
+            Y[..., 112] = rg_n1_XZ2_z
+            del rg_n1_XZ2_z
+            Y[..., 113] = rg_n1_YZ2_z
+            del rg_n1_YZ2_z
+            Y[..., 114] = rg_n1_ZZ2_z
+            del rg_n1_ZZ2_z
+            Y[..., 115] = rg_n1_mx3_z
+            del rg_n1_mx3_z
+            Y[..., 116] = rg_n1_my3_z
+            del rg_n1_my3_z
+            Y[..., 117] = rg_n1_XX3_z
+            del rg_n1_XX3_z
+            Y[..., 118] = rg_n1_XY3_z
+            del rg_n1_XY3_z
+            Y[..., 119] = rg_n1_XZ3_z
+            del rg_n1_XZ3_z
+            Y[..., 120] = rg_n1_YZ3_z
+            del rg_n1_YZ3_z
+            Y[..., 121] = rg_n1_ZZ3_z
+            del rg_n1_ZZ3_z
+            Y[..., 122] = rg_n1_mx4_z
+            del rg_n1_mx4_z
+            Y[..., 123] = rg_n1_my4_z
+            del rg_n1_my4_z
+            Y[..., 124] = rg_n1_XX4_z
+            del rg_n1_XX4_z
+            Y[..., 125] = rg_n1_XY4_z
+            del rg_n1_XY4_z
+            Y[..., 126] = rg_n1_XZ4_z
+            del rg_n1_XZ4_z
+            Y[..., 127] = rg_n1_YZ4_z
+            del rg_n1_YZ4_z
+            Y[..., 128] = rg_n1_ZZ4_z
+            del rg_n1_ZZ4_z
+            Y[..., 129] = rg_n1_mx5_z
+            del rg_n1_mx5_z
+            Y[..., 130] = rg_n1_my5_z
+            del rg_n1_my5_z
+            Y[..., 131] = rg_n1_XX5_z
+            del rg_n1_XX5_z
+            Y[..., 132] = rg_n1_XY5_z
+            del rg_n1_XY5_z
+            Y[..., 133] = rg_n1_XZ5_z
+            del rg_n1_XZ5_z
+            Y[..., 134] = rg_n1_YZ5_z
+            del rg_n1_YZ5_z
+            Y[..., 135] = rg_n1_ZZ5_z
+            del rg_n1_ZZ5_z
+            Y[..., 136] = 0.0
+            Y[..., 137] = 0.0
+            Y[..., 138] = 0.0
+            Y[..., 139] = 0.0
+            Y[..., 140] = 0.0
+            Y[..., 141] = 0.0
+            Y[..., 142] = rg_dv2_y
+            del rg_dv2_y
+            Y[..., 143] = -rg_dv2_x
+            del rg_dv2_x
+            Y[..., 144] = rg_n2_XX2_z
+            del rg_n2_XX2_z
+            Y[..., 145] = rg_n2_XY2_z
+            del rg_n2_XY2_z
+            Y[..., 146] = rg_n2_XZ2_z
+            del rg_n2_XZ2_z
+            Y[..., 147] = rg_n2_YZ2_z
+            del rg_n2_YZ2_z
+            Y[..., 148] = ddq_4
+            Y[..., 149] = rg_n2_mx3_z
+            del rg_n2_mx3_z
+            Y[..., 150] = rg_n2_my3_z
+            del rg_n2_my3_z
+            Y[..., 151] = rg_n3_XX3_z
+            Y[..., 152] = rg_n3_XY3_z
+            Y[..., 153] = rg_n3_XZ3_z
+            Y[..., 154] = rg_n3_YZ3_z
+            Y[..., 155] = rg_dw3_z
+            Y[..., 156] = rg_n2_mx4_z
+            del rg_n2_mx4_z
+            Y[..., 157] = rg_n2_my4_z
+            del rg_n2_my4_z
+            Y[..., 158] = rg_n3_XX4_z
+            Y[..., 159] = rg_n3_XY4_z
+            Y[..., 160] = rg_n3_XZ4_z
+            Y[..., 161] = rg_n3_YZ4_z
+            Y[..., 162] = rg_n3_ZZ4_z
+            Y[..., 163] = rg_n2_mx5_z
+            del rg_n2_mx5_z
+            Y[..., 164] = rg_n2_my5_z
+            del rg_n2_my5_z
+            Y[..., 165] = rg_n3_XX5_z
+            Y[..., 166] = rg_n3_XY5_z
+            Y[..., 167] = rg_n3_XZ5_z
+            Y[..., 168] = rg_n3_YZ5_z
+            Y[..., 169] = rg_n3_ZZ5_z
+            Y[..., 170] = 0.0
+            Y[..., 171] = 0.0
+            Y[..., 172] = 0.0
+            Y[..., 173] = 0.0
+            Y[..., 174] = 0.0
+            Y[..., 175] = 0.0
+            Y[..., 176] = 0.0
+            Y[..., 177] = 0.0
+            Y[..., 178] = 0.0
+            Y[..., 179] = 0.0
+            Y[..., 180] = 0.0
+            Y[..., 181] = 0.0
+            Y[..., 182] = 0.0
+            Y[..., 183] = rg_dv3_y
+            del rg_dv3_y
+            Y[..., 184] = -rg_dv3_x
+            del rg_dv3_x
+            Y[..., 185] = rg_n3_XX3_z
+            del rg_n3_XX3_z
+            Y[..., 186] = rg_n3_XY3_z
+            del rg_n3_XY3_z
+            Y[..., 187] = rg_n3_XZ3_z
+            del rg_n3_XZ3_z
+            Y[..., 188] = rg_n3_YZ3_z
+            del rg_n3_YZ3_z
+            Y[..., 189] = rg_dw3_z
+            del rg_dw3_z
+            Y[..., 190] = rg_n3_mx4_z
+            del rg_n3_mx4_z
+            Y[..., 191] = rg_n3_my4_z
+            del rg_n3_my4_z
+            Y[..., 192] = rg_n3_XX4_z
+            del rg_n3_XX4_z
+            Y[..., 193] = rg_n3_XY4_z
+            del rg_n3_XY4_z
+            Y[..., 194] = rg_n3_XZ4_z
+            del rg_n3_XZ4_z
+            Y[..., 195] = rg_n3_YZ4_z
+            del rg_n3_YZ4_z
+            Y[..., 196] = rg_n3_ZZ4_z
+            del rg_n3_ZZ4_z
+            Y[..., 197] = rg_n3_mx5_z
+            del rg_n3_mx5_z
+            Y[..., 198] = rg_n3_my5_z
+            del rg_n3_my5_z
+            Y[..., 199] = rg_n3_XX5_z
+            del rg_n3_XX5_z
+            Y[..., 200] = rg_n3_XY5_z
+            del rg_n3_XY5_z
+            Y[..., 201] = rg_n3_XZ5_z
+            del rg_n3_XZ5_z
+            Y[..., 202] = rg_n3_YZ5_z
+            del rg_n3_YZ5_z
+            Y[..., 203] = rg_n3_ZZ5_z
+            del rg_n3_ZZ5_z
+            Y[..., 204] = 0.0
+            Y[..., 205] = 0.0
+            Y[..., 206] = 0.0
+            Y[..., 207] = 0.0
+            Y[..., 208] = 0.0
+            Y[..., 209] = 0.0
+            Y[..., 210] = 0.0
+            Y[..., 211] = 0.0
+            Y[..., 212] = 0.0
+            Y[..., 213] = 0.0
+            Y[..., 214] = 0.0
+            Y[..., 215] = 0.0
+            Y[..., 216] = 0.0
+            Y[..., 217] = 0.0
+            Y[..., 218] = 0.0
+            Y[..., 219] = 0.0
+            Y[..., 220] = 0.0
+            Y[..., 221] = 0.0
+            Y[..., 222] = 0.0
+            Y[..., 223] = 0.0
+            Y[..., 224] = rg_dv4_y
+            del rg_dv4_y
+            Y[..., 225] = -rg_dv4_x
+            del rg_dv4_x
+            Y[..., 226] = rg_n4_XX4_z
+            del rg_n4_XX4_z
+            Y[..., 227] = rg_n4_XY4_z
+            del rg_n4_XY4_z
+            Y[..., 228] = rg_n4_XZ4_z
+            del rg_n4_XZ4_z
+            Y[..., 229] = rg_n4_YZ4_z
+            del rg_n4_YZ4_z
+            Y[..., 230] = rg_dw4_z
+            del rg_dw4_z
+            Y[..., 231] = rg_n4_mx5_z
+            del rg_n4_mx5_z
+            Y[..., 232] = rg_n4_my5_z
+            del rg_n4_my5_z
+            Y[..., 233] = rg_n4_XX5_z
+            del rg_n4_XX5_z
+            Y[..., 234] = rg_n4_XY5_z
+            del rg_n4_XY5_z
+            Y[..., 235] = rg_n4_XZ5_z
+            del rg_n4_XZ5_z
+            Y[..., 236] = rg_n4_YZ5_z
+            del rg_n4_YZ5_z
+            Y[..., 237] = rg_n4_ZZ5_z
+            del rg_n4_ZZ5_z
+            Y[..., 238] = 0.0
+            Y[..., 239] = 0.0
+            Y[..., 240] = 0.0
+            Y[..., 241] = 0.0
+            Y[..., 242] = 0.0
+            Y[..., 243] = 0.0
+            Y[..., 244] = 0.0
+            Y[..., 245] = 0.0
+            Y[..., 246] = 0.0
+            Y[..., 247] = 0.0
+            Y[..., 248] = 0.0
+            Y[..., 249] = 0.0
+            Y[..., 250] = 0.0
+            Y[..., 251] = 0.0
+            Y[..., 252] = 0.0
+            Y[..., 253] = 0.0
+            Y[..., 254] = 0.0
+            Y[..., 255] = 0.0
+            Y[..., 256] = 0.0
+            Y[..., 257] = 0.0
+            Y[..., 258] = 0.0
+            Y[..., 259] = 0.0
+            Y[..., 260] = 0.0
+            Y[..., 261] = 0.0
+            Y[..., 262] = 0.0
+            Y[..., 263] = 0.0
+            Y[..., 264] = 0.0
+            Y[..., 265] = rg_dv5_y
+            del rg_dv5_y
+            Y[..., 266] = -rg_dv5_x
+            del rg_dv5_x
+            Y[..., 267] = rg_n5_XX5_z
+            del rg_n5_XX5_z
+            Y[..., 268] = rg_n5_XY5_z
+            del rg_n5_XY5_z
+            Y[..., 269] = rg_n5_XZ5_z
+            del rg_n5_XZ5_z
+            Y[..., 270] = rg_n5_YZ5_z
+            del rg_n5_YZ5_z
+            Y[..., 271] = rg_dw5_z
+            del rg_dw5_z
+            _fail(status, ~np.isfinite(Y).all(axis=-1), OVERFLOW)
+        Y_all[start:stop] = Y
+    if status_all.any():                   # OK is 0: some row failed
+        failed = status_all != OK
+        Y_all[failed] = np.nan
+    Y = Y_all
+    status = status_all.reshape(batch)
+    return Y.reshape(batch + (8, 34)), status
+
+
+def _regressor_one(q, dq, ddq):
+    """regressor of one configuration on Python floats (lists of the elements of the
+    inputs), statement for statement the same program; _Failed(status) at the first failed
+    check."""
+    q_0, q_1, q_2, q_3, q_4, q_5, q_6, q_7, = q
+    dq_0, dq_1, dq_2, dq_3, dq_4, dq_5, dq_6, dq_7, = dq
+    ddq_0, ddq_1, ddq_2, ddq_3, ddq_4, ddq_5, ddq_6, ddq_7, = ddq
+    if not _finite_one(q): raise _Failed(NONFINITE)
+    if not _finite_one(dq): raise _Failed(NONFINITE)
+    if not _finite_one(ddq): raise _Failed(NONFINITE)
+    Y = [0.0] * 272
+    (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(q_0, q_1, q_2)
+    t0 = cos_phi1 + 0.135
+    edge2_x = -0.5*cos_phi2 - t0
+    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
+    edge2_z = -sin_phi1 + sin_phi2
+    edge3_x = -0.5*cos_phi3 - t0
+    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
+    edge3_z = -sin_phi1 + sin_phi3
+    normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
+    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
+    normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
+    if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
+    inv_normal_sq = (1.0/(normal_sq))
+    t1 = (0.5)*inv_normal_sq
+    edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
+    edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
+    towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
+    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
+    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
+    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
+    circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
+    circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
+    circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
+        + (circumcentre_z*circumcentre_z))
+    root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
+        + 1.0816))): raise _Failed(UNREACHABLE)
+    root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
+    line_t = root_fk*_sign_one(normal_fk_z)
+    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_y = circumcentre_y + line_t*normal_fk_y
+    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    t2 = 2.0*cos_phi1
+    t3 = 2.0*sin_phi1
+    t4 = (platform_x*platform_x)
+    t5 = (platform_y*platform_y)
+    t6 = (platform_z*platform_z)
+    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
+        - 0.0735)
+    t7 = (0.18)*cos_phi2
+    t8 = 0.15588457268119896*platform_y
+    t9 = cos_phi2*platform_x
+    t10 = 2.0*sin_phi2
+    t11 = 1.7320508075688772*cos_phi2
+    t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+    closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+    t13 = (0.18)*cos_phi3
+    t14 = cos_phi3*platform_x
+    t15 = 2.0*sin_phi3
+    t16 = 1.7320508075688772*cos_phi3
+    closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+    t17 = 0.6235382907247958*cos_phi1
+    t18 = 0.6235382907247958*cos_phi2
+    t19 = 0.6235382907247958*cos_phi3
+    t20 = platform_x*sin_phi1
+    t21 = 6.928203230275509*cos_phi2
+    t22 = cos_phi1*sin_phi2
+    t23 = 4.0*platform_y
+    t24 = sin_phi1*t23
+    t25 = sin_phi2*t23
+    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
+        - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22 + 0.16835533849569487*platform_z
+        - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18 - sin_phi1*t19
+        - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1 - sin_phi2*t17 - sin_phi2*t19
+        - 0.05611844616523162*sin_phi2 - sin_phi3*t17 - sin_phi3*t18 - 0.05611844616523162*sin_phi3
+        - 1.2470765814495917*t20)
+    if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    inv_det_newton = (1.0/(det_newton))
+    t26 = sin_phi3*t23
+    t27 = 3.4641016151377544*cos_phi3
+    t28 = platform_z*t27
+    t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
+    t30 = 3.4641016151377544*cos_phi2
+    t31 = platform_z*t30
+    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t27
+        + 0.3117691453623979*sin_phi2 + sin_phi3*t30 + 0.3117691453623979*sin_phi3 + t25 - t26 - t28
+        - t31) + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
+        + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+    t32 = (0.18)*sin_phi2
+    t33 = (0.18)*sin_phi3
+    t34 = 2.0*platform_z
+    t35 = cos_phi2*t34
+    t36 = 4.0*platform_x
+    t37 = sin_phi2*t36
+    t38 = -cos_phi3*t34 - sin_phi3*t36
+    t39 = 4.0*cos_phi1
+    t40 = (0.18)*sin_phi1
+    t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32 + t33
+        - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3 + t38 + t41)
+        + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37 - t41)))
+    t42 = 0.3117691453623979*platform_x
+    t43 = 2.0*platform_y
+    t44 = cos_phi3*t43
+    t45 = 3.4641016151377544*t14
+    t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
+    t47 = cos_phi1*t23 + (0.54)*platform_y
+    t48 = cos_phi2*t43 + 3.4641016151377544*t9
+    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
+        + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
+        + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46 + t47)
+        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 - t42 - t47 - t48 + 0.02805922308261581)))
+    if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
+        + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
+    platform_x_refined = -newton_step_x + platform_x
+    platform_y_refined = -newton_step_y + platform_y
+    platform_z_refined = -newton_step_z + platform_z
+    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    t49 = 2.0*platform_y_refined
+    pm_jp01 = t49
+    t50 = 2.0*platform_z_refined
+    pm_jp02 = -t3 + t50
+    t51 = 2.0*platform_x_refined + 0.09
+    pm_jp10 = cos_phi2 + t51
+    pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
+    pm_jp12 = -t10 + t50
+    pm_jp20 = cos_phi3 + t51
+    pm_jp21 = t16 + t49 + 0.15588457268119896
+    pm_jp22 = -t15 + t50
+    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+    pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+    pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+    t52 = pm_jp11*pm_jp22
+    t53 = pm_jp01*pm_jp12
+    t54 = pm_jp02*pm_jp21
+    t55 = pm_jp12*pm_jp21
+    t56 = pm_jp01*pm_jp22
+    t57 = pm_jp02*pm_jp11
+    pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53 - pm_jp20*t57
+    if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
+    pm_inv_det_jp = (1.0/(pm_det_jp))
+    t58 = dq_0*pm_jphi0
+    t59 = dq_1*pm_jphi1
+    t60 = dq_2*pm_jphi2
+    pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+        - pm_inv_det_jp*t52*t58 - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59)
+    t61 = pm_inv_det_jp*pm_jp10
+    t62 = t58*t61
+    t63 = pm_inv_det_jp*pm_jp20
+    t64 = t59*t63
+    t65 = pm_inv_det_jp*pm_jp00
+    t66 = pm_jp12*t65
+    t67 = pm_jp02*t61
+    pm_dp1 = pm_jp02*t64 - pm_jp12*t58*t63 - pm_jp22*t59*t65 + pm_jp22*t62 + t60*t66 - t60*t67
+    t68 = pm_jp11*t65
+    pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+        - pm_jp01*t64 - pm_jp21*t62 - t60*t68)
+    t69 = (dq_0*dq_0)
+    t70 = (pm_dp0*pm_dp0)
+    t71 = (pm_dp1*pm_dp1)
+    t72 = (pm_dp2*pm_dp2)
+    t73 = 2.0*t70 + 2.0*t71 + 2.0*t72
+    pm_vp0 = (-0.18*cos_phi1*t69 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
+        + platform_x_refined*t2*t69 + platform_z_refined*t3*t69 + t73)
+    t74 = (dq_1*dq_1)
+    t75 = 4.0*pm_dp2
+    t76 = 3.4641016151377544*pm_dp1
+    pm_vp1 = (-cos_phi2*dq_1*t75 - cos_phi2*platform_x_refined*t74 - dq_1*pm_dp0*t10
+        + dq_1*sin_phi2*t76 + platform_y_refined*t11*t74 + sin_phi2*t50*t74 - t7*t74 + t73)
+    t77 = (dq_2*dq_2)
+    pm_vp2 = (-cos_phi3*dq_2*t75 - cos_phi3*platform_x_refined*t77 - dq_2*pm_dp0*t15
+        - dq_2*sin_phi3*t76 - platform_y_refined*t16*t77 + 2.0*platform_z_refined*sin_phi3*t77
+        - t13*t77 + 2.0*t70 + 2.0*t71 + 2.0*t72)
+    t78 = pm_inv_det_jp*pm_vp2
+    t79 = pm_inv_det_jp*pm_vp1
+    t80 = pm_inv_det_jp*pm_vp0
+    t81 = ddq_0*pm_jphi0
+    t82 = ddq_1*pm_jphi1
+    t83 = ddq_2*pm_jphi2
+    pm_ddp0 = (ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
+        - pm_inv_det_jp*t52*t81 - pm_inv_det_jp*t53*t83 - pm_inv_det_jp*t54*t82 - t52*t80 - t53*t78
+        - t54*t79)
+    t84 = pm_jp00*t78
+    t85 = pm_jp20*t79
+    t86 = pm_jp10*t80
+    t87 = t61*t81
+    t88 = t63*t82
+    pm_ddp1 = (-pm_jp00*pm_jp22*t79 - pm_jp02*pm_jp10*t78 + pm_jp02*t85 + pm_jp02*t88
+        - pm_jp12*pm_jp20*t80 - pm_jp12*t63*t81 + pm_jp12*t84 - pm_jp22*t65*t82 + pm_jp22*t86
+        + pm_jp22*t87 + t66*t83 - t67*t83)
+    pm_ddp2 = (ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t85
+        - pm_jp01*t88 - pm_jp11*t84 - pm_jp21*t86 - pm_jp21*t87 - t68*t83)
+    (cos_rg_theta1, cos_rg_theta2, cos_rg_theta3, cos_rg_theta4, cos_rg_theta5, sin_rg_theta1,
+        sin_rg_theta2, sin_rg_theta3, sin_rg_theta4, sin_rg_theta5,) = _cos_sin_one(q_3, q_4, q_5,
+        q_6, q_7)
+    t89 = pm_ddp2 + 9.81
+    rg_dv0_z = t89
+    rg_dv1_x = cos_rg_theta1*pm_ddp0 + pm_ddp1*sin_rg_theta1
+    rg_dv1_y = cos_rg_theta1*pm_ddp1 - pm_ddp0*sin_rg_theta1
+    t92 = (dq_3*dq_3)
+    t93 = -t92
+    rg_f1_mx1_x = t93
+    t94 = -ddq_3*sin_rg_theta1
+    rg_fb0_mx1 = -cos_rg_theta1*rg_f1_mx1_x - t94
+    t95 = cos_rg_theta1*ddq_3
+    rg_fb1_mx1 = -rg_f1_mx1_x*sin_rg_theta1 - t95
+    rg_f1_my1_y = t93
+    rg_fb0_my1 = rg_f1_my1_y*sin_rg_theta1 + t95
+    rg_fb1_my1 = -cos_rg_theta1*rg_f1_my1_y - t94
+    rg_dv2_x = cos_rg_theta2*rg_dv1_x + rg_dv0_z*sin_rg_theta2
+    rg_dv2_y = cos_rg_theta2*rg_dv0_z - rg_dv1_x*sin_rg_theta2
+    t96 = dq_3*sin_rg_theta2
+    rg_w2_x = t96
+    t97 = cos_rg_theta2*dq_3
+    rg_w2_y = t97
+    rg_dw2_x = ddq_3*sin_rg_theta2 + dq_4*t97
+    rg_dw2_y = cos_rg_theta2*ddq_3 - dq_4*t96
+    t100 = (dq_4*dq_4)
+    t101 = (rg_w2_y*rg_w2_y)
+    rg_f2_mx2_x = -t100 - t101
+    t102 = rg_w2_x*rg_w2_y
+    t103 = ddq_4 + t102
+    rg_f2_mx2_y = t103
+    t104 = dq_4*rg_w2_x
+    t105 = -rg_dw2_y + t104
+    rg_f2_mx2_z = t105
+    rg_f1_mx2_x = cos_rg_theta2*rg_f2_mx2_x - rg_f2_mx2_y*sin_rg_theta2
+    rg_f1_mx2_z = cos_rg_theta2*rg_f2_mx2_y + rg_f2_mx2_x*sin_rg_theta2
+    t106 = -rg_dv1_y*sin_rg_theta2
+    t107 = cos_rg_theta2*rg_dv1_y
+    rg_n1_mx2_z = t107
+    rg_fb0_mx2 = -cos_rg_theta1*rg_f1_mx2_x - rg_f2_mx2_z*sin_rg_theta1
+    rg_fb1_mx2 = cos_rg_theta1*rg_f2_mx2_z - rg_f1_mx2_x*sin_rg_theta1
+    t108 = -t102
+    t109 = ddq_4 + t108
+    rg_f2_my2_x = -t109
+    t110 = (rg_w2_x*rg_w2_x)
+    rg_f2_my2_y = -t100 - t110
+    t111 = dq_4*rg_w2_y
+    t112 = rg_dw2_x + t111
+    rg_f2_my2_z = t112
+    rg_f1_my2_x = cos_rg_theta2*rg_f2_my2_x - rg_f2_my2_y*sin_rg_theta2
+    rg_f1_my2_z = cos_rg_theta2*rg_f2_my2_y + rg_f2_my2_x*sin_rg_theta2
+    rg_n1_my2_z = t106
+    rg_fb0_my2 = -cos_rg_theta1*rg_f1_my2_x - rg_f2_my2_z*sin_rg_theta1
+    rg_fb1_my2 = cos_rg_theta1*rg_f2_my2_z - rg_f1_my2_x*sin_rg_theta1
+    t113 = rg_dw2_y + t104
+    t114 = -rg_dw2_x + t111
+    rg_n2_XX2_y = t104
+    rg_n2_XX2_z = t108
+    rg_n1_XX2_z = cos_rg_theta2*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta2
+    rg_n2_XY2_x = -t105
+    rg_n2_XY2_y = t112
+    t115 = -t101
+    rg_n2_XY2_z = t110 + t115
+    rg_n1_XY2_z = cos_rg_theta2*rg_n2_XY2_y + rg_n2_XY2_x*sin_rg_theta2
+    rg_n2_XZ2_x = t103
+    rg_n2_XZ2_y = t100 - t110
+    rg_n2_XZ2_z = -t114
+    rg_n1_XZ2_z = cos_rg_theta2*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_rg_theta2
+    rg_n2_YZ2_x = -t100 - t115
+    rg_n2_YZ2_y = t109
+    rg_n2_YZ2_z = t113
+    rg_n1_YZ2_z = cos_rg_theta2*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_rg_theta2
+    rg_n2_ZZ2_x = t111
+    rg_n2_ZZ2_y = -t104
+    rg_n1_ZZ2_z = cos_rg_theta2*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta2
+    t116 = (0.31)*sin_rg_theta3
+    t117 = (0.31)*cos_rg_theta3
+    rg_dv3_x = (cos_rg_theta3*rg_dv2_x + ddq_4*t116 + rg_dv2_y*sin_rg_theta3 - t100*t117 - t101*t117
+        + t102*t116)
+    rg_dv3_y = (cos_rg_theta3*rg_dv2_y + ddq_4*t117 - rg_dv2_x*sin_rg_theta3 + t100*t116 + t101*t116
+        + t102*t117)
+    rg_dv3_z = (0.31)*dq_4*rg_w2_x - rg_dv1_y - 0.31*rg_dw2_y
+    t118 = cos_rg_theta3*rg_w2_x
+    t119 = rg_w2_y*sin_rg_theta3
+    rg_w3_x = t118 + t119
+    t120 = cos_rg_theta3*rg_w2_y
+    t121 = rg_w2_x*sin_rg_theta3
+    rg_w3_y = t120 - t121
+    rg_w3_z = dq_4 + dq_5
+    rg_dw3_x = cos_rg_theta3*rg_dw2_x + dq_5*t120 - dq_5*t121 + rg_dw2_y*sin_rg_theta3
+    rg_dw3_y = cos_rg_theta3*rg_dw2_y - dq_5*t118 - dq_5*t119 - rg_dw2_x*sin_rg_theta3
+    rg_dw3_z = ddq_4 + ddq_5
+    t124 = (rg_w3_y*rg_w3_y)
+    t125 = (rg_w3_z*rg_w3_z)
+    rg_f3_mx3_x = -t124 - t125
+    t126 = rg_w3_x*rg_w3_y
+    t127 = rg_dw3_z + t126
+    rg_f3_mx3_y = t127
+    t128 = rg_w3_x*rg_w3_z
+    t129 = -t128
+    t130 = rg_dw3_y + t129
+    rg_f3_mx3_z = -t130
+    rg_f2_mx3_x = cos_rg_theta3*rg_f3_mx3_x - rg_f3_mx3_y*sin_rg_theta3
+    rg_f2_mx3_y = cos_rg_theta3*rg_f3_mx3_y + rg_f3_mx3_x*sin_rg_theta3
+    t131 = rg_dv3_z*sin_rg_theta3
+    rg_n2_mx3_x = t131
+    t132 = cos_rg_theta3*rg_dv3_z
+    rg_n2_mx3_y = -0.31*rg_f3_mx3_z - t132
+    rg_n2_mx3_z = rg_dv3_y + (0.31)*rg_f2_mx3_y
+    rg_f1_mx3_x = cos_rg_theta2*rg_f2_mx3_x - rg_f2_mx3_y*sin_rg_theta2
+    rg_f1_mx3_z = cos_rg_theta2*rg_f2_mx3_y + rg_f2_mx3_x*sin_rg_theta2
+    rg_n1_mx3_z = cos_rg_theta2*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta2
+    rg_fb0_mx3 = -cos_rg_theta1*rg_f1_mx3_x - rg_f3_mx3_z*sin_rg_theta1
+    rg_fb1_mx3 = cos_rg_theta1*rg_f3_mx3_z - rg_f1_mx3_x*sin_rg_theta1
+    t133 = -t126
+    t134 = rg_dw3_z + t133
+    rg_f3_my3_x = -t134
+    t135 = (rg_w3_x*rg_w3_x)
+    rg_f3_my3_y = -t125 - t135
+    t136 = rg_w3_y*rg_w3_z
+    t137 = rg_dw3_x + t136
+    rg_f3_my3_z = t137
+    rg_f2_my3_x = cos_rg_theta3*rg_f3_my3_x - rg_f3_my3_y*sin_rg_theta3
+    rg_f2_my3_y = cos_rg_theta3*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta3
+    rg_n2_my3_x = t132
+    rg_n2_my3_y = -0.31*rg_f3_my3_z + t131
+    rg_n2_my3_z = -rg_dv3_x + (0.31)*rg_f2_my3_y
+    rg_f1_my3_x = cos_rg_theta2*rg_f2_my3_x - rg_f2_my3_y*sin_rg_theta2
+    rg_f1_my3_z = cos_rg_theta2*rg_f2_my3_y + rg_f2_my3_x*sin_rg_theta2
+    rg_n1_my3_z = cos_rg_theta2*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta2
+    rg_fb0_my3 = -cos_rg_theta1*rg_f1_my3_x - rg_f3_my3_z*sin_rg_theta1
+    rg_fb1_my3 = cos_rg_theta1*rg_f3_my3_z - rg_f1_my3_x*sin_rg_theta1
+    t138 = rg_dw3_y + t128
+    t139 = -t136
+    t140 = rg_dw3_x + t139
+    rg_n3_XX3_y = t128
+    rg_n3_XX3_z = t133
+    rg_n2_XX3_x = cos_rg_theta3*rg_dw3_x - rg_n3_XX3_y*sin_rg_theta3
+    rg_n2_XX3_y = cos_rg_theta3*rg_n3_XX3_y + rg_dw3_x*sin_rg_theta3
+    rg_n1_XX3_z = cos_rg_theta2*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta2
+    rg_n3_XY3_x = t130
+    rg_n3_XY3_y = t137
+    rg_n3_XY3_z = -t124 + t135
+    rg_n2_XY3_x = cos_rg_theta3*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta3
+    rg_n2_XY3_y = cos_rg_theta3*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta3
+    rg_n1_XY3_z = cos_rg_theta2*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta2
+    rg_n3_XZ3_x = t127
+    t141 = -t125
+    rg_n3_XZ3_y = -t135 - t141
+    rg_n3_XZ3_z = t140
+    rg_n2_XZ3_x = cos_rg_theta3*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_rg_theta3
+    rg_n2_XZ3_y = cos_rg_theta3*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_rg_theta3
+    rg_n1_XZ3_z = cos_rg_theta2*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_rg_theta2
+    rg_n3_YZ3_x = t124 + t141
+    rg_n3_YZ3_y = t134
+    rg_n3_YZ3_z = t138
+    rg_n2_YZ3_x = cos_rg_theta3*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_rg_theta3
+    rg_n2_YZ3_y = cos_rg_theta3*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_rg_theta3
+    rg_n1_YZ3_z = cos_rg_theta2*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_rg_theta2
+    rg_n3_ZZ3_x = t136
+    rg_n3_ZZ3_y = t129
+    rg_n2_ZZ3_x = cos_rg_theta3*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_rg_theta3
+    rg_n2_ZZ3_y = cos_rg_theta3*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_rg_theta3
+    rg_n1_ZZ3_z = cos_rg_theta2*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta2
+    t142 = rg_dw3_x*sin_rg_theta4
+    t143 = (0.37)*cos_rg_theta4
+    rg_dv4_x = (cos_rg_theta4*rg_dv3_x + (0.37)*cos_rg_theta4*rg_dw3_z + rg_dv3_z*sin_rg_theta4
+        - 0.37*sin_rg_theta4*t136 - t126*t143 - 0.37*t142)
+    t144 = cos_rg_theta4*rg_dw3_x
+    t145 = rg_dw3_z*sin_rg_theta4
+    rg_dv4_y = (cos_rg_theta4*rg_dv3_z - rg_dv3_x*sin_rg_theta4
+        + (0.37)*rg_w3_x*rg_w3_y*sin_rg_theta4 - t136*t143 - 0.37*t144 - 0.37*t145)
+    rg_dv4_z = -rg_dv3_y - 0.37*t125 - 0.37*t135
+    t146 = cos_rg_theta4*rg_w3_x
+    t147 = rg_w3_z*sin_rg_theta4
+    rg_w4_x = t146 + t147
+    t148 = cos_rg_theta4*rg_w3_z
+    t149 = rg_w3_x*sin_rg_theta4
+    rg_w4_y = t148 - t149
+    rg_w4_z = dq_6 - rg_w3_y
+    rg_dw4_x = dq_6*t148 - dq_6*t149 + t144 + t145
+    rg_dw4_y = cos_rg_theta4*rg_dw3_z - dq_6*t146 - dq_6*t147 - t142
+    rg_dw4_z = ddq_6 - rg_dw3_y
+    t154 = (rg_w4_y*rg_w4_y)
+    t155 = (rg_w4_z*rg_w4_z)
+    rg_f4_mx4_x = -t154 - t155
+    t156 = rg_w4_x*rg_w4_y
+    t157 = rg_dw4_z + t156
+    rg_f4_mx4_y = t157
+    t158 = rg_w4_x*rg_w4_z
+    t159 = -t158
+    t160 = rg_dw4_y + t159
+    rg_f4_mx4_z = -t160
+    rg_f3_mx4_x = cos_rg_theta4*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta4
+    rg_f3_mx4_z = cos_rg_theta4*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta4
+    t161 = rg_dv4_z*sin_rg_theta4
+    rg_n3_mx4_x = -0.37*rg_f3_mx4_z + t161
+    t162 = cos_rg_theta4*rg_dv4_z
+    rg_n3_mx4_z = (0.37)*rg_f3_mx4_x - t162
+    rg_f2_mx4_x = cos_rg_theta3*rg_f3_mx4_x + rg_f4_mx4_z*sin_rg_theta3
+    rg_f2_mx4_y = -cos_rg_theta3*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta3
+    rg_n2_mx4_x = cos_rg_theta3*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta3
+    rg_n2_mx4_y = -cos_rg_theta3*rg_dv4_y - 0.31*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta3
+    rg_n2_mx4_z = (0.31)*rg_f2_mx4_y + rg_n3_mx4_z
+    rg_f1_mx4_x = cos_rg_theta2*rg_f2_mx4_x - rg_f2_mx4_y*sin_rg_theta2
+    rg_f1_mx4_z = cos_rg_theta2*rg_f2_mx4_y + rg_f2_mx4_x*sin_rg_theta2
+    rg_n1_mx4_z = cos_rg_theta2*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta2
+    rg_fb0_mx4 = -cos_rg_theta1*rg_f1_mx4_x - rg_f3_mx4_z*sin_rg_theta1
+    rg_fb1_mx4 = cos_rg_theta1*rg_f3_mx4_z - rg_f1_mx4_x*sin_rg_theta1
+    t163 = -t156
+    t164 = rg_dw4_z + t163
+    rg_f4_my4_x = -t164
+    t165 = (rg_w4_x*rg_w4_x)
+    rg_f4_my4_y = -t155 - t165
+    t166 = rg_w4_y*rg_w4_z
+    t167 = rg_dw4_x + t166
+    rg_f4_my4_z = t167
+    rg_f3_my4_x = cos_rg_theta4*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta4
+    rg_f3_my4_z = cos_rg_theta4*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta4
+    rg_n3_my4_x = -0.37*rg_f3_my4_z + t162
+    rg_n3_my4_z = (0.37)*rg_f3_my4_x + t161
+    rg_f2_my4_x = cos_rg_theta3*rg_f3_my4_x + rg_f4_my4_z*sin_rg_theta3
+    rg_f2_my4_y = -cos_rg_theta3*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta3
+    rg_n2_my4_x = cos_rg_theta3*rg_n3_my4_x - rg_dv4_x*sin_rg_theta3
+    rg_n2_my4_y = cos_rg_theta3*rg_dv4_x - 0.31*rg_f3_my4_z + rg_n3_my4_x*sin_rg_theta3
+    rg_n2_my4_z = (0.31)*rg_f2_my4_y + rg_n3_my4_z
+    rg_f1_my4_x = cos_rg_theta2*rg_f2_my4_x - rg_f2_my4_y*sin_rg_theta2
+    rg_f1_my4_z = cos_rg_theta2*rg_f2_my4_y + rg_f2_my4_x*sin_rg_theta2
+    rg_n1_my4_z = cos_rg_theta2*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta2
+    rg_fb0_my4 = -cos_rg_theta1*rg_f1_my4_x - rg_f3_my4_z*sin_rg_theta1
+    rg_fb1_my4 = cos_rg_theta1*rg_f3_my4_z - rg_f1_my4_x*sin_rg_theta1
+    t168 = rg_dw4_y + t158
+    t169 = -t166
+    t170 = rg_dw4_x + t169
+    rg_n4_XX4_y = t158
+    rg_n4_XX4_z = t163
+    rg_n3_XX4_x = cos_rg_theta4*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta4
+    rg_n3_XX4_z = cos_rg_theta4*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta4
+    rg_n2_XX4_x = cos_rg_theta3*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta3
+    rg_n2_XX4_y = -cos_rg_theta3*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta3
+    rg_n1_XX4_z = cos_rg_theta2*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta2
+    rg_n4_XY4_x = t160
+    rg_n4_XY4_y = t167
+    rg_n4_XY4_z = -t154 + t165
+    rg_n3_XY4_x = cos_rg_theta4*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta4
+    rg_n3_XY4_z = cos_rg_theta4*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta4
+    rg_n2_XY4_x = cos_rg_theta3*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta3
+    rg_n2_XY4_y = -cos_rg_theta3*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta3
+    rg_n1_XY4_z = cos_rg_theta2*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta2
+    rg_n4_XZ4_x = t157
+    t171 = -t155
+    rg_n4_XZ4_y = -t165 - t171
+    rg_n4_XZ4_z = t170
+    rg_n3_XZ4_x = cos_rg_theta4*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta4
+    rg_n3_XZ4_z = cos_rg_theta4*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta4
+    rg_n2_XZ4_x = cos_rg_theta3*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta3
+    rg_n2_XZ4_y = -cos_rg_theta3*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta3
+    rg_n1_XZ4_z = cos_rg_theta2*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta2
+    rg_n4_YZ4_x = t154 + t171
+    rg_n4_YZ4_y = t164
+    rg_n4_YZ4_z = t168
+    rg_n3_YZ4_x = cos_rg_theta4*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta4
+    rg_n3_YZ4_z = cos_rg_theta4*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta4
+    rg_n2_YZ4_x = cos_rg_theta3*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta3
+    rg_n2_YZ4_y = -cos_rg_theta3*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta3
+    rg_n1_YZ4_z = cos_rg_theta2*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta2
+    rg_n4_ZZ4_x = t166
+    rg_n4_ZZ4_y = t159
+    rg_n3_ZZ4_x = cos_rg_theta4*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta4
+    rg_n3_ZZ4_z = cos_rg_theta4*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta4
+    rg_n2_ZZ4_x = cos_rg_theta3*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta3
+    rg_n2_ZZ4_y = -cos_rg_theta3*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta3
+    rg_n1_ZZ4_z = cos_rg_theta2*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta2
+    rg_dv5_x = cos_rg_theta5*rg_dv4_x + rg_dv4_z*sin_rg_theta5
+    rg_dv5_y = cos_rg_theta5*rg_dv4_z - rg_dv4_x*sin_rg_theta5
+    t172 = cos_rg_theta5*rg_w4_x
+    t173 = rg_w4_z*sin_rg_theta5
+    rg_w5_x = t172 + t173
+    t174 = cos_rg_theta5*rg_w4_z
+    t175 = rg_w4_x*sin_rg_theta5
+    rg_w5_y = t174 - t175
+    rg_w5_z = dq_7 - rg_w4_y
+    rg_dw5_x = cos_rg_theta5*rg_dw4_x + dq_7*t174 - dq_7*t175 + rg_dw4_z*sin_rg_theta5
+    rg_dw5_y = cos_rg_theta5*rg_dw4_z - dq_7*t172 - dq_7*t173 - rg_dw4_x*sin_rg_theta5
+    rg_dw5_z = ddq_7 - rg_dw4_y
+    t178 = (rg_w5_y*rg_w5_y)
+    t179 = (rg_w5_z*rg_w5_z)
+    rg_f5_mx5_x = -t178 - t179
+    t180 = rg_w5_x*rg_w5_y
+    t181 = rg_dw5_z + t180
+    rg_f5_mx5_y = t181
+    t182 = rg_w5_x*rg_w5_z
+    t183 = -t182
+    t184 = rg_dw5_y + t183
+    rg_f5_mx5_z = -t184
+    rg_f4_mx5_x = cos_rg_theta5*rg_f5_mx5_x - rg_f5_mx5_y*sin_rg_theta5
+    rg_f4_mx5_z = cos_rg_theta5*rg_f5_mx5_y + rg_f5_mx5_x*sin_rg_theta5
+    t185 = -rg_dv4_y*sin_rg_theta5
+    rg_n4_mx5_x = t185
+    t186 = cos_rg_theta5*rg_dv4_y
+    rg_n4_mx5_z = t186
+    rg_f3_mx5_x = cos_rg_theta4*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta4
+    rg_f3_mx5_z = -cos_rg_theta4*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta4
+    rg_n3_mx5_x = cos_rg_theta4*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta4 - 0.37*rg_f3_mx5_z
+    rg_n3_mx5_z = -cos_rg_theta4*rg_dv5_y + (0.37)*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta4
+    rg_f2_mx5_x = cos_rg_theta3*rg_f3_mx5_x + rg_f4_mx5_z*sin_rg_theta3
+    rg_f2_mx5_y = -cos_rg_theta3*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta3
+    rg_n2_mx5_x = cos_rg_theta3*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta3
+    rg_n2_mx5_y = -cos_rg_theta3*rg_n4_mx5_z - 0.31*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta3
+    rg_n2_mx5_z = (0.31)*rg_f2_mx5_y + rg_n3_mx5_z
+    rg_f1_mx5_x = cos_rg_theta2*rg_f2_mx5_x - rg_f2_mx5_y*sin_rg_theta2
+    rg_f1_mx5_z = cos_rg_theta2*rg_f2_mx5_y + rg_f2_mx5_x*sin_rg_theta2
+    rg_n1_mx5_z = cos_rg_theta2*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta2
+    rg_fb0_mx5 = -cos_rg_theta1*rg_f1_mx5_x - rg_f3_mx5_z*sin_rg_theta1
+    rg_fb1_mx5 = cos_rg_theta1*rg_f3_mx5_z - rg_f1_mx5_x*sin_rg_theta1
+    t187 = -t180
+    t188 = rg_dw5_z + t187
+    rg_f5_my5_x = -t188
+    t189 = (rg_w5_x*rg_w5_x)
+    rg_f5_my5_y = -t179 - t189
+    t190 = rg_w5_y*rg_w5_z
+    t191 = rg_dw5_x + t190
+    rg_f5_my5_z = t191
+    rg_f4_my5_x = cos_rg_theta5*rg_f5_my5_x - rg_f5_my5_y*sin_rg_theta5
+    rg_f4_my5_z = cos_rg_theta5*rg_f5_my5_y + rg_f5_my5_x*sin_rg_theta5
+    rg_n4_my5_x = -t186
+    rg_n4_my5_z = t185
+    rg_f3_my5_x = cos_rg_theta4*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta4
+    rg_f3_my5_z = -cos_rg_theta4*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta4
+    rg_n3_my5_x = cos_rg_theta4*rg_n4_my5_x - rg_dv5_x*sin_rg_theta4 - 0.37*rg_f3_my5_z
+    rg_n3_my5_z = cos_rg_theta4*rg_dv5_x + (0.37)*rg_f3_my5_x + rg_n4_my5_x*sin_rg_theta4
+    rg_f2_my5_x = cos_rg_theta3*rg_f3_my5_x + rg_f4_my5_z*sin_rg_theta3
+    rg_f2_my5_y = -cos_rg_theta3*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta3
+    rg_n2_my5_x = cos_rg_theta3*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta3
+    rg_n2_my5_y = -cos_rg_theta3*rg_n4_my5_z - 0.31*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta3
+    rg_n2_my5_z = (0.31)*rg_f2_my5_y + rg_n3_my5_z
+    rg_f1_my5_x = cos_rg_theta2*rg_f2_my5_x - rg_f2_my5_y*sin_rg_theta2
+    rg_f1_my5_z = cos_rg_theta2*rg_f2_my5_y + rg_f2_my5_x*sin_rg_theta2
+    rg_n1_my5_z = cos_rg_theta2*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta2
+    rg_fb0_my5 = -cos_rg_theta1*rg_f1_my5_x - rg_f3_my5_z*sin_rg_theta1
+    rg_fb1_my5 = cos_rg_theta1*rg_f3_my5_z - rg_f1_my5_x*sin_rg_theta1
+    t192 = rg_dw5_y + t182
+    t193 = -t190
+    t194 = rg_dw5_x + t193
+    rg_n5_XX5_y = t182
+    rg_n5_XX5_z = t187
+    rg_n4_XX5_x = cos_rg_theta5*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta5
+    rg_n4_XX5_z = cos_rg_theta5*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta5
+    rg_n3_XX5_x = cos_rg_theta4*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta4
+    rg_n3_XX5_z = -cos_rg_theta4*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta4
+    rg_n2_XX5_x = cos_rg_theta3*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta3
+    rg_n2_XX5_y = -cos_rg_theta3*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta3
+    rg_n1_XX5_z = cos_rg_theta2*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta2
+    rg_n5_XY5_x = t184
+    rg_n5_XY5_y = t191
+    rg_n5_XY5_z = -t178 + t189
+    rg_n4_XY5_x = cos_rg_theta5*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta5
+    rg_n4_XY5_z = cos_rg_theta5*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta5
+    rg_n3_XY5_x = cos_rg_theta4*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta4
+    rg_n3_XY5_z = -cos_rg_theta4*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta4
+    rg_n2_XY5_x = cos_rg_theta3*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta3
+    rg_n2_XY5_y = -cos_rg_theta3*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta3
+    rg_n1_XY5_z = cos_rg_theta2*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta2
+    rg_n5_XZ5_x = t181
+    t195 = -t179
+    rg_n5_XZ5_y = -t189 - t195
+    rg_n5_XZ5_z = t194
+    rg_n4_XZ5_x = cos_rg_theta5*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta5
+    rg_n4_XZ5_z = cos_rg_theta5*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta5
+    rg_n3_XZ5_x = cos_rg_theta4*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta4
+    rg_n3_XZ5_z = -cos_rg_theta4*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta4
+    rg_n2_XZ5_x = cos_rg_theta3*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta3
+    rg_n2_XZ5_y = -cos_rg_theta3*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta3
+    rg_n1_XZ5_z = cos_rg_theta2*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta2
+    rg_n5_YZ5_x = t178 + t195
+    rg_n5_YZ5_y = t188
+    rg_n5_YZ5_z = t192
+    rg_n4_YZ5_x = cos_rg_theta5*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta5
+    rg_n4_YZ5_z = cos_rg_theta5*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta5
+    rg_n3_YZ5_x = cos_rg_theta4*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta4
+    rg_n3_YZ5_z = -cos_rg_theta4*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta4
+    rg_n2_YZ5_x = cos_rg_theta3*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta3
+    rg_n2_YZ5_y = -cos_rg_theta3*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta3
+    rg_n1_YZ5_z = cos_rg_theta2*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta2
+    rg_n5_ZZ5_x = t190
+    rg_n5_ZZ5_y = t183
+    rg_n4_ZZ5_x = cos_rg_theta5*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta5
+    rg_n4_ZZ5_z = cos_rg_theta5*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta5
+    rg_n3_ZZ5_x = cos_rg_theta4*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta4
+    rg_n3_ZZ5_z = -cos_rg_theta4*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta4
+    rg_n2_ZZ5_x = cos_rg_theta3*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta3
+    rg_n2_ZZ5_y = -cos_rg_theta3*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta3
+    rg_n1_ZZ5_z = cos_rg_theta2*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta2
+    t199 = pm_jp01*t61
+    t200 = pm_jp22*rg_fb1_mx1
+    t201 = pm_inv_det_jp*rg_fb0_mx1
+    hr_lam0_1 = -pm_jp12*rg_fb1_mx1*t63 + t200*t61 - t201*t52 + t201*t55
+    hr_lam1_1 = (pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1
+        - t200*t65 - t201*t54)
+    hr_lam2_1 = rg_fb1_mx1*t66 - rg_fb1_mx1*t67 - t201*t53 + t201*t57
+    t202 = pm_jp22*rg_fb1_my1
+    t203 = pm_inv_det_jp*rg_fb0_my1
+    hr_lam0_2 = -pm_jp12*rg_fb1_my1*t63 + t202*t61 - t203*t52 + t203*t55
+    hr_lam1_2 = (pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1
+        - t202*t65 - t203*t54)
+    hr_lam2_2 = rg_fb1_my1*t66 - rg_fb1_my1*t67 - t203*t53 + t203*t57
+    t207 = pm_jp21*rg_f1_mx2_z
+    t208 = pm_jp22*rg_fb1_mx2
+    t209 = pm_inv_det_jp*rg_fb0_mx2
+    hr_lam0_11 = (-pm_jp11*rg_f1_mx2_z*t63 - pm_jp12*rg_fb1_mx2*t63 + t207*t61 + t208*t61 - t209*t52
+        + t209*t55)
+    hr_lam1_11 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2
+        - t207*t65 - t208*t65 - t209*t54)
+    hr_lam2_11 = (-rg_f1_mx2_z*t199 + rg_f1_mx2_z*t68 + rg_fb1_mx2*t66 - rg_fb1_mx2*t67 - t209*t53
+        + t209*t57)
+    t210 = pm_jp21*rg_f1_my2_z
+    t211 = pm_jp22*rg_fb1_my2
+    t212 = pm_inv_det_jp*rg_fb0_my2
+    hr_lam0_12 = (-pm_jp11*rg_f1_my2_z*t63 - pm_jp12*rg_fb1_my2*t63 + t210*t61 + t211*t61 - t212*t52
+        + t212*t55)
+    hr_lam1_12 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2
+        - t210*t65 - t211*t65 - t212*t54)
+    hr_lam2_12 = (-rg_f1_my2_z*t199 + rg_f1_my2_z*t68 + rg_fb1_my2*t66 - rg_fb1_my2*t67 - t212*t53
+        + t212*t57)
+    t219 = pm_jp21*rg_f1_mx3_z
+    t220 = pm_jp22*rg_fb1_mx3
+    t221 = pm_inv_det_jp*rg_fb0_mx3
+    hr_lam0_21 = (-pm_jp11*rg_f1_mx3_z*t63 - pm_jp12*rg_fb1_mx3*t63 + t219*t61 + t220*t61 - t221*t52
+        + t221*t55)
+    hr_lam1_21 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3
+        - t219*t65 - t220*t65 - t221*t54)
+    hr_lam2_21 = (-rg_f1_mx3_z*t199 + rg_f1_mx3_z*t68 + rg_fb1_mx3*t66 - rg_fb1_mx3*t67 - t221*t53
+        + t221*t57)
+    t222 = pm_jp21*rg_f1_my3_z
+    t223 = pm_jp22*rg_fb1_my3
+    t224 = pm_inv_det_jp*rg_fb0_my3
+    hr_lam0_22 = (-pm_jp11*rg_f1_my3_z*t63 - pm_jp12*rg_fb1_my3*t63 + t222*t61 + t223*t61 - t224*t52
+        + t224*t55)
+    hr_lam1_22 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3
+        - t222*t65 - t223*t65 - t224*t54)
+    hr_lam2_22 = (-rg_f1_my3_z*t199 + rg_f1_my3_z*t68 + rg_fb1_my3*t66 - rg_fb1_my3*t67 - t224*t53
+        + t224*t57)
+    t231 = pm_jp21*rg_f1_mx4_z
+    t232 = pm_jp22*rg_fb1_mx4
+    t233 = pm_inv_det_jp*rg_fb0_mx4
+    hr_lam0_31 = (-pm_jp11*rg_f1_mx4_z*t63 - pm_jp12*rg_fb1_mx4*t63 + t231*t61 + t232*t61 - t233*t52
+        + t233*t55)
+    hr_lam1_31 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4
+        - t231*t65 - t232*t65 - t233*t54)
+    hr_lam2_31 = (-rg_f1_mx4_z*t199 + rg_f1_mx4_z*t68 + rg_fb1_mx4*t66 - rg_fb1_mx4*t67 - t233*t53
+        + t233*t57)
+    t234 = pm_jp21*rg_f1_my4_z
+    t235 = pm_jp22*rg_fb1_my4
+    t236 = pm_inv_det_jp*rg_fb0_my4
+    hr_lam0_32 = (-pm_jp11*rg_f1_my4_z*t63 - pm_jp12*rg_fb1_my4*t63 + t234*t61 + t235*t61 - t236*t52
+        + t236*t55)
+    hr_lam1_32 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4
+        - t234*t65 - t235*t65 - t236*t54)
+    hr_lam2_32 = (-rg_f1_my4_z*t199 + rg_f1_my4_z*t68 + rg_fb1_my4*t66 - rg_fb1_my4*t67 - t236*t53
+        + t236*t57)
+    t243 = pm_jp21*rg_f1_mx5_z
+    t244 = pm_jp22*rg_fb1_mx5
+    t245 = pm_inv_det_jp*rg_fb0_mx5
+    hr_lam0_41 = (-pm_jp11*rg_f1_mx5_z*t63 - pm_jp12*rg_fb1_mx5*t63 + t243*t61 + t244*t61 - t245*t52
+        + t245*t55)
+    hr_lam1_41 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5
+        - t243*t65 - t244*t65 - t245*t54)
+    hr_lam2_41 = (-rg_f1_mx5_z*t199 + rg_f1_mx5_z*t68 + rg_fb1_mx5*t66 - rg_fb1_mx5*t67 - t245*t53
+        + t245*t57)
+    t246 = pm_jp21*rg_f1_my5_z
+    t247 = pm_jp22*rg_fb1_my5
+    t248 = pm_inv_det_jp*rg_fb0_my5
+    hr_lam0_42 = (-pm_jp11*rg_f1_my5_z*t63 - pm_jp12*rg_fb1_my5*t63 + t246*t61 + t247*t61 - t248*t52
+        + t248*t55)
+    hr_lam1_42 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5
+        - t246*t65 - t247*t65 - t248*t54)
+    hr_lam2_42 = (-rg_f1_my5_z*t199 + rg_f1_my5_z*t68 + rg_fb1_my5*t66 - rg_fb1_my5*t67 - t248*t53
+        + t248*t57)
+    hr_e5_m_p = t89
+    t252 = pm_jp21*t61
+    t253 = pm_ddp0*pm_inv_det_jp
+    t254 = pm_jp12*t63
+    hr_y0_m_p = (hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - hr_e5_m_p*pm_jphi0*t252
+        + pm_ddp0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0 - pm_ddp1*pm_jphi0*t254
+        - pm_jphi0*t253*t52)
+    t255 = hr_e5_m_p*pm_jphi1
+    t256 = pm_jp21*t65
+    t257 = pm_jphi1*t253
+    t258 = pm_ddp1*pm_jphi1
+    t259 = pm_jp02*t63
+    t260 = pm_jp01*t63
+    t261 = pm_jp22*t65
+    hr_y1_m_p = t255*t256 - t255*t260 - t257*t54 + t257*t56 + t258*t259 - t258*t261
+    hr_y2_m_p = (hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - hr_e5_m_p*pm_jphi2*t68
+        + pm_ddp0*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+        + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2 - pm_ddp1*pm_jphi2*t67 - pm_jphi2*t253*t53)
+    hr_e0_m_a = (4.905)*cos_phi1 + (0.3333333333333333)*ddq_0
+    hr_e1_m_a = (4.905)*cos_phi2 + (0.3333333333333333)*ddq_1
+    hr_e2_m_a = (4.905)*cos_phi3 + (0.3333333333333333)*ddq_2
+    hr_e0_m_b = (9.81)*cos_phi1 + ddq_0
+    hr_e1_m_b = (9.81)*cos_phi2 + ddq_1
+    hr_e2_m_b = (9.81)*cos_phi3 + ddq_2
+    hr_e3_m_b = 3.0*pm_ddp0
+    hr_e4_m_b = 3.0*pm_ddp1
+    hr_e5_m_b = 3.0*pm_ddp2 + 29.43
+    t262 = hr_e3_m_b*pm_inv_det_jp
+    t263 = pm_jphi0*t262
+    t264 = hr_e4_m_b*pm_jphi0
+    t265 = hr_e5_m_b*pm_jphi0
+    hr_y0_m_b = (hr_e0_m_b + pm_jp11*t265*t63 + pm_jp22*t264*t61 - t252*t265 - t254*t264 - t263*t52
+        + t263*t55)
+    t266 = pm_jphi1*t262
+    t267 = hr_e4_m_b*pm_jphi1
+    t268 = hr_e5_m_b*pm_jphi1
+    hr_y1_m_b = hr_e1_m_b + t256*t268 + t259*t267 - t260*t268 - t261*t267 - t266*t54 + t266*t56
+    t269 = pm_jphi2*t262
+    t270 = hr_e4_m_b*pm_jphi2
+    t271 = hr_e5_m_b*pm_jphi2
+    hr_y2_m_b = hr_e2_m_b + t199*t271 - t269*t53 + t269*t57 + t270*t66 - t270*t67 - t271*t68
+    Y[0] = hr_y0_m_p
+    Y[1] = hr_e0_m_a
+    Y[2] = hr_y0_m_b
+    Y[3] = -hr_lam0_1*pm_jphi0
+    Y[4] = -hr_lam0_2*pm_jphi0
+    Y[5] = 0.0
+    Y[6] = -hr_lam0_11*pm_jphi0
+    Y[7] = -hr_lam0_12*pm_jphi0
+    Y[8] = 0.0
+    Y[9] = 0.0
+    Y[10] = 0.0
+    Y[11] = 0.0
+    Y[12] = 0.0
+    Y[13] = -hr_lam0_21*pm_jphi0
+    Y[14] = -hr_lam0_22*pm_jphi0
+    Y[15] = 0.0
+    Y[16] = 0.0
+    Y[17] = 0.0
+    Y[18] = 0.0
+    Y[19] = 0.0
+    Y[20] = -hr_lam0_31*pm_jphi0
+    Y[21] = -hr_lam0_32*pm_jphi0
+    Y[22] = 0.0
+    Y[23] = 0.0
+    Y[24] = 0.0
+    Y[25] = 0.0
+    Y[26] = 0.0
+    Y[27] = -hr_lam0_41*pm_jphi0
+    Y[28] = -hr_lam0_42*pm_jphi0
+    Y[29] = 0.0
+    Y[30] = 0.0
+    Y[31] = 0.0
+    Y[32] = 0.0
+    Y[33] = 0.0
+    Y[34] = hr_y1_m_p
+    Y[35] = hr_e1_m_a
+    Y[36] = hr_y1_m_b
+    Y[37] = -hr_lam1_1*pm_jphi1
+    Y[38] = -hr_lam1_2*pm_jphi1
+    Y[39] = 0.0
+    Y[40] = -hr_lam1_11*pm_jphi1
+    Y[41] = -hr_lam1_12*pm_jphi1
+    Y[42] = 0.0
+    Y[43] = 0.0
+    Y[44] = 0.0
+    Y[45] = 0.0
+    Y[46] = 0.0
+    Y[47] = -hr_lam1_21*pm_jphi1
+    Y[48] = -hr_lam1_22*pm_jphi1
+    Y[49] = 0.0
+    Y[50] = 0.0
+    Y[51] = 0.0
+    Y[52] = 0.0
+    Y[53] = 0.0
+    Y[54] = -hr_lam1_31*pm_jphi1
+    Y[55] = -hr_lam1_32*pm_jphi1
+    Y[56] = 0.0
+    Y[57] = 0.0
+    Y[58] = 0.0
+    Y[59] = 0.0
+    Y[60] = 0.0
+    Y[61] = -hr_lam1_41*pm_jphi1
+    Y[62] = -hr_lam1_42*pm_jphi1
+    Y[63] = 0.0
+    Y[64] = 0.0
+    Y[65] = 0.0
+    Y[66] = 0.0
+    Y[67] = 0.0
+    Y[68] = hr_y2_m_p
+    Y[69] = hr_e2_m_a
+    Y[70] = hr_y2_m_b
+    Y[71] = -hr_lam2_1*pm_jphi2
+    Y[72] = -hr_lam2_2*pm_jphi2
+    Y[73] = 0.0
+    Y[74] = -hr_lam2_11*pm_jphi2
+    Y[75] = -hr_lam2_12*pm_jphi2
+    Y[76] = 0.0
+    Y[77] = 0.0
+    Y[78] = 0.0
+    Y[79] = 0.0
+    Y[80] = 0.0
+    Y[81] = -hr_lam2_21*pm_jphi2
+    Y[82] = -hr_lam2_22*pm_jphi2
+    Y[83] = 0.0
+    Y[84] = 0.0
+    Y[85] = 0.0
+    Y[86] = 0.0
+    Y[87] = 0.0
+    Y[88] = -hr_lam2_31*pm_jphi2
+    Y[89] = -hr_lam2_32*pm_jphi2
+    Y[90] = 0.0
+    Y[91] = 0.0
+    Y[92] = 0.0
+    Y[93] = 0.0
+    Y[94] = 0.0
+    Y[95] = -hr_lam2_41*pm_jphi2
+    Y[96] = -hr_lam2_42*pm_jphi2
+    Y[97] = 0.0
+    Y[98] = 0.0
+    Y[99] = 0.0
+    Y[100] = 0.0
+    Y[101] = 0.0
+    Y[102] = 0.0
+    Y[103] = 0.0
+    Y[104] = 0.0
+    Y[105] = rg_dv1_y
+    Y[106] = -rg_dv1_x
+    Y[107] = ddq_3
+    Y[108] = rg_n1_mx2_z
+    Y[109] = rg_n1_my2_z
+    Y[110] = rg_n1_XX2_z
+    Y[111] = rg_n1_XY2_z
+    Y[112] = rg_n1_XZ2_z
+    Y[113] = rg_n1_YZ2_z
+    Y[114] = rg_n1_ZZ2_z
+    Y[115] = rg_n1_mx3_z
+    Y[116] = rg_n1_my3_z
+    Y[117] = rg_n1_XX3_z
+    Y[118] = rg_n1_XY3_z
+    Y[119] = rg_n1_XZ3_z
+    Y[120] = rg_n1_YZ3_z
+    Y[121] = rg_n1_ZZ3_z
+    Y[122] = rg_n1_mx4_z
+    Y[123] = rg_n1_my4_z
+    Y[124] = rg_n1_XX4_z
+    Y[125] = rg_n1_XY4_z
+    Y[126] = rg_n1_XZ4_z
+    Y[127] = rg_n1_YZ4_z
+    Y[128] = rg_n1_ZZ4_z
+    Y[129] = rg_n1_mx5_z
+    Y[130] = rg_n1_my5_z
+    Y[131] = rg_n1_XX5_z
+    Y[132] = rg_n1_XY5_z
+    Y[133] = rg_n1_XZ5_z
+    Y[134] = rg_n1_YZ5_z
+    Y[135] = rg_n1_ZZ5_z
+    Y[136] = 0.0
+    Y[137] = 0.0
+    Y[138] = 0.0
+    Y[139] = 0.0
+    Y[140] = 0.0
+    Y[141] = 0.0
+    Y[142] = rg_dv2_y
+    Y[143] = -rg_dv2_x
+    Y[144] = rg_n2_XX2_z
+    Y[145] = rg_n2_XY2_z
+    Y[146] = rg_n2_XZ2_z
+    Y[147] = rg_n2_YZ2_z
+    Y[148] = ddq_4
+    Y[149] = rg_n2_mx3_z
+    Y[150] = rg_n2_my3_z
+    Y[151] = rg_n3_XX3_z
+    Y[152] = rg_n3_XY3_z
+    Y[153] = rg_n3_XZ3_z
+    Y[154] = rg_n3_YZ3_z
+    Y[155] = rg_dw3_z
+    Y[156] = rg_n2_mx4_z
+    Y[157] = rg_n2_my4_z
+    Y[158] = rg_n3_XX4_z
+    Y[159] = rg_n3_XY4_z
+    Y[160] = rg_n3_XZ4_z
+    Y[161] = rg_n3_YZ4_z
+    Y[162] = rg_n3_ZZ4_z
+    Y[163] = rg_n2_mx5_z
+    Y[164] = rg_n2_my5_z
+    Y[165] = rg_n3_XX5_z
+    Y[166] = rg_n3_XY5_z
+    Y[167] = rg_n3_XZ5_z
+    Y[168] = rg_n3_YZ5_z
+    Y[169] = rg_n3_ZZ5_z
+    Y[170] = 0.0
+    Y[171] = 0.0
+    Y[172] = 0.0
+    Y[173] = 0.0
+    Y[174] = 0.0
+    Y[175] = 0.0
+    Y[176] = 0.0
+    Y[177] = 0.0
+    Y[178] = 0.0
+    Y[179] = 0.0
+    Y[180] = 0.0
+    Y[181] = 0.0
+    Y[182] = 0.0
+    Y[183] = rg_dv3_y
+    Y[184] = -rg_dv3_x
+    Y[185] = rg_n3_XX3_z
+    Y[186] = rg_n3_XY3_z
+    Y[187] = rg_n3_XZ3_z
+    Y[188] = rg_n3_YZ3_z
+    Y[189] = rg_dw3_z
+    Y[190] = rg_n3_mx4_z
+    Y[191] = rg_n3_my4_z
+    Y[192] = rg_n3_XX4_z
+    Y[193] = rg_n3_XY4_z
+    Y[194] = rg_n3_XZ4_z
+    Y[195] = rg_n3_YZ4_z
+    Y[196] = rg_n3_ZZ4_z
+    Y[197] = rg_n3_mx5_z
+    Y[198] = rg_n3_my5_z
+    Y[199] = rg_n3_XX5_z
+    Y[200] = rg_n3_XY5_z
+    Y[201] = rg_n3_XZ5_z
+    Y[202] = rg_n3_YZ5_z
+    Y[203] = rg_n3_ZZ5_z
+    Y[204] = 0.0
+    Y[205] = 0.0
+    Y[206] = 0.0
+    Y[207] = 0.0
+    Y[208] = 0.0
+    Y[209] = 0.0
+    Y[210] = 0.0
+    Y[211] = 0.0
+    Y[212] = 0.0
+    Y[213] = 0.0
+    Y[214] = 0.0
+    Y[215] = 0.0
+    Y[216] = 0.0
+    Y[217] = 0.0
+    Y[218] = 0.0
+    Y[219] = 0.0
+    Y[220] = 0.0
+    Y[221] = 0.0
+    Y[222] = 0.0
+    Y[223] = 0.0
+    Y[224] = rg_dv4_y
+    Y[225] = -rg_dv4_x
+    Y[226] = rg_n4_XX4_z
+    Y[227] = rg_n4_XY4_z
+    Y[228] = rg_n4_XZ4_z
+    Y[229] = rg_n4_YZ4_z
+    Y[230] = rg_dw4_z
+    Y[231] = rg_n4_mx5_z
+    Y[232] = rg_n4_my5_z
+    Y[233] = rg_n4_XX5_z
+    Y[234] = rg_n4_XY5_z
+    Y[235] = rg_n4_XZ5_z
+    Y[236] = rg_n4_YZ5_z
+    Y[237] = rg_n4_ZZ5_z
+    Y[238] = 0.0
+    Y[239] = 0.0
+    Y[240] = 0.0
+    Y[241] = 0.0
+    Y[242] = 0.0
+    Y[243] = 0.0
+    Y[244] = 0.0
+    Y[245] = 0.0
+    Y[246] = 0.0
+    Y[247] = 0.0
+    Y[248] = 0.0
+    Y[249] = 0.0
+    Y[250] = 0.0
+    Y[251] = 0.0
+    Y[252] = 0.0
+    Y[253] = 0.0
+    Y[254] = 0.0
+    Y[255] = 0.0
+    Y[256] = 0.0
+    Y[257] = 0.0
+    Y[258] = 0.0
+    Y[259] = 0.0
+    Y[260] = 0.0
+    Y[261] = 0.0
+    Y[262] = 0.0
+    Y[263] = 0.0
+    Y[264] = 0.0
+    Y[265] = rg_dv5_y
+    Y[266] = -rg_dv5_x
+    Y[267] = rg_n5_XX5_z
+    Y[268] = rg_n5_XY5_z
+    Y[269] = rg_n5_XZ5_z
+    Y[270] = rg_n5_YZ5_z
+    Y[271] = rg_dw5_z
+    if not _finite_one(Y): raise _Failed(OVERFLOW)
+    return np.array(Y).reshape((8, 34)), np.array(OK, np.int8)
 
