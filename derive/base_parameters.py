@@ -33,7 +33,7 @@ import sympy as sp
 from sympy.printing.pycode import MpmathPrinter
 
 from .builder import Builder
-from .program import TOLERANCES, CosSin, Let, Normalize, Require, Sqrt
+from .program import TOLERANCES, CosSin, Let, Normalize, Output, Require, Sqrt
 from .regressor import (LINK_PARAMETERS, arm_regressor_steps, hybrid_regressor_steps,
                         standard_parameter_names, standard_parameter_values)
 from .rnea import ArmDynamics
@@ -161,25 +161,31 @@ def _regressor_function(robot: Robot, whole: bool):
 
 
 def _states(robot: Robot, whole: bool, count: int, seed: int, run):
-    """(count,) input lists: angles uniform inside the joint ranges, rates and accelerations
-    uniform; states where ``run`` meets a singular or unreachable configuration (for the whole
-    robot: actuator angles where the platform does not assemble, or is within REGULAR_MARGIN
-    of its direct singularity) are drawn again."""
+    """(count,) input lists: arm angles uniform inside the joint ranges, rates and
+    accelerations uniform, and for the whole robot actuator angles from the parallel inverse
+    kinematics of uniform platform positions (a box of half-width a + b: the legs' reach);
+    states where ``run`` meets a singular or unreachable configuration (within REGULAR_MARGIN
+    of a singularity) are drawn again. Identifiability is a property of the regressor's
+    functions, which are analytic: any regular states serve, inside the actuators' limits or
+    not."""
     import random
     generator = random.Random(seed)
     limits = robot.joint_limits_deg
+    reach = robot.parallel.a + robot.parallel.b
+    inverse = _parallel_inverse(robot) if whole else None
 
     def uniform(lo, hi):
         return mpmath.mpf(generator.uniform(lo, hi))
     out = []
-    for _ in range(1000 * count):
-        if whole:
-            state = [mpmath.radians(uniform(*limits[k])) for k in range(8)]
-            state += [uniform(-1, 1) for _ in range(16)]
-        else:
-            state = [mpmath.radians(uniform(*limits[3 + k])) for k in range(5)]
-            state += [uniform(-2, 2) for _ in range(10)] + [uniform(-5, 5) for _ in range(3)]
+    for _ in range(2000 * count):
+        theta = [mpmath.radians(uniform(*limits[3 + k])) for k in range(5)]
         try:
+            if whole:
+                phi = inverse(*[uniform(-reach, reach) for _ in range(3)])[:3]
+                state = list(phi) + theta + [uniform(-1, 1) for _ in range(16)]
+            else:
+                state = theta + [uniform(-2, 2) for _ in range(10)] + \
+                    [uniform(-5, 5) for _ in range(3)]
             run(*state)
         except (_Irregular, ZeroDivisionError):
             continue
@@ -187,8 +193,17 @@ def _states(robot: Robot, whole: bool, count: int, seed: int, run):
         if len(out) == count:
             return out
     raise RobotFileError(f"robot file {robot.source}: the parallel robot assembles at too few "
-                     "actuator angles within [parallel] phi_limits to choose its base "
-                     "parameters")
+                         "platform positions to choose its base parameters")
+
+
+def _parallel_inverse(robot: Robot):
+    """The parallel robot's inverse kinematics (its generated program) as an mpmath function
+    of the platform position: the actuator angles of every leg-branch combination, (24,)."""
+    from .kinematics import parallel_ik_program, parallel_of
+    program = parallel_ik_program(parallel_of(robot))
+    inputs = program.inputs[0].symbols()
+    outputs = [step.expr for step in program.steps if isinstance(step, Output)]
+    return _compile([s for s in program.steps if not isinstance(s, Output)], inputs, outputs)
 
 
 def _stack(run, shape, states):

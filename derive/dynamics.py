@@ -13,6 +13,8 @@ Lagrange).
 """
 from __future__ import annotations
 
+import sympy as sp
+
 from .lagrange import (_mode, lumped_model, motion_steps, parallel_energy_program,
                        parallel_id_program, parallel_id_steps, platform_motion_program)
 from .builder import Builder
@@ -44,16 +46,36 @@ def inverse_dynamics_program(robot: Robot) -> Program:
     return program
 
 
-def hybrid_id_steps(robot: Robot, q, dq, ddq, f_tool, build: Builder, trig=None):
+def hybrid_id_steps(robot: Robot, q, dq, ddq, f_tool, build: Builder, trig=None,
+                    arm_model: ArmDynamics | None = None, masses=None):
     """Append the steps of the hybrid robot's inverse dynamics for (8,) expressions q, dq, ddq
     and the (6,) tool wrench (or None); return ((8,) tau, the platform :class:`Motion`).
-    ``trig``: the (cos, sin) symbols of the arm's angles if already computed."""
+    ``trig``: the (cos, sin) symbols of the arm's angles if already computed. ``arm_model``
+    (in the standard parameters, :meth:`ArmDynamics.from_standard`; then no tool wrench) and
+    ``masses`` (m_p, m_a, m_b expressions): other inertial data than the robot file's."""
     model = lumped_model(robot)
     motion = motion_steps(model, _mode(robot), q[:3], dq[:3], ddq[:3], build, prefix="pm_")
-    tau_arm, f_base = rnea_steps(ArmDynamics(robot), q[3:], dq[3:], ddq[3:], motion.ddp,
-                                 f_tool, build, prefix="rn_", trig=trig)
+    if arm_model is None:
+        tau_arm, f_base = rnea_steps(ArmDynamics(robot), q[3:], dq[3:], ddq[3:], motion.ddp,
+                                     f_tool, build, prefix="rn_", trig=trig)
+    else:
+        from .rnea_standard import rnea_standard_steps
+        tau_arm, f_base = rnea_standard_steps(arm_model, q[3:], dq[3:], ddq[3:], motion.ddp,
+                                              build, prefix="rs_", trig=trig)
+    if masses is not None:
+        from .regressor import symbolic_mass_model
+        model = _WithMasses(symbolic_mass_model(robot), masses)
     Q, _ = parallel_id_steps(model, motion, f_base[:3], build, prefix="pid_")
     return list(Q) + list(tau_arm), motion
+
+
+class _WithMasses:
+    """The left-hand sides of the lumped model with its mass symbols replaced (for
+    :func:`hybrid8.lagrange.parallel_id_steps`)."""
+
+    def __init__(self, symbolic, masses):
+        swap = dict(zip((symbolic.m_p, symbolic.m_a, symbolic.m_b), masses))
+        self.lhs = [sp.expand(e.xreplace(swap)) for e in symbolic.lhs]
 
 
 def dynamics_programs(robot: Robot) -> list[Program]:

@@ -9,11 +9,12 @@
   ``serial_mass_matrix_beta``, ``serial_forward_dynamics_beta`` and ``inverse_dynamics_beta``
   (C ``id_beta``), ``gravity_beta``, ``mass_matrix_beta``, ``forward_dynamics_beta``.
 
-Torques are Y beta. The mass matrices come from the composite-rigid-body algorithm run on the
-standard parameters pi' that equal beta at the kept parameters and 0 elsewhere: Y pi' = Y_b beta
-= Y pi at every state, so pi' has the same inverse dynamics, and therefore the same mass
-matrix, as the robot's pi (pi' need not be physical; M(pi') = M(pi) is). No tool wrench in these
-variants: they are the robot's own dynamics.
+The variants run the algorithms written in the standard parameters (Newton-Euler,
+:mod:`hybrid8.rnea_standard`; composite rigid bodies, :mod:`hybrid8.crba`; the lumped parallel
+model with symbolic masses) on the standard parameters pi' that equal beta at the kept
+parameters and 0 elsewhere: Y pi' = Y_b beta = Y pi at every state, so pi' has the same
+inverse dynamics, and therefore the same mass matrix, as the robot's pi (pi' need not be
+physical; M(pi') = M(pi) is). No tool wrench in these variants.
 """
 from __future__ import annotations
 
@@ -24,11 +25,12 @@ from .base_parameters import base_parameters, standard_regressor_steps
 from .builder import Builder
 from .cholesky import cholesky_solve
 from .crba import crba_steps
+from .dynamics import hybrid_id_steps
 from .hybrid_control import _pivot_scale, hybrid_mass_matrix_steps
 from .lagrange import _mode, lumped_model, motion_steps
 from .program import Array, Program
-from .regressor import arm_regressor_steps, hybrid_regressor_steps
 from .rnea import ArmDynamics
+from .rnea_standard import rnea_standard_steps
 from .robot import Robot
 from .serial import JOINTS
 
@@ -49,10 +51,6 @@ def _parametric(robot: Robot, whole: bool, beta_symbols) -> list:
     for index, symbol in zip(bp.kept, beta_symbols):
         values[index] = symbol
     return values
-
-
-def _dot(Y, kept, beta, row):
-    return sp.Add(*[Y[row, c] * b for c, b in zip(kept, beta)])
 
 
 def _arrays(whole: bool):
@@ -83,27 +81,29 @@ def regressor_program(robot: Robot, whole: bool) -> Program:
     return program
 
 
-def _torques(robot: Robot, whole: bool, build: Builder, args, beta):
-    """The torques Y(args) beta, the regressor derived at ``args`` ((3,) or (4,) lists)."""
-    bp = base_parameters(robot, whole)
-    if whole:
-        Y, _ = hybrid_regressor_steps(robot, *args, build)
-    else:
-        Y, _ = arm_regressor_steps(ArmDynamics(robot), *args, build)
-    return [sp.expand(_dot(Y, bp.kept, beta, r)) for r in range(Y.rows)]
+def _arm(robot: Robot, beta_symbols) -> ArmDynamics:
+    """The arm with the standard parameters pi' of the arm's base parameters (module doc)."""
+    return ArmDynamics.from_standard(robot, _parametric(robot, False, beta_symbols))
+
+
+def _hybrid(robot: Robot, beta_symbols):
+    """(arm model, (m_p, m_a, m_b)) of the whole robot's pi' (module docstring)."""
+    values = _parametric(robot, True, beta_symbols)
+    return ArmDynamics.from_standard(robot, values[:10 * JOINTS]), values[10 * JOINTS:]
 
 
 def serial_rnea_beta_program(robot: Robot) -> Program:
+    theta, dtheta, ddtheta, base_acc = _arrays(False)
     beta = _beta(robot, False)
     program = Program(
         "serial_rnea_beta", "Inverse dynamics of the arm on the translating platform with the "
-        "base parameters beta given at run time (serial_regressor times beta)",
-        _arrays(False) + [beta], [Array("tau", (5,), "joint torques, N m")])
-    inputs, steps, Y = standard_regressor_steps(robot, False)
-    program.steps.extend(steps)
-    bp = base_parameters(robot, False)
-    Builder(program.steps).output("tau", [_dot(Y, bp.kept, beta.symbols(), r)
-                                          for r in range(JOINTS)])
+        "base parameters beta given at run time (Newton-Euler in the standard parameters; "
+        "equals serial_regressor times beta)", [theta, dtheta, ddtheta, base_acc, beta],
+        [Array("tau", (5,), "joint torques, N m")])
+    build = Builder(program.steps)
+    tau, _ = rnea_standard_steps(_arm(robot, beta.symbols()), theta.symbols(), dtheta.symbols(),
+                                 ddtheta.symbols(), base_acc.symbols(), build)
+    build.output("tau", tau)
     return program
 
 
@@ -114,8 +114,9 @@ def serial_gravity_beta_program(robot: Robot) -> Program:
         "at run time", [theta, beta], [Array("g", (5,), "joint torques, N m")])
     build = Builder(program.steps)
     zero = [sp.S.Zero] * JOINTS
-    build.output("g", _torques(robot, False, build, [theta.symbols(), zero, zero, [0, 0, 0]],
-                               beta.symbols()))
+    tau, _ = rnea_standard_steps(_arm(robot, beta.symbols()), theta.symbols(), zero, zero,
+                                 [0, 0, 0], build)
+    build.output("g", tau)
     return program
 
 
@@ -125,8 +126,7 @@ def serial_mass_matrix_beta_program(robot: Robot) -> Program:
         "serial_mass_matrix_beta", "Mass matrix of the arm with the base parameters beta given "
         "at run time", [theta, beta], [Array("M", (5, 5), "mass matrix, kg m^2 (row-major)")])
     build = Builder(program.steps)
-    model = ArmDynamics.from_standard(robot, _parametric(robot, False, beta.symbols()))
-    build.output("M", list(crba_steps(model, theta.symbols(), build).M))
+    build.output("M", list(crba_steps(_arm(robot, beta.symbols()), theta.symbols(), build).M))
     return program
 
 
@@ -142,27 +142,27 @@ def serial_forward_dynamics_beta_program(robot: Robot) -> Program:
                                                       "rad/s^2")])
     build = Builder(program.steps)
     trig = build.with_prefix("fd_").cos_sin("theta", theta.symbols())
-    model = ArmDynamics.from_standard(robot, _parametric(robot, False, beta.symbols()))
+    model = _arm(robot, beta.symbols())
     M = crba_steps(model, theta.symbols(), build, trig=trig).M
-    bp = base_parameters(robot, False)
-    Y, _ = arm_regressor_steps(ArmDynamics(robot), theta.symbols(), dtheta.symbols(),
-                               [sp.S.Zero] * JOINTS, base_acc.symbols(), build, trig=trig)
-    h = [_dot(Y, bp.kept, beta.symbols(), r) for r in range(JOINTS)]
+    h, _ = rnea_standard_steps(model, theta.symbols(), dtheta.symbols(), [sp.S.Zero] * JOINTS,
+                               base_acc.symbols(), build, trig=trig)
     rhs = [t - hi for t, hi in zip(tau.symbols(), h)]
     build.output("ddtheta", cholesky_solve(build, M, rhs, sp.sqrt(inertia_scale(robot))))
     return program
 
 
 def inverse_dynamics_beta_program(robot: Robot) -> Program:
+    q, dq, ddq = _arrays(True)
     beta = _beta(robot, True)
     program = Program(
         "inverse_dynamics_beta", "Inverse dynamics of the hybrid robot with the base "
-        "parameters beta given at run time (regressor times beta)", _arrays(True) + [beta],
+        "parameters beta given at run time (equals regressor times beta)", [q, dq, ddq, beta],
         [Array("tau", (8,), "actuator torques Q1..Q3, tau1..tau5, N m")], c_name="id_beta")
-    inputs, steps, Y = standard_regressor_steps(robot, True)
-    program.steps.extend(steps)
-    bp = base_parameters(robot, True)
-    Builder(program.steps).output("tau", [_dot(Y, bp.kept, beta.symbols(), r) for r in range(8)])
+    build = Builder(program.steps)
+    arm, masses = _hybrid(robot, beta.symbols())
+    tau, _ = hybrid_id_steps(robot, q.symbols(), dq.symbols(), ddq.symbols(), None, build,
+                             arm_model=arm, masses=masses)
+    build.output("tau", tau)
     return program
 
 
@@ -174,15 +174,11 @@ def gravity_beta_program(robot: Robot) -> Program:
         [Array("g", (8,), "actuator torques Q1..Q3, tau1..tau5, N m")])
     build = Builder(program.steps)
     zero = [sp.S.Zero] * 8
-    build.output("g", _torques(robot, True, build, [q.symbols(), zero, zero], beta.symbols()))
+    arm, masses = _hybrid(robot, beta.symbols())
+    tau, _ = hybrid_id_steps(robot, q.symbols(), zero, zero, None, build, arm_model=arm,
+                             masses=masses)
+    build.output("g", tau)
     return program
-
-
-def _hybrid_mass(robot: Robot, build: Builder, q, beta, motion, trig=None):
-    values = _parametric(robot, True, beta)
-    model = ArmDynamics.from_standard(robot, values[:10 * JOINTS])
-    return hybrid_mass_matrix_steps(robot, motion, q[3:], build, trig=trig, arm_model=model,
-                                    masses=values[10 * JOINTS:])
 
 
 def mass_matrix_beta_program(robot: Robot) -> Program:
@@ -195,7 +191,9 @@ def mass_matrix_beta_program(robot: Robot) -> Program:
     build = Builder(program.steps)
     motion = motion_steps(lumped_model(robot), _mode(robot), qs[:3], [0, 0, 0], None, build,
                           accelerations=False)
-    build.output("M", list(_hybrid_mass(robot, build, qs, beta.symbols(), motion)))
+    arm, masses = _hybrid(robot, beta.symbols())
+    build.output("M", list(hybrid_mass_matrix_steps(robot, motion, qs[3:], build,
+                                                    arm_model=arm, masses=masses)))
     return program
 
 
@@ -210,12 +208,12 @@ def forward_dynamics_beta_program(robot: Robot) -> Program:
         [Array("ddq", (8,), "joint accelerations, rad/s^2")])
     qs = q.symbols()
     build = Builder(program.steps)
-    bp = base_parameters(robot, True)
-    zero = [sp.S.Zero] * 8
-    # the regressor's platform motion serves the mass matrix too
-    Y, motion = hybrid_regressor_steps(robot, qs, dq.symbols(), zero, build)
-    h = [_dot(Y, bp.kept, beta.symbols(), r) for r in range(8)]
-    M = _hybrid_mass(robot, build, qs, beta.symbols(), motion)
+    trig = build.with_prefix("fd_").cos_sin("theta", qs[3:])
+    arm, masses = _hybrid(robot, beta.symbols())
+    h, motion = hybrid_id_steps(robot, qs, dq.symbols(), [sp.S.Zero] * 8, None, build,
+                                trig=trig, arm_model=arm, masses=masses)
+    M = hybrid_mass_matrix_steps(robot, motion, qs[3:], build, trig=trig, arm_model=arm,
+                                 masses=masses)
     rhs = [t - hi for t, hi in zip(tau.symbols(), h)]
     build.output("ddq", cholesky_solve(build, M, rhs, _pivot_scale(robot)))
     return program

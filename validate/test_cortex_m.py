@@ -47,6 +47,7 @@ try:  # works with or without validate/__init__.py
 except ImportError:  # pragma: no cover
     import cbuild
 
+from hybrid8.base_parameters import base_parameters
 from hybrid8.generated import kinematics as kin
 from hybrid8.program import TOLERANCES
 from hybrid8.robot import load_robot
@@ -246,7 +247,8 @@ def build_cases(rng):
     for name, fn in FUNCTIONS.items():
         known = {"theta": theta, "phi": phi, "q": np.hstack([phi, theta]), "p": p,
                  "point": T_arm[:, :3, 3], "axis": T_arm[:, :3, 0],
-                 "T": T_arm.reshape(n, 16), "mode": modes, "tol": np.full(n, FLOAT_IK6_TOL)}
+                 "T": T_arm.reshape(n, 16), "mode": modes, "tol": np.full(n, FLOAT_IK6_TOL),
+                 "beta": np.tile(BETA[name.startswith("serial_")], (n, 1))}
         if name in ("ik5", "ik6", "ik6_masked"):
             known.update(point=T_ground[:, :3, 3], axis=T_ground[:, :3, 0],
                          T=T_ground.reshape(n, 16))
@@ -414,7 +416,19 @@ def parse_output(output):
 
 # --------------------------------------------------------------------------- reference
 
+#: the robot file's base parameters (arm, whole robot): the run-time input of the C-only
+#: ``*_beta`` functions, compared with the function of the folded robot file
+BETA = {True: np.array([float(v) for v in base_parameters(load_robot(), False).values]),
+        False: np.array([float(v) for v in base_parameters(load_robot(), True).values])}
+
+
 def _numpy(name, row, fn):
+    if name.endswith("_beta"):               # outputs: the first of the twin's, then status
+        twin = NUMPY_NAMES.get(name[:-len("_beta")], name[:-len("_beta")])
+        module = next(m for m in NUMPY_MODULES if twin in getattr(m, "__all__", ()))
+        arrays = [np.asarray(v, dtype=float) for p, v in zip(fn.inputs, row) if p.name != "beta"]
+        result = getattr(module, twin)(*arrays)
+        return [np.asarray(r) for r in result[:len(fn.outputs)]], int(result[-1])
     name = NUMPY_NAMES.get(name, name)
     module = next((m for m in NUMPY_MODULES if name in getattr(m, "__all__", ())), None)
     if module is None:

@@ -9478,7 +9478,7 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     return 0;
 }
 
-/* h8_serial_rnea_beta: 460 mul, 323 add, 0 div, 10 calls, 0 selects. */
+/* h8_serial_rnea_beta: 300 mul, 226 add, 0 div, 10 calls, 0 selects. */
 int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5],
                         const h8_real base_acc[3], const h8_real beta[31], h8_real tau[5])
 {
@@ -9540,379 +9540,162 @@ int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real beta_28 = beta[28];
     const h8_real beta_29 = beta[29];
     const h8_real beta_30 = beta[30];
-    h8_real cos_rg_theta[5], sin_rg_theta[5];
-    h8_sincos_n(5, theta, cos_rg_theta, sin_rg_theta);
-    const h8_real rg_dv0_z = base_acc_2 + H8_R(9.81);
-    const h8_real rg_dv1_x = base_acc_0*cos_rg_theta[0] + base_acc_1*sin_rg_theta[0];
-    const h8_real rg_dv1_y = -base_acc_0*sin_rg_theta[0] + base_acc_1*cos_rg_theta[0];
-    const h8_real rg_dv2_x = cos_rg_theta[1]*rg_dv1_x + rg_dv0_z*sin_rg_theta[1];
-    const h8_real rg_dv2_y = cos_rg_theta[1]*rg_dv0_z - rg_dv1_x*sin_rg_theta[1];
-    const h8_real t6 = dtheta_0*sin_rg_theta[1];
-    const h8_real rg_w2_x = t6;
-    const h8_real t7 = cos_rg_theta[1]*dtheta_0;
-    const h8_real rg_w2_y = t7;
-    const h8_real rg_dw2_x = ddtheta_0*sin_rg_theta[1] + dtheta_1*t7;
-    const h8_real rg_dw2_y = cos_rg_theta[1]*ddtheta_0 - dtheta_1*t6;
-    const h8_real t10 = (dtheta_1*dtheta_1);
-    const h8_real t11 = (rg_w2_y*rg_w2_y);
-    const h8_real t12 = rg_w2_x*rg_w2_y;
-    const h8_real t13 = ddtheta_1 + t12;
-    const h8_real t14 = dtheta_1*rg_w2_x;
-    const h8_real t15 = -rg_dw2_y + t14;
-    const h8_real t16 = -rg_dv1_y*sin_rg_theta[1];
-    const h8_real t17 = cos_rg_theta[1]*rg_dv1_y;
-    const h8_real rg_n1_mx2_z = t17;
-    const h8_real t18 = -t12;
-    const h8_real t19 = ddtheta_1 + t18;
-    const h8_real t20 = (rg_w2_x*rg_w2_x);
-    const h8_real t21 = dtheta_1*rg_w2_y;
-    const h8_real t22 = rg_dw2_x + t21;
-    const h8_real rg_n1_my2_z = t16;
-    const h8_real t23 = rg_dw2_y + t14;
-    const h8_real t24 = -rg_dw2_x + t21;
-    const h8_real rg_n2_XX2_y = t14;
-    const h8_real rg_n2_XX2_z = t18;
-    const h8_real rg_n1_XX2_z = cos_rg_theta[1]*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta[1];
-    const h8_real rg_n2_XY2_x = -t15;
-    const h8_real rg_n2_XY2_y = t22;
-    const h8_real t25 = -t11;
-    const h8_real rg_n2_XY2_z = t20 + t25;
-    const h8_real rg_n1_XY2_z = cos_rg_theta[1]*rg_n2_XY2_y + rg_n2_XY2_x*sin_rg_theta[1];
-    const h8_real rg_n2_XZ2_x = t13;
-    const h8_real rg_n2_XZ2_y = t10 - t20;
-    const h8_real rg_n2_XZ2_z = -t24;
-    const h8_real rg_n1_XZ2_z = cos_rg_theta[1]*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_rg_theta[1];
-    const h8_real rg_n2_YZ2_x = -t10 - t25;
-    const h8_real rg_n2_YZ2_y = t19;
-    const h8_real rg_n2_YZ2_z = t23;
-    const h8_real rg_n1_YZ2_z = cos_rg_theta[1]*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_rg_theta[1];
-    const h8_real rg_n2_ZZ2_x = t21;
-    const h8_real rg_n2_ZZ2_y = -t14;
-    const h8_real rg_n1_ZZ2_z = cos_rg_theta[1]*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta[1];
-    const h8_real t26 = (H8_R(0.31))*sin_rg_theta[2];
-    const h8_real t27 = (H8_R(0.31))*cos_rg_theta[2];
-    const h8_real rg_dv3_x = cos_rg_theta[2]*rg_dv2_x + ddtheta_1*t26 + rg_dv2_y*sin_rg_theta[2]
-        - t10*t27 - t11*t27 + t12*t26;
-    const h8_real rg_dv3_y = cos_rg_theta[2]*rg_dv2_y + ddtheta_1*t27 - rg_dv2_x*sin_rg_theta[2]
-        + t10*t26 + t11*t26 + t12*t27;
-    const h8_real rg_dv3_z = (H8_R(0.31))*dtheta_1*rg_w2_x - rg_dv1_y - H8_R(0.31)*rg_dw2_y;
-    const h8_real t28 = cos_rg_theta[2]*rg_w2_x;
-    const h8_real t29 = rg_w2_y*sin_rg_theta[2];
-    const h8_real rg_w3_x = t28 + t29;
-    const h8_real t30 = cos_rg_theta[2]*rg_w2_y;
-    const h8_real t31 = rg_w2_x*sin_rg_theta[2];
-    const h8_real rg_w3_y = t30 - t31;
-    const h8_real rg_w3_z = dtheta_1 + dtheta_2;
-    const h8_real rg_dw3_x = cos_rg_theta[2]*rg_dw2_x + dtheta_2*t30 - dtheta_2*t31
-        + rg_dw2_y*sin_rg_theta[2];
-    const h8_real rg_dw3_y = cos_rg_theta[2]*rg_dw2_y - dtheta_2*t28 - dtheta_2*t29
-        - rg_dw2_x*sin_rg_theta[2];
-    const h8_real rg_dw3_z = ddtheta_1 + ddtheta_2;
-    const h8_real t34 = (rg_w3_y*rg_w3_y);
-    const h8_real t35 = (rg_w3_z*rg_w3_z);
-    const h8_real rg_f3_mx3_x = -t34 - t35;
-    const h8_real t36 = rg_w3_x*rg_w3_y;
-    const h8_real t37 = rg_dw3_z + t36;
-    const h8_real rg_f3_mx3_y = t37;
-    const h8_real t38 = rg_w3_x*rg_w3_z;
-    const h8_real t39 = -t38;
-    const h8_real t40 = rg_dw3_y + t39;
-    const h8_real rg_f3_mx3_z = -t40;
-    const h8_real rg_f2_mx3_y = cos_rg_theta[2]*rg_f3_mx3_y + rg_f3_mx3_x*sin_rg_theta[2];
-    const h8_real t41 = rg_dv3_z*sin_rg_theta[2];
-    const h8_real rg_n2_mx3_x = t41;
-    const h8_real t42 = cos_rg_theta[2]*rg_dv3_z;
-    const h8_real rg_n2_mx3_y = -H8_R(0.31)*rg_f3_mx3_z - t42;
-    const h8_real rg_n2_mx3_z = rg_dv3_y + (H8_R(0.31))*rg_f2_mx3_y;
-    const h8_real rg_n1_mx3_z = cos_rg_theta[1]*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta[1];
-    const h8_real t43 = -t36;
-    const h8_real t44 = rg_dw3_z + t43;
-    const h8_real rg_f3_my3_x = -t44;
-    const h8_real t45 = (rg_w3_x*rg_w3_x);
-    const h8_real rg_f3_my3_y = -t35 - t45;
-    const h8_real t46 = rg_w3_y*rg_w3_z;
-    const h8_real t47 = rg_dw3_x + t46;
-    const h8_real rg_f3_my3_z = t47;
-    const h8_real rg_f2_my3_y = cos_rg_theta[2]*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta[2];
-    const h8_real rg_n2_my3_x = t42;
-    const h8_real rg_n2_my3_y = -H8_R(0.31)*rg_f3_my3_z + t41;
-    const h8_real rg_n2_my3_z = -rg_dv3_x + (H8_R(0.31))*rg_f2_my3_y;
-    const h8_real rg_n1_my3_z = cos_rg_theta[1]*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta[1];
-    const h8_real t48 = rg_dw3_y + t38;
-    const h8_real t49 = -t46;
-    const h8_real t50 = rg_dw3_x + t49;
-    const h8_real rg_n3_XX3_y = t38;
-    const h8_real rg_n3_XX3_z = t43;
-    const h8_real rg_n2_XX3_x = cos_rg_theta[2]*rg_dw3_x - rg_n3_XX3_y*sin_rg_theta[2];
-    const h8_real rg_n2_XX3_y = cos_rg_theta[2]*rg_n3_XX3_y + rg_dw3_x*sin_rg_theta[2];
-    const h8_real rg_n1_XX3_z = cos_rg_theta[1]*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta[1];
-    const h8_real rg_n3_XY3_x = t40;
-    const h8_real rg_n3_XY3_y = t47;
-    const h8_real rg_n3_XY3_z = -t34 + t45;
-    const h8_real rg_n2_XY3_x = cos_rg_theta[2]*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta[2];
-    const h8_real rg_n2_XY3_y = cos_rg_theta[2]*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta[2];
-    const h8_real rg_n1_XY3_z = cos_rg_theta[1]*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta[1];
-    const h8_real rg_n3_XZ3_x = t37;
-    const h8_real t51 = -t35;
-    const h8_real rg_n3_XZ3_y = -t45 - t51;
-    const h8_real rg_n3_XZ3_z = t50;
-    const h8_real rg_n2_XZ3_x = cos_rg_theta[2]*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_rg_theta[2];
-    const h8_real rg_n2_XZ3_y = cos_rg_theta[2]*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_rg_theta[2];
-    const h8_real rg_n1_XZ3_z = cos_rg_theta[1]*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_rg_theta[1];
-    const h8_real rg_n3_YZ3_x = t34 + t51;
-    const h8_real rg_n3_YZ3_y = t44;
-    const h8_real rg_n3_YZ3_z = t48;
-    const h8_real rg_n2_YZ3_x = cos_rg_theta[2]*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_rg_theta[2];
-    const h8_real rg_n2_YZ3_y = cos_rg_theta[2]*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_rg_theta[2];
-    const h8_real rg_n1_YZ3_z = cos_rg_theta[1]*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_rg_theta[1];
-    const h8_real rg_n3_ZZ3_x = t46;
-    const h8_real rg_n3_ZZ3_y = t39;
-    const h8_real rg_n2_ZZ3_x = cos_rg_theta[2]*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_rg_theta[2];
-    const h8_real rg_n2_ZZ3_y = cos_rg_theta[2]*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_rg_theta[2];
-    const h8_real rg_n1_ZZ3_z = cos_rg_theta[1]*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta[1];
-    const h8_real t52 = rg_dw3_x*sin_rg_theta[3];
-    const h8_real t53 = (H8_R(0.37))*cos_rg_theta[3];
-    const h8_real rg_dv4_x = cos_rg_theta[3]*rg_dv3_x + (H8_R(0.37))*cos_rg_theta[3]*rg_dw3_z
-        + rg_dv3_z*sin_rg_theta[3] - H8_R(0.37)*sin_rg_theta[3]*t46 - t36*t53 - H8_R(0.37)*t52;
-    const h8_real t54 = cos_rg_theta[3]*rg_dw3_x;
-    const h8_real t55 = rg_dw3_z*sin_rg_theta[3];
-    const h8_real rg_dv4_y = cos_rg_theta[3]*rg_dv3_z - rg_dv3_x*sin_rg_theta[3]
-        + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_rg_theta[3] - t46*t53 - H8_R(0.37)*t54 - H8_R(0.37)*t55;
-    const h8_real rg_dv4_z = -rg_dv3_y - H8_R(0.37)*t35 - H8_R(0.37)*t45;
-    const h8_real t56 = cos_rg_theta[3]*rg_w3_x;
-    const h8_real t57 = rg_w3_z*sin_rg_theta[3];
-    const h8_real rg_w4_x = t56 + t57;
-    const h8_real t58 = cos_rg_theta[3]*rg_w3_z;
-    const h8_real t59 = rg_w3_x*sin_rg_theta[3];
-    const h8_real rg_w4_y = t58 - t59;
-    const h8_real rg_w4_z = dtheta_3 - rg_w3_y;
-    const h8_real rg_dw4_x = dtheta_3*t58 - dtheta_3*t59 + t54 + t55;
-    const h8_real rg_dw4_y = cos_rg_theta[3]*rg_dw3_z - dtheta_3*t56 - dtheta_3*t57 - t52;
-    const h8_real rg_dw4_z = ddtheta_3 - rg_dw3_y;
-    const h8_real t64 = (rg_w4_y*rg_w4_y);
-    const h8_real t65 = (rg_w4_z*rg_w4_z);
-    const h8_real rg_f4_mx4_x = -t64 - t65;
-    const h8_real t66 = rg_w4_x*rg_w4_y;
-    const h8_real t67 = rg_dw4_z + t66;
-    const h8_real rg_f4_mx4_y = t67;
-    const h8_real t68 = rg_w4_x*rg_w4_z;
-    const h8_real t69 = -t68;
-    const h8_real t70 = rg_dw4_y + t69;
-    const h8_real rg_f4_mx4_z = -t70;
-    const h8_real rg_f3_mx4_x = cos_rg_theta[3]*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta[3];
-    const h8_real rg_f3_mx4_z = cos_rg_theta[3]*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta[3];
-    const h8_real t71 = rg_dv4_z*sin_rg_theta[3];
-    const h8_real rg_n3_mx4_x = -H8_R(0.37)*rg_f3_mx4_z + t71;
-    const h8_real t72 = cos_rg_theta[3]*rg_dv4_z;
-    const h8_real rg_n3_mx4_z = (H8_R(0.37))*rg_f3_mx4_x - t72;
-    const h8_real rg_f2_mx4_y = -cos_rg_theta[2]*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_x = cos_rg_theta[2]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_y = -cos_rg_theta[2]*rg_dv4_y - H8_R(0.31)*rg_f3_mx4_z
-        + rg_n3_mx4_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_z = (H8_R(0.31))*rg_f2_mx4_y + rg_n3_mx4_z;
-    const h8_real rg_n1_mx4_z = cos_rg_theta[1]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[1];
-    const h8_real t73 = -t66;
-    const h8_real t74 = rg_dw4_z + t73;
-    const h8_real rg_f4_my4_x = -t74;
-    const h8_real t75 = (rg_w4_x*rg_w4_x);
-    const h8_real rg_f4_my4_y = -t65 - t75;
-    const h8_real t76 = rg_w4_y*rg_w4_z;
-    const h8_real t77 = rg_dw4_x + t76;
-    const h8_real rg_f4_my4_z = t77;
-    const h8_real rg_f3_my4_x = cos_rg_theta[3]*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta[3];
-    const h8_real rg_f3_my4_z = cos_rg_theta[3]*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta[3];
-    const h8_real rg_n3_my4_x = -H8_R(0.37)*rg_f3_my4_z + t72;
-    const h8_real rg_n3_my4_z = (H8_R(0.37))*rg_f3_my4_x + t71;
-    const h8_real rg_f2_my4_y = -cos_rg_theta[2]*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_x = cos_rg_theta[2]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_y = cos_rg_theta[2]*rg_dv4_x - H8_R(0.31)*rg_f3_my4_z
-        + rg_n3_my4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_z = (H8_R(0.31))*rg_f2_my4_y + rg_n3_my4_z;
-    const h8_real rg_n1_my4_z = cos_rg_theta[1]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[1];
-    const h8_real t78 = rg_dw4_y + t68;
-    const h8_real t79 = -t76;
-    const h8_real t80 = rg_dw4_x + t79;
-    const h8_real rg_n4_XX4_y = t68;
-    const h8_real rg_n4_XX4_z = t73;
-    const h8_real rg_n3_XX4_x = cos_rg_theta[3]*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta[3];
-    const h8_real rg_n3_XX4_z = cos_rg_theta[3]*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta[3];
-    const h8_real rg_n2_XX4_x = cos_rg_theta[2]*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XX4_y = -cos_rg_theta[2]*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta[2];
-    const h8_real rg_n1_XX4_z = cos_rg_theta[1]*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta[1];
-    const h8_real rg_n4_XY4_x = t70;
-    const h8_real rg_n4_XY4_y = t77;
-    const h8_real rg_n4_XY4_z = -t64 + t75;
-    const h8_real rg_n3_XY4_x = cos_rg_theta[3]*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta[3];
-    const h8_real rg_n3_XY4_z = cos_rg_theta[3]*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta[3];
-    const h8_real rg_n2_XY4_x = cos_rg_theta[2]*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XY4_y = -cos_rg_theta[2]*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta[2];
-    const h8_real rg_n1_XY4_z = cos_rg_theta[1]*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta[1];
-    const h8_real rg_n4_XZ4_x = t67;
-    const h8_real t81 = -t65;
-    const h8_real rg_n4_XZ4_y = -t75 - t81;
-    const h8_real rg_n4_XZ4_z = t80;
-    const h8_real rg_n3_XZ4_x = cos_rg_theta[3]*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta[3];
-    const h8_real rg_n3_XZ4_z = cos_rg_theta[3]*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta[3];
-    const h8_real rg_n2_XZ4_x = cos_rg_theta[2]*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XZ4_y = -cos_rg_theta[2]*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta[2];
-    const h8_real rg_n1_XZ4_z = cos_rg_theta[1]*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta[1];
-    const h8_real rg_n4_YZ4_x = t64 + t81;
-    const h8_real rg_n4_YZ4_y = t74;
-    const h8_real rg_n4_YZ4_z = t78;
-    const h8_real rg_n3_YZ4_x = cos_rg_theta[3]*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta[3];
-    const h8_real rg_n3_YZ4_z = cos_rg_theta[3]*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta[3];
-    const h8_real rg_n2_YZ4_x = cos_rg_theta[2]*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta[2];
-    const h8_real rg_n2_YZ4_y = -cos_rg_theta[2]*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta[2];
-    const h8_real rg_n1_YZ4_z = cos_rg_theta[1]*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta[1];
-    const h8_real rg_n4_ZZ4_x = t76;
-    const h8_real rg_n4_ZZ4_y = t69;
-    const h8_real rg_n3_ZZ4_x = cos_rg_theta[3]*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta[3];
-    const h8_real rg_n3_ZZ4_z = cos_rg_theta[3]*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta[3];
-    const h8_real rg_n2_ZZ4_x = cos_rg_theta[2]*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta[2];
-    const h8_real rg_n2_ZZ4_y = -cos_rg_theta[2]*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta[2];
-    const h8_real rg_n1_ZZ4_z = cos_rg_theta[1]*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta[1];
-    const h8_real rg_dv5_x = cos_rg_theta[4]*rg_dv4_x + rg_dv4_z*sin_rg_theta[4];
-    const h8_real rg_dv5_y = cos_rg_theta[4]*rg_dv4_z - rg_dv4_x*sin_rg_theta[4];
-    const h8_real t82 = cos_rg_theta[4]*rg_w4_x;
-    const h8_real t83 = rg_w4_z*sin_rg_theta[4];
-    const h8_real rg_w5_x = t82 + t83;
-    const h8_real t84 = cos_rg_theta[4]*rg_w4_z;
-    const h8_real t85 = rg_w4_x*sin_rg_theta[4];
-    const h8_real rg_w5_y = t84 - t85;
-    const h8_real rg_w5_z = dtheta_4 - rg_w4_y;
-    const h8_real rg_dw5_x = cos_rg_theta[4]*rg_dw4_x + dtheta_4*t84 - dtheta_4*t85
-        + rg_dw4_z*sin_rg_theta[4];
-    const h8_real rg_dw5_y = cos_rg_theta[4]*rg_dw4_z - dtheta_4*t82 - dtheta_4*t83
-        - rg_dw4_x*sin_rg_theta[4];
-    const h8_real rg_dw5_z = ddtheta_4 - rg_dw4_y;
-    const h8_real t88 = (rg_w5_y*rg_w5_y);
-    const h8_real t89 = (rg_w5_z*rg_w5_z);
-    const h8_real rg_f5_mx5_x = -t88 - t89;
-    const h8_real t90 = rg_w5_x*rg_w5_y;
-    const h8_real t91 = rg_dw5_z + t90;
-    const h8_real rg_f5_mx5_y = t91;
-    const h8_real t92 = rg_w5_x*rg_w5_z;
-    const h8_real t93 = -t92;
-    const h8_real t94 = rg_dw5_y + t93;
-    const h8_real rg_f5_mx5_z = -t94;
-    const h8_real rg_f4_mx5_x = cos_rg_theta[4]*rg_f5_mx5_x - rg_f5_mx5_y*sin_rg_theta[4];
-    const h8_real rg_f4_mx5_z = cos_rg_theta[4]*rg_f5_mx5_y + rg_f5_mx5_x*sin_rg_theta[4];
-    const h8_real t95 = -rg_dv4_y*sin_rg_theta[4];
-    const h8_real rg_n4_mx5_x = t95;
-    const h8_real t96 = cos_rg_theta[4]*rg_dv4_y;
-    const h8_real rg_n4_mx5_z = t96;
-    const h8_real rg_f3_mx5_x = cos_rg_theta[3]*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta[3];
-    const h8_real rg_f3_mx5_z = -cos_rg_theta[3]*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta[3];
-    const h8_real rg_n3_mx5_x = cos_rg_theta[3]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[3]
-        - H8_R(0.37)*rg_f3_mx5_z;
-    const h8_real rg_n3_mx5_z = -cos_rg_theta[3]*rg_dv5_y + (H8_R(0.37))*rg_f3_mx5_x
-        + rg_n4_mx5_x*sin_rg_theta[3];
-    const h8_real rg_f2_mx5_y = -cos_rg_theta[2]*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_x = cos_rg_theta[2]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_y = -cos_rg_theta[2]*rg_n4_mx5_z - H8_R(0.31)*rg_f3_mx5_z
-        + rg_n3_mx5_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_z = (H8_R(0.31))*rg_f2_mx5_y + rg_n3_mx5_z;
-    const h8_real rg_n1_mx5_z = cos_rg_theta[1]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[1];
-    const h8_real t97 = -t90;
-    const h8_real t98 = rg_dw5_z + t97;
-    const h8_real rg_f5_my5_x = -t98;
-    const h8_real t99 = (rg_w5_x*rg_w5_x);
-    const h8_real rg_f5_my5_y = -t89 - t99;
-    const h8_real t100 = rg_w5_y*rg_w5_z;
-    const h8_real t101 = rg_dw5_x + t100;
-    const h8_real rg_f5_my5_z = t101;
-    const h8_real rg_f4_my5_x = cos_rg_theta[4]*rg_f5_my5_x - rg_f5_my5_y*sin_rg_theta[4];
-    const h8_real rg_f4_my5_z = cos_rg_theta[4]*rg_f5_my5_y + rg_f5_my5_x*sin_rg_theta[4];
-    const h8_real rg_n4_my5_x = -t96;
-    const h8_real rg_n4_my5_z = t95;
-    const h8_real rg_f3_my5_x = cos_rg_theta[3]*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta[3];
-    const h8_real rg_f3_my5_z = -cos_rg_theta[3]*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta[3];
-    const h8_real rg_n3_my5_x = cos_rg_theta[3]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[3]
-        - H8_R(0.37)*rg_f3_my5_z;
-    const h8_real rg_n3_my5_z = cos_rg_theta[3]*rg_dv5_x + (H8_R(0.37))*rg_f3_my5_x
-        + rg_n4_my5_x*sin_rg_theta[3];
-    const h8_real rg_f2_my5_y = -cos_rg_theta[2]*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta[2];
-    const h8_real rg_n2_my5_x = cos_rg_theta[2]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[2];
-    const h8_real rg_n2_my5_y = -cos_rg_theta[2]*rg_n4_my5_z - H8_R(0.31)*rg_f3_my5_z
-        + rg_n3_my5_x*sin_rg_theta[2];
-    const h8_real rg_n2_my5_z = (H8_R(0.31))*rg_f2_my5_y + rg_n3_my5_z;
-    const h8_real rg_n1_my5_z = cos_rg_theta[1]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[1];
-    const h8_real t102 = rg_dw5_y + t92;
-    const h8_real t103 = -t100;
-    const h8_real t104 = rg_dw5_x + t103;
-    const h8_real rg_n5_XX5_y = t92;
-    const h8_real rg_n5_XX5_z = t97;
-    const h8_real rg_n4_XX5_x = cos_rg_theta[4]*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta[4];
-    const h8_real rg_n4_XX5_z = cos_rg_theta[4]*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta[4];
-    const h8_real rg_n3_XX5_x = cos_rg_theta[3]*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XX5_z = -cos_rg_theta[3]*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta[3];
-    const h8_real rg_n2_XX5_x = cos_rg_theta[2]*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XX5_y = -cos_rg_theta[2]*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta[2];
-    const h8_real rg_n1_XX5_z = cos_rg_theta[1]*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta[1];
-    const h8_real rg_n5_XY5_x = t94;
-    const h8_real rg_n5_XY5_y = t101;
-    const h8_real rg_n5_XY5_z = -t88 + t99;
-    const h8_real rg_n4_XY5_x = cos_rg_theta[4]*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta[4];
-    const h8_real rg_n4_XY5_z = cos_rg_theta[4]*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta[4];
-    const h8_real rg_n3_XY5_x = cos_rg_theta[3]*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XY5_z = -cos_rg_theta[3]*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta[3];
-    const h8_real rg_n2_XY5_x = cos_rg_theta[2]*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XY5_y = -cos_rg_theta[2]*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta[2];
-    const h8_real rg_n1_XY5_z = cos_rg_theta[1]*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta[1];
-    const h8_real rg_n5_XZ5_x = t91;
-    const h8_real t105 = -t89;
-    const h8_real rg_n5_XZ5_y = -t105 - t99;
-    const h8_real rg_n5_XZ5_z = t104;
-    const h8_real rg_n4_XZ5_x = cos_rg_theta[4]*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta[4];
-    const h8_real rg_n4_XZ5_z = cos_rg_theta[4]*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta[4];
-    const h8_real rg_n3_XZ5_x = cos_rg_theta[3]*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XZ5_z = -cos_rg_theta[3]*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta[3];
-    const h8_real rg_n2_XZ5_x = cos_rg_theta[2]*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XZ5_y = -cos_rg_theta[2]*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta[2];
-    const h8_real rg_n1_XZ5_z = cos_rg_theta[1]*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta[1];
-    const h8_real rg_n5_YZ5_x = t105 + t88;
-    const h8_real rg_n5_YZ5_y = t98;
-    const h8_real rg_n5_YZ5_z = t102;
-    const h8_real rg_n4_YZ5_x = cos_rg_theta[4]*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta[4];
-    const h8_real rg_n4_YZ5_z = cos_rg_theta[4]*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta[4];
-    const h8_real rg_n3_YZ5_x = cos_rg_theta[3]*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta[3];
-    const h8_real rg_n3_YZ5_z = -cos_rg_theta[3]*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta[3];
-    const h8_real rg_n2_YZ5_x = cos_rg_theta[2]*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_YZ5_y = -cos_rg_theta[2]*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta[2];
-    const h8_real rg_n1_YZ5_z = cos_rg_theta[1]*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta[1];
-    const h8_real rg_n5_ZZ5_x = t100;
-    const h8_real rg_n5_ZZ5_y = t93;
-    const h8_real rg_n4_ZZ5_x = cos_rg_theta[4]*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta[4];
-    const h8_real rg_n4_ZZ5_z = cos_rg_theta[4]*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta[4];
-    const h8_real rg_n3_ZZ5_x = cos_rg_theta[3]*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta[3];
-    const h8_real rg_n3_ZZ5_z = -cos_rg_theta[3]*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta[3];
-    const h8_real rg_n2_ZZ5_x = cos_rg_theta[2]*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_ZZ5_y = -cos_rg_theta[2]*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta[2];
-    const h8_real rg_n1_ZZ5_z = cos_rg_theta[1]*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta[1];
-    const h8_real out_tau_0 = beta_0*rg_dv1_y - beta_1*rg_dv1_x + beta_10*rg_n1_mx3_z
-        + beta_11*rg_n1_my3_z + beta_12*rg_n1_XX3_z + beta_13*rg_n1_XY3_z + beta_14*rg_n1_XZ3_z
-        + beta_15*rg_n1_YZ3_z + beta_16*rg_n1_ZZ3_z + beta_17*rg_n1_mx4_z + beta_18*rg_n1_my4_z
-        + beta_19*rg_n1_XX4_z + beta_2*ddtheta_0 + beta_20*rg_n1_XY4_z + beta_21*rg_n1_XZ4_z
-        + beta_22*rg_n1_YZ4_z + beta_23*rg_n1_ZZ4_z + beta_24*rg_n1_mx5_z + beta_25*rg_n1_my5_z
-        + beta_26*rg_n1_XX5_z + beta_27*rg_n1_XY5_z + beta_28*rg_n1_XZ5_z + beta_29*rg_n1_YZ5_z
-        + beta_3*rg_n1_mx2_z + beta_30*rg_n1_ZZ5_z + beta_4*rg_n1_my2_z + beta_5*rg_n1_XX2_z
-        + beta_6*rg_n1_XY2_z + beta_7*rg_n1_XZ2_z + beta_8*rg_n1_YZ2_z + beta_9*rg_n1_ZZ2_z;
-    const h8_real t106 = beta_12*rg_n3_XX3_z + beta_13*rg_n3_XY3_z + beta_14*rg_n3_XZ3_z
-        + beta_15*rg_n3_YZ3_z + beta_16*rg_dw3_z + beta_19*rg_n3_XX4_z + beta_20*rg_n3_XY4_z
-        + beta_21*rg_n3_XZ4_z + beta_22*rg_n3_YZ4_z + beta_23*rg_n3_ZZ4_z + beta_26*rg_n3_XX5_z
-        + beta_27*rg_n3_XY5_z + beta_28*rg_n3_XZ5_z + beta_29*rg_n3_YZ5_z + beta_30*rg_n3_ZZ5_z;
-    const h8_real out_tau_1 = beta_10*rg_n2_mx3_z + beta_11*rg_n2_my3_z + beta_17*rg_n2_mx4_z
-        + beta_18*rg_n2_my4_z + beta_24*rg_n2_mx5_z + beta_25*rg_n2_my5_z + beta_3*rg_dv2_y
-        - beta_4*rg_dv2_x + beta_5*rg_n2_XX2_z + beta_6*rg_n2_XY2_z + beta_7*rg_n2_XZ2_z
-        + beta_8*rg_n2_YZ2_z + beta_9*ddtheta_1 + t106;
-    const h8_real out_tau_2 = beta_10*rg_dv3_y - beta_11*rg_dv3_x + beta_17*rg_n3_mx4_z
-        + beta_18*rg_n3_my4_z + beta_24*rg_n3_mx5_z + beta_25*rg_n3_my5_z + t106;
-    const h8_real out_tau_3 = beta_17*rg_dv4_y - beta_18*rg_dv4_x + beta_19*rg_n4_XX4_z
-        + beta_20*rg_n4_XY4_z + beta_21*rg_n4_XZ4_z + beta_22*rg_n4_YZ4_z + beta_23*rg_dw4_z
-        + beta_24*rg_n4_mx5_z + beta_25*rg_n4_my5_z + beta_26*rg_n4_XX5_z + beta_27*rg_n4_XY5_z
-        + beta_28*rg_n4_XZ5_z + beta_29*rg_n4_YZ5_z + beta_30*rg_n4_ZZ5_z;
-    const h8_real out_tau_4 = beta_24*rg_dv5_y - beta_25*rg_dv5_x + beta_26*rg_n5_XX5_z
-        + beta_27*rg_n5_XY5_z + beta_28*rg_n5_XZ5_z + beta_29*rg_n5_YZ5_z + beta_30*rg_dw5_z;
+    h8_real cos_rs_theta[5], sin_rs_theta[5];
+    h8_sincos_n(5, theta, cos_rs_theta, sin_rs_theta);
+    const h8_real rs_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rs_dv1_x = base_acc_0*cos_rs_theta[0] + base_acc_1*sin_rs_theta[0];
+    const h8_real rs_dv1_y = -base_acc_0*sin_rs_theta[0] + base_acc_1*cos_rs_theta[0];
+    const h8_real rs_N1_z = beta_0*rs_dv1_y - beta_1*rs_dv1_x + beta_2*ddtheta_0;
+    const h8_real rs_dv2_x = cos_rs_theta[1]*rs_dv1_x + rs_dv0_z*sin_rs_theta[1];
+    const h8_real rs_dv2_y = cos_rs_theta[1]*rs_dv0_z - rs_dv1_x*sin_rs_theta[1];
+    const h8_real t1 = dtheta_0*sin_rs_theta[1];
+    const h8_real rs_w2_x = t1;
+    const h8_real t2 = cos_rs_theta[1]*dtheta_0;
+    const h8_real rs_w2_y = t2;
+    const h8_real rs_dw2_x = ddtheta_0*sin_rs_theta[1] + dtheta_1*t2;
+    const h8_real rs_dw2_y = cos_rs_theta[1]*ddtheta_0 - dtheta_1*t1;
+    const h8_real t3 = (dtheta_1*dtheta_1);
+    const h8_real t4 = (rs_w2_y*rs_w2_y);
+    const h8_real t5 = rs_w2_x*rs_w2_y;
+    const h8_real t6 = (rs_w2_x*rs_w2_x);
+    const h8_real t7 = dtheta_1*rs_w2_x;
+    const h8_real t8 = dtheta_1*rs_w2_y;
+    const h8_real rs_N2_x = -beta_4*rs_dv1_y + beta_5*rs_dw2_x + beta_6*rs_dw2_y - beta_6*t7
+        + beta_7*ddtheta_1 + beta_7*t5 - beta_8*t3 + beta_8*t4 + beta_9*t8;
+    const h8_real rs_N2_y = beta_3*rs_dv1_y + beta_5*t7 + beta_6*rs_dw2_x + beta_6*t8 + beta_7*t3
+        - beta_7*t6 + beta_8*ddtheta_1 - beta_8*t5 - beta_9*t7;
+    const h8_real rs_N2_z = beta_3*rs_dv2_y - beta_4*rs_dv2_x - beta_5*t5 - beta_6*t4 + beta_6*t6
+        + beta_7*rs_dw2_x - beta_7*t8 + beta_8*rs_dw2_y + beta_8*t7 + beta_9*ddtheta_1;
+    const h8_real t9 = (H8_R(0.31))*sin_rs_theta[2];
+    const h8_real t10 = rs_w2_y*sin_rs_theta[2];
+    const h8_real t11 = (H8_R(0.31))*cos_rs_theta[2];
+    const h8_real rs_dv3_x = cos_rs_theta[2]*rs_dv2_x + ddtheta_1*t9 + rs_dv2_y*sin_rs_theta[2]
+        + (H8_R(0.31))*rs_w2_x*t10 - t11*t3 - t11*t4;
+    const h8_real t12 = cos_rs_theta[2]*rs_w2_x;
+    const h8_real rs_dv3_y = cos_rs_theta[2]*rs_dv2_y + ddtheta_1*t11 - rs_dv2_x*sin_rs_theta[2]
+        + (H8_R(0.31))*rs_w2_y*t12 + t3*t9 + t4*t9;
+    const h8_real rs_dv3_z = (H8_R(0.31))*dtheta_1*rs_w2_x - rs_dv1_y - H8_R(0.31)*rs_dw2_y;
+    const h8_real rs_w3_x = t10 + t12;
+    const h8_real t13 = cos_rs_theta[2]*rs_w2_y;
+    const h8_real t14 = rs_w2_x*sin_rs_theta[2];
+    const h8_real rs_w3_y = t13 - t14;
+    const h8_real rs_w3_z = dtheta_1 + dtheta_2;
+    const h8_real rs_dw3_x = cos_rs_theta[2]*rs_dw2_x + dtheta_2*t13 - dtheta_2*t14
+        + rs_dw2_y*sin_rs_theta[2];
+    const h8_real rs_dw3_y = cos_rs_theta[2]*rs_dw2_y - dtheta_2*t10 - dtheta_2*t12
+        - rs_dw2_x*sin_rs_theta[2];
+    const h8_real rs_dw3_z = ddtheta_1 + ddtheta_2;
+    const h8_real t15 = (rs_w3_y*rs_w3_y);
+    const h8_real t16 = (rs_w3_z*rs_w3_z);
+    const h8_real rs_F3_x = -beta_10*t15 - beta_10*t16 - beta_11*rs_dw3_z + beta_11*rs_w3_x*rs_w3_y;
+    const h8_real t17 = rs_w3_x*rs_w3_y;
+    const h8_real t18 = (rs_w3_x*rs_w3_x);
+    const h8_real rs_F3_y = beta_10*rs_dw3_z + beta_10*t17 - beta_11*t16 - beta_11*t18;
+    const h8_real t19 = rs_w3_x*rs_w3_z;
+    const h8_real t20 = rs_w3_y*rs_w3_z;
+    const h8_real rs_F3_z = -beta_10*rs_dw3_y + beta_10*t19 + beta_11*rs_dw3_x + beta_11*t20;
+    const h8_real rs_N3_x = beta_11*rs_dv3_z + beta_12*rs_dw3_x + beta_13*rs_dw3_y - beta_13*t19
+        + beta_14*rs_dw3_z + beta_14*t17 + beta_15*t15 - beta_15*t16 + beta_16*t20;
+    const h8_real rs_N3_y = -beta_10*rs_dv3_z + beta_12*t19 + beta_13*rs_dw3_x + beta_13*t20
+        + beta_14*t16 - beta_14*t18 + beta_15*rs_dw3_z - beta_15*t17 - beta_16*t19;
+    const h8_real rs_N3_z = beta_10*rs_dv3_y - beta_11*rs_dv3_x - beta_12*t17 - beta_13*t15
+        + beta_13*t18 + beta_14*rs_dw3_x - beta_14*t20 + beta_15*rs_dw3_y + beta_15*t19
+        + beta_16*rs_dw3_z;
+    const h8_real t21 = rs_dw3_x*sin_rs_theta[3];
+    const h8_real t22 = cos_rs_theta[3]*rs_w3_x;
+    const h8_real t23 = (H8_R(0.37))*rs_w3_y;
+    const h8_real t24 = rs_w3_z*sin_rs_theta[3];
+    const h8_real rs_dv4_x = cos_rs_theta[3]*rs_dv3_x + (H8_R(0.37))*cos_rs_theta[3]*rs_dw3_z
+        + rs_dv3_z*sin_rs_theta[3] - H8_R(0.37)*t21 - t22*t23 - t23*t24;
+    const h8_real t25 = cos_rs_theta[3]*rs_dw3_x;
+    const h8_real t26 = rs_dw3_z*sin_rs_theta[3];
+    const h8_real t27 = cos_rs_theta[3]*rs_w3_z;
+    const h8_real rs_dv4_y = cos_rs_theta[3]*rs_dv3_z - rs_dv3_x*sin_rs_theta[3]
+        + (H8_R(0.37))*rs_w3_x*rs_w3_y*sin_rs_theta[3] - t23*t27 - H8_R(0.37)*t25 - H8_R(0.37)*t26;
+    const h8_real rs_dv4_z = -rs_dv3_y - H8_R(0.37)*t16 - H8_R(0.37)*t18;
+    const h8_real rs_w4_x = t22 + t24;
+    const h8_real t28 = rs_w3_x*sin_rs_theta[3];
+    const h8_real rs_w4_y = t27 - t28;
+    const h8_real rs_w4_z = dtheta_3 - rs_w3_y;
+    const h8_real rs_dw4_x = dtheta_3*t27 - dtheta_3*t28 + t25 + t26;
+    const h8_real rs_dw4_y = cos_rs_theta[3]*rs_dw3_z - dtheta_3*t22 - dtheta_3*t24 - t21;
+    const h8_real rs_dw4_z = ddtheta_3 - rs_dw3_y;
+    const h8_real t29 = (rs_w4_y*rs_w4_y);
+    const h8_real t30 = (rs_w4_z*rs_w4_z);
+    const h8_real rs_F4_x = -beta_17*t29 - beta_17*t30 - beta_18*rs_dw4_z + beta_18*rs_w4_x*rs_w4_y;
+    const h8_real t31 = rs_w4_x*rs_w4_y;
+    const h8_real t32 = (rs_w4_x*rs_w4_x);
+    const h8_real rs_F4_y = beta_17*rs_dw4_z + beta_17*t31 - beta_18*t30 - beta_18*t32;
+    const h8_real t33 = rs_w4_x*rs_w4_z;
+    const h8_real t34 = rs_w4_y*rs_w4_z;
+    const h8_real rs_F4_z = -beta_17*rs_dw4_y + beta_17*t33 + beta_18*rs_dw4_x + beta_18*t34;
+    const h8_real rs_N4_x = beta_18*rs_dv4_z + beta_19*rs_dw4_x + beta_20*rs_dw4_y - beta_20*t33
+        + beta_21*rs_dw4_z + beta_21*t31 + beta_22*t29 - beta_22*t30 + beta_23*t34;
+    const h8_real rs_N4_y = -beta_17*rs_dv4_z + beta_19*t33 + beta_20*rs_dw4_x + beta_20*t34
+        + beta_21*t30 - beta_21*t32 + beta_22*rs_dw4_z - beta_22*t31 - beta_23*t33;
+    const h8_real rs_N4_z = beta_17*rs_dv4_y - beta_18*rs_dv4_x - beta_19*t31 - beta_20*t29
+        + beta_20*t32 + beta_21*rs_dw4_x - beta_21*t34 + beta_22*rs_dw4_y + beta_22*t33
+        + beta_23*rs_dw4_z;
+    const h8_real rs_dv5_x = cos_rs_theta[4]*rs_dv4_x + rs_dv4_z*sin_rs_theta[4];
+    const h8_real rs_dv5_y = cos_rs_theta[4]*rs_dv4_z - rs_dv4_x*sin_rs_theta[4];
+    const h8_real t35 = cos_rs_theta[4]*rs_w4_x;
+    const h8_real t36 = rs_w4_z*sin_rs_theta[4];
+    const h8_real rs_w5_x = t35 + t36;
+    const h8_real t37 = cos_rs_theta[4]*rs_w4_z;
+    const h8_real t38 = rs_w4_x*sin_rs_theta[4];
+    const h8_real rs_w5_y = t37 - t38;
+    const h8_real rs_w5_z = dtheta_4 - rs_w4_y;
+    const h8_real rs_dw5_x = cos_rs_theta[4]*rs_dw4_x + dtheta_4*t37 - dtheta_4*t38
+        + rs_dw4_z*sin_rs_theta[4];
+    const h8_real rs_dw5_y = cos_rs_theta[4]*rs_dw4_z - dtheta_4*t35 - dtheta_4*t36
+        - rs_dw4_x*sin_rs_theta[4];
+    const h8_real rs_dw5_z = ddtheta_4 - rs_dw4_y;
+    const h8_real t39 = (rs_w5_y*rs_w5_y);
+    const h8_real t40 = (rs_w5_z*rs_w5_z);
+    const h8_real rs_F5_x = -beta_24*t39 - beta_24*t40 - beta_25*rs_dw5_z + beta_25*rs_w5_x*rs_w5_y;
+    const h8_real t41 = rs_w5_x*rs_w5_y;
+    const h8_real t42 = (rs_w5_x*rs_w5_x);
+    const h8_real rs_F5_y = beta_24*rs_dw5_z + beta_24*t41 - beta_25*t40 - beta_25*t42;
+    const h8_real t43 = rs_w5_x*rs_w5_z;
+    const h8_real t44 = rs_w5_y*rs_w5_z;
+    const h8_real rs_F5_z = -beta_24*rs_dw5_y + beta_24*t43 + beta_25*rs_dw5_x + beta_25*t44;
+    const h8_real rs_N5_x = -beta_25*rs_dv4_y + beta_26*rs_dw5_x + beta_27*rs_dw5_y - beta_27*t43
+        + beta_28*rs_dw5_z + beta_28*t41 + beta_29*t39 - beta_29*t40 + beta_30*t44;
+    const h8_real rs_N5_y = beta_24*rs_dv4_y + beta_26*t43 + beta_27*rs_dw5_x + beta_27*t44
+        + beta_28*t40 - beta_28*t42 + beta_29*rs_dw5_z - beta_29*t41 - beta_30*t43;
+    const h8_real rs_N5_z = beta_24*rs_dv5_y - beta_25*rs_dv5_x - beta_26*t41 - beta_27*t39
+        + beta_27*t42 + beta_28*rs_dw5_x - beta_28*t44 + beta_29*rs_dw5_y + beta_29*t43
+        + beta_30*rs_dw5_z;
+    const h8_real rs_f4_x = cos_rs_theta[4]*rs_F5_x + rs_F4_x - rs_F5_y*sin_rs_theta[4];
+    const h8_real rs_f4_y = rs_F4_y - rs_F5_z;
+    const h8_real rs_f4_z = cos_rs_theta[4]*rs_F5_y + rs_F4_z + rs_F5_x*sin_rs_theta[4];
+    const h8_real rs_n4_x = cos_rs_theta[4]*rs_N5_x + rs_N4_x - rs_N5_y*sin_rs_theta[4];
+    const h8_real rs_n4_y = rs_N4_y - rs_N5_z;
+    const h8_real rs_n4_z = cos_rs_theta[4]*rs_N5_y + rs_N4_z + rs_N5_x*sin_rs_theta[4];
+    const h8_real t45 = cos_rs_theta[3]*rs_f4_x;
+    const h8_real t46 = rs_f4_y*sin_rs_theta[3];
+    const h8_real rs_f3_x = rs_F3_x + t45 - t46;
+    const h8_real rs_f3_y = rs_F3_y - rs_f4_z;
+    const h8_real t47 = cos_rs_theta[3]*rs_f4_y;
+    const h8_real t48 = rs_f4_x*sin_rs_theta[3];
+    const h8_real rs_f3_z = rs_F3_z + t47 + t48;
+    const h8_real rs_n3_x = cos_rs_theta[3]*rs_n4_x + rs_N3_x - rs_n4_y*sin_rs_theta[3]
+        - H8_R(0.37)*t47 - H8_R(0.37)*t48;
+    const h8_real rs_n3_y = rs_N3_y - rs_n4_z;
+    const h8_real rs_n3_z = cos_rs_theta[3]*rs_n4_y + rs_N3_z + rs_n4_x*sin_rs_theta[3]
+        + (H8_R(0.37))*t45 - H8_R(0.37)*t46;
+    const h8_real t49 = cos_rs_theta[2]*rs_f3_y;
+    const h8_real t50 = rs_f3_x*sin_rs_theta[2];
+    const h8_real rs_n2_x = cos_rs_theta[2]*rs_n3_x + rs_N2_x - rs_n3_y*sin_rs_theta[2];
+    const h8_real rs_n2_y = cos_rs_theta[2]*rs_n3_y + rs_N2_y - H8_R(0.31)*rs_f3_z
+        + rs_n3_x*sin_rs_theta[2];
+    const h8_real rs_n2_z = rs_N2_z + rs_n3_z + (H8_R(0.31))*t49 + (H8_R(0.31))*t50;
+    const h8_real rs_n1_z = cos_rs_theta[1]*rs_n2_y + rs_N1_z + rs_n2_x*sin_rs_theta[1];
+    const h8_real out_tau_0 = rs_n1_z;
+    const h8_real out_tau_1 = rs_n2_z;
+    const h8_real out_tau_2 = rs_n3_z;
+    const h8_real out_tau_3 = rs_n4_z;
+    const h8_real out_tau_4 = rs_N5_z;
     if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3)
         && isfinite(out_tau_4))) return H8_E_OVERFLOW;
     tau[0] = out_tau_0;
@@ -9923,7 +9706,7 @@ int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h
     return 0;
 }
 
-/* h8_serial_gravity_beta: 66 mul, 34 add, 0 div, 8 calls, 0 selects. */
+/* h8_serial_gravity_beta: 38 mul, 20 add, 0 div, 8 calls, 0 selects. */
 int h8_serial_gravity_beta(const h8_real theta[5], const h8_real beta[31], h8_real g[5])
 {
     if (!(isfinite(theta[0]) && isfinite(theta[1]) && isfinite(theta[2]) && isfinite(theta[3])
@@ -9944,53 +9727,38 @@ int h8_serial_gravity_beta(const h8_real theta[5], const h8_real beta[31], h8_re
     const h8_real beta_18 = beta[18];
     const h8_real beta_24 = beta[24];
     const h8_real beta_25 = beta[25];
-    h8_real cos_rg_theta[4], sin_rg_theta[4];
-    h8_sincos_n(4, theta + 1, cos_rg_theta, sin_rg_theta);
-    const h8_real rg_dv2_x = (H8_R(9.81))*sin_rg_theta[0];
-    const h8_real rg_dv2_y = (H8_R(9.81))*cos_rg_theta[0];
-    const h8_real rg_dv3_x = cos_rg_theta[1]*rg_dv2_x + rg_dv2_y*sin_rg_theta[1];
-    const h8_real rg_dv3_y = cos_rg_theta[1]*rg_dv2_y - rg_dv2_x*sin_rg_theta[1];
-    const h8_real rg_dv4_x = cos_rg_theta[2]*rg_dv3_x;
-    const h8_real rg_dv4_y = -rg_dv3_x*sin_rg_theta[2];
-    const h8_real t10 = -rg_dv3_y*sin_rg_theta[2];
-    const h8_real rg_n3_mx4_x = t10;
-    const h8_real t11 = cos_rg_theta[2]*rg_dv3_y;
-    const h8_real rg_n3_mx4_z = t11;
-    const h8_real rg_n2_mx4_x = cos_rg_theta[1]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[1];
-    const h8_real rg_n2_mx4_y = -cos_rg_theta[1]*rg_dv4_y + rg_n3_mx4_x*sin_rg_theta[1];
-    const h8_real rg_n1_mx4_z = cos_rg_theta[0]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[0];
-    const h8_real rg_n3_my4_x = -t11;
-    const h8_real rg_n3_my4_z = t10;
-    const h8_real rg_n2_my4_x = cos_rg_theta[1]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[1];
-    const h8_real rg_n2_my4_y = cos_rg_theta[1]*rg_dv4_x + rg_n3_my4_x*sin_rg_theta[1];
-    const h8_real rg_n1_my4_z = cos_rg_theta[0]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[0];
-    const h8_real rg_dv5_x = cos_rg_theta[3]*rg_dv4_x - rg_dv3_y*sin_rg_theta[3];
-    const h8_real rg_dv5_y = -cos_rg_theta[3]*rg_dv3_y - rg_dv4_x*sin_rg_theta[3];
-    const h8_real t14 = -rg_dv4_y*sin_rg_theta[3];
-    const h8_real rg_n4_mx5_x = t14;
-    const h8_real t15 = cos_rg_theta[3]*rg_dv4_y;
-    const h8_real rg_n4_mx5_z = t15;
-    const h8_real rg_n3_mx5_x = cos_rg_theta[2]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[2];
-    const h8_real rg_n3_mx5_z = -cos_rg_theta[2]*rg_dv5_y + rg_n4_mx5_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_x = cos_rg_theta[1]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[1];
-    const h8_real rg_n2_mx5_y = -cos_rg_theta[1]*rg_n4_mx5_z + rg_n3_mx5_x*sin_rg_theta[1];
-    const h8_real rg_n1_mx5_z = cos_rg_theta[0]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[0];
-    const h8_real rg_n4_my5_x = -t15;
-    const h8_real rg_n4_my5_z = t14;
-    const h8_real rg_n3_my5_x = cos_rg_theta[2]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[2];
-    const h8_real rg_n3_my5_z = cos_rg_theta[2]*rg_dv5_x + rg_n4_my5_x*sin_rg_theta[2];
-    const h8_real rg_n2_my5_x = cos_rg_theta[1]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[1];
-    const h8_real rg_n2_my5_y = -cos_rg_theta[1]*rg_n4_my5_z + rg_n3_my5_x*sin_rg_theta[1];
-    const h8_real rg_n1_my5_z = cos_rg_theta[0]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[0];
-    const h8_real out_g_0 = beta_17*rg_n1_mx4_z + beta_18*rg_n1_my4_z + beta_24*rg_n1_mx5_z
-        + beta_25*rg_n1_my5_z;
-    const h8_real t16 = beta_10*rg_dv3_y - beta_11*rg_dv3_x + beta_17*rg_n3_mx4_z
-        + beta_18*rg_n3_my4_z + beta_24*rg_n3_mx5_z + beta_25*rg_n3_my5_z;
-    const h8_real out_g_1 = beta_3*rg_dv2_y - beta_4*rg_dv2_x + t16;
-    const h8_real out_g_2 = t16;
-    const h8_real out_g_3 = beta_17*rg_dv4_y - beta_18*rg_dv4_x + beta_24*rg_n4_mx5_z
-        + beta_25*rg_n4_my5_z;
-    const h8_real out_g_4 = beta_24*rg_dv5_y - beta_25*rg_dv5_x;
+    h8_real cos_rs_theta[4], sin_rs_theta[4];
+    h8_sincos_n(4, theta + 1, cos_rs_theta, sin_rs_theta);
+    const h8_real rs_dv2_x = (H8_R(9.81))*sin_rs_theta[0];
+    const h8_real rs_dv2_y = (H8_R(9.81))*cos_rs_theta[0];
+    const h8_real rs_N2_z = beta_3*rs_dv2_y - beta_4*rs_dv2_x;
+    const h8_real rs_dv3_x = cos_rs_theta[1]*rs_dv2_x + rs_dv2_y*sin_rs_theta[1];
+    const h8_real rs_dv3_y = cos_rs_theta[1]*rs_dv2_y - rs_dv2_x*sin_rs_theta[1];
+    const h8_real rs_N3_z = beta_10*rs_dv3_y - beta_11*rs_dv3_x;
+    const h8_real rs_dv4_x = cos_rs_theta[2]*rs_dv3_x;
+    const h8_real rs_dv4_y = -rs_dv3_x*sin_rs_theta[2];
+    const h8_real rs_N4_x = -beta_18*rs_dv3_y;
+    const h8_real rs_N4_y = beta_17*rs_dv3_y;
+    const h8_real rs_N4_z = beta_17*rs_dv4_y - beta_18*rs_dv4_x;
+    const h8_real rs_dv5_x = cos_rs_theta[3]*rs_dv4_x - rs_dv3_y*sin_rs_theta[3];
+    const h8_real rs_dv5_y = -cos_rs_theta[3]*rs_dv3_y - rs_dv4_x*sin_rs_theta[3];
+    const h8_real rs_N5_x = -beta_25*rs_dv4_y;
+    const h8_real rs_N5_y = beta_24*rs_dv4_y;
+    const h8_real rs_N5_z = beta_24*rs_dv5_y - beta_25*rs_dv5_x;
+    const h8_real rs_n4_x = cos_rs_theta[3]*rs_N5_x + rs_N4_x - rs_N5_y*sin_rs_theta[3];
+    const h8_real rs_n4_y = rs_N4_y - rs_N5_z;
+    const h8_real rs_n4_z = cos_rs_theta[3]*rs_N5_y + rs_N4_z + rs_N5_x*sin_rs_theta[3];
+    const h8_real rs_n3_x = cos_rs_theta[2]*rs_n4_x - rs_n4_y*sin_rs_theta[2];
+    const h8_real rs_n3_z = cos_rs_theta[2]*rs_n4_y + rs_N3_z + rs_n4_x*sin_rs_theta[2];
+    const h8_real rs_n2_x = cos_rs_theta[1]*rs_n3_x + rs_n4_z*sin_rs_theta[1];
+    const h8_real rs_n2_y = -cos_rs_theta[1]*rs_n4_z + rs_n3_x*sin_rs_theta[1];
+    const h8_real rs_n2_z = rs_N2_z + rs_n3_z;
+    const h8_real rs_n1_z = cos_rs_theta[0]*rs_n2_y + rs_n2_x*sin_rs_theta[0];
+    const h8_real out_g_0 = rs_n1_z;
+    const h8_real out_g_1 = rs_n2_z;
+    const h8_real out_g_2 = rs_n3_z;
+    const h8_real out_g_3 = rs_n4_z;
+    const h8_real out_g_4 = rs_N5_z;
     if (!(isfinite(out_g_0) && isfinite(out_g_1) && isfinite(out_g_2) && isfinite(out_g_3)
         && isfinite(out_g_4))) return H8_E_OVERFLOW;
     g[0] = out_g_0;
@@ -10198,7 +9966,7 @@ int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h
     return 0;
 }
 
-/* h8_serial_forward_dynamics_beta: 738 mul, 448 add, 5 div, 15 calls, 0 selects. */
+/* h8_serial_forward_dynamics_beta: 487 mul, 336 add, 5 div, 15 calls, 0 selects. */
 int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta[5],
                                     const h8_real tau[5], const h8_real base_acc[3],
                                     const h8_real beta[31], h8_real ddtheta[5])
@@ -10357,349 +10125,151 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
         + cr_n3_5_x*sin_fd_theta[2];
     const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
     const h8_real cr_n1_5_z = cos_fd_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_fd_theta[1];
-    const h8_real rg_dv0_z = base_acc_2 + H8_R(9.81);
-    const h8_real rg_dv1_x = base_acc_0*cos_fd_theta[0] + base_acc_1*sin_fd_theta[0];
-    const h8_real rg_dv1_y = -base_acc_0*sin_fd_theta[0] + base_acc_1*cos_fd_theta[0];
-    const h8_real rg_dv2_x = cos_fd_theta[1]*rg_dv1_x + rg_dv0_z*sin_fd_theta[1];
-    const h8_real rg_dv2_y = cos_fd_theta[1]*rg_dv0_z - rg_dv1_x*sin_fd_theta[1];
-    const h8_real t48 = dtheta_0*sin_fd_theta[1];
-    const h8_real rg_w2_x = t48;
-    const h8_real t49 = cos_fd_theta[1]*dtheta_0;
-    const h8_real rg_w2_y = t49;
-    const h8_real rg_dw2_x = dtheta_1*t49;
-    const h8_real rg_dw2_y = -dtheta_1*t48;
-    const h8_real t52 = (dtheta_1*dtheta_1);
-    const h8_real t53 = (rg_w2_y*rg_w2_y);
-    const h8_real t54 = rg_w2_x*rg_w2_y;
-    const h8_real t55 = dtheta_1*rg_w2_x;
-    const h8_real t56 = -rg_dw2_y + t55;
-    const h8_real t57 = -rg_dv1_y*sin_fd_theta[1];
-    const h8_real t58 = cos_fd_theta[1]*rg_dv1_y;
-    const h8_real rg_n1_mx2_z = t58;
-    const h8_real t59 = (rg_w2_x*rg_w2_x);
-    const h8_real t60 = dtheta_1*rg_w2_y;
-    const h8_real t61 = rg_dw2_x + t60;
-    const h8_real rg_n1_my2_z = t57;
-    const h8_real t62 = rg_dw2_y + t55;
-    const h8_real t63 = -rg_dw2_x + t60;
-    const h8_real rg_n2_XX2_y = t55;
-    const h8_real t64 = -t54;
-    const h8_real rg_n2_XX2_z = t64;
-    const h8_real rg_n1_XX2_z = cos_fd_theta[1]*rg_n2_XX2_y + rg_dw2_x*sin_fd_theta[1];
-    const h8_real rg_n2_XY2_x = -t56;
-    const h8_real rg_n2_XY2_y = t61;
-    const h8_real t65 = -t53;
-    const h8_real rg_n2_XY2_z = t59 + t65;
-    const h8_real rg_n1_XY2_z = cos_fd_theta[1]*rg_n2_XY2_y + rg_n2_XY2_x*sin_fd_theta[1];
-    const h8_real rg_n2_XZ2_x = t54;
-    const h8_real rg_n2_XZ2_y = t52 - t59;
-    const h8_real rg_n2_XZ2_z = -t63;
-    const h8_real rg_n1_XZ2_z = cos_fd_theta[1]*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_fd_theta[1];
-    const h8_real rg_n2_YZ2_x = -t52 - t65;
-    const h8_real rg_n2_YZ2_y = t64;
-    const h8_real rg_n2_YZ2_z = t62;
-    const h8_real rg_n1_YZ2_z = cos_fd_theta[1]*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_fd_theta[1];
-    const h8_real rg_n2_ZZ2_x = t60;
-    const h8_real rg_n2_ZZ2_y = -t55;
-    const h8_real rg_n1_ZZ2_z = cos_fd_theta[1]*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_fd_theta[1];
-    const h8_real t66 = (H8_R(0.31))*sin_fd_theta[2];
-    const h8_real t67 = (H8_R(0.31))*cos_fd_theta[2];
-    const h8_real rg_dv3_x = cos_fd_theta[2]*rg_dv2_x + rg_dv2_y*sin_fd_theta[2] - t52*t67 - t53*t67
-        + t54*t66;
-    const h8_real rg_dv3_y = cos_fd_theta[2]*rg_dv2_y - rg_dv2_x*sin_fd_theta[2] + t52*t66 + t53*t66
-        + t54*t67;
-    const h8_real rg_dv3_z = (H8_R(0.31))*dtheta_1*rg_w2_x - rg_dv1_y - H8_R(0.31)*rg_dw2_y;
-    const h8_real t68 = cos_fd_theta[2]*rg_w2_x;
-    const h8_real t69 = rg_w2_y*sin_fd_theta[2];
-    const h8_real rg_w3_x = t68 + t69;
-    const h8_real t70 = cos_fd_theta[2]*rg_w2_y;
-    const h8_real t71 = rg_w2_x*sin_fd_theta[2];
-    const h8_real rg_w3_y = t70 - t71;
-    const h8_real rg_w3_z = dtheta_1 + dtheta_2;
-    const h8_real rg_dw3_x = cos_fd_theta[2]*rg_dw2_x + dtheta_2*t70 - dtheta_2*t71
-        + rg_dw2_y*sin_fd_theta[2];
-    const h8_real rg_dw3_y = cos_fd_theta[2]*rg_dw2_y - dtheta_2*t68 - dtheta_2*t69
-        - rg_dw2_x*sin_fd_theta[2];
-    const h8_real t74 = (rg_w3_y*rg_w3_y);
-    const h8_real t75 = (rg_w3_z*rg_w3_z);
-    const h8_real rg_f3_mx3_x = -t74 - t75;
-    const h8_real t76 = rg_w3_x*rg_w3_y;
-    const h8_real rg_f3_mx3_y = t76;
-    const h8_real t77 = rg_w3_x*rg_w3_z;
-    const h8_real t78 = -t77;
-    const h8_real t79 = rg_dw3_y + t78;
-    const h8_real rg_f3_mx3_z = -t79;
-    const h8_real rg_f2_mx3_y = cos_fd_theta[2]*rg_f3_mx3_y + rg_f3_mx3_x*sin_fd_theta[2];
-    const h8_real t80 = rg_dv3_z*sin_fd_theta[2];
-    const h8_real rg_n2_mx3_x = t80;
-    const h8_real t81 = cos_fd_theta[2]*rg_dv3_z;
-    const h8_real rg_n2_mx3_y = -H8_R(0.31)*rg_f3_mx3_z - t81;
-    const h8_real rg_n2_mx3_z = rg_dv3_y + (H8_R(0.31))*rg_f2_mx3_y;
-    const h8_real rg_n1_mx3_z = cos_fd_theta[1]*rg_n2_mx3_y + rg_n2_mx3_x*sin_fd_theta[1];
-    const h8_real rg_f3_my3_x = t76;
-    const h8_real t82 = (rg_w3_x*rg_w3_x);
-    const h8_real rg_f3_my3_y = -t75 - t82;
-    const h8_real t83 = rg_w3_y*rg_w3_z;
-    const h8_real t84 = rg_dw3_x + t83;
-    const h8_real rg_f3_my3_z = t84;
-    const h8_real rg_f2_my3_y = cos_fd_theta[2]*rg_f3_my3_y + rg_f3_my3_x*sin_fd_theta[2];
-    const h8_real rg_n2_my3_x = t81;
-    const h8_real rg_n2_my3_y = -H8_R(0.31)*rg_f3_my3_z + t80;
-    const h8_real rg_n2_my3_z = -rg_dv3_x + (H8_R(0.31))*rg_f2_my3_y;
-    const h8_real rg_n1_my3_z = cos_fd_theta[1]*rg_n2_my3_y + rg_n2_my3_x*sin_fd_theta[1];
-    const h8_real t85 = rg_dw3_y + t77;
-    const h8_real t86 = -t83;
-    const h8_real t87 = rg_dw3_x + t86;
-    const h8_real rg_n3_XX3_y = t77;
-    const h8_real t88 = -t76;
-    const h8_real rg_n3_XX3_z = t88;
-    const h8_real rg_n2_XX3_x = cos_fd_theta[2]*rg_dw3_x - rg_n3_XX3_y*sin_fd_theta[2];
-    const h8_real rg_n2_XX3_y = cos_fd_theta[2]*rg_n3_XX3_y + rg_dw3_x*sin_fd_theta[2];
-    const h8_real rg_n1_XX3_z = cos_fd_theta[1]*rg_n2_XX3_y + rg_n2_XX3_x*sin_fd_theta[1];
-    const h8_real rg_n3_XY3_x = t79;
-    const h8_real rg_n3_XY3_y = t84;
-    const h8_real rg_n3_XY3_z = -t74 + t82;
-    const h8_real rg_n2_XY3_x = cos_fd_theta[2]*rg_n3_XY3_x - rg_n3_XY3_y*sin_fd_theta[2];
-    const h8_real rg_n2_XY3_y = cos_fd_theta[2]*rg_n3_XY3_y + rg_n3_XY3_x*sin_fd_theta[2];
-    const h8_real rg_n1_XY3_z = cos_fd_theta[1]*rg_n2_XY3_y + rg_n2_XY3_x*sin_fd_theta[1];
-    const h8_real t89 = -rg_dw3_y*sin_fd_theta[2];
-    const h8_real t90 = cos_fd_theta[2]*rg_dw3_y;
-    const h8_real rg_n3_XZ3_x = t76;
-    const h8_real t91 = -t75;
-    const h8_real rg_n3_XZ3_y = -t82 - t91;
-    const h8_real rg_n3_XZ3_z = t87;
-    const h8_real rg_n2_XZ3_x = cos_fd_theta[2]*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_fd_theta[2];
-    const h8_real rg_n2_XZ3_y = cos_fd_theta[2]*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_fd_theta[2];
-    const h8_real rg_n1_XZ3_z = cos_fd_theta[1]*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_fd_theta[1];
-    const h8_real rg_n3_YZ3_x = t74 + t91;
-    const h8_real rg_n3_YZ3_y = t88;
-    const h8_real rg_n3_YZ3_z = t85;
-    const h8_real rg_n2_YZ3_x = cos_fd_theta[2]*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_fd_theta[2];
-    const h8_real rg_n2_YZ3_y = cos_fd_theta[2]*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_fd_theta[2];
-    const h8_real rg_n1_YZ3_z = cos_fd_theta[1]*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_fd_theta[1];
-    const h8_real rg_n3_ZZ3_x = t83;
-    const h8_real rg_n3_ZZ3_y = t78;
-    const h8_real rg_n2_ZZ3_x = cos_fd_theta[2]*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_fd_theta[2];
-    const h8_real rg_n2_ZZ3_y = cos_fd_theta[2]*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_fd_theta[2];
-    const h8_real rg_n1_ZZ3_z = cos_fd_theta[1]*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_fd_theta[1];
-    const h8_real t92 = rg_dw3_x*sin_fd_theta[3];
-    const h8_real t93 = (H8_R(0.37))*cos_fd_theta[3];
-    const h8_real rg_dv4_x = cos_fd_theta[3]*rg_dv3_x + rg_dv3_z*sin_fd_theta[3]
-        - H8_R(0.37)*sin_fd_theta[3]*t83 - t76*t93 - H8_R(0.37)*t92;
-    const h8_real t94 = cos_fd_theta[3]*rg_dw3_x;
-    const h8_real rg_dv4_y = cos_fd_theta[3]*rg_dv3_z - rg_dv3_x*sin_fd_theta[3]
-        + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_fd_theta[3] - t83*t93 - H8_R(0.37)*t94;
-    const h8_real rg_dv4_z = -rg_dv3_y - H8_R(0.37)*t75 - H8_R(0.37)*t82;
-    const h8_real t95 = cos_fd_theta[3]*rg_w3_x;
-    const h8_real t96 = rg_w3_z*sin_fd_theta[3];
-    const h8_real rg_w4_x = t95 + t96;
-    const h8_real t97 = cos_fd_theta[3]*rg_w3_z;
-    const h8_real t98 = rg_w3_x*sin_fd_theta[3];
-    const h8_real rg_w4_y = t97 - t98;
-    const h8_real rg_w4_z = dtheta_3 - rg_w3_y;
-    const h8_real rg_dw4_x = dtheta_3*t97 - dtheta_3*t98 + t94;
-    const h8_real rg_dw4_y = -dtheta_3*t95 - dtheta_3*t96 - t92;
-    const h8_real t103 = (rg_w4_y*rg_w4_y);
-    const h8_real t104 = (rg_w4_z*rg_w4_z);
-    const h8_real rg_f4_mx4_x = -t103 - t104;
-    const h8_real t105 = rg_w4_x*rg_w4_y;
-    const h8_real t106 = -t105;
-    const h8_real t107 = -rg_dw3_y - t106;
-    const h8_real rg_f4_mx4_y = t107;
-    const h8_real t108 = rg_w4_x*rg_w4_z;
-    const h8_real t109 = -t108;
-    const h8_real t110 = rg_dw4_y + t109;
-    const h8_real rg_f4_mx4_z = -t110;
-    const h8_real rg_f3_mx4_x = cos_fd_theta[3]*rg_f4_mx4_x - rg_f4_mx4_y*sin_fd_theta[3];
-    const h8_real rg_f3_mx4_z = cos_fd_theta[3]*rg_f4_mx4_y + rg_f4_mx4_x*sin_fd_theta[3];
-    const h8_real t111 = rg_dv4_z*sin_fd_theta[3];
-    const h8_real rg_n3_mx4_x = -H8_R(0.37)*rg_f3_mx4_z + t111;
-    const h8_real t112 = cos_fd_theta[3]*rg_dv4_z;
-    const h8_real rg_n3_mx4_z = (H8_R(0.37))*rg_f3_mx4_x - t112;
-    const h8_real rg_f2_mx4_y = -cos_fd_theta[2]*rg_f4_mx4_z + rg_f3_mx4_x*sin_fd_theta[2];
-    const h8_real rg_n2_mx4_x = cos_fd_theta[2]*rg_n3_mx4_x + rg_dv4_y*sin_fd_theta[2];
-    const h8_real rg_n2_mx4_y = -cos_fd_theta[2]*rg_dv4_y - H8_R(0.31)*rg_f3_mx4_z
-        + rg_n3_mx4_x*sin_fd_theta[2];
-    const h8_real rg_n2_mx4_z = (H8_R(0.31))*rg_f2_mx4_y + rg_n3_mx4_z;
-    const h8_real rg_n1_mx4_z = cos_fd_theta[1]*rg_n2_mx4_y + rg_n2_mx4_x*sin_fd_theta[1];
-    const h8_real t113 = rg_dw3_y + t105;
-    const h8_real rg_f4_my4_x = t113;
-    const h8_real t114 = (rg_w4_x*rg_w4_x);
-    const h8_real rg_f4_my4_y = -t104 - t114;
-    const h8_real t115 = rg_w4_y*rg_w4_z;
-    const h8_real t116 = rg_dw4_x + t115;
-    const h8_real rg_f4_my4_z = t116;
-    const h8_real rg_f3_my4_x = cos_fd_theta[3]*rg_f4_my4_x - rg_f4_my4_y*sin_fd_theta[3];
-    const h8_real rg_f3_my4_z = cos_fd_theta[3]*rg_f4_my4_y + rg_f4_my4_x*sin_fd_theta[3];
-    const h8_real rg_n3_my4_x = -H8_R(0.37)*rg_f3_my4_z + t112;
-    const h8_real rg_n3_my4_z = (H8_R(0.37))*rg_f3_my4_x + t111;
-    const h8_real rg_f2_my4_y = -cos_fd_theta[2]*rg_f4_my4_z + rg_f3_my4_x*sin_fd_theta[2];
-    const h8_real rg_n2_my4_x = cos_fd_theta[2]*rg_n3_my4_x - rg_dv4_x*sin_fd_theta[2];
-    const h8_real rg_n2_my4_y = cos_fd_theta[2]*rg_dv4_x - H8_R(0.31)*rg_f3_my4_z
-        + rg_n3_my4_x*sin_fd_theta[2];
-    const h8_real rg_n2_my4_z = (H8_R(0.31))*rg_f2_my4_y + rg_n3_my4_z;
-    const h8_real rg_n1_my4_z = cos_fd_theta[1]*rg_n2_my4_y + rg_n2_my4_x*sin_fd_theta[1];
-    const h8_real t117 = rg_dw4_y + t108;
-    const h8_real t118 = -t115;
-    const h8_real t119 = rg_dw4_x + t118;
-    const h8_real rg_n4_XX4_y = t108;
-    const h8_real rg_n4_XX4_z = t106;
-    const h8_real rg_n3_XX4_x = cos_fd_theta[3]*rg_dw4_x - rg_n4_XX4_y*sin_fd_theta[3];
-    const h8_real rg_n3_XX4_z = cos_fd_theta[3]*rg_n4_XX4_y + rg_dw4_x*sin_fd_theta[3];
-    const h8_real rg_n2_XX4_x = cos_fd_theta[2]*rg_n3_XX4_x + rg_n4_XX4_z*sin_fd_theta[2];
-    const h8_real rg_n2_XX4_y = -cos_fd_theta[2]*rg_n4_XX4_z + rg_n3_XX4_x*sin_fd_theta[2];
-    const h8_real rg_n1_XX4_z = cos_fd_theta[1]*rg_n2_XX4_y + rg_n2_XX4_x*sin_fd_theta[1];
-    const h8_real rg_n4_XY4_x = t110;
-    const h8_real rg_n4_XY4_y = t116;
-    const h8_real rg_n4_XY4_z = -t103 + t114;
-    const h8_real rg_n3_XY4_x = cos_fd_theta[3]*rg_n4_XY4_x - rg_n4_XY4_y*sin_fd_theta[3];
-    const h8_real rg_n3_XY4_z = cos_fd_theta[3]*rg_n4_XY4_y + rg_n4_XY4_x*sin_fd_theta[3];
-    const h8_real rg_n2_XY4_x = cos_fd_theta[2]*rg_n3_XY4_x + rg_n4_XY4_z*sin_fd_theta[2];
-    const h8_real rg_n2_XY4_y = -cos_fd_theta[2]*rg_n4_XY4_z + rg_n3_XY4_x*sin_fd_theta[2];
-    const h8_real rg_n1_XY4_z = cos_fd_theta[1]*rg_n2_XY4_y + rg_n2_XY4_x*sin_fd_theta[1];
-    const h8_real t120 = -rg_dw4_y*sin_fd_theta[3];
-    const h8_real t121 = cos_fd_theta[3]*rg_dw4_y;
-    const h8_real rg_n4_XZ4_x = t107;
-    const h8_real t122 = -t104;
-    const h8_real rg_n4_XZ4_y = -t114 - t122;
-    const h8_real rg_n4_XZ4_z = t119;
-    const h8_real rg_n3_XZ4_x = cos_fd_theta[3]*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_fd_theta[3];
-    const h8_real rg_n3_XZ4_z = cos_fd_theta[3]*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_fd_theta[3];
-    const h8_real rg_n2_XZ4_x = cos_fd_theta[2]*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_fd_theta[2];
-    const h8_real rg_n2_XZ4_y = -cos_fd_theta[2]*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_fd_theta[2];
-    const h8_real rg_n1_XZ4_z = cos_fd_theta[1]*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_fd_theta[1];
-    const h8_real rg_n4_YZ4_x = t103 + t122;
-    const h8_real rg_n4_YZ4_y = -t113;
-    const h8_real rg_n4_YZ4_z = t117;
-    const h8_real rg_n3_YZ4_x = cos_fd_theta[3]*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_fd_theta[3];
-    const h8_real rg_n3_YZ4_z = cos_fd_theta[3]*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_fd_theta[3];
-    const h8_real rg_n2_YZ4_x = cos_fd_theta[2]*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_fd_theta[2];
-    const h8_real rg_n2_YZ4_y = -cos_fd_theta[2]*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_fd_theta[2];
-    const h8_real rg_n1_YZ4_z = cos_fd_theta[1]*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_fd_theta[1];
-    const h8_real rg_n4_ZZ4_x = t115;
-    const h8_real rg_n4_ZZ4_y = t109;
-    const h8_real rg_n3_ZZ4_x = cos_fd_theta[3]*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_fd_theta[3];
-    const h8_real rg_n3_ZZ4_z = cos_fd_theta[3]*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_fd_theta[3];
-    const h8_real rg_n2_ZZ4_x = cos_fd_theta[2]*rg_n3_ZZ4_x + t89;
-    const h8_real rg_n2_ZZ4_y = rg_n3_ZZ4_x*sin_fd_theta[2] + t90;
-    const h8_real rg_n1_ZZ4_z = cos_fd_theta[1]*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_fd_theta[1];
-    const h8_real rg_dv5_x = cos_fd_theta[4]*rg_dv4_x + rg_dv4_z*sin_fd_theta[4];
-    const h8_real rg_dv5_y = cos_fd_theta[4]*rg_dv4_z - rg_dv4_x*sin_fd_theta[4];
-    const h8_real t123 = cos_fd_theta[4]*rg_w4_x;
-    const h8_real t124 = rg_w4_z*sin_fd_theta[4];
-    const h8_real rg_w5_x = t123 + t124;
-    const h8_real t125 = cos_fd_theta[4]*rg_w4_z;
-    const h8_real t126 = rg_w4_x*sin_fd_theta[4];
-    const h8_real rg_w5_y = t125 - t126;
-    const h8_real rg_w5_z = dtheta_4 - rg_w4_y;
-    const h8_real rg_dw5_x = cos_fd_theta[4]*rg_dw4_x + dtheta_4*t125 - dtheta_4*t126
-        - rg_dw3_y*sin_fd_theta[4];
-    const h8_real rg_dw5_y = -cos_fd_theta[4]*rg_dw3_y - dtheta_4*t123 - dtheta_4*t124
-        - rg_dw4_x*sin_fd_theta[4];
-    const h8_real t129 = (rg_w5_y*rg_w5_y);
-    const h8_real t130 = (rg_w5_z*rg_w5_z);
-    const h8_real rg_f5_mx5_x = -t129 - t130;
-    const h8_real t131 = rg_w5_x*rg_w5_y;
-    const h8_real t132 = -t131;
-    const h8_real t133 = -rg_dw4_y - t132;
-    const h8_real rg_f5_mx5_y = t133;
-    const h8_real t134 = rg_w5_x*rg_w5_z;
-    const h8_real t135 = -t134;
-    const h8_real t136 = rg_dw5_y + t135;
-    const h8_real rg_f5_mx5_z = -t136;
-    const h8_real rg_f4_mx5_x = cos_fd_theta[4]*rg_f5_mx5_x - rg_f5_mx5_y*sin_fd_theta[4];
-    const h8_real rg_f4_mx5_z = cos_fd_theta[4]*rg_f5_mx5_y + rg_f5_mx5_x*sin_fd_theta[4];
-    const h8_real t137 = -rg_dv4_y*sin_fd_theta[4];
-    const h8_real rg_n4_mx5_x = t137;
-    const h8_real t138 = cos_fd_theta[4]*rg_dv4_y;
-    const h8_real rg_n4_mx5_z = t138;
-    const h8_real rg_f3_mx5_x = cos_fd_theta[3]*rg_f4_mx5_x + rg_f5_mx5_z*sin_fd_theta[3];
-    const h8_real rg_f3_mx5_z = -cos_fd_theta[3]*rg_f5_mx5_z + rg_f4_mx5_x*sin_fd_theta[3];
-    const h8_real rg_n3_mx5_x = cos_fd_theta[3]*rg_n4_mx5_x + rg_dv5_y*sin_fd_theta[3]
-        - H8_R(0.37)*rg_f3_mx5_z;
-    const h8_real rg_n3_mx5_z = -cos_fd_theta[3]*rg_dv5_y + (H8_R(0.37))*rg_f3_mx5_x
-        + rg_n4_mx5_x*sin_fd_theta[3];
-    const h8_real rg_f2_mx5_y = -cos_fd_theta[2]*rg_f4_mx5_z + rg_f3_mx5_x*sin_fd_theta[2];
-    const h8_real rg_n2_mx5_x = cos_fd_theta[2]*rg_n3_mx5_x + rg_n4_mx5_z*sin_fd_theta[2];
-    const h8_real rg_n2_mx5_y = -cos_fd_theta[2]*rg_n4_mx5_z - H8_R(0.31)*rg_f3_mx5_z
-        + rg_n3_mx5_x*sin_fd_theta[2];
-    const h8_real rg_n2_mx5_z = (H8_R(0.31))*rg_f2_mx5_y + rg_n3_mx5_z;
-    const h8_real rg_n1_mx5_z = cos_fd_theta[1]*rg_n2_mx5_y + rg_n2_mx5_x*sin_fd_theta[1];
-    const h8_real t139 = rg_dw4_y + t131;
-    const h8_real rg_f5_my5_x = t139;
-    const h8_real t140 = (rg_w5_x*rg_w5_x);
-    const h8_real rg_f5_my5_y = -t130 - t140;
-    const h8_real t141 = rg_w5_y*rg_w5_z;
-    const h8_real t142 = rg_dw5_x + t141;
-    const h8_real rg_f5_my5_z = t142;
-    const h8_real rg_f4_my5_x = cos_fd_theta[4]*rg_f5_my5_x - rg_f5_my5_y*sin_fd_theta[4];
-    const h8_real rg_f4_my5_z = cos_fd_theta[4]*rg_f5_my5_y + rg_f5_my5_x*sin_fd_theta[4];
-    const h8_real rg_n4_my5_x = -t138;
-    const h8_real rg_n4_my5_z = t137;
-    const h8_real rg_f3_my5_x = cos_fd_theta[3]*rg_f4_my5_x + rg_f5_my5_z*sin_fd_theta[3];
-    const h8_real rg_f3_my5_z = -cos_fd_theta[3]*rg_f5_my5_z + rg_f4_my5_x*sin_fd_theta[3];
-    const h8_real rg_n3_my5_x = cos_fd_theta[3]*rg_n4_my5_x - rg_dv5_x*sin_fd_theta[3]
-        - H8_R(0.37)*rg_f3_my5_z;
-    const h8_real rg_n3_my5_z = cos_fd_theta[3]*rg_dv5_x + (H8_R(0.37))*rg_f3_my5_x
-        + rg_n4_my5_x*sin_fd_theta[3];
-    const h8_real rg_f2_my5_y = -cos_fd_theta[2]*rg_f4_my5_z + rg_f3_my5_x*sin_fd_theta[2];
-    const h8_real rg_n2_my5_x = cos_fd_theta[2]*rg_n3_my5_x + rg_n4_my5_z*sin_fd_theta[2];
-    const h8_real rg_n2_my5_y = -cos_fd_theta[2]*rg_n4_my5_z - H8_R(0.31)*rg_f3_my5_z
-        + rg_n3_my5_x*sin_fd_theta[2];
-    const h8_real rg_n2_my5_z = (H8_R(0.31))*rg_f2_my5_y + rg_n3_my5_z;
-    const h8_real rg_n1_my5_z = cos_fd_theta[1]*rg_n2_my5_y + rg_n2_my5_x*sin_fd_theta[1];
-    const h8_real t143 = rg_dw5_y + t134;
-    const h8_real t144 = -t141;
-    const h8_real t145 = rg_dw5_x + t144;
-    const h8_real rg_n5_XX5_y = t134;
-    const h8_real rg_n5_XX5_z = t132;
-    const h8_real rg_n4_XX5_x = cos_fd_theta[4]*rg_dw5_x - rg_n5_XX5_y*sin_fd_theta[4];
-    const h8_real rg_n4_XX5_z = cos_fd_theta[4]*rg_n5_XX5_y + rg_dw5_x*sin_fd_theta[4];
-    const h8_real rg_n3_XX5_x = cos_fd_theta[3]*rg_n4_XX5_x + rg_n5_XX5_z*sin_fd_theta[3];
-    const h8_real rg_n3_XX5_z = -cos_fd_theta[3]*rg_n5_XX5_z + rg_n4_XX5_x*sin_fd_theta[3];
-    const h8_real rg_n2_XX5_x = cos_fd_theta[2]*rg_n3_XX5_x + rg_n4_XX5_z*sin_fd_theta[2];
-    const h8_real rg_n2_XX5_y = -cos_fd_theta[2]*rg_n4_XX5_z + rg_n3_XX5_x*sin_fd_theta[2];
-    const h8_real rg_n1_XX5_z = cos_fd_theta[1]*rg_n2_XX5_y + rg_n2_XX5_x*sin_fd_theta[1];
-    const h8_real rg_n5_XY5_x = t136;
-    const h8_real rg_n5_XY5_y = t142;
-    const h8_real rg_n5_XY5_z = -t129 + t140;
-    const h8_real rg_n4_XY5_x = cos_fd_theta[4]*rg_n5_XY5_x - rg_n5_XY5_y*sin_fd_theta[4];
-    const h8_real rg_n4_XY5_z = cos_fd_theta[4]*rg_n5_XY5_y + rg_n5_XY5_x*sin_fd_theta[4];
-    const h8_real rg_n3_XY5_x = cos_fd_theta[3]*rg_n4_XY5_x + rg_n5_XY5_z*sin_fd_theta[3];
-    const h8_real rg_n3_XY5_z = -cos_fd_theta[3]*rg_n5_XY5_z + rg_n4_XY5_x*sin_fd_theta[3];
-    const h8_real rg_n2_XY5_x = cos_fd_theta[2]*rg_n3_XY5_x + rg_n4_XY5_z*sin_fd_theta[2];
-    const h8_real rg_n2_XY5_y = -cos_fd_theta[2]*rg_n4_XY5_z + rg_n3_XY5_x*sin_fd_theta[2];
-    const h8_real rg_n1_XY5_z = cos_fd_theta[1]*rg_n2_XY5_y + rg_n2_XY5_x*sin_fd_theta[1];
-    const h8_real rg_n5_XZ5_x = t133;
-    const h8_real t146 = -t130;
-    const h8_real rg_n5_XZ5_y = -t140 - t146;
-    const h8_real rg_n5_XZ5_z = t145;
-    const h8_real rg_n4_XZ5_x = cos_fd_theta[4]*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_fd_theta[4];
-    const h8_real rg_n4_XZ5_z = cos_fd_theta[4]*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_fd_theta[4];
-    const h8_real rg_n3_XZ5_x = cos_fd_theta[3]*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_fd_theta[3];
-    const h8_real rg_n3_XZ5_z = -cos_fd_theta[3]*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_fd_theta[3];
-    const h8_real rg_n2_XZ5_x = cos_fd_theta[2]*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_fd_theta[2];
-    const h8_real rg_n2_XZ5_y = -cos_fd_theta[2]*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_fd_theta[2];
-    const h8_real rg_n1_XZ5_z = cos_fd_theta[1]*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_fd_theta[1];
-    const h8_real rg_n5_YZ5_x = t129 + t146;
-    const h8_real rg_n5_YZ5_y = -t139;
-    const h8_real rg_n5_YZ5_z = t143;
-    const h8_real rg_n4_YZ5_x = cos_fd_theta[4]*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_fd_theta[4];
-    const h8_real rg_n4_YZ5_z = cos_fd_theta[4]*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_fd_theta[4];
-    const h8_real rg_n3_YZ5_x = cos_fd_theta[3]*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_fd_theta[3];
-    const h8_real rg_n3_YZ5_z = -cos_fd_theta[3]*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_fd_theta[3];
-    const h8_real rg_n2_YZ5_x = cos_fd_theta[2]*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_fd_theta[2];
-    const h8_real rg_n2_YZ5_y = -cos_fd_theta[2]*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_fd_theta[2];
-    const h8_real rg_n1_YZ5_z = cos_fd_theta[1]*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_fd_theta[1];
-    const h8_real rg_n5_ZZ5_x = t141;
-    const h8_real rg_n5_ZZ5_y = t135;
-    const h8_real rg_n4_ZZ5_x = cos_fd_theta[4]*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_fd_theta[4];
-    const h8_real rg_n4_ZZ5_z = cos_fd_theta[4]*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_fd_theta[4];
-    const h8_real rg_n3_ZZ5_x = cos_fd_theta[3]*rg_n4_ZZ5_x + t120;
-    const h8_real rg_n3_ZZ5_z = rg_n4_ZZ5_x*sin_fd_theta[3] + t121;
-    const h8_real rg_n2_ZZ5_x = cos_fd_theta[2]*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_fd_theta[2];
-    const h8_real rg_n2_ZZ5_y = -cos_fd_theta[2]*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_fd_theta[2];
-    const h8_real rg_n1_ZZ5_z = cos_fd_theta[1]*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_fd_theta[1];
+    const h8_real rs_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rs_dv1_x = base_acc_0*cos_fd_theta[0] + base_acc_1*sin_fd_theta[0];
+    const h8_real rs_dv1_y = -base_acc_0*sin_fd_theta[0] + base_acc_1*cos_fd_theta[0];
+    const h8_real rs_N1_z = beta_0*rs_dv1_y - beta_1*rs_dv1_x;
+    const h8_real rs_dv2_x = cos_fd_theta[1]*rs_dv1_x + rs_dv0_z*sin_fd_theta[1];
+    const h8_real rs_dv2_y = cos_fd_theta[1]*rs_dv0_z - rs_dv1_x*sin_fd_theta[1];
+    const h8_real t45 = dtheta_0*sin_fd_theta[1];
+    const h8_real rs_w2_x = t45;
+    const h8_real t46 = cos_fd_theta[1]*dtheta_0;
+    const h8_real rs_w2_y = t46;
+    const h8_real rs_dw2_x = dtheta_1*t46;
+    const h8_real rs_dw2_y = -dtheta_1*t45;
+    const h8_real t47 = (dtheta_1*dtheta_1);
+    const h8_real t48 = (rs_w2_y*rs_w2_y);
+    const h8_real t49 = (rs_w2_x*rs_w2_x);
+    const h8_real t50 = dtheta_1*rs_w2_x;
+    const h8_real t51 = dtheta_1*rs_w2_y;
+    const h8_real t52 = rs_w2_x*rs_w2_y;
+    const h8_real rs_N2_x = -beta_4*rs_dv1_y + beta_5*rs_dw2_x + beta_6*rs_dw2_y - beta_6*t50
+        + beta_7*t52 - beta_8*t47 + beta_8*t48 + beta_9*t51;
+    const h8_real rs_N2_y = beta_3*rs_dv1_y + beta_5*t50 + beta_6*rs_dw2_x + beta_6*t51 + beta_7*t47
+        - beta_7*t49 - beta_8*t52 - beta_9*t50;
+    const h8_real rs_N2_z = beta_3*rs_dv2_y - beta_4*rs_dv2_x - beta_5*t52 - beta_6*t48 + beta_6*t49
+        + beta_7*rs_dw2_x - beta_7*t51 + beta_8*rs_dw2_y + beta_8*t50;
+    const h8_real t53 = rs_w2_y*sin_fd_theta[2];
+    const h8_real t54 = (H8_R(0.31))*cos_fd_theta[2];
+    const h8_real rs_dv3_x = cos_fd_theta[2]*rs_dv2_x + rs_dv2_y*sin_fd_theta[2]
+        + (H8_R(0.31))*rs_w2_x*t53 - t47*t54 - t48*t54;
+    const h8_real t55 = cos_fd_theta[2]*rs_w2_x;
+    const h8_real t56 = (H8_R(0.31))*sin_fd_theta[2];
+    const h8_real rs_dv3_y = cos_fd_theta[2]*rs_dv2_y - rs_dv2_x*sin_fd_theta[2]
+        + (H8_R(0.31))*rs_w2_y*t55 + t47*t56 + t48*t56;
+    const h8_real rs_dv3_z = (H8_R(0.31))*dtheta_1*rs_w2_x - rs_dv1_y - H8_R(0.31)*rs_dw2_y;
+    const h8_real rs_w3_x = t53 + t55;
+    const h8_real t57 = cos_fd_theta[2]*rs_w2_y;
+    const h8_real t58 = rs_w2_x*sin_fd_theta[2];
+    const h8_real rs_w3_y = t57 - t58;
+    const h8_real rs_w3_z = dtheta_1 + dtheta_2;
+    const h8_real rs_dw3_x = cos_fd_theta[2]*rs_dw2_x + dtheta_2*t57 - dtheta_2*t58
+        + rs_dw2_y*sin_fd_theta[2];
+    const h8_real rs_dw3_y = cos_fd_theta[2]*rs_dw2_y - dtheta_2*t53 - dtheta_2*t55
+        - rs_dw2_x*sin_fd_theta[2];
+    const h8_real t59 = (rs_w3_y*rs_w3_y);
+    const h8_real t60 = (rs_w3_z*rs_w3_z);
+    const h8_real rs_F3_x = -beta_10*t59 - beta_10*t60 + beta_11*rs_w3_x*rs_w3_y;
+    const h8_real t61 = (rs_w3_x*rs_w3_x);
+    const h8_real rs_F3_y = beta_10*rs_w3_x*rs_w3_y - beta_11*t60 - beta_11*t61;
+    const h8_real t62 = rs_w3_x*rs_w3_z;
+    const h8_real t63 = rs_w3_y*rs_w3_z;
+    const h8_real rs_F3_z = -beta_10*rs_dw3_y + beta_10*t62 + beta_11*rs_dw3_x + beta_11*t63;
+    const h8_real t64 = rs_w3_x*rs_w3_y;
+    const h8_real rs_N3_x = beta_11*rs_dv3_z + beta_12*rs_dw3_x + beta_13*rs_dw3_y - beta_13*t62
+        + beta_14*t64 + beta_15*t59 - beta_15*t60 + beta_16*t63;
+    const h8_real rs_N3_y = -beta_10*rs_dv3_z + beta_12*rs_w3_x*rs_w3_z + beta_13*rs_dw3_x
+        + beta_13*rs_w3_y*rs_w3_z + beta_14*t60 - beta_14*t61 - beta_15*t64 - beta_16*t62;
+    const h8_real rs_N3_z = beta_10*rs_dv3_y - beta_11*rs_dv3_x - beta_12*t64 - beta_13*t59
+        + beta_13*t61 + beta_14*rs_dw3_x - beta_14*t63 + beta_15*rs_dw3_y + beta_15*t62;
+    const h8_real t65 = rs_dw3_x*sin_fd_theta[3];
+    const h8_real t66 = cos_fd_theta[3]*rs_w3_x;
+    const h8_real t67 = (H8_R(0.37))*rs_w3_y;
+    const h8_real t68 = rs_w3_z*sin_fd_theta[3];
+    const h8_real rs_dv4_x = cos_fd_theta[3]*rs_dv3_x + rs_dv3_z*sin_fd_theta[3] - H8_R(0.37)*t65
+        - t66*t67 - t67*t68;
+    const h8_real t69 = cos_fd_theta[3]*rs_dw3_x;
+    const h8_real t70 = cos_fd_theta[3]*rs_w3_z;
+    const h8_real rs_dv4_y = cos_fd_theta[3]*rs_dv3_z - rs_dv3_x*sin_fd_theta[3]
+        + (H8_R(0.37))*rs_w3_x*rs_w3_y*sin_fd_theta[3] - t67*t70 - H8_R(0.37)*t69;
+    const h8_real rs_dv4_z = -rs_dv3_y - H8_R(0.37)*t60 - H8_R(0.37)*t61;
+    const h8_real rs_w4_x = t66 + t68;
+    const h8_real t71 = rs_w3_x*sin_fd_theta[3];
+    const h8_real rs_w4_y = t70 - t71;
+    const h8_real rs_w4_z = dtheta_3 - rs_w3_y;
+    const h8_real rs_dw4_x = dtheta_3*t70 - dtheta_3*t71 + t69;
+    const h8_real rs_dw4_y = -dtheta_3*t66 - dtheta_3*t68 - t65;
+    const h8_real t72 = (rs_w4_y*rs_w4_y);
+    const h8_real t73 = (rs_w4_z*rs_w4_z);
+    const h8_real rs_F4_x = -beta_17*t72 - beta_17*t73 + beta_18*rs_dw3_y + beta_18*rs_w4_x*rs_w4_y;
+    const h8_real t74 = (rs_w4_x*rs_w4_x);
+    const h8_real rs_F4_y = -beta_17*rs_dw3_y + beta_17*rs_w4_x*rs_w4_y - beta_18*t73 - beta_18*t74;
+    const h8_real t75 = rs_w4_x*rs_w4_z;
+    const h8_real t76 = rs_w4_y*rs_w4_z;
+    const h8_real rs_F4_z = -beta_17*rs_dw4_y + beta_17*t75 + beta_18*rs_dw4_x + beta_18*t76;
+    const h8_real t77 = rs_w4_x*rs_w4_y;
+    const h8_real rs_N4_x = beta_18*rs_dv4_z + beta_19*rs_dw4_x + beta_20*rs_dw4_y - beta_20*t75
+        - beta_21*rs_dw3_y + beta_21*t77 + beta_22*t72 - beta_22*t73 + beta_23*t76;
+    const h8_real rs_N4_y = -beta_17*rs_dv4_z + beta_19*rs_w4_x*rs_w4_z + beta_20*rs_dw4_x
+        + beta_20*rs_w4_y*rs_w4_z + beta_21*t73 - beta_21*t74 - beta_22*rs_dw3_y - beta_22*t77
+        - beta_23*t75;
+    const h8_real rs_N4_z = beta_17*rs_dv4_y - beta_18*rs_dv4_x - beta_19*t77 - beta_20*t72
+        + beta_20*t74 + beta_21*rs_dw4_x - beta_21*t76 + beta_22*rs_dw4_y + beta_22*t75
+        - beta_23*rs_dw3_y;
+    const h8_real rs_dv5_x = cos_fd_theta[4]*rs_dv4_x + rs_dv4_z*sin_fd_theta[4];
+    const h8_real rs_dv5_y = cos_fd_theta[4]*rs_dv4_z - rs_dv4_x*sin_fd_theta[4];
+    const h8_real t78 = cos_fd_theta[4]*rs_w4_x;
+    const h8_real t79 = rs_w4_z*sin_fd_theta[4];
+    const h8_real rs_w5_x = t78 + t79;
+    const h8_real t80 = cos_fd_theta[4]*rs_w4_z;
+    const h8_real t81 = rs_w4_x*sin_fd_theta[4];
+    const h8_real rs_w5_y = t80 - t81;
+    const h8_real rs_w5_z = dtheta_4 - rs_w4_y;
+    const h8_real rs_dw5_x = cos_fd_theta[4]*rs_dw4_x + dtheta_4*t80 - dtheta_4*t81
+        - rs_dw3_y*sin_fd_theta[4];
+    const h8_real rs_dw5_y = -cos_fd_theta[4]*rs_dw3_y - dtheta_4*t78 - dtheta_4*t79
+        - rs_dw4_x*sin_fd_theta[4];
+    const h8_real t82 = (rs_w5_y*rs_w5_y);
+    const h8_real t83 = (rs_w5_z*rs_w5_z);
+    const h8_real rs_F5_x = -beta_24*t82 - beta_24*t83 + beta_25*rs_dw4_y + beta_25*rs_w5_x*rs_w5_y;
+    const h8_real t84 = (rs_w5_x*rs_w5_x);
+    const h8_real rs_F5_y = -beta_24*rs_dw4_y + beta_24*rs_w5_x*rs_w5_y - beta_25*t83 - beta_25*t84;
+    const h8_real t85 = rs_w5_x*rs_w5_z;
+    const h8_real t86 = rs_w5_y*rs_w5_z;
+    const h8_real rs_F5_z = -beta_24*rs_dw5_y + beta_24*t85 + beta_25*rs_dw5_x + beta_25*t86;
+    const h8_real t87 = rs_w5_x*rs_w5_y;
+    const h8_real rs_N5_x = -beta_25*rs_dv4_y + beta_26*rs_dw5_x + beta_27*rs_dw5_y - beta_27*t85
+        - beta_28*rs_dw4_y + beta_28*t87 + beta_29*t82 - beta_29*t83 + beta_30*t86;
+    const h8_real rs_N5_y = beta_24*rs_dv4_y + beta_26*t85 + beta_27*rs_dw5_x + beta_27*t86
+        + beta_28*t83 - beta_28*t84 - beta_29*rs_dw4_y - beta_29*t87 - beta_30*t85;
+    const h8_real rs_N5_z = beta_24*rs_dv5_y - beta_25*rs_dv5_x - beta_26*t87 - beta_27*t82
+        + beta_27*t84 + beta_28*rs_dw5_x - beta_28*t86 + beta_29*rs_dw5_y + beta_29*t85
+        - beta_30*rs_dw4_y;
+    const h8_real rs_f4_x = cos_fd_theta[4]*rs_F5_x + rs_F4_x - rs_F5_y*sin_fd_theta[4];
+    const h8_real rs_f4_y = rs_F4_y - rs_F5_z;
+    const h8_real rs_f4_z = cos_fd_theta[4]*rs_F5_y + rs_F4_z + rs_F5_x*sin_fd_theta[4];
+    const h8_real rs_n4_x = cos_fd_theta[4]*rs_N5_x + rs_N4_x - rs_N5_y*sin_fd_theta[4];
+    const h8_real rs_n4_y = rs_N4_y - rs_N5_z;
+    const h8_real rs_n4_z = cos_fd_theta[4]*rs_N5_y + rs_N4_z + rs_N5_x*sin_fd_theta[4];
+    const h8_real t88 = cos_fd_theta[3]*rs_f4_x;
+    const h8_real t89 = rs_f4_y*sin_fd_theta[3];
+    const h8_real rs_f3_x = rs_F3_x + t88 - t89;
+    const h8_real rs_f3_y = rs_F3_y - rs_f4_z;
+    const h8_real t90 = cos_fd_theta[3]*rs_f4_y;
+    const h8_real t91 = rs_f4_x*sin_fd_theta[3];
+    const h8_real rs_f3_z = rs_F3_z + t90 + t91;
+    const h8_real rs_n3_x = cos_fd_theta[3]*rs_n4_x + rs_N3_x - rs_n4_y*sin_fd_theta[3]
+        - H8_R(0.37)*t90 - H8_R(0.37)*t91;
+    const h8_real rs_n3_y = rs_N3_y - rs_n4_z;
+    const h8_real rs_n3_z = cos_fd_theta[3]*rs_n4_y + rs_N3_z + rs_n4_x*sin_fd_theta[3]
+        + (H8_R(0.37))*t88 - H8_R(0.37)*t89;
+    const h8_real t92 = cos_fd_theta[2]*rs_f3_y;
+    const h8_real t93 = rs_f3_x*sin_fd_theta[2];
+    const h8_real rs_n2_x = cos_fd_theta[2]*rs_n3_x + rs_N2_x - rs_n3_y*sin_fd_theta[2];
+    const h8_real rs_n2_y = cos_fd_theta[2]*rs_n3_y + rs_N2_y - H8_R(0.31)*rs_f3_z
+        + rs_n3_x*sin_fd_theta[2];
+    const h8_real rs_n2_z = rs_N2_z + rs_n3_z + (H8_R(0.31))*t92 + (H8_R(0.31))*t93;
+    const h8_real rs_n1_z = cos_fd_theta[1]*rs_n2_y + rs_N1_z + rs_n2_x*sin_fd_theta[1];
     const h8_real ch_l00_arg = cr_Jc1_22;
     if (!(ch_l00_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
     const h8_real ch_l00 = (ch_l00_arg > H8_R(0.0)) ? H8_SQRT(ch_l00_arg) : H8_R(0.0);
@@ -10714,92 +10284,41 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real ch_l11 = (ch_l11_arg > H8_R(0.0)) ? H8_SQRT(ch_l11_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l11) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l11 = (H8_R(1.0)/(ch_l11));
-    const h8_real t147 = ch_inv_l11*ch_l10;
-    const h8_real ch_l21 = ch_inv_l11*cr_n2_3_z - ch_l20*t147;
-    const h8_real ch_l31 = ch_inv_l11*cr_n2_4_z - ch_l30*t147;
-    const h8_real ch_l41 = ch_inv_l11*cr_n2_5_z - ch_l40*t147;
+    const h8_real t94 = ch_inv_l11*ch_l10;
+    const h8_real ch_l21 = ch_inv_l11*cr_n2_3_z - ch_l20*t94;
+    const h8_real ch_l31 = ch_inv_l11*cr_n2_4_z - ch_l30*t94;
+    const h8_real ch_l41 = ch_inv_l11*cr_n2_5_z - ch_l40*t94;
     const h8_real ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + cr_Jc3_22;
     if (!(ch_l22_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
     const h8_real ch_l22 = (ch_l22_arg > H8_R(0.0)) ? H8_SQRT(ch_l22_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l22) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l22 = (H8_R(1.0)/(ch_l22));
-    const h8_real t148 = ch_inv_l22*ch_l20;
-    const h8_real t149 = ch_inv_l22*ch_l21;
-    const h8_real ch_l32 = ch_inv_l22*cr_n3_4_z - ch_l30*t148 - ch_l31*t149;
-    const h8_real ch_l42 = ch_inv_l22*cr_n3_5_z - ch_l40*t148 - ch_l41*t149;
+    const h8_real t95 = ch_inv_l22*ch_l20;
+    const h8_real t96 = ch_inv_l22*ch_l21;
+    const h8_real ch_l32 = ch_inv_l22*cr_n3_4_z - ch_l30*t95 - ch_l31*t96;
+    const h8_real ch_l42 = ch_inv_l22*cr_n3_5_z - ch_l40*t95 - ch_l41*t96;
     const h8_real ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc4_22;
     if (!(ch_l33_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
     const h8_real ch_l33 = (ch_l33_arg > H8_R(0.0)) ? H8_SQRT(ch_l33_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l33) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l33 = (H8_R(1.0)/(ch_l33));
-    const h8_real t150 = ch_inv_l33*ch_l30;
-    const h8_real t151 = ch_inv_l33*ch_l31;
-    const h8_real t152 = ch_inv_l33*ch_l32;
-    const h8_real ch_l43 = ch_inv_l33*cr_n4_5_z - ch_l40*t150 - ch_l41*t151 - ch_l42*t152;
+    const h8_real t97 = ch_inv_l33*ch_l30;
+    const h8_real t98 = ch_inv_l33*ch_l31;
+    const h8_real t99 = ch_inv_l33*ch_l32;
+    const h8_real ch_l43 = ch_inv_l33*cr_n4_5_z - ch_l40*t97 - ch_l41*t98 - ch_l42*t99;
     const h8_real ch_l44_arg = beta_30 - (ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
         - (ch_l43*ch_l43);
     if (!(ch_l44_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
     const h8_real ch_l44 = (ch_l44_arg > H8_R(0.0)) ? H8_SQRT(ch_l44_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l44) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l44 = (H8_R(1.0)/(ch_l44));
-    const h8_real ch_y0 = -beta_0*ch_inv_l00*rg_dv1_y + beta_1*ch_inv_l00*rg_dv1_x
-        - beta_10*ch_inv_l00*rg_n1_mx3_z - beta_11*ch_inv_l00*rg_n1_my3_z
-        - beta_12*ch_inv_l00*rg_n1_XX3_z - beta_13*ch_inv_l00*rg_n1_XY3_z
-        - beta_14*ch_inv_l00*rg_n1_XZ3_z - beta_15*ch_inv_l00*rg_n1_YZ3_z
-        - beta_16*ch_inv_l00*rg_n1_ZZ3_z - beta_17*ch_inv_l00*rg_n1_mx4_z
-        - beta_18*ch_inv_l00*rg_n1_my4_z - beta_19*ch_inv_l00*rg_n1_XX4_z
-        - beta_20*ch_inv_l00*rg_n1_XY4_z - beta_21*ch_inv_l00*rg_n1_XZ4_z
-        - beta_22*ch_inv_l00*rg_n1_YZ4_z - beta_23*ch_inv_l00*rg_n1_ZZ4_z
-        - beta_24*ch_inv_l00*rg_n1_mx5_z - beta_25*ch_inv_l00*rg_n1_my5_z
-        - beta_26*ch_inv_l00*rg_n1_XX5_z - beta_27*ch_inv_l00*rg_n1_XY5_z
-        - beta_28*ch_inv_l00*rg_n1_XZ5_z - beta_29*ch_inv_l00*rg_n1_YZ5_z
-        - beta_3*ch_inv_l00*rg_n1_mx2_z - beta_30*ch_inv_l00*rg_n1_ZZ5_z
-        - beta_4*ch_inv_l00*rg_n1_my2_z - beta_5*ch_inv_l00*rg_n1_XX2_z
-        - beta_6*ch_inv_l00*rg_n1_XY2_z - beta_7*ch_inv_l00*rg_n1_XZ2_z
-        - beta_8*ch_inv_l00*rg_n1_YZ2_z - beta_9*ch_inv_l00*rg_n1_ZZ2_z + ch_inv_l00*tau_0;
-    const h8_real t153 = beta_12*rg_n3_XX3_z;
-    const h8_real t154 = beta_13*rg_n3_XY3_z;
-    const h8_real t155 = beta_14*rg_n3_XZ3_z;
-    const h8_real t156 = beta_15*rg_n3_YZ3_z;
-    const h8_real t157 = beta_19*rg_n3_XX4_z;
-    const h8_real t158 = beta_20*rg_n3_XY4_z;
-    const h8_real t159 = beta_21*rg_n3_XZ4_z;
-    const h8_real t160 = beta_22*rg_n3_YZ4_z;
-    const h8_real t161 = beta_23*rg_n3_ZZ4_z;
-    const h8_real t162 = beta_26*rg_n3_XX5_z;
-    const h8_real t163 = beta_27*rg_n3_XY5_z;
-    const h8_real t164 = beta_28*rg_n3_XZ5_z;
-    const h8_real t165 = beta_29*rg_n3_YZ5_z;
-    const h8_real t166 = beta_30*rg_n3_ZZ5_z;
-    const h8_real ch_y1 = -beta_10*ch_inv_l11*rg_n2_mx3_z - beta_11*ch_inv_l11*rg_n2_my3_z
-        - beta_17*ch_inv_l11*rg_n2_mx4_z - beta_18*ch_inv_l11*rg_n2_my4_z
-        - beta_24*ch_inv_l11*rg_n2_mx5_z - beta_25*ch_inv_l11*rg_n2_my5_z
-        - beta_3*ch_inv_l11*rg_dv2_y + beta_4*ch_inv_l11*rg_dv2_x - beta_5*ch_inv_l11*rg_n2_XX2_z
-        - beta_6*ch_inv_l11*rg_n2_XY2_z - beta_7*ch_inv_l11*rg_n2_XZ2_z
-        - beta_8*ch_inv_l11*rg_n2_YZ2_z - ch_inv_l11*t153 - ch_inv_l11*t154 - ch_inv_l11*t155
-        - ch_inv_l11*t156 - ch_inv_l11*t157 - ch_inv_l11*t158 - ch_inv_l11*t159 - ch_inv_l11*t160
-        - ch_inv_l11*t161 - ch_inv_l11*t162 - ch_inv_l11*t163 - ch_inv_l11*t164 - ch_inv_l11*t165
-        - ch_inv_l11*t166 + ch_inv_l11*tau_1 - ch_y0*t147;
-    const h8_real ch_y2 = -beta_10*ch_inv_l22*rg_dv3_y + beta_11*ch_inv_l22*rg_dv3_x
-        - beta_17*ch_inv_l22*rg_n3_mx4_z - beta_18*ch_inv_l22*rg_n3_my4_z
-        - beta_24*ch_inv_l22*rg_n3_mx5_z - beta_25*ch_inv_l22*rg_n3_my5_z - ch_inv_l22*t153
-        - ch_inv_l22*t154 - ch_inv_l22*t155 - ch_inv_l22*t156 - ch_inv_l22*t157 - ch_inv_l22*t158
-        - ch_inv_l22*t159 - ch_inv_l22*t160 - ch_inv_l22*t161 - ch_inv_l22*t162 - ch_inv_l22*t163
-        - ch_inv_l22*t164 - ch_inv_l22*t165 - ch_inv_l22*t166 + ch_inv_l22*tau_2 - ch_y0*t148
-        - ch_y1*t149;
-    const h8_real ch_y3 = -beta_17*ch_inv_l33*rg_dv4_y + beta_18*ch_inv_l33*rg_dv4_x
-        - beta_19*ch_inv_l33*rg_n4_XX4_z - beta_20*ch_inv_l33*rg_n4_XY4_z
-        - beta_21*ch_inv_l33*rg_n4_XZ4_z - beta_22*ch_inv_l33*rg_n4_YZ4_z
-        + beta_23*ch_inv_l33*rg_dw3_y - beta_24*ch_inv_l33*rg_n4_mx5_z
-        - beta_25*ch_inv_l33*rg_n4_my5_z - beta_26*ch_inv_l33*rg_n4_XX5_z
-        - beta_27*ch_inv_l33*rg_n4_XY5_z - beta_28*ch_inv_l33*rg_n4_XZ5_z
-        - beta_29*ch_inv_l33*rg_n4_YZ5_z - beta_30*ch_inv_l33*rg_n4_ZZ5_z + ch_inv_l33*tau_3
-        - ch_y0*t150 - ch_y1*t151 - ch_y2*t152;
-    const h8_real ch_y4 = -beta_24*ch_inv_l44*rg_dv5_y + beta_25*ch_inv_l44*rg_dv5_x
-        - beta_26*ch_inv_l44*rg_n5_XX5_z - beta_27*ch_inv_l44*rg_n5_XY5_z
-        - beta_28*ch_inv_l44*rg_n5_XZ5_z - beta_29*ch_inv_l44*rg_n5_YZ5_z
-        + beta_30*ch_inv_l44*rg_dw4_y - ch_inv_l44*ch_l40*ch_y0 - ch_inv_l44*ch_l41*ch_y1
-        - ch_inv_l44*ch_l42*ch_y2 - ch_inv_l44*ch_l43*ch_y3 + ch_inv_l44*tau_4;
+    const h8_real ch_y0 = -ch_inv_l00*rs_n1_z + ch_inv_l00*tau_0;
+    const h8_real ch_y1 = -ch_inv_l11*rs_n2_z + ch_inv_l11*tau_1 - ch_y0*t94;
+    const h8_real ch_y2 = -ch_inv_l22*rs_n3_z + ch_inv_l22*tau_2 - ch_y0*t95 - ch_y1*t96;
+    const h8_real ch_y3 = -ch_inv_l33*rs_n4_z + ch_inv_l33*tau_3 - ch_y0*t97 - ch_y1*t98
+        - ch_y2*t99;
+    const h8_real ch_y4 = -ch_inv_l44*ch_l40*ch_y0 - ch_inv_l44*ch_l41*ch_y1
+        - ch_inv_l44*ch_l42*ch_y2 - ch_inv_l44*ch_l43*ch_y3 - ch_inv_l44*rs_N5_z + ch_inv_l44*tau_4;
     const h8_real ch_x4 = ch_inv_l44*ch_y4;
     const h8_real ch_x3 = -ch_inv_l33*ch_l43*ch_x4 + ch_inv_l33*ch_y3;
     const h8_real ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 + ch_inv_l22*ch_y2;
@@ -10822,7 +10341,7 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     return 0;
 }
 
-/* h8_id_beta: 1417 mul, 833 add, 5 div, 18 calls, 0 selects. */
+/* h8_id_beta: 886 mul, 560 add, 5 div, 18 calls, 0 selects. */
 int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
                const h8_real beta[34], h8_real tau[8])
 {
@@ -11049,649 +10568,285 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
         - pm_jp20*t57;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
-    const h8_real t58 = dq_0*pm_jphi0;
-    const h8_real t59 = dq_1*pm_jphi1;
-    const h8_real t60 = dq_2*pm_jphi2;
+    const h8_real t58 = pm_inv_det_jp*pm_jphi0;
+    const h8_real t59 = dq_0*t58;
+    const h8_real t60 = pm_inv_det_jp*pm_jphi1;
+    const h8_real t61 = dq_1*t60;
+    const h8_real t62 = pm_inv_det_jp*pm_jphi2;
+    const h8_real t63 = dq_2*t62;
     const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        - pm_inv_det_jp*t52*t58 - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59;
-    const h8_real t61 = pm_inv_det_jp*pm_jp10;
-    const h8_real t62 = t58*t61;
-    const h8_real t63 = pm_inv_det_jp*pm_jp20;
-    const h8_real t64 = t59*t63;
-    const h8_real t65 = pm_inv_det_jp*pm_jp00;
-    const h8_real t66 = pm_jp12*t65;
-    const h8_real t67 = pm_jp02*t61;
-    const h8_real pm_dp1 = pm_jp02*t64 - pm_jp12*t58*t63 - pm_jp22*t59*t65 + pm_jp22*t62 + t60*t66
-        - t60*t67;
-    const h8_real t68 = pm_jp11*t65;
+        - t52*t59 - t53*t63 - t54*t61;
+    const h8_real t64 = pm_jp10*pm_jp22;
+    const h8_real t65 = pm_jp02*pm_jp20;
+    const h8_real t66 = pm_jp00*pm_jp12;
+    const h8_real t67 = pm_jp12*pm_jp20;
+    const h8_real t68 = pm_jp00*pm_jp22;
+    const h8_real t69 = pm_jp02*pm_jp10;
+    const h8_real pm_dp1 = t59*t64 - t59*t67 + t61*t65 - t61*t68 + t63*t66 - t63*t69;
+    const h8_real t70 = pm_jp10*pm_jp21;
+    const h8_real t71 = pm_jp01*pm_jp20;
+    const h8_real t72 = pm_jp00*pm_jp11;
     const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-        - pm_jp01*t64 - pm_jp21*t62 - t60*t68;
-    const h8_real t69 = (dq_0*dq_0);
-    const h8_real t70 = (pm_dp0*pm_dp0);
-    const h8_real t71 = (pm_dp1*pm_dp1);
-    const h8_real t72 = (pm_dp2*pm_dp2);
-    const h8_real t73 = H8_R(2.0)*t70 + H8_R(2.0)*t71 + H8_R(2.0)*t72;
-    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t69 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
-        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t69 + platform_z_refined*t3*t69 + t73;
-    const h8_real t74 = (dq_1*dq_1);
-    const h8_real t75 = H8_R(4.0)*pm_dp2;
-    const h8_real t76 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t75 - cos_phi[1]*platform_x_refined*t74
-        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t76 + platform_y_refined*t11*t74 + sin_phi[1]*t50*t74
-        - t7*t74 + t73;
-    const h8_real t77 = (dq_2*dq_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t75 - cos_phi[2]*platform_x_refined*t77
-        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t76 - platform_y_refined*t16*t77
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t77 - t13*t77 + H8_R(2.0)*t70 + H8_R(2.0)*t71
-        + H8_R(2.0)*t72;
-    const h8_real t78 = pm_inv_det_jp*pm_vp2;
-    const h8_real t79 = pm_inv_det_jp*pm_vp1;
-    const h8_real t80 = pm_inv_det_jp*pm_vp0;
-    const h8_real t81 = ddq_0*pm_jphi0;
-    const h8_real t82 = ddq_1*pm_jphi1;
-    const h8_real t83 = ddq_2*pm_jphi2;
+        - t59*t70 - t61*t71 - t63*t72;
+    const h8_real t73 = (dq_0*dq_0);
+    const h8_real t74 = (pm_dp0*pm_dp0);
+    const h8_real t75 = (pm_dp1*pm_dp1);
+    const h8_real t76 = (pm_dp2*pm_dp2);
+    const h8_real t77 = H8_R(2.0)*t74 + H8_R(2.0)*t75 + H8_R(2.0)*t76;
+    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t73 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
+        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77;
+    const h8_real t78 = (dq_1*dq_1);
+    const h8_real t79 = H8_R(4.0)*pm_dp2;
+    const h8_real t80 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t79 - cos_phi[1]*platform_x_refined*t78
+        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t80 + platform_y_refined*t11*t78 + sin_phi[1]*t50*t78
+        - t7*t78 + t77;
+    const h8_real t81 = (dq_2*dq_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t79 - cos_phi[2]*platform_x_refined*t81
+        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t80 - platform_y_refined*t16*t81
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t81 - t13*t81 + H8_R(2.0)*t74 + H8_R(2.0)*t75
+        + H8_R(2.0)*t76;
+    const h8_real t82 = pm_inv_det_jp*pm_vp2;
+    const h8_real t83 = pm_inv_det_jp*pm_vp1;
+    const h8_real t84 = pm_inv_det_jp*pm_vp0;
+    const h8_real t85 = ddq_0*t58;
+    const h8_real t86 = ddq_1*t60;
+    const h8_real t87 = ddq_2*t62;
     const h8_real pm_ddp0 = ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
         + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
-        - pm_inv_det_jp*t52*t81 - pm_inv_det_jp*t53*t83 - pm_inv_det_jp*t54*t82 - t52*t80 - t53*t78
-        - t54*t79;
-    const h8_real t84 = pm_jp00*t78;
-    const h8_real t85 = pm_jp20*t79;
-    const h8_real t86 = pm_jp10*t80;
-    const h8_real t87 = t61*t81;
-    const h8_real t88 = t63*t82;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t79 - pm_jp02*pm_jp10*t78 + pm_jp02*t85 + pm_jp02*t88
-        - pm_jp12*pm_jp20*t80 - pm_jp12*t63*t81 + pm_jp12*t84 - pm_jp22*t65*t82 + pm_jp22*t86
-        + pm_jp22*t87 + t66*t83 - t67*t83;
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t84
+        - t52*t85 - t53*t82 - t53*t87 - t54*t83 - t54*t86;
+    const h8_real t88 = pm_jp00*t82;
+    const h8_real t89 = pm_jp20*t83;
+    const h8_real t90 = pm_jp10*t84;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89
+        - pm_jp12*pm_jp20*t84 + pm_jp12*t88 + pm_jp22*t90 + t64*t85 + t65*t86 + t66*t87 - t67*t85
+        - t68*t86 - t69*t87;
     const h8_real pm_ddp2 = ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
         + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t85
-        - pm_jp01*t88 - pm_jp11*t84 - pm_jp21*t86 - pm_jp21*t87 - t68*t83;
-    h8_real cos_rg_theta[5], sin_rg_theta[5];
-    h8_sincos_n(5, q + 3, cos_rg_theta, sin_rg_theta);
-    const h8_real t89 = pm_ddp2 + H8_R(9.81);
-    const h8_real rg_dv0_z = t89;
-    const h8_real rg_dv1_x = cos_rg_theta[0]*pm_ddp0 + pm_ddp1*sin_rg_theta[0];
-    const h8_real rg_dv1_y = cos_rg_theta[0]*pm_ddp1 - pm_ddp0*sin_rg_theta[0];
-    const h8_real t92 = (dq_3*dq_3);
-    const h8_real t93 = -t92;
-    const h8_real rg_f1_mx1_x = t93;
-    const h8_real t94 = -ddq_3*sin_rg_theta[0];
-    const h8_real rg_fb0_mx1 = -cos_rg_theta[0]*rg_f1_mx1_x - t94;
-    const h8_real t95 = cos_rg_theta[0]*ddq_3;
-    const h8_real rg_fb1_mx1 = -rg_f1_mx1_x*sin_rg_theta[0] - t95;
-    const h8_real rg_f1_my1_y = t93;
-    const h8_real rg_fb0_my1 = rg_f1_my1_y*sin_rg_theta[0] + t95;
-    const h8_real rg_fb1_my1 = -cos_rg_theta[0]*rg_f1_my1_y - t94;
-    const h8_real rg_dv2_x = cos_rg_theta[1]*rg_dv1_x + rg_dv0_z*sin_rg_theta[1];
-    const h8_real rg_dv2_y = cos_rg_theta[1]*rg_dv0_z - rg_dv1_x*sin_rg_theta[1];
-    const h8_real t96 = dq_3*sin_rg_theta[1];
-    const h8_real rg_w2_x = t96;
-    const h8_real t97 = cos_rg_theta[1]*dq_3;
-    const h8_real rg_w2_y = t97;
-    const h8_real rg_dw2_x = ddq_3*sin_rg_theta[1] + dq_4*t97;
-    const h8_real rg_dw2_y = cos_rg_theta[1]*ddq_3 - dq_4*t96;
-    const h8_real t100 = (dq_4*dq_4);
-    const h8_real t101 = (rg_w2_y*rg_w2_y);
-    const h8_real rg_f2_mx2_x = -t100 - t101;
-    const h8_real t102 = rg_w2_x*rg_w2_y;
-    const h8_real t103 = ddq_4 + t102;
-    const h8_real rg_f2_mx2_y = t103;
-    const h8_real t104 = dq_4*rg_w2_x;
-    const h8_real t105 = -rg_dw2_y + t104;
-    const h8_real rg_f2_mx2_z = t105;
-    const h8_real rg_f1_mx2_x = cos_rg_theta[1]*rg_f2_mx2_x - rg_f2_mx2_y*sin_rg_theta[1];
-    const h8_real rg_f1_mx2_z = cos_rg_theta[1]*rg_f2_mx2_y + rg_f2_mx2_x*sin_rg_theta[1];
-    const h8_real t106 = -rg_dv1_y*sin_rg_theta[1];
-    const h8_real t107 = cos_rg_theta[1]*rg_dv1_y;
-    const h8_real rg_n1_mx2_z = t107;
-    const h8_real rg_fb0_mx2 = -cos_rg_theta[0]*rg_f1_mx2_x - rg_f2_mx2_z*sin_rg_theta[0];
-    const h8_real rg_fb1_mx2 = cos_rg_theta[0]*rg_f2_mx2_z - rg_f1_mx2_x*sin_rg_theta[0];
-    const h8_real t108 = -t102;
-    const h8_real t109 = ddq_4 + t108;
-    const h8_real rg_f2_my2_x = -t109;
-    const h8_real t110 = (rg_w2_x*rg_w2_x);
-    const h8_real rg_f2_my2_y = -t100 - t110;
-    const h8_real t111 = dq_4*rg_w2_y;
-    const h8_real t112 = rg_dw2_x + t111;
-    const h8_real rg_f2_my2_z = t112;
-    const h8_real rg_f1_my2_x = cos_rg_theta[1]*rg_f2_my2_x - rg_f2_my2_y*sin_rg_theta[1];
-    const h8_real rg_f1_my2_z = cos_rg_theta[1]*rg_f2_my2_y + rg_f2_my2_x*sin_rg_theta[1];
-    const h8_real rg_n1_my2_z = t106;
-    const h8_real rg_fb0_my2 = -cos_rg_theta[0]*rg_f1_my2_x - rg_f2_my2_z*sin_rg_theta[0];
-    const h8_real rg_fb1_my2 = cos_rg_theta[0]*rg_f2_my2_z - rg_f1_my2_x*sin_rg_theta[0];
-    const h8_real t113 = rg_dw2_y + t104;
-    const h8_real t114 = -rg_dw2_x + t111;
-    const h8_real rg_n2_XX2_y = t104;
-    const h8_real rg_n2_XX2_z = t108;
-    const h8_real rg_n1_XX2_z = cos_rg_theta[1]*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta[1];
-    const h8_real rg_n2_XY2_x = -t105;
-    const h8_real rg_n2_XY2_y = t112;
-    const h8_real t115 = -t101;
-    const h8_real rg_n2_XY2_z = t110 + t115;
-    const h8_real rg_n1_XY2_z = cos_rg_theta[1]*rg_n2_XY2_y + rg_n2_XY2_x*sin_rg_theta[1];
-    const h8_real rg_n2_XZ2_x = t103;
-    const h8_real rg_n2_XZ2_y = t100 - t110;
-    const h8_real rg_n2_XZ2_z = -t114;
-    const h8_real rg_n1_XZ2_z = cos_rg_theta[1]*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_rg_theta[1];
-    const h8_real rg_n2_YZ2_x = -t100 - t115;
-    const h8_real rg_n2_YZ2_y = t109;
-    const h8_real rg_n2_YZ2_z = t113;
-    const h8_real rg_n1_YZ2_z = cos_rg_theta[1]*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_rg_theta[1];
-    const h8_real rg_n2_ZZ2_x = t111;
-    const h8_real rg_n2_ZZ2_y = -t104;
-    const h8_real rg_n1_ZZ2_z = cos_rg_theta[1]*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta[1];
-    const h8_real t116 = (H8_R(0.31))*sin_rg_theta[2];
-    const h8_real t117 = (H8_R(0.31))*cos_rg_theta[2];
-    const h8_real rg_dv3_x = cos_rg_theta[2]*rg_dv2_x + ddq_4*t116 + rg_dv2_y*sin_rg_theta[2]
-        - t100*t117 - t101*t117 + t102*t116;
-    const h8_real rg_dv3_y = cos_rg_theta[2]*rg_dv2_y + ddq_4*t117 - rg_dv2_x*sin_rg_theta[2]
-        + t100*t116 + t101*t116 + t102*t117;
-    const h8_real rg_dv3_z = (H8_R(0.31))*dq_4*rg_w2_x - rg_dv1_y - H8_R(0.31)*rg_dw2_y;
-    const h8_real t118 = cos_rg_theta[2]*rg_w2_x;
-    const h8_real t119 = rg_w2_y*sin_rg_theta[2];
-    const h8_real rg_w3_x = t118 + t119;
-    const h8_real t120 = cos_rg_theta[2]*rg_w2_y;
-    const h8_real t121 = rg_w2_x*sin_rg_theta[2];
-    const h8_real rg_w3_y = t120 - t121;
-    const h8_real rg_w3_z = dq_4 + dq_5;
-    const h8_real rg_dw3_x = cos_rg_theta[2]*rg_dw2_x + dq_5*t120 - dq_5*t121
-        + rg_dw2_y*sin_rg_theta[2];
-    const h8_real rg_dw3_y = cos_rg_theta[2]*rg_dw2_y - dq_5*t118 - dq_5*t119
-        - rg_dw2_x*sin_rg_theta[2];
-    const h8_real rg_dw3_z = ddq_4 + ddq_5;
-    const h8_real t124 = (rg_w3_y*rg_w3_y);
-    const h8_real t125 = (rg_w3_z*rg_w3_z);
-    const h8_real rg_f3_mx3_x = -t124 - t125;
-    const h8_real t126 = rg_w3_x*rg_w3_y;
-    const h8_real t127 = rg_dw3_z + t126;
-    const h8_real rg_f3_mx3_y = t127;
-    const h8_real t128 = rg_w3_x*rg_w3_z;
-    const h8_real t129 = -t128;
-    const h8_real t130 = rg_dw3_y + t129;
-    const h8_real rg_f3_mx3_z = -t130;
-    const h8_real rg_f2_mx3_x = cos_rg_theta[2]*rg_f3_mx3_x - rg_f3_mx3_y*sin_rg_theta[2];
-    const h8_real rg_f2_mx3_y = cos_rg_theta[2]*rg_f3_mx3_y + rg_f3_mx3_x*sin_rg_theta[2];
-    const h8_real t131 = rg_dv3_z*sin_rg_theta[2];
-    const h8_real rg_n2_mx3_x = t131;
-    const h8_real t132 = cos_rg_theta[2]*rg_dv3_z;
-    const h8_real rg_n2_mx3_y = -H8_R(0.31)*rg_f3_mx3_z - t132;
-    const h8_real rg_n2_mx3_z = rg_dv3_y + (H8_R(0.31))*rg_f2_mx3_y;
-    const h8_real rg_f1_mx3_x = cos_rg_theta[1]*rg_f2_mx3_x - rg_f2_mx3_y*sin_rg_theta[1];
-    const h8_real rg_f1_mx3_z = cos_rg_theta[1]*rg_f2_mx3_y + rg_f2_mx3_x*sin_rg_theta[1];
-    const h8_real rg_n1_mx3_z = cos_rg_theta[1]*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta[1];
-    const h8_real rg_fb0_mx3 = -cos_rg_theta[0]*rg_f1_mx3_x - rg_f3_mx3_z*sin_rg_theta[0];
-    const h8_real rg_fb1_mx3 = cos_rg_theta[0]*rg_f3_mx3_z - rg_f1_mx3_x*sin_rg_theta[0];
-    const h8_real t133 = -t126;
-    const h8_real t134 = rg_dw3_z + t133;
-    const h8_real rg_f3_my3_x = -t134;
-    const h8_real t135 = (rg_w3_x*rg_w3_x);
-    const h8_real rg_f3_my3_y = -t125 - t135;
-    const h8_real t136 = rg_w3_y*rg_w3_z;
-    const h8_real t137 = rg_dw3_x + t136;
-    const h8_real rg_f3_my3_z = t137;
-    const h8_real rg_f2_my3_x = cos_rg_theta[2]*rg_f3_my3_x - rg_f3_my3_y*sin_rg_theta[2];
-    const h8_real rg_f2_my3_y = cos_rg_theta[2]*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta[2];
-    const h8_real rg_n2_my3_x = t132;
-    const h8_real rg_n2_my3_y = -H8_R(0.31)*rg_f3_my3_z + t131;
-    const h8_real rg_n2_my3_z = -rg_dv3_x + (H8_R(0.31))*rg_f2_my3_y;
-    const h8_real rg_f1_my3_x = cos_rg_theta[1]*rg_f2_my3_x - rg_f2_my3_y*sin_rg_theta[1];
-    const h8_real rg_f1_my3_z = cos_rg_theta[1]*rg_f2_my3_y + rg_f2_my3_x*sin_rg_theta[1];
-    const h8_real rg_n1_my3_z = cos_rg_theta[1]*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta[1];
-    const h8_real rg_fb0_my3 = -cos_rg_theta[0]*rg_f1_my3_x - rg_f3_my3_z*sin_rg_theta[0];
-    const h8_real rg_fb1_my3 = cos_rg_theta[0]*rg_f3_my3_z - rg_f1_my3_x*sin_rg_theta[0];
-    const h8_real t138 = rg_dw3_y + t128;
-    const h8_real t139 = -t136;
-    const h8_real t140 = rg_dw3_x + t139;
-    const h8_real rg_n3_XX3_y = t128;
-    const h8_real rg_n3_XX3_z = t133;
-    const h8_real rg_n2_XX3_x = cos_rg_theta[2]*rg_dw3_x - rg_n3_XX3_y*sin_rg_theta[2];
-    const h8_real rg_n2_XX3_y = cos_rg_theta[2]*rg_n3_XX3_y + rg_dw3_x*sin_rg_theta[2];
-    const h8_real rg_n1_XX3_z = cos_rg_theta[1]*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta[1];
-    const h8_real rg_n3_XY3_x = t130;
-    const h8_real rg_n3_XY3_y = t137;
-    const h8_real rg_n3_XY3_z = -t124 + t135;
-    const h8_real rg_n2_XY3_x = cos_rg_theta[2]*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta[2];
-    const h8_real rg_n2_XY3_y = cos_rg_theta[2]*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta[2];
-    const h8_real rg_n1_XY3_z = cos_rg_theta[1]*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta[1];
-    const h8_real rg_n3_XZ3_x = t127;
-    const h8_real t141 = -t125;
-    const h8_real rg_n3_XZ3_y = -t135 - t141;
-    const h8_real rg_n3_XZ3_z = t140;
-    const h8_real rg_n2_XZ3_x = cos_rg_theta[2]*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_rg_theta[2];
-    const h8_real rg_n2_XZ3_y = cos_rg_theta[2]*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_rg_theta[2];
-    const h8_real rg_n1_XZ3_z = cos_rg_theta[1]*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_rg_theta[1];
-    const h8_real rg_n3_YZ3_x = t124 + t141;
-    const h8_real rg_n3_YZ3_y = t134;
-    const h8_real rg_n3_YZ3_z = t138;
-    const h8_real rg_n2_YZ3_x = cos_rg_theta[2]*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_rg_theta[2];
-    const h8_real rg_n2_YZ3_y = cos_rg_theta[2]*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_rg_theta[2];
-    const h8_real rg_n1_YZ3_z = cos_rg_theta[1]*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_rg_theta[1];
-    const h8_real rg_n3_ZZ3_x = t136;
-    const h8_real rg_n3_ZZ3_y = t129;
-    const h8_real rg_n2_ZZ3_x = cos_rg_theta[2]*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_rg_theta[2];
-    const h8_real rg_n2_ZZ3_y = cos_rg_theta[2]*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_rg_theta[2];
-    const h8_real rg_n1_ZZ3_z = cos_rg_theta[1]*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta[1];
-    const h8_real t142 = rg_dw3_x*sin_rg_theta[3];
-    const h8_real t143 = (H8_R(0.37))*cos_rg_theta[3];
-    const h8_real rg_dv4_x = cos_rg_theta[3]*rg_dv3_x + (H8_R(0.37))*cos_rg_theta[3]*rg_dw3_z
-        + rg_dv3_z*sin_rg_theta[3] - H8_R(0.37)*sin_rg_theta[3]*t136 - t126*t143 - H8_R(0.37)*t142;
-    const h8_real t144 = cos_rg_theta[3]*rg_dw3_x;
-    const h8_real t145 = rg_dw3_z*sin_rg_theta[3];
-    const h8_real rg_dv4_y = cos_rg_theta[3]*rg_dv3_z - rg_dv3_x*sin_rg_theta[3]
-        + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_rg_theta[3] - t136*t143 - H8_R(0.37)*t144
-        - H8_R(0.37)*t145;
-    const h8_real rg_dv4_z = -rg_dv3_y - H8_R(0.37)*t125 - H8_R(0.37)*t135;
-    const h8_real t146 = cos_rg_theta[3]*rg_w3_x;
-    const h8_real t147 = rg_w3_z*sin_rg_theta[3];
-    const h8_real rg_w4_x = t146 + t147;
-    const h8_real t148 = cos_rg_theta[3]*rg_w3_z;
-    const h8_real t149 = rg_w3_x*sin_rg_theta[3];
-    const h8_real rg_w4_y = t148 - t149;
-    const h8_real rg_w4_z = dq_6 - rg_w3_y;
-    const h8_real rg_dw4_x = dq_6*t148 - dq_6*t149 + t144 + t145;
-    const h8_real rg_dw4_y = cos_rg_theta[3]*rg_dw3_z - dq_6*t146 - dq_6*t147 - t142;
-    const h8_real rg_dw4_z = ddq_6 - rg_dw3_y;
-    const h8_real t154 = (rg_w4_y*rg_w4_y);
-    const h8_real t155 = (rg_w4_z*rg_w4_z);
-    const h8_real rg_f4_mx4_x = -t154 - t155;
-    const h8_real t156 = rg_w4_x*rg_w4_y;
-    const h8_real t157 = rg_dw4_z + t156;
-    const h8_real rg_f4_mx4_y = t157;
-    const h8_real t158 = rg_w4_x*rg_w4_z;
-    const h8_real t159 = -t158;
-    const h8_real t160 = rg_dw4_y + t159;
-    const h8_real rg_f4_mx4_z = -t160;
-    const h8_real rg_f3_mx4_x = cos_rg_theta[3]*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta[3];
-    const h8_real rg_f3_mx4_z = cos_rg_theta[3]*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta[3];
-    const h8_real t161 = rg_dv4_z*sin_rg_theta[3];
-    const h8_real rg_n3_mx4_x = -H8_R(0.37)*rg_f3_mx4_z + t161;
-    const h8_real t162 = cos_rg_theta[3]*rg_dv4_z;
-    const h8_real rg_n3_mx4_z = (H8_R(0.37))*rg_f3_mx4_x - t162;
-    const h8_real rg_f2_mx4_x = cos_rg_theta[2]*rg_f3_mx4_x + rg_f4_mx4_z*sin_rg_theta[2];
-    const h8_real rg_f2_mx4_y = -cos_rg_theta[2]*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_x = cos_rg_theta[2]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_y = -cos_rg_theta[2]*rg_dv4_y - H8_R(0.31)*rg_f3_mx4_z
-        + rg_n3_mx4_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_z = (H8_R(0.31))*rg_f2_mx4_y + rg_n3_mx4_z;
-    const h8_real rg_f1_mx4_x = cos_rg_theta[1]*rg_f2_mx4_x - rg_f2_mx4_y*sin_rg_theta[1];
-    const h8_real rg_f1_mx4_z = cos_rg_theta[1]*rg_f2_mx4_y + rg_f2_mx4_x*sin_rg_theta[1];
-    const h8_real rg_n1_mx4_z = cos_rg_theta[1]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[1];
-    const h8_real rg_fb0_mx4 = -cos_rg_theta[0]*rg_f1_mx4_x - rg_f3_mx4_z*sin_rg_theta[0];
-    const h8_real rg_fb1_mx4 = cos_rg_theta[0]*rg_f3_mx4_z - rg_f1_mx4_x*sin_rg_theta[0];
-    const h8_real t163 = -t156;
-    const h8_real t164 = rg_dw4_z + t163;
-    const h8_real rg_f4_my4_x = -t164;
-    const h8_real t165 = (rg_w4_x*rg_w4_x);
-    const h8_real rg_f4_my4_y = -t155 - t165;
-    const h8_real t166 = rg_w4_y*rg_w4_z;
-    const h8_real t167 = rg_dw4_x + t166;
-    const h8_real rg_f4_my4_z = t167;
-    const h8_real rg_f3_my4_x = cos_rg_theta[3]*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta[3];
-    const h8_real rg_f3_my4_z = cos_rg_theta[3]*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta[3];
-    const h8_real rg_n3_my4_x = -H8_R(0.37)*rg_f3_my4_z + t162;
-    const h8_real rg_n3_my4_z = (H8_R(0.37))*rg_f3_my4_x + t161;
-    const h8_real rg_f2_my4_x = cos_rg_theta[2]*rg_f3_my4_x + rg_f4_my4_z*sin_rg_theta[2];
-    const h8_real rg_f2_my4_y = -cos_rg_theta[2]*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_x = cos_rg_theta[2]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_y = cos_rg_theta[2]*rg_dv4_x - H8_R(0.31)*rg_f3_my4_z
-        + rg_n3_my4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_z = (H8_R(0.31))*rg_f2_my4_y + rg_n3_my4_z;
-    const h8_real rg_f1_my4_x = cos_rg_theta[1]*rg_f2_my4_x - rg_f2_my4_y*sin_rg_theta[1];
-    const h8_real rg_f1_my4_z = cos_rg_theta[1]*rg_f2_my4_y + rg_f2_my4_x*sin_rg_theta[1];
-    const h8_real rg_n1_my4_z = cos_rg_theta[1]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[1];
-    const h8_real rg_fb0_my4 = -cos_rg_theta[0]*rg_f1_my4_x - rg_f3_my4_z*sin_rg_theta[0];
-    const h8_real rg_fb1_my4 = cos_rg_theta[0]*rg_f3_my4_z - rg_f1_my4_x*sin_rg_theta[0];
-    const h8_real t168 = rg_dw4_y + t158;
-    const h8_real t169 = -t166;
-    const h8_real t170 = rg_dw4_x + t169;
-    const h8_real rg_n4_XX4_y = t158;
-    const h8_real rg_n4_XX4_z = t163;
-    const h8_real rg_n3_XX4_x = cos_rg_theta[3]*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta[3];
-    const h8_real rg_n3_XX4_z = cos_rg_theta[3]*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta[3];
-    const h8_real rg_n2_XX4_x = cos_rg_theta[2]*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XX4_y = -cos_rg_theta[2]*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta[2];
-    const h8_real rg_n1_XX4_z = cos_rg_theta[1]*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta[1];
-    const h8_real rg_n4_XY4_x = t160;
-    const h8_real rg_n4_XY4_y = t167;
-    const h8_real rg_n4_XY4_z = -t154 + t165;
-    const h8_real rg_n3_XY4_x = cos_rg_theta[3]*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta[3];
-    const h8_real rg_n3_XY4_z = cos_rg_theta[3]*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta[3];
-    const h8_real rg_n2_XY4_x = cos_rg_theta[2]*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XY4_y = -cos_rg_theta[2]*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta[2];
-    const h8_real rg_n1_XY4_z = cos_rg_theta[1]*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta[1];
-    const h8_real rg_n4_XZ4_x = t157;
-    const h8_real t171 = -t155;
-    const h8_real rg_n4_XZ4_y = -t165 - t171;
-    const h8_real rg_n4_XZ4_z = t170;
-    const h8_real rg_n3_XZ4_x = cos_rg_theta[3]*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta[3];
-    const h8_real rg_n3_XZ4_z = cos_rg_theta[3]*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta[3];
-    const h8_real rg_n2_XZ4_x = cos_rg_theta[2]*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XZ4_y = -cos_rg_theta[2]*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta[2];
-    const h8_real rg_n1_XZ4_z = cos_rg_theta[1]*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta[1];
-    const h8_real rg_n4_YZ4_x = t154 + t171;
-    const h8_real rg_n4_YZ4_y = t164;
-    const h8_real rg_n4_YZ4_z = t168;
-    const h8_real rg_n3_YZ4_x = cos_rg_theta[3]*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta[3];
-    const h8_real rg_n3_YZ4_z = cos_rg_theta[3]*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta[3];
-    const h8_real rg_n2_YZ4_x = cos_rg_theta[2]*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta[2];
-    const h8_real rg_n2_YZ4_y = -cos_rg_theta[2]*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta[2];
-    const h8_real rg_n1_YZ4_z = cos_rg_theta[1]*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta[1];
-    const h8_real rg_n4_ZZ4_x = t166;
-    const h8_real rg_n4_ZZ4_y = t159;
-    const h8_real rg_n3_ZZ4_x = cos_rg_theta[3]*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta[3];
-    const h8_real rg_n3_ZZ4_z = cos_rg_theta[3]*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta[3];
-    const h8_real rg_n2_ZZ4_x = cos_rg_theta[2]*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta[2];
-    const h8_real rg_n2_ZZ4_y = -cos_rg_theta[2]*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta[2];
-    const h8_real rg_n1_ZZ4_z = cos_rg_theta[1]*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta[1];
-    const h8_real rg_dv5_x = cos_rg_theta[4]*rg_dv4_x + rg_dv4_z*sin_rg_theta[4];
-    const h8_real rg_dv5_y = cos_rg_theta[4]*rg_dv4_z - rg_dv4_x*sin_rg_theta[4];
-    const h8_real t172 = cos_rg_theta[4]*rg_w4_x;
-    const h8_real t173 = rg_w4_z*sin_rg_theta[4];
-    const h8_real rg_w5_x = t172 + t173;
-    const h8_real t174 = cos_rg_theta[4]*rg_w4_z;
-    const h8_real t175 = rg_w4_x*sin_rg_theta[4];
-    const h8_real rg_w5_y = t174 - t175;
-    const h8_real rg_w5_z = dq_7 - rg_w4_y;
-    const h8_real rg_dw5_x = cos_rg_theta[4]*rg_dw4_x + dq_7*t174 - dq_7*t175
-        + rg_dw4_z*sin_rg_theta[4];
-    const h8_real rg_dw5_y = cos_rg_theta[4]*rg_dw4_z - dq_7*t172 - dq_7*t173
-        - rg_dw4_x*sin_rg_theta[4];
-    const h8_real rg_dw5_z = ddq_7 - rg_dw4_y;
-    const h8_real t178 = (rg_w5_y*rg_w5_y);
-    const h8_real t179 = (rg_w5_z*rg_w5_z);
-    const h8_real rg_f5_mx5_x = -t178 - t179;
-    const h8_real t180 = rg_w5_x*rg_w5_y;
-    const h8_real t181 = rg_dw5_z + t180;
-    const h8_real rg_f5_mx5_y = t181;
-    const h8_real t182 = rg_w5_x*rg_w5_z;
-    const h8_real t183 = -t182;
-    const h8_real t184 = rg_dw5_y + t183;
-    const h8_real rg_f5_mx5_z = -t184;
-    const h8_real rg_f4_mx5_x = cos_rg_theta[4]*rg_f5_mx5_x - rg_f5_mx5_y*sin_rg_theta[4];
-    const h8_real rg_f4_mx5_z = cos_rg_theta[4]*rg_f5_mx5_y + rg_f5_mx5_x*sin_rg_theta[4];
-    const h8_real t185 = -rg_dv4_y*sin_rg_theta[4];
-    const h8_real rg_n4_mx5_x = t185;
-    const h8_real t186 = cos_rg_theta[4]*rg_dv4_y;
-    const h8_real rg_n4_mx5_z = t186;
-    const h8_real rg_f3_mx5_x = cos_rg_theta[3]*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta[3];
-    const h8_real rg_f3_mx5_z = -cos_rg_theta[3]*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta[3];
-    const h8_real rg_n3_mx5_x = cos_rg_theta[3]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[3]
-        - H8_R(0.37)*rg_f3_mx5_z;
-    const h8_real rg_n3_mx5_z = -cos_rg_theta[3]*rg_dv5_y + (H8_R(0.37))*rg_f3_mx5_x
-        + rg_n4_mx5_x*sin_rg_theta[3];
-    const h8_real rg_f2_mx5_x = cos_rg_theta[2]*rg_f3_mx5_x + rg_f4_mx5_z*sin_rg_theta[2];
-    const h8_real rg_f2_mx5_y = -cos_rg_theta[2]*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_x = cos_rg_theta[2]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_y = -cos_rg_theta[2]*rg_n4_mx5_z - H8_R(0.31)*rg_f3_mx5_z
-        + rg_n3_mx5_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_z = (H8_R(0.31))*rg_f2_mx5_y + rg_n3_mx5_z;
-    const h8_real rg_f1_mx5_x = cos_rg_theta[1]*rg_f2_mx5_x - rg_f2_mx5_y*sin_rg_theta[1];
-    const h8_real rg_f1_mx5_z = cos_rg_theta[1]*rg_f2_mx5_y + rg_f2_mx5_x*sin_rg_theta[1];
-    const h8_real rg_n1_mx5_z = cos_rg_theta[1]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[1];
-    const h8_real rg_fb0_mx5 = -cos_rg_theta[0]*rg_f1_mx5_x - rg_f3_mx5_z*sin_rg_theta[0];
-    const h8_real rg_fb1_mx5 = cos_rg_theta[0]*rg_f3_mx5_z - rg_f1_mx5_x*sin_rg_theta[0];
-    const h8_real t187 = -t180;
-    const h8_real t188 = rg_dw5_z + t187;
-    const h8_real rg_f5_my5_x = -t188;
-    const h8_real t189 = (rg_w5_x*rg_w5_x);
-    const h8_real rg_f5_my5_y = -t179 - t189;
-    const h8_real t190 = rg_w5_y*rg_w5_z;
-    const h8_real t191 = rg_dw5_x + t190;
-    const h8_real rg_f5_my5_z = t191;
-    const h8_real rg_f4_my5_x = cos_rg_theta[4]*rg_f5_my5_x - rg_f5_my5_y*sin_rg_theta[4];
-    const h8_real rg_f4_my5_z = cos_rg_theta[4]*rg_f5_my5_y + rg_f5_my5_x*sin_rg_theta[4];
-    const h8_real rg_n4_my5_x = -t186;
-    const h8_real rg_n4_my5_z = t185;
-    const h8_real rg_f3_my5_x = cos_rg_theta[3]*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta[3];
-    const h8_real rg_f3_my5_z = -cos_rg_theta[3]*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta[3];
-    const h8_real rg_n3_my5_x = cos_rg_theta[3]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[3]
-        - H8_R(0.37)*rg_f3_my5_z;
-    const h8_real rg_n3_my5_z = cos_rg_theta[3]*rg_dv5_x + (H8_R(0.37))*rg_f3_my5_x
-        + rg_n4_my5_x*sin_rg_theta[3];
-    const h8_real rg_f2_my5_x = cos_rg_theta[2]*rg_f3_my5_x + rg_f4_my5_z*sin_rg_theta[2];
-    const h8_real rg_f2_my5_y = -cos_rg_theta[2]*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta[2];
-    const h8_real rg_n2_my5_x = cos_rg_theta[2]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[2];
-    const h8_real rg_n2_my5_y = -cos_rg_theta[2]*rg_n4_my5_z - H8_R(0.31)*rg_f3_my5_z
-        + rg_n3_my5_x*sin_rg_theta[2];
-    const h8_real rg_n2_my5_z = (H8_R(0.31))*rg_f2_my5_y + rg_n3_my5_z;
-    const h8_real rg_f1_my5_x = cos_rg_theta[1]*rg_f2_my5_x - rg_f2_my5_y*sin_rg_theta[1];
-    const h8_real rg_f1_my5_z = cos_rg_theta[1]*rg_f2_my5_y + rg_f2_my5_x*sin_rg_theta[1];
-    const h8_real rg_n1_my5_z = cos_rg_theta[1]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[1];
-    const h8_real rg_fb0_my5 = -cos_rg_theta[0]*rg_f1_my5_x - rg_f3_my5_z*sin_rg_theta[0];
-    const h8_real rg_fb1_my5 = cos_rg_theta[0]*rg_f3_my5_z - rg_f1_my5_x*sin_rg_theta[0];
-    const h8_real t192 = rg_dw5_y + t182;
-    const h8_real t193 = -t190;
-    const h8_real t194 = rg_dw5_x + t193;
-    const h8_real rg_n5_XX5_y = t182;
-    const h8_real rg_n5_XX5_z = t187;
-    const h8_real rg_n4_XX5_x = cos_rg_theta[4]*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta[4];
-    const h8_real rg_n4_XX5_z = cos_rg_theta[4]*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta[4];
-    const h8_real rg_n3_XX5_x = cos_rg_theta[3]*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XX5_z = -cos_rg_theta[3]*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta[3];
-    const h8_real rg_n2_XX5_x = cos_rg_theta[2]*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XX5_y = -cos_rg_theta[2]*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta[2];
-    const h8_real rg_n1_XX5_z = cos_rg_theta[1]*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta[1];
-    const h8_real rg_n5_XY5_x = t184;
-    const h8_real rg_n5_XY5_y = t191;
-    const h8_real rg_n5_XY5_z = -t178 + t189;
-    const h8_real rg_n4_XY5_x = cos_rg_theta[4]*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta[4];
-    const h8_real rg_n4_XY5_z = cos_rg_theta[4]*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta[4];
-    const h8_real rg_n3_XY5_x = cos_rg_theta[3]*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XY5_z = -cos_rg_theta[3]*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta[3];
-    const h8_real rg_n2_XY5_x = cos_rg_theta[2]*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XY5_y = -cos_rg_theta[2]*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta[2];
-    const h8_real rg_n1_XY5_z = cos_rg_theta[1]*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta[1];
-    const h8_real rg_n5_XZ5_x = t181;
-    const h8_real t195 = -t179;
-    const h8_real rg_n5_XZ5_y = -t189 - t195;
-    const h8_real rg_n5_XZ5_z = t194;
-    const h8_real rg_n4_XZ5_x = cos_rg_theta[4]*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta[4];
-    const h8_real rg_n4_XZ5_z = cos_rg_theta[4]*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta[4];
-    const h8_real rg_n3_XZ5_x = cos_rg_theta[3]*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XZ5_z = -cos_rg_theta[3]*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta[3];
-    const h8_real rg_n2_XZ5_x = cos_rg_theta[2]*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XZ5_y = -cos_rg_theta[2]*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta[2];
-    const h8_real rg_n1_XZ5_z = cos_rg_theta[1]*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta[1];
-    const h8_real rg_n5_YZ5_x = t178 + t195;
-    const h8_real rg_n5_YZ5_y = t188;
-    const h8_real rg_n5_YZ5_z = t192;
-    const h8_real rg_n4_YZ5_x = cos_rg_theta[4]*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta[4];
-    const h8_real rg_n4_YZ5_z = cos_rg_theta[4]*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta[4];
-    const h8_real rg_n3_YZ5_x = cos_rg_theta[3]*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta[3];
-    const h8_real rg_n3_YZ5_z = -cos_rg_theta[3]*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta[3];
-    const h8_real rg_n2_YZ5_x = cos_rg_theta[2]*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_YZ5_y = -cos_rg_theta[2]*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta[2];
-    const h8_real rg_n1_YZ5_z = cos_rg_theta[1]*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta[1];
-    const h8_real rg_n5_ZZ5_x = t190;
-    const h8_real rg_n5_ZZ5_y = t183;
-    const h8_real rg_n4_ZZ5_x = cos_rg_theta[4]*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta[4];
-    const h8_real rg_n4_ZZ5_z = cos_rg_theta[4]*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta[4];
-    const h8_real rg_n3_ZZ5_x = cos_rg_theta[3]*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta[3];
-    const h8_real rg_n3_ZZ5_z = -cos_rg_theta[3]*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta[3];
-    const h8_real rg_n2_ZZ5_x = cos_rg_theta[2]*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_ZZ5_y = -cos_rg_theta[2]*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta[2];
-    const h8_real rg_n1_ZZ5_z = cos_rg_theta[1]*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta[1];
-    const h8_real t199 = pm_jp01*t61;
-    const h8_real t200 = pm_jp22*rg_fb1_mx1;
-    const h8_real t201 = pm_inv_det_jp*rg_fb0_mx1;
-    const h8_real hr_lam0_1 = -pm_jp12*rg_fb1_mx1*t63 + t200*t61 - t201*t52 + t201*t55;
-    const h8_real hr_lam1_1 = pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1
-        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1 - t200*t65 - t201*t54;
-    const h8_real hr_lam2_1 = rg_fb1_mx1*t66 - rg_fb1_mx1*t67 - t201*t53 + t201*t57;
-    const h8_real t202 = pm_jp22*rg_fb1_my1;
-    const h8_real t203 = pm_inv_det_jp*rg_fb0_my1;
-    const h8_real hr_lam0_2 = -pm_jp12*rg_fb1_my1*t63 + t202*t61 - t203*t52 + t203*t55;
-    const h8_real hr_lam1_2 = pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1
-        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1 - t202*t65 - t203*t54;
-    const h8_real hr_lam2_2 = rg_fb1_my1*t66 - rg_fb1_my1*t67 - t203*t53 + t203*t57;
-    const h8_real t207 = pm_jp21*rg_f1_mx2_z;
-    const h8_real t208 = pm_jp22*rg_fb1_mx2;
-    const h8_real t209 = pm_inv_det_jp*rg_fb0_mx2;
-    const h8_real hr_lam0_11 = -pm_jp11*rg_f1_mx2_z*t63 - pm_jp12*rg_fb1_mx2*t63 + t207*t61
-        + t208*t61 - t209*t52 + t209*t55;
-    const h8_real hr_lam1_11 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2
-        - t207*t65 - t208*t65 - t209*t54;
-    const h8_real hr_lam2_11 = -rg_f1_mx2_z*t199 + rg_f1_mx2_z*t68 + rg_fb1_mx2*t66 - rg_fb1_mx2*t67
-        - t209*t53 + t209*t57;
-    const h8_real t210 = pm_jp21*rg_f1_my2_z;
-    const h8_real t211 = pm_jp22*rg_fb1_my2;
-    const h8_real t212 = pm_inv_det_jp*rg_fb0_my2;
-    const h8_real hr_lam0_12 = -pm_jp11*rg_f1_my2_z*t63 - pm_jp12*rg_fb1_my2*t63 + t210*t61
-        + t211*t61 - t212*t52 + t212*t55;
-    const h8_real hr_lam1_12 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2
-        - t210*t65 - t211*t65 - t212*t54;
-    const h8_real hr_lam2_12 = -rg_f1_my2_z*t199 + rg_f1_my2_z*t68 + rg_fb1_my2*t66 - rg_fb1_my2*t67
-        - t212*t53 + t212*t57;
-    const h8_real t219 = pm_jp21*rg_f1_mx3_z;
-    const h8_real t220 = pm_jp22*rg_fb1_mx3;
-    const h8_real t221 = pm_inv_det_jp*rg_fb0_mx3;
-    const h8_real hr_lam0_21 = -pm_jp11*rg_f1_mx3_z*t63 - pm_jp12*rg_fb1_mx3*t63 + t219*t61
-        + t220*t61 - t221*t52 + t221*t55;
-    const h8_real hr_lam1_21 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3
-        - t219*t65 - t220*t65 - t221*t54;
-    const h8_real hr_lam2_21 = -rg_f1_mx3_z*t199 + rg_f1_mx3_z*t68 + rg_fb1_mx3*t66 - rg_fb1_mx3*t67
-        - t221*t53 + t221*t57;
-    const h8_real t222 = pm_jp21*rg_f1_my3_z;
-    const h8_real t223 = pm_jp22*rg_fb1_my3;
-    const h8_real t224 = pm_inv_det_jp*rg_fb0_my3;
-    const h8_real hr_lam0_22 = -pm_jp11*rg_f1_my3_z*t63 - pm_jp12*rg_fb1_my3*t63 + t222*t61
-        + t223*t61 - t224*t52 + t224*t55;
-    const h8_real hr_lam1_22 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3
-        - t222*t65 - t223*t65 - t224*t54;
-    const h8_real hr_lam2_22 = -rg_f1_my3_z*t199 + rg_f1_my3_z*t68 + rg_fb1_my3*t66 - rg_fb1_my3*t67
-        - t224*t53 + t224*t57;
-    const h8_real t231 = pm_jp21*rg_f1_mx4_z;
-    const h8_real t232 = pm_jp22*rg_fb1_mx4;
-    const h8_real t233 = pm_inv_det_jp*rg_fb0_mx4;
-    const h8_real hr_lam0_31 = -pm_jp11*rg_f1_mx4_z*t63 - pm_jp12*rg_fb1_mx4*t63 + t231*t61
-        + t232*t61 - t233*t52 + t233*t55;
-    const h8_real hr_lam1_31 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4
-        - t231*t65 - t232*t65 - t233*t54;
-    const h8_real hr_lam2_31 = -rg_f1_mx4_z*t199 + rg_f1_mx4_z*t68 + rg_fb1_mx4*t66 - rg_fb1_mx4*t67
-        - t233*t53 + t233*t57;
-    const h8_real t234 = pm_jp21*rg_f1_my4_z;
-    const h8_real t235 = pm_jp22*rg_fb1_my4;
-    const h8_real t236 = pm_inv_det_jp*rg_fb0_my4;
-    const h8_real hr_lam0_32 = -pm_jp11*rg_f1_my4_z*t63 - pm_jp12*rg_fb1_my4*t63 + t234*t61
-        + t235*t61 - t236*t52 + t236*t55;
-    const h8_real hr_lam1_32 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4
-        - t234*t65 - t235*t65 - t236*t54;
-    const h8_real hr_lam2_32 = -rg_f1_my4_z*t199 + rg_f1_my4_z*t68 + rg_fb1_my4*t66 - rg_fb1_my4*t67
-        - t236*t53 + t236*t57;
-    const h8_real t243 = pm_jp21*rg_f1_mx5_z;
-    const h8_real t244 = pm_jp22*rg_fb1_mx5;
-    const h8_real t245 = pm_inv_det_jp*rg_fb0_mx5;
-    const h8_real hr_lam0_41 = -pm_jp11*rg_f1_mx5_z*t63 - pm_jp12*rg_fb1_mx5*t63 + t243*t61
-        + t244*t61 - t245*t52 + t245*t55;
-    const h8_real hr_lam1_41 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5
-        - t243*t65 - t244*t65 - t245*t54;
-    const h8_real hr_lam2_41 = -rg_f1_mx5_z*t199 + rg_f1_mx5_z*t68 + rg_fb1_mx5*t66 - rg_fb1_mx5*t67
-        - t245*t53 + t245*t57;
-    const h8_real t246 = pm_jp21*rg_f1_my5_z;
-    const h8_real t247 = pm_jp22*rg_fb1_my5;
-    const h8_real t248 = pm_inv_det_jp*rg_fb0_my5;
-    const h8_real hr_lam0_42 = -pm_jp11*rg_f1_my5_z*t63 - pm_jp12*rg_fb1_my5*t63 + t246*t61
-        + t247*t61 - t248*t52 + t248*t55;
-    const h8_real hr_lam1_42 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5
-        - t246*t65 - t247*t65 - t248*t54;
-    const h8_real hr_lam2_42 = -rg_f1_my5_z*t199 + rg_f1_my5_z*t68 + rg_fb1_my5*t66 - rg_fb1_my5*t67
-        - t248*t53 + t248*t57;
-    const h8_real hr_e5_m_p = t89;
-    const h8_real t252 = pm_jp21*t61;
-    const h8_real t253 = pm_ddp0*pm_inv_det_jp;
-    const h8_real t254 = pm_jp12*t63;
-    const h8_real hr_y0_m_p = hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
-        - hr_e5_m_p*pm_jphi0*t252 + pm_ddp0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0 - pm_ddp1*pm_jphi0*t254
-        - pm_jphi0*t253*t52;
-    const h8_real t255 = hr_e5_m_p*pm_jphi1;
-    const h8_real t256 = pm_jp21*t65;
-    const h8_real t257 = pm_jphi1*t253;
-    const h8_real t258 = pm_ddp1*pm_jphi1;
-    const h8_real t259 = pm_jp02*t63;
-    const h8_real t260 = pm_jp01*t63;
-    const h8_real t261 = pm_jp22*t65;
-    const h8_real hr_y1_m_p = t255*t256 - t255*t260 - t257*t54 + t257*t56 + t258*t259 - t258*t261;
-    const h8_real hr_y2_m_p = hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-        - hr_e5_m_p*pm_jphi2*t68 + pm_ddp0*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2 - pm_ddp1*pm_jphi2*t67 - pm_jphi2*t253*t53;
-    const h8_real hr_e0_m_a = (H8_R(4.905))*cos_phi[0] + (H8_R(0.3333333333333333))*ddq_0;
-    const h8_real hr_e1_m_a = (H8_R(4.905))*cos_phi[1] + (H8_R(0.3333333333333333))*ddq_1;
-    const h8_real hr_e2_m_a = (H8_R(4.905))*cos_phi[2] + (H8_R(0.3333333333333333))*ddq_2;
-    const h8_real hr_e0_m_b = (H8_R(9.81))*cos_phi[0] + ddq_0;
-    const h8_real hr_e1_m_b = (H8_R(9.81))*cos_phi[1] + ddq_1;
-    const h8_real hr_e2_m_b = (H8_R(9.81))*cos_phi[2] + ddq_2;
-    const h8_real hr_e3_m_b = H8_R(3.0)*pm_ddp0;
-    const h8_real hr_e4_m_b = H8_R(3.0)*pm_ddp1;
-    const h8_real hr_e5_m_b = H8_R(3.0)*pm_ddp2 + H8_R(29.43);
-    const h8_real t262 = hr_e3_m_b*pm_inv_det_jp;
-    const h8_real t263 = pm_jphi0*t262;
-    const h8_real t264 = hr_e4_m_b*pm_jphi0;
-    const h8_real t265 = hr_e5_m_b*pm_jphi0;
-    const h8_real hr_y0_m_b = hr_e0_m_b + pm_jp11*t265*t63 + pm_jp22*t264*t61 - t252*t265
-        - t254*t264 - t263*t52 + t263*t55;
-    const h8_real t266 = pm_jphi1*t262;
-    const h8_real t267 = hr_e4_m_b*pm_jphi1;
-    const h8_real t268 = hr_e5_m_b*pm_jphi1;
-    const h8_real hr_y1_m_b = hr_e1_m_b + t256*t268 + t259*t267 - t260*t268 - t261*t267 - t266*t54
-        + t266*t56;
-    const h8_real t269 = pm_jphi2*t262;
-    const h8_real t270 = hr_e4_m_b*pm_jphi2;
-    const h8_real t271 = hr_e5_m_b*pm_jphi2;
-    const h8_real hr_y2_m_b = hr_e2_m_b + t199*t271 - t269*t53 + t269*t57 + t270*t66 - t270*t67
-        - t271*t68;
-    const h8_real out_tau_0 = beta_0*hr_y0_m_p + beta_1*hr_e0_m_a - beta_13*hr_lam0_21*pm_jphi0
-        - beta_14*hr_lam0_22*pm_jphi0 + beta_2*hr_y0_m_b - beta_20*hr_lam0_31*pm_jphi0
-        - beta_21*hr_lam0_32*pm_jphi0 - beta_27*hr_lam0_41*pm_jphi0 - beta_28*hr_lam0_42*pm_jphi0
-        - beta_3*hr_lam0_1*pm_jphi0 - beta_4*hr_lam0_2*pm_jphi0 - beta_6*hr_lam0_11*pm_jphi0
-        - beta_7*hr_lam0_12*pm_jphi0;
-    const h8_real out_tau_1 = beta_0*hr_y1_m_p + beta_1*hr_e1_m_a - beta_13*hr_lam1_21*pm_jphi1
-        - beta_14*hr_lam1_22*pm_jphi1 + beta_2*hr_y1_m_b - beta_20*hr_lam1_31*pm_jphi1
-        - beta_21*hr_lam1_32*pm_jphi1 - beta_27*hr_lam1_41*pm_jphi1 - beta_28*hr_lam1_42*pm_jphi1
-        - beta_3*hr_lam1_1*pm_jphi1 - beta_4*hr_lam1_2*pm_jphi1 - beta_6*hr_lam1_11*pm_jphi1
-        - beta_7*hr_lam1_12*pm_jphi1;
-    const h8_real out_tau_2 = beta_0*hr_y2_m_p + beta_1*hr_e2_m_a - beta_13*hr_lam2_21*pm_jphi2
-        - beta_14*hr_lam2_22*pm_jphi2 + beta_2*hr_y2_m_b - beta_20*hr_lam2_31*pm_jphi2
-        - beta_21*hr_lam2_32*pm_jphi2 - beta_27*hr_lam2_41*pm_jphi2 - beta_28*hr_lam2_42*pm_jphi2
-        - beta_3*hr_lam2_1*pm_jphi2 - beta_4*hr_lam2_2*pm_jphi2 - beta_6*hr_lam2_11*pm_jphi2
-        - beta_7*hr_lam2_12*pm_jphi2;
-    const h8_real out_tau_3 = beta_10*rg_n1_XZ2_z + beta_11*rg_n1_YZ2_z + beta_12*rg_n1_ZZ2_z
-        + beta_13*rg_n1_mx3_z + beta_14*rg_n1_my3_z + beta_15*rg_n1_XX3_z + beta_16*rg_n1_XY3_z
-        + beta_17*rg_n1_XZ3_z + beta_18*rg_n1_YZ3_z + beta_19*rg_n1_ZZ3_z + beta_20*rg_n1_mx4_z
-        + beta_21*rg_n1_my4_z + beta_22*rg_n1_XX4_z + beta_23*rg_n1_XY4_z + beta_24*rg_n1_XZ4_z
-        + beta_25*rg_n1_YZ4_z + beta_26*rg_n1_ZZ4_z + beta_27*rg_n1_mx5_z + beta_28*rg_n1_my5_z
-        + beta_29*rg_n1_XX5_z + beta_3*rg_dv1_y + beta_30*rg_n1_XY5_z + beta_31*rg_n1_XZ5_z
-        + beta_32*rg_n1_YZ5_z + beta_33*rg_n1_ZZ5_z - beta_4*rg_dv1_x + beta_5*ddq_3
-        + beta_6*rg_n1_mx2_z + beta_7*rg_n1_my2_z + beta_8*rg_n1_XX2_z + beta_9*rg_n1_XY2_z;
-    const h8_real t272 = beta_15*rg_n3_XX3_z + beta_16*rg_n3_XY3_z + beta_17*rg_n3_XZ3_z
-        + beta_18*rg_n3_YZ3_z + beta_19*rg_dw3_z + beta_22*rg_n3_XX4_z + beta_23*rg_n3_XY4_z
-        + beta_24*rg_n3_XZ4_z + beta_25*rg_n3_YZ4_z + beta_26*rg_n3_ZZ4_z + beta_29*rg_n3_XX5_z
-        + beta_30*rg_n3_XY5_z + beta_31*rg_n3_XZ5_z + beta_32*rg_n3_YZ5_z + beta_33*rg_n3_ZZ5_z;
-    const h8_real out_tau_4 = beta_10*rg_n2_XZ2_z + beta_11*rg_n2_YZ2_z + beta_12*ddq_4
-        + beta_13*rg_n2_mx3_z + beta_14*rg_n2_my3_z + beta_20*rg_n2_mx4_z + beta_21*rg_n2_my4_z
-        + beta_27*rg_n2_mx5_z + beta_28*rg_n2_my5_z + beta_6*rg_dv2_y - beta_7*rg_dv2_x
-        + beta_8*rg_n2_XX2_z + beta_9*rg_n2_XY2_z + t272;
-    const h8_real out_tau_5 = beta_13*rg_dv3_y - beta_14*rg_dv3_x + beta_20*rg_n3_mx4_z
-        + beta_21*rg_n3_my4_z + beta_27*rg_n3_mx5_z + beta_28*rg_n3_my5_z + t272;
-    const h8_real out_tau_6 = beta_20*rg_dv4_y - beta_21*rg_dv4_x + beta_22*rg_n4_XX4_z
-        + beta_23*rg_n4_XY4_z + beta_24*rg_n4_XZ4_z + beta_25*rg_n4_YZ4_z + beta_26*rg_dw4_z
-        + beta_27*rg_n4_mx5_z + beta_28*rg_n4_my5_z + beta_29*rg_n4_XX5_z + beta_30*rg_n4_XY5_z
-        + beta_31*rg_n4_XZ5_z + beta_32*rg_n4_YZ5_z + beta_33*rg_n4_ZZ5_z;
-    const h8_real out_tau_7 = beta_27*rg_dv5_y - beta_28*rg_dv5_x + beta_29*rg_n5_XX5_z
-        + beta_30*rg_n5_XY5_z + beta_31*rg_n5_XZ5_z + beta_32*rg_n5_YZ5_z + beta_33*rg_dw5_z;
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89
+        - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87;
+    h8_real cos_rs_theta[5], sin_rs_theta[5];
+    h8_sincos_n(5, q + 3, cos_rs_theta, sin_rs_theta);
+    const h8_real rs_dv0_z = pm_ddp2 + H8_R(9.81);
+    const h8_real rs_dv1_x = cos_rs_theta[0]*pm_ddp0 + pm_ddp1*sin_rs_theta[0];
+    const h8_real rs_dv1_y = cos_rs_theta[0]*pm_ddp1 - pm_ddp0*sin_rs_theta[0];
+    const h8_real t91 = (dq_3*dq_3);
+    const h8_real rs_F1_x = -beta_3*t91 - beta_4*ddq_3;
+    const h8_real rs_F1_y = beta_3*ddq_3 - beta_4*t91;
+    const h8_real rs_N1_z = beta_3*rs_dv1_y - beta_4*rs_dv1_x + beta_5*ddq_3;
+    const h8_real rs_dv2_x = cos_rs_theta[1]*rs_dv1_x + rs_dv0_z*sin_rs_theta[1];
+    const h8_real rs_dv2_y = cos_rs_theta[1]*rs_dv0_z - rs_dv1_x*sin_rs_theta[1];
+    const h8_real t92 = dq_3*sin_rs_theta[1];
+    const h8_real rs_w2_x = t92;
+    const h8_real t93 = cos_rs_theta[1]*dq_3;
+    const h8_real rs_w2_y = t93;
+    const h8_real rs_dw2_x = ddq_3*sin_rs_theta[1] + dq_4*t93;
+    const h8_real rs_dw2_y = cos_rs_theta[1]*ddq_3 - dq_4*t92;
+    const h8_real t94 = (dq_4*dq_4);
+    const h8_real t95 = (rs_w2_y*rs_w2_y);
+    const h8_real rs_F2_x = -beta_6*t94 - beta_6*t95 - beta_7*ddq_4 + beta_7*rs_w2_x*rs_w2_y;
+    const h8_real t96 = rs_w2_x*rs_w2_y;
+    const h8_real t97 = (rs_w2_x*rs_w2_x);
+    const h8_real rs_F2_y = beta_6*ddq_4 + beta_6*t96 - beta_7*t94 - beta_7*t97;
+    const h8_real t98 = dq_4*rs_w2_x;
+    const h8_real t99 = dq_4*rs_w2_y;
+    const h8_real rs_F2_z = -beta_6*rs_dw2_y + beta_6*t98 + beta_7*rs_dw2_x + beta_7*t99;
+    const h8_real rs_N2_x = beta_10*ddq_4 + beta_10*t96 - beta_11*t94 + beta_11*t95 + beta_12*t99
+        - beta_7*rs_dv1_y + beta_8*rs_dw2_x + beta_9*rs_dw2_y - beta_9*t98;
+    const h8_real rs_N2_y = beta_10*t94 - beta_10*t97 + beta_11*ddq_4 - beta_11*t96 - beta_12*t98
+        + beta_6*rs_dv1_y + beta_8*t98 + beta_9*rs_dw2_x + beta_9*t99;
+    const h8_real rs_N2_z = beta_10*rs_dw2_x - beta_10*t99 + beta_11*rs_dw2_y + beta_11*t98
+        + beta_12*ddq_4 + beta_6*rs_dv2_y - beta_7*rs_dv2_x - beta_8*t96 - beta_9*t95 + beta_9*t97;
+    const h8_real t100 = (H8_R(0.31))*sin_rs_theta[2];
+    const h8_real t101 = rs_w2_y*sin_rs_theta[2];
+    const h8_real t102 = (H8_R(0.31))*cos_rs_theta[2];
+    const h8_real rs_dv3_x = cos_rs_theta[2]*rs_dv2_x + ddq_4*t100 + rs_dv2_y*sin_rs_theta[2]
+        + (H8_R(0.31))*rs_w2_x*t101 - t102*t94 - t102*t95;
+    const h8_real t103 = cos_rs_theta[2]*rs_w2_x;
+    const h8_real rs_dv3_y = cos_rs_theta[2]*rs_dv2_y + ddq_4*t102 - rs_dv2_x*sin_rs_theta[2]
+        + (H8_R(0.31))*rs_w2_y*t103 + t100*t94 + t100*t95;
+    const h8_real rs_dv3_z = (H8_R(0.31))*dq_4*rs_w2_x - rs_dv1_y - H8_R(0.31)*rs_dw2_y;
+    const h8_real rs_w3_x = t101 + t103;
+    const h8_real t104 = cos_rs_theta[2]*rs_w2_y;
+    const h8_real t105 = rs_w2_x*sin_rs_theta[2];
+    const h8_real rs_w3_y = t104 - t105;
+    const h8_real rs_w3_z = dq_4 + dq_5;
+    const h8_real rs_dw3_x = cos_rs_theta[2]*rs_dw2_x + dq_5*t104 - dq_5*t105
+        + rs_dw2_y*sin_rs_theta[2];
+    const h8_real rs_dw3_y = cos_rs_theta[2]*rs_dw2_y - dq_5*t101 - dq_5*t103
+        - rs_dw2_x*sin_rs_theta[2];
+    const h8_real rs_dw3_z = ddq_4 + ddq_5;
+    const h8_real t106 = (rs_w3_y*rs_w3_y);
+    const h8_real t107 = (rs_w3_z*rs_w3_z);
+    const h8_real rs_F3_x = -beta_13*t106 - beta_13*t107 - beta_14*rs_dw3_z
+        + beta_14*rs_w3_x*rs_w3_y;
+    const h8_real t108 = rs_w3_x*rs_w3_y;
+    const h8_real t109 = (rs_w3_x*rs_w3_x);
+    const h8_real rs_F3_y = beta_13*rs_dw3_z + beta_13*t108 - beta_14*t107 - beta_14*t109;
+    const h8_real t110 = rs_w3_x*rs_w3_z;
+    const h8_real t111 = rs_w3_y*rs_w3_z;
+    const h8_real rs_F3_z = -beta_13*rs_dw3_y + beta_13*t110 + beta_14*rs_dw3_x + beta_14*t111;
+    const h8_real rs_N3_x = beta_14*rs_dv3_z + beta_15*rs_dw3_x + beta_16*rs_dw3_y - beta_16*t110
+        + beta_17*rs_dw3_z + beta_17*t108 + beta_18*t106 - beta_18*t107 + beta_19*t111;
+    const h8_real rs_N3_y = -beta_13*rs_dv3_z + beta_15*t110 + beta_16*rs_dw3_x + beta_16*t111
+        + beta_17*t107 - beta_17*t109 + beta_18*rs_dw3_z - beta_18*t108 - beta_19*t110;
+    const h8_real rs_N3_z = beta_13*rs_dv3_y - beta_14*rs_dv3_x - beta_15*t108 - beta_16*t106
+        + beta_16*t109 + beta_17*rs_dw3_x - beta_17*t111 + beta_18*rs_dw3_y + beta_18*t110
+        + beta_19*rs_dw3_z;
+    const h8_real t112 = rs_dw3_x*sin_rs_theta[3];
+    const h8_real t113 = cos_rs_theta[3]*rs_w3_x;
+    const h8_real t114 = (H8_R(0.37))*rs_w3_y;
+    const h8_real t115 = rs_w3_z*sin_rs_theta[3];
+    const h8_real rs_dv4_x = cos_rs_theta[3]*rs_dv3_x + (H8_R(0.37))*cos_rs_theta[3]*rs_dw3_z
+        + rs_dv3_z*sin_rs_theta[3] - H8_R(0.37)*t112 - t113*t114 - t114*t115;
+    const h8_real t116 = cos_rs_theta[3]*rs_dw3_x;
+    const h8_real t117 = rs_dw3_z*sin_rs_theta[3];
+    const h8_real t118 = cos_rs_theta[3]*rs_w3_z;
+    const h8_real rs_dv4_y = cos_rs_theta[3]*rs_dv3_z - rs_dv3_x*sin_rs_theta[3]
+        + (H8_R(0.37))*rs_w3_x*rs_w3_y*sin_rs_theta[3] - t114*t118 - H8_R(0.37)*t116
+        - H8_R(0.37)*t117;
+    const h8_real rs_dv4_z = -rs_dv3_y - H8_R(0.37)*t107 - H8_R(0.37)*t109;
+    const h8_real rs_w4_x = t113 + t115;
+    const h8_real t119 = rs_w3_x*sin_rs_theta[3];
+    const h8_real rs_w4_y = t118 - t119;
+    const h8_real rs_w4_z = dq_6 - rs_w3_y;
+    const h8_real rs_dw4_x = dq_6*t118 - dq_6*t119 + t116 + t117;
+    const h8_real rs_dw4_y = cos_rs_theta[3]*rs_dw3_z - dq_6*t113 - dq_6*t115 - t112;
+    const h8_real rs_dw4_z = ddq_6 - rs_dw3_y;
+    const h8_real t120 = (rs_w4_y*rs_w4_y);
+    const h8_real t121 = (rs_w4_z*rs_w4_z);
+    const h8_real rs_F4_x = -beta_20*t120 - beta_20*t121 - beta_21*rs_dw4_z
+        + beta_21*rs_w4_x*rs_w4_y;
+    const h8_real t122 = rs_w4_x*rs_w4_y;
+    const h8_real t123 = (rs_w4_x*rs_w4_x);
+    const h8_real rs_F4_y = beta_20*rs_dw4_z + beta_20*t122 - beta_21*t121 - beta_21*t123;
+    const h8_real t124 = rs_w4_x*rs_w4_z;
+    const h8_real t125 = rs_w4_y*rs_w4_z;
+    const h8_real rs_F4_z = -beta_20*rs_dw4_y + beta_20*t124 + beta_21*rs_dw4_x + beta_21*t125;
+    const h8_real rs_N4_x = beta_21*rs_dv4_z + beta_22*rs_dw4_x + beta_23*rs_dw4_y - beta_23*t124
+        + beta_24*rs_dw4_z + beta_24*t122 + beta_25*t120 - beta_25*t121 + beta_26*t125;
+    const h8_real rs_N4_y = -beta_20*rs_dv4_z + beta_22*t124 + beta_23*rs_dw4_x + beta_23*t125
+        + beta_24*t121 - beta_24*t123 + beta_25*rs_dw4_z - beta_25*t122 - beta_26*t124;
+    const h8_real rs_N4_z = beta_20*rs_dv4_y - beta_21*rs_dv4_x - beta_22*t122 - beta_23*t120
+        + beta_23*t123 + beta_24*rs_dw4_x - beta_24*t125 + beta_25*rs_dw4_y + beta_25*t124
+        + beta_26*rs_dw4_z;
+    const h8_real rs_dv5_x = cos_rs_theta[4]*rs_dv4_x + rs_dv4_z*sin_rs_theta[4];
+    const h8_real rs_dv5_y = cos_rs_theta[4]*rs_dv4_z - rs_dv4_x*sin_rs_theta[4];
+    const h8_real t126 = cos_rs_theta[4]*rs_w4_x;
+    const h8_real t127 = rs_w4_z*sin_rs_theta[4];
+    const h8_real rs_w5_x = t126 + t127;
+    const h8_real t128 = cos_rs_theta[4]*rs_w4_z;
+    const h8_real t129 = rs_w4_x*sin_rs_theta[4];
+    const h8_real rs_w5_y = t128 - t129;
+    const h8_real rs_w5_z = dq_7 - rs_w4_y;
+    const h8_real rs_dw5_x = cos_rs_theta[4]*rs_dw4_x + dq_7*t128 - dq_7*t129
+        + rs_dw4_z*sin_rs_theta[4];
+    const h8_real rs_dw5_y = cos_rs_theta[4]*rs_dw4_z - dq_7*t126 - dq_7*t127
+        - rs_dw4_x*sin_rs_theta[4];
+    const h8_real rs_dw5_z = ddq_7 - rs_dw4_y;
+    const h8_real t130 = (rs_w5_y*rs_w5_y);
+    const h8_real t131 = (rs_w5_z*rs_w5_z);
+    const h8_real rs_F5_x = -beta_27*t130 - beta_27*t131 - beta_28*rs_dw5_z
+        + beta_28*rs_w5_x*rs_w5_y;
+    const h8_real t132 = rs_w5_x*rs_w5_y;
+    const h8_real t133 = (rs_w5_x*rs_w5_x);
+    const h8_real rs_F5_y = beta_27*rs_dw5_z + beta_27*t132 - beta_28*t131 - beta_28*t133;
+    const h8_real t134 = rs_w5_x*rs_w5_z;
+    const h8_real t135 = rs_w5_y*rs_w5_z;
+    const h8_real rs_F5_z = -beta_27*rs_dw5_y + beta_27*t134 + beta_28*rs_dw5_x + beta_28*t135;
+    const h8_real rs_N5_x = -beta_28*rs_dv4_y + beta_29*rs_dw5_x + beta_30*rs_dw5_y - beta_30*t134
+        + beta_31*rs_dw5_z + beta_31*t132 + beta_32*t130 - beta_32*t131 + beta_33*t135;
+    const h8_real rs_N5_y = beta_27*rs_dv4_y + beta_29*t134 + beta_30*rs_dw5_x + beta_30*t135
+        + beta_31*t131 - beta_31*t133 + beta_32*rs_dw5_z - beta_32*t132 - beta_33*t134;
+    const h8_real rs_N5_z = beta_27*rs_dv5_y - beta_28*rs_dv5_x - beta_29*t132 - beta_30*t130
+        + beta_30*t133 + beta_31*rs_dw5_x - beta_31*t135 + beta_32*rs_dw5_y + beta_32*t134
+        + beta_33*rs_dw5_z;
+    const h8_real rs_f4_x = cos_rs_theta[4]*rs_F5_x + rs_F4_x - rs_F5_y*sin_rs_theta[4];
+    const h8_real rs_f4_y = rs_F4_y - rs_F5_z;
+    const h8_real rs_f4_z = cos_rs_theta[4]*rs_F5_y + rs_F4_z + rs_F5_x*sin_rs_theta[4];
+    const h8_real rs_n4_x = cos_rs_theta[4]*rs_N5_x + rs_N4_x - rs_N5_y*sin_rs_theta[4];
+    const h8_real rs_n4_y = rs_N4_y - rs_N5_z;
+    const h8_real rs_n4_z = cos_rs_theta[4]*rs_N5_y + rs_N4_z + rs_N5_x*sin_rs_theta[4];
+    const h8_real t136 = cos_rs_theta[3]*rs_f4_x;
+    const h8_real t137 = rs_f4_y*sin_rs_theta[3];
+    const h8_real rs_f3_x = rs_F3_x + t136 - t137;
+    const h8_real rs_f3_y = rs_F3_y - rs_f4_z;
+    const h8_real t138 = cos_rs_theta[3]*rs_f4_y;
+    const h8_real t139 = rs_f4_x*sin_rs_theta[3];
+    const h8_real rs_f3_z = rs_F3_z + t138 + t139;
+    const h8_real rs_n3_x = cos_rs_theta[3]*rs_n4_x + rs_N3_x - rs_n4_y*sin_rs_theta[3]
+        - H8_R(0.37)*t138 - H8_R(0.37)*t139;
+    const h8_real rs_n3_y = rs_N3_y - rs_n4_z;
+    const h8_real rs_n3_z = cos_rs_theta[3]*rs_n4_y + rs_N3_z + rs_n4_x*sin_rs_theta[3]
+        + (H8_R(0.37))*t136 - H8_R(0.37)*t137;
+    const h8_real rs_f2_x = cos_rs_theta[2]*rs_f3_x + rs_F2_x - rs_f3_y*sin_rs_theta[2];
+    const h8_real t140 = cos_rs_theta[2]*rs_f3_y;
+    const h8_real t141 = rs_f3_x*sin_rs_theta[2];
+    const h8_real rs_f2_y = rs_F2_y + t140 + t141;
+    const h8_real rs_f2_z = rs_F2_z + rs_f3_z;
+    const h8_real rs_n2_x = cos_rs_theta[2]*rs_n3_x + rs_N2_x - rs_n3_y*sin_rs_theta[2];
+    const h8_real rs_n2_y = cos_rs_theta[2]*rs_n3_y + rs_N2_y - H8_R(0.31)*rs_f3_z
+        + rs_n3_x*sin_rs_theta[2];
+    const h8_real rs_n2_z = rs_N2_z + rs_n3_z + (H8_R(0.31))*t140 + (H8_R(0.31))*t141;
+    const h8_real rs_f1_x = cos_rs_theta[1]*rs_f2_x + rs_F1_x - rs_f2_y*sin_rs_theta[1];
+    const h8_real rs_f1_y = rs_F1_y - rs_f2_z;
+    const h8_real rs_f1_z = cos_rs_theta[1]*rs_f2_y + rs_f2_x*sin_rs_theta[1];
+    const h8_real rs_n1_z = cos_rs_theta[1]*rs_n2_y + rs_N1_z + rs_n2_x*sin_rs_theta[1];
+    const h8_real t142 = (H8_R(4.905))*beta_1;
+    const h8_real t143 = (H8_R(0.3333333333333333))*beta_1;
+    const h8_real t144 = (H8_R(9.81))*beta_2;
+    const h8_real pid_lhs0 = beta_2*ddq_0 + cos_phi[0]*t142 + cos_phi[0]*t144 + ddq_0*t143;
+    const h8_real pid_lhs1 = beta_2*ddq_1 + cos_phi[1]*t142 + cos_phi[1]*t144 + ddq_1*t143;
+    const h8_real pid_lhs2 = beta_2*ddq_2 + cos_phi[2]*t142 + cos_phi[2]*t144 + ddq_2*t143;
+    const h8_real t145 = H8_R(3.0)*beta_2;
+    const h8_real pid_lhs3 = beta_0*pm_ddp0 + pm_ddp0*t145;
+    const h8_real pid_lhs4 = beta_0*pm_ddp1 + pm_ddp1*t145;
+    const h8_real pid_lhs5 = beta_0*pm_ddp2 + (H8_R(9.81))*beta_0 + (H8_R(29.43))*beta_2
+        + pm_ddp2*t145;
+    const h8_real t146 = pid_lhs3*pm_inv_det_jp;
+    const h8_real t147 = pid_lhs4*pm_inv_det_jp;
+    const h8_real t148 = pm_jp22*t147;
+    const h8_real t149 = pid_lhs5*pm_inv_det_jp;
+    const h8_real t150 = pm_jp11*pm_jp20;
+    const h8_real t151 = pm_inv_det_jp*rs_f1_z;
+    const h8_real t152 = cos_rs_theta[0]*pm_inv_det_jp;
+    const h8_real t153 = rs_f1_y*t152;
+    const h8_real t154 = rs_f1_x*t152;
+    const h8_real t155 = pm_inv_det_jp*sin_rs_theta[0];
+    const h8_real t156 = rs_f1_x*t155;
+    const h8_real t157 = rs_f1_y*t155;
+    const h8_real pid_lam0 = cos_rs_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rs_f1_x
+        + cos_rs_theta[0]*pm_inv_det_jp*pm_jp12*pm_jp20*rs_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rs_f1_z
+        + pm_inv_det_jp*pm_jp12*pm_jp20*rs_f1_x*sin_rs_theta[0]
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rs_f1_y*sin_rs_theta[0] - pm_jp10*t148 - t146*t55
+        - t149*t150 - t150*t151 - t153*t64 - t154*t55 - t156*t64 - t157*t52;
+    const h8_real t158 = pm_jp00*pm_jp21;
+    const h8_real pid_lam1 = pm_jp00*t148 - pm_jp02*pm_jp20*t147 + t146*t54 - t146*t56 - t149*t158
+        + t149*t71 - t151*t158 + t151*t71 - t153*t65 + t153*t68 + t154*t54 - t154*t56 - t156*t65
+        + t156*t68 - t157*t54 + t157*t56;
+    const h8_real t159 = pm_jp01*pm_jp10;
+    const h8_real pid_lam2 = cos_rs_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rs_f1_x
+        + cos_rs_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp10*rs_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rs_f1_z
+        + pm_inv_det_jp*pm_jp02*pm_jp10*rs_f1_x*sin_rs_theta[0]
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rs_f1_y*sin_rs_theta[0] - t146*t57 - t147*t66 - t149*t159
+        - t151*t159 - t153*t66 - t154*t57 - t156*t66 - t157*t53;
+    const h8_real out_tau_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
+    const h8_real out_tau_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
+    const h8_real out_tau_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+    const h8_real out_tau_3 = rs_n1_z;
+    const h8_real out_tau_4 = rs_n2_z;
+    const h8_real out_tau_5 = rs_n3_z;
+    const h8_real out_tau_6 = rs_n4_z;
+    const h8_real out_tau_7 = rs_N5_z;
     if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3)
         && isfinite(out_tau_4) && isfinite(out_tau_5) && isfinite(out_tau_6)
         && isfinite(out_tau_7))) return H8_E_OVERFLOW;
@@ -11706,7 +10861,7 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     return 0;
 }
 
-/* h8_gravity_beta: 359 mul, 230 add, 5 div, 16 calls, 0 selects. */
+/* h8_gravity_beta: 311 mul, 211 add, 5 div, 16 calls, 0 selects. */
 int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8])
 {
     if (!(isfinite(q[0]) && isfinite(q[1]) && isfinite(q[2]) && isfinite(q[3]) && isfinite(q[4])
@@ -11880,85 +11035,59 @@ int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8])
     const h8_real pm_jphi2 = -cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
         - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t31;
     const h8_real t50 = pm_jp00*pm_jp11;
-    const h8_real t51 = pm_jp01*pm_jp20;
-    const h8_real t52 = pm_jp10*pm_jp21;
-    const h8_real t53 = pm_jp00*pm_jp21;
-    const h8_real t54 = pm_jp01*pm_jp10;
-    const h8_real t55 = pm_jp11*pm_jp20;
-    const h8_real pm_det_jp = pm_jp02*t52 - pm_jp02*t55 + pm_jp12*t51 - pm_jp12*t53 + pm_jp22*t50
-        - pm_jp22*t54;
+    const h8_real t51 = pm_jp10*pm_jp21;
+    const h8_real t52 = pm_jp00*pm_jp21;
+    const h8_real t53 = pm_jp01*pm_jp10;
+    const h8_real t54 = pm_jp11*pm_jp20;
+    const h8_real pm_det_jp = pm_jp01*pm_jp12*pm_jp20 + pm_jp02*t51 - pm_jp02*t54 - pm_jp12*t52
+        + pm_jp22*t50 - pm_jp22*t53;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
-    h8_real cos_rg_theta[4], sin_rg_theta[4];
-    h8_sincos_n(4, q + 4, cos_rg_theta, sin_rg_theta);
-    const h8_real rg_dv2_x = (H8_R(9.81))*sin_rg_theta[0];
-    const h8_real rg_dv2_y = (H8_R(9.81))*cos_rg_theta[0];
-    const h8_real rg_dv3_x = cos_rg_theta[1]*rg_dv2_x + rg_dv2_y*sin_rg_theta[1];
-    const h8_real rg_dv3_y = cos_rg_theta[1]*rg_dv2_y - rg_dv2_x*sin_rg_theta[1];
-    const h8_real rg_dv4_x = cos_rg_theta[2]*rg_dv3_x;
-    const h8_real rg_dv4_y = -rg_dv3_x*sin_rg_theta[2];
-    const h8_real t66 = -rg_dv3_y*sin_rg_theta[2];
-    const h8_real rg_n3_mx4_x = t66;
-    const h8_real t67 = cos_rg_theta[2]*rg_dv3_y;
-    const h8_real rg_n3_mx4_z = t67;
-    const h8_real rg_n2_mx4_x = cos_rg_theta[1]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[1];
-    const h8_real rg_n2_mx4_y = -cos_rg_theta[1]*rg_dv4_y + rg_n3_mx4_x*sin_rg_theta[1];
-    const h8_real rg_n1_mx4_z = cos_rg_theta[0]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[0];
-    const h8_real rg_n3_my4_x = -t67;
-    const h8_real rg_n3_my4_z = t66;
-    const h8_real rg_n2_my4_x = cos_rg_theta[1]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[1];
-    const h8_real rg_n2_my4_y = cos_rg_theta[1]*rg_dv4_x + rg_n3_my4_x*sin_rg_theta[1];
-    const h8_real rg_n1_my4_z = cos_rg_theta[0]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[0];
-    const h8_real rg_dv5_x = cos_rg_theta[3]*rg_dv4_x - rg_dv3_y*sin_rg_theta[3];
-    const h8_real rg_dv5_y = -cos_rg_theta[3]*rg_dv3_y - rg_dv4_x*sin_rg_theta[3];
-    const h8_real t70 = -rg_dv4_y*sin_rg_theta[3];
-    const h8_real rg_n4_mx5_x = t70;
-    const h8_real t71 = cos_rg_theta[3]*rg_dv4_y;
-    const h8_real rg_n4_mx5_z = t71;
-    const h8_real rg_n3_mx5_x = cos_rg_theta[2]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[2];
-    const h8_real rg_n3_mx5_z = -cos_rg_theta[2]*rg_dv5_y + rg_n4_mx5_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_x = cos_rg_theta[1]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[1];
-    const h8_real rg_n2_mx5_y = -cos_rg_theta[1]*rg_n4_mx5_z + rg_n3_mx5_x*sin_rg_theta[1];
-    const h8_real rg_n1_mx5_z = cos_rg_theta[0]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[0];
-    const h8_real rg_n4_my5_x = -t71;
-    const h8_real rg_n4_my5_z = t70;
-    const h8_real rg_n3_my5_x = cos_rg_theta[2]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[2];
-    const h8_real rg_n3_my5_z = cos_rg_theta[2]*rg_dv5_x + rg_n4_my5_x*sin_rg_theta[2];
-    const h8_real rg_n2_my5_x = cos_rg_theta[1]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[1];
-    const h8_real rg_n2_my5_y = -cos_rg_theta[1]*rg_n4_my5_z + rg_n3_my5_x*sin_rg_theta[1];
-    const h8_real rg_n1_my5_z = cos_rg_theta[0]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[0];
-    const h8_real t72 = (H8_R(9.81))*pm_inv_det_jp;
-    const h8_real t73 = t52*t72;
-    const h8_real t74 = t53*t72;
-    const h8_real t75 = t50*t72;
-    const h8_real hr_y0_m_p = (H8_R(9.81))*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - pm_jphi0*t73;
-    const h8_real hr_y1_m_p = -pm_jphi1*t51*t72 + pm_jphi1*t74;
-    const h8_real hr_y2_m_p = (H8_R(9.81))*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jphi2*t75;
-    const h8_real hr_e0_m_a = (H8_R(4.905))*cos_phi[0];
-    const h8_real hr_e1_m_a = (H8_R(4.905))*cos_phi[1];
-    const h8_real hr_e2_m_a = (H8_R(4.905))*cos_phi[2];
-    const h8_real hr_e0_m_b = (H8_R(9.81))*cos_phi[0];
-    const h8_real hr_e1_m_b = (H8_R(9.81))*cos_phi[1];
-    const h8_real hr_e2_m_b = (H8_R(9.81))*cos_phi[2];
-    const h8_real t95 = (H8_R(29.43))*pm_inv_det_jp;
-    const h8_real t96 = pm_jphi0*t95;
-    const h8_real hr_y0_m_b = hr_e0_m_b - t52*t96 + t55*t96;
-    const h8_real t97 = pm_jphi1*t95;
-    const h8_real hr_y1_m_b = hr_e1_m_b - t51*t97 + t53*t97;
-    const h8_real t98 = pm_jphi2*t95;
-    const h8_real hr_y2_m_b = hr_e2_m_b - t50*t98 + t54*t98;
-    const h8_real out_g_0 = beta_0*hr_y0_m_p + beta_1*hr_e0_m_a + beta_2*hr_y0_m_b;
-    const h8_real out_g_1 = beta_0*hr_y1_m_p + beta_1*hr_e1_m_a + beta_2*hr_y1_m_b;
-    const h8_real out_g_2 = beta_0*hr_y2_m_p + beta_1*hr_e2_m_a + beta_2*hr_y2_m_b;
-    const h8_real out_g_3 = beta_20*rg_n1_mx4_z + beta_21*rg_n1_my4_z + beta_27*rg_n1_mx5_z
-        + beta_28*rg_n1_my5_z;
-    const h8_real t99 = beta_13*rg_dv3_y - beta_14*rg_dv3_x + beta_20*rg_n3_mx4_z
-        + beta_21*rg_n3_my4_z + beta_27*rg_n3_mx5_z + beta_28*rg_n3_my5_z;
-    const h8_real out_g_4 = beta_6*rg_dv2_y - beta_7*rg_dv2_x + t99;
-    const h8_real out_g_5 = t99;
-    const h8_real out_g_6 = beta_20*rg_dv4_y - beta_21*rg_dv4_x + beta_27*rg_n4_mx5_z
-        + beta_28*rg_n4_my5_z;
-    const h8_real out_g_7 = beta_27*rg_dv5_y - beta_28*rg_dv5_x;
+    h8_real cos_rs_theta[4], sin_rs_theta[4];
+    h8_sincos_n(4, q + 4, cos_rs_theta, sin_rs_theta);
+    const h8_real rs_dv2_x = (H8_R(9.81))*sin_rs_theta[0];
+    const h8_real rs_dv2_y = (H8_R(9.81))*cos_rs_theta[0];
+    const h8_real rs_N2_z = beta_6*rs_dv2_y - beta_7*rs_dv2_x;
+    const h8_real rs_dv3_x = cos_rs_theta[1]*rs_dv2_x + rs_dv2_y*sin_rs_theta[1];
+    const h8_real rs_dv3_y = cos_rs_theta[1]*rs_dv2_y - rs_dv2_x*sin_rs_theta[1];
+    const h8_real rs_N3_z = beta_13*rs_dv3_y - beta_14*rs_dv3_x;
+    const h8_real rs_dv4_x = cos_rs_theta[2]*rs_dv3_x;
+    const h8_real rs_dv4_y = -rs_dv3_x*sin_rs_theta[2];
+    const h8_real rs_N4_x = -beta_21*rs_dv3_y;
+    const h8_real rs_N4_y = beta_20*rs_dv3_y;
+    const h8_real rs_N4_z = beta_20*rs_dv4_y - beta_21*rs_dv4_x;
+    const h8_real rs_dv5_x = cos_rs_theta[3]*rs_dv4_x - rs_dv3_y*sin_rs_theta[3];
+    const h8_real rs_dv5_y = -cos_rs_theta[3]*rs_dv3_y - rs_dv4_x*sin_rs_theta[3];
+    const h8_real rs_N5_x = -beta_28*rs_dv4_y;
+    const h8_real rs_N5_y = beta_27*rs_dv4_y;
+    const h8_real rs_N5_z = beta_27*rs_dv5_y - beta_28*rs_dv5_x;
+    const h8_real rs_n4_x = cos_rs_theta[3]*rs_N5_x + rs_N4_x - rs_N5_y*sin_rs_theta[3];
+    const h8_real rs_n4_y = rs_N4_y - rs_N5_z;
+    const h8_real rs_n4_z = cos_rs_theta[3]*rs_N5_y + rs_N4_z + rs_N5_x*sin_rs_theta[3];
+    const h8_real rs_n3_x = cos_rs_theta[2]*rs_n4_x - rs_n4_y*sin_rs_theta[2];
+    const h8_real rs_n3_z = cos_rs_theta[2]*rs_n4_y + rs_N3_z + rs_n4_x*sin_rs_theta[2];
+    const h8_real rs_n2_x = cos_rs_theta[1]*rs_n3_x + rs_n4_z*sin_rs_theta[1];
+    const h8_real rs_n2_y = -cos_rs_theta[1]*rs_n4_z + rs_n3_x*sin_rs_theta[1];
+    const h8_real rs_n2_z = rs_N2_z + rs_n3_z;
+    const h8_real rs_n1_z = cos_rs_theta[0]*rs_n2_y + rs_n2_x*sin_rs_theta[0];
+    const h8_real t55 = (H8_R(4.905))*beta_1;
+    const h8_real t56 = (H8_R(9.81))*beta_2;
+    const h8_real pid_lhs0 = cos_phi[0]*t55 + cos_phi[0]*t56;
+    const h8_real pid_lhs1 = cos_phi[1]*t55 + cos_phi[1]*t56;
+    const h8_real pid_lhs2 = cos_phi[2]*t55 + cos_phi[2]*t56;
+    const h8_real pid_lhs5 = (H8_R(9.81))*beta_0 + (H8_R(29.43))*beta_2;
+    const h8_real t57 = pid_lhs5*pm_inv_det_jp;
+    const h8_real pid_lam0 = t51*t57 - t54*t57;
+    const h8_real pid_lam1 = pid_lhs5*pm_inv_det_jp*pm_jp01*pm_jp20 - t52*t57;
+    const h8_real pid_lam2 = t50*t57 - t53*t57;
+    const h8_real out_g_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
+    const h8_real out_g_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
+    const h8_real out_g_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+    const h8_real out_g_3 = rs_n1_z;
+    const h8_real out_g_4 = rs_n2_z;
+    const h8_real out_g_5 = rs_n3_z;
+    const h8_real out_g_6 = rs_n4_z;
+    const h8_real out_g_7 = rs_N5_z;
     if (!(isfinite(out_g_0) && isfinite(out_g_1) && isfinite(out_g_2) && isfinite(out_g_3)
         && isfinite(out_g_4) && isfinite(out_g_5) && isfinite(out_g_6)
         && isfinite(out_g_7))) return H8_E_OVERFLOW;
@@ -12497,7 +11626,7 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     return 0;
 }
 
-/* h8_forward_dynamics_beta: 1933 mul, 1114 add, 13 div, 36 calls, 0 selects. */
+/* h8_forward_dynamics_beta: 1330 mul, 826 add, 13 div, 26 calls, 0 selects. */
 int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_real tau[8],
                              const h8_real beta[34], h8_real ddq[8])
 {
@@ -12566,6 +11695,8 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real beta_31 = beta[31];
     const h8_real beta_32 = beta[32];
     const h8_real beta_33 = beta[33];
+    h8_real cos_fd_theta[5], sin_fd_theta[5];
+    h8_sincos_n(5, q + 3, cos_fd_theta, sin_fd_theta);
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, q, cos_phi, sin_phi);
     const h8_real t0 = cos_phi[0] + H8_R(0.135);
@@ -12733,730 +11864,406 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - dq_0*t59
         + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 - dq_1*t61
         + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - dq_2*t63;
-    const h8_real t64 = pm_inv_det_jp*pm_jp10;
-    const h8_real t65 = pm_jphi0*t64;
-    const h8_real t66 = pm_jp22*t65;
-    const h8_real t67 = pm_inv_det_jp*pm_jp20;
-    const h8_real t68 = pm_jphi1*t67;
-    const h8_real t69 = pm_jp02*t68;
-    const h8_real t70 = pm_inv_det_jp*pm_jp00;
-    const h8_real t71 = pm_jp12*t70;
-    const h8_real t72 = pm_jphi2*t71;
-    const h8_real t73 = pm_jphi0*t67;
-    const h8_real t74 = pm_jp12*t73;
-    const h8_real t75 = pm_jphi1*t70;
-    const h8_real t76 = pm_jp22*t75;
-    const h8_real t77 = pm_jp02*t64;
-    const h8_real t78 = pm_jphi2*t77;
-    const h8_real pm_dp1 = dq_0*t66 - dq_0*t74 + dq_1*t69 - dq_1*t76 + dq_2*t72 - dq_2*t78;
-    const h8_real t79 = pm_jp21*t65;
-    const h8_real t80 = pm_jp01*t68;
-    const h8_real t81 = pm_jp11*t70;
-    const h8_real t82 = pm_jphi2*t81;
-    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - dq_0*t79
-        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 - dq_1*t80
-        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - dq_2*t82;
-    const h8_real t83 = (dq_0*dq_0);
-    const h8_real t84 = (pm_dp0*pm_dp0);
-    const h8_real t85 = (pm_dp1*pm_dp1);
-    const h8_real t86 = (pm_dp2*pm_dp2);
-    const h8_real t87 = H8_R(2.0)*t84 + H8_R(2.0)*t85 + H8_R(2.0)*t86;
-    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t83 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
-        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t83 + platform_z_refined*t3*t83 + t87;
-    const h8_real t88 = (dq_1*dq_1);
-    const h8_real t89 = H8_R(4.0)*pm_dp2;
-    const h8_real t90 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t89 - cos_phi[1]*platform_x_refined*t88
-        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t90 + platform_y_refined*t11*t88 + sin_phi[1]*t50*t88
-        - t7*t88 + t87;
-    const h8_real t91 = (dq_2*dq_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t89 - cos_phi[2]*platform_x_refined*t91
-        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t90 - platform_y_refined*t16*t91
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t91 - t13*t91 + H8_R(2.0)*t84 + H8_R(2.0)*t85
-        + H8_R(2.0)*t86;
-    const h8_real t92 = pm_inv_det_jp*pm_vp2;
-    const h8_real t93 = pm_inv_det_jp*pm_vp1;
-    const h8_real t94 = pm_inv_det_jp*pm_vp0;
+    const h8_real t64 = pm_jp10*pm_jp22;
+    const h8_real t65 = t58*t64;
+    const h8_real t66 = pm_jp02*pm_jp20;
+    const h8_real t67 = pm_jp00*pm_jp12;
+    const h8_real t68 = t62*t67;
+    const h8_real t69 = pm_jp12*pm_jp20*t58;
+    const h8_real t70 = pm_jp00*pm_jp22;
+    const h8_real t71 = t60*t70;
+    const h8_real t72 = pm_jp02*pm_jp10*t62;
+    const h8_real pm_dp1 = dq_0*t65 - dq_0*t69 + dq_1*t60*t66 - dq_1*t71 + dq_2*t68 - dq_2*t72;
+    const h8_real t73 = pm_jp10*pm_jp21*t58;
+    const h8_real t74 = pm_jp01*pm_jp20;
+    const h8_real t75 = t60*t74;
+    const h8_real t76 = pm_jp00*pm_jp11*t62;
+    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - dq_0*t73
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 - dq_1*t75
+        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - dq_2*t76;
+    const h8_real t77 = (dq_0*dq_0);
+    const h8_real t78 = (pm_dp0*pm_dp0);
+    const h8_real t79 = (pm_dp1*pm_dp1);
+    const h8_real t80 = (pm_dp2*pm_dp2);
+    const h8_real t81 = H8_R(2.0)*t78 + H8_R(2.0)*t79 + H8_R(2.0)*t80;
+    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t77 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
+        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t77 + platform_z_refined*t3*t77 + t81;
+    const h8_real t82 = (dq_1*dq_1);
+    const h8_real t83 = H8_R(4.0)*pm_dp2;
+    const h8_real t84 = H8_R(3.4641016151377544)*pm_dp1;
+    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t83 - cos_phi[1]*platform_x_refined*t82
+        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t84 + platform_y_refined*t11*t82 + sin_phi[1]*t50*t82
+        - t7*t82 + t81;
+    const h8_real t85 = (dq_2*dq_2);
+    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t83 - cos_phi[2]*platform_x_refined*t85
+        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t84 - platform_y_refined*t16*t85
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t85 - t13*t85 + H8_R(2.0)*t78 + H8_R(2.0)*t79
+        + H8_R(2.0)*t80;
+    const h8_real t86 = pm_inv_det_jp*pm_vp2;
+    const h8_real t87 = pm_inv_det_jp*pm_vp1;
+    const h8_real t88 = pm_inv_det_jp*pm_vp0;
     const h8_real pm_ddp0 = pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t94
-        - t53*t92 - t54*t93;
-    const h8_real t95 = pm_jp00*t92;
-    const h8_real t96 = pm_jp20*t93;
-    const h8_real t97 = pm_jp10*t94;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t93 - pm_jp02*pm_jp10*t92 + pm_jp02*t96
-        - pm_jp12*pm_jp20*t94 + pm_jp12*t95 + pm_jp22*t97;
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t88
+        - t53*t86 - t54*t87;
+    const h8_real t89 = pm_jp00*t86;
+    const h8_real t90 = pm_jp20*t87;
+    const h8_real t91 = pm_jp10*t88;
+    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t87 - pm_jp02*pm_jp10*t86 + pm_jp02*t90
+        - pm_jp12*pm_jp20*t88 + pm_jp12*t89 + pm_jp22*t91;
     const h8_real pm_ddp2 = pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t96
-        - pm_jp11*t95 - pm_jp21*t97;
-    h8_real cos_rg_theta[5], sin_rg_theta[5];
-    h8_sincos_n(5, q + 3, cos_rg_theta, sin_rg_theta);
-    const h8_real t98 = pm_ddp2 + H8_R(9.81);
-    const h8_real rg_dv0_z = t98;
-    const h8_real rg_dv1_x = cos_rg_theta[0]*pm_ddp0 + pm_ddp1*sin_rg_theta[0];
-    const h8_real rg_dv1_y = cos_rg_theta[0]*pm_ddp1 - pm_ddp0*sin_rg_theta[0];
-    const h8_real t101 = (dq_3*dq_3);
-    const h8_real t102 = -t101;
-    const h8_real rg_f1_mx1_x = t102;
-    const h8_real rg_fb0_mx1 = -cos_rg_theta[0]*rg_f1_mx1_x;
-    const h8_real rg_fb1_mx1 = -rg_f1_mx1_x*sin_rg_theta[0];
-    const h8_real rg_f1_my1_y = t102;
-    const h8_real rg_fb0_my1 = rg_f1_my1_y*sin_rg_theta[0];
-    const h8_real rg_fb1_my1 = -cos_rg_theta[0]*rg_f1_my1_y;
-    const h8_real rg_dv2_x = cos_rg_theta[1]*rg_dv1_x + rg_dv0_z*sin_rg_theta[1];
-    const h8_real rg_dv2_y = cos_rg_theta[1]*rg_dv0_z - rg_dv1_x*sin_rg_theta[1];
-    const h8_real t103 = dq_3*sin_rg_theta[1];
-    const h8_real rg_w2_x = t103;
-    const h8_real t104 = cos_rg_theta[1]*dq_3;
-    const h8_real rg_w2_y = t104;
-    const h8_real rg_dw2_x = dq_4*t104;
-    const h8_real rg_dw2_y = -dq_4*t103;
-    const h8_real t107 = (dq_4*dq_4);
-    const h8_real t108 = (rg_w2_y*rg_w2_y);
-    const h8_real rg_f2_mx2_x = -t107 - t108;
-    const h8_real t109 = rg_w2_x*rg_w2_y;
-    const h8_real rg_f2_mx2_y = t109;
-    const h8_real t110 = dq_4*rg_w2_x;
-    const h8_real t111 = -rg_dw2_y + t110;
-    const h8_real rg_f2_mx2_z = t111;
-    const h8_real rg_f1_mx2_x = cos_rg_theta[1]*rg_f2_mx2_x - rg_f2_mx2_y*sin_rg_theta[1];
-    const h8_real rg_f1_mx2_z = cos_rg_theta[1]*rg_f2_mx2_y + rg_f2_mx2_x*sin_rg_theta[1];
-    const h8_real t112 = -rg_dv1_y*sin_rg_theta[1];
-    const h8_real t113 = cos_rg_theta[1]*rg_dv1_y;
-    const h8_real rg_n1_mx2_z = t113;
-    const h8_real rg_fb0_mx2 = -cos_rg_theta[0]*rg_f1_mx2_x - rg_f2_mx2_z*sin_rg_theta[0];
-    const h8_real rg_fb1_mx2 = cos_rg_theta[0]*rg_f2_mx2_z - rg_f1_mx2_x*sin_rg_theta[0];
-    const h8_real rg_f2_my2_x = t109;
-    const h8_real t114 = (rg_w2_x*rg_w2_x);
-    const h8_real rg_f2_my2_y = -t107 - t114;
-    const h8_real t115 = dq_4*rg_w2_y;
-    const h8_real t116 = rg_dw2_x + t115;
-    const h8_real rg_f2_my2_z = t116;
-    const h8_real rg_f1_my2_x = cos_rg_theta[1]*rg_f2_my2_x - rg_f2_my2_y*sin_rg_theta[1];
-    const h8_real rg_f1_my2_z = cos_rg_theta[1]*rg_f2_my2_y + rg_f2_my2_x*sin_rg_theta[1];
-    const h8_real rg_n1_my2_z = t112;
-    const h8_real rg_fb0_my2 = -cos_rg_theta[0]*rg_f1_my2_x - rg_f2_my2_z*sin_rg_theta[0];
-    const h8_real rg_fb1_my2 = cos_rg_theta[0]*rg_f2_my2_z - rg_f1_my2_x*sin_rg_theta[0];
-    const h8_real t117 = rg_dw2_y + t110;
-    const h8_real t118 = -rg_dw2_x + t115;
-    const h8_real rg_n2_XX2_y = t110;
-    const h8_real t119 = -t109;
-    const h8_real rg_n2_XX2_z = t119;
-    const h8_real rg_n1_XX2_z = cos_rg_theta[1]*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta[1];
-    const h8_real rg_n2_XY2_x = -t111;
-    const h8_real rg_n2_XY2_y = t116;
-    const h8_real t120 = -t108;
-    const h8_real rg_n2_XY2_z = t114 + t120;
-    const h8_real rg_n1_XY2_z = cos_rg_theta[1]*rg_n2_XY2_y + rg_n2_XY2_x*sin_rg_theta[1];
-    const h8_real rg_n2_XZ2_x = t109;
-    const h8_real rg_n2_XZ2_y = t107 - t114;
-    const h8_real rg_n2_XZ2_z = -t118;
-    const h8_real rg_n1_XZ2_z = cos_rg_theta[1]*rg_n2_XZ2_y + rg_n2_XZ2_x*sin_rg_theta[1];
-    const h8_real rg_n2_YZ2_x = -t107 - t120;
-    const h8_real rg_n2_YZ2_y = t119;
-    const h8_real rg_n2_YZ2_z = t117;
-    const h8_real rg_n1_YZ2_z = cos_rg_theta[1]*rg_n2_YZ2_y + rg_n2_YZ2_x*sin_rg_theta[1];
-    const h8_real rg_n2_ZZ2_x = t115;
-    const h8_real rg_n2_ZZ2_y = -t110;
-    const h8_real rg_n1_ZZ2_z = cos_rg_theta[1]*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta[1];
-    const h8_real t121 = (H8_R(0.31))*sin_rg_theta[2];
-    const h8_real t122 = (H8_R(0.31))*cos_rg_theta[2];
-    const h8_real rg_dv3_x = cos_rg_theta[2]*rg_dv2_x + rg_dv2_y*sin_rg_theta[2] - t107*t122
-        - t108*t122 + t109*t121;
-    const h8_real rg_dv3_y = cos_rg_theta[2]*rg_dv2_y - rg_dv2_x*sin_rg_theta[2] + t107*t121
-        + t108*t121 + t109*t122;
-    const h8_real rg_dv3_z = (H8_R(0.31))*dq_4*rg_w2_x - rg_dv1_y - H8_R(0.31)*rg_dw2_y;
-    const h8_real t123 = cos_rg_theta[2]*rg_w2_x;
-    const h8_real t124 = rg_w2_y*sin_rg_theta[2];
-    const h8_real rg_w3_x = t123 + t124;
-    const h8_real t125 = cos_rg_theta[2]*rg_w2_y;
-    const h8_real t126 = rg_w2_x*sin_rg_theta[2];
-    const h8_real rg_w3_y = t125 - t126;
-    const h8_real rg_w3_z = dq_4 + dq_5;
-    const h8_real rg_dw3_x = cos_rg_theta[2]*rg_dw2_x + dq_5*t125 - dq_5*t126
-        + rg_dw2_y*sin_rg_theta[2];
-    const h8_real rg_dw3_y = cos_rg_theta[2]*rg_dw2_y - dq_5*t123 - dq_5*t124
-        - rg_dw2_x*sin_rg_theta[2];
-    const h8_real t129 = (rg_w3_y*rg_w3_y);
-    const h8_real t130 = (rg_w3_z*rg_w3_z);
-    const h8_real rg_f3_mx3_x = -t129 - t130;
-    const h8_real t131 = rg_w3_x*rg_w3_y;
-    const h8_real rg_f3_mx3_y = t131;
-    const h8_real t132 = rg_w3_x*rg_w3_z;
-    const h8_real t133 = -t132;
-    const h8_real t134 = rg_dw3_y + t133;
-    const h8_real rg_f3_mx3_z = -t134;
-    const h8_real rg_f2_mx3_x = cos_rg_theta[2]*rg_f3_mx3_x - rg_f3_mx3_y*sin_rg_theta[2];
-    const h8_real rg_f2_mx3_y = cos_rg_theta[2]*rg_f3_mx3_y + rg_f3_mx3_x*sin_rg_theta[2];
-    const h8_real t135 = rg_dv3_z*sin_rg_theta[2];
-    const h8_real rg_n2_mx3_x = t135;
-    const h8_real t136 = cos_rg_theta[2]*rg_dv3_z;
-    const h8_real rg_n2_mx3_y = -H8_R(0.31)*rg_f3_mx3_z - t136;
-    const h8_real rg_n2_mx3_z = rg_dv3_y + (H8_R(0.31))*rg_f2_mx3_y;
-    const h8_real rg_f1_mx3_x = cos_rg_theta[1]*rg_f2_mx3_x - rg_f2_mx3_y*sin_rg_theta[1];
-    const h8_real rg_f1_mx3_z = cos_rg_theta[1]*rg_f2_mx3_y + rg_f2_mx3_x*sin_rg_theta[1];
-    const h8_real rg_n1_mx3_z = cos_rg_theta[1]*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta[1];
-    const h8_real rg_fb0_mx3 = -cos_rg_theta[0]*rg_f1_mx3_x - rg_f3_mx3_z*sin_rg_theta[0];
-    const h8_real rg_fb1_mx3 = cos_rg_theta[0]*rg_f3_mx3_z - rg_f1_mx3_x*sin_rg_theta[0];
-    const h8_real rg_f3_my3_x = t131;
-    const h8_real t137 = (rg_w3_x*rg_w3_x);
-    const h8_real rg_f3_my3_y = -t130 - t137;
-    const h8_real t138 = rg_w3_y*rg_w3_z;
-    const h8_real t139 = rg_dw3_x + t138;
-    const h8_real rg_f3_my3_z = t139;
-    const h8_real rg_f2_my3_x = cos_rg_theta[2]*rg_f3_my3_x - rg_f3_my3_y*sin_rg_theta[2];
-    const h8_real rg_f2_my3_y = cos_rg_theta[2]*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta[2];
-    const h8_real rg_n2_my3_x = t136;
-    const h8_real rg_n2_my3_y = -H8_R(0.31)*rg_f3_my3_z + t135;
-    const h8_real rg_n2_my3_z = -rg_dv3_x + (H8_R(0.31))*rg_f2_my3_y;
-    const h8_real rg_f1_my3_x = cos_rg_theta[1]*rg_f2_my3_x - rg_f2_my3_y*sin_rg_theta[1];
-    const h8_real rg_f1_my3_z = cos_rg_theta[1]*rg_f2_my3_y + rg_f2_my3_x*sin_rg_theta[1];
-    const h8_real rg_n1_my3_z = cos_rg_theta[1]*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta[1];
-    const h8_real rg_fb0_my3 = -cos_rg_theta[0]*rg_f1_my3_x - rg_f3_my3_z*sin_rg_theta[0];
-    const h8_real rg_fb1_my3 = cos_rg_theta[0]*rg_f3_my3_z - rg_f1_my3_x*sin_rg_theta[0];
-    const h8_real t140 = rg_dw3_y + t132;
-    const h8_real t141 = -t138;
-    const h8_real t142 = rg_dw3_x + t141;
-    const h8_real rg_n3_XX3_y = t132;
-    const h8_real t143 = -t131;
-    const h8_real rg_n3_XX3_z = t143;
-    const h8_real rg_n2_XX3_x = cos_rg_theta[2]*rg_dw3_x - rg_n3_XX3_y*sin_rg_theta[2];
-    const h8_real rg_n2_XX3_y = cos_rg_theta[2]*rg_n3_XX3_y + rg_dw3_x*sin_rg_theta[2];
-    const h8_real rg_n1_XX3_z = cos_rg_theta[1]*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta[1];
-    const h8_real rg_n3_XY3_x = t134;
-    const h8_real rg_n3_XY3_y = t139;
-    const h8_real rg_n3_XY3_z = -t129 + t137;
-    const h8_real rg_n2_XY3_x = cos_rg_theta[2]*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta[2];
-    const h8_real rg_n2_XY3_y = cos_rg_theta[2]*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta[2];
-    const h8_real rg_n1_XY3_z = cos_rg_theta[1]*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta[1];
-    const h8_real t144 = -rg_dw3_y*sin_rg_theta[2];
-    const h8_real t145 = cos_rg_theta[2]*rg_dw3_y;
-    const h8_real rg_n3_XZ3_x = t131;
-    const h8_real t146 = -t130;
-    const h8_real rg_n3_XZ3_y = -t137 - t146;
-    const h8_real rg_n3_XZ3_z = t142;
-    const h8_real rg_n2_XZ3_x = cos_rg_theta[2]*rg_n3_XZ3_x - rg_n3_XZ3_y*sin_rg_theta[2];
-    const h8_real rg_n2_XZ3_y = cos_rg_theta[2]*rg_n3_XZ3_y + rg_n3_XZ3_x*sin_rg_theta[2];
-    const h8_real rg_n1_XZ3_z = cos_rg_theta[1]*rg_n2_XZ3_y + rg_n2_XZ3_x*sin_rg_theta[1];
-    const h8_real rg_n3_YZ3_x = t129 + t146;
-    const h8_real rg_n3_YZ3_y = t143;
-    const h8_real rg_n3_YZ3_z = t140;
-    const h8_real rg_n2_YZ3_x = cos_rg_theta[2]*rg_n3_YZ3_x - rg_n3_YZ3_y*sin_rg_theta[2];
-    const h8_real rg_n2_YZ3_y = cos_rg_theta[2]*rg_n3_YZ3_y + rg_n3_YZ3_x*sin_rg_theta[2];
-    const h8_real rg_n1_YZ3_z = cos_rg_theta[1]*rg_n2_YZ3_y + rg_n2_YZ3_x*sin_rg_theta[1];
-    const h8_real rg_n3_ZZ3_x = t138;
-    const h8_real rg_n3_ZZ3_y = t133;
-    const h8_real rg_n2_ZZ3_x = cos_rg_theta[2]*rg_n3_ZZ3_x - rg_n3_ZZ3_y*sin_rg_theta[2];
-    const h8_real rg_n2_ZZ3_y = cos_rg_theta[2]*rg_n3_ZZ3_y + rg_n3_ZZ3_x*sin_rg_theta[2];
-    const h8_real rg_n1_ZZ3_z = cos_rg_theta[1]*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta[1];
-    const h8_real t147 = rg_dw3_x*sin_rg_theta[3];
-    const h8_real t148 = (H8_R(0.37))*cos_rg_theta[3];
-    const h8_real rg_dv4_x = cos_rg_theta[3]*rg_dv3_x + rg_dv3_z*sin_rg_theta[3]
-        - H8_R(0.37)*sin_rg_theta[3]*t138 - t131*t148 - H8_R(0.37)*t147;
-    const h8_real t149 = cos_rg_theta[3]*rg_dw3_x;
-    const h8_real rg_dv4_y = cos_rg_theta[3]*rg_dv3_z - rg_dv3_x*sin_rg_theta[3]
-        + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_rg_theta[3] - t138*t148 - H8_R(0.37)*t149;
-    const h8_real rg_dv4_z = -rg_dv3_y - H8_R(0.37)*t130 - H8_R(0.37)*t137;
-    const h8_real t150 = cos_rg_theta[3]*rg_w3_x;
-    const h8_real t151 = rg_w3_z*sin_rg_theta[3];
-    const h8_real rg_w4_x = t150 + t151;
-    const h8_real t152 = cos_rg_theta[3]*rg_w3_z;
-    const h8_real t153 = rg_w3_x*sin_rg_theta[3];
-    const h8_real rg_w4_y = t152 - t153;
-    const h8_real rg_w4_z = dq_6 - rg_w3_y;
-    const h8_real rg_dw4_x = dq_6*t152 - dq_6*t153 + t149;
-    const h8_real rg_dw4_y = -dq_6*t150 - dq_6*t151 - t147;
-    const h8_real t158 = (rg_w4_y*rg_w4_y);
-    const h8_real t159 = (rg_w4_z*rg_w4_z);
-    const h8_real rg_f4_mx4_x = -t158 - t159;
-    const h8_real t160 = rg_w4_x*rg_w4_y;
-    const h8_real t161 = -t160;
-    const h8_real t162 = -rg_dw3_y - t161;
-    const h8_real rg_f4_mx4_y = t162;
-    const h8_real t163 = rg_w4_x*rg_w4_z;
-    const h8_real t164 = -t163;
-    const h8_real t165 = rg_dw4_y + t164;
-    const h8_real rg_f4_mx4_z = -t165;
-    const h8_real rg_f3_mx4_x = cos_rg_theta[3]*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta[3];
-    const h8_real rg_f3_mx4_z = cos_rg_theta[3]*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta[3];
-    const h8_real t166 = rg_dv4_z*sin_rg_theta[3];
-    const h8_real rg_n3_mx4_x = -H8_R(0.37)*rg_f3_mx4_z + t166;
-    const h8_real t167 = cos_rg_theta[3]*rg_dv4_z;
-    const h8_real rg_n3_mx4_z = (H8_R(0.37))*rg_f3_mx4_x - t167;
-    const h8_real rg_f2_mx4_x = cos_rg_theta[2]*rg_f3_mx4_x + rg_f4_mx4_z*sin_rg_theta[2];
-    const h8_real rg_f2_mx4_y = -cos_rg_theta[2]*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_x = cos_rg_theta[2]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_y = -cos_rg_theta[2]*rg_dv4_y - H8_R(0.31)*rg_f3_mx4_z
-        + rg_n3_mx4_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_z = (H8_R(0.31))*rg_f2_mx4_y + rg_n3_mx4_z;
-    const h8_real rg_f1_mx4_x = cos_rg_theta[1]*rg_f2_mx4_x - rg_f2_mx4_y*sin_rg_theta[1];
-    const h8_real rg_f1_mx4_z = cos_rg_theta[1]*rg_f2_mx4_y + rg_f2_mx4_x*sin_rg_theta[1];
-    const h8_real rg_n1_mx4_z = cos_rg_theta[1]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[1];
-    const h8_real rg_fb0_mx4 = -cos_rg_theta[0]*rg_f1_mx4_x - rg_f3_mx4_z*sin_rg_theta[0];
-    const h8_real rg_fb1_mx4 = cos_rg_theta[0]*rg_f3_mx4_z - rg_f1_mx4_x*sin_rg_theta[0];
-    const h8_real t168 = rg_dw3_y + t160;
-    const h8_real rg_f4_my4_x = t168;
-    const h8_real t169 = (rg_w4_x*rg_w4_x);
-    const h8_real rg_f4_my4_y = -t159 - t169;
-    const h8_real t170 = rg_w4_y*rg_w4_z;
-    const h8_real t171 = rg_dw4_x + t170;
-    const h8_real rg_f4_my4_z = t171;
-    const h8_real rg_f3_my4_x = cos_rg_theta[3]*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta[3];
-    const h8_real rg_f3_my4_z = cos_rg_theta[3]*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta[3];
-    const h8_real rg_n3_my4_x = -H8_R(0.37)*rg_f3_my4_z + t167;
-    const h8_real rg_n3_my4_z = (H8_R(0.37))*rg_f3_my4_x + t166;
-    const h8_real rg_f2_my4_x = cos_rg_theta[2]*rg_f3_my4_x + rg_f4_my4_z*sin_rg_theta[2];
-    const h8_real rg_f2_my4_y = -cos_rg_theta[2]*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_x = cos_rg_theta[2]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_y = cos_rg_theta[2]*rg_dv4_x - H8_R(0.31)*rg_f3_my4_z
-        + rg_n3_my4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_z = (H8_R(0.31))*rg_f2_my4_y + rg_n3_my4_z;
-    const h8_real rg_f1_my4_x = cos_rg_theta[1]*rg_f2_my4_x - rg_f2_my4_y*sin_rg_theta[1];
-    const h8_real rg_f1_my4_z = cos_rg_theta[1]*rg_f2_my4_y + rg_f2_my4_x*sin_rg_theta[1];
-    const h8_real rg_n1_my4_z = cos_rg_theta[1]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[1];
-    const h8_real rg_fb0_my4 = -cos_rg_theta[0]*rg_f1_my4_x - rg_f3_my4_z*sin_rg_theta[0];
-    const h8_real rg_fb1_my4 = cos_rg_theta[0]*rg_f3_my4_z - rg_f1_my4_x*sin_rg_theta[0];
-    const h8_real t172 = rg_dw4_y + t163;
-    const h8_real t173 = -t170;
-    const h8_real t174 = rg_dw4_x + t173;
-    const h8_real rg_n4_XX4_y = t163;
-    const h8_real rg_n4_XX4_z = t161;
-    const h8_real rg_n3_XX4_x = cos_rg_theta[3]*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta[3];
-    const h8_real rg_n3_XX4_z = cos_rg_theta[3]*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta[3];
-    const h8_real rg_n2_XX4_x = cos_rg_theta[2]*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XX4_y = -cos_rg_theta[2]*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta[2];
-    const h8_real rg_n1_XX4_z = cos_rg_theta[1]*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta[1];
-    const h8_real rg_n4_XY4_x = t165;
-    const h8_real rg_n4_XY4_y = t171;
-    const h8_real rg_n4_XY4_z = -t158 + t169;
-    const h8_real rg_n3_XY4_x = cos_rg_theta[3]*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta[3];
-    const h8_real rg_n3_XY4_z = cos_rg_theta[3]*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta[3];
-    const h8_real rg_n2_XY4_x = cos_rg_theta[2]*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XY4_y = -cos_rg_theta[2]*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta[2];
-    const h8_real rg_n1_XY4_z = cos_rg_theta[1]*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta[1];
-    const h8_real t175 = -rg_dw4_y*sin_rg_theta[3];
-    const h8_real t176 = cos_rg_theta[3]*rg_dw4_y;
-    const h8_real rg_n4_XZ4_x = t162;
-    const h8_real t177 = -t159;
-    const h8_real rg_n4_XZ4_y = -t169 - t177;
-    const h8_real rg_n4_XZ4_z = t174;
-    const h8_real rg_n3_XZ4_x = cos_rg_theta[3]*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta[3];
-    const h8_real rg_n3_XZ4_z = cos_rg_theta[3]*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta[3];
-    const h8_real rg_n2_XZ4_x = cos_rg_theta[2]*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XZ4_y = -cos_rg_theta[2]*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta[2];
-    const h8_real rg_n1_XZ4_z = cos_rg_theta[1]*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta[1];
-    const h8_real rg_n4_YZ4_x = t158 + t177;
-    const h8_real rg_n4_YZ4_y = -t168;
-    const h8_real rg_n4_YZ4_z = t172;
-    const h8_real rg_n3_YZ4_x = cos_rg_theta[3]*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta[3];
-    const h8_real rg_n3_YZ4_z = cos_rg_theta[3]*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta[3];
-    const h8_real rg_n2_YZ4_x = cos_rg_theta[2]*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta[2];
-    const h8_real rg_n2_YZ4_y = -cos_rg_theta[2]*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta[2];
-    const h8_real rg_n1_YZ4_z = cos_rg_theta[1]*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta[1];
-    const h8_real rg_n4_ZZ4_x = t170;
-    const h8_real rg_n4_ZZ4_y = t164;
-    const h8_real rg_n3_ZZ4_x = cos_rg_theta[3]*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta[3];
-    const h8_real rg_n3_ZZ4_z = cos_rg_theta[3]*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta[3];
-    const h8_real rg_n2_ZZ4_x = cos_rg_theta[2]*rg_n3_ZZ4_x + t144;
-    const h8_real rg_n2_ZZ4_y = rg_n3_ZZ4_x*sin_rg_theta[2] + t145;
-    const h8_real rg_n1_ZZ4_z = cos_rg_theta[1]*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta[1];
-    const h8_real rg_dv5_x = cos_rg_theta[4]*rg_dv4_x + rg_dv4_z*sin_rg_theta[4];
-    const h8_real rg_dv5_y = cos_rg_theta[4]*rg_dv4_z - rg_dv4_x*sin_rg_theta[4];
-    const h8_real t178 = cos_rg_theta[4]*rg_w4_x;
-    const h8_real t179 = rg_w4_z*sin_rg_theta[4];
-    const h8_real rg_w5_x = t178 + t179;
-    const h8_real t180 = cos_rg_theta[4]*rg_w4_z;
-    const h8_real t181 = rg_w4_x*sin_rg_theta[4];
-    const h8_real rg_w5_y = t180 - t181;
-    const h8_real rg_w5_z = dq_7 - rg_w4_y;
-    const h8_real rg_dw5_x = cos_rg_theta[4]*rg_dw4_x + dq_7*t180 - dq_7*t181
-        - rg_dw3_y*sin_rg_theta[4];
-    const h8_real rg_dw5_y = -cos_rg_theta[4]*rg_dw3_y - dq_7*t178 - dq_7*t179
-        - rg_dw4_x*sin_rg_theta[4];
-    const h8_real t184 = (rg_w5_y*rg_w5_y);
-    const h8_real t185 = (rg_w5_z*rg_w5_z);
-    const h8_real rg_f5_mx5_x = -t184 - t185;
-    const h8_real t186 = rg_w5_x*rg_w5_y;
-    const h8_real t187 = -t186;
-    const h8_real t188 = -rg_dw4_y - t187;
-    const h8_real rg_f5_mx5_y = t188;
-    const h8_real t189 = rg_w5_x*rg_w5_z;
-    const h8_real t190 = -t189;
-    const h8_real t191 = rg_dw5_y + t190;
-    const h8_real rg_f5_mx5_z = -t191;
-    const h8_real rg_f4_mx5_x = cos_rg_theta[4]*rg_f5_mx5_x - rg_f5_mx5_y*sin_rg_theta[4];
-    const h8_real rg_f4_mx5_z = cos_rg_theta[4]*rg_f5_mx5_y + rg_f5_mx5_x*sin_rg_theta[4];
-    const h8_real t192 = -rg_dv4_y*sin_rg_theta[4];
-    const h8_real rg_n4_mx5_x = t192;
-    const h8_real t193 = cos_rg_theta[4]*rg_dv4_y;
-    const h8_real rg_n4_mx5_z = t193;
-    const h8_real rg_f3_mx5_x = cos_rg_theta[3]*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta[3];
-    const h8_real rg_f3_mx5_z = -cos_rg_theta[3]*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta[3];
-    const h8_real rg_n3_mx5_x = cos_rg_theta[3]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[3]
-        - H8_R(0.37)*rg_f3_mx5_z;
-    const h8_real rg_n3_mx5_z = -cos_rg_theta[3]*rg_dv5_y + (H8_R(0.37))*rg_f3_mx5_x
-        + rg_n4_mx5_x*sin_rg_theta[3];
-    const h8_real rg_f2_mx5_x = cos_rg_theta[2]*rg_f3_mx5_x + rg_f4_mx5_z*sin_rg_theta[2];
-    const h8_real rg_f2_mx5_y = -cos_rg_theta[2]*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_x = cos_rg_theta[2]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_y = -cos_rg_theta[2]*rg_n4_mx5_z - H8_R(0.31)*rg_f3_mx5_z
-        + rg_n3_mx5_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_z = (H8_R(0.31))*rg_f2_mx5_y + rg_n3_mx5_z;
-    const h8_real rg_f1_mx5_x = cos_rg_theta[1]*rg_f2_mx5_x - rg_f2_mx5_y*sin_rg_theta[1];
-    const h8_real rg_f1_mx5_z = cos_rg_theta[1]*rg_f2_mx5_y + rg_f2_mx5_x*sin_rg_theta[1];
-    const h8_real rg_n1_mx5_z = cos_rg_theta[1]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[1];
-    const h8_real rg_fb0_mx5 = -cos_rg_theta[0]*rg_f1_mx5_x - rg_f3_mx5_z*sin_rg_theta[0];
-    const h8_real rg_fb1_mx5 = cos_rg_theta[0]*rg_f3_mx5_z - rg_f1_mx5_x*sin_rg_theta[0];
-    const h8_real t194 = rg_dw4_y + t186;
-    const h8_real rg_f5_my5_x = t194;
-    const h8_real t195 = (rg_w5_x*rg_w5_x);
-    const h8_real rg_f5_my5_y = -t185 - t195;
-    const h8_real t196 = rg_w5_y*rg_w5_z;
-    const h8_real t197 = rg_dw5_x + t196;
-    const h8_real rg_f5_my5_z = t197;
-    const h8_real rg_f4_my5_x = cos_rg_theta[4]*rg_f5_my5_x - rg_f5_my5_y*sin_rg_theta[4];
-    const h8_real rg_f4_my5_z = cos_rg_theta[4]*rg_f5_my5_y + rg_f5_my5_x*sin_rg_theta[4];
-    const h8_real rg_n4_my5_x = -t193;
-    const h8_real rg_n4_my5_z = t192;
-    const h8_real rg_f3_my5_x = cos_rg_theta[3]*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta[3];
-    const h8_real rg_f3_my5_z = -cos_rg_theta[3]*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta[3];
-    const h8_real rg_n3_my5_x = cos_rg_theta[3]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[3]
-        - H8_R(0.37)*rg_f3_my5_z;
-    const h8_real rg_n3_my5_z = cos_rg_theta[3]*rg_dv5_x + (H8_R(0.37))*rg_f3_my5_x
-        + rg_n4_my5_x*sin_rg_theta[3];
-    const h8_real rg_f2_my5_x = cos_rg_theta[2]*rg_f3_my5_x + rg_f4_my5_z*sin_rg_theta[2];
-    const h8_real rg_f2_my5_y = -cos_rg_theta[2]*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta[2];
-    const h8_real rg_n2_my5_x = cos_rg_theta[2]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[2];
-    const h8_real rg_n2_my5_y = -cos_rg_theta[2]*rg_n4_my5_z - H8_R(0.31)*rg_f3_my5_z
-        + rg_n3_my5_x*sin_rg_theta[2];
-    const h8_real rg_n2_my5_z = (H8_R(0.31))*rg_f2_my5_y + rg_n3_my5_z;
-    const h8_real rg_f1_my5_x = cos_rg_theta[1]*rg_f2_my5_x - rg_f2_my5_y*sin_rg_theta[1];
-    const h8_real rg_f1_my5_z = cos_rg_theta[1]*rg_f2_my5_y + rg_f2_my5_x*sin_rg_theta[1];
-    const h8_real rg_n1_my5_z = cos_rg_theta[1]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[1];
-    const h8_real rg_fb0_my5 = -cos_rg_theta[0]*rg_f1_my5_x - rg_f3_my5_z*sin_rg_theta[0];
-    const h8_real rg_fb1_my5 = cos_rg_theta[0]*rg_f3_my5_z - rg_f1_my5_x*sin_rg_theta[0];
-    const h8_real t198 = rg_dw5_y + t189;
-    const h8_real t199 = -t196;
-    const h8_real t200 = rg_dw5_x + t199;
-    const h8_real rg_n5_XX5_y = t189;
-    const h8_real rg_n5_XX5_z = t187;
-    const h8_real rg_n4_XX5_x = cos_rg_theta[4]*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta[4];
-    const h8_real rg_n4_XX5_z = cos_rg_theta[4]*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta[4];
-    const h8_real rg_n3_XX5_x = cos_rg_theta[3]*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XX5_z = -cos_rg_theta[3]*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta[3];
-    const h8_real rg_n2_XX5_x = cos_rg_theta[2]*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XX5_y = -cos_rg_theta[2]*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta[2];
-    const h8_real rg_n1_XX5_z = cos_rg_theta[1]*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta[1];
-    const h8_real rg_n5_XY5_x = t191;
-    const h8_real rg_n5_XY5_y = t197;
-    const h8_real rg_n5_XY5_z = -t184 + t195;
-    const h8_real rg_n4_XY5_x = cos_rg_theta[4]*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta[4];
-    const h8_real rg_n4_XY5_z = cos_rg_theta[4]*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta[4];
-    const h8_real rg_n3_XY5_x = cos_rg_theta[3]*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XY5_z = -cos_rg_theta[3]*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta[3];
-    const h8_real rg_n2_XY5_x = cos_rg_theta[2]*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XY5_y = -cos_rg_theta[2]*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta[2];
-    const h8_real rg_n1_XY5_z = cos_rg_theta[1]*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta[1];
-    const h8_real rg_n5_XZ5_x = t188;
-    const h8_real t201 = -t185;
-    const h8_real rg_n5_XZ5_y = -t195 - t201;
-    const h8_real rg_n5_XZ5_z = t200;
-    const h8_real rg_n4_XZ5_x = cos_rg_theta[4]*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta[4];
-    const h8_real rg_n4_XZ5_z = cos_rg_theta[4]*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta[4];
-    const h8_real rg_n3_XZ5_x = cos_rg_theta[3]*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XZ5_z = -cos_rg_theta[3]*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta[3];
-    const h8_real rg_n2_XZ5_x = cos_rg_theta[2]*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XZ5_y = -cos_rg_theta[2]*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta[2];
-    const h8_real rg_n1_XZ5_z = cos_rg_theta[1]*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta[1];
-    const h8_real rg_n5_YZ5_x = t184 + t201;
-    const h8_real rg_n5_YZ5_y = -t194;
-    const h8_real rg_n5_YZ5_z = t198;
-    const h8_real rg_n4_YZ5_x = cos_rg_theta[4]*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta[4];
-    const h8_real rg_n4_YZ5_z = cos_rg_theta[4]*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta[4];
-    const h8_real rg_n3_YZ5_x = cos_rg_theta[3]*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta[3];
-    const h8_real rg_n3_YZ5_z = -cos_rg_theta[3]*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta[3];
-    const h8_real rg_n2_YZ5_x = cos_rg_theta[2]*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_YZ5_y = -cos_rg_theta[2]*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta[2];
-    const h8_real rg_n1_YZ5_z = cos_rg_theta[1]*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta[1];
-    const h8_real rg_n5_ZZ5_x = t196;
-    const h8_real rg_n5_ZZ5_y = t190;
-    const h8_real rg_n4_ZZ5_x = cos_rg_theta[4]*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta[4];
-    const h8_real rg_n4_ZZ5_z = cos_rg_theta[4]*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta[4];
-    const h8_real rg_n3_ZZ5_x = cos_rg_theta[3]*rg_n4_ZZ5_x + t175;
-    const h8_real rg_n3_ZZ5_z = rg_n4_ZZ5_x*sin_rg_theta[3] + t176;
-    const h8_real rg_n2_ZZ5_x = cos_rg_theta[2]*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_ZZ5_y = -cos_rg_theta[2]*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta[2];
-    const h8_real rg_n1_ZZ5_z = cos_rg_theta[1]*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta[1];
-    const h8_real t205 = pm_jp01*t64;
-    const h8_real t206 = pm_jp22*rg_fb1_mx1;
-    const h8_real t207 = pm_inv_det_jp*rg_fb0_mx1;
-    const h8_real hr_lam0_1 = -pm_jp12*rg_fb1_mx1*t67 + t206*t64 - t207*t52 + t207*t55;
-    const h8_real hr_lam1_1 = pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1
-        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1 - t206*t70 - t207*t54;
-    const h8_real hr_lam2_1 = rg_fb1_mx1*t71 - rg_fb1_mx1*t77 - t207*t53 + t207*t57;
-    const h8_real t208 = pm_jp22*rg_fb1_my1;
-    const h8_real t209 = pm_inv_det_jp*rg_fb0_my1;
-    const h8_real hr_lam0_2 = -pm_jp12*rg_fb1_my1*t67 + t208*t64 - t209*t52 + t209*t55;
-    const h8_real hr_lam1_2 = pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1
-        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1 - t208*t70 - t209*t54;
-    const h8_real hr_lam2_2 = rg_fb1_my1*t71 - rg_fb1_my1*t77 - t209*t53 + t209*t57;
-    const h8_real t213 = pm_jp21*rg_f1_mx2_z;
-    const h8_real t214 = pm_jp22*rg_fb1_mx2;
-    const h8_real t215 = pm_inv_det_jp*rg_fb0_mx2;
-    const h8_real hr_lam0_11 = -pm_jp11*rg_f1_mx2_z*t67 - pm_jp12*rg_fb1_mx2*t67 + t213*t64
-        + t214*t64 - t215*t52 + t215*t55;
-    const h8_real hr_lam1_11 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2
-        - t213*t70 - t214*t70 - t215*t54;
-    const h8_real hr_lam2_11 = -rg_f1_mx2_z*t205 + rg_f1_mx2_z*t81 + rg_fb1_mx2*t71 - rg_fb1_mx2*t77
-        - t215*t53 + t215*t57;
-    const h8_real t216 = pm_jp21*rg_f1_my2_z;
-    const h8_real t217 = pm_jp22*rg_fb1_my2;
-    const h8_real t218 = pm_inv_det_jp*rg_fb0_my2;
-    const h8_real hr_lam0_12 = -pm_jp11*rg_f1_my2_z*t67 - pm_jp12*rg_fb1_my2*t67 + t216*t64
-        + t217*t64 - t218*t52 + t218*t55;
-    const h8_real hr_lam1_12 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2
-        - t216*t70 - t217*t70 - t218*t54;
-    const h8_real hr_lam2_12 = -rg_f1_my2_z*t205 + rg_f1_my2_z*t81 + rg_fb1_my2*t71 - rg_fb1_my2*t77
-        - t218*t53 + t218*t57;
-    const h8_real t225 = pm_jp21*rg_f1_mx3_z;
-    const h8_real t226 = pm_jp22*rg_fb1_mx3;
-    const h8_real t227 = pm_inv_det_jp*rg_fb0_mx3;
-    const h8_real hr_lam0_21 = -pm_jp11*rg_f1_mx3_z*t67 - pm_jp12*rg_fb1_mx3*t67 + t225*t64
-        + t226*t64 - t227*t52 + t227*t55;
-    const h8_real hr_lam1_21 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3
-        - t225*t70 - t226*t70 - t227*t54;
-    const h8_real hr_lam2_21 = -rg_f1_mx3_z*t205 + rg_f1_mx3_z*t81 + rg_fb1_mx3*t71 - rg_fb1_mx3*t77
-        - t227*t53 + t227*t57;
-    const h8_real t228 = pm_jp21*rg_f1_my3_z;
-    const h8_real t229 = pm_jp22*rg_fb1_my3;
-    const h8_real t230 = pm_inv_det_jp*rg_fb0_my3;
-    const h8_real hr_lam0_22 = -pm_jp11*rg_f1_my3_z*t67 - pm_jp12*rg_fb1_my3*t67 + t228*t64
-        + t229*t64 - t230*t52 + t230*t55;
-    const h8_real hr_lam1_22 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3
-        - t228*t70 - t229*t70 - t230*t54;
-    const h8_real hr_lam2_22 = -rg_f1_my3_z*t205 + rg_f1_my3_z*t81 + rg_fb1_my3*t71 - rg_fb1_my3*t77
-        - t230*t53 + t230*t57;
-    const h8_real t237 = pm_jp21*rg_f1_mx4_z;
-    const h8_real t238 = pm_jp22*rg_fb1_mx4;
-    const h8_real t239 = pm_inv_det_jp*rg_fb0_mx4;
-    const h8_real hr_lam0_31 = -pm_jp11*rg_f1_mx4_z*t67 - pm_jp12*rg_fb1_mx4*t67 + t237*t64
-        + t238*t64 - t239*t52 + t239*t55;
-    const h8_real hr_lam1_31 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4
-        - t237*t70 - t238*t70 - t239*t54;
-    const h8_real hr_lam2_31 = -rg_f1_mx4_z*t205 + rg_f1_mx4_z*t81 + rg_fb1_mx4*t71 - rg_fb1_mx4*t77
-        - t239*t53 + t239*t57;
-    const h8_real t240 = pm_jp21*rg_f1_my4_z;
-    const h8_real t241 = pm_jp22*rg_fb1_my4;
-    const h8_real t242 = pm_inv_det_jp*rg_fb0_my4;
-    const h8_real hr_lam0_32 = -pm_jp11*rg_f1_my4_z*t67 - pm_jp12*rg_fb1_my4*t67 + t240*t64
-        + t241*t64 - t242*t52 + t242*t55;
-    const h8_real hr_lam1_32 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4
-        - t240*t70 - t241*t70 - t242*t54;
-    const h8_real hr_lam2_32 = -rg_f1_my4_z*t205 + rg_f1_my4_z*t81 + rg_fb1_my4*t71 - rg_fb1_my4*t77
-        - t242*t53 + t242*t57;
-    const h8_real t249 = pm_jp21*rg_f1_mx5_z;
-    const h8_real t250 = pm_jp22*rg_fb1_mx5;
-    const h8_real t251 = pm_inv_det_jp*rg_fb0_mx5;
-    const h8_real hr_lam0_41 = -pm_jp11*rg_f1_mx5_z*t67 - pm_jp12*rg_fb1_mx5*t67 + t249*t64
-        + t250*t64 - t251*t52 + t251*t55;
-    const h8_real hr_lam1_41 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5
-        - t249*t70 - t250*t70 - t251*t54;
-    const h8_real hr_lam2_41 = -rg_f1_mx5_z*t205 + rg_f1_mx5_z*t81 + rg_fb1_mx5*t71 - rg_fb1_mx5*t77
-        - t251*t53 + t251*t57;
-    const h8_real t252 = pm_jp21*rg_f1_my5_z;
-    const h8_real t253 = pm_jp22*rg_fb1_my5;
-    const h8_real t254 = pm_inv_det_jp*rg_fb0_my5;
-    const h8_real hr_lam0_42 = -pm_jp11*rg_f1_my5_z*t67 - pm_jp12*rg_fb1_my5*t67 + t252*t64
-        + t253*t64 - t254*t52 + t254*t55;
-    const h8_real hr_lam1_42 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5
-        - t252*t70 - t253*t70 - t254*t54;
-    const h8_real hr_lam2_42 = -rg_f1_my5_z*t205 + rg_f1_my5_z*t81 + rg_fb1_my5*t71 - rg_fb1_my5*t77
-        - t254*t53 + t254*t57;
-    const h8_real hr_e5_m_p = t98;
-    const h8_real hr_y0_m_p = hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - hr_e5_m_p*t79
-        + pm_ddp0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - pm_ddp0*t59
-        + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0 - pm_ddp1*t74;
-    const h8_real t258 = pm_jp21*t75;
-    const h8_real t259 = t56*t60;
-    const h8_real hr_y1_m_p = hr_e5_m_p*t258 - hr_e5_m_p*t80 + pm_ddp0*t259 - pm_ddp0*t61
-        + pm_ddp1*t69 - pm_ddp1*t76;
-    const h8_real hr_y2_m_p = hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - hr_e5_m_p*t82
-        + pm_ddp0*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_ddp0*t63
-        + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2 - pm_ddp1*t78;
-    const h8_real hr_e0_m_a = (H8_R(4.905))*cos_phi[0];
-    const h8_real hr_e1_m_a = (H8_R(4.905))*cos_phi[1];
-    const h8_real hr_e2_m_a = (H8_R(4.905))*cos_phi[2];
-    const h8_real hr_e0_m_b = (H8_R(9.81))*cos_phi[0];
-    const h8_real hr_e1_m_b = (H8_R(9.81))*cos_phi[1];
-    const h8_real hr_e2_m_b = (H8_R(9.81))*cos_phi[2];
-    const h8_real hr_e3_m_b = H8_R(3.0)*pm_ddp0;
-    const h8_real hr_e4_m_b = H8_R(3.0)*pm_ddp1;
-    const h8_real hr_e5_m_b = H8_R(3.0)*pm_ddp2 + H8_R(29.43);
-    const h8_real hr_y0_m_b = hr_e0_m_b + hr_e3_m_b*t55*t58 - hr_e3_m_b*t59 + hr_e4_m_b*t66
-        - hr_e4_m_b*t74 + hr_e5_m_b*pm_jp11*t73 - hr_e5_m_b*t79;
-    const h8_real hr_y1_m_b = hr_e1_m_b + hr_e3_m_b*t259 - hr_e3_m_b*t61 + hr_e4_m_b*t69
-        - hr_e4_m_b*t76 + hr_e5_m_b*t258 - hr_e5_m_b*t80;
-    const h8_real hr_y2_m_b = hr_e2_m_b + hr_e3_m_b*t57*t62 - hr_e3_m_b*t63 + hr_e4_m_b*t72
-        - hr_e4_m_b*t78 + hr_e5_m_b*pm_jphi2*t205 - hr_e5_m_b*t82;
-    h8_real cos_cr_theta[5], sin_cr_theta[5];
-    h8_sincos_n(5, q + 3, cos_cr_theta, sin_cr_theta);
-    const h8_real t260 = beta_27*cos_cr_theta[4] - beta_28*sin_cr_theta[4];
-    const h8_real cr_hc4_x = beta_20 + t260;
-    const h8_real t261 = beta_27*sin_cr_theta[4] + beta_28*cos_cr_theta[4];
-    const h8_real cr_hc4_z = t261;
-    const h8_real t262 = (cos_cr_theta[4]*cos_cr_theta[4]);
-    const h8_real t263 = cos_cr_theta[4]*sin_cr_theta[4];
-    const h8_real t264 = H8_R(2.0)*beta_30*t263;
-    const h8_real cr_Jc4_00 = beta_22 + beta_29*t262 - t264;
-    const h8_real t265 = beta_32*sin_cr_theta[4];
-    const h8_real t266 = beta_31*cos_cr_theta[4];
-    const h8_real cr_Jc4_01 = beta_23 + t265 - t266;
-    const h8_real t267 = (sin_cr_theta[4]*sin_cr_theta[4]);
-    const h8_real cr_Jc4_02 = beta_24 + beta_29*t263 + beta_30*t262 - beta_30*t267;
-    const h8_real t268 = beta_31*sin_cr_theta[4] + beta_32*cos_cr_theta[4];
-    const h8_real cr_Jc4_12 = beta_25 - t268;
-    const h8_real cr_Jc4_22 = beta_26 + beta_29*t267 + t264;
-    const h8_real t269 = cos_cr_theta[3]*cr_hc4_x;
-    const h8_real t270 = beta_21*sin_cr_theta[3];
-    const h8_real cr_hc3_x = beta_13 + t269 - t270;
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t90
+        - pm_jp11*t89 - pm_jp21*t91;
+    const h8_real rs_dv0_z = pm_ddp2 + H8_R(9.81);
+    const h8_real rs_dv1_x = cos_fd_theta[0]*pm_ddp0 + pm_ddp1*sin_fd_theta[0];
+    const h8_real rs_dv1_y = cos_fd_theta[0]*pm_ddp1 - pm_ddp0*sin_fd_theta[0];
+    const h8_real t92 = (dq_3*dq_3);
+    const h8_real rs_F1_x = -beta_3*t92;
+    const h8_real rs_F1_y = -beta_4*t92;
+    const h8_real rs_N1_z = beta_3*rs_dv1_y - beta_4*rs_dv1_x;
+    const h8_real rs_dv2_x = cos_fd_theta[1]*rs_dv1_x + rs_dv0_z*sin_fd_theta[1];
+    const h8_real rs_dv2_y = cos_fd_theta[1]*rs_dv0_z - rs_dv1_x*sin_fd_theta[1];
+    const h8_real t93 = dq_3*sin_fd_theta[1];
+    const h8_real rs_w2_x = t93;
+    const h8_real t94 = cos_fd_theta[1]*dq_3;
+    const h8_real rs_w2_y = t94;
+    const h8_real rs_dw2_x = dq_4*t94;
+    const h8_real rs_dw2_y = -dq_4*t93;
+    const h8_real t95 = (dq_4*dq_4);
+    const h8_real t96 = (rs_w2_y*rs_w2_y);
+    const h8_real rs_F2_x = -beta_6*t95 - beta_6*t96 + beta_7*rs_w2_x*rs_w2_y;
+    const h8_real t97 = (rs_w2_x*rs_w2_x);
+    const h8_real rs_F2_y = beta_6*rs_w2_x*rs_w2_y - beta_7*t95 - beta_7*t97;
+    const h8_real t98 = dq_4*rs_w2_x;
+    const h8_real t99 = dq_4*rs_w2_y;
+    const h8_real rs_F2_z = -beta_6*rs_dw2_y + beta_6*t98 + beta_7*rs_dw2_x + beta_7*t99;
+    const h8_real t100 = rs_w2_x*rs_w2_y;
+    const h8_real rs_N2_x = beta_10*t100 - beta_11*t95 + beta_11*t96 + beta_12*t99 - beta_7*rs_dv1_y
+        + beta_8*rs_dw2_x + beta_9*rs_dw2_y - beta_9*t98;
+    const h8_real rs_N2_y = beta_10*t95 - beta_10*t97 - beta_11*t100 - beta_12*t98 + beta_6*rs_dv1_y
+        + beta_8*t98 + beta_9*rs_dw2_x + beta_9*t99;
+    const h8_real rs_N2_z = beta_10*rs_dw2_x - beta_10*t99 + beta_11*rs_dw2_y + beta_11*t98
+        + beta_6*rs_dv2_y - beta_7*rs_dv2_x - beta_8*t100 - beta_9*t96 + beta_9*t97;
+    const h8_real t101 = rs_w2_y*sin_fd_theta[2];
+    const h8_real t102 = (H8_R(0.31))*cos_fd_theta[2];
+    const h8_real rs_dv3_x = cos_fd_theta[2]*rs_dv2_x + rs_dv2_y*sin_fd_theta[2]
+        + (H8_R(0.31))*rs_w2_x*t101 - t102*t95 - t102*t96;
+    const h8_real t103 = cos_fd_theta[2]*rs_w2_x;
+    const h8_real t104 = (H8_R(0.31))*sin_fd_theta[2];
+    const h8_real rs_dv3_y = cos_fd_theta[2]*rs_dv2_y - rs_dv2_x*sin_fd_theta[2]
+        + (H8_R(0.31))*rs_w2_y*t103 + t104*t95 + t104*t96;
+    const h8_real rs_dv3_z = (H8_R(0.31))*dq_4*rs_w2_x - rs_dv1_y - H8_R(0.31)*rs_dw2_y;
+    const h8_real rs_w3_x = t101 + t103;
+    const h8_real t105 = cos_fd_theta[2]*rs_w2_y;
+    const h8_real t106 = rs_w2_x*sin_fd_theta[2];
+    const h8_real rs_w3_y = t105 - t106;
+    const h8_real rs_w3_z = dq_4 + dq_5;
+    const h8_real rs_dw3_x = cos_fd_theta[2]*rs_dw2_x + dq_5*t105 - dq_5*t106
+        + rs_dw2_y*sin_fd_theta[2];
+    const h8_real rs_dw3_y = cos_fd_theta[2]*rs_dw2_y - dq_5*t101 - dq_5*t103
+        - rs_dw2_x*sin_fd_theta[2];
+    const h8_real t107 = (rs_w3_y*rs_w3_y);
+    const h8_real t108 = (rs_w3_z*rs_w3_z);
+    const h8_real rs_F3_x = -beta_13*t107 - beta_13*t108 + beta_14*rs_w3_x*rs_w3_y;
+    const h8_real t109 = (rs_w3_x*rs_w3_x);
+    const h8_real rs_F3_y = beta_13*rs_w3_x*rs_w3_y - beta_14*t108 - beta_14*t109;
+    const h8_real t110 = rs_w3_x*rs_w3_z;
+    const h8_real t111 = rs_w3_y*rs_w3_z;
+    const h8_real rs_F3_z = -beta_13*rs_dw3_y + beta_13*t110 + beta_14*rs_dw3_x + beta_14*t111;
+    const h8_real t112 = rs_w3_x*rs_w3_y;
+    const h8_real rs_N3_x = beta_14*rs_dv3_z + beta_15*rs_dw3_x + beta_16*rs_dw3_y - beta_16*t110
+        + beta_17*t112 + beta_18*t107 - beta_18*t108 + beta_19*t111;
+    const h8_real rs_N3_y = -beta_13*rs_dv3_z + beta_15*rs_w3_x*rs_w3_z + beta_16*rs_dw3_x
+        + beta_16*rs_w3_y*rs_w3_z + beta_17*t108 - beta_17*t109 - beta_18*t112 - beta_19*t110;
+    const h8_real rs_N3_z = beta_13*rs_dv3_y - beta_14*rs_dv3_x - beta_15*t112 - beta_16*t107
+        + beta_16*t109 + beta_17*rs_dw3_x - beta_17*t111 + beta_18*rs_dw3_y + beta_18*t110;
+    const h8_real t113 = rs_dw3_x*sin_fd_theta[3];
+    const h8_real t114 = cos_fd_theta[3]*rs_w3_x;
+    const h8_real t115 = (H8_R(0.37))*rs_w3_y;
+    const h8_real t116 = rs_w3_z*sin_fd_theta[3];
+    const h8_real rs_dv4_x = cos_fd_theta[3]*rs_dv3_x + rs_dv3_z*sin_fd_theta[3] - H8_R(0.37)*t113
+        - t114*t115 - t115*t116;
+    const h8_real t117 = cos_fd_theta[3]*rs_dw3_x;
+    const h8_real t118 = cos_fd_theta[3]*rs_w3_z;
+    const h8_real rs_dv4_y = cos_fd_theta[3]*rs_dv3_z - rs_dv3_x*sin_fd_theta[3]
+        + (H8_R(0.37))*rs_w3_x*rs_w3_y*sin_fd_theta[3] - t115*t118 - H8_R(0.37)*t117;
+    const h8_real rs_dv4_z = -rs_dv3_y - H8_R(0.37)*t108 - H8_R(0.37)*t109;
+    const h8_real rs_w4_x = t114 + t116;
+    const h8_real t119 = rs_w3_x*sin_fd_theta[3];
+    const h8_real rs_w4_y = t118 - t119;
+    const h8_real rs_w4_z = dq_6 - rs_w3_y;
+    const h8_real rs_dw4_x = dq_6*t118 - dq_6*t119 + t117;
+    const h8_real rs_dw4_y = -dq_6*t114 - dq_6*t116 - t113;
+    const h8_real t120 = (rs_w4_y*rs_w4_y);
+    const h8_real t121 = (rs_w4_z*rs_w4_z);
+    const h8_real rs_F4_x = -beta_20*t120 - beta_20*t121 + beta_21*rs_dw3_y
+        + beta_21*rs_w4_x*rs_w4_y;
+    const h8_real t122 = (rs_w4_x*rs_w4_x);
+    const h8_real rs_F4_y = -beta_20*rs_dw3_y + beta_20*rs_w4_x*rs_w4_y - beta_21*t121
+        - beta_21*t122;
+    const h8_real t123 = rs_w4_x*rs_w4_z;
+    const h8_real t124 = rs_w4_y*rs_w4_z;
+    const h8_real rs_F4_z = -beta_20*rs_dw4_y + beta_20*t123 + beta_21*rs_dw4_x + beta_21*t124;
+    const h8_real t125 = rs_w4_x*rs_w4_y;
+    const h8_real rs_N4_x = beta_21*rs_dv4_z + beta_22*rs_dw4_x + beta_23*rs_dw4_y - beta_23*t123
+        - beta_24*rs_dw3_y + beta_24*t125 + beta_25*t120 - beta_25*t121 + beta_26*t124;
+    const h8_real rs_N4_y = -beta_20*rs_dv4_z + beta_22*rs_w4_x*rs_w4_z + beta_23*rs_dw4_x
+        + beta_23*rs_w4_y*rs_w4_z + beta_24*t121 - beta_24*t122 - beta_25*rs_dw3_y - beta_25*t125
+        - beta_26*t123;
+    const h8_real rs_N4_z = beta_20*rs_dv4_y - beta_21*rs_dv4_x - beta_22*t125 - beta_23*t120
+        + beta_23*t122 + beta_24*rs_dw4_x - beta_24*t124 + beta_25*rs_dw4_y + beta_25*t123
+        - beta_26*rs_dw3_y;
+    const h8_real rs_dv5_x = cos_fd_theta[4]*rs_dv4_x + rs_dv4_z*sin_fd_theta[4];
+    const h8_real rs_dv5_y = cos_fd_theta[4]*rs_dv4_z - rs_dv4_x*sin_fd_theta[4];
+    const h8_real t126 = cos_fd_theta[4]*rs_w4_x;
+    const h8_real t127 = rs_w4_z*sin_fd_theta[4];
+    const h8_real rs_w5_x = t126 + t127;
+    const h8_real t128 = cos_fd_theta[4]*rs_w4_z;
+    const h8_real t129 = rs_w4_x*sin_fd_theta[4];
+    const h8_real rs_w5_y = t128 - t129;
+    const h8_real rs_w5_z = dq_7 - rs_w4_y;
+    const h8_real rs_dw5_x = cos_fd_theta[4]*rs_dw4_x + dq_7*t128 - dq_7*t129
+        - rs_dw3_y*sin_fd_theta[4];
+    const h8_real rs_dw5_y = -cos_fd_theta[4]*rs_dw3_y - dq_7*t126 - dq_7*t127
+        - rs_dw4_x*sin_fd_theta[4];
+    const h8_real t130 = (rs_w5_y*rs_w5_y);
+    const h8_real t131 = (rs_w5_z*rs_w5_z);
+    const h8_real rs_F5_x = -beta_27*t130 - beta_27*t131 + beta_28*rs_dw4_y
+        + beta_28*rs_w5_x*rs_w5_y;
+    const h8_real t132 = (rs_w5_x*rs_w5_x);
+    const h8_real rs_F5_y = -beta_27*rs_dw4_y + beta_27*rs_w5_x*rs_w5_y - beta_28*t131
+        - beta_28*t132;
+    const h8_real t133 = rs_w5_x*rs_w5_z;
+    const h8_real t134 = rs_w5_y*rs_w5_z;
+    const h8_real rs_F5_z = -beta_27*rs_dw5_y + beta_27*t133 + beta_28*rs_dw5_x + beta_28*t134;
+    const h8_real t135 = rs_w5_x*rs_w5_y;
+    const h8_real rs_N5_x = -beta_28*rs_dv4_y + beta_29*rs_dw5_x + beta_30*rs_dw5_y - beta_30*t133
+        - beta_31*rs_dw4_y + beta_31*t135 + beta_32*t130 - beta_32*t131 + beta_33*t134;
+    const h8_real rs_N5_y = beta_27*rs_dv4_y + beta_29*t133 + beta_30*rs_dw5_x + beta_30*t134
+        + beta_31*t131 - beta_31*t132 - beta_32*rs_dw4_y - beta_32*t135 - beta_33*t133;
+    const h8_real rs_N5_z = beta_27*rs_dv5_y - beta_28*rs_dv5_x - beta_29*t135 - beta_30*t130
+        + beta_30*t132 + beta_31*rs_dw5_x - beta_31*t134 + beta_32*rs_dw5_y + beta_32*t133
+        - beta_33*rs_dw4_y;
+    const h8_real rs_f4_x = cos_fd_theta[4]*rs_F5_x + rs_F4_x - rs_F5_y*sin_fd_theta[4];
+    const h8_real rs_f4_y = rs_F4_y - rs_F5_z;
+    const h8_real rs_f4_z = cos_fd_theta[4]*rs_F5_y + rs_F4_z + rs_F5_x*sin_fd_theta[4];
+    const h8_real rs_n4_x = cos_fd_theta[4]*rs_N5_x + rs_N4_x - rs_N5_y*sin_fd_theta[4];
+    const h8_real rs_n4_y = rs_N4_y - rs_N5_z;
+    const h8_real rs_n4_z = cos_fd_theta[4]*rs_N5_y + rs_N4_z + rs_N5_x*sin_fd_theta[4];
+    const h8_real t136 = cos_fd_theta[3]*rs_f4_x;
+    const h8_real t137 = rs_f4_y*sin_fd_theta[3];
+    const h8_real rs_f3_x = rs_F3_x + t136 - t137;
+    const h8_real rs_f3_y = rs_F3_y - rs_f4_z;
+    const h8_real t138 = cos_fd_theta[3]*rs_f4_y;
+    const h8_real t139 = rs_f4_x*sin_fd_theta[3];
+    const h8_real rs_f3_z = rs_F3_z + t138 + t139;
+    const h8_real rs_n3_x = cos_fd_theta[3]*rs_n4_x + rs_N3_x - rs_n4_y*sin_fd_theta[3]
+        - H8_R(0.37)*t138 - H8_R(0.37)*t139;
+    const h8_real rs_n3_y = rs_N3_y - rs_n4_z;
+    const h8_real rs_n3_z = cos_fd_theta[3]*rs_n4_y + rs_N3_z + rs_n4_x*sin_fd_theta[3]
+        + (H8_R(0.37))*t136 - H8_R(0.37)*t137;
+    const h8_real rs_f2_x = cos_fd_theta[2]*rs_f3_x + rs_F2_x - rs_f3_y*sin_fd_theta[2];
+    const h8_real t140 = cos_fd_theta[2]*rs_f3_y;
+    const h8_real t141 = rs_f3_x*sin_fd_theta[2];
+    const h8_real rs_f2_y = rs_F2_y + t140 + t141;
+    const h8_real rs_f2_z = rs_F2_z + rs_f3_z;
+    const h8_real rs_n2_x = cos_fd_theta[2]*rs_n3_x + rs_N2_x - rs_n3_y*sin_fd_theta[2];
+    const h8_real rs_n2_y = cos_fd_theta[2]*rs_n3_y + rs_N2_y - H8_R(0.31)*rs_f3_z
+        + rs_n3_x*sin_fd_theta[2];
+    const h8_real rs_n2_z = rs_N2_z + rs_n3_z + (H8_R(0.31))*t140 + (H8_R(0.31))*t141;
+    const h8_real rs_f1_x = cos_fd_theta[1]*rs_f2_x + rs_F1_x - rs_f2_y*sin_fd_theta[1];
+    const h8_real rs_f1_y = rs_F1_y - rs_f2_z;
+    const h8_real rs_f1_z = cos_fd_theta[1]*rs_f2_y + rs_f2_x*sin_fd_theta[1];
+    const h8_real rs_n1_z = cos_fd_theta[1]*rs_n2_y + rs_N1_z + rs_n2_x*sin_fd_theta[1];
+    const h8_real t142 = (H8_R(4.905))*beta_1;
+    const h8_real t143 = (H8_R(9.81))*beta_2;
+    const h8_real pid_lhs0 = cos_phi[0]*t142 + cos_phi[0]*t143;
+    const h8_real pid_lhs1 = cos_phi[1]*t142 + cos_phi[1]*t143;
+    const h8_real pid_lhs2 = cos_phi[2]*t142 + cos_phi[2]*t143;
+    const h8_real t144 = H8_R(3.0)*beta_2;
+    const h8_real pid_lhs3 = beta_0*pm_ddp0 + pm_ddp0*t144;
+    const h8_real pid_lhs4 = beta_0*pm_ddp1 + pm_ddp1*t144;
+    const h8_real pid_lhs5 = beta_0*pm_ddp2 + (H8_R(9.81))*beta_0 + (H8_R(29.43))*beta_2
+        + pm_ddp2*t144;
+    const h8_real t145 = pid_lhs3*pm_inv_det_jp;
+    const h8_real t146 = pid_lhs4*pm_inv_det_jp;
+    const h8_real t147 = pm_jp22*t146;
+    const h8_real t148 = pid_lhs5*pm_inv_det_jp;
+    const h8_real t149 = pm_jp11*pm_jp20;
+    const h8_real t150 = pm_inv_det_jp*rs_f1_z;
+    const h8_real t151 = cos_fd_theta[0]*pm_inv_det_jp;
+    const h8_real t152 = rs_f1_y*t151;
+    const h8_real t153 = rs_f1_x*t151;
+    const h8_real t154 = pm_inv_det_jp*sin_fd_theta[0];
+    const h8_real t155 = rs_f1_x*t154;
+    const h8_real t156 = rs_f1_y*t154;
+    const h8_real pid_lam0 = cos_fd_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rs_f1_x
+        + cos_fd_theta[0]*pm_inv_det_jp*pm_jp12*pm_jp20*rs_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rs_f1_z
+        + pm_inv_det_jp*pm_jp12*pm_jp20*rs_f1_x*sin_fd_theta[0]
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rs_f1_y*sin_fd_theta[0] - pm_jp10*t147 - t145*t55
+        - t148*t149 - t149*t150 - t152*t64 - t153*t55 - t155*t64 - t156*t52;
+    const h8_real t157 = pm_jp00*pm_jp21;
+    const h8_real pid_lam1 = pm_jp00*t147 - pm_jp02*pm_jp20*t146 + t145*t54 - t145*t56 - t148*t157
+        + t148*t74 - t150*t157 + t150*t74 - t152*t66 + t152*t70 + t153*t54 - t153*t56 - t155*t66
+        + t155*t70 - t156*t54 + t156*t56;
+    const h8_real t158 = pm_jp01*pm_jp10;
+    const h8_real pid_lam2 = cos_fd_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rs_f1_x
+        + cos_fd_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp10*rs_f1_y
+        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rs_f1_z
+        + pm_inv_det_jp*pm_jp02*pm_jp10*rs_f1_x*sin_fd_theta[0]
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rs_f1_y*sin_fd_theta[0] - t145*t57 - t146*t67 - t148*t158
+        - t150*t158 - t152*t67 - t153*t57 - t155*t67 - t156*t53;
+    const h8_real t159 = beta_27*cos_fd_theta[4] - beta_28*sin_fd_theta[4];
+    const h8_real cr_hc4_x = beta_20 + t159;
+    const h8_real t160 = beta_27*sin_fd_theta[4] + beta_28*cos_fd_theta[4];
+    const h8_real cr_hc4_z = t160;
+    const h8_real t161 = (cos_fd_theta[4]*cos_fd_theta[4]);
+    const h8_real t162 = cos_fd_theta[4]*sin_fd_theta[4];
+    const h8_real t163 = H8_R(2.0)*beta_30*t162;
+    const h8_real cr_Jc4_00 = beta_22 + beta_29*t161 - t163;
+    const h8_real t164 = beta_32*sin_fd_theta[4];
+    const h8_real t165 = beta_31*cos_fd_theta[4];
+    const h8_real cr_Jc4_01 = beta_23 + t164 - t165;
+    const h8_real t166 = (sin_fd_theta[4]*sin_fd_theta[4]);
+    const h8_real cr_Jc4_02 = beta_24 + beta_29*t162 + beta_30*t161 - beta_30*t166;
+    const h8_real t167 = beta_31*sin_fd_theta[4] + beta_32*cos_fd_theta[4];
+    const h8_real cr_Jc4_12 = beta_25 - t167;
+    const h8_real cr_Jc4_22 = beta_26 + beta_29*t166 + t163;
+    const h8_real t168 = cos_fd_theta[3]*cr_hc4_x;
+    const h8_real t169 = beta_21*sin_fd_theta[3];
+    const h8_real cr_hc3_x = beta_13 + t168 - t169;
     const h8_real cr_hc3_y = beta_14 - cr_hc4_z;
-    const h8_real t271 = beta_21*cos_cr_theta[3];
-    const h8_real t272 = cr_hc4_x*sin_cr_theta[3];
-    const h8_real t273 = t271 + t272;
-    const h8_real cr_hc3_z = t273;
-    const h8_real t274 = (H8_R(0.74))*cr_hc4_z;
-    const h8_real t275 = (sin_cr_theta[3]*sin_cr_theta[3]);
-    const h8_real t276 = (cos_cr_theta[3]*cos_cr_theta[3]);
-    const h8_real t277 = cos_cr_theta[3]*sin_cr_theta[3];
-    const h8_real t278 = H8_R(2.0)*cr_Jc4_01*t277;
-    const h8_real cr_Jc3_00 = beta_15 + beta_33*t275 + cr_Jc4_00*t276 + t274 - t278;
-    const h8_real t279 = -cos_cr_theta[3]*cr_Jc4_02 + cr_Jc4_12*sin_cr_theta[3];
-    const h8_real cr_Jc3_01 = beta_16 + (H8_R(0.37))*t269 - H8_R(0.37)*t270 + t279;
-    const h8_real t280 = beta_33*sin_cr_theta[3];
-    const h8_real cr_Jc3_02 = beta_17 - cos_cr_theta[3]*t280 + cr_Jc4_00*t277 - cr_Jc4_01*t275
-        + cr_Jc4_01*t276;
-    const h8_real t281 = cos_cr_theta[3]*cr_Jc4_12;
-    const h8_real t282 = cr_Jc4_02*sin_cr_theta[3];
-    const h8_real cr_Jc3_12 = beta_18 + (H8_R(0.37))*t271 + (H8_R(0.37))*t272 - t281 - t282;
-    const h8_real cr_Jc3_22 = beta_19 + beta_33*t276 + cr_Jc4_00*t275 + t274 + t278;
-    const h8_real t283 = cos_cr_theta[2]*cr_hc3_x;
-    const h8_real t284 = cr_hc3_y*sin_cr_theta[2];
-    const h8_real t285 = t283 - t284;
-    const h8_real cr_hc2_x = beta_6 + t285;
-    const h8_real t286 = cos_cr_theta[2]*cr_hc3_y;
-    const h8_real t287 = cr_hc3_x*sin_cr_theta[2];
-    const h8_real t288 = t286 + t287;
-    const h8_real cr_hc2_y = beta_7 + t288;
-    const h8_real t289 = (cos_cr_theta[2]*cos_cr_theta[2]);
-    const h8_real t290 = (sin_cr_theta[2]*sin_cr_theta[2]);
-    const h8_real t291 = H8_R(2.0)*cos_cr_theta[2]*cr_Jc3_01*sin_cr_theta[2];
-    const h8_real cr_Jc2_00 = beta_8 + cr_Jc3_00*t289 + cr_Jc4_22*t290 - t291;
-    const h8_real t292 = cr_Jc4_22*sin_cr_theta[2];
-    const h8_real cr_Jc2_01 = beta_9 + cos_cr_theta[2]*cr_Jc3_00*sin_cr_theta[2]
-        - cos_cr_theta[2]*t292 + cr_Jc3_01*t289 - cr_Jc3_01*t290 - H8_R(0.31)*t286
-        - H8_R(0.31)*t287;
-    const h8_real t293 = cos_cr_theta[2]*cr_Jc3_02 - cr_Jc3_12*sin_cr_theta[2];
-    const h8_real cr_Jc2_02 = beta_10 - H8_R(0.31)*cr_hc3_z + t293;
-    const h8_real t294 = (H8_R(0.62))*t283 - H8_R(0.62)*t284;
-    const h8_real cr_Jc2_11 = cr_Jc3_00*t290 + cr_Jc4_22*t289 + t291 + t294;
-    const h8_real t295 = cos_cr_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta[2];
-    const h8_real cr_Jc2_12 = beta_11 + t295;
-    const h8_real cr_Jc2_22 = beta_12 + cr_Jc3_22 + t294;
-    const h8_real t296 = cos_cr_theta[1]*cr_hc2_x - cr_hc2_y*sin_cr_theta[1];
-    const h8_real cr_hc1_x = beta_3 + t296;
+    const h8_real t170 = beta_21*cos_fd_theta[3];
+    const h8_real t171 = cr_hc4_x*sin_fd_theta[3];
+    const h8_real t172 = t170 + t171;
+    const h8_real cr_hc3_z = t172;
+    const h8_real t173 = (H8_R(0.74))*cr_hc4_z;
+    const h8_real t174 = (sin_fd_theta[3]*sin_fd_theta[3]);
+    const h8_real t175 = (cos_fd_theta[3]*cos_fd_theta[3]);
+    const h8_real t176 = cos_fd_theta[3]*sin_fd_theta[3];
+    const h8_real t177 = H8_R(2.0)*cr_Jc4_01*t176;
+    const h8_real cr_Jc3_00 = beta_15 + beta_33*t174 + cr_Jc4_00*t175 + t173 - t177;
+    const h8_real t178 = -cos_fd_theta[3]*cr_Jc4_02 + cr_Jc4_12*sin_fd_theta[3];
+    const h8_real cr_Jc3_01 = beta_16 + (H8_R(0.37))*t168 - H8_R(0.37)*t169 + t178;
+    const h8_real t179 = beta_33*sin_fd_theta[3];
+    const h8_real cr_Jc3_02 = beta_17 - cos_fd_theta[3]*t179 + cr_Jc4_00*t176 - cr_Jc4_01*t174
+        + cr_Jc4_01*t175;
+    const h8_real t180 = cos_fd_theta[3]*cr_Jc4_12;
+    const h8_real t181 = cr_Jc4_02*sin_fd_theta[3];
+    const h8_real cr_Jc3_12 = beta_18 + (H8_R(0.37))*t170 + (H8_R(0.37))*t171 - t180 - t181;
+    const h8_real cr_Jc3_22 = beta_19 + beta_33*t175 + cr_Jc4_00*t174 + t173 + t177;
+    const h8_real t182 = cos_fd_theta[2]*cr_hc3_x;
+    const h8_real t183 = cr_hc3_y*sin_fd_theta[2];
+    const h8_real t184 = t182 - t183;
+    const h8_real cr_hc2_x = beta_6 + t184;
+    const h8_real t185 = cos_fd_theta[2]*cr_hc3_y;
+    const h8_real t186 = cr_hc3_x*sin_fd_theta[2];
+    const h8_real t187 = t185 + t186;
+    const h8_real cr_hc2_y = beta_7 + t187;
+    const h8_real t188 = (cos_fd_theta[2]*cos_fd_theta[2]);
+    const h8_real t189 = (sin_fd_theta[2]*sin_fd_theta[2]);
+    const h8_real t190 = H8_R(2.0)*cos_fd_theta[2]*cr_Jc3_01*sin_fd_theta[2];
+    const h8_real cr_Jc2_00 = beta_8 + cr_Jc3_00*t188 + cr_Jc4_22*t189 - t190;
+    const h8_real t191 = cr_Jc4_22*sin_fd_theta[2];
+    const h8_real cr_Jc2_01 = beta_9 + cos_fd_theta[2]*cr_Jc3_00*sin_fd_theta[2]
+        - cos_fd_theta[2]*t191 + cr_Jc3_01*t188 - cr_Jc3_01*t189 - H8_R(0.31)*t185
+        - H8_R(0.31)*t186;
+    const h8_real t192 = cos_fd_theta[2]*cr_Jc3_02 - cr_Jc3_12*sin_fd_theta[2];
+    const h8_real cr_Jc2_02 = beta_10 - H8_R(0.31)*cr_hc3_z + t192;
+    const h8_real t193 = (H8_R(0.62))*t182 - H8_R(0.62)*t183;
+    const h8_real cr_Jc2_11 = cr_Jc3_00*t189 + cr_Jc4_22*t188 + t190 + t193;
+    const h8_real t194 = cos_fd_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta[2];
+    const h8_real cr_Jc2_12 = beta_11 + t194;
+    const h8_real cr_Jc2_22 = beta_12 + cr_Jc3_22 + t193;
+    const h8_real t195 = cos_fd_theta[1]*cr_hc2_x - cr_hc2_y*sin_fd_theta[1];
+    const h8_real cr_hc1_x = beta_3 + t195;
     const h8_real cr_hc1_y = beta_4 - cr_hc3_z;
-    const h8_real t297 = cos_cr_theta[1]*cr_hc2_y + cr_hc2_x*sin_cr_theta[1];
-    const h8_real t298 = (cos_cr_theta[1]*cos_cr_theta[1]);
-    const h8_real t299 = (sin_cr_theta[1]*sin_cr_theta[1]);
-    const h8_real t300 = cos_cr_theta[1]*sin_cr_theta[1];
-    const h8_real t301 = H8_R(2.0)*cr_Jc2_01*t300;
-    const h8_real t303 = cos_cr_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta[1];
-    const h8_real cr_Jc1_22 = beta_5 + cr_Jc2_00*t299 + cr_Jc2_11*t298 + t301;
-    const h8_real cr_fb_1_x = -cos_cr_theta[0]*cr_hc1_y - cr_hc1_x*sin_cr_theta[0];
-    const h8_real cr_fb_1_y = cos_cr_theta[0]*cr_hc1_x - cr_hc1_y*sin_cr_theta[0];
-    const h8_real cr_f1_2_x = -t297;
-    const h8_real cr_f1_2_z = t296;
-    const h8_real cr_n1_2_z = t303;
-    const h8_real cr_fb_2_x = cos_cr_theta[0]*cr_f1_2_x;
-    const h8_real cr_fb_2_y = cr_f1_2_x*sin_cr_theta[0];
-    const h8_real cr_f2_3_x = -t288;
-    const h8_real cr_f2_3_y = t285;
-    const h8_real cr_n2_3_x = t293;
-    const h8_real cr_n2_3_y = t295;
+    const h8_real t196 = cos_fd_theta[1]*cr_hc2_y + cr_hc2_x*sin_fd_theta[1];
+    const h8_real t197 = (cos_fd_theta[1]*cos_fd_theta[1]);
+    const h8_real t198 = (sin_fd_theta[1]*sin_fd_theta[1]);
+    const h8_real t199 = cos_fd_theta[1]*sin_fd_theta[1];
+    const h8_real t200 = H8_R(2.0)*cr_Jc2_01*t199;
+    const h8_real t202 = cos_fd_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta[1];
+    const h8_real cr_Jc1_22 = beta_5 + cr_Jc2_00*t198 + cr_Jc2_11*t197 + t200;
+    const h8_real cr_fb_1_x = -cos_fd_theta[0]*cr_hc1_y - cr_hc1_x*sin_fd_theta[0];
+    const h8_real cr_fb_1_y = cos_fd_theta[0]*cr_hc1_x - cr_hc1_y*sin_fd_theta[0];
+    const h8_real cr_f1_2_x = -t196;
+    const h8_real cr_f1_2_z = t195;
+    const h8_real cr_n1_2_z = t202;
+    const h8_real cr_fb_2_x = cos_fd_theta[0]*cr_f1_2_x;
+    const h8_real cr_fb_2_y = cr_f1_2_x*sin_fd_theta[0];
+    const h8_real cr_f2_3_x = -t187;
+    const h8_real cr_f2_3_y = t184;
+    const h8_real cr_n2_3_x = t192;
+    const h8_real cr_n2_3_y = t194;
     const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
-    const h8_real cr_f1_3_x = cos_cr_theta[1]*cr_f2_3_x - cr_f2_3_y*sin_cr_theta[1];
-    const h8_real cr_f1_3_z = cos_cr_theta[1]*cr_f2_3_y + cr_f2_3_x*sin_cr_theta[1];
-    const h8_real cr_n1_3_z = cos_cr_theta[1]*cr_n2_3_y + cr_n2_3_x*sin_cr_theta[1];
-    const h8_real cr_fb_3_x = cos_cr_theta[0]*cr_f1_3_x;
-    const h8_real cr_fb_3_y = cr_f1_3_x*sin_cr_theta[0];
-    const h8_real cr_f3_4_x = -t273;
-    const h8_real cr_f3_4_z = cos_cr_theta[3]*cr_hc4_x - t270;
-    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z - t279;
-    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t281 + t282;
-    const h8_real cr_f2_4_x = cos_cr_theta[2]*cr_f3_4_x;
-    const h8_real cr_f2_4_y = cr_f3_4_x*sin_cr_theta[2];
-    const h8_real cr_n2_4_x = cos_cr_theta[2]*cr_n3_4_x + t292;
-    const h8_real cr_n2_4_y = -cos_cr_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
-        + cr_n3_4_x*sin_cr_theta[2];
+    const h8_real cr_f1_3_x = cos_fd_theta[1]*cr_f2_3_x - cr_f2_3_y*sin_fd_theta[1];
+    const h8_real cr_f1_3_z = cos_fd_theta[1]*cr_f2_3_y + cr_f2_3_x*sin_fd_theta[1];
+    const h8_real cr_n1_3_z = cos_fd_theta[1]*cr_n2_3_y + cr_n2_3_x*sin_fd_theta[1];
+    const h8_real cr_fb_3_x = cos_fd_theta[0]*cr_f1_3_x;
+    const h8_real cr_fb_3_y = cr_f1_3_x*sin_fd_theta[0];
+    const h8_real cr_f3_4_x = -t172;
+    const h8_real cr_f3_4_z = cos_fd_theta[3]*cr_hc4_x - t169;
+    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z - t178;
+    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t180 + t181;
+    const h8_real cr_f2_4_x = cos_fd_theta[2]*cr_f3_4_x;
+    const h8_real cr_f2_4_y = cr_f3_4_x*sin_fd_theta[2];
+    const h8_real cr_n2_4_x = cos_fd_theta[2]*cr_n3_4_x + t191;
+    const h8_real cr_n2_4_y = -cos_fd_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
+        + cr_n3_4_x*sin_fd_theta[2];
     const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
-    const h8_real cr_f1_4_x = cos_cr_theta[1]*cr_f2_4_x - cr_f2_4_y*sin_cr_theta[1];
-    const h8_real cr_f1_4_z = cos_cr_theta[1]*cr_f2_4_y + cr_f2_4_x*sin_cr_theta[1];
-    const h8_real cr_n1_4_z = cos_cr_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_cr_theta[1];
-    const h8_real cr_fb_4_x = cos_cr_theta[0]*cr_f1_4_x + cr_f3_4_z*sin_cr_theta[0];
-    const h8_real cr_fb_4_y = -cos_cr_theta[0]*cr_f3_4_z + cr_f1_4_x*sin_cr_theta[0];
-    const h8_real cr_f4_5_x = -t261;
-    const h8_real cr_f4_5_z = t260;
-    const h8_real cr_n4_5_x = -t265 + t266;
-    const h8_real cr_n4_5_z = t268;
-    const h8_real cr_f3_5_x = cos_cr_theta[3]*cr_f4_5_x;
-    const h8_real cr_f3_5_z = cr_f4_5_x*sin_cr_theta[3];
-    const h8_real cr_n3_5_x = cos_cr_theta[3]*cr_n4_5_x - H8_R(0.37)*cr_f3_5_z + t280;
-    const h8_real cr_n3_5_z = -beta_33*cos_cr_theta[3] + (H8_R(0.37))*cr_f3_5_x
-        + cr_n4_5_x*sin_cr_theta[3];
-    const h8_real cr_f2_5_x = cos_cr_theta[2]*cr_f3_5_x + cr_f4_5_z*sin_cr_theta[2];
-    const h8_real cr_f2_5_y = -cos_cr_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_cr_theta[2];
-    const h8_real cr_n2_5_x = cos_cr_theta[2]*cr_n3_5_x + cr_n4_5_z*sin_cr_theta[2];
-    const h8_real cr_n2_5_y = -cos_cr_theta[2]*cr_n4_5_z - H8_R(0.31)*cr_f3_5_z
-        + cr_n3_5_x*sin_cr_theta[2];
+    const h8_real cr_f1_4_x = cos_fd_theta[1]*cr_f2_4_x - cr_f2_4_y*sin_fd_theta[1];
+    const h8_real cr_f1_4_z = cos_fd_theta[1]*cr_f2_4_y + cr_f2_4_x*sin_fd_theta[1];
+    const h8_real cr_n1_4_z = cos_fd_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_fd_theta[1];
+    const h8_real cr_fb_4_x = cos_fd_theta[0]*cr_f1_4_x + cr_f3_4_z*sin_fd_theta[0];
+    const h8_real cr_fb_4_y = -cos_fd_theta[0]*cr_f3_4_z + cr_f1_4_x*sin_fd_theta[0];
+    const h8_real cr_f4_5_x = -t160;
+    const h8_real cr_f4_5_z = t159;
+    const h8_real cr_n4_5_x = -t164 + t165;
+    const h8_real cr_n4_5_z = t167;
+    const h8_real cr_f3_5_x = cos_fd_theta[3]*cr_f4_5_x;
+    const h8_real cr_f3_5_z = cr_f4_5_x*sin_fd_theta[3];
+    const h8_real cr_n3_5_x = cos_fd_theta[3]*cr_n4_5_x - H8_R(0.37)*cr_f3_5_z + t179;
+    const h8_real cr_n3_5_z = -beta_33*cos_fd_theta[3] + (H8_R(0.37))*cr_f3_5_x
+        + cr_n4_5_x*sin_fd_theta[3];
+    const h8_real cr_f2_5_x = cos_fd_theta[2]*cr_f3_5_x + cr_f4_5_z*sin_fd_theta[2];
+    const h8_real cr_f2_5_y = -cos_fd_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_fd_theta[2];
+    const h8_real cr_n2_5_x = cos_fd_theta[2]*cr_n3_5_x + cr_n4_5_z*sin_fd_theta[2];
+    const h8_real cr_n2_5_y = -cos_fd_theta[2]*cr_n4_5_z - H8_R(0.31)*cr_f3_5_z
+        + cr_n3_5_x*sin_fd_theta[2];
     const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
-    const h8_real cr_f1_5_x = cos_cr_theta[1]*cr_f2_5_x - cr_f2_5_y*sin_cr_theta[1];
-    const h8_real cr_f1_5_z = cos_cr_theta[1]*cr_f2_5_y + cr_f2_5_x*sin_cr_theta[1];
-    const h8_real cr_n1_5_z = cos_cr_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_cr_theta[1];
-    const h8_real cr_fb_5_x = cos_cr_theta[0]*cr_f1_5_x + cr_f3_5_z*sin_cr_theta[0];
-    const h8_real cr_fb_5_y = -cos_cr_theta[0]*cr_f3_5_z + cr_f1_5_x*sin_cr_theta[0];
+    const h8_real cr_f1_5_x = cos_fd_theta[1]*cr_f2_5_x - cr_f2_5_y*sin_fd_theta[1];
+    const h8_real cr_f1_5_z = cos_fd_theta[1]*cr_f2_5_y + cr_f2_5_x*sin_fd_theta[1];
+    const h8_real cr_n1_5_z = cos_fd_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_fd_theta[1];
+    const h8_real cr_fb_5_x = cos_fd_theta[0]*cr_f1_5_x + cr_f3_5_z*sin_fd_theta[0];
+    const h8_real cr_fb_5_y = -cos_fd_theta[0]*cr_f3_5_z + cr_f1_5_x*sin_fd_theta[0];
     const h8_real mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t59;
-    const h8_real mm_J01 = t259 - t61;
+    const h8_real mm_J01 = t56*t60 - t61;
     const h8_real mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t63;
-    const h8_real mm_J10 = t66 - t74;
-    const h8_real mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - t76;
-    const h8_real mm_J12 = t72 - t78;
-    const h8_real mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - t79;
-    const h8_real mm_J21 = t258 - t80;
-    const h8_real mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t82;
-    const h8_real t304 = H8_R(3.0)*beta_2;
-    const h8_real mm_KpJ00 = beta_0*mm_J00 + mm_J00*t304;
-    const h8_real mm_KpJ01 = beta_0*mm_J01 + mm_J01*t304;
-    const h8_real mm_KpJ02 = beta_0*mm_J02 + mm_J02*t304;
-    const h8_real mm_KpJ10 = beta_0*mm_J10 + mm_J10*t304;
-    const h8_real mm_KpJ11 = beta_0*mm_J11 + mm_J11*t304;
-    const h8_real mm_KpJ12 = beta_0*mm_J12 + mm_J12*t304;
-    const h8_real mm_KpJ20 = beta_0*mm_J20 + mm_J20*t304;
-    const h8_real mm_KpJ21 = beta_0*mm_J21 + mm_J21*t304;
-    const h8_real mm_KpJ22 = beta_0*mm_J22 + mm_J22*t304;
-    const h8_real t305 = (H8_R(0.3333333333333333))*beta_1 + beta_2;
-    const h8_real mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + t305;
+    const h8_real mm_J10 = t65 - t69;
+    const h8_real mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - t71;
+    const h8_real mm_J12 = t68 - t72;
+    const h8_real mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - t73;
+    const h8_real mm_J21 = t157*t60 - t75;
+    const h8_real mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t76;
+    const h8_real mm_KpJ00 = beta_0*mm_J00 + mm_J00*t144;
+    const h8_real mm_KpJ01 = beta_0*mm_J01 + mm_J01*t144;
+    const h8_real mm_KpJ02 = beta_0*mm_J02 + mm_J02*t144;
+    const h8_real mm_KpJ10 = beta_0*mm_J10 + mm_J10*t144;
+    const h8_real mm_KpJ11 = beta_0*mm_J11 + mm_J11*t144;
+    const h8_real mm_KpJ12 = beta_0*mm_J12 + mm_J12*t144;
+    const h8_real mm_KpJ20 = beta_0*mm_J20 + mm_J20*t144;
+    const h8_real mm_KpJ21 = beta_0*mm_J21 + mm_J21*t144;
+    const h8_real mm_KpJ22 = beta_0*mm_J22 + mm_J22*t144;
+    const h8_real t203 = (H8_R(0.3333333333333333))*beta_1 + beta_2;
+    const h8_real mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + t203;
     const h8_real mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21;
     const h8_real mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22;
-    const h8_real mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + t305;
+    const h8_real mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + t203;
     const h8_real mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22;
-    const h8_real mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + t305;
+    const h8_real mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + t203;
     const h8_real mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10;
     const h8_real mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10;
     const h8_real mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10;
@@ -13489,167 +12296,104 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real ch_l11 = (ch_l11_arg > H8_R(0.0)) ? H8_SQRT(ch_l11_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l11) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l11 = (H8_R(1.0)/(ch_l11));
-    const h8_real t306 = ch_inv_l11*ch_l10;
-    const h8_real ch_l21 = ch_inv_l11*mm_Mphi12 - ch_l20*t306;
-    const h8_real ch_l31 = ch_inv_l11*mm_Mphitheta10 - ch_l30*t306;
-    const h8_real ch_l41 = ch_inv_l11*mm_Mphitheta11 - ch_l40*t306;
-    const h8_real ch_l51 = ch_inv_l11*mm_Mphitheta12 - ch_l50*t306;
-    const h8_real ch_l61 = ch_inv_l11*mm_Mphitheta13 - ch_l60*t306;
-    const h8_real ch_l71 = ch_inv_l11*mm_Mphitheta14 - ch_l70*t306;
+    const h8_real t204 = ch_inv_l11*ch_l10;
+    const h8_real ch_l21 = ch_inv_l11*mm_Mphi12 - ch_l20*t204;
+    const h8_real ch_l31 = ch_inv_l11*mm_Mphitheta10 - ch_l30*t204;
+    const h8_real ch_l41 = ch_inv_l11*mm_Mphitheta11 - ch_l40*t204;
+    const h8_real ch_l51 = ch_inv_l11*mm_Mphitheta12 - ch_l50*t204;
+    const h8_real ch_l61 = ch_inv_l11*mm_Mphitheta13 - ch_l60*t204;
+    const h8_real ch_l71 = ch_inv_l11*mm_Mphitheta14 - ch_l70*t204;
     const h8_real ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + mm_Mphi22;
     if (!(ch_l22_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l22 = (ch_l22_arg > H8_R(0.0)) ? H8_SQRT(ch_l22_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l22) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l22 = (H8_R(1.0)/(ch_l22));
-    const h8_real t307 = ch_inv_l22*ch_l20;
-    const h8_real t308 = ch_inv_l22*ch_l21;
-    const h8_real ch_l32 = ch_inv_l22*mm_Mphitheta20 - ch_l30*t307 - ch_l31*t308;
-    const h8_real ch_l42 = ch_inv_l22*mm_Mphitheta21 - ch_l40*t307 - ch_l41*t308;
-    const h8_real ch_l52 = ch_inv_l22*mm_Mphitheta22 - ch_l50*t307 - ch_l51*t308;
-    const h8_real ch_l62 = ch_inv_l22*mm_Mphitheta23 - ch_l60*t307 - ch_l61*t308;
-    const h8_real ch_l72 = ch_inv_l22*mm_Mphitheta24 - ch_l70*t307 - ch_l71*t308;
+    const h8_real t205 = ch_inv_l22*ch_l20;
+    const h8_real t206 = ch_inv_l22*ch_l21;
+    const h8_real ch_l32 = ch_inv_l22*mm_Mphitheta20 - ch_l30*t205 - ch_l31*t206;
+    const h8_real ch_l42 = ch_inv_l22*mm_Mphitheta21 - ch_l40*t205 - ch_l41*t206;
+    const h8_real ch_l52 = ch_inv_l22*mm_Mphitheta22 - ch_l50*t205 - ch_l51*t206;
+    const h8_real ch_l62 = ch_inv_l22*mm_Mphitheta23 - ch_l60*t205 - ch_l61*t206;
+    const h8_real ch_l72 = ch_inv_l22*mm_Mphitheta24 - ch_l70*t205 - ch_l71*t206;
     const h8_real ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc1_22;
     if (!(ch_l33_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l33 = (ch_l33_arg > H8_R(0.0)) ? H8_SQRT(ch_l33_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l33) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l33 = (H8_R(1.0)/(ch_l33));
-    const h8_real t309 = ch_inv_l33*ch_l30;
-    const h8_real t310 = ch_inv_l33*ch_l31;
-    const h8_real t311 = ch_inv_l33*ch_l32;
-    const h8_real ch_l43 = ch_inv_l33*cr_n1_2_z - ch_l40*t309 - ch_l41*t310 - ch_l42*t311;
-    const h8_real ch_l53 = ch_inv_l33*cr_n1_3_z - ch_l50*t309 - ch_l51*t310 - ch_l52*t311;
-    const h8_real ch_l63 = ch_inv_l33*cr_n1_4_z - ch_l60*t309 - ch_l61*t310 - ch_l62*t311;
-    const h8_real ch_l73 = ch_inv_l33*cr_n1_5_z - ch_l70*t309 - ch_l71*t310 - ch_l72*t311;
+    const h8_real t207 = ch_inv_l33*ch_l30;
+    const h8_real t208 = ch_inv_l33*ch_l31;
+    const h8_real t209 = ch_inv_l33*ch_l32;
+    const h8_real ch_l43 = ch_inv_l33*cr_n1_2_z - ch_l40*t207 - ch_l41*t208 - ch_l42*t209;
+    const h8_real ch_l53 = ch_inv_l33*cr_n1_3_z - ch_l50*t207 - ch_l51*t208 - ch_l52*t209;
+    const h8_real ch_l63 = ch_inv_l33*cr_n1_4_z - ch_l60*t207 - ch_l61*t208 - ch_l62*t209;
+    const h8_real ch_l73 = ch_inv_l33*cr_n1_5_z - ch_l70*t207 - ch_l71*t208 - ch_l72*t209;
     const h8_real ch_l44_arg = -(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
         - (ch_l43*ch_l43) + cr_Jc2_22;
     if (!(ch_l44_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l44 = (ch_l44_arg > H8_R(0.0)) ? H8_SQRT(ch_l44_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l44) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l44 = (H8_R(1.0)/(ch_l44));
-    const h8_real t312 = ch_inv_l44*ch_l40;
-    const h8_real t313 = ch_inv_l44*ch_l41;
-    const h8_real t314 = ch_inv_l44*ch_l42;
-    const h8_real t315 = ch_inv_l44*ch_l43;
-    const h8_real ch_l54 = ch_inv_l44*cr_n2_3_z - ch_l50*t312 - ch_l51*t313 - ch_l52*t314
-        - ch_l53*t315;
-    const h8_real ch_l64 = ch_inv_l44*cr_n2_4_z - ch_l60*t312 - ch_l61*t313 - ch_l62*t314
-        - ch_l63*t315;
-    const h8_real ch_l74 = ch_inv_l44*cr_n2_5_z - ch_l70*t312 - ch_l71*t313 - ch_l72*t314
-        - ch_l73*t315;
+    const h8_real t210 = ch_inv_l44*ch_l40;
+    const h8_real t211 = ch_inv_l44*ch_l41;
+    const h8_real t212 = ch_inv_l44*ch_l42;
+    const h8_real t213 = ch_inv_l44*ch_l43;
+    const h8_real ch_l54 = ch_inv_l44*cr_n2_3_z - ch_l50*t210 - ch_l51*t211 - ch_l52*t212
+        - ch_l53*t213;
+    const h8_real ch_l64 = ch_inv_l44*cr_n2_4_z - ch_l60*t210 - ch_l61*t211 - ch_l62*t212
+        - ch_l63*t213;
+    const h8_real ch_l74 = ch_inv_l44*cr_n2_5_z - ch_l70*t210 - ch_l71*t211 - ch_l72*t212
+        - ch_l73*t213;
     const h8_real ch_l55_arg = -(ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52)
         - (ch_l53*ch_l53) - (ch_l54*ch_l54) + cr_Jc3_22;
     if (!(ch_l55_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l55 = (ch_l55_arg > H8_R(0.0)) ? H8_SQRT(ch_l55_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l55) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l55 = (H8_R(1.0)/(ch_l55));
-    const h8_real t316 = ch_inv_l55*ch_l50;
-    const h8_real t317 = ch_inv_l55*ch_l51;
-    const h8_real t318 = ch_inv_l55*ch_l52;
-    const h8_real t319 = ch_inv_l55*ch_l53;
-    const h8_real t320 = ch_inv_l55*ch_l54;
-    const h8_real ch_l65 = ch_inv_l55*cr_n3_4_z - ch_l60*t316 - ch_l61*t317 - ch_l62*t318
-        - ch_l63*t319 - ch_l64*t320;
-    const h8_real ch_l75 = ch_inv_l55*cr_n3_5_z - ch_l70*t316 - ch_l71*t317 - ch_l72*t318
-        - ch_l73*t319 - ch_l74*t320;
+    const h8_real t214 = ch_inv_l55*ch_l50;
+    const h8_real t215 = ch_inv_l55*ch_l51;
+    const h8_real t216 = ch_inv_l55*ch_l52;
+    const h8_real t217 = ch_inv_l55*ch_l53;
+    const h8_real t218 = ch_inv_l55*ch_l54;
+    const h8_real ch_l65 = ch_inv_l55*cr_n3_4_z - ch_l60*t214 - ch_l61*t215 - ch_l62*t216
+        - ch_l63*t217 - ch_l64*t218;
+    const h8_real ch_l75 = ch_inv_l55*cr_n3_5_z - ch_l70*t214 - ch_l71*t215 - ch_l72*t216
+        - ch_l73*t217 - ch_l74*t218;
     const h8_real ch_l66_arg = -(ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62)
         - (ch_l63*ch_l63) - (ch_l64*ch_l64) - (ch_l65*ch_l65) + cr_Jc4_22;
     if (!(ch_l66_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l66 = (ch_l66_arg > H8_R(0.0)) ? H8_SQRT(ch_l66_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l66) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l66 = (H8_R(1.0)/(ch_l66));
-    const h8_real t321 = ch_inv_l66*ch_l60;
-    const h8_real t322 = ch_inv_l66*ch_l61;
-    const h8_real t323 = ch_inv_l66*ch_l62;
-    const h8_real t324 = ch_inv_l66*ch_l63;
-    const h8_real t325 = ch_inv_l66*ch_l64;
-    const h8_real t326 = ch_inv_l66*ch_l65;
-    const h8_real ch_l76 = ch_inv_l66*cr_n4_5_z - ch_l70*t321 - ch_l71*t322 - ch_l72*t323
-        - ch_l73*t324 - ch_l74*t325 - ch_l75*t326;
+    const h8_real t219 = ch_inv_l66*ch_l60;
+    const h8_real t220 = ch_inv_l66*ch_l61;
+    const h8_real t221 = ch_inv_l66*ch_l62;
+    const h8_real t222 = ch_inv_l66*ch_l63;
+    const h8_real t223 = ch_inv_l66*ch_l64;
+    const h8_real t224 = ch_inv_l66*ch_l65;
+    const h8_real ch_l76 = ch_inv_l66*cr_n4_5_z - ch_l70*t219 - ch_l71*t220 - ch_l72*t221
+        - ch_l73*t222 - ch_l74*t223 - ch_l75*t224;
     const h8_real ch_l77_arg = beta_33 - (ch_l70*ch_l70) - (ch_l71*ch_l71) - (ch_l72*ch_l72)
         - (ch_l73*ch_l73) - (ch_l74*ch_l74) - (ch_l75*ch_l75) - (ch_l76*ch_l76);
     if (!(ch_l77_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l77 = (ch_l77_arg > H8_R(0.0)) ? H8_SQRT(ch_l77_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l77) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l77 = (H8_R(1.0)/(ch_l77));
-    const h8_real t327 = ch_inv_l00*pm_jphi0;
-    const h8_real ch_y0 = -beta_0*ch_inv_l00*hr_y0_m_p - beta_1*ch_inv_l00*hr_e0_m_a
-        + beta_13*hr_lam0_21*t327 + beta_14*hr_lam0_22*t327 - beta_2*ch_inv_l00*hr_y0_m_b
-        + beta_20*hr_lam0_31*t327 + beta_21*hr_lam0_32*t327 + beta_27*hr_lam0_41*t327
-        + beta_28*hr_lam0_42*t327 + beta_3*hr_lam0_1*t327 + beta_4*hr_lam0_2*t327
-        + beta_6*hr_lam0_11*t327 + beta_7*hr_lam0_12*t327 + ch_inv_l00*tau_0;
-    const h8_real t328 = ch_inv_l11*pm_jphi1;
-    const h8_real ch_y1 = -beta_0*ch_inv_l11*hr_y1_m_p - beta_1*ch_inv_l11*hr_e1_m_a
-        + beta_13*hr_lam1_21*t328 + beta_14*hr_lam1_22*t328 - beta_2*ch_inv_l11*hr_y1_m_b
-        + beta_20*hr_lam1_31*t328 + beta_21*hr_lam1_32*t328 + beta_27*hr_lam1_41*t328
-        + beta_28*hr_lam1_42*t328 + beta_3*hr_lam1_1*t328 + beta_4*hr_lam1_2*t328
-        + beta_6*hr_lam1_11*t328 + beta_7*hr_lam1_12*t328 + ch_inv_l11*tau_1 - ch_y0*t306;
-    const h8_real t329 = ch_inv_l22*pm_jphi2;
-    const h8_real ch_y2 = -beta_0*ch_inv_l22*hr_y2_m_p - beta_1*ch_inv_l22*hr_e2_m_a
-        + beta_13*hr_lam2_21*t329 + beta_14*hr_lam2_22*t329 - beta_2*ch_inv_l22*hr_y2_m_b
-        + beta_20*hr_lam2_31*t329 + beta_21*hr_lam2_32*t329 + beta_27*hr_lam2_41*t329
-        + beta_28*hr_lam2_42*t329 + beta_3*hr_lam2_1*t329 + beta_4*hr_lam2_2*t329
-        + beta_6*hr_lam2_11*t329 + beta_7*hr_lam2_12*t329 + ch_inv_l22*tau_2 - ch_y0*t307
-        - ch_y1*t308;
-    const h8_real ch_y3 = -beta_10*ch_inv_l33*rg_n1_XZ2_z - beta_11*ch_inv_l33*rg_n1_YZ2_z
-        - beta_12*ch_inv_l33*rg_n1_ZZ2_z - beta_13*ch_inv_l33*rg_n1_mx3_z
-        - beta_14*ch_inv_l33*rg_n1_my3_z - beta_15*ch_inv_l33*rg_n1_XX3_z
-        - beta_16*ch_inv_l33*rg_n1_XY3_z - beta_17*ch_inv_l33*rg_n1_XZ3_z
-        - beta_18*ch_inv_l33*rg_n1_YZ3_z - beta_19*ch_inv_l33*rg_n1_ZZ3_z
-        - beta_20*ch_inv_l33*rg_n1_mx4_z - beta_21*ch_inv_l33*rg_n1_my4_z
-        - beta_22*ch_inv_l33*rg_n1_XX4_z - beta_23*ch_inv_l33*rg_n1_XY4_z
-        - beta_24*ch_inv_l33*rg_n1_XZ4_z - beta_25*ch_inv_l33*rg_n1_YZ4_z
-        - beta_26*ch_inv_l33*rg_n1_ZZ4_z - beta_27*ch_inv_l33*rg_n1_mx5_z
-        - beta_28*ch_inv_l33*rg_n1_my5_z - beta_29*ch_inv_l33*rg_n1_XX5_z
-        - beta_3*ch_inv_l33*rg_dv1_y - beta_30*ch_inv_l33*rg_n1_XY5_z
-        - beta_31*ch_inv_l33*rg_n1_XZ5_z - beta_32*ch_inv_l33*rg_n1_YZ5_z
-        - beta_33*ch_inv_l33*rg_n1_ZZ5_z + beta_4*ch_inv_l33*rg_dv1_x
-        - beta_6*ch_inv_l33*rg_n1_mx2_z - beta_7*ch_inv_l33*rg_n1_my2_z
-        - beta_8*ch_inv_l33*rg_n1_XX2_z - beta_9*ch_inv_l33*rg_n1_XY2_z + ch_inv_l33*tau_3
-        - ch_y0*t309 - ch_y1*t310 - ch_y2*t311;
-    const h8_real t330 = beta_15*rg_n3_XX3_z;
-    const h8_real t331 = beta_16*rg_n3_XY3_z;
-    const h8_real t332 = beta_17*rg_n3_XZ3_z;
-    const h8_real t333 = beta_18*rg_n3_YZ3_z;
-    const h8_real t334 = beta_22*rg_n3_XX4_z;
-    const h8_real t335 = beta_23*rg_n3_XY4_z;
-    const h8_real t336 = beta_24*rg_n3_XZ4_z;
-    const h8_real t337 = beta_25*rg_n3_YZ4_z;
-    const h8_real t338 = beta_26*rg_n3_ZZ4_z;
-    const h8_real t339 = beta_29*rg_n3_XX5_z;
-    const h8_real t340 = beta_30*rg_n3_XY5_z;
-    const h8_real t341 = beta_31*rg_n3_XZ5_z;
-    const h8_real t342 = beta_32*rg_n3_YZ5_z;
-    const h8_real t343 = beta_33*rg_n3_ZZ5_z;
-    const h8_real ch_y4 = -beta_10*ch_inv_l44*rg_n2_XZ2_z - beta_11*ch_inv_l44*rg_n2_YZ2_z
-        - beta_13*ch_inv_l44*rg_n2_mx3_z - beta_14*ch_inv_l44*rg_n2_my3_z
-        - beta_20*ch_inv_l44*rg_n2_mx4_z - beta_21*ch_inv_l44*rg_n2_my4_z
-        - beta_27*ch_inv_l44*rg_n2_mx5_z - beta_28*ch_inv_l44*rg_n2_my5_z
-        - beta_6*ch_inv_l44*rg_dv2_y + beta_7*ch_inv_l44*rg_dv2_x - beta_8*ch_inv_l44*rg_n2_XX2_z
-        - beta_9*ch_inv_l44*rg_n2_XY2_z - ch_inv_l44*t330 - ch_inv_l44*t331 - ch_inv_l44*t332
-        - ch_inv_l44*t333 - ch_inv_l44*t334 - ch_inv_l44*t335 - ch_inv_l44*t336 - ch_inv_l44*t337
-        - ch_inv_l44*t338 - ch_inv_l44*t339 - ch_inv_l44*t340 - ch_inv_l44*t341 - ch_inv_l44*t342
-        - ch_inv_l44*t343 + ch_inv_l44*tau_4 - ch_y0*t312 - ch_y1*t313 - ch_y2*t314 - ch_y3*t315;
-    const h8_real ch_y5 = -beta_13*ch_inv_l55*rg_dv3_y + beta_14*ch_inv_l55*rg_dv3_x
-        - beta_20*ch_inv_l55*rg_n3_mx4_z - beta_21*ch_inv_l55*rg_n3_my4_z
-        - beta_27*ch_inv_l55*rg_n3_mx5_z - beta_28*ch_inv_l55*rg_n3_my5_z - ch_inv_l55*t330
-        - ch_inv_l55*t331 - ch_inv_l55*t332 - ch_inv_l55*t333 - ch_inv_l55*t334 - ch_inv_l55*t335
-        - ch_inv_l55*t336 - ch_inv_l55*t337 - ch_inv_l55*t338 - ch_inv_l55*t339 - ch_inv_l55*t340
-        - ch_inv_l55*t341 - ch_inv_l55*t342 - ch_inv_l55*t343 + ch_inv_l55*tau_5 - ch_y0*t316
-        - ch_y1*t317 - ch_y2*t318 - ch_y3*t319 - ch_y4*t320;
-    const h8_real ch_y6 = -beta_20*ch_inv_l66*rg_dv4_y + beta_21*ch_inv_l66*rg_dv4_x
-        - beta_22*ch_inv_l66*rg_n4_XX4_z - beta_23*ch_inv_l66*rg_n4_XY4_z
-        - beta_24*ch_inv_l66*rg_n4_XZ4_z - beta_25*ch_inv_l66*rg_n4_YZ4_z
-        + beta_26*ch_inv_l66*rg_dw3_y - beta_27*ch_inv_l66*rg_n4_mx5_z
-        - beta_28*ch_inv_l66*rg_n4_my5_z - beta_29*ch_inv_l66*rg_n4_XX5_z
-        - beta_30*ch_inv_l66*rg_n4_XY5_z - beta_31*ch_inv_l66*rg_n4_XZ5_z
-        - beta_32*ch_inv_l66*rg_n4_YZ5_z - beta_33*ch_inv_l66*rg_n4_ZZ5_z + ch_inv_l66*tau_6
-        - ch_y0*t321 - ch_y1*t322 - ch_y2*t323 - ch_y3*t324 - ch_y4*t325 - ch_y5*t326;
-    const h8_real ch_y7 = -beta_27*ch_inv_l77*rg_dv5_y + beta_28*ch_inv_l77*rg_dv5_x
-        - beta_29*ch_inv_l77*rg_n5_XX5_z - beta_30*ch_inv_l77*rg_n5_XY5_z
-        - beta_31*ch_inv_l77*rg_n5_XZ5_z - beta_32*ch_inv_l77*rg_n5_YZ5_z
-        + beta_33*ch_inv_l77*rg_dw4_y - ch_inv_l77*ch_l70*ch_y0 - ch_inv_l77*ch_l71*ch_y1
+    const h8_real ch_y0 = ch_inv_l00*pid_lam0*pm_jphi0 - ch_inv_l00*pid_lhs0 + ch_inv_l00*tau_0;
+    const h8_real ch_y1 = ch_inv_l11*pid_lam1*pm_jphi1 - ch_inv_l11*pid_lhs1 + ch_inv_l11*tau_1
+        - ch_y0*t204;
+    const h8_real ch_y2 = ch_inv_l22*pid_lam2*pm_jphi2 - ch_inv_l22*pid_lhs2 + ch_inv_l22*tau_2
+        - ch_y0*t205 - ch_y1*t206;
+    const h8_real ch_y3 = -ch_inv_l33*rs_n1_z + ch_inv_l33*tau_3 - ch_y0*t207 - ch_y1*t208
+        - ch_y2*t209;
+    const h8_real ch_y4 = -ch_inv_l44*rs_n2_z + ch_inv_l44*tau_4 - ch_y0*t210 - ch_y1*t211
+        - ch_y2*t212 - ch_y3*t213;
+    const h8_real ch_y5 = -ch_inv_l55*rs_n3_z + ch_inv_l55*tau_5 - ch_y0*t214 - ch_y1*t215
+        - ch_y2*t216 - ch_y3*t217 - ch_y4*t218;
+    const h8_real ch_y6 = -ch_inv_l66*rs_n4_z + ch_inv_l66*tau_6 - ch_y0*t219 - ch_y1*t220
+        - ch_y2*t221 - ch_y3*t222 - ch_y4*t223 - ch_y5*t224;
+    const h8_real ch_y7 = -ch_inv_l77*ch_l70*ch_y0 - ch_inv_l77*ch_l71*ch_y1
         - ch_inv_l77*ch_l72*ch_y2 - ch_inv_l77*ch_l73*ch_y3 - ch_inv_l77*ch_l74*ch_y4
-        - ch_inv_l77*ch_l75*ch_y5 - ch_inv_l77*ch_l76*ch_y6 + ch_inv_l77*tau_7;
+        - ch_inv_l77*ch_l75*ch_y5 - ch_inv_l77*ch_l76*ch_y6 - ch_inv_l77*rs_N5_z + ch_inv_l77*tau_7;
     const h8_real ch_x7 = ch_inv_l77*ch_y7;
     const h8_real ch_x6 = -ch_inv_l66*ch_l76*ch_x7 + ch_inv_l66*ch_y6;
     const h8_real ch_x5 = -ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7 + ch_inv_l55*ch_y5;

@@ -556,7 +556,8 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
 int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], h8_real Y[272]);
 
 /* h8_serial_rnea_beta: Inverse dynamics of the arm on the translating platform with the base
- * parameters beta given at run time (serial_regressor times beta).
+ * parameters beta given at run time (Newton-Euler in the standard parameters; equals
+ * serial_regressor times beta).
  *
  *   theta [5]: joint angles theta1..theta5, rad
  *   dtheta [5]: joint rates, rad/s
@@ -567,7 +568,7 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
  *       XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5
  *   tau [5]: joint torques, N m
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
- * Cost: 460 mul, 323 add, 0 div, 10 calls, 0 selects.
+ * Cost: 300 mul, 226 add, 0 div, 10 calls, 0 selects.
  */
 int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5],
                         const h8_real base_acc[3], const h8_real beta[31], h8_real tau[5]);
@@ -581,7 +582,7 @@ int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h
  *       XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5
  *   g [5]: joint torques, N m
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
- * Cost: 66 mul, 34 add, 0 div, 8 calls, 0 selects.
+ * Cost: 38 mul, 20 add, 0 div, 8 calls, 0 selects.
  */
 int h8_serial_gravity_beta(const h8_real theta[5], const h8_real beta[31], h8_real g[5]);
 
@@ -611,14 +612,14 @@ int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h
  *       XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5
  *   ddtheta [5]: joint accelerations, rad/s^2
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_OVERFLOW.
- * Cost: 738 mul, 448 add, 5 div, 15 calls, 0 selects.
+ * Cost: 487 mul, 336 add, 5 div, 15 calls, 0 selects.
  */
 int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta[5],
                                     const h8_real tau[5], const h8_real base_acc[3],
                                     const h8_real beta[31], h8_real ddtheta[5]);
 
 /* h8_id_beta: Inverse dynamics of the hybrid robot with the base parameters beta given at run
- * time (regressor times beta).
+ * time (equals regressor times beta).
  *
  *   q [8]: actuated joints phi1..phi3, theta1..theta5, rad
  *   dq [8]: joint rates, rad/s
@@ -629,7 +630,7 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
  *       YZ_5, ZZ_5
  *   tau [8]: actuator torques Q1..Q3, tau1..tau5, N m
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 1417 mul, 833 add, 5 div, 18 calls, 0 selects.
+ * Cost: 886 mul, 560 add, 5 div, 18 calls, 0 selects.
  */
 int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
                const h8_real beta[34], h8_real tau[8]);
@@ -644,7 +645,7 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
  *       YZ_5, ZZ_5
  *   g [8]: actuator torques Q1..Q3, tau1..tau5, N m
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 359 mul, 230 add, 5 div, 16 calls, 0 selects.
+ * Cost: 311 mul, 211 add, 5 div, 16 calls, 0 selects.
  */
 int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8]);
 
@@ -675,7 +676,7 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
  *       YZ_5, ZZ_5
  *   ddq [8]: joint accelerations, rad/s^2
  * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
- * Cost: 1933 mul, 1114 add, 13 div, 36 calls, 0 selects.
+ * Cost: 1330 mul, 826 add, 13 div, 26 calls, 0 selects.
  */
 int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_real tau[8],
                              const h8_real beta[34], h8_real ddq[8]);
