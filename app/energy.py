@@ -28,19 +28,24 @@ transfer time / f, same paths and platform positions).
 """
 from __future__ import annotations
 
-import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from .energy_scenario import Scenario, ScenarioError, comparator_text, load_scenario
-from .plan import PlanError, Seam, joints_csv_text, plan_parked
+from .plan import PlanError, Seam, plan_parked
+from .trajectory_csv import joints_csv_text
 
 __all__ = ["ScenarioError", "Scenario", "load_scenario", "comparator_text", "area_seam",
            "transfer", "plan_robot", "run_scenario", "sensitivity", "result_json",
-           "energy_table", "plot_energy", "save_files", "add_parser"]
+           "energy_table", "save_files", "robot_texts", "with_hybrid_robot"]
+
+
+def with_hybrid_robot(scenario, robot_file):
+    """The scenario with its hybrid robot replaced by ``robot_file`` (``energy --robot``)."""
+    import dataclasses
+    return dataclasses.replace(scenario, hybrid_robot=Path(robot_file))
 
 # --- trajectories -----------------------------------------------------------------------------
 
@@ -97,8 +102,8 @@ def transfer(q0, q1, duration, dt, t0=0.0):
 
 
 def _modules(robot):
-    from ..generator.runtime import numpy_module
-    return numpy_module(robot, "kinematics"), numpy_module(robot, "dynamics")
+    from .model import kinematics_of, dynamics_of
+    return kinematics_of(robot), dynamics_of(robot)
 
 
 def _steps_of(robot, areas_plans, kind, scenario, speed_factor):
@@ -133,9 +138,9 @@ def _straight_platform(robot, t, q, dq, ddq, p0, p1):
     (which must be the end's too), dphi = J^-1 dp, ddphi by second-order differentiation of
     dphi. Overwrites q, dq, ddq[:, :3] in place; leaves them (joint-space phi) if the leg
     combinations at the two ends differ."""
-    from ..generator.runtime import numpy_module
-    from .trajectory import velocity
-    kin = numpy_module(robot, "kinematics")
+    from .differentiate import velocity
+    from .model import kinematics_of
+    kin = kinematics_of(robot)
     tau = (t - t[0]) / (t[-1] - t[0])
     duration = t[-1] - t[0]
     s = 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
@@ -272,6 +277,8 @@ def result_json(scenario, run, rows=None) -> dict:
            "steps": steps, "total": {"hybrid_J": th, "serial_J": ts}, "saving": sv,
            "hybrid_platforms": [list(map(float, p)) for p in run["hybrid_platforms"]],
            "serial_platform": list(map(float, run["serial_platforms"][0])),
+           "robots": {kind: {"name": run[kind].name, "file": run[kind].source,
+                             "sha256": run[kind].sha256} for kind in ("hybrid", "serial")},
            "comparator": {"length_scale": scenario.length_scale,
                           "mass_exponent": scenario.mass_exponent}}
     if rows is not None:
@@ -297,91 +304,24 @@ def energy_table(data: dict) -> str:
     return "\n".join(lines)
 
 
-def plot_energy(data: dict, path) -> None:
-    """PNG: energy per step, hybrid beside serial (bar chart), and Table III's total."""
-    import io
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise ScenarioError("--plot needs matplotlib (pip install matplotlib)") from None
-
-    from ..generator.files import atomic_write
-    names = [s["name"] for s in data["steps"]]
-    x = np.arange(len(names))
-    fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
-    ax.bar(x - 0.2, [s["hybrid_J"] for s in data["steps"]], 0.4, label="hybrid (8-DOF)")
-    ax.bar(x + 0.2, [s["serial_J"] for s in data["steps"]], 0.4, label="serial comparator")
-    ax.set_xticks(x, names)
-    ax.set_xlabel("step (points)")
-    ax.set_ylabel("consumed actuating energy (J)")
-    t = data["total"]
-    ax.set_title(f"{data['scenario']}: total hybrid {t['hybrid_J']:.1f} J, serial "
-                 f"{t['serial_J']:.1f} J, saving {data['saving']:.1f} % (paper: 45.8 %)")
-    ax.legend()
-    ax.grid(True, axis="y", lw=0.4)
-    buffer = io.BytesIO()
-    fig.savefig(buffer, dpi=100, format="png")
-    plt.close(fig)
-    atomic_write(path, buffer.getvalue(), "--plot")
+def robot_texts(scenario) -> dict:
+    """The texts of the scenario's two robot files (``hybrid``, ``serial``; the embedded robot's
+    for no hybrid file)."""
+    from ..robot import default_robot_text
+    hybrid = (scenario.hybrid_robot.read_text(encoding="utf-8") if scenario.hybrid_robot
+              else default_robot_text())
+    return {"hybrid": hybrid, "serial": scenario.serial_robot.read_text(encoding="utf-8")}
 
 
-def save_files(run) -> dict:
-    """The files of ``--save``: each robot's file (``run["hybrid_text"]``, ``run["serial_text"]``)
-    and each step's joint trajectory with all rates (``hybrid8 id`` input)."""
+def save_files(run, texts: dict) -> dict:
+    """The files of ``--save``: each robot's file (``texts``: kind -> robot-file text) and each
+    step's joint trajectory with all rates (``hybrid8 id`` input, the robot recorded)."""
     files = {}
     for kind in ("hybrid", "serial"):
-        files[f"{kind}/robot.toml"] = run[f"{kind}_text"]
+        files[f"{kind}/robot.toml"] = texts[kind]
         for i, step in enumerate(run[f"{kind}_steps"], 1):
             files[f"{kind}/step_{i:02d}.csv"] = joints_csv_text(
-                step["t"], step["q"], step["dq"], step["ddq"],
+                step["t"], step["q"], step["dq"], step["ddq"], robot=run[kind],
                 comment=f"hybrid8 energy: {kind} robot '{run[kind].name}', step {step['name']} "
                         f"({step['kind']}); rad, rad/s, rad/s^2")
     return files
-
-
-# --- command line -----------------------------------------------------------------------------
-
-def command_energy(args) -> int:
-    from ..generator.files import OutputError, write_files
-    from ..robot import RobotFileError
-    from .cli import UsageError
-    say = lambda m: print(f"hybrid8 energy: {m}", file=sys.stderr)   # noqa: E731
-    try:
-        scenario = load_scenario(args.scenario)
-        if args.robot is not None:
-            scenario.hybrid_robot = Path(args.robot)
-        run = run_scenario(scenario, progress=say)
-        run["hybrid_text"] = (scenario.hybrid_robot.read_text(encoding="utf-8")
-                              if scenario.hybrid_robot else None)
-        run["serial_text"] = scenario.serial_robot.read_text(encoding="utf-8")
-        if run["hybrid_text"] is None:
-            from ..robot import default_robot_text
-            run["hybrid_text"] = default_robot_text()
-        rows = None if args.no_sensitivity else sensitivity(scenario, run, progress=say)
-        data = result_json(scenario, run, rows)
-        if args.save:
-            write_files(args.save, save_files(run))
-            say(f"wrote {args.save}/hybrid and {args.save}/serial (robot.toml, step_NN.csv)")
-        if args.plot:
-            plot_energy(data, args.plot)
-    except (ScenarioError, OutputError, RobotFileError) as error:
-        raise UsageError(f"energy: {error}") from None
-    if args.json:
-        print(json.dumps(data, indent=2))
-    else:
-        print(energy_table(data))
-    return 0
-
-
-def add_parser(subparsers, with_robot) -> None:
-    p = with_robot(subparsers.add_parser("energy", help="the energy of a welding process: "
-                                         "hybrid against a serial comparator (paper Table III)"))
-    p.add_argument("scenario", metavar="SCENARIO.toml", help="e.g. validate/data/welding_process.toml")
-    p.add_argument("--json", action="store_true", help="JSON instead of the table")
-    p.add_argument("--save", metavar="DIR", help="write DIR/{hybrid,serial}/robot.toml and "
-                   "step_NN.csv (hybrid8 id input)")
-    p.add_argument("--plot", metavar="FIG.png", help="bar chart of the energy per step")
-    p.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity table")
-    p.set_defaults(run=command_energy)

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ScenarioError", "Scenario", "load_scenario", "comparator_text"]
+__all__ = ["ScenarioError", "Scenario", "load_scenario", "comparator_text", "check_comparator",
+           "check_size", "samples", "SCHEMA", "MAX_SAMPLES"]
 
 class ScenarioError(ValueError):
     """A scenario that cannot be used; the message names the file and the key or step."""
@@ -38,6 +39,25 @@ class Scenario:
     areas: list
 
 
+#: the keys of each table: key -> (type, (lo, hi) bounds or None, unit, hint above hi)
+SCHEMA = {
+    "scenario": {"name": (str, None, "", ""), "description": (str, None, "", ""),
+                 "hybrid_robot": (str, None, "", ""), "serial_robot": (str, None, "", ""),
+                 "sample_time": (float, (1e-4, 10.0), "s", "seconds, not milliseconds?"),
+                 "weld_speed": (float, (1e-4, 2.0), "m/s", "metres per second, not mm/s?"),
+                 "transfer_time": (float, (0.05, 3600.0), "s", "seconds, not milliseconds?")},
+    "comparator": {"length_scale": (float, (0.1, 10.0), "", ""),
+                   "mass_exponent": (float, (0.0, 5.0), "", ""), "rule": (str, None, "", "")},
+    "area": {"name": (str, None, "", ""), "points": (list, None, "m", ""),
+             "axes": (list, None, "", "")},
+}
+OPTIONAL = {"description", "rule"}
+MAX_COORDINATE_M = 100.0
+MAX_SAMPLES = 2_000_000
+"""The most trajectory samples a scenario may ask for, summed over both robots and the
+sensitivity's runs (``energy --max-samples`` raises it): about 1 kB each."""
+
+
 def _key(table, key, where, kind=float, positive=True):
     if key not in table:
         raise ScenarioError(f"{where}: missing key '{key}'")
@@ -49,64 +69,168 @@ def _key(table, key, where, kind=float, positive=True):
             raise ScenarioError(f"{where}: '{key}' must be positive, got {value!r}")
         return float(value)
     if not isinstance(value, kind):
-        raise ScenarioError(f"{where}: '{key}' must be a {kind.__name__}, got {value!r}")
+        raise ScenarioError(f"{where}: '{key}' must be a {kind.__name__}, got {_short(value)}")
     return value
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _table(raw, label, where):
+    """The table ``label`` checked against SCHEMA: unknown keys refused, missing ones named,
+    numbers finite and within their bounds (a unit hint above them)."""
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{where}: must be a table, got {_short(raw)}")
+    schema = SCHEMA[label]
+    extra = sorted(set(raw) - set(schema))
+    if extra:
+        raise ScenarioError(f"{where}: unknown key(s) {', '.join(map(repr, extra))} (allowed: "
+                            f"{', '.join(schema)})")
+    out = {}
+    for key, (kind, bounds, unit, hint) in schema.items():
+        if key not in raw and key in OPTIONAL:
+            continue
+        value = _key(raw, key, where, kind, positive=False)
+        if bounds is not None:
+            lo, hi = bounds
+            if not lo <= value <= hi:
+                more = f" ({hint})" if hint and value > hi else ""
+                raise ScenarioError(f"{where}: '{key}' = {value!r} {unit} is outside "
+                                    f"[{lo:g}, {hi:g}] {unit}{more}".replace("  ", " "))
+        out[key] = value
+    return out
+
+
+def _vectors(value, key, where):
+    """(k, 3) float array of a list of [x, y, z] numbers, or ScenarioError naming the key."""
+    if not isinstance(value, list) or len(value) < 2:
+        raise ScenarioError(f"{where}: '{key}' must be a list of at least 2 [x, y, z], got {_short(value)}")
+    for i, item in enumerate(value, 1):
+        if (not isinstance(item, list) or len(item) != 3
+                or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in item)):
+            raise ScenarioError(f"{where}: '{key}' entry {i} must be [x, y, z] (three numbers), "
+                                f"got {_short(item)}")
+    array = np.array(value, dtype=float)
+    if not np.isfinite(array).all():
+        raise ScenarioError(f"{where}: '{key}' entry {int(np.argwhere(~np.isfinite(array))[0][0]) + 1} "
+                            "is not finite")
+    return array
 
 
 def load_scenario(path) -> Scenario:
     """Read and check a scenario TOML file (one-line ScenarioError naming the key)."""
     path = Path(path)
+    if str(path) in ("", "."):
+        raise ScenarioError("scenario: the path is empty")
+    if "\0" in str(path):
+        raise ScenarioError("scenario: the path contains a NUL character")
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as error:
         raise ScenarioError(f"cannot read {path}: {error.strerror or error}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise ScenarioError(f"{path}: not a valid TOML file ({error})") from None
+        raise ScenarioError(f"{path}: not a valid TOML file ({' '.join(str(error).split())})") from None
     name = path.name
-    for table in ("scenario", "comparator"):
-        if not isinstance(raw.get(table), dict):
-            raise ScenarioError(f"{name}: missing table [{table}]")
     unknown = sorted(set(raw) - {"scenario", "comparator", "area"})
     if unknown:
-        raise ScenarioError(f"{name}: unknown table(s) {', '.join(unknown)}")
-    sc, cmp_ = raw["scenario"], raw["comparator"]
-    known = {"name", "description", "hybrid_robot", "serial_robot", "sample_time", "weld_speed",
-             "transfer_time"}
-    for table, keys, label in ((sc, known, "scenario"), (cmp_, {"length_scale", "mass_exponent",
-                                                                "rule"}, "comparator")):
-        extra = sorted(set(table) - keys)
-        if extra:
-            raise ScenarioError(f"{name}: [{label}] unknown key(s) {', '.join(extra)}")
-    hybrid = _key(sc, "hybrid_robot", f"{name} [scenario]", str)
-    serial = _key(sc, "serial_robot", f"{name} [scenario]", str)
-    areas = []
-    if not isinstance(raw.get("area"), list) or len(raw["area"]) < 1:
+        raise ScenarioError(f"{name}: unknown table(s) {', '.join(unknown)} (allowed: scenario, "
+                            "comparator, area)")
+    for table in ("scenario", "comparator"):
+        if table not in raw:
+            raise ScenarioError(f"{name}: missing table [{table}]")
+    sc = _table(raw["scenario"], "scenario", f"{name} [scenario]")
+    cmp_ = _table(raw["comparator"], "comparator", f"{name} [comparator]")
+    if sc["weld_speed"] * sc["sample_time"] > 0.05:
+        raise ScenarioError(f"{name} [scenario]: weld_speed x sample_time = "
+                            f"{sc['weld_speed'] * sc['sample_time']:.3g} m per sample; at most 0.05 m "
+                            "(a smaller sample_time)")
+    areas_raw = raw.get("area")
+    if not isinstance(areas_raw, list) or len(areas_raw) < 1:
         raise ScenarioError(f"{name}: no [[area]] tables")
-    for i, area in enumerate(raw["area"], 1):
+    areas = []
+    for i, area in enumerate(areas_raw, 1):
         where = f"{name} [[area]] {i}"
-        label = _key(area, "name", where, str)
-        pts = np.array(_key(area, "points", where, list), dtype=float)
-        axes = np.array(_key(area, "axes", where, list), dtype=float)
-        if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2 or axes.shape != pts.shape:
-            raise ScenarioError(f"{where}: 'points' and 'axes' must be lists of the same number "
-                                "(at least 2) of [x, y, z]")
-        if not (np.isfinite(pts).all() and np.isfinite(axes).all()):
-            raise ScenarioError(f"{where}: a point or axis is not finite")
-        norm = np.linalg.norm(axes, axis=1)
-        if (norm < 1e-9).any():
-            raise ScenarioError(f"{where}: axis {int(np.argmax(norm < 1e-9)) + 1} is zero")
+        if not isinstance(area, dict):
+            raise ScenarioError(f"{where}: must be a table [[area]], got {_short(area)}")
+        table = _table(area, "area", where)
+        pts = _vectors(table["points"], "points", where)
+        axes = _vectors(table["axes"], "axes", where)
+        if axes.shape != pts.shape:
+            raise ScenarioError(f"{where}: 'points' has {len(pts)} entries, 'axes' {len(axes)}; "
+                                "one axis per point")
+        far = np.abs(pts).max()
+        if far > MAX_COORDINATE_M:
+            raise ScenarioError(f"{where}: a point lies {far:.6g} m from the origin (limit "
+                                f"{MAX_COORDINATE_M:g} m): points are in metres; millimetres?")
+        scale = np.abs(axes).max(axis=1)
+        if (scale == 0).any():
+            raise ScenarioError(f"{where}: axis {int(np.argmax(scale == 0)) + 1} is zero")
+        unit = axes / scale[:, None]
+        unit = unit / np.linalg.norm(unit, axis=1, keepdims=True)
         if (np.linalg.norm(np.diff(pts, axis=0), axis=1) < 1e-6).any():
             raise ScenarioError(f"{where}: two consecutive points coincide")
-        areas.append((label, pts, axes / norm[:, None]))
+        areas.append((table["name"], pts, unit))
     return Scenario(
-        name=_key(sc, "name", f"{name} [scenario]", str), source=path,
-        hybrid_robot=(path.parent / hybrid) if hybrid else None, serial_robot=path.parent / serial,
-        sample_time=_key(sc, "sample_time", f"{name} [scenario]"),
-        weld_speed=_key(sc, "weld_speed", f"{name} [scenario]"),
-        transfer_time=_key(sc, "transfer_time", f"{name} [scenario]"),
-        length_scale=_key(cmp_, "length_scale", f"{name} [comparator]"),
-        mass_exponent=_key(cmp_, "mass_exponent", f"{name} [comparator]", positive=False),
-        areas=areas)
+        name=sc["name"], source=path,
+        hybrid_robot=(path.parent / sc["hybrid_robot"]) if sc["hybrid_robot"] else None,
+        serial_robot=path.parent / sc["serial_robot"],
+        sample_time=sc["sample_time"], weld_speed=sc["weld_speed"],
+        transfer_time=sc["transfer_time"], length_scale=cmp_["length_scale"],
+        mass_exponent=cmp_["mass_exponent"], areas=areas)
+
+
+def samples(scenario, sensitivity: bool = True) -> int:
+    """The number of trajectory samples a run of ``scenario`` builds (both robots; with the
+    sensitivity's process-speed runs), estimated from its inputs before any allocation."""
+    per_run = 0
+    for _, pts, _ in scenario.areas:
+        lengths = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        per_run += int(np.sum(np.maximum(4, np.ceil(lengths / scenario.weld_speed
+                                                    / scenario.sample_time))))
+    per_run += len(scenario.areas) * max(4, math.ceil(scenario.transfer_time / scenario.sample_time))
+    runs = 2.0 * (1.0 + (2.0 + 0.5 if sensitivity else 0.0))   # speed x0.5 doubles the samples
+    return int(per_run * runs)
+
+
+def check_size(scenario, sensitivity: bool, limit: int = MAX_SAMPLES) -> None:
+    """ScenarioError when the run would build more than ``limit`` samples."""
+    n = samples(scenario, sensitivity)
+    if n > limit:
+        raise ScenarioError(f"{scenario.source.name}: the process needs about {n:.3g} trajectory "
+                            f"samples (limit {limit:.3g}, about 1 kB each): a larger sample_time, "
+                            "a larger weld_speed, a shorter transfer_time, or --max-samples")
+
+
+def check_comparator(scenario) -> None:
+    """ScenarioError when the comparator robot file contradicts the scenario's ``[comparator]``
+    keys: its arm is not the hybrid's scaled by length_scale and mass_exponent (the rule of
+    :func:`comparator_text`), compared key by key to 1e-9 relative."""
+    from ..robot import RobotFileError, load_robot
+    try:
+        hybrid = load_robot(scenario.hybrid_robot) if scenario.hybrid_robot else load_robot()
+        serial = load_robot(scenario.serial_robot)
+    except RobotFileError as error:
+        raise ScenarioError(f"{scenario.source.name}: {error}") from None
+    expected = load_robot(text=comparator_text(hybrid, scenario.length_scale, scenario.mass_exponent))
+    where = f"{scenario.source.name} [comparator]"
+
+    def close(a, b):
+        return abs(a - b) <= 1e-9 * max(abs(a), abs(b), 1e-300)
+
+    pairs = [("L1", serial.serial.L1, expected.serial.L1, "length_scale"),
+             ("L2", serial.serial.L2, expected.serial.L2, "length_scale")]
+    for i, (got, want) in enumerate(zip(serial.serial.links, expected.serial.links), 1):
+        pairs.append((f"link {i} mass", got.mass, want.mass, "mass_exponent"))
+        pairs += [(f"link {i} inertia", g, w, "mass_exponent")
+                  for g, w in zip(got.inertia, want.inertia)]
+    for label, got, want, key in pairs:
+        if not close(got, want):
+            raise ScenarioError(f"{where}: {key} contradicts {scenario.serial_robot.name}: its "
+                                f"{label} is {got:.9g}, the hybrid's scaled by length_scale = "
+                                f"{scenario.length_scale:g}, mass_exponent = "
+                                f"{scenario.mass_exponent:g} gives {want:.9g}")
 
 
 # --- the comparator robot ---------------------------------------------------------------------

@@ -37,19 +37,19 @@ second-order differentiation of the rates. Every output row is checked by forwar
 from __future__ import annotations
 
 import csv
-import json
 import math
-import sys
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .plan_search import GRID_M, JUMP_RAD, REACH_FRACTION, evaluate, grid, ranked, search, subsample
-from .trajectory import ACCELERATION_COLUMNS, INPUT_COLUMNS, VELOCITY_COLUMNS, velocity
+from .differentiate import velocity
+from .trajectory_csv import INPUT_COLUMNS, joints_csv_text
 
-__all__ = ["PlanError", "Seam", "Plan", "read_seam", "plan", "plan_parked", "plan_moving",
-           "joints_csv_text", "plot_plan", "add_parser", "SEAM_COLUMNS"]
+__all__ = ["PlanError", "Seam", "Plan", "read_seam", "check_seam", "plan", "plan_parked",
+           "plan_moving", "joints_csv_text", "SEAM_COLUMNS", "MAX_SAMPLES"]
 
 SEAM_COLUMNS = ("t", "x", "y", "z", "ux", "uy", "uz")
 FK_TOLERANCE = 1e-9          #: m and 1 (axis components)
@@ -91,9 +91,68 @@ class Plan:
 
 # --- seam input -------------------------------------------------------------------------------
 
-def read_seam(path) -> Seam:
-    """Read SEAM.csv (module docstring); PlanError names the file, line and column."""
+#: the bounds of a seam's values: |coordinate| (m), the time step (s) and the samples
+MAX_COORDINATE_M = 100.0
+MIN_TIME_STEP_S = 1e-6
+MAX_SAMPLES = 200_000
+"""The most samples a seam may have (``plan --max-samples`` raises it): the full-resolution
+check holds about 2 kB per sample and candidate."""
+
+
+def check_seam(t, point, axis, name="seam", lines=None, max_samples=MAX_SAMPLES) -> Seam:
+    """A :class:`Seam` from arrays t (n,) s, point (n, 3) m, axis (n, 3) (normalised here),
+    after checking them (PlanError naming the sample or line): finite, at least 5 samples, at
+    most ``max_samples``, t strictly increasing by at least :data:`MIN_TIME_STEP_S`, every
+    coordinate within :data:`MAX_COORDINATE_M` (a hint when the seam looks like millimetres),
+    no zero axis."""
+    t, point, axis = (np.asarray(a, dtype=float) for a in (t, point, axis))
+    where = (lambda k: f"{name}, line {int(lines[k])}") if lines is not None else \
+        (lambda k: f"{name}: sample {k}")
+    n = len(t)
+    if n < 5:
+        raise PlanError(f"{name}: {n} data row(s); at least 5 are needed to differentiate")
+    if n > max_samples:
+        raise PlanError(f"{name}: {n} samples, more than the limit {max_samples} (about 2 kB "
+                        "each in the search; raise it with --max-samples)")
+    for label, values in (("t", t[:, None]), ("point", point), ("axis", axis)):
+        bad = ~np.isfinite(values)
+        if bad.any():
+            raise PlanError(f"{where(int(np.argwhere(bad)[0][0]))}: {label} is not finite")
+    steps = np.diff(t)
+    if (steps <= 0).any():
+        k = int(np.argmax(steps <= 0)) + 1
+        raise PlanError(f"{where(k)}: t does not increase strictly")
+    if (steps < MIN_TIME_STEP_S).any():
+        k = int(np.argmax(steps < MIN_TIME_STEP_S)) + 1
+        raise PlanError(f"{where(k)}: time step {steps[k - 1]:.3g} s is below {MIN_TIME_STEP_S:g} s "
+                        "(t is in seconds: milliseconds divided by 1000?)")
+    far = np.abs(point).max(axis=1)
+    if (far > MAX_COORDINATE_M).any():
+        k = int(np.argmax(far > MAX_COORDINATE_M))
+        raise PlanError(f"{where(k)}: a coordinate of the tool point is {far[k]:.6g} m (limit "
+                        f"{MAX_COORDINATE_M:g} m): x, y, z are read in metres; is the seam in "
+                        "millimetres?")
+    norm = np.linalg.norm(axis / np.maximum(np.abs(axis).max(axis=1, keepdims=True), 1e-300),
+                          axis=1)
+    scale = np.abs(axis).max(axis=1)
+    if (scale == 0).any():
+        k = int(np.argmax(scale == 0))
+        raise PlanError(f"{where(k)}: the tool axis (ux, uy, uz) is zero")
+    unit = axis / scale[:, None] / norm[:, None]
+    return Seam(t=t, point=point, axis=unit, name=name, lines=lines)
+
+
+def read_seam(path, max_samples=MAX_SAMPLES) -> Seam:
+    """Read SEAM.csv (module docstring); PlanError names the file, line and column. Unknown
+    columns are ignored, a duplicated column is refused; values are checked by
+    :func:`check_seam`."""
     name = str(path)
+    if name == "":
+        raise PlanError("seam: the path is empty")
+    if "\0" in name:
+        raise PlanError("seam: the path contains a NUL character")
+    if os.path.isdir(name):
+        raise PlanError(f"cannot read {name}: is a directory")
     try:
         with open(path, newline="", encoding="utf-8-sig") as stream:
             rows = [(i, r) for i, r in enumerate(csv.reader(stream), 1)
@@ -102,14 +161,25 @@ def read_seam(path) -> Seam:
         raise PlanError(f"cannot read {name}: {error.strerror or error}") from None
     except UnicodeDecodeError as error:
         raise PlanError(f"{name}: not UTF-8 text ({error.reason})") from None
+    except csv.Error as error:
+        raise PlanError(f"{name}: not a readable CSV file ({error})") from None
     if not rows:
         raise PlanError(f"{name}: no header row")
     header_line, header = rows[0]
     header = [h.strip() for h in header]
+    seen = {}
+    for k, column in enumerate(header):
+        if column in seen:
+            raise PlanError(f"{name}, line {header_line}: column {column!r} appears twice "
+                            f"(columns {seen[column] + 1} and {k + 1})")
+        seen[column] = k
     missing = [c for c in SEAM_COLUMNS if c not in header]
     if missing:
         raise PlanError(f"{name}, line {header_line}: missing column(s) {', '.join(missing)} "
                         f"(need {', '.join(SEAM_COLUMNS)})")
+    if len(rows) - 1 > max_samples:
+        raise PlanError(f"{name}: {len(rows) - 1} samples, more than the limit {max_samples} "
+                        "(about 2 kB each in the search; raise it with --max-samples)")
     index = [header.index(c) for c in SEAM_COLUMNS]
     data, lines = [], []
     for line, row in rows[1:]:
@@ -120,7 +190,7 @@ def read_seam(path) -> Seam:
             try:
                 v = float(row[j])
             except ValueError:
-                raise PlanError(f"{name}, line {line}, column {c}: {row[j]!r} is not a number") from None
+                raise PlanError(f"{name}, line {line}, column {c}: {row[j][:40]!r} is not a number") from None
             if not math.isfinite(v):
                 raise PlanError(f"{name}, line {line}, column {c}: {row[j]!r} is not finite")
             values.append(v)
@@ -129,16 +199,8 @@ def read_seam(path) -> Seam:
     if len(data) < 5:
         raise PlanError(f"{name}: {len(data)} data row(s); at least 5 are needed to differentiate")
     data, lines = np.array(data), np.array(lines)
-    steps = np.diff(data[:, 0])
-    if (steps <= 0).any():
-        k = int(np.argmax(steps <= 0)) + 1
-        raise PlanError(f"{name}, line {lines[k]}: t does not increase strictly")
-    norm = np.linalg.norm(data[:, 4:7], axis=1)
-    if (norm < 1e-9).any():
-        k = int(np.argmax(norm < 1e-9))
-        raise PlanError(f"{name}, line {lines[k]}: the tool axis (ux, uy, uz) is zero")
-    return Seam(t=data[:, 0], point=data[:, 1:4], axis=data[:, 4:7] / norm[:, None],
-                name=Path(name).name, lines=lines)
+    return check_seam(data[:, 0], data[:, 1:4], data[:, 4:7], name=Path(name).name, lines=lines,
+                      max_samples=max_samples)
 
 
 def _rates(seam: Seam):
@@ -267,6 +329,11 @@ def plan_parked(robot, kin, dyn, seams, platform=None):
         reach = REACH_FRACTION * (robot.serial.L1 + robot.serial.L2)
         wrists = np.concatenate([s.point[subsample(len(s.t))] - robot.serial.L3 * s.axis[subsample(len(s.t))]
                                  for s in seams])
+        if (wrists.max(0) - wrists.min(0)).max() > 2.0 * reach:     # before the grid is built
+            span = float(np.linalg.norm(wrists.max(0) - wrists.min(0)))
+            raise PlanError(f"parked: no single platform position reaches the whole seam (its "
+                            f"wrist points span {span:.3f} m, the arm reaches {reach:.3f} m "
+                            "around its shoulder); use --strategy moving")
         lo, hi = wrists.min(0) - reach - base, wrists.max(0) + reach - base
         cands = grid(lo, hi, GRID_M)
         dist = np.linalg.norm(wrists[None] - (cands[:, None] + base), axis=2)
@@ -329,98 +396,11 @@ def plan_moving(robot, kin, dyn, seam):
 
 def plan(robot, seam, strategy="parked", kin=None, dyn=None) -> Plan:
     """Plan one seam with ``strategy`` ("parked" or "moving"); modules default to the robot's."""
-    from ..generator.runtime import numpy_module
-    kin = kin or numpy_module(robot, "kinematics")
-    dyn = dyn or numpy_module(robot, "dynamics")
+    from .model import kinematics_of, dynamics_of
+    kin = kin or kinematics_of(robot)
+    dyn = dyn or dynamics_of(robot)
     if strategy == "parked":
         return plan_parked(robot, kin, dyn, [seam])[0]
     if strategy == "moving":
         return plan_moving(robot, kin, dyn, seam)
     raise PlanError(f"--strategy: {strategy!r} is not parked or moving")
-
-
-# --- output -----------------------------------------------------------------------------------
-
-def joints_csv_text(t, q, dq, ddq, comment: str | None = None) -> str:
-    """The CSV text ``hybrid8 id`` reads: t, q, dq, ddq (full precision, ``repr``)."""
-    columns = INPUT_COLUMNS + VELOCITY_COLUMNS + ACCELERATION_COLUMNS
-    table = np.column_stack([t, q, dq, ddq])
-    head = "".join(f"# {line}\n" for line in comment.splitlines()) if comment else ""
-    line = ",".join(["%r"] * len(columns)) + "\n"
-    return head + ",".join(columns) + "\n" + "".join(line % tuple(r) for r in table.tolist())
-
-
-def plot_plan(plan: Plan, path, title="") -> None:
-    """PNG: joint angles, joint rates and the platform path of a plan."""
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise PlanError("--plot needs matplotlib (pip install matplotlib)") from None
-    names = INPUT_COLUMNS[1:]
-    fig, axes = plt.subplots(3, 1, figsize=(10, 10), sharex=True, constrained_layout=True)
-    for j in range(8):
-        axes[0].plot(plan.t, np.degrees(plan.q[:, j]), label=names[j])
-        axes[1].plot(plan.t, np.degrees(plan.dq[:, j]), label=names[j])
-    for j, c in enumerate("xyz"):
-        axes[2].plot(plan.t, plan.platform[:, j], label=f"platform {c}")
-    axes[0].set_ylabel("joint angle (deg)")
-    axes[1].set_ylabel("joint rate (deg/s)")
-    axes[2].set_ylabel("platform (m)")
-    axes[2].set_xlabel("t (s)")
-    for ax in axes:
-        ax.grid(True, lw=0.4)
-        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8, frameon=False)
-    fig.suptitle(title)
-    from ..generator.files import atomic_write
-    import io
-    buffer = io.BytesIO()
-    fig.savefig(buffer, dpi=100, format="png")
-    plt.close(fig)
-    atomic_write(path, buffer.getvalue(), "--plot")
-
-
-# --- command line -----------------------------------------------------------------------------
-
-def command_plan(args) -> int:
-    from ..generator.files import OutputError, atomic_write
-    from .cli import UsageError, _robot
-    robot = _robot(args)
-    try:
-        seam = read_seam(args.seam)
-        print(f"hybrid8 plan: {seam.name}, {len(seam.t)} samples, strategy {args.strategy}, "
-              f"robot '{robot.name}': searching ...", file=sys.stderr)
-        result = plan(robot, seam, args.strategy)
-        text = joints_csv_text(result.t, result.q, result.dq, result.ddq,
-                               comment=f"hybrid8 plan {seam.name} --strategy {args.strategy}, "
-                                       f"robot '{robot.name}'; rad, rad/s, rad/s^2")
-        if args.output:
-            atomic_write(args.output, text, "-o")
-        else:
-            sys.stdout.write(text)
-        if args.report:
-            atomic_write(args.report, json.dumps(result.report, indent=2) + "\n", "--report")
-        if args.plot:
-            plot_plan(result, args.plot, f"hybrid8 plan {seam.name} ({args.strategy})")
-    except (PlanError, OutputError) as error:
-        raise UsageError(f"plan: {error}") from None
-    r = result.report
-    print(f"hybrid8 plan: {len(result.t)} rows; platform {r['platform_m']}; objective S = "
-          f"{r['objective']['S']:.3f}, static arm torque RMS "
-          f"{r['objective']['static_arm_torque_rms_Nm']:.3f} N m; FK residual "
-          f"{r['fk_residual_max']:.1e}", file=sys.stderr)
-    return 0
-
-
-def add_parser(subparsers, with_robot) -> None:
-    p = with_robot(subparsers.add_parser("plan", help="plan the 8 joints for a welding seam "
-                                         "(tool point + axis); CSV for hybrid8 id"))
-    p.add_argument("seam", metavar="SEAM.csv", help="columns t (s), x y z (m), ux uy uz (tool axis)")
-    p.add_argument("-o", "--output", metavar="JOINTS.csv", help="output (default: standard output)")
-    p.add_argument("--strategy", choices=("parked", "moving"), default="parked",
-                   help="parked: one platform position for the whole seam; moving: the "
-                        "platform follows the tool point with a constant offset")
-    p.add_argument("--report", metavar="REPORT.json", help="write the plan's report as JSON")
-    p.add_argument("--plot", metavar="FIG.png", help="PNG of joint angles, rates, platform")
-    p.set_defaults(run=command_plan)

@@ -56,19 +56,15 @@ Errors: :class:`WorkspaceError`, one line naming the argument.
 """
 from __future__ import annotations
 
-import io
-import json
 import math
-import sys
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 __all__ = ["workspace", "plot_workspace", "WorkspaceError", "WorkspaceResult", "VoxelSet",
            "DEFAULT_RESOLUTION_M", "DEFAULT_SINGULAR_THRESHOLD", "ARM_AXES", "ARM_REFINE_AXES",
-           "add_parser", "cmd_workspace"]
+           "MAX_LATTICE_POINTS", "check_resolution", "check_threshold", "check_lattice_size"]
 
 DEFAULT_RESOLUTION_M = 0.05
 """m, default lattice spacing: about 6 s for the paper robot on one core."""
@@ -126,8 +122,8 @@ class WorkspaceResult(dict):
 # --- helpers ----------------------------------------------------------------------------------
 
 def _kinematics(robot):
-    from ..generator.runtime import numpy_module
-    return numpy_module(robot, "kinematics")
+    from .model import kinematics_of
+    return kinematics_of(robot)
 
 
 def _admissible(angle, limits_rad):
@@ -544,166 +540,19 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
     return result
 
 
-# --- the plot ---------------------------------------------------------------------------------
-
-def _slice(grid: VoxelSet, axis: int, value: float):
-    """The lattice plane nearest to coordinate ``value`` along ``axis``: (its coordinate,
-    mask (2-D), singular (2-D or None), the two remaining axes' coordinates)."""
-    coords = grid.axes()
-    k = int(np.clip(np.rint((value - coords[axis][0]) / grid.h), 0, grid.mask.shape[axis] - 1))
-    take = lambda a: None if a is None else np.take(a, k, axis=axis)  # noqa: E731
-    rest = [coords[d] for d in range(3) if d != axis]
-    return float(coords[axis][k]), take(grid.mask), take(grid.singular), rest
-
-
-def _centroid(grid: VoxelSet) -> np.ndarray:
-    idx = np.argwhere(grid.mask)
-    if not len(idx):
-        return np.zeros(3)
-    return grid.offset + grid.h * (grid.start + idx.mean(axis=0))
-
-
 def plot_workspace(robot, result, path, compare=None) -> None:
-    """Write a PNG to ``path``: for the platform, arm and hybrid sets (and the comparator's arm
-    when ``compare`` is a Robot or ``result`` holds it) a vertical slice (x-z at y = 0) and a
-    horizontal slice (x-y through the set's centroid; for the platform, the height with the most
-    singular points), the singular subsets marked in red.
-    ``result`` is what :func:`workspace` returned (or its JSON: then the grids are recomputed).
-    Raises WorkspaceError when matplotlib is missing or the file cannot be written."""
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        from matplotlib.colors import ListedColormap
-    except ImportError:
-        raise WorkspaceError("--plot needs matplotlib (pip install matplotlib)") from None
+    """Write the PNG of :func:`hybrid8.app.plotting.render_workspace` to ``path`` (atomically);
+    ``result`` as :func:`workspace` returned it (or its JSON: then the grids are recomputed)."""
+    from .output import Outputs
+    from .plotting import render_workspace
     grids = getattr(result, "grids", None)
     if grids is None or (compare is not None and "compare_arm" not in grids):
         grids = workspace(robot, result["resolution_m"], result["singular_threshold"],
                           compare=compare).grids
-    rows = [("platform", "platform positions", "direct singular"),
-            ("arm", "arm tool points (arm base frame)", "no well-conditioned solution"),
-            ("hybrid", "hybrid tool points (ground frame)", "only via singular platform")]
-    if "compare_arm" in grids:
-        name = compare.name if compare is not None else result["compare"]["robot"]["name"]
-        rows.append(("compare_arm", f"comparator '{name}' tool points", "no well-conditioned solution"))
-    colours = ListedColormap(["white", "#9ecae1", "#de2d26"])
-    fig, axes = plt.subplots(len(rows), 2, figsize=(11, 4.6 * len(rows)), constrained_layout=True)
-    axes = np.atleast_2d(axes)
-    for row, (key, title, marked) in enumerate(rows):
-        grid = grids[key]
-        centre = _centroid(grid)
-        if key == "platform" and grid.singular is not None and grid.singular.any():
-            counts = grid.singular.sum(axis=(0, 1))         # the horizontal slice that shows
-            centre[2] = grid.axes()[2][int(np.argmax(counts))]   # the most of the singular set
-        for col, (axis, value, labels) in enumerate(((1, 0.0, ("x (m)", "z (m)")),
-                                                      (2, centre[2], ("x (m)", "y (m)")))):
-            at, mask, singular, (u, v) = _slice(grid, axis, value)
-            image = mask.astype(int)
-            if singular is not None:
-                image[singular & mask] = 2
-            ax = axes[row, col]
-            ax.pcolormesh(u, v, image.T, cmap=colours, vmin=0, vmax=2, shading="nearest")
-            ax.set_aspect("equal")
-            ax.set_xlabel(labels[0])
-            ax.set_ylabel(labels[1])
-            plane = "y" if axis == 1 else "z"
-            ax.set_title(f"{title}\n{plane} = {at:.3f} m; blue: reachable, red: {marked}", fontsize=9)
-            ax.grid(True, lw=0.3, alpha=0.5)
-    volumes = (f"platform {result['platform_m3']:.3f} m$^3$, arm {result['arm_m3']:.3f} m$^3$, "
-               f"hybrid {result['hybrid_m3']:.3f} m$^3$; singular fraction "
-               f"{result['singular_fraction']:.3f} (|measure| < {result['singular_threshold']:g})")
-    fig.suptitle(f"hybrid8 workspace, robot '{robot.name}', lattice {result['resolution_m']:g} m\n{volumes}",
-                 fontsize=10)
-    buffer = io.BytesIO()
-    try:
-        fig.savefig(buffer, dpi=100, format="png")
-    finally:
-        plt.close(fig)
-    from ..generator.files import OutputError, atomic_write
-    try:
-        atomic_write(path, buffer.getvalue(), what="--plot")
-    except OutputError as error:
-        raise WorkspaceError(f"--plot: {error}") from None
-
-
-# --- the command ------------------------------------------------------------------------------
-
-def add_parser(subparsers, with_robot):
-    """Register ``hybrid8 workspace`` on the CLI's subparsers."""
-    w = with_robot(subparsers.add_parser(
-        "workspace", help="volumes of the platform, arm and hybrid workspaces, singular fraction"))
-    w.add_argument("--resolution", default=DEFAULT_RESOLUTION_M, metavar="M",
-                   help=f"lattice spacing in m (default {DEFAULT_RESOLUTION_M:g})")
-    w.add_argument("--singular-threshold", default=DEFAULT_SINGULAR_THRESHOLD, metavar="S",
-                   help=f"|singularity measure| below S counts as singular (default {DEFAULT_SINGULAR_THRESHOLD:g})")
-    w.add_argument("--json", action="store_true", help="print the result as JSON")
-    w.add_argument("--plot", metavar="FIG.png", help="write a PNG of workspace slices")
-    w.add_argument("--compare", metavar="FILE", help="robot file of a fixed-base serial comparator")
-    w.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    w.set_defaults(run=cmd_workspace)
-    return w
-
-
-def cmd_workspace(args) -> int:
-    """``hybrid8 workspace``: print the volumes (or JSON), write the plot; errors as UsageError."""
-    from ..generator.files import check_destination, OutputError
-    from ..robot import RobotFileError, load_robot
-    from .cli import UsageError, _robot
-    try:
-        h = check_resolution(args.resolution)
-        threshold = check_threshold(args.singular_threshold)
-        if args.plot is not None:
-            try:
-                target = check_destination(args.plot, "--plot")
-            except OutputError as error:
-                raise WorkspaceError(f"--plot: {error}") from None
-            folder = target.parent if str(target.parent) else Path(".")
-            if not folder.is_dir():
-                raise WorkspaceError(f"--plot: {target}: the folder {folder} does not exist")
-        compare = None
-        if args.compare is not None:
-            try:
-                compare = load_robot(args.compare)
-            except RobotFileError as error:
-                raise WorkspaceError(f"--compare: {error}") from None
-        robot = _robot(args)
-        live = sys.stderr.isatty()
-
-        def say(message, transient=False):
-            if args.quiet or (transient and not live):
-                return
-            end = "\r" if transient else "\n"
-            print(f"{message:<60s}", end=end, file=sys.stderr, flush=True)
-
-        start = time.perf_counter()
-        result = workspace(robot, h, threshold, compare=compare, progress=say)
-        if args.plot is not None:
-            plot_workspace(robot, result, args.plot, compare=compare)
-            say(f"workspace: wrote {args.plot}")
-        say(f"workspace: done in {time.perf_counter() - start:.1f} s")
-    except WorkspaceError as error:
-        raise UsageError(f"workspace: {error}") from None
-    if args.json:
-        print(json.dumps(result, indent=2))
-        return 0
-    err = result["error_estimate_m3"]
-    print(f"workspace of robot '{robot.name}', lattice {h:g} m (volumes in m^3, +- error estimate)")
-    print(f"  platform positions     {result['platform_m3']:9.4f} +- {err['platform']:.4f}")
-    print(f"  arm tool points        {result['arm_m3']:9.4f} +- {err['arm']:.4f}  (arm base frame)")
-    print(f"  hybrid tool points     {result['hybrid_m3']:9.4f} +- {err['hybrid']:.4f}")
-    print(f"    extrapolated         {result['hybrid_extrapolated_m3']:9.4f}  (2 V(h) - V(2h); the "
-          "lattice sum is low to first order in h)")
-    print(f"    via non-singular p   {result['hybrid_nonsingular_m3']:9.4f} +- {err['hybrid_nonsingular']:.4f}")
-    print(f"  singular fraction      {result['singular_fraction']:9.4f} +- "
-          f"{result['singular_fraction_error']:.4f}  of the platform volume "
-          f"(|direct measure| < {threshold:g} for every admissible leg-branch combination)")
-    print(f"  arm singular fraction  {result['arm_singular_fraction']:9.4f} +- "
-          f"{result['arm_singular_fraction_error']:.4f}  of the arm volume (no admissible solution "
-          f"found with both |serial_singularity| measures >= {threshold:g})")
-    if "compare" in result:
-        c = result["compare"]
-        print(f"  comparator arm         {c['arm_m3']:9.4f} +- {c['error_estimate_m3']:.4f}  "
-              f"('{c['robot']['name']}', fixed base; hybrid / comparator = "
-              f"{result['hybrid_over_compare']:.3f})")
-    return 0
+    name = compare.name if compare is not None else (result["compare"]["robot"]["name"]
+                                                     if "compare_arm" in grids else None)
+    outputs = Outputs("workspace")
+    outputs.file("--plot", path)
+    outputs.put("--plot", render_workspace(robot.name, result, grids, name))
+    with outputs:
+        outputs.commit()

@@ -8,23 +8,33 @@ The generated NumPy of the embedded robot (the paper's) is ``hybrid8.generated``
 >>> int(status), p.shape
 (0, (3,))
 
-Any other robot file: :func:`load_numpy` (derives and renders it in memory, a few seconds).
-The generated C of the embedded robot ships inside the package: :func:`c_sources`.
+Any robot file: :func:`model` (a frozen :class:`hybrid8.app.model.Model` with the robot, its
+kinematics and dynamics modules and its limits; derived once, then cached on disk). The task
+functions :func:`plan`, :func:`workspace`, :func:`energy` and
+:func:`inverse_dynamics_trajectory` return frozen dataclasses (docs/api.md). The generated C
+of the embedded robot ships inside the package: :func:`c_sources`.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 __version__ = "0.2.0"
-__all__ = ["__version__", "c_sources", "load_numpy", "compiled"]
+#: the names of the library API (hybrid8.app.api), imported on first use
+_API = ("model", "Model", "plan", "PlanResult", "workspace", "WorkspaceResult", "energy",
+        "EnergyResult", "inverse_dynamics_trajectory", "DynamicsResult", "read_seam",
+        "read_trajectory", "load_scenario")
+__all__ = ["__version__", "c_sources", "load_numpy", "compiled", *_API]
 
 
 def __getattr__(name: str):
-    """``hybrid8.compiled`` (the compiled batch path, hybrid8.app.compiled), imported lazily so
-    that importing hybrid8 stays cheap."""
+    """``hybrid8.compiled`` (the compiled batch path, hybrid8.app.compiled) and the library API
+    (hybrid8.app.api), imported lazily so that importing hybrid8 stays cheap."""
     if name == "compiled":
         from .app import compiled
         return compiled
+    if name in _API:
+        from .app import api
+        return getattr(api, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -40,15 +50,7 @@ def c_sources() -> Path:
 
 
 def load_numpy(robot_file=None):
-    """The generated NumPy modules of a robot file, as an object with ``kinematics`` and
-    ``dynamics`` attributes (the same functions as ``hybrid8.generated``).
-
-    ``robot_file``: a path, or None for the embedded robot (then ``hybrid8.generated`` itself).
-    Raises :class:`hybrid8.robot.RobotFileError` for a bad file."""
-    from types import SimpleNamespace
-
-    from .generator.runtime import numpy_module
-    from .robot import load_robot
-    robot = load_robot(robot_file) if robot_file is not None else load_robot()
-    return SimpleNamespace(robot=robot, kinematics=numpy_module(robot, "kinematics"),
-                           dynamics=numpy_module(robot, "dynamics"))
+    """The NumPy :class:`Model` of a robot file (an alias of ``hybrid8.model(robot_file)``):
+    ``.robot``, ``.kinematics``, ``.dynamics``."""
+    from .app.model import model
+    return model(robot_file)

@@ -41,7 +41,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Image, display
 
-from hybrid8.app.energy import (energy_table, load_scenario, plot_energy, result_json,
+from hybrid8.app.energy import (energy_table, load_scenario, result_json,
                                 run_scenario, sensitivity)
 
 ROOT = Path.cwd() if (Path.cwd() / "validate").is_dir() else Path.cwd().parent

@@ -231,7 +231,8 @@ def n_solutions(lo, hi=None):
 
 
 def torque_rows(n):
-    return lambda out: len(out.splitlines()) == n + 1 and out.startswith("t,Q1,Q2,Q3,")
+    return lambda out: (len(out.splitlines()) == n + 2 and out.startswith("# hybrid8-robot: name=paper ")
+                        and out.splitlines()[1].startswith("t,Q1,Q2,Q3,"))
 
 
 # id, argv, expected exit status, error substring (or None), stdout predicate (or None),
@@ -422,7 +423,7 @@ def test_id_csv(case, tmp_path, monkeypatch, capsys):
         assert (tmp_path / "out.csv").read_text() == "previous\n"
     else:
         assert code == 0, err
-        table = np.loadtxt(tmp_path / "out.csv", delimiter=",", skiprows=1, ndmin=2)
+        table = np.loadtxt(tmp_path / "out.csv", delimiter=",", skiprows=2, ndmin=2)
         assert table.shape[1] == 20 and np.isfinite(table).all()
         assert sorted(p.name for p in tmp_path.iterdir()) == ["in.csv", "out.csv"]
 

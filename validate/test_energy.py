@@ -32,7 +32,7 @@ def saved(tmp_path_factory):
     import sys
     done = subprocess.run([sys.executable, "-m", "hybrid8", "energy", str(SCENARIO), "--json",
                            "--save", str(folder), "--plot",
-                           str(folder / "energy.png")], capture_output=True, text=True, timeout=600)
+                           str(folder.parent / f"{folder.name}.png")], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     return folder, json.loads(done.stdout)
 
@@ -78,7 +78,7 @@ def test_table_and_json(saved):
     total_s = sum(s["serial_J"] for s in data["steps"])
     assert np.isclose(data["total"]["hybrid_J"], total_h) and np.isclose(data["total"]["serial_J"], total_s)
     assert np.isclose(data["saving"], 100 * (1 - total_h / total_s))
-    assert (folder / "energy.png").stat().st_size > 1000
+    assert (folder.parent / f"{folder.name}.png").stat().st_size > 1000
 
 
 def test_comparator_is_the_stated_scaling():
@@ -148,6 +148,27 @@ def test_saved_files_are_hybrid8_id_input(saved, capsys):
     code = cli.main(["id", str(folder / "hybrid" / "step_06.csv"), "-o",
                      str(folder / "t.csv"), "--quiet", "--robot", str(folder / "hybrid" / "robot.toml")])
     assert code == 0, capsys.readouterr().err
+
+
+def test_saved_files_record_their_robot(saved, capsys):
+    """Each saved step names its robot; ``id`` refuses the serial robot's steps without the
+    serial robot file, in one line naming both robots, and accepts them with it."""
+    folder, data = saved
+    serial = load_robot(folder / "serial" / "robot.toml")
+    step = folder / "serial" / "step_01.csv"
+    assert step.read_text().splitlines()[0] == (
+        f"# hybrid8-robot: name=serial_comparator file=serial_comparator.toml sha256={serial.sha256}")
+    assert data["robots"]["serial"]["sha256"] == serial.sha256
+    assert data["robots"]["hybrid"]["sha256"] == load_robot().sha256
+    out = folder.parent / f"{folder.name}-t.csv"
+    code = cli.main(["id", str(step), "-o", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and not out.exists() and len(err.splitlines()) == 1
+    assert "'serial_comparator'" in err and "'paper'" in err and "--robot" in err
+    code = cli.main(["id", str(step), "-o", str(out), "--quiet", "--robot",
+                     str(folder / "serial" / "robot.toml")])
+    assert code == 0, capsys.readouterr().err
+    assert (folder / ".hybrid8-save").is_file()
 
 
 def test_bad_scenario(tmp_path, capsys):

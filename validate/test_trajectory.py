@@ -22,6 +22,7 @@ import pytest
 from hybrid8.app import cli
 from hybrid8.app import trajectory as tj
 from hybrid8.generator.runtime import numpy_module
+from hybrid8.robot import load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -38,7 +39,7 @@ def hybrid8(*args, raw=False):
 
 def read_table(path):
     with open(path, newline="") as stream:
-        rows = list(csv.reader(stream))
+        rows = [r for r in csv.reader(stream) if r and not r[0].startswith("#")]
     return rows[0], np.array(rows[1:], dtype=float)
 
 
@@ -124,7 +125,9 @@ def test_in_process_stdout_and_differentiation_note(files, capsys):
     folder, paths = files
     code, out, err = run_in_process(capsys, paths["positions"], "--quiet")
     assert code == 0, err
-    lines = out.splitlines()
+    assert out.splitlines()[0] == ("# hybrid8-robot: name=paper file=<default> sha256="
+                                   + load_robot().sha256)
+    lines = out.splitlines()[1:]
     assert lines[0] == ",".join(tj.OUTPUT_COLUMNS) and len(lines) == 402
     assert "differentiated" in err and "numpy.gradient" in err
     assert "peak" not in err                              # --quiet: no summary, no bar
@@ -309,7 +312,7 @@ def test_comments_blank_lines_and_extra_columns(tmp_path, capsys, robot, dyn):
     code, out, err = run_in_process(capsys, path)
     assert code == 0, err
     assert "ignoring column(s) label, force" in err
-    table = np.array([r.split(",") for r in out.splitlines()[1:]], dtype=float)
+    table = np.array([r.split(",") for r in out.splitlines()[2:]], dtype=float)
     assert table.shape == (6, 20)
     # a constant pose: zero rates, so the torques are the static ones
     q = np.array([float(v) for v in ROW.split(",")])
@@ -370,7 +373,7 @@ def test_standard_input(monkeypatch, capsys):
     import io
     monkeypatch.setattr(sys, "stdin", io.StringIO("\n".join([HEADER, *rows(5)]) + "\n"))
     code, out, _ = run_in_process(capsys, "-", "--quiet")
-    assert code == 0 and len(out.splitlines()) == 6
+    assert code == 0 and len(out.splitlines()) == 7
     monkeypatch.setattr(sys, "stdin", io.StringIO("\n".join([HEADER, *rows(2)]) + "\n"))
     code, _, err = run_in_process(capsys, "-")
     assert code == 2 and "<stdin>, line 3" in err
@@ -454,7 +457,7 @@ def test_mode_option_starts_on_the_other_branch(robot, kin, tmp_path, capsys):
     tj.write_csv(path, t, q, dq, ddq)
     code, out, err = run_in_process(capsys, path, "--mode", "-1", "--quiet")
     assert code == 0, err
-    assert np.array_equal(np.array([r.split(",") for r in out.splitlines()[1:]], dtype=float)[:, 1:9], tau)
+    assert np.array_equal(np.array([r.split(",") for r in out.splitlines()[2:]], dtype=float)[:, 1:9], tau)
 
 
 def _fold(kin, phi0, direction):
@@ -554,7 +557,7 @@ def test_failures_leave_no_file_and_keep_the_old_one(files, tmp_path, capsys, mo
         return real(self, *a, **k)
 
     monkeypatch.setattr(tj._Engine, "feed", interrupted)
-    monkeypatch.setattr(tj, "CHUNK_ROWS", 50)
+    monkeypatch.setattr("hybrid8.app.trajectory_csv.CHUNK_ROWS", 50)    # the reader's blocks
     code, stdout, err = run_in_process(capsys, paths["rates"], "-o", out)
     assert code == 130 and stdout == "" and out.read_text() == "old\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv", "keep.csv"]
