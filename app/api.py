@@ -225,13 +225,17 @@ def energy(scenario, *, robot=None, sensitivity: bool = True, progress=None,
            max_samples: int | None = None) -> EnergyResult:
     """Plan a welding ``scenario`` (a path or a Scenario) for the hybrid robot and its serial
     comparator and compute every step's consumed actuating energy (J). ``robot``: a robot file
-    replacing the scenario's hybrid robot; ``sensitivity``: also the sensitivity rows (slower).
+    replacing the scenario's hybrid robot; ``sensitivity``: also the sensitivity rows (slower);
+    ``max_samples``: the most trajectory samples accepted (default
+    :data:`hybrid8.app.energy_scenario.MAX_SAMPLES`), estimated before any work.
     Raises :class:`hybrid8.app.energy_scenario.ScenarioError` (one line)."""
     from . import energy as en
-    from .energy_scenario import Scenario
+    from .energy_scenario import MAX_SAMPLES, Scenario, check_comparator, check_size
     s = scenario if isinstance(scenario, Scenario) else en.load_scenario(scenario)
     if robot is not None:
         s = en.with_hybrid_robot(s, robot)
+    check_size(s, sensitivity, MAX_SAMPLES if max_samples is None else max_samples)
+    check_comparator(s)
     run = en.run_scenario(s, progress=progress)
     rows = en.sensitivity(s, run, progress=progress) if sensitivity else None
     data = en.result_json(s, run, rows)

@@ -63,8 +63,16 @@ def _write_stdout(stream, text: str) -> str | None:
     """Write ``text`` to ``stream`` at once; None, or the reason it could not be written."""
     from .output import describe
     try:
-        stream.write(text)
-        stream.flush()
+        binary = getattr(stream, "buffer", None)
+        if binary is None:
+            stream.write(text)
+            stream.flush()
+            return None
+        stream.flush()                 # in pieces: a reader that leaves early is always noticed
+        data = text.encode(getattr(stream, "encoding", None) or "utf-8", "replace")
+        for start in range(0, len(data), 1 << 16):
+            binary.write(data[start:start + (1 << 16)])
+            binary.flush()
         return None
     except BrokenPipeError:
         return "the reader closed the pipe"

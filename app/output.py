@@ -69,6 +69,13 @@ def _inside(path: Path, folder: Path) -> bool:
         return False
 
 
+def _read_only(folder: Path) -> bool:
+    try:
+        return bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
+    except OSError:
+        return False
+
+
 def check_file_path(option: str, path, command: str = "hybrid8") -> Path:
     """The output file ``path`` of ``option`` as a Path, or OutputRefused: empty, NUL, a
     folder, a device, FIFO or socket, a missing or unwritable folder."""
@@ -93,12 +100,11 @@ def check_file_path(option: str, path, command: str = "hybrid8") -> Path:
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise OutputRefused(f"{command}: {option} {path}: the folder {folder} does not exist")
-    try:
-        descriptor, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
-        os.close(descriptor)
-        os.unlink(probe)
-    except OSError as error:
-        raise OutputRefused(f"{command}: {option} {path}: cannot write it ({describe(error)})") from None
+    if not os.access(folder, os.W_OK | os.X_OK):     # no probe file: the folder stays untouched
+        reason = "read-only file system" if _read_only(folder) else "permission denied"
+        raise OutputRefused(f"{command}: {option} {path}: cannot write in {folder} ({reason})")
+    if len(path.name.encode()) > 200:
+        raise OutputRefused(f"{command}: {option} {path.name[:40]}...: the file name is too long")
     return path
 
 
@@ -162,6 +168,7 @@ class Outputs:
         if "\0" in text:
             self._refuse(f"{option}: the path contains a NUL character")
         target = Path(text)
+        self._against_others(option, target, folder=True)
         if target.exists() or target.is_symlink():
             if target.is_symlink() or not target.is_dir():
                 self._refuse(f"{option} {target}: not a directory (give a new or empty folder, or "
@@ -174,7 +181,6 @@ class Outputs:
             self._refuse(f"{option} {target}: the folder {parent} does not exist")
         if not os.access(parent, os.W_OK | os.X_OK):
             self._refuse(f"{option} {target}: cannot write in {parent} (permission denied)")
-        self._against_others(option, target, folder=True)
         self.folders[option] = target
 
     # -- contents

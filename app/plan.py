@@ -132,13 +132,12 @@ def check_seam(t, point, axis, name="seam", lines=None, max_samples=MAX_SAMPLES)
         raise PlanError(f"{where(k)}: a coordinate of the tool point is {far[k]:.6g} m (limit "
                         f"{MAX_COORDINATE_M:g} m): x, y, z are read in metres; is the seam in "
                         "millimetres?")
-    norm = np.linalg.norm(axis / np.maximum(np.abs(axis).max(axis=1, keepdims=True), 1e-300),
-                          axis=1)
-    scale = np.abs(axis).max(axis=1)
+    scale = np.abs(axis).max(axis=1)              # relative: any scale of the axis is valid
     if (scale == 0).any():
         k = int(np.argmax(scale == 0))
         raise PlanError(f"{where(k)}: the tool axis (ux, uy, uz) is zero")
-    unit = axis / scale[:, None] / norm[:, None]
+    unit = axis / scale[:, None]
+    unit = unit / np.linalg.norm(unit, axis=1, keepdims=True)
     return Seam(t=t, point=point, axis=unit, name=name, lines=lines)
 
 
