@@ -137,10 +137,19 @@ def cmd_generate(args) -> int:
     return 0
 
 
+def radians_hint(command: str, values, options: str) -> None:
+    """A one-line note on stderr when every angle given lies within +-2 pi and one is not
+    zero: probably radians where degrees are expected."""
+    if any(v != 0.0 for v in values) and all(abs(v) <= 2.0 * math.pi for v in values):
+        print(f"hybrid8 {command}: note: every angle of {options} lies within +-2 pi: radians? "
+              "they are read in degrees", file=sys.stderr)
+
+
 def cmd_fk(args) -> int:
     robot = _robot(args)
     phi = _finite("--phi", args.phi)
     theta = _finite("--theta", args.theta)
+    radians_hint("fk", phi + theta, "--phi/--theta")
     kin = _kinematics(robot)
     p, T, status = kin.fk(np.radians(phi), np.radians(theta), args.mode)
     if status != 0:
@@ -167,6 +176,9 @@ def cmd_ik(args) -> int:
     robot = _robot(args)
     kin = _kinematics(robot)
     platform = np.array(_finite("--platform", args.platform))
+    if np.abs(platform).max() > 100.0:
+        raise UsageError(f"ik: --platform: a coordinate is {np.abs(platform).max():g} m (limit 100 m): "
+                         "the position is read in metres; millimetres?")
     tol = _tolerance(args.tol)
     if args.pose is not None:
         pose = _proper_pose(np.array(_finite("--pose", args.pose)).reshape(4, 4), tol)
@@ -182,6 +194,9 @@ def cmd_ik(args) -> int:
         if args.point is None or args.axis is None:
             raise UsageError("ik: give --pose (16 numbers) or both --point and --axis")
         target_point = np.array(_finite("--point", args.point))
+        if np.abs(target_point).max() > 100.0:
+            raise UsageError(f"ik: --point: a coordinate is {np.abs(target_point).max():g} m (limit "
+                             "100 m): the point is read in metres; millimetres?")
         target_axis = np.array(_finite("--axis", args.axis))
         scale = np.abs(target_axis).max()
         if not scale > 0.0:

@@ -184,7 +184,9 @@ def check_resolution(resolution_m) -> float:
         raise WorkspaceError(f"--resolution: {resolution_m!r} is not a number") from None
     lo, hi = RESOLUTION_RANGE_M
     if not math.isfinite(h) or not lo <= h <= hi:
-        raise WorkspaceError(f"--resolution: must be a length in [{lo:g}, {hi:g}] m, got {resolution_m!r}")
+        hint = " (a length in metres: millimetres?)" if math.isfinite(h) and h >= 1.0 else ""
+        raise WorkspaceError(f"--resolution: must be a length in [{lo:g}, {hi:g}] m, got "
+                             f"{resolution_m!r}{hint}")
     return h
 
 

@@ -269,7 +269,11 @@ ARG_CASES = [
     ("energy-scenario-folder", {}, ["energy", "folder"], "folder"),
     ("workspace-resolution-fine", {}, ["workspace", "--resolution", "0.002"], "--resolution"),
     ("workspace-resolution-text", {}, ["workspace", "--resolution", "fine"], "--resolution"),
-    ("workspace-resolution-mm", {}, ["workspace", "--resolution", "50"], "--resolution"),
+    ("workspace-resolution-mm", {}, ["workspace", "--resolution", "50"], "millimetres?"),
+    ("ik-platform-mm", {}, ["ik", "--platform", "137.5", "-369.9", "1865.9", "--point", "0", "0", "1",
+                            "--axis", "0", "0", "1"], "millimetres?"),
+    ("ik-point-mm", {}, ["ik", "--platform", "0.137558", "-0.369948", "1.865992", "--point", "150",
+                         "-490", "2510", "--axis", "0", "0", "1"], "millimetres?"),
     ("workspace-threshold-negative", {}, ["workspace", "--singular-threshold", "-0.1"], "--singular-threshold"),
     ("workspace-threshold-inf", {}, ["workspace", "--singular-threshold", "inf"], "--singular-threshold"),
     ("workspace-compare-missing", {}, ["workspace", "--compare", "none.toml"], "--compare"),
@@ -369,6 +373,28 @@ def test_library_errors_are_one_line(index, tmp_path, monkeypatch):
         call()
     assert message in str(error.value) and "\n" not in str(error.value), (name, str(error.value))
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv", [
+    ["plan", "seam.csv", "--plot", "p.png"], ["id", "good.csv", "--plot", "p.png"],
+    ["workspace", "--plot", "p.png"], ["energy", "scenario.toml", "--plot", "p.png"]],
+    ids=["plan", "id", "workspace", "energy"])
+def test_plot_without_matplotlib_is_refused_before_the_work(argv, tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)           # import matplotlib fails
+    import hybrid8.app.cli  # noqa: F401  (the command modules, then their work replaced)
+    monkeypatch.setattr("hybrid8.app.cmd_plan.plan", lambda *a, **k: pytest.fail("planned"))
+    monkeypatch.setattr("hybrid8.app.cmd_workspace.workspace", lambda *a, **k: pytest.fail("mapped"))
+    monkeypatch.setattr("hybrid8.app.cmd_energy.energy", lambda *a, **k: pytest.fail("computed"))
+    monkeypatch.setattr("hybrid8.app.cmd_id._Engine", lambda *a, **k: pytest.fail("computed"))
+    _check(tmp_path, capsys, monkeypatch, {}, argv, "--plot needs matplotlib: pip install 'hybrid8[plot]'")
+
+
+def test_radians_where_degrees_are_expected_get_a_hint(capsys):
+    code, out, err = run(capsys, ["fk", "--phi", "1.22", "1.48", "1.13", "--theta", "0.79", "0.87",
+                                  "2.79", "1.05", "0.61"])
+    assert "radians? they are read in degrees" in err
+    code, out, err = run(capsys, ["fk", "--phi", "70", "85", "65", "--theta", "45", "50", "160", "60", "35"])
+    assert code == 0 and "radians" not in err
 
 
 def test_axis_scale_is_relative():
@@ -488,6 +514,6 @@ def test_table_size():
                   + len(base.NUMPY_TYPE_CASES) + len(base.NUMPY_VALUE_CASES) + len(base.FAILING_ROWS)
                   + len(base.C_CASES))
     here = (len(OUTPUT_CASES) + len(SEAM_CASES) + len(SCENARIO_CASES) + len(ARG_CASES)
-            + len(_api_cases()) + 1 + 1 + len(INTERRUPT_CASES) + 2)
+            + len(_api_cases()) + 1 + 1 + len(INTERRUPT_CASES) + 2 + 4 + 1)
     print(f"\n{base_kinds} + {here} = {base_kinds + here} kinds of bad or borderline input")
     assert base_kinds + here >= 300
