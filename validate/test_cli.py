@@ -91,8 +91,12 @@ def test_bad_input_gives_a_clear_message(args, message):
     assert "Traceback" not in result.stderr
 
 
-def test_readme_python_example_runs():
+def test_readme_python_examples_run(monkeypatch, capsys):
+    """Every ``python`` block of the README (the API example and the NumPy one), from the root."""
     import re
     readme = (ROOT / "README.md").read_text()
-    example = re.search(r"```python\n(.*?)```", readme, re.S).group(1)
-    exec(compile(example, "README.md", "exec"), {})
+    examples = re.findall(r"```python\n(.*?)```", readme, re.S)
+    assert len(examples) >= 2 and any("hybrid8.plan(" in e for e in examples)
+    monkeypatch.chdir(ROOT)
+    for example in examples:
+        exec(compile(example, "README.md", "exec"), {})
