@@ -19,16 +19,12 @@ import sys
 
 from .. import __version__
 from ..robot import RobotFileError
-from .common import _REAL_STDOUT, ROBOT_HELP, Parser, UsageError
+from .common import _REAL_STDOUT, ROBOT_HELP, Parser, Terminated, UsageError
 
 __all__ = ["main", "build_parser", "COMMAND_MODULES"]
 
 #: the modules of the commands, in the order of ``hybrid8 --help``
 COMMAND_MODULES = ("cmd_basic", "cmd_id", "cmd_workspace", "cmd_plan", "cmd_energy")
-
-
-class Terminated(BaseException):
-    """SIGTERM, raised in the main thread so that every ``finally`` (temporary files) runs."""
 
 
 def known_errors() -> tuple:

@@ -4,6 +4,7 @@ numerical example rebuilt). Angles in degrees and lengths in metres, as the pape
 ``--json`` gives machine-readable output with the units named in it."""
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -16,7 +17,7 @@ import numpy as np
 
 from ..robot import default_robot_text, load_robot
 from ..status import STATUS_TEXT
-from .common import (TEMPLATE_NAME, UsageError, finite as _finite, fmt as _fmt,
+from .common import (TEMPLATE_NAME, Terminated, UsageError, finite as _finite, fmt as _fmt,
                      robot_json as _robot_json, robot_of as _robot, within as _within,
                      wrap as _wrap)
 from .model import kinematics_of as _kinematics, store_numpy
@@ -94,6 +95,32 @@ def _writable_folder(out: Path) -> None:
         raise UsageError(f"generate: --out {out}: cannot write in {ancestor} ({describe(error)})") from None
 
 
+@contextlib.contextmanager
+def workers_stopped_on_signals():
+    """While the derivations run in worker processes: SIGINT and SIGTERM first kill the workers
+    (so that the pool's shutdown does not wait for them), then raise KeyboardInterrupt or
+    :class:`hybrid8.app.common.Terminated` as usual."""
+    import multiprocessing
+    import signal
+
+    def handler(signum, frame):
+        for child in multiprocessing.active_children():
+            child.kill()
+        raise KeyboardInterrupt() if signum == signal.SIGINT else Terminated()
+
+    previous = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, handler)
+    except ValueError:                                 # not the main thread
+        pass
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
 def cmd_generate(args) -> int:
     from ..generator import OutputError, check_tree, generate_tree, write_tree
     robot = load_robot(args.robot, prefix=args.prefix) if args.robot is not None else load_robot(prefix=args.prefix)
@@ -105,7 +132,8 @@ def cmd_generate(args) -> int:
     start = time.perf_counter()
     say = (lambda m: print(m, file=sys.stderr)) if not args.quiet else (lambda m: None)
     say(f"hybrid8 generate: robot '{robot.name}' from {robot.source} into {out}")
-    tree = generate_tree(robot, progress=say)
+    with workers_stopped_on_signals():
+        tree = generate_tree(robot, progress=say)
     elapsed = time.perf_counter() - start
     if args.check:
         problems = check_tree(tree, out)

@@ -21,6 +21,11 @@ class UsageError(Exception):
     """A problem with what the user typed; printed as one line, exit status 2."""
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every ``finally`` (temporary files) runs;
+    exit status 143."""
+
+
 #: what counts as a number, not an option, after an option taking values: -1, -1.5, -.5, -1e-3,
 #: -1E+3, -inf, -nan (argparse's own pattern misses exponents)
 NEGATIVE_NUMBER = re.compile(r"^-(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|infinity|nan)$",

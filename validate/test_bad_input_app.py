@@ -455,6 +455,9 @@ INTERRUPT_CASES = [
     ("workspace-sigterm", ["workspace", "--resolution", "0.03", "--json"], signal.SIGTERM, 143),
     ("energy-sigint", ["energy", "scenario.toml", "--save", "run", "--plot", "e.png"], signal.SIGINT, 130),
     ("energy-sigterm", ["energy", "scenario.toml", "--save", "run"], signal.SIGTERM, 143),
+    ("generate-sigint", ["generate", "--out", "gen", "--quiet"], signal.SIGINT, 130),
+    ("generate-sigterm", ["generate", "--robot", "robot.toml", "--out", "gen", "--quiet"],
+     signal.SIGTERM, 143),
 ]
 
 
