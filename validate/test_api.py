@@ -271,3 +271,31 @@ def test_every_option_of_every_command_has_help_naming_a_unit_or_saying_none():
             elif action.nargs != 0 and not any(u in text for u in units):
                 missing.append(f"{name} {action.option_strings or action.dest}: {text!r}")
     assert missing == []
+
+
+def test_one_colour_per_joint_across_figures(monkeypatch):
+    """The plan's angle and rate curves and id's torque curves of joint j share one colour."""
+    import matplotlib.colors as colors
+    from hybrid8.app import plotting
+    from hybrid8.app.trajectory import demo_trajectory
+    figures = []
+    monkeypatch.setattr(plotting, "_png", lambda fig, plt, dpi=100: figures.append(fig) or b"")
+    t, q, dq, ddq = demo_trajectory(n=41)
+    plotting.render_plan(t, q, dq, np.zeros((len(t), 3)))
+    result = hybrid8.inverse_dynamics_trajectory(None, (t, q, dq, ddq))
+    plotting.render_id({"t": t, "tau": result.tau, "power": result.power, "P_total": result.P_total,
+                        "E_total": result.E_total, "E_consumed": result.E_consumed,
+                        "E_consumed_joint": result.E_consumed_joint})
+    plan_fig, id_fig = figures
+    seen = {}
+    for ax in plan_fig.axes[:2]:
+        for line in ax.get_lines():
+            if line.get_label() in plotting.JOINT_LABELS:
+                seen.setdefault(line.get_label(), set()).add(colors.to_hex(line.get_color()))
+    torques = {line.get_label(): colors.to_hex(line.get_color())
+               for ax in id_fig.axes[:2] for line in ax.get_lines()}
+    assert len(seen) == 8
+    for j, name in enumerate(plotting.JOINT_LABELS):
+        assert seen[name] == {plotting.JOINT_COLOURS[j]}
+        assert torques[plotting.TORQUE_LABELS[j]] == plotting.JOINT_COLOURS[j]
+    assert len(set(plotting.JOINT_COLOURS)) == 8

@@ -79,6 +79,10 @@ def test_table_and_json(saved):
     assert np.isclose(data["total"]["hybrid_J"], total_h) and np.isclose(data["total"]["serial_J"], total_s)
     assert np.isclose(data["saving"], 100 * (1 - total_h / total_s))
     assert (folder.parent / f"{folder.name}.png").stat().st_size > 1000
+    # the README's verdict on this process: the hybrid uses more, a saving only with regeneration
+    assert data["saving"] < 0
+    regen = next(r for r in data["sensitivity"] if r["assumption"].startswith("regenerative"))
+    assert regen["saving"] > 0
 
 
 def test_comparator_is_the_stated_scaling():
