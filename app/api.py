@@ -164,6 +164,12 @@ class WorkspaceResult(_Result):
     grids: dict = field(repr=False, default=None, compare=False)
     _not_json = ("grids",)
 
+    def as_json(self) -> dict:
+        out = super().as_json()
+        if self.compare is not None:          # with a comparator the ratio is there, null or not
+            out["hybrid_over_compare"] = self.hybrid_over_compare
+        return out
+
     def __getitem__(self, key):
         """``result["platform_m3"]``: the JSON keys, as the former dict result."""
         if key in self._not_json or key not in {f.name for f in fields(self)}:

@@ -92,6 +92,11 @@ def _run(parser, argv) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
+    for name, value in sorted(vars(args).items()):     # no path or value may hold a NUL
+        values = value if isinstance(value, list) else [value]
+        if any(isinstance(v, str) and "\0" in v for v in values):
+            option = name if name in ("seam", "scenario", "trajectory") else "--" + name.replace("_", "-")
+            raise UsageError(f"{args.command}: {option}: the value contains a NUL character")
     return args.run(args)
 
 

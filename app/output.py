@@ -56,16 +56,16 @@ def _same(a: Path, b: Path) -> bool:
     try:
         if os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b):
             return True
-    except OSError:
-        pass
-    return os.path.realpath(a) == os.path.realpath(b)
+        return os.path.realpath(a) == os.path.realpath(b)
+    except (OSError, ValueError):
+        return False
 
 
 def _inside(path: Path, folder: Path) -> bool:
     try:
         Path(os.path.realpath(path)).relative_to(os.path.realpath(folder))
         return True
-    except ValueError:
+    except (OSError, ValueError):
         return False
 
 

@@ -288,7 +288,14 @@ ARG_CASES = [
                                       .replace(ROW + "\n", ROW + ",a,b\n")}, ["id", "r.csv"], "appears twice"),
     ("id-rates-overflow", {"r.csv": "\n".join([HEADER, *[f"{1e-300 * k!r},{1.2 + 0.01 * k},1.4,1.1,0.7,0.8,2.7,1.0,0.6"
                                                         for k in range(8)]]) + "\n"}, ["id", "r.csv"], "line"),
-    ("plot-and-robot-template", {}, ["plan", "seam.csv", "--strategy", "hover"], "--strategy"),
+    ("plan-strategy-unknown", {}, ["plan", "seam.csv", "--strategy", "hover"], "--strategy"),
+    ("fk-robot-nul", {}, ["fk", "--robot", "a\0b", "--phi", "70", "85", "65", "--theta", "45", "50",
+                          "160", "60", "35"], "--robot: the value contains a NUL character"),
+    ("fk-number-nul", {}, ["fk", "--phi", "7\x000", "85", "65", "--theta", "45", "50", "160", "60", "35"],
+     "--phi: the value contains a NUL character"),
+    ("id-trajectory-nul", {}, ["id", "go\0od.csv", "-o", "t.csv"], "trajectory: the value contains a NUL"),
+    ("plan-robot-nul-with-output", {}, ["plan", "seam.csv", "--robot", "r\0.toml", "-o", "j.csv"],
+     "--robot: the value contains a NUL"),
 ]
 
 
@@ -395,6 +402,22 @@ def test_radians_where_degrees_are_expected_get_a_hint(capsys):
     assert "radians? they are read in degrees" in err
     code, out, err = run(capsys, ["fk", "--phi", "70", "85", "65", "--theta", "45", "50", "160", "60", "35"])
     assert code == 0 and "radians" not in err
+
+
+def test_a_comparator_that_reaches_nothing_is_a_result(tmp_path, capsys, monkeypatch):
+    """Valid borderline input: a comparator whose joints cannot move reaches no lattice point;
+    the ratio is undefined (JSON null), not a traceback."""
+    import json
+    import re
+    text = re.sub(r"^limits = \[.*\]", "limits = [10.0, 10.000001]", default_robot_text(), flags=re.M)
+    (tmp_path / "stuck.toml").write_text(text.replace('name = "paper"', 'name = "stuck"'))
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(capsys, ["workspace", "--resolution", "0.2", "--compare", "stuck.toml",
+                                  "--json", "--quiet"])
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["compare"]["arm_m3"] == 0.0 and data["hybrid_over_compare"] is None
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["stuck.toml"]
 
 
 def test_axis_scale_is_relative():
@@ -517,6 +540,6 @@ def test_table_size():
                   + len(base.NUMPY_TYPE_CASES) + len(base.NUMPY_VALUE_CASES) + len(base.FAILING_ROWS)
                   + len(base.C_CASES))
     here = (len(OUTPUT_CASES) + len(SEAM_CASES) + len(SCENARIO_CASES) + len(ARG_CASES)
-            + len(_api_cases()) + 1 + 1 + len(INTERRUPT_CASES) + 2 + 4 + 1)
+            + len(_api_cases()) + 1 + 1 + 1 + len(INTERRUPT_CASES) + 2 + 4 + 1)
     print(f"\n{base_kinds} + {here} = {base_kinds + here} kinds of bad or borderline input")
     assert base_kinds + here >= 300
