@@ -299,3 +299,12 @@ def test_one_colour_per_joint_across_figures(monkeypatch):
         assert seen[name] == {plotting.JOINT_COLOURS[j]}
         assert torques[plotting.TORQUE_LABELS[j]] == plotting.JOINT_COLOURS[j]
     assert len(set(plotting.JOINT_COLOURS)) == 8
+
+
+def test_readme_is_short_and_its_links_exist():
+    import re
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.splitlines()) <= 300
+    for target in re.findall(r"\]\(([^)#]+)\)", readme):
+        if not target.startswith("http"):
+            assert (ROOT / target).exists(), target
