@@ -308,3 +308,17 @@ def test_readme_is_short_and_its_links_exist():
     for target in re.findall(r"\]\(([^)#]+)\)", readme):
         if not target.startswith("http"):
             assert (ROOT / target).exists(), target
+
+
+def test_compiled_backend_behind_the_same_interface():
+    from hybrid8.app.compiled import CompilerError
+    try:
+        c = hybrid8.model(None, backend="compiled")
+    except CompilerError as error:                      # no C compiler on this machine
+        pytest.skip(str(error))
+    n = hybrid8.model()
+    assert c.backend == "compiled" and c.origin == "compiled" and c.sha256 == n.sha256
+    theta = np.radians([[45, 50, 160, 60, 35], [10, 80, 30, -20, 50]])
+    assert np.allclose(c.kinematics.serial_fk(theta), n.kinematics.serial_fk(theta), rtol=0, atol=1e-12)
+    with pytest.raises(ModelError, match="generated"):
+        hybrid8.model(None, backend="compiled", generated="generated")
