@@ -5,13 +5,13 @@
 generated NumPy dynamics of the robot (``id`` of ``generated/python/dynamics.py``, or of the
 robot file given), and writes torques, actuator powers and the energy bookkeeping as CSV
 (standard output without ``-o``). This is the computation behind the paper's Figs. 4-11
-(torques along a trajectory) and Table III (consumed energy), for the robot file's masses.
+(torques along a trajectory) and Table III (consumed energy), for the robot file's masses. The input's robot record (``# hybrid8-robot:`` line) must name the
+robot the command runs on; the output starts with the robot's own record.
 
-
-Outputs are complete or absent: ``-o`` and ``--plot`` are written to temporary files in their
-folders and renamed over the destinations only when every row succeeded and the plot was
-rendered; standard output receives the CSV only then (spooled to a temporary file meanwhile).
-An error or an interrupt leaves no partial file.
+Outputs are complete or absent (:mod:`hybrid8.app.output`): ``-o`` and ``--plot`` are checked
+before any work and written to temporary files in their folders, renamed over the destinations
+only when every row succeeded and the plot was rendered; standard output receives the CSV only
+then (spooled to a temporary file meanwhile). An error or an interrupt leaves no partial file.
 
 Standard error: notes about how the input was read (ignored columns, differentiated rates,
 joint-limit warnings) always; a progress bar ``\\r[#####.....] 45%`` when stderr is a terminal
@@ -22,7 +22,6 @@ and the summary, not the notes.
 ``--plot FIG.png``: a PNG (matplotlib, Agg backend) with four panels on a shared time axis:
 parallel torques Q1..Q3, arm torques tau1..tau5, powers (per part and total), and cumulative
 energy (E_total and E_consumed).
-
 """
 from __future__ import annotations
 
