@@ -146,6 +146,9 @@ def load_scenario(path) -> Scenario:
         raise ScenarioError(f"{name} [scenario]: weld_speed x sample_time = "
                             f"{sc['weld_speed'] * sc['sample_time']:.3g} m per sample; at most 0.05 m "
                             "(a smaller sample_time)")
+    if not sc["serial_robot"].strip():
+        raise ScenarioError(f"{name} [scenario]: 'serial_robot' is empty; name the comparator's "
+                            "robot file (relative to the scenario file)")
     areas_raw = raw.get("area")
     if not isinstance(areas_raw, list) or len(areas_raw) < 1:
         raise ScenarioError(f"{name}: no [[area]] tables")

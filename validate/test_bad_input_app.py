@@ -229,6 +229,19 @@ SCENARIO_CASES = [
      "mass_exponent contradicts serial_comparator.toml"),
     ("serial-robot-missing", scenario('serial_robot = "serial_comparator.toml"', 'serial_robot = "none.toml"'),
      "none.toml"),
+    ("serial-robot-empty", scenario('serial_robot = "serial_comparator.toml"', 'serial_robot = ""'),
+     "'serial_robot' is empty"),
+    ("hybrid-robot-folder", scenario('hybrid_robot = ""', 'hybrid_robot = "."'), "Is a directory"),
+    ("axes-bool", scenario("[0.3, 0.0, -1.0]", "[true, 0.0, -1.0]"), "'axes' entry 1 must be [x, y, z]"),
+    ("points-one", scenario("[-0.55, -0.20, 0.75], [-0.55, 0.15, 0.75],\n          [-0.55, 0.15, 0.95], "
+                            "[-0.80, 0.15, 0.95], [-0.80, -0.10, 0.95]]", "]").replace(
+                                "[0.3, 0.2, -1.0], [0.2, 0.3, -1.0],\n        [0.1, 0.3, -1.0], "
+                                "[0.3, 0.1, -1.0], [0.3, 0.0, -1.0]]", "]", 1),
+     "'points' must be a list of at least 2"),
+    ("scenario-not-a-table", "scenario = 3\n" + SCENARIO[SCENARIO.index("[comparator]"):],
+     "[scenario]: must be a table"),
+    ("sample-time-huge-int", scenario("sample_time = 0.05", "sample_time = 99999999999999999999"),
+     "not milliseconds"),
     ("serial-robot-not-a-string", scenario('serial_robot = "serial_comparator.toml"', "serial_robot = 3"),
      "'serial_robot' must be a str"),
     ("hybrid-robot-missing", scenario('hybrid_robot = ""', 'hybrid_robot = "none.toml"'), "none.toml"),
