@@ -123,6 +123,8 @@ def main(argv=None) -> int:
 
 
 def _main(argv) -> int:
+    from .output import COMMITTED
+    COMMITTED.clear()
     real = sys.stdout
     buffer = io.StringIO()
     _REAL_STDOUT.append(real)
@@ -139,12 +141,13 @@ def _main(argv) -> int:
         finally:
             sys.stdout = real
             _REAL_STDOUT.pop()
-    except KeyboardInterrupt:
-        print("hybrid8: interrupted; nothing was written", file=sys.stderr)
-        return 130
-    except Terminated:
-        print("hybrid8: terminated; nothing was written", file=sys.stderr)
-        return 143
+    except (KeyboardInterrupt, Terminated) as stop:
+        from .output import COMMITTED
+        what = "interrupted" if isinstance(stop, KeyboardInterrupt) else "terminated"
+        done = ("after its output files were written (complete)" if COMMITTED
+                else "nothing was written")
+        print(f"hybrid8: {what}; {done}", file=sys.stderr)
+        return 130 if isinstance(stop, KeyboardInterrupt) else 143
     except SystemExit as exit_:                      # --help, --version
         text = buffer.getvalue()
         problem = _write_stdout(real, text) if text else None

@@ -42,6 +42,25 @@ __all__ = ["OutputRefused", "Outputs", "SAVE_MARKER", "check_file_path", "descri
 SAVE_MARKER = ".hybrid8-save"
 
 
+#: the commands whose outputs were committed in this process (an interrupt after that is
+#: reported as such, not as "nothing was written")
+COMMITTED: list = []
+
+
+def _block_signals():
+    import signal
+    try:
+        return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _unblock_signals(previous) -> None:
+    import signal
+    if previous is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 class OutputRefused(ValueError):
     """An output that cannot or must not be written; one line naming the option and path."""
 
@@ -268,6 +287,14 @@ class Outputs:
             option, target = current
             self.discard()
             self._refuse(f"{option} {target}: cannot write it ({describe(error)})")
+        blocked = _block_signals()          # the renames run as one step: no interrupt between them
+        try:
+            self._rename(ready)
+            COMMITTED.append(self.command)
+        finally:
+            _unblock_signals(blocked)
+
+    def _rename(self, ready) -> None:
         for temporary, target, is_folder in ready:
             try:
                 if is_folder and target.exists():

@@ -556,3 +556,28 @@ def test_table_size():
             + len(_api_cases()) + 1 + 1 + 1 + len(INTERRUPT_CASES) + 2 + 4 + 1)
     print(f"\n{base_kinds} + {here} = {base_kinds + here} kinds of bad or borderline input")
     assert base_kinds + here >= 300
+
+
+def test_an_interrupt_during_the_renames_comes_after_all_of_them(tmp_path, monkeypatch):
+    """Ctrl-C while the outputs are renamed into place: every output is renamed, then the
+    interrupt is raised (and reported as coming after the outputs were written)."""
+    from hybrid8.app import output
+    outputs = output.Outputs("plan")
+    for name in ("a.csv", "b.json"):
+        outputs.file(name, tmp_path / name)
+        outputs.put(name, name)
+    real = os.replace
+    calls = []
+
+    def replace_then_interrupt(source, target):
+        real(source, target)
+        calls.append(target)
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGINT)            # arrives between the two renames
+
+    monkeypatch.setattr(output.os, "replace", replace_then_interrupt)
+    output.COMMITTED.clear()
+    with pytest.raises(KeyboardInterrupt):
+        outputs.commit()
+    assert len(calls) == 2 and output.COMMITTED == ["plan"]
+    assert (tmp_path / "a.csv").read_text() == "a.csv" and (tmp_path / "b.json").read_text() == "b.json"
