@@ -24,12 +24,14 @@ from .common import _REAL_STDOUT, ROBOT_HELP, Parser, Terminated, UsageError
 __all__ = ["main", "build_parser", "COMMAND_MODULES"]
 
 #: the modules of the commands, in the order of ``hybrid8 --help``
-COMMAND_MODULES = ("cmd_basic", "cmd_id", "cmd_workspace", "cmd_plan", "cmd_energy")
+COMMAND_MODULES = ("cmd_basic", "cmd_id", "cmd_workspace", "cmd_plan", "cmd_energy",
+                   "cmd_identify")
 
 
 def known_errors() -> tuple:
     """The exception classes that are one-line refusals (exit status 2) in every command."""
     from .energy_scenario import ScenarioError
+    from .identification import IdentificationError
     from .model import ModelError
     from .output import OutputRefused
     from .plan import PlanError
@@ -37,7 +39,7 @@ def known_errors() -> tuple:
     from .trajectory_csv import TrajectoryError
     from .workspace import WorkspaceError
     return (UsageError, RobotFileError, OutputRefused, PlotError, ModelError, PlanError,
-            WorkspaceError, ScenarioError, TrajectoryError)
+            WorkspaceError, ScenarioError, TrajectoryError, IdentificationError)
 
 
 def build_parser() -> argparse.ArgumentParser:

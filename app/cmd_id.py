@@ -152,7 +152,9 @@ def command_id(robot, args, stdout=None) -> int:
     try:
         reader = _Reader(stream, name, size)
         _guard_read(name, reader, reader.header)
-        check_record(reader.record, robot, name, given=getattr(args, "robot", None) is not None)
+        if not getattr(args, "other_robot", False):
+            check_record(reader.record, robot, name,
+                         given=getattr(args, "robot", None) is not None)
         if reader.ignored:
             note(f"note: {name}: ignoring column(s) {', '.join(reader.ignored)} "
                  "(not used by hybrid8 id)")
@@ -301,4 +303,7 @@ def add_parsers(sub, with_robot) -> None:
                    help="assembly mode at the first row (1: larger platform height, -1: smaller; "
                         "no unit; default: the robot file's); then followed by continuity")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
+    d.add_argument("--other-robot", action="store_true",
+                   help="accept a trajectory whose robot record names another robot (e.g. to "
+                        "simulate a unit whose masses differ from the file it was made with)")
     d.set_defaults(run=cmd_id)

@@ -32,7 +32,8 @@ from ..base_parameters import base_parameters
 from ..regressor import PARALLEL_PARAMETERS
 from ..robot import Robot
 
-__all__ = ["Excitation", "Identification", "excite", "identify", "standard_from_base",
+__all__ = ["IdentificationError", "Excitation", "Identification", "excite", "identify",
+           "standard_from_base",
            "unphysical_links", "robot_file_text"]
 
 #: bounds of an excitation: rates (rad/s) and accelerations (rad/s^2) per joint
@@ -44,6 +45,10 @@ SINGULARITY_MARGIN = 0.05
 #: reweightings of the least squares: the first residuals, of the unweighted fit, are dominated
 #: by the large-torque actuators' rows and overstate the others' noise
 WEIGHTING_ROUNDS = 3
+
+
+class IdentificationError(ValueError):
+    """Data or options that identification cannot use; one line saying why."""
 
 
 @dataclass(frozen=True)
@@ -116,7 +121,7 @@ def _leg_centre(robot: Robot, dyn, rng) -> tuple[np.ndarray, float]:
     margin = np.where(status == 0, np.abs(measures[:, 0]), -1.0)
     best = int(np.argmax(margin))
     if margin[best] <= SINGULARITY_MARGIN:
-        raise ValueError("the parallel robot has no actuator angles within its limits far "
+        raise IdentificationError("the parallel robot has no actuator angles within its limits far "
                          "enough from its direct singularity for an excitation")
     return samples[best], float(margin[best])
 
@@ -140,7 +145,7 @@ def excite(robot: Robot, duration: float = 20.0, *, harmonics: int = 4, rate: fl
     legs within +-``leg_span_deg`` of a well-conditioned centre; the best of ``candidates``
     seeded random series by the regressor's condition number."""
     if not (duration > 0 and rate > 0 and harmonics >= 1 and candidates >= 1):
-        raise ValueError("duration, rate, harmonics and candidates must be positive")
+        raise IdentificationError("duration, rate, harmonics and candidates must be positive")
     dyn = _dynamics(robot)
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, duration + 0.5 / rate, 1.0 / rate)
@@ -175,13 +180,13 @@ def excite(robot: Robot, duration: float = 20.0, *, harmonics: int = 4, rate: fl
         if best is None or condition < best[0]:
             best = (condition, coefficients)
     if best is None:
-        raise ValueError("no excitation candidate keeps the platform assembled; lower "
+        raise IdentificationError("no excitation candidate keeps the platform assembled; lower "
                          "leg_span_deg")
     q, dq, ddq = _series(best[1], omega, t)
     q = q + q0
     Y, status = dyn.regressor(q, dq, ddq)
     if np.any(status != 0):
-        raise ValueError("the excitation leaves the parallel robot's workspace between the "
+        raise IdentificationError("the excitation leaves the parallel robot's workspace between the "
                          "checked samples; lower leg_span_deg")
     return Excitation(t, q, dq, ddq, _condition(Y.reshape(-1, Y.shape[-1])), period,
                       harmonics, seed)
@@ -195,12 +200,12 @@ def identify(robot: Robot, q, dq, ddq, tau) -> Identification:
     n = len(q)
     bp = base_parameters(robot, True)
     if n * 8 < 2 * bp.count:
-        raise ValueError(f"{n} samples give {8 * n} equations for {bp.count} base parameters: "
+        raise IdentificationError(f"{n} samples give {8 * n} equations for {bp.count} base parameters: "
                          f"give at least {math.ceil(bp.count / 4)} samples")
     Y, status = _dynamics(robot).regressor(q, dq, ddq)
     bad = np.flatnonzero(status != 0)
     if bad.size:
-        raise ValueError(f"sample {int(bad[0]) + 1}: the regressor fails there (status "
+        raise IdentificationError(f"sample {int(bad[0]) + 1}: the regressor fails there (status "
                          f"{int(status[bad[0]])}: the platform cannot assemble or is singular)")
     A = Y.reshape(-1, bp.count)
     b = tau.reshape(-1)
@@ -253,7 +258,8 @@ def standard_from_base(robot: Robot, beta) -> np.ndarray:
     file's: the weighted minimum-norm change of G pi = beta, each change in proportion to the
     parameter's size (the file's value plus 1 % of its kind's scale: mass M, first moment M L,
     inertia M L^2, M the robot's moving mass, L the arm's reach). The result need not be
-    physical (:func:`unphysical_links`)."""
+    physical (:func:`unphysical_links`): the nearest physical parameters are a semidefinite
+    program this module does not solve."""
     from ..regressor import standard_parameter_values
     bp = base_parameters(robot, True)
     G = np.array([[float(x) for x in row] for row in bp.grouping])       # (P, 53)
@@ -277,9 +283,9 @@ def robot_file_text(robot: Robot, standard, name: str, description: str) -> str:
     standard = np.asarray(standard, dtype=float)
     bad = unphysical_links(standard)
     if bad:
-        raise ValueError(f"{', '.join(bad)}: the inertial data these base parameters give is "
-                         "not a physical rigid body (the least change from the robot file "
-                         "that has them); the robot file is not written")
+        raise IdentificationError(f"{', '.join(bad)}: the inertial data is not a physical "
+                                  "rigid body (the least change of the robot file that has "
+                                  "these base parameters); the robot file is not written")
     p, s = robot.parallel, robot.serial
 
     def numbers(values):
@@ -295,14 +301,14 @@ def robot_file_text(robot: Robot, standard, name: str, description: str) -> str:
     for k, key in enumerate(PARALLEL_PARAMETERS):
         value = standard[50 + k]
         if not value > 0:
-            raise ValueError(f"[parallel] {key}: the identified value {value:.6g} kg is not "
+            raise IdentificationError(f"[parallel] {key}: the identified value {value:.6g} kg is not "
                              "positive")
         lines.append(f"{key} = {float(value)!r}")
     lines += ["", "[serial]"] + [f"{key} = {getattr(s, key)!r}" for key in ("L0", "L1", "L2", "L3")]
     for i, link in enumerate(s.links):
         m, mx, my, mz, xx, xy, yy, xz, yz, zz = standard[10 * i:10 * i + 10]
         if not m > 0:
-            raise ValueError(f"[serial.link #{i + 1}] mass: the identified value {m:.6g} kg "
+            raise IdentificationError(f"[serial.link #{i + 1}] mass: the identified value {m:.6g} kg "
                              "is not positive")
         c = np.array([mx, my, mz]) / m
         J = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])

@@ -47,7 +47,7 @@ SELECTION_TOLERANCE = 1e-8
 RATIONAL_CHECK = mpmath.mpf("1e-30")
 #: a state is regular where every required divisor exceeds this fraction of its scale, and
 #: a square root's argument is not below -SQRT_MARGIN times its scale
-REGULAR_MARGIN = mpmath.mpf("1e-3")
+REGULAR_MARGIN = mpmath.mpf("1e-8")
 SQRT_MARGIN = mpmath.mpf("1e-30")
 _DIGITS = 40
 
@@ -224,14 +224,56 @@ def _to_rational(value, denominator: int = 10 ** 15) -> sp.Rational:
     return sp.Rational(fraction.numerator, fraction.denominator)
 
 
+def _mpf(value):
+    """An exact rational or a SymPy float as an mpf of the working precision."""
+    return mpmath.mpf(value.p) / value.q if value.is_Rational else mpmath.mpf(str(value))
+
+
 def _verified(check, kept, d, coefficients):
     """``coefficients`` if column d of ``check`` equals the kept columns combined with them
     to RATIONAL_CHECK relative, else None."""
     scale = max(abs(check[r, d]) for r in range(check.rows))
-    worst = max(abs(check[r, d] - mpmath.fsum(mpmath.mpf(e.p) / e.q * check[r, c]
+    worst = max(abs(check[r, d] - mpmath.fsum(_mpf(e) * check[r, c]
                                               for e, c in zip(coefficients, kept) if e != 0))
                 for r in range(check.rows))
     return coefficients if worst <= RATIONAL_CHECK * scale else None
+
+
+def _grouping(Y, check, values, kept):
+    """The (P, S) grouping coefficients of the columns of ``Y`` (mpmath) given the ``kept``
+    ones: each other non-zero column as an exact rational combination of the kept ones when
+    one is verified at the ``check`` states, else the 40-digit least-squares one, verified
+    to RATIONAL_CHECK as well; returns the index of a column that no combination reproduces
+    (it is independent: the caller keeps it)."""
+    cols = Y.cols
+    dropped = [c for c in range(cols) if c not in kept and np.any(values[:, c])]
+    grouping = [[sp.S.Zero] * cols for _ in kept]
+    for b, c in enumerate(kept):
+        grouping[b][c] = sp.S.One
+    guesses = np.linalg.lstsq(values[:, kept], values[:, dropped], rcond=None)[0]
+    solve = None
+    for j, d in enumerate(dropped):
+        coefficients = _verified(check, kept, d, [_to_rational(x, 10 ** 8) for x in guesses[:, j]])
+        if coefficients is None:                      # not a rational of small denominator
+            if solve is None:                         # columns scaled to unit norm
+                norms = [mpmath.norm(Y[:, c]) for c in kept]
+                Yb = mpmath.matrix([[Y[r, c] / s for c, s in zip(kept, norms)]
+                                    for r in range(Y.rows)])
+                inverse = mpmath.inverse(Yb.T * Yb)
+
+                def solve(column, Yb=Yb, inverse=inverse, norms=norms):
+                    scaled = inverse * (Yb.T * column)
+                    return [x / s for x, s in zip(scaled, norms)]
+            k = solve(Y[:, d])
+            coefficients = _verified(check, kept, d, [_to_rational(x) for x in k])
+            if coefficients is None:
+                floats = [sp.Float(mpmath.nstr(x, 30), 30) for x in k]
+                if _verified(check, kept, d, floats) is None:
+                    return d
+                coefficients = [sp.Float(mpmath.nstr(x, 20), 20) for x in k]
+        for b in range(len(kept)):
+            grouping[b][d] = coefficients[b]
+    return grouping
 
 
 def _independent_columns(Y: np.ndarray, order) -> list[int]:
@@ -258,33 +300,16 @@ def base_parameters(robot: Robot, whole: bool) -> BaseParameters:
     with mpmath.workdps(_DIGITS):
         run, shape = _regressor_function(robot, whole)
         Y = _stack(run, shape, _states(robot, whole, STATES, 1, run))
+        check = _stack(run, shape, _states(robot, whole, 3, 2, run))
         cols = Y.cols
         values = np.array([[float(Y[r, c]) for c in range(cols)] for r in range(Y.rows)])
         kept = _independent_columns(values, scan_order(whole))
-        dropped = [c for c in range(cols) if c not in kept and np.any(values[:, c])]
-        grouping = [[sp.S.Zero] * cols for _ in kept]
-        for b, c in enumerate(kept):
-            grouping[b][c] = sp.S.One
-        check = _stack(run, shape, _states(robot, whole, 3, 2, run))
-        guesses = np.linalg.lstsq(values[:, kept], values[:, dropped], rcond=None)[0]
-        solve = None
-        for j, d in enumerate(dropped):
-            coefficients = _verified(check, kept, d, [_to_rational(x, 10 ** 8) for x in guesses[:, j]])
-            if coefficients is None:                  # not a rational of small denominator
-                if solve is None:                     # columns scaled to unit norm
-                    norms = [mpmath.norm(Y[:, c]) for c in kept]
-                    Yb = mpmath.matrix([[Y[r, c] / s for c, s in zip(kept, norms)]
-                                        for r in range(Y.rows)])
-                    inverse = mpmath.inverse(Yb.T * Yb)
-
-                    def solve(column, Yb=Yb, inverse=inverse, norms=norms):
-                        scaled = inverse * (Yb.T * column)
-                        return [x / s for x, s in zip(scaled, norms)]
-                k = solve(Y[:, d])
-                coefficients = _verified(check, kept, d, [_to_rational(x) for x in k]) or \
-                    [sp.Float(mpmath.nstr(x, 20), 20) for x in k]
-            for b in range(len(kept)):
-                grouping[b][d] = coefficients[b]
+        while True:
+            grouping = _grouping(Y, check, values, kept)
+            if isinstance(grouping, int):     # a column that is not the combination found:
+                kept = sorted(kept + [grouping], key=scan_order(whole).index)
+                continue                      # independent after all (an ill-conditioned Y)
+            break
     standard = standard_parameter_names(whole)
     pi = standard_parameter_values(robot, whole)
     names, formulas, values = [], [], []
