@@ -44,12 +44,17 @@ __all__ = ["BaseParameters", "base_parameters", "scan_order", "standard_regresso
 
 STATES = 12
 SELECTION_TOLERANCE = 1e-8
+DIGITS_TOLERANCE = mpmath.mpf("1e-25")
+#: the check of a combination that is not a rational of small denominator (the 40-digit least
+#: squares of an ill-conditioned regressor lose digits with its condition number squared)
+FLOAT_CHECK = mpmath.mpf("1e-20")
 RATIONAL_CHECK = mpmath.mpf("1e-30")
 #: a state is regular where every required divisor exceeds this fraction of its scale, and
 #: a square root's argument is not below -SQRT_MARGIN times its scale
 REGULAR_MARGIN = mpmath.mpf("1e-8")
 SQRT_MARGIN = mpmath.mpf("1e-30")
 _DIGITS = 40
+FALLBACK_DIGITS = 100
 
 
 @dataclass(frozen=True)
@@ -229,22 +234,22 @@ def _mpf(value):
     return mpmath.mpf(value.p) / value.q if value.is_Rational else mpmath.mpf(str(value))
 
 
-def _verified(check, kept, d, coefficients):
+def _verified(check, kept, d, coefficients, tolerance=None):
     """``coefficients`` if column d of ``check`` equals the kept columns combined with them
     to RATIONAL_CHECK relative, else None."""
     scale = max(abs(check[r, d]) for r in range(check.rows))
     worst = max(abs(check[r, d] - mpmath.fsum(_mpf(e) * check[r, c]
                                               for e, c in zip(coefficients, kept) if e != 0))
                 for r in range(check.rows))
-    return coefficients if worst <= RATIONAL_CHECK * scale else None
+    return coefficients if worst <= (tolerance or RATIONAL_CHECK) * scale else None
 
 
 def _grouping(Y, check, values, kept):
     """The (P, S) grouping coefficients of the columns of ``Y`` (mpmath) given the ``kept``
     ones: each other non-zero column as an exact rational combination of the kept ones when
     one is verified at the ``check`` states, else the 40-digit least-squares one, verified
-    to RATIONAL_CHECK as well; returns the index of a column that no combination reproduces
-    (it is independent: the caller keeps it)."""
+    to RATIONAL_CHECK as well; None where a column is not reproduced (the kept ones are
+    not independent enough for the decision)."""
     cols = Y.cols
     dropped = [c for c in range(cols) if c not in kept and np.any(values[:, c])]
     grouping = [[sp.S.Zero] * cols for _ in kept]
@@ -259,7 +264,10 @@ def _grouping(Y, check, values, kept):
                 norms = [mpmath.norm(Y[:, c]) for c in kept]
                 Yb = mpmath.matrix([[Y[r, c] / s for c, s in zip(kept, norms)]
                                     for r in range(Y.rows)])
-                inverse = mpmath.inverse(Yb.T * Yb)
+                try:
+                    inverse = mpmath.inverse(Yb.T * Yb)
+                except ZeroDivisionError:
+                    return None
 
                 def solve(column, Yb=Yb, inverse=inverse, norms=norms):
                     scaled = inverse * (Yb.T * column)
@@ -268,12 +276,31 @@ def _grouping(Y, check, values, kept):
             coefficients = _verified(check, kept, d, [_to_rational(x) for x in k])
             if coefficients is None:
                 floats = [sp.Float(mpmath.nstr(x, 30), 30) for x in k]
-                if _verified(check, kept, d, floats) is None:
-                    return d
+                if _verified(check, kept, d, floats, FLOAT_CHECK) is None:
+                    return None
                 coefficients = [sp.Float(mpmath.nstr(x, 20), 20) for x in k]
         for b in range(len(kept)):
             grouping[b][d] = coefficients[b]
     return grouping
+
+
+def _independent_columns_digits(Y, order) -> list[int]:
+    """:func:`_independent_columns` in the working precision (mpmath), with the tolerance
+    DIGITS_TOLERANCE: for regressors too ill-conditioned for the float decision."""
+    norms = [mpmath.norm(Y[:, c]) for c in range(Y.cols)]
+    basis, kept = [], []
+    for c in order:
+        if norms[c] == 0:
+            continue
+        v = Y[:, c] / norms[c]
+        for _ in range(2):
+            for u in basis:
+                v = v - mpmath.fdot(u, v) * u
+        residual = mpmath.norm(v)
+        if residual > DIGITS_TOLERANCE:
+            basis.append(v / residual)
+            kept.append(c)
+    return kept
 
 
 def _independent_columns(Y: np.ndarray, order) -> list[int]:
@@ -304,12 +331,17 @@ def base_parameters(robot: Robot, whole: bool) -> BaseParameters:
         cols = Y.cols
         values = np.array([[float(Y[r, c]) for c in range(cols)] for r in range(Y.rows)])
         kept = _independent_columns(values, scan_order(whole))
-        while True:
+        grouping = _grouping(Y, check, values, kept)
+    if grouping is None:                      # an ill-conditioned regressor: float decided wrong
+        with mpmath.workdps(FALLBACK_DIGITS):  # decide and solve with more digits
+            Y = _stack(run, shape, _states(robot, whole, STATES, 1, run))
+            check = _stack(run, shape, _states(robot, whole, 3, 2, run))
+            kept = _independent_columns_digits(Y, scan_order(whole))
             grouping = _grouping(Y, check, values, kept)
-            if isinstance(grouping, int):     # a column that is not the combination found:
-                kept = sorted(kept + [grouping], key=scan_order(whole).index)
-                continue                      # independent after all (an ill-conditioned Y)
-            break
+            if grouping is None:
+                raise RobotFileError(f"robot file {robot.source}: the base parameters cannot be "
+                                     "separated (the regressor is too close to singular at every "
+                                     "state tried: legs that nearly coincide?)")
     standard = standard_parameter_names(whole)
     pi = standard_parameter_values(robot, whole)
     names, formulas, values = [], [], []

@@ -839,6 +839,8 @@ print(f"t = {times[k]:.2f} s: tau = {np.array(out['tau'])} N m; max |evaluate - 
 # trajectory).
 
 # %%
+programs = [pr for pr in programs if pr.name in ("serial_rnea", "serial_energy", "platform_motion",
+                                                 "parallel_id", "parallel_energy", "inverse_dynamics")]
 generated_costs = {}
 for pr in programs:
     doc = getattr(dyn, pr.name).__doc__
@@ -882,7 +884,71 @@ print(f"inverse_dynamics: {mul['inverse_dynamics']} mul. The chain a caller woul
 # its Jacobians to the Lagrange rows. So it costs about as much as `serial_rnea` and
 # `parallel_id` together, and much less than the chain of separate calls.
 #
-# ## 6. Assertions
+# ## 6. The mass matrix and the base parameters
+#
+# The robot's kinetic energy is a quadratic form in the actuator rates. The lumped parallel
+# model's is constant in $(\dot\phi, \dot p)$ (its blocks $K_{\phi\phi}, K_{\phi p}, K_{pp}$); the
+# arm's, in $(\dot p, \dot\theta)$, comes from the composite-rigid-body algorithm
+# (`hybrid8.crba`: the blocks $m I$, $M_{p\theta}$, $M$). With $\dot p = J \dot\phi$, $J$ the
+# derived parallel Jacobian,
+#
+# $$M_8 = \begin{pmatrix} K_{\phi\phi} + K_{\phi p} J + J^T K_{\phi p}^T + J^T (K_{pp} + m I) J & J^T M_{p\theta} \\
+# M_{p\theta}^T J & M \end{pmatrix}.$$
+#
+# This is a derivation from the energies, independent of the Newton–Euler + Lagrange equations
+# of `inverse_dynamics`: along the trajectory, `inverse_dynamics` $= M_8 \ddot q + h$ with $h$ =
+# `nle` and $\tfrac12 \dot q^T M_8 \dot q$ = the kinetic energy.
+
+# %%
+from hybrid8.base_parameters import base_parameters
+from hybrid8.hybrid_control import kinetic_blocks
+
+K_aa, K_ap, K_pp = kinetic_blocks(robot)
+display(Math(r"K_{\phi\phi} = " + sp.latex(K_aa) + r",\quad K_{\phi p} = " + sp.latex(K_ap)
+             + r",\quad K_{pp} = " + sp.latex(K_pp)))
+M8, m8_status = dyn.mass_matrix(q)
+h8, h8_status = dyn.nle(q, dq)
+gap_m = np.abs(np.einsum("nij,nj->ni", M8, ddq) + h8 - tau).max() / np.abs(tau).max()
+kinetic = dyn.parallel_energy(q[:, :3], dq[:, :3])[0][:, 0] + dyn.serial_energy(q[:, 3:], dq[:, 3:], p, dp)[0][:, 0]
+gap_k = np.abs(0.5 * np.einsum("ni,nij,nj->n", dq, M8, dq) - kinetic).max() / np.abs(kinetic).max()
+CHECKS["inverse_dynamics = M ddq + h along the trajectory (energies vs equations of motion)"] = gap_m < 1e-10
+CHECKS["1/2 dq^T M dq = kinetic energy"] = gap_k < 1e-12
+CHECKS["M symmetric positive definite"] = bool(np.allclose(M8, np.swapaxes(M8, 1, 2), rtol=0, atol=0)
+                                              and np.linalg.eigvalsh(M8).min() > 0)
+print(f"max |M ddq + h - inverse_dynamics| / max |tau| = {gap_m:.1e}; kinetic energy {gap_k:.1e}; "
+      f"smallest eigenvalue of M {np.linalg.eigvalsh(M8).min():.3g} kg m^2")
+
+# %% [markdown]
+# The torques are linear in the 53 standard inertial parameters (per arm link: mass, first moment,
+# inertia about the frame origin; the parallel robot's $m_p, m_a, m_b$). `hybrid8.base_parameters`
+# finds the combinations the torques determine (the base parameters) and their exact grouping:
+
+# %%
+bp = base_parameters(robot, True)
+print(f"{len(bp.standard)} standard parameters, {bp.count} base parameters:")
+for formula in bp.formulas:
+    if "R_" in formula.split(" =")[0]:
+        print("  " + formula)
+Y, y_status = dyn.regressor(q, dq, ddq)
+beta = np.array([float(v) for v in bp.values])
+gap_y = np.abs(Y @ beta - tau).max() / np.abs(tau).max()
+CHECKS["regressor x base parameters = inverse_dynamics"] = gap_y < 1e-12
+L1 = exact(robot.serial.L1)
+zz1 = bp.grouping[bp.names.index("ZZR_1")]
+CHECKS["ZZR_1 = ZZ_1 + YY_2 + YY_3 + L1^2 (m_3 + m_4 + m_5), exactly"] = all(
+    zz1[bp.standard.index(name)] == value for name, value in
+    [("ZZ_1", 1), ("YY_2", 1), ("YY_3", 1), ("m_3", L1**2), ("m_4", L1**2), ("m_5", L1**2)]) \
+    and sum(1 for x in zz1 if x != 0) == 6
+mp_row = bp.grouping[bp.names.index("mR_p")]
+CHECKS["the platform mass absorbs the arm's masses"] = all(
+    mp_row[bp.standard.index(f"m_{i}")] == 1 for i in range(1, 6))
+stacked = Y.reshape(-1, bp.count)
+singular = np.linalg.svd(stacked / np.linalg.norm(stacked, axis=0), compute_uv=False)
+print(f"max |Y beta - tau| / max |tau| = {gap_y:.1e}; the trajectory's stacked regressor: condition "
+      f"number {singular[0] / singular[-1]:.3g} (columns scaled)")
+
+# %% [markdown]
+# ## 7. Assertions
 #
 # The notebook fails here if any claim above stops holding. Among them: the symbolic identities
 # of the recursion, the derived energies against eqs. 39–45, the printed eqs. 41 and 46

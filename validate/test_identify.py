@@ -103,3 +103,47 @@ def test_too_few_samples_are_refused():
     q = np.tile(np.radians([70, 85, 65, 45, 50, 160, 60, 35]), (3, 1))
     with pytest.raises(ValueError, match="at least"):
         identify(robot, q, np.zeros_like(q), np.zeros_like(q), np.zeros_like(q))
+
+
+def test_commands_excite_id_identify(tmp_path):
+    """The README's pipeline through the command line: excite on the paper robot, id on the
+    perturbed robot file (--other-robot: the trajectory was made with the nominal one), noise
+    added to the torques, identify recovers the perturbed file's base parameters within 3
+    standard deviations."""
+    import csv
+    import json
+    import subprocess
+    import sys
+
+    perturbed = tmp_path / "perturbed.toml"
+    perturbed.write_text(perturbed_text())
+    hybrid8 = [sys.executable, "-m", "hybrid8"]
+
+    def run(*args):
+        out = subprocess.run(hybrid8 + list(args), cwd=tmp_path, capture_output=True, text=True,
+                             timeout=600)
+        assert out.returncode == 0, out.stderr
+        return out.stdout
+
+    run("excite", "-o", "traj.csv", "--duration", "20")
+    refused = subprocess.run(hybrid8 + ["id", "traj.csv", "--robot", "perturbed.toml"],
+                             cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert refused.returncode == 2 and "made for robot 'paper'" in refused.stderr
+    run("id", "traj.csv", "--robot", "perturbed.toml", "--other-robot", "-o", "torques.csv",
+        "--quiet")
+    lines = (tmp_path / "torques.csv").read_text().splitlines()
+    rows = list(csv.reader(line for line in lines if not line.startswith("#")))
+    header, data = rows[0], np.array(rows[1:], dtype=float)
+    columns = [header.index(c) for c in ("Q1", "Q2", "Q3", "tau1", "tau2", "tau3", "tau4", "tau5")]
+    rng = np.random.default_rng(11)
+    tau = data[:, columns]
+    data[:, columns] = tau + rng.normal(0.0, 0.02 * np.sqrt((tau ** 2).mean(0)), tau.shape)
+    with open(tmp_path / "measured.csv", "w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        writer.writerows(data.tolist())
+    result = json.loads(run("identify", "traj.csv", "--torques", "measured.csv", "--json"))
+    truth = base_parameters(load_robot(perturbed), True)
+    assert [p["name"] for p in result["parameters"]] == list(truth.names)
+    z = [(p["estimate"] - float(v)) / p["std"] for p, v in zip(result["parameters"], truth.values)]
+    assert max(map(abs, z)) < 3.0

@@ -19,6 +19,17 @@ void pin_rnea(int k, double tau[8]);
 double pin_fk_batch(int calls);
 double pin_jacobian_batch(int calls);
 double pin_rnea_batch(int calls);
+/* The arm on a still platform (fixed base, the robot file's gravity), state k: mass matrix
+ * M[25] (row-major), gravity torques g[5], forward dynamics ddq[5] under the torques ddtheta
+ * (read as N m), the standard regressor Y[250] (5 x 50, Pinocchio's parameter order). */
+void pin_crba(int k, double M[25]);
+void pin_gravity(int k, double g[5]);
+void pin_aba(int k, double ddq[5]);
+void pin_regressor(int k, double Y[250]);
+double pin_crba_batch(int calls);
+double pin_gravity_batch(int calls);
+double pin_aba_batch(int calls);
+double pin_regressor_batch(int calls);
 const char *pin_build(void); /* "headers" or "wheel library" */
 
 #endif

@@ -105,6 +105,63 @@ static double ik5_64_batch(int calls) {
   return sink;
 }
 
+template <decltype(&h8_serial_mass_matrix) mass_matrix>
+static double mass_matrix_batch(int calls) {
+  double M[25], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    mass_matrix(theta[i & (STATES - 1)], M);
+    sink += M[8];
+  }
+  return sink;
+}
+
+template <decltype(&h8_serial_gravity) gravity>
+static double gravity_batch(int calls) {
+  double g[5], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    gravity(theta[i & (STATES - 1)], g);
+    sink += g[1];
+  }
+  return sink;
+}
+
+static const double still[3] = {0, 0, 0};  // base_acc of the still-platform cases
+
+template <decltype(&h8_serial_forward_dynamics) forward_dynamics>
+static double fd_batch(int calls) {
+  double dd[5], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    const int k = i & (STATES - 1);
+    forward_dynamics(theta[k], dtheta[k], ddtheta[k], still, NULL, dd);
+    sink += dd[2];
+  }
+  return sink;
+}
+
+template <decltype(&h8_serial_regressor) regressor>
+static double regressor_batch(int calls) {
+  double Y[5 * H8_SERIAL_BASE], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    const int k = i & (STATES - 1);
+    regressor(theta[k], dtheta[k], ddtheta[k], still, Y);
+    sink += Y[23];
+  }
+  return sink;
+}
+
+// The whole robot (actuator coordinates, closed chain): forward dynamics at the hybrid states.
+static double hq[STATES][8], hdq[STATES][8], htau[STATES][8];
+template <decltype(&h8_forward_dynamics) forward_dynamics>
+static double hybrid_fd_batch(int calls) {
+  double dd[8], sink = 0;
+  for (int i = 0; i < calls; ++i) {
+    const int k = i & (STATES - 1);
+    forward_dynamics(hq[k], hdq[k], htau[k], NULL, dd);
+    sink += dd[4];
+  }
+  return sink;
+}
+
 static double none_batch(int) { return 0; }
 
 struct Case {
@@ -120,6 +177,11 @@ static const Case CASES[] = {
     {"fk/hybrid8-iso", fk_batch<h8iso_serial_fk>},   {"jacobian/hybrid8-iso", jacobian_batch<h8iso_serial_jacobian>},
     {"rnea/hybrid8-iso", rnea_batch<h8iso_serial_rnea>}, {"ik5_8/hybrid8-iso", ik5_8_batch<h8iso_serial_ik5>},
     {"ik5_64/hybrid8-iso", ik5_64_batch<h8iso_ik5>},
+    {"mass_matrix/hybrid8", mass_matrix_batch<h8_serial_mass_matrix>}, {"mass_matrix/pinocchio", pin_crba_batch},
+    {"gravity/hybrid8", gravity_batch<h8_serial_gravity>}, {"gravity/pinocchio", pin_gravity_batch},
+    {"forward_dynamics/hybrid8", fd_batch<h8_serial_forward_dynamics>}, {"forward_dynamics/pinocchio", pin_aba_batch},
+    {"regressor/hybrid8", regressor_batch<h8_serial_regressor>}, {"regressor/pinocchio", pin_regressor_batch},
+    {"hybrid_forward_dynamics/hybrid8", hybrid_fd_batch<h8_forward_dynamics>},
     {"none", none_batch},
 };
 static const size_t N_CASES = sizeof(CASES) / sizeof(CASES[0]) - 1;  // "none": counting only
@@ -163,7 +225,14 @@ static int make_states(std::mt19937_64 &rng) {
         haxis[k][j] = T[4 * j];
       }
       double legs[8][3], arm[8][5];
-      if (h8_ik5(hp[k], hpoint[k], haxis[k], legs, arm) == 8) break;
+      if (h8_ik5(hp[k], hpoint[k], haxis[k], legs, arm) != 8) continue;
+      for (int j = 0; j < 3; ++j) hq[k][j] = phi[j];
+      for (int j = 0; j < 5; ++j) hq[k][3 + j] = theta[k][j];
+      for (int j = 0; j < 8; ++j) {
+        hdq[k][j] = 0.5 * unit(rng);
+        htau[k][j] = 20.0 * unit(rng);
+      }
+      break;
     }
   }
   pin_setup(STATES, &theta[0][0], &dtheta[0][0], &ddtheta[0][0], &base_pos[0][0], &base_vel[0][0], &base_acc[0][0]);
@@ -193,6 +262,32 @@ static void agreement() {
   }
   std::printf("agree fk %.3g\nagree jacobian %.3g\nagree rnea_tau %.3g\nagree rnea_force %.3g\n", fk_err, jac_err,
               tau_err / tau_scale, force_err / force_scale);
+  // The dynamics for control, relative to the largest |value| of each.
+  double errs[4] = {0, 0, 0, 0}, scales[4] = {0, 0, 0, 0};
+  for (int k = 0; k < STATES; ++k) {
+    double M[25], Mp[25], g[5], gp[5], dd[5], ddp[5], Yb[5 * H8_SERIAL_BASE], Yp[250];
+    h8_serial_mass_matrix(theta[k], M);
+    pin_crba(k, Mp);
+    h8_serial_gravity(theta[k], g);
+    pin_gravity(k, gp);
+    h8_serial_forward_dynamics(theta[k], dtheta[k], ddtheta[k], still, NULL, dd);
+    pin_aba(k, ddp);
+    h8_serial_regressor(theta[k], dtheta[k], ddtheta[k], still, Yb);
+    pin_regressor(k, Yp);
+    for (int i = 0; i < 25; ++i) errs[0] = std::max(errs[0], std::fabs(M[i] - Mp[i])), scales[0] = std::max(scales[0], std::fabs(Mp[i]));
+    for (int i = 0; i < 5; ++i) {
+      errs[1] = std::max(errs[1], std::fabs(g[i] - gp[i]));
+      scales[1] = std::max(scales[1], std::fabs(gp[i]));
+      errs[2] = std::max(errs[2], std::fabs(dd[i] - ddp[i]));
+      scales[2] = std::max(scales[2], std::fabs(ddp[i]));
+      for (int c = 0; c < H8_SERIAL_BASE; ++c) {   // the base columns are standard columns
+        errs[3] = std::max(errs[3], std::fabs(Yb[i * H8_SERIAL_BASE + c] - Yp[50 * i + SERIAL_KEPT[c]]));
+        scales[3] = std::max(scales[3], std::fabs(Yp[50 * i + SERIAL_KEPT[c]]));
+      }
+    }
+  }
+  std::printf("agree mass_matrix %.3g\nagree gravity %.3g\nagree forward_dynamics %.3g\nagree regressor %.3g\n",
+              errs[0] / scales[0], errs[1] / scales[1], errs[2] / scales[2], errs[3] / scales[3]);
 }
 
 int main(int argc, char **argv) {

@@ -11,7 +11,10 @@
 // every algorithm is instantiated here, with the harness's flags), and against the wheel's
 // precompiled libpinocchio_default (with it: the extern-template declarations send
 // forwardKinematics, computeFrameJacobian and rnea to the library).
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
@@ -57,7 +60,7 @@ struct Side {
   pin::FrameIndex tool = 0;
   pin::Data data5, data8;
   pin::Data::Matrix6x J;
-  std::vector<Eigen::VectorXd> q5, q8, v8, a8;
+  std::vector<Eigen::VectorXd> q5, v5, a5, q8, v8, a8;
   int mask = 0;
 
   Side(int states, const double *theta, const double *dtheta, const double *ddtheta, const double *base_pos,
@@ -86,6 +89,8 @@ struct Side {
         a[j] = base_acc[3 * k + j];
       }
       q5.push_back(q);
+      v5.push_back(v.tail(5));
+      a5.push_back(a.tail(5));
       q8.push_back(qq);
       v8.push_back(v);
       a8.push_back(a);
@@ -150,6 +155,63 @@ double pin_rnea_batch(int calls) {
   Side &s = *side;
   double sink = 0;
   for (int i = 0; i < calls; ++i) sink += pin::rnea(s.arm8, s.data8, s.q8[i & s.mask], s.v8[i & s.mask], s.a8[i & s.mask])[4];
+  return sink;
+}
+
+// The arm on a still platform (arm5, the robot file's gravity): the quantities of
+// h8_serial_mass_matrix, h8_serial_gravity, h8_serial_forward_dynamics (base_acc = 0; the
+// torques are the states' ddtheta read as N m) and h8_serial_regressor (base_acc = 0).
+void pin_crba(int k, double M[25]) {
+  pin::crba(side->arm5, side->data5, side->q5[k]);
+  for (int r = 0; r < 5; ++r)
+    for (int c = 0; c < 5; ++c) M[5 * r + c] = r <= c ? side->data5.M(r, c) : side->data5.M(c, r);
+}
+
+void pin_gravity(int k, double g[5]) {
+  const Eigen::VectorXd &t = pin::computeGeneralizedGravity(side->arm5, side->data5, side->q5[k]);
+  for (int j = 0; j < 5; ++j) g[j] = t[j];
+}
+
+void pin_aba(int k, double ddq[5]) {
+  const Eigen::VectorXd &a = pin::aba(side->arm5, side->data5, side->q5[k], side->v5[k], side->a5[k]);
+  for (int j = 0; j < 5; ++j) ddq[j] = a[j];
+}
+
+void pin_regressor(int k, double Y[250]) {
+  const auto &R = pin::computeJointTorqueRegressor(side->arm5, side->data5, side->q5[k], side->v5[k],
+                                                   side->a5[k]);
+  for (int r = 0; r < 5; ++r)
+    for (int c = 0; c < 50; ++c) Y[50 * r + c] = R(r, c);
+}
+
+double pin_crba_batch(int calls) {
+  Side &s = *side;
+  double sink = 0;
+  for (int i = 0; i < calls; ++i) sink += pin::crba(s.arm5, s.data5, s.q5[i & s.mask])(1, 3);
+  return sink;
+}
+
+double pin_gravity_batch(int calls) {
+  Side &s = *side;
+  double sink = 0;
+  for (int i = 0; i < calls; ++i) sink += pin::computeGeneralizedGravity(s.arm5, s.data5, s.q5[i & s.mask])[1];
+  return sink;
+}
+
+double pin_aba_batch(int calls) {
+  Side &s = *side;
+  double sink = 0;
+  for (int i = 0; i < calls; ++i)
+    sink += pin::aba(s.arm5, s.data5, s.q5[i & s.mask], s.v5[i & s.mask], s.a5[i & s.mask])[2];
+  return sink;
+}
+
+double pin_regressor_batch(int calls) {
+  Side &s = *side;
+  double sink = 0;
+  for (int i = 0; i < calls; ++i)
+    sink += pin::computeJointTorqueRegressor(s.arm5, s.data5, s.q5[i & s.mask], s.v5[i & s.mask],
+                                             s.a5[i & s.mask])(1, 23);
   return sink;
 }
 

@@ -76,7 +76,14 @@ C_FIGURES = [("fk", "tool FK (5-joint arm)", "ratio", 6.0),
              ("jacobian", "6x5 Jacobian (5-joint arm)", "ratio", 6.0),
              ("rnea", "RNEA (arm behind 3 prismatic joints)", "ratio", 12.0),
              ("ik5_8", "IK: all 8 arm branches, 5-D task (`h8_serial_ik5`)", "ns", 130.0),
-             ("ik5_64", "IK: all 64 hybrid 5-D solutions (`h8_ik5`)", "ns", 250.0)]
+             ("ik5_64", "IK: all 64 hybrid 5-D solutions (`h8_ik5`)", "ns", 250.0),
+             ("mass_matrix", "mass matrix (arm, still platform; `crba`)", "ratio", 5.0),
+             ("gravity", "gravity torques (arm; `computeGeneralizedGravity`)", "ratio", 5.0),
+             ("forward_dynamics", "forward dynamics (arm, still platform; `aba`)", "ratio", 4.0),
+             ("regressor", "regressor (arm: 31 base columns vs `computeJointTorqueRegressor`'s "
+              "50 standard)", "ratio", 5.0),
+             ("hybrid_forward_dynamics", "forward dynamics, whole robot (`h8_forward_dynamics`)",
+              "ns", 1000.0)]
 
 
 class BenchError(Exception):
@@ -107,6 +114,10 @@ def model_header(robot) -> str:
              f"static const double PHI_LO[3] = {{{array(np.radians([l[0] for l in p.phi_limits]))}}};",
              f"static const double PHI_HI[3] = {{{array(np.radians([l[1] for l in p.phi_limits]))}}};",
              f"static const int MODE = {int(p.mode)};"]
+    from hybrid8.base_parameters import base_parameters
+    kept = base_parameters(robot, False).kept
+    lines += [f"#define H8_SERIAL_BASE {len(kept)}",
+              f"static const int SERIAL_KEPT[{len(kept)}] = {{{', '.join(map(str, kept))}}};"]
     return "\n".join(lines) + "\n"
 
 
@@ -286,7 +297,7 @@ def instruction_counts(exe: Path, calls: int = 400) -> dict:
     counts = {}
     for case, *_ in C_FIGURES:
         for side in ("hybrid8", "pinocchio"):
-            if case.startswith("ik") and side == "pinocchio":
+            if (case.startswith("ik") or case.startswith("hybrid_")) and side == "pinocchio":
                 continue
             counts[f"{case}/{side}"] = (total(f"{case}/{side}", calls) - base) / calls
     return counts
