@@ -15,7 +15,7 @@ import pytest
 from hybrid8.app.identification import (excite, identify, robot_file_text,
                                         standard_from_base, unphysical_links)
 from hybrid8.base_parameters import base_parameters
-from hybrid8.generator.runtime import numpy_module
+from hybrid8.app.model import model_of
 from hybrid8.robot import default_robot_text, load_robot
 
 
@@ -40,7 +40,8 @@ def experiment():
     robot = load_robot()
     perturbed = load_robot(text=perturbed_text())
     excitation = excite(robot, duration=20.0)
-    tau, status = numpy_module(perturbed, "dynamics").inverse_dynamics(
+    # through the disk cache of hybrid8.model: the command-line test below reuses it
+    tau, status = model_of(perturbed).dynamics.inverse_dynamics(
         excitation.q, excitation.dq, excitation.ddq)
     assert (status == 0).all()
     rng = np.random.default_rng(7)
