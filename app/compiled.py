@@ -56,48 +56,23 @@ fallback, with the same functions and results equal to round-off.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import json
 import math
 import os
-import shlex
-import shutil
-import subprocess
 import sys
-import tempfile
 import time
 import types
 from dataclasses import dataclass
-from functools import lru_cache
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from .compiled_cache import (  # noqa: F401 (the flags: documented here, defined there)
+    ABI_VERSION, DEFAULT_FLAGS, FIXED_FLAGS, LIBRARY, MODULES, PORTABLE_FLAGS, CompilerError,
+    Damaged, _derivation_text, _flags, _key, _say, build, cache_folder, compiler, ensure)
+
 __all__ = ["CompilerError", "CompiledRobot", "load", "cache_folder", "compiler", "threads",
            "kinematics", "dynamics"]
-
-#: Must equal hybrid8.generator.batch.ABI_VERSION (checked against the library at load).
-ABI_VERSION = 2
-#: The optimisation flags unless $HYBRID8_CFLAGS says otherwise: the library is built on the
-#: machine that runs it (the cache key includes the CPU), so it may use all of its vector unit;
-#: -O3 alone where the compiler refuses these. No SLP vectorisation: GCC 12 forms fused
-#: multiply-add/subtract pairs (vfmaddsub) there in spite of -ffp-contract=off, which changed
-#: parallel_fk in the last bits against the scalar C; without it the results are bitwise those
-#: of the scalar functions, at the same speed (measured: FK 12.3 vs 12.3 M/s, RNEA 8.7 vs 8.7).
-DEFAULT_FLAGS = ("-O3", "-march=native", "-fno-tree-slp-vectorize")
-PORTABLE_FLAGS = ("-O3",)
-#: Flags that fix the meaning of the code: C99, no FMA contraction, a position-independent
-#: shared library exporting only the batch entry points.
-FIXED_FLAGS = ("-std=c99", "-ffp-contract=off", "-fPIC", "-shared", "-fvisibility=hidden",
-               "-Werror=implicit-function-declaration")
-LIBRARY = "libhybrid8_batch.so"
-MODULES = ("kinematics", "dynamics")
-
-
-class CompilerError(RuntimeError):
-    """No C compiler, or the build failed; the message is one line (the compiler's full
-    output, where there is one, is in ``build-error.log`` of the cache folder)."""
 
 
 @dataclass
@@ -110,171 +85,6 @@ class CompiledRobot:
     dynamics: types.ModuleType
     folder: Path
 
-
-# --------------------------------------------------------------------------- configuration
-
-def cache_folder() -> Path:
-    """``$HYBRID8_CACHE``, else ``$XDG_CACHE_HOME/hybrid8``, else ``~/.cache/hybrid8``."""
-    if os.environ.get("HYBRID8_CACHE"):
-        return Path(os.environ["HYBRID8_CACHE"])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "hybrid8"
-
-
-def compiler() -> tuple[str, str]:
-    """(path, identity) of the C compiler: ``$CC`` (may carry flags), else the first of cc,
-    gcc, clang on PATH; identity is the first line of ``--version``. Raises CompilerError
-    when there is none."""
-    return _compiler(os.environ.get("CC", ""))
-
-
-@lru_cache(maxsize=None)
-def _compiler(cc: str) -> tuple[str, str]:
-    fallback = ("hybrid8.compiled: no C compiler found ({looked}); install one (gcc or clang) "
-                "or set CC, or use the pure NumPy modules hybrid8.generated.kinematics and "
-                "hybrid8.generated.dynamics (the same functions, results equal to round-off)")
-    command = shlex.split(cc) if cc else None
-    if command:
-        path = shutil.which(command[0])
-        if path is None:
-            raise CompilerError(fallback.format(looked=f"CC={cc!r} is not on PATH"))
-    else:
-        path = next((p for p in map(shutil.which, ("cc", "gcc", "clang")) if p), None)
-        if path is None:
-            raise CompilerError(fallback.format(looked="cc, gcc, clang are not on PATH; CC is unset"))
-        command = [path]
-    try:
-        done = subprocess.run(command + ["--version"], capture_output=True, text=True, timeout=60)
-        identity = (done.stdout.strip().splitlines() or [""])[0]
-    except (OSError, subprocess.SubprocessError) as error:
-        raise CompilerError(f"hybrid8.compiled: the C compiler {command[0]} does not run "
-                            f"({error}); set CC to a working one") from None
-    return shlex.join(command), identity
-
-
-def _flags() -> list[str]:
-    extra = os.environ.get("HYBRID8_CFLAGS")
-    if extra is not None:
-        chosen = shlex.split(extra)
-    else:
-        chosen = list(DEFAULT_FLAGS if _accepts_native(*compiler()) else PORTABLE_FLAGS)
-    return chosen + list(FIXED_FLAGS)
-
-
-@lru_cache(maxsize=None)
-def _accepts_native(cc: str, identity: str) -> bool:
-    """Whether the compiler accepts DEFAULT_FLAGS (compiling a one-line file)."""
-    try:
-        done = subprocess.run(shlex.split(cc) + list(DEFAULT_FLAGS) + ["-x", "c", "-c", "-o",
-                                                                       os.devnull, "-"],
-                              input="int h8_probe;\n", capture_output=True, text=True, timeout=60)
-        return done.returncode == 0
-    except (OSError, subprocess.SubprocessError):
-        return False
-
-
-@lru_cache(maxsize=None)
-def _cpu() -> str:
-    """The CPU the library is built for (-march=native): model and feature flags."""
-    import platform
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as stream:
-            lines = [line for line in stream if line.startswith(("model name", "flags", "Features",
-                                                                 "CPU part"))]
-        return "".join(sorted(set(lines)))
-    except OSError:
-        return f"{platform.machine()} {platform.processor()}"
-
-
-def _say(message: str) -> None:
-    print(f"hybrid8.compiled: {message}", file=sys.stderr, flush=True)
-
-
-# --------------------------------------------------------------------------- cache keys
-
-def _batch_generator_text() -> bytes:
-    """The batch generator and its template: part of every cache key (the Python side checks
-    the library's calling convention, ABI_VERSION, when it opens it)."""
-    import importlib.util
-    # The generator package's folder without importing it (its __init__ imports SymPy).
-    folders = importlib.util.find_spec("hybrid8.generator").submodule_search_locations
-    parts = [(Path(list(folders)[0]) / "batch.py").read_bytes(),
-             resources.files("hybrid8.templates").joinpath("c/robot_batch.c.jinja").read_bytes()]
-    return b"\0".join(parts)
-
-
-def _derivation_text() -> bytes:
-    """Every source that turns a robot file into C and NumPy: the package's .py files and the
-    templates (a robot file's cache key; the committed C stands for them otherwise)."""
-    import hybrid8
-    roots = [Path(hybrid8.__file__).parent, Path(str(resources.files("hybrid8.templates")))]
-    digest = hashlib.sha256()
-    for root in roots:
-        for path in sorted(root.rglob("*")):
-            if path.suffix in (".py", ".jinja", ".toml") and "__pycache__" not in path.parts:
-                digest.update(path.relative_to(root).as_posix().encode() + b"\0")
-                digest.update(path.read_bytes() + b"\0")
-    return digest.hexdigest().encode()
-
-
-def _key(*parts: bytes) -> str:
-    cc, identity = compiler()
-    digest = hashlib.sha256()
-    for part in (*parts, _batch_generator_text(), cc.encode(), identity.encode(),
-                 " ".join(_flags()).encode(), _cpu().encode(), str(ABI_VERSION).encode()):
-        digest.update(hashlib.sha256(part).digest())
-    return digest.hexdigest()[:20]
-
-
-# --------------------------------------------------------------------------- building
-
-def _build(folder: Path, files: dict[str, str], source: str) -> None:
-    """Write ``files`` into a temporary folder beside ``folder``, compile ``source`` there into
-    the library, and rename the folder to ``folder`` (a concurrent build that got there first
-    wins; ours is then discarded)."""
-    cc, _ = compiler()
-    root = folder.parent
-    try:
-        root.mkdir(parents=True, exist_ok=True)
-        temporary = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".part", dir=root))
-    except OSError as error:
-        raise CompilerError(f"hybrid8.compiled: cannot create the cache folder {root} "
-                            f"({error.strerror}); set HYBRID8_CACHE to a writable folder") from None
-    try:
-        for name, text in files.items():
-            (temporary / name).write_text(text, encoding="utf-8")
-        command = shlex.split(cc) + _flags() + ["-I", str(temporary), "-o",
-                                                  str(temporary / LIBRARY), str(temporary / source),
-                                                  "-lm"]
-        start = time.perf_counter()
-        try:
-            done = subprocess.run(command, capture_output=True, text=True, timeout=600)
-        except (OSError, subprocess.SubprocessError) as error:
-            raise CompilerError(f"hybrid8.compiled: {shlex.join(command[:1])} failed to run "
-                                f"({error})") from None
-        if done.returncode != 0:
-            log = root / "build-error.log"
-            output = (done.stderr or done.stdout).strip()
-            try:
-                log.write_text(shlex.join(command) + "\n" + output + "\n", encoding="utf-8")
-            except OSError:
-                pass
-            first = next((line for line in output.splitlines() if "error" in line),
-                         output.splitlines()[0] if output else "no output")
-            raise CompilerError(f"hybrid8.compiled: compiling the batch library failed "
-                                f"(exit {done.returncode}): {first.strip()} (full output: {log})")
-        _say(f"compiled in {time.perf_counter() - start:.1f} s")
-        try:
-            os.rename(temporary, folder)
-        except OSError:
-            if not (folder / LIBRARY).is_file():
-                raise
-    except OSError as error:
-        raise CompilerError(f"hybrid8.compiled: cannot write the build in {root} "
-                            f"({error.strerror}); set HYBRID8_CACHE to a writable folder") from None
-    finally:
-        if temporary.exists():
-            shutil.rmtree(temporary, ignore_errors=True)
 
 
 def _programs(robot) -> dict:
@@ -315,7 +125,7 @@ def _embedded_build(robot, folder: Path, header: str, source: str) -> None:
     batch, signatures = render_batch(robot, programs)
     _say(f"derived the batch entry points in {time.perf_counter() - start:.1f} s; compiling")
     prefix = robot.prefix
-    _build(folder, {f"{prefix}robot.h": header, f"{prefix}robot.c": source,
+    build(folder, {f"{prefix}robot.h": header, f"{prefix}robot.c": source,
                     f"{prefix}robot_batch.c": batch,
                     "signatures.json": json.dumps(signatures, indent=1) + "\n"},
            f"{prefix}robot_batch.c")
@@ -339,7 +149,7 @@ def _robot_file_build(robot, folder: Path) -> None:
              "signatures.json": json.dumps(signatures, indent=1) + "\n"}
     for kind in MODULES:
         files[f"{kind}.py"] = tree.files[f"python/{kind}.py"]
-    _build(folder, files, f"{prefix}robot_batch.c")
+    build(folder, files, f"{prefix}robot_batch.c")
 
 
 # --------------------------------------------------------------------------- calling
@@ -616,28 +426,72 @@ def _module(name: str, numpy_module: types.ModuleType, compiled: dict) -> types.
 
 
 def _open(folder: Path, robot, numpy_modules: dict) -> CompiledRobot:
+    """The compiled modules of a verified cache entry. Raises :class:`Damaged` where its
+    metadata or library do not fit together (the entry is then rebuilt), CompilerError where
+    the library computes in another precision than double (the flags' doing: a rebuild would
+    give the same)."""
     try:
         signatures = json.loads((folder / "signatures.json").read_text(encoding="utf-8"))
+        prefix = signatures["prefix"]
+        functions = signatures["functions"]
+        if not isinstance(prefix, str) or not isinstance(functions, list):
+            raise TypeError(prefix)
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise Damaged(f"signatures.json is unreadable or malformed ({type(error).__name__})") from None
+    try:
         library = ctypes.CDLL(str(folder / LIBRARY))
-    except (OSError, ValueError) as error:
-        raise CompilerError(f"hybrid8.compiled: cannot load the cached library in {folder} "
-                            f"({error}); delete that folder to rebuild it") from None
+    except OSError as error:
+        raise Damaged(f"the library does not load: {error}") from None
+    try:
+        return _bind(folder, robot, numpy_modules, library, signatures)
+    except Damaged:
+        _dlclose(library)
+        raise
+
+
+def _dlclose(library) -> None:
+    """Unload a library that is being rebuilt, so that loading the same path again gives the
+    new one (the loader reuses an open library of the same name)."""
+    try:
+        import _ctypes
+        _ctypes.dlclose(library._handle)
+    except (ImportError, AttributeError, OSError):
+        pass
+
+
+def _exported(library, name: str):
+    try:
+        function = library[name]
+    except AttributeError:
+        raise Damaged(f"the library lacks {name}") from None
+    function.restype, function.argtypes = ctypes.c_int, []
+    return function
+
+
+def _bind(folder: Path, robot, numpy_modules: dict, library, signatures: dict) -> CompiledRobot:
     prefix = signatures["prefix"]
-    abi = library[f"{prefix}batch_abi"]
-    abi.restype, abi.argtypes = ctypes.c_int, []
-    if signatures.get("abi") != ABI_VERSION or abi() != ABI_VERSION:
-        raise CompilerError(f"hybrid8.compiled: {folder} holds a library of another calling "
-                            "convention; delete that folder to rebuild it")
+    abi = _exported(library, f"{prefix}batch_abi")()
+    if signatures.get("abi") != ABI_VERSION or abi != ABI_VERSION:
+        raise Damaged("a library of another calling convention")
+    real_size = _exported(library, f"{prefix}batch_real_size")()
+    if real_size != ctypes.sizeof(ctypes.c_double):
+        kind = {4: "float", 16: "long double"}.get(real_size, f"{real_size}-byte")
+        raise CompilerError(
+            f"hybrid8.compiled: the library in {folder} computes in {kind} ({prefix}real is "
+            f"{real_size} bytes), the compiled path in double; remove -D{prefix.upper()}FLOAT "
+            f"(or what changes {prefix}real) from HYBRID8_CFLAGS or CC")
     compiled: dict[str, dict] = {kind: {} for kind in MODULES}
-    for entry in signatures["functions"]:
-        kind = entry["module"]
-        numpy_function = getattr(numpy_modules[kind], entry["name"], None)
-        try:
-            cfunction = library[entry["symbol"]]
-        except AttributeError:
-            raise CompilerError(f"hybrid8.compiled: the library in {folder} lacks "
-                                f"{entry['symbol']}; delete that folder to rebuild it") from None
-        compiled[kind][entry["name"]] = _entry_point(cfunction, entry, numpy_function)
+    try:
+        for entry in signatures["functions"]:
+            kind = entry["module"]
+            numpy_function = getattr(numpy_modules[kind], entry["name"], None)
+            try:
+                cfunction = library[entry["symbol"]]
+            except AttributeError:
+                raise Damaged(f"the library lacks {entry['symbol']}") from None
+            compiled[kind][entry["name"]] = _entry_point(cfunction, entry, numpy_function)
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as error:
+        raise Damaged(f"signatures.json is malformed ({type(error).__name__})") from None
     modules = {kind: _module(kind, numpy_modules[kind], compiled[kind]) for kind in MODULES}
     for module in modules.values():
         module.library = library
@@ -646,7 +500,10 @@ def _open(folder: Path, robot, numpy_modules: dict) -> CompiledRobot:
 
 def _source_module(name: str, path: Path) -> types.ModuleType:
     module = types.ModuleType(name)
-    exec(compile(path.read_text(encoding="utf-8"), str(path), "exec"), module.__dict__)
+    try:
+        exec(compile(path.read_text(encoding="utf-8"), str(path), "exec"), module.__dict__)
+    except (OSError, ValueError, SyntaxError) as error:
+        raise Damaged(f"{path.name} does not load ({type(error).__name__})") from None
     return module
 
 
@@ -671,10 +528,10 @@ def load(robot_file=None) -> CompiledRobot:
     if key in _loaded:
         return _loaded[key]
     folder = cache_folder() / f"{robot.name}-{_key(robot.sha256.encode(), _derivation_text())}"
-    if not (folder / LIBRARY).is_file():
-        _robot_file_build(robot, folder)
-    numpy_modules = {kind: _source_module(kind, folder / f"{kind}.py") for kind in MODULES}
-    _loaded[key] = _open(folder, robot, numpy_modules)
+    def open_entry(folder):
+        numpy_modules = {kind: _source_module(kind, folder / f"{kind}.py") for kind in MODULES}
+        return _open(folder, robot, numpy_modules)
+    _loaded[key] = ensure(folder, lambda folder: _robot_file_build(robot, folder), open_entry)
     return _loaded[key]
 
 
@@ -690,10 +547,9 @@ def _load_embedded(robot) -> CompiledRobot:
     header = (c_dir / f"{prefix}robot.h").read_text(encoding="utf-8")
     source = (c_dir / f"{prefix}robot.c").read_text(encoding="utf-8")
     folder = cache_folder() / f"{robot.name}-{_key(header.encode(), source.encode())}"
-    if not (folder / LIBRARY).is_file():
-        _embedded_build(robot, folder, header, source)
     numpy_modules = {kind: importlib.import_module(f"hybrid8.generated.{kind}") for kind in MODULES}
-    _loaded[key] = _open(folder, robot, numpy_modules)
+    _loaded[key] = ensure(folder, lambda folder: _embedded_build(robot, folder, header, source),
+                          lambda folder: _open(folder, robot, numpy_modules))
     return _loaded[key]
 
 

@@ -30,6 +30,30 @@ __all__ = ["RobotFileError", "Robot", "ParallelGeometry", "SerialGeometry", "Ser
 
 IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,31}")
 PREFIX = re.compile(r"[a-z][a-z0-9]{0,14}_")
+#: Name spaces that the C standard (C11 7.31, C23 cr_) or POSIX reserve for a header: the
+#: generated C defines upper-case macros PREFIX + NAME (M_PI for the prefix m_) and lower-case
+#: functions and types prefix + name, so a prefix opening one of these spaces may collide with
+#: a header that the code or its caller includes; [FRWX]_ would define F_OK ... X_OK of
+#: <unistd.h> (the generated OK status). (pattern on the upper- or lower-case prefix, the
+#: header)
+RESERVED_PREFIXES = tuple((re.compile(pattern), upper, header) for pattern, upper, header in (
+    (r"E[0-9A-Z]", True, "<errno.h>"), (r"FE_", True, "<fenv.h>"), (r"LC_", True, "<locale.h>"),
+    (r"SIG", True, "<signal.h>"), (r"PRI|SCN", True, "<inttypes.h>"),
+    (r"M_|FP_|MATH_", True, "<math.h>"), (r"FLT_|DBL_|LDBL_|DECIMAL_", True, "<float.h>"),
+    (r"ATOMIC_", True, "<stdatomic.h>"), (r"TIME_", True, "<time.h>"),
+    (r"TSS_|ONCE_|THRD_|MTX_", True, "<threads.h>"), (r"[FRWX]_", True, "<unistd.h>"), (r"(is|to)[a-z]", False, "<ctype.h>"),
+    (r"(str|mem|wcs)[a-z]", False, "<string.h>, <stdlib.h>"), (r"cr_", False, "<math.h>"),
+    (r"atomic_", False, "<stdatomic.h>"), (r"(cnd|mtx|thrd|tss)_", False, "<threads.h>"),
+))
+
+
+def reserved_prefix(prefix: str) -> str | None:
+    """Where ``prefix`` opens a reserved name space: ``"M_... (<math.h>)"``; else None."""
+    for pattern, upper, header in RESERVED_PREFIXES:
+        match = pattern.match(prefix.upper() if upper else prefix)
+        if match:
+            return f"{match.group(0)}... ({header})"
+    return None
 
 
 class RobotFileError(ValueError):
@@ -179,6 +203,11 @@ def _value(source: str, where: str, key: Key, value):
         if not isinstance(value, str) or not PREFIX.fullmatch(value):
             raise _fail(source, where, name, "must be lower-case letters and digits ending in '_' "
                                              f"(at most 16 characters, e.g. 'h8_'), got {value!r}")
+        reserved = reserved_prefix(value)
+        if reserved:
+            raise _fail(source, where, name, f"{value!r} gives names in {reserved}, which C or "
+                                             "POSIX reserve for that header (m_ would define M_PI "
+                                             "of <math.h>); choose another, e.g. 'h8_'")
         return value
     if key.kind == "text":
         if not isinstance(value, str):

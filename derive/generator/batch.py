@@ -46,7 +46,7 @@ from .render import environment
 __all__ = ["ABI_VERSION", "batch_signatures", "render_batch", "returns_status", "c_function"]
 
 #: Changes whenever the calling convention of the batch entry points changes.
-ABI_VERSION = 2
+ABI_VERSION = 3
 
 TEMPLATE = "c/robot_batch.c.jinja"
 
