@@ -163,6 +163,21 @@ def _writable_folder(out: Path) -> None:
 
 
 def cmd_generate(args) -> int:
+    """``generate``; an interrupt (Ctrl-C, SIGTERM) ends it with one line and 130/143, its
+    worker processes killed and the folder whole (old or new)."""
+    from ..generator.interrupt import exit_status, interrupts_raise
+    stage = ["before writing"]
+    try:
+        with interrupts_raise():
+            return _generate(args, stage)
+    except KeyboardInterrupt as interrupt:
+        where = ("nothing was written" if stage[0] == "before writing" else
+                 f"{stage[0]} holds its old or its new files, never a mix")
+        print(f"hybrid8 generate: interrupted; {where}", file=sys.stderr)
+        return exit_status(interrupt)
+
+
+def _generate(args, stage: list) -> int:
     from ..generator import OutputError, check_tree, generate_tree, write_tree
     robot = load_robot(args.robot, prefix=args.prefix) if args.robot is not None else load_robot(prefix=args.prefix)
     if args.out is not None and args.out == "":
@@ -186,6 +201,7 @@ def cmd_generate(args) -> int:
             return 1
         say(f"generate --check: {out} is up to date ({len(tree.files)} files, {elapsed:.1f} s)")
         return 0
+    stage[0] = str(out)
     try:
         changed = write_tree(tree, out, robot, force=args.force)
     except OutputError as error:

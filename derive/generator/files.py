@@ -15,12 +15,22 @@ symlink at a destination is replaced by a regular file, never followed. Failures
 """
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
+import shutil
+import signal
 import tempfile
+import threading
 from pathlib import Path
 
-__all__ = ["OutputError", "describe", "atomic_write", "write_files", "check_destination"]
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX
+    fcntl = None
+
+__all__ = ["OutputError", "describe", "atomic_write", "write_files", "check_destination",
+           "replace_folder", "folder_lock", "recover_folder"]
 
 
 class OutputError(Exception):
@@ -130,3 +140,181 @@ def write_files(root: str | os.PathLike, files: dict[str, str], remove: tuple[st
             except OSError:
                 pass
     return changed
+
+
+# --------------------------------------------------------------------------- whole folders
+
+def _siblings(root: Path, kind: str) -> list[Path]:
+    """The temporary folders of an earlier replacement of ``root`` (``kind``: "new" or "old")."""
+    if not root.parent.is_dir():
+        return []
+    return sorted(root.parent.glob(f".{root.name}.{kind}-*"))
+
+
+def recover_folder(root: str | os.PathLike) -> None:
+    """Undo what a replacement killed midway (SIGKILL, power loss) left beside ``root``: a
+    ``root`` renamed aside but not replaced is renamed back; leftover temporary folders go."""
+    root = Path(root)
+    old = _siblings(root, "old")
+    if old and not os.path.lexists(root):
+        os.rename(old[-1], root)
+        old = old[:-1]
+    for leftover in [*old, *_siblings(root, "new")]:
+        shutil.rmtree(leftover, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def folder_lock(root: str | os.PathLike, wait: bool = True):
+    """An exclusive advisory lock for replacing ``root``: ``flock`` on its parent folder (a
+    lock file inside ``root`` would be swapped away with it; none is left beside it). With
+    ``wait`` false a lock held by another process raises :class:`OutputError`. No lock where
+    flock is missing (not POSIX)."""
+    root = Path(root)
+    parent = root.parent if str(root.parent) else Path(".")
+    if fcntl is None:
+        yield
+        return
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        descriptor = os.open(parent, os.O_RDONLY)
+    except OSError as error:
+        raise OutputError(f"{parent}: cannot lock it ({describe(error)})") from None
+    try:
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            raise OutputError(f"{root}: another process is replacing it; try again when it "
+                              "has finished") from None
+        yield
+    finally:
+        os.close(descriptor)
+
+
+def _mirror(old: Path, new: Path, skip: set[str]) -> None:
+    """Recreate ``old`` under the empty folder ``new`` without the relative paths in ``skip``:
+    files as hard links (copies where the file system refuses links), symlinks as symlinks."""
+    for folder, folders, names in os.walk(old):
+        relative = Path(folder).relative_to(old)
+        for name in folders:
+            source = Path(folder) / name
+            if source.is_symlink():
+                os.symlink(os.readlink(source), new / relative / name)
+            else:
+                (new / relative / name).mkdir()
+                shutil.copymode(source, new / relative / name)
+        folders[:] = [name for name in folders if not (Path(folder) / name).is_symlink()]
+        for name in names:
+            if (relative / name).as_posix() in skip:
+                continue
+            source, target = Path(folder) / name, new / relative / name
+            if source.is_symlink():
+                os.symlink(os.readlink(source), target)
+                continue
+            try:
+                os.link(source, target)
+            except OSError:
+                shutil.copy2(source, target)
+
+
+def _check_paths(root: Path, files: dict[str, str]) -> None:
+    """Refuse a tree path whose folder in ``root`` is a symlink or a file, or which is a
+    folder there (the replacement would follow or drop them)."""
+    for relative in sorted(files):
+        path = root
+        for part in Path(relative).parts[:-1]:
+            path = path / part
+            if path.is_symlink():
+                raise OutputError(f"{path}: is a symlink; not following it (replace it by a "
+                                  "folder)")
+            if os.path.lexists(path) and not path.is_dir():
+                raise OutputError(f"{path}: not a directory")
+        destination = root / relative
+        if destination.is_dir() and not destination.is_symlink():
+            raise OutputError(f"{destination}: is a directory")
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM held back (delivered on exit) while two renames must both happen."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def replace_folder(root: str | os.PathLike, files: dict[str, str],
+                   remove: tuple[str, ...] = ()) -> list[str]:
+    """Replace the folder ``root`` as a whole by one holding ``files`` (relative path -> text):
+    the new folder is built beside it (``.NAME.new-*``: the old folder's other contents as hard
+    links, minus ``remove``, plus ``files``), then swapped in by two renames (the old folder
+    to ``.NAME.old-*``, the new one to ``root``), the old one deleted. An error or interrupt
+    at any point leaves the old folder as it was; a process killed between the two renames
+    leaves the old one beside ``root``, put back by :func:`recover_folder`. Call under
+    :func:`folder_lock`. Returns the relative paths whose content changed (nothing is
+    replaced when none did and nothing is to be removed)."""
+    if str(root) == "":
+        raise OutputError("output folder: the path is empty")
+    root = Path(os.path.realpath(root)) if Path(root).is_symlink() else Path(root)
+    if os.path.lexists(root) and not root.is_dir():
+        raise OutputError(f"{root}: not a directory")
+    exists = root.is_dir()
+    if exists:
+        _check_paths(root, files)
+    changed = [relative for relative, text in sorted(files.items())
+               if not (exists and (root / relative).is_file() and not (root / relative).is_symlink()
+                       and (root / relative).read_bytes() == text.encode("utf-8"))]
+    remove = tuple(r for r in remove if exists and os.path.lexists(root / r))
+    if exists and not changed and not remove:
+        return []
+    parent = root.parent if str(root.parent) else Path(".")
+    new = aside = None
+    swapped = False
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        new = Path(tempfile.mkdtemp(prefix=f".{root.name}.new-", dir=parent))
+        if exists:
+            shutil.copymode(root, new)
+            _mirror(root, new, set(changed) | set(remove))
+        else:
+            os.chmod(new, 0o777 & ~_umask())
+        for relative in changed:
+            destination = new / relative
+            destination.parent.mkdir(parents=True, exist_ok=True)
+            with open(destination, "wb") as stream:
+                stream.write(files[relative].encode("utf-8"))
+                stream.flush()
+                os.fsync(stream.fileno())
+            os.chmod(destination, 0o644)
+        with _signals_held():
+            if exists:
+                aside = Path(tempfile.mkdtemp(prefix=f".{root.name}.old-", dir=parent))
+                os.rename(root, aside)
+            try:
+                os.rename(new, root)
+            except OSError:
+                if aside is not None:
+                    os.rename(aside, root)
+                    aside = None
+                raise
+            new, swapped = None, True
+    except OSError as error:
+        where = error.filename or root
+        raise OutputError(f"{where}: cannot write it ({describe(error)})") from None
+    finally:
+        if new is not None:
+            shutil.rmtree(new, ignore_errors=True)
+        # kept only where it holds the old folder and could not be put back (recover_folder)
+        if aside is not None and (swapped or not any(aside.iterdir())):
+            shutil.rmtree(aside, ignore_errors=True)
+    return changed
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

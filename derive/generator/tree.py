@@ -8,10 +8,11 @@ check it against a folder (``hybrid8 generate``, ``--check``).
 """
 from __future__ import annotations
 
-import concurrent.futures
 import multiprocessing
+import multiprocessing.connection
 import os
 import re
+import signal
 import threading
 import time
 from pathlib import Path
@@ -20,7 +21,8 @@ from ..dynamics import dynamics_programs
 from ..kinematics import geometry_programs, kinematics_programs
 from ..robot import Robot, RobotFileError
 from .emit import FoldedConstantError
-from .files import OutputError, write_files
+from .files import OutputError, folder_lock, recover_folder, replace_folder
+from .interrupt import Terminated
 from .render import GeneratedTree, print_program, render_printed, render_tree
 
 __all__ = ["generate_tree", "write_tree", "check_tree", "generated_origin", "GeneratedTree",
@@ -93,14 +95,14 @@ def generate_tree(robot: Robot, progress=None, jobs: int | None = None) -> Gener
             f"printing {print_seconds:.1f} s ({cpu_seconds:.1f} s CPU)")
 
     if jobs > 1:
-        context = multiprocessing.get_context("fork")
-        with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=context) as pool:
-            futures = {pool.submit(_derive_and_print, kind, robot): kind for kind in order}
-            for future in concurrent.futures.as_completed(futures):
-                try:
-                    done(*future.result())
-                except FoldedConstantError as error:
-                    raise _refuse_constant(robot, futures[future], error) from None
+        workers = _in_workers(order, robot, jobs)
+        try:
+            for kind, outcome in workers:
+                if isinstance(outcome, FoldedConstantError):
+                    raise _refuse_constant(robot, kind, outcome) from None
+                done(*outcome)
+        finally:
+            workers.close()
     else:
         for kind in order:
             try:
@@ -113,6 +115,68 @@ def generate_tree(robot: Robot, progress=None, jobs: int | None = None) -> Gener
     tree.seconds["cse"] = sum(r[2] for r in results.values())
     tree.seconds["wall"] = time.perf_counter() - start
     return tree
+
+
+def _worker(kind: str, robot: Robot, connection) -> None:
+    """A forked worker: send (kind, result or FoldedConstantError) and exit. An interrupt
+    or termination ends it at once, silently (the parent reports it)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        outcome = _derive_and_print(kind, robot)
+    except FoldedConstantError as error:
+        outcome = error
+    except BaseException as error:                    # a bug: the parent raises it
+        outcome = RuntimeError(f"{kind}: {type(error).__name__}: {error}")
+    try:
+        connection.send((kind, outcome))
+        connection.close()
+    except OSError:                                   # the parent is gone: nobody to tell
+        pass
+
+
+def _in_workers(order: list[str], robot: Robot, jobs: int):
+    """Yield (kind, result of :func:`_derive_and_print` or its FoldedConstantError) for each
+    group, derived in at most ``jobs`` forked processes at once. Whatever ends the caller
+    (an exception, KeyboardInterrupt, a closed generator) kills and reaps the workers still
+    running, so none is left behind and none outlives the command."""
+    context = multiprocessing.get_context("fork")
+    waiting, running = list(order), {}
+    try:
+        while waiting or running:
+            while waiting and len(running) < jobs:
+                kind = waiting.pop(0)
+                receiver, sender = context.Pipe(duplex=False)
+                process = context.Process(target=_worker, args=(kind, robot, sender), daemon=True)
+                process.start()
+                sender.close()
+                running[receiver] = process
+            for receiver in multiprocessing.connection.wait(list(running)):
+                process = running.pop(receiver)
+                try:
+                    kind, outcome = receiver.recv()
+                except EOFError:
+                    process.join()
+                    # killed by the signal that is interrupting this process too (Ctrl-C
+                    # reaches the whole process group): report the interrupt, not a bug
+                    if process.exitcode == -signal.SIGTERM:
+                        raise Terminated() from None
+                    if process.exitcode == -signal.SIGINT:
+                        raise KeyboardInterrupt() from None
+                    raise RuntimeError(f"a worker process of generate ended with status "
+                                       f"{process.exitcode}") from None
+                finally:
+                    receiver.close()
+                process.join()
+                if isinstance(outcome, RuntimeError):
+                    raise outcome
+                yield kind, outcome
+    finally:
+        for receiver, process in running.items():
+            if process.is_alive():
+                process.kill()
+            process.join()
+            receiver.close()
 
 
 #: The banner line that records the robot file a generated file came from.
@@ -146,8 +210,21 @@ def write_tree(tree: GeneratedTree, out: Path, robot: Robot, force: bool = False
     Refuses (:class:`OutputError`, naming ``--force``) to replace code generated from another
     robot file (another file name in the banners: an edited version of the same file, whose
     hash has changed, is regenerated in place), or a file hybrid8 did not generate. Generated files of this robot that the tree
-    no longer has (another prefix, say) are removed."""
+    no longer has (another prefix, say) are removed.
+
+    The folder is replaced as a whole (:func:`hybrid8.generator.files.replace_folder`: never a
+    mix of old and new files), under a lock (:func:`~hybrid8.generator.files.folder_lock`): a
+    second run into the same folder waits for the first, then checks what it wrote."""
     out = Path(out)
+    with folder_lock(out):
+        try:
+            recover_folder(out)
+        except OSError as error:
+            raise OutputError(f"{out}: cannot restore it from an interrupted run ({error})") from None
+        return _write_locked(tree, out, robot, force)
+
+
+def _write_locked(tree: GeneratedTree, out: Path, robot: Robot, force: bool) -> list[str]:
     stale = []
     for relative in _existing_files(out):
         origin = generated_origin(out / relative)
@@ -163,7 +240,7 @@ def write_tree(tree: GeneratedTree, out: Path, robot: Robot, force: bool = False
                               "replace it")
         if relative not in tree.files:
             stale.append(relative)
-    return write_files(out, tree.files, remove=tuple(stale))
+    return replace_folder(out, tree.files, remove=tuple(stale))
 
 
 def check_tree(tree: GeneratedTree, out: Path) -> list[str]:
