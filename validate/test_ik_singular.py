@@ -173,10 +173,11 @@ def test_ik5_free_angle_rule():
 def test_ik5_scaled_inputs(lib):
     """Any finite input either succeeds exactly or fails with a status: axes of any length
     (scaled before squaring), huge tool points (UNREACHABLE), axes too small to be a
-    direction (every component below TINY: BAD_ARGUMENT)."""
+    direction (zero, or the sum of the absolute components at most 4 AXIS_FLOOR = 2^-998,
+    where the reciprocal of a quarter of it would overflow: BAD_ARGUMENT)."""
     q = sweep("wrist +90", 7)[::5]
     T = kin.serial_fk(q)
-    for scale in (1e-11, 1e-3, 1e150, 1e300, 1.7e308):
+    for scale in (1e-300, 1e-150, 1e-11, 1e-3, 1e150, 1e300, 1.7e308):
         axis = T[:, :3, 0] * scale
         for call in (kin.serial_ik5, lambda p, a: lib.serial_ik5(p, a)):
             result = call(T[:, :3, 3], axis)
@@ -188,10 +189,61 @@ def test_ik5_scaled_inputs(lib):
         _, status = kin.serial_ik5(point, [1.0, 0.0, 0.0])
         assert status == kin.UNREACHABLE
         assert lib.serial_ik5(point, [1.0, 0.0, 0.0])[0] == lib.status["H8_E_UNREACHABLE"]
-    for axis in ([1e-13, 0.0, 0.0], [0.0, 0.0, 0.0], [1e-300, -1e-300, 1e-300]):
+    for axis in ([2.0**-1000, 0.0, 0.0], [0.0, 0.0, 0.0], [1e-310, -1e-310, 1e-310],
+                 [5e-324, 0.0, 0.0], [0.0, -0.0, 0.0]):
         _, status = kin.serial_ik5([0.3, 0.1, 0.2], axis)
         assert status == kin.BAD_ARGUMENT
         assert lib.serial_ik5([0.3, 0.1, 0.2], axis)[0] == lib.status["H8_E_BAD_ARGUMENT"]
+
+
+#: Axis lengths of the scale-invariance test: powers of two (the scaling is then exact, so
+#: the solutions must be bitwise those of the unit axis) and decimal ones (rounded: equal to
+#: 1e-12 rad).
+EXACT_SCALES = [2.0**-990, 2.0**-500, 2.0**-35, 2.0**40, 2.0**600, 2.0**1000]
+DECIMAL_SCALES = [1e-300, 1e-150, 1e-10, 1e-3, 7.0, 1e200, 1e300]
+
+
+def _targets_and_unit_solutions(seed: int):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(LIMITS[:, 0], LIMITS[:, 1], (40, 5))
+    T = kin.serial_fk(q)
+    point, axis = T[:, :3, 3], T[:, :3, 0]
+    theta, status = kin.serial_ik5(point, axis)
+    assert np.all(status == 0)
+    return point, axis, theta
+
+
+@pytest.mark.parametrize("scale", EXACT_SCALES + DECIMAL_SCALES)
+def test_ik5_axis_length_does_not_matter(lib, scale):
+    """The 5-D IK of a tool axis scaled by 1e-300 ... 1e300 (also 1e-10, 1e-150, 1e200, which
+    were refused as zero or overflowed) gives the unit axis's solutions: serial_ik5,
+    serial_ik5_frames and the whole robot's ik5, generated NumPy and C."""
+    point, axis, theta = _targets_and_unit_solutions(11)
+    exact = scale in EXACT_SCALES
+    atol = 0.0 if exact else 1e-12
+
+    def same(label, got, want):
+        diff = np.abs(_wrap(got - want)).max()
+        record(f"ik5 axis x {scale:g} {label}", diff)
+        assert diff <= atol, f"{label}: {diff:.3g} rad off for an axis scaled by {scale:g}"
+
+    got, status = kin.serial_ik5(point, axis * scale)
+    assert np.all(status == 0), np.unique(status)
+    same("NumPy", got, theta)
+    frames, zaxis, status = kin.serial_ik5_frames(point, axis * scale)
+    frames_unit, zaxis_unit, _ = kin.serial_ik5_frames(point, axis)
+    assert np.all(status == 0)
+    same("NumPy frames", frames, frames_unit)
+    assert np.abs(zaxis - zaxis_unit).max() <= (0.0 if exact else 1e-12)
+    c_status, out = lib.serial_ik5(point, axis * scale)
+    assert np.all(c_status == 8)
+    c_unit = lib.serial_ik5(point, axis)[1]["theta"]
+    same("C", out["theta"], c_unit)
+    platform = np.array([0.0, 0.0, 0.5])
+    phi_unit, theta_unit, status_unit = kin.ik5(platform, point[:5], axis[:5])
+    phi, theta_whole, status = kin.ik5(platform, point[:5], axis[:5] * scale)
+    np.testing.assert_array_equal(status, status_unit)
+    same("NumPy ik5", theta_whole[status == 0], theta_unit[status == 0])
 
 
 # --------------------------------------------------------------------------- 6-D task

@@ -50,6 +50,9 @@
 #ifndef H8_TINY
 #define H8_TINY H8_R(1e-9)
 #endif
+#ifndef H8_AXIS_FLOOR
+#define H8_AXIS_FLOOR H8_R(7.888609052210118e-31)
+#endif
 #ifndef H8_IK6_TOL
 #define H8_IK6_TOL H8_R(1e-4)
 #endif
@@ -69,6 +72,9 @@
 #endif
 #ifndef H8_TINY
 #define H8_TINY H8_R(1e-12)
+#endif
+#ifndef H8_AXIS_FLOOR
+#define H8_AXIS_FLOOR H8_R(9.332636185032189e-302)
 #endif
 #ifndef H8_IK6_TOL
 #define H8_IK6_TOL H8_R(1e-9)
@@ -514,7 +520,7 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2])
     return 0;
 }
 
-/* h8_serial_ik5: 102 mul, 48 add, 5 div, 28 calls, 11 selects. */
+/* h8_serial_ik5: 101 mul, 48 add, 5 div, 28 calls, 11 selects. */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5])
 {
     if (!(isfinite(point[0]) && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0])
@@ -529,7 +535,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_AXIS_FLOOR)) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
     const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
@@ -668,7 +674,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     return 8;
 }
 
-/* h8_serial_ik5_frames: 134 mul, 62 add, 7 div, 28 calls, 19 selects. */
+/* h8_serial_ik5_frames: 133 mul, 62 add, 7 div, 28 calls, 19 selects. */
 int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5],
                          h8_real zaxis[8][3])
 {
@@ -684,7 +690,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_AXIS_FLOOR)) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
     const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
@@ -887,7 +893,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     return 8;
 }
 
-/* h8_serial_ik6_branches: 403 mul, 218 add, 31 div, 89 calls, 59 selects. */
+/* h8_serial_ik6_branches: 402 mul, 218 add, 31 div, 89 calls, 59 selects. */
 int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4],
                            h8_real deviation[4], h8_real distance[4])
 {
@@ -911,7 +917,7 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(T_4);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(T_8);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_AXIS_FLOOR)) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = T_0*axis_inv_scale;
     const h8_real axis_scaled_1 = T_4*axis_inv_scale;
@@ -2130,7 +2136,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     return 0;
 }
 
-/* h8_ik5: 162 mul, 96 add, 8 div, 37 calls, 11 selects. */
+/* h8_ik5: 161 mul, 96 add, 8 div, 37 calls, 11 selects. */
 int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3],
            h8_real theta[8][5])
 {
@@ -2215,7 +2221,7 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_AXIS_FLOOR)) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
     const h8_real axis_scaled_1 = axis_1*axis_inv_scale;

@@ -109,7 +109,7 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2]);
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
  *   H8_E_UNREACHABLE, H8_E_SINGULAR.
- * Cost: 102 mul, 48 add, 5 div, 28 calls, 11 selects.
+ * Cost: 101 mul, 48 add, 5 div, 28 calls, 11 selects.
  */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5]);
 
@@ -124,7 +124,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
  *   zaxis [8x3]: tool frame z axis of each branch, base axes
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
  *   H8_E_UNREACHABLE, H8_E_SINGULAR.
- * Cost: 134 mul, 62 add, 7 div, 28 calls, 19 selects.
+ * Cost: 133 mul, 62 add, 7 div, 28 calls, 19 selects.
  */
 int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5],
                          h8_real zaxis[8][3]);
@@ -144,7 +144,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
  *       point and axis, rad
  * Returns 4 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
  *   H8_E_UNREACHABLE, H8_E_SINGULAR, H8_E_OVERFLOW.
- * Cost: 403 mul, 218 add, 31 div, 89 calls, 59 selects.
+ * Cost: 402 mul, 218 add, 31 div, 89 calls, 59 selects.
  */
 int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4],
                            h8_real deviation[4], h8_real distance[4]);
@@ -232,7 +232,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
  *   theta [8x5]: arm angles per arm branch, rad
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_SINGULAR,
  *   H8_E_UNREACHABLE, H8_E_BAD_ARGUMENT.
- * Cost: 162 mul, 96 add, 8 div, 37 calls, 11 selects.
+ * Cost: 161 mul, 96 add, 8 div, 37 calls, 11 selects.
  */
 int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3],
            h8_real theta[8][5]);

@@ -80,7 +80,7 @@ int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8
  *   theta [8x5]: joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
  * Returns 8 (the number of solutions) on success; fails with H8_E_NONFINITE, H8_E_BAD_ARGUMENT,
  *   H8_E_UNREACHABLE, H8_E_SINGULAR.
- * Cost: 118 mul, 53 add, 7 div, 28 calls, 11 selects.
+ * Cost: 117 mul, 53 add, 7 div, 28 calls, 11 selects.
  */
 int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h8_real axis[3],
                     h8_real theta[8][5]);

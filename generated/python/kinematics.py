@@ -26,6 +26,7 @@ NOT_5DOF = -5
 OVERFLOW = -6
 SQRT_TOL = 1e-10
 TINY = 1e-12
+AXIS_FLOOR = 9.332636185032189e-302
 IK6_TOL = 1e-09
 IK6_FLOOR = 1.4901161193847656e-08
 
@@ -742,7 +743,7 @@ def serial_ik5(point, axis):
     Returns theta, status:
     theta: (..., 8x5) joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 102 mul, 48 add, 5 div, 28 calls, 11 selects.
+    Cost per evaluation: 101 mul, 48 add, 5 div, 28 calls, 11 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_ik5_one).
     one = _one((point, 3), (axis, 3))
@@ -781,7 +782,7 @@ def serial_ik5(point, axis):
             axis_quarter_2 = (0.25)*np.abs(axis_2)
             axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
             del axis_quarter_0, axis_quarter_1, axis_quarter_2
-            _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
+            _fail(status, ~((axis_scale > AXIS_FLOOR)), BAD_ARGUMENT)
             axis_inv_scale = (1.0/(axis_scale))
             del axis_scale
             axis_scaled_0 = axis_0*axis_inv_scale
@@ -991,7 +992,7 @@ def _serial_ik5_one(point, axis):
     axis_quarter_1 = (0.25)*abs(axis_1)
     axis_quarter_2 = (0.25)*abs(axis_2)
     axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
-    if not (abs(4.0*axis_scale) > TINY): raise _Failed(BAD_ARGUMENT)
+    if not ((axis_scale > AXIS_FLOOR)): raise _Failed(BAD_ARGUMENT)
     axis_inv_scale = (1.0/(axis_scale))
     axis_scaled_0 = axis_0*axis_inv_scale
     axis_scaled_1 = axis_1*axis_inv_scale
@@ -1139,7 +1140,7 @@ def serial_ik5_frames(point, axis):
     theta: (..., 8x5) joint angles per branch, rad; branch = shoulder + 2 elbow + 4 wrist
     zaxis: (..., 8x3) tool frame z axis of each branch, base axes
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 134 mul, 62 add, 7 div, 28 calls, 19 selects.
+    Cost per evaluation: 133 mul, 62 add, 7 div, 28 calls, 19 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_ik5_frames_one).
     one = _one((point, 3), (axis, 3))
@@ -1182,7 +1183,7 @@ def serial_ik5_frames(point, axis):
             axis_quarter_2 = (0.25)*np.abs(axis_2)
             axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
             del axis_quarter_0, axis_quarter_1, axis_quarter_2
-            _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
+            _fail(status, ~((axis_scale > AXIS_FLOOR)), BAD_ARGUMENT)
             axis_inv_scale = (1.0/(axis_scale))
             del axis_scale
             axis_scaled_0 = axis_0*axis_inv_scale
@@ -1493,7 +1494,7 @@ def _serial_ik5_frames_one(point, axis):
     axis_quarter_1 = (0.25)*abs(axis_1)
     axis_quarter_2 = (0.25)*abs(axis_2)
     axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
-    if not (abs(4.0*axis_scale) > TINY): raise _Failed(BAD_ARGUMENT)
+    if not ((axis_scale > AXIS_FLOOR)): raise _Failed(BAD_ARGUMENT)
     axis_inv_scale = (1.0/(axis_scale))
     axis_scaled_0 = axis_0*axis_inv_scale
     axis_scaled_1 = axis_1*axis_inv_scale
@@ -1710,7 +1711,7 @@ def serial_ik6_branches(T):
     distance: (..., 4) rotation about the tool axis to the nearest reachable pose with the same tool
         point and axis, rad
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 403 mul, 218 add, 31 div, 89 calls, 59 selects.
+    Cost per evaluation: 402 mul, 218 add, 31 div, 89 calls, 59 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_ik6_branches_one).
     one = _one((T, 16, (4, 4)))
@@ -1754,7 +1755,7 @@ def serial_ik6_branches(T):
             axis_quarter_2 = (0.25)*np.abs(T_8)
             axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
             del axis_quarter_0, axis_quarter_1, axis_quarter_2
-            _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
+            _fail(status, ~((axis_scale > AXIS_FLOOR)), BAD_ARGUMENT)
             axis_inv_scale = (1.0/(axis_scale))
             del axis_scale
             axis_scaled_0 = T_0*axis_inv_scale
@@ -2422,7 +2423,7 @@ def _serial_ik6_branches_one(T):
     axis_quarter_1 = (0.25)*abs(T_4)
     axis_quarter_2 = (0.25)*abs(T_8)
     axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
-    if not (abs(4.0*axis_scale) > TINY): raise _Failed(BAD_ARGUMENT)
+    if not ((axis_scale > AXIS_FLOOR)): raise _Failed(BAD_ARGUMENT)
     axis_inv_scale = (1.0/(axis_scale))
     axis_scaled_0 = T_0*axis_inv_scale
     axis_scaled_1 = T_4*axis_inv_scale
@@ -4560,7 +4561,7 @@ def ik5(p, point, axis):
     phi: (..., 8x3) actuator angles per leg combination, rad
     theta: (..., 8x5) arm angles per arm branch, rad
     status: (...,) int8, 0 where the result exists
-    Cost per evaluation: 162 mul, 96 add, 8 div, 37 calls, 11 selects.
+    Cost per evaluation: 161 mul, 96 add, 8 div, 37 calls, 11 selects.
     """
     # One configuration (1-D float64 inputs): evaluated on Python floats (_ik5_one).
     one = _one((p, 3), (point, 3), (axis, 3))
@@ -4699,7 +4700,7 @@ def ik5(p, point, axis):
             axis_quarter_2 = (0.25)*np.abs(axis_2)
             axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
             del axis_quarter_0, axis_quarter_1, axis_quarter_2
-            _fail(status, ~(np.abs(4.0*axis_scale) > TINY), BAD_ARGUMENT)
+            _fail(status, ~((axis_scale > AXIS_FLOOR)), BAD_ARGUMENT)
             axis_inv_scale = (1.0/(axis_scale))
             del axis_scale
             axis_scaled_0 = axis_0*axis_inv_scale
@@ -5021,7 +5022,7 @@ def _ik5_one(p, point, axis):
     axis_quarter_1 = (0.25)*abs(axis_1)
     axis_quarter_2 = (0.25)*abs(axis_2)
     axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
-    if not (abs(4.0*axis_scale) > TINY): raise _Failed(BAD_ARGUMENT)
+    if not ((axis_scale > AXIS_FLOOR)): raise _Failed(BAD_ARGUMENT)
     axis_inv_scale = (1.0/(axis_scale))
     axis_scaled_0 = axis_0*axis_inv_scale
     axis_scaled_1 = axis_1*axis_inv_scale
