@@ -72,25 +72,32 @@ from .compiled_cache import (  # noqa: F401 (the flags: documented here, defined
     Damaged, _derivation_text, _flags, _key, _say, build, cache_folder, compiler, ensure)
 
 __all__ = ["CompilerError", "CompiledRobot", "load", "cache_folder", "compiler", "threads",
-           "kinematics", "dynamics"]
+           *MODULES]
 
 
 @dataclass
 class CompiledRobot:
-    """The compiled modules of one robot: ``kinematics`` and ``dynamics`` (module objects with
-    the functions of the generated NumPy modules), ``robot`` (:class:`hybrid8.robot.Robot`)
-    and ``folder`` (the cache folder holding the library, its sources and signatures)."""
+    """The compiled modules of one robot: ``kinematics``, ``dynamics`` (every group with a
+    NumPy module, :mod:`hybrid8.generator.groups`: module objects with the functions of the
+    generated NumPy modules, also in ``modules`` by name), ``robot``
+    (:class:`hybrid8.robot.Robot`) and ``folder`` (the cache folder holding the library, its
+    sources and signatures)."""
     robot: object
-    kinematics: types.ModuleType
-    dynamics: types.ModuleType
     folder: Path
+    modules: dict
+
+    def __getattr__(self, name: str):
+        modules = self.__dict__.get("modules") or {}
+        if name in modules:
+            return modules[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
 
 
 def _programs(robot) -> dict:
-    from ..dynamics import dynamics_programs
-    from ..kinematics import kinematics_programs
-    return {"kinematics": kinematics_programs(robot), "dynamics": dynamics_programs(robot)}
+    """The programs of every group with a NumPy module (:mod:`hybrid8.generator.groups`)."""
+    from ..generator.groups import derive_group
+    return {kind: derive_group(kind, robot) for kind in MODULES}
 
 
 def _declared(header: str, prefix: str, program) -> bool:
@@ -495,7 +502,7 @@ def _bind(folder: Path, robot, numpy_modules: dict, library, signatures: dict) -
     modules = {kind: _module(kind, numpy_modules[kind], compiled[kind]) for kind in MODULES}
     for module in modules.values():
         module.library = library
-    return CompiledRobot(robot=robot, folder=folder, **modules)
+    return CompiledRobot(robot=robot, folder=folder, modules=modules)
 
 
 def _source_module(name: str, path: Path) -> types.ModuleType:

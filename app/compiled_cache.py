@@ -25,6 +25,8 @@ from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
+from ..generator.groups import numpy_groups as _numpy_groups
+
 try:
     import fcntl
 except ImportError:  # pragma: no cover - not POSIX
@@ -48,7 +50,8 @@ PORTABLE_FLAGS = ("-O3",)
 FIXED_FLAGS = ("-std=c99", "-ffp-contract=off", "-fPIC", "-shared", "-fvisibility=hidden",
                "-Werror=implicit-function-declaration")
 LIBRARY = "libhybrid8_batch.so"
-MODULES = ("kinematics", "dynamics")
+#: The compiled modules: the program groups with a NumPy module (hybrid8.generator.groups).
+MODULES = _numpy_groups()
 #: The record of an entry's files (name -> [size, sha256]), written last by the build.
 MANIFEST = "build.json"
 

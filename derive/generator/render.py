@@ -20,6 +20,8 @@ from ..robot_schema import key_of
 from ..program import (DTYPES, STATUS, STATUS_MEANING, TOLERANCES, Call, Check, CosSin, Count,
                        Program, Require, Sqrt)
 from ..robot import Robot
+from .groups import group as group_named
+from .groups import numpy_groups
 from .emit import Atan2s, check_float_range, count_operations, gather_atan2, lower
 from .printers import (LINE_WIDTH, CPrinter, NumPyPrinter, ScalarPrinter, c_atan2_names,
                        c_call_names, c_cos_sin_names, c_lines, float_literal, input_slice,
@@ -364,9 +366,9 @@ def _banner(robot: Robot, template: str) -> list[str]:
 def render_tree(robot: Robot, groups: dict[str, list[Program]]) -> GeneratedTree:
     """The whole generated tree for the programs of ``robot``.
 
-    ``groups``: module name ("kinematics", "dynamics", "geometry") -> programs; each group but
-    "geometry" becomes one NumPy module, all of them one C header and source ("geometry": the
-    runtime-geometry pair)."""
+    ``groups``: group name (:data:`hybrid8.generator.groups.GROUPS`) -> programs; each group
+    with a NumPy module becomes that module, all of them one C header and source (the
+    runtime-geometry programs: their own pair)."""
     if isinstance(groups, list):
         groups = {"kinematics": groups}
     start = time.perf_counter()
@@ -393,8 +395,9 @@ def render_printed(robot: Robot, printed: dict[str, list[dict]]) -> GeneratedTre
     macro = prefix.upper()
     c_functions = [f["c"] for f in functions if not f["runtime_geometry"]]
     geometry_functions = [f["c"] for f in functions if f["runtime_geometry"]]
+    modules = numpy_groups()
     py_functions = {kind: [f["numpy"] for f in group if f["numpy"] is not None]
-                    for kind, group in printed.items() if kind != "geometry"}
+                    for kind, group in printed.items() if kind in modules}
     operations = {f["name"]: f["operations"] for f in functions}
     status = [(f"{macro}E_{k}", v, _wrap_text(STATUS_MEANING[k] + " */",
                                               f"#define {macro}E_{k} ({v}) /* ", "   ")[:-3])
@@ -406,7 +409,7 @@ def render_printed(robot: Robot, printed: dict[str, list[dict]]) -> GeneratedTre
                 for name, key, doc in GEOMETRY]
     common = {"prefix": prefix, "PREFIX": macro, "robot": robot.name, "geometry": geometry,
               "status": status, "status_py": list(STATUS.items()), "header": header,
-              "geometry_header": geometry_header,
+              "geometry_header": geometry_header, "modules": sorted(modules),
               "tolerances": [(name, _c_scientific(t.double), _c_scientific(t.single), t.doc)
                              for name, t in TOLERANCES.items()],
               "tolerances_py": [(name, float_literal(t.double)) for name, t in TOLERANCES.items()]}
@@ -417,9 +420,8 @@ def render_printed(robot: Robot, printed: dict[str, list[dict]]) -> GeneratedTre
             ("c/robot_geometry.h.jinja", f"c/{prefix}robot_geometry.h", geometry_functions),
             ("c/robot_geometry.c.jinja", f"c/{prefix}robot_geometry.c", geometry_functions),
             ("cmake/CMakeLists.txt.jinja", "c/CMakeLists.txt", []),
-            ("python/kinematics.py.jinja", "python/kinematics.py",
-             py_functions.get("kinematics", [])),
-            ("python/dynamics.py.jinja", "python/dynamics.py", py_functions.get("dynamics", [])),
+            *[(group_named(name).template, f"python/{name}.py", py_functions.get(name, []))
+              for name in modules],
             ("python/__init__.py.jinja", "python/__init__.py", [])]:
         files[path] = env.get_template(template).render(
             banner=_banner(robot, template), functions=group, **common)

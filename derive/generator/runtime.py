@@ -25,7 +25,8 @@ def module_from_source(name: str, source: str) -> types.ModuleType:
 
 
 def numpy_module(robot: Robot, kind: str = "kinematics", programs=None) -> types.ModuleType:
-    """The generated NumPy module ``kind`` ("kinematics" or "dynamics") of ``robot``.
+    """The generated NumPy module ``kind`` (a group of :data:`hybrid8.generator.groups.GROUPS`
+    with a NumPy module: "kinematics", "dynamics", ...) of ``robot``.
 
     Without ``programs``: the committed module for the embedded robot, else the robot's
     programs derived and rendered in memory (once per robot file and kind; later calls return
@@ -38,10 +39,8 @@ def numpy_module(robot: Robot, kind: str = "kinematics", programs=None) -> types
         if robot.sha256 == load_robot().sha256:
             _modules[key] = importlib.import_module(f"hybrid8.generated.{kind}")
         else:                                   # derive only the group asked for
-            from ..dynamics import dynamics_programs
-            from ..kinematics import kinematics_programs
-            derive = {"kinematics": kinematics_programs, "dynamics": dynamics_programs}[kind]
-            _modules[key] = _render(robot, kind, derive(robot))
+            from .groups import derive_group
+            _modules[key] = _render(robot, kind, derive_group(kind, robot))
     return _modules[key]
 
 

@@ -17,11 +17,10 @@ import threading
 import time
 from pathlib import Path
 
-from ..dynamics import dynamics_programs
-from ..kinematics import geometry_programs, kinematics_programs
 from ..robot import Robot, RobotFileError
 from .emit import FoldedConstantError
 from .files import OutputError, folder_lock, recover_folder, replace_folder
+from .groups import GROUPS, derive_group, derive_order, group
 from .interrupt import Terminated
 from .render import GeneratedTree, print_program, render_printed, render_tree
 
@@ -29,41 +28,20 @@ __all__ = ["generate_tree", "write_tree", "check_tree", "generated_origin", "Gen
            "OutputError"]
 
 
-#: The program groups of a robot and the derivation of each, in the order they are rendered.
-GROUPS = {"kinematics": kinematics_programs, "dynamics": dynamics_programs,
-          "geometry": geometry_programs}
-
-
 def _derive_and_print(kind: str, robot: Robot) -> tuple[str, list[dict], float, float, float]:
     """Derive the programs of group ``kind`` and print them (CSE, C and NumPy texts): the unit
     of work of :func:`generate_tree`, run in a worker process. Returns (kind, printed
     functions, derivation seconds, CSE and printing seconds, CPU seconds of both)."""
     start, cpu = time.perf_counter(), time.process_time()
-    programs = GROUPS[kind](robot)
+    programs = derive_group(kind, robot)
     derived = time.perf_counter()
     printed = [print_program(program, robot.prefix) for program in programs]
     return (kind, printed, derived - start, time.perf_counter() - derived,
             time.process_time() - cpu)
 
 
-def _keys_of(kind: str, function: str) -> str:
-    """The robot-file keys folded into ``function`` of group ``kind`` (for error messages)."""
-    parallel = "[parallel] a, b, r, h, beta"
-    serial = "[serial] L1, L2, L3"
-    if kind == "geometry":
-        return "[parallel] beta"                      # the lengths are read at run time
-    if kind == "dynamics":
-        parallel += ", m_p, m_a, m_b, [robot] gravity"
-        serial += ", [serial.link] mass, com, inertia, [robot] gravity"
-    if function.startswith(("parallel_", "platform_")):
-        return parallel
-    if function.startswith("serial_"):
-        return serial
-    return f"{parallel}; {serial}, L0"
-
-
 def _refuse_constant(robot: Robot, kind: str, error: FoldedConstantError) -> RobotFileError:
-    return RobotFileError(f"robot file {robot.source}: {_keys_of(kind, error.function)}: {error} "
+    return RobotFileError(f"robot file {robot.source}: {group(kind).keys_of(error.function)}: {error} "
                           "(a product or near-cancellation of small values: make the "
                           "smallest of them 0 or larger)")
 
@@ -84,7 +62,7 @@ def generate_tree(robot: Robot, progress=None, jobs: int | None = None) -> Gener
     if jobs > 1 and ("fork" not in multiprocessing.get_all_start_methods()
                      or threading.active_count() > 1):
         jobs = 1             # no fork without fork, nor from a process running other threads
-    order = ["dynamics", "kinematics", "geometry"]          # the longest first
+    order = derive_order()                                  # the longest first
     say(f"deriving and printing {', '.join(order)}"
         + (f" in {jobs} processes" if jobs > 1 else ""))
     results = {}
@@ -109,7 +87,7 @@ def generate_tree(robot: Robot, progress=None, jobs: int | None = None) -> Gener
                 done(*_derive_and_print(kind, robot))
             except FoldedConstantError as error:
                 raise _refuse_constant(robot, kind, error) from None
-    printed = {kind: results[kind][0] for kind in GROUPS}
+    printed = {g.name: results[g.name][0] for g in GROUPS}
     tree = render_printed(robot, printed)
     tree.seconds["derive"] = sum(r[1] for r in results.values())
     tree.seconds["cse"] = sum(r[2] for r in results.values())
