@@ -184,3 +184,10 @@ class Builder:
     def count(self, expr, doc: str) -> None:
         """The C function's return value on success (:class:`Count`)."""
         self.steps.append(Count(sp.sympify(expr), doc))
+
+    def step(self, step) -> tuple:
+        """Append a step of any type (one that the methods above do not build: a step type
+        defined elsewhere, see :class:`hybrid8.program.Step`); returns the symbols it
+        defines."""
+        self.steps.append(step)
+        return tuple(step.defines)

@@ -143,7 +143,15 @@ class Step:
     """A step of a program. Every step knows the SymPy expressions it reads
     (:attr:`expressions`), the symbols it defines (:attr:`defines`) and how to rebuild itself
     with other expressions in their place (:meth:`rebuilt`): the generator's lowering (CSE) and
-    liveness work on any step through these three, and the printers dispatch on the type."""
+    liveness work on any step through these three. It runs itself in :func:`evaluate`
+    (:meth:`evaluate`) and names the statuses it may fail with (:meth:`failures`).
+
+    The extension point: a new kind of step is one subclass. Besides the members above it
+    defines ``c_lines(ctx)``, ``numpy_lines(ctx)`` and ``scalar_lines(ctx)`` (the C, NumPy
+    and one-configuration Python statements, ``ctx`` a
+    :class:`hybrid8.generator.printers.StepContext`) and optionally ``operations()`` (the
+    calls and operations it prints beyond its expressions'); the printers use these for every
+    step type they have no rule of their own for (the step types of this module)."""
 
     @property
     def expressions(self) -> tuple:
@@ -155,6 +163,16 @@ class Step:
 
     def rebuilt(self, expressions) -> "Step":
         raise NotImplementedError
+
+    def failures(self) -> tuple[str, ...]:
+        """The statuses this step fails with (none: it cannot fail)."""
+        return ()
+
+    def evaluate(self, values: dict, num, outputs: dict) -> None:
+        """Run the step in :func:`evaluate`: read ``values`` (symbol -> float; ``num(expr)``
+        evaluates an expression there), add the symbols it defines, write ``outputs`` (array
+        name -> list), raise :class:`ProgramFailure` where it fails."""
+        raise TypeError(f"unknown step {self!r}: it has no evaluate()")
 
 
 @dataclass(frozen=True)
@@ -173,6 +191,9 @@ class Let(Step):
 
     def rebuilt(self, expressions):
         return Let(self.symbol, *expressions)
+
+    def evaluate(self, values, num, outputs):
+        values[self.symbol] = num(self.expr)
 
 
 @dataclass(frozen=True)
@@ -200,6 +221,11 @@ class CosSin(Step):
     def rebuilt(self, expressions):
         return CosSin(self.name, tuple(expressions), self.cos, self.sin)
 
+    def evaluate(self, values, num, outputs):
+        for angle, c, s in zip(self.angles, self.cos, self.sin):
+            x = num(angle)
+            values[c], values[s] = math.cos(x), math.sin(x)
+
 
 @dataclass(frozen=True)
 class Sqrt(Step):
@@ -219,6 +245,15 @@ class Sqrt(Step):
 
     def rebuilt(self, expressions):
         return Sqrt(self.symbol, *expressions, self.status)
+
+    def failures(self):
+        return (self.status,)
+
+    def evaluate(self, values, num, outputs):
+        arg = num(self.arg)
+        if arg < -SQRT_TOLERANCE * num(self.scale):
+            raise ProgramFailure(self.status)
+        values[self.symbol] = math.sqrt(max(arg, 0.0))
 
 
 @dataclass(frozen=True)
@@ -244,6 +279,12 @@ class Normalize(Step):
     def rebuilt(self, expressions):
         return Normalize(self.cos, self.sin, *expressions)
 
+    def evaluate(self, values, num, outputs):
+        x, y = num(self.x), num(self.y)
+        n = math.hypot(x, y)
+        free = not n > TINY * num(self.scale)
+        values[self.cos], values[self.sin] = (1.0, 0.0) if free else (x / n, y / n)
+
 
 @dataclass(frozen=True)
 class Require(Step):
@@ -263,6 +304,13 @@ class Require(Step):
         expr, scale = expressions
         return Require(expr, self.status, scale)
 
+    def failures(self):
+        return (self.status,)
+
+    def evaluate(self, values, num, outputs):
+        if not abs(num(self.expr)) > TINY * num(self.scale):
+            raise ProgramFailure(self.status)
+
 
 @dataclass(frozen=True)
 class Check(Step):
@@ -276,6 +324,13 @@ class Check(Step):
 
     def rebuilt(self, expressions):
         return Check(*expressions, self.status)
+
+    def failures(self):
+        return (self.status,)
+
+    def evaluate(self, values, num, outputs):
+        if not _holds(self.condition, values):
+            raise ProgramFailure(self.status)
 
 
 @dataclass(frozen=True)
@@ -299,6 +354,10 @@ class Output(Step):
     def rebuilt(self, expressions):
         expr, *when = expressions
         return Output(self.array, self.index, expr, self.early, when[0] if when else None)
+
+    def evaluate(self, values, num, outputs):
+        if self.when is None or _holds(self.when, values):
+            outputs[self.array][self.index] = num(self.expr)
 
 
 @dataclass(frozen=True, eq=False)
@@ -336,6 +395,12 @@ class Call(Step):
     def rebuilt(self, expressions):
         return Call(self.name, self.program, tuple(expressions), self.outputs)
 
+    def evaluate(self, values, num, outputs):
+        called = evaluate(self.program, **{name: [num(e) for e in exprs] for name, exprs
+                                           in self.by_array(self.inputs).items()})
+        flat = [v for array in self.program.outputs for v in called[array.name]]
+        values.update(zip(self.outputs, flat))
+
     def by_array(self, values) -> dict:
         """``values`` (flat, one per input or output element) split by the callee's arrays:
         name -> list; ``values`` is ``self.inputs`` or ``self.outputs``."""
@@ -361,6 +426,9 @@ class Count(Step):
 
     def rebuilt(self, expressions):
         return Count(*expressions, self.doc)
+
+    def evaluate(self, values, num, outputs):
+        num(self.expr)
 
 
 @dataclass
@@ -449,40 +517,7 @@ def evaluate(program: Program, **inputs) -> dict[str, list[float]]:
 
     try:
         for step in program.steps:
-            if isinstance(step, Let):
-                values[step.symbol] = num(step.expr)
-            elif isinstance(step, CosSin):
-                for angle, c, s in zip(step.angles, step.cos, step.sin):
-                    x = num(angle)
-                    values[c], values[s] = math.cos(x), math.sin(x)
-            elif isinstance(step, Sqrt):
-                arg = num(step.arg)
-                if arg < -SQRT_TOLERANCE * num(step.scale):
-                    raise ProgramFailure(step.status)
-                values[step.symbol] = math.sqrt(max(arg, 0.0))
-            elif isinstance(step, Normalize):
-                x, y = num(step.x), num(step.y)
-                n = math.hypot(x, y)
-                free = not n > TINY * num(step.scale)
-                values[step.cos], values[step.sin] = (1.0, 0.0) if free else (x / n, y / n)
-            elif isinstance(step, Require):
-                if not abs(num(step.expr)) > TINY * num(step.scale):
-                    raise ProgramFailure(step.status)
-            elif isinstance(step, Check):
-                if not _holds(step.condition, values):
-                    raise ProgramFailure(step.status)
-            elif isinstance(step, Output):
-                if step.when is None or _holds(step.when, values):
-                    outputs[step.array][step.index] = num(step.expr)
-            elif isinstance(step, Call):
-                called = evaluate(step.program, **{name: [num(e) for e in exprs] for name, exprs
-                                                   in step.by_array(step.inputs).items()})
-                flat = [v for array in step.program.outputs for v in called[array.name]]
-                values.update(zip(step.outputs, flat))
-            elif isinstance(step, Count):
-                num(step.expr)
-            else:
-                raise TypeError(f"{program.name}: unknown step {step!r}")
+            step.evaluate(values, num, outputs)
     except ProgramFailure as failure:
         early = {step.array for step in program.steps if isinstance(step, Output) and step.early}
         raise ProgramFailure(failure.status, {name: value if name in early else
@@ -578,7 +613,5 @@ class SharedSteps(list):
             super().append(step.rebuilt([self.resolve(a) for a in step.angles]))
         elif isinstance(step, Check):
             super().append(Check(self.resolve(step.condition), step.status))
-        elif isinstance(step, (Output, Call, Count)):
+        else:                       # Output, Call, Count and any other step: its aliases resolved
             super().append(step.rebuilt([self.resolve(e) for e in step.expressions]))
-        else:
-            super().append(step)

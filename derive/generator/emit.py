@@ -329,34 +329,40 @@ def count_operations(steps: list[Step]) -> Counter:
     callee); the comparisons of checks are not counted."""
     tally: Counter = Counter(mul=0, add=0, div=0, call=0, select=0)
     for step in steps:
-        if isinstance(step, Let):
-            _count(step.expr, tally)
-        elif isinstance(step, CosSin):
-            for angle in step.angles:
-                _count(angle, tally)
-            tally["call"] += 2 * len(step.angles)
-        elif isinstance(step, Sqrt):
-            _count(step.arg, tally)
-            tally["call"] += 1
-        elif isinstance(step, Normalize):
-            _count(step.x, tally)
-            _count(step.y, tally)
-            tally.update(mul=2, add=1, div=2, call=1)
-        elif isinstance(step, Atan2s):
-            for expr in step.expressions:
-                _count(expr, tally)
-            tally["call"] += len(step.values)
-        elif isinstance(step, (Require, Check, Count)):
-            _count(step.expressions[0], tally)
-        elif isinstance(step, Output):
-            _count(step.expr, tally)
-        elif isinstance(step, Call):
-            for expr in step.inputs:
-                _count(expr, tally)
-            tally["call"] += 1          # the callee's own count is its function's
-        else:
-            raise TypeError(f"unknown step {step!r}")
+        for expr in _counted_expressions(step):
+            _count(expr, tally)
+        tally.update(_printed_operations(step))
     return tally
+
+
+#: Per step type: (the expressions its printed code evaluates -- a Sqrt's scale, a check's
+#: tolerance scale and an output's condition are comparisons, not counted --, the operations
+#: it prints beyond them). A step type not listed counts all its expressions and its own
+#: ``operations()``, if it has one.
+OPERATION_RULES: dict = {
+    Let: (lambda s: s.expressions, lambda s: {}),
+    CosSin: (lambda s: s.expressions, lambda s: {"call": 2 * len(s.angles)}),
+    Sqrt: (lambda s: s.expressions[:1], lambda s: {"call": 1}),
+    Normalize: (lambda s: (s.x, s.y), lambda s: {"mul": 2, "add": 1, "div": 2, "call": 1}),
+    Require: (lambda s: s.expressions[:1], lambda s: {}),
+    Check: (lambda s: s.expressions[:1], lambda s: {}),
+    Count: (lambda s: s.expressions[:1], lambda s: {}),
+    Output: (lambda s: s.expressions[:1], lambda s: {}),
+    Call: (lambda s: s.expressions, lambda s: {"call": 1}),  # the callee's count is its own
+    Atan2s: (lambda s: s.expressions, lambda s: {"call": len(s.values)}),
+}
+
+
+def _counted_expressions(step: Step) -> tuple:
+    rule = OPERATION_RULES.get(type(step))
+    return rule[0](step) if rule else step.expressions
+
+
+def _printed_operations(step: Step) -> dict:
+    rule = OPERATION_RULES.get(type(step))
+    if rule:
+        return rule[1](step)
+    return dict(step.operations()) if hasattr(step, "operations") else {}
 
 
 def operation_cost(tally) -> int:

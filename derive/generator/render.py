@@ -17,8 +17,7 @@ import sympy as sp
 
 from ..kinematics import GEOMETRY
 from ..robot_schema import key_of
-from ..program import (DTYPES, STATUS, STATUS_MEANING, TOLERANCES, Call, Check, CosSin, Count,
-                       Program, Require, Sqrt)
+from ..program import DTYPES, STATUS, STATUS_MEANING, TOLERANCES, Call, CosSin, Count, Program
 from ..robot import Robot
 from .groups import group as group_named
 from .groups import numpy_groups
@@ -115,8 +114,8 @@ def _failures(program: Program, lowered) -> list[str]:
     failures = ["NONFINITE"] + (["BAD_ARGUMENT"] if program.int_inputs or program.parameters
                                 else [])
     for step in lowered:
-        found = ([step.status] if isinstance(step, (Sqrt, Require, Check)) else
-                 _failures(step.program, step.program.steps) if isinstance(step, Call) else [])
+        found = (_failures(step.program, step.program.steps) if isinstance(step, Call)
+                 else step.failures())
         failures.extend(status for status in found if status not in failures)
     if program.check_outputs and "OVERFLOW" not in failures:
         failures.append("OVERFLOW")
