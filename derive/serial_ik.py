@@ -50,7 +50,8 @@ import math
 
 import sympy as sp
 
-from .program import Array, Check, Let, Output, Program, Require, SharedSteps, tolerance_symbol
+from .builder import Builder
+from .program import Array, Program, SharedSteps, tolerance_symbol
 from .serial import SerialArm
 from .trig import (angle_plus_pi, cos_sin_symbols, pi_minus_angle, solve_cos_sin, to_cos_sin,
                    trig_linear_coefficients)
@@ -79,10 +80,8 @@ def _symbol(name: str) -> sp.Symbol:
 
 
 def _let(steps, name: str, expr):
-    """A Let step ``name = expr``; returns the symbol."""
-    symbol = _symbol(name)
-    steps.append(Let(symbol, expr))
-    return symbol
+    """A Let step ``name = expr`` (through the builder); returns the symbol."""
+    return Builder(steps).let(name, expr)
 
 
 def _resolve(steps, expr):
@@ -190,7 +189,7 @@ def _unit_axis(axis, steps, name="axis"):
     # Each quarter is its own step, so that no common-subexpression pass can sum first.
     quarters = [_let(steps, f"{name}_quarter_{k}", sp.Abs(axis[k]) / 4) for k in range(3)]
     scale = _let(steps, f"{name}_scale", sum(quarters))          # cannot overflow
-    steps.append(Check(sp.Gt(scale, tolerance_symbol("AXIS_FLOOR")), "BAD_ARGUMENT"))  # inf passes
+    Builder(steps).check(sp.Gt(scale, tolerance_symbol("AXIS_FLOOR")), "BAD_ARGUMENT")  # inf passes
     inv = _let(steps, f"{name}_inv_scale", 1 / scale)
     scaled = [_let(steps, f"{name}_scaled_{k}", axis[k] * inv) for k in range(3)]
     norm = _let(steps, f"{name}_norm", sp.sqrt(sum(s**2 for s in scaled)))   # in [4/sqrt3, 4]
@@ -242,7 +241,7 @@ def _position_branches(arm: SerialArm, point, unit, steps):
             rhs = [-sp.expand(r - mm[i][0] * cos[1] - mm[i][1] * sin[1]) for i, r in enumerate(rows)]
             det = _let(steps, f"det_theta2_{tag}", det_model.xreplace({cos[2]: c3, sin[2]: s3}))
             # det = |W|^2 (m^2), at most (L1 + L2)^2: singular relative to the arm's size
-            steps.append(Require(det, "SINGULAR", (arm.L1 + arm.L2)**2))
+            Builder(steps).require(det, "SINGULAR", (arm.L1 + arm.L2)**2)
             c2 = _let(steps, f"cos_theta2_{tag}", (rhs[0] * mm[1][1] - mm[0][1] * rhs[1]) / det)
             s2 = _let(steps, f"sin_theta2_{tag}", (mm[0][0] * rhs[1] - rhs[0] * mm[1][0]) / det)
             theta2[sh, el] = (c2, s2)
@@ -430,13 +429,12 @@ def serial_ik5_program(arm: SerialArm, with_frames=False) -> Program:
         inputs=[point, axis], outputs=outputs, solutions=8)
     program.steps = SharedSteps()
     thetas, zaxes = derive_ik5(arm, point.symbols(), axis.symbols(), program.steps, with_frames)
+    builder = Builder(program.steps)
     for b, angles in enumerate(thetas):
-        for j, angle in enumerate(angles):
-            program.steps.append(Output("theta", 5 * b + j, angle))
+        builder.output("theta", angles, start=5 * b)
     if with_frames:
         for b, z in enumerate(zaxes):
-            for k in range(3):
-                program.steps.append(Output("zaxis", 3 * b + k, z[k]))
+            builder.output("zaxis", z[:3], start=3 * b)
     return program
 
 
@@ -466,11 +464,11 @@ def serial_ik6_branches_program(arm: SerialArm) -> Program:
     # inf - inf inside R_35: fail OVERFLOW rather than succeed with NaN.
     program.check_outputs = True
     program.steps = SharedSteps()
+    builder = Builder(program.steps)
     for k, (thetas, branch, deviation, distance) in enumerate(
             derive_ik6(arm, T.symbols(), program.steps)):
-        for j, angle in enumerate(thetas):
-            program.steps.append(Output("theta", 5 * k + j, angle))
-        program.steps.append(Output("branch", k, branch))
-        program.steps.append(Output("deviation", k, deviation))
-        program.steps.append(Output("distance", k, distance))
+        builder.output("theta", thetas, start=5 * k)
+        builder.output("branch", [branch], start=k)
+        builder.output("deviation", [deviation], start=k)
+        builder.output("distance", [distance], start=k)
     return program
