@@ -149,7 +149,7 @@ class Step:
     The extension point: a new kind of step is one subclass. Besides the members above it
     defines ``c_lines(ctx)``, ``numpy_lines(ctx)`` and ``scalar_lines(ctx)`` (the C, NumPy
     and one-configuration Python statements, ``ctx`` a
-    :class:`hybrid8.generator.printers.StepContext`) and optionally ``operations()`` (the
+    :class:`hybrid8.generator.statements.StepContext`) and optionally ``operations()`` (the
     calls and operations it prints beyond its expressions'); the printers use these for every
     step type they have no rule of their own for (the step types of this module)."""
 
