@@ -185,6 +185,11 @@ def _generate(args, stage: list) -> int:
     out = Path(args.out) if args.out is not None else default_out(args.robot)
     if not args.check:
         _writable_folder(out)
+        from ..generator.files import check_replaceable
+        try:
+            check_replaceable(out)
+        except OutputError as error:
+            raise UsageError(f"generate: {error}") from None
     start = time.perf_counter()
     say = (lambda m: print(m, file=sys.stderr)) if not args.quiet else (lambda m: None)
     say(f"hybrid8 generate: robot '{robot.name}' from {robot.source} into {out}")

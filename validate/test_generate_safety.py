@@ -226,3 +226,26 @@ def test_interrupt_ends_within_2_s(tmp_path, signal_name, to_group, delay):
     time.sleep(0.1)
     assert not _group_alive(run.pid), "a process of generate is left behind"
     assert snapshot(out) == before and siblings(out) == []
+
+
+@pytest.mark.parametrize("out", [".", "..", "/"])
+def test_the_current_folder_or_a_root_is_refused_before_the_work(tmp_path, out):
+    """A folder holding the current one (it would be renamed away under the shell) or a
+    file-system root: one line, status 2, in well under the derivation's seconds."""
+    here = tmp_path / "work" / "sub"
+    here.mkdir(parents=True)
+    (here / "mine.txt").write_text("mine\n")
+    start = time.monotonic()
+    done = subprocess.run([sys.executable, "-m", "hybrid8", "generate", "--out", out], cwd=here,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert "cannot be replaced as a whole" in done.stderr
+    assert time.monotonic() - start < 5
+    assert sorted(p.name for p in here.iterdir()) == ["mine.txt"]
+    with pytest.raises(OutputError, match="holds the current folder"):
+        os.chdir(here)
+        try:
+            replace_folder(here.parent, NEW)
+        finally:
+            os.chdir(ROOT)

@@ -30,7 +30,7 @@ except ImportError:  # pragma: no cover - not POSIX
     fcntl = None
 
 __all__ = ["OutputError", "describe", "atomic_write", "write_files", "check_destination",
-           "replace_folder", "folder_lock", "recover_folder"]
+           "replace_folder", "check_replaceable", "folder_lock", "recover_folder"]
 
 
 class OutputError(Exception):
@@ -247,6 +247,20 @@ def _signals_held():
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
+def check_replaceable(root: str | os.PathLike) -> None:
+    """Refuse (:class:`OutputError`) a folder that cannot be replaced as a whole: the current
+    folder or one holding it (it would be renamed away under the process and its shell), or
+    a file-system root."""
+    resolved = Path(os.path.realpath(root))
+    if resolved == resolved.parent:
+        raise OutputError(f"{root}: a file-system root cannot be replaced as a whole; give a "
+                          "folder of its own")
+    here = Path(os.path.realpath(os.getcwd()))
+    if here == resolved or resolved in here.parents:
+        raise OutputError(f"{root}: holds the current folder, which cannot be replaced as a "
+                          "whole; give a folder of its own (e.g. --out generated)")
+
+
 def replace_folder(root: str | os.PathLike, files: dict[str, str],
                    remove: tuple[str, ...] = ()) -> list[str]:
     """Replace the folder ``root`` as a whole by one holding ``files`` (relative path -> text):
@@ -259,6 +273,7 @@ def replace_folder(root: str | os.PathLike, files: dict[str, str],
     replaced when none did and nothing is to be removed)."""
     if str(root) == "":
         raise OutputError("output folder: the path is empty")
+    check_replaceable(root)
     root = Path(os.path.realpath(root)) if Path(root).is_symlink() else Path(root)
     if os.path.lexists(root) and not root.is_dir():
         raise OutputError(f"{root}: not a directory")
