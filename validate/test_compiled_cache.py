@@ -247,3 +247,19 @@ def test_float_library_is_refused(tmp_path):
     last = done.stderr.strip().splitlines()[-1]
     assert "computes in float" in last and "-DH8_FLOAT" in last and "HYBRID8_CFLAGS" in last
     assert "Traceback" not in done.stderr
+
+
+def test_concurrent_first_uses_build_once(tmp_path):
+    """Two processes using an empty cache at once: the lock makes the second wait for the
+    first build and open it (one compile), both get correct results."""
+    env = {**os.environ, "HYBRID8_CACHE": str(tmp_path / "cache")}
+    runs = [subprocess.Popen([sys.executable, "-c", textwrap.dedent(CHECK)], env=env,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            for _ in range(2)]
+    results = [run.communicate(timeout=300) + (run.returncode,) for run in runs]
+    assert all(code == 0 for _, _, code in results), results
+    assert all(out.strip() == "8" for out, _, _ in results)
+    compiles = sum(err.count("compiled in") for _, err, _ in results)
+    assert compiles == 1, [err for _, err, _ in results]
+    entries = [p for p in (tmp_path / "cache").iterdir() if not p.name.startswith(".")]
+    assert len(entries) == 1 and compiled_cache.problem(entries[0]) is None
