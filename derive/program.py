@@ -64,11 +64,6 @@ TOLERANCES = {
                           "round-off and clamped to 0, below it the target is unreachable"),
     "TINY": Tolerance(1e-12, 1e-9, "relative: a divisor or a direction's length not above TINY "
                       "times its scale (the size it has away from the singularity) is singular"),
-    # 2^-1000 and 2^-100: normal numbers whose reciprocals are finite (DBL_MIN = 2^-1022,
-    # FLT_MIN = 2^-126), so that an axis is normalised whatever its scale above them.
-    "AXIS_FLOOR": Tolerance(2.0**-1000, 2.0**-100, "absolute: a tool axis whose absolute "
-                            "components sum to at most 4 * AXIS_FLOOR is zero (BAD_ARGUMENT); "
-                            "any larger finite axis is normalised, whatever its length"),
     "IK6_TOL": Tolerance(1e-9, 1e-4, "serial_ik6: largest deviation (dimensionless, "
                          "docs/ik.md) of a row that counts as a solution"),
     # sqrt of the epsilon: 2^-26 = sqrt(DBL_EPSILON = 2^-52); 2^-12 = sqrt(2^-24), the float

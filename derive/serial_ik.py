@@ -8,8 +8,9 @@ forward kinematics (module serial):
 1. The tool point is the wrist centre moved along the tool axis by the tool offset (T_56 is a
    pure translation along x5), so the wrist centre is W = P - L3 u. The axis is divided by the
    sum of its absolute components before it is squared (no overflow or underflow for any finite
-   axis), so that its length does not matter; an axis whose absolute components sum to at most
-   4 AXIS_FLOOR (2^-998 in double, where a reciprocal would overflow) is refused BAD_ARGUMENT.
+   axis), so that its length does not matter; only an axis too small for that (zero, or its
+   absolute components summing to less than about the smallest normal number, 2^-1022 in
+   double, where the reciprocal overflows) is refused BAD_ARGUMENT.
 2. The wrist centre seen from frame 1 has no y component (``SerialArm.wrist_in_frame1``), so
    ``(RotZ(theta1)^T W)_y = -sin(theta1) W_x + cos(theta1) W_y = 0``: (cos, sin) theta1 is the
    direction of (W_x, W_y), computed exactly down to the last representable offset
@@ -184,15 +185,17 @@ def _model(arm: SerialArm) -> _Model:
 def _unit_axis(axis, steps, name="axis"):
     """The unit tool axis, scaled before squaring (by a quarter of the sum of the absolute
     components: no overflow for any finite axis, no underflow), so the same for any length;
-    BAD_ARGUMENT when that quarter is not above AXIS_FLOOR (the axis is zero, or so small that
-    the reciprocal would overflow). Returns (3,) symbols."""
+    BAD_ARGUMENT where the axis is zero, or so small that the reciprocal of the quarter sum
+    overflows (then the scaled norm, in [4/sqrt3, 4] otherwise, is not below 5: inf or NaN).
+    No tolerance: the same rule in float and double. Returns (3,) symbols."""
     # Each quarter is its own step, so that no common-subexpression pass can sum first.
     quarters = [_let(steps, f"{name}_quarter_{k}", sp.Abs(axis[k]) / 4) for k in range(3)]
     scale = _let(steps, f"{name}_scale", sum(quarters))          # cannot overflow
-    Builder(steps).check(sp.Gt(scale, tolerance_symbol("AXIS_FLOOR")), "BAD_ARGUMENT")  # inf passes
+    Builder(steps).check(sp.Gt(scale, 0), "BAD_ARGUMENT")      # zero (inf passes)
     inv = _let(steps, f"{name}_inv_scale", 1 / scale)
     scaled = [_let(steps, f"{name}_scaled_{k}", axis[k] * inv) for k in range(3)]
     norm = _let(steps, f"{name}_norm", sp.sqrt(sum(s**2 for s in scaled)))   # in [4/sqrt3, 4]
+    Builder(steps).check(sp.Lt(norm, 5), "BAD_ARGUMENT")     # 1/scale overflowed: inf or NaN
     inv_norm = _let(steps, f"{name}_inv_norm", 1 / norm)
     return [_let(steps, f"unit_{name}_{k}", scaled[k] * inv_norm) for k in range(3)]
 

@@ -334,7 +334,7 @@ def test_serial_ik5_unreachable_and_bad_axis(lib):
     status = _check_serial_ik5(lib, shell, T[:, :3, 0], "serial_ik5.edge")
     zero = _check_serial_ik5(lib, T[:8, :3, 3], np.zeros((8, 3)), "serial_ik5.zero_axis")
     assert np.all(zero == lib.status["H8_E_BAD_ARGUMENT"])
-    tiny = _check_serial_ik5(lib, T[:8, :3, 3], np.full((8, 3), 1e-310), "serial_ik5.tiny_axis")
+    tiny = _check_serial_ik5(lib, T[:8, :3, 3], np.full((8, 3), 5e-324), "serial_ik5.tiny_axis")
     assert np.all(tiny == lib.status["H8_E_BAD_ARGUMENT"])
 
 

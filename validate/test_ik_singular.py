@@ -173,8 +173,8 @@ def test_ik5_free_angle_rule():
 def test_ik5_scaled_inputs(lib):
     """Any finite input either succeeds exactly or fails with a status: axes of any length
     (scaled before squaring), huge tool points (UNREACHABLE), axes too small to be a
-    direction (zero, or the sum of the absolute components at most 4 AXIS_FLOOR = 2^-998,
-    where the reciprocal of a quarter of it would overflow: BAD_ARGUMENT)."""
+    direction (zero, or the sum of the absolute components below about 2^-1021, where the
+    reciprocal of a quarter of it overflows: BAD_ARGUMENT)."""
     q = sweep("wrist +90", 7)[::5]
     T = kin.serial_fk(q)
     for scale in (1e-300, 1e-150, 1e-11, 1e-3, 1e150, 1e300, 1.7e308):
@@ -189,8 +189,8 @@ def test_ik5_scaled_inputs(lib):
         _, status = kin.serial_ik5(point, [1.0, 0.0, 0.0])
         assert status == kin.UNREACHABLE
         assert lib.serial_ik5(point, [1.0, 0.0, 0.0])[0] == lib.status["H8_E_UNREACHABLE"]
-    for axis in ([2.0**-1000, 0.0, 0.0], [0.0, 0.0, 0.0], [1e-310, -1e-310, 1e-310],
-                 [5e-324, 0.0, 0.0], [0.0, -0.0, 0.0]):
+    for axis in ([2.0**-1022, 0.0, 0.0], [0.0, 0.0, 0.0], [1e-310, -1e-310, 1e-310],
+                 [5e-324, 0.0, 0.0], [0.0, -0.0, 0.0], [5e-324, 5e-324, -5e-324]):
         _, status = kin.serial_ik5([0.3, 0.1, 0.2], axis)
         assert status == kin.BAD_ARGUMENT
         assert lib.serial_ik5([0.3, 0.1, 0.2], axis)[0] == lib.status["H8_E_BAD_ARGUMENT"]
@@ -199,8 +199,8 @@ def test_ik5_scaled_inputs(lib):
 #: Axis lengths of the scale-invariance test: powers of two (the scaling is then exact, so
 #: the solutions must be bitwise those of the unit axis) and decimal ones (rounded: equal to
 #: 1e-12 rad).
-EXACT_SCALES = [2.0**-990, 2.0**-500, 2.0**-35, 2.0**40, 2.0**600, 2.0**1000]
-DECIMAL_SCALES = [1e-300, 1e-150, 1e-10, 1e-3, 7.0, 1e200, 1e300]
+EXACT_SCALES = [2.0**-1010, 2.0**-990, 2.0**-500, 2.0**-35, 2.0**40, 2.0**600, 2.0**1000]
+DECIMAL_SCALES = [2.0**-1018, 1e-300, 1e-150, 1e-10, 1e-3, 7.0, 1e200, 1e300]
 
 
 def _targets_and_unit_solutions(seed: int):

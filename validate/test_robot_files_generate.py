@@ -110,7 +110,7 @@ reference_pinocchio = pytest.importorskip("reference_pinocchio")
 
 from hybrid8.generator import generate_tree  # noqa: E402
 from hybrid8.generator.runtime import module_from_source  # noqa: E402
-from hybrid8.robot import RobotFileError, load_robot  # noqa: E402
+from hybrid8.robot import RobotFileError, load_robot, reserved_prefix  # noqa: E402
 from hybrid8.robot_schema import (ANGLE, GRAVITY, INERTIA, LENGTH, MASS, OFFSET,  # noqa: E402
                                    SMALLEST, SMALLEST_PHYSICAL, key_of)
 
@@ -248,7 +248,9 @@ def robot_files(draw):
         "serial": {"L0": draw(st.one_of(st.just(0.0), _log_uniform(1e-3, 100.0))),
                    "L1": draw(LENGTHS), "L2": draw(LENGTHS), "L3": draw(LENGTHS),
                    "link": [draw(links()) for _ in range(5)]},
-        "codegen": {"prefix": draw(st.from_regex(r"[a-z][a-z0-9]{0,14}_", fullmatch=True))},
+        # a prefix of the schema's form outside the name spaces C and POSIX reserve
+        "codegen": {"prefix": draw(st.from_regex(r"[a-z][a-z0-9]{0,14}_", fullmatch=True)
+                                   .filter(lambda prefix: reserved_prefix(prefix) is None))},
     }
     return to_toml(doc), doc
 

@@ -50,9 +50,6 @@
 #ifndef H8_TINY
 #define H8_TINY H8_R(1e-9)
 #endif
-#ifndef H8_AXIS_FLOOR
-#define H8_AXIS_FLOOR H8_R(7.888609052210118e-31)
-#endif
 #ifndef H8_IK6_TOL
 #define H8_IK6_TOL H8_R(1e-4)
 #endif
@@ -72,9 +69,6 @@
 #endif
 #ifndef H8_TINY
 #define H8_TINY H8_R(1e-12)
-#endif
-#ifndef H8_AXIS_FLOOR
-#define H8_AXIS_FLOOR H8_R(9.332636185032189e-302)
 #endif
 #ifndef H8_IK6_TOL
 #define H8_IK6_TOL H8_R(1e-9)
@@ -535,13 +529,14 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(axis_scale > H8_AXIS_FLOOR)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
     const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
     const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
     const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2));
+    if (!(axis_norm < H8_R(5.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
     const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
     const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
@@ -690,13 +685,14 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(axis_scale > H8_AXIS_FLOOR)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
     const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
     const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
     const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2));
+    if (!(axis_norm < H8_R(5.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
     const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
     const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
@@ -917,13 +913,14 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(T_4);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(T_8);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(axis_scale > H8_AXIS_FLOOR)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = T_0*axis_inv_scale;
     const h8_real axis_scaled_1 = T_4*axis_inv_scale;
     const h8_real axis_scaled_2 = T_8*axis_inv_scale;
     const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2));
+    if (!(axis_norm < H8_R(5.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
     const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
     const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
@@ -2221,13 +2218,14 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(axis_scale > H8_AXIS_FLOOR)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
     const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
     const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
     const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2));
+    if (!(axis_norm < H8_R(5.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
     const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
     const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;

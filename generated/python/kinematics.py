@@ -26,7 +26,6 @@ NOT_5DOF = -5
 OVERFLOW = -6
 SQRT_TOL = 1e-10
 TINY = 1e-12
-AXIS_FLOOR = 9.332636185032189e-302
 IK6_TOL = 1e-09
 IK6_FLOOR = 1.4901161193847656e-08
 
@@ -782,7 +781,7 @@ def serial_ik5(point, axis):
             axis_quarter_2 = (0.25)*np.abs(axis_2)
             axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
             del axis_quarter_0, axis_quarter_1, axis_quarter_2
-            _fail(status, ~((axis_scale > AXIS_FLOOR)), BAD_ARGUMENT)
+            _fail(status, ~((axis_scale > 0.0)), BAD_ARGUMENT)
             axis_inv_scale = (1.0/(axis_scale))
             del axis_scale
             axis_scaled_0 = axis_0*axis_inv_scale
@@ -791,6 +790,7 @@ def serial_ik5(point, axis):
             del axis_inv_scale
             axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
                 + (axis_scaled_2*axis_scaled_2))
+            _fail(status, ~((axis_norm < 5.0)), BAD_ARGUMENT)
             axis_inv_norm = (1.0/(axis_norm))
             del axis_norm
             unit_axis_0 = axis_inv_norm*axis_scaled_0
@@ -992,13 +992,14 @@ def _serial_ik5_one(point, axis):
     axis_quarter_1 = (0.25)*abs(axis_1)
     axis_quarter_2 = (0.25)*abs(axis_2)
     axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
-    if not ((axis_scale > AXIS_FLOOR)): raise _Failed(BAD_ARGUMENT)
+    if not ((axis_scale > 0.0)): raise _Failed(BAD_ARGUMENT)
     axis_inv_scale = (1.0/(axis_scale))
     axis_scaled_0 = axis_0*axis_inv_scale
     axis_scaled_1 = axis_1*axis_inv_scale
     axis_scaled_2 = axis_2*axis_inv_scale
     axis_norm = math.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2))
+    if not ((axis_norm < 5.0)): raise _Failed(BAD_ARGUMENT)
     axis_inv_norm = (1.0/(axis_norm))
     unit_axis_0 = axis_inv_norm*axis_scaled_0
     unit_axis_1 = axis_inv_norm*axis_scaled_1
@@ -1183,7 +1184,7 @@ def serial_ik5_frames(point, axis):
             axis_quarter_2 = (0.25)*np.abs(axis_2)
             axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
             del axis_quarter_0, axis_quarter_1, axis_quarter_2
-            _fail(status, ~((axis_scale > AXIS_FLOOR)), BAD_ARGUMENT)
+            _fail(status, ~((axis_scale > 0.0)), BAD_ARGUMENT)
             axis_inv_scale = (1.0/(axis_scale))
             del axis_scale
             axis_scaled_0 = axis_0*axis_inv_scale
@@ -1192,6 +1193,7 @@ def serial_ik5_frames(point, axis):
             del axis_inv_scale
             axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
                 + (axis_scaled_2*axis_scaled_2))
+            _fail(status, ~((axis_norm < 5.0)), BAD_ARGUMENT)
             axis_inv_norm = (1.0/(axis_norm))
             del axis_norm
             unit_axis_0 = axis_inv_norm*axis_scaled_0
@@ -1494,13 +1496,14 @@ def _serial_ik5_frames_one(point, axis):
     axis_quarter_1 = (0.25)*abs(axis_1)
     axis_quarter_2 = (0.25)*abs(axis_2)
     axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
-    if not ((axis_scale > AXIS_FLOOR)): raise _Failed(BAD_ARGUMENT)
+    if not ((axis_scale > 0.0)): raise _Failed(BAD_ARGUMENT)
     axis_inv_scale = (1.0/(axis_scale))
     axis_scaled_0 = axis_0*axis_inv_scale
     axis_scaled_1 = axis_1*axis_inv_scale
     axis_scaled_2 = axis_2*axis_inv_scale
     axis_norm = math.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2))
+    if not ((axis_norm < 5.0)): raise _Failed(BAD_ARGUMENT)
     axis_inv_norm = (1.0/(axis_norm))
     unit_axis_0 = axis_inv_norm*axis_scaled_0
     unit_axis_1 = axis_inv_norm*axis_scaled_1
@@ -1755,7 +1758,7 @@ def serial_ik6_branches(T):
             axis_quarter_2 = (0.25)*np.abs(T_8)
             axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
             del axis_quarter_0, axis_quarter_1, axis_quarter_2
-            _fail(status, ~((axis_scale > AXIS_FLOOR)), BAD_ARGUMENT)
+            _fail(status, ~((axis_scale > 0.0)), BAD_ARGUMENT)
             axis_inv_scale = (1.0/(axis_scale))
             del axis_scale
             axis_scaled_0 = T_0*axis_inv_scale
@@ -1764,6 +1767,7 @@ def serial_ik6_branches(T):
             del axis_inv_scale
             axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
                 + (axis_scaled_2*axis_scaled_2))
+            _fail(status, ~((axis_norm < 5.0)), BAD_ARGUMENT)
             axis_inv_norm = (1.0/(axis_norm))
             del axis_norm
             unit_axis_0 = axis_inv_norm*axis_scaled_0
@@ -2423,13 +2427,14 @@ def _serial_ik6_branches_one(T):
     axis_quarter_1 = (0.25)*abs(T_4)
     axis_quarter_2 = (0.25)*abs(T_8)
     axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
-    if not ((axis_scale > AXIS_FLOOR)): raise _Failed(BAD_ARGUMENT)
+    if not ((axis_scale > 0.0)): raise _Failed(BAD_ARGUMENT)
     axis_inv_scale = (1.0/(axis_scale))
     axis_scaled_0 = T_0*axis_inv_scale
     axis_scaled_1 = T_4*axis_inv_scale
     axis_scaled_2 = T_8*axis_inv_scale
     axis_norm = math.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2))
+    if not ((axis_norm < 5.0)): raise _Failed(BAD_ARGUMENT)
     axis_inv_norm = (1.0/(axis_norm))
     unit_axis_0 = axis_inv_norm*axis_scaled_0
     unit_axis_1 = axis_inv_norm*axis_scaled_1
@@ -4700,7 +4705,7 @@ def ik5(p, point, axis):
             axis_quarter_2 = (0.25)*np.abs(axis_2)
             axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
             del axis_quarter_0, axis_quarter_1, axis_quarter_2
-            _fail(status, ~((axis_scale > AXIS_FLOOR)), BAD_ARGUMENT)
+            _fail(status, ~((axis_scale > 0.0)), BAD_ARGUMENT)
             axis_inv_scale = (1.0/(axis_scale))
             del axis_scale
             axis_scaled_0 = axis_0*axis_inv_scale
@@ -4709,6 +4714,7 @@ def ik5(p, point, axis):
             del axis_inv_scale
             axis_norm = np.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
                 + (axis_scaled_2*axis_scaled_2))
+            _fail(status, ~((axis_norm < 5.0)), BAD_ARGUMENT)
             axis_inv_norm = (1.0/(axis_norm))
             del axis_norm
             unit_axis_0 = axis_inv_norm*axis_scaled_0
@@ -5022,13 +5028,14 @@ def _ik5_one(p, point, axis):
     axis_quarter_1 = (0.25)*abs(axis_1)
     axis_quarter_2 = (0.25)*abs(axis_2)
     axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2
-    if not ((axis_scale > AXIS_FLOOR)): raise _Failed(BAD_ARGUMENT)
+    if not ((axis_scale > 0.0)): raise _Failed(BAD_ARGUMENT)
     axis_inv_scale = (1.0/(axis_scale))
     axis_scaled_0 = axis_0*axis_inv_scale
     axis_scaled_1 = axis_1*axis_inv_scale
     axis_scaled_2 = axis_2*axis_inv_scale
     axis_norm = math.sqrt((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2))
+    if not ((axis_norm < 5.0)): raise _Failed(BAD_ARGUMENT)
     axis_inv_norm = (1.0/(axis_norm))
     unit_axis_0 = axis_inv_norm*axis_scaled_0
     unit_axis_1 = axis_inv_norm*axis_scaled_1
