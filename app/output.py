@@ -48,17 +48,38 @@ COMMITTED: list = []
 
 
 def _block_signals():
+    """Hold SIGINT and SIGTERM back: blocked in this thread and, since another thread of the
+    process may still receive them, deferred by handlers that only record them (main thread);
+    returns what :func:`_unblock_signals` needs to restore and replay them."""
     import signal
+    import threading
+    pending: list = []
+    handlers = {}
+    if threading.current_thread() is threading.main_thread():
+        for number in (signal.SIGINT, signal.SIGTERM):
+            handlers[number] = signal.signal(number, lambda signum, frame: pending.append(signum))
     try:
-        return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     except (AttributeError, ValueError, OSError):
-        return None
+        mask = None
+    return mask, handlers, pending
 
 
 def _unblock_signals(previous) -> None:
+    """Restore what :func:`_block_signals` changed; a signal that arrived meanwhile is then
+    delivered to the restored handler (its exception raised here)."""
     import signal
-    if previous is not None:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+    mask, handlers, pending = previous
+    for number, handler in handlers.items():
+        signal.signal(number, handler)
+    if mask is not None:          # a signal blocked meanwhile reaches the restored handler now
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+    for number in dict.fromkeys(pending):          # one that another thread received
+        handler = handlers.get(number)
+        if callable(handler):
+            handler(number, None)
+        elif handler == signal.SIG_DFL or handler is None:
+            signal.raise_signal(number)
 
 
 class OutputRefused(ValueError):

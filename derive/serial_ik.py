@@ -8,7 +8,9 @@ forward kinematics (module serial):
 1. The tool point is the wrist centre moved along the tool axis by the tool offset (T_56 is a
    pure translation along x5), so the wrist centre is W = P - L3 u. The axis is divided by the
    sum of its absolute components before it is squared (no overflow or underflow for any finite
-   axis); an axis whose absolute components sum to at most TINY is refused BAD_ARGUMENT.
+   axis), so that its length does not matter; only an axis too small for that (zero, or its
+   absolute components summing to less than about the smallest normal number, 2^-1022 in
+   double, where the reciprocal overflows) is refused BAD_ARGUMENT.
 2. The wrist centre seen from frame 1 has no y component (``SerialArm.wrist_in_frame1``), so
    ``(RotZ(theta1)^T W)_y = -sin(theta1) W_x + cos(theta1) W_y = 0``: (cos, sin) theta1 is the
    direction of (W_x, W_y), computed exactly down to the last representable offset
@@ -49,7 +51,8 @@ import math
 
 import sympy as sp
 
-from .program import Array, Let, Output, Program, Require, SharedSteps, tolerance_symbol
+from .builder import Builder
+from .program import Array, Program, SharedSteps, tolerance_symbol
 from .serial import SerialArm
 from .trig import (angle_plus_pi, cos_sin_symbols, pi_minus_angle, solve_cos_sin, to_cos_sin,
                    trig_linear_coefficients)
@@ -78,10 +81,8 @@ def _symbol(name: str) -> sp.Symbol:
 
 
 def _let(steps, name: str, expr):
-    """A Let step ``name = expr``; returns the symbol."""
-    symbol = _symbol(name)
-    steps.append(Let(symbol, expr))
-    return symbol
+    """A Let step ``name = expr`` (through the builder); returns the symbol."""
+    return Builder(steps).let(name, expr)
 
 
 def _resolve(steps, expr):
@@ -183,15 +184,18 @@ def _model(arm: SerialArm) -> _Model:
 
 def _unit_axis(axis, steps, name="axis"):
     """The unit tool axis, scaled before squaring (by a quarter of the sum of the absolute
-    components: no overflow for any finite axis, no underflow); BAD_ARGUMENT when the sum of the
-    absolute components is not above TINY. Returns (3,) symbols."""
+    components: no overflow for any finite axis, no underflow), so the same for any length;
+    BAD_ARGUMENT where the axis is zero, or so small that the reciprocal of the quarter sum
+    overflows (then the scaled norm, in [4/sqrt3, 4] otherwise, is not below 5: inf or NaN).
+    No tolerance: the same rule in float and double. Returns (3,) symbols."""
     # Each quarter is its own step, so that no common-subexpression pass can sum first.
     quarters = [_let(steps, f"{name}_quarter_{k}", sp.Abs(axis[k]) / 4) for k in range(3)]
     scale = _let(steps, f"{name}_scale", sum(quarters))          # cannot overflow
-    steps.append(Require(4 * scale, "BAD_ARGUMENT"))           # the sum itself (inf passes)
+    Builder(steps).check(sp.Gt(scale, 0), "BAD_ARGUMENT")      # zero (inf passes)
     inv = _let(steps, f"{name}_inv_scale", 1 / scale)
     scaled = [_let(steps, f"{name}_scaled_{k}", axis[k] * inv) for k in range(3)]
     norm = _let(steps, f"{name}_norm", sp.sqrt(sum(s**2 for s in scaled)))   # in [4/sqrt3, 4]
+    Builder(steps).check(sp.Lt(norm, 5), "BAD_ARGUMENT")     # 1/scale overflowed: inf or NaN
     inv_norm = _let(steps, f"{name}_inv_norm", 1 / norm)
     return [_let(steps, f"unit_{name}_{k}", scaled[k] * inv_norm) for k in range(3)]
 
@@ -240,7 +244,7 @@ def _position_branches(arm: SerialArm, point, unit, steps):
             rhs = [-sp.expand(r - mm[i][0] * cos[1] - mm[i][1] * sin[1]) for i, r in enumerate(rows)]
             det = _let(steps, f"det_theta2_{tag}", det_model.xreplace({cos[2]: c3, sin[2]: s3}))
             # det = |W|^2 (m^2), at most (L1 + L2)^2: singular relative to the arm's size
-            steps.append(Require(det, "SINGULAR", (arm.L1 + arm.L2)**2))
+            Builder(steps).require(det, "SINGULAR", (arm.L1 + arm.L2)**2)
             c2 = _let(steps, f"cos_theta2_{tag}", (rhs[0] * mm[1][1] - mm[0][1] * rhs[1]) / det)
             s2 = _let(steps, f"sin_theta2_{tag}", (mm[0][0] * rhs[1] - rhs[0] * mm[1][0]) / det)
             theta2[sh, el] = (c2, s2)
@@ -428,13 +432,12 @@ def serial_ik5_program(arm: SerialArm, with_frames=False) -> Program:
         inputs=[point, axis], outputs=outputs, solutions=8)
     program.steps = SharedSteps()
     thetas, zaxes = derive_ik5(arm, point.symbols(), axis.symbols(), program.steps, with_frames)
+    builder = Builder(program.steps)
     for b, angles in enumerate(thetas):
-        for j, angle in enumerate(angles):
-            program.steps.append(Output("theta", 5 * b + j, angle))
+        builder.output("theta", angles, start=5 * b)
     if with_frames:
         for b, z in enumerate(zaxes):
-            for k in range(3):
-                program.steps.append(Output("zaxis", 3 * b + k, z[k]))
+            builder.output("zaxis", z[:3], start=3 * b)
     return program
 
 
@@ -464,11 +467,11 @@ def serial_ik6_branches_program(arm: SerialArm) -> Program:
     # inf - inf inside R_35: fail OVERFLOW rather than succeed with NaN.
     program.check_outputs = True
     program.steps = SharedSteps()
+    builder = Builder(program.steps)
     for k, (thetas, branch, deviation, distance) in enumerate(
             derive_ik6(arm, T.symbols(), program.steps)):
-        for j, angle in enumerate(thetas):
-            program.steps.append(Output("theta", 5 * k + j, angle))
-        program.steps.append(Output("branch", k, branch))
-        program.steps.append(Output("deviation", k, deviation))
-        program.steps.append(Output("distance", k, distance))
+        builder.output("theta", thetas, start=5 * k)
+        builder.output("branch", [branch], start=k)
+        builder.output("deviation", [deviation], start=k)
+        builder.output("distance", [distance], start=k)
     return program

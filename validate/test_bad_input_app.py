@@ -516,7 +516,8 @@ def test_interrupts_exit_at_once_and_write_nothing(case, tmp_path):
     assert waited < 2.0, waited
     assert out == "" and len(err.strip().splitlines()) >= 1
     assert err.strip().splitlines()[-1] in ("hybrid8: interrupted; nothing was written",
-                                           "hybrid8: terminated; nothing was written")
+                                           "hybrid8: terminated; nothing was written",
+                                           "hybrid8 generate: interrupted; nothing was written")
     assert snapshot(tmp_path) == before                 # nothing written, no temporary left
     try:
         os.killpg(process.pid, 0)

@@ -8,8 +8,8 @@ default). Small integer powers become products; no ``pow`` is ever printed.
 NumPy: ``np.`` functions on arrays; the same powers rule. Scalar Python (the generated NumPy's
 path for one configuration per call): ``math.`` functions on floats, conditional expressions.
 
-:func:`c_lines`, :func:`numpy_lines` and :func:`scalar_lines` dispatch on the step types of :mod:`hybrid8.program`;
-:func:`wrap` breaks a statement longer than the line width at the operator of least
+The statements of lowered steps (:func:`c_lines`, :func:`numpy_lines`, :func:`scalar_lines`)
+are printed in :mod:`.statements` (importable from here too); :func:`wrap` breaks a statement longer than the line width at the operator of least
 parenthesis depth.
 """
 from __future__ import annotations
@@ -18,20 +18,22 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.pycode import PythonCodePrinter
 
-from ..program import (DTYPES, TOLERANCES, Call, Check, CosSin, Count, Let, Normalize, Output,
-                       Require, Sqrt)
+from ..program import DTYPES, TOLERANCES, Call, CosSin
 from .emit import Atan2s
+# the statements, printed from the steps (names kept importable from here)
+from .statements import (ATAN2_BLOCK, C_RULES, NUMPY_RULES, SCALAR_RULES,  # noqa: F401
+                         StepContext, _element, c_lines, input_slice, numpy_cos_sin_buffers,
+                         numpy_lines, numpy_overflow_lines, returns_status, scalar_lines,
+                         scalar_supported, step_lines)
 
 __all__ = ["CPrinter", "NumPyPrinter", "ScalarPrinter", "c_lines", "numpy_lines",
            "numpy_overflow_lines", "numpy_cos_sin_buffers", "scalar_lines", "scalar_supported",
            "float_literal", "wrap", "c_cos_sin_names", "c_call_names", "c_atan2_names",
-           "numpy_call_names", "input_slice", "returns_status", "LINE_WIDTH"]
+           "numpy_call_names", "input_slice", "returns_status", "LINE_WIDTH", "StepContext",
+           "C_RULES", "NUMPY_RULES", "SCALAR_RULES", "step_lines"]
 
 #: Longest line of any generated file.
 LINE_WIDTH = 100
-#: The C atan2 kernel's block (``{PREFIX}ATAN2_BLOCK`` in templates/c/_math.c.jinja): its
-#: argument arrays are padded to a multiple of it.
-ATAN2_BLOCK = 8
 
 
 def float_literal(value) -> str:
@@ -244,13 +246,6 @@ def wrap(statement: str, indent: int, width: int = LINE_WIDTH, python: bool = Fa
 
 # --- statements ----------------------------------------------------------------------------
 
-def _element(shape: tuple, name: str, index: int, flat: bool) -> str:
-    if flat or len(shape) == 1:
-        return f"{name}[{index}]"
-    cols = shape[-1]
-    return f"{name}[{index // cols}][{index % cols}]"
-
-
 def c_cos_sin_names(step: CosSin) -> dict[str, str]:
     """The C names of a CosSin step's symbols: elements of the arrays ``cos_{name}`` and
     ``sin_{name}`` (printer renames)."""
@@ -281,333 +276,6 @@ def numpy_call_names(step: Call) -> dict[str, str]:
             for k, symbol in enumerate(step.by_array(step.outputs)[array.name])}
 
 
-def returns_status(program) -> bool:
-    """Whether the generated NumPy function returns a ``status`` array: the program can fail
-    otherwise than on a non-finite input (a checked square root, a required non-zero, a
-    check, a call, an integer input, or its outputs checked for overflow)."""
-    return (any(isinstance(step, (Sqrt, Require, Check, Call)) for step in program.steps)
-            or bool(program.int_inputs) or program.check_outputs)
-
-
-def _c_call(step: Call, p, real: str, prefix: str, inputs: dict) -> list[str]:
-    """The lines of a Call: the callee's output arrays as locals, its array inputs passed as
-    the caller's input array itself or gathered into a local, the call, its failure returned."""
-    lines, arguments = [], []
-    values = step.by_array(step.inputs)
-    for array in step.program.inputs:
-        exprs = values[array.name]
-        if array.scalar:
-            arguments.append(p(exprs[0]))
-            continue
-        source = input_slice(exprs, inputs) if len(exprs) == array.size else None
-        if source is None:
-            source = f"{step.name}_{array.name}"
-            lines.append(f"const {real} {source}[{array.size}] = "
-                         f"{{{', '.join(p(e) for e in exprs)}}};")
-        arguments.append(source)
-    for array in step.program.outputs:
-        ctype = real if DTYPES[array.dtype][0] == "real" else "int"
-        dims = (f"[{array.size}]" if array.flat or len(array.shape) == 1
-                else "".join(f"[{n}]" for n in array.shape))
-        lines.append(f"{ctype} {step.name}_{array.name}{dims};")
-        arguments.append(f"{step.name}_{array.name}")
-    callee = f"{prefix}{step.program.c_function}"
-    lines.append(f"const int {step.name}_status = {callee}({', '.join(arguments)});")
-    lines.append(f"if ({step.name}_status < 0) return {step.name}_status;")
-    return lines
-
-
 def c_atan2_names(step: Atan2s) -> dict[str, str]:
     """The C names of an Atan2s step's symbols: elements of the array ``{name}``."""
     return {v.name: f"{step.name}[{k}]" for k, v in enumerate(step.values)}
-
-
-def c_lines(steps, printer: CPrinter, outputs: dict, status_names: dict, real: str,
-            check_outputs: bool = False, inputs: dict | None = None) -> list[str]:
-    """C statements (unwrapped, unindented) for lowered ``steps``.
-
-    outputs: name -> :class:`hybrid8.program.Array`; status_names: status -> C macro; real:
-    the real type's name; check_outputs: compute the outputs into locals, return OVERFLOW if
-    any is not finite, and only then write them; inputs: name -> (size, optional) of the input
-    arrays, so that a CosSin of consecutive elements of a required input passes the array
-    itself to the vector kernel ``{prefix}sincos_n`` (else the angles are gathered into a
-    local array), and a Call the array itself. A Count becomes ``const int count``, which
-    the function returns. The printer's renames must already hold :func:`c_cos_sin_names` of
-    every CosSin, :func:`c_call_names` of every Call and :func:`c_atan2_names` of every
-    Atan2s (printed as one call of the vector kernel ``{prefix}atan2_n`` on local arrays)."""
-    inputs = inputs or {}
-    macro = printer.macro
-    prefix = macro.lower()
-    p = printer._print
-    lines = []
-    pending = []
-    for step in steps:
-        if isinstance(step, Let):
-            boolean = (isinstance(step.expr, sp.logic.boolalg.Boolean)      # a CSE'd condition
-                       and not isinstance(step.expr, sp.Expr))
-            lines.append(f"const {'int' if boolean else real} {p(step.symbol)} = {p(step.expr)};")
-        elif isinstance(step, CosSin):
-            n = len(step.angles)
-            source = input_slice(step.angles, inputs)
-            if source is None:
-                source = f"angles_{step.name}"
-                lines.append(f"const {real} {source}[{n}] = "
-                             f"{{{', '.join(p(a) for a in step.angles)}}};")
-            lines.append(f"{real} cos_{step.name}[{n}], sin_{step.name}[{n}];")
-            lines.append(f"{prefix}sincos_n({n}, {source}, cos_{step.name}, sin_{step.name});")
-        elif isinstance(step, Atan2s):
-            # padded to the kernel's block (8) with atan2(0, 1); the arguments in a block of
-            # their own, so that their stack is free again after the call
-            n = -(-len(step.values) // ATAN2_BLOCK) * ATAN2_BLOCK
-            pad = [printer._number(0)] * (n - len(step.values))
-            ys = [p(e) for e in step.ys] + pad
-            xs = [p(e) for e in step.xs] + [printer._number(1)] * len(pad)
-            lines.append(f"{real} {step.name}[{n}];")
-            lines.append("{")
-            lines.append(f"    const {real} {step.name}_y[{n}] = {{{', '.join(ys)}}};")
-            lines.append(f"    const {real} {step.name}_x[{n}] = {{{', '.join(xs)}}};")
-            lines.append(f"    {prefix}atan2_n({n}, {step.name}_y, {step.name}_x, {step.name});")
-            lines.append("}")
-        elif isinstance(step, Sqrt):
-            name = p(step.symbol)
-            lines.append(f"const {real} {name}_arg = {p(step.arg)};")
-            lines.append(f"if (!({name}_arg >= -{macro}SQRT_TOL*({p(step.scale)}))) "
-                         f"return {status_names[step.status]};")
-            lines.append(f"const {real} {name} = ({name}_arg > {macro}R(0.0)) ? "
-                         f"{macro}SQRT({name}_arg) : {macro}R(0.0);")
-        elif isinstance(step, Normalize):
-            c, s = p(step.cos), p(step.sin)
-            lines.append(f"const {real} {c}_x = {p(step.x)};")
-            lines.append(f"const {real} {c}_y = {p(step.y)};")
-            lines.append(f"const {real} {c}_n = {macro}SQRT({c}_x*{c}_x + {c}_y*{c}_y);")
-            lines.append(f"const int {c}_free = !({c}_n > {macro}TINY{_times(step.scale, p)});")
-            lines.append(f"const {real} {c} = {c}_free ? {macro}R(1.0) : {c}_x/{c}_n;")
-            lines.append(f"const {real} {s} = {c}_free ? {macro}R(0.0) : {c}_y/{c}_n;")
-        elif isinstance(step, Require):
-            tiny = f"{macro}TINY{_times(step.scale, p)}"
-            lines.append(f"if (!({macro}FABS({p(step.expr)}) > {tiny})) "
-                         f"return {status_names[step.status]};")
-        elif isinstance(step, Check):
-            lines.append(f"if (!({p(step.condition)})) return {status_names[step.status]};")
-        elif isinstance(step, Output):
-            array = outputs[step.array]
-            target = _element(array.shape, step.array, step.index, array.flat)
-            tests = ([f"{step.array} != NULL"] if array.optional else []) + (
-                [p(step.when)] if step.when is not None else [])
-            guard = f"if ({' && '.join(tests)}) " if tests else ""
-            value = p(step.expr)
-            if DTYPES[array.dtype][0] == "int":
-                value = f"(int)({value})"
-            if check_outputs:
-                if step.early or step.when is not None or array.dtype != "real":
-                    raise ValueError(f"{step.array}: checked outputs are plain real outputs")
-                local = f"out_{step.array}_{step.index}"
-                lines.append(f"const {real} {local} = {value};")
-                pending.append((f"{guard}{target}", local))
-            else:
-                lines.append(f"{guard}{target} = {value};")
-        elif isinstance(step, Call):
-            lines.extend(_c_call(step, p, real, prefix, inputs))
-        elif isinstance(step, Count):
-            lines.append(f"const int count = (int)({p(step.expr)});")
-        else:
-            raise TypeError(f"unknown step {step!r}")
-    if pending:
-        lines.append("if (!(" + " && ".join(f"isfinite({local})" for _, local in pending)
-                     + f")) return {status_names['OVERFLOW']};")
-        lines.extend(f"{target} = {local};" for target, local in pending)
-    return lines
-
-
-def _times(scale, p) -> str:
-    """``*(scale)`` printed, or nothing for a scale of 1 (Require, Normalize: TINY * scale)."""
-    return "" if scale == 1 else f"*({p(scale)})"
-
-
-def input_slice(angles, inputs: dict) -> str | None:
-    """``name`` or ``name + k0`` when ``angles`` are the consecutive elements k0.. of a required
-    input array ``name`` (symbols ``name_k``), else None."""
-    if not all(isinstance(a, sp.Symbol) for a in angles):
-        return None
-    array, _, first = angles[0].name.rpartition("_")
-    if array not in inputs or not first.isdigit() or inputs[array][1]:
-        return None
-    k0 = int(first)
-    if k0 + len(angles) > inputs[array][0]:
-        return None
-    if [a.name for a in angles] != [f"{array}_{k0 + k}" for k in range(len(angles))]:
-        return None
-    return array if k0 == 0 else f"{array} + {k0}"
-
-
-def _numpy_call(step: Call, p) -> list[str]:
-    """The lines of a Call: the callee's NumPy function on the stacked input columns, its
-    status merged (first failure wins), its outputs flattened to (..., size)."""
-    values = step.by_array(step.inputs)
-    lines, arguments = [], []
-    for array in step.program.inputs:
-        if array.scalar:
-            arguments.append(p(values[array.name][0]))
-            continue
-        arguments.append(f"{step.name}_{array.name}")
-        lines.append(f"{step.name}_{array.name} = np.stack(np.broadcast_arrays("
-                     f"{', '.join(p(e) for e in values[array.name])}), axis=-1)")
-    names = [f"{step.name}_{a.name}" for a in step.program.outputs]
-    fails = returns_status(step.program)
-    results = names + ([f"{step.name}_status"] if fails else [])
-    lines.append(f"({', '.join(results)},) = {step.program.name}({', '.join(arguments)})")
-    if fails:
-        lines.append(f"np.copyto(status, {step.name}_status, where=status == OK)")
-    for array, name in zip(step.program.outputs, names):
-        if len(array.shape) > 1:
-            lines.append(f"{name} = {name}.reshape({name}.shape[:{name}.ndim - "
-                         f"{len(array.shape)}] + ({array.size},))")
-    return lines
-
-
-def numpy_lines(steps, printer: NumPyPrinter, outputs: dict, inputs: dict | None = None
-                ) -> list[str]:
-    """Python statements (unwrapped, unindented) for lowered ``steps``: arrays over the batch,
-    ``status`` updated in place (first failure wins), outputs written into preallocated
-    ``(batch..., size)`` arrays (integer ones as reals: the template converts them).
-    ``outputs``: name -> :class:`hybrid8.program.Array`. An early output holds its failure
-    value where the status has failed already; a Count prints nothing (NumPy returns no
-    count). The printer's renames must hold :func:`numpy_call_names` of every Call.
-    ``inputs``: name -> (size, optional) of the input arrays, each a ``(size, batch)`` array: a
-    CosSin of consecutive elements of a required input is two ufunc calls on its rows, into the
-    rows of the work buffer ``cos_sin_{name}`` ((2, n, batch), see :func:`numpy_cos_sin_buffers`).
-    Each value is deleted (``del``) after the statement that uses it last, so that its array is
-    freed and its memory reused by the next temporaries while still in cache."""
-    inputs = inputs or {}
-    p = printer._print
-    lines = []
-    last_use = {}
-    for k, step in enumerate(steps):
-        for expr in step.expressions:
-            last_use.update((symbol, k) for symbol in sp.sympify(expr).free_symbols)
-    defined = []
-    for k, step in enumerate(steps):
-        defined.extend(step.defines)
-        dead = {p(symbol) for symbol in defined if last_use.get(symbol) == k}
-        if isinstance(step, Sqrt):
-            dead.add(f"{p(step.symbol)}_arg")
-        dead = sorted(name for name in dead if name.isidentifier())     # not a Call's elements
-        _statement(step, p, outputs, inputs, lines)
-        for start in range(0, len(dead), 6):
-            lines.append("del " + ", ".join(dead[start:start + 6]))
-    return lines
-
-
-def _statement(step, p, outputs: dict, inputs: dict, lines: list[str]) -> None:
-    """Append the NumPy statements of one lowered step to ``lines`` (see :func:`numpy_lines`)."""
-    if isinstance(step, Let):
-        lines.append(f"{p(step.symbol)} = {p(step.expr)}")
-    elif isinstance(step, CosSin) and _numpy_rows(step, inputs) is not None:
-        buffer = f"cos_sin_{step.name}"
-        lines.append(f"_cos_sin({_numpy_rows(step, inputs)}, out={buffer})")
-        for k, names in enumerate((step.cos, step.sin)):
-            lines.append(f"({', '.join(p(n) for n in names)},) = {buffer}[{k}]")
-    elif isinstance(step, CosSin):
-        for angle, c, s in zip(step.angles, step.cos, step.sin):
-            lines.append(f"{p(c)}, {p(s)} = _cos_sin({p(angle)})")
-    elif isinstance(step, Sqrt):
-        name = p(step.symbol)
-        lines.append(f"{name}_arg = {p(step.arg)}")
-        lines.append(f"_fail(status, ~({name}_arg >= -SQRT_TOL*({p(step.scale)})), "
-                     f"{step.status})")
-        lines.append(f"{name} = np.sqrt(np.maximum({name}_arg, 0.0))")
-    elif isinstance(step, Normalize):
-        scale = "" if step.scale == 1 else f", {p(step.scale)}"
-        lines.append(f"{p(step.cos)}, {p(step.sin)} = "
-                     f"_normalize({p(step.x)}, {p(step.y)}{scale})")
-    elif isinstance(step, Require):
-        lines.append(f"_fail(status, ~(np.abs({p(step.expr)}) > TINY{_times(step.scale, p)}), "
-                     f"{step.status})")
-    elif isinstance(step, Check):
-        lines.append(f"_fail(status, ~({p(step.condition)}), {step.status})")
-    elif isinstance(step, Output):
-        fill = DTYPES[outputs[step.array].dtype][1]
-        value = p(step.expr)
-        if step.when is not None:
-            value = f"np.where({p(step.when)}, {value}, {fill})"
-        if step.early:
-            value = f"np.where(status == OK, {value}, {fill})"
-        lines.append(f"{step.array}[..., {step.index}] = {value}")
-    elif isinstance(step, Call):
-        lines.extend(_numpy_call(step, p))
-    elif not isinstance(step, Count):          # a Count prints nothing
-        raise TypeError(f"unknown step {step!r}")
-
-
-def _numpy_rows(step: CosSin, inputs: dict) -> str | None:
-    """The rows of an input array that a CosSin step takes (``theta``, ``q[3:8]``), or None."""
-    source = input_slice(step.angles, inputs)
-    if source is None:
-        return None
-    array, _, first = source.partition(" + ")
-    if not first and len(step.angles) == inputs[array][0]:
-        return array
-    k0 = int(first or 0)
-    return f"{array}[{k0}:{k0 + len(step.angles)}]"
-
-
-def numpy_cos_sin_buffers(steps, inputs: dict) -> list[tuple[str, int]]:
-    """(name, n) of the work buffers ``cos_sin_{name}`` that :func:`numpy_lines` writes the
-    cosines and sines of n input elements into."""
-    return [(f"cos_sin_{step.name}", len(step.angles)) for step in steps
-            if isinstance(step, CosSin) and _numpy_rows(step, inputs) is not None]
-
-
-def numpy_overflow_lines(outputs) -> list[str]:
-    """Lines that fail OVERFLOW where an output is not finite (see ``Program.check_outputs``)."""
-    return [f"_fail(status, ~np.isfinite({name}).all(axis=-1), OVERFLOW)" for name in outputs]
-
-
-def scalar_supported(program, steps) -> bool:
-    """Whether :func:`scalar_lines` prints ``program`` (lowered ``steps``): real vector or
-    matrix inputs (no scalar), real outputs, no Call, Count, early or conditional output."""
-    arrays = list(program.inputs) + list(program.outputs)
-    return (all(not a.scalar for a in program.inputs)
-            and all(a.dtype == "real" for a in arrays)
-            and not any(isinstance(step, (Call, Count)) or getattr(step, "early", False)
-                        or getattr(step, "when", None) is not None for step in steps))
-
-
-def scalar_lines(steps, printer: ScalarPrinter, outputs: dict, check_outputs: bool = False
-                 ) -> list[str]:
-    """Python statements (unwrapped, unindented) for lowered ``steps`` on floats: one
-    configuration, as the C computes it: a failing check raises ``_Failed(status)`` (the first
-    failure wins), outputs are elements of Python lists named after the output arrays (created
-    by the caller); ``check_outputs``: ``_Failed(OVERFLOW)`` unless every output is finite.
-    ``outputs``: the output arrays' names. Only programs that :func:`scalar_supported` accepts
-    (no Call, Count, early or conditional output)."""
-    p = printer._print
-    lines = []
-    for step in steps:
-        if isinstance(step, Let):
-            lines.append(f"{p(step.symbol)} = {p(step.expr)}")
-        elif isinstance(step, CosSin):
-            names = ", ".join(p(n) for n in step.cos + step.sin)
-            lines.append(f"({names},) = _cos_sin_one({', '.join(p(a) for a in step.angles)})")
-        elif isinstance(step, Sqrt):
-            name = p(step.symbol)
-            lines.append(f"{name}_arg = {p(step.arg)}")
-            lines.append(f"if not ({name}_arg >= -SQRT_TOL*({p(step.scale)})): "
-                         f"raise _Failed({step.status})")
-            lines.append(f"{name} = math.sqrt({name}_arg) if {name}_arg > 0.0 else 0.0")
-        elif isinstance(step, Normalize):
-            scale = "" if step.scale == 1 else f", {p(step.scale)}"
-            lines.append(f"{p(step.cos)}, {p(step.sin)} = _normalize_one({p(step.x)}, "
-                         f"{p(step.y)}{scale})")
-        elif isinstance(step, Require):
-            lines.append(f"if not (abs({p(step.expr)}) > TINY{_times(step.scale, p)}): "
-                         f"raise _Failed({step.status})")
-        elif isinstance(step, Check):
-            lines.append(f"if not ({p(step.condition)}): raise _Failed({step.status})")
-        elif isinstance(step, Output) and not step.early and step.when is None:
-            lines.append(f"{step.array}[{step.index}] = {p(step.expr)}")
-        else:
-            raise ValueError(f"no scalar printing of {step!r}")
-    if check_outputs:
-        lines.extend(f"if not _finite_one({name}): raise _Failed(OVERFLOW)" for name in outputs)
-    return lines

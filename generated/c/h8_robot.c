@@ -514,7 +514,7 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2])
     return 0;
 }
 
-/* h8_serial_ik5: 102 mul, 48 add, 5 div, 28 calls, 11 selects. */
+/* h8_serial_ik5: 101 mul, 48 add, 5 div, 28 calls, 11 selects. */
 int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5])
 {
     if (!(isfinite(point[0]) && isfinite(point[1]) && isfinite(point[2]) && isfinite(axis[0])
@@ -529,13 +529,14 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
     const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
     const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
     const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2));
+    if (!(axis_norm < H8_R(5.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
     const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
     const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
@@ -668,7 +669,7 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     return 8;
 }
 
-/* h8_serial_ik5_frames: 134 mul, 62 add, 7 div, 28 calls, 19 selects. */
+/* h8_serial_ik5_frames: 133 mul, 62 add, 7 div, 28 calls, 19 selects. */
 int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real theta[8][5],
                          h8_real zaxis[8][3])
 {
@@ -684,13 +685,14 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
     const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
     const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
     const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2));
+    if (!(axis_norm < H8_R(5.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
     const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
     const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
@@ -887,7 +889,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     return 8;
 }
 
-/* h8_serial_ik6_branches: 403 mul, 218 add, 31 div, 89 calls, 59 selects. */
+/* h8_serial_ik6_branches: 402 mul, 218 add, 31 div, 89 calls, 59 selects. */
 int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real branch[4],
                            h8_real deviation[4], h8_real distance[4])
 {
@@ -911,13 +913,14 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(T_4);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(T_8);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = T_0*axis_inv_scale;
     const h8_real axis_scaled_1 = T_4*axis_inv_scale;
     const h8_real axis_scaled_2 = T_8*axis_inv_scale;
     const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2));
+    if (!(axis_norm < H8_R(5.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
     const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
     const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
@@ -2130,7 +2133,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     return 0;
 }
 
-/* h8_ik5: 162 mul, 96 add, 8 div, 37 calls, 11 selects. */
+/* h8_ik5: 161 mul, 96 add, 8 div, 37 calls, 11 selects. */
 int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8_real phi[8][3],
            h8_real theta[8][5])
 {
@@ -2215,13 +2218,14 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
     const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
     const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
     const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2));
+    if (!(axis_norm < H8_R(5.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
     const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
     const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;

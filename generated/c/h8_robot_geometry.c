@@ -537,7 +537,7 @@ int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8
     return 0;
 }
 
-/* h8_serial_ik5_g: 118 mul, 53 add, 7 div, 28 calls, 11 selects. */
+/* h8_serial_ik5_g: 117 mul, 53 add, 7 div, 28 calls, 11 selects. */
 int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h8_real axis[3],
                     h8_real theta[8][5])
 {
@@ -566,13 +566,14 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
     const h8_real axis_scale = axis_quarter_0 + axis_quarter_1 + axis_quarter_2;
-    if (!(H8_FABS(H8_R(4.0)*axis_scale) > H8_TINY)) return H8_E_BAD_ARGUMENT;
+    if (!(axis_scale > H8_R(0.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_scale = (H8_R(1.0)/(axis_scale));
     const h8_real axis_scaled_0 = axis_0*axis_inv_scale;
     const h8_real axis_scaled_1 = axis_1*axis_inv_scale;
     const h8_real axis_scaled_2 = axis_2*axis_inv_scale;
     const h8_real axis_norm = H8_SQRT((axis_scaled_0*axis_scaled_0) + (axis_scaled_1*axis_scaled_1)
         + (axis_scaled_2*axis_scaled_2));
+    if (!(axis_norm < H8_R(5.0))) return H8_E_BAD_ARGUMENT;
     const h8_real axis_inv_norm = (H8_R(1.0)/(axis_norm));
     const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
     const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
