@@ -24,6 +24,7 @@ platform mass m_p is kept before the arm's masses, which move with it.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -178,6 +179,7 @@ def _states(robot: Robot, whole: bool, count: int, seed: int, run):
     limits = robot.joint_limits_deg
     reach = robot.parallel.a + robot.parallel.b
     inverse = _parallel_inverse(robot) if whole else None
+    centres = _equal_angles(robot) if whole else []
 
     def uniform(lo, hi):
         return mpmath.mpf(generator.uniform(lo, hi))
@@ -186,7 +188,13 @@ def _states(robot: Robot, whole: bool, count: int, seed: int, run):
         theta = [mpmath.radians(uniform(*limits[3 + k])) for k in range(5)]
         try:
             if whole:
-                phi = inverse(*[uniform(-reach, reach) for _ in range(3)])[:3]
+                if centres and generator.random() < 0.5:      # near equal actuator angles
+                    centre = centres[generator.randrange(len(centres))]
+                    spread = (0.3, 0.1, 0.03, 0.01, 0.003)[generator.randrange(5)]
+                    phi = [mpmath.mpf(centre + generator.uniform(-spread, spread))
+                           for _ in range(3)]
+                else:                                         # the IK of a platform position
+                    phi = inverse(*[uniform(-reach, reach) for _ in range(3)])[:3]
                 state = list(phi) + theta + [uniform(-1, 1) for _ in range(16)]
             else:
                 state = theta + [uniform(-2, 2) for _ in range(10)] + \
@@ -199,6 +207,16 @@ def _states(robot: Robot, whole: bool, count: int, seed: int, run):
             return out
     raise RobotFileError(f"robot file {robot.source}: the parallel robot assembles at too few "
                          "platform positions to choose its base parameters")
+
+
+def _equal_angles(robot: Robot) -> list[float]:
+    """Equal actuator angles (rad) at which the platform assembles with room to spare: the rod
+    spheres' centres then lie on a circle of radius |r - h + a cos phi| (derive/robot.py's
+    assembly check), and they meet where it is below b; the ones with the most room first."""
+    p = robot.parallel
+    grid = [-math.pi + 2 * math.pi * k / 720 for k in range(720)]
+    room = [(abs(p.r - p.h + p.a * math.cos(phi)) / p.b, phi) for phi in grid]
+    return [phi for ratio, phi in sorted(room) if ratio < 0.999][:40]
 
 
 def _parallel_inverse(robot: Robot):

@@ -611,7 +611,13 @@ def table(info: dict, header_run: dict, wheel_run: dict | None, numpy: dict | No
     agree = header_run["agree"]
     lines += ["", f"Both sides agree (max abs difference over the 256 states): FK {agree['fk']:.1e}, Jacobian "
               f"{agree['jacobian']:.1e}, RNEA tau {agree['rnea_tau']:.1e} and base force {agree['rnea_force']:.1e} "
-              "(relative)."]
+              "(relative); mass matrix {:.1e}, gravity {:.1e}, forward dynamics {:.1e}, regressor (the base "
+              "columns against the same standard columns) {:.1e} (relative to the largest |value|). The dynamics "
+              "rows compare the arm on a still platform (Pinocchio's 5-joint fixed-base model, the robot file's "
+              "gravity), the quantity `h8_serial_mass_matrix`, `h8_serial_gravity`, `h8_serial_forward_dynamics` "
+              "(base_acc = 0) and `h8_serial_regressor` compute; `computeJointTorqueRegressor` fills 50 standard "
+              "columns where `h8_serial_regressor` computes the 31 base ones.".format(
+                  agree["mass_matrix"], agree["gravity"], agree["forward_dynamics"], agree["regressor"])]
     if wheel_run:
         w = wheel_run["cases"]
         lines += ["", "## For reference only: Pinocchio's precompiled wheel library (`libpinocchio_default`)", "",
