@@ -6,8 +6,8 @@
 [--candidates N] [--leg-span DEG] [--json] [--robot FILE]`` writes an excitation trajectory
 (positions, rates and accelerations; ready for ``hybrid8 id`` and for a real robot).
 
-``hybrid8 identify DATA.csv [--torques TORQUES.csv] [--json] [--save-robot OUT.toml]
-[--name NAME] [--robot FILE]``: DATA.csv has the columns ``hybrid8 id`` reads and the measured
+``hybrid8 identify DATA.csv [--torques TORQUES.csv] [--json] [--physical]
+[--save-robot OUT.toml] [--name NAME] [--robot FILE]``: DATA.csv has the columns ``hybrid8 id`` reads and the measured
 torques ``Q1..Q3, tau1..tau5`` (N m), or the torques come from ``--torques`` (the output of
 ``hybrid8 id``: its rows the trajectory's, in order, the same times).
 """
@@ -21,8 +21,7 @@ import numpy as np
 
 from .common import check_record, robot_of
 from .differentiate import acceleration, velocity
-from .identification import (IdentificationError, excite, identify, robot_file_text,
-                             standard_from_base)
+from .identification import IdentificationError, excite, identify, robot_file_text
 from .output import Outputs
 from .trajectory_csv import TORQUE_COLUMNS, joints_csv_text, read_csv
 
@@ -94,11 +93,12 @@ def cmd_identify(args) -> int:
     tau = _torques(args.torques or args.data, trajectory, "--torques" if args.torques else "DATA")
     dq = trajectory.dq if trajectory.dq is not None else velocity(trajectory.t, trajectory.q)
     ddq = trajectory.ddq if trajectory.ddq is not None else acceleration(trajectory.t, trajectory.q)
-    result = identify(robot, trajectory.q, dq, ddq, tau)
+    physical = args.physical or args.save_robot is not None
+    result = identify(robot, trajectory.q, dq, ddq, tau, physical=physical)
     if args.save_robot is not None:
-        standard = standard_from_base(robot, result.estimate)
         outputs.put("--save-robot", robot_file_text(
-            robot, standard, args.name, f"identified from {trajectory.source} by hybrid8"))
+            robot, result.physical_standard, args.name,
+            f"identified from {trajectory.source} by hybrid8 (physically consistent fit)"))
         with outputs:
             outputs.commit()
     if args.json:
@@ -108,9 +108,13 @@ def cmd_identify(args) -> int:
         return 0
     print(f"identification of robot '{robot.name}' from {result.samples} samples: condition "
           f"number {result.condition_number:.1f} (columns scaled)")
-    print(f"  {'parameter':10s} {'estimate':>13s} {'std':>11s} {'robot file':>13s}")
-    for name, value, std, prior in zip(result.names, result.estimate, result.std, result.prior):
-        print(f"  {name:10s} {value:13.6g} {std:11.3g} {prior:13.6g}")
+    head = f"  {'parameter':10s} {'estimate':>13s} {'std':>11s} {'robot file':>13s}"
+    print(head + (f" {'physical':>13s}" if physical else ""))
+    consistent = result.physical if physical else [None] * len(result.names)
+    for name, value, std, prior, fit in zip(result.names, result.estimate, result.std,
+                                            result.prior, consistent):
+        print(f"  {name:10s} {value:13.6g} {std:11.3g} {prior:13.6g}"
+              + (f" {fit:13.6g}" if fit is not None else ""))
     print("  residual RMS per actuator, N m: " + ", ".join(
         f"{c} {r:.3g}" for c, r in zip(TORQUE_COLUMNS, result.residual_rms)))
     return 0
@@ -184,9 +188,12 @@ def add_parsers(sub, with_robot) -> None:
                         "columns t s, Q1..Q3, tau1..tau5 N m), row for row")
     i.add_argument("--json", action="store_true",
                    help="print the estimates as JSON (SI units, each parameter's std)")
+    i.add_argument("--physical", action="store_true",
+                   help="also the physically consistent estimate (positive masses, inertias "
+                        "that satisfy the triangle inequality; SI units)")
     i.add_argument("--save-robot", metavar="OUT.toml",
-                   help="write a robot file with the estimated base parameters (the least "
-                        "change of the robot file's masses, centres of mass and inertias)")
+                   help="write a robot file (lengths m, masses kg, inertias kg m^2) with the "
+                        "physically consistent estimate's inertial data")
     i.add_argument("--name", default="identified", metavar="NAME",
                    help="the saved robot's name (no unit; default identified)")
     i.set_defaults(run=cmd_identify)

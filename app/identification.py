@@ -33,7 +33,7 @@ from ..regressor import PARALLEL_PARAMETERS
 from ..robot import Robot
 
 __all__ = ["IdentificationError", "Excitation", "Identification", "excite", "identify",
-           "standard_from_base",
+           "physical_fit", "standard_from_base",
            "unphysical_links", "robot_file_text"]
 
 #: bounds of an excitation: rates (rad/s) and accelerations (rad/s^2) per joint
@@ -71,7 +71,9 @@ class Identification:
     """Estimated base parameters: names (P,), estimate (P,), std (P,) their standard
     deviations, prior (P,) the robot file's values; condition_number of the stacked weighted
     regressor (columns scaled to unit norm); residual_rms (8,) N m per actuator (Q1..Q3,
-    tau1..tau5); noise_std (8,) the noise deviation estimated per actuator; samples used."""
+    tau1..tau5); noise_std (8,) the noise deviation estimated per actuator; samples used;
+    physical (P,) and physical_standard (53,): the physically consistent estimate, where asked
+    for (:func:`physical_fit`)."""
     names: tuple
     estimate: np.ndarray
     std: np.ndarray
@@ -80,13 +82,16 @@ class Identification:
     residual_rms: np.ndarray
     noise_std: np.ndarray
     samples: int
+    physical: np.ndarray | None = None
+    physical_standard: np.ndarray | None = None
 
     def as_dict(self) -> dict:
         """The JSON form: one entry per parameter, and the fit's figures."""
+        physical = self.physical if self.physical is not None else [None] * len(self.names)
         return {"parameters": [{"name": n, "estimate": float(e), "std": float(s),
-                                "prior": float(p)}
-                               for n, e, s, p in zip(self.names, self.estimate, self.std,
-                                                     self.prior)],
+                                "prior": float(p)} | ({} if f is None else {"physical": float(f)})
+                               for n, e, s, p, f in zip(self.names, self.estimate, self.std,
+                                                        self.prior, physical)],
                 "condition_number": self.condition_number,
                 "residual_rms_N_m": dict(zip(_ACTUATORS, map(float, self.residual_rms))),
                 "noise_std_N_m": dict(zip(_ACTUATORS, map(float, self.noise_std))),
@@ -192,10 +197,11 @@ def excite(robot: Robot, duration: float = 20.0, *, harmonics: int = 4, rate: fl
                       harmonics, seed)
 
 
-def identify(robot: Robot, q, dq, ddq, tau) -> Identification:
+def identify(robot: Robot, q, dq, ddq, tau, *, physical: bool = False) -> Identification:
     """Weighted least-squares estimate of the whole robot's base parameters from (n, 8) joint
     positions, rates, accelerations (rad, rad/s, rad/s^2) and measured actuator torques
-    (N m), the regressor of ``robot``'s geometry and gravity (module docstring)."""
+    (N m), the regressor of ``robot``'s geometry and gravity (module docstring); with
+    ``physical`` also the physically consistent estimate (:func:`physical_fit`)."""
     q, dq, ddq, tau = (np.asarray(x, dtype=float) for x in (q, dq, ddq, tau))
     n = len(q)
     bp = base_parameters(robot, True)
@@ -225,9 +231,99 @@ def identify(robot: Robot, q, dq, ddq, tau) -> Identification:
     pinv = np.linalg.pinv(Aw)
     std = np.sqrt(variance * np.einsum("ij,ij->i", pinv, pinv))
     residual = (b - A @ estimate).reshape(n, 8)
+    consistent = physical_fit(robot, Aw, bw) if physical else None
     return Identification(bp.names, estimate, std,
                           np.array([float(v) for v in bp.values]), _condition(Aw),
-                          np.sqrt((residual ** 2).mean(0)), noise, n)
+                          np.sqrt((residual ** 2).mean(0)), noise, n,
+                          None if consistent is None else _grouping_matrix(robot) @ consistent,
+                          consistent)
+
+
+def _grouping_matrix(robot: Robot) -> np.ndarray:
+    return np.array([[float(x) for x in row] for row in base_parameters(robot, True).grouping])
+
+
+def _standard_of(x) -> np.ndarray:
+    """(53,) standard parameters of the unknowns x (53,): per link the 10 entries of a lower
+    triangular L whose L L^T is the link's pseudo-inertia, then log m_p, log m_a, log m_b:
+    physical for every x."""
+    out = np.empty(53)
+    rows, cols = np.tril_indices(4)
+    for i in range(5):
+        L = np.zeros((4, 4))
+        L[rows, cols] = x[10 * i:10 * i + 10]
+        P = L @ L.T
+        sigma, h, m = P[:3, :3], P[:3, 3], P[3, 3]
+        J = np.trace(sigma) * np.eye(3) - sigma
+        out[10 * i:10 * i + 10] = [m, *h, J[0, 0], J[0, 1], J[1, 1], J[0, 2], J[1, 2], J[2, 2]]
+    out[50:] = np.exp(x[50:])
+    return out
+
+
+def physical_fit(robot: Robot, A, b, *, pull: float = 1e-3, iterations: int = 200) -> np.ndarray:
+    """(53,) physically consistent standard parameters minimising |A G pi - b|^2 (A, b: the
+    stacked weighted regressor (rows, P) and torques; G the base-parameter grouping) plus a
+    weak pull, ``pull`` times the change in units of each parameter kind's size, towards the
+    robot file (it settles the combinations the torques do not see). Levenberg-Marquardt over
+    a parametrisation that is physical by construction (each link's pseudo-inertia L L^T,
+    positive masses; Traversaro et al. 2016, Wensing et al. 2017), from the least change of the
+    robot file with the unconstrained estimate, its pseudo-inertias' eigenvalues raised to
+    1e-3 of the file's; at most ``iterations`` steps, until a step gains less than 1e-6 of the
+    cost."""
+    from ..regressor import standard_parameter_values
+    G = _grouping_matrix(robot)
+    prior = np.array([float(v) for v in standard_parameter_values(robot, True)])
+    Q, R = np.linalg.qr(np.asarray(A))
+    target = Q.T @ np.asarray(b)
+    RG = R @ G
+    s = robot.serial
+    reach = s.L1 + s.L2 + s.L3
+    total = sum(link.mass for link in s.links) + robot.parallel.m_p
+    names = base_parameters(robot, True).standard
+    kinds = [name.rsplit("_", 1)[0] for name in names]
+    size = np.array([total if k == "m" or name in PARALLEL_PARAMETERS else
+                     total * reach if k in ("mx", "my", "mz") else total * reach ** 2
+                     for k, name in zip(kinds, names)])
+
+    def residual(x):
+        pi = _standard_of(x)
+        return np.concatenate([RG @ pi - target, pull * (pi - prior) / size])
+
+    # start: the least change of the robot file with the unconstrained estimate's base
+    # parameters, each link's pseudo-inertia then raised to at least 1e-3 of the file's smallest
+    start = standard_from_base(robot, np.linalg.solve(R, target))
+    x = np.empty(53)
+    rows, cols = np.tril_indices(4)
+    for i in range(5):
+        pseudo = []
+        for values in (start, prior):
+            m, mx, my, mz, xx, xy, yy, xz, yz, zz = values[10 * i:10 * i + 10]
+            J = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+            pseudo.append(_pseudo_inertia(m, [mx, my, mz], J))
+        floor = 1e-3 * np.linalg.eigvalsh(pseudo[1]).min()
+        values, vectors = np.linalg.eigh(pseudo[0])
+        P = (vectors * np.maximum(values, floor)) @ vectors.T
+        x[10 * i:10 * i + 10] = np.linalg.cholesky(P)[rows, cols]
+    x[50:] = np.log(np.maximum(start[50:], 1e-3 * prior[50:]))
+    r, damping = residual(x), 1e-6
+    for _ in range(iterations):
+        step = 1e-6 * np.maximum(np.abs(x), 1e-2 * np.abs(x).max())
+        jacobian = np.column_stack([(residual(x + d) - residual(x - d)) / (2 * d[k])
+                                    for k, d in enumerate(np.diag(step))])
+        normal, gradient = jacobian.T @ jacobian, jacobian.T @ r
+        while True:
+            dx = np.linalg.solve(normal + damping * np.diag(np.diag(normal) + 1e-30), -gradient)
+            trial = residual(x + dx)
+            if trial @ trial <= r @ r:
+                improvement = r @ r - trial @ trial
+                x, r, damping = x + dx, trial, max(damping / 5, 1e-12)
+                break
+            damping *= 5
+            if damping > 1e12:
+                return _standard_of(x)
+        if improvement <= 1e-6 * max(r @ r, 1.0):
+            break
+    return _standard_of(x)
 
 
 def _pseudo_inertia(m, h, J):

@@ -48,7 +48,7 @@ def experiment():
     sigma = 0.02 * np.sqrt((tau ** 2).mean(0))
     measured = tau + rng.normal(0.0, sigma, tau.shape)
     return robot, perturbed, excitation, sigma, identify(robot, excitation.q, excitation.dq,
-                                                         excitation.ddq, measured)
+                                                         excitation.ddq, measured, physical=True)
 
 
 def test_excitation_stays_inside_the_limits_and_is_well_conditioned(experiment):
@@ -76,6 +76,21 @@ def test_identification_recovers_the_perturbed_base_parameters(experiment):
     mass = result.names.index("mR_p")
     assert abs(result.estimate[mass] - truth[mass]) < abs(result.prior[mass] - truth[mass]) / 5
     np.testing.assert_allclose(result.noise_std, sigma, rtol=0.1)
+
+
+def test_physically_consistent_estimate(experiment):
+    """The physically consistent fit is a physical robot (its file loads), its base parameters
+    are within 3 standard deviations of the truth (which is physical), and the saved robot
+    file has them."""
+    robot, perturbed, _, _, result = experiment
+    truth = np.array([float(v) for v in base_parameters(perturbed, True).values])
+    assert not unphysical_links(result.physical_standard)
+    z = (result.physical - truth) / result.std
+    print(f"physical fit: max |estimate - truth| / std = {np.abs(z).max():.2f}")
+    assert np.abs(z).max() < 3.0
+    text = robot_file_text(robot, result.physical_standard, "identified", "test")
+    back = np.array([float(v) for v in base_parameters(load_robot(text=text), True).values])
+    np.testing.assert_allclose(back, result.physical, rtol=1e-9, atol=1e-12)
 
 
 def test_base_to_standard_parameters(experiment):
@@ -143,7 +158,9 @@ def test_commands_excite_id_identify(tmp_path):
         writer = csv.writer(stream)
         writer.writerow(header)
         writer.writerows(data.tolist())
-    result = json.loads(run("identify", "traj.csv", "--torques", "measured.csv", "--json"))
+    result = json.loads(run("identify", "traj.csv", "--torques", "measured.csv", "--json",
+                            "--save-robot", "identified.toml"))
+    assert load_robot(tmp_path / "identified.toml").name == "identified"
     truth = base_parameters(load_robot(perturbed), True)
     assert [p["name"] for p in result["parameters"]] == list(truth.names)
     z = [(p["estimate"] - float(v)) / p["std"] for p, v in zip(result["parameters"], truth.values)]
