@@ -417,6 +417,8 @@ def _module(name: str, numpy_module: types.ModuleType, compiled: dict) -> types.
         elif id(getattr(numpy_module, attribute)) in by_object:
             value = by_object[id(getattr(numpy_module, attribute))]
             namespace[attribute] = value
+        elif not isinstance(getattr(numpy_module, attribute), types.FunctionType):
+            value = getattr(numpy_module, attribute)          # a constant (names)
         else:
             original = getattr(numpy_module, attribute)
             value = types.FunctionType(original.__code__, namespace, original.__name__,

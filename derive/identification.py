@@ -28,7 +28,7 @@ from .crba import crba_steps
 from .dynamics import hybrid_id_steps
 from .hybrid_control import _pivot_scale, hybrid_mass_matrix_steps
 from .lagrange import _mode, lumped_model, motion_steps
-from .program import Array, Program
+from .program import Array, Constant, Program
 from .rnea import ArmDynamics
 from .rnea_standard import rnea_standard_steps
 from .robot import Robot
@@ -78,6 +78,11 @@ def regressor_program(robot: Robot, whole: bool) -> Program:
     inputs, steps, Y = standard_regressor_steps(robot, whole)
     program.steps.extend(steps)
     Builder(program.steps).output("Y", [Y[r, c] for r in range(rows) for c in bp.kept])
+    program.constants.append(Constant(
+        "base_parameters" if whole else "serial_base_parameters",
+        f"The {'whole robot' if whole else 'arm'}'s base parameters (the regressor's columns; "
+        "kg, kg m, kg m^2; the defaults of the *_beta functions' beta)",
+        tuple(bp.names), tuple(float(v) for v in bp.values)))
     return program
 
 

@@ -42,7 +42,7 @@ import sympy as sp
 
 from .status import STATUS, STATUS_MEANING, STATUS_TEXT
 
-__all__ = ["Array", "Step", "Let", "CosSin", "Sqrt", "Normalize", "Require", "Check", "Output",
+__all__ = ["Array", "Constant", "Step", "Let", "CosSin", "Sqrt", "Normalize", "Require", "Check", "Output",
            "Call", "Count", "Program", "DTYPES", "STATUS", "STATUS_MEANING", "STATUS_TEXT",
            "TOLERANCES", "Tolerance",
            "SQRT_TOLERANCE", "TINY", "IK6_TOLERANCE", "evaluate", "ProgramFailure", "SharedSteps",
@@ -426,6 +426,18 @@ class Count(Step):
         num(self.expr)
 
 
+@dataclass(frozen=True)
+class Constant:
+    """A named array of numbers that the generated code exposes beside its functions (C: a
+    function filling it, ``int {prefix}{name}(real out[n])``, and ``{PREFIX}{NAME}_COUNT``;
+    NumPy: ``{NAME}_NAMES`` and a function ``name()`` returning it): ``names`` (n,) of the
+    elements, ``values`` (n,) floats, ``doc`` one sentence with the unit."""
+    name: str
+    doc: str
+    names: tuple
+    values: tuple
+
+
 @dataclass
 class Program:
     """One generated function.
@@ -447,6 +459,7 @@ class Program:
     parameters: list[tuple[str, str]] = field(default_factory=list)  # runtime geometry (C)
     c_name: str | None = None     # the C function's name without prefix, if not ``name``
     numpy: bool = True            # False: a C convenience only (no NumPy function)
+    constants: list = field(default_factory=list)   # :class:`Constant` s printed beside it
 
     @property
     def c_function(self) -> str:

@@ -237,7 +237,22 @@ def check_against_numpy(lib, name, inputs, label=None):
 
 # --------------------------------------------------------------------------- generic tests
 
-GENERATED = sorted(set(HEADER_FUNCTIONS) - COMPACTING)
+#: the functions without inputs: the constants the generated code exposes (the robot file's
+#: base parameters), compared below with the NumPy module's
+CONSTANTS = sorted(name for name, fn in HEADER_FUNCTIONS.items() if not fn.inputs)
+GENERATED = sorted(set(HEADER_FUNCTIONS) - COMPACTING - set(CONSTANTS))
+
+
+@pytest.mark.parametrize("name", CONSTANTS)
+def test_constants(lib, name):
+    """The C fills exactly the NumPy module's values (the same printed literals)."""
+    status, out = getattr(lib, name)()
+    assert int(np.asarray(status)) == 0
+    numpy = next(m for m in NUMPY_MODULES if name in getattr(m, "__all__", ()))
+    expected = getattr(numpy, name)()
+    np.testing.assert_array_equal(np.asarray(out["out"]).reshape(-1), expected)
+    names = getattr(numpy, name.upper() + "_NAMES")
+    assert len(names) == len(expected) == len(set(names))
 
 
 @pytest.mark.parametrize("name", GENERATED)
@@ -451,8 +466,8 @@ def test_libm_trigonometry_on_both_sides_is_bitwise(libm_lib):
     statuses and every written output bitwise equal (the C prints the same expressions)."""
     checked = []
     for name, fn in HEADER_FUNCTIONS.items():
-        if name in COMPACTING or name.endswith("_beta"):    # beta: another formulation
-            continue
+        if name in COMPACTING or name.endswith("_beta") or name in CONSTANTS:
+            continue                                          # beta: another formulation
         module = next(m for m in NUMPY_MODULES if NUMPY_NAMES.get(name, name) in m.__all__)
         source = inspect.getsource(getattr(module, NUMPY_NAMES.get(name, name)))
         called = [getattr(module, f) for f in re.findall(r"\b(\w+)\(", source)
@@ -753,5 +768,5 @@ def test_null_pointers(lib, name, param):
 def test_every_header_function_is_covered():
     """Every prototype of the header is exercised here (generic or compacting tests)."""
     names = set(HEADER_FUNCTIONS)
-    assert names == set(GENERATED) | (COMPACTING & names)
+    assert names == set(GENERATED) | (COMPACTING & names) | set(CONSTANTS)
     assert COMPACTING <= names, f"conveniences missing from the header: {COMPACTING - names}"

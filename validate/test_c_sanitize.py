@@ -624,7 +624,8 @@ def test_sanitizers(cc, tmp_path_factory):
     for name in ("serial_ik5", "parallel_fk", "parallel_ik"):
         assert STATUS[f"{PREFIX.upper()}E_UNREACHABLE"] in seen[name], name
     for name in FUNCTIONS:
-        assert STATUS[f"{PREFIX.upper()}E_NONFINITE"] in seen[name], f"{name}: NaN not rejected"
+        if FUNCTIONS[name].inputs:                     # the constants have no input to spoil
+            assert STATUS[f"{PREFIX.upper()}E_NONFINITE"] in seen[name], f"{name}: NaN not rejected"
 
 
 def test_dynamics_overflow(tmp_path_factory):

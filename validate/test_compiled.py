@@ -227,8 +227,10 @@ def input_sizes(library, name):
 
 
 def public_functions():
+    """(module, name) of the public functions (the constants' names tuples excluded; the
+    constants' functions, without inputs, are compared like the others)."""
     return [(module, name) for module, numpy_module in NUMPY.items()
-            for name in numpy_module.__all__]
+            for name in numpy_module.__all__ if callable(getattr(numpy_module, name))]
 
 
 # --------------------------------------------------------------------------- against NumPy
@@ -257,6 +259,9 @@ def test_every_function_is_there(default, compiled):
         compiled_module = getattr(default, module)
         assert compiled_module.__all__ == numpy_module.__all__
         for name in numpy_module.__all__:
+            if not callable(getattr(numpy_module, name)):        # a constant's names
+                assert getattr(compiled_module, name) == getattr(numpy_module, name), name
+                continue
             assert (inspect.signature(getattr(compiled_module, name))
                     == inspect.signature(getattr(numpy_module, name))), name
             function = getattr(compiled_module, name)
@@ -437,6 +442,8 @@ def test_second_robot_file(compiled, tmp_path):
         numpy_module = getattr(second, module).numpy_module
         assert numpy_module.__all__ == NUMPY[module].__all__
         for name in numpy_module.__all__:
+            if not callable(getattr(numpy_module, name)):         # a constant's names
+                continue
             args, kwargs = arguments(module, name, _rng("second" + name), 120,
                                      sizes=input_sizes(second, name))
             assert_same(f"second {module}.{name}", getattr(getattr(second, module), name)(*args, **kwargs),

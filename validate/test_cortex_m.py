@@ -267,6 +267,9 @@ def build_cases(rng):
             rows.append(row)
         # failure cases: NaN in the first real input, a bad mode, an unreachable target
         base = rows[0]
+        if not fn.inputs:                        # a constant: one case, nothing to spoil
+            cases[name] = rows[:1]
+            continue
         first = next(k for k, prm in enumerate(fn.inputs) if prm.base == "real")
         bad = [np.array(v, copy=True) if not isinstance(v, int) else v for v in base]
         bad[first] = np.array(bad[first], dtype=float)

@@ -350,7 +350,23 @@ def print_program(program: Program, prefix: str) -> dict:
             "c": _c_function(program, lowered, prefix),
             "numpy": (_numpy_function(program, lowered)
                       if program.numpy and not program.parameters else None),
-            "operations": dict(count_operations(lowered))}
+            "operations": dict(count_operations(lowered)),
+            "constants": [_constant(c, prefix) for c in program.constants]}
+
+
+def _constant(constant, prefix: str) -> dict:
+    """A :class:`hybrid8.program.Constant` printed for the templates."""
+    macro = prefix.upper()
+    count = len(constant.values)
+    names = ", ".join(constant.names)
+    return {"name": f"{prefix}{constant.name}", "py_name": constant.name,
+            "NAME": f"{macro}{constant.name.upper()}_COUNT", "PY_NAME": constant.name.upper(),
+            "count": count, "doc": [" * " + line for line in textwrap.wrap(
+                constant.doc + ", in the order " + names + ".", LINE_WIDTH - 3)],
+            "py_doc": constant.doc, "names": list(constant.names),
+            "c_values": [f"{macro}R({float_literal(v)})" for v in constant.values],
+            "py_values": [float_literal(v) for v in constant.values],
+            "signature": f"int {prefix}{constant.name}({prefix}real out[{count}])"}
 
 
 def _banner(robot: Robot, template: str) -> list[str]:
@@ -397,6 +413,9 @@ def render_printed(robot: Robot, printed: dict[str, list[dict]]) -> GeneratedTre
     modules = numpy_groups()
     py_functions = {kind: [f["numpy"] for f in group if f["numpy"] is not None]
                     for kind, group in printed.items() if kind in modules}
+    c_constants = [c for f in functions for c in f.get("constants", [])]
+    py_constants = {kind: [c for f in group for c in f.get("constants", [])]
+                    for kind, group in printed.items() if kind in modules}
     operations = {f["name"]: f["operations"] for f in functions}
     status = [(f"{macro}E_{k}", v, _wrap_text(STATUS_MEANING[k] + " */",
                                               f"#define {macro}E_{k} ({v}) /* ", "   ")[:-3])
@@ -413,16 +432,16 @@ def render_printed(robot: Robot, printed: dict[str, list[dict]]) -> GeneratedTre
                              for name, t in TOLERANCES.items()],
               "tolerances_py": [(name, float_literal(t.double)) for name, t in TOLERANCES.items()]}
     files = {}
-    for template, path, group in [
-            ("c/robot.h.jinja", f"c/{header}", c_functions),
-            ("c/robot.c.jinja", f"c/{prefix}robot.c", c_functions),
-            ("c/robot_geometry.h.jinja", f"c/{prefix}robot_geometry.h", geometry_functions),
-            ("c/robot_geometry.c.jinja", f"c/{prefix}robot_geometry.c", geometry_functions),
-            ("cmake/CMakeLists.txt.jinja", "c/CMakeLists.txt", []),
-            *[(group_named(name).template, f"python/{name}.py", py_functions.get(name, []))
-              for name in modules],
-            ("python/__init__.py.jinja", "python/__init__.py", [])]:
+    for template, path, group, constants in [
+            ("c/robot.h.jinja", f"c/{header}", c_functions, c_constants),
+            ("c/robot.c.jinja", f"c/{prefix}robot.c", c_functions, c_constants),
+            ("c/robot_geometry.h.jinja", f"c/{prefix}robot_geometry.h", geometry_functions, []),
+            ("c/robot_geometry.c.jinja", f"c/{prefix}robot_geometry.c", geometry_functions, []),
+            ("cmake/CMakeLists.txt.jinja", "c/CMakeLists.txt", [], []),
+            *[(group_named(name).template, f"python/{name}.py", py_functions.get(name, []),
+               py_constants.get(name, [])) for name in modules],
+            ("python/__init__.py.jinja", "python/__init__.py", [], [])]:
         files[path] = env.get_template(template).render(
-            banner=_banner(robot, template), functions=group, **common)
+            banner=_banner(robot, template), functions=group, constants=constants, **common)
     return GeneratedTree(files=files, operations=operations,
                          seconds={"render": time.perf_counter() - start})

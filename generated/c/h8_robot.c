@@ -12436,3 +12436,80 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     return 0;
 }
 
+
+/* h8_serial_base_parameters: the robot file's values. */
+int h8_serial_base_parameters(h8_real out[31])
+{
+    out[0] = H8_R(0.0);
+    out[1] = H8_R(0.0);
+    out[2] = H8_R(0.32552);
+    out[3] = H8_R(1.116);
+    out[4] = H8_R(0.0);
+    out[5] = H8_R(-0.32002);
+    out[6] = H8_R(0.0);
+    out[7] = H8_R(0.0);
+    out[8] = H8_R(0.0);
+    out[9] = H8_R(0.32102);
+    out[10] = H8_R(0.0);
+    out[11] = H8_R(-0.793);
+    out[12] = H8_R(0.268235);
+    out[13] = H8_R(0.0);
+    out[14] = H8_R(0.0);
+    out[15] = H8_R(0.0);
+    out[16] = H8_R(0.269135);
+    out[17] = H8_R(0.0);
+    out[18] = H8_R(0.0);
+    out[19] = H8_R(0.00404);
+    out[20] = H8_R(0.0);
+    out[21] = H8_R(0.0);
+    out[22] = H8_R(0.0);
+    out[23] = H8_R(0.00464);
+    out[24] = H8_R(0.042);
+    out[25] = H8_R(0.0);
+    out[26] = H8_R(-0.00384);
+    out[27] = H8_R(0.0);
+    out[28] = H8_R(0.0);
+    out[29] = H8_R(0.0);
+    out[30] = H8_R(0.00404);
+    return 0;
+}
+
+/* h8_base_parameters: the robot file's values. */
+int h8_base_parameters(h8_real out[34])
+{
+    out[0] = H8_R(9.4);
+    out[1] = H8_R(0.8);
+    out[2] = H8_R(0.25);
+    out[3] = H8_R(0.0);
+    out[4] = H8_R(0.0);
+    out[5] = H8_R(0.32552);
+    out[6] = H8_R(1.116);
+    out[7] = H8_R(0.0);
+    out[8] = H8_R(-0.32002);
+    out[9] = H8_R(0.0);
+    out[10] = H8_R(0.0);
+    out[11] = H8_R(0.0);
+    out[12] = H8_R(0.32102);
+    out[13] = H8_R(0.0);
+    out[14] = H8_R(-0.793);
+    out[15] = H8_R(0.268235);
+    out[16] = H8_R(0.0);
+    out[17] = H8_R(0.0);
+    out[18] = H8_R(0.0);
+    out[19] = H8_R(0.269135);
+    out[20] = H8_R(0.0);
+    out[21] = H8_R(0.0);
+    out[22] = H8_R(0.00404);
+    out[23] = H8_R(0.0);
+    out[24] = H8_R(0.0);
+    out[25] = H8_R(0.0);
+    out[26] = H8_R(0.00464);
+    out[27] = H8_R(0.042);
+    out[28] = H8_R(0.0);
+    out[29] = H8_R(-0.00384);
+    out[30] = H8_R(0.0);
+    out[31] = H8_R(0.0);
+    out[32] = H8_R(0.0);
+    out[33] = H8_R(0.00404);
+    return 0;
+}

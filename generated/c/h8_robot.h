@@ -74,6 +74,8 @@ typedef double h8_real;
 #define h8_gravity_beta h8_gravity_beta_f32
 #define h8_mass_matrix_beta h8_mass_matrix_beta_f32
 #define h8_forward_dynamics_beta h8_forward_dynamics_beta_f32
+#define h8_serial_base_parameters h8_serial_base_parameters_f32
+#define h8_base_parameters h8_base_parameters_f32
 #else
 #define H8_SYMBOL_SUFFIX ""
 #endif
@@ -680,6 +682,24 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
  */
 int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_real tau[8],
                              const h8_real beta[34], h8_real ddq[8]);
+
+/* h8_serial_base_parameters: fills out with 31 numbers:
+ * The arm's base parameters (the regressor's columns; kg, kg m, kg m^2; the defaults of the *_beta
+ * functions' beta), in the order mx_1, myR_1, ZZR_1, mxR_2, my_2, XXR_2, XY_2, XZR_2, YZ_2, ZZR_2,
+ * mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5,
+ * my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5.
+ * Returns 0. */
+#define H8_SERIAL_BASE_PARAMETERS_COUNT 31
+int h8_serial_base_parameters(h8_real out[31]);
+
+/* h8_base_parameters: fills out with 34 numbers:
+ * The whole robot's base parameters (the regressor's columns; kg, kg m, kg m^2; the defaults of the
+ * *_beta functions' beta), in the order mR_p, m_a, m_b, mx_1, myR_1, ZZR_1, mxR_2, my_2, XXR_2,
+ * XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4,
+ * XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5.
+ * Returns 0. */
+#define H8_BASE_PARAMETERS_COUNT 34
+int h8_base_parameters(h8_real out[34]);
 
 #ifdef __cplusplus
 }

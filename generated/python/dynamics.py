@@ -27,6 +27,78 @@ TINY = 1e-12
 IK6_TOL = 1e-09
 IK6_FLOOR = 1.4901161193847656e-08
 
+#: the element names of serial_base_parameters()
+SERIAL_BASE_PARAMETERS_NAMES = (
+    "mx_1",
+    "myR_1",
+    "ZZR_1",
+    "mxR_2",
+    "my_2",
+    "XXR_2",
+    "XY_2",
+    "XZR_2",
+    "YZ_2",
+    "ZZR_2",
+    "mx_3",
+    "myR_3",
+    "XXR_3",
+    "XY_3",
+    "XZ_3",
+    "YZ_3",
+    "ZZR_3",
+    "mx_4",
+    "myR_4",
+    "XXR_4",
+    "XY_4",
+    "XZ_4",
+    "YZ_4",
+    "ZZR_4",
+    "mx_5",
+    "my_5",
+    "XXR_5",
+    "XY_5",
+    "XZ_5",
+    "YZ_5",
+    "ZZ_5",
+)
+#: the element names of base_parameters()
+BASE_PARAMETERS_NAMES = (
+    "mR_p",
+    "m_a",
+    "m_b",
+    "mx_1",
+    "myR_1",
+    "ZZR_1",
+    "mxR_2",
+    "my_2",
+    "XXR_2",
+    "XY_2",
+    "XZR_2",
+    "YZ_2",
+    "ZZR_2",
+    "mx_3",
+    "myR_3",
+    "XXR_3",
+    "XY_3",
+    "XZ_3",
+    "YZ_3",
+    "ZZR_3",
+    "mx_4",
+    "myR_4",
+    "XXR_4",
+    "XY_4",
+    "XZ_4",
+    "YZ_4",
+    "ZZR_4",
+    "mx_5",
+    "my_5",
+    "XXR_5",
+    "XY_5",
+    "XZ_5",
+    "YZ_5",
+    "ZZ_5",
+)
+
 __all__ = [
     "serial_rnea",
     "serial_energy",
@@ -45,6 +117,10 @@ __all__ = [
     "forward_dynamics",
     "serial_regressor",
     "regressor",
+    "serial_base_parameters",
+    "SERIAL_BASE_PARAMETERS_NAMES",
+    "base_parameters",
+    "BASE_PARAMETERS_NAMES",
 ]
 
 
@@ -14697,3 +14773,82 @@ def _regressor_one(q, dq, ddq):
     if not _finite_one(Y): raise _Failed(OVERFLOW)
     return np.array(Y).reshape((8, 34)), np.array(OK, np.int8)
 
+
+
+def serial_base_parameters():
+    """The arm's base parameters (the regressor's columns; kg, kg m, kg m^2; the defaults of the *_beta functions' beta): (n,) float64, the robot file's values, in the order of
+    SERIAL_BASE_PARAMETERS_NAMES."""
+    return np.array([
+        0.0,
+        0.0,
+        0.32552,
+        1.116,
+        0.0,
+        -0.32002,
+        0.0,
+        0.0,
+        0.0,
+        0.32102,
+        0.0,
+        -0.793,
+        0.268235,
+        0.0,
+        0.0,
+        0.0,
+        0.269135,
+        0.0,
+        0.0,
+        0.00404,
+        0.0,
+        0.0,
+        0.0,
+        0.00464,
+        0.042,
+        0.0,
+        -0.00384,
+        0.0,
+        0.0,
+        0.0,
+        0.00404,
+    ])
+
+
+def base_parameters():
+    """The whole robot's base parameters (the regressor's columns; kg, kg m, kg m^2; the defaults of the *_beta functions' beta): (n,) float64, the robot file's values, in the order of
+    BASE_PARAMETERS_NAMES."""
+    return np.array([
+        9.4,
+        0.8,
+        0.25,
+        0.0,
+        0.0,
+        0.32552,
+        1.116,
+        0.0,
+        -0.32002,
+        0.0,
+        0.0,
+        0.0,
+        0.32102,
+        0.0,
+        -0.793,
+        0.268235,
+        0.0,
+        0.0,
+        0.0,
+        0.269135,
+        0.0,
+        0.0,
+        0.00404,
+        0.0,
+        0.0,
+        0.0,
+        0.00464,
+        0.042,
+        0.0,
+        -0.00384,
+        0.0,
+        0.0,
+        0.0,
+        0.00404,
+    ])
