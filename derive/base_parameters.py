@@ -33,7 +33,7 @@ import sympy as sp
 from sympy.printing.pycode import MpmathPrinter
 
 from .builder import Builder
-from .program import TOLERANCES, CosSin, Let, Normalize, Require, Sqrt
+from .program import TOLERANCES, CosSin, Let, Normalize, Output, Require, Sqrt
 from .regressor import (LINK_PARAMETERS, arm_regressor_steps, hybrid_regressor_steps,
                         standard_parameter_names, standard_parameter_values)
 from .rnea import ArmDynamics
@@ -44,12 +44,17 @@ __all__ = ["BaseParameters", "base_parameters", "scan_order", "standard_regresso
 
 STATES = 12
 SELECTION_TOLERANCE = 1e-8
+DIGITS_TOLERANCE = mpmath.mpf("1e-25")
+#: the check of a combination that is not a rational of small denominator (the 40-digit least
+#: squares of an ill-conditioned regressor lose digits with its condition number squared)
+FLOAT_CHECK = mpmath.mpf("1e-20")
 RATIONAL_CHECK = mpmath.mpf("1e-30")
 #: a state is regular where every required divisor exceeds this fraction of its scale, and
 #: a square root's argument is not below -SQRT_MARGIN times its scale
-REGULAR_MARGIN = mpmath.mpf("1e-3")
+REGULAR_MARGIN = mpmath.mpf("1e-8")
 SQRT_MARGIN = mpmath.mpf("1e-30")
 _DIGITS = 40
+FALLBACK_DIGITS = 100
 
 
 @dataclass(frozen=True)
@@ -161,25 +166,31 @@ def _regressor_function(robot: Robot, whole: bool):
 
 
 def _states(robot: Robot, whole: bool, count: int, seed: int, run):
-    """(count,) input lists: angles uniform inside the joint ranges, rates and accelerations
-    uniform; states where ``run`` meets a singular or unreachable configuration (for the whole
-    robot: actuator angles where the platform does not assemble, or is within REGULAR_MARGIN
-    of its direct singularity) are drawn again."""
+    """(count,) input lists: arm angles uniform inside the joint ranges, rates and
+    accelerations uniform, and for the whole robot actuator angles from the parallel inverse
+    kinematics of uniform platform positions (a box of half-width a + b: the legs' reach);
+    states where ``run`` meets a singular or unreachable configuration (within REGULAR_MARGIN
+    of a singularity) are drawn again. Identifiability is a property of the regressor's
+    functions, which are analytic: any regular states serve, inside the actuators' limits or
+    not."""
     import random
     generator = random.Random(seed)
     limits = robot.joint_limits_deg
+    reach = robot.parallel.a + robot.parallel.b
+    inverse = _parallel_inverse(robot) if whole else None
 
     def uniform(lo, hi):
         return mpmath.mpf(generator.uniform(lo, hi))
     out = []
-    for _ in range(1000 * count):
-        if whole:
-            state = [mpmath.radians(uniform(*limits[k])) for k in range(8)]
-            state += [uniform(-1, 1) for _ in range(16)]
-        else:
-            state = [mpmath.radians(uniform(*limits[3 + k])) for k in range(5)]
-            state += [uniform(-2, 2) for _ in range(10)] + [uniform(-5, 5) for _ in range(3)]
+    for _ in range(2000 * count):
+        theta = [mpmath.radians(uniform(*limits[3 + k])) for k in range(5)]
         try:
+            if whole:
+                phi = inverse(*[uniform(-reach, reach) for _ in range(3)])[:3]
+                state = list(phi) + theta + [uniform(-1, 1) for _ in range(16)]
+            else:
+                state = theta + [uniform(-2, 2) for _ in range(10)] + \
+                    [uniform(-5, 5) for _ in range(3)]
             run(*state)
         except (_Irregular, ZeroDivisionError):
             continue
@@ -187,8 +198,17 @@ def _states(robot: Robot, whole: bool, count: int, seed: int, run):
         if len(out) == count:
             return out
     raise RobotFileError(f"robot file {robot.source}: the parallel robot assembles at too few "
-                     "actuator angles within [parallel] phi_limits to choose its base "
-                     "parameters")
+                         "platform positions to choose its base parameters")
+
+
+def _parallel_inverse(robot: Robot):
+    """The parallel robot's inverse kinematics (its generated program) as an mpmath function
+    of the platform position: the actuator angles of every leg-branch combination, (24,)."""
+    from .kinematics import parallel_ik_program, parallel_of
+    program = parallel_ik_program(parallel_of(robot))
+    inputs = program.inputs[0].symbols()
+    outputs = [step.expr for step in program.steps if isinstance(step, Output)]
+    return _compile([s for s in program.steps if not isinstance(s, Output)], inputs, outputs)
 
 
 def _stack(run, shape, states):
@@ -209,14 +229,78 @@ def _to_rational(value, denominator: int = 10 ** 15) -> sp.Rational:
     return sp.Rational(fraction.numerator, fraction.denominator)
 
 
-def _verified(check, kept, d, coefficients):
+def _mpf(value):
+    """An exact rational or a SymPy float as an mpf of the working precision."""
+    return mpmath.mpf(value.p) / value.q if value.is_Rational else mpmath.mpf(str(value))
+
+
+def _verified(check, kept, d, coefficients, tolerance=None):
     """``coefficients`` if column d of ``check`` equals the kept columns combined with them
     to RATIONAL_CHECK relative, else None."""
     scale = max(abs(check[r, d]) for r in range(check.rows))
-    worst = max(abs(check[r, d] - mpmath.fsum(mpmath.mpf(e.p) / e.q * check[r, c]
+    worst = max(abs(check[r, d] - mpmath.fsum(_mpf(e) * check[r, c]
                                               for e, c in zip(coefficients, kept) if e != 0))
                 for r in range(check.rows))
-    return coefficients if worst <= RATIONAL_CHECK * scale else None
+    return coefficients if worst <= (tolerance or RATIONAL_CHECK) * scale else None
+
+
+def _grouping(Y, check, values, kept):
+    """The (P, S) grouping coefficients of the columns of ``Y`` (mpmath) given the ``kept``
+    ones: each other non-zero column as an exact rational combination of the kept ones when
+    one is verified at the ``check`` states, else the 40-digit least-squares one, verified
+    to RATIONAL_CHECK as well; None where a column is not reproduced (the kept ones are
+    not independent enough for the decision)."""
+    cols = Y.cols
+    dropped = [c for c in range(cols) if c not in kept and np.any(values[:, c])]
+    grouping = [[sp.S.Zero] * cols for _ in kept]
+    for b, c in enumerate(kept):
+        grouping[b][c] = sp.S.One
+    guesses = np.linalg.lstsq(values[:, kept], values[:, dropped], rcond=None)[0]
+    solve = None
+    for j, d in enumerate(dropped):
+        coefficients = _verified(check, kept, d, [_to_rational(x, 10 ** 8) for x in guesses[:, j]])
+        if coefficients is None:                      # not a rational of small denominator
+            if solve is None:                         # columns scaled to unit norm
+                norms = [mpmath.norm(Y[:, c]) for c in kept]
+                Yb = mpmath.matrix([[Y[r, c] / s for c, s in zip(kept, norms)]
+                                    for r in range(Y.rows)])
+                try:
+                    inverse = mpmath.inverse(Yb.T * Yb)
+                except ZeroDivisionError:
+                    return None
+
+                def solve(column, Yb=Yb, inverse=inverse, norms=norms):
+                    scaled = inverse * (Yb.T * column)
+                    return [x / s for x, s in zip(scaled, norms)]
+            k = solve(Y[:, d])
+            coefficients = _verified(check, kept, d, [_to_rational(x) for x in k])
+            if coefficients is None:
+                floats = [sp.Float(mpmath.nstr(x, 30), 30) for x in k]
+                if _verified(check, kept, d, floats, FLOAT_CHECK) is None:
+                    return None
+                coefficients = [sp.Float(mpmath.nstr(x, 20), 20) for x in k]
+        for b in range(len(kept)):
+            grouping[b][d] = coefficients[b]
+    return grouping
+
+
+def _independent_columns_digits(Y, order) -> list[int]:
+    """:func:`_independent_columns` in the working precision (mpmath), with the tolerance
+    DIGITS_TOLERANCE: for regressors too ill-conditioned for the float decision."""
+    norms = [mpmath.norm(Y[:, c]) for c in range(Y.cols)]
+    basis, kept = [], []
+    for c in order:
+        if norms[c] == 0:
+            continue
+        v = Y[:, c] / norms[c]
+        for _ in range(2):
+            for u in basis:
+                v = v - mpmath.fdot(u, v) * u
+        residual = mpmath.norm(v)
+        if residual > DIGITS_TOLERANCE:
+            basis.append(v / residual)
+            kept.append(c)
+    return kept
 
 
 def _independent_columns(Y: np.ndarray, order) -> list[int]:
@@ -243,33 +327,21 @@ def base_parameters(robot: Robot, whole: bool) -> BaseParameters:
     with mpmath.workdps(_DIGITS):
         run, shape = _regressor_function(robot, whole)
         Y = _stack(run, shape, _states(robot, whole, STATES, 1, run))
+        check = _stack(run, shape, _states(robot, whole, 3, 2, run))
         cols = Y.cols
         values = np.array([[float(Y[r, c]) for c in range(cols)] for r in range(Y.rows)])
         kept = _independent_columns(values, scan_order(whole))
-        dropped = [c for c in range(cols) if c not in kept and np.any(values[:, c])]
-        grouping = [[sp.S.Zero] * cols for _ in kept]
-        for b, c in enumerate(kept):
-            grouping[b][c] = sp.S.One
-        check = _stack(run, shape, _states(robot, whole, 3, 2, run))
-        guesses = np.linalg.lstsq(values[:, kept], values[:, dropped], rcond=None)[0]
-        solve = None
-        for j, d in enumerate(dropped):
-            coefficients = _verified(check, kept, d, [_to_rational(x, 10 ** 8) for x in guesses[:, j]])
-            if coefficients is None:                  # not a rational of small denominator
-                if solve is None:                     # columns scaled to unit norm
-                    norms = [mpmath.norm(Y[:, c]) for c in kept]
-                    Yb = mpmath.matrix([[Y[r, c] / s for c, s in zip(kept, norms)]
-                                        for r in range(Y.rows)])
-                    inverse = mpmath.inverse(Yb.T * Yb)
-
-                    def solve(column, Yb=Yb, inverse=inverse, norms=norms):
-                        scaled = inverse * (Yb.T * column)
-                        return [x / s for x, s in zip(scaled, norms)]
-                k = solve(Y[:, d])
-                coefficients = _verified(check, kept, d, [_to_rational(x) for x in k]) or \
-                    [sp.Float(mpmath.nstr(x, 20), 20) for x in k]
-            for b in range(len(kept)):
-                grouping[b][d] = coefficients[b]
+        grouping = _grouping(Y, check, values, kept)
+    if grouping is None:                      # an ill-conditioned regressor: float decided wrong
+        with mpmath.workdps(FALLBACK_DIGITS):  # decide and solve with more digits
+            Y = _stack(run, shape, _states(robot, whole, STATES, 1, run))
+            check = _stack(run, shape, _states(robot, whole, 3, 2, run))
+            kept = _independent_columns_digits(Y, scan_order(whole))
+            grouping = _grouping(Y, check, values, kept)
+            if grouping is None:
+                raise RobotFileError(f"robot file {robot.source}: the base parameters cannot be "
+                                     "separated (the regressor is too close to singular at every "
+                                     "state tried: legs that nearly coincide?)")
     standard = standard_parameter_names(whole)
     pi = standard_parameter_values(robot, whole)
     names, formulas, values = [], [], []

@@ -21,7 +21,6 @@ from ..robot import Robot, RobotFileError
 from .emit import FoldedConstantError
 from .files import OutputError, folder_lock, recover_folder, replace_folder
 from .groups import GROUPS, derive_group, derive_order, group
-from .interrupt import Terminated
 from .render import GeneratedTree, print_program, render_printed, render_tree
 
 __all__ = ["generate_tree", "write_tree", "check_tree", "generated_origin", "GeneratedTree",
@@ -136,11 +135,12 @@ def _in_workers(order: list[str], robot: Robot, jobs: int):
                 except EOFError:
                     process.join()
                     # killed by the signal that is interrupting this process too (Ctrl-C
-                    # reaches the whole process group): report the interrupt, not a bug
-                    if process.exitcode == -signal.SIGTERM:
-                        raise Terminated() from None
-                    if process.exitcode == -signal.SIGINT:
-                        raise KeyboardInterrupt() from None
+                    # reaches the whole process group): let this process's own handler of
+                    # that signal report it (KeyboardInterrupt, the caller's SIGTERM
+                    # handler), not a bug
+                    if process.exitcode in (-signal.SIGINT, -signal.SIGTERM):
+                        signal.raise_signal(-process.exitcode)
+                        time.sleep(0.5)            # the handler raises meanwhile
                     raise RuntimeError(f"a worker process of generate ended with status "
                                        f"{process.exitcode}") from None
                 finally:
