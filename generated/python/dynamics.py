@@ -4675,7 +4675,8 @@ def serial_coriolis_matrix(theta, dtheta):
     status: (...,) int8, 0 where the result exists
     Cost per evaluation: 529 mul, 322 add, 0 div, 8 calls, 0 selects.
     """
-    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_coriolis_matrix_one).
+    # One configuration (1-D float64 inputs): evaluated on Python floats
+    # (_serial_coriolis_matrix_one).
     one = _one((theta, 5), (dtheta, 5))
     if one is not None:
         try:
@@ -5873,7 +5874,8 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
     """
     if f_tool is None:
         f_tool = np.zeros(6)
-    # One configuration (1-D float64 inputs): evaluated on Python floats (_serial_forward_dynamics_one).
+    # One configuration (1-D float64 inputs): evaluated on Python floats
+    # (_serial_forward_dynamics_one).
     one = _one((theta, 5), (dtheta, 5), (tau, 5), (base_acc, 3), (f_tool, 6))
     if one is not None:
         try:
