@@ -221,7 +221,8 @@ def test_interrupt_ends_within_2_s(tmp_path, signal_name, to_group, delay):
     assert code == 128 + number, rest
     assert elapsed < 2.0, elapsed
     lines = rest.strip().splitlines()
-    assert lines[-1] == "hybrid8 generate: interrupted; nothing was written", rest
+    what = "interrupted" if number == signal.SIGINT else "terminated"
+    assert lines[-1] == f"hybrid8: {what}; nothing was written", rest
     assert "Traceback" not in rest and "internal error" not in rest
     time.sleep(0.1)
     assert not _group_alive(run.pid), "a process of generate is left behind"
