@@ -4,6 +4,7 @@ numerical example rebuilt). Angles in degrees and lengths in metres, as the pape
 ``--json`` gives machine-readable output with the units named in it."""
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -94,22 +95,33 @@ def _writable_folder(out: Path) -> None:
         raise UsageError(f"generate: --out {out}: cannot write in {ancestor} ({describe(error)})") from None
 
 
-def cmd_generate(args) -> int:
-    """``generate``; an interrupt (Ctrl-C, SIGTERM) ends it with one line and 130/143, its
-    worker processes killed (by the generator) and the folder whole (old or new)."""
-    from ..generator.interrupt import exit_status, interrupts_raise
-    stage = ["before writing"]
+@contextlib.contextmanager
+def workers_stopped_on_signals():
+    """While the derivations run in worker processes: SIGINT and SIGTERM first kill the workers
+    (so that the pool's shutdown does not wait for them), then raise KeyboardInterrupt or
+    :class:`hybrid8.app.common.Terminated` as usual."""
+    import multiprocessing
+    import signal
+
+    def handler(signum, frame):
+        for child in multiprocessing.active_children():
+            child.kill()
+        raise KeyboardInterrupt() if signum == signal.SIGINT else Terminated()
+
+    previous = {}
     try:
-        with interrupts_raise():
-            return _generate(args, stage)
-    except KeyboardInterrupt as interrupt:
-        where = ("nothing was written" if stage[0] == "before writing" else
-                 f"{stage[0]} holds its old or its new files, never a mix")
-        print(f"hybrid8 generate: interrupted; {where}", file=sys.stderr)
-        return exit_status(interrupt)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, handler)
+    except ValueError:                                 # not the main thread
+        pass
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
-def _generate(args, stage: list) -> int:
+def cmd_generate(args) -> int:
     from ..generator import OutputError, check_tree, generate_tree, write_tree
     robot = load_robot(args.robot, prefix=args.prefix) if args.robot is not None else load_robot(prefix=args.prefix)
     if args.out is not None and args.out == "":
@@ -125,7 +137,8 @@ def _generate(args, stage: list) -> int:
     start = time.perf_counter()
     say = (lambda m: print(m, file=sys.stderr)) if not args.quiet else (lambda m: None)
     say(f"hybrid8 generate: robot '{robot.name}' from {robot.source} into {out}")
-    tree = generate_tree(robot, progress=say)
+    with workers_stopped_on_signals():
+        tree = generate_tree(robot, progress=say)
     elapsed = time.perf_counter() - start
     if args.check:
         problems = check_tree(tree, out)
@@ -138,7 +151,6 @@ def _generate(args, stage: list) -> int:
             return 1
         say(f"generate --check: {out} is up to date ({len(tree.files)} files, {elapsed:.1f} s)")
         return 0
-    stage[0] = str(out)
     try:
         changed = write_tree(tree, out, robot, force=args.force)
     except OutputError as error:
