@@ -79,11 +79,12 @@ class _WithMasses:
 
 
 def dynamics_programs(robot: Robot) -> list[Program]:
-    """(15,) programs: serial_rnea, serial_energy, platform_motion, parallel_id,
+    """(17,) programs: serial_rnea, serial_energy, platform_motion, parallel_id,
     parallel_energy, inverse_dynamics (C: id); the arm's serial_mass_matrix, serial_gravity,
     serial_nle, serial_coriolis_matrix, serial_forward_dynamics (:mod:`hybrid8.arm_control`);
     the whole robot's mass_matrix, gravity, nle, forward_dynamics
-    (:mod:`hybrid8.hybrid_control`)."""
+    (:mod:`hybrid8.hybrid_control`); serial_regressor, regressor (:mod:`hybrid8.identification`,
+    whose ``*_beta`` variants are a program group of their own)."""
     from .arm_control import arm_control_programs
     from .hybrid_control import hybrid_control_programs
     programs = [serial_rnea_program(robot), serial_energy_program(robot),

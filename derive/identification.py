@@ -34,7 +34,7 @@ from .rnea_standard import rnea_standard_steps
 from .robot import Robot
 from .serial import JOINTS
 
-__all__ = ["identification_programs"]
+__all__ = ["identification_programs", "beta_programs"]
 
 
 def _beta(robot: Robot, whole: bool) -> Array:
@@ -225,12 +225,17 @@ def forward_dynamics_beta_program(robot: Robot) -> Program:
 
 
 def identification_programs(robot: Robot) -> list[Program]:
-    """(10,) programs: serial_regressor, regressor (C and NumPy) and the eight ``*_beta``
-    variants (C only)."""
+    """(2,) programs: serial_regressor and regressor (C and NumPy)."""
+    return [regressor_program(robot, False), regressor_program(robot, True)]
+
+
+def beta_programs(robot: Robot) -> list[Program]:
+    """(8,) the ``*_beta`` variants (C only: firmware's run-time parameters; their own program
+    group, derived beside the others)."""
     variants = [serial_rnea_beta_program(robot), serial_gravity_beta_program(robot),
                 serial_mass_matrix_beta_program(robot), serial_forward_dynamics_beta_program(robot),
                 inverse_dynamics_beta_program(robot), gravity_beta_program(robot),
                 mass_matrix_beta_program(robot), forward_dynamics_beta_program(robot)]
     for program in variants:
-        program.numpy = False          # firmware's run-time parameters: C only
-    return [regressor_program(robot, False), regressor_program(robot, True)] + variants
+        program.numpy = False
+    return variants

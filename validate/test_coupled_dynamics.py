@@ -182,7 +182,10 @@ def test_sympy_evaluation_of_every_dynamics_program_matches_numpy(setup):
             "mass_matrix": dict(q=q),
             "gravity": dict(q=q),
             "nle": dict(q=q, dq=dq),
-            "forward_dynamics": dict(q=q, dq=dq, tau=10 * ddq, f_tool=wrench)}
+            "forward_dynamics": dict(q=q, dq=dq, tau=10 * ddq, f_tool=wrench),
+            "serial_regressor": dict(theta=q[3:], dtheta=dq[3:], ddtheta=ddq[3:],
+                                     base_acc=ddq[:3]),
+            "regressor": dict(q=q, dq=dq, ddq=ddq)}
     programs = dynamics_programs(robot)
     assert [p.name for p in programs] == list(args)
     for program in programs:

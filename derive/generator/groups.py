@@ -12,7 +12,7 @@ Importing this module imports neither SymPy nor the derivations (the compiled pa
 when it loads a cached library): ``derivation`` names the function, imported on first use.
 
 >>> [group.name for group in GROUPS]
-['kinematics', 'dynamics', 'geometry']
+['kinematics', 'dynamics', 'geometry', 'dynamics_beta']
 >>> numpy_groups()
 ('kinematics', 'dynamics')
 """
@@ -68,6 +68,9 @@ GROUPS = (
     Group("geometry", "kinematics:geometry_programs", numpy=False,
           parallel_keys="[parallel] beta", serial_keys="[parallel] beta",
           all_keys="[parallel] beta", derive_rank=2),      # the lengths are read at run time
+    Group("dynamics_beta", "identification:beta_programs", numpy=False,
+          parallel_keys="[parallel] a, b, r, h, beta, [robot] gravity",
+          serial_keys="[serial] L1, L2, L3, [robot] gravity", derive_rank=0),
 )
 
 
