@@ -52,7 +52,7 @@ FLOAT_CHECK = mpmath.mpf("1e-20")
 RATIONAL_CHECK = mpmath.mpf("1e-30")
 #: a state is regular where every required divisor exceeds this fraction of its scale, and
 #: a square root's argument is not below -SQRT_MARGIN times its scale
-REGULAR_MARGIN = mpmath.mpf("1e-8")
+REGULAR_MARGIN = mpmath.mpf("1e-11")
 SQRT_MARGIN = mpmath.mpf("1e-30")
 _DIGITS = 40
 FALLBACK_DIGITS = 100

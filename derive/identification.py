@@ -238,4 +238,5 @@ def beta_programs(robot: Robot) -> list[Program]:
                 mass_matrix_beta_program(robot), forward_dynamics_beta_program(robot)]
     for program in variants:
         program.numpy = False
+        program.check_outputs = True    # huge parameters fail OVERFLOW, never an infinite torque
     return variants

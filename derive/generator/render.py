@@ -354,6 +354,12 @@ def print_program(program: Program, prefix: str) -> dict:
             "constants": [_constant(c, prefix) for c in program.constants]}
 
 
+def _normal(value: float) -> float:
+    """``value``, or 0 where its magnitude is below float's smallest normal number (2^-126):
+    a constant of the generated code is a normal number in both builds."""
+    return 0.0 if abs(value) < 2.0 ** -126 else float(value)
+
+
 def _constant(constant, prefix: str) -> dict:
     """A :class:`hybrid8.program.Constant` printed for the templates."""
     macro = prefix.upper()
@@ -362,10 +368,13 @@ def _constant(constant, prefix: str) -> dict:
     return {"name": f"{prefix}{constant.name}", "py_name": constant.name,
             "NAME": f"{macro}{constant.name.upper()}_COUNT", "PY_NAME": constant.name.upper(),
             "count": count, "doc": [" * " + line for line in textwrap.wrap(
-                constant.doc + ", in the order " + names + ".", LINE_WIDTH - 3)],
+                constant.doc + " (0 below 2^-126 in magnitude), in the order " + names + ".",
+                LINE_WIDTH - 3)],
             "py_doc": constant.doc, "names": list(constant.names),
-            "c_values": [f"{macro}R({float_literal(v)})" for v in constant.values],
-            "py_values": [float_literal(v) for v in constant.values],
+            "c_values": [f"{macro}R({float_literal(_normal(v))})" for v in constant.values],
+            "py_values": [float_literal(_normal(v)) for v in constant.values],
+            "py_doc_lines": textwrap.wrap(constant.doc + "; values below float's smallest normal "
+                                          "number in magnitude are 0", LINE_WIDTH - 4),
             "signature": f"int {prefix}{constant.name}({prefix}real out[{count}])"}
 
 

@@ -9695,11 +9695,18 @@ int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h
         + rs_n3_x*sin_rs_theta[2];
     const h8_real rs_n2_z = rs_N2_z + rs_n3_z + (H8_R(0.31))*t49 + (H8_R(0.31))*t50;
     const h8_real rs_n1_z = cos_rs_theta[1]*rs_n2_y + rs_N1_z + rs_n2_x*sin_rs_theta[1];
-    tau[0] = rs_n1_z;
-    tau[1] = rs_n2_z;
-    tau[2] = rs_n3_z;
-    tau[3] = rs_n4_z;
-    tau[4] = rs_N5_z;
+    const h8_real out_tau_0 = rs_n1_z;
+    const h8_real out_tau_1 = rs_n2_z;
+    const h8_real out_tau_2 = rs_n3_z;
+    const h8_real out_tau_3 = rs_n4_z;
+    const h8_real out_tau_4 = rs_N5_z;
+    if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3)
+        && isfinite(out_tau_4))) return H8_E_OVERFLOW;
+    tau[0] = out_tau_0;
+    tau[1] = out_tau_1;
+    tau[2] = out_tau_2;
+    tau[3] = out_tau_3;
+    tau[4] = out_tau_4;
     return 0;
 }
 
@@ -9751,11 +9758,18 @@ int h8_serial_gravity_beta(const h8_real theta[5], const h8_real beta[31], h8_re
     const h8_real rs_n2_y = -cos_rs_theta[1]*rs_n4_z + rs_n3_x*sin_rs_theta[1];
     const h8_real rs_n2_z = rs_N2_z + rs_n3_z;
     const h8_real rs_n1_z = cos_rs_theta[0]*rs_n2_y + rs_n2_x*sin_rs_theta[0];
-    g[0] = rs_n1_z;
-    g[1] = rs_n2_z;
-    g[2] = rs_n3_z;
-    g[3] = rs_n4_z;
-    g[4] = rs_N5_z;
+    const h8_real out_g_0 = rs_n1_z;
+    const h8_real out_g_1 = rs_n2_z;
+    const h8_real out_g_2 = rs_n3_z;
+    const h8_real out_g_3 = rs_n4_z;
+    const h8_real out_g_4 = rs_N5_z;
+    if (!(isfinite(out_g_0) && isfinite(out_g_1) && isfinite(out_g_2) && isfinite(out_g_3)
+        && isfinite(out_g_4))) return H8_E_OVERFLOW;
+    g[0] = out_g_0;
+    g[1] = out_g_1;
+    g[2] = out_g_2;
+    g[3] = out_g_3;
+    g[4] = out_g_4;
     return 0;
 }
 
@@ -9896,31 +9910,63 @@ int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h
         + cr_n3_5_x*sin_cr_theta[1];
     const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
     const h8_real cr_n1_5_z = cos_cr_theta[0]*cr_n2_5_y + cr_n2_5_x*sin_cr_theta[0];
-    M[0] = cr_Jc1_22;
-    M[1] = cr_n1_2_z;
-    M[2] = cr_n1_3_z;
-    M[3] = cr_n1_4_z;
-    M[4] = cr_n1_5_z;
-    M[5] = cr_n1_2_z;
-    M[6] = cr_Jc2_22;
-    M[7] = cr_n2_3_z;
-    M[8] = cr_n2_4_z;
-    M[9] = cr_n2_5_z;
-    M[10] = cr_n1_3_z;
-    M[11] = cr_n2_3_z;
-    M[12] = cr_Jc3_22;
-    M[13] = cr_n3_4_z;
-    M[14] = cr_n3_5_z;
-    M[15] = cr_n1_4_z;
-    M[16] = cr_n2_4_z;
-    M[17] = cr_n3_4_z;
-    M[18] = cr_Jc4_22;
-    M[19] = cr_n4_5_z;
-    M[20] = cr_n1_5_z;
-    M[21] = cr_n2_5_z;
-    M[22] = cr_n3_5_z;
-    M[23] = cr_n4_5_z;
-    M[24] = beta_30;
+    const h8_real out_M_0 = cr_Jc1_22;
+    const h8_real out_M_1 = cr_n1_2_z;
+    const h8_real out_M_2 = cr_n1_3_z;
+    const h8_real out_M_3 = cr_n1_4_z;
+    const h8_real out_M_4 = cr_n1_5_z;
+    const h8_real out_M_5 = cr_n1_2_z;
+    const h8_real out_M_6 = cr_Jc2_22;
+    const h8_real out_M_7 = cr_n2_3_z;
+    const h8_real out_M_8 = cr_n2_4_z;
+    const h8_real out_M_9 = cr_n2_5_z;
+    const h8_real out_M_10 = cr_n1_3_z;
+    const h8_real out_M_11 = cr_n2_3_z;
+    const h8_real out_M_12 = cr_Jc3_22;
+    const h8_real out_M_13 = cr_n3_4_z;
+    const h8_real out_M_14 = cr_n3_5_z;
+    const h8_real out_M_15 = cr_n1_4_z;
+    const h8_real out_M_16 = cr_n2_4_z;
+    const h8_real out_M_17 = cr_n3_4_z;
+    const h8_real out_M_18 = cr_Jc4_22;
+    const h8_real out_M_19 = cr_n4_5_z;
+    const h8_real out_M_20 = cr_n1_5_z;
+    const h8_real out_M_21 = cr_n2_5_z;
+    const h8_real out_M_22 = cr_n3_5_z;
+    const h8_real out_M_23 = cr_n4_5_z;
+    const h8_real out_M_24 = beta_30;
+    if (!(isfinite(out_M_0) && isfinite(out_M_1) && isfinite(out_M_2) && isfinite(out_M_3)
+        && isfinite(out_M_4) && isfinite(out_M_5) && isfinite(out_M_6) && isfinite(out_M_7)
+        && isfinite(out_M_8) && isfinite(out_M_9) && isfinite(out_M_10) && isfinite(out_M_11)
+        && isfinite(out_M_12) && isfinite(out_M_13) && isfinite(out_M_14) && isfinite(out_M_15)
+        && isfinite(out_M_16) && isfinite(out_M_17) && isfinite(out_M_18) && isfinite(out_M_19)
+        && isfinite(out_M_20) && isfinite(out_M_21) && isfinite(out_M_22) && isfinite(out_M_23)
+        && isfinite(out_M_24))) return H8_E_OVERFLOW;
+    M[0] = out_M_0;
+    M[1] = out_M_1;
+    M[2] = out_M_2;
+    M[3] = out_M_3;
+    M[4] = out_M_4;
+    M[5] = out_M_5;
+    M[6] = out_M_6;
+    M[7] = out_M_7;
+    M[8] = out_M_8;
+    M[9] = out_M_9;
+    M[10] = out_M_10;
+    M[11] = out_M_11;
+    M[12] = out_M_12;
+    M[13] = out_M_13;
+    M[14] = out_M_14;
+    M[15] = out_M_15;
+    M[16] = out_M_16;
+    M[17] = out_M_17;
+    M[18] = out_M_18;
+    M[19] = out_M_19;
+    M[20] = out_M_20;
+    M[21] = out_M_21;
+    M[22] = out_M_22;
+    M[23] = out_M_23;
+    M[24] = out_M_24;
     return 0;
 }
 
@@ -10284,11 +10330,18 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
         - ch_inv_l11*ch_l41*ch_x4 + ch_inv_l11*ch_y1;
     const h8_real ch_x0 = -ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
         - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4 + ch_inv_l00*ch_y0;
-    ddtheta[0] = ch_x0;
-    ddtheta[1] = ch_x1;
-    ddtheta[2] = ch_x2;
-    ddtheta[3] = ch_x3;
-    ddtheta[4] = ch_x4;
+    const h8_real out_ddtheta_0 = ch_x0;
+    const h8_real out_ddtheta_1 = ch_x1;
+    const h8_real out_ddtheta_2 = ch_x2;
+    const h8_real out_ddtheta_3 = ch_x3;
+    const h8_real out_ddtheta_4 = ch_x4;
+    if (!(isfinite(out_ddtheta_0) && isfinite(out_ddtheta_1) && isfinite(out_ddtheta_2)
+        && isfinite(out_ddtheta_3) && isfinite(out_ddtheta_4))) return H8_E_OVERFLOW;
+    ddtheta[0] = out_ddtheta_0;
+    ddtheta[1] = out_ddtheta_1;
+    ddtheta[2] = out_ddtheta_2;
+    ddtheta[3] = out_ddtheta_3;
+    ddtheta[4] = out_ddtheta_4;
     return 0;
 }
 
@@ -10790,14 +10843,25 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
         + pm_inv_det_jp*pm_jp02*pm_jp10*rs_f1_x*sin_rs_theta[0]
         + pm_inv_det_jp*pm_jp02*pm_jp11*rs_f1_y*sin_rs_theta[0] - t146*t57 - t147*t66 - t149*t159
         - t151*t159 - t153*t66 - t154*t57 - t156*t66 - t157*t53;
-    tau[0] = -pid_lam0*pm_jphi0 + pid_lhs0;
-    tau[1] = -pid_lam1*pm_jphi1 + pid_lhs1;
-    tau[2] = -pid_lam2*pm_jphi2 + pid_lhs2;
-    tau[3] = rs_n1_z;
-    tau[4] = rs_n2_z;
-    tau[5] = rs_n3_z;
-    tau[6] = rs_n4_z;
-    tau[7] = rs_N5_z;
+    const h8_real out_tau_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
+    const h8_real out_tau_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
+    const h8_real out_tau_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+    const h8_real out_tau_3 = rs_n1_z;
+    const h8_real out_tau_4 = rs_n2_z;
+    const h8_real out_tau_5 = rs_n3_z;
+    const h8_real out_tau_6 = rs_n4_z;
+    const h8_real out_tau_7 = rs_N5_z;
+    if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3)
+        && isfinite(out_tau_4) && isfinite(out_tau_5) && isfinite(out_tau_6)
+        && isfinite(out_tau_7))) return H8_E_OVERFLOW;
+    tau[0] = out_tau_0;
+    tau[1] = out_tau_1;
+    tau[2] = out_tau_2;
+    tau[3] = out_tau_3;
+    tau[4] = out_tau_4;
+    tau[5] = out_tau_5;
+    tau[6] = out_tau_6;
+    tau[7] = out_tau_7;
     return 0;
 }
 
@@ -11020,14 +11084,25 @@ int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8])
     const h8_real pid_lam0 = t51*t57 - t54*t57;
     const h8_real pid_lam1 = pid_lhs5*pm_inv_det_jp*pm_jp01*pm_jp20 - t52*t57;
     const h8_real pid_lam2 = t50*t57 - t53*t57;
-    g[0] = -pid_lam0*pm_jphi0 + pid_lhs0;
-    g[1] = -pid_lam1*pm_jphi1 + pid_lhs1;
-    g[2] = -pid_lam2*pm_jphi2 + pid_lhs2;
-    g[3] = rs_n1_z;
-    g[4] = rs_n2_z;
-    g[5] = rs_n3_z;
-    g[6] = rs_n4_z;
-    g[7] = rs_N5_z;
+    const h8_real out_g_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
+    const h8_real out_g_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
+    const h8_real out_g_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+    const h8_real out_g_3 = rs_n1_z;
+    const h8_real out_g_4 = rs_n2_z;
+    const h8_real out_g_5 = rs_n3_z;
+    const h8_real out_g_6 = rs_n4_z;
+    const h8_real out_g_7 = rs_N5_z;
+    if (!(isfinite(out_g_0) && isfinite(out_g_1) && isfinite(out_g_2) && isfinite(out_g_3)
+        && isfinite(out_g_4) && isfinite(out_g_5) && isfinite(out_g_6)
+        && isfinite(out_g_7))) return H8_E_OVERFLOW;
+    g[0] = out_g_0;
+    g[1] = out_g_1;
+    g[2] = out_g_2;
+    g[3] = out_g_3;
+    g[4] = out_g_4;
+    g[5] = out_g_5;
+    g[6] = out_g_6;
+    g[7] = out_g_7;
     return 0;
 }
 
@@ -11407,70 +11482,151 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real mm_Mphitheta22 = cr_f1_3_z*mm_J22 + cr_fb_3_x*mm_J02 + cr_fb_3_y*mm_J12;
     const h8_real mm_Mphitheta23 = cr_f1_4_z*mm_J22 + cr_fb_4_x*mm_J02 + cr_fb_4_y*mm_J12;
     const h8_real mm_Mphitheta24 = cr_f1_5_z*mm_J22 + cr_fb_5_x*mm_J02 + cr_fb_5_y*mm_J12;
-    M[0] = mm_Mphi00;
-    M[1] = mm_Mphi01;
-    M[2] = mm_Mphi02;
-    M[3] = mm_Mphitheta00;
-    M[4] = mm_Mphitheta01;
-    M[5] = mm_Mphitheta02;
-    M[6] = mm_Mphitheta03;
-    M[7] = mm_Mphitheta04;
-    M[8] = mm_Mphi01;
-    M[9] = mm_Mphi11;
-    M[10] = mm_Mphi12;
-    M[11] = mm_Mphitheta10;
-    M[12] = mm_Mphitheta11;
-    M[13] = mm_Mphitheta12;
-    M[14] = mm_Mphitheta13;
-    M[15] = mm_Mphitheta14;
-    M[16] = mm_Mphi02;
-    M[17] = mm_Mphi12;
-    M[18] = mm_Mphi22;
-    M[19] = mm_Mphitheta20;
-    M[20] = mm_Mphitheta21;
-    M[21] = mm_Mphitheta22;
-    M[22] = mm_Mphitheta23;
-    M[23] = mm_Mphitheta24;
-    M[24] = mm_Mphitheta00;
-    M[25] = mm_Mphitheta10;
-    M[26] = mm_Mphitheta20;
-    M[27] = cr_Jc1_22;
-    M[28] = cr_n1_2_z;
-    M[29] = cr_n1_3_z;
-    M[30] = cr_n1_4_z;
-    M[31] = cr_n1_5_z;
-    M[32] = mm_Mphitheta01;
-    M[33] = mm_Mphitheta11;
-    M[34] = mm_Mphitheta21;
-    M[35] = cr_n1_2_z;
-    M[36] = cr_Jc2_22;
-    M[37] = cr_n2_3_z;
-    M[38] = cr_n2_4_z;
-    M[39] = cr_n2_5_z;
-    M[40] = mm_Mphitheta02;
-    M[41] = mm_Mphitheta12;
-    M[42] = mm_Mphitheta22;
-    M[43] = cr_n1_3_z;
-    M[44] = cr_n2_3_z;
-    M[45] = cr_Jc3_22;
-    M[46] = cr_n3_4_z;
-    M[47] = cr_n3_5_z;
-    M[48] = mm_Mphitheta03;
-    M[49] = mm_Mphitheta13;
-    M[50] = mm_Mphitheta23;
-    M[51] = cr_n1_4_z;
-    M[52] = cr_n2_4_z;
-    M[53] = cr_n3_4_z;
-    M[54] = cr_Jc4_22;
-    M[55] = cr_n4_5_z;
-    M[56] = mm_Mphitheta04;
-    M[57] = mm_Mphitheta14;
-    M[58] = mm_Mphitheta24;
-    M[59] = cr_n1_5_z;
-    M[60] = cr_n2_5_z;
-    M[61] = cr_n3_5_z;
-    M[62] = cr_n4_5_z;
-    M[63] = beta_33;
+    const h8_real out_M_0 = mm_Mphi00;
+    const h8_real out_M_1 = mm_Mphi01;
+    const h8_real out_M_2 = mm_Mphi02;
+    const h8_real out_M_3 = mm_Mphitheta00;
+    const h8_real out_M_4 = mm_Mphitheta01;
+    const h8_real out_M_5 = mm_Mphitheta02;
+    const h8_real out_M_6 = mm_Mphitheta03;
+    const h8_real out_M_7 = mm_Mphitheta04;
+    const h8_real out_M_8 = mm_Mphi01;
+    const h8_real out_M_9 = mm_Mphi11;
+    const h8_real out_M_10 = mm_Mphi12;
+    const h8_real out_M_11 = mm_Mphitheta10;
+    const h8_real out_M_12 = mm_Mphitheta11;
+    const h8_real out_M_13 = mm_Mphitheta12;
+    const h8_real out_M_14 = mm_Mphitheta13;
+    const h8_real out_M_15 = mm_Mphitheta14;
+    const h8_real out_M_16 = mm_Mphi02;
+    const h8_real out_M_17 = mm_Mphi12;
+    const h8_real out_M_18 = mm_Mphi22;
+    const h8_real out_M_19 = mm_Mphitheta20;
+    const h8_real out_M_20 = mm_Mphitheta21;
+    const h8_real out_M_21 = mm_Mphitheta22;
+    const h8_real out_M_22 = mm_Mphitheta23;
+    const h8_real out_M_23 = mm_Mphitheta24;
+    const h8_real out_M_24 = mm_Mphitheta00;
+    const h8_real out_M_25 = mm_Mphitheta10;
+    const h8_real out_M_26 = mm_Mphitheta20;
+    const h8_real out_M_27 = cr_Jc1_22;
+    const h8_real out_M_28 = cr_n1_2_z;
+    const h8_real out_M_29 = cr_n1_3_z;
+    const h8_real out_M_30 = cr_n1_4_z;
+    const h8_real out_M_31 = cr_n1_5_z;
+    const h8_real out_M_32 = mm_Mphitheta01;
+    const h8_real out_M_33 = mm_Mphitheta11;
+    const h8_real out_M_34 = mm_Mphitheta21;
+    const h8_real out_M_35 = cr_n1_2_z;
+    const h8_real out_M_36 = cr_Jc2_22;
+    const h8_real out_M_37 = cr_n2_3_z;
+    const h8_real out_M_38 = cr_n2_4_z;
+    const h8_real out_M_39 = cr_n2_5_z;
+    const h8_real out_M_40 = mm_Mphitheta02;
+    const h8_real out_M_41 = mm_Mphitheta12;
+    const h8_real out_M_42 = mm_Mphitheta22;
+    const h8_real out_M_43 = cr_n1_3_z;
+    const h8_real out_M_44 = cr_n2_3_z;
+    const h8_real out_M_45 = cr_Jc3_22;
+    const h8_real out_M_46 = cr_n3_4_z;
+    const h8_real out_M_47 = cr_n3_5_z;
+    const h8_real out_M_48 = mm_Mphitheta03;
+    const h8_real out_M_49 = mm_Mphitheta13;
+    const h8_real out_M_50 = mm_Mphitheta23;
+    const h8_real out_M_51 = cr_n1_4_z;
+    const h8_real out_M_52 = cr_n2_4_z;
+    const h8_real out_M_53 = cr_n3_4_z;
+    const h8_real out_M_54 = cr_Jc4_22;
+    const h8_real out_M_55 = cr_n4_5_z;
+    const h8_real out_M_56 = mm_Mphitheta04;
+    const h8_real out_M_57 = mm_Mphitheta14;
+    const h8_real out_M_58 = mm_Mphitheta24;
+    const h8_real out_M_59 = cr_n1_5_z;
+    const h8_real out_M_60 = cr_n2_5_z;
+    const h8_real out_M_61 = cr_n3_5_z;
+    const h8_real out_M_62 = cr_n4_5_z;
+    const h8_real out_M_63 = beta_33;
+    if (!(isfinite(out_M_0) && isfinite(out_M_1) && isfinite(out_M_2) && isfinite(out_M_3)
+        && isfinite(out_M_4) && isfinite(out_M_5) && isfinite(out_M_6) && isfinite(out_M_7)
+        && isfinite(out_M_8) && isfinite(out_M_9) && isfinite(out_M_10) && isfinite(out_M_11)
+        && isfinite(out_M_12) && isfinite(out_M_13) && isfinite(out_M_14) && isfinite(out_M_15)
+        && isfinite(out_M_16) && isfinite(out_M_17) && isfinite(out_M_18) && isfinite(out_M_19)
+        && isfinite(out_M_20) && isfinite(out_M_21) && isfinite(out_M_22) && isfinite(out_M_23)
+        && isfinite(out_M_24) && isfinite(out_M_25) && isfinite(out_M_26) && isfinite(out_M_27)
+        && isfinite(out_M_28) && isfinite(out_M_29) && isfinite(out_M_30) && isfinite(out_M_31)
+        && isfinite(out_M_32) && isfinite(out_M_33) && isfinite(out_M_34) && isfinite(out_M_35)
+        && isfinite(out_M_36) && isfinite(out_M_37) && isfinite(out_M_38) && isfinite(out_M_39)
+        && isfinite(out_M_40) && isfinite(out_M_41) && isfinite(out_M_42) && isfinite(out_M_43)
+        && isfinite(out_M_44) && isfinite(out_M_45) && isfinite(out_M_46) && isfinite(out_M_47)
+        && isfinite(out_M_48) && isfinite(out_M_49) && isfinite(out_M_50) && isfinite(out_M_51)
+        && isfinite(out_M_52) && isfinite(out_M_53) && isfinite(out_M_54) && isfinite(out_M_55)
+        && isfinite(out_M_56) && isfinite(out_M_57) && isfinite(out_M_58) && isfinite(out_M_59)
+        && isfinite(out_M_60) && isfinite(out_M_61) && isfinite(out_M_62)
+        && isfinite(out_M_63))) return H8_E_OVERFLOW;
+    M[0] = out_M_0;
+    M[1] = out_M_1;
+    M[2] = out_M_2;
+    M[3] = out_M_3;
+    M[4] = out_M_4;
+    M[5] = out_M_5;
+    M[6] = out_M_6;
+    M[7] = out_M_7;
+    M[8] = out_M_8;
+    M[9] = out_M_9;
+    M[10] = out_M_10;
+    M[11] = out_M_11;
+    M[12] = out_M_12;
+    M[13] = out_M_13;
+    M[14] = out_M_14;
+    M[15] = out_M_15;
+    M[16] = out_M_16;
+    M[17] = out_M_17;
+    M[18] = out_M_18;
+    M[19] = out_M_19;
+    M[20] = out_M_20;
+    M[21] = out_M_21;
+    M[22] = out_M_22;
+    M[23] = out_M_23;
+    M[24] = out_M_24;
+    M[25] = out_M_25;
+    M[26] = out_M_26;
+    M[27] = out_M_27;
+    M[28] = out_M_28;
+    M[29] = out_M_29;
+    M[30] = out_M_30;
+    M[31] = out_M_31;
+    M[32] = out_M_32;
+    M[33] = out_M_33;
+    M[34] = out_M_34;
+    M[35] = out_M_35;
+    M[36] = out_M_36;
+    M[37] = out_M_37;
+    M[38] = out_M_38;
+    M[39] = out_M_39;
+    M[40] = out_M_40;
+    M[41] = out_M_41;
+    M[42] = out_M_42;
+    M[43] = out_M_43;
+    M[44] = out_M_44;
+    M[45] = out_M_45;
+    M[46] = out_M_46;
+    M[47] = out_M_47;
+    M[48] = out_M_48;
+    M[49] = out_M_49;
+    M[50] = out_M_50;
+    M[51] = out_M_51;
+    M[52] = out_M_52;
+    M[53] = out_M_53;
+    M[54] = out_M_54;
+    M[55] = out_M_55;
+    M[56] = out_M_56;
+    M[57] = out_M_57;
+    M[58] = out_M_58;
+    M[59] = out_M_59;
+    M[60] = out_M_60;
+    M[61] = out_M_61;
+    M[62] = out_M_62;
+    M[63] = out_M_63;
     return 0;
 }
 
@@ -12258,14 +12414,25 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real ch_x0 = -ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
         - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4 - ch_inv_l00*ch_l50*ch_x5
         - ch_inv_l00*ch_l60*ch_x6 - ch_inv_l00*ch_l70*ch_x7 + ch_inv_l00*ch_y0;
-    ddq[0] = ch_x0;
-    ddq[1] = ch_x1;
-    ddq[2] = ch_x2;
-    ddq[3] = ch_x3;
-    ddq[4] = ch_x4;
-    ddq[5] = ch_x5;
-    ddq[6] = ch_x6;
-    ddq[7] = ch_x7;
+    const h8_real out_ddq_0 = ch_x0;
+    const h8_real out_ddq_1 = ch_x1;
+    const h8_real out_ddq_2 = ch_x2;
+    const h8_real out_ddq_3 = ch_x3;
+    const h8_real out_ddq_4 = ch_x4;
+    const h8_real out_ddq_5 = ch_x5;
+    const h8_real out_ddq_6 = ch_x6;
+    const h8_real out_ddq_7 = ch_x7;
+    if (!(isfinite(out_ddq_0) && isfinite(out_ddq_1) && isfinite(out_ddq_2) && isfinite(out_ddq_3)
+        && isfinite(out_ddq_4) && isfinite(out_ddq_5) && isfinite(out_ddq_6)
+        && isfinite(out_ddq_7))) return H8_E_OVERFLOW;
+    ddq[0] = out_ddq_0;
+    ddq[1] = out_ddq_1;
+    ddq[2] = out_ddq_2;
+    ddq[3] = out_ddq_3;
+    ddq[4] = out_ddq_4;
+    ddq[5] = out_ddq_5;
+    ddq[6] = out_ddq_6;
+    ddq[7] = out_ddq_7;
     return 0;
 }
 

@@ -569,7 +569,7 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
  *       XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4,
  *       XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5
  *   tau [5]: joint torques, N m
- * Returns 0 on success; fails with H8_E_NONFINITE.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
  * Cost: 300 mul, 226 add, 0 div, 10 calls, 0 selects.
  */
 int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h8_real ddtheta[5],
@@ -583,7 +583,7 @@ int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h
  *       XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4,
  *       XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5
  *   g [5]: joint torques, N m
- * Returns 0 on success; fails with H8_E_NONFINITE.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
  * Cost: 38 mul, 20 add, 0 div, 8 calls, 0 selects.
  */
 int h8_serial_gravity_beta(const h8_real theta[5], const h8_real beta[31], h8_real g[5]);
@@ -596,7 +596,7 @@ int h8_serial_gravity_beta(const h8_real theta[5], const h8_real beta[31], h8_re
  *       XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4,
  *       XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5
  *   M [5x5]: mass matrix, kg m^2 (row-major)
- * Returns 0 on success; fails with H8_E_NONFINITE.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_OVERFLOW.
  * Cost: 113 mul, 85 add, 0 div, 8 calls, 0 selects.
  */
 int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h8_real M[25]);
@@ -613,7 +613,7 @@ int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h
  *       XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4,
  *       XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5
  *   ddtheta [5]: joint accelerations, rad/s^2
- * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_OVERFLOW.
  * Cost: 487 mul, 336 add, 5 div, 15 calls, 0 selects.
  */
 int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta[5],
@@ -631,7 +631,7 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
  *       YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5,
  *       YZ_5, ZZ_5
  *   tau [8]: actuator torques Q1..Q3, tau1..tau5, N m
- * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
  * Cost: 886 mul, 560 add, 5 div, 18 calls, 0 selects.
  */
 int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
@@ -646,7 +646,7 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
  *       YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5,
  *       YZ_5, ZZ_5
  *   g [8]: actuator torques Q1..Q3, tau1..tau5, N m
- * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
  * Cost: 311 mul, 211 add, 5 div, 16 calls, 0 selects.
  */
 int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8]);
@@ -660,7 +660,7 @@ int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8]);
  *       YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5,
  *       YZ_5, ZZ_5
  *   M [8x8]: mass matrix, kg m^2 (row-major)
- * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
  * Cost: 516 mul, 347 add, 5 div, 18 calls, 0 selects.
  */
 int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64]);
@@ -677,7 +677,7 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
  *       YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5,
  *       YZ_5, ZZ_5
  *   ddq [8]: joint accelerations, rad/s^2
- * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE.
+ * Returns 0 on success; fails with H8_E_NONFINITE, H8_E_SINGULAR, H8_E_UNREACHABLE, H8_E_OVERFLOW.
  * Cost: 1330 mul, 826 add, 13 div, 26 calls, 0 selects.
  */
 int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_real tau[8],
@@ -685,18 +685,18 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
 
 /* h8_serial_base_parameters: fills out with 31 numbers:
  * The arm's base parameters (the regressor's columns; kg, kg m, kg m^2; the defaults of the *_beta
- * functions' beta), in the order mx_1, myR_1, ZZR_1, mxR_2, my_2, XXR_2, XY_2, XZR_2, YZ_2, ZZR_2,
- * mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5,
- * my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5.
+ * functions' beta) (0 below 2^-126 in magnitude), in the order mx_1, myR_1, ZZR_1, mxR_2, my_2,
+ * XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4, XXR_4,
+ * XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5.
  * Returns 0. */
 #define H8_SERIAL_BASE_PARAMETERS_COUNT 31
 int h8_serial_base_parameters(h8_real out[31]);
 
 /* h8_base_parameters: fills out with 34 numbers:
  * The whole robot's base parameters (the regressor's columns; kg, kg m, kg m^2; the defaults of the
- * *_beta functions' beta), in the order mR_p, m_a, m_b, mx_1, myR_1, ZZR_1, mxR_2, my_2, XXR_2,
- * XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3, mx_4, myR_4, XXR_4, XY_4,
- * XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5.
+ * *_beta functions' beta) (0 below 2^-126 in magnitude), in the order mR_p, m_a, m_b, mx_1, myR_1,
+ * ZZR_1, mxR_2, my_2, XXR_2, XY_2, XZR_2, YZ_2, ZZR_2, mx_3, myR_3, XXR_3, XY_3, XZ_3, YZ_3, ZZR_3,
+ * mx_4, myR_4, XXR_4, XY_4, XZ_4, YZ_4, ZZR_4, mx_5, my_5, XXR_5, XY_5, XZ_5, YZ_5, ZZ_5.
  * Returns 0. */
 #define H8_BASE_PARAMETERS_COUNT 34
 int h8_base_parameters(h8_real out[34]);

@@ -14778,8 +14778,10 @@ def _regressor_one(q, dq, ddq):
 
 
 def serial_base_parameters():
-    """The arm's base parameters (the regressor's columns; kg, kg m, kg m^2; the defaults of the *_beta functions' beta): (n,) float64, the robot file's values, in the order of
-    SERIAL_BASE_PARAMETERS_NAMES."""
+    """The robot file's values, (n,) float64, in the order of SERIAL_BASE_PARAMETERS_NAMES:
+    The arm's base parameters (the regressor's columns; kg, kg m, kg m^2; the defaults of the *_beta
+    functions' beta); values below float's smallest normal number in magnitude are 0
+    """
     return np.array([
         0.0,
         0.0,
@@ -14816,8 +14818,10 @@ def serial_base_parameters():
 
 
 def base_parameters():
-    """The whole robot's base parameters (the regressor's columns; kg, kg m, kg m^2; the defaults of the *_beta functions' beta): (n,) float64, the robot file's values, in the order of
-    BASE_PARAMETERS_NAMES."""
+    """The robot file's values, (n,) float64, in the order of BASE_PARAMETERS_NAMES:
+    The whole robot's base parameters (the regressor's columns; kg, kg m, kg m^2; the defaults of
+    the *_beta functions' beta); values below float's smallest normal number in magnitude are 0
+    """
     return np.array([
         9.4,
         0.8,
