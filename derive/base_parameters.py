@@ -106,8 +106,11 @@ def _check_sqrt(arg, scale):
     return mpmath.sqrt(max(arg, 0))
 
 
+_MARGIN = [REGULAR_MARGIN]          # the margin in force (lowered for ill-conditioned robots)
+
+
 def _check_divisor(value, scale):
-    if not abs(value) > REGULAR_MARGIN * scale:
+    if not abs(value) > _MARGIN[0] * scale:
         raise _Irregular
 
 
@@ -183,6 +186,21 @@ def _states(robot: Robot, whole: bool, count: int, seed: int, run):
 
     def uniform(lo, hi):
         return mpmath.mpf(generator.uniform(lo, hi))
+    for margin in (REGULAR_MARGIN, mpmath.mpf("1e-14"), mpmath.mpf(0)):
+        _MARGIN[0] = margin
+        try:
+            return _draw_states(robot, whole, count, run, generator, limits, reach, inverse,
+                                centres, uniform)
+        except RobotFileError:
+            continue
+        finally:
+            _MARGIN[0] = REGULAR_MARGIN
+    raise RobotFileError(f"robot file {robot.source}: the parallel robot assembles at too few "
+                         "platform positions to choose its base parameters")
+
+
+def _draw_states(robot, whole, count, run, generator, limits, reach, inverse, centres, uniform):
+    """(count,) regular states (see :func:`_states`) or RobotFileError."""
     out = []
     for _ in range(2000 * count):
         theta = [mpmath.radians(uniform(*limits[3 + k])) for k in range(5)]
