@@ -234,7 +234,7 @@ def _equal_angles(robot: Robot) -> list[float]:
     p = robot.parallel
     grid = [-math.pi + 2 * math.pi * k / 720 for k in range(720)]
     room = [(abs(p.r - p.h + p.a * math.cos(phi)) / p.b, phi) for phi in grid]
-    return [phi for ratio, phi in sorted(room) if ratio < 0.999][:40]
+    return [phi for ratio, phi in sorted(room) if ratio < 1 - 1e-9][:40]
 
 
 def _parallel_inverse(robot: Robot):

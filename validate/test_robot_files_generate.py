@@ -320,6 +320,62 @@ LARGEST = _extreme(LENGTH[1], MASS[1], GRAVITY[1], INERTIA[1], "zzzzzzzzzzzzzz9_
 CLOSE_LEGS = _extreme(0.5, 1.0, GRAVITY[0], 1e-3, "legs_", "close_legs",
                       beta=(-360.0, -359.999, 120.0), limits=(-200.0, 200.0))
 
+#: a file the derandomized search drew in CI (Hypothesis 6.177.1): arms of 1 mm on rods of
+#: 100 m whose spheres' centres lie on a circle 99.994 m wide, so the platform assembles only in
+#: a sliver 1 m below the base and none of the base-parameter search's random platform positions
+#: reached it (the equal-angle states then required 0.1 % of room; they require any room now)
+THIN_SLIVER = """\
+[robot]
+name = "lU"
+gravity = [-3.218759921265587, 590.0680955634025, -1000.0]
+
+[parallel]
+a = 0.001000000001
+b = 100.0
+r = 99.9999999
+h = 0.005585988816563232
+beta = [2.0, 0.0, 182.0]
+mode = 1
+phi_limits = [[-224.94319048083725, 299.58813257200467], [-360.0, 158.04595245823302], [-71.20169141618595, 360.0]]
+m_p = 1.0
+m_a = 1.000000001e-06
+m_b = 11274.436436057566
+
+[serial]
+L0 = 0.07504867381020901
+L1 = 1.0
+L2 = 0.001214199919330711
+L3 = 0.9999999999999999
+[[serial.link]]
+mass = 0.5451000312992326
+com = [0.0, -0.001, 0.0]
+inertia = [1.0000000010000002e-12, 1.5488166189124796e-10, 1.5508604861039666e-10, 0.0, 0.0, 0.0]
+limits = [-198.30501314541328, 270.9435836137378]
+[[serial.link]]
+mass = 99999.9999999998
+com = [-10.69349584964974, 0.001, 0.0]
+inertia = [7.79339764605527e-11, 1.0430465730917853e-10, 1.2852971166472466e-10, -6.238644300978349e-11, 4.503163685620096e-11, 3.651251666571915e-11]
+limits = [-360.0, 360.0]
+[[serial.link]]
+mass = 0.14065592912895553
+com = [100.0, 0.0, 100.0]
+inertia = [972186.3766841735, 624518.3069128344, 403295.4133325211, 102193.47369920366, -128827.26500976988, 473340.04490061634]
+limits = [-134.99311002420447, 114.93948999519051]
+[[serial.link]]
+mass = 100000.0
+com = [10.0, 0.0, 0.0]
+inertia = [0.0011246698969517477, 1.0, 1.000492459582861, 0.0, 0.0, 0.0]
+limits = [-360.0, 360.0]
+[[serial.link]]
+mass = 1e-06
+com = [1.725346268484402, 1.0, 100.0]
+inertia = [1.0, 1e-06, 1.0000001682856827, 0.0, 0.0, 0.0]
+limits = [-189.3534153683449, 82.05013607485904]
+
+[codegen]
+prefix = "ml5ewbmc0_"
+"""
+
 
 # --------------------------------------------------------------------------- checks
 
@@ -619,6 +675,7 @@ _SETTINGS = dict(deadline=None, database=None,
 @example((SMALLEST, None))
 @example((LARGEST, None))
 @example((CLOSE_LEGS, None))
+@example((THIN_SLIVER, None))
 def test_valid_robot_files_generate_working_code(drawn):
     check_robot(drawn[0])
 
