@@ -18,7 +18,8 @@ from .model import Model, ModelError, model, model_of
 
 __all__ = ["model", "Model", "ModelError", "plan", "PlanResult", "workspace", "WorkspaceResult",
            "energy", "EnergyResult", "inverse_dynamics_trajectory", "DynamicsResult",
-           "read_seam", "read_trajectory", "load_scenario", "robot_record", "as_model"]
+           "read_seam", "read_trajectory", "load_scenario", "robot_record", "as_model",
+           "export_robot", "mujoco_qpos"]
 
 
 def as_model(value) -> Model:
@@ -302,3 +303,19 @@ def inverse_dynamics_trajectory(model=None, trajectory=None, *, mode=None) -> Dy
         dq, ddq = (list(rates) + [None, None])[:2]
     r = inverse_dynamics_along(m.robot, t, q, dq, ddq, lines=lines, source=source, mode=mode)
     return DynamicsResult(robot=robot_record(m.robot), **r)
+
+
+# --- export to MuJoCo and URDF ------------------------------------------------------------------
+
+def export_robot(model=None, format: str = "mjcf"):
+    """The robot as an MJCF (MuJoCo, leg loops closed by equality constraints) or URDF (the
+    tree) text: :class:`hybrid8.app.export.ExportResult` (docs/export.md)."""
+    from .export import export_robot as export
+    return export(as_model(model), format)
+
+
+def mujoco_qpos(model=None, phi=None, theta=None, mode=None):
+    """MuJoCo's full qpos of the exported MJCF for phi (3,), theta (5,) rad and an assembly
+    mode (default the robot file's): :class:`hybrid8.app.export.MujocoState`."""
+    from .export import mujoco_qpos as qpos
+    return qpos(as_model(model), phi, theta, mode)

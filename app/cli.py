@@ -25,12 +25,13 @@ __all__ = ["main", "build_parser", "COMMAND_MODULES"]
 
 #: the modules of the commands, in the order of ``hybrid8 --help``
 COMMAND_MODULES = ("cmd_basic", "cmd_id", "cmd_workspace", "cmd_plan", "cmd_energy",
-                   "cmd_identify")
+                   "cmd_identify", "cmd_export", "cmd_show")
 
 
 def known_errors() -> tuple:
     """The exception classes that are one-line refusals (exit status 2) in every command."""
     from .energy_scenario import ScenarioError
+    from .export import ExportError
     from .identification import IdentificationError
     from .model import ModelError
     from .output import OutputRefused
@@ -39,7 +40,7 @@ def known_errors() -> tuple:
     from .trajectory_csv import TrajectoryError
     from .workspace import WorkspaceError
     return (UsageError, RobotFileError, OutputRefused, PlotError, ModelError, PlanError,
-            WorkspaceError, ScenarioError, TrajectoryError, IdentificationError)
+            WorkspaceError, ScenarioError, TrajectoryError, IdentificationError, ExportError)
 
 
 def build_parser() -> argparse.ArgumentParser:

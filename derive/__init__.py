@@ -22,7 +22,7 @@ __version__ = "0.2.0"
 #: the names of the library API (hybrid8.app.api), imported on first use
 _API = ("model", "Model", "plan", "PlanResult", "workspace", "WorkspaceResult", "energy",
         "EnergyResult", "inverse_dynamics_trajectory", "DynamicsResult", "read_seam",
-        "read_trajectory", "load_scenario")
+        "read_trajectory", "load_scenario", "export_robot", "mujoco_qpos")
 __all__ = ["__version__", "c_sources", "load_numpy", "compiled", *_API]
 
 

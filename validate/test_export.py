@@ -1,0 +1,305 @@
+"""The exported robot in MuJoCo and Pinocchio (hybrid8 export, docs/export.md).
+
+MuJoCo builds its own equations of motion from the MJCF's bodies and its loop-closure
+constraints, Pinocchio from the URDF's: both are independent of hybrid8's derivations (the
+Newton-Euler arm, the lumped Lagrange model of the parallel robot). The checks:
+- at hybrid8's states, MuJoCo's tool site and Pinocchio's tool frame are hybrid8's FK and the
+  loops close to round-off; Pinocchio's RNEA of the arm is hybrid8's ``serial_rnea``;
+- the closed chain's inverse dynamics: MuJoCo's unconstrained inverse dynamics of the tree,
+  reduced to the actuators by the loop closures' Jacobian (the ideal constraint forces), equals
+  ``inverse_dynamics`` along a planned seam played ten times faster;
+- a planned seam simulated in MuJoCo (soft loop constraints) driven by hybrid8's feed-forward
+  torques plus a weak PD tracks the tool point far better than the PD alone;
+- the committed exports of the embedded robot are what ``hybrid8 export`` writes.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hybrid8
+from hybrid8.app import export as ex
+from hybrid8.app.cli import main
+
+mujoco = pytest.importorskip("mujoco")
+pin = pytest.importorskip("pinocchio")
+
+ROOT = Path(__file__).resolve().parent.parent
+SEAM = ROOT / "validate" / "data" / "seam_short.csv"
+COMMITTED = {"mjcf": ROOT / "docs" / "examples" / "paper.xml",
+             "urdf": ROOT / "docs" / "examples" / "paper.urdf"}
+
+
+@pytest.fixture(scope="module")
+def model():
+    return hybrid8.model()
+
+
+@pytest.fixture(scope="module")
+def mj(model):
+    m = mujoco.MjModel.from_xml_string(hybrid8.export_robot(model, "mjcf").text)
+    return m, mujoco.MjData(m)
+
+
+@pytest.fixture(scope="module")
+def moving(model):
+    """The short seam planned with the moving platform: (t, q, dq, ddq)."""
+    r = hybrid8.plan(model, SEAM, strategy="moving")
+    return r.t, r.q, r.dq, r.ddq
+
+
+def _states(model, count=12, seed=3):
+    """Random states within the joint limits where the robot assembles (both modes)."""
+    rng = np.random.default_rng(seed)
+    lim = np.radians(model.limits_deg)
+    out = []
+    while len(out) < count:
+        q = rng.uniform(lim[:, 0], lim[:, 1])
+        mode = 1 if len(out) % 2 == 0 else -1
+        _, status = model.kinematics.parallel_fk(q[:3], mode)
+        if int(status) == 0:
+            out.append((q, mode))
+    return out
+
+
+def _loop_residual(m, d) -> float:
+    return max(float(np.linalg.norm(d.site(f"rod{i}_end").xpos - d.site(f"platform_joint{i}").xpos))
+               for i in (1, 2, 3))
+
+
+def test_mjcf_structure(model, mj):
+    m, _ = mj
+    robot = model.robot
+    assert m.nu == 8 and m.neq == 3 and m.nq == m.nv == 17
+    assert [m.actuator(k).name for k in range(m.nu)] == list(ex.ACTUATED)
+    for k, name in enumerate(ex.ACTUATED):
+        assert m.actuator(k).trnid[0] == m.joint(name).id
+        assert np.allclose(np.degrees(m.joint(name).range), model.limits_deg[k], rtol=0, atol=1e-12)
+    assert all(m.eq(k).type == mujoco.mjtEq.mjEQ_CONNECT for k in range(3))
+    total = robot.parallel.m_p + 3 * (robot.parallel.m_a + 2 * robot.parallel.m_b) \
+        + sum(link.mass for link in robot.serial.links)
+    assert math.isclose(float(m.body_mass.sum()), total, rel_tol=1e-14)
+    assert np.allclose(m.opt.gravity, robot.gravity)
+
+
+def test_mujoco_fk_and_loop_closure(model, mj):
+    """At hybrid8's states (random, both assembly modes, and the keyframe), MuJoCo's tool site
+    is hybrid8's tool pose and the loops close to round-off."""
+    m, d = mj
+    worst_pose = worst_loop = 0.0
+    for q, mode in _states(model):
+        state = hybrid8.mujoco_qpos(model, q[:3], q[3:], mode)
+        d.qpos[:] = state.qpos
+        mujoco.mj_kinematics(m, d)
+        p, T, status = model.kinematics.fk(q[:3], q[3:], mode)
+        assert int(status) == 0
+        worst_pose = max(worst_pose, np.abs(d.site("tool").xpos - T[:3, 3]).max(),
+                         np.abs(d.site("tool").xmat.reshape(3, 3) - T[:3, :3]).max())
+        worst_loop = max(worst_loop, _loop_residual(m, d))
+        assert np.abs(d.body("platform").xpos - p).max() < 1e-15 + 1e-14
+    assert worst_pose < 1e-13 and worst_loop < 1e-13, (worst_pose, worst_loop)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    mujoco.mj_forward(m, d)
+    assert _loop_residual(m, d) < 1e-13
+    assert np.abs(d.efc_pos[:d.nefc]).max() < 1e-13            # MuJoCo's own residual
+
+
+def test_mujoco_qpos_refuses_unassembled(model):
+    with pytest.raises(ex.ExportError, match="does not assemble"):
+        hybrid8.mujoco_qpos(model, np.radians([0, 0, 180.]), np.zeros(5))
+
+
+def _pinocchio(model, tmp_path):
+    path = tmp_path / "robot.urdf"
+    path.write_text(hybrid8.export_robot(model, "urdf").text)
+    pm = pin.buildModelFromUrdf(str(path))
+    return pm, pm.createData()
+
+
+def test_pinocchio_urdf_fk_and_rnea(model, tmp_path):
+    """Pinocchio's model of the URDF: the tool frame is hybrid8's FK, the open loops' ends meet
+    at hybrid8's states, and RNEA's arm torques are hybrid8's serial_rnea on the accelerating
+    platform (the leg joints are other branches of the tree)."""
+    pm, pd = _pinocchio(model, tmp_path)
+    assert pm.nq == pm.nv == 17
+    names = list(pm.names)[1:]
+    rng = np.random.default_rng(5)
+    worst_fk = worst_loop = worst_tau = 0.0
+    for q, mode in _states(model, count=8, seed=11):
+        state = hybrid8.mujoco_qpos(model, q[:3], q[3:], mode)
+        assert names == list(state.names)
+        pin.framesForwardKinematics(pm, pd, state.qpos)
+        _, T, _ = model.kinematics.fk(q[:3], q[3:], mode)
+        tool = pd.oMf[pm.getFrameId("tool")]
+        worst_fk = max(worst_fk, np.abs(tool.translation - T[:3, 3]).max(),
+                       np.abs(tool.rotation - T[:3, :3]).max())
+        for i in (1, 2, 3):
+            gap = pd.oMf[pm.getFrameId(f"rod{i}_end")].translation \
+                - pd.oMf[pm.getFrameId(f"platform_joint{i}")].translation
+            worst_loop = max(worst_loop, np.abs(gap).max())
+        v, a = rng.normal(size=17), rng.normal(size=17)
+        tau = pin.rnea(pm, pd, state.qpos, v, a)
+        arm = [names.index(f"theta{k}") for k in range(1, 6)]
+        slides = [names.index(f"platform_{x}") for x in "xyz"]
+        ref, f_base, status = model.dynamics.serial_rnea(q[3:], v[arm], a[arm], a[slides])
+        assert int(status) == 0
+        worst_tau = max(worst_tau, np.abs(tau[arm] - ref).max() / max(1.0, np.abs(ref).max()))
+    assert worst_fk < 1e-13 and worst_loop < 1e-13 and worst_tau < 1e-12, (worst_fk, worst_loop, worst_tau)
+    text = hybrid8.export_robot(model, "urdf").text
+    for i in (1, 2, 3):                                 # the loops are stated, not dropped
+        assert f"leg{i}_loop: rod{i} (1.04 0 0) = platform (" in text
+
+
+def _constraint_jacobians(m, d):
+    """(9, nv) the loop closures' Jacobian (rod end minus platform joint) and its time derivative."""
+    J, Jdot = np.zeros((9, m.nv)), np.zeros((9, m.nv))
+    for i in range(3):
+        for sign, name in ((1.0, f"rod{i + 1}_end"), (-1.0, f"platform_joint{i + 1}")):
+            site = m.site(name).id
+            jac, jacdot = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+            mujoco.mj_jacSite(m, d, jac, None, site)
+            mujoco.mj_jacDot(m, d, jacdot, None, d.site_xpos[site], m.site_bodyid[site])
+            J[3 * i:3 * i + 3] += sign * jac
+            Jdot[3 * i:3 * i + 3] += sign * jacdot
+    return J, Jdot
+
+
+def test_closed_chain_inverse_dynamics(model, mj, moving):
+    """MuJoCo's inverse dynamics of the constrained model, reduced to the actuators, against
+    hybrid8's ``inverse_dynamics`` along the moving-platform seam played 10x faster (peak
+    accelerations x100). MuJoCo gives M a + c of the 17-joint tree (``mj_inverse`` with the
+    constraints off); the passive rates and accelerations follow from the loops' Jacobian
+    J v = 0, J a + Jdot v = 0; then M a + c = S^T tau + J^T lambda is solved for the 8 actuator
+    torques and 9 ideal constraint forces. MuJoCo's soft-constraint solver does not enter (the
+    ideal forces replace it), so the agreement is limited by round-off and by the axial moments
+    of the rods (AXIAL_FRACTION of their transverse moment, absent from the lumped model):
+    tolerance 1e-8 of the largest torque."""
+    m, d = mj
+    t, q, dq, ddq = moving
+    scale = 0.1
+    dq, ddq = dq / scale, ddq / scale**2
+    tau_ref, status = model.dynamics.inverse_dynamics(q, dq, ddq)
+    assert (status == 0).all()
+    p_ref, dp_ref, _, _ = model.dynamics.platform_motion(q[:, :3], dq[:, :3], ddq[:, :3])
+    act = [m.joint(name).dofadr[0] for name in ex.ACTUATED]
+    passive = [k for k in range(m.nv) if k not in act]
+    slides = [m.joint(f"platform_{x}").dofadr[0] for x in "xyz"]
+    select = np.zeros((8, m.nv))
+    select[range(8), act] = 1.0
+    worst = worst_dp = 0.0
+    off = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    for k in range(0, len(q), 5):
+        d.qpos[:] = hybrid8.mujoco_qpos(model, q[k, :3], q[k, 3:]).qpos
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        J, _ = _constraint_jacobians(m, d)
+        v = np.zeros(m.nv)
+        v[act] = dq[k]
+        v[passive] = -np.linalg.solve(J[:, passive], J[:, act] @ dq[k])
+        d.qvel[:] = v
+        mujoco.mj_forward(m, d)
+        J, Jdot = _constraint_jacobians(m, d)
+        a = np.zeros(m.nv)
+        a[act] = ddq[k]
+        a[passive] = -np.linalg.solve(J[:, passive], J[:, act] @ ddq[k] + Jdot @ v)
+        d.qacc[:] = a
+        m.opt.disableflags |= off
+        try:
+            mujoco.mj_inverse(m, d)
+        finally:
+            m.opt.disableflags &= ~off
+        solution = np.linalg.solve(np.hstack([select.T, J.T]), d.qfrc_inverse)
+        worst = max(worst, np.abs(solution[:8] - tau_ref[k]).max())
+        worst_dp = max(worst_dp, np.abs(v[slides] - dp_ref[k]).max())
+    peak = np.abs(tau_ref).max()
+    print(f"\nclosed-chain inverse dynamics: max |MuJoCo - hybrid8| = {worst:.3e} N m "
+          f"(peak torque {peak:.1f} N m); platform velocity {worst_dp:.1e} m/s")
+    assert worst < 1e-8 * peak and worst_dp < 1e-12
+
+
+#: the tracking experiment: seam played at this fraction of its planned duration
+TRACK_SCALE = 0.15
+#: the PD's bandwidth, rad/s (gains from the mass matrix's diagonal at the start: weak)
+TRACK_OMEGA = 10.0
+
+
+def test_tracking_feedforward_vs_pd(model, moving):
+    """A planned weld seam simulated in MuJoCo (soft loop constraints, its implicit-fast
+    integrator, 1 ms): hybrid8's feed-forward torques plus a weak PD (per joint k_p = M_jj w^2,
+    k_d = 2 M_jj w, w = 10 rad/s) against the PD alone; the tool point's error from the plan."""
+    t, q, dq, ddq = moving
+    m = mujoco.MjModel.from_xml_string(hybrid8.export_robot(model, "mjcf").text)
+    d = mujoco.MjData(m)
+    t, dq, ddq = t * TRACK_SCALE, dq / TRACK_SCALE, ddq / TRACK_SCALE**2
+    dt = m.opt.timestep
+    steps = int(round(t[-1] / dt))
+    ts = np.arange(steps + 1) * dt
+    plan = [np.stack([np.interp(ts, t, x[:, j]) for j in range(8)], axis=1) for x in (q, dq, ddq)]
+    feed, status = model.dynamics.inverse_dynamics(*plan)
+    assert (status == 0).all()
+    _, T_plan, _ = model.kinematics.fk(plan[0][:, :3], plan[0][:, 3:], model.robot.parallel.mode)
+    inertia = np.diag(model.dynamics.mass_matrix(q[0])[0])
+    kp, kd = inertia * TRACK_OMEGA**2, 2.0 * inertia * TRACK_OMEGA
+    qadr = [m.joint(name).qposadr[0] for name in ex.ACTUATED]
+    vadr = [m.joint(name).dofadr[0] for name in ex.ACTUATED]
+    tool = m.site("tool").id
+
+    def run(with_feed: bool):
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = hybrid8.mujoco_qpos(model, q[0, :3], q[0, 3:]).qpos
+        mujoco.mj_forward(m, d)
+        error = loop = 0.0
+        for k in range(steps):
+            d.ctrl[:] = (kp * (plan[0][k] - d.qpos[qadr]) + kd * (plan[1][k] - d.qvel[vadr])
+                         + (feed[k] if with_feed else 0.0))
+            mujoco.mj_step(m, d)
+            error = max(error, float(np.linalg.norm(d.site_xpos[tool] - T_plan[k + 1][:3, 3])))
+            loop = max(loop, _loop_residual(m, d))
+        return error, loop
+
+    with_feed, loop = run(True)
+    pd_alone, _ = run(False)
+    print(f"\nMuJoCo tracking of the short seam in {t[-1]:.2f} s: max tool-point error "
+          f"{with_feed * 1e3:.3f} mm with feed-forward + PD, {pd_alone * 1e3:.1f} mm PD alone "
+          f"(ratio {with_feed / pd_alone:.2e}); max loop opening {loop * 1e6:.1f} um")
+    # docs/export.md and README.md state these numbers (0.25 mm, 264 mm, 29 um)
+    assert with_feed < 0.3e-3 and pd_alone > 0.25 and with_feed < 0.002 * pd_alone
+    assert loop < 40e-6
+
+
+def test_exports_committed_and_deterministic(model, tmp_path, capsys):
+    """docs/examples/paper.{xml,urdf} are what `hybrid8 export` writes for the embedded robot
+    (regenerate them with `hybrid8 export --mjcf docs/examples/paper.xml --urdf
+    docs/examples/paper.urdf`)."""
+    xml, urdf = tmp_path / "r.xml", tmp_path / "r.urdf"
+    assert main(["export", "--mjcf", str(xml), "--urdf", str(urdf)]) == 0
+    assert xml.read_bytes() == COMMITTED["mjcf"].read_bytes()
+    assert urdf.read_bytes() == COMMITTED["urdf"].read_bytes()
+    assert hybrid8.export_robot(None, "mjcf").text == xml.read_text()
+
+
+def test_export_cli_refusals(tmp_path, capsys):
+    robot = tmp_path / "robot.toml"
+    robot.write_text(hybrid8.robot.default_robot_text())
+    assert main(["export"]) == 2
+    assert "give --mjcf" in capsys.readouterr().err
+    assert main(["export", "--robot", str(robot), "--mjcf", str(robot)]) == 2
+    assert "is the robot file itself" in capsys.readouterr().err
+    assert main(["export", "--mjcf", str(tmp_path / "a.xml"), "--urdf", str(tmp_path / "a.xml")]) == 2
+    assert "name the same file" in capsys.readouterr().err
+
+
+def test_show_pictures(tmp_path, capsys):
+    """`hybrid8 show` draws a pose and frames along a planned trajectory (PNG files)."""
+    pytest.importorskip("matplotlib")
+    png = tmp_path / "pose.png"
+    assert main(["show", "--phi", "70", "85", "65", "--theta", "45", "50", "160", "60", "35",
+                 "--renderer", "matplotlib", "-o", str(png)]) == 0
+    data = png.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    assert main(["show", "--phi", "0", "0", "180", "--theta", "0", "0", "0", "0", "0",
+                 "-o", str(png)]) == 2
+    assert "does not assemble" in capsys.readouterr().err
