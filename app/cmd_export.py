@@ -25,8 +25,8 @@ def cmd_export(args) -> int:
             result = export_robot(model, fmt)
             outputs.put(option, result.text)
             if fmt == "mjcf" and result.home_deg is None:
-                note("note: the robot does not assemble at the paper's example angles: the MJCF "
-                     "has no keyframe 'home' (use hybrid8.mujoco_qpos for a state)")
+                note("note: the paper's example angles are outside the joint limits or do not "
+                     "assemble: the MJCF has no keyframe 'home' (hybrid8.mujoco_qpos gives a state)")
     with outputs:
         outputs.commit()
     for option in ("--mjcf", "--urdf"):

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cmd_basic import radians_hint
 from .common import UsageError, check_record, finite, robot_of, say
 from .model import model_of
 from .output import Outputs
@@ -45,7 +44,6 @@ def cmd_show(args) -> int:
         q = trajectory.q[index]
     else:
         phi, theta = finite("--phi", args.phi), finite("--theta", args.theta)
-        radians_hint("show", phi + theta, "--phi/--theta")
         q = np.radians(phi + theta)
     png, used = render_robot(model_of(robot), q, args.mode, args.renderer)
     outputs.put("-o", png)
@@ -66,11 +64,11 @@ def add_parsers(sub, with_robot):
                    help="a trajectory CSV (hybrid8 plan's: t s, phi/theta rad): draw --frames "
                         "configurations along it")
     s.add_argument("--frames", default=4, metavar="N",
-                   help=f"configurations drawn along --trajectory (2..{MAX_FRAMES}, default 4)")
+                   help=f"configurations drawn along --trajectory (a count, 2..{MAX_FRAMES}, default 4)")
     s.add_argument("--mode", type=int, choices=(1, -1), default=None,
                    help="assembly mode (1: larger Z_p, -1: smaller; default the robot file's)")
     s.add_argument("--renderer", choices=RENDERERS, default="auto",
-                   help="mujoco (off-screen, needs EGL or OSMesa), matplotlib, or auto "
+                   help="text: mujoco (off-screen, needs EGL or OSMesa), matplotlib, or auto "
                         "(MuJoCo where it renders headless, else matplotlib; default)")
     s.add_argument("-o", "--output", required=True, metavar="POSE.png", help="the PNG to write")
     s.add_argument("--quiet", action="store_true", help="no notes on stderr")

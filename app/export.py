@@ -265,7 +265,8 @@ def urdf_text(robot) -> str:
     for i in range(1, 4):
         (b1, p1), (b2, p2) = sites[f"rod{i}_end"], sites[f"platform_joint{i}"]
         lines.append(f"     leg{i}_loop: {b1} ({_nums(p1)}) = {b2} ({_nums(p2)})")
-    lines += ["     Actuated: " + ", ".join(ACTUATED) + "; every other joint is passive. -->",
+    lines += ["     Actuated: " + ", ".join(ACTUATED) + "; every other joint is passive.",
+              f"     Gravity (URDF has no element for it): {_nums(robot.gravity)} m/s^2 in the base frame. -->",
               f'<robot name="{robot.name}">']
 
     def link(name, body=None):
@@ -384,8 +385,8 @@ def _as_model(value):
 @dataclass(frozen=True)
 class ExportResult:
     """An exported robot: format "mjcf" or "urdf", the file's text, the robot record, and the
-    MJCF keyframe ``home`` as (phi (3,), theta (5,)) in degrees (None: no keyframe, the
-    robot does not assemble there, or URDF)."""
+    MJCF keyframe ``home`` as (phi (3,), theta (5,)) in degrees (None: no keyframe, as for
+    URDF or where :data:`HOME_DEG` is outside the limits or does not assemble)."""
     format: str
     text: str = field(repr=False)
     robot: dict = field(default_factory=dict)
@@ -395,7 +396,8 @@ class ExportResult:
 def export_robot(model=None, format: str = "mjcf") -> ExportResult:
     """The MJCF or URDF text of ``model`` (a Model, robot file path, Robot or None: the
     embedded robot); deterministic (a function of the robot file's text only). The MJCF's
-    keyframe ``home`` is :data:`HOME_DEG` where the robot assembles there."""
+    keyframe ``home`` is :data:`HOME_DEG` where it lies within the joint limits and the robot
+    assembles there (else the MJCF has no keyframe)."""
     if format not in FORMATS:
         raise ExportError(f"format: {format!r} is not one of {', '.join(FORMATS)}")
     m = _as_model(model)
@@ -403,8 +405,12 @@ def export_robot(model=None, format: str = "mjcf") -> ExportResult:
     if format == "urdf":
         return ExportResult("urdf", urdf_text(m.robot), record)
     phi, theta = (np.radians(x) for x in HOME_DEG)
+    home = home_deg = None
+    inside = all(lo <= x <= hi for x, (lo, hi) in zip(HOME_DEG[0] + HOME_DEG[1],
+                                                      m.robot.joint_limits_deg))
     try:
-        home, home_deg = mujoco_qpos(m, phi, theta).qpos, HOME_DEG
+        if inside:
+            home, home_deg = mujoco_qpos(m, phi, theta).qpos, HOME_DEG
     except ExportError:
-        home = home_deg = None
+        pass
     return ExportResult("mjcf", mjcf_text(m.robot, home), record, home_deg)

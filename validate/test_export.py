@@ -23,6 +23,10 @@ import pytest
 import hybrid8
 from hybrid8.app import export as ex
 from hybrid8.app.cli import main
+from hybrid8.app.model import model_of
+from hybrid8.robot import load_robot
+from test_coupled_dynamics import whole_trajectories
+from test_rnea import CUSTOM_ROBOT
 
 mujoco = pytest.importorskip("mujoco")
 pin = pytest.importorskip("pinocchio")
@@ -39,9 +43,24 @@ def model():
 
 
 @pytest.fixture(scope="module")
-def mj(model):
+def skewed():
+    """A robot with products of inertia, centres of mass off every axis, tilted gravity."""
+    return model_of(load_robot(text=CUSTOM_ROBOT))
+
+
+@pytest.fixture(scope="module", params=["paper", "skewed"])
+def any_model(request, model, skewed):
+    return model if request.param == "paper" else skewed
+
+
+def _mujoco(model):
     m = mujoco.MjModel.from_xml_string(hybrid8.export_robot(model, "mjcf").text)
     return m, mujoco.MjData(m)
+
+
+@pytest.fixture(scope="module")
+def mj(model):
+    return _mujoco(model)
 
 
 @pytest.fixture(scope="module")
@@ -70,8 +89,9 @@ def _loop_residual(m, d) -> float:
                for i in (1, 2, 3))
 
 
-def test_mjcf_structure(model, mj):
-    m, _ = mj
+def test_mjcf_structure(any_model):
+    model = any_model
+    m, _ = _mujoco(model)
     robot = model.robot
     assert m.nu == 8 and m.neq == 3 and m.nq == m.nv == 17
     assert [m.actuator(k).name for k in range(m.nu)] == list(ex.ACTUATED)
@@ -85,10 +105,11 @@ def test_mjcf_structure(model, mj):
     assert np.allclose(m.opt.gravity, robot.gravity)
 
 
-def test_mujoco_fk_and_loop_closure(model, mj):
+def test_mujoco_fk_and_loop_closure(any_model):
     """At hybrid8's states (random, both assembly modes, and the keyframe), MuJoCo's tool site
     is hybrid8's tool pose and the loops close to round-off."""
-    m, d = mj
+    model = any_model
+    m, d = _mujoco(model)
     worst_pose = worst_loop = 0.0
     for q, mode in _states(model):
         state = hybrid8.mujoco_qpos(model, q[:3], q[3:], mode)
@@ -101,10 +122,13 @@ def test_mujoco_fk_and_loop_closure(model, mj):
         worst_loop = max(worst_loop, _loop_residual(m, d))
         assert np.abs(d.body("platform").xpos - p).max() < 1e-15 + 1e-14
     assert worst_pose < 1e-13 and worst_loop < 1e-13, (worst_pose, worst_loop)
-    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
-    mujoco.mj_forward(m, d)
-    assert _loop_residual(m, d) < 1e-13
-    assert np.abs(d.efc_pos[:d.nefc]).max() < 1e-13            # MuJoCo's own residual
+    if model.robot.name == "paper":
+        mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+        mujoco.mj_forward(m, d)
+        assert _loop_residual(m, d) < 1e-13
+        assert d.nefc == 9 and np.abs(d.efc_pos[:d.nefc]).max() < 1e-13   # MuJoCo's residual
+    else:                       # the paper's example lies outside the skewed robot's limits
+        assert m.nkey == 0
 
 
 def test_mujoco_qpos_refuses_unassembled(model):
@@ -116,13 +140,15 @@ def _pinocchio(model, tmp_path):
     path = tmp_path / "robot.urdf"
     path.write_text(hybrid8.export_robot(model, "urdf").text)
     pm = pin.buildModelFromUrdf(str(path))
+    pm.gravity.linear = np.array(model.robot.gravity)  # URDF has no gravity: stated in its comment
     return pm, pm.createData()
 
 
-def test_pinocchio_urdf_fk_and_rnea(model, tmp_path):
+def test_pinocchio_urdf_fk_and_rnea(any_model, tmp_path):
     """Pinocchio's model of the URDF: the tool frame is hybrid8's FK, the open loops' ends meet
     at hybrid8's states, and RNEA's arm torques are hybrid8's serial_rnea on the accelerating
     platform (the leg joints are other branches of the tree)."""
+    model = any_model
     pm, pd = _pinocchio(model, tmp_path)
     assert pm.nq == pm.nv == 17
     names = list(pm.names)[1:]
@@ -150,7 +176,7 @@ def test_pinocchio_urdf_fk_and_rnea(model, tmp_path):
     assert worst_fk < 1e-13 and worst_loop < 1e-13 and worst_tau < 1e-12, (worst_fk, worst_loop, worst_tau)
     text = hybrid8.export_robot(model, "urdf").text
     for i in (1, 2, 3):                                 # the loops are stated, not dropped
-        assert f"leg{i}_loop: rod{i} (1.04 0 0) = platform (" in text
+        assert f"leg{i}_loop: rod{i} ({model.robot.parallel.b!r} 0 0) = platform (" in text
 
 
 def _constraint_jacobians(m, d):
@@ -167,31 +193,20 @@ def _constraint_jacobians(m, d):
     return J, Jdot
 
 
-def test_closed_chain_inverse_dynamics(model, mj, moving):
-    """MuJoCo's inverse dynamics of the constrained model, reduced to the actuators, against
-    hybrid8's ``inverse_dynamics`` along the moving-platform seam played 10x faster (peak
-    accelerations x100). MuJoCo gives M a + c of the 17-joint tree (``mj_inverse`` with the
-    constraints off); the passive rates and accelerations follow from the loops' Jacobian
-    J v = 0, J a + Jdot v = 0; then M a + c = S^T tau + J^T lambda is solved for the 8 actuator
-    torques and 9 ideal constraint forces. MuJoCo's soft-constraint solver does not enter (the
-    ideal forces replace it), so the agreement is limited by round-off and by the axial moments
-    of the rods (AXIAL_FRACTION of their transverse moment, absent from the lumped model):
-    tolerance 1e-8 of the largest torque."""
-    m, d = mj
-    t, q, dq, ddq = moving
-    scale = 0.1
-    dq, ddq = dq / scale, ddq / scale**2
-    tau_ref, status = model.dynamics.inverse_dynamics(q, dq, ddq)
-    assert (status == 0).all()
-    p_ref, dp_ref, _, _ = model.dynamics.platform_motion(q[:, :3], dq[:, :3], ddq[:, :3])
+def mujoco_inverse_dynamics(model, m, d, q, dq, ddq):
+    """(n, 8) actuator torques and (n, 3) platform velocities by MuJoCo for hybrid8's states
+    q, dq, ddq (n, 8): M a + c of the 17-joint tree (``mj_inverse`` with the constraints off),
+    the passive rates and accelerations from the loops' Jacobian (J v = 0, J a + Jdot v = 0),
+    then M a + c = S^T tau + J^T lambda solved for the 8 actuator torques and the 9 ideal
+    constraint forces."""
     act = [m.joint(name).dofadr[0] for name in ex.ACTUATED]
     passive = [k for k in range(m.nv) if k not in act]
     slides = [m.joint(f"platform_{x}").dofadr[0] for x in "xyz"]
     select = np.zeros((8, m.nv))
     select[range(8), act] = 1.0
-    worst = worst_dp = 0.0
     off = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-    for k in range(0, len(q), 5):
+    tau, dp = np.zeros((len(q), 8)), np.zeros((len(q), 3))
+    for k in range(len(q)):
         d.qpos[:] = hybrid8.mujoco_qpos(model, q[k, :3], q[k, 3:]).qpos
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
@@ -211,13 +226,51 @@ def test_closed_chain_inverse_dynamics(model, mj, moving):
             mujoco.mj_inverse(m, d)
         finally:
             m.opt.disableflags &= ~off
-        solution = np.linalg.solve(np.hstack([select.T, J.T]), d.qfrc_inverse)
-        worst = max(worst, np.abs(solution[:8] - tau_ref[k]).max())
-        worst_dp = max(worst_dp, np.abs(v[slides] - dp_ref[k]).max())
-    peak = np.abs(tau_ref).max()
-    print(f"\nclosed-chain inverse dynamics: max |MuJoCo - hybrid8| = {worst:.3e} N m "
-          f"(peak torque {peak:.1f} N m); platform velocity {worst_dp:.1e} m/s")
-    assert worst < 1e-8 * peak and worst_dp < 1e-12
+        tau[k] = np.linalg.solve(np.hstack([select.T, J.T]), d.qfrc_inverse)[:8]
+        dp[k] = v[slides]
+    return tau, dp
+
+
+#: the agreement of MuJoCo's and hybrid8's closed-chain torques, relative to the largest
+#: torque: the difference comes from the rods' axial moments (AXIAL_FRACTION of their
+#: transverse moment, absent from the lumped model) and scales with them: 1.6e-10 at 1e-6,
+#: 1.6e-13 at 1e-9 (measured on the paper robot's fast seam)
+ID_TOL = 1e-9
+
+
+def _compare_inverse_dynamics(model, q, dq, ddq, label):
+    m, d = _mujoco(model)
+    tau_ref, status = model.dynamics.inverse_dynamics(q, dq, ddq)
+    assert (status == 0).all()
+    _, dp_ref, _, status = model.dynamics.platform_motion(q[:, :3], dq[:, :3], ddq[:, :3])
+    tau, dp = mujoco_inverse_dynamics(model, m, d, q, dq, ddq)
+    worst, peak = np.abs(tau - tau_ref).max(), np.abs(tau_ref).max()
+    print(f"\n{label}: max |MuJoCo - hybrid8| = {worst:.3e} N m (peak torque {peak:.1f} N m, "
+          f"{len(q)} states); platform velocity {np.abs(dp - dp_ref).max():.1e} m/s")
+    assert worst < ID_TOL * peak and np.abs(dp - dp_ref).max() < 1e-12 * max(1.0, np.abs(dp_ref).max())
+
+
+def test_closed_chain_inverse_dynamics(model, moving):
+    """MuJoCo's inverse dynamics of the constrained model, reduced to the actuators, against
+    hybrid8's ``inverse_dynamics`` along the moving-platform seam played 10x faster (peak
+    accelerations x100). MuJoCo's soft-constraint solver does not enter (the ideal constraint
+    forces replace it): the agreement is limited by round-off and the rods' axial moments
+    (:data:`ID_TOL`)."""
+    t, q, dq, ddq = moving
+    scale = 0.1
+    index = slice(0, len(q), 5)
+    _compare_inverse_dynamics(model, q[index], dq[index] / scale, ddq[index] / scale**2,
+                              "closed-chain inverse dynamics, fast seam")
+
+
+def test_closed_chain_inverse_dynamics_skewed(skewed):
+    """The same on random trajectories of all eight joints (rates to ~10 rad/s) of the skewed
+    robot: products of inertia, centres of mass off every axis, tilted gravity."""
+    rng = np.random.default_rng(17)
+    times = np.linspace(0.0, 1.0, 12)
+    states = [at(times) for at in whole_trajectories(skewed.robot, skewed.dynamics, rng, 3, times)]
+    q, dq, ddq = (np.concatenate([s[k] for s in states]) for k in range(3))
+    _compare_inverse_dynamics(skewed, q, dq, ddq, "closed-chain inverse dynamics, skewed robot")
 
 
 #: the tracking experiment: seam played at this fraction of its planned duration
@@ -300,6 +353,14 @@ def test_show_pictures(tmp_path, capsys):
                  "--renderer", "matplotlib", "-o", str(png)]) == 0
     data = png.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    trajectory = tmp_path / "joints.csv"
+    assert main(["plan", str(SEAM), "-o", str(trajectory)]) == 0
+    frames = tmp_path / "frames.png"
+    assert main(["show", "--trajectory", str(trajectory), "--frames", "3", "--renderer",
+                 "matplotlib", "-o", str(frames)]) == 0
+    assert frames.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["show", "--trajectory", str(trajectory), "--frames", "1", "-o", str(frames)]) == 2
+    assert "--frames" in capsys.readouterr().err
     assert main(["show", "--phi", "0", "0", "180", "--theta", "0", "0", "0", "0", "0",
                  "-o", str(png)]) == 2
     assert "does not assemble" in capsys.readouterr().err

@@ -5,7 +5,8 @@
      leg1_loop: rod1 (1.04 0 0) = platform (0.1 0 0)
      leg2_loop: rod2 (1.04 0 0) = platform (-0.04999999999999998 0.08660254037844388 0)
      leg3_loop: rod3 (1.04 0 0) = platform (-0.050000000000000044 -0.08660254037844384 0)
-     Actuated: phi1, phi2, phi3, theta1, theta2, theta3, theta4, theta5; every other joint is passive. -->
+     Actuated: phi1, phi2, phi3, theta1, theta2, theta3, theta4, theta5; every other joint is passive.
+     Gravity (URDF has no element for it): 0 0 -9.81 m/s^2 in the base frame. -->
 <robot name="paper">
   <link name="base">
     <visual>
