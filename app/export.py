@@ -91,13 +91,14 @@ class Body:
     segments: tuple = field(default=())
 
 
-def _rod_inertia(mass: float, length: float, transverse: float) -> tuple:
-    """(Ixx, Iyy, Izz, 0, 0, 0) of a body along x: transverse moment about y and z."""
+def _rod_inertia(transverse: float) -> tuple:
+    """(Ixx, Iyy, Izz, 0, 0, 0) of a body along its x axis: ``transverse`` about y and z."""
     return (AXIAL_FRACTION * transverse, transverse, transverse, 0.0, 0.0, 0.0)
 
 
 def robot_tree(robot) -> tuple[Body, ...]:
     """The bodies of the exported robot (:class:`hybrid8.robot.Robot`), parents first."""
+    import sympy as sp
     from ..serial import SerialArm
     par, ser = robot.parallel, robot.serial
     size = abs(par.r - par.h) + par.a + par.b          # the platform stays within this distance
@@ -111,13 +112,13 @@ def robot_tree(robot) -> tuple[Body, ...]:
         bodies.append(Body(
             f"input_link{i}", "base", (par.r * u[0], par.r * u[1], 0.0), ("z", math.radians(beta)),
             (Joint(f"phi{i}", "hinge", (0.0, -1.0, 0.0), (lo, hi), True),),
-            par.m_a, (par.a / 2, 0.0, 0.0), _rod_inertia(par.m_a, par.a, par.m_a * par.a**2 / 12),
+            par.m_a, (par.a / 2, 0.0, 0.0), _rod_inertia(par.m_a * par.a**2 / 12),
             segments=(((0.0, 0.0, 0.0), (par.a, 0.0, 0.0), 0.02),)))
         bodies.append(Body(
             f"rod{i}", f"input_link{i}", (par.a, 0.0, 0.0), ("z", 0.0),
             (Joint(f"rod{i}_pitch", "hinge", (0.0, -1.0, 0.0), (-math.pi, math.pi)),
              Joint(f"rod{i}_yaw", "hinge", (0.0, 0.0, 1.0), (-math.pi / 2, math.pi / 2))),
-            2 * par.m_b, (par.b / 2, 0.0, 0.0), _rod_inertia(2 * par.m_b, par.b, par.m_b * par.b**2 / 2),
+            2 * par.m_b, (par.b / 2, 0.0, 0.0), _rod_inertia(par.m_b * par.b**2 / 2),
             sites=((f"rod{i}_end", (par.b, 0.0, 0.0)),),
             segments=(((0.0, 0.0, 0.0), (par.b, 0.0, 0.0), 0.01),)))
     platform_sites = tuple((f"platform_joint{i}", (par.h * math.cos(math.radians(beta)),
@@ -132,18 +133,19 @@ def robot_tree(robot) -> tuple[Body, ...]:
         segments=tuple(((0.0, 0.0, 0.0), site, 0.015) for _, site in platform_sites)
         + (((0.0, 0.0, 0.0), (0.0, 0.0, ser.L0), 0.03),)))
     bodies.append(Body("arm_base", "platform", (0.0, 0.0, ser.L0)))
+
+    def origin(row) -> tuple:
+        """The origin of the frame of DH row (alpha, a, d, theta) in the previous frame
+        (RotX(alpha) TransX(a) RotZ(theta) TransZ(d); TransZ(d) commutes with RotZ), exact."""
+        alpha, a, d = (sp.sympify(x) for x in row[:3])
+        return tuple(float(x) for x in (a, -sp.sin(alpha) * d, sp.cos(alpha) * d))
+
     rows = SerialArm(ser.L1, ser.L2, ser.L3).dh_table     # (alpha_{i-1}, a_{i-1}, d_i, theta_i)
     parent = "arm_base"
     for k, (link, row) in enumerate(zip(ser.links, rows), 1):
-        alpha, a, d = (float(x) for x in row[:3])
+        alpha = float(row[0])
         lo, hi = (math.radians(x) for x in link.limits)
-        # frame k = RotX(alpha) TransX(a) RotZ(theta) TransZ(d); TransZ(d) commutes with RotZ
-        pos = (a, -math.sin(alpha) * d, math.cos(alpha) * d) if d else (a, 0.0, 0.0)
-        nxt = rows[k] if k < len(rows) else None
-        tip = (float(nxt[1]), 0.0, 0.0) if nxt is not None and float(nxt[1]) else (0.0, 0.0, 0.0)
-        if nxt is not None and float(nxt[2]):          # the next frame's origin in this one
-            tip = (float(nxt[1]), -math.sin(float(nxt[0])) * float(nxt[2]),
-                   math.cos(float(nxt[0])) * float(nxt[2]))
+        pos, tip = origin(row), origin(rows[k])           # rows[k]: the next frame (6: the tool)
         bodies.append(Body(
             f"link{k}", parent, pos, ("x", alpha),
             (Joint(f"theta{k}", "hinge", (0.0, 0.0, 1.0), (lo, hi), True),),

@@ -264,8 +264,9 @@ def test_closed_chain_inverse_dynamics(model, moving):
 
 
 def test_closed_chain_inverse_dynamics_skewed(skewed):
-    """The same on random trajectories of all eight joints (rates to ~10 rad/s) of the skewed
-    robot: products of inertia, centres of mass off every axis, tilted gravity."""
+    """The same on random trajectories of all eight joints (rates up to 1.7 rad/s, accelerations
+    up to 5.6 rad/s^2) of the skewed robot: products of inertia, centres of mass off every axis,
+    tilted gravity."""
     rng = np.random.default_rng(17)
     times = np.linspace(0.0, 1.0, 12)
     states = [at(times) for at in whole_trajectories(skewed.robot, skewed.dynamics, rng, 3, times)]

@@ -294,12 +294,12 @@
       <inertia ixx="0.0165" ixy="0" ixz="0" iyy="0.0009" iyz="0" izz="0.0165"/>
     </inertial>
     <visual>
-      <origin xyz="0 -0.185 1.1327982892113017e-17" rpy="0 1.5707963267948966 -1.5707963267948966"/>
+      <origin xyz="0 -0.185 0" rpy="0 1.5707963267948966 -1.5707963267948966"/>
       <geometry><cylinder radius="0.025" length="0.37"/></geometry>
     </visual>
   </link>
   <joint name="theta4" type="revolute">
-    <origin xyz="0 -0.37 2.2655965784226033e-17" rpy="1.5707963267948966 0 0"/>
+    <origin xyz="0 -0.37 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1.0"/>
     <limit lower="-3.141592653589793" upper="3.141592653589793" effort="0" velocity="0"/>
     <parent link="link3"/>

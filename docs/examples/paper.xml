@@ -77,8 +77,8 @@
               <body name="link3" pos="0.31 0 0">
                 <inertial pos="0 -0.185 0" mass="1.4" fullinertia="0.0165 0.0009 0.0165 0 0 0"/>
                 <joint name="theta3" type="hinge" axis="0 0 1.0" range="-2.9670597283903604 2.9670597283903604"/>
-                <geom fromto="0 0 0 0 -0.37 2.2655965784226033e-17" size="0.025"/>
-                <body name="link4" pos="0 -0.37 2.2655965784226033e-17" quat="0.7071067811865476 0.7071067811865476 0 0">
+                <geom fromto="0 0 0 0 -0.37 0" size="0.025"/>
+                <body name="link4" pos="0 -0.37 0" quat="0.7071067811865476 0.7071067811865476 0 0">
                   <inertial pos="0 0 0.02" mass="0.8" fullinertia="0.0009 0.0009 0.0006 0 0 0"/>
                   <joint name="theta4" type="hinge" axis="0 0 1.0" range="-3.141592653589793 3.141592653589793"/>
                   <body name="link5" pos="0 0 0" quat="0.7071067811865476 0.7071067811865476 0 0">
