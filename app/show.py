@@ -118,14 +118,18 @@ def _matplotlib(robot, bodies, states, title: str) -> bytes:
 def _mujoco(robot, states, title: str, width=640, height=480) -> bytes:
     """MuJoCo's off-screen rendering of the exported MJCF at the last of ``states`` (640 x 480,
     MuJoCo's default off-screen buffer). Raises PlotError where OpenGL is unavailable."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
+    import warnings
+    os.environ.setdefault("MUJOCO_GL", "egl")        # read when mujoco is first imported
     try:
-        import mujoco
-        m = mujoco.MjModel.from_xml_string(mjcf_text(robot))
-        d = mujoco.MjData(m)
-        renderer = mujoco.Renderer(m, height, width)
+        with warnings.catch_warnings():              # GLFW's complaints without a display
+            warnings.simplefilter("ignore")
+            import mujoco
+            m = mujoco.MjModel.from_xml_string(mjcf_text(robot))
+            d = mujoco.MjData(m)
+            renderer = mujoco.Renderer(m, height, width)
     except Exception as error:                       # no mujoco, no EGL/OSMesa context, ...
-        raise PlotError(f"show: MuJoCo cannot render here ({type(error).__name__}: {error})") from None
+        raise PlotError(f"show: MuJoCo cannot render here ({type(error).__name__}: "
+                        f"{str(error).splitlines()[0] if str(error) else ''})") from None
     try:
         d.qpos[:] = states[-1].qpos
         mujoco.mj_forward(m, d)

@@ -238,10 +238,11 @@ def mujoco_inverse_dynamics(model, m, d, q, dq, ddq):
 ID_TOL = 1e-9
 
 
-def _compare_inverse_dynamics(model, q, dq, ddq, label):
+def _compare_inverse_dynamics(model, t, q, dq, ddq, label):
+    """MuJoCo's torques against those of ``hybrid8.inverse_dynamics_trajectory`` (the task
+    function of ``hybrid8 id``) for the states (t, q, dq, ddq)."""
     m, d = _mujoco(model)
-    tau_ref, status = model.dynamics.inverse_dynamics(q, dq, ddq)
-    assert (status == 0).all()
+    tau_ref = hybrid8.inverse_dynamics_trajectory(model, (t, q, dq, ddq)).tau
     _, dp_ref, _, status = model.dynamics.platform_motion(q[:, :3], dq[:, :3], ddq[:, :3])
     tau, dp = mujoco_inverse_dynamics(model, m, d, q, dq, ddq)
     worst, peak = np.abs(tau - tau_ref).max(), np.abs(tau_ref).max()
@@ -259,8 +260,8 @@ def test_closed_chain_inverse_dynamics(model, moving):
     t, q, dq, ddq = moving
     scale = 0.1
     index = slice(0, len(q), 5)
-    _compare_inverse_dynamics(model, q[index], dq[index] / scale, ddq[index] / scale**2,
-                              "closed-chain inverse dynamics, fast seam")
+    _compare_inverse_dynamics(model, t[index] * scale, q[index], dq[index] / scale,
+                              ddq[index] / scale**2, "closed-chain inverse dynamics, fast seam")
 
 
 def test_closed_chain_inverse_dynamics_skewed(skewed):
@@ -270,8 +271,9 @@ def test_closed_chain_inverse_dynamics_skewed(skewed):
     rng = np.random.default_rng(17)
     times = np.linspace(0.0, 1.0, 12)
     states = [at(times) for at in whole_trajectories(skewed.robot, skewed.dynamics, rng, 3, times)]
-    q, dq, ddq = (np.concatenate([s[k] for s in states]) for k in range(3))
-    _compare_inverse_dynamics(skewed, q, dq, ddq, "closed-chain inverse dynamics, skewed robot")
+    for number, (q, dq, ddq) in enumerate(states):
+        _compare_inverse_dynamics(skewed, times, q, dq, ddq,
+                                  f"closed-chain inverse dynamics, skewed robot, trajectory {number}")
 
 
 #: the tracking experiment: seam played at this fraction of its planned duration
@@ -365,3 +367,20 @@ def test_show_pictures(tmp_path, capsys):
     assert main(["show", "--phi", "0", "0", "180", "--theta", "0", "0", "0", "0", "0",
                  "-o", str(png)]) == 2
     assert "does not assemble" in capsys.readouterr().err
+    assert main(["show", "--phi", "70", "85", "65", "-o", str(png)]) == 2
+    assert "--theta" in capsys.readouterr().err
+
+
+def test_show_with_mujoco_renderer(tmp_path):
+    """MuJoCo's off-screen renderer where OpenGL works headless (EGL or OSMesa; a process of
+    its own: MuJoCo picks its OpenGL platform when first imported), else skipped."""
+    import subprocess
+    import sys
+    png = tmp_path / "pose.png"
+    result = subprocess.run([sys.executable, "-m", "hybrid8", "show", "--phi", "70", "85", "65",
+                             "--theta", "45", "50", "160", "60", "35", "--renderer", "mujoco",
+                             "-o", str(png)], capture_output=True, text=True, timeout=120)
+    if result.returncode == 2 and "cannot render" in result.stderr:
+        pytest.skip(result.stderr.strip())
+    assert result.returncode == 0 and "(mujoco)" in result.stderr, result.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
