@@ -121,6 +121,7 @@ def test_mujoco_fk_and_loop_closure(any_model):
                          np.abs(d.site("tool").xmat.reshape(3, 3) - T[:3, :3]).max())
         worst_loop = max(worst_loop, _loop_residual(m, d))
         assert np.abs(d.body("platform").xpos - p).max() < 1e-15 + 1e-14
+    print(f"\n{model.robot.name}: MuJoCo tool site vs fk {worst_pose:.1e}, loop closure {worst_loop:.1e} m")
     assert worst_pose < 1e-13 and worst_loop < 1e-13, (worst_pose, worst_loop)
     if model.robot.name == "paper":
         mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
@@ -173,6 +174,8 @@ def test_pinocchio_urdf_fk_and_rnea(any_model, tmp_path):
         ref, f_base, status = model.dynamics.serial_rnea(q[3:], v[arm], a[arm], a[slides])
         assert int(status) == 0
         worst_tau = max(worst_tau, np.abs(tau[arm] - ref).max() / max(1.0, np.abs(ref).max()))
+    print(f"\n{model.robot.name}: Pinocchio tool frame vs fk {worst_fk:.1e}, open loops' ends "
+          f"{worst_loop:.1e} m, arm rnea vs serial_rnea {worst_tau:.1e} relative")
     assert worst_fk < 1e-13 and worst_loop < 1e-13 and worst_tau < 1e-12, (worst_fk, worst_loop, worst_tau)
     text = hybrid8.export_robot(model, "urdf").text
     for i in (1, 2, 3):                                 # the loops are stated, not dropped
