@@ -345,9 +345,13 @@ def mujoco_qpos(model, phi, theta, mode=None) -> MujocoState:
     assemble."""
     m = _as_model(model)
     robot = m.robot
-    phi = np.asarray(phi, dtype=float).reshape(3)
-    theta = np.asarray(theta, dtype=float).reshape(5)
-    mode = robot.parallel.mode if mode is None else int(mode)
+    phi, theta = np.asarray(phi, dtype=float), np.asarray(theta, dtype=float)
+    for name, value, size in (("phi", phi, 3), ("theta", theta, 5)):
+        if value.shape != (size,) or not np.isfinite(value).all():
+            raise ExportError(f"{name}: expected {size} finite angles (rad), got {value.tolist()!r}")
+    mode = robot.parallel.mode if mode is None else mode
+    if mode not in (1, -1) or isinstance(mode, bool):
+        raise ExportError(f"mode: {mode!r} must be 1 (larger Z_p) or -1")
     p, status = m.kinematics.parallel_fk(phi, mode)
     if int(status) != 0:
         raise ExportError(f"phi = {np.degrees(phi).round(6).tolist()} deg: the parallel robot "

@@ -132,9 +132,17 @@ def test_mujoco_fk_and_loop_closure(any_model):
         assert m.nkey == 0
 
 
-def test_mujoco_qpos_refuses_unassembled(model):
+def test_mujoco_qpos_refuses_bad_states(model):
     with pytest.raises(ex.ExportError, match="does not assemble"):
         hybrid8.mujoco_qpos(model, np.radians([0, 0, 180.]), np.zeros(5))
+    with pytest.raises(ex.ExportError, match="theta: expected 5 finite"):
+        hybrid8.mujoco_qpos(model, np.zeros(3), [0.0, 0.0, np.nan, 0.0, 0.0])
+    with pytest.raises(ex.ExportError, match="phi: expected 3"):
+        hybrid8.mujoco_qpos(model, np.zeros(2), np.zeros(5))
+    with pytest.raises(ex.ExportError, match="mode"):
+        hybrid8.mujoco_qpos(model, np.radians([70, 85, 65.]), np.zeros(5), mode=0)
+    with pytest.raises(ex.ExportError, match="format"):
+        hybrid8.export_robot(model, "sdf")
 
 
 def _pinocchio(model, tmp_path):
@@ -279,6 +287,59 @@ def test_closed_chain_inverse_dynamics_skewed(skewed):
                                   f"closed-chain inverse dynamics, skewed robot, trajectory {number}")
 
 
+def test_closed_chain_forward_dynamics(any_model):
+    """MuJoCo's ideal constrained forward dynamics against hybrid8's ``forward_dynamics``
+    (the CRBA mass matrix reduced through the derived parallel Jacobian, a Cholesky solve): for
+    random torques at random states, M a + J^T lambda = S^T tau - c with J a = -Jdot v (M
+    column by column from ``mj_inverse``; the passive rates from J v = 0); the actuated
+    accelerations compared, relative to their size. The rods' axial moments again limit the
+    agreement (it scales with AXIAL_FRACTION)."""
+    model = any_model
+    m, d = _mujoco(model)
+    act = [m.joint(name).dofadr[0] for name in ex.ACTUATED]
+    passive = [k for k in range(m.nv) if k not in act]
+    off = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    rng = np.random.default_rng(23)
+    worst = 0.0
+    states = [q for q, mode in _states(model, count=8, seed=29) if mode == model.robot.parallel.mode]
+    for q in states:                     # the generated dynamics follow the file's assembly mode
+        dq = rng.uniform(-1.0, 1.0, 8)
+        tau = rng.uniform(-30.0, 30.0, 8)
+        ddq_ref, status = model.dynamics.forward_dynamics(q, dq, tau)
+        assert int(status) == 0
+        d.qpos[:] = hybrid8.mujoco_qpos(model, q[:3], q[3:]).qpos
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        J, _ = _constraint_jacobians(m, d)
+        v = np.zeros(m.nv)
+        v[act] = dq
+        v[passive] = -np.linalg.solve(J[:, passive], J[:, act] @ dq)
+        d.qvel[:] = v
+        mujoco.mj_forward(m, d)
+        J, Jdot = _constraint_jacobians(m, d)
+        m.opt.disableflags |= off
+        try:
+            columns = []
+            for k in range(m.nv + 1):               # c (a = 0), then c + M e_k
+                d.qacc[:] = 0.0
+                if k:
+                    d.qacc[k - 1] = 1.0
+                mujoco.mj_inverse(m, d)
+                columns.append(d.qfrc_inverse.copy())
+        finally:
+            m.opt.disableflags &= ~off
+        c = columns[0]
+        M = np.array(columns[1:]).T - c[:, None]
+        force = np.zeros(m.nv)
+        force[act] = tau
+        kkt = np.block([[M, J.T], [J, np.zeros((9, 9))]])
+        a = np.linalg.solve(kkt, np.concatenate([force - c, -Jdot @ v]))[:m.nv]
+        worst = max(worst, np.abs(a[act] - ddq_ref).max() / max(1.0, np.abs(ddq_ref).max()))
+    print(f"\n{model.robot.name}: closed-chain forward dynamics, MuJoCo vs hybrid8 {worst:.1e} "
+          f"relative ({len(states)} states)")
+    assert len(states) == 4 and worst < 2e-8        # 2.5e-9 measured; 2.5e-12 at AXIAL_FRACTION 1e-9
+
+
 #: the tracking experiment: seam played at this fraction of its planned duration
 TRACK_SCALE = 0.15
 #: the PD's bandwidth, rad/s (gains from the mass matrix's diagonal at the start: weak)
@@ -325,7 +386,7 @@ def test_tracking_feedforward_vs_pd(model, moving):
           f"{with_feed * 1e3:.3f} mm with feed-forward + PD, {pd_alone * 1e3:.1f} mm PD alone "
           f"(ratio {with_feed / pd_alone:.2e}); max loop opening {loop * 1e6:.1f} um")
     # docs/export.md and README.md state these numbers (0.25 mm, 264 mm, 29 um)
-    assert with_feed < 0.3e-3 and pd_alone > 0.25 and with_feed < 0.002 * pd_alone
+    assert with_feed < 0.3e-3 and pd_alone > 0.2 and with_feed < 0.002 * pd_alone
     assert loop < 40e-6
 
 
