@@ -58,7 +58,8 @@ ACTUATED = ("phi1", "phi2", "phi3", "theta1", "theta2", "theta3", "theta4", "the
 
 
 class ExportError(ValueError):
-    """A state that cannot be exported (the parallel robot does not assemble); one line."""
+    """A state that cannot be exported (the parallel robot does not assemble there) or a bad
+    argument (angles, mode, format); one line naming it."""
 
 
 @dataclass(frozen=True)

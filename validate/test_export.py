@@ -412,6 +412,28 @@ def test_export_cli_refusals(tmp_path, capsys):
     assert "name the same file" in capsys.readouterr().err
 
 
+def test_picture_geometry_is_hybrid8s(any_model):
+    """The segments `hybrid8 show` draws with matplotlib are placed by the tree's own frames
+    (hybrid8.app.show.tree_frames): their tool site is hybrid8's FK and the loops close."""
+    from hybrid8.app.show import tree_frames
+    model = any_model
+    bodies = ex.robot_tree(model.robot)
+    sites = {name: body.name for body in bodies for name, _ in body.sites}
+    offsets = {name: np.array(pos) for body in bodies for name, pos in body.sites}
+    worst = 0.0
+    for q, mode in _states(model, count=6, seed=41):
+        frames = tree_frames(bodies, hybrid8.mujoco_qpos(model, q[:3], q[3:], mode).qpos)
+
+        def at(site):
+            R, o = frames[sites[site]]
+            return o + R @ offsets[site]
+        _, T, _ = model.kinematics.fk(q[:3], q[3:], mode)
+        R5, _ = frames["link5"]
+        worst = max(worst, np.abs(at("tool") - T[:3, 3]).max(), np.abs(R5 - T[:3, :3]).max(),
+                    *(np.abs(at(f"rod{i}_end") - at(f"platform_joint{i}")).max() for i in (1, 2, 3)))
+    assert worst < 1e-13, worst
+
+
 def test_show_pictures(tmp_path, capsys):
     """`hybrid8 show` draws a pose and frames along a planned trajectory (PNG files)."""
     pytest.importorskip("matplotlib")
