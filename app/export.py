@@ -65,7 +65,9 @@ class ExportError(ValueError):
 @dataclass(frozen=True)
 class Joint:
     """One joint: name, kind "hinge" or "slide", axis (3,) in its body's frame, range (lo, hi)
-    in rad or m, actuated (a motor of hybrid8's q)."""
+    in rad or m, actuated (a motor of hybrid8's q). The MJCF limits only the actuated joints
+    (the robot file's limits); the passive joints' ranges are written only to the URDF, which
+    requires them, and are never reached inside the workspace."""
     name: str
     kind: str
     axis: tuple
@@ -187,7 +189,8 @@ def _banner(robot, what: str) -> str:
 def mjcf_text(robot, home=None) -> str:
     """The MJCF text of ``robot``: the tree, the loops closed by three ``connect`` equalities
     between the sites rod{i}_end and platform_joint{i}, a motor per actuated joint (named as
-    the joint, hybrid8's q order), joint limits of the robot file, a ``tool`` site, no contacts,
+    the joint, hybrid8's q order), the robot file's limits on them (the passive joints are
+    unlimited), a ``tool`` site, no contacts,
     and the keyframe ``home`` (qpos (nq,) of an assembled state, or None: none)."""
     bodies = robot_tree(robot)
     children: dict = {}
@@ -220,8 +223,9 @@ def mjcf_text(robot, home=None) -> str:
             lines.append(f'{pad}  <inertial pos="{_nums(body.com)}" mass="{_num(body.mass)}" '
                          f'fullinertia="{_nums(body.inertia)}"/>')
         for joint in body.joints:
+            limits = f' range="{_nums(joint.range)}"' if joint.actuated else ""
             lines.append(f'{pad}  <joint name="{joint.name}" type="{joint.kind}" '
-                         f'axis="{_nums(joint.axis)}" range="{_nums(joint.range)}"/>')
+                         f'axis="{_nums(joint.axis)}"{limits}/>')
         for start, end, radius in body.segments:
             lines.append(f'{pad}  <geom fromto="{_nums(start + end)}" size="{_num(radius)}"/>')
         for name, pos in body.sites:

@@ -98,6 +98,8 @@ def test_mjcf_structure(any_model):
     for k, name in enumerate(ex.ACTUATED):
         assert m.actuator(k).trnid[0] == m.joint(name).id
         assert np.allclose(np.degrees(m.joint(name).range), model.limits_deg[k], rtol=0, atol=1e-12)
+    passive = [m.joint(k).name for k in range(m.njnt) if m.joint(k).name not in ex.ACTUATED]
+    assert len(passive) == 9 and not any(m.joint(name).limited for name in passive)
     assert all(m.eq(k).type == mujoco.mjtEq.mjEQ_CONNECT for k in range(3))
     total = robot.parallel.m_p + 3 * (robot.parallel.m_a + 2 * robot.parallel.m_b) \
         + sum(link.mass for link in robot.serial.links)

@@ -24,8 +24,8 @@
         <geom fromto="0 0 0 1.0 0 0" size="0.02"/>
         <body name="rod1" pos="1.0 0 0">
           <inertial pos="0.52 0 0" mass="0.5" fullinertia="1.3520000000000002e-07 0.13520000000000001 0.13520000000000001 0 0 0"/>
-          <joint name="rod1_pitch" type="hinge" axis="0 -1.0 0" range="-3.141592653589793 3.141592653589793"/>
-          <joint name="rod1_yaw" type="hinge" axis="0 0 1.0" range="-1.5707963267948966 1.5707963267948966"/>
+          <joint name="rod1_pitch" type="hinge" axis="0 -1.0 0"/>
+          <joint name="rod1_yaw" type="hinge" axis="0 0 1.0"/>
           <geom fromto="0 0 0 1.04 0 0" size="0.01"/>
           <site name="rod1_end" pos="1.04 0 0"/>
         </body>
@@ -36,8 +36,8 @@
         <geom fromto="0 0 0 1.0 0 0" size="0.02"/>
         <body name="rod2" pos="1.0 0 0">
           <inertial pos="0.52 0 0" mass="0.5" fullinertia="1.3520000000000002e-07 0.13520000000000001 0.13520000000000001 0 0 0"/>
-          <joint name="rod2_pitch" type="hinge" axis="0 -1.0 0" range="-3.141592653589793 3.141592653589793"/>
-          <joint name="rod2_yaw" type="hinge" axis="0 0 1.0" range="-1.5707963267948966 1.5707963267948966"/>
+          <joint name="rod2_pitch" type="hinge" axis="0 -1.0 0"/>
+          <joint name="rod2_yaw" type="hinge" axis="0 0 1.0"/>
           <geom fromto="0 0 0 1.04 0 0" size="0.01"/>
           <site name="rod2_end" pos="1.04 0 0"/>
         </body>
@@ -48,17 +48,17 @@
         <geom fromto="0 0 0 1.0 0 0" size="0.02"/>
         <body name="rod3" pos="1.0 0 0">
           <inertial pos="0.52 0 0" mass="0.5" fullinertia="1.3520000000000002e-07 0.13520000000000001 0.13520000000000001 0 0 0"/>
-          <joint name="rod3_pitch" type="hinge" axis="0 -1.0 0" range="-3.141592653589793 3.141592653589793"/>
-          <joint name="rod3_yaw" type="hinge" axis="0 0 1.0" range="-1.5707963267948966 1.5707963267948966"/>
+          <joint name="rod3_pitch" type="hinge" axis="0 -1.0 0"/>
+          <joint name="rod3_yaw" type="hinge" axis="0 0 1.0"/>
           <geom fromto="0 0 0 1.04 0 0" size="0.01"/>
           <site name="rod3_end" pos="1.04 0 0"/>
         </body>
       </body>
       <body name="platform" pos="0 0 0">
         <inertial pos="0 0 0" mass="3.0" fullinertia="0.015000000000000003 0.015000000000000003 0.015000000000000003 0 0 0"/>
-        <joint name="platform_x" type="slide" axis="1.0 0 0" range="-2.13 2.13"/>
-        <joint name="platform_y" type="slide" axis="0 1.0 0" range="-2.13 2.13"/>
-        <joint name="platform_z" type="slide" axis="0 0 1.0" range="-2.13 2.13"/>
+        <joint name="platform_x" type="slide" axis="1.0 0 0"/>
+        <joint name="platform_y" type="slide" axis="0 1.0 0"/>
+        <joint name="platform_z" type="slide" axis="0 0 1.0"/>
         <geom fromto="0 0 0 0.1 0 0" size="0.015"/>
         <geom fromto="0 0 0 -0.04999999999999998 0.08660254037844388 0" size="0.015"/>
         <geom fromto="0 0 0 -0.050000000000000044 -0.08660254037844384 0" size="0.015"/>
