@@ -181,6 +181,16 @@ def _quat(rotation) -> tuple:
     return (c, s, 0.0, 0.0) if axis == "x" else (c, 0.0, 0.0, s)
 
 
+def _colour(body: str) -> str:
+    """The drawing colour of a body (MJCF rgba): input links blue, rods grey, base and platform
+    green, the arm red (as ``hybrid8 show`` draws them)."""
+    for prefix, rgba in (("input_link", "0.12 0.47 0.71 1"), ("rod", "0.5 0.5 0.5 1"),
+                         ("link", "0.84 0.15 0.16 1")):
+        if body.startswith(prefix):
+            return rgba
+    return "0.17 0.63 0.17 1"
+
+
 def _banner(robot, what: str) -> str:
     return (f"hybrid8 export: robot '{robot.name}' from {robot.source} (sha256 "
             f"{robot.sha256[:16]}), {what}; see docs/export.md")
@@ -206,8 +216,12 @@ def mjcf_text(robot, home=None) -> str:
              'integrator="implicitfast">',
              '    <flag contact="disable"/>',
              "  </option>",
+             "  <asset>",
+             '    <texture name="sky" type="skybox" builtin="gradient" rgb1="1 1 1" '
+             'rgb2="0.75 0.82 0.9" width="64" height="64"/>',
+             "  </asset>",
              "  <default>",
-             '    <geom type="capsule" contype="0" conaffinity="0" rgba="0.6 0.65 0.7 1"/>',
+             '    <geom type="capsule" contype="0" conaffinity="0"/>',
              '    <site size="0.012" rgba="0.9 0.3 0.1 1"/>',
              "  </default>",
              "  <worldbody>",
@@ -227,7 +241,8 @@ def mjcf_text(robot, home=None) -> str:
             lines.append(f'{pad}  <joint name="{joint.name}" type="{joint.kind}" '
                          f'axis="{_nums(joint.axis)}"{limits}/>')
         for start, end, radius in body.segments:
-            lines.append(f'{pad}  <geom fromto="{_nums(start + end)}" size="{_num(radius)}"/>')
+            lines.append(f'{pad}  <geom fromto="{_nums(start + end)}" size="{_num(radius)}" '
+                         f'rgba="{_colour(body.name)}"/>')
         for name, pos in body.sites:
             lines.append(f'{pad}  <site name="{name}" pos="{_nums(pos)}"/>')
             if name == "tool":                          # the torch's axis beyond the tool point
