@@ -23,7 +23,6 @@ import pytest
 import hybrid8
 from hybrid8.app import export as ex
 from hybrid8.app.cli import main
-from hybrid8.app.model import model_of
 from hybrid8.robot import load_robot
 from test_coupled_dynamics import whole_trajectories
 from test_rnea import CUSTOM_ROBOT
@@ -44,8 +43,22 @@ def model():
 
 @pytest.fixture(scope="module")
 def skewed():
-    """A robot with products of inertia, centres of mass off every axis, tilted gravity."""
-    return model_of(load_robot(text=CUSTOM_ROBOT))
+    """A robot with products of inertia, centres of mass off every axis, tilted gravity: a
+    Model holding only the generated functions these tests call, rendered in memory from the
+    derivations (15 s; the whole code through the disk cache would cost 30-60 s more)."""
+    from hybrid8.app.model import Model
+    from hybrid8.dynamics import dynamics_programs
+    from hybrid8.generator import runtime
+    from hybrid8.kinematics import kinematics_programs
+    robot = load_robot(text=CUSTOM_ROBOT)
+    kinematics = runtime.numpy_module(robot, "kinematics", programs=[
+        p for p in kinematics_programs(robot) if p.name in ("parallel_fk", "fk")])
+    dynamics = runtime.numpy_module(robot, "dynamics", programs=[
+        p for p in dynamics_programs(robot)
+        if p.name in ("serial_rnea", "platform_motion", "inverse_dynamics", "mass_matrix",
+                      "forward_dynamics")])
+    return Model(robot=robot, kinematics=kinematics, dynamics=dynamics, backend="numpy",
+                 origin="rendered in memory")
 
 
 @pytest.fixture(scope="module", params=["paper", "skewed"])
@@ -251,11 +264,9 @@ def mujoco_inverse_dynamics(model, m, d, q, dq, ddq):
 ID_TOL = 1e-9
 
 
-def _compare_inverse_dynamics(model, t, q, dq, ddq, label):
-    """MuJoCo's torques against those of ``hybrid8.inverse_dynamics_trajectory`` (the task
-    function of ``hybrid8 id``) for the states (t, q, dq, ddq)."""
+def _compare_inverse_dynamics(model, tau_ref, q, dq, ddq, label):
+    """MuJoCo's torques for the states (q, dq, ddq) against hybrid8's ``tau_ref``."""
     m, d = _mujoco(model)
-    tau_ref = hybrid8.inverse_dynamics_trajectory(model, (t, q, dq, ddq)).tau
     _, dp_ref, _, status = model.dynamics.platform_motion(q[:, :3], dq[:, :3], ddq[:, :3])
     tau, dp = mujoco_inverse_dynamics(model, m, d, q, dq, ddq)
     worst, peak = np.abs(tau - tau_ref).max(), np.abs(tau_ref).max()
@@ -273,8 +284,9 @@ def test_closed_chain_inverse_dynamics(model, moving):
     t, q, dq, ddq = moving
     scale = 0.1
     index = slice(0, len(q), 5)
-    _compare_inverse_dynamics(model, t[index] * scale, q[index], dq[index] / scale,
-                              ddq[index] / scale**2, "closed-chain inverse dynamics, fast seam")
+    t, q, dq, ddq = t[index] * scale, q[index], dq[index] / scale, ddq[index] / scale**2
+    tau = hybrid8.inverse_dynamics_trajectory(model, (t, q, dq, ddq)).tau     # `hybrid8 id`'s
+    _compare_inverse_dynamics(model, tau, q, dq, ddq, "closed-chain inverse dynamics, fast seam")
 
 
 def test_closed_chain_inverse_dynamics_skewed(skewed):
@@ -285,7 +297,9 @@ def test_closed_chain_inverse_dynamics_skewed(skewed):
     times = np.linspace(0.0, 1.0, 12)
     states = [at(times) for at in whole_trajectories(skewed.robot, skewed.dynamics, rng, 3, times)]
     for number, (q, dq, ddq) in enumerate(states):
-        _compare_inverse_dynamics(skewed, times, q, dq, ddq,
+        tau, status = skewed.dynamics.inverse_dynamics(q, dq, ddq)   # the function `id` runs
+        assert (status == 0).all()
+        _compare_inverse_dynamics(skewed, tau, q, dq, ddq,
                                   f"closed-chain inverse dynamics, skewed robot, trajectory {number}")
 
 
