@@ -481,7 +481,8 @@ def test_show_with_mujoco_renderer(tmp_path):
     png = tmp_path / "pose.png"
     result = subprocess.run([sys.executable, "-m", "hybrid8", "show", "--phi", "70", "85", "65",
                              "--theta", "45", "50", "160", "60", "35", "--renderer", "mujoco",
-                             "-o", str(png)], capture_output=True, text=True, timeout=120)
+                             "-o", str(png)], capture_output=True, text=True, timeout=120,
+                            cwd=tmp_path)              # MuJoCo may write MUJOCO_LOG.TXT here
     if result.returncode == 2 and "cannot render" in result.stderr:
         pytest.skip(result.stderr.strip())
     assert result.returncode == 0 and "(mujoco)" in result.stderr, result.stderr
