@@ -7,10 +7,14 @@ Newton-Euler arm, the lumped Lagrange model of the parallel robot). The checks:
   loops close to round-off; Pinocchio's RNEA of the arm is hybrid8's ``serial_rnea``;
 - the closed chain's inverse dynamics: MuJoCo's unconstrained inverse dynamics of the tree,
   reduced to the actuators by the loop closures' Jacobian (the ideal constraint forces), equals
-  ``inverse_dynamics`` along a planned seam played ten times faster;
+  ``inverse_dynamics`` along a planned seam played ten times faster and along random
+  trajectories; its ideal constrained forward dynamics equals ``forward_dynamics``;
 - a planned seam simulated in MuJoCo (soft loop constraints) driven by hybrid8's feed-forward
   torques plus a weak PD tracks the tool point far better than the PD alone;
-- the committed exports of the embedded robot are what ``hybrid8 export`` writes.
+- the committed exports of the embedded robot are what ``hybrid8 export`` writes; the command
+  line's refusals; ``hybrid8 show``'s pictures and their geometry.
+Robots: the paper's and the skewed one of test_rnea.py (products of inertia, centres of mass off
+every axis, tilted gravity), which checks the files' inertia and gravity conventions.
 """
 from __future__ import annotations
 
@@ -72,11 +76,6 @@ def _mujoco(model):
 
 
 @pytest.fixture(scope="module")
-def mj(model):
-    return _mujoco(model)
-
-
-@pytest.fixture(scope="module")
 def moving(model):
     """The short seam planned with the moving platform: (t, q, dq, ddq)."""
     r = hybrid8.plan(model, SEAM, strategy="moving")
@@ -135,7 +134,7 @@ def test_mujoco_fk_and_loop_closure(any_model):
         worst_pose = max(worst_pose, np.abs(d.site("tool").xpos - T[:3, 3]).max(),
                          np.abs(d.site("tool").xmat.reshape(3, 3) - T[:3, :3]).max())
         worst_loop = max(worst_loop, _loop_residual(m, d))
-        assert np.abs(d.body("platform").xpos - p).max() < 1e-15 + 1e-14
+        assert np.abs(d.body("platform").xpos - p).max() < 1e-14
     print(f"\n{model.robot.name}: MuJoCo tool site vs fk {worst_pose:.1e}, loop closure {worst_loop:.1e} m")
     assert worst_pose < 1e-13 and worst_loop < 1e-13, (worst_pose, worst_loop)
     if model.robot.name == "paper":
