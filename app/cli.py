@@ -25,7 +25,7 @@ __all__ = ["main", "build_parser", "COMMAND_MODULES"]
 
 #: the modules of the commands, in the order of ``hybrid8 --help``
 COMMAND_MODULES = ("cmd_basic", "cmd_id", "cmd_workspace", "cmd_plan", "cmd_energy",
-                   "cmd_identify")
+                   "cmd_identify", "cmd_sweep")
 
 
 def known_errors() -> tuple:
@@ -36,10 +36,11 @@ def known_errors() -> tuple:
     from .output import OutputRefused
     from .plan import PlanError
     from .plotting import PlotError
+    from .sweep import SweepError
     from .trajectory_csv import TrajectoryError
     from .workspace import WorkspaceError
     return (UsageError, RobotFileError, OutputRefused, PlotError, ModelError, PlanError,
-            WorkspaceError, ScenarioError, TrajectoryError, IdentificationError)
+            WorkspaceError, ScenarioError, TrajectoryError, IdentificationError, SweepError)
 
 
 def build_parser() -> argparse.ArgumentParser:

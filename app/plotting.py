@@ -11,7 +11,7 @@ import io
 import numpy as np
 
 __all__ = ["PlotError", "JOINT_COLOURS", "JOINT_LABELS", "TORQUE_LABELS", "require_matplotlib",
-           "render_id", "render_plan", "render_workspace", "render_energy"]
+           "render_id", "render_plan", "render_workspace", "render_energy", "render_pareto"]
 
 #: one colour per joint q = (phi1..3, theta1..5), used for its angle, rate and torque everywhere
 JOINT_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
@@ -194,4 +194,40 @@ def render_energy(data) -> bytes:
                  f"{t['serial_J']:.1f} J, saving {data['saving']:.1f} % (paper: 45.8 %)")
     ax.legend()
     ax.grid(True, axis="y", lw=0.4)
+    return _png(fig, plt)
+
+
+def render_pareto(table, front: list, keys: list, axes: tuple) -> bytes:
+    """The Pareto front of a sweep: every geometry with status ok as a point of the two
+    objective columns ``axes`` (x, y) of ``table`` (a pyarrow Table of the results), the
+    front's ``front`` (row indices, by x) joined and numbered, the base robot marked, and a
+    table of the front's geometries (the varied ``keys`` and both objectives; at most 20 rows)."""
+    plt = require_matplotlib()
+    x, y = axes
+    ok = np.array([s == "ok" for s in table.column("status").to_pylist()], dtype=bool)
+    a = np.array([np.nan if v is None else v for v in table.column(x).to_pylist()], dtype=float)
+    b = np.array([np.nan if v is None else v for v in table.column(y).to_pylist()], dtype=float)
+    base = np.array(table.column("base").to_pylist(), dtype=bool)
+    shown = front[:20]
+    fig, (ax, below) = plt.subplots(2, 1, figsize=(9, 8.5), constrained_layout=True,
+                                    gridspec_kw={"height_ratios": [3, 1.0 + 0.12 * len(shown)]})
+    ax.scatter(a[ok & ~base], b[ok & ~base], s=14, color="0.6", label=f"geometries ({int(ok.sum())} ok)")
+    ax.plot(a[front], b[front], "-o", color=_PART_COLOURS["arm"], ms=5, lw=1.2, label="Pareto front")
+    for number, i in enumerate(shown, 1):
+        ax.annotate(str(number), (a[i], b[i]), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    if (ok & base).any():
+        ax.scatter(a[ok & base], b[ok & base], marker="*", s=160, color=_PART_COLOURS["parallel"],
+                   zorder=3, label="base robot")
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.set_title(f"hybrid8 sweep: {len(a)} geometries, {len(front)} on the front of {x} and {y}")
+    _legend(ax)
+    below.axis("off")
+    if shown:
+        cells = [[str(n)] + [f"{table.column(k)[i].as_py():.6g}" if table.column(k)[i].as_py()
+                             is not None else "-" for k in list(keys) + [x, y]]
+                 for n, i in enumerate(shown, 1)]
+        grid = below.table(cellText=cells, colLabels=["#"] + list(keys) + [x, y], loc="upper center")
+        grid.auto_set_font_size(False)
+        grid.set_fontsize(8)
     return _png(fig, plt)
