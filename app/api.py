@@ -32,6 +32,19 @@ def as_model(value) -> Model:
     raise ModelError(f"model: expected a Model, a robot file path or None, got {type(value).__name__}")
 
 
+def _robot_only(value):
+    """The :class:`hybrid8.robot.Robot` of a Model, a robot file path, a Robot or None, without
+    loading its generated code (a task that needs only the kinematics derives only those)."""
+    from ..robot import load_robot
+    if isinstance(value, Model):
+        return value.robot
+    if value is None or isinstance(value, (str, Path)):
+        return load_robot(value) if value is not None else load_robot()
+    if hasattr(value, "parallel") and hasattr(value, "sha256"):
+        return value
+    raise ModelError(f"model: expected a Model, a robot file path or None, got {type(value).__name__}")
+
+
 def robot_record(robot) -> dict:
     """The robot that a result is about, as every JSON and CSV of hybrid8 records it: name,
     robot file (display name) and SHA-256 of its text (64 hex digits)."""
@@ -185,13 +198,13 @@ def workspace(model=None, resolution_m: float | None = None, singular_threshold:
     comparator whose arm workspace is mapped too. ``progress``: None or callable(message,
     transient=False). Raises :class:`hybrid8.app.workspace.WorkspaceError` (one line)."""
     from . import workspace as ws
-    m = as_model(model)
-    other = None if compare is None else as_model(compare).robot
-    data = ws.workspace(m.robot, ws.DEFAULT_RESOLUTION_M if resolution_m is None else resolution_m,
+    robot = _robot_only(model)                 # the map needs the kinematics alone
+    other = None if compare is None else _robot_only(compare)
+    data = ws.workspace(robot, ws.DEFAULT_RESOLUTION_M if resolution_m is None else resolution_m,
                         ws.DEFAULT_SINGULAR_THRESHOLD if singular_threshold is None
                         else singular_threshold, compare=other, progress=progress)
     data = dict(data, grids=data.grids)
-    data["robot"] = robot_record(m.robot)
+    data["robot"] = robot_record(robot)
     if "compare" in data:
         data["compare"] = dict(data["compare"], robot=robot_record(other))
     return WorkspaceResult(**data)

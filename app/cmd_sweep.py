@@ -104,21 +104,23 @@ def add_parsers(sub, with_robot) -> None:
     columns = ", ".join(objective_columns(OBJECTIVES))
     p = sub.add_parser("sweep", help="a design sweep over robot files on Dask (workspace, energy), "
                        "results in Parquet, the Pareto front")
-    p.add_argument("spec", metavar="SPEC.toml", help="sweep spec: [sweep] robot, [[vary]] key "
+    p.add_argument("spec", metavar="SPEC.toml", help="sweep spec TOML file: [sweep] robot, [[vary]] key "
                    "with values or range + count, [objectives] (docs/sweep.md)")
     p.add_argument("-o", "--output", required=True, metavar="RESULTS.parquet",
                    help="results folder (a Parquet dataset, one file per geometry, written as "
                         "each geometry finishes)")
     p.add_argument("--workers", type=_workers, metavar="N",
-                   help="worker processes of the local Dask cluster (default: all cores)")
+                   help="worker processes of the local Dask cluster (count; default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="an existing dask.distributed scheduler, e.g. tcp://host:8786")
+                   help="the address (text) of an existing dask.distributed scheduler, e.g. "
+                        "tcp://host:8786")
     p.add_argument("--resume", action="store_true",
                    help="continue RESULTS: skip every geometry already there with status ok")
     p.add_argument("--plot", metavar="PARETO.png",
-                   help="the Pareto front of two objectives, base robot marked, and its table")
+                   help="write a PNG of the Pareto front of two objectives, the base robot marked, "
+                        "and its table")
     p.add_argument("--pareto", nargs=2, metavar=("X", "Y"),
-                   help=f"the two objective columns of the front (of: {columns}; default "
+                   help=f"the two objective columns (text) of the front (of: {columns}; default "
                         "hybrid_m3 and saving_percent, or singular_fraction without energy)")
     p.add_argument("--json", action="store_true", help="print the run's summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")

@@ -109,11 +109,14 @@ def numpy_cache_folder() -> Path:
     return cache_folder() / "numpy"
 
 
-def _entry(robot) -> Path:
+def _entry(robot, kinds: tuple = KINDS) -> Path:
+    """The entry folder of ``robot``: ``numpy/NAME-KEY`` (both modules), or
+    ``numpy/kinematics/NAME-KEY`` for an entry of the kinematics alone."""
     key = hashlib.sha256("\0".join([robot.sha256, robot.prefix, str(robot.parallel.mode),
                                     generator_fingerprint()]).encode()).hexdigest()[:24]
     name = re.sub(r"[^A-Za-z0-9_.-]", "_", robot.name)[:40] or "robot"
-    return numpy_cache_folder() / f"{name}-{key}"
+    folder = numpy_cache_folder() if tuple(kinds) == KINDS else numpy_cache_folder() / "kinematics"
+    return folder / f"{name}-{key}"
 
 
 def _is_embedded(robot) -> bool:
@@ -131,34 +134,37 @@ def _module(kind: str, path: Path, source: bytes) -> types.ModuleType:
     return module
 
 
-def _read_entry(folder: Path):
-    """The modules of a complete, intact entry, or None (missing) or a reason (damaged)."""
+def _read_entry(folder: Path, kinds: tuple = KINDS):
+    """The modules (``kinds``) of a complete, intact entry, or None (missing) or a reason
+    (damaged)."""
     manifest = folder / "manifest.json"
     if not manifest.is_file():
         return None
     try:
         recorded = json.loads(manifest.read_text(encoding="utf-8"))["sha256"]
-        sources = {kind: (folder / f"{kind}.py").read_bytes() for kind in KINDS}
-        for kind in KINDS:
+        sources = {kind: (folder / f"{kind}.py").read_bytes() for kind in kinds}
+        for kind in kinds:
             if hashlib.sha256(sources[kind]).hexdigest() != recorded[kind]:
                 return f"{kind}.py does not match its recorded SHA-256"
     except (OSError, ValueError, KeyError, TypeError) as error:
         return f"unreadable ({type(error).__name__})"
-    return {kind: _module(kind, folder / f"{kind}.py", sources[kind]) for kind in KINDS}
+    return {kind: _module(kind, folder / f"{kind}.py", sources[kind]) for kind in kinds}
 
 
 def store_numpy(robot, sources: dict) -> Path:
     """Store the NumPy module sources (``{"kinematics": text, "dynamics": text}``) of ``robot``
-    in the cache, atomically (temporary folder, then rename). Returns the entry's folder;
-    an entry already there is left as it is."""
-    folder = _entry(robot)
-    if isinstance(_read_entry(folder), dict):
+    in the cache, atomically (temporary folder, then rename); ``{"kinematics": text}`` alone
+    makes a kinematics-only entry. Returns the entry's folder; an entry already there is left
+    as it is."""
+    kinds = tuple(kind for kind in KINDS if kind in sources)
+    folder = _entry(robot, kinds)
+    if isinstance(_read_entry(folder, kinds), dict):
         return folder
     folder.parent.mkdir(parents=True, exist_ok=True)
     temporary = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
     try:
         digests = {}
-        for kind in KINDS:
+        for kind in kinds:
             data = sources[kind].encode("utf-8") if isinstance(sources[kind], str) else sources[kind]
             (temporary / f"{kind}.py").write_bytes(data)
             digests[kind] = hashlib.sha256(data).hexdigest()
@@ -171,41 +177,55 @@ def store_numpy(robot, sources: dict) -> Path:
         try:
             os.rename(temporary, folder)
         except OSError:
-            if not isinstance(_read_entry(folder), dict):   # not another process's complete entry
+            if not isinstance(_read_entry(folder, kinds), dict):   # not another process's entry
                 raise
     finally:
         shutil.rmtree(temporary, ignore_errors=True)
     return folder
 
 
-def _derive_sources(robot) -> dict:
-    from ..dynamics import dynamics_programs
+def _derive_sources(robot, kinds: tuple = KINDS) -> dict:
     from ..generator.render import render_tree
     from ..kinematics import kinematics_programs
-    tree = render_tree(robot, {"kinematics": kinematics_programs(robot),
-                               "dynamics": dynamics_programs(robot)})
-    return {kind: tree.files[f"python/{kind}.py"] for kind in KINDS}
+    programs = {"kinematics": kinematics_programs(robot)}
+    if "dynamics" in kinds:
+        from ..dynamics import dynamics_programs
+        programs["dynamics"] = dynamics_programs(robot)
+    tree = render_tree(robot, programs)
+    return {kind: tree.files[f"python/{kind}.py"] for kind in kinds}
 
 
 _memory: dict[tuple, tuple[dict, str]] = {}
 
 
-def numpy_modules(robot, note=None) -> tuple[dict, str]:
+def numpy_modules(robot, note=None, kinds: tuple = KINDS) -> tuple[dict, str]:
     """``({"kinematics": module, "dynamics": module}, origin)`` of ``robot``: the committed
     modules for the embedded robot, else the disk cache, else derived (seconds), stored and
-    loaded. ``note``: called with one line when deriving or repairing (default: stderr)."""
+    loaded. ``note``: called with one line when deriving or repairing (default: stderr).
+    ``kinds=("kinematics",)``: the kinematics alone suffice (a complete entry if there is one,
+    else a kinematics-only entry; deriving the kinematics alone takes about a quarter of the
+    time of both)."""
+    kinds = tuple(kinds)
     key = (robot.sha256, robot.prefix, robot.parallel.mode)
-    if key in _memory:
+    if key in _memory and all(kind in _memory[key][0] for kind in kinds):
         return _memory[key]
-    if _is_embedded(robot):
+    complete = None
+    if kinds != KINDS and not _is_embedded(robot):     # a complete entry serves the kinematics
+        try:
+            complete = _read_entry(_entry(robot))
+        except Exception:                           # a cached module that does not execute
+            complete = None
+    if isinstance(complete, dict):
+        result = (complete, "disk cache")
+    elif _is_embedded(robot):
         result = ({kind: importlib.import_module(f"hybrid8.generated.{kind}") for kind in KINDS},
                   "embedded")
     else:
         say = note or (lambda message: print(message, file=sys.stderr, flush=True))
-        folder = _entry(robot)
+        folder = _entry(robot, kinds)
         found = None
         try:
-            found = _read_entry(folder)
+            found = _read_entry(folder, kinds)
         except Exception as error:                 # a cached module that does not execute
             found = f"does not load ({type(error).__name__})"
         if isinstance(found, dict):
@@ -214,19 +234,20 @@ def numpy_modules(robot, note=None) -> tuple[dict, str]:
             if isinstance(found, str):
                 say(f"hybrid8: the cached NumPy modules in {folder} are damaged ({found}); "
                     "rebuilding them")
-            say(f"hybrid8: deriving the code of robot '{robot.name}' ({robot.source}) once, "
+            what = "code" if kinds == KINDS else "kinematics"
+            say(f"hybrid8: deriving the {what} of robot '{robot.name}' ({robot.source}) once, "
                 "a few seconds; cached for later runs")
-            sources = _derive_sources(robot)
+            sources = _derive_sources(robot, kinds)
             try:
                 folder = store_numpy(robot, sources)
-                loaded = _read_entry(folder)
+                loaded = _read_entry(folder, kinds)
             except OSError as error:
                 say(f"hybrid8: cannot write the cache {folder} ({error.strerror or error}); "
                     "using the derived modules in memory")
                 loaded = None
             if not isinstance(loaded, dict):
                 loaded = {kind: _module(kind, Path(f"<derived {kind}>"), sources[kind].encode())
-                          for kind in KINDS}
+                          for kind in kinds}
             result = (loaded, "built")
     _memory[key] = result
     return result
@@ -288,8 +309,9 @@ def model_of(robot) -> Model:
 
 
 def kinematics_of(robot) -> types.ModuleType:
-    """The generated NumPy kinematics of ``robot`` (through the disk cache)."""
-    return numpy_modules(robot)[0]["kinematics"]
+    """The generated NumPy kinematics of ``robot`` (through the disk cache; derived alone
+    when no entry of the robot exists, a quarter of the time of both modules)."""
+    return numpy_modules(robot, kinds=("kinematics",))[0]["kinematics"]
 
 
 def dynamics_of(robot) -> types.ModuleType:

@@ -68,20 +68,23 @@ class SweepError(ValueError):
 
 @dataclass(frozen=True)
 class Objective:
-    """One objective: its result columns (name -> +1 larger is better, -1 smaller is better)
-    and ``evaluate(settings, model, robot_file) -> {column: float}`` run on a worker."""
+    """One objective: its result columns (name -> +1 larger is better, -1 smaller is better),
+    ``evaluate(settings, robot, robot_file) -> {column: float}`` run on a worker (robot: the
+    validated Robot, robot_file: its file there) and the generated modules it needs
+    (``("kinematics",)`` is derived in a quarter of the time of both)."""
     name: str
     columns: dict
     evaluate: object
+    needs: tuple = ("kinematics", "dynamics")
 
 
-def _workspace(settings, model, robot_file) -> dict:
+def _workspace(settings, robot, robot_file) -> dict:
     from .api import workspace
-    result = workspace(model, settings["resolution_m"], settings["singular_threshold"])
+    result = workspace(robot, settings["resolution_m"], settings["singular_threshold"])
     return {name: float(getattr(result, name)) for name in OBJECTIVES["workspace"].columns}
 
 
-def _energy(settings, model, robot_file) -> dict:
+def _energy(settings, robot, robot_file) -> dict:
     from .api import energy
     result = energy(settings["energy"], robot=robot_file, sensitivity=False)
     return {"hybrid_J": float(result.total["hybrid_J"]),
@@ -92,7 +95,7 @@ def _energy(settings, model, robot_file) -> dict:
 #: name -> Objective; a new one needs its columns and an evaluate function (docs/sweep.md)
 OBJECTIVES = {
     "workspace": Objective("workspace", {"platform_m3": 1, "arm_m3": 1, "hybrid_m3": 1,
-                                         "singular_fraction": -1}, _workspace),
+                                         "singular_fraction": -1}, _workspace, ("kinematics",)),
     "energy": Objective("energy", {"hybrid_J": -1, "serial_J": -1, "saving_percent": 1}, _energy),
 }
 
@@ -113,7 +116,8 @@ class SweepSpec:
     """A checked sweep spec. base_text: the base robot file's text (robot_file None: the
     embedded robot); vary: the varied keys; samples, seed: the Latin hypercube (samples None:
     the grid); objectives: the chosen names of :data:`OBJECTIVES`; resolution_m (m),
-    singular_threshold (1): the workspace's; energy: the scenario file (absolute) or None."""
+    singular_threshold (1): the workspace's; energy: the scenario file (absolute) or None;
+    file: the spec file itself."""
     source: str
     robot_file: Path | None
     base_text: str
@@ -124,6 +128,7 @@ class SweepSpec:
     resolution_m: float
     singular_threshold: float
     energy: Path | None
+    file: Path | None = None
 
     @property
     def keys(self) -> tuple:
@@ -347,7 +352,8 @@ def load_spec(path) -> SweepSpec:
                          "and/or energy = \"scenario.toml\")")
     return SweepSpec(source=source, robot_file=robot_file, base_text=base_text, vary=vary,
                      samples=samples, seed=seed, objectives=tuple(objectives),
-                     resolution_m=resolution, singular_threshold=threshold, energy=energy)
+                     resolution_m=resolution, singular_threshold=threshold, energy=energy,
+                     file=path.resolve())
 
 
 # --- geometries -------------------------------------------------------------------------------
@@ -398,22 +404,25 @@ def objective_columns(objectives) -> dict:
 def evaluate_geometry(text: str, settings: dict) -> dict:
     """Evaluate one robot file (``text``) on the chosen objectives: a dict of the objective
     columns (None when refused), ``status`` ("ok" or the one-line reason), ``seconds`` and
-    ``model_origin`` (where its NumPy modules came from). Runs on a Dask worker; never raises
-    for a bad geometry."""
+    ``model_origin`` (where its NumPy modules came from: "built" when derived here, "disk
+    cache", "embedded"). Runs on a Dask worker; never raises for a bad geometry. The modules
+    are loaded (or derived, once, into ``Model``'s disk cache) before any objective, only the
+    kinds the objectives need, so that no objective derives them again."""
     from ..robot import load_robot
-    from .model import model_of, numpy_modules
+    from .model import KINDS, numpy_modules
     start = time.perf_counter()
     row = dict.fromkeys(objective_columns(settings["objectives"]))
     row["model_origin"] = None
+    needs = {kind for name in settings["objectives"] for kind in OBJECTIVES[name].needs}
     try:
         robot = load_robot(text=text)
-        row["model_origin"] = numpy_modules(robot, note=lambda message: None)[1]
-        model = model_of(robot)
+        row["model_origin"] = numpy_modules(robot, note=lambda message: None,
+                                            kinds=tuple(k for k in KINDS if k in needs))[1]
         with tempfile.TemporaryDirectory(prefix="hybrid8-sweep-") as folder:
             robot_file = Path(folder) / "robot.toml"
             robot_file.write_text(text, encoding="utf-8")
             for name in settings["objectives"]:
-                row.update(OBJECTIVES[name].evaluate(settings, model, robot_file))
+                row.update(OBJECTIVES[name].evaluate(settings, robot, robot_file))
         row["status"] = "ok"
     except ValueError as error:                       # every refusal of hybrid8 is one
         row.update(dict.fromkeys(objective_columns(settings["objectives"])))
@@ -478,12 +487,12 @@ def _inside(path: Path, folder: Path) -> bool:
         return False
 
 
-def _prepare(folder: Path, spec: SweepSpec, resume: bool, spec_file) -> set:
+def _prepare(folder: Path, spec: SweepSpec, resume: bool) -> set:
     """Check and create RESULTS; returns the SHA-256 of the rows already there with status ok."""
     text = os.fspath(folder)
     if text == "" or "\0" in text:
         raise SweepError("results: the path is empty or holds a NUL character")
-    inputs = {"sweep spec": spec_file, "base robot": spec.robot_file, "energy scenario": spec.energy}
+    inputs = {"sweep spec": spec.file, "base robot": spec.robot_file, "energy scenario": spec.energy}
     for label, source in inputs.items():
         if source is not None and _inside(Path(source), folder):
             raise SweepError(f"results {folder}: the {label} file {source} lies inside it; choose "
@@ -593,10 +602,8 @@ def sweep(spec, results, *, workers: int | None = None, scheduler: str | None = 
     paths). ``resume``: continue RESULTS, skipping its rows with status ok. ``progress``: None
     or callable(message, transient=False); ``on_row``: None or callable(row dict), both called
     in this process after each row is written. Raises SweepError (one line)."""
-    spec_file = None
     if not isinstance(spec, SweepSpec):
-        spec_file = Path(spec)
-        spec = load_spec(spec_file)
+        spec = load_spec(spec)
     say = progress or (lambda message, transient=False: None)
     folder = Path(results)
     chosen = check_workers(workers) if scheduler is None else None
@@ -612,7 +619,7 @@ def sweep(spec, results, *, workers: int | None = None, scheduler: str | None = 
         text = spec.base_text if is_base else robot_text(spec, geometry)
         sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
         rows.setdefault(sha, dict(geometry, base=is_base, sha256=sha, robot_toml=text))
-    done = _prepare(folder, spec, resume, spec_file)
+    done = _prepare(folder, spec, resume)
     todo = [row for sha, row in rows.items() if sha not in done]
     where = scheduler or "local"
     if not todo:
