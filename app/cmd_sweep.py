@@ -8,7 +8,7 @@ import json
 import sys
 
 from .common import UsageError
-from .output import Outputs
+from .output import COMMITTED, Outputs
 from .plotting import render_pareto, require_matplotlib
 from .sweep import (OBJECTIVES, check_workers, load_spec, objective_columns, pareto_front,
                     read_results, sweep)
@@ -66,8 +66,13 @@ def cmd_sweep(args) -> int:
             return
         print(f"{message:<60s}", end="\r" if transient else "\n", file=sys.stderr, flush=True)
 
+    def written(row):
+        """An interrupt from now on is reported as after complete output files (the rows)."""
+        if "sweep" not in COMMITTED:
+            COMMITTED.append("sweep")
+
     result = sweep(spec, args.output, workers=args.workers, scheduler=args.scheduler,
-                   resume=args.resume, progress=say)
+                   resume=args.resume, progress=say, on_row=written)
     table = read_results(args.output)
     front = pareto_front(table, *axes)
     if args.plot is not None:

@@ -10,7 +10,9 @@ or interrupted build never leaves a half-written entry); its ``manifest.json`` r
 SHA-256 of each module, checked before the module is executed, so a damaged entry is rebuilt
 (one line on stderr) instead of being run. The cache folder is that of the compiled path
 (``$HYBRID8_CACHE``, else ``$XDG_CACHE_HOME/hybrid8``, else ``~/.cache/hybrid8``), under
-``numpy/``.
+``numpy/``. A task that needs only the kinematics (the workspace map) derives those alone,
+in about a quarter of the time, into ``numpy/kinematics/``; a later request for both modules
+derives only the dynamics beside them (the kinematics source is the same text either way).
 
 ``hybrid8 generate --robot mine.toml`` stores the NumPy modules it writes in the same cache,
 and ``model("mine.toml", generated="generated_mine")`` loads a generated folder directly (its
@@ -184,15 +186,35 @@ def store_numpy(robot, sources: dict) -> Path:
     return folder
 
 
-def _derive_sources(robot, kinds: tuple = KINDS) -> dict:
+def _derive_sources(robot, kinds: tuple = KINDS, kinematics: str | None = None) -> dict:
+    """The NumPy module sources (``kinds``) of ``robot``; ``kinematics``: its kinematics source
+    already derived (a kinematics-only entry), so that only the dynamics are derived."""
     from ..generator.render import render_tree
-    from ..kinematics import kinematics_programs
-    programs = {"kinematics": kinematics_programs(robot)}
+    programs = {}
+    if kinematics is None:
+        from ..kinematics import kinematics_programs
+        programs["kinematics"] = kinematics_programs(robot)
     if "dynamics" in kinds:
         from ..dynamics import dynamics_programs
         programs["dynamics"] = dynamics_programs(robot)
     tree = render_tree(robot, programs)
-    return {kind: tree.files[f"python/{kind}.py"] for kind in kinds}
+    sources = {kind: tree.files[f"python/{kind}.py"] for kind in programs}
+    if kinematics is not None:
+        sources["kinematics"] = kinematics
+    return sources
+
+
+def _kinematics_only_source(robot) -> str | None:
+    """The kinematics source of ``robot``'s intact kinematics-only entry, or None."""
+    folder = _entry(robot, ("kinematics",))
+    try:
+        recorded = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))["sha256"]
+        source = (folder / "kinematics.py").read_bytes()
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if hashlib.sha256(source).hexdigest() != recorded.get("kinematics"):
+        return None
+    return source.decode("utf-8")
 
 
 _memory: dict[tuple, tuple[dict, str]] = {}
@@ -237,7 +259,8 @@ def numpy_modules(robot, note=None, kinds: tuple = KINDS) -> tuple[dict, str]:
             what = "code" if kinds == KINDS else "kinematics"
             say(f"hybrid8: deriving the {what} of robot '{robot.name}' ({robot.source}) once, "
                 "a few seconds; cached for later runs")
-            sources = _derive_sources(robot, kinds)
+            sources = _derive_sources(robot, kinds, None if kinds != KINDS
+                                      else _kinematics_only_source(robot))
             try:
                 folder = store_numpy(robot, sources)
                 loaded = _read_entry(folder, kinds)

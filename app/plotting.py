@@ -209,8 +209,8 @@ def render_pareto(table, front: list, keys: list, axes: tuple) -> bytes:
     b = np.array([np.nan if v is None else v for v in table.column(y).to_pylist()], dtype=float)
     base = np.array(table.column("base").to_pylist(), dtype=bool)
     shown = front[:20]
-    fig, (ax, below) = plt.subplots(2, 1, figsize=(9, 8.5), constrained_layout=True,
-                                    gridspec_kw={"height_ratios": [3, 1.0 + 0.12 * len(shown)]})
+    fig, (ax, below) = plt.subplots(2, 1, figsize=(9, 6.5 + 0.25 * len(shown)), constrained_layout=True,
+                                    gridspec_kw={"height_ratios": [3, 0.3 + 0.15 * (len(shown) + 1)]})
     ax.scatter(a[ok & ~base], b[ok & ~base], s=14, color="0.6", label=f"geometries ({int(ok.sum())} ok)")
     ax.plot(a[front], b[front], "-o", color=_PART_COLOURS["arm"], ms=5, lw=1.2, label="Pareto front")
     for number, i in enumerate(shown, 1):

@@ -77,7 +77,7 @@ def first_sweep(sweep_cache, tmp_path_factory):
     code = cli.main(["sweep", str(SPEC), "-o", str(out), "--workers", "2", "--plot",
                      str(folder / "pareto.png"), "--json", "--quiet"])
     assert code == 0
-    return {"out": out, "folder": folder, "seconds": time.perf_counter() - start,
+    return {"out": out, "folder": folder, "seconds": time.perf_counter() - start, "cache": sweep_cache,
             "table": read_results(out)}
 
 
@@ -203,8 +203,11 @@ def test_rows_equal_hybrid8_workspace_of_each_geometry(first_sweep, tmp_path, ca
     base = [r for r in table if r["base"]]
     assert len(base) == 1 and base[0]["model_origin"] == "embedded"
     assert base[0]["sha256"] == hashlib.sha256(default_robot_text().encode()).hexdigest()
-    # derived once each, in this run (the session's cache was empty)
+    # derived once each, in this run (the session's cache was empty), the kinematics alone
     assert sorted(r["model_origin"] for r in table if not r["base"]) == ["built"] * 4
+    numpy_cache = first_sweep["cache"] / "numpy"
+    assert len(list((numpy_cache / "kinematics").glob("paper-*"))) == 4
+    assert list(numpy_cache.glob("paper-*")) == []
     for i, row in enumerate(table):
         robot = tmp_path / f"geometry_{i}.toml"
         robot.write_text(row["robot_toml"])
