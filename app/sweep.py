@@ -192,8 +192,8 @@ def _key_target(source, where, base: dict, key):
             raise _fail(source, where, "key", f"{key!r}: the base robot file has no {name}")
         container = container[index]
         if not isinstance(container, list) or not part.isdigit() or int(part) >= len(container):
-            raise _fail(source, where, "key", f"{key!r}: {'.'.join(parts[:len(parts) - len(rest) + depth])} "
-                        f"has no entry {part!r}")
+            where_in = ".".join(parts[:len(parts) - len(rest) + depth])
+            raise _fail(source, where, "key", f"{key!r}: {where_in} has no entry {part!r}")
         index = int(part)
     value = container.get(index) if isinstance(container, dict) else container[index]
     if isinstance(value, list):
@@ -606,6 +606,9 @@ def sweep(spec, results, *, workers: int | None = None, scheduler: str | None = 
         spec = load_spec(spec)
     say = progress or (lambda message, transient=False: None)
     folder = Path(results)
+    if workers is not None and scheduler is not None:
+        raise SweepError("--workers and --scheduler exclude each other (a scheduler's workers "
+                         "are its own)")
     chosen = check_workers(workers) if scheduler is None else None
     try:
         import pyarrow  # noqa: F401

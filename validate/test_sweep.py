@@ -137,6 +137,11 @@ def test_the_command_refuses_in_one_line_before_any_work(tmp_path, capsys):
     assert code == 2 and "--workers: must be an integer" in err
     code, _, err = run(capsys, "sweep", SPEC, "-o", tmp_path / "r", "--pareto", "hybrid_m3", "x")
     assert code == 2 and "--pareto: 'x' is not an objective column" in err
+    code, _, err = run(capsys, "sweep", SPEC, "-o", tmp_path / "r", "--workers", "2",
+                       "--scheduler", "tcp://127.0.0.1:1")
+    assert code == 2 and "exclude each other" in err
+    with pytest.raises(SweepError, match="exclude each other"):
+        sweep(SPEC, tmp_path / "r", workers=2, scheduler="tcp://127.0.0.1:1")
     code, _, err = run(capsys, "sweep", SPEC, "-o", SPEC.parent)      # the spec lies inside it
     assert code == 2 and "lies inside it" in err
     (tmp_path / "mine").mkdir()
