@@ -317,7 +317,7 @@ def test_a_dask_scheduler_and_worker_give_the_same_rows(first_sweep, tmp_path, c
             stderr=subprocess.DEVNULL))
         started.append(subprocess.Popen(
             [str(dask), "worker", "--scheduler-file", str(address_file), "--nthreads", "1",
-             "--nworkers", "1", "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
+             "--nworkers", "1", "--no-nanny", "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL))
         deadline, address = time.monotonic() + 60, None
         while address is None and time.monotonic() < deadline:
