@@ -654,6 +654,10 @@ def sweep(spec, results, *, workers: int | None = None, scheduler: str | None = 
                 on_row(row)
             say(f"sweep: {finished}/{len(todo)} done, {finished - statuses.get('ok', 0)} refused",
                 transient=True)
+    except BaseException:                             # an interrupt: the shutdown says nothing
+        import logging
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
+        raise
     finally:
         client.close()
         if cluster is not None:
