@@ -503,10 +503,13 @@ def _prepare(folder: Path, spec: SweepSpec, resume: bool) -> set:
             raise SweepError(f"results {folder}: not a folder (the results are a Parquet dataset, "
                              "one file per geometry); give a new folder name")
         marker = folder / MARKER
+        rows = any(folder.glob("part-*.parquet"))
         if not marker.is_file():
             if any(folder.iterdir()):
                 raise SweepError(f"results {folder}: holds files that hybrid8 sweep did not write; "
                                  "give a new or empty folder")
+        elif not rows:                                # a run that wrote no row: started anew
+            marker.unlink()
         elif not resume:
             raise SweepError(f"results {folder}: holds an earlier sweep's results; continue it "
                              "with --resume, or give another folder")
