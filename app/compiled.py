@@ -20,9 +20,10 @@ so each has its batch entry point (``serial_ik6`` and ``ik6`` that of the C
 function without one would be the generated NumPy function itself, run with the compiled
 functions in place of the NumPy ones it calls.
 
-Threads: ``$HYBRID8_THREADS`` = k > 1 splits batches of at least 2 x 16384 states into k
-contiguous chunks run on k threads (the C runs without the GIL); the results are the same
-bitwise. The default is 1 (one core).
+Threads: batches of at least 2 x 16384 states are split into k contiguous chunks run on k
+threads (the C runs without the GIL, and holds no global state); the results are the same
+bitwise. k is ``$HYBRID8_THREADS``, else the number of cores this process may run on
+(``os.sched_getaffinity``); ``HYBRID8_THREADS=1`` keeps every batch on the calling thread.
 
 Why ctypes: it is in the standard library, so the only build dependency is a C compiler (no
 cffi, no Python headers, no build of an extension module per Python version); the library is
@@ -192,13 +193,19 @@ def _rows(value: np.ndarray, batch: tuple, n: int, size: int) -> np.ndarray:
 
 
 def threads() -> int:
-    """The number of threads a batch is split over: ``$HYBRID8_THREADS`` (default 1; the C
-    runs without the GIL, so each thread uses a core). Batches below 2 x 16384 states run on
-    the calling thread."""
+    """The number of threads a batch is split over: ``$HYBRID8_THREADS``, else the cores this
+    process may run on (the C runs without the GIL, so each thread uses a core); a value that
+    is not a positive integer counts as unset. Batches below 2 x 16384 states run on the
+    calling thread."""
     try:
-        return max(1, int(os.environ.get("HYBRID8_THREADS", "1")))
-    except ValueError:
-        return 1
+        if int(os.environ["HYBRID8_THREADS"]) >= 1:
+            return int(os.environ["HYBRID8_THREADS"])
+    except (KeyError, ValueError):
+        pass
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):           # no affinity call on this system
+        return max(1, os.cpu_count() or 1)
 
 
 _MIN_CHUNK = 16384

@@ -392,9 +392,9 @@ def test_views_and_dtypes(default, compiled):
                                            wide[:, 2:7] * 0.5, wide[:, :3]))
 
 
-def test_threads(default):
+def test_threads(default, monkeypatch):
     """HYBRID8_THREADS=3 splits a batch into chunks on three threads: the same results bitwise
-    (strided, broadcast and mode-array inputs included)."""
+    as HYBRID8_THREADS=1 (strided, broadcast and mode-array inputs included)."""
     kin, dyn = default.kinematics, default.dynamics
     rng = _rng("threads")
     n = 50_001
@@ -404,14 +404,25 @@ def test_threads(default):
              "parallel_fk": lambda: kin.parallel_fk(q[:, :3], mode),
              "serial_rnea": lambda: dyn.serial_rnea(q[:, 3:], q[::-1, 3:], np.ones(5), [0.0, 0.0, 1.0],
                                                     f_tool=q[:, :6])}
+    monkeypatch.setenv("HYBRID8_THREADS", "1")
     single = {name: _tuple(call()) for name, call in calls.items()}
-    os.environ["HYBRID8_THREADS"] = "3"
-    try:
-        for name, call in calls.items():
-            for got, want in zip(_tuple(call()), single[name]):
-                np.testing.assert_array_equal(got, want, err_msg=name)
-    finally:
-        del os.environ["HYBRID8_THREADS"]
+    monkeypatch.setenv("HYBRID8_THREADS", "3")
+    for name, call in calls.items():
+        for got, want in zip(_tuple(call()), single[name]):
+            np.testing.assert_array_equal(got, want, err_msg=name)
+
+
+def test_thread_count_follows_affinity_and_environment(monkeypatch):
+    """Unset (or not a positive integer): the cores the process may run on; set: its value."""
+    from hybrid8 import compiled
+    cores = len(os.sched_getaffinity(0))
+    monkeypatch.delenv("HYBRID8_THREADS", raising=False)
+    assert compiled.threads() == cores
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3, 4})
+    assert compiled.threads() == 5
+    for text, want in (("2", 2), ("0", 5), ("many", 5), ("", 5)):
+        monkeypatch.setenv("HYBRID8_THREADS", text)
+        assert compiled.threads() == want, text
 
 
 # --------------------------------------------------------------------------- another robot

@@ -8,6 +8,10 @@ default). Small integer powers become products; no ``pow`` is ever printed.
 NumPy: ``np.`` functions on arrays; the same powers rule. Scalar Python (the generated NumPy's
 path for one configuration per call): ``math.`` functions on floats, conditional expressions.
 
+Terms and factors print in SymPy's canonical argument order (``order="none"``: the order of
+``Add.args``, fixed by ``Basic.compare``, not by hashes), not sorted again for display: the
+sort cost a quarter of the printing time, and the order is as deterministic.
+
 The statements of lowered steps (:func:`c_lines`, :func:`numpy_lines`, :func:`scalar_lines`)
 are printed in :mod:`.statements` (importable from here too); :func:`wrap` breaks a statement longer than the line width at the operator of least
 parenthesis depth.
@@ -111,7 +115,7 @@ class CPrinter(_PowerMixin, C99CodePrinter):
     language = "C"
 
     def __init__(self, rename: dict | None = None, macro: str = "H8_"):
-        super().__init__({"strict": True})
+        super().__init__({"strict": True, "order": "none"})
         self.rename = {**{name: f"{macro}{name}" for name in TOLERANCES}, **(rename or {})}
         self.macro = macro
         self.sqrt_name = f"{macro}SQRT"
@@ -143,7 +147,7 @@ class NumPyPrinter(_PowerMixin, PythonCodePrinter):
                  "pi_minus_angle": "_pi_minus"}
 
     def __init__(self, rename: dict | None = None):
-        super().__init__({"fully_qualified_modules": False})
+        super().__init__({"fully_qualified_modules": False, "order": "none"})
         self.rename = rename or {}
 
     def _number(self, value) -> str:

@@ -130,8 +130,9 @@ def _shape_text(array, output: bool = False) -> str:
     return "x".join(map(str, array.shape))
 
 
-def _c_function(program: Program, lowered, prefix: str) -> dict:
-    """The C function's texts for the templates (everything printed and wrapped here)."""
+def _c_function(program: Program, lowered, prefix: str, operations) -> dict:
+    """The C function's texts for the templates (everything printed and wrapped here);
+    operations: the lowered steps' :func:`count_operations`."""
     real = f"{prefix}real"
     macro = prefix.upper()
     name = f"{prefix}{program.c_function}"
@@ -199,7 +200,7 @@ def _c_function(program: Program, lowered, prefix: str) -> dict:
         prologue.append(f"const {real} {n}_real = ({real}){n};")
     outputs = {a.name: a for a in program.outputs}
     body = c_lines(lowered, printer, outputs, status_names, real, program.check_outputs, inputs)
-    ops = _ops_text(count_operations(lowered), lowered)
+    ops = _ops_text(operations, lowered)
     count = next((step for step in lowered if isinstance(step, Count)), None)
     returns = (f"{count.doc} on success" if count else
                f"{program.solutions} (the number of solutions) on success"
@@ -262,8 +263,8 @@ def _c_dims(array) -> str:
     return "".join(f"[{n}]" for n in array.shape)
 
 
-def _numpy_function(program: Program, lowered) -> dict:
-    """The NumPy function's texts for the templates."""
+def _numpy_function(program: Program, lowered, operations) -> dict:
+    """The NumPy function's texts for the templates (operations as for :func:`_c_function`)."""
     rename = {}
     for step in lowered:
         if isinstance(step, Call):
@@ -298,7 +299,7 @@ def _numpy_function(program: Program, lowered) -> dict:
         "unpack": wrap(f"({', '.join(a.name for a in inputs)},), batch = _inputs("
                        + ", ".join(f'("{a.name}", {a.name}, {tuple(a.shape)!r})' for a in inputs)
                        + ")", 4, python=True),
-        "ops": _wrap_text(_ops_text(count_operations(lowered), lowered) + ".",
+        "ops": _wrap_text(_ops_text(operations, lowered) + ".",
                           "    Cost per evaluation: ", "        "),
         "lines": _wrap_all(numpy_lines(lowered, printer, outputs, sizes)
                            + (numpy_overflow_lines(outputs) if program.check_outputs else []),
@@ -346,11 +347,12 @@ def print_program(program: Program, prefix: str) -> dict:
     count), so that programs can be printed in worker processes."""
     lowered = lower(program)
     check_float_range(program.name, lowered)
+    operations = count_operations(lowered)          # counted once: a tenth of the printing time
     return {"name": program.name, "runtime_geometry": bool(program.parameters),
-            "c": _c_function(program, lowered, prefix),
-            "numpy": (_numpy_function(program, lowered)
+            "c": _c_function(program, lowered, prefix, operations),
+            "numpy": (_numpy_function(program, lowered, operations)
                       if program.numpy and not program.parameters else None),
-            "operations": dict(count_operations(lowered)),
+            "operations": dict(operations),
             "constants": [_constant(c, prefix) for c in program.constants]}
 
 

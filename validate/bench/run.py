@@ -424,6 +424,7 @@ def warm_memory(count: int) -> float:
 
 
 def run_numpy(count: int, repeats: int, latency_calls: int = 300, numpy_dir: str | None = None) -> dict:
+    os.environ["HYBRID8_THREADS"] = "1"      # thread CPU time measures one thread's work
     kin, dyn = numpy_modules(numpy_dir)
     warmed = warm_memory(count)
     from hybrid8.kinematics import arm_of, serial_fk_program
@@ -504,6 +505,20 @@ def run_numpy(count: int, repeats: int, latency_calls: int = 300, numpy_dir: str
         for key in order:
             seconds[key].append(thread_seconds(runs[key]))
     rates = {key: sorted(count / s for s in values) for key, values in seconds.items()}
+    # the thread rows above are one thread's CPU time (HYBRID8_THREADS=1, set by main); the
+    # batch split over every core is measured in wall time, interleaved with one thread
+    threaded = {}
+    if ("compiled", "fk") in runs:
+        cores = len(os.sched_getaffinity(0))
+        walls = {(case, k): [] for case in ("fk", "rnea") for k in (1, cores)}
+        for _ in range(repeats):
+            for case, k in walls:
+                os.environ["HYBRID8_THREADS"] = str(k)
+                start = time.perf_counter()
+                runs[("compiled", case)]()
+                walls[(case, k)].append(time.perf_counter() - start)
+        os.environ["HYBRID8_THREADS"] = "1"
+        threaded = {"cores": cores, "rates": {key: sorted(count / s for s in v) for key, v in walls.items()}}
 
     # One configuration per call (1-D inputs), median over batches of calls.
     single = {"fk": lambda: kin.serial_fk(theta[0]), "ik5_8": lambda: kin.serial_ik5(point[0], axis[0]),
@@ -524,6 +539,7 @@ def run_numpy(count: int, repeats: int, latency_calls: int = 300, numpy_dir: str
         per_call.sort()
         latency[name] = (per_call[len(per_call) // 2], per_call[0], per_call[-1])
     return {"rates": rates, "latency": latency, "agree": agree, "compiled_note": compiled_note,
+            "threaded": threaded,
             "lambdify_seconds": lambdify_seconds, "count": count, "repeats": repeats, "warmed": warmed,
             "shuffle_seed": shuffle_seed}
 
@@ -677,6 +693,19 @@ def table(info: dict, header_run: dict, wheel_run: dict | None, numpy: dict | No
                 v = r[("compiled", case)]
                 lines.append(f"| {label} | {mcell(v)} | " + (f"≥ {target / 1e6:g} M/s | "
                              f"{verdict(np.median(v) >= target)} |" if target else "— | |"))
+            t = numpy.get("threaded")
+            if t:
+                k = t["cores"]
+                lines += ["", f"Split over every core ({k} here, `os.sched_getaffinity`; wall time of the same "
+                          f"{numpy['count']:,}-state batches, interleaved with one thread):", "",
+                          "| figure | 1 thread, M/s (wall) | all cores, M/s (wall) | ratio | target | |",
+                          "|---|---|---|---|---|---|"]
+                for case, label in (("fk", "tool FK"), ("rnea", "RNEA")):
+                    one, every = t["rates"][(case, 1)], t["rates"][(case, k)]
+                    ratio = np.median(every) / np.median(one)
+                    target = 0.9 * k
+                    lines.append(f"| {label} | {mcell(one)} | {mcell(every)} | {ratio:.2f}x | "
+                                 f"≥ {target:.2g}x | {verdict(ratio >= target)} |")
             if "compiled fk" in a:
                 lines += ["", f"Against `hybrid8.generated` on the first chunk: FK {a['compiled fk']:.1e}, RNEA tau "
                           f"{a['compiled rnea']:.1e} (relative)."]
