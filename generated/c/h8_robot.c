@@ -386,7 +386,7 @@ int h8_serial_fk(const h8_real theta[5], h8_real T[16])
     const h8_real frame3_o2 = (H8_R(0.31))*sin_theta[1];
     const h8_real frame4_r00 = cos_theta[3]*frame3_r00 + sin_theta[0]*sin_theta[3];
     const h8_real frame4_r01 = cos_theta[3]*sin_theta[0] - frame3_r00*sin_theta[3];
-    const h8_real frame4_r10 = -cos_theta[0]*sin_theta[3] + cos_theta[3]*frame3_r10;
+    const h8_real frame4_r10 = cos_theta[3]*frame3_r10 - cos_theta[0]*sin_theta[3];
     const h8_real frame4_r11 = -cos_theta[0]*cos_theta[3] - frame3_r10*sin_theta[3];
     const h8_real frame4_r20 = cos_theta[3]*frame3_r20;
     const h8_real frame4_r21 = -frame3_r20*sin_theta[3];
@@ -443,7 +443,7 @@ int h8_serial_jacobian(const h8_real theta[5], h8_real J[30])
     const h8_real frame3_o2 = (H8_R(0.31))*sin_theta[1];
     const h8_real frame4_r00 = cos_theta[3]*frame3_r00 + sin_theta[0]*sin_theta[3];
     const h8_real frame4_r01 = cos_theta[3]*sin_theta[0] - frame3_r00*sin_theta[3];
-    const h8_real frame4_r10 = -cos_theta[0]*sin_theta[3] + cos_theta[3]*frame3_r10;
+    const h8_real frame4_r10 = cos_theta[3]*frame3_r10 - cos_theta[0]*sin_theta[3];
     const h8_real frame4_r11 = -cos_theta[0]*cos_theta[3] - frame3_r10*sin_theta[3];
     const h8_real frame4_r20 = cos_theta[3]*frame3_r20;
     const h8_real frame4_r21 = -frame3_r20*sin_theta[3];
@@ -464,8 +464,8 @@ int h8_serial_jacobian(const h8_real theta[5], h8_real J[30])
     J[2] = -cos_theta[0]*t2;
     const h8_real t3 = -frame4_o2 - t1;
     const h8_real t4 = -frame4_o1 - t0;
-    J[3] = -frame3_r11*t3 + frame3_r21*t4;
-    J[4] = -frame4_r11*t3 + frame4_r21*t4;
+    J[3] = frame3_r21*t4 - frame3_r11*t3;
+    J[4] = frame4_r21*t4 - frame4_r11*t3;
     J[5] = frame6_o0;
     J[6] = -frame6_o2*sin_theta[0];
     J[7] = -sin_theta[0]*t2;
@@ -476,8 +476,8 @@ int h8_serial_jacobian(const h8_real theta[5], h8_real J[30])
     J[10] = H8_R(0.0);
     J[11] = cos_theta[0]*frame6_o0 + frame6_o1*sin_theta[0];
     J[12] = cos_theta[0]*(-frame3_o0 - t5) + sin_theta[0]*(-frame3_o1 - t0);
-    J[13] = -frame3_r01*t4 + frame3_r11*t6;
-    J[14] = -frame4_r01*t4 + frame4_r11*t6;
+    J[13] = frame3_r11*t6 - frame3_r01*t4;
+    J[14] = frame4_r11*t6 - frame4_r01*t4;
     J[15] = H8_R(0.0);
     J[16] = sin_theta[0];
     J[17] = sin_theta[0];
@@ -508,8 +508,8 @@ int h8_serial_singularity(const h8_real theta[5], h8_real measures[2])
     const h8_real angles_theta[3] = {theta_1, theta_2, theta_4};
     h8_real cos_theta[3], sin_theta[3];
     h8_sincos_n(3, angles_theta, cos_theta, sin_theta);
-    measures[0] = (H8_R(0.014705882352941176))*cos_theta[1]*(H8_R(37.0)*cos_theta[0]*sin_theta[1]
-        + H8_R(31.0)*cos_theta[0] + H8_R(37.0)*cos_theta[1]*sin_theta[0]);
+    measures[0] = (H8_R(0.014705882352941176))*cos_theta[1]*(H8_R(31.0)*cos_theta[0]
+        + H8_R(37.0)*cos_theta[0]*sin_theta[1] + H8_R(37.0)*cos_theta[1]*sin_theta[0]);
     measures[1] = cos_theta[2];
     return 0;
 }
@@ -557,14 +557,14 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     const h8_real cos_theta1 = ((t0) ? (t1*theta1_xs) : (H8_R(1.0)));
     const h8_real sin_theta1 = ((t0) ? (t1*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
-    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
-        + H8_R(-0.00166464);
+    const h8_real root_theta3_arg = H8_R(-0.00166464) - (wrist_sq*wrist_sq)
+        + (H8_R(0.466))*wrist_sq;
     if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(0.05262436)))) return H8_E_UNREACHABLE;
     const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg)
         : H8_R(0.0);
     const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
-    const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
-    const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
+    const h8_real sin_theta3_0 = H8_R(-1.015693112467306) + (H8_R(4.3591979075850045))*wrist_sq;
+    const h8_real det_theta2_s0e0 = H8_R(0.233) + (H8_R(0.2294))*sin_theta3_0;
     if (!(H8_FABS(det_theta2_s0e0) > H8_TINY*(H8_R(0.4624)))) return H8_E_SINGULAR;
     const h8_real t2 = (H8_R(1.0)/(det_theta2_s0e0));
     const h8_real t3 = t2*wrist_2;
@@ -579,35 +579,35 @@ int h8_serial_ik5(const h8_real point[3], const h8_real axis[3], h8_real theta[8
     const h8_real cos_theta2_s0e0 = t11 - t5;
     const h8_real t12 = cos_theta3_0*t9;
     const h8_real t13 = t12*t7 + t12*t8;
-    const h8_real sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (H8_R(0.31))*t3;
+    const h8_real sin_theta2_s0e0 = t13 + (H8_R(0.31))*t3 + sin_theta3_0*t4;
     const h8_real cos_theta2_s0e1 = t11 + t5;
-    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t2*wrist_2 - t13
-        + (H8_R(0.31))*t2*wrist_2;
+    const h8_real sin_theta2_s0e1 = -t13 + (H8_R(0.31))*t2*wrist_2
+        + (H8_R(0.37))*sin_theta3_0*t2*wrist_2;
     const h8_real t14 = sin_theta2_s0e0*unit_axis_2;
     const h8_real t15 = cos_theta2_s0e0*cos_theta3_0;
     const h8_real t16 = cos_theta1*unit_axis_0;
     const h8_real t17 = sin_theta1*unit_axis_1;
     const h8_real t18 = sin_theta2_s0e0*sin_theta3_0;
-    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t14
-        + t15*t16 + t15*t17 - t16*t18 - t17*t18;
+    const h8_real axis3_0_s0e0 = cos_theta3_0*t14 + t15*t16 + t15*t17 - t16*t18 - t17*t18
+        + cos_theta2_s0e0*sin_theta3_0*unit_axis_2;
     const h8_real t19 = cos_theta2_s0e0*sin_theta3_0;
     const h8_real t20 = cos_theta3_0*sin_theta2_s0e0;
-    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t14
-        - t16*t19 - t16*t20 - t17*t19 - t17*t20;
-    const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
+    const h8_real axis3_1_s0e0 = -sin_theta3_0*t14 - t16*t19 - t16*t20 - t17*t19 - t17*t20
+        + cos_theta2_s0e0*cos_theta3_0*unit_axis_2;
+    const h8_real axis3_2_s0e0 = sin_theta1*unit_axis_0 - cos_theta1*unit_axis_1;
     const h8_real t21 = (axis3_2_s0e0*axis3_2_s0e0);
-    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t21);
+    const h8_real cos_theta5_s0e0 = H8_SQRT(t21 + (axis3_0_s0e0*axis3_0_s0e0));
     const h8_real t22 = sin_theta2_s0e1*unit_axis_2;
     const h8_real t23 = cos_theta2_s0e1*cos_theta3_0;
     const h8_real t24 = sin_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t22
-        - t16*t23 - t16*t24 - t17*t23 - t17*t24;
+    const h8_real axis3_0_s0e1 = -cos_theta3_0*t22 - t16*t23 - t16*t24 - t17*t23 - t17*t24
+        + cos_theta2_s0e1*sin_theta3_0*unit_axis_2;
     const h8_real t25 = cos_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+    const h8_real axis3_1_s0e1 = -sin_theta3_0*t22 - t16*t25 - t17*t25
         - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t22 - t16*t25
-        - t17*t25;
-    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t21);
+        + cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1;
+    const h8_real cos_theta5_s0e1 = H8_SQRT(t21 + (axis3_0_s0e1*axis3_0_s0e1));
     h8_real atan2_0[8];
     {
         const h8_real atan2_0_y[8] = {sin_theta1, sin_theta2_s0e0, sin_theta3_0, axis3_2_s0e0,
@@ -713,14 +713,14 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real cos_theta1 = ((t0) ? (t1*theta1_xs) : (H8_R(1.0)));
     const h8_real sin_theta1 = ((t0) ? (t1*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
-    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
-        + H8_R(-0.00166464);
+    const h8_real root_theta3_arg = H8_R(-0.00166464) - (wrist_sq*wrist_sq)
+        + (H8_R(0.466))*wrist_sq;
     if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(0.05262436)))) return H8_E_UNREACHABLE;
     const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg)
         : H8_R(0.0);
     const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
-    const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
-    const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
+    const h8_real sin_theta3_0 = H8_R(-1.015693112467306) + (H8_R(4.3591979075850045))*wrist_sq;
+    const h8_real det_theta2_s0e0 = H8_R(0.233) + (H8_R(0.2294))*sin_theta3_0;
     if (!(H8_FABS(det_theta2_s0e0) > H8_TINY*(H8_R(0.4624)))) return H8_E_SINGULAR;
     const h8_real t2 = (H8_R(1.0)/(det_theta2_s0e0));
     const h8_real t3 = t2*wrist_2;
@@ -735,10 +735,10 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real cos_theta2_s0e0 = t11 - t5;
     const h8_real t12 = cos_theta3_0*t9;
     const h8_real t13 = t12*t7 + t12*t8;
-    const h8_real sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (H8_R(0.31))*t3;
+    const h8_real sin_theta2_s0e0 = t13 + (H8_R(0.31))*t3 + sin_theta3_0*t4;
     const h8_real cos_theta2_s0e1 = t11 + t5;
-    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t2*wrist_2 - t13
-        + (H8_R(0.31))*t2*wrist_2;
+    const h8_real sin_theta2_s0e1 = -t13 + (H8_R(0.31))*t2*wrist_2
+        + (H8_R(0.37))*sin_theta3_0*t2*wrist_2;
     const h8_real t14 = cos_theta2_s0e0*sin_theta3_0;
     const h8_real t15 = cos_theta3_0*sin_theta2_s0e0;
     const h8_real t16 = cos_theta2_s0e0*cos_theta3_0;
@@ -752,11 +752,11 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real t22 = sin_theta3_0*unit_axis_2;
     const h8_real t23 = cos_theta1*unit_axis_0;
     const h8_real t24 = sin_theta1*unit_axis_1;
-    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta2_s0e0*t22
-        - t14*t23 - t14*t24 - t15*t23 - t15*t24;
-    const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
+    const h8_real axis3_1_s0e0 = -sin_theta2_s0e0*t22 - t14*t23 - t14*t24 - t15*t23 - t15*t24
+        + cos_theta2_s0e0*cos_theta3_0*unit_axis_2;
+    const h8_real axis3_2_s0e0 = sin_theta1*unit_axis_0 - cos_theta1*unit_axis_1;
     const h8_real t25 = (axis3_2_s0e0*axis3_2_s0e0);
-    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t25);
+    const h8_real cos_theta5_s0e0 = H8_SQRT(t25 + (axis3_0_s0e0*axis3_0_s0e0));
     const h8_real t26 = (H8_R(1.0)/(cos_theta5_s0e0));
     const h8_real t27 = axis3_0_s0e0*t26;
     const int t28 = cos_theta5_s0e0 > H8_R(0.0);
@@ -769,15 +769,15 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real t33 = cos_theta1*t32;
     const h8_real t34 = sin_theta1*t30;
     const h8_real t35 = sin_theta1*t32;
-    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2
-        - cos_theta3_0*sin_theta2_s0e1*unit_axis_2 - t31*unit_axis_0 - t33*unit_axis_0
-        - t34*unit_axis_1 - t35*unit_axis_1;
+    const h8_real axis3_0_s0e1 = -t31*unit_axis_0 - t33*unit_axis_0 - t34*unit_axis_1
+        - t35*unit_axis_1 + cos_theta2_s0e1*sin_theta3_0*unit_axis_2
+        - cos_theta3_0*sin_theta2_s0e1*unit_axis_2;
     const h8_real t36 = cos_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+    const h8_real axis3_1_s0e1 = -sin_theta2_s0e1*t22 - t23*t36 - t24*t36
         - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t22 - t23*t36
-        - t24*t36;
-    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t25);
+        + cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1;
+    const h8_real cos_theta5_s0e1 = H8_SQRT(t25 + (axis3_0_s0e1*axis3_0_s0e1));
     const h8_real t37 = (H8_R(1.0)/(cos_theta5_s0e1));
     const h8_real t38 = axis3_0_s0e1*t37;
     const int t39 = cos_theta5_s0e1 > H8_R(0.0);
@@ -859,7 +859,7 @@ int h8_serial_ik5_frames(const h8_real point[3], const h8_real axis[3], h8_real 
     const h8_real t65 = t34 + t35;
     const h8_real t66 = cos_theta1*cos_theta4_s1e0 - sin_theta4_s1e0*t65;
     zaxis[1][1] = -t66;
-    const h8_real t67 = -cos_theta3_0*sin_theta2_s0e1 + t36;
+    const h8_real t67 = t36 - cos_theta3_0*sin_theta2_s0e1;
     const h8_real t68 = -sin_theta4_s1e0*t67;
     zaxis[1][2] = t68;
     const h8_real t69 = cos_theta4_s0e1*sin_theta1 + sin_theta4_s0e1*t63;
@@ -941,14 +941,14 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real cos_theta1 = ((t0) ? (t1*theta1_xs) : (H8_R(1.0)));
     const h8_real sin_theta1 = ((t0) ? (t1*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
-    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
-        + H8_R(-0.00166464);
+    const h8_real root_theta3_arg = H8_R(-0.00166464) - (wrist_sq*wrist_sq)
+        + (H8_R(0.466))*wrist_sq;
     if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(0.05262436)))) return H8_E_UNREACHABLE;
     const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg)
         : H8_R(0.0);
     const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
-    const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
-    const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
+    const h8_real sin_theta3_0 = H8_R(-1.015693112467306) + (H8_R(4.3591979075850045))*wrist_sq;
+    const h8_real det_theta2_s0e0 = H8_R(0.233) + (H8_R(0.2294))*sin_theta3_0;
     if (!(H8_FABS(det_theta2_s0e0) > H8_TINY*(H8_R(0.4624)))) return H8_E_SINGULAR;
     const h8_real t2 = (H8_R(1.0)/(det_theta2_s0e0));
     const h8_real t3 = t2*wrist_2;
@@ -963,10 +963,10 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real cos_theta2_s0e0 = t11 - t5;
     const h8_real t12 = cos_theta3_0*t9;
     const h8_real t13 = t12*t7 + t12*t8;
-    const h8_real sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (H8_R(0.31))*t3;
+    const h8_real sin_theta2_s0e0 = t13 + (H8_R(0.31))*t3 + sin_theta3_0*t4;
     const h8_real cos_theta2_s0e1 = t11 + t5;
-    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t2*wrist_2 - t13
-        + (H8_R(0.31))*t2*wrist_2;
+    const h8_real sin_theta2_s0e1 = -t13 + (H8_R(0.31))*t2*wrist_2
+        + (H8_R(0.37))*sin_theta3_0*t2*wrist_2;
     const h8_real cos_theta23p_s0e0 = cos_theta2_s0e0*cos_theta3_0 - sin_theta2_s0e0*sin_theta3_0;
     const h8_real sin_theta23p_s0e0 = cos_theta2_s0e0*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e0;
     const h8_real t14 = (T_2*T_2);
@@ -974,8 +974,7 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t16 = (T_6*T_6);
     const h8_real r2_shoulder_s0e0 = t14*t15 + t15*t16;
     const h8_real t17 = (T_10*T_10);
-    const h8_real disc_shoulder_s0e0 = -(cos_theta23p_s0e0*cos_theta23p_s0e0)*t17
-        + r2_shoulder_s0e0;
+    const h8_real disc_shoulder_s0e0 = r2_shoulder_s0e0 - t17*(cos_theta23p_s0e0*cos_theta23p_s0e0);
     const h8_real root_shoulder_s0e0 = ((disc_shoulder_s0e0 > H8_R(0.0))
         ? (H8_SQRT(disc_shoulder_s0e0)) : (H8_R(0.0)));
     const h8_real t18 = H8_FABS(cos_theta3_0);
@@ -989,10 +988,10 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t24 = cos_theta23p_s0e0*t23;
     const h8_real t25 = t22*t24;
     const h8_real shoulder_root0_x_s0e0 = t21 + t25;
-    const h8_real shoulder_root1_x_s0e0 = -t21 + t25;
+    const h8_real shoulder_root1_x_s0e0 = t25 - t21;
     const h8_real t26 = t20*t22;
     const h8_real t27 = t19*t24;
-    const h8_real shoulder_root0_y_s0e0 = -t26 + t27;
+    const h8_real shoulder_root0_y_s0e0 = t27 - t26;
     const h8_real shoulder_root1_y_s0e0 = t26 + t27;
     const int t28 = cos_theta1*shoulder_root0_x_s0e0 + shoulder_root0_y_s0e0*sin_theta1
         >= cos_theta1*shoulder_root1_x_s0e0 + shoulder_root1_y_s0e0*sin_theta1;
@@ -1023,15 +1022,15 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t39 = T_2*cos_theta1r_s0e0;
     const h8_real t40 = T_6*sin_theta1r_s0e0;
     const h8_real orient23_x_s0e0 = -t39 - t40;
-    const h8_real t41 = ((cos_theta23p_s0e0*orient23_x_s0e0 - t23 >= H8_R(0.0)) ? (H8_R(1.0))
+    const h8_real t41 = ((-t23 + cos_theta23p_s0e0*orient23_x_s0e0 >= H8_R(0.0)) ? (H8_R(1.0))
         : (H8_R(-1.0)));
     const h8_real t42 = orient23_x_s0e0*t41;
-    const h8_real t43 = H8_IK6_FLOOR*cos_theta23p_s0e0;
+    const h8_real t43 = cos_theta23p_s0e0*H8_IK6_FLOOR;
     const h8_real t44 = cos_theta23p_s0e0*t18;
     const h8_real t45 = t43 + t44;
     const h8_real theta23r_s0e0_half_0 = (H8_R(0.5))*H8_FABS(t42 + t45);
     const h8_real t46 = T_10*t41;
-    const h8_real t47 = H8_IK6_FLOOR*sin_theta23p_s0e0;
+    const h8_real t47 = sin_theta23p_s0e0*H8_IK6_FLOOR;
     const h8_real t48 = sin_theta23p_s0e0*t18;
     const h8_real t49 = t47 + t48;
     const h8_real theta23r_s0e0_half_1 = (H8_R(0.5))*H8_FABS(t46 - t49);
@@ -1042,16 +1041,16 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real theta23r_s0e0_inv_scale = (H8_R(1.0)/(theta23r_s0e0_scale_safe));
     const h8_real theta23r_s0e0_xs = t42*theta23r_s0e0_inv_scale + t43*theta23r_s0e0_inv_scale
         + t44*theta23r_s0e0_inv_scale;
-    const h8_real theta23r_s0e0_ys = -t46*theta23r_s0e0_inv_scale + t47*theta23r_s0e0_inv_scale
-        + t48*theta23r_s0e0_inv_scale;
+    const h8_real theta23r_s0e0_ys = t47*theta23r_s0e0_inv_scale + t48*theta23r_s0e0_inv_scale
+        - t46*theta23r_s0e0_inv_scale;
     const h8_real theta23r_s0e0_norm = H8_SQRT((theta23r_s0e0_xs*theta23r_s0e0_xs)
         + (theta23r_s0e0_ys*theta23r_s0e0_ys));
     const h8_real t51 = (H8_R(1.0)/(theta23r_s0e0_norm));
     const h8_real cos_theta23r_s0e0 = ((t50) ? (t51*theta23r_s0e0_xs) : (H8_R(1.0)));
     const h8_real sin_theta23r_s0e0 = ((t50) ? (t51*theta23r_s0e0_ys) : (H8_R(0.0)));
-    const h8_real elbow_x_s0e0 = cos_theta1r_s0e0*wrist_0 + sin_theta1r_s0e0*wrist_1
-        - H8_R(0.37)*sin_theta23r_s0e0;
-    const h8_real elbow_z_s0e0 = (H8_R(0.37))*cos_theta23r_s0e0 + wrist_2;
+    const h8_real elbow_x_s0e0 = -H8_R(0.37)*sin_theta23r_s0e0 + cos_theta1r_s0e0*wrist_0
+        + sin_theta1r_s0e0*wrist_1;
+    const h8_real elbow_z_s0e0 = wrist_2 + (H8_R(0.37))*cos_theta23r_s0e0;
     const h8_real theta2r_s0e0_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s0e0);
     const h8_real theta2r_s0e0_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s0e0);
     const h8_real theta2r_s0e0_scale = theta2r_s0e0_half_0 + theta2r_s0e0_half_1;
@@ -1068,23 +1067,22 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real sin_theta2r_s0e0 = ((t52) ? (t53*theta2r_s0e0_ys) : (H8_R(0.0)));
     const h8_real cos_theta3r_s0e0 = cos_theta23r_s0e0*cos_theta2r_s0e0
         + sin_theta23r_s0e0*sin_theta2r_s0e0;
-    const h8_real sin_theta3r_s0e0 = -cos_theta23r_s0e0*sin_theta2r_s0e0
-        + cos_theta2r_s0e0*sin_theta23r_s0e0;
+    const h8_real sin_theta3r_s0e0 = cos_theta2r_s0e0*sin_theta23r_s0e0
+        - cos_theta23r_s0e0*sin_theta2r_s0e0;
     const h8_real r35_02_s0e0 = T_10*sin_theta23r_s0e0 + cos_theta23r_s0e0*t39
         + cos_theta23r_s0e0*t40;
     const h8_real r35_22_s0e0 = T_2*sin_theta1r_s0e0 - T_6*cos_theta1r_s0e0;
     const h8_real t54 = cos_theta1r_s0e0*sin_theta23r_s0e0;
     const h8_real t55 = sin_theta1r_s0e0*sin_theta23r_s0e0;
     const h8_real r35_10_s0e0 = cos_theta23r_s0e0*unit_axis_2 - t54*unit_axis_0 - t55*unit_axis_1;
-    const h8_real r35_11_s0e0 = -T_1*t54 - T_5*t55 + T_9*cos_theta23r_s0e0;
+    const h8_real r35_11_s0e0 = T_9*cos_theta23r_s0e0 - T_1*t54 - T_5*t55;
     const h8_real r35_12_s0e0 = T_10*cos_theta23r_s0e0 - sin_theta23r_s0e0*t39
         - sin_theta23r_s0e0*t40;
     const h8_real cos_theta23p_s1e0 = -cos_theta2_s0e1*cos_theta3_0 - sin_theta2_s0e1*sin_theta3_0;
-    const h8_real sin_theta23p_s1e0 = -cos_theta2_s0e1*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e1;
+    const h8_real sin_theta23p_s1e0 = cos_theta3_0*sin_theta2_s0e1 - cos_theta2_s0e1*sin_theta3_0;
     const h8_real t56 = (sin_theta23p_s1e0*sin_theta23p_s1e0);
     const h8_real r2_shoulder_s1e0 = t14*t56 + t16*t56;
-    const h8_real disc_shoulder_s1e0 = -(cos_theta23p_s1e0*cos_theta23p_s1e0)*t17
-        + r2_shoulder_s1e0;
+    const h8_real disc_shoulder_s1e0 = r2_shoulder_s1e0 - t17*(cos_theta23p_s1e0*cos_theta23p_s1e0);
     const h8_real root_shoulder_s1e0 = ((disc_shoulder_s1e0 > H8_R(0.0))
         ? (H8_SQRT(disc_shoulder_s1e0)) : (H8_R(0.0)));
     const h8_real weight_shoulder_s1e0 = ((r2_shoulder_s1e0 > H8_R(0.0))
@@ -1097,10 +1095,10 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t62 = cos_theta23p_s1e0*t61;
     const h8_real t63 = t60*t62;
     const h8_real shoulder_root0_x_s1e0 = t59 + t63;
-    const h8_real shoulder_root1_x_s1e0 = -t59 + t63;
+    const h8_real shoulder_root1_x_s1e0 = t63 - t59;
     const h8_real t64 = t58*t60;
     const h8_real t65 = t57*t62;
-    const h8_real shoulder_root0_y_s1e0 = -t64 + t65;
+    const h8_real shoulder_root0_y_s1e0 = t65 - t64;
     const h8_real shoulder_root1_y_s1e0 = t64 + t65;
     const int t66 = cos_theta1*shoulder_root0_x_s1e0 + shoulder_root0_y_s1e0*sin_theta1
         <= cos_theta1*shoulder_root1_x_s1e0 + shoulder_root1_y_s1e0*sin_theta1;
@@ -1113,10 +1111,10 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real theta1r_s1e0_scale_safe = ((t69) ? (theta1r_s1e0_scale)
         : (H8_R(7.888609052210118e-31)));
     const h8_real theta1r_s1e0_inv_scale = (H8_R(1.0)/(theta1r_s1e0_scale_safe));
-    const h8_real theta1r_s1e0_xs = -t30*theta1r_s1e0_inv_scale - t31*theta1r_s1e0_inv_scale
-        + t67*theta1r_s1e0_inv_scale;
-    const h8_real theta1r_s1e0_ys = -t34*theta1r_s1e0_inv_scale - t35*theta1r_s1e0_inv_scale
-        + t68*theta1r_s1e0_inv_scale;
+    const h8_real theta1r_s1e0_xs = t67*theta1r_s1e0_inv_scale - t30*theta1r_s1e0_inv_scale
+        - t31*theta1r_s1e0_inv_scale;
+    const h8_real theta1r_s1e0_ys = t68*theta1r_s1e0_inv_scale - t34*theta1r_s1e0_inv_scale
+        - t35*theta1r_s1e0_inv_scale;
     const h8_real theta1r_s1e0_norm = H8_SQRT((theta1r_s1e0_xs*theta1r_s1e0_xs)
         + (theta1r_s1e0_ys*theta1r_s1e0_ys));
     const h8_real t70 = (H8_R(1.0)/(theta1r_s1e0_norm));
@@ -1125,15 +1123,15 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t71 = T_2*cos_theta1r_s1e0;
     const h8_real t72 = T_6*sin_theta1r_s1e0;
     const h8_real orient23_x_s1e0 = -t71 - t72;
-    const h8_real t73 = ((cos_theta23p_s1e0*orient23_x_s1e0 - t61 >= H8_R(0.0)) ? (H8_R(1.0))
+    const h8_real t73 = ((-t61 + cos_theta23p_s1e0*orient23_x_s1e0 >= H8_R(0.0)) ? (H8_R(1.0))
         : (H8_R(-1.0)));
     const h8_real t74 = orient23_x_s1e0*t73;
-    const h8_real t75 = H8_IK6_FLOOR*cos_theta23p_s1e0;
+    const h8_real t75 = cos_theta23p_s1e0*H8_IK6_FLOOR;
     const h8_real t76 = cos_theta23p_s1e0*t18;
     const h8_real t77 = t75 + t76;
     const h8_real theta23r_s1e0_half_0 = (H8_R(0.5))*H8_FABS(t74 + t77);
     const h8_real t78 = T_10*t73;
-    const h8_real t79 = H8_IK6_FLOOR*sin_theta23p_s1e0;
+    const h8_real t79 = sin_theta23p_s1e0*H8_IK6_FLOOR;
     const h8_real t80 = sin_theta23p_s1e0*t18;
     const h8_real t81 = t79 + t80;
     const h8_real theta23r_s1e0_half_1 = (H8_R(0.5))*H8_FABS(t78 - t81);
@@ -1144,16 +1142,16 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real theta23r_s1e0_inv_scale = (H8_R(1.0)/(theta23r_s1e0_scale_safe));
     const h8_real theta23r_s1e0_xs = t74*theta23r_s1e0_inv_scale + t75*theta23r_s1e0_inv_scale
         + t76*theta23r_s1e0_inv_scale;
-    const h8_real theta23r_s1e0_ys = -t78*theta23r_s1e0_inv_scale + t79*theta23r_s1e0_inv_scale
-        + t80*theta23r_s1e0_inv_scale;
+    const h8_real theta23r_s1e0_ys = t79*theta23r_s1e0_inv_scale + t80*theta23r_s1e0_inv_scale
+        - t78*theta23r_s1e0_inv_scale;
     const h8_real theta23r_s1e0_norm = H8_SQRT((theta23r_s1e0_xs*theta23r_s1e0_xs)
         + (theta23r_s1e0_ys*theta23r_s1e0_ys));
     const h8_real t83 = (H8_R(1.0)/(theta23r_s1e0_norm));
     const h8_real cos_theta23r_s1e0 = ((t82) ? (t83*theta23r_s1e0_xs) : (H8_R(1.0)));
     const h8_real sin_theta23r_s1e0 = ((t82) ? (t83*theta23r_s1e0_ys) : (H8_R(0.0)));
-    const h8_real elbow_x_s1e0 = cos_theta1r_s1e0*wrist_0 + sin_theta1r_s1e0*wrist_1
-        - H8_R(0.37)*sin_theta23r_s1e0;
-    const h8_real elbow_z_s1e0 = (H8_R(0.37))*cos_theta23r_s1e0 + wrist_2;
+    const h8_real elbow_x_s1e0 = -H8_R(0.37)*sin_theta23r_s1e0 + cos_theta1r_s1e0*wrist_0
+        + sin_theta1r_s1e0*wrist_1;
+    const h8_real elbow_z_s1e0 = wrist_2 + (H8_R(0.37))*cos_theta23r_s1e0;
     const h8_real theta2r_s1e0_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s1e0);
     const h8_real theta2r_s1e0_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s1e0);
     const h8_real theta2r_s1e0_scale = theta2r_s1e0_half_0 + theta2r_s1e0_half_1;
@@ -1170,15 +1168,15 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real sin_theta2r_s1e0 = ((t84) ? (t85*theta2r_s1e0_ys) : (H8_R(0.0)));
     const h8_real cos_theta3r_s1e0 = cos_theta23r_s1e0*cos_theta2r_s1e0
         + sin_theta23r_s1e0*sin_theta2r_s1e0;
-    const h8_real sin_theta3r_s1e0 = -cos_theta23r_s1e0*sin_theta2r_s1e0
-        + cos_theta2r_s1e0*sin_theta23r_s1e0;
+    const h8_real sin_theta3r_s1e0 = cos_theta2r_s1e0*sin_theta23r_s1e0
+        - cos_theta23r_s1e0*sin_theta2r_s1e0;
     const h8_real r35_02_s1e0 = T_10*sin_theta23r_s1e0 + cos_theta23r_s1e0*t71
         + cos_theta23r_s1e0*t72;
     const h8_real r35_22_s1e0 = T_2*sin_theta1r_s1e0 - T_6*cos_theta1r_s1e0;
     const h8_real t86 = cos_theta1r_s1e0*sin_theta23r_s1e0;
     const h8_real t87 = sin_theta1r_s1e0*sin_theta23r_s1e0;
     const h8_real r35_10_s1e0 = cos_theta23r_s1e0*unit_axis_2 - t86*unit_axis_0 - t87*unit_axis_1;
-    const h8_real r35_11_s1e0 = -T_1*t86 - T_5*t87 + T_9*cos_theta23r_s1e0;
+    const h8_real r35_11_s1e0 = T_9*cos_theta23r_s1e0 - T_1*t86 - T_5*t87;
     const h8_real r35_12_s1e0 = T_10*cos_theta23r_s1e0 - sin_theta23r_s1e0*t71
         - sin_theta23r_s1e0*t72;
     const h8_real t88 = ((t66) ? (-shoulder_root0_x_s1e0) : (-shoulder_root1_x_s1e0));
@@ -1202,7 +1200,7 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t92 = T_2*cos_theta1r_s0e1;
     const h8_real t93 = T_6*sin_theta1r_s0e1;
     const h8_real orient23_x_s0e1 = -t92 - t93;
-    const h8_real t94 = ((cos_theta23p_s1e0*orient23_x_s0e1 + t61 >= H8_R(0.0)) ? (H8_R(1.0))
+    const h8_real t94 = ((t61 + cos_theta23p_s1e0*orient23_x_s0e1 >= H8_R(0.0)) ? (H8_R(1.0))
         : (H8_R(-1.0)));
     const h8_real t95 = orient23_x_s0e1*t94;
     const h8_real theta23r_s0e1_half_0 = (H8_R(0.5))*H8_FABS(t77 + t95);
@@ -1222,9 +1220,9 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t98 = (H8_R(1.0)/(theta23r_s0e1_norm));
     const h8_real cos_theta23r_s0e1 = ((t97) ? (t98*theta23r_s0e1_xs) : (H8_R(1.0)));
     const h8_real sin_theta23r_s0e1 = ((t97) ? (t98*theta23r_s0e1_ys) : (H8_R(0.0)));
-    const h8_real elbow_x_s0e1 = cos_theta1r_s0e1*wrist_0 + sin_theta1r_s0e1*wrist_1
-        - H8_R(0.37)*sin_theta23r_s0e1;
-    const h8_real elbow_z_s0e1 = (H8_R(0.37))*cos_theta23r_s0e1 + wrist_2;
+    const h8_real elbow_x_s0e1 = -H8_R(0.37)*sin_theta23r_s0e1 + cos_theta1r_s0e1*wrist_0
+        + sin_theta1r_s0e1*wrist_1;
+    const h8_real elbow_z_s0e1 = wrist_2 + (H8_R(0.37))*cos_theta23r_s0e1;
     const h8_real theta2r_s0e1_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s0e1);
     const h8_real theta2r_s0e1_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s0e1);
     const h8_real theta2r_s0e1_scale = theta2r_s0e1_half_0 + theta2r_s0e1_half_1;
@@ -1241,15 +1239,15 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real sin_theta2r_s0e1 = ((t99) ? (t100*theta2r_s0e1_ys) : (H8_R(0.0)));
     const h8_real cos_theta3r_s0e1 = cos_theta23r_s0e1*cos_theta2r_s0e1
         + sin_theta23r_s0e1*sin_theta2r_s0e1;
-    const h8_real sin_theta3r_s0e1 = -cos_theta23r_s0e1*sin_theta2r_s0e1
-        + cos_theta2r_s0e1*sin_theta23r_s0e1;
+    const h8_real sin_theta3r_s0e1 = cos_theta2r_s0e1*sin_theta23r_s0e1
+        - cos_theta23r_s0e1*sin_theta2r_s0e1;
     const h8_real r35_02_s0e1 = T_10*sin_theta23r_s0e1 + cos_theta23r_s0e1*t92
         + cos_theta23r_s0e1*t93;
     const h8_real r35_22_s0e1 = T_2*sin_theta1r_s0e1 - T_6*cos_theta1r_s0e1;
     const h8_real t101 = cos_theta1r_s0e1*sin_theta23r_s0e1;
     const h8_real t102 = sin_theta1r_s0e1*sin_theta23r_s0e1;
     const h8_real r35_10_s0e1 = cos_theta23r_s0e1*unit_axis_2 - t101*unit_axis_0 - t102*unit_axis_1;
-    const h8_real r35_11_s0e1 = -T_1*t101 - T_5*t102 + T_9*cos_theta23r_s0e1;
+    const h8_real r35_11_s0e1 = T_9*cos_theta23r_s0e1 - T_1*t101 - T_5*t102;
     const h8_real r35_12_s0e1 = T_10*cos_theta23r_s0e1 - sin_theta23r_s0e1*t92
         - sin_theta23r_s0e1*t93;
     const h8_real t103 = ((t28) ? (-shoulder_root0_x_s0e0) : (-shoulder_root1_x_s0e0));
@@ -1273,7 +1271,7 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t107 = T_2*cos_theta1r_s1e1;
     const h8_real t108 = T_6*sin_theta1r_s1e1;
     const h8_real orient23_x_s1e1 = -t107 - t108;
-    const h8_real t109 = ((cos_theta23p_s0e0*orient23_x_s1e1 + t23 >= H8_R(0.0)) ? (H8_R(1.0))
+    const h8_real t109 = ((t23 + cos_theta23p_s0e0*orient23_x_s1e1 >= H8_R(0.0)) ? (H8_R(1.0))
         : (H8_R(-1.0)));
     const h8_real t110 = orient23_x_s1e1*t109;
     const h8_real theta23r_s1e1_half_0 = (H8_R(0.5))*H8_FABS(t110 + t45);
@@ -1293,9 +1291,9 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real t113 = (H8_R(1.0)/(theta23r_s1e1_norm));
     const h8_real cos_theta23r_s1e1 = ((t112) ? (t113*theta23r_s1e1_xs) : (H8_R(1.0)));
     const h8_real sin_theta23r_s1e1 = ((t112) ? (t113*theta23r_s1e1_ys) : (H8_R(0.0)));
-    const h8_real elbow_x_s1e1 = cos_theta1r_s1e1*wrist_0 + sin_theta1r_s1e1*wrist_1
-        - H8_R(0.37)*sin_theta23r_s1e1;
-    const h8_real elbow_z_s1e1 = (H8_R(0.37))*cos_theta23r_s1e1 + wrist_2;
+    const h8_real elbow_x_s1e1 = -H8_R(0.37)*sin_theta23r_s1e1 + cos_theta1r_s1e1*wrist_0
+        + sin_theta1r_s1e1*wrist_1;
+    const h8_real elbow_z_s1e1 = wrist_2 + (H8_R(0.37))*cos_theta23r_s1e1;
     const h8_real theta2r_s1e1_half_0 = (H8_R(0.5))*H8_FABS(elbow_x_s1e1);
     const h8_real theta2r_s1e1_half_1 = (H8_R(0.5))*H8_FABS(elbow_z_s1e1);
     const h8_real theta2r_s1e1_scale = theta2r_s1e1_half_0 + theta2r_s1e1_half_1;
@@ -1312,15 +1310,15 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real sin_theta2r_s1e1 = ((t114) ? (t115*theta2r_s1e1_ys) : (H8_R(0.0)));
     const h8_real cos_theta3r_s1e1 = cos_theta23r_s1e1*cos_theta2r_s1e1
         + sin_theta23r_s1e1*sin_theta2r_s1e1;
-    const h8_real sin_theta3r_s1e1 = -cos_theta23r_s1e1*sin_theta2r_s1e1
-        + cos_theta2r_s1e1*sin_theta23r_s1e1;
+    const h8_real sin_theta3r_s1e1 = cos_theta2r_s1e1*sin_theta23r_s1e1
+        - cos_theta23r_s1e1*sin_theta2r_s1e1;
     const h8_real r35_02_s1e1 = T_10*sin_theta23r_s1e1 + cos_theta23r_s1e1*t107
         + cos_theta23r_s1e1*t108;
     const h8_real r35_22_s1e1 = T_2*sin_theta1r_s1e1 - T_6*cos_theta1r_s1e1;
     const h8_real t116 = cos_theta1r_s1e1*sin_theta23r_s1e1;
     const h8_real t117 = sin_theta1r_s1e1*sin_theta23r_s1e1;
     const h8_real r35_10_s1e1 = cos_theta23r_s1e1*unit_axis_2 - t116*unit_axis_0 - t117*unit_axis_1;
-    const h8_real r35_11_s1e1 = -T_1*t116 - T_5*t117 + T_9*cos_theta23r_s1e1;
+    const h8_real r35_11_s1e1 = T_9*cos_theta23r_s1e1 - T_1*t116 - T_5*t117;
     const h8_real r35_12_s1e1 = T_10*cos_theta23r_s1e1 - sin_theta23r_s1e1*t107
         - sin_theta23r_s1e1*t108;
     h8_real atan2_0[8];
@@ -1353,13 +1351,13 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real out_theta_3 = atan2_0[3];
     const h8_real out_theta_4 = atan2_0[4];
     const h8_real out_branch_0 = H8_R(4.0)*((r35_11_s0e0 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)));
-    const h8_real out_deviation_0 = H8_FABS(r35_12_s0e0)
+    const h8_real out_deviation_0 = (H8_R(3.225806451612903))*H8_FABS(H8_R(-0.31)
+        + H8_SQRT((elbow_x_s0e0*elbow_x_s0e0) + (elbow_z_s0e0*elbow_z_s0e0)))
         + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s0e0*wrist_1 - sin_theta1r_s0e0*wrist_0)
-        + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s0e0*elbow_x_s0e0)
-        + (elbow_z_s0e0*elbow_z_s0e0)) + H8_R(-0.31));
+        + H8_FABS(r35_12_s0e0);
     const h8_real t118 = cos_theta1*sin_theta23p_s0e0;
     const h8_real t119 = sin_theta1*sin_theta23p_s0e0;
-    const h8_real t120 = H8_ATAN2(H8_FABS(-T_10*cos_theta23p_s0e0 + T_2*t118 + T_6*t119),
+    const h8_real t120 = H8_ATAN2(H8_FABS(T_2*t118 + T_6*t119 - T_10*cos_theta23p_s0e0),
         H8_FABS(T_1*t118 + T_5*t119 - T_9*cos_theta23p_s0e0));
     const h8_real out_distance_0 = t120;
     const h8_real out_theta_5 = atan2_0[5];
@@ -1367,12 +1365,12 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real out_theta_7 = atan2_0[7];
     const h8_real out_theta_8 = atan2_1[0];
     const h8_real out_theta_9 = atan2_1[1];
-    const h8_real out_branch_1 = H8_R(4.0)*((r35_11_s1e0 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)))
-        + H8_R(1.0);
-    const h8_real out_deviation_1 = H8_FABS(r35_12_s1e0)
+    const h8_real out_branch_1 = H8_R(1.0)
+        + H8_R(4.0)*((r35_11_s1e0 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real out_deviation_1 = (H8_R(3.225806451612903))*H8_FABS(H8_R(-0.31)
+        + H8_SQRT((elbow_x_s1e0*elbow_x_s1e0) + (elbow_z_s1e0*elbow_z_s1e0)))
         + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s1e0*wrist_1 - sin_theta1r_s1e0*wrist_0)
-        + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s1e0*elbow_x_s1e0)
-        + (elbow_z_s1e0*elbow_z_s1e0)) + H8_R(-0.31));
+        + H8_FABS(r35_12_s1e0);
     const h8_real t121 = cos_theta1*sin_theta23p_s1e0;
     const h8_real t122 = sin_theta1*sin_theta23p_s1e0;
     const h8_real t123 = H8_ATAN2(H8_FABS(T_10*cos_theta23p_s1e0 + T_2*t121 + T_6*t122),
@@ -1383,24 +1381,24 @@ int h8_serial_ik6_branches(const h8_real T[16], h8_real theta[4][5], h8_real bra
     const h8_real out_theta_12 = atan2_1[4];
     const h8_real out_theta_13 = atan2_1[5];
     const h8_real out_theta_14 = atan2_1[6];
-    const h8_real out_branch_2 = H8_R(4.0)*((r35_11_s0e1 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)))
-        + H8_R(2.0);
-    const h8_real out_deviation_2 = H8_FABS(r35_12_s0e1)
+    const h8_real out_branch_2 = H8_R(2.0)
+        + H8_R(4.0)*((r35_11_s0e1 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real out_deviation_2 = (H8_R(3.225806451612903))*H8_FABS(H8_R(-0.31)
+        + H8_SQRT((elbow_x_s0e1*elbow_x_s0e1) + (elbow_z_s0e1*elbow_z_s0e1)))
         + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s0e1*wrist_1 - sin_theta1r_s0e1*wrist_0)
-        + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s0e1*elbow_x_s0e1)
-        + (elbow_z_s0e1*elbow_z_s0e1)) + H8_R(-0.31));
+        + H8_FABS(r35_12_s0e1);
     const h8_real out_distance_2 = t123;
     const h8_real out_theta_15 = atan2_1[7];
     const h8_real out_theta_16 = atan2_2[0];
     const h8_real out_theta_17 = atan2_2[1];
     const h8_real out_theta_18 = atan2_2[2];
     const h8_real out_theta_19 = atan2_2[3];
-    const h8_real out_branch_3 = H8_R(4.0)*((r35_11_s1e1 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)))
-        + H8_R(3.0);
-    const h8_real out_deviation_3 = H8_FABS(r35_12_s1e1)
+    const h8_real out_branch_3 = H8_R(3.0)
+        + H8_R(4.0)*((r35_11_s1e1 > H8_R(0.0)) ? (H8_R(1.0)) : (H8_R(0.0)));
+    const h8_real out_deviation_3 = (H8_R(3.225806451612903))*H8_FABS(H8_R(-0.31)
+        + H8_SQRT((elbow_x_s1e1*elbow_x_s1e1) + (elbow_z_s1e1*elbow_z_s1e1)))
         + (H8_R(3.225806451612903))*H8_FABS(cos_theta1r_s1e1*wrist_1 - sin_theta1r_s1e1*wrist_0)
-        + (H8_R(3.225806451612903))*H8_FABS(H8_SQRT((elbow_x_s1e1*elbow_x_s1e1)
-        + (elbow_z_s1e1*elbow_z_s1e1)) + H8_R(-0.31));
+        + H8_FABS(r35_12_s1e1);
     const h8_real out_distance_3 = t120;
     if (!(isfinite(out_theta_0) && isfinite(out_theta_1) && isfinite(out_theta_2)
         && isfinite(out_theta_3) && isfinite(out_theta_4) && isfinite(out_branch_0)
@@ -1515,15 +1513,15 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
     const h8_real mode_real = (h8_real)mode;
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -1533,39 +1531,39 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = mode_real*root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*platform_z;
     const h8_real t3 = (platform_x*platform_x);
     const h8_real t4 = (platform_y*platform_y);
     const h8_real t5 = (platform_z*platform_z);
-    const h8_real closure_1 = -H8_R(2.0)*cos_phi[0]*platform_x + (H8_R(0.18))*cos_phi[0]
-        - H8_R(0.18)*platform_x - sin_phi[0]*t2 + t3 + t4 + t5 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t3 + t4 + t5 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - sin_phi[0]*t2 - H8_R(2.0)*cos_phi[0]*platform_x;
     const h8_real t6 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t7 = cos_phi[1]*platform_x;
     const h8_real t8 = H8_R(1.7320508075688772)*platform_y;
-    const h8_real t9 = (H8_R(0.09))*platform_x + t3 + t4 + t5 + H8_R(-0.0735);
-    const h8_real closure_2 = -cos_phi[1]*t8 + (H8_R(0.18))*cos_phi[1] - sin_phi[1]*t2 - t6 + t7
-        + t9;
+    const h8_real t9 = H8_R(-0.0735) + t3 + t4 + t5 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t7 + t9 - t6 + (H8_R(0.18))*cos_phi[1] - cos_phi[1]*t8
+        - sin_phi[1]*t2;
     const h8_real t10 = cos_phi[2]*platform_x;
-    const h8_real closure_3 = cos_phi[2]*t8 + (H8_R(0.18))*cos_phi[2] - sin_phi[2]*t2 + t10 + t6
-        + t9;
+    const h8_real closure_3 = t10 + t6 + t9 + (H8_R(0.18))*cos_phi[2] + cos_phi[2]*t8
+        - sin_phi[2]*t2;
     const h8_real t11 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t12 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t13 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -1575,26 +1573,25 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
     const h8_real t17 = H8_R(4.0)*platform_y;
     const h8_real t18 = sin_phi[0]*t17;
     const h8_real t19 = sin_phi[1]*t17;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t14
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t18 - cos_phi[2]*t19 - sin_phi[0]*t12
+        - sin_phi[0]*t13 - sin_phi[1]*t11 - sin_phi[1]*t13 - sin_phi[2]*t11 - sin_phi[2]*t12
+        - H8_R(8.0)*platform_y*t16 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t16
+        - H8_R(6.928203230275509)*sin_phi[0]*t10 - H8_R(6.928203230275509)*sin_phi[0]*t7
+        - cos_phi[0]*sin_phi[2]*t15 - cos_phi[2]*sin_phi[0]*t15
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t15
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t18
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t15
-        - H8_R(6.928203230275509)*cos_phi[2]*t16 - cos_phi[2]*t19
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t16
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t10
-        - sin_phi[0]*t12 - sin_phi[0]*t13 - H8_R(6.928203230275509)*sin_phi[0]*t7
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t11 - sin_phi[1]*t13
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t11 - sin_phi[2]*t12
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t14;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t20 = sin_phi[2]*t17;
@@ -1603,41 +1600,43 @@ int h8_parallel_fk(const h8_real phi[3], int mode, h8_real p[3])
     const h8_real t23 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t24 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t25 = platform_z*t24;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t21 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t24
-        + H8_R(0.3117691453623979)*sin_phi[2] + t19 - t20 - t22 - t25)
-        + closure_2*(-sin_phi[0]*t21 - t18 + t20 + t22 + t23)
-        + closure_3*(-sin_phi[0]*t24 + t18 - t19 + t23 + t25));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t19 - t20 - t22 - t25
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t21 + sin_phi[2]*t24)
+        + closure_2*(t20 + t22 + t23 - t18 - sin_phi[0]*t21)
+        + closure_3*(t18 + t23 + t25 - t19 - sin_phi[0]*t24));
     const h8_real t26 = cos_phi[1]*t2;
     const h8_real t27 = H8_R(2.0)*cos_phi[2];
     const h8_real t28 = H8_R(4.0)*platform_x;
     const h8_real t29 = sin_phi[1]*t28;
     const h8_real t30 = -cos_phi[2]*t2 - sin_phi[2]*t28;
     const h8_real t31 = H8_R(4.0)*cos_phi[0];
-    const h8_real t32 = -platform_z*t31 - H8_R(0.54)*platform_z + (H8_R(0.18))*sin_phi[0]
-        + H8_R(4.0)*t14;
+    const h8_real t32 = H8_R(4.0)*t14 - H8_R(0.54)*platform_z + (H8_R(0.18))*sin_phi[0]
+        - platform_z*t31;
     const h8_real t33 = H8_R(2.0)*cos_phi[1];
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - sin_phi[1]*t27 - H8_R(0.18)*sin_phi[1] + (H8_R(0.18))*sin_phi[2] - t26 - t29 - t30)
-        + closure_2*(sin_phi[0]*t27 + sin_phi[2]*t31 + (H8_R(0.36))*sin_phi[2] + t30 + t32)
-        + closure_3*(-sin_phi[0]*t33 - sin_phi[1]*t31 - H8_R(0.36)*sin_phi[1] + t26 + t29 - t32));
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(-t26 - t29 - t30
+        - H8_R(0.18)*sin_phi[1] + (H8_R(0.18))*sin_phi[2] - sin_phi[1]*t27
+        + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t30 + t32 + (H8_R(0.36))*sin_phi[2] + sin_phi[0]*t27 + sin_phi[2]*t31)
+        + closure_3*(t26 + t29 - t32 - H8_R(0.36)*sin_phi[1] - sin_phi[0]*t33 - sin_phi[1]*t31));
     const h8_real t34 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t35 = platform_y*t27;
     const h8_real t36 = H8_R(3.4641016151377544)*t10;
-    const h8_real t37 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t38 = cos_phi[0]*t17 + (H8_R(0.54))*platform_y;
-    const h8_real t39 = platform_y*t33 + H8_R(3.4641016151377544)*t7;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t24 + H8_R(0.6235382907247958)*platform_x - t35 + t36 + t37 + t39)
-        + closure_2*(cos_phi[0]*t21 + H8_R(0.3117691453623979)*cos_phi[0] - t34 + t35 - t36 + t37
-        + t38) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t34 - t38
-        - t39 + H8_R(0.02805922308261581)));
+    const h8_real t37 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t38 = (H8_R(0.54))*platform_y + cos_phi[0]*t17;
+    const h8_real t39 = H8_R(3.4641016151377544)*t7 + platform_y*t33;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t36 + t37 + t39 - t35
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t24) + closure_2*(t35 + t37 + t38 - t34 - t36
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t21)
+        + closure_3*(H8_R(0.02805922308261581) - t34 - t38 - t39
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
     p[0] = platform_x_refined;
     p[1] = platform_y_refined;
     p[2] = platform_z_refined;
@@ -1652,10 +1651,10 @@ int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3])
     const h8_real p_1 = p[1];
     const h8_real p_2 = p[2];
     const h8_real t0 = (p_2*p_2);
-    const h8_real t1 = (p_0*p_0) + (p_1*p_1) + t0 + H8_R(-0.0735);
-    const h8_real rhs_phi1 = -H8_R(0.18)*p_0 + t1;
+    const h8_real t1 = H8_R(-0.0735) + t0 + (p_0*p_0) + (p_1*p_1);
+    const h8_real rhs_phi1 = t1 - H8_R(0.18)*p_0;
     const h8_real t2 = H8_R(4.0)*t0;
-    const h8_real t3 = H8_R(2.0)*p_0 + H8_R(-0.18);
+    const h8_real t3 = H8_R(-0.18) + H8_R(2.0)*p_0;
     const h8_real r2_phi1 = t2 + (t3*t3);
     if (!(H8_FABS(r2_phi1) > H8_TINY*(H8_R(16.6464)))) return H8_E_SINGULAR;
     const h8_real root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1);
@@ -1664,45 +1663,45 @@ int h8_parallel_ik(const h8_real p[3], h8_real phi[8][3])
     const h8_real inv_r2_phi1 = (H8_R(1.0)/(r2_phi1));
     const h8_real t4 = H8_R(2.0)*p_2;
     const h8_real t5 = root_phi1*t4;
-    const h8_real cos_phi1_0 = inv_r2_phi1*(rhs_phi1*t3 + t5);
+    const h8_real cos_phi1_0 = inv_r2_phi1*(t5 + rhs_phi1*t3);
     const h8_real t6 = rhs_phi1*t4;
     const h8_real t7 = root_phi1*t3;
     const h8_real sin_phi1_0 = inv_r2_phi1*(t6 - t7);
-    const h8_real cos_phi1_1 = inv_r2_phi1*(rhs_phi1*t3 - t5);
+    const h8_real cos_phi1_1 = inv_r2_phi1*(-t5 + rhs_phi1*t3);
     const h8_real sin_phi1_1 = inv_r2_phi1*(t6 + t7);
     const h8_real t8 = H8_R(0.15588457268119896)*p_1;
-    const h8_real t9 = (H8_R(0.09))*p_0 + t1;
-    const h8_real rhs_phi2 = -t8 + t9;
+    const h8_real t9 = t1 + (H8_R(0.09))*p_0;
+    const h8_real rhs_phi2 = t9 - t8;
     const h8_real t10 = H8_R(1.7320508075688772)*p_1;
-    const h8_real t11 = p_0 + H8_R(0.18);
+    const h8_real t11 = H8_R(0.18) + p_0;
     const h8_real t12 = t10 - t11;
-    const h8_real r2_phi2 = (t12*t12) + t2;
+    const h8_real r2_phi2 = t2 + (t12*t12);
     if (!(H8_FABS(r2_phi2) > H8_TINY*(H8_R(16.6464)))) return H8_E_SINGULAR;
     const h8_real root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2);
     if (!(root_phi2_arg >= -H8_SQRT_TOL*(r2_phi2))) return H8_E_UNREACHABLE;
     const h8_real root_phi2 = (root_phi2_arg > H8_R(0.0)) ? H8_SQRT(root_phi2_arg) : H8_R(0.0);
     const h8_real inv_r2_phi2 = (H8_R(1.0)/(r2_phi2));
     const h8_real t13 = root_phi2*t4;
-    const h8_real cos_phi2_0 = inv_r2_phi2*(rhs_phi2*t12 + t13);
+    const h8_real cos_phi2_0 = inv_r2_phi2*(t13 + rhs_phi2*t12);
     const h8_real t14 = rhs_phi2*t4;
     const h8_real t15 = root_phi2*t12;
     const h8_real sin_phi2_0 = inv_r2_phi2*(t14 - t15);
-    const h8_real cos_phi2_1 = inv_r2_phi2*(rhs_phi2*t12 - t13);
+    const h8_real cos_phi2_1 = inv_r2_phi2*(-t13 + rhs_phi2*t12);
     const h8_real sin_phi2_1 = inv_r2_phi2*(t14 + t15);
     const h8_real rhs_phi3 = t8 + t9;
     const h8_real t16 = -t10 - t11;
-    const h8_real r2_phi3 = (t16*t16) + t2;
+    const h8_real r2_phi3 = t2 + (t16*t16);
     if (!(H8_FABS(r2_phi3) > H8_TINY*(H8_R(16.6464)))) return H8_E_SINGULAR;
     const h8_real root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3);
     if (!(root_phi3_arg >= -H8_SQRT_TOL*(r2_phi3))) return H8_E_UNREACHABLE;
     const h8_real root_phi3 = (root_phi3_arg > H8_R(0.0)) ? H8_SQRT(root_phi3_arg) : H8_R(0.0);
     const h8_real inv_r2_phi3 = (H8_R(1.0)/(r2_phi3));
     const h8_real t17 = root_phi3*t4;
-    const h8_real cos_phi3_0 = inv_r2_phi3*(rhs_phi3*t16 + t17);
+    const h8_real cos_phi3_0 = inv_r2_phi3*(t17 + rhs_phi3*t16);
     const h8_real t18 = rhs_phi3*t4;
     const h8_real t19 = root_phi3*t16;
     const h8_real sin_phi3_0 = inv_r2_phi3*(t18 - t19);
-    const h8_real cos_phi3_1 = inv_r2_phi3*(rhs_phi3*t16 - t17);
+    const h8_real cos_phi3_1 = inv_r2_phi3*(-t17 + rhs_phi3*t16);
     const h8_real sin_phi3_1 = inv_r2_phi3*(t18 + t19);
     h8_real atan2_0[8];
     {
@@ -1747,15 +1746,15 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
     const h8_real mode_real = (h8_real)mode;
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -1765,40 +1764,40 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = mode_real*root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*platform_z;
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - sin_phi[0]*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - sin_phi[0]*t3;
     const h8_real t7 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t8 = cos_phi[1]*platform_x;
     const h8_real t9 = H8_R(1.7320508075688772)*platform_y;
-    const h8_real t10 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = -cos_phi[1]*t9 + (H8_R(0.18))*cos_phi[1] - sin_phi[1]*t3 + t10 - t7
-        + t8;
+    const h8_real t10 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t10 + t8 - t7 + (H8_R(0.18))*cos_phi[1] - cos_phi[1]*t9
+        - sin_phi[1]*t3;
     const h8_real t11 = cos_phi[2]*platform_x;
-    const h8_real closure_3 = cos_phi[2]*t9 + (H8_R(0.18))*cos_phi[2] - sin_phi[2]*t3 + t10 + t11
-        + t7;
+    const h8_real closure_3 = t10 + t11 + t7 + (H8_R(0.18))*cos_phi[2] + cos_phi[2]*t9
+        - sin_phi[2]*t3;
     const h8_real t12 = platform_x*sin_phi[0];
     const h8_real t13 = H8_R(4.0)*platform_y;
     const h8_real t14 = sin_phi[0]*t13;
@@ -1809,26 +1808,25 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
     const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
     const h8_real t20 = H8_R(6.928203230275509)*cos_phi[1];
     const h8_real t21 = H8_R(6.928203230275509)*cos_phi[2];
-    const h8_real t22 = cos_phi[0]*sin_phi[2]*t20 + cos_phi[2]*sin_phi[0]*t20 + sin_phi[0]*t18
-        + sin_phi[0]*t19 + H8_R(0.05611844616523162)*sin_phi[0] + sin_phi[1]*t17 + sin_phi[1]*t19
-        + H8_R(0.05611844616523162)*sin_phi[1] + sin_phi[2]*t17 + sin_phi[2]*t18
-        + H8_R(0.05611844616523162)*sin_phi[2] + t16*t21;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+    const h8_real t22 = H8_R(0.05611844616523162)*sin_phi[0] + H8_R(0.05611844616523162)*sin_phi[1]
+        + H8_R(0.05611844616523162)*sin_phi[2] + sin_phi[0]*t18 + sin_phi[0]*t19 + sin_phi[1]*t17
+        + sin_phi[1]*t19 + sin_phi[2]*t17 + sin_phi[2]*t18 + t16*t21 + cos_phi[0]*sin_phi[2]*t20
+        + cos_phi[2]*sin_phi[0]*t20;
+    const h8_real det_newton = -t22 + H8_R(0.16835533849569487)*platform_z
+        - H8_R(1.2470765814495917)*t12 - cos_phi[1]*t14 - cos_phi[2]*t15 - H8_R(8.0)*platform_y*t16
+        - H8_R(1.08)*platform_y*sin_phi[1] + (H8_R(1.08))*platform_y*sin_phi[2]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
         + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t11
+        - H8_R(6.928203230275509)*sin_phi[0]*t8 + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0] + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t14
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*t15
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t16
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t11
-        - H8_R(6.928203230275509)*sin_phi[0]*t8 - H8_R(1.2470765814495917)*t12 - t22;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t23 = sin_phi[2]*t13;
@@ -1836,15 +1834,15 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
     const h8_real t25 = platform_z*t24;
     const h8_real t26 = -sin_phi[0]*t24;
     const h8_real t27 = -H8_R(0.3117691453623979)*sin_phi[0];
-    const h8_real t28 = H8_R(0.3117691453623979)*platform_z + t27;
+    const h8_real t28 = t27 + H8_R(0.3117691453623979)*platform_z;
     const h8_real t29 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t30 = platform_z*t29;
     const h8_real t31 = -sin_phi[0]*t29;
-    const h8_real t32 = sin_phi[1]*t24 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t29
-        + H8_R(0.3117691453623979)*sin_phi[2];
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + t15 - t23 - t25 - t30 + t32) + closure_2*(-t14 + t23 + t25 + t26 + t28)
-        + closure_3*(t14 - t15 + t28 + t30 + t31));
+    const h8_real t32 = H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        + sin_phi[1]*t24 + sin_phi[2]*t29;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t15 + t32 - t23 - t25 - t30
+        - H8_R(0.6235382907247958)*platform_z) + closure_2*(t23 + t25 + t26 + t28 - t14)
+        + closure_3*(t14 + t28 + t30 + t31 - t15));
     const h8_real t33 = (H8_R(0.18))*sin_phi[1];
     const h8_real t34 = cos_phi[1]*t3;
     const h8_real t35 = H8_R(4.0)*platform_x;
@@ -1853,95 +1851,96 @@ int h8_parallel_jacobian(const h8_real phi[3], int mode, h8_real J[9], h8_real m
     const h8_real t38 = (H8_R(0.18))*sin_phi[2];
     const h8_real t39 = H8_R(2.0)*cos_phi[1];
     const h8_real t40 = H8_R(2.0)*cos_phi[2];
-    const h8_real t41 = sin_phi[1]*t40 - sin_phi[2]*t39 - t38;
+    const h8_real t41 = -t38 + sin_phi[1]*t40 - sin_phi[2]*t39;
     const h8_real t42 = (H8_R(0.18))*sin_phi[0];
     const h8_real t43 = H8_R(4.0)*cos_phi[0];
-    const h8_real t44 = -platform_z*t43 - H8_R(0.54)*platform_z + H8_R(4.0)*t12 + t42;
-    const h8_real t45 = sin_phi[0]*t40 + sin_phi[2]*t43 + (H8_R(0.36))*sin_phi[2];
-    const h8_real t46 = sin_phi[0]*t39 + sin_phi[1]*t43 + (H8_R(0.36))*sin_phi[1];
+    const h8_real t44 = t42 + H8_R(4.0)*t12 - H8_R(0.54)*platform_z - platform_z*t43;
+    const h8_real t45 = (H8_R(0.36))*sin_phi[2] + sin_phi[0]*t40 + sin_phi[2]*t43;
+    const h8_real t46 = (H8_R(0.36))*sin_phi[1] + sin_phi[0]*t39 + sin_phi[1]*t43;
     const h8_real newton_step_y = inv_det_newton*(closure_1*(-t33 - t34 - t36 - t37 - t41)
         + closure_2*(t37 + t44 + t45) + closure_3*(t34 + t36 - t44 - t46));
     const h8_real t47 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t48 = platform_y*t40;
     const h8_real t49 = H8_R(3.4641016151377544)*t11;
-    const h8_real t50 = cos_phi[0]*t13 + (H8_R(0.54))*platform_y;
+    const h8_real t50 = (H8_R(0.54))*platform_y + cos_phi[0]*t13;
     const h8_real t51 = H8_R(0.3117691453623979)*cos_phi[0];
-    const h8_real t52 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t53 = cos_phi[0]*t24 + t51 + t52;
-    const h8_real t54 = platform_y*t39 + H8_R(3.4641016151377544)*t8;
+    const h8_real t52 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t53 = t51 + t52 + cos_phi[0]*t24;
+    const h8_real t54 = H8_R(3.4641016151377544)*t8 + platform_y*t39;
     const h8_real t55 = H8_R(0.3117691453623979)*cos_phi[1];
-    const h8_real t56 = -cos_phi[0]*t29 - t51 - t55 + H8_R(-0.02805922308261581);
-    const h8_real t57 = cos_phi[2]*t29 + t52 + t55;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.6235382907247958)*platform_x
-        - t48 + t49 + t54 + t57) + closure_2*(-t47 + t48 - t49 + t50 + t53)
+    const h8_real t56 = H8_R(-0.02805922308261581) - t51 - t55 - cos_phi[0]*t29;
+    const h8_real t57 = t52 + t55 + cos_phi[2]*t29;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t49 + t54 + t57 - t48
+        + H8_R(0.6235382907247958)*platform_x) + closure_2*(t48 + t50 + t53 - t47 - t49)
         + closure_3*(-t47 - t50 - t54 - t56));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
     const h8_real t58 = platform_x_refined*sin_phi[0];
     const h8_real t59 = H8_R(4.0)*platform_y_refined;
     const h8_real t60 = sin_phi[0]*t59;
     const h8_real t61 = sin_phi[1]*t59;
-    const h8_real det_jacobian_p = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z_refined
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z_refined
-        + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z_refined
-        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z_refined
-        + H8_R(6.928203230275509)*cos_phi[1]*platform_x_refined*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z_refined - cos_phi[1]*t60
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x_refined*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z_refined - cos_phi[2]*t61
+    const h8_real det_jacobian_p = -t22 + H8_R(0.16835533849569487)*platform_z_refined
+        - H8_R(1.2470765814495917)*t58 - cos_phi[1]*t60 - cos_phi[2]*t61 - t20*t58 - t21*t58
+        - H8_R(8.0)*platform_y_refined*t16 - H8_R(1.08)*platform_y_refined*sin_phi[1]
+        + (H8_R(1.08))*platform_y_refined*sin_phi[2]
         + H8_R(0.6235382907247958)*platform_x_refined*sin_phi[1]
         + H8_R(0.6235382907247958)*platform_x_refined*sin_phi[2]
-        - H8_R(1.08)*platform_y_refined*sin_phi[1] + (H8_R(1.08))*platform_y_refined*sin_phi[2]
-        - H8_R(8.0)*platform_y_refined*t16 + H8_R(0.16835533849569487)*platform_z_refined - t20*t58
-        - t21*t58 - t22 - H8_R(1.2470765814495917)*t58;
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z_refined
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z_refined
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z_refined
+        + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]
+        + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]
+        + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z_refined
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z_refined
+        + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z_refined
+        + H8_R(6.928203230275509)*cos_phi[1]*platform_x_refined*sin_phi[2]
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x_refined*sin_phi[1];
     if (!(H8_FABS(det_jacobian_p) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_jacobian_p = (H8_R(1.0)/(det_jacobian_p));
     const h8_real t62 = sin_phi[2]*t59;
     const h8_real t63 = platform_z_refined*t29;
     const h8_real t64 = platform_z_refined*t24;
-    const h8_real t65 = inv_det_jacobian_p*(H8_R(2.0)*platform_x_refined*sin_phi[0]
-        - platform_z_refined*t2 - t42);
-    J[0] = t65*(H8_R(0.6235382907247958)*platform_z_refined - t32 - t61 + t62 + t63 + t64);
-    const h8_real t66 = H8_R(0.3117691453623979)*platform_z_refined + t27;
+    const h8_real t65 = inv_det_jacobian_p*(-t42 - platform_z_refined*t2
+        + H8_R(2.0)*platform_x_refined*sin_phi[0]);
+    J[0] = t65*(t62 + t63 + t64 - t32 - t61 + H8_R(0.6235382907247958)*platform_z_refined);
+    const h8_real t66 = t27 + H8_R(0.3117691453623979)*platform_z_refined;
     const h8_real t67 = platform_x_refined*sin_phi[1];
     const h8_real t68 = platform_z_refined*t39;
     const h8_real t69 = t33 + t68;
-    const h8_real t70 = inv_det_jacobian_p*(H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1]
-        - t67 - t69);
-    J[1] = t70*(-t26 + t60 - t62 - t64 - t66);
+    const h8_real t70 = inv_det_jacobian_p*(-t67 - t69
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1]);
+    J[1] = t70*(t60 - t26 - t62 - t64 - t66);
     const h8_real t71 = platform_x_refined*sin_phi[2];
     const h8_real t72 = platform_z_refined*t40;
-    const h8_real t73 = inv_det_jacobian_p*(-H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2]
-        - t38 - t71 - t72);
-    J[2] = t73*(-t31 - t60 + t61 - t63 - t66);
+    const h8_real t73 = inv_det_jacobian_p*(-t38 - t71 - t72
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2]);
+    J[2] = t73*(t61 - t31 - t60 - t63 - t66);
     const h8_real t74 = H8_R(4.0)*t67;
-    const h8_real t75 = -H8_R(4.0)*t71 - t72;
+    const h8_real t75 = -t72 - H8_R(4.0)*t71;
     J[3] = t65*(t41 + t69 + t74 + t75);
-    const h8_real t76 = -platform_z_refined*t43 - H8_R(0.54)*platform_z_refined + t42
-        + H8_R(4.0)*t58;
+    const h8_real t76 = t42 + H8_R(4.0)*t58 - H8_R(0.54)*platform_z_refined
+        - platform_z_refined*t43;
     J[4] = t70*(-t45 - t75 - t76);
-    J[5] = t73*(t46 - t68 - t74 + t76);
+    J[5] = t73*(t46 + t76 - t68 - t74);
     const h8_real t77 = platform_y_refined*t40;
     const h8_real t78 = platform_x_refined*t24;
     const h8_real t79 = platform_x_refined*t29 + platform_y_refined*t39;
-    J[6] = t65*(-H8_R(0.6235382907247958)*platform_x_refined - t57 + t77 - t78 - t79);
-    const h8_real t80 = platform_y_refined*t43 + (H8_R(0.54))*platform_y_refined;
-    J[7] = t70*(H8_R(0.3117691453623979)*platform_x_refined - t53 - t77 + t78 - t80);
-    J[8] = t73*(H8_R(0.3117691453623979)*platform_x_refined + t56 + t79 + t80);
+    J[6] = t65*(t77 - t57 - t78 - t79 - H8_R(0.6235382907247958)*platform_x_refined);
+    const h8_real t80 = (H8_R(0.54))*platform_y_refined + platform_y_refined*t43;
+    J[7] = t70*(t78 - t53 - t77 - t80 + H8_R(0.3117691453623979)*platform_x_refined);
+    J[8] = t73*(t56 + t79 + t80 + H8_R(0.3117691453623979)*platform_x_refined);
     measures[0] = (H8_R(0.11112454483386436))*det_jacobian_p;
     const h8_real t81 = (H8_R(0.9615384615384616))*platform_z_refined;
-    measures[1] = (-cos_phi[0]*t81 + (H8_R(0.9615384615384616))*platform_x_refined*sin_phi[0]
-        - H8_R(0.08653846153846154)*sin_phi[0])*(-cos_phi[1]*t81
-        + H8_R(0.8327167344081141)*platform_y_refined*sin_phi[1]
-        - H8_R(0.08653846153846154)*sin_phi[1] - H8_R(0.4807692307692308)*t67)*(-cos_phi[2]*t81
-        - H8_R(0.8327167344081141)*platform_y_refined*sin_phi[2]
-        - H8_R(0.08653846153846154)*sin_phi[2] - H8_R(0.4807692307692308)*t71);
+    measures[1] = (-H8_R(0.08653846153846154)*sin_phi[0] - cos_phi[0]*t81
+        + (H8_R(0.9615384615384616))*platform_x_refined*sin_phi[0])*(-H8_R(0.4807692307692308)*t67
+        - H8_R(0.08653846153846154)*sin_phi[1] - cos_phi[1]*t81
+        + H8_R(0.8327167344081141)*platform_y_refined*sin_phi[1])*(-H8_R(0.4807692307692308)*t71
+        - H8_R(0.08653846153846154)*sin_phi[2] - cos_phi[2]*t81
+        - H8_R(0.8327167344081141)*platform_y_refined*sin_phi[2]);
     return 0;
 }
 
@@ -1955,15 +1954,15 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     const h8_real mode_real = (h8_real)mode;
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -1973,39 +1972,39 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = mode_real*root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*platform_z;
     const h8_real t3 = (platform_x*platform_x);
     const h8_real t4 = (platform_y*platform_y);
     const h8_real t5 = (platform_z*platform_z);
-    const h8_real closure_1 = -H8_R(2.0)*cos_phi[0]*platform_x + (H8_R(0.18))*cos_phi[0]
-        - H8_R(0.18)*platform_x - sin_phi[0]*t2 + t3 + t4 + t5 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t3 + t4 + t5 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - sin_phi[0]*t2 - H8_R(2.0)*cos_phi[0]*platform_x;
     const h8_real t6 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t7 = cos_phi[1]*platform_x;
     const h8_real t8 = H8_R(1.7320508075688772)*platform_y;
-    const h8_real t9 = (H8_R(0.09))*platform_x + t3 + t4 + t5 + H8_R(-0.0735);
-    const h8_real closure_2 = -cos_phi[1]*t8 + (H8_R(0.18))*cos_phi[1] - sin_phi[1]*t2 - t6 + t7
-        + t9;
+    const h8_real t9 = H8_R(-0.0735) + t3 + t4 + t5 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t7 + t9 - t6 + (H8_R(0.18))*cos_phi[1] - cos_phi[1]*t8
+        - sin_phi[1]*t2;
     const h8_real t10 = cos_phi[2]*platform_x;
-    const h8_real closure_3 = cos_phi[2]*t8 + (H8_R(0.18))*cos_phi[2] - sin_phi[2]*t2 + t10 + t6
-        + t9;
+    const h8_real closure_3 = t10 + t6 + t9 + (H8_R(0.18))*cos_phi[2] + cos_phi[2]*t8
+        - sin_phi[2]*t2;
     const h8_real t11 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t12 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t13 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -2015,26 +2014,25 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     const h8_real t17 = H8_R(4.0)*platform_y;
     const h8_real t18 = sin_phi[0]*t17;
     const h8_real t19 = sin_phi[1]*t17;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t14
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t18 - cos_phi[2]*t19 - sin_phi[0]*t12
+        - sin_phi[0]*t13 - sin_phi[1]*t11 - sin_phi[1]*t13 - sin_phi[2]*t11 - sin_phi[2]*t12
+        - H8_R(8.0)*platform_y*t16 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t16
+        - H8_R(6.928203230275509)*sin_phi[0]*t10 - H8_R(6.928203230275509)*sin_phi[0]*t7
+        - cos_phi[0]*sin_phi[2]*t15 - cos_phi[2]*sin_phi[0]*t15
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t15
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t18
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t15
-        - H8_R(6.928203230275509)*cos_phi[2]*t16 - cos_phi[2]*t19
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t16
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t10
-        - sin_phi[0]*t12 - sin_phi[0]*t13 - H8_R(6.928203230275509)*sin_phi[0]*t7
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t11 - sin_phi[1]*t13
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t11 - sin_phi[2]*t12
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t14;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t20 = sin_phi[2]*t17;
@@ -2043,41 +2041,43 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     const h8_real t23 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t24 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t25 = platform_z*t24;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t21 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t24
-        + H8_R(0.3117691453623979)*sin_phi[2] + t19 - t20 - t22 - t25)
-        + closure_2*(-sin_phi[0]*t21 - t18 + t20 + t22 + t23)
-        + closure_3*(-sin_phi[0]*t24 + t18 - t19 + t23 + t25));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t19 - t20 - t22 - t25
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t21 + sin_phi[2]*t24)
+        + closure_2*(t20 + t22 + t23 - t18 - sin_phi[0]*t21)
+        + closure_3*(t18 + t23 + t25 - t19 - sin_phi[0]*t24));
     const h8_real t26 = cos_phi[1]*t2;
     const h8_real t27 = H8_R(2.0)*cos_phi[2];
     const h8_real t28 = H8_R(4.0)*platform_x;
     const h8_real t29 = sin_phi[1]*t28;
     const h8_real t30 = -cos_phi[2]*t2 - sin_phi[2]*t28;
     const h8_real t31 = H8_R(4.0)*cos_phi[0];
-    const h8_real t32 = -platform_z*t31 - H8_R(0.54)*platform_z + (H8_R(0.18))*sin_phi[0]
-        + H8_R(4.0)*t14;
+    const h8_real t32 = H8_R(4.0)*t14 - H8_R(0.54)*platform_z + (H8_R(0.18))*sin_phi[0]
+        - platform_z*t31;
     const h8_real t33 = H8_R(2.0)*cos_phi[1];
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - sin_phi[1]*t27 - H8_R(0.18)*sin_phi[1] + (H8_R(0.18))*sin_phi[2] - t26 - t29 - t30)
-        + closure_2*(sin_phi[0]*t27 + sin_phi[2]*t31 + (H8_R(0.36))*sin_phi[2] + t30 + t32)
-        + closure_3*(-sin_phi[0]*t33 - sin_phi[1]*t31 - H8_R(0.36)*sin_phi[1] + t26 + t29 - t32));
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(-t26 - t29 - t30
+        - H8_R(0.18)*sin_phi[1] + (H8_R(0.18))*sin_phi[2] - sin_phi[1]*t27
+        + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t30 + t32 + (H8_R(0.36))*sin_phi[2] + sin_phi[0]*t27 + sin_phi[2]*t31)
+        + closure_3*(t26 + t29 - t32 - H8_R(0.36)*sin_phi[1] - sin_phi[0]*t33 - sin_phi[1]*t31));
     const h8_real t34 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t35 = platform_y*t27;
     const h8_real t36 = H8_R(3.4641016151377544)*t10;
-    const h8_real t37 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t38 = cos_phi[0]*t17 + (H8_R(0.54))*platform_y;
-    const h8_real t39 = platform_y*t33 + H8_R(3.4641016151377544)*t7;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t24 + H8_R(0.6235382907247958)*platform_x - t35 + t36 + t37 + t39)
-        + closure_2*(cos_phi[0]*t21 + H8_R(0.3117691453623979)*cos_phi[0] - t34 + t35 - t36 + t37
-        + t38) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t34 - t38
-        - t39 + H8_R(0.02805922308261581)));
+    const h8_real t37 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t38 = (H8_R(0.54))*platform_y + cos_phi[0]*t17;
+    const h8_real t39 = H8_R(3.4641016151377544)*t7 + platform_y*t33;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t36 + t37 + t39 - t35
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t24) + closure_2*(t35 + t37 + t38 - t34 - t36
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t21)
+        + closure_3*(H8_R(0.02805922308261581) - t34 - t38 - t39
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
     h8_real cos_theta[5], sin_theta[5];
     h8_sincos_n(5, theta, cos_theta, sin_theta);
     const h8_real frame2_r00 = cos_theta[0]*cos_theta[1];
@@ -2095,7 +2095,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     const h8_real frame3_o2 = (H8_R(0.31))*sin_theta[1];
     const h8_real frame4_r00 = cos_theta[3]*frame3_r00 + sin_theta[0]*sin_theta[3];
     const h8_real frame4_r01 = cos_theta[3]*sin_theta[0] - frame3_r00*sin_theta[3];
-    const h8_real frame4_r10 = -cos_theta[0]*sin_theta[3] + cos_theta[3]*frame3_r10;
+    const h8_real frame4_r10 = cos_theta[3]*frame3_r10 - cos_theta[0]*sin_theta[3];
     const h8_real frame4_r11 = -cos_theta[0]*cos_theta[3] - frame3_r10*sin_theta[3];
     const h8_real frame4_r20 = cos_theta[3]*frame3_r20;
     const h8_real frame4_r21 = -frame3_r20*sin_theta[3];
@@ -2125,7 +2125,7 @@ int h8_fk(const h8_real phi[3], const h8_real theta[5], int mode, h8_real p[3], 
     T[8] = frame5_r20;
     T[9] = frame5_r21;
     T[10] = -frame4_r21;
-    T[11] = frame6_o2 + platform_z_refined + H8_R(0.05);
+    T[11] = H8_R(0.05) + frame6_o2 + platform_z_refined;
     T[12] = H8_R(0.0);
     T[13] = H8_R(0.0);
     T[14] = H8_R(0.0);
@@ -2152,10 +2152,10 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real t0 = (p_0*p_0);
     const h8_real t1 = (p_1*p_1);
     const h8_real t2 = (p_2*p_2);
-    const h8_real t3 = t0 + t1 + t2 + H8_R(-0.0735);
-    const h8_real rhs_phi1 = -H8_R(0.18)*p_0 + t3;
-    const h8_real t4 = H8_R(4.0)*t2 + H8_R(0.0324);
-    const h8_real r2_phi1 = -H8_R(0.72)*p_0 + H8_R(4.0)*t0 + t4;
+    const h8_real t3 = H8_R(-0.0735) + t0 + t1 + t2;
+    const h8_real rhs_phi1 = t3 - H8_R(0.18)*p_0;
+    const h8_real t4 = H8_R(0.0324) + H8_R(4.0)*t2;
+    const h8_real r2_phi1 = t4 + H8_R(4.0)*t0 - H8_R(0.72)*p_0;
     if (!(H8_FABS(r2_phi1) > H8_TINY*(H8_R(16.6464)))) return H8_E_SINGULAR;
     const h8_real root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1);
     if (!(root_phi1_arg >= -H8_SQRT_TOL*(r2_phi1))) return H8_E_UNREACHABLE;
@@ -2167,20 +2167,20 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real t8 = p_0*t7;
     const h8_real t9 = p_2*t7;
     const h8_real t10 = root_phi1*t9;
-    const h8_real cos_phi1_0 = rhs_phi1*t8 + t10 - t6;
+    const h8_real cos_phi1_0 = t10 - t6 + rhs_phi1*t8;
     const h8_real t11 = root_phi1*t5;
     const h8_real t12 = root_phi1*t8;
     const h8_real t13 = rhs_phi1*t9;
-    const h8_real sin_phi1_0 = t11 - t12 + t13;
-    const h8_real cos_phi1_1 = H8_R(2.0)*inv_r2_phi1*p_0*rhs_phi1 - t10 - t6;
-    const h8_real sin_phi1_1 = -t11 + t12 + t13;
+    const h8_real sin_phi1_0 = t11 + t13 - t12;
+    const h8_real cos_phi1_1 = -t10 - t6 + H8_R(2.0)*inv_r2_phi1*p_0*rhs_phi1;
+    const h8_real sin_phi1_1 = t12 + t13 - t11;
     const h8_real t14 = H8_R(0.15588457268119896)*p_1;
-    const h8_real t15 = (H8_R(0.09))*p_0 + t3;
-    const h8_real rhs_phi2 = -t14 + t15;
+    const h8_real t15 = t3 + (H8_R(0.09))*p_0;
+    const h8_real rhs_phi2 = t15 - t14;
     const h8_real t16 = H8_R(0.6235382907247958)*p_1;
     const h8_real t17 = H8_R(3.4641016151377544)*p_0*p_1;
-    const h8_real t18 = (H8_R(0.36))*p_0 + t0 + H8_R(3.0)*t1 + t4;
-    const h8_real r2_phi2 = -t16 - t17 + t18;
+    const h8_real t18 = t0 + t4 + H8_R(3.0)*t1 + (H8_R(0.36))*p_0;
+    const h8_real r2_phi2 = t18 - t16 - t17;
     if (!(H8_FABS(r2_phi2) > H8_TINY*(H8_R(16.6464)))) return H8_E_SINGULAR;
     const h8_real root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2);
     if (!(root_phi2_arg >= -H8_SQRT_TOL*(r2_phi2))) return H8_E_UNREACHABLE;
@@ -2190,14 +2190,14 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real t20 = H8_R(2.0)*p_2;
     const h8_real t21 = t19*t20;
     const h8_real t22 = inv_r2_phi2*rhs_phi2;
-    const h8_real t23 = -H8_R(1.7320508075688772)*inv_r2_phi2*p_1*rhs_phi2 + p_0*t22
-        + (H8_R(0.18))*t22;
+    const h8_real t23 = (H8_R(0.18))*t22 + p_0*t22
+        - H8_R(1.7320508075688772)*inv_r2_phi2*p_1*rhs_phi2;
     const h8_real cos_phi2_0 = t21 - t23;
     const h8_real t24 = H8_R(1.7320508075688772)*p_1;
-    const h8_real t25 = p_0*t19 - t19*t24 + (H8_R(0.18))*t19;
-    const h8_real sin_phi2_0 = t20*t22 + t25;
+    const h8_real t25 = (H8_R(0.18))*t19 + p_0*t19 - t19*t24;
+    const h8_real sin_phi2_0 = t25 + t20*t22;
     const h8_real cos_phi2_1 = -t21 - t23;
-    const h8_real sin_phi2_1 = H8_R(2.0)*inv_r2_phi2*p_2*rhs_phi2 - t25;
+    const h8_real sin_phi2_1 = -t25 + H8_R(2.0)*inv_r2_phi2*p_2*rhs_phi2;
     const h8_real rhs_phi3 = t14 + t15;
     const h8_real r2_phi3 = t16 + t17 + t18;
     if (!(H8_FABS(r2_phi3) > H8_TINY*(H8_R(16.6464)))) return H8_E_SINGULAR;
@@ -2208,12 +2208,12 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real t26 = inv_r2_phi3*root_phi3;
     const h8_real t27 = t20*t26;
     const h8_real t28 = inv_r2_phi3*rhs_phi3;
-    const h8_real t29 = p_0*t28 + t24*t28 + (H8_R(0.18))*t28;
+    const h8_real t29 = (H8_R(0.18))*t28 + p_0*t28 + t24*t28;
     const h8_real cos_phi3_0 = t27 - t29;
-    const h8_real t30 = p_0*t26 + t24*t26 + (H8_R(0.18))*t26;
-    const h8_real sin_phi3_0 = t20*t28 + t30;
+    const h8_real t30 = (H8_R(0.18))*t26 + p_0*t26 + t24*t26;
+    const h8_real sin_phi3_0 = t30 + t20*t28;
     const h8_real cos_phi3_1 = -t27 - t29;
-    const h8_real sin_phi3_1 = H8_R(2.0)*inv_r2_phi3*p_2*rhs_phi3 - t30;
+    const h8_real sin_phi3_1 = -t30 + H8_R(2.0)*inv_r2_phi3*p_2*rhs_phi3;
     const h8_real axis_quarter_0 = (H8_R(0.25))*H8_FABS(axis_0);
     const h8_real axis_quarter_1 = (H8_R(0.25))*H8_FABS(axis_1);
     const h8_real axis_quarter_2 = (H8_R(0.25))*H8_FABS(axis_2);
@@ -2230,9 +2230,9 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
     const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
     const h8_real unit_axis_2 = axis_inv_norm*axis_scaled_2;
-    const h8_real wrist_0 = -p_0 + point_0 - H8_R(0.14)*unit_axis_0;
-    const h8_real wrist_1 = -p_1 + point_1 - H8_R(0.14)*unit_axis_1;
-    const h8_real wrist_2 = -p_2 + point_2 - H8_R(0.14)*unit_axis_2 + H8_R(-0.05);
+    const h8_real wrist_0 = point_0 - p_0 - H8_R(0.14)*unit_axis_0;
+    const h8_real wrist_1 = point_1 - p_1 - H8_R(0.14)*unit_axis_1;
+    const h8_real wrist_2 = H8_R(-0.05) + point_2 - p_2 - H8_R(0.14)*unit_axis_2;
     const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
     const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
     const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
@@ -2246,14 +2246,14 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real cos_theta1 = ((t31) ? (t32*theta1_xs) : (H8_R(1.0)));
     const h8_real sin_theta1 = ((t31) ? (t32*theta1_ys) : (H8_R(0.0)));
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
-    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq) + (H8_R(0.466))*wrist_sq
-        + H8_R(-0.00166464);
+    const h8_real root_theta3_arg = H8_R(-0.00166464) - (wrist_sq*wrist_sq)
+        + (H8_R(0.466))*wrist_sq;
     if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(0.05262436)))) return H8_E_UNREACHABLE;
     const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg)
         : H8_R(0.0);
     const h8_real cos_theta3_0 = (H8_R(4.3591979075850045))*root_theta3;
-    const h8_real sin_theta3_0 = (H8_R(4.3591979075850045))*wrist_sq + H8_R(-1.015693112467306);
-    const h8_real det_theta2_s0e0 = (H8_R(0.2294))*sin_theta3_0 + H8_R(0.233);
+    const h8_real sin_theta3_0 = H8_R(-1.015693112467306) + (H8_R(4.3591979075850045))*wrist_sq;
+    const h8_real det_theta2_s0e0 = H8_R(0.233) + (H8_R(0.2294))*sin_theta3_0;
     if (!(H8_FABS(det_theta2_s0e0) > H8_TINY*(H8_R(0.4624)))) return H8_E_SINGULAR;
     const h8_real t33 = (H8_R(1.0)/(det_theta2_s0e0));
     const h8_real t34 = t33*wrist_2;
@@ -2265,38 +2265,38 @@ int h8_ik5(const h8_real p[3], const h8_real point[3], const h8_real axis[3], h8
     const h8_real t40 = (H8_R(0.37))*t33;
     const h8_real t41 = sin_theta3_0*t40;
     const h8_real t42 = t37*t38 + t37*t39 + t38*t41 + t39*t41;
-    const h8_real cos_theta2_s0e0 = -t36 + t42;
+    const h8_real cos_theta2_s0e0 = t42 - t36;
     const h8_real t43 = cos_theta3_0*t40;
     const h8_real t44 = t38*t43 + t39*t43;
-    const h8_real sin_theta2_s0e0 = sin_theta3_0*t35 + (H8_R(0.31))*t34 + t44;
+    const h8_real sin_theta2_s0e0 = t44 + (H8_R(0.31))*t34 + sin_theta3_0*t35;
     const h8_real cos_theta2_s0e1 = t36 + t42;
-    const h8_real sin_theta2_s0e1 = (H8_R(0.37))*sin_theta3_0*t33*wrist_2 + (H8_R(0.31))*t33*wrist_2
-        - t44;
+    const h8_real sin_theta2_s0e1 = -t44 + (H8_R(0.31))*t33*wrist_2
+        + (H8_R(0.37))*sin_theta3_0*t33*wrist_2;
     const h8_real t45 = sin_theta2_s0e0*unit_axis_2;
     const h8_real t46 = cos_theta2_s0e0*cos_theta3_0;
     const h8_real t47 = cos_theta1*unit_axis_0;
     const h8_real t48 = sin_theta1*unit_axis_1;
     const h8_real t49 = sin_theta2_s0e0*sin_theta3_0;
-    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t45
-        + t46*t47 + t46*t48 - t47*t49 - t48*t49;
+    const h8_real axis3_0_s0e0 = cos_theta3_0*t45 + t46*t47 + t46*t48 - t47*t49 - t48*t49
+        + cos_theta2_s0e0*sin_theta3_0*unit_axis_2;
     const h8_real t50 = cos_theta2_s0e0*sin_theta3_0;
     const h8_real t51 = cos_theta3_0*sin_theta2_s0e0;
-    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t45
-        - t47*t50 - t47*t51 - t48*t50 - t48*t51;
-    const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
+    const h8_real axis3_1_s0e0 = -sin_theta3_0*t45 - t47*t50 - t47*t51 - t48*t50 - t48*t51
+        + cos_theta2_s0e0*cos_theta3_0*unit_axis_2;
+    const h8_real axis3_2_s0e0 = sin_theta1*unit_axis_0 - cos_theta1*unit_axis_1;
     const h8_real t52 = (axis3_2_s0e0*axis3_2_s0e0);
-    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t52);
+    const h8_real cos_theta5_s0e0 = H8_SQRT(t52 + (axis3_0_s0e0*axis3_0_s0e0));
     const h8_real t53 = sin_theta2_s0e1*unit_axis_2;
     const h8_real t54 = cos_theta2_s0e1*cos_theta3_0;
     const h8_real t55 = sin_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t53
-        - t47*t54 - t47*t55 - t48*t54 - t48*t55;
+    const h8_real axis3_0_s0e1 = -cos_theta3_0*t53 - t47*t54 - t47*t55 - t48*t54 - t48*t55
+        + cos_theta2_s0e1*sin_theta3_0*unit_axis_2;
     const h8_real t56 = cos_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+    const h8_real axis3_1_s0e1 = -sin_theta3_0*t53 - t47*t56 - t48*t56
         - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t53 - t47*t56
-        - t48*t56;
-    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t52);
+        + cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1;
+    const h8_real cos_theta5_s0e1 = H8_SQRT(t52 + (axis3_0_s0e1*axis3_0_s0e1));
     h8_real atan2_0[8];
     {
         const h8_real atan2_0_y[8] = {sin_phi1_0, sin_phi2_0, sin_phi3_0, sin_phi1_1, sin_phi2_1,
@@ -2422,7 +2422,7 @@ int h8_ik6_masked(const h8_real p[3], const h8_real T[16], h8_real tol, h8_real 
     const int legs_status = h8_parallel_ik(p, legs_phi);
     if (legs_status < 0) return legs_status;
     const h8_real cand_T[16] = {T_0, T_1, T_2, T_3 - p_0, T_4, T_5, T_6, T_7 - p_1, T_8, T_9, T_10,
-        T_11 - p_2 + H8_R(-0.05), T_12, T_13, T_14, T_15};
+        H8_R(-0.05) + T_11 - p_2, T_12, T_13, T_14, T_15};
     h8_real cand_theta[4][5];
     h8_real cand_branch[4];
     h8_real cand_deviation[4];
@@ -2675,7 +2675,7 @@ int h8_ik6(const h8_real p[3], const h8_real T[16], h8_real phi[8][3], h8_real t
     const int legs_status = h8_parallel_ik(p, legs_phi);
     if (legs_status < 0) return legs_status;
     const h8_real cand_T[16] = {T_0, T_1, T_2, T_3 - p_0, T_4, T_5, T_6, T_7 - p_1, T_8, T_9, T_10,
-        T_11 - p_2 + H8_R(-0.05), T_12, T_13, T_14, T_15};
+        H8_R(-0.05) + T_11 - p_2, T_12, T_13, T_14, T_15};
     h8_real cand_theta[4][5];
     h8_real cand_branch[4];
     h8_real cand_deviation[4];
@@ -2794,9 +2794,9 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     const h8_real f_tool_5 = (f_tool != NULL) ? f_tool[5] : H8_R(0.0);
     h8_real cos_rn_theta[5], sin_rn_theta[5];
     h8_sincos_n(5, theta, cos_rn_theta, sin_rn_theta);
-    const h8_real rn_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rn_dv0_z = H8_R(9.81) + base_acc_2;
     const h8_real rn_dv1_x = base_acc_0*cos_rn_theta[0] + base_acc_1*sin_rn_theta[0];
-    const h8_real rn_dv1_y = -base_acc_0*sin_rn_theta[0] + base_acc_1*cos_rn_theta[0];
+    const h8_real rn_dv1_y = base_acc_1*cos_rn_theta[0] - base_acc_0*sin_rn_theta[0];
     const h8_real rn_F1_x = H8_R(2.0)*rn_dv1_x;
     const h8_real rn_F1_y = H8_R(2.0)*rn_dv1_y;
     const h8_real rn_F1_z = H8_R(2.0)*rn_dv0_z;
@@ -2812,31 +2812,31 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     const h8_real t2 = (dtheta_1*dtheta_1);
     const h8_real t3 = (rn_w2_y*rn_w2_y);
     const h8_real rn_dvc2_x = rn_dv2_x - H8_R(0.155)*t2 - H8_R(0.155)*t3;
-    const h8_real rn_dvc2_y = (H8_R(0.155))*ddtheta_1 + rn_dv2_y + (H8_R(0.155))*rn_w2_x*rn_w2_y;
-    const h8_real rn_dvc2_z = (H8_R(0.155))*dtheta_1*rn_w2_x - rn_dv1_y - H8_R(0.155)*rn_dw2_y;
+    const h8_real rn_dvc2_y = rn_dv2_y + (H8_R(0.155))*ddtheta_1 + (H8_R(0.155))*rn_w2_x*rn_w2_y;
+    const h8_real rn_dvc2_z = -rn_dv1_y - H8_R(0.155)*rn_dw2_y + (H8_R(0.155))*dtheta_1*rn_w2_x;
     const h8_real rn_F2_x = (H8_R(1.6))*rn_dvc2_x;
     const h8_real rn_F2_y = (H8_R(1.6))*rn_dvc2_y;
     const h8_real rn_F2_z = (H8_R(1.6))*rn_dvc2_z;
     const h8_real rn_N2_x = (H8_R(0.001))*rn_dw2_x;
     const h8_real t4 = (H8_R(0.0125))*rn_w2_x;
-    const h8_real rn_N2_y = -dtheta_1*t4 + (H8_R(0.0135))*rn_dw2_y;
+    const h8_real rn_N2_y = (H8_R(0.0135))*rn_dw2_y - dtheta_1*t4;
     const h8_real rn_N2_z = (H8_R(0.0135))*ddtheta_1 + rn_w2_y*t4;
     const h8_real t5 = (H8_R(0.31))*sin_rn_theta[2];
     const h8_real t6 = rn_w2_y*sin_rn_theta[2];
     const h8_real t7 = (H8_R(0.31))*cos_rn_theta[2];
     const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + ddtheta_1*t5 + rn_dv2_y*sin_rn_theta[2]
-        + (H8_R(0.31))*rn_w2_x*t6 - t2*t7 - t3*t7;
+        - t2*t7 - t3*t7 + (H8_R(0.31))*rn_w2_x*t6;
     const h8_real t8 = cos_rn_theta[2]*rn_w2_x;
-    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y + ddtheta_1*t7 - rn_dv2_x*sin_rn_theta[2]
-        + (H8_R(0.31))*rn_w2_y*t8 + t2*t5 + t3*t5;
-    const h8_real rn_dv3_z = (H8_R(0.31))*dtheta_1*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
+    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y + ddtheta_1*t7 + t2*t5 + t3*t5
+        - rn_dv2_x*sin_rn_theta[2] + (H8_R(0.31))*rn_w2_y*t8;
+    const h8_real rn_dv3_z = -rn_dv1_y - H8_R(0.31)*rn_dw2_y + (H8_R(0.31))*dtheta_1*rn_w2_x;
     const h8_real rn_w3_x = t6 + t8;
     const h8_real t9 = cos_rn_theta[2]*rn_w2_y;
     const h8_real t10 = rn_w2_x*sin_rn_theta[2];
-    const h8_real rn_w3_y = -t10 + t9;
+    const h8_real rn_w3_y = t9 - t10;
     const h8_real rn_w3_z = dtheta_1 + dtheta_2;
-    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9
-        + rn_dw2_y*sin_rn_theta[2];
+    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x + dtheta_2*t9 + rn_dw2_y*sin_rn_theta[2]
+        - dtheta_2*t10;
     const h8_real rn_dw3_y = cos_rn_theta[2]*rn_dw2_y - dtheta_2*t6 - dtheta_2*t8
         - rn_dw2_x*sin_rn_theta[2];
     const h8_real rn_dw3_z = ddtheta_1 + ddtheta_2;
@@ -2857,20 +2857,20 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     const h8_real t16 = cos_rn_theta[3]*rn_w3_x;
     const h8_real t17 = (H8_R(0.37))*rn_w3_y;
     const h8_real t18 = rn_w3_z*sin_rn_theta[3];
-    const h8_real rn_dv4_x = cos_rn_theta[3]*rn_dv3_x + (H8_R(0.37))*cos_rn_theta[3]*rn_dw3_z
-        + rn_dv3_z*sin_rn_theta[3] - H8_R(0.37)*t15 - t16*t17 - t17*t18;
+    const h8_real rn_dv4_x = -H8_R(0.37)*t15 + cos_rn_theta[3]*rn_dv3_x + rn_dv3_z*sin_rn_theta[3]
+        - t16*t17 - t17*t18 + (H8_R(0.37))*cos_rn_theta[3]*rn_dw3_z;
     const h8_real t19 = cos_rn_theta[3]*rn_dw3_x;
     const h8_real t20 = rn_dw3_z*sin_rn_theta[3];
     const h8_real t21 = cos_rn_theta[3]*rn_w3_z;
-    const h8_real rn_dv4_y = cos_rn_theta[3]*rn_dv3_z - rn_dv3_x*sin_rn_theta[3]
-        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3] - t17*t21 - H8_R(0.37)*t19 - H8_R(0.37)*t20;
+    const h8_real rn_dv4_y = -H8_R(0.37)*t19 - H8_R(0.37)*t20 + cos_rn_theta[3]*rn_dv3_z
+        - rn_dv3_x*sin_rn_theta[3] - t17*t21 + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3];
     const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t12 - H8_R(0.37)*t13;
     const h8_real rn_w4_x = t16 + t18;
     const h8_real t22 = rn_w3_x*sin_rn_theta[3];
     const h8_real rn_w4_y = t21 - t22;
     const h8_real rn_w4_z = dtheta_3 - rn_w3_y;
-    const h8_real rn_dw4_x = dtheta_3*t21 - dtheta_3*t22 + t19 + t20;
-    const h8_real rn_dw4_y = cos_rn_theta[3]*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18 - t15;
+    const h8_real rn_dw4_x = t19 + t20 + dtheta_3*t21 - dtheta_3*t22;
+    const h8_real rn_dw4_y = -t15 + cos_rn_theta[3]*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18;
     const h8_real rn_dw4_z = ddtheta_3 - rn_dw3_y;
     const h8_real t23 = (H8_R(0.02))*rn_w4_z;
     const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t23;
@@ -2893,8 +2893,8 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     const h8_real t28 = rn_w4_x*sin_rn_theta[4];
     const h8_real rn_w5_y = t27 - t28;
     const h8_real rn_w5_z = dtheta_4 - rn_w4_y;
-    const h8_real rn_dw5_x = cos_rn_theta[4]*rn_dw4_x + dtheta_4*t27 - dtheta_4*t28
-        + rn_dw4_z*sin_rn_theta[4];
+    const h8_real rn_dw5_x = cos_rn_theta[4]*rn_dw4_x + dtheta_4*t27 + rn_dw4_z*sin_rn_theta[4]
+        - dtheta_4*t28;
     const h8_real rn_dw5_y = cos_rn_theta[4]*rn_dw4_z - dtheta_4*t25 - dtheta_4*t26
         - rn_dw4_x*sin_rn_theta[4];
     const h8_real rn_dw5_z = ddtheta_4 - rn_dw4_y;
@@ -2909,19 +2909,19 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     const h8_real t29 = (H8_R(0.0009))*rn_w5_x;
     const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - rn_w5_z*t29;
     const h8_real rn_N5_z = (H8_R(0.0011))*rn_dw5_z + rn_w5_y*t29;
-    const h8_real rn_f5_x = -f_tool_0 + rn_F5_x;
-    const h8_real rn_f5_y = -f_tool_1 + rn_F5_y;
-    const h8_real rn_f5_z = -f_tool_2 + rn_F5_z;
-    const h8_real rn_n5_x = -f_tool_3 + rn_N5_x;
-    const h8_real rn_n5_y = (H8_R(0.14))*f_tool_2 - f_tool_4 - H8_R(0.07)*rn_F5_z + rn_N5_y;
-    const h8_real rn_n5_z = -H8_R(0.14)*f_tool_1 - f_tool_5 + (H8_R(0.07))*rn_F5_y + rn_N5_z;
-    const h8_real rn_f4_x = cos_rn_theta[4]*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta[4];
+    const h8_real rn_f5_x = rn_F5_x - f_tool_0;
+    const h8_real rn_f5_y = rn_F5_y - f_tool_1;
+    const h8_real rn_f5_z = rn_F5_z - f_tool_2;
+    const h8_real rn_n5_x = rn_N5_x - f_tool_3;
+    const h8_real rn_n5_y = rn_N5_y - f_tool_4 - H8_R(0.07)*rn_F5_z + (H8_R(0.14))*f_tool_2;
+    const h8_real rn_n5_z = rn_N5_z - f_tool_5 - H8_R(0.14)*f_tool_1 + (H8_R(0.07))*rn_F5_y;
+    const h8_real rn_f4_x = rn_F4_x + cos_rn_theta[4]*rn_f5_x - rn_f5_y*sin_rn_theta[4];
     const h8_real rn_f4_y = rn_F4_y - rn_f5_z;
-    const h8_real rn_f4_z = cos_rn_theta[4]*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta[4];
-    const h8_real rn_n4_x = cos_rn_theta[4]*rn_n5_x - H8_R(0.02)*rn_F4_y + rn_N4_x
+    const h8_real rn_f4_z = rn_F4_z + cos_rn_theta[4]*rn_f5_y + rn_f5_x*sin_rn_theta[4];
+    const h8_real rn_n4_x = rn_N4_x - H8_R(0.02)*rn_F4_y + cos_rn_theta[4]*rn_n5_x
         - rn_n5_y*sin_rn_theta[4];
-    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
-    const h8_real rn_n4_z = cos_rn_theta[4]*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta[4];
+    const h8_real rn_n4_y = rn_N4_y - rn_n5_z + (H8_R(0.02))*rn_F4_x;
+    const h8_real rn_n4_z = rn_N4_z + cos_rn_theta[4]*rn_n5_y + rn_n5_x*sin_rn_theta[4];
     const h8_real t30 = cos_rn_theta[3]*rn_f4_x;
     const h8_real t31 = rn_f4_y*sin_rn_theta[3];
     const h8_real rn_f3_x = rn_F3_x + t30 - t31;
@@ -2929,37 +2929,37 @@ int h8_serial_rnea(const h8_real theta[5], const h8_real dtheta[5], const h8_rea
     const h8_real t32 = cos_rn_theta[3]*rn_f4_y;
     const h8_real t33 = rn_f4_x*sin_rn_theta[3];
     const h8_real rn_f3_z = rn_F3_z + t32 + t33;
-    const h8_real rn_n3_x = cos_rn_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
-        - rn_n4_y*sin_rn_theta[3] - H8_R(0.37)*t32 - H8_R(0.37)*t33;
+    const h8_real rn_n3_x = rn_N3_x - H8_R(0.37)*t32 - H8_R(0.37)*t33 - H8_R(0.185)*rn_F3_z
+        + cos_rn_theta[3]*rn_n4_x - rn_n4_y*sin_rn_theta[3];
     const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
-    const h8_real rn_n3_z = cos_rn_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
-        + rn_n4_x*sin_rn_theta[3] + (H8_R(0.37))*t30 - H8_R(0.37)*t31;
-    const h8_real rn_f2_x = cos_rn_theta[2]*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta[2];
+    const h8_real rn_n3_z = rn_N3_z - H8_R(0.37)*t31 + (H8_R(0.37))*t30 + (H8_R(0.185))*rn_F3_x
+        + cos_rn_theta[3]*rn_n4_y + rn_n4_x*sin_rn_theta[3];
+    const h8_real rn_f2_x = rn_F2_x + cos_rn_theta[2]*rn_f3_x - rn_f3_y*sin_rn_theta[2];
     const h8_real t34 = cos_rn_theta[2]*rn_f3_y;
     const h8_real t35 = rn_f3_x*sin_rn_theta[2];
     const h8_real rn_f2_y = rn_F2_y + t34 + t35;
     const h8_real rn_f2_z = rn_F2_z + rn_f3_z;
-    const h8_real rn_n2_x = cos_rn_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta[2];
-    const h8_real rn_n2_y = cos_rn_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
-        - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[2];
-    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t34
-        + (H8_R(0.31))*t35;
-    const h8_real rn_f1_x = cos_rn_theta[1]*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta[1];
+    const h8_real rn_n2_x = rn_N2_x + cos_rn_theta[2]*rn_n3_x - rn_n3_y*sin_rn_theta[2];
+    const h8_real rn_n2_y = rn_N2_y - H8_R(0.31)*rn_f3_z - H8_R(0.155)*rn_F2_z
+        + cos_rn_theta[2]*rn_n3_y + rn_n3_x*sin_rn_theta[2];
+    const h8_real rn_n2_z = rn_N2_z + rn_n3_z + (H8_R(0.31))*t34 + (H8_R(0.31))*t35
+        + (H8_R(0.155))*rn_F2_y;
+    const h8_real rn_f1_x = rn_F1_x + cos_rn_theta[1]*rn_f2_x - rn_f2_y*sin_rn_theta[1];
     const h8_real rn_f1_y = rn_F1_y - rn_f2_z;
-    const h8_real rn_f1_z = cos_rn_theta[1]*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta[1];
-    const h8_real rn_n1_x = cos_rn_theta[1]*rn_n2_x + (H8_R(0.025))*rn_F1_y
+    const h8_real rn_f1_z = rn_F1_z + cos_rn_theta[1]*rn_f2_y + rn_f2_x*sin_rn_theta[1];
+    const h8_real rn_n1_x = (H8_R(0.025))*rn_F1_y + cos_rn_theta[1]*rn_n2_x
         - rn_n2_y*sin_rn_theta[1];
-    const h8_real rn_n1_y = -H8_R(0.025)*rn_F1_x - rn_n2_z;
-    const h8_real rn_n1_z = cos_rn_theta[1]*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta[1];
+    const h8_real rn_n1_y = -rn_n2_z - H8_R(0.025)*rn_F1_x;
+    const h8_real rn_n1_z = rn_N1_z + cos_rn_theta[1]*rn_n2_y + rn_n2_x*sin_rn_theta[1];
     const h8_real out_tau_0 = rn_n1_z;
     const h8_real out_tau_1 = rn_n2_z;
     const h8_real out_tau_2 = rn_n3_z;
     const h8_real out_tau_3 = rn_n4_z;
     const h8_real out_tau_4 = rn_n5_z;
-    const h8_real out_f_base_0 = -cos_rn_theta[0]*rn_f1_x + rn_f1_y*sin_rn_theta[0];
+    const h8_real out_f_base_0 = rn_f1_y*sin_rn_theta[0] - cos_rn_theta[0]*rn_f1_x;
     const h8_real out_f_base_1 = -cos_rn_theta[0]*rn_f1_y - rn_f1_x*sin_rn_theta[0];
     const h8_real out_f_base_2 = -rn_f1_z;
-    const h8_real out_f_base_3 = -cos_rn_theta[0]*rn_n1_x + rn_n1_y*sin_rn_theta[0];
+    const h8_real out_f_base_3 = rn_n1_y*sin_rn_theta[0] - cos_rn_theta[0]*rn_n1_x;
     const h8_real out_f_base_4 = -cos_rn_theta[0]*rn_n1_y - rn_n1_x*sin_rn_theta[0];
     const h8_real out_f_base_5 = -rn_n1_z;
     if (!(isfinite(out_tau_0) && isfinite(out_tau_1) && isfinite(out_tau_2) && isfinite(out_tau_3)
@@ -3001,12 +3001,12 @@ int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_r
     h8_real cos_en_theta[5], sin_en_theta[5];
     h8_sincos_n(5, theta, cos_en_theta, sin_en_theta);
     const h8_real en_v1_x = base_vel_0*cos_en_theta[0] + base_vel_1*sin_en_theta[0];
-    const h8_real en_v1_y = -base_vel_0*sin_en_theta[0] + base_vel_1*cos_en_theta[0];
+    const h8_real en_v1_y = base_vel_1*cos_en_theta[0] - base_vel_0*sin_en_theta[0];
     const h8_real en_v2_x = base_vel_2*sin_en_theta[1] + cos_en_theta[1]*en_v1_x;
     const h8_real en_v2_y = base_vel_2*cos_en_theta[1] - en_v1_x*sin_en_theta[1];
     const h8_real en_w2_x = dtheta_0*sin_en_theta[1];
     const h8_real en_w2_y = cos_en_theta[1]*dtheta_0;
-    const h8_real en_vc2_y = (H8_R(0.155))*dtheta_1 + en_v2_y;
+    const h8_real en_vc2_y = en_v2_y + (H8_R(0.155))*dtheta_1;
     const h8_real en_vc2_z = -en_v1_y - H8_R(0.155)*en_w2_y;
     const h8_real t0 = (H8_R(0.31))*dtheta_1;
     const h8_real en_v3_x = cos_en_theta[2]*en_v2_x + en_v2_y*sin_en_theta[2] + sin_en_theta[2]*t0;
@@ -3022,16 +3022,16 @@ int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_r
     const h8_real en_vc3_z = en_v3_z - H8_R(0.185)*en_w3_x;
     const h8_real t1 = cos_en_theta[3]*en_w3_z;
     const h8_real t2 = en_w3_x*sin_en_theta[3];
-    const h8_real en_v4_x = cos_en_theta[3]*en_v3_x + en_v3_z*sin_en_theta[3] + (H8_R(0.37))*t1
-        - H8_R(0.37)*t2;
+    const h8_real en_v4_x = -H8_R(0.37)*t2 + (H8_R(0.37))*t1 + cos_en_theta[3]*en_v3_x
+        + en_v3_z*sin_en_theta[3];
     const h8_real t3 = cos_en_theta[3]*en_w3_x;
     const h8_real t4 = en_w3_z*sin_en_theta[3];
-    const h8_real en_v4_y = cos_en_theta[3]*en_v3_z - en_v3_x*sin_en_theta[3] - H8_R(0.37)*t3
-        - H8_R(0.37)*t4;
+    const h8_real en_v4_y = -H8_R(0.37)*t3 - H8_R(0.37)*t4 + cos_en_theta[3]*en_v3_z
+        - en_v3_x*sin_en_theta[3];
     const h8_real en_w4_x = t3 + t4;
     const h8_real en_w4_y = t1 - t2;
     const h8_real en_w4_z = dtheta_3 - en_w3_y;
-    const h8_real en_o4_z = -H8_R(0.37)*en_R3_r2_y + en_o3_z;
+    const h8_real en_o4_z = en_o3_z - H8_R(0.37)*en_R3_r2_y;
     const h8_real en_R4_r2_x = cos_en_theta[3]*en_R3_r2_x;
     const h8_real en_vc4_x = en_v4_x + (H8_R(0.02))*en_w4_y;
     const h8_real en_vc4_y = en_v4_y - H8_R(0.02)*en_w4_x;
@@ -3043,22 +3043,22 @@ int h8_serial_energy(const h8_real theta[5], const h8_real dtheta[5], const h8_r
     const h8_real en_R5_r2_x = cos_en_theta[4]*en_R4_r2_x - en_R3_r2_y*sin_en_theta[4];
     const h8_real en_vc5_y = en_v5_y + (H8_R(0.07))*en_w5_z;
     const h8_real en_vc5_z = -en_v4_y - H8_R(0.07)*en_w5_y;
-    const h8_real out_energy_0 = (base_vel_2*base_vel_2) + (H8_R(0.0018))*(dtheta_0*dtheta_0)
-        + (H8_R(0.00675))*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y)
-        + (H8_R(0.8))*(en_v2_x*en_v2_x) + (H8_R(1.1))*(en_v3_y*en_v3_y)
-        + (H8_R(0.3))*(en_v5_x*en_v5_x) + (H8_R(0.8))*(en_vc2_y*en_vc2_y)
+    const h8_real out_energy_0 = (base_vel_2*base_vel_2) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y)
+        + (H8_R(0.0005))*(en_w2_x*en_w2_x) + (H8_R(0.0001))*(en_w5_x*en_w5_x)
+        + (H8_R(0.4))*(en_vc4_x*en_vc4_x) + (H8_R(0.4))*(en_vc4_y*en_vc4_y)
+        + (H8_R(0.3))*(en_v5_x*en_v5_x) + (H8_R(0.3))*(en_vc5_y*en_vc5_y)
+        + (H8_R(0.3))*(en_vc5_z*en_vc5_z) + (H8_R(0.0003))*(en_w4_z*en_w4_z)
+        + (H8_R(0.8))*(en_v2_x*en_v2_x) + (H8_R(0.8))*(en_vc2_y*en_vc2_y)
         + (H8_R(0.8))*(en_vc2_z*en_vc2_z) + (H8_R(0.7))*(en_vc3_x*en_vc3_x)
-        + (H8_R(0.7))*(en_vc3_z*en_vc3_z) + (H8_R(0.4))*(en_vc4_x*en_vc4_x)
-        + (H8_R(0.4))*(en_vc4_y*en_vc4_y) + (H8_R(0.3))*(en_vc5_y*en_vc5_y)
-        + (H8_R(0.3))*(en_vc5_z*en_vc5_z) + (H8_R(0.0005))*(en_w2_x*en_w2_x)
-        + (H8_R(0.00675))*(en_w2_y*en_w2_y) + (H8_R(0.00825))*(en_w3_x*en_w3_x)
-        + (H8_R(0.00045))*(en_w3_y*en_w3_y) + (H8_R(0.00825))*(en_w3_z*en_w3_z)
-        + (H8_R(0.00045))*(en_w4_x*en_w4_x) + (H8_R(0.00045))*(en_w4_y*en_w4_y)
-        + (H8_R(0.0003))*(en_w4_z*en_w4_z) + (H8_R(0.0001))*(en_w5_x*en_w5_x)
-        + (H8_R(0.00055))*(en_w5_y*en_w5_y) + (H8_R(0.00055))*(en_w5_z*en_w5_z);
-    const h8_real out_energy_1 = (H8_R(62.784))*base_pos_2 - H8_R(2.69775)*en_R3_r2_y
-        + (H8_R(0.41202))*en_R5_r2_x + (H8_R(13.734))*en_o3_z + (H8_R(13.734))*en_o4_z
-        + (H8_R(2.43288))*sin_en_theta[1] + H8_R(2.6487);
+        + (H8_R(0.7))*(en_vc3_z*en_vc3_z) + (H8_R(0.0018))*(dtheta_0*dtheta_0)
+        + (H8_R(0.00045))*(en_w3_y*en_w3_y) + (H8_R(0.00045))*(en_w4_x*en_w4_x)
+        + (H8_R(0.00045))*(en_w4_y*en_w4_y) + (H8_R(1.1))*(en_v3_y*en_v3_y)
+        + (H8_R(0.00055))*(en_w5_y*en_w5_y) + (H8_R(0.00055))*(en_w5_z*en_w5_z)
+        + (H8_R(0.00675))*(dtheta_1*dtheta_1) + (H8_R(0.00675))*(en_w2_y*en_w2_y)
+        + (H8_R(0.00825))*(en_w3_x*en_w3_x) + (H8_R(0.00825))*(en_w3_z*en_w3_z);
+    const h8_real out_energy_1 = H8_R(2.6487) - H8_R(2.69775)*en_R3_r2_y + (H8_R(13.734))*en_o3_z
+        + (H8_R(13.734))*en_o4_z + (H8_R(62.784))*base_pos_2 + (H8_R(0.41202))*en_R5_r2_x
+        + (H8_R(2.43288))*sin_en_theta[1];
     if (!(isfinite(out_energy_0) && isfinite(out_energy_1))) return H8_E_OVERFLOW;
     energy[0] = out_energy_0;
     energy[1] = out_energy_1;
@@ -3080,15 +3080,15 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     const h8_real ddphi_2 = ddphi[2];
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -3098,43 +3098,43 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = (H8_R(0.18))*cos_phi[1];
     const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t9 = cos_phi[1]*platform_x;
     const h8_real t10 = H8_R(2.0)*sin_phi[1];
     const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t12 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10;
     const h8_real t13 = (H8_R(0.18))*cos_phi[2];
     const h8_real t14 = cos_phi[2]*platform_x;
     const h8_real t15 = H8_R(2.0)*sin_phi[2];
     const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15;
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -3144,26 +3144,25 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     const h8_real t23 = H8_R(4.0)*platform_y;
     const h8_real t24 = sin_phi[0]*t23;
     const h8_real t25 = sin_phi[1]*t23;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t20
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t24 - cos_phi[2]*t25 - sin_phi[0]*t18
+        - sin_phi[0]*t19 - sin_phi[1]*t17 - sin_phi[1]*t19 - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(8.0)*platform_y*t22 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t22
+        - H8_R(6.928203230275509)*sin_phi[0]*t14 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - cos_phi[0]*sin_phi[2]*t21 - cos_phi[2]*sin_phi[0]*t21
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
-        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
-        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t26 = sin_phi[2]*t23;
@@ -3172,11 +3171,11 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t31 = platform_z*t30;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
-        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
-        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t27 + sin_phi[2]*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi[0]*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi[0]*t30));
     const h8_real t32 = (H8_R(0.18))*sin_phi[1];
     const h8_real t33 = (H8_R(0.18))*sin_phi[2];
     const h8_real t34 = H8_R(2.0)*platform_z;
@@ -3186,51 +3185,52 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
     const h8_real t39 = H8_R(4.0)*cos_phi[0];
     const h8_real t40 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t41 = t40 + H8_R(4.0)*t20 - H8_R(0.54)*platform_z - platform_z*t39;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38
+        - cos_phi[2]*t10 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t38 + t41 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t39)
+        + closure_3*(t35 + t37 - t41 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t39));
     const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t43 = H8_R(2.0)*platform_y;
     const h8_real t44 = cos_phi[2]*t43;
     const h8_real t45 = H8_R(3.4641016151377544)*t14;
-    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
-    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
-        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
-        - t48 + H8_R(0.02805922308261581)));
+    const h8_real t46 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t47 = (H8_R(0.54))*platform_y + cos_phi[0]*t23;
+    const h8_real t48 = H8_R(3.4641016151377544)*t9 + cos_phi[1]*t43;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t30) + closure_2*(t44 + t46 + t47 - t42 - t45
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t27)
+        + closure_3*(H8_R(0.02805922308261581) - t42 - t47 - t48
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t49 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t49;
     const h8_real t50 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t50;
-    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t50 - t3;
+    const h8_real t51 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t51;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
-    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t11 + H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp12 = t50 - t10;
     const h8_real pm_jp20 = cos_phi[2] + t51;
-    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t15 + t50;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
-    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
-    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t16 + t49;
+    const h8_real pm_jp22 = t50 - t15;
+    const h8_real pm_jphi0 = -t40 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t32 - cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t33 - cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t52 = pm_jp11*pm_jp22;
     const h8_real t53 = pm_jp01*pm_jp12;
     const h8_real t54 = pm_jp02*pm_jp21;
-    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t52 - pm_jp01*pm_jp10*pm_jp22
-        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t54 + pm_jp20*t53;
+    const h8_real pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*pm_jp12*pm_jp21
+        - pm_jp01*pm_jp10*pm_jp22 - pm_jp02*pm_jp11*pm_jp20;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     const h8_real t55 = pm_inv_det_jp*pm_jphi0;
@@ -3239,60 +3239,62 @@ int h8_platform_motion(const h8_real phi[3], const h8_real dphi[3], const h8_rea
     const h8_real t58 = dphi_1*t57;
     const h8_real t59 = pm_inv_det_jp*pm_jphi2;
     const h8_real t60 = dphi_2*t59;
-    const h8_real pm_dp0 = dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+    const h8_real pm_dp0 = -t52*t56 - t53*t60 - t54*t58
+        + dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t52*t56 - t53*t60 - t54*t58;
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t61 = pm_jp10*t56;
     const h8_real t62 = pm_jp20*t58;
     const h8_real t63 = pm_jp00*t60;
-    const h8_real pm_dp1 = -pm_jp00*pm_jp22*t58 - pm_jp02*pm_jp10*t60 + pm_jp02*t62
-        - pm_jp12*pm_jp20*t56 + pm_jp12*t63 + pm_jp22*t61;
-    const h8_real pm_dp2 = dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    const h8_real pm_dp1 = pm_jp02*t62 + pm_jp12*t63 + pm_jp22*t61 - pm_jp00*pm_jp22*t58
+        - pm_jp02*pm_jp10*t60 - pm_jp12*pm_jp20*t56;
+    const h8_real pm_dp2 = -pm_jp01*t62 - pm_jp11*t63 - pm_jp21*t61
+        + dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t62 - pm_jp11*t63 - pm_jp21*t61;
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real t64 = (dphi_0*dphi_0);
     const h8_real t65 = (pm_dp0*pm_dp0);
     const h8_real t66 = (pm_dp1*pm_dp1);
     const h8_real t67 = (pm_dp2*pm_dp2);
     const h8_real t68 = H8_R(2.0)*t65 + H8_R(2.0)*t66 + H8_R(2.0)*t67;
-    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t64 + H8_R(4.0)*dphi_0*pm_dp0*sin_phi[0]
-        - dphi_0*pm_dp2*t39 + platform_x_refined*t2*t64 + platform_z_refined*t3*t64 + t68;
+    const h8_real pm_vp0 = t68 - H8_R(0.18)*cos_phi[0]*t64 + platform_x_refined*t2*t64
+        + platform_z_refined*t3*t64 - dphi_0*pm_dp2*t39 + H8_R(4.0)*dphi_0*pm_dp0*sin_phi[0];
     const h8_real t69 = (dphi_1*dphi_1);
     const h8_real t70 = H8_R(4.0)*pm_dp2;
     const h8_real t71 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dphi_1*t70 - cos_phi[1]*platform_x_refined*t69
-        - dphi_1*pm_dp0*t10 + dphi_1*sin_phi[1]*t71 + platform_y_refined*t11*t69
-        + sin_phi[1]*t50*t69 + t68 - t69*t7;
+    const h8_real pm_vp1 = t68 - t69*t7 + dphi_1*sin_phi[1]*t71 + platform_y_refined*t11*t69
+        + sin_phi[1]*t50*t69 - cos_phi[1]*dphi_1*t70 - cos_phi[1]*platform_x_refined*t69
+        - dphi_1*pm_dp0*t10;
     const h8_real t72 = (dphi_2*dphi_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dphi_2*t70 - cos_phi[2]*platform_x_refined*t72
-        - dphi_2*pm_dp0*t15 - dphi_2*sin_phi[2]*t71 - platform_y_refined*t16*t72
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t72 - t13*t72 + H8_R(2.0)*t65 + H8_R(2.0)*t66
-        + H8_R(2.0)*t67;
+    const h8_real pm_vp2 = H8_R(2.0)*t65 + H8_R(2.0)*t66 + H8_R(2.0)*t67 - t13*t72
+        - cos_phi[2]*dphi_2*t70 - cos_phi[2]*platform_x_refined*t72 - dphi_2*pm_dp0*t15
+        - dphi_2*sin_phi[2]*t71 - platform_y_refined*t16*t72
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t72;
     const h8_real t73 = pm_inv_det_jp*pm_vp2;
     const h8_real t74 = pm_inv_det_jp*pm_vp1;
     const h8_real t75 = pm_inv_det_jp*pm_vp0;
     const h8_real t76 = ddphi_0*t55;
     const h8_real t77 = ddphi_1*t57;
     const h8_real t78 = ddphi_2*t59;
-    const h8_real pm_ddp0 = ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+    const h8_real pm_ddp0 = -t52*t75 - t52*t76 - t53*t73 - t53*t78 - t54*t74 - t54*t77
+        + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+        + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 + ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t75
-        - t52*t76 - t53*t73 - t53*t78 - t54*t74 - t54*t77;
+        + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t79 = pm_jp00*t73;
     const h8_real t80 = pm_jp20*t74;
     const h8_real t81 = pm_jp10*t75;
     const h8_real t82 = pm_jp10*t76;
     const h8_real t83 = pm_jp20*t77;
     const h8_real t84 = pm_jp00*t78;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t74 - pm_jp00*pm_jp22*t77 - pm_jp02*pm_jp10*t73
-        - pm_jp02*pm_jp10*t78 + pm_jp02*t80 + pm_jp02*t83 - pm_jp12*pm_jp20*t75
-        - pm_jp12*pm_jp20*t76 + pm_jp12*t79 + pm_jp12*t84 + pm_jp22*t81 + pm_jp22*t82;
-    const h8_real pm_ddp2 = ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    const h8_real pm_ddp1 = pm_jp02*t80 + pm_jp02*t83 + pm_jp12*t79 + pm_jp12*t84 + pm_jp22*t81
+        + pm_jp22*t82 - pm_jp00*pm_jp22*t74 - pm_jp00*pm_jp22*t77 - pm_jp02*pm_jp10*t73
+        - pm_jp02*pm_jp10*t78 - pm_jp12*pm_jp20*t75 - pm_jp12*pm_jp20*t76;
+    const h8_real pm_ddp2 = -pm_jp01*t80 - pm_jp01*t83 - pm_jp11*t79 - pm_jp11*t84 - pm_jp21*t81
+        - pm_jp21*t82 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 + ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t80
-        - pm_jp01*t83 - pm_jp11*t79 - pm_jp11*t84 - pm_jp21*t81 - pm_jp21*t82;
+        + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real out_p_0 = platform_x_refined;
     const h8_real out_p_1 = platform_y_refined;
     const h8_real out_p_2 = platform_z_refined;
@@ -3336,15 +3338,15 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     const h8_real f_platform_2 = f_platform[2];
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -3354,43 +3356,43 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = (H8_R(0.18))*cos_phi[1];
     const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t9 = cos_phi[1]*platform_x;
     const h8_real t10 = H8_R(2.0)*sin_phi[1];
     const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t12 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10;
     const h8_real t13 = (H8_R(0.18))*cos_phi[2];
     const h8_real t14 = cos_phi[2]*platform_x;
     const h8_real t15 = H8_R(2.0)*sin_phi[2];
     const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15;
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -3400,26 +3402,25 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     const h8_real t23 = H8_R(4.0)*platform_y;
     const h8_real t24 = sin_phi[0]*t23;
     const h8_real t25 = sin_phi[1]*t23;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t20
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t24 - cos_phi[2]*t25 - sin_phi[0]*t18
+        - sin_phi[0]*t19 - sin_phi[1]*t17 - sin_phi[1]*t19 - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(8.0)*platform_y*t22 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t22
+        - H8_R(6.928203230275509)*sin_phi[0]*t14 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - cos_phi[0]*sin_phi[2]*t21 - cos_phi[2]*sin_phi[0]*t21
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
-        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
-        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t26 = sin_phi[2]*t23;
@@ -3428,11 +3429,11 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t31 = platform_z*t30;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
-        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
-        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t27 + sin_phi[2]*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi[0]*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi[0]*t30));
     const h8_real t32 = (H8_R(0.18))*sin_phi[1];
     const h8_real t33 = (H8_R(0.18))*sin_phi[2];
     const h8_real t34 = H8_R(2.0)*platform_z;
@@ -3442,63 +3443,64 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
     const h8_real t39 = H8_R(4.0)*cos_phi[0];
     const h8_real t40 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t41 = t40 + H8_R(4.0)*t20 - H8_R(0.54)*platform_z - platform_z*t39;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38
+        - cos_phi[2]*t10 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t38 + t41 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t39)
+        + closure_3*(t35 + t37 - t41 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t39));
     const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t43 = H8_R(2.0)*platform_y;
     const h8_real t44 = cos_phi[2]*t43;
     const h8_real t45 = H8_R(3.4641016151377544)*t14;
-    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
-    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
-        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
-        - t48 + H8_R(0.02805922308261581)));
+    const h8_real t46 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t47 = (H8_R(0.54))*platform_y + cos_phi[0]*t23;
+    const h8_real t48 = H8_R(3.4641016151377544)*t9 + cos_phi[1]*t43;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t30) + closure_2*(t44 + t46 + t47 - t42 - t45
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t27)
+        + closure_3*(H8_R(0.02805922308261581) - t42 - t47 - t48
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t49 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t49;
     const h8_real t50 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t50;
-    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t50 - t3;
+    const h8_real t51 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t51;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
-    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t11 + H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp12 = t50 - t10;
     const h8_real pm_jp20 = cos_phi[2] + t51;
-    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t15 + t50;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
-    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
-    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t16 + t49;
+    const h8_real pm_jp22 = t50 - t15;
+    const h8_real pm_jphi0 = -t40 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t32 - cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t33 - cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t52 = pm_jp11*pm_jp22;
     const h8_real t53 = pm_jp01*pm_jp12;
     const h8_real t54 = pm_jp02*pm_jp21;
     const h8_real t55 = pm_jp12*pm_jp21;
     const h8_real t56 = pm_jp01*pm_jp22;
     const h8_real t57 = pm_jp02*pm_jp11;
-    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+    const h8_real pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56
         - pm_jp20*t57;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     const h8_real t58 = dphi_0*pm_jphi0;
     const h8_real t59 = dphi_1*pm_jphi1;
     const h8_real t60 = dphi_2*pm_jphi2;
-    const h8_real pm_dp0 = dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+    const h8_real pm_dp0 = -pm_inv_det_jp*t52*t58 - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59
+        + dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t52*t58
-        - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59;
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t61 = pm_inv_det_jp*pm_jp10;
     const h8_real t62 = pm_jp22*t61;
     const h8_real t63 = pm_inv_det_jp*pm_jp20;
@@ -3508,81 +3510,80 @@ int h8_parallel_id(const h8_real phi[3], const h8_real dphi[3], const h8_real dd
     const h8_real t67 = pm_jp12*t63;
     const h8_real t68 = pm_jp22*t65;
     const h8_real t69 = pm_jp02*t61;
-    const h8_real pm_dp1 = t58*t62 - t58*t67 + t59*t64 - t59*t68 + t60*t66 - t60*t69;
+    const h8_real pm_dp1 = t58*t62 + t59*t64 + t60*t66 - t58*t67 - t59*t68 - t60*t69;
     const h8_real t70 = pm_jp21*t61;
     const h8_real t71 = pm_jp01*t63;
     const h8_real t72 = pm_jp11*t65;
-    const h8_real pm_dp2 = dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    const h8_real pm_dp2 = -t58*t70 - t59*t71 - t60*t72
+        + dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t58*t70 - t59*t71 - t60*t72;
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real t73 = (dphi_0*dphi_0);
     const h8_real t74 = (pm_dp0*pm_dp0);
     const h8_real t75 = (pm_dp1*pm_dp1);
     const h8_real t76 = (pm_dp2*pm_dp2);
     const h8_real t77 = H8_R(2.0)*t74 + H8_R(2.0)*t75 + H8_R(2.0)*t76;
-    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t73 + H8_R(4.0)*dphi_0*pm_dp0*sin_phi[0]
-        - dphi_0*pm_dp2*t39 + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77;
+    const h8_real pm_vp0 = t77 - H8_R(0.18)*cos_phi[0]*t73 + platform_x_refined*t2*t73
+        + platform_z_refined*t3*t73 - dphi_0*pm_dp2*t39 + H8_R(4.0)*dphi_0*pm_dp0*sin_phi[0];
     const h8_real t78 = (dphi_1*dphi_1);
     const h8_real t79 = H8_R(4.0)*pm_dp2;
     const h8_real t80 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dphi_1*t79 - cos_phi[1]*platform_x_refined*t78
-        - dphi_1*pm_dp0*t10 + dphi_1*sin_phi[1]*t80 + platform_y_refined*t11*t78
-        + sin_phi[1]*t50*t78 - t7*t78 + t77;
+    const h8_real pm_vp1 = t77 - t7*t78 + dphi_1*sin_phi[1]*t80 + platform_y_refined*t11*t78
+        + sin_phi[1]*t50*t78 - cos_phi[1]*dphi_1*t79 - cos_phi[1]*platform_x_refined*t78
+        - dphi_1*pm_dp0*t10;
     const h8_real t81 = (dphi_2*dphi_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dphi_2*t79 - cos_phi[2]*platform_x_refined*t81
-        - dphi_2*pm_dp0*t15 - dphi_2*sin_phi[2]*t80 - platform_y_refined*t16*t81
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t81 - t13*t81 + H8_R(2.0)*t74 + H8_R(2.0)*t75
-        + H8_R(2.0)*t76;
+    const h8_real pm_vp2 = H8_R(2.0)*t74 + H8_R(2.0)*t75 + H8_R(2.0)*t76 - t13*t81
+        - cos_phi[2]*dphi_2*t79 - cos_phi[2]*platform_x_refined*t81 - dphi_2*pm_dp0*t15
+        - dphi_2*sin_phi[2]*t80 - platform_y_refined*t16*t81
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t81;
     const h8_real t82 = pm_inv_det_jp*pm_vp2;
     const h8_real t83 = pm_inv_det_jp*pm_vp1;
     const h8_real t84 = pm_inv_det_jp*pm_vp0;
     const h8_real t85 = ddphi_0*pm_jphi0;
     const h8_real t86 = ddphi_1*pm_jphi1;
     const h8_real t87 = ddphi_2*pm_jphi2;
-    const h8_real pm_ddp0 = ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+    const h8_real pm_ddp0 = -t52*t84 - t53*t82 - t54*t83 - pm_inv_det_jp*t52*t85
+        - pm_inv_det_jp*t53*t87 - pm_inv_det_jp*t54*t86 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
         + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
-        - pm_inv_det_jp*t52*t85 - pm_inv_det_jp*t53*t87 - pm_inv_det_jp*t54*t86 - t52*t84 - t53*t82
-        - t54*t83;
+        + ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t88 = pm_jp00*t82;
     const h8_real t89 = pm_jp20*t83;
     const h8_real t90 = pm_jp10*t84;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89
-        - pm_jp12*pm_jp20*t84 + pm_jp12*t88 + pm_jp22*t90 + t62*t85 + t64*t86 + t66*t87 - t67*t85
-        - t68*t86 - t69*t87;
-    const h8_real pm_ddp2 = ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    const h8_real pm_ddp1 = pm_jp02*t89 + pm_jp12*t88 + pm_jp22*t90 + t62*t85 + t64*t86 + t66*t87
+        - t67*t85 - t68*t86 - t69*t87 - pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82
+        - pm_jp12*pm_jp20*t84;
+    const h8_real pm_ddp2 = -pm_jp01*t89 - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87
+        + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 + ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89
-        - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87;
-    const h8_real pid_lhs0 = (H8_R(6.3765))*cos_phi[0] + (H8_R(0.5166666666666667))*ddphi_0;
-    const h8_real pid_lhs1 = (H8_R(6.3765))*cos_phi[1] + (H8_R(0.5166666666666667))*ddphi_1;
-    const h8_real pid_lhs2 = (H8_R(6.3765))*cos_phi[2] + (H8_R(0.5166666666666667))*ddphi_2;
+        + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
+    const h8_real pid_lhs0 = (H8_R(0.5166666666666667))*ddphi_0 + (H8_R(6.3765))*cos_phi[0];
+    const h8_real pid_lhs1 = (H8_R(0.5166666666666667))*ddphi_1 + (H8_R(6.3765))*cos_phi[1];
+    const h8_real pid_lhs2 = (H8_R(0.5166666666666667))*ddphi_2 + (H8_R(6.3765))*cos_phi[2];
     const h8_real pid_lhs3 = (H8_R(3.75))*pm_ddp0;
     const h8_real pid_lhs4 = (H8_R(3.75))*pm_ddp1;
-    const h8_real pid_lhs5 = (H8_R(3.75))*pm_ddp2 + H8_R(36.7875);
+    const h8_real pid_lhs5 = H8_R(36.7875) + (H8_R(3.75))*pm_ddp2;
     const h8_real t91 = f_platform_0*pm_inv_det_jp;
     const h8_real t92 = pid_lhs3*pm_inv_det_jp;
-    const h8_real pid_lam0 = f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
-        + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 - f_platform_1*t67
-        + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20 - f_platform_2*t70
+    const h8_real pid_lam0 = -f_platform_1*t67 - f_platform_2*t70 - pid_lhs4*t62 - t52*t91 - t55*t92
+        - pid_lhs5*pm_jp11*t63 + f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
+        + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20
         + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-        - pid_lhs4*t62 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t63 - t52*t91
-        - t55*t92;
+        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21;
     const h8_real t93 = pm_jp21*t65;
-    const h8_real pid_lam1 = f_platform_1*t64 - f_platform_1*t68 - f_platform_2*t71
-        + f_platform_2*t93 - pid_lhs4*t64 + pid_lhs4*t68 + pid_lhs5*t71 - pid_lhs5*t93 - t54*t91
-        + t54*t92 + t56*t91 - t56*t92;
-    const h8_real pid_lam2 = f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
-        + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t69
-        + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t72
+    const h8_real pid_lam1 = f_platform_1*t64 + f_platform_2*t93 + pid_lhs4*t68 + pid_lhs5*t71
+        + t54*t92 + t56*t91 - f_platform_1*t68 - f_platform_2*t71 - pid_lhs4*t64 - pid_lhs5*t93
+        - t54*t91 - t56*t92;
+    const h8_real pid_lam2 = -f_platform_1*t69 - f_platform_2*t72 - pid_lhs4*t66 - t53*t91 - t57*t92
+        - pid_lhs5*pm_jp01*t61 + f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
+        + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10
         + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-        - pid_lhs4*t66 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t61 - t53*t91
-        - t57*t92;
-    const h8_real out_Q_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
-    const h8_real out_Q_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
-    const h8_real out_Q_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11;
+    const h8_real out_Q_0 = pid_lhs0 - pid_lam0*pm_jphi0;
+    const h8_real out_Q_1 = pid_lhs1 - pid_lam1*pm_jphi1;
+    const h8_real out_Q_2 = pid_lhs2 - pid_lam2*pm_jphi2;
     const h8_real out_lam_0 = pid_lam0;
     const h8_real out_lam_1 = pid_lam1;
     const h8_real out_lam_2 = pid_lam2;
@@ -3607,15 +3608,15 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     const h8_real dphi_2 = dphi[2];
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -3625,43 +3626,43 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t8 = cos_phi[1]*platform_x;
     const h8_real t9 = H8_R(2.0)*sin_phi[1];
     const h8_real t10 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t11 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t10 - platform_z*t9 + t11 - t7
-        + t8;
+    const h8_real t11 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t11 + t8 - t7 + (H8_R(0.18))*cos_phi[1] - platform_y*t10
+        - platform_z*t9;
     const h8_real t12 = cos_phi[2]*platform_x;
     const h8_real t13 = H8_R(2.0)*sin_phi[2];
     const h8_real t14 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t14 - platform_z*t13 + t11 + t12
-        + t7;
+    const h8_real closure_3 = t11 + t12 + t7 + (H8_R(0.18))*cos_phi[2] + platform_y*t14
+        - platform_z*t13;
     const h8_real t15 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t16 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -3671,26 +3672,25 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     const h8_real t21 = H8_R(4.0)*platform_y;
     const h8_real t22 = sin_phi[0]*t21;
     const h8_real t23 = sin_phi[1]*t21;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t18
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t22 - cos_phi[2]*t23 - sin_phi[0]*t16
+        - sin_phi[0]*t17 - sin_phi[1]*t15 - sin_phi[1]*t17 - sin_phi[2]*t15 - sin_phi[2]*t16
+        - H8_R(8.0)*platform_y*t20 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t20
+        - H8_R(6.928203230275509)*sin_phi[0]*t12 - H8_R(6.928203230275509)*sin_phi[0]*t8
+        - cos_phi[0]*sin_phi[2]*t19 - cos_phi[2]*sin_phi[0]*t19
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t19
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t22
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t19
-        - H8_R(6.928203230275509)*cos_phi[2]*t20 - cos_phi[2]*t23
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t20
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t12
-        - sin_phi[0]*t16 - sin_phi[0]*t17 - H8_R(6.928203230275509)*sin_phi[0]*t8
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t15 - sin_phi[1]*t17
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t15 - sin_phi[2]*t16
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t18;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t24 = sin_phi[2]*t21;
@@ -3699,11 +3699,11 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     const h8_real t27 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t28 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t29 = platform_z*t28;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t25 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t28
-        + H8_R(0.3117691453623979)*sin_phi[2] + t23 - t24 - t26 - t29)
-        + closure_2*(-sin_phi[0]*t25 - t22 + t24 + t26 + t27)
-        + closure_3*(-sin_phi[0]*t28 + t22 - t23 + t27 + t29));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t23 - t24 - t26 - t29
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t25 + sin_phi[2]*t28)
+        + closure_2*(t24 + t26 + t27 - t22 - sin_phi[0]*t25)
+        + closure_3*(t22 + t27 + t29 - t23 - sin_phi[0]*t28));
     const h8_real t30 = (H8_R(0.18))*sin_phi[1];
     const h8_real t31 = (H8_R(0.18))*sin_phi[2];
     const h8_real t32 = H8_R(2.0)*platform_z;
@@ -3713,71 +3713,73 @@ int h8_parallel_energy(const h8_real phi[3], const h8_real dphi[3], h8_real ener
     const h8_real t36 = -cos_phi[2]*t32 - sin_phi[2]*t34;
     const h8_real t37 = H8_R(4.0)*cos_phi[0];
     const h8_real t38 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t39 = -platform_z*t37 - H8_R(0.54)*platform_z + H8_R(4.0)*t18 + t38;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t9 - t30 + t31 - t33 - t35 - t36)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t37 + (H8_R(0.36))*sin_phi[2] + t36 + t39)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t37 - H8_R(0.36)*sin_phi[1] + t33 + t35 - t39));
+    const h8_real t39 = t38 + H8_R(4.0)*t18 - H8_R(0.54)*platform_z - platform_z*t37;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t31 - t30 - t33 - t35 - t36
+        - cos_phi[2]*t9 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t36 + t39 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t37)
+        + closure_3*(t33 + t35 - t39 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t37));
     const h8_real t40 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t41 = H8_R(2.0)*platform_y;
     const h8_real t42 = cos_phi[2]*t41;
     const h8_real t43 = H8_R(3.4641016151377544)*t12;
-    const h8_real t44 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t45 = cos_phi[0]*t21 + (H8_R(0.54))*platform_y;
-    const h8_real t46 = cos_phi[1]*t41 + H8_R(3.4641016151377544)*t8;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t28 + H8_R(0.6235382907247958)*platform_x - t42 + t43 + t44 + t46)
-        + closure_2*(cos_phi[0]*t25 + H8_R(0.3117691453623979)*cos_phi[0] - t40 + t42 - t43 + t44
-        + t45) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t40 - t45
-        - t46 + H8_R(0.02805922308261581)));
+    const h8_real t44 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t45 = (H8_R(0.54))*platform_y + cos_phi[0]*t21;
+    const h8_real t46 = H8_R(3.4641016151377544)*t8 + cos_phi[1]*t41;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t43 + t44 + t46 - t42
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t28) + closure_2*(t42 + t44 + t45 - t40 - t43
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t25)
+        + closure_3*(H8_R(0.02805922308261581) - t40 - t45 - t46
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t47 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t47;
     const h8_real t48 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t48;
-    const h8_real t49 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t48 - t3;
+    const h8_real t49 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t49;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t10 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t10 + H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp12 = t48 - t9;
     const h8_real pm_jp20 = cos_phi[2] + t49;
-    const h8_real pm_jp21 = t14 + t47 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t13 + t48;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t38;
-    const h8_real pm_jphi1 = -cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t30;
-    const h8_real pm_jphi2 = -cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t31;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t14 + t47;
+    const h8_real pm_jp22 = t48 - t13;
+    const h8_real pm_jphi0 = -t38 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t30 - cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t31 - cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t50 = pm_jp11*pm_jp22;
     const h8_real t51 = pm_jp01*pm_jp12;
     const h8_real t52 = pm_jp02*pm_jp21;
-    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp01*pm_jp10*pm_jp22
-        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t52 + pm_jp20*t51;
+    const h8_real pm_det_jp = pm_jp00*t50 + pm_jp10*t52 + pm_jp20*t51 - pm_jp00*pm_jp12*pm_jp21
+        - pm_jp01*pm_jp10*pm_jp22 - pm_jp02*pm_jp11*pm_jp20;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     const h8_real t53 = dphi_0*pm_inv_det_jp*pm_jphi0;
     const h8_real t54 = dphi_1*pm_inv_det_jp*pm_jphi1;
     const h8_real t55 = dphi_2*pm_inv_det_jp*pm_jphi2;
-    const h8_real pm_dp0 = dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+    const h8_real pm_dp0 = -t50*t53 - t51*t55 - t52*t54
+        + dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t50*t53 - t51*t55 - t52*t54;
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t56 = pm_jp10*t53;
     const h8_real t57 = pm_jp20*t54;
     const h8_real t58 = pm_jp00*t55;
-    const h8_real pm_dp1 = -pm_jp00*pm_jp22*t54 - pm_jp02*pm_jp10*t55 + pm_jp02*t57
-        - pm_jp12*pm_jp20*t53 + pm_jp12*t58 + pm_jp22*t56;
-    const h8_real pm_dp2 = dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    const h8_real pm_dp1 = pm_jp02*t57 + pm_jp12*t58 + pm_jp22*t56 - pm_jp00*pm_jp22*t54
+        - pm_jp02*pm_jp10*t55 - pm_jp12*pm_jp20*t53;
+    const h8_real pm_dp2 = -pm_jp01*t57 - pm_jp11*t58 - pm_jp21*t56
+        + dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t57 - pm_jp11*t58 - pm_jp21*t56;
-    const h8_real out_energy_0 = (H8_R(0.25833333333333336))*(dphi_0*dphi_0)
-        + (H8_R(0.25833333333333336))*(dphi_1*dphi_1) + (H8_R(0.25833333333333336))*(dphi_2*dphi_2)
-        + (H8_R(1.875))*(pm_dp0*pm_dp0) + (H8_R(1.875))*(pm_dp1*pm_dp1)
-        + (H8_R(1.875))*(pm_dp2*pm_dp2);
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
+    const h8_real out_energy_0 = (H8_R(1.875))*(pm_dp0*pm_dp0) + (H8_R(1.875))*(pm_dp1*pm_dp1)
+        + (H8_R(1.875))*(pm_dp2*pm_dp2) + (H8_R(0.25833333333333336))*(dphi_0*dphi_0)
+        + (H8_R(0.25833333333333336))*(dphi_1*dphi_1) + (H8_R(0.25833333333333336))*(dphi_2*dphi_2);
     const h8_real out_energy_1 = (H8_R(36.7875))*platform_z_refined + (H8_R(6.3765))*sin_phi[0]
         + (H8_R(6.3765))*sin_phi[1] + (H8_R(6.3765))*sin_phi[2];
     if (!(isfinite(out_energy_0) && isfinite(out_energy_1))) return H8_E_OVERFLOW;
@@ -3823,15 +3825,15 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real f_tool_5 = (f_tool != NULL) ? f_tool[5] : H8_R(0.0);
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, q, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -3841,43 +3843,43 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = (H8_R(0.18))*cos_phi[1];
     const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t9 = cos_phi[1]*platform_x;
     const h8_real t10 = H8_R(2.0)*sin_phi[1];
     const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t12 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10;
     const h8_real t13 = (H8_R(0.18))*cos_phi[2];
     const h8_real t14 = cos_phi[2]*platform_x;
     const h8_real t15 = H8_R(2.0)*sin_phi[2];
     const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15;
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -3887,26 +3889,25 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t23 = H8_R(4.0)*platform_y;
     const h8_real t24 = sin_phi[0]*t23;
     const h8_real t25 = sin_phi[1]*t23;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t20
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t24 - cos_phi[2]*t25 - sin_phi[0]*t18
+        - sin_phi[0]*t19 - sin_phi[1]*t17 - sin_phi[1]*t19 - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(8.0)*platform_y*t22 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t22
+        - H8_R(6.928203230275509)*sin_phi[0]*t14 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - cos_phi[0]*sin_phi[2]*t21 - cos_phi[2]*sin_phi[0]*t21
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
-        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
-        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t26 = sin_phi[2]*t23;
@@ -3915,11 +3916,11 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t31 = platform_z*t30;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
-        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
-        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t27 + sin_phi[2]*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi[0]*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi[0]*t30));
     const h8_real t32 = (H8_R(0.18))*sin_phi[1];
     const h8_real t33 = (H8_R(0.18))*sin_phi[2];
     const h8_real t34 = H8_R(2.0)*platform_z;
@@ -3929,53 +3930,54 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
     const h8_real t39 = H8_R(4.0)*cos_phi[0];
     const h8_real t40 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t41 = t40 + H8_R(4.0)*t20 - H8_R(0.54)*platform_z - platform_z*t39;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38
+        - cos_phi[2]*t10 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t38 + t41 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t39)
+        + closure_3*(t35 + t37 - t41 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t39));
     const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t43 = H8_R(2.0)*platform_y;
     const h8_real t44 = cos_phi[2]*t43;
     const h8_real t45 = H8_R(3.4641016151377544)*t14;
-    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
-    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
-        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
-        - t48 + H8_R(0.02805922308261581)));
+    const h8_real t46 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t47 = (H8_R(0.54))*platform_y + cos_phi[0]*t23;
+    const h8_real t48 = H8_R(3.4641016151377544)*t9 + cos_phi[1]*t43;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t30) + closure_2*(t44 + t46 + t47 - t42 - t45
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t27)
+        + closure_3*(H8_R(0.02805922308261581) - t42 - t47 - t48
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t49 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t49;
     const h8_real t50 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t50;
-    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t50 - t3;
+    const h8_real t51 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t51;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
-    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t11 + H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp12 = t50 - t10;
     const h8_real pm_jp20 = cos_phi[2] + t51;
-    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t15 + t50;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
-    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
-    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t16 + t49;
+    const h8_real pm_jp22 = t50 - t15;
+    const h8_real pm_jphi0 = -t40 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t32 - cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t33 - cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t52 = pm_jp11*pm_jp22;
     const h8_real t53 = pm_jp01*pm_jp12;
     const h8_real t54 = pm_jp02*pm_jp21;
     const h8_real t55 = pm_jp12*pm_jp21;
     const h8_real t56 = pm_jp01*pm_jp22;
     const h8_real t57 = pm_jp02*pm_jp11;
-    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+    const h8_real pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56
         - pm_jp20*t57;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
@@ -3985,65 +3987,65 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t61 = dq_1*t60;
     const h8_real t62 = pm_inv_det_jp*pm_jphi2;
     const h8_real t63 = dq_2*t62;
-    const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        - t52*t59 - t53*t63 - t54*t61;
+    const h8_real pm_dp0 = -t52*t59 - t53*t63 - t54*t61
+        + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t64 = pm_jp10*pm_jp22;
     const h8_real t65 = pm_jp02*pm_jp20;
     const h8_real t66 = pm_jp00*pm_jp12;
     const h8_real t67 = pm_jp12*pm_jp20;
     const h8_real t68 = pm_jp00*pm_jp22;
     const h8_real t69 = pm_jp02*pm_jp10;
-    const h8_real pm_dp1 = t59*t64 - t59*t67 + t61*t65 - t61*t68 + t63*t66 - t63*t69;
+    const h8_real pm_dp1 = t59*t64 + t61*t65 + t63*t66 - t59*t67 - t61*t68 - t63*t69;
     const h8_real t70 = pm_jp10*pm_jp21;
     const h8_real t71 = pm_jp01*pm_jp20;
     const h8_real t72 = pm_jp00*pm_jp11;
-    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-        - t59*t70 - t61*t71 - t63*t72;
+    const h8_real pm_dp2 = -t59*t70 - t61*t71 - t63*t72
+        + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real t73 = (dq_0*dq_0);
     const h8_real t74 = (pm_dp0*pm_dp0);
     const h8_real t75 = (pm_dp1*pm_dp1);
     const h8_real t76 = (pm_dp2*pm_dp2);
     const h8_real t77 = H8_R(2.0)*t74 + H8_R(2.0)*t75 + H8_R(2.0)*t76;
-    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t73 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
-        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77;
+    const h8_real pm_vp0 = t77 - H8_R(0.18)*cos_phi[0]*t73 + platform_x_refined*t2*t73
+        + platform_z_refined*t3*t73 - dq_0*pm_dp2*t39 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0];
     const h8_real t78 = (dq_1*dq_1);
     const h8_real t79 = H8_R(4.0)*pm_dp2;
     const h8_real t80 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t79 - cos_phi[1]*platform_x_refined*t78
-        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t80 + platform_y_refined*t11*t78 + sin_phi[1]*t50*t78
-        - t7*t78 + t77;
+    const h8_real pm_vp1 = t77 - t7*t78 + dq_1*sin_phi[1]*t80 + platform_y_refined*t11*t78
+        + sin_phi[1]*t50*t78 - cos_phi[1]*dq_1*t79 - cos_phi[1]*platform_x_refined*t78
+        - dq_1*pm_dp0*t10;
     const h8_real t81 = (dq_2*dq_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t79 - cos_phi[2]*platform_x_refined*t81
-        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t80 - platform_y_refined*t16*t81
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t81 - t13*t81 + H8_R(2.0)*t74 + H8_R(2.0)*t75
-        + H8_R(2.0)*t76;
+    const h8_real pm_vp2 = H8_R(2.0)*t74 + H8_R(2.0)*t75 + H8_R(2.0)*t76 - t13*t81
+        - cos_phi[2]*dq_2*t79 - cos_phi[2]*platform_x_refined*t81 - dq_2*pm_dp0*t15
+        - dq_2*sin_phi[2]*t80 - platform_y_refined*t16*t81
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t81;
     const h8_real t82 = pm_inv_det_jp*pm_vp2;
     const h8_real t83 = pm_inv_det_jp*pm_vp1;
     const h8_real t84 = pm_inv_det_jp*pm_vp0;
     const h8_real t85 = ddq_0*t58;
     const h8_real t86 = ddq_1*t60;
     const h8_real t87 = ddq_2*t62;
-    const h8_real pm_ddp0 = ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+    const h8_real pm_ddp0 = -t52*t84 - t52*t85 - t53*t82 - t53*t87 - t54*t83 - t54*t86
+        + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+        + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 + ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t84
-        - t52*t85 - t53*t82 - t53*t87 - t54*t83 - t54*t86;
+        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t88 = pm_jp00*t82;
     const h8_real t89 = pm_jp20*t83;
     const h8_real t90 = pm_jp10*t84;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89
-        - pm_jp12*pm_jp20*t84 + pm_jp12*t88 + pm_jp22*t90 + t64*t85 + t65*t86 + t66*t87 - t67*t85
-        - t68*t86 - t69*t87;
-    const h8_real pm_ddp2 = ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    const h8_real pm_ddp1 = pm_jp02*t89 + pm_jp12*t88 + pm_jp22*t90 + t64*t85 + t65*t86 + t66*t87
+        - t67*t85 - t68*t86 - t69*t87 - pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82
+        - pm_jp12*pm_jp20*t84;
+    const h8_real pm_ddp2 = -pm_jp01*t89 - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87
+        + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 + ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89
-        - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87;
+        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     h8_real cos_rn_theta[5], sin_rn_theta[5];
     h8_sincos_n(5, q + 3, cos_rn_theta, sin_rn_theta);
-    const h8_real rn_dv0_z = pm_ddp2 + H8_R(9.81);
+    const h8_real rn_dv0_z = H8_R(9.81) + pm_ddp2;
     const h8_real rn_dv1_x = cos_rn_theta[0]*pm_ddp0 + pm_ddp1*sin_rn_theta[0];
     const h8_real rn_dv1_y = cos_rn_theta[0]*pm_ddp1 - pm_ddp0*sin_rn_theta[0];
     const h8_real rn_F1_x = H8_R(2.0)*rn_dv1_x;
@@ -4061,31 +4063,31 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t93 = (dq_4*dq_4);
     const h8_real t94 = (rn_w2_y*rn_w2_y);
     const h8_real rn_dvc2_x = rn_dv2_x - H8_R(0.155)*t93 - H8_R(0.155)*t94;
-    const h8_real rn_dvc2_y = (H8_R(0.155))*ddq_4 + rn_dv2_y + (H8_R(0.155))*rn_w2_x*rn_w2_y;
-    const h8_real rn_dvc2_z = (H8_R(0.155))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.155)*rn_dw2_y;
+    const h8_real rn_dvc2_y = rn_dv2_y + (H8_R(0.155))*ddq_4 + (H8_R(0.155))*rn_w2_x*rn_w2_y;
+    const h8_real rn_dvc2_z = -rn_dv1_y - H8_R(0.155)*rn_dw2_y + (H8_R(0.155))*dq_4*rn_w2_x;
     const h8_real rn_F2_x = (H8_R(1.6))*rn_dvc2_x;
     const h8_real rn_F2_y = (H8_R(1.6))*rn_dvc2_y;
     const h8_real rn_F2_z = (H8_R(1.6))*rn_dvc2_z;
     const h8_real rn_N2_x = (H8_R(0.001))*rn_dw2_x;
     const h8_real t95 = (H8_R(0.0125))*rn_w2_x;
-    const h8_real rn_N2_y = -dq_4*t95 + (H8_R(0.0135))*rn_dw2_y;
+    const h8_real rn_N2_y = (H8_R(0.0135))*rn_dw2_y - dq_4*t95;
     const h8_real rn_N2_z = (H8_R(0.0135))*ddq_4 + rn_w2_y*t95;
     const h8_real t96 = (H8_R(0.31))*sin_rn_theta[2];
     const h8_real t97 = rn_w2_y*sin_rn_theta[2];
     const h8_real t98 = (H8_R(0.31))*cos_rn_theta[2];
     const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + ddq_4*t96 + rn_dv2_y*sin_rn_theta[2]
-        + (H8_R(0.31))*rn_w2_x*t97 - t93*t98 - t94*t98;
+        - t93*t98 - t94*t98 + (H8_R(0.31))*rn_w2_x*t97;
     const h8_real t99 = cos_rn_theta[2]*rn_w2_x;
-    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y + ddq_4*t98 - rn_dv2_x*sin_rn_theta[2]
-        + (H8_R(0.31))*rn_w2_y*t99 + t93*t96 + t94*t96;
-    const h8_real rn_dv3_z = (H8_R(0.31))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
+    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y + ddq_4*t98 + t93*t96 + t94*t96
+        - rn_dv2_x*sin_rn_theta[2] + (H8_R(0.31))*rn_w2_y*t99;
+    const h8_real rn_dv3_z = -rn_dv1_y - H8_R(0.31)*rn_dw2_y + (H8_R(0.31))*dq_4*rn_w2_x;
     const h8_real rn_w3_x = t97 + t99;
     const h8_real t100 = cos_rn_theta[2]*rn_w2_y;
     const h8_real t101 = rn_w2_x*sin_rn_theta[2];
     const h8_real rn_w3_y = t100 - t101;
     const h8_real rn_w3_z = dq_4 + dq_5;
-    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x + dq_5*t100 - dq_5*t101
-        + rn_dw2_y*sin_rn_theta[2];
+    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x + dq_5*t100 + rn_dw2_y*sin_rn_theta[2]
+        - dq_5*t101;
     const h8_real rn_dw3_y = cos_rn_theta[2]*rn_dw2_y - dq_5*t97 - dq_5*t99
         - rn_dw2_x*sin_rn_theta[2];
     const h8_real rn_dw3_z = ddq_4 + ddq_5;
@@ -4106,21 +4108,20 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t107 = cos_rn_theta[3]*rn_w3_x;
     const h8_real t108 = (H8_R(0.37))*rn_w3_y;
     const h8_real t109 = rn_w3_z*sin_rn_theta[3];
-    const h8_real rn_dv4_x = cos_rn_theta[3]*rn_dv3_x + (H8_R(0.37))*cos_rn_theta[3]*rn_dw3_z
-        + rn_dv3_z*sin_rn_theta[3] - H8_R(0.37)*t106 - t107*t108 - t108*t109;
+    const h8_real rn_dv4_x = -H8_R(0.37)*t106 + cos_rn_theta[3]*rn_dv3_x + rn_dv3_z*sin_rn_theta[3]
+        - t107*t108 - t108*t109 + (H8_R(0.37))*cos_rn_theta[3]*rn_dw3_z;
     const h8_real t110 = cos_rn_theta[3]*rn_dw3_x;
     const h8_real t111 = rn_dw3_z*sin_rn_theta[3];
     const h8_real t112 = cos_rn_theta[3]*rn_w3_z;
-    const h8_real rn_dv4_y = cos_rn_theta[3]*rn_dv3_z - rn_dv3_x*sin_rn_theta[3]
-        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3] - t108*t112 - H8_R(0.37)*t110
-        - H8_R(0.37)*t111;
+    const h8_real rn_dv4_y = -H8_R(0.37)*t110 - H8_R(0.37)*t111 + cos_rn_theta[3]*rn_dv3_z
+        - rn_dv3_x*sin_rn_theta[3] - t108*t112 + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3];
     const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t103 - H8_R(0.37)*t104;
     const h8_real rn_w4_x = t107 + t109;
     const h8_real t113 = rn_w3_x*sin_rn_theta[3];
     const h8_real rn_w4_y = t112 - t113;
     const h8_real rn_w4_z = dq_6 - rn_w3_y;
-    const h8_real rn_dw4_x = dq_6*t112 - dq_6*t113 + t110 + t111;
-    const h8_real rn_dw4_y = cos_rn_theta[3]*rn_dw3_z - dq_6*t107 - dq_6*t109 - t106;
+    const h8_real rn_dw4_x = t110 + t111 + dq_6*t112 - dq_6*t113;
+    const h8_real rn_dw4_y = -t106 + cos_rn_theta[3]*rn_dw3_z - dq_6*t107 - dq_6*t109;
     const h8_real rn_dw4_z = ddq_6 - rn_dw3_y;
     const h8_real t114 = (H8_R(0.02))*rn_w4_z;
     const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t114;
@@ -4143,8 +4144,8 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t119 = rn_w4_x*sin_rn_theta[4];
     const h8_real rn_w5_y = t118 - t119;
     const h8_real rn_w5_z = dq_7 - rn_w4_y;
-    const h8_real rn_dw5_x = cos_rn_theta[4]*rn_dw4_x + dq_7*t118 - dq_7*t119
-        + rn_dw4_z*sin_rn_theta[4];
+    const h8_real rn_dw5_x = cos_rn_theta[4]*rn_dw4_x + dq_7*t118 + rn_dw4_z*sin_rn_theta[4]
+        - dq_7*t119;
     const h8_real rn_dw5_y = cos_rn_theta[4]*rn_dw4_z - dq_7*t116 - dq_7*t117
         - rn_dw4_x*sin_rn_theta[4];
     const h8_real rn_dw5_z = ddq_7 - rn_dw4_y;
@@ -4159,19 +4160,19 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t120 = (H8_R(0.0009))*rn_w5_x;
     const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - rn_w5_z*t120;
     const h8_real rn_N5_z = (H8_R(0.0011))*rn_dw5_z + rn_w5_y*t120;
-    const h8_real rn_f5_x = -f_tool_0 + rn_F5_x;
-    const h8_real rn_f5_y = -f_tool_1 + rn_F5_y;
-    const h8_real rn_f5_z = -f_tool_2 + rn_F5_z;
-    const h8_real rn_n5_x = -f_tool_3 + rn_N5_x;
-    const h8_real rn_n5_y = (H8_R(0.14))*f_tool_2 - f_tool_4 - H8_R(0.07)*rn_F5_z + rn_N5_y;
-    const h8_real rn_n5_z = -H8_R(0.14)*f_tool_1 - f_tool_5 + (H8_R(0.07))*rn_F5_y + rn_N5_z;
-    const h8_real rn_f4_x = cos_rn_theta[4]*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta[4];
+    const h8_real rn_f5_x = rn_F5_x - f_tool_0;
+    const h8_real rn_f5_y = rn_F5_y - f_tool_1;
+    const h8_real rn_f5_z = rn_F5_z - f_tool_2;
+    const h8_real rn_n5_x = rn_N5_x - f_tool_3;
+    const h8_real rn_n5_y = rn_N5_y - f_tool_4 - H8_R(0.07)*rn_F5_z + (H8_R(0.14))*f_tool_2;
+    const h8_real rn_n5_z = rn_N5_z - f_tool_5 - H8_R(0.14)*f_tool_1 + (H8_R(0.07))*rn_F5_y;
+    const h8_real rn_f4_x = rn_F4_x + cos_rn_theta[4]*rn_f5_x - rn_f5_y*sin_rn_theta[4];
     const h8_real rn_f4_y = rn_F4_y - rn_f5_z;
-    const h8_real rn_f4_z = cos_rn_theta[4]*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta[4];
-    const h8_real rn_n4_x = cos_rn_theta[4]*rn_n5_x - H8_R(0.02)*rn_F4_y + rn_N4_x
+    const h8_real rn_f4_z = rn_F4_z + cos_rn_theta[4]*rn_f5_y + rn_f5_x*sin_rn_theta[4];
+    const h8_real rn_n4_x = rn_N4_x - H8_R(0.02)*rn_F4_y + cos_rn_theta[4]*rn_n5_x
         - rn_n5_y*sin_rn_theta[4];
-    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
-    const h8_real rn_n4_z = cos_rn_theta[4]*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta[4];
+    const h8_real rn_n4_y = rn_N4_y - rn_n5_z + (H8_R(0.02))*rn_F4_x;
+    const h8_real rn_n4_z = rn_N4_z + cos_rn_theta[4]*rn_n5_y + rn_n5_x*sin_rn_theta[4];
     const h8_real t121 = cos_rn_theta[3]*rn_f4_x;
     const h8_real t122 = rn_f4_y*sin_rn_theta[3];
     const h8_real rn_f3_x = rn_F3_x + t121 - t122;
@@ -4179,31 +4180,31 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t123 = cos_rn_theta[3]*rn_f4_y;
     const h8_real t124 = rn_f4_x*sin_rn_theta[3];
     const h8_real rn_f3_z = rn_F3_z + t123 + t124;
-    const h8_real rn_n3_x = cos_rn_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
-        - rn_n4_y*sin_rn_theta[3] - H8_R(0.37)*t123 - H8_R(0.37)*t124;
+    const h8_real rn_n3_x = rn_N3_x - H8_R(0.37)*t123 - H8_R(0.37)*t124 - H8_R(0.185)*rn_F3_z
+        + cos_rn_theta[3]*rn_n4_x - rn_n4_y*sin_rn_theta[3];
     const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
-    const h8_real rn_n3_z = cos_rn_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
-        + rn_n4_x*sin_rn_theta[3] + (H8_R(0.37))*t121 - H8_R(0.37)*t122;
-    const h8_real rn_f2_x = cos_rn_theta[2]*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta[2];
+    const h8_real rn_n3_z = rn_N3_z - H8_R(0.37)*t122 + (H8_R(0.37))*t121 + (H8_R(0.185))*rn_F3_x
+        + cos_rn_theta[3]*rn_n4_y + rn_n4_x*sin_rn_theta[3];
+    const h8_real rn_f2_x = rn_F2_x + cos_rn_theta[2]*rn_f3_x - rn_f3_y*sin_rn_theta[2];
     const h8_real t125 = cos_rn_theta[2]*rn_f3_y;
     const h8_real t126 = rn_f3_x*sin_rn_theta[2];
     const h8_real rn_f2_y = rn_F2_y + t125 + t126;
     const h8_real rn_f2_z = rn_F2_z + rn_f3_z;
-    const h8_real rn_n2_x = cos_rn_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta[2];
-    const h8_real rn_n2_y = cos_rn_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
-        - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[2];
-    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t125
-        + (H8_R(0.31))*t126;
-    const h8_real rn_f1_x = cos_rn_theta[1]*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta[1];
+    const h8_real rn_n2_x = rn_N2_x + cos_rn_theta[2]*rn_n3_x - rn_n3_y*sin_rn_theta[2];
+    const h8_real rn_n2_y = rn_N2_y - H8_R(0.31)*rn_f3_z - H8_R(0.155)*rn_F2_z
+        + cos_rn_theta[2]*rn_n3_y + rn_n3_x*sin_rn_theta[2];
+    const h8_real rn_n2_z = rn_N2_z + rn_n3_z + (H8_R(0.31))*t125 + (H8_R(0.31))*t126
+        + (H8_R(0.155))*rn_F2_y;
+    const h8_real rn_f1_x = rn_F1_x + cos_rn_theta[1]*rn_f2_x - rn_f2_y*sin_rn_theta[1];
     const h8_real rn_f1_y = rn_F1_y - rn_f2_z;
-    const h8_real rn_f1_z = cos_rn_theta[1]*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta[1];
-    const h8_real rn_n1_z = cos_rn_theta[1]*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta[1];
-    const h8_real pid_lhs0 = (H8_R(6.3765))*cos_phi[0] + (H8_R(0.5166666666666667))*ddq_0;
-    const h8_real pid_lhs1 = (H8_R(6.3765))*cos_phi[1] + (H8_R(0.5166666666666667))*ddq_1;
-    const h8_real pid_lhs2 = (H8_R(6.3765))*cos_phi[2] + (H8_R(0.5166666666666667))*ddq_2;
+    const h8_real rn_f1_z = rn_F1_z + cos_rn_theta[1]*rn_f2_y + rn_f2_x*sin_rn_theta[1];
+    const h8_real rn_n1_z = rn_N1_z + cos_rn_theta[1]*rn_n2_y + rn_n2_x*sin_rn_theta[1];
+    const h8_real pid_lhs0 = (H8_R(0.5166666666666667))*ddq_0 + (H8_R(6.3765))*cos_phi[0];
+    const h8_real pid_lhs1 = (H8_R(0.5166666666666667))*ddq_1 + (H8_R(6.3765))*cos_phi[1];
+    const h8_real pid_lhs2 = (H8_R(0.5166666666666667))*ddq_2 + (H8_R(6.3765))*cos_phi[2];
     const h8_real pid_lhs3 = (H8_R(3.75))*pm_ddp0;
     const h8_real pid_lhs4 = (H8_R(3.75))*pm_ddp1;
-    const h8_real pid_lhs5 = (H8_R(3.75))*pm_ddp2 + H8_R(36.7875);
+    const h8_real pid_lhs5 = H8_R(36.7875) + (H8_R(3.75))*pm_ddp2;
     const h8_real t127 = pid_lhs3*pm_inv_det_jp;
     const h8_real t128 = pid_lhs4*pm_inv_det_jp;
     const h8_real t129 = pm_jp22*t128;
@@ -4216,28 +4217,30 @@ int h8_id(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], const h
     const h8_real t136 = pm_inv_det_jp*sin_rn_theta[0];
     const h8_real t137 = rn_f1_x*t136;
     const h8_real t138 = rn_f1_y*t136;
-    const h8_real pid_lam0 = cos_rn_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+    const h8_real pid_lam0 = -pm_jp10*t129 - t127*t55 - t130*t131 - t131*t132 - t134*t64 - t135*t55
+        - t137*t64 - t138*t52 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22
+        + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21
+        + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+        + cos_rn_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
         + cos_rn_theta[0]*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
         + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta[0]
-        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta[0] - pm_jp10*t129 - t127*t55
-        - t130*t131 - t131*t132 - t134*t64 - t135*t55 - t137*t64 - t138*t52;
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta[0];
     const h8_real t139 = pm_jp00*pm_jp21;
-    const h8_real pid_lam1 = pm_jp00*t129 - pm_jp02*pm_jp20*t128 + t127*t54 - t127*t56 - t130*t139
-        + t130*t71 - t132*t139 + t132*t71 - t134*t65 + t134*t68 + t135*t54 - t135*t56 - t137*t65
-        + t137*t68 - t138*t54 + t138*t56;
+    const h8_real pid_lam1 = pm_jp00*t129 + t127*t54 + t130*t71 + t132*t71 + t134*t68 + t135*t54
+        + t137*t68 + t138*t56 - t127*t56 - t130*t139 - t132*t139 - t134*t65 - t135*t56 - t137*t65
+        - t138*t54 - pm_jp02*pm_jp20*t128;
     const h8_real t140 = pm_jp01*pm_jp10;
-    const h8_real pid_lam2 = cos_rn_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+    const h8_real pid_lam2 = -t127*t57 - t128*t66 - t130*t140 - t132*t140 - t134*t66 - t135*t57
+        - t137*t66 - t138*t53 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12
+        + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11
+        + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+        + cos_rn_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
         + cos_rn_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
         + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta[0]
-        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta[0] - t127*t57 - t128*t66 - t130*t140
-        - t132*t140 - t134*t66 - t135*t57 - t137*t66 - t138*t53;
-    const h8_real out_tau_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
-    const h8_real out_tau_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
-    const h8_real out_tau_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta[0];
+    const h8_real out_tau_0 = pid_lhs0 - pid_lam0*pm_jphi0;
+    const h8_real out_tau_1 = pid_lhs1 - pid_lam1*pm_jphi1;
+    const h8_real out_tau_2 = pid_lhs2 - pid_lam2*pm_jphi2;
     const h8_real out_tau_3 = rn_n1_z;
     const h8_real out_tau_4 = rn_n2_z;
     const h8_real out_tau_5 = rn_n3_z;
@@ -4267,29 +4270,29 @@ int h8_serial_mass_matrix(const h8_real theta[5], h8_real M[25])
     const h8_real t0 = (H8_R(0.042))*cos_cr_theta[3];
     const h8_real cr_hc4_x = t0;
     const h8_real t1 = (H8_R(0.042))*sin_cr_theta[3];
-    const h8_real cr_hc4_z = t1 + H8_R(0.016);
+    const h8_real cr_hc4_z = H8_R(0.016) + t1;
     const h8_real t2 = (cos_cr_theta[3]*cos_cr_theta[3]);
     const h8_real t3 = (sin_cr_theta[3]*sin_cr_theta[3]);
-    const h8_real cr_Jc4_00 = (H8_R(0.0002))*t2 + (H8_R(0.00404))*t3 + H8_R(0.00122);
+    const h8_real cr_Jc4_00 = H8_R(0.00122) + (H8_R(0.0002))*t2 + (H8_R(0.00404))*t3;
     const h8_real cr_Jc4_02 = -H8_R(0.00384)*cos_cr_theta[3]*sin_cr_theta[3];
-    const h8_real cr_Jc4_22 = (H8_R(0.00404))*t2 + (H8_R(0.0002))*t3 + H8_R(0.0006);
+    const h8_real cr_Jc4_22 = H8_R(0.0006) + (H8_R(0.0002))*t3 + (H8_R(0.00404))*t2;
     const h8_real t4 = cos_cr_theta[2]*cr_hc4_x;
     const h8_real cr_hc3_x = t4;
-    const h8_real cr_hc3_y = -cr_hc4_z + H8_R(-0.777);
+    const h8_real cr_hc3_y = H8_R(-0.777) - cr_hc4_z;
     const h8_real t5 = cr_hc4_x*sin_cr_theta[2];
     const h8_real cr_hc3_z = t5;
     const h8_real t6 = (sin_cr_theta[2]*sin_cr_theta[2]);
     const h8_real t7 = (cos_cr_theta[2]*cos_cr_theta[2]);
-    const h8_real t8 = (H8_R(0.74))*cr_hc4_z + H8_R(0.256075);
-    const h8_real cr_Jc3_00 = cr_Jc4_00*t7 + (H8_R(0.00526))*t6 + t8;
+    const h8_real t8 = H8_R(0.256075) + (H8_R(0.74))*cr_hc4_z;
+    const h8_real cr_Jc3_00 = t8 + (H8_R(0.00526))*t6 + cr_Jc4_00*t7;
     const h8_real t9 = cos_cr_theta[2]*cr_Jc4_02;
-    const h8_real cr_Jc3_01 = (H8_R(0.37))*cos_cr_theta[2]*cr_hc4_x - t9;
+    const h8_real cr_Jc3_01 = -t9 + (H8_R(0.37))*cos_cr_theta[2]*cr_hc4_x;
     const h8_real t10 = cos_cr_theta[2]*sin_cr_theta[2];
-    const h8_real cr_Jc3_02 = cr_Jc4_00*t10 - H8_R(0.00526)*t10;
-    const h8_real cr_Jc3_11 = cr_Jc4_22 + H8_R(0.0009);
+    const h8_real cr_Jc3_02 = -H8_R(0.00526)*t10 + cr_Jc4_00*t10;
+    const h8_real cr_Jc3_11 = H8_R(0.0009) + cr_Jc4_22;
     const h8_real t11 = cr_Jc4_02*sin_cr_theta[2];
-    const h8_real cr_Jc3_12 = (H8_R(0.37))*cr_hc4_x*sin_cr_theta[2] - t11;
-    const h8_real cr_Jc3_22 = cr_Jc4_00*t6 + (H8_R(0.00526))*t7 + t8;
+    const h8_real cr_Jc3_12 = -t11 + (H8_R(0.37))*cr_hc4_x*sin_cr_theta[2];
+    const h8_real cr_Jc3_22 = t8 + (H8_R(0.00526))*t7 + cr_Jc4_00*t6;
     const h8_real t12 = cos_cr_theta[1]*cr_hc3_x;
     const h8_real t13 = cr_hc3_y*sin_cr_theta[1];
     const h8_real t14 = t12 - t13;
@@ -4299,13 +4302,13 @@ int h8_serial_mass_matrix(const h8_real theta[5], h8_real M[25])
     const h8_real t19 = (sin_cr_theta[1]*sin_cr_theta[1]);
     const h8_real t20 = cos_cr_theta[1]*sin_cr_theta[1];
     const h8_real t21 = H8_R(2.0)*cr_Jc3_01*t20;
-    const h8_real cr_Jc2_00 = cr_Jc3_00*t18 + cr_Jc3_11*t19 - t21 + H8_R(0.001);
-    const h8_real cr_Jc2_01 = cos_cr_theta[1]*cr_Jc3_00*sin_cr_theta[1] + cr_Jc3_01*t18
-        - cr_Jc3_01*t19 - cr_Jc3_11*t20 - H8_R(0.31)*t15 - H8_R(0.31)*t16;
+    const h8_real cr_Jc2_00 = H8_R(0.001) - t21 + cr_Jc3_00*t18 + cr_Jc3_11*t19;
+    const h8_real cr_Jc2_01 = -H8_R(0.31)*t15 - H8_R(0.31)*t16 + cr_Jc3_01*t18 - cr_Jc3_01*t19
+        - cr_Jc3_11*t20 + cos_cr_theta[1]*cr_Jc3_00*sin_cr_theta[1];
     const h8_real t22 = cr_Jc3_12*sin_cr_theta[1];
-    const h8_real cr_Jc2_02 = cos_cr_theta[1]*cr_Jc3_02 - H8_R(0.31)*cr_hc3_z - t22;
-    const h8_real t23 = (H8_R(0.62))*t12 - H8_R(0.62)*t13 + H8_R(0.32102);
-    const h8_real cr_Jc2_11 = cr_Jc3_00*t19 + cr_Jc3_11*t18 + t21 + t23;
+    const h8_real cr_Jc2_02 = -t22 - H8_R(0.31)*cr_hc3_z + cos_cr_theta[1]*cr_Jc3_02;
+    const h8_real t23 = H8_R(0.32102) - H8_R(0.62)*t13 + (H8_R(0.62))*t12;
+    const h8_real cr_Jc2_11 = t21 + t23 + cr_Jc3_00*t19 + cr_Jc3_11*t18;
     const h8_real t24 = cos_cr_theta[1]*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta[1];
     const h8_real cr_Jc2_12 = t24;
     const h8_real cr_Jc2_22 = cr_Jc3_22 + t23;
@@ -4314,22 +4317,22 @@ int h8_serial_mass_matrix(const h8_real theta[5], h8_real M[25])
     const h8_real t29 = cos_cr_theta[0]*sin_cr_theta[0];
     const h8_real t30 = H8_R(2.0)*cr_Jc2_01*t29;
     const h8_real t32 = cos_cr_theta[0]*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta[0];
-    const h8_real cr_Jc1_22 = cr_Jc2_00*t28 + cr_Jc2_11*t27 + t30 + H8_R(0.0036);
+    const h8_real cr_Jc1_22 = H8_R(0.0036) + t30 + cr_Jc2_00*t28 + cr_Jc2_11*t27;
     const h8_real cr_n1_2_z = t32;
     const h8_real cr_f2_3_y = t14;
-    const h8_real cr_n2_3_x = cos_cr_theta[1]*cr_Jc3_02 - t22;
+    const h8_real cr_n2_3_x = -t22 + cos_cr_theta[1]*cr_Jc3_02;
     const h8_real cr_n2_3_y = t24;
     const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
     const h8_real cr_n1_3_z = cos_cr_theta[0]*cr_n2_3_y + cr_n2_3_x*sin_cr_theta[0];
     const h8_real cr_f3_4_x = -t5;
     const h8_real cr_f3_4_z = t4;
-    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z + t9;
-    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t11;
+    const h8_real cr_n3_4_x = t9 - H8_R(0.37)*cr_f3_4_z;
+    const h8_real cr_n3_4_z = t11 + (H8_R(0.37))*cr_f3_4_x;
     const h8_real cr_f2_4_y = cr_f3_4_x*sin_cr_theta[1];
     const h8_real cr_n2_4_x = cos_cr_theta[1]*cr_n3_4_x + cr_Jc4_22*sin_cr_theta[1];
-    const h8_real cr_n2_4_y = -cos_cr_theta[1]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
-        + cr_n3_4_x*sin_cr_theta[1];
-    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_n2_4_y = -H8_R(0.31)*cr_f3_4_z + cr_n3_4_x*sin_cr_theta[1]
+        - cos_cr_theta[1]*cr_Jc4_22;
+    const h8_real cr_n2_4_z = cr_n3_4_z + (H8_R(0.31))*cr_f2_4_y;
     const h8_real cr_n1_4_z = cos_cr_theta[0]*cr_n2_4_y + cr_n2_4_x*sin_cr_theta[0];
     const h8_real cr_f4_5_x = -t1;
     const h8_real cr_f4_5_z = t0;
@@ -4337,10 +4340,10 @@ int h8_serial_mass_matrix(const h8_real theta[5], h8_real M[25])
     const h8_real cr_f3_5_z = cr_f4_5_x*sin_cr_theta[2];
     const h8_real cr_n3_5_x = -H8_R(0.37)*cr_f3_5_z + (H8_R(0.00404))*sin_cr_theta[2];
     const h8_real cr_n3_5_z = -H8_R(0.00404)*cos_cr_theta[2] + (H8_R(0.37))*cr_f3_5_x;
-    const h8_real cr_f2_5_y = -cos_cr_theta[1]*cr_f4_5_z + cr_f3_5_x*sin_cr_theta[1];
+    const h8_real cr_f2_5_y = cr_f3_5_x*sin_cr_theta[1] - cos_cr_theta[1]*cr_f4_5_z;
     const h8_real cr_n2_5_x = cos_cr_theta[1]*cr_n3_5_x;
     const h8_real cr_n2_5_y = -H8_R(0.31)*cr_f3_5_z + cr_n3_5_x*sin_cr_theta[1];
-    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_n2_5_z = cr_n3_5_z + (H8_R(0.31))*cr_f2_5_y;
     const h8_real cr_n1_5_z = cos_cr_theta[0]*cr_n2_5_y + cr_n2_5_x*sin_cr_theta[0];
     const h8_real out_M_0 = cr_Jc1_22;
     const h8_real out_M_1 = cr_n1_2_z;
@@ -4428,11 +4431,11 @@ int h8_serial_gravity(const h8_real theta[5], h8_real g[5])
     const h8_real rn_F5_z = -H8_R(0.6)*rn_dv4_y;
     const h8_real rn_n5_y = -H8_R(0.07)*rn_F5_z;
     const h8_real rn_n5_z = (H8_R(0.07))*rn_F5_y;
-    const h8_real rn_f4_x = cos_rn_theta[3]*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta[3];
+    const h8_real rn_f4_x = rn_F4_x + cos_rn_theta[3]*rn_F5_x - rn_F5_y*sin_rn_theta[3];
     const h8_real rn_f4_y = rn_F4_y - rn_F5_z;
-    const h8_real rn_f4_z = cos_rn_theta[3]*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta[3];
+    const h8_real rn_f4_z = rn_F4_z + cos_rn_theta[3]*rn_F5_y + rn_F5_x*sin_rn_theta[3];
     const h8_real rn_n4_x = -H8_R(0.02)*rn_F4_y - rn_n5_y*sin_rn_theta[3];
-    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x - rn_n5_z;
+    const h8_real rn_n4_y = -rn_n5_z + (H8_R(0.02))*rn_F4_x;
     const h8_real rn_n4_z = cos_rn_theta[3]*rn_n5_y;
     const h8_real t0 = cos_rn_theta[2]*rn_f4_x;
     const h8_real t1 = rn_f4_y*sin_rn_theta[2];
@@ -4441,15 +4444,15 @@ int h8_serial_gravity(const h8_real theta[5], h8_real g[5])
     const h8_real t2 = cos_rn_theta[2]*rn_f4_y;
     const h8_real t3 = rn_f4_x*sin_rn_theta[2];
     const h8_real rn_f3_z = t2 + t3;
-    const h8_real rn_n3_x = cos_rn_theta[2]*rn_n4_x - rn_n4_y*sin_rn_theta[2] - H8_R(0.37)*t2
-        - H8_R(0.37)*t3;
-    const h8_real rn_n3_z = cos_rn_theta[2]*rn_n4_y + (H8_R(0.185))*rn_F3_x
-        + rn_n4_x*sin_rn_theta[2] + (H8_R(0.37))*t0 - H8_R(0.37)*t1;
+    const h8_real rn_n3_x = -H8_R(0.37)*t2 - H8_R(0.37)*t3 + cos_rn_theta[2]*rn_n4_x
+        - rn_n4_y*sin_rn_theta[2];
+    const h8_real rn_n3_z = -H8_R(0.37)*t1 + (H8_R(0.37))*t0 + (H8_R(0.185))*rn_F3_x
+        + cos_rn_theta[2]*rn_n4_y + rn_n4_x*sin_rn_theta[2];
     const h8_real t4 = cos_rn_theta[1]*rn_f3_y;
     const h8_real t5 = rn_f3_x*sin_rn_theta[1];
     const h8_real rn_n2_x = cos_rn_theta[1]*rn_n3_x + rn_n4_z*sin_rn_theta[1];
-    const h8_real rn_n2_y = -cos_rn_theta[1]*rn_n4_z - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[1];
-    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_n3_z + (H8_R(0.31))*t4 + (H8_R(0.31))*t5;
+    const h8_real rn_n2_y = -H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[1] - cos_rn_theta[1]*rn_n4_z;
+    const h8_real rn_n2_z = rn_n3_z + (H8_R(0.31))*t4 + (H8_R(0.31))*t5 + (H8_R(0.155))*rn_F2_y;
     const h8_real rn_n1_z = cos_rn_theta[0]*rn_n2_y + rn_n2_x*sin_rn_theta[0];
     const h8_real out_g_0 = rn_n1_z;
     const h8_real out_g_1 = rn_n2_z;
@@ -4484,9 +4487,9 @@ int h8_serial_nle(const h8_real theta[5], const h8_real dtheta[5], const h8_real
     const h8_real base_acc_2 = base_acc[2];
     h8_real cos_rn_theta[5], sin_rn_theta[5];
     h8_sincos_n(5, theta, cos_rn_theta, sin_rn_theta);
-    const h8_real rn_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rn_dv0_z = H8_R(9.81) + base_acc_2;
     const h8_real rn_dv1_x = base_acc_0*cos_rn_theta[0] + base_acc_1*sin_rn_theta[0];
-    const h8_real rn_dv1_y = -base_acc_0*sin_rn_theta[0] + base_acc_1*cos_rn_theta[0];
+    const h8_real rn_dv1_y = base_acc_1*cos_rn_theta[0] - base_acc_0*sin_rn_theta[0];
     const h8_real rn_dv2_x = cos_rn_theta[1]*rn_dv1_x + rn_dv0_z*sin_rn_theta[1];
     const h8_real rn_dv2_y = cos_rn_theta[1]*rn_dv0_z - rn_dv1_x*sin_rn_theta[1];
     const h8_real t0 = dtheta_0*sin_rn_theta[1];
@@ -4498,29 +4501,29 @@ int h8_serial_nle(const h8_real theta[5], const h8_real dtheta[5], const h8_real
     const h8_real t2 = (dtheta_1*dtheta_1);
     const h8_real t3 = (rn_w2_y*rn_w2_y);
     const h8_real rn_dvc2_y = rn_dv2_y + (H8_R(0.155))*rn_w2_x*rn_w2_y;
-    const h8_real rn_dvc2_z = (H8_R(0.155))*dtheta_1*rn_w2_x - rn_dv1_y - H8_R(0.155)*rn_dw2_y;
+    const h8_real rn_dvc2_z = -rn_dv1_y - H8_R(0.155)*rn_dw2_y + (H8_R(0.155))*dtheta_1*rn_w2_x;
     const h8_real rn_F2_y = (H8_R(1.6))*rn_dvc2_y;
     const h8_real rn_F2_z = (H8_R(1.6))*rn_dvc2_z;
     const h8_real rn_N2_x = (H8_R(0.001))*rn_dw2_x;
     const h8_real t4 = (H8_R(0.0125))*rn_w2_x;
-    const h8_real rn_N2_y = -dtheta_1*t4 + (H8_R(0.0135))*rn_dw2_y;
+    const h8_real rn_N2_y = (H8_R(0.0135))*rn_dw2_y - dtheta_1*t4;
     const h8_real rn_N2_z = rn_w2_y*t4;
     const h8_real t5 = rn_w2_y*sin_rn_theta[2];
     const h8_real t6 = (H8_R(0.31))*cos_rn_theta[2];
-    const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + rn_dv2_y*sin_rn_theta[2]
-        + (H8_R(0.31))*rn_w2_x*t5 - t2*t6 - t3*t6;
+    const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + rn_dv2_y*sin_rn_theta[2] - t2*t6 - t3*t6
+        + (H8_R(0.31))*rn_w2_x*t5;
     const h8_real t7 = cos_rn_theta[2]*rn_w2_x;
     const h8_real t8 = (H8_R(0.31))*sin_rn_theta[2];
-    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y - rn_dv2_x*sin_rn_theta[2]
-        + (H8_R(0.31))*rn_w2_y*t7 + t2*t8 + t3*t8;
-    const h8_real rn_dv3_z = (H8_R(0.31))*dtheta_1*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
+    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y + t2*t8 + t3*t8 - rn_dv2_x*sin_rn_theta[2]
+        + (H8_R(0.31))*rn_w2_y*t7;
+    const h8_real rn_dv3_z = -rn_dv1_y - H8_R(0.31)*rn_dw2_y + (H8_R(0.31))*dtheta_1*rn_w2_x;
     const h8_real rn_w3_x = t5 + t7;
     const h8_real t9 = cos_rn_theta[2]*rn_w2_y;
     const h8_real t10 = rn_w2_x*sin_rn_theta[2];
-    const h8_real rn_w3_y = -t10 + t9;
+    const h8_real rn_w3_y = t9 - t10;
     const h8_real rn_w3_z = dtheta_1 + dtheta_2;
-    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9
-        + rn_dw2_y*sin_rn_theta[2];
+    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x + dtheta_2*t9 + rn_dw2_y*sin_rn_theta[2]
+        - dtheta_2*t10;
     const h8_real rn_dw3_y = cos_rn_theta[2]*rn_dw2_y - dtheta_2*t5 - dtheta_2*t7
         - rn_dw2_x*sin_rn_theta[2];
     const h8_real t11 = (H8_R(0.185))*rn_w3_y;
@@ -4540,19 +4543,19 @@ int h8_serial_nle(const h8_real theta[5], const h8_real dtheta[5], const h8_real
     const h8_real t16 = cos_rn_theta[3]*rn_w3_x;
     const h8_real t17 = (H8_R(0.37))*rn_w3_y;
     const h8_real t18 = rn_w3_z*sin_rn_theta[3];
-    const h8_real rn_dv4_x = cos_rn_theta[3]*rn_dv3_x + rn_dv3_z*sin_rn_theta[3] - H8_R(0.37)*t15
+    const h8_real rn_dv4_x = -H8_R(0.37)*t15 + cos_rn_theta[3]*rn_dv3_x + rn_dv3_z*sin_rn_theta[3]
         - t16*t17 - t17*t18;
     const h8_real t19 = cos_rn_theta[3]*rn_dw3_x;
     const h8_real t20 = cos_rn_theta[3]*rn_w3_z;
-    const h8_real rn_dv4_y = cos_rn_theta[3]*rn_dv3_z - rn_dv3_x*sin_rn_theta[3]
-        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3] - t17*t20 - H8_R(0.37)*t19;
+    const h8_real rn_dv4_y = -H8_R(0.37)*t19 + cos_rn_theta[3]*rn_dv3_z - rn_dv3_x*sin_rn_theta[3]
+        - t17*t20 + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3];
     const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t12 - H8_R(0.37)*t13;
     const h8_real rn_w4_x = t16 + t18;
     const h8_real t21 = rn_w3_x*sin_rn_theta[3];
     const h8_real rn_w4_y = t20 - t21;
     const h8_real rn_w4_z = dtheta_3 - rn_w3_y;
-    const h8_real rn_dw4_x = dtheta_3*t20 - dtheta_3*t21 + t19;
-    const h8_real rn_dw4_y = -dtheta_3*t16 - dtheta_3*t18 - t15;
+    const h8_real rn_dw4_x = t19 + dtheta_3*t20 - dtheta_3*t21;
+    const h8_real rn_dw4_y = -t15 - dtheta_3*t16 - dtheta_3*t18;
     const h8_real t22 = (H8_R(0.02))*rn_w4_z;
     const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t22;
     const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + rn_w4_y*t22;
@@ -4588,15 +4591,15 @@ int h8_serial_nle(const h8_real theta[5], const h8_real dtheta[5], const h8_real
     const h8_real rn_N5_x = (H8_R(0.0002))*rn_dw5_x;
     const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - H8_R(0.0009)*rn_w5_x*rn_w5_z;
     const h8_real rn_N5_z = -H8_R(0.0011)*rn_dw4_y + (H8_R(0.0009))*rn_w5_x*rn_w5_y;
-    const h8_real rn_n5_y = -H8_R(0.07)*rn_F5_z + rn_N5_y;
-    const h8_real rn_n5_z = (H8_R(0.07))*rn_F5_y + rn_N5_z;
-    const h8_real rn_f4_x = cos_rn_theta[4]*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta[4];
+    const h8_real rn_n5_y = rn_N5_y - H8_R(0.07)*rn_F5_z;
+    const h8_real rn_n5_z = rn_N5_z + (H8_R(0.07))*rn_F5_y;
+    const h8_real rn_f4_x = rn_F4_x + cos_rn_theta[4]*rn_F5_x - rn_F5_y*sin_rn_theta[4];
     const h8_real rn_f4_y = rn_F4_y - rn_F5_z;
-    const h8_real rn_f4_z = cos_rn_theta[4]*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta[4];
-    const h8_real rn_n4_x = cos_rn_theta[4]*rn_N5_x - H8_R(0.02)*rn_F4_y + rn_N4_x
+    const h8_real rn_f4_z = rn_F4_z + cos_rn_theta[4]*rn_F5_y + rn_F5_x*sin_rn_theta[4];
+    const h8_real rn_n4_x = rn_N4_x - H8_R(0.02)*rn_F4_y + cos_rn_theta[4]*rn_N5_x
         - rn_n5_y*sin_rn_theta[4];
-    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
-    const h8_real rn_n4_z = cos_rn_theta[4]*rn_n5_y + rn_N4_z + rn_N5_x*sin_rn_theta[4];
+    const h8_real rn_n4_y = rn_N4_y - rn_n5_z + (H8_R(0.02))*rn_F4_x;
+    const h8_real rn_n4_z = rn_N4_z + cos_rn_theta[4]*rn_n5_y + rn_N5_x*sin_rn_theta[4];
     const h8_real t28 = cos_rn_theta[3]*rn_f4_x;
     const h8_real t29 = rn_f4_y*sin_rn_theta[3];
     const h8_real rn_f3_x = rn_F3_x + t28 - t29;
@@ -4604,18 +4607,18 @@ int h8_serial_nle(const h8_real theta[5], const h8_real dtheta[5], const h8_real
     const h8_real t30 = cos_rn_theta[3]*rn_f4_y;
     const h8_real t31 = rn_f4_x*sin_rn_theta[3];
     const h8_real rn_f3_z = rn_F3_z + t30 + t31;
-    const h8_real rn_n3_x = cos_rn_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
-        - rn_n4_y*sin_rn_theta[3] - H8_R(0.37)*t30 - H8_R(0.37)*t31;
+    const h8_real rn_n3_x = rn_N3_x - H8_R(0.37)*t30 - H8_R(0.37)*t31 - H8_R(0.185)*rn_F3_z
+        + cos_rn_theta[3]*rn_n4_x - rn_n4_y*sin_rn_theta[3];
     const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
-    const h8_real rn_n3_z = cos_rn_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
-        + rn_n4_x*sin_rn_theta[3] + (H8_R(0.37))*t28 - H8_R(0.37)*t29;
+    const h8_real rn_n3_z = rn_N3_z - H8_R(0.37)*t29 + (H8_R(0.37))*t28 + (H8_R(0.185))*rn_F3_x
+        + cos_rn_theta[3]*rn_n4_y + rn_n4_x*sin_rn_theta[3];
     const h8_real t32 = cos_rn_theta[2]*rn_f3_y;
     const h8_real t33 = rn_f3_x*sin_rn_theta[2];
-    const h8_real rn_n2_x = cos_rn_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta[2];
-    const h8_real rn_n2_y = cos_rn_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
-        - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[2];
-    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t32
-        + (H8_R(0.31))*t33;
+    const h8_real rn_n2_x = rn_N2_x + cos_rn_theta[2]*rn_n3_x - rn_n3_y*sin_rn_theta[2];
+    const h8_real rn_n2_y = rn_N2_y - H8_R(0.31)*rn_f3_z - H8_R(0.155)*rn_F2_z
+        + cos_rn_theta[2]*rn_n3_y + rn_n3_x*sin_rn_theta[2];
+    const h8_real rn_n2_z = rn_N2_z + rn_n3_z + (H8_R(0.31))*t32 + (H8_R(0.31))*t33
+        + (H8_R(0.155))*rn_F2_y;
     const h8_real rn_n1_z = cos_rn_theta[1]*rn_n2_y + rn_n2_x*sin_rn_theta[1];
     const h8_real out_h_0 = rn_n1_z;
     const h8_real out_h_1 = rn_n2_z;
@@ -4656,7 +4659,7 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t11 = t10 + t7;
     const h8_real co_w3_x = t11;
     const h8_real t12 = co_w2_x*sin_co_theta[1];
-    const h8_real t13 = co_w2_y*cos_co_theta[1] - t12;
+    const h8_real t13 = -t12 + co_w2_y*cos_co_theta[1];
     const h8_real co_w3_y = t13;
     const h8_real co_w3_z = dtheta_1 + dtheta_2;
     const h8_real t14 = co_w2_y*cos_co_theta[1];
@@ -4669,9 +4672,9 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t25 = t20 + t22;
     const h8_real co_w4_x = t25;
     const h8_real t26 = co_w3_x*sin_co_theta[2];
-    const h8_real t27 = co_w3_z*cos_co_theta[2] - t26;
+    const h8_real t27 = -t26 + co_w3_z*cos_co_theta[2];
     const h8_real co_w4_y = t27;
-    const h8_real co_w4_z = -co_w3_y + dtheta_3;
+    const h8_real co_w4_z = dtheta_3 - co_w3_y;
     const h8_real t28 = (H8_R(0.02))*co_w4_x;
     const h8_real t29 = (H8_R(0.02))*co_w4_y;
     const h8_real t30 = (H8_R(0.0003))*co_w4_y;
@@ -4681,23 +4684,23 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t34 = t32 + t33;
     const h8_real co_w5_x = t34;
     const h8_real t35 = co_w4_x*sin_co_theta[3];
-    const h8_real t36 = co_w4_z*cos_co_theta[3] - t35;
+    const h8_real t36 = -t35 + co_w4_z*cos_co_theta[3];
     const h8_real co_w5_y = t36;
-    const h8_real co_w5_z = -co_w4_y + dtheta_4;
+    const h8_real co_w5_z = dtheta_4 - co_w4_y;
     const h8_real t37 = (H8_R(0.07))*co_w5_x;
     const h8_real t38 = (H8_R(0.0009))*co_w5_x;
     const h8_real co_d1_co_dw2_x = cos_co_theta[0]*dtheta_1;
     const h8_real t45 = dtheta_1*sin_co_theta[0];
     const h8_real co_d1_co_dw2_y = -t45;
     const h8_real t46 = co_w2_y*sin_co_theta[0];
-    const h8_real co_d1_co_dvc2_y = cos_co_theta[0]*t4 + (H8_R(0.155))*t46;
+    const h8_real co_d1_co_dvc2_y = (H8_R(0.155))*t46 + cos_co_theta[0]*t4;
     const h8_real co_d1_co_dvc2_z = -H8_R(0.155)*co_d1_co_dw2_y
         + (H8_R(0.155))*dtheta_1*sin_co_theta[0];
     const h8_real co_d1_co_F2_y = (H8_R(1.6))*co_d1_co_dvc2_y;
     const h8_real co_d1_co_F2_z = (H8_R(1.6))*co_d1_co_dvc2_z;
     const h8_real co_d1_co_N2_x = (H8_R(0.001))*co_d1_co_dw2_x;
-    const h8_real co_d1_co_N2_y = (H8_R(0.0135))*co_d1_co_dw2_y - H8_R(0.0125)*t45;
-    const h8_real co_d1_co_N2_z = cos_co_theta[0]*t5 + (H8_R(0.0125))*t46;
+    const h8_real co_d1_co_N2_y = -H8_R(0.0125)*t45 + (H8_R(0.0135))*co_d1_co_dw2_y;
+    const h8_real co_d1_co_N2_z = (H8_R(0.0125))*t46 + cos_co_theta[0]*t5;
     const h8_real t47 = (H8_R(0.31))*cos_co_theta[0];
     const h8_real t48 = (H8_R(0.62))*cos_co_theta[0];
     const h8_real t49 = (H8_R(0.31))*sin_co_theta[0];
@@ -4713,7 +4716,7 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real co_d1_co_w3_y = t52 - t53;
     const h8_real co_d1_co_dw3_x = co_d1_co_dw2_x*cos_co_theta[1] + co_d1_co_dw2_y*sin_co_theta[1]
         + dtheta_2*t52 - dtheta_2*t53;
-    const h8_real co_d1_co_dw3_y = -co_d1_co_dw2_x*sin_co_theta[1] + co_d1_co_dw2_y*cos_co_theta[1]
+    const h8_real co_d1_co_dw3_y = co_d1_co_dw2_y*cos_co_theta[1] - co_d1_co_dw2_x*sin_co_theta[1]
         - dtheta_2*t50 - dtheta_2*t51;
     const h8_real t54 = (H8_R(0.185))*co_d1_co_w3_y;
     const h8_real co_d1_co_dvc3_x = co_d1_co_dv3_x - co_d1_co_w3_x*t15 - co_w3_x*t54;
@@ -4730,23 +4733,24 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t57 = co_d1_co_dw3_x*sin_co_theta[2];
     const h8_real t58 = co_d1_co_w3_x*cos_co_theta[2];
     const h8_real t59 = (H8_R(0.37))*co_d1_co_w3_y;
-    const h8_real co_d1_co_dv4_x = co_d1_co_dv3_x*cos_co_theta[2] + co_d1_co_dv3_z*sin_co_theta[2]
-        - t20*t59 - t21*t58 - t22*t59 - H8_R(0.37)*t57;
+    const h8_real co_d1_co_dv4_x = -H8_R(0.37)*t57 + co_d1_co_dv3_x*cos_co_theta[2]
+        + co_d1_co_dv3_z*sin_co_theta[2] - t20*t59 - t21*t58 - t22*t59;
     const h8_real t60 = co_d1_co_dw3_x*cos_co_theta[2];
-    const h8_real co_d1_co_dv4_y = -co_d1_co_dv3_x*sin_co_theta[2] + co_d1_co_dv3_z*cos_co_theta[2]
+    const h8_real co_d1_co_dv4_y = -H8_R(0.37)*t60 + co_d1_co_dv3_z*cos_co_theta[2]
+        - co_d1_co_dv3_x*sin_co_theta[2] - t24*t59
         + (H8_R(0.37))*co_d1_co_w3_x*co_w3_y*sin_co_theta[2]
-        + (H8_R(0.37))*co_d1_co_w3_y*co_w3_x*sin_co_theta[2] - t24*t59 - H8_R(0.37)*t60;
+        + (H8_R(0.37))*co_d1_co_w3_y*co_w3_x*sin_co_theta[2];
     const h8_real co_d1_co_dv4_z = -co_d1_co_dv3_y - H8_R(0.74)*t55;
     const h8_real co_d1_co_w4_x = t58;
     const h8_real t61 = co_d1_co_w3_x*sin_co_theta[2];
     const h8_real co_d1_co_w4_y = -t61;
-    const h8_real co_d1_co_dw4_x = -dtheta_3*t61 + t60;
-    const h8_real co_d1_co_dw4_y = -dtheta_3*t58 - t57;
+    const h8_real co_d1_co_dw4_x = t60 - dtheta_3*t61;
+    const h8_real co_d1_co_dw4_y = -t57 - dtheta_3*t58;
     const h8_real t62 = (H8_R(0.02))*co_w4_z;
-    const h8_real co_d1_co_dvc4_x = co_d1_co_dv4_x + (H8_R(0.02))*co_d1_co_dw4_y - co_d1_co_w3_y*t28
-        + co_d1_co_w4_x*t62;
-    const h8_real co_d1_co_dvc4_y = co_d1_co_dv4_y - H8_R(0.02)*co_d1_co_dw4_x - co_d1_co_w3_y*t29
-        + co_d1_co_w4_y*t62;
+    const h8_real co_d1_co_dvc4_x = co_d1_co_dv4_x + (H8_R(0.02))*co_d1_co_dw4_y + co_d1_co_w4_x*t62
+        - co_d1_co_w3_y*t28;
+    const h8_real co_d1_co_dvc4_y = co_d1_co_dv4_y - H8_R(0.02)*co_d1_co_dw4_x + co_d1_co_w4_y*t62
+        - co_d1_co_w3_y*t29;
     const h8_real t63 = (H8_R(0.04))*co_w4_x;
     const h8_real t64 = (H8_R(0.04))*co_w4_y;
     const h8_real co_d1_co_dvc4_z = co_d1_co_dv4_z - co_d1_co_w4_x*t63 - co_d1_co_w4_y*t64;
@@ -4756,24 +4760,24 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t65 = (H8_R(0.0003))*co_w4_z;
     const h8_real co_d1_co_N4_x = (H8_R(0.0009))*co_d1_co_dw4_x + co_d1_co_w3_y*t30
         - co_d1_co_w4_y*t65;
-    const h8_real co_d1_co_N4_y = (H8_R(0.0009))*co_d1_co_dw4_y - co_d1_co_w3_y*t31
-        + co_d1_co_w4_x*t65;
+    const h8_real co_d1_co_N4_y = (H8_R(0.0009))*co_d1_co_dw4_y + co_d1_co_w4_x*t65
+        - co_d1_co_w3_y*t31;
     const h8_real co_d1_co_N4_z = -H8_R(0.0006)*co_d1_co_dw3_y;
     const h8_real co_d1_co_dv5_x = co_d1_co_dv4_x*cos_co_theta[3] + co_d1_co_dv4_z*sin_co_theta[3];
-    const h8_real co_d1_co_dv5_y = -co_d1_co_dv4_x*sin_co_theta[3] + co_d1_co_dv4_z*cos_co_theta[3];
-    const h8_real co_d1_co_w5_x = -co_d1_co_w3_y*sin_co_theta[3] + co_d1_co_w4_x*cos_co_theta[3];
+    const h8_real co_d1_co_dv5_y = co_d1_co_dv4_z*cos_co_theta[3] - co_d1_co_dv4_x*sin_co_theta[3];
+    const h8_real co_d1_co_w5_x = co_d1_co_w4_x*cos_co_theta[3] - co_d1_co_w3_y*sin_co_theta[3];
     const h8_real t66 = co_d1_co_w3_y*cos_co_theta[3];
     const h8_real t67 = co_d1_co_w4_x*sin_co_theta[3];
     const h8_real co_d1_co_w5_y = -t66 - t67;
-    const h8_real co_d1_co_dw5_x = -co_d1_co_dw3_y*sin_co_theta[3] + co_d1_co_dw4_x*cos_co_theta[3]
+    const h8_real co_d1_co_dw5_x = co_d1_co_dw4_x*cos_co_theta[3] - co_d1_co_dw3_y*sin_co_theta[3]
         - dtheta_4*t66 - dtheta_4*t67;
     const h8_real co_d1_co_dw5_y = -co_d1_co_dw3_y*cos_co_theta[3] - co_d1_co_dw4_x*sin_co_theta[3]
         + co_d1_co_w3_y*dtheta_4*sin_co_theta[3] - co_d1_co_w4_x*cos_co_theta[3]*dtheta_4;
     const h8_real t68 = (H8_R(0.14))*co_w5_z;
     const h8_real t69 = (H8_R(0.14))*co_w5_y;
     const h8_real co_d1_co_dvc5_x = co_d1_co_dv5_x + co_d1_co_w4_y*t68 - co_d1_co_w5_y*t69;
-    const h8_real co_d1_co_dvc5_y = co_d1_co_dv5_y - H8_R(0.07)*co_d1_co_dw4_y
-        + (H8_R(0.07))*co_d1_co_w5_x*co_w5_y + co_d1_co_w5_y*t37;
+    const h8_real co_d1_co_dvc5_y = co_d1_co_dv5_y - H8_R(0.07)*co_d1_co_dw4_y + co_d1_co_w5_y*t37
+        + (H8_R(0.07))*co_d1_co_w5_x*co_w5_y;
     const h8_real co_d1_co_dvc5_z = -co_d1_co_dv4_y - H8_R(0.07)*co_d1_co_dw5_y - co_d1_co_w4_y*t37
         + (H8_R(0.07))*co_d1_co_w5_x*co_w5_z;
     const h8_real co_d1_co_F5_x = (H8_R(0.6))*co_d1_co_dvc5_x;
@@ -4783,16 +4787,16 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t70 = (H8_R(0.0009))*co_d1_co_w5_x;
     const h8_real co_d1_co_N5_y = (H8_R(0.0011))*co_d1_co_dw5_y + co_d1_co_w4_y*t38 - co_w5_z*t70;
     const h8_real co_d1_co_N5_z = -H8_R(0.0011)*co_d1_co_dw4_y + co_d1_co_w5_y*t38 + co_w5_y*t70;
-    const h8_real co_d1_co_n5_y = -H8_R(0.07)*co_d1_co_F5_z + co_d1_co_N5_y;
-    const h8_real co_d1_co_n5_z = (H8_R(0.07))*co_d1_co_F5_y + co_d1_co_N5_z;
+    const h8_real co_d1_co_n5_y = co_d1_co_N5_y - H8_R(0.07)*co_d1_co_F5_z;
+    const h8_real co_d1_co_n5_z = co_d1_co_N5_z + (H8_R(0.07))*co_d1_co_F5_y;
     const h8_real co_d1_co_f4_x = co_d1_co_F4_x + co_d1_co_F5_x*cos_co_theta[3]
         - co_d1_co_F5_y*sin_co_theta[3];
     const h8_real co_d1_co_f4_y = co_d1_co_F4_y - co_d1_co_F5_z;
     const h8_real co_d1_co_f4_z = co_d1_co_F4_z + co_d1_co_F5_x*sin_co_theta[3]
         + co_d1_co_F5_y*cos_co_theta[3];
-    const h8_real co_d1_co_n4_x = -H8_R(0.02)*co_d1_co_F4_y + co_d1_co_N4_x
+    const h8_real co_d1_co_n4_x = co_d1_co_N4_x - H8_R(0.02)*co_d1_co_F4_y
         + co_d1_co_N5_x*cos_co_theta[3] - co_d1_co_n5_y*sin_co_theta[3];
-    const h8_real co_d1_co_n4_y = (H8_R(0.02))*co_d1_co_F4_x + co_d1_co_N4_y - co_d1_co_n5_z;
+    const h8_real co_d1_co_n4_y = co_d1_co_N4_y - co_d1_co_n5_z + (H8_R(0.02))*co_d1_co_F4_x;
     const h8_real co_d1_co_n4_z = co_d1_co_N4_z + co_d1_co_N5_x*sin_co_theta[3]
         + co_d1_co_n5_y*cos_co_theta[3];
     const h8_real t71 = co_d1_co_f4_x*cos_co_theta[2];
@@ -4802,50 +4806,49 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t73 = co_d1_co_f4_x*sin_co_theta[2];
     const h8_real t74 = co_d1_co_f4_y*cos_co_theta[2];
     const h8_real co_d1_co_f3_z = co_d1_co_F3_z + t73 + t74;
-    const h8_real co_d1_co_n3_x = -H8_R(0.185)*co_d1_co_F3_z + co_d1_co_N3_x
-        + co_d1_co_n4_x*cos_co_theta[2] - co_d1_co_n4_y*sin_co_theta[2] - H8_R(0.37)*t73
-        - H8_R(0.37)*t74;
+    const h8_real co_d1_co_n3_x = co_d1_co_N3_x - H8_R(0.37)*t73 - H8_R(0.37)*t74
+        - H8_R(0.185)*co_d1_co_F3_z + co_d1_co_n4_x*cos_co_theta[2] - co_d1_co_n4_y*sin_co_theta[2];
     const h8_real co_d1_co_n3_y = co_d1_co_N3_y - co_d1_co_n4_z;
-    const h8_real co_d1_co_n3_z = (H8_R(0.185))*co_d1_co_F3_x + co_d1_co_N3_z
-        + co_d1_co_n4_x*sin_co_theta[2] + co_d1_co_n4_y*cos_co_theta[2] + (H8_R(0.37))*t71
-        - H8_R(0.37)*t72;
+    const h8_real co_d1_co_n3_z = co_d1_co_N3_z - H8_R(0.37)*t72 + (H8_R(0.37))*t71
+        + (H8_R(0.185))*co_d1_co_F3_x + co_d1_co_n4_x*sin_co_theta[2]
+        + co_d1_co_n4_y*cos_co_theta[2];
     const h8_real t75 = co_d1_co_f3_x*sin_co_theta[1];
     const h8_real t76 = co_d1_co_f3_y*cos_co_theta[1];
     const h8_real co_d1_co_n2_x = co_d1_co_N2_x + co_d1_co_n3_x*cos_co_theta[1]
         - co_d1_co_n3_y*sin_co_theta[1];
-    const h8_real co_d1_co_n2_y = -H8_R(0.155)*co_d1_co_F2_z + co_d1_co_N2_y
-        - H8_R(0.31)*co_d1_co_f3_z + co_d1_co_n3_x*sin_co_theta[1] + co_d1_co_n3_y*cos_co_theta[1];
-    const h8_real co_d1_co_n2_z = (H8_R(0.155))*co_d1_co_F2_y + co_d1_co_N2_z + co_d1_co_n3_z
-        + (H8_R(0.31))*t75 + (H8_R(0.31))*t76;
+    const h8_real co_d1_co_n2_y = co_d1_co_N2_y - H8_R(0.31)*co_d1_co_f3_z
+        - H8_R(0.155)*co_d1_co_F2_z + co_d1_co_n3_x*sin_co_theta[1] + co_d1_co_n3_y*cos_co_theta[1];
+    const h8_real co_d1_co_n2_z = co_d1_co_N2_z + co_d1_co_n3_z + (H8_R(0.31))*t75
+        + (H8_R(0.31))*t76 + (H8_R(0.155))*co_d1_co_F2_y;
     const h8_real co_d1_co_n1_z = co_d1_co_n2_x*sin_co_theta[0] + co_d1_co_n2_y*cos_co_theta[0];
     const h8_real co_d2_co_dw2_x = t1;
     const h8_real co_d2_co_dw2_y = -t0;
     const h8_real co_d2_co_dvc2_z = -H8_R(0.155)*co_d2_co_dw2_y + (H8_R(0.155))*co_w2_x;
     const h8_real co_d2_co_F2_z = (H8_R(1.6))*co_d2_co_dvc2_z;
     const h8_real co_d2_co_N2_x = (H8_R(0.001))*co_d2_co_dw2_x;
-    const h8_real co_d2_co_N2_y = (H8_R(0.0135))*co_d2_co_dw2_y - t5;
+    const h8_real co_d2_co_N2_y = -t5 + (H8_R(0.0135))*co_d2_co_dw2_y;
     const h8_real t77 = (H8_R(0.62))*dtheta_1;
     const h8_real co_d2_co_dv3_x = -cos_co_theta[1]*t77;
     const h8_real co_d2_co_dv3_y = sin_co_theta[1]*t77;
     const h8_real co_d2_co_dv3_z = -H8_R(0.31)*co_d2_co_dw2_y + (H8_R(0.31))*co_w2_x;
     const h8_real co_d2_co_dw3_x = co_d2_co_dw2_x*cos_co_theta[1] + co_d2_co_dw2_y*sin_co_theta[1];
-    const h8_real co_d2_co_dw3_y = -co_d2_co_dw2_x*sin_co_theta[1] + co_d2_co_dw2_y*cos_co_theta[1];
+    const h8_real co_d2_co_dw3_y = co_d2_co_dw2_y*cos_co_theta[1] - co_d2_co_dw2_x*sin_co_theta[1];
     const h8_real t78 = (H8_R(0.37))*co_w3_z;
     const h8_real co_d2_co_dvc3_y = co_d2_co_dv3_y + t78;
-    const h8_real co_d2_co_dvc3_z = co_d2_co_dv3_z - H8_R(0.185)*co_d2_co_dw3_x - t15;
+    const h8_real co_d2_co_dvc3_z = co_d2_co_dv3_z - t15 - H8_R(0.185)*co_d2_co_dw3_x;
     const h8_real co_d2_co_F3_x = (H8_R(1.4))*co_d2_co_dv3_x;
     const h8_real co_d2_co_F3_y = (H8_R(1.4))*co_d2_co_dvc3_y;
     const h8_real co_d2_co_F3_z = (H8_R(1.4))*co_d2_co_dvc3_z;
-    const h8_real co_d2_co_N3_x = (H8_R(0.0165))*co_d2_co_dw3_x + t18;
+    const h8_real co_d2_co_N3_x = t18 + (H8_R(0.0165))*co_d2_co_dw3_x;
     const h8_real co_d2_co_N3_y = (H8_R(0.0009))*co_d2_co_dw3_y;
     const h8_real t79 = co_d2_co_dw3_x*sin_co_theta[2];
     const h8_real t80 = sin_co_theta[2]*t21;
-    const h8_real co_d2_co_dv4_x = co_d2_co_dv3_x*cos_co_theta[2] + co_d2_co_dv3_z*sin_co_theta[2]
-        - H8_R(0.37)*t79 - t80;
+    const h8_real co_d2_co_dv4_x = -t80 - H8_R(0.37)*t79 + co_d2_co_dv3_x*cos_co_theta[2]
+        + co_d2_co_dv3_z*sin_co_theta[2];
     const h8_real t81 = co_d2_co_dw3_x*cos_co_theta[2];
     const h8_real t82 = cos_co_theta[2]*t21;
-    const h8_real co_d2_co_dv4_y = -co_d2_co_dv3_x*sin_co_theta[2] + co_d2_co_dv3_z*cos_co_theta[2]
-        - H8_R(0.37)*t81 - t82;
+    const h8_real co_d2_co_dv4_y = -t82 - H8_R(0.37)*t81 + co_d2_co_dv3_z*cos_co_theta[2]
+        - co_d2_co_dv3_x*sin_co_theta[2];
     const h8_real t83 = (H8_R(0.74))*co_w3_z;
     const h8_real co_d2_co_dv4_z = -co_d2_co_dv3_y - t83;
     const h8_real t84 = cos_co_theta[2]*dtheta_3;
@@ -4853,57 +4856,57 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t85 = dtheta_3*sin_co_theta[2];
     const h8_real co_d2_co_dw4_y = -t79 - t85;
     const h8_real t86 = sin_co_theta[2]*t62;
-    const h8_real co_d2_co_dvc4_x = co_d2_co_dv4_x + (H8_R(0.02))*co_d2_co_dw4_y + t86;
+    const h8_real co_d2_co_dvc4_x = co_d2_co_dv4_x + t86 + (H8_R(0.02))*co_d2_co_dw4_y;
     const h8_real t87 = cos_co_theta[2]*t62;
-    const h8_real co_d2_co_dvc4_y = co_d2_co_dv4_y - H8_R(0.02)*co_d2_co_dw4_x + t87;
+    const h8_real co_d2_co_dvc4_y = co_d2_co_dv4_y + t87 - H8_R(0.02)*co_d2_co_dw4_x;
     const h8_real t88 = cos_co_theta[2]*t64 + sin_co_theta[2]*t63;
     const h8_real co_d2_co_dvc4_z = co_d2_co_dv4_z - t88;
     const h8_real co_d2_co_F4_x = (H8_R(0.8))*co_d2_co_dvc4_x;
     const h8_real co_d2_co_F4_y = (H8_R(0.8))*co_d2_co_dvc4_y;
     const h8_real co_d2_co_F4_z = (H8_R(0.8))*co_d2_co_dvc4_z;
     const h8_real t89 = -cos_co_theta[2]*t65;
-    const h8_real co_d2_co_N4_x = (H8_R(0.0009))*co_d2_co_dw4_x + t89;
+    const h8_real co_d2_co_N4_x = t89 + (H8_R(0.0009))*co_d2_co_dw4_x;
     const h8_real t90 = sin_co_theta[2]*t65;
-    const h8_real co_d2_co_N4_y = (H8_R(0.0009))*co_d2_co_dw4_y + t90;
+    const h8_real co_d2_co_N4_y = t90 + (H8_R(0.0009))*co_d2_co_dw4_y;
     const h8_real co_d2_co_N4_z = -H8_R(0.0006)*co_d2_co_dw3_y;
     const h8_real co_d2_co_dv5_x = co_d2_co_dv4_x*cos_co_theta[3] + co_d2_co_dv4_z*sin_co_theta[3];
-    const h8_real co_d2_co_dv5_y = -co_d2_co_dv4_x*sin_co_theta[3] + co_d2_co_dv4_z*cos_co_theta[3];
+    const h8_real co_d2_co_dv5_y = co_d2_co_dv4_z*cos_co_theta[3] - co_d2_co_dv4_x*sin_co_theta[3];
     const h8_real t91 = cos_co_theta[3]*sin_co_theta[2];
     const h8_real co_d2_co_w5_x = t91;
     const h8_real t92 = sin_co_theta[2]*sin_co_theta[3];
     const h8_real t93 = -t92;
     const h8_real co_d2_co_w5_y = t93;
     const h8_real t94 = dtheta_4*t92;
-    const h8_real co_d2_co_dw5_x = -co_d2_co_dw3_y*sin_co_theta[3] + co_d2_co_dw4_x*cos_co_theta[3]
-        - t94;
+    const h8_real co_d2_co_dw5_x = -t94 + co_d2_co_dw4_x*cos_co_theta[3]
+        - co_d2_co_dw3_y*sin_co_theta[3];
     const h8_real t95 = dtheta_4*t91;
-    const h8_real co_d2_co_dw5_y = -co_d2_co_dw3_y*cos_co_theta[3] - co_d2_co_dw4_x*sin_co_theta[3]
-        - t95;
+    const h8_real co_d2_co_dw5_y = -t95 - co_d2_co_dw3_y*cos_co_theta[3]
+        - co_d2_co_dw4_x*sin_co_theta[3];
     const h8_real t96 = cos_co_theta[2]*t68;
-    const h8_real co_d2_co_dvc5_x = co_d2_co_dv5_x - co_d2_co_w5_y*t69 + t96;
-    const h8_real co_d2_co_dvc5_y = co_d2_co_dv5_y - H8_R(0.07)*co_d2_co_dw4_y
-        + (H8_R(0.07))*co_d2_co_w5_x*co_w5_y + co_d2_co_w5_y*t37;
+    const h8_real co_d2_co_dvc5_x = co_d2_co_dv5_x + t96 - co_d2_co_w5_y*t69;
+    const h8_real co_d2_co_dvc5_y = co_d2_co_dv5_y - H8_R(0.07)*co_d2_co_dw4_y + co_d2_co_w5_y*t37
+        + (H8_R(0.07))*co_d2_co_w5_x*co_w5_y;
     const h8_real t97 = cos_co_theta[2]*t37;
-    const h8_real co_d2_co_dvc5_z = -co_d2_co_dv4_y - H8_R(0.07)*co_d2_co_dw5_y
-        + (H8_R(0.07))*co_d2_co_w5_x*co_w5_z - t97;
+    const h8_real co_d2_co_dvc5_z = -co_d2_co_dv4_y - t97 - H8_R(0.07)*co_d2_co_dw5_y
+        + (H8_R(0.07))*co_d2_co_w5_x*co_w5_z;
     const h8_real co_d2_co_F5_x = (H8_R(0.6))*co_d2_co_dvc5_x;
     const h8_real co_d2_co_F5_y = (H8_R(0.6))*co_d2_co_dvc5_y;
     const h8_real co_d2_co_F5_z = (H8_R(0.6))*co_d2_co_dvc5_z;
     const h8_real co_d2_co_N5_x = (H8_R(0.0002))*co_d2_co_dw5_x;
     const h8_real t98 = (H8_R(0.0009))*co_d2_co_w5_x;
     const h8_real t99 = cos_co_theta[2]*t38;
-    const h8_real co_d2_co_N5_y = (H8_R(0.0011))*co_d2_co_dw5_y - co_w5_z*t98 + t99;
+    const h8_real co_d2_co_N5_y = t99 + (H8_R(0.0011))*co_d2_co_dw5_y - co_w5_z*t98;
     const h8_real co_d2_co_N5_z = -H8_R(0.0011)*co_d2_co_dw4_y + co_d2_co_w5_y*t38 + co_w5_y*t98;
-    const h8_real co_d2_co_n5_y = -H8_R(0.07)*co_d2_co_F5_z + co_d2_co_N5_y;
-    const h8_real co_d2_co_n5_z = (H8_R(0.07))*co_d2_co_F5_y + co_d2_co_N5_z;
+    const h8_real co_d2_co_n5_y = co_d2_co_N5_y - H8_R(0.07)*co_d2_co_F5_z;
+    const h8_real co_d2_co_n5_z = co_d2_co_N5_z + (H8_R(0.07))*co_d2_co_F5_y;
     const h8_real co_d2_co_f4_x = co_d2_co_F4_x + co_d2_co_F5_x*cos_co_theta[3]
         - co_d2_co_F5_y*sin_co_theta[3];
     const h8_real co_d2_co_f4_y = co_d2_co_F4_y - co_d2_co_F5_z;
     const h8_real co_d2_co_f4_z = co_d2_co_F4_z + co_d2_co_F5_x*sin_co_theta[3]
         + co_d2_co_F5_y*cos_co_theta[3];
-    const h8_real co_d2_co_n4_x = -H8_R(0.02)*co_d2_co_F4_y + co_d2_co_N4_x
+    const h8_real co_d2_co_n4_x = co_d2_co_N4_x - H8_R(0.02)*co_d2_co_F4_y
         + co_d2_co_N5_x*cos_co_theta[3] - co_d2_co_n5_y*sin_co_theta[3];
-    const h8_real co_d2_co_n4_y = (H8_R(0.02))*co_d2_co_F4_x + co_d2_co_N4_y - co_d2_co_n5_z;
+    const h8_real co_d2_co_n4_y = co_d2_co_N4_y - co_d2_co_n5_z + (H8_R(0.02))*co_d2_co_F4_x;
     const h8_real co_d2_co_n4_z = co_d2_co_N4_z + co_d2_co_N5_x*sin_co_theta[3]
         + co_d2_co_n5_y*cos_co_theta[3];
     const h8_real t100 = co_d2_co_f4_x*cos_co_theta[2];
@@ -4913,74 +4916,73 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t102 = co_d2_co_f4_x*sin_co_theta[2];
     const h8_real t103 = co_d2_co_f4_y*cos_co_theta[2];
     const h8_real co_d2_co_f3_z = co_d2_co_F3_z + t102 + t103;
-    const h8_real co_d2_co_n3_x = -H8_R(0.185)*co_d2_co_F3_z + co_d2_co_N3_x
-        + co_d2_co_n4_x*cos_co_theta[2] - co_d2_co_n4_y*sin_co_theta[2] - H8_R(0.37)*t102
-        - H8_R(0.37)*t103;
+    const h8_real co_d2_co_n3_x = co_d2_co_N3_x - H8_R(0.37)*t102 - H8_R(0.37)*t103
+        - H8_R(0.185)*co_d2_co_F3_z + co_d2_co_n4_x*cos_co_theta[2] - co_d2_co_n4_y*sin_co_theta[2];
     const h8_real co_d2_co_n3_y = co_d2_co_N3_y - co_d2_co_n4_z;
-    const h8_real co_d2_co_n3_z = (H8_R(0.185))*co_d2_co_F3_x + co_d2_co_n4_x*sin_co_theta[2]
-        + co_d2_co_n4_y*cos_co_theta[2] + (H8_R(0.37))*t100 - H8_R(0.37)*t101;
+    const h8_real co_d2_co_n3_z = -H8_R(0.37)*t101 + (H8_R(0.37))*t100 + (H8_R(0.185))*co_d2_co_F3_x
+        + co_d2_co_n4_x*sin_co_theta[2] + co_d2_co_n4_y*cos_co_theta[2];
     const h8_real t104 = co_d2_co_f3_x*sin_co_theta[1];
     const h8_real t105 = co_d2_co_f3_y*cos_co_theta[1];
     const h8_real co_d2_co_n2_x = co_d2_co_N2_x + co_d2_co_n3_x*cos_co_theta[1]
         - co_d2_co_n3_y*sin_co_theta[1];
-    const h8_real co_d2_co_n2_y = -H8_R(0.155)*co_d2_co_F2_z + co_d2_co_N2_y
-        - H8_R(0.31)*co_d2_co_f3_z + co_d2_co_n3_x*sin_co_theta[1] + co_d2_co_n3_y*cos_co_theta[1];
+    const h8_real co_d2_co_n2_y = co_d2_co_N2_y - H8_R(0.31)*co_d2_co_f3_z
+        - H8_R(0.155)*co_d2_co_F2_z + co_d2_co_n3_x*sin_co_theta[1] + co_d2_co_n3_y*cos_co_theta[1];
     const h8_real co_d2_co_n2_z = co_d2_co_n3_z + (H8_R(0.31))*t104 + (H8_R(0.31))*t105;
     const h8_real co_d2_co_n1_z = co_d2_co_n2_x*sin_co_theta[0] + co_d2_co_n2_y*cos_co_theta[0];
     const h8_real co_d3_co_dw3_x = t13;
     const h8_real co_d3_co_dw3_y = -t11;
     const h8_real co_d3_co_dvc3_y = t78;
-    const h8_real co_d3_co_dvc3_z = -H8_R(0.185)*co_d3_co_dw3_x - t15;
+    const h8_real co_d3_co_dvc3_z = -t15 - H8_R(0.185)*co_d3_co_dw3_x;
     const h8_real co_d3_co_F3_y = (H8_R(1.4))*co_d3_co_dvc3_y;
     const h8_real co_d3_co_F3_z = (H8_R(1.4))*co_d3_co_dvc3_z;
-    const h8_real co_d3_co_N3_x = (H8_R(0.0165))*co_d3_co_dw3_x + t18;
+    const h8_real co_d3_co_N3_x = t18 + (H8_R(0.0165))*co_d3_co_dw3_x;
     const h8_real co_d3_co_N3_y = (H8_R(0.0009))*co_d3_co_dw3_y;
     const h8_real t106 = co_d3_co_dw3_x*sin_co_theta[2];
-    const h8_real co_d3_co_dv4_x = -H8_R(0.37)*t106 - t80;
+    const h8_real co_d3_co_dv4_x = -t80 - H8_R(0.37)*t106;
     const h8_real t107 = co_d3_co_dw3_x*cos_co_theta[2];
-    const h8_real co_d3_co_dv4_y = -H8_R(0.37)*t107 - t82;
+    const h8_real co_d3_co_dv4_y = -t82 - H8_R(0.37)*t107;
     const h8_real co_d3_co_dv4_z = -t83;
     const h8_real co_d3_co_dw4_x = t107 + t84;
     const h8_real co_d3_co_dw4_y = -t106 - t85;
-    const h8_real co_d3_co_dvc4_x = co_d3_co_dv4_x + (H8_R(0.02))*co_d3_co_dw4_y + t86;
-    const h8_real co_d3_co_dvc4_y = co_d3_co_dv4_y - H8_R(0.02)*co_d3_co_dw4_x + t87;
+    const h8_real co_d3_co_dvc4_x = co_d3_co_dv4_x + t86 + (H8_R(0.02))*co_d3_co_dw4_y;
+    const h8_real co_d3_co_dvc4_y = co_d3_co_dv4_y + t87 - H8_R(0.02)*co_d3_co_dw4_x;
     const h8_real co_d3_co_dvc4_z = co_d3_co_dv4_z - t88;
     const h8_real co_d3_co_F4_x = (H8_R(0.8))*co_d3_co_dvc4_x;
     const h8_real co_d3_co_F4_y = (H8_R(0.8))*co_d3_co_dvc4_y;
     const h8_real co_d3_co_F4_z = (H8_R(0.8))*co_d3_co_dvc4_z;
-    const h8_real co_d3_co_N4_x = (H8_R(0.0009))*co_d3_co_dw4_x + t89;
-    const h8_real co_d3_co_N4_y = (H8_R(0.0009))*co_d3_co_dw4_y + t90;
+    const h8_real co_d3_co_N4_x = t89 + (H8_R(0.0009))*co_d3_co_dw4_x;
+    const h8_real co_d3_co_N4_y = t90 + (H8_R(0.0009))*co_d3_co_dw4_y;
     const h8_real co_d3_co_N4_z = -H8_R(0.0006)*co_d3_co_dw3_y;
     const h8_real co_d3_co_dv5_x = co_d3_co_dv4_x*cos_co_theta[3] + co_d3_co_dv4_z*sin_co_theta[3];
-    const h8_real co_d3_co_dv5_y = -co_d3_co_dv4_x*sin_co_theta[3] + co_d3_co_dv4_z*cos_co_theta[3];
+    const h8_real co_d3_co_dv5_y = co_d3_co_dv4_z*cos_co_theta[3] - co_d3_co_dv4_x*sin_co_theta[3];
     const h8_real co_d3_co_w5_x = t91;
     const h8_real co_d3_co_w5_y = t93;
-    const h8_real co_d3_co_dw5_x = -co_d3_co_dw3_y*sin_co_theta[3] + co_d3_co_dw4_x*cos_co_theta[3]
-        - t94;
-    const h8_real co_d3_co_dw5_y = -co_d3_co_dw3_y*cos_co_theta[3] - co_d3_co_dw4_x*sin_co_theta[3]
-        - t95;
-    const h8_real co_d3_co_dvc5_x = co_d3_co_dv5_x - co_d3_co_w5_y*t69 + t96;
-    const h8_real co_d3_co_dvc5_y = co_d3_co_dv5_y - H8_R(0.07)*co_d3_co_dw4_y
-        + (H8_R(0.07))*co_d3_co_w5_x*co_w5_y + co_d3_co_w5_y*t37;
-    const h8_real co_d3_co_dvc5_z = -co_d3_co_dv4_y - H8_R(0.07)*co_d3_co_dw5_y
-        + (H8_R(0.07))*co_d3_co_w5_x*co_w5_z - t97;
+    const h8_real co_d3_co_dw5_x = -t94 + co_d3_co_dw4_x*cos_co_theta[3]
+        - co_d3_co_dw3_y*sin_co_theta[3];
+    const h8_real co_d3_co_dw5_y = -t95 - co_d3_co_dw3_y*cos_co_theta[3]
+        - co_d3_co_dw4_x*sin_co_theta[3];
+    const h8_real co_d3_co_dvc5_x = co_d3_co_dv5_x + t96 - co_d3_co_w5_y*t69;
+    const h8_real co_d3_co_dvc5_y = co_d3_co_dv5_y - H8_R(0.07)*co_d3_co_dw4_y + co_d3_co_w5_y*t37
+        + (H8_R(0.07))*co_d3_co_w5_x*co_w5_y;
+    const h8_real co_d3_co_dvc5_z = -co_d3_co_dv4_y - t97 - H8_R(0.07)*co_d3_co_dw5_y
+        + (H8_R(0.07))*co_d3_co_w5_x*co_w5_z;
     const h8_real co_d3_co_F5_x = (H8_R(0.6))*co_d3_co_dvc5_x;
     const h8_real co_d3_co_F5_y = (H8_R(0.6))*co_d3_co_dvc5_y;
     const h8_real co_d3_co_F5_z = (H8_R(0.6))*co_d3_co_dvc5_z;
     const h8_real co_d3_co_N5_x = (H8_R(0.0002))*co_d3_co_dw5_x;
     const h8_real t108 = (H8_R(0.0009))*co_d3_co_w5_x;
-    const h8_real co_d3_co_N5_y = (H8_R(0.0011))*co_d3_co_dw5_y - co_w5_z*t108 + t99;
+    const h8_real co_d3_co_N5_y = t99 + (H8_R(0.0011))*co_d3_co_dw5_y - co_w5_z*t108;
     const h8_real co_d3_co_N5_z = -H8_R(0.0011)*co_d3_co_dw4_y + co_d3_co_w5_y*t38 + co_w5_y*t108;
-    const h8_real co_d3_co_n5_y = -H8_R(0.07)*co_d3_co_F5_z + co_d3_co_N5_y;
-    const h8_real co_d3_co_n5_z = (H8_R(0.07))*co_d3_co_F5_y + co_d3_co_N5_z;
+    const h8_real co_d3_co_n5_y = co_d3_co_N5_y - H8_R(0.07)*co_d3_co_F5_z;
+    const h8_real co_d3_co_n5_z = co_d3_co_N5_z + (H8_R(0.07))*co_d3_co_F5_y;
     const h8_real co_d3_co_f4_x = co_d3_co_F4_x + co_d3_co_F5_x*cos_co_theta[3]
         - co_d3_co_F5_y*sin_co_theta[3];
     const h8_real co_d3_co_f4_y = co_d3_co_F4_y - co_d3_co_F5_z;
     const h8_real co_d3_co_f4_z = co_d3_co_F4_z + co_d3_co_F5_x*sin_co_theta[3]
         + co_d3_co_F5_y*cos_co_theta[3];
-    const h8_real co_d3_co_n4_x = -H8_R(0.02)*co_d3_co_F4_y + co_d3_co_N4_x
+    const h8_real co_d3_co_n4_x = co_d3_co_N4_x - H8_R(0.02)*co_d3_co_F4_y
         + co_d3_co_N5_x*cos_co_theta[3] - co_d3_co_n5_y*sin_co_theta[3];
-    const h8_real co_d3_co_n4_y = (H8_R(0.02))*co_d3_co_F4_x + co_d3_co_N4_y - co_d3_co_n5_z;
+    const h8_real co_d3_co_n4_y = co_d3_co_N4_y - co_d3_co_n5_z + (H8_R(0.02))*co_d3_co_F4_x;
     const h8_real co_d3_co_n4_z = co_d3_co_N4_z + co_d3_co_N5_x*sin_co_theta[3]
         + co_d3_co_n5_y*cos_co_theta[3];
     const h8_real t109 = co_d3_co_f4_x*cos_co_theta[2];
@@ -4990,12 +4992,11 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t111 = co_d3_co_f4_x*sin_co_theta[2];
     const h8_real t112 = co_d3_co_f4_y*cos_co_theta[2];
     const h8_real co_d3_co_f3_z = co_d3_co_F3_z + t111 + t112;
-    const h8_real co_d3_co_n3_x = -H8_R(0.185)*co_d3_co_F3_z + co_d3_co_N3_x
-        + co_d3_co_n4_x*cos_co_theta[2] - co_d3_co_n4_y*sin_co_theta[2] - H8_R(0.37)*t111
-        - H8_R(0.37)*t112;
+    const h8_real co_d3_co_n3_x = co_d3_co_N3_x - H8_R(0.37)*t111 - H8_R(0.37)*t112
+        - H8_R(0.185)*co_d3_co_F3_z + co_d3_co_n4_x*cos_co_theta[2] - co_d3_co_n4_y*sin_co_theta[2];
     const h8_real co_d3_co_n3_y = co_d3_co_N3_y - co_d3_co_n4_z;
-    const h8_real co_d3_co_n3_z = co_d3_co_n4_x*sin_co_theta[2] + co_d3_co_n4_y*cos_co_theta[2]
-        + (H8_R(0.37))*t109 - H8_R(0.37)*t110;
+    const h8_real co_d3_co_n3_z = -H8_R(0.37)*t110 + (H8_R(0.37))*t109
+        + co_d3_co_n4_x*sin_co_theta[2] + co_d3_co_n4_y*cos_co_theta[2];
     const h8_real t113 = co_d3_co_f3_x*sin_co_theta[1];
     const h8_real t114 = co_d3_co_f3_y*cos_co_theta[1];
     const h8_real co_d3_co_n2_x = co_d3_co_n3_x*cos_co_theta[1] - co_d3_co_n3_y*sin_co_theta[1];
@@ -5005,17 +5006,17 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real co_d3_co_n1_z = co_d3_co_n2_x*sin_co_theta[0] + co_d3_co_n2_y*cos_co_theta[0];
     const h8_real co_d4_co_dw4_x = t27;
     const h8_real co_d4_co_dw4_y = -t25;
-    const h8_real co_d4_co_dvc4_x = (H8_R(0.02))*co_d4_co_dw4_y + t28;
+    const h8_real co_d4_co_dvc4_x = t28 + (H8_R(0.02))*co_d4_co_dw4_y;
     const h8_real co_d4_co_dvc4_y = -H8_R(0.02)*co_d4_co_dw4_x + (H8_R(0.02))*co_w4_y;
     const h8_real co_d4_co_F4_x = (H8_R(0.8))*co_d4_co_dvc4_x;
     const h8_real co_d4_co_F4_y = (H8_R(0.8))*co_d4_co_dvc4_y;
-    const h8_real co_d4_co_N4_x = (H8_R(0.0009))*co_d4_co_dw4_x - t30;
-    const h8_real co_d4_co_N4_y = (H8_R(0.0009))*co_d4_co_dw4_y + t31;
+    const h8_real co_d4_co_N4_x = -t30 + (H8_R(0.0009))*co_d4_co_dw4_x;
+    const h8_real co_d4_co_N4_y = t31 + (H8_R(0.0009))*co_d4_co_dw4_y;
     const h8_real co_d4_co_dw5_x = co_d4_co_dw4_x*cos_co_theta[3] + cos_co_theta[3]*dtheta_4;
     const h8_real co_d4_co_dw5_y = -co_d4_co_dw4_x*sin_co_theta[3] - dtheta_4*sin_co_theta[3];
     const h8_real co_d4_co_dvc5_x = -cos_co_theta[3]*t69;
-    const h8_real co_d4_co_dvc5_y = -H8_R(0.07)*co_d4_co_dw4_y
-        + (H8_R(0.07))*co_w5_y*sin_co_theta[3] + cos_co_theta[3]*t37;
+    const h8_real co_d4_co_dvc5_y = -H8_R(0.07)*co_d4_co_dw4_y + cos_co_theta[3]*t37
+        + (H8_R(0.07))*co_w5_y*sin_co_theta[3];
     const h8_real co_d4_co_dvc5_z = -H8_R(0.07)*co_d4_co_dw5_y
         + (H8_R(0.07))*co_w5_z*sin_co_theta[3];
     const h8_real co_d4_co_F5_x = (H8_R(0.6))*co_d4_co_dvc5_x;
@@ -5025,15 +5026,15 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t115 = (H8_R(0.0009))*sin_co_theta[3];
     const h8_real co_d4_co_N5_y = (H8_R(0.0011))*co_d4_co_dw5_y - co_w5_z*t115;
     const h8_real co_d4_co_N5_z = -H8_R(0.0011)*co_d4_co_dw4_y + co_w5_y*t115 + cos_co_theta[3]*t38;
-    const h8_real co_d4_co_n5_y = -H8_R(0.07)*co_d4_co_F5_z + co_d4_co_N5_y;
-    const h8_real co_d4_co_n5_z = (H8_R(0.07))*co_d4_co_F5_y + co_d4_co_N5_z;
+    const h8_real co_d4_co_n5_y = co_d4_co_N5_y - H8_R(0.07)*co_d4_co_F5_z;
+    const h8_real co_d4_co_n5_z = co_d4_co_N5_z + (H8_R(0.07))*co_d4_co_F5_y;
     const h8_real co_d4_co_f4_x = co_d4_co_F4_x + co_d4_co_F5_x*cos_co_theta[3]
         - co_d4_co_F5_y*sin_co_theta[3];
     const h8_real co_d4_co_f4_y = co_d4_co_F4_y - co_d4_co_F5_z;
     const h8_real co_d4_co_f4_z = co_d4_co_F5_x*sin_co_theta[3] + co_d4_co_F5_y*cos_co_theta[3];
-    const h8_real co_d4_co_n4_x = -H8_R(0.02)*co_d4_co_F4_y + co_d4_co_N4_x
+    const h8_real co_d4_co_n4_x = co_d4_co_N4_x - H8_R(0.02)*co_d4_co_F4_y
         + co_d4_co_N5_x*cos_co_theta[3] - co_d4_co_n5_y*sin_co_theta[3];
-    const h8_real co_d4_co_n4_y = (H8_R(0.02))*co_d4_co_F4_x + co_d4_co_N4_y - co_d4_co_n5_z;
+    const h8_real co_d4_co_n4_y = co_d4_co_N4_y - co_d4_co_n5_z + (H8_R(0.02))*co_d4_co_F4_x;
     const h8_real co_d4_co_n4_z = co_d4_co_N5_x*sin_co_theta[3] + co_d4_co_n5_y*cos_co_theta[3];
     const h8_real t116 = co_d4_co_f4_x*cos_co_theta[2];
     const h8_real t117 = co_d4_co_f4_y*sin_co_theta[2];
@@ -5041,16 +5042,16 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t118 = co_d4_co_f4_x*sin_co_theta[2];
     const h8_real t119 = co_d4_co_f4_y*cos_co_theta[2];
     const h8_real co_d4_co_f3_z = t118 + t119;
-    const h8_real co_d4_co_n3_x = co_d4_co_n4_x*cos_co_theta[2] - co_d4_co_n4_y*sin_co_theta[2]
-        - H8_R(0.37)*t118 - H8_R(0.37)*t119;
-    const h8_real co_d4_co_n3_z = co_d4_co_n4_x*sin_co_theta[2] + co_d4_co_n4_y*cos_co_theta[2]
-        + (H8_R(0.37))*t116 - H8_R(0.37)*t117;
+    const h8_real co_d4_co_n3_x = -H8_R(0.37)*t118 - H8_R(0.37)*t119 + co_d4_co_n4_x*cos_co_theta[2]
+        - co_d4_co_n4_y*sin_co_theta[2];
+    const h8_real co_d4_co_n3_z = -H8_R(0.37)*t117 + (H8_R(0.37))*t116
+        + co_d4_co_n4_x*sin_co_theta[2] + co_d4_co_n4_y*cos_co_theta[2];
     const h8_real t120 = co_d4_co_f3_x*sin_co_theta[1];
     const h8_real t121 = co_d4_co_f4_z*cos_co_theta[1];
     const h8_real co_d4_co_n2_x = co_d4_co_n3_x*cos_co_theta[1] + co_d4_co_n4_z*sin_co_theta[1];
     const h8_real co_d4_co_n2_y = -H8_R(0.31)*co_d4_co_f3_z + co_d4_co_n3_x*sin_co_theta[1]
         - co_d4_co_n4_z*cos_co_theta[1];
-    const h8_real co_d4_co_n2_z = co_d4_co_n3_z + (H8_R(0.31))*t120 - H8_R(0.31)*t121;
+    const h8_real co_d4_co_n2_z = co_d4_co_n3_z - H8_R(0.31)*t121 + (H8_R(0.31))*t120;
     const h8_real co_d4_co_n1_z = co_d4_co_n2_x*sin_co_theta[0] + co_d4_co_n2_y*cos_co_theta[0];
     const h8_real co_d5_co_dw5_x = t36;
     const h8_real co_d5_co_dw5_y = -t34;
@@ -5059,8 +5060,8 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real co_d5_co_F5_x = (H8_R(0.6))*co_d5_co_dvc5_x;
     const h8_real co_d5_co_F5_z = (H8_R(0.6))*co_d5_co_dvc5_z;
     const h8_real co_d5_co_N5_x = (H8_R(0.0002))*co_d5_co_dw5_x;
-    const h8_real co_d5_co_N5_y = (H8_R(0.0011))*co_d5_co_dw5_y - t38;
-    const h8_real co_d5_co_n5_y = -H8_R(0.07)*co_d5_co_F5_z + co_d5_co_N5_y;
+    const h8_real co_d5_co_N5_y = -t38 + (H8_R(0.0011))*co_d5_co_dw5_y;
+    const h8_real co_d5_co_n5_y = co_d5_co_N5_y - H8_R(0.07)*co_d5_co_F5_z;
     const h8_real co_d5_co_f4_x = co_d5_co_F5_x*cos_co_theta[3];
     const h8_real co_d5_co_f4_z = co_d5_co_F5_x*sin_co_theta[3];
     const h8_real co_d5_co_n4_x = co_d5_co_N5_x*cos_co_theta[3] - co_d5_co_n5_y*sin_co_theta[3];
@@ -5069,17 +5070,17 @@ int h8_serial_coriolis_matrix(const h8_real theta[5], const h8_real dtheta[5], h
     const h8_real t123 = co_d5_co_f4_x*cos_co_theta[2];
     const h8_real co_d5_co_f3_x = t122 + t123;
     const h8_real t124 = co_d5_co_F5_z*cos_co_theta[2];
-    const h8_real co_d5_co_f3_z = co_d5_co_f4_x*sin_co_theta[2] - t124;
-    const h8_real co_d5_co_n3_x = -H8_R(0.37)*co_d5_co_f4_x*sin_co_theta[2]
-        + co_d5_co_n4_x*cos_co_theta[2] + (H8_R(0.37))*t124;
-    const h8_real co_d5_co_n3_z = co_d5_co_n4_x*sin_co_theta[2] + (H8_R(0.37))*t122
-        + (H8_R(0.37))*t123;
+    const h8_real co_d5_co_f3_z = -t124 + co_d5_co_f4_x*sin_co_theta[2];
+    const h8_real co_d5_co_n3_x = (H8_R(0.37))*t124 + co_d5_co_n4_x*cos_co_theta[2]
+        - H8_R(0.37)*co_d5_co_f4_x*sin_co_theta[2];
+    const h8_real co_d5_co_n3_z = (H8_R(0.37))*t122 + (H8_R(0.37))*t123
+        + co_d5_co_n4_x*sin_co_theta[2];
     const h8_real t125 = co_d5_co_f3_x*sin_co_theta[1];
     const h8_real t126 = co_d5_co_f4_z*cos_co_theta[1];
     const h8_real co_d5_co_n2_x = co_d5_co_n3_x*cos_co_theta[1] + co_d5_co_n4_z*sin_co_theta[1];
     const h8_real co_d5_co_n2_y = -H8_R(0.31)*co_d5_co_f3_z + co_d5_co_n3_x*sin_co_theta[1]
         - co_d5_co_n4_z*cos_co_theta[1];
-    const h8_real co_d5_co_n2_z = co_d5_co_n3_z + (H8_R(0.31))*t125 - H8_R(0.31)*t126;
+    const h8_real co_d5_co_n2_z = co_d5_co_n3_z - H8_R(0.31)*t126 + (H8_R(0.31))*t125;
     const h8_real co_d5_co_n1_z = co_d5_co_n2_x*sin_co_theta[0] + co_d5_co_n2_y*cos_co_theta[0];
     const h8_real out_C_0 = (H8_R(0.5))*co_d1_co_n1_z;
     const h8_real out_C_1 = (H8_R(0.5))*co_d2_co_n1_z;
@@ -5178,29 +5179,29 @@ int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
     const h8_real t0 = (H8_R(0.042))*cos_fd_theta[4];
     const h8_real cr_hc4_x = t0;
     const h8_real t1 = (H8_R(0.042))*sin_fd_theta[4];
-    const h8_real cr_hc4_z = t1 + H8_R(0.016);
+    const h8_real cr_hc4_z = H8_R(0.016) + t1;
     const h8_real t2 = (cos_fd_theta[4]*cos_fd_theta[4]);
     const h8_real t3 = (sin_fd_theta[4]*sin_fd_theta[4]);
-    const h8_real cr_Jc4_00 = (H8_R(0.0002))*t2 + (H8_R(0.00404))*t3 + H8_R(0.00122);
+    const h8_real cr_Jc4_00 = H8_R(0.00122) + (H8_R(0.0002))*t2 + (H8_R(0.00404))*t3;
     const h8_real cr_Jc4_02 = -H8_R(0.00384)*cos_fd_theta[4]*sin_fd_theta[4];
-    const h8_real cr_Jc4_22 = (H8_R(0.00404))*t2 + (H8_R(0.0002))*t3 + H8_R(0.0006);
+    const h8_real cr_Jc4_22 = H8_R(0.0006) + (H8_R(0.0002))*t3 + (H8_R(0.00404))*t2;
     const h8_real t4 = cos_fd_theta[3]*cr_hc4_x;
     const h8_real cr_hc3_x = t4;
-    const h8_real cr_hc3_y = -cr_hc4_z + H8_R(-0.777);
+    const h8_real cr_hc3_y = H8_R(-0.777) - cr_hc4_z;
     const h8_real t5 = cr_hc4_x*sin_fd_theta[3];
     const h8_real cr_hc3_z = t5;
     const h8_real t6 = (sin_fd_theta[3]*sin_fd_theta[3]);
     const h8_real t7 = (cos_fd_theta[3]*cos_fd_theta[3]);
-    const h8_real t8 = (H8_R(0.74))*cr_hc4_z + H8_R(0.256075);
-    const h8_real cr_Jc3_00 = cr_Jc4_00*t7 + (H8_R(0.00526))*t6 + t8;
+    const h8_real t8 = H8_R(0.256075) + (H8_R(0.74))*cr_hc4_z;
+    const h8_real cr_Jc3_00 = t8 + (H8_R(0.00526))*t6 + cr_Jc4_00*t7;
     const h8_real t9 = cos_fd_theta[3]*cr_Jc4_02;
-    const h8_real cr_Jc3_01 = (H8_R(0.37))*cos_fd_theta[3]*cr_hc4_x - t9;
+    const h8_real cr_Jc3_01 = -t9 + (H8_R(0.37))*cos_fd_theta[3]*cr_hc4_x;
     const h8_real t10 = cos_fd_theta[3]*sin_fd_theta[3];
-    const h8_real cr_Jc3_02 = cr_Jc4_00*t10 - H8_R(0.00526)*t10;
-    const h8_real cr_Jc3_11 = cr_Jc4_22 + H8_R(0.0009);
+    const h8_real cr_Jc3_02 = -H8_R(0.00526)*t10 + cr_Jc4_00*t10;
+    const h8_real cr_Jc3_11 = H8_R(0.0009) + cr_Jc4_22;
     const h8_real t11 = cr_Jc4_02*sin_fd_theta[3];
-    const h8_real cr_Jc3_12 = (H8_R(0.37))*cr_hc4_x*sin_fd_theta[3] - t11;
-    const h8_real cr_Jc3_22 = cr_Jc4_00*t6 + (H8_R(0.00526))*t7 + t8;
+    const h8_real cr_Jc3_12 = -t11 + (H8_R(0.37))*cr_hc4_x*sin_fd_theta[3];
+    const h8_real cr_Jc3_22 = t8 + (H8_R(0.00526))*t7 + cr_Jc4_00*t6;
     const h8_real t12 = cos_fd_theta[2]*cr_hc3_x;
     const h8_real t13 = cr_hc3_y*sin_fd_theta[2];
     const h8_real t14 = t12 - t13;
@@ -5210,13 +5211,13 @@ int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
     const h8_real t19 = (sin_fd_theta[2]*sin_fd_theta[2]);
     const h8_real t20 = cos_fd_theta[2]*sin_fd_theta[2];
     const h8_real t21 = H8_R(2.0)*cr_Jc3_01*t20;
-    const h8_real cr_Jc2_00 = cr_Jc3_00*t18 + cr_Jc3_11*t19 - t21 + H8_R(0.001);
-    const h8_real cr_Jc2_01 = cos_fd_theta[2]*cr_Jc3_00*sin_fd_theta[2] + cr_Jc3_01*t18
-        - cr_Jc3_01*t19 - cr_Jc3_11*t20 - H8_R(0.31)*t15 - H8_R(0.31)*t16;
+    const h8_real cr_Jc2_00 = H8_R(0.001) - t21 + cr_Jc3_00*t18 + cr_Jc3_11*t19;
+    const h8_real cr_Jc2_01 = -H8_R(0.31)*t15 - H8_R(0.31)*t16 + cr_Jc3_01*t18 - cr_Jc3_01*t19
+        - cr_Jc3_11*t20 + cos_fd_theta[2]*cr_Jc3_00*sin_fd_theta[2];
     const h8_real t22 = cr_Jc3_12*sin_fd_theta[2];
-    const h8_real cr_Jc2_02 = cos_fd_theta[2]*cr_Jc3_02 - H8_R(0.31)*cr_hc3_z - t22;
-    const h8_real t23 = (H8_R(0.62))*t12 - H8_R(0.62)*t13 + H8_R(0.32102);
-    const h8_real cr_Jc2_11 = cr_Jc3_00*t19 + cr_Jc3_11*t18 + t21 + t23;
+    const h8_real cr_Jc2_02 = -t22 - H8_R(0.31)*cr_hc3_z + cos_fd_theta[2]*cr_Jc3_02;
+    const h8_real t23 = H8_R(0.32102) - H8_R(0.62)*t13 + (H8_R(0.62))*t12;
+    const h8_real cr_Jc2_11 = t21 + t23 + cr_Jc3_00*t19 + cr_Jc3_11*t18;
     const h8_real t24 = cos_fd_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta[2];
     const h8_real cr_Jc2_12 = t24;
     const h8_real cr_Jc2_22 = cr_Jc3_22 + t23;
@@ -5225,22 +5226,22 @@ int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
     const h8_real t29 = cos_fd_theta[1]*sin_fd_theta[1];
     const h8_real t30 = H8_R(2.0)*cr_Jc2_01*t29;
     const h8_real t32 = cos_fd_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta[1];
-    const h8_real cr_Jc1_22 = cr_Jc2_00*t28 + cr_Jc2_11*t27 + t30 + H8_R(0.0036);
+    const h8_real cr_Jc1_22 = H8_R(0.0036) + t30 + cr_Jc2_00*t28 + cr_Jc2_11*t27;
     const h8_real cr_n1_2_z = t32;
     const h8_real cr_f2_3_y = t14;
-    const h8_real cr_n2_3_x = cos_fd_theta[2]*cr_Jc3_02 - t22;
+    const h8_real cr_n2_3_x = -t22 + cos_fd_theta[2]*cr_Jc3_02;
     const h8_real cr_n2_3_y = t24;
     const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
     const h8_real cr_n1_3_z = cos_fd_theta[1]*cr_n2_3_y + cr_n2_3_x*sin_fd_theta[1];
     const h8_real cr_f3_4_x = -t5;
     const h8_real cr_f3_4_z = t4;
-    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z + t9;
-    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t11;
+    const h8_real cr_n3_4_x = t9 - H8_R(0.37)*cr_f3_4_z;
+    const h8_real cr_n3_4_z = t11 + (H8_R(0.37))*cr_f3_4_x;
     const h8_real cr_f2_4_y = cr_f3_4_x*sin_fd_theta[2];
     const h8_real cr_n2_4_x = cos_fd_theta[2]*cr_n3_4_x + cr_Jc4_22*sin_fd_theta[2];
-    const h8_real cr_n2_4_y = -cos_fd_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
-        + cr_n3_4_x*sin_fd_theta[2];
-    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_n2_4_y = -H8_R(0.31)*cr_f3_4_z + cr_n3_4_x*sin_fd_theta[2]
+        - cos_fd_theta[2]*cr_Jc4_22;
+    const h8_real cr_n2_4_z = cr_n3_4_z + (H8_R(0.31))*cr_f2_4_y;
     const h8_real cr_n1_4_z = cos_fd_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_fd_theta[1];
     const h8_real cr_f4_5_x = -t1;
     const h8_real cr_f4_5_z = t0;
@@ -5248,14 +5249,14 @@ int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
     const h8_real cr_f3_5_z = cr_f4_5_x*sin_fd_theta[3];
     const h8_real cr_n3_5_x = -H8_R(0.37)*cr_f3_5_z + (H8_R(0.00404))*sin_fd_theta[3];
     const h8_real cr_n3_5_z = -H8_R(0.00404)*cos_fd_theta[3] + (H8_R(0.37))*cr_f3_5_x;
-    const h8_real cr_f2_5_y = -cos_fd_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_fd_theta[2];
+    const h8_real cr_f2_5_y = cr_f3_5_x*sin_fd_theta[2] - cos_fd_theta[2]*cr_f4_5_z;
     const h8_real cr_n2_5_x = cos_fd_theta[2]*cr_n3_5_x;
     const h8_real cr_n2_5_y = -H8_R(0.31)*cr_f3_5_z + cr_n3_5_x*sin_fd_theta[2];
-    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_n2_5_z = cr_n3_5_z + (H8_R(0.31))*cr_f2_5_y;
     const h8_real cr_n1_5_z = cos_fd_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_fd_theta[1];
-    const h8_real rn_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rn_dv0_z = H8_R(9.81) + base_acc_2;
     const h8_real rn_dv1_x = base_acc_0*cos_fd_theta[0] + base_acc_1*sin_fd_theta[0];
-    const h8_real rn_dv1_y = -base_acc_0*sin_fd_theta[0] + base_acc_1*cos_fd_theta[0];
+    const h8_real rn_dv1_y = base_acc_1*cos_fd_theta[0] - base_acc_0*sin_fd_theta[0];
     const h8_real rn_dv2_x = cos_fd_theta[1]*rn_dv1_x + rn_dv0_z*sin_fd_theta[1];
     const h8_real rn_dv2_y = cos_fd_theta[1]*rn_dv0_z - rn_dv1_x*sin_fd_theta[1];
     const h8_real t33 = dtheta_0*sin_fd_theta[1];
@@ -5267,29 +5268,29 @@ int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
     const h8_real t35 = (dtheta_1*dtheta_1);
     const h8_real t36 = (rn_w2_y*rn_w2_y);
     const h8_real rn_dvc2_y = rn_dv2_y + (H8_R(0.155))*rn_w2_x*rn_w2_y;
-    const h8_real rn_dvc2_z = (H8_R(0.155))*dtheta_1*rn_w2_x - rn_dv1_y - H8_R(0.155)*rn_dw2_y;
+    const h8_real rn_dvc2_z = -rn_dv1_y - H8_R(0.155)*rn_dw2_y + (H8_R(0.155))*dtheta_1*rn_w2_x;
     const h8_real rn_F2_y = (H8_R(1.6))*rn_dvc2_y;
     const h8_real rn_F2_z = (H8_R(1.6))*rn_dvc2_z;
     const h8_real rn_N2_x = (H8_R(0.001))*rn_dw2_x;
     const h8_real t37 = (H8_R(0.0125))*rn_w2_x;
-    const h8_real rn_N2_y = -dtheta_1*t37 + (H8_R(0.0135))*rn_dw2_y;
+    const h8_real rn_N2_y = (H8_R(0.0135))*rn_dw2_y - dtheta_1*t37;
     const h8_real rn_N2_z = rn_w2_y*t37;
     const h8_real t38 = rn_w2_y*sin_fd_theta[2];
     const h8_real t39 = (H8_R(0.31))*cos_fd_theta[2];
-    const h8_real rn_dv3_x = cos_fd_theta[2]*rn_dv2_x + rn_dv2_y*sin_fd_theta[2]
-        + (H8_R(0.31))*rn_w2_x*t38 - t35*t39 - t36*t39;
+    const h8_real rn_dv3_x = cos_fd_theta[2]*rn_dv2_x + rn_dv2_y*sin_fd_theta[2] - t35*t39 - t36*t39
+        + (H8_R(0.31))*rn_w2_x*t38;
     const h8_real t40 = cos_fd_theta[2]*rn_w2_x;
     const h8_real t41 = (H8_R(0.31))*sin_fd_theta[2];
-    const h8_real rn_dv3_y = cos_fd_theta[2]*rn_dv2_y - rn_dv2_x*sin_fd_theta[2]
-        + (H8_R(0.31))*rn_w2_y*t40 + t35*t41 + t36*t41;
-    const h8_real rn_dv3_z = (H8_R(0.31))*dtheta_1*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
+    const h8_real rn_dv3_y = cos_fd_theta[2]*rn_dv2_y + t35*t41 + t36*t41 - rn_dv2_x*sin_fd_theta[2]
+        + (H8_R(0.31))*rn_w2_y*t40;
+    const h8_real rn_dv3_z = -rn_dv1_y - H8_R(0.31)*rn_dw2_y + (H8_R(0.31))*dtheta_1*rn_w2_x;
     const h8_real rn_w3_x = t38 + t40;
     const h8_real t42 = cos_fd_theta[2]*rn_w2_y;
     const h8_real t43 = rn_w2_x*sin_fd_theta[2];
     const h8_real rn_w3_y = t42 - t43;
     const h8_real rn_w3_z = dtheta_1 + dtheta_2;
-    const h8_real rn_dw3_x = cos_fd_theta[2]*rn_dw2_x + dtheta_2*t42 - dtheta_2*t43
-        + rn_dw2_y*sin_fd_theta[2];
+    const h8_real rn_dw3_x = cos_fd_theta[2]*rn_dw2_x + dtheta_2*t42 + rn_dw2_y*sin_fd_theta[2]
+        - dtheta_2*t43;
     const h8_real rn_dw3_y = cos_fd_theta[2]*rn_dw2_y - dtheta_2*t38 - dtheta_2*t40
         - rn_dw2_x*sin_fd_theta[2];
     const h8_real t44 = (H8_R(0.185))*rn_w3_y;
@@ -5309,19 +5310,19 @@ int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
     const h8_real t49 = cos_fd_theta[3]*rn_w3_x;
     const h8_real t50 = (H8_R(0.37))*rn_w3_y;
     const h8_real t51 = rn_w3_z*sin_fd_theta[3];
-    const h8_real rn_dv4_x = cos_fd_theta[3]*rn_dv3_x + rn_dv3_z*sin_fd_theta[3] - H8_R(0.37)*t48
+    const h8_real rn_dv4_x = -H8_R(0.37)*t48 + cos_fd_theta[3]*rn_dv3_x + rn_dv3_z*sin_fd_theta[3]
         - t49*t50 - t50*t51;
     const h8_real t52 = cos_fd_theta[3]*rn_dw3_x;
     const h8_real t53 = cos_fd_theta[3]*rn_w3_z;
-    const h8_real rn_dv4_y = cos_fd_theta[3]*rn_dv3_z - rn_dv3_x*sin_fd_theta[3]
-        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_fd_theta[3] - t50*t53 - H8_R(0.37)*t52;
+    const h8_real rn_dv4_y = -H8_R(0.37)*t52 + cos_fd_theta[3]*rn_dv3_z - rn_dv3_x*sin_fd_theta[3]
+        - t50*t53 + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_fd_theta[3];
     const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t45 - H8_R(0.37)*t46;
     const h8_real rn_w4_x = t49 + t51;
     const h8_real t54 = rn_w3_x*sin_fd_theta[3];
     const h8_real rn_w4_y = t53 - t54;
     const h8_real rn_w4_z = dtheta_3 - rn_w3_y;
-    const h8_real rn_dw4_x = dtheta_3*t53 - dtheta_3*t54 + t52;
-    const h8_real rn_dw4_y = -dtheta_3*t49 - dtheta_3*t51 - t48;
+    const h8_real rn_dw4_x = t52 + dtheta_3*t53 - dtheta_3*t54;
+    const h8_real rn_dw4_y = -t48 - dtheta_3*t49 - dtheta_3*t51;
     const h8_real t55 = (H8_R(0.02))*rn_w4_z;
     const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t55;
     const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + rn_w4_y*t55;
@@ -5357,19 +5358,19 @@ int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
     const h8_real rn_N5_x = (H8_R(0.0002))*rn_dw5_x;
     const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - H8_R(0.0009)*rn_w5_x*rn_w5_z;
     const h8_real rn_N5_z = -H8_R(0.0011)*rn_dw4_y + (H8_R(0.0009))*rn_w5_x*rn_w5_y;
-    const h8_real rn_f5_x = -f_tool_0 + rn_F5_x;
-    const h8_real rn_f5_y = -f_tool_1 + rn_F5_y;
-    const h8_real rn_f5_z = -f_tool_2 + rn_F5_z;
-    const h8_real rn_n5_x = -f_tool_3 + rn_N5_x;
-    const h8_real rn_n5_y = (H8_R(0.14))*f_tool_2 - f_tool_4 - H8_R(0.07)*rn_F5_z + rn_N5_y;
-    const h8_real rn_n5_z = -H8_R(0.14)*f_tool_1 - f_tool_5 + (H8_R(0.07))*rn_F5_y + rn_N5_z;
-    const h8_real rn_f4_x = cos_fd_theta[4]*rn_f5_x + rn_F4_x - rn_f5_y*sin_fd_theta[4];
+    const h8_real rn_f5_x = rn_F5_x - f_tool_0;
+    const h8_real rn_f5_y = rn_F5_y - f_tool_1;
+    const h8_real rn_f5_z = rn_F5_z - f_tool_2;
+    const h8_real rn_n5_x = rn_N5_x - f_tool_3;
+    const h8_real rn_n5_y = rn_N5_y - f_tool_4 - H8_R(0.07)*rn_F5_z + (H8_R(0.14))*f_tool_2;
+    const h8_real rn_n5_z = rn_N5_z - f_tool_5 - H8_R(0.14)*f_tool_1 + (H8_R(0.07))*rn_F5_y;
+    const h8_real rn_f4_x = rn_F4_x + cos_fd_theta[4]*rn_f5_x - rn_f5_y*sin_fd_theta[4];
     const h8_real rn_f4_y = rn_F4_y - rn_f5_z;
-    const h8_real rn_f4_z = cos_fd_theta[4]*rn_f5_y + rn_F4_z + rn_f5_x*sin_fd_theta[4];
-    const h8_real rn_n4_x = cos_fd_theta[4]*rn_n5_x - H8_R(0.02)*rn_F4_y + rn_N4_x
+    const h8_real rn_f4_z = rn_F4_z + cos_fd_theta[4]*rn_f5_y + rn_f5_x*sin_fd_theta[4];
+    const h8_real rn_n4_x = rn_N4_x - H8_R(0.02)*rn_F4_y + cos_fd_theta[4]*rn_n5_x
         - rn_n5_y*sin_fd_theta[4];
-    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
-    const h8_real rn_n4_z = cos_fd_theta[4]*rn_n5_y + rn_N4_z + rn_n5_x*sin_fd_theta[4];
+    const h8_real rn_n4_y = rn_N4_y - rn_n5_z + (H8_R(0.02))*rn_F4_x;
+    const h8_real rn_n4_z = rn_N4_z + cos_fd_theta[4]*rn_n5_y + rn_n5_x*sin_fd_theta[4];
     const h8_real t61 = cos_fd_theta[3]*rn_f4_x;
     const h8_real t62 = rn_f4_y*sin_fd_theta[3];
     const h8_real rn_f3_x = rn_F3_x + t61 - t62;
@@ -5377,18 +5378,18 @@ int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
     const h8_real t63 = cos_fd_theta[3]*rn_f4_y;
     const h8_real t64 = rn_f4_x*sin_fd_theta[3];
     const h8_real rn_f3_z = rn_F3_z + t63 + t64;
-    const h8_real rn_n3_x = cos_fd_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
-        - rn_n4_y*sin_fd_theta[3] - H8_R(0.37)*t63 - H8_R(0.37)*t64;
+    const h8_real rn_n3_x = rn_N3_x - H8_R(0.37)*t63 - H8_R(0.37)*t64 - H8_R(0.185)*rn_F3_z
+        + cos_fd_theta[3]*rn_n4_x - rn_n4_y*sin_fd_theta[3];
     const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
-    const h8_real rn_n3_z = cos_fd_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
-        + rn_n4_x*sin_fd_theta[3] + (H8_R(0.37))*t61 - H8_R(0.37)*t62;
+    const h8_real rn_n3_z = rn_N3_z - H8_R(0.37)*t62 + (H8_R(0.37))*t61 + (H8_R(0.185))*rn_F3_x
+        + cos_fd_theta[3]*rn_n4_y + rn_n4_x*sin_fd_theta[3];
     const h8_real t65 = cos_fd_theta[2]*rn_f3_y;
     const h8_real t66 = rn_f3_x*sin_fd_theta[2];
-    const h8_real rn_n2_x = cos_fd_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_fd_theta[2];
-    const h8_real rn_n2_y = cos_fd_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
-        - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_fd_theta[2];
-    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t65
-        + (H8_R(0.31))*t66;
+    const h8_real rn_n2_x = rn_N2_x + cos_fd_theta[2]*rn_n3_x - rn_n3_y*sin_fd_theta[2];
+    const h8_real rn_n2_y = rn_N2_y - H8_R(0.31)*rn_f3_z - H8_R(0.155)*rn_F2_z
+        + cos_fd_theta[2]*rn_n3_y + rn_n3_x*sin_fd_theta[2];
+    const h8_real rn_n2_z = rn_N2_z + rn_n3_z + (H8_R(0.31))*t65 + (H8_R(0.31))*t66
+        + (H8_R(0.155))*rn_F2_y;
     const h8_real rn_n1_z = cos_fd_theta[1]*rn_n2_y + rn_n2_x*sin_fd_theta[1];
     const h8_real ch_l00_arg = cr_Jc1_22;
     if (!(ch_l00_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
@@ -5399,7 +5400,7 @@ int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
     const h8_real ch_l20 = ch_inv_l00*cr_n1_3_z;
     const h8_real ch_l30 = ch_inv_l00*cr_n1_4_z;
     const h8_real ch_l40 = ch_inv_l00*cr_n1_5_z;
-    const h8_real ch_l11_arg = -(ch_l10*ch_l10) + cr_Jc2_22;
+    const h8_real ch_l11_arg = cr_Jc2_22 - (ch_l10*ch_l10);
     if (!(ch_l11_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
     const h8_real ch_l11 = (ch_l11_arg > H8_R(0.0)) ? H8_SQRT(ch_l11_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l11) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
@@ -5408,7 +5409,7 @@ int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
     const h8_real ch_l21 = ch_inv_l11*cr_n2_3_z - ch_l20*t67;
     const h8_real ch_l31 = ch_inv_l11*cr_n2_4_z - ch_l30*t67;
     const h8_real ch_l41 = ch_inv_l11*cr_n2_5_z - ch_l40*t67;
-    const h8_real ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + cr_Jc3_22;
+    const h8_real ch_l22_arg = cr_Jc3_22 - (ch_l20*ch_l20) - (ch_l21*ch_l21);
     if (!(ch_l22_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
     const h8_real ch_l22 = (ch_l22_arg > H8_R(0.0)) ? H8_SQRT(ch_l22_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l22) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
@@ -5417,7 +5418,7 @@ int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
     const h8_real t69 = ch_inv_l22*ch_l21;
     const h8_real ch_l32 = ch_inv_l22*cr_n3_4_z - ch_l30*t68 - ch_l31*t69;
     const h8_real ch_l42 = ch_inv_l22*cr_n3_5_z - ch_l40*t68 - ch_l41*t69;
-    const h8_real ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc4_22;
+    const h8_real ch_l33_arg = cr_Jc4_22 - (ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32);
     if (!(ch_l33_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
     const h8_real ch_l33 = (ch_l33_arg > H8_R(0.0)) ? H8_SQRT(ch_l33_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l33) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
@@ -5426,26 +5427,25 @@ int h8_serial_forward_dynamics(const h8_real theta[5], const h8_real dtheta[5],
     const h8_real t71 = ch_inv_l33*ch_l31;
     const h8_real t72 = ch_inv_l33*ch_l32;
     const h8_real ch_l43 = -ch_l40*t70 - ch_l41*t71 - ch_l42*t72;
-    const h8_real ch_l44_arg = -(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
-        - (ch_l43*ch_l43) + H8_R(0.00404);
+    const h8_real ch_l44_arg = H8_R(0.00404) - (ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
+        - (ch_l43*ch_l43);
     if (!(ch_l44_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
     const h8_real ch_l44 = (ch_l44_arg > H8_R(0.0)) ? H8_SQRT(ch_l44_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l44) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l44 = (H8_R(1.0)/(ch_l44));
-    const h8_real ch_y0 = -ch_inv_l00*rn_n1_z + ch_inv_l00*tau_0;
-    const h8_real ch_y1 = -ch_inv_l11*rn_n2_z + ch_inv_l11*tau_1 - ch_y0*t67;
-    const h8_real ch_y2 = -ch_inv_l22*rn_n3_z + ch_inv_l22*tau_2 - ch_y0*t68 - ch_y1*t69;
-    const h8_real ch_y3 = -ch_inv_l33*rn_n4_z + ch_inv_l33*tau_3 - ch_y0*t70 - ch_y1*t71
-        - ch_y2*t72;
-    const h8_real ch_y4 = -ch_inv_l44*ch_l40*ch_y0 - ch_inv_l44*ch_l41*ch_y1
-        - ch_inv_l44*ch_l42*ch_y2 - ch_inv_l44*ch_l43*ch_y3 - ch_inv_l44*rn_n5_z + ch_inv_l44*tau_4;
+    const h8_real ch_y0 = ch_inv_l00*tau_0 - ch_inv_l00*rn_n1_z;
+    const h8_real ch_y1 = ch_inv_l11*tau_1 - ch_inv_l11*rn_n2_z - ch_y0*t67;
+    const h8_real ch_y2 = ch_inv_l22*tau_2 - ch_inv_l22*rn_n3_z - ch_y0*t68 - ch_y1*t69;
+    const h8_real ch_y3 = ch_inv_l33*tau_3 - ch_inv_l33*rn_n4_z - ch_y0*t70 - ch_y1*t71 - ch_y2*t72;
+    const h8_real ch_y4 = ch_inv_l44*tau_4 - ch_inv_l44*rn_n5_z - ch_inv_l44*ch_l40*ch_y0
+        - ch_inv_l44*ch_l41*ch_y1 - ch_inv_l44*ch_l42*ch_y2 - ch_inv_l44*ch_l43*ch_y3;
     const h8_real ch_x4 = ch_inv_l44*ch_y4;
-    const h8_real ch_x3 = -ch_inv_l33*ch_l43*ch_x4 + ch_inv_l33*ch_y3;
-    const h8_real ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 + ch_inv_l22*ch_y2;
-    const h8_real ch_x1 = -ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
-        - ch_inv_l11*ch_l41*ch_x4 + ch_inv_l11*ch_y1;
-    const h8_real ch_x0 = -ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
-        - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4 + ch_inv_l00*ch_y0;
+    const h8_real ch_x3 = ch_inv_l33*ch_y3 - ch_inv_l33*ch_l43*ch_x4;
+    const h8_real ch_x2 = ch_inv_l22*ch_y2 - ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4;
+    const h8_real ch_x1 = ch_inv_l11*ch_y1 - ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
+        - ch_inv_l11*ch_l41*ch_x4;
+    const h8_real ch_x0 = ch_inv_l00*ch_y0 - ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
+        - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4;
     const h8_real out_ddtheta_0 = ch_x0;
     const h8_real out_ddtheta_1 = ch_x1;
     const h8_real out_ddtheta_2 = ch_x2;
@@ -5468,15 +5468,15 @@ int h8_mass_matrix(const h8_real q[8], h8_real M[64])
         && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]))) return H8_E_NONFINITE;
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, q, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -5486,43 +5486,43 @@ int h8_mass_matrix(const h8_real q[8], h8_real M[64])
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t8 = cos_phi[1]*platform_x;
     const h8_real t9 = H8_R(2.0)*sin_phi[1];
     const h8_real t10 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t11 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t10 - platform_z*t9 + t11 - t7
-        + t8;
+    const h8_real t11 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t11 + t8 - t7 + (H8_R(0.18))*cos_phi[1] - platform_y*t10
+        - platform_z*t9;
     const h8_real t12 = cos_phi[2]*platform_x;
     const h8_real t13 = H8_R(2.0)*sin_phi[2];
     const h8_real t14 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t14 - platform_z*t13 + t11 + t12
-        + t7;
+    const h8_real closure_3 = t11 + t12 + t7 + (H8_R(0.18))*cos_phi[2] + platform_y*t14
+        - platform_z*t13;
     const h8_real t15 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t16 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -5532,26 +5532,25 @@ int h8_mass_matrix(const h8_real q[8], h8_real M[64])
     const h8_real t21 = H8_R(4.0)*platform_y;
     const h8_real t22 = sin_phi[0]*t21;
     const h8_real t23 = sin_phi[1]*t21;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t18
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t22 - cos_phi[2]*t23 - sin_phi[0]*t16
+        - sin_phi[0]*t17 - sin_phi[1]*t15 - sin_phi[1]*t17 - sin_phi[2]*t15 - sin_phi[2]*t16
+        - H8_R(8.0)*platform_y*t20 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t20
+        - H8_R(6.928203230275509)*sin_phi[0]*t12 - H8_R(6.928203230275509)*sin_phi[0]*t8
+        - cos_phi[0]*sin_phi[2]*t19 - cos_phi[2]*sin_phi[0]*t19
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t19
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t22
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t19
-        - H8_R(6.928203230275509)*cos_phi[2]*t20 - cos_phi[2]*t23
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t20
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t12
-        - sin_phi[0]*t16 - sin_phi[0]*t17 - H8_R(6.928203230275509)*sin_phi[0]*t8
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t15 - sin_phi[1]*t17
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t15 - sin_phi[2]*t16
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t18;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t24 = sin_phi[2]*t21;
@@ -5560,11 +5559,11 @@ int h8_mass_matrix(const h8_real q[8], h8_real M[64])
     const h8_real t27 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t28 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t29 = platform_z*t28;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t25 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t28
-        + H8_R(0.3117691453623979)*sin_phi[2] + t23 - t24 - t26 - t29)
-        + closure_2*(-sin_phi[0]*t25 - t22 + t24 + t26 + t27)
-        + closure_3*(-sin_phi[0]*t28 + t22 - t23 + t27 + t29));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t23 - t24 - t26 - t29
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t25 + sin_phi[2]*t28)
+        + closure_2*(t24 + t26 + t27 - t22 - sin_phi[0]*t25)
+        + closure_3*(t22 + t27 + t29 - t23 - sin_phi[0]*t28));
     const h8_real t30 = (H8_R(0.18))*sin_phi[1];
     const h8_real t31 = (H8_R(0.18))*sin_phi[2];
     const h8_real t32 = H8_R(2.0)*platform_z;
@@ -5574,52 +5573,53 @@ int h8_mass_matrix(const h8_real q[8], h8_real M[64])
     const h8_real t36 = -cos_phi[2]*t32 - sin_phi[2]*t34;
     const h8_real t37 = H8_R(4.0)*cos_phi[0];
     const h8_real t38 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t39 = -platform_z*t37 - H8_R(0.54)*platform_z + H8_R(4.0)*t18 + t38;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t9 - t30 + t31 - t33 - t35 - t36)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t37 + (H8_R(0.36))*sin_phi[2] + t36 + t39)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t37 - H8_R(0.36)*sin_phi[1] + t33 + t35 - t39));
+    const h8_real t39 = t38 + H8_R(4.0)*t18 - H8_R(0.54)*platform_z - platform_z*t37;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t31 - t30 - t33 - t35 - t36
+        - cos_phi[2]*t9 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t36 + t39 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t37)
+        + closure_3*(t33 + t35 - t39 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t37));
     const h8_real t40 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t41 = H8_R(2.0)*platform_y;
     const h8_real t42 = cos_phi[2]*t41;
     const h8_real t43 = H8_R(3.4641016151377544)*t12;
-    const h8_real t44 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t45 = cos_phi[0]*t21 + (H8_R(0.54))*platform_y;
-    const h8_real t46 = cos_phi[1]*t41 + H8_R(3.4641016151377544)*t8;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t28 + H8_R(0.6235382907247958)*platform_x - t42 + t43 + t44 + t46)
-        + closure_2*(cos_phi[0]*t25 + H8_R(0.3117691453623979)*cos_phi[0] - t40 + t42 - t43 + t44
-        + t45) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t40 - t45
-        - t46 + H8_R(0.02805922308261581)));
+    const h8_real t44 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t45 = (H8_R(0.54))*platform_y + cos_phi[0]*t21;
+    const h8_real t46 = H8_R(3.4641016151377544)*t8 + cos_phi[1]*t41;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t43 + t44 + t46 - t42
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t28) + closure_2*(t42 + t44 + t45 - t40 - t43
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t25)
+        + closure_3*(H8_R(0.02805922308261581) - t40 - t45 - t46
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t47 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t47;
     const h8_real t48 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t48;
-    const h8_real t49 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t48 - t3;
+    const h8_real t49 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t49;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t10 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t10 + H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp12 = t48 - t9;
     const h8_real pm_jp20 = cos_phi[2] + t49;
-    const h8_real pm_jp21 = t14 + t47 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t13 + t48;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t38;
-    const h8_real pm_jphi1 = -cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t30;
-    const h8_real pm_jphi2 = -cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t31;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t14 + t47;
+    const h8_real pm_jp22 = t48 - t13;
+    const h8_real pm_jphi0 = -t38 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t30 - cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t31 - cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t50 = pm_jp11*pm_jp22;
     const h8_real t51 = pm_jp01*pm_jp12;
     const h8_real t52 = pm_jp02*pm_jp21;
     const h8_real t53 = pm_jp01*pm_jp22;
-    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp02*pm_jp11*pm_jp20
-        + pm_jp10*t52 - pm_jp10*t53 + pm_jp20*t51;
+    const h8_real pm_det_jp = pm_jp00*t50 + pm_jp10*t52 + pm_jp20*t51 - pm_jp10*t53
+        - pm_jp00*pm_jp12*pm_jp21 - pm_jp02*pm_jp11*pm_jp20;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     h8_real cos_cr_theta[5], sin_cr_theta[5];
@@ -5627,33 +5627,33 @@ int h8_mass_matrix(const h8_real q[8], h8_real M[64])
     const h8_real t54 = (H8_R(0.042))*cos_cr_theta[4];
     const h8_real cr_hc4_x = t54;
     const h8_real t55 = (H8_R(0.042))*sin_cr_theta[4];
-    const h8_real cr_hc4_z = t55 + H8_R(0.016);
+    const h8_real cr_hc4_z = H8_R(0.016) + t55;
     const h8_real t56 = (cos_cr_theta[4]*cos_cr_theta[4]);
     const h8_real t57 = (sin_cr_theta[4]*sin_cr_theta[4]);
-    const h8_real cr_Jc4_00 = (H8_R(0.0002))*t56 + (H8_R(0.00404))*t57 + H8_R(0.00122);
+    const h8_real cr_Jc4_00 = H8_R(0.00122) + (H8_R(0.0002))*t56 + (H8_R(0.00404))*t57;
     const h8_real cr_Jc4_02 = -H8_R(0.00384)*cos_cr_theta[4]*sin_cr_theta[4];
-    const h8_real cr_Jc4_22 = (H8_R(0.00404))*t56 + (H8_R(0.0002))*t57 + H8_R(0.0006);
+    const h8_real cr_Jc4_22 = H8_R(0.0006) + (H8_R(0.0002))*t57 + (H8_R(0.00404))*t56;
     const h8_real t58 = cos_cr_theta[3]*cr_hc4_x;
     const h8_real cr_hc3_x = t58;
-    const h8_real cr_hc3_y = -cr_hc4_z + H8_R(-0.777);
+    const h8_real cr_hc3_y = H8_R(-0.777) - cr_hc4_z;
     const h8_real t59 = cr_hc4_x*sin_cr_theta[3];
     const h8_real cr_hc3_z = t59;
     const h8_real t60 = (sin_cr_theta[3]*sin_cr_theta[3]);
     const h8_real t61 = (cos_cr_theta[3]*cos_cr_theta[3]);
-    const h8_real t62 = (H8_R(0.74))*cr_hc4_z + H8_R(0.256075);
-    const h8_real cr_Jc3_00 = cr_Jc4_00*t61 + (H8_R(0.00526))*t60 + t62;
+    const h8_real t62 = H8_R(0.256075) + (H8_R(0.74))*cr_hc4_z;
+    const h8_real cr_Jc3_00 = t62 + (H8_R(0.00526))*t60 + cr_Jc4_00*t61;
     const h8_real t63 = cos_cr_theta[3]*cr_Jc4_02;
-    const h8_real cr_Jc3_01 = (H8_R(0.37))*cos_cr_theta[3]*cr_hc4_x - t63;
+    const h8_real cr_Jc3_01 = -t63 + (H8_R(0.37))*cos_cr_theta[3]*cr_hc4_x;
     const h8_real t64 = cos_cr_theta[3]*sin_cr_theta[3];
-    const h8_real cr_Jc3_02 = cr_Jc4_00*t64 - H8_R(0.00526)*t64;
-    const h8_real cr_Jc3_11 = cr_Jc4_22 + H8_R(0.0009);
+    const h8_real cr_Jc3_02 = -H8_R(0.00526)*t64 + cr_Jc4_00*t64;
+    const h8_real cr_Jc3_11 = H8_R(0.0009) + cr_Jc4_22;
     const h8_real t65 = cr_Jc4_02*sin_cr_theta[3];
-    const h8_real cr_Jc3_12 = (H8_R(0.37))*cr_hc4_x*sin_cr_theta[3] - t65;
-    const h8_real cr_Jc3_22 = cr_Jc4_00*t60 + (H8_R(0.00526))*t61 + t62;
+    const h8_real cr_Jc3_12 = -t65 + (H8_R(0.37))*cr_hc4_x*sin_cr_theta[3];
+    const h8_real cr_Jc3_22 = t62 + (H8_R(0.00526))*t61 + cr_Jc4_00*t60;
     const h8_real t66 = cos_cr_theta[2]*cr_hc3_x;
     const h8_real t67 = cr_hc3_y*sin_cr_theta[2];
     const h8_real t68 = t66 - t67;
-    const h8_real cr_hc2_x = t68 + H8_R(1.116);
+    const h8_real cr_hc2_x = H8_R(1.116) + t68;
     const h8_real t69 = cos_cr_theta[2]*cr_hc3_y;
     const h8_real t70 = cr_hc3_x*sin_cr_theta[2];
     const h8_real t71 = t69 + t70;
@@ -5662,13 +5662,13 @@ int h8_mass_matrix(const h8_real q[8], h8_real M[64])
     const h8_real t73 = (sin_cr_theta[2]*sin_cr_theta[2]);
     const h8_real t74 = cos_cr_theta[2]*sin_cr_theta[2];
     const h8_real t75 = H8_R(2.0)*cr_Jc3_01*t74;
-    const h8_real cr_Jc2_00 = cr_Jc3_00*t72 + cr_Jc3_11*t73 - t75 + H8_R(0.001);
-    const h8_real cr_Jc2_01 = cos_cr_theta[2]*cr_Jc3_00*sin_cr_theta[2] + cr_Jc3_01*t72
-        - cr_Jc3_01*t73 - cr_Jc3_11*t74 - H8_R(0.31)*t69 - H8_R(0.31)*t70;
+    const h8_real cr_Jc2_00 = H8_R(0.001) - t75 + cr_Jc3_00*t72 + cr_Jc3_11*t73;
+    const h8_real cr_Jc2_01 = -H8_R(0.31)*t69 - H8_R(0.31)*t70 + cr_Jc3_01*t72 - cr_Jc3_01*t73
+        - cr_Jc3_11*t74 + cos_cr_theta[2]*cr_Jc3_00*sin_cr_theta[2];
     const h8_real t76 = cr_Jc3_12*sin_cr_theta[2];
-    const h8_real cr_Jc2_02 = cos_cr_theta[2]*cr_Jc3_02 - H8_R(0.31)*cr_hc3_z - t76;
-    const h8_real t77 = (H8_R(0.62))*t66 - H8_R(0.62)*t67 + H8_R(0.32102);
-    const h8_real cr_Jc2_11 = cr_Jc3_00*t73 + cr_Jc3_11*t72 + t75 + t77;
+    const h8_real cr_Jc2_02 = -t76 - H8_R(0.31)*cr_hc3_z + cos_cr_theta[2]*cr_Jc3_02;
+    const h8_real t77 = H8_R(0.32102) - H8_R(0.62)*t67 + (H8_R(0.62))*t66;
+    const h8_real cr_Jc2_11 = t75 + t77 + cr_Jc3_00*t73 + cr_Jc3_11*t72;
     const h8_real t78 = cos_cr_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta[2];
     const h8_real cr_Jc2_12 = t78;
     const h8_real cr_Jc2_22 = cr_Jc3_22 + t77;
@@ -5680,7 +5680,7 @@ int h8_mass_matrix(const h8_real q[8], h8_real M[64])
     const h8_real t83 = cos_cr_theta[1]*sin_cr_theta[1];
     const h8_real t84 = H8_R(2.0)*cr_Jc2_01*t83;
     const h8_real t86 = cos_cr_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta[1];
-    const h8_real cr_Jc1_22 = cr_Jc2_00*t82 + cr_Jc2_11*t81 + t84 + H8_R(0.0036);
+    const h8_real cr_Jc1_22 = H8_R(0.0036) + t84 + cr_Jc2_00*t82 + cr_Jc2_11*t81;
     const h8_real cr_fb_1_x = cos_cr_theta[0]*cr_hc3_z - cr_hc1_x*sin_cr_theta[0];
     const h8_real cr_fb_1_y = cos_cr_theta[0]*cr_hc1_x + cr_hc3_z*sin_cr_theta[0];
     const h8_real cr_f1_2_x = -t80;
@@ -5690,7 +5690,7 @@ int h8_mass_matrix(const h8_real q[8], h8_real M[64])
     const h8_real cr_fb_2_y = cr_f1_2_x*sin_cr_theta[0];
     const h8_real cr_f2_3_x = -t71;
     const h8_real cr_f2_3_y = t68;
-    const h8_real cr_n2_3_x = cos_cr_theta[2]*cr_Jc3_02 - t76;
+    const h8_real cr_n2_3_x = -t76 + cos_cr_theta[2]*cr_Jc3_02;
     const h8_real cr_n2_3_y = t78;
     const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
     const h8_real cr_f1_3_x = cos_cr_theta[1]*cr_f2_3_x - cr_f2_3_y*sin_cr_theta[1];
@@ -5700,19 +5700,19 @@ int h8_mass_matrix(const h8_real q[8], h8_real M[64])
     const h8_real cr_fb_3_y = cr_f1_3_x*sin_cr_theta[0];
     const h8_real cr_f3_4_x = -t59;
     const h8_real cr_f3_4_z = t58;
-    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z + t63;
-    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t65;
+    const h8_real cr_n3_4_x = t63 - H8_R(0.37)*cr_f3_4_z;
+    const h8_real cr_n3_4_z = t65 + (H8_R(0.37))*cr_f3_4_x;
     const h8_real cr_f2_4_x = cos_cr_theta[2]*cr_f3_4_x;
     const h8_real cr_f2_4_y = cr_f3_4_x*sin_cr_theta[2];
     const h8_real cr_n2_4_x = cos_cr_theta[2]*cr_n3_4_x + cr_Jc4_22*sin_cr_theta[2];
-    const h8_real cr_n2_4_y = -cos_cr_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
-        + cr_n3_4_x*sin_cr_theta[2];
-    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_n2_4_y = -H8_R(0.31)*cr_f3_4_z + cr_n3_4_x*sin_cr_theta[2]
+        - cos_cr_theta[2]*cr_Jc4_22;
+    const h8_real cr_n2_4_z = cr_n3_4_z + (H8_R(0.31))*cr_f2_4_y;
     const h8_real cr_f1_4_x = cos_cr_theta[1]*cr_f2_4_x - cr_f2_4_y*sin_cr_theta[1];
     const h8_real cr_f1_4_z = cos_cr_theta[1]*cr_f2_4_y + cr_f2_4_x*sin_cr_theta[1];
     const h8_real cr_n1_4_z = cos_cr_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_cr_theta[1];
     const h8_real cr_fb_4_x = cos_cr_theta[0]*cr_f1_4_x + cr_f3_4_z*sin_cr_theta[0];
-    const h8_real cr_fb_4_y = -cos_cr_theta[0]*cr_f3_4_z + cr_f1_4_x*sin_cr_theta[0];
+    const h8_real cr_fb_4_y = cr_f1_4_x*sin_cr_theta[0] - cos_cr_theta[0]*cr_f3_4_z;
     const h8_real cr_f4_5_x = -t55;
     const h8_real cr_f4_5_z = t54;
     const h8_real cr_f3_5_x = cos_cr_theta[3]*cr_f4_5_x;
@@ -5720,30 +5720,30 @@ int h8_mass_matrix(const h8_real q[8], h8_real M[64])
     const h8_real cr_n3_5_x = -H8_R(0.37)*cr_f3_5_z + (H8_R(0.00404))*sin_cr_theta[3];
     const h8_real cr_n3_5_z = -H8_R(0.00404)*cos_cr_theta[3] + (H8_R(0.37))*cr_f3_5_x;
     const h8_real cr_f2_5_x = cos_cr_theta[2]*cr_f3_5_x + cr_f4_5_z*sin_cr_theta[2];
-    const h8_real cr_f2_5_y = -cos_cr_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_cr_theta[2];
+    const h8_real cr_f2_5_y = cr_f3_5_x*sin_cr_theta[2] - cos_cr_theta[2]*cr_f4_5_z;
     const h8_real cr_n2_5_x = cos_cr_theta[2]*cr_n3_5_x;
     const h8_real cr_n2_5_y = -H8_R(0.31)*cr_f3_5_z + cr_n3_5_x*sin_cr_theta[2];
-    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_n2_5_z = cr_n3_5_z + (H8_R(0.31))*cr_f2_5_y;
     const h8_real cr_f1_5_x = cos_cr_theta[1]*cr_f2_5_x - cr_f2_5_y*sin_cr_theta[1];
     const h8_real cr_f1_5_z = cos_cr_theta[1]*cr_f2_5_y + cr_f2_5_x*sin_cr_theta[1];
     const h8_real cr_n1_5_z = cos_cr_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_cr_theta[1];
     const h8_real cr_fb_5_x = cos_cr_theta[0]*cr_f1_5_x + cr_f3_5_z*sin_cr_theta[0];
-    const h8_real cr_fb_5_y = -cos_cr_theta[0]*cr_f3_5_z + cr_f1_5_x*sin_cr_theta[0];
+    const h8_real cr_fb_5_y = cr_f1_5_x*sin_cr_theta[0] - cos_cr_theta[0]*cr_f3_5_z;
     const h8_real t87 = pm_inv_det_jp*pm_jphi0;
-    const h8_real mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t50*t87;
+    const h8_real mm_J00 = -t50*t87 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0;
     const h8_real t88 = pm_inv_det_jp*pm_jphi1;
-    const h8_real mm_J01 = -t52*t88 + t53*t88;
+    const h8_real mm_J01 = t53*t88 - t52*t88;
     const h8_real t89 = pm_inv_det_jp*pm_jphi2;
-    const h8_real mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t51*t89;
+    const h8_real mm_J02 = -t51*t89 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t90 = pm_jp10*t87;
-    const h8_real mm_J10 = -pm_jp12*pm_jp20*t87 + pm_jp22*t90;
+    const h8_real mm_J10 = pm_jp22*t90 - pm_jp12*pm_jp20*t87;
     const h8_real t91 = pm_jp00*t88;
-    const h8_real mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - pm_jp22*t91;
+    const h8_real mm_J11 = -pm_jp22*t91 + pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1;
     const h8_real t92 = pm_jp00*t89;
-    const h8_real mm_J12 = -pm_jp02*pm_jp10*t89 + pm_jp12*t92;
-    const h8_real mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - pm_jp21*t90;
-    const h8_real mm_J21 = -pm_jp01*pm_jp20*t88 + pm_jp21*t91;
-    const h8_real mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp11*t92;
+    const h8_real mm_J12 = pm_jp12*t92 - pm_jp02*pm_jp10*t89;
+    const h8_real mm_J20 = -pm_jp21*t90 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0;
+    const h8_real mm_J21 = pm_jp21*t91 - pm_jp01*pm_jp20*t88;
+    const h8_real mm_J22 = -pm_jp11*t92 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real mm_KpJ00 = (H8_R(10.15))*mm_J00;
     const h8_real mm_KpJ01 = (H8_R(10.15))*mm_J01;
     const h8_real mm_KpJ02 = (H8_R(10.15))*mm_J02;
@@ -5753,15 +5753,15 @@ int h8_mass_matrix(const h8_real q[8], h8_real M[64])
     const h8_real mm_KpJ20 = (H8_R(10.15))*mm_J20;
     const h8_real mm_KpJ21 = (H8_R(10.15))*mm_J21;
     const h8_real mm_KpJ22 = (H8_R(10.15))*mm_J22;
-    const h8_real mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20
-        + H8_R(0.5166666666666667);
+    const h8_real mm_Mphi00 = H8_R(0.5166666666666667) + mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10
+        + mm_J20*mm_KpJ20;
     const h8_real mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21;
     const h8_real mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22;
-    const h8_real mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21
-        + H8_R(0.5166666666666667);
+    const h8_real mm_Mphi11 = H8_R(0.5166666666666667) + mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11
+        + mm_J21*mm_KpJ21;
     const h8_real mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22;
-    const h8_real mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22
-        + H8_R(0.5166666666666667);
+    const h8_real mm_Mphi22 = H8_R(0.5166666666666667) + mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12
+        + mm_J22*mm_KpJ22;
     const h8_real mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10;
     const h8_real mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10;
     const h8_real mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10;
@@ -5932,15 +5932,15 @@ int h8_gravity(const h8_real q[8], h8_real g[8])
         && isfinite(q[5]) && isfinite(q[6]) && isfinite(q[7]))) return H8_E_NONFINITE;
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, q, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -5950,43 +5950,43 @@ int h8_gravity(const h8_real q[8], h8_real g[8])
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t8 = cos_phi[1]*platform_x;
     const h8_real t9 = H8_R(2.0)*sin_phi[1];
     const h8_real t10 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t11 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t10 - platform_z*t9 + t11 - t7
-        + t8;
+    const h8_real t11 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t11 + t8 - t7 + (H8_R(0.18))*cos_phi[1] - platform_y*t10
+        - platform_z*t9;
     const h8_real t12 = cos_phi[2]*platform_x;
     const h8_real t13 = H8_R(2.0)*sin_phi[2];
     const h8_real t14 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t14 - platform_z*t13 + t11 + t12
-        + t7;
+    const h8_real closure_3 = t11 + t12 + t7 + (H8_R(0.18))*cos_phi[2] + platform_y*t14
+        - platform_z*t13;
     const h8_real t15 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t16 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -5996,26 +5996,25 @@ int h8_gravity(const h8_real q[8], h8_real g[8])
     const h8_real t21 = H8_R(4.0)*platform_y;
     const h8_real t22 = sin_phi[0]*t21;
     const h8_real t23 = sin_phi[1]*t21;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t18
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t22 - cos_phi[2]*t23 - sin_phi[0]*t16
+        - sin_phi[0]*t17 - sin_phi[1]*t15 - sin_phi[1]*t17 - sin_phi[2]*t15 - sin_phi[2]*t16
+        - H8_R(8.0)*platform_y*t20 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t20
+        - H8_R(6.928203230275509)*sin_phi[0]*t12 - H8_R(6.928203230275509)*sin_phi[0]*t8
+        - cos_phi[0]*sin_phi[2]*t19 - cos_phi[2]*sin_phi[0]*t19
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t19
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t22
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t19
-        - H8_R(6.928203230275509)*cos_phi[2]*t20 - cos_phi[2]*t23
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t20
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t12
-        - sin_phi[0]*t16 - sin_phi[0]*t17 - H8_R(6.928203230275509)*sin_phi[0]*t8
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t15 - sin_phi[1]*t17
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t15 - sin_phi[2]*t16
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t18;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t24 = sin_phi[2]*t21;
@@ -6024,11 +6023,11 @@ int h8_gravity(const h8_real q[8], h8_real g[8])
     const h8_real t27 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t28 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t29 = platform_z*t28;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t25 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t28
-        + H8_R(0.3117691453623979)*sin_phi[2] + t23 - t24 - t26 - t29)
-        + closure_2*(-sin_phi[0]*t25 - t22 + t24 + t26 + t27)
-        + closure_3*(-sin_phi[0]*t28 + t22 - t23 + t27 + t29));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t23 - t24 - t26 - t29
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t25 + sin_phi[2]*t28)
+        + closure_2*(t24 + t26 + t27 - t22 - sin_phi[0]*t25)
+        + closure_3*(t22 + t27 + t29 - t23 - sin_phi[0]*t28));
     const h8_real t30 = (H8_R(0.18))*sin_phi[1];
     const h8_real t31 = (H8_R(0.18))*sin_phi[2];
     const h8_real t32 = H8_R(2.0)*platform_z;
@@ -6038,53 +6037,54 @@ int h8_gravity(const h8_real q[8], h8_real g[8])
     const h8_real t36 = -cos_phi[2]*t32 - sin_phi[2]*t34;
     const h8_real t37 = H8_R(4.0)*cos_phi[0];
     const h8_real t38 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t39 = -platform_z*t37 - H8_R(0.54)*platform_z + H8_R(4.0)*t18 + t38;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t9 - t30 + t31 - t33 - t35 - t36)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t37 + (H8_R(0.36))*sin_phi[2] + t36 + t39)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t37 - H8_R(0.36)*sin_phi[1] + t33 + t35 - t39));
+    const h8_real t39 = t38 + H8_R(4.0)*t18 - H8_R(0.54)*platform_z - platform_z*t37;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t31 - t30 - t33 - t35 - t36
+        - cos_phi[2]*t9 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t36 + t39 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t37)
+        + closure_3*(t33 + t35 - t39 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t37));
     const h8_real t40 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t41 = H8_R(2.0)*platform_y;
     const h8_real t42 = cos_phi[2]*t41;
     const h8_real t43 = H8_R(3.4641016151377544)*t12;
-    const h8_real t44 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t45 = cos_phi[0]*t21 + (H8_R(0.54))*platform_y;
-    const h8_real t46 = cos_phi[1]*t41 + H8_R(3.4641016151377544)*t8;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t28 + H8_R(0.6235382907247958)*platform_x - t42 + t43 + t44 + t46)
-        + closure_2*(cos_phi[0]*t25 + H8_R(0.3117691453623979)*cos_phi[0] - t40 + t42 - t43 + t44
-        + t45) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t40 - t45
-        - t46 + H8_R(0.02805922308261581)));
+    const h8_real t44 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t45 = (H8_R(0.54))*platform_y + cos_phi[0]*t21;
+    const h8_real t46 = H8_R(3.4641016151377544)*t8 + cos_phi[1]*t41;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t43 + t44 + t46 - t42
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t28) + closure_2*(t42 + t44 + t45 - t40 - t43
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t25)
+        + closure_3*(H8_R(0.02805922308261581) - t40 - t45 - t46
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t47 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t47;
     const h8_real t48 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t48;
-    const h8_real t49 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t48 - t3;
+    const h8_real t49 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t49;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t10 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t10 + H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp12 = t48 - t9;
     const h8_real pm_jp20 = cos_phi[2] + t49;
-    const h8_real pm_jp21 = t14 + t47 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t13 + t48;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t38;
-    const h8_real pm_jphi1 = -cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t30;
-    const h8_real pm_jphi2 = -cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t31;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t14 + t47;
+    const h8_real pm_jp22 = t48 - t13;
+    const h8_real pm_jphi0 = -t38 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t30 - cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t31 - cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t50 = pm_jp00*pm_jp11;
     const h8_real t51 = pm_jp10*pm_jp21;
     const h8_real t52 = pm_jp00*pm_jp21;
     const h8_real t53 = pm_jp01*pm_jp10;
     const h8_real t54 = pm_jp11*pm_jp20;
-    const h8_real pm_det_jp = pm_jp01*pm_jp12*pm_jp20 + pm_jp02*t51 - pm_jp02*t54 - pm_jp12*t52
-        + pm_jp22*t50 - pm_jp22*t53;
+    const h8_real pm_det_jp = pm_jp02*t51 + pm_jp22*t50 - pm_jp02*t54 - pm_jp12*t52 - pm_jp22*t53
+        + pm_jp01*pm_jp12*pm_jp20;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     h8_real cos_rn_theta[5], sin_rn_theta[5];
@@ -6109,11 +6109,11 @@ int h8_gravity(const h8_real q[8], h8_real g[8])
     const h8_real rn_F5_z = -H8_R(0.6)*rn_dv4_y;
     const h8_real rn_n5_y = -H8_R(0.07)*rn_F5_z;
     const h8_real rn_n5_z = (H8_R(0.07))*rn_F5_y;
-    const h8_real rn_f4_x = cos_rn_theta[4]*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta[4];
+    const h8_real rn_f4_x = rn_F4_x + cos_rn_theta[4]*rn_F5_x - rn_F5_y*sin_rn_theta[4];
     const h8_real rn_f4_y = rn_F4_y - rn_F5_z;
-    const h8_real rn_f4_z = cos_rn_theta[4]*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta[4];
+    const h8_real rn_f4_z = rn_F4_z + cos_rn_theta[4]*rn_F5_y + rn_F5_x*sin_rn_theta[4];
     const h8_real rn_n4_x = -H8_R(0.02)*rn_F4_y - rn_n5_y*sin_rn_theta[4];
-    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x - rn_n5_z;
+    const h8_real rn_n4_y = -rn_n5_z + (H8_R(0.02))*rn_F4_x;
     const h8_real rn_n4_z = cos_rn_theta[4]*rn_n5_y;
     const h8_real t55 = cos_rn_theta[3]*rn_f4_x;
     const h8_real t56 = rn_f4_y*sin_rn_theta[3];
@@ -6122,19 +6122,19 @@ int h8_gravity(const h8_real q[8], h8_real g[8])
     const h8_real t57 = cos_rn_theta[3]*rn_f4_y;
     const h8_real t58 = rn_f4_x*sin_rn_theta[3];
     const h8_real rn_f3_z = t57 + t58;
-    const h8_real rn_n3_x = cos_rn_theta[3]*rn_n4_x - rn_n4_y*sin_rn_theta[3] - H8_R(0.37)*t57
-        - H8_R(0.37)*t58;
-    const h8_real rn_n3_z = cos_rn_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x
-        + rn_n4_x*sin_rn_theta[3] + (H8_R(0.37))*t55 - H8_R(0.37)*t56;
-    const h8_real rn_f2_x = cos_rn_theta[2]*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta[2];
+    const h8_real rn_n3_x = -H8_R(0.37)*t57 - H8_R(0.37)*t58 + cos_rn_theta[3]*rn_n4_x
+        - rn_n4_y*sin_rn_theta[3];
+    const h8_real rn_n3_z = -H8_R(0.37)*t56 + (H8_R(0.37))*t55 + (H8_R(0.185))*rn_F3_x
+        + cos_rn_theta[3]*rn_n4_y + rn_n4_x*sin_rn_theta[3];
+    const h8_real rn_f2_x = rn_F2_x + cos_rn_theta[2]*rn_f3_x - rn_f3_y*sin_rn_theta[2];
     const h8_real t59 = cos_rn_theta[2]*rn_f3_y;
     const h8_real t60 = rn_f3_x*sin_rn_theta[2];
     const h8_real rn_f2_y = rn_F2_y + t59 + t60;
     const h8_real rn_n2_x = cos_rn_theta[2]*rn_n3_x + rn_n4_z*sin_rn_theta[2];
-    const h8_real rn_n2_y = -cos_rn_theta[2]*rn_n4_z - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[2];
-    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_n3_z + (H8_R(0.31))*t59 + (H8_R(0.31))*t60;
+    const h8_real rn_n2_y = -H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[2] - cos_rn_theta[2]*rn_n4_z;
+    const h8_real rn_n2_z = rn_n3_z + (H8_R(0.31))*t59 + (H8_R(0.31))*t60 + (H8_R(0.155))*rn_F2_y;
     const h8_real rn_f1_x = cos_rn_theta[1]*rn_f2_x - rn_f2_y*sin_rn_theta[1];
-    const h8_real rn_f1_z = cos_rn_theta[1]*rn_f2_y + rn_f2_x*sin_rn_theta[1] + H8_R(19.62);
+    const h8_real rn_f1_z = H8_R(19.62) + cos_rn_theta[1]*rn_f2_y + rn_f2_x*sin_rn_theta[1];
     const h8_real rn_n1_z = cos_rn_theta[1]*rn_n2_y + rn_n2_x*sin_rn_theta[1];
     const h8_real pid_lhs0 = (H8_R(6.3765))*cos_phi[0];
     const h8_real pid_lhs1 = (H8_R(6.3765))*cos_phi[1];
@@ -6154,23 +6154,24 @@ int h8_gravity(const h8_real q[8], h8_real g[8])
     const h8_real t73 = pm_jp12*pm_jp21;
     const h8_real t74 = rn_f1_x*t63;
     const h8_real t75 = rn_f3_z*t67;
-    const h8_real pid_lam0 = -pm_jp10*rn_f1_x*t68 + pm_jp10*t65 + pm_jp11*t66 + pm_jp11*t69
-        + t51*t61 + t51*t62 - t54*t61 - t54*t62 + t70*t71 - t70*t72 - t73*t74 - t73*t75;
-    const h8_real pid_lam1 = cos_rn_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp20*rn_f3_z
+    const h8_real pid_lam0 = pm_jp10*t65 + pm_jp11*t66 + pm_jp11*t69 + t51*t61 + t51*t62 + t70*t71
+        - t54*t61 - t54*t62 - t70*t72 - t73*t74 - t73*t75 - pm_jp10*rn_f1_x*t68;
+    const h8_real pid_lam1 = -pm_jp00*t65 - pm_jp01*t66 - pm_jp01*t69 - t52*t61 - t52*t62
+        - pm_jp02*pm_jp20*t71 + (H8_R(36.7875))*pm_inv_det_jp*pm_jp01*pm_jp20
+        + pm_inv_det_jp*pm_jp01*pm_jp20*rn_f1_z
+        + cos_rn_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp20*rn_f3_z
         + cos_rn_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp21*rn_f1_x
         + pm_inv_det_jp*pm_jp00*pm_jp22*rn_f1_x*sin_rn_theta[0]
-        + pm_inv_det_jp*pm_jp01*pm_jp20*rn_f1_z + (H8_R(36.7875))*pm_inv_det_jp*pm_jp01*pm_jp20
-        + pm_inv_det_jp*pm_jp02*pm_jp21*rn_f3_z*sin_rn_theta[0] - pm_jp00*t65 - pm_jp01*t66
-        - pm_jp01*t69 - pm_jp02*pm_jp20*t71 - t52*t61 - t52*t62;
+        + pm_inv_det_jp*pm_jp02*pm_jp21*rn_f3_z*sin_rn_theta[0];
     const h8_real t76 = pm_jp00*pm_jp12;
     const h8_real t77 = pm_jp01*pm_jp12;
     const h8_real t78 = pm_jp02*pm_jp10;
     const h8_real t79 = pm_jp02*pm_jp11;
-    const h8_real pid_lam2 = t50*t61 + t50*t62 - t53*t61 - t53*t62 - t71*t76 + t71*t78 + t72*t76
-        - t72*t78 + t74*t77 - t74*t79 + t75*t77 - t75*t79;
-    const h8_real out_g_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
-    const h8_real out_g_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
-    const h8_real out_g_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+    const h8_real pid_lam2 = t50*t61 + t50*t62 + t71*t78 + t72*t76 + t74*t77 + t75*t77 - t53*t61
+        - t53*t62 - t71*t76 - t72*t78 - t74*t79 - t75*t79;
+    const h8_real out_g_0 = pid_lhs0 - pid_lam0*pm_jphi0;
+    const h8_real out_g_1 = pid_lhs1 - pid_lam1*pm_jphi1;
+    const h8_real out_g_2 = pid_lhs2 - pid_lam2*pm_jphi2;
     const h8_real out_g_3 = rn_n1_z;
     const h8_real out_g_4 = rn_n2_z;
     const h8_real out_g_5 = rn_n3_z;
@@ -6207,15 +6208,15 @@ int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8])
     const h8_real dq_7 = dq[7];
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, q, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -6225,43 +6226,43 @@ int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8])
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = (H8_R(0.18))*cos_phi[1];
     const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t9 = cos_phi[1]*platform_x;
     const h8_real t10 = H8_R(2.0)*sin_phi[1];
     const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t12 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10;
     const h8_real t13 = (H8_R(0.18))*cos_phi[2];
     const h8_real t14 = cos_phi[2]*platform_x;
     const h8_real t15 = H8_R(2.0)*sin_phi[2];
     const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15;
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -6271,26 +6272,25 @@ int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8])
     const h8_real t23 = H8_R(4.0)*platform_y;
     const h8_real t24 = sin_phi[0]*t23;
     const h8_real t25 = sin_phi[1]*t23;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t20
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t24 - cos_phi[2]*t25 - sin_phi[0]*t18
+        - sin_phi[0]*t19 - sin_phi[1]*t17 - sin_phi[1]*t19 - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(8.0)*platform_y*t22 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t22
+        - H8_R(6.928203230275509)*sin_phi[0]*t14 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - cos_phi[0]*sin_phi[2]*t21 - cos_phi[2]*sin_phi[0]*t21
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
-        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
-        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t26 = sin_phi[2]*t23;
@@ -6299,11 +6299,11 @@ int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8])
     const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t31 = platform_z*t30;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
-        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
-        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t27 + sin_phi[2]*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi[0]*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi[0]*t30));
     const h8_real t32 = (H8_R(0.18))*sin_phi[1];
     const h8_real t33 = (H8_R(0.18))*sin_phi[2];
     const h8_real t34 = H8_R(2.0)*platform_z;
@@ -6313,107 +6313,107 @@ int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8])
     const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
     const h8_real t39 = H8_R(4.0)*cos_phi[0];
     const h8_real t40 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t41 = t40 + H8_R(4.0)*t20 - H8_R(0.54)*platform_z - platform_z*t39;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38
+        - cos_phi[2]*t10 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t38 + t41 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t39)
+        + closure_3*(t35 + t37 - t41 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t39));
     const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t43 = H8_R(2.0)*platform_y;
     const h8_real t44 = cos_phi[2]*t43;
     const h8_real t45 = H8_R(3.4641016151377544)*t14;
-    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
-    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
-        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
-        - t48 + H8_R(0.02805922308261581)));
+    const h8_real t46 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t47 = (H8_R(0.54))*platform_y + cos_phi[0]*t23;
+    const h8_real t48 = H8_R(3.4641016151377544)*t9 + cos_phi[1]*t43;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t30) + closure_2*(t44 + t46 + t47 - t42 - t45
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t27)
+        + closure_3*(H8_R(0.02805922308261581) - t42 - t47 - t48
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t49 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t49;
     const h8_real t50 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t50;
-    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t50 - t3;
+    const h8_real t51 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t51;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
-    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t11 + H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp12 = t50 - t10;
     const h8_real pm_jp20 = cos_phi[2] + t51;
-    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t15 + t50;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
-    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
-    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t16 + t49;
+    const h8_real pm_jp22 = t50 - t15;
+    const h8_real pm_jphi0 = -t40 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t32 - cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t33 - cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t52 = pm_jp11*pm_jp22;
     const h8_real t53 = pm_jp01*pm_jp12;
     const h8_real t54 = pm_jp02*pm_jp21;
     const h8_real t55 = pm_jp12*pm_jp21;
     const h8_real t56 = pm_jp01*pm_jp22;
     const h8_real t57 = pm_jp02*pm_jp11;
-    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+    const h8_real pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56
         - pm_jp20*t57;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     const h8_real t58 = dq_0*pm_inv_det_jp*pm_jphi0;
     const h8_real t59 = dq_1*pm_inv_det_jp*pm_jphi1;
     const h8_real t60 = dq_2*pm_inv_det_jp*pm_jphi2;
-    const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        - t52*t58 - t53*t60 - t54*t59;
+    const h8_real pm_dp0 = -t52*t58 - t53*t60 - t54*t59
+        + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t61 = pm_jp10*pm_jp22;
     const h8_real t62 = pm_jp02*pm_jp20;
     const h8_real t63 = pm_jp00*pm_jp12;
     const h8_real t64 = pm_jp00*pm_jp22;
-    const h8_real pm_dp1 = -pm_jp02*pm_jp10*t60 - pm_jp12*pm_jp20*t58 + t58*t61 + t59*t62 - t59*t64
-        + t60*t63;
+    const h8_real pm_dp1 = t58*t61 + t59*t62 + t60*t63 - t59*t64 - pm_jp02*pm_jp10*t60
+        - pm_jp12*pm_jp20*t58;
     const h8_real t65 = pm_jp01*pm_jp20;
-    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-        - pm_jp00*pm_jp11*t60 - pm_jp10*pm_jp21*t58 - t59*t65;
+    const h8_real pm_dp2 = -t59*t65 - pm_jp00*pm_jp11*t60 - pm_jp10*pm_jp21*t58
+        + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real t66 = (dq_0*dq_0);
     const h8_real t67 = (pm_dp0*pm_dp0);
     const h8_real t68 = (pm_dp1*pm_dp1);
     const h8_real t69 = (pm_dp2*pm_dp2);
     const h8_real t70 = H8_R(2.0)*t67 + H8_R(2.0)*t68 + H8_R(2.0)*t69;
-    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t66 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
-        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t66 + platform_z_refined*t3*t66 + t70;
+    const h8_real pm_vp0 = t70 - H8_R(0.18)*cos_phi[0]*t66 + platform_x_refined*t2*t66
+        + platform_z_refined*t3*t66 - dq_0*pm_dp2*t39 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0];
     const h8_real t71 = (dq_1*dq_1);
     const h8_real t72 = H8_R(4.0)*pm_dp2;
     const h8_real t73 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t72 - cos_phi[1]*platform_x_refined*t71
-        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t73 + platform_y_refined*t11*t71 + sin_phi[1]*t50*t71
-        - t7*t71 + t70;
+    const h8_real pm_vp1 = t70 - t7*t71 + dq_1*sin_phi[1]*t73 + platform_y_refined*t11*t71
+        + sin_phi[1]*t50*t71 - cos_phi[1]*dq_1*t72 - cos_phi[1]*platform_x_refined*t71
+        - dq_1*pm_dp0*t10;
     const h8_real t74 = (dq_2*dq_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t72 - cos_phi[2]*platform_x_refined*t74
-        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t73 - platform_y_refined*t16*t74
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t74 - t13*t74 + H8_R(2.0)*t67 + H8_R(2.0)*t68
-        + H8_R(2.0)*t69;
+    const h8_real pm_vp2 = H8_R(2.0)*t67 + H8_R(2.0)*t68 + H8_R(2.0)*t69 - t13*t74
+        - cos_phi[2]*dq_2*t72 - cos_phi[2]*platform_x_refined*t74 - dq_2*pm_dp0*t15
+        - dq_2*sin_phi[2]*t73 - platform_y_refined*t16*t74
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t74;
     const h8_real t75 = pm_inv_det_jp*pm_vp2;
     const h8_real t76 = pm_inv_det_jp*pm_vp1;
     const h8_real t77 = pm_inv_det_jp*pm_vp0;
-    const h8_real pm_ddp0 = pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t77
-        - t53*t75 - t54*t76;
+    const h8_real pm_ddp0 = -t52*t77 - t53*t75 - t54*t76 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0;
     const h8_real t78 = pm_jp00*t75;
     const h8_real t79 = pm_jp20*t76;
     const h8_real t80 = pm_jp10*t77;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t76 - pm_jp02*pm_jp10*t75 + pm_jp02*t79
-        - pm_jp12*pm_jp20*t77 + pm_jp12*t78 + pm_jp22*t80;
-    const h8_real pm_ddp2 = pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t79
-        - pm_jp11*t78 - pm_jp21*t80;
+    const h8_real pm_ddp1 = pm_jp02*t79 + pm_jp12*t78 + pm_jp22*t80 - pm_jp00*pm_jp22*t76
+        - pm_jp02*pm_jp10*t75 - pm_jp12*pm_jp20*t77;
+    const h8_real pm_ddp2 = -pm_jp01*t79 - pm_jp11*t78 - pm_jp21*t80
+        + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0;
     h8_real cos_rn_theta[5], sin_rn_theta[5];
     h8_sincos_n(5, q + 3, cos_rn_theta, sin_rn_theta);
-    const h8_real rn_dv0_z = pm_ddp2 + H8_R(9.81);
+    const h8_real rn_dv0_z = H8_R(9.81) + pm_ddp2;
     const h8_real rn_dv1_x = cos_rn_theta[0]*pm_ddp0 + pm_ddp1*sin_rn_theta[0];
     const h8_real rn_dv1_y = cos_rn_theta[0]*pm_ddp1 - pm_ddp0*sin_rn_theta[0];
     const h8_real rn_F1_x = H8_R(2.0)*rn_dv1_x;
@@ -6431,30 +6431,30 @@ int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8])
     const h8_real t84 = (rn_w2_y*rn_w2_y);
     const h8_real rn_dvc2_x = rn_dv2_x - H8_R(0.155)*t83 - H8_R(0.155)*t84;
     const h8_real rn_dvc2_y = rn_dv2_y + (H8_R(0.155))*rn_w2_x*rn_w2_y;
-    const h8_real rn_dvc2_z = (H8_R(0.155))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.155)*rn_dw2_y;
+    const h8_real rn_dvc2_z = -rn_dv1_y - H8_R(0.155)*rn_dw2_y + (H8_R(0.155))*dq_4*rn_w2_x;
     const h8_real rn_F2_x = (H8_R(1.6))*rn_dvc2_x;
     const h8_real rn_F2_y = (H8_R(1.6))*rn_dvc2_y;
     const h8_real rn_F2_z = (H8_R(1.6))*rn_dvc2_z;
     const h8_real rn_N2_x = (H8_R(0.001))*rn_dw2_x;
     const h8_real t85 = (H8_R(0.0125))*rn_w2_x;
-    const h8_real rn_N2_y = -dq_4*t85 + (H8_R(0.0135))*rn_dw2_y;
+    const h8_real rn_N2_y = (H8_R(0.0135))*rn_dw2_y - dq_4*t85;
     const h8_real rn_N2_z = rn_w2_y*t85;
     const h8_real t86 = rn_w2_y*sin_rn_theta[2];
     const h8_real t87 = (H8_R(0.31))*cos_rn_theta[2];
-    const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + rn_dv2_y*sin_rn_theta[2]
-        + (H8_R(0.31))*rn_w2_x*t86 - t83*t87 - t84*t87;
+    const h8_real rn_dv3_x = cos_rn_theta[2]*rn_dv2_x + rn_dv2_y*sin_rn_theta[2] - t83*t87 - t84*t87
+        + (H8_R(0.31))*rn_w2_x*t86;
     const h8_real t88 = cos_rn_theta[2]*rn_w2_x;
     const h8_real t89 = (H8_R(0.31))*sin_rn_theta[2];
-    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y - rn_dv2_x*sin_rn_theta[2]
-        + (H8_R(0.31))*rn_w2_y*t88 + t83*t89 + t84*t89;
-    const h8_real rn_dv3_z = (H8_R(0.31))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
+    const h8_real rn_dv3_y = cos_rn_theta[2]*rn_dv2_y + t83*t89 + t84*t89 - rn_dv2_x*sin_rn_theta[2]
+        + (H8_R(0.31))*rn_w2_y*t88;
+    const h8_real rn_dv3_z = -rn_dv1_y - H8_R(0.31)*rn_dw2_y + (H8_R(0.31))*dq_4*rn_w2_x;
     const h8_real rn_w3_x = t86 + t88;
     const h8_real t90 = cos_rn_theta[2]*rn_w2_y;
     const h8_real t91 = rn_w2_x*sin_rn_theta[2];
     const h8_real rn_w3_y = t90 - t91;
     const h8_real rn_w3_z = dq_4 + dq_5;
-    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x + dq_5*t90 - dq_5*t91
-        + rn_dw2_y*sin_rn_theta[2];
+    const h8_real rn_dw3_x = cos_rn_theta[2]*rn_dw2_x + dq_5*t90 + rn_dw2_y*sin_rn_theta[2]
+        - dq_5*t91;
     const h8_real rn_dw3_y = cos_rn_theta[2]*rn_dw2_y - dq_5*t86 - dq_5*t88
         - rn_dw2_x*sin_rn_theta[2];
     const h8_real t92 = (H8_R(0.185))*rn_w3_y;
@@ -6474,19 +6474,19 @@ int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8])
     const h8_real t97 = cos_rn_theta[3]*rn_w3_x;
     const h8_real t98 = (H8_R(0.37))*rn_w3_y;
     const h8_real t99 = rn_w3_z*sin_rn_theta[3];
-    const h8_real rn_dv4_x = cos_rn_theta[3]*rn_dv3_x + rn_dv3_z*sin_rn_theta[3] - H8_R(0.37)*t96
+    const h8_real rn_dv4_x = -H8_R(0.37)*t96 + cos_rn_theta[3]*rn_dv3_x + rn_dv3_z*sin_rn_theta[3]
         - t97*t98 - t98*t99;
     const h8_real t100 = cos_rn_theta[3]*rn_dw3_x;
     const h8_real t101 = cos_rn_theta[3]*rn_w3_z;
-    const h8_real rn_dv4_y = cos_rn_theta[3]*rn_dv3_z - rn_dv3_x*sin_rn_theta[3]
-        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3] - H8_R(0.37)*t100 - t101*t98;
+    const h8_real rn_dv4_y = -H8_R(0.37)*t100 + cos_rn_theta[3]*rn_dv3_z - rn_dv3_x*sin_rn_theta[3]
+        - t101*t98 + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_rn_theta[3];
     const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t93 - H8_R(0.37)*t94;
     const h8_real rn_w4_x = t97 + t99;
     const h8_real t102 = rn_w3_x*sin_rn_theta[3];
     const h8_real rn_w4_y = t101 - t102;
     const h8_real rn_w4_z = dq_6 - rn_w3_y;
-    const h8_real rn_dw4_x = dq_6*t101 - dq_6*t102 + t100;
-    const h8_real rn_dw4_y = -dq_6*t97 - dq_6*t99 - t96;
+    const h8_real rn_dw4_x = t100 + dq_6*t101 - dq_6*t102;
+    const h8_real rn_dw4_y = -t96 - dq_6*t97 - dq_6*t99;
     const h8_real t103 = (H8_R(0.02))*rn_w4_z;
     const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t103;
     const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + rn_w4_y*t103;
@@ -6522,15 +6522,15 @@ int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8])
     const h8_real rn_N5_x = (H8_R(0.0002))*rn_dw5_x;
     const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - H8_R(0.0009)*rn_w5_x*rn_w5_z;
     const h8_real rn_N5_z = -H8_R(0.0011)*rn_dw4_y + (H8_R(0.0009))*rn_w5_x*rn_w5_y;
-    const h8_real rn_n5_y = -H8_R(0.07)*rn_F5_z + rn_N5_y;
-    const h8_real rn_n5_z = (H8_R(0.07))*rn_F5_y + rn_N5_z;
-    const h8_real rn_f4_x = cos_rn_theta[4]*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta[4];
+    const h8_real rn_n5_y = rn_N5_y - H8_R(0.07)*rn_F5_z;
+    const h8_real rn_n5_z = rn_N5_z + (H8_R(0.07))*rn_F5_y;
+    const h8_real rn_f4_x = rn_F4_x + cos_rn_theta[4]*rn_F5_x - rn_F5_y*sin_rn_theta[4];
     const h8_real rn_f4_y = rn_F4_y - rn_F5_z;
-    const h8_real rn_f4_z = cos_rn_theta[4]*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta[4];
-    const h8_real rn_n4_x = cos_rn_theta[4]*rn_N5_x - H8_R(0.02)*rn_F4_y + rn_N4_x
+    const h8_real rn_f4_z = rn_F4_z + cos_rn_theta[4]*rn_F5_y + rn_F5_x*sin_rn_theta[4];
+    const h8_real rn_n4_x = rn_N4_x - H8_R(0.02)*rn_F4_y + cos_rn_theta[4]*rn_N5_x
         - rn_n5_y*sin_rn_theta[4];
-    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
-    const h8_real rn_n4_z = cos_rn_theta[4]*rn_n5_y + rn_N4_z + rn_N5_x*sin_rn_theta[4];
+    const h8_real rn_n4_y = rn_N4_y - rn_n5_z + (H8_R(0.02))*rn_F4_x;
+    const h8_real rn_n4_z = rn_N4_z + cos_rn_theta[4]*rn_n5_y + rn_N5_x*sin_rn_theta[4];
     const h8_real t109 = cos_rn_theta[3]*rn_f4_x;
     const h8_real t110 = rn_f4_y*sin_rn_theta[3];
     const h8_real rn_f3_x = rn_F3_x + t109 - t110;
@@ -6538,31 +6538,31 @@ int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8])
     const h8_real t111 = cos_rn_theta[3]*rn_f4_y;
     const h8_real t112 = rn_f4_x*sin_rn_theta[3];
     const h8_real rn_f3_z = rn_F3_z + t111 + t112;
-    const h8_real rn_n3_x = cos_rn_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
-        - rn_n4_y*sin_rn_theta[3] - H8_R(0.37)*t111 - H8_R(0.37)*t112;
+    const h8_real rn_n3_x = rn_N3_x - H8_R(0.37)*t111 - H8_R(0.37)*t112 - H8_R(0.185)*rn_F3_z
+        + cos_rn_theta[3]*rn_n4_x - rn_n4_y*sin_rn_theta[3];
     const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
-    const h8_real rn_n3_z = cos_rn_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
-        + rn_n4_x*sin_rn_theta[3] + (H8_R(0.37))*t109 - H8_R(0.37)*t110;
-    const h8_real rn_f2_x = cos_rn_theta[2]*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta[2];
+    const h8_real rn_n3_z = rn_N3_z - H8_R(0.37)*t110 + (H8_R(0.37))*t109 + (H8_R(0.185))*rn_F3_x
+        + cos_rn_theta[3]*rn_n4_y + rn_n4_x*sin_rn_theta[3];
+    const h8_real rn_f2_x = rn_F2_x + cos_rn_theta[2]*rn_f3_x - rn_f3_y*sin_rn_theta[2];
     const h8_real t113 = cos_rn_theta[2]*rn_f3_y;
     const h8_real t114 = rn_f3_x*sin_rn_theta[2];
     const h8_real rn_f2_y = rn_F2_y + t113 + t114;
     const h8_real rn_f2_z = rn_F2_z + rn_f3_z;
-    const h8_real rn_n2_x = cos_rn_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta[2];
-    const h8_real rn_n2_y = cos_rn_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
-        - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_rn_theta[2];
-    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t113
-        + (H8_R(0.31))*t114;
-    const h8_real rn_f1_x = cos_rn_theta[1]*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta[1];
+    const h8_real rn_n2_x = rn_N2_x + cos_rn_theta[2]*rn_n3_x - rn_n3_y*sin_rn_theta[2];
+    const h8_real rn_n2_y = rn_N2_y - H8_R(0.31)*rn_f3_z - H8_R(0.155)*rn_F2_z
+        + cos_rn_theta[2]*rn_n3_y + rn_n3_x*sin_rn_theta[2];
+    const h8_real rn_n2_z = rn_N2_z + rn_n3_z + (H8_R(0.31))*t113 + (H8_R(0.31))*t114
+        + (H8_R(0.155))*rn_F2_y;
+    const h8_real rn_f1_x = rn_F1_x + cos_rn_theta[1]*rn_f2_x - rn_f2_y*sin_rn_theta[1];
     const h8_real rn_f1_y = rn_F1_y - rn_f2_z;
-    const h8_real rn_f1_z = cos_rn_theta[1]*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta[1];
+    const h8_real rn_f1_z = rn_F1_z + cos_rn_theta[1]*rn_f2_y + rn_f2_x*sin_rn_theta[1];
     const h8_real rn_n1_z = cos_rn_theta[1]*rn_n2_y + rn_n2_x*sin_rn_theta[1];
     const h8_real pid_lhs0 = (H8_R(6.3765))*cos_phi[0];
     const h8_real pid_lhs1 = (H8_R(6.3765))*cos_phi[1];
     const h8_real pid_lhs2 = (H8_R(6.3765))*cos_phi[2];
     const h8_real pid_lhs3 = (H8_R(3.75))*pm_ddp0;
     const h8_real pid_lhs4 = (H8_R(3.75))*pm_ddp1;
-    const h8_real pid_lhs5 = (H8_R(3.75))*pm_ddp2 + H8_R(36.7875);
+    const h8_real pid_lhs5 = H8_R(36.7875) + (H8_R(3.75))*pm_ddp2;
     const h8_real t115 = pid_lhs3*pm_inv_det_jp;
     const h8_real t116 = pid_lhs4*pm_inv_det_jp;
     const h8_real t117 = pm_jp22*t116;
@@ -6575,29 +6575,31 @@ int h8_nle(const h8_real q[8], const h8_real dq[8], h8_real h[8])
     const h8_real t124 = pm_inv_det_jp*sin_rn_theta[0];
     const h8_real t125 = rn_f1_x*t124;
     const h8_real t126 = rn_f1_y*t124;
-    const h8_real pid_lam0 = cos_rn_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+    const h8_real pid_lam0 = -pm_jp10*t117 - t115*t55 - t118*t119 - t119*t120 - t122*t61 - t125*t61
+        - t126*t52 - pm_inv_det_jp*t123*t55 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22
+        + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21
+        + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+        + cos_rn_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
         + cos_rn_theta[0]*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
         + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta[0]
-        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta[0] - pm_inv_det_jp*t123*t55
-        - pm_jp10*t117 - t115*t55 - t118*t119 - t119*t120 - t122*t61 - t125*t61 - t126*t52;
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta[0];
     const h8_real t127 = pm_jp00*pm_jp21;
     const h8_real t128 = pm_inv_det_jp*t56;
-    const h8_real pid_lam1 = pm_jp00*t117 - pm_jp02*pm_jp20*t116 + rn_f1_x*t121*t54
-        + rn_f1_y*sin_rn_theta[0]*t128 + t115*t54 - t115*t56 - t118*t127 + t118*t65 - t120*t127
-        + t120*t65 - t122*t62 + t122*t64 - t123*t128 - t125*t62 + t125*t64 - t126*t54;
+    const h8_real pid_lam1 = pm_jp00*t117 + t115*t54 + t118*t65 + t120*t65 + t122*t64 + t125*t64
+        - t115*t56 - t118*t127 - t120*t127 - t122*t62 - t123*t128 - t125*t62 - t126*t54
+        + rn_f1_x*t121*t54 + rn_f1_y*sin_rn_theta[0]*t128 - pm_jp02*pm_jp20*t116;
     const h8_real t129 = pm_jp01*pm_jp10;
-    const h8_real pid_lam2 = cos_rn_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+    const h8_real pid_lam2 = -t115*t57 - t116*t63 - t118*t129 - t120*t129 - t122*t63 - t125*t63
+        - t126*t53 - pm_inv_det_jp*t123*t57 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12
+        + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11
+        + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+        + cos_rn_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
         + cos_rn_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
         + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta[0]
-        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta[0] - pm_inv_det_jp*t123*t57 - t115*t57
-        - t116*t63 - t118*t129 - t120*t129 - t122*t63 - t125*t63 - t126*t53;
-    const h8_real out_h_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
-    const h8_real out_h_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
-    const h8_real out_h_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta[0];
+    const h8_real out_h_0 = pid_lhs0 - pid_lam0*pm_jphi0;
+    const h8_real out_h_1 = pid_lhs1 - pid_lam1*pm_jphi1;
+    const h8_real out_h_2 = pid_lhs2 - pid_lam2*pm_jphi2;
     const h8_real out_h_3 = rn_n1_z;
     const h8_real out_h_4 = rn_n2_z;
     const h8_real out_h_5 = rn_n3_z;
@@ -6656,15 +6658,15 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     h8_sincos_n(5, q + 3, cos_fd_theta, sin_fd_theta);
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, q, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -6674,43 +6676,43 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = (H8_R(0.18))*cos_phi[1];
     const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t9 = cos_phi[1]*platform_x;
     const h8_real t10 = H8_R(2.0)*sin_phi[1];
     const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t12 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10;
     const h8_real t13 = (H8_R(0.18))*cos_phi[2];
     const h8_real t14 = cos_phi[2]*platform_x;
     const h8_real t15 = H8_R(2.0)*sin_phi[2];
     const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15;
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -6720,26 +6722,25 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real t23 = H8_R(4.0)*platform_y;
     const h8_real t24 = sin_phi[0]*t23;
     const h8_real t25 = sin_phi[1]*t23;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t20
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t24 - cos_phi[2]*t25 - sin_phi[0]*t18
+        - sin_phi[0]*t19 - sin_phi[1]*t17 - sin_phi[1]*t19 - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(8.0)*platform_y*t22 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t22
+        - H8_R(6.928203230275509)*sin_phi[0]*t14 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - cos_phi[0]*sin_phi[2]*t21 - cos_phi[2]*sin_phi[0]*t21
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
-        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
-        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t26 = sin_phi[2]*t23;
@@ -6748,11 +6749,11 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t31 = platform_z*t30;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
-        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
-        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t27 + sin_phi[2]*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi[0]*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi[0]*t30));
     const h8_real t32 = (H8_R(0.18))*sin_phi[1];
     const h8_real t33 = (H8_R(0.18))*sin_phi[2];
     const h8_real t34 = H8_R(2.0)*platform_z;
@@ -6762,53 +6763,54 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
     const h8_real t39 = H8_R(4.0)*cos_phi[0];
     const h8_real t40 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t41 = t40 + H8_R(4.0)*t20 - H8_R(0.54)*platform_z - platform_z*t39;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38
+        - cos_phi[2]*t10 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t38 + t41 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t39)
+        + closure_3*(t35 + t37 - t41 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t39));
     const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t43 = H8_R(2.0)*platform_y;
     const h8_real t44 = cos_phi[2]*t43;
     const h8_real t45 = H8_R(3.4641016151377544)*t14;
-    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
-    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
-        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
-        - t48 + H8_R(0.02805922308261581)));
+    const h8_real t46 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t47 = (H8_R(0.54))*platform_y + cos_phi[0]*t23;
+    const h8_real t48 = H8_R(3.4641016151377544)*t9 + cos_phi[1]*t43;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t30) + closure_2*(t44 + t46 + t47 - t42 - t45
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t27)
+        + closure_3*(H8_R(0.02805922308261581) - t42 - t47 - t48
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t49 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t49;
     const h8_real t50 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t50;
-    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t50 - t3;
+    const h8_real t51 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t51;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
-    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t11 + H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp12 = t50 - t10;
     const h8_real pm_jp20 = cos_phi[2] + t51;
-    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t15 + t50;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
-    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
-    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t16 + t49;
+    const h8_real pm_jp22 = t50 - t15;
+    const h8_real pm_jphi0 = -t40 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t32 - cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t33 - cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t52 = pm_jp11*pm_jp22;
     const h8_real t53 = pm_jp01*pm_jp12;
     const h8_real t54 = pm_jp02*pm_jp21;
     const h8_real t55 = pm_jp12*pm_jp21;
     const h8_real t56 = pm_jp01*pm_jp22;
     const h8_real t57 = pm_jp02*pm_jp11;
-    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+    const h8_real pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56
         - pm_jp20*t57;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
@@ -6818,9 +6820,9 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real t61 = t54*t60;
     const h8_real t62 = pm_inv_det_jp*pm_jphi2;
     const h8_real t63 = t53*t62;
-    const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - dq_0*t59
-        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 - dq_1*t61
-        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - dq_2*t63;
+    const h8_real pm_dp0 = -dq_0*t59 - dq_1*t61 - dq_2*t63
+        + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t64 = pm_jp10*pm_jp22;
     const h8_real t65 = t58*t64;
     const h8_real t66 = pm_jp02*pm_jp20;
@@ -6830,47 +6832,46 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real t70 = pm_jp00*pm_jp22;
     const h8_real t71 = t60*t70;
     const h8_real t72 = pm_jp02*pm_jp10*t62;
-    const h8_real pm_dp1 = dq_0*t65 - dq_0*t69 + dq_1*t60*t66 - dq_1*t71 + dq_2*t68 - dq_2*t72;
+    const h8_real pm_dp1 = dq_0*t65 + dq_2*t68 - dq_0*t69 - dq_1*t71 - dq_2*t72 + dq_1*t60*t66;
     const h8_real t73 = pm_jp10*pm_jp21*t58;
     const h8_real t74 = pm_jp01*pm_jp20;
     const h8_real t75 = t60*t74;
     const h8_real t76 = pm_jp00*pm_jp11*t62;
-    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - dq_0*t73
-        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 - dq_1*t75
-        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - dq_2*t76;
+    const h8_real pm_dp2 = -dq_0*t73 - dq_1*t75 - dq_2*t76
+        + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real t77 = (dq_0*dq_0);
     const h8_real t78 = (pm_dp0*pm_dp0);
     const h8_real t79 = (pm_dp1*pm_dp1);
     const h8_real t80 = (pm_dp2*pm_dp2);
     const h8_real t81 = H8_R(2.0)*t78 + H8_R(2.0)*t79 + H8_R(2.0)*t80;
-    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t77 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
-        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t77 + platform_z_refined*t3*t77 + t81;
+    const h8_real pm_vp0 = t81 - H8_R(0.18)*cos_phi[0]*t77 + platform_x_refined*t2*t77
+        + platform_z_refined*t3*t77 - dq_0*pm_dp2*t39 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0];
     const h8_real t82 = (dq_1*dq_1);
     const h8_real t83 = H8_R(4.0)*pm_dp2;
     const h8_real t84 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t83 - cos_phi[1]*platform_x_refined*t82
-        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t84 + platform_y_refined*t11*t82 + sin_phi[1]*t50*t82
-        - t7*t82 + t81;
+    const h8_real pm_vp1 = t81 - t7*t82 + dq_1*sin_phi[1]*t84 + platform_y_refined*t11*t82
+        + sin_phi[1]*t50*t82 - cos_phi[1]*dq_1*t83 - cos_phi[1]*platform_x_refined*t82
+        - dq_1*pm_dp0*t10;
     const h8_real t85 = (dq_2*dq_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t83 - cos_phi[2]*platform_x_refined*t85
-        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t84 - platform_y_refined*t16*t85
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t85 - t13*t85 + H8_R(2.0)*t78 + H8_R(2.0)*t79
-        + H8_R(2.0)*t80;
+    const h8_real pm_vp2 = H8_R(2.0)*t78 + H8_R(2.0)*t79 + H8_R(2.0)*t80 - t13*t85
+        - cos_phi[2]*dq_2*t83 - cos_phi[2]*platform_x_refined*t85 - dq_2*pm_dp0*t15
+        - dq_2*sin_phi[2]*t84 - platform_y_refined*t16*t85
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t85;
     const h8_real t86 = pm_inv_det_jp*pm_vp2;
     const h8_real t87 = pm_inv_det_jp*pm_vp1;
     const h8_real t88 = pm_inv_det_jp*pm_vp0;
-    const h8_real pm_ddp0 = pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t88
-        - t53*t86 - t54*t87;
+    const h8_real pm_ddp0 = -t52*t88 - t53*t86 - t54*t87 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0;
     const h8_real t89 = pm_jp00*t86;
     const h8_real t90 = pm_jp20*t87;
     const h8_real t91 = pm_jp10*t88;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t87 - pm_jp02*pm_jp10*t86 + pm_jp02*t90
-        - pm_jp12*pm_jp20*t88 + pm_jp12*t89 + pm_jp22*t91;
-    const h8_real pm_ddp2 = pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t90
-        - pm_jp11*t89 - pm_jp21*t91;
-    const h8_real rn_dv0_z = pm_ddp2 + H8_R(9.81);
+    const h8_real pm_ddp1 = pm_jp02*t90 + pm_jp12*t89 + pm_jp22*t91 - pm_jp00*pm_jp22*t87
+        - pm_jp02*pm_jp10*t86 - pm_jp12*pm_jp20*t88;
+    const h8_real pm_ddp2 = -pm_jp01*t90 - pm_jp11*t89 - pm_jp21*t91
+        + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0;
+    const h8_real rn_dv0_z = H8_R(9.81) + pm_ddp2;
     const h8_real rn_dv1_x = cos_fd_theta[0]*pm_ddp0 + pm_ddp1*sin_fd_theta[0];
     const h8_real rn_dv1_y = cos_fd_theta[0]*pm_ddp1 - pm_ddp0*sin_fd_theta[0];
     const h8_real rn_F1_x = H8_R(2.0)*rn_dv1_x;
@@ -6888,30 +6889,30 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real t95 = (rn_w2_y*rn_w2_y);
     const h8_real rn_dvc2_x = rn_dv2_x - H8_R(0.155)*t94 - H8_R(0.155)*t95;
     const h8_real rn_dvc2_y = rn_dv2_y + (H8_R(0.155))*rn_w2_x*rn_w2_y;
-    const h8_real rn_dvc2_z = (H8_R(0.155))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.155)*rn_dw2_y;
+    const h8_real rn_dvc2_z = -rn_dv1_y - H8_R(0.155)*rn_dw2_y + (H8_R(0.155))*dq_4*rn_w2_x;
     const h8_real rn_F2_x = (H8_R(1.6))*rn_dvc2_x;
     const h8_real rn_F2_y = (H8_R(1.6))*rn_dvc2_y;
     const h8_real rn_F2_z = (H8_R(1.6))*rn_dvc2_z;
     const h8_real rn_N2_x = (H8_R(0.001))*rn_dw2_x;
     const h8_real t96 = (H8_R(0.0125))*rn_w2_x;
-    const h8_real rn_N2_y = -dq_4*t96 + (H8_R(0.0135))*rn_dw2_y;
+    const h8_real rn_N2_y = (H8_R(0.0135))*rn_dw2_y - dq_4*t96;
     const h8_real rn_N2_z = rn_w2_y*t96;
     const h8_real t97 = rn_w2_y*sin_fd_theta[2];
     const h8_real t98 = (H8_R(0.31))*cos_fd_theta[2];
-    const h8_real rn_dv3_x = cos_fd_theta[2]*rn_dv2_x + rn_dv2_y*sin_fd_theta[2]
-        + (H8_R(0.31))*rn_w2_x*t97 - t94*t98 - t95*t98;
+    const h8_real rn_dv3_x = cos_fd_theta[2]*rn_dv2_x + rn_dv2_y*sin_fd_theta[2] - t94*t98 - t95*t98
+        + (H8_R(0.31))*rn_w2_x*t97;
     const h8_real t99 = cos_fd_theta[2]*rn_w2_x;
     const h8_real t100 = (H8_R(0.31))*sin_fd_theta[2];
-    const h8_real rn_dv3_y = cos_fd_theta[2]*rn_dv2_y - rn_dv2_x*sin_fd_theta[2]
-        + (H8_R(0.31))*rn_w2_y*t99 + t100*t94 + t100*t95;
-    const h8_real rn_dv3_z = (H8_R(0.31))*dq_4*rn_w2_x - rn_dv1_y - H8_R(0.31)*rn_dw2_y;
+    const h8_real rn_dv3_y = cos_fd_theta[2]*rn_dv2_y + t100*t94 + t100*t95
+        - rn_dv2_x*sin_fd_theta[2] + (H8_R(0.31))*rn_w2_y*t99;
+    const h8_real rn_dv3_z = -rn_dv1_y - H8_R(0.31)*rn_dw2_y + (H8_R(0.31))*dq_4*rn_w2_x;
     const h8_real rn_w3_x = t97 + t99;
     const h8_real t101 = cos_fd_theta[2]*rn_w2_y;
     const h8_real t102 = rn_w2_x*sin_fd_theta[2];
     const h8_real rn_w3_y = t101 - t102;
     const h8_real rn_w3_z = dq_4 + dq_5;
-    const h8_real rn_dw3_x = cos_fd_theta[2]*rn_dw2_x + dq_5*t101 - dq_5*t102
-        + rn_dw2_y*sin_fd_theta[2];
+    const h8_real rn_dw3_x = cos_fd_theta[2]*rn_dw2_x + dq_5*t101 + rn_dw2_y*sin_fd_theta[2]
+        - dq_5*t102;
     const h8_real rn_dw3_y = cos_fd_theta[2]*rn_dw2_y - dq_5*t97 - dq_5*t99
         - rn_dw2_x*sin_fd_theta[2];
     const h8_real t103 = (H8_R(0.185))*rn_w3_y;
@@ -6931,19 +6932,19 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real t108 = cos_fd_theta[3]*rn_w3_x;
     const h8_real t109 = (H8_R(0.37))*rn_w3_y;
     const h8_real t110 = rn_w3_z*sin_fd_theta[3];
-    const h8_real rn_dv4_x = cos_fd_theta[3]*rn_dv3_x + rn_dv3_z*sin_fd_theta[3] - H8_R(0.37)*t107
+    const h8_real rn_dv4_x = -H8_R(0.37)*t107 + cos_fd_theta[3]*rn_dv3_x + rn_dv3_z*sin_fd_theta[3]
         - t108*t109 - t109*t110;
     const h8_real t111 = cos_fd_theta[3]*rn_dw3_x;
     const h8_real t112 = cos_fd_theta[3]*rn_w3_z;
-    const h8_real rn_dv4_y = cos_fd_theta[3]*rn_dv3_z - rn_dv3_x*sin_fd_theta[3]
-        + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_fd_theta[3] - t109*t112 - H8_R(0.37)*t111;
+    const h8_real rn_dv4_y = -H8_R(0.37)*t111 + cos_fd_theta[3]*rn_dv3_z - rn_dv3_x*sin_fd_theta[3]
+        - t109*t112 + (H8_R(0.37))*rn_w3_x*rn_w3_y*sin_fd_theta[3];
     const h8_real rn_dv4_z = -rn_dv3_y - H8_R(0.37)*t104 - H8_R(0.37)*t105;
     const h8_real rn_w4_x = t108 + t110;
     const h8_real t113 = rn_w3_x*sin_fd_theta[3];
     const h8_real rn_w4_y = t112 - t113;
     const h8_real rn_w4_z = dq_6 - rn_w3_y;
-    const h8_real rn_dw4_x = dq_6*t112 - dq_6*t113 + t111;
-    const h8_real rn_dw4_y = -dq_6*t108 - dq_6*t110 - t107;
+    const h8_real rn_dw4_x = t111 + dq_6*t112 - dq_6*t113;
+    const h8_real rn_dw4_y = -t107 - dq_6*t108 - dq_6*t110;
     const h8_real t114 = (H8_R(0.02))*rn_w4_z;
     const h8_real rn_dvc4_x = rn_dv4_x + (H8_R(0.02))*rn_dw4_y + rn_w4_x*t114;
     const h8_real rn_dvc4_y = rn_dv4_y - H8_R(0.02)*rn_dw4_x + rn_w4_y*t114;
@@ -6979,19 +6980,19 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real rn_N5_x = (H8_R(0.0002))*rn_dw5_x;
     const h8_real rn_N5_y = (H8_R(0.0011))*rn_dw5_y - H8_R(0.0009)*rn_w5_x*rn_w5_z;
     const h8_real rn_N5_z = -H8_R(0.0011)*rn_dw4_y + (H8_R(0.0009))*rn_w5_x*rn_w5_y;
-    const h8_real rn_f5_x = -f_tool_0 + rn_F5_x;
-    const h8_real rn_f5_y = -f_tool_1 + rn_F5_y;
-    const h8_real rn_f5_z = -f_tool_2 + rn_F5_z;
-    const h8_real rn_n5_x = -f_tool_3 + rn_N5_x;
-    const h8_real rn_n5_y = (H8_R(0.14))*f_tool_2 - f_tool_4 - H8_R(0.07)*rn_F5_z + rn_N5_y;
-    const h8_real rn_n5_z = -H8_R(0.14)*f_tool_1 - f_tool_5 + (H8_R(0.07))*rn_F5_y + rn_N5_z;
-    const h8_real rn_f4_x = cos_fd_theta[4]*rn_f5_x + rn_F4_x - rn_f5_y*sin_fd_theta[4];
+    const h8_real rn_f5_x = rn_F5_x - f_tool_0;
+    const h8_real rn_f5_y = rn_F5_y - f_tool_1;
+    const h8_real rn_f5_z = rn_F5_z - f_tool_2;
+    const h8_real rn_n5_x = rn_N5_x - f_tool_3;
+    const h8_real rn_n5_y = rn_N5_y - f_tool_4 - H8_R(0.07)*rn_F5_z + (H8_R(0.14))*f_tool_2;
+    const h8_real rn_n5_z = rn_N5_z - f_tool_5 - H8_R(0.14)*f_tool_1 + (H8_R(0.07))*rn_F5_y;
+    const h8_real rn_f4_x = rn_F4_x + cos_fd_theta[4]*rn_f5_x - rn_f5_y*sin_fd_theta[4];
     const h8_real rn_f4_y = rn_F4_y - rn_f5_z;
-    const h8_real rn_f4_z = cos_fd_theta[4]*rn_f5_y + rn_F4_z + rn_f5_x*sin_fd_theta[4];
-    const h8_real rn_n4_x = cos_fd_theta[4]*rn_n5_x - H8_R(0.02)*rn_F4_y + rn_N4_x
+    const h8_real rn_f4_z = rn_F4_z + cos_fd_theta[4]*rn_f5_y + rn_f5_x*sin_fd_theta[4];
+    const h8_real rn_n4_x = rn_N4_x - H8_R(0.02)*rn_F4_y + cos_fd_theta[4]*rn_n5_x
         - rn_n5_y*sin_fd_theta[4];
-    const h8_real rn_n4_y = (H8_R(0.02))*rn_F4_x + rn_N4_y - rn_n5_z;
-    const h8_real rn_n4_z = cos_fd_theta[4]*rn_n5_y + rn_N4_z + rn_n5_x*sin_fd_theta[4];
+    const h8_real rn_n4_y = rn_N4_y - rn_n5_z + (H8_R(0.02))*rn_F4_x;
+    const h8_real rn_n4_z = rn_N4_z + cos_fd_theta[4]*rn_n5_y + rn_n5_x*sin_fd_theta[4];
     const h8_real t120 = cos_fd_theta[3]*rn_f4_x;
     const h8_real t121 = rn_f4_y*sin_fd_theta[3];
     const h8_real rn_f3_x = rn_F3_x + t120 - t121;
@@ -6999,31 +7000,31 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real t122 = cos_fd_theta[3]*rn_f4_y;
     const h8_real t123 = rn_f4_x*sin_fd_theta[3];
     const h8_real rn_f3_z = rn_F3_z + t122 + t123;
-    const h8_real rn_n3_x = cos_fd_theta[3]*rn_n4_x - H8_R(0.185)*rn_F3_z + rn_N3_x
-        - rn_n4_y*sin_fd_theta[3] - H8_R(0.37)*t122 - H8_R(0.37)*t123;
+    const h8_real rn_n3_x = rn_N3_x - H8_R(0.37)*t122 - H8_R(0.37)*t123 - H8_R(0.185)*rn_F3_z
+        + cos_fd_theta[3]*rn_n4_x - rn_n4_y*sin_fd_theta[3];
     const h8_real rn_n3_y = rn_N3_y - rn_n4_z;
-    const h8_real rn_n3_z = cos_fd_theta[3]*rn_n4_y + (H8_R(0.185))*rn_F3_x + rn_N3_z
-        + rn_n4_x*sin_fd_theta[3] + (H8_R(0.37))*t120 - H8_R(0.37)*t121;
-    const h8_real rn_f2_x = cos_fd_theta[2]*rn_f3_x + rn_F2_x - rn_f3_y*sin_fd_theta[2];
+    const h8_real rn_n3_z = rn_N3_z - H8_R(0.37)*t121 + (H8_R(0.37))*t120 + (H8_R(0.185))*rn_F3_x
+        + cos_fd_theta[3]*rn_n4_y + rn_n4_x*sin_fd_theta[3];
+    const h8_real rn_f2_x = rn_F2_x + cos_fd_theta[2]*rn_f3_x - rn_f3_y*sin_fd_theta[2];
     const h8_real t124 = cos_fd_theta[2]*rn_f3_y;
     const h8_real t125 = rn_f3_x*sin_fd_theta[2];
     const h8_real rn_f2_y = rn_F2_y + t124 + t125;
     const h8_real rn_f2_z = rn_F2_z + rn_f3_z;
-    const h8_real rn_n2_x = cos_fd_theta[2]*rn_n3_x + rn_N2_x - rn_n3_y*sin_fd_theta[2];
-    const h8_real rn_n2_y = cos_fd_theta[2]*rn_n3_y - H8_R(0.155)*rn_F2_z + rn_N2_y
-        - H8_R(0.31)*rn_f3_z + rn_n3_x*sin_fd_theta[2];
-    const h8_real rn_n2_z = (H8_R(0.155))*rn_F2_y + rn_N2_z + rn_n3_z + (H8_R(0.31))*t124
-        + (H8_R(0.31))*t125;
-    const h8_real rn_f1_x = cos_fd_theta[1]*rn_f2_x + rn_F1_x - rn_f2_y*sin_fd_theta[1];
+    const h8_real rn_n2_x = rn_N2_x + cos_fd_theta[2]*rn_n3_x - rn_n3_y*sin_fd_theta[2];
+    const h8_real rn_n2_y = rn_N2_y - H8_R(0.31)*rn_f3_z - H8_R(0.155)*rn_F2_z
+        + cos_fd_theta[2]*rn_n3_y + rn_n3_x*sin_fd_theta[2];
+    const h8_real rn_n2_z = rn_N2_z + rn_n3_z + (H8_R(0.31))*t124 + (H8_R(0.31))*t125
+        + (H8_R(0.155))*rn_F2_y;
+    const h8_real rn_f1_x = rn_F1_x + cos_fd_theta[1]*rn_f2_x - rn_f2_y*sin_fd_theta[1];
     const h8_real rn_f1_y = rn_F1_y - rn_f2_z;
-    const h8_real rn_f1_z = cos_fd_theta[1]*rn_f2_y + rn_F1_z + rn_f2_x*sin_fd_theta[1];
+    const h8_real rn_f1_z = rn_F1_z + cos_fd_theta[1]*rn_f2_y + rn_f2_x*sin_fd_theta[1];
     const h8_real rn_n1_z = cos_fd_theta[1]*rn_n2_y + rn_n2_x*sin_fd_theta[1];
     const h8_real pid_lhs0 = (H8_R(6.3765))*cos_phi[0];
     const h8_real pid_lhs1 = (H8_R(6.3765))*cos_phi[1];
     const h8_real pid_lhs2 = (H8_R(6.3765))*cos_phi[2];
     const h8_real pid_lhs3 = (H8_R(3.75))*pm_ddp0;
     const h8_real pid_lhs4 = (H8_R(3.75))*pm_ddp1;
-    const h8_real pid_lhs5 = (H8_R(3.75))*pm_ddp2 + H8_R(36.7875);
+    const h8_real pid_lhs5 = H8_R(36.7875) + (H8_R(3.75))*pm_ddp2;
     const h8_real t126 = pid_lhs3*pm_inv_det_jp;
     const h8_real t127 = pid_lhs4*pm_inv_det_jp;
     const h8_real t128 = pm_jp22*t127;
@@ -7036,55 +7037,57 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real t135 = pm_inv_det_jp*sin_fd_theta[0];
     const h8_real t136 = rn_f1_x*t135;
     const h8_real t137 = rn_f1_y*t135;
-    const h8_real pid_lam0 = cos_fd_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+    const h8_real pid_lam0 = -pm_jp10*t128 - t126*t55 - t129*t130 - t130*t131 - t133*t64 - t134*t55
+        - t136*t64 - t137*t52 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22
+        + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21
+        + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+        + cos_fd_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
         + cos_fd_theta[0]*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
         + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_fd_theta[0]
-        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_fd_theta[0] - pm_jp10*t128 - t126*t55
-        - t129*t130 - t130*t131 - t133*t64 - t134*t55 - t136*t64 - t137*t52;
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_fd_theta[0];
     const h8_real t138 = pm_jp00*pm_jp21;
-    const h8_real pid_lam1 = pm_jp00*t128 - pm_jp02*pm_jp20*t127 + t126*t54 - t126*t56 - t129*t138
-        + t129*t74 - t131*t138 + t131*t74 - t133*t66 + t133*t70 + t134*t54 - t134*t56 - t136*t66
-        + t136*t70 - t137*t54 + t137*t56;
+    const h8_real pid_lam1 = pm_jp00*t128 + t126*t54 + t129*t74 + t131*t74 + t133*t70 + t134*t54
+        + t136*t70 + t137*t56 - t126*t56 - t129*t138 - t131*t138 - t133*t66 - t134*t56 - t136*t66
+        - t137*t54 - pm_jp02*pm_jp20*t127;
     const h8_real t139 = pm_jp01*pm_jp10;
-    const h8_real pid_lam2 = cos_fd_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+    const h8_real pid_lam2 = -t126*t57 - t127*t67 - t129*t139 - t131*t139 - t133*t67 - t134*t57
+        - t136*t67 - t137*t53 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12
+        + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11
+        + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+        + cos_fd_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
         + cos_fd_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
         + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_fd_theta[0]
-        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_fd_theta[0] - t126*t57 - t127*t67 - t129*t139
-        - t131*t139 - t133*t67 - t134*t57 - t136*t67 - t137*t53;
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_fd_theta[0];
     const h8_real t140 = (H8_R(0.042))*cos_fd_theta[4];
     const h8_real cr_hc4_x = t140;
     const h8_real t141 = (H8_R(0.042))*sin_fd_theta[4];
-    const h8_real cr_hc4_z = t141 + H8_R(0.016);
+    const h8_real cr_hc4_z = H8_R(0.016) + t141;
     const h8_real t142 = (cos_fd_theta[4]*cos_fd_theta[4]);
     const h8_real t143 = (sin_fd_theta[4]*sin_fd_theta[4]);
-    const h8_real cr_Jc4_00 = (H8_R(0.0002))*t142 + (H8_R(0.00404))*t143 + H8_R(0.00122);
+    const h8_real cr_Jc4_00 = H8_R(0.00122) + (H8_R(0.0002))*t142 + (H8_R(0.00404))*t143;
     const h8_real cr_Jc4_02 = -H8_R(0.00384)*cos_fd_theta[4]*sin_fd_theta[4];
-    const h8_real cr_Jc4_22 = (H8_R(0.00404))*t142 + (H8_R(0.0002))*t143 + H8_R(0.0006);
+    const h8_real cr_Jc4_22 = H8_R(0.0006) + (H8_R(0.0002))*t143 + (H8_R(0.00404))*t142;
     const h8_real t144 = cos_fd_theta[3]*cr_hc4_x;
     const h8_real cr_hc3_x = t144;
-    const h8_real cr_hc3_y = -cr_hc4_z + H8_R(-0.777);
+    const h8_real cr_hc3_y = H8_R(-0.777) - cr_hc4_z;
     const h8_real t145 = cr_hc4_x*sin_fd_theta[3];
     const h8_real cr_hc3_z = t145;
     const h8_real t146 = (sin_fd_theta[3]*sin_fd_theta[3]);
     const h8_real t147 = (cos_fd_theta[3]*cos_fd_theta[3]);
-    const h8_real t148 = (H8_R(0.74))*cr_hc4_z + H8_R(0.256075);
-    const h8_real cr_Jc3_00 = cr_Jc4_00*t147 + (H8_R(0.00526))*t146 + t148;
+    const h8_real t148 = H8_R(0.256075) + (H8_R(0.74))*cr_hc4_z;
+    const h8_real cr_Jc3_00 = t148 + (H8_R(0.00526))*t146 + cr_Jc4_00*t147;
     const h8_real t149 = cos_fd_theta[3]*cr_Jc4_02;
-    const h8_real cr_Jc3_01 = (H8_R(0.37))*cos_fd_theta[3]*cr_hc4_x - t149;
+    const h8_real cr_Jc3_01 = -t149 + (H8_R(0.37))*cos_fd_theta[3]*cr_hc4_x;
     const h8_real t150 = cos_fd_theta[3]*sin_fd_theta[3];
-    const h8_real cr_Jc3_02 = cr_Jc4_00*t150 - H8_R(0.00526)*t150;
-    const h8_real cr_Jc3_11 = cr_Jc4_22 + H8_R(0.0009);
+    const h8_real cr_Jc3_02 = -H8_R(0.00526)*t150 + cr_Jc4_00*t150;
+    const h8_real cr_Jc3_11 = H8_R(0.0009) + cr_Jc4_22;
     const h8_real t151 = cr_Jc4_02*sin_fd_theta[3];
-    const h8_real cr_Jc3_12 = (H8_R(0.37))*cr_hc4_x*sin_fd_theta[3] - t151;
-    const h8_real cr_Jc3_22 = cr_Jc4_00*t146 + (H8_R(0.00526))*t147 + t148;
+    const h8_real cr_Jc3_12 = -t151 + (H8_R(0.37))*cr_hc4_x*sin_fd_theta[3];
+    const h8_real cr_Jc3_22 = t148 + (H8_R(0.00526))*t147 + cr_Jc4_00*t146;
     const h8_real t152 = cos_fd_theta[2]*cr_hc3_x;
     const h8_real t153 = cr_hc3_y*sin_fd_theta[2];
     const h8_real t154 = t152 - t153;
-    const h8_real cr_hc2_x = t154 + H8_R(1.116);
+    const h8_real cr_hc2_x = H8_R(1.116) + t154;
     const h8_real t155 = cos_fd_theta[2]*cr_hc3_y;
     const h8_real t156 = cr_hc3_x*sin_fd_theta[2];
     const h8_real t157 = t155 + t156;
@@ -7093,13 +7096,13 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real t159 = (sin_fd_theta[2]*sin_fd_theta[2]);
     const h8_real t160 = cos_fd_theta[2]*sin_fd_theta[2];
     const h8_real t161 = H8_R(2.0)*cr_Jc3_01*t160;
-    const h8_real cr_Jc2_00 = cr_Jc3_00*t158 + cr_Jc3_11*t159 - t161 + H8_R(0.001);
-    const h8_real cr_Jc2_01 = cos_fd_theta[2]*cr_Jc3_00*sin_fd_theta[2] + cr_Jc3_01*t158
-        - cr_Jc3_01*t159 - cr_Jc3_11*t160 - H8_R(0.31)*t155 - H8_R(0.31)*t156;
+    const h8_real cr_Jc2_00 = H8_R(0.001) - t161 + cr_Jc3_00*t158 + cr_Jc3_11*t159;
+    const h8_real cr_Jc2_01 = -H8_R(0.31)*t155 - H8_R(0.31)*t156 + cr_Jc3_01*t158 - cr_Jc3_01*t159
+        - cr_Jc3_11*t160 + cos_fd_theta[2]*cr_Jc3_00*sin_fd_theta[2];
     const h8_real t162 = cr_Jc3_12*sin_fd_theta[2];
-    const h8_real cr_Jc2_02 = cos_fd_theta[2]*cr_Jc3_02 - H8_R(0.31)*cr_hc3_z - t162;
-    const h8_real t163 = (H8_R(0.62))*t152 - H8_R(0.62)*t153 + H8_R(0.32102);
-    const h8_real cr_Jc2_11 = cr_Jc3_00*t159 + cr_Jc3_11*t158 + t161 + t163;
+    const h8_real cr_Jc2_02 = -t162 - H8_R(0.31)*cr_hc3_z + cos_fd_theta[2]*cr_Jc3_02;
+    const h8_real t163 = H8_R(0.32102) - H8_R(0.62)*t153 + (H8_R(0.62))*t152;
+    const h8_real cr_Jc2_11 = t161 + t163 + cr_Jc3_00*t159 + cr_Jc3_11*t158;
     const h8_real t164 = cos_fd_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta[2];
     const h8_real cr_Jc2_12 = t164;
     const h8_real cr_Jc2_22 = cr_Jc3_22 + t163;
@@ -7111,7 +7114,7 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real t169 = cos_fd_theta[1]*sin_fd_theta[1];
     const h8_real t170 = H8_R(2.0)*cr_Jc2_01*t169;
     const h8_real t172 = cos_fd_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta[1];
-    const h8_real cr_Jc1_22 = cr_Jc2_00*t168 + cr_Jc2_11*t167 + t170 + H8_R(0.0036);
+    const h8_real cr_Jc1_22 = H8_R(0.0036) + t170 + cr_Jc2_00*t168 + cr_Jc2_11*t167;
     const h8_real cr_fb_1_x = cos_fd_theta[0]*cr_hc3_z - cr_hc1_x*sin_fd_theta[0];
     const h8_real cr_fb_1_y = cos_fd_theta[0]*cr_hc1_x + cr_hc3_z*sin_fd_theta[0];
     const h8_real cr_f1_2_x = -t166;
@@ -7121,7 +7124,7 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real cr_fb_2_y = cr_f1_2_x*sin_fd_theta[0];
     const h8_real cr_f2_3_x = -t157;
     const h8_real cr_f2_3_y = t154;
-    const h8_real cr_n2_3_x = cos_fd_theta[2]*cr_Jc3_02 - t162;
+    const h8_real cr_n2_3_x = -t162 + cos_fd_theta[2]*cr_Jc3_02;
     const h8_real cr_n2_3_y = t164;
     const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
     const h8_real cr_f1_3_x = cos_fd_theta[1]*cr_f2_3_x - cr_f2_3_y*sin_fd_theta[1];
@@ -7131,19 +7134,19 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real cr_fb_3_y = cr_f1_3_x*sin_fd_theta[0];
     const h8_real cr_f3_4_x = -t145;
     const h8_real cr_f3_4_z = t144;
-    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z + t149;
-    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t151;
+    const h8_real cr_n3_4_x = t149 - H8_R(0.37)*cr_f3_4_z;
+    const h8_real cr_n3_4_z = t151 + (H8_R(0.37))*cr_f3_4_x;
     const h8_real cr_f2_4_x = cos_fd_theta[2]*cr_f3_4_x;
     const h8_real cr_f2_4_y = cr_f3_4_x*sin_fd_theta[2];
     const h8_real cr_n2_4_x = cos_fd_theta[2]*cr_n3_4_x + cr_Jc4_22*sin_fd_theta[2];
-    const h8_real cr_n2_4_y = -cos_fd_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
-        + cr_n3_4_x*sin_fd_theta[2];
-    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_n2_4_y = -H8_R(0.31)*cr_f3_4_z + cr_n3_4_x*sin_fd_theta[2]
+        - cos_fd_theta[2]*cr_Jc4_22;
+    const h8_real cr_n2_4_z = cr_n3_4_z + (H8_R(0.31))*cr_f2_4_y;
     const h8_real cr_f1_4_x = cos_fd_theta[1]*cr_f2_4_x - cr_f2_4_y*sin_fd_theta[1];
     const h8_real cr_f1_4_z = cos_fd_theta[1]*cr_f2_4_y + cr_f2_4_x*sin_fd_theta[1];
     const h8_real cr_n1_4_z = cos_fd_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_fd_theta[1];
     const h8_real cr_fb_4_x = cos_fd_theta[0]*cr_f1_4_x + cr_f3_4_z*sin_fd_theta[0];
-    const h8_real cr_fb_4_y = -cos_fd_theta[0]*cr_f3_4_z + cr_f1_4_x*sin_fd_theta[0];
+    const h8_real cr_fb_4_y = cr_f1_4_x*sin_fd_theta[0] - cos_fd_theta[0]*cr_f3_4_z;
     const h8_real cr_f4_5_x = -t141;
     const h8_real cr_f4_5_z = t140;
     const h8_real cr_f3_5_x = cos_fd_theta[3]*cr_f4_5_x;
@@ -7151,24 +7154,24 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real cr_n3_5_x = -H8_R(0.37)*cr_f3_5_z + (H8_R(0.00404))*sin_fd_theta[3];
     const h8_real cr_n3_5_z = -H8_R(0.00404)*cos_fd_theta[3] + (H8_R(0.37))*cr_f3_5_x;
     const h8_real cr_f2_5_x = cos_fd_theta[2]*cr_f3_5_x + cr_f4_5_z*sin_fd_theta[2];
-    const h8_real cr_f2_5_y = -cos_fd_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_fd_theta[2];
+    const h8_real cr_f2_5_y = cr_f3_5_x*sin_fd_theta[2] - cos_fd_theta[2]*cr_f4_5_z;
     const h8_real cr_n2_5_x = cos_fd_theta[2]*cr_n3_5_x;
     const h8_real cr_n2_5_y = -H8_R(0.31)*cr_f3_5_z + cr_n3_5_x*sin_fd_theta[2];
-    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_n2_5_z = cr_n3_5_z + (H8_R(0.31))*cr_f2_5_y;
     const h8_real cr_f1_5_x = cos_fd_theta[1]*cr_f2_5_x - cr_f2_5_y*sin_fd_theta[1];
     const h8_real cr_f1_5_z = cos_fd_theta[1]*cr_f2_5_y + cr_f2_5_x*sin_fd_theta[1];
     const h8_real cr_n1_5_z = cos_fd_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_fd_theta[1];
     const h8_real cr_fb_5_x = cos_fd_theta[0]*cr_f1_5_x + cr_f3_5_z*sin_fd_theta[0];
-    const h8_real cr_fb_5_y = -cos_fd_theta[0]*cr_f3_5_z + cr_f1_5_x*sin_fd_theta[0];
-    const h8_real mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t59;
-    const h8_real mm_J01 = t56*t60 - t61;
-    const h8_real mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t63;
+    const h8_real cr_fb_5_y = cr_f1_5_x*sin_fd_theta[0] - cos_fd_theta[0]*cr_f3_5_z;
+    const h8_real mm_J00 = -t59 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0;
+    const h8_real mm_J01 = -t61 + t56*t60;
+    const h8_real mm_J02 = -t63 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real mm_J10 = t65 - t69;
-    const h8_real mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - t71;
+    const h8_real mm_J11 = -t71 + pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1;
     const h8_real mm_J12 = t68 - t72;
-    const h8_real mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - t73;
-    const h8_real mm_J21 = t138*t60 - t75;
-    const h8_real mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t76;
+    const h8_real mm_J20 = -t73 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0;
+    const h8_real mm_J21 = -t75 + t138*t60;
+    const h8_real mm_J22 = -t76 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real mm_KpJ00 = (H8_R(10.15))*mm_J00;
     const h8_real mm_KpJ01 = (H8_R(10.15))*mm_J01;
     const h8_real mm_KpJ02 = (H8_R(10.15))*mm_J02;
@@ -7178,15 +7181,15 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real mm_KpJ20 = (H8_R(10.15))*mm_J20;
     const h8_real mm_KpJ21 = (H8_R(10.15))*mm_J21;
     const h8_real mm_KpJ22 = (H8_R(10.15))*mm_J22;
-    const h8_real mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20
-        + H8_R(0.5166666666666667);
+    const h8_real mm_Mphi00 = H8_R(0.5166666666666667) + mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10
+        + mm_J20*mm_KpJ20;
     const h8_real mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21;
     const h8_real mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22;
-    const h8_real mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21
-        + H8_R(0.5166666666666667);
+    const h8_real mm_Mphi11 = H8_R(0.5166666666666667) + mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11
+        + mm_J21*mm_KpJ21;
     const h8_real mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22;
-    const h8_real mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22
-        + H8_R(0.5166666666666667);
+    const h8_real mm_Mphi22 = H8_R(0.5166666666666667) + mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12
+        + mm_J22*mm_KpJ22;
     const h8_real mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10;
     const h8_real mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10;
     const h8_real mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10;
@@ -7214,7 +7217,7 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real ch_l50 = ch_inv_l00*mm_Mphitheta02;
     const h8_real ch_l60 = ch_inv_l00*mm_Mphitheta03;
     const h8_real ch_l70 = ch_inv_l00*mm_Mphitheta04;
-    const h8_real ch_l11_arg = -(ch_l10*ch_l10) + mm_Mphi11;
+    const h8_real ch_l11_arg = mm_Mphi11 - (ch_l10*ch_l10);
     if (!(ch_l11_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l11 = (ch_l11_arg > H8_R(0.0)) ? H8_SQRT(ch_l11_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l11) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
@@ -7226,7 +7229,7 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real ch_l51 = ch_inv_l11*mm_Mphitheta12 - ch_l50*t173;
     const h8_real ch_l61 = ch_inv_l11*mm_Mphitheta13 - ch_l60*t173;
     const h8_real ch_l71 = ch_inv_l11*mm_Mphitheta14 - ch_l70*t173;
-    const h8_real ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + mm_Mphi22;
+    const h8_real ch_l22_arg = mm_Mphi22 - (ch_l20*ch_l20) - (ch_l21*ch_l21);
     if (!(ch_l22_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l22 = (ch_l22_arg > H8_R(0.0)) ? H8_SQRT(ch_l22_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l22) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
@@ -7238,7 +7241,7 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real ch_l52 = ch_inv_l22*mm_Mphitheta22 - ch_l50*t174 - ch_l51*t175;
     const h8_real ch_l62 = ch_inv_l22*mm_Mphitheta23 - ch_l60*t174 - ch_l61*t175;
     const h8_real ch_l72 = ch_inv_l22*mm_Mphitheta24 - ch_l70*t174 - ch_l71*t175;
-    const h8_real ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc1_22;
+    const h8_real ch_l33_arg = cr_Jc1_22 - (ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32);
     if (!(ch_l33_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l33 = (ch_l33_arg > H8_R(0.0)) ? H8_SQRT(ch_l33_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l33) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
@@ -7250,8 +7253,8 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real ch_l53 = ch_inv_l33*cr_n1_3_z - ch_l50*t176 - ch_l51*t177 - ch_l52*t178;
     const h8_real ch_l63 = ch_inv_l33*cr_n1_4_z - ch_l60*t176 - ch_l61*t177 - ch_l62*t178;
     const h8_real ch_l73 = ch_inv_l33*cr_n1_5_z - ch_l70*t176 - ch_l71*t177 - ch_l72*t178;
-    const h8_real ch_l44_arg = -(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
-        - (ch_l43*ch_l43) + cr_Jc2_22;
+    const h8_real ch_l44_arg = cr_Jc2_22 - (ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
+        - (ch_l43*ch_l43);
     if (!(ch_l44_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l44 = (ch_l44_arg > H8_R(0.0)) ? H8_SQRT(ch_l44_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l44) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
@@ -7266,8 +7269,8 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
         - ch_l63*t182;
     const h8_real ch_l74 = ch_inv_l44*cr_n2_5_z - ch_l70*t179 - ch_l71*t180 - ch_l72*t181
         - ch_l73*t182;
-    const h8_real ch_l55_arg = -(ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52)
-        - (ch_l53*ch_l53) - (ch_l54*ch_l54) + cr_Jc3_22;
+    const h8_real ch_l55_arg = cr_Jc3_22 - (ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52)
+        - (ch_l53*ch_l53) - (ch_l54*ch_l54);
     if (!(ch_l55_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l55 = (ch_l55_arg > H8_R(0.0)) ? H8_SQRT(ch_l55_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l55) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
@@ -7281,8 +7284,8 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
         - ch_l63*t186 - ch_l64*t187;
     const h8_real ch_l75 = ch_inv_l55*cr_n3_5_z - ch_l70*t183 - ch_l71*t184 - ch_l72*t185
         - ch_l73*t186 - ch_l74*t187;
-    const h8_real ch_l66_arg = -(ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62)
-        - (ch_l63*ch_l63) - (ch_l64*ch_l64) - (ch_l65*ch_l65) + cr_Jc4_22;
+    const h8_real ch_l66_arg = cr_Jc4_22 - (ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62)
+        - (ch_l63*ch_l63) - (ch_l64*ch_l64) - (ch_l65*ch_l65);
     if (!(ch_l66_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l66 = (ch_l66_arg > H8_R(0.0)) ? H8_SQRT(ch_l66_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l66) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
@@ -7295,44 +7298,43 @@ int h8_forward_dynamics(const h8_real q[8], const h8_real dq[8], const h8_real t
     const h8_real t193 = ch_inv_l66*ch_l65;
     const h8_real ch_l76 = -ch_l70*t188 - ch_l71*t189 - ch_l72*t190 - ch_l73*t191 - ch_l74*t192
         - ch_l75*t193;
-    const h8_real ch_l77_arg = -(ch_l70*ch_l70) - (ch_l71*ch_l71) - (ch_l72*ch_l72)
-        - (ch_l73*ch_l73) - (ch_l74*ch_l74) - (ch_l75*ch_l75) - (ch_l76*ch_l76) + H8_R(0.00404);
+    const h8_real ch_l77_arg = H8_R(0.00404) - (ch_l70*ch_l70) - (ch_l71*ch_l71) - (ch_l72*ch_l72)
+        - (ch_l73*ch_l73) - (ch_l74*ch_l74) - (ch_l75*ch_l75) - (ch_l76*ch_l76);
     if (!(ch_l77_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l77 = (ch_l77_arg > H8_R(0.0)) ? H8_SQRT(ch_l77_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l77) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l77 = (H8_R(1.0)/(ch_l77));
-    const h8_real ch_y0 = ch_inv_l00*pid_lam0*pm_jphi0 - ch_inv_l00*pid_lhs0 + ch_inv_l00*tau_0;
-    const h8_real ch_y1 = ch_inv_l11*pid_lam1*pm_jphi1 - ch_inv_l11*pid_lhs1 + ch_inv_l11*tau_1
-        - ch_y0*t173;
-    const h8_real ch_y2 = ch_inv_l22*pid_lam2*pm_jphi2 - ch_inv_l22*pid_lhs2 + ch_inv_l22*tau_2
-        - ch_y0*t174 - ch_y1*t175;
-    const h8_real ch_y3 = -ch_inv_l33*rn_n1_z + ch_inv_l33*tau_3 - ch_y0*t176 - ch_y1*t177
+    const h8_real ch_y0 = ch_inv_l00*tau_0 - ch_inv_l00*pid_lhs0 + ch_inv_l00*pid_lam0*pm_jphi0;
+    const h8_real ch_y1 = ch_inv_l11*tau_1 - ch_inv_l11*pid_lhs1 - ch_y0*t173
+        + ch_inv_l11*pid_lam1*pm_jphi1;
+    const h8_real ch_y2 = ch_inv_l22*tau_2 - ch_inv_l22*pid_lhs2 - ch_y0*t174 - ch_y1*t175
+        + ch_inv_l22*pid_lam2*pm_jphi2;
+    const h8_real ch_y3 = ch_inv_l33*tau_3 - ch_inv_l33*rn_n1_z - ch_y0*t176 - ch_y1*t177
         - ch_y2*t178;
-    const h8_real ch_y4 = -ch_inv_l44*rn_n2_z + ch_inv_l44*tau_4 - ch_y0*t179 - ch_y1*t180
+    const h8_real ch_y4 = ch_inv_l44*tau_4 - ch_inv_l44*rn_n2_z - ch_y0*t179 - ch_y1*t180
         - ch_y2*t181 - ch_y3*t182;
-    const h8_real ch_y5 = -ch_inv_l55*rn_n3_z + ch_inv_l55*tau_5 - ch_y0*t183 - ch_y1*t184
+    const h8_real ch_y5 = ch_inv_l55*tau_5 - ch_inv_l55*rn_n3_z - ch_y0*t183 - ch_y1*t184
         - ch_y2*t185 - ch_y3*t186 - ch_y4*t187;
-    const h8_real ch_y6 = -ch_inv_l66*rn_n4_z + ch_inv_l66*tau_6 - ch_y0*t188 - ch_y1*t189
+    const h8_real ch_y6 = ch_inv_l66*tau_6 - ch_inv_l66*rn_n4_z - ch_y0*t188 - ch_y1*t189
         - ch_y2*t190 - ch_y3*t191 - ch_y4*t192 - ch_y5*t193;
-    const h8_real ch_y7 = -ch_inv_l77*ch_l70*ch_y0 - ch_inv_l77*ch_l71*ch_y1
-        - ch_inv_l77*ch_l72*ch_y2 - ch_inv_l77*ch_l73*ch_y3 - ch_inv_l77*ch_l74*ch_y4
-        - ch_inv_l77*ch_l75*ch_y5 - ch_inv_l77*ch_l76*ch_y6 - ch_inv_l77*rn_n5_z + ch_inv_l77*tau_7;
+    const h8_real ch_y7 = ch_inv_l77*tau_7 - ch_inv_l77*rn_n5_z - ch_inv_l77*ch_l70*ch_y0
+        - ch_inv_l77*ch_l71*ch_y1 - ch_inv_l77*ch_l72*ch_y2 - ch_inv_l77*ch_l73*ch_y3
+        - ch_inv_l77*ch_l74*ch_y4 - ch_inv_l77*ch_l75*ch_y5 - ch_inv_l77*ch_l76*ch_y6;
     const h8_real ch_x7 = ch_inv_l77*ch_y7;
-    const h8_real ch_x6 = -ch_inv_l66*ch_l76*ch_x7 + ch_inv_l66*ch_y6;
-    const h8_real ch_x5 = -ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7 + ch_inv_l55*ch_y5;
-    const h8_real ch_x4 = -ch_inv_l44*ch_l54*ch_x5 - ch_inv_l44*ch_l64*ch_x6
-        - ch_inv_l44*ch_l74*ch_x7 + ch_inv_l44*ch_y4;
-    const h8_real ch_x3 = -ch_inv_l33*ch_l43*ch_x4 - ch_inv_l33*ch_l53*ch_x5
-        - ch_inv_l33*ch_l63*ch_x6 - ch_inv_l33*ch_l73*ch_x7 + ch_inv_l33*ch_y3;
-    const h8_real ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4
-        - ch_inv_l22*ch_l52*ch_x5 - ch_inv_l22*ch_l62*ch_x6 - ch_inv_l22*ch_l72*ch_x7
-        + ch_inv_l22*ch_y2;
-    const h8_real ch_x1 = -ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
+    const h8_real ch_x6 = ch_inv_l66*ch_y6 - ch_inv_l66*ch_l76*ch_x7;
+    const h8_real ch_x5 = ch_inv_l55*ch_y5 - ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7;
+    const h8_real ch_x4 = ch_inv_l44*ch_y4 - ch_inv_l44*ch_l54*ch_x5 - ch_inv_l44*ch_l64*ch_x6
+        - ch_inv_l44*ch_l74*ch_x7;
+    const h8_real ch_x3 = ch_inv_l33*ch_y3 - ch_inv_l33*ch_l43*ch_x4 - ch_inv_l33*ch_l53*ch_x5
+        - ch_inv_l33*ch_l63*ch_x6 - ch_inv_l33*ch_l73*ch_x7;
+    const h8_real ch_x2 = ch_inv_l22*ch_y2 - ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4
+        - ch_inv_l22*ch_l52*ch_x5 - ch_inv_l22*ch_l62*ch_x6 - ch_inv_l22*ch_l72*ch_x7;
+    const h8_real ch_x1 = ch_inv_l11*ch_y1 - ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
         - ch_inv_l11*ch_l41*ch_x4 - ch_inv_l11*ch_l51*ch_x5 - ch_inv_l11*ch_l61*ch_x6
-        - ch_inv_l11*ch_l71*ch_x7 + ch_inv_l11*ch_y1;
-    const h8_real ch_x0 = -ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
+        - ch_inv_l11*ch_l71*ch_x7;
+    const h8_real ch_x0 = ch_inv_l00*ch_y0 - ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
         - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4 - ch_inv_l00*ch_l50*ch_x5
-        - ch_inv_l00*ch_l60*ch_x6 - ch_inv_l00*ch_l70*ch_x7 + ch_inv_l00*ch_y0;
+        - ch_inv_l00*ch_l60*ch_x6 - ch_inv_l00*ch_l70*ch_x7;
     const h8_real out_ddq_0 = ch_x0;
     const h8_real out_ddq_1 = ch_x1;
     const h8_real out_ddq_2 = ch_x2;
@@ -7380,9 +7382,9 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real base_acc_2 = base_acc[2];
     h8_real cos_rg_theta[5], sin_rg_theta[5];
     h8_sincos_n(5, theta, cos_rg_theta, sin_rg_theta);
-    const h8_real rg_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rg_dv0_z = H8_R(9.81) + base_acc_2;
     const h8_real rg_dv1_x = base_acc_0*cos_rg_theta[0] + base_acc_1*sin_rg_theta[0];
-    const h8_real rg_dv1_y = -base_acc_0*sin_rg_theta[0] + base_acc_1*cos_rg_theta[0];
+    const h8_real rg_dv1_y = base_acc_1*cos_rg_theta[0] - base_acc_0*sin_rg_theta[0];
     const h8_real rg_dv2_x = cos_rg_theta[1]*rg_dv1_x + rg_dv0_z*sin_rg_theta[1];
     const h8_real rg_dv2_y = cos_rg_theta[1]*rg_dv0_z - rg_dv1_x*sin_rg_theta[1];
     const h8_real t6 = dtheta_0*sin_rg_theta[1];
@@ -7396,7 +7398,7 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real t12 = rg_w2_x*rg_w2_y;
     const h8_real t13 = ddtheta_1 + t12;
     const h8_real t14 = dtheta_1*rg_w2_x;
-    const h8_real t15 = -rg_dw2_y + t14;
+    const h8_real t15 = t14 - rg_dw2_y;
     const h8_real t16 = -rg_dv1_y*sin_rg_theta[1];
     const h8_real t17 = cos_rg_theta[1]*rg_dv1_y;
     const h8_real rg_n1_mx2_z = t17;
@@ -7407,7 +7409,7 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real t22 = rg_dw2_x + t21;
     const h8_real rg_n1_my2_z = t16;
     const h8_real t23 = rg_dw2_y + t14;
-    const h8_real t24 = -rg_dw2_x + t21;
+    const h8_real t24 = t21 - rg_dw2_x;
     const h8_real rg_n2_XX2_y = t14;
     const h8_real rg_n2_XX2_z = t18;
     const h8_real rg_n1_XX2_z = cos_rg_theta[1]*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta[1];
@@ -7430,10 +7432,10 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real t26 = (H8_R(0.31))*sin_rg_theta[2];
     const h8_real t27 = (H8_R(0.31))*cos_rg_theta[2];
     const h8_real rg_dv3_x = cos_rg_theta[2]*rg_dv2_x + ddtheta_1*t26 + rg_dv2_y*sin_rg_theta[2]
-        - t10*t27 - t11*t27 + t12*t26;
-    const h8_real rg_dv3_y = cos_rg_theta[2]*rg_dv2_y + ddtheta_1*t27 - rg_dv2_x*sin_rg_theta[2]
-        + t10*t26 + t11*t26 + t12*t27;
-    const h8_real rg_dv3_z = (H8_R(0.31))*dtheta_1*rg_w2_x - rg_dv1_y - H8_R(0.31)*rg_dw2_y;
+        + t12*t26 - t10*t27 - t11*t27;
+    const h8_real rg_dv3_y = cos_rg_theta[2]*rg_dv2_y + ddtheta_1*t27 + t10*t26 + t11*t26 + t12*t27
+        - rg_dv2_x*sin_rg_theta[2];
+    const h8_real rg_dv3_z = -rg_dv1_y - H8_R(0.31)*rg_dw2_y + (H8_R(0.31))*dtheta_1*rg_w2_x;
     const h8_real t28 = cos_rg_theta[2]*rg_w2_x;
     const h8_real t29 = rg_w2_y*sin_rg_theta[2];
     const h8_real rg_w3_x = t28 + t29;
@@ -7441,8 +7443,8 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real t31 = rg_w2_x*sin_rg_theta[2];
     const h8_real rg_w3_y = t30 - t31;
     const h8_real rg_w3_z = dtheta_1 + dtheta_2;
-    const h8_real rg_dw3_x = cos_rg_theta[2]*rg_dw2_x + dtheta_2*t30 - dtheta_2*t31
-        + rg_dw2_y*sin_rg_theta[2];
+    const h8_real rg_dw3_x = cos_rg_theta[2]*rg_dw2_x + dtheta_2*t30 + rg_dw2_y*sin_rg_theta[2]
+        - dtheta_2*t31;
     const h8_real rg_dw3_y = cos_rg_theta[2]*rg_dw2_y - dtheta_2*t28 - dtheta_2*t29
         - rg_dw2_x*sin_rg_theta[2];
     const h8_real rg_dw3_z = ddtheta_1 + ddtheta_2;
@@ -7460,7 +7462,7 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real t41 = rg_dv3_z*sin_rg_theta[2];
     const h8_real rg_n2_mx3_x = t41;
     const h8_real t42 = cos_rg_theta[2]*rg_dv3_z;
-    const h8_real rg_n2_mx3_y = -H8_R(0.31)*rg_f3_mx3_z - t42;
+    const h8_real rg_n2_mx3_y = -t42 - H8_R(0.31)*rg_f3_mx3_z;
     const h8_real rg_n2_mx3_z = rg_dv3_y + (H8_R(0.31))*rg_f2_mx3_y;
     const h8_real rg_n1_mx3_z = cos_rg_theta[1]*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta[1];
     const h8_real t43 = -t36;
@@ -7473,7 +7475,7 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rg_f3_my3_z = t47;
     const h8_real rg_f2_my3_y = cos_rg_theta[2]*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta[2];
     const h8_real rg_n2_my3_x = t42;
-    const h8_real rg_n2_my3_y = -H8_R(0.31)*rg_f3_my3_z + t41;
+    const h8_real rg_n2_my3_y = t41 - H8_R(0.31)*rg_f3_my3_z;
     const h8_real rg_n2_my3_z = -rg_dv3_x + (H8_R(0.31))*rg_f2_my3_y;
     const h8_real rg_n1_my3_z = cos_rg_theta[1]*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta[1];
     const h8_real t48 = rg_dw3_y + t38;
@@ -7486,7 +7488,7 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rg_n1_XX3_z = cos_rg_theta[1]*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta[1];
     const h8_real rg_n3_XY3_x = t40;
     const h8_real rg_n3_XY3_y = t47;
-    const h8_real rg_n3_XY3_z = -t34 + t45;
+    const h8_real rg_n3_XY3_z = t45 - t34;
     const h8_real rg_n2_XY3_x = cos_rg_theta[2]*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta[2];
     const h8_real rg_n2_XY3_y = cos_rg_theta[2]*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta[2];
     const h8_real rg_n1_XY3_z = cos_rg_theta[1]*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta[1];
@@ -7510,12 +7512,12 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rg_n1_ZZ3_z = cos_rg_theta[1]*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta[1];
     const h8_real t52 = rg_dw3_x*sin_rg_theta[3];
     const h8_real t53 = (H8_R(0.37))*cos_rg_theta[3];
-    const h8_real rg_dv4_x = cos_rg_theta[3]*rg_dv3_x + (H8_R(0.37))*cos_rg_theta[3]*rg_dw3_z
-        + rg_dv3_z*sin_rg_theta[3] - H8_R(0.37)*sin_rg_theta[3]*t46 - t36*t53 - H8_R(0.37)*t52;
+    const h8_real rg_dv4_x = -H8_R(0.37)*t52 + cos_rg_theta[3]*rg_dv3_x + rg_dv3_z*sin_rg_theta[3]
+        - t36*t53 - H8_R(0.37)*sin_rg_theta[3]*t46 + (H8_R(0.37))*cos_rg_theta[3]*rg_dw3_z;
     const h8_real t54 = cos_rg_theta[3]*rg_dw3_x;
     const h8_real t55 = rg_dw3_z*sin_rg_theta[3];
-    const h8_real rg_dv4_y = cos_rg_theta[3]*rg_dv3_z - rg_dv3_x*sin_rg_theta[3]
-        + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_rg_theta[3] - t46*t53 - H8_R(0.37)*t54 - H8_R(0.37)*t55;
+    const h8_real rg_dv4_y = -H8_R(0.37)*t54 - H8_R(0.37)*t55 + cos_rg_theta[3]*rg_dv3_z
+        - rg_dv3_x*sin_rg_theta[3] - t46*t53 + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_rg_theta[3];
     const h8_real rg_dv4_z = -rg_dv3_y - H8_R(0.37)*t35 - H8_R(0.37)*t45;
     const h8_real t56 = cos_rg_theta[3]*rg_w3_x;
     const h8_real t57 = rg_w3_z*sin_rg_theta[3];
@@ -7524,8 +7526,8 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real t59 = rg_w3_x*sin_rg_theta[3];
     const h8_real rg_w4_y = t58 - t59;
     const h8_real rg_w4_z = dtheta_3 - rg_w3_y;
-    const h8_real rg_dw4_x = dtheta_3*t58 - dtheta_3*t59 + t54 + t55;
-    const h8_real rg_dw4_y = cos_rg_theta[3]*rg_dw3_z - dtheta_3*t56 - dtheta_3*t57 - t52;
+    const h8_real rg_dw4_x = t54 + t55 + dtheta_3*t58 - dtheta_3*t59;
+    const h8_real rg_dw4_y = -t52 + cos_rg_theta[3]*rg_dw3_z - dtheta_3*t56 - dtheta_3*t57;
     const h8_real rg_dw4_z = ddtheta_3 - rg_dw3_y;
     const h8_real t64 = (rg_w4_y*rg_w4_y);
     const h8_real t65 = (rg_w4_z*rg_w4_z);
@@ -7540,14 +7542,14 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rg_f3_mx4_x = cos_rg_theta[3]*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta[3];
     const h8_real rg_f3_mx4_z = cos_rg_theta[3]*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta[3];
     const h8_real t71 = rg_dv4_z*sin_rg_theta[3];
-    const h8_real rg_n3_mx4_x = -H8_R(0.37)*rg_f3_mx4_z + t71;
+    const h8_real rg_n3_mx4_x = t71 - H8_R(0.37)*rg_f3_mx4_z;
     const h8_real t72 = cos_rg_theta[3]*rg_dv4_z;
-    const h8_real rg_n3_mx4_z = (H8_R(0.37))*rg_f3_mx4_x - t72;
-    const h8_real rg_f2_mx4_y = -cos_rg_theta[2]*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta[2];
+    const h8_real rg_n3_mx4_z = -t72 + (H8_R(0.37))*rg_f3_mx4_x;
+    const h8_real rg_f2_mx4_y = rg_f3_mx4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_f4_mx4_z;
     const h8_real rg_n2_mx4_x = cos_rg_theta[2]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_y = -cos_rg_theta[2]*rg_dv4_y - H8_R(0.31)*rg_f3_mx4_z
-        + rg_n3_mx4_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_z = (H8_R(0.31))*rg_f2_mx4_y + rg_n3_mx4_z;
+    const h8_real rg_n2_mx4_y = -H8_R(0.31)*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta[2]
+        - cos_rg_theta[2]*rg_dv4_y;
+    const h8_real rg_n2_mx4_z = rg_n3_mx4_z + (H8_R(0.31))*rg_f2_mx4_y;
     const h8_real rg_n1_mx4_z = cos_rg_theta[1]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[1];
     const h8_real t73 = -t66;
     const h8_real t74 = rg_dw4_z + t73;
@@ -7559,13 +7561,13 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rg_f4_my4_z = t77;
     const h8_real rg_f3_my4_x = cos_rg_theta[3]*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta[3];
     const h8_real rg_f3_my4_z = cos_rg_theta[3]*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta[3];
-    const h8_real rg_n3_my4_x = -H8_R(0.37)*rg_f3_my4_z + t72;
-    const h8_real rg_n3_my4_z = (H8_R(0.37))*rg_f3_my4_x + t71;
-    const h8_real rg_f2_my4_y = -cos_rg_theta[2]*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta[2];
+    const h8_real rg_n3_my4_x = t72 - H8_R(0.37)*rg_f3_my4_z;
+    const h8_real rg_n3_my4_z = t71 + (H8_R(0.37))*rg_f3_my4_x;
+    const h8_real rg_f2_my4_y = rg_f3_my4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_f4_my4_z;
     const h8_real rg_n2_my4_x = cos_rg_theta[2]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_y = cos_rg_theta[2]*rg_dv4_x - H8_R(0.31)*rg_f3_my4_z
+    const h8_real rg_n2_my4_y = -H8_R(0.31)*rg_f3_my4_z + cos_rg_theta[2]*rg_dv4_x
         + rg_n3_my4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_z = (H8_R(0.31))*rg_f2_my4_y + rg_n3_my4_z;
+    const h8_real rg_n2_my4_z = rg_n3_my4_z + (H8_R(0.31))*rg_f2_my4_y;
     const h8_real rg_n1_my4_z = cos_rg_theta[1]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[1];
     const h8_real t78 = rg_dw4_y + t68;
     const h8_real t79 = -t76;
@@ -7575,15 +7577,15 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rg_n3_XX4_x = cos_rg_theta[3]*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta[3];
     const h8_real rg_n3_XX4_z = cos_rg_theta[3]*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta[3];
     const h8_real rg_n2_XX4_x = cos_rg_theta[2]*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XX4_y = -cos_rg_theta[2]*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta[2];
+    const h8_real rg_n2_XX4_y = rg_n3_XX4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_XX4_z;
     const h8_real rg_n1_XX4_z = cos_rg_theta[1]*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta[1];
     const h8_real rg_n4_XY4_x = t70;
     const h8_real rg_n4_XY4_y = t77;
-    const h8_real rg_n4_XY4_z = -t64 + t75;
+    const h8_real rg_n4_XY4_z = t75 - t64;
     const h8_real rg_n3_XY4_x = cos_rg_theta[3]*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta[3];
     const h8_real rg_n3_XY4_z = cos_rg_theta[3]*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta[3];
     const h8_real rg_n2_XY4_x = cos_rg_theta[2]*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XY4_y = -cos_rg_theta[2]*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta[2];
+    const h8_real rg_n2_XY4_y = rg_n3_XY4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_XY4_z;
     const h8_real rg_n1_XY4_z = cos_rg_theta[1]*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta[1];
     const h8_real rg_n4_XZ4_x = t67;
     const h8_real t81 = -t65;
@@ -7592,7 +7594,7 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rg_n3_XZ4_x = cos_rg_theta[3]*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta[3];
     const h8_real rg_n3_XZ4_z = cos_rg_theta[3]*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta[3];
     const h8_real rg_n2_XZ4_x = cos_rg_theta[2]*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XZ4_y = -cos_rg_theta[2]*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta[2];
+    const h8_real rg_n2_XZ4_y = rg_n3_XZ4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_XZ4_z;
     const h8_real rg_n1_XZ4_z = cos_rg_theta[1]*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta[1];
     const h8_real rg_n4_YZ4_x = t64 + t81;
     const h8_real rg_n4_YZ4_y = t74;
@@ -7600,14 +7602,14 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rg_n3_YZ4_x = cos_rg_theta[3]*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta[3];
     const h8_real rg_n3_YZ4_z = cos_rg_theta[3]*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta[3];
     const h8_real rg_n2_YZ4_x = cos_rg_theta[2]*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta[2];
-    const h8_real rg_n2_YZ4_y = -cos_rg_theta[2]*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta[2];
+    const h8_real rg_n2_YZ4_y = rg_n3_YZ4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_YZ4_z;
     const h8_real rg_n1_YZ4_z = cos_rg_theta[1]*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta[1];
     const h8_real rg_n4_ZZ4_x = t76;
     const h8_real rg_n4_ZZ4_y = t69;
     const h8_real rg_n3_ZZ4_x = cos_rg_theta[3]*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta[3];
     const h8_real rg_n3_ZZ4_z = cos_rg_theta[3]*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta[3];
     const h8_real rg_n2_ZZ4_x = cos_rg_theta[2]*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta[2];
-    const h8_real rg_n2_ZZ4_y = -cos_rg_theta[2]*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ4_y = rg_n3_ZZ4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_dw4_z;
     const h8_real rg_n1_ZZ4_z = cos_rg_theta[1]*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta[1];
     const h8_real rg_dv5_x = cos_rg_theta[4]*rg_dv4_x + rg_dv4_z*sin_rg_theta[4];
     const h8_real rg_dv5_y = cos_rg_theta[4]*rg_dv4_z - rg_dv4_x*sin_rg_theta[4];
@@ -7618,8 +7620,8 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real t85 = rg_w4_x*sin_rg_theta[4];
     const h8_real rg_w5_y = t84 - t85;
     const h8_real rg_w5_z = dtheta_4 - rg_w4_y;
-    const h8_real rg_dw5_x = cos_rg_theta[4]*rg_dw4_x + dtheta_4*t84 - dtheta_4*t85
-        + rg_dw4_z*sin_rg_theta[4];
+    const h8_real rg_dw5_x = cos_rg_theta[4]*rg_dw4_x + dtheta_4*t84 + rg_dw4_z*sin_rg_theta[4]
+        - dtheta_4*t85;
     const h8_real rg_dw5_y = cos_rg_theta[4]*rg_dw4_z - dtheta_4*t82 - dtheta_4*t83
         - rg_dw4_x*sin_rg_theta[4];
     const h8_real rg_dw5_z = ddtheta_4 - rg_dw4_y;
@@ -7640,16 +7642,16 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real t96 = cos_rg_theta[4]*rg_dv4_y;
     const h8_real rg_n4_mx5_z = t96;
     const h8_real rg_f3_mx5_x = cos_rg_theta[3]*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta[3];
-    const h8_real rg_f3_mx5_z = -cos_rg_theta[3]*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta[3];
-    const h8_real rg_n3_mx5_x = cos_rg_theta[3]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[3]
-        - H8_R(0.37)*rg_f3_mx5_z;
-    const h8_real rg_n3_mx5_z = -cos_rg_theta[3]*rg_dv5_y + (H8_R(0.37))*rg_f3_mx5_x
-        + rg_n4_mx5_x*sin_rg_theta[3];
-    const h8_real rg_f2_mx5_y = -cos_rg_theta[2]*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta[2];
+    const h8_real rg_f3_mx5_z = rg_f4_mx5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_f5_mx5_z;
+    const h8_real rg_n3_mx5_x = -H8_R(0.37)*rg_f3_mx5_z + cos_rg_theta[3]*rg_n4_mx5_x
+        + rg_dv5_y*sin_rg_theta[3];
+    const h8_real rg_n3_mx5_z = (H8_R(0.37))*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta[3]
+        - cos_rg_theta[3]*rg_dv5_y;
+    const h8_real rg_f2_mx5_y = rg_f3_mx5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_f4_mx5_z;
     const h8_real rg_n2_mx5_x = cos_rg_theta[2]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_y = -cos_rg_theta[2]*rg_n4_mx5_z - H8_R(0.31)*rg_f3_mx5_z
-        + rg_n3_mx5_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_z = (H8_R(0.31))*rg_f2_mx5_y + rg_n3_mx5_z;
+    const h8_real rg_n2_mx5_y = -H8_R(0.31)*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta[2]
+        - cos_rg_theta[2]*rg_n4_mx5_z;
+    const h8_real rg_n2_mx5_z = rg_n3_mx5_z + (H8_R(0.31))*rg_f2_mx5_y;
     const h8_real rg_n1_mx5_z = cos_rg_theta[1]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[1];
     const h8_real t97 = -t90;
     const h8_real t98 = rg_dw5_z + t97;
@@ -7664,16 +7666,16 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rg_n4_my5_x = -t96;
     const h8_real rg_n4_my5_z = t95;
     const h8_real rg_f3_my5_x = cos_rg_theta[3]*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta[3];
-    const h8_real rg_f3_my5_z = -cos_rg_theta[3]*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta[3];
-    const h8_real rg_n3_my5_x = cos_rg_theta[3]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[3]
-        - H8_R(0.37)*rg_f3_my5_z;
-    const h8_real rg_n3_my5_z = cos_rg_theta[3]*rg_dv5_x + (H8_R(0.37))*rg_f3_my5_x
+    const h8_real rg_f3_my5_z = rg_f4_my5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_f5_my5_z;
+    const h8_real rg_n3_my5_x = -H8_R(0.37)*rg_f3_my5_z + cos_rg_theta[3]*rg_n4_my5_x
+        - rg_dv5_x*sin_rg_theta[3];
+    const h8_real rg_n3_my5_z = (H8_R(0.37))*rg_f3_my5_x + cos_rg_theta[3]*rg_dv5_x
         + rg_n4_my5_x*sin_rg_theta[3];
-    const h8_real rg_f2_my5_y = -cos_rg_theta[2]*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta[2];
+    const h8_real rg_f2_my5_y = rg_f3_my5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_f4_my5_z;
     const h8_real rg_n2_my5_x = cos_rg_theta[2]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[2];
-    const h8_real rg_n2_my5_y = -cos_rg_theta[2]*rg_n4_my5_z - H8_R(0.31)*rg_f3_my5_z
-        + rg_n3_my5_x*sin_rg_theta[2];
-    const h8_real rg_n2_my5_z = (H8_R(0.31))*rg_f2_my5_y + rg_n3_my5_z;
+    const h8_real rg_n2_my5_y = -H8_R(0.31)*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta[2]
+        - cos_rg_theta[2]*rg_n4_my5_z;
+    const h8_real rg_n2_my5_z = rg_n3_my5_z + (H8_R(0.31))*rg_f2_my5_y;
     const h8_real rg_n1_my5_z = cos_rg_theta[1]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[1];
     const h8_real t102 = rg_dw5_y + t92;
     const h8_real t103 = -t100;
@@ -7683,19 +7685,19 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rg_n4_XX5_x = cos_rg_theta[4]*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta[4];
     const h8_real rg_n4_XX5_z = cos_rg_theta[4]*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta[4];
     const h8_real rg_n3_XX5_x = cos_rg_theta[3]*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XX5_z = -cos_rg_theta[3]*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta[3];
+    const h8_real rg_n3_XX5_z = rg_n4_XX5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_n5_XX5_z;
     const h8_real rg_n2_XX5_x = cos_rg_theta[2]*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XX5_y = -cos_rg_theta[2]*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta[2];
+    const h8_real rg_n2_XX5_y = rg_n3_XX5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_XX5_z;
     const h8_real rg_n1_XX5_z = cos_rg_theta[1]*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta[1];
     const h8_real rg_n5_XY5_x = t94;
     const h8_real rg_n5_XY5_y = t101;
-    const h8_real rg_n5_XY5_z = -t88 + t99;
+    const h8_real rg_n5_XY5_z = t99 - t88;
     const h8_real rg_n4_XY5_x = cos_rg_theta[4]*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta[4];
     const h8_real rg_n4_XY5_z = cos_rg_theta[4]*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta[4];
     const h8_real rg_n3_XY5_x = cos_rg_theta[3]*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XY5_z = -cos_rg_theta[3]*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta[3];
+    const h8_real rg_n3_XY5_z = rg_n4_XY5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_n5_XY5_z;
     const h8_real rg_n2_XY5_x = cos_rg_theta[2]*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XY5_y = -cos_rg_theta[2]*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta[2];
+    const h8_real rg_n2_XY5_y = rg_n3_XY5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_XY5_z;
     const h8_real rg_n1_XY5_z = cos_rg_theta[1]*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta[1];
     const h8_real rg_n5_XZ5_x = t91;
     const h8_real t105 = -t89;
@@ -7704,9 +7706,9 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rg_n4_XZ5_x = cos_rg_theta[4]*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta[4];
     const h8_real rg_n4_XZ5_z = cos_rg_theta[4]*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta[4];
     const h8_real rg_n3_XZ5_x = cos_rg_theta[3]*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XZ5_z = -cos_rg_theta[3]*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta[3];
+    const h8_real rg_n3_XZ5_z = rg_n4_XZ5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_n5_XZ5_z;
     const h8_real rg_n2_XZ5_x = cos_rg_theta[2]*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XZ5_y = -cos_rg_theta[2]*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta[2];
+    const h8_real rg_n2_XZ5_y = rg_n3_XZ5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_XZ5_z;
     const h8_real rg_n1_XZ5_z = cos_rg_theta[1]*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta[1];
     const h8_real rg_n5_YZ5_x = t105 + t88;
     const h8_real rg_n5_YZ5_y = t98;
@@ -7714,18 +7716,18 @@ int h8_serial_regressor(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rg_n4_YZ5_x = cos_rg_theta[4]*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta[4];
     const h8_real rg_n4_YZ5_z = cos_rg_theta[4]*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta[4];
     const h8_real rg_n3_YZ5_x = cos_rg_theta[3]*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta[3];
-    const h8_real rg_n3_YZ5_z = -cos_rg_theta[3]*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta[3];
+    const h8_real rg_n3_YZ5_z = rg_n4_YZ5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_n5_YZ5_z;
     const h8_real rg_n2_YZ5_x = cos_rg_theta[2]*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_YZ5_y = -cos_rg_theta[2]*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta[2];
+    const h8_real rg_n2_YZ5_y = rg_n3_YZ5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_YZ5_z;
     const h8_real rg_n1_YZ5_z = cos_rg_theta[1]*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta[1];
     const h8_real rg_n5_ZZ5_x = t100;
     const h8_real rg_n5_ZZ5_y = t93;
     const h8_real rg_n4_ZZ5_x = cos_rg_theta[4]*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta[4];
     const h8_real rg_n4_ZZ5_z = cos_rg_theta[4]*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta[4];
     const h8_real rg_n3_ZZ5_x = cos_rg_theta[3]*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta[3];
-    const h8_real rg_n3_ZZ5_z = -cos_rg_theta[3]*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta[3];
+    const h8_real rg_n3_ZZ5_z = rg_n4_ZZ5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_dw5_z;
     const h8_real rg_n2_ZZ5_x = cos_rg_theta[2]*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_ZZ5_y = -cos_rg_theta[2]*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ5_y = rg_n3_ZZ5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_ZZ5_z;
     const h8_real rg_n1_ZZ5_z = cos_rg_theta[1]*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta[1];
     const h8_real out_Y_0 = rg_dv1_y;
     const h8_real out_Y_1 = -rg_dv1_x;
@@ -8106,15 +8108,15 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real ddq_7 = ddq[7];
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, q, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -8124,43 +8126,43 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = (H8_R(0.18))*cos_phi[1];
     const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t9 = cos_phi[1]*platform_x;
     const h8_real t10 = H8_R(2.0)*sin_phi[1];
     const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t12 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10;
     const h8_real t13 = (H8_R(0.18))*cos_phi[2];
     const h8_real t14 = cos_phi[2]*platform_x;
     const h8_real t15 = H8_R(2.0)*sin_phi[2];
     const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15;
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -8170,26 +8172,25 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t23 = H8_R(4.0)*platform_y;
     const h8_real t24 = sin_phi[0]*t23;
     const h8_real t25 = sin_phi[1]*t23;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t20
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t24 - cos_phi[2]*t25 - sin_phi[0]*t18
+        - sin_phi[0]*t19 - sin_phi[1]*t17 - sin_phi[1]*t19 - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(8.0)*platform_y*t22 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t22
+        - H8_R(6.928203230275509)*sin_phi[0]*t14 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - cos_phi[0]*sin_phi[2]*t21 - cos_phi[2]*sin_phi[0]*t21
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
-        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
-        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t26 = sin_phi[2]*t23;
@@ -8198,11 +8199,11 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t31 = platform_z*t30;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
-        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
-        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t27 + sin_phi[2]*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi[0]*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi[0]*t30));
     const h8_real t32 = (H8_R(0.18))*sin_phi[1];
     const h8_real t33 = (H8_R(0.18))*sin_phi[2];
     const h8_real t34 = H8_R(2.0)*platform_z;
@@ -8212,62 +8213,63 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
     const h8_real t39 = H8_R(4.0)*cos_phi[0];
     const h8_real t40 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t41 = t40 + H8_R(4.0)*t20 - H8_R(0.54)*platform_z - platform_z*t39;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38
+        - cos_phi[2]*t10 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t38 + t41 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t39)
+        + closure_3*(t35 + t37 - t41 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t39));
     const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t43 = H8_R(2.0)*platform_y;
     const h8_real t44 = cos_phi[2]*t43;
     const h8_real t45 = H8_R(3.4641016151377544)*t14;
-    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
-    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
-        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
-        - t48 + H8_R(0.02805922308261581)));
+    const h8_real t46 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t47 = (H8_R(0.54))*platform_y + cos_phi[0]*t23;
+    const h8_real t48 = H8_R(3.4641016151377544)*t9 + cos_phi[1]*t43;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t30) + closure_2*(t44 + t46 + t47 - t42 - t45
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t27)
+        + closure_3*(H8_R(0.02805922308261581) - t42 - t47 - t48
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t49 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t49;
     const h8_real t50 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t50;
-    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t50 - t3;
+    const h8_real t51 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t51;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
-    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t11 + H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp12 = t50 - t10;
     const h8_real pm_jp20 = cos_phi[2] + t51;
-    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t15 + t50;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
-    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
-    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t16 + t49;
+    const h8_real pm_jp22 = t50 - t15;
+    const h8_real pm_jphi0 = -t40 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t32 - cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t33 - cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t52 = pm_jp11*pm_jp22;
     const h8_real t53 = pm_jp01*pm_jp12;
     const h8_real t54 = pm_jp02*pm_jp21;
     const h8_real t55 = pm_jp12*pm_jp21;
     const h8_real t56 = pm_jp01*pm_jp22;
     const h8_real t57 = pm_jp02*pm_jp11;
-    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+    const h8_real pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56
         - pm_jp20*t57;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     const h8_real t58 = dq_0*pm_jphi0;
     const h8_real t59 = dq_1*pm_jphi1;
     const h8_real t60 = dq_2*pm_jphi2;
-    const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        - pm_inv_det_jp*t52*t58 - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59;
+    const h8_real pm_dp0 = -pm_inv_det_jp*t52*t58 - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59
+        + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t61 = pm_inv_det_jp*pm_jp10;
     const h8_real t62 = t58*t61;
     const h8_real t63 = pm_inv_det_jp*pm_jp20;
@@ -8275,58 +8277,58 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t65 = pm_inv_det_jp*pm_jp00;
     const h8_real t66 = pm_jp12*t65;
     const h8_real t67 = pm_jp02*t61;
-    const h8_real pm_dp1 = pm_jp02*t64 - pm_jp12*t58*t63 - pm_jp22*t59*t65 + pm_jp22*t62 + t60*t66
-        - t60*t67;
+    const h8_real pm_dp1 = pm_jp02*t64 + pm_jp22*t62 + t60*t66 - t60*t67 - pm_jp12*t58*t63
+        - pm_jp22*t59*t65;
     const h8_real t68 = pm_jp11*t65;
-    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-        - pm_jp01*t64 - pm_jp21*t62 - t60*t68;
+    const h8_real pm_dp2 = -pm_jp01*t64 - pm_jp21*t62 - t60*t68
+        + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real t69 = (dq_0*dq_0);
     const h8_real t70 = (pm_dp0*pm_dp0);
     const h8_real t71 = (pm_dp1*pm_dp1);
     const h8_real t72 = (pm_dp2*pm_dp2);
     const h8_real t73 = H8_R(2.0)*t70 + H8_R(2.0)*t71 + H8_R(2.0)*t72;
-    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t69 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
-        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t69 + platform_z_refined*t3*t69 + t73;
+    const h8_real pm_vp0 = t73 - H8_R(0.18)*cos_phi[0]*t69 + platform_x_refined*t2*t69
+        + platform_z_refined*t3*t69 - dq_0*pm_dp2*t39 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0];
     const h8_real t74 = (dq_1*dq_1);
     const h8_real t75 = H8_R(4.0)*pm_dp2;
     const h8_real t76 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t75 - cos_phi[1]*platform_x_refined*t74
-        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t76 + platform_y_refined*t11*t74 + sin_phi[1]*t50*t74
-        - t7*t74 + t73;
+    const h8_real pm_vp1 = t73 - t7*t74 + dq_1*sin_phi[1]*t76 + platform_y_refined*t11*t74
+        + sin_phi[1]*t50*t74 - cos_phi[1]*dq_1*t75 - cos_phi[1]*platform_x_refined*t74
+        - dq_1*pm_dp0*t10;
     const h8_real t77 = (dq_2*dq_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t75 - cos_phi[2]*platform_x_refined*t77
-        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t76 - platform_y_refined*t16*t77
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t77 - t13*t77 + H8_R(2.0)*t70 + H8_R(2.0)*t71
-        + H8_R(2.0)*t72;
+    const h8_real pm_vp2 = H8_R(2.0)*t70 + H8_R(2.0)*t71 + H8_R(2.0)*t72 - t13*t77
+        - cos_phi[2]*dq_2*t75 - cos_phi[2]*platform_x_refined*t77 - dq_2*pm_dp0*t15
+        - dq_2*sin_phi[2]*t76 - platform_y_refined*t16*t77
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t77;
     const h8_real t78 = pm_inv_det_jp*pm_vp2;
     const h8_real t79 = pm_inv_det_jp*pm_vp1;
     const h8_real t80 = pm_inv_det_jp*pm_vp0;
     const h8_real t81 = ddq_0*pm_jphi0;
     const h8_real t82 = ddq_1*pm_jphi1;
     const h8_real t83 = ddq_2*pm_jphi2;
-    const h8_real pm_ddp0 = ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+    const h8_real pm_ddp0 = -t52*t80 - t53*t78 - t54*t79 - pm_inv_det_jp*t52*t81
+        - pm_inv_det_jp*t53*t83 - pm_inv_det_jp*t54*t82 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
         + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
-        - pm_inv_det_jp*t52*t81 - pm_inv_det_jp*t53*t83 - pm_inv_det_jp*t54*t82 - t52*t80 - t53*t78
-        - t54*t79;
+        + ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t84 = pm_jp00*t78;
     const h8_real t85 = pm_jp20*t79;
     const h8_real t86 = pm_jp10*t80;
     const h8_real t87 = t61*t81;
     const h8_real t88 = t63*t82;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t79 - pm_jp02*pm_jp10*t78 + pm_jp02*t85 + pm_jp02*t88
-        - pm_jp12*pm_jp20*t80 - pm_jp12*t63*t81 + pm_jp12*t84 - pm_jp22*t65*t82 + pm_jp22*t86
-        + pm_jp22*t87 + t66*t83 - t67*t83;
-    const h8_real pm_ddp2 = ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    const h8_real pm_ddp1 = pm_jp02*t85 + pm_jp02*t88 + pm_jp12*t84 + pm_jp22*t86 + pm_jp22*t87
+        + t66*t83 - t67*t83 - pm_jp00*pm_jp22*t79 - pm_jp02*pm_jp10*t78 - pm_jp12*pm_jp20*t80
+        - pm_jp12*t63*t81 - pm_jp22*t65*t82;
+    const h8_real pm_ddp2 = -pm_jp01*t85 - pm_jp01*t88 - pm_jp11*t84 - pm_jp21*t86 - pm_jp21*t87
+        - t68*t83 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 + ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t85
-        - pm_jp01*t88 - pm_jp11*t84 - pm_jp21*t86 - pm_jp21*t87 - t68*t83;
+        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     h8_real cos_rg_theta[5], sin_rg_theta[5];
     h8_sincos_n(5, q + 3, cos_rg_theta, sin_rg_theta);
-    const h8_real t89 = pm_ddp2 + H8_R(9.81);
+    const h8_real t89 = H8_R(9.81) + pm_ddp2;
     const h8_real rg_dv0_z = t89;
     const h8_real rg_dv1_x = cos_rg_theta[0]*pm_ddp0 + pm_ddp1*sin_rg_theta[0];
     const h8_real rg_dv1_y = cos_rg_theta[0]*pm_ddp1 - pm_ddp0*sin_rg_theta[0];
@@ -8334,12 +8336,12 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t93 = -t92;
     const h8_real rg_f1_mx1_x = t93;
     const h8_real t94 = -ddq_3*sin_rg_theta[0];
-    const h8_real rg_fb0_mx1 = -cos_rg_theta[0]*rg_f1_mx1_x - t94;
+    const h8_real rg_fb0_mx1 = -t94 - cos_rg_theta[0]*rg_f1_mx1_x;
     const h8_real t95 = cos_rg_theta[0]*ddq_3;
-    const h8_real rg_fb1_mx1 = -rg_f1_mx1_x*sin_rg_theta[0] - t95;
+    const h8_real rg_fb1_mx1 = -t95 - rg_f1_mx1_x*sin_rg_theta[0];
     const h8_real rg_f1_my1_y = t93;
-    const h8_real rg_fb0_my1 = rg_f1_my1_y*sin_rg_theta[0] + t95;
-    const h8_real rg_fb1_my1 = -cos_rg_theta[0]*rg_f1_my1_y - t94;
+    const h8_real rg_fb0_my1 = t95 + rg_f1_my1_y*sin_rg_theta[0];
+    const h8_real rg_fb1_my1 = -t94 - cos_rg_theta[0]*rg_f1_my1_y;
     const h8_real rg_dv2_x = cos_rg_theta[1]*rg_dv1_x + rg_dv0_z*sin_rg_theta[1];
     const h8_real rg_dv2_y = cos_rg_theta[1]*rg_dv0_z - rg_dv1_x*sin_rg_theta[1];
     const h8_real t96 = dq_3*sin_rg_theta[1];
@@ -8355,7 +8357,7 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t103 = ddq_4 + t102;
     const h8_real rg_f2_mx2_y = t103;
     const h8_real t104 = dq_4*rg_w2_x;
-    const h8_real t105 = -rg_dw2_y + t104;
+    const h8_real t105 = t104 - rg_dw2_y;
     const h8_real rg_f2_mx2_z = t105;
     const h8_real rg_f1_mx2_x = cos_rg_theta[1]*rg_f2_mx2_x - rg_f2_mx2_y*sin_rg_theta[1];
     const h8_real rg_f1_mx2_z = cos_rg_theta[1]*rg_f2_mx2_y + rg_f2_mx2_x*sin_rg_theta[1];
@@ -8378,7 +8380,7 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_fb0_my2 = -cos_rg_theta[0]*rg_f1_my2_x - rg_f2_my2_z*sin_rg_theta[0];
     const h8_real rg_fb1_my2 = cos_rg_theta[0]*rg_f2_my2_z - rg_f1_my2_x*sin_rg_theta[0];
     const h8_real t113 = rg_dw2_y + t104;
-    const h8_real t114 = -rg_dw2_x + t111;
+    const h8_real t114 = t111 - rg_dw2_x;
     const h8_real rg_n2_XX2_y = t104;
     const h8_real rg_n2_XX2_z = t108;
     const h8_real rg_n1_XX2_z = cos_rg_theta[1]*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta[1];
@@ -8401,10 +8403,10 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t116 = (H8_R(0.31))*sin_rg_theta[2];
     const h8_real t117 = (H8_R(0.31))*cos_rg_theta[2];
     const h8_real rg_dv3_x = cos_rg_theta[2]*rg_dv2_x + ddq_4*t116 + rg_dv2_y*sin_rg_theta[2]
-        - t100*t117 - t101*t117 + t102*t116;
-    const h8_real rg_dv3_y = cos_rg_theta[2]*rg_dv2_y + ddq_4*t117 - rg_dv2_x*sin_rg_theta[2]
-        + t100*t116 + t101*t116 + t102*t117;
-    const h8_real rg_dv3_z = (H8_R(0.31))*dq_4*rg_w2_x - rg_dv1_y - H8_R(0.31)*rg_dw2_y;
+        + t102*t116 - t100*t117 - t101*t117;
+    const h8_real rg_dv3_y = cos_rg_theta[2]*rg_dv2_y + ddq_4*t117 + t100*t116 + t101*t116
+        + t102*t117 - rg_dv2_x*sin_rg_theta[2];
+    const h8_real rg_dv3_z = -rg_dv1_y - H8_R(0.31)*rg_dw2_y + (H8_R(0.31))*dq_4*rg_w2_x;
     const h8_real t118 = cos_rg_theta[2]*rg_w2_x;
     const h8_real t119 = rg_w2_y*sin_rg_theta[2];
     const h8_real rg_w3_x = t118 + t119;
@@ -8412,8 +8414,8 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t121 = rg_w2_x*sin_rg_theta[2];
     const h8_real rg_w3_y = t120 - t121;
     const h8_real rg_w3_z = dq_4 + dq_5;
-    const h8_real rg_dw3_x = cos_rg_theta[2]*rg_dw2_x + dq_5*t120 - dq_5*t121
-        + rg_dw2_y*sin_rg_theta[2];
+    const h8_real rg_dw3_x = cos_rg_theta[2]*rg_dw2_x + dq_5*t120 + rg_dw2_y*sin_rg_theta[2]
+        - dq_5*t121;
     const h8_real rg_dw3_y = cos_rg_theta[2]*rg_dw2_y - dq_5*t118 - dq_5*t119
         - rg_dw2_x*sin_rg_theta[2];
     const h8_real rg_dw3_z = ddq_4 + ddq_5;
@@ -8432,7 +8434,7 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t131 = rg_dv3_z*sin_rg_theta[2];
     const h8_real rg_n2_mx3_x = t131;
     const h8_real t132 = cos_rg_theta[2]*rg_dv3_z;
-    const h8_real rg_n2_mx3_y = -H8_R(0.31)*rg_f3_mx3_z - t132;
+    const h8_real rg_n2_mx3_y = -t132 - H8_R(0.31)*rg_f3_mx3_z;
     const h8_real rg_n2_mx3_z = rg_dv3_y + (H8_R(0.31))*rg_f2_mx3_y;
     const h8_real rg_f1_mx3_x = cos_rg_theta[1]*rg_f2_mx3_x - rg_f2_mx3_y*sin_rg_theta[1];
     const h8_real rg_f1_mx3_z = cos_rg_theta[1]*rg_f2_mx3_y + rg_f2_mx3_x*sin_rg_theta[1];
@@ -8450,7 +8452,7 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_f2_my3_x = cos_rg_theta[2]*rg_f3_my3_x - rg_f3_my3_y*sin_rg_theta[2];
     const h8_real rg_f2_my3_y = cos_rg_theta[2]*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta[2];
     const h8_real rg_n2_my3_x = t132;
-    const h8_real rg_n2_my3_y = -H8_R(0.31)*rg_f3_my3_z + t131;
+    const h8_real rg_n2_my3_y = t131 - H8_R(0.31)*rg_f3_my3_z;
     const h8_real rg_n2_my3_z = -rg_dv3_x + (H8_R(0.31))*rg_f2_my3_y;
     const h8_real rg_f1_my3_x = cos_rg_theta[1]*rg_f2_my3_x - rg_f2_my3_y*sin_rg_theta[1];
     const h8_real rg_f1_my3_z = cos_rg_theta[1]*rg_f2_my3_y + rg_f2_my3_x*sin_rg_theta[1];
@@ -8467,7 +8469,7 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_n1_XX3_z = cos_rg_theta[1]*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta[1];
     const h8_real rg_n3_XY3_x = t130;
     const h8_real rg_n3_XY3_y = t137;
-    const h8_real rg_n3_XY3_z = -t124 + t135;
+    const h8_real rg_n3_XY3_z = t135 - t124;
     const h8_real rg_n2_XY3_x = cos_rg_theta[2]*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta[2];
     const h8_real rg_n2_XY3_y = cos_rg_theta[2]*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta[2];
     const h8_real rg_n1_XY3_z = cos_rg_theta[1]*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta[1];
@@ -8491,13 +8493,12 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_n1_ZZ3_z = cos_rg_theta[1]*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta[1];
     const h8_real t142 = rg_dw3_x*sin_rg_theta[3];
     const h8_real t143 = (H8_R(0.37))*cos_rg_theta[3];
-    const h8_real rg_dv4_x = cos_rg_theta[3]*rg_dv3_x + (H8_R(0.37))*cos_rg_theta[3]*rg_dw3_z
-        + rg_dv3_z*sin_rg_theta[3] - H8_R(0.37)*sin_rg_theta[3]*t136 - t126*t143 - H8_R(0.37)*t142;
+    const h8_real rg_dv4_x = -H8_R(0.37)*t142 + cos_rg_theta[3]*rg_dv3_x + rg_dv3_z*sin_rg_theta[3]
+        - t126*t143 - H8_R(0.37)*sin_rg_theta[3]*t136 + (H8_R(0.37))*cos_rg_theta[3]*rg_dw3_z;
     const h8_real t144 = cos_rg_theta[3]*rg_dw3_x;
     const h8_real t145 = rg_dw3_z*sin_rg_theta[3];
-    const h8_real rg_dv4_y = cos_rg_theta[3]*rg_dv3_z - rg_dv3_x*sin_rg_theta[3]
-        + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_rg_theta[3] - t136*t143 - H8_R(0.37)*t144
-        - H8_R(0.37)*t145;
+    const h8_real rg_dv4_y = -H8_R(0.37)*t144 - H8_R(0.37)*t145 + cos_rg_theta[3]*rg_dv3_z
+        - rg_dv3_x*sin_rg_theta[3] - t136*t143 + (H8_R(0.37))*rg_w3_x*rg_w3_y*sin_rg_theta[3];
     const h8_real rg_dv4_z = -rg_dv3_y - H8_R(0.37)*t125 - H8_R(0.37)*t135;
     const h8_real t146 = cos_rg_theta[3]*rg_w3_x;
     const h8_real t147 = rg_w3_z*sin_rg_theta[3];
@@ -8506,8 +8507,8 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t149 = rg_w3_x*sin_rg_theta[3];
     const h8_real rg_w4_y = t148 - t149;
     const h8_real rg_w4_z = dq_6 - rg_w3_y;
-    const h8_real rg_dw4_x = dq_6*t148 - dq_6*t149 + t144 + t145;
-    const h8_real rg_dw4_y = cos_rg_theta[3]*rg_dw3_z - dq_6*t146 - dq_6*t147 - t142;
+    const h8_real rg_dw4_x = t144 + t145 + dq_6*t148 - dq_6*t149;
+    const h8_real rg_dw4_y = -t142 + cos_rg_theta[3]*rg_dw3_z - dq_6*t146 - dq_6*t147;
     const h8_real rg_dw4_z = ddq_6 - rg_dw3_y;
     const h8_real t154 = (rg_w4_y*rg_w4_y);
     const h8_real t155 = (rg_w4_z*rg_w4_z);
@@ -8522,15 +8523,15 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_f3_mx4_x = cos_rg_theta[3]*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta[3];
     const h8_real rg_f3_mx4_z = cos_rg_theta[3]*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta[3];
     const h8_real t161 = rg_dv4_z*sin_rg_theta[3];
-    const h8_real rg_n3_mx4_x = -H8_R(0.37)*rg_f3_mx4_z + t161;
+    const h8_real rg_n3_mx4_x = t161 - H8_R(0.37)*rg_f3_mx4_z;
     const h8_real t162 = cos_rg_theta[3]*rg_dv4_z;
-    const h8_real rg_n3_mx4_z = (H8_R(0.37))*rg_f3_mx4_x - t162;
+    const h8_real rg_n3_mx4_z = -t162 + (H8_R(0.37))*rg_f3_mx4_x;
     const h8_real rg_f2_mx4_x = cos_rg_theta[2]*rg_f3_mx4_x + rg_f4_mx4_z*sin_rg_theta[2];
-    const h8_real rg_f2_mx4_y = -cos_rg_theta[2]*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta[2];
+    const h8_real rg_f2_mx4_y = rg_f3_mx4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_f4_mx4_z;
     const h8_real rg_n2_mx4_x = cos_rg_theta[2]*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_y = -cos_rg_theta[2]*rg_dv4_y - H8_R(0.31)*rg_f3_mx4_z
-        + rg_n3_mx4_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx4_z = (H8_R(0.31))*rg_f2_mx4_y + rg_n3_mx4_z;
+    const h8_real rg_n2_mx4_y = -H8_R(0.31)*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta[2]
+        - cos_rg_theta[2]*rg_dv4_y;
+    const h8_real rg_n2_mx4_z = rg_n3_mx4_z + (H8_R(0.31))*rg_f2_mx4_y;
     const h8_real rg_f1_mx4_x = cos_rg_theta[1]*rg_f2_mx4_x - rg_f2_mx4_y*sin_rg_theta[1];
     const h8_real rg_f1_mx4_z = cos_rg_theta[1]*rg_f2_mx4_y + rg_f2_mx4_x*sin_rg_theta[1];
     const h8_real rg_n1_mx4_z = cos_rg_theta[1]*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta[1];
@@ -8546,14 +8547,14 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_f4_my4_z = t167;
     const h8_real rg_f3_my4_x = cos_rg_theta[3]*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta[3];
     const h8_real rg_f3_my4_z = cos_rg_theta[3]*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta[3];
-    const h8_real rg_n3_my4_x = -H8_R(0.37)*rg_f3_my4_z + t162;
-    const h8_real rg_n3_my4_z = (H8_R(0.37))*rg_f3_my4_x + t161;
+    const h8_real rg_n3_my4_x = t162 - H8_R(0.37)*rg_f3_my4_z;
+    const h8_real rg_n3_my4_z = t161 + (H8_R(0.37))*rg_f3_my4_x;
     const h8_real rg_f2_my4_x = cos_rg_theta[2]*rg_f3_my4_x + rg_f4_my4_z*sin_rg_theta[2];
-    const h8_real rg_f2_my4_y = -cos_rg_theta[2]*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta[2];
+    const h8_real rg_f2_my4_y = rg_f3_my4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_f4_my4_z;
     const h8_real rg_n2_my4_x = cos_rg_theta[2]*rg_n3_my4_x - rg_dv4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_y = cos_rg_theta[2]*rg_dv4_x - H8_R(0.31)*rg_f3_my4_z
+    const h8_real rg_n2_my4_y = -H8_R(0.31)*rg_f3_my4_z + cos_rg_theta[2]*rg_dv4_x
         + rg_n3_my4_x*sin_rg_theta[2];
-    const h8_real rg_n2_my4_z = (H8_R(0.31))*rg_f2_my4_y + rg_n3_my4_z;
+    const h8_real rg_n2_my4_z = rg_n3_my4_z + (H8_R(0.31))*rg_f2_my4_y;
     const h8_real rg_f1_my4_x = cos_rg_theta[1]*rg_f2_my4_x - rg_f2_my4_y*sin_rg_theta[1];
     const h8_real rg_f1_my4_z = cos_rg_theta[1]*rg_f2_my4_y + rg_f2_my4_x*sin_rg_theta[1];
     const h8_real rg_n1_my4_z = cos_rg_theta[1]*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta[1];
@@ -8567,15 +8568,15 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_n3_XX4_x = cos_rg_theta[3]*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta[3];
     const h8_real rg_n3_XX4_z = cos_rg_theta[3]*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta[3];
     const h8_real rg_n2_XX4_x = cos_rg_theta[2]*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XX4_y = -cos_rg_theta[2]*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta[2];
+    const h8_real rg_n2_XX4_y = rg_n3_XX4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_XX4_z;
     const h8_real rg_n1_XX4_z = cos_rg_theta[1]*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta[1];
     const h8_real rg_n4_XY4_x = t160;
     const h8_real rg_n4_XY4_y = t167;
-    const h8_real rg_n4_XY4_z = -t154 + t165;
+    const h8_real rg_n4_XY4_z = t165 - t154;
     const h8_real rg_n3_XY4_x = cos_rg_theta[3]*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta[3];
     const h8_real rg_n3_XY4_z = cos_rg_theta[3]*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta[3];
     const h8_real rg_n2_XY4_x = cos_rg_theta[2]*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XY4_y = -cos_rg_theta[2]*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta[2];
+    const h8_real rg_n2_XY4_y = rg_n3_XY4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_XY4_z;
     const h8_real rg_n1_XY4_z = cos_rg_theta[1]*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta[1];
     const h8_real rg_n4_XZ4_x = t157;
     const h8_real t171 = -t155;
@@ -8584,7 +8585,7 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_n3_XZ4_x = cos_rg_theta[3]*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta[3];
     const h8_real rg_n3_XZ4_z = cos_rg_theta[3]*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta[3];
     const h8_real rg_n2_XZ4_x = cos_rg_theta[2]*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta[2];
-    const h8_real rg_n2_XZ4_y = -cos_rg_theta[2]*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta[2];
+    const h8_real rg_n2_XZ4_y = rg_n3_XZ4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_XZ4_z;
     const h8_real rg_n1_XZ4_z = cos_rg_theta[1]*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta[1];
     const h8_real rg_n4_YZ4_x = t154 + t171;
     const h8_real rg_n4_YZ4_y = t164;
@@ -8592,14 +8593,14 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_n3_YZ4_x = cos_rg_theta[3]*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta[3];
     const h8_real rg_n3_YZ4_z = cos_rg_theta[3]*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta[3];
     const h8_real rg_n2_YZ4_x = cos_rg_theta[2]*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta[2];
-    const h8_real rg_n2_YZ4_y = -cos_rg_theta[2]*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta[2];
+    const h8_real rg_n2_YZ4_y = rg_n3_YZ4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_YZ4_z;
     const h8_real rg_n1_YZ4_z = cos_rg_theta[1]*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta[1];
     const h8_real rg_n4_ZZ4_x = t166;
     const h8_real rg_n4_ZZ4_y = t159;
     const h8_real rg_n3_ZZ4_x = cos_rg_theta[3]*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta[3];
     const h8_real rg_n3_ZZ4_z = cos_rg_theta[3]*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta[3];
     const h8_real rg_n2_ZZ4_x = cos_rg_theta[2]*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta[2];
-    const h8_real rg_n2_ZZ4_y = -cos_rg_theta[2]*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ4_y = rg_n3_ZZ4_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_dw4_z;
     const h8_real rg_n1_ZZ4_z = cos_rg_theta[1]*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta[1];
     const h8_real rg_dv5_x = cos_rg_theta[4]*rg_dv4_x + rg_dv4_z*sin_rg_theta[4];
     const h8_real rg_dv5_y = cos_rg_theta[4]*rg_dv4_z - rg_dv4_x*sin_rg_theta[4];
@@ -8610,8 +8611,8 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t175 = rg_w4_x*sin_rg_theta[4];
     const h8_real rg_w5_y = t174 - t175;
     const h8_real rg_w5_z = dq_7 - rg_w4_y;
-    const h8_real rg_dw5_x = cos_rg_theta[4]*rg_dw4_x + dq_7*t174 - dq_7*t175
-        + rg_dw4_z*sin_rg_theta[4];
+    const h8_real rg_dw5_x = cos_rg_theta[4]*rg_dw4_x + dq_7*t174 + rg_dw4_z*sin_rg_theta[4]
+        - dq_7*t175;
     const h8_real rg_dw5_y = cos_rg_theta[4]*rg_dw4_z - dq_7*t172 - dq_7*t173
         - rg_dw4_x*sin_rg_theta[4];
     const h8_real rg_dw5_z = ddq_7 - rg_dw4_y;
@@ -8632,17 +8633,17 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t186 = cos_rg_theta[4]*rg_dv4_y;
     const h8_real rg_n4_mx5_z = t186;
     const h8_real rg_f3_mx5_x = cos_rg_theta[3]*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta[3];
-    const h8_real rg_f3_mx5_z = -cos_rg_theta[3]*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta[3];
-    const h8_real rg_n3_mx5_x = cos_rg_theta[3]*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta[3]
-        - H8_R(0.37)*rg_f3_mx5_z;
-    const h8_real rg_n3_mx5_z = -cos_rg_theta[3]*rg_dv5_y + (H8_R(0.37))*rg_f3_mx5_x
-        + rg_n4_mx5_x*sin_rg_theta[3];
+    const h8_real rg_f3_mx5_z = rg_f4_mx5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_f5_mx5_z;
+    const h8_real rg_n3_mx5_x = -H8_R(0.37)*rg_f3_mx5_z + cos_rg_theta[3]*rg_n4_mx5_x
+        + rg_dv5_y*sin_rg_theta[3];
+    const h8_real rg_n3_mx5_z = (H8_R(0.37))*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta[3]
+        - cos_rg_theta[3]*rg_dv5_y;
     const h8_real rg_f2_mx5_x = cos_rg_theta[2]*rg_f3_mx5_x + rg_f4_mx5_z*sin_rg_theta[2];
-    const h8_real rg_f2_mx5_y = -cos_rg_theta[2]*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta[2];
+    const h8_real rg_f2_mx5_y = rg_f3_mx5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_f4_mx5_z;
     const h8_real rg_n2_mx5_x = cos_rg_theta[2]*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_y = -cos_rg_theta[2]*rg_n4_mx5_z - H8_R(0.31)*rg_f3_mx5_z
-        + rg_n3_mx5_x*sin_rg_theta[2];
-    const h8_real rg_n2_mx5_z = (H8_R(0.31))*rg_f2_mx5_y + rg_n3_mx5_z;
+    const h8_real rg_n2_mx5_y = -H8_R(0.31)*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta[2]
+        - cos_rg_theta[2]*rg_n4_mx5_z;
+    const h8_real rg_n2_mx5_z = rg_n3_mx5_z + (H8_R(0.31))*rg_f2_mx5_y;
     const h8_real rg_f1_mx5_x = cos_rg_theta[1]*rg_f2_mx5_x - rg_f2_mx5_y*sin_rg_theta[1];
     const h8_real rg_f1_mx5_z = cos_rg_theta[1]*rg_f2_mx5_y + rg_f2_mx5_x*sin_rg_theta[1];
     const h8_real rg_n1_mx5_z = cos_rg_theta[1]*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta[1];
@@ -8661,17 +8662,17 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_n4_my5_x = -t186;
     const h8_real rg_n4_my5_z = t185;
     const h8_real rg_f3_my5_x = cos_rg_theta[3]*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta[3];
-    const h8_real rg_f3_my5_z = -cos_rg_theta[3]*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta[3];
-    const h8_real rg_n3_my5_x = cos_rg_theta[3]*rg_n4_my5_x - rg_dv5_x*sin_rg_theta[3]
-        - H8_R(0.37)*rg_f3_my5_z;
-    const h8_real rg_n3_my5_z = cos_rg_theta[3]*rg_dv5_x + (H8_R(0.37))*rg_f3_my5_x
+    const h8_real rg_f3_my5_z = rg_f4_my5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_f5_my5_z;
+    const h8_real rg_n3_my5_x = -H8_R(0.37)*rg_f3_my5_z + cos_rg_theta[3]*rg_n4_my5_x
+        - rg_dv5_x*sin_rg_theta[3];
+    const h8_real rg_n3_my5_z = (H8_R(0.37))*rg_f3_my5_x + cos_rg_theta[3]*rg_dv5_x
         + rg_n4_my5_x*sin_rg_theta[3];
     const h8_real rg_f2_my5_x = cos_rg_theta[2]*rg_f3_my5_x + rg_f4_my5_z*sin_rg_theta[2];
-    const h8_real rg_f2_my5_y = -cos_rg_theta[2]*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta[2];
+    const h8_real rg_f2_my5_y = rg_f3_my5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_f4_my5_z;
     const h8_real rg_n2_my5_x = cos_rg_theta[2]*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta[2];
-    const h8_real rg_n2_my5_y = -cos_rg_theta[2]*rg_n4_my5_z - H8_R(0.31)*rg_f3_my5_z
-        + rg_n3_my5_x*sin_rg_theta[2];
-    const h8_real rg_n2_my5_z = (H8_R(0.31))*rg_f2_my5_y + rg_n3_my5_z;
+    const h8_real rg_n2_my5_y = -H8_R(0.31)*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta[2]
+        - cos_rg_theta[2]*rg_n4_my5_z;
+    const h8_real rg_n2_my5_z = rg_n3_my5_z + (H8_R(0.31))*rg_f2_my5_y;
     const h8_real rg_f1_my5_x = cos_rg_theta[1]*rg_f2_my5_x - rg_f2_my5_y*sin_rg_theta[1];
     const h8_real rg_f1_my5_z = cos_rg_theta[1]*rg_f2_my5_y + rg_f2_my5_x*sin_rg_theta[1];
     const h8_real rg_n1_my5_z = cos_rg_theta[1]*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta[1];
@@ -8685,19 +8686,19 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_n4_XX5_x = cos_rg_theta[4]*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta[4];
     const h8_real rg_n4_XX5_z = cos_rg_theta[4]*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta[4];
     const h8_real rg_n3_XX5_x = cos_rg_theta[3]*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XX5_z = -cos_rg_theta[3]*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta[3];
+    const h8_real rg_n3_XX5_z = rg_n4_XX5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_n5_XX5_z;
     const h8_real rg_n2_XX5_x = cos_rg_theta[2]*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XX5_y = -cos_rg_theta[2]*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta[2];
+    const h8_real rg_n2_XX5_y = rg_n3_XX5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_XX5_z;
     const h8_real rg_n1_XX5_z = cos_rg_theta[1]*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta[1];
     const h8_real rg_n5_XY5_x = t184;
     const h8_real rg_n5_XY5_y = t191;
-    const h8_real rg_n5_XY5_z = -t178 + t189;
+    const h8_real rg_n5_XY5_z = t189 - t178;
     const h8_real rg_n4_XY5_x = cos_rg_theta[4]*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta[4];
     const h8_real rg_n4_XY5_z = cos_rg_theta[4]*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta[4];
     const h8_real rg_n3_XY5_x = cos_rg_theta[3]*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XY5_z = -cos_rg_theta[3]*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta[3];
+    const h8_real rg_n3_XY5_z = rg_n4_XY5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_n5_XY5_z;
     const h8_real rg_n2_XY5_x = cos_rg_theta[2]*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XY5_y = -cos_rg_theta[2]*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta[2];
+    const h8_real rg_n2_XY5_y = rg_n3_XY5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_XY5_z;
     const h8_real rg_n1_XY5_z = cos_rg_theta[1]*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta[1];
     const h8_real rg_n5_XZ5_x = t181;
     const h8_real t195 = -t179;
@@ -8706,9 +8707,9 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_n4_XZ5_x = cos_rg_theta[4]*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta[4];
     const h8_real rg_n4_XZ5_z = cos_rg_theta[4]*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta[4];
     const h8_real rg_n3_XZ5_x = cos_rg_theta[3]*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta[3];
-    const h8_real rg_n3_XZ5_z = -cos_rg_theta[3]*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta[3];
+    const h8_real rg_n3_XZ5_z = rg_n4_XZ5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_n5_XZ5_z;
     const h8_real rg_n2_XZ5_x = cos_rg_theta[2]*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_XZ5_y = -cos_rg_theta[2]*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta[2];
+    const h8_real rg_n2_XZ5_y = rg_n3_XZ5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_XZ5_z;
     const h8_real rg_n1_XZ5_z = cos_rg_theta[1]*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta[1];
     const h8_real rg_n5_YZ5_x = t178 + t195;
     const h8_real rg_n5_YZ5_y = t188;
@@ -8716,120 +8717,120 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real rg_n4_YZ5_x = cos_rg_theta[4]*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta[4];
     const h8_real rg_n4_YZ5_z = cos_rg_theta[4]*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta[4];
     const h8_real rg_n3_YZ5_x = cos_rg_theta[3]*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta[3];
-    const h8_real rg_n3_YZ5_z = -cos_rg_theta[3]*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta[3];
+    const h8_real rg_n3_YZ5_z = rg_n4_YZ5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_n5_YZ5_z;
     const h8_real rg_n2_YZ5_x = cos_rg_theta[2]*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_YZ5_y = -cos_rg_theta[2]*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta[2];
+    const h8_real rg_n2_YZ5_y = rg_n3_YZ5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_YZ5_z;
     const h8_real rg_n1_YZ5_z = cos_rg_theta[1]*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta[1];
     const h8_real rg_n5_ZZ5_x = t190;
     const h8_real rg_n5_ZZ5_y = t183;
     const h8_real rg_n4_ZZ5_x = cos_rg_theta[4]*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta[4];
     const h8_real rg_n4_ZZ5_z = cos_rg_theta[4]*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta[4];
     const h8_real rg_n3_ZZ5_x = cos_rg_theta[3]*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta[3];
-    const h8_real rg_n3_ZZ5_z = -cos_rg_theta[3]*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta[3];
+    const h8_real rg_n3_ZZ5_z = rg_n4_ZZ5_x*sin_rg_theta[3] - cos_rg_theta[3]*rg_dw5_z;
     const h8_real rg_n2_ZZ5_x = cos_rg_theta[2]*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta[2];
-    const h8_real rg_n2_ZZ5_y = -cos_rg_theta[2]*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta[2];
+    const h8_real rg_n2_ZZ5_y = rg_n3_ZZ5_x*sin_rg_theta[2] - cos_rg_theta[2]*rg_n4_ZZ5_z;
     const h8_real rg_n1_ZZ5_z = cos_rg_theta[1]*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta[1];
     const h8_real t199 = pm_jp01*t61;
     const h8_real t200 = pm_jp22*rg_fb1_mx1;
     const h8_real t201 = pm_inv_det_jp*rg_fb0_mx1;
-    const h8_real hr_lam0_1 = -pm_jp12*rg_fb1_mx1*t63 + t200*t61 - t201*t52 + t201*t55;
-    const h8_real hr_lam1_1 = pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1
-        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1 - t200*t65 - t201*t54;
-    const h8_real hr_lam2_1 = rg_fb1_mx1*t66 - rg_fb1_mx1*t67 - t201*t53 + t201*t57;
+    const h8_real hr_lam0_1 = t200*t61 + t201*t55 - t201*t52 - pm_jp12*rg_fb1_mx1*t63;
+    const h8_real hr_lam1_1 = -t200*t65 - t201*t54 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1;
+    const h8_real hr_lam2_1 = rg_fb1_mx1*t66 + t201*t57 - rg_fb1_mx1*t67 - t201*t53;
     const h8_real t202 = pm_jp22*rg_fb1_my1;
     const h8_real t203 = pm_inv_det_jp*rg_fb0_my1;
-    const h8_real hr_lam0_2 = -pm_jp12*rg_fb1_my1*t63 + t202*t61 - t203*t52 + t203*t55;
-    const h8_real hr_lam1_2 = pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1
-        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1 - t202*t65 - t203*t54;
-    const h8_real hr_lam2_2 = rg_fb1_my1*t66 - rg_fb1_my1*t67 - t203*t53 + t203*t57;
+    const h8_real hr_lam0_2 = t202*t61 + t203*t55 - t203*t52 - pm_jp12*rg_fb1_my1*t63;
+    const h8_real hr_lam1_2 = -t202*t65 - t203*t54 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1;
+    const h8_real hr_lam2_2 = rg_fb1_my1*t66 + t203*t57 - rg_fb1_my1*t67 - t203*t53;
     const h8_real t207 = pm_jp21*rg_f1_mx2_z;
     const h8_real t208 = pm_jp22*rg_fb1_mx2;
     const h8_real t209 = pm_inv_det_jp*rg_fb0_mx2;
-    const h8_real hr_lam0_11 = -pm_jp11*rg_f1_mx2_z*t63 - pm_jp12*rg_fb1_mx2*t63 + t207*t61
-        + t208*t61 - t209*t52 + t209*t55;
-    const h8_real hr_lam1_11 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2
-        - t207*t65 - t208*t65 - t209*t54;
-    const h8_real hr_lam2_11 = -rg_f1_mx2_z*t199 + rg_f1_mx2_z*t68 + rg_fb1_mx2*t66 - rg_fb1_mx2*t67
-        - t209*t53 + t209*t57;
+    const h8_real hr_lam0_11 = t207*t61 + t208*t61 + t209*t55 - t209*t52 - pm_jp11*rg_f1_mx2_z*t63
+        - pm_jp12*rg_fb1_mx2*t63;
+    const h8_real hr_lam1_11 = -t207*t65 - t208*t65 - t209*t54
+        + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx2
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2;
+    const h8_real hr_lam2_11 = rg_f1_mx2_z*t68 + rg_fb1_mx2*t66 + t209*t57 - rg_f1_mx2_z*t199
+        - rg_fb1_mx2*t67 - t209*t53;
     const h8_real t210 = pm_jp21*rg_f1_my2_z;
     const h8_real t211 = pm_jp22*rg_fb1_my2;
     const h8_real t212 = pm_inv_det_jp*rg_fb0_my2;
-    const h8_real hr_lam0_12 = -pm_jp11*rg_f1_my2_z*t63 - pm_jp12*rg_fb1_my2*t63 + t210*t61
-        + t211*t61 - t212*t52 + t212*t55;
-    const h8_real hr_lam1_12 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2
-        - t210*t65 - t211*t65 - t212*t54;
-    const h8_real hr_lam2_12 = -rg_f1_my2_z*t199 + rg_f1_my2_z*t68 + rg_fb1_my2*t66 - rg_fb1_my2*t67
-        - t212*t53 + t212*t57;
+    const h8_real hr_lam0_12 = t210*t61 + t211*t61 + t212*t55 - t212*t52 - pm_jp11*rg_f1_my2_z*t63
+        - pm_jp12*rg_fb1_my2*t63;
+    const h8_real hr_lam1_12 = -t210*t65 - t211*t65 - t212*t54
+        + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my2
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2;
+    const h8_real hr_lam2_12 = rg_f1_my2_z*t68 + rg_fb1_my2*t66 + t212*t57 - rg_f1_my2_z*t199
+        - rg_fb1_my2*t67 - t212*t53;
     const h8_real t219 = pm_jp21*rg_f1_mx3_z;
     const h8_real t220 = pm_jp22*rg_fb1_mx3;
     const h8_real t221 = pm_inv_det_jp*rg_fb0_mx3;
-    const h8_real hr_lam0_21 = -pm_jp11*rg_f1_mx3_z*t63 - pm_jp12*rg_fb1_mx3*t63 + t219*t61
-        + t220*t61 - t221*t52 + t221*t55;
-    const h8_real hr_lam1_21 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3
-        - t219*t65 - t220*t65 - t221*t54;
-    const h8_real hr_lam2_21 = -rg_f1_mx3_z*t199 + rg_f1_mx3_z*t68 + rg_fb1_mx3*t66 - rg_fb1_mx3*t67
-        - t221*t53 + t221*t57;
+    const h8_real hr_lam0_21 = t219*t61 + t220*t61 + t221*t55 - t221*t52 - pm_jp11*rg_f1_mx3_z*t63
+        - pm_jp12*rg_fb1_mx3*t63;
+    const h8_real hr_lam1_21 = -t219*t65 - t220*t65 - t221*t54
+        + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx3
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3;
+    const h8_real hr_lam2_21 = rg_f1_mx3_z*t68 + rg_fb1_mx3*t66 + t221*t57 - rg_f1_mx3_z*t199
+        - rg_fb1_mx3*t67 - t221*t53;
     const h8_real t222 = pm_jp21*rg_f1_my3_z;
     const h8_real t223 = pm_jp22*rg_fb1_my3;
     const h8_real t224 = pm_inv_det_jp*rg_fb0_my3;
-    const h8_real hr_lam0_22 = -pm_jp11*rg_f1_my3_z*t63 - pm_jp12*rg_fb1_my3*t63 + t222*t61
-        + t223*t61 - t224*t52 + t224*t55;
-    const h8_real hr_lam1_22 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3
-        - t222*t65 - t223*t65 - t224*t54;
-    const h8_real hr_lam2_22 = -rg_f1_my3_z*t199 + rg_f1_my3_z*t68 + rg_fb1_my3*t66 - rg_fb1_my3*t67
-        - t224*t53 + t224*t57;
+    const h8_real hr_lam0_22 = t222*t61 + t223*t61 + t224*t55 - t224*t52 - pm_jp11*rg_f1_my3_z*t63
+        - pm_jp12*rg_fb1_my3*t63;
+    const h8_real hr_lam1_22 = -t222*t65 - t223*t65 - t224*t54
+        + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my3
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3;
+    const h8_real hr_lam2_22 = rg_f1_my3_z*t68 + rg_fb1_my3*t66 + t224*t57 - rg_f1_my3_z*t199
+        - rg_fb1_my3*t67 - t224*t53;
     const h8_real t231 = pm_jp21*rg_f1_mx4_z;
     const h8_real t232 = pm_jp22*rg_fb1_mx4;
     const h8_real t233 = pm_inv_det_jp*rg_fb0_mx4;
-    const h8_real hr_lam0_31 = -pm_jp11*rg_f1_mx4_z*t63 - pm_jp12*rg_fb1_mx4*t63 + t231*t61
-        + t232*t61 - t233*t52 + t233*t55;
-    const h8_real hr_lam1_31 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4
-        - t231*t65 - t232*t65 - t233*t54;
-    const h8_real hr_lam2_31 = -rg_f1_mx4_z*t199 + rg_f1_mx4_z*t68 + rg_fb1_mx4*t66 - rg_fb1_mx4*t67
-        - t233*t53 + t233*t57;
+    const h8_real hr_lam0_31 = t231*t61 + t232*t61 + t233*t55 - t233*t52 - pm_jp11*rg_f1_mx4_z*t63
+        - pm_jp12*rg_fb1_mx4*t63;
+    const h8_real hr_lam1_31 = -t231*t65 - t232*t65 - t233*t54
+        + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx4
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4;
+    const h8_real hr_lam2_31 = rg_f1_mx4_z*t68 + rg_fb1_mx4*t66 + t233*t57 - rg_f1_mx4_z*t199
+        - rg_fb1_mx4*t67 - t233*t53;
     const h8_real t234 = pm_jp21*rg_f1_my4_z;
     const h8_real t235 = pm_jp22*rg_fb1_my4;
     const h8_real t236 = pm_inv_det_jp*rg_fb0_my4;
-    const h8_real hr_lam0_32 = -pm_jp11*rg_f1_my4_z*t63 - pm_jp12*rg_fb1_my4*t63 + t234*t61
-        + t235*t61 - t236*t52 + t236*t55;
-    const h8_real hr_lam1_32 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4
-        - t234*t65 - t235*t65 - t236*t54;
-    const h8_real hr_lam2_32 = -rg_f1_my4_z*t199 + rg_f1_my4_z*t68 + rg_fb1_my4*t66 - rg_fb1_my4*t67
-        - t236*t53 + t236*t57;
+    const h8_real hr_lam0_32 = t234*t61 + t235*t61 + t236*t55 - t236*t52 - pm_jp11*rg_f1_my4_z*t63
+        - pm_jp12*rg_fb1_my4*t63;
+    const h8_real hr_lam1_32 = -t234*t65 - t235*t65 - t236*t54
+        + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my4
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4;
+    const h8_real hr_lam2_32 = rg_f1_my4_z*t68 + rg_fb1_my4*t66 + t236*t57 - rg_f1_my4_z*t199
+        - rg_fb1_my4*t67 - t236*t53;
     const h8_real t243 = pm_jp21*rg_f1_mx5_z;
     const h8_real t244 = pm_jp22*rg_fb1_mx5;
     const h8_real t245 = pm_inv_det_jp*rg_fb0_mx5;
-    const h8_real hr_lam0_41 = -pm_jp11*rg_f1_mx5_z*t63 - pm_jp12*rg_fb1_mx5*t63 + t243*t61
-        + t244*t61 - t245*t52 + t245*t55;
-    const h8_real hr_lam1_41 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5
-        - t243*t65 - t244*t65 - t245*t54;
-    const h8_real hr_lam2_41 = -rg_f1_mx5_z*t199 + rg_f1_mx5_z*t68 + rg_fb1_mx5*t66 - rg_fb1_mx5*t67
-        - t245*t53 + t245*t57;
+    const h8_real hr_lam0_41 = t243*t61 + t244*t61 + t245*t55 - t245*t52 - pm_jp11*rg_f1_mx5_z*t63
+        - pm_jp12*rg_fb1_mx5*t63;
+    const h8_real hr_lam1_41 = -t243*t65 - t244*t65 - t245*t54
+        + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx5
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5;
+    const h8_real hr_lam2_41 = rg_f1_mx5_z*t68 + rg_fb1_mx5*t66 + t245*t57 - rg_f1_mx5_z*t199
+        - rg_fb1_mx5*t67 - t245*t53;
     const h8_real t246 = pm_jp21*rg_f1_my5_z;
     const h8_real t247 = pm_jp22*rg_fb1_my5;
     const h8_real t248 = pm_inv_det_jp*rg_fb0_my5;
-    const h8_real hr_lam0_42 = -pm_jp11*rg_f1_my5_z*t63 - pm_jp12*rg_fb1_my5*t63 + t246*t61
-        + t247*t61 - t248*t52 + t248*t55;
-    const h8_real hr_lam1_42 = pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5
-        - t246*t65 - t247*t65 - t248*t54;
-    const h8_real hr_lam2_42 = -rg_f1_my5_z*t199 + rg_f1_my5_z*t68 + rg_fb1_my5*t66 - rg_fb1_my5*t67
-        - t248*t53 + t248*t57;
+    const h8_real hr_lam0_42 = t246*t61 + t247*t61 + t248*t55 - t248*t52 - pm_jp11*rg_f1_my5_z*t63
+        - pm_jp12*rg_fb1_my5*t63;
+    const h8_real hr_lam1_42 = -t246*t65 - t247*t65 - t248*t54
+        + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my5
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5;
+    const h8_real hr_lam2_42 = rg_f1_my5_z*t68 + rg_fb1_my5*t66 + t248*t57 - rg_f1_my5_z*t199
+        - rg_fb1_my5*t67 - t248*t53;
     const h8_real hr_e5_m_p = t89;
     const h8_real t252 = pm_jp21*t61;
     const h8_real t253 = pm_ddp0*pm_inv_det_jp;
     const h8_real t254 = pm_jp12*t63;
-    const h8_real hr_y0_m_p = hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
-        - hr_e5_m_p*pm_jphi0*t252 + pm_ddp0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0 - pm_ddp1*pm_jphi0*t254
-        - pm_jphi0*t253*t52;
+    const h8_real hr_y0_m_p = -hr_e5_m_p*pm_jphi0*t252 - pm_ddp1*pm_jphi0*t254 - pm_jphi0*t253*t52
+        + hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + pm_ddp0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0;
     const h8_real t255 = hr_e5_m_p*pm_jphi1;
     const h8_real t256 = pm_jp21*t65;
     const h8_real t257 = pm_jphi1*t253;
@@ -8837,34 +8838,35 @@ int h8_regressor(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8], 
     const h8_real t259 = pm_jp02*t63;
     const h8_real t260 = pm_jp01*t63;
     const h8_real t261 = pm_jp22*t65;
-    const h8_real hr_y1_m_p = t255*t256 - t255*t260 - t257*t54 + t257*t56 + t258*t259 - t258*t261;
-    const h8_real hr_y2_m_p = hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-        - hr_e5_m_p*pm_jphi2*t68 + pm_ddp0*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2 - pm_ddp1*pm_jphi2*t67 - pm_jphi2*t253*t53;
-    const h8_real hr_e0_m_a = (H8_R(4.905))*cos_phi[0] + (H8_R(0.3333333333333333))*ddq_0;
-    const h8_real hr_e1_m_a = (H8_R(4.905))*cos_phi[1] + (H8_R(0.3333333333333333))*ddq_1;
-    const h8_real hr_e2_m_a = (H8_R(4.905))*cos_phi[2] + (H8_R(0.3333333333333333))*ddq_2;
-    const h8_real hr_e0_m_b = (H8_R(9.81))*cos_phi[0] + ddq_0;
-    const h8_real hr_e1_m_b = (H8_R(9.81))*cos_phi[1] + ddq_1;
-    const h8_real hr_e2_m_b = (H8_R(9.81))*cos_phi[2] + ddq_2;
+    const h8_real hr_y1_m_p = t255*t256 + t257*t56 + t258*t259 - t255*t260 - t257*t54 - t258*t261;
+    const h8_real hr_y2_m_p = -hr_e5_m_p*pm_jphi2*t68 - pm_ddp1*pm_jphi2*t67 - pm_jphi2*t253*t53
+        + hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+        + pm_ddp0*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+        + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2;
+    const h8_real hr_e0_m_a = (H8_R(0.3333333333333333))*ddq_0 + (H8_R(4.905))*cos_phi[0];
+    const h8_real hr_e1_m_a = (H8_R(0.3333333333333333))*ddq_1 + (H8_R(4.905))*cos_phi[1];
+    const h8_real hr_e2_m_a = (H8_R(0.3333333333333333))*ddq_2 + (H8_R(4.905))*cos_phi[2];
+    const h8_real hr_e0_m_b = ddq_0 + (H8_R(9.81))*cos_phi[0];
+    const h8_real hr_e1_m_b = ddq_1 + (H8_R(9.81))*cos_phi[1];
+    const h8_real hr_e2_m_b = ddq_2 + (H8_R(9.81))*cos_phi[2];
     const h8_real hr_e3_m_b = H8_R(3.0)*pm_ddp0;
     const h8_real hr_e4_m_b = H8_R(3.0)*pm_ddp1;
-    const h8_real hr_e5_m_b = H8_R(3.0)*pm_ddp2 + H8_R(29.43);
+    const h8_real hr_e5_m_b = H8_R(29.43) + H8_R(3.0)*pm_ddp2;
     const h8_real t262 = hr_e3_m_b*pm_inv_det_jp;
     const h8_real t263 = pm_jphi0*t262;
     const h8_real t264 = hr_e4_m_b*pm_jphi0;
     const h8_real t265 = hr_e5_m_b*pm_jphi0;
-    const h8_real hr_y0_m_b = hr_e0_m_b + pm_jp11*t265*t63 + pm_jp22*t264*t61 - t252*t265
-        - t254*t264 - t263*t52 + t263*t55;
+    const h8_real hr_y0_m_b = hr_e0_m_b + t263*t55 - t252*t265 - t254*t264 - t263*t52
+        + pm_jp11*t265*t63 + pm_jp22*t264*t61;
     const h8_real t266 = pm_jphi1*t262;
     const h8_real t267 = hr_e4_m_b*pm_jphi1;
     const h8_real t268 = hr_e5_m_b*pm_jphi1;
-    const h8_real hr_y1_m_b = hr_e1_m_b + t256*t268 + t259*t267 - t260*t268 - t261*t267 - t266*t54
-        + t266*t56;
+    const h8_real hr_y1_m_b = hr_e1_m_b + t256*t268 + t259*t267 + t266*t56 - t260*t268 - t261*t267
+        - t266*t54;
     const h8_real t269 = pm_jphi2*t262;
     const h8_real t270 = hr_e4_m_b*pm_jphi2;
     const h8_real t271 = hr_e5_m_b*pm_jphi2;
-    const h8_real hr_y2_m_b = hr_e2_m_b + t199*t271 - t269*t53 + t269*t57 + t270*t66 - t270*t67
+    const h8_real hr_y2_m_b = hr_e2_m_b + t199*t271 + t269*t57 + t270*t66 - t269*t53 - t270*t67
         - t271*t68;
     const h8_real out_Y_0 = hr_y0_m_p;
     const h8_real out_Y_1 = hr_e0_m_a;
@@ -9546,10 +9548,10 @@ int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real beta_30 = beta[30];
     h8_real cos_rs_theta[5], sin_rs_theta[5];
     h8_sincos_n(5, theta, cos_rs_theta, sin_rs_theta);
-    const h8_real rs_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rs_dv0_z = H8_R(9.81) + base_acc_2;
     const h8_real rs_dv1_x = base_acc_0*cos_rs_theta[0] + base_acc_1*sin_rs_theta[0];
-    const h8_real rs_dv1_y = -base_acc_0*sin_rs_theta[0] + base_acc_1*cos_rs_theta[0];
-    const h8_real rs_N1_z = beta_0*rs_dv1_y - beta_1*rs_dv1_x + beta_2*ddtheta_0;
+    const h8_real rs_dv1_y = base_acc_1*cos_rs_theta[0] - base_acc_0*sin_rs_theta[0];
+    const h8_real rs_N1_z = beta_0*rs_dv1_y + beta_2*ddtheta_0 - beta_1*rs_dv1_x;
     const h8_real rs_dv2_x = cos_rs_theta[1]*rs_dv1_x + rs_dv0_z*sin_rs_theta[1];
     const h8_real rs_dv2_y = cos_rs_theta[1]*rs_dv0_z - rs_dv1_x*sin_rs_theta[1];
     const h8_real t1 = dtheta_0*sin_rs_theta[1];
@@ -9564,28 +9566,28 @@ int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real t6 = (rs_w2_x*rs_w2_x);
     const h8_real t7 = dtheta_1*rs_w2_x;
     const h8_real t8 = dtheta_1*rs_w2_y;
-    const h8_real rs_N2_x = -beta_4*rs_dv1_y + beta_5*rs_dw2_x + beta_6*rs_dw2_y - beta_6*t7
-        + beta_7*ddtheta_1 + beta_7*t5 - beta_8*t3 + beta_8*t4 + beta_9*t8;
+    const h8_real rs_N2_x = beta_5*rs_dw2_x + beta_6*rs_dw2_y + beta_7*ddtheta_1 + beta_7*t5
+        + beta_8*t4 + beta_9*t8 - beta_4*rs_dv1_y - beta_6*t7 - beta_8*t3;
     const h8_real rs_N2_y = beta_3*rs_dv1_y + beta_5*t7 + beta_6*rs_dw2_x + beta_6*t8 + beta_7*t3
-        - beta_7*t6 + beta_8*ddtheta_1 - beta_8*t5 - beta_9*t7;
-    const h8_real rs_N2_z = beta_3*rs_dv2_y - beta_4*rs_dv2_x - beta_5*t5 - beta_6*t4 + beta_6*t6
-        + beta_7*rs_dw2_x - beta_7*t8 + beta_8*rs_dw2_y + beta_8*t7 + beta_9*ddtheta_1;
+        + beta_8*ddtheta_1 - beta_7*t6 - beta_8*t5 - beta_9*t7;
+    const h8_real rs_N2_z = beta_3*rs_dv2_y + beta_6*t6 + beta_7*rs_dw2_x + beta_8*rs_dw2_y
+        + beta_8*t7 + beta_9*ddtheta_1 - beta_4*rs_dv2_x - beta_5*t5 - beta_6*t4 - beta_7*t8;
     const h8_real t9 = (H8_R(0.31))*sin_rs_theta[2];
     const h8_real t10 = rs_w2_y*sin_rs_theta[2];
     const h8_real t11 = (H8_R(0.31))*cos_rs_theta[2];
     const h8_real rs_dv3_x = cos_rs_theta[2]*rs_dv2_x + ddtheta_1*t9 + rs_dv2_y*sin_rs_theta[2]
-        + (H8_R(0.31))*rs_w2_x*t10 - t11*t3 - t11*t4;
+        - t11*t3 - t11*t4 + (H8_R(0.31))*rs_w2_x*t10;
     const h8_real t12 = cos_rs_theta[2]*rs_w2_x;
-    const h8_real rs_dv3_y = cos_rs_theta[2]*rs_dv2_y + ddtheta_1*t11 - rs_dv2_x*sin_rs_theta[2]
-        + (H8_R(0.31))*rs_w2_y*t12 + t3*t9 + t4*t9;
-    const h8_real rs_dv3_z = (H8_R(0.31))*dtheta_1*rs_w2_x - rs_dv1_y - H8_R(0.31)*rs_dw2_y;
+    const h8_real rs_dv3_y = cos_rs_theta[2]*rs_dv2_y + ddtheta_1*t11 + t3*t9 + t4*t9
+        - rs_dv2_x*sin_rs_theta[2] + (H8_R(0.31))*rs_w2_y*t12;
+    const h8_real rs_dv3_z = -rs_dv1_y - H8_R(0.31)*rs_dw2_y + (H8_R(0.31))*dtheta_1*rs_w2_x;
     const h8_real rs_w3_x = t10 + t12;
     const h8_real t13 = cos_rs_theta[2]*rs_w2_y;
     const h8_real t14 = rs_w2_x*sin_rs_theta[2];
     const h8_real rs_w3_y = t13 - t14;
     const h8_real rs_w3_z = dtheta_1 + dtheta_2;
-    const h8_real rs_dw3_x = cos_rs_theta[2]*rs_dw2_x + dtheta_2*t13 - dtheta_2*t14
-        + rs_dw2_y*sin_rs_theta[2];
+    const h8_real rs_dw3_x = cos_rs_theta[2]*rs_dw2_x + dtheta_2*t13 + rs_dw2_y*sin_rs_theta[2]
+        - dtheta_2*t14;
     const h8_real rs_dw3_y = cos_rs_theta[2]*rs_dw2_y - dtheta_2*t10 - dtheta_2*t12
         - rs_dw2_x*sin_rs_theta[2];
     const h8_real rs_dw3_z = ddtheta_1 + ddtheta_2;
@@ -9597,32 +9599,32 @@ int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rs_F3_y = beta_10*rs_dw3_z + beta_10*t17 - beta_11*t16 - beta_11*t18;
     const h8_real t19 = rs_w3_x*rs_w3_z;
     const h8_real t20 = rs_w3_y*rs_w3_z;
-    const h8_real rs_F3_z = -beta_10*rs_dw3_y + beta_10*t19 + beta_11*rs_dw3_x + beta_11*t20;
-    const h8_real rs_N3_x = beta_11*rs_dv3_z + beta_12*rs_dw3_x + beta_13*rs_dw3_y - beta_13*t19
-        + beta_14*rs_dw3_z + beta_14*t17 + beta_15*t15 - beta_15*t16 + beta_16*t20;
-    const h8_real rs_N3_y = -beta_10*rs_dv3_z + beta_12*t19 + beta_13*rs_dw3_x + beta_13*t20
-        + beta_14*t16 - beta_14*t18 + beta_15*rs_dw3_z - beta_15*t17 - beta_16*t19;
-    const h8_real rs_N3_z = beta_10*rs_dv3_y - beta_11*rs_dv3_x - beta_12*t17 - beta_13*t15
-        + beta_13*t18 + beta_14*rs_dw3_x - beta_14*t20 + beta_15*rs_dw3_y + beta_15*t19
-        + beta_16*rs_dw3_z;
+    const h8_real rs_F3_z = beta_10*t19 + beta_11*rs_dw3_x + beta_11*t20 - beta_10*rs_dw3_y;
+    const h8_real rs_N3_x = beta_11*rs_dv3_z + beta_12*rs_dw3_x + beta_13*rs_dw3_y
+        + beta_14*rs_dw3_z + beta_14*t17 + beta_15*t15 + beta_16*t20 - beta_13*t19 - beta_15*t16;
+    const h8_real rs_N3_y = beta_12*t19 + beta_13*rs_dw3_x + beta_13*t20 + beta_14*t16
+        + beta_15*rs_dw3_z - beta_10*rs_dv3_z - beta_14*t18 - beta_15*t17 - beta_16*t19;
+    const h8_real rs_N3_z = beta_10*rs_dv3_y + beta_13*t18 + beta_14*rs_dw3_x + beta_15*rs_dw3_y
+        + beta_15*t19 + beta_16*rs_dw3_z - beta_11*rs_dv3_x - beta_12*t17 - beta_13*t15
+        - beta_14*t20;
     const h8_real t21 = rs_dw3_x*sin_rs_theta[3];
     const h8_real t22 = cos_rs_theta[3]*rs_w3_x;
     const h8_real t23 = (H8_R(0.37))*rs_w3_y;
     const h8_real t24 = rs_w3_z*sin_rs_theta[3];
-    const h8_real rs_dv4_x = cos_rs_theta[3]*rs_dv3_x + (H8_R(0.37))*cos_rs_theta[3]*rs_dw3_z
-        + rs_dv3_z*sin_rs_theta[3] - H8_R(0.37)*t21 - t22*t23 - t23*t24;
+    const h8_real rs_dv4_x = -H8_R(0.37)*t21 + cos_rs_theta[3]*rs_dv3_x + rs_dv3_z*sin_rs_theta[3]
+        - t22*t23 - t23*t24 + (H8_R(0.37))*cos_rs_theta[3]*rs_dw3_z;
     const h8_real t25 = cos_rs_theta[3]*rs_dw3_x;
     const h8_real t26 = rs_dw3_z*sin_rs_theta[3];
     const h8_real t27 = cos_rs_theta[3]*rs_w3_z;
-    const h8_real rs_dv4_y = cos_rs_theta[3]*rs_dv3_z - rs_dv3_x*sin_rs_theta[3]
-        + (H8_R(0.37))*rs_w3_x*rs_w3_y*sin_rs_theta[3] - t23*t27 - H8_R(0.37)*t25 - H8_R(0.37)*t26;
+    const h8_real rs_dv4_y = -H8_R(0.37)*t25 - H8_R(0.37)*t26 + cos_rs_theta[3]*rs_dv3_z
+        - rs_dv3_x*sin_rs_theta[3] - t23*t27 + (H8_R(0.37))*rs_w3_x*rs_w3_y*sin_rs_theta[3];
     const h8_real rs_dv4_z = -rs_dv3_y - H8_R(0.37)*t16 - H8_R(0.37)*t18;
     const h8_real rs_w4_x = t22 + t24;
     const h8_real t28 = rs_w3_x*sin_rs_theta[3];
     const h8_real rs_w4_y = t27 - t28;
     const h8_real rs_w4_z = dtheta_3 - rs_w3_y;
-    const h8_real rs_dw4_x = dtheta_3*t27 - dtheta_3*t28 + t25 + t26;
-    const h8_real rs_dw4_y = cos_rs_theta[3]*rs_dw3_z - dtheta_3*t22 - dtheta_3*t24 - t21;
+    const h8_real rs_dw4_x = t25 + t26 + dtheta_3*t27 - dtheta_3*t28;
+    const h8_real rs_dw4_y = -t21 + cos_rs_theta[3]*rs_dw3_z - dtheta_3*t22 - dtheta_3*t24;
     const h8_real rs_dw4_z = ddtheta_3 - rs_dw3_y;
     const h8_real t29 = (rs_w4_y*rs_w4_y);
     const h8_real t30 = (rs_w4_z*rs_w4_z);
@@ -9632,14 +9634,14 @@ int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rs_F4_y = beta_17*rs_dw4_z + beta_17*t31 - beta_18*t30 - beta_18*t32;
     const h8_real t33 = rs_w4_x*rs_w4_z;
     const h8_real t34 = rs_w4_y*rs_w4_z;
-    const h8_real rs_F4_z = -beta_17*rs_dw4_y + beta_17*t33 + beta_18*rs_dw4_x + beta_18*t34;
-    const h8_real rs_N4_x = beta_18*rs_dv4_z + beta_19*rs_dw4_x + beta_20*rs_dw4_y - beta_20*t33
-        + beta_21*rs_dw4_z + beta_21*t31 + beta_22*t29 - beta_22*t30 + beta_23*t34;
-    const h8_real rs_N4_y = -beta_17*rs_dv4_z + beta_19*t33 + beta_20*rs_dw4_x + beta_20*t34
-        + beta_21*t30 - beta_21*t32 + beta_22*rs_dw4_z - beta_22*t31 - beta_23*t33;
-    const h8_real rs_N4_z = beta_17*rs_dv4_y - beta_18*rs_dv4_x - beta_19*t31 - beta_20*t29
-        + beta_20*t32 + beta_21*rs_dw4_x - beta_21*t34 + beta_22*rs_dw4_y + beta_22*t33
-        + beta_23*rs_dw4_z;
+    const h8_real rs_F4_z = beta_17*t33 + beta_18*rs_dw4_x + beta_18*t34 - beta_17*rs_dw4_y;
+    const h8_real rs_N4_x = beta_18*rs_dv4_z + beta_19*rs_dw4_x + beta_20*rs_dw4_y
+        + beta_21*rs_dw4_z + beta_21*t31 + beta_22*t29 + beta_23*t34 - beta_20*t33 - beta_22*t30;
+    const h8_real rs_N4_y = beta_19*t33 + beta_20*rs_dw4_x + beta_20*t34 + beta_21*t30
+        + beta_22*rs_dw4_z - beta_17*rs_dv4_z - beta_21*t32 - beta_22*t31 - beta_23*t33;
+    const h8_real rs_N4_z = beta_17*rs_dv4_y + beta_20*t32 + beta_21*rs_dw4_x + beta_22*rs_dw4_y
+        + beta_22*t33 + beta_23*rs_dw4_z - beta_18*rs_dv4_x - beta_19*t31 - beta_20*t29
+        - beta_21*t34;
     const h8_real rs_dv5_x = cos_rs_theta[4]*rs_dv4_x + rs_dv4_z*sin_rs_theta[4];
     const h8_real rs_dv5_y = cos_rs_theta[4]*rs_dv4_z - rs_dv4_x*sin_rs_theta[4];
     const h8_real t35 = cos_rs_theta[4]*rs_w4_x;
@@ -9649,8 +9651,8 @@ int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real t38 = rs_w4_x*sin_rs_theta[4];
     const h8_real rs_w5_y = t37 - t38;
     const h8_real rs_w5_z = dtheta_4 - rs_w4_y;
-    const h8_real rs_dw5_x = cos_rs_theta[4]*rs_dw4_x + dtheta_4*t37 - dtheta_4*t38
-        + rs_dw4_z*sin_rs_theta[4];
+    const h8_real rs_dw5_x = cos_rs_theta[4]*rs_dw4_x + dtheta_4*t37 + rs_dw4_z*sin_rs_theta[4]
+        - dtheta_4*t38;
     const h8_real rs_dw5_y = cos_rs_theta[4]*rs_dw4_z - dtheta_4*t35 - dtheta_4*t36
         - rs_dw4_x*sin_rs_theta[4];
     const h8_real rs_dw5_z = ddtheta_4 - rs_dw4_y;
@@ -9662,20 +9664,20 @@ int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real rs_F5_y = beta_24*rs_dw5_z + beta_24*t41 - beta_25*t40 - beta_25*t42;
     const h8_real t43 = rs_w5_x*rs_w5_z;
     const h8_real t44 = rs_w5_y*rs_w5_z;
-    const h8_real rs_F5_z = -beta_24*rs_dw5_y + beta_24*t43 + beta_25*rs_dw5_x + beta_25*t44;
-    const h8_real rs_N5_x = -beta_25*rs_dv4_y + beta_26*rs_dw5_x + beta_27*rs_dw5_y - beta_27*t43
-        + beta_28*rs_dw5_z + beta_28*t41 + beta_29*t39 - beta_29*t40 + beta_30*t44;
+    const h8_real rs_F5_z = beta_24*t43 + beta_25*rs_dw5_x + beta_25*t44 - beta_24*rs_dw5_y;
+    const h8_real rs_N5_x = beta_26*rs_dw5_x + beta_27*rs_dw5_y + beta_28*rs_dw5_z + beta_28*t41
+        + beta_29*t39 + beta_30*t44 - beta_25*rs_dv4_y - beta_27*t43 - beta_29*t40;
     const h8_real rs_N5_y = beta_24*rs_dv4_y + beta_26*t43 + beta_27*rs_dw5_x + beta_27*t44
-        + beta_28*t40 - beta_28*t42 + beta_29*rs_dw5_z - beta_29*t41 - beta_30*t43;
-    const h8_real rs_N5_z = beta_24*rs_dv5_y - beta_25*rs_dv5_x - beta_26*t41 - beta_27*t39
-        + beta_27*t42 + beta_28*rs_dw5_x - beta_28*t44 + beta_29*rs_dw5_y + beta_29*t43
-        + beta_30*rs_dw5_z;
-    const h8_real rs_f4_x = cos_rs_theta[4]*rs_F5_x + rs_F4_x - rs_F5_y*sin_rs_theta[4];
+        + beta_28*t40 + beta_29*rs_dw5_z - beta_28*t42 - beta_29*t41 - beta_30*t43;
+    const h8_real rs_N5_z = beta_24*rs_dv5_y + beta_27*t42 + beta_28*rs_dw5_x + beta_29*rs_dw5_y
+        + beta_29*t43 + beta_30*rs_dw5_z - beta_25*rs_dv5_x - beta_26*t41 - beta_27*t39
+        - beta_28*t44;
+    const h8_real rs_f4_x = rs_F4_x + cos_rs_theta[4]*rs_F5_x - rs_F5_y*sin_rs_theta[4];
     const h8_real rs_f4_y = rs_F4_y - rs_F5_z;
-    const h8_real rs_f4_z = cos_rs_theta[4]*rs_F5_y + rs_F4_z + rs_F5_x*sin_rs_theta[4];
-    const h8_real rs_n4_x = cos_rs_theta[4]*rs_N5_x + rs_N4_x - rs_N5_y*sin_rs_theta[4];
+    const h8_real rs_f4_z = rs_F4_z + cos_rs_theta[4]*rs_F5_y + rs_F5_x*sin_rs_theta[4];
+    const h8_real rs_n4_x = rs_N4_x + cos_rs_theta[4]*rs_N5_x - rs_N5_y*sin_rs_theta[4];
     const h8_real rs_n4_y = rs_N4_y - rs_N5_z;
-    const h8_real rs_n4_z = cos_rs_theta[4]*rs_N5_y + rs_N4_z + rs_N5_x*sin_rs_theta[4];
+    const h8_real rs_n4_z = rs_N4_z + cos_rs_theta[4]*rs_N5_y + rs_N5_x*sin_rs_theta[4];
     const h8_real t45 = cos_rs_theta[3]*rs_f4_x;
     const h8_real t46 = rs_f4_y*sin_rs_theta[3];
     const h8_real rs_f3_x = rs_F3_x + t45 - t46;
@@ -9683,18 +9685,18 @@ int h8_serial_rnea_beta(const h8_real theta[5], const h8_real dtheta[5], const h
     const h8_real t47 = cos_rs_theta[3]*rs_f4_y;
     const h8_real t48 = rs_f4_x*sin_rs_theta[3];
     const h8_real rs_f3_z = rs_F3_z + t47 + t48;
-    const h8_real rs_n3_x = cos_rs_theta[3]*rs_n4_x + rs_N3_x - rs_n4_y*sin_rs_theta[3]
-        - H8_R(0.37)*t47 - H8_R(0.37)*t48;
+    const h8_real rs_n3_x = rs_N3_x - H8_R(0.37)*t47 - H8_R(0.37)*t48 + cos_rs_theta[3]*rs_n4_x
+        - rs_n4_y*sin_rs_theta[3];
     const h8_real rs_n3_y = rs_N3_y - rs_n4_z;
-    const h8_real rs_n3_z = cos_rs_theta[3]*rs_n4_y + rs_N3_z + rs_n4_x*sin_rs_theta[3]
-        + (H8_R(0.37))*t45 - H8_R(0.37)*t46;
+    const h8_real rs_n3_z = rs_N3_z - H8_R(0.37)*t46 + (H8_R(0.37))*t45 + cos_rs_theta[3]*rs_n4_y
+        + rs_n4_x*sin_rs_theta[3];
     const h8_real t49 = cos_rs_theta[2]*rs_f3_y;
     const h8_real t50 = rs_f3_x*sin_rs_theta[2];
-    const h8_real rs_n2_x = cos_rs_theta[2]*rs_n3_x + rs_N2_x - rs_n3_y*sin_rs_theta[2];
-    const h8_real rs_n2_y = cos_rs_theta[2]*rs_n3_y + rs_N2_y - H8_R(0.31)*rs_f3_z
+    const h8_real rs_n2_x = rs_N2_x + cos_rs_theta[2]*rs_n3_x - rs_n3_y*sin_rs_theta[2];
+    const h8_real rs_n2_y = rs_N2_y - H8_R(0.31)*rs_f3_z + cos_rs_theta[2]*rs_n3_y
         + rs_n3_x*sin_rs_theta[2];
     const h8_real rs_n2_z = rs_N2_z + rs_n3_z + (H8_R(0.31))*t49 + (H8_R(0.31))*t50;
-    const h8_real rs_n1_z = cos_rs_theta[1]*rs_n2_y + rs_N1_z + rs_n2_x*sin_rs_theta[1];
+    const h8_real rs_n1_z = rs_N1_z + cos_rs_theta[1]*rs_n2_y + rs_n2_x*sin_rs_theta[1];
     const h8_real out_tau_0 = rs_n1_z;
     const h8_real out_tau_1 = rs_n2_z;
     const h8_real out_tau_2 = rs_n3_z;
@@ -9749,13 +9751,13 @@ int h8_serial_gravity_beta(const h8_real theta[5], const h8_real beta[31], h8_re
     const h8_real rs_N5_x = -beta_25*rs_dv4_y;
     const h8_real rs_N5_y = beta_24*rs_dv4_y;
     const h8_real rs_N5_z = beta_24*rs_dv5_y - beta_25*rs_dv5_x;
-    const h8_real rs_n4_x = cos_rs_theta[3]*rs_N5_x + rs_N4_x - rs_N5_y*sin_rs_theta[3];
+    const h8_real rs_n4_x = rs_N4_x + cos_rs_theta[3]*rs_N5_x - rs_N5_y*sin_rs_theta[3];
     const h8_real rs_n4_y = rs_N4_y - rs_N5_z;
-    const h8_real rs_n4_z = cos_rs_theta[3]*rs_N5_y + rs_N4_z + rs_N5_x*sin_rs_theta[3];
+    const h8_real rs_n4_z = rs_N4_z + cos_rs_theta[3]*rs_N5_y + rs_N5_x*sin_rs_theta[3];
     const h8_real rs_n3_x = cos_rs_theta[2]*rs_n4_x - rs_n4_y*sin_rs_theta[2];
-    const h8_real rs_n3_z = cos_rs_theta[2]*rs_n4_y + rs_N3_z + rs_n4_x*sin_rs_theta[2];
+    const h8_real rs_n3_z = rs_N3_z + cos_rs_theta[2]*rs_n4_y + rs_n4_x*sin_rs_theta[2];
     const h8_real rs_n2_x = cos_rs_theta[1]*rs_n3_x + rs_n4_z*sin_rs_theta[1];
-    const h8_real rs_n2_y = -cos_rs_theta[1]*rs_n4_z + rs_n3_x*sin_rs_theta[1];
+    const h8_real rs_n2_y = rs_n3_x*sin_rs_theta[1] - cos_rs_theta[1]*rs_n4_z;
     const h8_real rs_n2_z = rs_N2_z + rs_n3_z;
     const h8_real rs_n1_z = cos_rs_theta[0]*rs_n2_y + rs_n2_x*sin_rs_theta[0];
     const h8_real out_g_0 = rs_n1_z;
@@ -9822,7 +9824,7 @@ int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h
     const h8_real t2 = (cos_cr_theta[3]*cos_cr_theta[3]);
     const h8_real t3 = cos_cr_theta[3]*sin_cr_theta[3];
     const h8_real t4 = H8_R(2.0)*beta_27*t3;
-    const h8_real cr_Jc4_00 = beta_19 + beta_26*t2 - t4;
+    const h8_real cr_Jc4_00 = beta_19 - t4 + beta_26*t2;
     const h8_real t5 = beta_29*sin_cr_theta[3];
     const h8_real t6 = beta_28*cos_cr_theta[3];
     const h8_real cr_Jc4_01 = beta_20 + t5 - t6;
@@ -9830,10 +9832,10 @@ int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h
     const h8_real cr_Jc4_02 = beta_21 + beta_26*t3 + beta_27*t2 - beta_27*t7;
     const h8_real t8 = beta_28*sin_cr_theta[3] + beta_29*cos_cr_theta[3];
     const h8_real cr_Jc4_12 = beta_22 - t8;
-    const h8_real cr_Jc4_22 = beta_23 + beta_26*t7 + t4;
+    const h8_real cr_Jc4_22 = beta_23 + t4 + beta_26*t7;
     const h8_real t9 = cos_cr_theta[2]*cr_hc4_x;
     const h8_real t10 = beta_18*sin_cr_theta[2];
-    const h8_real cr_hc3_x = beta_10 - t10 + t9;
+    const h8_real cr_hc3_x = beta_10 + t9 - t10;
     const h8_real cr_hc3_y = beta_11 - cr_hc4_z;
     const h8_real t11 = beta_18*cos_cr_theta[2];
     const h8_real t12 = cr_hc4_x*sin_cr_theta[2];
@@ -9844,16 +9846,16 @@ int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h
     const h8_real t16 = (cos_cr_theta[2]*cos_cr_theta[2]);
     const h8_real t17 = cos_cr_theta[2]*sin_cr_theta[2];
     const h8_real t18 = H8_R(2.0)*cr_Jc4_01*t17;
-    const h8_real cr_Jc3_00 = beta_12 + beta_30*t15 + cr_Jc4_00*t16 + t14 - t18;
-    const h8_real t19 = -cos_cr_theta[2]*cr_Jc4_02 + cr_Jc4_12*sin_cr_theta[2];
-    const h8_real cr_Jc3_01 = beta_13 - H8_R(0.37)*t10 + t19 + (H8_R(0.37))*t9;
+    const h8_real cr_Jc3_00 = beta_12 + t14 - t18 + beta_30*t15 + cr_Jc4_00*t16;
+    const h8_real t19 = cr_Jc4_12*sin_cr_theta[2] - cos_cr_theta[2]*cr_Jc4_02;
+    const h8_real cr_Jc3_01 = beta_13 + t19 - H8_R(0.37)*t10 + (H8_R(0.37))*t9;
     const h8_real t20 = beta_30*sin_cr_theta[2];
-    const h8_real cr_Jc3_02 = beta_14 - cos_cr_theta[2]*t20 + cr_Jc4_00*t17 - cr_Jc4_01*t15
-        + cr_Jc4_01*t16;
+    const h8_real cr_Jc3_02 = beta_14 + cr_Jc4_00*t17 + cr_Jc4_01*t16 - cos_cr_theta[2]*t20
+        - cr_Jc4_01*t15;
     const h8_real t21 = cos_cr_theta[2]*cr_Jc4_12;
     const h8_real t22 = cr_Jc4_02*sin_cr_theta[2];
-    const h8_real cr_Jc3_12 = beta_15 + (H8_R(0.37))*t11 + (H8_R(0.37))*t12 - t21 - t22;
-    const h8_real cr_Jc3_22 = beta_16 + beta_30*t16 + cr_Jc4_00*t15 + t14 + t18;
+    const h8_real cr_Jc3_12 = beta_15 - t21 - t22 + (H8_R(0.37))*t11 + (H8_R(0.37))*t12;
+    const h8_real cr_Jc3_22 = beta_16 + t14 + t18 + beta_30*t16 + cr_Jc4_00*t15;
     const h8_real t23 = cos_cr_theta[1]*cr_hc3_x;
     const h8_real t24 = cr_hc3_y*sin_cr_theta[1];
     const h8_real t25 = t23 - t24;
@@ -9862,14 +9864,14 @@ int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h
     const h8_real t29 = (cos_cr_theta[1]*cos_cr_theta[1]);
     const h8_real t30 = (sin_cr_theta[1]*sin_cr_theta[1]);
     const h8_real t31 = H8_R(2.0)*cos_cr_theta[1]*cr_Jc3_01*sin_cr_theta[1];
-    const h8_real cr_Jc2_00 = beta_5 + cr_Jc3_00*t29 + cr_Jc4_22*t30 - t31;
+    const h8_real cr_Jc2_00 = beta_5 - t31 + cr_Jc3_00*t29 + cr_Jc4_22*t30;
     const h8_real t32 = cr_Jc4_22*sin_cr_theta[1];
-    const h8_real cr_Jc2_01 = beta_6 + cos_cr_theta[1]*cr_Jc3_00*sin_cr_theta[1]
-        - cos_cr_theta[1]*t32 + cr_Jc3_01*t29 - cr_Jc3_01*t30 - H8_R(0.31)*t26 - H8_R(0.31)*t27;
+    const h8_real cr_Jc2_01 = beta_6 - H8_R(0.31)*t26 - H8_R(0.31)*t27 + cr_Jc3_01*t29
+        - cos_cr_theta[1]*t32 - cr_Jc3_01*t30 + cos_cr_theta[1]*cr_Jc3_00*sin_cr_theta[1];
     const h8_real t33 = cos_cr_theta[1]*cr_Jc3_02 - cr_Jc3_12*sin_cr_theta[1];
-    const h8_real cr_Jc2_02 = beta_7 - H8_R(0.31)*cr_hc3_z + t33;
-    const h8_real t34 = (H8_R(0.62))*t23 - H8_R(0.62)*t24;
-    const h8_real cr_Jc2_11 = cr_Jc3_00*t30 + cr_Jc4_22*t29 + t31 + t34;
+    const h8_real cr_Jc2_02 = beta_7 + t33 - H8_R(0.31)*cr_hc3_z;
+    const h8_real t34 = -H8_R(0.62)*t24 + (H8_R(0.62))*t23;
+    const h8_real cr_Jc2_11 = t31 + t34 + cr_Jc3_00*t30 + cr_Jc4_22*t29;
     const h8_real t35 = cos_cr_theta[1]*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta[1];
     const h8_real cr_Jc2_12 = beta_8 + t35;
     const h8_real cr_Jc2_22 = beta_9 + cr_Jc3_22 + t34;
@@ -9878,7 +9880,7 @@ int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h
     const h8_real t40 = cos_cr_theta[0]*sin_cr_theta[0];
     const h8_real t41 = H8_R(2.0)*cr_Jc2_01*t40;
     const h8_real t43 = cos_cr_theta[0]*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta[0];
-    const h8_real cr_Jc1_22 = beta_2 + cr_Jc2_00*t39 + cr_Jc2_11*t38 + t41;
+    const h8_real cr_Jc1_22 = beta_2 + t41 + cr_Jc2_00*t39 + cr_Jc2_11*t38;
     const h8_real cr_n1_2_z = t43;
     const h8_real cr_f2_3_y = t25;
     const h8_real cr_n2_3_x = t33;
@@ -9886,29 +9888,29 @@ int h8_serial_mass_matrix_beta(const h8_real theta[5], const h8_real beta[31], h
     const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
     const h8_real cr_n1_3_z = cos_cr_theta[0]*cr_n2_3_y + cr_n2_3_x*sin_cr_theta[0];
     const h8_real cr_f3_4_x = -t13;
-    const h8_real cr_f3_4_z = cos_cr_theta[2]*cr_hc4_x - t10;
-    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z - t19;
-    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t21 + t22;
+    const h8_real cr_f3_4_z = -t10 + cos_cr_theta[2]*cr_hc4_x;
+    const h8_real cr_n3_4_x = -t19 - H8_R(0.37)*cr_f3_4_z;
+    const h8_real cr_n3_4_z = t21 + t22 + (H8_R(0.37))*cr_f3_4_x;
     const h8_real cr_f2_4_y = cr_f3_4_x*sin_cr_theta[1];
-    const h8_real cr_n2_4_x = cos_cr_theta[1]*cr_n3_4_x + t32;
-    const h8_real cr_n2_4_y = -cos_cr_theta[1]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
-        + cr_n3_4_x*sin_cr_theta[1];
-    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_n2_4_x = t32 + cos_cr_theta[1]*cr_n3_4_x;
+    const h8_real cr_n2_4_y = -H8_R(0.31)*cr_f3_4_z + cr_n3_4_x*sin_cr_theta[1]
+        - cos_cr_theta[1]*cr_Jc4_22;
+    const h8_real cr_n2_4_z = cr_n3_4_z + (H8_R(0.31))*cr_f2_4_y;
     const h8_real cr_n1_4_z = cos_cr_theta[0]*cr_n2_4_y + cr_n2_4_x*sin_cr_theta[0];
     const h8_real cr_f4_5_x = -t1;
     const h8_real cr_f4_5_z = t0;
-    const h8_real cr_n4_5_x = -t5 + t6;
+    const h8_real cr_n4_5_x = t6 - t5;
     const h8_real cr_n4_5_z = t8;
     const h8_real cr_f3_5_x = cos_cr_theta[2]*cr_f4_5_x;
     const h8_real cr_f3_5_z = cr_f4_5_x*sin_cr_theta[2];
-    const h8_real cr_n3_5_x = cos_cr_theta[2]*cr_n4_5_x - H8_R(0.37)*cr_f3_5_z + t20;
-    const h8_real cr_n3_5_z = -beta_30*cos_cr_theta[2] + (H8_R(0.37))*cr_f3_5_x
-        + cr_n4_5_x*sin_cr_theta[2];
-    const h8_real cr_f2_5_y = -cos_cr_theta[1]*cr_f4_5_z + cr_f3_5_x*sin_cr_theta[1];
+    const h8_real cr_n3_5_x = t20 - H8_R(0.37)*cr_f3_5_z + cos_cr_theta[2]*cr_n4_5_x;
+    const h8_real cr_n3_5_z = (H8_R(0.37))*cr_f3_5_x + cr_n4_5_x*sin_cr_theta[2]
+        - beta_30*cos_cr_theta[2];
+    const h8_real cr_f2_5_y = cr_f3_5_x*sin_cr_theta[1] - cos_cr_theta[1]*cr_f4_5_z;
     const h8_real cr_n2_5_x = cos_cr_theta[1]*cr_n3_5_x + cr_n4_5_z*sin_cr_theta[1];
-    const h8_real cr_n2_5_y = -cos_cr_theta[1]*cr_n4_5_z - H8_R(0.31)*cr_f3_5_z
-        + cr_n3_5_x*sin_cr_theta[1];
-    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_n2_5_y = -H8_R(0.31)*cr_f3_5_z + cr_n3_5_x*sin_cr_theta[1]
+        - cos_cr_theta[1]*cr_n4_5_z;
+    const h8_real cr_n2_5_z = cr_n3_5_z + (H8_R(0.31))*cr_f2_5_y;
     const h8_real cr_n1_5_z = cos_cr_theta[0]*cr_n2_5_y + cr_n2_5_x*sin_cr_theta[0];
     const h8_real out_M_0 = cr_Jc1_22;
     const h8_real out_M_1 = cr_n1_2_z;
@@ -10041,7 +10043,7 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real t2 = (cos_fd_theta[4]*cos_fd_theta[4]);
     const h8_real t3 = cos_fd_theta[4]*sin_fd_theta[4];
     const h8_real t4 = H8_R(2.0)*beta_27*t3;
-    const h8_real cr_Jc4_00 = beta_19 + beta_26*t2 - t4;
+    const h8_real cr_Jc4_00 = beta_19 - t4 + beta_26*t2;
     const h8_real t5 = beta_29*sin_fd_theta[4];
     const h8_real t6 = beta_28*cos_fd_theta[4];
     const h8_real cr_Jc4_01 = beta_20 + t5 - t6;
@@ -10049,10 +10051,10 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real cr_Jc4_02 = beta_21 + beta_26*t3 + beta_27*t2 - beta_27*t7;
     const h8_real t8 = beta_28*sin_fd_theta[4] + beta_29*cos_fd_theta[4];
     const h8_real cr_Jc4_12 = beta_22 - t8;
-    const h8_real cr_Jc4_22 = beta_23 + beta_26*t7 + t4;
+    const h8_real cr_Jc4_22 = beta_23 + t4 + beta_26*t7;
     const h8_real t9 = cos_fd_theta[3]*cr_hc4_x;
     const h8_real t10 = beta_18*sin_fd_theta[3];
-    const h8_real cr_hc3_x = beta_10 - t10 + t9;
+    const h8_real cr_hc3_x = beta_10 + t9 - t10;
     const h8_real cr_hc3_y = beta_11 - cr_hc4_z;
     const h8_real t11 = beta_18*cos_fd_theta[3];
     const h8_real t12 = cr_hc4_x*sin_fd_theta[3];
@@ -10063,16 +10065,16 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real t16 = (cos_fd_theta[3]*cos_fd_theta[3]);
     const h8_real t17 = cos_fd_theta[3]*sin_fd_theta[3];
     const h8_real t18 = H8_R(2.0)*cr_Jc4_01*t17;
-    const h8_real cr_Jc3_00 = beta_12 + beta_30*t15 + cr_Jc4_00*t16 + t14 - t18;
-    const h8_real t19 = -cos_fd_theta[3]*cr_Jc4_02 + cr_Jc4_12*sin_fd_theta[3];
-    const h8_real cr_Jc3_01 = beta_13 - H8_R(0.37)*t10 + t19 + (H8_R(0.37))*t9;
+    const h8_real cr_Jc3_00 = beta_12 + t14 - t18 + beta_30*t15 + cr_Jc4_00*t16;
+    const h8_real t19 = cr_Jc4_12*sin_fd_theta[3] - cos_fd_theta[3]*cr_Jc4_02;
+    const h8_real cr_Jc3_01 = beta_13 + t19 - H8_R(0.37)*t10 + (H8_R(0.37))*t9;
     const h8_real t20 = beta_30*sin_fd_theta[3];
-    const h8_real cr_Jc3_02 = beta_14 - cos_fd_theta[3]*t20 + cr_Jc4_00*t17 - cr_Jc4_01*t15
-        + cr_Jc4_01*t16;
+    const h8_real cr_Jc3_02 = beta_14 + cr_Jc4_00*t17 + cr_Jc4_01*t16 - cos_fd_theta[3]*t20
+        - cr_Jc4_01*t15;
     const h8_real t21 = cos_fd_theta[3]*cr_Jc4_12;
     const h8_real t22 = cr_Jc4_02*sin_fd_theta[3];
-    const h8_real cr_Jc3_12 = beta_15 + (H8_R(0.37))*t11 + (H8_R(0.37))*t12 - t21 - t22;
-    const h8_real cr_Jc3_22 = beta_16 + beta_30*t16 + cr_Jc4_00*t15 + t14 + t18;
+    const h8_real cr_Jc3_12 = beta_15 - t21 - t22 + (H8_R(0.37))*t11 + (H8_R(0.37))*t12;
+    const h8_real cr_Jc3_22 = beta_16 + t14 + t18 + beta_30*t16 + cr_Jc4_00*t15;
     const h8_real t23 = cos_fd_theta[2]*cr_hc3_x;
     const h8_real t24 = cr_hc3_y*sin_fd_theta[2];
     const h8_real t25 = t23 - t24;
@@ -10081,14 +10083,14 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real t29 = (cos_fd_theta[2]*cos_fd_theta[2]);
     const h8_real t30 = (sin_fd_theta[2]*sin_fd_theta[2]);
     const h8_real t31 = H8_R(2.0)*cos_fd_theta[2]*cr_Jc3_01*sin_fd_theta[2];
-    const h8_real cr_Jc2_00 = beta_5 + cr_Jc3_00*t29 + cr_Jc4_22*t30 - t31;
+    const h8_real cr_Jc2_00 = beta_5 - t31 + cr_Jc3_00*t29 + cr_Jc4_22*t30;
     const h8_real t32 = cr_Jc4_22*sin_fd_theta[2];
-    const h8_real cr_Jc2_01 = beta_6 + cos_fd_theta[2]*cr_Jc3_00*sin_fd_theta[2]
-        - cos_fd_theta[2]*t32 + cr_Jc3_01*t29 - cr_Jc3_01*t30 - H8_R(0.31)*t26 - H8_R(0.31)*t27;
+    const h8_real cr_Jc2_01 = beta_6 - H8_R(0.31)*t26 - H8_R(0.31)*t27 + cr_Jc3_01*t29
+        - cos_fd_theta[2]*t32 - cr_Jc3_01*t30 + cos_fd_theta[2]*cr_Jc3_00*sin_fd_theta[2];
     const h8_real t33 = cos_fd_theta[2]*cr_Jc3_02 - cr_Jc3_12*sin_fd_theta[2];
-    const h8_real cr_Jc2_02 = beta_7 - H8_R(0.31)*cr_hc3_z + t33;
-    const h8_real t34 = (H8_R(0.62))*t23 - H8_R(0.62)*t24;
-    const h8_real cr_Jc2_11 = cr_Jc3_00*t30 + cr_Jc4_22*t29 + t31 + t34;
+    const h8_real cr_Jc2_02 = beta_7 + t33 - H8_R(0.31)*cr_hc3_z;
+    const h8_real t34 = -H8_R(0.62)*t24 + (H8_R(0.62))*t23;
+    const h8_real cr_Jc2_11 = t31 + t34 + cr_Jc3_00*t30 + cr_Jc4_22*t29;
     const h8_real t35 = cos_fd_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta[2];
     const h8_real cr_Jc2_12 = beta_8 + t35;
     const h8_real cr_Jc2_22 = beta_9 + cr_Jc3_22 + t34;
@@ -10097,7 +10099,7 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real t40 = cos_fd_theta[1]*sin_fd_theta[1];
     const h8_real t41 = H8_R(2.0)*cr_Jc2_01*t40;
     const h8_real t43 = cos_fd_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta[1];
-    const h8_real cr_Jc1_22 = beta_2 + cr_Jc2_00*t39 + cr_Jc2_11*t38 + t41;
+    const h8_real cr_Jc1_22 = beta_2 + t41 + cr_Jc2_00*t39 + cr_Jc2_11*t38;
     const h8_real cr_n1_2_z = t43;
     const h8_real cr_f2_3_y = t25;
     const h8_real cr_n2_3_x = t33;
@@ -10105,33 +10107,33 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real cr_n2_3_z = cr_Jc3_22 + (H8_R(0.31))*cr_f2_3_y;
     const h8_real cr_n1_3_z = cos_fd_theta[1]*cr_n2_3_y + cr_n2_3_x*sin_fd_theta[1];
     const h8_real cr_f3_4_x = -t13;
-    const h8_real cr_f3_4_z = cos_fd_theta[3]*cr_hc4_x - t10;
-    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z - t19;
-    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t21 + t22;
+    const h8_real cr_f3_4_z = -t10 + cos_fd_theta[3]*cr_hc4_x;
+    const h8_real cr_n3_4_x = -t19 - H8_R(0.37)*cr_f3_4_z;
+    const h8_real cr_n3_4_z = t21 + t22 + (H8_R(0.37))*cr_f3_4_x;
     const h8_real cr_f2_4_y = cr_f3_4_x*sin_fd_theta[2];
-    const h8_real cr_n2_4_x = cos_fd_theta[2]*cr_n3_4_x + t32;
-    const h8_real cr_n2_4_y = -cos_fd_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
-        + cr_n3_4_x*sin_fd_theta[2];
-    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_n2_4_x = t32 + cos_fd_theta[2]*cr_n3_4_x;
+    const h8_real cr_n2_4_y = -H8_R(0.31)*cr_f3_4_z + cr_n3_4_x*sin_fd_theta[2]
+        - cos_fd_theta[2]*cr_Jc4_22;
+    const h8_real cr_n2_4_z = cr_n3_4_z + (H8_R(0.31))*cr_f2_4_y;
     const h8_real cr_n1_4_z = cos_fd_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_fd_theta[1];
     const h8_real cr_f4_5_x = -t1;
     const h8_real cr_f4_5_z = t0;
-    const h8_real cr_n4_5_x = -t5 + t6;
+    const h8_real cr_n4_5_x = t6 - t5;
     const h8_real cr_n4_5_z = t8;
     const h8_real cr_f3_5_x = cos_fd_theta[3]*cr_f4_5_x;
     const h8_real cr_f3_5_z = cr_f4_5_x*sin_fd_theta[3];
-    const h8_real cr_n3_5_x = cos_fd_theta[3]*cr_n4_5_x - H8_R(0.37)*cr_f3_5_z + t20;
-    const h8_real cr_n3_5_z = -beta_30*cos_fd_theta[3] + (H8_R(0.37))*cr_f3_5_x
-        + cr_n4_5_x*sin_fd_theta[3];
-    const h8_real cr_f2_5_y = -cos_fd_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_fd_theta[2];
+    const h8_real cr_n3_5_x = t20 - H8_R(0.37)*cr_f3_5_z + cos_fd_theta[3]*cr_n4_5_x;
+    const h8_real cr_n3_5_z = (H8_R(0.37))*cr_f3_5_x + cr_n4_5_x*sin_fd_theta[3]
+        - beta_30*cos_fd_theta[3];
+    const h8_real cr_f2_5_y = cr_f3_5_x*sin_fd_theta[2] - cos_fd_theta[2]*cr_f4_5_z;
     const h8_real cr_n2_5_x = cos_fd_theta[2]*cr_n3_5_x + cr_n4_5_z*sin_fd_theta[2];
-    const h8_real cr_n2_5_y = -cos_fd_theta[2]*cr_n4_5_z - H8_R(0.31)*cr_f3_5_z
-        + cr_n3_5_x*sin_fd_theta[2];
-    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_n2_5_y = -H8_R(0.31)*cr_f3_5_z + cr_n3_5_x*sin_fd_theta[2]
+        - cos_fd_theta[2]*cr_n4_5_z;
+    const h8_real cr_n2_5_z = cr_n3_5_z + (H8_R(0.31))*cr_f2_5_y;
     const h8_real cr_n1_5_z = cos_fd_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_fd_theta[1];
-    const h8_real rs_dv0_z = base_acc_2 + H8_R(9.81);
+    const h8_real rs_dv0_z = H8_R(9.81) + base_acc_2;
     const h8_real rs_dv1_x = base_acc_0*cos_fd_theta[0] + base_acc_1*sin_fd_theta[0];
-    const h8_real rs_dv1_y = -base_acc_0*sin_fd_theta[0] + base_acc_1*cos_fd_theta[0];
+    const h8_real rs_dv1_y = base_acc_1*cos_fd_theta[0] - base_acc_0*sin_fd_theta[0];
     const h8_real rs_N1_z = beta_0*rs_dv1_y - beta_1*rs_dv1_x;
     const h8_real rs_dv2_x = cos_fd_theta[1]*rs_dv1_x + rs_dv0_z*sin_fd_theta[1];
     const h8_real rs_dv2_y = cos_fd_theta[1]*rs_dv0_z - rs_dv1_x*sin_fd_theta[1];
@@ -10147,78 +10149,78 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real t50 = dtheta_1*rs_w2_x;
     const h8_real t51 = dtheta_1*rs_w2_y;
     const h8_real t52 = rs_w2_x*rs_w2_y;
-    const h8_real rs_N2_x = -beta_4*rs_dv1_y + beta_5*rs_dw2_x + beta_6*rs_dw2_y - beta_6*t50
-        + beta_7*t52 - beta_8*t47 + beta_8*t48 + beta_9*t51;
+    const h8_real rs_N2_x = beta_5*rs_dw2_x + beta_6*rs_dw2_y + beta_7*t52 + beta_8*t48 + beta_9*t51
+        - beta_4*rs_dv1_y - beta_6*t50 - beta_8*t47;
     const h8_real rs_N2_y = beta_3*rs_dv1_y + beta_5*t50 + beta_6*rs_dw2_x + beta_6*t51 + beta_7*t47
         - beta_7*t49 - beta_8*t52 - beta_9*t50;
-    const h8_real rs_N2_z = beta_3*rs_dv2_y - beta_4*rs_dv2_x - beta_5*t52 - beta_6*t48 + beta_6*t49
-        + beta_7*rs_dw2_x - beta_7*t51 + beta_8*rs_dw2_y + beta_8*t50;
+    const h8_real rs_N2_z = beta_3*rs_dv2_y + beta_6*t49 + beta_7*rs_dw2_x + beta_8*rs_dw2_y
+        + beta_8*t50 - beta_4*rs_dv2_x - beta_5*t52 - beta_6*t48 - beta_7*t51;
     const h8_real t53 = rs_w2_y*sin_fd_theta[2];
     const h8_real t54 = (H8_R(0.31))*cos_fd_theta[2];
-    const h8_real rs_dv3_x = cos_fd_theta[2]*rs_dv2_x + rs_dv2_y*sin_fd_theta[2]
-        + (H8_R(0.31))*rs_w2_x*t53 - t47*t54 - t48*t54;
+    const h8_real rs_dv3_x = cos_fd_theta[2]*rs_dv2_x + rs_dv2_y*sin_fd_theta[2] - t47*t54 - t48*t54
+        + (H8_R(0.31))*rs_w2_x*t53;
     const h8_real t55 = cos_fd_theta[2]*rs_w2_x;
     const h8_real t56 = (H8_R(0.31))*sin_fd_theta[2];
-    const h8_real rs_dv3_y = cos_fd_theta[2]*rs_dv2_y - rs_dv2_x*sin_fd_theta[2]
-        + (H8_R(0.31))*rs_w2_y*t55 + t47*t56 + t48*t56;
-    const h8_real rs_dv3_z = (H8_R(0.31))*dtheta_1*rs_w2_x - rs_dv1_y - H8_R(0.31)*rs_dw2_y;
+    const h8_real rs_dv3_y = cos_fd_theta[2]*rs_dv2_y + t47*t56 + t48*t56 - rs_dv2_x*sin_fd_theta[2]
+        + (H8_R(0.31))*rs_w2_y*t55;
+    const h8_real rs_dv3_z = -rs_dv1_y - H8_R(0.31)*rs_dw2_y + (H8_R(0.31))*dtheta_1*rs_w2_x;
     const h8_real rs_w3_x = t53 + t55;
     const h8_real t57 = cos_fd_theta[2]*rs_w2_y;
     const h8_real t58 = rs_w2_x*sin_fd_theta[2];
     const h8_real rs_w3_y = t57 - t58;
     const h8_real rs_w3_z = dtheta_1 + dtheta_2;
-    const h8_real rs_dw3_x = cos_fd_theta[2]*rs_dw2_x + dtheta_2*t57 - dtheta_2*t58
-        + rs_dw2_y*sin_fd_theta[2];
+    const h8_real rs_dw3_x = cos_fd_theta[2]*rs_dw2_x + dtheta_2*t57 + rs_dw2_y*sin_fd_theta[2]
+        - dtheta_2*t58;
     const h8_real rs_dw3_y = cos_fd_theta[2]*rs_dw2_y - dtheta_2*t53 - dtheta_2*t55
         - rs_dw2_x*sin_fd_theta[2];
     const h8_real t59 = (rs_w3_y*rs_w3_y);
     const h8_real t60 = (rs_w3_z*rs_w3_z);
     const h8_real rs_F3_x = -beta_10*t59 - beta_10*t60 + beta_11*rs_w3_x*rs_w3_y;
     const h8_real t61 = (rs_w3_x*rs_w3_x);
-    const h8_real rs_F3_y = beta_10*rs_w3_x*rs_w3_y - beta_11*t60 - beta_11*t61;
+    const h8_real rs_F3_y = -beta_11*t60 - beta_11*t61 + beta_10*rs_w3_x*rs_w3_y;
     const h8_real t62 = rs_w3_x*rs_w3_z;
     const h8_real t63 = rs_w3_y*rs_w3_z;
-    const h8_real rs_F3_z = -beta_10*rs_dw3_y + beta_10*t62 + beta_11*rs_dw3_x + beta_11*t63;
+    const h8_real rs_F3_z = beta_10*t62 + beta_11*rs_dw3_x + beta_11*t63 - beta_10*rs_dw3_y;
     const h8_real t64 = rs_w3_x*rs_w3_y;
-    const h8_real rs_N3_x = beta_11*rs_dv3_z + beta_12*rs_dw3_x + beta_13*rs_dw3_y - beta_13*t62
-        + beta_14*t64 + beta_15*t59 - beta_15*t60 + beta_16*t63;
-    const h8_real rs_N3_y = -beta_10*rs_dv3_z + beta_12*rs_w3_x*rs_w3_z + beta_13*rs_dw3_x
-        + beta_13*rs_w3_y*rs_w3_z + beta_14*t60 - beta_14*t61 - beta_15*t64 - beta_16*t62;
-    const h8_real rs_N3_z = beta_10*rs_dv3_y - beta_11*rs_dv3_x - beta_12*t64 - beta_13*t59
-        + beta_13*t61 + beta_14*rs_dw3_x - beta_14*t63 + beta_15*rs_dw3_y + beta_15*t62;
+    const h8_real rs_N3_x = beta_11*rs_dv3_z + beta_12*rs_dw3_x + beta_13*rs_dw3_y + beta_14*t64
+        + beta_15*t59 + beta_16*t63 - beta_13*t62 - beta_15*t60;
+    const h8_real rs_N3_y = beta_13*rs_dw3_x + beta_14*t60 - beta_10*rs_dv3_z - beta_14*t61
+        - beta_15*t64 - beta_16*t62 + beta_12*rs_w3_x*rs_w3_z + beta_13*rs_w3_y*rs_w3_z;
+    const h8_real rs_N3_z = beta_10*rs_dv3_y + beta_13*t61 + beta_14*rs_dw3_x + beta_15*rs_dw3_y
+        + beta_15*t62 - beta_11*rs_dv3_x - beta_12*t64 - beta_13*t59 - beta_14*t63;
     const h8_real t65 = rs_dw3_x*sin_fd_theta[3];
     const h8_real t66 = cos_fd_theta[3]*rs_w3_x;
     const h8_real t67 = (H8_R(0.37))*rs_w3_y;
     const h8_real t68 = rs_w3_z*sin_fd_theta[3];
-    const h8_real rs_dv4_x = cos_fd_theta[3]*rs_dv3_x + rs_dv3_z*sin_fd_theta[3] - H8_R(0.37)*t65
+    const h8_real rs_dv4_x = -H8_R(0.37)*t65 + cos_fd_theta[3]*rs_dv3_x + rs_dv3_z*sin_fd_theta[3]
         - t66*t67 - t67*t68;
     const h8_real t69 = cos_fd_theta[3]*rs_dw3_x;
     const h8_real t70 = cos_fd_theta[3]*rs_w3_z;
-    const h8_real rs_dv4_y = cos_fd_theta[3]*rs_dv3_z - rs_dv3_x*sin_fd_theta[3]
-        + (H8_R(0.37))*rs_w3_x*rs_w3_y*sin_fd_theta[3] - t67*t70 - H8_R(0.37)*t69;
+    const h8_real rs_dv4_y = -H8_R(0.37)*t69 + cos_fd_theta[3]*rs_dv3_z - rs_dv3_x*sin_fd_theta[3]
+        - t67*t70 + (H8_R(0.37))*rs_w3_x*rs_w3_y*sin_fd_theta[3];
     const h8_real rs_dv4_z = -rs_dv3_y - H8_R(0.37)*t60 - H8_R(0.37)*t61;
     const h8_real rs_w4_x = t66 + t68;
     const h8_real t71 = rs_w3_x*sin_fd_theta[3];
     const h8_real rs_w4_y = t70 - t71;
     const h8_real rs_w4_z = dtheta_3 - rs_w3_y;
-    const h8_real rs_dw4_x = dtheta_3*t70 - dtheta_3*t71 + t69;
-    const h8_real rs_dw4_y = -dtheta_3*t66 - dtheta_3*t68 - t65;
+    const h8_real rs_dw4_x = t69 + dtheta_3*t70 - dtheta_3*t71;
+    const h8_real rs_dw4_y = -t65 - dtheta_3*t66 - dtheta_3*t68;
     const h8_real t72 = (rs_w4_y*rs_w4_y);
     const h8_real t73 = (rs_w4_z*rs_w4_z);
-    const h8_real rs_F4_x = -beta_17*t72 - beta_17*t73 + beta_18*rs_dw3_y + beta_18*rs_w4_x*rs_w4_y;
+    const h8_real rs_F4_x = beta_18*rs_dw3_y - beta_17*t72 - beta_17*t73 + beta_18*rs_w4_x*rs_w4_y;
     const h8_real t74 = (rs_w4_x*rs_w4_x);
-    const h8_real rs_F4_y = -beta_17*rs_dw3_y + beta_17*rs_w4_x*rs_w4_y - beta_18*t73 - beta_18*t74;
+    const h8_real rs_F4_y = -beta_17*rs_dw3_y - beta_18*t73 - beta_18*t74 + beta_17*rs_w4_x*rs_w4_y;
     const h8_real t75 = rs_w4_x*rs_w4_z;
     const h8_real t76 = rs_w4_y*rs_w4_z;
-    const h8_real rs_F4_z = -beta_17*rs_dw4_y + beta_17*t75 + beta_18*rs_dw4_x + beta_18*t76;
+    const h8_real rs_F4_z = beta_17*t75 + beta_18*rs_dw4_x + beta_18*t76 - beta_17*rs_dw4_y;
     const h8_real t77 = rs_w4_x*rs_w4_y;
-    const h8_real rs_N4_x = beta_18*rs_dv4_z + beta_19*rs_dw4_x + beta_20*rs_dw4_y - beta_20*t75
-        - beta_21*rs_dw3_y + beta_21*t77 + beta_22*t72 - beta_22*t73 + beta_23*t76;
-    const h8_real rs_N4_y = -beta_17*rs_dv4_z + beta_19*rs_w4_x*rs_w4_z + beta_20*rs_dw4_x
-        + beta_20*rs_w4_y*rs_w4_z + beta_21*t73 - beta_21*t74 - beta_22*rs_dw3_y - beta_22*t77
-        - beta_23*t75;
-    const h8_real rs_N4_z = beta_17*rs_dv4_y - beta_18*rs_dv4_x - beta_19*t77 - beta_20*t72
-        + beta_20*t74 + beta_21*rs_dw4_x - beta_21*t76 + beta_22*rs_dw4_y + beta_22*t75
+    const h8_real rs_N4_x = beta_18*rs_dv4_z + beta_19*rs_dw4_x + beta_20*rs_dw4_y + beta_21*t77
+        + beta_22*t72 + beta_23*t76 - beta_20*t75 - beta_21*rs_dw3_y - beta_22*t73;
+    const h8_real rs_N4_y = beta_20*rs_dw4_x + beta_21*t73 - beta_17*rs_dv4_z - beta_21*t74
+        - beta_22*rs_dw3_y - beta_22*t77 - beta_23*t75 + beta_19*rs_w4_x*rs_w4_z
+        + beta_20*rs_w4_y*rs_w4_z;
+    const h8_real rs_N4_z = beta_17*rs_dv4_y + beta_20*t74 + beta_21*rs_dw4_x + beta_22*rs_dw4_y
+        + beta_22*t75 - beta_18*rs_dv4_x - beta_19*t77 - beta_20*t72 - beta_21*t76
         - beta_23*rs_dw3_y;
     const h8_real rs_dv5_x = cos_fd_theta[4]*rs_dv4_x + rs_dv4_z*sin_fd_theta[4];
     const h8_real rs_dv5_y = cos_fd_theta[4]*rs_dv4_z - rs_dv4_x*sin_fd_theta[4];
@@ -10235,26 +10237,26 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
         - rs_dw4_x*sin_fd_theta[4];
     const h8_real t82 = (rs_w5_y*rs_w5_y);
     const h8_real t83 = (rs_w5_z*rs_w5_z);
-    const h8_real rs_F5_x = -beta_24*t82 - beta_24*t83 + beta_25*rs_dw4_y + beta_25*rs_w5_x*rs_w5_y;
+    const h8_real rs_F5_x = beta_25*rs_dw4_y - beta_24*t82 - beta_24*t83 + beta_25*rs_w5_x*rs_w5_y;
     const h8_real t84 = (rs_w5_x*rs_w5_x);
-    const h8_real rs_F5_y = -beta_24*rs_dw4_y + beta_24*rs_w5_x*rs_w5_y - beta_25*t83 - beta_25*t84;
+    const h8_real rs_F5_y = -beta_24*rs_dw4_y - beta_25*t83 - beta_25*t84 + beta_24*rs_w5_x*rs_w5_y;
     const h8_real t85 = rs_w5_x*rs_w5_z;
     const h8_real t86 = rs_w5_y*rs_w5_z;
-    const h8_real rs_F5_z = -beta_24*rs_dw5_y + beta_24*t85 + beta_25*rs_dw5_x + beta_25*t86;
+    const h8_real rs_F5_z = beta_24*t85 + beta_25*rs_dw5_x + beta_25*t86 - beta_24*rs_dw5_y;
     const h8_real t87 = rs_w5_x*rs_w5_y;
-    const h8_real rs_N5_x = -beta_25*rs_dv4_y + beta_26*rs_dw5_x + beta_27*rs_dw5_y - beta_27*t85
-        - beta_28*rs_dw4_y + beta_28*t87 + beta_29*t82 - beta_29*t83 + beta_30*t86;
+    const h8_real rs_N5_x = beta_26*rs_dw5_x + beta_27*rs_dw5_y + beta_28*t87 + beta_29*t82
+        + beta_30*t86 - beta_25*rs_dv4_y - beta_27*t85 - beta_28*rs_dw4_y - beta_29*t83;
     const h8_real rs_N5_y = beta_24*rs_dv4_y + beta_26*t85 + beta_27*rs_dw5_x + beta_27*t86
         + beta_28*t83 - beta_28*t84 - beta_29*rs_dw4_y - beta_29*t87 - beta_30*t85;
-    const h8_real rs_N5_z = beta_24*rs_dv5_y - beta_25*rs_dv5_x - beta_26*t87 - beta_27*t82
-        + beta_27*t84 + beta_28*rs_dw5_x - beta_28*t86 + beta_29*rs_dw5_y + beta_29*t85
+    const h8_real rs_N5_z = beta_24*rs_dv5_y + beta_27*t84 + beta_28*rs_dw5_x + beta_29*rs_dw5_y
+        + beta_29*t85 - beta_25*rs_dv5_x - beta_26*t87 - beta_27*t82 - beta_28*t86
         - beta_30*rs_dw4_y;
-    const h8_real rs_f4_x = cos_fd_theta[4]*rs_F5_x + rs_F4_x - rs_F5_y*sin_fd_theta[4];
+    const h8_real rs_f4_x = rs_F4_x + cos_fd_theta[4]*rs_F5_x - rs_F5_y*sin_fd_theta[4];
     const h8_real rs_f4_y = rs_F4_y - rs_F5_z;
-    const h8_real rs_f4_z = cos_fd_theta[4]*rs_F5_y + rs_F4_z + rs_F5_x*sin_fd_theta[4];
-    const h8_real rs_n4_x = cos_fd_theta[4]*rs_N5_x + rs_N4_x - rs_N5_y*sin_fd_theta[4];
+    const h8_real rs_f4_z = rs_F4_z + cos_fd_theta[4]*rs_F5_y + rs_F5_x*sin_fd_theta[4];
+    const h8_real rs_n4_x = rs_N4_x + cos_fd_theta[4]*rs_N5_x - rs_N5_y*sin_fd_theta[4];
     const h8_real rs_n4_y = rs_N4_y - rs_N5_z;
-    const h8_real rs_n4_z = cos_fd_theta[4]*rs_N5_y + rs_N4_z + rs_N5_x*sin_fd_theta[4];
+    const h8_real rs_n4_z = rs_N4_z + cos_fd_theta[4]*rs_N5_y + rs_N5_x*sin_fd_theta[4];
     const h8_real t88 = cos_fd_theta[3]*rs_f4_x;
     const h8_real t89 = rs_f4_y*sin_fd_theta[3];
     const h8_real rs_f3_x = rs_F3_x + t88 - t89;
@@ -10262,18 +10264,18 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real t90 = cos_fd_theta[3]*rs_f4_y;
     const h8_real t91 = rs_f4_x*sin_fd_theta[3];
     const h8_real rs_f3_z = rs_F3_z + t90 + t91;
-    const h8_real rs_n3_x = cos_fd_theta[3]*rs_n4_x + rs_N3_x - rs_n4_y*sin_fd_theta[3]
-        - H8_R(0.37)*t90 - H8_R(0.37)*t91;
+    const h8_real rs_n3_x = rs_N3_x - H8_R(0.37)*t90 - H8_R(0.37)*t91 + cos_fd_theta[3]*rs_n4_x
+        - rs_n4_y*sin_fd_theta[3];
     const h8_real rs_n3_y = rs_N3_y - rs_n4_z;
-    const h8_real rs_n3_z = cos_fd_theta[3]*rs_n4_y + rs_N3_z + rs_n4_x*sin_fd_theta[3]
-        + (H8_R(0.37))*t88 - H8_R(0.37)*t89;
+    const h8_real rs_n3_z = rs_N3_z - H8_R(0.37)*t89 + (H8_R(0.37))*t88 + cos_fd_theta[3]*rs_n4_y
+        + rs_n4_x*sin_fd_theta[3];
     const h8_real t92 = cos_fd_theta[2]*rs_f3_y;
     const h8_real t93 = rs_f3_x*sin_fd_theta[2];
-    const h8_real rs_n2_x = cos_fd_theta[2]*rs_n3_x + rs_N2_x - rs_n3_y*sin_fd_theta[2];
-    const h8_real rs_n2_y = cos_fd_theta[2]*rs_n3_y + rs_N2_y - H8_R(0.31)*rs_f3_z
+    const h8_real rs_n2_x = rs_N2_x + cos_fd_theta[2]*rs_n3_x - rs_n3_y*sin_fd_theta[2];
+    const h8_real rs_n2_y = rs_N2_y - H8_R(0.31)*rs_f3_z + cos_fd_theta[2]*rs_n3_y
         + rs_n3_x*sin_fd_theta[2];
     const h8_real rs_n2_z = rs_N2_z + rs_n3_z + (H8_R(0.31))*t92 + (H8_R(0.31))*t93;
-    const h8_real rs_n1_z = cos_fd_theta[1]*rs_n2_y + rs_N1_z + rs_n2_x*sin_fd_theta[1];
+    const h8_real rs_n1_z = rs_N1_z + cos_fd_theta[1]*rs_n2_y + rs_n2_x*sin_fd_theta[1];
     const h8_real ch_l00_arg = cr_Jc1_22;
     if (!(ch_l00_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
     const h8_real ch_l00 = (ch_l00_arg > H8_R(0.0)) ? H8_SQRT(ch_l00_arg) : H8_R(0.0);
@@ -10283,7 +10285,7 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real ch_l20 = ch_inv_l00*cr_n1_3_z;
     const h8_real ch_l30 = ch_inv_l00*cr_n1_4_z;
     const h8_real ch_l40 = ch_inv_l00*cr_n1_5_z;
-    const h8_real ch_l11_arg = -(ch_l10*ch_l10) + cr_Jc2_22;
+    const h8_real ch_l11_arg = cr_Jc2_22 - (ch_l10*ch_l10);
     if (!(ch_l11_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
     const h8_real ch_l11 = (ch_l11_arg > H8_R(0.0)) ? H8_SQRT(ch_l11_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l11) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
@@ -10292,7 +10294,7 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real ch_l21 = ch_inv_l11*cr_n2_3_z - ch_l20*t94;
     const h8_real ch_l31 = ch_inv_l11*cr_n2_4_z - ch_l30*t94;
     const h8_real ch_l41 = ch_inv_l11*cr_n2_5_z - ch_l40*t94;
-    const h8_real ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + cr_Jc3_22;
+    const h8_real ch_l22_arg = cr_Jc3_22 - (ch_l20*ch_l20) - (ch_l21*ch_l21);
     if (!(ch_l22_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
     const h8_real ch_l22 = (ch_l22_arg > H8_R(0.0)) ? H8_SQRT(ch_l22_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l22) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
@@ -10301,7 +10303,7 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real t96 = ch_inv_l22*ch_l21;
     const h8_real ch_l32 = ch_inv_l22*cr_n3_4_z - ch_l30*t95 - ch_l31*t96;
     const h8_real ch_l42 = ch_inv_l22*cr_n3_5_z - ch_l40*t95 - ch_l41*t96;
-    const h8_real ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc4_22;
+    const h8_real ch_l33_arg = cr_Jc4_22 - (ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32);
     if (!(ch_l33_arg >= -H8_SQRT_TOL*(H8_R(4.38066)))) return H8_E_SINGULAR;
     const h8_real ch_l33 = (ch_l33_arg > H8_R(0.0)) ? H8_SQRT(ch_l33_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l33) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
@@ -10316,20 +10318,19 @@ int h8_serial_forward_dynamics_beta(const h8_real theta[5], const h8_real dtheta
     const h8_real ch_l44 = (ch_l44_arg > H8_R(0.0)) ? H8_SQRT(ch_l44_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l44) > H8_TINY*(H8_R(2.093002627805326)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l44 = (H8_R(1.0)/(ch_l44));
-    const h8_real ch_y0 = -ch_inv_l00*rs_n1_z + ch_inv_l00*tau_0;
-    const h8_real ch_y1 = -ch_inv_l11*rs_n2_z + ch_inv_l11*tau_1 - ch_y0*t94;
-    const h8_real ch_y2 = -ch_inv_l22*rs_n3_z + ch_inv_l22*tau_2 - ch_y0*t95 - ch_y1*t96;
-    const h8_real ch_y3 = -ch_inv_l33*rs_n4_z + ch_inv_l33*tau_3 - ch_y0*t97 - ch_y1*t98
-        - ch_y2*t99;
-    const h8_real ch_y4 = -ch_inv_l44*ch_l40*ch_y0 - ch_inv_l44*ch_l41*ch_y1
-        - ch_inv_l44*ch_l42*ch_y2 - ch_inv_l44*ch_l43*ch_y3 - ch_inv_l44*rs_N5_z + ch_inv_l44*tau_4;
+    const h8_real ch_y0 = ch_inv_l00*tau_0 - ch_inv_l00*rs_n1_z;
+    const h8_real ch_y1 = ch_inv_l11*tau_1 - ch_inv_l11*rs_n2_z - ch_y0*t94;
+    const h8_real ch_y2 = ch_inv_l22*tau_2 - ch_inv_l22*rs_n3_z - ch_y0*t95 - ch_y1*t96;
+    const h8_real ch_y3 = ch_inv_l33*tau_3 - ch_inv_l33*rs_n4_z - ch_y0*t97 - ch_y1*t98 - ch_y2*t99;
+    const h8_real ch_y4 = ch_inv_l44*tau_4 - ch_inv_l44*rs_N5_z - ch_inv_l44*ch_l40*ch_y0
+        - ch_inv_l44*ch_l41*ch_y1 - ch_inv_l44*ch_l42*ch_y2 - ch_inv_l44*ch_l43*ch_y3;
     const h8_real ch_x4 = ch_inv_l44*ch_y4;
-    const h8_real ch_x3 = -ch_inv_l33*ch_l43*ch_x4 + ch_inv_l33*ch_y3;
-    const h8_real ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 + ch_inv_l22*ch_y2;
-    const h8_real ch_x1 = -ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
-        - ch_inv_l11*ch_l41*ch_x4 + ch_inv_l11*ch_y1;
-    const h8_real ch_x0 = -ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
-        - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4 + ch_inv_l00*ch_y0;
+    const h8_real ch_x3 = ch_inv_l33*ch_y3 - ch_inv_l33*ch_l43*ch_x4;
+    const h8_real ch_x2 = ch_inv_l22*ch_y2 - ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4;
+    const h8_real ch_x1 = ch_inv_l11*ch_y1 - ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
+        - ch_inv_l11*ch_l41*ch_x4;
+    const h8_real ch_x0 = ch_inv_l00*ch_y0 - ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
+        - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4;
     const h8_real out_ddtheta_0 = ch_x0;
     const h8_real out_ddtheta_1 = ch_x1;
     const h8_real out_ddtheta_2 = ch_x2;
@@ -10416,15 +10417,15 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real beta_33 = beta[33];
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, q, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -10434,43 +10435,43 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = (H8_R(0.18))*cos_phi[1];
     const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t9 = cos_phi[1]*platform_x;
     const h8_real t10 = H8_R(2.0)*sin_phi[1];
     const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t12 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10;
     const h8_real t13 = (H8_R(0.18))*cos_phi[2];
     const h8_real t14 = cos_phi[2]*platform_x;
     const h8_real t15 = H8_R(2.0)*sin_phi[2];
     const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15;
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -10480,26 +10481,25 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real t23 = H8_R(4.0)*platform_y;
     const h8_real t24 = sin_phi[0]*t23;
     const h8_real t25 = sin_phi[1]*t23;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t20
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t24 - cos_phi[2]*t25 - sin_phi[0]*t18
+        - sin_phi[0]*t19 - sin_phi[1]*t17 - sin_phi[1]*t19 - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(8.0)*platform_y*t22 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t22
+        - H8_R(6.928203230275509)*sin_phi[0]*t14 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - cos_phi[0]*sin_phi[2]*t21 - cos_phi[2]*sin_phi[0]*t21
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
-        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
-        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t26 = sin_phi[2]*t23;
@@ -10508,11 +10508,11 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t31 = platform_z*t30;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
-        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
-        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t27 + sin_phi[2]*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi[0]*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi[0]*t30));
     const h8_real t32 = (H8_R(0.18))*sin_phi[1];
     const h8_real t33 = (H8_R(0.18))*sin_phi[2];
     const h8_real t34 = H8_R(2.0)*platform_z;
@@ -10522,53 +10522,54 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
     const h8_real t39 = H8_R(4.0)*cos_phi[0];
     const h8_real t40 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t41 = t40 + H8_R(4.0)*t20 - H8_R(0.54)*platform_z - platform_z*t39;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38
+        - cos_phi[2]*t10 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t38 + t41 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t39)
+        + closure_3*(t35 + t37 - t41 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t39));
     const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t43 = H8_R(2.0)*platform_y;
     const h8_real t44 = cos_phi[2]*t43;
     const h8_real t45 = H8_R(3.4641016151377544)*t14;
-    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
-    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
-        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
-        - t48 + H8_R(0.02805922308261581)));
+    const h8_real t46 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t47 = (H8_R(0.54))*platform_y + cos_phi[0]*t23;
+    const h8_real t48 = H8_R(3.4641016151377544)*t9 + cos_phi[1]*t43;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t30) + closure_2*(t44 + t46 + t47 - t42 - t45
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t27)
+        + closure_3*(H8_R(0.02805922308261581) - t42 - t47 - t48
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t49 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t49;
     const h8_real t50 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t50;
-    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t50 - t3;
+    const h8_real t51 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t51;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
-    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t11 + H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp12 = t50 - t10;
     const h8_real pm_jp20 = cos_phi[2] + t51;
-    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t15 + t50;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
-    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
-    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t16 + t49;
+    const h8_real pm_jp22 = t50 - t15;
+    const h8_real pm_jphi0 = -t40 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t32 - cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t33 - cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t52 = pm_jp11*pm_jp22;
     const h8_real t53 = pm_jp01*pm_jp12;
     const h8_real t54 = pm_jp02*pm_jp21;
     const h8_real t55 = pm_jp12*pm_jp21;
     const h8_real t56 = pm_jp01*pm_jp22;
     const h8_real t57 = pm_jp02*pm_jp11;
-    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+    const h8_real pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56
         - pm_jp20*t57;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
@@ -10578,71 +10579,71 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real t61 = dq_1*t60;
     const h8_real t62 = pm_inv_det_jp*pm_jphi2;
     const h8_real t63 = dq_2*t62;
-    const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        - t52*t59 - t53*t63 - t54*t61;
+    const h8_real pm_dp0 = -t52*t59 - t53*t63 - t54*t61
+        + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t64 = pm_jp10*pm_jp22;
     const h8_real t65 = pm_jp02*pm_jp20;
     const h8_real t66 = pm_jp00*pm_jp12;
     const h8_real t67 = pm_jp12*pm_jp20;
     const h8_real t68 = pm_jp00*pm_jp22;
     const h8_real t69 = pm_jp02*pm_jp10;
-    const h8_real pm_dp1 = t59*t64 - t59*t67 + t61*t65 - t61*t68 + t63*t66 - t63*t69;
+    const h8_real pm_dp1 = t59*t64 + t61*t65 + t63*t66 - t59*t67 - t61*t68 - t63*t69;
     const h8_real t70 = pm_jp10*pm_jp21;
     const h8_real t71 = pm_jp01*pm_jp20;
     const h8_real t72 = pm_jp00*pm_jp11;
-    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-        - t59*t70 - t61*t71 - t63*t72;
+    const h8_real pm_dp2 = -t59*t70 - t61*t71 - t63*t72
+        + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real t73 = (dq_0*dq_0);
     const h8_real t74 = (pm_dp0*pm_dp0);
     const h8_real t75 = (pm_dp1*pm_dp1);
     const h8_real t76 = (pm_dp2*pm_dp2);
     const h8_real t77 = H8_R(2.0)*t74 + H8_R(2.0)*t75 + H8_R(2.0)*t76;
-    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t73 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
-        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77;
+    const h8_real pm_vp0 = t77 - H8_R(0.18)*cos_phi[0]*t73 + platform_x_refined*t2*t73
+        + platform_z_refined*t3*t73 - dq_0*pm_dp2*t39 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0];
     const h8_real t78 = (dq_1*dq_1);
     const h8_real t79 = H8_R(4.0)*pm_dp2;
     const h8_real t80 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t79 - cos_phi[1]*platform_x_refined*t78
-        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t80 + platform_y_refined*t11*t78 + sin_phi[1]*t50*t78
-        - t7*t78 + t77;
+    const h8_real pm_vp1 = t77 - t7*t78 + dq_1*sin_phi[1]*t80 + platform_y_refined*t11*t78
+        + sin_phi[1]*t50*t78 - cos_phi[1]*dq_1*t79 - cos_phi[1]*platform_x_refined*t78
+        - dq_1*pm_dp0*t10;
     const h8_real t81 = (dq_2*dq_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t79 - cos_phi[2]*platform_x_refined*t81
-        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t80 - platform_y_refined*t16*t81
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t81 - t13*t81 + H8_R(2.0)*t74 + H8_R(2.0)*t75
-        + H8_R(2.0)*t76;
+    const h8_real pm_vp2 = H8_R(2.0)*t74 + H8_R(2.0)*t75 + H8_R(2.0)*t76 - t13*t81
+        - cos_phi[2]*dq_2*t79 - cos_phi[2]*platform_x_refined*t81 - dq_2*pm_dp0*t15
+        - dq_2*sin_phi[2]*t80 - platform_y_refined*t16*t81
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t81;
     const h8_real t82 = pm_inv_det_jp*pm_vp2;
     const h8_real t83 = pm_inv_det_jp*pm_vp1;
     const h8_real t84 = pm_inv_det_jp*pm_vp0;
     const h8_real t85 = ddq_0*t58;
     const h8_real t86 = ddq_1*t60;
     const h8_real t87 = ddq_2*t62;
-    const h8_real pm_ddp0 = ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+    const h8_real pm_ddp0 = -t52*t84 - t52*t85 - t53*t82 - t53*t87 - t54*t83 - t54*t86
+        + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+        + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 + ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t84
-        - t52*t85 - t53*t82 - t53*t87 - t54*t83 - t54*t86;
+        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t88 = pm_jp00*t82;
     const h8_real t89 = pm_jp20*t83;
     const h8_real t90 = pm_jp10*t84;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89
-        - pm_jp12*pm_jp20*t84 + pm_jp12*t88 + pm_jp22*t90 + t64*t85 + t65*t86 + t66*t87 - t67*t85
-        - t68*t86 - t69*t87;
-    const h8_real pm_ddp2 = ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    const h8_real pm_ddp1 = pm_jp02*t89 + pm_jp12*t88 + pm_jp22*t90 + t64*t85 + t65*t86 + t66*t87
+        - t67*t85 - t68*t86 - t69*t87 - pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82
+        - pm_jp12*pm_jp20*t84;
+    const h8_real pm_ddp2 = -pm_jp01*t89 - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87
+        + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 + ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89
-        - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87;
+        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     h8_real cos_rs_theta[5], sin_rs_theta[5];
     h8_sincos_n(5, q + 3, cos_rs_theta, sin_rs_theta);
-    const h8_real rs_dv0_z = pm_ddp2 + H8_R(9.81);
+    const h8_real rs_dv0_z = H8_R(9.81) + pm_ddp2;
     const h8_real rs_dv1_x = cos_rs_theta[0]*pm_ddp0 + pm_ddp1*sin_rs_theta[0];
     const h8_real rs_dv1_y = cos_rs_theta[0]*pm_ddp1 - pm_ddp0*sin_rs_theta[0];
     const h8_real t91 = (dq_3*dq_3);
     const h8_real rs_F1_x = -beta_3*t91 - beta_4*ddq_3;
     const h8_real rs_F1_y = beta_3*ddq_3 - beta_4*t91;
-    const h8_real rs_N1_z = beta_3*rs_dv1_y - beta_4*rs_dv1_x + beta_5*ddq_3;
+    const h8_real rs_N1_z = beta_3*rs_dv1_y + beta_5*ddq_3 - beta_4*rs_dv1_x;
     const h8_real rs_dv2_x = cos_rs_theta[1]*rs_dv1_x + rs_dv0_z*sin_rs_theta[1];
     const h8_real rs_dv2_y = cos_rs_theta[1]*rs_dv0_z - rs_dv1_x*sin_rs_theta[1];
     const h8_real t92 = dq_3*sin_rs_theta[1];
@@ -10659,29 +10660,29 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real rs_F2_y = beta_6*ddq_4 + beta_6*t96 - beta_7*t94 - beta_7*t97;
     const h8_real t98 = dq_4*rs_w2_x;
     const h8_real t99 = dq_4*rs_w2_y;
-    const h8_real rs_F2_z = -beta_6*rs_dw2_y + beta_6*t98 + beta_7*rs_dw2_x + beta_7*t99;
-    const h8_real rs_N2_x = beta_10*ddq_4 + beta_10*t96 - beta_11*t94 + beta_11*t95 + beta_12*t99
-        - beta_7*rs_dv1_y + beta_8*rs_dw2_x + beta_9*rs_dw2_y - beta_9*t98;
-    const h8_real rs_N2_y = beta_10*t94 - beta_10*t97 + beta_11*ddq_4 - beta_11*t96 - beta_12*t98
-        + beta_6*rs_dv1_y + beta_8*t98 + beta_9*rs_dw2_x + beta_9*t99;
-    const h8_real rs_N2_z = beta_10*rs_dw2_x - beta_10*t99 + beta_11*rs_dw2_y + beta_11*t98
-        + beta_12*ddq_4 + beta_6*rs_dv2_y - beta_7*rs_dv2_x - beta_8*t96 - beta_9*t95 + beta_9*t97;
+    const h8_real rs_F2_z = beta_6*t98 + beta_7*rs_dw2_x + beta_7*t99 - beta_6*rs_dw2_y;
+    const h8_real rs_N2_x = beta_10*ddq_4 + beta_10*t96 + beta_11*t95 + beta_12*t99
+        + beta_8*rs_dw2_x + beta_9*rs_dw2_y - beta_11*t94 - beta_7*rs_dv1_y - beta_9*t98;
+    const h8_real rs_N2_y = beta_10*t94 + beta_11*ddq_4 + beta_6*rs_dv1_y + beta_8*t98
+        + beta_9*rs_dw2_x + beta_9*t99 - beta_10*t97 - beta_11*t96 - beta_12*t98;
+    const h8_real rs_N2_z = beta_10*rs_dw2_x + beta_11*rs_dw2_y + beta_11*t98 + beta_12*ddq_4
+        + beta_6*rs_dv2_y + beta_9*t97 - beta_10*t99 - beta_7*rs_dv2_x - beta_8*t96 - beta_9*t95;
     const h8_real t100 = (H8_R(0.31))*sin_rs_theta[2];
     const h8_real t101 = rs_w2_y*sin_rs_theta[2];
     const h8_real t102 = (H8_R(0.31))*cos_rs_theta[2];
     const h8_real rs_dv3_x = cos_rs_theta[2]*rs_dv2_x + ddq_4*t100 + rs_dv2_y*sin_rs_theta[2]
-        + (H8_R(0.31))*rs_w2_x*t101 - t102*t94 - t102*t95;
+        - t102*t94 - t102*t95 + (H8_R(0.31))*rs_w2_x*t101;
     const h8_real t103 = cos_rs_theta[2]*rs_w2_x;
-    const h8_real rs_dv3_y = cos_rs_theta[2]*rs_dv2_y + ddq_4*t102 - rs_dv2_x*sin_rs_theta[2]
-        + (H8_R(0.31))*rs_w2_y*t103 + t100*t94 + t100*t95;
-    const h8_real rs_dv3_z = (H8_R(0.31))*dq_4*rs_w2_x - rs_dv1_y - H8_R(0.31)*rs_dw2_y;
+    const h8_real rs_dv3_y = cos_rs_theta[2]*rs_dv2_y + ddq_4*t102 + t100*t94 + t100*t95
+        - rs_dv2_x*sin_rs_theta[2] + (H8_R(0.31))*rs_w2_y*t103;
+    const h8_real rs_dv3_z = -rs_dv1_y - H8_R(0.31)*rs_dw2_y + (H8_R(0.31))*dq_4*rs_w2_x;
     const h8_real rs_w3_x = t101 + t103;
     const h8_real t104 = cos_rs_theta[2]*rs_w2_y;
     const h8_real t105 = rs_w2_x*sin_rs_theta[2];
     const h8_real rs_w3_y = t104 - t105;
     const h8_real rs_w3_z = dq_4 + dq_5;
-    const h8_real rs_dw3_x = cos_rs_theta[2]*rs_dw2_x + dq_5*t104 - dq_5*t105
-        + rs_dw2_y*sin_rs_theta[2];
+    const h8_real rs_dw3_x = cos_rs_theta[2]*rs_dw2_x + dq_5*t104 + rs_dw2_y*sin_rs_theta[2]
+        - dq_5*t105;
     const h8_real rs_dw3_y = cos_rs_theta[2]*rs_dw2_y - dq_5*t101 - dq_5*t103
         - rs_dw2_x*sin_rs_theta[2];
     const h8_real rs_dw3_z = ddq_4 + ddq_5;
@@ -10694,33 +10695,33 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real rs_F3_y = beta_13*rs_dw3_z + beta_13*t108 - beta_14*t107 - beta_14*t109;
     const h8_real t110 = rs_w3_x*rs_w3_z;
     const h8_real t111 = rs_w3_y*rs_w3_z;
-    const h8_real rs_F3_z = -beta_13*rs_dw3_y + beta_13*t110 + beta_14*rs_dw3_x + beta_14*t111;
-    const h8_real rs_N3_x = beta_14*rs_dv3_z + beta_15*rs_dw3_x + beta_16*rs_dw3_y - beta_16*t110
-        + beta_17*rs_dw3_z + beta_17*t108 + beta_18*t106 - beta_18*t107 + beta_19*t111;
-    const h8_real rs_N3_y = -beta_13*rs_dv3_z + beta_15*t110 + beta_16*rs_dw3_x + beta_16*t111
-        + beta_17*t107 - beta_17*t109 + beta_18*rs_dw3_z - beta_18*t108 - beta_19*t110;
-    const h8_real rs_N3_z = beta_13*rs_dv3_y - beta_14*rs_dv3_x - beta_15*t108 - beta_16*t106
-        + beta_16*t109 + beta_17*rs_dw3_x - beta_17*t111 + beta_18*rs_dw3_y + beta_18*t110
-        + beta_19*rs_dw3_z;
+    const h8_real rs_F3_z = beta_13*t110 + beta_14*rs_dw3_x + beta_14*t111 - beta_13*rs_dw3_y;
+    const h8_real rs_N3_x = beta_14*rs_dv3_z + beta_15*rs_dw3_x + beta_16*rs_dw3_y
+        + beta_17*rs_dw3_z + beta_17*t108 + beta_18*t106 + beta_19*t111 - beta_16*t110
+        - beta_18*t107;
+    const h8_real rs_N3_y = beta_15*t110 + beta_16*rs_dw3_x + beta_16*t111 + beta_17*t107
+        + beta_18*rs_dw3_z - beta_13*rs_dv3_z - beta_17*t109 - beta_18*t108 - beta_19*t110;
+    const h8_real rs_N3_z = beta_13*rs_dv3_y + beta_16*t109 + beta_17*rs_dw3_x + beta_18*rs_dw3_y
+        + beta_18*t110 + beta_19*rs_dw3_z - beta_14*rs_dv3_x - beta_15*t108 - beta_16*t106
+        - beta_17*t111;
     const h8_real t112 = rs_dw3_x*sin_rs_theta[3];
     const h8_real t113 = cos_rs_theta[3]*rs_w3_x;
     const h8_real t114 = (H8_R(0.37))*rs_w3_y;
     const h8_real t115 = rs_w3_z*sin_rs_theta[3];
-    const h8_real rs_dv4_x = cos_rs_theta[3]*rs_dv3_x + (H8_R(0.37))*cos_rs_theta[3]*rs_dw3_z
-        + rs_dv3_z*sin_rs_theta[3] - H8_R(0.37)*t112 - t113*t114 - t114*t115;
+    const h8_real rs_dv4_x = -H8_R(0.37)*t112 + cos_rs_theta[3]*rs_dv3_x + rs_dv3_z*sin_rs_theta[3]
+        - t113*t114 - t114*t115 + (H8_R(0.37))*cos_rs_theta[3]*rs_dw3_z;
     const h8_real t116 = cos_rs_theta[3]*rs_dw3_x;
     const h8_real t117 = rs_dw3_z*sin_rs_theta[3];
     const h8_real t118 = cos_rs_theta[3]*rs_w3_z;
-    const h8_real rs_dv4_y = cos_rs_theta[3]*rs_dv3_z - rs_dv3_x*sin_rs_theta[3]
-        + (H8_R(0.37))*rs_w3_x*rs_w3_y*sin_rs_theta[3] - t114*t118 - H8_R(0.37)*t116
-        - H8_R(0.37)*t117;
+    const h8_real rs_dv4_y = -H8_R(0.37)*t116 - H8_R(0.37)*t117 + cos_rs_theta[3]*rs_dv3_z
+        - rs_dv3_x*sin_rs_theta[3] - t114*t118 + (H8_R(0.37))*rs_w3_x*rs_w3_y*sin_rs_theta[3];
     const h8_real rs_dv4_z = -rs_dv3_y - H8_R(0.37)*t107 - H8_R(0.37)*t109;
     const h8_real rs_w4_x = t113 + t115;
     const h8_real t119 = rs_w3_x*sin_rs_theta[3];
     const h8_real rs_w4_y = t118 - t119;
     const h8_real rs_w4_z = dq_6 - rs_w3_y;
-    const h8_real rs_dw4_x = dq_6*t118 - dq_6*t119 + t116 + t117;
-    const h8_real rs_dw4_y = cos_rs_theta[3]*rs_dw3_z - dq_6*t113 - dq_6*t115 - t112;
+    const h8_real rs_dw4_x = t116 + t117 + dq_6*t118 - dq_6*t119;
+    const h8_real rs_dw4_y = -t112 + cos_rs_theta[3]*rs_dw3_z - dq_6*t113 - dq_6*t115;
     const h8_real rs_dw4_z = ddq_6 - rs_dw3_y;
     const h8_real t120 = (rs_w4_y*rs_w4_y);
     const h8_real t121 = (rs_w4_z*rs_w4_z);
@@ -10731,14 +10732,15 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real rs_F4_y = beta_20*rs_dw4_z + beta_20*t122 - beta_21*t121 - beta_21*t123;
     const h8_real t124 = rs_w4_x*rs_w4_z;
     const h8_real t125 = rs_w4_y*rs_w4_z;
-    const h8_real rs_F4_z = -beta_20*rs_dw4_y + beta_20*t124 + beta_21*rs_dw4_x + beta_21*t125;
-    const h8_real rs_N4_x = beta_21*rs_dv4_z + beta_22*rs_dw4_x + beta_23*rs_dw4_y - beta_23*t124
-        + beta_24*rs_dw4_z + beta_24*t122 + beta_25*t120 - beta_25*t121 + beta_26*t125;
-    const h8_real rs_N4_y = -beta_20*rs_dv4_z + beta_22*t124 + beta_23*rs_dw4_x + beta_23*t125
-        + beta_24*t121 - beta_24*t123 + beta_25*rs_dw4_z - beta_25*t122 - beta_26*t124;
-    const h8_real rs_N4_z = beta_20*rs_dv4_y - beta_21*rs_dv4_x - beta_22*t122 - beta_23*t120
-        + beta_23*t123 + beta_24*rs_dw4_x - beta_24*t125 + beta_25*rs_dw4_y + beta_25*t124
-        + beta_26*rs_dw4_z;
+    const h8_real rs_F4_z = beta_20*t124 + beta_21*rs_dw4_x + beta_21*t125 - beta_20*rs_dw4_y;
+    const h8_real rs_N4_x = beta_21*rs_dv4_z + beta_22*rs_dw4_x + beta_23*rs_dw4_y
+        + beta_24*rs_dw4_z + beta_24*t122 + beta_25*t120 + beta_26*t125 - beta_23*t124
+        - beta_25*t121;
+    const h8_real rs_N4_y = beta_22*t124 + beta_23*rs_dw4_x + beta_23*t125 + beta_24*t121
+        + beta_25*rs_dw4_z - beta_20*rs_dv4_z - beta_24*t123 - beta_25*t122 - beta_26*t124;
+    const h8_real rs_N4_z = beta_20*rs_dv4_y + beta_23*t123 + beta_24*rs_dw4_x + beta_25*rs_dw4_y
+        + beta_25*t124 + beta_26*rs_dw4_z - beta_21*rs_dv4_x - beta_22*t122 - beta_23*t120
+        - beta_24*t125;
     const h8_real rs_dv5_x = cos_rs_theta[4]*rs_dv4_x + rs_dv4_z*sin_rs_theta[4];
     const h8_real rs_dv5_y = cos_rs_theta[4]*rs_dv4_z - rs_dv4_x*sin_rs_theta[4];
     const h8_real t126 = cos_rs_theta[4]*rs_w4_x;
@@ -10748,8 +10750,8 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real t129 = rs_w4_x*sin_rs_theta[4];
     const h8_real rs_w5_y = t128 - t129;
     const h8_real rs_w5_z = dq_7 - rs_w4_y;
-    const h8_real rs_dw5_x = cos_rs_theta[4]*rs_dw4_x + dq_7*t128 - dq_7*t129
-        + rs_dw4_z*sin_rs_theta[4];
+    const h8_real rs_dw5_x = cos_rs_theta[4]*rs_dw4_x + dq_7*t128 + rs_dw4_z*sin_rs_theta[4]
+        - dq_7*t129;
     const h8_real rs_dw5_y = cos_rs_theta[4]*rs_dw4_z - dq_7*t126 - dq_7*t127
         - rs_dw4_x*sin_rs_theta[4];
     const h8_real rs_dw5_z = ddq_7 - rs_dw4_y;
@@ -10762,20 +10764,20 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real rs_F5_y = beta_27*rs_dw5_z + beta_27*t132 - beta_28*t131 - beta_28*t133;
     const h8_real t134 = rs_w5_x*rs_w5_z;
     const h8_real t135 = rs_w5_y*rs_w5_z;
-    const h8_real rs_F5_z = -beta_27*rs_dw5_y + beta_27*t134 + beta_28*rs_dw5_x + beta_28*t135;
-    const h8_real rs_N5_x = -beta_28*rs_dv4_y + beta_29*rs_dw5_x + beta_30*rs_dw5_y - beta_30*t134
-        + beta_31*rs_dw5_z + beta_31*t132 + beta_32*t130 - beta_32*t131 + beta_33*t135;
+    const h8_real rs_F5_z = beta_27*t134 + beta_28*rs_dw5_x + beta_28*t135 - beta_27*rs_dw5_y;
+    const h8_real rs_N5_x = beta_29*rs_dw5_x + beta_30*rs_dw5_y + beta_31*rs_dw5_z + beta_31*t132
+        + beta_32*t130 + beta_33*t135 - beta_28*rs_dv4_y - beta_30*t134 - beta_32*t131;
     const h8_real rs_N5_y = beta_27*rs_dv4_y + beta_29*t134 + beta_30*rs_dw5_x + beta_30*t135
-        + beta_31*t131 - beta_31*t133 + beta_32*rs_dw5_z - beta_32*t132 - beta_33*t134;
-    const h8_real rs_N5_z = beta_27*rs_dv5_y - beta_28*rs_dv5_x - beta_29*t132 - beta_30*t130
-        + beta_30*t133 + beta_31*rs_dw5_x - beta_31*t135 + beta_32*rs_dw5_y + beta_32*t134
-        + beta_33*rs_dw5_z;
-    const h8_real rs_f4_x = cos_rs_theta[4]*rs_F5_x + rs_F4_x - rs_F5_y*sin_rs_theta[4];
+        + beta_31*t131 + beta_32*rs_dw5_z - beta_31*t133 - beta_32*t132 - beta_33*t134;
+    const h8_real rs_N5_z = beta_27*rs_dv5_y + beta_30*t133 + beta_31*rs_dw5_x + beta_32*rs_dw5_y
+        + beta_32*t134 + beta_33*rs_dw5_z - beta_28*rs_dv5_x - beta_29*t132 - beta_30*t130
+        - beta_31*t135;
+    const h8_real rs_f4_x = rs_F4_x + cos_rs_theta[4]*rs_F5_x - rs_F5_y*sin_rs_theta[4];
     const h8_real rs_f4_y = rs_F4_y - rs_F5_z;
-    const h8_real rs_f4_z = cos_rs_theta[4]*rs_F5_y + rs_F4_z + rs_F5_x*sin_rs_theta[4];
-    const h8_real rs_n4_x = cos_rs_theta[4]*rs_N5_x + rs_N4_x - rs_N5_y*sin_rs_theta[4];
+    const h8_real rs_f4_z = rs_F4_z + cos_rs_theta[4]*rs_F5_y + rs_F5_x*sin_rs_theta[4];
+    const h8_real rs_n4_x = rs_N4_x + cos_rs_theta[4]*rs_N5_x - rs_N5_y*sin_rs_theta[4];
     const h8_real rs_n4_y = rs_N4_y - rs_N5_z;
-    const h8_real rs_n4_z = cos_rs_theta[4]*rs_N5_y + rs_N4_z + rs_N5_x*sin_rs_theta[4];
+    const h8_real rs_n4_z = rs_N4_z + cos_rs_theta[4]*rs_N5_y + rs_N5_x*sin_rs_theta[4];
     const h8_real t136 = cos_rs_theta[3]*rs_f4_x;
     const h8_real t137 = rs_f4_y*sin_rs_theta[3];
     const h8_real rs_f3_x = rs_F3_x + t136 - t137;
@@ -10783,24 +10785,24 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real t138 = cos_rs_theta[3]*rs_f4_y;
     const h8_real t139 = rs_f4_x*sin_rs_theta[3];
     const h8_real rs_f3_z = rs_F3_z + t138 + t139;
-    const h8_real rs_n3_x = cos_rs_theta[3]*rs_n4_x + rs_N3_x - rs_n4_y*sin_rs_theta[3]
-        - H8_R(0.37)*t138 - H8_R(0.37)*t139;
+    const h8_real rs_n3_x = rs_N3_x - H8_R(0.37)*t138 - H8_R(0.37)*t139 + cos_rs_theta[3]*rs_n4_x
+        - rs_n4_y*sin_rs_theta[3];
     const h8_real rs_n3_y = rs_N3_y - rs_n4_z;
-    const h8_real rs_n3_z = cos_rs_theta[3]*rs_n4_y + rs_N3_z + rs_n4_x*sin_rs_theta[3]
-        + (H8_R(0.37))*t136 - H8_R(0.37)*t137;
-    const h8_real rs_f2_x = cos_rs_theta[2]*rs_f3_x + rs_F2_x - rs_f3_y*sin_rs_theta[2];
+    const h8_real rs_n3_z = rs_N3_z - H8_R(0.37)*t137 + (H8_R(0.37))*t136 + cos_rs_theta[3]*rs_n4_y
+        + rs_n4_x*sin_rs_theta[3];
+    const h8_real rs_f2_x = rs_F2_x + cos_rs_theta[2]*rs_f3_x - rs_f3_y*sin_rs_theta[2];
     const h8_real t140 = cos_rs_theta[2]*rs_f3_y;
     const h8_real t141 = rs_f3_x*sin_rs_theta[2];
     const h8_real rs_f2_y = rs_F2_y + t140 + t141;
     const h8_real rs_f2_z = rs_F2_z + rs_f3_z;
-    const h8_real rs_n2_x = cos_rs_theta[2]*rs_n3_x + rs_N2_x - rs_n3_y*sin_rs_theta[2];
-    const h8_real rs_n2_y = cos_rs_theta[2]*rs_n3_y + rs_N2_y - H8_R(0.31)*rs_f3_z
+    const h8_real rs_n2_x = rs_N2_x + cos_rs_theta[2]*rs_n3_x - rs_n3_y*sin_rs_theta[2];
+    const h8_real rs_n2_y = rs_N2_y - H8_R(0.31)*rs_f3_z + cos_rs_theta[2]*rs_n3_y
         + rs_n3_x*sin_rs_theta[2];
     const h8_real rs_n2_z = rs_N2_z + rs_n3_z + (H8_R(0.31))*t140 + (H8_R(0.31))*t141;
-    const h8_real rs_f1_x = cos_rs_theta[1]*rs_f2_x + rs_F1_x - rs_f2_y*sin_rs_theta[1];
+    const h8_real rs_f1_x = rs_F1_x + cos_rs_theta[1]*rs_f2_x - rs_f2_y*sin_rs_theta[1];
     const h8_real rs_f1_y = rs_F1_y - rs_f2_z;
     const h8_real rs_f1_z = cos_rs_theta[1]*rs_f2_y + rs_f2_x*sin_rs_theta[1];
-    const h8_real rs_n1_z = cos_rs_theta[1]*rs_n2_y + rs_N1_z + rs_n2_x*sin_rs_theta[1];
+    const h8_real rs_n1_z = rs_N1_z + cos_rs_theta[1]*rs_n2_y + rs_n2_x*sin_rs_theta[1];
     const h8_real t142 = (H8_R(4.905))*beta_1;
     const h8_real t143 = (H8_R(0.3333333333333333))*beta_1;
     const h8_real t144 = (H8_R(9.81))*beta_2;
@@ -10810,7 +10812,7 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real t145 = H8_R(3.0)*beta_2;
     const h8_real pid_lhs3 = beta_0*pm_ddp0 + pm_ddp0*t145;
     const h8_real pid_lhs4 = beta_0*pm_ddp1 + pm_ddp1*t145;
-    const h8_real pid_lhs5 = beta_0*pm_ddp2 + (H8_R(9.81))*beta_0 + (H8_R(29.43))*beta_2
+    const h8_real pid_lhs5 = (H8_R(9.81))*beta_0 + (H8_R(29.43))*beta_2 + beta_0*pm_ddp2
         + pm_ddp2*t145;
     const h8_real t146 = pid_lhs3*pm_inv_det_jp;
     const h8_real t147 = pid_lhs4*pm_inv_det_jp;
@@ -10824,28 +10826,30 @@ int h8_id_beta(const h8_real q[8], const h8_real dq[8], const h8_real ddq[8],
     const h8_real t155 = pm_inv_det_jp*sin_rs_theta[0];
     const h8_real t156 = rs_f1_x*t155;
     const h8_real t157 = rs_f1_y*t155;
-    const h8_real pid_lam0 = cos_rs_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rs_f1_x
+    const h8_real pid_lam0 = -pm_jp10*t148 - t146*t55 - t149*t150 - t150*t151 - t153*t64 - t154*t55
+        - t156*t64 - t157*t52 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22
+        + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21
+        + pm_inv_det_jp*pm_jp10*pm_jp21*rs_f1_z
+        + cos_rs_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rs_f1_x
         + cos_rs_theta[0]*pm_inv_det_jp*pm_jp12*pm_jp20*rs_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rs_f1_z
         + pm_inv_det_jp*pm_jp12*pm_jp20*rs_f1_x*sin_rs_theta[0]
-        + pm_inv_det_jp*pm_jp12*pm_jp21*rs_f1_y*sin_rs_theta[0] - pm_jp10*t148 - t146*t55
-        - t149*t150 - t150*t151 - t153*t64 - t154*t55 - t156*t64 - t157*t52;
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rs_f1_y*sin_rs_theta[0];
     const h8_real t158 = pm_jp00*pm_jp21;
-    const h8_real pid_lam1 = pm_jp00*t148 - pm_jp02*pm_jp20*t147 + t146*t54 - t146*t56 - t149*t158
-        + t149*t71 - t151*t158 + t151*t71 - t153*t65 + t153*t68 + t154*t54 - t154*t56 - t156*t65
-        + t156*t68 - t157*t54 + t157*t56;
+    const h8_real pid_lam1 = pm_jp00*t148 + t146*t54 + t149*t71 + t151*t71 + t153*t68 + t154*t54
+        + t156*t68 + t157*t56 - t146*t56 - t149*t158 - t151*t158 - t153*t65 - t154*t56 - t156*t65
+        - t157*t54 - pm_jp02*pm_jp20*t147;
     const h8_real t159 = pm_jp01*pm_jp10;
-    const h8_real pid_lam2 = cos_rs_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rs_f1_x
+    const h8_real pid_lam2 = -t146*t57 - t147*t66 - t149*t159 - t151*t159 - t153*t66 - t154*t57
+        - t156*t66 - t157*t53 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12
+        + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11
+        + pm_inv_det_jp*pm_jp00*pm_jp11*rs_f1_z
+        + cos_rs_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rs_f1_x
         + cos_rs_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp10*rs_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rs_f1_z
         + pm_inv_det_jp*pm_jp02*pm_jp10*rs_f1_x*sin_rs_theta[0]
-        + pm_inv_det_jp*pm_jp02*pm_jp11*rs_f1_y*sin_rs_theta[0] - t146*t57 - t147*t66 - t149*t159
-        - t151*t159 - t153*t66 - t154*t57 - t156*t66 - t157*t53;
-    const h8_real out_tau_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
-    const h8_real out_tau_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
-    const h8_real out_tau_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rs_f1_y*sin_rs_theta[0];
+    const h8_real out_tau_0 = pid_lhs0 - pid_lam0*pm_jphi0;
+    const h8_real out_tau_1 = pid_lhs1 - pid_lam1*pm_jphi1;
+    const h8_real out_tau_2 = pid_lhs2 - pid_lam2*pm_jphi2;
     const h8_real out_tau_3 = rs_n1_z;
     const h8_real out_tau_4 = rs_n2_z;
     const h8_real out_tau_5 = rs_n3_z;
@@ -10892,15 +10896,15 @@ int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8])
     const h8_real beta_28 = beta[28];
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, q, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -10910,43 +10914,43 @@ int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8])
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t8 = cos_phi[1]*platform_x;
     const h8_real t9 = H8_R(2.0)*sin_phi[1];
     const h8_real t10 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t11 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t10 - platform_z*t9 + t11 - t7
-        + t8;
+    const h8_real t11 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t11 + t8 - t7 + (H8_R(0.18))*cos_phi[1] - platform_y*t10
+        - platform_z*t9;
     const h8_real t12 = cos_phi[2]*platform_x;
     const h8_real t13 = H8_R(2.0)*sin_phi[2];
     const h8_real t14 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t14 - platform_z*t13 + t11 + t12
-        + t7;
+    const h8_real closure_3 = t11 + t12 + t7 + (H8_R(0.18))*cos_phi[2] + platform_y*t14
+        - platform_z*t13;
     const h8_real t15 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t16 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -10956,26 +10960,25 @@ int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8])
     const h8_real t21 = H8_R(4.0)*platform_y;
     const h8_real t22 = sin_phi[0]*t21;
     const h8_real t23 = sin_phi[1]*t21;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t18
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t22 - cos_phi[2]*t23 - sin_phi[0]*t16
+        - sin_phi[0]*t17 - sin_phi[1]*t15 - sin_phi[1]*t17 - sin_phi[2]*t15 - sin_phi[2]*t16
+        - H8_R(8.0)*platform_y*t20 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t20
+        - H8_R(6.928203230275509)*sin_phi[0]*t12 - H8_R(6.928203230275509)*sin_phi[0]*t8
+        - cos_phi[0]*sin_phi[2]*t19 - cos_phi[2]*sin_phi[0]*t19
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t19
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t22
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t19
-        - H8_R(6.928203230275509)*cos_phi[2]*t20 - cos_phi[2]*t23
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t20
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t12
-        - sin_phi[0]*t16 - sin_phi[0]*t17 - H8_R(6.928203230275509)*sin_phi[0]*t8
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t15 - sin_phi[1]*t17
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t15 - sin_phi[2]*t16
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t18;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t24 = sin_phi[2]*t21;
@@ -10984,11 +10987,11 @@ int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8])
     const h8_real t27 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t28 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t29 = platform_z*t28;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t25 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t28
-        + H8_R(0.3117691453623979)*sin_phi[2] + t23 - t24 - t26 - t29)
-        + closure_2*(-sin_phi[0]*t25 - t22 + t24 + t26 + t27)
-        + closure_3*(-sin_phi[0]*t28 + t22 - t23 + t27 + t29));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t23 - t24 - t26 - t29
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t25 + sin_phi[2]*t28)
+        + closure_2*(t24 + t26 + t27 - t22 - sin_phi[0]*t25)
+        + closure_3*(t22 + t27 + t29 - t23 - sin_phi[0]*t28));
     const h8_real t30 = (H8_R(0.18))*sin_phi[1];
     const h8_real t31 = (H8_R(0.18))*sin_phi[2];
     const h8_real t32 = H8_R(2.0)*platform_z;
@@ -10998,53 +11001,54 @@ int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8])
     const h8_real t36 = -cos_phi[2]*t32 - sin_phi[2]*t34;
     const h8_real t37 = H8_R(4.0)*cos_phi[0];
     const h8_real t38 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t39 = -platform_z*t37 - H8_R(0.54)*platform_z + H8_R(4.0)*t18 + t38;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t9 - t30 + t31 - t33 - t35 - t36)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t37 + (H8_R(0.36))*sin_phi[2] + t36 + t39)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t37 - H8_R(0.36)*sin_phi[1] + t33 + t35 - t39));
+    const h8_real t39 = t38 + H8_R(4.0)*t18 - H8_R(0.54)*platform_z - platform_z*t37;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t31 - t30 - t33 - t35 - t36
+        - cos_phi[2]*t9 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t36 + t39 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t37)
+        + closure_3*(t33 + t35 - t39 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t37));
     const h8_real t40 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t41 = H8_R(2.0)*platform_y;
     const h8_real t42 = cos_phi[2]*t41;
     const h8_real t43 = H8_R(3.4641016151377544)*t12;
-    const h8_real t44 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t45 = cos_phi[0]*t21 + (H8_R(0.54))*platform_y;
-    const h8_real t46 = cos_phi[1]*t41 + H8_R(3.4641016151377544)*t8;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t28 + H8_R(0.6235382907247958)*platform_x - t42 + t43 + t44 + t46)
-        + closure_2*(cos_phi[0]*t25 + H8_R(0.3117691453623979)*cos_phi[0] - t40 + t42 - t43 + t44
-        + t45) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t40 - t45
-        - t46 + H8_R(0.02805922308261581)));
+    const h8_real t44 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t45 = (H8_R(0.54))*platform_y + cos_phi[0]*t21;
+    const h8_real t46 = H8_R(3.4641016151377544)*t8 + cos_phi[1]*t41;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t43 + t44 + t46 - t42
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t28) + closure_2*(t42 + t44 + t45 - t40 - t43
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t25)
+        + closure_3*(H8_R(0.02805922308261581) - t40 - t45 - t46
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t47 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t47;
     const h8_real t48 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t48;
-    const h8_real t49 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t48 - t3;
+    const h8_real t49 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t49;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t10 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t10 + H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp12 = t48 - t9;
     const h8_real pm_jp20 = cos_phi[2] + t49;
-    const h8_real pm_jp21 = t14 + t47 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t13 + t48;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t38;
-    const h8_real pm_jphi1 = -cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t30;
-    const h8_real pm_jphi2 = -cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t31;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t14 + t47;
+    const h8_real pm_jp22 = t48 - t13;
+    const h8_real pm_jphi0 = -t38 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t30 - cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t31 - cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t50 = pm_jp00*pm_jp11;
     const h8_real t51 = pm_jp10*pm_jp21;
     const h8_real t52 = pm_jp00*pm_jp21;
     const h8_real t53 = pm_jp01*pm_jp10;
     const h8_real t54 = pm_jp11*pm_jp20;
-    const h8_real pm_det_jp = pm_jp01*pm_jp12*pm_jp20 + pm_jp02*t51 - pm_jp02*t54 - pm_jp12*t52
-        + pm_jp22*t50 - pm_jp22*t53;
+    const h8_real pm_det_jp = pm_jp02*t51 + pm_jp22*t50 - pm_jp02*t54 - pm_jp12*t52 - pm_jp22*t53
+        + pm_jp01*pm_jp12*pm_jp20;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     h8_real cos_rs_theta[4], sin_rs_theta[4];
@@ -11065,13 +11069,13 @@ int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8])
     const h8_real rs_N5_x = -beta_28*rs_dv4_y;
     const h8_real rs_N5_y = beta_27*rs_dv4_y;
     const h8_real rs_N5_z = beta_27*rs_dv5_y - beta_28*rs_dv5_x;
-    const h8_real rs_n4_x = cos_rs_theta[3]*rs_N5_x + rs_N4_x - rs_N5_y*sin_rs_theta[3];
+    const h8_real rs_n4_x = rs_N4_x + cos_rs_theta[3]*rs_N5_x - rs_N5_y*sin_rs_theta[3];
     const h8_real rs_n4_y = rs_N4_y - rs_N5_z;
-    const h8_real rs_n4_z = cos_rs_theta[3]*rs_N5_y + rs_N4_z + rs_N5_x*sin_rs_theta[3];
+    const h8_real rs_n4_z = rs_N4_z + cos_rs_theta[3]*rs_N5_y + rs_N5_x*sin_rs_theta[3];
     const h8_real rs_n3_x = cos_rs_theta[2]*rs_n4_x - rs_n4_y*sin_rs_theta[2];
-    const h8_real rs_n3_z = cos_rs_theta[2]*rs_n4_y + rs_N3_z + rs_n4_x*sin_rs_theta[2];
+    const h8_real rs_n3_z = rs_N3_z + cos_rs_theta[2]*rs_n4_y + rs_n4_x*sin_rs_theta[2];
     const h8_real rs_n2_x = cos_rs_theta[1]*rs_n3_x + rs_n4_z*sin_rs_theta[1];
-    const h8_real rs_n2_y = -cos_rs_theta[1]*rs_n4_z + rs_n3_x*sin_rs_theta[1];
+    const h8_real rs_n2_y = rs_n3_x*sin_rs_theta[1] - cos_rs_theta[1]*rs_n4_z;
     const h8_real rs_n2_z = rs_N2_z + rs_n3_z;
     const h8_real rs_n1_z = cos_rs_theta[0]*rs_n2_y + rs_n2_x*sin_rs_theta[0];
     const h8_real t55 = (H8_R(4.905))*beta_1;
@@ -11082,11 +11086,11 @@ int h8_gravity_beta(const h8_real q[8], const h8_real beta[34], h8_real g[8])
     const h8_real pid_lhs5 = (H8_R(9.81))*beta_0 + (H8_R(29.43))*beta_2;
     const h8_real t57 = pid_lhs5*pm_inv_det_jp;
     const h8_real pid_lam0 = t51*t57 - t54*t57;
-    const h8_real pid_lam1 = pid_lhs5*pm_inv_det_jp*pm_jp01*pm_jp20 - t52*t57;
+    const h8_real pid_lam1 = -t52*t57 + pid_lhs5*pm_inv_det_jp*pm_jp01*pm_jp20;
     const h8_real pid_lam2 = t50*t57 - t53*t57;
-    const h8_real out_g_0 = -pid_lam0*pm_jphi0 + pid_lhs0;
-    const h8_real out_g_1 = -pid_lam1*pm_jphi1 + pid_lhs1;
-    const h8_real out_g_2 = -pid_lam2*pm_jphi2 + pid_lhs2;
+    const h8_real out_g_0 = pid_lhs0 - pid_lam0*pm_jphi0;
+    const h8_real out_g_1 = pid_lhs1 - pid_lam1*pm_jphi1;
+    const h8_real out_g_2 = pid_lhs2 - pid_lam2*pm_jphi2;
     const h8_real out_g_3 = rs_n1_z;
     const h8_real out_g_4 = rs_n2_z;
     const h8_real out_g_5 = rs_n3_z;
@@ -11156,15 +11160,15 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real beta_33 = beta[33];
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, q, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -11174,43 +11178,43 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t8 = cos_phi[1]*platform_x;
     const h8_real t9 = H8_R(2.0)*sin_phi[1];
     const h8_real t10 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t11 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = (H8_R(0.18))*cos_phi[1] - platform_y*t10 - platform_z*t9 + t11 - t7
-        + t8;
+    const h8_real t11 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t11 + t8 - t7 + (H8_R(0.18))*cos_phi[1] - platform_y*t10
+        - platform_z*t9;
     const h8_real t12 = cos_phi[2]*platform_x;
     const h8_real t13 = H8_R(2.0)*sin_phi[2];
     const h8_real t14 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = (H8_R(0.18))*cos_phi[2] + platform_y*t14 - platform_z*t13 + t11 + t12
-        + t7;
+    const h8_real closure_3 = t11 + t12 + t7 + (H8_R(0.18))*cos_phi[2] + platform_y*t14
+        - platform_z*t13;
     const h8_real t15 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t16 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -11220,26 +11224,25 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real t21 = H8_R(4.0)*platform_y;
     const h8_real t22 = sin_phi[0]*t21;
     const h8_real t23 = sin_phi[1]*t21;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t18
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t22 - cos_phi[2]*t23 - sin_phi[0]*t16
+        - sin_phi[0]*t17 - sin_phi[1]*t15 - sin_phi[1]*t17 - sin_phi[2]*t15 - sin_phi[2]*t16
+        - H8_R(8.0)*platform_y*t20 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t20
+        - H8_R(6.928203230275509)*sin_phi[0]*t12 - H8_R(6.928203230275509)*sin_phi[0]*t8
+        - cos_phi[0]*sin_phi[2]*t19 - cos_phi[2]*sin_phi[0]*t19
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t19
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t22
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t19
-        - H8_R(6.928203230275509)*cos_phi[2]*t20 - cos_phi[2]*t23
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t20
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t12
-        - sin_phi[0]*t16 - sin_phi[0]*t17 - H8_R(6.928203230275509)*sin_phi[0]*t8
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t15 - sin_phi[1]*t17
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t15 - sin_phi[2]*t16
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t18;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t24 = sin_phi[2]*t21;
@@ -11248,11 +11251,11 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real t27 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t28 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t29 = platform_z*t28;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t25 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t28
-        + H8_R(0.3117691453623979)*sin_phi[2] + t23 - t24 - t26 - t29)
-        + closure_2*(-sin_phi[0]*t25 - t22 + t24 + t26 + t27)
-        + closure_3*(-sin_phi[0]*t28 + t22 - t23 + t27 + t29));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t23 - t24 - t26 - t29
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t25 + sin_phi[2]*t28)
+        + closure_2*(t24 + t26 + t27 - t22 - sin_phi[0]*t25)
+        + closure_3*(t22 + t27 + t29 - t23 - sin_phi[0]*t28));
     const h8_real t30 = (H8_R(0.18))*sin_phi[1];
     const h8_real t31 = (H8_R(0.18))*sin_phi[2];
     const h8_real t32 = H8_R(2.0)*platform_z;
@@ -11262,52 +11265,53 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real t36 = -cos_phi[2]*t32 - sin_phi[2]*t34;
     const h8_real t37 = H8_R(4.0)*cos_phi[0];
     const h8_real t38 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t39 = -platform_z*t37 - H8_R(0.54)*platform_z + H8_R(4.0)*t18 + t38;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t9 - t30 + t31 - t33 - t35 - t36)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t37 + (H8_R(0.36))*sin_phi[2] + t36 + t39)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t37 - H8_R(0.36)*sin_phi[1] + t33 + t35 - t39));
+    const h8_real t39 = t38 + H8_R(4.0)*t18 - H8_R(0.54)*platform_z - platform_z*t37;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t31 - t30 - t33 - t35 - t36
+        - cos_phi[2]*t9 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t36 + t39 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t37)
+        + closure_3*(t33 + t35 - t39 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t37));
     const h8_real t40 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t41 = H8_R(2.0)*platform_y;
     const h8_real t42 = cos_phi[2]*t41;
     const h8_real t43 = H8_R(3.4641016151377544)*t12;
-    const h8_real t44 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t45 = cos_phi[0]*t21 + (H8_R(0.54))*platform_y;
-    const h8_real t46 = cos_phi[1]*t41 + H8_R(3.4641016151377544)*t8;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t28 + H8_R(0.6235382907247958)*platform_x - t42 + t43 + t44 + t46)
-        + closure_2*(cos_phi[0]*t25 + H8_R(0.3117691453623979)*cos_phi[0] - t40 + t42 - t43 + t44
-        + t45) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t40 - t45
-        - t46 + H8_R(0.02805922308261581)));
+    const h8_real t44 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t45 = (H8_R(0.54))*platform_y + cos_phi[0]*t21;
+    const h8_real t46 = H8_R(3.4641016151377544)*t8 + cos_phi[1]*t41;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t43 + t44 + t46 - t42
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t28) + closure_2*(t42 + t44 + t45 - t40 - t43
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t25)
+        + closure_3*(H8_R(0.02805922308261581) - t40 - t45 - t46
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t47 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t47;
     const h8_real t48 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t48;
-    const h8_real t49 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t48 - t3;
+    const h8_real t49 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t49;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t10 + H8_R(-0.15588457268119896);
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t10 + H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp12 = t48 - t9;
     const h8_real pm_jp20 = cos_phi[2] + t49;
-    const h8_real pm_jp21 = t14 + t47 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t13 + t48;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t38;
-    const h8_real pm_jphi1 = -cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t30;
-    const h8_real pm_jphi2 = -cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t31;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t14 + t47;
+    const h8_real pm_jp22 = t48 - t13;
+    const h8_real pm_jphi0 = -t38 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t30 - cos_phi[1]*t48 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t31 - cos_phi[2]*t48 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t50 = pm_jp11*pm_jp22;
     const h8_real t51 = pm_jp01*pm_jp12;
     const h8_real t52 = pm_jp02*pm_jp21;
     const h8_real t53 = pm_jp01*pm_jp22;
-    const h8_real pm_det_jp = -pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp02*pm_jp11*pm_jp20
-        + pm_jp10*t52 - pm_jp10*t53 + pm_jp20*t51;
+    const h8_real pm_det_jp = pm_jp00*t50 + pm_jp10*t52 + pm_jp20*t51 - pm_jp10*t53
+        - pm_jp00*pm_jp12*pm_jp21 - pm_jp02*pm_jp11*pm_jp20;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
     h8_real cos_cr_theta[5], sin_cr_theta[5];
@@ -11319,7 +11323,7 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real t56 = (cos_cr_theta[4]*cos_cr_theta[4]);
     const h8_real t57 = cos_cr_theta[4]*sin_cr_theta[4];
     const h8_real t58 = H8_R(2.0)*beta_30*t57;
-    const h8_real cr_Jc4_00 = beta_22 + beta_29*t56 - t58;
+    const h8_real cr_Jc4_00 = beta_22 - t58 + beta_29*t56;
     const h8_real t59 = beta_32*sin_cr_theta[4];
     const h8_real t60 = beta_31*cos_cr_theta[4];
     const h8_real cr_Jc4_01 = beta_23 + t59 - t60;
@@ -11327,7 +11331,7 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real cr_Jc4_02 = beta_24 + beta_29*t57 + beta_30*t56 - beta_30*t61;
     const h8_real t62 = beta_31*sin_cr_theta[4] + beta_32*cos_cr_theta[4];
     const h8_real cr_Jc4_12 = beta_25 - t62;
-    const h8_real cr_Jc4_22 = beta_26 + beta_29*t61 + t58;
+    const h8_real cr_Jc4_22 = beta_26 + t58 + beta_29*t61;
     const h8_real t63 = cos_cr_theta[3]*cr_hc4_x;
     const h8_real t64 = beta_21*sin_cr_theta[3];
     const h8_real cr_hc3_x = beta_13 + t63 - t64;
@@ -11341,16 +11345,16 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real t70 = (cos_cr_theta[3]*cos_cr_theta[3]);
     const h8_real t71 = cos_cr_theta[3]*sin_cr_theta[3];
     const h8_real t72 = H8_R(2.0)*cr_Jc4_01*t71;
-    const h8_real cr_Jc3_00 = beta_15 + beta_33*t69 + cr_Jc4_00*t70 + t68 - t72;
-    const h8_real t73 = -cos_cr_theta[3]*cr_Jc4_02 + cr_Jc4_12*sin_cr_theta[3];
-    const h8_real cr_Jc3_01 = beta_16 + (H8_R(0.37))*t63 - H8_R(0.37)*t64 + t73;
+    const h8_real cr_Jc3_00 = beta_15 + t68 - t72 + beta_33*t69 + cr_Jc4_00*t70;
+    const h8_real t73 = cr_Jc4_12*sin_cr_theta[3] - cos_cr_theta[3]*cr_Jc4_02;
+    const h8_real cr_Jc3_01 = beta_16 + t73 - H8_R(0.37)*t64 + (H8_R(0.37))*t63;
     const h8_real t74 = beta_33*sin_cr_theta[3];
-    const h8_real cr_Jc3_02 = beta_17 - cos_cr_theta[3]*t74 + cr_Jc4_00*t71 - cr_Jc4_01*t69
-        + cr_Jc4_01*t70;
+    const h8_real cr_Jc3_02 = beta_17 + cr_Jc4_00*t71 + cr_Jc4_01*t70 - cos_cr_theta[3]*t74
+        - cr_Jc4_01*t69;
     const h8_real t75 = cos_cr_theta[3]*cr_Jc4_12;
     const h8_real t76 = cr_Jc4_02*sin_cr_theta[3];
-    const h8_real cr_Jc3_12 = beta_18 + (H8_R(0.37))*t65 + (H8_R(0.37))*t66 - t75 - t76;
-    const h8_real cr_Jc3_22 = beta_19 + beta_33*t70 + cr_Jc4_00*t69 + t68 + t72;
+    const h8_real cr_Jc3_12 = beta_18 - t75 - t76 + (H8_R(0.37))*t65 + (H8_R(0.37))*t66;
+    const h8_real cr_Jc3_22 = beta_19 + t68 + t72 + beta_33*t70 + cr_Jc4_00*t69;
     const h8_real t77 = cos_cr_theta[2]*cr_hc3_x;
     const h8_real t78 = cr_hc3_y*sin_cr_theta[2];
     const h8_real t79 = t77 - t78;
@@ -11362,14 +11366,14 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real t83 = (cos_cr_theta[2]*cos_cr_theta[2]);
     const h8_real t84 = (sin_cr_theta[2]*sin_cr_theta[2]);
     const h8_real t85 = H8_R(2.0)*cos_cr_theta[2]*cr_Jc3_01*sin_cr_theta[2];
-    const h8_real cr_Jc2_00 = beta_8 + cr_Jc3_00*t83 + cr_Jc4_22*t84 - t85;
+    const h8_real cr_Jc2_00 = beta_8 - t85 + cr_Jc3_00*t83 + cr_Jc4_22*t84;
     const h8_real t86 = cr_Jc4_22*sin_cr_theta[2];
-    const h8_real cr_Jc2_01 = beta_9 + cos_cr_theta[2]*cr_Jc3_00*sin_cr_theta[2]
-        - cos_cr_theta[2]*t86 + cr_Jc3_01*t83 - cr_Jc3_01*t84 - H8_R(0.31)*t80 - H8_R(0.31)*t81;
+    const h8_real cr_Jc2_01 = beta_9 - H8_R(0.31)*t80 - H8_R(0.31)*t81 + cr_Jc3_01*t83
+        - cos_cr_theta[2]*t86 - cr_Jc3_01*t84 + cos_cr_theta[2]*cr_Jc3_00*sin_cr_theta[2];
     const h8_real t87 = cos_cr_theta[2]*cr_Jc3_02 - cr_Jc3_12*sin_cr_theta[2];
-    const h8_real cr_Jc2_02 = beta_10 - H8_R(0.31)*cr_hc3_z + t87;
-    const h8_real t88 = (H8_R(0.62))*t77 - H8_R(0.62)*t78;
-    const h8_real cr_Jc2_11 = cr_Jc3_00*t84 + cr_Jc4_22*t83 + t85 + t88;
+    const h8_real cr_Jc2_02 = beta_10 + t87 - H8_R(0.31)*cr_hc3_z;
+    const h8_real t88 = -H8_R(0.62)*t78 + (H8_R(0.62))*t77;
+    const h8_real cr_Jc2_11 = t85 + t88 + cr_Jc3_00*t84 + cr_Jc4_22*t83;
     const h8_real t89 = cos_cr_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta[2];
     const h8_real cr_Jc2_12 = beta_11 + t89;
     const h8_real cr_Jc2_22 = beta_12 + cr_Jc3_22 + t88;
@@ -11382,7 +11386,7 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real t94 = cos_cr_theta[1]*sin_cr_theta[1];
     const h8_real t95 = H8_R(2.0)*cr_Jc2_01*t94;
     const h8_real t97 = cos_cr_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta[1];
-    const h8_real cr_Jc1_22 = beta_5 + cr_Jc2_00*t93 + cr_Jc2_11*t92 + t95;
+    const h8_real cr_Jc1_22 = beta_5 + t95 + cr_Jc2_00*t93 + cr_Jc2_11*t92;
     const h8_real cr_fb_1_x = -cos_cr_theta[0]*cr_hc1_y - cr_hc1_x*sin_cr_theta[0];
     const h8_real cr_fb_1_y = cos_cr_theta[0]*cr_hc1_x - cr_hc1_y*sin_cr_theta[0];
     const h8_real cr_f1_2_x = -t91;
@@ -11401,55 +11405,55 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real cr_fb_3_x = cos_cr_theta[0]*cr_f1_3_x;
     const h8_real cr_fb_3_y = cr_f1_3_x*sin_cr_theta[0];
     const h8_real cr_f3_4_x = -t67;
-    const h8_real cr_f3_4_z = cos_cr_theta[3]*cr_hc4_x - t64;
-    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z - t73;
-    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t75 + t76;
+    const h8_real cr_f3_4_z = -t64 + cos_cr_theta[3]*cr_hc4_x;
+    const h8_real cr_n3_4_x = -t73 - H8_R(0.37)*cr_f3_4_z;
+    const h8_real cr_n3_4_z = t75 + t76 + (H8_R(0.37))*cr_f3_4_x;
     const h8_real cr_f2_4_x = cos_cr_theta[2]*cr_f3_4_x;
     const h8_real cr_f2_4_y = cr_f3_4_x*sin_cr_theta[2];
-    const h8_real cr_n2_4_x = cos_cr_theta[2]*cr_n3_4_x + t86;
-    const h8_real cr_n2_4_y = -cos_cr_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
-        + cr_n3_4_x*sin_cr_theta[2];
-    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_n2_4_x = t86 + cos_cr_theta[2]*cr_n3_4_x;
+    const h8_real cr_n2_4_y = -H8_R(0.31)*cr_f3_4_z + cr_n3_4_x*sin_cr_theta[2]
+        - cos_cr_theta[2]*cr_Jc4_22;
+    const h8_real cr_n2_4_z = cr_n3_4_z + (H8_R(0.31))*cr_f2_4_y;
     const h8_real cr_f1_4_x = cos_cr_theta[1]*cr_f2_4_x - cr_f2_4_y*sin_cr_theta[1];
     const h8_real cr_f1_4_z = cos_cr_theta[1]*cr_f2_4_y + cr_f2_4_x*sin_cr_theta[1];
     const h8_real cr_n1_4_z = cos_cr_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_cr_theta[1];
     const h8_real cr_fb_4_x = cos_cr_theta[0]*cr_f1_4_x + cr_f3_4_z*sin_cr_theta[0];
-    const h8_real cr_fb_4_y = -cos_cr_theta[0]*cr_f3_4_z + cr_f1_4_x*sin_cr_theta[0];
+    const h8_real cr_fb_4_y = cr_f1_4_x*sin_cr_theta[0] - cos_cr_theta[0]*cr_f3_4_z;
     const h8_real cr_f4_5_x = -t55;
     const h8_real cr_f4_5_z = t54;
-    const h8_real cr_n4_5_x = -t59 + t60;
+    const h8_real cr_n4_5_x = t60 - t59;
     const h8_real cr_n4_5_z = t62;
     const h8_real cr_f3_5_x = cos_cr_theta[3]*cr_f4_5_x;
     const h8_real cr_f3_5_z = cr_f4_5_x*sin_cr_theta[3];
-    const h8_real cr_n3_5_x = cos_cr_theta[3]*cr_n4_5_x - H8_R(0.37)*cr_f3_5_z + t74;
-    const h8_real cr_n3_5_z = -beta_33*cos_cr_theta[3] + (H8_R(0.37))*cr_f3_5_x
-        + cr_n4_5_x*sin_cr_theta[3];
+    const h8_real cr_n3_5_x = t74 - H8_R(0.37)*cr_f3_5_z + cos_cr_theta[3]*cr_n4_5_x;
+    const h8_real cr_n3_5_z = (H8_R(0.37))*cr_f3_5_x + cr_n4_5_x*sin_cr_theta[3]
+        - beta_33*cos_cr_theta[3];
     const h8_real cr_f2_5_x = cos_cr_theta[2]*cr_f3_5_x + cr_f4_5_z*sin_cr_theta[2];
-    const h8_real cr_f2_5_y = -cos_cr_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_cr_theta[2];
+    const h8_real cr_f2_5_y = cr_f3_5_x*sin_cr_theta[2] - cos_cr_theta[2]*cr_f4_5_z;
     const h8_real cr_n2_5_x = cos_cr_theta[2]*cr_n3_5_x + cr_n4_5_z*sin_cr_theta[2];
-    const h8_real cr_n2_5_y = -cos_cr_theta[2]*cr_n4_5_z - H8_R(0.31)*cr_f3_5_z
-        + cr_n3_5_x*sin_cr_theta[2];
-    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_n2_5_y = -H8_R(0.31)*cr_f3_5_z + cr_n3_5_x*sin_cr_theta[2]
+        - cos_cr_theta[2]*cr_n4_5_z;
+    const h8_real cr_n2_5_z = cr_n3_5_z + (H8_R(0.31))*cr_f2_5_y;
     const h8_real cr_f1_5_x = cos_cr_theta[1]*cr_f2_5_x - cr_f2_5_y*sin_cr_theta[1];
     const h8_real cr_f1_5_z = cos_cr_theta[1]*cr_f2_5_y + cr_f2_5_x*sin_cr_theta[1];
     const h8_real cr_n1_5_z = cos_cr_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_cr_theta[1];
     const h8_real cr_fb_5_x = cos_cr_theta[0]*cr_f1_5_x + cr_f3_5_z*sin_cr_theta[0];
-    const h8_real cr_fb_5_y = -cos_cr_theta[0]*cr_f3_5_z + cr_f1_5_x*sin_cr_theta[0];
+    const h8_real cr_fb_5_y = cr_f1_5_x*sin_cr_theta[0] - cos_cr_theta[0]*cr_f3_5_z;
     const h8_real t98 = pm_inv_det_jp*pm_jphi0;
-    const h8_real mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t50*t98;
+    const h8_real mm_J00 = -t50*t98 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0;
     const h8_real t99 = pm_inv_det_jp*pm_jphi1;
-    const h8_real mm_J01 = -t52*t99 + t53*t99;
+    const h8_real mm_J01 = t53*t99 - t52*t99;
     const h8_real t100 = pm_inv_det_jp*pm_jphi2;
-    const h8_real mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t100*t51;
+    const h8_real mm_J02 = -t100*t51 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t101 = pm_jp10*t98;
-    const h8_real mm_J10 = -pm_jp12*pm_jp20*t98 + pm_jp22*t101;
+    const h8_real mm_J10 = pm_jp22*t101 - pm_jp12*pm_jp20*t98;
     const h8_real t102 = pm_jp00*t99;
-    const h8_real mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - pm_jp22*t102;
+    const h8_real mm_J11 = -pm_jp22*t102 + pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1;
     const h8_real t103 = pm_jp00*t100;
-    const h8_real mm_J12 = -pm_jp02*pm_jp10*t100 + pm_jp12*t103;
-    const h8_real mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - pm_jp21*t101;
-    const h8_real mm_J21 = -pm_jp01*pm_jp20*t99 + pm_jp21*t102;
-    const h8_real mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp11*t103;
+    const h8_real mm_J12 = pm_jp12*t103 - pm_jp02*pm_jp10*t100;
+    const h8_real mm_J20 = -pm_jp21*t101 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0;
+    const h8_real mm_J21 = pm_jp21*t102 - pm_jp01*pm_jp20*t99;
+    const h8_real mm_J22 = -pm_jp11*t103 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real t104 = H8_R(3.0)*beta_2;
     const h8_real mm_KpJ00 = beta_0*mm_J00 + mm_J00*t104;
     const h8_real mm_KpJ01 = beta_0*mm_J01 + mm_J01*t104;
@@ -11460,13 +11464,13 @@ int h8_mass_matrix_beta(const h8_real q[8], const h8_real beta[34], h8_real M[64
     const h8_real mm_KpJ20 = beta_0*mm_J20 + mm_J20*t104;
     const h8_real mm_KpJ21 = beta_0*mm_J21 + mm_J21*t104;
     const h8_real mm_KpJ22 = beta_0*mm_J22 + mm_J22*t104;
-    const h8_real t105 = (H8_R(0.3333333333333333))*beta_1 + beta_2;
-    const h8_real mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + t105;
+    const h8_real t105 = beta_2 + (H8_R(0.3333333333333333))*beta_1;
+    const h8_real mm_Mphi00 = t105 + mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20;
     const h8_real mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21;
     const h8_real mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22;
-    const h8_real mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + t105;
+    const h8_real mm_Mphi11 = t105 + mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21;
     const h8_real mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22;
-    const h8_real mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + t105;
+    const h8_real mm_Mphi22 = t105 + mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22;
     const h8_real mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10;
     const h8_real mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10;
     const h8_real mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10;
@@ -11703,15 +11707,15 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     h8_sincos_n(5, q + 3, cos_fd_theta, sin_fd_theta);
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, q, cos_phi, sin_phi);
-    const h8_real t0 = cos_phi[0] + H8_R(0.135);
-    const h8_real edge2_x = -H8_R(0.5)*cos_phi[1] - t0;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*cos_phi[1] + H8_R(0.07794228634059948);
-    const h8_real edge2_z = -sin_phi[0] + sin_phi[1];
-    const h8_real edge3_x = -H8_R(0.5)*cos_phi[2] - t0;
-    const h8_real edge3_y = -H8_R(0.8660254037844386)*cos_phi[2] + H8_R(-0.07794228634059948);
-    const h8_real edge3_z = -sin_phi[0] + sin_phi[2];
+    const h8_real t0 = H8_R(0.135) + cos_phi[0];
+    const h8_real edge2_x = -t0 - H8_R(0.5)*cos_phi[1];
+    const h8_real edge2_y = H8_R(0.07794228634059948) + H8_R(0.8660254037844386)*cos_phi[1];
+    const h8_real edge2_z = sin_phi[1] - sin_phi[0];
+    const h8_real edge3_x = -t0 - H8_R(0.5)*cos_phi[2];
+    const h8_real edge3_y = H8_R(-0.07794228634059948) - H8_R(0.8660254037844386)*cos_phi[2];
+    const h8_real edge3_z = sin_phi[2] - sin_phi[0];
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -11721,43 +11725,43 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real root_fk_arg = inv_normal_sq*(H8_R(1.0816) - circumradius_sq);
-    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + H8_R(1.0816))))) return H8_E_UNREACHABLE;
+    if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(H8_R(1.0816)
+        + circumradius_sq)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x + cos_phi[0] + line_t*normal_fk_x + H8_R(0.09);
+    const h8_real platform_x = H8_R(0.09) + circumcentre_x + cos_phi[0] + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi[0];
+    const h8_real platform_z = circumcentre_z + sin_phi[0] + line_t*normal_fk_z;
     const h8_real t2 = H8_R(2.0)*cos_phi[0];
     const h8_real t3 = H8_R(2.0)*sin_phi[0];
     const h8_real t4 = (platform_x*platform_x);
     const h8_real t5 = (platform_y*platform_y);
     const h8_real t6 = (platform_z*platform_z);
-    const h8_real closure_1 = (H8_R(0.18))*cos_phi[0] - platform_x*t2 - H8_R(0.18)*platform_x
-        - platform_z*t3 + t4 + t5 + t6 + H8_R(-0.0735);
+    const h8_real closure_1 = H8_R(-0.0735) + t4 + t5 + t6 - H8_R(0.18)*platform_x
+        + (H8_R(0.18))*cos_phi[0] - platform_x*t2 - platform_z*t3;
     const h8_real t7 = (H8_R(0.18))*cos_phi[1];
     const h8_real t8 = H8_R(0.15588457268119896)*platform_y;
     const h8_real t9 = cos_phi[1]*platform_x;
     const h8_real t10 = H8_R(2.0)*sin_phi[1];
     const h8_real t11 = H8_R(1.7320508075688772)*cos_phi[1];
-    const h8_real t12 = (H8_R(0.09))*platform_x + t4 + t5 + t6 + H8_R(-0.0735);
-    const h8_real closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9;
+    const h8_real t12 = H8_R(-0.0735) + t4 + t5 + t6 + (H8_R(0.09))*platform_x;
+    const h8_real closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10;
     const h8_real t13 = (H8_R(0.18))*cos_phi[2];
     const h8_real t14 = cos_phi[2]*platform_x;
     const h8_real t15 = H8_R(2.0)*sin_phi[2];
     const h8_real t16 = H8_R(1.7320508075688772)*cos_phi[2];
-    const h8_real closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8;
+    const h8_real closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15;
     const h8_real t17 = H8_R(0.6235382907247958)*cos_phi[0];
     const h8_real t18 = H8_R(0.6235382907247958)*cos_phi[1];
     const h8_real t19 = H8_R(0.6235382907247958)*cos_phi[2];
@@ -11767,26 +11771,25 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t23 = H8_R(4.0)*platform_y;
     const h8_real t24 = sin_phi[0]*t23;
     const h8_real t25 = sin_phi[1]*t23;
-    const h8_real det_newton = H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
-        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
+    const h8_real det_newton = H8_R(0.16835533849569487)*platform_z - H8_R(1.2470765814495917)*t20
+        - H8_R(0.05611844616523162)*sin_phi[0] - H8_R(0.05611844616523162)*sin_phi[1]
+        - H8_R(0.05611844616523162)*sin_phi[2] - cos_phi[1]*t24 - cos_phi[2]*t25 - sin_phi[0]*t18
+        - sin_phi[0]*t19 - sin_phi[1]*t17 - sin_phi[1]*t19 - sin_phi[2]*t17 - sin_phi[2]*t18
+        - H8_R(8.0)*platform_y*t22 - H8_R(1.08)*platform_y*sin_phi[1]
+        + (H8_R(1.08))*platform_y*sin_phi[2] + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
+        + H8_R(0.6235382907247958)*platform_x*sin_phi[2]
+        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z
+        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - H8_R(6.928203230275509)*cos_phi[2]*t22
+        - H8_R(6.928203230275509)*sin_phi[0]*t14 - H8_R(6.928203230275509)*sin_phi[0]*t9
+        - cos_phi[0]*sin_phi[2]*t21 - cos_phi[2]*sin_phi[0]*t21
+        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2] + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
         + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[0]*platform_z - cos_phi[0]*sin_phi[2]*t21
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z
+        + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]
-        + H8_R(1.2470765814495917)*cos_phi[1]*platform_z - cos_phi[1]*t24
-        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]
-        + H8_R(1.2470765814495917)*cos_phi[2]*platform_z - cos_phi[2]*sin_phi[0]*t21
-        - H8_R(6.928203230275509)*cos_phi[2]*t22 - cos_phi[2]*t25
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[1]
-        + H8_R(0.6235382907247958)*platform_x*sin_phi[2] - H8_R(1.08)*platform_y*sin_phi[1]
-        + (H8_R(1.08))*platform_y*sin_phi[2] - H8_R(8.0)*platform_y*t22
-        + H8_R(0.16835533849569487)*platform_z - H8_R(6.928203230275509)*sin_phi[0]*t14
-        - sin_phi[0]*t18 - sin_phi[0]*t19 - H8_R(6.928203230275509)*sin_phi[0]*t9
-        - H8_R(0.05611844616523162)*sin_phi[0] - sin_phi[1]*t17 - sin_phi[1]*t19
-        - H8_R(0.05611844616523162)*sin_phi[1] - sin_phi[2]*t17 - sin_phi[2]*t18
-        - H8_R(0.05611844616523162)*sin_phi[2] - H8_R(1.2470765814495917)*t20;
+        + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1];
     if (!(H8_FABS(det_newton) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
     const h8_real t26 = sin_phi[2]*t23;
@@ -11795,11 +11798,11 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t29 = H8_R(0.3117691453623979)*platform_z - H8_R(0.3117691453623979)*sin_phi[0];
     const h8_real t30 = H8_R(3.4641016151377544)*cos_phi[1];
     const h8_real t31 = platform_z*t30;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(-H8_R(0.6235382907247958)*platform_z
-        + sin_phi[1]*t27 + H8_R(0.3117691453623979)*sin_phi[1] + sin_phi[2]*t30
-        + H8_R(0.3117691453623979)*sin_phi[2] + t25 - t26 - t28 - t31)
-        + closure_2*(-sin_phi[0]*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi[0]*t30 + t24 - t25 + t29 + t31));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+        + H8_R(0.3117691453623979)*sin_phi[1] + H8_R(0.3117691453623979)*sin_phi[2]
+        - H8_R(0.6235382907247958)*platform_z + sin_phi[1]*t27 + sin_phi[2]*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi[0]*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi[0]*t30));
     const h8_real t32 = (H8_R(0.18))*sin_phi[1];
     const h8_real t33 = (H8_R(0.18))*sin_phi[2];
     const h8_real t34 = H8_R(2.0)*platform_z;
@@ -11809,53 +11812,54 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t38 = -cos_phi[2]*t34 - sin_phi[2]*t36;
     const h8_real t39 = H8_R(4.0)*cos_phi[0];
     const h8_real t40 = (H8_R(0.18))*sin_phi[0];
-    const h8_real t41 = -platform_z*t39 - H8_R(0.54)*platform_z + H8_R(4.0)*t20 + t40;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(H8_R(2.0)*cos_phi[1]*sin_phi[2]
-        - cos_phi[2]*t10 - t32 + t33 - t35 - t37 - t38)
-        + closure_2*(cos_phi[2]*t3 + sin_phi[2]*t39 + (H8_R(0.36))*sin_phi[2] + t38 + t41)
-        + closure_3*(-cos_phi[1]*t3 - sin_phi[1]*t39 - H8_R(0.36)*sin_phi[1] + t35 + t37 - t41));
+    const h8_real t41 = t40 + H8_R(4.0)*t20 - H8_R(0.54)*platform_z - platform_z*t39;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38
+        - cos_phi[2]*t10 + H8_R(2.0)*cos_phi[1]*sin_phi[2])
+        + closure_2*(t38 + t41 + (H8_R(0.36))*sin_phi[2] + cos_phi[2]*t3 + sin_phi[2]*t39)
+        + closure_3*(t35 + t37 - t41 - H8_R(0.36)*sin_phi[1] - cos_phi[1]*t3 - sin_phi[1]*t39));
     const h8_real t42 = H8_R(0.3117691453623979)*platform_x;
     const h8_real t43 = H8_R(2.0)*platform_y;
     const h8_real t44 = cos_phi[2]*t43;
     const h8_real t45 = H8_R(3.4641016151377544)*t14;
-    const h8_real t46 = H8_R(0.3117691453623979)*cos_phi[2] + H8_R(0.02805922308261581);
-    const h8_real t47 = cos_phi[0]*t23 + (H8_R(0.54))*platform_y;
-    const h8_real t48 = cos_phi[1]*t43 + H8_R(3.4641016151377544)*t9;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(H8_R(0.3117691453623979)*cos_phi[1]
-        + cos_phi[2]*t30 + H8_R(0.6235382907247958)*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi[0]*t27 + H8_R(0.3117691453623979)*cos_phi[0] - t42 + t44 - t45 + t46
-        + t47) + closure_3*(H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]
-        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1] - t42 - t47
-        - t48 + H8_R(0.02805922308261581)));
+    const h8_real t46 = H8_R(0.02805922308261581) + H8_R(0.3117691453623979)*cos_phi[2];
+    const h8_real t47 = (H8_R(0.54))*platform_y + cos_phi[0]*t23;
+    const h8_real t48 = H8_R(3.4641016151377544)*t9 + cos_phi[1]*t43;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+        + H8_R(0.3117691453623979)*cos_phi[1] + H8_R(0.6235382907247958)*platform_x
+        + cos_phi[2]*t30) + closure_2*(t44 + t46 + t47 - t42 - t45
+        + H8_R(0.3117691453623979)*cos_phi[0] + cos_phi[0]*t27)
+        + closure_3*(H8_R(0.02805922308261581) - t42 - t47 - t48
+        + H8_R(0.3117691453623979)*cos_phi[0] + H8_R(0.3117691453623979)*cos_phi[1]
+        + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < H8_R(4.5369e-10))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
-    const h8_real pm_jp00 = H8_R(2.0)*platform_x_refined - t2 + H8_R(-0.18);
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
+    const h8_real pm_jp00 = H8_R(-0.18) - t2 + H8_R(2.0)*platform_x_refined;
     const h8_real t49 = H8_R(2.0)*platform_y_refined;
     const h8_real pm_jp01 = t49;
     const h8_real t50 = H8_R(2.0)*platform_z_refined;
-    const h8_real pm_jp02 = -t3 + t50;
-    const h8_real t51 = H8_R(2.0)*platform_x_refined + H8_R(0.09);
+    const h8_real pm_jp02 = t50 - t3;
+    const h8_real t51 = H8_R(0.09) + H8_R(2.0)*platform_x_refined;
     const h8_real pm_jp10 = cos_phi[1] + t51;
-    const h8_real pm_jp11 = H8_R(2.0)*platform_y_refined - t11 + H8_R(-0.15588457268119896);
-    const h8_real pm_jp12 = -t10 + t50;
+    const h8_real pm_jp11 = H8_R(-0.15588457268119896) - t11 + H8_R(2.0)*platform_y_refined;
+    const h8_real pm_jp12 = t50 - t10;
     const h8_real pm_jp20 = cos_phi[2] + t51;
-    const h8_real pm_jp21 = t16 + t49 + H8_R(0.15588457268119896);
-    const h8_real pm_jp22 = -t15 + t50;
-    const h8_real pm_jphi0 = H8_R(2.0)*platform_x_refined*sin_phi[0] - platform_z_refined*t2 - t40;
-    const h8_real pm_jphi1 = -cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
-        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1] - t32;
-    const h8_real pm_jphi2 = -cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
-        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2] - t33;
+    const h8_real pm_jp21 = H8_R(0.15588457268119896) + t16 + t49;
+    const h8_real pm_jp22 = t50 - t15;
+    const h8_real pm_jphi0 = -t40 - platform_z_refined*t2 + H8_R(2.0)*platform_x_refined*sin_phi[0];
+    const h8_real pm_jphi1 = -t32 - cos_phi[1]*t50 - platform_x_refined*sin_phi[1]
+        + H8_R(1.7320508075688772)*platform_y_refined*sin_phi[1];
+    const h8_real pm_jphi2 = -t33 - cos_phi[2]*t50 - platform_x_refined*sin_phi[2]
+        - H8_R(1.7320508075688772)*platform_y_refined*sin_phi[2];
     const h8_real t52 = pm_jp11*pm_jp22;
     const h8_real t53 = pm_jp01*pm_jp12;
     const h8_real t54 = pm_jp02*pm_jp21;
     const h8_real t55 = pm_jp12*pm_jp21;
     const h8_real t56 = pm_jp01*pm_jp22;
     const h8_real t57 = pm_jp02*pm_jp11;
-    const h8_real pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+    const h8_real pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56
         - pm_jp20*t57;
     if (!(H8_FABS(pm_det_jp) > H8_TINY*(H8_R(8.998912)))) return H8_E_SINGULAR;
     const h8_real pm_inv_det_jp = (H8_R(1.0)/(pm_det_jp));
@@ -11865,9 +11869,9 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t61 = t54*t60;
     const h8_real t62 = pm_inv_det_jp*pm_jphi2;
     const h8_real t63 = t53*t62;
-    const h8_real pm_dp0 = dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - dq_0*t59
-        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 - dq_1*t61
-        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - dq_2*t63;
+    const h8_real pm_dp0 = -dq_0*t59 - dq_1*t61 - dq_2*t63
+        + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real t64 = pm_jp10*pm_jp22;
     const h8_real t65 = t58*t64;
     const h8_real t66 = pm_jp02*pm_jp20;
@@ -11877,47 +11881,46 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t70 = pm_jp00*pm_jp22;
     const h8_real t71 = t60*t70;
     const h8_real t72 = pm_jp02*pm_jp10*t62;
-    const h8_real pm_dp1 = dq_0*t65 - dq_0*t69 + dq_1*t60*t66 - dq_1*t71 + dq_2*t68 - dq_2*t72;
+    const h8_real pm_dp1 = dq_0*t65 + dq_2*t68 - dq_0*t69 - dq_1*t71 - dq_2*t72 + dq_1*t60*t66;
     const h8_real t73 = pm_jp10*pm_jp21*t58;
     const h8_real t74 = pm_jp01*pm_jp20;
     const h8_real t75 = t60*t74;
     const h8_real t76 = pm_jp00*pm_jp11*t62;
-    const h8_real pm_dp2 = dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - dq_0*t73
-        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 - dq_1*t75
-        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - dq_2*t76;
+    const h8_real pm_dp2 = -dq_0*t73 - dq_1*t75 - dq_2*t76
+        + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real t77 = (dq_0*dq_0);
     const h8_real t78 = (pm_dp0*pm_dp0);
     const h8_real t79 = (pm_dp1*pm_dp1);
     const h8_real t80 = (pm_dp2*pm_dp2);
     const h8_real t81 = H8_R(2.0)*t78 + H8_R(2.0)*t79 + H8_R(2.0)*t80;
-    const h8_real pm_vp0 = -H8_R(0.18)*cos_phi[0]*t77 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0]
-        - dq_0*pm_dp2*t39 + platform_x_refined*t2*t77 + platform_z_refined*t3*t77 + t81;
+    const h8_real pm_vp0 = t81 - H8_R(0.18)*cos_phi[0]*t77 + platform_x_refined*t2*t77
+        + platform_z_refined*t3*t77 - dq_0*pm_dp2*t39 + H8_R(4.0)*dq_0*pm_dp0*sin_phi[0];
     const h8_real t82 = (dq_1*dq_1);
     const h8_real t83 = H8_R(4.0)*pm_dp2;
     const h8_real t84 = H8_R(3.4641016151377544)*pm_dp1;
-    const h8_real pm_vp1 = -cos_phi[1]*dq_1*t83 - cos_phi[1]*platform_x_refined*t82
-        - dq_1*pm_dp0*t10 + dq_1*sin_phi[1]*t84 + platform_y_refined*t11*t82 + sin_phi[1]*t50*t82
-        - t7*t82 + t81;
+    const h8_real pm_vp1 = t81 - t7*t82 + dq_1*sin_phi[1]*t84 + platform_y_refined*t11*t82
+        + sin_phi[1]*t50*t82 - cos_phi[1]*dq_1*t83 - cos_phi[1]*platform_x_refined*t82
+        - dq_1*pm_dp0*t10;
     const h8_real t85 = (dq_2*dq_2);
-    const h8_real pm_vp2 = -cos_phi[2]*dq_2*t83 - cos_phi[2]*platform_x_refined*t85
-        - dq_2*pm_dp0*t15 - dq_2*sin_phi[2]*t84 - platform_y_refined*t16*t85
-        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t85 - t13*t85 + H8_R(2.0)*t78 + H8_R(2.0)*t79
-        + H8_R(2.0)*t80;
+    const h8_real pm_vp2 = H8_R(2.0)*t78 + H8_R(2.0)*t79 + H8_R(2.0)*t80 - t13*t85
+        - cos_phi[2]*dq_2*t83 - cos_phi[2]*platform_x_refined*t85 - dq_2*pm_dp0*t15
+        - dq_2*sin_phi[2]*t84 - platform_y_refined*t16*t85
+        + H8_R(2.0)*platform_z_refined*sin_phi[2]*t85;
     const h8_real t86 = pm_inv_det_jp*pm_vp2;
     const h8_real t87 = pm_inv_det_jp*pm_vp1;
     const h8_real t88 = pm_inv_det_jp*pm_vp0;
-    const h8_real pm_ddp0 = pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t88
-        - t53*t86 - t54*t87;
+    const h8_real pm_ddp0 = -t52*t88 - t53*t86 - t54*t87 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0;
     const h8_real t89 = pm_jp00*t86;
     const h8_real t90 = pm_jp20*t87;
     const h8_real t91 = pm_jp10*t88;
-    const h8_real pm_ddp1 = -pm_jp00*pm_jp22*t87 - pm_jp02*pm_jp10*t86 + pm_jp02*t90
-        - pm_jp12*pm_jp20*t88 + pm_jp12*t89 + pm_jp22*t91;
-    const h8_real pm_ddp2 = pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t90
-        - pm_jp11*t89 - pm_jp21*t91;
-    const h8_real rs_dv0_z = pm_ddp2 + H8_R(9.81);
+    const h8_real pm_ddp1 = pm_jp02*t90 + pm_jp12*t89 + pm_jp22*t91 - pm_jp00*pm_jp22*t87
+        - pm_jp02*pm_jp10*t86 - pm_jp12*pm_jp20*t88;
+    const h8_real pm_ddp2 = -pm_jp01*t90 - pm_jp11*t89 - pm_jp21*t91
+        + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0;
+    const h8_real rs_dv0_z = H8_R(9.81) + pm_ddp2;
     const h8_real rs_dv1_x = cos_fd_theta[0]*pm_ddp0 + pm_ddp1*sin_fd_theta[0];
     const h8_real rs_dv1_y = cos_fd_theta[0]*pm_ddp1 - pm_ddp0*sin_fd_theta[0];
     const h8_real t92 = (dq_3*dq_3);
@@ -11936,85 +11939,85 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t96 = (rs_w2_y*rs_w2_y);
     const h8_real rs_F2_x = -beta_6*t95 - beta_6*t96 + beta_7*rs_w2_x*rs_w2_y;
     const h8_real t97 = (rs_w2_x*rs_w2_x);
-    const h8_real rs_F2_y = beta_6*rs_w2_x*rs_w2_y - beta_7*t95 - beta_7*t97;
+    const h8_real rs_F2_y = -beta_7*t95 - beta_7*t97 + beta_6*rs_w2_x*rs_w2_y;
     const h8_real t98 = dq_4*rs_w2_x;
     const h8_real t99 = dq_4*rs_w2_y;
-    const h8_real rs_F2_z = -beta_6*rs_dw2_y + beta_6*t98 + beta_7*rs_dw2_x + beta_7*t99;
+    const h8_real rs_F2_z = beta_6*t98 + beta_7*rs_dw2_x + beta_7*t99 - beta_6*rs_dw2_y;
     const h8_real t100 = rs_w2_x*rs_w2_y;
-    const h8_real rs_N2_x = beta_10*t100 - beta_11*t95 + beta_11*t96 + beta_12*t99 - beta_7*rs_dv1_y
-        + beta_8*rs_dw2_x + beta_9*rs_dw2_y - beta_9*t98;
-    const h8_real rs_N2_y = beta_10*t95 - beta_10*t97 - beta_11*t100 - beta_12*t98 + beta_6*rs_dv1_y
-        + beta_8*t98 + beta_9*rs_dw2_x + beta_9*t99;
-    const h8_real rs_N2_z = beta_10*rs_dw2_x - beta_10*t99 + beta_11*rs_dw2_y + beta_11*t98
-        + beta_6*rs_dv2_y - beta_7*rs_dv2_x - beta_8*t100 - beta_9*t96 + beta_9*t97;
+    const h8_real rs_N2_x = beta_10*t100 + beta_11*t96 + beta_12*t99 + beta_8*rs_dw2_x
+        + beta_9*rs_dw2_y - beta_11*t95 - beta_7*rs_dv1_y - beta_9*t98;
+    const h8_real rs_N2_y = beta_10*t95 + beta_6*rs_dv1_y + beta_8*t98 + beta_9*rs_dw2_x
+        + beta_9*t99 - beta_10*t97 - beta_11*t100 - beta_12*t98;
+    const h8_real rs_N2_z = beta_10*rs_dw2_x + beta_11*rs_dw2_y + beta_11*t98 + beta_6*rs_dv2_y
+        + beta_9*t97 - beta_10*t99 - beta_7*rs_dv2_x - beta_8*t100 - beta_9*t96;
     const h8_real t101 = rs_w2_y*sin_fd_theta[2];
     const h8_real t102 = (H8_R(0.31))*cos_fd_theta[2];
-    const h8_real rs_dv3_x = cos_fd_theta[2]*rs_dv2_x + rs_dv2_y*sin_fd_theta[2]
-        + (H8_R(0.31))*rs_w2_x*t101 - t102*t95 - t102*t96;
+    const h8_real rs_dv3_x = cos_fd_theta[2]*rs_dv2_x + rs_dv2_y*sin_fd_theta[2] - t102*t95
+        - t102*t96 + (H8_R(0.31))*rs_w2_x*t101;
     const h8_real t103 = cos_fd_theta[2]*rs_w2_x;
     const h8_real t104 = (H8_R(0.31))*sin_fd_theta[2];
-    const h8_real rs_dv3_y = cos_fd_theta[2]*rs_dv2_y - rs_dv2_x*sin_fd_theta[2]
-        + (H8_R(0.31))*rs_w2_y*t103 + t104*t95 + t104*t96;
-    const h8_real rs_dv3_z = (H8_R(0.31))*dq_4*rs_w2_x - rs_dv1_y - H8_R(0.31)*rs_dw2_y;
+    const h8_real rs_dv3_y = cos_fd_theta[2]*rs_dv2_y + t104*t95 + t104*t96
+        - rs_dv2_x*sin_fd_theta[2] + (H8_R(0.31))*rs_w2_y*t103;
+    const h8_real rs_dv3_z = -rs_dv1_y - H8_R(0.31)*rs_dw2_y + (H8_R(0.31))*dq_4*rs_w2_x;
     const h8_real rs_w3_x = t101 + t103;
     const h8_real t105 = cos_fd_theta[2]*rs_w2_y;
     const h8_real t106 = rs_w2_x*sin_fd_theta[2];
     const h8_real rs_w3_y = t105 - t106;
     const h8_real rs_w3_z = dq_4 + dq_5;
-    const h8_real rs_dw3_x = cos_fd_theta[2]*rs_dw2_x + dq_5*t105 - dq_5*t106
-        + rs_dw2_y*sin_fd_theta[2];
+    const h8_real rs_dw3_x = cos_fd_theta[2]*rs_dw2_x + dq_5*t105 + rs_dw2_y*sin_fd_theta[2]
+        - dq_5*t106;
     const h8_real rs_dw3_y = cos_fd_theta[2]*rs_dw2_y - dq_5*t101 - dq_5*t103
         - rs_dw2_x*sin_fd_theta[2];
     const h8_real t107 = (rs_w3_y*rs_w3_y);
     const h8_real t108 = (rs_w3_z*rs_w3_z);
     const h8_real rs_F3_x = -beta_13*t107 - beta_13*t108 + beta_14*rs_w3_x*rs_w3_y;
     const h8_real t109 = (rs_w3_x*rs_w3_x);
-    const h8_real rs_F3_y = beta_13*rs_w3_x*rs_w3_y - beta_14*t108 - beta_14*t109;
+    const h8_real rs_F3_y = -beta_14*t108 - beta_14*t109 + beta_13*rs_w3_x*rs_w3_y;
     const h8_real t110 = rs_w3_x*rs_w3_z;
     const h8_real t111 = rs_w3_y*rs_w3_z;
-    const h8_real rs_F3_z = -beta_13*rs_dw3_y + beta_13*t110 + beta_14*rs_dw3_x + beta_14*t111;
+    const h8_real rs_F3_z = beta_13*t110 + beta_14*rs_dw3_x + beta_14*t111 - beta_13*rs_dw3_y;
     const h8_real t112 = rs_w3_x*rs_w3_y;
-    const h8_real rs_N3_x = beta_14*rs_dv3_z + beta_15*rs_dw3_x + beta_16*rs_dw3_y - beta_16*t110
-        + beta_17*t112 + beta_18*t107 - beta_18*t108 + beta_19*t111;
-    const h8_real rs_N3_y = -beta_13*rs_dv3_z + beta_15*rs_w3_x*rs_w3_z + beta_16*rs_dw3_x
-        + beta_16*rs_w3_y*rs_w3_z + beta_17*t108 - beta_17*t109 - beta_18*t112 - beta_19*t110;
-    const h8_real rs_N3_z = beta_13*rs_dv3_y - beta_14*rs_dv3_x - beta_15*t112 - beta_16*t107
-        + beta_16*t109 + beta_17*rs_dw3_x - beta_17*t111 + beta_18*rs_dw3_y + beta_18*t110;
+    const h8_real rs_N3_x = beta_14*rs_dv3_z + beta_15*rs_dw3_x + beta_16*rs_dw3_y + beta_17*t112
+        + beta_18*t107 + beta_19*t111 - beta_16*t110 - beta_18*t108;
+    const h8_real rs_N3_y = beta_16*rs_dw3_x + beta_17*t108 - beta_13*rs_dv3_z - beta_17*t109
+        - beta_18*t112 - beta_19*t110 + beta_15*rs_w3_x*rs_w3_z + beta_16*rs_w3_y*rs_w3_z;
+    const h8_real rs_N3_z = beta_13*rs_dv3_y + beta_16*t109 + beta_17*rs_dw3_x + beta_18*rs_dw3_y
+        + beta_18*t110 - beta_14*rs_dv3_x - beta_15*t112 - beta_16*t107 - beta_17*t111;
     const h8_real t113 = rs_dw3_x*sin_fd_theta[3];
     const h8_real t114 = cos_fd_theta[3]*rs_w3_x;
     const h8_real t115 = (H8_R(0.37))*rs_w3_y;
     const h8_real t116 = rs_w3_z*sin_fd_theta[3];
-    const h8_real rs_dv4_x = cos_fd_theta[3]*rs_dv3_x + rs_dv3_z*sin_fd_theta[3] - H8_R(0.37)*t113
+    const h8_real rs_dv4_x = -H8_R(0.37)*t113 + cos_fd_theta[3]*rs_dv3_x + rs_dv3_z*sin_fd_theta[3]
         - t114*t115 - t115*t116;
     const h8_real t117 = cos_fd_theta[3]*rs_dw3_x;
     const h8_real t118 = cos_fd_theta[3]*rs_w3_z;
-    const h8_real rs_dv4_y = cos_fd_theta[3]*rs_dv3_z - rs_dv3_x*sin_fd_theta[3]
-        + (H8_R(0.37))*rs_w3_x*rs_w3_y*sin_fd_theta[3] - t115*t118 - H8_R(0.37)*t117;
+    const h8_real rs_dv4_y = -H8_R(0.37)*t117 + cos_fd_theta[3]*rs_dv3_z - rs_dv3_x*sin_fd_theta[3]
+        - t115*t118 + (H8_R(0.37))*rs_w3_x*rs_w3_y*sin_fd_theta[3];
     const h8_real rs_dv4_z = -rs_dv3_y - H8_R(0.37)*t108 - H8_R(0.37)*t109;
     const h8_real rs_w4_x = t114 + t116;
     const h8_real t119 = rs_w3_x*sin_fd_theta[3];
     const h8_real rs_w4_y = t118 - t119;
     const h8_real rs_w4_z = dq_6 - rs_w3_y;
-    const h8_real rs_dw4_x = dq_6*t118 - dq_6*t119 + t117;
-    const h8_real rs_dw4_y = -dq_6*t114 - dq_6*t116 - t113;
+    const h8_real rs_dw4_x = t117 + dq_6*t118 - dq_6*t119;
+    const h8_real rs_dw4_y = -t113 - dq_6*t114 - dq_6*t116;
     const h8_real t120 = (rs_w4_y*rs_w4_y);
     const h8_real t121 = (rs_w4_z*rs_w4_z);
-    const h8_real rs_F4_x = -beta_20*t120 - beta_20*t121 + beta_21*rs_dw3_y
+    const h8_real rs_F4_x = beta_21*rs_dw3_y - beta_20*t120 - beta_20*t121
         + beta_21*rs_w4_x*rs_w4_y;
     const h8_real t122 = (rs_w4_x*rs_w4_x);
-    const h8_real rs_F4_y = -beta_20*rs_dw3_y + beta_20*rs_w4_x*rs_w4_y - beta_21*t121
-        - beta_21*t122;
+    const h8_real rs_F4_y = -beta_20*rs_dw3_y - beta_21*t121 - beta_21*t122
+        + beta_20*rs_w4_x*rs_w4_y;
     const h8_real t123 = rs_w4_x*rs_w4_z;
     const h8_real t124 = rs_w4_y*rs_w4_z;
-    const h8_real rs_F4_z = -beta_20*rs_dw4_y + beta_20*t123 + beta_21*rs_dw4_x + beta_21*t124;
+    const h8_real rs_F4_z = beta_20*t123 + beta_21*rs_dw4_x + beta_21*t124 - beta_20*rs_dw4_y;
     const h8_real t125 = rs_w4_x*rs_w4_y;
-    const h8_real rs_N4_x = beta_21*rs_dv4_z + beta_22*rs_dw4_x + beta_23*rs_dw4_y - beta_23*t123
-        - beta_24*rs_dw3_y + beta_24*t125 + beta_25*t120 - beta_25*t121 + beta_26*t124;
-    const h8_real rs_N4_y = -beta_20*rs_dv4_z + beta_22*rs_w4_x*rs_w4_z + beta_23*rs_dw4_x
-        + beta_23*rs_w4_y*rs_w4_z + beta_24*t121 - beta_24*t122 - beta_25*rs_dw3_y - beta_25*t125
-        - beta_26*t123;
-    const h8_real rs_N4_z = beta_20*rs_dv4_y - beta_21*rs_dv4_x - beta_22*t125 - beta_23*t120
-        + beta_23*t122 + beta_24*rs_dw4_x - beta_24*t124 + beta_25*rs_dw4_y + beta_25*t123
+    const h8_real rs_N4_x = beta_21*rs_dv4_z + beta_22*rs_dw4_x + beta_23*rs_dw4_y + beta_24*t125
+        + beta_25*t120 + beta_26*t124 - beta_23*t123 - beta_24*rs_dw3_y - beta_25*t121;
+    const h8_real rs_N4_y = beta_23*rs_dw4_x + beta_24*t121 - beta_20*rs_dv4_z - beta_24*t122
+        - beta_25*rs_dw3_y - beta_25*t125 - beta_26*t123 + beta_22*rs_w4_x*rs_w4_z
+        + beta_23*rs_w4_y*rs_w4_z;
+    const h8_real rs_N4_z = beta_20*rs_dv4_y + beta_23*t122 + beta_24*rs_dw4_x + beta_25*rs_dw4_y
+        + beta_25*t123 - beta_21*rs_dv4_x - beta_22*t125 - beta_23*t120 - beta_24*t124
         - beta_26*rs_dw3_y;
     const h8_real rs_dv5_x = cos_fd_theta[4]*rs_dv4_x + rs_dv4_z*sin_fd_theta[4];
     const h8_real rs_dv5_y = cos_fd_theta[4]*rs_dv4_z - rs_dv4_x*sin_fd_theta[4];
@@ -12031,28 +12034,28 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
         - rs_dw4_x*sin_fd_theta[4];
     const h8_real t130 = (rs_w5_y*rs_w5_y);
     const h8_real t131 = (rs_w5_z*rs_w5_z);
-    const h8_real rs_F5_x = -beta_27*t130 - beta_27*t131 + beta_28*rs_dw4_y
+    const h8_real rs_F5_x = beta_28*rs_dw4_y - beta_27*t130 - beta_27*t131
         + beta_28*rs_w5_x*rs_w5_y;
     const h8_real t132 = (rs_w5_x*rs_w5_x);
-    const h8_real rs_F5_y = -beta_27*rs_dw4_y + beta_27*rs_w5_x*rs_w5_y - beta_28*t131
-        - beta_28*t132;
+    const h8_real rs_F5_y = -beta_27*rs_dw4_y - beta_28*t131 - beta_28*t132
+        + beta_27*rs_w5_x*rs_w5_y;
     const h8_real t133 = rs_w5_x*rs_w5_z;
     const h8_real t134 = rs_w5_y*rs_w5_z;
-    const h8_real rs_F5_z = -beta_27*rs_dw5_y + beta_27*t133 + beta_28*rs_dw5_x + beta_28*t134;
+    const h8_real rs_F5_z = beta_27*t133 + beta_28*rs_dw5_x + beta_28*t134 - beta_27*rs_dw5_y;
     const h8_real t135 = rs_w5_x*rs_w5_y;
-    const h8_real rs_N5_x = -beta_28*rs_dv4_y + beta_29*rs_dw5_x + beta_30*rs_dw5_y - beta_30*t133
-        - beta_31*rs_dw4_y + beta_31*t135 + beta_32*t130 - beta_32*t131 + beta_33*t134;
+    const h8_real rs_N5_x = beta_29*rs_dw5_x + beta_30*rs_dw5_y + beta_31*t135 + beta_32*t130
+        + beta_33*t134 - beta_28*rs_dv4_y - beta_30*t133 - beta_31*rs_dw4_y - beta_32*t131;
     const h8_real rs_N5_y = beta_27*rs_dv4_y + beta_29*t133 + beta_30*rs_dw5_x + beta_30*t134
         + beta_31*t131 - beta_31*t132 - beta_32*rs_dw4_y - beta_32*t135 - beta_33*t133;
-    const h8_real rs_N5_z = beta_27*rs_dv5_y - beta_28*rs_dv5_x - beta_29*t135 - beta_30*t130
-        + beta_30*t132 + beta_31*rs_dw5_x - beta_31*t134 + beta_32*rs_dw5_y + beta_32*t133
+    const h8_real rs_N5_z = beta_27*rs_dv5_y + beta_30*t132 + beta_31*rs_dw5_x + beta_32*rs_dw5_y
+        + beta_32*t133 - beta_28*rs_dv5_x - beta_29*t135 - beta_30*t130 - beta_31*t134
         - beta_33*rs_dw4_y;
-    const h8_real rs_f4_x = cos_fd_theta[4]*rs_F5_x + rs_F4_x - rs_F5_y*sin_fd_theta[4];
+    const h8_real rs_f4_x = rs_F4_x + cos_fd_theta[4]*rs_F5_x - rs_F5_y*sin_fd_theta[4];
     const h8_real rs_f4_y = rs_F4_y - rs_F5_z;
-    const h8_real rs_f4_z = cos_fd_theta[4]*rs_F5_y + rs_F4_z + rs_F5_x*sin_fd_theta[4];
-    const h8_real rs_n4_x = cos_fd_theta[4]*rs_N5_x + rs_N4_x - rs_N5_y*sin_fd_theta[4];
+    const h8_real rs_f4_z = rs_F4_z + cos_fd_theta[4]*rs_F5_y + rs_F5_x*sin_fd_theta[4];
+    const h8_real rs_n4_x = rs_N4_x + cos_fd_theta[4]*rs_N5_x - rs_N5_y*sin_fd_theta[4];
     const h8_real rs_n4_y = rs_N4_y - rs_N5_z;
-    const h8_real rs_n4_z = cos_fd_theta[4]*rs_N5_y + rs_N4_z + rs_N5_x*sin_fd_theta[4];
+    const h8_real rs_n4_z = rs_N4_z + cos_fd_theta[4]*rs_N5_y + rs_N5_x*sin_fd_theta[4];
     const h8_real t136 = cos_fd_theta[3]*rs_f4_x;
     const h8_real t137 = rs_f4_y*sin_fd_theta[3];
     const h8_real rs_f3_x = rs_F3_x + t136 - t137;
@@ -12060,24 +12063,24 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t138 = cos_fd_theta[3]*rs_f4_y;
     const h8_real t139 = rs_f4_x*sin_fd_theta[3];
     const h8_real rs_f3_z = rs_F3_z + t138 + t139;
-    const h8_real rs_n3_x = cos_fd_theta[3]*rs_n4_x + rs_N3_x - rs_n4_y*sin_fd_theta[3]
-        - H8_R(0.37)*t138 - H8_R(0.37)*t139;
+    const h8_real rs_n3_x = rs_N3_x - H8_R(0.37)*t138 - H8_R(0.37)*t139 + cos_fd_theta[3]*rs_n4_x
+        - rs_n4_y*sin_fd_theta[3];
     const h8_real rs_n3_y = rs_N3_y - rs_n4_z;
-    const h8_real rs_n3_z = cos_fd_theta[3]*rs_n4_y + rs_N3_z + rs_n4_x*sin_fd_theta[3]
-        + (H8_R(0.37))*t136 - H8_R(0.37)*t137;
-    const h8_real rs_f2_x = cos_fd_theta[2]*rs_f3_x + rs_F2_x - rs_f3_y*sin_fd_theta[2];
+    const h8_real rs_n3_z = rs_N3_z - H8_R(0.37)*t137 + (H8_R(0.37))*t136 + cos_fd_theta[3]*rs_n4_y
+        + rs_n4_x*sin_fd_theta[3];
+    const h8_real rs_f2_x = rs_F2_x + cos_fd_theta[2]*rs_f3_x - rs_f3_y*sin_fd_theta[2];
     const h8_real t140 = cos_fd_theta[2]*rs_f3_y;
     const h8_real t141 = rs_f3_x*sin_fd_theta[2];
     const h8_real rs_f2_y = rs_F2_y + t140 + t141;
     const h8_real rs_f2_z = rs_F2_z + rs_f3_z;
-    const h8_real rs_n2_x = cos_fd_theta[2]*rs_n3_x + rs_N2_x - rs_n3_y*sin_fd_theta[2];
-    const h8_real rs_n2_y = cos_fd_theta[2]*rs_n3_y + rs_N2_y - H8_R(0.31)*rs_f3_z
+    const h8_real rs_n2_x = rs_N2_x + cos_fd_theta[2]*rs_n3_x - rs_n3_y*sin_fd_theta[2];
+    const h8_real rs_n2_y = rs_N2_y - H8_R(0.31)*rs_f3_z + cos_fd_theta[2]*rs_n3_y
         + rs_n3_x*sin_fd_theta[2];
     const h8_real rs_n2_z = rs_N2_z + rs_n3_z + (H8_R(0.31))*t140 + (H8_R(0.31))*t141;
-    const h8_real rs_f1_x = cos_fd_theta[1]*rs_f2_x + rs_F1_x - rs_f2_y*sin_fd_theta[1];
+    const h8_real rs_f1_x = rs_F1_x + cos_fd_theta[1]*rs_f2_x - rs_f2_y*sin_fd_theta[1];
     const h8_real rs_f1_y = rs_F1_y - rs_f2_z;
     const h8_real rs_f1_z = cos_fd_theta[1]*rs_f2_y + rs_f2_x*sin_fd_theta[1];
-    const h8_real rs_n1_z = cos_fd_theta[1]*rs_n2_y + rs_N1_z + rs_n2_x*sin_fd_theta[1];
+    const h8_real rs_n1_z = rs_N1_z + cos_fd_theta[1]*rs_n2_y + rs_n2_x*sin_fd_theta[1];
     const h8_real t142 = (H8_R(4.905))*beta_1;
     const h8_real t143 = (H8_R(9.81))*beta_2;
     const h8_real pid_lhs0 = cos_phi[0]*t142 + cos_phi[0]*t143;
@@ -12086,7 +12089,7 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t144 = H8_R(3.0)*beta_2;
     const h8_real pid_lhs3 = beta_0*pm_ddp0 + pm_ddp0*t144;
     const h8_real pid_lhs4 = beta_0*pm_ddp1 + pm_ddp1*t144;
-    const h8_real pid_lhs5 = beta_0*pm_ddp2 + (H8_R(9.81))*beta_0 + (H8_R(29.43))*beta_2
+    const h8_real pid_lhs5 = (H8_R(9.81))*beta_0 + (H8_R(29.43))*beta_2 + beta_0*pm_ddp2
         + pm_ddp2*t144;
     const h8_real t145 = pid_lhs3*pm_inv_det_jp;
     const h8_real t146 = pid_lhs4*pm_inv_det_jp;
@@ -12100,25 +12103,27 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t154 = pm_inv_det_jp*sin_fd_theta[0];
     const h8_real t155 = rs_f1_x*t154;
     const h8_real t156 = rs_f1_y*t154;
-    const h8_real pid_lam0 = cos_fd_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rs_f1_x
+    const h8_real pid_lam0 = -pm_jp10*t147 - t145*t55 - t148*t149 - t149*t150 - t152*t64 - t153*t55
+        - t155*t64 - t156*t52 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22
+        + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21
+        + pm_inv_det_jp*pm_jp10*pm_jp21*rs_f1_z
+        + cos_fd_theta[0]*pm_inv_det_jp*pm_jp11*pm_jp22*rs_f1_x
         + cos_fd_theta[0]*pm_inv_det_jp*pm_jp12*pm_jp20*rs_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rs_f1_z
         + pm_inv_det_jp*pm_jp12*pm_jp20*rs_f1_x*sin_fd_theta[0]
-        + pm_inv_det_jp*pm_jp12*pm_jp21*rs_f1_y*sin_fd_theta[0] - pm_jp10*t147 - t145*t55
-        - t148*t149 - t149*t150 - t152*t64 - t153*t55 - t155*t64 - t156*t52;
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rs_f1_y*sin_fd_theta[0];
     const h8_real t157 = pm_jp00*pm_jp21;
-    const h8_real pid_lam1 = pm_jp00*t147 - pm_jp02*pm_jp20*t146 + t145*t54 - t145*t56 - t148*t157
-        + t148*t74 - t150*t157 + t150*t74 - t152*t66 + t152*t70 + t153*t54 - t153*t56 - t155*t66
-        + t155*t70 - t156*t54 + t156*t56;
+    const h8_real pid_lam1 = pm_jp00*t147 + t145*t54 + t148*t74 + t150*t74 + t152*t70 + t153*t54
+        + t155*t70 + t156*t56 - t145*t56 - t148*t157 - t150*t157 - t152*t66 - t153*t56 - t155*t66
+        - t156*t54 - pm_jp02*pm_jp20*t146;
     const h8_real t158 = pm_jp01*pm_jp10;
-    const h8_real pid_lam2 = cos_fd_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rs_f1_x
+    const h8_real pid_lam2 = -t145*t57 - t146*t67 - t148*t158 - t150*t158 - t152*t67 - t153*t57
+        - t155*t67 - t156*t53 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12
+        + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11
+        + pm_inv_det_jp*pm_jp00*pm_jp11*rs_f1_z
+        + cos_fd_theta[0]*pm_inv_det_jp*pm_jp01*pm_jp12*rs_f1_x
         + cos_fd_theta[0]*pm_inv_det_jp*pm_jp02*pm_jp10*rs_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rs_f1_z
         + pm_inv_det_jp*pm_jp02*pm_jp10*rs_f1_x*sin_fd_theta[0]
-        + pm_inv_det_jp*pm_jp02*pm_jp11*rs_f1_y*sin_fd_theta[0] - t145*t57 - t146*t67 - t148*t158
-        - t150*t158 - t152*t67 - t153*t57 - t155*t67 - t156*t53;
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rs_f1_y*sin_fd_theta[0];
     const h8_real t159 = beta_27*cos_fd_theta[4] - beta_28*sin_fd_theta[4];
     const h8_real cr_hc4_x = beta_20 + t159;
     const h8_real t160 = beta_27*sin_fd_theta[4] + beta_28*cos_fd_theta[4];
@@ -12126,7 +12131,7 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t161 = (cos_fd_theta[4]*cos_fd_theta[4]);
     const h8_real t162 = cos_fd_theta[4]*sin_fd_theta[4];
     const h8_real t163 = H8_R(2.0)*beta_30*t162;
-    const h8_real cr_Jc4_00 = beta_22 + beta_29*t161 - t163;
+    const h8_real cr_Jc4_00 = beta_22 - t163 + beta_29*t161;
     const h8_real t164 = beta_32*sin_fd_theta[4];
     const h8_real t165 = beta_31*cos_fd_theta[4];
     const h8_real cr_Jc4_01 = beta_23 + t164 - t165;
@@ -12134,7 +12139,7 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real cr_Jc4_02 = beta_24 + beta_29*t162 + beta_30*t161 - beta_30*t166;
     const h8_real t167 = beta_31*sin_fd_theta[4] + beta_32*cos_fd_theta[4];
     const h8_real cr_Jc4_12 = beta_25 - t167;
-    const h8_real cr_Jc4_22 = beta_26 + beta_29*t166 + t163;
+    const h8_real cr_Jc4_22 = beta_26 + t163 + beta_29*t166;
     const h8_real t168 = cos_fd_theta[3]*cr_hc4_x;
     const h8_real t169 = beta_21*sin_fd_theta[3];
     const h8_real cr_hc3_x = beta_13 + t168 - t169;
@@ -12148,16 +12153,16 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t175 = (cos_fd_theta[3]*cos_fd_theta[3]);
     const h8_real t176 = cos_fd_theta[3]*sin_fd_theta[3];
     const h8_real t177 = H8_R(2.0)*cr_Jc4_01*t176;
-    const h8_real cr_Jc3_00 = beta_15 + beta_33*t174 + cr_Jc4_00*t175 + t173 - t177;
-    const h8_real t178 = -cos_fd_theta[3]*cr_Jc4_02 + cr_Jc4_12*sin_fd_theta[3];
-    const h8_real cr_Jc3_01 = beta_16 + (H8_R(0.37))*t168 - H8_R(0.37)*t169 + t178;
+    const h8_real cr_Jc3_00 = beta_15 + t173 - t177 + beta_33*t174 + cr_Jc4_00*t175;
+    const h8_real t178 = cr_Jc4_12*sin_fd_theta[3] - cos_fd_theta[3]*cr_Jc4_02;
+    const h8_real cr_Jc3_01 = beta_16 + t178 - H8_R(0.37)*t169 + (H8_R(0.37))*t168;
     const h8_real t179 = beta_33*sin_fd_theta[3];
-    const h8_real cr_Jc3_02 = beta_17 - cos_fd_theta[3]*t179 + cr_Jc4_00*t176 - cr_Jc4_01*t174
-        + cr_Jc4_01*t175;
+    const h8_real cr_Jc3_02 = beta_17 + cr_Jc4_00*t176 + cr_Jc4_01*t175 - cos_fd_theta[3]*t179
+        - cr_Jc4_01*t174;
     const h8_real t180 = cos_fd_theta[3]*cr_Jc4_12;
     const h8_real t181 = cr_Jc4_02*sin_fd_theta[3];
-    const h8_real cr_Jc3_12 = beta_18 + (H8_R(0.37))*t170 + (H8_R(0.37))*t171 - t180 - t181;
-    const h8_real cr_Jc3_22 = beta_19 + beta_33*t175 + cr_Jc4_00*t174 + t173 + t177;
+    const h8_real cr_Jc3_12 = beta_18 - t180 - t181 + (H8_R(0.37))*t170 + (H8_R(0.37))*t171;
+    const h8_real cr_Jc3_22 = beta_19 + t173 + t177 + beta_33*t175 + cr_Jc4_00*t174;
     const h8_real t182 = cos_fd_theta[2]*cr_hc3_x;
     const h8_real t183 = cr_hc3_y*sin_fd_theta[2];
     const h8_real t184 = t182 - t183;
@@ -12169,15 +12174,14 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t188 = (cos_fd_theta[2]*cos_fd_theta[2]);
     const h8_real t189 = (sin_fd_theta[2]*sin_fd_theta[2]);
     const h8_real t190 = H8_R(2.0)*cos_fd_theta[2]*cr_Jc3_01*sin_fd_theta[2];
-    const h8_real cr_Jc2_00 = beta_8 + cr_Jc3_00*t188 + cr_Jc4_22*t189 - t190;
+    const h8_real cr_Jc2_00 = beta_8 - t190 + cr_Jc3_00*t188 + cr_Jc4_22*t189;
     const h8_real t191 = cr_Jc4_22*sin_fd_theta[2];
-    const h8_real cr_Jc2_01 = beta_9 + cos_fd_theta[2]*cr_Jc3_00*sin_fd_theta[2]
-        - cos_fd_theta[2]*t191 + cr_Jc3_01*t188 - cr_Jc3_01*t189 - H8_R(0.31)*t185
-        - H8_R(0.31)*t186;
+    const h8_real cr_Jc2_01 = beta_9 - H8_R(0.31)*t185 - H8_R(0.31)*t186 + cr_Jc3_01*t188
+        - cos_fd_theta[2]*t191 - cr_Jc3_01*t189 + cos_fd_theta[2]*cr_Jc3_00*sin_fd_theta[2];
     const h8_real t192 = cos_fd_theta[2]*cr_Jc3_02 - cr_Jc3_12*sin_fd_theta[2];
-    const h8_real cr_Jc2_02 = beta_10 - H8_R(0.31)*cr_hc3_z + t192;
-    const h8_real t193 = (H8_R(0.62))*t182 - H8_R(0.62)*t183;
-    const h8_real cr_Jc2_11 = cr_Jc3_00*t189 + cr_Jc4_22*t188 + t190 + t193;
+    const h8_real cr_Jc2_02 = beta_10 + t192 - H8_R(0.31)*cr_hc3_z;
+    const h8_real t193 = -H8_R(0.62)*t183 + (H8_R(0.62))*t182;
+    const h8_real cr_Jc2_11 = t190 + t193 + cr_Jc3_00*t189 + cr_Jc4_22*t188;
     const h8_real t194 = cos_fd_theta[2]*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta[2];
     const h8_real cr_Jc2_12 = beta_11 + t194;
     const h8_real cr_Jc2_22 = beta_12 + cr_Jc3_22 + t193;
@@ -12190,7 +12194,7 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real t199 = cos_fd_theta[1]*sin_fd_theta[1];
     const h8_real t200 = H8_R(2.0)*cr_Jc2_01*t199;
     const h8_real t202 = cos_fd_theta[1]*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta[1];
-    const h8_real cr_Jc1_22 = beta_5 + cr_Jc2_00*t198 + cr_Jc2_11*t197 + t200;
+    const h8_real cr_Jc1_22 = beta_5 + t200 + cr_Jc2_00*t198 + cr_Jc2_11*t197;
     const h8_real cr_fb_1_x = -cos_fd_theta[0]*cr_hc1_y - cr_hc1_x*sin_fd_theta[0];
     const h8_real cr_fb_1_y = cos_fd_theta[0]*cr_hc1_x - cr_hc1_y*sin_fd_theta[0];
     const h8_real cr_f1_2_x = -t196;
@@ -12209,49 +12213,49 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real cr_fb_3_x = cos_fd_theta[0]*cr_f1_3_x;
     const h8_real cr_fb_3_y = cr_f1_3_x*sin_fd_theta[0];
     const h8_real cr_f3_4_x = -t172;
-    const h8_real cr_f3_4_z = cos_fd_theta[3]*cr_hc4_x - t169;
-    const h8_real cr_n3_4_x = -H8_R(0.37)*cr_f3_4_z - t178;
-    const h8_real cr_n3_4_z = (H8_R(0.37))*cr_f3_4_x + t180 + t181;
+    const h8_real cr_f3_4_z = -t169 + cos_fd_theta[3]*cr_hc4_x;
+    const h8_real cr_n3_4_x = -t178 - H8_R(0.37)*cr_f3_4_z;
+    const h8_real cr_n3_4_z = t180 + t181 + (H8_R(0.37))*cr_f3_4_x;
     const h8_real cr_f2_4_x = cos_fd_theta[2]*cr_f3_4_x;
     const h8_real cr_f2_4_y = cr_f3_4_x*sin_fd_theta[2];
-    const h8_real cr_n2_4_x = cos_fd_theta[2]*cr_n3_4_x + t191;
-    const h8_real cr_n2_4_y = -cos_fd_theta[2]*cr_Jc4_22 - H8_R(0.31)*cr_f3_4_z
-        + cr_n3_4_x*sin_fd_theta[2];
-    const h8_real cr_n2_4_z = (H8_R(0.31))*cr_f2_4_y + cr_n3_4_z;
+    const h8_real cr_n2_4_x = t191 + cos_fd_theta[2]*cr_n3_4_x;
+    const h8_real cr_n2_4_y = -H8_R(0.31)*cr_f3_4_z + cr_n3_4_x*sin_fd_theta[2]
+        - cos_fd_theta[2]*cr_Jc4_22;
+    const h8_real cr_n2_4_z = cr_n3_4_z + (H8_R(0.31))*cr_f2_4_y;
     const h8_real cr_f1_4_x = cos_fd_theta[1]*cr_f2_4_x - cr_f2_4_y*sin_fd_theta[1];
     const h8_real cr_f1_4_z = cos_fd_theta[1]*cr_f2_4_y + cr_f2_4_x*sin_fd_theta[1];
     const h8_real cr_n1_4_z = cos_fd_theta[1]*cr_n2_4_y + cr_n2_4_x*sin_fd_theta[1];
     const h8_real cr_fb_4_x = cos_fd_theta[0]*cr_f1_4_x + cr_f3_4_z*sin_fd_theta[0];
-    const h8_real cr_fb_4_y = -cos_fd_theta[0]*cr_f3_4_z + cr_f1_4_x*sin_fd_theta[0];
+    const h8_real cr_fb_4_y = cr_f1_4_x*sin_fd_theta[0] - cos_fd_theta[0]*cr_f3_4_z;
     const h8_real cr_f4_5_x = -t160;
     const h8_real cr_f4_5_z = t159;
-    const h8_real cr_n4_5_x = -t164 + t165;
+    const h8_real cr_n4_5_x = t165 - t164;
     const h8_real cr_n4_5_z = t167;
     const h8_real cr_f3_5_x = cos_fd_theta[3]*cr_f4_5_x;
     const h8_real cr_f3_5_z = cr_f4_5_x*sin_fd_theta[3];
-    const h8_real cr_n3_5_x = cos_fd_theta[3]*cr_n4_5_x - H8_R(0.37)*cr_f3_5_z + t179;
-    const h8_real cr_n3_5_z = -beta_33*cos_fd_theta[3] + (H8_R(0.37))*cr_f3_5_x
-        + cr_n4_5_x*sin_fd_theta[3];
+    const h8_real cr_n3_5_x = t179 - H8_R(0.37)*cr_f3_5_z + cos_fd_theta[3]*cr_n4_5_x;
+    const h8_real cr_n3_5_z = (H8_R(0.37))*cr_f3_5_x + cr_n4_5_x*sin_fd_theta[3]
+        - beta_33*cos_fd_theta[3];
     const h8_real cr_f2_5_x = cos_fd_theta[2]*cr_f3_5_x + cr_f4_5_z*sin_fd_theta[2];
-    const h8_real cr_f2_5_y = -cos_fd_theta[2]*cr_f4_5_z + cr_f3_5_x*sin_fd_theta[2];
+    const h8_real cr_f2_5_y = cr_f3_5_x*sin_fd_theta[2] - cos_fd_theta[2]*cr_f4_5_z;
     const h8_real cr_n2_5_x = cos_fd_theta[2]*cr_n3_5_x + cr_n4_5_z*sin_fd_theta[2];
-    const h8_real cr_n2_5_y = -cos_fd_theta[2]*cr_n4_5_z - H8_R(0.31)*cr_f3_5_z
-        + cr_n3_5_x*sin_fd_theta[2];
-    const h8_real cr_n2_5_z = (H8_R(0.31))*cr_f2_5_y + cr_n3_5_z;
+    const h8_real cr_n2_5_y = -H8_R(0.31)*cr_f3_5_z + cr_n3_5_x*sin_fd_theta[2]
+        - cos_fd_theta[2]*cr_n4_5_z;
+    const h8_real cr_n2_5_z = cr_n3_5_z + (H8_R(0.31))*cr_f2_5_y;
     const h8_real cr_f1_5_x = cos_fd_theta[1]*cr_f2_5_x - cr_f2_5_y*sin_fd_theta[1];
     const h8_real cr_f1_5_z = cos_fd_theta[1]*cr_f2_5_y + cr_f2_5_x*sin_fd_theta[1];
     const h8_real cr_n1_5_z = cos_fd_theta[1]*cr_n2_5_y + cr_n2_5_x*sin_fd_theta[1];
     const h8_real cr_fb_5_x = cos_fd_theta[0]*cr_f1_5_x + cr_f3_5_z*sin_fd_theta[0];
-    const h8_real cr_fb_5_y = -cos_fd_theta[0]*cr_f3_5_z + cr_f1_5_x*sin_fd_theta[0];
-    const h8_real mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t59;
-    const h8_real mm_J01 = t56*t60 - t61;
-    const h8_real mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t63;
+    const h8_real cr_fb_5_y = cr_f1_5_x*sin_fd_theta[0] - cos_fd_theta[0]*cr_f3_5_z;
+    const h8_real mm_J00 = -t59 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0;
+    const h8_real mm_J01 = -t61 + t56*t60;
+    const h8_real mm_J02 = -t63 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2;
     const h8_real mm_J10 = t65 - t69;
-    const h8_real mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - t71;
+    const h8_real mm_J11 = -t71 + pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1;
     const h8_real mm_J12 = t68 - t72;
-    const h8_real mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - t73;
-    const h8_real mm_J21 = t157*t60 - t75;
-    const h8_real mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t76;
+    const h8_real mm_J20 = -t73 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0;
+    const h8_real mm_J21 = -t75 + t157*t60;
+    const h8_real mm_J22 = -t76 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2;
     const h8_real mm_KpJ00 = beta_0*mm_J00 + mm_J00*t144;
     const h8_real mm_KpJ01 = beta_0*mm_J01 + mm_J01*t144;
     const h8_real mm_KpJ02 = beta_0*mm_J02 + mm_J02*t144;
@@ -12261,13 +12265,13 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real mm_KpJ20 = beta_0*mm_J20 + mm_J20*t144;
     const h8_real mm_KpJ21 = beta_0*mm_J21 + mm_J21*t144;
     const h8_real mm_KpJ22 = beta_0*mm_J22 + mm_J22*t144;
-    const h8_real t203 = (H8_R(0.3333333333333333))*beta_1 + beta_2;
-    const h8_real mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + t203;
+    const h8_real t203 = beta_2 + (H8_R(0.3333333333333333))*beta_1;
+    const h8_real mm_Mphi00 = t203 + mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20;
     const h8_real mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21;
     const h8_real mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22;
-    const h8_real mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + t203;
+    const h8_real mm_Mphi11 = t203 + mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21;
     const h8_real mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22;
-    const h8_real mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + t203;
+    const h8_real mm_Mphi22 = t203 + mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22;
     const h8_real mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10;
     const h8_real mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10;
     const h8_real mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10;
@@ -12295,7 +12299,7 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real ch_l50 = ch_inv_l00*mm_Mphitheta02;
     const h8_real ch_l60 = ch_inv_l00*mm_Mphitheta03;
     const h8_real ch_l70 = ch_inv_l00*mm_Mphitheta04;
-    const h8_real ch_l11_arg = -(ch_l10*ch_l10) + mm_Mphi11;
+    const h8_real ch_l11_arg = mm_Mphi11 - (ch_l10*ch_l10);
     if (!(ch_l11_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l11 = (ch_l11_arg > H8_R(0.0)) ? H8_SQRT(ch_l11_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l11) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
@@ -12307,7 +12311,7 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real ch_l51 = ch_inv_l11*mm_Mphitheta12 - ch_l50*t204;
     const h8_real ch_l61 = ch_inv_l11*mm_Mphitheta13 - ch_l60*t204;
     const h8_real ch_l71 = ch_inv_l11*mm_Mphitheta14 - ch_l70*t204;
-    const h8_real ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + mm_Mphi22;
+    const h8_real ch_l22_arg = mm_Mphi22 - (ch_l20*ch_l20) - (ch_l21*ch_l21);
     if (!(ch_l22_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l22 = (ch_l22_arg > H8_R(0.0)) ? H8_SQRT(ch_l22_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l22) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
@@ -12319,7 +12323,7 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real ch_l52 = ch_inv_l22*mm_Mphitheta22 - ch_l50*t205 - ch_l51*t206;
     const h8_real ch_l62 = ch_inv_l22*mm_Mphitheta23 - ch_l60*t205 - ch_l61*t206;
     const h8_real ch_l72 = ch_inv_l22*mm_Mphitheta24 - ch_l70*t205 - ch_l71*t206;
-    const h8_real ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc1_22;
+    const h8_real ch_l33_arg = cr_Jc1_22 - (ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32);
     if (!(ch_l33_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l33 = (ch_l33_arg > H8_R(0.0)) ? H8_SQRT(ch_l33_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l33) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
@@ -12331,8 +12335,8 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real ch_l53 = ch_inv_l33*cr_n1_3_z - ch_l50*t207 - ch_l51*t208 - ch_l52*t209;
     const h8_real ch_l63 = ch_inv_l33*cr_n1_4_z - ch_l60*t207 - ch_l61*t208 - ch_l62*t209;
     const h8_real ch_l73 = ch_inv_l33*cr_n1_5_z - ch_l70*t207 - ch_l71*t208 - ch_l72*t209;
-    const h8_real ch_l44_arg = -(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
-        - (ch_l43*ch_l43) + cr_Jc2_22;
+    const h8_real ch_l44_arg = cr_Jc2_22 - (ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
+        - (ch_l43*ch_l43);
     if (!(ch_l44_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l44 = (ch_l44_arg > H8_R(0.0)) ? H8_SQRT(ch_l44_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l44) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
@@ -12347,8 +12351,8 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
         - ch_l63*t213;
     const h8_real ch_l74 = ch_inv_l44*cr_n2_5_z - ch_l70*t210 - ch_l71*t211 - ch_l72*t212
         - ch_l73*t213;
-    const h8_real ch_l55_arg = -(ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52)
-        - (ch_l53*ch_l53) - (ch_l54*ch_l54) + cr_Jc3_22;
+    const h8_real ch_l55_arg = cr_Jc3_22 - (ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52)
+        - (ch_l53*ch_l53) - (ch_l54*ch_l54);
     if (!(ch_l55_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l55 = (ch_l55_arg > H8_R(0.0)) ? H8_SQRT(ch_l55_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l55) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
@@ -12362,8 +12366,8 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
         - ch_l63*t217 - ch_l64*t218;
     const h8_real ch_l75 = ch_inv_l55*cr_n3_5_z - ch_l70*t214 - ch_l71*t215 - ch_l72*t216
         - ch_l73*t217 - ch_l74*t218;
-    const h8_real ch_l66_arg = -(ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62)
-        - (ch_l63*ch_l63) - (ch_l64*ch_l64) - (ch_l65*ch_l65) + cr_Jc4_22;
+    const h8_real ch_l66_arg = cr_Jc4_22 - (ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62)
+        - (ch_l63*ch_l63) - (ch_l64*ch_l64) - (ch_l65*ch_l65);
     if (!(ch_l66_arg >= -H8_SQRT_TOL*(H8_R(17.68066)))) return H8_E_SINGULAR;
     const h8_real ch_l66 = (ch_l66_arg > H8_R(0.0)) ? H8_SQRT(ch_l66_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l66) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
@@ -12382,38 +12386,37 @@ int h8_forward_dynamics_beta(const h8_real q[8], const h8_real dq[8], const h8_r
     const h8_real ch_l77 = (ch_l77_arg > H8_R(0.0)) ? H8_SQRT(ch_l77_arg) : H8_R(0.0);
     if (!(H8_FABS(ch_l77) > H8_TINY*(H8_R(4.204837690089833)))) return H8_E_SINGULAR;
     const h8_real ch_inv_l77 = (H8_R(1.0)/(ch_l77));
-    const h8_real ch_y0 = ch_inv_l00*pid_lam0*pm_jphi0 - ch_inv_l00*pid_lhs0 + ch_inv_l00*tau_0;
-    const h8_real ch_y1 = ch_inv_l11*pid_lam1*pm_jphi1 - ch_inv_l11*pid_lhs1 + ch_inv_l11*tau_1
-        - ch_y0*t204;
-    const h8_real ch_y2 = ch_inv_l22*pid_lam2*pm_jphi2 - ch_inv_l22*pid_lhs2 + ch_inv_l22*tau_2
-        - ch_y0*t205 - ch_y1*t206;
-    const h8_real ch_y3 = -ch_inv_l33*rs_n1_z + ch_inv_l33*tau_3 - ch_y0*t207 - ch_y1*t208
+    const h8_real ch_y0 = ch_inv_l00*tau_0 - ch_inv_l00*pid_lhs0 + ch_inv_l00*pid_lam0*pm_jphi0;
+    const h8_real ch_y1 = ch_inv_l11*tau_1 - ch_inv_l11*pid_lhs1 - ch_y0*t204
+        + ch_inv_l11*pid_lam1*pm_jphi1;
+    const h8_real ch_y2 = ch_inv_l22*tau_2 - ch_inv_l22*pid_lhs2 - ch_y0*t205 - ch_y1*t206
+        + ch_inv_l22*pid_lam2*pm_jphi2;
+    const h8_real ch_y3 = ch_inv_l33*tau_3 - ch_inv_l33*rs_n1_z - ch_y0*t207 - ch_y1*t208
         - ch_y2*t209;
-    const h8_real ch_y4 = -ch_inv_l44*rs_n2_z + ch_inv_l44*tau_4 - ch_y0*t210 - ch_y1*t211
+    const h8_real ch_y4 = ch_inv_l44*tau_4 - ch_inv_l44*rs_n2_z - ch_y0*t210 - ch_y1*t211
         - ch_y2*t212 - ch_y3*t213;
-    const h8_real ch_y5 = -ch_inv_l55*rs_n3_z + ch_inv_l55*tau_5 - ch_y0*t214 - ch_y1*t215
+    const h8_real ch_y5 = ch_inv_l55*tau_5 - ch_inv_l55*rs_n3_z - ch_y0*t214 - ch_y1*t215
         - ch_y2*t216 - ch_y3*t217 - ch_y4*t218;
-    const h8_real ch_y6 = -ch_inv_l66*rs_n4_z + ch_inv_l66*tau_6 - ch_y0*t219 - ch_y1*t220
+    const h8_real ch_y6 = ch_inv_l66*tau_6 - ch_inv_l66*rs_n4_z - ch_y0*t219 - ch_y1*t220
         - ch_y2*t221 - ch_y3*t222 - ch_y4*t223 - ch_y5*t224;
-    const h8_real ch_y7 = -ch_inv_l77*ch_l70*ch_y0 - ch_inv_l77*ch_l71*ch_y1
-        - ch_inv_l77*ch_l72*ch_y2 - ch_inv_l77*ch_l73*ch_y3 - ch_inv_l77*ch_l74*ch_y4
-        - ch_inv_l77*ch_l75*ch_y5 - ch_inv_l77*ch_l76*ch_y6 - ch_inv_l77*rs_N5_z + ch_inv_l77*tau_7;
+    const h8_real ch_y7 = ch_inv_l77*tau_7 - ch_inv_l77*rs_N5_z - ch_inv_l77*ch_l70*ch_y0
+        - ch_inv_l77*ch_l71*ch_y1 - ch_inv_l77*ch_l72*ch_y2 - ch_inv_l77*ch_l73*ch_y3
+        - ch_inv_l77*ch_l74*ch_y4 - ch_inv_l77*ch_l75*ch_y5 - ch_inv_l77*ch_l76*ch_y6;
     const h8_real ch_x7 = ch_inv_l77*ch_y7;
-    const h8_real ch_x6 = -ch_inv_l66*ch_l76*ch_x7 + ch_inv_l66*ch_y6;
-    const h8_real ch_x5 = -ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7 + ch_inv_l55*ch_y5;
-    const h8_real ch_x4 = -ch_inv_l44*ch_l54*ch_x5 - ch_inv_l44*ch_l64*ch_x6
-        - ch_inv_l44*ch_l74*ch_x7 + ch_inv_l44*ch_y4;
-    const h8_real ch_x3 = -ch_inv_l33*ch_l43*ch_x4 - ch_inv_l33*ch_l53*ch_x5
-        - ch_inv_l33*ch_l63*ch_x6 - ch_inv_l33*ch_l73*ch_x7 + ch_inv_l33*ch_y3;
-    const h8_real ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4
-        - ch_inv_l22*ch_l52*ch_x5 - ch_inv_l22*ch_l62*ch_x6 - ch_inv_l22*ch_l72*ch_x7
-        + ch_inv_l22*ch_y2;
-    const h8_real ch_x1 = -ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
+    const h8_real ch_x6 = ch_inv_l66*ch_y6 - ch_inv_l66*ch_l76*ch_x7;
+    const h8_real ch_x5 = ch_inv_l55*ch_y5 - ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7;
+    const h8_real ch_x4 = ch_inv_l44*ch_y4 - ch_inv_l44*ch_l54*ch_x5 - ch_inv_l44*ch_l64*ch_x6
+        - ch_inv_l44*ch_l74*ch_x7;
+    const h8_real ch_x3 = ch_inv_l33*ch_y3 - ch_inv_l33*ch_l43*ch_x4 - ch_inv_l33*ch_l53*ch_x5
+        - ch_inv_l33*ch_l63*ch_x6 - ch_inv_l33*ch_l73*ch_x7;
+    const h8_real ch_x2 = ch_inv_l22*ch_y2 - ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4
+        - ch_inv_l22*ch_l52*ch_x5 - ch_inv_l22*ch_l62*ch_x6 - ch_inv_l22*ch_l72*ch_x7;
+    const h8_real ch_x1 = ch_inv_l11*ch_y1 - ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
         - ch_inv_l11*ch_l41*ch_x4 - ch_inv_l11*ch_l51*ch_x5 - ch_inv_l11*ch_l61*ch_x6
-        - ch_inv_l11*ch_l71*ch_x7 + ch_inv_l11*ch_y1;
-    const h8_real ch_x0 = -ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
+        - ch_inv_l11*ch_l71*ch_x7;
+    const h8_real ch_x0 = ch_inv_l00*ch_y0 - ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
         - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4 - ch_inv_l00*ch_l50*ch_x5
-        - ch_inv_l00*ch_l60*ch_x6 - ch_inv_l00*ch_l70*ch_x7 + ch_inv_l00*ch_y0;
+        - ch_inv_l00*ch_l60*ch_x6 - ch_inv_l00*ch_l70*ch_x7;
     const h8_real out_ddq_0 = ch_x0;
     const h8_real out_ddq_1 = ch_x1;
     const h8_real out_ddq_2 = ch_x2;

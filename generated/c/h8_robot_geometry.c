@@ -408,27 +408,27 @@ int h8_serial_fk_g(const h8_geometry *geometry, const h8_real theta[5], h8_real 
     const h8_real frame3_r11 = cos_theta[2]*frame2_r11 - frame2_r10*sin_theta[2];
     const h8_real frame3_r20 = cos_theta[1]*sin_theta[2] + cos_theta[2]*sin_theta[1];
     const h8_real frame3_r21 = cos_theta[1]*cos_theta[2] - sin_theta[1]*sin_theta[2];
-    const h8_real frame3_o0 = geometry_L1*frame2_r00;
-    const h8_real frame3_o1 = geometry_L1*frame2_r10;
-    const h8_real frame3_o2 = geometry_L1*sin_theta[1];
+    const h8_real frame3_o0 = frame2_r00*geometry_L1;
+    const h8_real frame3_o1 = frame2_r10*geometry_L1;
+    const h8_real frame3_o2 = sin_theta[1]*geometry_L1;
     const h8_real frame4_r00 = cos_theta[3]*frame3_r00 + sin_theta[0]*sin_theta[3];
     const h8_real frame4_r01 = cos_theta[3]*sin_theta[0] - frame3_r00*sin_theta[3];
-    const h8_real frame4_r10 = -cos_theta[0]*sin_theta[3] + cos_theta[3]*frame3_r10;
+    const h8_real frame4_r10 = cos_theta[3]*frame3_r10 - cos_theta[0]*sin_theta[3];
     const h8_real frame4_r11 = -cos_theta[0]*cos_theta[3] - frame3_r10*sin_theta[3];
     const h8_real frame4_r20 = cos_theta[3]*frame3_r20;
     const h8_real frame4_r21 = -frame3_r20*sin_theta[3];
-    const h8_real frame4_o0 = -geometry_L2*frame3_r01 + frame3_o0;
-    const h8_real frame4_o1 = -geometry_L2*frame3_r11 + frame3_o1;
-    const h8_real frame4_o2 = -geometry_L2*frame3_r21 + frame3_o2;
+    const h8_real frame4_o0 = frame3_o0 - frame3_r01*geometry_L2;
+    const h8_real frame4_o1 = frame3_o1 - frame3_r11*geometry_L2;
+    const h8_real frame4_o2 = frame3_o2 - frame3_r21*geometry_L2;
     const h8_real frame5_r00 = cos_theta[4]*frame4_r00 - frame3_r01*sin_theta[4];
     const h8_real frame5_r01 = -cos_theta[4]*frame3_r01 - frame4_r00*sin_theta[4];
     const h8_real frame5_r10 = cos_theta[4]*frame4_r10 - frame3_r11*sin_theta[4];
     const h8_real frame5_r11 = -cos_theta[4]*frame3_r11 - frame4_r10*sin_theta[4];
     const h8_real frame5_r20 = cos_theta[4]*frame4_r20 - frame3_r21*sin_theta[4];
     const h8_real frame5_r21 = -cos_theta[4]*frame3_r21 - frame4_r20*sin_theta[4];
-    const h8_real frame6_o0 = geometry_L3*frame5_r00 + frame4_o0;
-    const h8_real frame6_o1 = geometry_L3*frame5_r10 + frame4_o1;
-    const h8_real frame6_o2 = geometry_L3*frame5_r20 + frame4_o2;
+    const h8_real frame6_o0 = frame4_o0 + frame5_r00*geometry_L3;
+    const h8_real frame6_o1 = frame4_o1 + frame5_r10*geometry_L3;
+    const h8_real frame6_o2 = frame4_o2 + frame5_r20*geometry_L3;
     T[0] = frame5_r00;
     T[1] = frame5_r01;
     T[2] = -frame4_r01;
@@ -478,24 +478,24 @@ int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8
     const h8_real frame3_r11 = cos_theta[2]*frame2_r11 - frame2_r10*sin_theta[2];
     const h8_real frame3_r20 = cos_theta[1]*sin_theta[2] + cos_theta[2]*sin_theta[1];
     const h8_real frame3_r21 = cos_theta[1]*cos_theta[2] - sin_theta[1]*sin_theta[2];
-    const h8_real frame3_o0 = geometry_L1*frame2_r00;
-    const h8_real frame3_o1 = geometry_L1*frame2_r10;
-    const h8_real frame3_o2 = geometry_L1*sin_theta[1];
+    const h8_real frame3_o0 = frame2_r00*geometry_L1;
+    const h8_real frame3_o1 = frame2_r10*geometry_L1;
+    const h8_real frame3_o2 = sin_theta[1]*geometry_L1;
     const h8_real frame4_r00 = cos_theta[3]*frame3_r00 + sin_theta[0]*sin_theta[3];
     const h8_real frame4_r01 = cos_theta[3]*sin_theta[0] - frame3_r00*sin_theta[3];
-    const h8_real frame4_r10 = -cos_theta[0]*sin_theta[3] + cos_theta[3]*frame3_r10;
+    const h8_real frame4_r10 = cos_theta[3]*frame3_r10 - cos_theta[0]*sin_theta[3];
     const h8_real frame4_r11 = -cos_theta[0]*cos_theta[3] - frame3_r10*sin_theta[3];
     const h8_real frame4_r20 = cos_theta[3]*frame3_r20;
     const h8_real frame4_r21 = -frame3_r20*sin_theta[3];
-    const h8_real frame4_o0 = -geometry_L2*frame3_r01 + frame3_o0;
-    const h8_real frame4_o1 = -geometry_L2*frame3_r11 + frame3_o1;
-    const h8_real frame4_o2 = -geometry_L2*frame3_r21 + frame3_o2;
+    const h8_real frame4_o0 = frame3_o0 - frame3_r01*geometry_L2;
+    const h8_real frame4_o1 = frame3_o1 - frame3_r11*geometry_L2;
+    const h8_real frame4_o2 = frame3_o2 - frame3_r21*geometry_L2;
     const h8_real frame5_r00 = cos_theta[4]*frame4_r00 - frame3_r01*sin_theta[4];
     const h8_real frame5_r10 = cos_theta[4]*frame4_r10 - frame3_r11*sin_theta[4];
     const h8_real frame5_r20 = cos_theta[4]*frame4_r20 - frame3_r21*sin_theta[4];
-    const h8_real frame6_o0 = geometry_L3*frame5_r00 + frame4_o0;
-    const h8_real frame6_o1 = geometry_L3*frame5_r10 + frame4_o1;
-    const h8_real frame6_o2 = geometry_L3*frame5_r20 + frame4_o2;
+    const h8_real frame6_o0 = frame4_o0 + frame5_r00*geometry_L3;
+    const h8_real frame6_o1 = frame4_o1 + frame5_r10*geometry_L3;
+    const h8_real frame6_o2 = frame4_o2 + frame5_r20*geometry_L3;
     const h8_real t0 = -frame6_o1;
     J[0] = t0;
     J[1] = -cos_theta[0]*frame6_o2;
@@ -504,8 +504,8 @@ int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8
     J[2] = -cos_theta[0]*t2;
     const h8_real t3 = -frame4_o2 - t1;
     const h8_real t4 = -frame4_o1 - t0;
-    J[3] = -frame3_r11*t3 + frame3_r21*t4;
-    J[4] = -frame4_r11*t3 + frame4_r21*t4;
+    J[3] = frame3_r21*t4 - frame3_r11*t3;
+    J[4] = frame4_r21*t4 - frame4_r11*t3;
     J[5] = frame6_o0;
     J[6] = -frame6_o2*sin_theta[0];
     J[7] = -sin_theta[0]*t2;
@@ -516,8 +516,8 @@ int h8_serial_jacobian_g(const h8_geometry *geometry, const h8_real theta[5], h8
     J[10] = H8_R(0.0);
     J[11] = cos_theta[0]*frame6_o0 + frame6_o1*sin_theta[0];
     J[12] = cos_theta[0]*(-frame3_o0 - t5) + sin_theta[0]*(-frame3_o1 - t0);
-    J[13] = -frame3_r01*t4 + frame3_r11*t6;
-    J[14] = -frame4_r01*t4 + frame4_r11*t6;
+    J[13] = frame3_r11*t6 - frame3_r01*t4;
+    J[14] = frame4_r11*t6 - frame4_r01*t4;
     J[15] = H8_R(0.0);
     J[16] = sin_theta[0];
     J[17] = sin_theta[0];
@@ -578,9 +578,9 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
     const h8_real unit_axis_0 = axis_inv_norm*axis_scaled_0;
     const h8_real unit_axis_1 = axis_inv_norm*axis_scaled_1;
     const h8_real unit_axis_2 = axis_inv_norm*axis_scaled_2;
-    const h8_real wrist_0 = -geometry_L3*unit_axis_0 + point_0;
-    const h8_real wrist_1 = -geometry_L3*unit_axis_1 + point_1;
-    const h8_real wrist_2 = -geometry_L3*unit_axis_2 + point_2;
+    const h8_real wrist_0 = point_0 - unit_axis_0*geometry_L3;
+    const h8_real wrist_1 = point_1 - unit_axis_1*geometry_L3;
+    const h8_real wrist_2 = point_2 - unit_axis_2*geometry_L3;
     const h8_real theta1_half_0 = (H8_R(0.5))*H8_FABS(wrist_0);
     const h8_real theta1_half_1 = (H8_R(0.5))*H8_FABS(wrist_1);
     const h8_real theta1_scale = theta1_half_0 + theta1_half_1;
@@ -596,9 +596,10 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
     const h8_real wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2);
     const h8_real t2 = (geometry_L1*geometry_L1);
     const h8_real t3 = (geometry_L2*geometry_L2);
-    const h8_real root_theta3_arg = -(geometry_L1*geometry_L1*geometry_L1*geometry_L1)
+    const h8_real root_theta3_arg = -(wrist_sq*wrist_sq)
+        - (geometry_L1*geometry_L1*geometry_L1*geometry_L1)
         - (geometry_L2*geometry_L2*geometry_L2*geometry_L2) + H8_R(2.0)*t2*t3
-        + H8_R(2.0)*t2*wrist_sq + H8_R(2.0)*t3*wrist_sq - (wrist_sq*wrist_sq);
+        + H8_R(2.0)*t2*wrist_sq + H8_R(2.0)*t3*wrist_sq;
     if (!(root_theta3_arg >= -H8_SQRT_TOL*(H8_R(4.0)*t2*t3))) return H8_E_UNREACHABLE;
     const h8_real root_theta3 = (root_theta3_arg > H8_R(0.0)) ? H8_SQRT(root_theta3_arg)
         : H8_R(0.0);
@@ -606,54 +607,54 @@ int h8_serial_ik5_g(const h8_geometry *geometry, const h8_real point[3], const h
     const h8_real t5 = (H8_R(1.0)/(geometry_L2));
     const h8_real t6 = (H8_R(0.5))*t5;
     const h8_real cos_theta3_0 = root_theta3*t4*t6;
-    const h8_real sin_theta3_0 = -geometry_L1*t6 - H8_R(0.5)*geometry_L2*t4
+    const h8_real sin_theta3_0 = -t6*geometry_L1 - H8_R(0.5)*t4*geometry_L2
         + (H8_R(0.5))*t4*t5*wrist_sq;
-    const h8_real t7 = geometry_L2*sin_theta3_0;
-    const h8_real det_theta2_s0e0 = H8_R(2.0)*geometry_L1*t7 + t2 + t3;
+    const h8_real t7 = sin_theta3_0*geometry_L2;
+    const h8_real det_theta2_s0e0 = t2 + t3 + H8_R(2.0)*t7*geometry_L1;
     if (!(H8_FABS(det_theta2_s0e0) > H8_TINY*(((geometry_L1 + geometry_L2)*(geometry_L1
         + geometry_L2))))) return H8_E_SINGULAR;
     const h8_real t8 = (H8_R(1.0)/(det_theta2_s0e0));
     const h8_real t9 = t8*wrist_2;
-    const h8_real t10 = geometry_L2*cos_theta3_0;
+    const h8_real t10 = cos_theta3_0*geometry_L2;
     const h8_real t11 = t10*t9;
-    const h8_real t12 = geometry_L1*t8;
+    const h8_real t12 = t8*geometry_L1;
     const h8_real t13 = cos_theta1*wrist_0;
     const h8_real t14 = sin_theta1*wrist_1;
     const h8_real t15 = t7*t8;
     const h8_real t16 = t12*t13 + t12*t14 + t13*t15 + t14*t15;
-    const h8_real cos_theta2_s0e0 = -t11 + t16;
+    const h8_real cos_theta2_s0e0 = t16 - t11;
     const h8_real t17 = t10*t8;
     const h8_real t18 = t13*t17;
     const h8_real t19 = t14*t17;
     const h8_real t20 = t12*wrist_2 + t7*t9;
     const h8_real sin_theta2_s0e0 = t18 + t19 + t20;
     const h8_real cos_theta2_s0e1 = t11 + t16;
-    const h8_real sin_theta2_s0e1 = -t18 - t19 + t20;
+    const h8_real sin_theta2_s0e1 = t20 - t18 - t19;
     const h8_real t21 = sin_theta2_s0e0*unit_axis_2;
     const h8_real t22 = cos_theta2_s0e0*cos_theta3_0;
     const h8_real t23 = cos_theta1*unit_axis_0;
     const h8_real t24 = sin_theta1*unit_axis_1;
     const h8_real t25 = sin_theta2_s0e0*sin_theta3_0;
-    const h8_real axis3_0_s0e0 = cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t21
-        + t22*t23 + t22*t24 - t23*t25 - t24*t25;
+    const h8_real axis3_0_s0e0 = cos_theta3_0*t21 + t22*t23 + t22*t24 - t23*t25 - t24*t25
+        + cos_theta2_s0e0*sin_theta3_0*unit_axis_2;
     const h8_real t26 = cos_theta2_s0e0*sin_theta3_0;
     const h8_real t27 = cos_theta3_0*sin_theta2_s0e0;
-    const h8_real axis3_1_s0e0 = cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t21
-        - t23*t26 - t23*t27 - t24*t26 - t24*t27;
-    const h8_real axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0;
+    const h8_real axis3_1_s0e0 = -sin_theta3_0*t21 - t23*t26 - t23*t27 - t24*t26 - t24*t27
+        + cos_theta2_s0e0*cos_theta3_0*unit_axis_2;
+    const h8_real axis3_2_s0e0 = sin_theta1*unit_axis_0 - cos_theta1*unit_axis_1;
     const h8_real t28 = (axis3_2_s0e0*axis3_2_s0e0);
-    const h8_real cos_theta5_s0e0 = H8_SQRT((axis3_0_s0e0*axis3_0_s0e0) + t28);
+    const h8_real cos_theta5_s0e0 = H8_SQRT(t28 + (axis3_0_s0e0*axis3_0_s0e0));
     const h8_real t29 = sin_theta2_s0e1*unit_axis_2;
     const h8_real t30 = cos_theta2_s0e1*cos_theta3_0;
     const h8_real t31 = sin_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_0_s0e1 = cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t29
-        - t23*t30 - t23*t31 - t24*t30 - t24*t31;
+    const h8_real axis3_0_s0e1 = -cos_theta3_0*t29 - t23*t30 - t23*t31 - t24*t30 - t24*t31
+        + cos_theta2_s0e1*sin_theta3_0*unit_axis_2;
     const h8_real t32 = cos_theta2_s0e1*sin_theta3_0;
-    const h8_real axis3_1_s0e1 = cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+    const h8_real axis3_1_s0e1 = -sin_theta3_0*t29 - t23*t32 - t24*t32
         - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t29 - t23*t32
-        - t24*t32;
-    const h8_real cos_theta5_s0e1 = H8_SQRT((axis3_0_s0e1*axis3_0_s0e1) + t28);
+        + cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1;
+    const h8_real cos_theta5_s0e1 = H8_SQRT(t28 + (axis3_0_s0e1*axis3_0_s0e1));
     h8_real atan2_0[8];
     {
         const h8_real atan2_0_y[8] = {sin_theta1, sin_theta2_s0e0, sin_theta3_0, axis3_2_s0e0,
@@ -737,20 +738,20 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     const h8_real mode_real = (h8_real)mode;
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = geometry_a*cos_phi[1];
-    const h8_real t1 = geometry_a*cos_phi[0];
-    const h8_real t2 = -H8_R(1.5)*geometry_h + (H8_R(1.5))*geometry_r + t1;
-    const h8_real edge2_x = -H8_R(0.5)*t0 - t2;
-    const h8_real t3 = -H8_R(0.8660254037844386)*geometry_h + H8_R(0.8660254037844386)*geometry_r;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*t0 + t3;
-    const h8_real t4 = geometry_a*sin_phi[0];
-    const h8_real edge2_z = geometry_a*sin_phi[1] - t4;
-    const h8_real t5 = geometry_a*cos_phi[2];
+    const h8_real t0 = cos_phi[1]*geometry_a;
+    const h8_real t1 = cos_phi[0]*geometry_a;
+    const h8_real t2 = t1 - H8_R(1.5)*geometry_h + (H8_R(1.5))*geometry_r;
+    const h8_real edge2_x = -t2 - H8_R(0.5)*t0;
+    const h8_real t3 = H8_R(0.8660254037844386)*geometry_r - H8_R(0.8660254037844386)*geometry_h;
+    const h8_real edge2_y = t3 + H8_R(0.8660254037844386)*t0;
+    const h8_real t4 = sin_phi[0]*geometry_a;
+    const h8_real edge2_z = -t4 + sin_phi[1]*geometry_a;
+    const h8_real t5 = cos_phi[2]*geometry_a;
     const h8_real edge3_x = -t2 - H8_R(0.5)*t5;
     const h8_real edge3_y = -t3 - H8_R(0.8660254037844386)*t5;
-    const h8_real edge3_z = geometry_a*sin_phi[2] - t4;
+    const h8_real edge3_z = -t4 + sin_phi[2]*geometry_a;
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -761,51 +762,51 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     const h8_real edge2_weight = t7*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t7*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real t8 = (geometry_b*geometry_b);
-    const h8_real root_fk_arg = inv_normal_sq*(-circumradius_sq + t8);
+    const h8_real root_fk_arg = inv_normal_sq*(t8 - circumradius_sq);
     if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
         + t8)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = mode_real*root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x - geometry_h + line_t*normal_fk_x + geometry_r + t1;
+    const h8_real platform_x = circumcentre_x + t1 + geometry_r - geometry_h + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + t4;
+    const h8_real platform_z = circumcentre_z + t4 + line_t*normal_fk_z;
     const h8_real t9 = platform_x*geometry_r;
-    const h8_real t10 = geometry_h*platform_x;
+    const h8_real t10 = platform_x*geometry_h;
     const h8_real t11 = H8_R(2.0)*t1;
     const h8_real t12 = H8_R(2.0)*platform_z;
     const h8_real t13 = (geometry_a*geometry_a);
     const h8_real t14 = (geometry_h*geometry_h);
     const h8_real t15 = (geometry_r*geometry_r);
     const h8_real t16 = geometry_h*geometry_r;
-    const h8_real t17 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z)
-        + t13 + t14 + t15 - H8_R(2.0)*t16 - t8;
-    const h8_real closure_1 = -geometry_h*t11 - platform_x*t11 + geometry_r*t11 + H8_R(2.0)*t10
-        - t12*t4 + t17 - H8_R(2.0)*t9;
+    const h8_real t17 = t13 + t14 + t15 + (platform_x*platform_x) + (platform_y*platform_y)
+        + (platform_z*platform_z) - t8 - H8_R(2.0)*t16;
+    const h8_real closure_1 = t17 - H8_R(2.0)*t9 + H8_R(2.0)*t10 + t11*geometry_r - platform_x*t11
+        - t11*geometry_h - t12*t4;
     const h8_real t18 = H8_R(1.7320508075688772)*platform_y;
-    const h8_real t19 = geometry_h*t18;
-    const h8_real t20 = geometry_r*t18;
+    const h8_real t19 = t18*geometry_h;
+    const h8_real t20 = t18*geometry_r;
     const h8_real t21 = platform_x*t0;
     const h8_real t22 = H8_R(2.0)*t0;
-    const h8_real t23 = geometry_a*sin_phi[1];
-    const h8_real t24 = -t10 + t17 + t9;
-    const h8_real closure_2 = -geometry_h*t22 + geometry_r*t22 - t0*t18 - t12*t23 + t19 - t20 + t21
-        + t24;
+    const h8_real t23 = sin_phi[1]*geometry_a;
+    const h8_real t24 = t17 + t9 - t10;
+    const h8_real closure_2 = t19 + t21 + t24 - t20 + t22*geometry_r - t0*t18 - t12*t23
+        - t22*geometry_h;
     const h8_real t25 = platform_x*t5;
     const h8_real t26 = H8_R(2.0)*t5;
-    const h8_real t27 = geometry_a*sin_phi[2];
-    const h8_real closure_3 = -geometry_h*t26 + geometry_r*t26 - t12*t27 + t18*t5 - t19 + t20 + t24
-        + t25;
+    const h8_real t27 = sin_phi[2]*geometry_a;
+    const h8_real closure_3 = t20 + t24 + t25 - t19 + t18*t5 + t26*geometry_r - t12*t27
+        - t26*geometry_h;
     const h8_real t28 = platform_z*t1;
     const h8_real t29 = H8_R(13.856406460551018)*geometry_h;
     const h8_real t30 = platform_z*t29;
@@ -827,37 +828,37 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     const h8_real t46 = cos_phi[0]*t45;
     const h8_real t47 = H8_R(4.0)*platform_y;
     const h8_real t48 = t13*t47;
-    const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
-        + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
-        + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
-        + H8_R(13.856406460551018)*geometry_a*geometry_h*platform_x*sin_phi[0]
-        + H8_R(12.0)*geometry_a*geometry_h*platform_y*sin_phi[1]
-        + H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[0]
-        + H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[1]
-        + H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
-        + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
-        + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
+    const h8_real det_newton = -t0*t30 - t14*t33 - t14*t34 - t14*t35 - t15*t33 - t15*t34 - t15*t35
+        - t23*t31 - t27*t31 - t28*t29 - t30*t5 - t37*t38 - t39*t40 - t39*t41 - t39*t48 - t40*t43
+        - t41*t43 - t41*t44 - t42*t46 - t44*t46 - t44*t48 - H8_R(8.0)*platform_y*t37
+        + H8_R(20.784609690826528)*platform_z*t14 + H8_R(20.784609690826528)*platform_z*t15
+        - H8_R(41.569219381653056)*platform_z*t16 - H8_R(13.856406460551018)*t4*t9
+        - cos_phi[2]*t39*t45 - sin_phi[2]*t36*t38 - t13*t38*t42 - t23*t32*geometry_r
+        - t27*t32*geometry_h + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t13
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t13
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t13
+        + H8_R(12.0)*platform_y*sin_phi[1]*geometry_a*geometry_h
+        + H8_R(12.0)*platform_y*sin_phi[2]*geometry_a*geometry_r
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t13
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t13
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t13
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t13
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t13
+        + H8_R(6.928203230275509)*cos_phi[0]*sin_phi[1]*t13*geometry_h
+        + H8_R(6.928203230275509)*cos_phi[0]*sin_phi[2]*t13*geometry_h
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t13
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t13
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t13
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t13
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t13
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t13
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*sin_phi[0]*t13*geometry_h
+        + H8_R(6.928203230275509)*cos_phi[1]*sin_phi[2]*t13*geometry_h
         + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t13
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t13 - cos_phi[2]*t39*t45 - geometry_h*t27*t32
-        - H8_R(8.0)*platform_y*t37 + H8_R(20.784609690826528)*platform_z*t14
-        + H8_R(20.784609690826528)*platform_z*t15 - H8_R(41.569219381653056)*platform_z*t16
-        - geometry_r*t23*t32 - sin_phi[2]*t36*t38 - t0*t30 - t13*t38*t42 - t14*t33 - t14*t34
-        - t14*t35 - t15*t33 - t15*t34 - t15*t35 - t23*t31 - t27*t31 - t28*t29 - t30*t5 - t37*t38
-        - t39*t40 - t39*t41 - t39*t48 - H8_R(13.856406460551018)*t4*t9 - t40*t43 - t41*t43 - t41*t44
-        - t42*t46 - t44*t46 - t44*t48;
+        + H8_R(6.928203230275509)*cos_phi[2]*sin_phi[0]*t13*geometry_h
+        + H8_R(6.928203230275509)*cos_phi[2]*sin_phi[1]*t13*geometry_h
+        + H8_R(6.928203230275509)*platform_x*sin_phi[1]*geometry_a*geometry_r
+        + H8_R(6.928203230275509)*platform_x*sin_phi[2]*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*cos_phi[0]*platform_z*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*cos_phi[1]*platform_z*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*cos_phi[2]*platform_z*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*platform_x*sin_phi[0]*geometry_a*geometry_h
+        + H8_R(13.856406460551018)*sin_phi[0]*geometry_a*geometry_h*geometry_r
+        + H8_R(13.856406460551018)*sin_phi[1]*geometry_a*geometry_h*geometry_r
+        + H8_R(13.856406460551018)*sin_phi[2]*geometry_a*geometry_h*geometry_r;
     if (!(H8_FABS(det_newton)
         > H8_TINY*(H8_R(8.0)*(geometry_b*geometry_b*geometry_b)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
@@ -867,14 +868,14 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     const h8_real t52 = H8_R(3.4641016151377544)*platform_z;
     const h8_real t53 = -t27*t47 - t5*t52;
     const h8_real t54 = H8_R(3.4641016151377544)*geometry_r;
-    const h8_real t55 = -H8_R(3.4641016151377544)*geometry_a*geometry_h*sin_phi[0] + geometry_h*t52
-        - H8_R(3.4641016151377544)*platform_z*geometry_r + t4*t54;
-    const h8_real t56 = -t0*t52 + t23*t47;
+    const h8_real t55 = t4*t54 + t52*geometry_h - H8_R(3.4641016151377544)*platform_z*geometry_r
+        - H8_R(3.4641016151377544)*sin_phi[0]*geometry_a*geometry_h;
+    const h8_real t56 = t23*t47 - t0*t52;
     const h8_real t57 = H8_R(6.928203230275509)*platform_z;
     const h8_real t58 = H8_R(3.4641016151377544)*geometry_h;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t57 - geometry_r*t57
-        + sin_phi[1]*t51 + t23*t54 - t23*t58 + t27*t54 - t27*t58 + t42*t50 + t53 + t56)
-        + closure_2*(-sin_phi[0]*t51 - t49 - t53 - t55) + closure_3*(-t39*t50 + t49 - t55 - t56));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t53 + t56 + sin_phi[1]*t51 + t23*t54
+        + t27*t54 + t42*t50 + t57*geometry_h - t23*t58 - t27*t58 - t57*geometry_r)
+        + closure_2*(-t49 - t53 - t55 - sin_phi[0]*t51) + closure_3*(t49 - t55 - t56 - t39*t50));
     const h8_real t59 = H8_R(2.0)*t13;
     const h8_real t60 = H8_R(2.0)*t23;
     const h8_real t61 = H8_R(2.0)*t27;
@@ -886,38 +887,39 @@ int h8_parallel_fk_g(const h8_geometry *geometry, const h8_real phi[3], int mode
     const h8_real t67 = H8_R(4.0)*t36;
     const h8_real t68 = H8_R(6.0)*platform_z;
     const h8_real t69 = H8_R(2.0)*t4;
-    const h8_real t70 = geometry_h*t68 - geometry_h*t69 - geometry_r*t68 + geometry_r*t69
-        - H8_R(4.0)*t28 + t4*t63;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t60 - geometry_h*t61
-        - geometry_r*t60 + geometry_r*t61 + t42*t59 - t44*t59 + t62 + t64 + t65)
-        + closure_2*(-geometry_h*t66 + geometry_r*t66 + sin_phi[2]*t67 + t43*t59 - t62 - t64 + t70)
-        + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t23
-        - sin_phi[1]*t67 - t39*t59 - t65 - t70));
+    const h8_real t70 = -H8_R(4.0)*t28 + t4*t63 + t68*geometry_h + t69*geometry_r - t68*geometry_r
+        - t69*geometry_h;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t62 + t64 + t65 + t42*t59
+        + t60*geometry_h + t61*geometry_r - t44*t59 - t60*geometry_r - t61*geometry_h)
+        + closure_2*(t70 - t62 - t64 + sin_phi[2]*t67 + t43*t59 + t66*geometry_r - t66*geometry_h)
+        + closure_3*(-t65 - t70 - sin_phi[1]*t67 - t39*t59 - H8_R(4.0)*t23*geometry_r
+        + H8_R(4.0)*sin_phi[1]*geometry_a*geometry_h));
     const h8_real t71 = platform_y*t26;
     const h8_real t72 = H8_R(3.4641016151377544)*t25;
     const h8_real t73 = t0*t58;
-    const h8_real t74 = platform_y*t22 + H8_R(3.4641016151377544)*t21;
+    const h8_real t74 = H8_R(3.4641016151377544)*t21 + platform_y*t22;
     const h8_real t75 = H8_R(6.928203230275509)*t16;
-    const h8_real t76 = H8_R(3.4641016151377544)*t14 + H8_R(3.4641016151377544)*t15 + t5*t54
-        - t5*t58 - t75;
+    const h8_real t76 = -t75 + H8_R(3.4641016151377544)*t14 + H8_R(3.4641016151377544)*t15 + t5*t54
+        - t5*t58;
     const h8_real t77 = H8_R(3.4641016151377544)*t9;
     const h8_real t78 = t1*t58;
     const h8_real t79 = H8_R(6.0)*platform_y;
-    const h8_real t80 = -geometry_h*t79 + geometry_r*t79 + t1*t47;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(cos_phi[1]*t51 + t0*t54 - t31 - t71
-        + t72 - t73 + t74 + t76 + H8_R(6.928203230275509)*t9)
-        + closure_2*(cos_phi[0]*t51 + t1*t54 + H8_R(3.4641016151377544)*t10 + t71 - t72 + t76 - t77
-        - t78 + t80) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
-        + H8_R(3.4641016151377544)*geometry_a*cos_phi[1]*geometry_r
+    const h8_real t80 = t1*t47 + t79*geometry_r - t79*geometry_h;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t72 + t74 + t76 - t31 - t71 - t73
+        + H8_R(6.928203230275509)*t9 + cos_phi[1]*t51 + t0*t54)
+        + closure_2*(t71 + t76 + t80 - t72 - t77 - t78 + H8_R(3.4641016151377544)*t10
+        + cos_phi[0]*t51 + t1*t54) + closure_3*(-t73 - t74 - t75 - t77 - t78 - t80
+        + H8_R(3.4641016151377544)*t14 + H8_R(3.4641016151377544)*t15
+        + H8_R(3.4641016151377544)*platform_x*geometry_h
         + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t13
-        + H8_R(3.4641016151377544)*geometry_h*platform_x + H8_R(3.4641016151377544)*t14
-        + H8_R(3.4641016151377544)*t15 - t73 - t74 - t75 - t77 - t78 - t80));
+        + H8_R(3.4641016151377544)*cos_phi[0]*geometry_a*geometry_r
+        + H8_R(3.4641016151377544)*cos_phi[1]*geometry_a*geometry_r));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*((geometry_b + t6)*(geometry_b
-        + t6)))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
+        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*((t6 + geometry_b)*(t6
+        + geometry_b)))) return H8_E_SINGULAR;
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
     p[0] = platform_x_refined;
     p[1] = platform_y_refined;
     p[2] = platform_z_refined;
@@ -946,21 +948,21 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
     const h8_real p_1 = p[1];
     const h8_real p_2 = p[2];
     const h8_real t0 = p_0*geometry_r;
-    const h8_real t1 = geometry_h*p_0;
+    const h8_real t1 = p_0*geometry_h;
     const h8_real t2 = (p_2*p_2);
     const h8_real t3 = (geometry_a*geometry_a);
     const h8_real t4 = H8_R(2.0)*geometry_r;
-    const h8_real t5 = -(geometry_b*geometry_b) + (geometry_h*geometry_h) - geometry_h*t4
-        + (p_0*p_0) + (p_1*p_1) + (geometry_r*geometry_r) + t2 + t3;
-    const h8_real rhs_phi1 = -H8_R(2.0)*t0 + H8_R(2.0)*t1 + t5;
+    const h8_real t5 = t2 + t3 + (p_0*p_0) + (p_1*p_1) + (geometry_h*geometry_h)
+        + (geometry_r*geometry_r) - (geometry_b*geometry_b) - t4*geometry_h;
+    const h8_real rhs_phi1 = t5 - H8_R(2.0)*t0 + H8_R(2.0)*t1;
     const h8_real t6 = H8_R(4.0)*t3;
     const h8_real t7 = t2*t6;
-    const h8_real t8 = geometry_a*p_0;
-    const h8_real t9 = geometry_a*t4;
+    const h8_real t8 = p_0*geometry_a;
+    const h8_real t9 = t4*geometry_a;
     const h8_real t10 = H8_R(2.0)*geometry_a;
-    const h8_real t11 = geometry_h*t10 - t9;
+    const h8_real t11 = -t9 + t10*geometry_h;
     const h8_real t12 = t11 + H8_R(2.0)*t8;
-    const h8_real r2_phi1 = (t12*t12) + t7;
+    const h8_real r2_phi1 = t7 + (t12*t12);
     const h8_real t13 = t6*((geometry_a + geometry_b)*(geometry_a + geometry_b));
     if (!(H8_FABS(r2_phi1) > H8_TINY*(t13))) return H8_E_SINGULAR;
     const h8_real root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1);
@@ -969,46 +971,46 @@ int h8_parallel_ik_g(const h8_geometry *geometry, const h8_real p[3], h8_real ph
     const h8_real inv_r2_phi1 = (H8_R(1.0)/(r2_phi1));
     const h8_real t14 = p_2*t10;
     const h8_real t15 = root_phi1*t14;
-    const h8_real cos_phi1_0 = inv_r2_phi1*(rhs_phi1*t12 + t15);
+    const h8_real cos_phi1_0 = inv_r2_phi1*(t15 + rhs_phi1*t12);
     const h8_real t16 = rhs_phi1*t14;
     const h8_real t17 = root_phi1*t12;
     const h8_real sin_phi1_0 = inv_r2_phi1*(t16 - t17);
-    const h8_real cos_phi1_1 = inv_r2_phi1*(rhs_phi1*t12 - t15);
+    const h8_real cos_phi1_1 = inv_r2_phi1*(-t15 + rhs_phi1*t12);
     const h8_real sin_phi1_1 = inv_r2_phi1*(t16 + t17);
     const h8_real t18 = H8_R(1.7320508075688772)*p_1;
-    const h8_real t19 = geometry_h*t18;
-    const h8_real t20 = geometry_r*t18;
-    const h8_real t21 = t0 - t1 + t5;
-    const h8_real rhs_phi2 = t19 - t20 + t21;
-    const h8_real t22 = geometry_a*t18;
+    const h8_real t19 = t18*geometry_h;
+    const h8_real t20 = t18*geometry_r;
+    const h8_real t21 = t0 + t5 - t1;
+    const h8_real rhs_phi2 = t19 + t21 - t20;
+    const h8_real t22 = t18*geometry_a;
     const h8_real t23 = t11 + t22 - t8;
-    const h8_real r2_phi2 = (t23*t23) + t7;
+    const h8_real r2_phi2 = t7 + (t23*t23);
     if (!(H8_FABS(r2_phi2) > H8_TINY*(t13))) return H8_E_SINGULAR;
     const h8_real root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2);
     if (!(root_phi2_arg >= -H8_SQRT_TOL*(r2_phi2))) return H8_E_UNREACHABLE;
     const h8_real root_phi2 = (root_phi2_arg > H8_R(0.0)) ? H8_SQRT(root_phi2_arg) : H8_R(0.0);
     const h8_real inv_r2_phi2 = (H8_R(1.0)/(r2_phi2));
     const h8_real t24 = root_phi2*t14;
-    const h8_real cos_phi2_0 = inv_r2_phi2*(rhs_phi2*t23 + t24);
+    const h8_real cos_phi2_0 = inv_r2_phi2*(t24 + rhs_phi2*t23);
     const h8_real t25 = rhs_phi2*t14;
     const h8_real t26 = root_phi2*t23;
     const h8_real sin_phi2_0 = inv_r2_phi2*(t25 - t26);
-    const h8_real cos_phi2_1 = inv_r2_phi2*(rhs_phi2*t23 - t24);
+    const h8_real cos_phi2_1 = inv_r2_phi2*(-t24 + rhs_phi2*t23);
     const h8_real sin_phi2_1 = inv_r2_phi2*(t25 + t26);
-    const h8_real rhs_phi3 = -t19 + t20 + t21;
-    const h8_real t27 = H8_R(2.0)*geometry_a*geometry_h - t22 - t8 - t9;
-    const h8_real r2_phi3 = (t27*t27) + t7;
+    const h8_real rhs_phi3 = t20 + t21 - t19;
+    const h8_real t27 = -t22 - t8 - t9 + H8_R(2.0)*geometry_a*geometry_h;
+    const h8_real r2_phi3 = t7 + (t27*t27);
     if (!(H8_FABS(r2_phi3) > H8_TINY*(t13))) return H8_E_SINGULAR;
     const h8_real root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3);
     if (!(root_phi3_arg >= -H8_SQRT_TOL*(r2_phi3))) return H8_E_UNREACHABLE;
     const h8_real root_phi3 = (root_phi3_arg > H8_R(0.0)) ? H8_SQRT(root_phi3_arg) : H8_R(0.0);
     const h8_real inv_r2_phi3 = (H8_R(1.0)/(r2_phi3));
     const h8_real t28 = root_phi3*t14;
-    const h8_real cos_phi3_0 = inv_r2_phi3*(rhs_phi3*t27 + t28);
+    const h8_real cos_phi3_0 = inv_r2_phi3*(t28 + rhs_phi3*t27);
     const h8_real t29 = rhs_phi3*t14;
     const h8_real t30 = root_phi3*t27;
     const h8_real sin_phi3_0 = inv_r2_phi3*(t29 - t30);
-    const h8_real cos_phi3_1 = inv_r2_phi3*(rhs_phi3*t27 - t28);
+    const h8_real cos_phi3_1 = inv_r2_phi3*(-t28 + rhs_phi3*t27);
     const h8_real sin_phi3_1 = inv_r2_phi3*(t29 + t30);
     h8_real atan2_0[8];
     {
@@ -1068,20 +1070,20 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real mode_real = (h8_real)mode;
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = geometry_a*cos_phi[1];
-    const h8_real t1 = geometry_a*cos_phi[0];
-    const h8_real t2 = -H8_R(1.5)*geometry_h + (H8_R(1.5))*geometry_r + t1;
-    const h8_real edge2_x = -H8_R(0.5)*t0 - t2;
-    const h8_real t3 = -H8_R(0.8660254037844386)*geometry_h + H8_R(0.8660254037844386)*geometry_r;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*t0 + t3;
-    const h8_real t4 = geometry_a*sin_phi[0];
-    const h8_real edge2_z = geometry_a*sin_phi[1] - t4;
-    const h8_real t5 = geometry_a*cos_phi[2];
+    const h8_real t0 = cos_phi[1]*geometry_a;
+    const h8_real t1 = cos_phi[0]*geometry_a;
+    const h8_real t2 = t1 - H8_R(1.5)*geometry_h + (H8_R(1.5))*geometry_r;
+    const h8_real edge2_x = -t2 - H8_R(0.5)*t0;
+    const h8_real t3 = H8_R(0.8660254037844386)*geometry_r - H8_R(0.8660254037844386)*geometry_h;
+    const h8_real edge2_y = t3 + H8_R(0.8660254037844386)*t0;
+    const h8_real t4 = sin_phi[0]*geometry_a;
+    const h8_real edge2_z = -t4 + sin_phi[1]*geometry_a;
+    const h8_real t5 = cos_phi[2]*geometry_a;
     const h8_real edge3_x = -t2 - H8_R(0.5)*t5;
     const h8_real edge3_y = -t3 - H8_R(0.8660254037844386)*t5;
-    const h8_real edge3_z = geometry_a*sin_phi[2] - t4;
+    const h8_real edge3_z = -t4 + sin_phi[2]*geometry_a;
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -1092,51 +1094,51 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real edge2_weight = t7*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t7*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real t8 = (geometry_b*geometry_b);
-    const h8_real root_fk_arg = inv_normal_sq*(-circumradius_sq + t8);
+    const h8_real root_fk_arg = inv_normal_sq*(t8 - circumradius_sq);
     if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
         + t8)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = mode_real*root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x - geometry_h + line_t*normal_fk_x + geometry_r + t1;
+    const h8_real platform_x = circumcentre_x + t1 + geometry_r - geometry_h + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + t4;
+    const h8_real platform_z = circumcentre_z + t4 + line_t*normal_fk_z;
     const h8_real t9 = platform_x*geometry_r;
-    const h8_real t10 = geometry_h*platform_x;
+    const h8_real t10 = platform_x*geometry_h;
     const h8_real t11 = H8_R(2.0)*t1;
     const h8_real t12 = H8_R(2.0)*platform_z;
     const h8_real t13 = (geometry_a*geometry_a);
     const h8_real t14 = (geometry_h*geometry_h);
     const h8_real t15 = (geometry_r*geometry_r);
     const h8_real t16 = geometry_h*geometry_r;
-    const h8_real t17 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z)
-        + t13 + t14 + t15 - H8_R(2.0)*t16 - t8;
-    const h8_real closure_1 = -geometry_h*t11 - platform_x*t11 + geometry_r*t11 + H8_R(2.0)*t10
-        - t12*t4 + t17 - H8_R(2.0)*t9;
+    const h8_real t17 = t13 + t14 + t15 + (platform_x*platform_x) + (platform_y*platform_y)
+        + (platform_z*platform_z) - t8 - H8_R(2.0)*t16;
+    const h8_real closure_1 = t17 - H8_R(2.0)*t9 + H8_R(2.0)*t10 + t11*geometry_r - platform_x*t11
+        - t11*geometry_h - t12*t4;
     const h8_real t18 = H8_R(1.7320508075688772)*platform_y;
-    const h8_real t19 = geometry_h*t18;
-    const h8_real t20 = geometry_r*t18;
+    const h8_real t19 = t18*geometry_h;
+    const h8_real t20 = t18*geometry_r;
     const h8_real t21 = platform_x*t0;
     const h8_real t22 = H8_R(2.0)*t0;
-    const h8_real t23 = geometry_a*sin_phi[1];
-    const h8_real t24 = -t10 + t17 + t9;
-    const h8_real closure_2 = -geometry_h*t22 + geometry_r*t22 - t0*t18 - t12*t23 + t19 - t20 + t21
-        + t24;
+    const h8_real t23 = sin_phi[1]*geometry_a;
+    const h8_real t24 = t17 + t9 - t10;
+    const h8_real closure_2 = t19 + t21 + t24 - t20 + t22*geometry_r - t0*t18 - t12*t23
+        - t22*geometry_h;
     const h8_real t25 = platform_x*t5;
     const h8_real t26 = H8_R(2.0)*t5;
-    const h8_real t27 = geometry_a*sin_phi[2];
-    const h8_real closure_3 = -geometry_h*t26 + geometry_r*t26 - t12*t27 + t18*t5 - t19 + t20 + t24
-        + t25;
+    const h8_real t27 = sin_phi[2]*geometry_a;
+    const h8_real closure_3 = t20 + t24 + t25 - t19 + t18*t5 + t26*geometry_r - t12*t27
+        - t26*geometry_h;
     const h8_real t28 = H8_R(41.569219381653056)*t16;
     const h8_real t29 = H8_R(4.0)*platform_y;
     const h8_real t30 = cos_phi[1]*sin_phi[0];
@@ -1149,7 +1151,7 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t37 = H8_R(6.928203230275509)*platform_x;
     const h8_real t38 = sin_phi[0]*t32;
     const h8_real t39 = H8_R(6.928203230275509)*t10;
-    const h8_real t40 = H8_R(13.856406460551018)*geometry_h*platform_z;
+    const h8_real t40 = H8_R(13.856406460551018)*platform_z*geometry_h;
     const h8_real t41 = H8_R(13.856406460551018)*t4;
     const h8_real t42 = H8_R(6.928203230275509)*t4;
     const h8_real t43 = H8_R(6.928203230275509)*t23;
@@ -1159,39 +1161,39 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t47 = cos_phi[0]*t46;
     const h8_real t48 = H8_R(6.928203230275509)*geometry_r;
     const h8_real t49 = cos_phi[1]*t13;
-    const h8_real t50 = geometry_r*sin_phi[0];
+    const h8_real t50 = sin_phi[0]*geometry_r;
     const h8_real t51 = H8_R(6.928203230275509)*t50;
-    const h8_real t52 = -H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[0]
-        - H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[1]
-        - H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[2]
-        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t13
-        - H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t13
-        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t13
-        - H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t13
-        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t13
-        - H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t13 + cos_phi[2]*sin_phi[1]*t47
-        + cos_phi[2]*t30*t46 + sin_phi[2]*t34*t48 + t13*t45*t48 + t14*t42 + t14*t43 + t14*t44
-        + t15*t42 + t15*t43 + t15*t44 + t32*t51 + t33*t48 + t35*t48 + t45*t47 + t49*t51;
-    const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
-        + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
-        + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
-        + H8_R(13.856406460551018)*geometry_a*geometry_h*platform_x*sin_phi[0]
-        + H8_R(12.0)*geometry_a*geometry_h*platform_y*sin_phi[1]
-        + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
-        + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
-        + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
+    const h8_real t52 = t14*t42 + t14*t43 + t14*t44 + t15*t42 + t15*t43 + t15*t44 + t32*t51
+        + t33*t48 + t35*t48 + t45*t47 + t49*t51 + cos_phi[2]*sin_phi[1]*t47 + cos_phi[2]*t30*t46
+        + sin_phi[2]*t34*t48 + t13*t45*t48
+        - H8_R(6.928203230275509)*cos_phi[0]*sin_phi[1]*t13*geometry_h
+        - H8_R(6.928203230275509)*cos_phi[0]*sin_phi[2]*t13*geometry_h
+        - H8_R(6.928203230275509)*cos_phi[1]*sin_phi[0]*t13*geometry_h
+        - H8_R(6.928203230275509)*cos_phi[1]*sin_phi[2]*t13*geometry_h
+        - H8_R(6.928203230275509)*cos_phi[2]*sin_phi[0]*t13*geometry_h
+        - H8_R(6.928203230275509)*cos_phi[2]*sin_phi[1]*t13*geometry_h
+        - H8_R(13.856406460551018)*sin_phi[0]*geometry_a*geometry_h*geometry_r
+        - H8_R(13.856406460551018)*sin_phi[1]*geometry_a*geometry_h*geometry_r
+        - H8_R(13.856406460551018)*sin_phi[2]*geometry_a*geometry_h*geometry_r;
+    const h8_real det_newton = -t52 - platform_z*t28 - t0*t40 - t1*t40 - t23*t39 - t27*t39 - t29*t31
+        - t29*t33 - t31*t37 - t37*t38 - t40*t5 - t41*t9 - H8_R(8.0)*platform_y*t35
+        + H8_R(20.784609690826528)*platform_z*t14 + H8_R(20.784609690826528)*platform_z*t15
+        - t23*t36*geometry_r - t27*t36*geometry_h + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t13
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t13
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t13
+        + H8_R(12.0)*platform_y*sin_phi[1]*geometry_a*geometry_h
+        + H8_R(12.0)*platform_y*sin_phi[2]*geometry_a*geometry_r
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t13
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t13
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t13
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t13
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t13
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t13
         + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t13
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t13 - geometry_h*t27*t36
-        - H8_R(8.0)*platform_y*t35 + H8_R(20.784609690826528)*platform_z*t14
-        + H8_R(20.784609690826528)*platform_z*t15 - platform_z*t28 - geometry_r*t23*t36 - t0*t40
-        - t1*t40 - t23*t39 - t27*t39 - t29*t31 - t29*t33 - t31*t37 - t37*t38 - t40*t5 - t41*t9
-        - t52;
+        + H8_R(6.928203230275509)*platform_x*sin_phi[1]*geometry_a*geometry_r
+        + H8_R(6.928203230275509)*platform_x*sin_phi[2]*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*cos_phi[0]*platform_z*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*cos_phi[1]*platform_z*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*cos_phi[2]*platform_z*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*platform_x*sin_phi[0]*geometry_a*geometry_h;
     const h8_real t53 = (geometry_b*geometry_b*geometry_b);
     const h8_real t54 = H8_R(8.0)*t53;
     if (!(H8_FABS(det_newton) > H8_TINY*(t54))) return H8_E_SINGULAR;
@@ -1204,14 +1206,14 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t60 = H8_R(3.4641016151377544)*geometry_r;
     const h8_real t61 = H8_R(3.4641016151377544)*geometry_h;
     const h8_real t62 = t4*t60 - t4*t61;
-    const h8_real t63 = sin_phi[0]*t59 + t62;
-    const h8_real t64 = geometry_h*t56 - H8_R(3.4641016151377544)*platform_z*geometry_r;
-    const h8_real t65 = t30*t58 + t62;
-    const h8_real t66 = -t0*t56 + t23*t29;
+    const h8_real t63 = t62 + sin_phi[0]*t59;
+    const h8_real t64 = t56*geometry_h - H8_R(3.4641016151377544)*platform_z*geometry_r;
+    const h8_real t65 = t62 + t30*t58;
+    const h8_real t66 = t23*t29 - t0*t56;
     const h8_real t67 = H8_R(6.928203230275509)*platform_z;
-    const h8_real t68 = sin_phi[1]*t59 + t23*t60 - t23*t61 + t27*t60 - t27*t61 + t45*t58;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t67 - geometry_r*t67 + t57
-        + t66 + t68) + closure_2*(-t55 - t57 - t63 - t64) + closure_3*(t55 - t64 - t65 - t66));
+    const h8_real t68 = sin_phi[1]*t59 + t23*t60 + t27*t60 + t45*t58 - t23*t61 - t27*t61;
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t57 + t66 + t68 + t67*geometry_h
+        - t67*geometry_r) + closure_2*(-t55 - t57 - t63 - t64) + closure_3*(t55 - t64 - t65 - t66));
     const h8_real t69 = t12*t5;
     const h8_real t70 = H8_R(4.0)*platform_x;
     const h8_real t71 = t27*t70;
@@ -1220,120 +1222,118 @@ int h8_parallel_jacobian_g(const h8_geometry *geometry, const h8_real phi[3], in
     const h8_real t74 = H8_R(2.0)*t23;
     const h8_real t75 = H8_R(2.0)*t27;
     const h8_real t76 = H8_R(2.0)*sin_phi[2];
-    const h8_real t77 = geometry_h*t74 - geometry_h*t75 - geometry_r*t74 + geometry_r*t75 - t32*t73
-        + t49*t76;
+    const h8_real t77 = t49*t76 + t74*geometry_h + t75*geometry_r - t32*t73 - t74*geometry_r
+        - t75*geometry_h;
     const h8_real t78 = H8_R(6.0)*platform_z;
     const h8_real t79 = H8_R(4.0)*t1;
     const h8_real t80 = H8_R(2.0)*t4;
-    const h8_real t81 = -geometry_h*t80 + geometry_r*t80;
-    const h8_real t82 = geometry_h*t78 - platform_z*t79 - geometry_r*t78 + t4*t70 + t81;
+    const h8_real t81 = t80*geometry_r - t80*geometry_h;
+    const h8_real t82 = t81 + t4*t70 + t78*geometry_h - platform_z*t79 - t78*geometry_r;
     const h8_real t83 = H8_R(4.0)*t27;
     const h8_real t84 = H8_R(4.0)*t34;
-    const h8_real t85 = -geometry_h*t83 + geometry_r*t83 + sin_phi[2]*t84 + H8_R(2.0)*t38;
+    const h8_real t85 = H8_R(2.0)*t38 + sin_phi[2]*t84 + t83*geometry_r - t83*geometry_h;
     const h8_real t86 = H8_R(4.0)*t23;
-    const h8_real t87 = -geometry_h*t86 + geometry_r*t86 + sin_phi[1]*t84 + H8_R(2.0)*t31;
+    const h8_real t87 = H8_R(2.0)*t31 + sin_phi[1]*t84 + t86*geometry_r - t86*geometry_h;
     const h8_real newton_step_y = inv_det_newton*(closure_1*(t69 + t71 + t72 + t77)
-        + closure_2*(-t69 - t71 + t82 + t85) + closure_3*(-t72 - t82 - t87));
+        + closure_2*(t82 + t85 - t69 - t71) + closure_3*(-t72 - t82 - t87));
     const h8_real t88 = platform_y*t26;
     const h8_real t89 = H8_R(3.4641016151377544)*t25;
-    const h8_real t90 = platform_y*t22 + H8_R(3.4641016151377544)*t21;
+    const h8_real t90 = H8_R(3.4641016151377544)*t21 + platform_y*t22;
     const h8_real t91 = t0*t60;
     const h8_real t92 = t0*t61;
     const h8_real t93 = H8_R(3.4641016151377544)*t14;
     const h8_real t94 = H8_R(3.4641016151377544)*t15;
     const h8_real t95 = H8_R(6.928203230275509)*t16;
-    const h8_real t96 = t5*t60 - t5*t61 + t93 + t94 - t95;
-    const h8_real t97 = cos_phi[1]*t59 + t91 - t92 + t96;
+    const h8_real t96 = t93 + t94 - t95 + t5*t60 - t5*t61;
+    const h8_real t97 = t91 + t96 - t92 + cos_phi[1]*t59;
     const h8_real t98 = H8_R(3.4641016151377544)*t9;
     const h8_real t99 = H8_R(6.0)*platform_y;
-    const h8_real t100 = -geometry_h*t99 + geometry_r*t99 + t1*t29;
+    const h8_real t100 = t1*t29 + t99*geometry_r - t99*geometry_h;
     const h8_real t101 = t1*t60;
     const h8_real t102 = t1*t61;
-    const h8_real t103 = cos_phi[0]*t59 + t101 - t102 + t96;
-    const h8_real t104 = -cos_phi[0]*cos_phi[1]*t58 - t101 + t102 - t91 + t92 - t93 - t94 + t95;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(-t39 - t88 + t89
-        + H8_R(6.928203230275509)*t9 + t90 + t97)
-        + closure_2*(H8_R(3.4641016151377544)*t10 + t100 + t103 + t88 - t89 - t98)
-        + closure_3*(H8_R(3.4641016151377544)*geometry_h*platform_x - t100 - t104 - t90 - t98));
+    const h8_real t103 = t101 + t96 - t102 + cos_phi[0]*t59;
+    const h8_real t104 = t102 + t92 + t95 - t101 - t91 - t93 - t94 - cos_phi[0]*cos_phi[1]*t58;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t89 + t90 + t97 - t39 - t88
+        + H8_R(6.928203230275509)*t9) + closure_2*(t100 + t103 + t88 - t89 - t98
+        + H8_R(3.4641016151377544)*t10) + closure_3*(-t100 - t104 - t90 - t98
+        + H8_R(3.4641016151377544)*platform_x*geometry_h));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*((geometry_b + t6)*(geometry_b
-        + t6)))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
+        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*((t6 + geometry_b)*(t6
+        + geometry_b)))) return H8_E_SINGULAR;
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
     const h8_real t105 = H8_R(4.0)*platform_y_refined;
     const h8_real t106 = H8_R(12.0)*platform_y_refined;
     const h8_real t107 = platform_x_refined*sin_phi[0];
     const h8_real t108 = H8_R(6.928203230275509)*platform_x_refined;
-    const h8_real t109 = geometry_h*t108;
-    const h8_real t110 = H8_R(13.856406460551018)*geometry_h*platform_z_refined;
-    const h8_real det_jacobian_p = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*
-        platform_z_refined*geometry_r
-        + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z_refined*geometry_r
-        + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z_refined*geometry_r
-        + H8_R(13.856406460551018)*geometry_a*geometry_h*platform_x_refined*sin_phi[0]
-        + H8_R(12.0)*geometry_a*geometry_h*platform_y_refined*sin_phi[1]
-        + H8_R(6.928203230275509)*geometry_a*platform_x_refined*geometry_r*sin_phi[1]
-        + H8_R(6.928203230275509)*geometry_a*platform_x_refined*geometry_r*sin_phi[2]
-        + H8_R(12.0)*geometry_a*platform_y_refined*geometry_r*sin_phi[2]
+    const h8_real t109 = t108*geometry_h;
+    const h8_real t110 = H8_R(13.856406460551018)*platform_z_refined*geometry_h;
+    const h8_real det_jacobian_p = -t52 - platform_z_refined*t28 - t0*t110 - t1*t110 - t105*t31
+        - t105*t33 - t109*t23 - t109*t27 - t110*t5 - H8_R(8.0)*platform_y_refined*t35
+        + H8_R(20.784609690826528)*platform_z_refined*t14
+        + H8_R(20.784609690826528)*platform_z_refined*t15 - H8_R(6.928203230275509)*t107*t32
+        - H8_R(6.928203230275509)*t107*t49 - platform_x_refined*t41*geometry_r - t106*t23*geometry_r
+        - t106*t27*geometry_h + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]*t13
+        + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]*t13
+        + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]*t13
+        + H8_R(12.0)*platform_y_refined*sin_phi[1]*geometry_a*geometry_h
+        + H8_R(12.0)*platform_y_refined*sin_phi[2]*geometry_a*geometry_r
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z_refined*t13
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z_refined*t13
-        + H8_R(8.0)*cos_phi[0]*platform_y_refined*sin_phi[2]*t13
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z_refined*t13
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x_refined*sin_phi[2]*t13
-        + H8_R(4.0)*cos_phi[1]*platform_y_refined*sin_phi[2]*t13
         + H8_R(6.928203230275509)*cos_phi[2]*platform_x_refined*sin_phi[1]*t13
-        + H8_R(4.0)*cos_phi[2]*platform_y_refined*sin_phi[0]*t13 - geometry_h*t106*t27
-        - platform_x_refined*geometry_r*t41 - H8_R(8.0)*platform_y_refined*t35
-        + H8_R(20.784609690826528)*platform_z_refined*t14
-        + H8_R(20.784609690826528)*platform_z_refined*t15 - platform_z_refined*t28
-        - geometry_r*t106*t23 - t0*t110 - t1*t110 - t105*t31 - t105*t33
-        - H8_R(6.928203230275509)*t107*t32 - H8_R(6.928203230275509)*t107*t49 - t109*t23 - t109*t27
-        - t110*t5 - t52;
+        + H8_R(6.928203230275509)*platform_x_refined*sin_phi[1]*geometry_a*geometry_r
+        + H8_R(6.928203230275509)*platform_x_refined*sin_phi[2]*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*cos_phi[0]*platform_z_refined*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*cos_phi[1]*platform_z_refined*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*cos_phi[2]*platform_z_refined*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*platform_x_refined*sin_phi[0]*geometry_a*geometry_h;
     if (!(H8_FABS(det_jacobian_p) > H8_TINY*(t54))) return H8_E_SINGULAR;
     const h8_real inv_det_jacobian_p = (H8_R(1.0)/(det_jacobian_p));
     const h8_real t111 = H8_R(3.4641016151377544)*platform_z_refined;
     const h8_real t112 = -platform_y_refined*t83 - t111*t5;
     const h8_real t113 = platform_y_refined*t86 - t0*t111;
-    const h8_real t114 = cos_phi[0]*platform_z_refined - geometry_h*sin_phi[0] - t107 + t50;
-    const h8_real t115 = geometry_a*inv_det_jacobian_p;
+    const h8_real t114 = t50 - t107 + cos_phi[0]*platform_z_refined - sin_phi[0]*geometry_h;
+    const h8_real t115 = inv_det_jacobian_p*geometry_a;
     const h8_real t116 = H8_R(2.0)*t114*t115;
-    J[0] = -t116*(-H8_R(6.928203230275509)*geometry_h*platform_z_refined
-        + H8_R(6.928203230275509)*platform_z_refined*geometry_r - t112 - t113 - t68);
+    J[0] = -t116*(-t112 - t113 - t68 + H8_R(6.928203230275509)*platform_z_refined*geometry_r
+        - H8_R(6.928203230275509)*platform_z_refined*geometry_h);
     const h8_real t117 = H8_R(4.0)*t4;
     const h8_real t118 = platform_y_refined*t117;
-    const h8_real t119 = geometry_h*t111 - geometry_r*t111;
+    const h8_real t119 = t111*geometry_h - t111*geometry_r;
     const h8_real t120 = H8_R(1.7320508075688772)*platform_y_refined;
     const h8_real t121 = H8_R(2.0)*platform_z_refined;
-    const h8_real t122 = cos_phi[1]*t121 - geometry_h*t73 + platform_x_refined*sin_phi[1]
-        + geometry_r*t73 - sin_phi[1]*t120;
+    const h8_real t122 = cos_phi[1]*t121 + platform_x_refined*sin_phi[1] + t73*geometry_r
+        - sin_phi[1]*t120 - t73*geometry_h;
     const h8_real t123 = t115*t122;
     J[1] = -t123*(t112 + t118 + t119 + t63);
-    const h8_real t124 = cos_phi[2]*t121 - geometry_h*t76 + platform_x_refined*sin_phi[2]
-        + geometry_r*t76 + sin_phi[2]*t120;
+    const h8_real t124 = cos_phi[2]*t121 + platform_x_refined*sin_phi[2] + sin_phi[2]*t120
+        + t76*geometry_r - t76*geometry_h;
     const h8_real t125 = t115*t124;
-    J[2] = -t125*(t113 - t118 + t119 + t65);
+    J[2] = -t125*(t113 + t119 + t65 - t118);
     const h8_real t126 = t121*t5;
     const h8_real t127 = platform_x_refined*t83;
     const h8_real t128 = -platform_x_refined*t86 - t0*t121;
     J[3] = -t116*(-t126 - t127 - t128 - t77);
     const h8_real t129 = H8_R(6.0)*platform_z_refined;
-    const h8_real t130 = geometry_h*t129 + platform_x_refined*t117 - platform_z_refined*t79
-        - geometry_r*t129 + t81;
+    const h8_real t130 = t81 + platform_x_refined*t117 + t129*geometry_h - platform_z_refined*t79
+        - t129*geometry_r;
     J[4] = -t123*(t126 + t127 - t130 - t85);
     J[5] = -t125*(t128 + t130 + t87);
     const h8_real t131 = platform_y_refined*t26;
     const h8_real t132 = H8_R(3.4641016151377544)*platform_x_refined;
     const h8_real t133 = t132*t5;
     const h8_real t134 = platform_y_refined*t22 + t0*t132;
-    J[6] = -t116*(H8_R(6.928203230275509)*geometry_h*platform_x_refined - geometry_r*t108 + t131
-        - t133 - t134 - t97);
-    const h8_real t135 = geometry_h*t132;
+    J[6] = -t116*(t131 - t133 - t134 - t97 - t108*geometry_r
+        + H8_R(6.928203230275509)*platform_x_refined*geometry_h);
+    const h8_real t135 = t132*geometry_h;
     const h8_real t136 = H8_R(6.0)*platform_y_refined;
-    const h8_real t137 = -geometry_h*t136 + platform_y_refined*t79 + geometry_r*t136;
-    J[7] = -t123*(H8_R(3.4641016151377544)*platform_x_refined*geometry_r - t103 - t131 + t133 - t135
-        - t137);
-    J[8] = -t125*(geometry_r*t132 + t104 + t134 - t135 + t137);
+    const h8_real t137 = platform_y_refined*t79 + t136*geometry_r - t136*geometry_h;
+    J[7] = -t123*(t133 - t103 - t131 - t135 - t137
+        + H8_R(3.4641016151377544)*platform_x_refined*geometry_r);
+    J[8] = -t125*(t104 + t134 + t137 - t135 + t132*geometry_r);
     const h8_real t138 = (H8_R(1.0)/(t53));
     measures[0] = (H8_R(0.125))*det_jacobian_p*t138;
     measures[1] = -H8_R(0.25)*t114*t122*t124*t138;
@@ -1368,20 +1368,20 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real mode_real = (h8_real)mode;
     h8_real cos_phi[3], sin_phi[3];
     h8_sincos_n(3, phi, cos_phi, sin_phi);
-    const h8_real t0 = geometry_a*cos_phi[1];
-    const h8_real t1 = geometry_a*cos_phi[0];
-    const h8_real t2 = -H8_R(1.5)*geometry_h + (H8_R(1.5))*geometry_r + t1;
-    const h8_real edge2_x = -H8_R(0.5)*t0 - t2;
-    const h8_real t3 = -H8_R(0.8660254037844386)*geometry_h + H8_R(0.8660254037844386)*geometry_r;
-    const h8_real edge2_y = H8_R(0.8660254037844386)*t0 + t3;
-    const h8_real t4 = geometry_a*sin_phi[0];
-    const h8_real edge2_z = geometry_a*sin_phi[1] - t4;
-    const h8_real t5 = geometry_a*cos_phi[2];
+    const h8_real t0 = cos_phi[1]*geometry_a;
+    const h8_real t1 = cos_phi[0]*geometry_a;
+    const h8_real t2 = t1 - H8_R(1.5)*geometry_h + (H8_R(1.5))*geometry_r;
+    const h8_real edge2_x = -t2 - H8_R(0.5)*t0;
+    const h8_real t3 = H8_R(0.8660254037844386)*geometry_r - H8_R(0.8660254037844386)*geometry_h;
+    const h8_real edge2_y = t3 + H8_R(0.8660254037844386)*t0;
+    const h8_real t4 = sin_phi[0]*geometry_a;
+    const h8_real edge2_z = -t4 + sin_phi[1]*geometry_a;
+    const h8_real t5 = cos_phi[2]*geometry_a;
     const h8_real edge3_x = -t2 - H8_R(0.5)*t5;
     const h8_real edge3_y = -t3 - H8_R(0.8660254037844386)*t5;
-    const h8_real edge3_z = geometry_a*sin_phi[2] - t4;
+    const h8_real edge3_z = -t4 + sin_phi[2]*geometry_a;
     const h8_real normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y;
-    const h8_real normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x;
+    const h8_real normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z;
     const h8_real normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x;
     const h8_real normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
         + (normal_fk_z*normal_fk_z);
@@ -1392,51 +1392,51 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real edge2_weight = t7*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z));
     const h8_real edge3_weight = t7*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z));
     const h8_real towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y;
-    const h8_real towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x;
+    const h8_real towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z;
     const h8_real towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x;
-    const h8_real towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y;
+    const h8_real towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z;
     const h8_real towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x;
-    const h8_real towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x;
+    const h8_real towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y;
     const h8_real circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x;
     const h8_real circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y;
     const h8_real circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z;
     const h8_real circumradius_sq = (circumcentre_x*circumcentre_x)
         + (circumcentre_y*circumcentre_y) + (circumcentre_z*circumcentre_z);
     const h8_real t8 = (geometry_b*geometry_b);
-    const h8_real root_fk_arg = inv_normal_sq*(-circumradius_sq + t8);
+    const h8_real root_fk_arg = inv_normal_sq*(t8 - circumradius_sq);
     if (!(root_fk_arg >= -H8_SQRT_TOL*(inv_normal_sq*(circumradius_sq
         + t8)))) return H8_E_UNREACHABLE;
     const h8_real root_fk = (root_fk_arg > H8_R(0.0)) ? H8_SQRT(root_fk_arg) : H8_R(0.0);
     const h8_real line_t = mode_real*root_fk*H8_SIGN(normal_fk_z);
-    const h8_real platform_x = circumcentre_x - geometry_h + line_t*normal_fk_x + geometry_r + t1;
+    const h8_real platform_x = circumcentre_x + t1 + geometry_r - geometry_h + line_t*normal_fk_x;
     const h8_real platform_y = circumcentre_y + line_t*normal_fk_y;
-    const h8_real platform_z = circumcentre_z + line_t*normal_fk_z + t4;
+    const h8_real platform_z = circumcentre_z + t4 + line_t*normal_fk_z;
     const h8_real t9 = platform_x*geometry_r;
-    const h8_real t10 = geometry_h*platform_x;
+    const h8_real t10 = platform_x*geometry_h;
     const h8_real t11 = H8_R(2.0)*t1;
     const h8_real t12 = H8_R(2.0)*platform_z;
     const h8_real t13 = (geometry_a*geometry_a);
     const h8_real t14 = (geometry_h*geometry_h);
     const h8_real t15 = (geometry_r*geometry_r);
     const h8_real t16 = geometry_h*geometry_r;
-    const h8_real t17 = (platform_x*platform_x) + (platform_y*platform_y) + (platform_z*platform_z)
-        + t13 + t14 + t15 - H8_R(2.0)*t16 - t8;
-    const h8_real closure_1 = -geometry_h*t11 - platform_x*t11 + geometry_r*t11 + H8_R(2.0)*t10
-        - t12*t4 + t17 - H8_R(2.0)*t9;
+    const h8_real t17 = t13 + t14 + t15 + (platform_x*platform_x) + (platform_y*platform_y)
+        + (platform_z*platform_z) - t8 - H8_R(2.0)*t16;
+    const h8_real closure_1 = t17 - H8_R(2.0)*t9 + H8_R(2.0)*t10 + t11*geometry_r - platform_x*t11
+        - t11*geometry_h - t12*t4;
     const h8_real t18 = H8_R(1.7320508075688772)*platform_y;
-    const h8_real t19 = geometry_h*t18;
-    const h8_real t20 = geometry_r*t18;
+    const h8_real t19 = t18*geometry_h;
+    const h8_real t20 = t18*geometry_r;
     const h8_real t21 = platform_x*t0;
     const h8_real t22 = H8_R(2.0)*t0;
-    const h8_real t23 = geometry_a*sin_phi[1];
-    const h8_real t24 = -t10 + t17 + t9;
-    const h8_real closure_2 = -geometry_h*t22 + geometry_r*t22 - t0*t18 - t12*t23 + t19 - t20 + t21
-        + t24;
+    const h8_real t23 = sin_phi[1]*geometry_a;
+    const h8_real t24 = t17 + t9 - t10;
+    const h8_real closure_2 = t19 + t21 + t24 - t20 + t22*geometry_r - t0*t18 - t12*t23
+        - t22*geometry_h;
     const h8_real t25 = platform_x*t5;
     const h8_real t26 = H8_R(2.0)*t5;
-    const h8_real t27 = geometry_a*sin_phi[2];
-    const h8_real closure_3 = -geometry_h*t26 + geometry_r*t26 - t12*t27 + t18*t5 - t19 + t20 + t24
-        + t25;
+    const h8_real t27 = sin_phi[2]*geometry_a;
+    const h8_real closure_3 = t20 + t24 + t25 - t19 + t18*t5 + t26*geometry_r - t12*t27
+        - t26*geometry_h;
     const h8_real t28 = platform_z*t1;
     const h8_real t29 = H8_R(13.856406460551018)*geometry_h;
     const h8_real t30 = platform_z*t29;
@@ -1458,37 +1458,37 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real t46 = cos_phi[0]*t45;
     const h8_real t47 = H8_R(4.0)*platform_y;
     const h8_real t48 = t13*t47;
-    const h8_real det_newton = H8_R(13.856406460551018)*geometry_a*cos_phi[0]*platform_z*geometry_r
-        + H8_R(13.856406460551018)*geometry_a*cos_phi[1]*platform_z*geometry_r
-        + H8_R(13.856406460551018)*geometry_a*cos_phi[2]*platform_z*geometry_r
-        + H8_R(13.856406460551018)*geometry_a*geometry_h*platform_x*sin_phi[0]
-        + H8_R(12.0)*geometry_a*geometry_h*platform_y*sin_phi[1]
-        + H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[0]
-        + H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[1]
-        + H8_R(13.856406460551018)*geometry_a*geometry_h*geometry_r*sin_phi[2]
-        + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[1]
-        + H8_R(6.928203230275509)*geometry_a*platform_x*geometry_r*sin_phi[2]
-        + H8_R(12.0)*geometry_a*platform_y*geometry_r*sin_phi[2]
+    const h8_real det_newton = -t0*t30 - t14*t33 - t14*t34 - t14*t35 - t15*t33 - t15*t34 - t15*t35
+        - t23*t31 - t27*t31 - t28*t29 - t30*t5 - t37*t38 - t39*t40 - t39*t41 - t39*t48 - t40*t43
+        - t41*t43 - t41*t44 - t42*t46 - t44*t46 - t44*t48 - H8_R(8.0)*platform_y*t37
+        + H8_R(20.784609690826528)*platform_z*t14 + H8_R(20.784609690826528)*platform_z*t15
+        - H8_R(41.569219381653056)*platform_z*t16 - H8_R(13.856406460551018)*t4*t9
+        - cos_phi[2]*t39*t45 - sin_phi[2]*t36*t38 - t13*t38*t42 - t23*t32*geometry_r
+        - t27*t32*geometry_h + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t13
+        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t13
+        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t13
+        + H8_R(12.0)*platform_y*sin_phi[1]*geometry_a*geometry_h
+        + H8_R(12.0)*platform_y*sin_phi[2]*geometry_a*geometry_r
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[1]*platform_z*t13
         + H8_R(6.928203230275509)*cos_phi[0]*cos_phi[2]*platform_z*t13
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[1]*t13
-        + H8_R(6.928203230275509)*cos_phi[0]*geometry_h*sin_phi[2]*t13
-        + H8_R(8.0)*cos_phi[0]*platform_y*sin_phi[2]*t13
+        + H8_R(6.928203230275509)*cos_phi[0]*sin_phi[1]*t13*geometry_h
+        + H8_R(6.928203230275509)*cos_phi[0]*sin_phi[2]*t13*geometry_h
         + H8_R(6.928203230275509)*cos_phi[1]*cos_phi[2]*platform_z*t13
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[0]*t13
-        + H8_R(6.928203230275509)*cos_phi[1]*geometry_h*sin_phi[2]*t13
         + H8_R(6.928203230275509)*cos_phi[1]*platform_x*sin_phi[2]*t13
-        + H8_R(4.0)*cos_phi[1]*platform_y*sin_phi[2]*t13
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[0]*t13
-        + H8_R(6.928203230275509)*cos_phi[2]*geometry_h*sin_phi[1]*t13
+        + H8_R(6.928203230275509)*cos_phi[1]*sin_phi[0]*t13*geometry_h
+        + H8_R(6.928203230275509)*cos_phi[1]*sin_phi[2]*t13*geometry_h
         + H8_R(6.928203230275509)*cos_phi[2]*platform_x*sin_phi[1]*t13
-        + H8_R(4.0)*cos_phi[2]*platform_y*sin_phi[0]*t13 - cos_phi[2]*t39*t45 - geometry_h*t27*t32
-        - H8_R(8.0)*platform_y*t37 + H8_R(20.784609690826528)*platform_z*t14
-        + H8_R(20.784609690826528)*platform_z*t15 - H8_R(41.569219381653056)*platform_z*t16
-        - geometry_r*t23*t32 - sin_phi[2]*t36*t38 - t0*t30 - t13*t38*t42 - t14*t33 - t14*t34
-        - t14*t35 - t15*t33 - t15*t34 - t15*t35 - t23*t31 - t27*t31 - t28*t29 - t30*t5 - t37*t38
-        - t39*t40 - t39*t41 - t39*t48 - H8_R(13.856406460551018)*t4*t9 - t40*t43 - t41*t43 - t41*t44
-        - t42*t46 - t44*t46 - t44*t48;
+        + H8_R(6.928203230275509)*cos_phi[2]*sin_phi[0]*t13*geometry_h
+        + H8_R(6.928203230275509)*cos_phi[2]*sin_phi[1]*t13*geometry_h
+        + H8_R(6.928203230275509)*platform_x*sin_phi[1]*geometry_a*geometry_r
+        + H8_R(6.928203230275509)*platform_x*sin_phi[2]*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*cos_phi[0]*platform_z*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*cos_phi[1]*platform_z*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*cos_phi[2]*platform_z*geometry_a*geometry_r
+        + H8_R(13.856406460551018)*platform_x*sin_phi[0]*geometry_a*geometry_h
+        + H8_R(13.856406460551018)*sin_phi[0]*geometry_a*geometry_h*geometry_r
+        + H8_R(13.856406460551018)*sin_phi[1]*geometry_a*geometry_h*geometry_r
+        + H8_R(13.856406460551018)*sin_phi[2]*geometry_a*geometry_h*geometry_r;
     if (!(H8_FABS(det_newton)
         > H8_TINY*(H8_R(8.0)*(geometry_b*geometry_b*geometry_b)))) return H8_E_SINGULAR;
     const h8_real inv_det_newton = (H8_R(1.0)/(det_newton));
@@ -1498,14 +1498,14 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real t52 = H8_R(3.4641016151377544)*platform_z;
     const h8_real t53 = -t27*t47 - t5*t52;
     const h8_real t54 = H8_R(3.4641016151377544)*geometry_r;
-    const h8_real t55 = -H8_R(3.4641016151377544)*geometry_a*geometry_h*sin_phi[0] + geometry_h*t52
-        - H8_R(3.4641016151377544)*platform_z*geometry_r + t4*t54;
-    const h8_real t56 = -t0*t52 + t23*t47;
+    const h8_real t55 = t4*t54 + t52*geometry_h - H8_R(3.4641016151377544)*platform_z*geometry_r
+        - H8_R(3.4641016151377544)*sin_phi[0]*geometry_a*geometry_h;
+    const h8_real t56 = t23*t47 - t0*t52;
     const h8_real t57 = H8_R(6.928203230275509)*platform_z;
     const h8_real t58 = H8_R(3.4641016151377544)*geometry_h;
-    const h8_real newton_step_x = inv_det_newton*(closure_1*(geometry_h*t57 - geometry_r*t57
-        + sin_phi[1]*t51 + t23*t54 - t23*t58 + t27*t54 - t27*t58 + t42*t50 + t53 + t56)
-        + closure_2*(-sin_phi[0]*t51 - t49 - t53 - t55) + closure_3*(-t39*t50 + t49 - t55 - t56));
+    const h8_real newton_step_x = inv_det_newton*(closure_1*(t53 + t56 + sin_phi[1]*t51 + t23*t54
+        + t27*t54 + t42*t50 + t57*geometry_h - t23*t58 - t27*t58 - t57*geometry_r)
+        + closure_2*(-t49 - t53 - t55 - sin_phi[0]*t51) + closure_3*(t49 - t55 - t56 - t39*t50));
     const h8_real t59 = H8_R(2.0)*t13;
     const h8_real t60 = H8_R(2.0)*t23;
     const h8_real t61 = H8_R(2.0)*t27;
@@ -1517,38 +1517,39 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real t67 = H8_R(4.0)*t36;
     const h8_real t68 = H8_R(6.0)*platform_z;
     const h8_real t69 = H8_R(2.0)*t4;
-    const h8_real t70 = geometry_h*t68 - geometry_h*t69 - geometry_r*t68 + geometry_r*t69
-        - H8_R(4.0)*t28 + t4*t63;
-    const h8_real newton_step_y = inv_det_newton*(closure_1*(geometry_h*t60 - geometry_h*t61
-        - geometry_r*t60 + geometry_r*t61 + t42*t59 - t44*t59 + t62 + t64 + t65)
-        + closure_2*(-geometry_h*t66 + geometry_r*t66 + sin_phi[2]*t67 + t43*t59 - t62 - t64 + t70)
-        + closure_3*(H8_R(4.0)*geometry_a*geometry_h*sin_phi[1] - H8_R(4.0)*geometry_r*t23
-        - sin_phi[1]*t67 - t39*t59 - t65 - t70));
+    const h8_real t70 = -H8_R(4.0)*t28 + t4*t63 + t68*geometry_h + t69*geometry_r - t68*geometry_r
+        - t69*geometry_h;
+    const h8_real newton_step_y = inv_det_newton*(closure_1*(t62 + t64 + t65 + t42*t59
+        + t60*geometry_h + t61*geometry_r - t44*t59 - t60*geometry_r - t61*geometry_h)
+        + closure_2*(t70 - t62 - t64 + sin_phi[2]*t67 + t43*t59 + t66*geometry_r - t66*geometry_h)
+        + closure_3*(-t65 - t70 - sin_phi[1]*t67 - t39*t59 - H8_R(4.0)*t23*geometry_r
+        + H8_R(4.0)*sin_phi[1]*geometry_a*geometry_h));
     const h8_real t71 = platform_y*t26;
     const h8_real t72 = H8_R(3.4641016151377544)*t25;
     const h8_real t73 = t0*t58;
-    const h8_real t74 = platform_y*t22 + H8_R(3.4641016151377544)*t21;
+    const h8_real t74 = H8_R(3.4641016151377544)*t21 + platform_y*t22;
     const h8_real t75 = H8_R(6.928203230275509)*t16;
-    const h8_real t76 = H8_R(3.4641016151377544)*t14 + H8_R(3.4641016151377544)*t15 + t5*t54
-        - t5*t58 - t75;
+    const h8_real t76 = -t75 + H8_R(3.4641016151377544)*t14 + H8_R(3.4641016151377544)*t15 + t5*t54
+        - t5*t58;
     const h8_real t77 = H8_R(3.4641016151377544)*t9;
     const h8_real t78 = t1*t58;
     const h8_real t79 = H8_R(6.0)*platform_y;
-    const h8_real t80 = -geometry_h*t79 + geometry_r*t79 + t1*t47;
-    const h8_real newton_step_z = inv_det_newton*(closure_1*(cos_phi[1]*t51 + t0*t54 - t31 - t71
-        + t72 - t73 + t74 + t76 + H8_R(6.928203230275509)*t9)
-        + closure_2*(cos_phi[0]*t51 + t1*t54 + H8_R(3.4641016151377544)*t10 + t71 - t72 + t76 - t77
-        - t78 + t80) + closure_3*(H8_R(3.4641016151377544)*geometry_a*cos_phi[0]*geometry_r
-        + H8_R(3.4641016151377544)*geometry_a*cos_phi[1]*geometry_r
+    const h8_real t80 = t1*t47 + t79*geometry_r - t79*geometry_h;
+    const h8_real newton_step_z = inv_det_newton*(closure_1*(t72 + t74 + t76 - t31 - t71 - t73
+        + H8_R(6.928203230275509)*t9 + cos_phi[1]*t51 + t0*t54)
+        + closure_2*(t71 + t76 + t80 - t72 - t77 - t78 + H8_R(3.4641016151377544)*t10
+        + cos_phi[0]*t51 + t1*t54) + closure_3*(-t73 - t74 - t75 - t77 - t78 - t80
+        + H8_R(3.4641016151377544)*t14 + H8_R(3.4641016151377544)*t15
+        + H8_R(3.4641016151377544)*platform_x*geometry_h
         + H8_R(3.4641016151377544)*cos_phi[0]*cos_phi[1]*t13
-        + H8_R(3.4641016151377544)*geometry_h*platform_x + H8_R(3.4641016151377544)*t14
-        + H8_R(3.4641016151377544)*t15 - t73 - t74 - t75 - t77 - t78 - t80));
+        + H8_R(3.4641016151377544)*cos_phi[0]*geometry_a*geometry_r
+        + H8_R(3.4641016151377544)*cos_phi[1]*geometry_a*geometry_r));
     if (!((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
-        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*((geometry_b + t6)*(geometry_b
-        + t6)))) return H8_E_SINGULAR;
-    const h8_real platform_x_refined = -newton_step_x + platform_x;
-    const h8_real platform_y_refined = -newton_step_y + platform_y;
-    const h8_real platform_z_refined = -newton_step_z + platform_z;
+        + (newton_step_z*newton_step_z) < (H8_R(1e-10))*((t6 + geometry_b)*(t6
+        + geometry_b)))) return H8_E_SINGULAR;
+    const h8_real platform_x_refined = platform_x - newton_step_x;
+    const h8_real platform_y_refined = platform_y - newton_step_y;
+    const h8_real platform_z_refined = platform_z - newton_step_z;
     h8_real cos_theta[5], sin_theta[5];
     h8_sincos_n(5, theta, cos_theta, sin_theta);
     const h8_real frame2_r00 = cos_theta[0]*cos_theta[1];
@@ -1561,27 +1562,27 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     const h8_real frame3_r11 = cos_theta[2]*frame2_r11 - frame2_r10*sin_theta[2];
     const h8_real frame3_r20 = cos_theta[1]*sin_theta[2] + cos_theta[2]*sin_theta[1];
     const h8_real frame3_r21 = cos_theta[1]*cos_theta[2] - sin_theta[1]*sin_theta[2];
-    const h8_real frame3_o0 = geometry_L1*frame2_r00;
-    const h8_real frame3_o1 = geometry_L1*frame2_r10;
-    const h8_real frame3_o2 = geometry_L1*sin_theta[1];
+    const h8_real frame3_o0 = frame2_r00*geometry_L1;
+    const h8_real frame3_o1 = frame2_r10*geometry_L1;
+    const h8_real frame3_o2 = sin_theta[1]*geometry_L1;
     const h8_real frame4_r00 = cos_theta[3]*frame3_r00 + sin_theta[0]*sin_theta[3];
     const h8_real frame4_r01 = cos_theta[3]*sin_theta[0] - frame3_r00*sin_theta[3];
-    const h8_real frame4_r10 = -cos_theta[0]*sin_theta[3] + cos_theta[3]*frame3_r10;
+    const h8_real frame4_r10 = cos_theta[3]*frame3_r10 - cos_theta[0]*sin_theta[3];
     const h8_real frame4_r11 = -cos_theta[0]*cos_theta[3] - frame3_r10*sin_theta[3];
     const h8_real frame4_r20 = cos_theta[3]*frame3_r20;
     const h8_real frame4_r21 = -frame3_r20*sin_theta[3];
-    const h8_real frame4_o0 = -geometry_L2*frame3_r01 + frame3_o0;
-    const h8_real frame4_o1 = -geometry_L2*frame3_r11 + frame3_o1;
-    const h8_real frame4_o2 = -geometry_L2*frame3_r21 + frame3_o2;
+    const h8_real frame4_o0 = frame3_o0 - frame3_r01*geometry_L2;
+    const h8_real frame4_o1 = frame3_o1 - frame3_r11*geometry_L2;
+    const h8_real frame4_o2 = frame3_o2 - frame3_r21*geometry_L2;
     const h8_real frame5_r00 = cos_theta[4]*frame4_r00 - frame3_r01*sin_theta[4];
     const h8_real frame5_r01 = -cos_theta[4]*frame3_r01 - frame4_r00*sin_theta[4];
     const h8_real frame5_r10 = cos_theta[4]*frame4_r10 - frame3_r11*sin_theta[4];
     const h8_real frame5_r11 = -cos_theta[4]*frame3_r11 - frame4_r10*sin_theta[4];
     const h8_real frame5_r20 = cos_theta[4]*frame4_r20 - frame3_r21*sin_theta[4];
     const h8_real frame5_r21 = -cos_theta[4]*frame3_r21 - frame4_r20*sin_theta[4];
-    const h8_real frame6_o0 = geometry_L3*frame5_r00 + frame4_o0;
-    const h8_real frame6_o1 = geometry_L3*frame5_r10 + frame4_o1;
-    const h8_real frame6_o2 = geometry_L3*frame5_r20 + frame4_o2;
+    const h8_real frame6_o0 = frame4_o0 + frame5_r00*geometry_L3;
+    const h8_real frame6_o1 = frame4_o1 + frame5_r10*geometry_L3;
+    const h8_real frame6_o2 = frame4_o2 + frame5_r20*geometry_L3;
     p[0] = platform_x_refined;
     p[1] = platform_y_refined;
     p[2] = platform_z_refined;
@@ -1596,7 +1597,7 @@ int h8_fk_g(const h8_geometry *geometry, const h8_real phi[3], const h8_real the
     T[8] = frame5_r20;
     T[9] = frame5_r21;
     T[10] = -frame4_r21;
-    T[11] = geometry_L0 + frame6_o2 + platform_z_refined;
+    T[11] = frame6_o2 + platform_z_refined + geometry_L0;
     T[12] = H8_R(0.0);
     T[13] = H8_R(0.0);
     T[14] = H8_R(0.0);

@@ -402,9 +402,9 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
                 cos_rn_theta5,) = cos_sin_rn_theta[0]
             (sin_rn_theta1, sin_rn_theta2, sin_rn_theta3, sin_rn_theta4,
                 sin_rn_theta5,) = cos_sin_rn_theta[1]
-            rn_dv0_z = base_acc_2 + 9.81
+            rn_dv0_z = 9.81 + base_acc_2
             rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
-            rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
+            rn_dv1_y = base_acc_1*cos_rn_theta1 - base_acc_0*sin_rn_theta1
             rn_F1_x = 2.0*rn_dv1_x
             rn_F1_y = 2.0*rn_dv1_y
             rn_F1_z = 2.0*rn_dv0_z
@@ -423,8 +423,8 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             t2 = (dtheta_1*dtheta_1)
             t3 = (rn_w2_y*rn_w2_y)
             rn_dvc2_x = rn_dv2_x - 0.155*t2 - 0.155*t3
-            rn_dvc2_y = (0.155)*ddtheta_1 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-            rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+            rn_dvc2_y = rn_dv2_y + (0.155)*ddtheta_1 + (0.155)*rn_w2_x*rn_w2_y
+            rn_dvc2_z = -rn_dv1_y - 0.155*rn_dw2_y + (0.155)*dtheta_1*rn_w2_x
             rn_F2_x = (1.6)*rn_dvc2_x
             del rn_dvc2_x
             rn_F2_y = (1.6)*rn_dvc2_y
@@ -433,28 +433,28 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             del rn_dvc2_z
             rn_N2_x = (0.001)*rn_dw2_x
             t4 = (0.0125)*rn_w2_x
-            rn_N2_y = -dtheta_1*t4 + (0.0135)*rn_dw2_y
+            rn_N2_y = (0.0135)*rn_dw2_y - dtheta_1*t4
             rn_N2_z = (0.0135)*ddtheta_1 + rn_w2_y*t4
             del t4
             t5 = (0.31)*sin_rn_theta3
             t6 = rn_w2_y*sin_rn_theta3
             t7 = (0.31)*cos_rn_theta3
-            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddtheta_1*t5 + rn_dv2_y*sin_rn_theta3
-                + (0.31)*rn_w2_x*t6 - t2*t7 - t3*t7)
+            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddtheta_1*t5 + rn_dv2_y*sin_rn_theta3 - t2*t7
+                - t3*t7 + (0.31)*rn_w2_x*t6)
             t8 = cos_rn_theta3*rn_w2_x
-            rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddtheta_1*t7 - rn_dv2_x*sin_rn_theta3
-                + (0.31)*rn_w2_y*t8 + t2*t5 + t3*t5)
+            rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddtheta_1*t7 + t2*t5 + t3*t5
+                - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t8)
             del rn_dv2_x, rn_dv2_y, t2, t3, t5, t7
-            rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            rn_dv3_z = -rn_dv1_y - 0.31*rn_dw2_y + (0.31)*dtheta_1*rn_w2_x
             del rn_dv1_y
             rn_w3_x = t6 + t8
             t9 = cos_rn_theta3*rn_w2_y
             del rn_w2_y
             t10 = rn_w2_x*sin_rn_theta3
             del rn_w2_x
-            rn_w3_y = -t10 + t9
+            rn_w3_y = t9 - t10
             rn_w3_z = dtheta_1 + dtheta_2
-            rn_dw3_x = cos_rn_theta3*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3
+            rn_dw3_x = cos_rn_theta3*rn_dw2_x + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3 - dtheta_2*t10
             del t10, t9
             rn_dw3_y = cos_rn_theta3*rn_dw2_y - dtheta_2*t6 - dtheta_2*t8 - rn_dw2_x*sin_rn_theta3
             del rn_dw2_x, rn_dw2_y, t6, t8
@@ -481,15 +481,15 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             t16 = cos_rn_theta4*rn_w3_x
             t17 = (0.37)*rn_w3_y
             t18 = rn_w3_z*sin_rn_theta4
-            rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z
-                + rn_dv3_z*sin_rn_theta4 - 0.37*t15 - t16*t17 - t17*t18)
+            rn_dv4_x = (-0.37*t15 + cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - t16*t17
+                - t17*t18 + (0.37)*cos_rn_theta4*rn_dw3_z)
             t19 = cos_rn_theta4*rn_dw3_x
             del rn_dw3_x
             t20 = rn_dw3_z*sin_rn_theta4
             t21 = cos_rn_theta4*rn_w3_z
             del rn_w3_z
-            rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
-                + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t17*t21 - 0.37*t19 - 0.37*t20)
+            rn_dv4_y = (-0.37*t19 - 0.37*t20 + cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
+                - t17*t21 + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4)
             del rn_dv3_x, rn_dv3_z, t17
             rn_dv4_z = -rn_dv3_y - 0.37*t12 - 0.37*t13
             del rn_dv3_y, t12, t13
@@ -499,9 +499,9 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             rn_w4_y = t21 - t22
             rn_w4_z = dtheta_3 - rn_w3_y
             del rn_w3_y
-            rn_dw4_x = dtheta_3*t21 - dtheta_3*t22 + t19 + t20
+            rn_dw4_x = t19 + t20 + dtheta_3*t21 - dtheta_3*t22
             del t19, t20, t21, t22
-            rn_dw4_y = cos_rn_theta4*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18 - t15
+            rn_dw4_y = -t15 + cos_rn_theta4*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18
             del rn_dw3_z, t15, t16, t18
             rn_dw4_z = ddtheta_3 - rn_dw3_y
             del rn_dw3_y
@@ -534,7 +534,7 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             rn_w5_y = t27 - t28
             rn_w5_z = dtheta_4 - rn_w4_y
             del rn_w4_y
-            rn_dw5_x = cos_rn_theta5*rn_dw4_x + dtheta_4*t27 - dtheta_4*t28 + rn_dw4_z*sin_rn_theta5
+            rn_dw5_x = cos_rn_theta5*rn_dw4_x + dtheta_4*t27 + rn_dw4_z*sin_rn_theta5 - dtheta_4*t28
             del t27, t28
             rn_dw5_y = cos_rn_theta5*rn_dw4_z - dtheta_4*t25 - dtheta_4*t26 - rn_dw4_x*sin_rn_theta5
             del rn_dw4_x, rn_dw4_z, t25, t26
@@ -560,26 +560,26 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             del rn_dw5_y, rn_w5_z
             rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t29
             del rn_dw5_z, rn_w5_y, t29
-            rn_f5_x = -f_tool_0 + rn_F5_x
+            rn_f5_x = rn_F5_x - f_tool_0
             del rn_F5_x
-            rn_f5_y = -f_tool_1 + rn_F5_y
-            rn_f5_z = -f_tool_2 + rn_F5_z
-            rn_n5_x = -f_tool_3 + rn_N5_x
+            rn_f5_y = rn_F5_y - f_tool_1
+            rn_f5_z = rn_F5_z - f_tool_2
+            rn_n5_x = rn_N5_x - f_tool_3
             del rn_N5_x
-            rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+            rn_n5_y = rn_N5_y - f_tool_4 - 0.07*rn_F5_z + (0.14)*f_tool_2
             del rn_F5_z, rn_N5_y
-            rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+            rn_n5_z = rn_N5_z - f_tool_5 - 0.14*f_tool_1 + (0.07)*rn_F5_y
             del rn_F5_y, rn_N5_z
-            rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
+            rn_f4_x = rn_F4_x + cos_rn_theta5*rn_f5_x - rn_f5_y*sin_rn_theta5
             rn_f4_y = rn_F4_y - rn_f5_z
             del rn_f5_z
-            rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
+            rn_f4_z = rn_F4_z + cos_rn_theta5*rn_f5_y + rn_f5_x*sin_rn_theta5
             del rn_F4_z, rn_f5_x, rn_f5_y
-            rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+            rn_n4_x = rn_N4_x - 0.02*rn_F4_y + cos_rn_theta5*rn_n5_x - rn_n5_y*sin_rn_theta5
             del rn_F4_y, rn_N4_x
-            rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            rn_n4_y = rn_N4_y - rn_n5_z + (0.02)*rn_F4_x
             del rn_F4_x, rn_N4_y
-            rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
+            rn_n4_z = rn_N4_z + cos_rn_theta5*rn_n5_y + rn_n5_x*sin_rn_theta5
             del cos_rn_theta5, rn_N4_z, rn_n5_x, rn_n5_y, sin_rn_theta5
             t30 = cos_rn_theta4*rn_f4_x
             t31 = rn_f4_y*sin_rn_theta4
@@ -591,16 +591,16 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             t33 = rn_f4_x*sin_rn_theta4
             del rn_f4_x
             rn_f3_z = rn_F3_z + t32 + t33
-            rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4
-                - 0.37*t32 - 0.37*t33)
+            rn_n3_x = (rn_N3_x - 0.37*t32 - 0.37*t33 - 0.185*rn_F3_z + cos_rn_theta4*rn_n4_x
+                - rn_n4_y*sin_rn_theta4)
             del rn_F3_z, rn_N3_x, t32, t33
             rn_n3_y = rn_N3_y - rn_n4_z
             del rn_N3_y
-            rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
-                + (0.37)*t30 - 0.37*t31)
+            rn_n3_z = (rn_N3_z - 0.37*t31 + (0.37)*t30 + (0.185)*rn_F3_x + cos_rn_theta4*rn_n4_y
+                + rn_n4_x*sin_rn_theta4)
             del cos_rn_theta4, rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, sin_rn_theta4
             del t30, t31
-            rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+            rn_f2_x = rn_F2_x + cos_rn_theta3*rn_f3_x - rn_f3_y*sin_rn_theta3
             del rn_F2_x
             t34 = cos_rn_theta3*rn_f3_y
             del rn_f3_y
@@ -608,24 +608,24 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             del rn_f3_x
             rn_f2_y = rn_F2_y + t34 + t35
             rn_f2_z = rn_F2_z + rn_f3_z
-            rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+            rn_n2_x = rn_N2_x + cos_rn_theta3*rn_n3_x - rn_n3_y*sin_rn_theta3
             del rn_N2_x
-            rn_n2_y = (cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
+            rn_n2_y = (rn_N2_y - 0.31*rn_f3_z - 0.155*rn_F2_z + cos_rn_theta3*rn_n3_y
                 + rn_n3_x*sin_rn_theta3)
             del cos_rn_theta3, rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
             del sin_rn_theta3
-            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t34 + (0.31)*t35
+            rn_n2_z = rn_N2_z + rn_n3_z + (0.31)*t34 + (0.31)*t35 + (0.155)*rn_F2_y
             del rn_F2_y, rn_N2_z, t34, t35
-            rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+            rn_f1_x = rn_F1_x + cos_rn_theta2*rn_f2_x - rn_f2_y*sin_rn_theta2
             rn_f1_y = rn_F1_y - rn_f2_z
             del rn_f2_z
-            rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+            rn_f1_z = rn_F1_z + cos_rn_theta2*rn_f2_y + rn_f2_x*sin_rn_theta2
             del rn_F1_z, rn_f2_x, rn_f2_y
-            rn_n1_x = cos_rn_theta2*rn_n2_x + (0.025)*rn_F1_y - rn_n2_y*sin_rn_theta2
+            rn_n1_x = (0.025)*rn_F1_y + cos_rn_theta2*rn_n2_x - rn_n2_y*sin_rn_theta2
             del rn_F1_y
-            rn_n1_y = -0.025*rn_F1_x - rn_n2_z
+            rn_n1_y = -rn_n2_z - 0.025*rn_F1_x
             del rn_F1_x
-            rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
+            rn_n1_z = rn_N1_z + cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
             del cos_rn_theta2, rn_N1_z, rn_n2_x, rn_n2_y, sin_rn_theta2
             tau[..., 0] = rn_n1_z
             tau[..., 1] = rn_n2_z
@@ -636,12 +636,12 @@ def serial_rnea(theta, dtheta, ddtheta, base_acc, f_tool=None):
             del rn_n4_z
             tau[..., 4] = rn_n5_z
             del rn_n5_z
-            f_base[..., 0] = -cos_rn_theta1*rn_f1_x + rn_f1_y*sin_rn_theta1
+            f_base[..., 0] = rn_f1_y*sin_rn_theta1 - cos_rn_theta1*rn_f1_x
             f_base[..., 1] = -cos_rn_theta1*rn_f1_y - rn_f1_x*sin_rn_theta1
             del rn_f1_x, rn_f1_y
             f_base[..., 2] = -rn_f1_z
             del rn_f1_z
-            f_base[..., 3] = -cos_rn_theta1*rn_n1_x + rn_n1_y*sin_rn_theta1
+            f_base[..., 3] = rn_n1_y*sin_rn_theta1 - cos_rn_theta1*rn_n1_x
             f_base[..., 4] = -cos_rn_theta1*rn_n1_y - rn_n1_x*sin_rn_theta1
             del cos_rn_theta1, rn_n1_x, rn_n1_y, sin_rn_theta1
             f_base[..., 5] = -rn_n1_z
@@ -679,9 +679,9 @@ def _serial_rnea_one(theta, dtheta, ddtheta, base_acc, f_tool):
     (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4, cos_rn_theta5, sin_rn_theta1,
         sin_rn_theta2, sin_rn_theta3, sin_rn_theta4, sin_rn_theta5,) = _cos_sin_one(theta_0,
         theta_1, theta_2, theta_3, theta_4)
-    rn_dv0_z = base_acc_2 + 9.81
+    rn_dv0_z = 9.81 + base_acc_2
     rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
-    rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
+    rn_dv1_y = base_acc_1*cos_rn_theta1 - base_acc_0*sin_rn_theta1
     rn_F1_x = 2.0*rn_dv1_x
     rn_F1_y = 2.0*rn_dv1_y
     rn_F1_z = 2.0*rn_dv0_z
@@ -697,30 +697,30 @@ def _serial_rnea_one(theta, dtheta, ddtheta, base_acc, f_tool):
     t2 = (dtheta_1*dtheta_1)
     t3 = (rn_w2_y*rn_w2_y)
     rn_dvc2_x = rn_dv2_x - 0.155*t2 - 0.155*t3
-    rn_dvc2_y = (0.155)*ddtheta_1 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-    rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+    rn_dvc2_y = rn_dv2_y + (0.155)*ddtheta_1 + (0.155)*rn_w2_x*rn_w2_y
+    rn_dvc2_z = -rn_dv1_y - 0.155*rn_dw2_y + (0.155)*dtheta_1*rn_w2_x
     rn_F2_x = (1.6)*rn_dvc2_x
     rn_F2_y = (1.6)*rn_dvc2_y
     rn_F2_z = (1.6)*rn_dvc2_z
     rn_N2_x = (0.001)*rn_dw2_x
     t4 = (0.0125)*rn_w2_x
-    rn_N2_y = -dtheta_1*t4 + (0.0135)*rn_dw2_y
+    rn_N2_y = (0.0135)*rn_dw2_y - dtheta_1*t4
     rn_N2_z = (0.0135)*ddtheta_1 + rn_w2_y*t4
     t5 = (0.31)*sin_rn_theta3
     t6 = rn_w2_y*sin_rn_theta3
     t7 = (0.31)*cos_rn_theta3
-    rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddtheta_1*t5 + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t6
-        - t2*t7 - t3*t7)
+    rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddtheta_1*t5 + rn_dv2_y*sin_rn_theta3 - t2*t7 - t3*t7
+        + (0.31)*rn_w2_x*t6)
     t8 = cos_rn_theta3*rn_w2_x
-    rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddtheta_1*t7 - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t8
-        + t2*t5 + t3*t5)
-    rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+    rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddtheta_1*t7 + t2*t5 + t3*t5 - rn_dv2_x*sin_rn_theta3
+        + (0.31)*rn_w2_y*t8)
+    rn_dv3_z = -rn_dv1_y - 0.31*rn_dw2_y + (0.31)*dtheta_1*rn_w2_x
     rn_w3_x = t6 + t8
     t9 = cos_rn_theta3*rn_w2_y
     t10 = rn_w2_x*sin_rn_theta3
-    rn_w3_y = -t10 + t9
+    rn_w3_y = t9 - t10
     rn_w3_z = dtheta_1 + dtheta_2
-    rn_dw3_x = cos_rn_theta3*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3
+    rn_dw3_x = cos_rn_theta3*rn_dw2_x + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3 - dtheta_2*t10
     rn_dw3_y = cos_rn_theta3*rn_dw2_y - dtheta_2*t6 - dtheta_2*t8 - rn_dw2_x*sin_rn_theta3
     rn_dw3_z = ddtheta_1 + ddtheta_2
     t11 = (0.185)*rn_w3_y
@@ -740,20 +740,20 @@ def _serial_rnea_one(theta, dtheta, ddtheta, base_acc, f_tool):
     t16 = cos_rn_theta4*rn_w3_x
     t17 = (0.37)*rn_w3_y
     t18 = rn_w3_z*sin_rn_theta4
-    rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4
-        - 0.37*t15 - t16*t17 - t17*t18)
+    rn_dv4_x = (-0.37*t15 + cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - t16*t17 - t17*t18
+        + (0.37)*cos_rn_theta4*rn_dw3_z)
     t19 = cos_rn_theta4*rn_dw3_x
     t20 = rn_dw3_z*sin_rn_theta4
     t21 = cos_rn_theta4*rn_w3_z
-    rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
-        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t17*t21 - 0.37*t19 - 0.37*t20)
+    rn_dv4_y = (-0.37*t19 - 0.37*t20 + cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4 - t17*t21
+        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4)
     rn_dv4_z = -rn_dv3_y - 0.37*t12 - 0.37*t13
     rn_w4_x = t16 + t18
     t22 = rn_w3_x*sin_rn_theta4
     rn_w4_y = t21 - t22
     rn_w4_z = dtheta_3 - rn_w3_y
-    rn_dw4_x = dtheta_3*t21 - dtheta_3*t22 + t19 + t20
-    rn_dw4_y = cos_rn_theta4*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18 - t15
+    rn_dw4_x = t19 + t20 + dtheta_3*t21 - dtheta_3*t22
+    rn_dw4_y = -t15 + cos_rn_theta4*rn_dw3_z - dtheta_3*t16 - dtheta_3*t18
     rn_dw4_z = ddtheta_3 - rn_dw3_y
     t23 = (0.02)*rn_w4_z
     rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t23
@@ -775,7 +775,7 @@ def _serial_rnea_one(theta, dtheta, ddtheta, base_acc, f_tool):
     t28 = rn_w4_x*sin_rn_theta5
     rn_w5_y = t27 - t28
     rn_w5_z = dtheta_4 - rn_w4_y
-    rn_dw5_x = cos_rn_theta5*rn_dw4_x + dtheta_4*t27 - dtheta_4*t28 + rn_dw4_z*sin_rn_theta5
+    rn_dw5_x = cos_rn_theta5*rn_dw4_x + dtheta_4*t27 + rn_dw4_z*sin_rn_theta5 - dtheta_4*t28
     rn_dw5_y = cos_rn_theta5*rn_dw4_z - dtheta_4*t25 - dtheta_4*t26 - rn_dw4_x*sin_rn_theta5
     rn_dw5_z = ddtheta_4 - rn_dw4_y
     rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
@@ -788,18 +788,18 @@ def _serial_rnea_one(theta, dtheta, ddtheta, base_acc, f_tool):
     t29 = (0.0009)*rn_w5_x
     rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t29
     rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t29
-    rn_f5_x = -f_tool_0 + rn_F5_x
-    rn_f5_y = -f_tool_1 + rn_F5_y
-    rn_f5_z = -f_tool_2 + rn_F5_z
-    rn_n5_x = -f_tool_3 + rn_N5_x
-    rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
-    rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
-    rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
+    rn_f5_x = rn_F5_x - f_tool_0
+    rn_f5_y = rn_F5_y - f_tool_1
+    rn_f5_z = rn_F5_z - f_tool_2
+    rn_n5_x = rn_N5_x - f_tool_3
+    rn_n5_y = rn_N5_y - f_tool_4 - 0.07*rn_F5_z + (0.14)*f_tool_2
+    rn_n5_z = rn_N5_z - f_tool_5 - 0.14*f_tool_1 + (0.07)*rn_F5_y
+    rn_f4_x = rn_F4_x + cos_rn_theta5*rn_f5_x - rn_f5_y*sin_rn_theta5
     rn_f4_y = rn_F4_y - rn_f5_z
-    rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
-    rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
-    rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
-    rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
+    rn_f4_z = rn_F4_z + cos_rn_theta5*rn_f5_y + rn_f5_x*sin_rn_theta5
+    rn_n4_x = rn_N4_x - 0.02*rn_F4_y + cos_rn_theta5*rn_n5_x - rn_n5_y*sin_rn_theta5
+    rn_n4_y = rn_N4_y - rn_n5_z + (0.02)*rn_F4_x
+    rn_n4_z = rn_N4_z + cos_rn_theta5*rn_n5_y + rn_n5_x*sin_rn_theta5
     t30 = cos_rn_theta4*rn_f4_x
     t31 = rn_f4_y*sin_rn_theta4
     rn_f3_x = rn_F3_x + t30 - t31
@@ -807,34 +807,34 @@ def _serial_rnea_one(theta, dtheta, ddtheta, base_acc, f_tool):
     t32 = cos_rn_theta4*rn_f4_y
     t33 = rn_f4_x*sin_rn_theta4
     rn_f3_z = rn_F3_z + t32 + t33
-    rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t32
-        - 0.37*t33)
+    rn_n3_x = (rn_N3_x - 0.37*t32 - 0.37*t33 - 0.185*rn_F3_z + cos_rn_theta4*rn_n4_x
+        - rn_n4_y*sin_rn_theta4)
     rn_n3_y = rn_N3_y - rn_n4_z
-    rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
-        + (0.37)*t30 - 0.37*t31)
-    rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+    rn_n3_z = (rn_N3_z - 0.37*t31 + (0.37)*t30 + (0.185)*rn_F3_x + cos_rn_theta4*rn_n4_y
+        + rn_n4_x*sin_rn_theta4)
+    rn_f2_x = rn_F2_x + cos_rn_theta3*rn_f3_x - rn_f3_y*sin_rn_theta3
     t34 = cos_rn_theta3*rn_f3_y
     t35 = rn_f3_x*sin_rn_theta3
     rn_f2_y = rn_F2_y + t34 + t35
     rn_f2_z = rn_F2_z + rn_f3_z
-    rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
-    rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
-    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t34 + (0.31)*t35
-    rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+    rn_n2_x = rn_N2_x + cos_rn_theta3*rn_n3_x - rn_n3_y*sin_rn_theta3
+    rn_n2_y = rn_N2_y - 0.31*rn_f3_z - 0.155*rn_F2_z + cos_rn_theta3*rn_n3_y + rn_n3_x*sin_rn_theta3
+    rn_n2_z = rn_N2_z + rn_n3_z + (0.31)*t34 + (0.31)*t35 + (0.155)*rn_F2_y
+    rn_f1_x = rn_F1_x + cos_rn_theta2*rn_f2_x - rn_f2_y*sin_rn_theta2
     rn_f1_y = rn_F1_y - rn_f2_z
-    rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
-    rn_n1_x = cos_rn_theta2*rn_n2_x + (0.025)*rn_F1_y - rn_n2_y*sin_rn_theta2
-    rn_n1_y = -0.025*rn_F1_x - rn_n2_z
-    rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
+    rn_f1_z = rn_F1_z + cos_rn_theta2*rn_f2_y + rn_f2_x*sin_rn_theta2
+    rn_n1_x = (0.025)*rn_F1_y + cos_rn_theta2*rn_n2_x - rn_n2_y*sin_rn_theta2
+    rn_n1_y = -rn_n2_z - 0.025*rn_F1_x
+    rn_n1_z = rn_N1_z + cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
     tau[0] = rn_n1_z
     tau[1] = rn_n2_z
     tau[2] = rn_n3_z
     tau[3] = rn_n4_z
     tau[4] = rn_n5_z
-    f_base[0] = -cos_rn_theta1*rn_f1_x + rn_f1_y*sin_rn_theta1
+    f_base[0] = rn_f1_y*sin_rn_theta1 - cos_rn_theta1*rn_f1_x
     f_base[1] = -cos_rn_theta1*rn_f1_y - rn_f1_x*sin_rn_theta1
     f_base[2] = -rn_f1_z
-    f_base[3] = -cos_rn_theta1*rn_n1_x + rn_n1_y*sin_rn_theta1
+    f_base[3] = rn_n1_y*sin_rn_theta1 - cos_rn_theta1*rn_n1_x
     f_base[4] = -cos_rn_theta1*rn_n1_y - rn_n1_x*sin_rn_theta1
     f_base[5] = -rn_n1_z
     if not _finite_one(tau): raise _Failed(OVERFLOW)
@@ -907,13 +907,13 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
             (sin_en_theta1, sin_en_theta2, sin_en_theta3, sin_en_theta4,
                 sin_en_theta5,) = cos_sin_en_theta[1]
             en_v1_x = base_vel_0*cos_en_theta1 + base_vel_1*sin_en_theta1
-            en_v1_y = -base_vel_0*sin_en_theta1 + base_vel_1*cos_en_theta1
+            en_v1_y = base_vel_1*cos_en_theta1 - base_vel_0*sin_en_theta1
             del cos_en_theta1, sin_en_theta1
             en_v2_x = base_vel_2*sin_en_theta2 + cos_en_theta2*en_v1_x
             en_v2_y = base_vel_2*cos_en_theta2 - en_v1_x*sin_en_theta2
             en_w2_x = dtheta_0*sin_en_theta2
             en_w2_y = cos_en_theta2*dtheta_0
-            en_vc2_y = (0.155)*dtheta_1 + en_v2_y
+            en_vc2_y = en_v2_y + (0.155)*dtheta_1
             en_vc2_z = -en_v1_y - 0.155*en_w2_y
             t0 = (0.31)*dtheta_1
             en_v3_x = cos_en_theta3*en_v2_x + en_v2_y*sin_en_theta3 + sin_en_theta3*t0
@@ -931,17 +931,17 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
             en_vc3_z = en_v3_z - 0.185*en_w3_x
             t1 = cos_en_theta4*en_w3_z
             t2 = en_w3_x*sin_en_theta4
-            en_v4_x = cos_en_theta4*en_v3_x + en_v3_z*sin_en_theta4 + (0.37)*t1 - 0.37*t2
+            en_v4_x = -0.37*t2 + (0.37)*t1 + cos_en_theta4*en_v3_x + en_v3_z*sin_en_theta4
             t3 = cos_en_theta4*en_w3_x
             t4 = en_w3_z*sin_en_theta4
-            en_v4_y = cos_en_theta4*en_v3_z - en_v3_x*sin_en_theta4 - 0.37*t3 - 0.37*t4
+            en_v4_y = -0.37*t3 - 0.37*t4 + cos_en_theta4*en_v3_z - en_v3_x*sin_en_theta4
             del en_v3_x, en_v3_z, sin_en_theta4
             en_w4_x = t3 + t4
             del t3, t4
             en_w4_y = t1 - t2
             del t1, t2
             en_w4_z = dtheta_3 - en_w3_y
-            en_o4_z = -0.37*en_R3_r2_y + en_o3_z
+            en_o4_z = en_o3_z - 0.37*en_R3_r2_y
             en_R4_r2_x = cos_en_theta4*en_R3_r2_x
             del cos_en_theta4, en_R3_r2_x
             en_vc4_x = en_v4_x + (0.02)*en_w4_y
@@ -958,23 +958,24 @@ def serial_energy(theta, dtheta, base_pos, base_vel):
             del en_v5_y
             en_vc5_z = -en_v4_y - 0.07*en_w5_y
             del en_v4_y
-            energy[..., 0] = ((base_vel_2*base_vel_2) + (0.0018)*(dtheta_0*dtheta_0)
-                + (0.00675)*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y)
-                + (0.8)*(en_v2_x*en_v2_x) + (1.1)*(en_v3_y*en_v3_y) + (0.3)*(en_v5_x*en_v5_x)
-                + (0.8)*(en_vc2_y*en_vc2_y) + (0.8)*(en_vc2_z*en_vc2_z) + (0.7)*(en_vc3_x*en_vc3_x)
-                + (0.7)*(en_vc3_z*en_vc3_z) + (0.4)*(en_vc4_x*en_vc4_x) + (0.4)*(en_vc4_y*en_vc4_y)
-                + (0.3)*(en_vc5_y*en_vc5_y) + (0.3)*(en_vc5_z*en_vc5_z) + (0.0005)*(en_w2_x*en_w2_x)
-                + (0.00675)*(en_w2_y*en_w2_y) + (0.00825)*(en_w3_x*en_w3_x)
-                + (0.00045)*(en_w3_y*en_w3_y) + (0.00825)*(en_w3_z*en_w3_z)
+            energy[..., 0] = ((base_vel_2*base_vel_2) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y)
+                + (0.0005)*(en_w2_x*en_w2_x) + (0.0001)*(en_w5_x*en_w5_x)
+                + (0.4)*(en_vc4_x*en_vc4_x) + (0.4)*(en_vc4_y*en_vc4_y) + (0.3)*(en_v5_x*en_v5_x)
+                + (0.3)*(en_vc5_y*en_vc5_y) + (0.3)*(en_vc5_z*en_vc5_z) + (0.0003)*(en_w4_z*en_w4_z)
+                + (0.8)*(en_v2_x*en_v2_x) + (0.8)*(en_vc2_y*en_vc2_y) + (0.8)*(en_vc2_z*en_vc2_z)
+                + (0.7)*(en_vc3_x*en_vc3_x) + (0.7)*(en_vc3_z*en_vc3_z)
+                + (0.0018)*(dtheta_0*dtheta_0) + (0.00045)*(en_w3_y*en_w3_y)
                 + (0.00045)*(en_w4_x*en_w4_x) + (0.00045)*(en_w4_y*en_w4_y)
-                + (0.0003)*(en_w4_z*en_w4_z) + (0.0001)*(en_w5_x*en_w5_x)
-                + (0.00055)*(en_w5_y*en_w5_y) + (0.00055)*(en_w5_z*en_w5_z))
+                + (1.1)*(en_v3_y*en_v3_y) + (0.00055)*(en_w5_y*en_w5_y)
+                + (0.00055)*(en_w5_z*en_w5_z) + (0.00675)*(dtheta_1*dtheta_1)
+                + (0.00675)*(en_w2_y*en_w2_y) + (0.00825)*(en_w3_x*en_w3_x)
+                + (0.00825)*(en_w3_z*en_w3_z))
             del en_v1_x, en_v1_y, en_v2_x, en_v3_y, en_v5_x, en_vc2_y
             del en_vc2_z, en_vc3_x, en_vc3_z, en_vc4_x, en_vc4_y, en_vc5_y
             del en_vc5_z, en_w2_x, en_w2_y, en_w3_x, en_w3_y, en_w3_z
             del en_w4_x, en_w4_y, en_w4_z, en_w5_x, en_w5_y, en_w5_z
-            energy[..., 1] = ((62.784)*base_pos_2 - 2.69775*en_R3_r2_y + (0.41202)*en_R5_r2_x
-                + (13.734)*en_o3_z + (13.734)*en_o4_z + (2.43288)*sin_en_theta2 + 2.6487)
+            energy[..., 1] = (2.6487 - 2.69775*en_R3_r2_y + (13.734)*en_o3_z + (13.734)*en_o4_z
+                + (62.784)*base_pos_2 + (0.41202)*en_R5_r2_x + (2.43288)*sin_en_theta2)
             del en_R3_r2_y, en_R5_r2_x, en_o3_z, en_o4_z, sin_en_theta2
             _fail(status, ~np.isfinite(energy).all(axis=-1), OVERFLOW)
         energy_all[start:stop] = energy
@@ -1003,12 +1004,12 @@ def _serial_energy_one(theta, dtheta, base_pos, base_vel):
         sin_en_theta2, sin_en_theta3, sin_en_theta4, sin_en_theta5,) = _cos_sin_one(theta_0,
         theta_1, theta_2, theta_3, theta_4)
     en_v1_x = base_vel_0*cos_en_theta1 + base_vel_1*sin_en_theta1
-    en_v1_y = -base_vel_0*sin_en_theta1 + base_vel_1*cos_en_theta1
+    en_v1_y = base_vel_1*cos_en_theta1 - base_vel_0*sin_en_theta1
     en_v2_x = base_vel_2*sin_en_theta2 + cos_en_theta2*en_v1_x
     en_v2_y = base_vel_2*cos_en_theta2 - en_v1_x*sin_en_theta2
     en_w2_x = dtheta_0*sin_en_theta2
     en_w2_y = cos_en_theta2*dtheta_0
-    en_vc2_y = (0.155)*dtheta_1 + en_v2_y
+    en_vc2_y = en_v2_y + (0.155)*dtheta_1
     en_vc2_z = -en_v1_y - 0.155*en_w2_y
     t0 = (0.31)*dtheta_1
     en_v3_x = cos_en_theta3*en_v2_x + en_v2_y*sin_en_theta3 + sin_en_theta3*t0
@@ -1024,14 +1025,14 @@ def _serial_energy_one(theta, dtheta, base_pos, base_vel):
     en_vc3_z = en_v3_z - 0.185*en_w3_x
     t1 = cos_en_theta4*en_w3_z
     t2 = en_w3_x*sin_en_theta4
-    en_v4_x = cos_en_theta4*en_v3_x + en_v3_z*sin_en_theta4 + (0.37)*t1 - 0.37*t2
+    en_v4_x = -0.37*t2 + (0.37)*t1 + cos_en_theta4*en_v3_x + en_v3_z*sin_en_theta4
     t3 = cos_en_theta4*en_w3_x
     t4 = en_w3_z*sin_en_theta4
-    en_v4_y = cos_en_theta4*en_v3_z - en_v3_x*sin_en_theta4 - 0.37*t3 - 0.37*t4
+    en_v4_y = -0.37*t3 - 0.37*t4 + cos_en_theta4*en_v3_z - en_v3_x*sin_en_theta4
     en_w4_x = t3 + t4
     en_w4_y = t1 - t2
     en_w4_z = dtheta_3 - en_w3_y
-    en_o4_z = -0.37*en_R3_r2_y + en_o3_z
+    en_o4_z = en_o3_z - 0.37*en_R3_r2_y
     en_R4_r2_x = cos_en_theta4*en_R3_r2_x
     en_vc4_x = en_v4_x + (0.02)*en_w4_y
     en_vc4_y = en_v4_y - 0.02*en_w4_x
@@ -1043,18 +1044,17 @@ def _serial_energy_one(theta, dtheta, base_pos, base_vel):
     en_R5_r2_x = cos_en_theta5*en_R4_r2_x - en_R3_r2_y*sin_en_theta5
     en_vc5_y = en_v5_y + (0.07)*en_w5_z
     en_vc5_z = -en_v4_y - 0.07*en_w5_y
-    energy[0] = ((base_vel_2*base_vel_2) + (0.0018)*(dtheta_0*dtheta_0)
-        + (0.00675)*(dtheta_1*dtheta_1) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y)
-        + (0.8)*(en_v2_x*en_v2_x) + (1.1)*(en_v3_y*en_v3_y) + (0.3)*(en_v5_x*en_v5_x)
+    energy[0] = ((base_vel_2*base_vel_2) + (en_v1_x*en_v1_x) + (en_v1_y*en_v1_y)
+        + (0.0005)*(en_w2_x*en_w2_x) + (0.0001)*(en_w5_x*en_w5_x) + (0.4)*(en_vc4_x*en_vc4_x)
+        + (0.4)*(en_vc4_y*en_vc4_y) + (0.3)*(en_v5_x*en_v5_x) + (0.3)*(en_vc5_y*en_vc5_y)
+        + (0.3)*(en_vc5_z*en_vc5_z) + (0.0003)*(en_w4_z*en_w4_z) + (0.8)*(en_v2_x*en_v2_x)
         + (0.8)*(en_vc2_y*en_vc2_y) + (0.8)*(en_vc2_z*en_vc2_z) + (0.7)*(en_vc3_x*en_vc3_x)
-        + (0.7)*(en_vc3_z*en_vc3_z) + (0.4)*(en_vc4_x*en_vc4_x) + (0.4)*(en_vc4_y*en_vc4_y)
-        + (0.3)*(en_vc5_y*en_vc5_y) + (0.3)*(en_vc5_z*en_vc5_z) + (0.0005)*(en_w2_x*en_w2_x)
-        + (0.00675)*(en_w2_y*en_w2_y) + (0.00825)*(en_w3_x*en_w3_x) + (0.00045)*(en_w3_y*en_w3_y)
-        + (0.00825)*(en_w3_z*en_w3_z) + (0.00045)*(en_w4_x*en_w4_x) + (0.00045)*(en_w4_y*en_w4_y)
-        + (0.0003)*(en_w4_z*en_w4_z) + (0.0001)*(en_w5_x*en_w5_x) + (0.00055)*(en_w5_y*en_w5_y)
-        + (0.00055)*(en_w5_z*en_w5_z))
-    energy[1] = ((62.784)*base_pos_2 - 2.69775*en_R3_r2_y + (0.41202)*en_R5_r2_x + (13.734)*en_o3_z
-        + (13.734)*en_o4_z + (2.43288)*sin_en_theta2 + 2.6487)
+        + (0.7)*(en_vc3_z*en_vc3_z) + (0.0018)*(dtheta_0*dtheta_0) + (0.00045)*(en_w3_y*en_w3_y)
+        + (0.00045)*(en_w4_x*en_w4_x) + (0.00045)*(en_w4_y*en_w4_y) + (1.1)*(en_v3_y*en_v3_y)
+        + (0.00055)*(en_w5_y*en_w5_y) + (0.00055)*(en_w5_z*en_w5_z) + (0.00675)*(dtheta_1*dtheta_1)
+        + (0.00675)*(en_w2_y*en_w2_y) + (0.00825)*(en_w3_x*en_w3_x) + (0.00825)*(en_w3_z*en_w3_z))
+    energy[1] = (2.6487 - 2.69775*en_R3_r2_y + (13.734)*en_o3_z + (13.734)*en_o4_z
+        + (62.784)*base_pos_2 + (0.41202)*en_R5_r2_x + (2.43288)*sin_en_theta2)
     if not _finite_one(energy): raise _Failed(OVERFLOW)
     return np.array(energy), np.array(OK, np.int8)
 
@@ -1124,16 +1124,16 @@ def platform_motion(phi, dphi, ddphi):
             _cos_sin(phi, out=cos_sin_phi)
             (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
             (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
-            t0 = cos_phi1 + 0.135
-            edge2_x = -0.5*cos_phi2 - t0
-            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-            edge2_z = -sin_phi1 + sin_phi2
-            edge3_x = -0.5*cos_phi3 - t0
+            t0 = 0.135 + cos_phi1
+            edge2_x = -t0 - 0.5*cos_phi2
+            edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+            edge2_z = sin_phi2 - sin_phi1
+            edge3_x = -t0 - 0.5*cos_phi3
             del t0
-            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-            edge3_z = -sin_phi1 + sin_phi3
+            edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+            edge3_z = sin_phi3 - sin_phi1
             normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
             normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
             normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
                 + (normal_fk_z*normal_fk_z))
@@ -1145,14 +1145,14 @@ def platform_motion(phi, dphi, ddphi):
             edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
             del t1
             towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
             del edge3_z
             towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
             del edge3_x, edge3_y
-            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
             towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
             del edge2_z
-            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
             del edge2_x, edge2_y
             circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
             del towards_edge2_x, towards_edge3_x
@@ -1163,38 +1163,38 @@ def platform_motion(phi, dphi, ddphi):
             circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
                 + (circumcentre_z*circumcentre_z))
             root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816 + circumradius_sq))),
                 UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             del circumradius_sq, inv_normal_sq, root_fk_arg
             line_t = root_fk*_sign(normal_fk_z)
             del root_fk
-            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
             del circumcentre_x, normal_fk_x
             platform_y = circumcentre_y + line_t*normal_fk_y
             del circumcentre_y, normal_fk_y
-            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
             del circumcentre_z, line_t, normal_fk_z
             t2 = 2.0*cos_phi1
             t3 = 2.0*sin_phi1
             t4 = (platform_x*platform_x)
             t5 = (platform_y*platform_y)
             t6 = (platform_z*platform_z)
-            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
-                + t6 - 0.0735)
+            closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+                - platform_z*t3)
             t7 = (0.18)*cos_phi2
             t8 = 0.15588457268119896*platform_y
             t9 = cos_phi2*platform_x
             t10 = 2.0*sin_phi2
             t11 = 1.7320508075688772*cos_phi2
-            t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            t12 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
             del t4, t5, t6
-            closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+            closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10
             t13 = (0.18)*cos_phi3
             t14 = cos_phi3*platform_x
             t15 = 2.0*sin_phi3
             t16 = 1.7320508075688772*cos_phi3
-            closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+            closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15
             del t12, t8
             t17 = 0.6235382907247958*cos_phi1
             t18 = 0.6235382907247958*cos_phi2
@@ -1205,21 +1205,22 @@ def platform_motion(phi, dphi, ddphi):
             t23 = 4.0*platform_y
             t24 = sin_phi1*t23
             t25 = sin_phi2*t23
-            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
-                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
-                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
-                - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25
+            det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t20
+                - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2
+                - 0.05611844616523162*sin_phi3 - cos_phi2*t24 - cos_phi3*t25 - sin_phi1*t18
+                - sin_phi1*t19 - sin_phi2*t17 - sin_phi2*t19 - sin_phi3*t17 - sin_phi3*t18
+                - 8.0*platform_y*t22 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18
-                - sin_phi1*t19 - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1
-                - sin_phi2*t17 - sin_phi2*t19 - 0.05611844616523162*sin_phi2 - sin_phi3*t17
-                - sin_phi3*t18 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t20)
+                + 1.2470765814495917*cos_phi1*platform_z + 1.2470765814495917*cos_phi2*platform_z
+                + 1.2470765814495917*cos_phi3*platform_z - 6.928203230275509*cos_phi3*t22
+                - 6.928203230275509*sin_phi1*t14 - 6.928203230275509*sin_phi1*t9
+                - cos_phi1*sin_phi3*t21 - cos_phi3*sin_phi1*t21 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 4.0*cos_phi3*platform_y*sin_phi1 + 8.0*cos_phi1*platform_y*sin_phi3
+                + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
             del t17, t18, t19, t21, t22
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
@@ -1230,11 +1231,11 @@ def platform_motion(phi, dphi, ddphi):
             t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t30 = 3.4641016151377544*cos_phi2
             t31 = platform_z*t30
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t27 + 0.3117691453623979*sin_phi2 + sin_phi3*t30
-                + 0.3117691453623979*sin_phi3 + t25 - t26 - t28 - t31)
-                + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
-                + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+            newton_step_x = (inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+                + 0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3
+                - 0.6235382907247958*platform_z + sin_phi2*t27 + sin_phi3*t30)
+                + closure_2*(t26 + t28 + t29 - t24 - sin_phi1*t27)
+                + closure_3*(t24 + t29 + t31 - t25 - sin_phi1*t30)))
             del t24, t25, t26, t28, t29, t31
             t32 = (0.18)*sin_phi2
             t33 = (0.18)*sin_phi3
@@ -1246,66 +1247,66 @@ def platform_motion(phi, dphi, ddphi):
             del t34, t36
             t39 = 4.0*cos_phi1
             t40 = (0.18)*sin_phi1
-            t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+            t41 = t40 + 4.0*t20 - 0.54*platform_z - platform_z*t39
             del t20
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32
-                + t33 - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3
-                + t38 + t41) + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37
-                - t41)))
+            newton_step_y = (inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38 - cos_phi3*t10
+                + 2.0*cos_phi2*sin_phi3) + closure_2*(t38 + t41 + (0.36)*sin_phi3 + cos_phi3*t3
+                + sin_phi3*t39) + closure_3*(t35 + t37 - t41 - 0.36*sin_phi2 - cos_phi2*t3
+                - sin_phi2*t39)))
             del t35, t37, t38, t41
             t42 = 0.3117691453623979*platform_x
             t43 = 2.0*platform_y
             t44 = cos_phi3*t43
             t45 = 3.4641016151377544*t14
             del t14
-            t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t47 = cos_phi1*t23 + (0.54)*platform_y
+            t46 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+            t47 = (0.54)*platform_y + cos_phi1*t23
             del t23
-            t48 = cos_phi2*t43 + 3.4641016151377544*t9
+            t48 = 3.4641016151377544*t9 + cos_phi2*t43
             del t43, t9
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
-                + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
-                + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46
-                + t47) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t42 - t47 - t48
-                + 0.02805922308261581)))
+            newton_step_z = (inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+                + 0.3117691453623979*cos_phi2 + 0.6235382907247958*platform_x + cos_phi3*t30)
+                + closure_2*(t44 + t46 + t47 - t42 - t45 + 0.3117691453623979*cos_phi1
+                + cos_phi1*t27) + closure_3*(0.02805922308261581 - t42 - t47 - t48
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2
+                + 3.4641016151377544*cos_phi1*cos_phi2)))
             del closure_1, closure_2, closure_3, inv_det_newton, t27, t30
             del t42, t44, t45, t46, t47, t48
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
-            platform_x_refined = -newton_step_x + platform_x
+            platform_x_refined = platform_x - newton_step_x
             del newton_step_x, platform_x
-            platform_y_refined = -newton_step_y + platform_y
+            platform_y_refined = platform_y - newton_step_y
             del newton_step_y, platform_y
-            platform_z_refined = -newton_step_z + platform_z
+            platform_z_refined = platform_z - newton_step_z
             del newton_step_z, platform_z
-            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
             t49 = 2.0*platform_y_refined
             pm_jp01 = t49
             t50 = 2.0*platform_z_refined
-            pm_jp02 = -t3 + t50
-            t51 = 2.0*platform_x_refined + 0.09
+            pm_jp02 = t50 - t3
+            t51 = 0.09 + 2.0*platform_x_refined
             pm_jp10 = cos_phi2 + t51
-            pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
-            pm_jp12 = -t10 + t50
+            pm_jp11 = -0.15588457268119896 - t11 + 2.0*platform_y_refined
+            pm_jp12 = t50 - t10
             pm_jp20 = cos_phi3 + t51
             del t51
-            pm_jp21 = t16 + t49 + 0.15588457268119896
+            pm_jp21 = 0.15588457268119896 + t16 + t49
             del t49
-            pm_jp22 = -t15 + t50
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+            pm_jp22 = t50 - t15
+            pm_jphi0 = -t40 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
             del t40
-            pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+            pm_jphi1 = (-t32 - cos_phi2*t50 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2)
             del t32
-            pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+            pm_jphi2 = (-t33 - cos_phi3*t50 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3)
             del t33
             t52 = pm_jp11*pm_jp22
             t53 = pm_jp01*pm_jp12
             t54 = pm_jp02*pm_jp21
-            pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t52 - pm_jp01*pm_jp10*pm_jp22
-                - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t54 + pm_jp20*t53)
+            pm_det_jp = (pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*pm_jp12*pm_jp21
+                - pm_jp01*pm_jp10*pm_jp22 - pm_jp02*pm_jp11*pm_jp20)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
             del pm_det_jp
@@ -1315,40 +1316,40 @@ def platform_motion(phi, dphi, ddphi):
             t58 = dphi_1*t57
             t59 = pm_inv_det_jp*pm_jphi2
             t60 = dphi_2*t59
-            pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+            pm_dp0 = (-t52*t56 - t53*t60 - t54*t58 + dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t52*t56 - t53*t60 - t54*t58)
+                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
             t61 = pm_jp10*t56
             t62 = pm_jp20*t58
             t63 = pm_jp00*t60
-            pm_dp1 = (-pm_jp00*pm_jp22*t58 - pm_jp02*pm_jp10*t60 + pm_jp02*t62 - pm_jp12*pm_jp20*t56
-                + pm_jp12*t63 + pm_jp22*t61)
+            pm_dp1 = (pm_jp02*t62 + pm_jp12*t63 + pm_jp22*t61 - pm_jp00*pm_jp22*t58
+                - pm_jp02*pm_jp10*t60 - pm_jp12*pm_jp20*t56)
             del t56, t58, t60
-            pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+            pm_dp2 = (-pm_jp01*t62 - pm_jp11*t63 - pm_jp21*t61
+                + dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t62 - pm_jp11*t63
-                - pm_jp21*t61)
+                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
             del t61, t62, t63
             t64 = (dphi_0*dphi_0)
             t65 = (pm_dp0*pm_dp0)
             t66 = (pm_dp1*pm_dp1)
             t67 = (pm_dp2*pm_dp2)
             t68 = 2.0*t65 + 2.0*t66 + 2.0*t67
-            pm_vp0 = (-0.18*cos_phi1*t64 + 4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t39
-                + platform_x_refined*t2*t64 + platform_z_refined*t3*t64 + t68)
+            pm_vp0 = (t68 - 0.18*cos_phi1*t64 + platform_x_refined*t2*t64
+                + platform_z_refined*t3*t64 - dphi_0*pm_dp2*t39 + 4.0*dphi_0*pm_dp0*sin_phi1)
             del cos_phi1, sin_phi1, t2, t3, t39, t64
             t69 = (dphi_1*dphi_1)
             t70 = 4.0*pm_dp2
             t71 = 3.4641016151377544*pm_dp1
-            pm_vp1 = (-cos_phi2*dphi_1*t70 - cos_phi2*platform_x_refined*t69 - dphi_1*pm_dp0*t10
-                + dphi_1*sin_phi2*t71 + platform_y_refined*t11*t69 + sin_phi2*t50*t69 + t68
-                - t69*t7)
+            pm_vp1 = (t68 - t69*t7 + dphi_1*sin_phi2*t71 + platform_y_refined*t11*t69
+                + sin_phi2*t50*t69 - cos_phi2*dphi_1*t70 - cos_phi2*platform_x_refined*t69
+                - dphi_1*pm_dp0*t10)
             del cos_phi2, sin_phi2, t10, t11, t50, t68
             del t69, t7
             t72 = (dphi_2*dphi_2)
-            pm_vp2 = (-cos_phi3*dphi_2*t70 - cos_phi3*platform_x_refined*t72 - dphi_2*pm_dp0*t15
-                - dphi_2*sin_phi3*t71 - platform_y_refined*t16*t72
-                + 2.0*platform_z_refined*sin_phi3*t72 - t13*t72 + 2.0*t65 + 2.0*t66 + 2.0*t67)
+            pm_vp2 = (2.0*t65 + 2.0*t66 + 2.0*t67 - t13*t72 - cos_phi3*dphi_2*t70
+                - cos_phi3*platform_x_refined*t72 - dphi_2*pm_dp0*t15 - dphi_2*sin_phi3*t71
+                - platform_y_refined*t16*t72 + 2.0*platform_z_refined*sin_phi3*t72)
             del cos_phi3, sin_phi3, t13, t15, t16, t65
             del t66, t67, t70, t71, t72
             t73 = pm_inv_det_jp*pm_vp2
@@ -1360,12 +1361,12 @@ def platform_motion(phi, dphi, ddphi):
             del t57
             t78 = ddphi_2*t59
             del t59
-            pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-                + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+            pm_ddp0 = (-t52*t75 - t52*t76 - t53*t73 - t53*t78 - t54*t74 - t54*t77
                 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
-                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t75 - t52*t76 - t53*t73 - t53*t78
-                - t54*t74 - t54*t77)
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
+                + ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
             del t52, t53, t54
             t79 = pm_jp00*t73
             t80 = pm_jp20*t74
@@ -1373,17 +1374,17 @@ def platform_motion(phi, dphi, ddphi):
             t82 = pm_jp10*t76
             t83 = pm_jp20*t77
             t84 = pm_jp00*t78
-            pm_ddp1 = (-pm_jp00*pm_jp22*t74 - pm_jp00*pm_jp22*t77 - pm_jp02*pm_jp10*t73
-                - pm_jp02*pm_jp10*t78 + pm_jp02*t80 + pm_jp02*t83 - pm_jp12*pm_jp20*t75
-                - pm_jp12*pm_jp20*t76 + pm_jp12*t79 + pm_jp12*t84 + pm_jp22*t81 + pm_jp22*t82)
+            pm_ddp1 = (pm_jp02*t80 + pm_jp02*t83 + pm_jp12*t79 + pm_jp12*t84 + pm_jp22*t81
+                + pm_jp22*t82 - pm_jp00*pm_jp22*t74 - pm_jp00*pm_jp22*t77 - pm_jp02*pm_jp10*t73
+                - pm_jp02*pm_jp10*t78 - pm_jp12*pm_jp20*t75 - pm_jp12*pm_jp20*t76)
             del pm_jp02, pm_jp12, pm_jp22, t73, t74, t75
             del t76, t77, t78
-            pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+            pm_ddp2 = (-pm_jp01*t80 - pm_jp01*t83 - pm_jp11*t79 - pm_jp11*t84 - pm_jp21*t81
+                - pm_jp21*t82 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+                + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0
+                + ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-                + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
-                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t80 - pm_jp01*t83 - pm_jp11*t79
-                - pm_jp11*t84 - pm_jp21*t81 - pm_jp21*t82)
+                + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
             del pm_inv_det_jp, pm_jp00, pm_jp01, pm_jp10, pm_jp11, pm_jp20
             del pm_jp21, pm_jphi0, pm_jphi1, pm_jphi2, pm_vp0, pm_vp1
             del pm_vp2, t79, t80, t81, t82, t83
@@ -1439,15 +1440,15 @@ def _platform_motion_one(phi, dphi, ddphi):
     ddp = [0.0] * 3
     (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(phi_0, phi_1,
         phi_2)
-    t0 = cos_phi1 + 0.135
-    edge2_x = -0.5*cos_phi2 - t0
-    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-    edge2_z = -sin_phi1 + sin_phi2
-    edge3_x = -0.5*cos_phi3 - t0
-    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-    edge3_z = -sin_phi1 + sin_phi3
+    t0 = 0.135 + cos_phi1
+    edge2_x = -t0 - 0.5*cos_phi2
+    edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+    edge2_z = sin_phi2 - sin_phi1
+    edge3_x = -t0 - 0.5*cos_phi3
+    edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+    edge3_z = sin_phi3 - sin_phi1
     normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
     normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
     normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
     if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
@@ -1456,43 +1457,43 @@ def _platform_motion_one(phi, dphi, ddphi):
     edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
     edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
     towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
     towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
-    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
     towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
-    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
     circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
     circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
     circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
     circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
         + (circumcentre_z*circumcentre_z))
     root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + 1.0816))): raise _Failed(UNREACHABLE)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816
+        + circumradius_sq))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
     line_t = root_fk*_sign_one(normal_fk_z)
-    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
     platform_y = circumcentre_y + line_t*normal_fk_y
-    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
     t2 = 2.0*cos_phi1
     t3 = 2.0*sin_phi1
     t4 = (platform_x*platform_x)
     t5 = (platform_y*platform_y)
     t6 = (platform_z*platform_z)
-    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
-        - 0.0735)
+    closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+        - platform_z*t3)
     t7 = (0.18)*cos_phi2
     t8 = 0.15588457268119896*platform_y
     t9 = cos_phi2*platform_x
     t10 = 2.0*sin_phi2
     t11 = 1.7320508075688772*cos_phi2
-    t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
-    closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+    t12 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
+    closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10
     t13 = (0.18)*cos_phi3
     t14 = cos_phi3*platform_x
     t15 = 2.0*sin_phi3
     t16 = 1.7320508075688772*cos_phi3
-    closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+    closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15
     t17 = 0.6235382907247958*cos_phi1
     t18 = 0.6235382907247958*cos_phi2
     t19 = 0.6235382907247958*cos_phi3
@@ -1502,21 +1503,21 @@ def _platform_motion_one(phi, dphi, ddphi):
     t23 = 4.0*platform_y
     t24 = sin_phi1*t23
     t25 = sin_phi2*t23
-    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
+    det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t20
+        - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2 - 0.05611844616523162*sin_phi3
+        - cos_phi2*t24 - cos_phi3*t25 - sin_phi1*t18 - sin_phi1*t19 - sin_phi2*t17 - sin_phi2*t19
+        - sin_phi3*t17 - sin_phi3*t18 - 8.0*platform_y*t22 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z
+        + 1.2470765814495917*cos_phi2*platform_z + 1.2470765814495917*cos_phi3*platform_z
+        - 6.928203230275509*cos_phi3*t22 - 6.928203230275509*sin_phi1*t14
+        - 6.928203230275509*sin_phi1*t9 - cos_phi1*sin_phi3*t21 - cos_phi3*sin_phi1*t21
+        + 4.0*cos_phi2*platform_y*sin_phi3 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 8.0*cos_phi1*platform_y*sin_phi3 + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
-        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
-        - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25 + 0.6235382907247958*platform_x*sin_phi2
-        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18 - sin_phi1*t19
-        - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1 - sin_phi2*t17 - sin_phi2*t19
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t17 - sin_phi3*t18 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t20)
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
     t26 = sin_phi3*t23
@@ -1525,10 +1526,10 @@ def _platform_motion_one(phi, dphi, ddphi):
     t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
     t30 = 3.4641016151377544*cos_phi2
     t31 = platform_z*t30
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t27
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t30 + 0.3117691453623979*sin_phi3 + t25 - t26 - t28
-        - t31) + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+    newton_step_x = (inv_det_newton*(closure_1*(t25 - t26 - t28 - t31 + 0.3117691453623979*sin_phi2
+        + 0.3117691453623979*sin_phi3 - 0.6235382907247958*platform_z + sin_phi2*t27 + sin_phi3*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi1*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi1*t30)))
     t32 = (0.18)*sin_phi2
     t33 = (0.18)*sin_phi3
     t34 = 2.0*platform_z
@@ -1538,49 +1539,49 @@ def _platform_motion_one(phi, dphi, ddphi):
     t38 = -cos_phi3*t34 - sin_phi3*t36
     t39 = 4.0*cos_phi1
     t40 = (0.18)*sin_phi1
-    t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32 + t33
-        - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3 + t38 + t41)
-        + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37 - t41)))
+    t41 = t40 + 4.0*t20 - 0.54*platform_z - platform_z*t39
+    newton_step_y = (inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38 - cos_phi3*t10
+        + 2.0*cos_phi2*sin_phi3) + closure_2*(t38 + t41 + (0.36)*sin_phi3 + cos_phi3*t3
+        + sin_phi3*t39) + closure_3*(t35 + t37 - t41 - 0.36*sin_phi2 - cos_phi2*t3 - sin_phi2*t39)))
     t42 = 0.3117691453623979*platform_x
     t43 = 2.0*platform_y
     t44 = cos_phi3*t43
     t45 = 3.4641016151377544*t14
-    t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t47 = cos_phi1*t23 + (0.54)*platform_y
-    t48 = cos_phi2*t43 + 3.4641016151377544*t9
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
-        + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46 + t47)
-        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t42 - t47 - t48 + 0.02805922308261581)))
+    t46 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+    t47 = (0.54)*platform_y + cos_phi1*t23
+    t48 = 3.4641016151377544*t9 + cos_phi2*t43
+    newton_step_z = (inv_det_newton*(closure_1*(t45 + t46 + t48 - t44 + 0.3117691453623979*cos_phi2
+        + 0.6235382907247958*platform_x + cos_phi3*t30)
+        + closure_2*(t44 + t46 + t47 - t42 - t45 + 0.3117691453623979*cos_phi1 + cos_phi1*t27)
+        + closure_3*(0.02805922308261581 - t42 - t47 - t48 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 + 3.4641016151377544*cos_phi1*cos_phi2)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
-    platform_x_refined = -newton_step_x + platform_x
-    platform_y_refined = -newton_step_y + platform_y
-    platform_z_refined = -newton_step_z + platform_z
-    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    platform_x_refined = platform_x - newton_step_x
+    platform_y_refined = platform_y - newton_step_y
+    platform_z_refined = platform_z - newton_step_z
+    pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
     t49 = 2.0*platform_y_refined
     pm_jp01 = t49
     t50 = 2.0*platform_z_refined
-    pm_jp02 = -t3 + t50
-    t51 = 2.0*platform_x_refined + 0.09
+    pm_jp02 = t50 - t3
+    t51 = 0.09 + 2.0*platform_x_refined
     pm_jp10 = cos_phi2 + t51
-    pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
-    pm_jp12 = -t10 + t50
+    pm_jp11 = -0.15588457268119896 - t11 + 2.0*platform_y_refined
+    pm_jp12 = t50 - t10
     pm_jp20 = cos_phi3 + t51
-    pm_jp21 = t16 + t49 + 0.15588457268119896
-    pm_jp22 = -t15 + t50
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
-    pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
-    pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+    pm_jp21 = 0.15588457268119896 + t16 + t49
+    pm_jp22 = t50 - t15
+    pm_jphi0 = -t40 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
+    pm_jphi1 = (-t32 - cos_phi2*t50 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2)
+    pm_jphi2 = (-t33 - cos_phi3*t50 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3)
     t52 = pm_jp11*pm_jp22
     t53 = pm_jp01*pm_jp12
     t54 = pm_jp02*pm_jp21
-    pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t52 - pm_jp01*pm_jp10*pm_jp22
-        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t54 + pm_jp20*t53)
+    pm_det_jp = (pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*pm_jp12*pm_jp21
+        - pm_jp01*pm_jp10*pm_jp22 - pm_jp02*pm_jp11*pm_jp20)
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
     t55 = pm_inv_det_jp*pm_jphi0
@@ -1589,58 +1590,59 @@ def _platform_motion_one(phi, dphi, ddphi):
     t58 = dphi_1*t57
     t59 = pm_inv_det_jp*pm_jphi2
     t60 = dphi_2*t59
-    pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+    pm_dp0 = (-t52*t56 - t53*t60 - t54*t58 + dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t52*t56 - t53*t60 - t54*t58)
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
     t61 = pm_jp10*t56
     t62 = pm_jp20*t58
     t63 = pm_jp00*t60
-    pm_dp1 = (-pm_jp00*pm_jp22*t58 - pm_jp02*pm_jp10*t60 + pm_jp02*t62 - pm_jp12*pm_jp20*t56
-        + pm_jp12*t63 + pm_jp22*t61)
-    pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    pm_dp1 = (pm_jp02*t62 + pm_jp12*t63 + pm_jp22*t61 - pm_jp00*pm_jp22*t58 - pm_jp02*pm_jp10*t60
+        - pm_jp12*pm_jp20*t56)
+    pm_dp2 = (-pm_jp01*t62 - pm_jp11*t63 - pm_jp21*t61
+        + dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t62 - pm_jp11*t63 - pm_jp21*t61)
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
     t64 = (dphi_0*dphi_0)
     t65 = (pm_dp0*pm_dp0)
     t66 = (pm_dp1*pm_dp1)
     t67 = (pm_dp2*pm_dp2)
     t68 = 2.0*t65 + 2.0*t66 + 2.0*t67
-    pm_vp0 = (-0.18*cos_phi1*t64 + 4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t39
-        + platform_x_refined*t2*t64 + platform_z_refined*t3*t64 + t68)
+    pm_vp0 = (t68 - 0.18*cos_phi1*t64 + platform_x_refined*t2*t64 + platform_z_refined*t3*t64
+        - dphi_0*pm_dp2*t39 + 4.0*dphi_0*pm_dp0*sin_phi1)
     t69 = (dphi_1*dphi_1)
     t70 = 4.0*pm_dp2
     t71 = 3.4641016151377544*pm_dp1
-    pm_vp1 = (-cos_phi2*dphi_1*t70 - cos_phi2*platform_x_refined*t69 - dphi_1*pm_dp0*t10
-        + dphi_1*sin_phi2*t71 + platform_y_refined*t11*t69 + sin_phi2*t50*t69 + t68 - t69*t7)
+    pm_vp1 = (t68 - t69*t7 + dphi_1*sin_phi2*t71 + platform_y_refined*t11*t69 + sin_phi2*t50*t69
+        - cos_phi2*dphi_1*t70 - cos_phi2*platform_x_refined*t69 - dphi_1*pm_dp0*t10)
     t72 = (dphi_2*dphi_2)
-    pm_vp2 = (-cos_phi3*dphi_2*t70 - cos_phi3*platform_x_refined*t72 - dphi_2*pm_dp0*t15
-        - dphi_2*sin_phi3*t71 - platform_y_refined*t16*t72 + 2.0*platform_z_refined*sin_phi3*t72
-        - t13*t72 + 2.0*t65 + 2.0*t66 + 2.0*t67)
+    pm_vp2 = (2.0*t65 + 2.0*t66 + 2.0*t67 - t13*t72 - cos_phi3*dphi_2*t70
+        - cos_phi3*platform_x_refined*t72 - dphi_2*pm_dp0*t15 - dphi_2*sin_phi3*t71
+        - platform_y_refined*t16*t72 + 2.0*platform_z_refined*sin_phi3*t72)
     t73 = pm_inv_det_jp*pm_vp2
     t74 = pm_inv_det_jp*pm_vp1
     t75 = pm_inv_det_jp*pm_vp0
     t76 = ddphi_0*t55
     t77 = ddphi_1*t57
     t78 = ddphi_2*t59
-    pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+    pm_ddp0 = (-t52*t75 - t52*t76 - t53*t73 - t53*t78 - t54*t74 - t54*t77
+        + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+        + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 + ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t75
-        - t52*t76 - t53*t73 - t53*t78 - t54*t74 - t54*t77)
+        + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
     t79 = pm_jp00*t73
     t80 = pm_jp20*t74
     t81 = pm_jp10*t75
     t82 = pm_jp10*t76
     t83 = pm_jp20*t77
     t84 = pm_jp00*t78
-    pm_ddp1 = (-pm_jp00*pm_jp22*t74 - pm_jp00*pm_jp22*t77 - pm_jp02*pm_jp10*t73
-        - pm_jp02*pm_jp10*t78 + pm_jp02*t80 + pm_jp02*t83 - pm_jp12*pm_jp20*t75
-        - pm_jp12*pm_jp20*t76 + pm_jp12*t79 + pm_jp12*t84 + pm_jp22*t81 + pm_jp22*t82)
-    pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    pm_ddp1 = (pm_jp02*t80 + pm_jp02*t83 + pm_jp12*t79 + pm_jp12*t84 + pm_jp22*t81 + pm_jp22*t82
+        - pm_jp00*pm_jp22*t74 - pm_jp00*pm_jp22*t77 - pm_jp02*pm_jp10*t73 - pm_jp02*pm_jp10*t78
+        - pm_jp12*pm_jp20*t75 - pm_jp12*pm_jp20*t76)
+    pm_ddp2 = (-pm_jp01*t80 - pm_jp01*t83 - pm_jp11*t79 - pm_jp11*t84 - pm_jp21*t81 - pm_jp21*t82
+        + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 + ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t80
-        - pm_jp01*t83 - pm_jp11*t79 - pm_jp11*t84 - pm_jp21*t81 - pm_jp21*t82)
+        + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
     p[0] = platform_x_refined
     p[1] = platform_y_refined
     p[2] = platform_z_refined
@@ -1723,16 +1725,16 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             _cos_sin(phi, out=cos_sin_phi)
             (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
             (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
-            t0 = cos_phi1 + 0.135
-            edge2_x = -0.5*cos_phi2 - t0
-            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-            edge2_z = -sin_phi1 + sin_phi2
-            edge3_x = -0.5*cos_phi3 - t0
+            t0 = 0.135 + cos_phi1
+            edge2_x = -t0 - 0.5*cos_phi2
+            edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+            edge2_z = sin_phi2 - sin_phi1
+            edge3_x = -t0 - 0.5*cos_phi3
             del t0
-            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-            edge3_z = -sin_phi1 + sin_phi3
+            edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+            edge3_z = sin_phi3 - sin_phi1
             normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
             normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
             normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
                 + (normal_fk_z*normal_fk_z))
@@ -1744,14 +1746,14 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
             del t1
             towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
             del edge3_z
             towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
             del edge3_x, edge3_y
-            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
             towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
             del edge2_z
-            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
             del edge2_x, edge2_y
             circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
             del towards_edge2_x, towards_edge3_x
@@ -1762,38 +1764,38 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
                 + (circumcentre_z*circumcentre_z))
             root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816 + circumradius_sq))),
                 UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             del circumradius_sq, inv_normal_sq, root_fk_arg
             line_t = root_fk*_sign(normal_fk_z)
             del root_fk
-            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
             del circumcentre_x, normal_fk_x
             platform_y = circumcentre_y + line_t*normal_fk_y
             del circumcentre_y, normal_fk_y
-            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
             del circumcentre_z, line_t, normal_fk_z
             t2 = 2.0*cos_phi1
             t3 = 2.0*sin_phi1
             t4 = (platform_x*platform_x)
             t5 = (platform_y*platform_y)
             t6 = (platform_z*platform_z)
-            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
-                + t6 - 0.0735)
+            closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+                - platform_z*t3)
             t7 = (0.18)*cos_phi2
             t8 = 0.15588457268119896*platform_y
             t9 = cos_phi2*platform_x
             t10 = 2.0*sin_phi2
             t11 = 1.7320508075688772*cos_phi2
-            t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            t12 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
             del t4, t5, t6
-            closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+            closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10
             t13 = (0.18)*cos_phi3
             t14 = cos_phi3*platform_x
             t15 = 2.0*sin_phi3
             t16 = 1.7320508075688772*cos_phi3
-            closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+            closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15
             del t12, t8
             t17 = 0.6235382907247958*cos_phi1
             t18 = 0.6235382907247958*cos_phi2
@@ -1804,21 +1806,22 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t23 = 4.0*platform_y
             t24 = sin_phi1*t23
             t25 = sin_phi2*t23
-            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
-                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
-                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
-                - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25
+            det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t20
+                - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2
+                - 0.05611844616523162*sin_phi3 - cos_phi2*t24 - cos_phi3*t25 - sin_phi1*t18
+                - sin_phi1*t19 - sin_phi2*t17 - sin_phi2*t19 - sin_phi3*t17 - sin_phi3*t18
+                - 8.0*platform_y*t22 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18
-                - sin_phi1*t19 - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1
-                - sin_phi2*t17 - sin_phi2*t19 - 0.05611844616523162*sin_phi2 - sin_phi3*t17
-                - sin_phi3*t18 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t20)
+                + 1.2470765814495917*cos_phi1*platform_z + 1.2470765814495917*cos_phi2*platform_z
+                + 1.2470765814495917*cos_phi3*platform_z - 6.928203230275509*cos_phi3*t22
+                - 6.928203230275509*sin_phi1*t14 - 6.928203230275509*sin_phi1*t9
+                - cos_phi1*sin_phi3*t21 - cos_phi3*sin_phi1*t21 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 4.0*cos_phi3*platform_y*sin_phi1 + 8.0*cos_phi1*platform_y*sin_phi3
+                + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
             del t17, t18, t19, t21, t22
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
@@ -1829,11 +1832,11 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t30 = 3.4641016151377544*cos_phi2
             t31 = platform_z*t30
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t27 + 0.3117691453623979*sin_phi2 + sin_phi3*t30
-                + 0.3117691453623979*sin_phi3 + t25 - t26 - t28 - t31)
-                + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
-                + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+            newton_step_x = (inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+                + 0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3
+                - 0.6235382907247958*platform_z + sin_phi2*t27 + sin_phi3*t30)
+                + closure_2*(t26 + t28 + t29 - t24 - sin_phi1*t27)
+                + closure_3*(t24 + t29 + t31 - t25 - sin_phi1*t30)))
             del t24, t25, t26, t28, t29, t31
             t32 = (0.18)*sin_phi2
             t33 = (0.18)*sin_phi3
@@ -1845,60 +1848,60 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             del t34, t36
             t39 = 4.0*cos_phi1
             t40 = (0.18)*sin_phi1
-            t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+            t41 = t40 + 4.0*t20 - 0.54*platform_z - platform_z*t39
             del t20
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32
-                + t33 - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3
-                + t38 + t41) + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37
-                - t41)))
+            newton_step_y = (inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38 - cos_phi3*t10
+                + 2.0*cos_phi2*sin_phi3) + closure_2*(t38 + t41 + (0.36)*sin_phi3 + cos_phi3*t3
+                + sin_phi3*t39) + closure_3*(t35 + t37 - t41 - 0.36*sin_phi2 - cos_phi2*t3
+                - sin_phi2*t39)))
             del t35, t37, t38, t41
             t42 = 0.3117691453623979*platform_x
             t43 = 2.0*platform_y
             t44 = cos_phi3*t43
             t45 = 3.4641016151377544*t14
             del t14
-            t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t47 = cos_phi1*t23 + (0.54)*platform_y
+            t46 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+            t47 = (0.54)*platform_y + cos_phi1*t23
             del t23
-            t48 = cos_phi2*t43 + 3.4641016151377544*t9
+            t48 = 3.4641016151377544*t9 + cos_phi2*t43
             del t43, t9
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
-                + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
-                + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46
-                + t47) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t42 - t47 - t48
-                + 0.02805922308261581)))
+            newton_step_z = (inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+                + 0.3117691453623979*cos_phi2 + 0.6235382907247958*platform_x + cos_phi3*t30)
+                + closure_2*(t44 + t46 + t47 - t42 - t45 + 0.3117691453623979*cos_phi1
+                + cos_phi1*t27) + closure_3*(0.02805922308261581 - t42 - t47 - t48
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2
+                + 3.4641016151377544*cos_phi1*cos_phi2)))
             del closure_1, closure_2, closure_3, inv_det_newton, t27, t30
             del t42, t44, t45, t46, t47, t48
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
-            platform_x_refined = -newton_step_x + platform_x
+            platform_x_refined = platform_x - newton_step_x
             del newton_step_x, platform_x
-            platform_y_refined = -newton_step_y + platform_y
+            platform_y_refined = platform_y - newton_step_y
             del newton_step_y, platform_y
-            platform_z_refined = -newton_step_z + platform_z
+            platform_z_refined = platform_z - newton_step_z
             del newton_step_z, platform_z
-            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
             t49 = 2.0*platform_y_refined
             pm_jp01 = t49
             t50 = 2.0*platform_z_refined
-            pm_jp02 = -t3 + t50
-            t51 = 2.0*platform_x_refined + 0.09
+            pm_jp02 = t50 - t3
+            t51 = 0.09 + 2.0*platform_x_refined
             pm_jp10 = cos_phi2 + t51
-            pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
-            pm_jp12 = -t10 + t50
+            pm_jp11 = -0.15588457268119896 - t11 + 2.0*platform_y_refined
+            pm_jp12 = t50 - t10
             pm_jp20 = cos_phi3 + t51
             del t51
-            pm_jp21 = t16 + t49 + 0.15588457268119896
+            pm_jp21 = 0.15588457268119896 + t16 + t49
             del t49
-            pm_jp22 = -t15 + t50
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+            pm_jp22 = t50 - t15
+            pm_jphi0 = -t40 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
             del t40
-            pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+            pm_jphi1 = (-t32 - cos_phi2*t50 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2)
             del t32
-            pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+            pm_jphi2 = (-t33 - cos_phi3*t50 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3)
             del t33
             t52 = pm_jp11*pm_jp22
             t53 = pm_jp01*pm_jp12
@@ -1906,7 +1909,7 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t55 = pm_jp12*pm_jp21
             t56 = pm_jp01*pm_jp22
             t57 = pm_jp02*pm_jp11
-            pm_det_jp = (pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+            pm_det_jp = (pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56
                 - pm_jp20*t57)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
@@ -1914,10 +1917,10 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t58 = dphi_0*pm_jphi0
             t59 = dphi_1*pm_jphi1
             t60 = dphi_2*pm_jphi2
-            pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+            pm_dp0 = (-pm_inv_det_jp*t52*t58 - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59
+                + dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t52*t58
-                - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59)
+                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
             t61 = pm_inv_det_jp*pm_jp10
             t62 = pm_jp22*t61
             t63 = pm_inv_det_jp*pm_jp20
@@ -1927,36 +1930,36 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t67 = pm_jp12*t63
             t68 = pm_jp22*t65
             t69 = pm_jp02*t61
-            pm_dp1 = t58*t62 - t58*t67 + t59*t64 - t59*t68 + t60*t66 - t60*t69
+            pm_dp1 = t58*t62 + t59*t64 + t60*t66 - t58*t67 - t59*t68 - t60*t69
             t70 = pm_jp21*t61
             t71 = pm_jp01*t63
             t72 = pm_jp11*t65
-            pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+            pm_dp2 = (-t58*t70 - t59*t71 - t60*t72 + dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t58*t70 - t59*t71 - t60*t72)
+                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
             del t58, t59, t60
             t73 = (dphi_0*dphi_0)
             t74 = (pm_dp0*pm_dp0)
             t75 = (pm_dp1*pm_dp1)
             t76 = (pm_dp2*pm_dp2)
             t77 = 2.0*t74 + 2.0*t75 + 2.0*t76
-            pm_vp0 = (-0.18*cos_phi1*t73 + 4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t39
-                + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77)
+            pm_vp0 = (t77 - 0.18*cos_phi1*t73 + platform_x_refined*t2*t73
+                + platform_z_refined*t3*t73 - dphi_0*pm_dp2*t39 + 4.0*dphi_0*pm_dp0*sin_phi1)
             del sin_phi1, t2, t3, t39, t73
             t78 = (dphi_1*dphi_1)
             t79 = 4.0*pm_dp2
             del pm_dp2
             t80 = 3.4641016151377544*pm_dp1
             del pm_dp1
-            pm_vp1 = (-cos_phi2*dphi_1*t79 - cos_phi2*platform_x_refined*t78 - dphi_1*pm_dp0*t10
-                + dphi_1*sin_phi2*t80 + platform_y_refined*t11*t78 + sin_phi2*t50*t78 - t7*t78
-                + t77)
+            pm_vp1 = (t77 - t7*t78 + dphi_1*sin_phi2*t80 + platform_y_refined*t11*t78
+                + sin_phi2*t50*t78 - cos_phi2*dphi_1*t79 - cos_phi2*platform_x_refined*t78
+                - dphi_1*pm_dp0*t10)
             del sin_phi2, t10, t11, t50, t7, t77
             del t78
             t81 = (dphi_2*dphi_2)
-            pm_vp2 = (-cos_phi3*dphi_2*t79 - cos_phi3*platform_x_refined*t81 - dphi_2*pm_dp0*t15
-                - dphi_2*sin_phi3*t80 - platform_y_refined*t16*t81
-                + 2.0*platform_z_refined*sin_phi3*t81 - t13*t81 + 2.0*t74 + 2.0*t75 + 2.0*t76)
+            pm_vp2 = (2.0*t74 + 2.0*t75 + 2.0*t76 - t13*t81 - cos_phi3*dphi_2*t79
+                - cos_phi3*platform_x_refined*t81 - dphi_2*pm_dp0*t15 - dphi_2*sin_phi3*t80
+                - platform_y_refined*t16*t81 + 2.0*platform_z_refined*sin_phi3*t81)
             del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t13
             del t15, t16, t74, t75, t76, t79
             del t80, t81
@@ -1966,69 +1969,69 @@ def parallel_id(phi, dphi, ddphi, f_platform):
             t85 = ddphi_0*pm_jphi0
             t86 = ddphi_1*pm_jphi1
             t87 = ddphi_2*pm_jphi2
-            pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+            pm_ddp0 = (-t52*t84 - t53*t82 - t54*t83 - pm_inv_det_jp*t52*t85 - pm_inv_det_jp*t53*t87
+                - pm_inv_det_jp*t54*t86 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+                + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
+                + ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-                + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
-                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - pm_inv_det_jp*t52*t85
-                - pm_inv_det_jp*t53*t87 - pm_inv_det_jp*t54*t86 - t52*t84 - t53*t82 - t54*t83)
+                + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
             t88 = pm_jp00*t82
             t89 = pm_jp20*t83
             t90 = pm_jp10*t84
-            pm_ddp1 = (-pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89
-                - pm_jp12*pm_jp20*t84 + pm_jp12*t88 + pm_jp22*t90 + t62*t85 + t64*t86 + t66*t87
-                - t67*t85 - t68*t86 - t69*t87)
+            pm_ddp1 = (pm_jp02*t89 + pm_jp12*t88 + pm_jp22*t90 + t62*t85 + t64*t86 + t66*t87
+                - t67*t85 - t68*t86 - t69*t87 - pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82
+                - pm_jp12*pm_jp20*t84)
             del t82, t83, t84
-            pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
-                + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+            pm_ddp2 = (-pm_jp01*t89 - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87
                 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
-                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89 - pm_jp11*t88 - pm_jp21*t90
-                - t70*t85 - t71*t86 - t72*t87)
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0
+                + ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
             del pm_vp0, pm_vp1, pm_vp2, t85, t86, t87
             del t88, t89, t90
-            pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddphi_0
+            pid_lhs0 = (0.5166666666666667)*ddphi_0 + (6.3765)*cos_phi1
             del cos_phi1
-            pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddphi_1
+            pid_lhs1 = (0.5166666666666667)*ddphi_1 + (6.3765)*cos_phi2
             del cos_phi2
-            pid_lhs2 = (6.3765)*cos_phi3 + (0.5166666666666667)*ddphi_2
+            pid_lhs2 = (0.5166666666666667)*ddphi_2 + (6.3765)*cos_phi3
             del cos_phi3
             pid_lhs3 = (3.75)*pm_ddp0
             del pm_ddp0
             pid_lhs4 = (3.75)*pm_ddp1
             del pm_ddp1
-            pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+            pid_lhs5 = 36.7875 + (3.75)*pm_ddp2
             del pm_ddp2
             t91 = f_platform_0*pm_inv_det_jp
             t92 = pid_lhs3*pm_inv_det_jp
-            pid_lam0 = (f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
-                + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 - f_platform_1*t67
-                + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20 - f_platform_2*t70
+            pid_lam0 = (-f_platform_1*t67 - f_platform_2*t70 - pid_lhs4*t62 - t52*t91 - t55*t92
+                - pid_lhs5*pm_jp11*t63 + f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
+                + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22
+                + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20
                 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-                - pid_lhs4*t62 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t63
-                - t52*t91 - t55*t92)
+                + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21)
             del pm_jp20, pm_jp22, t52, t55, t62, t63
             del t67, t70
             t93 = pm_jp21*t65
             del pm_jp21, t65
-            pid_lam1 = (f_platform_1*t64 - f_platform_1*t68 - f_platform_2*t71 + f_platform_2*t93
-                - pid_lhs4*t64 + pid_lhs4*t68 + pid_lhs5*t71 - pid_lhs5*t93 - t54*t91 + t54*t92
-                + t56*t91 - t56*t92)
+            pid_lam1 = (f_platform_1*t64 + f_platform_2*t93 + pid_lhs4*t68 + pid_lhs5*t71 + t54*t92
+                + t56*t91 - f_platform_1*t68 - f_platform_2*t71 - pid_lhs4*t64 - pid_lhs5*t93
+                - t54*t91 - t56*t92)
             del t54, t56, t64, t68, t71, t93
-            pid_lam2 = (f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
-                + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t69
-                + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t72
+            pid_lam2 = (-f_platform_1*t69 - f_platform_2*t72 - pid_lhs4*t66 - t53*t91 - t57*t92
+                - pid_lhs5*pm_jp01*t61 + f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
+                + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12
+                + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10
                 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-                - pid_lhs4*t66 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t61
-                - t53*t91 - t57*t92)
+                + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11)
             del pid_lhs3, pid_lhs4, pid_lhs5, pm_inv_det_jp, pm_jp00, pm_jp01
             del pm_jp02, pm_jp10, pm_jp11, pm_jp12, t53, t57
             del t61, t66, t69, t72, t91, t92
-            Q[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
+            Q[..., 0] = pid_lhs0 - pid_lam0*pm_jphi0
             del pid_lhs0, pm_jphi0
-            Q[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
+            Q[..., 1] = pid_lhs1 - pid_lam1*pm_jphi1
             del pid_lhs1, pm_jphi1
-            Q[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
+            Q[..., 2] = pid_lhs2 - pid_lam2*pm_jphi2
             del pid_lhs2, pm_jphi2
             lam[..., 0] = pid_lam0
             del pid_lam0
@@ -2066,15 +2069,15 @@ def _parallel_id_one(phi, dphi, ddphi, f_platform):
     lam = [0.0] * 3
     (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(phi_0, phi_1,
         phi_2)
-    t0 = cos_phi1 + 0.135
-    edge2_x = -0.5*cos_phi2 - t0
-    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-    edge2_z = -sin_phi1 + sin_phi2
-    edge3_x = -0.5*cos_phi3 - t0
-    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-    edge3_z = -sin_phi1 + sin_phi3
+    t0 = 0.135 + cos_phi1
+    edge2_x = -t0 - 0.5*cos_phi2
+    edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+    edge2_z = sin_phi2 - sin_phi1
+    edge3_x = -t0 - 0.5*cos_phi3
+    edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+    edge3_z = sin_phi3 - sin_phi1
     normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
     normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
     normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
     if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
@@ -2083,43 +2086,43 @@ def _parallel_id_one(phi, dphi, ddphi, f_platform):
     edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
     edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
     towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
     towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
-    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
     towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
-    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
     circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
     circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
     circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
     circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
         + (circumcentre_z*circumcentre_z))
     root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + 1.0816))): raise _Failed(UNREACHABLE)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816
+        + circumradius_sq))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
     line_t = root_fk*_sign_one(normal_fk_z)
-    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
     platform_y = circumcentre_y + line_t*normal_fk_y
-    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
     t2 = 2.0*cos_phi1
     t3 = 2.0*sin_phi1
     t4 = (platform_x*platform_x)
     t5 = (platform_y*platform_y)
     t6 = (platform_z*platform_z)
-    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
-        - 0.0735)
+    closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+        - platform_z*t3)
     t7 = (0.18)*cos_phi2
     t8 = 0.15588457268119896*platform_y
     t9 = cos_phi2*platform_x
     t10 = 2.0*sin_phi2
     t11 = 1.7320508075688772*cos_phi2
-    t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
-    closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+    t12 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
+    closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10
     t13 = (0.18)*cos_phi3
     t14 = cos_phi3*platform_x
     t15 = 2.0*sin_phi3
     t16 = 1.7320508075688772*cos_phi3
-    closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+    closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15
     t17 = 0.6235382907247958*cos_phi1
     t18 = 0.6235382907247958*cos_phi2
     t19 = 0.6235382907247958*cos_phi3
@@ -2129,21 +2132,21 @@ def _parallel_id_one(phi, dphi, ddphi, f_platform):
     t23 = 4.0*platform_y
     t24 = sin_phi1*t23
     t25 = sin_phi2*t23
-    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
+    det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t20
+        - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2 - 0.05611844616523162*sin_phi3
+        - cos_phi2*t24 - cos_phi3*t25 - sin_phi1*t18 - sin_phi1*t19 - sin_phi2*t17 - sin_phi2*t19
+        - sin_phi3*t17 - sin_phi3*t18 - 8.0*platform_y*t22 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z
+        + 1.2470765814495917*cos_phi2*platform_z + 1.2470765814495917*cos_phi3*platform_z
+        - 6.928203230275509*cos_phi3*t22 - 6.928203230275509*sin_phi1*t14
+        - 6.928203230275509*sin_phi1*t9 - cos_phi1*sin_phi3*t21 - cos_phi3*sin_phi1*t21
+        + 4.0*cos_phi2*platform_y*sin_phi3 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 8.0*cos_phi1*platform_y*sin_phi3 + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
-        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
-        - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25 + 0.6235382907247958*platform_x*sin_phi2
-        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18 - sin_phi1*t19
-        - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1 - sin_phi2*t17 - sin_phi2*t19
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t17 - sin_phi3*t18 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t20)
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
     t26 = sin_phi3*t23
@@ -2152,10 +2155,10 @@ def _parallel_id_one(phi, dphi, ddphi, f_platform):
     t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
     t30 = 3.4641016151377544*cos_phi2
     t31 = platform_z*t30
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t27
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t30 + 0.3117691453623979*sin_phi3 + t25 - t26 - t28
-        - t31) + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+    newton_step_x = (inv_det_newton*(closure_1*(t25 - t26 - t28 - t31 + 0.3117691453623979*sin_phi2
+        + 0.3117691453623979*sin_phi3 - 0.6235382907247958*platform_z + sin_phi2*t27 + sin_phi3*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi1*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi1*t30)))
     t32 = (0.18)*sin_phi2
     t33 = (0.18)*sin_phi3
     t34 = 2.0*platform_z
@@ -2165,60 +2168,60 @@ def _parallel_id_one(phi, dphi, ddphi, f_platform):
     t38 = -cos_phi3*t34 - sin_phi3*t36
     t39 = 4.0*cos_phi1
     t40 = (0.18)*sin_phi1
-    t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32 + t33
-        - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3 + t38 + t41)
-        + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37 - t41)))
+    t41 = t40 + 4.0*t20 - 0.54*platform_z - platform_z*t39
+    newton_step_y = (inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38 - cos_phi3*t10
+        + 2.0*cos_phi2*sin_phi3) + closure_2*(t38 + t41 + (0.36)*sin_phi3 + cos_phi3*t3
+        + sin_phi3*t39) + closure_3*(t35 + t37 - t41 - 0.36*sin_phi2 - cos_phi2*t3 - sin_phi2*t39)))
     t42 = 0.3117691453623979*platform_x
     t43 = 2.0*platform_y
     t44 = cos_phi3*t43
     t45 = 3.4641016151377544*t14
-    t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t47 = cos_phi1*t23 + (0.54)*platform_y
-    t48 = cos_phi2*t43 + 3.4641016151377544*t9
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
-        + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46 + t47)
-        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t42 - t47 - t48 + 0.02805922308261581)))
+    t46 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+    t47 = (0.54)*platform_y + cos_phi1*t23
+    t48 = 3.4641016151377544*t9 + cos_phi2*t43
+    newton_step_z = (inv_det_newton*(closure_1*(t45 + t46 + t48 - t44 + 0.3117691453623979*cos_phi2
+        + 0.6235382907247958*platform_x + cos_phi3*t30)
+        + closure_2*(t44 + t46 + t47 - t42 - t45 + 0.3117691453623979*cos_phi1 + cos_phi1*t27)
+        + closure_3*(0.02805922308261581 - t42 - t47 - t48 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 + 3.4641016151377544*cos_phi1*cos_phi2)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
-    platform_x_refined = -newton_step_x + platform_x
-    platform_y_refined = -newton_step_y + platform_y
-    platform_z_refined = -newton_step_z + platform_z
-    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    platform_x_refined = platform_x - newton_step_x
+    platform_y_refined = platform_y - newton_step_y
+    platform_z_refined = platform_z - newton_step_z
+    pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
     t49 = 2.0*platform_y_refined
     pm_jp01 = t49
     t50 = 2.0*platform_z_refined
-    pm_jp02 = -t3 + t50
-    t51 = 2.0*platform_x_refined + 0.09
+    pm_jp02 = t50 - t3
+    t51 = 0.09 + 2.0*platform_x_refined
     pm_jp10 = cos_phi2 + t51
-    pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
-    pm_jp12 = -t10 + t50
+    pm_jp11 = -0.15588457268119896 - t11 + 2.0*platform_y_refined
+    pm_jp12 = t50 - t10
     pm_jp20 = cos_phi3 + t51
-    pm_jp21 = t16 + t49 + 0.15588457268119896
-    pm_jp22 = -t15 + t50
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
-    pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
-    pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+    pm_jp21 = 0.15588457268119896 + t16 + t49
+    pm_jp22 = t50 - t15
+    pm_jphi0 = -t40 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
+    pm_jphi1 = (-t32 - cos_phi2*t50 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2)
+    pm_jphi2 = (-t33 - cos_phi3*t50 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3)
     t52 = pm_jp11*pm_jp22
     t53 = pm_jp01*pm_jp12
     t54 = pm_jp02*pm_jp21
     t55 = pm_jp12*pm_jp21
     t56 = pm_jp01*pm_jp22
     t57 = pm_jp02*pm_jp11
-    pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53 - pm_jp20*t57
+    pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56 - pm_jp20*t57
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
     t58 = dphi_0*pm_jphi0
     t59 = dphi_1*pm_jphi1
     t60 = dphi_2*pm_jphi2
-    pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+    pm_dp0 = (-pm_inv_det_jp*t52*t58 - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59
+        + dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t52*t58
-        - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59)
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
     t61 = pm_inv_det_jp*pm_jp10
     t62 = pm_jp22*t61
     t63 = pm_inv_det_jp*pm_jp20
@@ -2228,78 +2231,76 @@ def _parallel_id_one(phi, dphi, ddphi, f_platform):
     t67 = pm_jp12*t63
     t68 = pm_jp22*t65
     t69 = pm_jp02*t61
-    pm_dp1 = t58*t62 - t58*t67 + t59*t64 - t59*t68 + t60*t66 - t60*t69
+    pm_dp1 = t58*t62 + t59*t64 + t60*t66 - t58*t67 - t59*t68 - t60*t69
     t70 = pm_jp21*t61
     t71 = pm_jp01*t63
     t72 = pm_jp11*t65
-    pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    pm_dp2 = (-t58*t70 - t59*t71 - t60*t72 + dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t58*t70 - t59*t71 - t60*t72)
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
     t73 = (dphi_0*dphi_0)
     t74 = (pm_dp0*pm_dp0)
     t75 = (pm_dp1*pm_dp1)
     t76 = (pm_dp2*pm_dp2)
     t77 = 2.0*t74 + 2.0*t75 + 2.0*t76
-    pm_vp0 = (-0.18*cos_phi1*t73 + 4.0*dphi_0*pm_dp0*sin_phi1 - dphi_0*pm_dp2*t39
-        + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77)
+    pm_vp0 = (t77 - 0.18*cos_phi1*t73 + platform_x_refined*t2*t73 + platform_z_refined*t3*t73
+        - dphi_0*pm_dp2*t39 + 4.0*dphi_0*pm_dp0*sin_phi1)
     t78 = (dphi_1*dphi_1)
     t79 = 4.0*pm_dp2
     t80 = 3.4641016151377544*pm_dp1
-    pm_vp1 = (-cos_phi2*dphi_1*t79 - cos_phi2*platform_x_refined*t78 - dphi_1*pm_dp0*t10
-        + dphi_1*sin_phi2*t80 + platform_y_refined*t11*t78 + sin_phi2*t50*t78 - t7*t78 + t77)
+    pm_vp1 = (t77 - t7*t78 + dphi_1*sin_phi2*t80 + platform_y_refined*t11*t78 + sin_phi2*t50*t78
+        - cos_phi2*dphi_1*t79 - cos_phi2*platform_x_refined*t78 - dphi_1*pm_dp0*t10)
     t81 = (dphi_2*dphi_2)
-    pm_vp2 = (-cos_phi3*dphi_2*t79 - cos_phi3*platform_x_refined*t81 - dphi_2*pm_dp0*t15
-        - dphi_2*sin_phi3*t80 - platform_y_refined*t16*t81 + 2.0*platform_z_refined*sin_phi3*t81
-        - t13*t81 + 2.0*t74 + 2.0*t75 + 2.0*t76)
+    pm_vp2 = (2.0*t74 + 2.0*t75 + 2.0*t76 - t13*t81 - cos_phi3*dphi_2*t79
+        - cos_phi3*platform_x_refined*t81 - dphi_2*pm_dp0*t15 - dphi_2*sin_phi3*t80
+        - platform_y_refined*t16*t81 + 2.0*platform_z_refined*sin_phi3*t81)
     t82 = pm_inv_det_jp*pm_vp2
     t83 = pm_inv_det_jp*pm_vp1
     t84 = pm_inv_det_jp*pm_vp0
     t85 = ddphi_0*pm_jphi0
     t86 = ddphi_1*pm_jphi1
     t87 = ddphi_2*pm_jphi2
-    pm_ddp0 = (ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+    pm_ddp0 = (-t52*t84 - t53*t82 - t54*t83 - pm_inv_det_jp*t52*t85 - pm_inv_det_jp*t53*t87
+        - pm_inv_det_jp*t54*t86 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
         + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
-        - pm_inv_det_jp*t52*t85 - pm_inv_det_jp*t53*t87 - pm_inv_det_jp*t54*t86 - t52*t84 - t53*t82
-        - t54*t83)
+        + ddphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
     t88 = pm_jp00*t82
     t89 = pm_jp20*t83
     t90 = pm_jp10*t84
-    pm_ddp1 = (-pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89 - pm_jp12*pm_jp20*t84
-        + pm_jp12*t88 + pm_jp22*t90 + t62*t85 + t64*t86 + t66*t87 - t67*t85 - t68*t86 - t69*t87)
-    pm_ddp2 = (ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    pm_ddp1 = (pm_jp02*t89 + pm_jp12*t88 + pm_jp22*t90 + t62*t85 + t64*t86 + t66*t87 - t67*t85
+        - t68*t86 - t69*t87 - pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 - pm_jp12*pm_jp20*t84)
+    pm_ddp2 = (-pm_jp01*t89 - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87
+        + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 + ddphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89
-        - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87)
-    pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddphi_0
-    pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddphi_1
-    pid_lhs2 = (6.3765)*cos_phi3 + (0.5166666666666667)*ddphi_2
+        + ddphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
+    pid_lhs0 = (0.5166666666666667)*ddphi_0 + (6.3765)*cos_phi1
+    pid_lhs1 = (0.5166666666666667)*ddphi_1 + (6.3765)*cos_phi2
+    pid_lhs2 = (0.5166666666666667)*ddphi_2 + (6.3765)*cos_phi3
     pid_lhs3 = (3.75)*pm_ddp0
     pid_lhs4 = (3.75)*pm_ddp1
-    pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+    pid_lhs5 = 36.7875 + (3.75)*pm_ddp2
     t91 = f_platform_0*pm_inv_det_jp
     t92 = pid_lhs3*pm_inv_det_jp
-    pid_lam0 = (f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
-        + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 - f_platform_1*t67
-        + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20 - f_platform_2*t70
+    pid_lam0 = (-f_platform_1*t67 - f_platform_2*t70 - pid_lhs4*t62 - t52*t91 - t55*t92
+        - pid_lhs5*pm_jp11*t63 + f_platform_0*pm_inv_det_jp*pm_jp12*pm_jp21
+        + f_platform_1*pm_inv_det_jp*pm_jp10*pm_jp22 + f_platform_2*pm_inv_det_jp*pm_jp11*pm_jp20
         + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-        - pid_lhs4*t62 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 - pid_lhs5*pm_jp11*t63 - t52*t91
-        - t55*t92)
+        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21)
     t93 = pm_jp21*t65
-    pid_lam1 = (f_platform_1*t64 - f_platform_1*t68 - f_platform_2*t71 + f_platform_2*t93
-        - pid_lhs4*t64 + pid_lhs4*t68 + pid_lhs5*t71 - pid_lhs5*t93 - t54*t91 + t54*t92 + t56*t91
+    pid_lam1 = (f_platform_1*t64 + f_platform_2*t93 + pid_lhs4*t68 + pid_lhs5*t71 + t54*t92
+        + t56*t91 - f_platform_1*t68 - f_platform_2*t71 - pid_lhs4*t64 - pid_lhs5*t93 - t54*t91
         - t56*t92)
-    pid_lam2 = (f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
-        + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 - f_platform_1*t69
-        + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10 - f_platform_2*t72
+    pid_lam2 = (-f_platform_1*t69 - f_platform_2*t72 - pid_lhs4*t66 - t53*t91 - t57*t92
+        - pid_lhs5*pm_jp01*t61 + f_platform_0*pm_inv_det_jp*pm_jp02*pm_jp11
+        + f_platform_1*pm_inv_det_jp*pm_jp00*pm_jp12 + f_platform_2*pm_inv_det_jp*pm_jp01*pm_jp10
         + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-        - pid_lhs4*t66 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 - pid_lhs5*pm_jp01*t61 - t53*t91
-        - t57*t92)
-    Q[0] = -pid_lam0*pm_jphi0 + pid_lhs0
-    Q[1] = -pid_lam1*pm_jphi1 + pid_lhs1
-    Q[2] = -pid_lam2*pm_jphi2 + pid_lhs2
+        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11)
+    Q[0] = pid_lhs0 - pid_lam0*pm_jphi0
+    Q[1] = pid_lhs1 - pid_lam1*pm_jphi1
+    Q[2] = pid_lhs2 - pid_lam2*pm_jphi2
     lam[0] = pid_lam0
     lam[1] = pid_lam1
     lam[2] = pid_lam2
@@ -2357,16 +2358,16 @@ def parallel_energy(phi, dphi):
             _cos_sin(phi, out=cos_sin_phi)
             (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
             (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
-            t0 = cos_phi1 + 0.135
-            edge2_x = -0.5*cos_phi2 - t0
-            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-            edge2_z = -sin_phi1 + sin_phi2
-            edge3_x = -0.5*cos_phi3 - t0
+            t0 = 0.135 + cos_phi1
+            edge2_x = -t0 - 0.5*cos_phi2
+            edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+            edge2_z = sin_phi2 - sin_phi1
+            edge3_x = -t0 - 0.5*cos_phi3
             del t0
-            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-            edge3_z = -sin_phi1 + sin_phi3
+            edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+            edge3_z = sin_phi3 - sin_phi1
             normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
             normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
             normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
                 + (normal_fk_z*normal_fk_z))
@@ -2378,14 +2379,14 @@ def parallel_energy(phi, dphi):
             edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
             del t1
             towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
             del edge3_z
             towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
             del edge3_x, edge3_y
-            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
             towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
             del edge2_z
-            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
             del edge2_x, edge2_y
             circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
             del towards_edge2_x, towards_edge3_x
@@ -2396,36 +2397,36 @@ def parallel_energy(phi, dphi):
             circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
                 + (circumcentre_z*circumcentre_z))
             root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816 + circumradius_sq))),
                 UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             del circumradius_sq, inv_normal_sq, root_fk_arg
             line_t = root_fk*_sign(normal_fk_z)
             del root_fk
-            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
             del circumcentre_x, normal_fk_x
             platform_y = circumcentre_y + line_t*normal_fk_y
             del circumcentre_y, normal_fk_y
-            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
             del circumcentre_z, line_t, normal_fk_z
             t2 = 2.0*cos_phi1
             t3 = 2.0*sin_phi1
             t4 = (platform_x*platform_x)
             t5 = (platform_y*platform_y)
             t6 = (platform_z*platform_z)
-            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
-                + t6 - 0.0735)
+            closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+                - platform_z*t3)
             t7 = 0.15588457268119896*platform_y
             t8 = cos_phi2*platform_x
             t9 = 2.0*sin_phi2
             t10 = 1.7320508075688772*cos_phi2
-            t11 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            t11 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
             del t4, t5, t6
-            closure_2 = (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9 + t11 - t7 + t8
+            closure_2 = t11 + t8 - t7 + (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9
             t12 = cos_phi3*platform_x
             t13 = 2.0*sin_phi3
             t14 = 1.7320508075688772*cos_phi3
-            closure_3 = (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13 + t11 + t12 + t7
+            closure_3 = t11 + t12 + t7 + (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13
             del t11, t7
             t15 = 0.6235382907247958*cos_phi1
             t16 = 0.6235382907247958*cos_phi2
@@ -2436,21 +2437,22 @@ def parallel_energy(phi, dphi):
             t21 = 4.0*platform_y
             t22 = sin_phi1*t21
             t23 = sin_phi2*t21
-            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t19
-                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t22
-                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t19
-                - 6.928203230275509*cos_phi3*t20 - cos_phi3*t23
+            det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t18
+                - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2
+                - 0.05611844616523162*sin_phi3 - cos_phi2*t22 - cos_phi3*t23 - sin_phi1*t16
+                - sin_phi1*t17 - sin_phi2*t15 - sin_phi2*t17 - sin_phi3*t15 - sin_phi3*t16
+                - 8.0*platform_y*t20 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t20
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t12 - sin_phi1*t16
-                - sin_phi1*t17 - 6.928203230275509*sin_phi1*t8 - 0.05611844616523162*sin_phi1
-                - sin_phi2*t15 - sin_phi2*t17 - 0.05611844616523162*sin_phi2 - sin_phi3*t15
-                - sin_phi3*t16 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t18)
+                + 1.2470765814495917*cos_phi1*platform_z + 1.2470765814495917*cos_phi2*platform_z
+                + 1.2470765814495917*cos_phi3*platform_z - 6.928203230275509*cos_phi3*t20
+                - 6.928203230275509*sin_phi1*t12 - 6.928203230275509*sin_phi1*t8
+                - cos_phi1*sin_phi3*t19 - cos_phi3*sin_phi1*t19 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 4.0*cos_phi3*platform_y*sin_phi1 + 8.0*cos_phi1*platform_y*sin_phi3
+                + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
             del t15, t16, t17, t19, t20
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
@@ -2461,11 +2463,11 @@ def parallel_energy(phi, dphi):
             t27 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t28 = 3.4641016151377544*cos_phi2
             t29 = platform_z*t28
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t25 + 0.3117691453623979*sin_phi2 + sin_phi3*t28
-                + 0.3117691453623979*sin_phi3 + t23 - t24 - t26 - t29)
-                + closure_2*(-sin_phi1*t25 - t22 + t24 + t26 + t27)
-                + closure_3*(-sin_phi1*t28 + t22 - t23 + t27 + t29)))
+            newton_step_x = (inv_det_newton*(closure_1*(t23 - t24 - t26 - t29
+                + 0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3
+                - 0.6235382907247958*platform_z + sin_phi2*t25 + sin_phi3*t28)
+                + closure_2*(t24 + t26 + t27 - t22 - sin_phi1*t25)
+                + closure_3*(t22 + t27 + t29 - t23 - sin_phi1*t28)))
             del t22, t23, t24, t26, t27, t29
             t30 = (0.18)*sin_phi2
             t31 = (0.18)*sin_phi3
@@ -2477,97 +2479,97 @@ def parallel_energy(phi, dphi):
             del t32, t34
             t37 = 4.0*cos_phi1
             t38 = (0.18)*sin_phi1
-            t39 = -platform_z*t37 - 0.54*platform_z + 4.0*t18 + t38
+            t39 = t38 + 4.0*t18 - 0.54*platform_z - platform_z*t37
             del t18
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t9 - t30
-                + t31 - t33 - t35 - t36) + closure_2*(cos_phi3*t3 + sin_phi3*t37 + (0.36)*sin_phi3
-                + t36 + t39) + closure_3*(-cos_phi2*t3 - sin_phi2*t37 - 0.36*sin_phi2 + t33 + t35
-                - t39)))
+            newton_step_y = (inv_det_newton*(closure_1*(t31 - t30 - t33 - t35 - t36 - cos_phi3*t9
+                + 2.0*cos_phi2*sin_phi3) + closure_2*(t36 + t39 + (0.36)*sin_phi3 + cos_phi3*t3
+                + sin_phi3*t37) + closure_3*(t33 + t35 - t39 - 0.36*sin_phi2 - cos_phi2*t3
+                - sin_phi2*t37)))
             del t33, t35, t36, t37, t39
             t40 = 0.3117691453623979*platform_x
             t41 = 2.0*platform_y
             t42 = cos_phi3*t41
             t43 = 3.4641016151377544*t12
             del t12
-            t44 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t45 = cos_phi1*t21 + (0.54)*platform_y
+            t44 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+            t45 = (0.54)*platform_y + cos_phi1*t21
             del t21
-            t46 = cos_phi2*t41 + 3.4641016151377544*t8
+            t46 = 3.4641016151377544*t8 + cos_phi2*t41
             del t41, t8
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t28
-                + 0.6235382907247958*platform_x - t42 + t43 + t44 + t46)
-                + closure_2*(cos_phi1*t25 + 0.3117691453623979*cos_phi1 - t40 + t42 - t43 + t44
-                + t45) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t40 - t45 - t46
-                + 0.02805922308261581)))
+            newton_step_z = (inv_det_newton*(closure_1*(t43 + t44 + t46 - t42
+                + 0.3117691453623979*cos_phi2 + 0.6235382907247958*platform_x + cos_phi3*t28)
+                + closure_2*(t42 + t44 + t45 - t40 - t43 + 0.3117691453623979*cos_phi1
+                + cos_phi1*t25) + closure_3*(0.02805922308261581 - t40 - t45 - t46
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2
+                + 3.4641016151377544*cos_phi1*cos_phi2)))
             del closure_1, closure_2, closure_3, cos_phi1, inv_det_newton, t25
             del t28, t40, t42, t43, t44, t45
             del t46
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
-            platform_x_refined = -newton_step_x + platform_x
+            platform_x_refined = platform_x - newton_step_x
             del newton_step_x, platform_x
-            platform_y_refined = -newton_step_y + platform_y
+            platform_y_refined = platform_y - newton_step_y
             del newton_step_y, platform_y
-            platform_z_refined = -newton_step_z + platform_z
+            platform_z_refined = platform_z - newton_step_z
             del newton_step_z, platform_z
-            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
             t47 = 2.0*platform_y_refined
             pm_jp01 = t47
             t48 = 2.0*platform_z_refined
-            pm_jp02 = -t3 + t48
+            pm_jp02 = t48 - t3
             del t3
-            t49 = 2.0*platform_x_refined + 0.09
+            t49 = 0.09 + 2.0*platform_x_refined
             pm_jp10 = cos_phi2 + t49
-            pm_jp11 = 2.0*platform_y_refined - t10 - 0.15588457268119896
+            pm_jp11 = -0.15588457268119896 - t10 + 2.0*platform_y_refined
             del t10
             pm_jp12 = t48 - t9
             del t9
             pm_jp20 = cos_phi3 + t49
             del t49
-            pm_jp21 = t14 + t47 + 0.15588457268119896
+            pm_jp21 = 0.15588457268119896 + t14 + t47
             del t14, t47
-            pm_jp22 = -t13 + t48
+            pm_jp22 = t48 - t13
             del t13
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t38
+            pm_jphi0 = -t38 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
             del t2, t38
-            pm_jphi1 = (-cos_phi2*t48 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t30)
+            pm_jphi1 = (-t30 - cos_phi2*t48 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2)
             del cos_phi2, t30
-            pm_jphi2 = (-cos_phi3*t48 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t31)
+            pm_jphi2 = (-t31 - cos_phi3*t48 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3)
             del cos_phi3, platform_x_refined, platform_y_refined, t31, t48
             t50 = pm_jp11*pm_jp22
             t51 = pm_jp01*pm_jp12
             t52 = pm_jp02*pm_jp21
-            pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp01*pm_jp10*pm_jp22
-                - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t52 + pm_jp20*t51)
+            pm_det_jp = (pm_jp00*t50 + pm_jp10*t52 + pm_jp20*t51 - pm_jp00*pm_jp12*pm_jp21
+                - pm_jp01*pm_jp10*pm_jp22 - pm_jp02*pm_jp11*pm_jp20)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
             del pm_det_jp
             t53 = dphi_0*pm_inv_det_jp*pm_jphi0
             t54 = dphi_1*pm_inv_det_jp*pm_jphi1
             t55 = dphi_2*pm_inv_det_jp*pm_jphi2
-            pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+            pm_dp0 = (-t50*t53 - t51*t55 - t52*t54 + dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t50*t53 - t51*t55 - t52*t54)
+                + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
             del t50, t51, t52
             t56 = pm_jp10*t53
             t57 = pm_jp20*t54
             t58 = pm_jp00*t55
-            pm_dp1 = (-pm_jp00*pm_jp22*t54 - pm_jp02*pm_jp10*t55 + pm_jp02*t57 - pm_jp12*pm_jp20*t53
-                + pm_jp12*t58 + pm_jp22*t56)
+            pm_dp1 = (pm_jp02*t57 + pm_jp12*t58 + pm_jp22*t56 - pm_jp00*pm_jp22*t54
+                - pm_jp02*pm_jp10*t55 - pm_jp12*pm_jp20*t53)
             del pm_jp02, pm_jp12, pm_jp22, t53, t54, t55
-            pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+            pm_dp2 = (-pm_jp01*t57 - pm_jp11*t58 - pm_jp21*t56
+                + dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t57 - pm_jp11*t58
-                - pm_jp21*t56)
+                + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
             del pm_inv_det_jp, pm_jp00, pm_jp01, pm_jp10, pm_jp11, pm_jp20
             del pm_jp21, pm_jphi0, pm_jphi1, pm_jphi2, t56, t57
             del t58
-            energy[..., 0] = ((0.25833333333333336)*(dphi_0*dphi_0)
-                + (0.25833333333333336)*(dphi_1*dphi_1) + (0.25833333333333336)*(dphi_2*dphi_2)
-                + (1.875)*(pm_dp0*pm_dp0) + (1.875)*(pm_dp1*pm_dp1) + (1.875)*(pm_dp2*pm_dp2))
+            energy[..., 0] = ((1.875)*(pm_dp0*pm_dp0) + (1.875)*(pm_dp1*pm_dp1)
+                + (1.875)*(pm_dp2*pm_dp2) + (0.25833333333333336)*(dphi_0*dphi_0)
+                + (0.25833333333333336)*(dphi_1*dphi_1) + (0.25833333333333336)*(dphi_2*dphi_2))
             del pm_dp0, pm_dp1, pm_dp2
             energy[..., 1] = ((36.7875)*platform_z_refined + (6.3765)*sin_phi1 + (6.3765)*sin_phi2
                 + (6.3765)*sin_phi3)
@@ -2593,15 +2595,15 @@ def _parallel_energy_one(phi, dphi):
     energy = [0.0] * 2
     (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(phi_0, phi_1,
         phi_2)
-    t0 = cos_phi1 + 0.135
-    edge2_x = -0.5*cos_phi2 - t0
-    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-    edge2_z = -sin_phi1 + sin_phi2
-    edge3_x = -0.5*cos_phi3 - t0
-    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-    edge3_z = -sin_phi1 + sin_phi3
+    t0 = 0.135 + cos_phi1
+    edge2_x = -t0 - 0.5*cos_phi2
+    edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+    edge2_z = sin_phi2 - sin_phi1
+    edge3_x = -t0 - 0.5*cos_phi3
+    edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+    edge3_z = sin_phi3 - sin_phi1
     normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
     normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
     normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
     if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
@@ -2610,41 +2612,41 @@ def _parallel_energy_one(phi, dphi):
     edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
     edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
     towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
     towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
-    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
     towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
-    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
     circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
     circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
     circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
     circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
         + (circumcentre_z*circumcentre_z))
     root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + 1.0816))): raise _Failed(UNREACHABLE)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816
+        + circumradius_sq))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
     line_t = root_fk*_sign_one(normal_fk_z)
-    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
     platform_y = circumcentre_y + line_t*normal_fk_y
-    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
     t2 = 2.0*cos_phi1
     t3 = 2.0*sin_phi1
     t4 = (platform_x*platform_x)
     t5 = (platform_y*platform_y)
     t6 = (platform_z*platform_z)
-    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
-        - 0.0735)
+    closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+        - platform_z*t3)
     t7 = 0.15588457268119896*platform_y
     t8 = cos_phi2*platform_x
     t9 = 2.0*sin_phi2
     t10 = 1.7320508075688772*cos_phi2
-    t11 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
-    closure_2 = (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9 + t11 - t7 + t8
+    t11 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
+    closure_2 = t11 + t8 - t7 + (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9
     t12 = cos_phi3*platform_x
     t13 = 2.0*sin_phi3
     t14 = 1.7320508075688772*cos_phi3
-    closure_3 = (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13 + t11 + t12 + t7
+    closure_3 = t11 + t12 + t7 + (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13
     t15 = 0.6235382907247958*cos_phi1
     t16 = 0.6235382907247958*cos_phi2
     t17 = 0.6235382907247958*cos_phi3
@@ -2654,21 +2656,21 @@ def _parallel_energy_one(phi, dphi):
     t21 = 4.0*platform_y
     t22 = sin_phi1*t21
     t23 = sin_phi2*t21
-    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t19
+    det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t18
+        - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2 - 0.05611844616523162*sin_phi3
+        - cos_phi2*t22 - cos_phi3*t23 - sin_phi1*t16 - sin_phi1*t17 - sin_phi2*t15 - sin_phi2*t17
+        - sin_phi3*t15 - sin_phi3*t16 - 8.0*platform_y*t20 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z
+        + 1.2470765814495917*cos_phi2*platform_z + 1.2470765814495917*cos_phi3*platform_z
+        - 6.928203230275509*cos_phi3*t20 - 6.928203230275509*sin_phi1*t12
+        - 6.928203230275509*sin_phi1*t8 - cos_phi1*sin_phi3*t19 - cos_phi3*sin_phi1*t19
+        + 4.0*cos_phi2*platform_y*sin_phi3 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 8.0*cos_phi1*platform_y*sin_phi3 + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t22
-        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t19
-        - 6.928203230275509*cos_phi3*t20 - cos_phi3*t23 + 0.6235382907247958*platform_x*sin_phi2
-        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t20 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t12 - sin_phi1*t16 - sin_phi1*t17
-        - 6.928203230275509*sin_phi1*t8 - 0.05611844616523162*sin_phi1 - sin_phi2*t15 - sin_phi2*t17
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t15 - sin_phi3*t16 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t18)
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
     t24 = sin_phi3*t21
@@ -2677,10 +2679,10 @@ def _parallel_energy_one(phi, dphi):
     t27 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
     t28 = 3.4641016151377544*cos_phi2
     t29 = platform_z*t28
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t25
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t28 + 0.3117691453623979*sin_phi3 + t23 - t24 - t26
-        - t29) + closure_2*(-sin_phi1*t25 - t22 + t24 + t26 + t27)
-        + closure_3*(-sin_phi1*t28 + t22 - t23 + t27 + t29)))
+    newton_step_x = (inv_det_newton*(closure_1*(t23 - t24 - t26 - t29 + 0.3117691453623979*sin_phi2
+        + 0.3117691453623979*sin_phi3 - 0.6235382907247958*platform_z + sin_phi2*t25 + sin_phi3*t28)
+        + closure_2*(t24 + t26 + t27 - t22 - sin_phi1*t25)
+        + closure_3*(t22 + t27 + t29 - t23 - sin_phi1*t28)))
     t30 = (0.18)*sin_phi2
     t31 = (0.18)*sin_phi3
     t32 = 2.0*platform_z
@@ -2690,68 +2692,69 @@ def _parallel_energy_one(phi, dphi):
     t36 = -cos_phi3*t32 - sin_phi3*t34
     t37 = 4.0*cos_phi1
     t38 = (0.18)*sin_phi1
-    t39 = -platform_z*t37 - 0.54*platform_z + 4.0*t18 + t38
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t9 - t30 + t31
-        - t33 - t35 - t36) + closure_2*(cos_phi3*t3 + sin_phi3*t37 + (0.36)*sin_phi3 + t36 + t39)
-        + closure_3*(-cos_phi2*t3 - sin_phi2*t37 - 0.36*sin_phi2 + t33 + t35 - t39)))
+    t39 = t38 + 4.0*t18 - 0.54*platform_z - platform_z*t37
+    newton_step_y = (inv_det_newton*(closure_1*(t31 - t30 - t33 - t35 - t36 - cos_phi3*t9
+        + 2.0*cos_phi2*sin_phi3) + closure_2*(t36 + t39 + (0.36)*sin_phi3 + cos_phi3*t3
+        + sin_phi3*t37) + closure_3*(t33 + t35 - t39 - 0.36*sin_phi2 - cos_phi2*t3 - sin_phi2*t37)))
     t40 = 0.3117691453623979*platform_x
     t41 = 2.0*platform_y
     t42 = cos_phi3*t41
     t43 = 3.4641016151377544*t12
-    t44 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t45 = cos_phi1*t21 + (0.54)*platform_y
-    t46 = cos_phi2*t41 + 3.4641016151377544*t8
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t28
-        + 0.6235382907247958*platform_x - t42 + t43 + t44 + t46)
-        + closure_2*(cos_phi1*t25 + 0.3117691453623979*cos_phi1 - t40 + t42 - t43 + t44 + t45)
-        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t40 - t45 - t46 + 0.02805922308261581)))
+    t44 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+    t45 = (0.54)*platform_y + cos_phi1*t21
+    t46 = 3.4641016151377544*t8 + cos_phi2*t41
+    newton_step_z = (inv_det_newton*(closure_1*(t43 + t44 + t46 - t42 + 0.3117691453623979*cos_phi2
+        + 0.6235382907247958*platform_x + cos_phi3*t28)
+        + closure_2*(t42 + t44 + t45 - t40 - t43 + 0.3117691453623979*cos_phi1 + cos_phi1*t25)
+        + closure_3*(0.02805922308261581 - t40 - t45 - t46 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 + 3.4641016151377544*cos_phi1*cos_phi2)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
-    platform_x_refined = -newton_step_x + platform_x
-    platform_y_refined = -newton_step_y + platform_y
-    platform_z_refined = -newton_step_z + platform_z
-    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    platform_x_refined = platform_x - newton_step_x
+    platform_y_refined = platform_y - newton_step_y
+    platform_z_refined = platform_z - newton_step_z
+    pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
     t47 = 2.0*platform_y_refined
     pm_jp01 = t47
     t48 = 2.0*platform_z_refined
-    pm_jp02 = -t3 + t48
-    t49 = 2.0*platform_x_refined + 0.09
+    pm_jp02 = t48 - t3
+    t49 = 0.09 + 2.0*platform_x_refined
     pm_jp10 = cos_phi2 + t49
-    pm_jp11 = 2.0*platform_y_refined - t10 - 0.15588457268119896
+    pm_jp11 = -0.15588457268119896 - t10 + 2.0*platform_y_refined
     pm_jp12 = t48 - t9
     pm_jp20 = cos_phi3 + t49
-    pm_jp21 = t14 + t47 + 0.15588457268119896
-    pm_jp22 = -t13 + t48
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t38
-    pm_jphi1 = (-cos_phi2*t48 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t30)
-    pm_jphi2 = (-cos_phi3*t48 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t31)
+    pm_jp21 = 0.15588457268119896 + t14 + t47
+    pm_jp22 = t48 - t13
+    pm_jphi0 = -t38 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
+    pm_jphi1 = (-t30 - cos_phi2*t48 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2)
+    pm_jphi2 = (-t31 - cos_phi3*t48 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3)
     t50 = pm_jp11*pm_jp22
     t51 = pm_jp01*pm_jp12
     t52 = pm_jp02*pm_jp21
-    pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp01*pm_jp10*pm_jp22
-        - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t52 + pm_jp20*t51)
+    pm_det_jp = (pm_jp00*t50 + pm_jp10*t52 + pm_jp20*t51 - pm_jp00*pm_jp12*pm_jp21
+        - pm_jp01*pm_jp10*pm_jp22 - pm_jp02*pm_jp11*pm_jp20)
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
     t53 = dphi_0*pm_inv_det_jp*pm_jphi0
     t54 = dphi_1*pm_inv_det_jp*pm_jphi1
     t55 = dphi_2*pm_inv_det_jp*pm_jphi2
-    pm_dp0 = (dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+    pm_dp0 = (-t50*t53 - t51*t55 - t52*t54 + dphi_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t50*t53 - t51*t55 - t52*t54)
+        + dphi_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
     t56 = pm_jp10*t53
     t57 = pm_jp20*t54
     t58 = pm_jp00*t55
-    pm_dp1 = (-pm_jp00*pm_jp22*t54 - pm_jp02*pm_jp10*t55 + pm_jp02*t57 - pm_jp12*pm_jp20*t53
-        + pm_jp12*t58 + pm_jp22*t56)
-    pm_dp2 = (dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    pm_dp1 = (pm_jp02*t57 + pm_jp12*t58 + pm_jp22*t56 - pm_jp00*pm_jp22*t54 - pm_jp02*pm_jp10*t55
+        - pm_jp12*pm_jp20*t53)
+    pm_dp2 = (-pm_jp01*t57 - pm_jp11*t58 - pm_jp21*t56
+        + dphi_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + dphi_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t57 - pm_jp11*t58 - pm_jp21*t56)
-    energy[0] = ((0.25833333333333336)*(dphi_0*dphi_0) + (0.25833333333333336)*(dphi_1*dphi_1)
-        + (0.25833333333333336)*(dphi_2*dphi_2) + (1.875)*(pm_dp0*pm_dp0) + (1.875)*(pm_dp1*pm_dp1)
-        + (1.875)*(pm_dp2*pm_dp2))
+        + dphi_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
+    energy[0] = ((1.875)*(pm_dp0*pm_dp0) + (1.875)*(pm_dp1*pm_dp1) + (1.875)*(pm_dp2*pm_dp2)
+        + (0.25833333333333336)*(dphi_0*dphi_0) + (0.25833333333333336)*(dphi_1*dphi_1)
+        + (0.25833333333333336)*(dphi_2*dphi_2))
     energy[1] = ((36.7875)*platform_z_refined + (6.3765)*sin_phi1 + (6.3765)*sin_phi2
         + (6.3765)*sin_phi3)
     if not _finite_one(energy): raise _Failed(OVERFLOW)
@@ -2826,16 +2829,16 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             _cos_sin(q[0:3], out=cos_sin_phi)
             (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
             (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
-            t0 = cos_phi1 + 0.135
-            edge2_x = -0.5*cos_phi2 - t0
-            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-            edge2_z = -sin_phi1 + sin_phi2
-            edge3_x = -0.5*cos_phi3 - t0
+            t0 = 0.135 + cos_phi1
+            edge2_x = -t0 - 0.5*cos_phi2
+            edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+            edge2_z = sin_phi2 - sin_phi1
+            edge3_x = -t0 - 0.5*cos_phi3
             del t0
-            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-            edge3_z = -sin_phi1 + sin_phi3
+            edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+            edge3_z = sin_phi3 - sin_phi1
             normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
             normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
             normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
                 + (normal_fk_z*normal_fk_z))
@@ -2847,14 +2850,14 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
             del t1
             towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
             del edge3_z
             towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
             del edge3_x, edge3_y
-            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
             towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
             del edge2_z
-            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
             del edge2_x, edge2_y
             circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
             del towards_edge2_x, towards_edge3_x
@@ -2865,38 +2868,38 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
                 + (circumcentre_z*circumcentre_z))
             root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816 + circumradius_sq))),
                 UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             del circumradius_sq, inv_normal_sq, root_fk_arg
             line_t = root_fk*_sign(normal_fk_z)
             del root_fk
-            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
             del circumcentre_x, normal_fk_x
             platform_y = circumcentre_y + line_t*normal_fk_y
             del circumcentre_y, normal_fk_y
-            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
             del circumcentre_z, line_t, normal_fk_z
             t2 = 2.0*cos_phi1
             t3 = 2.0*sin_phi1
             t4 = (platform_x*platform_x)
             t5 = (platform_y*platform_y)
             t6 = (platform_z*platform_z)
-            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
-                + t6 - 0.0735)
+            closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+                - platform_z*t3)
             t7 = (0.18)*cos_phi2
             t8 = 0.15588457268119896*platform_y
             t9 = cos_phi2*platform_x
             t10 = 2.0*sin_phi2
             t11 = 1.7320508075688772*cos_phi2
-            t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            t12 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
             del t4, t5, t6
-            closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+            closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10
             t13 = (0.18)*cos_phi3
             t14 = cos_phi3*platform_x
             t15 = 2.0*sin_phi3
             t16 = 1.7320508075688772*cos_phi3
-            closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+            closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15
             del t12, t8
             t17 = 0.6235382907247958*cos_phi1
             t18 = 0.6235382907247958*cos_phi2
@@ -2907,21 +2910,22 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t23 = 4.0*platform_y
             t24 = sin_phi1*t23
             t25 = sin_phi2*t23
-            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
-                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
-                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
-                - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25
+            det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t20
+                - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2
+                - 0.05611844616523162*sin_phi3 - cos_phi2*t24 - cos_phi3*t25 - sin_phi1*t18
+                - sin_phi1*t19 - sin_phi2*t17 - sin_phi2*t19 - sin_phi3*t17 - sin_phi3*t18
+                - 8.0*platform_y*t22 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18
-                - sin_phi1*t19 - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1
-                - sin_phi2*t17 - sin_phi2*t19 - 0.05611844616523162*sin_phi2 - sin_phi3*t17
-                - sin_phi3*t18 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t20)
+                + 1.2470765814495917*cos_phi1*platform_z + 1.2470765814495917*cos_phi2*platform_z
+                + 1.2470765814495917*cos_phi3*platform_z - 6.928203230275509*cos_phi3*t22
+                - 6.928203230275509*sin_phi1*t14 - 6.928203230275509*sin_phi1*t9
+                - cos_phi1*sin_phi3*t21 - cos_phi3*sin_phi1*t21 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 4.0*cos_phi3*platform_y*sin_phi1 + 8.0*cos_phi1*platform_y*sin_phi3
+                + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
             del t17, t18, t19, t21, t22
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
@@ -2932,11 +2936,11 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t30 = 3.4641016151377544*cos_phi2
             t31 = platform_z*t30
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t27 + 0.3117691453623979*sin_phi2 + sin_phi3*t30
-                + 0.3117691453623979*sin_phi3 + t25 - t26 - t28 - t31)
-                + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
-                + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+            newton_step_x = (inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+                + 0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3
+                - 0.6235382907247958*platform_z + sin_phi2*t27 + sin_phi3*t30)
+                + closure_2*(t26 + t28 + t29 - t24 - sin_phi1*t27)
+                + closure_3*(t24 + t29 + t31 - t25 - sin_phi1*t30)))
             del t24, t25, t26, t28, t29, t31
             t32 = (0.18)*sin_phi2
             t33 = (0.18)*sin_phi3
@@ -2948,60 +2952,60 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             del t34, t36
             t39 = 4.0*cos_phi1
             t40 = (0.18)*sin_phi1
-            t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+            t41 = t40 + 4.0*t20 - 0.54*platform_z - platform_z*t39
             del t20
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32
-                + t33 - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3
-                + t38 + t41) + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37
-                - t41)))
+            newton_step_y = (inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38 - cos_phi3*t10
+                + 2.0*cos_phi2*sin_phi3) + closure_2*(t38 + t41 + (0.36)*sin_phi3 + cos_phi3*t3
+                + sin_phi3*t39) + closure_3*(t35 + t37 - t41 - 0.36*sin_phi2 - cos_phi2*t3
+                - sin_phi2*t39)))
             del t35, t37, t38, t41
             t42 = 0.3117691453623979*platform_x
             t43 = 2.0*platform_y
             t44 = cos_phi3*t43
             t45 = 3.4641016151377544*t14
             del t14
-            t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t47 = cos_phi1*t23 + (0.54)*platform_y
+            t46 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+            t47 = (0.54)*platform_y + cos_phi1*t23
             del t23
-            t48 = cos_phi2*t43 + 3.4641016151377544*t9
+            t48 = 3.4641016151377544*t9 + cos_phi2*t43
             del t43, t9
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
-                + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
-                + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46
-                + t47) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t42 - t47 - t48
-                + 0.02805922308261581)))
+            newton_step_z = (inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+                + 0.3117691453623979*cos_phi2 + 0.6235382907247958*platform_x + cos_phi3*t30)
+                + closure_2*(t44 + t46 + t47 - t42 - t45 + 0.3117691453623979*cos_phi1
+                + cos_phi1*t27) + closure_3*(0.02805922308261581 - t42 - t47 - t48
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2
+                + 3.4641016151377544*cos_phi1*cos_phi2)))
             del closure_1, closure_2, closure_3, inv_det_newton, t27, t30
             del t42, t44, t45, t46, t47, t48
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
-            platform_x_refined = -newton_step_x + platform_x
+            platform_x_refined = platform_x - newton_step_x
             del newton_step_x, platform_x
-            platform_y_refined = -newton_step_y + platform_y
+            platform_y_refined = platform_y - newton_step_y
             del newton_step_y, platform_y
-            platform_z_refined = -newton_step_z + platform_z
+            platform_z_refined = platform_z - newton_step_z
             del newton_step_z, platform_z
-            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
             t49 = 2.0*platform_y_refined
             pm_jp01 = t49
             t50 = 2.0*platform_z_refined
-            pm_jp02 = -t3 + t50
-            t51 = 2.0*platform_x_refined + 0.09
+            pm_jp02 = t50 - t3
+            t51 = 0.09 + 2.0*platform_x_refined
             pm_jp10 = cos_phi2 + t51
-            pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
-            pm_jp12 = -t10 + t50
+            pm_jp11 = -0.15588457268119896 - t11 + 2.0*platform_y_refined
+            pm_jp12 = t50 - t10
             pm_jp20 = cos_phi3 + t51
             del t51
-            pm_jp21 = t16 + t49 + 0.15588457268119896
+            pm_jp21 = 0.15588457268119896 + t16 + t49
             del t49
-            pm_jp22 = -t15 + t50
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+            pm_jp22 = t50 - t15
+            pm_jphi0 = -t40 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
             del t40
-            pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+            pm_jphi1 = (-t32 - cos_phi2*t50 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2)
             del t32
-            pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+            pm_jphi2 = (-t33 - cos_phi3*t50 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3)
             del t33
             t52 = pm_jp11*pm_jp22
             t53 = pm_jp01*pm_jp12
@@ -3009,7 +3013,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t55 = pm_jp12*pm_jp21
             t56 = pm_jp01*pm_jp22
             t57 = pm_jp02*pm_jp11
-            pm_det_jp = (pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+            pm_det_jp = (pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56
                 - pm_jp20*t57)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
@@ -3020,44 +3024,45 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t61 = dq_1*t60
             t62 = pm_inv_det_jp*pm_jphi2
             t63 = dq_2*t62
-            pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+            pm_dp0 = (-t52*t59 - t53*t63 - t54*t61 + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t52*t59 - t53*t63 - t54*t61)
+                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
             t64 = pm_jp10*pm_jp22
             t65 = pm_jp02*pm_jp20
             t66 = pm_jp00*pm_jp12
             t67 = pm_jp12*pm_jp20
             t68 = pm_jp00*pm_jp22
             t69 = pm_jp02*pm_jp10
-            pm_dp1 = t59*t64 - t59*t67 + t61*t65 - t61*t68 + t63*t66 - t63*t69
+            pm_dp1 = t59*t64 + t61*t65 + t63*t66 - t59*t67 - t61*t68 - t63*t69
             t70 = pm_jp10*pm_jp21
             t71 = pm_jp01*pm_jp20
             t72 = pm_jp00*pm_jp11
-            pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+            pm_dp2 = (-t59*t70 - t61*t71 - t63*t72 + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t59*t70 - t61*t71 - t63*t72)
+                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
             del t59, t61, t63
             t73 = (dq_0*dq_0)
             t74 = (pm_dp0*pm_dp0)
             t75 = (pm_dp1*pm_dp1)
             t76 = (pm_dp2*pm_dp2)
             t77 = 2.0*t74 + 2.0*t75 + 2.0*t76
-            pm_vp0 = (-0.18*cos_phi1*t73 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
-                + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77)
+            pm_vp0 = (t77 - 0.18*cos_phi1*t73 + platform_x_refined*t2*t73
+                + platform_z_refined*t3*t73 - dq_0*pm_dp2*t39 + 4.0*dq_0*pm_dp0*sin_phi1)
             del sin_phi1, t2, t3, t39, t73
             t78 = (dq_1*dq_1)
             t79 = 4.0*pm_dp2
             del pm_dp2
             t80 = 3.4641016151377544*pm_dp1
             del pm_dp1
-            pm_vp1 = (-cos_phi2*dq_1*t79 - cos_phi2*platform_x_refined*t78 - dq_1*pm_dp0*t10
-                + dq_1*sin_phi2*t80 + platform_y_refined*t11*t78 + sin_phi2*t50*t78 - t7*t78 + t77)
+            pm_vp1 = (t77 - t7*t78 + dq_1*sin_phi2*t80 + platform_y_refined*t11*t78
+                + sin_phi2*t50*t78 - cos_phi2*dq_1*t79 - cos_phi2*platform_x_refined*t78
+                - dq_1*pm_dp0*t10)
             del sin_phi2, t10, t11, t50, t7, t77
             del t78
             t81 = (dq_2*dq_2)
-            pm_vp2 = (-cos_phi3*dq_2*t79 - cos_phi3*platform_x_refined*t81 - dq_2*pm_dp0*t15
-                - dq_2*sin_phi3*t80 - platform_y_refined*t16*t81
-                + 2.0*platform_z_refined*sin_phi3*t81 - t13*t81 + 2.0*t74 + 2.0*t75 + 2.0*t76)
+            pm_vp2 = (2.0*t74 + 2.0*t75 + 2.0*t76 - t13*t81 - cos_phi3*dq_2*t79
+                - cos_phi3*platform_x_refined*t81 - dq_2*pm_dp0*t15 - dq_2*sin_phi3*t80
+                - platform_y_refined*t16*t81 + 2.0*platform_z_refined*sin_phi3*t81)
             del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t13
             del t15, t16, t74, t75, t76, t79
             del t80, t81
@@ -3070,25 +3075,25 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             del t60
             t87 = ddq_2*t62
             del t62
-            pm_ddp0 = (ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-                + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
+            pm_ddp0 = (-t52*t84 - t52*t85 - t53*t82 - t53*t87 - t54*t83 - t54*t86
                 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
-                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t84 - t52*t85 - t53*t82 - t53*t87
-                - t54*t83 - t54*t86)
+                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
+                + ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
             t88 = pm_jp00*t82
             t89 = pm_jp20*t83
             t90 = pm_jp10*t84
-            pm_ddp1 = (-pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89
-                - pm_jp12*pm_jp20*t84 + pm_jp12*t88 + pm_jp22*t90 + t64*t85 + t65*t86 + t66*t87
-                - t67*t85 - t68*t86 - t69*t87)
+            pm_ddp1 = (pm_jp02*t89 + pm_jp12*t88 + pm_jp22*t90 + t64*t85 + t65*t86 + t66*t87
+                - t67*t85 - t68*t86 - t69*t87 - pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82
+                - pm_jp12*pm_jp20*t84)
             del t67, t69, t82, t83, t84
-            pm_ddp2 = (ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
-                + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
+            pm_ddp2 = (-pm_jp01*t89 - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87
                 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
-                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89 - pm_jp11*t88 - pm_jp21*t90
-                - t70*t85 - t71*t86 - t72*t87)
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0
+                + ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
             del pm_vp0, pm_vp1, pm_vp2, t70, t72, t85
             del t86, t87, t88, t89, t90
             _cos_sin(q[3:8], out=cos_sin_rn_theta)
@@ -3096,7 +3101,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
                 cos_rn_theta5,) = cos_sin_rn_theta[0]
             (sin_rn_theta1, sin_rn_theta2, sin_rn_theta3, sin_rn_theta4,
                 sin_rn_theta5,) = cos_sin_rn_theta[1]
-            rn_dv0_z = pm_ddp2 + 9.81
+            rn_dv0_z = 9.81 + pm_ddp2
             rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
             rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1
             rn_F1_x = 2.0*rn_dv1_x
@@ -3117,8 +3122,8 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t93 = (dq_4*dq_4)
             t94 = (rn_w2_y*rn_w2_y)
             rn_dvc2_x = rn_dv2_x - 0.155*t93 - 0.155*t94
-            rn_dvc2_y = (0.155)*ddq_4 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-            rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+            rn_dvc2_y = rn_dv2_y + (0.155)*ddq_4 + (0.155)*rn_w2_x*rn_w2_y
+            rn_dvc2_z = -rn_dv1_y - 0.155*rn_dw2_y + (0.155)*dq_4*rn_w2_x
             rn_F2_x = (1.6)*rn_dvc2_x
             del rn_dvc2_x
             rn_F2_y = (1.6)*rn_dvc2_y
@@ -3127,19 +3132,19 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             del rn_dvc2_z
             rn_N2_x = (0.001)*rn_dw2_x
             t95 = (0.0125)*rn_w2_x
-            rn_N2_y = -dq_4*t95 + (0.0135)*rn_dw2_y
+            rn_N2_y = (0.0135)*rn_dw2_y - dq_4*t95
             rn_N2_z = (0.0135)*ddq_4 + rn_w2_y*t95
             del t95
             t96 = (0.31)*sin_rn_theta3
             t97 = rn_w2_y*sin_rn_theta3
             t98 = (0.31)*cos_rn_theta3
-            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddq_4*t96 + rn_dv2_y*sin_rn_theta3
-                + (0.31)*rn_w2_x*t97 - t93*t98 - t94*t98)
+            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddq_4*t96 + rn_dv2_y*sin_rn_theta3 - t93*t98
+                - t94*t98 + (0.31)*rn_w2_x*t97)
             t99 = cos_rn_theta3*rn_w2_x
-            rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddq_4*t98 - rn_dv2_x*sin_rn_theta3
-                + (0.31)*rn_w2_y*t99 + t93*t96 + t94*t96)
+            rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddq_4*t98 + t93*t96 + t94*t96
+                - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t99)
             del rn_dv2_x, rn_dv2_y, t93, t94, t96, t98
-            rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            rn_dv3_z = -rn_dv1_y - 0.31*rn_dw2_y + (0.31)*dq_4*rn_w2_x
             del rn_dv1_y
             rn_w3_x = t97 + t99
             t100 = cos_rn_theta3*rn_w2_y
@@ -3148,7 +3153,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             del rn_w2_x
             rn_w3_y = t100 - t101
             rn_w3_z = dq_4 + dq_5
-            rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t100 - dq_5*t101 + rn_dw2_y*sin_rn_theta3
+            rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t100 + rn_dw2_y*sin_rn_theta3 - dq_5*t101
             del t100, t101
             rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t97 - dq_5*t99 - rn_dw2_x*sin_rn_theta3
             del rn_dw2_x, rn_dw2_y, t97, t99
@@ -3175,15 +3180,15 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t107 = cos_rn_theta4*rn_w3_x
             t108 = (0.37)*rn_w3_y
             t109 = rn_w3_z*sin_rn_theta4
-            rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z
-                + rn_dv3_z*sin_rn_theta4 - 0.37*t106 - t107*t108 - t108*t109)
+            rn_dv4_x = (-0.37*t106 + cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - t107*t108
+                - t108*t109 + (0.37)*cos_rn_theta4*rn_dw3_z)
             t110 = cos_rn_theta4*rn_dw3_x
             del rn_dw3_x
             t111 = rn_dw3_z*sin_rn_theta4
             t112 = cos_rn_theta4*rn_w3_z
             del rn_w3_z
-            rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
-                + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t108*t112 - 0.37*t110 - 0.37*t111)
+            rn_dv4_y = (-0.37*t110 - 0.37*t111 + cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
+                - t108*t112 + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4)
             del rn_dv3_x, rn_dv3_z, t108
             rn_dv4_z = -rn_dv3_y - 0.37*t103 - 0.37*t104
             del rn_dv3_y, t103, t104
@@ -3193,9 +3198,9 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             rn_w4_y = t112 - t113
             rn_w4_z = dq_6 - rn_w3_y
             del rn_w3_y
-            rn_dw4_x = dq_6*t112 - dq_6*t113 + t110 + t111
+            rn_dw4_x = t110 + t111 + dq_6*t112 - dq_6*t113
             del t110, t111, t112, t113
-            rn_dw4_y = cos_rn_theta4*rn_dw3_z - dq_6*t107 - dq_6*t109 - t106
+            rn_dw4_y = -t106 + cos_rn_theta4*rn_dw3_z - dq_6*t107 - dq_6*t109
             del rn_dw3_z, t106, t107, t109
             rn_dw4_z = ddq_6 - rn_dw3_y
             del rn_dw3_y
@@ -3228,7 +3233,7 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             rn_w5_y = t118 - t119
             rn_w5_z = dq_7 - rn_w4_y
             del rn_w4_y
-            rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t118 - dq_7*t119 + rn_dw4_z*sin_rn_theta5
+            rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t118 + rn_dw4_z*sin_rn_theta5 - dq_7*t119
             del t118, t119
             rn_dw5_y = cos_rn_theta5*rn_dw4_z - dq_7*t116 - dq_7*t117 - rn_dw4_x*sin_rn_theta5
             del rn_dw4_x, rn_dw4_z, t116, t117
@@ -3254,26 +3259,26 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             del rn_dw5_y, rn_w5_z
             rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t120
             del rn_dw5_z, rn_w5_y, t120
-            rn_f5_x = -f_tool_0 + rn_F5_x
+            rn_f5_x = rn_F5_x - f_tool_0
             del rn_F5_x
-            rn_f5_y = -f_tool_1 + rn_F5_y
-            rn_f5_z = -f_tool_2 + rn_F5_z
-            rn_n5_x = -f_tool_3 + rn_N5_x
+            rn_f5_y = rn_F5_y - f_tool_1
+            rn_f5_z = rn_F5_z - f_tool_2
+            rn_n5_x = rn_N5_x - f_tool_3
             del rn_N5_x
-            rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+            rn_n5_y = rn_N5_y - f_tool_4 - 0.07*rn_F5_z + (0.14)*f_tool_2
             del rn_F5_z, rn_N5_y
-            rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+            rn_n5_z = rn_N5_z - f_tool_5 - 0.14*f_tool_1 + (0.07)*rn_F5_y
             del rn_F5_y, rn_N5_z
-            rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
+            rn_f4_x = rn_F4_x + cos_rn_theta5*rn_f5_x - rn_f5_y*sin_rn_theta5
             rn_f4_y = rn_F4_y - rn_f5_z
             del rn_f5_z
-            rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
+            rn_f4_z = rn_F4_z + cos_rn_theta5*rn_f5_y + rn_f5_x*sin_rn_theta5
             del rn_F4_z, rn_f5_x, rn_f5_y
-            rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+            rn_n4_x = rn_N4_x - 0.02*rn_F4_y + cos_rn_theta5*rn_n5_x - rn_n5_y*sin_rn_theta5
             del rn_F4_y, rn_N4_x
-            rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            rn_n4_y = rn_N4_y - rn_n5_z + (0.02)*rn_F4_x
             del rn_F4_x, rn_N4_y
-            rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
+            rn_n4_z = rn_N4_z + cos_rn_theta5*rn_n5_y + rn_n5_x*sin_rn_theta5
             del cos_rn_theta5, rn_N4_z, rn_n5_x, rn_n5_y, sin_rn_theta5
             t121 = cos_rn_theta4*rn_f4_x
             t122 = rn_f4_y*sin_rn_theta4
@@ -3285,16 +3290,16 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t124 = rn_f4_x*sin_rn_theta4
             del rn_f4_x
             rn_f3_z = rn_F3_z + t123 + t124
-            rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4
-                - 0.37*t123 - 0.37*t124)
+            rn_n3_x = (rn_N3_x - 0.37*t123 - 0.37*t124 - 0.185*rn_F3_z + cos_rn_theta4*rn_n4_x
+                - rn_n4_y*sin_rn_theta4)
             del rn_F3_z, rn_N3_x, t123, t124
             rn_n3_y = rn_N3_y - rn_n4_z
             del rn_N3_y
-            rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
-                + (0.37)*t121 - 0.37*t122)
+            rn_n3_z = (rn_N3_z - 0.37*t122 + (0.37)*t121 + (0.185)*rn_F3_x + cos_rn_theta4*rn_n4_y
+                + rn_n4_x*sin_rn_theta4)
             del cos_rn_theta4, rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, sin_rn_theta4
             del t121, t122
-            rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+            rn_f2_x = rn_F2_x + cos_rn_theta3*rn_f3_x - rn_f3_y*sin_rn_theta3
             del rn_F2_x
             t125 = cos_rn_theta3*rn_f3_y
             del rn_f3_y
@@ -3302,33 +3307,33 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             del rn_f3_x
             rn_f2_y = rn_F2_y + t125 + t126
             rn_f2_z = rn_F2_z + rn_f3_z
-            rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+            rn_n2_x = rn_N2_x + cos_rn_theta3*rn_n3_x - rn_n3_y*sin_rn_theta3
             del rn_N2_x
-            rn_n2_y = (cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
+            rn_n2_y = (rn_N2_y - 0.31*rn_f3_z - 0.155*rn_F2_z + cos_rn_theta3*rn_n3_y
                 + rn_n3_x*sin_rn_theta3)
             del cos_rn_theta3, rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
             del sin_rn_theta3
-            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t125 + (0.31)*t126
+            rn_n2_z = rn_N2_z + rn_n3_z + (0.31)*t125 + (0.31)*t126 + (0.155)*rn_F2_y
             del rn_F2_y, rn_N2_z, t125, t126
-            rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+            rn_f1_x = rn_F1_x + cos_rn_theta2*rn_f2_x - rn_f2_y*sin_rn_theta2
             del rn_F1_x
             rn_f1_y = rn_F1_y - rn_f2_z
             del rn_F1_y, rn_f2_z
-            rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+            rn_f1_z = rn_F1_z + cos_rn_theta2*rn_f2_y + rn_f2_x*sin_rn_theta2
             del rn_F1_z, rn_f2_x, rn_f2_y
-            rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
+            rn_n1_z = rn_N1_z + cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
             del cos_rn_theta2, rn_N1_z, rn_n2_x, rn_n2_y, sin_rn_theta2
-            pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddq_0
+            pid_lhs0 = (0.5166666666666667)*ddq_0 + (6.3765)*cos_phi1
             del cos_phi1
-            pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddq_1
+            pid_lhs1 = (0.5166666666666667)*ddq_1 + (6.3765)*cos_phi2
             del cos_phi2
-            pid_lhs2 = (6.3765)*cos_phi3 + (0.5166666666666667)*ddq_2
+            pid_lhs2 = (0.5166666666666667)*ddq_2 + (6.3765)*cos_phi3
             del cos_phi3
             pid_lhs3 = (3.75)*pm_ddp0
             del pm_ddp0
             pid_lhs4 = (3.75)*pm_ddp1
             del pm_ddp1
-            pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+            pid_lhs5 = 36.7875 + (3.75)*pm_ddp2
             del pm_ddp2
             t127 = pid_lhs3*pm_inv_det_jp
             t128 = pid_lhs4*pm_inv_det_jp
@@ -3344,39 +3349,41 @@ def inverse_dynamics(q, dq, ddq, f_tool=None):
             t137 = rn_f1_x*t136
             t138 = rn_f1_y*t136
             del t136
-            pid_lam0 = (cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+            pid_lam0 = (-pm_jp10*t129 - t127*t55 - t130*t131 - t131*t132 - t134*t64 - t135*t55
+                - t137*t64 - t138*t52 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22
+                + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21
+                + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+                + cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
                 + cos_rn_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
-                + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-                + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
                 + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1
-                + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_jp10*t129 - t127*t55
-                - t130*t131 - t131*t132 - t134*t64 - t135*t55 - t137*t64 - t138*t52)
+                + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1)
             del pm_jp22, t131, t52, t55, t64
             t139 = pm_jp00*pm_jp21
             del pm_jp21
-            pid_lam1 = (pm_jp00*t129 - pm_jp02*pm_jp20*t128 + t127*t54 - t127*t56 - t130*t139
-                + t130*t71 - t132*t139 + t132*t71 - t134*t65 + t134*t68 + t135*t54 - t135*t56
-                - t137*t65 + t137*t68 - t138*t54 + t138*t56)
+            pid_lam1 = (pm_jp00*t129 + t127*t54 + t130*t71 + t132*t71 + t134*t68 + t135*t54
+                + t137*t68 + t138*t56 - t127*t56 - t130*t139 - t132*t139 - t134*t65 - t135*t56
+                - t137*t65 - t138*t54 - pm_jp02*pm_jp20*t128)
             del pm_jp20, t129, t139, t54, t56, t65
             del t68, t71
             t140 = pm_jp01*pm_jp10
-            pid_lam2 = (cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+            pid_lam2 = (-t127*t57 - t128*t66 - t130*t140 - t132*t140 - t134*t66 - t135*t57
+                - t137*t66 - t138*t53 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12
+                + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11
+                + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+                + cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
                 + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
-                + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-                + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
                 + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1
-                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - t127*t57 - t128*t66
-                - t130*t140 - t132*t140 - t134*t66 - t135*t57 - t137*t66 - t138*t53)
+                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1)
             del cos_rn_theta1, pid_lhs3, pid_lhs4, pid_lhs5, pm_inv_det_jp, pm_jp00
             del pm_jp01, pm_jp02, pm_jp10, pm_jp11, pm_jp12, rn_f1_x
             del rn_f1_y, rn_f1_z, sin_rn_theta1, t127, t128, t130
             del t132, t134, t135, t137, t138, t140
             del t53, t57, t66
-            tau[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
+            tau[..., 0] = pid_lhs0 - pid_lam0*pm_jphi0
             del pid_lam0, pid_lhs0, pm_jphi0
-            tau[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
+            tau[..., 1] = pid_lhs1 - pid_lam1*pm_jphi1
             del pid_lam1, pid_lhs1, pm_jphi1
-            tau[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
+            tau[..., 2] = pid_lhs2 - pid_lam2*pm_jphi2
             del pid_lam2, pid_lhs2, pm_jphi2
             tau[..., 3] = rn_n1_z
             del rn_n1_z
@@ -3412,15 +3419,15 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     if not _finite_one(f_tool): raise _Failed(NONFINITE)
     tau = [0.0] * 8
     (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(q_0, q_1, q_2)
-    t0 = cos_phi1 + 0.135
-    edge2_x = -0.5*cos_phi2 - t0
-    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-    edge2_z = -sin_phi1 + sin_phi2
-    edge3_x = -0.5*cos_phi3 - t0
-    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-    edge3_z = -sin_phi1 + sin_phi3
+    t0 = 0.135 + cos_phi1
+    edge2_x = -t0 - 0.5*cos_phi2
+    edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+    edge2_z = sin_phi2 - sin_phi1
+    edge3_x = -t0 - 0.5*cos_phi3
+    edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+    edge3_z = sin_phi3 - sin_phi1
     normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
     normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
     normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
     if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
@@ -3429,43 +3436,43 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
     edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
     towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
     towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
-    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
     towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
-    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
     circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
     circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
     circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
     circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
         + (circumcentre_z*circumcentre_z))
     root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + 1.0816))): raise _Failed(UNREACHABLE)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816
+        + circumradius_sq))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
     line_t = root_fk*_sign_one(normal_fk_z)
-    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
     platform_y = circumcentre_y + line_t*normal_fk_y
-    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
     t2 = 2.0*cos_phi1
     t3 = 2.0*sin_phi1
     t4 = (platform_x*platform_x)
     t5 = (platform_y*platform_y)
     t6 = (platform_z*platform_z)
-    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
-        - 0.0735)
+    closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+        - platform_z*t3)
     t7 = (0.18)*cos_phi2
     t8 = 0.15588457268119896*platform_y
     t9 = cos_phi2*platform_x
     t10 = 2.0*sin_phi2
     t11 = 1.7320508075688772*cos_phi2
-    t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
-    closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+    t12 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
+    closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10
     t13 = (0.18)*cos_phi3
     t14 = cos_phi3*platform_x
     t15 = 2.0*sin_phi3
     t16 = 1.7320508075688772*cos_phi3
-    closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+    closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15
     t17 = 0.6235382907247958*cos_phi1
     t18 = 0.6235382907247958*cos_phi2
     t19 = 0.6235382907247958*cos_phi3
@@ -3475,21 +3482,21 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     t23 = 4.0*platform_y
     t24 = sin_phi1*t23
     t25 = sin_phi2*t23
-    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
+    det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t20
+        - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2 - 0.05611844616523162*sin_phi3
+        - cos_phi2*t24 - cos_phi3*t25 - sin_phi1*t18 - sin_phi1*t19 - sin_phi2*t17 - sin_phi2*t19
+        - sin_phi3*t17 - sin_phi3*t18 - 8.0*platform_y*t22 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z
+        + 1.2470765814495917*cos_phi2*platform_z + 1.2470765814495917*cos_phi3*platform_z
+        - 6.928203230275509*cos_phi3*t22 - 6.928203230275509*sin_phi1*t14
+        - 6.928203230275509*sin_phi1*t9 - cos_phi1*sin_phi3*t21 - cos_phi3*sin_phi1*t21
+        + 4.0*cos_phi2*platform_y*sin_phi3 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 8.0*cos_phi1*platform_y*sin_phi3 + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
-        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
-        - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25 + 0.6235382907247958*platform_x*sin_phi2
-        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18 - sin_phi1*t19
-        - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1 - sin_phi2*t17 - sin_phi2*t19
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t17 - sin_phi3*t18 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t20)
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
     t26 = sin_phi3*t23
@@ -3498,10 +3505,10 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
     t30 = 3.4641016151377544*cos_phi2
     t31 = platform_z*t30
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t27
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t30 + 0.3117691453623979*sin_phi3 + t25 - t26 - t28
-        - t31) + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+    newton_step_x = (inv_det_newton*(closure_1*(t25 - t26 - t28 - t31 + 0.3117691453623979*sin_phi2
+        + 0.3117691453623979*sin_phi3 - 0.6235382907247958*platform_z + sin_phi2*t27 + sin_phi3*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi1*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi1*t30)))
     t32 = (0.18)*sin_phi2
     t33 = (0.18)*sin_phi3
     t34 = 2.0*platform_z
@@ -3511,51 +3518,51 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     t38 = -cos_phi3*t34 - sin_phi3*t36
     t39 = 4.0*cos_phi1
     t40 = (0.18)*sin_phi1
-    t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32 + t33
-        - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3 + t38 + t41)
-        + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37 - t41)))
+    t41 = t40 + 4.0*t20 - 0.54*platform_z - platform_z*t39
+    newton_step_y = (inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38 - cos_phi3*t10
+        + 2.0*cos_phi2*sin_phi3) + closure_2*(t38 + t41 + (0.36)*sin_phi3 + cos_phi3*t3
+        + sin_phi3*t39) + closure_3*(t35 + t37 - t41 - 0.36*sin_phi2 - cos_phi2*t3 - sin_phi2*t39)))
     t42 = 0.3117691453623979*platform_x
     t43 = 2.0*platform_y
     t44 = cos_phi3*t43
     t45 = 3.4641016151377544*t14
-    t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t47 = cos_phi1*t23 + (0.54)*platform_y
-    t48 = cos_phi2*t43 + 3.4641016151377544*t9
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
-        + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46 + t47)
-        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t42 - t47 - t48 + 0.02805922308261581)))
+    t46 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+    t47 = (0.54)*platform_y + cos_phi1*t23
+    t48 = 3.4641016151377544*t9 + cos_phi2*t43
+    newton_step_z = (inv_det_newton*(closure_1*(t45 + t46 + t48 - t44 + 0.3117691453623979*cos_phi2
+        + 0.6235382907247958*platform_x + cos_phi3*t30)
+        + closure_2*(t44 + t46 + t47 - t42 - t45 + 0.3117691453623979*cos_phi1 + cos_phi1*t27)
+        + closure_3*(0.02805922308261581 - t42 - t47 - t48 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 + 3.4641016151377544*cos_phi1*cos_phi2)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
-    platform_x_refined = -newton_step_x + platform_x
-    platform_y_refined = -newton_step_y + platform_y
-    platform_z_refined = -newton_step_z + platform_z
-    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    platform_x_refined = platform_x - newton_step_x
+    platform_y_refined = platform_y - newton_step_y
+    platform_z_refined = platform_z - newton_step_z
+    pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
     t49 = 2.0*platform_y_refined
     pm_jp01 = t49
     t50 = 2.0*platform_z_refined
-    pm_jp02 = -t3 + t50
-    t51 = 2.0*platform_x_refined + 0.09
+    pm_jp02 = t50 - t3
+    t51 = 0.09 + 2.0*platform_x_refined
     pm_jp10 = cos_phi2 + t51
-    pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
-    pm_jp12 = -t10 + t50
+    pm_jp11 = -0.15588457268119896 - t11 + 2.0*platform_y_refined
+    pm_jp12 = t50 - t10
     pm_jp20 = cos_phi3 + t51
-    pm_jp21 = t16 + t49 + 0.15588457268119896
-    pm_jp22 = -t15 + t50
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
-    pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
-    pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+    pm_jp21 = 0.15588457268119896 + t16 + t49
+    pm_jp22 = t50 - t15
+    pm_jphi0 = -t40 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
+    pm_jphi1 = (-t32 - cos_phi2*t50 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2)
+    pm_jphi2 = (-t33 - cos_phi3*t50 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3)
     t52 = pm_jp11*pm_jp22
     t53 = pm_jp01*pm_jp12
     t54 = pm_jp02*pm_jp21
     t55 = pm_jp12*pm_jp21
     t56 = pm_jp01*pm_jp22
     t57 = pm_jp02*pm_jp11
-    pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53 - pm_jp20*t57
+    pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56 - pm_jp20*t57
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
     t58 = pm_inv_det_jp*pm_jphi0
@@ -3564,63 +3571,61 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     t61 = dq_1*t60
     t62 = pm_inv_det_jp*pm_jphi2
     t63 = dq_2*t62
-    pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        - t52*t59 - t53*t63 - t54*t61)
+    pm_dp0 = (-t52*t59 - t53*t63 - t54*t61 + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
     t64 = pm_jp10*pm_jp22
     t65 = pm_jp02*pm_jp20
     t66 = pm_jp00*pm_jp12
     t67 = pm_jp12*pm_jp20
     t68 = pm_jp00*pm_jp22
     t69 = pm_jp02*pm_jp10
-    pm_dp1 = t59*t64 - t59*t67 + t61*t65 - t61*t68 + t63*t66 - t63*t69
+    pm_dp1 = t59*t64 + t61*t65 + t63*t66 - t59*t67 - t61*t68 - t63*t69
     t70 = pm_jp10*pm_jp21
     t71 = pm_jp01*pm_jp20
     t72 = pm_jp00*pm_jp11
-    pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-        - t59*t70 - t61*t71 - t63*t72)
+    pm_dp2 = (-t59*t70 - t61*t71 - t63*t72 + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
     t73 = (dq_0*dq_0)
     t74 = (pm_dp0*pm_dp0)
     t75 = (pm_dp1*pm_dp1)
     t76 = (pm_dp2*pm_dp2)
     t77 = 2.0*t74 + 2.0*t75 + 2.0*t76
-    pm_vp0 = (-0.18*cos_phi1*t73 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
-        + platform_x_refined*t2*t73 + platform_z_refined*t3*t73 + t77)
+    pm_vp0 = (t77 - 0.18*cos_phi1*t73 + platform_x_refined*t2*t73 + platform_z_refined*t3*t73
+        - dq_0*pm_dp2*t39 + 4.0*dq_0*pm_dp0*sin_phi1)
     t78 = (dq_1*dq_1)
     t79 = 4.0*pm_dp2
     t80 = 3.4641016151377544*pm_dp1
-    pm_vp1 = (-cos_phi2*dq_1*t79 - cos_phi2*platform_x_refined*t78 - dq_1*pm_dp0*t10
-        + dq_1*sin_phi2*t80 + platform_y_refined*t11*t78 + sin_phi2*t50*t78 - t7*t78 + t77)
+    pm_vp1 = (t77 - t7*t78 + dq_1*sin_phi2*t80 + platform_y_refined*t11*t78 + sin_phi2*t50*t78
+        - cos_phi2*dq_1*t79 - cos_phi2*platform_x_refined*t78 - dq_1*pm_dp0*t10)
     t81 = (dq_2*dq_2)
-    pm_vp2 = (-cos_phi3*dq_2*t79 - cos_phi3*platform_x_refined*t81 - dq_2*pm_dp0*t15
-        - dq_2*sin_phi3*t80 - platform_y_refined*t16*t81 + 2.0*platform_z_refined*sin_phi3*t81
-        - t13*t81 + 2.0*t74 + 2.0*t75 + 2.0*t76)
+    pm_vp2 = (2.0*t74 + 2.0*t75 + 2.0*t76 - t13*t81 - cos_phi3*dq_2*t79
+        - cos_phi3*platform_x_refined*t81 - dq_2*pm_dp0*t15 - dq_2*sin_phi3*t80
+        - platform_y_refined*t16*t81 + 2.0*platform_z_refined*sin_phi3*t81)
     t82 = pm_inv_det_jp*pm_vp2
     t83 = pm_inv_det_jp*pm_vp1
     t84 = pm_inv_det_jp*pm_vp0
     t85 = ddq_0*t58
     t86 = ddq_1*t60
     t87 = ddq_2*t62
-    pm_ddp0 = (ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+    pm_ddp0 = (-t52*t84 - t52*t85 - t53*t82 - t53*t87 - t54*t83 - t54*t86
+        + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
+        + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 + ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t84
-        - t52*t85 - t53*t82 - t53*t87 - t54*t83 - t54*t86)
+        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
     t88 = pm_jp00*t82
     t89 = pm_jp20*t83
     t90 = pm_jp10*t84
-    pm_ddp1 = (-pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 + pm_jp02*t89 - pm_jp12*pm_jp20*t84
-        + pm_jp12*t88 + pm_jp22*t90 + t64*t85 + t65*t86 + t66*t87 - t67*t85 - t68*t86 - t69*t87)
-    pm_ddp2 = (ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    pm_ddp1 = (pm_jp02*t89 + pm_jp12*t88 + pm_jp22*t90 + t64*t85 + t65*t86 + t66*t87 - t67*t85
+        - t68*t86 - t69*t87 - pm_jp00*pm_jp22*t83 - pm_jp02*pm_jp10*t82 - pm_jp12*pm_jp20*t84)
+    pm_ddp2 = (-pm_jp01*t89 - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87
+        + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 + ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t89
-        - pm_jp11*t88 - pm_jp21*t90 - t70*t85 - t71*t86 - t72*t87)
+        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
     (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4, cos_rn_theta5, sin_rn_theta1,
         sin_rn_theta2, sin_rn_theta3, sin_rn_theta4, sin_rn_theta5,) = _cos_sin_one(q_3, q_4, q_5,
         q_6, q_7)
-    rn_dv0_z = pm_ddp2 + 9.81
+    rn_dv0_z = 9.81 + pm_ddp2
     rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
     rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1
     rn_F1_x = 2.0*rn_dv1_x
@@ -3638,30 +3643,30 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     t93 = (dq_4*dq_4)
     t94 = (rn_w2_y*rn_w2_y)
     rn_dvc2_x = rn_dv2_x - 0.155*t93 - 0.155*t94
-    rn_dvc2_y = (0.155)*ddq_4 + rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-    rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+    rn_dvc2_y = rn_dv2_y + (0.155)*ddq_4 + (0.155)*rn_w2_x*rn_w2_y
+    rn_dvc2_z = -rn_dv1_y - 0.155*rn_dw2_y + (0.155)*dq_4*rn_w2_x
     rn_F2_x = (1.6)*rn_dvc2_x
     rn_F2_y = (1.6)*rn_dvc2_y
     rn_F2_z = (1.6)*rn_dvc2_z
     rn_N2_x = (0.001)*rn_dw2_x
     t95 = (0.0125)*rn_w2_x
-    rn_N2_y = -dq_4*t95 + (0.0135)*rn_dw2_y
+    rn_N2_y = (0.0135)*rn_dw2_y - dq_4*t95
     rn_N2_z = (0.0135)*ddq_4 + rn_w2_y*t95
     t96 = (0.31)*sin_rn_theta3
     t97 = rn_w2_y*sin_rn_theta3
     t98 = (0.31)*cos_rn_theta3
-    rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddq_4*t96 + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t97
-        - t93*t98 - t94*t98)
+    rn_dv3_x = (cos_rn_theta3*rn_dv2_x + ddq_4*t96 + rn_dv2_y*sin_rn_theta3 - t93*t98 - t94*t98
+        + (0.31)*rn_w2_x*t97)
     t99 = cos_rn_theta3*rn_w2_x
-    rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddq_4*t98 - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t99
-        + t93*t96 + t94*t96)
-    rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+    rn_dv3_y = (cos_rn_theta3*rn_dv2_y + ddq_4*t98 + t93*t96 + t94*t96 - rn_dv2_x*sin_rn_theta3
+        + (0.31)*rn_w2_y*t99)
+    rn_dv3_z = -rn_dv1_y - 0.31*rn_dw2_y + (0.31)*dq_4*rn_w2_x
     rn_w3_x = t97 + t99
     t100 = cos_rn_theta3*rn_w2_y
     t101 = rn_w2_x*sin_rn_theta3
     rn_w3_y = t100 - t101
     rn_w3_z = dq_4 + dq_5
-    rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t100 - dq_5*t101 + rn_dw2_y*sin_rn_theta3
+    rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t100 + rn_dw2_y*sin_rn_theta3 - dq_5*t101
     rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t97 - dq_5*t99 - rn_dw2_x*sin_rn_theta3
     rn_dw3_z = ddq_4 + ddq_5
     t102 = (0.185)*rn_w3_y
@@ -3681,20 +3686,20 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     t107 = cos_rn_theta4*rn_w3_x
     t108 = (0.37)*rn_w3_y
     t109 = rn_w3_z*sin_rn_theta4
-    rn_dv4_x = (cos_rn_theta4*rn_dv3_x + (0.37)*cos_rn_theta4*rn_dw3_z + rn_dv3_z*sin_rn_theta4
-        - 0.37*t106 - t107*t108 - t108*t109)
+    rn_dv4_x = (-0.37*t106 + cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - t107*t108 - t108*t109
+        + (0.37)*cos_rn_theta4*rn_dw3_z)
     t110 = cos_rn_theta4*rn_dw3_x
     t111 = rn_dw3_z*sin_rn_theta4
     t112 = cos_rn_theta4*rn_w3_z
-    rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
-        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t108*t112 - 0.37*t110 - 0.37*t111)
+    rn_dv4_y = (-0.37*t110 - 0.37*t111 + cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4 - t108*t112
+        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4)
     rn_dv4_z = -rn_dv3_y - 0.37*t103 - 0.37*t104
     rn_w4_x = t107 + t109
     t113 = rn_w3_x*sin_rn_theta4
     rn_w4_y = t112 - t113
     rn_w4_z = dq_6 - rn_w3_y
-    rn_dw4_x = dq_6*t112 - dq_6*t113 + t110 + t111
-    rn_dw4_y = cos_rn_theta4*rn_dw3_z - dq_6*t107 - dq_6*t109 - t106
+    rn_dw4_x = t110 + t111 + dq_6*t112 - dq_6*t113
+    rn_dw4_y = -t106 + cos_rn_theta4*rn_dw3_z - dq_6*t107 - dq_6*t109
     rn_dw4_z = ddq_6 - rn_dw3_y
     t114 = (0.02)*rn_w4_z
     rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t114
@@ -3716,7 +3721,7 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     t119 = rn_w4_x*sin_rn_theta5
     rn_w5_y = t118 - t119
     rn_w5_z = dq_7 - rn_w4_y
-    rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t118 - dq_7*t119 + rn_dw4_z*sin_rn_theta5
+    rn_dw5_x = cos_rn_theta5*rn_dw4_x + dq_7*t118 + rn_dw4_z*sin_rn_theta5 - dq_7*t119
     rn_dw5_y = cos_rn_theta5*rn_dw4_z - dq_7*t116 - dq_7*t117 - rn_dw4_x*sin_rn_theta5
     rn_dw5_z = ddq_7 - rn_dw4_y
     rn_dvc5_x = rn_dv5_x - 0.07*(rn_w5_y*rn_w5_y) - 0.07*(rn_w5_z*rn_w5_z)
@@ -3729,18 +3734,18 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     t120 = (0.0009)*rn_w5_x
     rn_N5_y = (0.0011)*rn_dw5_y - rn_w5_z*t120
     rn_N5_z = (0.0011)*rn_dw5_z + rn_w5_y*t120
-    rn_f5_x = -f_tool_0 + rn_F5_x
-    rn_f5_y = -f_tool_1 + rn_F5_y
-    rn_f5_z = -f_tool_2 + rn_F5_z
-    rn_n5_x = -f_tool_3 + rn_N5_x
-    rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
-    rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
-    rn_f4_x = cos_rn_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_rn_theta5
+    rn_f5_x = rn_F5_x - f_tool_0
+    rn_f5_y = rn_F5_y - f_tool_1
+    rn_f5_z = rn_F5_z - f_tool_2
+    rn_n5_x = rn_N5_x - f_tool_3
+    rn_n5_y = rn_N5_y - f_tool_4 - 0.07*rn_F5_z + (0.14)*f_tool_2
+    rn_n5_z = rn_N5_z - f_tool_5 - 0.14*f_tool_1 + (0.07)*rn_F5_y
+    rn_f4_x = rn_F4_x + cos_rn_theta5*rn_f5_x - rn_f5_y*sin_rn_theta5
     rn_f4_y = rn_F4_y - rn_f5_z
-    rn_f4_z = cos_rn_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_rn_theta5
-    rn_n4_x = cos_rn_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
-    rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
-    rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_rn_theta5
+    rn_f4_z = rn_F4_z + cos_rn_theta5*rn_f5_y + rn_f5_x*sin_rn_theta5
+    rn_n4_x = rn_N4_x - 0.02*rn_F4_y + cos_rn_theta5*rn_n5_x - rn_n5_y*sin_rn_theta5
+    rn_n4_y = rn_N4_y - rn_n5_z + (0.02)*rn_F4_x
+    rn_n4_z = rn_N4_z + cos_rn_theta5*rn_n5_y + rn_n5_x*sin_rn_theta5
     t121 = cos_rn_theta4*rn_f4_x
     t122 = rn_f4_y*sin_rn_theta4
     rn_f3_x = rn_F3_x + t121 - t122
@@ -3748,29 +3753,29 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     t123 = cos_rn_theta4*rn_f4_y
     t124 = rn_f4_x*sin_rn_theta4
     rn_f3_z = rn_F3_z + t123 + t124
-    rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t123
-        - 0.37*t124)
+    rn_n3_x = (rn_N3_x - 0.37*t123 - 0.37*t124 - 0.185*rn_F3_z + cos_rn_theta4*rn_n4_x
+        - rn_n4_y*sin_rn_theta4)
     rn_n3_y = rn_N3_y - rn_n4_z
-    rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
-        + (0.37)*t121 - 0.37*t122)
-    rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+    rn_n3_z = (rn_N3_z - 0.37*t122 + (0.37)*t121 + (0.185)*rn_F3_x + cos_rn_theta4*rn_n4_y
+        + rn_n4_x*sin_rn_theta4)
+    rn_f2_x = rn_F2_x + cos_rn_theta3*rn_f3_x - rn_f3_y*sin_rn_theta3
     t125 = cos_rn_theta3*rn_f3_y
     t126 = rn_f3_x*sin_rn_theta3
     rn_f2_y = rn_F2_y + t125 + t126
     rn_f2_z = rn_F2_z + rn_f3_z
-    rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
-    rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
-    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t125 + (0.31)*t126
-    rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+    rn_n2_x = rn_N2_x + cos_rn_theta3*rn_n3_x - rn_n3_y*sin_rn_theta3
+    rn_n2_y = rn_N2_y - 0.31*rn_f3_z - 0.155*rn_F2_z + cos_rn_theta3*rn_n3_y + rn_n3_x*sin_rn_theta3
+    rn_n2_z = rn_N2_z + rn_n3_z + (0.31)*t125 + (0.31)*t126 + (0.155)*rn_F2_y
+    rn_f1_x = rn_F1_x + cos_rn_theta2*rn_f2_x - rn_f2_y*sin_rn_theta2
     rn_f1_y = rn_F1_y - rn_f2_z
-    rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
-    rn_n1_z = cos_rn_theta2*rn_n2_y + rn_N1_z + rn_n2_x*sin_rn_theta2
-    pid_lhs0 = (6.3765)*cos_phi1 + (0.5166666666666667)*ddq_0
-    pid_lhs1 = (6.3765)*cos_phi2 + (0.5166666666666667)*ddq_1
-    pid_lhs2 = (6.3765)*cos_phi3 + (0.5166666666666667)*ddq_2
+    rn_f1_z = rn_F1_z + cos_rn_theta2*rn_f2_y + rn_f2_x*sin_rn_theta2
+    rn_n1_z = rn_N1_z + cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
+    pid_lhs0 = (0.5166666666666667)*ddq_0 + (6.3765)*cos_phi1
+    pid_lhs1 = (0.5166666666666667)*ddq_1 + (6.3765)*cos_phi2
+    pid_lhs2 = (0.5166666666666667)*ddq_2 + (6.3765)*cos_phi3
     pid_lhs3 = (3.75)*pm_ddp0
     pid_lhs4 = (3.75)*pm_ddp1
-    pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+    pid_lhs5 = 36.7875 + (3.75)*pm_ddp2
     t127 = pid_lhs3*pm_inv_det_jp
     t128 = pid_lhs4*pm_inv_det_jp
     t129 = pm_jp22*t128
@@ -3783,28 +3788,28 @@ def _inverse_dynamics_one(q, dq, ddq, f_tool):
     t136 = pm_inv_det_jp*sin_rn_theta1
     t137 = rn_f1_x*t136
     t138 = rn_f1_y*t136
-    pid_lam0 = (cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
-        + cos_rn_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+    pid_lam0 = (-pm_jp10*t129 - t127*t55 - t130*t131 - t131*t132 - t134*t64 - t135*t55 - t137*t64
+        - t138*t52 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
         + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+        + cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+        + cos_rn_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
         + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1
-        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_jp10*t129 - t127*t55 - t130*t131
-        - t131*t132 - t134*t64 - t135*t55 - t137*t64 - t138*t52)
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1)
     t139 = pm_jp00*pm_jp21
-    pid_lam1 = (pm_jp00*t129 - pm_jp02*pm_jp20*t128 + t127*t54 - t127*t56 - t130*t139 + t130*t71
-        - t132*t139 + t132*t71 - t134*t65 + t134*t68 + t135*t54 - t135*t56 - t137*t65 + t137*t68
-        - t138*t54 + t138*t56)
+    pid_lam1 = (pm_jp00*t129 + t127*t54 + t130*t71 + t132*t71 + t134*t68 + t135*t54 + t137*t68
+        + t138*t56 - t127*t56 - t130*t139 - t132*t139 - t134*t65 - t135*t56 - t137*t65 - t138*t54
+        - pm_jp02*pm_jp20*t128)
     t140 = pm_jp01*pm_jp10
-    pid_lam2 = (cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
-        + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+    pid_lam2 = (-t127*t57 - t128*t66 - t130*t140 - t132*t140 - t134*t66 - t135*t57 - t137*t66
+        - t138*t53 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
         + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+        + cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+        + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
         + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - t127*t57 - t128*t66 - t130*t140
-        - t132*t140 - t134*t66 - t135*t57 - t137*t66 - t138*t53)
-    tau[0] = -pid_lam0*pm_jphi0 + pid_lhs0
-    tau[1] = -pid_lam1*pm_jphi1 + pid_lhs1
-    tau[2] = -pid_lam2*pm_jphi2 + pid_lhs2
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1)
+    tau[0] = pid_lhs0 - pid_lam0*pm_jphi0
+    tau[1] = pid_lhs1 - pid_lam1*pm_jphi1
+    tau[2] = pid_lhs2 - pid_lam2*pm_jphi2
     tau[3] = rn_n1_z
     tau[4] = rn_n2_z
     tau[5] = rn_n3_z
@@ -3860,35 +3865,35 @@ def serial_mass_matrix(theta):
             t0 = (0.042)*cos_cr_theta5
             cr_hc4_x = t0
             t1 = (0.042)*sin_cr_theta5
-            cr_hc4_z = t1 + 0.016
+            cr_hc4_z = 0.016 + t1
             t2 = (cos_cr_theta5*cos_cr_theta5)
             t3 = (sin_cr_theta5*sin_cr_theta5)
-            cr_Jc4_00 = (0.0002)*t2 + (0.00404)*t3 + 0.00122
+            cr_Jc4_00 = 0.00122 + (0.0002)*t2 + (0.00404)*t3
             cr_Jc4_02 = -0.00384*cos_cr_theta5*sin_cr_theta5
             del cos_cr_theta5, sin_cr_theta5
-            cr_Jc4_22 = (0.00404)*t2 + (0.0002)*t3 + 0.0006
+            cr_Jc4_22 = 0.0006 + (0.0002)*t3 + (0.00404)*t2
             del t2, t3
             t4 = cos_cr_theta4*cr_hc4_x
             cr_hc3_x = t4
-            cr_hc3_y = -cr_hc4_z - 0.777
+            cr_hc3_y = -0.777 - cr_hc4_z
             t5 = cr_hc4_x*sin_cr_theta4
             cr_hc3_z = t5
             t6 = (sin_cr_theta4*sin_cr_theta4)
             t7 = (cos_cr_theta4*cos_cr_theta4)
-            t8 = (0.74)*cr_hc4_z + 0.256075
+            t8 = 0.256075 + (0.74)*cr_hc4_z
             del cr_hc4_z
-            cr_Jc3_00 = cr_Jc4_00*t7 + (0.00526)*t6 + t8
+            cr_Jc3_00 = t8 + (0.00526)*t6 + cr_Jc4_00*t7
             t9 = cos_cr_theta4*cr_Jc4_02
-            cr_Jc3_01 = (0.37)*cos_cr_theta4*cr_hc4_x - t9
+            cr_Jc3_01 = -t9 + (0.37)*cos_cr_theta4*cr_hc4_x
             t10 = cos_cr_theta4*sin_cr_theta4
-            cr_Jc3_02 = cr_Jc4_00*t10 - 0.00526*t10
+            cr_Jc3_02 = -0.00526*t10 + cr_Jc4_00*t10
             del t10
-            cr_Jc3_11 = cr_Jc4_22 + 0.0009
+            cr_Jc3_11 = 0.0009 + cr_Jc4_22
             t11 = cr_Jc4_02*sin_cr_theta4
             del cr_Jc4_02
-            cr_Jc3_12 = (0.37)*cr_hc4_x*sin_cr_theta4 - t11
+            cr_Jc3_12 = -t11 + (0.37)*cr_hc4_x*sin_cr_theta4
             del cr_hc4_x
-            cr_Jc3_22 = cr_Jc4_00*t6 + (0.00526)*t7 + t8
+            cr_Jc3_22 = t8 + (0.00526)*t7 + cr_Jc4_00*t6
             del cr_Jc4_00, t6, t7, t8
             t12 = cos_cr_theta3*cr_hc3_x
             t13 = cr_hc3_y*sin_cr_theta3
@@ -3901,16 +3906,16 @@ def serial_mass_matrix(theta):
             t19 = (sin_cr_theta3*sin_cr_theta3)
             t20 = cos_cr_theta3*sin_cr_theta3
             t21 = 2.0*cr_Jc3_01*t20
-            cr_Jc2_00 = cr_Jc3_00*t18 + cr_Jc3_11*t19 - t21 + 0.001
-            cr_Jc2_01 = (cos_cr_theta3*cr_Jc3_00*sin_cr_theta3 + cr_Jc3_01*t18 - cr_Jc3_01*t19
-                - cr_Jc3_11*t20 - 0.31*t15 - 0.31*t16)
+            cr_Jc2_00 = 0.001 - t21 + cr_Jc3_00*t18 + cr_Jc3_11*t19
+            cr_Jc2_01 = (-0.31*t15 - 0.31*t16 + cr_Jc3_01*t18 - cr_Jc3_01*t19 - cr_Jc3_11*t20
+                + cos_cr_theta3*cr_Jc3_00*sin_cr_theta3)
             del cr_Jc3_01, t15, t16, t20
             t22 = cr_Jc3_12*sin_cr_theta3
-            cr_Jc2_02 = cos_cr_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t22
+            cr_Jc2_02 = -t22 - 0.31*cr_hc3_z + cos_cr_theta3*cr_Jc3_02
             del cr_hc3_z
-            t23 = (0.62)*t12 - 0.62*t13 + 0.32102
+            t23 = 0.32102 - 0.62*t13 + (0.62)*t12
             del t12, t13
-            cr_Jc2_11 = cr_Jc3_00*t19 + cr_Jc3_11*t18 + t21 + t23
+            cr_Jc2_11 = t21 + t23 + cr_Jc3_00*t19 + cr_Jc3_11*t18
             del cr_Jc3_00, cr_Jc3_11, t18, t19, t21
             t24 = cos_cr_theta3*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta3
             del cr_Jc3_12
@@ -3924,13 +3929,13 @@ def serial_mass_matrix(theta):
             del cr_Jc2_01, t29
             t32 = cos_cr_theta2*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta2
             del cr_Jc2_02, cr_Jc2_12
-            cr_Jc1_22 = cr_Jc2_00*t28 + cr_Jc2_11*t27 + t30 + 0.0036
+            cr_Jc1_22 = 0.0036 + t30 + cr_Jc2_00*t28 + cr_Jc2_11*t27
             del cr_Jc2_00, cr_Jc2_11, t27, t28, t30
             cr_n1_2_z = t32
             del t32
             cr_f2_3_y = t14
             del t14
-            cr_n2_3_x = cos_cr_theta3*cr_Jc3_02 - t22
+            cr_n2_3_x = -t22 + cos_cr_theta3*cr_Jc3_02
             del cr_Jc3_02, t22
             cr_n2_3_y = t24
             del t24
@@ -3942,16 +3947,16 @@ def serial_mass_matrix(theta):
             del t5
             cr_f3_4_z = t4
             del t4
-            cr_n3_4_x = -0.37*cr_f3_4_z + t9
+            cr_n3_4_x = t9 - 0.37*cr_f3_4_z
             del t9
-            cr_n3_4_z = (0.37)*cr_f3_4_x + t11
+            cr_n3_4_z = t11 + (0.37)*cr_f3_4_x
             del t11
             cr_f2_4_y = cr_f3_4_x*sin_cr_theta3
             del cr_f3_4_x
             cr_n2_4_x = cos_cr_theta3*cr_n3_4_x + cr_Jc4_22*sin_cr_theta3
-            cr_n2_4_y = -cos_cr_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_cr_theta3
+            cr_n2_4_y = -0.31*cr_f3_4_z + cr_n3_4_x*sin_cr_theta3 - cos_cr_theta3*cr_Jc4_22
             del cr_f3_4_z, cr_n3_4_x
-            cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+            cr_n2_4_z = cr_n3_4_z + (0.31)*cr_f2_4_y
             del cr_f2_4_y
             cr_n1_4_z = cos_cr_theta2*cr_n2_4_y + cr_n2_4_x*sin_cr_theta2
             del cr_n2_4_x, cr_n2_4_y
@@ -3966,13 +3971,13 @@ def serial_mass_matrix(theta):
             del sin_cr_theta4
             cr_n3_5_z = -0.00404*cos_cr_theta4 + (0.37)*cr_f3_5_x
             del cos_cr_theta4
-            cr_f2_5_y = -cos_cr_theta3*cr_f4_5_z + cr_f3_5_x*sin_cr_theta3
+            cr_f2_5_y = cr_f3_5_x*sin_cr_theta3 - cos_cr_theta3*cr_f4_5_z
             del cr_f3_5_x, cr_f4_5_z
             cr_n2_5_x = cos_cr_theta3*cr_n3_5_x
             del cos_cr_theta3
             cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_cr_theta3
             del cr_f3_5_z, cr_n3_5_x, sin_cr_theta3
-            cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+            cr_n2_5_z = cr_n3_5_z + (0.31)*cr_f2_5_y
             del cr_f2_5_y
             cr_n1_5_z = cos_cr_theta2*cr_n2_5_y + cr_n2_5_x*sin_cr_theta2
             del cos_cr_theta2, cr_n2_5_x, cr_n2_5_y, sin_cr_theta2
@@ -4036,29 +4041,29 @@ def _serial_mass_matrix_one(theta):
     t0 = (0.042)*cos_cr_theta5
     cr_hc4_x = t0
     t1 = (0.042)*sin_cr_theta5
-    cr_hc4_z = t1 + 0.016
+    cr_hc4_z = 0.016 + t1
     t2 = (cos_cr_theta5*cos_cr_theta5)
     t3 = (sin_cr_theta5*sin_cr_theta5)
-    cr_Jc4_00 = (0.0002)*t2 + (0.00404)*t3 + 0.00122
+    cr_Jc4_00 = 0.00122 + (0.0002)*t2 + (0.00404)*t3
     cr_Jc4_02 = -0.00384*cos_cr_theta5*sin_cr_theta5
-    cr_Jc4_22 = (0.00404)*t2 + (0.0002)*t3 + 0.0006
+    cr_Jc4_22 = 0.0006 + (0.0002)*t3 + (0.00404)*t2
     t4 = cos_cr_theta4*cr_hc4_x
     cr_hc3_x = t4
-    cr_hc3_y = -cr_hc4_z - 0.777
+    cr_hc3_y = -0.777 - cr_hc4_z
     t5 = cr_hc4_x*sin_cr_theta4
     cr_hc3_z = t5
     t6 = (sin_cr_theta4*sin_cr_theta4)
     t7 = (cos_cr_theta4*cos_cr_theta4)
-    t8 = (0.74)*cr_hc4_z + 0.256075
-    cr_Jc3_00 = cr_Jc4_00*t7 + (0.00526)*t6 + t8
+    t8 = 0.256075 + (0.74)*cr_hc4_z
+    cr_Jc3_00 = t8 + (0.00526)*t6 + cr_Jc4_00*t7
     t9 = cos_cr_theta4*cr_Jc4_02
-    cr_Jc3_01 = (0.37)*cos_cr_theta4*cr_hc4_x - t9
+    cr_Jc3_01 = -t9 + (0.37)*cos_cr_theta4*cr_hc4_x
     t10 = cos_cr_theta4*sin_cr_theta4
-    cr_Jc3_02 = cr_Jc4_00*t10 - 0.00526*t10
-    cr_Jc3_11 = cr_Jc4_22 + 0.0009
+    cr_Jc3_02 = -0.00526*t10 + cr_Jc4_00*t10
+    cr_Jc3_11 = 0.0009 + cr_Jc4_22
     t11 = cr_Jc4_02*sin_cr_theta4
-    cr_Jc3_12 = (0.37)*cr_hc4_x*sin_cr_theta4 - t11
-    cr_Jc3_22 = cr_Jc4_00*t6 + (0.00526)*t7 + t8
+    cr_Jc3_12 = -t11 + (0.37)*cr_hc4_x*sin_cr_theta4
+    cr_Jc3_22 = t8 + (0.00526)*t7 + cr_Jc4_00*t6
     t12 = cos_cr_theta3*cr_hc3_x
     t13 = cr_hc3_y*sin_cr_theta3
     t14 = t12 - t13
@@ -4068,13 +4073,13 @@ def _serial_mass_matrix_one(theta):
     t19 = (sin_cr_theta3*sin_cr_theta3)
     t20 = cos_cr_theta3*sin_cr_theta3
     t21 = 2.0*cr_Jc3_01*t20
-    cr_Jc2_00 = cr_Jc3_00*t18 + cr_Jc3_11*t19 - t21 + 0.001
-    cr_Jc2_01 = (cos_cr_theta3*cr_Jc3_00*sin_cr_theta3 + cr_Jc3_01*t18 - cr_Jc3_01*t19
-        - cr_Jc3_11*t20 - 0.31*t15 - 0.31*t16)
+    cr_Jc2_00 = 0.001 - t21 + cr_Jc3_00*t18 + cr_Jc3_11*t19
+    cr_Jc2_01 = (-0.31*t15 - 0.31*t16 + cr_Jc3_01*t18 - cr_Jc3_01*t19 - cr_Jc3_11*t20
+        + cos_cr_theta3*cr_Jc3_00*sin_cr_theta3)
     t22 = cr_Jc3_12*sin_cr_theta3
-    cr_Jc2_02 = cos_cr_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t22
-    t23 = (0.62)*t12 - 0.62*t13 + 0.32102
-    cr_Jc2_11 = cr_Jc3_00*t19 + cr_Jc3_11*t18 + t21 + t23
+    cr_Jc2_02 = -t22 - 0.31*cr_hc3_z + cos_cr_theta3*cr_Jc3_02
+    t23 = 0.32102 - 0.62*t13 + (0.62)*t12
+    cr_Jc2_11 = t21 + t23 + cr_Jc3_00*t19 + cr_Jc3_11*t18
     t24 = cos_cr_theta3*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta3
     cr_Jc2_12 = t24
     cr_Jc2_22 = cr_Jc3_22 + t23
@@ -4083,21 +4088,21 @@ def _serial_mass_matrix_one(theta):
     t29 = cos_cr_theta2*sin_cr_theta2
     t30 = 2.0*cr_Jc2_01*t29
     t32 = cos_cr_theta2*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta2
-    cr_Jc1_22 = cr_Jc2_00*t28 + cr_Jc2_11*t27 + t30 + 0.0036
+    cr_Jc1_22 = 0.0036 + t30 + cr_Jc2_00*t28 + cr_Jc2_11*t27
     cr_n1_2_z = t32
     cr_f2_3_y = t14
-    cr_n2_3_x = cos_cr_theta3*cr_Jc3_02 - t22
+    cr_n2_3_x = -t22 + cos_cr_theta3*cr_Jc3_02
     cr_n2_3_y = t24
     cr_n2_3_z = cr_Jc3_22 + (0.31)*cr_f2_3_y
     cr_n1_3_z = cos_cr_theta2*cr_n2_3_y + cr_n2_3_x*sin_cr_theta2
     cr_f3_4_x = -t5
     cr_f3_4_z = t4
-    cr_n3_4_x = -0.37*cr_f3_4_z + t9
-    cr_n3_4_z = (0.37)*cr_f3_4_x + t11
+    cr_n3_4_x = t9 - 0.37*cr_f3_4_z
+    cr_n3_4_z = t11 + (0.37)*cr_f3_4_x
     cr_f2_4_y = cr_f3_4_x*sin_cr_theta3
     cr_n2_4_x = cos_cr_theta3*cr_n3_4_x + cr_Jc4_22*sin_cr_theta3
-    cr_n2_4_y = -cos_cr_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_cr_theta3
-    cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+    cr_n2_4_y = -0.31*cr_f3_4_z + cr_n3_4_x*sin_cr_theta3 - cos_cr_theta3*cr_Jc4_22
+    cr_n2_4_z = cr_n3_4_z + (0.31)*cr_f2_4_y
     cr_n1_4_z = cos_cr_theta2*cr_n2_4_y + cr_n2_4_x*sin_cr_theta2
     cr_f4_5_x = -t1
     cr_f4_5_z = t0
@@ -4105,10 +4110,10 @@ def _serial_mass_matrix_one(theta):
     cr_f3_5_z = cr_f4_5_x*sin_cr_theta4
     cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_cr_theta4
     cr_n3_5_z = -0.00404*cos_cr_theta4 + (0.37)*cr_f3_5_x
-    cr_f2_5_y = -cos_cr_theta3*cr_f4_5_z + cr_f3_5_x*sin_cr_theta3
+    cr_f2_5_y = cr_f3_5_x*sin_cr_theta3 - cos_cr_theta3*cr_f4_5_z
     cr_n2_5_x = cos_cr_theta3*cr_n3_5_x
     cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_cr_theta3
-    cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+    cr_n2_5_z = cr_n3_5_z + (0.31)*cr_f2_5_y
     cr_n1_5_z = cos_cr_theta2*cr_n2_5_y + cr_n2_5_x*sin_cr_theta2
     M[0] = cr_Jc1_22
     M[1] = cr_n1_2_z
@@ -4207,14 +4212,14 @@ def serial_gravity(theta):
             del rn_dv4_y
             rn_n5_y = -0.07*rn_F5_z
             rn_n5_z = (0.07)*rn_F5_y
-            rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+            rn_f4_x = rn_F4_x + cos_rn_theta5*rn_F5_x - rn_F5_y*sin_rn_theta5
             rn_f4_y = rn_F4_y - rn_F5_z
             del rn_F5_z
-            rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+            rn_f4_z = rn_F4_z + cos_rn_theta5*rn_F5_y + rn_F5_x*sin_rn_theta5
             del rn_F4_z, rn_F5_x, rn_F5_y
             rn_n4_x = -0.02*rn_F4_y - rn_n5_y*sin_rn_theta5
             del rn_F4_y, sin_rn_theta5
-            rn_n4_y = (0.02)*rn_F4_x - rn_n5_z
+            rn_n4_y = -rn_n5_z + (0.02)*rn_F4_x
             del rn_F4_x
             rn_n4_z = cos_rn_theta5*rn_n5_y
             del cos_rn_theta5, rn_n5_y
@@ -4228,10 +4233,10 @@ def serial_gravity(theta):
             t3 = rn_f4_x*sin_rn_theta4
             del rn_f4_x
             rn_f3_z = t2 + t3
-            rn_n3_x = cos_rn_theta4*rn_n4_x - rn_n4_y*sin_rn_theta4 - 0.37*t2 - 0.37*t3
+            rn_n3_x = -0.37*t2 - 0.37*t3 + cos_rn_theta4*rn_n4_x - rn_n4_y*sin_rn_theta4
             del t2, t3
-            rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_n4_x*sin_rn_theta4 + (0.37)*t0
-                - 0.37*t1)
+            rn_n3_z = (-0.37*t1 + (0.37)*t0 + (0.185)*rn_F3_x + cos_rn_theta4*rn_n4_y
+                + rn_n4_x*sin_rn_theta4)
             del cos_rn_theta4, rn_F3_x, rn_n4_x, rn_n4_y, sin_rn_theta4, t0
             del t1
             t4 = cos_rn_theta3*rn_f3_y
@@ -4239,9 +4244,9 @@ def serial_gravity(theta):
             t5 = rn_f3_x*sin_rn_theta3
             del rn_f3_x
             rn_n2_x = cos_rn_theta3*rn_n3_x + rn_n4_z*sin_rn_theta3
-            rn_n2_y = -cos_rn_theta3*rn_n4_z - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
+            rn_n2_y = -0.31*rn_f3_z + rn_n3_x*sin_rn_theta3 - cos_rn_theta3*rn_n4_z
             del cos_rn_theta3, rn_f3_z, rn_n3_x, sin_rn_theta3
-            rn_n2_z = (0.155)*rn_F2_y + rn_n3_z + (0.31)*t4 + (0.31)*t5
+            rn_n2_z = rn_n3_z + (0.31)*t4 + (0.31)*t5 + (0.155)*rn_F2_y
             del rn_F2_y, t4, t5
             rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
             del cos_rn_theta2, rn_n2_x, rn_n2_y, sin_rn_theta2
@@ -4293,11 +4298,11 @@ def _serial_gravity_one(theta):
     rn_F5_z = -0.6*rn_dv4_y
     rn_n5_y = -0.07*rn_F5_z
     rn_n5_z = (0.07)*rn_F5_y
-    rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+    rn_f4_x = rn_F4_x + cos_rn_theta5*rn_F5_x - rn_F5_y*sin_rn_theta5
     rn_f4_y = rn_F4_y - rn_F5_z
-    rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+    rn_f4_z = rn_F4_z + cos_rn_theta5*rn_F5_y + rn_F5_x*sin_rn_theta5
     rn_n4_x = -0.02*rn_F4_y - rn_n5_y*sin_rn_theta5
-    rn_n4_y = (0.02)*rn_F4_x - rn_n5_z
+    rn_n4_y = -rn_n5_z + (0.02)*rn_F4_x
     rn_n4_z = cos_rn_theta5*rn_n5_y
     t0 = cos_rn_theta4*rn_f4_x
     t1 = rn_f4_y*sin_rn_theta4
@@ -4306,13 +4311,13 @@ def _serial_gravity_one(theta):
     t2 = cos_rn_theta4*rn_f4_y
     t3 = rn_f4_x*sin_rn_theta4
     rn_f3_z = t2 + t3
-    rn_n3_x = cos_rn_theta4*rn_n4_x - rn_n4_y*sin_rn_theta4 - 0.37*t2 - 0.37*t3
-    rn_n3_z = cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_n4_x*sin_rn_theta4 + (0.37)*t0 - 0.37*t1
+    rn_n3_x = -0.37*t2 - 0.37*t3 + cos_rn_theta4*rn_n4_x - rn_n4_y*sin_rn_theta4
+    rn_n3_z = -0.37*t1 + (0.37)*t0 + (0.185)*rn_F3_x + cos_rn_theta4*rn_n4_y + rn_n4_x*sin_rn_theta4
     t4 = cos_rn_theta3*rn_f3_y
     t5 = rn_f3_x*sin_rn_theta3
     rn_n2_x = cos_rn_theta3*rn_n3_x + rn_n4_z*sin_rn_theta3
-    rn_n2_y = -cos_rn_theta3*rn_n4_z - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
-    rn_n2_z = (0.155)*rn_F2_y + rn_n3_z + (0.31)*t4 + (0.31)*t5
+    rn_n2_y = -0.31*rn_f3_z + rn_n3_x*sin_rn_theta3 - cos_rn_theta3*rn_n4_z
+    rn_n2_z = rn_n3_z + (0.31)*t4 + (0.31)*t5 + (0.155)*rn_F2_y
     rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
     g[0] = rn_n1_z
     g[1] = rn_n2_z
@@ -4381,9 +4386,9 @@ def serial_nle(theta, dtheta, base_acc):
                 cos_rn_theta5,) = cos_sin_rn_theta[0]
             (sin_rn_theta1, sin_rn_theta2, sin_rn_theta3, sin_rn_theta4,
                 sin_rn_theta5,) = cos_sin_rn_theta[1]
-            rn_dv0_z = base_acc_2 + 9.81
+            rn_dv0_z = 9.81 + base_acc_2
             rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
-            rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
+            rn_dv1_y = base_acc_1*cos_rn_theta1 - base_acc_0*sin_rn_theta1
             del cos_rn_theta1, sin_rn_theta1
             rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
             rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
@@ -4399,36 +4404,36 @@ def serial_nle(theta, dtheta, base_acc):
             t2 = (dtheta_1*dtheta_1)
             t3 = (rn_w2_y*rn_w2_y)
             rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-            rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+            rn_dvc2_z = -rn_dv1_y - 0.155*rn_dw2_y + (0.155)*dtheta_1*rn_w2_x
             rn_F2_y = (1.6)*rn_dvc2_y
             del rn_dvc2_y
             rn_F2_z = (1.6)*rn_dvc2_z
             del rn_dvc2_z
             rn_N2_x = (0.001)*rn_dw2_x
             t4 = (0.0125)*rn_w2_x
-            rn_N2_y = -dtheta_1*t4 + (0.0135)*rn_dw2_y
+            rn_N2_y = (0.0135)*rn_dw2_y - dtheta_1*t4
             rn_N2_z = rn_w2_y*t4
             del t4
             t5 = rn_w2_y*sin_rn_theta3
             t6 = (0.31)*cos_rn_theta3
-            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t5 - t2*t6
-                - t3*t6)
+            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3 - t2*t6 - t3*t6
+                + (0.31)*rn_w2_x*t5)
             del t6
             t7 = cos_rn_theta3*rn_w2_x
             t8 = (0.31)*sin_rn_theta3
-            rn_dv3_y = (cos_rn_theta3*rn_dv2_y - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t7 + t2*t8
-                + t3*t8)
+            rn_dv3_y = (cos_rn_theta3*rn_dv2_y + t2*t8 + t3*t8 - rn_dv2_x*sin_rn_theta3
+                + (0.31)*rn_w2_y*t7)
             del rn_dv2_x, rn_dv2_y, t2, t3, t8
-            rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            rn_dv3_z = -rn_dv1_y - 0.31*rn_dw2_y + (0.31)*dtheta_1*rn_w2_x
             del rn_dv1_y
             rn_w3_x = t5 + t7
             t9 = cos_rn_theta3*rn_w2_y
             del rn_w2_y
             t10 = rn_w2_x*sin_rn_theta3
             del rn_w2_x
-            rn_w3_y = -t10 + t9
+            rn_w3_y = t9 - t10
             rn_w3_z = dtheta_1 + dtheta_2
-            rn_dw3_x = cos_rn_theta3*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3
+            rn_dw3_x = cos_rn_theta3*rn_dw2_x + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3 - dtheta_2*t10
             del t10, t9
             rn_dw3_y = cos_rn_theta3*rn_dw2_y - dtheta_2*t5 - dtheta_2*t7 - rn_dw2_x*sin_rn_theta3
             del rn_dw2_x, rn_dw2_y, t5, t7
@@ -4454,14 +4459,14 @@ def serial_nle(theta, dtheta, base_acc):
             t16 = cos_rn_theta4*rn_w3_x
             t17 = (0.37)*rn_w3_y
             t18 = rn_w3_z*sin_rn_theta4
-            rn_dv4_x = (cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - 0.37*t15 - t16*t17
+            rn_dv4_x = (-0.37*t15 + cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - t16*t17
                 - t17*t18)
             t19 = cos_rn_theta4*rn_dw3_x
             del rn_dw3_x
             t20 = cos_rn_theta4*rn_w3_z
             del rn_w3_z
-            rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
-                + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t17*t20 - 0.37*t19)
+            rn_dv4_y = (-0.37*t19 + cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4 - t17*t20
+                + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4)
             del rn_dv3_x, rn_dv3_z, t17
             rn_dv4_z = -rn_dv3_y - 0.37*t12 - 0.37*t13
             del rn_dv3_y, t12, t13
@@ -4471,9 +4476,9 @@ def serial_nle(theta, dtheta, base_acc):
             rn_w4_y = t20 - t21
             rn_w4_z = dtheta_3 - rn_w3_y
             del rn_w3_y
-            rn_dw4_x = dtheta_3*t20 - dtheta_3*t21 + t19
+            rn_dw4_x = t19 + dtheta_3*t20 - dtheta_3*t21
             del t19, t20, t21
-            rn_dw4_y = -dtheta_3*t16 - dtheta_3*t18 - t15
+            rn_dw4_y = -t15 - dtheta_3*t16 - dtheta_3*t18
             del t15, t16, t18
             t22 = (0.02)*rn_w4_z
             rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t22
@@ -4527,20 +4532,20 @@ def serial_nle(theta, dtheta, base_acc):
             del rn_dw5_y, rn_w5_z
             rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
             del rn_dw4_y, rn_w5_x, rn_w5_y
-            rn_n5_y = -0.07*rn_F5_z + rn_N5_y
+            rn_n5_y = rn_N5_y - 0.07*rn_F5_z
             del rn_N5_y
-            rn_n5_z = (0.07)*rn_F5_y + rn_N5_z
+            rn_n5_z = rn_N5_z + (0.07)*rn_F5_y
             del rn_N5_z
-            rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+            rn_f4_x = rn_F4_x + cos_rn_theta5*rn_F5_x - rn_F5_y*sin_rn_theta5
             rn_f4_y = rn_F4_y - rn_F5_z
             del rn_F5_z
-            rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+            rn_f4_z = rn_F4_z + cos_rn_theta5*rn_F5_y + rn_F5_x*sin_rn_theta5
             del rn_F4_z, rn_F5_x, rn_F5_y
-            rn_n4_x = cos_rn_theta5*rn_N5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+            rn_n4_x = rn_N4_x - 0.02*rn_F4_y + cos_rn_theta5*rn_N5_x - rn_n5_y*sin_rn_theta5
             del rn_F4_y, rn_N4_x
-            rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            rn_n4_y = rn_N4_y - rn_n5_z + (0.02)*rn_F4_x
             del rn_F4_x, rn_N4_y
-            rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_N5_x*sin_rn_theta5
+            rn_n4_z = rn_N4_z + cos_rn_theta5*rn_n5_y + rn_N5_x*sin_rn_theta5
             del cos_rn_theta5, rn_N4_z, rn_N5_x, rn_n5_y, sin_rn_theta5
             t28 = cos_rn_theta4*rn_f4_x
             t29 = rn_f4_y*sin_rn_theta4
@@ -4552,26 +4557,26 @@ def serial_nle(theta, dtheta, base_acc):
             t31 = rn_f4_x*sin_rn_theta4
             del rn_f4_x
             rn_f3_z = rn_F3_z + t30 + t31
-            rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4
-                - 0.37*t30 - 0.37*t31)
+            rn_n3_x = (rn_N3_x - 0.37*t30 - 0.37*t31 - 0.185*rn_F3_z + cos_rn_theta4*rn_n4_x
+                - rn_n4_y*sin_rn_theta4)
             del rn_F3_z, rn_N3_x, t30, t31
             rn_n3_y = rn_N3_y - rn_n4_z
             del rn_N3_y
-            rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
-                + (0.37)*t28 - 0.37*t29)
+            rn_n3_z = (rn_N3_z - 0.37*t29 + (0.37)*t28 + (0.185)*rn_F3_x + cos_rn_theta4*rn_n4_y
+                + rn_n4_x*sin_rn_theta4)
             del cos_rn_theta4, rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, sin_rn_theta4
             del t28, t29
             t32 = cos_rn_theta3*rn_f3_y
             del rn_f3_y
             t33 = rn_f3_x*sin_rn_theta3
             del rn_f3_x
-            rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+            rn_n2_x = rn_N2_x + cos_rn_theta3*rn_n3_x - rn_n3_y*sin_rn_theta3
             del rn_N2_x
-            rn_n2_y = (cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
+            rn_n2_y = (rn_N2_y - 0.31*rn_f3_z - 0.155*rn_F2_z + cos_rn_theta3*rn_n3_y
                 + rn_n3_x*sin_rn_theta3)
             del cos_rn_theta3, rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
             del sin_rn_theta3
-            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t32 + (0.31)*t33
+            rn_n2_z = rn_N2_z + rn_n3_z + (0.31)*t32 + (0.31)*t33 + (0.155)*rn_F2_y
             del rn_F2_y, rn_N2_z, t32, t33
             rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
             del cos_rn_theta2, rn_n2_x, rn_n2_y, sin_rn_theta2
@@ -4609,9 +4614,9 @@ def _serial_nle_one(theta, dtheta, base_acc):
     (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4, cos_rn_theta5, sin_rn_theta1,
         sin_rn_theta2, sin_rn_theta3, sin_rn_theta4, sin_rn_theta5,) = _cos_sin_one(theta_0,
         theta_1, theta_2, theta_3, theta_4)
-    rn_dv0_z = base_acc_2 + 9.81
+    rn_dv0_z = 9.81 + base_acc_2
     rn_dv1_x = base_acc_0*cos_rn_theta1 + base_acc_1*sin_rn_theta1
-    rn_dv1_y = -base_acc_0*sin_rn_theta1 + base_acc_1*cos_rn_theta1
+    rn_dv1_y = base_acc_1*cos_rn_theta1 - base_acc_0*sin_rn_theta1
     rn_dv2_x = cos_rn_theta2*rn_dv1_x + rn_dv0_z*sin_rn_theta2
     rn_dv2_y = cos_rn_theta2*rn_dv0_z - rn_dv1_x*sin_rn_theta2
     t0 = dtheta_0*sin_rn_theta2
@@ -4623,26 +4628,26 @@ def _serial_nle_one(theta, dtheta, base_acc):
     t2 = (dtheta_1*dtheta_1)
     t3 = (rn_w2_y*rn_w2_y)
     rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-    rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+    rn_dvc2_z = -rn_dv1_y - 0.155*rn_dw2_y + (0.155)*dtheta_1*rn_w2_x
     rn_F2_y = (1.6)*rn_dvc2_y
     rn_F2_z = (1.6)*rn_dvc2_z
     rn_N2_x = (0.001)*rn_dw2_x
     t4 = (0.0125)*rn_w2_x
-    rn_N2_y = -dtheta_1*t4 + (0.0135)*rn_dw2_y
+    rn_N2_y = (0.0135)*rn_dw2_y - dtheta_1*t4
     rn_N2_z = rn_w2_y*t4
     t5 = rn_w2_y*sin_rn_theta3
     t6 = (0.31)*cos_rn_theta3
-    rn_dv3_x = cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t5 - t2*t6 - t3*t6
+    rn_dv3_x = cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3 - t2*t6 - t3*t6 + (0.31)*rn_w2_x*t5
     t7 = cos_rn_theta3*rn_w2_x
     t8 = (0.31)*sin_rn_theta3
-    rn_dv3_y = cos_rn_theta3*rn_dv2_y - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t7 + t2*t8 + t3*t8
-    rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+    rn_dv3_y = cos_rn_theta3*rn_dv2_y + t2*t8 + t3*t8 - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t7
+    rn_dv3_z = -rn_dv1_y - 0.31*rn_dw2_y + (0.31)*dtheta_1*rn_w2_x
     rn_w3_x = t5 + t7
     t9 = cos_rn_theta3*rn_w2_y
     t10 = rn_w2_x*sin_rn_theta3
-    rn_w3_y = -t10 + t9
+    rn_w3_y = t9 - t10
     rn_w3_z = dtheta_1 + dtheta_2
-    rn_dw3_x = cos_rn_theta3*rn_dw2_x - dtheta_2*t10 + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3
+    rn_dw3_x = cos_rn_theta3*rn_dw2_x + dtheta_2*t9 + rn_dw2_y*sin_rn_theta3 - dtheta_2*t10
     rn_dw3_y = cos_rn_theta3*rn_dw2_y - dtheta_2*t5 - dtheta_2*t7 - rn_dw2_x*sin_rn_theta3
     t11 = (0.185)*rn_w3_y
     rn_dvc3_x = rn_dv3_x - rn_w3_x*t11
@@ -4661,18 +4666,18 @@ def _serial_nle_one(theta, dtheta, base_acc):
     t16 = cos_rn_theta4*rn_w3_x
     t17 = (0.37)*rn_w3_y
     t18 = rn_w3_z*sin_rn_theta4
-    rn_dv4_x = cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - 0.37*t15 - t16*t17 - t17*t18
+    rn_dv4_x = -0.37*t15 + cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - t16*t17 - t17*t18
     t19 = cos_rn_theta4*rn_dw3_x
     t20 = cos_rn_theta4*rn_w3_z
-    rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
-        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - t17*t20 - 0.37*t19)
+    rn_dv4_y = (-0.37*t19 + cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4 - t17*t20
+        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4)
     rn_dv4_z = -rn_dv3_y - 0.37*t12 - 0.37*t13
     rn_w4_x = t16 + t18
     t21 = rn_w3_x*sin_rn_theta4
     rn_w4_y = t20 - t21
     rn_w4_z = dtheta_3 - rn_w3_y
-    rn_dw4_x = dtheta_3*t20 - dtheta_3*t21 + t19
-    rn_dw4_y = -dtheta_3*t16 - dtheta_3*t18 - t15
+    rn_dw4_x = t19 + dtheta_3*t20 - dtheta_3*t21
+    rn_dw4_y = -t15 - dtheta_3*t16 - dtheta_3*t18
     t22 = (0.02)*rn_w4_z
     rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t22
     rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t22
@@ -4704,14 +4709,14 @@ def _serial_nle_one(theta, dtheta, base_acc):
     rn_N5_x = (0.0002)*rn_dw5_x
     rn_N5_y = (0.0011)*rn_dw5_y - 0.0009*rn_w5_x*rn_w5_z
     rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
-    rn_n5_y = -0.07*rn_F5_z + rn_N5_y
-    rn_n5_z = (0.07)*rn_F5_y + rn_N5_z
-    rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+    rn_n5_y = rn_N5_y - 0.07*rn_F5_z
+    rn_n5_z = rn_N5_z + (0.07)*rn_F5_y
+    rn_f4_x = rn_F4_x + cos_rn_theta5*rn_F5_x - rn_F5_y*sin_rn_theta5
     rn_f4_y = rn_F4_y - rn_F5_z
-    rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
-    rn_n4_x = cos_rn_theta5*rn_N5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
-    rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
-    rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_N5_x*sin_rn_theta5
+    rn_f4_z = rn_F4_z + cos_rn_theta5*rn_F5_y + rn_F5_x*sin_rn_theta5
+    rn_n4_x = rn_N4_x - 0.02*rn_F4_y + cos_rn_theta5*rn_N5_x - rn_n5_y*sin_rn_theta5
+    rn_n4_y = rn_N4_y - rn_n5_z + (0.02)*rn_F4_x
+    rn_n4_z = rn_N4_z + cos_rn_theta5*rn_n5_y + rn_N5_x*sin_rn_theta5
     t28 = cos_rn_theta4*rn_f4_x
     t29 = rn_f4_y*sin_rn_theta4
     rn_f3_x = rn_F3_x + t28 - t29
@@ -4719,16 +4724,16 @@ def _serial_nle_one(theta, dtheta, base_acc):
     t30 = cos_rn_theta4*rn_f4_y
     t31 = rn_f4_x*sin_rn_theta4
     rn_f3_z = rn_F3_z + t30 + t31
-    rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t30
-        - 0.37*t31)
+    rn_n3_x = (rn_N3_x - 0.37*t30 - 0.37*t31 - 0.185*rn_F3_z + cos_rn_theta4*rn_n4_x
+        - rn_n4_y*sin_rn_theta4)
     rn_n3_y = rn_N3_y - rn_n4_z
-    rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
-        + (0.37)*t28 - 0.37*t29)
+    rn_n3_z = (rn_N3_z - 0.37*t29 + (0.37)*t28 + (0.185)*rn_F3_x + cos_rn_theta4*rn_n4_y
+        + rn_n4_x*sin_rn_theta4)
     t32 = cos_rn_theta3*rn_f3_y
     t33 = rn_f3_x*sin_rn_theta3
-    rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
-    rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
-    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t32 + (0.31)*t33
+    rn_n2_x = rn_N2_x + cos_rn_theta3*rn_n3_x - rn_n3_y*sin_rn_theta3
+    rn_n2_y = rn_N2_y - 0.31*rn_f3_z - 0.155*rn_F2_z + cos_rn_theta3*rn_n3_y + rn_n3_x*sin_rn_theta3
+    rn_n2_z = rn_N2_z + rn_n3_z + (0.31)*t32 + (0.31)*t33 + (0.155)*rn_F2_y
     rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
     h[0] = rn_n1_z
     h[1] = rn_n2_z
@@ -4800,7 +4805,7 @@ def serial_coriolis_matrix(theta, dtheta):
             t11 = t10 + t7
             co_w3_x = t11
             t12 = co_w2_x*sin_co_theta3
-            t13 = co_w2_y*cos_co_theta3 - t12
+            t13 = -t12 + co_w2_y*cos_co_theta3
             co_w3_y = t13
             co_w3_z = dtheta_1 + dtheta_2
             t14 = co_w2_y*cos_co_theta3
@@ -4813,10 +4818,10 @@ def serial_coriolis_matrix(theta, dtheta):
             t25 = t20 + t22
             co_w4_x = t25
             t26 = co_w3_x*sin_co_theta4
-            t27 = co_w3_z*cos_co_theta4 - t26
+            t27 = -t26 + co_w3_z*cos_co_theta4
             del t26
             co_w4_y = t27
-            co_w4_z = -co_w3_y + dtheta_3
+            co_w4_z = dtheta_3 - co_w3_y
             t28 = (0.02)*co_w4_x
             t29 = (0.02)*co_w4_y
             t30 = (0.0003)*co_w4_y
@@ -4827,10 +4832,10 @@ def serial_coriolis_matrix(theta, dtheta):
             del t32, t33
             co_w5_x = t34
             t35 = co_w4_x*sin_co_theta5
-            t36 = co_w4_z*cos_co_theta5 - t35
+            t36 = -t35 + co_w4_z*cos_co_theta5
             del t35
             co_w5_y = t36
-            co_w5_z = -co_w4_y + dtheta_4
+            co_w5_z = dtheta_4 - co_w4_y
             t37 = (0.07)*co_w5_x
             t38 = (0.0009)*co_w5_x
             co_d1_co_dw2_x = cos_co_theta2*dtheta_1
@@ -4838,7 +4843,7 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d1_co_dw2_y = -t45
             t46 = co_w2_y*sin_co_theta2
             del co_w2_y
-            co_d1_co_dvc2_y = cos_co_theta2*t4 + (0.155)*t46
+            co_d1_co_dvc2_y = (0.155)*t46 + cos_co_theta2*t4
             del t4
             co_d1_co_dvc2_z = -0.155*co_d1_co_dw2_y + (0.155)*dtheta_1*sin_co_theta2
             co_d1_co_F2_y = (1.6)*co_d1_co_dvc2_y
@@ -4846,9 +4851,9 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d1_co_F2_z = (1.6)*co_d1_co_dvc2_z
             del co_d1_co_dvc2_z
             co_d1_co_N2_x = (0.001)*co_d1_co_dw2_x
-            co_d1_co_N2_y = (0.0135)*co_d1_co_dw2_y - 0.0125*t45
+            co_d1_co_N2_y = -0.0125*t45 + (0.0135)*co_d1_co_dw2_y
             del t45
-            co_d1_co_N2_z = cos_co_theta2*t5 + (0.0125)*t46
+            co_d1_co_N2_z = (0.0125)*t46 + cos_co_theta2*t5
             del t46
             t47 = (0.31)*cos_co_theta2
             t48 = (0.62)*cos_co_theta2
@@ -4867,7 +4872,7 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d1_co_dw3_x = (co_d1_co_dw2_x*cos_co_theta3 + co_d1_co_dw2_y*sin_co_theta3
                 + dtheta_2*t52 - dtheta_2*t53)
             del t52, t53
-            co_d1_co_dw3_y = (-co_d1_co_dw2_x*sin_co_theta3 + co_d1_co_dw2_y*cos_co_theta3
+            co_d1_co_dw3_y = (co_d1_co_dw2_y*cos_co_theta3 - co_d1_co_dw2_x*sin_co_theta3
                 - dtheta_2*t50 - dtheta_2*t51)
             del co_d1_co_dw2_x, co_d1_co_dw2_y, t50, t51
             t54 = (0.185)*co_d1_co_w3_y
@@ -4890,14 +4895,15 @@ def serial_coriolis_matrix(theta, dtheta):
             t57 = co_d1_co_dw3_x*sin_co_theta4
             t58 = co_d1_co_w3_x*cos_co_theta4
             t59 = (0.37)*co_d1_co_w3_y
-            co_d1_co_dv4_x = (co_d1_co_dv3_x*cos_co_theta4 + co_d1_co_dv3_z*sin_co_theta4 - t20*t59
-                - t21*t58 - t22*t59 - 0.37*t57)
+            co_d1_co_dv4_x = (-0.37*t57 + co_d1_co_dv3_x*cos_co_theta4
+                + co_d1_co_dv3_z*sin_co_theta4 - t20*t59 - t21*t58 - t22*t59)
             del t20, t22
             t60 = co_d1_co_dw3_x*cos_co_theta4
             del co_d1_co_dw3_x
-            co_d1_co_dv4_y = (-co_d1_co_dv3_x*sin_co_theta4 + co_d1_co_dv3_z*cos_co_theta4
+            co_d1_co_dv4_y = (-0.37*t60 + co_d1_co_dv3_z*cos_co_theta4
+                - co_d1_co_dv3_x*sin_co_theta4 - t24*t59
                 + (0.37)*co_d1_co_w3_x*co_w3_y*sin_co_theta4
-                + (0.37)*co_d1_co_w3_y*co_w3_x*sin_co_theta4 - t24*t59 - 0.37*t60)
+                + (0.37)*co_d1_co_w3_y*co_w3_x*sin_co_theta4)
             del co_d1_co_dv3_x, co_d1_co_dv3_z, co_w3_x, co_w3_y, t24, t59
             co_d1_co_dv4_z = -co_d1_co_dv3_y - 0.74*t55
             del co_d1_co_dv3_y, t55
@@ -4905,15 +4911,15 @@ def serial_coriolis_matrix(theta, dtheta):
             t61 = co_d1_co_w3_x*sin_co_theta4
             del co_d1_co_w3_x
             co_d1_co_w4_y = -t61
-            co_d1_co_dw4_x = -dtheta_3*t61 + t60
+            co_d1_co_dw4_x = t60 - dtheta_3*t61
             del t60, t61
-            co_d1_co_dw4_y = -dtheta_3*t58 - t57
+            co_d1_co_dw4_y = -t57 - dtheta_3*t58
             del t57, t58
             t62 = (0.02)*co_w4_z
-            co_d1_co_dvc4_x = (co_d1_co_dv4_x + (0.02)*co_d1_co_dw4_y - co_d1_co_w3_y*t28
-                + co_d1_co_w4_x*t62)
-            co_d1_co_dvc4_y = (co_d1_co_dv4_y - 0.02*co_d1_co_dw4_x - co_d1_co_w3_y*t29
-                + co_d1_co_w4_y*t62)
+            co_d1_co_dvc4_x = (co_d1_co_dv4_x + (0.02)*co_d1_co_dw4_y + co_d1_co_w4_x*t62
+                - co_d1_co_w3_y*t28)
+            co_d1_co_dvc4_y = (co_d1_co_dv4_y - 0.02*co_d1_co_dw4_x + co_d1_co_w4_y*t62
+                - co_d1_co_w3_y*t29)
             del t29
             t63 = (0.04)*co_w4_x
             del co_w4_x
@@ -4928,16 +4934,16 @@ def serial_coriolis_matrix(theta, dtheta):
             t65 = (0.0003)*co_w4_z
             del co_w4_z
             co_d1_co_N4_x = (0.0009)*co_d1_co_dw4_x + co_d1_co_w3_y*t30 - co_d1_co_w4_y*t65
-            co_d1_co_N4_y = (0.0009)*co_d1_co_dw4_y - co_d1_co_w3_y*t31 + co_d1_co_w4_x*t65
+            co_d1_co_N4_y = (0.0009)*co_d1_co_dw4_y + co_d1_co_w4_x*t65 - co_d1_co_w3_y*t31
             co_d1_co_N4_z = -0.0006*co_d1_co_dw3_y
             co_d1_co_dv5_x = co_d1_co_dv4_x*cos_co_theta5 + co_d1_co_dv4_z*sin_co_theta5
-            co_d1_co_dv5_y = -co_d1_co_dv4_x*sin_co_theta5 + co_d1_co_dv4_z*cos_co_theta5
+            co_d1_co_dv5_y = co_d1_co_dv4_z*cos_co_theta5 - co_d1_co_dv4_x*sin_co_theta5
             del co_d1_co_dv4_x, co_d1_co_dv4_z
-            co_d1_co_w5_x = -co_d1_co_w3_y*sin_co_theta5 + co_d1_co_w4_x*cos_co_theta5
+            co_d1_co_w5_x = co_d1_co_w4_x*cos_co_theta5 - co_d1_co_w3_y*sin_co_theta5
             t66 = co_d1_co_w3_y*cos_co_theta5
             t67 = co_d1_co_w4_x*sin_co_theta5
             co_d1_co_w5_y = -t66 - t67
-            co_d1_co_dw5_x = (-co_d1_co_dw3_y*sin_co_theta5 + co_d1_co_dw4_x*cos_co_theta5
+            co_d1_co_dw5_x = (co_d1_co_dw4_x*cos_co_theta5 - co_d1_co_dw3_y*sin_co_theta5
                 - dtheta_4*t66 - dtheta_4*t67)
             del t66, t67
             co_d1_co_dw5_y = (-co_d1_co_dw3_y*cos_co_theta5 - co_d1_co_dw4_x*sin_co_theta5
@@ -4947,8 +4953,8 @@ def serial_coriolis_matrix(theta, dtheta):
             t69 = (0.14)*co_w5_y
             co_d1_co_dvc5_x = co_d1_co_dv5_x + co_d1_co_w4_y*t68 - co_d1_co_w5_y*t69
             del co_d1_co_dv5_x
-            co_d1_co_dvc5_y = (co_d1_co_dv5_y - 0.07*co_d1_co_dw4_y + (0.07)*co_d1_co_w5_x*co_w5_y
-                + co_d1_co_w5_y*t37)
+            co_d1_co_dvc5_y = (co_d1_co_dv5_y - 0.07*co_d1_co_dw4_y + co_d1_co_w5_y*t37
+                + (0.07)*co_d1_co_w5_x*co_w5_y)
             del co_d1_co_dv5_y
             co_d1_co_dvc5_z = (-co_d1_co_dv4_y - 0.07*co_d1_co_dw5_y - co_d1_co_w4_y*t37
                 + (0.07)*co_d1_co_w5_x*co_w5_z)
@@ -4967,9 +4973,9 @@ def serial_coriolis_matrix(theta, dtheta):
             del co_d1_co_dw5_y, co_d1_co_w4_y
             co_d1_co_N5_z = -0.0011*co_d1_co_dw4_y + co_d1_co_w5_y*t38 + co_w5_y*t70
             del co_d1_co_dw4_y, co_d1_co_w5_y, t70
-            co_d1_co_n5_y = -0.07*co_d1_co_F5_z + co_d1_co_N5_y
+            co_d1_co_n5_y = co_d1_co_N5_y - 0.07*co_d1_co_F5_z
             del co_d1_co_N5_y
-            co_d1_co_n5_z = (0.07)*co_d1_co_F5_y + co_d1_co_N5_z
+            co_d1_co_n5_z = co_d1_co_N5_z + (0.07)*co_d1_co_F5_y
             del co_d1_co_N5_z
             co_d1_co_f4_x = (co_d1_co_F4_x + co_d1_co_F5_x*cos_co_theta5
                 - co_d1_co_F5_y*sin_co_theta5)
@@ -4978,10 +4984,10 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d1_co_f4_z = (co_d1_co_F4_z + co_d1_co_F5_x*sin_co_theta5
                 + co_d1_co_F5_y*cos_co_theta5)
             del co_d1_co_F4_z, co_d1_co_F5_x, co_d1_co_F5_y
-            co_d1_co_n4_x = (-0.02*co_d1_co_F4_y + co_d1_co_N4_x + co_d1_co_N5_x*cos_co_theta5
+            co_d1_co_n4_x = (co_d1_co_N4_x - 0.02*co_d1_co_F4_y + co_d1_co_N5_x*cos_co_theta5
                 - co_d1_co_n5_y*sin_co_theta5)
             del co_d1_co_F4_y, co_d1_co_N4_x
-            co_d1_co_n4_y = (0.02)*co_d1_co_F4_x + co_d1_co_N4_y - co_d1_co_n5_z
+            co_d1_co_n4_y = co_d1_co_N4_y - co_d1_co_n5_z + (0.02)*co_d1_co_F4_x
             del co_d1_co_F4_x, co_d1_co_N4_y
             co_d1_co_n4_z = (co_d1_co_N4_z + co_d1_co_N5_x*sin_co_theta5
                 + co_d1_co_n5_y*cos_co_theta5)
@@ -4996,13 +5002,13 @@ def serial_coriolis_matrix(theta, dtheta):
             t74 = co_d1_co_f4_y*cos_co_theta4
             del co_d1_co_f4_y
             co_d1_co_f3_z = co_d1_co_F3_z + t73 + t74
-            co_d1_co_n3_x = (-0.185*co_d1_co_F3_z + co_d1_co_N3_x + co_d1_co_n4_x*cos_co_theta4
-                - co_d1_co_n4_y*sin_co_theta4 - 0.37*t73 - 0.37*t74)
+            co_d1_co_n3_x = (co_d1_co_N3_x - 0.37*t73 - 0.37*t74 - 0.185*co_d1_co_F3_z
+                + co_d1_co_n4_x*cos_co_theta4 - co_d1_co_n4_y*sin_co_theta4)
             del co_d1_co_F3_z, co_d1_co_N3_x, t73, t74
             co_d1_co_n3_y = co_d1_co_N3_y - co_d1_co_n4_z
             del co_d1_co_N3_y
-            co_d1_co_n3_z = ((0.185)*co_d1_co_F3_x + co_d1_co_N3_z + co_d1_co_n4_x*sin_co_theta4
-                + co_d1_co_n4_y*cos_co_theta4 + (0.37)*t71 - 0.37*t72)
+            co_d1_co_n3_z = (co_d1_co_N3_z - 0.37*t72 + (0.37)*t71 + (0.185)*co_d1_co_F3_x
+                + co_d1_co_n4_x*sin_co_theta4 + co_d1_co_n4_y*cos_co_theta4)
             del co_d1_co_F3_x, co_d1_co_N3_z, co_d1_co_n4_x, co_d1_co_n4_y, t71, t72
             t75 = co_d1_co_f3_x*sin_co_theta3
             del co_d1_co_f3_x
@@ -5011,11 +5017,11 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d1_co_n2_x = (co_d1_co_N2_x + co_d1_co_n3_x*cos_co_theta3
                 - co_d1_co_n3_y*sin_co_theta3)
             del co_d1_co_N2_x
-            co_d1_co_n2_y = (-0.155*co_d1_co_F2_z + co_d1_co_N2_y - 0.31*co_d1_co_f3_z
+            co_d1_co_n2_y = (co_d1_co_N2_y - 0.31*co_d1_co_f3_z - 0.155*co_d1_co_F2_z
                 + co_d1_co_n3_x*sin_co_theta3 + co_d1_co_n3_y*cos_co_theta3)
             del co_d1_co_F2_z, co_d1_co_N2_y, co_d1_co_f3_z, co_d1_co_n3_x, co_d1_co_n3_y
-            co_d1_co_n2_z = ((0.155)*co_d1_co_F2_y + co_d1_co_N2_z + co_d1_co_n3_z + (0.31)*t75
-                + (0.31)*t76)
+            co_d1_co_n2_z = (co_d1_co_N2_z + co_d1_co_n3_z + (0.31)*t75 + (0.31)*t76
+                + (0.155)*co_d1_co_F2_y)
             del co_d1_co_F2_y, co_d1_co_N2_z, t75, t76
             co_d1_co_n1_z = co_d1_co_n2_x*sin_co_theta2 + co_d1_co_n2_y*cos_co_theta2
             del co_d1_co_n2_x, co_d1_co_n2_y
@@ -5027,7 +5033,7 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d2_co_F2_z = (1.6)*co_d2_co_dvc2_z
             del co_d2_co_dvc2_z
             co_d2_co_N2_x = (0.001)*co_d2_co_dw2_x
-            co_d2_co_N2_y = (0.0135)*co_d2_co_dw2_y - t5
+            co_d2_co_N2_y = -t5 + (0.0135)*co_d2_co_dw2_y
             del t5
             t77 = (0.62)*dtheta_1
             co_d2_co_dv3_x = -cos_co_theta3*t77
@@ -5036,28 +5042,28 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d2_co_dv3_z = -0.31*co_d2_co_dw2_y + (0.31)*co_w2_x
             del co_w2_x
             co_d2_co_dw3_x = co_d2_co_dw2_x*cos_co_theta3 + co_d2_co_dw2_y*sin_co_theta3
-            co_d2_co_dw3_y = -co_d2_co_dw2_x*sin_co_theta3 + co_d2_co_dw2_y*cos_co_theta3
+            co_d2_co_dw3_y = co_d2_co_dw2_y*cos_co_theta3 - co_d2_co_dw2_x*sin_co_theta3
             del co_d2_co_dw2_x, co_d2_co_dw2_y
             t78 = (0.37)*co_w3_z
             co_d2_co_dvc3_y = co_d2_co_dv3_y + t78
-            co_d2_co_dvc3_z = co_d2_co_dv3_z - 0.185*co_d2_co_dw3_x - t15
+            co_d2_co_dvc3_z = co_d2_co_dv3_z - t15 - 0.185*co_d2_co_dw3_x
             co_d2_co_F3_x = (1.4)*co_d2_co_dv3_x
             co_d2_co_F3_y = (1.4)*co_d2_co_dvc3_y
             del co_d2_co_dvc3_y
             co_d2_co_F3_z = (1.4)*co_d2_co_dvc3_z
             del co_d2_co_dvc3_z
-            co_d2_co_N3_x = (0.0165)*co_d2_co_dw3_x + t18
+            co_d2_co_N3_x = t18 + (0.0165)*co_d2_co_dw3_x
             co_d2_co_N3_y = (0.0009)*co_d2_co_dw3_y
             t79 = co_d2_co_dw3_x*sin_co_theta4
             t80 = sin_co_theta4*t21
-            co_d2_co_dv4_x = (co_d2_co_dv3_x*cos_co_theta4 + co_d2_co_dv3_z*sin_co_theta4 - 0.37*t79
-                - t80)
+            co_d2_co_dv4_x = (-t80 - 0.37*t79 + co_d2_co_dv3_x*cos_co_theta4
+                + co_d2_co_dv3_z*sin_co_theta4)
             t81 = co_d2_co_dw3_x*cos_co_theta4
             del co_d2_co_dw3_x
             t82 = cos_co_theta4*t21
             del t21
-            co_d2_co_dv4_y = (-co_d2_co_dv3_x*sin_co_theta4 + co_d2_co_dv3_z*cos_co_theta4
-                - 0.37*t81 - t82)
+            co_d2_co_dv4_y = (-t82 - 0.37*t81 + co_d2_co_dv3_z*cos_co_theta4
+                - co_d2_co_dv3_x*sin_co_theta4)
             del co_d2_co_dv3_x, co_d2_co_dv3_z
             t83 = (0.74)*co_w3_z
             del co_w3_z
@@ -5070,10 +5076,10 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d2_co_dw4_y = -t79 - t85
             del t79
             t86 = sin_co_theta4*t62
-            co_d2_co_dvc4_x = co_d2_co_dv4_x + (0.02)*co_d2_co_dw4_y + t86
+            co_d2_co_dvc4_x = co_d2_co_dv4_x + t86 + (0.02)*co_d2_co_dw4_y
             t87 = cos_co_theta4*t62
             del t62
-            co_d2_co_dvc4_y = co_d2_co_dv4_y - 0.02*co_d2_co_dw4_x + t87
+            co_d2_co_dvc4_y = co_d2_co_dv4_y + t87 - 0.02*co_d2_co_dw4_x
             t88 = cos_co_theta4*t64 + sin_co_theta4*t63
             del t63, t64
             co_d2_co_dvc4_z = co_d2_co_dv4_z - t88
@@ -5084,13 +5090,13 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d2_co_F4_z = (0.8)*co_d2_co_dvc4_z
             del co_d2_co_dvc4_z
             t89 = -cos_co_theta4*t65
-            co_d2_co_N4_x = (0.0009)*co_d2_co_dw4_x + t89
+            co_d2_co_N4_x = t89 + (0.0009)*co_d2_co_dw4_x
             t90 = sin_co_theta4*t65
             del t65
-            co_d2_co_N4_y = (0.0009)*co_d2_co_dw4_y + t90
+            co_d2_co_N4_y = t90 + (0.0009)*co_d2_co_dw4_y
             co_d2_co_N4_z = -0.0006*co_d2_co_dw3_y
             co_d2_co_dv5_x = co_d2_co_dv4_x*cos_co_theta5 + co_d2_co_dv4_z*sin_co_theta5
-            co_d2_co_dv5_y = -co_d2_co_dv4_x*sin_co_theta5 + co_d2_co_dv4_z*cos_co_theta5
+            co_d2_co_dv5_y = co_d2_co_dv4_z*cos_co_theta5 - co_d2_co_dv4_x*sin_co_theta5
             del co_d2_co_dv4_x, co_d2_co_dv4_z
             t91 = cos_co_theta5*sin_co_theta4
             co_d2_co_w5_x = t91
@@ -5099,19 +5105,19 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d2_co_w5_y = t93
             t94 = dtheta_4*t92
             del t92
-            co_d2_co_dw5_x = -co_d2_co_dw3_y*sin_co_theta5 + co_d2_co_dw4_x*cos_co_theta5 - t94
+            co_d2_co_dw5_x = -t94 + co_d2_co_dw4_x*cos_co_theta5 - co_d2_co_dw3_y*sin_co_theta5
             t95 = dtheta_4*t91
-            co_d2_co_dw5_y = -co_d2_co_dw3_y*cos_co_theta5 - co_d2_co_dw4_x*sin_co_theta5 - t95
+            co_d2_co_dw5_y = -t95 - co_d2_co_dw3_y*cos_co_theta5 - co_d2_co_dw4_x*sin_co_theta5
             del co_d2_co_dw3_y, co_d2_co_dw4_x
             t96 = cos_co_theta4*t68
-            co_d2_co_dvc5_x = co_d2_co_dv5_x - co_d2_co_w5_y*t69 + t96
+            co_d2_co_dvc5_x = co_d2_co_dv5_x + t96 - co_d2_co_w5_y*t69
             del co_d2_co_dv5_x
-            co_d2_co_dvc5_y = (co_d2_co_dv5_y - 0.07*co_d2_co_dw4_y + (0.07)*co_d2_co_w5_x*co_w5_y
-                + co_d2_co_w5_y*t37)
+            co_d2_co_dvc5_y = (co_d2_co_dv5_y - 0.07*co_d2_co_dw4_y + co_d2_co_w5_y*t37
+                + (0.07)*co_d2_co_w5_x*co_w5_y)
             del co_d2_co_dv5_y
             t97 = cos_co_theta4*t37
-            co_d2_co_dvc5_z = (-co_d2_co_dv4_y - 0.07*co_d2_co_dw5_y + (0.07)*co_d2_co_w5_x*co_w5_z
-                - t97)
+            co_d2_co_dvc5_z = (-co_d2_co_dv4_y - t97 - 0.07*co_d2_co_dw5_y
+                + (0.07)*co_d2_co_w5_x*co_w5_z)
             del co_d2_co_dv4_y
             co_d2_co_F5_x = (0.6)*co_d2_co_dvc5_x
             del co_d2_co_dvc5_x
@@ -5124,13 +5130,13 @@ def serial_coriolis_matrix(theta, dtheta):
             t98 = (0.0009)*co_d2_co_w5_x
             del co_d2_co_w5_x
             t99 = cos_co_theta4*t38
-            co_d2_co_N5_y = (0.0011)*co_d2_co_dw5_y - co_w5_z*t98 + t99
+            co_d2_co_N5_y = t99 + (0.0011)*co_d2_co_dw5_y - co_w5_z*t98
             del co_d2_co_dw5_y
             co_d2_co_N5_z = -0.0011*co_d2_co_dw4_y + co_d2_co_w5_y*t38 + co_w5_y*t98
             del co_d2_co_dw4_y, co_d2_co_w5_y, t98
-            co_d2_co_n5_y = -0.07*co_d2_co_F5_z + co_d2_co_N5_y
+            co_d2_co_n5_y = co_d2_co_N5_y - 0.07*co_d2_co_F5_z
             del co_d2_co_N5_y
-            co_d2_co_n5_z = (0.07)*co_d2_co_F5_y + co_d2_co_N5_z
+            co_d2_co_n5_z = co_d2_co_N5_z + (0.07)*co_d2_co_F5_y
             del co_d2_co_N5_z
             co_d2_co_f4_x = (co_d2_co_F4_x + co_d2_co_F5_x*cos_co_theta5
                 - co_d2_co_F5_y*sin_co_theta5)
@@ -5139,10 +5145,10 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d2_co_f4_z = (co_d2_co_F4_z + co_d2_co_F5_x*sin_co_theta5
                 + co_d2_co_F5_y*cos_co_theta5)
             del co_d2_co_F4_z, co_d2_co_F5_x, co_d2_co_F5_y
-            co_d2_co_n4_x = (-0.02*co_d2_co_F4_y + co_d2_co_N4_x + co_d2_co_N5_x*cos_co_theta5
+            co_d2_co_n4_x = (co_d2_co_N4_x - 0.02*co_d2_co_F4_y + co_d2_co_N5_x*cos_co_theta5
                 - co_d2_co_n5_y*sin_co_theta5)
             del co_d2_co_F4_y, co_d2_co_N4_x
-            co_d2_co_n4_y = (0.02)*co_d2_co_F4_x + co_d2_co_N4_y - co_d2_co_n5_z
+            co_d2_co_n4_y = co_d2_co_N4_y - co_d2_co_n5_z + (0.02)*co_d2_co_F4_x
             del co_d2_co_F4_x, co_d2_co_N4_y
             co_d2_co_n4_z = (co_d2_co_N4_z + co_d2_co_N5_x*sin_co_theta5
                 + co_d2_co_n5_y*cos_co_theta5)
@@ -5157,13 +5163,13 @@ def serial_coriolis_matrix(theta, dtheta):
             t103 = co_d2_co_f4_y*cos_co_theta4
             del co_d2_co_f4_y
             co_d2_co_f3_z = co_d2_co_F3_z + t102 + t103
-            co_d2_co_n3_x = (-0.185*co_d2_co_F3_z + co_d2_co_N3_x + co_d2_co_n4_x*cos_co_theta4
-                - co_d2_co_n4_y*sin_co_theta4 - 0.37*t102 - 0.37*t103)
+            co_d2_co_n3_x = (co_d2_co_N3_x - 0.37*t102 - 0.37*t103 - 0.185*co_d2_co_F3_z
+                + co_d2_co_n4_x*cos_co_theta4 - co_d2_co_n4_y*sin_co_theta4)
             del co_d2_co_F3_z, co_d2_co_N3_x, t102, t103
             co_d2_co_n3_y = co_d2_co_N3_y - co_d2_co_n4_z
             del co_d2_co_N3_y
-            co_d2_co_n3_z = ((0.185)*co_d2_co_F3_x + co_d2_co_n4_x*sin_co_theta4
-                + co_d2_co_n4_y*cos_co_theta4 + (0.37)*t100 - 0.37*t101)
+            co_d2_co_n3_z = (-0.37*t101 + (0.37)*t100 + (0.185)*co_d2_co_F3_x
+                + co_d2_co_n4_x*sin_co_theta4 + co_d2_co_n4_y*cos_co_theta4)
             del co_d2_co_F3_x, co_d2_co_n4_x, co_d2_co_n4_y, t100, t101
             t104 = co_d2_co_f3_x*sin_co_theta3
             del co_d2_co_f3_x
@@ -5172,7 +5178,7 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d2_co_n2_x = (co_d2_co_N2_x + co_d2_co_n3_x*cos_co_theta3
                 - co_d2_co_n3_y*sin_co_theta3)
             del co_d2_co_N2_x
-            co_d2_co_n2_y = (-0.155*co_d2_co_F2_z + co_d2_co_N2_y - 0.31*co_d2_co_f3_z
+            co_d2_co_n2_y = (co_d2_co_N2_y - 0.31*co_d2_co_f3_z - 0.155*co_d2_co_F2_z
                 + co_d2_co_n3_x*sin_co_theta3 + co_d2_co_n3_y*cos_co_theta3)
             del co_d2_co_F2_z, co_d2_co_N2_y, co_d2_co_f3_z, co_d2_co_n3_x, co_d2_co_n3_y
             co_d2_co_n2_z = co_d2_co_n3_z + (0.31)*t104 + (0.31)*t105
@@ -5185,21 +5191,21 @@ def serial_coriolis_matrix(theta, dtheta):
             del t11
             co_d3_co_dvc3_y = t78
             del t78
-            co_d3_co_dvc3_z = -0.185*co_d3_co_dw3_x - t15
+            co_d3_co_dvc3_z = -t15 - 0.185*co_d3_co_dw3_x
             del t15
             co_d3_co_F3_y = (1.4)*co_d3_co_dvc3_y
             del co_d3_co_dvc3_y
             co_d3_co_F3_z = (1.4)*co_d3_co_dvc3_z
             del co_d3_co_dvc3_z
-            co_d3_co_N3_x = (0.0165)*co_d3_co_dw3_x + t18
+            co_d3_co_N3_x = t18 + (0.0165)*co_d3_co_dw3_x
             del t18
             co_d3_co_N3_y = (0.0009)*co_d3_co_dw3_y
             t106 = co_d3_co_dw3_x*sin_co_theta4
-            co_d3_co_dv4_x = -0.37*t106 - t80
+            co_d3_co_dv4_x = -t80 - 0.37*t106
             del t80
             t107 = co_d3_co_dw3_x*cos_co_theta4
             del co_d3_co_dw3_x
-            co_d3_co_dv4_y = -0.37*t107 - t82
+            co_d3_co_dv4_y = -t82 - 0.37*t107
             del t82
             co_d3_co_dv4_z = -t83
             del t83
@@ -5207,9 +5213,9 @@ def serial_coriolis_matrix(theta, dtheta):
             del t107, t84
             co_d3_co_dw4_y = -t106 - t85
             del t106, t85
-            co_d3_co_dvc4_x = co_d3_co_dv4_x + (0.02)*co_d3_co_dw4_y + t86
+            co_d3_co_dvc4_x = co_d3_co_dv4_x + t86 + (0.02)*co_d3_co_dw4_y
             del t86
-            co_d3_co_dvc4_y = co_d3_co_dv4_y - 0.02*co_d3_co_dw4_x + t87
+            co_d3_co_dvc4_y = co_d3_co_dv4_y + t87 - 0.02*co_d3_co_dw4_x
             del t87
             co_d3_co_dvc4_z = co_d3_co_dv4_z - t88
             del t88
@@ -5219,29 +5225,29 @@ def serial_coriolis_matrix(theta, dtheta):
             del co_d3_co_dvc4_y
             co_d3_co_F4_z = (0.8)*co_d3_co_dvc4_z
             del co_d3_co_dvc4_z
-            co_d3_co_N4_x = (0.0009)*co_d3_co_dw4_x + t89
+            co_d3_co_N4_x = t89 + (0.0009)*co_d3_co_dw4_x
             del t89
-            co_d3_co_N4_y = (0.0009)*co_d3_co_dw4_y + t90
+            co_d3_co_N4_y = t90 + (0.0009)*co_d3_co_dw4_y
             del t90
             co_d3_co_N4_z = -0.0006*co_d3_co_dw3_y
             co_d3_co_dv5_x = co_d3_co_dv4_x*cos_co_theta5 + co_d3_co_dv4_z*sin_co_theta5
-            co_d3_co_dv5_y = -co_d3_co_dv4_x*sin_co_theta5 + co_d3_co_dv4_z*cos_co_theta5
+            co_d3_co_dv5_y = co_d3_co_dv4_z*cos_co_theta5 - co_d3_co_dv4_x*sin_co_theta5
             del co_d3_co_dv4_x, co_d3_co_dv4_z
             co_d3_co_w5_x = t91
             del t91
             co_d3_co_w5_y = t93
             del t93
-            co_d3_co_dw5_x = -co_d3_co_dw3_y*sin_co_theta5 + co_d3_co_dw4_x*cos_co_theta5 - t94
+            co_d3_co_dw5_x = -t94 + co_d3_co_dw4_x*cos_co_theta5 - co_d3_co_dw3_y*sin_co_theta5
             del t94
-            co_d3_co_dw5_y = -co_d3_co_dw3_y*cos_co_theta5 - co_d3_co_dw4_x*sin_co_theta5 - t95
+            co_d3_co_dw5_y = -t95 - co_d3_co_dw3_y*cos_co_theta5 - co_d3_co_dw4_x*sin_co_theta5
             del co_d3_co_dw3_y, co_d3_co_dw4_x, t95
-            co_d3_co_dvc5_x = co_d3_co_dv5_x - co_d3_co_w5_y*t69 + t96
+            co_d3_co_dvc5_x = co_d3_co_dv5_x + t96 - co_d3_co_w5_y*t69
             del co_d3_co_dv5_x, t96
-            co_d3_co_dvc5_y = (co_d3_co_dv5_y - 0.07*co_d3_co_dw4_y + (0.07)*co_d3_co_w5_x*co_w5_y
-                + co_d3_co_w5_y*t37)
+            co_d3_co_dvc5_y = (co_d3_co_dv5_y - 0.07*co_d3_co_dw4_y + co_d3_co_w5_y*t37
+                + (0.07)*co_d3_co_w5_x*co_w5_y)
             del co_d3_co_dv5_y
-            co_d3_co_dvc5_z = (-co_d3_co_dv4_y - 0.07*co_d3_co_dw5_y + (0.07)*co_d3_co_w5_x*co_w5_z
-                - t97)
+            co_d3_co_dvc5_z = (-co_d3_co_dv4_y - t97 - 0.07*co_d3_co_dw5_y
+                + (0.07)*co_d3_co_w5_x*co_w5_z)
             del co_d3_co_dv4_y, t97
             co_d3_co_F5_x = (0.6)*co_d3_co_dvc5_x
             del co_d3_co_dvc5_x
@@ -5253,13 +5259,13 @@ def serial_coriolis_matrix(theta, dtheta):
             del co_d3_co_dw5_x
             t108 = (0.0009)*co_d3_co_w5_x
             del co_d3_co_w5_x
-            co_d3_co_N5_y = (0.0011)*co_d3_co_dw5_y - co_w5_z*t108 + t99
+            co_d3_co_N5_y = t99 + (0.0011)*co_d3_co_dw5_y - co_w5_z*t108
             del co_d3_co_dw5_y, t99
             co_d3_co_N5_z = -0.0011*co_d3_co_dw4_y + co_d3_co_w5_y*t38 + co_w5_y*t108
             del co_d3_co_dw4_y, co_d3_co_w5_y, t108
-            co_d3_co_n5_y = -0.07*co_d3_co_F5_z + co_d3_co_N5_y
+            co_d3_co_n5_y = co_d3_co_N5_y - 0.07*co_d3_co_F5_z
             del co_d3_co_N5_y
-            co_d3_co_n5_z = (0.07)*co_d3_co_F5_y + co_d3_co_N5_z
+            co_d3_co_n5_z = co_d3_co_N5_z + (0.07)*co_d3_co_F5_y
             del co_d3_co_N5_z
             co_d3_co_f4_x = (co_d3_co_F4_x + co_d3_co_F5_x*cos_co_theta5
                 - co_d3_co_F5_y*sin_co_theta5)
@@ -5268,10 +5274,10 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d3_co_f4_z = (co_d3_co_F4_z + co_d3_co_F5_x*sin_co_theta5
                 + co_d3_co_F5_y*cos_co_theta5)
             del co_d3_co_F4_z, co_d3_co_F5_x, co_d3_co_F5_y
-            co_d3_co_n4_x = (-0.02*co_d3_co_F4_y + co_d3_co_N4_x + co_d3_co_N5_x*cos_co_theta5
+            co_d3_co_n4_x = (co_d3_co_N4_x - 0.02*co_d3_co_F4_y + co_d3_co_N5_x*cos_co_theta5
                 - co_d3_co_n5_y*sin_co_theta5)
             del co_d3_co_F4_y, co_d3_co_N4_x
-            co_d3_co_n4_y = (0.02)*co_d3_co_F4_x + co_d3_co_N4_y - co_d3_co_n5_z
+            co_d3_co_n4_y = co_d3_co_N4_y - co_d3_co_n5_z + (0.02)*co_d3_co_F4_x
             del co_d3_co_F4_x, co_d3_co_N4_y
             co_d3_co_n4_z = (co_d3_co_N4_z + co_d3_co_N5_x*sin_co_theta5
                 + co_d3_co_n5_y*cos_co_theta5)
@@ -5286,13 +5292,13 @@ def serial_coriolis_matrix(theta, dtheta):
             t112 = co_d3_co_f4_y*cos_co_theta4
             del co_d3_co_f4_y
             co_d3_co_f3_z = co_d3_co_F3_z + t111 + t112
-            co_d3_co_n3_x = (-0.185*co_d3_co_F3_z + co_d3_co_N3_x + co_d3_co_n4_x*cos_co_theta4
-                - co_d3_co_n4_y*sin_co_theta4 - 0.37*t111 - 0.37*t112)
+            co_d3_co_n3_x = (co_d3_co_N3_x - 0.37*t111 - 0.37*t112 - 0.185*co_d3_co_F3_z
+                + co_d3_co_n4_x*cos_co_theta4 - co_d3_co_n4_y*sin_co_theta4)
             del co_d3_co_F3_z, co_d3_co_N3_x, t111, t112
             co_d3_co_n3_y = co_d3_co_N3_y - co_d3_co_n4_z
             del co_d3_co_N3_y
-            co_d3_co_n3_z = (co_d3_co_n4_x*sin_co_theta4 + co_d3_co_n4_y*cos_co_theta4 + (0.37)*t109
-                - 0.37*t110)
+            co_d3_co_n3_z = (-0.37*t110 + (0.37)*t109 + co_d3_co_n4_x*sin_co_theta4
+                + co_d3_co_n4_y*cos_co_theta4)
             del co_d3_co_n4_x, co_d3_co_n4_y, t109, t110
             t113 = co_d3_co_f3_x*sin_co_theta3
             del co_d3_co_f3_x
@@ -5310,7 +5316,7 @@ def serial_coriolis_matrix(theta, dtheta):
             del t27
             co_d4_co_dw4_y = -t25
             del t25
-            co_d4_co_dvc4_x = (0.02)*co_d4_co_dw4_y + t28
+            co_d4_co_dvc4_x = t28 + (0.02)*co_d4_co_dw4_y
             del t28
             co_d4_co_dvc4_y = -0.02*co_d4_co_dw4_x + (0.02)*co_w4_y
             del co_w4_y
@@ -5318,17 +5324,17 @@ def serial_coriolis_matrix(theta, dtheta):
             del co_d4_co_dvc4_x
             co_d4_co_F4_y = (0.8)*co_d4_co_dvc4_y
             del co_d4_co_dvc4_y
-            co_d4_co_N4_x = (0.0009)*co_d4_co_dw4_x - t30
+            co_d4_co_N4_x = -t30 + (0.0009)*co_d4_co_dw4_x
             del t30
-            co_d4_co_N4_y = (0.0009)*co_d4_co_dw4_y + t31
+            co_d4_co_N4_y = t31 + (0.0009)*co_d4_co_dw4_y
             del t31
             co_d4_co_dw5_x = co_d4_co_dw4_x*cos_co_theta5 + cos_co_theta5*dtheta_4
             co_d4_co_dw5_y = -co_d4_co_dw4_x*sin_co_theta5 - dtheta_4*sin_co_theta5
             del co_d4_co_dw4_x
             co_d4_co_dvc5_x = -cos_co_theta5*t69
             del t69
-            co_d4_co_dvc5_y = (-0.07*co_d4_co_dw4_y + (0.07)*co_w5_y*sin_co_theta5
-                + cos_co_theta5*t37)
+            co_d4_co_dvc5_y = (-0.07*co_d4_co_dw4_y + cos_co_theta5*t37
+                + (0.07)*co_w5_y*sin_co_theta5)
             del t37
             co_d4_co_dvc5_z = -0.07*co_d4_co_dw5_y + (0.07)*co_w5_z*sin_co_theta5
             co_d4_co_F5_x = (0.6)*co_d4_co_dvc5_x
@@ -5344,9 +5350,9 @@ def serial_coriolis_matrix(theta, dtheta):
             del co_d4_co_dw5_y, co_w5_z
             co_d4_co_N5_z = -0.0011*co_d4_co_dw4_y + co_w5_y*t115 + cos_co_theta5*t38
             del co_d4_co_dw4_y, co_w5_y, t115
-            co_d4_co_n5_y = -0.07*co_d4_co_F5_z + co_d4_co_N5_y
+            co_d4_co_n5_y = co_d4_co_N5_y - 0.07*co_d4_co_F5_z
             del co_d4_co_N5_y
-            co_d4_co_n5_z = (0.07)*co_d4_co_F5_y + co_d4_co_N5_z
+            co_d4_co_n5_z = co_d4_co_N5_z + (0.07)*co_d4_co_F5_y
             del co_d4_co_N5_z
             co_d4_co_f4_x = (co_d4_co_F4_x + co_d4_co_F5_x*cos_co_theta5
                 - co_d4_co_F5_y*sin_co_theta5)
@@ -5354,10 +5360,10 @@ def serial_coriolis_matrix(theta, dtheta):
             del co_d4_co_F5_z
             co_d4_co_f4_z = co_d4_co_F5_x*sin_co_theta5 + co_d4_co_F5_y*cos_co_theta5
             del co_d4_co_F5_x, co_d4_co_F5_y
-            co_d4_co_n4_x = (-0.02*co_d4_co_F4_y + co_d4_co_N4_x + co_d4_co_N5_x*cos_co_theta5
+            co_d4_co_n4_x = (co_d4_co_N4_x - 0.02*co_d4_co_F4_y + co_d4_co_N5_x*cos_co_theta5
                 - co_d4_co_n5_y*sin_co_theta5)
             del co_d4_co_F4_y, co_d4_co_N4_x
-            co_d4_co_n4_y = (0.02)*co_d4_co_F4_x + co_d4_co_N4_y - co_d4_co_n5_z
+            co_d4_co_n4_y = co_d4_co_N4_y - co_d4_co_n5_z + (0.02)*co_d4_co_F4_x
             del co_d4_co_F4_x, co_d4_co_N4_y
             co_d4_co_n4_z = co_d4_co_N5_x*sin_co_theta5 + co_d4_co_n5_y*cos_co_theta5
             del co_d4_co_N5_x, co_d4_co_n5_y
@@ -5369,11 +5375,11 @@ def serial_coriolis_matrix(theta, dtheta):
             t119 = co_d4_co_f4_y*cos_co_theta4
             del co_d4_co_f4_y
             co_d4_co_f3_z = t118 + t119
-            co_d4_co_n3_x = (co_d4_co_n4_x*cos_co_theta4 - co_d4_co_n4_y*sin_co_theta4 - 0.37*t118
-                - 0.37*t119)
+            co_d4_co_n3_x = (-0.37*t118 - 0.37*t119 + co_d4_co_n4_x*cos_co_theta4
+                - co_d4_co_n4_y*sin_co_theta4)
             del t118, t119
-            co_d4_co_n3_z = (co_d4_co_n4_x*sin_co_theta4 + co_d4_co_n4_y*cos_co_theta4 + (0.37)*t116
-                - 0.37*t117)
+            co_d4_co_n3_z = (-0.37*t117 + (0.37)*t116 + co_d4_co_n4_x*sin_co_theta4
+                + co_d4_co_n4_y*cos_co_theta4)
             del co_d4_co_n4_x, co_d4_co_n4_y, t116, t117
             t120 = co_d4_co_f3_x*sin_co_theta3
             del co_d4_co_f3_x
@@ -5383,7 +5389,7 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d4_co_n2_y = (-0.31*co_d4_co_f3_z + co_d4_co_n3_x*sin_co_theta3
                 - co_d4_co_n4_z*cos_co_theta3)
             del co_d4_co_f3_z, co_d4_co_n3_x
-            co_d4_co_n2_z = co_d4_co_n3_z + (0.31)*t120 - 0.31*t121
+            co_d4_co_n2_z = co_d4_co_n3_z - 0.31*t121 + (0.31)*t120
             del t120, t121
             co_d4_co_n1_z = co_d4_co_n2_x*sin_co_theta2 + co_d4_co_n2_y*cos_co_theta2
             del co_d4_co_n2_x, co_d4_co_n2_y
@@ -5401,9 +5407,9 @@ def serial_coriolis_matrix(theta, dtheta):
             del co_d5_co_dvc5_z
             co_d5_co_N5_x = (0.0002)*co_d5_co_dw5_x
             del co_d5_co_dw5_x
-            co_d5_co_N5_y = (0.0011)*co_d5_co_dw5_y - t38
+            co_d5_co_N5_y = -t38 + (0.0011)*co_d5_co_dw5_y
             del co_d5_co_dw5_y, t38
-            co_d5_co_n5_y = -0.07*co_d5_co_F5_z + co_d5_co_N5_y
+            co_d5_co_n5_y = co_d5_co_N5_y - 0.07*co_d5_co_F5_z
             del co_d5_co_N5_y
             co_d5_co_f4_x = co_d5_co_F5_x*cos_co_theta5
             co_d5_co_f4_z = co_d5_co_F5_x*sin_co_theta5
@@ -5416,11 +5422,11 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d5_co_f3_x = t122 + t123
             t124 = co_d5_co_F5_z*cos_co_theta4
             del co_d5_co_F5_z
-            co_d5_co_f3_z = co_d5_co_f4_x*sin_co_theta4 - t124
-            co_d5_co_n3_x = (-0.37*co_d5_co_f4_x*sin_co_theta4 + co_d5_co_n4_x*cos_co_theta4
-                + (0.37)*t124)
+            co_d5_co_f3_z = -t124 + co_d5_co_f4_x*sin_co_theta4
+            co_d5_co_n3_x = ((0.37)*t124 + co_d5_co_n4_x*cos_co_theta4
+                - 0.37*co_d5_co_f4_x*sin_co_theta4)
             del co_d5_co_f4_x, cos_co_theta4, t124
-            co_d5_co_n3_z = co_d5_co_n4_x*sin_co_theta4 + (0.37)*t122 + (0.37)*t123
+            co_d5_co_n3_z = (0.37)*t122 + (0.37)*t123 + co_d5_co_n4_x*sin_co_theta4
             del co_d5_co_n4_x, sin_co_theta4, t122, t123
             t125 = co_d5_co_f3_x*sin_co_theta3
             del co_d5_co_f3_x
@@ -5430,7 +5436,7 @@ def serial_coriolis_matrix(theta, dtheta):
             co_d5_co_n2_y = (-0.31*co_d5_co_f3_z + co_d5_co_n3_x*sin_co_theta3
                 - co_d5_co_n4_z*cos_co_theta3)
             del co_d5_co_f3_z, co_d5_co_n3_x, cos_co_theta3, sin_co_theta3
-            co_d5_co_n2_z = co_d5_co_n3_z + (0.31)*t125 - 0.31*t126
+            co_d5_co_n2_z = co_d5_co_n3_z - 0.31*t126 + (0.31)*t125
             del t125, t126
             co_d5_co_n1_z = co_d5_co_n2_x*sin_co_theta2 + co_d5_co_n2_y*cos_co_theta2
             del co_d5_co_n2_x, co_d5_co_n2_y, cos_co_theta2, sin_co_theta2
@@ -5515,7 +5521,7 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     t11 = t10 + t7
     co_w3_x = t11
     t12 = co_w2_x*sin_co_theta3
-    t13 = co_w2_y*cos_co_theta3 - t12
+    t13 = -t12 + co_w2_y*cos_co_theta3
     co_w3_y = t13
     co_w3_z = dtheta_1 + dtheta_2
     t14 = co_w2_y*cos_co_theta3
@@ -5528,9 +5534,9 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     t25 = t20 + t22
     co_w4_x = t25
     t26 = co_w3_x*sin_co_theta4
-    t27 = co_w3_z*cos_co_theta4 - t26
+    t27 = -t26 + co_w3_z*cos_co_theta4
     co_w4_y = t27
-    co_w4_z = -co_w3_y + dtheta_3
+    co_w4_z = dtheta_3 - co_w3_y
     t28 = (0.02)*co_w4_x
     t29 = (0.02)*co_w4_y
     t30 = (0.0003)*co_w4_y
@@ -5540,22 +5546,22 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     t34 = t32 + t33
     co_w5_x = t34
     t35 = co_w4_x*sin_co_theta5
-    t36 = co_w4_z*cos_co_theta5 - t35
+    t36 = -t35 + co_w4_z*cos_co_theta5
     co_w5_y = t36
-    co_w5_z = -co_w4_y + dtheta_4
+    co_w5_z = dtheta_4 - co_w4_y
     t37 = (0.07)*co_w5_x
     t38 = (0.0009)*co_w5_x
     co_d1_co_dw2_x = cos_co_theta2*dtheta_1
     t45 = dtheta_1*sin_co_theta2
     co_d1_co_dw2_y = -t45
     t46 = co_w2_y*sin_co_theta2
-    co_d1_co_dvc2_y = cos_co_theta2*t4 + (0.155)*t46
+    co_d1_co_dvc2_y = (0.155)*t46 + cos_co_theta2*t4
     co_d1_co_dvc2_z = -0.155*co_d1_co_dw2_y + (0.155)*dtheta_1*sin_co_theta2
     co_d1_co_F2_y = (1.6)*co_d1_co_dvc2_y
     co_d1_co_F2_z = (1.6)*co_d1_co_dvc2_z
     co_d1_co_N2_x = (0.001)*co_d1_co_dw2_x
-    co_d1_co_N2_y = (0.0135)*co_d1_co_dw2_y - 0.0125*t45
-    co_d1_co_N2_z = cos_co_theta2*t5 + (0.0125)*t46
+    co_d1_co_N2_y = -0.0125*t45 + (0.0135)*co_d1_co_dw2_y
+    co_d1_co_N2_z = (0.0125)*t46 + cos_co_theta2*t5
     t47 = (0.31)*cos_co_theta2
     t48 = (0.62)*cos_co_theta2
     t49 = (0.31)*sin_co_theta2
@@ -5570,7 +5576,7 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     co_d1_co_w3_y = t52 - t53
     co_d1_co_dw3_x = (co_d1_co_dw2_x*cos_co_theta3 + co_d1_co_dw2_y*sin_co_theta3 + dtheta_2*t52
         - dtheta_2*t53)
-    co_d1_co_dw3_y = (-co_d1_co_dw2_x*sin_co_theta3 + co_d1_co_dw2_y*cos_co_theta3 - dtheta_2*t50
+    co_d1_co_dw3_y = (co_d1_co_dw2_y*cos_co_theta3 - co_d1_co_dw2_x*sin_co_theta3 - dtheta_2*t50
         - dtheta_2*t51)
     t54 = (0.185)*co_d1_co_w3_y
     co_d1_co_dvc3_x = co_d1_co_dv3_x - co_d1_co_w3_x*t15 - co_w3_x*t54
@@ -5587,21 +5593,21 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     t57 = co_d1_co_dw3_x*sin_co_theta4
     t58 = co_d1_co_w3_x*cos_co_theta4
     t59 = (0.37)*co_d1_co_w3_y
-    co_d1_co_dv4_x = (co_d1_co_dv3_x*cos_co_theta4 + co_d1_co_dv3_z*sin_co_theta4 - t20*t59
-        - t21*t58 - t22*t59 - 0.37*t57)
+    co_d1_co_dv4_x = (-0.37*t57 + co_d1_co_dv3_x*cos_co_theta4 + co_d1_co_dv3_z*sin_co_theta4
+        - t20*t59 - t21*t58 - t22*t59)
     t60 = co_d1_co_dw3_x*cos_co_theta4
-    co_d1_co_dv4_y = (-co_d1_co_dv3_x*sin_co_theta4 + co_d1_co_dv3_z*cos_co_theta4
-        + (0.37)*co_d1_co_w3_x*co_w3_y*sin_co_theta4 + (0.37)*co_d1_co_w3_y*co_w3_x*sin_co_theta4
-        - t24*t59 - 0.37*t60)
+    co_d1_co_dv4_y = (-0.37*t60 + co_d1_co_dv3_z*cos_co_theta4 - co_d1_co_dv3_x*sin_co_theta4
+        - t24*t59 + (0.37)*co_d1_co_w3_x*co_w3_y*sin_co_theta4
+        + (0.37)*co_d1_co_w3_y*co_w3_x*sin_co_theta4)
     co_d1_co_dv4_z = -co_d1_co_dv3_y - 0.74*t55
     co_d1_co_w4_x = t58
     t61 = co_d1_co_w3_x*sin_co_theta4
     co_d1_co_w4_y = -t61
-    co_d1_co_dw4_x = -dtheta_3*t61 + t60
-    co_d1_co_dw4_y = -dtheta_3*t58 - t57
+    co_d1_co_dw4_x = t60 - dtheta_3*t61
+    co_d1_co_dw4_y = -t57 - dtheta_3*t58
     t62 = (0.02)*co_w4_z
-    co_d1_co_dvc4_x = co_d1_co_dv4_x + (0.02)*co_d1_co_dw4_y - co_d1_co_w3_y*t28 + co_d1_co_w4_x*t62
-    co_d1_co_dvc4_y = co_d1_co_dv4_y - 0.02*co_d1_co_dw4_x - co_d1_co_w3_y*t29 + co_d1_co_w4_y*t62
+    co_d1_co_dvc4_x = co_d1_co_dv4_x + (0.02)*co_d1_co_dw4_y + co_d1_co_w4_x*t62 - co_d1_co_w3_y*t28
+    co_d1_co_dvc4_y = co_d1_co_dv4_y - 0.02*co_d1_co_dw4_x + co_d1_co_w4_y*t62 - co_d1_co_w3_y*t29
     t63 = (0.04)*co_w4_x
     t64 = (0.04)*co_w4_y
     co_d1_co_dvc4_z = co_d1_co_dv4_z - co_d1_co_w4_x*t63 - co_d1_co_w4_y*t64
@@ -5610,23 +5616,23 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     co_d1_co_F4_z = (0.8)*co_d1_co_dvc4_z
     t65 = (0.0003)*co_w4_z
     co_d1_co_N4_x = (0.0009)*co_d1_co_dw4_x + co_d1_co_w3_y*t30 - co_d1_co_w4_y*t65
-    co_d1_co_N4_y = (0.0009)*co_d1_co_dw4_y - co_d1_co_w3_y*t31 + co_d1_co_w4_x*t65
+    co_d1_co_N4_y = (0.0009)*co_d1_co_dw4_y + co_d1_co_w4_x*t65 - co_d1_co_w3_y*t31
     co_d1_co_N4_z = -0.0006*co_d1_co_dw3_y
     co_d1_co_dv5_x = co_d1_co_dv4_x*cos_co_theta5 + co_d1_co_dv4_z*sin_co_theta5
-    co_d1_co_dv5_y = -co_d1_co_dv4_x*sin_co_theta5 + co_d1_co_dv4_z*cos_co_theta5
-    co_d1_co_w5_x = -co_d1_co_w3_y*sin_co_theta5 + co_d1_co_w4_x*cos_co_theta5
+    co_d1_co_dv5_y = co_d1_co_dv4_z*cos_co_theta5 - co_d1_co_dv4_x*sin_co_theta5
+    co_d1_co_w5_x = co_d1_co_w4_x*cos_co_theta5 - co_d1_co_w3_y*sin_co_theta5
     t66 = co_d1_co_w3_y*cos_co_theta5
     t67 = co_d1_co_w4_x*sin_co_theta5
     co_d1_co_w5_y = -t66 - t67
-    co_d1_co_dw5_x = (-co_d1_co_dw3_y*sin_co_theta5 + co_d1_co_dw4_x*cos_co_theta5 - dtheta_4*t66
+    co_d1_co_dw5_x = (co_d1_co_dw4_x*cos_co_theta5 - co_d1_co_dw3_y*sin_co_theta5 - dtheta_4*t66
         - dtheta_4*t67)
     co_d1_co_dw5_y = (-co_d1_co_dw3_y*cos_co_theta5 - co_d1_co_dw4_x*sin_co_theta5
         + co_d1_co_w3_y*dtheta_4*sin_co_theta5 - co_d1_co_w4_x*cos_co_theta5*dtheta_4)
     t68 = (0.14)*co_w5_z
     t69 = (0.14)*co_w5_y
     co_d1_co_dvc5_x = co_d1_co_dv5_x + co_d1_co_w4_y*t68 - co_d1_co_w5_y*t69
-    co_d1_co_dvc5_y = (co_d1_co_dv5_y - 0.07*co_d1_co_dw4_y + (0.07)*co_d1_co_w5_x*co_w5_y
-        + co_d1_co_w5_y*t37)
+    co_d1_co_dvc5_y = (co_d1_co_dv5_y - 0.07*co_d1_co_dw4_y + co_d1_co_w5_y*t37
+        + (0.07)*co_d1_co_w5_x*co_w5_y)
     co_d1_co_dvc5_z = (-co_d1_co_dv4_y - 0.07*co_d1_co_dw5_y - co_d1_co_w4_y*t37
         + (0.07)*co_d1_co_w5_x*co_w5_z)
     co_d1_co_F5_x = (0.6)*co_d1_co_dvc5_x
@@ -5636,14 +5642,14 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     t70 = (0.0009)*co_d1_co_w5_x
     co_d1_co_N5_y = (0.0011)*co_d1_co_dw5_y + co_d1_co_w4_y*t38 - co_w5_z*t70
     co_d1_co_N5_z = -0.0011*co_d1_co_dw4_y + co_d1_co_w5_y*t38 + co_w5_y*t70
-    co_d1_co_n5_y = -0.07*co_d1_co_F5_z + co_d1_co_N5_y
-    co_d1_co_n5_z = (0.07)*co_d1_co_F5_y + co_d1_co_N5_z
+    co_d1_co_n5_y = co_d1_co_N5_y - 0.07*co_d1_co_F5_z
+    co_d1_co_n5_z = co_d1_co_N5_z + (0.07)*co_d1_co_F5_y
     co_d1_co_f4_x = co_d1_co_F4_x + co_d1_co_F5_x*cos_co_theta5 - co_d1_co_F5_y*sin_co_theta5
     co_d1_co_f4_y = co_d1_co_F4_y - co_d1_co_F5_z
     co_d1_co_f4_z = co_d1_co_F4_z + co_d1_co_F5_x*sin_co_theta5 + co_d1_co_F5_y*cos_co_theta5
-    co_d1_co_n4_x = (-0.02*co_d1_co_F4_y + co_d1_co_N4_x + co_d1_co_N5_x*cos_co_theta5
+    co_d1_co_n4_x = (co_d1_co_N4_x - 0.02*co_d1_co_F4_y + co_d1_co_N5_x*cos_co_theta5
         - co_d1_co_n5_y*sin_co_theta5)
-    co_d1_co_n4_y = (0.02)*co_d1_co_F4_x + co_d1_co_N4_y - co_d1_co_n5_z
+    co_d1_co_n4_y = co_d1_co_N4_y - co_d1_co_n5_z + (0.02)*co_d1_co_F4_x
     co_d1_co_n4_z = co_d1_co_N4_z + co_d1_co_N5_x*sin_co_theta5 + co_d1_co_n5_y*cos_co_theta5
     t71 = co_d1_co_f4_x*cos_co_theta4
     t72 = co_d1_co_f4_y*sin_co_theta4
@@ -5652,44 +5658,44 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     t73 = co_d1_co_f4_x*sin_co_theta4
     t74 = co_d1_co_f4_y*cos_co_theta4
     co_d1_co_f3_z = co_d1_co_F3_z + t73 + t74
-    co_d1_co_n3_x = (-0.185*co_d1_co_F3_z + co_d1_co_N3_x + co_d1_co_n4_x*cos_co_theta4
-        - co_d1_co_n4_y*sin_co_theta4 - 0.37*t73 - 0.37*t74)
+    co_d1_co_n3_x = (co_d1_co_N3_x - 0.37*t73 - 0.37*t74 - 0.185*co_d1_co_F3_z
+        + co_d1_co_n4_x*cos_co_theta4 - co_d1_co_n4_y*sin_co_theta4)
     co_d1_co_n3_y = co_d1_co_N3_y - co_d1_co_n4_z
-    co_d1_co_n3_z = ((0.185)*co_d1_co_F3_x + co_d1_co_N3_z + co_d1_co_n4_x*sin_co_theta4
-        + co_d1_co_n4_y*cos_co_theta4 + (0.37)*t71 - 0.37*t72)
+    co_d1_co_n3_z = (co_d1_co_N3_z - 0.37*t72 + (0.37)*t71 + (0.185)*co_d1_co_F3_x
+        + co_d1_co_n4_x*sin_co_theta4 + co_d1_co_n4_y*cos_co_theta4)
     t75 = co_d1_co_f3_x*sin_co_theta3
     t76 = co_d1_co_f3_y*cos_co_theta3
     co_d1_co_n2_x = co_d1_co_N2_x + co_d1_co_n3_x*cos_co_theta3 - co_d1_co_n3_y*sin_co_theta3
-    co_d1_co_n2_y = (-0.155*co_d1_co_F2_z + co_d1_co_N2_y - 0.31*co_d1_co_f3_z
+    co_d1_co_n2_y = (co_d1_co_N2_y - 0.31*co_d1_co_f3_z - 0.155*co_d1_co_F2_z
         + co_d1_co_n3_x*sin_co_theta3 + co_d1_co_n3_y*cos_co_theta3)
-    co_d1_co_n2_z = (0.155)*co_d1_co_F2_y + co_d1_co_N2_z + co_d1_co_n3_z + (0.31)*t75 + (0.31)*t76
+    co_d1_co_n2_z = co_d1_co_N2_z + co_d1_co_n3_z + (0.31)*t75 + (0.31)*t76 + (0.155)*co_d1_co_F2_y
     co_d1_co_n1_z = co_d1_co_n2_x*sin_co_theta2 + co_d1_co_n2_y*cos_co_theta2
     co_d2_co_dw2_x = t1
     co_d2_co_dw2_y = -t0
     co_d2_co_dvc2_z = -0.155*co_d2_co_dw2_y + (0.155)*co_w2_x
     co_d2_co_F2_z = (1.6)*co_d2_co_dvc2_z
     co_d2_co_N2_x = (0.001)*co_d2_co_dw2_x
-    co_d2_co_N2_y = (0.0135)*co_d2_co_dw2_y - t5
+    co_d2_co_N2_y = -t5 + (0.0135)*co_d2_co_dw2_y
     t77 = (0.62)*dtheta_1
     co_d2_co_dv3_x = -cos_co_theta3*t77
     co_d2_co_dv3_y = sin_co_theta3*t77
     co_d2_co_dv3_z = -0.31*co_d2_co_dw2_y + (0.31)*co_w2_x
     co_d2_co_dw3_x = co_d2_co_dw2_x*cos_co_theta3 + co_d2_co_dw2_y*sin_co_theta3
-    co_d2_co_dw3_y = -co_d2_co_dw2_x*sin_co_theta3 + co_d2_co_dw2_y*cos_co_theta3
+    co_d2_co_dw3_y = co_d2_co_dw2_y*cos_co_theta3 - co_d2_co_dw2_x*sin_co_theta3
     t78 = (0.37)*co_w3_z
     co_d2_co_dvc3_y = co_d2_co_dv3_y + t78
-    co_d2_co_dvc3_z = co_d2_co_dv3_z - 0.185*co_d2_co_dw3_x - t15
+    co_d2_co_dvc3_z = co_d2_co_dv3_z - t15 - 0.185*co_d2_co_dw3_x
     co_d2_co_F3_x = (1.4)*co_d2_co_dv3_x
     co_d2_co_F3_y = (1.4)*co_d2_co_dvc3_y
     co_d2_co_F3_z = (1.4)*co_d2_co_dvc3_z
-    co_d2_co_N3_x = (0.0165)*co_d2_co_dw3_x + t18
+    co_d2_co_N3_x = t18 + (0.0165)*co_d2_co_dw3_x
     co_d2_co_N3_y = (0.0009)*co_d2_co_dw3_y
     t79 = co_d2_co_dw3_x*sin_co_theta4
     t80 = sin_co_theta4*t21
-    co_d2_co_dv4_x = co_d2_co_dv3_x*cos_co_theta4 + co_d2_co_dv3_z*sin_co_theta4 - 0.37*t79 - t80
+    co_d2_co_dv4_x = -t80 - 0.37*t79 + co_d2_co_dv3_x*cos_co_theta4 + co_d2_co_dv3_z*sin_co_theta4
     t81 = co_d2_co_dw3_x*cos_co_theta4
     t82 = cos_co_theta4*t21
-    co_d2_co_dv4_y = -co_d2_co_dv3_x*sin_co_theta4 + co_d2_co_dv3_z*cos_co_theta4 - 0.37*t81 - t82
+    co_d2_co_dv4_y = -t82 - 0.37*t81 + co_d2_co_dv3_z*cos_co_theta4 - co_d2_co_dv3_x*sin_co_theta4
     t83 = (0.74)*co_w3_z
     co_d2_co_dv4_z = -co_d2_co_dv3_y - t83
     t84 = cos_co_theta4*dtheta_3
@@ -5697,52 +5703,52 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     t85 = dtheta_3*sin_co_theta4
     co_d2_co_dw4_y = -t79 - t85
     t86 = sin_co_theta4*t62
-    co_d2_co_dvc4_x = co_d2_co_dv4_x + (0.02)*co_d2_co_dw4_y + t86
+    co_d2_co_dvc4_x = co_d2_co_dv4_x + t86 + (0.02)*co_d2_co_dw4_y
     t87 = cos_co_theta4*t62
-    co_d2_co_dvc4_y = co_d2_co_dv4_y - 0.02*co_d2_co_dw4_x + t87
+    co_d2_co_dvc4_y = co_d2_co_dv4_y + t87 - 0.02*co_d2_co_dw4_x
     t88 = cos_co_theta4*t64 + sin_co_theta4*t63
     co_d2_co_dvc4_z = co_d2_co_dv4_z - t88
     co_d2_co_F4_x = (0.8)*co_d2_co_dvc4_x
     co_d2_co_F4_y = (0.8)*co_d2_co_dvc4_y
     co_d2_co_F4_z = (0.8)*co_d2_co_dvc4_z
     t89 = -cos_co_theta4*t65
-    co_d2_co_N4_x = (0.0009)*co_d2_co_dw4_x + t89
+    co_d2_co_N4_x = t89 + (0.0009)*co_d2_co_dw4_x
     t90 = sin_co_theta4*t65
-    co_d2_co_N4_y = (0.0009)*co_d2_co_dw4_y + t90
+    co_d2_co_N4_y = t90 + (0.0009)*co_d2_co_dw4_y
     co_d2_co_N4_z = -0.0006*co_d2_co_dw3_y
     co_d2_co_dv5_x = co_d2_co_dv4_x*cos_co_theta5 + co_d2_co_dv4_z*sin_co_theta5
-    co_d2_co_dv5_y = -co_d2_co_dv4_x*sin_co_theta5 + co_d2_co_dv4_z*cos_co_theta5
+    co_d2_co_dv5_y = co_d2_co_dv4_z*cos_co_theta5 - co_d2_co_dv4_x*sin_co_theta5
     t91 = cos_co_theta5*sin_co_theta4
     co_d2_co_w5_x = t91
     t92 = sin_co_theta4*sin_co_theta5
     t93 = -t92
     co_d2_co_w5_y = t93
     t94 = dtheta_4*t92
-    co_d2_co_dw5_x = -co_d2_co_dw3_y*sin_co_theta5 + co_d2_co_dw4_x*cos_co_theta5 - t94
+    co_d2_co_dw5_x = -t94 + co_d2_co_dw4_x*cos_co_theta5 - co_d2_co_dw3_y*sin_co_theta5
     t95 = dtheta_4*t91
-    co_d2_co_dw5_y = -co_d2_co_dw3_y*cos_co_theta5 - co_d2_co_dw4_x*sin_co_theta5 - t95
+    co_d2_co_dw5_y = -t95 - co_d2_co_dw3_y*cos_co_theta5 - co_d2_co_dw4_x*sin_co_theta5
     t96 = cos_co_theta4*t68
-    co_d2_co_dvc5_x = co_d2_co_dv5_x - co_d2_co_w5_y*t69 + t96
-    co_d2_co_dvc5_y = (co_d2_co_dv5_y - 0.07*co_d2_co_dw4_y + (0.07)*co_d2_co_w5_x*co_w5_y
-        + co_d2_co_w5_y*t37)
+    co_d2_co_dvc5_x = co_d2_co_dv5_x + t96 - co_d2_co_w5_y*t69
+    co_d2_co_dvc5_y = (co_d2_co_dv5_y - 0.07*co_d2_co_dw4_y + co_d2_co_w5_y*t37
+        + (0.07)*co_d2_co_w5_x*co_w5_y)
     t97 = cos_co_theta4*t37
-    co_d2_co_dvc5_z = -co_d2_co_dv4_y - 0.07*co_d2_co_dw5_y + (0.07)*co_d2_co_w5_x*co_w5_z - t97
+    co_d2_co_dvc5_z = -co_d2_co_dv4_y - t97 - 0.07*co_d2_co_dw5_y + (0.07)*co_d2_co_w5_x*co_w5_z
     co_d2_co_F5_x = (0.6)*co_d2_co_dvc5_x
     co_d2_co_F5_y = (0.6)*co_d2_co_dvc5_y
     co_d2_co_F5_z = (0.6)*co_d2_co_dvc5_z
     co_d2_co_N5_x = (0.0002)*co_d2_co_dw5_x
     t98 = (0.0009)*co_d2_co_w5_x
     t99 = cos_co_theta4*t38
-    co_d2_co_N5_y = (0.0011)*co_d2_co_dw5_y - co_w5_z*t98 + t99
+    co_d2_co_N5_y = t99 + (0.0011)*co_d2_co_dw5_y - co_w5_z*t98
     co_d2_co_N5_z = -0.0011*co_d2_co_dw4_y + co_d2_co_w5_y*t38 + co_w5_y*t98
-    co_d2_co_n5_y = -0.07*co_d2_co_F5_z + co_d2_co_N5_y
-    co_d2_co_n5_z = (0.07)*co_d2_co_F5_y + co_d2_co_N5_z
+    co_d2_co_n5_y = co_d2_co_N5_y - 0.07*co_d2_co_F5_z
+    co_d2_co_n5_z = co_d2_co_N5_z + (0.07)*co_d2_co_F5_y
     co_d2_co_f4_x = co_d2_co_F4_x + co_d2_co_F5_x*cos_co_theta5 - co_d2_co_F5_y*sin_co_theta5
     co_d2_co_f4_y = co_d2_co_F4_y - co_d2_co_F5_z
     co_d2_co_f4_z = co_d2_co_F4_z + co_d2_co_F5_x*sin_co_theta5 + co_d2_co_F5_y*cos_co_theta5
-    co_d2_co_n4_x = (-0.02*co_d2_co_F4_y + co_d2_co_N4_x + co_d2_co_N5_x*cos_co_theta5
+    co_d2_co_n4_x = (co_d2_co_N4_x - 0.02*co_d2_co_F4_y + co_d2_co_N5_x*cos_co_theta5
         - co_d2_co_n5_y*sin_co_theta5)
-    co_d2_co_n4_y = (0.02)*co_d2_co_F4_x + co_d2_co_N4_y - co_d2_co_n5_z
+    co_d2_co_n4_y = co_d2_co_N4_y - co_d2_co_n5_z + (0.02)*co_d2_co_F4_x
     co_d2_co_n4_z = co_d2_co_N4_z + co_d2_co_N5_x*sin_co_theta5 + co_d2_co_n5_y*cos_co_theta5
     t100 = co_d2_co_f4_x*cos_co_theta4
     t101 = co_d2_co_f4_y*sin_co_theta4
@@ -5751,67 +5757,67 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     t102 = co_d2_co_f4_x*sin_co_theta4
     t103 = co_d2_co_f4_y*cos_co_theta4
     co_d2_co_f3_z = co_d2_co_F3_z + t102 + t103
-    co_d2_co_n3_x = (-0.185*co_d2_co_F3_z + co_d2_co_N3_x + co_d2_co_n4_x*cos_co_theta4
-        - co_d2_co_n4_y*sin_co_theta4 - 0.37*t102 - 0.37*t103)
+    co_d2_co_n3_x = (co_d2_co_N3_x - 0.37*t102 - 0.37*t103 - 0.185*co_d2_co_F3_z
+        + co_d2_co_n4_x*cos_co_theta4 - co_d2_co_n4_y*sin_co_theta4)
     co_d2_co_n3_y = co_d2_co_N3_y - co_d2_co_n4_z
-    co_d2_co_n3_z = ((0.185)*co_d2_co_F3_x + co_d2_co_n4_x*sin_co_theta4
-        + co_d2_co_n4_y*cos_co_theta4 + (0.37)*t100 - 0.37*t101)
+    co_d2_co_n3_z = (-0.37*t101 + (0.37)*t100 + (0.185)*co_d2_co_F3_x + co_d2_co_n4_x*sin_co_theta4
+        + co_d2_co_n4_y*cos_co_theta4)
     t104 = co_d2_co_f3_x*sin_co_theta3
     t105 = co_d2_co_f3_y*cos_co_theta3
     co_d2_co_n2_x = co_d2_co_N2_x + co_d2_co_n3_x*cos_co_theta3 - co_d2_co_n3_y*sin_co_theta3
-    co_d2_co_n2_y = (-0.155*co_d2_co_F2_z + co_d2_co_N2_y - 0.31*co_d2_co_f3_z
+    co_d2_co_n2_y = (co_d2_co_N2_y - 0.31*co_d2_co_f3_z - 0.155*co_d2_co_F2_z
         + co_d2_co_n3_x*sin_co_theta3 + co_d2_co_n3_y*cos_co_theta3)
     co_d2_co_n2_z = co_d2_co_n3_z + (0.31)*t104 + (0.31)*t105
     co_d2_co_n1_z = co_d2_co_n2_x*sin_co_theta2 + co_d2_co_n2_y*cos_co_theta2
     co_d3_co_dw3_x = t13
     co_d3_co_dw3_y = -t11
     co_d3_co_dvc3_y = t78
-    co_d3_co_dvc3_z = -0.185*co_d3_co_dw3_x - t15
+    co_d3_co_dvc3_z = -t15 - 0.185*co_d3_co_dw3_x
     co_d3_co_F3_y = (1.4)*co_d3_co_dvc3_y
     co_d3_co_F3_z = (1.4)*co_d3_co_dvc3_z
-    co_d3_co_N3_x = (0.0165)*co_d3_co_dw3_x + t18
+    co_d3_co_N3_x = t18 + (0.0165)*co_d3_co_dw3_x
     co_d3_co_N3_y = (0.0009)*co_d3_co_dw3_y
     t106 = co_d3_co_dw3_x*sin_co_theta4
-    co_d3_co_dv4_x = -0.37*t106 - t80
+    co_d3_co_dv4_x = -t80 - 0.37*t106
     t107 = co_d3_co_dw3_x*cos_co_theta4
-    co_d3_co_dv4_y = -0.37*t107 - t82
+    co_d3_co_dv4_y = -t82 - 0.37*t107
     co_d3_co_dv4_z = -t83
     co_d3_co_dw4_x = t107 + t84
     co_d3_co_dw4_y = -t106 - t85
-    co_d3_co_dvc4_x = co_d3_co_dv4_x + (0.02)*co_d3_co_dw4_y + t86
-    co_d3_co_dvc4_y = co_d3_co_dv4_y - 0.02*co_d3_co_dw4_x + t87
+    co_d3_co_dvc4_x = co_d3_co_dv4_x + t86 + (0.02)*co_d3_co_dw4_y
+    co_d3_co_dvc4_y = co_d3_co_dv4_y + t87 - 0.02*co_d3_co_dw4_x
     co_d3_co_dvc4_z = co_d3_co_dv4_z - t88
     co_d3_co_F4_x = (0.8)*co_d3_co_dvc4_x
     co_d3_co_F4_y = (0.8)*co_d3_co_dvc4_y
     co_d3_co_F4_z = (0.8)*co_d3_co_dvc4_z
-    co_d3_co_N4_x = (0.0009)*co_d3_co_dw4_x + t89
-    co_d3_co_N4_y = (0.0009)*co_d3_co_dw4_y + t90
+    co_d3_co_N4_x = t89 + (0.0009)*co_d3_co_dw4_x
+    co_d3_co_N4_y = t90 + (0.0009)*co_d3_co_dw4_y
     co_d3_co_N4_z = -0.0006*co_d3_co_dw3_y
     co_d3_co_dv5_x = co_d3_co_dv4_x*cos_co_theta5 + co_d3_co_dv4_z*sin_co_theta5
-    co_d3_co_dv5_y = -co_d3_co_dv4_x*sin_co_theta5 + co_d3_co_dv4_z*cos_co_theta5
+    co_d3_co_dv5_y = co_d3_co_dv4_z*cos_co_theta5 - co_d3_co_dv4_x*sin_co_theta5
     co_d3_co_w5_x = t91
     co_d3_co_w5_y = t93
-    co_d3_co_dw5_x = -co_d3_co_dw3_y*sin_co_theta5 + co_d3_co_dw4_x*cos_co_theta5 - t94
-    co_d3_co_dw5_y = -co_d3_co_dw3_y*cos_co_theta5 - co_d3_co_dw4_x*sin_co_theta5 - t95
-    co_d3_co_dvc5_x = co_d3_co_dv5_x - co_d3_co_w5_y*t69 + t96
-    co_d3_co_dvc5_y = (co_d3_co_dv5_y - 0.07*co_d3_co_dw4_y + (0.07)*co_d3_co_w5_x*co_w5_y
-        + co_d3_co_w5_y*t37)
-    co_d3_co_dvc5_z = -co_d3_co_dv4_y - 0.07*co_d3_co_dw5_y + (0.07)*co_d3_co_w5_x*co_w5_z - t97
+    co_d3_co_dw5_x = -t94 + co_d3_co_dw4_x*cos_co_theta5 - co_d3_co_dw3_y*sin_co_theta5
+    co_d3_co_dw5_y = -t95 - co_d3_co_dw3_y*cos_co_theta5 - co_d3_co_dw4_x*sin_co_theta5
+    co_d3_co_dvc5_x = co_d3_co_dv5_x + t96 - co_d3_co_w5_y*t69
+    co_d3_co_dvc5_y = (co_d3_co_dv5_y - 0.07*co_d3_co_dw4_y + co_d3_co_w5_y*t37
+        + (0.07)*co_d3_co_w5_x*co_w5_y)
+    co_d3_co_dvc5_z = -co_d3_co_dv4_y - t97 - 0.07*co_d3_co_dw5_y + (0.07)*co_d3_co_w5_x*co_w5_z
     co_d3_co_F5_x = (0.6)*co_d3_co_dvc5_x
     co_d3_co_F5_y = (0.6)*co_d3_co_dvc5_y
     co_d3_co_F5_z = (0.6)*co_d3_co_dvc5_z
     co_d3_co_N5_x = (0.0002)*co_d3_co_dw5_x
     t108 = (0.0009)*co_d3_co_w5_x
-    co_d3_co_N5_y = (0.0011)*co_d3_co_dw5_y - co_w5_z*t108 + t99
+    co_d3_co_N5_y = t99 + (0.0011)*co_d3_co_dw5_y - co_w5_z*t108
     co_d3_co_N5_z = -0.0011*co_d3_co_dw4_y + co_d3_co_w5_y*t38 + co_w5_y*t108
-    co_d3_co_n5_y = -0.07*co_d3_co_F5_z + co_d3_co_N5_y
-    co_d3_co_n5_z = (0.07)*co_d3_co_F5_y + co_d3_co_N5_z
+    co_d3_co_n5_y = co_d3_co_N5_y - 0.07*co_d3_co_F5_z
+    co_d3_co_n5_z = co_d3_co_N5_z + (0.07)*co_d3_co_F5_y
     co_d3_co_f4_x = co_d3_co_F4_x + co_d3_co_F5_x*cos_co_theta5 - co_d3_co_F5_y*sin_co_theta5
     co_d3_co_f4_y = co_d3_co_F4_y - co_d3_co_F5_z
     co_d3_co_f4_z = co_d3_co_F4_z + co_d3_co_F5_x*sin_co_theta5 + co_d3_co_F5_y*cos_co_theta5
-    co_d3_co_n4_x = (-0.02*co_d3_co_F4_y + co_d3_co_N4_x + co_d3_co_N5_x*cos_co_theta5
+    co_d3_co_n4_x = (co_d3_co_N4_x - 0.02*co_d3_co_F4_y + co_d3_co_N5_x*cos_co_theta5
         - co_d3_co_n5_y*sin_co_theta5)
-    co_d3_co_n4_y = (0.02)*co_d3_co_F4_x + co_d3_co_N4_y - co_d3_co_n5_z
+    co_d3_co_n4_y = co_d3_co_N4_y - co_d3_co_n5_z + (0.02)*co_d3_co_F4_x
     co_d3_co_n4_z = co_d3_co_N4_z + co_d3_co_N5_x*sin_co_theta5 + co_d3_co_n5_y*cos_co_theta5
     t109 = co_d3_co_f4_x*cos_co_theta4
     t110 = co_d3_co_f4_y*sin_co_theta4
@@ -5820,11 +5826,11 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     t111 = co_d3_co_f4_x*sin_co_theta4
     t112 = co_d3_co_f4_y*cos_co_theta4
     co_d3_co_f3_z = co_d3_co_F3_z + t111 + t112
-    co_d3_co_n3_x = (-0.185*co_d3_co_F3_z + co_d3_co_N3_x + co_d3_co_n4_x*cos_co_theta4
-        - co_d3_co_n4_y*sin_co_theta4 - 0.37*t111 - 0.37*t112)
+    co_d3_co_n3_x = (co_d3_co_N3_x - 0.37*t111 - 0.37*t112 - 0.185*co_d3_co_F3_z
+        + co_d3_co_n4_x*cos_co_theta4 - co_d3_co_n4_y*sin_co_theta4)
     co_d3_co_n3_y = co_d3_co_N3_y - co_d3_co_n4_z
-    co_d3_co_n3_z = (co_d3_co_n4_x*sin_co_theta4 + co_d3_co_n4_y*cos_co_theta4 + (0.37)*t109
-        - 0.37*t110)
+    co_d3_co_n3_z = (-0.37*t110 + (0.37)*t109 + co_d3_co_n4_x*sin_co_theta4
+        + co_d3_co_n4_y*cos_co_theta4)
     t113 = co_d3_co_f3_x*sin_co_theta3
     t114 = co_d3_co_f3_y*cos_co_theta3
     co_d3_co_n2_x = co_d3_co_n3_x*cos_co_theta3 - co_d3_co_n3_y*sin_co_theta3
@@ -5833,16 +5839,16 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     co_d3_co_n1_z = co_d3_co_n2_x*sin_co_theta2 + co_d3_co_n2_y*cos_co_theta2
     co_d4_co_dw4_x = t27
     co_d4_co_dw4_y = -t25
-    co_d4_co_dvc4_x = (0.02)*co_d4_co_dw4_y + t28
+    co_d4_co_dvc4_x = t28 + (0.02)*co_d4_co_dw4_y
     co_d4_co_dvc4_y = -0.02*co_d4_co_dw4_x + (0.02)*co_w4_y
     co_d4_co_F4_x = (0.8)*co_d4_co_dvc4_x
     co_d4_co_F4_y = (0.8)*co_d4_co_dvc4_y
-    co_d4_co_N4_x = (0.0009)*co_d4_co_dw4_x - t30
-    co_d4_co_N4_y = (0.0009)*co_d4_co_dw4_y + t31
+    co_d4_co_N4_x = -t30 + (0.0009)*co_d4_co_dw4_x
+    co_d4_co_N4_y = t31 + (0.0009)*co_d4_co_dw4_y
     co_d4_co_dw5_x = co_d4_co_dw4_x*cos_co_theta5 + cos_co_theta5*dtheta_4
     co_d4_co_dw5_y = -co_d4_co_dw4_x*sin_co_theta5 - dtheta_4*sin_co_theta5
     co_d4_co_dvc5_x = -cos_co_theta5*t69
-    co_d4_co_dvc5_y = -0.07*co_d4_co_dw4_y + (0.07)*co_w5_y*sin_co_theta5 + cos_co_theta5*t37
+    co_d4_co_dvc5_y = -0.07*co_d4_co_dw4_y + cos_co_theta5*t37 + (0.07)*co_w5_y*sin_co_theta5
     co_d4_co_dvc5_z = -0.07*co_d4_co_dw5_y + (0.07)*co_w5_z*sin_co_theta5
     co_d4_co_F5_x = (0.6)*co_d4_co_dvc5_x
     co_d4_co_F5_y = (0.6)*co_d4_co_dvc5_y
@@ -5851,14 +5857,14 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     t115 = (0.0009)*sin_co_theta5
     co_d4_co_N5_y = (0.0011)*co_d4_co_dw5_y - co_w5_z*t115
     co_d4_co_N5_z = -0.0011*co_d4_co_dw4_y + co_w5_y*t115 + cos_co_theta5*t38
-    co_d4_co_n5_y = -0.07*co_d4_co_F5_z + co_d4_co_N5_y
-    co_d4_co_n5_z = (0.07)*co_d4_co_F5_y + co_d4_co_N5_z
+    co_d4_co_n5_y = co_d4_co_N5_y - 0.07*co_d4_co_F5_z
+    co_d4_co_n5_z = co_d4_co_N5_z + (0.07)*co_d4_co_F5_y
     co_d4_co_f4_x = co_d4_co_F4_x + co_d4_co_F5_x*cos_co_theta5 - co_d4_co_F5_y*sin_co_theta5
     co_d4_co_f4_y = co_d4_co_F4_y - co_d4_co_F5_z
     co_d4_co_f4_z = co_d4_co_F5_x*sin_co_theta5 + co_d4_co_F5_y*cos_co_theta5
-    co_d4_co_n4_x = (-0.02*co_d4_co_F4_y + co_d4_co_N4_x + co_d4_co_N5_x*cos_co_theta5
+    co_d4_co_n4_x = (co_d4_co_N4_x - 0.02*co_d4_co_F4_y + co_d4_co_N5_x*cos_co_theta5
         - co_d4_co_n5_y*sin_co_theta5)
-    co_d4_co_n4_y = (0.02)*co_d4_co_F4_x + co_d4_co_N4_y - co_d4_co_n5_z
+    co_d4_co_n4_y = co_d4_co_N4_y - co_d4_co_n5_z + (0.02)*co_d4_co_F4_x
     co_d4_co_n4_z = co_d4_co_N5_x*sin_co_theta5 + co_d4_co_n5_y*cos_co_theta5
     t116 = co_d4_co_f4_x*cos_co_theta4
     t117 = co_d4_co_f4_y*sin_co_theta4
@@ -5866,15 +5872,15 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     t118 = co_d4_co_f4_x*sin_co_theta4
     t119 = co_d4_co_f4_y*cos_co_theta4
     co_d4_co_f3_z = t118 + t119
-    co_d4_co_n3_x = (co_d4_co_n4_x*cos_co_theta4 - co_d4_co_n4_y*sin_co_theta4 - 0.37*t118
-        - 0.37*t119)
-    co_d4_co_n3_z = (co_d4_co_n4_x*sin_co_theta4 + co_d4_co_n4_y*cos_co_theta4 + (0.37)*t116
-        - 0.37*t117)
+    co_d4_co_n3_x = (-0.37*t118 - 0.37*t119 + co_d4_co_n4_x*cos_co_theta4
+        - co_d4_co_n4_y*sin_co_theta4)
+    co_d4_co_n3_z = (-0.37*t117 + (0.37)*t116 + co_d4_co_n4_x*sin_co_theta4
+        + co_d4_co_n4_y*cos_co_theta4)
     t120 = co_d4_co_f3_x*sin_co_theta3
     t121 = co_d4_co_f4_z*cos_co_theta3
     co_d4_co_n2_x = co_d4_co_n3_x*cos_co_theta3 + co_d4_co_n4_z*sin_co_theta3
     co_d4_co_n2_y = -0.31*co_d4_co_f3_z + co_d4_co_n3_x*sin_co_theta3 - co_d4_co_n4_z*cos_co_theta3
-    co_d4_co_n2_z = co_d4_co_n3_z + (0.31)*t120 - 0.31*t121
+    co_d4_co_n2_z = co_d4_co_n3_z - 0.31*t121 + (0.31)*t120
     co_d4_co_n1_z = co_d4_co_n2_x*sin_co_theta2 + co_d4_co_n2_y*cos_co_theta2
     co_d5_co_dw5_x = t36
     co_d5_co_dw5_y = -t34
@@ -5883,8 +5889,8 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     co_d5_co_F5_x = (0.6)*co_d5_co_dvc5_x
     co_d5_co_F5_z = (0.6)*co_d5_co_dvc5_z
     co_d5_co_N5_x = (0.0002)*co_d5_co_dw5_x
-    co_d5_co_N5_y = (0.0011)*co_d5_co_dw5_y - t38
-    co_d5_co_n5_y = -0.07*co_d5_co_F5_z + co_d5_co_N5_y
+    co_d5_co_N5_y = -t38 + (0.0011)*co_d5_co_dw5_y
+    co_d5_co_n5_y = co_d5_co_N5_y - 0.07*co_d5_co_F5_z
     co_d5_co_f4_x = co_d5_co_F5_x*cos_co_theta5
     co_d5_co_f4_z = co_d5_co_F5_x*sin_co_theta5
     co_d5_co_n4_x = co_d5_co_N5_x*cos_co_theta5 - co_d5_co_n5_y*sin_co_theta5
@@ -5893,14 +5899,14 @@ def _serial_coriolis_matrix_one(theta, dtheta):
     t123 = co_d5_co_f4_x*cos_co_theta4
     co_d5_co_f3_x = t122 + t123
     t124 = co_d5_co_F5_z*cos_co_theta4
-    co_d5_co_f3_z = co_d5_co_f4_x*sin_co_theta4 - t124
-    co_d5_co_n3_x = -0.37*co_d5_co_f4_x*sin_co_theta4 + co_d5_co_n4_x*cos_co_theta4 + (0.37)*t124
-    co_d5_co_n3_z = co_d5_co_n4_x*sin_co_theta4 + (0.37)*t122 + (0.37)*t123
+    co_d5_co_f3_z = -t124 + co_d5_co_f4_x*sin_co_theta4
+    co_d5_co_n3_x = (0.37)*t124 + co_d5_co_n4_x*cos_co_theta4 - 0.37*co_d5_co_f4_x*sin_co_theta4
+    co_d5_co_n3_z = (0.37)*t122 + (0.37)*t123 + co_d5_co_n4_x*sin_co_theta4
     t125 = co_d5_co_f3_x*sin_co_theta3
     t126 = co_d5_co_f4_z*cos_co_theta3
     co_d5_co_n2_x = co_d5_co_n3_x*cos_co_theta3 + co_d5_co_n4_z*sin_co_theta3
     co_d5_co_n2_y = -0.31*co_d5_co_f3_z + co_d5_co_n3_x*sin_co_theta3 - co_d5_co_n4_z*cos_co_theta3
-    co_d5_co_n2_z = co_d5_co_n3_z + (0.31)*t125 - 0.31*t126
+    co_d5_co_n2_z = co_d5_co_n3_z - 0.31*t126 + (0.31)*t125
     co_d5_co_n1_z = co_d5_co_n2_x*sin_co_theta2 + co_d5_co_n2_y*cos_co_theta2
     C[0] = (0.5)*co_d1_co_n1_z
     C[1] = (0.5)*co_d2_co_n1_z
@@ -6010,34 +6016,34 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             t0 = (0.042)*cos_fd_theta5
             cr_hc4_x = t0
             t1 = (0.042)*sin_fd_theta5
-            cr_hc4_z = t1 + 0.016
+            cr_hc4_z = 0.016 + t1
             t2 = (cos_fd_theta5*cos_fd_theta5)
             t3 = (sin_fd_theta5*sin_fd_theta5)
-            cr_Jc4_00 = (0.0002)*t2 + (0.00404)*t3 + 0.00122
+            cr_Jc4_00 = 0.00122 + (0.0002)*t2 + (0.00404)*t3
             cr_Jc4_02 = -0.00384*cos_fd_theta5*sin_fd_theta5
-            cr_Jc4_22 = (0.00404)*t2 + (0.0002)*t3 + 0.0006
+            cr_Jc4_22 = 0.0006 + (0.0002)*t3 + (0.00404)*t2
             del t2, t3
             t4 = cos_fd_theta4*cr_hc4_x
             cr_hc3_x = t4
-            cr_hc3_y = -cr_hc4_z - 0.777
+            cr_hc3_y = -0.777 - cr_hc4_z
             t5 = cr_hc4_x*sin_fd_theta4
             cr_hc3_z = t5
             t6 = (sin_fd_theta4*sin_fd_theta4)
             t7 = (cos_fd_theta4*cos_fd_theta4)
-            t8 = (0.74)*cr_hc4_z + 0.256075
+            t8 = 0.256075 + (0.74)*cr_hc4_z
             del cr_hc4_z
-            cr_Jc3_00 = cr_Jc4_00*t7 + (0.00526)*t6 + t8
+            cr_Jc3_00 = t8 + (0.00526)*t6 + cr_Jc4_00*t7
             t9 = cos_fd_theta4*cr_Jc4_02
-            cr_Jc3_01 = (0.37)*cos_fd_theta4*cr_hc4_x - t9
+            cr_Jc3_01 = -t9 + (0.37)*cos_fd_theta4*cr_hc4_x
             t10 = cos_fd_theta4*sin_fd_theta4
-            cr_Jc3_02 = cr_Jc4_00*t10 - 0.00526*t10
+            cr_Jc3_02 = -0.00526*t10 + cr_Jc4_00*t10
             del t10
-            cr_Jc3_11 = cr_Jc4_22 + 0.0009
+            cr_Jc3_11 = 0.0009 + cr_Jc4_22
             t11 = cr_Jc4_02*sin_fd_theta4
             del cr_Jc4_02
-            cr_Jc3_12 = (0.37)*cr_hc4_x*sin_fd_theta4 - t11
+            cr_Jc3_12 = -t11 + (0.37)*cr_hc4_x*sin_fd_theta4
             del cr_hc4_x
-            cr_Jc3_22 = cr_Jc4_00*t6 + (0.00526)*t7 + t8
+            cr_Jc3_22 = t8 + (0.00526)*t7 + cr_Jc4_00*t6
             del cr_Jc4_00, t6, t7, t8
             t12 = cos_fd_theta3*cr_hc3_x
             t13 = cr_hc3_y*sin_fd_theta3
@@ -6050,16 +6056,16 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             t19 = (sin_fd_theta3*sin_fd_theta3)
             t20 = cos_fd_theta3*sin_fd_theta3
             t21 = 2.0*cr_Jc3_01*t20
-            cr_Jc2_00 = cr_Jc3_00*t18 + cr_Jc3_11*t19 - t21 + 0.001
-            cr_Jc2_01 = (cos_fd_theta3*cr_Jc3_00*sin_fd_theta3 + cr_Jc3_01*t18 - cr_Jc3_01*t19
-                - cr_Jc3_11*t20 - 0.31*t15 - 0.31*t16)
+            cr_Jc2_00 = 0.001 - t21 + cr_Jc3_00*t18 + cr_Jc3_11*t19
+            cr_Jc2_01 = (-0.31*t15 - 0.31*t16 + cr_Jc3_01*t18 - cr_Jc3_01*t19 - cr_Jc3_11*t20
+                + cos_fd_theta3*cr_Jc3_00*sin_fd_theta3)
             del cr_Jc3_01, t15, t16, t20
             t22 = cr_Jc3_12*sin_fd_theta3
-            cr_Jc2_02 = cos_fd_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t22
+            cr_Jc2_02 = -t22 - 0.31*cr_hc3_z + cos_fd_theta3*cr_Jc3_02
             del cr_hc3_z
-            t23 = (0.62)*t12 - 0.62*t13 + 0.32102
+            t23 = 0.32102 - 0.62*t13 + (0.62)*t12
             del t12, t13
-            cr_Jc2_11 = cr_Jc3_00*t19 + cr_Jc3_11*t18 + t21 + t23
+            cr_Jc2_11 = t21 + t23 + cr_Jc3_00*t19 + cr_Jc3_11*t18
             del cr_Jc3_00, cr_Jc3_11, t18, t19, t21
             t24 = cos_fd_theta3*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta3
             del cr_Jc3_12
@@ -6073,13 +6079,13 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             del cr_Jc2_01, t29
             t32 = cos_fd_theta2*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta2
             del cr_Jc2_02, cr_Jc2_12
-            cr_Jc1_22 = cr_Jc2_00*t28 + cr_Jc2_11*t27 + t30 + 0.0036
+            cr_Jc1_22 = 0.0036 + t30 + cr_Jc2_00*t28 + cr_Jc2_11*t27
             del cr_Jc2_00, cr_Jc2_11, t27, t28, t30
             cr_n1_2_z = t32
             del t32
             cr_f2_3_y = t14
             del t14
-            cr_n2_3_x = cos_fd_theta3*cr_Jc3_02 - t22
+            cr_n2_3_x = -t22 + cos_fd_theta3*cr_Jc3_02
             del cr_Jc3_02, t22
             cr_n2_3_y = t24
             del t24
@@ -6091,16 +6097,16 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             del t5
             cr_f3_4_z = t4
             del t4
-            cr_n3_4_x = -0.37*cr_f3_4_z + t9
+            cr_n3_4_x = t9 - 0.37*cr_f3_4_z
             del t9
-            cr_n3_4_z = (0.37)*cr_f3_4_x + t11
+            cr_n3_4_z = t11 + (0.37)*cr_f3_4_x
             del t11
             cr_f2_4_y = cr_f3_4_x*sin_fd_theta3
             del cr_f3_4_x
             cr_n2_4_x = cos_fd_theta3*cr_n3_4_x + cr_Jc4_22*sin_fd_theta3
-            cr_n2_4_y = -cos_fd_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_fd_theta3
+            cr_n2_4_y = -0.31*cr_f3_4_z + cr_n3_4_x*sin_fd_theta3 - cos_fd_theta3*cr_Jc4_22
             del cr_f3_4_z, cr_n3_4_x
-            cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+            cr_n2_4_z = cr_n3_4_z + (0.31)*cr_f2_4_y
             del cr_f2_4_y
             cr_n1_4_z = cos_fd_theta2*cr_n2_4_y + cr_n2_4_x*sin_fd_theta2
             del cr_n2_4_x, cr_n2_4_y
@@ -6113,18 +6119,18 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             del cr_f4_5_x
             cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_fd_theta4
             cr_n3_5_z = -0.00404*cos_fd_theta4 + (0.37)*cr_f3_5_x
-            cr_f2_5_y = -cos_fd_theta3*cr_f4_5_z + cr_f3_5_x*sin_fd_theta3
+            cr_f2_5_y = cr_f3_5_x*sin_fd_theta3 - cos_fd_theta3*cr_f4_5_z
             del cr_f3_5_x, cr_f4_5_z
             cr_n2_5_x = cos_fd_theta3*cr_n3_5_x
             cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_fd_theta3
             del cr_f3_5_z, cr_n3_5_x
-            cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+            cr_n2_5_z = cr_n3_5_z + (0.31)*cr_f2_5_y
             del cr_f2_5_y
             cr_n1_5_z = cos_fd_theta2*cr_n2_5_y + cr_n2_5_x*sin_fd_theta2
             del cr_n2_5_x, cr_n2_5_y
-            rn_dv0_z = base_acc_2 + 9.81
+            rn_dv0_z = 9.81 + base_acc_2
             rn_dv1_x = base_acc_0*cos_fd_theta1 + base_acc_1*sin_fd_theta1
-            rn_dv1_y = -base_acc_0*sin_fd_theta1 + base_acc_1*cos_fd_theta1
+            rn_dv1_y = base_acc_1*cos_fd_theta1 - base_acc_0*sin_fd_theta1
             del cos_fd_theta1, sin_fd_theta1
             rn_dv2_x = cos_fd_theta2*rn_dv1_x + rn_dv0_z*sin_fd_theta2
             rn_dv2_y = cos_fd_theta2*rn_dv0_z - rn_dv1_x*sin_fd_theta2
@@ -6140,27 +6146,27 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             t35 = (dtheta_1*dtheta_1)
             t36 = (rn_w2_y*rn_w2_y)
             rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-            rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+            rn_dvc2_z = -rn_dv1_y - 0.155*rn_dw2_y + (0.155)*dtheta_1*rn_w2_x
             rn_F2_y = (1.6)*rn_dvc2_y
             del rn_dvc2_y
             rn_F2_z = (1.6)*rn_dvc2_z
             del rn_dvc2_z
             rn_N2_x = (0.001)*rn_dw2_x
             t37 = (0.0125)*rn_w2_x
-            rn_N2_y = -dtheta_1*t37 + (0.0135)*rn_dw2_y
+            rn_N2_y = (0.0135)*rn_dw2_y - dtheta_1*t37
             rn_N2_z = rn_w2_y*t37
             del t37
             t38 = rn_w2_y*sin_fd_theta3
             t39 = (0.31)*cos_fd_theta3
-            rn_dv3_x = (cos_fd_theta3*rn_dv2_x + rn_dv2_y*sin_fd_theta3 + (0.31)*rn_w2_x*t38
-                - t35*t39 - t36*t39)
+            rn_dv3_x = (cos_fd_theta3*rn_dv2_x + rn_dv2_y*sin_fd_theta3 - t35*t39 - t36*t39
+                + (0.31)*rn_w2_x*t38)
             del t39
             t40 = cos_fd_theta3*rn_w2_x
             t41 = (0.31)*sin_fd_theta3
-            rn_dv3_y = (cos_fd_theta3*rn_dv2_y - rn_dv2_x*sin_fd_theta3 + (0.31)*rn_w2_y*t40
-                + t35*t41 + t36*t41)
+            rn_dv3_y = (cos_fd_theta3*rn_dv2_y + t35*t41 + t36*t41 - rn_dv2_x*sin_fd_theta3
+                + (0.31)*rn_w2_y*t40)
             del rn_dv2_x, rn_dv2_y, t35, t36, t41
-            rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            rn_dv3_z = -rn_dv1_y - 0.31*rn_dw2_y + (0.31)*dtheta_1*rn_w2_x
             del rn_dv1_y
             rn_w3_x = t38 + t40
             t42 = cos_fd_theta3*rn_w2_y
@@ -6169,7 +6175,7 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             del rn_w2_x
             rn_w3_y = t42 - t43
             rn_w3_z = dtheta_1 + dtheta_2
-            rn_dw3_x = cos_fd_theta3*rn_dw2_x + dtheta_2*t42 - dtheta_2*t43 + rn_dw2_y*sin_fd_theta3
+            rn_dw3_x = cos_fd_theta3*rn_dw2_x + dtheta_2*t42 + rn_dw2_y*sin_fd_theta3 - dtheta_2*t43
             del t42, t43
             rn_dw3_y = cos_fd_theta3*rn_dw2_y - dtheta_2*t38 - dtheta_2*t40 - rn_dw2_x*sin_fd_theta3
             del rn_dw2_x, rn_dw2_y, t38, t40
@@ -6195,14 +6201,14 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             t49 = cos_fd_theta4*rn_w3_x
             t50 = (0.37)*rn_w3_y
             t51 = rn_w3_z*sin_fd_theta4
-            rn_dv4_x = (cos_fd_theta4*rn_dv3_x + rn_dv3_z*sin_fd_theta4 - 0.37*t48 - t49*t50
+            rn_dv4_x = (-0.37*t48 + cos_fd_theta4*rn_dv3_x + rn_dv3_z*sin_fd_theta4 - t49*t50
                 - t50*t51)
             t52 = cos_fd_theta4*rn_dw3_x
             del rn_dw3_x
             t53 = cos_fd_theta4*rn_w3_z
             del rn_w3_z
-            rn_dv4_y = (cos_fd_theta4*rn_dv3_z - rn_dv3_x*sin_fd_theta4
-                + (0.37)*rn_w3_x*rn_w3_y*sin_fd_theta4 - t50*t53 - 0.37*t52)
+            rn_dv4_y = (-0.37*t52 + cos_fd_theta4*rn_dv3_z - rn_dv3_x*sin_fd_theta4 - t50*t53
+                + (0.37)*rn_w3_x*rn_w3_y*sin_fd_theta4)
             del rn_dv3_x, rn_dv3_z, t50
             rn_dv4_z = -rn_dv3_y - 0.37*t45 - 0.37*t46
             del rn_dv3_y, t45, t46
@@ -6212,9 +6218,9 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             rn_w4_y = t53 - t54
             rn_w4_z = dtheta_3 - rn_w3_y
             del rn_w3_y
-            rn_dw4_x = dtheta_3*t53 - dtheta_3*t54 + t52
+            rn_dw4_x = t52 + dtheta_3*t53 - dtheta_3*t54
             del t52, t53, t54
-            rn_dw4_y = -dtheta_3*t49 - dtheta_3*t51 - t48
+            rn_dw4_y = -t48 - dtheta_3*t49 - dtheta_3*t51
             del t48, t49, t51
             t55 = (0.02)*rn_w4_z
             rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t55
@@ -6268,26 +6274,26 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             del rn_dw5_y, rn_w5_z
             rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
             del rn_dw4_y, rn_w5_x, rn_w5_y
-            rn_f5_x = -f_tool_0 + rn_F5_x
+            rn_f5_x = rn_F5_x - f_tool_0
             del rn_F5_x
-            rn_f5_y = -f_tool_1 + rn_F5_y
-            rn_f5_z = -f_tool_2 + rn_F5_z
-            rn_n5_x = -f_tool_3 + rn_N5_x
+            rn_f5_y = rn_F5_y - f_tool_1
+            rn_f5_z = rn_F5_z - f_tool_2
+            rn_n5_x = rn_N5_x - f_tool_3
             del rn_N5_x
-            rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+            rn_n5_y = rn_N5_y - f_tool_4 - 0.07*rn_F5_z + (0.14)*f_tool_2
             del rn_F5_z, rn_N5_y
-            rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+            rn_n5_z = rn_N5_z - f_tool_5 - 0.14*f_tool_1 + (0.07)*rn_F5_y
             del rn_F5_y, rn_N5_z
-            rn_f4_x = cos_fd_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_fd_theta5
+            rn_f4_x = rn_F4_x + cos_fd_theta5*rn_f5_x - rn_f5_y*sin_fd_theta5
             rn_f4_y = rn_F4_y - rn_f5_z
             del rn_f5_z
-            rn_f4_z = cos_fd_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_fd_theta5
+            rn_f4_z = rn_F4_z + cos_fd_theta5*rn_f5_y + rn_f5_x*sin_fd_theta5
             del rn_F4_z, rn_f5_x, rn_f5_y
-            rn_n4_x = cos_fd_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_fd_theta5
+            rn_n4_x = rn_N4_x - 0.02*rn_F4_y + cos_fd_theta5*rn_n5_x - rn_n5_y*sin_fd_theta5
             del rn_F4_y, rn_N4_x
-            rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            rn_n4_y = rn_N4_y - rn_n5_z + (0.02)*rn_F4_x
             del rn_F4_x, rn_N4_y
-            rn_n4_z = cos_fd_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_fd_theta5
+            rn_n4_z = rn_N4_z + cos_fd_theta5*rn_n5_y + rn_n5_x*sin_fd_theta5
             del cos_fd_theta5, rn_N4_z, rn_n5_x, rn_n5_y, sin_fd_theta5
             t61 = cos_fd_theta4*rn_f4_x
             t62 = rn_f4_y*sin_fd_theta4
@@ -6299,26 +6305,26 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             t64 = rn_f4_x*sin_fd_theta4
             del rn_f4_x
             rn_f3_z = rn_F3_z + t63 + t64
-            rn_n3_x = (cos_fd_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_fd_theta4
-                - 0.37*t63 - 0.37*t64)
+            rn_n3_x = (rn_N3_x - 0.37*t63 - 0.37*t64 - 0.185*rn_F3_z + cos_fd_theta4*rn_n4_x
+                - rn_n4_y*sin_fd_theta4)
             del rn_F3_z, rn_N3_x, t63, t64
             rn_n3_y = rn_N3_y - rn_n4_z
             del rn_N3_y
-            rn_n3_z = (cos_fd_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_fd_theta4
-                + (0.37)*t61 - 0.37*t62)
+            rn_n3_z = (rn_N3_z - 0.37*t62 + (0.37)*t61 + (0.185)*rn_F3_x + cos_fd_theta4*rn_n4_y
+                + rn_n4_x*sin_fd_theta4)
             del cos_fd_theta4, rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, sin_fd_theta4
             del t61, t62
             t65 = cos_fd_theta3*rn_f3_y
             del rn_f3_y
             t66 = rn_f3_x*sin_fd_theta3
             del rn_f3_x
-            rn_n2_x = cos_fd_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_fd_theta3
+            rn_n2_x = rn_N2_x + cos_fd_theta3*rn_n3_x - rn_n3_y*sin_fd_theta3
             del rn_N2_x
-            rn_n2_y = (cos_fd_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
+            rn_n2_y = (rn_N2_y - 0.31*rn_f3_z - 0.155*rn_F2_z + cos_fd_theta3*rn_n3_y
                 + rn_n3_x*sin_fd_theta3)
             del cos_fd_theta3, rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
             del sin_fd_theta3
-            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t65 + (0.31)*t66
+            rn_n2_z = rn_N2_z + rn_n3_z + (0.31)*t65 + (0.31)*t66 + (0.155)*rn_F2_y
             del rn_F2_y, rn_N2_z, t65, t66
             rn_n1_z = cos_fd_theta2*rn_n2_y + rn_n2_x*sin_fd_theta2
             del cos_fd_theta2, rn_n2_x, rn_n2_y, sin_fd_theta2
@@ -6337,7 +6343,7 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             del cr_n1_4_z
             ch_l40 = ch_inv_l00*cr_n1_5_z
             del cr_n1_5_z
-            ch_l11_arg = -(ch_l10*ch_l10) + cr_Jc2_22
+            ch_l11_arg = cr_Jc2_22 - (ch_l10*ch_l10)
             _fail(status, ~(ch_l11_arg >= -SQRT_TOL*(4.38066)), SINGULAR)
             ch_l11 = np.sqrt(np.maximum(ch_l11_arg, 0.0))
             del ch_l11_arg, cr_Jc2_22
@@ -6351,7 +6357,7 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             del cr_n2_4_z
             ch_l41 = ch_inv_l11*cr_n2_5_z - ch_l40*t67
             del cr_n2_5_z
-            ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + cr_Jc3_22
+            ch_l22_arg = cr_Jc3_22 - (ch_l20*ch_l20) - (ch_l21*ch_l21)
             _fail(status, ~(ch_l22_arg >= -SQRT_TOL*(4.38066)), SINGULAR)
             ch_l22 = np.sqrt(np.maximum(ch_l22_arg, 0.0))
             del ch_l22_arg, cr_Jc3_22
@@ -6364,7 +6370,7 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             del cr_n3_4_z
             ch_l42 = ch_inv_l22*cr_n3_5_z - ch_l40*t68 - ch_l41*t69
             del cr_n3_5_z
-            ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc4_22
+            ch_l33_arg = cr_Jc4_22 - (ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32)
             _fail(status, ~(ch_l33_arg >= -SQRT_TOL*(4.38066)), SINGULAR)
             ch_l33 = np.sqrt(np.maximum(ch_l33_arg, 0.0))
             del ch_l33_arg, cr_Jc4_22
@@ -6375,36 +6381,36 @@ def serial_forward_dynamics(theta, dtheta, tau, base_acc, f_tool=None):
             t71 = ch_inv_l33*ch_l31
             t72 = ch_inv_l33*ch_l32
             ch_l43 = -ch_l40*t70 - ch_l41*t71 - ch_l42*t72
-            ch_l44_arg = (-(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42) - (ch_l43*ch_l43)
-                + 0.00404)
+            ch_l44_arg = (0.00404 - (ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
+                - (ch_l43*ch_l43))
             _fail(status, ~(ch_l44_arg >= -SQRT_TOL*(4.38066)), SINGULAR)
             ch_l44 = np.sqrt(np.maximum(ch_l44_arg, 0.0))
             del ch_l44_arg
             _fail(status, ~(np.abs(ch_l44) > TINY*(2.093002627805326)), SINGULAR)
             ch_inv_l44 = (1.0/(ch_l44))
             del ch_l44
-            ch_y0 = -ch_inv_l00*rn_n1_z + ch_inv_l00*tau_0
+            ch_y0 = ch_inv_l00*tau_0 - ch_inv_l00*rn_n1_z
             del rn_n1_z
-            ch_y1 = -ch_inv_l11*rn_n2_z + ch_inv_l11*tau_1 - ch_y0*t67
+            ch_y1 = ch_inv_l11*tau_1 - ch_inv_l11*rn_n2_z - ch_y0*t67
             del rn_n2_z, t67
-            ch_y2 = -ch_inv_l22*rn_n3_z + ch_inv_l22*tau_2 - ch_y0*t68 - ch_y1*t69
+            ch_y2 = ch_inv_l22*tau_2 - ch_inv_l22*rn_n3_z - ch_y0*t68 - ch_y1*t69
             del rn_n3_z, t68, t69
-            ch_y3 = -ch_inv_l33*rn_n4_z + ch_inv_l33*tau_3 - ch_y0*t70 - ch_y1*t71 - ch_y2*t72
+            ch_y3 = ch_inv_l33*tau_3 - ch_inv_l33*rn_n4_z - ch_y0*t70 - ch_y1*t71 - ch_y2*t72
             del rn_n4_z, t70, t71, t72
-            ch_y4 = (-ch_inv_l44*ch_l40*ch_y0 - ch_inv_l44*ch_l41*ch_y1 - ch_inv_l44*ch_l42*ch_y2
-                - ch_inv_l44*ch_l43*ch_y3 - ch_inv_l44*rn_n5_z + ch_inv_l44*tau_4)
+            ch_y4 = (ch_inv_l44*tau_4 - ch_inv_l44*rn_n5_z - ch_inv_l44*ch_l40*ch_y0
+                - ch_inv_l44*ch_l41*ch_y1 - ch_inv_l44*ch_l42*ch_y2 - ch_inv_l44*ch_l43*ch_y3)
             del rn_n5_z
             ch_x4 = ch_inv_l44*ch_y4
             del ch_inv_l44, ch_y4
-            ch_x3 = -ch_inv_l33*ch_l43*ch_x4 + ch_inv_l33*ch_y3
+            ch_x3 = ch_inv_l33*ch_y3 - ch_inv_l33*ch_l43*ch_x4
             del ch_inv_l33, ch_l43, ch_y3
-            ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 + ch_inv_l22*ch_y2
+            ch_x2 = ch_inv_l22*ch_y2 - ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4
             del ch_inv_l22, ch_l32, ch_l42, ch_y2
-            ch_x1 = (-ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3 - ch_inv_l11*ch_l41*ch_x4
-                + ch_inv_l11*ch_y1)
+            ch_x1 = (ch_inv_l11*ch_y1 - ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
+                - ch_inv_l11*ch_l41*ch_x4)
             del ch_inv_l11, ch_l21, ch_l31, ch_l41, ch_y1
-            ch_x0 = (-ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2 - ch_inv_l00*ch_l30*ch_x3
-                - ch_inv_l00*ch_l40*ch_x4 + ch_inv_l00*ch_y0)
+            ch_x0 = (ch_inv_l00*ch_y0 - ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
+                - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4)
             del ch_inv_l00, ch_l10, ch_l20, ch_l30, ch_l40, ch_y0
             ddtheta[..., 0] = ch_x0
             del ch_x0
@@ -6447,29 +6453,29 @@ def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
     t0 = (0.042)*cos_fd_theta5
     cr_hc4_x = t0
     t1 = (0.042)*sin_fd_theta5
-    cr_hc4_z = t1 + 0.016
+    cr_hc4_z = 0.016 + t1
     t2 = (cos_fd_theta5*cos_fd_theta5)
     t3 = (sin_fd_theta5*sin_fd_theta5)
-    cr_Jc4_00 = (0.0002)*t2 + (0.00404)*t3 + 0.00122
+    cr_Jc4_00 = 0.00122 + (0.0002)*t2 + (0.00404)*t3
     cr_Jc4_02 = -0.00384*cos_fd_theta5*sin_fd_theta5
-    cr_Jc4_22 = (0.00404)*t2 + (0.0002)*t3 + 0.0006
+    cr_Jc4_22 = 0.0006 + (0.0002)*t3 + (0.00404)*t2
     t4 = cos_fd_theta4*cr_hc4_x
     cr_hc3_x = t4
-    cr_hc3_y = -cr_hc4_z - 0.777
+    cr_hc3_y = -0.777 - cr_hc4_z
     t5 = cr_hc4_x*sin_fd_theta4
     cr_hc3_z = t5
     t6 = (sin_fd_theta4*sin_fd_theta4)
     t7 = (cos_fd_theta4*cos_fd_theta4)
-    t8 = (0.74)*cr_hc4_z + 0.256075
-    cr_Jc3_00 = cr_Jc4_00*t7 + (0.00526)*t6 + t8
+    t8 = 0.256075 + (0.74)*cr_hc4_z
+    cr_Jc3_00 = t8 + (0.00526)*t6 + cr_Jc4_00*t7
     t9 = cos_fd_theta4*cr_Jc4_02
-    cr_Jc3_01 = (0.37)*cos_fd_theta4*cr_hc4_x - t9
+    cr_Jc3_01 = -t9 + (0.37)*cos_fd_theta4*cr_hc4_x
     t10 = cos_fd_theta4*sin_fd_theta4
-    cr_Jc3_02 = cr_Jc4_00*t10 - 0.00526*t10
-    cr_Jc3_11 = cr_Jc4_22 + 0.0009
+    cr_Jc3_02 = -0.00526*t10 + cr_Jc4_00*t10
+    cr_Jc3_11 = 0.0009 + cr_Jc4_22
     t11 = cr_Jc4_02*sin_fd_theta4
-    cr_Jc3_12 = (0.37)*cr_hc4_x*sin_fd_theta4 - t11
-    cr_Jc3_22 = cr_Jc4_00*t6 + (0.00526)*t7 + t8
+    cr_Jc3_12 = -t11 + (0.37)*cr_hc4_x*sin_fd_theta4
+    cr_Jc3_22 = t8 + (0.00526)*t7 + cr_Jc4_00*t6
     t12 = cos_fd_theta3*cr_hc3_x
     t13 = cr_hc3_y*sin_fd_theta3
     t14 = t12 - t13
@@ -6479,13 +6485,13 @@ def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
     t19 = (sin_fd_theta3*sin_fd_theta3)
     t20 = cos_fd_theta3*sin_fd_theta3
     t21 = 2.0*cr_Jc3_01*t20
-    cr_Jc2_00 = cr_Jc3_00*t18 + cr_Jc3_11*t19 - t21 + 0.001
-    cr_Jc2_01 = (cos_fd_theta3*cr_Jc3_00*sin_fd_theta3 + cr_Jc3_01*t18 - cr_Jc3_01*t19
-        - cr_Jc3_11*t20 - 0.31*t15 - 0.31*t16)
+    cr_Jc2_00 = 0.001 - t21 + cr_Jc3_00*t18 + cr_Jc3_11*t19
+    cr_Jc2_01 = (-0.31*t15 - 0.31*t16 + cr_Jc3_01*t18 - cr_Jc3_01*t19 - cr_Jc3_11*t20
+        + cos_fd_theta3*cr_Jc3_00*sin_fd_theta3)
     t22 = cr_Jc3_12*sin_fd_theta3
-    cr_Jc2_02 = cos_fd_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t22
-    t23 = (0.62)*t12 - 0.62*t13 + 0.32102
-    cr_Jc2_11 = cr_Jc3_00*t19 + cr_Jc3_11*t18 + t21 + t23
+    cr_Jc2_02 = -t22 - 0.31*cr_hc3_z + cos_fd_theta3*cr_Jc3_02
+    t23 = 0.32102 - 0.62*t13 + (0.62)*t12
+    cr_Jc2_11 = t21 + t23 + cr_Jc3_00*t19 + cr_Jc3_11*t18
     t24 = cos_fd_theta3*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta3
     cr_Jc2_12 = t24
     cr_Jc2_22 = cr_Jc3_22 + t23
@@ -6494,21 +6500,21 @@ def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
     t29 = cos_fd_theta2*sin_fd_theta2
     t30 = 2.0*cr_Jc2_01*t29
     t32 = cos_fd_theta2*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta2
-    cr_Jc1_22 = cr_Jc2_00*t28 + cr_Jc2_11*t27 + t30 + 0.0036
+    cr_Jc1_22 = 0.0036 + t30 + cr_Jc2_00*t28 + cr_Jc2_11*t27
     cr_n1_2_z = t32
     cr_f2_3_y = t14
-    cr_n2_3_x = cos_fd_theta3*cr_Jc3_02 - t22
+    cr_n2_3_x = -t22 + cos_fd_theta3*cr_Jc3_02
     cr_n2_3_y = t24
     cr_n2_3_z = cr_Jc3_22 + (0.31)*cr_f2_3_y
     cr_n1_3_z = cos_fd_theta2*cr_n2_3_y + cr_n2_3_x*sin_fd_theta2
     cr_f3_4_x = -t5
     cr_f3_4_z = t4
-    cr_n3_4_x = -0.37*cr_f3_4_z + t9
-    cr_n3_4_z = (0.37)*cr_f3_4_x + t11
+    cr_n3_4_x = t9 - 0.37*cr_f3_4_z
+    cr_n3_4_z = t11 + (0.37)*cr_f3_4_x
     cr_f2_4_y = cr_f3_4_x*sin_fd_theta3
     cr_n2_4_x = cos_fd_theta3*cr_n3_4_x + cr_Jc4_22*sin_fd_theta3
-    cr_n2_4_y = -cos_fd_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_fd_theta3
-    cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+    cr_n2_4_y = -0.31*cr_f3_4_z + cr_n3_4_x*sin_fd_theta3 - cos_fd_theta3*cr_Jc4_22
+    cr_n2_4_z = cr_n3_4_z + (0.31)*cr_f2_4_y
     cr_n1_4_z = cos_fd_theta2*cr_n2_4_y + cr_n2_4_x*sin_fd_theta2
     cr_f4_5_x = -t1
     cr_f4_5_z = t0
@@ -6516,14 +6522,14 @@ def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
     cr_f3_5_z = cr_f4_5_x*sin_fd_theta4
     cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_fd_theta4
     cr_n3_5_z = -0.00404*cos_fd_theta4 + (0.37)*cr_f3_5_x
-    cr_f2_5_y = -cos_fd_theta3*cr_f4_5_z + cr_f3_5_x*sin_fd_theta3
+    cr_f2_5_y = cr_f3_5_x*sin_fd_theta3 - cos_fd_theta3*cr_f4_5_z
     cr_n2_5_x = cos_fd_theta3*cr_n3_5_x
     cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_fd_theta3
-    cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+    cr_n2_5_z = cr_n3_5_z + (0.31)*cr_f2_5_y
     cr_n1_5_z = cos_fd_theta2*cr_n2_5_y + cr_n2_5_x*sin_fd_theta2
-    rn_dv0_z = base_acc_2 + 9.81
+    rn_dv0_z = 9.81 + base_acc_2
     rn_dv1_x = base_acc_0*cos_fd_theta1 + base_acc_1*sin_fd_theta1
-    rn_dv1_y = -base_acc_0*sin_fd_theta1 + base_acc_1*cos_fd_theta1
+    rn_dv1_y = base_acc_1*cos_fd_theta1 - base_acc_0*sin_fd_theta1
     rn_dv2_x = cos_fd_theta2*rn_dv1_x + rn_dv0_z*sin_fd_theta2
     rn_dv2_y = cos_fd_theta2*rn_dv0_z - rn_dv1_x*sin_fd_theta2
     t33 = dtheta_0*sin_fd_theta2
@@ -6535,28 +6541,28 @@ def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
     t35 = (dtheta_1*dtheta_1)
     t36 = (rn_w2_y*rn_w2_y)
     rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-    rn_dvc2_z = (0.155)*dtheta_1*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+    rn_dvc2_z = -rn_dv1_y - 0.155*rn_dw2_y + (0.155)*dtheta_1*rn_w2_x
     rn_F2_y = (1.6)*rn_dvc2_y
     rn_F2_z = (1.6)*rn_dvc2_z
     rn_N2_x = (0.001)*rn_dw2_x
     t37 = (0.0125)*rn_w2_x
-    rn_N2_y = -dtheta_1*t37 + (0.0135)*rn_dw2_y
+    rn_N2_y = (0.0135)*rn_dw2_y - dtheta_1*t37
     rn_N2_z = rn_w2_y*t37
     t38 = rn_w2_y*sin_fd_theta3
     t39 = (0.31)*cos_fd_theta3
-    rn_dv3_x = (cos_fd_theta3*rn_dv2_x + rn_dv2_y*sin_fd_theta3 + (0.31)*rn_w2_x*t38 - t35*t39
-        - t36*t39)
+    rn_dv3_x = (cos_fd_theta3*rn_dv2_x + rn_dv2_y*sin_fd_theta3 - t35*t39 - t36*t39
+        + (0.31)*rn_w2_x*t38)
     t40 = cos_fd_theta3*rn_w2_x
     t41 = (0.31)*sin_fd_theta3
-    rn_dv3_y = (cos_fd_theta3*rn_dv2_y - rn_dv2_x*sin_fd_theta3 + (0.31)*rn_w2_y*t40 + t35*t41
-        + t36*t41)
-    rn_dv3_z = (0.31)*dtheta_1*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+    rn_dv3_y = (cos_fd_theta3*rn_dv2_y + t35*t41 + t36*t41 - rn_dv2_x*sin_fd_theta3
+        + (0.31)*rn_w2_y*t40)
+    rn_dv3_z = -rn_dv1_y - 0.31*rn_dw2_y + (0.31)*dtheta_1*rn_w2_x
     rn_w3_x = t38 + t40
     t42 = cos_fd_theta3*rn_w2_y
     t43 = rn_w2_x*sin_fd_theta3
     rn_w3_y = t42 - t43
     rn_w3_z = dtheta_1 + dtheta_2
-    rn_dw3_x = cos_fd_theta3*rn_dw2_x + dtheta_2*t42 - dtheta_2*t43 + rn_dw2_y*sin_fd_theta3
+    rn_dw3_x = cos_fd_theta3*rn_dw2_x + dtheta_2*t42 + rn_dw2_y*sin_fd_theta3 - dtheta_2*t43
     rn_dw3_y = cos_fd_theta3*rn_dw2_y - dtheta_2*t38 - dtheta_2*t40 - rn_dw2_x*sin_fd_theta3
     t44 = (0.185)*rn_w3_y
     rn_dvc3_x = rn_dv3_x - rn_w3_x*t44
@@ -6575,18 +6581,18 @@ def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
     t49 = cos_fd_theta4*rn_w3_x
     t50 = (0.37)*rn_w3_y
     t51 = rn_w3_z*sin_fd_theta4
-    rn_dv4_x = cos_fd_theta4*rn_dv3_x + rn_dv3_z*sin_fd_theta4 - 0.37*t48 - t49*t50 - t50*t51
+    rn_dv4_x = -0.37*t48 + cos_fd_theta4*rn_dv3_x + rn_dv3_z*sin_fd_theta4 - t49*t50 - t50*t51
     t52 = cos_fd_theta4*rn_dw3_x
     t53 = cos_fd_theta4*rn_w3_z
-    rn_dv4_y = (cos_fd_theta4*rn_dv3_z - rn_dv3_x*sin_fd_theta4
-        + (0.37)*rn_w3_x*rn_w3_y*sin_fd_theta4 - t50*t53 - 0.37*t52)
+    rn_dv4_y = (-0.37*t52 + cos_fd_theta4*rn_dv3_z - rn_dv3_x*sin_fd_theta4 - t50*t53
+        + (0.37)*rn_w3_x*rn_w3_y*sin_fd_theta4)
     rn_dv4_z = -rn_dv3_y - 0.37*t45 - 0.37*t46
     rn_w4_x = t49 + t51
     t54 = rn_w3_x*sin_fd_theta4
     rn_w4_y = t53 - t54
     rn_w4_z = dtheta_3 - rn_w3_y
-    rn_dw4_x = dtheta_3*t53 - dtheta_3*t54 + t52
-    rn_dw4_y = -dtheta_3*t49 - dtheta_3*t51 - t48
+    rn_dw4_x = t52 + dtheta_3*t53 - dtheta_3*t54
+    rn_dw4_y = -t48 - dtheta_3*t49 - dtheta_3*t51
     t55 = (0.02)*rn_w4_z
     rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t55
     rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t55
@@ -6618,18 +6624,18 @@ def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
     rn_N5_x = (0.0002)*rn_dw5_x
     rn_N5_y = (0.0011)*rn_dw5_y - 0.0009*rn_w5_x*rn_w5_z
     rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
-    rn_f5_x = -f_tool_0 + rn_F5_x
-    rn_f5_y = -f_tool_1 + rn_F5_y
-    rn_f5_z = -f_tool_2 + rn_F5_z
-    rn_n5_x = -f_tool_3 + rn_N5_x
-    rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
-    rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
-    rn_f4_x = cos_fd_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_fd_theta5
+    rn_f5_x = rn_F5_x - f_tool_0
+    rn_f5_y = rn_F5_y - f_tool_1
+    rn_f5_z = rn_F5_z - f_tool_2
+    rn_n5_x = rn_N5_x - f_tool_3
+    rn_n5_y = rn_N5_y - f_tool_4 - 0.07*rn_F5_z + (0.14)*f_tool_2
+    rn_n5_z = rn_N5_z - f_tool_5 - 0.14*f_tool_1 + (0.07)*rn_F5_y
+    rn_f4_x = rn_F4_x + cos_fd_theta5*rn_f5_x - rn_f5_y*sin_fd_theta5
     rn_f4_y = rn_F4_y - rn_f5_z
-    rn_f4_z = cos_fd_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_fd_theta5
-    rn_n4_x = cos_fd_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_fd_theta5
-    rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
-    rn_n4_z = cos_fd_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_fd_theta5
+    rn_f4_z = rn_F4_z + cos_fd_theta5*rn_f5_y + rn_f5_x*sin_fd_theta5
+    rn_n4_x = rn_N4_x - 0.02*rn_F4_y + cos_fd_theta5*rn_n5_x - rn_n5_y*sin_fd_theta5
+    rn_n4_y = rn_N4_y - rn_n5_z + (0.02)*rn_F4_x
+    rn_n4_z = rn_N4_z + cos_fd_theta5*rn_n5_y + rn_n5_x*sin_fd_theta5
     t61 = cos_fd_theta4*rn_f4_x
     t62 = rn_f4_y*sin_fd_theta4
     rn_f3_x = rn_F3_x + t61 - t62
@@ -6637,16 +6643,16 @@ def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
     t63 = cos_fd_theta4*rn_f4_y
     t64 = rn_f4_x*sin_fd_theta4
     rn_f3_z = rn_F3_z + t63 + t64
-    rn_n3_x = (cos_fd_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_fd_theta4 - 0.37*t63
-        - 0.37*t64)
+    rn_n3_x = (rn_N3_x - 0.37*t63 - 0.37*t64 - 0.185*rn_F3_z + cos_fd_theta4*rn_n4_x
+        - rn_n4_y*sin_fd_theta4)
     rn_n3_y = rn_N3_y - rn_n4_z
-    rn_n3_z = (cos_fd_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_fd_theta4
-        + (0.37)*t61 - 0.37*t62)
+    rn_n3_z = (rn_N3_z - 0.37*t62 + (0.37)*t61 + (0.185)*rn_F3_x + cos_fd_theta4*rn_n4_y
+        + rn_n4_x*sin_fd_theta4)
     t65 = cos_fd_theta3*rn_f3_y
     t66 = rn_f3_x*sin_fd_theta3
-    rn_n2_x = cos_fd_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_fd_theta3
-    rn_n2_y = cos_fd_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_fd_theta3
-    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t65 + (0.31)*t66
+    rn_n2_x = rn_N2_x + cos_fd_theta3*rn_n3_x - rn_n3_y*sin_fd_theta3
+    rn_n2_y = rn_N2_y - 0.31*rn_f3_z - 0.155*rn_F2_z + cos_fd_theta3*rn_n3_y + rn_n3_x*sin_fd_theta3
+    rn_n2_z = rn_N2_z + rn_n3_z + (0.31)*t65 + (0.31)*t66 + (0.155)*rn_F2_y
     rn_n1_z = cos_fd_theta2*rn_n2_y + rn_n2_x*sin_fd_theta2
     ch_l00_arg = cr_Jc1_22
     if not (ch_l00_arg >= -SQRT_TOL*(4.38066)): raise _Failed(SINGULAR)
@@ -6657,7 +6663,7 @@ def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
     ch_l20 = ch_inv_l00*cr_n1_3_z
     ch_l30 = ch_inv_l00*cr_n1_4_z
     ch_l40 = ch_inv_l00*cr_n1_5_z
-    ch_l11_arg = -(ch_l10*ch_l10) + cr_Jc2_22
+    ch_l11_arg = cr_Jc2_22 - (ch_l10*ch_l10)
     if not (ch_l11_arg >= -SQRT_TOL*(4.38066)): raise _Failed(SINGULAR)
     ch_l11 = math.sqrt(ch_l11_arg) if ch_l11_arg > 0.0 else 0.0
     if not (abs(ch_l11) > TINY*(2.093002627805326)): raise _Failed(SINGULAR)
@@ -6666,7 +6672,7 @@ def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
     ch_l21 = ch_inv_l11*cr_n2_3_z - ch_l20*t67
     ch_l31 = ch_inv_l11*cr_n2_4_z - ch_l30*t67
     ch_l41 = ch_inv_l11*cr_n2_5_z - ch_l40*t67
-    ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + cr_Jc3_22
+    ch_l22_arg = cr_Jc3_22 - (ch_l20*ch_l20) - (ch_l21*ch_l21)
     if not (ch_l22_arg >= -SQRT_TOL*(4.38066)): raise _Failed(SINGULAR)
     ch_l22 = math.sqrt(ch_l22_arg) if ch_l22_arg > 0.0 else 0.0
     if not (abs(ch_l22) > TINY*(2.093002627805326)): raise _Failed(SINGULAR)
@@ -6675,7 +6681,7 @@ def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
     t69 = ch_inv_l22*ch_l21
     ch_l32 = ch_inv_l22*cr_n3_4_z - ch_l30*t68 - ch_l31*t69
     ch_l42 = ch_inv_l22*cr_n3_5_z - ch_l40*t68 - ch_l41*t69
-    ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc4_22
+    ch_l33_arg = cr_Jc4_22 - (ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32)
     if not (ch_l33_arg >= -SQRT_TOL*(4.38066)): raise _Failed(SINGULAR)
     ch_l33 = math.sqrt(ch_l33_arg) if ch_l33_arg > 0.0 else 0.0
     if not (abs(ch_l33) > TINY*(2.093002627805326)): raise _Failed(SINGULAR)
@@ -6684,24 +6690,24 @@ def _serial_forward_dynamics_one(theta, dtheta, tau, base_acc, f_tool):
     t71 = ch_inv_l33*ch_l31
     t72 = ch_inv_l33*ch_l32
     ch_l43 = -ch_l40*t70 - ch_l41*t71 - ch_l42*t72
-    ch_l44_arg = -(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42) - (ch_l43*ch_l43) + 0.00404
+    ch_l44_arg = 0.00404 - (ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42) - (ch_l43*ch_l43)
     if not (ch_l44_arg >= -SQRT_TOL*(4.38066)): raise _Failed(SINGULAR)
     ch_l44 = math.sqrt(ch_l44_arg) if ch_l44_arg > 0.0 else 0.0
     if not (abs(ch_l44) > TINY*(2.093002627805326)): raise _Failed(SINGULAR)
     ch_inv_l44 = (1.0/(ch_l44))
-    ch_y0 = -ch_inv_l00*rn_n1_z + ch_inv_l00*tau_0
-    ch_y1 = -ch_inv_l11*rn_n2_z + ch_inv_l11*tau_1 - ch_y0*t67
-    ch_y2 = -ch_inv_l22*rn_n3_z + ch_inv_l22*tau_2 - ch_y0*t68 - ch_y1*t69
-    ch_y3 = -ch_inv_l33*rn_n4_z + ch_inv_l33*tau_3 - ch_y0*t70 - ch_y1*t71 - ch_y2*t72
-    ch_y4 = (-ch_inv_l44*ch_l40*ch_y0 - ch_inv_l44*ch_l41*ch_y1 - ch_inv_l44*ch_l42*ch_y2
-        - ch_inv_l44*ch_l43*ch_y3 - ch_inv_l44*rn_n5_z + ch_inv_l44*tau_4)
+    ch_y0 = ch_inv_l00*tau_0 - ch_inv_l00*rn_n1_z
+    ch_y1 = ch_inv_l11*tau_1 - ch_inv_l11*rn_n2_z - ch_y0*t67
+    ch_y2 = ch_inv_l22*tau_2 - ch_inv_l22*rn_n3_z - ch_y0*t68 - ch_y1*t69
+    ch_y3 = ch_inv_l33*tau_3 - ch_inv_l33*rn_n4_z - ch_y0*t70 - ch_y1*t71 - ch_y2*t72
+    ch_y4 = (ch_inv_l44*tau_4 - ch_inv_l44*rn_n5_z - ch_inv_l44*ch_l40*ch_y0
+        - ch_inv_l44*ch_l41*ch_y1 - ch_inv_l44*ch_l42*ch_y2 - ch_inv_l44*ch_l43*ch_y3)
     ch_x4 = ch_inv_l44*ch_y4
-    ch_x3 = -ch_inv_l33*ch_l43*ch_x4 + ch_inv_l33*ch_y3
-    ch_x2 = -ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 + ch_inv_l22*ch_y2
-    ch_x1 = (-ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3 - ch_inv_l11*ch_l41*ch_x4
-        + ch_inv_l11*ch_y1)
-    ch_x0 = (-ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2 - ch_inv_l00*ch_l30*ch_x3
-        - ch_inv_l00*ch_l40*ch_x4 + ch_inv_l00*ch_y0)
+    ch_x3 = ch_inv_l33*ch_y3 - ch_inv_l33*ch_l43*ch_x4
+    ch_x2 = ch_inv_l22*ch_y2 - ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4
+    ch_x1 = (ch_inv_l11*ch_y1 - ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
+        - ch_inv_l11*ch_l41*ch_x4)
+    ch_x0 = (ch_inv_l00*ch_y0 - ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
+        - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4)
     ddtheta[0] = ch_x0
     ddtheta[1] = ch_x1
     ddtheta[2] = ch_x2
@@ -6757,16 +6763,16 @@ def mass_matrix(q):
             _cos_sin(q[0:3], out=cos_sin_phi)
             (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
             (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
-            t0 = cos_phi1 + 0.135
-            edge2_x = -0.5*cos_phi2 - t0
-            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-            edge2_z = -sin_phi1 + sin_phi2
-            edge3_x = -0.5*cos_phi3 - t0
+            t0 = 0.135 + cos_phi1
+            edge2_x = -t0 - 0.5*cos_phi2
+            edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+            edge2_z = sin_phi2 - sin_phi1
+            edge3_x = -t0 - 0.5*cos_phi3
             del t0
-            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-            edge3_z = -sin_phi1 + sin_phi3
+            edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+            edge3_z = sin_phi3 - sin_phi1
             normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
             normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
             normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
                 + (normal_fk_z*normal_fk_z))
@@ -6778,14 +6784,14 @@ def mass_matrix(q):
             edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
             del t1
             towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
             del edge3_z
             towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
             del edge3_x, edge3_y
-            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
             towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
             del edge2_z
-            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
             del edge2_x, edge2_y
             circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
             del towards_edge2_x, towards_edge3_x
@@ -6796,36 +6802,36 @@ def mass_matrix(q):
             circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
                 + (circumcentre_z*circumcentre_z))
             root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816 + circumradius_sq))),
                 UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             del circumradius_sq, inv_normal_sq, root_fk_arg
             line_t = root_fk*_sign(normal_fk_z)
             del root_fk
-            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
             del circumcentre_x, normal_fk_x
             platform_y = circumcentre_y + line_t*normal_fk_y
             del circumcentre_y, normal_fk_y
-            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
             del circumcentre_z, line_t, normal_fk_z
             t2 = 2.0*cos_phi1
             t3 = 2.0*sin_phi1
             t4 = (platform_x*platform_x)
             t5 = (platform_y*platform_y)
             t6 = (platform_z*platform_z)
-            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
-                + t6 - 0.0735)
+            closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+                - platform_z*t3)
             t7 = 0.15588457268119896*platform_y
             t8 = cos_phi2*platform_x
             t9 = 2.0*sin_phi2
             t10 = 1.7320508075688772*cos_phi2
-            t11 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            t11 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
             del t4, t5, t6
-            closure_2 = (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9 + t11 - t7 + t8
+            closure_2 = t11 + t8 - t7 + (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9
             t12 = cos_phi3*platform_x
             t13 = 2.0*sin_phi3
             t14 = 1.7320508075688772*cos_phi3
-            closure_3 = (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13 + t11 + t12 + t7
+            closure_3 = t11 + t12 + t7 + (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13
             del t11, t7
             t15 = 0.6235382907247958*cos_phi1
             t16 = 0.6235382907247958*cos_phi2
@@ -6836,21 +6842,22 @@ def mass_matrix(q):
             t21 = 4.0*platform_y
             t22 = sin_phi1*t21
             t23 = sin_phi2*t21
-            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t19
-                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t22
-                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t19
-                - 6.928203230275509*cos_phi3*t20 - cos_phi3*t23
+            det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t18
+                - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2
+                - 0.05611844616523162*sin_phi3 - cos_phi2*t22 - cos_phi3*t23 - sin_phi1*t16
+                - sin_phi1*t17 - sin_phi2*t15 - sin_phi2*t17 - sin_phi3*t15 - sin_phi3*t16
+                - 8.0*platform_y*t20 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t20
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t12 - sin_phi1*t16
-                - sin_phi1*t17 - 6.928203230275509*sin_phi1*t8 - 0.05611844616523162*sin_phi1
-                - sin_phi2*t15 - sin_phi2*t17 - 0.05611844616523162*sin_phi2 - sin_phi3*t15
-                - sin_phi3*t16 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t18)
+                + 1.2470765814495917*cos_phi1*platform_z + 1.2470765814495917*cos_phi2*platform_z
+                + 1.2470765814495917*cos_phi3*platform_z - 6.928203230275509*cos_phi3*t20
+                - 6.928203230275509*sin_phi1*t12 - 6.928203230275509*sin_phi1*t8
+                - cos_phi1*sin_phi3*t19 - cos_phi3*sin_phi1*t19 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 4.0*cos_phi3*platform_y*sin_phi1 + 8.0*cos_phi1*platform_y*sin_phi3
+                + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
             del t15, t16, t17, t19, t20
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
@@ -6861,11 +6868,11 @@ def mass_matrix(q):
             t27 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t28 = 3.4641016151377544*cos_phi2
             t29 = platform_z*t28
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t25 + 0.3117691453623979*sin_phi2 + sin_phi3*t28
-                + 0.3117691453623979*sin_phi3 + t23 - t24 - t26 - t29)
-                + closure_2*(-sin_phi1*t25 - t22 + t24 + t26 + t27)
-                + closure_3*(-sin_phi1*t28 + t22 - t23 + t27 + t29)))
+            newton_step_x = (inv_det_newton*(closure_1*(t23 - t24 - t26 - t29
+                + 0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3
+                - 0.6235382907247958*platform_z + sin_phi2*t25 + sin_phi3*t28)
+                + closure_2*(t24 + t26 + t27 - t22 - sin_phi1*t25)
+                + closure_3*(t22 + t27 + t29 - t23 - sin_phi1*t28)))
             del t22, t23, t24, t26, t27, t29
             t30 = (0.18)*sin_phi2
             t31 = (0.18)*sin_phi3
@@ -6877,72 +6884,72 @@ def mass_matrix(q):
             del t32, t34
             t37 = 4.0*cos_phi1
             t38 = (0.18)*sin_phi1
-            t39 = -platform_z*t37 - 0.54*platform_z + 4.0*t18 + t38
+            t39 = t38 + 4.0*t18 - 0.54*platform_z - platform_z*t37
             del t18
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t9 - t30
-                + t31 - t33 - t35 - t36) + closure_2*(cos_phi3*t3 + sin_phi3*t37 + (0.36)*sin_phi3
-                + t36 + t39) + closure_3*(-cos_phi2*t3 - sin_phi2*t37 - 0.36*sin_phi2 + t33 + t35
-                - t39)))
+            newton_step_y = (inv_det_newton*(closure_1*(t31 - t30 - t33 - t35 - t36 - cos_phi3*t9
+                + 2.0*cos_phi2*sin_phi3) + closure_2*(t36 + t39 + (0.36)*sin_phi3 + cos_phi3*t3
+                + sin_phi3*t37) + closure_3*(t33 + t35 - t39 - 0.36*sin_phi2 - cos_phi2*t3
+                - sin_phi2*t37)))
             del t33, t35, t36, t37, t39
             t40 = 0.3117691453623979*platform_x
             t41 = 2.0*platform_y
             t42 = cos_phi3*t41
             t43 = 3.4641016151377544*t12
             del t12
-            t44 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t45 = cos_phi1*t21 + (0.54)*platform_y
+            t44 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+            t45 = (0.54)*platform_y + cos_phi1*t21
             del t21
-            t46 = cos_phi2*t41 + 3.4641016151377544*t8
+            t46 = 3.4641016151377544*t8 + cos_phi2*t41
             del t41, t8
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t28
-                + 0.6235382907247958*platform_x - t42 + t43 + t44 + t46)
-                + closure_2*(cos_phi1*t25 + 0.3117691453623979*cos_phi1 - t40 + t42 - t43 + t44
-                + t45) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t40 - t45 - t46
-                + 0.02805922308261581)))
+            newton_step_z = (inv_det_newton*(closure_1*(t43 + t44 + t46 - t42
+                + 0.3117691453623979*cos_phi2 + 0.6235382907247958*platform_x + cos_phi3*t28)
+                + closure_2*(t42 + t44 + t45 - t40 - t43 + 0.3117691453623979*cos_phi1
+                + cos_phi1*t25) + closure_3*(0.02805922308261581 - t40 - t45 - t46
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2
+                + 3.4641016151377544*cos_phi1*cos_phi2)))
             del closure_1, closure_2, closure_3, cos_phi1, inv_det_newton, t25
             del t28, t40, t42, t43, t44, t45
             del t46
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
-            platform_x_refined = -newton_step_x + platform_x
+            platform_x_refined = platform_x - newton_step_x
             del newton_step_x, platform_x
-            platform_y_refined = -newton_step_y + platform_y
+            platform_y_refined = platform_y - newton_step_y
             del newton_step_y, platform_y
-            platform_z_refined = -newton_step_z + platform_z
+            platform_z_refined = platform_z - newton_step_z
             del newton_step_z, platform_z
-            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
             t47 = 2.0*platform_y_refined
             pm_jp01 = t47
             t48 = 2.0*platform_z_refined
-            pm_jp02 = -t3 + t48
+            pm_jp02 = t48 - t3
             del t3
-            t49 = 2.0*platform_x_refined + 0.09
+            t49 = 0.09 + 2.0*platform_x_refined
             pm_jp10 = cos_phi2 + t49
-            pm_jp11 = 2.0*platform_y_refined - t10 - 0.15588457268119896
+            pm_jp11 = -0.15588457268119896 - t10 + 2.0*platform_y_refined
             del t10
             pm_jp12 = t48 - t9
             del t9
             pm_jp20 = cos_phi3 + t49
             del t49
-            pm_jp21 = t14 + t47 + 0.15588457268119896
+            pm_jp21 = 0.15588457268119896 + t14 + t47
             del t14, t47
-            pm_jp22 = -t13 + t48
+            pm_jp22 = t48 - t13
             del t13
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t38
+            pm_jphi0 = -t38 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
             del platform_z_refined, sin_phi1, t2, t38
-            pm_jphi1 = (-cos_phi2*t48 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t30)
+            pm_jphi1 = (-t30 - cos_phi2*t48 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2)
             del cos_phi2, sin_phi2, t30
-            pm_jphi2 = (-cos_phi3*t48 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t31)
+            pm_jphi2 = (-t31 - cos_phi3*t48 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3)
             del cos_phi3, platform_x_refined, platform_y_refined, sin_phi3, t31, t48
             t50 = pm_jp11*pm_jp22
             t51 = pm_jp01*pm_jp12
             t52 = pm_jp02*pm_jp21
             t53 = pm_jp01*pm_jp22
-            pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp02*pm_jp11*pm_jp20
-                + pm_jp10*t52 - pm_jp10*t53 + pm_jp20*t51)
+            pm_det_jp = (pm_jp00*t50 + pm_jp10*t52 + pm_jp20*t51 - pm_jp10*t53
+                - pm_jp00*pm_jp12*pm_jp21 - pm_jp02*pm_jp11*pm_jp20)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
             del pm_det_jp
@@ -6954,40 +6961,40 @@ def mass_matrix(q):
             t54 = (0.042)*cos_cr_theta5
             cr_hc4_x = t54
             t55 = (0.042)*sin_cr_theta5
-            cr_hc4_z = t55 + 0.016
+            cr_hc4_z = 0.016 + t55
             t56 = (cos_cr_theta5*cos_cr_theta5)
             t57 = (sin_cr_theta5*sin_cr_theta5)
-            cr_Jc4_00 = (0.0002)*t56 + (0.00404)*t57 + 0.00122
+            cr_Jc4_00 = 0.00122 + (0.0002)*t56 + (0.00404)*t57
             cr_Jc4_02 = -0.00384*cos_cr_theta5*sin_cr_theta5
             del cos_cr_theta5, sin_cr_theta5
-            cr_Jc4_22 = (0.00404)*t56 + (0.0002)*t57 + 0.0006
+            cr_Jc4_22 = 0.0006 + (0.0002)*t57 + (0.00404)*t56
             del t56, t57
             t58 = cos_cr_theta4*cr_hc4_x
             cr_hc3_x = t58
-            cr_hc3_y = -cr_hc4_z - 0.777
+            cr_hc3_y = -0.777 - cr_hc4_z
             t59 = cr_hc4_x*sin_cr_theta4
             cr_hc3_z = t59
             t60 = (sin_cr_theta4*sin_cr_theta4)
             t61 = (cos_cr_theta4*cos_cr_theta4)
-            t62 = (0.74)*cr_hc4_z + 0.256075
+            t62 = 0.256075 + (0.74)*cr_hc4_z
             del cr_hc4_z
-            cr_Jc3_00 = cr_Jc4_00*t61 + (0.00526)*t60 + t62
+            cr_Jc3_00 = t62 + (0.00526)*t60 + cr_Jc4_00*t61
             t63 = cos_cr_theta4*cr_Jc4_02
-            cr_Jc3_01 = (0.37)*cos_cr_theta4*cr_hc4_x - t63
+            cr_Jc3_01 = -t63 + (0.37)*cos_cr_theta4*cr_hc4_x
             t64 = cos_cr_theta4*sin_cr_theta4
-            cr_Jc3_02 = cr_Jc4_00*t64 - 0.00526*t64
+            cr_Jc3_02 = -0.00526*t64 + cr_Jc4_00*t64
             del t64
-            cr_Jc3_11 = cr_Jc4_22 + 0.0009
+            cr_Jc3_11 = 0.0009 + cr_Jc4_22
             t65 = cr_Jc4_02*sin_cr_theta4
             del cr_Jc4_02
-            cr_Jc3_12 = (0.37)*cr_hc4_x*sin_cr_theta4 - t65
+            cr_Jc3_12 = -t65 + (0.37)*cr_hc4_x*sin_cr_theta4
             del cr_hc4_x
-            cr_Jc3_22 = cr_Jc4_00*t60 + (0.00526)*t61 + t62
+            cr_Jc3_22 = t62 + (0.00526)*t61 + cr_Jc4_00*t60
             del cr_Jc4_00, t60, t61, t62
             t66 = cos_cr_theta3*cr_hc3_x
             t67 = cr_hc3_y*sin_cr_theta3
             t68 = t66 - t67
-            cr_hc2_x = t68 + 1.116
+            cr_hc2_x = 1.116 + t68
             t69 = cos_cr_theta3*cr_hc3_y
             del cr_hc3_y
             t70 = cr_hc3_x*sin_cr_theta3
@@ -6998,15 +7005,15 @@ def mass_matrix(q):
             t73 = (sin_cr_theta3*sin_cr_theta3)
             t74 = cos_cr_theta3*sin_cr_theta3
             t75 = 2.0*cr_Jc3_01*t74
-            cr_Jc2_00 = cr_Jc3_00*t72 + cr_Jc3_11*t73 - t75 + 0.001
-            cr_Jc2_01 = (cos_cr_theta3*cr_Jc3_00*sin_cr_theta3 + cr_Jc3_01*t72 - cr_Jc3_01*t73
-                - cr_Jc3_11*t74 - 0.31*t69 - 0.31*t70)
+            cr_Jc2_00 = 0.001 - t75 + cr_Jc3_00*t72 + cr_Jc3_11*t73
+            cr_Jc2_01 = (-0.31*t69 - 0.31*t70 + cr_Jc3_01*t72 - cr_Jc3_01*t73 - cr_Jc3_11*t74
+                + cos_cr_theta3*cr_Jc3_00*sin_cr_theta3)
             del cr_Jc3_01, t69, t70, t74
             t76 = cr_Jc3_12*sin_cr_theta3
-            cr_Jc2_02 = cos_cr_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t76
-            t77 = (0.62)*t66 - 0.62*t67 + 0.32102
+            cr_Jc2_02 = -t76 - 0.31*cr_hc3_z + cos_cr_theta3*cr_Jc3_02
+            t77 = 0.32102 - 0.62*t67 + (0.62)*t66
             del t66, t67
-            cr_Jc2_11 = cr_Jc3_00*t73 + cr_Jc3_11*t72 + t75 + t77
+            cr_Jc2_11 = t75 + t77 + cr_Jc3_00*t73 + cr_Jc3_11*t72
             del cr_Jc3_00, cr_Jc3_11, t72, t73, t75
             t78 = cos_cr_theta3*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta3
             del cr_Jc3_12
@@ -7024,7 +7031,7 @@ def mass_matrix(q):
             del cr_Jc2_01, t83
             t86 = cos_cr_theta2*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta2
             del cr_Jc2_02, cr_Jc2_12
-            cr_Jc1_22 = cr_Jc2_00*t82 + cr_Jc2_11*t81 + t84 + 0.0036
+            cr_Jc1_22 = 0.0036 + t84 + cr_Jc2_00*t82 + cr_Jc2_11*t81
             del cr_Jc2_00, cr_Jc2_11, t81, t82, t84
             cr_fb_1_x = cos_cr_theta1*cr_hc3_z - cr_hc1_x*sin_cr_theta1
             cr_fb_1_y = cos_cr_theta1*cr_hc1_x + cr_hc3_z*sin_cr_theta1
@@ -7042,7 +7049,7 @@ def mass_matrix(q):
             del t71
             cr_f2_3_y = t68
             del t68
-            cr_n2_3_x = cos_cr_theta3*cr_Jc3_02 - t76
+            cr_n2_3_x = -t76 + cos_cr_theta3*cr_Jc3_02
             del cr_Jc3_02, t76
             cr_n2_3_y = t78
             del t78
@@ -7059,24 +7066,24 @@ def mass_matrix(q):
             del t59
             cr_f3_4_z = t58
             del t58
-            cr_n3_4_x = -0.37*cr_f3_4_z + t63
+            cr_n3_4_x = t63 - 0.37*cr_f3_4_z
             del t63
-            cr_n3_4_z = (0.37)*cr_f3_4_x + t65
+            cr_n3_4_z = t65 + (0.37)*cr_f3_4_x
             del t65
             cr_f2_4_x = cos_cr_theta3*cr_f3_4_x
             cr_f2_4_y = cr_f3_4_x*sin_cr_theta3
             del cr_f3_4_x
             cr_n2_4_x = cos_cr_theta3*cr_n3_4_x + cr_Jc4_22*sin_cr_theta3
-            cr_n2_4_y = -cos_cr_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_cr_theta3
+            cr_n2_4_y = -0.31*cr_f3_4_z + cr_n3_4_x*sin_cr_theta3 - cos_cr_theta3*cr_Jc4_22
             del cr_n3_4_x
-            cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+            cr_n2_4_z = cr_n3_4_z + (0.31)*cr_f2_4_y
             cr_f1_4_x = cos_cr_theta2*cr_f2_4_x - cr_f2_4_y*sin_cr_theta2
             cr_f1_4_z = cos_cr_theta2*cr_f2_4_y + cr_f2_4_x*sin_cr_theta2
             del cr_f2_4_x, cr_f2_4_y
             cr_n1_4_z = cos_cr_theta2*cr_n2_4_y + cr_n2_4_x*sin_cr_theta2
             del cr_n2_4_x, cr_n2_4_y
             cr_fb_4_x = cos_cr_theta1*cr_f1_4_x + cr_f3_4_z*sin_cr_theta1
-            cr_fb_4_y = -cos_cr_theta1*cr_f3_4_z + cr_f1_4_x*sin_cr_theta1
+            cr_fb_4_y = cr_f1_4_x*sin_cr_theta1 - cos_cr_theta1*cr_f3_4_z
             del cr_f1_4_x, cr_f3_4_z
             cr_f4_5_x = -t55
             del t55
@@ -7090,45 +7097,45 @@ def mass_matrix(q):
             cr_n3_5_z = -0.00404*cos_cr_theta4 + (0.37)*cr_f3_5_x
             del cos_cr_theta4
             cr_f2_5_x = cos_cr_theta3*cr_f3_5_x + cr_f4_5_z*sin_cr_theta3
-            cr_f2_5_y = -cos_cr_theta3*cr_f4_5_z + cr_f3_5_x*sin_cr_theta3
+            cr_f2_5_y = cr_f3_5_x*sin_cr_theta3 - cos_cr_theta3*cr_f4_5_z
             del cr_f3_5_x, cr_f4_5_z
             cr_n2_5_x = cos_cr_theta3*cr_n3_5_x
             del cos_cr_theta3
             cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_cr_theta3
             del cr_n3_5_x, sin_cr_theta3
-            cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+            cr_n2_5_z = cr_n3_5_z + (0.31)*cr_f2_5_y
             cr_f1_5_x = cos_cr_theta2*cr_f2_5_x - cr_f2_5_y*sin_cr_theta2
             cr_f1_5_z = cos_cr_theta2*cr_f2_5_y + cr_f2_5_x*sin_cr_theta2
             del cr_f2_5_x, cr_f2_5_y
             cr_n1_5_z = cos_cr_theta2*cr_n2_5_y + cr_n2_5_x*sin_cr_theta2
             del cos_cr_theta2, cr_n2_5_x, cr_n2_5_y, sin_cr_theta2
             cr_fb_5_x = cos_cr_theta1*cr_f1_5_x + cr_f3_5_z*sin_cr_theta1
-            cr_fb_5_y = -cos_cr_theta1*cr_f3_5_z + cr_f1_5_x*sin_cr_theta1
+            cr_fb_5_y = cr_f1_5_x*sin_cr_theta1 - cos_cr_theta1*cr_f3_5_z
             del cos_cr_theta1, cr_f1_5_x, cr_f3_5_z, sin_cr_theta1
             t87 = pm_inv_det_jp*pm_jphi0
-            mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t50*t87
+            mm_J00 = -t50*t87 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
             del t50
             t88 = pm_inv_det_jp*pm_jphi1
-            mm_J01 = -t52*t88 + t53*t88
+            mm_J01 = t53*t88 - t52*t88
             del t52, t53
             t89 = pm_inv_det_jp*pm_jphi2
-            mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t51*t89
+            mm_J02 = -t51*t89 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
             del t51
             t90 = pm_jp10*t87
-            mm_J10 = -pm_jp12*pm_jp20*t87 + pm_jp22*t90
+            mm_J10 = pm_jp22*t90 - pm_jp12*pm_jp20*t87
             del t87
             t91 = pm_jp00*t88
-            mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - pm_jp22*t91
+            mm_J11 = -pm_jp22*t91 + pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1
             del pm_jp22, pm_jphi1
             t92 = pm_jp00*t89
             del pm_jp00
-            mm_J12 = -pm_jp02*pm_jp10*t89 + pm_jp12*t92
+            mm_J12 = pm_jp12*t92 - pm_jp02*pm_jp10*t89
             del pm_jp02, pm_jp12, t89
-            mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - pm_jp21*t90
+            mm_J20 = -pm_jp21*t90 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
             del pm_jphi0, t90
-            mm_J21 = -pm_jp01*pm_jp20*t88 + pm_jp21*t91
+            mm_J21 = pm_jp21*t91 - pm_jp01*pm_jp20*t88
             del pm_jp20, pm_jp21, t88, t91
-            mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp11*t92
+            mm_J22 = -pm_jp11*t92 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
             del pm_inv_det_jp, pm_jp01, pm_jp10, pm_jp11, pm_jphi2, t92
             mm_KpJ00 = (10.15)*mm_J00
             mm_KpJ01 = (10.15)*mm_J01
@@ -7139,14 +7146,14 @@ def mass_matrix(q):
             mm_KpJ20 = (10.15)*mm_J20
             mm_KpJ21 = (10.15)*mm_J21
             mm_KpJ22 = (10.15)*mm_J22
-            mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + 0.5166666666666667
+            mm_Mphi00 = 0.5166666666666667 + mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20
             del mm_KpJ00, mm_KpJ10, mm_KpJ20
             mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21
             mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22
-            mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + 0.5166666666666667
+            mm_Mphi11 = 0.5166666666666667 + mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21
             del mm_KpJ01, mm_KpJ11, mm_KpJ21
             mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22
-            mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + 0.5166666666666667
+            mm_Mphi22 = 0.5166666666666667 + mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22
             del mm_KpJ02, mm_KpJ12, mm_KpJ22
             mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10
             mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10
@@ -7286,15 +7293,15 @@ def _mass_matrix_one(q):
     if not _finite_one(q): raise _Failed(NONFINITE)
     M = [0.0] * 64
     (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(q_0, q_1, q_2)
-    t0 = cos_phi1 + 0.135
-    edge2_x = -0.5*cos_phi2 - t0
-    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-    edge2_z = -sin_phi1 + sin_phi2
-    edge3_x = -0.5*cos_phi3 - t0
-    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-    edge3_z = -sin_phi1 + sin_phi3
+    t0 = 0.135 + cos_phi1
+    edge2_x = -t0 - 0.5*cos_phi2
+    edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+    edge2_z = sin_phi2 - sin_phi1
+    edge3_x = -t0 - 0.5*cos_phi3
+    edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+    edge3_z = sin_phi3 - sin_phi1
     normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
     normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
     normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
     if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
@@ -7303,41 +7310,41 @@ def _mass_matrix_one(q):
     edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
     edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
     towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
     towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
-    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
     towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
-    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
     circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
     circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
     circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
     circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
         + (circumcentre_z*circumcentre_z))
     root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + 1.0816))): raise _Failed(UNREACHABLE)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816
+        + circumradius_sq))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
     line_t = root_fk*_sign_one(normal_fk_z)
-    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
     platform_y = circumcentre_y + line_t*normal_fk_y
-    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
     t2 = 2.0*cos_phi1
     t3 = 2.0*sin_phi1
     t4 = (platform_x*platform_x)
     t5 = (platform_y*platform_y)
     t6 = (platform_z*platform_z)
-    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
-        - 0.0735)
+    closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+        - platform_z*t3)
     t7 = 0.15588457268119896*platform_y
     t8 = cos_phi2*platform_x
     t9 = 2.0*sin_phi2
     t10 = 1.7320508075688772*cos_phi2
-    t11 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
-    closure_2 = (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9 + t11 - t7 + t8
+    t11 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
+    closure_2 = t11 + t8 - t7 + (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9
     t12 = cos_phi3*platform_x
     t13 = 2.0*sin_phi3
     t14 = 1.7320508075688772*cos_phi3
-    closure_3 = (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13 + t11 + t12 + t7
+    closure_3 = t11 + t12 + t7 + (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13
     t15 = 0.6235382907247958*cos_phi1
     t16 = 0.6235382907247958*cos_phi2
     t17 = 0.6235382907247958*cos_phi3
@@ -7347,21 +7354,21 @@ def _mass_matrix_one(q):
     t21 = 4.0*platform_y
     t22 = sin_phi1*t21
     t23 = sin_phi2*t21
-    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t19
+    det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t18
+        - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2 - 0.05611844616523162*sin_phi3
+        - cos_phi2*t22 - cos_phi3*t23 - sin_phi1*t16 - sin_phi1*t17 - sin_phi2*t15 - sin_phi2*t17
+        - sin_phi3*t15 - sin_phi3*t16 - 8.0*platform_y*t20 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z
+        + 1.2470765814495917*cos_phi2*platform_z + 1.2470765814495917*cos_phi3*platform_z
+        - 6.928203230275509*cos_phi3*t20 - 6.928203230275509*sin_phi1*t12
+        - 6.928203230275509*sin_phi1*t8 - cos_phi1*sin_phi3*t19 - cos_phi3*sin_phi1*t19
+        + 4.0*cos_phi2*platform_y*sin_phi3 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 8.0*cos_phi1*platform_y*sin_phi3 + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t22
-        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t19
-        - 6.928203230275509*cos_phi3*t20 - cos_phi3*t23 + 0.6235382907247958*platform_x*sin_phi2
-        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t20 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t12 - sin_phi1*t16 - sin_phi1*t17
-        - 6.928203230275509*sin_phi1*t8 - 0.05611844616523162*sin_phi1 - sin_phi2*t15 - sin_phi2*t17
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t15 - sin_phi3*t16 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t18)
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
     t24 = sin_phi3*t21
@@ -7370,10 +7377,10 @@ def _mass_matrix_one(q):
     t27 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
     t28 = 3.4641016151377544*cos_phi2
     t29 = platform_z*t28
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t25
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t28 + 0.3117691453623979*sin_phi3 + t23 - t24 - t26
-        - t29) + closure_2*(-sin_phi1*t25 - t22 + t24 + t26 + t27)
-        + closure_3*(-sin_phi1*t28 + t22 - t23 + t27 + t29)))
+    newton_step_x = (inv_det_newton*(closure_1*(t23 - t24 - t26 - t29 + 0.3117691453623979*sin_phi2
+        + 0.3117691453623979*sin_phi3 - 0.6235382907247958*platform_z + sin_phi2*t25 + sin_phi3*t28)
+        + closure_2*(t24 + t26 + t27 - t22 - sin_phi1*t25)
+        + closure_3*(t22 + t27 + t29 - t23 - sin_phi1*t28)))
     t30 = (0.18)*sin_phi2
     t31 = (0.18)*sin_phi3
     t32 = 2.0*platform_z
@@ -7383,50 +7390,50 @@ def _mass_matrix_one(q):
     t36 = -cos_phi3*t32 - sin_phi3*t34
     t37 = 4.0*cos_phi1
     t38 = (0.18)*sin_phi1
-    t39 = -platform_z*t37 - 0.54*platform_z + 4.0*t18 + t38
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t9 - t30 + t31
-        - t33 - t35 - t36) + closure_2*(cos_phi3*t3 + sin_phi3*t37 + (0.36)*sin_phi3 + t36 + t39)
-        + closure_3*(-cos_phi2*t3 - sin_phi2*t37 - 0.36*sin_phi2 + t33 + t35 - t39)))
+    t39 = t38 + 4.0*t18 - 0.54*platform_z - platform_z*t37
+    newton_step_y = (inv_det_newton*(closure_1*(t31 - t30 - t33 - t35 - t36 - cos_phi3*t9
+        + 2.0*cos_phi2*sin_phi3) + closure_2*(t36 + t39 + (0.36)*sin_phi3 + cos_phi3*t3
+        + sin_phi3*t37) + closure_3*(t33 + t35 - t39 - 0.36*sin_phi2 - cos_phi2*t3 - sin_phi2*t37)))
     t40 = 0.3117691453623979*platform_x
     t41 = 2.0*platform_y
     t42 = cos_phi3*t41
     t43 = 3.4641016151377544*t12
-    t44 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t45 = cos_phi1*t21 + (0.54)*platform_y
-    t46 = cos_phi2*t41 + 3.4641016151377544*t8
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t28
-        + 0.6235382907247958*platform_x - t42 + t43 + t44 + t46)
-        + closure_2*(cos_phi1*t25 + 0.3117691453623979*cos_phi1 - t40 + t42 - t43 + t44 + t45)
-        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t40 - t45 - t46 + 0.02805922308261581)))
+    t44 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+    t45 = (0.54)*platform_y + cos_phi1*t21
+    t46 = 3.4641016151377544*t8 + cos_phi2*t41
+    newton_step_z = (inv_det_newton*(closure_1*(t43 + t44 + t46 - t42 + 0.3117691453623979*cos_phi2
+        + 0.6235382907247958*platform_x + cos_phi3*t28)
+        + closure_2*(t42 + t44 + t45 - t40 - t43 + 0.3117691453623979*cos_phi1 + cos_phi1*t25)
+        + closure_3*(0.02805922308261581 - t40 - t45 - t46 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 + 3.4641016151377544*cos_phi1*cos_phi2)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
-    platform_x_refined = -newton_step_x + platform_x
-    platform_y_refined = -newton_step_y + platform_y
-    platform_z_refined = -newton_step_z + platform_z
-    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    platform_x_refined = platform_x - newton_step_x
+    platform_y_refined = platform_y - newton_step_y
+    platform_z_refined = platform_z - newton_step_z
+    pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
     t47 = 2.0*platform_y_refined
     pm_jp01 = t47
     t48 = 2.0*platform_z_refined
-    pm_jp02 = -t3 + t48
-    t49 = 2.0*platform_x_refined + 0.09
+    pm_jp02 = t48 - t3
+    t49 = 0.09 + 2.0*platform_x_refined
     pm_jp10 = cos_phi2 + t49
-    pm_jp11 = 2.0*platform_y_refined - t10 - 0.15588457268119896
+    pm_jp11 = -0.15588457268119896 - t10 + 2.0*platform_y_refined
     pm_jp12 = t48 - t9
     pm_jp20 = cos_phi3 + t49
-    pm_jp21 = t14 + t47 + 0.15588457268119896
-    pm_jp22 = -t13 + t48
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t38
-    pm_jphi1 = (-cos_phi2*t48 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t30)
-    pm_jphi2 = (-cos_phi3*t48 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t31)
+    pm_jp21 = 0.15588457268119896 + t14 + t47
+    pm_jp22 = t48 - t13
+    pm_jphi0 = -t38 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
+    pm_jphi1 = (-t30 - cos_phi2*t48 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2)
+    pm_jphi2 = (-t31 - cos_phi3*t48 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3)
     t50 = pm_jp11*pm_jp22
     t51 = pm_jp01*pm_jp12
     t52 = pm_jp02*pm_jp21
     t53 = pm_jp01*pm_jp22
-    pm_det_jp = (-pm_jp00*pm_jp12*pm_jp21 + pm_jp00*t50 - pm_jp02*pm_jp11*pm_jp20 + pm_jp10*t52
-        - pm_jp10*t53 + pm_jp20*t51)
+    pm_det_jp = (pm_jp00*t50 + pm_jp10*t52 + pm_jp20*t51 - pm_jp10*t53 - pm_jp00*pm_jp12*pm_jp21
+        - pm_jp02*pm_jp11*pm_jp20)
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
     (cos_cr_theta1, cos_cr_theta2, cos_cr_theta3, cos_cr_theta4, cos_cr_theta5, sin_cr_theta1,
@@ -7435,33 +7442,33 @@ def _mass_matrix_one(q):
     t54 = (0.042)*cos_cr_theta5
     cr_hc4_x = t54
     t55 = (0.042)*sin_cr_theta5
-    cr_hc4_z = t55 + 0.016
+    cr_hc4_z = 0.016 + t55
     t56 = (cos_cr_theta5*cos_cr_theta5)
     t57 = (sin_cr_theta5*sin_cr_theta5)
-    cr_Jc4_00 = (0.0002)*t56 + (0.00404)*t57 + 0.00122
+    cr_Jc4_00 = 0.00122 + (0.0002)*t56 + (0.00404)*t57
     cr_Jc4_02 = -0.00384*cos_cr_theta5*sin_cr_theta5
-    cr_Jc4_22 = (0.00404)*t56 + (0.0002)*t57 + 0.0006
+    cr_Jc4_22 = 0.0006 + (0.0002)*t57 + (0.00404)*t56
     t58 = cos_cr_theta4*cr_hc4_x
     cr_hc3_x = t58
-    cr_hc3_y = -cr_hc4_z - 0.777
+    cr_hc3_y = -0.777 - cr_hc4_z
     t59 = cr_hc4_x*sin_cr_theta4
     cr_hc3_z = t59
     t60 = (sin_cr_theta4*sin_cr_theta4)
     t61 = (cos_cr_theta4*cos_cr_theta4)
-    t62 = (0.74)*cr_hc4_z + 0.256075
-    cr_Jc3_00 = cr_Jc4_00*t61 + (0.00526)*t60 + t62
+    t62 = 0.256075 + (0.74)*cr_hc4_z
+    cr_Jc3_00 = t62 + (0.00526)*t60 + cr_Jc4_00*t61
     t63 = cos_cr_theta4*cr_Jc4_02
-    cr_Jc3_01 = (0.37)*cos_cr_theta4*cr_hc4_x - t63
+    cr_Jc3_01 = -t63 + (0.37)*cos_cr_theta4*cr_hc4_x
     t64 = cos_cr_theta4*sin_cr_theta4
-    cr_Jc3_02 = cr_Jc4_00*t64 - 0.00526*t64
-    cr_Jc3_11 = cr_Jc4_22 + 0.0009
+    cr_Jc3_02 = -0.00526*t64 + cr_Jc4_00*t64
+    cr_Jc3_11 = 0.0009 + cr_Jc4_22
     t65 = cr_Jc4_02*sin_cr_theta4
-    cr_Jc3_12 = (0.37)*cr_hc4_x*sin_cr_theta4 - t65
-    cr_Jc3_22 = cr_Jc4_00*t60 + (0.00526)*t61 + t62
+    cr_Jc3_12 = -t65 + (0.37)*cr_hc4_x*sin_cr_theta4
+    cr_Jc3_22 = t62 + (0.00526)*t61 + cr_Jc4_00*t60
     t66 = cos_cr_theta3*cr_hc3_x
     t67 = cr_hc3_y*sin_cr_theta3
     t68 = t66 - t67
-    cr_hc2_x = t68 + 1.116
+    cr_hc2_x = 1.116 + t68
     t69 = cos_cr_theta3*cr_hc3_y
     t70 = cr_hc3_x*sin_cr_theta3
     t71 = t69 + t70
@@ -7470,13 +7477,13 @@ def _mass_matrix_one(q):
     t73 = (sin_cr_theta3*sin_cr_theta3)
     t74 = cos_cr_theta3*sin_cr_theta3
     t75 = 2.0*cr_Jc3_01*t74
-    cr_Jc2_00 = cr_Jc3_00*t72 + cr_Jc3_11*t73 - t75 + 0.001
-    cr_Jc2_01 = (cos_cr_theta3*cr_Jc3_00*sin_cr_theta3 + cr_Jc3_01*t72 - cr_Jc3_01*t73
-        - cr_Jc3_11*t74 - 0.31*t69 - 0.31*t70)
+    cr_Jc2_00 = 0.001 - t75 + cr_Jc3_00*t72 + cr_Jc3_11*t73
+    cr_Jc2_01 = (-0.31*t69 - 0.31*t70 + cr_Jc3_01*t72 - cr_Jc3_01*t73 - cr_Jc3_11*t74
+        + cos_cr_theta3*cr_Jc3_00*sin_cr_theta3)
     t76 = cr_Jc3_12*sin_cr_theta3
-    cr_Jc2_02 = cos_cr_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t76
-    t77 = (0.62)*t66 - 0.62*t67 + 0.32102
-    cr_Jc2_11 = cr_Jc3_00*t73 + cr_Jc3_11*t72 + t75 + t77
+    cr_Jc2_02 = -t76 - 0.31*cr_hc3_z + cos_cr_theta3*cr_Jc3_02
+    t77 = 0.32102 - 0.62*t67 + (0.62)*t66
+    cr_Jc2_11 = t75 + t77 + cr_Jc3_00*t73 + cr_Jc3_11*t72
     t78 = cos_cr_theta3*cr_Jc3_12 + cr_Jc3_02*sin_cr_theta3
     cr_Jc2_12 = t78
     cr_Jc2_22 = cr_Jc3_22 + t77
@@ -7488,7 +7495,7 @@ def _mass_matrix_one(q):
     t83 = cos_cr_theta2*sin_cr_theta2
     t84 = 2.0*cr_Jc2_01*t83
     t86 = cos_cr_theta2*cr_Jc2_12 + cr_Jc2_02*sin_cr_theta2
-    cr_Jc1_22 = cr_Jc2_00*t82 + cr_Jc2_11*t81 + t84 + 0.0036
+    cr_Jc1_22 = 0.0036 + t84 + cr_Jc2_00*t82 + cr_Jc2_11*t81
     cr_fb_1_x = cos_cr_theta1*cr_hc3_z - cr_hc1_x*sin_cr_theta1
     cr_fb_1_y = cos_cr_theta1*cr_hc1_x + cr_hc3_z*sin_cr_theta1
     cr_f1_2_x = -t80
@@ -7498,7 +7505,7 @@ def _mass_matrix_one(q):
     cr_fb_2_y = cr_f1_2_x*sin_cr_theta1
     cr_f2_3_x = -t71
     cr_f2_3_y = t68
-    cr_n2_3_x = cos_cr_theta3*cr_Jc3_02 - t76
+    cr_n2_3_x = -t76 + cos_cr_theta3*cr_Jc3_02
     cr_n2_3_y = t78
     cr_n2_3_z = cr_Jc3_22 + (0.31)*cr_f2_3_y
     cr_f1_3_x = cos_cr_theta2*cr_f2_3_x - cr_f2_3_y*sin_cr_theta2
@@ -7508,18 +7515,18 @@ def _mass_matrix_one(q):
     cr_fb_3_y = cr_f1_3_x*sin_cr_theta1
     cr_f3_4_x = -t59
     cr_f3_4_z = t58
-    cr_n3_4_x = -0.37*cr_f3_4_z + t63
-    cr_n3_4_z = (0.37)*cr_f3_4_x + t65
+    cr_n3_4_x = t63 - 0.37*cr_f3_4_z
+    cr_n3_4_z = t65 + (0.37)*cr_f3_4_x
     cr_f2_4_x = cos_cr_theta3*cr_f3_4_x
     cr_f2_4_y = cr_f3_4_x*sin_cr_theta3
     cr_n2_4_x = cos_cr_theta3*cr_n3_4_x + cr_Jc4_22*sin_cr_theta3
-    cr_n2_4_y = -cos_cr_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_cr_theta3
-    cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+    cr_n2_4_y = -0.31*cr_f3_4_z + cr_n3_4_x*sin_cr_theta3 - cos_cr_theta3*cr_Jc4_22
+    cr_n2_4_z = cr_n3_4_z + (0.31)*cr_f2_4_y
     cr_f1_4_x = cos_cr_theta2*cr_f2_4_x - cr_f2_4_y*sin_cr_theta2
     cr_f1_4_z = cos_cr_theta2*cr_f2_4_y + cr_f2_4_x*sin_cr_theta2
     cr_n1_4_z = cos_cr_theta2*cr_n2_4_y + cr_n2_4_x*sin_cr_theta2
     cr_fb_4_x = cos_cr_theta1*cr_f1_4_x + cr_f3_4_z*sin_cr_theta1
-    cr_fb_4_y = -cos_cr_theta1*cr_f3_4_z + cr_f1_4_x*sin_cr_theta1
+    cr_fb_4_y = cr_f1_4_x*sin_cr_theta1 - cos_cr_theta1*cr_f3_4_z
     cr_f4_5_x = -t55
     cr_f4_5_z = t54
     cr_f3_5_x = cos_cr_theta4*cr_f4_5_x
@@ -7527,30 +7534,30 @@ def _mass_matrix_one(q):
     cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_cr_theta4
     cr_n3_5_z = -0.00404*cos_cr_theta4 + (0.37)*cr_f3_5_x
     cr_f2_5_x = cos_cr_theta3*cr_f3_5_x + cr_f4_5_z*sin_cr_theta3
-    cr_f2_5_y = -cos_cr_theta3*cr_f4_5_z + cr_f3_5_x*sin_cr_theta3
+    cr_f2_5_y = cr_f3_5_x*sin_cr_theta3 - cos_cr_theta3*cr_f4_5_z
     cr_n2_5_x = cos_cr_theta3*cr_n3_5_x
     cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_cr_theta3
-    cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+    cr_n2_5_z = cr_n3_5_z + (0.31)*cr_f2_5_y
     cr_f1_5_x = cos_cr_theta2*cr_f2_5_x - cr_f2_5_y*sin_cr_theta2
     cr_f1_5_z = cos_cr_theta2*cr_f2_5_y + cr_f2_5_x*sin_cr_theta2
     cr_n1_5_z = cos_cr_theta2*cr_n2_5_y + cr_n2_5_x*sin_cr_theta2
     cr_fb_5_x = cos_cr_theta1*cr_f1_5_x + cr_f3_5_z*sin_cr_theta1
-    cr_fb_5_y = -cos_cr_theta1*cr_f3_5_z + cr_f1_5_x*sin_cr_theta1
+    cr_fb_5_y = cr_f1_5_x*sin_cr_theta1 - cos_cr_theta1*cr_f3_5_z
     t87 = pm_inv_det_jp*pm_jphi0
-    mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t50*t87
+    mm_J00 = -t50*t87 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
     t88 = pm_inv_det_jp*pm_jphi1
-    mm_J01 = -t52*t88 + t53*t88
+    mm_J01 = t53*t88 - t52*t88
     t89 = pm_inv_det_jp*pm_jphi2
-    mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t51*t89
+    mm_J02 = -t51*t89 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
     t90 = pm_jp10*t87
-    mm_J10 = -pm_jp12*pm_jp20*t87 + pm_jp22*t90
+    mm_J10 = pm_jp22*t90 - pm_jp12*pm_jp20*t87
     t91 = pm_jp00*t88
-    mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - pm_jp22*t91
+    mm_J11 = -pm_jp22*t91 + pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1
     t92 = pm_jp00*t89
-    mm_J12 = -pm_jp02*pm_jp10*t89 + pm_jp12*t92
-    mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - pm_jp21*t90
-    mm_J21 = -pm_jp01*pm_jp20*t88 + pm_jp21*t91
-    mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp11*t92
+    mm_J12 = pm_jp12*t92 - pm_jp02*pm_jp10*t89
+    mm_J20 = -pm_jp21*t90 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    mm_J21 = pm_jp21*t91 - pm_jp01*pm_jp20*t88
+    mm_J22 = -pm_jp11*t92 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
     mm_KpJ00 = (10.15)*mm_J00
     mm_KpJ01 = (10.15)*mm_J01
     mm_KpJ02 = (10.15)*mm_J02
@@ -7560,12 +7567,12 @@ def _mass_matrix_one(q):
     mm_KpJ20 = (10.15)*mm_J20
     mm_KpJ21 = (10.15)*mm_J21
     mm_KpJ22 = (10.15)*mm_J22
-    mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + 0.5166666666666667
+    mm_Mphi00 = 0.5166666666666667 + mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20
     mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21
     mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22
-    mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + 0.5166666666666667
+    mm_Mphi11 = 0.5166666666666667 + mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21
     mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22
-    mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + 0.5166666666666667
+    mm_Mphi22 = 0.5166666666666667 + mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22
     mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10
     mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10
     mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10
@@ -7694,16 +7701,16 @@ def gravity(q):
             _cos_sin(q[0:3], out=cos_sin_phi)
             (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
             (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
-            t0 = cos_phi1 + 0.135
-            edge2_x = -0.5*cos_phi2 - t0
-            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-            edge2_z = -sin_phi1 + sin_phi2
-            edge3_x = -0.5*cos_phi3 - t0
+            t0 = 0.135 + cos_phi1
+            edge2_x = -t0 - 0.5*cos_phi2
+            edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+            edge2_z = sin_phi2 - sin_phi1
+            edge3_x = -t0 - 0.5*cos_phi3
             del t0
-            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-            edge3_z = -sin_phi1 + sin_phi3
+            edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+            edge3_z = sin_phi3 - sin_phi1
             normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
             normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
             normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
                 + (normal_fk_z*normal_fk_z))
@@ -7715,14 +7722,14 @@ def gravity(q):
             edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
             del t1
             towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
             del edge3_z
             towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
             del edge3_x, edge3_y
-            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
             towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
             del edge2_z
-            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
             del edge2_x, edge2_y
             circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
             del towards_edge2_x, towards_edge3_x
@@ -7733,36 +7740,36 @@ def gravity(q):
             circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
                 + (circumcentre_z*circumcentre_z))
             root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816 + circumradius_sq))),
                 UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             del circumradius_sq, inv_normal_sq, root_fk_arg
             line_t = root_fk*_sign(normal_fk_z)
             del root_fk
-            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
             del circumcentre_x, normal_fk_x
             platform_y = circumcentre_y + line_t*normal_fk_y
             del circumcentre_y, normal_fk_y
-            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
             del circumcentre_z, line_t, normal_fk_z
             t2 = 2.0*cos_phi1
             t3 = 2.0*sin_phi1
             t4 = (platform_x*platform_x)
             t5 = (platform_y*platform_y)
             t6 = (platform_z*platform_z)
-            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
-                + t6 - 0.0735)
+            closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+                - platform_z*t3)
             t7 = 0.15588457268119896*platform_y
             t8 = cos_phi2*platform_x
             t9 = 2.0*sin_phi2
             t10 = 1.7320508075688772*cos_phi2
-            t11 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            t11 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
             del t4, t5, t6
-            closure_2 = (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9 + t11 - t7 + t8
+            closure_2 = t11 + t8 - t7 + (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9
             t12 = cos_phi3*platform_x
             t13 = 2.0*sin_phi3
             t14 = 1.7320508075688772*cos_phi3
-            closure_3 = (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13 + t11 + t12 + t7
+            closure_3 = t11 + t12 + t7 + (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13
             del t11, t7
             t15 = 0.6235382907247958*cos_phi1
             t16 = 0.6235382907247958*cos_phi2
@@ -7773,21 +7780,22 @@ def gravity(q):
             t21 = 4.0*platform_y
             t22 = sin_phi1*t21
             t23 = sin_phi2*t21
-            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t19
-                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t22
-                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t19
-                - 6.928203230275509*cos_phi3*t20 - cos_phi3*t23
+            det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t18
+                - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2
+                - 0.05611844616523162*sin_phi3 - cos_phi2*t22 - cos_phi3*t23 - sin_phi1*t16
+                - sin_phi1*t17 - sin_phi2*t15 - sin_phi2*t17 - sin_phi3*t15 - sin_phi3*t16
+                - 8.0*platform_y*t20 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t20
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t12 - sin_phi1*t16
-                - sin_phi1*t17 - 6.928203230275509*sin_phi1*t8 - 0.05611844616523162*sin_phi1
-                - sin_phi2*t15 - sin_phi2*t17 - 0.05611844616523162*sin_phi2 - sin_phi3*t15
-                - sin_phi3*t16 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t18)
+                + 1.2470765814495917*cos_phi1*platform_z + 1.2470765814495917*cos_phi2*platform_z
+                + 1.2470765814495917*cos_phi3*platform_z - 6.928203230275509*cos_phi3*t20
+                - 6.928203230275509*sin_phi1*t12 - 6.928203230275509*sin_phi1*t8
+                - cos_phi1*sin_phi3*t19 - cos_phi3*sin_phi1*t19 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 4.0*cos_phi3*platform_y*sin_phi1 + 8.0*cos_phi1*platform_y*sin_phi3
+                + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
             del t15, t16, t17, t19, t20
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
@@ -7798,11 +7806,11 @@ def gravity(q):
             t27 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t28 = 3.4641016151377544*cos_phi2
             t29 = platform_z*t28
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t25 + 0.3117691453623979*sin_phi2 + sin_phi3*t28
-                + 0.3117691453623979*sin_phi3 + t23 - t24 - t26 - t29)
-                + closure_2*(-sin_phi1*t25 - t22 + t24 + t26 + t27)
-                + closure_3*(-sin_phi1*t28 + t22 - t23 + t27 + t29)))
+            newton_step_x = (inv_det_newton*(closure_1*(t23 - t24 - t26 - t29
+                + 0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3
+                - 0.6235382907247958*platform_z + sin_phi2*t25 + sin_phi3*t28)
+                + closure_2*(t24 + t26 + t27 - t22 - sin_phi1*t25)
+                + closure_3*(t22 + t27 + t29 - t23 - sin_phi1*t28)))
             del t22, t23, t24, t26, t27, t29
             t30 = (0.18)*sin_phi2
             t31 = (0.18)*sin_phi3
@@ -7814,72 +7822,72 @@ def gravity(q):
             del t32, t34
             t37 = 4.0*cos_phi1
             t38 = (0.18)*sin_phi1
-            t39 = -platform_z*t37 - 0.54*platform_z + 4.0*t18 + t38
+            t39 = t38 + 4.0*t18 - 0.54*platform_z - platform_z*t37
             del t18
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t9 - t30
-                + t31 - t33 - t35 - t36) + closure_2*(cos_phi3*t3 + sin_phi3*t37 + (0.36)*sin_phi3
-                + t36 + t39) + closure_3*(-cos_phi2*t3 - sin_phi2*t37 - 0.36*sin_phi2 + t33 + t35
-                - t39)))
+            newton_step_y = (inv_det_newton*(closure_1*(t31 - t30 - t33 - t35 - t36 - cos_phi3*t9
+                + 2.0*cos_phi2*sin_phi3) + closure_2*(t36 + t39 + (0.36)*sin_phi3 + cos_phi3*t3
+                + sin_phi3*t37) + closure_3*(t33 + t35 - t39 - 0.36*sin_phi2 - cos_phi2*t3
+                - sin_phi2*t37)))
             del t33, t35, t36, t37, t39
             t40 = 0.3117691453623979*platform_x
             t41 = 2.0*platform_y
             t42 = cos_phi3*t41
             t43 = 3.4641016151377544*t12
             del t12
-            t44 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t45 = cos_phi1*t21 + (0.54)*platform_y
+            t44 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+            t45 = (0.54)*platform_y + cos_phi1*t21
             del t21
-            t46 = cos_phi2*t41 + 3.4641016151377544*t8
+            t46 = 3.4641016151377544*t8 + cos_phi2*t41
             del t41, t8
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t28
-                + 0.6235382907247958*platform_x - t42 + t43 + t44 + t46)
-                + closure_2*(cos_phi1*t25 + 0.3117691453623979*cos_phi1 - t40 + t42 - t43 + t44
-                + t45) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t40 - t45 - t46
-                + 0.02805922308261581)))
+            newton_step_z = (inv_det_newton*(closure_1*(t43 + t44 + t46 - t42
+                + 0.3117691453623979*cos_phi2 + 0.6235382907247958*platform_x + cos_phi3*t28)
+                + closure_2*(t42 + t44 + t45 - t40 - t43 + 0.3117691453623979*cos_phi1
+                + cos_phi1*t25) + closure_3*(0.02805922308261581 - t40 - t45 - t46
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2
+                + 3.4641016151377544*cos_phi1*cos_phi2)))
             del closure_1, closure_2, closure_3, inv_det_newton, t25, t28
             del t40, t42, t43, t44, t45, t46
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
-            platform_x_refined = -newton_step_x + platform_x
+            platform_x_refined = platform_x - newton_step_x
             del newton_step_x, platform_x
-            platform_y_refined = -newton_step_y + platform_y
+            platform_y_refined = platform_y - newton_step_y
             del newton_step_y, platform_y
-            platform_z_refined = -newton_step_z + platform_z
+            platform_z_refined = platform_z - newton_step_z
             del newton_step_z, platform_z
-            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
             t47 = 2.0*platform_y_refined
             pm_jp01 = t47
             t48 = 2.0*platform_z_refined
-            pm_jp02 = -t3 + t48
+            pm_jp02 = t48 - t3
             del t3
-            t49 = 2.0*platform_x_refined + 0.09
+            t49 = 0.09 + 2.0*platform_x_refined
             pm_jp10 = cos_phi2 + t49
-            pm_jp11 = 2.0*platform_y_refined - t10 - 0.15588457268119896
+            pm_jp11 = -0.15588457268119896 - t10 + 2.0*platform_y_refined
             del t10
             pm_jp12 = t48 - t9
             del t9
             pm_jp20 = cos_phi3 + t49
             del t49
-            pm_jp21 = t14 + t47 + 0.15588457268119896
+            pm_jp21 = 0.15588457268119896 + t14 + t47
             del t14, t47
-            pm_jp22 = -t13 + t48
+            pm_jp22 = t48 - t13
             del t13
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t38
+            pm_jphi0 = -t38 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
             del platform_z_refined, sin_phi1, t2, t38
-            pm_jphi1 = (-cos_phi2*t48 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t30)
+            pm_jphi1 = (-t30 - cos_phi2*t48 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2)
             del sin_phi2, t30
-            pm_jphi2 = (-cos_phi3*t48 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t31)
+            pm_jphi2 = (-t31 - cos_phi3*t48 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3)
             del platform_x_refined, platform_y_refined, sin_phi3, t31, t48
             t50 = pm_jp00*pm_jp11
             t51 = pm_jp10*pm_jp21
             t52 = pm_jp00*pm_jp21
             t53 = pm_jp01*pm_jp10
             t54 = pm_jp11*pm_jp20
-            pm_det_jp = (pm_jp01*pm_jp12*pm_jp20 + pm_jp02*t51 - pm_jp02*t54 - pm_jp12*t52
-                + pm_jp22*t50 - pm_jp22*t53)
+            pm_det_jp = (pm_jp02*t51 + pm_jp22*t50 - pm_jp02*t54 - pm_jp12*t52 - pm_jp22*t53
+                + pm_jp01*pm_jp12*pm_jp20)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
             del pm_det_jp
@@ -7914,14 +7922,14 @@ def gravity(q):
             del rn_dv4_y
             rn_n5_y = -0.07*rn_F5_z
             rn_n5_z = (0.07)*rn_F5_y
-            rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+            rn_f4_x = rn_F4_x + cos_rn_theta5*rn_F5_x - rn_F5_y*sin_rn_theta5
             rn_f4_y = rn_F4_y - rn_F5_z
             del rn_F5_z
-            rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+            rn_f4_z = rn_F4_z + cos_rn_theta5*rn_F5_y + rn_F5_x*sin_rn_theta5
             del rn_F4_z, rn_F5_x, rn_F5_y
             rn_n4_x = -0.02*rn_F4_y - rn_n5_y*sin_rn_theta5
             del rn_F4_y, sin_rn_theta5
-            rn_n4_y = (0.02)*rn_F4_x - rn_n5_z
+            rn_n4_y = -rn_n5_z + (0.02)*rn_F4_x
             del rn_F4_x
             rn_n4_z = cos_rn_theta5*rn_n5_y
             del cos_rn_theta5, rn_n5_y
@@ -7935,13 +7943,13 @@ def gravity(q):
             t58 = rn_f4_x*sin_rn_theta4
             del rn_f4_x
             rn_f3_z = t57 + t58
-            rn_n3_x = cos_rn_theta4*rn_n4_x - rn_n4_y*sin_rn_theta4 - 0.37*t57 - 0.37*t58
+            rn_n3_x = -0.37*t57 - 0.37*t58 + cos_rn_theta4*rn_n4_x - rn_n4_y*sin_rn_theta4
             del t57, t58
-            rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_n4_x*sin_rn_theta4 + (0.37)*t55
-                - 0.37*t56)
+            rn_n3_z = (-0.37*t56 + (0.37)*t55 + (0.185)*rn_F3_x + cos_rn_theta4*rn_n4_y
+                + rn_n4_x*sin_rn_theta4)
             del cos_rn_theta4, rn_F3_x, rn_n4_x, rn_n4_y, sin_rn_theta4, t55
             del t56
-            rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+            rn_f2_x = rn_F2_x + cos_rn_theta3*rn_f3_x - rn_f3_y*sin_rn_theta3
             del rn_F2_x
             t59 = cos_rn_theta3*rn_f3_y
             del rn_f3_y
@@ -7949,12 +7957,12 @@ def gravity(q):
             del rn_f3_x
             rn_f2_y = rn_F2_y + t59 + t60
             rn_n2_x = cos_rn_theta3*rn_n3_x + rn_n4_z*sin_rn_theta3
-            rn_n2_y = -cos_rn_theta3*rn_n4_z - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
+            rn_n2_y = -0.31*rn_f3_z + rn_n3_x*sin_rn_theta3 - cos_rn_theta3*rn_n4_z
             del cos_rn_theta3, rn_n3_x, sin_rn_theta3
-            rn_n2_z = (0.155)*rn_F2_y + rn_n3_z + (0.31)*t59 + (0.31)*t60
+            rn_n2_z = rn_n3_z + (0.31)*t59 + (0.31)*t60 + (0.155)*rn_F2_y
             del rn_F2_y, t59, t60
             rn_f1_x = cos_rn_theta2*rn_f2_x - rn_f2_y*sin_rn_theta2
-            rn_f1_z = cos_rn_theta2*rn_f2_y + rn_f2_x*sin_rn_theta2 + 19.62
+            rn_f1_z = 19.62 + cos_rn_theta2*rn_f2_y + rn_f2_x*sin_rn_theta2
             del rn_f2_x, rn_f2_y
             rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
             del cos_rn_theta2, rn_n2_x, rn_n2_y, sin_rn_theta2
@@ -7982,15 +7990,16 @@ def gravity(q):
             del t63
             t75 = rn_f3_z*t67
             del t67
-            pid_lam0 = (-pm_jp10*rn_f1_x*t68 + pm_jp10*t65 + pm_jp11*t66 + pm_jp11*t69 + t51*t61
-                + t51*t62 - t54*t61 - t54*t62 + t70*t71 - t70*t72 - t73*t74 - t73*t75)
+            pid_lam0 = (pm_jp10*t65 + pm_jp11*t66 + pm_jp11*t69 + t51*t61 + t51*t62 + t70*t71
+                - t54*t61 - t54*t62 - t70*t72 - t73*t74 - t73*t75 - pm_jp10*rn_f1_x*t68)
             del t51, t54, t68, t70, t73
-            pid_lam1 = (cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp20*rn_f3_z
+            pid_lam1 = (-pm_jp00*t65 - pm_jp01*t66 - pm_jp01*t69 - t52*t61 - t52*t62
+                - pm_jp02*pm_jp20*t71 + (36.7875)*pm_inv_det_jp*pm_jp01*pm_jp20
+                + pm_inv_det_jp*pm_jp01*pm_jp20*rn_f1_z
+                + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp20*rn_f3_z
                 + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp21*rn_f1_x
                 + pm_inv_det_jp*pm_jp00*pm_jp22*rn_f1_x*sin_rn_theta1
-                + pm_inv_det_jp*pm_jp01*pm_jp20*rn_f1_z + (36.7875)*pm_inv_det_jp*pm_jp01*pm_jp20
-                + pm_inv_det_jp*pm_jp02*pm_jp21*rn_f3_z*sin_rn_theta1 - pm_jp00*t65 - pm_jp01*t66
-                - pm_jp01*t69 - pm_jp02*pm_jp20*t71 - t52*t61 - t52*t62)
+                + pm_inv_det_jp*pm_jp02*pm_jp21*rn_f3_z*sin_rn_theta1)
             del cos_rn_theta1, pm_inv_det_jp, pm_jp20, pm_jp21, pm_jp22, rn_f1_x
             del rn_f1_z, rn_f3_z, sin_rn_theta1, t52, t65, t66
             del t69
@@ -8002,15 +8011,15 @@ def gravity(q):
             del pm_jp10
             t79 = pm_jp02*pm_jp11
             del pm_jp02, pm_jp11
-            pid_lam2 = (t50*t61 + t50*t62 - t53*t61 - t53*t62 - t71*t76 + t71*t78 + t72*t76
-                - t72*t78 + t74*t77 - t74*t79 + t75*t77 - t75*t79)
+            pid_lam2 = (t50*t61 + t50*t62 + t71*t78 + t72*t76 + t74*t77 + t75*t77 - t53*t61
+                - t53*t62 - t71*t76 - t72*t78 - t74*t79 - t75*t79)
             del t50, t53, t61, t62, t71, t72
             del t74, t75, t76, t77, t78, t79
-            g[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
+            g[..., 0] = pid_lhs0 - pid_lam0*pm_jphi0
             del pid_lam0, pid_lhs0, pm_jphi0
-            g[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
+            g[..., 1] = pid_lhs1 - pid_lam1*pm_jphi1
             del pid_lam1, pid_lhs1, pm_jphi1
-            g[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
+            g[..., 2] = pid_lhs2 - pid_lam2*pm_jphi2
             del pid_lam2, pid_lhs2, pm_jphi2
             g[..., 3] = rn_n1_z
             del rn_n1_z
@@ -8040,15 +8049,15 @@ def _gravity_one(q):
     if not _finite_one(q): raise _Failed(NONFINITE)
     g = [0.0] * 8
     (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(q_0, q_1, q_2)
-    t0 = cos_phi1 + 0.135
-    edge2_x = -0.5*cos_phi2 - t0
-    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-    edge2_z = -sin_phi1 + sin_phi2
-    edge3_x = -0.5*cos_phi3 - t0
-    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-    edge3_z = -sin_phi1 + sin_phi3
+    t0 = 0.135 + cos_phi1
+    edge2_x = -t0 - 0.5*cos_phi2
+    edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+    edge2_z = sin_phi2 - sin_phi1
+    edge3_x = -t0 - 0.5*cos_phi3
+    edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+    edge3_z = sin_phi3 - sin_phi1
     normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
     normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
     normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
     if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
@@ -8057,41 +8066,41 @@ def _gravity_one(q):
     edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
     edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
     towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
     towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
-    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
     towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
-    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
     circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
     circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
     circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
     circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
         + (circumcentre_z*circumcentre_z))
     root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + 1.0816))): raise _Failed(UNREACHABLE)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816
+        + circumradius_sq))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
     line_t = root_fk*_sign_one(normal_fk_z)
-    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
     platform_y = circumcentre_y + line_t*normal_fk_y
-    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
     t2 = 2.0*cos_phi1
     t3 = 2.0*sin_phi1
     t4 = (platform_x*platform_x)
     t5 = (platform_y*platform_y)
     t6 = (platform_z*platform_z)
-    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
-        - 0.0735)
+    closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+        - platform_z*t3)
     t7 = 0.15588457268119896*platform_y
     t8 = cos_phi2*platform_x
     t9 = 2.0*sin_phi2
     t10 = 1.7320508075688772*cos_phi2
-    t11 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
-    closure_2 = (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9 + t11 - t7 + t8
+    t11 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
+    closure_2 = t11 + t8 - t7 + (0.18)*cos_phi2 - platform_y*t10 - platform_z*t9
     t12 = cos_phi3*platform_x
     t13 = 2.0*sin_phi3
     t14 = 1.7320508075688772*cos_phi3
-    closure_3 = (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13 + t11 + t12 + t7
+    closure_3 = t11 + t12 + t7 + (0.18)*cos_phi3 + platform_y*t14 - platform_z*t13
     t15 = 0.6235382907247958*cos_phi1
     t16 = 0.6235382907247958*cos_phi2
     t17 = 0.6235382907247958*cos_phi3
@@ -8101,21 +8110,21 @@ def _gravity_one(q):
     t21 = 4.0*platform_y
     t22 = sin_phi1*t21
     t23 = sin_phi2*t21
-    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t19
+    det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t18
+        - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2 - 0.05611844616523162*sin_phi3
+        - cos_phi2*t22 - cos_phi3*t23 - sin_phi1*t16 - sin_phi1*t17 - sin_phi2*t15 - sin_phi2*t17
+        - sin_phi3*t15 - sin_phi3*t16 - 8.0*platform_y*t20 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z
+        + 1.2470765814495917*cos_phi2*platform_z + 1.2470765814495917*cos_phi3*platform_z
+        - 6.928203230275509*cos_phi3*t20 - 6.928203230275509*sin_phi1*t12
+        - 6.928203230275509*sin_phi1*t8 - cos_phi1*sin_phi3*t19 - cos_phi3*sin_phi1*t19
+        + 4.0*cos_phi2*platform_y*sin_phi3 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 8.0*cos_phi1*platform_y*sin_phi3 + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t22
-        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t19
-        - 6.928203230275509*cos_phi3*t20 - cos_phi3*t23 + 0.6235382907247958*platform_x*sin_phi2
-        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t20 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t12 - sin_phi1*t16 - sin_phi1*t17
-        - 6.928203230275509*sin_phi1*t8 - 0.05611844616523162*sin_phi1 - sin_phi2*t15 - sin_phi2*t17
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t15 - sin_phi3*t16 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t18)
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
     t24 = sin_phi3*t21
@@ -8124,10 +8133,10 @@ def _gravity_one(q):
     t27 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
     t28 = 3.4641016151377544*cos_phi2
     t29 = platform_z*t28
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t25
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t28 + 0.3117691453623979*sin_phi3 + t23 - t24 - t26
-        - t29) + closure_2*(-sin_phi1*t25 - t22 + t24 + t26 + t27)
-        + closure_3*(-sin_phi1*t28 + t22 - t23 + t27 + t29)))
+    newton_step_x = (inv_det_newton*(closure_1*(t23 - t24 - t26 - t29 + 0.3117691453623979*sin_phi2
+        + 0.3117691453623979*sin_phi3 - 0.6235382907247958*platform_z + sin_phi2*t25 + sin_phi3*t28)
+        + closure_2*(t24 + t26 + t27 - t22 - sin_phi1*t25)
+        + closure_3*(t22 + t27 + t29 - t23 - sin_phi1*t28)))
     t30 = (0.18)*sin_phi2
     t31 = (0.18)*sin_phi3
     t32 = 2.0*platform_z
@@ -8137,51 +8146,51 @@ def _gravity_one(q):
     t36 = -cos_phi3*t32 - sin_phi3*t34
     t37 = 4.0*cos_phi1
     t38 = (0.18)*sin_phi1
-    t39 = -platform_z*t37 - 0.54*platform_z + 4.0*t18 + t38
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t9 - t30 + t31
-        - t33 - t35 - t36) + closure_2*(cos_phi3*t3 + sin_phi3*t37 + (0.36)*sin_phi3 + t36 + t39)
-        + closure_3*(-cos_phi2*t3 - sin_phi2*t37 - 0.36*sin_phi2 + t33 + t35 - t39)))
+    t39 = t38 + 4.0*t18 - 0.54*platform_z - platform_z*t37
+    newton_step_y = (inv_det_newton*(closure_1*(t31 - t30 - t33 - t35 - t36 - cos_phi3*t9
+        + 2.0*cos_phi2*sin_phi3) + closure_2*(t36 + t39 + (0.36)*sin_phi3 + cos_phi3*t3
+        + sin_phi3*t37) + closure_3*(t33 + t35 - t39 - 0.36*sin_phi2 - cos_phi2*t3 - sin_phi2*t37)))
     t40 = 0.3117691453623979*platform_x
     t41 = 2.0*platform_y
     t42 = cos_phi3*t41
     t43 = 3.4641016151377544*t12
-    t44 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t45 = cos_phi1*t21 + (0.54)*platform_y
-    t46 = cos_phi2*t41 + 3.4641016151377544*t8
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t28
-        + 0.6235382907247958*platform_x - t42 + t43 + t44 + t46)
-        + closure_2*(cos_phi1*t25 + 0.3117691453623979*cos_phi1 - t40 + t42 - t43 + t44 + t45)
-        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t40 - t45 - t46 + 0.02805922308261581)))
+    t44 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+    t45 = (0.54)*platform_y + cos_phi1*t21
+    t46 = 3.4641016151377544*t8 + cos_phi2*t41
+    newton_step_z = (inv_det_newton*(closure_1*(t43 + t44 + t46 - t42 + 0.3117691453623979*cos_phi2
+        + 0.6235382907247958*platform_x + cos_phi3*t28)
+        + closure_2*(t42 + t44 + t45 - t40 - t43 + 0.3117691453623979*cos_phi1 + cos_phi1*t25)
+        + closure_3*(0.02805922308261581 - t40 - t45 - t46 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 + 3.4641016151377544*cos_phi1*cos_phi2)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
-    platform_x_refined = -newton_step_x + platform_x
-    platform_y_refined = -newton_step_y + platform_y
-    platform_z_refined = -newton_step_z + platform_z
-    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    platform_x_refined = platform_x - newton_step_x
+    platform_y_refined = platform_y - newton_step_y
+    platform_z_refined = platform_z - newton_step_z
+    pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
     t47 = 2.0*platform_y_refined
     pm_jp01 = t47
     t48 = 2.0*platform_z_refined
-    pm_jp02 = -t3 + t48
-    t49 = 2.0*platform_x_refined + 0.09
+    pm_jp02 = t48 - t3
+    t49 = 0.09 + 2.0*platform_x_refined
     pm_jp10 = cos_phi2 + t49
-    pm_jp11 = 2.0*platform_y_refined - t10 - 0.15588457268119896
+    pm_jp11 = -0.15588457268119896 - t10 + 2.0*platform_y_refined
     pm_jp12 = t48 - t9
     pm_jp20 = cos_phi3 + t49
-    pm_jp21 = t14 + t47 + 0.15588457268119896
-    pm_jp22 = -t13 + t48
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t38
-    pm_jphi1 = (-cos_phi2*t48 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t30)
-    pm_jphi2 = (-cos_phi3*t48 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t31)
+    pm_jp21 = 0.15588457268119896 + t14 + t47
+    pm_jp22 = t48 - t13
+    pm_jphi0 = -t38 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
+    pm_jphi1 = (-t30 - cos_phi2*t48 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2)
+    pm_jphi2 = (-t31 - cos_phi3*t48 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3)
     t50 = pm_jp00*pm_jp11
     t51 = pm_jp10*pm_jp21
     t52 = pm_jp00*pm_jp21
     t53 = pm_jp01*pm_jp10
     t54 = pm_jp11*pm_jp20
-    pm_det_jp = (pm_jp01*pm_jp12*pm_jp20 + pm_jp02*t51 - pm_jp02*t54 - pm_jp12*t52 + pm_jp22*t50
-        - pm_jp22*t53)
+    pm_det_jp = (pm_jp02*t51 + pm_jp22*t50 - pm_jp02*t54 - pm_jp12*t52 - pm_jp22*t53
+        + pm_jp01*pm_jp12*pm_jp20)
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
     (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4, cos_rn_theta5, sin_rn_theta1,
@@ -8207,11 +8216,11 @@ def _gravity_one(q):
     rn_F5_z = -0.6*rn_dv4_y
     rn_n5_y = -0.07*rn_F5_z
     rn_n5_z = (0.07)*rn_F5_y
-    rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+    rn_f4_x = rn_F4_x + cos_rn_theta5*rn_F5_x - rn_F5_y*sin_rn_theta5
     rn_f4_y = rn_F4_y - rn_F5_z
-    rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+    rn_f4_z = rn_F4_z + cos_rn_theta5*rn_F5_y + rn_F5_x*sin_rn_theta5
     rn_n4_x = -0.02*rn_F4_y - rn_n5_y*sin_rn_theta5
-    rn_n4_y = (0.02)*rn_F4_x - rn_n5_z
+    rn_n4_y = -rn_n5_z + (0.02)*rn_F4_x
     rn_n4_z = cos_rn_theta5*rn_n5_y
     t55 = cos_rn_theta4*rn_f4_x
     t56 = rn_f4_y*sin_rn_theta4
@@ -8220,18 +8229,18 @@ def _gravity_one(q):
     t57 = cos_rn_theta4*rn_f4_y
     t58 = rn_f4_x*sin_rn_theta4
     rn_f3_z = t57 + t58
-    rn_n3_x = cos_rn_theta4*rn_n4_x - rn_n4_y*sin_rn_theta4 - 0.37*t57 - 0.37*t58
-    rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_n4_x*sin_rn_theta4 + (0.37)*t55
-        - 0.37*t56)
-    rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+    rn_n3_x = -0.37*t57 - 0.37*t58 + cos_rn_theta4*rn_n4_x - rn_n4_y*sin_rn_theta4
+    rn_n3_z = (-0.37*t56 + (0.37)*t55 + (0.185)*rn_F3_x + cos_rn_theta4*rn_n4_y
+        + rn_n4_x*sin_rn_theta4)
+    rn_f2_x = rn_F2_x + cos_rn_theta3*rn_f3_x - rn_f3_y*sin_rn_theta3
     t59 = cos_rn_theta3*rn_f3_y
     t60 = rn_f3_x*sin_rn_theta3
     rn_f2_y = rn_F2_y + t59 + t60
     rn_n2_x = cos_rn_theta3*rn_n3_x + rn_n4_z*sin_rn_theta3
-    rn_n2_y = -cos_rn_theta3*rn_n4_z - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
-    rn_n2_z = (0.155)*rn_F2_y + rn_n3_z + (0.31)*t59 + (0.31)*t60
+    rn_n2_y = -0.31*rn_f3_z + rn_n3_x*sin_rn_theta3 - cos_rn_theta3*rn_n4_z
+    rn_n2_z = rn_n3_z + (0.31)*t59 + (0.31)*t60 + (0.155)*rn_F2_y
     rn_f1_x = cos_rn_theta2*rn_f2_x - rn_f2_y*sin_rn_theta2
-    rn_f1_z = cos_rn_theta2*rn_f2_y + rn_f2_x*sin_rn_theta2 + 19.62
+    rn_f1_z = 19.62 + cos_rn_theta2*rn_f2_y + rn_f2_x*sin_rn_theta2
     rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
     pid_lhs0 = (6.3765)*cos_phi1
     pid_lhs1 = (6.3765)*cos_phi2
@@ -8251,23 +8260,23 @@ def _gravity_one(q):
     t73 = pm_jp12*pm_jp21
     t74 = rn_f1_x*t63
     t75 = rn_f3_z*t67
-    pid_lam0 = (-pm_jp10*rn_f1_x*t68 + pm_jp10*t65 + pm_jp11*t66 + pm_jp11*t69 + t51*t61 + t51*t62
-        - t54*t61 - t54*t62 + t70*t71 - t70*t72 - t73*t74 - t73*t75)
-    pid_lam1 = (cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp20*rn_f3_z
+    pid_lam0 = (pm_jp10*t65 + pm_jp11*t66 + pm_jp11*t69 + t51*t61 + t51*t62 + t70*t71 - t54*t61
+        - t54*t62 - t70*t72 - t73*t74 - t73*t75 - pm_jp10*rn_f1_x*t68)
+    pid_lam1 = (-pm_jp00*t65 - pm_jp01*t66 - pm_jp01*t69 - t52*t61 - t52*t62 - pm_jp02*pm_jp20*t71
+        + (36.7875)*pm_inv_det_jp*pm_jp01*pm_jp20 + pm_inv_det_jp*pm_jp01*pm_jp20*rn_f1_z
+        + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp20*rn_f3_z
         + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp21*rn_f1_x
         + pm_inv_det_jp*pm_jp00*pm_jp22*rn_f1_x*sin_rn_theta1
-        + pm_inv_det_jp*pm_jp01*pm_jp20*rn_f1_z + (36.7875)*pm_inv_det_jp*pm_jp01*pm_jp20
-        + pm_inv_det_jp*pm_jp02*pm_jp21*rn_f3_z*sin_rn_theta1 - pm_jp00*t65 - pm_jp01*t66
-        - pm_jp01*t69 - pm_jp02*pm_jp20*t71 - t52*t61 - t52*t62)
+        + pm_inv_det_jp*pm_jp02*pm_jp21*rn_f3_z*sin_rn_theta1)
     t76 = pm_jp00*pm_jp12
     t77 = pm_jp01*pm_jp12
     t78 = pm_jp02*pm_jp10
     t79 = pm_jp02*pm_jp11
-    pid_lam2 = (t50*t61 + t50*t62 - t53*t61 - t53*t62 - t71*t76 + t71*t78 + t72*t76 - t72*t78
-        + t74*t77 - t74*t79 + t75*t77 - t75*t79)
-    g[0] = -pid_lam0*pm_jphi0 + pid_lhs0
-    g[1] = -pid_lam1*pm_jphi1 + pid_lhs1
-    g[2] = -pid_lam2*pm_jphi2 + pid_lhs2
+    pid_lam2 = (t50*t61 + t50*t62 + t71*t78 + t72*t76 + t74*t77 + t75*t77 - t53*t61 - t53*t62
+        - t71*t76 - t72*t78 - t74*t79 - t75*t79)
+    g[0] = pid_lhs0 - pid_lam0*pm_jphi0
+    g[1] = pid_lhs1 - pid_lam1*pm_jphi1
+    g[2] = pid_lhs2 - pid_lam2*pm_jphi2
     g[3] = rn_n1_z
     g[4] = rn_n2_z
     g[5] = rn_n3_z
@@ -8328,16 +8337,16 @@ def nle(q, dq):
             _cos_sin(q[0:3], out=cos_sin_phi)
             (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
             (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
-            t0 = cos_phi1 + 0.135
-            edge2_x = -0.5*cos_phi2 - t0
-            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-            edge2_z = -sin_phi1 + sin_phi2
-            edge3_x = -0.5*cos_phi3 - t0
+            t0 = 0.135 + cos_phi1
+            edge2_x = -t0 - 0.5*cos_phi2
+            edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+            edge2_z = sin_phi2 - sin_phi1
+            edge3_x = -t0 - 0.5*cos_phi3
             del t0
-            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-            edge3_z = -sin_phi1 + sin_phi3
+            edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+            edge3_z = sin_phi3 - sin_phi1
             normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
             normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
             normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
                 + (normal_fk_z*normal_fk_z))
@@ -8349,14 +8358,14 @@ def nle(q, dq):
             edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
             del t1
             towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
             del edge3_z
             towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
             del edge3_x, edge3_y
-            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
             towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
             del edge2_z
-            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
             del edge2_x, edge2_y
             circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
             del towards_edge2_x, towards_edge3_x
@@ -8367,38 +8376,38 @@ def nle(q, dq):
             circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
                 + (circumcentre_z*circumcentre_z))
             root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816 + circumradius_sq))),
                 UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             del circumradius_sq, inv_normal_sq, root_fk_arg
             line_t = root_fk*_sign(normal_fk_z)
             del root_fk
-            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
             del circumcentre_x, normal_fk_x
             platform_y = circumcentre_y + line_t*normal_fk_y
             del circumcentre_y, normal_fk_y
-            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
             del circumcentre_z, line_t, normal_fk_z
             t2 = 2.0*cos_phi1
             t3 = 2.0*sin_phi1
             t4 = (platform_x*platform_x)
             t5 = (platform_y*platform_y)
             t6 = (platform_z*platform_z)
-            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
-                + t6 - 0.0735)
+            closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+                - platform_z*t3)
             t7 = (0.18)*cos_phi2
             t8 = 0.15588457268119896*platform_y
             t9 = cos_phi2*platform_x
             t10 = 2.0*sin_phi2
             t11 = 1.7320508075688772*cos_phi2
-            t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            t12 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
             del t4, t5, t6
-            closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+            closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10
             t13 = (0.18)*cos_phi3
             t14 = cos_phi3*platform_x
             t15 = 2.0*sin_phi3
             t16 = 1.7320508075688772*cos_phi3
-            closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+            closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15
             del t12, t8
             t17 = 0.6235382907247958*cos_phi1
             t18 = 0.6235382907247958*cos_phi2
@@ -8409,21 +8418,22 @@ def nle(q, dq):
             t23 = 4.0*platform_y
             t24 = sin_phi1*t23
             t25 = sin_phi2*t23
-            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
-                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
-                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
-                - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25
+            det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t20
+                - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2
+                - 0.05611844616523162*sin_phi3 - cos_phi2*t24 - cos_phi3*t25 - sin_phi1*t18
+                - sin_phi1*t19 - sin_phi2*t17 - sin_phi2*t19 - sin_phi3*t17 - sin_phi3*t18
+                - 8.0*platform_y*t22 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18
-                - sin_phi1*t19 - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1
-                - sin_phi2*t17 - sin_phi2*t19 - 0.05611844616523162*sin_phi2 - sin_phi3*t17
-                - sin_phi3*t18 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t20)
+                + 1.2470765814495917*cos_phi1*platform_z + 1.2470765814495917*cos_phi2*platform_z
+                + 1.2470765814495917*cos_phi3*platform_z - 6.928203230275509*cos_phi3*t22
+                - 6.928203230275509*sin_phi1*t14 - 6.928203230275509*sin_phi1*t9
+                - cos_phi1*sin_phi3*t21 - cos_phi3*sin_phi1*t21 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 4.0*cos_phi3*platform_y*sin_phi1 + 8.0*cos_phi1*platform_y*sin_phi3
+                + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
             del t17, t18, t19, t21, t22
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
@@ -8434,11 +8444,11 @@ def nle(q, dq):
             t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t30 = 3.4641016151377544*cos_phi2
             t31 = platform_z*t30
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t27 + 0.3117691453623979*sin_phi2 + sin_phi3*t30
-                + 0.3117691453623979*sin_phi3 + t25 - t26 - t28 - t31)
-                + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
-                + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+            newton_step_x = (inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+                + 0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3
+                - 0.6235382907247958*platform_z + sin_phi2*t27 + sin_phi3*t30)
+                + closure_2*(t26 + t28 + t29 - t24 - sin_phi1*t27)
+                + closure_3*(t24 + t29 + t31 - t25 - sin_phi1*t30)))
             del t24, t25, t26, t28, t29, t31
             t32 = (0.18)*sin_phi2
             t33 = (0.18)*sin_phi3
@@ -8450,60 +8460,60 @@ def nle(q, dq):
             del t34, t36
             t39 = 4.0*cos_phi1
             t40 = (0.18)*sin_phi1
-            t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+            t41 = t40 + 4.0*t20 - 0.54*platform_z - platform_z*t39
             del t20
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32
-                + t33 - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3
-                + t38 + t41) + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37
-                - t41)))
+            newton_step_y = (inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38 - cos_phi3*t10
+                + 2.0*cos_phi2*sin_phi3) + closure_2*(t38 + t41 + (0.36)*sin_phi3 + cos_phi3*t3
+                + sin_phi3*t39) + closure_3*(t35 + t37 - t41 - 0.36*sin_phi2 - cos_phi2*t3
+                - sin_phi2*t39)))
             del t35, t37, t38, t41
             t42 = 0.3117691453623979*platform_x
             t43 = 2.0*platform_y
             t44 = cos_phi3*t43
             t45 = 3.4641016151377544*t14
             del t14
-            t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t47 = cos_phi1*t23 + (0.54)*platform_y
+            t46 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+            t47 = (0.54)*platform_y + cos_phi1*t23
             del t23
-            t48 = cos_phi2*t43 + 3.4641016151377544*t9
+            t48 = 3.4641016151377544*t9 + cos_phi2*t43
             del t43, t9
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
-                + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
-                + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46
-                + t47) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t42 - t47 - t48
-                + 0.02805922308261581)))
+            newton_step_z = (inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+                + 0.3117691453623979*cos_phi2 + 0.6235382907247958*platform_x + cos_phi3*t30)
+                + closure_2*(t44 + t46 + t47 - t42 - t45 + 0.3117691453623979*cos_phi1
+                + cos_phi1*t27) + closure_3*(0.02805922308261581 - t42 - t47 - t48
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2
+                + 3.4641016151377544*cos_phi1*cos_phi2)))
             del closure_1, closure_2, closure_3, inv_det_newton, t27, t30
             del t42, t44, t45, t46, t47, t48
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
-            platform_x_refined = -newton_step_x + platform_x
+            platform_x_refined = platform_x - newton_step_x
             del newton_step_x, platform_x
-            platform_y_refined = -newton_step_y + platform_y
+            platform_y_refined = platform_y - newton_step_y
             del newton_step_y, platform_y
-            platform_z_refined = -newton_step_z + platform_z
+            platform_z_refined = platform_z - newton_step_z
             del newton_step_z, platform_z
-            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
             t49 = 2.0*platform_y_refined
             pm_jp01 = t49
             t50 = 2.0*platform_z_refined
-            pm_jp02 = -t3 + t50
-            t51 = 2.0*platform_x_refined + 0.09
+            pm_jp02 = t50 - t3
+            t51 = 0.09 + 2.0*platform_x_refined
             pm_jp10 = cos_phi2 + t51
-            pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
-            pm_jp12 = -t10 + t50
+            pm_jp11 = -0.15588457268119896 - t11 + 2.0*platform_y_refined
+            pm_jp12 = t50 - t10
             pm_jp20 = cos_phi3 + t51
             del t51
-            pm_jp21 = t16 + t49 + 0.15588457268119896
+            pm_jp21 = 0.15588457268119896 + t16 + t49
             del t49
-            pm_jp22 = -t15 + t50
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+            pm_jp22 = t50 - t15
+            pm_jphi0 = -t40 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
             del t40
-            pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+            pm_jphi1 = (-t32 - cos_phi2*t50 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2)
             del t32
-            pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+            pm_jphi2 = (-t33 - cos_phi3*t50 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3)
             del t33
             t52 = pm_jp11*pm_jp22
             t53 = pm_jp01*pm_jp12
@@ -8511,7 +8521,7 @@ def nle(q, dq):
             t55 = pm_jp12*pm_jp21
             t56 = pm_jp01*pm_jp22
             t57 = pm_jp02*pm_jp11
-            pm_det_jp = (pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+            pm_det_jp = (pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56
                 - pm_jp20*t57)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
@@ -8519,65 +8529,67 @@ def nle(q, dq):
             t58 = dq_0*pm_inv_det_jp*pm_jphi0
             t59 = dq_1*pm_inv_det_jp*pm_jphi1
             t60 = dq_2*pm_inv_det_jp*pm_jphi2
-            pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+            pm_dp0 = (-t52*t58 - t53*t60 - t54*t59 + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t52*t58 - t53*t60 - t54*t59)
+                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
             t61 = pm_jp10*pm_jp22
             t62 = pm_jp02*pm_jp20
             t63 = pm_jp00*pm_jp12
             t64 = pm_jp00*pm_jp22
-            pm_dp1 = (-pm_jp02*pm_jp10*t60 - pm_jp12*pm_jp20*t58 + t58*t61 + t59*t62 - t59*t64
-                + t60*t63)
+            pm_dp1 = (t58*t61 + t59*t62 + t60*t63 - t59*t64 - pm_jp02*pm_jp10*t60
+                - pm_jp12*pm_jp20*t58)
             t65 = pm_jp01*pm_jp20
-            pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+            pm_dp2 = (-t59*t65 - pm_jp00*pm_jp11*t60 - pm_jp10*pm_jp21*t58
+                + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp00*pm_jp11*t60
-                - pm_jp10*pm_jp21*t58 - t59*t65)
+                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
             del t58, t59, t60
             t66 = (dq_0*dq_0)
             t67 = (pm_dp0*pm_dp0)
             t68 = (pm_dp1*pm_dp1)
             t69 = (pm_dp2*pm_dp2)
             t70 = 2.0*t67 + 2.0*t68 + 2.0*t69
-            pm_vp0 = (-0.18*cos_phi1*t66 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
-                + platform_x_refined*t2*t66 + platform_z_refined*t3*t66 + t70)
+            pm_vp0 = (t70 - 0.18*cos_phi1*t66 + platform_x_refined*t2*t66
+                + platform_z_refined*t3*t66 - dq_0*pm_dp2*t39 + 4.0*dq_0*pm_dp0*sin_phi1)
             del sin_phi1, t2, t3, t39, t66
             t71 = (dq_1*dq_1)
             t72 = 4.0*pm_dp2
             del pm_dp2
             t73 = 3.4641016151377544*pm_dp1
             del pm_dp1
-            pm_vp1 = (-cos_phi2*dq_1*t72 - cos_phi2*platform_x_refined*t71 - dq_1*pm_dp0*t10
-                + dq_1*sin_phi2*t73 + platform_y_refined*t11*t71 + sin_phi2*t50*t71 - t7*t71 + t70)
+            pm_vp1 = (t70 - t7*t71 + dq_1*sin_phi2*t73 + platform_y_refined*t11*t71
+                + sin_phi2*t50*t71 - cos_phi2*dq_1*t72 - cos_phi2*platform_x_refined*t71
+                - dq_1*pm_dp0*t10)
             del sin_phi2, t10, t11, t50, t7, t70
             del t71
             t74 = (dq_2*dq_2)
-            pm_vp2 = (-cos_phi3*dq_2*t72 - cos_phi3*platform_x_refined*t74 - dq_2*pm_dp0*t15
-                - dq_2*sin_phi3*t73 - platform_y_refined*t16*t74
-                + 2.0*platform_z_refined*sin_phi3*t74 - t13*t74 + 2.0*t67 + 2.0*t68 + 2.0*t69)
+            pm_vp2 = (2.0*t67 + 2.0*t68 + 2.0*t69 - t13*t74 - cos_phi3*dq_2*t72
+                - cos_phi3*platform_x_refined*t74 - dq_2*pm_dp0*t15 - dq_2*sin_phi3*t73
+                - platform_y_refined*t16*t74 + 2.0*platform_z_refined*sin_phi3*t74)
             del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t13
             del t15, t16, t67, t68, t69, t72
             del t73, t74
             t75 = pm_inv_det_jp*pm_vp2
             t76 = pm_inv_det_jp*pm_vp1
             t77 = pm_inv_det_jp*pm_vp0
-            pm_ddp0 = (pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
-                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t77 - t53*t75 - t54*t76)
+            pm_ddp0 = (-t52*t77 - t53*t75 - t54*t76 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+                + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0)
             t78 = pm_jp00*t75
             t79 = pm_jp20*t76
             t80 = pm_jp10*t77
-            pm_ddp1 = (-pm_jp00*pm_jp22*t76 - pm_jp02*pm_jp10*t75 + pm_jp02*t79
-                - pm_jp12*pm_jp20*t77 + pm_jp12*t78 + pm_jp22*t80)
+            pm_ddp1 = (pm_jp02*t79 + pm_jp12*t78 + pm_jp22*t80 - pm_jp00*pm_jp22*t76
+                - pm_jp02*pm_jp10*t75 - pm_jp12*pm_jp20*t77)
             del t75, t76, t77
-            pm_ddp2 = (pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
-                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t79 - pm_jp11*t78 - pm_jp21*t80)
+            pm_ddp2 = (-pm_jp01*t79 - pm_jp11*t78 - pm_jp21*t80
+                + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0)
             del pm_vp0, pm_vp1, pm_vp2, t78, t79, t80
             _cos_sin(q[3:8], out=cos_sin_rn_theta)
             (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4,
                 cos_rn_theta5,) = cos_sin_rn_theta[0]
             (sin_rn_theta1, sin_rn_theta2, sin_rn_theta3, sin_rn_theta4,
                 sin_rn_theta5,) = cos_sin_rn_theta[1]
-            rn_dv0_z = pm_ddp2 + 9.81
+            rn_dv0_z = 9.81 + pm_ddp2
             rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
             rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1
             rn_F1_x = 2.0*rn_dv1_x
@@ -8598,7 +8610,7 @@ def nle(q, dq):
             t84 = (rn_w2_y*rn_w2_y)
             rn_dvc2_x = rn_dv2_x - 0.155*t83 - 0.155*t84
             rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-            rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+            rn_dvc2_z = -rn_dv1_y - 0.155*rn_dw2_y + (0.155)*dq_4*rn_w2_x
             rn_F2_x = (1.6)*rn_dvc2_x
             del rn_dvc2_x
             rn_F2_y = (1.6)*rn_dvc2_y
@@ -8607,20 +8619,20 @@ def nle(q, dq):
             del rn_dvc2_z
             rn_N2_x = (0.001)*rn_dw2_x
             t85 = (0.0125)*rn_w2_x
-            rn_N2_y = -dq_4*t85 + (0.0135)*rn_dw2_y
+            rn_N2_y = (0.0135)*rn_dw2_y - dq_4*t85
             rn_N2_z = rn_w2_y*t85
             del t85
             t86 = rn_w2_y*sin_rn_theta3
             t87 = (0.31)*cos_rn_theta3
-            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t86
-                - t83*t87 - t84*t87)
+            rn_dv3_x = (cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3 - t83*t87 - t84*t87
+                + (0.31)*rn_w2_x*t86)
             del t87
             t88 = cos_rn_theta3*rn_w2_x
             t89 = (0.31)*sin_rn_theta3
-            rn_dv3_y = (cos_rn_theta3*rn_dv2_y - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t88
-                + t83*t89 + t84*t89)
+            rn_dv3_y = (cos_rn_theta3*rn_dv2_y + t83*t89 + t84*t89 - rn_dv2_x*sin_rn_theta3
+                + (0.31)*rn_w2_y*t88)
             del rn_dv2_x, rn_dv2_y, t83, t84, t89
-            rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            rn_dv3_z = -rn_dv1_y - 0.31*rn_dw2_y + (0.31)*dq_4*rn_w2_x
             del rn_dv1_y
             rn_w3_x = t86 + t88
             t90 = cos_rn_theta3*rn_w2_y
@@ -8629,7 +8641,7 @@ def nle(q, dq):
             del rn_w2_x
             rn_w3_y = t90 - t91
             rn_w3_z = dq_4 + dq_5
-            rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t90 - dq_5*t91 + rn_dw2_y*sin_rn_theta3
+            rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t90 + rn_dw2_y*sin_rn_theta3 - dq_5*t91
             del t90, t91
             rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t86 - dq_5*t88 - rn_dw2_x*sin_rn_theta3
             del rn_dw2_x, rn_dw2_y, t86, t88
@@ -8655,14 +8667,14 @@ def nle(q, dq):
             t97 = cos_rn_theta4*rn_w3_x
             t98 = (0.37)*rn_w3_y
             t99 = rn_w3_z*sin_rn_theta4
-            rn_dv4_x = (cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - 0.37*t96 - t97*t98
+            rn_dv4_x = (-0.37*t96 + cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - t97*t98
                 - t98*t99)
             t100 = cos_rn_theta4*rn_dw3_x
             del rn_dw3_x
             t101 = cos_rn_theta4*rn_w3_z
             del rn_w3_z
-            rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
-                + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - 0.37*t100 - t101*t98)
+            rn_dv4_y = (-0.37*t100 + cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4 - t101*t98
+                + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4)
             del rn_dv3_x, rn_dv3_z, t98
             rn_dv4_z = -rn_dv3_y - 0.37*t93 - 0.37*t94
             del rn_dv3_y, t93, t94
@@ -8672,9 +8684,9 @@ def nle(q, dq):
             rn_w4_y = t101 - t102
             rn_w4_z = dq_6 - rn_w3_y
             del rn_w3_y
-            rn_dw4_x = dq_6*t101 - dq_6*t102 + t100
+            rn_dw4_x = t100 + dq_6*t101 - dq_6*t102
             del t100, t101, t102
-            rn_dw4_y = -dq_6*t97 - dq_6*t99 - t96
+            rn_dw4_y = -t96 - dq_6*t97 - dq_6*t99
             del t96, t97, t99
             t103 = (0.02)*rn_w4_z
             rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t103
@@ -8727,20 +8739,20 @@ def nle(q, dq):
             del rn_dw5_y, rn_w5_z
             rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
             del rn_dw4_y, rn_w5_x, rn_w5_y
-            rn_n5_y = -0.07*rn_F5_z + rn_N5_y
+            rn_n5_y = rn_N5_y - 0.07*rn_F5_z
             del rn_N5_y
-            rn_n5_z = (0.07)*rn_F5_y + rn_N5_z
+            rn_n5_z = rn_N5_z + (0.07)*rn_F5_y
             del rn_N5_z
-            rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+            rn_f4_x = rn_F4_x + cos_rn_theta5*rn_F5_x - rn_F5_y*sin_rn_theta5
             rn_f4_y = rn_F4_y - rn_F5_z
             del rn_F5_z
-            rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
+            rn_f4_z = rn_F4_z + cos_rn_theta5*rn_F5_y + rn_F5_x*sin_rn_theta5
             del rn_F4_z, rn_F5_x, rn_F5_y
-            rn_n4_x = cos_rn_theta5*rn_N5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
+            rn_n4_x = rn_N4_x - 0.02*rn_F4_y + cos_rn_theta5*rn_N5_x - rn_n5_y*sin_rn_theta5
             del rn_F4_y, rn_N4_x
-            rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            rn_n4_y = rn_N4_y - rn_n5_z + (0.02)*rn_F4_x
             del rn_F4_x, rn_N4_y
-            rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_N5_x*sin_rn_theta5
+            rn_n4_z = rn_N4_z + cos_rn_theta5*rn_n5_y + rn_N5_x*sin_rn_theta5
             del cos_rn_theta5, rn_N4_z, rn_N5_x, rn_n5_y, sin_rn_theta5
             t109 = cos_rn_theta4*rn_f4_x
             t110 = rn_f4_y*sin_rn_theta4
@@ -8752,16 +8764,16 @@ def nle(q, dq):
             t112 = rn_f4_x*sin_rn_theta4
             del rn_f4_x
             rn_f3_z = rn_F3_z + t111 + t112
-            rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4
-                - 0.37*t111 - 0.37*t112)
+            rn_n3_x = (rn_N3_x - 0.37*t111 - 0.37*t112 - 0.185*rn_F3_z + cos_rn_theta4*rn_n4_x
+                - rn_n4_y*sin_rn_theta4)
             del rn_F3_z, rn_N3_x, t111, t112
             rn_n3_y = rn_N3_y - rn_n4_z
             del rn_N3_y
-            rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
-                + (0.37)*t109 - 0.37*t110)
+            rn_n3_z = (rn_N3_z - 0.37*t110 + (0.37)*t109 + (0.185)*rn_F3_x + cos_rn_theta4*rn_n4_y
+                + rn_n4_x*sin_rn_theta4)
             del cos_rn_theta4, rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, sin_rn_theta4
             del t109, t110
-            rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+            rn_f2_x = rn_F2_x + cos_rn_theta3*rn_f3_x - rn_f3_y*sin_rn_theta3
             del rn_F2_x
             t113 = cos_rn_theta3*rn_f3_y
             del rn_f3_y
@@ -8769,19 +8781,19 @@ def nle(q, dq):
             del rn_f3_x
             rn_f2_y = rn_F2_y + t113 + t114
             rn_f2_z = rn_F2_z + rn_f3_z
-            rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
+            rn_n2_x = rn_N2_x + cos_rn_theta3*rn_n3_x - rn_n3_y*sin_rn_theta3
             del rn_N2_x
-            rn_n2_y = (cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
+            rn_n2_y = (rn_N2_y - 0.31*rn_f3_z - 0.155*rn_F2_z + cos_rn_theta3*rn_n3_y
                 + rn_n3_x*sin_rn_theta3)
             del cos_rn_theta3, rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
             del sin_rn_theta3
-            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t113 + (0.31)*t114
+            rn_n2_z = rn_N2_z + rn_n3_z + (0.31)*t113 + (0.31)*t114 + (0.155)*rn_F2_y
             del rn_F2_y, rn_N2_z, t113, t114
-            rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+            rn_f1_x = rn_F1_x + cos_rn_theta2*rn_f2_x - rn_f2_y*sin_rn_theta2
             del rn_F1_x
             rn_f1_y = rn_F1_y - rn_f2_z
             del rn_F1_y, rn_f2_z
-            rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+            rn_f1_z = rn_F1_z + cos_rn_theta2*rn_f2_y + rn_f2_x*sin_rn_theta2
             del rn_F1_z, rn_f2_x, rn_f2_y
             rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
             del cos_rn_theta2, rn_n2_x, rn_n2_y, sin_rn_theta2
@@ -8795,7 +8807,7 @@ def nle(q, dq):
             del pm_ddp0
             pid_lhs4 = (3.75)*pm_ddp1
             del pm_ddp1
-            pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+            pid_lhs5 = 36.7875 + (3.75)*pm_ddp2
             del pm_ddp2
             t115 = pid_lhs3*pm_inv_det_jp
             t116 = pid_lhs4*pm_inv_det_jp
@@ -8810,41 +8822,42 @@ def nle(q, dq):
             t125 = rn_f1_x*t124
             t126 = rn_f1_y*t124
             del t124
-            pid_lam0 = (cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+            pid_lam0 = (-pm_jp10*t117 - t115*t55 - t118*t119 - t119*t120 - t122*t61 - t125*t61
+                - t126*t52 - pm_inv_det_jp*t123*t55 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22
+                + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21
+                + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+                + cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
                 + cos_rn_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
-                + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-                + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
                 + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1
-                + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_inv_det_jp*t123*t55
-                - pm_jp10*t117 - t115*t55 - t118*t119 - t119*t120 - t122*t61 - t125*t61 - t126*t52)
+                + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1)
             del pm_jp22, t119, t52, t55, t61
             t127 = pm_jp00*pm_jp21
             del pm_jp21
             t128 = pm_inv_det_jp*t56
-            pid_lam1 = (pm_jp00*t117 - pm_jp02*pm_jp20*t116 + rn_f1_x*t121*t54
-                + rn_f1_y*sin_rn_theta1*t128 + t115*t54 - t115*t56 - t118*t127 + t118*t65
-                - t120*t127 + t120*t65 - t122*t62 + t122*t64 - t123*t128 - t125*t62 + t125*t64
-                - t126*t54)
+            pid_lam1 = (pm_jp00*t117 + t115*t54 + t118*t65 + t120*t65 + t122*t64 + t125*t64
+                - t115*t56 - t118*t127 - t120*t127 - t122*t62 - t123*t128 - t125*t62 - t126*t54
+                + rn_f1_x*t121*t54 + rn_f1_y*sin_rn_theta1*t128 - pm_jp02*pm_jp20*t116)
             del pm_jp20, t117, t121, t127, t128, t54
             del t56, t62, t64, t65
             t129 = pm_jp01*pm_jp10
-            pid_lam2 = (cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+            pid_lam2 = (-t115*t57 - t116*t63 - t118*t129 - t120*t129 - t122*t63 - t125*t63
+                - t126*t53 - pm_inv_det_jp*t123*t57 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12
+                + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11
+                + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+                + cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
                 + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
-                + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-                + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
                 + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1
-                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - pm_inv_det_jp*t123*t57
-                - t115*t57 - t116*t63 - t118*t129 - t120*t129 - t122*t63 - t125*t63 - t126*t53)
+                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1)
             del cos_rn_theta1, pid_lhs3, pid_lhs4, pid_lhs5, pm_inv_det_jp, pm_jp00
             del pm_jp01, pm_jp02, pm_jp10, pm_jp11, pm_jp12, rn_f1_x
             del rn_f1_y, rn_f1_z, sin_rn_theta1, t115, t116, t118
             del t120, t122, t123, t125, t126, t129
             del t53, t57, t63
-            h[..., 0] = -pid_lam0*pm_jphi0 + pid_lhs0
+            h[..., 0] = pid_lhs0 - pid_lam0*pm_jphi0
             del pid_lam0, pid_lhs0, pm_jphi0
-            h[..., 1] = -pid_lam1*pm_jphi1 + pid_lhs1
+            h[..., 1] = pid_lhs1 - pid_lam1*pm_jphi1
             del pid_lam1, pid_lhs1, pm_jphi1
-            h[..., 2] = -pid_lam2*pm_jphi2 + pid_lhs2
+            h[..., 2] = pid_lhs2 - pid_lam2*pm_jphi2
             del pid_lam2, pid_lhs2, pm_jphi2
             h[..., 3] = rn_n1_z
             del rn_n1_z
@@ -8876,15 +8889,15 @@ def _nle_one(q, dq):
     if not _finite_one(dq): raise _Failed(NONFINITE)
     h = [0.0] * 8
     (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(q_0, q_1, q_2)
-    t0 = cos_phi1 + 0.135
-    edge2_x = -0.5*cos_phi2 - t0
-    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-    edge2_z = -sin_phi1 + sin_phi2
-    edge3_x = -0.5*cos_phi3 - t0
-    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-    edge3_z = -sin_phi1 + sin_phi3
+    t0 = 0.135 + cos_phi1
+    edge2_x = -t0 - 0.5*cos_phi2
+    edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+    edge2_z = sin_phi2 - sin_phi1
+    edge3_x = -t0 - 0.5*cos_phi3
+    edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+    edge3_z = sin_phi3 - sin_phi1
     normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
     normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
     normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
     if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
@@ -8893,43 +8906,43 @@ def _nle_one(q, dq):
     edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
     edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
     towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
     towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
-    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
     towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
-    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
     circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
     circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
     circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
     circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
         + (circumcentre_z*circumcentre_z))
     root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + 1.0816))): raise _Failed(UNREACHABLE)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816
+        + circumradius_sq))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
     line_t = root_fk*_sign_one(normal_fk_z)
-    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
     platform_y = circumcentre_y + line_t*normal_fk_y
-    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
     t2 = 2.0*cos_phi1
     t3 = 2.0*sin_phi1
     t4 = (platform_x*platform_x)
     t5 = (platform_y*platform_y)
     t6 = (platform_z*platform_z)
-    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
-        - 0.0735)
+    closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+        - platform_z*t3)
     t7 = (0.18)*cos_phi2
     t8 = 0.15588457268119896*platform_y
     t9 = cos_phi2*platform_x
     t10 = 2.0*sin_phi2
     t11 = 1.7320508075688772*cos_phi2
-    t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
-    closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+    t12 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
+    closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10
     t13 = (0.18)*cos_phi3
     t14 = cos_phi3*platform_x
     t15 = 2.0*sin_phi3
     t16 = 1.7320508075688772*cos_phi3
-    closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+    closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15
     t17 = 0.6235382907247958*cos_phi1
     t18 = 0.6235382907247958*cos_phi2
     t19 = 0.6235382907247958*cos_phi3
@@ -8939,21 +8952,21 @@ def _nle_one(q, dq):
     t23 = 4.0*platform_y
     t24 = sin_phi1*t23
     t25 = sin_phi2*t23
-    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
+    det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t20
+        - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2 - 0.05611844616523162*sin_phi3
+        - cos_phi2*t24 - cos_phi3*t25 - sin_phi1*t18 - sin_phi1*t19 - sin_phi2*t17 - sin_phi2*t19
+        - sin_phi3*t17 - sin_phi3*t18 - 8.0*platform_y*t22 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z
+        + 1.2470765814495917*cos_phi2*platform_z + 1.2470765814495917*cos_phi3*platform_z
+        - 6.928203230275509*cos_phi3*t22 - 6.928203230275509*sin_phi1*t14
+        - 6.928203230275509*sin_phi1*t9 - cos_phi1*sin_phi3*t21 - cos_phi3*sin_phi1*t21
+        + 4.0*cos_phi2*platform_y*sin_phi3 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 8.0*cos_phi1*platform_y*sin_phi3 + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
-        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
-        - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25 + 0.6235382907247958*platform_x*sin_phi2
-        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18 - sin_phi1*t19
-        - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1 - sin_phi2*t17 - sin_phi2*t19
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t17 - sin_phi3*t18 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t20)
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
     t26 = sin_phi3*t23
@@ -8962,10 +8975,10 @@ def _nle_one(q, dq):
     t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
     t30 = 3.4641016151377544*cos_phi2
     t31 = platform_z*t30
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t27
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t30 + 0.3117691453623979*sin_phi3 + t25 - t26 - t28
-        - t31) + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+    newton_step_x = (inv_det_newton*(closure_1*(t25 - t26 - t28 - t31 + 0.3117691453623979*sin_phi2
+        + 0.3117691453623979*sin_phi3 - 0.6235382907247958*platform_z + sin_phi2*t27 + sin_phi3*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi1*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi1*t30)))
     t32 = (0.18)*sin_phi2
     t33 = (0.18)*sin_phi3
     t34 = 2.0*platform_z
@@ -8975,100 +8988,99 @@ def _nle_one(q, dq):
     t38 = -cos_phi3*t34 - sin_phi3*t36
     t39 = 4.0*cos_phi1
     t40 = (0.18)*sin_phi1
-    t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32 + t33
-        - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3 + t38 + t41)
-        + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37 - t41)))
+    t41 = t40 + 4.0*t20 - 0.54*platform_z - platform_z*t39
+    newton_step_y = (inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38 - cos_phi3*t10
+        + 2.0*cos_phi2*sin_phi3) + closure_2*(t38 + t41 + (0.36)*sin_phi3 + cos_phi3*t3
+        + sin_phi3*t39) + closure_3*(t35 + t37 - t41 - 0.36*sin_phi2 - cos_phi2*t3 - sin_phi2*t39)))
     t42 = 0.3117691453623979*platform_x
     t43 = 2.0*platform_y
     t44 = cos_phi3*t43
     t45 = 3.4641016151377544*t14
-    t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t47 = cos_phi1*t23 + (0.54)*platform_y
-    t48 = cos_phi2*t43 + 3.4641016151377544*t9
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
-        + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46 + t47)
-        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t42 - t47 - t48 + 0.02805922308261581)))
+    t46 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+    t47 = (0.54)*platform_y + cos_phi1*t23
+    t48 = 3.4641016151377544*t9 + cos_phi2*t43
+    newton_step_z = (inv_det_newton*(closure_1*(t45 + t46 + t48 - t44 + 0.3117691453623979*cos_phi2
+        + 0.6235382907247958*platform_x + cos_phi3*t30)
+        + closure_2*(t44 + t46 + t47 - t42 - t45 + 0.3117691453623979*cos_phi1 + cos_phi1*t27)
+        + closure_3*(0.02805922308261581 - t42 - t47 - t48 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 + 3.4641016151377544*cos_phi1*cos_phi2)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
-    platform_x_refined = -newton_step_x + platform_x
-    platform_y_refined = -newton_step_y + platform_y
-    platform_z_refined = -newton_step_z + platform_z
-    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    platform_x_refined = platform_x - newton_step_x
+    platform_y_refined = platform_y - newton_step_y
+    platform_z_refined = platform_z - newton_step_z
+    pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
     t49 = 2.0*platform_y_refined
     pm_jp01 = t49
     t50 = 2.0*platform_z_refined
-    pm_jp02 = -t3 + t50
-    t51 = 2.0*platform_x_refined + 0.09
+    pm_jp02 = t50 - t3
+    t51 = 0.09 + 2.0*platform_x_refined
     pm_jp10 = cos_phi2 + t51
-    pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
-    pm_jp12 = -t10 + t50
+    pm_jp11 = -0.15588457268119896 - t11 + 2.0*platform_y_refined
+    pm_jp12 = t50 - t10
     pm_jp20 = cos_phi3 + t51
-    pm_jp21 = t16 + t49 + 0.15588457268119896
-    pm_jp22 = -t15 + t50
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
-    pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
-    pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+    pm_jp21 = 0.15588457268119896 + t16 + t49
+    pm_jp22 = t50 - t15
+    pm_jphi0 = -t40 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
+    pm_jphi1 = (-t32 - cos_phi2*t50 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2)
+    pm_jphi2 = (-t33 - cos_phi3*t50 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3)
     t52 = pm_jp11*pm_jp22
     t53 = pm_jp01*pm_jp12
     t54 = pm_jp02*pm_jp21
     t55 = pm_jp12*pm_jp21
     t56 = pm_jp01*pm_jp22
     t57 = pm_jp02*pm_jp11
-    pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53 - pm_jp20*t57
+    pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56 - pm_jp20*t57
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
     t58 = dq_0*pm_inv_det_jp*pm_jphi0
     t59 = dq_1*pm_inv_det_jp*pm_jphi1
     t60 = dq_2*pm_inv_det_jp*pm_jphi2
-    pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        - t52*t58 - t53*t60 - t54*t59)
+    pm_dp0 = (-t52*t58 - t53*t60 - t54*t59 + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
     t61 = pm_jp10*pm_jp22
     t62 = pm_jp02*pm_jp20
     t63 = pm_jp00*pm_jp12
     t64 = pm_jp00*pm_jp22
-    pm_dp1 = -pm_jp02*pm_jp10*t60 - pm_jp12*pm_jp20*t58 + t58*t61 + t59*t62 - t59*t64 + t60*t63
+    pm_dp1 = t58*t61 + t59*t62 + t60*t63 - t59*t64 - pm_jp02*pm_jp10*t60 - pm_jp12*pm_jp20*t58
     t65 = pm_jp01*pm_jp20
-    pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-        - pm_jp00*pm_jp11*t60 - pm_jp10*pm_jp21*t58 - t59*t65)
+    pm_dp2 = (-t59*t65 - pm_jp00*pm_jp11*t60 - pm_jp10*pm_jp21*t58
+        + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
     t66 = (dq_0*dq_0)
     t67 = (pm_dp0*pm_dp0)
     t68 = (pm_dp1*pm_dp1)
     t69 = (pm_dp2*pm_dp2)
     t70 = 2.0*t67 + 2.0*t68 + 2.0*t69
-    pm_vp0 = (-0.18*cos_phi1*t66 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
-        + platform_x_refined*t2*t66 + platform_z_refined*t3*t66 + t70)
+    pm_vp0 = (t70 - 0.18*cos_phi1*t66 + platform_x_refined*t2*t66 + platform_z_refined*t3*t66
+        - dq_0*pm_dp2*t39 + 4.0*dq_0*pm_dp0*sin_phi1)
     t71 = (dq_1*dq_1)
     t72 = 4.0*pm_dp2
     t73 = 3.4641016151377544*pm_dp1
-    pm_vp1 = (-cos_phi2*dq_1*t72 - cos_phi2*platform_x_refined*t71 - dq_1*pm_dp0*t10
-        + dq_1*sin_phi2*t73 + platform_y_refined*t11*t71 + sin_phi2*t50*t71 - t7*t71 + t70)
+    pm_vp1 = (t70 - t7*t71 + dq_1*sin_phi2*t73 + platform_y_refined*t11*t71 + sin_phi2*t50*t71
+        - cos_phi2*dq_1*t72 - cos_phi2*platform_x_refined*t71 - dq_1*pm_dp0*t10)
     t74 = (dq_2*dq_2)
-    pm_vp2 = (-cos_phi3*dq_2*t72 - cos_phi3*platform_x_refined*t74 - dq_2*pm_dp0*t15
-        - dq_2*sin_phi3*t73 - platform_y_refined*t16*t74 + 2.0*platform_z_refined*sin_phi3*t74
-        - t13*t74 + 2.0*t67 + 2.0*t68 + 2.0*t69)
+    pm_vp2 = (2.0*t67 + 2.0*t68 + 2.0*t69 - t13*t74 - cos_phi3*dq_2*t72
+        - cos_phi3*platform_x_refined*t74 - dq_2*pm_dp0*t15 - dq_2*sin_phi3*t73
+        - platform_y_refined*t16*t74 + 2.0*platform_z_refined*sin_phi3*t74)
     t75 = pm_inv_det_jp*pm_vp2
     t76 = pm_inv_det_jp*pm_vp1
     t77 = pm_inv_det_jp*pm_vp0
-    pm_ddp0 = (pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
-        + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t77 - t53*t75 - t54*t76)
+    pm_ddp0 = (-t52*t77 - t53*t75 - t54*t76 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0)
     t78 = pm_jp00*t75
     t79 = pm_jp20*t76
     t80 = pm_jp10*t77
-    pm_ddp1 = (-pm_jp00*pm_jp22*t76 - pm_jp02*pm_jp10*t75 + pm_jp02*t79 - pm_jp12*pm_jp20*t77
-        + pm_jp12*t78 + pm_jp22*t80)
-    pm_ddp2 = (pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
-        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t79 - pm_jp11*t78 - pm_jp21*t80)
+    pm_ddp1 = (pm_jp02*t79 + pm_jp12*t78 + pm_jp22*t80 - pm_jp00*pm_jp22*t76 - pm_jp02*pm_jp10*t75
+        - pm_jp12*pm_jp20*t77)
+    pm_ddp2 = (-pm_jp01*t79 - pm_jp11*t78 - pm_jp21*t80 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0)
     (cos_rn_theta1, cos_rn_theta2, cos_rn_theta3, cos_rn_theta4, cos_rn_theta5, sin_rn_theta1,
         sin_rn_theta2, sin_rn_theta3, sin_rn_theta4, sin_rn_theta5,) = _cos_sin_one(q_3, q_4, q_5,
         q_6, q_7)
-    rn_dv0_z = pm_ddp2 + 9.81
+    rn_dv0_z = 9.81 + pm_ddp2
     rn_dv1_x = cos_rn_theta1*pm_ddp0 + pm_ddp1*sin_rn_theta1
     rn_dv1_y = cos_rn_theta1*pm_ddp1 - pm_ddp0*sin_rn_theta1
     rn_F1_x = 2.0*rn_dv1_x
@@ -9086,29 +9098,29 @@ def _nle_one(q, dq):
     t84 = (rn_w2_y*rn_w2_y)
     rn_dvc2_x = rn_dv2_x - 0.155*t83 - 0.155*t84
     rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-    rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+    rn_dvc2_z = -rn_dv1_y - 0.155*rn_dw2_y + (0.155)*dq_4*rn_w2_x
     rn_F2_x = (1.6)*rn_dvc2_x
     rn_F2_y = (1.6)*rn_dvc2_y
     rn_F2_z = (1.6)*rn_dvc2_z
     rn_N2_x = (0.001)*rn_dw2_x
     t85 = (0.0125)*rn_w2_x
-    rn_N2_y = -dq_4*t85 + (0.0135)*rn_dw2_y
+    rn_N2_y = (0.0135)*rn_dw2_y - dq_4*t85
     rn_N2_z = rn_w2_y*t85
     t86 = rn_w2_y*sin_rn_theta3
     t87 = (0.31)*cos_rn_theta3
-    rn_dv3_x = (cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3 + (0.31)*rn_w2_x*t86 - t83*t87
-        - t84*t87)
+    rn_dv3_x = (cos_rn_theta3*rn_dv2_x + rn_dv2_y*sin_rn_theta3 - t83*t87 - t84*t87
+        + (0.31)*rn_w2_x*t86)
     t88 = cos_rn_theta3*rn_w2_x
     t89 = (0.31)*sin_rn_theta3
-    rn_dv3_y = (cos_rn_theta3*rn_dv2_y - rn_dv2_x*sin_rn_theta3 + (0.31)*rn_w2_y*t88 + t83*t89
-        + t84*t89)
-    rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+    rn_dv3_y = (cos_rn_theta3*rn_dv2_y + t83*t89 + t84*t89 - rn_dv2_x*sin_rn_theta3
+        + (0.31)*rn_w2_y*t88)
+    rn_dv3_z = -rn_dv1_y - 0.31*rn_dw2_y + (0.31)*dq_4*rn_w2_x
     rn_w3_x = t86 + t88
     t90 = cos_rn_theta3*rn_w2_y
     t91 = rn_w2_x*sin_rn_theta3
     rn_w3_y = t90 - t91
     rn_w3_z = dq_4 + dq_5
-    rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t90 - dq_5*t91 + rn_dw2_y*sin_rn_theta3
+    rn_dw3_x = cos_rn_theta3*rn_dw2_x + dq_5*t90 + rn_dw2_y*sin_rn_theta3 - dq_5*t91
     rn_dw3_y = cos_rn_theta3*rn_dw2_y - dq_5*t86 - dq_5*t88 - rn_dw2_x*sin_rn_theta3
     t92 = (0.185)*rn_w3_y
     rn_dvc3_x = rn_dv3_x - rn_w3_x*t92
@@ -9127,18 +9139,18 @@ def _nle_one(q, dq):
     t97 = cos_rn_theta4*rn_w3_x
     t98 = (0.37)*rn_w3_y
     t99 = rn_w3_z*sin_rn_theta4
-    rn_dv4_x = cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - 0.37*t96 - t97*t98 - t98*t99
+    rn_dv4_x = -0.37*t96 + cos_rn_theta4*rn_dv3_x + rn_dv3_z*sin_rn_theta4 - t97*t98 - t98*t99
     t100 = cos_rn_theta4*rn_dw3_x
     t101 = cos_rn_theta4*rn_w3_z
-    rn_dv4_y = (cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4
-        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4 - 0.37*t100 - t101*t98)
+    rn_dv4_y = (-0.37*t100 + cos_rn_theta4*rn_dv3_z - rn_dv3_x*sin_rn_theta4 - t101*t98
+        + (0.37)*rn_w3_x*rn_w3_y*sin_rn_theta4)
     rn_dv4_z = -rn_dv3_y - 0.37*t93 - 0.37*t94
     rn_w4_x = t97 + t99
     t102 = rn_w3_x*sin_rn_theta4
     rn_w4_y = t101 - t102
     rn_w4_z = dq_6 - rn_w3_y
-    rn_dw4_x = dq_6*t101 - dq_6*t102 + t100
-    rn_dw4_y = -dq_6*t97 - dq_6*t99 - t96
+    rn_dw4_x = t100 + dq_6*t101 - dq_6*t102
+    rn_dw4_y = -t96 - dq_6*t97 - dq_6*t99
     t103 = (0.02)*rn_w4_z
     rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t103
     rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t103
@@ -9170,14 +9182,14 @@ def _nle_one(q, dq):
     rn_N5_x = (0.0002)*rn_dw5_x
     rn_N5_y = (0.0011)*rn_dw5_y - 0.0009*rn_w5_x*rn_w5_z
     rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
-    rn_n5_y = -0.07*rn_F5_z + rn_N5_y
-    rn_n5_z = (0.07)*rn_F5_y + rn_N5_z
-    rn_f4_x = cos_rn_theta5*rn_F5_x + rn_F4_x - rn_F5_y*sin_rn_theta5
+    rn_n5_y = rn_N5_y - 0.07*rn_F5_z
+    rn_n5_z = rn_N5_z + (0.07)*rn_F5_y
+    rn_f4_x = rn_F4_x + cos_rn_theta5*rn_F5_x - rn_F5_y*sin_rn_theta5
     rn_f4_y = rn_F4_y - rn_F5_z
-    rn_f4_z = cos_rn_theta5*rn_F5_y + rn_F4_z + rn_F5_x*sin_rn_theta5
-    rn_n4_x = cos_rn_theta5*rn_N5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_rn_theta5
-    rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
-    rn_n4_z = cos_rn_theta5*rn_n5_y + rn_N4_z + rn_N5_x*sin_rn_theta5
+    rn_f4_z = rn_F4_z + cos_rn_theta5*rn_F5_y + rn_F5_x*sin_rn_theta5
+    rn_n4_x = rn_N4_x - 0.02*rn_F4_y + cos_rn_theta5*rn_N5_x - rn_n5_y*sin_rn_theta5
+    rn_n4_y = rn_N4_y - rn_n5_z + (0.02)*rn_F4_x
+    rn_n4_z = rn_N4_z + cos_rn_theta5*rn_n5_y + rn_N5_x*sin_rn_theta5
     t109 = cos_rn_theta4*rn_f4_x
     t110 = rn_f4_y*sin_rn_theta4
     rn_f3_x = rn_F3_x + t109 - t110
@@ -9185,29 +9197,29 @@ def _nle_one(q, dq):
     t111 = cos_rn_theta4*rn_f4_y
     t112 = rn_f4_x*sin_rn_theta4
     rn_f3_z = rn_F3_z + t111 + t112
-    rn_n3_x = (cos_rn_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_rn_theta4 - 0.37*t111
-        - 0.37*t112)
+    rn_n3_x = (rn_N3_x - 0.37*t111 - 0.37*t112 - 0.185*rn_F3_z + cos_rn_theta4*rn_n4_x
+        - rn_n4_y*sin_rn_theta4)
     rn_n3_y = rn_N3_y - rn_n4_z
-    rn_n3_z = (cos_rn_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_rn_theta4
-        + (0.37)*t109 - 0.37*t110)
-    rn_f2_x = cos_rn_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_rn_theta3
+    rn_n3_z = (rn_N3_z - 0.37*t110 + (0.37)*t109 + (0.185)*rn_F3_x + cos_rn_theta4*rn_n4_y
+        + rn_n4_x*sin_rn_theta4)
+    rn_f2_x = rn_F2_x + cos_rn_theta3*rn_f3_x - rn_f3_y*sin_rn_theta3
     t113 = cos_rn_theta3*rn_f3_y
     t114 = rn_f3_x*sin_rn_theta3
     rn_f2_y = rn_F2_y + t113 + t114
     rn_f2_z = rn_F2_z + rn_f3_z
-    rn_n2_x = cos_rn_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_rn_theta3
-    rn_n2_y = cos_rn_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_rn_theta3
-    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t113 + (0.31)*t114
-    rn_f1_x = cos_rn_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_rn_theta2
+    rn_n2_x = rn_N2_x + cos_rn_theta3*rn_n3_x - rn_n3_y*sin_rn_theta3
+    rn_n2_y = rn_N2_y - 0.31*rn_f3_z - 0.155*rn_F2_z + cos_rn_theta3*rn_n3_y + rn_n3_x*sin_rn_theta3
+    rn_n2_z = rn_N2_z + rn_n3_z + (0.31)*t113 + (0.31)*t114 + (0.155)*rn_F2_y
+    rn_f1_x = rn_F1_x + cos_rn_theta2*rn_f2_x - rn_f2_y*sin_rn_theta2
     rn_f1_y = rn_F1_y - rn_f2_z
-    rn_f1_z = cos_rn_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_rn_theta2
+    rn_f1_z = rn_F1_z + cos_rn_theta2*rn_f2_y + rn_f2_x*sin_rn_theta2
     rn_n1_z = cos_rn_theta2*rn_n2_y + rn_n2_x*sin_rn_theta2
     pid_lhs0 = (6.3765)*cos_phi1
     pid_lhs1 = (6.3765)*cos_phi2
     pid_lhs2 = (6.3765)*cos_phi3
     pid_lhs3 = (3.75)*pm_ddp0
     pid_lhs4 = (3.75)*pm_ddp1
-    pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+    pid_lhs5 = 36.7875 + (3.75)*pm_ddp2
     t115 = pid_lhs3*pm_inv_det_jp
     t116 = pid_lhs4*pm_inv_det_jp
     t117 = pm_jp22*t116
@@ -9220,29 +9232,31 @@ def _nle_one(q, dq):
     t124 = pm_inv_det_jp*sin_rn_theta1
     t125 = rn_f1_x*t124
     t126 = rn_f1_y*t124
-    pid_lam0 = (cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+    pid_lam0 = (-pm_jp10*t117 - t115*t55 - t118*t119 - t119*t120 - t122*t61 - t125*t61 - t126*t52
+        - pm_inv_det_jp*t123*t55 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22
+        + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21
+        + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+        + cos_rn_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
         + cos_rn_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-        + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
         + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_rn_theta1
-        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1 - pm_inv_det_jp*t123*t55
-        - pm_jp10*t117 - t115*t55 - t118*t119 - t119*t120 - t122*t61 - t125*t61 - t126*t52)
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_rn_theta1)
     t127 = pm_jp00*pm_jp21
     t128 = pm_inv_det_jp*t56
-    pid_lam1 = (pm_jp00*t117 - pm_jp02*pm_jp20*t116 + rn_f1_x*t121*t54 + rn_f1_y*sin_rn_theta1*t128
-        + t115*t54 - t115*t56 - t118*t127 + t118*t65 - t120*t127 + t120*t65 - t122*t62 + t122*t64
-        - t123*t128 - t125*t62 + t125*t64 - t126*t54)
+    pid_lam1 = (pm_jp00*t117 + t115*t54 + t118*t65 + t120*t65 + t122*t64 + t125*t64 - t115*t56
+        - t118*t127 - t120*t127 - t122*t62 - t123*t128 - t125*t62 - t126*t54 + rn_f1_x*t121*t54
+        + rn_f1_y*sin_rn_theta1*t128 - pm_jp02*pm_jp20*t116)
     t129 = pm_jp01*pm_jp10
-    pid_lam2 = (cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+    pid_lam2 = (-t115*t57 - t116*t63 - t118*t129 - t120*t129 - t122*t63 - t125*t63 - t126*t53
+        - pm_inv_det_jp*t123*t57 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12
+        + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11
+        + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+        + cos_rn_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
         + cos_rn_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-        + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
         + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_rn_theta1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1 - pm_inv_det_jp*t123*t57 - t115*t57
-        - t116*t63 - t118*t129 - t120*t129 - t122*t63 - t125*t63 - t126*t53)
-    h[0] = -pid_lam0*pm_jphi0 + pid_lhs0
-    h[1] = -pid_lam1*pm_jphi1 + pid_lhs1
-    h[2] = -pid_lam2*pm_jphi2 + pid_lhs2
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_rn_theta1)
+    h[0] = pid_lhs0 - pid_lam0*pm_jphi0
+    h[1] = pid_lhs1 - pid_lam1*pm_jphi1
+    h[2] = pid_lhs2 - pid_lam2*pm_jphi2
     h[3] = rn_n1_z
     h[4] = rn_n2_z
     h[5] = rn_n3_z
@@ -9325,16 +9339,16 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             _cos_sin(q[0:3], out=cos_sin_phi)
             (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
             (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
-            t0 = cos_phi1 + 0.135
-            edge2_x = -0.5*cos_phi2 - t0
-            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-            edge2_z = -sin_phi1 + sin_phi2
-            edge3_x = -0.5*cos_phi3 - t0
+            t0 = 0.135 + cos_phi1
+            edge2_x = -t0 - 0.5*cos_phi2
+            edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+            edge2_z = sin_phi2 - sin_phi1
+            edge3_x = -t0 - 0.5*cos_phi3
             del t0
-            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-            edge3_z = -sin_phi1 + sin_phi3
+            edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+            edge3_z = sin_phi3 - sin_phi1
             normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
             normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
             normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
                 + (normal_fk_z*normal_fk_z))
@@ -9346,14 +9360,14 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
             del t1
             towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
             del edge3_z
             towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
             del edge3_x, edge3_y
-            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
             towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
             del edge2_z
-            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
             del edge2_x, edge2_y
             circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
             del towards_edge2_x, towards_edge3_x
@@ -9364,38 +9378,38 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
                 + (circumcentre_z*circumcentre_z))
             root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816 + circumradius_sq))),
                 UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             del circumradius_sq, inv_normal_sq, root_fk_arg
             line_t = root_fk*_sign(normal_fk_z)
             del root_fk
-            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
             del circumcentre_x, normal_fk_x
             platform_y = circumcentre_y + line_t*normal_fk_y
             del circumcentre_y, normal_fk_y
-            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
             del circumcentre_z, line_t, normal_fk_z
             t2 = 2.0*cos_phi1
             t3 = 2.0*sin_phi1
             t4 = (platform_x*platform_x)
             t5 = (platform_y*platform_y)
             t6 = (platform_z*platform_z)
-            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
-                + t6 - 0.0735)
+            closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+                - platform_z*t3)
             t7 = (0.18)*cos_phi2
             t8 = 0.15588457268119896*platform_y
             t9 = cos_phi2*platform_x
             t10 = 2.0*sin_phi2
             t11 = 1.7320508075688772*cos_phi2
-            t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            t12 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
             del t4, t5, t6
-            closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+            closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10
             t13 = (0.18)*cos_phi3
             t14 = cos_phi3*platform_x
             t15 = 2.0*sin_phi3
             t16 = 1.7320508075688772*cos_phi3
-            closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+            closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15
             del t12, t8
             t17 = 0.6235382907247958*cos_phi1
             t18 = 0.6235382907247958*cos_phi2
@@ -9406,21 +9420,22 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             t23 = 4.0*platform_y
             t24 = sin_phi1*t23
             t25 = sin_phi2*t23
-            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
-                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
-                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
-                - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25
+            det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t20
+                - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2
+                - 0.05611844616523162*sin_phi3 - cos_phi2*t24 - cos_phi3*t25 - sin_phi1*t18
+                - sin_phi1*t19 - sin_phi2*t17 - sin_phi2*t19 - sin_phi3*t17 - sin_phi3*t18
+                - 8.0*platform_y*t22 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18
-                - sin_phi1*t19 - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1
-                - sin_phi2*t17 - sin_phi2*t19 - 0.05611844616523162*sin_phi2 - sin_phi3*t17
-                - sin_phi3*t18 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t20)
+                + 1.2470765814495917*cos_phi1*platform_z + 1.2470765814495917*cos_phi2*platform_z
+                + 1.2470765814495917*cos_phi3*platform_z - 6.928203230275509*cos_phi3*t22
+                - 6.928203230275509*sin_phi1*t14 - 6.928203230275509*sin_phi1*t9
+                - cos_phi1*sin_phi3*t21 - cos_phi3*sin_phi1*t21 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 4.0*cos_phi3*platform_y*sin_phi1 + 8.0*cos_phi1*platform_y*sin_phi3
+                + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
             del t17, t18, t19, t21, t22
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
@@ -9431,11 +9446,11 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t30 = 3.4641016151377544*cos_phi2
             t31 = platform_z*t30
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t27 + 0.3117691453623979*sin_phi2 + sin_phi3*t30
-                + 0.3117691453623979*sin_phi3 + t25 - t26 - t28 - t31)
-                + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
-                + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+            newton_step_x = (inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+                + 0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3
+                - 0.6235382907247958*platform_z + sin_phi2*t27 + sin_phi3*t30)
+                + closure_2*(t26 + t28 + t29 - t24 - sin_phi1*t27)
+                + closure_3*(t24 + t29 + t31 - t25 - sin_phi1*t30)))
             del t24, t25, t26, t28, t29, t31
             t32 = (0.18)*sin_phi2
             t33 = (0.18)*sin_phi3
@@ -9447,60 +9462,60 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del t34, t36
             t39 = 4.0*cos_phi1
             t40 = (0.18)*sin_phi1
-            t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+            t41 = t40 + 4.0*t20 - 0.54*platform_z - platform_z*t39
             del t20
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32
-                + t33 - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3
-                + t38 + t41) + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37
-                - t41)))
+            newton_step_y = (inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38 - cos_phi3*t10
+                + 2.0*cos_phi2*sin_phi3) + closure_2*(t38 + t41 + (0.36)*sin_phi3 + cos_phi3*t3
+                + sin_phi3*t39) + closure_3*(t35 + t37 - t41 - 0.36*sin_phi2 - cos_phi2*t3
+                - sin_phi2*t39)))
             del t35, t37, t38, t41
             t42 = 0.3117691453623979*platform_x
             t43 = 2.0*platform_y
             t44 = cos_phi3*t43
             t45 = 3.4641016151377544*t14
             del t14
-            t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t47 = cos_phi1*t23 + (0.54)*platform_y
+            t46 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+            t47 = (0.54)*platform_y + cos_phi1*t23
             del t23
-            t48 = cos_phi2*t43 + 3.4641016151377544*t9
+            t48 = 3.4641016151377544*t9 + cos_phi2*t43
             del t43, t9
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
-                + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
-                + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46
-                + t47) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t42 - t47 - t48
-                + 0.02805922308261581)))
+            newton_step_z = (inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+                + 0.3117691453623979*cos_phi2 + 0.6235382907247958*platform_x + cos_phi3*t30)
+                + closure_2*(t44 + t46 + t47 - t42 - t45 + 0.3117691453623979*cos_phi1
+                + cos_phi1*t27) + closure_3*(0.02805922308261581 - t42 - t47 - t48
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2
+                + 3.4641016151377544*cos_phi1*cos_phi2)))
             del closure_1, closure_2, closure_3, inv_det_newton, t27, t30
             del t42, t44, t45, t46, t47, t48
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
-            platform_x_refined = -newton_step_x + platform_x
+            platform_x_refined = platform_x - newton_step_x
             del newton_step_x, platform_x
-            platform_y_refined = -newton_step_y + platform_y
+            platform_y_refined = platform_y - newton_step_y
             del newton_step_y, platform_y
-            platform_z_refined = -newton_step_z + platform_z
+            platform_z_refined = platform_z - newton_step_z
             del newton_step_z, platform_z
-            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
             t49 = 2.0*platform_y_refined
             pm_jp01 = t49
             t50 = 2.0*platform_z_refined
-            pm_jp02 = -t3 + t50
-            t51 = 2.0*platform_x_refined + 0.09
+            pm_jp02 = t50 - t3
+            t51 = 0.09 + 2.0*platform_x_refined
             pm_jp10 = cos_phi2 + t51
-            pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
-            pm_jp12 = -t10 + t50
+            pm_jp11 = -0.15588457268119896 - t11 + 2.0*platform_y_refined
+            pm_jp12 = t50 - t10
             pm_jp20 = cos_phi3 + t51
             del t51
-            pm_jp21 = t16 + t49 + 0.15588457268119896
+            pm_jp21 = 0.15588457268119896 + t16 + t49
             del t49
-            pm_jp22 = -t15 + t50
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+            pm_jp22 = t50 - t15
+            pm_jphi0 = -t40 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
             del t40
-            pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+            pm_jphi1 = (-t32 - cos_phi2*t50 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2)
             del t32
-            pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+            pm_jphi2 = (-t33 - cos_phi3*t50 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3)
             del t33
             t52 = pm_jp11*pm_jp22
             t53 = pm_jp01*pm_jp12
@@ -9508,7 +9523,7 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             t55 = pm_jp12*pm_jp21
             t56 = pm_jp01*pm_jp22
             t57 = pm_jp02*pm_jp11
-            pm_det_jp = (pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+            pm_det_jp = (pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56
                 - pm_jp20*t57)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
@@ -9519,9 +9534,9 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             t61 = t54*t60
             t62 = pm_inv_det_jp*pm_jphi2
             t63 = t53*t62
-            pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - dq_0*t59
-                + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 - dq_1*t61
-                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - dq_2*t63)
+            pm_dp0 = (-dq_0*t59 - dq_1*t61 - dq_2*t63 + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+                + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
             t64 = pm_jp10*pm_jp22
             t65 = t58*t64
             t66 = pm_jp02*pm_jp20
@@ -9531,55 +9546,57 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             t70 = pm_jp00*pm_jp22
             t71 = t60*t70
             t72 = pm_jp02*pm_jp10*t62
-            pm_dp1 = dq_0*t65 - dq_0*t69 + dq_1*t60*t66 - dq_1*t71 + dq_2*t68 - dq_2*t72
+            pm_dp1 = dq_0*t65 + dq_2*t68 - dq_0*t69 - dq_1*t71 - dq_2*t72 + dq_1*t60*t66
             t73 = pm_jp10*pm_jp21*t58
             del t58
             t74 = pm_jp01*pm_jp20
             t75 = t60*t74
             t76 = pm_jp00*pm_jp11*t62
             del t62
-            pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - dq_0*t73
-                + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 - dq_1*t75
-                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - dq_2*t76)
+            pm_dp2 = (-dq_0*t73 - dq_1*t75 - dq_2*t76 + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+                + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
+                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
             t77 = (dq_0*dq_0)
             t78 = (pm_dp0*pm_dp0)
             t79 = (pm_dp1*pm_dp1)
             t80 = (pm_dp2*pm_dp2)
             t81 = 2.0*t78 + 2.0*t79 + 2.0*t80
-            pm_vp0 = (-0.18*cos_phi1*t77 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
-                + platform_x_refined*t2*t77 + platform_z_refined*t3*t77 + t81)
+            pm_vp0 = (t81 - 0.18*cos_phi1*t77 + platform_x_refined*t2*t77
+                + platform_z_refined*t3*t77 - dq_0*pm_dp2*t39 + 4.0*dq_0*pm_dp0*sin_phi1)
             del sin_phi1, t2, t3, t39, t77
             t82 = (dq_1*dq_1)
             t83 = 4.0*pm_dp2
             del pm_dp2
             t84 = 3.4641016151377544*pm_dp1
             del pm_dp1
-            pm_vp1 = (-cos_phi2*dq_1*t83 - cos_phi2*platform_x_refined*t82 - dq_1*pm_dp0*t10
-                + dq_1*sin_phi2*t84 + platform_y_refined*t11*t82 + sin_phi2*t50*t82 - t7*t82 + t81)
+            pm_vp1 = (t81 - t7*t82 + dq_1*sin_phi2*t84 + platform_y_refined*t11*t82
+                + sin_phi2*t50*t82 - cos_phi2*dq_1*t83 - cos_phi2*platform_x_refined*t82
+                - dq_1*pm_dp0*t10)
             del sin_phi2, t10, t11, t50, t7, t81
             del t82
             t85 = (dq_2*dq_2)
-            pm_vp2 = (-cos_phi3*dq_2*t83 - cos_phi3*platform_x_refined*t85 - dq_2*pm_dp0*t15
-                - dq_2*sin_phi3*t84 - platform_y_refined*t16*t85
-                + 2.0*platform_z_refined*sin_phi3*t85 - t13*t85 + 2.0*t78 + 2.0*t79 + 2.0*t80)
+            pm_vp2 = (2.0*t78 + 2.0*t79 + 2.0*t80 - t13*t85 - cos_phi3*dq_2*t83
+                - cos_phi3*platform_x_refined*t85 - dq_2*pm_dp0*t15 - dq_2*sin_phi3*t84
+                - platform_y_refined*t16*t85 + 2.0*platform_z_refined*sin_phi3*t85)
             del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t13
             del t15, t16, t78, t79, t80, t83
             del t84, t85
             t86 = pm_inv_det_jp*pm_vp2
             t87 = pm_inv_det_jp*pm_vp1
             t88 = pm_inv_det_jp*pm_vp0
-            pm_ddp0 = (pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
-                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t88 - t53*t86 - t54*t87)
+            pm_ddp0 = (-t52*t88 - t53*t86 - t54*t87 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+                + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0)
             t89 = pm_jp00*t86
             t90 = pm_jp20*t87
             t91 = pm_jp10*t88
-            pm_ddp1 = (-pm_jp00*pm_jp22*t87 - pm_jp02*pm_jp10*t86 + pm_jp02*t90
-                - pm_jp12*pm_jp20*t88 + pm_jp12*t89 + pm_jp22*t91)
+            pm_ddp1 = (pm_jp02*t90 + pm_jp12*t89 + pm_jp22*t91 - pm_jp00*pm_jp22*t87
+                - pm_jp02*pm_jp10*t86 - pm_jp12*pm_jp20*t88)
             del t86, t87, t88
-            pm_ddp2 = (pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
-                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t90 - pm_jp11*t89 - pm_jp21*t91)
+            pm_ddp2 = (-pm_jp01*t90 - pm_jp11*t89 - pm_jp21*t91
+                + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0)
             del pm_vp0, pm_vp1, pm_vp2, t89, t90, t91
-            rn_dv0_z = pm_ddp2 + 9.81
+            rn_dv0_z = 9.81 + pm_ddp2
             rn_dv1_x = cos_fd_theta1*pm_ddp0 + pm_ddp1*sin_fd_theta1
             rn_dv1_y = cos_fd_theta1*pm_ddp1 - pm_ddp0*sin_fd_theta1
             rn_F1_x = 2.0*rn_dv1_x
@@ -9600,7 +9617,7 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             t95 = (rn_w2_y*rn_w2_y)
             rn_dvc2_x = rn_dv2_x - 0.155*t94 - 0.155*t95
             rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-            rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+            rn_dvc2_z = -rn_dv1_y - 0.155*rn_dw2_y + (0.155)*dq_4*rn_w2_x
             rn_F2_x = (1.6)*rn_dvc2_x
             del rn_dvc2_x
             rn_F2_y = (1.6)*rn_dvc2_y
@@ -9609,20 +9626,20 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del rn_dvc2_z
             rn_N2_x = (0.001)*rn_dw2_x
             t96 = (0.0125)*rn_w2_x
-            rn_N2_y = -dq_4*t96 + (0.0135)*rn_dw2_y
+            rn_N2_y = (0.0135)*rn_dw2_y - dq_4*t96
             rn_N2_z = rn_w2_y*t96
             del t96
             t97 = rn_w2_y*sin_fd_theta3
             t98 = (0.31)*cos_fd_theta3
-            rn_dv3_x = (cos_fd_theta3*rn_dv2_x + rn_dv2_y*sin_fd_theta3 + (0.31)*rn_w2_x*t97
-                - t94*t98 - t95*t98)
+            rn_dv3_x = (cos_fd_theta3*rn_dv2_x + rn_dv2_y*sin_fd_theta3 - t94*t98 - t95*t98
+                + (0.31)*rn_w2_x*t97)
             del t98
             t99 = cos_fd_theta3*rn_w2_x
             t100 = (0.31)*sin_fd_theta3
-            rn_dv3_y = (cos_fd_theta3*rn_dv2_y - rn_dv2_x*sin_fd_theta3 + (0.31)*rn_w2_y*t99
-                + t100*t94 + t100*t95)
+            rn_dv3_y = (cos_fd_theta3*rn_dv2_y + t100*t94 + t100*t95 - rn_dv2_x*sin_fd_theta3
+                + (0.31)*rn_w2_y*t99)
             del rn_dv2_x, rn_dv2_y, t100, t94, t95
-            rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+            rn_dv3_z = -rn_dv1_y - 0.31*rn_dw2_y + (0.31)*dq_4*rn_w2_x
             del rn_dv1_y
             rn_w3_x = t97 + t99
             t101 = cos_fd_theta3*rn_w2_y
@@ -9631,7 +9648,7 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del rn_w2_x
             rn_w3_y = t101 - t102
             rn_w3_z = dq_4 + dq_5
-            rn_dw3_x = cos_fd_theta3*rn_dw2_x + dq_5*t101 - dq_5*t102 + rn_dw2_y*sin_fd_theta3
+            rn_dw3_x = cos_fd_theta3*rn_dw2_x + dq_5*t101 + rn_dw2_y*sin_fd_theta3 - dq_5*t102
             del t101, t102
             rn_dw3_y = cos_fd_theta3*rn_dw2_y - dq_5*t97 - dq_5*t99 - rn_dw2_x*sin_fd_theta3
             del rn_dw2_x, rn_dw2_y, t97, t99
@@ -9657,14 +9674,14 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             t108 = cos_fd_theta4*rn_w3_x
             t109 = (0.37)*rn_w3_y
             t110 = rn_w3_z*sin_fd_theta4
-            rn_dv4_x = (cos_fd_theta4*rn_dv3_x + rn_dv3_z*sin_fd_theta4 - 0.37*t107 - t108*t109
+            rn_dv4_x = (-0.37*t107 + cos_fd_theta4*rn_dv3_x + rn_dv3_z*sin_fd_theta4 - t108*t109
                 - t109*t110)
             t111 = cos_fd_theta4*rn_dw3_x
             del rn_dw3_x
             t112 = cos_fd_theta4*rn_w3_z
             del rn_w3_z
-            rn_dv4_y = (cos_fd_theta4*rn_dv3_z - rn_dv3_x*sin_fd_theta4
-                + (0.37)*rn_w3_x*rn_w3_y*sin_fd_theta4 - t109*t112 - 0.37*t111)
+            rn_dv4_y = (-0.37*t111 + cos_fd_theta4*rn_dv3_z - rn_dv3_x*sin_fd_theta4 - t109*t112
+                + (0.37)*rn_w3_x*rn_w3_y*sin_fd_theta4)
             del rn_dv3_x, rn_dv3_z, t109
             rn_dv4_z = -rn_dv3_y - 0.37*t104 - 0.37*t105
             del rn_dv3_y, t104, t105
@@ -9674,9 +9691,9 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             rn_w4_y = t112 - t113
             rn_w4_z = dq_6 - rn_w3_y
             del rn_w3_y
-            rn_dw4_x = dq_6*t112 - dq_6*t113 + t111
+            rn_dw4_x = t111 + dq_6*t112 - dq_6*t113
             del t111, t112, t113
-            rn_dw4_y = -dq_6*t108 - dq_6*t110 - t107
+            rn_dw4_y = -t107 - dq_6*t108 - dq_6*t110
             del t107, t108, t110
             t114 = (0.02)*rn_w4_z
             rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t114
@@ -9729,26 +9746,26 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del rn_dw5_y, rn_w5_z
             rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
             del rn_dw4_y, rn_w5_x, rn_w5_y
-            rn_f5_x = -f_tool_0 + rn_F5_x
+            rn_f5_x = rn_F5_x - f_tool_0
             del rn_F5_x
-            rn_f5_y = -f_tool_1 + rn_F5_y
-            rn_f5_z = -f_tool_2 + rn_F5_z
-            rn_n5_x = -f_tool_3 + rn_N5_x
+            rn_f5_y = rn_F5_y - f_tool_1
+            rn_f5_z = rn_F5_z - f_tool_2
+            rn_n5_x = rn_N5_x - f_tool_3
             del rn_N5_x
-            rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
+            rn_n5_y = rn_N5_y - f_tool_4 - 0.07*rn_F5_z + (0.14)*f_tool_2
             del rn_F5_z, rn_N5_y
-            rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
+            rn_n5_z = rn_N5_z - f_tool_5 - 0.14*f_tool_1 + (0.07)*rn_F5_y
             del rn_F5_y, rn_N5_z
-            rn_f4_x = cos_fd_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_fd_theta5
+            rn_f4_x = rn_F4_x + cos_fd_theta5*rn_f5_x - rn_f5_y*sin_fd_theta5
             rn_f4_y = rn_F4_y - rn_f5_z
             del rn_f5_z
-            rn_f4_z = cos_fd_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_fd_theta5
+            rn_f4_z = rn_F4_z + cos_fd_theta5*rn_f5_y + rn_f5_x*sin_fd_theta5
             del rn_F4_z, rn_f5_x, rn_f5_y
-            rn_n4_x = cos_fd_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_fd_theta5
+            rn_n4_x = rn_N4_x - 0.02*rn_F4_y + cos_fd_theta5*rn_n5_x - rn_n5_y*sin_fd_theta5
             del rn_F4_y, rn_N4_x
-            rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
+            rn_n4_y = rn_N4_y - rn_n5_z + (0.02)*rn_F4_x
             del rn_F4_x, rn_N4_y
-            rn_n4_z = cos_fd_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_fd_theta5
+            rn_n4_z = rn_N4_z + cos_fd_theta5*rn_n5_y + rn_n5_x*sin_fd_theta5
             del rn_N4_z, rn_n5_x, rn_n5_y
             t120 = cos_fd_theta4*rn_f4_x
             t121 = rn_f4_y*sin_fd_theta4
@@ -9760,15 +9777,15 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             t123 = rn_f4_x*sin_fd_theta4
             del rn_f4_x
             rn_f3_z = rn_F3_z + t122 + t123
-            rn_n3_x = (cos_fd_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_fd_theta4
-                - 0.37*t122 - 0.37*t123)
+            rn_n3_x = (rn_N3_x - 0.37*t122 - 0.37*t123 - 0.185*rn_F3_z + cos_fd_theta4*rn_n4_x
+                - rn_n4_y*sin_fd_theta4)
             del rn_F3_z, rn_N3_x, t122, t123
             rn_n3_y = rn_N3_y - rn_n4_z
             del rn_N3_y
-            rn_n3_z = (cos_fd_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_fd_theta4
-                + (0.37)*t120 - 0.37*t121)
+            rn_n3_z = (rn_N3_z - 0.37*t121 + (0.37)*t120 + (0.185)*rn_F3_x + cos_fd_theta4*rn_n4_y
+                + rn_n4_x*sin_fd_theta4)
             del rn_F3_x, rn_N3_z, rn_n4_x, rn_n4_y, t120, t121
-            rn_f2_x = cos_fd_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_fd_theta3
+            rn_f2_x = rn_F2_x + cos_fd_theta3*rn_f3_x - rn_f3_y*sin_fd_theta3
             del rn_F2_x
             t124 = cos_fd_theta3*rn_f3_y
             del rn_f3_y
@@ -9776,18 +9793,18 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del rn_f3_x
             rn_f2_y = rn_F2_y + t124 + t125
             rn_f2_z = rn_F2_z + rn_f3_z
-            rn_n2_x = cos_fd_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_fd_theta3
+            rn_n2_x = rn_N2_x + cos_fd_theta3*rn_n3_x - rn_n3_y*sin_fd_theta3
             del rn_N2_x
-            rn_n2_y = (cos_fd_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z
+            rn_n2_y = (rn_N2_y - 0.31*rn_f3_z - 0.155*rn_F2_z + cos_fd_theta3*rn_n3_y
                 + rn_n3_x*sin_fd_theta3)
             del rn_F2_z, rn_N2_y, rn_f3_z, rn_n3_x, rn_n3_y
-            rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t124 + (0.31)*t125
+            rn_n2_z = rn_N2_z + rn_n3_z + (0.31)*t124 + (0.31)*t125 + (0.155)*rn_F2_y
             del rn_F2_y, rn_N2_z, t124, t125
-            rn_f1_x = cos_fd_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_fd_theta2
+            rn_f1_x = rn_F1_x + cos_fd_theta2*rn_f2_x - rn_f2_y*sin_fd_theta2
             del rn_F1_x
             rn_f1_y = rn_F1_y - rn_f2_z
             del rn_F1_y, rn_f2_z
-            rn_f1_z = cos_fd_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_fd_theta2
+            rn_f1_z = rn_F1_z + cos_fd_theta2*rn_f2_y + rn_f2_x*sin_fd_theta2
             del rn_F1_z, rn_f2_x, rn_f2_y
             rn_n1_z = cos_fd_theta2*rn_n2_y + rn_n2_x*sin_fd_theta2
             del rn_n2_x, rn_n2_y
@@ -9801,7 +9818,7 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del pm_ddp0
             pid_lhs4 = (3.75)*pm_ddp1
             del pm_ddp1
-            pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+            pid_lhs5 = 36.7875 + (3.75)*pm_ddp2
             del pm_ddp2
             t126 = pid_lhs3*pm_inv_det_jp
             t127 = pid_lhs4*pm_inv_det_jp
@@ -9817,27 +9834,29 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             t136 = rn_f1_x*t135
             t137 = rn_f1_y*t135
             del t135
-            pid_lam0 = (cos_fd_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+            pid_lam0 = (-pm_jp10*t128 - t126*t55 - t129*t130 - t130*t131 - t133*t64 - t134*t55
+                - t136*t64 - t137*t52 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22
+                + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20 + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21
+                + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+                + cos_fd_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
                 + cos_fd_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
-                + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
-                + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
                 + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_fd_theta1
-                + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_fd_theta1 - pm_jp10*t128 - t126*t55
-                - t129*t130 - t130*t131 - t133*t64 - t134*t55 - t136*t64 - t137*t52)
+                + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_fd_theta1)
             del pm_jp22, t130, t52, t55, t64
             t138 = pm_jp00*pm_jp21
-            pid_lam1 = (pm_jp00*t128 - pm_jp02*pm_jp20*t127 + t126*t54 - t126*t56 - t129*t138
-                + t129*t74 - t131*t138 + t131*t74 - t133*t66 + t133*t70 + t134*t54 - t134*t56
-                - t136*t66 + t136*t70 - t137*t54 + t137*t56)
+            pid_lam1 = (pm_jp00*t128 + t126*t54 + t129*t74 + t131*t74 + t133*t70 + t134*t54
+                + t136*t70 + t137*t56 - t126*t56 - t129*t138 - t131*t138 - t133*t66 - t134*t56
+                - t136*t66 - t137*t54 - pm_jp02*pm_jp20*t127)
             del t128, t54, t66, t70, t74
             t139 = pm_jp01*pm_jp10
-            pid_lam2 = (cos_fd_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+            pid_lam2 = (-t126*t57 - t127*t67 - t129*t139 - t131*t139 - t133*t67 - t134*t57
+                - t136*t67 - t137*t53 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12
+                + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10 + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11
+                + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+                + cos_fd_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
                 + cos_fd_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
-                + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
-                + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
                 + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_fd_theta1
-                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_fd_theta1 - t126*t57 - t127*t67
-                - t129*t139 - t131*t139 - t133*t67 - t134*t57 - t136*t67 - t137*t53)
+                + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_fd_theta1)
             del pid_lhs3, pid_lhs4, pid_lhs5, pm_jp00, rn_f1_x, rn_f1_y
             del rn_f1_z, t126, t127, t129, t131, t133
             del t134, t136, t137, t139, t53, t57
@@ -9845,40 +9864,40 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             t140 = (0.042)*cos_fd_theta5
             cr_hc4_x = t140
             t141 = (0.042)*sin_fd_theta5
-            cr_hc4_z = t141 + 0.016
+            cr_hc4_z = 0.016 + t141
             t142 = (cos_fd_theta5*cos_fd_theta5)
             t143 = (sin_fd_theta5*sin_fd_theta5)
-            cr_Jc4_00 = (0.0002)*t142 + (0.00404)*t143 + 0.00122
+            cr_Jc4_00 = 0.00122 + (0.0002)*t142 + (0.00404)*t143
             cr_Jc4_02 = -0.00384*cos_fd_theta5*sin_fd_theta5
             del cos_fd_theta5, sin_fd_theta5
-            cr_Jc4_22 = (0.00404)*t142 + (0.0002)*t143 + 0.0006
+            cr_Jc4_22 = 0.0006 + (0.0002)*t143 + (0.00404)*t142
             del t142, t143
             t144 = cos_fd_theta4*cr_hc4_x
             cr_hc3_x = t144
-            cr_hc3_y = -cr_hc4_z - 0.777
+            cr_hc3_y = -0.777 - cr_hc4_z
             t145 = cr_hc4_x*sin_fd_theta4
             cr_hc3_z = t145
             t146 = (sin_fd_theta4*sin_fd_theta4)
             t147 = (cos_fd_theta4*cos_fd_theta4)
-            t148 = (0.74)*cr_hc4_z + 0.256075
+            t148 = 0.256075 + (0.74)*cr_hc4_z
             del cr_hc4_z
-            cr_Jc3_00 = cr_Jc4_00*t147 + (0.00526)*t146 + t148
+            cr_Jc3_00 = t148 + (0.00526)*t146 + cr_Jc4_00*t147
             t149 = cos_fd_theta4*cr_Jc4_02
-            cr_Jc3_01 = (0.37)*cos_fd_theta4*cr_hc4_x - t149
+            cr_Jc3_01 = -t149 + (0.37)*cos_fd_theta4*cr_hc4_x
             t150 = cos_fd_theta4*sin_fd_theta4
-            cr_Jc3_02 = cr_Jc4_00*t150 - 0.00526*t150
+            cr_Jc3_02 = -0.00526*t150 + cr_Jc4_00*t150
             del t150
-            cr_Jc3_11 = cr_Jc4_22 + 0.0009
+            cr_Jc3_11 = 0.0009 + cr_Jc4_22
             t151 = cr_Jc4_02*sin_fd_theta4
             del cr_Jc4_02
-            cr_Jc3_12 = (0.37)*cr_hc4_x*sin_fd_theta4 - t151
+            cr_Jc3_12 = -t151 + (0.37)*cr_hc4_x*sin_fd_theta4
             del cr_hc4_x
-            cr_Jc3_22 = cr_Jc4_00*t146 + (0.00526)*t147 + t148
+            cr_Jc3_22 = t148 + (0.00526)*t147 + cr_Jc4_00*t146
             del cr_Jc4_00, t146, t147, t148
             t152 = cos_fd_theta3*cr_hc3_x
             t153 = cr_hc3_y*sin_fd_theta3
             t154 = t152 - t153
-            cr_hc2_x = t154 + 1.116
+            cr_hc2_x = 1.116 + t154
             t155 = cos_fd_theta3*cr_hc3_y
             del cr_hc3_y
             t156 = cr_hc3_x*sin_fd_theta3
@@ -9889,15 +9908,15 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             t159 = (sin_fd_theta3*sin_fd_theta3)
             t160 = cos_fd_theta3*sin_fd_theta3
             t161 = 2.0*cr_Jc3_01*t160
-            cr_Jc2_00 = cr_Jc3_00*t158 + cr_Jc3_11*t159 - t161 + 0.001
-            cr_Jc2_01 = (cos_fd_theta3*cr_Jc3_00*sin_fd_theta3 + cr_Jc3_01*t158 - cr_Jc3_01*t159
-                - cr_Jc3_11*t160 - 0.31*t155 - 0.31*t156)
+            cr_Jc2_00 = 0.001 - t161 + cr_Jc3_00*t158 + cr_Jc3_11*t159
+            cr_Jc2_01 = (-0.31*t155 - 0.31*t156 + cr_Jc3_01*t158 - cr_Jc3_01*t159 - cr_Jc3_11*t160
+                + cos_fd_theta3*cr_Jc3_00*sin_fd_theta3)
             del cr_Jc3_01, t155, t156, t160
             t162 = cr_Jc3_12*sin_fd_theta3
-            cr_Jc2_02 = cos_fd_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t162
-            t163 = (0.62)*t152 - 0.62*t153 + 0.32102
+            cr_Jc2_02 = -t162 - 0.31*cr_hc3_z + cos_fd_theta3*cr_Jc3_02
+            t163 = 0.32102 - 0.62*t153 + (0.62)*t152
             del t152, t153
-            cr_Jc2_11 = cr_Jc3_00*t159 + cr_Jc3_11*t158 + t161 + t163
+            cr_Jc2_11 = t161 + t163 + cr_Jc3_00*t159 + cr_Jc3_11*t158
             del cr_Jc3_00, cr_Jc3_11, t158, t159, t161
             t164 = cos_fd_theta3*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta3
             del cr_Jc3_12
@@ -9915,7 +9934,7 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del cr_Jc2_01, t169
             t172 = cos_fd_theta2*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta2
             del cr_Jc2_02, cr_Jc2_12
-            cr_Jc1_22 = cr_Jc2_00*t168 + cr_Jc2_11*t167 + t170 + 0.0036
+            cr_Jc1_22 = 0.0036 + t170 + cr_Jc2_00*t168 + cr_Jc2_11*t167
             del cr_Jc2_00, cr_Jc2_11, t167, t168, t170
             cr_fb_1_x = cos_fd_theta1*cr_hc3_z - cr_hc1_x*sin_fd_theta1
             cr_fb_1_y = cos_fd_theta1*cr_hc1_x + cr_hc3_z*sin_fd_theta1
@@ -9933,7 +9952,7 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del t157
             cr_f2_3_y = t154
             del t154
-            cr_n2_3_x = cos_fd_theta3*cr_Jc3_02 - t162
+            cr_n2_3_x = -t162 + cos_fd_theta3*cr_Jc3_02
             del cr_Jc3_02, t162
             cr_n2_3_y = t164
             del t164
@@ -9950,24 +9969,24 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del t145
             cr_f3_4_z = t144
             del t144
-            cr_n3_4_x = -0.37*cr_f3_4_z + t149
+            cr_n3_4_x = t149 - 0.37*cr_f3_4_z
             del t149
-            cr_n3_4_z = (0.37)*cr_f3_4_x + t151
+            cr_n3_4_z = t151 + (0.37)*cr_f3_4_x
             del t151
             cr_f2_4_x = cos_fd_theta3*cr_f3_4_x
             cr_f2_4_y = cr_f3_4_x*sin_fd_theta3
             del cr_f3_4_x
             cr_n2_4_x = cos_fd_theta3*cr_n3_4_x + cr_Jc4_22*sin_fd_theta3
-            cr_n2_4_y = -cos_fd_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_fd_theta3
+            cr_n2_4_y = -0.31*cr_f3_4_z + cr_n3_4_x*sin_fd_theta3 - cos_fd_theta3*cr_Jc4_22
             del cr_n3_4_x
-            cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+            cr_n2_4_z = cr_n3_4_z + (0.31)*cr_f2_4_y
             cr_f1_4_x = cos_fd_theta2*cr_f2_4_x - cr_f2_4_y*sin_fd_theta2
             cr_f1_4_z = cos_fd_theta2*cr_f2_4_y + cr_f2_4_x*sin_fd_theta2
             del cr_f2_4_x, cr_f2_4_y
             cr_n1_4_z = cos_fd_theta2*cr_n2_4_y + cr_n2_4_x*sin_fd_theta2
             del cr_n2_4_x, cr_n2_4_y
             cr_fb_4_x = cos_fd_theta1*cr_f1_4_x + cr_f3_4_z*sin_fd_theta1
-            cr_fb_4_y = -cos_fd_theta1*cr_f3_4_z + cr_f1_4_x*sin_fd_theta1
+            cr_fb_4_y = cr_f1_4_x*sin_fd_theta1 - cos_fd_theta1*cr_f3_4_z
             del cr_f1_4_x, cr_f3_4_z
             cr_f4_5_x = -t141
             del t141
@@ -9981,38 +10000,38 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             cr_n3_5_z = -0.00404*cos_fd_theta4 + (0.37)*cr_f3_5_x
             del cos_fd_theta4
             cr_f2_5_x = cos_fd_theta3*cr_f3_5_x + cr_f4_5_z*sin_fd_theta3
-            cr_f2_5_y = -cos_fd_theta3*cr_f4_5_z + cr_f3_5_x*sin_fd_theta3
+            cr_f2_5_y = cr_f3_5_x*sin_fd_theta3 - cos_fd_theta3*cr_f4_5_z
             del cr_f3_5_x, cr_f4_5_z
             cr_n2_5_x = cos_fd_theta3*cr_n3_5_x
             del cos_fd_theta3
             cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_fd_theta3
             del cr_n3_5_x, sin_fd_theta3
-            cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+            cr_n2_5_z = cr_n3_5_z + (0.31)*cr_f2_5_y
             cr_f1_5_x = cos_fd_theta2*cr_f2_5_x - cr_f2_5_y*sin_fd_theta2
             cr_f1_5_z = cos_fd_theta2*cr_f2_5_y + cr_f2_5_x*sin_fd_theta2
             del cr_f2_5_x, cr_f2_5_y
             cr_n1_5_z = cos_fd_theta2*cr_n2_5_y + cr_n2_5_x*sin_fd_theta2
             del cos_fd_theta2, cr_n2_5_x, cr_n2_5_y, sin_fd_theta2
             cr_fb_5_x = cos_fd_theta1*cr_f1_5_x + cr_f3_5_z*sin_fd_theta1
-            cr_fb_5_y = -cos_fd_theta1*cr_f3_5_z + cr_f1_5_x*sin_fd_theta1
+            cr_fb_5_y = cr_f1_5_x*sin_fd_theta1 - cos_fd_theta1*cr_f3_5_z
             del cos_fd_theta1, cr_f1_5_x, cr_f3_5_z, sin_fd_theta1
-            mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t59
+            mm_J00 = -t59 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
             del pm_jp12, pm_jp21, t59
-            mm_J01 = t56*t60 - t61
+            mm_J01 = -t61 + t56*t60
             del t56, t61
-            mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t63
+            mm_J02 = -t63 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
             del t63
             mm_J10 = t65 - t69
             del t65, t69
-            mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - t71
+            mm_J11 = -t71 + pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1
             del pm_jp02, t71
             mm_J12 = t68 - t72
             del t68, t72
-            mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - t73
+            mm_J20 = -t73 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
             del pm_jp11, pm_jp20, t73
-            mm_J21 = t138*t60 - t75
+            mm_J21 = -t75 + t138*t60
             del t138, t60, t75
-            mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t76
+            mm_J22 = -t76 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
             del pm_inv_det_jp, pm_jp01, pm_jp10, t76
             mm_KpJ00 = (10.15)*mm_J00
             mm_KpJ01 = (10.15)*mm_J01
@@ -10023,14 +10042,14 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             mm_KpJ20 = (10.15)*mm_J20
             mm_KpJ21 = (10.15)*mm_J21
             mm_KpJ22 = (10.15)*mm_J22
-            mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + 0.5166666666666667
+            mm_Mphi00 = 0.5166666666666667 + mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20
             del mm_KpJ00, mm_KpJ10, mm_KpJ20
             mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21
             mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22
-            mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + 0.5166666666666667
+            mm_Mphi11 = 0.5166666666666667 + mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21
             del mm_KpJ01, mm_KpJ11, mm_KpJ21
             mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22
-            mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + 0.5166666666666667
+            mm_Mphi22 = 0.5166666666666667 + mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22
             del mm_KpJ02, mm_KpJ12, mm_KpJ22
             mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10
             mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10
@@ -10075,7 +10094,7 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del mm_Mphitheta03
             ch_l70 = ch_inv_l00*mm_Mphitheta04
             del mm_Mphitheta04
-            ch_l11_arg = -(ch_l10*ch_l10) + mm_Mphi11
+            ch_l11_arg = mm_Mphi11 - (ch_l10*ch_l10)
             _fail(status, ~(ch_l11_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
             ch_l11 = np.sqrt(np.maximum(ch_l11_arg, 0.0))
             del ch_l11_arg, mm_Mphi11
@@ -10095,7 +10114,7 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del mm_Mphitheta13
             ch_l71 = ch_inv_l11*mm_Mphitheta14 - ch_l70*t173
             del mm_Mphitheta14
-            ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + mm_Mphi22
+            ch_l22_arg = mm_Mphi22 - (ch_l20*ch_l20) - (ch_l21*ch_l21)
             _fail(status, ~(ch_l22_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
             ch_l22 = np.sqrt(np.maximum(ch_l22_arg, 0.0))
             del ch_l22_arg, mm_Mphi22
@@ -10114,7 +10133,7 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del mm_Mphitheta23
             ch_l72 = ch_inv_l22*mm_Mphitheta24 - ch_l70*t174 - ch_l71*t175
             del mm_Mphitheta24
-            ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc1_22
+            ch_l33_arg = cr_Jc1_22 - (ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32)
             _fail(status, ~(ch_l33_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
             ch_l33 = np.sqrt(np.maximum(ch_l33_arg, 0.0))
             del ch_l33_arg, cr_Jc1_22
@@ -10132,8 +10151,8 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del cr_n1_4_z
             ch_l73 = ch_inv_l33*cr_n1_5_z - ch_l70*t176 - ch_l71*t177 - ch_l72*t178
             del cr_n1_5_z
-            ch_l44_arg = (-(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42) - (ch_l43*ch_l43)
-                + cr_Jc2_22)
+            ch_l44_arg = (cr_Jc2_22 - (ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42)
+                - (ch_l43*ch_l43))
             _fail(status, ~(ch_l44_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
             ch_l44 = np.sqrt(np.maximum(ch_l44_arg, 0.0))
             del ch_l44_arg, cr_Jc2_22
@@ -10150,8 +10169,8 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             del cr_n2_4_z
             ch_l74 = ch_inv_l44*cr_n2_5_z - ch_l70*t179 - ch_l71*t180 - ch_l72*t181 - ch_l73*t182
             del cr_n2_5_z
-            ch_l55_arg = (-(ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52) - (ch_l53*ch_l53)
-                - (ch_l54*ch_l54) + cr_Jc3_22)
+            ch_l55_arg = (cr_Jc3_22 - (ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52)
+                - (ch_l53*ch_l53) - (ch_l54*ch_l54))
             _fail(status, ~(ch_l55_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
             ch_l55 = np.sqrt(np.maximum(ch_l55_arg, 0.0))
             del ch_l55_arg, cr_Jc3_22
@@ -10169,8 +10188,8 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             ch_l75 = (ch_inv_l55*cr_n3_5_z - ch_l70*t183 - ch_l71*t184 - ch_l72*t185 - ch_l73*t186
                 - ch_l74*t187)
             del cr_n3_5_z
-            ch_l66_arg = (-(ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62) - (ch_l63*ch_l63)
-                - (ch_l64*ch_l64) - (ch_l65*ch_l65) + cr_Jc4_22)
+            ch_l66_arg = (cr_Jc4_22 - (ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62)
+                - (ch_l63*ch_l63) - (ch_l64*ch_l64) - (ch_l65*ch_l65))
             _fail(status, ~(ch_l66_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
             ch_l66 = np.sqrt(np.maximum(ch_l66_arg, 0.0))
             del ch_l66_arg, cr_Jc4_22
@@ -10185,62 +10204,62 @@ def forward_dynamics(q, dq, tau, f_tool=None):
             t193 = ch_inv_l66*ch_l65
             ch_l76 = (-ch_l70*t188 - ch_l71*t189 - ch_l72*t190 - ch_l73*t191 - ch_l74*t192
                 - ch_l75*t193)
-            ch_l77_arg = (-(ch_l70*ch_l70) - (ch_l71*ch_l71) - (ch_l72*ch_l72) - (ch_l73*ch_l73)
-                - (ch_l74*ch_l74) - (ch_l75*ch_l75) - (ch_l76*ch_l76) + 0.00404)
+            ch_l77_arg = (0.00404 - (ch_l70*ch_l70) - (ch_l71*ch_l71) - (ch_l72*ch_l72)
+                - (ch_l73*ch_l73) - (ch_l74*ch_l74) - (ch_l75*ch_l75) - (ch_l76*ch_l76))
             _fail(status, ~(ch_l77_arg >= -SQRT_TOL*(17.68066)), SINGULAR)
             ch_l77 = np.sqrt(np.maximum(ch_l77_arg, 0.0))
             del ch_l77_arg
             _fail(status, ~(np.abs(ch_l77) > TINY*(4.204837690089833)), SINGULAR)
             ch_inv_l77 = (1.0/(ch_l77))
             del ch_l77
-            ch_y0 = ch_inv_l00*pid_lam0*pm_jphi0 - ch_inv_l00*pid_lhs0 + ch_inv_l00*tau_0
+            ch_y0 = ch_inv_l00*tau_0 - ch_inv_l00*pid_lhs0 + ch_inv_l00*pid_lam0*pm_jphi0
             del pid_lam0, pid_lhs0, pm_jphi0
-            ch_y1 = (ch_inv_l11*pid_lam1*pm_jphi1 - ch_inv_l11*pid_lhs1 + ch_inv_l11*tau_1
-                - ch_y0*t173)
+            ch_y1 = (ch_inv_l11*tau_1 - ch_inv_l11*pid_lhs1 - ch_y0*t173
+                + ch_inv_l11*pid_lam1*pm_jphi1)
             del pid_lam1, pid_lhs1, pm_jphi1, t173
-            ch_y2 = (ch_inv_l22*pid_lam2*pm_jphi2 - ch_inv_l22*pid_lhs2 + ch_inv_l22*tau_2
-                - ch_y0*t174 - ch_y1*t175)
+            ch_y2 = (ch_inv_l22*tau_2 - ch_inv_l22*pid_lhs2 - ch_y0*t174 - ch_y1*t175
+                + ch_inv_l22*pid_lam2*pm_jphi2)
             del pid_lam2, pid_lhs2, pm_jphi2, t174, t175
-            ch_y3 = -ch_inv_l33*rn_n1_z + ch_inv_l33*tau_3 - ch_y0*t176 - ch_y1*t177 - ch_y2*t178
+            ch_y3 = ch_inv_l33*tau_3 - ch_inv_l33*rn_n1_z - ch_y0*t176 - ch_y1*t177 - ch_y2*t178
             del rn_n1_z, t176, t177, t178
-            ch_y4 = (-ch_inv_l44*rn_n2_z + ch_inv_l44*tau_4 - ch_y0*t179 - ch_y1*t180 - ch_y2*t181
+            ch_y4 = (ch_inv_l44*tau_4 - ch_inv_l44*rn_n2_z - ch_y0*t179 - ch_y1*t180 - ch_y2*t181
                 - ch_y3*t182)
             del rn_n2_z, t179, t180, t181, t182
-            ch_y5 = (-ch_inv_l55*rn_n3_z + ch_inv_l55*tau_5 - ch_y0*t183 - ch_y1*t184 - ch_y2*t185
+            ch_y5 = (ch_inv_l55*tau_5 - ch_inv_l55*rn_n3_z - ch_y0*t183 - ch_y1*t184 - ch_y2*t185
                 - ch_y3*t186 - ch_y4*t187)
             del rn_n3_z, t183, t184, t185, t186, t187
-            ch_y6 = (-ch_inv_l66*rn_n4_z + ch_inv_l66*tau_6 - ch_y0*t188 - ch_y1*t189 - ch_y2*t190
+            ch_y6 = (ch_inv_l66*tau_6 - ch_inv_l66*rn_n4_z - ch_y0*t188 - ch_y1*t189 - ch_y2*t190
                 - ch_y3*t191 - ch_y4*t192 - ch_y5*t193)
             del rn_n4_z, t188, t189, t190, t191, t192
             del t193
-            ch_y7 = (-ch_inv_l77*ch_l70*ch_y0 - ch_inv_l77*ch_l71*ch_y1 - ch_inv_l77*ch_l72*ch_y2
-                - ch_inv_l77*ch_l73*ch_y3 - ch_inv_l77*ch_l74*ch_y4 - ch_inv_l77*ch_l75*ch_y5
-                - ch_inv_l77*ch_l76*ch_y6 - ch_inv_l77*rn_n5_z + ch_inv_l77*tau_7)
+            ch_y7 = (ch_inv_l77*tau_7 - ch_inv_l77*rn_n5_z - ch_inv_l77*ch_l70*ch_y0
+                - ch_inv_l77*ch_l71*ch_y1 - ch_inv_l77*ch_l72*ch_y2 - ch_inv_l77*ch_l73*ch_y3
+                - ch_inv_l77*ch_l74*ch_y4 - ch_inv_l77*ch_l75*ch_y5 - ch_inv_l77*ch_l76*ch_y6)
             del rn_n5_z
             ch_x7 = ch_inv_l77*ch_y7
             del ch_inv_l77, ch_y7
-            ch_x6 = -ch_inv_l66*ch_l76*ch_x7 + ch_inv_l66*ch_y6
+            ch_x6 = ch_inv_l66*ch_y6 - ch_inv_l66*ch_l76*ch_x7
             del ch_inv_l66, ch_l76, ch_y6
-            ch_x5 = -ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7 + ch_inv_l55*ch_y5
+            ch_x5 = ch_inv_l55*ch_y5 - ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7
             del ch_inv_l55, ch_l65, ch_l75, ch_y5
-            ch_x4 = (-ch_inv_l44*ch_l54*ch_x5 - ch_inv_l44*ch_l64*ch_x6 - ch_inv_l44*ch_l74*ch_x7
-                + ch_inv_l44*ch_y4)
+            ch_x4 = (ch_inv_l44*ch_y4 - ch_inv_l44*ch_l54*ch_x5 - ch_inv_l44*ch_l64*ch_x6
+                - ch_inv_l44*ch_l74*ch_x7)
             del ch_inv_l44, ch_l54, ch_l64, ch_l74, ch_y4
-            ch_x3 = (-ch_inv_l33*ch_l43*ch_x4 - ch_inv_l33*ch_l53*ch_x5 - ch_inv_l33*ch_l63*ch_x6
-                - ch_inv_l33*ch_l73*ch_x7 + ch_inv_l33*ch_y3)
+            ch_x3 = (ch_inv_l33*ch_y3 - ch_inv_l33*ch_l43*ch_x4 - ch_inv_l33*ch_l53*ch_x5
+                - ch_inv_l33*ch_l63*ch_x6 - ch_inv_l33*ch_l73*ch_x7)
             del ch_inv_l33, ch_l43, ch_l53, ch_l63, ch_l73, ch_y3
-            ch_x2 = (-ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 - ch_inv_l22*ch_l52*ch_x5
-                - ch_inv_l22*ch_l62*ch_x6 - ch_inv_l22*ch_l72*ch_x7 + ch_inv_l22*ch_y2)
+            ch_x2 = (ch_inv_l22*ch_y2 - ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4
+                - ch_inv_l22*ch_l52*ch_x5 - ch_inv_l22*ch_l62*ch_x6 - ch_inv_l22*ch_l72*ch_x7)
             del ch_inv_l22, ch_l32, ch_l42, ch_l52, ch_l62, ch_l72
             del ch_y2
-            ch_x1 = (-ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3 - ch_inv_l11*ch_l41*ch_x4
-                - ch_inv_l11*ch_l51*ch_x5 - ch_inv_l11*ch_l61*ch_x6 - ch_inv_l11*ch_l71*ch_x7
-                + ch_inv_l11*ch_y1)
+            ch_x1 = (ch_inv_l11*ch_y1 - ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
+                - ch_inv_l11*ch_l41*ch_x4 - ch_inv_l11*ch_l51*ch_x5 - ch_inv_l11*ch_l61*ch_x6
+                - ch_inv_l11*ch_l71*ch_x7)
             del ch_inv_l11, ch_l21, ch_l31, ch_l41, ch_l51, ch_l61
             del ch_l71, ch_y1
-            ch_x0 = (-ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2 - ch_inv_l00*ch_l30*ch_x3
-                - ch_inv_l00*ch_l40*ch_x4 - ch_inv_l00*ch_l50*ch_x5 - ch_inv_l00*ch_l60*ch_x6
-                - ch_inv_l00*ch_l70*ch_x7 + ch_inv_l00*ch_y0)
+            ch_x0 = (ch_inv_l00*ch_y0 - ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
+                - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4 - ch_inv_l00*ch_l50*ch_x5
+                - ch_inv_l00*ch_l60*ch_x6 - ch_inv_l00*ch_l70*ch_x7)
             del ch_inv_l00, ch_l10, ch_l20, ch_l30, ch_l40, ch_l50
             del ch_l60, ch_l70, ch_y0
             ddq[..., 0] = ch_x0
@@ -10286,15 +10305,15 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
         sin_fd_theta2, sin_fd_theta3, sin_fd_theta4, sin_fd_theta5,) = _cos_sin_one(q_3, q_4, q_5,
         q_6, q_7)
     (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(q_0, q_1, q_2)
-    t0 = cos_phi1 + 0.135
-    edge2_x = -0.5*cos_phi2 - t0
-    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-    edge2_z = -sin_phi1 + sin_phi2
-    edge3_x = -0.5*cos_phi3 - t0
-    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-    edge3_z = -sin_phi1 + sin_phi3
+    t0 = 0.135 + cos_phi1
+    edge2_x = -t0 - 0.5*cos_phi2
+    edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+    edge2_z = sin_phi2 - sin_phi1
+    edge3_x = -t0 - 0.5*cos_phi3
+    edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+    edge3_z = sin_phi3 - sin_phi1
     normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
     normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
     normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
     if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
@@ -10303,43 +10322,43 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
     edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
     towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
     towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
-    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
     towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
-    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
     circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
     circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
     circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
     circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
         + (circumcentre_z*circumcentre_z))
     root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + 1.0816))): raise _Failed(UNREACHABLE)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816
+        + circumradius_sq))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
     line_t = root_fk*_sign_one(normal_fk_z)
-    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
     platform_y = circumcentre_y + line_t*normal_fk_y
-    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
     t2 = 2.0*cos_phi1
     t3 = 2.0*sin_phi1
     t4 = (platform_x*platform_x)
     t5 = (platform_y*platform_y)
     t6 = (platform_z*platform_z)
-    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
-        - 0.0735)
+    closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+        - platform_z*t3)
     t7 = (0.18)*cos_phi2
     t8 = 0.15588457268119896*platform_y
     t9 = cos_phi2*platform_x
     t10 = 2.0*sin_phi2
     t11 = 1.7320508075688772*cos_phi2
-    t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
-    closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+    t12 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
+    closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10
     t13 = (0.18)*cos_phi3
     t14 = cos_phi3*platform_x
     t15 = 2.0*sin_phi3
     t16 = 1.7320508075688772*cos_phi3
-    closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+    closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15
     t17 = 0.6235382907247958*cos_phi1
     t18 = 0.6235382907247958*cos_phi2
     t19 = 0.6235382907247958*cos_phi3
@@ -10349,21 +10368,21 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     t23 = 4.0*platform_y
     t24 = sin_phi1*t23
     t25 = sin_phi2*t23
-    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
+    det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t20
+        - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2 - 0.05611844616523162*sin_phi3
+        - cos_phi2*t24 - cos_phi3*t25 - sin_phi1*t18 - sin_phi1*t19 - sin_phi2*t17 - sin_phi2*t19
+        - sin_phi3*t17 - sin_phi3*t18 - 8.0*platform_y*t22 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z
+        + 1.2470765814495917*cos_phi2*platform_z + 1.2470765814495917*cos_phi3*platform_z
+        - 6.928203230275509*cos_phi3*t22 - 6.928203230275509*sin_phi1*t14
+        - 6.928203230275509*sin_phi1*t9 - cos_phi1*sin_phi3*t21 - cos_phi3*sin_phi1*t21
+        + 4.0*cos_phi2*platform_y*sin_phi3 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 8.0*cos_phi1*platform_y*sin_phi3 + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
-        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
-        - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25 + 0.6235382907247958*platform_x*sin_phi2
-        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18 - sin_phi1*t19
-        - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1 - sin_phi2*t17 - sin_phi2*t19
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t17 - sin_phi3*t18 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t20)
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
     t26 = sin_phi3*t23
@@ -10372,10 +10391,10 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
     t30 = 3.4641016151377544*cos_phi2
     t31 = platform_z*t30
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t27
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t30 + 0.3117691453623979*sin_phi3 + t25 - t26 - t28
-        - t31) + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+    newton_step_x = (inv_det_newton*(closure_1*(t25 - t26 - t28 - t31 + 0.3117691453623979*sin_phi2
+        + 0.3117691453623979*sin_phi3 - 0.6235382907247958*platform_z + sin_phi2*t27 + sin_phi3*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi1*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi1*t30)))
     t32 = (0.18)*sin_phi2
     t33 = (0.18)*sin_phi3
     t34 = 2.0*platform_z
@@ -10385,51 +10404,51 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     t38 = -cos_phi3*t34 - sin_phi3*t36
     t39 = 4.0*cos_phi1
     t40 = (0.18)*sin_phi1
-    t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32 + t33
-        - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3 + t38 + t41)
-        + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37 - t41)))
+    t41 = t40 + 4.0*t20 - 0.54*platform_z - platform_z*t39
+    newton_step_y = (inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38 - cos_phi3*t10
+        + 2.0*cos_phi2*sin_phi3) + closure_2*(t38 + t41 + (0.36)*sin_phi3 + cos_phi3*t3
+        + sin_phi3*t39) + closure_3*(t35 + t37 - t41 - 0.36*sin_phi2 - cos_phi2*t3 - sin_phi2*t39)))
     t42 = 0.3117691453623979*platform_x
     t43 = 2.0*platform_y
     t44 = cos_phi3*t43
     t45 = 3.4641016151377544*t14
-    t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t47 = cos_phi1*t23 + (0.54)*platform_y
-    t48 = cos_phi2*t43 + 3.4641016151377544*t9
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
-        + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46 + t47)
-        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t42 - t47 - t48 + 0.02805922308261581)))
+    t46 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+    t47 = (0.54)*platform_y + cos_phi1*t23
+    t48 = 3.4641016151377544*t9 + cos_phi2*t43
+    newton_step_z = (inv_det_newton*(closure_1*(t45 + t46 + t48 - t44 + 0.3117691453623979*cos_phi2
+        + 0.6235382907247958*platform_x + cos_phi3*t30)
+        + closure_2*(t44 + t46 + t47 - t42 - t45 + 0.3117691453623979*cos_phi1 + cos_phi1*t27)
+        + closure_3*(0.02805922308261581 - t42 - t47 - t48 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 + 3.4641016151377544*cos_phi1*cos_phi2)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
-    platform_x_refined = -newton_step_x + platform_x
-    platform_y_refined = -newton_step_y + platform_y
-    platform_z_refined = -newton_step_z + platform_z
-    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    platform_x_refined = platform_x - newton_step_x
+    platform_y_refined = platform_y - newton_step_y
+    platform_z_refined = platform_z - newton_step_z
+    pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
     t49 = 2.0*platform_y_refined
     pm_jp01 = t49
     t50 = 2.0*platform_z_refined
-    pm_jp02 = -t3 + t50
-    t51 = 2.0*platform_x_refined + 0.09
+    pm_jp02 = t50 - t3
+    t51 = 0.09 + 2.0*platform_x_refined
     pm_jp10 = cos_phi2 + t51
-    pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
-    pm_jp12 = -t10 + t50
+    pm_jp11 = -0.15588457268119896 - t11 + 2.0*platform_y_refined
+    pm_jp12 = t50 - t10
     pm_jp20 = cos_phi3 + t51
-    pm_jp21 = t16 + t49 + 0.15588457268119896
-    pm_jp22 = -t15 + t50
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
-    pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
-    pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+    pm_jp21 = 0.15588457268119896 + t16 + t49
+    pm_jp22 = t50 - t15
+    pm_jphi0 = -t40 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
+    pm_jphi1 = (-t32 - cos_phi2*t50 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2)
+    pm_jphi2 = (-t33 - cos_phi3*t50 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3)
     t52 = pm_jp11*pm_jp22
     t53 = pm_jp01*pm_jp12
     t54 = pm_jp02*pm_jp21
     t55 = pm_jp12*pm_jp21
     t56 = pm_jp01*pm_jp22
     t57 = pm_jp02*pm_jp11
-    pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53 - pm_jp20*t57
+    pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56 - pm_jp20*t57
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
     t58 = pm_inv_det_jp*pm_jphi0
@@ -10438,9 +10457,8 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     t61 = t54*t60
     t62 = pm_inv_det_jp*pm_jphi2
     t63 = t53*t62
-    pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - dq_0*t59
-        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 - dq_1*t61
-        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - dq_2*t63)
+    pm_dp0 = (-dq_0*t59 - dq_1*t61 - dq_2*t63 + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
     t64 = pm_jp10*pm_jp22
     t65 = t58*t64
     t66 = pm_jp02*pm_jp20
@@ -10450,43 +10468,42 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     t70 = pm_jp00*pm_jp22
     t71 = t60*t70
     t72 = pm_jp02*pm_jp10*t62
-    pm_dp1 = dq_0*t65 - dq_0*t69 + dq_1*t60*t66 - dq_1*t71 + dq_2*t68 - dq_2*t72
+    pm_dp1 = dq_0*t65 + dq_2*t68 - dq_0*t69 - dq_1*t71 - dq_2*t72 + dq_1*t60*t66
     t73 = pm_jp10*pm_jp21*t58
     t74 = pm_jp01*pm_jp20
     t75 = t60*t74
     t76 = pm_jp00*pm_jp11*t62
-    pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - dq_0*t73
-        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 - dq_1*t75
-        + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - dq_2*t76)
+    pm_dp2 = (-dq_0*t73 - dq_1*t75 - dq_2*t76 + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
     t77 = (dq_0*dq_0)
     t78 = (pm_dp0*pm_dp0)
     t79 = (pm_dp1*pm_dp1)
     t80 = (pm_dp2*pm_dp2)
     t81 = 2.0*t78 + 2.0*t79 + 2.0*t80
-    pm_vp0 = (-0.18*cos_phi1*t77 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
-        + platform_x_refined*t2*t77 + platform_z_refined*t3*t77 + t81)
+    pm_vp0 = (t81 - 0.18*cos_phi1*t77 + platform_x_refined*t2*t77 + platform_z_refined*t3*t77
+        - dq_0*pm_dp2*t39 + 4.0*dq_0*pm_dp0*sin_phi1)
     t82 = (dq_1*dq_1)
     t83 = 4.0*pm_dp2
     t84 = 3.4641016151377544*pm_dp1
-    pm_vp1 = (-cos_phi2*dq_1*t83 - cos_phi2*platform_x_refined*t82 - dq_1*pm_dp0*t10
-        + dq_1*sin_phi2*t84 + platform_y_refined*t11*t82 + sin_phi2*t50*t82 - t7*t82 + t81)
+    pm_vp1 = (t81 - t7*t82 + dq_1*sin_phi2*t84 + platform_y_refined*t11*t82 + sin_phi2*t50*t82
+        - cos_phi2*dq_1*t83 - cos_phi2*platform_x_refined*t82 - dq_1*pm_dp0*t10)
     t85 = (dq_2*dq_2)
-    pm_vp2 = (-cos_phi3*dq_2*t83 - cos_phi3*platform_x_refined*t85 - dq_2*pm_dp0*t15
-        - dq_2*sin_phi3*t84 - platform_y_refined*t16*t85 + 2.0*platform_z_refined*sin_phi3*t85
-        - t13*t85 + 2.0*t78 + 2.0*t79 + 2.0*t80)
+    pm_vp2 = (2.0*t78 + 2.0*t79 + 2.0*t80 - t13*t85 - cos_phi3*dq_2*t83
+        - cos_phi3*platform_x_refined*t85 - dq_2*pm_dp0*t15 - dq_2*sin_phi3*t84
+        - platform_y_refined*t16*t85 + 2.0*platform_z_refined*sin_phi3*t85)
     t86 = pm_inv_det_jp*pm_vp2
     t87 = pm_inv_det_jp*pm_vp1
     t88 = pm_inv_det_jp*pm_vp0
-    pm_ddp0 = (pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
-        + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - t52*t88 - t53*t86 - t54*t87)
+    pm_ddp0 = (-t52*t88 - t53*t86 - t54*t87 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+        + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0)
     t89 = pm_jp00*t86
     t90 = pm_jp20*t87
     t91 = pm_jp10*t88
-    pm_ddp1 = (-pm_jp00*pm_jp22*t87 - pm_jp02*pm_jp10*t86 + pm_jp02*t90 - pm_jp12*pm_jp20*t88
-        + pm_jp12*t89 + pm_jp22*t91)
-    pm_ddp2 = (pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
-        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t90 - pm_jp11*t89 - pm_jp21*t91)
-    rn_dv0_z = pm_ddp2 + 9.81
+    pm_ddp1 = (pm_jp02*t90 + pm_jp12*t89 + pm_jp22*t91 - pm_jp00*pm_jp22*t87 - pm_jp02*pm_jp10*t86
+        - pm_jp12*pm_jp20*t88)
+    pm_ddp2 = (-pm_jp01*t90 - pm_jp11*t89 - pm_jp21*t91 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0)
+    rn_dv0_z = 9.81 + pm_ddp2
     rn_dv1_x = cos_fd_theta1*pm_ddp0 + pm_ddp1*sin_fd_theta1
     rn_dv1_y = cos_fd_theta1*pm_ddp1 - pm_ddp0*sin_fd_theta1
     rn_F1_x = 2.0*rn_dv1_x
@@ -10504,29 +10521,29 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     t95 = (rn_w2_y*rn_w2_y)
     rn_dvc2_x = rn_dv2_x - 0.155*t94 - 0.155*t95
     rn_dvc2_y = rn_dv2_y + (0.155)*rn_w2_x*rn_w2_y
-    rn_dvc2_z = (0.155)*dq_4*rn_w2_x - rn_dv1_y - 0.155*rn_dw2_y
+    rn_dvc2_z = -rn_dv1_y - 0.155*rn_dw2_y + (0.155)*dq_4*rn_w2_x
     rn_F2_x = (1.6)*rn_dvc2_x
     rn_F2_y = (1.6)*rn_dvc2_y
     rn_F2_z = (1.6)*rn_dvc2_z
     rn_N2_x = (0.001)*rn_dw2_x
     t96 = (0.0125)*rn_w2_x
-    rn_N2_y = -dq_4*t96 + (0.0135)*rn_dw2_y
+    rn_N2_y = (0.0135)*rn_dw2_y - dq_4*t96
     rn_N2_z = rn_w2_y*t96
     t97 = rn_w2_y*sin_fd_theta3
     t98 = (0.31)*cos_fd_theta3
-    rn_dv3_x = (cos_fd_theta3*rn_dv2_x + rn_dv2_y*sin_fd_theta3 + (0.31)*rn_w2_x*t97 - t94*t98
-        - t95*t98)
+    rn_dv3_x = (cos_fd_theta3*rn_dv2_x + rn_dv2_y*sin_fd_theta3 - t94*t98 - t95*t98
+        + (0.31)*rn_w2_x*t97)
     t99 = cos_fd_theta3*rn_w2_x
     t100 = (0.31)*sin_fd_theta3
-    rn_dv3_y = (cos_fd_theta3*rn_dv2_y - rn_dv2_x*sin_fd_theta3 + (0.31)*rn_w2_y*t99 + t100*t94
-        + t100*t95)
-    rn_dv3_z = (0.31)*dq_4*rn_w2_x - rn_dv1_y - 0.31*rn_dw2_y
+    rn_dv3_y = (cos_fd_theta3*rn_dv2_y + t100*t94 + t100*t95 - rn_dv2_x*sin_fd_theta3
+        + (0.31)*rn_w2_y*t99)
+    rn_dv3_z = -rn_dv1_y - 0.31*rn_dw2_y + (0.31)*dq_4*rn_w2_x
     rn_w3_x = t97 + t99
     t101 = cos_fd_theta3*rn_w2_y
     t102 = rn_w2_x*sin_fd_theta3
     rn_w3_y = t101 - t102
     rn_w3_z = dq_4 + dq_5
-    rn_dw3_x = cos_fd_theta3*rn_dw2_x + dq_5*t101 - dq_5*t102 + rn_dw2_y*sin_fd_theta3
+    rn_dw3_x = cos_fd_theta3*rn_dw2_x + dq_5*t101 + rn_dw2_y*sin_fd_theta3 - dq_5*t102
     rn_dw3_y = cos_fd_theta3*rn_dw2_y - dq_5*t97 - dq_5*t99 - rn_dw2_x*sin_fd_theta3
     t103 = (0.185)*rn_w3_y
     rn_dvc3_x = rn_dv3_x - rn_w3_x*t103
@@ -10545,18 +10562,18 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     t108 = cos_fd_theta4*rn_w3_x
     t109 = (0.37)*rn_w3_y
     t110 = rn_w3_z*sin_fd_theta4
-    rn_dv4_x = cos_fd_theta4*rn_dv3_x + rn_dv3_z*sin_fd_theta4 - 0.37*t107 - t108*t109 - t109*t110
+    rn_dv4_x = -0.37*t107 + cos_fd_theta4*rn_dv3_x + rn_dv3_z*sin_fd_theta4 - t108*t109 - t109*t110
     t111 = cos_fd_theta4*rn_dw3_x
     t112 = cos_fd_theta4*rn_w3_z
-    rn_dv4_y = (cos_fd_theta4*rn_dv3_z - rn_dv3_x*sin_fd_theta4
-        + (0.37)*rn_w3_x*rn_w3_y*sin_fd_theta4 - t109*t112 - 0.37*t111)
+    rn_dv4_y = (-0.37*t111 + cos_fd_theta4*rn_dv3_z - rn_dv3_x*sin_fd_theta4 - t109*t112
+        + (0.37)*rn_w3_x*rn_w3_y*sin_fd_theta4)
     rn_dv4_z = -rn_dv3_y - 0.37*t104 - 0.37*t105
     rn_w4_x = t108 + t110
     t113 = rn_w3_x*sin_fd_theta4
     rn_w4_y = t112 - t113
     rn_w4_z = dq_6 - rn_w3_y
-    rn_dw4_x = dq_6*t112 - dq_6*t113 + t111
-    rn_dw4_y = -dq_6*t108 - dq_6*t110 - t107
+    rn_dw4_x = t111 + dq_6*t112 - dq_6*t113
+    rn_dw4_y = -t107 - dq_6*t108 - dq_6*t110
     t114 = (0.02)*rn_w4_z
     rn_dvc4_x = rn_dv4_x + (0.02)*rn_dw4_y + rn_w4_x*t114
     rn_dvc4_y = rn_dv4_y - 0.02*rn_dw4_x + rn_w4_y*t114
@@ -10588,18 +10605,18 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     rn_N5_x = (0.0002)*rn_dw5_x
     rn_N5_y = (0.0011)*rn_dw5_y - 0.0009*rn_w5_x*rn_w5_z
     rn_N5_z = -0.0011*rn_dw4_y + (0.0009)*rn_w5_x*rn_w5_y
-    rn_f5_x = -f_tool_0 + rn_F5_x
-    rn_f5_y = -f_tool_1 + rn_F5_y
-    rn_f5_z = -f_tool_2 + rn_F5_z
-    rn_n5_x = -f_tool_3 + rn_N5_x
-    rn_n5_y = (0.14)*f_tool_2 - f_tool_4 - 0.07*rn_F5_z + rn_N5_y
-    rn_n5_z = -0.14*f_tool_1 - f_tool_5 + (0.07)*rn_F5_y + rn_N5_z
-    rn_f4_x = cos_fd_theta5*rn_f5_x + rn_F4_x - rn_f5_y*sin_fd_theta5
+    rn_f5_x = rn_F5_x - f_tool_0
+    rn_f5_y = rn_F5_y - f_tool_1
+    rn_f5_z = rn_F5_z - f_tool_2
+    rn_n5_x = rn_N5_x - f_tool_3
+    rn_n5_y = rn_N5_y - f_tool_4 - 0.07*rn_F5_z + (0.14)*f_tool_2
+    rn_n5_z = rn_N5_z - f_tool_5 - 0.14*f_tool_1 + (0.07)*rn_F5_y
+    rn_f4_x = rn_F4_x + cos_fd_theta5*rn_f5_x - rn_f5_y*sin_fd_theta5
     rn_f4_y = rn_F4_y - rn_f5_z
-    rn_f4_z = cos_fd_theta5*rn_f5_y + rn_F4_z + rn_f5_x*sin_fd_theta5
-    rn_n4_x = cos_fd_theta5*rn_n5_x - 0.02*rn_F4_y + rn_N4_x - rn_n5_y*sin_fd_theta5
-    rn_n4_y = (0.02)*rn_F4_x + rn_N4_y - rn_n5_z
-    rn_n4_z = cos_fd_theta5*rn_n5_y + rn_N4_z + rn_n5_x*sin_fd_theta5
+    rn_f4_z = rn_F4_z + cos_fd_theta5*rn_f5_y + rn_f5_x*sin_fd_theta5
+    rn_n4_x = rn_N4_x - 0.02*rn_F4_y + cos_fd_theta5*rn_n5_x - rn_n5_y*sin_fd_theta5
+    rn_n4_y = rn_N4_y - rn_n5_z + (0.02)*rn_F4_x
+    rn_n4_z = rn_N4_z + cos_fd_theta5*rn_n5_y + rn_n5_x*sin_fd_theta5
     t120 = cos_fd_theta4*rn_f4_x
     t121 = rn_f4_y*sin_fd_theta4
     rn_f3_x = rn_F3_x + t120 - t121
@@ -10607,29 +10624,29 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     t122 = cos_fd_theta4*rn_f4_y
     t123 = rn_f4_x*sin_fd_theta4
     rn_f3_z = rn_F3_z + t122 + t123
-    rn_n3_x = (cos_fd_theta4*rn_n4_x - 0.185*rn_F3_z + rn_N3_x - rn_n4_y*sin_fd_theta4 - 0.37*t122
-        - 0.37*t123)
+    rn_n3_x = (rn_N3_x - 0.37*t122 - 0.37*t123 - 0.185*rn_F3_z + cos_fd_theta4*rn_n4_x
+        - rn_n4_y*sin_fd_theta4)
     rn_n3_y = rn_N3_y - rn_n4_z
-    rn_n3_z = (cos_fd_theta4*rn_n4_y + (0.185)*rn_F3_x + rn_N3_z + rn_n4_x*sin_fd_theta4
-        + (0.37)*t120 - 0.37*t121)
-    rn_f2_x = cos_fd_theta3*rn_f3_x + rn_F2_x - rn_f3_y*sin_fd_theta3
+    rn_n3_z = (rn_N3_z - 0.37*t121 + (0.37)*t120 + (0.185)*rn_F3_x + cos_fd_theta4*rn_n4_y
+        + rn_n4_x*sin_fd_theta4)
+    rn_f2_x = rn_F2_x + cos_fd_theta3*rn_f3_x - rn_f3_y*sin_fd_theta3
     t124 = cos_fd_theta3*rn_f3_y
     t125 = rn_f3_x*sin_fd_theta3
     rn_f2_y = rn_F2_y + t124 + t125
     rn_f2_z = rn_F2_z + rn_f3_z
-    rn_n2_x = cos_fd_theta3*rn_n3_x + rn_N2_x - rn_n3_y*sin_fd_theta3
-    rn_n2_y = cos_fd_theta3*rn_n3_y - 0.155*rn_F2_z + rn_N2_y - 0.31*rn_f3_z + rn_n3_x*sin_fd_theta3
-    rn_n2_z = (0.155)*rn_F2_y + rn_N2_z + rn_n3_z + (0.31)*t124 + (0.31)*t125
-    rn_f1_x = cos_fd_theta2*rn_f2_x + rn_F1_x - rn_f2_y*sin_fd_theta2
+    rn_n2_x = rn_N2_x + cos_fd_theta3*rn_n3_x - rn_n3_y*sin_fd_theta3
+    rn_n2_y = rn_N2_y - 0.31*rn_f3_z - 0.155*rn_F2_z + cos_fd_theta3*rn_n3_y + rn_n3_x*sin_fd_theta3
+    rn_n2_z = rn_N2_z + rn_n3_z + (0.31)*t124 + (0.31)*t125 + (0.155)*rn_F2_y
+    rn_f1_x = rn_F1_x + cos_fd_theta2*rn_f2_x - rn_f2_y*sin_fd_theta2
     rn_f1_y = rn_F1_y - rn_f2_z
-    rn_f1_z = cos_fd_theta2*rn_f2_y + rn_F1_z + rn_f2_x*sin_fd_theta2
+    rn_f1_z = rn_F1_z + cos_fd_theta2*rn_f2_y + rn_f2_x*sin_fd_theta2
     rn_n1_z = cos_fd_theta2*rn_n2_y + rn_n2_x*sin_fd_theta2
     pid_lhs0 = (6.3765)*cos_phi1
     pid_lhs1 = (6.3765)*cos_phi2
     pid_lhs2 = (6.3765)*cos_phi3
     pid_lhs3 = (3.75)*pm_ddp0
     pid_lhs4 = (3.75)*pm_ddp1
-    pid_lhs5 = (3.75)*pm_ddp2 + 36.7875
+    pid_lhs5 = 36.7875 + (3.75)*pm_ddp2
     t126 = pid_lhs3*pm_inv_det_jp
     t127 = pid_lhs4*pm_inv_det_jp
     t128 = pm_jp22*t127
@@ -10642,55 +10659,55 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     t135 = pm_inv_det_jp*sin_fd_theta1
     t136 = rn_f1_x*t135
     t137 = rn_f1_y*t135
-    pid_lam0 = (cos_fd_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
-        + cos_fd_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
+    pid_lam0 = (-pm_jp10*t128 - t126*t55 - t129*t130 - t130*t131 - t133*t64 - t134*t55 - t136*t64
+        - t137*t52 + pid_lhs3*pm_inv_det_jp*pm_jp11*pm_jp22 + pid_lhs4*pm_inv_det_jp*pm_jp12*pm_jp20
         + pid_lhs5*pm_inv_det_jp*pm_jp10*pm_jp21 + pm_inv_det_jp*pm_jp10*pm_jp21*rn_f1_z
+        + cos_fd_theta1*pm_inv_det_jp*pm_jp11*pm_jp22*rn_f1_x
+        + cos_fd_theta1*pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_y
         + pm_inv_det_jp*pm_jp12*pm_jp20*rn_f1_x*sin_fd_theta1
-        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_fd_theta1 - pm_jp10*t128 - t126*t55 - t129*t130
-        - t130*t131 - t133*t64 - t134*t55 - t136*t64 - t137*t52)
+        + pm_inv_det_jp*pm_jp12*pm_jp21*rn_f1_y*sin_fd_theta1)
     t138 = pm_jp00*pm_jp21
-    pid_lam1 = (pm_jp00*t128 - pm_jp02*pm_jp20*t127 + t126*t54 - t126*t56 - t129*t138 + t129*t74
-        - t131*t138 + t131*t74 - t133*t66 + t133*t70 + t134*t54 - t134*t56 - t136*t66 + t136*t70
-        - t137*t54 + t137*t56)
+    pid_lam1 = (pm_jp00*t128 + t126*t54 + t129*t74 + t131*t74 + t133*t70 + t134*t54 + t136*t70
+        + t137*t56 - t126*t56 - t129*t138 - t131*t138 - t133*t66 - t134*t56 - t136*t66 - t137*t54
+        - pm_jp02*pm_jp20*t127)
     t139 = pm_jp01*pm_jp10
-    pid_lam2 = (cos_fd_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
-        + cos_fd_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
-        + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
+    pid_lam2 = (-t126*t57 - t127*t67 - t129*t139 - t131*t139 - t133*t67 - t134*t57 - t136*t67
+        - t137*t53 + pid_lhs3*pm_inv_det_jp*pm_jp01*pm_jp12 + pid_lhs4*pm_inv_det_jp*pm_jp02*pm_jp10
         + pid_lhs5*pm_inv_det_jp*pm_jp00*pm_jp11 + pm_inv_det_jp*pm_jp00*pm_jp11*rn_f1_z
+        + cos_fd_theta1*pm_inv_det_jp*pm_jp01*pm_jp12*rn_f1_x
+        + cos_fd_theta1*pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_y
         + pm_inv_det_jp*pm_jp02*pm_jp10*rn_f1_x*sin_fd_theta1
-        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_fd_theta1 - t126*t57 - t127*t67 - t129*t139
-        - t131*t139 - t133*t67 - t134*t57 - t136*t67 - t137*t53)
+        + pm_inv_det_jp*pm_jp02*pm_jp11*rn_f1_y*sin_fd_theta1)
     t140 = (0.042)*cos_fd_theta5
     cr_hc4_x = t140
     t141 = (0.042)*sin_fd_theta5
-    cr_hc4_z = t141 + 0.016
+    cr_hc4_z = 0.016 + t141
     t142 = (cos_fd_theta5*cos_fd_theta5)
     t143 = (sin_fd_theta5*sin_fd_theta5)
-    cr_Jc4_00 = (0.0002)*t142 + (0.00404)*t143 + 0.00122
+    cr_Jc4_00 = 0.00122 + (0.0002)*t142 + (0.00404)*t143
     cr_Jc4_02 = -0.00384*cos_fd_theta5*sin_fd_theta5
-    cr_Jc4_22 = (0.00404)*t142 + (0.0002)*t143 + 0.0006
+    cr_Jc4_22 = 0.0006 + (0.0002)*t143 + (0.00404)*t142
     t144 = cos_fd_theta4*cr_hc4_x
     cr_hc3_x = t144
-    cr_hc3_y = -cr_hc4_z - 0.777
+    cr_hc3_y = -0.777 - cr_hc4_z
     t145 = cr_hc4_x*sin_fd_theta4
     cr_hc3_z = t145
     t146 = (sin_fd_theta4*sin_fd_theta4)
     t147 = (cos_fd_theta4*cos_fd_theta4)
-    t148 = (0.74)*cr_hc4_z + 0.256075
-    cr_Jc3_00 = cr_Jc4_00*t147 + (0.00526)*t146 + t148
+    t148 = 0.256075 + (0.74)*cr_hc4_z
+    cr_Jc3_00 = t148 + (0.00526)*t146 + cr_Jc4_00*t147
     t149 = cos_fd_theta4*cr_Jc4_02
-    cr_Jc3_01 = (0.37)*cos_fd_theta4*cr_hc4_x - t149
+    cr_Jc3_01 = -t149 + (0.37)*cos_fd_theta4*cr_hc4_x
     t150 = cos_fd_theta4*sin_fd_theta4
-    cr_Jc3_02 = cr_Jc4_00*t150 - 0.00526*t150
-    cr_Jc3_11 = cr_Jc4_22 + 0.0009
+    cr_Jc3_02 = -0.00526*t150 + cr_Jc4_00*t150
+    cr_Jc3_11 = 0.0009 + cr_Jc4_22
     t151 = cr_Jc4_02*sin_fd_theta4
-    cr_Jc3_12 = (0.37)*cr_hc4_x*sin_fd_theta4 - t151
-    cr_Jc3_22 = cr_Jc4_00*t146 + (0.00526)*t147 + t148
+    cr_Jc3_12 = -t151 + (0.37)*cr_hc4_x*sin_fd_theta4
+    cr_Jc3_22 = t148 + (0.00526)*t147 + cr_Jc4_00*t146
     t152 = cos_fd_theta3*cr_hc3_x
     t153 = cr_hc3_y*sin_fd_theta3
     t154 = t152 - t153
-    cr_hc2_x = t154 + 1.116
+    cr_hc2_x = 1.116 + t154
     t155 = cos_fd_theta3*cr_hc3_y
     t156 = cr_hc3_x*sin_fd_theta3
     t157 = t155 + t156
@@ -10699,13 +10716,13 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     t159 = (sin_fd_theta3*sin_fd_theta3)
     t160 = cos_fd_theta3*sin_fd_theta3
     t161 = 2.0*cr_Jc3_01*t160
-    cr_Jc2_00 = cr_Jc3_00*t158 + cr_Jc3_11*t159 - t161 + 0.001
-    cr_Jc2_01 = (cos_fd_theta3*cr_Jc3_00*sin_fd_theta3 + cr_Jc3_01*t158 - cr_Jc3_01*t159
-        - cr_Jc3_11*t160 - 0.31*t155 - 0.31*t156)
+    cr_Jc2_00 = 0.001 - t161 + cr_Jc3_00*t158 + cr_Jc3_11*t159
+    cr_Jc2_01 = (-0.31*t155 - 0.31*t156 + cr_Jc3_01*t158 - cr_Jc3_01*t159 - cr_Jc3_11*t160
+        + cos_fd_theta3*cr_Jc3_00*sin_fd_theta3)
     t162 = cr_Jc3_12*sin_fd_theta3
-    cr_Jc2_02 = cos_fd_theta3*cr_Jc3_02 - 0.31*cr_hc3_z - t162
-    t163 = (0.62)*t152 - 0.62*t153 + 0.32102
-    cr_Jc2_11 = cr_Jc3_00*t159 + cr_Jc3_11*t158 + t161 + t163
+    cr_Jc2_02 = -t162 - 0.31*cr_hc3_z + cos_fd_theta3*cr_Jc3_02
+    t163 = 0.32102 - 0.62*t153 + (0.62)*t152
+    cr_Jc2_11 = t161 + t163 + cr_Jc3_00*t159 + cr_Jc3_11*t158
     t164 = cos_fd_theta3*cr_Jc3_12 + cr_Jc3_02*sin_fd_theta3
     cr_Jc2_12 = t164
     cr_Jc2_22 = cr_Jc3_22 + t163
@@ -10717,7 +10734,7 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     t169 = cos_fd_theta2*sin_fd_theta2
     t170 = 2.0*cr_Jc2_01*t169
     t172 = cos_fd_theta2*cr_Jc2_12 + cr_Jc2_02*sin_fd_theta2
-    cr_Jc1_22 = cr_Jc2_00*t168 + cr_Jc2_11*t167 + t170 + 0.0036
+    cr_Jc1_22 = 0.0036 + t170 + cr_Jc2_00*t168 + cr_Jc2_11*t167
     cr_fb_1_x = cos_fd_theta1*cr_hc3_z - cr_hc1_x*sin_fd_theta1
     cr_fb_1_y = cos_fd_theta1*cr_hc1_x + cr_hc3_z*sin_fd_theta1
     cr_f1_2_x = -t166
@@ -10727,7 +10744,7 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     cr_fb_2_y = cr_f1_2_x*sin_fd_theta1
     cr_f2_3_x = -t157
     cr_f2_3_y = t154
-    cr_n2_3_x = cos_fd_theta3*cr_Jc3_02 - t162
+    cr_n2_3_x = -t162 + cos_fd_theta3*cr_Jc3_02
     cr_n2_3_y = t164
     cr_n2_3_z = cr_Jc3_22 + (0.31)*cr_f2_3_y
     cr_f1_3_x = cos_fd_theta2*cr_f2_3_x - cr_f2_3_y*sin_fd_theta2
@@ -10737,18 +10754,18 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     cr_fb_3_y = cr_f1_3_x*sin_fd_theta1
     cr_f3_4_x = -t145
     cr_f3_4_z = t144
-    cr_n3_4_x = -0.37*cr_f3_4_z + t149
-    cr_n3_4_z = (0.37)*cr_f3_4_x + t151
+    cr_n3_4_x = t149 - 0.37*cr_f3_4_z
+    cr_n3_4_z = t151 + (0.37)*cr_f3_4_x
     cr_f2_4_x = cos_fd_theta3*cr_f3_4_x
     cr_f2_4_y = cr_f3_4_x*sin_fd_theta3
     cr_n2_4_x = cos_fd_theta3*cr_n3_4_x + cr_Jc4_22*sin_fd_theta3
-    cr_n2_4_y = -cos_fd_theta3*cr_Jc4_22 - 0.31*cr_f3_4_z + cr_n3_4_x*sin_fd_theta3
-    cr_n2_4_z = (0.31)*cr_f2_4_y + cr_n3_4_z
+    cr_n2_4_y = -0.31*cr_f3_4_z + cr_n3_4_x*sin_fd_theta3 - cos_fd_theta3*cr_Jc4_22
+    cr_n2_4_z = cr_n3_4_z + (0.31)*cr_f2_4_y
     cr_f1_4_x = cos_fd_theta2*cr_f2_4_x - cr_f2_4_y*sin_fd_theta2
     cr_f1_4_z = cos_fd_theta2*cr_f2_4_y + cr_f2_4_x*sin_fd_theta2
     cr_n1_4_z = cos_fd_theta2*cr_n2_4_y + cr_n2_4_x*sin_fd_theta2
     cr_fb_4_x = cos_fd_theta1*cr_f1_4_x + cr_f3_4_z*sin_fd_theta1
-    cr_fb_4_y = -cos_fd_theta1*cr_f3_4_z + cr_f1_4_x*sin_fd_theta1
+    cr_fb_4_y = cr_f1_4_x*sin_fd_theta1 - cos_fd_theta1*cr_f3_4_z
     cr_f4_5_x = -t141
     cr_f4_5_z = t140
     cr_f3_5_x = cos_fd_theta4*cr_f4_5_x
@@ -10756,24 +10773,24 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     cr_n3_5_x = -0.37*cr_f3_5_z + (0.00404)*sin_fd_theta4
     cr_n3_5_z = -0.00404*cos_fd_theta4 + (0.37)*cr_f3_5_x
     cr_f2_5_x = cos_fd_theta3*cr_f3_5_x + cr_f4_5_z*sin_fd_theta3
-    cr_f2_5_y = -cos_fd_theta3*cr_f4_5_z + cr_f3_5_x*sin_fd_theta3
+    cr_f2_5_y = cr_f3_5_x*sin_fd_theta3 - cos_fd_theta3*cr_f4_5_z
     cr_n2_5_x = cos_fd_theta3*cr_n3_5_x
     cr_n2_5_y = -0.31*cr_f3_5_z + cr_n3_5_x*sin_fd_theta3
-    cr_n2_5_z = (0.31)*cr_f2_5_y + cr_n3_5_z
+    cr_n2_5_z = cr_n3_5_z + (0.31)*cr_f2_5_y
     cr_f1_5_x = cos_fd_theta2*cr_f2_5_x - cr_f2_5_y*sin_fd_theta2
     cr_f1_5_z = cos_fd_theta2*cr_f2_5_y + cr_f2_5_x*sin_fd_theta2
     cr_n1_5_z = cos_fd_theta2*cr_n2_5_y + cr_n2_5_x*sin_fd_theta2
     cr_fb_5_x = cos_fd_theta1*cr_f1_5_x + cr_f3_5_z*sin_fd_theta1
-    cr_fb_5_y = -cos_fd_theta1*cr_f3_5_z + cr_f1_5_x*sin_fd_theta1
-    mm_J00 = pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 - t59
-    mm_J01 = t56*t60 - t61
-    mm_J02 = pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - t63
+    cr_fb_5_y = cr_f1_5_x*sin_fd_theta1 - cos_fd_theta1*cr_f3_5_z
+    mm_J00 = -t59 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+    mm_J01 = -t61 + t56*t60
+    mm_J02 = -t63 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
     mm_J10 = t65 - t69
-    mm_J11 = pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1 - t71
+    mm_J11 = -t71 + pm_inv_det_jp*pm_jp02*pm_jp20*pm_jphi1
     mm_J12 = t68 - t72
-    mm_J20 = pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - t73
-    mm_J21 = t138*t60 - t75
-    mm_J22 = pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - t76
+    mm_J20 = -t73 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    mm_J21 = -t75 + t138*t60
+    mm_J22 = -t76 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
     mm_KpJ00 = (10.15)*mm_J00
     mm_KpJ01 = (10.15)*mm_J01
     mm_KpJ02 = (10.15)*mm_J02
@@ -10783,12 +10800,12 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     mm_KpJ20 = (10.15)*mm_J20
     mm_KpJ21 = (10.15)*mm_J21
     mm_KpJ22 = (10.15)*mm_J22
-    mm_Mphi00 = mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20 + 0.5166666666666667
+    mm_Mphi00 = 0.5166666666666667 + mm_J00*mm_KpJ00 + mm_J10*mm_KpJ10 + mm_J20*mm_KpJ20
     mm_Mphi01 = mm_J00*mm_KpJ01 + mm_J10*mm_KpJ11 + mm_J20*mm_KpJ21
     mm_Mphi02 = mm_J00*mm_KpJ02 + mm_J10*mm_KpJ12 + mm_J20*mm_KpJ22
-    mm_Mphi11 = mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21 + 0.5166666666666667
+    mm_Mphi11 = 0.5166666666666667 + mm_J01*mm_KpJ01 + mm_J11*mm_KpJ11 + mm_J21*mm_KpJ21
     mm_Mphi12 = mm_J01*mm_KpJ02 + mm_J11*mm_KpJ12 + mm_J21*mm_KpJ22
-    mm_Mphi22 = mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22 + 0.5166666666666667
+    mm_Mphi22 = 0.5166666666666667 + mm_J02*mm_KpJ02 + mm_J12*mm_KpJ12 + mm_J22*mm_KpJ22
     mm_Mphitheta00 = cr_fb_1_x*mm_J00 + cr_fb_1_y*mm_J10
     mm_Mphitheta01 = cr_f1_2_z*mm_J20 + cr_fb_2_x*mm_J00 + cr_fb_2_y*mm_J10
     mm_Mphitheta02 = cr_f1_3_z*mm_J20 + cr_fb_3_x*mm_J00 + cr_fb_3_y*mm_J10
@@ -10816,7 +10833,7 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     ch_l50 = ch_inv_l00*mm_Mphitheta02
     ch_l60 = ch_inv_l00*mm_Mphitheta03
     ch_l70 = ch_inv_l00*mm_Mphitheta04
-    ch_l11_arg = -(ch_l10*ch_l10) + mm_Mphi11
+    ch_l11_arg = mm_Mphi11 - (ch_l10*ch_l10)
     if not (ch_l11_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
     ch_l11 = math.sqrt(ch_l11_arg) if ch_l11_arg > 0.0 else 0.0
     if not (abs(ch_l11) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
@@ -10828,7 +10845,7 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     ch_l51 = ch_inv_l11*mm_Mphitheta12 - ch_l50*t173
     ch_l61 = ch_inv_l11*mm_Mphitheta13 - ch_l60*t173
     ch_l71 = ch_inv_l11*mm_Mphitheta14 - ch_l70*t173
-    ch_l22_arg = -(ch_l20*ch_l20) - (ch_l21*ch_l21) + mm_Mphi22
+    ch_l22_arg = mm_Mphi22 - (ch_l20*ch_l20) - (ch_l21*ch_l21)
     if not (ch_l22_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
     ch_l22 = math.sqrt(ch_l22_arg) if ch_l22_arg > 0.0 else 0.0
     if not (abs(ch_l22) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
@@ -10840,7 +10857,7 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     ch_l52 = ch_inv_l22*mm_Mphitheta22 - ch_l50*t174 - ch_l51*t175
     ch_l62 = ch_inv_l22*mm_Mphitheta23 - ch_l60*t174 - ch_l61*t175
     ch_l72 = ch_inv_l22*mm_Mphitheta24 - ch_l70*t174 - ch_l71*t175
-    ch_l33_arg = -(ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32) + cr_Jc1_22
+    ch_l33_arg = cr_Jc1_22 - (ch_l30*ch_l30) - (ch_l31*ch_l31) - (ch_l32*ch_l32)
     if not (ch_l33_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
     ch_l33 = math.sqrt(ch_l33_arg) if ch_l33_arg > 0.0 else 0.0
     if not (abs(ch_l33) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
@@ -10852,7 +10869,7 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     ch_l53 = ch_inv_l33*cr_n1_3_z - ch_l50*t176 - ch_l51*t177 - ch_l52*t178
     ch_l63 = ch_inv_l33*cr_n1_4_z - ch_l60*t176 - ch_l61*t177 - ch_l62*t178
     ch_l73 = ch_inv_l33*cr_n1_5_z - ch_l70*t176 - ch_l71*t177 - ch_l72*t178
-    ch_l44_arg = -(ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42) - (ch_l43*ch_l43) + cr_Jc2_22
+    ch_l44_arg = cr_Jc2_22 - (ch_l40*ch_l40) - (ch_l41*ch_l41) - (ch_l42*ch_l42) - (ch_l43*ch_l43)
     if not (ch_l44_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
     ch_l44 = math.sqrt(ch_l44_arg) if ch_l44_arg > 0.0 else 0.0
     if not (abs(ch_l44) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
@@ -10864,8 +10881,8 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     ch_l54 = ch_inv_l44*cr_n2_3_z - ch_l50*t179 - ch_l51*t180 - ch_l52*t181 - ch_l53*t182
     ch_l64 = ch_inv_l44*cr_n2_4_z - ch_l60*t179 - ch_l61*t180 - ch_l62*t181 - ch_l63*t182
     ch_l74 = ch_inv_l44*cr_n2_5_z - ch_l70*t179 - ch_l71*t180 - ch_l72*t181 - ch_l73*t182
-    ch_l55_arg = (-(ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52) - (ch_l53*ch_l53)
-        - (ch_l54*ch_l54) + cr_Jc3_22)
+    ch_l55_arg = (cr_Jc3_22 - (ch_l50*ch_l50) - (ch_l51*ch_l51) - (ch_l52*ch_l52) - (ch_l53*ch_l53)
+        - (ch_l54*ch_l54))
     if not (ch_l55_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
     ch_l55 = math.sqrt(ch_l55_arg) if ch_l55_arg > 0.0 else 0.0
     if not (abs(ch_l55) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
@@ -10879,8 +10896,8 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
         - ch_l64*t187)
     ch_l75 = (ch_inv_l55*cr_n3_5_z - ch_l70*t183 - ch_l71*t184 - ch_l72*t185 - ch_l73*t186
         - ch_l74*t187)
-    ch_l66_arg = (-(ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62) - (ch_l63*ch_l63)
-        - (ch_l64*ch_l64) - (ch_l65*ch_l65) + cr_Jc4_22)
+    ch_l66_arg = (cr_Jc4_22 - (ch_l60*ch_l60) - (ch_l61*ch_l61) - (ch_l62*ch_l62) - (ch_l63*ch_l63)
+        - (ch_l64*ch_l64) - (ch_l65*ch_l65))
     if not (ch_l66_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
     ch_l66 = math.sqrt(ch_l66_arg) if ch_l66_arg > 0.0 else 0.0
     if not (abs(ch_l66) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
@@ -10892,41 +10909,41 @@ def _forward_dynamics_one(q, dq, tau, f_tool):
     t192 = ch_inv_l66*ch_l64
     t193 = ch_inv_l66*ch_l65
     ch_l76 = -ch_l70*t188 - ch_l71*t189 - ch_l72*t190 - ch_l73*t191 - ch_l74*t192 - ch_l75*t193
-    ch_l77_arg = (-(ch_l70*ch_l70) - (ch_l71*ch_l71) - (ch_l72*ch_l72) - (ch_l73*ch_l73)
-        - (ch_l74*ch_l74) - (ch_l75*ch_l75) - (ch_l76*ch_l76) + 0.00404)
+    ch_l77_arg = (0.00404 - (ch_l70*ch_l70) - (ch_l71*ch_l71) - (ch_l72*ch_l72) - (ch_l73*ch_l73)
+        - (ch_l74*ch_l74) - (ch_l75*ch_l75) - (ch_l76*ch_l76))
     if not (ch_l77_arg >= -SQRT_TOL*(17.68066)): raise _Failed(SINGULAR)
     ch_l77 = math.sqrt(ch_l77_arg) if ch_l77_arg > 0.0 else 0.0
     if not (abs(ch_l77) > TINY*(4.204837690089833)): raise _Failed(SINGULAR)
     ch_inv_l77 = (1.0/(ch_l77))
-    ch_y0 = ch_inv_l00*pid_lam0*pm_jphi0 - ch_inv_l00*pid_lhs0 + ch_inv_l00*tau_0
-    ch_y1 = ch_inv_l11*pid_lam1*pm_jphi1 - ch_inv_l11*pid_lhs1 + ch_inv_l11*tau_1 - ch_y0*t173
-    ch_y2 = (ch_inv_l22*pid_lam2*pm_jphi2 - ch_inv_l22*pid_lhs2 + ch_inv_l22*tau_2 - ch_y0*t174
-        - ch_y1*t175)
-    ch_y3 = -ch_inv_l33*rn_n1_z + ch_inv_l33*tau_3 - ch_y0*t176 - ch_y1*t177 - ch_y2*t178
-    ch_y4 = (-ch_inv_l44*rn_n2_z + ch_inv_l44*tau_4 - ch_y0*t179 - ch_y1*t180 - ch_y2*t181
+    ch_y0 = ch_inv_l00*tau_0 - ch_inv_l00*pid_lhs0 + ch_inv_l00*pid_lam0*pm_jphi0
+    ch_y1 = ch_inv_l11*tau_1 - ch_inv_l11*pid_lhs1 - ch_y0*t173 + ch_inv_l11*pid_lam1*pm_jphi1
+    ch_y2 = (ch_inv_l22*tau_2 - ch_inv_l22*pid_lhs2 - ch_y0*t174 - ch_y1*t175
+        + ch_inv_l22*pid_lam2*pm_jphi2)
+    ch_y3 = ch_inv_l33*tau_3 - ch_inv_l33*rn_n1_z - ch_y0*t176 - ch_y1*t177 - ch_y2*t178
+    ch_y4 = (ch_inv_l44*tau_4 - ch_inv_l44*rn_n2_z - ch_y0*t179 - ch_y1*t180 - ch_y2*t181
         - ch_y3*t182)
-    ch_y5 = (-ch_inv_l55*rn_n3_z + ch_inv_l55*tau_5 - ch_y0*t183 - ch_y1*t184 - ch_y2*t185
+    ch_y5 = (ch_inv_l55*tau_5 - ch_inv_l55*rn_n3_z - ch_y0*t183 - ch_y1*t184 - ch_y2*t185
         - ch_y3*t186 - ch_y4*t187)
-    ch_y6 = (-ch_inv_l66*rn_n4_z + ch_inv_l66*tau_6 - ch_y0*t188 - ch_y1*t189 - ch_y2*t190
+    ch_y6 = (ch_inv_l66*tau_6 - ch_inv_l66*rn_n4_z - ch_y0*t188 - ch_y1*t189 - ch_y2*t190
         - ch_y3*t191 - ch_y4*t192 - ch_y5*t193)
-    ch_y7 = (-ch_inv_l77*ch_l70*ch_y0 - ch_inv_l77*ch_l71*ch_y1 - ch_inv_l77*ch_l72*ch_y2
-        - ch_inv_l77*ch_l73*ch_y3 - ch_inv_l77*ch_l74*ch_y4 - ch_inv_l77*ch_l75*ch_y5
-        - ch_inv_l77*ch_l76*ch_y6 - ch_inv_l77*rn_n5_z + ch_inv_l77*tau_7)
+    ch_y7 = (ch_inv_l77*tau_7 - ch_inv_l77*rn_n5_z - ch_inv_l77*ch_l70*ch_y0
+        - ch_inv_l77*ch_l71*ch_y1 - ch_inv_l77*ch_l72*ch_y2 - ch_inv_l77*ch_l73*ch_y3
+        - ch_inv_l77*ch_l74*ch_y4 - ch_inv_l77*ch_l75*ch_y5 - ch_inv_l77*ch_l76*ch_y6)
     ch_x7 = ch_inv_l77*ch_y7
-    ch_x6 = -ch_inv_l66*ch_l76*ch_x7 + ch_inv_l66*ch_y6
-    ch_x5 = -ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7 + ch_inv_l55*ch_y5
-    ch_x4 = (-ch_inv_l44*ch_l54*ch_x5 - ch_inv_l44*ch_l64*ch_x6 - ch_inv_l44*ch_l74*ch_x7
-        + ch_inv_l44*ch_y4)
-    ch_x3 = (-ch_inv_l33*ch_l43*ch_x4 - ch_inv_l33*ch_l53*ch_x5 - ch_inv_l33*ch_l63*ch_x6
-        - ch_inv_l33*ch_l73*ch_x7 + ch_inv_l33*ch_y3)
-    ch_x2 = (-ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4 - ch_inv_l22*ch_l52*ch_x5
-        - ch_inv_l22*ch_l62*ch_x6 - ch_inv_l22*ch_l72*ch_x7 + ch_inv_l22*ch_y2)
-    ch_x1 = (-ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3 - ch_inv_l11*ch_l41*ch_x4
-        - ch_inv_l11*ch_l51*ch_x5 - ch_inv_l11*ch_l61*ch_x6 - ch_inv_l11*ch_l71*ch_x7
-        + ch_inv_l11*ch_y1)
-    ch_x0 = (-ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2 - ch_inv_l00*ch_l30*ch_x3
-        - ch_inv_l00*ch_l40*ch_x4 - ch_inv_l00*ch_l50*ch_x5 - ch_inv_l00*ch_l60*ch_x6
-        - ch_inv_l00*ch_l70*ch_x7 + ch_inv_l00*ch_y0)
+    ch_x6 = ch_inv_l66*ch_y6 - ch_inv_l66*ch_l76*ch_x7
+    ch_x5 = ch_inv_l55*ch_y5 - ch_inv_l55*ch_l65*ch_x6 - ch_inv_l55*ch_l75*ch_x7
+    ch_x4 = (ch_inv_l44*ch_y4 - ch_inv_l44*ch_l54*ch_x5 - ch_inv_l44*ch_l64*ch_x6
+        - ch_inv_l44*ch_l74*ch_x7)
+    ch_x3 = (ch_inv_l33*ch_y3 - ch_inv_l33*ch_l43*ch_x4 - ch_inv_l33*ch_l53*ch_x5
+        - ch_inv_l33*ch_l63*ch_x6 - ch_inv_l33*ch_l73*ch_x7)
+    ch_x2 = (ch_inv_l22*ch_y2 - ch_inv_l22*ch_l32*ch_x3 - ch_inv_l22*ch_l42*ch_x4
+        - ch_inv_l22*ch_l52*ch_x5 - ch_inv_l22*ch_l62*ch_x6 - ch_inv_l22*ch_l72*ch_x7)
+    ch_x1 = (ch_inv_l11*ch_y1 - ch_inv_l11*ch_l21*ch_x2 - ch_inv_l11*ch_l31*ch_x3
+        - ch_inv_l11*ch_l41*ch_x4 - ch_inv_l11*ch_l51*ch_x5 - ch_inv_l11*ch_l61*ch_x6
+        - ch_inv_l11*ch_l71*ch_x7)
+    ch_x0 = (ch_inv_l00*ch_y0 - ch_inv_l00*ch_l10*ch_x1 - ch_inv_l00*ch_l20*ch_x2
+        - ch_inv_l00*ch_l30*ch_x3 - ch_inv_l00*ch_l40*ch_x4 - ch_inv_l00*ch_l50*ch_x5
+        - ch_inv_l00*ch_l60*ch_x6 - ch_inv_l00*ch_l70*ch_x7)
     ddq[0] = ch_x0
     ddq[1] = ch_x1
     ddq[2] = ch_x2
@@ -11005,9 +11022,9 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
                 cos_rg_theta5,) = cos_sin_rg_theta[0]
             (sin_rg_theta1, sin_rg_theta2, sin_rg_theta3, sin_rg_theta4,
                 sin_rg_theta5,) = cos_sin_rg_theta[1]
-            rg_dv0_z = base_acc_2 + 9.81
+            rg_dv0_z = 9.81 + base_acc_2
             rg_dv1_x = base_acc_0*cos_rg_theta1 + base_acc_1*sin_rg_theta1
-            rg_dv1_y = -base_acc_0*sin_rg_theta1 + base_acc_1*cos_rg_theta1
+            rg_dv1_y = base_acc_1*cos_rg_theta1 - base_acc_0*sin_rg_theta1
             del cos_rg_theta1, sin_rg_theta1
             rg_dv2_x = cos_rg_theta2*rg_dv1_x + rg_dv0_z*sin_rg_theta2
             rg_dv2_y = cos_rg_theta2*rg_dv0_z - rg_dv1_x*sin_rg_theta2
@@ -11025,7 +11042,7 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             t12 = rg_w2_x*rg_w2_y
             t13 = ddtheta_1 + t12
             t14 = dtheta_1*rg_w2_x
-            t15 = -rg_dw2_y + t14
+            t15 = t14 - rg_dw2_y
             t16 = -rg_dv1_y*sin_rg_theta2
             t17 = cos_rg_theta2*rg_dv1_y
             rg_n1_mx2_z = t17
@@ -11038,7 +11055,7 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_n1_my2_z = t16
             del t16
             t23 = rg_dw2_y + t14
-            t24 = -rg_dw2_x + t21
+            t24 = t21 - rg_dw2_x
             rg_n2_XX2_y = t14
             rg_n2_XX2_z = t18
             del t18
@@ -11076,12 +11093,12 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             del rg_n2_ZZ2_x, rg_n2_ZZ2_y
             t26 = (0.31)*sin_rg_theta3
             t27 = (0.31)*cos_rg_theta3
-            rg_dv3_x = (cos_rg_theta3*rg_dv2_x + ddtheta_1*t26 + rg_dv2_y*sin_rg_theta3 - t10*t27
-                - t11*t27 + t12*t26)
-            rg_dv3_y = (cos_rg_theta3*rg_dv2_y + ddtheta_1*t27 - rg_dv2_x*sin_rg_theta3 + t10*t26
-                + t11*t26 + t12*t27)
+            rg_dv3_x = (cos_rg_theta3*rg_dv2_x + ddtheta_1*t26 + rg_dv2_y*sin_rg_theta3 + t12*t26
+                - t10*t27 - t11*t27)
+            rg_dv3_y = (cos_rg_theta3*rg_dv2_y + ddtheta_1*t27 + t10*t26 + t11*t26 + t12*t27
+                - rg_dv2_x*sin_rg_theta3)
             del t10, t11, t12, t26, t27
-            rg_dv3_z = (0.31)*dtheta_1*rg_w2_x - rg_dv1_y - 0.31*rg_dw2_y
+            rg_dv3_z = -rg_dv1_y - 0.31*rg_dw2_y + (0.31)*dtheta_1*rg_w2_x
             t28 = cos_rg_theta3*rg_w2_x
             t29 = rg_w2_y*sin_rg_theta3
             rg_w3_x = t28 + t29
@@ -11091,7 +11108,7 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             del rg_w2_x
             rg_w3_y = t30 - t31
             rg_w3_z = dtheta_1 + dtheta_2
-            rg_dw3_x = cos_rg_theta3*rg_dw2_x + dtheta_2*t30 - dtheta_2*t31 + rg_dw2_y*sin_rg_theta3
+            rg_dw3_x = cos_rg_theta3*rg_dw2_x + dtheta_2*t30 + rg_dw2_y*sin_rg_theta3 - dtheta_2*t31
             del t30, t31
             rg_dw3_y = cos_rg_theta3*rg_dw2_y - dtheta_2*t28 - dtheta_2*t29 - rg_dw2_x*sin_rg_theta3
             del rg_dw2_x, rg_dw2_y, t28, t29
@@ -11111,7 +11128,7 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             t41 = rg_dv3_z*sin_rg_theta3
             rg_n2_mx3_x = t41
             t42 = cos_rg_theta3*rg_dv3_z
-            rg_n2_mx3_y = -0.31*rg_f3_mx3_z - t42
+            rg_n2_mx3_y = -t42 - 0.31*rg_f3_mx3_z
             del rg_f3_mx3_z
             rg_n2_mx3_z = rg_dv3_y + (0.31)*rg_f2_mx3_y
             del rg_f2_mx3_y
@@ -11129,7 +11146,7 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             del rg_f3_my3_x, rg_f3_my3_y
             rg_n2_my3_x = t42
             del t42
-            rg_n2_my3_y = -0.31*rg_f3_my3_z + t41
+            rg_n2_my3_y = t41 - 0.31*rg_f3_my3_z
             del rg_f3_my3_z, t41
             rg_n2_my3_z = -rg_dv3_x + (0.31)*rg_f2_my3_y
             del rg_f2_my3_y
@@ -11152,7 +11169,7 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             del t40
             rg_n3_XY3_y = t47
             del t47
-            rg_n3_XY3_z = -t34 + t45
+            rg_n3_XY3_z = t45 - t34
             rg_n2_XY3_x = cos_rg_theta3*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta3
             rg_n2_XY3_y = cos_rg_theta3*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta3
             del rg_n3_XY3_x, rg_n3_XY3_y
@@ -11190,14 +11207,14 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             del rg_n2_ZZ3_x, rg_n2_ZZ3_y
             t52 = rg_dw3_x*sin_rg_theta4
             t53 = (0.37)*cos_rg_theta4
-            rg_dv4_x = (cos_rg_theta4*rg_dv3_x + (0.37)*cos_rg_theta4*rg_dw3_z
-                + rg_dv3_z*sin_rg_theta4 - 0.37*sin_rg_theta4*t46 - t36*t53 - 0.37*t52)
+            rg_dv4_x = (-0.37*t52 + cos_rg_theta4*rg_dv3_x + rg_dv3_z*sin_rg_theta4 - t36*t53
+                - 0.37*sin_rg_theta4*t46 + (0.37)*cos_rg_theta4*rg_dw3_z)
             del t36
             t54 = cos_rg_theta4*rg_dw3_x
             del rg_dw3_x
             t55 = rg_dw3_z*sin_rg_theta4
-            rg_dv4_y = (cos_rg_theta4*rg_dv3_z - rg_dv3_x*sin_rg_theta4
-                + (0.37)*rg_w3_x*rg_w3_y*sin_rg_theta4 - t46*t53 - 0.37*t54 - 0.37*t55)
+            rg_dv4_y = (-0.37*t54 - 0.37*t55 + cos_rg_theta4*rg_dv3_z - rg_dv3_x*sin_rg_theta4
+                - t46*t53 + (0.37)*rg_w3_x*rg_w3_y*sin_rg_theta4)
             del rg_dv3_z, t46, t53
             rg_dv4_z = -rg_dv3_y - 0.37*t35 - 0.37*t45
             del t35, t45
@@ -11211,9 +11228,9 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_w4_y = t58 - t59
             rg_w4_z = dtheta_3 - rg_w3_y
             del rg_w3_y
-            rg_dw4_x = dtheta_3*t58 - dtheta_3*t59 + t54 + t55
+            rg_dw4_x = t54 + t55 + dtheta_3*t58 - dtheta_3*t59
             del t54, t55, t58, t59
-            rg_dw4_y = cos_rg_theta4*rg_dw3_z - dtheta_3*t56 - dtheta_3*t57 - t52
+            rg_dw4_y = -t52 + cos_rg_theta4*rg_dw3_z - dtheta_3*t56 - dtheta_3*t57
             del t52, t56, t57
             rg_dw4_z = ddtheta_3 - rg_dw3_y
             del rg_dw3_y
@@ -11231,15 +11248,15 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_f3_mx4_z = cos_rg_theta4*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta4
             del rg_f4_mx4_x, rg_f4_mx4_y
             t71 = rg_dv4_z*sin_rg_theta4
-            rg_n3_mx4_x = -0.37*rg_f3_mx4_z + t71
+            rg_n3_mx4_x = t71 - 0.37*rg_f3_mx4_z
             t72 = cos_rg_theta4*rg_dv4_z
-            rg_n3_mx4_z = (0.37)*rg_f3_mx4_x - t72
-            rg_f2_mx4_y = -cos_rg_theta3*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta3
+            rg_n3_mx4_z = -t72 + (0.37)*rg_f3_mx4_x
+            rg_f2_mx4_y = rg_f3_mx4_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_mx4_z
             del rg_f3_mx4_x, rg_f4_mx4_z
             rg_n2_mx4_x = cos_rg_theta3*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta3
-            rg_n2_mx4_y = -cos_rg_theta3*rg_dv4_y - 0.31*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta3
+            rg_n2_mx4_y = -0.31*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta3 - cos_rg_theta3*rg_dv4_y
             del rg_f3_mx4_z, rg_n3_mx4_x
-            rg_n2_mx4_z = (0.31)*rg_f2_mx4_y + rg_n3_mx4_z
+            rg_n2_mx4_z = rg_n3_mx4_z + (0.31)*rg_f2_mx4_y
             del rg_f2_mx4_y
             rg_n1_mx4_z = cos_rg_theta2*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta2
             del rg_n2_mx4_x, rg_n2_mx4_y
@@ -11255,16 +11272,16 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_f3_my4_x = cos_rg_theta4*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta4
             rg_f3_my4_z = cos_rg_theta4*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta4
             del rg_f4_my4_x, rg_f4_my4_y
-            rg_n3_my4_x = -0.37*rg_f3_my4_z + t72
+            rg_n3_my4_x = t72 - 0.37*rg_f3_my4_z
             del t72
-            rg_n3_my4_z = (0.37)*rg_f3_my4_x + t71
+            rg_n3_my4_z = t71 + (0.37)*rg_f3_my4_x
             del t71
-            rg_f2_my4_y = -cos_rg_theta3*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta3
+            rg_f2_my4_y = rg_f3_my4_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_my4_z
             del rg_f3_my4_x, rg_f4_my4_z
             rg_n2_my4_x = cos_rg_theta3*rg_n3_my4_x - rg_dv4_x*sin_rg_theta3
-            rg_n2_my4_y = cos_rg_theta3*rg_dv4_x - 0.31*rg_f3_my4_z + rg_n3_my4_x*sin_rg_theta3
+            rg_n2_my4_y = -0.31*rg_f3_my4_z + cos_rg_theta3*rg_dv4_x + rg_n3_my4_x*sin_rg_theta3
             del rg_f3_my4_z, rg_n3_my4_x
-            rg_n2_my4_z = (0.31)*rg_f2_my4_y + rg_n3_my4_z
+            rg_n2_my4_z = rg_n3_my4_z + (0.31)*rg_f2_my4_y
             del rg_f2_my4_y
             rg_n1_my4_z = cos_rg_theta2*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta2
             del rg_n2_my4_x, rg_n2_my4_y
@@ -11280,7 +11297,7 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_n3_XX4_z = cos_rg_theta4*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta4
             del rg_n4_XX4_y
             rg_n2_XX4_x = cos_rg_theta3*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta3
-            rg_n2_XX4_y = -cos_rg_theta3*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta3
+            rg_n2_XX4_y = rg_n3_XX4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XX4_z
             del rg_n3_XX4_x
             rg_n1_XX4_z = cos_rg_theta2*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta2
             del rg_n2_XX4_x, rg_n2_XX4_y
@@ -11288,12 +11305,12 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             del t70
             rg_n4_XY4_y = t77
             del t77
-            rg_n4_XY4_z = -t64 + t75
+            rg_n4_XY4_z = t75 - t64
             rg_n3_XY4_x = cos_rg_theta4*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta4
             rg_n3_XY4_z = cos_rg_theta4*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta4
             del rg_n4_XY4_x, rg_n4_XY4_y
             rg_n2_XY4_x = cos_rg_theta3*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta3
-            rg_n2_XY4_y = -cos_rg_theta3*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta3
+            rg_n2_XY4_y = rg_n3_XY4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XY4_z
             del rg_n3_XY4_x
             rg_n1_XY4_z = cos_rg_theta2*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta2
             del rg_n2_XY4_x, rg_n2_XY4_y
@@ -11309,7 +11326,7 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_n3_XZ4_z = cos_rg_theta4*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta4
             del rg_n4_XZ4_x, rg_n4_XZ4_y
             rg_n2_XZ4_x = cos_rg_theta3*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta3
-            rg_n2_XZ4_y = -cos_rg_theta3*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta3
+            rg_n2_XZ4_y = rg_n3_XZ4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XZ4_z
             del rg_n3_XZ4_x
             rg_n1_XZ4_z = cos_rg_theta2*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta2
             del rg_n2_XZ4_x, rg_n2_XZ4_y
@@ -11323,7 +11340,7 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_n3_YZ4_z = cos_rg_theta4*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta4
             del rg_n4_YZ4_x, rg_n4_YZ4_y
             rg_n2_YZ4_x = cos_rg_theta3*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta3
-            rg_n2_YZ4_y = -cos_rg_theta3*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta3
+            rg_n2_YZ4_y = rg_n3_YZ4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_YZ4_z
             del rg_n3_YZ4_x
             rg_n1_YZ4_z = cos_rg_theta2*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta2
             del rg_n2_YZ4_x, rg_n2_YZ4_y
@@ -11335,7 +11352,7 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_n3_ZZ4_z = cos_rg_theta4*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta4
             del rg_n4_ZZ4_x, rg_n4_ZZ4_y
             rg_n2_ZZ4_x = cos_rg_theta3*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta3
-            rg_n2_ZZ4_y = -cos_rg_theta3*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta3
+            rg_n2_ZZ4_y = rg_n3_ZZ4_x*sin_rg_theta3 - cos_rg_theta3*rg_dw4_z
             del rg_n3_ZZ4_x
             rg_n1_ZZ4_z = cos_rg_theta2*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta2
             del rg_n2_ZZ4_x, rg_n2_ZZ4_y
@@ -11352,7 +11369,7 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_w5_y = t84 - t85
             rg_w5_z = dtheta_4 - rg_w4_y
             del rg_w4_y
-            rg_dw5_x = cos_rg_theta5*rg_dw4_x + dtheta_4*t84 - dtheta_4*t85 + rg_dw4_z*sin_rg_theta5
+            rg_dw5_x = cos_rg_theta5*rg_dw4_x + dtheta_4*t84 + rg_dw4_z*sin_rg_theta5 - dtheta_4*t85
             del t84, t85
             rg_dw5_y = cos_rg_theta5*rg_dw4_z - dtheta_4*t82 - dtheta_4*t83 - rg_dw4_x*sin_rg_theta5
             del rg_dw4_x, t82, t83
@@ -11376,17 +11393,17 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             t96 = cos_rg_theta5*rg_dv4_y
             rg_n4_mx5_z = t96
             rg_f3_mx5_x = cos_rg_theta4*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta4
-            rg_f3_mx5_z = -cos_rg_theta4*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta4
+            rg_f3_mx5_z = rg_f4_mx5_x*sin_rg_theta4 - cos_rg_theta4*rg_f5_mx5_z
             del rg_f4_mx5_x, rg_f5_mx5_z
-            rg_n3_mx5_x = cos_rg_theta4*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta4 - 0.37*rg_f3_mx5_z
-            rg_n3_mx5_z = -cos_rg_theta4*rg_dv5_y + (0.37)*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta4
+            rg_n3_mx5_x = -0.37*rg_f3_mx5_z + cos_rg_theta4*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta4
+            rg_n3_mx5_z = (0.37)*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta4 - cos_rg_theta4*rg_dv5_y
             del rg_n4_mx5_x
-            rg_f2_mx5_y = -cos_rg_theta3*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta3
+            rg_f2_mx5_y = rg_f3_mx5_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_mx5_z
             del rg_f3_mx5_x, rg_f4_mx5_z
             rg_n2_mx5_x = cos_rg_theta3*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta3
-            rg_n2_mx5_y = -cos_rg_theta3*rg_n4_mx5_z - 0.31*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta3
+            rg_n2_mx5_y = -0.31*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_mx5_z
             del rg_f3_mx5_z, rg_n3_mx5_x
-            rg_n2_mx5_z = (0.31)*rg_f2_mx5_y + rg_n3_mx5_z
+            rg_n2_mx5_z = rg_n3_mx5_z + (0.31)*rg_f2_mx5_y
             del rg_f2_mx5_y
             rg_n1_mx5_z = cos_rg_theta2*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta2
             del rg_n2_mx5_x, rg_n2_mx5_y
@@ -11409,17 +11426,17 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_n4_my5_z = t95
             del t95
             rg_f3_my5_x = cos_rg_theta4*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta4
-            rg_f3_my5_z = -cos_rg_theta4*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta4
+            rg_f3_my5_z = rg_f4_my5_x*sin_rg_theta4 - cos_rg_theta4*rg_f5_my5_z
             del rg_f4_my5_x, rg_f5_my5_z
-            rg_n3_my5_x = cos_rg_theta4*rg_n4_my5_x - rg_dv5_x*sin_rg_theta4 - 0.37*rg_f3_my5_z
-            rg_n3_my5_z = cos_rg_theta4*rg_dv5_x + (0.37)*rg_f3_my5_x + rg_n4_my5_x*sin_rg_theta4
+            rg_n3_my5_x = -0.37*rg_f3_my5_z + cos_rg_theta4*rg_n4_my5_x - rg_dv5_x*sin_rg_theta4
+            rg_n3_my5_z = (0.37)*rg_f3_my5_x + cos_rg_theta4*rg_dv5_x + rg_n4_my5_x*sin_rg_theta4
             del rg_n4_my5_x
-            rg_f2_my5_y = -cos_rg_theta3*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta3
+            rg_f2_my5_y = rg_f3_my5_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_my5_z
             del rg_f3_my5_x, rg_f4_my5_z
             rg_n2_my5_x = cos_rg_theta3*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta3
-            rg_n2_my5_y = -cos_rg_theta3*rg_n4_my5_z - 0.31*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta3
+            rg_n2_my5_y = -0.31*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_my5_z
             del rg_f3_my5_z, rg_n3_my5_x
-            rg_n2_my5_z = (0.31)*rg_f2_my5_y + rg_n3_my5_z
+            rg_n2_my5_z = rg_n3_my5_z + (0.31)*rg_f2_my5_y
             del rg_f2_my5_y
             rg_n1_my5_z = cos_rg_theta2*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta2
             del rg_n2_my5_x, rg_n2_my5_y
@@ -11436,10 +11453,10 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_n4_XX5_z = cos_rg_theta5*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta5
             del rg_dw5_x, rg_n5_XX5_y
             rg_n3_XX5_x = cos_rg_theta4*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta4
-            rg_n3_XX5_z = -cos_rg_theta4*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta4
+            rg_n3_XX5_z = rg_n4_XX5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_XX5_z
             del rg_n4_XX5_x
             rg_n2_XX5_x = cos_rg_theta3*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta3
-            rg_n2_XX5_y = -cos_rg_theta3*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta3
+            rg_n2_XX5_y = rg_n3_XX5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XX5_z
             del rg_n3_XX5_x
             rg_n1_XX5_z = cos_rg_theta2*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta2
             del rg_n2_XX5_x, rg_n2_XX5_y
@@ -11447,15 +11464,15 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             del t94
             rg_n5_XY5_y = t101
             del t101
-            rg_n5_XY5_z = -t88 + t99
+            rg_n5_XY5_z = t99 - t88
             rg_n4_XY5_x = cos_rg_theta5*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta5
             rg_n4_XY5_z = cos_rg_theta5*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta5
             del rg_n5_XY5_x, rg_n5_XY5_y
             rg_n3_XY5_x = cos_rg_theta4*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta4
-            rg_n3_XY5_z = -cos_rg_theta4*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta4
+            rg_n3_XY5_z = rg_n4_XY5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_XY5_z
             del rg_n4_XY5_x
             rg_n2_XY5_x = cos_rg_theta3*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta3
-            rg_n2_XY5_y = -cos_rg_theta3*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta3
+            rg_n2_XY5_y = rg_n3_XY5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XY5_z
             del rg_n3_XY5_x
             rg_n1_XY5_z = cos_rg_theta2*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta2
             del rg_n2_XY5_x, rg_n2_XY5_y
@@ -11471,10 +11488,10 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_n4_XZ5_z = cos_rg_theta5*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta5
             del rg_n5_XZ5_x, rg_n5_XZ5_y
             rg_n3_XZ5_x = cos_rg_theta4*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta4
-            rg_n3_XZ5_z = -cos_rg_theta4*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta4
+            rg_n3_XZ5_z = rg_n4_XZ5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_XZ5_z
             del rg_n4_XZ5_x
             rg_n2_XZ5_x = cos_rg_theta3*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta3
-            rg_n2_XZ5_y = -cos_rg_theta3*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta3
+            rg_n2_XZ5_y = rg_n3_XZ5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XZ5_z
             del rg_n3_XZ5_x
             rg_n1_XZ5_z = cos_rg_theta2*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta2
             del rg_n2_XZ5_x, rg_n2_XZ5_y
@@ -11488,10 +11505,10 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_n4_YZ5_z = cos_rg_theta5*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta5
             del rg_n5_YZ5_x, rg_n5_YZ5_y
             rg_n3_YZ5_x = cos_rg_theta4*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta4
-            rg_n3_YZ5_z = -cos_rg_theta4*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta4
+            rg_n3_YZ5_z = rg_n4_YZ5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_YZ5_z
             del rg_n4_YZ5_x
             rg_n2_YZ5_x = cos_rg_theta3*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta3
-            rg_n2_YZ5_y = -cos_rg_theta3*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta3
+            rg_n2_YZ5_y = rg_n3_YZ5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_YZ5_z
             del rg_n3_YZ5_x
             rg_n1_YZ5_z = cos_rg_theta2*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta2
             del rg_n2_YZ5_x, rg_n2_YZ5_y
@@ -11503,10 +11520,10 @@ def serial_regressor(theta, dtheta, ddtheta, base_acc):
             rg_n4_ZZ5_z = cos_rg_theta5*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta5
             del cos_rg_theta5, rg_n5_ZZ5_x, rg_n5_ZZ5_y, sin_rg_theta5
             rg_n3_ZZ5_x = cos_rg_theta4*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta4
-            rg_n3_ZZ5_z = -cos_rg_theta4*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta4
+            rg_n3_ZZ5_z = rg_n4_ZZ5_x*sin_rg_theta4 - cos_rg_theta4*rg_dw5_z
             del cos_rg_theta4, rg_n4_ZZ5_x, sin_rg_theta4
             rg_n2_ZZ5_x = cos_rg_theta3*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta3
-            rg_n2_ZZ5_y = -cos_rg_theta3*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta3
+            rg_n2_ZZ5_y = rg_n3_ZZ5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_ZZ5_z
             del cos_rg_theta3, rg_n3_ZZ5_x, sin_rg_theta3
             rg_n1_ZZ5_z = cos_rg_theta2*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta2
             del cos_rg_theta2, rg_n2_ZZ5_x, rg_n2_ZZ5_y, sin_rg_theta2
@@ -11775,9 +11792,9 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     (cos_rg_theta1, cos_rg_theta2, cos_rg_theta3, cos_rg_theta4, cos_rg_theta5, sin_rg_theta1,
         sin_rg_theta2, sin_rg_theta3, sin_rg_theta4, sin_rg_theta5,) = _cos_sin_one(theta_0,
         theta_1, theta_2, theta_3, theta_4)
-    rg_dv0_z = base_acc_2 + 9.81
+    rg_dv0_z = 9.81 + base_acc_2
     rg_dv1_x = base_acc_0*cos_rg_theta1 + base_acc_1*sin_rg_theta1
-    rg_dv1_y = -base_acc_0*sin_rg_theta1 + base_acc_1*cos_rg_theta1
+    rg_dv1_y = base_acc_1*cos_rg_theta1 - base_acc_0*sin_rg_theta1
     rg_dv2_x = cos_rg_theta2*rg_dv1_x + rg_dv0_z*sin_rg_theta2
     rg_dv2_y = cos_rg_theta2*rg_dv0_z - rg_dv1_x*sin_rg_theta2
     t6 = dtheta_0*sin_rg_theta2
@@ -11791,7 +11808,7 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     t12 = rg_w2_x*rg_w2_y
     t13 = ddtheta_1 + t12
     t14 = dtheta_1*rg_w2_x
-    t15 = -rg_dw2_y + t14
+    t15 = t14 - rg_dw2_y
     t16 = -rg_dv1_y*sin_rg_theta2
     t17 = cos_rg_theta2*rg_dv1_y
     rg_n1_mx2_z = t17
@@ -11802,7 +11819,7 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     t22 = rg_dw2_x + t21
     rg_n1_my2_z = t16
     t23 = rg_dw2_y + t14
-    t24 = -rg_dw2_x + t21
+    t24 = t21 - rg_dw2_x
     rg_n2_XX2_y = t14
     rg_n2_XX2_z = t18
     rg_n1_XX2_z = cos_rg_theta2*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta2
@@ -11824,11 +11841,11 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_n1_ZZ2_z = cos_rg_theta2*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta2
     t26 = (0.31)*sin_rg_theta3
     t27 = (0.31)*cos_rg_theta3
-    rg_dv3_x = (cos_rg_theta3*rg_dv2_x + ddtheta_1*t26 + rg_dv2_y*sin_rg_theta3 - t10*t27 - t11*t27
-        + t12*t26)
-    rg_dv3_y = (cos_rg_theta3*rg_dv2_y + ddtheta_1*t27 - rg_dv2_x*sin_rg_theta3 + t10*t26 + t11*t26
-        + t12*t27)
-    rg_dv3_z = (0.31)*dtheta_1*rg_w2_x - rg_dv1_y - 0.31*rg_dw2_y
+    rg_dv3_x = (cos_rg_theta3*rg_dv2_x + ddtheta_1*t26 + rg_dv2_y*sin_rg_theta3 + t12*t26 - t10*t27
+        - t11*t27)
+    rg_dv3_y = (cos_rg_theta3*rg_dv2_y + ddtheta_1*t27 + t10*t26 + t11*t26 + t12*t27
+        - rg_dv2_x*sin_rg_theta3)
+    rg_dv3_z = -rg_dv1_y - 0.31*rg_dw2_y + (0.31)*dtheta_1*rg_w2_x
     t28 = cos_rg_theta3*rg_w2_x
     t29 = rg_w2_y*sin_rg_theta3
     rg_w3_x = t28 + t29
@@ -11836,7 +11853,7 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     t31 = rg_w2_x*sin_rg_theta3
     rg_w3_y = t30 - t31
     rg_w3_z = dtheta_1 + dtheta_2
-    rg_dw3_x = cos_rg_theta3*rg_dw2_x + dtheta_2*t30 - dtheta_2*t31 + rg_dw2_y*sin_rg_theta3
+    rg_dw3_x = cos_rg_theta3*rg_dw2_x + dtheta_2*t30 + rg_dw2_y*sin_rg_theta3 - dtheta_2*t31
     rg_dw3_y = cos_rg_theta3*rg_dw2_y - dtheta_2*t28 - dtheta_2*t29 - rg_dw2_x*sin_rg_theta3
     rg_dw3_z = ddtheta_1 + ddtheta_2
     t34 = (rg_w3_y*rg_w3_y)
@@ -11853,7 +11870,7 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     t41 = rg_dv3_z*sin_rg_theta3
     rg_n2_mx3_x = t41
     t42 = cos_rg_theta3*rg_dv3_z
-    rg_n2_mx3_y = -0.31*rg_f3_mx3_z - t42
+    rg_n2_mx3_y = -t42 - 0.31*rg_f3_mx3_z
     rg_n2_mx3_z = rg_dv3_y + (0.31)*rg_f2_mx3_y
     rg_n1_mx3_z = cos_rg_theta2*rg_n2_mx3_y + rg_n2_mx3_x*sin_rg_theta2
     t43 = -t36
@@ -11866,7 +11883,7 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_f3_my3_z = t47
     rg_f2_my3_y = cos_rg_theta3*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta3
     rg_n2_my3_x = t42
-    rg_n2_my3_y = -0.31*rg_f3_my3_z + t41
+    rg_n2_my3_y = t41 - 0.31*rg_f3_my3_z
     rg_n2_my3_z = -rg_dv3_x + (0.31)*rg_f2_my3_y
     rg_n1_my3_z = cos_rg_theta2*rg_n2_my3_y + rg_n2_my3_x*sin_rg_theta2
     t48 = rg_dw3_y + t38
@@ -11879,7 +11896,7 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_n1_XX3_z = cos_rg_theta2*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta2
     rg_n3_XY3_x = t40
     rg_n3_XY3_y = t47
-    rg_n3_XY3_z = -t34 + t45
+    rg_n3_XY3_z = t45 - t34
     rg_n2_XY3_x = cos_rg_theta3*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta3
     rg_n2_XY3_y = cos_rg_theta3*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta3
     rg_n1_XY3_z = cos_rg_theta2*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta2
@@ -11903,12 +11920,12 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_n1_ZZ3_z = cos_rg_theta2*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta2
     t52 = rg_dw3_x*sin_rg_theta4
     t53 = (0.37)*cos_rg_theta4
-    rg_dv4_x = (cos_rg_theta4*rg_dv3_x + (0.37)*cos_rg_theta4*rg_dw3_z + rg_dv3_z*sin_rg_theta4
-        - 0.37*sin_rg_theta4*t46 - t36*t53 - 0.37*t52)
+    rg_dv4_x = (-0.37*t52 + cos_rg_theta4*rg_dv3_x + rg_dv3_z*sin_rg_theta4 - t36*t53
+        - 0.37*sin_rg_theta4*t46 + (0.37)*cos_rg_theta4*rg_dw3_z)
     t54 = cos_rg_theta4*rg_dw3_x
     t55 = rg_dw3_z*sin_rg_theta4
-    rg_dv4_y = (cos_rg_theta4*rg_dv3_z - rg_dv3_x*sin_rg_theta4
-        + (0.37)*rg_w3_x*rg_w3_y*sin_rg_theta4 - t46*t53 - 0.37*t54 - 0.37*t55)
+    rg_dv4_y = (-0.37*t54 - 0.37*t55 + cos_rg_theta4*rg_dv3_z - rg_dv3_x*sin_rg_theta4 - t46*t53
+        + (0.37)*rg_w3_x*rg_w3_y*sin_rg_theta4)
     rg_dv4_z = -rg_dv3_y - 0.37*t35 - 0.37*t45
     t56 = cos_rg_theta4*rg_w3_x
     t57 = rg_w3_z*sin_rg_theta4
@@ -11917,8 +11934,8 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     t59 = rg_w3_x*sin_rg_theta4
     rg_w4_y = t58 - t59
     rg_w4_z = dtheta_3 - rg_w3_y
-    rg_dw4_x = dtheta_3*t58 - dtheta_3*t59 + t54 + t55
-    rg_dw4_y = cos_rg_theta4*rg_dw3_z - dtheta_3*t56 - dtheta_3*t57 - t52
+    rg_dw4_x = t54 + t55 + dtheta_3*t58 - dtheta_3*t59
+    rg_dw4_y = -t52 + cos_rg_theta4*rg_dw3_z - dtheta_3*t56 - dtheta_3*t57
     rg_dw4_z = ddtheta_3 - rg_dw3_y
     t64 = (rg_w4_y*rg_w4_y)
     t65 = (rg_w4_z*rg_w4_z)
@@ -11933,13 +11950,13 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_f3_mx4_x = cos_rg_theta4*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta4
     rg_f3_mx4_z = cos_rg_theta4*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta4
     t71 = rg_dv4_z*sin_rg_theta4
-    rg_n3_mx4_x = -0.37*rg_f3_mx4_z + t71
+    rg_n3_mx4_x = t71 - 0.37*rg_f3_mx4_z
     t72 = cos_rg_theta4*rg_dv4_z
-    rg_n3_mx4_z = (0.37)*rg_f3_mx4_x - t72
-    rg_f2_mx4_y = -cos_rg_theta3*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta3
+    rg_n3_mx4_z = -t72 + (0.37)*rg_f3_mx4_x
+    rg_f2_mx4_y = rg_f3_mx4_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_mx4_z
     rg_n2_mx4_x = cos_rg_theta3*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta3
-    rg_n2_mx4_y = -cos_rg_theta3*rg_dv4_y - 0.31*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta3
-    rg_n2_mx4_z = (0.31)*rg_f2_mx4_y + rg_n3_mx4_z
+    rg_n2_mx4_y = -0.31*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta3 - cos_rg_theta3*rg_dv4_y
+    rg_n2_mx4_z = rg_n3_mx4_z + (0.31)*rg_f2_mx4_y
     rg_n1_mx4_z = cos_rg_theta2*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta2
     t73 = -t66
     t74 = rg_dw4_z + t73
@@ -11951,12 +11968,12 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_f4_my4_z = t77
     rg_f3_my4_x = cos_rg_theta4*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta4
     rg_f3_my4_z = cos_rg_theta4*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta4
-    rg_n3_my4_x = -0.37*rg_f3_my4_z + t72
-    rg_n3_my4_z = (0.37)*rg_f3_my4_x + t71
-    rg_f2_my4_y = -cos_rg_theta3*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta3
+    rg_n3_my4_x = t72 - 0.37*rg_f3_my4_z
+    rg_n3_my4_z = t71 + (0.37)*rg_f3_my4_x
+    rg_f2_my4_y = rg_f3_my4_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_my4_z
     rg_n2_my4_x = cos_rg_theta3*rg_n3_my4_x - rg_dv4_x*sin_rg_theta3
-    rg_n2_my4_y = cos_rg_theta3*rg_dv4_x - 0.31*rg_f3_my4_z + rg_n3_my4_x*sin_rg_theta3
-    rg_n2_my4_z = (0.31)*rg_f2_my4_y + rg_n3_my4_z
+    rg_n2_my4_y = -0.31*rg_f3_my4_z + cos_rg_theta3*rg_dv4_x + rg_n3_my4_x*sin_rg_theta3
+    rg_n2_my4_z = rg_n3_my4_z + (0.31)*rg_f2_my4_y
     rg_n1_my4_z = cos_rg_theta2*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta2
     t78 = rg_dw4_y + t68
     t79 = -t76
@@ -11966,15 +11983,15 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_n3_XX4_x = cos_rg_theta4*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta4
     rg_n3_XX4_z = cos_rg_theta4*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta4
     rg_n2_XX4_x = cos_rg_theta3*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta3
-    rg_n2_XX4_y = -cos_rg_theta3*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta3
+    rg_n2_XX4_y = rg_n3_XX4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XX4_z
     rg_n1_XX4_z = cos_rg_theta2*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta2
     rg_n4_XY4_x = t70
     rg_n4_XY4_y = t77
-    rg_n4_XY4_z = -t64 + t75
+    rg_n4_XY4_z = t75 - t64
     rg_n3_XY4_x = cos_rg_theta4*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta4
     rg_n3_XY4_z = cos_rg_theta4*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta4
     rg_n2_XY4_x = cos_rg_theta3*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta3
-    rg_n2_XY4_y = -cos_rg_theta3*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta3
+    rg_n2_XY4_y = rg_n3_XY4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XY4_z
     rg_n1_XY4_z = cos_rg_theta2*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta2
     rg_n4_XZ4_x = t67
     t81 = -t65
@@ -11983,7 +12000,7 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_n3_XZ4_x = cos_rg_theta4*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta4
     rg_n3_XZ4_z = cos_rg_theta4*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta4
     rg_n2_XZ4_x = cos_rg_theta3*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta3
-    rg_n2_XZ4_y = -cos_rg_theta3*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta3
+    rg_n2_XZ4_y = rg_n3_XZ4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XZ4_z
     rg_n1_XZ4_z = cos_rg_theta2*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta2
     rg_n4_YZ4_x = t64 + t81
     rg_n4_YZ4_y = t74
@@ -11991,14 +12008,14 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_n3_YZ4_x = cos_rg_theta4*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta4
     rg_n3_YZ4_z = cos_rg_theta4*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta4
     rg_n2_YZ4_x = cos_rg_theta3*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta3
-    rg_n2_YZ4_y = -cos_rg_theta3*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta3
+    rg_n2_YZ4_y = rg_n3_YZ4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_YZ4_z
     rg_n1_YZ4_z = cos_rg_theta2*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta2
     rg_n4_ZZ4_x = t76
     rg_n4_ZZ4_y = t69
     rg_n3_ZZ4_x = cos_rg_theta4*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta4
     rg_n3_ZZ4_z = cos_rg_theta4*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta4
     rg_n2_ZZ4_x = cos_rg_theta3*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta3
-    rg_n2_ZZ4_y = -cos_rg_theta3*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta3
+    rg_n2_ZZ4_y = rg_n3_ZZ4_x*sin_rg_theta3 - cos_rg_theta3*rg_dw4_z
     rg_n1_ZZ4_z = cos_rg_theta2*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta2
     rg_dv5_x = cos_rg_theta5*rg_dv4_x + rg_dv4_z*sin_rg_theta5
     rg_dv5_y = cos_rg_theta5*rg_dv4_z - rg_dv4_x*sin_rg_theta5
@@ -12009,7 +12026,7 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     t85 = rg_w4_x*sin_rg_theta5
     rg_w5_y = t84 - t85
     rg_w5_z = dtheta_4 - rg_w4_y
-    rg_dw5_x = cos_rg_theta5*rg_dw4_x + dtheta_4*t84 - dtheta_4*t85 + rg_dw4_z*sin_rg_theta5
+    rg_dw5_x = cos_rg_theta5*rg_dw4_x + dtheta_4*t84 + rg_dw4_z*sin_rg_theta5 - dtheta_4*t85
     rg_dw5_y = cos_rg_theta5*rg_dw4_z - dtheta_4*t82 - dtheta_4*t83 - rg_dw4_x*sin_rg_theta5
     rg_dw5_z = ddtheta_4 - rg_dw4_y
     t88 = (rg_w5_y*rg_w5_y)
@@ -12029,13 +12046,13 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     t96 = cos_rg_theta5*rg_dv4_y
     rg_n4_mx5_z = t96
     rg_f3_mx5_x = cos_rg_theta4*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta4
-    rg_f3_mx5_z = -cos_rg_theta4*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta4
-    rg_n3_mx5_x = cos_rg_theta4*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta4 - 0.37*rg_f3_mx5_z
-    rg_n3_mx5_z = -cos_rg_theta4*rg_dv5_y + (0.37)*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta4
-    rg_f2_mx5_y = -cos_rg_theta3*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta3
+    rg_f3_mx5_z = rg_f4_mx5_x*sin_rg_theta4 - cos_rg_theta4*rg_f5_mx5_z
+    rg_n3_mx5_x = -0.37*rg_f3_mx5_z + cos_rg_theta4*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta4
+    rg_n3_mx5_z = (0.37)*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta4 - cos_rg_theta4*rg_dv5_y
+    rg_f2_mx5_y = rg_f3_mx5_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_mx5_z
     rg_n2_mx5_x = cos_rg_theta3*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta3
-    rg_n2_mx5_y = -cos_rg_theta3*rg_n4_mx5_z - 0.31*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta3
-    rg_n2_mx5_z = (0.31)*rg_f2_mx5_y + rg_n3_mx5_z
+    rg_n2_mx5_y = -0.31*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_mx5_z
+    rg_n2_mx5_z = rg_n3_mx5_z + (0.31)*rg_f2_mx5_y
     rg_n1_mx5_z = cos_rg_theta2*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta2
     t97 = -t90
     t98 = rg_dw5_z + t97
@@ -12050,13 +12067,13 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_n4_my5_x = -t96
     rg_n4_my5_z = t95
     rg_f3_my5_x = cos_rg_theta4*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta4
-    rg_f3_my5_z = -cos_rg_theta4*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta4
-    rg_n3_my5_x = cos_rg_theta4*rg_n4_my5_x - rg_dv5_x*sin_rg_theta4 - 0.37*rg_f3_my5_z
-    rg_n3_my5_z = cos_rg_theta4*rg_dv5_x + (0.37)*rg_f3_my5_x + rg_n4_my5_x*sin_rg_theta4
-    rg_f2_my5_y = -cos_rg_theta3*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta3
+    rg_f3_my5_z = rg_f4_my5_x*sin_rg_theta4 - cos_rg_theta4*rg_f5_my5_z
+    rg_n3_my5_x = -0.37*rg_f3_my5_z + cos_rg_theta4*rg_n4_my5_x - rg_dv5_x*sin_rg_theta4
+    rg_n3_my5_z = (0.37)*rg_f3_my5_x + cos_rg_theta4*rg_dv5_x + rg_n4_my5_x*sin_rg_theta4
+    rg_f2_my5_y = rg_f3_my5_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_my5_z
     rg_n2_my5_x = cos_rg_theta3*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta3
-    rg_n2_my5_y = -cos_rg_theta3*rg_n4_my5_z - 0.31*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta3
-    rg_n2_my5_z = (0.31)*rg_f2_my5_y + rg_n3_my5_z
+    rg_n2_my5_y = -0.31*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_my5_z
+    rg_n2_my5_z = rg_n3_my5_z + (0.31)*rg_f2_my5_y
     rg_n1_my5_z = cos_rg_theta2*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta2
     t102 = rg_dw5_y + t92
     t103 = -t100
@@ -12066,19 +12083,19 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_n4_XX5_x = cos_rg_theta5*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta5
     rg_n4_XX5_z = cos_rg_theta5*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta5
     rg_n3_XX5_x = cos_rg_theta4*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta4
-    rg_n3_XX5_z = -cos_rg_theta4*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta4
+    rg_n3_XX5_z = rg_n4_XX5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_XX5_z
     rg_n2_XX5_x = cos_rg_theta3*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta3
-    rg_n2_XX5_y = -cos_rg_theta3*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta3
+    rg_n2_XX5_y = rg_n3_XX5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XX5_z
     rg_n1_XX5_z = cos_rg_theta2*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta2
     rg_n5_XY5_x = t94
     rg_n5_XY5_y = t101
-    rg_n5_XY5_z = -t88 + t99
+    rg_n5_XY5_z = t99 - t88
     rg_n4_XY5_x = cos_rg_theta5*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta5
     rg_n4_XY5_z = cos_rg_theta5*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta5
     rg_n3_XY5_x = cos_rg_theta4*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta4
-    rg_n3_XY5_z = -cos_rg_theta4*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta4
+    rg_n3_XY5_z = rg_n4_XY5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_XY5_z
     rg_n2_XY5_x = cos_rg_theta3*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta3
-    rg_n2_XY5_y = -cos_rg_theta3*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta3
+    rg_n2_XY5_y = rg_n3_XY5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XY5_z
     rg_n1_XY5_z = cos_rg_theta2*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta2
     rg_n5_XZ5_x = t91
     t105 = -t89
@@ -12087,9 +12104,9 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_n4_XZ5_x = cos_rg_theta5*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta5
     rg_n4_XZ5_z = cos_rg_theta5*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta5
     rg_n3_XZ5_x = cos_rg_theta4*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta4
-    rg_n3_XZ5_z = -cos_rg_theta4*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta4
+    rg_n3_XZ5_z = rg_n4_XZ5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_XZ5_z
     rg_n2_XZ5_x = cos_rg_theta3*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta3
-    rg_n2_XZ5_y = -cos_rg_theta3*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta3
+    rg_n2_XZ5_y = rg_n3_XZ5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XZ5_z
     rg_n1_XZ5_z = cos_rg_theta2*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta2
     rg_n5_YZ5_x = t105 + t88
     rg_n5_YZ5_y = t98
@@ -12097,18 +12114,18 @@ def _serial_regressor_one(theta, dtheta, ddtheta, base_acc):
     rg_n4_YZ5_x = cos_rg_theta5*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta5
     rg_n4_YZ5_z = cos_rg_theta5*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta5
     rg_n3_YZ5_x = cos_rg_theta4*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta4
-    rg_n3_YZ5_z = -cos_rg_theta4*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta4
+    rg_n3_YZ5_z = rg_n4_YZ5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_YZ5_z
     rg_n2_YZ5_x = cos_rg_theta3*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta3
-    rg_n2_YZ5_y = -cos_rg_theta3*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta3
+    rg_n2_YZ5_y = rg_n3_YZ5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_YZ5_z
     rg_n1_YZ5_z = cos_rg_theta2*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta2
     rg_n5_ZZ5_x = t100
     rg_n5_ZZ5_y = t93
     rg_n4_ZZ5_x = cos_rg_theta5*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta5
     rg_n4_ZZ5_z = cos_rg_theta5*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta5
     rg_n3_ZZ5_x = cos_rg_theta4*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta4
-    rg_n3_ZZ5_z = -cos_rg_theta4*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta4
+    rg_n3_ZZ5_z = rg_n4_ZZ5_x*sin_rg_theta4 - cos_rg_theta4*rg_dw5_z
     rg_n2_ZZ5_x = cos_rg_theta3*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta3
-    rg_n2_ZZ5_y = -cos_rg_theta3*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta3
+    rg_n2_ZZ5_y = rg_n3_ZZ5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_ZZ5_z
     rg_n1_ZZ5_z = cos_rg_theta2*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta2
     Y[0] = rg_dv1_y
     Y[1] = -rg_dv1_x
@@ -12329,16 +12346,16 @@ def regressor(q, dq, ddq):
             _cos_sin(q[0:3], out=cos_sin_phi)
             (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
             (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
-            t0 = cos_phi1 + 0.135
-            edge2_x = -0.5*cos_phi2 - t0
-            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-            edge2_z = -sin_phi1 + sin_phi2
-            edge3_x = -0.5*cos_phi3 - t0
+            t0 = 0.135 + cos_phi1
+            edge2_x = -t0 - 0.5*cos_phi2
+            edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+            edge2_z = sin_phi2 - sin_phi1
+            edge3_x = -t0 - 0.5*cos_phi3
             del t0
-            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-            edge3_z = -sin_phi1 + sin_phi3
+            edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+            edge3_z = sin_phi3 - sin_phi1
             normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
             normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
             normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
                 + (normal_fk_z*normal_fk_z))
@@ -12350,14 +12367,14 @@ def regressor(q, dq, ddq):
             edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
             del t1
             towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
             del edge3_z
             towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
             del edge3_x, edge3_y
-            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
             towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
             del edge2_z
-            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
             del edge2_x, edge2_y
             circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
             del towards_edge2_x, towards_edge3_x
@@ -12368,38 +12385,38 @@ def regressor(q, dq, ddq):
             circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
                 + (circumcentre_z*circumcentre_z))
             root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816 + circumradius_sq))),
                 UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             del circumradius_sq, inv_normal_sq, root_fk_arg
             line_t = root_fk*_sign(normal_fk_z)
             del root_fk
-            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
             del circumcentre_x, normal_fk_x
             platform_y = circumcentre_y + line_t*normal_fk_y
             del circumcentre_y, normal_fk_y
-            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
             del circumcentre_z, line_t, normal_fk_z
             t2 = 2.0*cos_phi1
             t3 = 2.0*sin_phi1
             t4 = (platform_x*platform_x)
             t5 = (platform_y*platform_y)
             t6 = (platform_z*platform_z)
-            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5
-                + t6 - 0.0735)
+            closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+                - platform_z*t3)
             t7 = (0.18)*cos_phi2
             t8 = 0.15588457268119896*platform_y
             t9 = cos_phi2*platform_x
             t10 = 2.0*sin_phi2
             t11 = 1.7320508075688772*cos_phi2
-            t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            t12 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
             del t4, t5, t6
-            closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+            closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10
             t13 = (0.18)*cos_phi3
             t14 = cos_phi3*platform_x
             t15 = 2.0*sin_phi3
             t16 = 1.7320508075688772*cos_phi3
-            closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+            closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15
             del t12, t8
             t17 = 0.6235382907247958*cos_phi1
             t18 = 0.6235382907247958*cos_phi2
@@ -12410,21 +12427,22 @@ def regressor(q, dq, ddq):
             t23 = 4.0*platform_y
             t24 = sin_phi1*t23
             t25 = sin_phi2*t23
-            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
-                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
-                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
-                - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25
+            det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t20
+                - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2
+                - 0.05611844616523162*sin_phi3 - cos_phi2*t24 - cos_phi3*t25 - sin_phi1*t18
+                - sin_phi1*t19 - sin_phi2*t17 - sin_phi2*t19 - sin_phi3*t17 - sin_phi3*t18
+                - 8.0*platform_y*t22 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18
-                - sin_phi1*t19 - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1
-                - sin_phi2*t17 - sin_phi2*t19 - 0.05611844616523162*sin_phi2 - sin_phi3*t17
-                - sin_phi3*t18 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t20)
+                + 1.2470765814495917*cos_phi1*platform_z + 1.2470765814495917*cos_phi2*platform_z
+                + 1.2470765814495917*cos_phi3*platform_z - 6.928203230275509*cos_phi3*t22
+                - 6.928203230275509*sin_phi1*t14 - 6.928203230275509*sin_phi1*t9
+                - cos_phi1*sin_phi3*t21 - cos_phi3*sin_phi1*t21 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 4.0*cos_phi3*platform_y*sin_phi1 + 8.0*cos_phi1*platform_y*sin_phi3
+                + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
             del t17, t18, t19, t21, t22
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
@@ -12435,11 +12453,11 @@ def regressor(q, dq, ddq):
             t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t30 = 3.4641016151377544*cos_phi2
             t31 = platform_z*t30
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t27 + 0.3117691453623979*sin_phi2 + sin_phi3*t30
-                + 0.3117691453623979*sin_phi3 + t25 - t26 - t28 - t31)
-                + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
-                + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+            newton_step_x = (inv_det_newton*(closure_1*(t25 - t26 - t28 - t31
+                + 0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3
+                - 0.6235382907247958*platform_z + sin_phi2*t27 + sin_phi3*t30)
+                + closure_2*(t26 + t28 + t29 - t24 - sin_phi1*t27)
+                + closure_3*(t24 + t29 + t31 - t25 - sin_phi1*t30)))
             del t24, t25, t26, t28, t29, t31
             t32 = (0.18)*sin_phi2
             t33 = (0.18)*sin_phi3
@@ -12451,60 +12469,60 @@ def regressor(q, dq, ddq):
             del t34, t36
             t39 = 4.0*cos_phi1
             t40 = (0.18)*sin_phi1
-            t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
+            t41 = t40 + 4.0*t20 - 0.54*platform_z - platform_z*t39
             del t20
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32
-                + t33 - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3
-                + t38 + t41) + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37
-                - t41)))
+            newton_step_y = (inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38 - cos_phi3*t10
+                + 2.0*cos_phi2*sin_phi3) + closure_2*(t38 + t41 + (0.36)*sin_phi3 + cos_phi3*t3
+                + sin_phi3*t39) + closure_3*(t35 + t37 - t41 - 0.36*sin_phi2 - cos_phi2*t3
+                - sin_phi2*t39)))
             del t35, t37, t38, t41
             t42 = 0.3117691453623979*platform_x
             t43 = 2.0*platform_y
             t44 = cos_phi3*t43
             t45 = 3.4641016151377544*t14
             del t14
-            t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t47 = cos_phi1*t23 + (0.54)*platform_y
+            t46 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+            t47 = (0.54)*platform_y + cos_phi1*t23
             del t23
-            t48 = cos_phi2*t43 + 3.4641016151377544*t9
+            t48 = 3.4641016151377544*t9 + cos_phi2*t43
             del t43, t9
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
-                + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
-                + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46
-                + t47) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t42 - t47 - t48
-                + 0.02805922308261581)))
+            newton_step_z = (inv_det_newton*(closure_1*(t45 + t46 + t48 - t44
+                + 0.3117691453623979*cos_phi2 + 0.6235382907247958*platform_x + cos_phi3*t30)
+                + closure_2*(t44 + t46 + t47 - t42 - t45 + 0.3117691453623979*cos_phi1
+                + cos_phi1*t27) + closure_3*(0.02805922308261581 - t42 - t47 - t48
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2
+                + 3.4641016151377544*cos_phi1*cos_phi2)))
             del closure_1, closure_2, closure_3, inv_det_newton, t27, t30
             del t42, t44, t45, t46, t47, t48
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
-            platform_x_refined = -newton_step_x + platform_x
+            platform_x_refined = platform_x - newton_step_x
             del newton_step_x, platform_x
-            platform_y_refined = -newton_step_y + platform_y
+            platform_y_refined = platform_y - newton_step_y
             del newton_step_y, platform_y
-            platform_z_refined = -newton_step_z + platform_z
+            platform_z_refined = platform_z - newton_step_z
             del newton_step_z, platform_z
-            pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+            pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
             t49 = 2.0*platform_y_refined
             pm_jp01 = t49
             t50 = 2.0*platform_z_refined
-            pm_jp02 = -t3 + t50
-            t51 = 2.0*platform_x_refined + 0.09
+            pm_jp02 = t50 - t3
+            t51 = 0.09 + 2.0*platform_x_refined
             pm_jp10 = cos_phi2 + t51
-            pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
-            pm_jp12 = -t10 + t50
+            pm_jp11 = -0.15588457268119896 - t11 + 2.0*platform_y_refined
+            pm_jp12 = t50 - t10
             pm_jp20 = cos_phi3 + t51
             del t51
-            pm_jp21 = t16 + t49 + 0.15588457268119896
+            pm_jp21 = 0.15588457268119896 + t16 + t49
             del t49
-            pm_jp22 = -t15 + t50
-            pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
+            pm_jp22 = t50 - t15
+            pm_jphi0 = -t40 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
             del t40
-            pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
-                + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
+            pm_jphi1 = (-t32 - cos_phi2*t50 - platform_x_refined*sin_phi2
+                + 1.7320508075688772*platform_y_refined*sin_phi2)
             del t32
-            pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
-                - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+            pm_jphi2 = (-t33 - cos_phi3*t50 - platform_x_refined*sin_phi3
+                - 1.7320508075688772*platform_y_refined*sin_phi3)
             del t33
             t52 = pm_jp11*pm_jp22
             t53 = pm_jp01*pm_jp12
@@ -12512,7 +12530,7 @@ def regressor(q, dq, ddq):
             t55 = pm_jp12*pm_jp21
             t56 = pm_jp01*pm_jp22
             t57 = pm_jp02*pm_jp11
-            pm_det_jp = (pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53
+            pm_det_jp = (pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56
                 - pm_jp20*t57)
             _fail(status, ~(np.abs(pm_det_jp) > TINY*(8.998912)), SINGULAR)
             pm_inv_det_jp = (1.0/(pm_det_jp))
@@ -12520,10 +12538,10 @@ def regressor(q, dq, ddq):
             t58 = dq_0*pm_jphi0
             t59 = dq_1*pm_jphi1
             t60 = dq_2*pm_jphi2
-            pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+            pm_dp0 = (-pm_inv_det_jp*t52*t58 - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59
+                + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 - pm_inv_det_jp*t52*t58
-                - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59)
+                + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
             t61 = pm_inv_det_jp*pm_jp10
             t62 = t58*t61
             t63 = pm_inv_det_jp*pm_jp20
@@ -12531,35 +12549,37 @@ def regressor(q, dq, ddq):
             t65 = pm_inv_det_jp*pm_jp00
             t66 = pm_jp12*t65
             t67 = pm_jp02*t61
-            pm_dp1 = (pm_jp02*t64 - pm_jp12*t58*t63 - pm_jp22*t59*t65 + pm_jp22*t62 + t60*t66
-                - t60*t67)
+            pm_dp1 = (pm_jp02*t64 + pm_jp22*t62 + t60*t66 - t60*t67 - pm_jp12*t58*t63
+                - pm_jp22*t59*t65)
             del t58, t59
             t68 = pm_jp11*t65
-            pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+            pm_dp2 = (-pm_jp01*t64 - pm_jp21*t62 - t60*t68
+                + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - pm_jp01*t64 - pm_jp21*t62 - t60*t68)
+                + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
             del t60, t62, t64
             t69 = (dq_0*dq_0)
             t70 = (pm_dp0*pm_dp0)
             t71 = (pm_dp1*pm_dp1)
             t72 = (pm_dp2*pm_dp2)
             t73 = 2.0*t70 + 2.0*t71 + 2.0*t72
-            pm_vp0 = (-0.18*cos_phi1*t69 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
-                + platform_x_refined*t2*t69 + platform_z_refined*t3*t69 + t73)
+            pm_vp0 = (t73 - 0.18*cos_phi1*t69 + platform_x_refined*t2*t69
+                + platform_z_refined*t3*t69 - dq_0*pm_dp2*t39 + 4.0*dq_0*pm_dp0*sin_phi1)
             del sin_phi1, t2, t3, t39, t69
             t74 = (dq_1*dq_1)
             t75 = 4.0*pm_dp2
             del pm_dp2
             t76 = 3.4641016151377544*pm_dp1
             del pm_dp1
-            pm_vp1 = (-cos_phi2*dq_1*t75 - cos_phi2*platform_x_refined*t74 - dq_1*pm_dp0*t10
-                + dq_1*sin_phi2*t76 + platform_y_refined*t11*t74 + sin_phi2*t50*t74 - t7*t74 + t73)
+            pm_vp1 = (t73 - t7*t74 + dq_1*sin_phi2*t76 + platform_y_refined*t11*t74
+                + sin_phi2*t50*t74 - cos_phi2*dq_1*t75 - cos_phi2*platform_x_refined*t74
+                - dq_1*pm_dp0*t10)
             del sin_phi2, t10, t11, t50, t7, t73
             del t74
             t77 = (dq_2*dq_2)
-            pm_vp2 = (-cos_phi3*dq_2*t75 - cos_phi3*platform_x_refined*t77 - dq_2*pm_dp0*t15
-                - dq_2*sin_phi3*t76 - platform_y_refined*t16*t77
-                + 2.0*platform_z_refined*sin_phi3*t77 - t13*t77 + 2.0*t70 + 2.0*t71 + 2.0*t72)
+            pm_vp2 = (2.0*t70 + 2.0*t71 + 2.0*t72 - t13*t77 - cos_phi3*dq_2*t75
+                - cos_phi3*platform_x_refined*t77 - dq_2*pm_dp0*t15 - dq_2*sin_phi3*t76
+                - platform_y_refined*t16*t77 + 2.0*platform_z_refined*sin_phi3*t77)
             del platform_x_refined, platform_y_refined, platform_z_refined, pm_dp0, sin_phi3, t13
             del t15, t16, t70, t71, t72, t75
             del t76, t77
@@ -12569,27 +12589,27 @@ def regressor(q, dq, ddq):
             t81 = ddq_0*pm_jphi0
             t82 = ddq_1*pm_jphi1
             t83 = ddq_2*pm_jphi2
-            pm_ddp0 = (ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+            pm_ddp0 = (-t52*t80 - t53*t78 - t54*t79 - pm_inv_det_jp*t52*t81 - pm_inv_det_jp*t53*t83
+                - pm_inv_det_jp*t54*t82 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+                + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
+                + ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
                 + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-                + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-                + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1 + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2
-                + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0 - pm_inv_det_jp*t52*t81
-                - pm_inv_det_jp*t53*t83 - pm_inv_det_jp*t54*t82 - t52*t80 - t53*t78 - t54*t79)
+                + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
             t84 = pm_jp00*t78
             t85 = pm_jp20*t79
             t86 = pm_jp10*t80
             t87 = t61*t81
             t88 = t63*t82
-            pm_ddp1 = (-pm_jp00*pm_jp22*t79 - pm_jp02*pm_jp10*t78 + pm_jp02*t85 + pm_jp02*t88
-                - pm_jp12*pm_jp20*t80 - pm_jp12*t63*t81 + pm_jp12*t84 - pm_jp22*t65*t82
-                + pm_jp22*t86 + pm_jp22*t87 + t66*t83 - t67*t83)
+            pm_ddp1 = (pm_jp02*t85 + pm_jp02*t88 + pm_jp12*t84 + pm_jp22*t86 + pm_jp22*t87 + t66*t83
+                - t67*t83 - pm_jp00*pm_jp22*t79 - pm_jp02*pm_jp10*t78 - pm_jp12*pm_jp20*t80
+                - pm_jp12*t63*t81 - pm_jp22*t65*t82)
             del t78, t79, t80, t81, t82
-            pm_ddp2 = (ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+            pm_ddp2 = (-pm_jp01*t85 - pm_jp01*t88 - pm_jp11*t84 - pm_jp21*t86 - pm_jp21*t87
+                - t68*t83 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
+                + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0
+                + ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-                + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-                + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
-                + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t85 - pm_jp01*t88 - pm_jp11*t84
-                - pm_jp21*t86 - pm_jp21*t87 - t68*t83)
+                + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
             del pm_vp0, pm_vp1, pm_vp2, t83, t84, t85
             del t86, t87, t88
             _cos_sin(q[3:8], out=cos_sin_rg_theta)
@@ -12597,7 +12617,7 @@ def regressor(q, dq, ddq):
                 cos_rg_theta5,) = cos_sin_rg_theta[0]
             (sin_rg_theta1, sin_rg_theta2, sin_rg_theta3, sin_rg_theta4,
                 sin_rg_theta5,) = cos_sin_rg_theta[1]
-            t89 = pm_ddp2 + 9.81
+            t89 = 9.81 + pm_ddp2
             rg_dv0_z = t89
             rg_dv1_x = cos_rg_theta1*pm_ddp0 + pm_ddp1*sin_rg_theta1
             rg_dv1_y = cos_rg_theta1*pm_ddp1 - pm_ddp0*sin_rg_theta1
@@ -12606,15 +12626,15 @@ def regressor(q, dq, ddq):
             del t92
             rg_f1_mx1_x = t93
             t94 = -ddq_3*sin_rg_theta1
-            rg_fb0_mx1 = -cos_rg_theta1*rg_f1_mx1_x - t94
+            rg_fb0_mx1 = -t94 - cos_rg_theta1*rg_f1_mx1_x
             t95 = cos_rg_theta1*ddq_3
-            rg_fb1_mx1 = -rg_f1_mx1_x*sin_rg_theta1 - t95
+            rg_fb1_mx1 = -t95 - rg_f1_mx1_x*sin_rg_theta1
             del rg_f1_mx1_x
             rg_f1_my1_y = t93
             del t93
-            rg_fb0_my1 = rg_f1_my1_y*sin_rg_theta1 + t95
+            rg_fb0_my1 = t95 + rg_f1_my1_y*sin_rg_theta1
             del t95
-            rg_fb1_my1 = -cos_rg_theta1*rg_f1_my1_y - t94
+            rg_fb1_my1 = -t94 - cos_rg_theta1*rg_f1_my1_y
             del rg_f1_my1_y, t94
             rg_dv2_x = cos_rg_theta2*rg_dv1_x + rg_dv0_z*sin_rg_theta2
             rg_dv2_y = cos_rg_theta2*rg_dv0_z - rg_dv1_x*sin_rg_theta2
@@ -12634,7 +12654,7 @@ def regressor(q, dq, ddq):
             t103 = ddq_4 + t102
             rg_f2_mx2_y = t103
             t104 = dq_4*rg_w2_x
-            t105 = -rg_dw2_y + t104
+            t105 = t104 - rg_dw2_y
             rg_f2_mx2_z = t105
             rg_f1_mx2_x = cos_rg_theta2*rg_f2_mx2_x - rg_f2_mx2_y*sin_rg_theta2
             rg_f1_mx2_z = cos_rg_theta2*rg_f2_mx2_y + rg_f2_mx2_x*sin_rg_theta2
@@ -12663,7 +12683,7 @@ def regressor(q, dq, ddq):
             rg_fb1_my2 = cos_rg_theta1*rg_f2_my2_z - rg_f1_my2_x*sin_rg_theta1
             del rg_f1_my2_x, rg_f2_my2_z
             t113 = rg_dw2_y + t104
-            t114 = -rg_dw2_x + t111
+            t114 = t111 - rg_dw2_x
             rg_n2_XX2_y = t104
             rg_n2_XX2_z = t108
             del t108
@@ -12701,12 +12721,12 @@ def regressor(q, dq, ddq):
             del rg_n2_ZZ2_x, rg_n2_ZZ2_y
             t116 = (0.31)*sin_rg_theta3
             t117 = (0.31)*cos_rg_theta3
-            rg_dv3_x = (cos_rg_theta3*rg_dv2_x + ddq_4*t116 + rg_dv2_y*sin_rg_theta3 - t100*t117
-                - t101*t117 + t102*t116)
-            rg_dv3_y = (cos_rg_theta3*rg_dv2_y + ddq_4*t117 - rg_dv2_x*sin_rg_theta3 + t100*t116
-                + t101*t116 + t102*t117)
+            rg_dv3_x = (cos_rg_theta3*rg_dv2_x + ddq_4*t116 + rg_dv2_y*sin_rg_theta3 + t102*t116
+                - t100*t117 - t101*t117)
+            rg_dv3_y = (cos_rg_theta3*rg_dv2_y + ddq_4*t117 + t100*t116 + t101*t116 + t102*t117
+                - rg_dv2_x*sin_rg_theta3)
             del t100, t101, t102, t116, t117
-            rg_dv3_z = (0.31)*dq_4*rg_w2_x - rg_dv1_y - 0.31*rg_dw2_y
+            rg_dv3_z = -rg_dv1_y - 0.31*rg_dw2_y + (0.31)*dq_4*rg_w2_x
             t118 = cos_rg_theta3*rg_w2_x
             t119 = rg_w2_y*sin_rg_theta3
             rg_w3_x = t118 + t119
@@ -12716,7 +12736,7 @@ def regressor(q, dq, ddq):
             del rg_w2_x
             rg_w3_y = t120 - t121
             rg_w3_z = dq_4 + dq_5
-            rg_dw3_x = cos_rg_theta3*rg_dw2_x + dq_5*t120 - dq_5*t121 + rg_dw2_y*sin_rg_theta3
+            rg_dw3_x = cos_rg_theta3*rg_dw2_x + dq_5*t120 + rg_dw2_y*sin_rg_theta3 - dq_5*t121
             del t120, t121
             rg_dw3_y = cos_rg_theta3*rg_dw2_y - dq_5*t118 - dq_5*t119 - rg_dw2_x*sin_rg_theta3
             del rg_dw2_x, rg_dw2_y, t118, t119
@@ -12737,7 +12757,7 @@ def regressor(q, dq, ddq):
             t131 = rg_dv3_z*sin_rg_theta3
             rg_n2_mx3_x = t131
             t132 = cos_rg_theta3*rg_dv3_z
-            rg_n2_mx3_y = -0.31*rg_f3_mx3_z - t132
+            rg_n2_mx3_y = -t132 - 0.31*rg_f3_mx3_z
             rg_n2_mx3_z = rg_dv3_y + (0.31)*rg_f2_mx3_y
             rg_f1_mx3_x = cos_rg_theta2*rg_f2_mx3_x - rg_f2_mx3_y*sin_rg_theta2
             rg_f1_mx3_z = cos_rg_theta2*rg_f2_mx3_y + rg_f2_mx3_x*sin_rg_theta2
@@ -12760,7 +12780,7 @@ def regressor(q, dq, ddq):
             del rg_f3_my3_x, rg_f3_my3_y
             rg_n2_my3_x = t132
             del t132
-            rg_n2_my3_y = -0.31*rg_f3_my3_z + t131
+            rg_n2_my3_y = t131 - 0.31*rg_f3_my3_z
             del t131
             rg_n2_my3_z = -rg_dv3_x + (0.31)*rg_f2_my3_y
             rg_f1_my3_x = cos_rg_theta2*rg_f2_my3_x - rg_f2_my3_y*sin_rg_theta2
@@ -12788,7 +12808,7 @@ def regressor(q, dq, ddq):
             del t130
             rg_n3_XY3_y = t137
             del t137
-            rg_n3_XY3_z = -t124 + t135
+            rg_n3_XY3_z = t135 - t124
             rg_n2_XY3_x = cos_rg_theta3*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta3
             rg_n2_XY3_y = cos_rg_theta3*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta3
             del rg_n3_XY3_x, rg_n3_XY3_y
@@ -12826,14 +12846,14 @@ def regressor(q, dq, ddq):
             del rg_n2_ZZ3_x, rg_n2_ZZ3_y
             t142 = rg_dw3_x*sin_rg_theta4
             t143 = (0.37)*cos_rg_theta4
-            rg_dv4_x = (cos_rg_theta4*rg_dv3_x + (0.37)*cos_rg_theta4*rg_dw3_z
-                + rg_dv3_z*sin_rg_theta4 - 0.37*sin_rg_theta4*t136 - t126*t143 - 0.37*t142)
+            rg_dv4_x = (-0.37*t142 + cos_rg_theta4*rg_dv3_x + rg_dv3_z*sin_rg_theta4 - t126*t143
+                - 0.37*sin_rg_theta4*t136 + (0.37)*cos_rg_theta4*rg_dw3_z)
             del t126
             t144 = cos_rg_theta4*rg_dw3_x
             del rg_dw3_x
             t145 = rg_dw3_z*sin_rg_theta4
-            rg_dv4_y = (cos_rg_theta4*rg_dv3_z - rg_dv3_x*sin_rg_theta4
-                + (0.37)*rg_w3_x*rg_w3_y*sin_rg_theta4 - t136*t143 - 0.37*t144 - 0.37*t145)
+            rg_dv4_y = (-0.37*t144 - 0.37*t145 + cos_rg_theta4*rg_dv3_z - rg_dv3_x*sin_rg_theta4
+                - t136*t143 + (0.37)*rg_w3_x*rg_w3_y*sin_rg_theta4)
             del rg_dv3_z, t136, t143
             rg_dv4_z = -rg_dv3_y - 0.37*t125 - 0.37*t135
             del t125, t135
@@ -12847,9 +12867,9 @@ def regressor(q, dq, ddq):
             rg_w4_y = t148 - t149
             rg_w4_z = dq_6 - rg_w3_y
             del rg_w3_y
-            rg_dw4_x = dq_6*t148 - dq_6*t149 + t144 + t145
+            rg_dw4_x = t144 + t145 + dq_6*t148 - dq_6*t149
             del t144, t145, t148, t149
-            rg_dw4_y = cos_rg_theta4*rg_dw3_z - dq_6*t146 - dq_6*t147 - t142
+            rg_dw4_y = -t142 + cos_rg_theta4*rg_dw3_z - dq_6*t146 - dq_6*t147
             del t142, t146, t147
             rg_dw4_z = ddq_6 - rg_dw3_y
             del rg_dw3_y
@@ -12867,16 +12887,16 @@ def regressor(q, dq, ddq):
             rg_f3_mx4_z = cos_rg_theta4*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta4
             del rg_f4_mx4_x, rg_f4_mx4_y
             t161 = rg_dv4_z*sin_rg_theta4
-            rg_n3_mx4_x = -0.37*rg_f3_mx4_z + t161
+            rg_n3_mx4_x = t161 - 0.37*rg_f3_mx4_z
             t162 = cos_rg_theta4*rg_dv4_z
-            rg_n3_mx4_z = (0.37)*rg_f3_mx4_x - t162
+            rg_n3_mx4_z = -t162 + (0.37)*rg_f3_mx4_x
             rg_f2_mx4_x = cos_rg_theta3*rg_f3_mx4_x + rg_f4_mx4_z*sin_rg_theta3
-            rg_f2_mx4_y = -cos_rg_theta3*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta3
+            rg_f2_mx4_y = rg_f3_mx4_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_mx4_z
             del rg_f3_mx4_x, rg_f4_mx4_z
             rg_n2_mx4_x = cos_rg_theta3*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta3
-            rg_n2_mx4_y = -cos_rg_theta3*rg_dv4_y - 0.31*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta3
+            rg_n2_mx4_y = -0.31*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta3 - cos_rg_theta3*rg_dv4_y
             del rg_n3_mx4_x
-            rg_n2_mx4_z = (0.31)*rg_f2_mx4_y + rg_n3_mx4_z
+            rg_n2_mx4_z = rg_n3_mx4_z + (0.31)*rg_f2_mx4_y
             rg_f1_mx4_x = cos_rg_theta2*rg_f2_mx4_x - rg_f2_mx4_y*sin_rg_theta2
             rg_f1_mx4_z = cos_rg_theta2*rg_f2_mx4_y + rg_f2_mx4_x*sin_rg_theta2
             del rg_f2_mx4_x, rg_f2_mx4_y
@@ -12897,17 +12917,17 @@ def regressor(q, dq, ddq):
             rg_f3_my4_x = cos_rg_theta4*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta4
             rg_f3_my4_z = cos_rg_theta4*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta4
             del rg_f4_my4_x, rg_f4_my4_y
-            rg_n3_my4_x = -0.37*rg_f3_my4_z + t162
+            rg_n3_my4_x = t162 - 0.37*rg_f3_my4_z
             del t162
-            rg_n3_my4_z = (0.37)*rg_f3_my4_x + t161
+            rg_n3_my4_z = t161 + (0.37)*rg_f3_my4_x
             del t161
             rg_f2_my4_x = cos_rg_theta3*rg_f3_my4_x + rg_f4_my4_z*sin_rg_theta3
-            rg_f2_my4_y = -cos_rg_theta3*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta3
+            rg_f2_my4_y = rg_f3_my4_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_my4_z
             del rg_f3_my4_x, rg_f4_my4_z
             rg_n2_my4_x = cos_rg_theta3*rg_n3_my4_x - rg_dv4_x*sin_rg_theta3
-            rg_n2_my4_y = cos_rg_theta3*rg_dv4_x - 0.31*rg_f3_my4_z + rg_n3_my4_x*sin_rg_theta3
+            rg_n2_my4_y = -0.31*rg_f3_my4_z + cos_rg_theta3*rg_dv4_x + rg_n3_my4_x*sin_rg_theta3
             del rg_n3_my4_x
-            rg_n2_my4_z = (0.31)*rg_f2_my4_y + rg_n3_my4_z
+            rg_n2_my4_z = rg_n3_my4_z + (0.31)*rg_f2_my4_y
             rg_f1_my4_x = cos_rg_theta2*rg_f2_my4_x - rg_f2_my4_y*sin_rg_theta2
             rg_f1_my4_z = cos_rg_theta2*rg_f2_my4_y + rg_f2_my4_x*sin_rg_theta2
             del rg_f2_my4_x, rg_f2_my4_y
@@ -12928,7 +12948,7 @@ def regressor(q, dq, ddq):
             rg_n3_XX4_z = cos_rg_theta4*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta4
             del rg_n4_XX4_y
             rg_n2_XX4_x = cos_rg_theta3*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta3
-            rg_n2_XX4_y = -cos_rg_theta3*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta3
+            rg_n2_XX4_y = rg_n3_XX4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XX4_z
             del rg_n3_XX4_x
             rg_n1_XX4_z = cos_rg_theta2*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta2
             del rg_n2_XX4_x, rg_n2_XX4_y
@@ -12936,12 +12956,12 @@ def regressor(q, dq, ddq):
             del t160
             rg_n4_XY4_y = t167
             del t167
-            rg_n4_XY4_z = -t154 + t165
+            rg_n4_XY4_z = t165 - t154
             rg_n3_XY4_x = cos_rg_theta4*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta4
             rg_n3_XY4_z = cos_rg_theta4*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta4
             del rg_n4_XY4_x, rg_n4_XY4_y
             rg_n2_XY4_x = cos_rg_theta3*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta3
-            rg_n2_XY4_y = -cos_rg_theta3*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta3
+            rg_n2_XY4_y = rg_n3_XY4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XY4_z
             del rg_n3_XY4_x
             rg_n1_XY4_z = cos_rg_theta2*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta2
             del rg_n2_XY4_x, rg_n2_XY4_y
@@ -12957,7 +12977,7 @@ def regressor(q, dq, ddq):
             rg_n3_XZ4_z = cos_rg_theta4*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta4
             del rg_n4_XZ4_x, rg_n4_XZ4_y
             rg_n2_XZ4_x = cos_rg_theta3*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta3
-            rg_n2_XZ4_y = -cos_rg_theta3*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta3
+            rg_n2_XZ4_y = rg_n3_XZ4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XZ4_z
             del rg_n3_XZ4_x
             rg_n1_XZ4_z = cos_rg_theta2*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta2
             del rg_n2_XZ4_x, rg_n2_XZ4_y
@@ -12971,7 +12991,7 @@ def regressor(q, dq, ddq):
             rg_n3_YZ4_z = cos_rg_theta4*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta4
             del rg_n4_YZ4_x, rg_n4_YZ4_y
             rg_n2_YZ4_x = cos_rg_theta3*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta3
-            rg_n2_YZ4_y = -cos_rg_theta3*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta3
+            rg_n2_YZ4_y = rg_n3_YZ4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_YZ4_z
             del rg_n3_YZ4_x
             rg_n1_YZ4_z = cos_rg_theta2*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta2
             del rg_n2_YZ4_x, rg_n2_YZ4_y
@@ -12983,7 +13003,7 @@ def regressor(q, dq, ddq):
             rg_n3_ZZ4_z = cos_rg_theta4*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta4
             del rg_n4_ZZ4_x, rg_n4_ZZ4_y
             rg_n2_ZZ4_x = cos_rg_theta3*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta3
-            rg_n2_ZZ4_y = -cos_rg_theta3*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta3
+            rg_n2_ZZ4_y = rg_n3_ZZ4_x*sin_rg_theta3 - cos_rg_theta3*rg_dw4_z
             del rg_n3_ZZ4_x
             rg_n1_ZZ4_z = cos_rg_theta2*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta2
             del rg_n2_ZZ4_x, rg_n2_ZZ4_y
@@ -13000,7 +13020,7 @@ def regressor(q, dq, ddq):
             rg_w5_y = t174 - t175
             rg_w5_z = dq_7 - rg_w4_y
             del rg_w4_y
-            rg_dw5_x = cos_rg_theta5*rg_dw4_x + dq_7*t174 - dq_7*t175 + rg_dw4_z*sin_rg_theta5
+            rg_dw5_x = cos_rg_theta5*rg_dw4_x + dq_7*t174 + rg_dw4_z*sin_rg_theta5 - dq_7*t175
             del t174, t175
             rg_dw5_y = cos_rg_theta5*rg_dw4_z - dq_7*t172 - dq_7*t173 - rg_dw4_x*sin_rg_theta5
             del rg_dw4_x, t172, t173
@@ -13024,18 +13044,18 @@ def regressor(q, dq, ddq):
             t186 = cos_rg_theta5*rg_dv4_y
             rg_n4_mx5_z = t186
             rg_f3_mx5_x = cos_rg_theta4*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta4
-            rg_f3_mx5_z = -cos_rg_theta4*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta4
+            rg_f3_mx5_z = rg_f4_mx5_x*sin_rg_theta4 - cos_rg_theta4*rg_f5_mx5_z
             del rg_f4_mx5_x, rg_f5_mx5_z
-            rg_n3_mx5_x = cos_rg_theta4*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta4 - 0.37*rg_f3_mx5_z
-            rg_n3_mx5_z = -cos_rg_theta4*rg_dv5_y + (0.37)*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta4
+            rg_n3_mx5_x = -0.37*rg_f3_mx5_z + cos_rg_theta4*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta4
+            rg_n3_mx5_z = (0.37)*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta4 - cos_rg_theta4*rg_dv5_y
             del rg_n4_mx5_x
             rg_f2_mx5_x = cos_rg_theta3*rg_f3_mx5_x + rg_f4_mx5_z*sin_rg_theta3
-            rg_f2_mx5_y = -cos_rg_theta3*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta3
+            rg_f2_mx5_y = rg_f3_mx5_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_mx5_z
             del rg_f3_mx5_x, rg_f4_mx5_z
             rg_n2_mx5_x = cos_rg_theta3*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta3
-            rg_n2_mx5_y = -cos_rg_theta3*rg_n4_mx5_z - 0.31*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta3
+            rg_n2_mx5_y = -0.31*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_mx5_z
             del rg_n3_mx5_x
-            rg_n2_mx5_z = (0.31)*rg_f2_mx5_y + rg_n3_mx5_z
+            rg_n2_mx5_z = rg_n3_mx5_z + (0.31)*rg_f2_mx5_y
             rg_f1_mx5_x = cos_rg_theta2*rg_f2_mx5_x - rg_f2_mx5_y*sin_rg_theta2
             rg_f1_mx5_z = cos_rg_theta2*rg_f2_mx5_y + rg_f2_mx5_x*sin_rg_theta2
             del rg_f2_mx5_x, rg_f2_mx5_y
@@ -13063,18 +13083,18 @@ def regressor(q, dq, ddq):
             rg_n4_my5_z = t185
             del t185
             rg_f3_my5_x = cos_rg_theta4*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta4
-            rg_f3_my5_z = -cos_rg_theta4*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta4
+            rg_f3_my5_z = rg_f4_my5_x*sin_rg_theta4 - cos_rg_theta4*rg_f5_my5_z
             del rg_f4_my5_x, rg_f5_my5_z
-            rg_n3_my5_x = cos_rg_theta4*rg_n4_my5_x - rg_dv5_x*sin_rg_theta4 - 0.37*rg_f3_my5_z
-            rg_n3_my5_z = cos_rg_theta4*rg_dv5_x + (0.37)*rg_f3_my5_x + rg_n4_my5_x*sin_rg_theta4
+            rg_n3_my5_x = -0.37*rg_f3_my5_z + cos_rg_theta4*rg_n4_my5_x - rg_dv5_x*sin_rg_theta4
+            rg_n3_my5_z = (0.37)*rg_f3_my5_x + cos_rg_theta4*rg_dv5_x + rg_n4_my5_x*sin_rg_theta4
             del rg_n4_my5_x
             rg_f2_my5_x = cos_rg_theta3*rg_f3_my5_x + rg_f4_my5_z*sin_rg_theta3
-            rg_f2_my5_y = -cos_rg_theta3*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta3
+            rg_f2_my5_y = rg_f3_my5_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_my5_z
             del rg_f3_my5_x, rg_f4_my5_z
             rg_n2_my5_x = cos_rg_theta3*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta3
-            rg_n2_my5_y = -cos_rg_theta3*rg_n4_my5_z - 0.31*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta3
+            rg_n2_my5_y = -0.31*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_my5_z
             del rg_n3_my5_x
-            rg_n2_my5_z = (0.31)*rg_f2_my5_y + rg_n3_my5_z
+            rg_n2_my5_z = rg_n3_my5_z + (0.31)*rg_f2_my5_y
             rg_f1_my5_x = cos_rg_theta2*rg_f2_my5_x - rg_f2_my5_y*sin_rg_theta2
             rg_f1_my5_z = cos_rg_theta2*rg_f2_my5_y + rg_f2_my5_x*sin_rg_theta2
             del rg_f2_my5_x, rg_f2_my5_y
@@ -13096,10 +13116,10 @@ def regressor(q, dq, ddq):
             rg_n4_XX5_z = cos_rg_theta5*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta5
             del rg_dw5_x, rg_n5_XX5_y
             rg_n3_XX5_x = cos_rg_theta4*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta4
-            rg_n3_XX5_z = -cos_rg_theta4*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta4
+            rg_n3_XX5_z = rg_n4_XX5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_XX5_z
             del rg_n4_XX5_x
             rg_n2_XX5_x = cos_rg_theta3*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta3
-            rg_n2_XX5_y = -cos_rg_theta3*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta3
+            rg_n2_XX5_y = rg_n3_XX5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XX5_z
             del rg_n3_XX5_x
             rg_n1_XX5_z = cos_rg_theta2*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta2
             del rg_n2_XX5_x, rg_n2_XX5_y
@@ -13107,15 +13127,15 @@ def regressor(q, dq, ddq):
             del t184
             rg_n5_XY5_y = t191
             del t191
-            rg_n5_XY5_z = -t178 + t189
+            rg_n5_XY5_z = t189 - t178
             rg_n4_XY5_x = cos_rg_theta5*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta5
             rg_n4_XY5_z = cos_rg_theta5*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta5
             del rg_n5_XY5_x, rg_n5_XY5_y
             rg_n3_XY5_x = cos_rg_theta4*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta4
-            rg_n3_XY5_z = -cos_rg_theta4*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta4
+            rg_n3_XY5_z = rg_n4_XY5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_XY5_z
             del rg_n4_XY5_x
             rg_n2_XY5_x = cos_rg_theta3*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta3
-            rg_n2_XY5_y = -cos_rg_theta3*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta3
+            rg_n2_XY5_y = rg_n3_XY5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XY5_z
             del rg_n3_XY5_x
             rg_n1_XY5_z = cos_rg_theta2*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta2
             del rg_n2_XY5_x, rg_n2_XY5_y
@@ -13131,10 +13151,10 @@ def regressor(q, dq, ddq):
             rg_n4_XZ5_z = cos_rg_theta5*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta5
             del rg_n5_XZ5_x, rg_n5_XZ5_y
             rg_n3_XZ5_x = cos_rg_theta4*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta4
-            rg_n3_XZ5_z = -cos_rg_theta4*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta4
+            rg_n3_XZ5_z = rg_n4_XZ5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_XZ5_z
             del rg_n4_XZ5_x
             rg_n2_XZ5_x = cos_rg_theta3*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta3
-            rg_n2_XZ5_y = -cos_rg_theta3*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta3
+            rg_n2_XZ5_y = rg_n3_XZ5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XZ5_z
             del rg_n3_XZ5_x
             rg_n1_XZ5_z = cos_rg_theta2*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta2
             del rg_n2_XZ5_x, rg_n2_XZ5_y
@@ -13148,10 +13168,10 @@ def regressor(q, dq, ddq):
             rg_n4_YZ5_z = cos_rg_theta5*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta5
             del rg_n5_YZ5_x, rg_n5_YZ5_y
             rg_n3_YZ5_x = cos_rg_theta4*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta4
-            rg_n3_YZ5_z = -cos_rg_theta4*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta4
+            rg_n3_YZ5_z = rg_n4_YZ5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_YZ5_z
             del rg_n4_YZ5_x
             rg_n2_YZ5_x = cos_rg_theta3*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta3
-            rg_n2_YZ5_y = -cos_rg_theta3*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta3
+            rg_n2_YZ5_y = rg_n3_YZ5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_YZ5_z
             del rg_n3_YZ5_x
             rg_n1_YZ5_z = cos_rg_theta2*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta2
             del rg_n2_YZ5_x, rg_n2_YZ5_y
@@ -13163,135 +13183,143 @@ def regressor(q, dq, ddq):
             rg_n4_ZZ5_z = cos_rg_theta5*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta5
             del cos_rg_theta5, rg_n5_ZZ5_x, rg_n5_ZZ5_y, sin_rg_theta5
             rg_n3_ZZ5_x = cos_rg_theta4*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta4
-            rg_n3_ZZ5_z = -cos_rg_theta4*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta4
+            rg_n3_ZZ5_z = rg_n4_ZZ5_x*sin_rg_theta4 - cos_rg_theta4*rg_dw5_z
             del cos_rg_theta4, rg_n4_ZZ5_x, sin_rg_theta4
             rg_n2_ZZ5_x = cos_rg_theta3*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta3
-            rg_n2_ZZ5_y = -cos_rg_theta3*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta3
+            rg_n2_ZZ5_y = rg_n3_ZZ5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_ZZ5_z
             del cos_rg_theta3, rg_n3_ZZ5_x, sin_rg_theta3
             rg_n1_ZZ5_z = cos_rg_theta2*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta2
             del cos_rg_theta2, rg_n2_ZZ5_x, rg_n2_ZZ5_y, sin_rg_theta2
             t199 = pm_jp01*t61
             t200 = pm_jp22*rg_fb1_mx1
             t201 = pm_inv_det_jp*rg_fb0_mx1
-            hr_lam0_1 = -pm_jp12*rg_fb1_mx1*t63 + t200*t61 - t201*t52 + t201*t55
-            hr_lam1_1 = (pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1
-                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1 - t200*t65 - t201*t54)
+            hr_lam0_1 = t200*t61 + t201*t55 - t201*t52 - pm_jp12*rg_fb1_mx1*t63
+            hr_lam1_1 = (-t200*t65 - t201*t54 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1)
             del rg_fb0_mx1, t200
-            hr_lam2_1 = rg_fb1_mx1*t66 - rg_fb1_mx1*t67 - t201*t53 + t201*t57
+            hr_lam2_1 = rg_fb1_mx1*t66 + t201*t57 - rg_fb1_mx1*t67 - t201*t53
             del rg_fb1_mx1, t201
             t202 = pm_jp22*rg_fb1_my1
             t203 = pm_inv_det_jp*rg_fb0_my1
-            hr_lam0_2 = -pm_jp12*rg_fb1_my1*t63 + t202*t61 - t203*t52 + t203*t55
-            hr_lam1_2 = (pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1
-                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1 - t202*t65 - t203*t54)
+            hr_lam0_2 = t202*t61 + t203*t55 - t203*t52 - pm_jp12*rg_fb1_my1*t63
+            hr_lam1_2 = (-t202*t65 - t203*t54 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1)
             del rg_fb0_my1, t202
-            hr_lam2_2 = rg_fb1_my1*t66 - rg_fb1_my1*t67 - t203*t53 + t203*t57
+            hr_lam2_2 = rg_fb1_my1*t66 + t203*t57 - rg_fb1_my1*t67 - t203*t53
             del rg_fb1_my1, t203
             t207 = pm_jp21*rg_f1_mx2_z
             t208 = pm_jp22*rg_fb1_mx2
             t209 = pm_inv_det_jp*rg_fb0_mx2
-            hr_lam0_11 = (-pm_jp11*rg_f1_mx2_z*t63 - pm_jp12*rg_fb1_mx2*t63 + t207*t61 + t208*t61
-                - t209*t52 + t209*t55)
-            hr_lam1_11 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z
+            hr_lam0_11 = (t207*t61 + t208*t61 + t209*t55 - t209*t52 - pm_jp11*rg_f1_mx2_z*t63
+                - pm_jp12*rg_fb1_mx2*t63)
+            hr_lam1_11 = (-t207*t65 - t208*t65 - t209*t54
+                + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z
                 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx2
-                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2 - t207*t65 - t208*t65 - t209*t54)
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2)
             del rg_fb0_mx2, t207, t208
-            hr_lam2_11 = (-rg_f1_mx2_z*t199 + rg_f1_mx2_z*t68 + rg_fb1_mx2*t66 - rg_fb1_mx2*t67
-                - t209*t53 + t209*t57)
+            hr_lam2_11 = (rg_f1_mx2_z*t68 + rg_fb1_mx2*t66 + t209*t57 - rg_f1_mx2_z*t199
+                - rg_fb1_mx2*t67 - t209*t53)
             del rg_f1_mx2_z, rg_fb1_mx2, t209
             t210 = pm_jp21*rg_f1_my2_z
             t211 = pm_jp22*rg_fb1_my2
             t212 = pm_inv_det_jp*rg_fb0_my2
-            hr_lam0_12 = (-pm_jp11*rg_f1_my2_z*t63 - pm_jp12*rg_fb1_my2*t63 + t210*t61 + t211*t61
-                - t212*t52 + t212*t55)
-            hr_lam1_12 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z
+            hr_lam0_12 = (t210*t61 + t211*t61 + t212*t55 - t212*t52 - pm_jp11*rg_f1_my2_z*t63
+                - pm_jp12*rg_fb1_my2*t63)
+            hr_lam1_12 = (-t210*t65 - t211*t65 - t212*t54
+                + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z
                 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my2
-                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2 - t210*t65 - t211*t65 - t212*t54)
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2)
             del rg_fb0_my2, t210, t211
-            hr_lam2_12 = (-rg_f1_my2_z*t199 + rg_f1_my2_z*t68 + rg_fb1_my2*t66 - rg_fb1_my2*t67
-                - t212*t53 + t212*t57)
+            hr_lam2_12 = (rg_f1_my2_z*t68 + rg_fb1_my2*t66 + t212*t57 - rg_f1_my2_z*t199
+                - rg_fb1_my2*t67 - t212*t53)
             del rg_f1_my2_z, rg_fb1_my2, t212
             t219 = pm_jp21*rg_f1_mx3_z
             t220 = pm_jp22*rg_fb1_mx3
             t221 = pm_inv_det_jp*rg_fb0_mx3
-            hr_lam0_21 = (-pm_jp11*rg_f1_mx3_z*t63 - pm_jp12*rg_fb1_mx3*t63 + t219*t61 + t220*t61
-                - t221*t52 + t221*t55)
-            hr_lam1_21 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z
+            hr_lam0_21 = (t219*t61 + t220*t61 + t221*t55 - t221*t52 - pm_jp11*rg_f1_mx3_z*t63
+                - pm_jp12*rg_fb1_mx3*t63)
+            hr_lam1_21 = (-t219*t65 - t220*t65 - t221*t54
+                + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z
                 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx3
-                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3 - t219*t65 - t220*t65 - t221*t54)
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3)
             del rg_fb0_mx3, t219, t220
-            hr_lam2_21 = (-rg_f1_mx3_z*t199 + rg_f1_mx3_z*t68 + rg_fb1_mx3*t66 - rg_fb1_mx3*t67
-                - t221*t53 + t221*t57)
+            hr_lam2_21 = (rg_f1_mx3_z*t68 + rg_fb1_mx3*t66 + t221*t57 - rg_f1_mx3_z*t199
+                - rg_fb1_mx3*t67 - t221*t53)
             del rg_f1_mx3_z, rg_fb1_mx3, t221
             t222 = pm_jp21*rg_f1_my3_z
             t223 = pm_jp22*rg_fb1_my3
             t224 = pm_inv_det_jp*rg_fb0_my3
-            hr_lam0_22 = (-pm_jp11*rg_f1_my3_z*t63 - pm_jp12*rg_fb1_my3*t63 + t222*t61 + t223*t61
-                - t224*t52 + t224*t55)
-            hr_lam1_22 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z
+            hr_lam0_22 = (t222*t61 + t223*t61 + t224*t55 - t224*t52 - pm_jp11*rg_f1_my3_z*t63
+                - pm_jp12*rg_fb1_my3*t63)
+            hr_lam1_22 = (-t222*t65 - t223*t65 - t224*t54
+                + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z
                 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my3
-                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3 - t222*t65 - t223*t65 - t224*t54)
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3)
             del rg_fb0_my3, t222, t223
-            hr_lam2_22 = (-rg_f1_my3_z*t199 + rg_f1_my3_z*t68 + rg_fb1_my3*t66 - rg_fb1_my3*t67
-                - t224*t53 + t224*t57)
+            hr_lam2_22 = (rg_f1_my3_z*t68 + rg_fb1_my3*t66 + t224*t57 - rg_f1_my3_z*t199
+                - rg_fb1_my3*t67 - t224*t53)
             del rg_f1_my3_z, rg_fb1_my3, t224
             t231 = pm_jp21*rg_f1_mx4_z
             t232 = pm_jp22*rg_fb1_mx4
             t233 = pm_inv_det_jp*rg_fb0_mx4
-            hr_lam0_31 = (-pm_jp11*rg_f1_mx4_z*t63 - pm_jp12*rg_fb1_mx4*t63 + t231*t61 + t232*t61
-                - t233*t52 + t233*t55)
-            hr_lam1_31 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z
+            hr_lam0_31 = (t231*t61 + t232*t61 + t233*t55 - t233*t52 - pm_jp11*rg_f1_mx4_z*t63
+                - pm_jp12*rg_fb1_mx4*t63)
+            hr_lam1_31 = (-t231*t65 - t232*t65 - t233*t54
+                + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z
                 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx4
-                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4 - t231*t65 - t232*t65 - t233*t54)
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4)
             del rg_fb0_mx4, t231, t232
-            hr_lam2_31 = (-rg_f1_mx4_z*t199 + rg_f1_mx4_z*t68 + rg_fb1_mx4*t66 - rg_fb1_mx4*t67
-                - t233*t53 + t233*t57)
+            hr_lam2_31 = (rg_f1_mx4_z*t68 + rg_fb1_mx4*t66 + t233*t57 - rg_f1_mx4_z*t199
+                - rg_fb1_mx4*t67 - t233*t53)
             del rg_f1_mx4_z, rg_fb1_mx4, t233
             t234 = pm_jp21*rg_f1_my4_z
             t235 = pm_jp22*rg_fb1_my4
             t236 = pm_inv_det_jp*rg_fb0_my4
-            hr_lam0_32 = (-pm_jp11*rg_f1_my4_z*t63 - pm_jp12*rg_fb1_my4*t63 + t234*t61 + t235*t61
-                - t236*t52 + t236*t55)
-            hr_lam1_32 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z
+            hr_lam0_32 = (t234*t61 + t235*t61 + t236*t55 - t236*t52 - pm_jp11*rg_f1_my4_z*t63
+                - pm_jp12*rg_fb1_my4*t63)
+            hr_lam1_32 = (-t234*t65 - t235*t65 - t236*t54
+                + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z
                 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my4
-                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4 - t234*t65 - t235*t65 - t236*t54)
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4)
             del rg_fb0_my4, t234, t235
-            hr_lam2_32 = (-rg_f1_my4_z*t199 + rg_f1_my4_z*t68 + rg_fb1_my4*t66 - rg_fb1_my4*t67
-                - t236*t53 + t236*t57)
+            hr_lam2_32 = (rg_f1_my4_z*t68 + rg_fb1_my4*t66 + t236*t57 - rg_f1_my4_z*t199
+                - rg_fb1_my4*t67 - t236*t53)
             del rg_f1_my4_z, rg_fb1_my4, t236
             t243 = pm_jp21*rg_f1_mx5_z
             t244 = pm_jp22*rg_fb1_mx5
             t245 = pm_inv_det_jp*rg_fb0_mx5
-            hr_lam0_41 = (-pm_jp11*rg_f1_mx5_z*t63 - pm_jp12*rg_fb1_mx5*t63 + t243*t61 + t244*t61
-                - t245*t52 + t245*t55)
-            hr_lam1_41 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z
+            hr_lam0_41 = (t243*t61 + t244*t61 + t245*t55 - t245*t52 - pm_jp11*rg_f1_mx5_z*t63
+                - pm_jp12*rg_fb1_mx5*t63)
+            hr_lam1_41 = (-t243*t65 - t244*t65 - t245*t54
+                + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z
                 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx5
-                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5 - t243*t65 - t244*t65 - t245*t54)
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5)
             del rg_fb0_mx5, t243, t244
-            hr_lam2_41 = (-rg_f1_mx5_z*t199 + rg_f1_mx5_z*t68 + rg_fb1_mx5*t66 - rg_fb1_mx5*t67
-                - t245*t53 + t245*t57)
+            hr_lam2_41 = (rg_f1_mx5_z*t68 + rg_fb1_mx5*t66 + t245*t57 - rg_f1_mx5_z*t199
+                - rg_fb1_mx5*t67 - t245*t53)
             del rg_f1_mx5_z, rg_fb1_mx5, t245
             t246 = pm_jp21*rg_f1_my5_z
             t247 = pm_jp22*rg_fb1_my5
             t248 = pm_inv_det_jp*rg_fb0_my5
-            hr_lam0_42 = (-pm_jp11*rg_f1_my5_z*t63 - pm_jp12*rg_fb1_my5*t63 + t246*t61 + t247*t61
-                - t248*t52 + t248*t55)
-            hr_lam1_42 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z
+            hr_lam0_42 = (t246*t61 + t247*t61 + t248*t55 - t248*t52 - pm_jp11*rg_f1_my5_z*t63
+                - pm_jp12*rg_fb1_my5*t63)
+            hr_lam1_42 = (-t246*t65 - t247*t65 - t248*t54
+                + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z
                 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my5
-                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5 - t246*t65 - t247*t65 - t248*t54)
+                + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5)
             del rg_fb0_my5, t246, t247
-            hr_lam2_42 = (-rg_f1_my5_z*t199 + rg_f1_my5_z*t68 + rg_fb1_my5*t66 - rg_fb1_my5*t67
-                - t248*t53 + t248*t57)
+            hr_lam2_42 = (rg_f1_my5_z*t68 + rg_fb1_my5*t66 + t248*t57 - rg_f1_my5_z*t199
+                - rg_fb1_my5*t67 - t248*t53)
             del rg_f1_my5_z, rg_fb1_my5, t248
             hr_e5_m_p = t89
             del t89
             t252 = pm_jp21*t61
             t253 = pm_ddp0*pm_inv_det_jp
             t254 = pm_jp12*t63
-            hr_y0_m_p = (hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - hr_e5_m_p*pm_jphi0*t252
+            hr_y0_m_p = (-hr_e5_m_p*pm_jphi0*t252 - pm_ddp1*pm_jphi0*t254 - pm_jphi0*t253*t52
+                + hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
                 + pm_ddp0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-                + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0 - pm_ddp1*pm_jphi0*t254
-                - pm_jphi0*t253*t52)
+                + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0)
             del pm_jp20
             t255 = hr_e5_m_p*pm_jphi1
             t256 = pm_jp21*t65
@@ -13302,43 +13330,43 @@ def regressor(q, dq, ddq):
             t260 = pm_jp01*t63
             t261 = pm_jp22*t65
             del t65
-            hr_y1_m_p = t255*t256 - t255*t260 - t257*t54 + t257*t56 + t258*t259 - t258*t261
+            hr_y1_m_p = t255*t256 + t257*t56 + t258*t259 - t255*t260 - t257*t54 - t258*t261
             del t255, t257, t258
-            hr_y2_m_p = (hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - hr_e5_m_p*pm_jphi2*t68
+            hr_y2_m_p = (-hr_e5_m_p*pm_jphi2*t68 - pm_ddp1*pm_jphi2*t67 - pm_jphi2*t253*t53
+                + hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
                 + pm_ddp0*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-                + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2 - pm_ddp1*pm_jphi2*t67
-                - pm_jphi2*t253*t53)
+                + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2)
             del hr_e5_m_p, pm_jp00, pm_jp01, pm_jp02, pm_jp10, pm_jp12
             del t253
-            hr_e0_m_a = (4.905)*cos_phi1 + (0.3333333333333333)*ddq_0
-            hr_e1_m_a = (4.905)*cos_phi2 + (0.3333333333333333)*ddq_1
-            hr_e2_m_a = (4.905)*cos_phi3 + (0.3333333333333333)*ddq_2
-            hr_e0_m_b = (9.81)*cos_phi1 + ddq_0
+            hr_e0_m_a = (0.3333333333333333)*ddq_0 + (4.905)*cos_phi1
+            hr_e1_m_a = (0.3333333333333333)*ddq_1 + (4.905)*cos_phi2
+            hr_e2_m_a = (0.3333333333333333)*ddq_2 + (4.905)*cos_phi3
+            hr_e0_m_b = ddq_0 + (9.81)*cos_phi1
             del cos_phi1
-            hr_e1_m_b = (9.81)*cos_phi2 + ddq_1
+            hr_e1_m_b = ddq_1 + (9.81)*cos_phi2
             del cos_phi2
-            hr_e2_m_b = (9.81)*cos_phi3 + ddq_2
+            hr_e2_m_b = ddq_2 + (9.81)*cos_phi3
             del cos_phi3
             hr_e3_m_b = 3.0*pm_ddp0
             del pm_ddp0
             hr_e4_m_b = 3.0*pm_ddp1
             del pm_ddp1
-            hr_e5_m_b = 3.0*pm_ddp2 + 29.43
+            hr_e5_m_b = 29.43 + 3.0*pm_ddp2
             del pm_ddp2
             t262 = hr_e3_m_b*pm_inv_det_jp
             del hr_e3_m_b, pm_inv_det_jp
             t263 = pm_jphi0*t262
             t264 = hr_e4_m_b*pm_jphi0
             t265 = hr_e5_m_b*pm_jphi0
-            hr_y0_m_b = (hr_e0_m_b + pm_jp11*t265*t63 + pm_jp22*t264*t61 - t252*t265 - t254*t264
-                - t263*t52 + t263*t55)
+            hr_y0_m_b = (hr_e0_m_b + t263*t55 - t252*t265 - t254*t264 - t263*t52 + pm_jp11*t265*t63
+                + pm_jp22*t264*t61)
             del hr_e0_m_b, pm_jp11, pm_jp22, t252, t254, t263
             del t264, t265, t52, t55, t61, t63
             t266 = pm_jphi1*t262
             t267 = hr_e4_m_b*pm_jphi1
             t268 = hr_e5_m_b*pm_jphi1
-            hr_y1_m_b = (hr_e1_m_b + t256*t268 + t259*t267 - t260*t268 - t261*t267 - t266*t54
-                + t266*t56)
+            hr_y1_m_b = (hr_e1_m_b + t256*t268 + t259*t267 + t266*t56 - t260*t268 - t261*t267
+                - t266*t54)
             del hr_e1_m_b, t256, t259, t260, t261, t266
             del t267, t268, t54, t56
             t269 = pm_jphi2*t262
@@ -13347,7 +13375,7 @@ def regressor(q, dq, ddq):
             del hr_e4_m_b
             t271 = hr_e5_m_b*pm_jphi2
             del hr_e5_m_b
-            hr_y2_m_b = hr_e2_m_b + t199*t271 - t269*t53 + t269*t57 + t270*t66 - t270*t67 - t271*t68
+            hr_y2_m_b = hr_e2_m_b + t199*t271 + t269*t57 + t270*t66 - t269*t53 - t270*t67 - t271*t68
             del hr_e2_m_b, t199, t269, t270, t271, t53
             del t57, t66, t67, t68
             Y[..., 0] = hr_y0_m_p
@@ -13767,15 +13795,15 @@ def _regressor_one(q, dq, ddq):
     if not _finite_one(ddq): raise _Failed(NONFINITE)
     Y = [0.0] * 272
     (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(q_0, q_1, q_2)
-    t0 = cos_phi1 + 0.135
-    edge2_x = -0.5*cos_phi2 - t0
-    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-    edge2_z = -sin_phi1 + sin_phi2
-    edge3_x = -0.5*cos_phi3 - t0
-    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-    edge3_z = -sin_phi1 + sin_phi3
+    t0 = 0.135 + cos_phi1
+    edge2_x = -t0 - 0.5*cos_phi2
+    edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+    edge2_z = sin_phi2 - sin_phi1
+    edge3_x = -t0 - 0.5*cos_phi3
+    edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+    edge3_z = sin_phi3 - sin_phi1
     normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
     normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
     normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
     if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
@@ -13784,43 +13812,43 @@ def _regressor_one(q, dq, ddq):
     edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
     edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
     towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
     towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
-    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
     towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
-    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
     circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
     circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
     circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
     circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
         + (circumcentre_z*circumcentre_z))
     root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + 1.0816))): raise _Failed(UNREACHABLE)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816
+        + circumradius_sq))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
     line_t = root_fk*_sign_one(normal_fk_z)
-    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
     platform_y = circumcentre_y + line_t*normal_fk_y
-    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
     t2 = 2.0*cos_phi1
     t3 = 2.0*sin_phi1
     t4 = (platform_x*platform_x)
     t5 = (platform_y*platform_y)
     t6 = (platform_z*platform_z)
-    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - platform_z*t3 + t4 + t5 + t6
-        - 0.0735)
+    closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+        - platform_z*t3)
     t7 = (0.18)*cos_phi2
     t8 = 0.15588457268119896*platform_y
     t9 = cos_phi2*platform_x
     t10 = 2.0*sin_phi2
     t11 = 1.7320508075688772*cos_phi2
-    t12 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
-    closure_2 = -platform_y*t11 - platform_z*t10 + t12 + t7 - t8 + t9
+    t12 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
+    closure_2 = t12 + t7 + t9 - t8 - platform_y*t11 - platform_z*t10
     t13 = (0.18)*cos_phi3
     t14 = cos_phi3*platform_x
     t15 = 2.0*sin_phi3
     t16 = 1.7320508075688772*cos_phi3
-    closure_3 = platform_y*t16 - platform_z*t15 + t12 + t13 + t14 + t8
+    closure_3 = t12 + t13 + t14 + t8 + platform_y*t16 - platform_z*t15
     t17 = 0.6235382907247958*cos_phi1
     t18 = 0.6235382907247958*cos_phi2
     t19 = 0.6235382907247958*cos_phi3
@@ -13830,21 +13858,21 @@ def _regressor_one(q, dq, ddq):
     t23 = 4.0*platform_y
     t24 = sin_phi1*t23
     t25 = sin_phi2*t23
-    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t21
+    det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t20
+        - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2 - 0.05611844616523162*sin_phi3
+        - cos_phi2*t24 - cos_phi3*t25 - sin_phi1*t18 - sin_phi1*t19 - sin_phi2*t17 - sin_phi2*t19
+        - sin_phi3*t17 - sin_phi3*t18 - 8.0*platform_y*t22 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z
+        + 1.2470765814495917*cos_phi2*platform_z + 1.2470765814495917*cos_phi3*platform_z
+        - 6.928203230275509*cos_phi3*t22 - 6.928203230275509*sin_phi1*t14
+        - 6.928203230275509*sin_phi1*t9 - cos_phi1*sin_phi3*t21 - cos_phi3*sin_phi1*t21
+        + 4.0*cos_phi2*platform_y*sin_phi3 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 8.0*cos_phi1*platform_y*sin_phi3 + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t24
-        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t21
-        - 6.928203230275509*cos_phi3*t22 - cos_phi3*t25 + 0.6235382907247958*platform_x*sin_phi2
-        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t22 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t14 - sin_phi1*t18 - sin_phi1*t19
-        - 6.928203230275509*sin_phi1*t9 - 0.05611844616523162*sin_phi1 - sin_phi2*t17 - sin_phi2*t19
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t17 - sin_phi3*t18 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t20)
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
     t26 = sin_phi3*t23
@@ -13853,10 +13881,10 @@ def _regressor_one(q, dq, ddq):
     t29 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
     t30 = 3.4641016151377544*cos_phi2
     t31 = platform_z*t30
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t27
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t30 + 0.3117691453623979*sin_phi3 + t25 - t26 - t28
-        - t31) + closure_2*(-sin_phi1*t27 - t24 + t26 + t28 + t29)
-        + closure_3*(-sin_phi1*t30 + t24 - t25 + t29 + t31)))
+    newton_step_x = (inv_det_newton*(closure_1*(t25 - t26 - t28 - t31 + 0.3117691453623979*sin_phi2
+        + 0.3117691453623979*sin_phi3 - 0.6235382907247958*platform_z + sin_phi2*t27 + sin_phi3*t30)
+        + closure_2*(t26 + t28 + t29 - t24 - sin_phi1*t27)
+        + closure_3*(t24 + t29 + t31 - t25 - sin_phi1*t30)))
     t32 = (0.18)*sin_phi2
     t33 = (0.18)*sin_phi3
     t34 = 2.0*platform_z
@@ -13866,59 +13894,59 @@ def _regressor_one(q, dq, ddq):
     t38 = -cos_phi3*t34 - sin_phi3*t36
     t39 = 4.0*cos_phi1
     t40 = (0.18)*sin_phi1
-    t41 = -platform_z*t39 - 0.54*platform_z + 4.0*t20 + t40
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - cos_phi3*t10 - t32 + t33
-        - t35 - t37 - t38) + closure_2*(cos_phi3*t3 + sin_phi3*t39 + (0.36)*sin_phi3 + t38 + t41)
-        + closure_3*(-cos_phi2*t3 - sin_phi2*t39 - 0.36*sin_phi2 + t35 + t37 - t41)))
+    t41 = t40 + 4.0*t20 - 0.54*platform_z - platform_z*t39
+    newton_step_y = (inv_det_newton*(closure_1*(t33 - t32 - t35 - t37 - t38 - cos_phi3*t10
+        + 2.0*cos_phi2*sin_phi3) + closure_2*(t38 + t41 + (0.36)*sin_phi3 + cos_phi3*t3
+        + sin_phi3*t39) + closure_3*(t35 + t37 - t41 - 0.36*sin_phi2 - cos_phi2*t3 - sin_phi2*t39)))
     t42 = 0.3117691453623979*platform_x
     t43 = 2.0*platform_y
     t44 = cos_phi3*t43
     t45 = 3.4641016151377544*t14
-    t46 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t47 = cos_phi1*t23 + (0.54)*platform_y
-    t48 = cos_phi2*t43 + 3.4641016151377544*t9
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t30
-        + 0.6235382907247958*platform_x - t44 + t45 + t46 + t48)
-        + closure_2*(cos_phi1*t27 + 0.3117691453623979*cos_phi1 - t42 + t44 - t45 + t46 + t47)
-        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t42 - t47 - t48 + 0.02805922308261581)))
+    t46 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+    t47 = (0.54)*platform_y + cos_phi1*t23
+    t48 = 3.4641016151377544*t9 + cos_phi2*t43
+    newton_step_z = (inv_det_newton*(closure_1*(t45 + t46 + t48 - t44 + 0.3117691453623979*cos_phi2
+        + 0.6235382907247958*platform_x + cos_phi3*t30)
+        + closure_2*(t44 + t46 + t47 - t42 - t45 + 0.3117691453623979*cos_phi1 + cos_phi1*t27)
+        + closure_3*(0.02805922308261581 - t42 - t47 - t48 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 + 3.4641016151377544*cos_phi1*cos_phi2)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
-    platform_x_refined = -newton_step_x + platform_x
-    platform_y_refined = -newton_step_y + platform_y
-    platform_z_refined = -newton_step_z + platform_z
-    pm_jp00 = 2.0*platform_x_refined - t2 - 0.18
+    platform_x_refined = platform_x - newton_step_x
+    platform_y_refined = platform_y - newton_step_y
+    platform_z_refined = platform_z - newton_step_z
+    pm_jp00 = -0.18 - t2 + 2.0*platform_x_refined
     t49 = 2.0*platform_y_refined
     pm_jp01 = t49
     t50 = 2.0*platform_z_refined
-    pm_jp02 = -t3 + t50
-    t51 = 2.0*platform_x_refined + 0.09
+    pm_jp02 = t50 - t3
+    t51 = 0.09 + 2.0*platform_x_refined
     pm_jp10 = cos_phi2 + t51
-    pm_jp11 = 2.0*platform_y_refined - t11 - 0.15588457268119896
-    pm_jp12 = -t10 + t50
+    pm_jp11 = -0.15588457268119896 - t11 + 2.0*platform_y_refined
+    pm_jp12 = t50 - t10
     pm_jp20 = cos_phi3 + t51
-    pm_jp21 = t16 + t49 + 0.15588457268119896
-    pm_jp22 = -t15 + t50
-    pm_jphi0 = 2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t40
-    pm_jphi1 = (-cos_phi2*t50 - platform_x_refined*sin_phi2
-        + 1.7320508075688772*platform_y_refined*sin_phi2 - t32)
-    pm_jphi2 = (-cos_phi3*t50 - platform_x_refined*sin_phi3
-        - 1.7320508075688772*platform_y_refined*sin_phi3 - t33)
+    pm_jp21 = 0.15588457268119896 + t16 + t49
+    pm_jp22 = t50 - t15
+    pm_jphi0 = -t40 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1
+    pm_jphi1 = (-t32 - cos_phi2*t50 - platform_x_refined*sin_phi2
+        + 1.7320508075688772*platform_y_refined*sin_phi2)
+    pm_jphi2 = (-t33 - cos_phi3*t50 - platform_x_refined*sin_phi3
+        - 1.7320508075688772*platform_y_refined*sin_phi3)
     t52 = pm_jp11*pm_jp22
     t53 = pm_jp01*pm_jp12
     t54 = pm_jp02*pm_jp21
     t55 = pm_jp12*pm_jp21
     t56 = pm_jp01*pm_jp22
     t57 = pm_jp02*pm_jp11
-    pm_det_jp = pm_jp00*t52 - pm_jp00*t55 + pm_jp10*t54 - pm_jp10*t56 + pm_jp20*t53 - pm_jp20*t57
+    pm_det_jp = pm_jp00*t52 + pm_jp10*t54 + pm_jp20*t53 - pm_jp00*t55 - pm_jp10*t56 - pm_jp20*t57
     if not (abs(pm_det_jp) > TINY*(8.998912)): raise _Failed(SINGULAR)
     pm_inv_det_jp = (1.0/(pm_det_jp))
     t58 = dq_0*pm_jphi0
     t59 = dq_1*pm_jphi1
     t60 = dq_2*pm_jphi2
-    pm_dp0 = (dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        - pm_inv_det_jp*t52*t58 - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59)
+    pm_dp0 = (-pm_inv_det_jp*t52*t58 - pm_inv_det_jp*t53*t60 - pm_inv_det_jp*t54*t59
+        + dq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0 + dq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + dq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
     t61 = pm_inv_det_jp*pm_jp10
     t62 = t58*t61
     t63 = pm_inv_det_jp*pm_jp20
@@ -13926,56 +13954,55 @@ def _regressor_one(q, dq, ddq):
     t65 = pm_inv_det_jp*pm_jp00
     t66 = pm_jp12*t65
     t67 = pm_jp02*t61
-    pm_dp1 = pm_jp02*t64 - pm_jp12*t58*t63 - pm_jp22*t59*t65 + pm_jp22*t62 + t60*t66 - t60*t67
+    pm_dp1 = pm_jp02*t64 + pm_jp22*t62 + t60*t66 - t60*t67 - pm_jp12*t58*t63 - pm_jp22*t59*t65
     t68 = pm_jp11*t65
-    pm_dp2 = (dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
-        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
-        - pm_jp01*t64 - pm_jp21*t62 - t60*t68)
+    pm_dp2 = (-pm_jp01*t64 - pm_jp21*t62 - t60*t68 + dq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+        + dq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1 + dq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
     t69 = (dq_0*dq_0)
     t70 = (pm_dp0*pm_dp0)
     t71 = (pm_dp1*pm_dp1)
     t72 = (pm_dp2*pm_dp2)
     t73 = 2.0*t70 + 2.0*t71 + 2.0*t72
-    pm_vp0 = (-0.18*cos_phi1*t69 + 4.0*dq_0*pm_dp0*sin_phi1 - dq_0*pm_dp2*t39
-        + platform_x_refined*t2*t69 + platform_z_refined*t3*t69 + t73)
+    pm_vp0 = (t73 - 0.18*cos_phi1*t69 + platform_x_refined*t2*t69 + platform_z_refined*t3*t69
+        - dq_0*pm_dp2*t39 + 4.0*dq_0*pm_dp0*sin_phi1)
     t74 = (dq_1*dq_1)
     t75 = 4.0*pm_dp2
     t76 = 3.4641016151377544*pm_dp1
-    pm_vp1 = (-cos_phi2*dq_1*t75 - cos_phi2*platform_x_refined*t74 - dq_1*pm_dp0*t10
-        + dq_1*sin_phi2*t76 + platform_y_refined*t11*t74 + sin_phi2*t50*t74 - t7*t74 + t73)
+    pm_vp1 = (t73 - t7*t74 + dq_1*sin_phi2*t76 + platform_y_refined*t11*t74 + sin_phi2*t50*t74
+        - cos_phi2*dq_1*t75 - cos_phi2*platform_x_refined*t74 - dq_1*pm_dp0*t10)
     t77 = (dq_2*dq_2)
-    pm_vp2 = (-cos_phi3*dq_2*t75 - cos_phi3*platform_x_refined*t77 - dq_2*pm_dp0*t15
-        - dq_2*sin_phi3*t76 - platform_y_refined*t16*t77 + 2.0*platform_z_refined*sin_phi3*t77
-        - t13*t77 + 2.0*t70 + 2.0*t71 + 2.0*t72)
+    pm_vp2 = (2.0*t70 + 2.0*t71 + 2.0*t72 - t13*t77 - cos_phi3*dq_2*t75
+        - cos_phi3*platform_x_refined*t77 - dq_2*pm_dp0*t15 - dq_2*sin_phi3*t76
+        - platform_y_refined*t16*t77 + 2.0*platform_z_refined*sin_phi3*t77)
     t78 = pm_inv_det_jp*pm_vp2
     t79 = pm_inv_det_jp*pm_vp1
     t80 = pm_inv_det_jp*pm_vp0
     t81 = ddq_0*pm_jphi0
     t82 = ddq_1*pm_jphi1
     t83 = ddq_2*pm_jphi2
-    pm_ddp0 = (ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
-        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
+    pm_ddp0 = (-t52*t80 - t53*t78 - t54*t79 - pm_inv_det_jp*t52*t81 - pm_inv_det_jp*t53*t83
+        - pm_inv_det_jp*t54*t82 + pm_inv_det_jp*pm_jp01*pm_jp22*pm_vp1
         + pm_inv_det_jp*pm_jp02*pm_jp11*pm_vp2 + pm_inv_det_jp*pm_jp12*pm_jp21*pm_vp0
-        - pm_inv_det_jp*t52*t81 - pm_inv_det_jp*t53*t83 - pm_inv_det_jp*t54*t82 - t52*t80 - t53*t78
-        - t54*t79)
+        + ddq_0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
+        + ddq_1*pm_inv_det_jp*pm_jp01*pm_jp22*pm_jphi1
+        + ddq_2*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2)
     t84 = pm_jp00*t78
     t85 = pm_jp20*t79
     t86 = pm_jp10*t80
     t87 = t61*t81
     t88 = t63*t82
-    pm_ddp1 = (-pm_jp00*pm_jp22*t79 - pm_jp02*pm_jp10*t78 + pm_jp02*t85 + pm_jp02*t88
-        - pm_jp12*pm_jp20*t80 - pm_jp12*t63*t81 + pm_jp12*t84 - pm_jp22*t65*t82 + pm_jp22*t86
-        + pm_jp22*t87 + t66*t83 - t67*t83)
-    pm_ddp2 = (ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
+    pm_ddp1 = (pm_jp02*t85 + pm_jp02*t88 + pm_jp12*t84 + pm_jp22*t86 + pm_jp22*t87 + t66*t83
+        - t67*t83 - pm_jp00*pm_jp22*t79 - pm_jp02*pm_jp10*t78 - pm_jp12*pm_jp20*t80
+        - pm_jp12*t63*t81 - pm_jp22*t65*t82)
+    pm_ddp2 = (-pm_jp01*t85 - pm_jp01*t88 - pm_jp11*t84 - pm_jp21*t86 - pm_jp21*t87 - t68*t83
+        + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1 + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2
+        + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 + ddq_0*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + ddq_1*pm_inv_det_jp*pm_jp00*pm_jp21*pm_jphi1
-        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 + pm_inv_det_jp*pm_jp00*pm_jp21*pm_vp1
-        + pm_inv_det_jp*pm_jp01*pm_jp10*pm_vp2 + pm_inv_det_jp*pm_jp11*pm_jp20*pm_vp0 - pm_jp01*t85
-        - pm_jp01*t88 - pm_jp11*t84 - pm_jp21*t86 - pm_jp21*t87 - t68*t83)
+        + ddq_2*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2)
     (cos_rg_theta1, cos_rg_theta2, cos_rg_theta3, cos_rg_theta4, cos_rg_theta5, sin_rg_theta1,
         sin_rg_theta2, sin_rg_theta3, sin_rg_theta4, sin_rg_theta5,) = _cos_sin_one(q_3, q_4, q_5,
         q_6, q_7)
-    t89 = pm_ddp2 + 9.81
+    t89 = 9.81 + pm_ddp2
     rg_dv0_z = t89
     rg_dv1_x = cos_rg_theta1*pm_ddp0 + pm_ddp1*sin_rg_theta1
     rg_dv1_y = cos_rg_theta1*pm_ddp1 - pm_ddp0*sin_rg_theta1
@@ -13983,12 +14010,12 @@ def _regressor_one(q, dq, ddq):
     t93 = -t92
     rg_f1_mx1_x = t93
     t94 = -ddq_3*sin_rg_theta1
-    rg_fb0_mx1 = -cos_rg_theta1*rg_f1_mx1_x - t94
+    rg_fb0_mx1 = -t94 - cos_rg_theta1*rg_f1_mx1_x
     t95 = cos_rg_theta1*ddq_3
-    rg_fb1_mx1 = -rg_f1_mx1_x*sin_rg_theta1 - t95
+    rg_fb1_mx1 = -t95 - rg_f1_mx1_x*sin_rg_theta1
     rg_f1_my1_y = t93
-    rg_fb0_my1 = rg_f1_my1_y*sin_rg_theta1 + t95
-    rg_fb1_my1 = -cos_rg_theta1*rg_f1_my1_y - t94
+    rg_fb0_my1 = t95 + rg_f1_my1_y*sin_rg_theta1
+    rg_fb1_my1 = -t94 - cos_rg_theta1*rg_f1_my1_y
     rg_dv2_x = cos_rg_theta2*rg_dv1_x + rg_dv0_z*sin_rg_theta2
     rg_dv2_y = cos_rg_theta2*rg_dv0_z - rg_dv1_x*sin_rg_theta2
     t96 = dq_3*sin_rg_theta2
@@ -14004,7 +14031,7 @@ def _regressor_one(q, dq, ddq):
     t103 = ddq_4 + t102
     rg_f2_mx2_y = t103
     t104 = dq_4*rg_w2_x
-    t105 = -rg_dw2_y + t104
+    t105 = t104 - rg_dw2_y
     rg_f2_mx2_z = t105
     rg_f1_mx2_x = cos_rg_theta2*rg_f2_mx2_x - rg_f2_mx2_y*sin_rg_theta2
     rg_f1_mx2_z = cos_rg_theta2*rg_f2_mx2_y + rg_f2_mx2_x*sin_rg_theta2
@@ -14027,7 +14054,7 @@ def _regressor_one(q, dq, ddq):
     rg_fb0_my2 = -cos_rg_theta1*rg_f1_my2_x - rg_f2_my2_z*sin_rg_theta1
     rg_fb1_my2 = cos_rg_theta1*rg_f2_my2_z - rg_f1_my2_x*sin_rg_theta1
     t113 = rg_dw2_y + t104
-    t114 = -rg_dw2_x + t111
+    t114 = t111 - rg_dw2_x
     rg_n2_XX2_y = t104
     rg_n2_XX2_z = t108
     rg_n1_XX2_z = cos_rg_theta2*rg_n2_XX2_y + rg_dw2_x*sin_rg_theta2
@@ -14049,11 +14076,11 @@ def _regressor_one(q, dq, ddq):
     rg_n1_ZZ2_z = cos_rg_theta2*rg_n2_ZZ2_y + rg_n2_ZZ2_x*sin_rg_theta2
     t116 = (0.31)*sin_rg_theta3
     t117 = (0.31)*cos_rg_theta3
-    rg_dv3_x = (cos_rg_theta3*rg_dv2_x + ddq_4*t116 + rg_dv2_y*sin_rg_theta3 - t100*t117 - t101*t117
-        + t102*t116)
-    rg_dv3_y = (cos_rg_theta3*rg_dv2_y + ddq_4*t117 - rg_dv2_x*sin_rg_theta3 + t100*t116 + t101*t116
-        + t102*t117)
-    rg_dv3_z = (0.31)*dq_4*rg_w2_x - rg_dv1_y - 0.31*rg_dw2_y
+    rg_dv3_x = (cos_rg_theta3*rg_dv2_x + ddq_4*t116 + rg_dv2_y*sin_rg_theta3 + t102*t116 - t100*t117
+        - t101*t117)
+    rg_dv3_y = (cos_rg_theta3*rg_dv2_y + ddq_4*t117 + t100*t116 + t101*t116 + t102*t117
+        - rg_dv2_x*sin_rg_theta3)
+    rg_dv3_z = -rg_dv1_y - 0.31*rg_dw2_y + (0.31)*dq_4*rg_w2_x
     t118 = cos_rg_theta3*rg_w2_x
     t119 = rg_w2_y*sin_rg_theta3
     rg_w3_x = t118 + t119
@@ -14061,7 +14088,7 @@ def _regressor_one(q, dq, ddq):
     t121 = rg_w2_x*sin_rg_theta3
     rg_w3_y = t120 - t121
     rg_w3_z = dq_4 + dq_5
-    rg_dw3_x = cos_rg_theta3*rg_dw2_x + dq_5*t120 - dq_5*t121 + rg_dw2_y*sin_rg_theta3
+    rg_dw3_x = cos_rg_theta3*rg_dw2_x + dq_5*t120 + rg_dw2_y*sin_rg_theta3 - dq_5*t121
     rg_dw3_y = cos_rg_theta3*rg_dw2_y - dq_5*t118 - dq_5*t119 - rg_dw2_x*sin_rg_theta3
     rg_dw3_z = ddq_4 + ddq_5
     t124 = (rg_w3_y*rg_w3_y)
@@ -14079,7 +14106,7 @@ def _regressor_one(q, dq, ddq):
     t131 = rg_dv3_z*sin_rg_theta3
     rg_n2_mx3_x = t131
     t132 = cos_rg_theta3*rg_dv3_z
-    rg_n2_mx3_y = -0.31*rg_f3_mx3_z - t132
+    rg_n2_mx3_y = -t132 - 0.31*rg_f3_mx3_z
     rg_n2_mx3_z = rg_dv3_y + (0.31)*rg_f2_mx3_y
     rg_f1_mx3_x = cos_rg_theta2*rg_f2_mx3_x - rg_f2_mx3_y*sin_rg_theta2
     rg_f1_mx3_z = cos_rg_theta2*rg_f2_mx3_y + rg_f2_mx3_x*sin_rg_theta2
@@ -14097,7 +14124,7 @@ def _regressor_one(q, dq, ddq):
     rg_f2_my3_x = cos_rg_theta3*rg_f3_my3_x - rg_f3_my3_y*sin_rg_theta3
     rg_f2_my3_y = cos_rg_theta3*rg_f3_my3_y + rg_f3_my3_x*sin_rg_theta3
     rg_n2_my3_x = t132
-    rg_n2_my3_y = -0.31*rg_f3_my3_z + t131
+    rg_n2_my3_y = t131 - 0.31*rg_f3_my3_z
     rg_n2_my3_z = -rg_dv3_x + (0.31)*rg_f2_my3_y
     rg_f1_my3_x = cos_rg_theta2*rg_f2_my3_x - rg_f2_my3_y*sin_rg_theta2
     rg_f1_my3_z = cos_rg_theta2*rg_f2_my3_y + rg_f2_my3_x*sin_rg_theta2
@@ -14114,7 +14141,7 @@ def _regressor_one(q, dq, ddq):
     rg_n1_XX3_z = cos_rg_theta2*rg_n2_XX3_y + rg_n2_XX3_x*sin_rg_theta2
     rg_n3_XY3_x = t130
     rg_n3_XY3_y = t137
-    rg_n3_XY3_z = -t124 + t135
+    rg_n3_XY3_z = t135 - t124
     rg_n2_XY3_x = cos_rg_theta3*rg_n3_XY3_x - rg_n3_XY3_y*sin_rg_theta3
     rg_n2_XY3_y = cos_rg_theta3*rg_n3_XY3_y + rg_n3_XY3_x*sin_rg_theta3
     rg_n1_XY3_z = cos_rg_theta2*rg_n2_XY3_y + rg_n2_XY3_x*sin_rg_theta2
@@ -14138,12 +14165,12 @@ def _regressor_one(q, dq, ddq):
     rg_n1_ZZ3_z = cos_rg_theta2*rg_n2_ZZ3_y + rg_n2_ZZ3_x*sin_rg_theta2
     t142 = rg_dw3_x*sin_rg_theta4
     t143 = (0.37)*cos_rg_theta4
-    rg_dv4_x = (cos_rg_theta4*rg_dv3_x + (0.37)*cos_rg_theta4*rg_dw3_z + rg_dv3_z*sin_rg_theta4
-        - 0.37*sin_rg_theta4*t136 - t126*t143 - 0.37*t142)
+    rg_dv4_x = (-0.37*t142 + cos_rg_theta4*rg_dv3_x + rg_dv3_z*sin_rg_theta4 - t126*t143
+        - 0.37*sin_rg_theta4*t136 + (0.37)*cos_rg_theta4*rg_dw3_z)
     t144 = cos_rg_theta4*rg_dw3_x
     t145 = rg_dw3_z*sin_rg_theta4
-    rg_dv4_y = (cos_rg_theta4*rg_dv3_z - rg_dv3_x*sin_rg_theta4
-        + (0.37)*rg_w3_x*rg_w3_y*sin_rg_theta4 - t136*t143 - 0.37*t144 - 0.37*t145)
+    rg_dv4_y = (-0.37*t144 - 0.37*t145 + cos_rg_theta4*rg_dv3_z - rg_dv3_x*sin_rg_theta4 - t136*t143
+        + (0.37)*rg_w3_x*rg_w3_y*sin_rg_theta4)
     rg_dv4_z = -rg_dv3_y - 0.37*t125 - 0.37*t135
     t146 = cos_rg_theta4*rg_w3_x
     t147 = rg_w3_z*sin_rg_theta4
@@ -14152,8 +14179,8 @@ def _regressor_one(q, dq, ddq):
     t149 = rg_w3_x*sin_rg_theta4
     rg_w4_y = t148 - t149
     rg_w4_z = dq_6 - rg_w3_y
-    rg_dw4_x = dq_6*t148 - dq_6*t149 + t144 + t145
-    rg_dw4_y = cos_rg_theta4*rg_dw3_z - dq_6*t146 - dq_6*t147 - t142
+    rg_dw4_x = t144 + t145 + dq_6*t148 - dq_6*t149
+    rg_dw4_y = -t142 + cos_rg_theta4*rg_dw3_z - dq_6*t146 - dq_6*t147
     rg_dw4_z = ddq_6 - rg_dw3_y
     t154 = (rg_w4_y*rg_w4_y)
     t155 = (rg_w4_z*rg_w4_z)
@@ -14168,14 +14195,14 @@ def _regressor_one(q, dq, ddq):
     rg_f3_mx4_x = cos_rg_theta4*rg_f4_mx4_x - rg_f4_mx4_y*sin_rg_theta4
     rg_f3_mx4_z = cos_rg_theta4*rg_f4_mx4_y + rg_f4_mx4_x*sin_rg_theta4
     t161 = rg_dv4_z*sin_rg_theta4
-    rg_n3_mx4_x = -0.37*rg_f3_mx4_z + t161
+    rg_n3_mx4_x = t161 - 0.37*rg_f3_mx4_z
     t162 = cos_rg_theta4*rg_dv4_z
-    rg_n3_mx4_z = (0.37)*rg_f3_mx4_x - t162
+    rg_n3_mx4_z = -t162 + (0.37)*rg_f3_mx4_x
     rg_f2_mx4_x = cos_rg_theta3*rg_f3_mx4_x + rg_f4_mx4_z*sin_rg_theta3
-    rg_f2_mx4_y = -cos_rg_theta3*rg_f4_mx4_z + rg_f3_mx4_x*sin_rg_theta3
+    rg_f2_mx4_y = rg_f3_mx4_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_mx4_z
     rg_n2_mx4_x = cos_rg_theta3*rg_n3_mx4_x + rg_dv4_y*sin_rg_theta3
-    rg_n2_mx4_y = -cos_rg_theta3*rg_dv4_y - 0.31*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta3
-    rg_n2_mx4_z = (0.31)*rg_f2_mx4_y + rg_n3_mx4_z
+    rg_n2_mx4_y = -0.31*rg_f3_mx4_z + rg_n3_mx4_x*sin_rg_theta3 - cos_rg_theta3*rg_dv4_y
+    rg_n2_mx4_z = rg_n3_mx4_z + (0.31)*rg_f2_mx4_y
     rg_f1_mx4_x = cos_rg_theta2*rg_f2_mx4_x - rg_f2_mx4_y*sin_rg_theta2
     rg_f1_mx4_z = cos_rg_theta2*rg_f2_mx4_y + rg_f2_mx4_x*sin_rg_theta2
     rg_n1_mx4_z = cos_rg_theta2*rg_n2_mx4_y + rg_n2_mx4_x*sin_rg_theta2
@@ -14191,13 +14218,13 @@ def _regressor_one(q, dq, ddq):
     rg_f4_my4_z = t167
     rg_f3_my4_x = cos_rg_theta4*rg_f4_my4_x - rg_f4_my4_y*sin_rg_theta4
     rg_f3_my4_z = cos_rg_theta4*rg_f4_my4_y + rg_f4_my4_x*sin_rg_theta4
-    rg_n3_my4_x = -0.37*rg_f3_my4_z + t162
-    rg_n3_my4_z = (0.37)*rg_f3_my4_x + t161
+    rg_n3_my4_x = t162 - 0.37*rg_f3_my4_z
+    rg_n3_my4_z = t161 + (0.37)*rg_f3_my4_x
     rg_f2_my4_x = cos_rg_theta3*rg_f3_my4_x + rg_f4_my4_z*sin_rg_theta3
-    rg_f2_my4_y = -cos_rg_theta3*rg_f4_my4_z + rg_f3_my4_x*sin_rg_theta3
+    rg_f2_my4_y = rg_f3_my4_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_my4_z
     rg_n2_my4_x = cos_rg_theta3*rg_n3_my4_x - rg_dv4_x*sin_rg_theta3
-    rg_n2_my4_y = cos_rg_theta3*rg_dv4_x - 0.31*rg_f3_my4_z + rg_n3_my4_x*sin_rg_theta3
-    rg_n2_my4_z = (0.31)*rg_f2_my4_y + rg_n3_my4_z
+    rg_n2_my4_y = -0.31*rg_f3_my4_z + cos_rg_theta3*rg_dv4_x + rg_n3_my4_x*sin_rg_theta3
+    rg_n2_my4_z = rg_n3_my4_z + (0.31)*rg_f2_my4_y
     rg_f1_my4_x = cos_rg_theta2*rg_f2_my4_x - rg_f2_my4_y*sin_rg_theta2
     rg_f1_my4_z = cos_rg_theta2*rg_f2_my4_y + rg_f2_my4_x*sin_rg_theta2
     rg_n1_my4_z = cos_rg_theta2*rg_n2_my4_y + rg_n2_my4_x*sin_rg_theta2
@@ -14211,15 +14238,15 @@ def _regressor_one(q, dq, ddq):
     rg_n3_XX4_x = cos_rg_theta4*rg_dw4_x - rg_n4_XX4_y*sin_rg_theta4
     rg_n3_XX4_z = cos_rg_theta4*rg_n4_XX4_y + rg_dw4_x*sin_rg_theta4
     rg_n2_XX4_x = cos_rg_theta3*rg_n3_XX4_x + rg_n4_XX4_z*sin_rg_theta3
-    rg_n2_XX4_y = -cos_rg_theta3*rg_n4_XX4_z + rg_n3_XX4_x*sin_rg_theta3
+    rg_n2_XX4_y = rg_n3_XX4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XX4_z
     rg_n1_XX4_z = cos_rg_theta2*rg_n2_XX4_y + rg_n2_XX4_x*sin_rg_theta2
     rg_n4_XY4_x = t160
     rg_n4_XY4_y = t167
-    rg_n4_XY4_z = -t154 + t165
+    rg_n4_XY4_z = t165 - t154
     rg_n3_XY4_x = cos_rg_theta4*rg_n4_XY4_x - rg_n4_XY4_y*sin_rg_theta4
     rg_n3_XY4_z = cos_rg_theta4*rg_n4_XY4_y + rg_n4_XY4_x*sin_rg_theta4
     rg_n2_XY4_x = cos_rg_theta3*rg_n3_XY4_x + rg_n4_XY4_z*sin_rg_theta3
-    rg_n2_XY4_y = -cos_rg_theta3*rg_n4_XY4_z + rg_n3_XY4_x*sin_rg_theta3
+    rg_n2_XY4_y = rg_n3_XY4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XY4_z
     rg_n1_XY4_z = cos_rg_theta2*rg_n2_XY4_y + rg_n2_XY4_x*sin_rg_theta2
     rg_n4_XZ4_x = t157
     t171 = -t155
@@ -14228,7 +14255,7 @@ def _regressor_one(q, dq, ddq):
     rg_n3_XZ4_x = cos_rg_theta4*rg_n4_XZ4_x - rg_n4_XZ4_y*sin_rg_theta4
     rg_n3_XZ4_z = cos_rg_theta4*rg_n4_XZ4_y + rg_n4_XZ4_x*sin_rg_theta4
     rg_n2_XZ4_x = cos_rg_theta3*rg_n3_XZ4_x + rg_n4_XZ4_z*sin_rg_theta3
-    rg_n2_XZ4_y = -cos_rg_theta3*rg_n4_XZ4_z + rg_n3_XZ4_x*sin_rg_theta3
+    rg_n2_XZ4_y = rg_n3_XZ4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XZ4_z
     rg_n1_XZ4_z = cos_rg_theta2*rg_n2_XZ4_y + rg_n2_XZ4_x*sin_rg_theta2
     rg_n4_YZ4_x = t154 + t171
     rg_n4_YZ4_y = t164
@@ -14236,14 +14263,14 @@ def _regressor_one(q, dq, ddq):
     rg_n3_YZ4_x = cos_rg_theta4*rg_n4_YZ4_x - rg_n4_YZ4_y*sin_rg_theta4
     rg_n3_YZ4_z = cos_rg_theta4*rg_n4_YZ4_y + rg_n4_YZ4_x*sin_rg_theta4
     rg_n2_YZ4_x = cos_rg_theta3*rg_n3_YZ4_x + rg_n4_YZ4_z*sin_rg_theta3
-    rg_n2_YZ4_y = -cos_rg_theta3*rg_n4_YZ4_z + rg_n3_YZ4_x*sin_rg_theta3
+    rg_n2_YZ4_y = rg_n3_YZ4_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_YZ4_z
     rg_n1_YZ4_z = cos_rg_theta2*rg_n2_YZ4_y + rg_n2_YZ4_x*sin_rg_theta2
     rg_n4_ZZ4_x = t166
     rg_n4_ZZ4_y = t159
     rg_n3_ZZ4_x = cos_rg_theta4*rg_n4_ZZ4_x - rg_n4_ZZ4_y*sin_rg_theta4
     rg_n3_ZZ4_z = cos_rg_theta4*rg_n4_ZZ4_y + rg_n4_ZZ4_x*sin_rg_theta4
     rg_n2_ZZ4_x = cos_rg_theta3*rg_n3_ZZ4_x + rg_dw4_z*sin_rg_theta3
-    rg_n2_ZZ4_y = -cos_rg_theta3*rg_dw4_z + rg_n3_ZZ4_x*sin_rg_theta3
+    rg_n2_ZZ4_y = rg_n3_ZZ4_x*sin_rg_theta3 - cos_rg_theta3*rg_dw4_z
     rg_n1_ZZ4_z = cos_rg_theta2*rg_n2_ZZ4_y + rg_n2_ZZ4_x*sin_rg_theta2
     rg_dv5_x = cos_rg_theta5*rg_dv4_x + rg_dv4_z*sin_rg_theta5
     rg_dv5_y = cos_rg_theta5*rg_dv4_z - rg_dv4_x*sin_rg_theta5
@@ -14254,7 +14281,7 @@ def _regressor_one(q, dq, ddq):
     t175 = rg_w4_x*sin_rg_theta5
     rg_w5_y = t174 - t175
     rg_w5_z = dq_7 - rg_w4_y
-    rg_dw5_x = cos_rg_theta5*rg_dw4_x + dq_7*t174 - dq_7*t175 + rg_dw4_z*sin_rg_theta5
+    rg_dw5_x = cos_rg_theta5*rg_dw4_x + dq_7*t174 + rg_dw4_z*sin_rg_theta5 - dq_7*t175
     rg_dw5_y = cos_rg_theta5*rg_dw4_z - dq_7*t172 - dq_7*t173 - rg_dw4_x*sin_rg_theta5
     rg_dw5_z = ddq_7 - rg_dw4_y
     t178 = (rg_w5_y*rg_w5_y)
@@ -14274,14 +14301,14 @@ def _regressor_one(q, dq, ddq):
     t186 = cos_rg_theta5*rg_dv4_y
     rg_n4_mx5_z = t186
     rg_f3_mx5_x = cos_rg_theta4*rg_f4_mx5_x + rg_f5_mx5_z*sin_rg_theta4
-    rg_f3_mx5_z = -cos_rg_theta4*rg_f5_mx5_z + rg_f4_mx5_x*sin_rg_theta4
-    rg_n3_mx5_x = cos_rg_theta4*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta4 - 0.37*rg_f3_mx5_z
-    rg_n3_mx5_z = -cos_rg_theta4*rg_dv5_y + (0.37)*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta4
+    rg_f3_mx5_z = rg_f4_mx5_x*sin_rg_theta4 - cos_rg_theta4*rg_f5_mx5_z
+    rg_n3_mx5_x = -0.37*rg_f3_mx5_z + cos_rg_theta4*rg_n4_mx5_x + rg_dv5_y*sin_rg_theta4
+    rg_n3_mx5_z = (0.37)*rg_f3_mx5_x + rg_n4_mx5_x*sin_rg_theta4 - cos_rg_theta4*rg_dv5_y
     rg_f2_mx5_x = cos_rg_theta3*rg_f3_mx5_x + rg_f4_mx5_z*sin_rg_theta3
-    rg_f2_mx5_y = -cos_rg_theta3*rg_f4_mx5_z + rg_f3_mx5_x*sin_rg_theta3
+    rg_f2_mx5_y = rg_f3_mx5_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_mx5_z
     rg_n2_mx5_x = cos_rg_theta3*rg_n3_mx5_x + rg_n4_mx5_z*sin_rg_theta3
-    rg_n2_mx5_y = -cos_rg_theta3*rg_n4_mx5_z - 0.31*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta3
-    rg_n2_mx5_z = (0.31)*rg_f2_mx5_y + rg_n3_mx5_z
+    rg_n2_mx5_y = -0.31*rg_f3_mx5_z + rg_n3_mx5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_mx5_z
+    rg_n2_mx5_z = rg_n3_mx5_z + (0.31)*rg_f2_mx5_y
     rg_f1_mx5_x = cos_rg_theta2*rg_f2_mx5_x - rg_f2_mx5_y*sin_rg_theta2
     rg_f1_mx5_z = cos_rg_theta2*rg_f2_mx5_y + rg_f2_mx5_x*sin_rg_theta2
     rg_n1_mx5_z = cos_rg_theta2*rg_n2_mx5_y + rg_n2_mx5_x*sin_rg_theta2
@@ -14300,14 +14327,14 @@ def _regressor_one(q, dq, ddq):
     rg_n4_my5_x = -t186
     rg_n4_my5_z = t185
     rg_f3_my5_x = cos_rg_theta4*rg_f4_my5_x + rg_f5_my5_z*sin_rg_theta4
-    rg_f3_my5_z = -cos_rg_theta4*rg_f5_my5_z + rg_f4_my5_x*sin_rg_theta4
-    rg_n3_my5_x = cos_rg_theta4*rg_n4_my5_x - rg_dv5_x*sin_rg_theta4 - 0.37*rg_f3_my5_z
-    rg_n3_my5_z = cos_rg_theta4*rg_dv5_x + (0.37)*rg_f3_my5_x + rg_n4_my5_x*sin_rg_theta4
+    rg_f3_my5_z = rg_f4_my5_x*sin_rg_theta4 - cos_rg_theta4*rg_f5_my5_z
+    rg_n3_my5_x = -0.37*rg_f3_my5_z + cos_rg_theta4*rg_n4_my5_x - rg_dv5_x*sin_rg_theta4
+    rg_n3_my5_z = (0.37)*rg_f3_my5_x + cos_rg_theta4*rg_dv5_x + rg_n4_my5_x*sin_rg_theta4
     rg_f2_my5_x = cos_rg_theta3*rg_f3_my5_x + rg_f4_my5_z*sin_rg_theta3
-    rg_f2_my5_y = -cos_rg_theta3*rg_f4_my5_z + rg_f3_my5_x*sin_rg_theta3
+    rg_f2_my5_y = rg_f3_my5_x*sin_rg_theta3 - cos_rg_theta3*rg_f4_my5_z
     rg_n2_my5_x = cos_rg_theta3*rg_n3_my5_x + rg_n4_my5_z*sin_rg_theta3
-    rg_n2_my5_y = -cos_rg_theta3*rg_n4_my5_z - 0.31*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta3
-    rg_n2_my5_z = (0.31)*rg_f2_my5_y + rg_n3_my5_z
+    rg_n2_my5_y = -0.31*rg_f3_my5_z + rg_n3_my5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_my5_z
+    rg_n2_my5_z = rg_n3_my5_z + (0.31)*rg_f2_my5_y
     rg_f1_my5_x = cos_rg_theta2*rg_f2_my5_x - rg_f2_my5_y*sin_rg_theta2
     rg_f1_my5_z = cos_rg_theta2*rg_f2_my5_y + rg_f2_my5_x*sin_rg_theta2
     rg_n1_my5_z = cos_rg_theta2*rg_n2_my5_y + rg_n2_my5_x*sin_rg_theta2
@@ -14321,19 +14348,19 @@ def _regressor_one(q, dq, ddq):
     rg_n4_XX5_x = cos_rg_theta5*rg_dw5_x - rg_n5_XX5_y*sin_rg_theta5
     rg_n4_XX5_z = cos_rg_theta5*rg_n5_XX5_y + rg_dw5_x*sin_rg_theta5
     rg_n3_XX5_x = cos_rg_theta4*rg_n4_XX5_x + rg_n5_XX5_z*sin_rg_theta4
-    rg_n3_XX5_z = -cos_rg_theta4*rg_n5_XX5_z + rg_n4_XX5_x*sin_rg_theta4
+    rg_n3_XX5_z = rg_n4_XX5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_XX5_z
     rg_n2_XX5_x = cos_rg_theta3*rg_n3_XX5_x + rg_n4_XX5_z*sin_rg_theta3
-    rg_n2_XX5_y = -cos_rg_theta3*rg_n4_XX5_z + rg_n3_XX5_x*sin_rg_theta3
+    rg_n2_XX5_y = rg_n3_XX5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XX5_z
     rg_n1_XX5_z = cos_rg_theta2*rg_n2_XX5_y + rg_n2_XX5_x*sin_rg_theta2
     rg_n5_XY5_x = t184
     rg_n5_XY5_y = t191
-    rg_n5_XY5_z = -t178 + t189
+    rg_n5_XY5_z = t189 - t178
     rg_n4_XY5_x = cos_rg_theta5*rg_n5_XY5_x - rg_n5_XY5_y*sin_rg_theta5
     rg_n4_XY5_z = cos_rg_theta5*rg_n5_XY5_y + rg_n5_XY5_x*sin_rg_theta5
     rg_n3_XY5_x = cos_rg_theta4*rg_n4_XY5_x + rg_n5_XY5_z*sin_rg_theta4
-    rg_n3_XY5_z = -cos_rg_theta4*rg_n5_XY5_z + rg_n4_XY5_x*sin_rg_theta4
+    rg_n3_XY5_z = rg_n4_XY5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_XY5_z
     rg_n2_XY5_x = cos_rg_theta3*rg_n3_XY5_x + rg_n4_XY5_z*sin_rg_theta3
-    rg_n2_XY5_y = -cos_rg_theta3*rg_n4_XY5_z + rg_n3_XY5_x*sin_rg_theta3
+    rg_n2_XY5_y = rg_n3_XY5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XY5_z
     rg_n1_XY5_z = cos_rg_theta2*rg_n2_XY5_y + rg_n2_XY5_x*sin_rg_theta2
     rg_n5_XZ5_x = t181
     t195 = -t179
@@ -14342,9 +14369,9 @@ def _regressor_one(q, dq, ddq):
     rg_n4_XZ5_x = cos_rg_theta5*rg_n5_XZ5_x - rg_n5_XZ5_y*sin_rg_theta5
     rg_n4_XZ5_z = cos_rg_theta5*rg_n5_XZ5_y + rg_n5_XZ5_x*sin_rg_theta5
     rg_n3_XZ5_x = cos_rg_theta4*rg_n4_XZ5_x + rg_n5_XZ5_z*sin_rg_theta4
-    rg_n3_XZ5_z = -cos_rg_theta4*rg_n5_XZ5_z + rg_n4_XZ5_x*sin_rg_theta4
+    rg_n3_XZ5_z = rg_n4_XZ5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_XZ5_z
     rg_n2_XZ5_x = cos_rg_theta3*rg_n3_XZ5_x + rg_n4_XZ5_z*sin_rg_theta3
-    rg_n2_XZ5_y = -cos_rg_theta3*rg_n4_XZ5_z + rg_n3_XZ5_x*sin_rg_theta3
+    rg_n2_XZ5_y = rg_n3_XZ5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_XZ5_z
     rg_n1_XZ5_z = cos_rg_theta2*rg_n2_XZ5_y + rg_n2_XZ5_x*sin_rg_theta2
     rg_n5_YZ5_x = t178 + t195
     rg_n5_YZ5_y = t188
@@ -14352,120 +14379,112 @@ def _regressor_one(q, dq, ddq):
     rg_n4_YZ5_x = cos_rg_theta5*rg_n5_YZ5_x - rg_n5_YZ5_y*sin_rg_theta5
     rg_n4_YZ5_z = cos_rg_theta5*rg_n5_YZ5_y + rg_n5_YZ5_x*sin_rg_theta5
     rg_n3_YZ5_x = cos_rg_theta4*rg_n4_YZ5_x + rg_n5_YZ5_z*sin_rg_theta4
-    rg_n3_YZ5_z = -cos_rg_theta4*rg_n5_YZ5_z + rg_n4_YZ5_x*sin_rg_theta4
+    rg_n3_YZ5_z = rg_n4_YZ5_x*sin_rg_theta4 - cos_rg_theta4*rg_n5_YZ5_z
     rg_n2_YZ5_x = cos_rg_theta3*rg_n3_YZ5_x + rg_n4_YZ5_z*sin_rg_theta3
-    rg_n2_YZ5_y = -cos_rg_theta3*rg_n4_YZ5_z + rg_n3_YZ5_x*sin_rg_theta3
+    rg_n2_YZ5_y = rg_n3_YZ5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_YZ5_z
     rg_n1_YZ5_z = cos_rg_theta2*rg_n2_YZ5_y + rg_n2_YZ5_x*sin_rg_theta2
     rg_n5_ZZ5_x = t190
     rg_n5_ZZ5_y = t183
     rg_n4_ZZ5_x = cos_rg_theta5*rg_n5_ZZ5_x - rg_n5_ZZ5_y*sin_rg_theta5
     rg_n4_ZZ5_z = cos_rg_theta5*rg_n5_ZZ5_y + rg_n5_ZZ5_x*sin_rg_theta5
     rg_n3_ZZ5_x = cos_rg_theta4*rg_n4_ZZ5_x + rg_dw5_z*sin_rg_theta4
-    rg_n3_ZZ5_z = -cos_rg_theta4*rg_dw5_z + rg_n4_ZZ5_x*sin_rg_theta4
+    rg_n3_ZZ5_z = rg_n4_ZZ5_x*sin_rg_theta4 - cos_rg_theta4*rg_dw5_z
     rg_n2_ZZ5_x = cos_rg_theta3*rg_n3_ZZ5_x + rg_n4_ZZ5_z*sin_rg_theta3
-    rg_n2_ZZ5_y = -cos_rg_theta3*rg_n4_ZZ5_z + rg_n3_ZZ5_x*sin_rg_theta3
+    rg_n2_ZZ5_y = rg_n3_ZZ5_x*sin_rg_theta3 - cos_rg_theta3*rg_n4_ZZ5_z
     rg_n1_ZZ5_z = cos_rg_theta2*rg_n2_ZZ5_y + rg_n2_ZZ5_x*sin_rg_theta2
     t199 = pm_jp01*t61
     t200 = pm_jp22*rg_fb1_mx1
     t201 = pm_inv_det_jp*rg_fb0_mx1
-    hr_lam0_1 = -pm_jp12*rg_fb1_mx1*t63 + t200*t61 - t201*t52 + t201*t55
-    hr_lam1_1 = (pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1
-        - t200*t65 - t201*t54)
-    hr_lam2_1 = rg_fb1_mx1*t66 - rg_fb1_mx1*t67 - t201*t53 + t201*t57
+    hr_lam0_1 = t200*t61 + t201*t55 - t201*t52 - pm_jp12*rg_fb1_mx1*t63
+    hr_lam1_1 = (-t200*t65 - t201*t54 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx1
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx1)
+    hr_lam2_1 = rg_fb1_mx1*t66 + t201*t57 - rg_fb1_mx1*t67 - t201*t53
     t202 = pm_jp22*rg_fb1_my1
     t203 = pm_inv_det_jp*rg_fb0_my1
-    hr_lam0_2 = -pm_jp12*rg_fb1_my1*t63 + t202*t61 - t203*t52 + t203*t55
-    hr_lam1_2 = (pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1
-        - t202*t65 - t203*t54)
-    hr_lam2_2 = rg_fb1_my1*t66 - rg_fb1_my1*t67 - t203*t53 + t203*t57
+    hr_lam0_2 = t202*t61 + t203*t55 - t203*t52 - pm_jp12*rg_fb1_my1*t63
+    hr_lam1_2 = (-t202*t65 - t203*t54 + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my1
+        + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my1)
+    hr_lam2_2 = rg_fb1_my1*t66 + t203*t57 - rg_fb1_my1*t67 - t203*t53
     t207 = pm_jp21*rg_f1_mx2_z
     t208 = pm_jp22*rg_fb1_mx2
     t209 = pm_inv_det_jp*rg_fb0_mx2
-    hr_lam0_11 = (-pm_jp11*rg_f1_mx2_z*t63 - pm_jp12*rg_fb1_mx2*t63 + t207*t61 + t208*t61 - t209*t52
-        + t209*t55)
-    hr_lam1_11 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2
-        - t207*t65 - t208*t65 - t209*t54)
-    hr_lam2_11 = (-rg_f1_mx2_z*t199 + rg_f1_mx2_z*t68 + rg_fb1_mx2*t66 - rg_fb1_mx2*t67 - t209*t53
-        + t209*t57)
+    hr_lam0_11 = (t207*t61 + t208*t61 + t209*t55 - t209*t52 - pm_jp11*rg_f1_mx2_z*t63
+        - pm_jp12*rg_fb1_mx2*t63)
+    hr_lam1_11 = (-t207*t65 - t208*t65 - t209*t54 + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx2_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx2)
+    hr_lam2_11 = (rg_f1_mx2_z*t68 + rg_fb1_mx2*t66 + t209*t57 - rg_f1_mx2_z*t199 - rg_fb1_mx2*t67
+        - t209*t53)
     t210 = pm_jp21*rg_f1_my2_z
     t211 = pm_jp22*rg_fb1_my2
     t212 = pm_inv_det_jp*rg_fb0_my2
-    hr_lam0_12 = (-pm_jp11*rg_f1_my2_z*t63 - pm_jp12*rg_fb1_my2*t63 + t210*t61 + t211*t61 - t212*t52
-        + t212*t55)
-    hr_lam1_12 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2
-        - t210*t65 - t211*t65 - t212*t54)
-    hr_lam2_12 = (-rg_f1_my2_z*t199 + rg_f1_my2_z*t68 + rg_fb1_my2*t66 - rg_fb1_my2*t67 - t212*t53
-        + t212*t57)
+    hr_lam0_12 = (t210*t61 + t211*t61 + t212*t55 - t212*t52 - pm_jp11*rg_f1_my2_z*t63
+        - pm_jp12*rg_fb1_my2*t63)
+    hr_lam1_12 = (-t210*t65 - t211*t65 - t212*t54 + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my2_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my2 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my2)
+    hr_lam2_12 = (rg_f1_my2_z*t68 + rg_fb1_my2*t66 + t212*t57 - rg_f1_my2_z*t199 - rg_fb1_my2*t67
+        - t212*t53)
     t219 = pm_jp21*rg_f1_mx3_z
     t220 = pm_jp22*rg_fb1_mx3
     t221 = pm_inv_det_jp*rg_fb0_mx3
-    hr_lam0_21 = (-pm_jp11*rg_f1_mx3_z*t63 - pm_jp12*rg_fb1_mx3*t63 + t219*t61 + t220*t61 - t221*t52
-        + t221*t55)
-    hr_lam1_21 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3
-        - t219*t65 - t220*t65 - t221*t54)
-    hr_lam2_21 = (-rg_f1_mx3_z*t199 + rg_f1_mx3_z*t68 + rg_fb1_mx3*t66 - rg_fb1_mx3*t67 - t221*t53
-        + t221*t57)
+    hr_lam0_21 = (t219*t61 + t220*t61 + t221*t55 - t221*t52 - pm_jp11*rg_f1_mx3_z*t63
+        - pm_jp12*rg_fb1_mx3*t63)
+    hr_lam1_21 = (-t219*t65 - t220*t65 - t221*t54 + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx3_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx3)
+    hr_lam2_21 = (rg_f1_mx3_z*t68 + rg_fb1_mx3*t66 + t221*t57 - rg_f1_mx3_z*t199 - rg_fb1_mx3*t67
+        - t221*t53)
     t222 = pm_jp21*rg_f1_my3_z
     t223 = pm_jp22*rg_fb1_my3
     t224 = pm_inv_det_jp*rg_fb0_my3
-    hr_lam0_22 = (-pm_jp11*rg_f1_my3_z*t63 - pm_jp12*rg_fb1_my3*t63 + t222*t61 + t223*t61 - t224*t52
-        + t224*t55)
-    hr_lam1_22 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3
-        - t222*t65 - t223*t65 - t224*t54)
-    hr_lam2_22 = (-rg_f1_my3_z*t199 + rg_f1_my3_z*t68 + rg_fb1_my3*t66 - rg_fb1_my3*t67 - t224*t53
-        + t224*t57)
+    hr_lam0_22 = (t222*t61 + t223*t61 + t224*t55 - t224*t52 - pm_jp11*rg_f1_my3_z*t63
+        - pm_jp12*rg_fb1_my3*t63)
+    hr_lam1_22 = (-t222*t65 - t223*t65 - t224*t54 + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my3_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my3 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my3)
+    hr_lam2_22 = (rg_f1_my3_z*t68 + rg_fb1_my3*t66 + t224*t57 - rg_f1_my3_z*t199 - rg_fb1_my3*t67
+        - t224*t53)
     t231 = pm_jp21*rg_f1_mx4_z
     t232 = pm_jp22*rg_fb1_mx4
     t233 = pm_inv_det_jp*rg_fb0_mx4
-    hr_lam0_31 = (-pm_jp11*rg_f1_mx4_z*t63 - pm_jp12*rg_fb1_mx4*t63 + t231*t61 + t232*t61 - t233*t52
-        + t233*t55)
-    hr_lam1_31 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4
-        - t231*t65 - t232*t65 - t233*t54)
-    hr_lam2_31 = (-rg_f1_mx4_z*t199 + rg_f1_mx4_z*t68 + rg_fb1_mx4*t66 - rg_fb1_mx4*t67 - t233*t53
-        + t233*t57)
+    hr_lam0_31 = (t231*t61 + t232*t61 + t233*t55 - t233*t52 - pm_jp11*rg_f1_mx4_z*t63
+        - pm_jp12*rg_fb1_mx4*t63)
+    hr_lam1_31 = (-t231*t65 - t232*t65 - t233*t54 + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx4_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx4)
+    hr_lam2_31 = (rg_f1_mx4_z*t68 + rg_fb1_mx4*t66 + t233*t57 - rg_f1_mx4_z*t199 - rg_fb1_mx4*t67
+        - t233*t53)
     t234 = pm_jp21*rg_f1_my4_z
     t235 = pm_jp22*rg_fb1_my4
     t236 = pm_inv_det_jp*rg_fb0_my4
-    hr_lam0_32 = (-pm_jp11*rg_f1_my4_z*t63 - pm_jp12*rg_fb1_my4*t63 + t234*t61 + t235*t61 - t236*t52
-        + t236*t55)
-    hr_lam1_32 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4
-        - t234*t65 - t235*t65 - t236*t54)
-    hr_lam2_32 = (-rg_f1_my4_z*t199 + rg_f1_my4_z*t68 + rg_fb1_my4*t66 - rg_fb1_my4*t67 - t236*t53
-        + t236*t57)
+    hr_lam0_32 = (t234*t61 + t235*t61 + t236*t55 - t236*t52 - pm_jp11*rg_f1_my4_z*t63
+        - pm_jp12*rg_fb1_my4*t63)
+    hr_lam1_32 = (-t234*t65 - t235*t65 - t236*t54 + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my4_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my4 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my4)
+    hr_lam2_32 = (rg_f1_my4_z*t68 + rg_fb1_my4*t66 + t236*t57 - rg_f1_my4_z*t199 - rg_fb1_my4*t67
+        - t236*t53)
     t243 = pm_jp21*rg_f1_mx5_z
     t244 = pm_jp22*rg_fb1_mx5
     t245 = pm_inv_det_jp*rg_fb0_mx5
-    hr_lam0_41 = (-pm_jp11*rg_f1_mx5_z*t63 - pm_jp12*rg_fb1_mx5*t63 + t243*t61 + t244*t61 - t245*t52
-        + t245*t55)
-    hr_lam1_41 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5
-        - t243*t65 - t244*t65 - t245*t54)
-    hr_lam2_41 = (-rg_f1_mx5_z*t199 + rg_f1_mx5_z*t68 + rg_fb1_mx5*t66 - rg_fb1_mx5*t67 - t245*t53
-        + t245*t57)
+    hr_lam0_41 = (t243*t61 + t244*t61 + t245*t55 - t245*t52 - pm_jp11*rg_f1_mx5_z*t63
+        - pm_jp12*rg_fb1_mx5*t63)
+    hr_lam1_41 = (-t243*t65 - t244*t65 - t245*t54 + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_mx5_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_mx5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_mx5)
+    hr_lam2_41 = (rg_f1_mx5_z*t68 + rg_fb1_mx5*t66 + t245*t57 - rg_f1_mx5_z*t199 - rg_fb1_mx5*t67
+        - t245*t53)
     t246 = pm_jp21*rg_f1_my5_z
     t247 = pm_jp22*rg_fb1_my5
     t248 = pm_inv_det_jp*rg_fb0_my5
-    hr_lam0_42 = (-pm_jp11*rg_f1_my5_z*t63 - pm_jp12*rg_fb1_my5*t63 + t246*t61 + t247*t61 - t248*t52
-        + t248*t55)
-    hr_lam1_42 = (pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z
-        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5
-        - t246*t65 - t247*t65 - t248*t54)
-    hr_lam2_42 = (-rg_f1_my5_z*t199 + rg_f1_my5_z*t68 + rg_fb1_my5*t66 - rg_fb1_my5*t67 - t248*t53
-        + t248*t57)
+    hr_lam0_42 = (t246*t61 + t247*t61 + t248*t55 - t248*t52 - pm_jp11*rg_f1_my5_z*t63
+        - pm_jp12*rg_fb1_my5*t63)
+    hr_lam1_42 = (-t246*t65 - t247*t65 - t248*t54 + pm_inv_det_jp*pm_jp01*pm_jp20*rg_f1_my5_z
+        + pm_inv_det_jp*pm_jp01*pm_jp22*rg_fb0_my5 + pm_inv_det_jp*pm_jp02*pm_jp20*rg_fb1_my5)
+    hr_lam2_42 = (rg_f1_my5_z*t68 + rg_fb1_my5*t66 + t248*t57 - rg_f1_my5_z*t199 - rg_fb1_my5*t67
+        - t248*t53)
     hr_e5_m_p = t89
     t252 = pm_jp21*t61
     t253 = pm_ddp0*pm_inv_det_jp
     t254 = pm_jp12*t63
-    hr_y0_m_p = (hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0 - hr_e5_m_p*pm_jphi0*t252
+    hr_y0_m_p = (-hr_e5_m_p*pm_jphi0*t252 - pm_ddp1*pm_jphi0*t254 - pm_jphi0*t253*t52
+        + hr_e5_m_p*pm_inv_det_jp*pm_jp11*pm_jp20*pm_jphi0
         + pm_ddp0*pm_inv_det_jp*pm_jp12*pm_jp21*pm_jphi0
-        + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0 - pm_ddp1*pm_jphi0*t254
-        - pm_jphi0*t253*t52)
+        + pm_ddp1*pm_inv_det_jp*pm_jp10*pm_jp22*pm_jphi0)
     t255 = hr_e5_m_p*pm_jphi1
     t256 = pm_jp21*t65
     t257 = pm_jphi1*t253
@@ -14473,33 +14492,34 @@ def _regressor_one(q, dq, ddq):
     t259 = pm_jp02*t63
     t260 = pm_jp01*t63
     t261 = pm_jp22*t65
-    hr_y1_m_p = t255*t256 - t255*t260 - t257*t54 + t257*t56 + t258*t259 - t258*t261
-    hr_y2_m_p = (hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2 - hr_e5_m_p*pm_jphi2*t68
+    hr_y1_m_p = t255*t256 + t257*t56 + t258*t259 - t255*t260 - t257*t54 - t258*t261
+    hr_y2_m_p = (-hr_e5_m_p*pm_jphi2*t68 - pm_ddp1*pm_jphi2*t67 - pm_jphi2*t253*t53
+        + hr_e5_m_p*pm_inv_det_jp*pm_jp01*pm_jp10*pm_jphi2
         + pm_ddp0*pm_inv_det_jp*pm_jp02*pm_jp11*pm_jphi2
-        + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2 - pm_ddp1*pm_jphi2*t67 - pm_jphi2*t253*t53)
-    hr_e0_m_a = (4.905)*cos_phi1 + (0.3333333333333333)*ddq_0
-    hr_e1_m_a = (4.905)*cos_phi2 + (0.3333333333333333)*ddq_1
-    hr_e2_m_a = (4.905)*cos_phi3 + (0.3333333333333333)*ddq_2
-    hr_e0_m_b = (9.81)*cos_phi1 + ddq_0
-    hr_e1_m_b = (9.81)*cos_phi2 + ddq_1
-    hr_e2_m_b = (9.81)*cos_phi3 + ddq_2
+        + pm_ddp1*pm_inv_det_jp*pm_jp00*pm_jp12*pm_jphi2)
+    hr_e0_m_a = (0.3333333333333333)*ddq_0 + (4.905)*cos_phi1
+    hr_e1_m_a = (0.3333333333333333)*ddq_1 + (4.905)*cos_phi2
+    hr_e2_m_a = (0.3333333333333333)*ddq_2 + (4.905)*cos_phi3
+    hr_e0_m_b = ddq_0 + (9.81)*cos_phi1
+    hr_e1_m_b = ddq_1 + (9.81)*cos_phi2
+    hr_e2_m_b = ddq_2 + (9.81)*cos_phi3
     hr_e3_m_b = 3.0*pm_ddp0
     hr_e4_m_b = 3.0*pm_ddp1
-    hr_e5_m_b = 3.0*pm_ddp2 + 29.43
+    hr_e5_m_b = 29.43 + 3.0*pm_ddp2
     t262 = hr_e3_m_b*pm_inv_det_jp
     t263 = pm_jphi0*t262
     t264 = hr_e4_m_b*pm_jphi0
     t265 = hr_e5_m_b*pm_jphi0
-    hr_y0_m_b = (hr_e0_m_b + pm_jp11*t265*t63 + pm_jp22*t264*t61 - t252*t265 - t254*t264 - t263*t52
-        + t263*t55)
+    hr_y0_m_b = (hr_e0_m_b + t263*t55 - t252*t265 - t254*t264 - t263*t52 + pm_jp11*t265*t63
+        + pm_jp22*t264*t61)
     t266 = pm_jphi1*t262
     t267 = hr_e4_m_b*pm_jphi1
     t268 = hr_e5_m_b*pm_jphi1
-    hr_y1_m_b = hr_e1_m_b + t256*t268 + t259*t267 - t260*t268 - t261*t267 - t266*t54 + t266*t56
+    hr_y1_m_b = hr_e1_m_b + t256*t268 + t259*t267 + t266*t56 - t260*t268 - t261*t267 - t266*t54
     t269 = pm_jphi2*t262
     t270 = hr_e4_m_b*pm_jphi2
     t271 = hr_e5_m_b*pm_jphi2
-    hr_y2_m_b = hr_e2_m_b + t199*t271 - t269*t53 + t269*t57 + t270*t66 - t270*t67 - t271*t68
+    hr_y2_m_b = hr_e2_m_b + t199*t271 + t269*t57 + t270*t66 - t269*t53 - t270*t67 - t271*t68
     Y[0] = hr_y0_m_p
     Y[1] = hr_e0_m_a
     Y[2] = hr_y0_m_b

@@ -307,7 +307,7 @@ def serial_fk(theta):
             frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
             frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
             del frame3_r00, sin_theta1
-            frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+            frame4_r10 = cos_theta4*frame3_r10 - cos_theta1*sin_theta4
             frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
             del cos_theta1, frame3_r10
             frame4_r20 = cos_theta4*frame3_r20
@@ -396,7 +396,7 @@ def _serial_fk_one(theta):
     frame3_o2 = (0.31)*sin_theta2
     frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
     frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
-    frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+    frame4_r10 = cos_theta4*frame3_r10 - cos_theta1*sin_theta4
     frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
     frame4_r20 = cos_theta4*frame3_r20
     frame4_r21 = -frame3_r20*sin_theta4
@@ -495,7 +495,7 @@ def serial_jacobian(theta):
             frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
             frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
             del frame3_r00
-            frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+            frame4_r10 = cos_theta4*frame3_r10 - cos_theta1*sin_theta4
             frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
             del frame3_r10
             frame4_r20 = cos_theta4*frame3_r20
@@ -528,8 +528,8 @@ def serial_jacobian(theta):
             del frame4_o2, t1
             t4 = -frame4_o1 - t0
             del frame4_o1
-            J[..., 3] = -frame3_r11*t3 + frame3_r21*t4
-            J[..., 4] = -frame4_r11*t3 + frame4_r21*t4
+            J[..., 3] = frame3_r21*t4 - frame3_r11*t3
+            J[..., 4] = frame4_r21*t4 - frame4_r11*t3
             J[..., 5] = frame6_o0
             J[..., 6] = -frame6_o2*sin_theta1
             del frame6_o2
@@ -546,8 +546,8 @@ def serial_jacobian(theta):
             del frame6_o0, frame6_o1
             J[..., 12] = cos_theta1*(-frame3_o0 - t5) + sin_theta1*(-frame3_o1 - t0)
             del frame3_o0, frame3_o1, t0, t5
-            J[..., 13] = -frame3_r01*t4 + frame3_r11*t6
-            J[..., 14] = -frame4_r01*t4 + frame4_r11*t6
+            J[..., 13] = frame3_r11*t6 - frame3_r01*t4
+            J[..., 14] = frame4_r11*t6 - frame4_r01*t4
             del t4, t6
             J[..., 15] = 0.0
             J[..., 16] = sin_theta1
@@ -607,7 +607,7 @@ def _serial_jacobian_one(theta):
     frame3_o2 = (0.31)*sin_theta2
     frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
     frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
-    frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+    frame4_r10 = cos_theta4*frame3_r10 - cos_theta1*sin_theta4
     frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
     frame4_r20 = cos_theta4*frame3_r20
     frame4_r21 = -frame3_r20*sin_theta4
@@ -628,8 +628,8 @@ def _serial_jacobian_one(theta):
     J[2] = -cos_theta1*t2
     t3 = -frame4_o2 - t1
     t4 = -frame4_o1 - t0
-    J[3] = -frame3_r11*t3 + frame3_r21*t4
-    J[4] = -frame4_r11*t3 + frame4_r21*t4
+    J[3] = frame3_r21*t4 - frame3_r11*t3
+    J[4] = frame4_r21*t4 - frame4_r11*t3
     J[5] = frame6_o0
     J[6] = -frame6_o2*sin_theta1
     J[7] = -sin_theta1*t2
@@ -640,8 +640,8 @@ def _serial_jacobian_one(theta):
     J[10] = 0.0
     J[11] = cos_theta1*frame6_o0 + frame6_o1*sin_theta1
     J[12] = cos_theta1*(-frame3_o0 - t5) + sin_theta1*(-frame3_o1 - t0)
-    J[13] = -frame3_r01*t4 + frame3_r11*t6
-    J[14] = -frame4_r01*t4 + frame4_r11*t6
+    J[13] = frame3_r11*t6 - frame3_r01*t4
+    J[14] = frame4_r11*t6 - frame4_r01*t4
     J[15] = 0.0
     J[16] = sin_theta1
     J[17] = sin_theta1
@@ -702,8 +702,8 @@ def serial_singularity(theta):
             cos_theta2, sin_theta2 = _cos_sin(theta_1)
             cos_theta3, sin_theta3 = _cos_sin(theta_2)
             cos_theta5, sin_theta5 = _cos_sin(theta_4)
-            measures[..., 0] = ((0.014705882352941176)*cos_theta3*(37.0*cos_theta2*sin_theta3
-                + 31.0*cos_theta2 + 37.0*cos_theta3*sin_theta2))
+            measures[..., 0] = ((0.014705882352941176)*cos_theta3*(31.0*cos_theta2
+                + 37.0*cos_theta2*sin_theta3 + 37.0*cos_theta3*sin_theta2))
             del cos_theta2, cos_theta3, sin_theta2, sin_theta3
             measures[..., 1] = cos_theta5
             del cos_theta5
@@ -725,7 +725,7 @@ def _serial_singularity_one(theta):
     measures = [0.0] * 2
     (cos_theta2, cos_theta3, cos_theta5, sin_theta2, sin_theta3,
         sin_theta5,) = _cos_sin_one(theta_1, theta_2, theta_4)
-    measures[0] = ((0.014705882352941176)*cos_theta3*(37.0*cos_theta2*sin_theta3 + 31.0*cos_theta2
+    measures[0] = ((0.014705882352941176)*cos_theta3*(31.0*cos_theta2 + 37.0*cos_theta2*sin_theta3
         + 37.0*cos_theta3*sin_theta2))
     measures[1] = cos_theta5
     return np.array(measures)
@@ -822,15 +822,15 @@ def serial_ik5(point, axis):
             sin_theta1 = np.where(t0, t1*theta1_ys, 0.0)
             del t0, t1, theta1_ys
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-            root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+            root_theta3_arg = -0.00166464 - (wrist_sq*wrist_sq) + (0.466)*wrist_sq
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
             root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
             del root_theta3_arg
             cos_theta3_0 = (4.3591979075850045)*root_theta3
             del root_theta3
-            sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            sin_theta3_0 = -1.015693112467306 + (4.3591979075850045)*wrist_sq
             del wrist_sq
-            det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+            det_theta2_s0e0 = 0.233 + (0.2294)*sin_theta3_0
             _fail(status, ~(np.abs(det_theta2_s0e0) > TINY*(0.4624)), SINGULAR)
             t2 = (1.0/(det_theta2_s0e0))
             del det_theta2_s0e0
@@ -851,42 +851,42 @@ def serial_ik5(point, axis):
             del t9
             t13 = t12*t7 + t12*t8
             del t12, t7, t8
-            sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+            sin_theta2_s0e0 = t13 + (0.31)*t3 + sin_theta3_0*t4
             del t3, t4
             cos_theta2_s0e1 = t11 + t5
             del t11, t5
-            sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+            sin_theta2_s0e1 = -t13 + (0.31)*t2*wrist_2 + (0.37)*sin_theta3_0*t2*wrist_2
             del t13, t2, wrist_2
             t14 = sin_theta2_s0e0*unit_axis_2
             t15 = cos_theta2_s0e0*cos_theta3_0
             t16 = cos_theta1*unit_axis_0
             t17 = sin_theta1*unit_axis_1
             t18 = sin_theta2_s0e0*sin_theta3_0
-            axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t14 + t15*t16
-                + t15*t17 - t16*t18 - t17*t18)
+            axis3_0_s0e0 = (cos_theta3_0*t14 + t15*t16 + t15*t17 - t16*t18 - t17*t18
+                + cos_theta2_s0e0*sin_theta3_0*unit_axis_2)
             del t15, t18
             t19 = cos_theta2_s0e0*sin_theta3_0
             t20 = cos_theta3_0*sin_theta2_s0e0
-            axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t14 - t16*t19
-                - t16*t20 - t17*t19 - t17*t20)
+            axis3_1_s0e0 = (-sin_theta3_0*t14 - t16*t19 - t16*t20 - t17*t19 - t17*t20
+                + cos_theta2_s0e0*cos_theta3_0*unit_axis_2)
             del t14, t19, t20
-            axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+            axis3_2_s0e0 = sin_theta1*unit_axis_0 - cos_theta1*unit_axis_1
             t21 = (axis3_2_s0e0*axis3_2_s0e0)
-            cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t21)
+            cos_theta5_s0e0 = np.sqrt(t21 + (axis3_0_s0e0*axis3_0_s0e0))
             t22 = sin_theta2_s0e1*unit_axis_2
             t23 = cos_theta2_s0e1*cos_theta3_0
             t24 = sin_theta2_s0e1*sin_theta3_0
-            axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t22 - t16*t23
-                - t16*t24 - t17*t23 - t17*t24)
+            axis3_0_s0e1 = (-cos_theta3_0*t22 - t16*t23 - t16*t24 - t17*t23 - t17*t24
+                + cos_theta2_s0e1*sin_theta3_0*unit_axis_2)
             del t23, t24
             t25 = cos_theta2_s0e1*sin_theta3_0
-            axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+            axis3_1_s0e1 = (-sin_theta3_0*t22 - t16*t25 - t17*t25
                 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t22 - t16*t25
-                - t17*t25)
+                + cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1)
             del t16, t17, t22, t25, unit_axis_0, unit_axis_1
             del unit_axis_2
-            cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t21)
+            cos_theta5_s0e1 = np.sqrt(t21 + (axis3_0_s0e1*axis3_0_s0e1))
             del t21
             t26 = np.arctan2(sin_theta1, cos_theta1)
             del cos_theta1, sin_theta1
@@ -1020,12 +1020,12 @@ def _serial_ik5_one(point, axis):
     cos_theta1 = (t1*theta1_xs if t0 else 1.0)
     sin_theta1 = (t1*theta1_ys if t0 else 0.0)
     wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-    root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+    root_theta3_arg = -0.00166464 - (wrist_sq*wrist_sq) + (0.466)*wrist_sq
     if not (root_theta3_arg >= -SQRT_TOL*(0.05262436)): raise _Failed(UNREACHABLE)
     root_theta3 = math.sqrt(root_theta3_arg) if root_theta3_arg > 0.0 else 0.0
     cos_theta3_0 = (4.3591979075850045)*root_theta3
-    sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
-    det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+    sin_theta3_0 = -1.015693112467306 + (4.3591979075850045)*wrist_sq
+    det_theta2_s0e0 = 0.233 + (0.2294)*sin_theta3_0
     if not (abs(det_theta2_s0e0) > TINY*(0.4624)): raise _Failed(SINGULAR)
     t2 = (1.0/(det_theta2_s0e0))
     t3 = t2*wrist_2
@@ -1040,34 +1040,33 @@ def _serial_ik5_one(point, axis):
     cos_theta2_s0e0 = t11 - t5
     t12 = cos_theta3_0*t9
     t13 = t12*t7 + t12*t8
-    sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+    sin_theta2_s0e0 = t13 + (0.31)*t3 + sin_theta3_0*t4
     cos_theta2_s0e1 = t11 + t5
-    sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+    sin_theta2_s0e1 = -t13 + (0.31)*t2*wrist_2 + (0.37)*sin_theta3_0*t2*wrist_2
     t14 = sin_theta2_s0e0*unit_axis_2
     t15 = cos_theta2_s0e0*cos_theta3_0
     t16 = cos_theta1*unit_axis_0
     t17 = sin_theta1*unit_axis_1
     t18 = sin_theta2_s0e0*sin_theta3_0
-    axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t14 + t15*t16 + t15*t17
-        - t16*t18 - t17*t18)
+    axis3_0_s0e0 = (cos_theta3_0*t14 + t15*t16 + t15*t17 - t16*t18 - t17*t18
+        + cos_theta2_s0e0*sin_theta3_0*unit_axis_2)
     t19 = cos_theta2_s0e0*sin_theta3_0
     t20 = cos_theta3_0*sin_theta2_s0e0
-    axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t14 - t16*t19 - t16*t20
-        - t17*t19 - t17*t20)
-    axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+    axis3_1_s0e0 = (-sin_theta3_0*t14 - t16*t19 - t16*t20 - t17*t19 - t17*t20
+        + cos_theta2_s0e0*cos_theta3_0*unit_axis_2)
+    axis3_2_s0e0 = sin_theta1*unit_axis_0 - cos_theta1*unit_axis_1
     t21 = (axis3_2_s0e0*axis3_2_s0e0)
-    cos_theta5_s0e0 = math.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t21)
+    cos_theta5_s0e0 = math.sqrt(t21 + (axis3_0_s0e0*axis3_0_s0e0))
     t22 = sin_theta2_s0e1*unit_axis_2
     t23 = cos_theta2_s0e1*cos_theta3_0
     t24 = sin_theta2_s0e1*sin_theta3_0
-    axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t22 - t16*t23 - t16*t24
-        - t17*t23 - t17*t24)
+    axis3_0_s0e1 = (-cos_theta3_0*t22 - t16*t23 - t16*t24 - t17*t23 - t17*t24
+        + cos_theta2_s0e1*sin_theta3_0*unit_axis_2)
     t25 = cos_theta2_s0e1*sin_theta3_0
-    axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
-        - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t22 - t16*t25
-        - t17*t25)
-    cos_theta5_s0e1 = math.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t21)
+    axis3_1_s0e1 = (-sin_theta3_0*t22 - t16*t25 - t17*t25 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+        + cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1)
+    cos_theta5_s0e1 = math.sqrt(t21 + (axis3_0_s0e1*axis3_0_s0e1))
     t26 = math.atan2(sin_theta1, cos_theta1)
     theta[0] = t26
     t27 = math.atan2(sin_theta2_s0e0, cos_theta2_s0e0)
@@ -1225,15 +1224,15 @@ def serial_ik5_frames(point, axis):
             sin_theta1 = np.where(t0, t1*theta1_ys, 0.0)
             del t0, t1, theta1_ys
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-            root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+            root_theta3_arg = -0.00166464 - (wrist_sq*wrist_sq) + (0.466)*wrist_sq
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
             root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
             del root_theta3_arg
             cos_theta3_0 = (4.3591979075850045)*root_theta3
             del root_theta3
-            sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            sin_theta3_0 = -1.015693112467306 + (4.3591979075850045)*wrist_sq
             del wrist_sq
-            det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+            det_theta2_s0e0 = 0.233 + (0.2294)*sin_theta3_0
             _fail(status, ~(np.abs(det_theta2_s0e0) > TINY*(0.4624)), SINGULAR)
             t2 = (1.0/(det_theta2_s0e0))
             del det_theta2_s0e0
@@ -1254,11 +1253,11 @@ def serial_ik5_frames(point, axis):
             del t9
             t13 = t12*t7 + t12*t8
             del t12, t7, t8
-            sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+            sin_theta2_s0e0 = t13 + (0.31)*t3 + sin_theta3_0*t4
             del t3, t4
             cos_theta2_s0e1 = t11 + t5
             del t11, t5
-            sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+            sin_theta2_s0e1 = -t13 + (0.31)*t2*wrist_2 + (0.37)*sin_theta3_0*t2*wrist_2
             del t13, t2, wrist_2
             t14 = cos_theta2_s0e0*sin_theta3_0
             t15 = cos_theta3_0*sin_theta2_s0e0
@@ -1275,11 +1274,11 @@ def serial_ik5_frames(point, axis):
             t22 = sin_theta3_0*unit_axis_2
             t23 = cos_theta1*unit_axis_0
             t24 = sin_theta1*unit_axis_1
-            axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta2_s0e0*t22 - t14*t23
-                - t14*t24 - t15*t23 - t15*t24)
-            axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+            axis3_1_s0e0 = (-sin_theta2_s0e0*t22 - t14*t23 - t14*t24 - t15*t23 - t15*t24
+                + cos_theta2_s0e0*cos_theta3_0*unit_axis_2)
+            axis3_2_s0e0 = sin_theta1*unit_axis_0 - cos_theta1*unit_axis_1
             t25 = (axis3_2_s0e0*axis3_2_s0e0)
-            cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t25)
+            cos_theta5_s0e0 = np.sqrt(t25 + (axis3_0_s0e0*axis3_0_s0e0))
             t26 = (1.0/(cos_theta5_s0e0))
             t27 = axis3_0_s0e0*t26
             t28 = (cos_theta5_s0e0 > 0.0)
@@ -1295,16 +1294,16 @@ def serial_ik5_frames(point, axis):
             del t30
             t35 = sin_theta1*t32
             del t32
-            axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2
-                - cos_theta3_0*sin_theta2_s0e1*unit_axis_2 - t31*unit_axis_0 - t33*unit_axis_0
-                - t34*unit_axis_1 - t35*unit_axis_1)
+            axis3_0_s0e1 = (-t31*unit_axis_0 - t33*unit_axis_0 - t34*unit_axis_1 - t35*unit_axis_1
+                + cos_theta2_s0e1*sin_theta3_0*unit_axis_2
+                - cos_theta3_0*sin_theta2_s0e1*unit_axis_2)
             t36 = cos_theta2_s0e1*sin_theta3_0
-            axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+            axis3_1_s0e1 = (-sin_theta2_s0e1*t22 - t23*t36 - t24*t36
                 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t22
-                - t23*t36 - t24*t36)
+                + cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1)
             del t22, t23, t24, unit_axis_0, unit_axis_1, unit_axis_2
-            cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t25)
+            cos_theta5_s0e1 = np.sqrt(t25 + (axis3_0_s0e1*axis3_0_s0e1))
             del t25
             t37 = (1.0/(cos_theta5_s0e1))
             t38 = axis3_0_s0e1*t37
@@ -1423,7 +1422,7 @@ def serial_ik5_frames(point, axis):
             t66 = cos_theta1*cos_theta4_s1e0 - sin_theta4_s1e0*t65
             del cos_theta4_s1e0
             zaxis[..., 4] = -t66
-            t67 = -cos_theta3_0*sin_theta2_s0e1 + t36
+            t67 = t36 - cos_theta3_0*sin_theta2_s0e1
             del cos_theta3_0, sin_theta2_s0e1, t36
             t68 = -sin_theta4_s1e0*t67
             del sin_theta4_s1e0
@@ -1524,12 +1523,12 @@ def _serial_ik5_frames_one(point, axis):
     cos_theta1 = (t1*theta1_xs if t0 else 1.0)
     sin_theta1 = (t1*theta1_ys if t0 else 0.0)
     wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-    root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+    root_theta3_arg = -0.00166464 - (wrist_sq*wrist_sq) + (0.466)*wrist_sq
     if not (root_theta3_arg >= -SQRT_TOL*(0.05262436)): raise _Failed(UNREACHABLE)
     root_theta3 = math.sqrt(root_theta3_arg) if root_theta3_arg > 0.0 else 0.0
     cos_theta3_0 = (4.3591979075850045)*root_theta3
-    sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
-    det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+    sin_theta3_0 = -1.015693112467306 + (4.3591979075850045)*wrist_sq
+    det_theta2_s0e0 = 0.233 + (0.2294)*sin_theta3_0
     if not (abs(det_theta2_s0e0) > TINY*(0.4624)): raise _Failed(SINGULAR)
     t2 = (1.0/(det_theta2_s0e0))
     t3 = t2*wrist_2
@@ -1544,9 +1543,9 @@ def _serial_ik5_frames_one(point, axis):
     cos_theta2_s0e0 = t11 - t5
     t12 = cos_theta3_0*t9
     t13 = t12*t7 + t12*t8
-    sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+    sin_theta2_s0e0 = t13 + (0.31)*t3 + sin_theta3_0*t4
     cos_theta2_s0e1 = t11 + t5
-    sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+    sin_theta2_s0e1 = -t13 + (0.31)*t2*wrist_2 + (0.37)*sin_theta3_0*t2*wrist_2
     t14 = cos_theta2_s0e0*sin_theta3_0
     t15 = cos_theta3_0*sin_theta2_s0e0
     t16 = cos_theta2_s0e0*cos_theta3_0
@@ -1560,11 +1559,11 @@ def _serial_ik5_frames_one(point, axis):
     t22 = sin_theta3_0*unit_axis_2
     t23 = cos_theta1*unit_axis_0
     t24 = sin_theta1*unit_axis_1
-    axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta2_s0e0*t22 - t14*t23
-        - t14*t24 - t15*t23 - t15*t24)
-    axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+    axis3_1_s0e0 = (-sin_theta2_s0e0*t22 - t14*t23 - t14*t24 - t15*t23 - t15*t24
+        + cos_theta2_s0e0*cos_theta3_0*unit_axis_2)
+    axis3_2_s0e0 = sin_theta1*unit_axis_0 - cos_theta1*unit_axis_1
     t25 = (axis3_2_s0e0*axis3_2_s0e0)
-    cos_theta5_s0e0 = math.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t25)
+    cos_theta5_s0e0 = math.sqrt(t25 + (axis3_0_s0e0*axis3_0_s0e0))
     t26 = (1.0/(cos_theta5_s0e0))
     t27 = axis3_0_s0e0*t26
     t28 = (cos_theta5_s0e0 > 0.0)
@@ -1577,15 +1576,14 @@ def _serial_ik5_frames_one(point, axis):
     t33 = cos_theta1*t32
     t34 = sin_theta1*t30
     t35 = sin_theta1*t32
-    axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2
-        - cos_theta3_0*sin_theta2_s0e1*unit_axis_2 - t31*unit_axis_0 - t33*unit_axis_0
-        - t34*unit_axis_1 - t35*unit_axis_1)
+    axis3_0_s0e1 = (-t31*unit_axis_0 - t33*unit_axis_0 - t34*unit_axis_1 - t35*unit_axis_1
+        + cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*sin_theta2_s0e1*unit_axis_2)
     t36 = cos_theta2_s0e1*sin_theta3_0
-    axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+    axis3_1_s0e1 = (-sin_theta2_s0e1*t22 - t23*t36 - t24*t36
         - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta2_s0e1*t22 - t23*t36
-        - t24*t36)
-    cos_theta5_s0e1 = math.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t25)
+        + cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1)
+    cos_theta5_s0e1 = math.sqrt(t25 + (axis3_0_s0e1*axis3_0_s0e1))
     t37 = (1.0/(cos_theta5_s0e1))
     t38 = axis3_0_s0e1*t37
     t39 = (cos_theta5_s0e1 > 0.0)
@@ -1667,7 +1665,7 @@ def _serial_ik5_frames_one(point, axis):
     t65 = t34 + t35
     t66 = cos_theta1*cos_theta4_s1e0 - sin_theta4_s1e0*t65
     zaxis[4] = -t66
-    t67 = -cos_theta3_0*sin_theta2_s0e1 + t36
+    t67 = t36 - cos_theta3_0*sin_theta2_s0e1
     t68 = -sin_theta4_s1e0*t67
     zaxis[5] = t68
     t69 = cos_theta4_s0e1*sin_theta1 + sin_theta4_s0e1*t63
@@ -1799,15 +1797,15 @@ def serial_ik6_branches(T):
             sin_theta1 = np.where(t0, t1*theta1_ys, 0.0)
             del t0, t1, theta1_ys
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-            root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+            root_theta3_arg = -0.00166464 - (wrist_sq*wrist_sq) + (0.466)*wrist_sq
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
             root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
             del root_theta3_arg
             cos_theta3_0 = (4.3591979075850045)*root_theta3
             del root_theta3
-            sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            sin_theta3_0 = -1.015693112467306 + (4.3591979075850045)*wrist_sq
             del wrist_sq
-            det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+            det_theta2_s0e0 = 0.233 + (0.2294)*sin_theta3_0
             _fail(status, ~(np.abs(det_theta2_s0e0) > TINY*(0.4624)), SINGULAR)
             t2 = (1.0/(det_theta2_s0e0))
             del det_theta2_s0e0
@@ -1826,11 +1824,11 @@ def serial_ik6_branches(T):
             del t9
             t13 = t12*t7 + t12*t8
             del t12, t7, t8
-            sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+            sin_theta2_s0e0 = t13 + (0.31)*t3 + sin_theta3_0*t4
             del t3, t4
             cos_theta2_s0e1 = t11 + t5
             del t11, t5
-            sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+            sin_theta2_s0e1 = -t13 + (0.31)*t2*wrist_2 + (0.37)*sin_theta3_0*t2*wrist_2
             del t13, t2
             cos_theta23p_s0e0 = cos_theta2_s0e0*cos_theta3_0 - sin_theta2_s0e0*sin_theta3_0
             sin_theta23p_s0e0 = cos_theta2_s0e0*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e0
@@ -1841,7 +1839,7 @@ def serial_ik6_branches(T):
             r2_shoulder_s0e0 = t14*t15 + t15*t16
             del t15
             t17 = (T_10*T_10)
-            disc_shoulder_s0e0 = -(cos_theta23p_s0e0*cos_theta23p_s0e0)*t17 + r2_shoulder_s0e0
+            disc_shoulder_s0e0 = r2_shoulder_s0e0 - t17*(cos_theta23p_s0e0*cos_theta23p_s0e0)
             root_shoulder_s0e0 = np.where((disc_shoulder_s0e0 > 0.0), np.sqrt(disc_shoulder_s0e0),
                 0.0)
             del disc_shoulder_s0e0
@@ -1859,13 +1857,13 @@ def serial_ik6_branches(T):
             t24 = cos_theta23p_s0e0*t23
             t25 = t22*t24
             shoulder_root0_x_s0e0 = t21 + t25
-            shoulder_root1_x_s0e0 = -t21 + t25
+            shoulder_root1_x_s0e0 = t25 - t21
             del t21, t25
             t26 = t20*t22
             del t20, t22
             t27 = t19*t24
             del t19, t24
-            shoulder_root0_y_s0e0 = -t26 + t27
+            shoulder_root0_y_s0e0 = t27 - t26
             shoulder_root1_y_s0e0 = t26 + t27
             del t26, t27
             t28 = (cos_theta1*shoulder_root0_x_s0e0 + shoulder_root0_y_s0e0*sin_theta1
@@ -1904,16 +1902,16 @@ def serial_ik6_branches(T):
             t39 = T_2*cos_theta1r_s0e0
             t40 = T_6*sin_theta1r_s0e0
             orient23_x_s0e0 = -t39 - t40
-            t41 = np.where((cos_theta23p_s0e0*orient23_x_s0e0 - t23 >= 0.0), 1.0, -1.0)
+            t41 = np.where((-t23 + cos_theta23p_s0e0*orient23_x_s0e0 >= 0.0), 1.0, -1.0)
             t42 = orient23_x_s0e0*t41
             del orient23_x_s0e0
-            t43 = IK6_FLOOR*cos_theta23p_s0e0
+            t43 = cos_theta23p_s0e0*IK6_FLOOR
             t44 = cos_theta23p_s0e0*t18
             t45 = t43 + t44
             theta23r_s0e0_half_0 = (0.5)*np.abs(t42 + t45)
             t46 = T_10*t41
             del t41
-            t47 = IK6_FLOOR*sin_theta23p_s0e0
+            t47 = sin_theta23p_s0e0*IK6_FLOOR
             t48 = sin_theta23p_s0e0*t18
             t49 = t47 + t48
             theta23r_s0e0_half_1 = (0.5)*np.abs(t46 - t49)
@@ -1927,8 +1925,8 @@ def serial_ik6_branches(T):
             theta23r_s0e0_xs = (t42*theta23r_s0e0_inv_scale + t43*theta23r_s0e0_inv_scale
                 + t44*theta23r_s0e0_inv_scale)
             del t42
-            theta23r_s0e0_ys = (-t46*theta23r_s0e0_inv_scale + t47*theta23r_s0e0_inv_scale
-                + t48*theta23r_s0e0_inv_scale)
+            theta23r_s0e0_ys = (t47*theta23r_s0e0_inv_scale + t48*theta23r_s0e0_inv_scale
+                - t46*theta23r_s0e0_inv_scale)
             del t46, theta23r_s0e0_inv_scale
             theta23r_s0e0_norm = np.sqrt((theta23r_s0e0_xs*theta23r_s0e0_xs)
                 + (theta23r_s0e0_ys*theta23r_s0e0_ys))
@@ -1938,9 +1936,9 @@ def serial_ik6_branches(T):
             del theta23r_s0e0_xs
             sin_theta23r_s0e0 = np.where(t50, t51*theta23r_s0e0_ys, 0.0)
             del t50, t51, theta23r_s0e0_ys
-            elbow_x_s0e0 = (cos_theta1r_s0e0*wrist_0 + sin_theta1r_s0e0*wrist_1
-                - 0.37*sin_theta23r_s0e0)
-            elbow_z_s0e0 = (0.37)*cos_theta23r_s0e0 + wrist_2
+            elbow_x_s0e0 = (-0.37*sin_theta23r_s0e0 + cos_theta1r_s0e0*wrist_0
+                + sin_theta1r_s0e0*wrist_1)
+            elbow_z_s0e0 = wrist_2 + (0.37)*cos_theta23r_s0e0
             theta2r_s0e0_half_0 = (0.5)*np.abs(elbow_x_s0e0)
             theta2r_s0e0_half_1 = (0.5)*np.abs(elbow_z_s0e0)
             theta2r_s0e0_scale = theta2r_s0e0_half_0 + theta2r_s0e0_half_1
@@ -1963,24 +1961,24 @@ def serial_ik6_branches(T):
             del t52, t53, theta2r_s0e0_ys
             cos_theta3r_s0e0 = (cos_theta23r_s0e0*cos_theta2r_s0e0
                 + sin_theta23r_s0e0*sin_theta2r_s0e0)
-            sin_theta3r_s0e0 = (-cos_theta23r_s0e0*sin_theta2r_s0e0
-                + cos_theta2r_s0e0*sin_theta23r_s0e0)
+            sin_theta3r_s0e0 = (cos_theta2r_s0e0*sin_theta23r_s0e0
+                - cos_theta23r_s0e0*sin_theta2r_s0e0)
             r35_02_s0e0 = T_10*sin_theta23r_s0e0 + cos_theta23r_s0e0*t39 + cos_theta23r_s0e0*t40
             r35_22_s0e0 = T_2*sin_theta1r_s0e0 - T_6*cos_theta1r_s0e0
             t54 = cos_theta1r_s0e0*sin_theta23r_s0e0
             t55 = sin_theta1r_s0e0*sin_theta23r_s0e0
             r35_10_s0e0 = cos_theta23r_s0e0*unit_axis_2 - t54*unit_axis_0 - t55*unit_axis_1
-            r35_11_s0e0 = -T_1*t54 - T_5*t55 + T_9*cos_theta23r_s0e0
+            r35_11_s0e0 = T_9*cos_theta23r_s0e0 - T_1*t54 - T_5*t55
             del t54, t55
             r35_12_s0e0 = T_10*cos_theta23r_s0e0 - sin_theta23r_s0e0*t39 - sin_theta23r_s0e0*t40
             del cos_theta23r_s0e0, sin_theta23r_s0e0, t39, t40
             cos_theta23p_s1e0 = -cos_theta2_s0e1*cos_theta3_0 - sin_theta2_s0e1*sin_theta3_0
-            sin_theta23p_s1e0 = -cos_theta2_s0e1*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e1
+            sin_theta23p_s1e0 = cos_theta3_0*sin_theta2_s0e1 - cos_theta2_s0e1*sin_theta3_0
             del cos_theta2_s0e1, cos_theta3_0, sin_theta2_s0e1, sin_theta3_0
             t56 = (sin_theta23p_s1e0*sin_theta23p_s1e0)
             r2_shoulder_s1e0 = t14*t56 + t16*t56
             del t14, t16, t56
-            disc_shoulder_s1e0 = -(cos_theta23p_s1e0*cos_theta23p_s1e0)*t17 + r2_shoulder_s1e0
+            disc_shoulder_s1e0 = r2_shoulder_s1e0 - t17*(cos_theta23p_s1e0*cos_theta23p_s1e0)
             del t17
             root_shoulder_s1e0 = np.where((disc_shoulder_s1e0 > 0.0), np.sqrt(disc_shoulder_s1e0),
                 0.0)
@@ -1998,13 +1996,13 @@ def serial_ik6_branches(T):
             t62 = cos_theta23p_s1e0*t61
             t63 = t60*t62
             shoulder_root0_x_s1e0 = t59 + t63
-            shoulder_root1_x_s1e0 = -t59 + t63
+            shoulder_root1_x_s1e0 = t63 - t59
             del t59, t63
             t64 = t58*t60
             del t58, t60
             t65 = t57*t62
             del t57, t62
-            shoulder_root0_y_s1e0 = -t64 + t65
+            shoulder_root0_y_s1e0 = t65 - t64
             shoulder_root1_y_s1e0 = t64 + t65
             del t64, t65
             t66 = (cos_theta1*shoulder_root0_x_s1e0 + shoulder_root0_y_s1e0*sin_theta1
@@ -2020,11 +2018,11 @@ def serial_ik6_branches(T):
             del theta1r_s1e0_scale
             theta1r_s1e0_inv_scale = (1.0/(theta1r_s1e0_scale_safe))
             del theta1r_s1e0_scale_safe
-            theta1r_s1e0_xs = (-t30*theta1r_s1e0_inv_scale - t31*theta1r_s1e0_inv_scale
-                + t67*theta1r_s1e0_inv_scale)
+            theta1r_s1e0_xs = (t67*theta1r_s1e0_inv_scale - t30*theta1r_s1e0_inv_scale
+                - t31*theta1r_s1e0_inv_scale)
             del t67
-            theta1r_s1e0_ys = (-t34*theta1r_s1e0_inv_scale - t35*theta1r_s1e0_inv_scale
-                + t68*theta1r_s1e0_inv_scale)
+            theta1r_s1e0_ys = (t68*theta1r_s1e0_inv_scale - t34*theta1r_s1e0_inv_scale
+                - t35*theta1r_s1e0_inv_scale)
             del t68, theta1r_s1e0_inv_scale
             theta1r_s1e0_norm = np.sqrt((theta1r_s1e0_xs*theta1r_s1e0_xs)
                 + (theta1r_s1e0_ys*theta1r_s1e0_ys))
@@ -2037,16 +2035,16 @@ def serial_ik6_branches(T):
             t71 = T_2*cos_theta1r_s1e0
             t72 = T_6*sin_theta1r_s1e0
             orient23_x_s1e0 = -t71 - t72
-            t73 = np.where((cos_theta23p_s1e0*orient23_x_s1e0 - t61 >= 0.0), 1.0, -1.0)
+            t73 = np.where((-t61 + cos_theta23p_s1e0*orient23_x_s1e0 >= 0.0), 1.0, -1.0)
             t74 = orient23_x_s1e0*t73
             del orient23_x_s1e0
-            t75 = IK6_FLOOR*cos_theta23p_s1e0
+            t75 = cos_theta23p_s1e0*IK6_FLOOR
             t76 = cos_theta23p_s1e0*t18
             t77 = t75 + t76
             theta23r_s1e0_half_0 = (0.5)*np.abs(t74 + t77)
             t78 = T_10*t73
             del t73
-            t79 = IK6_FLOOR*sin_theta23p_s1e0
+            t79 = sin_theta23p_s1e0*IK6_FLOOR
             t80 = sin_theta23p_s1e0*t18
             del t18
             t81 = t79 + t80
@@ -2061,8 +2059,8 @@ def serial_ik6_branches(T):
             theta23r_s1e0_xs = (t74*theta23r_s1e0_inv_scale + t75*theta23r_s1e0_inv_scale
                 + t76*theta23r_s1e0_inv_scale)
             del t74
-            theta23r_s1e0_ys = (-t78*theta23r_s1e0_inv_scale + t79*theta23r_s1e0_inv_scale
-                + t80*theta23r_s1e0_inv_scale)
+            theta23r_s1e0_ys = (t79*theta23r_s1e0_inv_scale + t80*theta23r_s1e0_inv_scale
+                - t78*theta23r_s1e0_inv_scale)
             del t78, theta23r_s1e0_inv_scale
             theta23r_s1e0_norm = np.sqrt((theta23r_s1e0_xs*theta23r_s1e0_xs)
                 + (theta23r_s1e0_ys*theta23r_s1e0_ys))
@@ -2072,9 +2070,9 @@ def serial_ik6_branches(T):
             del theta23r_s1e0_xs
             sin_theta23r_s1e0 = np.where(t82, t83*theta23r_s1e0_ys, 0.0)
             del t82, t83, theta23r_s1e0_ys
-            elbow_x_s1e0 = (cos_theta1r_s1e0*wrist_0 + sin_theta1r_s1e0*wrist_1
-                - 0.37*sin_theta23r_s1e0)
-            elbow_z_s1e0 = (0.37)*cos_theta23r_s1e0 + wrist_2
+            elbow_x_s1e0 = (-0.37*sin_theta23r_s1e0 + cos_theta1r_s1e0*wrist_0
+                + sin_theta1r_s1e0*wrist_1)
+            elbow_z_s1e0 = wrist_2 + (0.37)*cos_theta23r_s1e0
             theta2r_s1e0_half_0 = (0.5)*np.abs(elbow_x_s1e0)
             theta2r_s1e0_half_1 = (0.5)*np.abs(elbow_z_s1e0)
             theta2r_s1e0_scale = theta2r_s1e0_half_0 + theta2r_s1e0_half_1
@@ -2097,14 +2095,14 @@ def serial_ik6_branches(T):
             del t84, t85, theta2r_s1e0_ys
             cos_theta3r_s1e0 = (cos_theta23r_s1e0*cos_theta2r_s1e0
                 + sin_theta23r_s1e0*sin_theta2r_s1e0)
-            sin_theta3r_s1e0 = (-cos_theta23r_s1e0*sin_theta2r_s1e0
-                + cos_theta2r_s1e0*sin_theta23r_s1e0)
+            sin_theta3r_s1e0 = (cos_theta2r_s1e0*sin_theta23r_s1e0
+                - cos_theta23r_s1e0*sin_theta2r_s1e0)
             r35_02_s1e0 = T_10*sin_theta23r_s1e0 + cos_theta23r_s1e0*t71 + cos_theta23r_s1e0*t72
             r35_22_s1e0 = T_2*sin_theta1r_s1e0 - T_6*cos_theta1r_s1e0
             t86 = cos_theta1r_s1e0*sin_theta23r_s1e0
             t87 = sin_theta1r_s1e0*sin_theta23r_s1e0
             r35_10_s1e0 = cos_theta23r_s1e0*unit_axis_2 - t86*unit_axis_0 - t87*unit_axis_1
-            r35_11_s1e0 = -T_1*t86 - T_5*t87 + T_9*cos_theta23r_s1e0
+            r35_11_s1e0 = T_9*cos_theta23r_s1e0 - T_1*t86 - T_5*t87
             del t86, t87
             r35_12_s1e0 = T_10*cos_theta23r_s1e0 - sin_theta23r_s1e0*t71 - sin_theta23r_s1e0*t72
             del cos_theta23r_s1e0, sin_theta23r_s1e0, t71, t72
@@ -2138,7 +2136,7 @@ def serial_ik6_branches(T):
             t92 = T_2*cos_theta1r_s0e1
             t93 = T_6*sin_theta1r_s0e1
             orient23_x_s0e1 = -t92 - t93
-            t94 = np.where((cos_theta23p_s1e0*orient23_x_s0e1 + t61 >= 0.0), 1.0, -1.0)
+            t94 = np.where((t61 + cos_theta23p_s1e0*orient23_x_s0e1 >= 0.0), 1.0, -1.0)
             del t61
             t95 = orient23_x_s0e1*t94
             del orient23_x_s0e1
@@ -2169,9 +2167,9 @@ def serial_ik6_branches(T):
             del theta23r_s0e1_xs
             sin_theta23r_s0e1 = np.where(t97, t98*theta23r_s0e1_ys, 0.0)
             del t97, t98, theta23r_s0e1_ys
-            elbow_x_s0e1 = (cos_theta1r_s0e1*wrist_0 + sin_theta1r_s0e1*wrist_1
-                - 0.37*sin_theta23r_s0e1)
-            elbow_z_s0e1 = (0.37)*cos_theta23r_s0e1 + wrist_2
+            elbow_x_s0e1 = (-0.37*sin_theta23r_s0e1 + cos_theta1r_s0e1*wrist_0
+                + sin_theta1r_s0e1*wrist_1)
+            elbow_z_s0e1 = wrist_2 + (0.37)*cos_theta23r_s0e1
             theta2r_s0e1_half_0 = (0.5)*np.abs(elbow_x_s0e1)
             theta2r_s0e1_half_1 = (0.5)*np.abs(elbow_z_s0e1)
             theta2r_s0e1_scale = theta2r_s0e1_half_0 + theta2r_s0e1_half_1
@@ -2194,14 +2192,14 @@ def serial_ik6_branches(T):
             del t100, t99, theta2r_s0e1_ys
             cos_theta3r_s0e1 = (cos_theta23r_s0e1*cos_theta2r_s0e1
                 + sin_theta23r_s0e1*sin_theta2r_s0e1)
-            sin_theta3r_s0e1 = (-cos_theta23r_s0e1*sin_theta2r_s0e1
-                + cos_theta2r_s0e1*sin_theta23r_s0e1)
+            sin_theta3r_s0e1 = (cos_theta2r_s0e1*sin_theta23r_s0e1
+                - cos_theta23r_s0e1*sin_theta2r_s0e1)
             r35_02_s0e1 = T_10*sin_theta23r_s0e1 + cos_theta23r_s0e1*t92 + cos_theta23r_s0e1*t93
             r35_22_s0e1 = T_2*sin_theta1r_s0e1 - T_6*cos_theta1r_s0e1
             t101 = cos_theta1r_s0e1*sin_theta23r_s0e1
             t102 = sin_theta1r_s0e1*sin_theta23r_s0e1
             r35_10_s0e1 = cos_theta23r_s0e1*unit_axis_2 - t101*unit_axis_0 - t102*unit_axis_1
-            r35_11_s0e1 = -T_1*t101 - T_5*t102 + T_9*cos_theta23r_s0e1
+            r35_11_s0e1 = T_9*cos_theta23r_s0e1 - T_1*t101 - T_5*t102
             del t101, t102
             r35_12_s0e1 = T_10*cos_theta23r_s0e1 - sin_theta23r_s0e1*t92 - sin_theta23r_s0e1*t93
             del cos_theta23r_s0e1, sin_theta23r_s0e1, t92, t93
@@ -2237,7 +2235,7 @@ def serial_ik6_branches(T):
             t107 = T_2*cos_theta1r_s1e1
             t108 = T_6*sin_theta1r_s1e1
             orient23_x_s1e1 = -t107 - t108
-            t109 = np.where((cos_theta23p_s0e0*orient23_x_s1e1 + t23 >= 0.0), 1.0, -1.0)
+            t109 = np.where((t23 + cos_theta23p_s0e0*orient23_x_s1e1 >= 0.0), 1.0, -1.0)
             del t23
             t110 = orient23_x_s1e1*t109
             del orient23_x_s1e1
@@ -2268,9 +2266,9 @@ def serial_ik6_branches(T):
             del theta23r_s1e1_xs
             sin_theta23r_s1e1 = np.where(t112, t113*theta23r_s1e1_ys, 0.0)
             del t112, t113, theta23r_s1e1_ys
-            elbow_x_s1e1 = (cos_theta1r_s1e1*wrist_0 + sin_theta1r_s1e1*wrist_1
-                - 0.37*sin_theta23r_s1e1)
-            elbow_z_s1e1 = (0.37)*cos_theta23r_s1e1 + wrist_2
+            elbow_x_s1e1 = (-0.37*sin_theta23r_s1e1 + cos_theta1r_s1e1*wrist_0
+                + sin_theta1r_s1e1*wrist_1)
+            elbow_z_s1e1 = wrist_2 + (0.37)*cos_theta23r_s1e1
             del wrist_2
             theta2r_s1e1_half_0 = (0.5)*np.abs(elbow_x_s1e1)
             theta2r_s1e1_half_1 = (0.5)*np.abs(elbow_z_s1e1)
@@ -2294,15 +2292,15 @@ def serial_ik6_branches(T):
             del t114, t115, theta2r_s1e1_ys
             cos_theta3r_s1e1 = (cos_theta23r_s1e1*cos_theta2r_s1e1
                 + sin_theta23r_s1e1*sin_theta2r_s1e1)
-            sin_theta3r_s1e1 = (-cos_theta23r_s1e1*sin_theta2r_s1e1
-                + cos_theta2r_s1e1*sin_theta23r_s1e1)
+            sin_theta3r_s1e1 = (cos_theta2r_s1e1*sin_theta23r_s1e1
+                - cos_theta23r_s1e1*sin_theta2r_s1e1)
             r35_02_s1e1 = T_10*sin_theta23r_s1e1 + cos_theta23r_s1e1*t107 + cos_theta23r_s1e1*t108
             r35_22_s1e1 = T_2*sin_theta1r_s1e1 - T_6*cos_theta1r_s1e1
             t116 = cos_theta1r_s1e1*sin_theta23r_s1e1
             t117 = sin_theta1r_s1e1*sin_theta23r_s1e1
             r35_10_s1e1 = cos_theta23r_s1e1*unit_axis_2 - t116*unit_axis_0 - t117*unit_axis_1
             del unit_axis_0, unit_axis_1, unit_axis_2
-            r35_11_s1e1 = -T_1*t116 - T_5*t117 + T_9*cos_theta23r_s1e1
+            r35_11_s1e1 = T_9*cos_theta23r_s1e1 - T_1*t116 - T_5*t117
             del t116, t117
             r35_12_s1e1 = T_10*cos_theta23r_s1e1 - sin_theta23r_s1e1*t107 - sin_theta23r_s1e1*t108
             del cos_theta23r_s1e1, sin_theta23r_s1e1, t107, t108
@@ -2317,15 +2315,15 @@ def serial_ik6_branches(T):
             del r35_10_s0e0
             branch[..., 0] = 4.0*np.where((r35_11_s0e0 > 0.0), 1.0, 0.0)
             del r35_11_s0e0
-            deviation[..., 0] = (np.abs(r35_12_s0e0)
+            deviation[..., 0] = ((3.225806451612903)*np.abs(-0.31
+                + np.sqrt((elbow_x_s0e0*elbow_x_s0e0) + (elbow_z_s0e0*elbow_z_s0e0)))
                 + (3.225806451612903)*np.abs(cos_theta1r_s0e0*wrist_1 - sin_theta1r_s0e0*wrist_0)
-                + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s0e0*elbow_x_s0e0)
-                + (elbow_z_s0e0*elbow_z_s0e0)) - 0.31))
+                + np.abs(r35_12_s0e0))
             del cos_theta1r_s0e0, elbow_x_s0e0, elbow_z_s0e0, r35_12_s0e0, sin_theta1r_s0e0
             t118 = cos_theta1*sin_theta23p_s0e0
             t119 = sin_theta1*sin_theta23p_s0e0
             del sin_theta23p_s0e0
-            t120 = np.arctan2(np.abs(-T_10*cos_theta23p_s0e0 + T_2*t118 + T_6*t119),
+            t120 = np.arctan2(np.abs(T_2*t118 + T_6*t119 - T_10*cos_theta23p_s0e0),
                 np.abs(T_1*t118 + T_5*t119 - T_9*cos_theta23p_s0e0))
             del cos_theta23p_s0e0, t118, t119
             distance[..., 0] = t120
@@ -2338,12 +2336,12 @@ def serial_ik6_branches(T):
             del r35_02_s1e0, r35_22_s1e0
             theta[..., 9] = np.arctan2(-r35_10_s1e0, -r35_11_s1e0)
             del r35_10_s1e0
-            branch[..., 1] = 4.0*np.where((r35_11_s1e0 > 0.0), 1.0, 0.0) + 1.0
+            branch[..., 1] = 1.0 + 4.0*np.where((r35_11_s1e0 > 0.0), 1.0, 0.0)
             del r35_11_s1e0
-            deviation[..., 1] = (np.abs(r35_12_s1e0)
+            deviation[..., 1] = ((3.225806451612903)*np.abs(-0.31
+                + np.sqrt((elbow_x_s1e0*elbow_x_s1e0) + (elbow_z_s1e0*elbow_z_s1e0)))
                 + (3.225806451612903)*np.abs(cos_theta1r_s1e0*wrist_1 - sin_theta1r_s1e0*wrist_0)
-                + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s1e0*elbow_x_s1e0)
-                + (elbow_z_s1e0*elbow_z_s1e0)) - 0.31))
+                + np.abs(r35_12_s1e0))
             del cos_theta1r_s1e0, elbow_x_s1e0, elbow_z_s1e0, r35_12_s1e0, sin_theta1r_s1e0
             t121 = cos_theta1*sin_theta23p_s1e0
             del cos_theta1
@@ -2362,12 +2360,12 @@ def serial_ik6_branches(T):
             del r35_02_s0e1, r35_22_s0e1
             theta[..., 14] = np.arctan2(-r35_10_s0e1, -r35_11_s0e1)
             del r35_10_s0e1
-            branch[..., 2] = 4.0*np.where((r35_11_s0e1 > 0.0), 1.0, 0.0) + 2.0
+            branch[..., 2] = 2.0 + 4.0*np.where((r35_11_s0e1 > 0.0), 1.0, 0.0)
             del r35_11_s0e1
-            deviation[..., 2] = (np.abs(r35_12_s0e1)
+            deviation[..., 2] = ((3.225806451612903)*np.abs(-0.31
+                + np.sqrt((elbow_x_s0e1*elbow_x_s0e1) + (elbow_z_s0e1*elbow_z_s0e1)))
                 + (3.225806451612903)*np.abs(cos_theta1r_s0e1*wrist_1 - sin_theta1r_s0e1*wrist_0)
-                + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s0e1*elbow_x_s0e1)
-                + (elbow_z_s0e1*elbow_z_s0e1)) - 0.31))
+                + np.abs(r35_12_s0e1))
             del cos_theta1r_s0e1, elbow_x_s0e1, elbow_z_s0e1, r35_12_s0e1, sin_theta1r_s0e1
             distance[..., 2] = t123
             del t123
@@ -2380,12 +2378,12 @@ def serial_ik6_branches(T):
             del r35_02_s1e1, r35_22_s1e1
             theta[..., 19] = np.arctan2(-r35_10_s1e1, -r35_11_s1e1)
             del r35_10_s1e1
-            branch[..., 3] = 4.0*np.where((r35_11_s1e1 > 0.0), 1.0, 0.0) + 3.0
+            branch[..., 3] = 3.0 + 4.0*np.where((r35_11_s1e1 > 0.0), 1.0, 0.0)
             del r35_11_s1e1
-            deviation[..., 3] = (np.abs(r35_12_s1e1)
+            deviation[..., 3] = ((3.225806451612903)*np.abs(-0.31
+                + np.sqrt((elbow_x_s1e1*elbow_x_s1e1) + (elbow_z_s1e1*elbow_z_s1e1)))
                 + (3.225806451612903)*np.abs(cos_theta1r_s1e1*wrist_1 - sin_theta1r_s1e1*wrist_0)
-                + (3.225806451612903)*np.abs(np.sqrt((elbow_x_s1e1*elbow_x_s1e1)
-                + (elbow_z_s1e1*elbow_z_s1e1)) - 0.31))
+                + np.abs(r35_12_s1e1))
             del cos_theta1r_s1e1, elbow_x_s1e1, elbow_z_s1e1, r35_12_s1e1, sin_theta1r_s1e1, wrist_0
             del wrist_1
             distance[..., 3] = t120
@@ -2455,12 +2453,12 @@ def _serial_ik6_branches_one(T):
     cos_theta1 = (t1*theta1_xs if t0 else 1.0)
     sin_theta1 = (t1*theta1_ys if t0 else 0.0)
     wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-    root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+    root_theta3_arg = -0.00166464 - (wrist_sq*wrist_sq) + (0.466)*wrist_sq
     if not (root_theta3_arg >= -SQRT_TOL*(0.05262436)): raise _Failed(UNREACHABLE)
     root_theta3 = math.sqrt(root_theta3_arg) if root_theta3_arg > 0.0 else 0.0
     cos_theta3_0 = (4.3591979075850045)*root_theta3
-    sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
-    det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+    sin_theta3_0 = -1.015693112467306 + (4.3591979075850045)*wrist_sq
+    det_theta2_s0e0 = 0.233 + (0.2294)*sin_theta3_0
     if not (abs(det_theta2_s0e0) > TINY*(0.4624)): raise _Failed(SINGULAR)
     t2 = (1.0/(det_theta2_s0e0))
     t3 = t2*wrist_2
@@ -2475,9 +2473,9 @@ def _serial_ik6_branches_one(T):
     cos_theta2_s0e0 = t11 - t5
     t12 = cos_theta3_0*t9
     t13 = t12*t7 + t12*t8
-    sin_theta2_s0e0 = sin_theta3_0*t4 + t13 + (0.31)*t3
+    sin_theta2_s0e0 = t13 + (0.31)*t3 + sin_theta3_0*t4
     cos_theta2_s0e1 = t11 + t5
-    sin_theta2_s0e1 = (0.37)*sin_theta3_0*t2*wrist_2 - t13 + (0.31)*t2*wrist_2
+    sin_theta2_s0e1 = -t13 + (0.31)*t2*wrist_2 + (0.37)*sin_theta3_0*t2*wrist_2
     cos_theta23p_s0e0 = cos_theta2_s0e0*cos_theta3_0 - sin_theta2_s0e0*sin_theta3_0
     sin_theta23p_s0e0 = cos_theta2_s0e0*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e0
     t14 = (T_2*T_2)
@@ -2485,7 +2483,7 @@ def _serial_ik6_branches_one(T):
     t16 = (T_6*T_6)
     r2_shoulder_s0e0 = t14*t15 + t15*t16
     t17 = (T_10*T_10)
-    disc_shoulder_s0e0 = -(cos_theta23p_s0e0*cos_theta23p_s0e0)*t17 + r2_shoulder_s0e0
+    disc_shoulder_s0e0 = r2_shoulder_s0e0 - t17*(cos_theta23p_s0e0*cos_theta23p_s0e0)
     root_shoulder_s0e0 = (math.sqrt(disc_shoulder_s0e0) if (disc_shoulder_s0e0 > 0.0) else 0.0)
     t18 = abs(cos_theta3_0)
     weight_shoulder_s0e0 = (root_shoulder_s0e0*t18/r2_shoulder_s0e0 if (r2_shoulder_s0e0
@@ -2498,10 +2496,10 @@ def _serial_ik6_branches_one(T):
     t24 = cos_theta23p_s0e0*t23
     t25 = t22*t24
     shoulder_root0_x_s0e0 = t21 + t25
-    shoulder_root1_x_s0e0 = -t21 + t25
+    shoulder_root1_x_s0e0 = t25 - t21
     t26 = t20*t22
     t27 = t19*t24
-    shoulder_root0_y_s0e0 = -t26 + t27
+    shoulder_root0_y_s0e0 = t27 - t26
     shoulder_root1_y_s0e0 = t26 + t27
     t28 = (cos_theta1*shoulder_root0_x_s0e0 + shoulder_root0_y_s0e0*sin_theta1
         >= cos_theta1*shoulder_root1_x_s0e0 + shoulder_root1_y_s0e0*sin_theta1)
@@ -2531,14 +2529,14 @@ def _serial_ik6_branches_one(T):
     t39 = T_2*cos_theta1r_s0e0
     t40 = T_6*sin_theta1r_s0e0
     orient23_x_s0e0 = -t39 - t40
-    t41 = (1.0 if (cos_theta23p_s0e0*orient23_x_s0e0 - t23 >= 0.0) else -1.0)
+    t41 = (1.0 if (-t23 + cos_theta23p_s0e0*orient23_x_s0e0 >= 0.0) else -1.0)
     t42 = orient23_x_s0e0*t41
-    t43 = IK6_FLOOR*cos_theta23p_s0e0
+    t43 = cos_theta23p_s0e0*IK6_FLOOR
     t44 = cos_theta23p_s0e0*t18
     t45 = t43 + t44
     theta23r_s0e0_half_0 = (0.5)*abs(t42 + t45)
     t46 = T_10*t41
-    t47 = IK6_FLOOR*sin_theta23p_s0e0
+    t47 = sin_theta23p_s0e0*IK6_FLOOR
     t48 = sin_theta23p_s0e0*t18
     t49 = t47 + t48
     theta23r_s0e0_half_1 = (0.5)*abs(t46 - t49)
@@ -2548,15 +2546,15 @@ def _serial_ik6_branches_one(T):
     theta23r_s0e0_inv_scale = (1.0/(theta23r_s0e0_scale_safe))
     theta23r_s0e0_xs = (t42*theta23r_s0e0_inv_scale + t43*theta23r_s0e0_inv_scale
         + t44*theta23r_s0e0_inv_scale)
-    theta23r_s0e0_ys = (-t46*theta23r_s0e0_inv_scale + t47*theta23r_s0e0_inv_scale
-        + t48*theta23r_s0e0_inv_scale)
+    theta23r_s0e0_ys = (t47*theta23r_s0e0_inv_scale + t48*theta23r_s0e0_inv_scale
+        - t46*theta23r_s0e0_inv_scale)
     theta23r_s0e0_norm = math.sqrt((theta23r_s0e0_xs*theta23r_s0e0_xs)
         + (theta23r_s0e0_ys*theta23r_s0e0_ys))
     t51 = (1.0/(theta23r_s0e0_norm))
     cos_theta23r_s0e0 = (t51*theta23r_s0e0_xs if t50 else 1.0)
     sin_theta23r_s0e0 = (t51*theta23r_s0e0_ys if t50 else 0.0)
-    elbow_x_s0e0 = cos_theta1r_s0e0*wrist_0 + sin_theta1r_s0e0*wrist_1 - 0.37*sin_theta23r_s0e0
-    elbow_z_s0e0 = (0.37)*cos_theta23r_s0e0 + wrist_2
+    elbow_x_s0e0 = -0.37*sin_theta23r_s0e0 + cos_theta1r_s0e0*wrist_0 + sin_theta1r_s0e0*wrist_1
+    elbow_z_s0e0 = wrist_2 + (0.37)*cos_theta23r_s0e0
     theta2r_s0e0_half_0 = (0.5)*abs(elbow_x_s0e0)
     theta2r_s0e0_half_1 = (0.5)*abs(elbow_z_s0e0)
     theta2r_s0e0_scale = theta2r_s0e0_half_0 + theta2r_s0e0_half_1
@@ -2571,19 +2569,19 @@ def _serial_ik6_branches_one(T):
     cos_theta2r_s0e0 = (t53*theta2r_s0e0_xs if t52 else 1.0)
     sin_theta2r_s0e0 = (t53*theta2r_s0e0_ys if t52 else 0.0)
     cos_theta3r_s0e0 = cos_theta23r_s0e0*cos_theta2r_s0e0 + sin_theta23r_s0e0*sin_theta2r_s0e0
-    sin_theta3r_s0e0 = -cos_theta23r_s0e0*sin_theta2r_s0e0 + cos_theta2r_s0e0*sin_theta23r_s0e0
+    sin_theta3r_s0e0 = cos_theta2r_s0e0*sin_theta23r_s0e0 - cos_theta23r_s0e0*sin_theta2r_s0e0
     r35_02_s0e0 = T_10*sin_theta23r_s0e0 + cos_theta23r_s0e0*t39 + cos_theta23r_s0e0*t40
     r35_22_s0e0 = T_2*sin_theta1r_s0e0 - T_6*cos_theta1r_s0e0
     t54 = cos_theta1r_s0e0*sin_theta23r_s0e0
     t55 = sin_theta1r_s0e0*sin_theta23r_s0e0
     r35_10_s0e0 = cos_theta23r_s0e0*unit_axis_2 - t54*unit_axis_0 - t55*unit_axis_1
-    r35_11_s0e0 = -T_1*t54 - T_5*t55 + T_9*cos_theta23r_s0e0
+    r35_11_s0e0 = T_9*cos_theta23r_s0e0 - T_1*t54 - T_5*t55
     r35_12_s0e0 = T_10*cos_theta23r_s0e0 - sin_theta23r_s0e0*t39 - sin_theta23r_s0e0*t40
     cos_theta23p_s1e0 = -cos_theta2_s0e1*cos_theta3_0 - sin_theta2_s0e1*sin_theta3_0
-    sin_theta23p_s1e0 = -cos_theta2_s0e1*sin_theta3_0 + cos_theta3_0*sin_theta2_s0e1
+    sin_theta23p_s1e0 = cos_theta3_0*sin_theta2_s0e1 - cos_theta2_s0e1*sin_theta3_0
     t56 = (sin_theta23p_s1e0*sin_theta23p_s1e0)
     r2_shoulder_s1e0 = t14*t56 + t16*t56
-    disc_shoulder_s1e0 = -(cos_theta23p_s1e0*cos_theta23p_s1e0)*t17 + r2_shoulder_s1e0
+    disc_shoulder_s1e0 = r2_shoulder_s1e0 - t17*(cos_theta23p_s1e0*cos_theta23p_s1e0)
     root_shoulder_s1e0 = (math.sqrt(disc_shoulder_s1e0) if (disc_shoulder_s1e0 > 0.0) else 0.0)
     weight_shoulder_s1e0 = (root_shoulder_s1e0*t18/r2_shoulder_s1e0 if (r2_shoulder_s1e0
         > 0.0) else 0.0)
@@ -2595,10 +2593,10 @@ def _serial_ik6_branches_one(T):
     t62 = cos_theta23p_s1e0*t61
     t63 = t60*t62
     shoulder_root0_x_s1e0 = t59 + t63
-    shoulder_root1_x_s1e0 = -t59 + t63
+    shoulder_root1_x_s1e0 = t63 - t59
     t64 = t58*t60
     t65 = t57*t62
-    shoulder_root0_y_s1e0 = -t64 + t65
+    shoulder_root0_y_s1e0 = t65 - t64
     shoulder_root1_y_s1e0 = t64 + t65
     t66 = (cos_theta1*shoulder_root0_x_s1e0 + shoulder_root0_y_s1e0*sin_theta1
         <= cos_theta1*shoulder_root1_x_s1e0 + shoulder_root1_y_s1e0*sin_theta1)
@@ -2610,10 +2608,10 @@ def _serial_ik6_branches_one(T):
     t69 = (theta1r_s1e0_scale > 7.888609052210118e-31)
     theta1r_s1e0_scale_safe = (theta1r_s1e0_scale if t69 else 7.888609052210118e-31)
     theta1r_s1e0_inv_scale = (1.0/(theta1r_s1e0_scale_safe))
-    theta1r_s1e0_xs = (-t30*theta1r_s1e0_inv_scale - t31*theta1r_s1e0_inv_scale
-        + t67*theta1r_s1e0_inv_scale)
-    theta1r_s1e0_ys = (-t34*theta1r_s1e0_inv_scale - t35*theta1r_s1e0_inv_scale
-        + t68*theta1r_s1e0_inv_scale)
+    theta1r_s1e0_xs = (t67*theta1r_s1e0_inv_scale - t30*theta1r_s1e0_inv_scale
+        - t31*theta1r_s1e0_inv_scale)
+    theta1r_s1e0_ys = (t68*theta1r_s1e0_inv_scale - t34*theta1r_s1e0_inv_scale
+        - t35*theta1r_s1e0_inv_scale)
     theta1r_s1e0_norm = math.sqrt((theta1r_s1e0_xs*theta1r_s1e0_xs)
         + (theta1r_s1e0_ys*theta1r_s1e0_ys))
     t70 = (1.0/(theta1r_s1e0_norm))
@@ -2622,14 +2620,14 @@ def _serial_ik6_branches_one(T):
     t71 = T_2*cos_theta1r_s1e0
     t72 = T_6*sin_theta1r_s1e0
     orient23_x_s1e0 = -t71 - t72
-    t73 = (1.0 if (cos_theta23p_s1e0*orient23_x_s1e0 - t61 >= 0.0) else -1.0)
+    t73 = (1.0 if (-t61 + cos_theta23p_s1e0*orient23_x_s1e0 >= 0.0) else -1.0)
     t74 = orient23_x_s1e0*t73
-    t75 = IK6_FLOOR*cos_theta23p_s1e0
+    t75 = cos_theta23p_s1e0*IK6_FLOOR
     t76 = cos_theta23p_s1e0*t18
     t77 = t75 + t76
     theta23r_s1e0_half_0 = (0.5)*abs(t74 + t77)
     t78 = T_10*t73
-    t79 = IK6_FLOOR*sin_theta23p_s1e0
+    t79 = sin_theta23p_s1e0*IK6_FLOOR
     t80 = sin_theta23p_s1e0*t18
     t81 = t79 + t80
     theta23r_s1e0_half_1 = (0.5)*abs(t78 - t81)
@@ -2639,15 +2637,15 @@ def _serial_ik6_branches_one(T):
     theta23r_s1e0_inv_scale = (1.0/(theta23r_s1e0_scale_safe))
     theta23r_s1e0_xs = (t74*theta23r_s1e0_inv_scale + t75*theta23r_s1e0_inv_scale
         + t76*theta23r_s1e0_inv_scale)
-    theta23r_s1e0_ys = (-t78*theta23r_s1e0_inv_scale + t79*theta23r_s1e0_inv_scale
-        + t80*theta23r_s1e0_inv_scale)
+    theta23r_s1e0_ys = (t79*theta23r_s1e0_inv_scale + t80*theta23r_s1e0_inv_scale
+        - t78*theta23r_s1e0_inv_scale)
     theta23r_s1e0_norm = math.sqrt((theta23r_s1e0_xs*theta23r_s1e0_xs)
         + (theta23r_s1e0_ys*theta23r_s1e0_ys))
     t83 = (1.0/(theta23r_s1e0_norm))
     cos_theta23r_s1e0 = (t83*theta23r_s1e0_xs if t82 else 1.0)
     sin_theta23r_s1e0 = (t83*theta23r_s1e0_ys if t82 else 0.0)
-    elbow_x_s1e0 = cos_theta1r_s1e0*wrist_0 + sin_theta1r_s1e0*wrist_1 - 0.37*sin_theta23r_s1e0
-    elbow_z_s1e0 = (0.37)*cos_theta23r_s1e0 + wrist_2
+    elbow_x_s1e0 = -0.37*sin_theta23r_s1e0 + cos_theta1r_s1e0*wrist_0 + sin_theta1r_s1e0*wrist_1
+    elbow_z_s1e0 = wrist_2 + (0.37)*cos_theta23r_s1e0
     theta2r_s1e0_half_0 = (0.5)*abs(elbow_x_s1e0)
     theta2r_s1e0_half_1 = (0.5)*abs(elbow_z_s1e0)
     theta2r_s1e0_scale = theta2r_s1e0_half_0 + theta2r_s1e0_half_1
@@ -2662,13 +2660,13 @@ def _serial_ik6_branches_one(T):
     cos_theta2r_s1e0 = (t85*theta2r_s1e0_xs if t84 else 1.0)
     sin_theta2r_s1e0 = (t85*theta2r_s1e0_ys if t84 else 0.0)
     cos_theta3r_s1e0 = cos_theta23r_s1e0*cos_theta2r_s1e0 + sin_theta23r_s1e0*sin_theta2r_s1e0
-    sin_theta3r_s1e0 = -cos_theta23r_s1e0*sin_theta2r_s1e0 + cos_theta2r_s1e0*sin_theta23r_s1e0
+    sin_theta3r_s1e0 = cos_theta2r_s1e0*sin_theta23r_s1e0 - cos_theta23r_s1e0*sin_theta2r_s1e0
     r35_02_s1e0 = T_10*sin_theta23r_s1e0 + cos_theta23r_s1e0*t71 + cos_theta23r_s1e0*t72
     r35_22_s1e0 = T_2*sin_theta1r_s1e0 - T_6*cos_theta1r_s1e0
     t86 = cos_theta1r_s1e0*sin_theta23r_s1e0
     t87 = sin_theta1r_s1e0*sin_theta23r_s1e0
     r35_10_s1e0 = cos_theta23r_s1e0*unit_axis_2 - t86*unit_axis_0 - t87*unit_axis_1
-    r35_11_s1e0 = -T_1*t86 - T_5*t87 + T_9*cos_theta23r_s1e0
+    r35_11_s1e0 = T_9*cos_theta23r_s1e0 - T_1*t86 - T_5*t87
     r35_12_s1e0 = T_10*cos_theta23r_s1e0 - sin_theta23r_s1e0*t71 - sin_theta23r_s1e0*t72
     t88 = (-shoulder_root0_x_s1e0 if t66 else -shoulder_root1_x_s1e0)
     theta1r_s0e1_half_0 = (0.5)*abs(t32 + t88)
@@ -2690,7 +2688,7 @@ def _serial_ik6_branches_one(T):
     t92 = T_2*cos_theta1r_s0e1
     t93 = T_6*sin_theta1r_s0e1
     orient23_x_s0e1 = -t92 - t93
-    t94 = (1.0 if (cos_theta23p_s1e0*orient23_x_s0e1 + t61 >= 0.0) else -1.0)
+    t94 = (1.0 if (t61 + cos_theta23p_s1e0*orient23_x_s0e1 >= 0.0) else -1.0)
     t95 = orient23_x_s0e1*t94
     theta23r_s0e1_half_0 = (0.5)*abs(t77 + t95)
     t96 = T_10*t94
@@ -2708,8 +2706,8 @@ def _serial_ik6_branches_one(T):
     t98 = (1.0/(theta23r_s0e1_norm))
     cos_theta23r_s0e1 = (t98*theta23r_s0e1_xs if t97 else 1.0)
     sin_theta23r_s0e1 = (t98*theta23r_s0e1_ys if t97 else 0.0)
-    elbow_x_s0e1 = cos_theta1r_s0e1*wrist_0 + sin_theta1r_s0e1*wrist_1 - 0.37*sin_theta23r_s0e1
-    elbow_z_s0e1 = (0.37)*cos_theta23r_s0e1 + wrist_2
+    elbow_x_s0e1 = -0.37*sin_theta23r_s0e1 + cos_theta1r_s0e1*wrist_0 + sin_theta1r_s0e1*wrist_1
+    elbow_z_s0e1 = wrist_2 + (0.37)*cos_theta23r_s0e1
     theta2r_s0e1_half_0 = (0.5)*abs(elbow_x_s0e1)
     theta2r_s0e1_half_1 = (0.5)*abs(elbow_z_s0e1)
     theta2r_s0e1_scale = theta2r_s0e1_half_0 + theta2r_s0e1_half_1
@@ -2724,13 +2722,13 @@ def _serial_ik6_branches_one(T):
     cos_theta2r_s0e1 = (t100*theta2r_s0e1_xs if t99 else 1.0)
     sin_theta2r_s0e1 = (t100*theta2r_s0e1_ys if t99 else 0.0)
     cos_theta3r_s0e1 = cos_theta23r_s0e1*cos_theta2r_s0e1 + sin_theta23r_s0e1*sin_theta2r_s0e1
-    sin_theta3r_s0e1 = -cos_theta23r_s0e1*sin_theta2r_s0e1 + cos_theta2r_s0e1*sin_theta23r_s0e1
+    sin_theta3r_s0e1 = cos_theta2r_s0e1*sin_theta23r_s0e1 - cos_theta23r_s0e1*sin_theta2r_s0e1
     r35_02_s0e1 = T_10*sin_theta23r_s0e1 + cos_theta23r_s0e1*t92 + cos_theta23r_s0e1*t93
     r35_22_s0e1 = T_2*sin_theta1r_s0e1 - T_6*cos_theta1r_s0e1
     t101 = cos_theta1r_s0e1*sin_theta23r_s0e1
     t102 = sin_theta1r_s0e1*sin_theta23r_s0e1
     r35_10_s0e1 = cos_theta23r_s0e1*unit_axis_2 - t101*unit_axis_0 - t102*unit_axis_1
-    r35_11_s0e1 = -T_1*t101 - T_5*t102 + T_9*cos_theta23r_s0e1
+    r35_11_s0e1 = T_9*cos_theta23r_s0e1 - T_1*t101 - T_5*t102
     r35_12_s0e1 = T_10*cos_theta23r_s0e1 - sin_theta23r_s0e1*t92 - sin_theta23r_s0e1*t93
     t103 = (-shoulder_root0_x_s0e0 if t28 else -shoulder_root1_x_s0e0)
     theta1r_s1e1_half_0 = (0.5)*abs(t103 - t32)
@@ -2752,7 +2750,7 @@ def _serial_ik6_branches_one(T):
     t107 = T_2*cos_theta1r_s1e1
     t108 = T_6*sin_theta1r_s1e1
     orient23_x_s1e1 = -t107 - t108
-    t109 = (1.0 if (cos_theta23p_s0e0*orient23_x_s1e1 + t23 >= 0.0) else -1.0)
+    t109 = (1.0 if (t23 + cos_theta23p_s0e0*orient23_x_s1e1 >= 0.0) else -1.0)
     t110 = orient23_x_s1e1*t109
     theta23r_s1e1_half_0 = (0.5)*abs(t110 + t45)
     t111 = T_10*t109
@@ -2770,8 +2768,8 @@ def _serial_ik6_branches_one(T):
     t113 = (1.0/(theta23r_s1e1_norm))
     cos_theta23r_s1e1 = (t113*theta23r_s1e1_xs if t112 else 1.0)
     sin_theta23r_s1e1 = (t113*theta23r_s1e1_ys if t112 else 0.0)
-    elbow_x_s1e1 = cos_theta1r_s1e1*wrist_0 + sin_theta1r_s1e1*wrist_1 - 0.37*sin_theta23r_s1e1
-    elbow_z_s1e1 = (0.37)*cos_theta23r_s1e1 + wrist_2
+    elbow_x_s1e1 = -0.37*sin_theta23r_s1e1 + cos_theta1r_s1e1*wrist_0 + sin_theta1r_s1e1*wrist_1
+    elbow_z_s1e1 = wrist_2 + (0.37)*cos_theta23r_s1e1
     theta2r_s1e1_half_0 = (0.5)*abs(elbow_x_s1e1)
     theta2r_s1e1_half_1 = (0.5)*abs(elbow_z_s1e1)
     theta2r_s1e1_scale = theta2r_s1e1_half_0 + theta2r_s1e1_half_1
@@ -2786,13 +2784,13 @@ def _serial_ik6_branches_one(T):
     cos_theta2r_s1e1 = (t115*theta2r_s1e1_xs if t114 else 1.0)
     sin_theta2r_s1e1 = (t115*theta2r_s1e1_ys if t114 else 0.0)
     cos_theta3r_s1e1 = cos_theta23r_s1e1*cos_theta2r_s1e1 + sin_theta23r_s1e1*sin_theta2r_s1e1
-    sin_theta3r_s1e1 = -cos_theta23r_s1e1*sin_theta2r_s1e1 + cos_theta2r_s1e1*sin_theta23r_s1e1
+    sin_theta3r_s1e1 = cos_theta2r_s1e1*sin_theta23r_s1e1 - cos_theta23r_s1e1*sin_theta2r_s1e1
     r35_02_s1e1 = T_10*sin_theta23r_s1e1 + cos_theta23r_s1e1*t107 + cos_theta23r_s1e1*t108
     r35_22_s1e1 = T_2*sin_theta1r_s1e1 - T_6*cos_theta1r_s1e1
     t116 = cos_theta1r_s1e1*sin_theta23r_s1e1
     t117 = sin_theta1r_s1e1*sin_theta23r_s1e1
     r35_10_s1e1 = cos_theta23r_s1e1*unit_axis_2 - t116*unit_axis_0 - t117*unit_axis_1
-    r35_11_s1e1 = -T_1*t116 - T_5*t117 + T_9*cos_theta23r_s1e1
+    r35_11_s1e1 = T_9*cos_theta23r_s1e1 - T_1*t116 - T_5*t117
     r35_12_s1e1 = T_10*cos_theta23r_s1e1 - sin_theta23r_s1e1*t107 - sin_theta23r_s1e1*t108
     theta[0] = math.atan2(sin_theta1r_s0e0, cos_theta1r_s0e0)
     theta[1] = math.atan2(sin_theta2r_s0e0, cos_theta2r_s0e0)
@@ -2800,13 +2798,13 @@ def _serial_ik6_branches_one(T):
     theta[3] = math.atan2(r35_02_s0e0, -r35_22_s0e0)
     theta[4] = math.atan2(-r35_10_s0e0, -r35_11_s0e0)
     branch[0] = 4.0*(1.0 if (r35_11_s0e0 > 0.0) else 0.0)
-    deviation[0] = (abs(r35_12_s0e0)
+    deviation[0] = ((3.225806451612903)*abs(-0.31
+        + math.sqrt((elbow_x_s0e0*elbow_x_s0e0) + (elbow_z_s0e0*elbow_z_s0e0)))
         + (3.225806451612903)*abs(cos_theta1r_s0e0*wrist_1 - sin_theta1r_s0e0*wrist_0)
-        + (3.225806451612903)*abs(math.sqrt((elbow_x_s0e0*elbow_x_s0e0)
-        + (elbow_z_s0e0*elbow_z_s0e0)) - 0.31))
+        + abs(r35_12_s0e0))
     t118 = cos_theta1*sin_theta23p_s0e0
     t119 = sin_theta1*sin_theta23p_s0e0
-    t120 = math.atan2(abs(-T_10*cos_theta23p_s0e0 + T_2*t118 + T_6*t119),
+    t120 = math.atan2(abs(T_2*t118 + T_6*t119 - T_10*cos_theta23p_s0e0),
         abs(T_1*t118 + T_5*t119 - T_9*cos_theta23p_s0e0))
     distance[0] = t120
     theta[5] = math.atan2(sin_theta1r_s1e0, cos_theta1r_s1e0)
@@ -2814,11 +2812,11 @@ def _serial_ik6_branches_one(T):
     theta[7] = math.atan2(sin_theta3r_s1e0, cos_theta3r_s1e0)
     theta[8] = math.atan2(r35_02_s1e0, -r35_22_s1e0)
     theta[9] = math.atan2(-r35_10_s1e0, -r35_11_s1e0)
-    branch[1] = 4.0*(1.0 if (r35_11_s1e0 > 0.0) else 0.0) + 1.0
-    deviation[1] = (abs(r35_12_s1e0)
+    branch[1] = 1.0 + 4.0*(1.0 if (r35_11_s1e0 > 0.0) else 0.0)
+    deviation[1] = ((3.225806451612903)*abs(-0.31
+        + math.sqrt((elbow_x_s1e0*elbow_x_s1e0) + (elbow_z_s1e0*elbow_z_s1e0)))
         + (3.225806451612903)*abs(cos_theta1r_s1e0*wrist_1 - sin_theta1r_s1e0*wrist_0)
-        + (3.225806451612903)*abs(math.sqrt((elbow_x_s1e0*elbow_x_s1e0)
-        + (elbow_z_s1e0*elbow_z_s1e0)) - 0.31))
+        + abs(r35_12_s1e0))
     t121 = cos_theta1*sin_theta23p_s1e0
     t122 = sin_theta1*sin_theta23p_s1e0
     t123 = math.atan2(abs(T_10*cos_theta23p_s1e0 + T_2*t121 + T_6*t122),
@@ -2829,22 +2827,22 @@ def _serial_ik6_branches_one(T):
     theta[12] = math.atan2(sin_theta3r_s0e1, cos_theta3r_s0e1)
     theta[13] = math.atan2(r35_02_s0e1, -r35_22_s0e1)
     theta[14] = math.atan2(-r35_10_s0e1, -r35_11_s0e1)
-    branch[2] = 4.0*(1.0 if (r35_11_s0e1 > 0.0) else 0.0) + 2.0
-    deviation[2] = (abs(r35_12_s0e1)
+    branch[2] = 2.0 + 4.0*(1.0 if (r35_11_s0e1 > 0.0) else 0.0)
+    deviation[2] = ((3.225806451612903)*abs(-0.31
+        + math.sqrt((elbow_x_s0e1*elbow_x_s0e1) + (elbow_z_s0e1*elbow_z_s0e1)))
         + (3.225806451612903)*abs(cos_theta1r_s0e1*wrist_1 - sin_theta1r_s0e1*wrist_0)
-        + (3.225806451612903)*abs(math.sqrt((elbow_x_s0e1*elbow_x_s0e1)
-        + (elbow_z_s0e1*elbow_z_s0e1)) - 0.31))
+        + abs(r35_12_s0e1))
     distance[2] = t123
     theta[15] = math.atan2(sin_theta1r_s1e1, cos_theta1r_s1e1)
     theta[16] = math.atan2(sin_theta2r_s1e1, cos_theta2r_s1e1)
     theta[17] = math.atan2(sin_theta3r_s1e1, cos_theta3r_s1e1)
     theta[18] = math.atan2(r35_02_s1e1, -r35_22_s1e1)
     theta[19] = math.atan2(-r35_10_s1e1, -r35_11_s1e1)
-    branch[3] = 4.0*(1.0 if (r35_11_s1e1 > 0.0) else 0.0) + 3.0
-    deviation[3] = (abs(r35_12_s1e1)
+    branch[3] = 3.0 + 4.0*(1.0 if (r35_11_s1e1 > 0.0) else 0.0)
+    deviation[3] = ((3.225806451612903)*abs(-0.31
+        + math.sqrt((elbow_x_s1e1*elbow_x_s1e1) + (elbow_z_s1e1*elbow_z_s1e1)))
         + (3.225806451612903)*abs(cos_theta1r_s1e1*wrist_1 - sin_theta1r_s1e1*wrist_0)
-        + (3.225806451612903)*abs(math.sqrt((elbow_x_s1e1*elbow_x_s1e1)
-        + (elbow_z_s1e1*elbow_z_s1e1)) - 0.31))
+        + abs(r35_12_s1e1))
     distance[3] = t120
     if not _finite_one(theta): raise _Failed(OVERFLOW)
     if not _finite_one(branch): raise _Failed(OVERFLOW)
@@ -3027,16 +3025,16 @@ def parallel_fk(phi, mode=1):
             _cos_sin(phi, out=cos_sin_phi)
             (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
             (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
-            t0 = cos_phi1 + 0.135
-            edge2_x = -0.5*cos_phi2 - t0
-            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-            edge2_z = -sin_phi1 + sin_phi2
-            edge3_x = -0.5*cos_phi3 - t0
+            t0 = 0.135 + cos_phi1
+            edge2_x = -t0 - 0.5*cos_phi2
+            edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+            edge2_z = sin_phi2 - sin_phi1
+            edge3_x = -t0 - 0.5*cos_phi3
             del t0
-            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-            edge3_z = -sin_phi1 + sin_phi3
+            edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+            edge3_z = sin_phi3 - sin_phi1
             normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
             normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
             normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
                 + (normal_fk_z*normal_fk_z))
@@ -3048,14 +3046,14 @@ def parallel_fk(phi, mode=1):
             edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
             del t1
             towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
             del edge3_z
             towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
             del edge3_x, edge3_y
-            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
             towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
             del edge2_z
-            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
             del edge2_x, edge2_y
             circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
             del towards_edge2_x, towards_edge3_x
@@ -3066,32 +3064,32 @@ def parallel_fk(phi, mode=1):
             circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
                 + (circumcentre_z*circumcentre_z))
             root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816 + circumradius_sq))),
                 UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             del circumradius_sq, inv_normal_sq, root_fk_arg
             line_t = mode*root_fk*_sign(normal_fk_z)
             del root_fk
-            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
             del circumcentre_x, normal_fk_x
             platform_y = circumcentre_y + line_t*normal_fk_y
             del circumcentre_y, normal_fk_y
-            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
             del circumcentre_z, line_t, normal_fk_z
             t2 = 2.0*platform_z
             t3 = (platform_x*platform_x)
             t4 = (platform_y*platform_y)
             t5 = (platform_z*platform_z)
-            closure_1 = (-2.0*cos_phi1*platform_x + (0.18)*cos_phi1 - 0.18*platform_x - sin_phi1*t2
-                + t3 + t4 + t5 - 0.0735)
+            closure_1 = (-0.0735 + t3 + t4 + t5 - 0.18*platform_x + (0.18)*cos_phi1 - sin_phi1*t2
+                - 2.0*cos_phi1*platform_x)
             t6 = 0.15588457268119896*platform_y
             t7 = cos_phi2*platform_x
             t8 = 1.7320508075688772*platform_y
-            t9 = (0.09)*platform_x + t3 + t4 + t5 - 0.0735
+            t9 = -0.0735 + t3 + t4 + t5 + (0.09)*platform_x
             del t3, t4, t5
-            closure_2 = -cos_phi2*t8 + (0.18)*cos_phi2 - sin_phi2*t2 - t6 + t7 + t9
+            closure_2 = t7 + t9 - t6 + (0.18)*cos_phi2 - cos_phi2*t8 - sin_phi2*t2
             t10 = cos_phi3*platform_x
-            closure_3 = cos_phi3*t8 + (0.18)*cos_phi3 - sin_phi3*t2 + t10 + t6 + t9
+            closure_3 = t10 + t6 + t9 + (0.18)*cos_phi3 + cos_phi3*t8 - sin_phi3*t2
             del t6, t8, t9
             t11 = 0.6235382907247958*cos_phi1
             t12 = 0.6235382907247958*cos_phi2
@@ -3102,21 +3100,22 @@ def parallel_fk(phi, mode=1):
             t17 = 4.0*platform_y
             t18 = sin_phi1*t17
             t19 = sin_phi2*t17
-            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t15
-                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t18
-                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t15
-                - 6.928203230275509*cos_phi3*t16 - cos_phi3*t19
+            det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t14
+                - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2
+                - 0.05611844616523162*sin_phi3 - cos_phi2*t18 - cos_phi3*t19 - sin_phi1*t12
+                - sin_phi1*t13 - sin_phi2*t11 - sin_phi2*t13 - sin_phi3*t11 - sin_phi3*t12
+                - 8.0*platform_y*t16 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t16
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t10 - sin_phi1*t12
-                - sin_phi1*t13 - 6.928203230275509*sin_phi1*t7 - 0.05611844616523162*sin_phi1
-                - sin_phi2*t11 - sin_phi2*t13 - 0.05611844616523162*sin_phi2 - sin_phi3*t11
-                - sin_phi3*t12 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t14)
+                + 1.2470765814495917*cos_phi1*platform_z + 1.2470765814495917*cos_phi2*platform_z
+                + 1.2470765814495917*cos_phi3*platform_z - 6.928203230275509*cos_phi3*t16
+                - 6.928203230275509*sin_phi1*t10 - 6.928203230275509*sin_phi1*t7
+                - cos_phi1*sin_phi3*t15 - cos_phi3*sin_phi1*t15 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 4.0*cos_phi3*platform_y*sin_phi1 + 8.0*cos_phi1*platform_y*sin_phi3
+                + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
             del t11, t12, t13, t15, t16
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
@@ -3127,11 +3126,11 @@ def parallel_fk(phi, mode=1):
             t23 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t24 = 3.4641016151377544*cos_phi2
             t25 = platform_z*t24
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t21 + 0.3117691453623979*sin_phi2 + sin_phi3*t24
-                + 0.3117691453623979*sin_phi3 + t19 - t20 - t22 - t25)
-                + closure_2*(-sin_phi1*t21 - t18 + t20 + t22 + t23)
-                + closure_3*(-sin_phi1*t24 + t18 - t19 + t23 + t25)))
+            newton_step_x = (inv_det_newton*(closure_1*(t19 - t20 - t22 - t25
+                + 0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3
+                - 0.6235382907247958*platform_z + sin_phi2*t21 + sin_phi3*t24)
+                + closure_2*(t20 + t22 + t23 - t18 - sin_phi1*t21)
+                + closure_3*(t18 + t23 + t25 - t19 - sin_phi1*t24)))
             del t18, t19, t20, t22, t23, t25
             t26 = cos_phi2*t2
             t27 = 2.0*cos_phi3
@@ -3140,13 +3139,13 @@ def parallel_fk(phi, mode=1):
             t30 = -cos_phi3*t2 - sin_phi3*t28
             del t2, t28
             t31 = 4.0*cos_phi1
-            t32 = -platform_z*t31 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t14
+            t32 = 4.0*t14 - 0.54*platform_z + (0.18)*sin_phi1 - platform_z*t31
             del t14
             t33 = 2.0*cos_phi2
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - sin_phi2*t27
-                - 0.18*sin_phi2 + (0.18)*sin_phi3 - t26 - t29 - t30)
-                + closure_2*(sin_phi1*t27 + sin_phi3*t31 + (0.36)*sin_phi3 + t30 + t32)
-                + closure_3*(-sin_phi1*t33 - sin_phi2*t31 - 0.36*sin_phi2 + t26 + t29 - t32)))
+            newton_step_y = (inv_det_newton*(closure_1*(-t26 - t29 - t30 - 0.18*sin_phi2
+                + (0.18)*sin_phi3 - sin_phi2*t27 + 2.0*cos_phi2*sin_phi3)
+                + closure_2*(t30 + t32 + (0.36)*sin_phi3 + sin_phi1*t27 + sin_phi3*t31)
+                + closure_3*(t26 + t29 - t32 - 0.36*sin_phi2 - sin_phi1*t33 - sin_phi2*t31)))
             del sin_phi1, sin_phi2, sin_phi3, t26, t29, t30
             del t31, t32
             t34 = 0.3117691453623979*platform_x
@@ -3154,27 +3153,27 @@ def parallel_fk(phi, mode=1):
             del t27
             t36 = 3.4641016151377544*t10
             del t10
-            t37 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t38 = cos_phi1*t17 + (0.54)*platform_y
+            t37 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+            t38 = (0.54)*platform_y + cos_phi1*t17
             del t17
-            t39 = platform_y*t33 + 3.4641016151377544*t7
+            t39 = 3.4641016151377544*t7 + platform_y*t33
             del t33, t7
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t24
-                + 0.6235382907247958*platform_x - t35 + t36 + t37 + t39)
-                + closure_2*(cos_phi1*t21 + 0.3117691453623979*cos_phi1 - t34 + t35 - t36 + t37
-                + t38) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t34 - t38 - t39
-                + 0.02805922308261581)))
+            newton_step_z = (inv_det_newton*(closure_1*(t36 + t37 + t39 - t35
+                + 0.3117691453623979*cos_phi2 + 0.6235382907247958*platform_x + cos_phi3*t24)
+                + closure_2*(t35 + t37 + t38 - t34 - t36 + 0.3117691453623979*cos_phi1
+                + cos_phi1*t21) + closure_3*(0.02805922308261581 - t34 - t38 - t39
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2
+                + 3.4641016151377544*cos_phi1*cos_phi2)))
             del closure_1, closure_2, closure_3, cos_phi1, cos_phi2, cos_phi3
             del inv_det_newton, t21, t24, t34, t35, t36
             del t37, t38, t39
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
-            platform_x_refined = -newton_step_x + platform_x
+            platform_x_refined = platform_x - newton_step_x
             del newton_step_x, platform_x
-            platform_y_refined = -newton_step_y + platform_y
+            platform_y_refined = platform_y - newton_step_y
             del newton_step_y, platform_y
-            platform_z_refined = -newton_step_z + platform_z
+            platform_z_refined = platform_z - newton_step_z
             del newton_step_z, platform_z
             p[..., 0] = platform_x_refined
             del platform_x_refined
@@ -3200,15 +3199,15 @@ def _parallel_fk_one(phi, mode):
     p = [0.0] * 3
     (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(phi_0, phi_1,
         phi_2)
-    t0 = cos_phi1 + 0.135
-    edge2_x = -0.5*cos_phi2 - t0
-    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-    edge2_z = -sin_phi1 + sin_phi2
-    edge3_x = -0.5*cos_phi3 - t0
-    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-    edge3_z = -sin_phi1 + sin_phi3
+    t0 = 0.135 + cos_phi1
+    edge2_x = -t0 - 0.5*cos_phi2
+    edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+    edge2_z = sin_phi2 - sin_phi1
+    edge3_x = -t0 - 0.5*cos_phi3
+    edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+    edge3_z = sin_phi3 - sin_phi1
     normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
     normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
     normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
     if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
@@ -3217,37 +3216,37 @@ def _parallel_fk_one(phi, mode):
     edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
     edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
     towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
     towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
-    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
     towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
-    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
     circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
     circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
     circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
     circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
         + (circumcentre_z*circumcentre_z))
     root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + 1.0816))): raise _Failed(UNREACHABLE)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816
+        + circumradius_sq))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
     line_t = mode*root_fk*_sign_one(normal_fk_z)
-    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
     platform_y = circumcentre_y + line_t*normal_fk_y
-    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
     t2 = 2.0*platform_z
     t3 = (platform_x*platform_x)
     t4 = (platform_y*platform_y)
     t5 = (platform_z*platform_z)
-    closure_1 = (-2.0*cos_phi1*platform_x + (0.18)*cos_phi1 - 0.18*platform_x - sin_phi1*t2 + t3
-        + t4 + t5 - 0.0735)
+    closure_1 = (-0.0735 + t3 + t4 + t5 - 0.18*platform_x + (0.18)*cos_phi1 - sin_phi1*t2
+        - 2.0*cos_phi1*platform_x)
     t6 = 0.15588457268119896*platform_y
     t7 = cos_phi2*platform_x
     t8 = 1.7320508075688772*platform_y
-    t9 = (0.09)*platform_x + t3 + t4 + t5 - 0.0735
-    closure_2 = -cos_phi2*t8 + (0.18)*cos_phi2 - sin_phi2*t2 - t6 + t7 + t9
+    t9 = -0.0735 + t3 + t4 + t5 + (0.09)*platform_x
+    closure_2 = t7 + t9 - t6 + (0.18)*cos_phi2 - cos_phi2*t8 - sin_phi2*t2
     t10 = cos_phi3*platform_x
-    closure_3 = cos_phi3*t8 + (0.18)*cos_phi3 - sin_phi3*t2 + t10 + t6 + t9
+    closure_3 = t10 + t6 + t9 + (0.18)*cos_phi3 + cos_phi3*t8 - sin_phi3*t2
     t11 = 0.6235382907247958*cos_phi1
     t12 = 0.6235382907247958*cos_phi2
     t13 = 0.6235382907247958*cos_phi3
@@ -3257,21 +3256,21 @@ def _parallel_fk_one(phi, mode):
     t17 = 4.0*platform_y
     t18 = sin_phi1*t17
     t19 = sin_phi2*t17
-    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t15
+    det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t14
+        - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2 - 0.05611844616523162*sin_phi3
+        - cos_phi2*t18 - cos_phi3*t19 - sin_phi1*t12 - sin_phi1*t13 - sin_phi2*t11 - sin_phi2*t13
+        - sin_phi3*t11 - sin_phi3*t12 - 8.0*platform_y*t16 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z
+        + 1.2470765814495917*cos_phi2*platform_z + 1.2470765814495917*cos_phi3*platform_z
+        - 6.928203230275509*cos_phi3*t16 - 6.928203230275509*sin_phi1*t10
+        - 6.928203230275509*sin_phi1*t7 - cos_phi1*sin_phi3*t15 - cos_phi3*sin_phi1*t15
+        + 4.0*cos_phi2*platform_y*sin_phi3 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 8.0*cos_phi1*platform_y*sin_phi3 + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t18
-        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t15
-        - 6.928203230275509*cos_phi3*t16 - cos_phi3*t19 + 0.6235382907247958*platform_x*sin_phi2
-        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t16 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t10 - sin_phi1*t12 - sin_phi1*t13
-        - 6.928203230275509*sin_phi1*t7 - 0.05611844616523162*sin_phi1 - sin_phi2*t11 - sin_phi2*t13
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t11 - sin_phi3*t12 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t14)
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
     t20 = sin_phi3*t17
@@ -3280,38 +3279,38 @@ def _parallel_fk_one(phi, mode):
     t23 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
     t24 = 3.4641016151377544*cos_phi2
     t25 = platform_z*t24
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t21
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t24 + 0.3117691453623979*sin_phi3 + t19 - t20 - t22
-        - t25) + closure_2*(-sin_phi1*t21 - t18 + t20 + t22 + t23)
-        + closure_3*(-sin_phi1*t24 + t18 - t19 + t23 + t25)))
+    newton_step_x = (inv_det_newton*(closure_1*(t19 - t20 - t22 - t25 + 0.3117691453623979*sin_phi2
+        + 0.3117691453623979*sin_phi3 - 0.6235382907247958*platform_z + sin_phi2*t21 + sin_phi3*t24)
+        + closure_2*(t20 + t22 + t23 - t18 - sin_phi1*t21)
+        + closure_3*(t18 + t23 + t25 - t19 - sin_phi1*t24)))
     t26 = cos_phi2*t2
     t27 = 2.0*cos_phi3
     t28 = 4.0*platform_x
     t29 = sin_phi2*t28
     t30 = -cos_phi3*t2 - sin_phi3*t28
     t31 = 4.0*cos_phi1
-    t32 = -platform_z*t31 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t14
+    t32 = 4.0*t14 - 0.54*platform_z + (0.18)*sin_phi1 - platform_z*t31
     t33 = 2.0*cos_phi2
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - sin_phi2*t27 - 0.18*sin_phi2
-        + (0.18)*sin_phi3 - t26 - t29 - t30)
-        + closure_2*(sin_phi1*t27 + sin_phi3*t31 + (0.36)*sin_phi3 + t30 + t32)
-        + closure_3*(-sin_phi1*t33 - sin_phi2*t31 - 0.36*sin_phi2 + t26 + t29 - t32)))
+    newton_step_y = (inv_det_newton*(closure_1*(-t26 - t29 - t30 - 0.18*sin_phi2 + (0.18)*sin_phi3
+        - sin_phi2*t27 + 2.0*cos_phi2*sin_phi3)
+        + closure_2*(t30 + t32 + (0.36)*sin_phi3 + sin_phi1*t27 + sin_phi3*t31)
+        + closure_3*(t26 + t29 - t32 - 0.36*sin_phi2 - sin_phi1*t33 - sin_phi2*t31)))
     t34 = 0.3117691453623979*platform_x
     t35 = platform_y*t27
     t36 = 3.4641016151377544*t10
-    t37 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t38 = cos_phi1*t17 + (0.54)*platform_y
-    t39 = platform_y*t33 + 3.4641016151377544*t7
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t24
-        + 0.6235382907247958*platform_x - t35 + t36 + t37 + t39)
-        + closure_2*(cos_phi1*t21 + 0.3117691453623979*cos_phi1 - t34 + t35 - t36 + t37 + t38)
-        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t34 - t38 - t39 + 0.02805922308261581)))
+    t37 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+    t38 = (0.54)*platform_y + cos_phi1*t17
+    t39 = 3.4641016151377544*t7 + platform_y*t33
+    newton_step_z = (inv_det_newton*(closure_1*(t36 + t37 + t39 - t35 + 0.3117691453623979*cos_phi2
+        + 0.6235382907247958*platform_x + cos_phi3*t24)
+        + closure_2*(t35 + t37 + t38 - t34 - t36 + 0.3117691453623979*cos_phi1 + cos_phi1*t21)
+        + closure_3*(0.02805922308261581 - t34 - t38 - t39 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 + 3.4641016151377544*cos_phi1*cos_phi2)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
-    platform_x_refined = -newton_step_x + platform_x
-    platform_y_refined = -newton_step_y + platform_y
-    platform_z_refined = -newton_step_z + platform_z
+    platform_x_refined = platform_x - newton_step_x
+    platform_y_refined = platform_y - newton_step_y
+    platform_z_refined = platform_z - newton_step_z
     p[0] = platform_x_refined
     p[1] = platform_y_refined
     p[2] = platform_z_refined
@@ -3357,11 +3356,11 @@ def parallel_ik(p):
         p_0, p_1, p_2, = p
         with np.errstate(all="ignore"):
             t0 = (p_2*p_2)
-            t1 = (p_0*p_0) + (p_1*p_1) + t0 - 0.0735
-            rhs_phi1 = -0.18*p_0 + t1
+            t1 = -0.0735 + t0 + (p_0*p_0) + (p_1*p_1)
+            rhs_phi1 = t1 - 0.18*p_0
             t2 = 4.0*t0
             del t0
-            t3 = 2.0*p_0 - 0.18
+            t3 = -0.18 + 2.0*p_0
             r2_phi1 = t2 + (t3*t3)
             _fail(status, ~(np.abs(r2_phi1) > TINY*(16.6464)), SINGULAR)
             root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1)
@@ -3372,23 +3371,23 @@ def parallel_ik(p):
             del r2_phi1
             t4 = 2.0*p_2
             t5 = root_phi1*t4
-            cos_phi1_0 = inv_r2_phi1*(rhs_phi1*t3 + t5)
+            cos_phi1_0 = inv_r2_phi1*(t5 + rhs_phi1*t3)
             t6 = rhs_phi1*t4
             t7 = root_phi1*t3
             del root_phi1
             sin_phi1_0 = inv_r2_phi1*(t6 - t7)
-            cos_phi1_1 = inv_r2_phi1*(rhs_phi1*t3 - t5)
+            cos_phi1_1 = inv_r2_phi1*(-t5 + rhs_phi1*t3)
             del rhs_phi1, t3, t5
             sin_phi1_1 = inv_r2_phi1*(t6 + t7)
             del inv_r2_phi1, t6, t7
             t8 = 0.15588457268119896*p_1
-            t9 = (0.09)*p_0 + t1
+            t9 = t1 + (0.09)*p_0
             del t1
-            rhs_phi2 = -t8 + t9
+            rhs_phi2 = t9 - t8
             t10 = 1.7320508075688772*p_1
-            t11 = p_0 + 0.18
+            t11 = 0.18 + p_0
             t12 = t10 - t11
-            r2_phi2 = (t12*t12) + t2
+            r2_phi2 = t2 + (t12*t12)
             _fail(status, ~(np.abs(r2_phi2) > TINY*(16.6464)), SINGULAR)
             root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2)
             _fail(status, ~(root_phi2_arg >= -SQRT_TOL*(r2_phi2)), UNREACHABLE)
@@ -3397,12 +3396,12 @@ def parallel_ik(p):
             inv_r2_phi2 = (1.0/(r2_phi2))
             del r2_phi2
             t13 = root_phi2*t4
-            cos_phi2_0 = inv_r2_phi2*(rhs_phi2*t12 + t13)
+            cos_phi2_0 = inv_r2_phi2*(t13 + rhs_phi2*t12)
             t14 = rhs_phi2*t4
             t15 = root_phi2*t12
             del root_phi2
             sin_phi2_0 = inv_r2_phi2*(t14 - t15)
-            cos_phi2_1 = inv_r2_phi2*(rhs_phi2*t12 - t13)
+            cos_phi2_1 = inv_r2_phi2*(-t13 + rhs_phi2*t12)
             del rhs_phi2, t12, t13
             sin_phi2_1 = inv_r2_phi2*(t14 + t15)
             del inv_r2_phi2, t14, t15
@@ -3410,7 +3409,7 @@ def parallel_ik(p):
             del t8, t9
             t16 = -t10 - t11
             del t10, t11
-            r2_phi3 = (t16*t16) + t2
+            r2_phi3 = t2 + (t16*t16)
             del t2
             _fail(status, ~(np.abs(r2_phi3) > TINY*(16.6464)), SINGULAR)
             root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3)
@@ -3420,13 +3419,13 @@ def parallel_ik(p):
             inv_r2_phi3 = (1.0/(r2_phi3))
             del r2_phi3
             t17 = root_phi3*t4
-            cos_phi3_0 = inv_r2_phi3*(rhs_phi3*t16 + t17)
+            cos_phi3_0 = inv_r2_phi3*(t17 + rhs_phi3*t16)
             t18 = rhs_phi3*t4
             del t4
             t19 = root_phi3*t16
             del root_phi3
             sin_phi3_0 = inv_r2_phi3*(t18 - t19)
-            cos_phi3_1 = inv_r2_phi3*(rhs_phi3*t16 - t17)
+            cos_phi3_1 = inv_r2_phi3*(-t17 + rhs_phi3*t16)
             del rhs_phi3, t16, t17
             sin_phi3_1 = inv_r2_phi3*(t18 + t19)
             del inv_r2_phi3, t18, t19
@@ -3489,10 +3488,10 @@ def _parallel_ik_one(p):
     if not _finite_one(p): raise _Failed(NONFINITE)
     phi = [0.0] * 24
     t0 = (p_2*p_2)
-    t1 = (p_0*p_0) + (p_1*p_1) + t0 - 0.0735
-    rhs_phi1 = -0.18*p_0 + t1
+    t1 = -0.0735 + t0 + (p_0*p_0) + (p_1*p_1)
+    rhs_phi1 = t1 - 0.18*p_0
     t2 = 4.0*t0
-    t3 = 2.0*p_0 - 0.18
+    t3 = -0.18 + 2.0*p_0
     r2_phi1 = t2 + (t3*t3)
     if not (abs(r2_phi1) > TINY*(16.6464)): raise _Failed(SINGULAR)
     root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1)
@@ -3501,45 +3500,45 @@ def _parallel_ik_one(p):
     inv_r2_phi1 = (1.0/(r2_phi1))
     t4 = 2.0*p_2
     t5 = root_phi1*t4
-    cos_phi1_0 = inv_r2_phi1*(rhs_phi1*t3 + t5)
+    cos_phi1_0 = inv_r2_phi1*(t5 + rhs_phi1*t3)
     t6 = rhs_phi1*t4
     t7 = root_phi1*t3
     sin_phi1_0 = inv_r2_phi1*(t6 - t7)
-    cos_phi1_1 = inv_r2_phi1*(rhs_phi1*t3 - t5)
+    cos_phi1_1 = inv_r2_phi1*(-t5 + rhs_phi1*t3)
     sin_phi1_1 = inv_r2_phi1*(t6 + t7)
     t8 = 0.15588457268119896*p_1
-    t9 = (0.09)*p_0 + t1
-    rhs_phi2 = -t8 + t9
+    t9 = t1 + (0.09)*p_0
+    rhs_phi2 = t9 - t8
     t10 = 1.7320508075688772*p_1
-    t11 = p_0 + 0.18
+    t11 = 0.18 + p_0
     t12 = t10 - t11
-    r2_phi2 = (t12*t12) + t2
+    r2_phi2 = t2 + (t12*t12)
     if not (abs(r2_phi2) > TINY*(16.6464)): raise _Failed(SINGULAR)
     root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2)
     if not (root_phi2_arg >= -SQRT_TOL*(r2_phi2)): raise _Failed(UNREACHABLE)
     root_phi2 = math.sqrt(root_phi2_arg) if root_phi2_arg > 0.0 else 0.0
     inv_r2_phi2 = (1.0/(r2_phi2))
     t13 = root_phi2*t4
-    cos_phi2_0 = inv_r2_phi2*(rhs_phi2*t12 + t13)
+    cos_phi2_0 = inv_r2_phi2*(t13 + rhs_phi2*t12)
     t14 = rhs_phi2*t4
     t15 = root_phi2*t12
     sin_phi2_0 = inv_r2_phi2*(t14 - t15)
-    cos_phi2_1 = inv_r2_phi2*(rhs_phi2*t12 - t13)
+    cos_phi2_1 = inv_r2_phi2*(-t13 + rhs_phi2*t12)
     sin_phi2_1 = inv_r2_phi2*(t14 + t15)
     rhs_phi3 = t8 + t9
     t16 = -t10 - t11
-    r2_phi3 = (t16*t16) + t2
+    r2_phi3 = t2 + (t16*t16)
     if not (abs(r2_phi3) > TINY*(16.6464)): raise _Failed(SINGULAR)
     root_phi3_arg = r2_phi3 - (rhs_phi3*rhs_phi3)
     if not (root_phi3_arg >= -SQRT_TOL*(r2_phi3)): raise _Failed(UNREACHABLE)
     root_phi3 = math.sqrt(root_phi3_arg) if root_phi3_arg > 0.0 else 0.0
     inv_r2_phi3 = (1.0/(r2_phi3))
     t17 = root_phi3*t4
-    cos_phi3_0 = inv_r2_phi3*(rhs_phi3*t16 + t17)
+    cos_phi3_0 = inv_r2_phi3*(t17 + rhs_phi3*t16)
     t18 = rhs_phi3*t4
     t19 = root_phi3*t16
     sin_phi3_0 = inv_r2_phi3*(t18 - t19)
-    cos_phi3_1 = inv_r2_phi3*(rhs_phi3*t16 - t17)
+    cos_phi3_1 = inv_r2_phi3*(-t17 + rhs_phi3*t16)
     sin_phi3_1 = inv_r2_phi3*(t18 + t19)
     t20 = math.atan2(sin_phi1_0, cos_phi1_0)
     phi[0] = t20
@@ -3626,16 +3625,16 @@ def parallel_jacobian(phi, mode=1):
             _cos_sin(phi, out=cos_sin_phi)
             (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
             (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
-            t0 = cos_phi1 + 0.135
-            edge2_x = -0.5*cos_phi2 - t0
-            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-            edge2_z = -sin_phi1 + sin_phi2
-            edge3_x = -0.5*cos_phi3 - t0
+            t0 = 0.135 + cos_phi1
+            edge2_x = -t0 - 0.5*cos_phi2
+            edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+            edge2_z = sin_phi2 - sin_phi1
+            edge3_x = -t0 - 0.5*cos_phi3
             del t0
-            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-            edge3_z = -sin_phi1 + sin_phi3
+            edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+            edge3_z = sin_phi3 - sin_phi1
             normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
             normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
             normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
                 + (normal_fk_z*normal_fk_z))
@@ -3647,14 +3646,14 @@ def parallel_jacobian(phi, mode=1):
             edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
             del t1
             towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
             del edge3_z
             towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
             del edge3_x, edge3_y
-            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
             towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
             del edge2_z
-            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
             del edge2_x, edge2_y
             circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
             del towards_edge2_x, towards_edge3_x
@@ -3665,33 +3664,33 @@ def parallel_jacobian(phi, mode=1):
             circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
                 + (circumcentre_z*circumcentre_z))
             root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816 + circumradius_sq))),
                 UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             del circumradius_sq, inv_normal_sq, root_fk_arg
             line_t = mode*root_fk*_sign(normal_fk_z)
             del root_fk
-            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
             del circumcentre_x, normal_fk_x
             platform_y = circumcentre_y + line_t*normal_fk_y
             del circumcentre_y, normal_fk_y
-            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
             del circumcentre_z, line_t, normal_fk_z
             t2 = 2.0*cos_phi1
             t3 = 2.0*platform_z
             t4 = (platform_x*platform_x)
             t5 = (platform_y*platform_y)
             t6 = (platform_z*platform_z)
-            closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - sin_phi1*t3 + t4 + t5
-                + t6 - 0.0735)
+            closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+                - sin_phi1*t3)
             t7 = 0.15588457268119896*platform_y
             t8 = cos_phi2*platform_x
             t9 = 1.7320508075688772*platform_y
-            t10 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
+            t10 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
             del t4, t5, t6
-            closure_2 = -cos_phi2*t9 + (0.18)*cos_phi2 - sin_phi2*t3 + t10 - t7 + t8
+            closure_2 = t10 + t8 - t7 + (0.18)*cos_phi2 - cos_phi2*t9 - sin_phi2*t3
             t11 = cos_phi3*platform_x
-            closure_3 = cos_phi3*t9 + (0.18)*cos_phi3 - sin_phi3*t3 + t10 + t11 + t7
+            closure_3 = t10 + t11 + t7 + (0.18)*cos_phi3 + cos_phi3*t9 - sin_phi3*t3
             del t10, t7, t9
             t12 = platform_x*sin_phi1
             t13 = 4.0*platform_y
@@ -3703,23 +3702,23 @@ def parallel_jacobian(phi, mode=1):
             t19 = 0.6235382907247958*cos_phi3
             t20 = 6.928203230275509*cos_phi2
             t21 = 6.928203230275509*cos_phi3
-            t22 = (cos_phi1*sin_phi3*t20 + cos_phi3*sin_phi1*t20 + sin_phi1*t18 + sin_phi1*t19
-                + 0.05611844616523162*sin_phi1 + sin_phi2*t17 + sin_phi2*t19
-                + 0.05611844616523162*sin_phi2 + sin_phi3*t17 + sin_phi3*t18
-                + 0.05611844616523162*sin_phi3 + t16*t21)
+            t22 = (0.05611844616523162*sin_phi1 + 0.05611844616523162*sin_phi2
+                + 0.05611844616523162*sin_phi3 + sin_phi1*t18 + sin_phi1*t19 + sin_phi2*t17
+                + sin_phi2*t19 + sin_phi3*t17 + sin_phi3*t18 + t16*t21 + cos_phi1*sin_phi3*t20
+                + cos_phi3*sin_phi1*t20)
             del t17, t18, t19
-            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z
+            det_newton = (-t22 + 0.16835533849569487*platform_z - 1.2470765814495917*t12
+                - cos_phi2*t14 - cos_phi3*t15 - 8.0*platform_y*t16 - 1.08*platform_y*sin_phi2
+                + (1.08)*platform_y*sin_phi3 + 0.6235382907247958*platform_x*sin_phi2
+                + 0.6235382907247958*platform_x*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z
+                + 1.2470765814495917*cos_phi2*platform_z + 1.2470765814495917*cos_phi3*platform_z
+                - 6.928203230275509*sin_phi1*t11 - 6.928203230275509*sin_phi1*t8
+                + 4.0*cos_phi2*platform_y*sin_phi3 + 4.0*cos_phi3*platform_y*sin_phi1
+                + 8.0*cos_phi1*platform_y*sin_phi3 + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z
                 + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t14
-                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*t15
-                + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t16
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t11
-                - 6.928203230275509*sin_phi1*t8 - 1.2470765814495917*t12 - t22)
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
             del det_newton
@@ -3728,15 +3727,15 @@ def parallel_jacobian(phi, mode=1):
             t25 = platform_z*t24
             t26 = -sin_phi1*t24
             t27 = -0.3117691453623979*sin_phi1
-            t28 = 0.3117691453623979*platform_z + t27
+            t28 = t27 + 0.3117691453623979*platform_z
             t29 = 3.4641016151377544*cos_phi2
             t30 = platform_z*t29
             t31 = -sin_phi1*t29
-            t32 = (sin_phi2*t24 + 0.3117691453623979*sin_phi2 + sin_phi3*t29
-                + 0.3117691453623979*sin_phi3)
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t15 - t23
-                - t25 - t30 + t32) + closure_2*(-t14 + t23 + t25 + t26 + t28)
-                + closure_3*(t14 - t15 + t28 + t30 + t31)))
+            t32 = (0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3 + sin_phi2*t24
+                + sin_phi3*t29)
+            newton_step_x = (inv_det_newton*(closure_1*(t15 + t32 - t23 - t25 - t30
+                - 0.6235382907247958*platform_z) + closure_2*(t23 + t25 + t26 + t28 - t14)
+                + closure_3*(t14 + t28 + t30 + t31 - t15)))
             del t14, t15, t23, t25, t28, t30
             t33 = (0.18)*sin_phi2
             t34 = cos_phi2*t3
@@ -3747,13 +3746,13 @@ def parallel_jacobian(phi, mode=1):
             t38 = (0.18)*sin_phi3
             t39 = 2.0*cos_phi2
             t40 = 2.0*cos_phi3
-            t41 = sin_phi2*t40 - sin_phi3*t39 - t38
+            t41 = -t38 + sin_phi2*t40 - sin_phi3*t39
             t42 = (0.18)*sin_phi1
             t43 = 4.0*cos_phi1
-            t44 = -platform_z*t43 - 0.54*platform_z + 4.0*t12 + t42
+            t44 = t42 + 4.0*t12 - 0.54*platform_z - platform_z*t43
             del t12
-            t45 = sin_phi1*t40 + sin_phi3*t43 + (0.36)*sin_phi3
-            t46 = sin_phi1*t39 + sin_phi2*t43 + (0.36)*sin_phi2
+            t45 = (0.36)*sin_phi3 + sin_phi1*t40 + sin_phi3*t43
+            t46 = (0.36)*sin_phi2 + sin_phi1*t39 + sin_phi2*t43
             newton_step_y = (inv_det_newton*(closure_1*(-t33 - t34 - t36 - t37 - t41)
                 + closure_2*(t37 + t44 + t45) + closure_3*(t34 + t36 - t44 - t46)))
             del t34, t36, t37, t44
@@ -3761,51 +3760,51 @@ def parallel_jacobian(phi, mode=1):
             t48 = platform_y*t40
             t49 = 3.4641016151377544*t11
             del t11
-            t50 = cos_phi1*t13 + (0.54)*platform_y
+            t50 = (0.54)*platform_y + cos_phi1*t13
             del t13
             t51 = 0.3117691453623979*cos_phi1
-            t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t53 = cos_phi1*t24 + t51 + t52
-            t54 = platform_y*t39 + 3.4641016151377544*t8
+            t52 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+            t53 = t51 + t52 + cos_phi1*t24
+            t54 = 3.4641016151377544*t8 + platform_y*t39
             del t8
             t55 = 0.3117691453623979*cos_phi2
-            t56 = -cos_phi1*t29 - t51 - t55 - 0.02805922308261581
+            t56 = -0.02805922308261581 - t51 - t55 - cos_phi1*t29
             del t51
-            t57 = cos_phi3*t29 + t52 + t55
+            t57 = t52 + t55 + cos_phi3*t29
             del t52, t55
-            newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t48 + t49
-                + t54 + t57) + closure_2*(-t47 + t48 - t49 + t50 + t53)
+            newton_step_z = (inv_det_newton*(closure_1*(t49 + t54 + t57 - t48
+                + 0.6235382907247958*platform_x) + closure_2*(t48 + t50 + t53 - t47 - t49)
                 + closure_3*(-t47 - t50 - t54 - t56)))
             del closure_1, closure_2, closure_3, inv_det_newton, t47, t48
             del t49, t50, t54
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
-            platform_x_refined = -newton_step_x + platform_x
+            platform_x_refined = platform_x - newton_step_x
             del newton_step_x, platform_x
-            platform_y_refined = -newton_step_y + platform_y
+            platform_y_refined = platform_y - newton_step_y
             del newton_step_y, platform_y
-            platform_z_refined = -newton_step_z + platform_z
+            platform_z_refined = platform_z - newton_step_z
             del newton_step_z, platform_z
             t58 = platform_x_refined*sin_phi1
             t59 = 4.0*platform_y_refined
             t60 = sin_phi1*t59
             t61 = sin_phi2*t59
-            det_jacobian_p = (6.928203230275509*cos_phi1*cos_phi2*platform_z_refined
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z_refined
-                + 8.0*cos_phi1*platform_y_refined*sin_phi3
+            det_jacobian_p = (-t22 + 0.16835533849569487*platform_z_refined - 1.2470765814495917*t58
+                - cos_phi2*t60 - cos_phi3*t61 - t20*t58 - t21*t58 - 8.0*platform_y_refined*t16
+                - 1.08*platform_y_refined*sin_phi2 + (1.08)*platform_y_refined*sin_phi3
+                + 0.6235382907247958*platform_x_refined*sin_phi2
+                + 0.6235382907247958*platform_x_refined*sin_phi3
                 + 1.2470765814495917*cos_phi1*platform_z_refined
+                + 1.2470765814495917*cos_phi2*platform_z_refined
+                + 1.2470765814495917*cos_phi3*platform_z_refined
+                + 4.0*cos_phi2*platform_y_refined*sin_phi3
+                + 4.0*cos_phi3*platform_y_refined*sin_phi1
+                + 8.0*cos_phi1*platform_y_refined*sin_phi3
+                + 6.928203230275509*cos_phi1*cos_phi2*platform_z_refined
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z_refined
                 + 6.928203230275509*cos_phi2*cos_phi3*platform_z_refined
                 + 6.928203230275509*cos_phi2*platform_x_refined*sin_phi3
-                + 4.0*cos_phi2*platform_y_refined*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z_refined - cos_phi2*t60
-                + 6.928203230275509*cos_phi3*platform_x_refined*sin_phi2
-                + 4.0*cos_phi3*platform_y_refined*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z_refined - cos_phi3*t61
-                + 0.6235382907247958*platform_x_refined*sin_phi2
-                + 0.6235382907247958*platform_x_refined*sin_phi3 - 1.08*platform_y_refined*sin_phi2
-                + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t16
-                + 0.16835533849569487*platform_z_refined - t20*t58 - t21*t58 - t22
-                - 1.2470765814495917*t58)
+                + 6.928203230275509*cos_phi3*platform_x_refined*sin_phi2)
             del t16, t20, t21, t22
             _fail(status, ~(np.abs(det_jacobian_p) > TINY*(8.998912)), SINGULAR)
             inv_det_jacobian_p = (1.0/(det_jacobian_p))
@@ -3813,36 +3812,37 @@ def parallel_jacobian(phi, mode=1):
             del t59
             t63 = platform_z_refined*t29
             t64 = platform_z_refined*t24
-            t65 = inv_det_jacobian_p*(2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t42)
+            t65 = (inv_det_jacobian_p*(-t42 - platform_z_refined*t2
+                + 2.0*platform_x_refined*sin_phi1))
             del t2
-            J[..., 0] = t65*(0.6235382907247958*platform_z_refined - t32 - t61 + t62 + t63 + t64)
+            J[..., 0] = t65*(t62 + t63 + t64 - t32 - t61 + 0.6235382907247958*platform_z_refined)
             del t32
-            t66 = 0.3117691453623979*platform_z_refined + t27
+            t66 = t27 + 0.3117691453623979*platform_z_refined
             del t27
             t67 = platform_x_refined*sin_phi2
             t68 = platform_z_refined*t39
             t69 = t33 + t68
             del t33
-            t70 = inv_det_jacobian_p*(1.7320508075688772*platform_y_refined*sin_phi2 - t67 - t69)
-            J[..., 1] = t70*(-t26 + t60 - t62 - t64 - t66)
+            t70 = inv_det_jacobian_p*(-t67 - t69 + 1.7320508075688772*platform_y_refined*sin_phi2)
+            J[..., 1] = t70*(t60 - t26 - t62 - t64 - t66)
             del t26, t62, t64
             t71 = platform_x_refined*sin_phi3
             t72 = platform_z_refined*t40
-            t73 = (inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t38 - t71
-                - t72))
+            t73 = (inv_det_jacobian_p*(-t38 - t71 - t72
+                - 1.7320508075688772*platform_y_refined*sin_phi3))
             del inv_det_jacobian_p, t38
-            J[..., 2] = t73*(-t31 - t60 + t61 - t63 - t66)
+            J[..., 2] = t73*(t61 - t31 - t60 - t63 - t66)
             del t31, t60, t61, t63, t66
             t74 = 4.0*t67
-            t75 = -4.0*t71 - t72
+            t75 = -t72 - 4.0*t71
             del t72
             J[..., 3] = t65*(t41 + t69 + t74 + t75)
             del t41, t69
-            t76 = -platform_z_refined*t43 - 0.54*platform_z_refined + t42 + 4.0*t58
+            t76 = t42 + 4.0*t58 - 0.54*platform_z_refined - platform_z_refined*t43
             del t42, t58
             J[..., 4] = t70*(-t45 - t75 - t76)
             del t45, t75
-            J[..., 5] = t73*(t46 - t68 - t74 + t76)
+            J[..., 5] = t73*(t46 + t76 - t68 - t74)
             del t46, t68, t74, t76
             t77 = platform_y_refined*t40
             del t40
@@ -3850,24 +3850,24 @@ def parallel_jacobian(phi, mode=1):
             del t24
             t79 = platform_x_refined*t29 + platform_y_refined*t39
             del t29, t39
-            J[..., 6] = t65*(-0.6235382907247958*platform_x_refined - t57 + t77 - t78 - t79)
+            J[..., 6] = t65*(t77 - t57 - t78 - t79 - 0.6235382907247958*platform_x_refined)
             del t57, t65
-            t80 = platform_y_refined*t43 + (0.54)*platform_y_refined
+            t80 = (0.54)*platform_y_refined + platform_y_refined*t43
             del t43
-            J[..., 7] = t70*(0.3117691453623979*platform_x_refined - t53 - t77 + t78 - t80)
+            J[..., 7] = t70*(t78 - t53 - t77 - t80 + 0.3117691453623979*platform_x_refined)
             del t53, t70, t77, t78
-            J[..., 8] = t73*(0.3117691453623979*platform_x_refined + t56 + t79 + t80)
+            J[..., 8] = t73*(t56 + t79 + t80 + 0.3117691453623979*platform_x_refined)
             del t56, t73, t79, t80
             measures[..., 0] = (0.11112454483386436)*det_jacobian_p
             del det_jacobian_p
             t81 = (0.9615384615384616)*platform_z_refined
             del platform_z_refined
-            measures[..., 1] = ((-cos_phi1*t81 + (0.9615384615384616)*platform_x_refined*sin_phi1
-                - 0.08653846153846154*sin_phi1)*(-cos_phi2*t81
-                + 0.8327167344081141*platform_y_refined*sin_phi2 - 0.08653846153846154*sin_phi2
-                - 0.4807692307692308*t67)*(-cos_phi3*t81
-                - 0.8327167344081141*platform_y_refined*sin_phi3 - 0.08653846153846154*sin_phi3
-                - 0.4807692307692308*t71))
+            measures[..., 1] = ((-0.08653846153846154*sin_phi1 - cos_phi1*t81
+                + (0.9615384615384616)*platform_x_refined*sin_phi1)*(-0.4807692307692308*t67
+                - 0.08653846153846154*sin_phi2 - cos_phi2*t81
+                + 0.8327167344081141*platform_y_refined*sin_phi2)*(-0.4807692307692308*t71
+                - 0.08653846153846154*sin_phi3 - cos_phi3*t81
+                - 0.8327167344081141*platform_y_refined*sin_phi3))
             del cos_phi1, cos_phi2, cos_phi3, platform_x_refined, platform_y_refined, sin_phi1
             del sin_phi2, sin_phi3, t67, t71, t81
         J_all[start:stop] = J
@@ -3892,15 +3892,15 @@ def _parallel_jacobian_one(phi, mode):
     measures = [0.0] * 2
     (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(phi_0, phi_1,
         phi_2)
-    t0 = cos_phi1 + 0.135
-    edge2_x = -0.5*cos_phi2 - t0
-    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-    edge2_z = -sin_phi1 + sin_phi2
-    edge3_x = -0.5*cos_phi3 - t0
-    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-    edge3_z = -sin_phi1 + sin_phi3
+    t0 = 0.135 + cos_phi1
+    edge2_x = -t0 - 0.5*cos_phi2
+    edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+    edge2_z = sin_phi2 - sin_phi1
+    edge3_x = -t0 - 0.5*cos_phi3
+    edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+    edge3_z = sin_phi3 - sin_phi1
     normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
     normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
     normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
     if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
@@ -3909,38 +3909,38 @@ def _parallel_jacobian_one(phi, mode):
     edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
     edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
     towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
     towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
-    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
     towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
-    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
     circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
     circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
     circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
     circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
         + (circumcentre_z*circumcentre_z))
     root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + 1.0816))): raise _Failed(UNREACHABLE)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816
+        + circumradius_sq))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
     line_t = mode*root_fk*_sign_one(normal_fk_z)
-    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
     platform_y = circumcentre_y + line_t*normal_fk_y
-    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
     t2 = 2.0*cos_phi1
     t3 = 2.0*platform_z
     t4 = (platform_x*platform_x)
     t5 = (platform_y*platform_y)
     t6 = (platform_z*platform_z)
-    closure_1 = ((0.18)*cos_phi1 - platform_x*t2 - 0.18*platform_x - sin_phi1*t3 + t4 + t5 + t6
-        - 0.0735)
+    closure_1 = (-0.0735 + t4 + t5 + t6 - 0.18*platform_x + (0.18)*cos_phi1 - platform_x*t2
+        - sin_phi1*t3)
     t7 = 0.15588457268119896*platform_y
     t8 = cos_phi2*platform_x
     t9 = 1.7320508075688772*platform_y
-    t10 = (0.09)*platform_x + t4 + t5 + t6 - 0.0735
-    closure_2 = -cos_phi2*t9 + (0.18)*cos_phi2 - sin_phi2*t3 + t10 - t7 + t8
+    t10 = -0.0735 + t4 + t5 + t6 + (0.09)*platform_x
+    closure_2 = t10 + t8 - t7 + (0.18)*cos_phi2 - cos_phi2*t9 - sin_phi2*t3
     t11 = cos_phi3*platform_x
-    closure_3 = cos_phi3*t9 + (0.18)*cos_phi3 - sin_phi3*t3 + t10 + t11 + t7
+    closure_3 = t10 + t11 + t7 + (0.18)*cos_phi3 + cos_phi3*t9 - sin_phi3*t3
     t12 = platform_x*sin_phi1
     t13 = 4.0*platform_y
     t14 = sin_phi1*t13
@@ -3951,20 +3951,21 @@ def _parallel_jacobian_one(phi, mode):
     t19 = 0.6235382907247958*cos_phi3
     t20 = 6.928203230275509*cos_phi2
     t21 = 6.928203230275509*cos_phi3
-    t22 = (cos_phi1*sin_phi3*t20 + cos_phi3*sin_phi1*t20 + sin_phi1*t18 + sin_phi1*t19
-        + 0.05611844616523162*sin_phi1 + sin_phi2*t17 + sin_phi2*t19 + 0.05611844616523162*sin_phi2
-        + sin_phi3*t17 + sin_phi3*t18 + 0.05611844616523162*sin_phi3 + t16*t21)
-    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t14
-        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*t15
+    t22 = (0.05611844616523162*sin_phi1 + 0.05611844616523162*sin_phi2
+        + 0.05611844616523162*sin_phi3 + sin_phi1*t18 + sin_phi1*t19 + sin_phi2*t17 + sin_phi2*t19
+        + sin_phi3*t17 + sin_phi3*t18 + t16*t21 + cos_phi1*sin_phi3*t20 + cos_phi3*sin_phi1*t20)
+    det_newton = (-t22 + 0.16835533849569487*platform_z - 1.2470765814495917*t12 - cos_phi2*t14
+        - cos_phi3*t15 - 8.0*platform_y*t16 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3
         + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-        - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t16
-        + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t11
-        - 6.928203230275509*sin_phi1*t8 - 1.2470765814495917*t12 - t22)
+        + 1.2470765814495917*cos_phi1*platform_z + 1.2470765814495917*cos_phi2*platform_z
+        + 1.2470765814495917*cos_phi3*platform_z - 6.928203230275509*sin_phi1*t11
+        - 6.928203230275509*sin_phi1*t8 + 4.0*cos_phi2*platform_y*sin_phi3
+        + 4.0*cos_phi3*platform_y*sin_phi1 + 8.0*cos_phi1*platform_y*sin_phi3
+        + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
     t23 = sin_phi3*t13
@@ -3972,14 +3973,14 @@ def _parallel_jacobian_one(phi, mode):
     t25 = platform_z*t24
     t26 = -sin_phi1*t24
     t27 = -0.3117691453623979*sin_phi1
-    t28 = 0.3117691453623979*platform_z + t27
+    t28 = t27 + 0.3117691453623979*platform_z
     t29 = 3.4641016151377544*cos_phi2
     t30 = platform_z*t29
     t31 = -sin_phi1*t29
-    t32 = sin_phi2*t24 + 0.3117691453623979*sin_phi2 + sin_phi3*t29 + 0.3117691453623979*sin_phi3
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + t15 - t23 - t25
-        - t30 + t32) + closure_2*(-t14 + t23 + t25 + t26 + t28)
-        + closure_3*(t14 - t15 + t28 + t30 + t31)))
+    t32 = 0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3 + sin_phi2*t24 + sin_phi3*t29
+    newton_step_x = (inv_det_newton*(closure_1*(t15 + t32 - t23 - t25 - t30
+        - 0.6235382907247958*platform_z) + closure_2*(t23 + t25 + t26 + t28 - t14)
+        + closure_3*(t14 + t28 + t30 + t31 - t15)))
     t33 = (0.18)*sin_phi2
     t34 = cos_phi2*t3
     t35 = 4.0*platform_x
@@ -3988,85 +3989,89 @@ def _parallel_jacobian_one(phi, mode):
     t38 = (0.18)*sin_phi3
     t39 = 2.0*cos_phi2
     t40 = 2.0*cos_phi3
-    t41 = sin_phi2*t40 - sin_phi3*t39 - t38
+    t41 = -t38 + sin_phi2*t40 - sin_phi3*t39
     t42 = (0.18)*sin_phi1
     t43 = 4.0*cos_phi1
-    t44 = -platform_z*t43 - 0.54*platform_z + 4.0*t12 + t42
-    t45 = sin_phi1*t40 + sin_phi3*t43 + (0.36)*sin_phi3
-    t46 = sin_phi1*t39 + sin_phi2*t43 + (0.36)*sin_phi2
+    t44 = t42 + 4.0*t12 - 0.54*platform_z - platform_z*t43
+    t45 = (0.36)*sin_phi3 + sin_phi1*t40 + sin_phi3*t43
+    t46 = (0.36)*sin_phi2 + sin_phi1*t39 + sin_phi2*t43
     newton_step_y = (inv_det_newton*(closure_1*(-t33 - t34 - t36 - t37 - t41)
         + closure_2*(t37 + t44 + t45) + closure_3*(t34 + t36 - t44 - t46)))
     t47 = 0.3117691453623979*platform_x
     t48 = platform_y*t40
     t49 = 3.4641016151377544*t11
-    t50 = cos_phi1*t13 + (0.54)*platform_y
+    t50 = (0.54)*platform_y + cos_phi1*t13
     t51 = 0.3117691453623979*cos_phi1
-    t52 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t53 = cos_phi1*t24 + t51 + t52
-    t54 = platform_y*t39 + 3.4641016151377544*t8
+    t52 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+    t53 = t51 + t52 + cos_phi1*t24
+    t54 = 3.4641016151377544*t8 + platform_y*t39
     t55 = 0.3117691453623979*cos_phi2
-    t56 = -cos_phi1*t29 - t51 - t55 - 0.02805922308261581
-    t57 = cos_phi3*t29 + t52 + t55
-    newton_step_z = (inv_det_newton*(closure_1*(0.6235382907247958*platform_x - t48 + t49 + t54
-        + t57) + closure_2*(-t47 + t48 - t49 + t50 + t53) + closure_3*(-t47 - t50 - t54 - t56)))
+    t56 = -0.02805922308261581 - t51 - t55 - cos_phi1*t29
+    t57 = t52 + t55 + cos_phi3*t29
+    newton_step_z = (inv_det_newton*(closure_1*(t49 + t54 + t57 - t48
+        + 0.6235382907247958*platform_x) + closure_2*(t48 + t50 + t53 - t47 - t49)
+        + closure_3*(-t47 - t50 - t54 - t56)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
-    platform_x_refined = -newton_step_x + platform_x
-    platform_y_refined = -newton_step_y + platform_y
-    platform_z_refined = -newton_step_z + platform_z
+    platform_x_refined = platform_x - newton_step_x
+    platform_y_refined = platform_y - newton_step_y
+    platform_z_refined = platform_z - newton_step_z
     t58 = platform_x_refined*sin_phi1
     t59 = 4.0*platform_y_refined
     t60 = sin_phi1*t59
     t61 = sin_phi2*t59
-    det_jacobian_p = (6.928203230275509*cos_phi1*cos_phi2*platform_z_refined
+    det_jacobian_p = (-t22 + 0.16835533849569487*platform_z_refined - 1.2470765814495917*t58
+        - cos_phi2*t60 - cos_phi3*t61 - t20*t58 - t21*t58 - 8.0*platform_y_refined*t16
+        - 1.08*platform_y_refined*sin_phi2 + (1.08)*platform_y_refined*sin_phi3
+        + 0.6235382907247958*platform_x_refined*sin_phi2
+        + 0.6235382907247958*platform_x_refined*sin_phi3
+        + 1.2470765814495917*cos_phi1*platform_z_refined
+        + 1.2470765814495917*cos_phi2*platform_z_refined
+        + 1.2470765814495917*cos_phi3*platform_z_refined + 4.0*cos_phi2*platform_y_refined*sin_phi3
+        + 4.0*cos_phi3*platform_y_refined*sin_phi1 + 8.0*cos_phi1*platform_y_refined*sin_phi3
+        + 6.928203230275509*cos_phi1*cos_phi2*platform_z_refined
         + 6.928203230275509*cos_phi1*cos_phi3*platform_z_refined
-        + 8.0*cos_phi1*platform_y_refined*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z_refined
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z_refined
         + 6.928203230275509*cos_phi2*platform_x_refined*sin_phi3
-        + 4.0*cos_phi2*platform_y_refined*sin_phi3 + 1.2470765814495917*cos_phi2*platform_z_refined
-        - cos_phi2*t60 + 6.928203230275509*cos_phi3*platform_x_refined*sin_phi2
-        + 4.0*cos_phi3*platform_y_refined*sin_phi1 + 1.2470765814495917*cos_phi3*platform_z_refined
-        - cos_phi3*t61 + 0.6235382907247958*platform_x_refined*sin_phi2
-        + 0.6235382907247958*platform_x_refined*sin_phi3 - 1.08*platform_y_refined*sin_phi2
-        + (1.08)*platform_y_refined*sin_phi3 - 8.0*platform_y_refined*t16
-        + 0.16835533849569487*platform_z_refined - t20*t58 - t21*t58 - t22 - 1.2470765814495917*t58)
+        + 6.928203230275509*cos_phi3*platform_x_refined*sin_phi2)
     if not (abs(det_jacobian_p) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_jacobian_p = (1.0/(det_jacobian_p))
     t62 = sin_phi3*t59
     t63 = platform_z_refined*t29
     t64 = platform_z_refined*t24
-    t65 = inv_det_jacobian_p*(2.0*platform_x_refined*sin_phi1 - platform_z_refined*t2 - t42)
-    J[0] = t65*(0.6235382907247958*platform_z_refined - t32 - t61 + t62 + t63 + t64)
-    t66 = 0.3117691453623979*platform_z_refined + t27
+    t65 = inv_det_jacobian_p*(-t42 - platform_z_refined*t2 + 2.0*platform_x_refined*sin_phi1)
+    J[0] = t65*(t62 + t63 + t64 - t32 - t61 + 0.6235382907247958*platform_z_refined)
+    t66 = t27 + 0.3117691453623979*platform_z_refined
     t67 = platform_x_refined*sin_phi2
     t68 = platform_z_refined*t39
     t69 = t33 + t68
-    t70 = inv_det_jacobian_p*(1.7320508075688772*platform_y_refined*sin_phi2 - t67 - t69)
-    J[1] = t70*(-t26 + t60 - t62 - t64 - t66)
+    t70 = inv_det_jacobian_p*(-t67 - t69 + 1.7320508075688772*platform_y_refined*sin_phi2)
+    J[1] = t70*(t60 - t26 - t62 - t64 - t66)
     t71 = platform_x_refined*sin_phi3
     t72 = platform_z_refined*t40
-    t73 = inv_det_jacobian_p*(-1.7320508075688772*platform_y_refined*sin_phi3 - t38 - t71 - t72)
-    J[2] = t73*(-t31 - t60 + t61 - t63 - t66)
+    t73 = inv_det_jacobian_p*(-t38 - t71 - t72 - 1.7320508075688772*platform_y_refined*sin_phi3)
+    J[2] = t73*(t61 - t31 - t60 - t63 - t66)
     t74 = 4.0*t67
-    t75 = -4.0*t71 - t72
+    t75 = -t72 - 4.0*t71
     J[3] = t65*(t41 + t69 + t74 + t75)
-    t76 = -platform_z_refined*t43 - 0.54*platform_z_refined + t42 + 4.0*t58
+    t76 = t42 + 4.0*t58 - 0.54*platform_z_refined - platform_z_refined*t43
     J[4] = t70*(-t45 - t75 - t76)
-    J[5] = t73*(t46 - t68 - t74 + t76)
+    J[5] = t73*(t46 + t76 - t68 - t74)
     t77 = platform_y_refined*t40
     t78 = platform_x_refined*t24
     t79 = platform_x_refined*t29 + platform_y_refined*t39
-    J[6] = t65*(-0.6235382907247958*platform_x_refined - t57 + t77 - t78 - t79)
-    t80 = platform_y_refined*t43 + (0.54)*platform_y_refined
-    J[7] = t70*(0.3117691453623979*platform_x_refined - t53 - t77 + t78 - t80)
-    J[8] = t73*(0.3117691453623979*platform_x_refined + t56 + t79 + t80)
+    J[6] = t65*(t77 - t57 - t78 - t79 - 0.6235382907247958*platform_x_refined)
+    t80 = (0.54)*platform_y_refined + platform_y_refined*t43
+    J[7] = t70*(t78 - t53 - t77 - t80 + 0.3117691453623979*platform_x_refined)
+    J[8] = t73*(t56 + t79 + t80 + 0.3117691453623979*platform_x_refined)
     measures[0] = (0.11112454483386436)*det_jacobian_p
     t81 = (0.9615384615384616)*platform_z_refined
-    measures[1] = ((-cos_phi1*t81 + (0.9615384615384616)*platform_x_refined*sin_phi1
-        - 0.08653846153846154*sin_phi1)*(-cos_phi2*t81
-        + 0.8327167344081141*platform_y_refined*sin_phi2 - 0.08653846153846154*sin_phi2
-        - 0.4807692307692308*t67)*(-cos_phi3*t81 - 0.8327167344081141*platform_y_refined*sin_phi3
-        - 0.08653846153846154*sin_phi3 - 0.4807692307692308*t71))
+    measures[1] = ((-0.08653846153846154*sin_phi1 - cos_phi1*t81
+        + (0.9615384615384616)*platform_x_refined*sin_phi1)*(-0.4807692307692308*t67
+        - 0.08653846153846154*sin_phi2 - cos_phi2*t81
+        + 0.8327167344081141*platform_y_refined*sin_phi2)*(-0.4807692307692308*t71
+        - 0.08653846153846154*sin_phi3 - cos_phi3*t81
+        - 0.8327167344081141*platform_y_refined*sin_phi3))
     return np.array(J).reshape((3, 3)), np.array(measures), np.array(OK, np.int8)
 
 
@@ -4129,16 +4134,16 @@ def fk(phi, theta, mode=1):
             _cos_sin(phi, out=cos_sin_phi)
             (cos_phi1, cos_phi2, cos_phi3,) = cos_sin_phi[0]
             (sin_phi1, sin_phi2, sin_phi3,) = cos_sin_phi[1]
-            t0 = cos_phi1 + 0.135
-            edge2_x = -0.5*cos_phi2 - t0
-            edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-            edge2_z = -sin_phi1 + sin_phi2
-            edge3_x = -0.5*cos_phi3 - t0
+            t0 = 0.135 + cos_phi1
+            edge2_x = -t0 - 0.5*cos_phi2
+            edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+            edge2_z = sin_phi2 - sin_phi1
+            edge3_x = -t0 - 0.5*cos_phi3
             del t0
-            edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-            edge3_z = -sin_phi1 + sin_phi3
+            edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+            edge3_z = sin_phi3 - sin_phi1
             normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-            normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+            normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
             normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
             normal_sq = ((normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y)
                 + (normal_fk_z*normal_fk_z))
@@ -4150,14 +4155,14 @@ def fk(phi, theta, mode=1):
             edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
             del t1
             towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-            towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+            towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
             del edge3_z
             towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
             del edge3_x, edge3_y
-            towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+            towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
             towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
             del edge2_z
-            towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+            towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
             del edge2_x, edge2_y
             circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
             del towards_edge2_x, towards_edge3_x
@@ -4168,32 +4173,32 @@ def fk(phi, theta, mode=1):
             circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
                 + (circumcentre_z*circumcentre_z))
             root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq + 1.0816))),
+            _fail(status, ~(root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816 + circumradius_sq))),
                 UNREACHABLE)
             root_fk = np.sqrt(np.maximum(root_fk_arg, 0.0))
             del circumradius_sq, inv_normal_sq, root_fk_arg
             line_t = mode*root_fk*_sign(normal_fk_z)
             del root_fk
-            platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+            platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
             del circumcentre_x, normal_fk_x
             platform_y = circumcentre_y + line_t*normal_fk_y
             del circumcentre_y, normal_fk_y
-            platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+            platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
             del circumcentre_z, line_t, normal_fk_z
             t2 = 2.0*platform_z
             t3 = (platform_x*platform_x)
             t4 = (platform_y*platform_y)
             t5 = (platform_z*platform_z)
-            closure_1 = (-2.0*cos_phi1*platform_x + (0.18)*cos_phi1 - 0.18*platform_x - sin_phi1*t2
-                + t3 + t4 + t5 - 0.0735)
+            closure_1 = (-0.0735 + t3 + t4 + t5 - 0.18*platform_x + (0.18)*cos_phi1 - sin_phi1*t2
+                - 2.0*cos_phi1*platform_x)
             t6 = 0.15588457268119896*platform_y
             t7 = cos_phi2*platform_x
             t8 = 1.7320508075688772*platform_y
-            t9 = (0.09)*platform_x + t3 + t4 + t5 - 0.0735
+            t9 = -0.0735 + t3 + t4 + t5 + (0.09)*platform_x
             del t3, t4, t5
-            closure_2 = -cos_phi2*t8 + (0.18)*cos_phi2 - sin_phi2*t2 - t6 + t7 + t9
+            closure_2 = t7 + t9 - t6 + (0.18)*cos_phi2 - cos_phi2*t8 - sin_phi2*t2
             t10 = cos_phi3*platform_x
-            closure_3 = cos_phi3*t8 + (0.18)*cos_phi3 - sin_phi3*t2 + t10 + t6 + t9
+            closure_3 = t10 + t6 + t9 + (0.18)*cos_phi3 + cos_phi3*t8 - sin_phi3*t2
             del t6, t8, t9
             t11 = 0.6235382907247958*cos_phi1
             t12 = 0.6235382907247958*cos_phi2
@@ -4204,21 +4209,22 @@ def fk(phi, theta, mode=1):
             t17 = 4.0*platform_y
             t18 = sin_phi1*t17
             t19 = sin_phi2*t17
-            det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-                + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t15
-                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-                + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-                + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t18
-                + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-                + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t15
-                - 6.928203230275509*cos_phi3*t16 - cos_phi3*t19
+            det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t14
+                - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2
+                - 0.05611844616523162*sin_phi3 - cos_phi2*t18 - cos_phi3*t19 - sin_phi1*t12
+                - sin_phi1*t13 - sin_phi2*t11 - sin_phi2*t13 - sin_phi3*t11 - sin_phi3*t12
+                - 8.0*platform_y*t16 - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3
                 + 0.6235382907247958*platform_x*sin_phi2 + 0.6235382907247958*platform_x*sin_phi3
-                - 1.08*platform_y*sin_phi2 + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t16
-                + 0.16835533849569487*platform_z - 6.928203230275509*sin_phi1*t10 - sin_phi1*t12
-                - sin_phi1*t13 - 6.928203230275509*sin_phi1*t7 - 0.05611844616523162*sin_phi1
-                - sin_phi2*t11 - sin_phi2*t13 - 0.05611844616523162*sin_phi2 - sin_phi3*t11
-                - sin_phi3*t12 - 0.05611844616523162*sin_phi3 - 1.2470765814495917*t14)
+                + 1.2470765814495917*cos_phi1*platform_z + 1.2470765814495917*cos_phi2*platform_z
+                + 1.2470765814495917*cos_phi3*platform_z - 6.928203230275509*cos_phi3*t16
+                - 6.928203230275509*sin_phi1*t10 - 6.928203230275509*sin_phi1*t7
+                - cos_phi1*sin_phi3*t15 - cos_phi3*sin_phi1*t15 + 4.0*cos_phi2*platform_y*sin_phi3
+                + 4.0*cos_phi3*platform_y*sin_phi1 + 8.0*cos_phi1*platform_y*sin_phi3
+                + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+                + 6.928203230275509*cos_phi1*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*cos_phi3*platform_z
+                + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+                + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
             del t11, t12, t13, t15, t16
             _fail(status, ~(np.abs(det_newton) > TINY*(8.998912)), SINGULAR)
             inv_det_newton = (1.0/(det_newton))
@@ -4229,11 +4235,11 @@ def fk(phi, theta, mode=1):
             t23 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
             t24 = 3.4641016151377544*cos_phi2
             t25 = platform_z*t24
-            newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z
-                + sin_phi2*t21 + 0.3117691453623979*sin_phi2 + sin_phi3*t24
-                + 0.3117691453623979*sin_phi3 + t19 - t20 - t22 - t25)
-                + closure_2*(-sin_phi1*t21 - t18 + t20 + t22 + t23)
-                + closure_3*(-sin_phi1*t24 + t18 - t19 + t23 + t25)))
+            newton_step_x = (inv_det_newton*(closure_1*(t19 - t20 - t22 - t25
+                + 0.3117691453623979*sin_phi2 + 0.3117691453623979*sin_phi3
+                - 0.6235382907247958*platform_z + sin_phi2*t21 + sin_phi3*t24)
+                + closure_2*(t20 + t22 + t23 - t18 - sin_phi1*t21)
+                + closure_3*(t18 + t23 + t25 - t19 - sin_phi1*t24)))
             del t18, t19, t20, t22, t23, t25
             t26 = cos_phi2*t2
             t27 = 2.0*cos_phi3
@@ -4242,13 +4248,13 @@ def fk(phi, theta, mode=1):
             t30 = -cos_phi3*t2 - sin_phi3*t28
             del t2, t28
             t31 = 4.0*cos_phi1
-            t32 = -platform_z*t31 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t14
+            t32 = 4.0*t14 - 0.54*platform_z + (0.18)*sin_phi1 - platform_z*t31
             del t14
             t33 = 2.0*cos_phi2
-            newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - sin_phi2*t27
-                - 0.18*sin_phi2 + (0.18)*sin_phi3 - t26 - t29 - t30)
-                + closure_2*(sin_phi1*t27 + sin_phi3*t31 + (0.36)*sin_phi3 + t30 + t32)
-                + closure_3*(-sin_phi1*t33 - sin_phi2*t31 - 0.36*sin_phi2 + t26 + t29 - t32)))
+            newton_step_y = (inv_det_newton*(closure_1*(-t26 - t29 - t30 - 0.18*sin_phi2
+                + (0.18)*sin_phi3 - sin_phi2*t27 + 2.0*cos_phi2*sin_phi3)
+                + closure_2*(t30 + t32 + (0.36)*sin_phi3 + sin_phi1*t27 + sin_phi3*t31)
+                + closure_3*(t26 + t29 - t32 - 0.36*sin_phi2 - sin_phi1*t33 - sin_phi2*t31)))
             del sin_phi1, sin_phi2, sin_phi3, t26, t29, t30
             del t31, t32
             t34 = 0.3117691453623979*platform_x
@@ -4256,27 +4262,27 @@ def fk(phi, theta, mode=1):
             del t27
             t36 = 3.4641016151377544*t10
             del t10
-            t37 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-            t38 = cos_phi1*t17 + (0.54)*platform_y
+            t37 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+            t38 = (0.54)*platform_y + cos_phi1*t17
             del t17
-            t39 = platform_y*t33 + 3.4641016151377544*t7
+            t39 = 3.4641016151377544*t7 + platform_y*t33
             del t33, t7
-            newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t24
-                + 0.6235382907247958*platform_x - t35 + t36 + t37 + t39)
-                + closure_2*(cos_phi1*t21 + 0.3117691453623979*cos_phi1 - t34 + t35 - t36 + t37
-                + t38) + closure_3*(3.4641016151377544*cos_phi1*cos_phi2
-                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2 - t34 - t38 - t39
-                + 0.02805922308261581)))
+            newton_step_z = (inv_det_newton*(closure_1*(t36 + t37 + t39 - t35
+                + 0.3117691453623979*cos_phi2 + 0.6235382907247958*platform_x + cos_phi3*t24)
+                + closure_2*(t35 + t37 + t38 - t34 - t36 + 0.3117691453623979*cos_phi1
+                + cos_phi1*t21) + closure_3*(0.02805922308261581 - t34 - t38 - t39
+                + 0.3117691453623979*cos_phi1 + 0.3117691453623979*cos_phi2
+                + 3.4641016151377544*cos_phi1*cos_phi2)))
             del closure_1, closure_2, closure_3, cos_phi1, cos_phi2, cos_phi3
             del inv_det_newton, t21, t24, t34, t35, t36
             del t37, t38, t39
             _fail(status, ~(((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
                 + (newton_step_z*newton_step_z) < 4.5369e-10)), SINGULAR)
-            platform_x_refined = -newton_step_x + platform_x
+            platform_x_refined = platform_x - newton_step_x
             del newton_step_x, platform_x
-            platform_y_refined = -newton_step_y + platform_y
+            platform_y_refined = platform_y - newton_step_y
             del newton_step_y, platform_y
-            platform_z_refined = -newton_step_z + platform_z
+            platform_z_refined = platform_z - newton_step_z
             del newton_step_z, platform_z
             _cos_sin(theta, out=cos_sin_theta)
             (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5,) = cos_sin_theta[0]
@@ -4303,7 +4309,7 @@ def fk(phi, theta, mode=1):
             frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
             frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
             del frame3_r00, sin_theta1
-            frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+            frame4_r10 = cos_theta4*frame3_r10 - cos_theta1*sin_theta4
             frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
             del cos_theta1, frame3_r10
             frame4_r20 = cos_theta4*frame3_r20
@@ -4356,7 +4362,7 @@ def fk(phi, theta, mode=1):
             del frame5_r21
             T[..., 10] = -frame4_r21
             del frame4_r21
-            T[..., 11] = frame6_o2 + platform_z_refined + 0.05
+            T[..., 11] = 0.05 + frame6_o2 + platform_z_refined
             del frame6_o2, platform_z_refined
             T[..., 12] = 0.0
             T[..., 13] = 0.0
@@ -4386,15 +4392,15 @@ def _fk_one(phi, theta, mode):
     T = [0.0] * 16
     (cos_phi1, cos_phi2, cos_phi3, sin_phi1, sin_phi2, sin_phi3,) = _cos_sin_one(phi_0, phi_1,
         phi_2)
-    t0 = cos_phi1 + 0.135
-    edge2_x = -0.5*cos_phi2 - t0
-    edge2_y = 0.8660254037844386*cos_phi2 + 0.07794228634059948
-    edge2_z = -sin_phi1 + sin_phi2
-    edge3_x = -0.5*cos_phi3 - t0
-    edge3_y = -0.8660254037844386*cos_phi3 - 0.07794228634059948
-    edge3_z = -sin_phi1 + sin_phi3
+    t0 = 0.135 + cos_phi1
+    edge2_x = -t0 - 0.5*cos_phi2
+    edge2_y = 0.07794228634059948 + 0.8660254037844386*cos_phi2
+    edge2_z = sin_phi2 - sin_phi1
+    edge3_x = -t0 - 0.5*cos_phi3
+    edge3_y = -0.07794228634059948 - 0.8660254037844386*cos_phi3
+    edge3_z = sin_phi3 - sin_phi1
     normal_fk_x = edge2_y*edge3_z - edge2_z*edge3_y
-    normal_fk_y = -edge2_x*edge3_z + edge2_z*edge3_x
+    normal_fk_y = edge2_z*edge3_x - edge2_x*edge3_z
     normal_fk_z = edge2_x*edge3_y - edge2_y*edge3_x
     normal_sq = (normal_fk_x*normal_fk_x) + (normal_fk_y*normal_fk_y) + (normal_fk_z*normal_fk_z)
     if not (abs(normal_sq) > TINY*((1.41158161)*TINY)): raise _Failed(SINGULAR)
@@ -4403,37 +4409,37 @@ def _fk_one(phi, theta, mode):
     edge2_weight = t1*((edge2_x*edge2_x) + (edge2_y*edge2_y) + (edge2_z*edge2_z))
     edge3_weight = t1*((edge3_x*edge3_x) + (edge3_y*edge3_y) + (edge3_z*edge3_z))
     towards_edge2_x = edge3_y*normal_fk_z - edge3_z*normal_fk_y
-    towards_edge2_y = -edge3_x*normal_fk_z + edge3_z*normal_fk_x
+    towards_edge2_y = edge3_z*normal_fk_x - edge3_x*normal_fk_z
     towards_edge2_z = edge3_x*normal_fk_y - edge3_y*normal_fk_x
-    towards_edge3_x = -edge2_y*normal_fk_z + edge2_z*normal_fk_y
+    towards_edge3_x = edge2_z*normal_fk_y - edge2_y*normal_fk_z
     towards_edge3_y = edge2_x*normal_fk_z - edge2_z*normal_fk_x
-    towards_edge3_z = -edge2_x*normal_fk_y + edge2_y*normal_fk_x
+    towards_edge3_z = edge2_y*normal_fk_x - edge2_x*normal_fk_y
     circumcentre_x = edge2_weight*towards_edge2_x + edge3_weight*towards_edge3_x
     circumcentre_y = edge2_weight*towards_edge2_y + edge3_weight*towards_edge3_y
     circumcentre_z = edge2_weight*towards_edge2_z + edge3_weight*towards_edge3_z
     circumradius_sq = ((circumcentre_x*circumcentre_x) + (circumcentre_y*circumcentre_y)
         + (circumcentre_z*circumcentre_z))
     root_fk_arg = inv_normal_sq*(1.0816 - circumradius_sq)
-    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(circumradius_sq
-        + 1.0816))): raise _Failed(UNREACHABLE)
+    if not (root_fk_arg >= -SQRT_TOL*(inv_normal_sq*(1.0816
+        + circumradius_sq))): raise _Failed(UNREACHABLE)
     root_fk = math.sqrt(root_fk_arg) if root_fk_arg > 0.0 else 0.0
     line_t = mode*root_fk*_sign_one(normal_fk_z)
-    platform_x = circumcentre_x + cos_phi1 + line_t*normal_fk_x + 0.09
+    platform_x = 0.09 + circumcentre_x + cos_phi1 + line_t*normal_fk_x
     platform_y = circumcentre_y + line_t*normal_fk_y
-    platform_z = circumcentre_z + line_t*normal_fk_z + sin_phi1
+    platform_z = circumcentre_z + sin_phi1 + line_t*normal_fk_z
     t2 = 2.0*platform_z
     t3 = (platform_x*platform_x)
     t4 = (platform_y*platform_y)
     t5 = (platform_z*platform_z)
-    closure_1 = (-2.0*cos_phi1*platform_x + (0.18)*cos_phi1 - 0.18*platform_x - sin_phi1*t2 + t3
-        + t4 + t5 - 0.0735)
+    closure_1 = (-0.0735 + t3 + t4 + t5 - 0.18*platform_x + (0.18)*cos_phi1 - sin_phi1*t2
+        - 2.0*cos_phi1*platform_x)
     t6 = 0.15588457268119896*platform_y
     t7 = cos_phi2*platform_x
     t8 = 1.7320508075688772*platform_y
-    t9 = (0.09)*platform_x + t3 + t4 + t5 - 0.0735
-    closure_2 = -cos_phi2*t8 + (0.18)*cos_phi2 - sin_phi2*t2 - t6 + t7 + t9
+    t9 = -0.0735 + t3 + t4 + t5 + (0.09)*platform_x
+    closure_2 = t7 + t9 - t6 + (0.18)*cos_phi2 - cos_phi2*t8 - sin_phi2*t2
     t10 = cos_phi3*platform_x
-    closure_3 = cos_phi3*t8 + (0.18)*cos_phi3 - sin_phi3*t2 + t10 + t6 + t9
+    closure_3 = t10 + t6 + t9 + (0.18)*cos_phi3 + cos_phi3*t8 - sin_phi3*t2
     t11 = 0.6235382907247958*cos_phi1
     t12 = 0.6235382907247958*cos_phi2
     t13 = 0.6235382907247958*cos_phi3
@@ -4443,21 +4449,21 @@ def _fk_one(phi, theta, mode):
     t17 = 4.0*platform_y
     t18 = sin_phi1*t17
     t19 = sin_phi2*t17
-    det_newton = (6.928203230275509*cos_phi1*cos_phi2*platform_z
-        + 6.928203230275509*cos_phi1*cos_phi3*platform_z + 8.0*cos_phi1*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi1*platform_z - cos_phi1*sin_phi3*t15
+    det_newton = (0.16835533849569487*platform_z - 1.2470765814495917*t14
+        - 0.05611844616523162*sin_phi1 - 0.05611844616523162*sin_phi2 - 0.05611844616523162*sin_phi3
+        - cos_phi2*t18 - cos_phi3*t19 - sin_phi1*t12 - sin_phi1*t13 - sin_phi2*t11 - sin_phi2*t13
+        - sin_phi3*t11 - sin_phi3*t12 - 8.0*platform_y*t16 - 1.08*platform_y*sin_phi2
+        + (1.08)*platform_y*sin_phi3 + 0.6235382907247958*platform_x*sin_phi2
+        + 0.6235382907247958*platform_x*sin_phi3 + 1.2470765814495917*cos_phi1*platform_z
+        + 1.2470765814495917*cos_phi2*platform_z + 1.2470765814495917*cos_phi3*platform_z
+        - 6.928203230275509*cos_phi3*t16 - 6.928203230275509*sin_phi1*t10
+        - 6.928203230275509*sin_phi1*t7 - cos_phi1*sin_phi3*t15 - cos_phi3*sin_phi1*t15
+        + 4.0*cos_phi2*platform_y*sin_phi3 + 4.0*cos_phi3*platform_y*sin_phi1
+        + 8.0*cos_phi1*platform_y*sin_phi3 + 6.928203230275509*cos_phi1*cos_phi2*platform_z
+        + 6.928203230275509*cos_phi1*cos_phi3*platform_z
         + 6.928203230275509*cos_phi2*cos_phi3*platform_z
-        + 6.928203230275509*cos_phi2*platform_x*sin_phi3 + 4.0*cos_phi2*platform_y*sin_phi3
-        + 1.2470765814495917*cos_phi2*platform_z - cos_phi2*t18
-        + 6.928203230275509*cos_phi3*platform_x*sin_phi2 + 4.0*cos_phi3*platform_y*sin_phi1
-        + 1.2470765814495917*cos_phi3*platform_z - cos_phi3*sin_phi1*t15
-        - 6.928203230275509*cos_phi3*t16 - cos_phi3*t19 + 0.6235382907247958*platform_x*sin_phi2
-        + 0.6235382907247958*platform_x*sin_phi3 - 1.08*platform_y*sin_phi2
-        + (1.08)*platform_y*sin_phi3 - 8.0*platform_y*t16 + 0.16835533849569487*platform_z
-        - 6.928203230275509*sin_phi1*t10 - sin_phi1*t12 - sin_phi1*t13
-        - 6.928203230275509*sin_phi1*t7 - 0.05611844616523162*sin_phi1 - sin_phi2*t11 - sin_phi2*t13
-        - 0.05611844616523162*sin_phi2 - sin_phi3*t11 - sin_phi3*t12 - 0.05611844616523162*sin_phi3
-        - 1.2470765814495917*t14)
+        + 6.928203230275509*cos_phi2*platform_x*sin_phi3
+        + 6.928203230275509*cos_phi3*platform_x*sin_phi2)
     if not (abs(det_newton) > TINY*(8.998912)): raise _Failed(SINGULAR)
     inv_det_newton = (1.0/(det_newton))
     t20 = sin_phi3*t17
@@ -4466,38 +4472,38 @@ def _fk_one(phi, theta, mode):
     t23 = 0.3117691453623979*platform_z - 0.3117691453623979*sin_phi1
     t24 = 3.4641016151377544*cos_phi2
     t25 = platform_z*t24
-    newton_step_x = (inv_det_newton*(closure_1*(-0.6235382907247958*platform_z + sin_phi2*t21
-        + 0.3117691453623979*sin_phi2 + sin_phi3*t24 + 0.3117691453623979*sin_phi3 + t19 - t20 - t22
-        - t25) + closure_2*(-sin_phi1*t21 - t18 + t20 + t22 + t23)
-        + closure_3*(-sin_phi1*t24 + t18 - t19 + t23 + t25)))
+    newton_step_x = (inv_det_newton*(closure_1*(t19 - t20 - t22 - t25 + 0.3117691453623979*sin_phi2
+        + 0.3117691453623979*sin_phi3 - 0.6235382907247958*platform_z + sin_phi2*t21 + sin_phi3*t24)
+        + closure_2*(t20 + t22 + t23 - t18 - sin_phi1*t21)
+        + closure_3*(t18 + t23 + t25 - t19 - sin_phi1*t24)))
     t26 = cos_phi2*t2
     t27 = 2.0*cos_phi3
     t28 = 4.0*platform_x
     t29 = sin_phi2*t28
     t30 = -cos_phi3*t2 - sin_phi3*t28
     t31 = 4.0*cos_phi1
-    t32 = -platform_z*t31 - 0.54*platform_z + (0.18)*sin_phi1 + 4.0*t14
+    t32 = 4.0*t14 - 0.54*platform_z + (0.18)*sin_phi1 - platform_z*t31
     t33 = 2.0*cos_phi2
-    newton_step_y = (inv_det_newton*(closure_1*(2.0*cos_phi2*sin_phi3 - sin_phi2*t27 - 0.18*sin_phi2
-        + (0.18)*sin_phi3 - t26 - t29 - t30)
-        + closure_2*(sin_phi1*t27 + sin_phi3*t31 + (0.36)*sin_phi3 + t30 + t32)
-        + closure_3*(-sin_phi1*t33 - sin_phi2*t31 - 0.36*sin_phi2 + t26 + t29 - t32)))
+    newton_step_y = (inv_det_newton*(closure_1*(-t26 - t29 - t30 - 0.18*sin_phi2 + (0.18)*sin_phi3
+        - sin_phi2*t27 + 2.0*cos_phi2*sin_phi3)
+        + closure_2*(t30 + t32 + (0.36)*sin_phi3 + sin_phi1*t27 + sin_phi3*t31)
+        + closure_3*(t26 + t29 - t32 - 0.36*sin_phi2 - sin_phi1*t33 - sin_phi2*t31)))
     t34 = 0.3117691453623979*platform_x
     t35 = platform_y*t27
     t36 = 3.4641016151377544*t10
-    t37 = 0.3117691453623979*cos_phi3 + 0.02805922308261581
-    t38 = cos_phi1*t17 + (0.54)*platform_y
-    t39 = platform_y*t33 + 3.4641016151377544*t7
-    newton_step_z = (inv_det_newton*(closure_1*(0.3117691453623979*cos_phi2 + cos_phi3*t24
-        + 0.6235382907247958*platform_x - t35 + t36 + t37 + t39)
-        + closure_2*(cos_phi1*t21 + 0.3117691453623979*cos_phi1 - t34 + t35 - t36 + t37 + t38)
-        + closure_3*(3.4641016151377544*cos_phi1*cos_phi2 + 0.3117691453623979*cos_phi1
-        + 0.3117691453623979*cos_phi2 - t34 - t38 - t39 + 0.02805922308261581)))
+    t37 = 0.02805922308261581 + 0.3117691453623979*cos_phi3
+    t38 = (0.54)*platform_y + cos_phi1*t17
+    t39 = 3.4641016151377544*t7 + platform_y*t33
+    newton_step_z = (inv_det_newton*(closure_1*(t36 + t37 + t39 - t35 + 0.3117691453623979*cos_phi2
+        + 0.6235382907247958*platform_x + cos_phi3*t24)
+        + closure_2*(t35 + t37 + t38 - t34 - t36 + 0.3117691453623979*cos_phi1 + cos_phi1*t21)
+        + closure_3*(0.02805922308261581 - t34 - t38 - t39 + 0.3117691453623979*cos_phi1
+        + 0.3117691453623979*cos_phi2 + 3.4641016151377544*cos_phi1*cos_phi2)))
     if not (((newton_step_x*newton_step_x) + (newton_step_y*newton_step_y)
         + (newton_step_z*newton_step_z) < 4.5369e-10)): raise _Failed(SINGULAR)
-    platform_x_refined = -newton_step_x + platform_x
-    platform_y_refined = -newton_step_y + platform_y
-    platform_z_refined = -newton_step_z + platform_z
+    platform_x_refined = platform_x - newton_step_x
+    platform_y_refined = platform_y - newton_step_y
+    platform_z_refined = platform_z - newton_step_z
     (cos_theta1, cos_theta2, cos_theta3, cos_theta4, cos_theta5, sin_theta1, sin_theta2, sin_theta3,
         sin_theta4, sin_theta5,) = _cos_sin_one(theta_0, theta_1, theta_2, theta_3, theta_4)
     frame2_r00 = cos_theta1*cos_theta2
@@ -4515,7 +4521,7 @@ def _fk_one(phi, theta, mode):
     frame3_o2 = (0.31)*sin_theta2
     frame4_r00 = cos_theta4*frame3_r00 + sin_theta1*sin_theta4
     frame4_r01 = cos_theta4*sin_theta1 - frame3_r00*sin_theta4
-    frame4_r10 = -cos_theta1*sin_theta4 + cos_theta4*frame3_r10
+    frame4_r10 = cos_theta4*frame3_r10 - cos_theta1*sin_theta4
     frame4_r11 = -cos_theta1*cos_theta4 - frame3_r10*sin_theta4
     frame4_r20 = cos_theta4*frame3_r20
     frame4_r21 = -frame3_r20*sin_theta4
@@ -4545,7 +4551,7 @@ def _fk_one(phi, theta, mode):
     T[8] = frame5_r20
     T[9] = frame5_r21
     T[10] = -frame4_r21
-    T[11] = frame6_o2 + platform_z_refined + 0.05
+    T[11] = 0.05 + frame6_o2 + platform_z_refined
     T[12] = 0.0
     T[13] = 0.0
     T[14] = 0.0
@@ -4612,11 +4618,11 @@ def ik5(p, point, axis):
             t0 = (p_0*p_0)
             t1 = (p_1*p_1)
             t2 = (p_2*p_2)
-            t3 = t0 + t1 + t2 - 0.0735
-            rhs_phi1 = -0.18*p_0 + t3
-            t4 = 4.0*t2 + 0.0324
+            t3 = -0.0735 + t0 + t1 + t2
+            rhs_phi1 = t3 - 0.18*p_0
+            t4 = 0.0324 + 4.0*t2
             del t2
-            r2_phi1 = -0.72*p_0 + 4.0*t0 + t4
+            r2_phi1 = t4 + 4.0*t0 - 0.72*p_0
             _fail(status, ~(np.abs(r2_phi1) > TINY*(16.6464)), SINGULAR)
             root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1)
             _fail(status, ~(root_phi1_arg >= -SQRT_TOL*(r2_phi1)), UNREACHABLE)
@@ -4631,27 +4637,27 @@ def ik5(p, point, axis):
             t9 = p_2*t7
             del t7
             t10 = root_phi1*t9
-            cos_phi1_0 = rhs_phi1*t8 + t10 - t6
+            cos_phi1_0 = t10 - t6 + rhs_phi1*t8
             t11 = root_phi1*t5
             del t5
             t12 = root_phi1*t8
             del root_phi1, t8
             t13 = rhs_phi1*t9
             del t9
-            sin_phi1_0 = t11 - t12 + t13
-            cos_phi1_1 = 2.0*inv_r2_phi1*p_0*rhs_phi1 - t10 - t6
+            sin_phi1_0 = t11 + t13 - t12
+            cos_phi1_1 = -t10 - t6 + 2.0*inv_r2_phi1*p_0*rhs_phi1
             del inv_r2_phi1, rhs_phi1, t10, t6
-            sin_phi1_1 = -t11 + t12 + t13
+            sin_phi1_1 = t12 + t13 - t11
             del t11, t12, t13
             t14 = 0.15588457268119896*p_1
-            t15 = (0.09)*p_0 + t3
+            t15 = t3 + (0.09)*p_0
             del t3
-            rhs_phi2 = -t14 + t15
+            rhs_phi2 = t15 - t14
             t16 = 0.6235382907247958*p_1
             t17 = 3.4641016151377544*p_0*p_1
-            t18 = (0.36)*p_0 + t0 + 3.0*t1 + t4
+            t18 = t0 + t4 + 3.0*t1 + (0.36)*p_0
             del t0, t1, t4
-            r2_phi2 = -t16 - t17 + t18
+            r2_phi2 = t18 - t16 - t17
             _fail(status, ~(np.abs(r2_phi2) > TINY*(16.6464)), SINGULAR)
             root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2)
             _fail(status, ~(root_phi2_arg >= -SQRT_TOL*(r2_phi2)), UNREACHABLE)
@@ -4664,16 +4670,16 @@ def ik5(p, point, axis):
             t20 = 2.0*p_2
             t21 = t19*t20
             t22 = inv_r2_phi2*rhs_phi2
-            t23 = -1.7320508075688772*inv_r2_phi2*p_1*rhs_phi2 + p_0*t22 + (0.18)*t22
+            t23 = (0.18)*t22 + p_0*t22 - 1.7320508075688772*inv_r2_phi2*p_1*rhs_phi2
             cos_phi2_0 = t21 - t23
             t24 = 1.7320508075688772*p_1
-            t25 = p_0*t19 - t19*t24 + (0.18)*t19
+            t25 = (0.18)*t19 + p_0*t19 - t19*t24
             del t19
-            sin_phi2_0 = t20*t22 + t25
+            sin_phi2_0 = t25 + t20*t22
             del t22
             cos_phi2_1 = -t21 - t23
             del t21, t23
-            sin_phi2_1 = 2.0*inv_r2_phi2*p_2*rhs_phi2 - t25
+            sin_phi2_1 = -t25 + 2.0*inv_r2_phi2*p_2*rhs_phi2
             del inv_r2_phi2, rhs_phi2, t25
             rhs_phi3 = t14 + t15
             del t14, t15
@@ -4690,15 +4696,15 @@ def ik5(p, point, axis):
             del root_phi3
             t27 = t20*t26
             t28 = inv_r2_phi3*rhs_phi3
-            t29 = p_0*t28 + t24*t28 + (0.18)*t28
+            t29 = (0.18)*t28 + p_0*t28 + t24*t28
             cos_phi3_0 = t27 - t29
-            t30 = p_0*t26 + t24*t26 + (0.18)*t26
+            t30 = (0.18)*t26 + p_0*t26 + t24*t26
             del t24, t26
-            sin_phi3_0 = t20*t28 + t30
+            sin_phi3_0 = t30 + t20*t28
             del t20, t28
             cos_phi3_1 = -t27 - t29
             del t27, t29
-            sin_phi3_1 = 2.0*inv_r2_phi3*p_2*rhs_phi3 - t30
+            sin_phi3_1 = -t30 + 2.0*inv_r2_phi3*p_2*rhs_phi3
             del inv_r2_phi3, rhs_phi3, t30
             axis_quarter_0 = (0.25)*np.abs(axis_0)
             axis_quarter_1 = (0.25)*np.abs(axis_1)
@@ -4723,9 +4729,9 @@ def ik5(p, point, axis):
             del axis_scaled_1
             unit_axis_2 = axis_inv_norm*axis_scaled_2
             del axis_inv_norm, axis_scaled_2
-            wrist_0 = -p_0 + point_0 - 0.14*unit_axis_0
-            wrist_1 = -p_1 + point_1 - 0.14*unit_axis_1
-            wrist_2 = -p_2 + point_2 - 0.14*unit_axis_2 - 0.05
+            wrist_0 = point_0 - p_0 - 0.14*unit_axis_0
+            wrist_1 = point_1 - p_1 - 0.14*unit_axis_1
+            wrist_2 = -0.05 + point_2 - p_2 - 0.14*unit_axis_2
             theta1_half_0 = (0.5)*np.abs(wrist_0)
             theta1_half_1 = (0.5)*np.abs(wrist_1)
             theta1_scale = theta1_half_0 + theta1_half_1
@@ -4746,15 +4752,15 @@ def ik5(p, point, axis):
             sin_theta1 = np.where(t31, t32*theta1_ys, 0.0)
             del t31, t32, theta1_ys
             wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-            root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+            root_theta3_arg = -0.00166464 - (wrist_sq*wrist_sq) + (0.466)*wrist_sq
             _fail(status, ~(root_theta3_arg >= -SQRT_TOL*(0.05262436)), UNREACHABLE)
             root_theta3 = np.sqrt(np.maximum(root_theta3_arg, 0.0))
             del root_theta3_arg
             cos_theta3_0 = (4.3591979075850045)*root_theta3
             del root_theta3
-            sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
+            sin_theta3_0 = -1.015693112467306 + (4.3591979075850045)*wrist_sq
             del wrist_sq
-            det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+            det_theta2_s0e0 = 0.233 + (0.2294)*sin_theta3_0
             _fail(status, ~(np.abs(det_theta2_s0e0) > TINY*(0.4624)), SINGULAR)
             t33 = (1.0/(det_theta2_s0e0))
             del det_theta2_s0e0
@@ -4770,47 +4776,47 @@ def ik5(p, point, axis):
             t41 = sin_theta3_0*t40
             t42 = t37*t38 + t37*t39 + t38*t41 + t39*t41
             del t37, t41
-            cos_theta2_s0e0 = -t36 + t42
+            cos_theta2_s0e0 = t42 - t36
             t43 = cos_theta3_0*t40
             del t40
             t44 = t38*t43 + t39*t43
             del t38, t39, t43
-            sin_theta2_s0e0 = sin_theta3_0*t35 + (0.31)*t34 + t44
+            sin_theta2_s0e0 = t44 + (0.31)*t34 + sin_theta3_0*t35
             del t34, t35
             cos_theta2_s0e1 = t36 + t42
             del t36, t42
-            sin_theta2_s0e1 = (0.37)*sin_theta3_0*t33*wrist_2 + (0.31)*t33*wrist_2 - t44
+            sin_theta2_s0e1 = -t44 + (0.31)*t33*wrist_2 + (0.37)*sin_theta3_0*t33*wrist_2
             del t33, t44, wrist_2
             t45 = sin_theta2_s0e0*unit_axis_2
             t46 = cos_theta2_s0e0*cos_theta3_0
             t47 = cos_theta1*unit_axis_0
             t48 = sin_theta1*unit_axis_1
             t49 = sin_theta2_s0e0*sin_theta3_0
-            axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t45 + t46*t47
-                + t46*t48 - t47*t49 - t48*t49)
+            axis3_0_s0e0 = (cos_theta3_0*t45 + t46*t47 + t46*t48 - t47*t49 - t48*t49
+                + cos_theta2_s0e0*sin_theta3_0*unit_axis_2)
             del t46, t49
             t50 = cos_theta2_s0e0*sin_theta3_0
             t51 = cos_theta3_0*sin_theta2_s0e0
-            axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t45 - t47*t50
-                - t47*t51 - t48*t50 - t48*t51)
+            axis3_1_s0e0 = (-sin_theta3_0*t45 - t47*t50 - t47*t51 - t48*t50 - t48*t51
+                + cos_theta2_s0e0*cos_theta3_0*unit_axis_2)
             del t45, t50, t51
-            axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+            axis3_2_s0e0 = sin_theta1*unit_axis_0 - cos_theta1*unit_axis_1
             t52 = (axis3_2_s0e0*axis3_2_s0e0)
-            cos_theta5_s0e0 = np.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t52)
+            cos_theta5_s0e0 = np.sqrt(t52 + (axis3_0_s0e0*axis3_0_s0e0))
             t53 = sin_theta2_s0e1*unit_axis_2
             t54 = cos_theta2_s0e1*cos_theta3_0
             t55 = sin_theta2_s0e1*sin_theta3_0
-            axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t53 - t47*t54
-                - t47*t55 - t48*t54 - t48*t55)
+            axis3_0_s0e1 = (-cos_theta3_0*t53 - t47*t54 - t47*t55 - t48*t54 - t48*t55
+                + cos_theta2_s0e1*sin_theta3_0*unit_axis_2)
             del t54, t55
             t56 = cos_theta2_s0e1*sin_theta3_0
-            axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+            axis3_1_s0e1 = (-sin_theta3_0*t53 - t47*t56 - t48*t56
                 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t53 - t47*t56
-                - t48*t56)
+                + cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+                + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1)
             del t47, t48, t53, t56, unit_axis_0, unit_axis_1
             del unit_axis_2
-            cos_theta5_s0e1 = np.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t52)
+            cos_theta5_s0e1 = np.sqrt(t52 + (axis3_0_s0e1*axis3_0_s0e1))
             del t52
             t57 = np.arctan2(sin_phi1_0, cos_phi1_0)
             del cos_phi1_0, sin_phi1_0
@@ -4963,10 +4969,10 @@ def _ik5_one(p, point, axis):
     t0 = (p_0*p_0)
     t1 = (p_1*p_1)
     t2 = (p_2*p_2)
-    t3 = t0 + t1 + t2 - 0.0735
-    rhs_phi1 = -0.18*p_0 + t3
-    t4 = 4.0*t2 + 0.0324
-    r2_phi1 = -0.72*p_0 + 4.0*t0 + t4
+    t3 = -0.0735 + t0 + t1 + t2
+    rhs_phi1 = t3 - 0.18*p_0
+    t4 = 0.0324 + 4.0*t2
+    r2_phi1 = t4 + 4.0*t0 - 0.72*p_0
     if not (abs(r2_phi1) > TINY*(16.6464)): raise _Failed(SINGULAR)
     root_phi1_arg = r2_phi1 - (rhs_phi1*rhs_phi1)
     if not (root_phi1_arg >= -SQRT_TOL*(r2_phi1)): raise _Failed(UNREACHABLE)
@@ -4978,20 +4984,20 @@ def _ik5_one(p, point, axis):
     t8 = p_0*t7
     t9 = p_2*t7
     t10 = root_phi1*t9
-    cos_phi1_0 = rhs_phi1*t8 + t10 - t6
+    cos_phi1_0 = t10 - t6 + rhs_phi1*t8
     t11 = root_phi1*t5
     t12 = root_phi1*t8
     t13 = rhs_phi1*t9
-    sin_phi1_0 = t11 - t12 + t13
-    cos_phi1_1 = 2.0*inv_r2_phi1*p_0*rhs_phi1 - t10 - t6
-    sin_phi1_1 = -t11 + t12 + t13
+    sin_phi1_0 = t11 + t13 - t12
+    cos_phi1_1 = -t10 - t6 + 2.0*inv_r2_phi1*p_0*rhs_phi1
+    sin_phi1_1 = t12 + t13 - t11
     t14 = 0.15588457268119896*p_1
-    t15 = (0.09)*p_0 + t3
-    rhs_phi2 = -t14 + t15
+    t15 = t3 + (0.09)*p_0
+    rhs_phi2 = t15 - t14
     t16 = 0.6235382907247958*p_1
     t17 = 3.4641016151377544*p_0*p_1
-    t18 = (0.36)*p_0 + t0 + 3.0*t1 + t4
-    r2_phi2 = -t16 - t17 + t18
+    t18 = t0 + t4 + 3.0*t1 + (0.36)*p_0
+    r2_phi2 = t18 - t16 - t17
     if not (abs(r2_phi2) > TINY*(16.6464)): raise _Failed(SINGULAR)
     root_phi2_arg = r2_phi2 - (rhs_phi2*rhs_phi2)
     if not (root_phi2_arg >= -SQRT_TOL*(r2_phi2)): raise _Failed(UNREACHABLE)
@@ -5001,13 +5007,13 @@ def _ik5_one(p, point, axis):
     t20 = 2.0*p_2
     t21 = t19*t20
     t22 = inv_r2_phi2*rhs_phi2
-    t23 = -1.7320508075688772*inv_r2_phi2*p_1*rhs_phi2 + p_0*t22 + (0.18)*t22
+    t23 = (0.18)*t22 + p_0*t22 - 1.7320508075688772*inv_r2_phi2*p_1*rhs_phi2
     cos_phi2_0 = t21 - t23
     t24 = 1.7320508075688772*p_1
-    t25 = p_0*t19 - t19*t24 + (0.18)*t19
-    sin_phi2_0 = t20*t22 + t25
+    t25 = (0.18)*t19 + p_0*t19 - t19*t24
+    sin_phi2_0 = t25 + t20*t22
     cos_phi2_1 = -t21 - t23
-    sin_phi2_1 = 2.0*inv_r2_phi2*p_2*rhs_phi2 - t25
+    sin_phi2_1 = -t25 + 2.0*inv_r2_phi2*p_2*rhs_phi2
     rhs_phi3 = t14 + t15
     r2_phi3 = t16 + t17 + t18
     if not (abs(r2_phi3) > TINY*(16.6464)): raise _Failed(SINGULAR)
@@ -5018,12 +5024,12 @@ def _ik5_one(p, point, axis):
     t26 = inv_r2_phi3*root_phi3
     t27 = t20*t26
     t28 = inv_r2_phi3*rhs_phi3
-    t29 = p_0*t28 + t24*t28 + (0.18)*t28
+    t29 = (0.18)*t28 + p_0*t28 + t24*t28
     cos_phi3_0 = t27 - t29
-    t30 = p_0*t26 + t24*t26 + (0.18)*t26
-    sin_phi3_0 = t20*t28 + t30
+    t30 = (0.18)*t26 + p_0*t26 + t24*t26
+    sin_phi3_0 = t30 + t20*t28
     cos_phi3_1 = -t27 - t29
-    sin_phi3_1 = 2.0*inv_r2_phi3*p_2*rhs_phi3 - t30
+    sin_phi3_1 = -t30 + 2.0*inv_r2_phi3*p_2*rhs_phi3
     axis_quarter_0 = (0.25)*abs(axis_0)
     axis_quarter_1 = (0.25)*abs(axis_1)
     axis_quarter_2 = (0.25)*abs(axis_2)
@@ -5040,9 +5046,9 @@ def _ik5_one(p, point, axis):
     unit_axis_0 = axis_inv_norm*axis_scaled_0
     unit_axis_1 = axis_inv_norm*axis_scaled_1
     unit_axis_2 = axis_inv_norm*axis_scaled_2
-    wrist_0 = -p_0 + point_0 - 0.14*unit_axis_0
-    wrist_1 = -p_1 + point_1 - 0.14*unit_axis_1
-    wrist_2 = -p_2 + point_2 - 0.14*unit_axis_2 - 0.05
+    wrist_0 = point_0 - p_0 - 0.14*unit_axis_0
+    wrist_1 = point_1 - p_1 - 0.14*unit_axis_1
+    wrist_2 = -0.05 + point_2 - p_2 - 0.14*unit_axis_2
     theta1_half_0 = (0.5)*abs(wrist_0)
     theta1_half_1 = (0.5)*abs(wrist_1)
     theta1_scale = theta1_half_0 + theta1_half_1
@@ -5056,12 +5062,12 @@ def _ik5_one(p, point, axis):
     cos_theta1 = (t32*theta1_xs if t31 else 1.0)
     sin_theta1 = (t32*theta1_ys if t31 else 0.0)
     wrist_sq = (wrist_0*wrist_0) + (wrist_1*wrist_1) + (wrist_2*wrist_2)
-    root_theta3_arg = -(wrist_sq*wrist_sq) + (0.466)*wrist_sq - 0.00166464
+    root_theta3_arg = -0.00166464 - (wrist_sq*wrist_sq) + (0.466)*wrist_sq
     if not (root_theta3_arg >= -SQRT_TOL*(0.05262436)): raise _Failed(UNREACHABLE)
     root_theta3 = math.sqrt(root_theta3_arg) if root_theta3_arg > 0.0 else 0.0
     cos_theta3_0 = (4.3591979075850045)*root_theta3
-    sin_theta3_0 = (4.3591979075850045)*wrist_sq - 1.015693112467306
-    det_theta2_s0e0 = (0.2294)*sin_theta3_0 + 0.233
+    sin_theta3_0 = -1.015693112467306 + (4.3591979075850045)*wrist_sq
+    det_theta2_s0e0 = 0.233 + (0.2294)*sin_theta3_0
     if not (abs(det_theta2_s0e0) > TINY*(0.4624)): raise _Failed(SINGULAR)
     t33 = (1.0/(det_theta2_s0e0))
     t34 = t33*wrist_2
@@ -5073,37 +5079,36 @@ def _ik5_one(p, point, axis):
     t40 = (0.37)*t33
     t41 = sin_theta3_0*t40
     t42 = t37*t38 + t37*t39 + t38*t41 + t39*t41
-    cos_theta2_s0e0 = -t36 + t42
+    cos_theta2_s0e0 = t42 - t36
     t43 = cos_theta3_0*t40
     t44 = t38*t43 + t39*t43
-    sin_theta2_s0e0 = sin_theta3_0*t35 + (0.31)*t34 + t44
+    sin_theta2_s0e0 = t44 + (0.31)*t34 + sin_theta3_0*t35
     cos_theta2_s0e1 = t36 + t42
-    sin_theta2_s0e1 = (0.37)*sin_theta3_0*t33*wrist_2 + (0.31)*t33*wrist_2 - t44
+    sin_theta2_s0e1 = -t44 + (0.31)*t33*wrist_2 + (0.37)*sin_theta3_0*t33*wrist_2
     t45 = sin_theta2_s0e0*unit_axis_2
     t46 = cos_theta2_s0e0*cos_theta3_0
     t47 = cos_theta1*unit_axis_0
     t48 = sin_theta1*unit_axis_1
     t49 = sin_theta2_s0e0*sin_theta3_0
-    axis3_0_s0e0 = (cos_theta2_s0e0*sin_theta3_0*unit_axis_2 + cos_theta3_0*t45 + t46*t47 + t46*t48
-        - t47*t49 - t48*t49)
+    axis3_0_s0e0 = (cos_theta3_0*t45 + t46*t47 + t46*t48 - t47*t49 - t48*t49
+        + cos_theta2_s0e0*sin_theta3_0*unit_axis_2)
     t50 = cos_theta2_s0e0*sin_theta3_0
     t51 = cos_theta3_0*sin_theta2_s0e0
-    axis3_1_s0e0 = (cos_theta2_s0e0*cos_theta3_0*unit_axis_2 - sin_theta3_0*t45 - t47*t50 - t47*t51
-        - t48*t50 - t48*t51)
-    axis3_2_s0e0 = -cos_theta1*unit_axis_1 + sin_theta1*unit_axis_0
+    axis3_1_s0e0 = (-sin_theta3_0*t45 - t47*t50 - t47*t51 - t48*t50 - t48*t51
+        + cos_theta2_s0e0*cos_theta3_0*unit_axis_2)
+    axis3_2_s0e0 = sin_theta1*unit_axis_0 - cos_theta1*unit_axis_1
     t52 = (axis3_2_s0e0*axis3_2_s0e0)
-    cos_theta5_s0e0 = math.sqrt((axis3_0_s0e0*axis3_0_s0e0) + t52)
+    cos_theta5_s0e0 = math.sqrt(t52 + (axis3_0_s0e0*axis3_0_s0e0))
     t53 = sin_theta2_s0e1*unit_axis_2
     t54 = cos_theta2_s0e1*cos_theta3_0
     t55 = sin_theta2_s0e1*sin_theta3_0
-    axis3_0_s0e1 = (cos_theta2_s0e1*sin_theta3_0*unit_axis_2 - cos_theta3_0*t53 - t47*t54 - t47*t55
-        - t48*t54 - t48*t55)
+    axis3_0_s0e1 = (-cos_theta3_0*t53 - t47*t54 - t47*t55 - t48*t54 - t48*t55
+        + cos_theta2_s0e1*sin_theta3_0*unit_axis_2)
     t56 = cos_theta2_s0e1*sin_theta3_0
-    axis3_1_s0e1 = (cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
-        - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
-        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1 - sin_theta3_0*t53 - t47*t56
-        - t48*t56)
-    cos_theta5_s0e1 = math.sqrt((axis3_0_s0e1*axis3_0_s0e1) + t52)
+    axis3_1_s0e1 = (-sin_theta3_0*t53 - t47*t56 - t48*t56 - cos_theta2_s0e1*cos_theta3_0*unit_axis_2
+        + cos_theta1*cos_theta3_0*sin_theta2_s0e1*unit_axis_0
+        + cos_theta3_0*sin_theta1*sin_theta2_s0e1*unit_axis_1)
+    cos_theta5_s0e1 = math.sqrt(t52 + (axis3_0_s0e1*axis3_0_s0e1))
     t57 = math.atan2(sin_phi1_0, cos_phi1_0)
     phi[0] = t57
     t58 = math.atan2(sin_phi2_0, cos_phi2_0)
@@ -5262,7 +5267,7 @@ def ik6(p, T, tol=IK6_TOL):
             np.copyto(status, legs_status, where=status == OK)
             legs_phi = legs_phi.reshape(legs_phi.shape[:legs_phi.ndim - 2] + (24,))
             cand_T = np.stack(np.broadcast_arrays(T_0, T_1, T_2, T_3 - p_0, T_4, T_5, T_6, T_7
-                - p_1, T_8, T_9, T_10, T_11 - p_2 - 0.05, T_12, T_13, T_14, T_15), axis=-1)
+                - p_1, T_8, T_9, T_10, -0.05 + T_11 - p_2, T_12, T_13, T_14, T_15), axis=-1)
             (cand_theta, cand_branch, cand_deviation, cand_distance,
                 cand_status,) = serial_ik6_branches(cand_T)
             np.copyto(status, cand_status, where=status == OK)
