@@ -137,8 +137,9 @@ def cmd_generate(args) -> int:
     start = time.perf_counter()
     say = (lambda m: print(m, file=sys.stderr)) if not args.quiet else (lambda m: None)
     say(f"hybrid8 generate: robot '{robot.name}' from {robot.source} into {out}")
+    from .tree_cache import cached_tree
     with workers_stopped_on_signals():
-        tree = generate_tree(robot, progress=say)
+        tree = cached_tree(robot, lambda: generate_tree(robot, progress=say), say)
     elapsed = time.perf_counter() - start
     if args.check:
         problems = check_tree(tree, out)

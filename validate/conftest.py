@@ -10,6 +10,36 @@ import pytest
 from hybrid8.robot import default_robot_text, load_robot
 
 
+@pytest.fixture(scope="session", autouse=True)
+def tree_cache(tmp_path_factory):
+    """One tree cache for the run (``$HYBRID8_TREE_CACHE``, inherited by every ``hybrid8
+    generate`` the tests start; shared by pytest-xdist's workers): the commands' file handling
+    is tested on trees derived once. The tests of the derivation itself (``--check``, hash
+    seeds, interrupts, concurrent runs) remove it from their processes' environment."""
+    import os
+    base = tmp_path_factory.getbasetemp()
+    folder = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "tree-cache"
+    folder.mkdir(exist_ok=True)
+    os.environ["HYBRID8_TREE_CACHE"] = str(folder)
+    yield folder
+    os.environ.pop("HYBRID8_TREE_CACHE", None)
+
+
+def fresh_environment(**extra) -> dict:
+    """The environment of a ``hybrid8 generate`` that must derive (no tree cache)."""
+    import os
+    env = {k: v for k, v in os.environ.items() if k != "HYBRID8_TREE_CACHE"}
+    env.update(extra)
+    return env
+
+
+@pytest.fixture(scope="session")
+def default_tree():
+    """The generated tree of the embedded robot, derived once for the tests that only read it."""
+    from hybrid8.generator import generate_tree
+    return generate_tree(load_robot())
+
+
 @pytest.fixture(scope="session")
 def robot():
     return load_robot()

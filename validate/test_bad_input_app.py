@@ -469,9 +469,10 @@ def test_save_replaces_the_previous_run_as_a_whole(tmp_path):
 # --- interrupts and closed pipes (subprocesses) ---------------------------------------------------
 
 def _start(args, cwd):
+    from conftest import fresh_environment      # a generate interrupted must be deriving
     return subprocess.Popen([sys.executable, "-m", "hybrid8", *map(str, args)], cwd=cwd,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, env=fresh_environment())
 
 
 def dense_seam(factor=200):

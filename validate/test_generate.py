@@ -6,7 +6,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from hybrid8.generator import check_tree, generate_tree
+from conftest import fresh_environment
+
+from hybrid8.generator import check_tree
 from hybrid8.robot import default_robot_text, load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -18,17 +20,18 @@ def run(*args, cwd=ROOT, env=None):
 
 
 def test_generate_check_is_clean():
-    result = run("generate", "--check")
+    """``generate --check`` derives (no tree cache) and finds the committed tree."""
+    result = run("generate", "--check", env=fresh_environment())
     assert result.returncode == 0, result.stderr
 
 
 def test_output_is_deterministic_across_hash_seeds(tmp_path):
     """Two hash seeds, and one process against two worker processes: the same bytes, and the
-    committed tree."""
+    committed tree (both derived: no tree cache)."""
     trees = []
     for seed, jobs in (("1", "1"), ("12345", "2")):
         out = tmp_path / f"seed{seed}"
-        env = dict(os.environ, PYTHONHASHSEED=seed, HYBRID8_JOBS=jobs)
+        env = fresh_environment(PYTHONHASHSEED=seed, HYBRID8_JOBS=jobs)
         result = run("generate", "--out", str(out), "--quiet", env=env)
         assert result.returncode == 0, result.stderr
         trees.append({p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()})
@@ -46,12 +49,14 @@ def test_geometry_change_is_detected(tmp_path):
     result = run("generate", "--check", "--robot", str(mine), "--out", "generated")
     assert result.returncode == 1
     assert "differs" in result.stderr
-    tree = generate_tree(load_robot(mine))
-    assert "0.33" in tree.files["c/h8_robot.c"] and "mine.toml" in tree.files["c/h8_robot.c"]
+    out = tmp_path / "mine"
+    assert run("generate", "--robot", str(mine), "--out", str(out), "--quiet").returncode == 0
+    source = (out / "c" / "h8_robot.c").read_text()
+    assert "0.33" in source and "mine.toml" in source
 
 
-def test_extra_file_is_reported(tmp_path):
-    tree = generate_tree(load_robot())
+def test_extra_file_is_reported(tmp_path, default_tree):
+    tree = default_tree
     for relative, text in tree.files.items():
         (tmp_path / relative).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / relative).write_text(text)
@@ -107,14 +112,41 @@ def test_new_prefix_removes_the_stale_files_of_the_old_one(tmp_path):
     assert "arm_robot.h" in names and not any(n.startswith("h8_") for n in names)
 
 
-def test_prefix_changes_every_public_symbol():
+def test_prefix_changes_every_public_symbol(tmp_path):
     """Every C identifier and macro carries the prefix (functions, types, statuses, tolerances,
     the internal math macros): no h8_ or H8_ is left in any C file."""
-    tree = generate_tree(load_robot(prefix="arm_"))
-    header = tree.files["c/arm_robot.h"]
+    out = tmp_path / "arm"
+    assert run("generate", "--out", str(out), "--prefix", "arm_", "--quiet").returncode == 0
+    files = {p.relative_to(out).as_posix(): p.read_text() for p in out.rglob("*") if p.is_file()}
+    header = files["c/arm_robot.h"]
     assert "int arm_serial_fk(" in header and "ARM_E_SINGULAR" in header
-    source = tree.files["c/arm_robot.c"]
+    source = files["c/arm_robot.c"]
     assert "ARM_SQRT_TOL" in source and "ARM_TINY" in source and "arm_sincos_n(" in source
-    for path, text in tree.files.items():
+    for path, text in files.items():
         if path.startswith("c/"):
             assert not re.search(r"\b(h8|H8)_", text), (path, re.search(r".*\b(h8|H8)_.*", text)[0])
+
+
+def test_tree_cache_reuses_intact_entries_and_derives_the_rest(tmp_path, monkeypatch):
+    """The opt-in tree cache of ``generate``: an intact entry is returned without deriving, a
+    damaged one (its files changed) or another robot is derived, and unset, every call
+    derives."""
+    from hybrid8.app.tree_cache import cached_tree
+    from hybrid8.generator import GeneratedTree
+    calls = []
+
+    def derive(text):
+        calls.append(text)
+        return GeneratedTree({"c/x.c": text}, {"f": {"mul": 1}}, {"derive": 0.1})
+    robot, other = load_robot(), load_robot(prefix="arm_")
+    monkeypatch.setenv("HYBRID8_TREE_CACHE", str(tmp_path))
+    assert cached_tree(robot, lambda: derive("one")).files == {"c/x.c": "one"}
+    assert cached_tree(robot, lambda: derive("two")).files == {"c/x.c": "one"}
+    assert cached_tree(other, lambda: derive("three")).files == {"c/x.c": "three"}
+    assert calls == ["one", "three"]
+    (entry,) = [p for p in tmp_path.glob("*.json") if '"one"' in p.read_text()]
+    entry.write_text(entry.read_text().replace('"one"', '"forged"'))
+    assert cached_tree(robot, lambda: derive("four")).files == {"c/x.c": "four"}
+    monkeypatch.delenv("HYBRID8_TREE_CACHE")
+    assert cached_tree(robot, lambda: derive("five")).files == {"c/x.c": "five"}
+    assert calls == ["one", "three", "four", "five"]

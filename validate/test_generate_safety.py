@@ -155,9 +155,11 @@ def test_lock_waits_or_refuses(out):
 
 
 def _generate(*args, env=None, **popen):
+    """A ``hybrid8 generate`` that derives (no tree cache: its runs race and are interrupted)."""
+    from conftest import fresh_environment
     return subprocess.Popen([sys.executable, "-m", "hybrid8", "generate", *args], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, **(env or {})}, **popen)
+                            env=fresh_environment(**(env or {})), **popen)
 
 
 def test_two_robots_at_once_into_one_folder(tmp_path):
