@@ -202,21 +202,31 @@ def workspace(model=None, resolution_m: float | None = None, singular_threshold:
 @dataclass(frozen=True)
 class EnergyResult(_Result):
     """The energy of a welding process, hybrid against a serial comparator (the keys of
-    ``hybrid8 energy --json``): units, scenario, measure, robots (the two robots' records),
-    steps (name, kind, duration_s, hybrid_J, serial_J), total, saving (% of the serial energy),
-    hybrid_platforms, serial_platform (m), comparator, sensitivity (rows, or None when not
-    computed). ``run`` (not in the JSON): the planned trajectories of every step."""
+    ``hybrid8 energy --json``): units, scenario, measure, like_with_like (the step count
+    against Table III's), robots (the two robots' records), steps (name, kind, duration_s,
+    hybrid_J, serial_J mechanical; hybrid_electrical_J, serial_electrical_J, hybrid_bus_J,
+    serial_bus_J the drive model; hybrid_braked, serial_braked), total, saving,
+    saving_electrical, saving_bus (% of the serial energy), welds, drives (parameters and
+    formula), hybrid_platforms, serial_platform (m), comparator, sensitivity (rows, or None
+    when not computed), paper_comparator (the comparator matching the paper's weld ratio).
+    ``run`` (not in the JSON): the planned trajectories of every step."""
     units: dict
     scenario: str
     measure: str
+    like_with_like: str
     robots: dict
     steps: list
     total: dict
     saving: float
+    saving_electrical: float
+    saving_bus: float
+    welds: dict
+    drives: dict
     hybrid_platforms: list
     serial_platform: list
     comparator: dict
     sensitivity: list | None = _optional()
+    paper_comparator: dict | None = _optional()
     run: dict = field(repr=False, default=None, compare=False)
     _not_json = ("run",)
 

@@ -34,7 +34,7 @@ def cmd_energy(args) -> int:
                     max_samples=args.max_samples)
     data = result.as_json()
     if args.save:
-        outputs.put_folder("--save", save_files(result.run, texts))
+        outputs.put_folder("--save", save_files(result.run, texts, data))
     if args.plot:
         outputs.put("--plot", render_energy(data))
     with outputs:

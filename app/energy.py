@@ -117,6 +117,8 @@ def _steps_of(robot, areas_plans, kind, scenario, speed_factor):
                           "t": plan_.t[sl] - plan_.t[sl][0], "q": plan_.q[sl], "dq": plan_.dq[sl],
                           "ddq": plan_.ddq[sl], "platform": plan_.platform[0].tolist()})
             point += 1
+        if a_i + 1 == len(areas_plans) and not scenario.closed_cycle:
+            break                                   # Table III ends at the last weld
         nxt = areas_plans[(a_i + 1) % len(areas_plans)][0]
         target = 1 if a_i + 1 == len(areas_plans) else point + 1
         t, q, dq, ddq = transfer(plan_.q[-1], nxt.q[0], scenario.transfer_time / speed_factor,
@@ -128,7 +130,7 @@ def _steps_of(robot, areas_plans, kind, scenario, speed_factor):
         steps.append({"name": f"{point}-{target}", "kind": "transfer", "t": t, "q": q, "dq": dq,
                       "ddq": ddq})
         point += 1
-    assert point - 1 == total_points
+    assert point - 1 + (not scenario.closed_cycle) == total_points
     return steps
 
 
@@ -197,14 +199,35 @@ def plan_robot(robot, scenario, kind, speed_factor=1.0, platforms=None):
     return steps, [p.platform[0] for p in plans], [p.report for p in plans]
 
 
-def _energies(robot, steps, dynamics_robot=None):
+#: the serial comparator's phi are its bolted base, not drives (its platform never moves)
+DRIVEN = {"hybrid": (True,) * 8, "serial": (False,) * 3 + (True,) * 5}
+
+
+def _electrical(kind, drives, r, tau=None):
+    """The drive model's energies (J) of one step: ``electrical`` (no regeneration) and
+    ``bus`` (shared bus, eta), the braked axes (8,) bool; ``tau`` (n, 8) replaces r["tau"]."""
+    from .drives import braked_axes, bus_consumed, consumed, electrical_power
+    braked = braked_axes(r["dq"], drives)
+    power = electrical_power(r["tau"] if tau is None else tau, r["dq"], drives, braked, DRIVEN[kind])
+    return {"electrical": consumed(r["t"], power),
+            "bus": bus_consumed(r["t"], power, drives.regeneration_efficiency),
+            "braked": braked}
+
+
+def _energies(robot, steps, dynamics_robot=None, kind=None, drives=None):
+    """Per step: ``consumed`` (mechanical, J), ``regen`` (mechanical, shared bus), ``result``
+    (hybrid8 id's arrays) and, with ``drives``, the drive model's ``electrical``, ``bus`` (J)
+    and ``braked`` (8,) bool."""
     from .trajectory import inverse_dynamics_along
     out = []
     for step in steps:
         r = inverse_dynamics_along(dynamics_robot or robot, step["t"], step["q"], step["dq"], step["ddq"])
         pos = np.maximum(r["P_total"], 0.0)
         regen = float(np.sum(0.5 * (pos[1:] + pos[:-1]) * np.diff(r["t"])))
-        out.append({"consumed": float(r["E_consumed"][-1]), "regen": regen, "result": r})
+        e = {"consumed": float(r["E_consumed"][-1]), "regen": regen, "result": r}
+        if drives is not None:
+            e.update(_electrical(kind, drives, r))
+        out.append(e)
     return out
 
 
@@ -220,10 +243,21 @@ def run_scenario(scenario, *, progress=None) -> dict:
     say(f"deriving and planning the serial comparator '{serial.name}' (one fixed base)")
     s_steps, s_platforms, s_reports = plan_robot(serial, scenario, "serial")
     say("inverse dynamics of every step")
-    h_e, s_e = _energies(hybrid, h_steps), _energies(serial, s_steps)
+    drives = scenario.drives or _default_drives()
+    h_e = _energies(hybrid, h_steps, kind="hybrid", drives=drives["hybrid"])
+    s_e = _energies(serial, s_steps, kind="serial", drives=drives["serial"])
     return {"hybrid": hybrid, "serial": serial, "hybrid_steps": h_steps, "serial_steps": s_steps,
             "hybrid_energy": h_e, "serial_energy": s_e, "hybrid_platforms": h_platforms,
             "serial_platforms": s_platforms, "hybrid_reports": h_reports, "serial_reports": s_reports}
+
+
+def _default_drives():
+    from .drives import DEFAULTS, drives_from_table
+    return {kind: drives_from_table(None, DEFAULTS, kind) for kind in ("hybrid", "serial")}
+
+
+def _welds(energies, steps, key="consumed"):
+    return sum(e[key] for e, st in zip(energies, steps) if st["kind"] == "weld")
 
 
 def _totals(h, s, key="consumed"):
@@ -231,76 +265,236 @@ def _totals(h, s, key="consumed"):
     return th, ts, 100.0 * (1.0 - th / ts) if ts > 0 else float("nan")
 
 
+#: a comparator whose plan comes closer than this to a joint limit is flagged (deg)
+LIMIT_MARGIN_DEG = 5.0
+#: the paper's Table III: hybrid / serial energy of each weld (the ratio is 0.054-0.056)
+PAPER_WELD_RATIO = 0.055
+#: the wire feeder on the hybrid's platform in the payload rows (kg); the largest is derived,
+#: the others follow from it exactly (the torques are linear in the platform mass)
+PAYLOADS_KG = (10.0, 20.0)
+
+
+def _row(assumption, h, s, key_m="consumed", key_e="electrical"):
+    th, ts, sv = _totals(h, s, key_m)
+    eh, es, ev = _totals(h, s, key_e)
+    return {"assumption": assumption, "hybrid_J": th, "serial_J": ts, "saving": sv,
+            "hybrid_electrical_J": eh, "serial_electrical_J": es, "saving_electrical": ev}
+
+
+def _with_tau(kind, energies, drives, tau_of):
+    """Energies of the same steps with torques ``tau_of(i, result)`` (n, 8) (mechanical and
+    electrical; the trajectories unchanged)."""
+    out = []
+    for i, e in enumerate(energies):
+        r = e["result"]
+        tau = tau_of(i, r)
+        power = tau * r["dq"]
+        t = r["t"]
+        pos = np.maximum(power, 0.0)
+        mech = float(np.sum(0.5 * (pos[1:] + pos[:-1]).sum(axis=1) * np.diff(t)))
+        tot = np.maximum(power.sum(axis=1), 0.0)
+        regen = float(np.sum(0.5 * (tot[1:] + tot[:-1]) * np.diff(t)))
+        out.append(dict(_electrical(kind, drives, r, tau), consumed=mech, regen=regen,
+                        result=dict(r, tau=tau)))
+    return out
+
+
 def sensitivity(scenario, run, *, progress=None) -> list[dict]:
-    """Rows: assumption, hybrid_J, serial_J, saving (%), one assumption changed per row."""
+    """Rows: assumption, hybrid_J, serial_J, saving (%, mechanical), hybrid_electrical_J,
+    serial_electrical_J, saving_electrical (%, the drive model), one assumption changed per
+    row. Also fills ``run["paper_comparator"]`` (:func:`paper_comparator`) and
+    ``run["mass_variants"]`` (mass factor c -> serial energies)."""
     from ..robot import load_robot
     say = progress or (lambda m: None)
-    rows = []
-    th, ts, sv = _totals(run["hybrid_energy"], run["serial_energy"])
-    rows.append({"assumption": f"baseline (k = {scenario.mass_exponent:g}, no regeneration, "
-                 "speed x1)", "hybrid_J": th, "serial_J": ts, "saving": sv})
+    drives = scenario.drives or _default_drives()
+    H, S = run["hybrid_energy"], run["serial_energy"]
+    rows = [_row(f"baseline (k = {scenario.mass_exponent:g}, no regeneration, speed x1, drives "
+                 f"with brakes {'on' if drives['hybrid'].brake else 'off'})", H, S)]
+    base = run["hybrid"] if scenario.hybrid_robot is None else load_robot(scenario.hybrid_robot)
+    variants = {1.0: S}
     for k in (1.0, 2.0, 3.0):
         if k == scenario.mass_exponent:
             continue
         say(f"sensitivity: comparator masses x s^{k:g} (deriving its dynamics)")
-        base = run["hybrid"] if scenario.hybrid_robot is None else load_robot(scenario.hybrid_robot)
         variant = load_robot(text=comparator_text(base, scenario.length_scale, k,
                                                   name=f"serial_k{int(k)}"))
-        e = _energies(variant, run["serial_steps"])
-        th, ts, sv = _totals(run["hybrid_energy"], e)
-        rows.append({"assumption": f"comparator masses x s^{k:g} (inertia x s^{k + 2:g})",
-                     "hybrid_J": th, "serial_J": ts, "saving": sv})
-    th, ts, sv = _totals(run["hybrid_energy"], run["serial_energy"], "regen")
-    rows.append({"assumption": "regenerative braking on (shared DC bus: max(sum P_i, 0))",
-                 "hybrid_J": th, "serial_J": ts, "saving": sv})
+        e = _energies(variant, run["serial_steps"], kind="serial", drives=drives["serial"])
+        variants[scenario.length_scale ** (k - scenario.mass_exponent)] = e
+        rows.append(_row(f"comparator masses x s^{k:g} (inertia x s^{k + 2:g})", H, e))
+    run["mass_variants"] = variants
+    big = max(PAYLOADS_KG)
+    say(f"sensitivity: a {big:g} kg wire feeder on the hybrid's platform (deriving its dynamics)")
+    loaded = load_robot(text=comparator_text(base, 1.0, 0.0, name=f"hybrid_feeder_{big:g}kg",
+                                             platform_payload_kg=big))
+    h_big = _energies(loaded, run["hybrid_steps"], kind="hybrid", drives=drives["hybrid"])
+    for m in PAYLOADS_KG:
+        e = h_big if m == big else _with_tau(
+            "hybrid", H, drives["hybrid"],
+            lambda i, r: r["tau"] + (m / big) * (h_big[i]["result"]["tau"] - r["tau"]))
+        rows.append(_row(f"wire feeder {m:g} kg on the hybrid's platform", e, S))
+    no_brakes = {kind: d.replace(brake=False) for kind, d in drives.items()}
+    rows.append(_row("holding brakes off (still axes hold with current)",
+                     _with_tau("hybrid", H, no_brakes["hybrid"], lambda i, r: r["tau"]),
+                     _with_tau("serial", S, no_brakes["serial"], lambda i, r: r["tau"])))
+    eta = drives["hybrid"].regeneration_efficiency
+    rows.append(_row(f"regenerative braking on (shared DC bus: max(sum P_i, 0); drives: "
+                     f"max(sum P+ - {eta:g} sum P-, 0))", H, S, "regen", "bus"))
     for f in (0.5, 2.0):
         say(f"sensitivity: process speed x{f:g}")
         h, _, _ = plan_robot(run["hybrid"], scenario, "hybrid", f, run["hybrid_platforms"])
         s, _, _ = plan_robot(run["serial"], scenario, "serial", f, run["serial_platforms"])
-        th, ts, sv = _totals(_energies(run["hybrid"], h), _energies(run["serial"], s))
-        rows.append({"assumption": f"process speed x{f:g} (weld speed x{f:g}, transfer time "
-                     f"x{1 / f:g})", "hybrid_J": th, "serial_J": ts, "saving": sv})
+        rows.append(_row(f"process speed x{f:g} (weld speed x{f:g}, transfer time x{1 / f:g})",
+                         _energies(run["hybrid"], h, kind="hybrid", drives=drives["hybrid"]),
+                         _energies(run["serial"], s, kind="serial", drives=drives["serial"])))
+    run["paper_comparator"] = paper_comparator(scenario, run)
     return rows
+
+
+def paper_comparator(scenario, run, ratio=PAPER_WELD_RATIO) -> dict:
+    """The comparator that reproduces the paper's hybrid / serial weld energy ratio: the
+    structural masses and inertias of links 1-4 of the scenario's comparator x c, c found by
+    bisection (the joint torques are linear in c, so two derived variants give every c; the
+    third checks it). Returns c, the equivalent mass exponent k, the link masses (kg), the
+    serial weld energy (J), the per-weld ratios and the linearity residual (N m)."""
+    variants = run["mass_variants"]
+    steps = run["serial_steps"]
+    c_a, c_b = sorted(variants)[0], sorted(variants)[-1]
+    ea, eb = variants[c_a], variants[c_b]
+
+    def tau(i, c):
+        return ea[i]["result"]["tau"] + (c - c_a) / (c_b - c_a) * (eb[i]["result"]["tau"]
+                                                                 - ea[i]["result"]["tau"])
+
+    residual = max(float(np.abs(tau(i, c) - e[i]["result"]["tau"]).max())
+                   for c, e in variants.items() for i in range(len(steps)))
+
+    def weld(i, c):
+        r = ea[i]["result"]
+        pos = np.maximum(tau(i, c) * r["dq"], 0.0).sum(axis=1)
+        return float(np.sum(0.5 * (pos[1:] + pos[:-1]) * np.diff(r["t"])))
+
+    welds = [i for i, st in enumerate(steps) if st["kind"] == "weld"]
+    hybrid = _welds(run["hybrid_energy"], run["hybrid_steps"])
+    target = hybrid / ratio
+
+    def total(c):
+        return sum(weld(i, c) for i in welds)
+
+    lo, hi = 1e-3, 1e3
+    if not total(lo) < target < total(hi):
+        return {"found": False, "ratio": ratio}
+    for _ in range(200):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if total(mid) < target else (lo, mid)
+        if hi / lo - 1 < 1e-13:
+            break
+    c = math.sqrt(lo * hi)
+    h_steps = [e["consumed"] for e, st in zip(run["hybrid_energy"], run["hybrid_steps"])
+               if st["kind"] == "weld"]
+    masses = [link.mass * (c if i < 4 else 1.0) for i, link in enumerate(run["serial"].serial.links)]
+    return {"found": True, "ratio": ratio, "mass_factor": c,
+            "mass_exponent": scenario.mass_exponent + math.log(c) / math.log(scenario.length_scale),
+            "length_scale": scenario.length_scale, "link_masses_kg": masses,
+            "serial_weld_J": total(c), "hybrid_weld_J": hybrid,
+            "weld_ratios": [h / weld(i, c) for h, i in zip(h_steps, welds)],
+            "linearity_residual_Nm": residual}
 
 
 # --- output -----------------------------------------------------------------------------------
 
+AXES = ("phi1", "phi2", "phi3", "theta1", "theta2", "theta3", "theta4", "theta5")
+
+
+def _like_with_like(scenario, n_steps, n_transfers) -> str:
+    if not scenario.closed_cycle:
+        return (f"{n_steps} steps, {n_transfers} transfer(s), as the paper's Table III (11 steps "
+                "1-2 .. 11-12, one transfer 6-7): like with like")
+    return (f"{n_steps} steps, {n_transfers} transfers (a closed cycle with the return "
+            "transfer): NOT like with like with the paper's 11-step Table III")
+
+
 def result_json(scenario, run, rows=None) -> dict:
-    steps = [{"name": h["name"], "kind": h["kind"], "duration_s": float(h["t"][-1] - h["t"][0]),
-              "hybrid_J": eh["consumed"], "serial_J": es["consumed"]}
-             for h, eh, es in zip(run["hybrid_steps"], run["hybrid_energy"], run["serial_energy"])]
-    th, ts, sv = _totals(run["hybrid_energy"], run["serial_energy"])
+    from .drives import FORMULA, STILL_RAD_S
+    H, S = run["hybrid_energy"], run["serial_energy"]
+    steps = []
+    for h, eh, es in zip(run["hybrid_steps"], H, S):
+        steps.append({"name": h["name"], "kind": h["kind"], "duration_s": float(h["t"][-1] - h["t"][0]),
+                      "hybrid_J": eh["consumed"], "serial_J": es["consumed"],
+                      "hybrid_electrical_J": eh["electrical"], "serial_electrical_J": es["electrical"],
+                      "hybrid_bus_J": eh["bus"], "serial_bus_J": es["bus"],
+                      "hybrid_braked": [a for a, b in zip(AXES, eh["braked"]) if b],
+                      "serial_braked": [a for a, b in zip(AXES, es["braked"]) if b]})
+    th, ts, sv = _totals(H, S)
+    eh, es, ev = _totals(H, S, "electrical")
+    bh, bs, bv = _totals(H, S, "bus")
+    wh, ws = _welds(H, run["hybrid_steps"]), _welds(S, run["serial_steps"])
+    n_transfers = sum(st["kind"] == "transfer" for st in run["hybrid_steps"])
+    drives = scenario.drives or _default_drives()
+    margins = [min(r["joint_limit_margin_deg"].values()) for r in run["serial_reports"]]
     out = {"units": {"hybrid_J": "J", "serial_J": "J", "saving": "% of serial_J",
-                     "duration_s": "s", "platform": "m"},
+                     "duration_s": "s", "platform": "m", "gear_ratio": "", "torque_constant":
+                     "N m/A", "resistance": "ohm", "viscous_friction": "N m s/rad (motor side)",
+                     "coulomb_friction": "N m (motor side)"},
            "scenario": scenario.name, "measure": "consumed actuating energy, integral of "
            "sum_i max(P_i, 0) dt (hybrid8 id's E_consumed)",
-           "steps": steps, "total": {"hybrid_J": th, "serial_J": ts}, "saving": sv,
+           "like_with_like": _like_with_like(scenario, len(steps), n_transfers),
+           "steps": steps, "total": {"hybrid_J": th, "serial_J": ts, "hybrid_electrical_J": eh,
+                                     "serial_electrical_J": es, "hybrid_bus_J": bh,
+                                     "serial_bus_J": bs},
+           "saving": sv, "saving_electrical": ev, "saving_bus": bv,
+           "welds": {"hybrid_J": wh, "serial_J": ws, "ratio": wh / ws if ws > 0 else float("nan")},
+           "drives": {"formula": dict(FORMULA), "still_rad_s": STILL_RAD_S, "axes": list(AXES),
+                      "driven": {kind: list(DRIVEN[kind]) for kind in DRIVEN},
+                      **{kind: drives[kind].as_json() for kind in ("hybrid", "serial")}},
            "hybrid_platforms": [list(map(float, p)) for p in run["hybrid_platforms"]],
            "serial_platform": list(map(float, run["serial_platforms"][0])),
            "robots": {kind: {"name": run[kind].name, "file": run[kind].source,
                              "sha256": run[kind].sha256} for kind in ("hybrid", "serial")},
            "comparator": {"length_scale": scenario.length_scale,
-                          "mass_exponent": scenario.mass_exponent}}
+                          "mass_exponent": scenario.mass_exponent,
+                          "min_joint_limit_margin_deg": min(margins),
+                          "limit_margin_deg": LIMIT_MARGIN_DEG,
+                          "near_limits": bool(min(margins) < LIMIT_MARGIN_DEG)}}
     if rows is not None:
         out["sensitivity"] = rows
+        out["paper_comparator"] = run.get("paper_comparator")
     return out
 
 
 def energy_table(data: dict) -> str:
-    """Table III's layout: one row per step, the totals and the saving."""
-    lines = [f"Consumed actuating energy (J), scenario '{data['scenario']}'",
-             f"{'step':>7} {'kind':>9} {'time (s)':>9} {'hybrid':>10} {'serial':>10}"]
+    """Table III's layout: one row per step (mechanical and the drive model), the totals and
+    the savings."""
+    lines = [f"Consumed energy (J), scenario '{data['scenario']}': {data['like_with_like']}",
+             f"{'':>17} {'mechanical':>21} {'drives (electrical)':>21}",
+             f"{'step':>7} {'kind':>9} {'hybrid':>10} {'serial':>10} {'hybrid':>10} {'serial':>10}"]
     for s in data["steps"]:
-        lines.append(f"{s['name']:>7} {s['kind']:>9} {s['duration_s']:9.2f} {s['hybrid_J']:10.4f} "
-                     f"{s['serial_J']:10.4f}")
+        lines.append(f"{s['name']:>7} {s['kind']:>9} {s['hybrid_J']:10.4f} {s['serial_J']:10.4f} "
+                     f"{s['hybrid_electrical_J']:10.2f} {s['serial_electrical_J']:10.2f}")
     t = data["total"]
-    lines.append(f"{'TOTAL':>7} {'':>9} {'':>9} {t['hybrid_J']:10.4f} {t['serial_J']:10.4f}")
-    lines.append(f"saving: {data['saving']:.1f} % (the paper's Table III: 45.8 %)")
+    lines.append(f"{'TOTAL':>7} {'':>9} {t['hybrid_J']:10.4f} {t['serial_J']:10.4f} "
+                 f"{t['hybrid_electrical_J']:10.2f} {t['serial_electrical_J']:10.2f}")
+    lines.append(f"saving: mechanical {data['saving']:.1f} % (the paper's Table III: 45.8 %), "
+                 f"drives {data['saving_electrical']:.1f} %, drives on a shared bus "
+                 f"{data['saving_bus']:.1f} %")
+    c = data["comparator"]
+    if c["near_limits"]:
+        lines.append(f"FLAG: the comparator's plan comes within {c['min_joint_limit_margin_deg']:.2f} "
+                     f"deg of a joint limit (margin {c['limit_margin_deg']:g} deg)")
     if "sensitivity" in data:
-        lines += ["", "Sensitivity of the saving (one assumption changed per row):",
-                  f"{'hybrid (J)':>11} {'serial (J)':>11} {'saving':>8}  assumption"]
+        lines += ["", "Sensitivity of the saving (one assumption changed per row; mechanical, "
+                  "then drives):",
+                  f"{'hybrid':>9} {'serial':>9} {'saving':>7} {'hybrid':>9} {'serial':>9} "
+                  f"{'saving':>7}  assumption"]
         for r in data["sensitivity"]:
-            lines.append(f"{r['hybrid_J']:11.3f} {r['serial_J']:11.3f} {r['saving']:7.1f}%  {r['assumption']}")
+            lines.append(f"{r['hybrid_J']:9.1f} {r['serial_J']:9.1f} {r['saving']:6.1f}% "
+                         f"{r['hybrid_electrical_J']:9.1f} {r['serial_electrical_J']:9.1f} "
+                         f"{r['saving_electrical']:6.1f}%  {r['assumption']}")
+        p = data.get("paper_comparator")
+        if p and p.get("found"):
+            lines.append(f"what the paper's serial robot must have been (weld ratio {p['ratio']:g}): "
+                         f"links 1-4 x {p['mass_factor']:.3g} in mass (k = {p['mass_exponent']:.2f}"
+                         f" at s = {p['length_scale']:g}), "
+                         + ", ".join(f"{m:.1f}" for m in p["link_masses_kg"]) + " kg")
     return "\n".join(lines)
 
 
@@ -313,10 +507,17 @@ def robot_texts(scenario) -> dict:
     return {"hybrid": hybrid, "serial": scenario.serial_robot.read_text(encoding="utf-8")}
 
 
-def save_files(run, texts: dict) -> dict:
-    """The files of ``--save``: each robot's file (``texts``: kind -> robot-file text) and each
-    step's joint trajectory with all rates (``hybrid8 id`` input, the robot recorded)."""
+def save_files(run, texts: dict, data: dict | None = None) -> dict:
+    """The files of ``--save``: each robot's file (``texts``: kind -> robot-file text), each
+    step's joint trajectory with all rates (``hybrid8 id`` input, the robot recorded) and, with
+    ``data`` (the JSON), ``drives.json``: the drive parameters, the formula, the driven and
+    braked axes per step (what recomputes the electrical energy from the torques)."""
+    import json
     files = {}
+    if data is not None:
+        record = dict(data["drives"], steps=[{key: s[key] for key in (
+            "name", "hybrid_braked", "serial_braked")} for s in data["steps"]])
+        files["drives.json"] = json.dumps(record, indent=2) + "\n"
     for kind in ("hybrid", "serial"):
         files[f"{kind}/robot.toml"] = texts[kind]
         for i, step in enumerate(run[f"{kind}_steps"], 1):

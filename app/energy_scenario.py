@@ -4,7 +4,10 @@ robot's file, made from the hybrid robot by the stated scaling rule.
 Scenario TOML (``validate/data/welding_process.toml`` is the shipped one; docs/tasks.md lists the
 keys): ``[scenario]`` name, description, hybrid_robot, serial_robot, sample_time (s),
 weld_speed (m/s), transfer_time (s); ``[comparator]`` length_scale, mass_exponent, rule;
-``[[area]]`` name, points (k x [x, y, z] m), axes (k x [ux, uy, uz], ground frame).
+``[[area]]`` name, points (k x [x, y, z] m), axes (k x [ux, uy, uz], ground frame);
+optional ``[scenario]`` closed_cycle (bool, default false: the paper's Table III, no return
+transfer) and ``[drive]`` brake, regeneration_efficiency, ``[drive.hybrid]`` and
+``[drive.serial]`` per-joint drive keys (:mod:`hybrid8.app.drives`, its defaults).
 """
 from __future__ import annotations
 
@@ -37,6 +40,9 @@ class Scenario:
     length_scale: float
     mass_exponent: float
     areas: list
+    closed_cycle: bool = False
+    drives: dict | None = None
+    """kind ("hybrid", "serial") -> :class:`hybrid8.app.drives.Drives`"""
 
 
 #: the keys of each table: key -> (type, (lo, hi) bounds or None, unit, hint above hi)
@@ -45,13 +51,17 @@ SCHEMA = {
                  "hybrid_robot": (str, None, "", ""), "serial_robot": (str, None, "", ""),
                  "sample_time": (float, (1e-4, 10.0), "s", "seconds, not milliseconds?"),
                  "weld_speed": (float, (1e-4, 2.0), "m/s", "metres per second, not mm/s?"),
-                 "transfer_time": (float, (0.05, 3600.0), "s", "seconds, not milliseconds?")},
+                 "transfer_time": (float, (0.05, 3600.0), "s", "seconds, not milliseconds?"),
+                 "closed_cycle": (bool, None, "", "")},
     "comparator": {"length_scale": (float, (0.1, 10.0), "", ""),
                    "mass_exponent": (float, (0.0, 5.0), "", ""), "rule": (str, None, "", "")},
     "area": {"name": (str, None, "", ""), "points": (list, None, "m", ""),
              "axes": (list, None, "", "")},
+    "drive": {"brake": (bool, None, "", ""), "regeneration_efficiency": (float, (0.0, 1.0), "", ""),
+              "hybrid": (dict, None, "", ""), "serial": (dict, None, "", "")},
 }
-OPTIONAL = {"description", "rule"}
+OPTIONAL = {"description", "rule", "closed_cycle", "brake", "regeneration_efficiency", "hybrid",
+            "serial"}
 MAX_COORDINATE_M = 100.0
 MAX_SAMPLES = 2_000_000
 """The most trajectory samples a scenario may ask for, summed over both robots and the
@@ -133,10 +143,10 @@ def load_scenario(path) -> Scenario:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise ScenarioError(f"{path}: not a valid TOML file ({' '.join(str(error).split())})") from None
     name = path.name
-    unknown = sorted(set(raw) - {"scenario", "comparator", "area"})
+    unknown = sorted(set(raw) - {"scenario", "comparator", "area", "drive"})
     if unknown:
         raise ScenarioError(f"{name}: unknown table(s) {', '.join(unknown)} (allowed: scenario, "
-                            "comparator, area)")
+                            "comparator, area, drive)")
     for table in ("scenario", "comparator"):
         if table not in raw:
             raise ScenarioError(f"{name}: missing table [{table}]")
@@ -175,13 +185,27 @@ def load_scenario(path) -> Scenario:
         if (np.linalg.norm(np.diff(pts, axis=0), axis=1) < 1e-6).any():
             raise ScenarioError(f"{where}: two consecutive points coincide")
         areas.append((table["name"], pts, unit))
+    drives = _drives(raw.get("drive", {}), f"{name} [drive]")
     return Scenario(
         name=sc["name"], source=path,
         hybrid_robot=(path.parent / sc["hybrid_robot"]) if sc["hybrid_robot"] else None,
         serial_robot=path.parent / sc["serial_robot"],
         sample_time=sc["sample_time"], weld_speed=sc["weld_speed"],
         transfer_time=sc["transfer_time"], length_scale=cmp_["length_scale"],
-        mass_exponent=cmp_["mass_exponent"], areas=areas)
+        mass_exponent=cmp_["mass_exponent"], areas=areas,
+        closed_cycle=sc.get("closed_cycle", False), drives=drives)
+
+
+def _drives(raw, where) -> dict:
+    """kind -> :class:`hybrid8.app.drives.Drives` from the optional ``[drive]`` table."""
+    from .drives import DEFAULTS, DriveError, drives_from_table
+    table = _table(raw, "drive", where)
+    shared = {key: table.get(key, DEFAULTS[key]) for key in ("brake", "regeneration_efficiency")}
+    try:
+        return {kind: drives_from_table(table.get(kind), shared, where.replace("]", f".{kind}]"))
+                for kind in ("hybrid", "serial")}
+    except DriveError as error:
+        raise ScenarioError(str(error)) from None
 
 
 def samples(scenario, sensitivity: bool = True) -> int:
@@ -192,7 +216,8 @@ def samples(scenario, sensitivity: bool = True) -> int:
         lengths = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         per_run += int(np.sum(np.maximum(4, np.ceil(lengths / scenario.weld_speed
                                                     / scenario.sample_time))))
-    per_run += len(scenario.areas) * max(4, math.ceil(scenario.transfer_time / scenario.sample_time))
+    transfers = len(scenario.areas) - 1 + bool(scenario.closed_cycle)
+    per_run += transfers * max(4, math.ceil(scenario.transfer_time / scenario.sample_time))
     runs = 2.0 * (1.0 + (2.0 + 0.5 if sensitivity else 0.0))   # speed x0.5 doubles the samples
     return int(per_run * runs)
 
@@ -238,11 +263,14 @@ def check_comparator(scenario) -> None:
 
 # --- the comparator robot ---------------------------------------------------------------------
 
-def comparator_text(robot, length_scale: float, mass_exponent: float, name="serial_comparator") -> str:
+def comparator_text(robot, length_scale: float, mass_exponent: float, name="serial_comparator",
+                    platform_payload_kg: float = 0.0) -> str:
     """Robot-file text of the comparator: ``robot`` with its arm scaled. Upper arm and forearm
     lengths (L1, L2) x s; the structural links 1-4: mass x s^k, centre of mass x s, inertia
     x s^(k+2); the torch (L3, link 5) and the parallel robot unchanged (the parallel robot is
-    parked for the whole process, its platform the serial robot's fixed base)."""
+    parked for the whole process, its platform the serial robot's fixed base).
+    ``platform_payload_kg`` is added to the platform mass m_p (the hybrid with a wire feeder:
+    s = 1, k = 0)."""
     s, k = float(length_scale), float(mass_exponent)
     par, ser = robot.parallel, robot.serial
     f = lambda v: repr(float(v))                                  # noqa: E731
@@ -256,7 +284,8 @@ def comparator_text(robot, length_scale: float, mass_exponent: float, name="seri
     lines += [f"{key} = {f(getattr(par, key))}" for key in ("a", "b", "r", "h")]
     lines += [f"beta = {vec(par.beta)}", f"mode = {par.mode}",
               "phi_limits = [" + ", ".join(vec(p) for p in par.phi_limits) + "]"]
-    lines += [f"{key} = {f(getattr(par, key))}" for key in ("m_p", "m_a", "m_b")]
+    lines += [f"m_p = {f(par.m_p + float(platform_payload_kg))}"]
+    lines += [f"{key} = {f(getattr(par, key))}" for key in ("m_a", "m_b")]
     lines += ["", "[serial]", f"L0 = {f(ser.L0)}", f"L1 = {f(ser.L1 * s)}", f"L2 = {f(ser.L2 * s)}",
               f"L3 = {f(ser.L3)}"]
     for i, link in enumerate(ser.links):
