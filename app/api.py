@@ -67,8 +67,9 @@ class PlanResult(_Result):
 
     t (n,) s; q, dq, ddq (n, 8) rad, rad/s, rad/s^2 (phi1..3, theta1..5); platform (n, 3) m;
     the report: robot, strategy, platform_m, branches, min_singularity_measures,
-    joint_limit_margin_deg, peak_joint_rate_deg_s (deg, deg/s per joint), objective,
-    fk_residual_max (m and 1), rate_residual_max."""
+    joint_limit_margin_deg, peak_joint_rate_deg_s (deg, deg/s per joint), torch_roll_deg
+    (travel and net rotation of the torch about its own axis), objective (with ``optimal``: its
+    terms and every candidate), fk_residual_max (m and 1), rate_residual_max."""
     robot: dict
     strategy: str
     platform_m: object
@@ -76,6 +77,7 @@ class PlanResult(_Result):
     min_singularity_measures: dict
     joint_limit_margin_deg: dict
     peak_joint_rate_deg_s: dict
+    torch_roll_deg: dict
     objective: dict
     fk_residual_max: float
     rate_residual_max: float
@@ -116,8 +118,9 @@ def _seam(seam):
 def plan(model=None, seam=None, strategy: str = "parked") -> PlanResult:
     """Plan the 8 joints of ``model`` for a welding ``seam`` (a path to a seam CSV, a
     :class:`~hybrid8.app.plan.Seam`, (t (n,), point (n, 3) m, axis (n, 3)) or an (n, 7) array
-    t x y z ux uy uz). ``strategy``: "parked" (one platform position) or "moving" (the platform
-    follows the tool point). Raises :class:`hybrid8.app.plan.PlanError` (one line) when the
+    t x y z ux uy uz). ``strategy``: "parked" (one platform position), "moving" (the platform
+    follows the tool point) or "optimal" (the platform's share of the translation chosen by
+    the drive energy and the torch roll travel; hybrid8.app.plan.plan_optimal). Raises :class:`hybrid8.app.plan.PlanError` (one line) when the
     seam cannot be planned."""
     from .plan import plan as plan_seam
     m = as_model(model)
@@ -129,7 +132,7 @@ def plan(model=None, seam=None, strategy: str = "parked") -> PlanResult:
                       **{k: report[k] for k in ("strategy", "platform_m", "branches",
                                                 "min_singularity_measures",
                                                 "joint_limit_margin_deg", "peak_joint_rate_deg_s",
-                                                "objective", "fk_residual_max",
+                                                "torch_roll_deg", "objective", "fk_residual_max",
                                                 "rate_residual_max")})
 
 

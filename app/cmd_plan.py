@@ -1,4 +1,4 @@
-"""``hybrid8 plan SEAM.csv [-o JOINTS.csv] [--strategy parked|moving] [--report REPORT.json]
+"""``hybrid8 plan SEAM.csv [-o JOINTS.csv] [--strategy parked|moving|optimal] [--report REPORT.json]
 [--plot FIG.png] [--max-samples N] [--robot FILE]``: the adapter of :func:`hybrid8.plan`
 (the seam format and the objective: :mod:`hybrid8.app.plan`, docs/tasks.md)."""
 from __future__ import annotations
@@ -72,9 +72,11 @@ def add_parsers(sub, with_robot) -> None:
     p.add_argument("-o", "--output", metavar="JOINTS.csv",
                    help="joint trajectory CSV: t (s), angles (rad), rates (rad/s), accelerations "
                         "(rad/s^2) (default: standard output)")
-    p.add_argument("--strategy", choices=("parked", "moving"), default="parked",
+    p.add_argument("--strategy", choices=("parked", "moving", "optimal"), default="parked",
                    help="parked: one platform position for the whole seam; moving: the "
-                        "platform follows the tool point with a constant offset (no unit)")
+                        "platform follows the tool point with a constant offset; optimal: the "
+                        "platform carries the share of the translation that minimises the "
+                        "drive energy plus the torch roll travel (no unit)")
     p.add_argument("--report", metavar="REPORT.json",
                    help="write the plan's report as JSON (units in its key names: _m, _deg, _Nm)")
     p.add_argument("--plot", metavar="FIG.png",

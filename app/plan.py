@@ -230,8 +230,9 @@ def _refusal(seams, failure, strategy, extra="", recheck=None):
                      f"{seams[s_i].where(k)}: {text}{extra}")
 
 
-def _finish(robot, kin, dyn, seams, platform_of, c, candidates, strategy):
-    """Full-resolution track of candidate c; the plans of the seams, with rates and checks."""
+def _finish(robot, kin, dyn, seams, platform_of, c, candidates, strategy, share=1.0):
+    """Full-resolution track of candidate c; the plans of the seams, with rates and checks
+    (``share``: the platform's share of the seam's translation, strategy ``optimal``)."""
     res = evaluate(robot, kin, dyn, seams, platform_of, candidates[c:c + 1], JUMP_RAD, full=True)
     feasible, S, tau, legs, branches, failure, tracks = res
     if not feasible[0]:
@@ -242,22 +243,22 @@ def _finish(robot, kin, dyn, seams, platform_of, c, candidates, strategy):
         phi = phi[0, :, legs[0]]
         theta = theta[0, branches[0, s_i]]
         P = P[0]
-        plans.append(_rates_and_check(robot, kin, seam, P, phi, theta, strategy))
+        plans.append(_rates_and_check(robot, kin, seam, P, phi, theta, strategy, share))
     for p in plans:
         p.report.update(_report(robot, kin, p, strategy, float(S[0]), float(tau[0]),
                                 int(legs[0]), branches[0].tolist()))
     return plans, None
 
 
-def _rates_and_check(robot, kin, seam, P, phi, theta, strategy):
+def _rates_and_check(robot, kin, seam, P, phi, theta, strategy, share=1.0):
     t = seam.t
     n = len(t)
     dx, ddx, du = _rates(seam)
-    if strategy == "parked":
+    if strategy == "parked" or share == 0.0:
         dp, ddp = np.zeros((n, 3)), np.zeros((n, 3))
         dphi, ddphi = np.zeros((n, 3)), np.zeros((n, 3))
     else:
-        dp, ddp = dx, ddx
+        dp, ddp = share * dx, share * ddx
         J, _, _ = kin.parallel_jacobian(phi, robot.parallel.mode)
         dphi = np.linalg.solve(J, dp[..., None])[..., 0]
         ddphi = velocity(t, dphi)
@@ -292,7 +293,12 @@ def _report(robot, kin, plan, strategy, S, tau, legs, branches):
     am = kin.serial_singularity(plan.q[:, 3:])
     names = INPUT_COLUMNS[1:]
     still = bool(np.all(plan.platform == plan.platform[0]))
+    roll = torch_roll(kin, robot, plan.q)
     return {
+        "torch_roll_deg": {"travel": float(np.degrees(np.abs(roll).sum())),
+                           "net": float(np.degrees(roll.sum())),
+                           "rule": "rotation of the tool frame about the torch axis between "
+                                   "samples, atan2(y_k+1 . z_k, y_k+1 . y_k), summed"},
         "strategy": strategy,
         "platform_m": plan.platform[0].tolist() if still else
         {"start": plan.platform[0].tolist(), "end": plan.platform[-1].tolist(),
@@ -309,6 +315,15 @@ def _report(robot, kin, plan, strategy, S, tau, legs, branches):
                               "|measures|/0.2) (terms capped at 1); within 0.05 of the best S "
                               "minimise the RMS static arm torque"},
     }
+
+
+def torch_roll(kin, robot, q):
+    """(n - 1,) rad: the tool frame's rotation about the torch axis (its x axis) from each
+    sample to the next, atan2(y_k+1 . z_k, y_k+1 . y_k), for joints q (n, 8) (forward
+    kinematics). The torch's roll twists the cable package; it is not part of the 5-D task."""
+    _, T, _ = kin.fk(q[:, :3], q[:, 3:], robot.parallel.mode)
+    y, z = T[:, :3, 1], T[:, :3, 2]
+    return np.arctan2(np.sum(y[1:] * z[:-1], axis=1), np.sum(y[1:] * y[:-1], axis=1))
 
 
 # --- the strategies ---------------------------------------------------------------------------
@@ -393,8 +408,108 @@ def plan_moving(robot, kin, dyn, seam):
     raise _refusal([seam], failures, "moving")
 
 
+#: strategy ``optimal``: the platform's shares of the seam's translation searched
+PLATFORM_SHARES = tuple(i / 10 for i in range(11))
+#: then the shares this far either side of the best one
+SHARE_REFINE = 0.05
+#: the feasible candidates per share whose energy is computed (best margin score first)
+ENERGY_CANDIDATES = 3
+#: objective weight of the torch roll travel, J per rad: a full turn of the torch about its axis
+#: (which twists the cable package) weighs as much as 63 J of drive energy
+ROLL_J_PER_RAD = 10.0
+#: the margin score S a plan of strategy ``optimal`` must keep (the same S as ``parked``)
+S_FLOOR = 0.1
+
+
+def _consumed(robot, plan_):
+    """Mechanical consumed energy (hybrid8 id's E_consumed, J) and the drive model's (default
+    drives, brakes on; :mod:`hybrid8.app.drives`) of a plan."""
+    from .drives import DEFAULTS, consumed, drives_from_table, electrical_power
+    from .trajectory import inverse_dynamics_along
+    r = inverse_dynamics_along(robot, plan_.t, plan_.q, plan_.dq, plan_.ddq)
+    drives = drives_from_table(None, DEFAULTS, "drive")
+    return float(r["E_consumed"][-1]), consumed(r["t"], electrical_power(r["tau"], r["dq"], drives))
+
+
+def plan_optimal(robot, kin, dyn, seam, shares=PLATFORM_SHARES):
+    """Plan ``seam`` resolving the 3 redundant degrees of freedom by an objective over the
+    platform path p(t) = c + w (x(t) - x(0)): the platform carries the share w of the seam's
+    translation (w = 0: parked, w = 1: ``moving``'s constant offset), the arm the rest; w over
+    ``shares``, then :data:`SHARE_REFINE` either side of the best. For each w the start c is
+    searched as in ``parked`` (feasibility, margin score S, static torque);
+    the best :data:`ENERGY_CANDIDATES` feasible ones with S >= :data:`S_FLOOR` are planned in
+    full and scored by J = E_drive + ROLL_J_PER_RAD x torch roll travel (E_drive the drive
+    model's consumed energy with the default drives, J). The smallest J wins. Returns the
+    :class:`Plan`; its report holds every term of every candidate."""
+    base = np.array([0.0, 0.0, robot.serial.L0])
+    reach = REACH_FRACTION * (robot.serial.L1 + robot.serial.L2)
+    idx = subsample(len(seam.t))
+    wrists = seam.point[idx] - robot.serial.L3 * seam.axis[idx]
+    tried, best = [], None
+
+    def try_share(w):
+        nonlocal best
+
+        def platform_of(s, ix, cand, w=w):
+            return cand[:, None, :] + w * (s.point[ix] - s.point[0])[None]
+
+        moved = wrists - w * (seam.point[idx] - seam.point[0])
+        lo, hi = moved.min(0) - reach - base, moved.max(0) + reach - base
+        if (hi - lo).max() > 4 * reach + 2.0:
+            return
+        cands = grid(lo, hi, GRID_M)
+        dist = np.linalg.norm(moved[None] - (cands[:, None] + base), axis=2)
+        ok = (dist <= reach).all(1) & (dist >= abs(robot.serial.L1 - robot.serial.L2)).all(1)
+        if not ok.any():
+            return
+        cands, res, chosen = search(robot, kin, dyn, [seam], platform_of, cands[ok], GRID_M)
+        if chosen is None:
+            return
+        done = 0
+        for c in ranked(res):
+            if done == ENERGY_CANDIDATES or res[1][c] < S_FLOOR:
+                break
+            plans, failure = _finish(robot, kin, dyn, [seam], platform_of, c, cands, "optimal", w)
+            if plans is None:
+                continue
+            done += 1
+            p_ = plans[0]
+            e_mech, e_drive = _consumed(robot, p_)
+            roll = float(np.abs(torch_roll(kin, robot, p_.q)).sum())
+            J = e_drive + ROLL_J_PER_RAD * roll
+            tried.append({"share": w, "start_m": cands[c].tolist(), "S": float(res[1][c]),
+                          "max_joint_step_rad": float(np.abs(np.diff(p_.q, axis=0)).max()),
+                          "E_mechanical_J": e_mech, "E_drive_J": e_drive,
+                          "torch_roll_travel_rad": roll, "J": J})
+            if best is None or J < best[0]:
+                best = (J, p_, tried[-1])
+
+    for w in shares:
+        try_share(w)
+    if best is not None:
+        for w in (best[2]["share"] - SHARE_REFINE, best[2]["share"] + SHARE_REFINE):
+            if 0.0 <= w <= 1.0 and all(abs(w - c["share"]) > 1e-12 for c in tried):
+                try_share(round(w, 12))
+    if best is None:
+        raise PlanError(f"optimal: {seam.name}: no platform share w in "
+                        f"{', '.join(f'{w:g}' for w in shares)} gives a feasible plan with margin "
+                        f"score S >= {S_FLOOR:g}")
+    _, chosen_plan, terms = best
+    chosen_plan.report["objective"] = {
+        "S": terms["S"], "static_arm_torque_rms_Nm": chosen_plan.report["objective"]["static_arm_torque_rms_Nm"],
+        "share": terms["share"], "E_mechanical_J": terms["E_mechanical_J"],
+        "E_drive_J": terms["E_drive_J"], "torch_roll_travel_rad": terms["torch_roll_travel_rad"],
+        "J": terms["J"], "candidates": tried,
+        "rule": "p(t) = c + w (x(t) - x(0)); per w, c by parked's rule (feasible, S, static "
+                f"torque); feasible plans with S >= {S_FLOOR:g} scored by J = E_drive (default "
+                f"drives, brakes on, J) + {ROLL_J_PER_RAD:g} J/rad x torch roll travel; "
+                "smallest J"}
+    return chosen_plan
+
+
 def plan(robot, seam, strategy="parked", kin=None, dyn=None) -> Plan:
-    """Plan one seam with ``strategy`` ("parked" or "moving"); modules default to the robot's."""
+    """Plan one seam with ``strategy`` ("parked", "moving" or "optimal"); modules default to
+    the robot's."""
     from .model import kinematics_of, dynamics_of
     kin = kin or kinematics_of(robot)
     dyn = dyn or dynamics_of(robot)
@@ -402,4 +517,6 @@ def plan(robot, seam, strategy="parked", kin=None, dyn=None) -> Plan:
         return plan_parked(robot, kin, dyn, [seam])[0]
     if strategy == "moving":
         return plan_moving(robot, kin, dyn, seam)
-    raise PlanError(f"--strategy: {strategy!r} is not parked or moving")
+    if strategy == "optimal":
+        return plan_optimal(robot, kin, dyn, seam)
+    raise PlanError(f"--strategy: {strategy!r} is not parked, moving or optimal")

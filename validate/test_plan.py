@@ -103,6 +103,41 @@ def test_long_seam_parked_refused_moving_done(robot, reference, tmp_path, capsys
     assert np.ptp(p[:, 0]) > 1.0, "the platform carries the arm along the seam"
     code, _, err = run(capsys, "id", out, "-o", tmp_path / "torques.csv", "--quiet")
     assert code == 0, err
+    check_roll(reference, traj, p, report)
+    # strategy optimal: the same checks, and at most 75 % of moving's consumed energy
+    opt, opt_rep = tmp_path / "optimal.csv", tmp_path / "optimal.json"
+    code, _, err = run(capsys, "plan", DATA / "seam_long.csv", "-o", opt, "--strategy",
+                       "optimal", "--report", opt_rep)
+    assert code == 0, err
+    report = json.loads(opt_rep.read_text())
+    traj, p = check_plan(robot, reference, opt, DATA / "seam_long.csv", report)
+    check_roll(reference, traj, p, report)
+    code, _, err = run(capsys, "id", opt, "-o", tmp_path / "optimal_torques.csv", "--quiet")
+    assert code == 0, err
+    e_moving = consumed_from_id(tmp_path / "torques.csv")
+    e_optimal = consumed_from_id(tmp_path / "optimal_torques.csv")
+    assert e_optimal <= 0.75 * e_moving, (e_optimal, e_moving)
+    assert np.isclose(report["objective"]["E_mechanical_J"], e_optimal, rtol=1e-9)
+    terms = report["objective"]
+    assert np.isclose(terms["J"], terms["E_drive_J"] + 10.0 * terms["torch_roll_travel_rad"])
+    assert all(terms["J"] <= c["J"] for c in terms["candidates"])
+
+
+def consumed_from_id(path):
+    """The last E_consumed of a ``hybrid8 id`` output (J)."""
+    rows = [line for line in Path(path).read_text().splitlines() if not line.startswith("#")]
+    header = rows[0].split(",")
+    return float(rows[-1].split(",")[header.index("E_consumed")])
+
+
+def check_roll(reference, traj, p, report):
+    """The torch roll travel of the report against Pinocchio's tool frames: the rotation about
+    the tool axis between samples, atan2(y' . z, y' . y)."""
+    frames = np.array([reference.tool_pose(p[k], traj.q[k, 3:])[:3, :3] for k in range(len(p))])
+    y, z = frames[:, :, 1], frames[:, :, 2]
+    roll = np.arctan2(np.sum(y[1:] * z[:-1], 1), np.sum(y[1:] * y[:-1], 1))
+    assert np.isclose(report["torch_roll_deg"]["travel"], np.degrees(np.abs(roll).sum()), rtol=1e-9, atol=1e-9)
+    assert np.isclose(report["torch_roll_deg"]["net"], np.degrees(roll.sum()), rtol=1e-9, atol=1e-9)
 
 
 def test_unreachable_and_bad_seams(tmp_path, capsys):
