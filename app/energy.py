@@ -39,7 +39,8 @@ from .trajectory_csv import joints_csv_text
 
 __all__ = ["ScenarioError", "Scenario", "load_scenario", "comparator_text", "area_seam",
            "transfer", "plan_robot", "run_scenario", "sensitivity", "result_json",
-           "energy_table", "save_files", "robot_texts", "with_hybrid_robot"]
+           "energy_table", "energy_verdict", "paper_comparator", "sized_gear_ratios", "save_files",
+           "robot_texts", "with_hybrid_robot"]
 
 
 def with_hybrid_robot(scenario, robot_file):
@@ -299,6 +300,15 @@ def _with_tau(kind, energies, drives, tau_of):
     return out
 
 
+def sized_gear_ratios(H, S, drives) -> tuple:
+    """(8,) the serial comparator's gear ratios with each arm joint's scaled by its peak |tau|
+    over the process / the hybrid's (the same motor torque at the peak; phi unchanged)."""
+    peak = {kind: np.max([np.abs(e["result"]["tau"]).max(0) for e in E], axis=0)
+            for kind, E in (("hybrid", H), ("serial", S))}
+    scale = np.where(np.arange(8) < 3, 1.0, peak["serial"] / np.maximum(peak["hybrid"], 1e-300))
+    return tuple(float(v) for v in np.asarray(drives["serial"].gear_ratio) * scale)
+
+
 def sensitivity(scenario, run, *, progress=None) -> list[dict]:
     """Rows: assumption, hybrid_J, serial_J, saving (%, mechanical), hybrid_electrical_J,
     serial_electrical_J, saving_electrical (%, the drive model), one assumption changed per
@@ -332,6 +342,12 @@ def sensitivity(scenario, run, *, progress=None) -> list[dict]:
             "hybrid", H, drives["hybrid"],
             lambda i, r: r["tau"] + (m / big) * (h_big[i]["result"]["tau"] - r["tau"]))
         rows.append(_row(f"wire feeder {m:g} kg on the hybrid's platform", e, S))
+    ratio = sized_gear_ratios(H, S, drives)
+    rows.append(_row("serial arm drives sized for its torques (gear ratio of each arm joint x "
+                     "its peak |tau| / the hybrid's)", H,
+                     _with_tau("serial", S, drives["serial"].replace(gear_ratio=ratio),
+                               lambda i, r: r["tau"])))
+    run["sized_gear_ratio"] = ratio
     no_brakes = {kind: d.replace(brake=False) for kind, d in drives.items()}
     rows.append(_row("holding brakes off (still axes hold with current)",
                      _with_tau("hybrid", H, no_brakes["hybrid"], lambda i, r: r["tau"]),
@@ -458,6 +474,7 @@ def result_json(scenario, run, rows=None) -> dict:
     if rows is not None:
         out["sensitivity"] = rows
         out["paper_comparator"] = run.get("paper_comparator")
+        out["drives"]["serial_sized_gear_ratio"] = list(run["sized_gear_ratio"])
     return out
 
 
@@ -496,6 +513,24 @@ def energy_table(data: dict) -> str:
                          f" at s = {p['length_scale']:g}), "
                          + ", ".join(f"{m:.1f}" for m in p["link_masses_kg"]) + " kg")
     return "\n".join(lines)
+
+
+def energy_verdict(data: dict) -> str:
+    """The verdict on the paper's 46 % claim from ``hybrid8 energy --json`` data with the
+    sensitivity rows: one paragraph that the README and the notebook state word for word."""
+    mech = [r["saving"] for r in data["sensitivity"]]
+    elec = [r["saving_electrical"] for r in data["sensitivity"]]
+    holds = data["saving"] >= 45.8 and min(mech) > 0
+    w, p = data["welds"], data["paper_comparator"]
+    text = (f"Energy saving: {'holds' if holds else 'not reproduced as 46 %'}. Over the paper's "
+            f"{len(data['steps'])} steps the hybrid consumes {data['total']['hybrid_J']:.1f} J, "
+            f"the comparator {data['total']['serial_J']:.1f} J: {data['saving']:.1f} % less "
+            f"(mechanical); {min(mech):.1f} % to {max(mech):.1f} % across the sensitivity rows, "
+            f"{min(elec):.1f} % to {max(elec):.1f} % with the drive model. The welds' ratio is "
+            f"{w['ratio']:.3f}")
+    if p and p.get("found"):
+        text += (f" (the paper's 0.055 needs links 1-4 {p['mass_factor']:.2f} times heavier)")
+    return text + "."
 
 
 def robot_texts(scenario) -> dict:

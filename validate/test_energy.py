@@ -148,6 +148,10 @@ def test_table_and_json(saved):
     # the README's verdict on the paper's 11 steps: a mechanical saving, not the paper's 46 %
     assert 0 < data["saving"] < 45.8
     assert data["drives"]["formula"]["power"].startswith("P_e = tau_m*omega_m + R*(tau_m/k_t)^2")
+    # the README states the verdict word for word (the notebook prints the same function)
+    from hybrid8.app.energy import energy_verdict
+    readme = " ".join((Path(__file__).parents[1] / "README.md").read_text().split())
+    assert " ".join(energy_verdict(data).split()) in readme
     # the comparator's plan runs within 5 deg of a joint limit: flagged
     c = data["comparator"]
     assert c["near_limits"] == (c["min_joint_limit_margin_deg"] < c["limit_margin_deg"] == 5.0)
@@ -191,6 +195,24 @@ def test_energies_recomputed_from_saved_files(saved, recomputed, kind):
     assert abs(row[f"{kind}_electrical_J"] - bus) < 1e-9 * max(1.0, bus), (row, bus)
     row = rows["holding brakes off"]
     assert abs(row[f"{kind}_electrical_J"] - no_brakes) < 1e-9 * no_brakes, (row, no_brakes)
+
+
+def test_sized_drives_row_recomputed(saved, recomputed):
+    """The serial arm's drives sized for its torques: gear ratios x peak |tau| serial / hybrid
+    per arm joint (peaks of the test's torques), the serial's electrical energy with them."""
+    folder, data = saved
+    per_step = recomputed[0]
+    peak = {kind: np.max([np.abs(tau).max(0) for tau, _, _ in per_step[kind]], axis=0)
+            for kind in per_step}
+    drive = dict(json.loads((folder / "drives.json").read_text())["serial"])
+    ratio = [g * (1.0 if j < 3 else peak["serial"][j] / peak["hybrid"][j])
+             for j, g in enumerate(drive["gear_ratio"])]
+    assert np.allclose(data["drives"]["serial_sized_gear_ratio"], ratio, rtol=1e-9)
+    drive["gear_ratio"] = ratio
+    elec = sum(electrical_energies(tau, tr, drive, "serial", drive["brake"])[0]
+               for tau, tr, _ in per_step["serial"])
+    row = next(r for r in data["sensitivity"] if r["assumption"].startswith("serial arm drives sized"))
+    assert abs(row["serial_electrical_J"] - elec) < 1e-9 * elec, (row, elec)
 
 
 def test_payload_rows_recomputed(saved, recomputed):

@@ -117,6 +117,9 @@ def test_long_seam_parked_refused_moving_done(robot, reference, tmp_path, capsys
     e_moving = consumed_from_id(tmp_path / "torques.csv")
     e_optimal = consumed_from_id(tmp_path / "optimal_torques.csv")
     assert e_optimal <= 0.75 * e_moving, (e_optimal, e_moving)
+    readme = " ".join((Path(__file__).parents[1] / "README.md").read_text().split())
+    assert (f"{e_optimal:.1f} J on the long seam, {100 * e_optimal / e_moving:.0f} % of "
+            f"`moving`'s {e_moving:.1f} J") in readme, "the README's numbers are the test's"
     assert np.isclose(report["objective"]["E_mechanical_J"], e_optimal, rtol=1e-9)
     terms = report["objective"]
     assert np.isclose(terms["J"], terms["E_drive_J"] + 10.0 * terms["torch_roll_travel_rad"])
