@@ -16,10 +16,10 @@
 #
 # The paper (Mohammadipanah & Zohoor, §VI, Fig. 12, Table III) claims three things for the 8-DOF
 # hybrid: a wide workspace, a workspace without singularities, and about 46 % less actuating
-# energy than a traditional serial robot on a 12-step arc-welding process. Its trajectory,
+# energy than a traditional serial robot on an 11-step arc-welding process. Its trajectory,
 # masses and serial robot are not published. This notebook therefore rebuilds the comparison
 # on a documented scenario of our own (`validate/data/welding_process.toml`, explained in
-# `docs/tasks.md`). It plans the process with `hybrid8 plan`'s strategies
+# `docs/energy.md`). It plans the process with `hybrid8 plan`'s strategies
 # (`hybrid8.app.plan`), computes the energies with `hybrid8 id`'s dynamics
 # (`hybrid8.app.energy`), maps the workspaces (`hybrid8.app.workspace`), and ends with a verdict
 # on each claim. Every number comes from the generated NumPy code. `validate/test_energy.py`
@@ -28,7 +28,10 @@
 #
 # The consumed energy is the paper's measure as `hybrid8 id` defines it: the integral of
 # $\sum_i \max(P_i, 0)$, with $P_i$ = torque × joint rate. Braking energy is lost, and there is
-# no friction or motor loss.
+# no friction or motor loss. Beside it, the drive model of `hybrid8.app.drives` charges each
+# motor $P_e = \tau_m\omega_m + R(\tau_m/k_t)^2$ with $\omega_m = G\omega$ and
+# $\tau_m = \tau/G + b\,\omega_m + c\,\mathrm{sign}(\omega_m)$: holding a load costs current
+# unless a brake holds a still axis.
 
 # %%
 import io
@@ -41,7 +44,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Image, display
 
-from hybrid8.app.energy import (energy_table, load_scenario, result_json,
+from hybrid8.app.energy import (energy_table, energy_verdict, load_scenario, result_json,
                                 run_scenario, sensitivity)
 
 ROOT = Path.cwd() if (Path.cwd() / "validate").is_dir() else Path.cwd().parent
@@ -56,7 +59,7 @@ print(f"planned and computed in {time.perf_counter() - start:.1f} s")
 # The process has two work areas, each a box corner with five welds through six points
 # (1–6 and 7–12), 1.7 m apart. The hybrid parks its platform once per area. The position is
 # chosen by `plan`'s objective: feasibility, then the margin score $S$, then the static arm
-# torque. The arm then welds alone. The platform moves only in the transfers 6-7 and 12-1. The
+# torque. The arm then welds alone. The platform moves only in the transfer 6-7. The
 # serial comparator is the same arm with its upper arm and forearm 1.7× longer. Its platform
 # is parked once, at one position from which it reaches all ten welds.
 
@@ -116,8 +119,9 @@ display(Image(buffer.getvalue()))
 # ## Energy per step, beside Table III
 #
 # The paper's Table III has 11 steps, 1-2 … 11-12, between 12 points. Its one large hybrid
-# entry, 6-7 (114.3 J), is the transfer between the areas. Our process has the same layout plus
-# the return transfer 12-1, which closes the cycle.
+# entry, 6-7 (114.3 J), is the transfer between the areas. Our process has the same layout: 10
+# welds and one transfer, so the totals compare like with like. (The closed cycle, with the
+# return transfer 12-1, is the second scenario `validate/data/welding_cycle.toml`.)
 
 # %%
 PAPER = {"1-2": (0.6181, 11.1403), "2-3": (1.3263, 24.1564), "3-4": (0.2686, 4.9468),
@@ -215,20 +219,19 @@ print(f"2. Singularity-free workspace: {100 * ws['singular_fraction']:.1f} % of 
          "singularities inside its workspace, and plans must keep clear of them (hybrid8 plan "
          "refuses samples with |measure| < 0.02)." if crosses else
          "No singular surface is resolved inside at this resolution."))
-print(f"3. 46 % energy saving: in the welds alone the hybrid uses {welds_h:.1f} J against "
-      f"{welds_s:.1f} J ({100 * (1 - welds_h / welds_s):.0f} % less), the paper's mechanism. "
-      f"But its two transfers cost {transfers_h:.1f} J: the parallel actuators carry large static "
-      f"torques and do positive work against one another. Over the whole process the saving is "
-      f"{saving:.1f} %. It ranges from {min(sens.values()):.1f} % to {max(sens.values()):.1f} % "
-      "across the sensitivity rows. With a shared DC bus (regenerative braking: one joint's "
-      f"braking pays for another's demand) the saving is {regen:.1f} %. "
-      + ("So the claim holds only on that assumption. " if regen > 0 and saving <= 0 else "")
-      + "The paper's own 6-7 entry (114.3 J, against its serial robot's 77.2 J) shows the same "
-      "transfer cost. Its 46 % without regeneration depends on welds that cost its serial robot "
-      "far more than ours do, and its unpublished masses and trajectory cannot confirm them.")
+print("3. " + energy_verdict(data))
+print(f"   The transfer costs the hybrid {transfers_h:.1f} J: the parallel actuators carry large "
+      "static torques and do positive work against one another. With the drive model the welds "
+      f"cost the hybrid {sum(s['hybrid_electrical_J'] for s in data['steps'] if s['kind'] == 'weld'):.1f} J "
+      f"against {sum(s['serial_electrical_J'] for s in data['steps'] if s['kind'] == 'weld'):.1f} J: "
+      "the parked legs are held by their brakes, the comparator's arm holds its heavier links with "
+      "current.")
+print(f"   Regeneration (shared bus): {regen:.1f} % mechanical; the comparator's plan comes within "
+      f"{data['comparator']['min_joint_limit_margin_deg']:.1f} deg of a joint limit"
+      + (" (flagged)." if data["comparator"]["near_limits"] else "."))
 
 # %%
-assert len(data["steps"]) == 12
+assert [s["name"] for s in data["steps"]] == list(PAPER)
 assert np.isclose(data["total"]["hybrid_J"], sum(s["hybrid_J"] for s in data["steps"]))
 assert np.isclose(data["saving"], 100 * (1 - data["total"]["hybrid_J"] / data["total"]["serial_J"]))
 assert welds_h < welds_s, "the arm alone welds with less energy than the larger serial arm"
