@@ -64,7 +64,8 @@ import numpy as np
 
 __all__ = ["workspace", "plot_workspace", "WorkspaceError", "WorkspaceResult", "VoxelSet",
            "DEFAULT_RESOLUTION_M", "DEFAULT_SINGULAR_THRESHOLD", "ARM_AXES", "ARM_REFINE_AXES",
-           "MAX_LATTICE_POINTS", "check_resolution", "check_threshold", "check_lattice_size"]
+           "MAX_LATTICE_POINTS", "check_resolution", "check_threshold", "check_floor",
+           "check_lattice_size", "working_sets", "sign_changes"]
 
 DEFAULT_RESOLUTION_M = 0.05
 """m, default lattice spacing: about 6 s for the paper robot on one core."""
@@ -200,6 +201,19 @@ def check_threshold(threshold) -> float:
     return s
 
 
+def check_floor(floor_z):
+    """None, or the floor z (m) as a float; WorkspaceError naming --floor otherwise."""
+    if floor_z is None:
+        return None
+    try:
+        value = float(floor_z)
+    except (TypeError, ValueError):
+        raise WorkspaceError(f"--floor: {floor_z!r} is not a number (metres)") from None
+    if isinstance(floor_z, bool) or not math.isfinite(value) or abs(value) > 100.0:
+        raise WorkspaceError(f"--floor: {floor_z!r} must be a finite height within 100 m")
+    return value
+
+
 def check_lattice_size(robot, h: float) -> None:
     """WorkspaceError when the platform or hybrid lattice at spacing h (m) exceeds
     MAX_LATTICE_POINTS."""
@@ -241,6 +255,11 @@ def platform_set(robot, kin, h, threshold, progress=lambda message: None):
     singular = np.zeros(total, bool)
     combo_admissible = np.zeros(8, np.int64)
     combo_singular = np.zeros(8, np.int64)
+    # working sets (combination k, mode index: 0 = +1, 1 = -1): the sign of the direct measure
+    # (+1 / -1; 0 = not in the set); points whose FK gives p back in neither mode: unresolved
+    sign = np.zeros((8, 2, total), np.float32)
+    near = np.zeros((8, 2, total), bool)
+    unresolved = np.zeros(8, np.int64)
     for first in range(0, total, CHUNK):
         flat = np.arange(first, min(first + CHUNK, total))
         p = _points(start, shape, h, flat)
@@ -259,20 +278,37 @@ def platform_set(robot, kin, h, threshold, progress=lambda message: None):
             rows = np.flatnonzero(combos[:, k])
             if not len(rows):
                 continue
-            measure = _direct_measure(kin, phi[rows, k], p[rows])
+            signed, mode = _direct_measure_and_mode(kin, phi[rows, k], p[rows])
+            measure = np.abs(signed)
+            for m_i, label in enumerate((1, -1)):
+                in_mode = mode == label
+                sign[k, m_i, flat[rows[in_mode]]] = np.where(signed[in_mode] >= 0, 1.0, -1.0) * np.maximum(
+                    np.abs(signed[in_mode]), 1e-30)
+                near[k, m_i, flat[rows[in_mode]]] = measure[in_mode] < threshold
+            unresolved[k] += int((mode == 0).sum())
             best[rows] = np.maximum(best[rows], measure)
             combo_admissible[k] += len(rows)
             combo_singular[k] += int((measure < threshold).sum())
         singular[flat[best < threshold]] = True
         progress((first + CHUNK) / total)
     grid = VoxelSet(h, start, np.zeros(3), mask.reshape(shape), singular.reshape(shape))
-    return grid, combo_admissible, combo_singular
+    sets = {"sign": sign.reshape((8, 2) + shape), "near": near.reshape((8, 2) + shape),
+            "unresolved": unresolved}
+    return grid, combo_admissible, combo_singular, sets
 
 
 def _direct_measure(kin, phi, p):
     """(n,) |direct singularity measure| of the assembly at phi (n, 3) rad that has the
     platform at p (n, 3) m; 0 where neither assembly mode's FK gives back p."""
+    return np.abs(_direct_measure_and_mode(kin, phi, p)[0])
+
+
+def _direct_measure_and_mode(kin, phi, p):
+    """(n,) signed direct singularity measure of the assembly at phi (n, 3) rad that has the
+    platform at p (n, 3) m, and (n,) its assembly mode (+1, -1; 0 and measure 0 where neither
+    mode's FK gives back p)."""
     measure = np.zeros(len(p))
+    mode_of = np.zeros(len(p), int)
     found = np.zeros(len(p), bool)
     for mode in (1, -1):
         rows = np.flatnonzero(~found)
@@ -283,10 +319,11 @@ def _direct_measure(kin, phi, p):
         rows = rows[match]
         if len(rows):
             _, measures, status = kin.parallel_jacobian(phi[rows], mode)
-            value = np.abs(measures[:, 0])
+            value = measures[:, 0]
             measure[rows] = np.where((status == 0) & np.isfinite(value), value, 0.0)
+            mode_of[rows] = mode
             found[rows] = True
-    return measure
+    return measure, mode_of
 
 
 # --- the arm ----------------------------------------------------------------------------------
@@ -416,9 +453,54 @@ def _bar(say, what):
     return progress
 
 
+def _above(grid: VoxelSet, floor_z):
+    """bool mask (grid's shape): lattice points with z >= floor_z (all when floor_z is None)."""
+    if floor_z is None:
+        return np.ones(grid.mask.shape, bool)
+    return np.broadcast_to(grid.axes()[2] >= floor_z - 1e-12, grid.mask.shape)
+
+
+def sign_changes(sign: np.ndarray) -> int:
+    """Neighbouring lattice pairs (along x, y or z) both in a set whose signs differ; ``sign``
+    (nx, ny, nz) int8: +1 / -1 in the set, 0 outside."""
+    count = 0
+    for d in range(3):
+        a = np.moveaxis(sign, d, 0).astype(np.int16)
+        count += int(((a[1:] * a[:-1]) < 0).sum())
+    return count
+
+
+def working_sets(robot, platform: VoxelSet, arm: VoxelSet, sets, floor_z=None) -> list[dict]:
+    """Per working set (leg-branch combination, assembly mode) with any point: its platform
+    volume, its hybrid tool volume (the Minkowski sum with the arm set, above ``floor_z``), the
+    near-singular fraction, the sign changes of the direct measure between neighbouring points
+    of the set and the verdict: ``crosses`` (the measure changes sign inside the set: a
+    singular surface cuts through it), ``bounds`` (near-singular points, one sign: the singular
+    surface bounds the set) or ``clear`` (no near-singular point)."""
+    h = platform.h
+    out = []
+    above = _above(platform, floor_z)
+    for k in range(8):
+        for m_i, mode in enumerate((1, -1)):
+            sign = np.where(above, sets["sign"][k, m_i], 0).astype(np.int8)
+            member = sign != 0
+            n = int(member.sum())
+            if n == 0:
+                continue
+            near = int((sets["near"][k, m_i] & member).sum())
+            changes = sign_changes(sign)
+            hybrid = hybrid_set(robot, platform, arm, member)
+            tool = hybrid.mask & _above(hybrid, floor_z)
+            out.append({"legs": [(k >> i) & 1 for i in range(3)], "mode": mode,
+                        "platform_m3": n * h**3, "hybrid_m3": float(tool.sum()) * h**3,
+                        "singular_fraction": near / n, "sign_changes": changes,
+                        "singular_set": "crosses" if changes else ("bounds" if near else "clear")})
+    return out
+
+
 def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
               singular_threshold: float = DEFAULT_SINGULAR_THRESHOLD, compare=None,
-              progress=None) -> WorkspaceResult:
+              progress=None, floor_z=None, working=True) -> WorkspaceResult:
     """Volumes of the platform, arm and hybrid workspaces of ``robot`` (a
     :class:`hybrid8.robot.Robot`) on lattices of spacing ``resolution_m`` (m), and the singular
     fraction for ``singular_threshold`` (dimensionless, in [0, 1)). ``compare``: a second Robot
@@ -436,9 +518,14 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
     sub-lattice volumes at 2 h per set), ``lattice`` (points per set), ``method`` (text per
     quantity) and, with ``compare``, ``compare`` (``robot``, ``arm_m3``, ``arm_singular_fraction``,
     ``error_estimate_m3``) and ``hybrid_over_compare`` (hybrid_m3 / the comparator's arm_m3).
-    Raises WorkspaceError for a bad resolution or threshold."""
+    With ``working``: ``by_working_set`` (:func:`working_sets`: per leg-branch combination and
+    assembly mode) and ``unresolved_points`` (per combination, admissible points that neither
+    mode's FK gives back). ``floor_z`` (m or None): drop platform positions and hybrid tool
+    points below z = floor_z (``floor_z_m``; every volume and fraction then counts only what
+    is above). Raises WorkspaceError for a bad resolution, threshold or floor."""
     h = check_resolution(resolution_m)
     threshold = check_threshold(singular_threshold)
+    floor_z = check_floor(floor_z)
     check_lattice_size(robot, h)
     if compare is not None:
         check_lattice_size(compare, h)
@@ -453,8 +540,12 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
 
     kin = _kinematics(robot)
     t0 = time.perf_counter()
-    platform, combo_admissible, combo_singular = platform_set(
+    platform, combo_admissible, combo_singular, sets = platform_set(
         robot, kin, h, threshold, progress=_bar(say, "platform"))
+    if floor_z is not None:
+        keep = _above(platform, floor_z)
+        platform.mask &= keep
+        platform.singular &= keep
     platform_volume = platform.volume()
     n_platform = int(platform.mask.sum())
     singular_fraction = float(platform.singular.sum() / max(n_platform, 1))
@@ -467,6 +558,9 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
     hybrid = hybrid_set(robot, platform, arm)
     regular = platform.mask & ~platform.singular
     hybrid_regular = hybrid_set(robot, platform, arm, regular)
+    if floor_z is not None:
+        hybrid.mask &= _above(hybrid, floor_z)
+        hybrid_regular.mask &= _above(hybrid_regular, floor_z)
     hybrid.singular = hybrid.mask & ~hybrid_regular.mask
     hybrid_volume = hybrid.volume()
     hybrid_regular_volume = hybrid_regular.volume()
@@ -524,6 +618,13 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
                         "assembly mode whose FK gives the point back); an arm point when no "
                         "admissible solution found has both |serial_singularity| measures >= it"},
     })
+    result["floor_z_m"] = floor_z
+    if working:
+        t0 = time.perf_counter()
+        result["by_working_set"] = working_sets(robot, platform, arm, sets, floor_z)
+        result["unresolved_points"] = [int(v) for v in sets["unresolved"]]
+        say(f"workspace: {len(result['by_working_set'])} working sets "
+            f"({time.perf_counter() - t0:.1f} s)")
     grids = {"platform": platform, "arm": arm, "hybrid": hybrid}
     if compare is not None:
         kin_c = _kinematics(compare)
