@@ -164,6 +164,9 @@ class WorkspaceResult(_Result):
     method: dict
     compare: dict | None = _optional()
     hybrid_over_compare: float | None = _optional()
+    floor_z_m: float | None = _optional()
+    by_working_set: list | None = _optional()
+    unresolved_points: list | None = _optional()
     grids: dict = field(repr=False, default=None, compare=False)
     _not_json = ("grids",)
 
@@ -181,18 +184,21 @@ class WorkspaceResult(_Result):
 
 
 def workspace(model=None, resolution_m: float | None = None, singular_threshold: float | None = None,
-              compare=None, progress=None) -> WorkspaceResult:
+              compare=None, progress=None, floor_z=None) -> WorkspaceResult:
     """Volumes of the platform, arm and hybrid workspaces of ``model`` on lattices of spacing
     ``resolution_m`` (m, default 0.05) and the singular fraction for ``singular_threshold``
-    (1, in [0, 1), default 0.1). ``compare``: a robot file, Robot or Model of a fixed-base serial
-    comparator whose arm workspace is mapped too. ``progress``: None or callable(message,
-    transient=False). Raises :class:`hybrid8.app.workspace.WorkspaceError` (one line)."""
+    (1, in [0, 1), default 0.1), in total and per working mode (``by_working_set``).
+    ``compare``: a robot file, Robot or Model of a fixed-base serial comparator whose arm
+    workspace is mapped too. ``floor_z`` (m): only platform positions and tool points at or
+    above it. ``progress``: None or callable(message, transient=False). Raises
+    :class:`hybrid8.app.workspace.WorkspaceError` (one line)."""
     from . import workspace as ws
     m = as_model(model)
     other = None if compare is None else as_model(compare).robot
     data = ws.workspace(m.robot, ws.DEFAULT_RESOLUTION_M if resolution_m is None else resolution_m,
                         ws.DEFAULT_SINGULAR_THRESHOLD if singular_threshold is None
-                        else singular_threshold, compare=other, progress=progress)
+                        else singular_threshold, compare=other, progress=progress,
+                        floor_z=floor_z)
     data = dict(data, grids=data.grids)
     data["robot"] = robot_record(m.robot)
     if "compare" in data:

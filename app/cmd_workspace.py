@@ -1,5 +1,5 @@
 """``hybrid8 workspace [--resolution M] [--singular-threshold S] [--json] [--plot FIG.png]
-[--compare FILE] [--quiet] [--robot FILE]``: the adapter of :func:`hybrid8.workspace` (the
+[--compare FILE] [--floor Z] [--quiet] [--robot FILE]``: the adapter of :func:`hybrid8.workspace` (the
 method: :mod:`hybrid8.app.workspace`, docs/workspace.md)."""
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ from .common import robot_of
 from .output import Outputs
 from .plotting import render_workspace, require_matplotlib
 from .workspace import (DEFAULT_RESOLUTION_M, DEFAULT_SINGULAR_THRESHOLD, MAX_LATTICE_POINTS,
-                        WorkspaceError, check_lattice_size, check_resolution, check_threshold)
+                        WorkspaceError, check_floor, check_lattice_size, check_resolution,
+                        check_threshold)
 
 __all__ = ["add_parsers", "cmd_workspace"]
 
@@ -24,6 +25,7 @@ def cmd_workspace(args) -> int:
     outputs.file("--plot", args.plot)
     h = check_resolution(args.resolution)
     threshold = check_threshold(args.singular_threshold)
+    floor_z = check_floor(args.floor)
     if args.plot is not None:
         require_matplotlib("--plot")
     compare = None
@@ -45,7 +47,7 @@ def cmd_workspace(args) -> int:
         print(f"{message:<60s}", end=end, file=sys.stderr, flush=True)
 
     start = time.perf_counter()
-    result = workspace(robot, h, threshold, compare=compare, progress=say)
+    result = workspace(robot, h, threshold, compare=compare, progress=say, floor_z=floor_z)
     if args.plot is not None:
         outputs.put("--plot", render_workspace(robot.name, result, result.grids,
                                                compare.name if compare is not None else None))
@@ -70,6 +72,13 @@ def cmd_workspace(args) -> int:
     print(f"  arm singular fraction  {result.arm_singular_fraction:9.4f} +- "
           f"{result.arm_singular_fraction_error:.4f}  of the arm volume (no admissible solution "
           f"found with both |serial_singularity| measures >= {threshold:g})")
+    if result.floor_z_m is not None:
+        print(f"  (only platform positions and tool points at z >= {result.floor_z_m:g} m)")
+    print("  working modes (leg combination, side of the direct-singular surface): platform / "
+          "hybrid m^3, near-singular share, near-singular points inside (not on its boundary)")
+    for w in sorted(result.by_working_set, key=lambda w: -w["hybrid_m3"]):
+        print(f"    legs {''.join(map(str, w['legs']))} sign {w['sign']:+d}  {w['platform_m3']:7.3f} / "
+              f"{w['hybrid_m3']:7.3f}  {w['singular_fraction']:6.3f}  {w['interior_singular_points']}")
     if result.compare is not None:
         c = result.compare
         ratio = result.hybrid_over_compare
@@ -93,6 +102,9 @@ def add_parsers(sub, with_robot):
     w.add_argument("--plot", metavar="FIG.png", help="write a PNG of workspace slices (axes in m)")
     w.add_argument("--compare", metavar="FILE",
                    help="robot file of a fixed-base serial comparator (lengths m, angles deg)")
+    w.add_argument("--floor", metavar="Z", default=None,
+                   help="count only platform positions and tool points at or above z = Z (m), "
+                        "e.g. 0 for the base plane")
     w.add_argument("--quiet", action="store_true", help="no progress on stderr")
     w.set_defaults(run=cmd_workspace)
     return w

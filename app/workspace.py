@@ -65,7 +65,7 @@ import numpy as np
 __all__ = ["workspace", "plot_workspace", "WorkspaceError", "WorkspaceResult", "VoxelSet",
            "DEFAULT_RESOLUTION_M", "DEFAULT_SINGULAR_THRESHOLD", "ARM_AXES", "ARM_REFINE_AXES",
            "MAX_LATTICE_POINTS", "check_resolution", "check_threshold", "check_floor",
-           "check_lattice_size", "working_sets", "sign_changes"]
+           "check_lattice_size", "working_sets"]
 
 DEFAULT_RESOLUTION_M = 0.05
 """m, default lattice spacing: about 6 s for the paper robot on one core."""
@@ -255,11 +255,10 @@ def platform_set(robot, kin, h, threshold, progress=lambda message: None):
     singular = np.zeros(total, bool)
     combo_admissible = np.zeros(8, np.int64)
     combo_singular = np.zeros(8, np.int64)
-    # working sets (combination k, mode index: 0 = +1, 1 = -1): the sign of the direct measure
-    # (+1 / -1; 0 = not in the set); points whose FK gives p back in neither mode: unresolved
-    sign = np.zeros((8, 2, total), np.float32)
-    near = np.zeros((8, 2, total), bool)
-    unresolved = np.zeros(8, np.int64)
+    # per combination: the signed direct measure (NaN where the combination is not admissible)
+    # and the assembly-mode label of the robot file's FK (+1, -1; 0 where neither gives p back)
+    signed_measure = np.full((8, total), np.nan, np.float32)
+    mode_label = np.zeros((8, total), np.int8)
     for first in range(0, total, CHUNK):
         flat = np.arange(first, min(first + CHUNK, total))
         p = _points(start, shape, h, flat)
@@ -280,20 +279,16 @@ def platform_set(robot, kin, h, threshold, progress=lambda message: None):
                 continue
             signed, mode = _direct_measure_and_mode(kin, phi[rows, k], p[rows])
             measure = np.abs(signed)
-            for m_i, label in enumerate((1, -1)):
-                in_mode = mode == label
-                sign[k, m_i, flat[rows[in_mode]]] = np.where(signed[in_mode] >= 0, 1.0, -1.0) * np.maximum(
-                    np.abs(signed[in_mode]), 1e-30)
-                near[k, m_i, flat[rows[in_mode]]] = measure[in_mode] < threshold
-            unresolved[k] += int((mode == 0).sum())
+            signed_measure[k, flat[rows]] = signed
+            mode_label[k, flat[rows]] = mode
             best[rows] = np.maximum(best[rows], measure)
             combo_admissible[k] += len(rows)
             combo_singular[k] += int((measure < threshold).sum())
         singular[flat[best < threshold]] = True
         progress((first + CHUNK) / total)
     grid = VoxelSet(h, start, np.zeros(3), mask.reshape(shape), singular.reshape(shape))
-    sets = {"sign": sign.reshape((8, 2) + shape), "near": near.reshape((8, 2) + shape),
-            "unresolved": unresolved}
+    sets = {"measure": signed_measure.reshape((8,) + shape), "mode": mode_label.reshape((8,) + shape),
+            "threshold": threshold}
     return grid, combo_admissible, combo_singular, sets
 
 
@@ -460,41 +455,61 @@ def _above(grid: VoxelSet, floor_z):
     return np.broadcast_to(grid.axes()[2] >= floor_z - 1e-12, grid.mask.shape)
 
 
-def sign_changes(sign: np.ndarray) -> int:
-    """Neighbouring lattice pairs (along x, y or z) both in a set whose signs differ; ``sign``
-    (nx, ny, nz) int8: +1 / -1 in the set, 0 outside."""
-    count = 0
+def _dilate(mask: np.ndarray) -> np.ndarray:
+    """mask grown by one lattice step along +-x, +-y, +-z (6 neighbours)."""
+    out = mask.copy()
     for d in range(3):
-        a = np.moveaxis(sign, d, 0).astype(np.int16)
-        count += int(((a[1:] * a[:-1]) < 0).sum())
-    return count
+        lo = [slice(None)] * 3
+        hi = [slice(None)] * 3
+        lo[d], hi[d] = slice(0, -1), slice(1, None)
+        out[tuple(lo)] |= mask[tuple(hi)]
+        out[tuple(hi)] |= mask[tuple(lo)]
+    return out
+
+
+def _interior_near(member: np.ndarray, near: np.ndarray) -> int:
+    """The near-singular points of a set (``near`` within ``member``) that no chain of
+    near-singular neighbours joins to the set's boundary (a point of the set next to a point
+    outside it): a near-singular pocket inside the set."""
+    near = near & member
+    reached = near & _dilate(~member)
+    while True:
+        grown = _dilate(reached) & near
+        if np.array_equal(grown, reached):
+            break
+        reached = grown
+    return int((near & ~reached).sum())
 
 
 def working_sets(robot, platform: VoxelSet, arm: VoxelSet, sets, floor_z=None) -> list[dict]:
-    """Per working set (leg-branch combination, assembly mode) with any point: its platform
-    volume, its hybrid tool volume (the Minkowski sum with the arm set, above ``floor_z``), the
-    near-singular fraction, the sign changes of the direct measure between neighbouring points
-    of the set and the verdict: ``crosses`` (the measure changes sign inside the set: a
-    singular surface cuts through it), ``bounds`` (near-singular points, one sign: the singular
-    surface bounds the set) or ``clear`` (no near-singular point)."""
+    """Per working mode with any point: a leg-branch combination on one side of the direct-
+    singular surface (the sign of the direct measure, which a branch tracked by continuity
+    keeps until it passes the surface). Each entry: legs, sign, platform_m3, hybrid_m3 (the
+    Minkowski sum with the arm set, tool above ``floor_z``), singular_fraction (|measure| <
+    threshold), interior_singular_points (near-singular points not joined to the mode's
+    boundary through near-singular neighbours: 0 means the near-singular set is a band along
+    the boundary, none inside) and mode_plus_share (the share of its points that the robot
+    file's FK labels mode +1; strictly between 0 and 1: that label is not one working mode)."""
     h = platform.h
+    threshold = sets["threshold"]
     out = []
     above = _above(platform, floor_z)
     for k in range(8):
-        for m_i, mode in enumerate((1, -1)):
-            sign = np.where(above, sets["sign"][k, m_i], 0).astype(np.int8)
-            member = sign != 0
+        m = sets["measure"][k]
+        admissible = np.isfinite(m) & above & platform.mask
+        near = admissible & (np.abs(np.nan_to_num(m)) < threshold)
+        for sign in (+1, -1):
+            member = admissible & ((m > 0) if sign > 0 else (m <= 0))
             n = int(member.sum())
             if n == 0:
                 continue
-            near = int((sets["near"][k, m_i] & member).sum())
-            changes = sign_changes(sign)
             hybrid = hybrid_set(robot, platform, arm, member)
             tool = hybrid.mask & _above(hybrid, floor_z)
-            out.append({"legs": [(k >> i) & 1 for i in range(3)], "mode": mode,
+            out.append({"legs": [(k >> i) & 1 for i in range(3)], "sign": sign,
                         "platform_m3": n * h**3, "hybrid_m3": float(tool.sum()) * h**3,
-                        "singular_fraction": near / n, "sign_changes": changes,
-                        "singular_set": "crosses" if changes else ("bounds" if near else "clear")})
+                        "singular_fraction": float((near & member).sum() / n),
+                        "interior_singular_points": _interior_near(member, near),
+                        "mode_plus_share": float((sets["mode"][k][member] == 1).sum() / n)})
     return out
 
 
@@ -519,7 +534,7 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
     quantity) and, with ``compare``, ``compare`` (``robot``, ``arm_m3``, ``arm_singular_fraction``,
     ``error_estimate_m3``) and ``hybrid_over_compare`` (hybrid_m3 / the comparator's arm_m3).
     With ``working``: ``by_working_set`` (:func:`working_sets`: per leg-branch combination and
-    assembly mode) and ``unresolved_points`` (per combination, admissible points that neither
+    side of the direct-singular surface, a working mode) and ``unresolved_points`` (per combination, admissible points that neither
     mode's FK gives back). ``floor_z`` (m or None): drop platform positions and hybrid tool
     points below z = floor_z (``floor_z_m``; every volume and fraction then counts only what
     is above). Raises WorkspaceError for a bad resolution, threshold or floor."""
@@ -622,7 +637,8 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
     if working:
         t0 = time.perf_counter()
         result["by_working_set"] = working_sets(robot, platform, arm, sets, floor_z)
-        result["unresolved_points"] = [int(v) for v in sets["unresolved"]]
+        result["unresolved_points"] = [int(((sets["mode"][k] == 0) & np.isfinite(sets["measure"][k])).sum())
+                                       for k in range(8)]
         say(f"workspace: {len(result['by_working_set'])} working sets "
             f"({time.perf_counter() - t0:.1f} s)")
     grids = {"platform": platform, "arm": arm, "hybrid": hybrid}

@@ -471,3 +471,101 @@ def test_bad_options(argv, needle, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert code == 2
     assert len(err.splitlines()) == 1 and needle in err and "Traceback" not in err, err
+
+
+# --- working modes and the floor ------------------------------------------------------------
+
+def oracle_working_modes(robot, points, threshold):
+    """Per oracle leg combination and sign of det(unit rods), over lattice points (n, 3): the
+    members (n,) bool, near-singular (n,) bool and 'mode +1' (n,) bool: p is the higher of the
+    mirror pair of assemblies (the reflection of p through the plane of the three sphere centres
+    C_i - b rod_i), written here from the geometry (no forward kinematics)."""
+    phi, rods = leg_solutions(robot, points)
+    limits = np.radians(np.array(robot.parallel.phi_limits))
+    ok = within(phi, limits[None, :, 0, None], limits[None, :, 1, None])
+    b = robot.parallel.b
+    out = {}
+    for combo in range(8):
+        j = [(combo >> i) & 1 for i in range(3)]
+        admissible = ok[:, 0, j[0]] & ok[:, 1, j[1]] & ok[:, 2, j[2]]
+        unit = np.stack([rods[:, i, j[i]] for i in range(3)], axis=1)            # (n, 3, 3)
+        det = np.linalg.det(np.nan_to_num(unit))
+        centres = points[:, None, :] - b * np.nan_to_num(unit)
+        normal = np.cross(centres[:, 1] - centres[:, 0], centres[:, 2] - centres[:, 0])
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+        mirror_z = points[:, 2] - 2 * np.sum((points - centres[:, 0]) * normal, 1) * normal[:, 2]
+        for sign in (1, -1):
+            member = admissible & ((det > 0) if sign > 0 else (det <= 0))
+            out[(combo, sign)] = (member, member & (np.abs(det) < threshold),
+                                  member & (points[:, 2] > mirror_z))
+    return out
+
+
+def test_working_modes_against_the_geometry(robot, results):
+    """Per working mode (leg combination, side of the direct-singular surface): the lattice
+    point count, the near-singular count and the count the robot file's FK labels mode +1 equal
+    the geometric oracle's (as multisets: the combination numbering may differ); the near-
+    singular points of each mode all join its boundary (a breadth-first search written here);
+    each mode's hybrid volume lies within the union's."""
+    from collections import deque
+    result = results[0.1]
+    h = result["resolution_m"]
+    grid = result.grids["platform"]
+    axes = grid.axes()
+    coords = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    modes = oracle_working_modes(robot, coords, result["singular_threshold"])
+    oracle = sorted((int(m.sum()), int(nr.sum()), int(up.sum())) for m, nr, up in modes.values() if m.any())
+    code = sorted((round(w["platform_m3"] / h**3), round(w["singular_fraction"] * w["platform_m3"] / h**3),
+                   round(w["mode_plus_share"] * w["platform_m3"] / h**3)) for w in result["by_working_set"])
+    assert code == oracle
+    shape = grid.mask.shape
+    for member, near, _ in modes.values():
+        member, near = member.reshape(shape), near.reshape(shape)
+        seen = np.zeros(shape, bool)
+        queue = deque()
+        for idx in zip(*np.nonzero(near)):
+            for d in range(3):
+                for step in (-1, 1):
+                    nb = list(idx)
+                    nb[d] += step
+                    if not (0 <= nb[d] < shape[d]) or not member[tuple(nb)]:
+                        if not seen[idx]:
+                            seen[idx] = True
+                            queue.append(idx)
+        while queue:
+            idx = queue.popleft()
+            for d in range(3):
+                for step in (-1, 1):
+                    nb = list(idx)
+                    nb[d] += step
+                    nb = tuple(nb)
+                    if 0 <= nb[d] < shape[d] and near[nb] and not seen[nb]:
+                        seen[nb] = True
+                        queue.append(nb)
+        inside = int((near & ~seen).sum())
+        assert inside == 0, inside
+    assert all(w["interior_singular_points"] == 0 for w in result["by_working_set"])
+    assert max(w["hybrid_m3"] for w in result["by_working_set"]) <= result["hybrid_m3"] + 1e-12
+    # the robot file's mode label (larger platform z) is not one working mode
+    assert any(0.05 < w["mode_plus_share"] < 0.95 for w in result["by_working_set"])
+
+
+def test_floor_drops_what_is_below(robot, results):
+    """--floor 0: the platform set is the full set's points with z >= 0 (and the oracle's);
+    every hybrid tool point counted is at z >= 0 and in the full hybrid set."""
+    full = results[0.1]
+    floored = workspace(robot, 0.1, floor_z=0.0)
+    assert floored["floor_z_m"] == 0.0
+    g, f = full.grids["platform"], floored.grids["platform"]
+    z = g.axes()[2][None, None, :]
+    assert np.array_equal(f.mask, g.mask & (z >= 0))
+    coords = np.stack(np.meshgrid(*f.axes(), indexing="ij"), axis=-1).reshape(-1, 3)
+    assert np.array_equal(f.mask.ravel(), platform_member(robot, coords) & (coords[:, 2] >= 0))
+    hf, hg = floored.grids["hybrid"], full.grids["hybrid"]
+    assert np.array_equal(hf.start, hg.start) and hf.mask.shape == hg.mask.shape
+    assert not (hf.mask & ~hg.mask).any()
+    assert (hf.axes()[2][np.nonzero(hf.mask.any(axis=(0, 1)))[0]] >= -1e-12).all()
+    assert floored["hybrid_m3"] < full["hybrid_m3"]
+    assert sum(w["platform_m3"] for w in floored["by_working_set"]) <= 8 * floored["platform_m3"]
+    code = cli.main(["workspace", "--resolution", "0.5", "--floor", "abc"])
+    assert code == 2
