@@ -65,7 +65,7 @@ import numpy as np
 __all__ = ["workspace", "plot_workspace", "WorkspaceError", "WorkspaceResult", "VoxelSet",
            "DEFAULT_RESOLUTION_M", "DEFAULT_SINGULAR_THRESHOLD", "ARM_AXES", "ARM_REFINE_AXES",
            "MAX_LATTICE_POINTS", "check_resolution", "check_threshold", "check_floor",
-           "check_lattice_size", "working_sets"]
+           "check_lattice_size", "working_sets", "workspace_verdicts"]
 
 DEFAULT_RESOLUTION_M = 0.05
 """m, default lattice spacing: about 6 s for the paper robot on one core."""
@@ -657,6 +657,25 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
         grids["compare_arm"] = arm_c
     result.grids = grids
     return result
+
+
+def workspace_verdicts(result, above=None) -> dict:
+    """The verdicts on the paper's workspace claims from a :func:`workspace` result (with its
+    working modes) and optionally the same robot's result with ``floor_z = 0`` (``above``):
+    ``wide`` and ``singularity_free``, one sentence each, which the README and the energy
+    notebook state word for word."""
+    modes = result["by_working_set"]
+    largest = max(modes, key=lambda w: w["hybrid_m3"])
+    wide = (f"Wide workspace: the tool reaches {result['hybrid_m3']:.1f} m^3 (all 8 leg "
+            f"combinations, both modes), {largest['hybrid_m3']:.1f} m^3 in the largest working mode")
+    if above is not None:
+        wide += f", {above['hybrid_m3']:.1f} m^3 above the base plane"
+    inside = sum(w["interior_singular_points"] for w in modes)
+    free = (f"Singularity-free: not as a whole ({100 * result['singular_fraction']:.1f} % of the "
+            f"platform positions near-singular); in each of the {len(modes)} working modes the "
+            "near-singular points lie in a band along its boundary, "
+            + ("none inside." if inside == 0 else f"but {inside} inside."))
+    return {"wide": wide + ".", "singularity_free": free}
 
 
 def plot_workspace(robot, result, path, compare=None) -> None:

@@ -163,13 +163,16 @@ display(Image(buffer.getvalue()))
 # ## Workspace and singularity maps
 #
 # These use `hybrid8.app.workspace` (see its documentation for the method and error estimate).
+# Besides the union of all 8 leg combinations, it maps each working mode: one leg combination
+# on one side of the direct-singular surface, which a plan keeps as long as it does not pass
+# through a singularity.
 # The platform set is where every leg has an IK angle within its limits. The arm set is what the
 # arm reaches in its own base frame. The hybrid set is their combination. Red marks where the
 # direct singularity measure of the parallel robot is below the threshold. The comparator is the
 # serial robot of the energy scenario.
 
 # %%
-from hybrid8.app.workspace import plot_workspace, workspace
+from hybrid8.app.workspace import plot_workspace, workspace, workspace_verdicts
 
 ws = workspace(run["hybrid"], resolution_m=0.1, compare=run["serial"])
 for key in ("platform_m3", "arm_m3", "hybrid_m3", "singular_fraction", "singular_threshold",
@@ -200,25 +203,20 @@ with tempfile.TemporaryDirectory() as folder:
 # %%
 saving = data["saving"]
 ratios = ", ".join(f"{f / th:.2f}" for th, f in fractions.items())
-crosses = fractions[0.01] > 0 and fractions[0.01] / 0.01 > 0.3 * fractions[0.1] / 0.1
-sens = {r["assumption"]: r["saving"] for r in rows}
 regen = next(r["saving"] for r in rows if r["assumption"].startswith("regenerative"))
 transfers_h = sum(s["hybrid_J"] for s in data["steps"] if s["kind"] == "transfer")
 welds_h = sum(s["hybrid_J"] for s in data["steps"] if s["kind"] == "weld")
 welds_s = sum(s["serial_J"] for s in data["steps"] if s["kind"] == "weld")
-print(f"1. Wide workspace: the hybrid's tool reaches {ws['hybrid_m3']:.1f} m^3, "
-      f"{ws['hybrid_over_compare']:.1f} times the {ws['compare']['arm_m3']:.1f} m^3 of a "
-      f"serial arm 1.7x longer. " + ("HOLDS" if ws["hybrid_over_compare"] > 1 else "DOES NOT HOLD")
-      + f" (volumes at {ws['resolution_m']} m resolution).")
-print(f"2. Singularity-free workspace: {100 * ws['singular_fraction']:.1f} % of the platform "
-      f"workspace has a direct singularity measure below {ws['singular_threshold']}. "
-      + (f"Below 0.01 it is still {100 * fractions[0.01]:.1f} %: the fraction falls roughly in "
-         f"proportion to the threshold (fraction / threshold {ratios}), so the measure crosses "
-         "zero on a surface inside the platform workspace. DOES NOT HOLD as stated: the "
-         "parallel robot has direct "
-         "singularities inside its workspace, and plans must keep clear of them (hybrid8 plan "
-         "refuses samples with |measure| < 0.02)." if crosses else
-         "No singular surface is resolved inside at this resolution."))
+floored = workspace(run["hybrid"], resolution_m=0.1, floor_z=0.0)
+verdicts = workspace_verdicts(ws, floored)
+print("1. " + verdicts["wide"])
+print(f"   The comparator's fixed-base arm reaches {ws['compare']['arm_m3']:.1f} m^3: the hybrid's "
+      f"union is {ws['hybrid_over_compare']:.1f} times that, its largest working mode "
+      f"{max(w['hybrid_m3'] for w in ws['by_working_set']) / ws['compare']['arm_m3']:.1f} times.")
+print("2. " + verdicts["singularity_free"])
+print(f"   Below 0.01 the union's near-singular share is still {100 * fractions[0.01]:.1f} % "
+      f"(fraction / threshold {ratios}): the measure crosses zero between the working modes, "
+      "and plans keep clear of it (hybrid8 plan refuses |measure| < 0.02).")
 print("3. " + energy_verdict(data))
 print(f"   The transfer costs the hybrid {transfers_h:.1f} J: the parallel actuators carry large "
       "static torques and do positive work against one another. With the drive model the welds "

@@ -550,11 +550,15 @@ def test_working_modes_against_the_geometry(robot, results):
     assert any(0.05 < w["mode_plus_share"] < 0.95 for w in result["by_working_set"])
 
 
-def test_floor_drops_what_is_below(robot, results):
+@pytest.fixture(scope="module")
+def floored(robot):
+    return workspace(robot, 0.1, floor_z=0.0)
+
+
+def test_floor_drops_what_is_below(robot, results, floored):
     """--floor 0: the platform set is the full set's points with z >= 0 (and the oracle's);
     every hybrid tool point counted is at z >= 0 and in the full hybrid set."""
     full = results[0.1]
-    floored = workspace(robot, 0.1, floor_z=0.0)
     assert floored["floor_z_m"] == 0.0
     g, f = full.grids["platform"], floored.grids["platform"]
     z = g.axes()[2][None, None, :]
@@ -569,3 +573,12 @@ def test_floor_drops_what_is_below(robot, results):
     assert sum(w["platform_m3"] for w in floored["by_working_set"]) <= 8 * floored["platform_m3"]
     code = cli.main(["workspace", "--resolution", "0.5", "--floor", "abc"])
     assert code == 2
+
+
+def test_readme_states_the_workspace_verdicts(results, floored):
+    """The README's workspace verdicts are workspace_verdicts' sentences word for word (the
+    energy notebook prints the same function's)."""
+    from hybrid8.app.workspace import workspace_verdicts
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    for sentence in workspace_verdicts(results[0.1], floored).values():
+        assert " ".join(sentence.split()) in readme, sentence
