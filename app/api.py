@@ -217,7 +217,8 @@ class EnergyResult(_Result):
     serial_bus_J the drive model; hybrid_braked, serial_braked), total, saving,
     saving_electrical, saving_bus (% of the serial energy), welds, drives (parameters and
     formula), hybrid_platforms, serial_platform (m), comparator, sensitivity (rows, or None
-    when not computed), paper_comparator (the comparator matching the paper's weld ratio).
+    when not computed), paper_comparator (the comparator matching the paper's weld ratio),
+    comparator_grid (the other comparator length scales' plans: platform, limit margin).
     ``run`` (not in the JSON): the planned trajectories of every step."""
     units: dict
     scenario: str
@@ -236,6 +237,7 @@ class EnergyResult(_Result):
     comparator: dict
     sensitivity: list | None = _optional()
     paper_comparator: dict | None = _optional()
+    comparator_grid: list | None = _optional()
     run: dict = field(repr=False, default=None, compare=False)
     _not_json = ("run",)
 

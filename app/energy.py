@@ -300,6 +300,48 @@ def _with_tau(kind, energies, drives, tau_of):
     return out
 
 
+#: the comparator length scales of the sensitivity grid (each x the mass exponents 1, 2, 3)
+GRID_LENGTH_SCALES = (2.0,)
+
+
+def _length_scale_rows(scenario, run, base, s_alt, drives, say) -> list[dict]:
+    """Rows of a comparator with arm lengths x ``s_alt`` and masses x s_alt^k, k = 1, 2, 3: its
+    own plan (one fixed base), the scenario's k derived and k = 3 (or 1) derived, the third by
+    linearity of the torques in the mass factor. Appends the run to ``run["grid"]``."""
+    from ..robot import load_robot
+    k0 = scenario.mass_exponent
+    say(f"sensitivity: a comparator with arm lengths x {s_alt:g} (deriving, planning)")
+    text = comparator_text(base, s_alt, k0, name=f"serial_s{s_alt:g}")
+    alt = load_robot(text=text)
+    try:
+        steps, platforms, reports = plan_robot(alt, scenario, "serial")
+    except ScenarioError as error:
+        return [{"assumption": f"comparator arm lengths x {s_alt:g}: not plannable ({error})",
+                 **{key: float("nan") for key in ("hybrid_J", "serial_J", "saving",
+                                                    "hybrid_electrical_J", "serial_electrical_J",
+                                                    "saving_electrical")}}]
+    e0 = _energies(alt, steps, kind="serial", drives=drives["serial"])
+    k1 = 3.0 if k0 != 3.0 else 1.0
+    other = load_robot(text=comparator_text(base, s_alt, k1, name=f"serial_s{s_alt:g}_k{k1:g}"))
+    e1 = _energies(other, steps, kind="serial", drives=drives["serial"])
+    c1 = s_alt ** (k1 - k0)
+    margin = min(min(r["joint_limit_margin_deg"].values()) for r in reports)
+    run["grid"].append({"length_scale": s_alt, "robot": alt, "text": text, "steps": steps,
+                        "platform": [float(v) for v in platforms[0]],
+                        "min_joint_limit_margin_deg": margin,
+                        "near_limits": bool(margin < LIMIT_MARGIN_DEG)})
+    rows = []
+    for k in (1.0, 2.0, 3.0):
+        c = s_alt ** (k - k0)
+        e = e0 if k == k0 else e1 if k == k1 else _with_tau(
+            "serial", e0, drives["serial"],
+            lambda i, r: r["tau"] + (c - 1.0) / (c1 - 1.0) * (e1[i]["result"]["tau"] - r["tau"]))
+        flag = f"; FLAG: {margin:.1f} deg from a joint limit" if margin < LIMIT_MARGIN_DEG else ""
+        rows.append(_row(f"comparator arm lengths x {s_alt:g}, masses x s^{k:g} (its own "
+                         f"plan{flag})", run["hybrid_energy"], e))
+    return rows
+
+
 def sized_gear_ratios(H, S, drives) -> tuple:
     """(8,) the serial comparator's gear ratios with each arm joint's scaled by its peak |tau|
     over the process / the hybrid's (the same motor torque at the peak; phi unchanged)."""
@@ -332,6 +374,11 @@ def sensitivity(scenario, run, *, progress=None) -> list[dict]:
         variants[scenario.length_scale ** (k - scenario.mass_exponent)] = e
         rows.append(_row(f"comparator masses x s^{k:g} (inertia x s^{k + 2:g})", H, e))
     run["mass_variants"] = variants
+    run["grid"] = []
+    for s_alt in GRID_LENGTH_SCALES:
+        if s_alt == scenario.length_scale:
+            continue
+        rows += _length_scale_rows(scenario, run, base, s_alt, drives, say)
     big = max(PAYLOADS_KG)
     say(f"sensitivity: a {big:g} kg wire feeder on the hybrid's platform (deriving its dynamics)")
     loaded = load_robot(text=comparator_text(base, 1.0, 0.0, name=f"hybrid_feeder_{big:g}kg",
@@ -475,6 +522,10 @@ def result_json(scenario, run, rows=None) -> dict:
         out["sensitivity"] = rows
         out["paper_comparator"] = run.get("paper_comparator")
         out["drives"]["serial_sized_gear_ratio"] = list(run["sized_gear_ratio"])
+        out["comparator_grid"] = [{key: g[key] for key in ("length_scale", "platform",
+                                                            "min_joint_limit_margin_deg",
+                                                            "near_limits")}
+                                  for g in run.get("grid", [])]
     return out
 
 
@@ -553,6 +604,14 @@ def save_files(run, texts: dict, data: dict | None = None) -> dict:
         record = dict(data["drives"], steps=[{key: s[key] for key in (
             "name", "hybrid_braked", "serial_braked")} for s in data["steps"]])
         files["drives.json"] = json.dumps(record, indent=2) + "\n"
+    for g in run.get("grid", []):
+        folder = f"serial_s{g['length_scale']:g}"
+        files[f"{folder}/robot.toml"] = g["text"]
+        for i, step in enumerate(g["steps"], 1):
+            files[f"{folder}/step_{i:02d}.csv"] = joints_csv_text(
+                step["t"], step["q"], step["dq"], step["ddq"], robot=g["robot"],
+                comment=f"hybrid8 energy: comparator '{g['robot'].name}', step {step['name']} "
+                        f"({step['kind']}); rad, rad/s, rad/s^2")
     for kind in ("hybrid", "serial"):
         files[f"{kind}/robot.toml"] = texts[kind]
         for i, step in enumerate(run[f"{kind}_steps"], 1):

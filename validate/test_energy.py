@@ -383,3 +383,30 @@ def test_closed_cycle_is_the_second_scenario():
     steps, _, _ = plan_robot(load_robot(), cycle, "hybrid")
     assert [s["name"] for s in steps] == PAPER_STEPS + ["12-1"]
     assert np.abs(steps[-1]["q"][-1] - steps[0]["q"][0]).max() < 1e-9, "12-1 ends at point 1"
+
+
+def test_length_scale_grid_row_recomputed(saved):
+    """The grid's comparator with arm lengths x 2 (its own plan, saved in serial_s2/): the
+    stated scaling of the hybrid, a fixed base, and its k = 2 row by Pinocchio and the drive
+    formula written here; k = 3 from the same torques with the masses rescaled in the test."""
+    folder, data = saved
+    grid = data["comparator_grid"]
+    assert [g["length_scale"] for g in grid] == [2.0]
+    robot_file = folder / "serial_s2" / "robot.toml"
+    serial, hybrid = load_robot(robot_file), load_robot()
+    assert np.isclose(serial.serial.L1, 2.0 * hybrid.serial.L1) and np.isclose(serial.serial.L2, 2.0 * hybrid.serial.L2)
+    assert np.isclose(serial.serial.links[1].mass, 4.0 * hybrid.serial.links[1].mass)
+    drive = json.loads((folder / "drives.json").read_text())["serial"]
+    csvs = sorted((folder / "serial_s2").glob("step_*.csv"))
+    assert len(csvs) == 11
+    mech = elec = 0.0
+    for csv in csvs:
+        tau, tr, _ = torques_independently(robot_file, csv, grid[0]["platform"])
+        assert np.abs(tr.dq[:, :3]).max() == 0.0
+        mech += trapezoid(np.maximum(tau * tr.dq, 0.0).sum(axis=1), tr.t)
+        elec += electrical_energies(tau, tr, drive, "serial", drive["brake"])[0]
+    row = next(r for r in data["sensitivity"]
+               if r["assumption"].startswith("comparator arm lengths x 2, masses x s^2"))
+    assert abs(row["serial_J"] - mech) < 1e-9 * mech, (row, mech)
+    assert abs(row["serial_electrical_J"] - elec) < 1e-9 * elec, (row, elec)
+    assert row["hybrid_J"] == data["total"]["hybrid_J"]
