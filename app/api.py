@@ -216,7 +216,8 @@ class EnergyResult(_Result):
     hybrid_J, serial_J mechanical; hybrid_electrical_J, serial_electrical_J, hybrid_bus_J,
     serial_bus_J the drive model; hybrid_braked, serial_braked), total, saving,
     saving_electrical, saving_bus (% of the serial energy), welds, drives (parameters and
-    formula), hybrid_platforms, serial_platform (m), comparator, sensitivity (rows, or None
+    formula), parking (the parked positions tried and their drive energy), hybrid_platforms,
+    serial_platform (m), comparator, sensitivity (rows, or None
     when not computed), paper_comparator (the comparator matching the paper's weld ratio),
     comparator_grid (the other comparator length scales' plans: platform, limit margin).
     ``run`` (not in the JSON): the planned trajectories of every step."""
@@ -232,6 +233,7 @@ class EnergyResult(_Result):
     saving_bus: float
     welds: dict
     drives: dict
+    parking: dict
     hybrid_platforms: list
     serial_platform: list
     comparator: dict

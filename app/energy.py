@@ -177,27 +177,64 @@ def _check_transfer(robot, kin, step):
         raise ScenarioError(f"transfer {step['name']}: a joint leaves its limits")
 
 
-def plan_robot(robot, scenario, kind, speed_factor=1.0, platforms=None):
+#: parked positions per area (hybrid) or for the whole process (serial) that ``plan_robot``
+#: plans in full and scores by the drive model's energy
+PARKED_CANDIDATES = 3
+
+
+def plan_robot(robot, scenario, kind, speed_factor=1.0, platforms=None, drives=None):
     """The steps of one robot ("hybrid": one parked plan per area; "serial": one platform for
-    all areas). ``platforms`` (list of (3,)) reuses positions found before."""
+    all areas), their platforms and plan reports. ``platforms`` (list of (3,)) reuses positions
+    found before. Otherwise, with ``drives`` (:class:`hybrid8.app.drives.Drives`), the best
+    :data:`PARKED_CANDIDATES` positions of ``parked``'s objective per area are planned and the
+    combination with the least drive-model energy over all steps (welds and transfers, the
+    legs' torques counted) wins; without, ``parked``'s objective alone decides. The fourth
+    value: the candidates' records (platforms, J), or None."""
+    import itertools
     kin, dyn = _modules(robot)
     seams = [area_seam(f"area {name}", pts, axes, scenario.weld_speed * speed_factor,
                        scenario.sample_time) for name, pts, axes in scenario.areas]
+    keep = PARKED_CANDIDATES if (platforms is None and drives is not None) else 1
     try:
         if kind == "hybrid":
-            plans = [plan_parked(robot, kin, dyn, [seam],
-                                 platform=None if platforms is None else platforms[i])[0]
-                     for i, (seam, _) in enumerate(seams)]
+            options = []
+            for i, (seam, _) in enumerate(seams):
+                got = plan_parked(robot, kin, dyn, [seam], keep=keep,
+                                  platform=None if platforms is None else platforms[i])
+                options.append([g[0] for g in got] if keep > 1 else [got[0]])
+            combos = [list(c) for c in itertools.product(*options)]
         else:
-            plans = plan_parked(robot, kin, dyn, [s for s, _ in seams],
-                                platform=None if platforms is None else platforms[0])
+            got = plan_parked(robot, kin, dyn, [s for s, _ in seams], keep=keep,
+                              platform=None if platforms is None else platforms[0])
+            combos = got if keep > 1 else [got]
     except PlanError as error:
         raise ScenarioError(f"{kind} robot '{robot.name}': {error}") from None
-    steps = _steps_of(robot, [(p, b) for p, (_, b) in zip(plans, seams)], kind, scenario, speed_factor)
-    for step in steps:
-        if step["kind"] == "transfer":
-            _check_transfer(robot, kin, step)
-    return steps, [p.platform[0] for p in plans], [p.report for p in plans]
+    best, records, failure = None, [], None
+    for plans in combos:
+        steps = _steps_of(robot, [(p, b) for p, (_, b) in zip(plans, seams)], kind, scenario,
+                          speed_factor)
+        try:
+            for step in steps:
+                if step["kind"] == "transfer":
+                    _check_transfer(robot, kin, step)
+        except ScenarioError as error:
+            failure = failure or error
+            continue
+        if len(combos) == 1:
+            best = (0.0, steps, plans)
+            break
+        J = sum(e["electrical"] for e in _energies(robot, steps, kind=kind, drives=drives))
+        used = plans if kind == "hybrid" else plans[:1]          # the serial: one base
+        records.append({"platforms": [[float(v) for v in p.platform[0]] for p in used],
+                        "objective_S": [p.report["objective"]["S"] for p in used],
+                        "drive_J": J})
+        if best is None or J < best[0]:
+            best = (J, steps, plans)
+    if best is None:
+        raise failure
+    _, steps, plans = best
+    return (steps, [p.platform[0] for p in plans], [p.report for p in plans],
+            records if len(combos) > 1 else None)
 
 
 #: the serial comparator's phi are its bolted base, not drives (its platform never moves)
@@ -240,16 +277,19 @@ def run_scenario(scenario, *, progress=None) -> dict:
     hybrid = load_robot(scenario.hybrid_robot) if scenario.hybrid_robot else load_robot()
     serial = load_robot(scenario.serial_robot)
     say(f"planning the hybrid robot '{hybrid.name}' (one parked platform per area)")
-    h_steps, h_platforms, h_reports = plan_robot(hybrid, scenario, "hybrid")
-    say(f"deriving and planning the serial comparator '{serial.name}' (one fixed base)")
-    s_steps, s_platforms, s_reports = plan_robot(serial, scenario, "serial")
-    say("inverse dynamics of every step")
     drives = scenario.drives or _default_drives()
+    h_steps, h_platforms, h_reports, h_parking = plan_robot(hybrid, scenario, "hybrid",
+                                                            drives=drives["hybrid"])
+    say(f"deriving and planning the serial comparator '{serial.name}' (one fixed base)")
+    s_steps, s_platforms, s_reports, s_parking = plan_robot(serial, scenario, "serial",
+                                                            drives=drives["serial"])
+    say("inverse dynamics of every step")
     h_e = _energies(hybrid, h_steps, kind="hybrid", drives=drives["hybrid"])
     s_e = _energies(serial, s_steps, kind="serial", drives=drives["serial"])
     return {"hybrid": hybrid, "serial": serial, "hybrid_steps": h_steps, "serial_steps": s_steps,
             "hybrid_energy": h_e, "serial_energy": s_e, "hybrid_platforms": h_platforms,
-            "serial_platforms": s_platforms, "hybrid_reports": h_reports, "serial_reports": s_reports}
+            "serial_platforms": s_platforms, "hybrid_reports": h_reports, "serial_reports": s_reports,
+            "parking": {"hybrid": h_parking, "serial": s_parking}}
 
 
 def _default_drives():
@@ -314,7 +354,7 @@ def _length_scale_rows(scenario, run, base, s_alt, drives, say) -> list[dict]:
     text = comparator_text(base, s_alt, k0, name=f"serial_s{s_alt:g}")
     alt = load_robot(text=text)
     try:
-        steps, platforms, reports = plan_robot(alt, scenario, "serial")
+        steps, platforms, reports, _ = plan_robot(alt, scenario, "serial", drives=drives["serial"])
     except ScenarioError as error:
         return [{"assumption": f"comparator arm lengths x {s_alt:g}: not plannable ({error})",
                  **{key: float("nan") for key in ("hybrid_J", "serial_J", "saving",
@@ -404,8 +444,8 @@ def sensitivity(scenario, run, *, progress=None) -> list[dict]:
                      f"max(sum P+ - {eta:g} sum P-, 0))", H, S, "regen", "bus"))
     for f in (0.5, 2.0):
         say(f"sensitivity: process speed x{f:g}")
-        h, _, _ = plan_robot(run["hybrid"], scenario, "hybrid", f, run["hybrid_platforms"])
-        s, _, _ = plan_robot(run["serial"], scenario, "serial", f, run["serial_platforms"])
+        h = plan_robot(run["hybrid"], scenario, "hybrid", f, run["hybrid_platforms"])[0]
+        s = plan_robot(run["serial"], scenario, "serial", f, run["serial_platforms"])[0]
         rows.append(_row(f"process speed x{f:g} (weld speed x{f:g}, transfer time x{1 / f:g})",
                          _energies(run["hybrid"], h, kind="hybrid", drives=drives["hybrid"]),
                          _energies(run["serial"], s, kind="serial", drives=drives["serial"])))
@@ -509,6 +549,11 @@ def result_json(scenario, run, rows=None) -> dict:
            "drives": {"formula": dict(FORMULA), "still_rad_s": STILL_RAD_S, "axes": list(AXES),
                       "driven": {kind: list(DRIVEN[kind]) for kind in DRIVEN},
                       **{kind: drives[kind].as_json() for kind in ("hybrid", "serial")}},
+           "parking": {"rule": f"the best {PARKED_CANDIDATES} parked positions of plan's "
+                               "objective per area (hybrid) or for the process (serial), planned "
+                               "in full; the combination with the least drive-model energy over "
+                               "all steps (legs' torques counted) wins",
+                       **{kind: run.get("parking", {}).get(kind) for kind in ("hybrid", "serial")}},
            "hybrid_platforms": [list(map(float, p)) for p in run["hybrid_platforms"]],
            "serial_platform": list(map(float, run["serial_platforms"][0])),
            "robots": {kind: {"name": run[kind].name, "file": run[kind].source,

@@ -328,10 +328,11 @@ def torch_roll(kin, robot, q):
 
 # --- the strategies ---------------------------------------------------------------------------
 
-def plan_parked(robot, kin, dyn, seams, platform=None):
+def plan_parked(robot, kin, dyn, seams, platform=None, keep=1):
     """One platform position for all ``seams`` (a list of :class:`Seam`); each seam gets its
     own arm start branch (the arm moves freely between seams). ``platform`` (3,) m fixes the
-    position instead of searching. Returns the list of :class:`Plan` (one per seam)."""
+    position instead of searching. Returns the list of :class:`Plan` (one per seam); with
+    ``keep`` > 1, a list of up to ``keep`` such lists, the objective's best first."""
     def platform_of(seam, idx, cand):
         return np.repeat(cand[:, None, :], len(idx), axis=1)
 
@@ -368,12 +369,19 @@ def plan_parked(robot, kin, dyn, seams, platform=None):
         order = ranked(res)
     else:
         order = [0]
-    failures = []
-    for c in order[:8]:
+    failures, found = [], []
+    for c in order[:max(8, 2 * keep)]:
         plans, failure = _finish(robot, kin, dyn, seams, platform_of, c, cands, "parked")
         if plans is not None:
-            return plans
+            if keep == 1:
+                return plans
+            found.append(plans)
+            if len(found) == keep:
+                break
+            continue
         failures.append(failure)
+    if found:
+        return found
     raise _refusal(seams, failures, "parked")
 
 

@@ -152,6 +152,13 @@ def test_table_and_json(saved):
     from hybrid8.app.energy import energy_verdict
     readme = " ".join((Path(__file__).parents[1] / "README.md").read_text().split())
     assert " ".join(energy_verdict(data).split()) in readme
+    # parking: the chosen combination is the least drive energy of those tried
+    for kind in ("hybrid", "serial"):
+        tried = data["parking"][kind]
+        assert len(tried) >= 2
+        assert np.isclose(min(t["drive_J"] for t in tried), data["total"][f"{kind}_electrical_J"], rtol=1e-12)
+    chosen = min(data["parking"]["hybrid"], key=lambda t: t["drive_J"])
+    assert np.allclose(chosen["platforms"], data["hybrid_platforms"])
     # the comparator's plan runs within 5 deg of a joint limit: flagged
     c = data["comparator"]
     assert c["near_limits"] == (c["min_joint_limit_margin_deg"] < c["limit_margin_deg"] == 5.0)
@@ -380,7 +387,7 @@ def test_closed_cycle_is_the_second_scenario():
     assert cycle.closed_cycle and not process.closed_cycle
     assert [a[0] for a in cycle.areas] == [a[0] for a in process.areas]
     assert all(np.array_equal(a[1], b[1]) for a, b in zip(cycle.areas, process.areas))
-    steps, _, _ = plan_robot(load_robot(), cycle, "hybrid")
+    steps = plan_robot(load_robot(), cycle, "hybrid")[0]
     assert [s["name"] for s in steps] == PAPER_STEPS + ["12-1"]
     assert np.abs(steps[-1]["q"][-1] - steps[0]["q"][0]).max() < 1e-9, "12-1 ends at point 1"
 
