@@ -209,7 +209,7 @@ def plan_robot(robot, scenario, kind, speed_factor=1.0, platforms=None, drives=N
             combos = got if keep > 1 else [got]
     except PlanError as error:
         raise ScenarioError(f"{kind} robot '{robot.name}': {error}") from None
-    best, records, failure = None, [], None
+    best, records, failure, known = None, [], None, {}
     for plans in combos:
         steps = _steps_of(robot, [(p, b) for p, (_, b) in zip(plans, seams)], kind, scenario,
                           speed_factor)
@@ -223,7 +223,14 @@ def plan_robot(robot, scenario, kind, speed_factor=1.0, platforms=None, drives=N
         if len(combos) == 1:
             best = (0.0, steps, plans)
             break
-        J = sum(e["electrical"] for e in _energies(robot, steps, kind=kind, drives=drives))
+        J = 0.0
+        for step in steps:            # a weld's energy depends on its area's plan only
+            area = _area_of(step["name"], scenario)
+            key = (step["name"], id(plans[min(area, len(plans) - 1)])) if step["kind"] == "weld" \
+                else (step["name"],) + tuple(id(p) for p in plans)
+            if key not in known:
+                known[key] = _energies(robot, [step], kind=kind, drives=drives)[0]["electrical"]
+            J += known[key]
         used = plans if kind == "hybrid" else plans[:1]          # the serial: one base
         records.append({"platforms": [[float(v) for v in p.platform[0]] for p in used],
                         "objective_S": [p.report["objective"]["S"] for p in used],
@@ -235,6 +242,17 @@ def plan_robot(robot, scenario, kind, speed_factor=1.0, platforms=None, drives=N
     _, steps, plans = best
     return (steps, [p.platform[0] for p in plans], [p.report for p in plans],
             records if len(combos) > 1 else None)
+
+
+def _area_of(step_name, scenario) -> int:
+    """The index of the area whose welds include step ``step_name`` ("i-j", points from 1)."""
+    first = int(step_name.split("-")[0])
+    count = 0
+    for a, (_, pts, _) in enumerate(scenario.areas):
+        count += len(pts)
+        if first < count:
+            return a
+    return len(scenario.areas) - 1
 
 
 #: the serial comparator's phi are its bolted base, not drives (its platform never moves)

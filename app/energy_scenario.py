@@ -218,7 +218,8 @@ def samples(scenario, sensitivity: bool = True) -> int:
                                                     / scenario.sample_time))))
     transfers = len(scenario.areas) - 1 + bool(scenario.closed_cycle)
     per_run += transfers * max(4, math.ceil(scenario.transfer_time / scenario.sample_time))
-    runs = 2.0 * (1.0 + (2.0 + 0.5 if sensitivity else 0.0))   # speed x0.5 doubles the samples
+    # both robots once, the speed rows (x0.5 doubles the samples), the grid's comparator
+    runs = 2.0 * (1.0 + (2.0 + 0.5 if sensitivity else 0.0)) + (1.0 if sensitivity else 0.0)
     return int(per_run * runs)
 
 
