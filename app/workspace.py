@@ -1,8 +1,9 @@
 """The workspace of the hybrid robot: ``hybrid8 workspace`` and its library functions.
 
 ``hybrid8 workspace [--robot FILE] [--resolution M] [--singular-threshold S] [--json]
-[--plot FIG.png] [--compare FILE] [--quiet]`` maps three sets on cubic lattices of spacing
-``h = resolution_m`` (m) and reports their volumes (m^3):
+[--plot FIG.png] [--compare FILE] [--floor Z] [--quiet]`` maps three sets on cubic lattices of
+spacing ``h = resolution_m`` (m) and reports their volumes (m^3), in total and per working mode
+(:func:`working_sets`):
 
 ``platform_m3``
     platform positions p (ground frame) where every leg has at least one inverse-kinematics
