@@ -107,7 +107,41 @@ def _modules(robot):
     return kinematics_of(robot), dynamics_of(robot)
 
 
-def _steps_of(robot, areas_plans, kind, scenario, speed_factor):
+#: the platform lifts (m) tried in a hybrid transfer when a drive model scores them
+TRANSFER_LIFTS_M = (-0.1, 0.0, 0.1, 0.2, 0.3, 0.4)
+
+
+def _transfer_of(robot, scenario, kind, plan_, nxt, speed_factor, drives):
+    """The transfer step from the end of ``plan_`` to the start of ``nxt`` (t, q, dq, ddq,
+    lift_m; unnamed). The hybrid's platform path is the straight line raised by the lift of
+    :data:`TRANSFER_LIFTS_M` with the least drive-model energy among those whose check passes
+    (with ``drives``; else the straight line). The last one tried is returned when none passes,
+    for the caller's check to name its failure."""
+    from .model import kinematics_of
+    lifts = TRANSFER_LIFTS_M if (drives is not None and kind == "hybrid") else (0.0,)
+    best, step = None, None
+    for lift in lifts:
+        t, q, dq, ddq = transfer(plan_.q[-1], nxt.q[0], scenario.transfer_time / speed_factor,
+                                 scenario.sample_time)
+        if kind == "serial":
+            q[:, :3], dq[:, :3], ddq[:, :3] = plan_.q[-1, :3], 0.0, 0.0
+        else:
+            _straight_platform(robot, t, q, dq, ddq, plan_.platform[-1], nxt.platform[0], lift)
+        step = {"name": "transfer", "kind": "transfer", "t": t, "q": q, "dq": dq, "ddq": ddq,
+                "lift_m": lift}
+        if len(lifts) == 1:
+            return step
+        try:
+            _check_transfer(robot, kinematics_of(robot), step)
+        except ScenarioError:
+            continue
+        energy = _energies(robot, [step], kind=kind, drives=drives)[0]["electrical"]
+        if best is None or energy < best[0]:
+            best = (energy, step)
+    return best[1] if best is not None else step
+
+
+def _steps_of(robot, areas_plans, kind, scenario, speed_factor, drives=None):
     """Split the per-area plans into weld steps and add transfers; list of step dicts."""
     steps, point = [], 1
     total_points = sum(len(a[1]) for a in scenario.areas)
@@ -122,24 +156,20 @@ def _steps_of(robot, areas_plans, kind, scenario, speed_factor):
             break                                   # Table III ends at the last weld
         nxt = areas_plans[(a_i + 1) % len(areas_plans)][0]
         target = 1 if a_i + 1 == len(areas_plans) else point + 1
-        t, q, dq, ddq = transfer(plan_.q[-1], nxt.q[0], scenario.transfer_time / speed_factor,
-                                 scenario.sample_time)
-        if kind == "serial":
-            q[:, :3], dq[:, :3], ddq[:, :3] = plan_.q[-1, :3], 0.0, 0.0
-        else:
-            _straight_platform(robot, t, q, dq, ddq, plan_.platform[-1], nxt.platform[0])
-        steps.append({"name": f"{point}-{target}", "kind": "transfer", "t": t, "q": q, "dq": dq,
-                      "ddq": ddq})
+        step = _transfer_of(robot, scenario, kind, plan_, nxt, speed_factor, drives)
+        step["name"] = f"{point}-{target}"
+        steps.append(step)
         point += 1
     assert point - 1 + (not scenario.closed_cycle) == total_points
     return steps
 
 
-def _straight_platform(robot, t, q, dq, ddq, p0, p1):
-    """Hybrid transfer: the platform on the straight line p0 -> p1 (rest to rest, the same
-    quintic as the arm's joints), phi from the parallel IK on the leg combination of the start
-    (which must be the end's too), dphi = J^-1 dp, ddphi by second-order differentiation of
-    dphi. Overwrites q, dq, ddq[:, :3] in place; leaves them (joint-space phi) if the leg
+def _straight_platform(robot, t, q, dq, ddq, p0, p1, lift=0.0):
+    """Hybrid transfer: the platform on the straight line p0 -> p1 raised by ``lift`` (m) in
+    the middle, p(s) = p0 + s (p1 - p0) + 4 s (1 - s) lift z (rest to rest, s the same quintic
+    as the arm's joints), phi from the parallel IK on the leg combination of the start (which
+    must be the end's too), dphi = J^-1 dp, ddphi by second-order differentiation of dphi.
+    Overwrites q, dq, ddq[:, :3] in place; leaves them (joint-space phi) if the leg
     combinations at the two ends differ."""
     from .differentiate import velocity
     from .model import kinematics_of
@@ -148,8 +178,9 @@ def _straight_platform(robot, t, q, dq, ddq, p0, p1):
     duration = t[-1] - t[0]
     s = 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
     ds = (30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4) / duration
-    p = p0 + s[:, None] * (p1 - p0)
-    dp = ds[:, None] * (p1 - p0)
+    up = np.array([0.0, 0.0, float(lift)])
+    p = p0 + s[:, None] * (p1 - p0) + (4 * s * (1 - s))[:, None] * up
+    dp = ds[:, None] * ((p1 - p0) + (4 * (1 - 2 * s))[:, None] * up)
     phi, status = kin.parallel_ik(p)                                   # (n, 8, 3)
     start = int(np.nanargmin(np.abs(_wrap(phi[0] - q[0, :3])).max(-1)))
     path = phi[:, start]
@@ -212,7 +243,7 @@ def plan_robot(robot, scenario, kind, speed_factor=1.0, platforms=None, drives=N
     best, records, failure, known = None, [], None, {}
     for plans in combos:
         steps = _steps_of(robot, [(p, b) for p, (_, b) in zip(plans, seams)], kind, scenario,
-                          speed_factor)
+                          speed_factor, drives)
         try:
             for step in steps:
                 if step["kind"] == "transfer":
@@ -462,8 +493,10 @@ def sensitivity(scenario, run, *, progress=None) -> list[dict]:
                      f"max(sum P+ - {eta:g} sum P-, 0))", H, S, "regen", "bus"))
     for f in (0.5, 2.0):
         say(f"sensitivity: process speed x{f:g}")
-        h = plan_robot(run["hybrid"], scenario, "hybrid", f, run["hybrid_platforms"])[0]
-        s = plan_robot(run["serial"], scenario, "serial", f, run["serial_platforms"])[0]
+        h = plan_robot(run["hybrid"], scenario, "hybrid", f, run["hybrid_platforms"],
+                       drives["hybrid"])[0]
+        s = plan_robot(run["serial"], scenario, "serial", f, run["serial_platforms"],
+                       drives["serial"])[0]
         rows.append(_row(f"process speed x{f:g} (weld speed x{f:g}, transfer time x{1 / f:g})",
                          _energies(run["hybrid"], h, kind="hybrid", drives=drives["hybrid"]),
                          _energies(run["serial"], s, kind="serial", drives=drives["serial"])))
@@ -544,7 +577,8 @@ def result_json(scenario, run, rows=None) -> dict:
                       "hybrid_electrical_J": eh["electrical"], "serial_electrical_J": es["electrical"],
                       "hybrid_bus_J": eh["bus"], "serial_bus_J": es["bus"],
                       "hybrid_braked": [a for a, b in zip(AXES, eh["braked"]) if b],
-                      "serial_braked": [a for a, b in zip(AXES, es["braked"]) if b]})
+                      "serial_braked": [a for a, b in zip(AXES, es["braked"]) if b],
+                      **({"platform_lift_m": h["lift_m"]} if h["kind"] == "transfer" else {})})
     th, ts, sv = _totals(H, S)
     eh, es, ev = _totals(H, S, "electrical")
     bh, bs, bv = _totals(H, S, "bus")
