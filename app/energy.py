@@ -3,28 +3,36 @@ than a traditional serial robot) put to the test on a documented welding process
 
 ``hybrid8 energy SCENARIO.toml [--json] [--save DIR] [--plot FIG.png] [--no-sensitivity]``
 
-The scenario (see ``validate/data/welding_process.toml`` and docs/tasks.md) names the two
-robots and the process: work areas, each a chain of weld seams through numbered points (the
-tool point, m, and the torch axis at each point, ground frame), a weld speed and a transfer
-time. The steps are the paper's: the welds of area 1 (points 1-2, 2-3, ...), a transfer to
-area 2, its welds, ..., and a return transfer to point 1 (a closed cycle).
+The scenario (see ``validate/data/welding_process.toml`` and docs/tasks.md, docs/energy.md)
+names the two robots, the process and the drives: work areas, each a chain of weld seams
+through numbered points (the tool point, m, and the torch axis at each point, ground frame), a
+weld speed and a transfer time. The steps are the paper's Table III: the welds of area 1
+(points 1-2, 2-3, ...), a transfer to area 2, its welds, ...; with ``closed_cycle`` also a
+return transfer to point 1.
 
 * Weld from point i to i+1: a straight seam, rest to rest (quintic in arc length, mean speed
   ``weld_speed``), the torch axis interpolated; the rates are analytic. The **hybrid** parks its
-  platform once per area (``hybrid8 plan`` strategy ``parked`` over the whole area) and the arm
-  welds alone; the **serial** comparator parks its platform once for the whole process (its
-  fixed base, chosen by the same objective over every seam) and welds with its larger arm.
+  platform once per area and the arm welds alone; the **serial** comparator parks its platform
+  once for the whole process (its fixed base) and welds with its larger arm. The parked
+  positions: ``hybrid8 plan``'s ``parked`` objective gives the best :data:`PARKED_CANDIDATES`,
+  each planned in full, and the combination with the least drive-model energy over all steps
+  wins (:func:`plan_robot`).
 * Transfer: both robots move rest to rest, quintic in joint space, in ``transfer_time``, from
   their configuration at the last point of one area to their configuration at the first point
-  of the next (the serial robot's phi stay fixed: its platform never moves).
+  of the next (the serial robot's phi stay fixed: its platform never moves; the hybrid's
+  platform on the straight line, raised by the lift of :data:`TRANSFER_LIFTS_M` with the least
+  drive energy).
 * Energy: ``hybrid8 id``'s consumed actuating energy, the integral of sum_i max(P_i, 0) dt
-  (:func:`hybrid8.app.trajectory.inverse_dynamics_along`), per step and robot.
+  (:func:`hybrid8.app.trajectory.inverse_dynamics_along`), per step and robot, and the drive
+  model's electrical energy (:mod:`hybrid8.app.drives`), without and with bus regeneration.
 
 Sensitivity (each row changes one assumption): the comparator's mass exponent k (masses of its
-structural links x s^k, inertias x s^(k+2), s its length scale; the shipped file uses the
-scenario's k), regenerative braking (a shared DC bus: integral of max(sum_i P_i, 0) dt, so one
-joint's braking pays for another's demand, no storage), and the process speed (weld speed x f,
-transfer time / f, same paths and platform positions).
+structural links x s^k, inertias x s^(k+2), s its length scale) and a second length scale
+(:data:`GRID_LENGTH_SCALES`, its own plan), a wire feeder on the hybrid's platform, the serial
+arm's drives sized for its torques, brakes off, regenerative braking (a shared DC bus: one
+joint's braking pays for another's demand, no storage) and the process speed (weld speed x f,
+transfer time / f, same platform positions). Also the comparator that reproduces the paper's
+weld ratio 0.055 (:func:`paper_comparator`).
 """
 from __future__ import annotations
 
