@@ -81,8 +81,9 @@ class PlanResult(_Result):
 
     t (n,) s; q, dq, ddq (n, 8) rad, rad/s, rad/s^2 (phi1..3, theta1..5); platform (n, 3) m;
     the report: robot, strategy, platform_m, branches, min_singularity_measures,
-    joint_limit_margin_deg, peak_joint_rate_deg_s (deg, deg/s per joint), objective,
-    fk_residual_max (m and 1), rate_residual_max."""
+    joint_limit_margin_deg, peak_joint_rate_deg_s (deg, deg/s per joint), torch_roll_deg
+    (travel and net rotation of the torch about its own axis), objective (with ``optimal``: its
+    terms and every candidate), fk_residual_max (m and 1), rate_residual_max."""
     robot: dict
     strategy: str
     platform_m: object
@@ -90,6 +91,7 @@ class PlanResult(_Result):
     min_singularity_measures: dict
     joint_limit_margin_deg: dict
     peak_joint_rate_deg_s: dict
+    torch_roll_deg: dict
     objective: dict
     fk_residual_max: float
     rate_residual_max: float
@@ -130,8 +132,9 @@ def _seam(seam):
 def plan(model=None, seam=None, strategy: str = "parked") -> PlanResult:
     """Plan the 8 joints of ``model`` for a welding ``seam`` (a path to a seam CSV, a
     :class:`~hybrid8.app.plan.Seam`, (t (n,), point (n, 3) m, axis (n, 3)) or an (n, 7) array
-    t x y z ux uy uz). ``strategy``: "parked" (one platform position) or "moving" (the platform
-    follows the tool point). Raises :class:`hybrid8.app.plan.PlanError` (one line) when the
+    t x y z ux uy uz). ``strategy``: "parked" (one platform position), "moving" (the platform
+    follows the tool point) or "optimal" (the platform's share of the translation chosen by
+    the drive energy and the torch roll travel; hybrid8.app.plan.plan_optimal). Raises :class:`hybrid8.app.plan.PlanError` (one line) when the
     seam cannot be planned."""
     from .plan import plan as plan_seam
     m = as_model(model)
@@ -143,7 +146,7 @@ def plan(model=None, seam=None, strategy: str = "parked") -> PlanResult:
                       **{k: report[k] for k in ("strategy", "platform_m", "branches",
                                                 "min_singularity_measures",
                                                 "joint_limit_margin_deg", "peak_joint_rate_deg_s",
-                                                "objective", "fk_residual_max",
+                                                "torch_roll_deg", "objective", "fk_residual_max",
                                                 "rate_residual_max")})
 
 
@@ -175,6 +178,9 @@ class WorkspaceResult(_Result):
     method: dict
     compare: dict | None = _optional()
     hybrid_over_compare: float | None = _optional()
+    floor_z_m: float | None = _optional()
+    by_working_set: list | None = _optional()
+    unresolved_points: list | None = _optional()
     grids: dict = field(repr=False, default=None, compare=False)
     _not_json = ("grids",)
 
@@ -192,18 +198,21 @@ class WorkspaceResult(_Result):
 
 
 def workspace(model=None, resolution_m: float | None = None, singular_threshold: float | None = None,
-              compare=None, progress=None) -> WorkspaceResult:
+              compare=None, progress=None, floor_z=None) -> WorkspaceResult:
     """Volumes of the platform, arm and hybrid workspaces of ``model`` on lattices of spacing
     ``resolution_m`` (m, default 0.05) and the singular fraction for ``singular_threshold``
-    (1, in [0, 1), default 0.1). ``compare``: a robot file, Robot or Model of a fixed-base serial
-    comparator whose arm workspace is mapped too. ``progress``: None or callable(message,
-    transient=False). Raises :class:`hybrid8.app.workspace.WorkspaceError` (one line)."""
+    (1, in [0, 1), default 0.1), in total and per working mode (``by_working_set``).
+    ``compare``: a robot file, Robot or Model of a fixed-base serial comparator whose arm
+    workspace is mapped too. ``floor_z`` (m): only platform positions and tool points at or
+    above it. ``progress``: None or callable(message, transient=False). Raises
+    :class:`hybrid8.app.workspace.WorkspaceError` (one line)."""
     from . import workspace as ws
     robot = _robot_only(model)                 # the map needs the kinematics alone
     other = None if compare is None else _robot_only(compare)
     data = ws.workspace(robot, ws.DEFAULT_RESOLUTION_M if resolution_m is None else resolution_m,
                         ws.DEFAULT_SINGULAR_THRESHOLD if singular_threshold is None
-                        else singular_threshold, compare=other, progress=progress)
+                        else singular_threshold, compare=other, progress=progress,
+                        floor_z=floor_z)
     data = dict(data, grids=data.grids)
     data["robot"] = robot_record(robot)
     if "compare" in data:
@@ -216,21 +225,35 @@ def workspace(model=None, resolution_m: float | None = None, singular_threshold:
 @dataclass(frozen=True)
 class EnergyResult(_Result):
     """The energy of a welding process, hybrid against a serial comparator (the keys of
-    ``hybrid8 energy --json``): units, scenario, measure, robots (the two robots' records),
-    steps (name, kind, duration_s, hybrid_J, serial_J), total, saving (% of the serial energy),
-    hybrid_platforms, serial_platform (m), comparator, sensitivity (rows, or None when not
-    computed). ``run`` (not in the JSON): the planned trajectories of every step."""
+    ``hybrid8 energy --json``): units, scenario, measure, like_with_like (the step count
+    against Table III's), robots (the two robots' records), steps (name, kind, duration_s,
+    hybrid_J, serial_J mechanical; hybrid_electrical_J, serial_electrical_J, hybrid_bus_J,
+    serial_bus_J the drive model; hybrid_braked, serial_braked), total, saving,
+    saving_electrical, saving_bus (% of the serial energy), welds, drives (parameters and
+    formula), parking (the parked positions tried and their drive energy), hybrid_platforms,
+    serial_platform (m), comparator, sensitivity (rows, or None
+    when not computed), paper_comparator (the comparator matching the paper's weld ratio),
+    comparator_grid (the other comparator length scales' plans: platform, limit margin).
+    ``run`` (not in the JSON): the planned trajectories of every step."""
     units: dict
     scenario: str
     measure: str
+    like_with_like: str
     robots: dict
     steps: list
     total: dict
     saving: float
+    saving_electrical: float
+    saving_bus: float
+    welds: dict
+    drives: dict
+    parking: dict
     hybrid_platforms: list
     serial_platform: list
     comparator: dict
     sensitivity: list | None = _optional()
+    paper_comparator: dict | None = _optional()
+    comparator_grid: list | None = _optional()
     run: dict = field(repr=False, default=None, compare=False)
     _not_json = ("run",)
 

@@ -1,8 +1,9 @@
 """The workspace of the hybrid robot: ``hybrid8 workspace`` and its library functions.
 
 ``hybrid8 workspace [--robot FILE] [--resolution M] [--singular-threshold S] [--json]
-[--plot FIG.png] [--compare FILE] [--quiet]`` maps three sets on cubic lattices of spacing
-``h = resolution_m`` (m) and reports their volumes (m^3):
+[--plot FIG.png] [--compare FILE] [--floor Z] [--quiet]`` maps three sets on cubic lattices of
+spacing ``h = resolution_m`` (m) and reports their volumes (m^3), in total and per working mode
+(:func:`working_sets`):
 
 ``platform_m3``
     platform positions p (ground frame) where every leg has at least one inverse-kinematics
@@ -64,7 +65,8 @@ import numpy as np
 
 __all__ = ["workspace", "plot_workspace", "WorkspaceError", "WorkspaceResult", "VoxelSet",
            "DEFAULT_RESOLUTION_M", "DEFAULT_SINGULAR_THRESHOLD", "ARM_AXES", "ARM_REFINE_AXES",
-           "MAX_LATTICE_POINTS", "check_resolution", "check_threshold", "check_lattice_size"]
+           "MAX_LATTICE_POINTS", "check_resolution", "check_threshold", "check_floor",
+           "check_lattice_size", "working_sets", "workspace_verdicts"]
 
 DEFAULT_RESOLUTION_M = 0.05
 """m, default lattice spacing: about 6 s for the paper robot on one core."""
@@ -200,6 +202,19 @@ def check_threshold(threshold) -> float:
     return s
 
 
+def check_floor(floor_z):
+    """None, or the floor z (m) as a float; WorkspaceError naming --floor otherwise."""
+    if floor_z is None:
+        return None
+    try:
+        value = float(floor_z)
+    except (TypeError, ValueError):
+        raise WorkspaceError(f"--floor: {floor_z!r} is not a number (metres)") from None
+    if isinstance(floor_z, bool) or not math.isfinite(value) or abs(value) > 100.0:
+        raise WorkspaceError(f"--floor: {floor_z!r} must be a finite height within 100 m")
+    return value
+
+
 def check_lattice_size(robot, h: float) -> None:
     """WorkspaceError when the platform or hybrid lattice at spacing h (m) exceeds
     MAX_LATTICE_POINTS."""
@@ -241,6 +256,10 @@ def platform_set(robot, kin, h, threshold, progress=lambda message: None):
     singular = np.zeros(total, bool)
     combo_admissible = np.zeros(8, np.int64)
     combo_singular = np.zeros(8, np.int64)
+    # per combination: the signed direct measure (NaN where the combination is not admissible)
+    # and the assembly-mode label of the robot file's FK (+1, -1; 0 where neither gives p back)
+    signed_measure = np.full((8, total), np.nan, np.float32)
+    mode_label = np.zeros((8, total), np.int8)
     for first in range(0, total, CHUNK):
         flat = np.arange(first, min(first + CHUNK, total))
         p = _points(start, shape, h, flat)
@@ -259,20 +278,33 @@ def platform_set(robot, kin, h, threshold, progress=lambda message: None):
             rows = np.flatnonzero(combos[:, k])
             if not len(rows):
                 continue
-            measure = _direct_measure(kin, phi[rows, k], p[rows])
+            signed, mode = _direct_measure_and_mode(kin, phi[rows, k], p[rows])
+            measure = np.abs(signed)
+            signed_measure[k, flat[rows]] = signed
+            mode_label[k, flat[rows]] = mode
             best[rows] = np.maximum(best[rows], measure)
             combo_admissible[k] += len(rows)
             combo_singular[k] += int((measure < threshold).sum())
         singular[flat[best < threshold]] = True
         progress((first + CHUNK) / total)
     grid = VoxelSet(h, start, np.zeros(3), mask.reshape(shape), singular.reshape(shape))
-    return grid, combo_admissible, combo_singular
+    sets = {"measure": signed_measure.reshape((8,) + shape), "mode": mode_label.reshape((8,) + shape),
+            "threshold": threshold}
+    return grid, combo_admissible, combo_singular, sets
 
 
 def _direct_measure(kin, phi, p):
     """(n,) |direct singularity measure| of the assembly at phi (n, 3) rad that has the
     platform at p (n, 3) m; 0 where neither assembly mode's FK gives back p."""
+    return np.abs(_direct_measure_and_mode(kin, phi, p)[0])
+
+
+def _direct_measure_and_mode(kin, phi, p):
+    """(n,) signed direct singularity measure of the assembly at phi (n, 3) rad that has the
+    platform at p (n, 3) m, and (n,) its assembly mode (+1, -1; 0 and measure 0 where neither
+    mode's FK gives back p)."""
     measure = np.zeros(len(p))
+    mode_of = np.zeros(len(p), int)
     found = np.zeros(len(p), bool)
     for mode in (1, -1):
         rows = np.flatnonzero(~found)
@@ -283,10 +315,11 @@ def _direct_measure(kin, phi, p):
         rows = rows[match]
         if len(rows):
             _, measures, status = kin.parallel_jacobian(phi[rows], mode)
-            value = np.abs(measures[:, 0])
+            value = measures[:, 0]
             measure[rows] = np.where((status == 0) & np.isfinite(value), value, 0.0)
+            mode_of[rows] = mode
             found[rows] = True
-    return measure
+    return measure, mode_of
 
 
 # --- the arm ----------------------------------------------------------------------------------
@@ -416,9 +449,74 @@ def _bar(say, what):
     return progress
 
 
+def _above(grid: VoxelSet, floor_z):
+    """bool mask (grid's shape): lattice points with z >= floor_z (all when floor_z is None)."""
+    if floor_z is None:
+        return np.ones(grid.mask.shape, bool)
+    return np.broadcast_to(grid.axes()[2] >= floor_z - 1e-12, grid.mask.shape)
+
+
+def _dilate(mask: np.ndarray) -> np.ndarray:
+    """mask grown by one lattice step along +-x, +-y, +-z (6 neighbours)."""
+    out = mask.copy()
+    for d in range(3):
+        lo = [slice(None)] * 3
+        hi = [slice(None)] * 3
+        lo[d], hi[d] = slice(0, -1), slice(1, None)
+        out[tuple(lo)] |= mask[tuple(hi)]
+        out[tuple(hi)] |= mask[tuple(lo)]
+    return out
+
+
+def _interior_near(member: np.ndarray, near: np.ndarray) -> int:
+    """The near-singular points of a set (``near`` within ``member``) that no chain of
+    near-singular neighbours joins to the set's boundary (a point of the set next to a point
+    outside it): a near-singular pocket inside the set."""
+    near = near & member
+    reached = near & _dilate(~member)
+    while True:
+        grown = _dilate(reached) & near
+        if np.array_equal(grown, reached):
+            break
+        reached = grown
+    return int((near & ~reached).sum())
+
+
+def working_sets(robot, platform: VoxelSet, arm: VoxelSet, sets, floor_z=None) -> list[dict]:
+    """Per working mode with any point: a leg-branch combination on one side of the direct-
+    singular surface (the sign of the direct measure, which a branch tracked by continuity
+    keeps until it passes the surface). Each entry: legs, sign, platform_m3, hybrid_m3 (the
+    Minkowski sum with the arm set, tool above ``floor_z``), singular_fraction (|measure| <
+    threshold), interior_singular_points (near-singular points not joined to the mode's
+    boundary through near-singular neighbours: 0 means the near-singular set is a band along
+    the boundary, none inside) and mode_plus_share (the share of its points that the robot
+    file's FK labels mode +1; strictly between 0 and 1: that label is not one working mode)."""
+    h = platform.h
+    threshold = sets["threshold"]
+    out = []
+    above = _above(platform, floor_z)
+    for k in range(8):
+        m = sets["measure"][k]
+        admissible = np.isfinite(m) & above & platform.mask
+        near = admissible & (np.abs(np.nan_to_num(m)) < threshold)
+        for sign in (+1, -1):
+            member = admissible & ((m > 0) if sign > 0 else (m <= 0))
+            n = int(member.sum())
+            if n == 0:
+                continue
+            hybrid = hybrid_set(robot, platform, arm, member)
+            tool = hybrid.mask & _above(hybrid, floor_z)
+            out.append({"legs": [(k >> i) & 1 for i in range(3)], "sign": sign,
+                        "platform_m3": n * h**3, "hybrid_m3": float(tool.sum()) * h**3,
+                        "singular_fraction": float((near & member).sum() / n),
+                        "interior_singular_points": _interior_near(member, near),
+                        "mode_plus_share": float((sets["mode"][k][member] == 1).sum() / n)})
+    return out
+
+
 def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
               singular_threshold: float = DEFAULT_SINGULAR_THRESHOLD, compare=None,
-              progress=None) -> WorkspaceResult:
+              progress=None, floor_z=None, working=True) -> WorkspaceResult:
     """Volumes of the platform, arm and hybrid workspaces of ``robot`` (a
     :class:`hybrid8.robot.Robot`) on lattices of spacing ``resolution_m`` (m), and the singular
     fraction for ``singular_threshold`` (dimensionless, in [0, 1)). ``compare``: a second Robot
@@ -436,9 +534,14 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
     sub-lattice volumes at 2 h per set), ``lattice`` (points per set), ``method`` (text per
     quantity) and, with ``compare``, ``compare`` (``robot``, ``arm_m3``, ``arm_singular_fraction``,
     ``error_estimate_m3``) and ``hybrid_over_compare`` (hybrid_m3 / the comparator's arm_m3).
-    Raises WorkspaceError for a bad resolution or threshold."""
+    With ``working``: ``by_working_set`` (:func:`working_sets`: per leg-branch combination and
+    side of the direct-singular surface, a working mode) and ``unresolved_points`` (per combination, admissible points that neither
+    mode's FK gives back). ``floor_z`` (m or None): drop platform positions and hybrid tool
+    points below z = floor_z (``floor_z_m``; every volume and fraction then counts only what
+    is above). Raises WorkspaceError for a bad resolution, threshold or floor."""
     h = check_resolution(resolution_m)
     threshold = check_threshold(singular_threshold)
+    floor_z = check_floor(floor_z)
     check_lattice_size(robot, h)
     if compare is not None:
         check_lattice_size(compare, h)
@@ -453,8 +556,12 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
 
     kin = _kinematics(robot)
     t0 = time.perf_counter()
-    platform, combo_admissible, combo_singular = platform_set(
+    platform, combo_admissible, combo_singular, sets = platform_set(
         robot, kin, h, threshold, progress=_bar(say, "platform"))
+    if floor_z is not None:
+        keep = _above(platform, floor_z)
+        platform.mask &= keep
+        platform.singular &= keep
     platform_volume = platform.volume()
     n_platform = int(platform.mask.sum())
     singular_fraction = float(platform.singular.sum() / max(n_platform, 1))
@@ -467,6 +574,9 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
     hybrid = hybrid_set(robot, platform, arm)
     regular = platform.mask & ~platform.singular
     hybrid_regular = hybrid_set(robot, platform, arm, regular)
+    if floor_z is not None:
+        hybrid.mask &= _above(hybrid, floor_z)
+        hybrid_regular.mask &= _above(hybrid_regular, floor_z)
     hybrid.singular = hybrid.mask & ~hybrid_regular.mask
     hybrid_volume = hybrid.volume()
     hybrid_regular_volume = hybrid_regular.volume()
@@ -524,6 +634,14 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
                         "assembly mode whose FK gives the point back); an arm point when no "
                         "admissible solution found has both |serial_singularity| measures >= it"},
     })
+    result["floor_z_m"] = floor_z
+    if working:
+        t0 = time.perf_counter()
+        result["by_working_set"] = working_sets(robot, platform, arm, sets, floor_z)
+        result["unresolved_points"] = [int(((sets["mode"][k] == 0) & np.isfinite(sets["measure"][k])).sum())
+                                       for k in range(8)]
+        say(f"workspace: {len(result['by_working_set'])} working sets "
+            f"({time.perf_counter() - t0:.1f} s)")
     grids = {"platform": platform, "arm": arm, "hybrid": hybrid}
     if compare is not None:
         kin_c = _kinematics(compare)
@@ -540,6 +658,25 @@ def workspace(robot, resolution_m: float = DEFAULT_RESOLUTION_M,
         grids["compare_arm"] = arm_c
     result.grids = grids
     return result
+
+
+def workspace_verdicts(result, above=None) -> dict:
+    """The verdicts on the paper's workspace claims from a :func:`workspace` result (with its
+    working modes) and optionally the same robot's result with ``floor_z = 0`` (``above``):
+    ``wide`` and ``singularity_free``, one sentence each, which the README and the energy
+    notebook state word for word."""
+    modes = result["by_working_set"]
+    largest = max(modes, key=lambda w: w["hybrid_m3"])
+    wide = (f"Wide workspace: the tool reaches {result['hybrid_m3']:.1f} m^3 (all 8 leg "
+            f"combinations, both modes), {largest['hybrid_m3']:.1f} m^3 in the largest working mode")
+    if above is not None:
+        wide += f", {above['hybrid_m3']:.1f} m^3 above the base plane"
+    inside = sum(w["interior_singular_points"] for w in modes)
+    free = (f"Singularity-free: not as a whole ({100 * result['singular_fraction']:.1f} % of the "
+            f"platform positions near-singular); in each of the {len(modes)} working modes the "
+            "near-singular points lie in a band along its boundary, "
+            + ("none inside." if inside == 0 else f"but {inside} inside."))
+    return {"wide": wide + ".", "singularity_free": free}
 
 
 def plot_workspace(robot, result, path, compare=None) -> None:
