@@ -19,6 +19,7 @@ every axis, tilted gravity), which checks the files' inertia and gravity convent
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -411,7 +412,14 @@ def test_exports_committed_and_deterministic(model, tmp_path, capsys):
     docs/examples/paper.urdf`)."""
     xml, urdf = tmp_path / "r.xml", tmp_path / "r.urdf"
     assert main(["export", "--mjcf", str(xml), "--urdf", str(urdf)]) == 0
-    assert xml.read_bytes() == COMMITTED["mjcf"].read_bytes()
+    # the keyframe's passive angles come out of the NumPy kinematics (arctan2, sqrt: their last
+    # bits follow NumPy's SIMD kernels, which differ between CPU kinds): equal to 1e-12 rad;
+    # every other byte equal
+    home = re.compile(r'<key name="home" qpos="([^"]*)"/>')
+    ours, committed = xml.read_text(), COMMITTED["mjcf"].read_text()
+    assert home.sub("", ours) == home.sub("", committed)
+    np.testing.assert_allclose(np.array(home.search(ours)[1].split(), float),
+                               np.array(home.search(committed)[1].split(), float), rtol=0, atol=1e-12)
     assert urdf.read_bytes() == COMMITTED["urdf"].read_bytes()
     assert hybrid8.export_robot(None, "mjcf").text == xml.read_text()
 
