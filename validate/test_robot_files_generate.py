@@ -98,7 +98,7 @@ import numpy as np
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, Phase, assume, example, given, settings  # noqa: E402
+from hypothesis import HealthCheck, Phase, assume, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 try:  # works with or without validate/__init__.py
@@ -670,12 +670,10 @@ _SETTINGS = dict(deadline=None, database=None,
                                         HealthCheck.data_too_large])
 
 
+# the explicit files (SMALLEST, LARGEST, CLOSE_LEGS, THIN_SLIVER) are checked in
+# validate/test_robot_files_extremes.py, beside these draws on another worker
 @settings(max_examples=3, phases=(Phase.explicit, Phase.reuse, Phase.generate), **_SETTINGS)
 @given(robot_files())
-@example((SMALLEST, None))
-@example((LARGEST, None))
-@example((CLOSE_LEGS, None))
-@example((THIN_SLIVER, None))
 def test_valid_robot_files_generate_working_code(drawn):
     check_robot(drawn[0])
 
