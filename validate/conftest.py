@@ -2,6 +2,7 @@
 and random states drawn across the joint limits."""
 from __future__ import annotations
 
+import contextlib
 import tomllib
 
 import numpy as np
@@ -23,6 +24,21 @@ def tree_cache(tmp_path_factory):
     os.environ["HYBRID8_TREE_CACHE"] = str(folder)
     yield folder
     os.environ.pop("HYBRID8_TREE_CACHE", None)
+
+
+@contextlib.contextmanager
+def environment_variable(name: str, value: str):
+    """``os.environ[name] = value`` for the block (for a fixture's lifetime), then as before."""
+    import os
+    saved = os.environ.get(name)
+    os.environ[name] = value
+    try:
+        yield value
+    finally:
+        if saved is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = saved
 
 
 def fresh_environment(**extra) -> dict:

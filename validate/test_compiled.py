@@ -46,6 +46,8 @@ try:  # works with or without validate/__init__.py
 except ImportError:  # pragma: no cover
     import cbuild
 
+from conftest import environment_variable  # noqa: E402
+
 from hybrid8.generated import dynamics as numpy_dynamics
 from hybrid8.generated import kinematics as numpy_kinematics
 from hybrid8.robot import default_robot_text, load_robot
@@ -71,13 +73,8 @@ def cache():
     uid = os.getuid() if hasattr(os, "getuid") else 0
     folder = Path(tempfile.gettempdir()) / f"hybrid8-test-compiled-{uid}"
     folder.mkdir(exist_ok=True)
-    saved = os.environ.get("HYBRID8_CACHE")
-    os.environ["HYBRID8_CACHE"] = str(folder)
-    yield folder
-    if saved is None:
-        os.environ.pop("HYBRID8_CACHE", None)
-    else:
-        os.environ["HYBRID8_CACHE"] = saved
+    with environment_variable("HYBRID8_CACHE", str(folder)):
+        yield folder
 
 
 @pytest.fixture(scope="module")

@@ -26,6 +26,8 @@ pytest.importorskip("distributed")
 pytest.importorskip("pyarrow")
 pytest.importorskip("tomli_w")
 
+from conftest import environment_variable  # noqa: E402
+
 from hybrid8.app import cli  # noqa: E402
 from hybrid8.app.sweep import (SweepError, geometries, load_spec, pareto_front,  # noqa: E402
                                read_results, sweep)
@@ -42,13 +44,8 @@ def sweep_cache(tmp_path_factory):
     """One NumPy cache folder for every test of the session (set before any cluster starts,
     so that the workers inherit it)."""
     folder = tmp_path_factory.mktemp("hybrid8-sweep-cache")
-    saved = os.environ.get("HYBRID8_CACHE")
-    os.environ["HYBRID8_CACHE"] = str(folder)
-    yield folder
-    if saved is None:
-        os.environ.pop("HYBRID8_CACHE", None)
-    else:
-        os.environ["HYBRID8_CACHE"] = saved
+    with environment_variable("HYBRID8_CACHE", str(folder)):
+        yield folder
 
 
 def run(capsys, *args):

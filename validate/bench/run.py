@@ -423,7 +423,8 @@ def warm_memory(count: int) -> float:
     return time.perf_counter() - start
 
 
-def run_numpy(count: int, repeats: int, latency_calls: int = 300, numpy_dir: str | None = None) -> dict:
+def run_numpy(count: int, repeats: int, latency_calls: int = 300, numpy_dir: str | None = None,
+              all_cores: set | None = None) -> dict:
     os.environ["HYBRID8_THREADS"] = "1"      # thread CPU time measures one thread's work
     kin, dyn = numpy_modules(numpy_dir)
     warmed = warm_memory(count)
@@ -509,15 +510,20 @@ def run_numpy(count: int, repeats: int, latency_calls: int = 300, numpy_dir: str
     # batch split over every core is measured in wall time, interleaved with one thread
     threaded = {}
     if ("compiled", "fk") in runs:
+        pinned = os.sched_getaffinity(0)
+        os.sched_setaffinity(0, all_cores or pinned)          # the one-core pin lifted
         cores = len(os.sched_getaffinity(0))
-        walls = {(case, k): [] for case in ("fk", "rnea") for k in (1, cores)}
-        for _ in range(repeats):
-            for case, k in walls:
-                os.environ["HYBRID8_THREADS"] = str(k)
-                start = time.perf_counter()
-                runs[("compiled", case)]()
-                walls[(case, k)].append(time.perf_counter() - start)
-        os.environ["HYBRID8_THREADS"] = "1"
+        walls = {(case, k): [] for case in ("fk", "rnea") for k in sorted({1, cores})}
+        try:
+            for _ in range(repeats):
+                for case, k in walls:
+                    os.environ["HYBRID8_THREADS"] = str(k)
+                    start = time.perf_counter()
+                    runs[("compiled", case)]()
+                    walls[(case, k)].append(time.perf_counter() - start)
+        finally:
+            os.environ["HYBRID8_THREADS"] = "1"
+            os.sched_setaffinity(0, pinned)
         threaded = {"cores": cores, "rates": {key: sorted(count / s for s in v) for key, v in walls.items()}}
 
     # One configuration per call (1-D inputs), median over batches of calls.
@@ -801,7 +807,7 @@ def run(args) -> int:
         affinity = os.sched_getaffinity(0)
         os.sched_setaffinity(0, {core})
         try:
-            numpy = run_numpy(args.numpy_count, args.repeats, numpy_dir=args.numpy_dir)
+            numpy = run_numpy(args.numpy_count, args.repeats, numpy_dir=args.numpy_dir, all_cores=affinity)
         finally:
             os.sched_setaffinity(0, affinity)
     info = {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
