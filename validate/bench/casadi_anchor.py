@@ -1,15 +1,18 @@
-"""Another code generator on the same model: CasADi-generated C of the arm's tool FK against
-``h8_serial_fk``, run on demand (not part of the test suite; ``pip install casadi``):
+"""Another code generator on the same model: CasADi-generated C of the arm's tool FK, Jacobian
+and RNEA against ``h8_serial_fk``, ``h8_serial_jacobian``, ``h8_serial_rnea``, run on demand (not part of the test suite; ``pip install casadi``):
 
     python3 validate/bench/casadi_anchor.py [--seconds 10] [--flags "-O3 -march=native ..."]
 
-The CasADi side is written here from the robot file (the modified-DH chain of
+The CasADi side is written here from the robot file (FK and the geometric Jacobian from the
+modified-DH chain, RNEA as a Newton-Euler recursion in base axes with the file's gravity, no
+tool wrench: a second formulation, checked against hybrid8's; the chain of
 docs/conventions.md as SX matrix products from the arm's base frame, as ``h8_serial_fk``: per
 joint RotX(alpha) TransX(a) TransZ(d) RotZ(theta), then L3 along x), an SX function with CasADi's own common-subexpression
 elimination (``cse``), printed by ``casadi.CodeGenerator`` with libm's sin and cos. Both sides are
 compiled by the same compiler with the same flags into one harness that times them interleaved
 (batches of 256 random states, thread CPU time, rounds alternating) and checks that they agree.
-Prints the Markdown row that docs/performance.md quotes.
+Prints the Markdown rows that docs/performance.md quotes; exits 1 if the two sides disagree by
+1e-12 (relative to the largest |value|, at least 1).
 """
 from __future__ import annotations
 
@@ -32,9 +35,14 @@ HARNESS = r"""
 #include <stdlib.h>
 #include <time.h>
 #include "h8_robot.h"
-#include "casadi_fk.h"
+#include "casadi_arm.h"
 
 #define N 256
+static double theta[N][5], dtheta[N][5], ddtheta[N][5], base_acc[N][3];
+static double out_h8[N][30], out_cas[N][30];
+static double w[W_SIZE];
+static casadi_int iw[IW_SIZE + 1];
+
 static double now(void) {
     struct timespec t; clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
     return t.tv_sec + 1e-9 * t.tv_nsec;
@@ -42,51 +50,71 @@ static double now(void) {
 static int cmp(const void *a, const void *b) {
     double x = *(const double *)a, y = *(const double *)b; return (x > y) - (x < y);
 }
+static void run_h8(int f, int i) {
+    if (f == 0) h8_serial_fk(theta[i], out_h8[i]);
+    else if (f == 1) h8_serial_jacobian(theta[i], out_h8[i]);
+    else h8_serial_rnea(theta[i], dtheta[i], ddtheta[i], base_acc[i], NULL, out_h8[i], NULL);
+}
+static void run_cas(int f, int i) {
+    const double *arg[4] = {theta[i], dtheta[i], ddtheta[i], base_acc[i]};
+    double *res[1] = {out_cas[i]};
+    if (f == 0) casadi_fk(arg, res, iw, w, 0);
+    else if (f == 1) casadi_jacobian(arg, res, iw, w, 0);
+    else casadi_rnea(arg, res, iw, w, 0);
+}
 int main(int argc, char **argv) {
     double seconds = argc > 1 ? atof(argv[1]) : 10.0;
-    static double theta[N][5], T[N][16], U[N][16], w[W_SIZE];
-    casadi_int iw[IW_SIZE + 1];
+    const int size[3] = {16, 30, 5};
     srand(20261222);
-    for (int i = 0; i < N; i++)
-        for (int k = 0; k < 5; k++) theta[i][k] = (2.0 * rand() / RAND_MAX - 1.0) * 3.14159;
-    double worst = 0.0;
     for (int i = 0; i < N; i++) {
-        const double *arg[1] = {theta[i]}; double *res[1] = {U[i]};
-        h8_serial_fk(theta[i], T[i]);
-        casadi_fk(arg, res, iw, w, 0);
-        for (int k = 0; k < 16; k++) {
-            double d = fabs(T[i][k] - U[i][k]); if (d > worst) worst = d;
+        for (int k = 0; k < 5; k++) {
+            theta[i][k] = (2.0 * rand() / RAND_MAX - 1.0) * 3.14159;
+            dtheta[i][k] = (2.0 * rand() / RAND_MAX - 1.0) * 2.0;
+            ddtheta[i][k] = (2.0 * rand() / RAND_MAX - 1.0) * 5.0;
         }
+        for (int k = 0; k < 3; k++) base_acc[i][k] = (2.0 * rand() / RAND_MAX - 1.0) * 3.0;
     }
-    enum { ROUNDS = 4000 };
-    static double h8[ROUNDS], cas[ROUNDS];
-    int reps = 20, rounds = 0; double sink = 0.0, start = now();
+    enum { ROUNDS = 3000 };
+    static double h8[3][ROUNDS], cas[3][ROUNDS];
+    for (int f = 0; f < 3; f++) {
+        double worst = 0.0, scale = 0.0;
+        for (int i = 0; i < N; i++) {
+            run_h8(f, i); run_cas(f, i);
+            for (int k = 0; k < size[f]; k++) {
+                double d = fabs(out_h8[i][k] - out_cas[i][k]);
+                if (d > worst) worst = d;
+                if (fabs(out_h8[i][k]) > scale) scale = fabs(out_h8[i][k]);
+            }
+        }
+        printf("agree %d %.3g\n", f, worst / (scale > 1.0 ? scale : 1.0));
+    }
+    int reps = 10, rounds = 0; double sink = 0.0, start = now();
     while (rounds < ROUNDS && now() - start < seconds) {
-        for (int side = 0; side < 2; side++) {
-            int which = (rounds + side) % 2;       /* alternate which side goes first */
+        for (int slot = 0; slot < 6; slot++) {
+            int f = slot / 2, which = (rounds + slot) % 2;    /* alternate which side goes first */
             double t0 = now();
             for (int r = 0; r < reps; r++)
-                for (int i = 0; i < N; i++) {
-                    if (which == 0) h8_serial_fk(theta[i], T[i]);
-                    else { const double *arg[1] = {theta[i]}; double *res[1] = {U[i]};
-                           casadi_fk(arg, res, iw, w, 0); }
-                }
+                for (int i = 0; i < N; i++) { if (which == 0) run_h8(f, i); else run_cas(f, i); }
             double ns = (now() - t0) * 1e9 / (reps * N);
-            if (which == 0) h8[rounds] = ns; else cas[rounds] = ns;
-            sink += T[rounds % N][3] + U[rounds % N][3];
+            if (which == 0) h8[f][rounds] = ns; else cas[f][rounds] = ns;
+            sink += out_h8[rounds % N][0] + out_cas[rounds % N][0];
         }
         rounds++;
     }
-    qsort(h8, rounds, sizeof(double), cmp); qsort(cas, rounds, sizeof(double), cmp);
-    printf("%d %.3f %.3f %.3f %.3f %.3f %.3f %.3g %g\n", rounds, h8[rounds / 2], h8[rounds / 4],
-           h8[3 * rounds / 4], cas[rounds / 2], cas[rounds / 4], cas[3 * rounds / 4], worst, sink);
-    return 0;
+    for (int f = 0; f < 3; f++) {
+        qsort(h8[f], rounds, sizeof(double), cmp); qsort(cas[f], rounds, sizeof(double), cmp);
+        printf("time %d %d %.3f %.3f %.3f %.3f %.3f %.3f\n", f, rounds, h8[f][rounds / 2],
+               h8[f][rounds / 4], h8[f][3 * rounds / 4], cas[f][rounds / 2], cas[f][rounds / 4],
+               cas[f][3 * rounds / 4]);
+    }
+    return sink == 12345.678;
 }
 """
 
 
-def casadi_fk(robot: dict, folder: Path) -> tuple[int, int]:
-    """Write casadi_fk.c/.h for the arm of ``robot`` into ``folder``; (sz_iw, sz_w)."""
+def _arm(robot: dict):
+    """SX frames of the arm (base frame = the arm base, as h8_serial_*): per joint i the
+    rotation R_i and origin o_i of DH frame i, and the tool point."""
     import casadi as ca
     serial = robot["serial"]
     L1, L2, L3 = (float(serial[k]) for k in ("L1", "L2", "L3"))
@@ -105,16 +133,62 @@ def casadi_fk(robot: dict, folder: Path) -> tuple[int, int]:
         c, s = ca.cos(q), ca.sin(q)
         return ca.vertcat(ca.horzcat(c, -s, 0, 0), ca.horzcat(s, c, 0, 0),
                           ca.horzcat(0, 0, 1, 0), ca.horzcat(0, 0, 0, 1))
-    T = ca.SX.eye(4)
+    T, frames = ca.SX.eye(4), []
     for (alpha, a, d), q in zip(rows, ca.vertsplit(theta)):
         T = T @ rot_x(alpha) @ trans(a, 0, d) @ rot_z(q)
-    T = T @ trans(L3, 0, 0)
-    flat = ca.reshape(T.T, 16, 1)                     # row-major, as h8_serial_fk's T[16]
-    function = ca.Function("casadi_fk", [theta], [flat], {"cse": True})
-    generator = ca.CodeGenerator("casadi_fk.c", {"with_header": True})
-    generator.add(function)
+        frames.append(T)
+    tool = T @ trans(L3, 0, 0)
+    return theta, frames, tool
+
+
+def casadi_arm(robot: dict, folder: Path) -> tuple[int, int]:
+    """Write casadi_arm.c/.h (casadi_fk, casadi_jacobian, casadi_rnea) for the arm of ``robot``
+    into ``folder``; returns (sz_iw, sz_w), the largest of the three. RNEA: the Newton-Euler
+    recursion written here in base axes (an independent formulation), gravity from the robot
+    file, no tool wrench."""
+    import casadi as ca
+    theta, frames, tool = _arm(robot)
+    dtheta, ddtheta, base_acc = ca.SX.sym("dtheta", 5), ca.SX.sym("ddtheta", 5), ca.SX.sym("base_acc", 3)
+    rotation = [F[:3, :3] for F in frames]
+    origin = [F[:3, 3] for F in frames]
+    axis = [R[:, 2] for R in rotation]
+    point = tool[:3, 3]
+    fk = ca.reshape(tool.T, 16, 1)                    # row-major, as h8_serial_fk's T[16]
+    J = ca.vertcat(ca.horzcat(*[ca.cross(z, point - o) for z, o in zip(axis, origin)]),
+                   ca.horzcat(*axis))
+    jacobian = ca.reshape(J.T, 30, 1)                 # row-major 6x5
+    gravity = ca.DM([float(v) for v in robot["robot"]["gravity"]])
+    omega, alpha, acc, previous = ca.SX.zeros(3), ca.SX.zeros(3), base_acc - gravity, ca.SX.zeros(3)
+    forces, moments, coms = [], [], []
+    for i, link in enumerate(robot["serial"]["link"]):
+        R, o, z = rotation[i], origin[i], axis[i]
+        acc = acc + ca.cross(alpha, o - previous) + ca.cross(omega, ca.cross(omega, o - previous))
+        alpha = alpha + ddtheta[i] * z + ca.cross(omega, dtheta[i] * z)
+        omega = omega + dtheta[i] * z
+        c = R @ ca.DM([float(v) for v in link["com"]])
+        Ixx, Iyy, Izz, Ixy, Ixz, Iyz = (float(v) for v in link["inertia"])
+        inertia = R @ ca.DM([[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]]) @ R.T
+        a_com = acc + ca.cross(alpha, c) + ca.cross(omega, ca.cross(omega, c))
+        forces.append(float(link["mass"]) * a_com)
+        moments.append(inertia @ alpha + ca.cross(omega, inertia @ omega))
+        coms.append(c)
+        previous = o
+    f_next, n_next, tau = ca.SX.zeros(3), ca.SX.zeros(3), [None] * 5
+    for i in reversed(range(5)):
+        lever = origin[i + 1] - origin[i] if i < 4 else ca.SX.zeros(3)
+        n_next = moments[i] + n_next + ca.cross(coms[i], forces[i]) + ca.cross(lever, f_next)
+        f_next = forces[i] + f_next
+        tau[i] = ca.dot(n_next, axis[i])
+    rnea = ca.vertcat(*tau)
+    generator = ca.CodeGenerator("casadi_arm.c", {"with_header": True})
+    sizes = []
+    for name, inputs, output in (("casadi_fk", [theta], fk), ("casadi_jacobian", [theta], jacobian),
+                                 ("casadi_rnea", [theta, dtheta, ddtheta, base_acc], rnea)):
+        function = ca.Function(name, inputs, [output], {"cse": True})
+        generator.add(function)
+        sizes.append((function.sz_iw(), function.sz_w()))
     generator.generate(str(folder) + os.sep)
-    return function.sz_iw(), function.sz_w()
+    return max(s[0] for s in sizes), max(s[1] for s in sizes)
 
 
 def main(argv=None) -> int:
@@ -125,27 +199,30 @@ def main(argv=None) -> int:
     robot = tomllib.loads((ROOT / "derive" / "default_robot.toml").read_text())
     with tempfile.TemporaryDirectory(prefix="hybrid8-casadi-") as tmp:
         folder = Path(tmp)
-        sz_iw, sz_w = casadi_fk(robot, folder)
+        sz_iw, sz_w = casadi_arm(robot, folder)
         (folder / "harness.c").write_text(HARNESS)
         exe = folder / "harness"
         subprocess.run(["gcc", *args.flags.split(), "-std=c99", f"-DW_SIZE={max(sz_w, 1)}",
                         f"-DIW_SIZE={max(sz_iw, 1)}", f"-I{ROOT / 'generated' / 'c'}",
-                        f"-I{folder}", str(folder / "harness.c"), str(folder / "casadi_fk.c"),
+                        f"-I{folder}", str(folder / "harness.c"), str(folder / "casadi_arm.c"),
                         str(ROOT / "generated" / "c" / "h8_robot.c"), "-o", str(exe), "-lm"],
                        check=True)
-        out = subprocess.run(["taskset", "-c", "1", str(exe), f"{args.seconds:g}"], check=True,
-                             capture_output=True, text=True).stdout.split()
-    rounds, h_med, h_lo, h_hi, c_med, c_lo, c_hi, worst = (float(v) for v in out[:8])
+        lines = subprocess.run(["taskset", "-c", "1", str(exe), f"{args.seconds:g}"], check=True,
+                               capture_output=True, text=True).stdout.splitlines()
+    agree = {int(l.split()[1]): float(l.split()[2]) for l in lines if l.startswith("agree")}
+    times = {int(l.split()[1]): [float(v) for v in l.split()[2:]] for l in lines if l.startswith("time")}
     gcc = subprocess.run(["gcc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     import casadi
-    print(f"machine: {platform.processor() or platform.machine()}, "
-          f"avx512f: {'avx512f' in Path('/proc/cpuinfo').read_text()}; {gcc}; CasADi "
-          f"{casadi.__version__}; flags `{args.flags}` on both sides; {int(rounds)} interleaved rounds")
+    print(f"machine: {platform.machine()}, avx512f: {'avx512f' in Path('/proc/cpuinfo').read_text()}; "
+          f"{gcc}; CasADi {casadi.__version__}; flags `{args.flags}` on both sides; "
+          f"{int(times[0][0])} interleaved rounds")
     print("| function | hybrid8, ns (quartiles) | CasADi (cse, libm), ns (quartiles) | ratio | agree |")
     print("|---|---|---|---|---|")
-    print(f"| tool FK | {h_med:.1f} ({h_lo:.1f}–{h_hi:.1f}) | {c_med:.1f} ({c_lo:.1f}–{c_hi:.1f}) | "
-          f"{c_med / h_med:.2f}x | {worst:.1e} |")
-    return 0 if worst < 1e-12 else 1
+    for f, label in enumerate(("tool FK", "Jacobian (6x5)", "RNEA (no tool wrench)")):
+        _, hm, hl, hh, cm, cl, ch = times[f]
+        print(f"| {label} | {hm:.1f} ({hl:.1f}–{hh:.1f}) | {cm:.1f} ({cl:.1f}–{ch:.1f}) | "
+              f"{cm / hm:.2f}x | {agree[f]:.1e} |")
+    return 0 if max(agree.values()) < 1e-12 else 1
 
 
 if __name__ == "__main__":
