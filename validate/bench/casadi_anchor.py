@@ -30,6 +30,7 @@ FLAGS = "-O3 -march=native -DNDEBUG -ffp-contract=fast"
 
 HARNESS = r"""
 #define _POSIX_C_SOURCE 199309L
+#include <immintrin.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -41,6 +42,9 @@ HARNESS = r"""
 static double theta[N][5], dtheta[N][5], ddtheta[N][5], base_acc[N][3];
 static double out_h8[N][30], out_cas[N][30];
 static double w[W_SIZE];
+/* glibc's libmvec: 4 lanes of sin / cos (AVX2) */
+__m256d _ZGVdN4v_sin(__m256d x);
+__m256d _ZGVdN4v_cos(__m256d x);
 static casadi_int iw[IW_SIZE + 1];
 
 static double now(void) {
@@ -51,7 +55,7 @@ static int cmp(const void *a, const void *b) {
     double x = *(const double *)a, y = *(const double *)b; return (x > y) - (x < y);
 }
 static void run_h8(int f, int i) {
-    if (f == 0) h8_serial_fk(theta[i], out_h8[i]);
+    if (f == 0 || f == 3) h8_serial_fk(theta[i], out_h8[i]);
     else if (f == 1) h8_serial_jacobian(theta[i], out_h8[i]);
     else h8_serial_rnea(theta[i], dtheta[i], ddtheta[i], base_acc[i], NULL, out_h8[i], NULL);
 }
@@ -60,11 +64,20 @@ static void run_cas(int f, int i) {
     double *res[1] = {out_cas[i]};
     if (f == 0) casadi_fk(arg, res, iw, w, 0);
     else if (f == 1) casadi_jacobian(arg, res, iw, w, 0);
-    else casadi_rnea(arg, res, iw, w, 0);
+    else if (f == 2) casadi_rnea(arg, res, iw, w, 0);
+    else {                   /* the 5 cosines and sines from libmvec, then CasADi's FK graph */
+        double a[8] = {theta[i][0], theta[i][1], theta[i][2], theta[i][3], theta[i][4], 0, 0, 0};
+        double cs[16];
+        __m256d lo = _mm256_loadu_pd(a), hi = _mm256_loadu_pd(a + 4);
+        _mm256_storeu_pd(cs, _ZGVdN4v_cos(lo)); _mm256_storeu_pd(cs + 4, _ZGVdN4v_cos(hi));
+        _mm256_storeu_pd(cs + 8, _ZGVdN4v_sin(lo)); _mm256_storeu_pd(cs + 12, _ZGVdN4v_sin(hi));
+        const double *arg2[2] = {cs, cs + 8};
+        casadi_fk_cs(arg2, res, iw, w, 0);
+    }
 }
 int main(int argc, char **argv) {
     double seconds = argc > 1 ? atof(argv[1]) : 10.0;
-    const int size[3] = {16, 30, 5};
+    const int size[4] = {16, 30, 5, 16};
     srand(20261222);
     for (int i = 0; i < N; i++) {
         for (int k = 0; k < 5; k++) {
@@ -75,8 +88,8 @@ int main(int argc, char **argv) {
         for (int k = 0; k < 3; k++) base_acc[i][k] = (2.0 * rand() / RAND_MAX - 1.0) * 3.0;
     }
     enum { ROUNDS = 3000 };
-    static double h8[3][ROUNDS], cas[3][ROUNDS];
-    for (int f = 0; f < 3; f++) {
+    static double h8[4][ROUNDS], cas[4][ROUNDS];
+    for (int f = 0; f < 4; f++) {
         double worst = 0.0, scale = 0.0;
         for (int i = 0; i < N; i++) {
             run_h8(f, i); run_cas(f, i);
@@ -90,7 +103,7 @@ int main(int argc, char **argv) {
     }
     int reps = 10, rounds = 0; double sink = 0.0, start = now();
     while (rounds < ROUNDS && now() - start < seconds) {
-        for (int slot = 0; slot < 6; slot++) {
+        for (int slot = 0; slot < 8; slot++) {
             int f = slot / 2, which = (rounds + slot) % 2;    /* alternate which side goes first */
             double t0 = now();
             for (int r = 0; r < reps; r++)
@@ -101,7 +114,7 @@ int main(int argc, char **argv) {
         }
         rounds++;
     }
-    for (int f = 0; f < 3; f++) {
+    for (int f = 0; f < 4; f++) {
         qsort(h8[f], rounds, sizeof(double), cmp); qsort(cas[f], rounds, sizeof(double), cmp);
         printf("time %d %d %.3f %.3f %.3f %.3f %.3f %.3f\n", f, rounds, h8[f][rounds / 2],
                h8[f][rounds / 4], h8[f][3 * rounds / 4], cas[f][rounds / 2], cas[f][rounds / 4],
@@ -112,9 +125,11 @@ int main(int argc, char **argv) {
 """
 
 
-def _arm(robot: dict):
+def _arm(robot: dict, cos_sin=None):
     """SX frames of the arm (base frame = the arm base, as h8_serial_*): per joint i the
-    rotation R_i and origin o_i of DH frame i, and the tool point."""
+    rotation R_i and origin o_i of DH frame i, and the tool point. ``cos_sin``: (c, s) SX
+    symbols (5,) each standing for the joint angles' cosines and sines (a graph fed by another
+    library's sin and cos)."""
     import casadi as ca
     serial = robot["serial"]
     L1, L2, L3 = (float(serial[k]) for k in ("L1", "L2", "L3"))
@@ -129,13 +144,13 @@ def _arm(robot: dict):
     def trans(x, y, z):
         return ca.SX(ca.DM([[1, 0, 0, x], [0, 1, 0, y], [0, 0, 1, z], [0, 0, 0, 1]]))
 
-    def rot_z(q):
-        c, s = ca.cos(q), ca.sin(q)
+    def rot_z(k):
+        c, s = (ca.cos(theta[k]), ca.sin(theta[k])) if cos_sin is None else (cos_sin[0][k], cos_sin[1][k])
         return ca.vertcat(ca.horzcat(c, -s, 0, 0), ca.horzcat(s, c, 0, 0),
                           ca.horzcat(0, 0, 1, 0), ca.horzcat(0, 0, 0, 1))
     T, frames = ca.SX.eye(4), []
-    for (alpha, a, d), q in zip(rows, ca.vertsplit(theta)):
-        T = T @ rot_x(alpha) @ trans(a, 0, d) @ rot_z(q)
+    for k, (alpha, a, d) in enumerate(rows):
+        T = T @ rot_x(alpha) @ trans(a, 0, d) @ rot_z(k)
         frames.append(T)
     tool = T @ trans(L3, 0, 0)
     return theta, frames, tool
@@ -182,8 +197,11 @@ def casadi_arm(robot: dict, folder: Path) -> tuple[int, int]:
     rnea = ca.vertcat(*tau)
     generator = ca.CodeGenerator("casadi_arm.c", {"with_header": True})
     sizes = []
+    c, s = ca.SX.sym("c", 5), ca.SX.sym("s", 5)
+    fk_cs = ca.reshape(_arm(robot, (c, s))[2].T, 16, 1)
     for name, inputs, output in (("casadi_fk", [theta], fk), ("casadi_jacobian", [theta], jacobian),
-                                 ("casadi_rnea", [theta, dtheta, ddtheta, base_acc], rnea)):
+                                 ("casadi_rnea", [theta, dtheta, ddtheta, base_acc], rnea),
+                                 ("casadi_fk_cs", [c, s], fk_cs)):
         function = ca.Function(name, inputs, [output], {"cse": True})
         generator.add(function)
         sizes.append((function.sz_iw(), function.sz_w()))
@@ -205,7 +223,7 @@ def main(argv=None) -> int:
         subprocess.run(["gcc", *args.flags.split(), "-std=c99", f"-DW_SIZE={max(sz_w, 1)}",
                         f"-DIW_SIZE={max(sz_iw, 1)}", f"-I{ROOT / 'generated' / 'c'}",
                         f"-I{folder}", str(folder / "harness.c"), str(folder / "casadi_arm.c"),
-                        str(ROOT / "generated" / "c" / "h8_robot.c"), "-o", str(exe), "-lm"],
+                        str(ROOT / "generated" / "c" / "h8_robot.c"), "-o", str(exe), "-lmvec", "-lm"],
                        check=True)
         lines = subprocess.run(["taskset", "-c", "1", str(exe), f"{args.seconds:g}"], check=True,
                                capture_output=True, text=True).stdout.splitlines()
@@ -218,7 +236,8 @@ def main(argv=None) -> int:
           f"{int(times[0][0])} interleaved rounds")
     print("| function | hybrid8, ns (quartiles) | CasADi (cse, libm), ns (quartiles) | ratio | agree |")
     print("|---|---|---|---|---|")
-    for f, label in enumerate(("tool FK", "Jacobian (6x5)", "RNEA (no tool wrench)")):
+    for f, label in enumerate(("tool FK", "Jacobian (6x5)", "RNEA (no tool wrench)",
+                               "tool FK, CasADi's graph fed by libmvec's sin and cos")):
         _, hm, hl, hh, cm, cl, ch = times[f]
         print(f"| {label} | {hm:.1f} ({hl:.1f}–{hh:.1f}) | {cm:.1f} ({cl:.1f}–{ch:.1f}) | "
               f"{cm / hm:.2f}x | {agree[f]:.1e} |")
