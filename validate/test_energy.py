@@ -254,9 +254,10 @@ def test_comparator_is_the_stated_scaling():
     assert serial.parallel == hybrid.parallel
 
 
-def scaled_serial(folder, factor):
-    """The saved comparator's dict with links 1-4's mass and inertia x factor (com unchanged)."""
-    robot_dict = tomllib.loads((folder / "serial" / "robot.toml").read_text())
+def scaled_serial(folder, factor, comparator="serial"):
+    """The saved comparator's dict (``comparator``: its folder under ``folder``) with links
+    1-4's mass and inertia x factor (com unchanged)."""
+    robot_dict = tomllib.loads((folder / comparator / "robot.toml").read_text())
     for link in robot_dict["serial"]["link"][:4]:
         link["mass"] *= factor
         link["inertia"] = [v * factor for v in link["inertia"]]
@@ -395,7 +396,7 @@ def test_closed_cycle_is_the_second_scenario():
 def test_length_scale_grid_row_recomputed(saved):
     """The grid's comparator with arm lengths x 2 (its own plan, saved in serial_s2/): the
     stated scaling of the hybrid, a fixed base, and its k = 2 row by Pinocchio and the drive
-    formula written here; k = 3 from the same torques with the masses rescaled in the test."""
+    formula written here (k = 1 and 3: the test below)."""
     folder, data = saved
     grid = data["comparator_grid"]
     assert [g["length_scale"] for g in grid] == [2.0]
@@ -414,6 +415,28 @@ def test_length_scale_grid_row_recomputed(saved):
         elec += electrical_energies(tau, tr, drive, "serial", drive["brake"])[0]
     row = next(r for r in data["sensitivity"]
                if r["assumption"].startswith("comparator arm lengths x 2, masses x s^2"))
+    assert abs(row["serial_J"] - mech) < 1e-9 * mech, (row, mech)
+    assert abs(row["serial_electrical_J"] - elec) < 1e-9 * elec, (row, elec)
+    assert row["hybrid_J"] == data["total"]["hybrid_J"]
+
+
+@pytest.mark.parametrize("k", [1.0, 3.0])
+def test_length_scale_grid_other_mass_rules_recomputed(saved, k):
+    """The grid's s = 2 comparator with masses x s^k (inertias x s^(k+2)) instead of k = 2: on
+    its saved plan, Pinocchio on its robot file with links 1-4's mass and inertia x 2^(k - 2)
+    (scaled in the test), mechanical and electrical."""
+    folder, data = saved
+    grid = data["comparator_grid"]
+    robot_file = folder / "serial_s2" / "robot.toml"
+    robot_dict = scaled_serial(folder, 2.0 ** (k - 2.0), "serial_s2")
+    drive = json.loads((folder / "drives.json").read_text())["serial"]
+    mech = elec = 0.0
+    for csv in sorted((folder / "serial_s2").glob("step_*.csv")):
+        tau, tr, _ = torques_independently(robot_file, csv, grid[0]["platform"], robot_dict)
+        mech += trapezoid(np.maximum(tau * tr.dq, 0.0).sum(axis=1), tr.t)
+        elec += electrical_energies(tau, tr, drive, "serial", drive["brake"])[0]
+    row = next(r for r in data["sensitivity"]
+               if r["assumption"].startswith(f"comparator arm lengths x 2, masses x s^{k:g}"))
     assert abs(row["serial_J"] - mech) < 1e-9 * mech, (row, mech)
     assert abs(row["serial_electrical_J"] - elec) < 1e-9 * elec, (row, elec)
     assert row["hybrid_J"] == data["total"]["hybrid_J"]
