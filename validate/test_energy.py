@@ -288,17 +288,26 @@ def test_mass_rule_rows_recomputed(saved, k):
 
 def test_paper_comparator_reproduces_the_paper_weld_ratio(saved):
     """The comparator 'the paper's serial robot must have been': its links 1-4 x the reported
-    mass factor, the welds' energy by Pinocchio, hybrid welds / serial welds = 0.055."""
+    mass factor, the welds' energy by Pinocchio, hybrid welds / serial welds = 0.055; each
+    weld's ratio and the link masses as reported."""
     folder, data = saved
     found = data["paper_comparator"]
     assert found["found"] and found["ratio"] == 0.055
     robot_dict = scaled_serial(folder, found["mass_factor"])
     welds = [i for i, s in enumerate(data["steps"]) if s["kind"] == "weld"]
     csvs = sorted((folder / "serial").glob("step_*.csv"))
-    serial = sum(consumed_independently(folder / "serial" / "robot.toml", csvs[i],
-                                        data["serial_platform"], robot_dict)[0] for i in welds)
+    serial_welds = [consumed_independently(folder / "serial" / "robot.toml", csvs[i],
+                                           data["serial_platform"], robot_dict)[0] for i in welds]
+    serial = sum(serial_welds)
     hybrid = sum(data["steps"][i]["hybrid_J"] for i in welds)
     assert abs(hybrid / serial - 0.055) < 1e-9, hybrid / serial
+    np.testing.assert_allclose(found["weld_ratios"],
+                               [data["steps"][i]["hybrid_J"] / e for i, e in zip(welds, serial_welds)],
+                               rtol=1e-9)
+    assert abs(found["serial_weld_J"] - serial) < 1e-9 * serial
+    assert found["hybrid_weld_J"] == hybrid
+    np.testing.assert_allclose(found["link_masses_kg"],
+                               [link["mass"] for link in robot_dict["serial"]["link"]], rtol=1e-12)
     sc = tomllib.loads(SCENARIO.read_text())["comparator"]
     k = sc["mass_exponent"] + np.log(found["mass_factor"]) / np.log(sc["length_scale"])
     assert np.isclose(found["mass_exponent"], k)
