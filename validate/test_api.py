@@ -322,3 +322,23 @@ def test_compiled_backend_behind_the_same_interface():
     assert np.allclose(c.kinematics.serial_fk(theta), n.kinematics.serial_fk(theta), rtol=0, atol=1e-12)
     with pytest.raises(ModelError, match="generated"):
         hybrid8.model(None, backend="compiled", generated="generated")
+
+
+def test_kinematics_only_entry_then_dynamics_equals_one_derivation(tmp_path, monkeypatch):
+    """A kinematics-only cache entry (what a workspace sweep asks for), then both modules (only
+    the dynamics derived): the cached sources are byte for byte those of one whole derivation
+    (``generate_tree``) of the same robot."""
+    from hybrid8.app import model as model_module
+    from hybrid8.generator import generate_tree
+    from hybrid8.robot import default_robot_text, load_robot
+    monkeypatch.setenv("HYBRID8_CACHE", str(tmp_path / "cache"))
+    robot = load_robot(text=default_robot_text().replace("L1 = 0.310", "L1 = 0.335"))
+    notes = []
+    model_module.numpy_modules(robot, note=notes.append, kinds=("kinematics",))
+    assert (model_module._entry(robot, ("kinematics",)) / "kinematics.py").is_file()
+    monkeypatch.setattr(model_module, "_memory", {})
+    model_module.numpy_modules(robot, note=notes.append)
+    folder = model_module._entry(robot)
+    tree = generate_tree(robot)
+    for kind in ("kinematics", "dynamics"):
+        assert (folder / f"{kind}.py").read_text(encoding="utf-8") == tree.files[f"python/{kind}.py"], kind
